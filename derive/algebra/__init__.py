@@ -1,0 +1,1 @@
+"""Symbolic algebra over sympy expressions: quaternions, dual quaternions, SE(3)."""

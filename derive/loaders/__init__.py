@@ -1,0 +1,29 @@
+"""Loaders: robot file (YAML), D-H table (YAML with a ``dh`` section), URDF -> Robot."""
+from pathlib import Path
+
+from ..robot import RobotError
+
+SHIPPED_DIR = Path(__file__).resolve().parent.parent / "robots"
+
+
+def shipped_names():
+    return sorted(p.stem for p in SHIPPED_DIR.glob("*.yaml"))
+
+
+def load(spec: str, base: str = None, tip: str = None, name: str = None):
+    """A Robot from a shipped name or a path (.yaml/.yml robot or D-H file, .urdf)."""
+    p = Path(spec)
+    if not p.exists() and (SHIPPED_DIR / f"{spec}.yaml").exists():
+        p = SHIPPED_DIR / f"{spec}.yaml"
+    if not p.exists():
+        raise RobotError(spec, "", "no such file, and not a shipped robot "
+                         f"(shipped: {', '.join(shipped_names())})")
+    if p.suffix.lower() == ".urdf":
+        from .urdf import load_urdf
+        if not base or not tip:
+            raise RobotError(str(p), "", "a URDF needs --base and --tip link names")
+        return load_urdf(p, base, tip, name=name)
+    if p.suffix.lower() in (".yaml", ".yml"):
+        from .yaml_file import load_yaml
+        return load_yaml(p)
+    raise RobotError(str(p), "", f"unknown file type {p.suffix!r} (expected .yaml, .yml or .urdf)")

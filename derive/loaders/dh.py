@@ -1,0 +1,157 @@
+"""D-H tables -> Robot (screw axes for every formulation, the table kept for ``dh``).
+
+A D-H file is a YAML robot file with a ``dh`` section instead of ``joints``::
+
+    name: puma560_dh
+    dh:
+      convention: standard          # standard (distal): A = Rz(theta) Tz(d) Tx(a) Rx(alpha)
+                                    # modified (Craig):  A = Rx(alpha) Tx(a) Rz(theta) Tz(d)
+      joints:
+        - {name: j1, type: revolute, d: 0.67183, a: 0, alpha: pi/2}
+        - {name: j2, type: revolute, d: 0, a: 0.4318, alpha: 0, offset: 0, sign: 1}
+        - {name: j3, type: prismatic, theta: 0, a: 0, alpha: 0, offset: 0.1}
+      base: {position: [0, 0, 0], orientation: [1, 0, 0, 0]}   # optional
+      tool: {position: [0, 0, 0], orientation: [1, 0, 0, 0]}   # optional
+
+For a revolute joint theta = sign*q + offset; for a prismatic one d = sign*q + offset
+(its fixed theta is given). ``a`` and ``alpha`` of the modified convention are those
+of the preceding link (a_{i-1}, alpha_{i-1}), written on row i.
+"""
+from __future__ import annotations
+
+import sympy as sp
+
+from ..algebra.se3 import dh_matrix, matrix_from_pose
+from ..robot import (PRISMATIC, REVOLUTE, DHRow, DHTable, Joint, Robot, RobotError,
+                     normalise_axis, validate)
+
+CONVENTIONS = ("standard", "modified")
+
+
+def _frame(section, vp, src, where):
+    if section is None:
+        return None
+    if not isinstance(section, dict):
+        raise RobotError(src, where, "expected {position: [...], orientation: [w, x, y, z]}")
+    pos = vp.vector(section.get("position", [0, 0, 0]), 3, where + ".position")
+    ori = vp.vector(section.get("orientation", [1, 0, 0, 0]), 4, where + ".orientation")
+    n2 = sum(vp.number(c, where + ".orientation") ** 2 for c in ori)
+    if abs(n2 ** 0.5 - 1) > 1e-6:
+        raise RobotError(src, where + ".orientation", f"quaternion norm {n2 ** 0.5:.9g} is not 1")
+    M = matrix_from_pose(pos, ori)
+    return tuple(tuple(M[i, j] for j in range(4)) for i in range(4))
+
+
+def robot_from_dh(section, vp, name, source, parameters, origin) -> Robot:
+    src = origin
+    if not isinstance(section, dict):
+        raise RobotError(src, "dh", "expected a mapping with convention and joints")
+    conv = section.get("convention")
+    if conv not in CONVENTIONS:
+        raise RobotError(src, "dh.convention",
+                         f"convention must be one of {', '.join(CONVENTIONS)}, got {conv!r}")
+    rows_data = section.get("joints")
+    if not isinstance(rows_data, list) or not rows_data:
+        raise RobotError(src, "dh.joints", "expected a non-empty list of D-H rows")
+    rows, names, limits = [], [], []
+    for i, rd in enumerate(rows_data, 1):
+        if not isinstance(rd, dict):
+            raise RobotError(src, f"dh joint {i}", f"expected a mapping, got {rd!r}")
+        jname = str(rd.get("name", f"joint_{i}"))
+        where = f"dh joint {i} ({jname})"
+        jtype = rd.get("type", REVOLUTE)
+        if jtype not in (REVOLUTE, PRISMATIC):
+            raise RobotError(src, where, f"unknown joint type {jtype!r} (expected revolute or prismatic)")
+        fixed = "d" if jtype == REVOLUTE else "theta"
+        for key in (fixed, "a", "alpha"):
+            if key not in rd:
+                raise RobotError(src, where, f"missing field {key!r}")
+        extra = set(rd) - {"name", "type", "theta", "d", "a", "alpha", "offset", "sign", "limits"}
+        if extra:
+            raise RobotError(src, where, f"unknown field(s) {', '.join(sorted(extra))}")
+        if jtype == REVOLUTE and "theta" in rd:
+            raise RobotError(src, where, "a revolute row takes 'offset' for theta, not 'theta'")
+        if jtype == PRISMATIC and "d" in rd:
+            raise RobotError(src, where, "a prismatic row takes 'offset' for d, not 'd'")
+        sign = rd.get("sign", 1)
+        if sign not in (1, -1):
+            raise RobotError(src, where, f"sign must be 1 or -1, got {sign!r}")
+        offset = vp.value(rd.get("offset", 0), where + " offset")
+        theta = vp.value(rd.get("theta", 0), where + " theta")
+        d = vp.value(rd.get("d", 0), where + " d")
+        rows.append(DHRow(type=jtype, theta=theta, d=d, a=vp.value(rd["a"], where + " a"),
+                          alpha=vp.value(rd["alpha"], where + " alpha"), offset=offset, sign=int(sign)))
+        names.append(jname)
+        lim = rd.get("limits")
+        if lim is not None:
+            if not isinstance(lim, (list, tuple)) or len(lim) != 2:
+                raise RobotError(src, where, f"limits must be [lower, upper], got {lim!r}")
+            lim = tuple(vp.number(x, where + " limits") for x in lim)
+        limits.append(lim)
+    table = DHTable(convention=conv, rows=tuple(rows),
+                    base=_frame(section.get("base"), vp, src, "dh.base"),
+                    tool=_frame(section.get("tool"), vp, src, "dh.tool"))
+    joints, M = screw_axes_from_dh(table)
+    joints = tuple(Joint(name=n, type=r.type,
+                         axis=normalise_axis(ax, vp.values, src, f"dh joint {i} ({n})"),
+                         point=pt, limits=lim)
+                   for i, (n, r, (ax, pt), lim) in enumerate(zip(names, rows, joints, limits), 1))
+    pos = tuple(M[i, 3] for i in range(3))
+    quat = _matrix_to_quat_exact(M[:3, :3])
+    robot = Robot(name=name, source=source, joints=joints, home_position=pos,
+                  home_orientation=quat, parameters=parameters, dh=table, origin=origin)
+    return validate(robot)
+
+
+def dh_variable_values(row: DHRow, q):
+    """(theta, d) of a row at joint value q."""
+    if row.type == REVOLUTE:
+        return row.sign * q + row.offset, row.d
+    return row.theta, row.sign * q + row.offset
+
+
+def screw_axes_from_dh(table: DHTable):
+    """[(axis, point)] of each joint in the base frame at q = 0, and the home pose M."""
+    T = sp.eye(4) if table.base is None else sp.Matrix(table.base)
+    axes = []
+    for row in table.rows:
+        theta0, d0 = dh_variable_values(row, 0)
+        if table.convention == "standard":
+            F = T  # joint i moves about z of frame i-1
+            T = T * dh_matrix("standard", theta0, d0, row.a, row.alpha)
+        else:
+            F = T * dh_matrix("modified", 0, 0, row.a, row.alpha)
+            T = T * dh_matrix("modified", theta0, d0, row.a, row.alpha)
+        axis = tuple(sp.simplify(row.sign * F[i, 2]) for i in range(3))
+        point = tuple(sp.simplify(F[i, 3]) for i in range(3))
+        axes.append((axis, point))
+    if table.tool is not None:
+        T = T * sp.Matrix(table.tool)
+    return axes, T.applyfunc(sp.simplify)
+
+
+def _matrix_to_quat_exact(R):
+    """Unit quaternion (w, x, y, z), w >= 0, of an exact rotation matrix."""
+    R = sp.Matrix(R)
+    if R.free_symbols:
+        raise ValueError("the home rotation of a D-H chain must not depend on parameters")
+    diag = [R[0, 0], R[1, 1], R[2, 2]]
+    tr = sum(diag)
+    if float(1 + tr) > 0.5:
+        w = sp.sqrt(1 + tr) / 2
+        q = [w, (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w),
+             (R[1, 0] - R[0, 1]) / (4 * w)]
+    else:  # rotation near pi: start from the largest diagonal element
+        i = max(range(3), key=lambda k: float(diag[k]))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2 * sp.sqrt(1 + R[i, i] - R[j, j] - R[k, k])
+        v = [0, 0, 0]
+        v[i] = s / 4
+        v[j] = (R[j, i] + R[i, j]) / s
+        v[k] = (R[k, i] + R[i, k]) / s
+        q = [(R[k, j] - R[j, k]) / s] + v
+    q = [sp.simplify(c) for c in q]
+    first = next(float(c) for c in q if float(c) != 0)
+    if float(q[0]) < 0 or (float(q[0]) == 0 and first < 0):
+        q = [-c for c in q]
+    return tuple(q)

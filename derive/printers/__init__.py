@@ -1,0 +1,1 @@
+"""Printers: a program -> code text (C99, NumPy), through the shared walker."""

@@ -1,0 +1,210 @@
+"""The expression walker shared by every code printer and the op counter.
+
+It prints a sympy expression tree node by node and counts each operator it
+writes, so the counts of a program are, by construction, the operators of the
+code that is emitted.  Subclasses choose the spelling (function names, number
+literals, array access) but not the structure.
+"""
+from __future__ import annotations
+
+import sympy as sp
+
+from ..opcount import TRIG, Counts
+from ..program import Assign, Branch
+
+ATOM, UNARY, MUL, ADD, CMP = 5, 4, 3, 2, 1
+
+_FUNCS = {sp.sin: "sin", sp.cos: "cos", sp.tan: "tan", sp.atan: "atan", sp.atan2: "atan2",
+          sp.acos: "acos", sp.asin: "asin"}
+
+
+class ExprPrinter:
+    func_names = {}  # language spelling of "sin", "sqrt", "fmax", …
+
+    def __init__(self, names=None):
+        self.counts = Counts()
+        self.names = dict(names or {})  # Symbol -> printed name
+
+    # -- spelling (overridden) ------------------------------------------------
+    def number(self, x: float) -> str:
+        return repr(float(x))
+
+    def symbol(self, s) -> str:
+        return self.names.get(s, s.name)
+
+    def call(self, name, args) -> str:
+        return f"{self.func_names.get(name, name)}({', '.join(args)})"
+
+    # -- the walker -----------------------------------------------------------
+    def expr(self, e) -> str:
+        return self._p(sp.sympify(e))[0]
+
+    def _p(self, e):
+        """(text, precedence)."""
+        if e.is_Symbol:
+            return self.symbol(e), ATOM
+        if e.is_Number:
+            v = float(e)
+            return self.number(v), (ATOM if v >= 0 else UNARY)
+        if e is sp.true or e is sp.false:
+            raise ValueError("boolean constant in arithmetic")
+        if e.is_Add:
+            return self._add(e)
+        if e.is_Mul:
+            return self._mul(e)
+        if e.is_Pow:
+            return self._pow(e)
+        if e.func in _FUNCS:
+            name = _FUNCS[e.func]
+            self.counts.trig_by_name[name] += 1
+            return self.call(name, [self._p(a)[0] for a in e.args]), ATOM
+        if isinstance(e, (sp.Max, sp.Min)):
+            name = "fmax" if isinstance(e, sp.Max) else "fmin"
+            args = [self._p(a)[0] for a in e.args]
+            self.counts.cmp += len(args) - 1
+            text = args[0]
+            for a in args[1:]:
+                text = self.call(name, [text, a])
+            return text, ATOM
+        if isinstance(e, sp.Abs):
+            self.counts.cmp += 1
+            return self.call("fabs", [self._p(e.args[0])[0]]), ATOM
+        if isinstance(e, sp.core.relational.Relational):
+            self.counts.cmp += 1
+            a = self._wrap(e.lhs, ADD)
+            b = self._wrap(e.rhs, ADD)
+            return f"{a} {e.rel_op} {b}", CMP
+        raise NotImplementedError(f"cannot print {type(e).__name__}: {e}")
+
+    def _wrap(self, e, prec):
+        text, p = self._p(e)
+        return f"({text})" if p < prec else text
+
+    def _add(self, e):
+        terms = list(e.as_ordered_terms())
+        # positive terms first: a - b rather than -b + a
+        pos = [t for t in terms if not _negative(t)]
+        neg = [t for t in terms if _negative(t)]
+        ordered = pos + neg
+        parts = []
+        for i, t in enumerate(ordered):
+            if _negative(t):
+                mag = -t
+                text = self._wrap(mag, MUL if i else UNARY)
+                if i == 0:
+                    if mag.is_Number:
+                        parts.append("-" + text)  # a negative literal: folded
+                    else:
+                        self.counts.neg += 1
+                        parts.append("-" + text)
+                else:
+                    self.counts.add += 1
+                    parts.append(" - " + self._wrap(mag, MUL))
+            else:
+                if i:
+                    self.counts.add += 1
+                    parts.append(" + " + self._wrap(t, ADD + 1))
+                else:
+                    parts.append(self._wrap(t, ADD))
+        return "".join(parts), ADD
+
+    def _mul(self, e):
+        coeff, factors = e.as_coeff_mul()
+        if coeff == -1:
+            self.counts.neg += 1
+            return "-" + self._wrap(-e, UNARY), UNARY
+        num, den = [], []
+        if coeff != 1:  # a constant factor (its sign folded into the literal)
+            num.append(("const", coeff))
+        for f in factors:
+            if f.is_Pow and f.exp.is_Number and f.exp < 0:
+                den.append(sp.Pow(f.base, -f.exp))
+            else:
+                num.append(("f", f))
+        num_texts = []
+        for kind, f in num:
+            if kind == "const":
+                num_texts.append(self.number(float(f)))
+            else:
+                num_texts.extend(self._factor_texts(f))
+        if not num_texts:
+            num_texts = [self.number(1.0)]
+        self.counts.mul += len(num_texts) - 1
+        text = "*".join(num_texts)
+        prec = UNARY if coeff < 0 else MUL
+        if den:
+            den_texts = []
+            for f in den:
+                den_texts.extend(self._factor_texts(f))
+            self.counts.mul += len(den_texts) - 1
+            self.counts.div += 1
+            dtext = "*".join(den_texts)
+            if len(den_texts) > 1:
+                dtext = f"({dtext})"
+            text = f"{text}/{dtext}"
+        return text, prec
+
+    def _factor_texts(self, f):
+        """A factor of a product as the texts multiplied (x**3 -> [x, x, x])."""
+        if f.is_Pow and f.exp.is_Integer and f.exp > 0:
+            t = self._wrap(f.base, UNARY + 1)
+            n = int(f.exp)
+            # the base is printed once per use: count its inner operators n times
+            for _ in range(n - 1):
+                self._p(f.base)
+            return [t] * n
+        return [self._wrap(f, MUL + 1 if not f.is_Pow else MUL)]
+
+    def _pow(self, e):
+        b, x = e.args
+        if x == sp.Rational(1, 2):
+            self.counts.sqrt += 1
+            return self.call("sqrt", [self._p(b)[0]]), ATOM
+        if x == -sp.Rational(1, 2):
+            self.counts.sqrt += 1
+            self.counts.div += 1
+            return f"{self.number(1.0)}/{self.call('sqrt', [self._p(b)[0]])}", MUL
+        if x.is_Integer and x > 0:
+            texts = self._factor_texts(e)
+            self.counts.mul += len(texts) - 1
+            return "*".join(texts), MUL
+        if x.is_Integer and x < 0:
+            texts = self._factor_texts(sp.Pow(b, -x))
+            self.counts.mul += len(texts) - 1
+            self.counts.div += 1
+            d = "*".join(texts)
+            return f"{self.number(1.0)}/{('(' + d + ')') if len(texts) > 1 else d}", MUL
+        raise NotImplementedError(f"cannot print power {e}")
+
+    # -- programs -------------------------------------------------------------
+    def count(self, program) -> Counts:
+        self.counts = Counts()
+        self.statements(program.statements, lambda *a: None)
+        for o in program.outputs:
+            for e in o.exprs:
+                self.expr(e)
+        return self.counts
+
+    def statements(self, stmts, emit, depth=0):
+        """Walk statements, calling emit(kind, depth, *texts) for each line."""
+        for st in stmts:
+            if isinstance(st, Assign):
+                emit("assign", depth, self.symbol(st.symbol), self.expr(st.expr))
+            elif isinstance(st, Branch):
+                emit("declare", depth, [self.symbol(p) for p in st.phis])
+                for i, (cond, body) in enumerate(st.cases):
+                    if cond is None:
+                        emit("else", depth)
+                    else:
+                        emit("if" if i == 0 else "elif", depth, self.expr(cond))
+                    self.statements(body, emit, depth + 1)
+                emit("end", depth)
+            else:
+                raise TypeError(st)
+
+
+def _negative(t) -> bool:
+    if t.is_Number:
+        return t < 0
+    c, _ = t.as_coeff_Mul()
+    return c.is_Number and c < 0

@@ -1,0 +1,203 @@
+"""The one program representation every printer and the op counter share.
+
+A :class:`Program` is named inputs (flat arrays of doubles), an ordered list of
+statements and named outputs.  A statement is either an :class:`Assign`
+(single assignment ``symbol = sympy expression``) or a :class:`Branch`: guarded
+cases (``if cond … elif … else``), each a list of statements assigning the same
+*phi* symbols.  Outputs are sympy expressions written into output array slots.
+
+Everything after the derivation reads only this form: :func:`cse` rewrites it,
+``opcount`` counts it, printers print it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import List, Optional, Sequence, Tuple
+
+import sympy as sp
+
+
+@dataclass
+class Assign:
+    symbol: sp.Symbol
+    expr: sp.Expr
+
+
+@dataclass
+class Branch:
+    """``if cases[0].cond: … elif …: … else: …`` — the last case has cond None.
+    Every case assigns every symbol in ``phis``."""
+
+    phis: List[sp.Symbol]
+    cases: List[Tuple[Optional[sp.Basic], List["Statement"]]]
+
+
+Statement = object  # Assign | Branch
+
+
+@dataclass
+class Output:
+    name: str  # array name in the signature
+    exprs: List[sp.Expr]
+
+
+@dataclass
+class Program:
+    name: str  # function name suffix, e.g. "fk_dualquat"
+    inputs: List[Tuple[str, List[sp.Symbol]]]  # ("q", [q1, …, qn]): q[i] is symbols[i]
+    statements: List[Statement]
+    outputs: List[Output]
+    doc: str = ""
+
+    def input_symbols(self):
+        return [s for _, syms in self.inputs for s in syms]
+
+    def assigned(self):
+        out = []
+        for st in self.statements:
+            if isinstance(st, Assign):
+                out.append(st.symbol)
+            else:
+                out.extend(st.phis)
+        return out
+
+
+class Names:
+    """Fresh temporary symbols t0, t1, … shared across the passes of one program."""
+
+    def __init__(self, prefix="t"):
+        self.prefix = prefix
+        self.i = 0
+
+    def __call__(self):
+        s = sp.Symbol(f"{self.prefix}{self.i}", real=True)
+        self.i += 1
+        return s
+
+    def __iter__(self):
+        while True:
+            yield self()
+
+
+def _is_atomic(e) -> bool:
+    return e.is_Atom or (e.is_Mul and len(e.args) == 2 and e.args[0] == -1 and e.args[1].is_Atom)
+
+
+def cse(program: Program, names: Optional[Names] = None, keep=frozenset()) -> Program:
+    """Common-subexpression elimination over the straight-line parts of a program.
+
+    Each maximal run of assignments plus the outputs (after the last branch) is
+    CSE'd together; assignments whose value is another symbol or a constant are
+    propagated.  Branch cases are CSE'd on their own."""
+    names = names or Names()
+    new_statements: List[Statement] = []
+    run: List[Assign] = []
+
+    def flush(extra_exprs=()):
+        syms = [a.symbol for a in run]
+        exprs = [a.expr for a in run] + list(extra_exprs)
+        if not exprs:
+            return []
+        repl, reduced = sp.cse(exprs, symbols=names, order="none")
+        for s, e in repl:
+            new_statements.append(Assign(s, e))
+        for s, e in zip(syms, reduced[:len(syms)]):
+            new_statements.append(Assign(s, e))
+        run.clear()
+        return reduced[len(syms):]
+
+    for st in program.statements:
+        if isinstance(st, Assign):
+            run.append(st)
+        else:
+            flush()
+            cases = []
+            for cond, body in st.cases:  # a case body is CSE'd on its own; its
+                # condition is evaluated before it and stays as written
+                body_prog = Program("", [], body, [Output("_phi", list(st.phis))])
+                cases.append((cond, cse(body_prog, names, keep=keep | set(st.phis)).statements))
+            new_statements.append(Branch(st.phis, cases))
+    flat = [e for o in program.outputs for e in o.exprs]
+    reduced = flush(flat)
+    outputs, k = [], 0
+    for o in program.outputs:
+        outputs.append(Output(o.name, list(reduced[k:k + len(o.exprs)])))
+        k += len(o.exprs)
+    return propagate(Program(program.name, program.inputs, new_statements, outputs, program.doc), keep)
+
+
+def propagate(program: Program, keep=frozenset()) -> Program:
+    """Substitute assignments whose value is a symbol, a number or a negated symbol,
+    and drop assignments nobody reads."""
+    sub = {}
+    stmts: List[Statement] = []
+    for st in program.statements:
+        if isinstance(st, Assign):
+            e = st.expr.xreplace(sub) if sub else st.expr
+            if e.is_Atom and st.symbol not in keep:
+                sub[st.symbol] = e
+            else:
+                stmts.append(Assign(st.symbol, e))
+        else:
+            cases = []
+            for cond, body in st.cases:
+                inner = propagate_block(body, dict(sub), keep=set(keep) | set(st.phis))
+                cases.append((cond.xreplace(sub) if cond is not None else None, inner))
+            stmts.append(Branch(st.phis, cases))
+    outputs = [Output(o.name, [e.xreplace(sub) for e in o.exprs]) for o in program.outputs]
+    return prune(Program(program.name, program.inputs, stmts, outputs, program.doc))
+
+
+def propagate_block(body, sub, keep):
+    out = []
+    for st in body:
+        if isinstance(st, Assign):
+            e = st.expr.xreplace(sub)
+            if e.is_Atom and st.symbol not in keep:
+                sub[st.symbol] = e
+            else:
+                out.append(Assign(st.symbol, e))
+        else:
+            cases = [(c.xreplace(sub) if c is not None else None, propagate_block(b, dict(sub), keep | set(st.phis)))
+                     for c, b in st.cases]
+            out.append(Branch(st.phis, cases))
+    return out
+
+
+def _free(e):
+    return e.free_symbols if isinstance(e, sp.Basic) else set()
+
+
+def prune(program: Program) -> Program:
+    """Drop assignments whose symbol is never read (dead code)."""
+    live = set()
+    for o in program.outputs:
+        for e in o.exprs:
+            live |= _free(e)
+
+    def walk(stmts, live):
+        kept = []
+        for st in reversed(stmts):
+            if isinstance(st, Assign):
+                if st.symbol in live:
+                    kept.append(st)
+                    live |= _free(st.expr)
+            else:
+                if not any(p in live for p in st.phis):
+                    continue
+                cases = []
+                case_live = set()
+                for cond, body in st.cases:
+                    l2 = set(live) | set(st.phis)
+                    b2 = walk(body, l2)
+                    case_live |= l2
+                    if cond is not None:
+                        case_live |= _free(cond)
+                    cases.append((cond, b2))
+                live |= case_live
+                kept.append(Branch(st.phis, cases))
+        kept.reverse()
+        return kept
+
+    stmts = walk(program.statements, live)
+    return Program(program.name, program.inputs, stmts, program.outputs, program.doc)

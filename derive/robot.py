@@ -1,0 +1,244 @@
+"""The robot model: joints as screw axes at q = 0 in the base frame.
+
+Every loader (robot file, D-H table, URDF) produces a :class:`Robot`; every
+later stage reads only this.  Lengths are sympy expressions: exact rationals
+for numbers (``0.375`` is kept as ``3/8``, so generated constants are the
+decimal the user wrote) and symbols for named parameters, so a derivation can
+keep link lengths symbolic or substitute their values.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Optional
+
+import sympy as sp
+
+REVOLUTE = "revolute"
+PRISMATIC = "prismatic"
+JOINT_TYPES = (REVOLUTE, PRISMATIC)
+
+#: |‖axis‖ - 1| above this is an error (a typo), below it the axis is normalised.
+AXIS_NORM_TOL = 1e-6
+#: |‖quaternion‖ - 1| above this is an error for a home orientation.
+QUAT_NORM_TOL = 1e-6
+#: Numbers this close to 0 or ±1 (after normalisation) are snapped exactly.
+SNAP_TOL = 1e-12
+
+
+class RobotError(ValueError):
+    """Bad robot input. The message names the file, the joint and the problem."""
+
+    def __init__(self, source: str, where: str, problem: str):
+        self.source, self.where, self.problem = source, where, problem
+        loc = f"{source}: {where}" if where else source
+        super().__init__(f"{loc}: {problem}")
+
+
+Expr = sp.Expr
+Vec3 = tuple  # tuple of three sympy expressions
+
+
+@dataclass(frozen=True)
+class Joint:
+    name: str
+    type: str  # REVOLUTE or PRISMATIC
+    axis: Vec3  # unit direction in the base frame at q = 0
+    point: Vec3  # any point on the axis (ignored for the motion of a prismatic joint)
+    limits: Optional[tuple] = None  # (lower, upper) floats, radians or metres
+
+    @property
+    def revolute(self) -> bool:
+        return self.type == REVOLUTE
+
+
+@dataclass(frozen=True)
+class DHRow:
+    """One D-H link. For a revolute joint theta = sign*q + offset, d fixed;
+    for a prismatic joint d = sign*q + offset, theta fixed (stored in theta/d)."""
+
+    type: str
+    theta: Expr
+    d: Expr
+    a: Expr
+    alpha: Expr
+    offset: Expr = sp.Integer(0)
+    sign: int = 1
+
+
+@dataclass(frozen=True)
+class DHTable:
+    convention: str  # "standard" (distal) or "modified" (Craig)
+    rows: tuple
+    base: tuple = None  # 4x4 as nested tuples, None = identity
+    tool: tuple = None  # 4x4 as nested tuples, None = identity
+
+
+@dataclass(frozen=True)
+class Robot:
+    name: str
+    source: str
+    joints: tuple
+    home_position: Vec3
+    home_orientation: tuple  # (w, x, y, z)
+    parameters: tuple = ()  # ((Symbol, value Expr), ...)
+    dh: Optional[DHTable] = None
+    origin: str = ""  # file the robot was read from, for messages and banners
+
+    @property
+    def n(self) -> int:
+        return len(self.joints)
+
+    @property
+    def c_name(self) -> str:
+        return c_identifier(self.name)
+
+    @property
+    def parameter_values(self) -> dict:
+        return {s: v for s, v in self.parameters}
+
+    def numeric(self) -> "Robot":
+        """The same robot with every parameter replaced by its value."""
+        if not self.parameters:
+            return self
+        sub = self.parameter_values
+        joints = tuple(replace(j, axis=tuple(_s(a, sub) for a in j.axis),
+                               point=tuple(_s(p, sub) for p in j.point)) for j in self.joints)
+        dh = None
+        if self.dh is not None:
+            rows = tuple(replace(r, theta=_s(r.theta, sub), d=_s(r.d, sub), a=_s(r.a, sub),
+                                 alpha=_s(r.alpha, sub), offset=_s(r.offset, sub))
+                         for r in self.dh.rows)
+            dh = replace(self.dh, rows=rows,
+                         base=_s_mat(self.dh.base, sub), tool=_s_mat(self.dh.tool, sub))
+        return replace(self, joints=joints, dh=dh,
+                       home_position=tuple(_s(p, sub) for p in self.home_position),
+                       home_orientation=tuple(_s(p, sub) for p in self.home_orientation),
+                       parameters=())
+
+    def numeric_values(self):
+        """(axes, points, home 4x4) as float numpy arrays, parameters substituted."""
+        import numpy as np
+        r = self.numeric()
+        axes = np.array([[float(a) for a in j.axis] for j in r.joints])
+        points = np.array([[float(p) for p in j.point] for j in r.joints])
+        return axes, points, r.home_matrix_float()
+
+    def home_matrix_float(self):
+        import numpy as np
+        r = self.numeric()
+        w, x, y, z = (float(v) for v in r.home_orientation)
+        T = np.eye(4)
+        T[:3, :3] = quat_to_matrix_float(w, x, y, z)
+        T[:3, 3] = [float(v) for v in r.home_position]
+        return T
+
+    def length_scale(self) -> float:
+        """A characteristic length of the arm (m): the largest distance of a joint
+        point or the home position from the base origin, at least 1e-3."""
+        r = self.numeric()
+        pts = [j.point for j in r.joints] + [r.home_position]
+        return max([1e-3] + [math.sqrt(sum(float(c) ** 2 for c in p)) for p in pts])
+
+
+def _s(e, sub):
+    e = sp.sympify(e)
+    return e.subs(sub) if e.free_symbols else e
+
+
+def _s_mat(m, sub):
+    if m is None:
+        return None
+    return tuple(tuple(_s(v, sub) for v in row) for row in m)
+
+
+def quat_to_matrix_float(w, x, y, z):
+    import numpy as np
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def c_identifier(name: str) -> str:
+    out = "".join(ch if (ch.isalnum() or ch == "_") else "_" for ch in name)
+    if not out or out[0].isdigit():
+        out = "r_" + out
+    return out
+
+
+# ---------------------------------------------------------------------------
+# numbers and validation shared by every loader
+
+def exact_number(x) -> sp.Expr:
+    """A float as the exact decimal it prints as (0.02 -> 1/50); ints exact."""
+    if isinstance(x, bool):
+        raise TypeError("boolean is not a number")
+    if isinstance(x, int):
+        return sp.Integer(x)
+    if isinstance(x, float):
+        if not math.isfinite(x):
+            raise ValueError(f"non-finite number {x!r}")
+        if abs(x) < SNAP_TOL:
+            return sp.Integer(0)
+        for target in (1, -1):
+            if abs(x - target) < SNAP_TOL:
+                return sp.Integer(target)
+        return sp.Rational(repr(x))
+    if isinstance(x, sp.Expr):
+        return x
+    raise TypeError(f"not a number: {x!r}")
+
+
+def check_finite(e: sp.Expr, values: dict, source: str, where: str) -> float:
+    try:
+        v = float(sp.sympify(e).subs(values))
+    except (TypeError, ValueError):
+        raise RobotError(source, where, f"value {e} does not evaluate to a number")
+    if not math.isfinite(v):
+        raise RobotError(source, where, f"value {e} is not finite")
+    return v
+
+
+def normalise_axis(axis: tuple, values: dict, source: str, where: str, strict: bool = True) -> tuple:
+    """Check a direction is unit (within AXIS_NORM_TOL) and return it exactly unit.
+
+    ``strict=False`` (URDF) accepts any nonzero length and normalises it."""
+    if len(axis) != 3:
+        raise RobotError(source, where, f"axis must have 3 components, got {len(axis)}")
+    num = [check_finite(a, values, source, where + " axis") for a in axis]
+    norm = math.sqrt(sum(v * v for v in num))
+    if norm < 1e-9:
+        raise RobotError(source, where, f"axis {list(num)} is zero")
+    if strict and abs(norm - 1.0) > AXIS_NORM_TOL:
+        raise RobotError(source, where, f"axis {list(num)} is not unit (norm {norm:.9g}; "
+                                        f"tolerance {AXIS_NORM_TOL:g})")
+    if any(sp.sympify(a).free_symbols for a in axis):
+        return tuple(sp.sympify(a) for a in axis)  # symbolic axis: trust the user
+    exact = [sp.sympify(a) for a in axis]
+    n2 = sum(a * a for a in exact)
+    if n2 == 1:
+        return tuple(exact)
+    # normalise in floating point, snap near 0/±1, keep as exact decimals
+    return tuple(exact_number(v / norm) for v in num)
+
+
+def validate(robot: Robot) -> Robot:
+    """Structural checks common to every loader (axes already normalised)."""
+    src = robot.origin or robot.name
+    if robot.n == 0:
+        raise RobotError(src, "joints", "no joints")
+    names = set()
+    for i, j in enumerate(robot.joints, 1):
+        where = f"joint {i} ({j.name})"
+        if j.name in names:
+            raise RobotError(src, where, f"duplicate joint name {j.name!r}")
+        names.add(j.name)
+        if j.type not in JOINT_TYPES:
+            raise RobotError(src, where, f"unknown joint type {j.type!r} (expected one of {', '.join(JOINT_TYPES)})")
+        if j.limits is not None:
+            lo, hi = j.limits
+            if not (math.isfinite(lo) and math.isfinite(hi)) or lo > hi:
+                raise RobotError(src, where, f"limits {list(j.limits)} must be finite with lower <= upper")
+    return robot

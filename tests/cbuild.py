@@ -1,0 +1,334 @@
+"""Build generated C with the project's strict flags, call it through ctypes,
+and count the operators in each C function body against its ``// ops:`` line.
+"""
+from __future__ import annotations
+
+import ctypes
+import re
+import subprocess
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional, Sequence
+
+import numpy as np
+
+CC = "cc"
+CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-O2")
+SHARED_FLAGS = ("-shared", "-fPIC")
+
+
+class CompileError(AssertionError):
+    """The compiler failed or printed anything (a warning fails the test)."""
+
+
+def _run_cc(args: Sequence[str], what: str) -> None:
+    proc = subprocess.run([CC, *args], capture_output=True, text=True)
+    out = (proc.stdout + proc.stderr).strip()
+    if proc.returncode != 0 or out:
+        raise CompileError(
+            f"compiling {what} failed (rc={proc.returncode}):\n$ {CC} {' '.join(args)}\n{out}")
+
+
+def compile_shared(c_file, out_dir, include_dirs: Sequence = ()) -> Path:
+    """``cc -std=c99 -Wall -Wextra -Werror -O2 -shared -fPIC`` -> path of the .so."""
+    c_file = Path(c_file)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    so = out_dir / f"lib{c_file.stem}.so"
+    incs = [f"-I{d}" for d in (c_file.parent, *include_dirs)]
+    _run_cc([*CFLAGS, *SHARED_FLAGS, *incs, "-o", str(so), str(c_file), "-lm"], str(c_file))
+    return so
+
+
+def compile_object(c_file, out_dir, include_dirs: Sequence = ()) -> Path:
+    """Compile one translation unit to an object with the strict flags."""
+    c_file = Path(c_file)
+    obj = Path(out_dir) / f"{c_file.stem}.o"
+    incs = [f"-I{d}" for d in (c_file.parent, *include_dirs)]
+    _run_cc([*CFLAGS, "-fPIC", *incs, "-c", "-o", str(obj), str(c_file)], str(c_file))
+    return obj
+
+
+_DPTR = ctypes.POINTER(ctypes.c_double)
+_CANARY = 12345.678901
+
+
+class CSolver:
+    """ctypes wrapper around ``<name>_fk_<form>`` / ``<name>_fk``."""
+
+    def __init__(self, lib_path, name: str, n_joints: int):
+        self.lib = ctypes.CDLL(str(lib_path))
+        self.name = name
+        self.n = n_joints
+        self._funcs = {}
+
+    def symbol(self, form: Optional[str] = None):
+        fname = f"{self.name}_fk" if form is None else f"{self.name}_fk_{form}"
+        if fname not in self._funcs:
+            f = getattr(self.lib, fname)        # AttributeError if not exported
+            f.argtypes = [_DPTR, _DPTR]
+            f.restype = None
+            self._funcs[fname] = f
+        return self._funcs[fname]
+
+    def fk(self, q, form: Optional[str] = None) -> np.ndarray:
+        """Call the C function on q of shape (..., n); returns (..., 7).
+
+        Every output row has an eighth slot holding a canary: writing past
+        pose[6] is reported as an error.
+        """
+        f = self.symbol(form)
+        q = np.ascontiguousarray(q, dtype=float)
+        if q.shape[-1] != self.n:
+            raise ValueError(f"q has {q.shape[-1]} joints, expected {self.n}")
+        flat = np.ascontiguousarray(q.reshape(-1, self.n))
+        out = np.full((flat.shape[0], 8), np.nan)
+        out[:, 7] = _CANARY
+        for i in range(flat.shape[0]):
+            f(flat[i].ctypes.data_as(_DPTR), out[i].ctypes.data_as(_DPTR))
+        if not np.all(out[:, 7] == _CANARY):
+            raise AssertionError(f"{f.__name__} wrote past pose[6]")
+        return out[:, :7].reshape(q.shape[:-1] + (7,))
+
+
+# ---------------------------------------------------------------------------
+# C tokeniser and operator counting
+# ---------------------------------------------------------------------------
+
+_TOKEN_RE = re.compile(r"""
+  (?P<comment>//[^\n]*|/\*.*?\*/)
+| (?P<pp>^[ \t]*\#(?:\\\n|[^\n])*)
+| (?P<string>"(?:[^"\\\n]|\\.)*"|'(?:[^'\\\n]|\\.)*')
+| (?P<number>0[xX][0-9a-fA-F]+[uUlL]*
+           |(?:\d+\.\d*|\.\d+|\d+)(?:[eE][+-]?\d+)?[fFlLuU]*)
+| (?P<ident>[A-Za-z_]\w*)
+| (?P<op>\.\.\.|<<=|>>=|\+\+|--|->|<=|>=|==|!=|&&|\|\||\+=|-=|\*=|/=|%=|&=|\|=|\^=|<<|>>
+        |[-+*/%=<>!&|^~?:;,.(){}\[\]])
+| (?P<ws>\s+)
+""", re.VERBOSE | re.DOTALL | re.MULTILINE)
+
+C_KEYWORDS = frozenset("""
+auto break case char const continue default do double else enum extern float for
+goto if inline int long register restrict return short signed sizeof static struct
+switch typedef union unsigned void volatile while _Bool size_t
+""".split())
+
+SQRT_NAMES = frozenset({"sqrt"})
+TRIG_NAMES = frozenset({"sin", "cos", "tan", "atan2", "acos", "asin", "atan",
+                        "sinh", "cosh", "tanh"})
+COMPARISONS = frozenset({"<", ">", "<=", ">=", "==", "!="})
+OP_KEYS = ("mul", "add", "neg", "div", "sqrt", "trig")
+
+
+@dataclass
+class Token:
+    kind: str
+    text: str
+    line: int
+
+
+def tokenize_c(src: str) -> list:
+    tokens = []
+    pos, line = 0, 1
+    while pos < len(src):
+        m = _TOKEN_RE.match(src, pos)
+        if not m:
+            raise ValueError(f"cannot tokenise C at line {line}: {src[pos:pos + 30]!r}")
+        kind, text = m.lastgroup, m.group()
+        if kind != "ws":
+            tokens.append(Token(kind, text, line))
+        line += text.count("\n")
+        pos = m.end()
+    return tokens
+
+
+def _operand_end(tok: Optional[Token]) -> bool:
+    """True if tok can end an operand, so a following + - * is binary."""
+    if tok is None:
+        return False
+    if tok.kind == "number":
+        return True
+    if tok.kind == "ident":
+        return tok.text not in C_KEYWORDS
+    return tok.kind == "op" and tok.text in (")", "]", "++", "--")
+
+
+def count_ops_tokens(body: Sequence[Token]) -> dict:
+    """Static operator counts of a token sequence (comments excluded).
+
+    Keys: mul add neg div sqrt trig cmp, ``by_name`` (trig calls by name),
+    and for information ``neg_literal`` (unary minus directly on a numeric
+    literal: a negative constant, not counted as ``neg``), ``calls`` (other
+    function calls) and ``incdec`` (``++``/``--``, not counted).
+    """
+    c = {k: 0 for k in OP_KEYS}
+    c.update(cmp=0, neg_literal=0, incdec=0, by_name={}, calls={})
+    toks = [t for t in body if t.kind != "comment"]
+    prev: Optional[Token] = None
+    for i, t in enumerate(toks):
+        nxt = toks[i + 1] if i + 1 < len(toks) else None
+        if t.kind == "op":
+            s = t.text
+            if s in ("*", "+", "-"):
+                if _operand_end(prev):
+                    c["mul" if s == "*" else "add"] += 1
+                elif s == "-":
+                    if nxt is not None and nxt.kind == "number":
+                        c["neg_literal"] += 1
+                    else:
+                        c["neg"] += 1
+                # unary + and * (dereference / pointer declarator): no cost
+            elif s == "*=":
+                c["mul"] += 1
+            elif s in ("+=", "-="):
+                c["add"] += 1
+            elif s in ("/", "/="):
+                c["div"] += 1
+            elif s in COMPARISONS:
+                c["cmp"] += 1
+            elif s in ("++", "--"):
+                c["incdec"] += 1
+        elif t.kind == "ident" and nxt is not None and nxt.text == "(" \
+                and t.text not in C_KEYWORDS:
+            if t.text in SQRT_NAMES:
+                c["sqrt"] += 1
+            elif t.text in TRIG_NAMES:
+                c["trig"] += 1
+                c["by_name"][t.text] = c["by_name"].get(t.text, 0) + 1
+            else:
+                c["calls"][t.text] = c["calls"].get(t.text, 0) + 1
+        prev = t
+    return c
+
+
+def count_ops_c_expr(code: str) -> dict:
+    """Convenience: counts for a C fragment (used by the self-checks)."""
+    return count_ops_tokens(tokenize_c(code))
+
+
+_OPS_RE = re.compile(r"\bops:\s*(?P<body>[^\n]*)")
+_KV_RE = re.compile(r"([A-Za-z_]\w*)\s*=\s*(\d+)")
+
+
+def parse_ops_comment(text: str) -> Optional[dict]:
+    """``ops: mul=N add=N ... (sin=6 cos=6)`` -> dict; by-name part under
+    ``by_name`` (None if there is no parenthesised part)."""
+    m = _OPS_RE.search(text)
+    if not m:
+        return None
+    body = m.group("body")
+    body = re.sub(r"\*/\s*$", "", body)
+    paren = re.search(r"\(([^)]*)\)", body)
+    main = body[:paren.start()] if paren else body
+    out = {k: int(v) for k, v in _KV_RE.findall(main)}
+    out["by_name"] = ({k: int(v) for k, v in _KV_RE.findall(paren.group(1))}
+                      if paren else None)
+    return out
+
+
+@dataclass
+class CFunction:
+    name: str
+    line: int
+    comment: Optional[str]           # the ops comment text, if any
+    declared: Optional[dict]         # parsed ops comment
+    counted: dict = field(default_factory=dict)
+
+    def mismatches(self) -> list:
+        """Differences between the ops comment and the counted body."""
+        if self.declared is None:
+            return [f"{self.name} (line {self.line}): no '// ops:' comment just above it"]
+        out = []
+        for k in OP_KEYS:
+            if k not in self.declared:
+                out.append(f"{self.name}: ops comment lacks {k}= (counted {self.counted[k]})")
+            elif self.declared[k] != self.counted[k]:
+                out.append(f"{self.name}: {k} declared {self.declared[k]}, "
+                           f"counted {self.counted[k]}")
+        if "cmp" in self.declared or self.counted["cmp"]:
+            d = self.declared.get("cmp")
+            if d != self.counted["cmp"]:
+                out.append(f"{self.name}: cmp declared {d}, counted {self.counted['cmp']}")
+        names = self.declared.get("by_name")
+        if names is not None:
+            if names != self.counted["by_name"]:
+                out.append(f"{self.name}: trig by name declared {names}, "
+                           f"counted {self.counted['by_name']}")
+            if sum(names.values()) != self.declared.get("trig"):
+                out.append(f"{self.name}: trig={self.declared.get('trig')} but by-name "
+                           f"breakdown sums to {sum(names.values())}")
+        return out
+
+    def describe(self) -> str:
+        cnt = {k: self.counted[k] for k in OP_KEYS + ("cmp",)}
+        return (f"{self.name} (line {self.line}): comment {self.comment!r}; counted {cnt} "
+                f"by_name={self.counted['by_name']} neg_literal={self.counted['neg_literal']} "
+                f"calls={self.counted['calls']}")
+
+
+def _match_back(tokens, i, open_, close) -> int:
+    depth = 0
+    for j in range(i, -1, -1):
+        if tokens[j].text == close:
+            depth += 1
+        elif tokens[j].text == open_:
+            depth -= 1
+            if depth == 0:
+                return j
+    raise ValueError("unbalanced parentheses")
+
+
+def c_functions(src: str) -> list:
+    """Every function definition in a C source, with its ops comment and the
+    operators counted in its body."""
+    tokens = tokenize_c(src)
+    sig = [i for i, t in enumerate(tokens) if t.kind != "comment"]
+    funcs = []
+    depth = 0
+    k = 0
+    while k < len(tokens):
+        t = tokens[k]
+        if t.kind == "op" and t.text == "{":
+            if depth == 0:
+                # previous non-comment token
+                p = max((i for i in sig if i < k), default=None)
+                if p is not None and tokens[p].text == ")":
+                    lp = _match_back(tokens, p, "(", ")")
+                    name_i = max((i for i in sig if i < lp), default=None)
+                    if name_i is not None and tokens[name_i].kind == "ident":
+                        # start of the declaration: after the last ; } or pp
+                        s = name_i
+                        while s - 1 >= 0 and tokens[s - 1].kind not in ("comment", "pp") \
+                                and tokens[s - 1].text not in (";", "}"):
+                            s -= 1
+                        # the contiguous comments immediately before it
+                        comments = []
+                        c = s - 1
+                        while c >= 0 and tokens[c].kind == "comment":
+                            comments.insert(0, tokens[c])
+                            c -= 1
+                        ops_c = [x for x in comments if _OPS_RE.search(x.text)]
+                        comment = ops_c[-1].text if ops_c else None
+                        # the body
+                        d, e = 0, k
+                        while True:
+                            if tokens[e].text == "{":
+                                d += 1
+                            elif tokens[e].text == "}":
+                                d -= 1
+                                if d == 0:
+                                    break
+                            e += 1
+                        body = tokens[k + 1:e]
+                        funcs.append(CFunction(
+                            name=tokens[name_i].text, line=tokens[name_i].line,
+                            comment=comment,
+                            declared=parse_ops_comment(comment) if comment else None,
+                            counted=count_ops_tokens(body)))
+                        k = e + 1
+                        continue
+            depth += 1
+        elif t.kind == "op" and t.text == "}":
+            depth -= 1
+        k += 1
+    return funcs
