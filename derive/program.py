@@ -99,10 +99,8 @@ def cse(program: Program, names: Optional[Names] = None, keep=frozenset()) -> Pr
         if not exprs:
             return []
         repl, reduced = sp.cse(exprs, symbols=names, order="none")
-        for s, e in repl:
-            new_statements.append(Assign(s, e))
-        for s, e in zip(syms, reduced[:len(syms)]):
-            new_statements.append(Assign(s, e))
+        block = [Assign(s, e) for s, e in repl] + [Assign(s, e) for s, e in zip(syms, reduced[:len(syms)])]
+        new_statements.extend(_dependency_order(block))
         run.clear()
         return reduced[len(syms):]
 
@@ -124,6 +122,27 @@ def cse(program: Program, names: Optional[Names] = None, keep=frozenset()) -> Pr
         outputs.append(Output(o.name, list(reduced[k:k + len(o.exprs)])))
         k += len(o.exprs)
     return propagate(Program(program.name, program.inputs, new_statements, outputs, program.doc), keep)
+
+
+def _dependency_order(block):
+    """Order assignments so that each comes after those it reads (stable DFS)."""
+    by_sym = {a.symbol: a for a in block}
+    done, out = set(), []
+
+    def visit(a, stack=()):
+        if a.symbol in done:
+            return
+        for s in sorted(a.expr.free_symbols, key=lambda x: x.name):
+            if s in by_sym and s not in done:
+                if s in stack:
+                    raise ValueError(f"cyclic assignment through {s}")
+                visit(by_sym[s], stack + (a.symbol,))
+        done.add(a.symbol)
+        out.append(a)
+
+    for a in block:
+        visit(a)
+    return out
 
 
 def propagate(program: Program, keep=frozenset()) -> Program:

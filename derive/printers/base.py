@@ -12,7 +12,7 @@ import sympy as sp
 from ..opcount import TRIG, Counts
 from ..program import Assign, Branch
 
-ATOM, UNARY, MUL, ADD, CMP = 5, 4, 3, 2, 1
+ATOM, UNARY, MUL, ADD, CMP = 6, 5, 4, 3, 2
 
 _FUNCS = {sp.sin: "sin", sp.cos: "cos", sp.tan: "tan", sp.atan: "atan", sp.atan2: "atan2",
           sp.acos: "acos", sp.asin: "asin"}
@@ -31,6 +31,9 @@ class ExprPrinter:
 
     def symbol(self, s) -> str:
         return self.names.get(s, s.name)
+
+    def logic_and(self, parts) -> str:
+        return " && ".join(parts)
 
     def call(self, name, args) -> str:
         return f"{self.func_names.get(name, name)}({', '.join(args)})"
@@ -69,6 +72,9 @@ class ExprPrinter:
         if isinstance(e, sp.Abs):
             self.counts.cmp += 1
             return self.call("fabs", [self._p(e.args[0])[0]]), ATOM
+        if isinstance(e, sp.And):
+            parts = [self._wrap(a, CMP) for a in e.args]
+            return self.logic_and(parts), CMP - 1
         if isinstance(e, sp.core.relational.Relational):
             self.counts.cmp += 1
             a = self._wrap(e.lhs, ADD)

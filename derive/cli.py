@@ -1,0 +1,74 @@
+"""Command line: argument parsing and progress only."""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from .robot import RobotError
+
+
+def _parser():
+    p = argparse.ArgumentParser(
+        prog="derive",
+        description="Derive closed-form kinematics of a serial arm and emit NumPy and C solvers.")
+    p.add_argument("robot", help="a shipped robot name, or a path to a .yaml robot/D-H file or a .urdf")
+    p.add_argument("--out", default="generated", help="output directory (default: generated)")
+    p.add_argument("--forms", default=None,
+                   help="comma-separated formulations among dh, poe, quaternion, dualquat "
+                        "(default: all that apply)")
+    p.add_argument("--symbolic", action="store_true",
+                   help="keep the robot file's parameters (link lengths) as symbols")
+    p.add_argument("--base", help="URDF base link")
+    p.add_argument("--tip", help="URDF tip link")
+    p.add_argument("--name", help="robot name to use (default: from the file)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress output")
+    return p
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    log = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr, flush=True))
+    from . import loaders
+    from .emit import write_robot
+    from .fk import available_forms, derive_fk
+    from .opcount import count_program
+    t0 = time.perf_counter()
+    try:
+        robot = loaders.load(args.robot, base=args.base, tip=args.tip, name=args.name)
+    except RobotError as e:
+        print(f"derive: error: {e}", file=sys.stderr)
+        return 2
+    if args.name:
+        from dataclasses import replace
+        robot = replace(robot, name=args.name)
+    forms = available_forms(robot)
+    if args.forms:
+        asked = [f.strip() for f in args.forms.split(",") if f.strip()]
+        bad = [f for f in asked if f not in forms]
+        if bad:
+            print(f"derive: error: {robot.name}: formulation(s) {', '.join(bad)} not available "
+                  f"(available: {', '.join(forms)})", file=sys.stderr)
+            return 2
+        forms = tuple(asked)
+    if args.symbolic and not robot.parameters:
+        print(f"derive: error: {robot.origin or robot.name}: --symbolic needs a robot file with "
+              "'parameters'", file=sys.stderr)
+        return 2
+    log(f"[derive] {robot.name}: {robot.n} joints from {robot.origin or robot.name} "
+        f"({time.perf_counter() - t0:.2f} s)")
+    programs = {}
+    for form in forms:
+        t = time.perf_counter()
+        programs[form] = derive_fk(robot, form, symbolic=args.symbolic)
+        log(f"[derive] FK {form}: derived, simplified, CSE ({time.perf_counter() - t:.2f} s)")
+    t = time.perf_counter()
+    paths = write_robot(robot, programs, args.out, symbolic=args.symbolic)
+    log(f"[derive] wrote {', '.join(str(p) for p in paths)} ({time.perf_counter() - t:.2f} s)")
+    rows = [(f"fk_{form}", count_program(prog)) for form, prog in programs.items()]
+    print(f"{robot.name}: operation counts of the generated functions")
+    print(f"  {'function':<16} {'mul':>5} {'add':>5} {'neg':>5} {'div':>5} {'sqrt':>5} {'trig':>5} {'cmp':>5}")
+    for name, c in rows:
+        print(f"  {name:<16} {c.mul:>5} {c.add:>5} {c.neg:>5} {c.div:>5} {c.sqrt:>5} {c.trig:>5} {c.cmp:>5}")
+    log(f"[derive] total {time.perf_counter() - t0:.2f} s")
+    return 0

@@ -1,0 +1,1 @@
+"""Inverse kinematics: subproblems, axis structure, IK plans (numeric reference layer)."""

@@ -1,0 +1,360 @@
+"""IK plans for 6R arms with a spherical wrist, and their numeric execution.
+
+A :class:`Plan` is data: an ordered list of :class:`Step` s, each naming the
+subproblem it solves, the joints it determines, the equation (in the plan's
+symbols) and the constant vectors it needs as plain floats.  :func:`solve`
+executes a plan for one target pose; code generators read the same steps.
+
+Conventions (shared/CONVENTIONS.md): the target is ``T = exp(ξ1 q1) … exp(ξ6 q6) M``
+in the space frame; ``R(k, θ)`` is the rotation part of ``exp(ξ θ)`` for a
+revolute joint with unit direction ``k``; ``p_i`` is the point of axis i,
+``p_w`` the wrist centre (where axes 4, 5, 6 meet) at q = 0,
+``g1 = T M⁻¹`` and ``w = g1 p_w`` the wrist centre of the target.
+
+Families (IK-Geo names):
+
+``spherical_two_intersecting``
+    axes 1, 2 meet in ``p_b`` (the seed's section 4.4.2, Paden–Kahan): SP3 for
+    θ3 from ``‖exp(ξ3θ3) p_w − p_b‖ = ‖w − p_b‖``, SP2 for (θ1, θ2), then the wrist.
+    Axis 3 may be any line not through ``p_b`` (parallel to 2 or not).
+``spherical_two_parallel``
+    axes 2 ∥ 3 (KUKA/ABB type: axis 1 may miss axis 2, offset a1): SP4 for θ1
+    (the component of the wrist centre along axis 2 is fixed), SP3 for θ3,
+    SP1 for θ2, then the wrist.
+
+Both end with the wrist: SP2 for (θ4, θ5) from ``R4 R5 k6 = R_w k6`` and SP1
+for θ6, with ``R_w = (R1 R2 R3)ᵀ R(g1)``.  When both families apply
+(TX60, PUMA 560, the seed's arm) the intersecting one is chosen; ``plan(robot,
+family=…)`` forces the other.
+
+Solutions and flags (:func:`solve`): up to 8; each is checked by forward
+kinematics and flagged
+
+- ``"exact"``: FK reproduces T: ``max |ΔR| <= POSE_TOL`` and
+  ``max |Δp| <= POSE_TOL * length_scale``;
+- ``"singular"``: as exact, at a singular pose where a subproblem reported a
+  continuum or a double root (or had to clamp beyond round-off and still
+  reproduces T: the boundary of the workspace).  Representatives:
+  wrist (θ5 = 0, axes 4 and 6 aligned): θ4 = 0 and θ6 takes θ4 + θ6;
+  wrist centre on axis 1: θ1 = 0 for the intersecting family (θ1 free),
+  θ1 = 0 for the parallel family with no shoulder offset; stretched or folded
+  elbow (θ3 double root) and, for an arm with a shoulder offset, the wrist
+  centre at the offset distance from axis 1 (θ1 double root): the merged
+  root is returned once;
+- ``"least_squares"``: FK does not reproduce T (unreachable pose, or an
+  unreachable branch of a reachable one): the angles minimise each
+  subproblem's residual in turn.  Never NaN.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..robot import RobotError
+from . import subproblems as spm
+from .structure import Structure, analyse
+from .subproblems import EXACT, LEAST_SQUARES, SINGULAR, rot, wrap
+
+FAMILY_INTERSECTING = "spherical_two_intersecting"
+FAMILY_PARALLEL = "spherical_two_parallel"
+FAMILIES = (FAMILY_INTERSECTING, FAMILY_PARALLEL)
+
+#: A solution is exact when FK reproduces the target to this: rotation entries
+#: (dimensionless) and translation relative to the arm's length scale.
+POSE_TOL = 1e-9
+#: Two solutions closer than this in every joint (rad, mod 2π) are one.
+DUPLICATE_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Step:
+    name: str
+    subproblem: str  # "setup", "SP1", "SP2", "SP3", "SP4"
+    joints: tuple  # 1-based joints this step determines
+    equation: str
+    data: dict = field(default_factory=dict)  # name -> float or tuple of floats
+    branches: int = 1  # most solutions this step can add per incoming branch
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    robot: str
+    source: str
+    family: str
+    steps: tuple
+    axes: tuple  # 6 unit directions at q = 0
+    points: tuple  # 6 points on the axes
+    home: tuple  # M, 4x4 nested tuples
+    wrist_centre: tuple
+    length_scale: float
+    pose_tol: float
+    structure: Structure
+
+    def step(self, name: str) -> Step:
+        for s in self.steps:
+            if s.name == name:
+                return s
+        raise KeyError(name)
+
+    @property
+    def max_solutions(self) -> int:
+        n = 1
+        for s in self.steps:
+            n *= s.branches
+        return n
+
+    def explain(self) -> str:
+        st = self.structure
+        out = [f"IK plan for {self.robot} ({self.source})",
+               f"family: {self.family} (spherical wrist at {_fmt(self.wrist_centre)}), "
+               f"up to {self.max_solutions} solutions",
+               f"tolerances: axes parallel if angle <= {st.angle_tol:g} rad, intersecting if distance <= "
+               f"{st.distance_tol:.3g} m (1e-9 x length scale {self.length_scale:.6g} m); "
+               f"subproblems: zero {spm.ZERO_TOL:g}, clamp {spm.CLAMP_TOL:g}, residual {spm.RESIDUAL_TOL:g} "
+               f"(relative); a solution is exact if FK reproduces T to {self.pose_tol:g} "
+               f"(rotation entries; translation / length scale)",
+               st.describe(), "steps:"]
+        for n, s in enumerate(self.steps, 1):
+            joints = ", ".join(f"θ{j}" for j in s.joints) or "-"
+            out.append(f"  {n}. {s.name} [{s.subproblem}] solves {joints} (x{s.branches}): {s.equation}")
+            for key, v in s.data.items():
+                out.append(f"       {key} = {_fmt(v) if isinstance(v, tuple) else f'{v:.17g}'}")
+        out.append("singular poses (flagged 'singular', at least one exact solution): "
+                   "θ5 = 0 wrist: θ4 = 0 and θ6 takes the sum; wrist centre on axis 1: θ1 = 0; "
+                   "double roots (stretched/folded elbow, wrist centre at the shoulder offset from axis 1) "
+                   "returned once. Unreachable poses: least-squares solutions, none exact.")
+        return "\n".join(out)
+
+
+def _fmt(v) -> str:
+    if isinstance(v, tuple) and v and isinstance(v[0], tuple):
+        return "[" + "; ".join(_fmt(r) for r in v) + "]"
+    return "(" + ", ".join(f"{x:.17g}" for x in v) + ")"
+
+
+def _t(v) -> tuple:
+    return tuple(float(x) for x in np.asarray(v, dtype=float).ravel())
+
+
+def _unit(v):
+    return v / np.linalg.norm(v)
+
+
+# ---------------------------------------------------------------------------
+# planning
+
+def plan(robot, family: str = None) -> Plan:
+    """The IK plan of a 6R ``robot`` with a spherical wrist; ``family`` forces one
+    of :data:`FAMILIES` (default: the intersecting one if axes 1, 2 meet, else the
+    parallel one).  Raises RobotError naming the axes when the arm is outside
+    the supported families."""
+    src = robot.origin or robot.name
+    st = analyse(robot)
+    if st.n != 6:
+        raise RobotError(src, "joints", f"{st.n} joints: IK plans cover 6-joint arms only")
+    for i, rv in enumerate(st.revolute, 1):
+        if not rv:
+            raise RobotError(src, f"joint {i}", "prismatic: IK plans cover 6R arms only")
+    _check_wrist(st, src)
+    ok12 = st.axes_12_intersect
+    ok23 = st.axes_23_parallel
+    if family is None:
+        if ok12:
+            family = FAMILY_INTERSECTING
+        elif ok23:
+            family = FAMILY_PARALLEL
+        else:
+            r12, r23 = st.relation(1, 2), st.relation(2, 3)
+            why12 = ("coincide" if r12.coincident else
+                     f"do not intersect (distance {r12.distance:.6g} m > {st.distance_tol:.3g} m)")
+            why23 = ("coincide" if r23.coincident else
+                     f"are not parallel (angle {r23.angle:.6g} rad > {st.angle_tol:g} rad)")
+            raise RobotError(src, "axes 1, 2, 3",
+                             f"axes 1, 2 {why12} and axes 2, 3 {why23}: no closed-form family "
+                             "(spherical wrist needs axes 1, 2 intersecting or axes 2, 3 parallel)")
+    if family == FAMILY_INTERSECTING and not ok12:
+        r = st.relation(1, 2)
+        raise RobotError(src, "axes 1, 2", "coincide" if r.coincident else
+                         f"do not intersect (distance {r.distance:.6g} m > {st.distance_tol:.3g} m): "
+                         f"family {FAMILY_INTERSECTING} does not apply")
+    if family == FAMILY_PARALLEL and not ok23:
+        r = st.relation(2, 3)
+        raise RobotError(src, "axes 2, 3", "coincide" if r.coincident else
+                         f"are not parallel (angle {r.angle:.6g} rad > {st.angle_tol:g} rad): "
+                         f"family {FAMILY_PARALLEL} does not apply")
+    if family not in FAMILIES:
+        raise ValueError(f"unknown IK family {family!r} (expected one of {', '.join(FAMILIES)})")
+
+    k = [np.array(a) for a in st.axes]
+    p = [np.array(x) for x in st.points]
+    pw = np.array(st.wrist_centre)
+    M = np.array(st.home)
+    Minv = np.linalg.inv(M)
+    L = st.length_scale
+    tol = st.distance_tol
+
+    def dist_to_axis(x, i):
+        v = x - p[i]
+        return float(np.linalg.norm(v - k[i] * (k[i] @ v)))
+
+    if dist_to_axis(pw, 2) <= tol:
+        raise RobotError(src, "axes 3, 4", "axis 3 passes through the wrist centre (axes 4, 5, 6): "
+                         "θ3 does not move it")
+    steps = [Step("target", "setup", (), "g1 = T · M⁻¹;  w = g1 · p_w (wrist centre of the target)",
+                  {"M_inv": tuple(_t(r) for r in Minv), "p_w": _t(pw)})]
+    if family == FAMILY_INTERSECTING:
+        pb = np.array(st.point_12)
+        if dist_to_axis(pb, 2) <= tol:
+            raise RobotError(src, "axes 1, 2, 3", "meet in one point: θ3 cannot change the reach")
+        steps += [
+            Step("theta3", "SP3", (3,),
+                 "‖R(k3, θ3) (p_w − p3) − (p_b − p3)‖ = ‖w − p_b‖",
+                 {"k3": _t(k[2]), "p_w_minus_p3": _t(pw - p[2]), "p_b_minus_p3": _t(pb - p[2]),
+                  "p_b": _t(pb)}, 2),
+            Step("theta1_theta2", "SP2", (1, 2),
+                 "R(k2, θ2) u = R(k1, −θ1) t,  u = (p3 − p_b) + R(k3, θ3)(p_w − p3),  t = w − p_b",
+                 {"k1": _t(k[0]), "k2": _t(k[1]), "k3": _t(k[2]), "p3_minus_p_b": _t(p[2] - pb),
+                  "p_w_minus_p3": _t(pw - p[2]), "p_b": _t(pb)}, 2),
+        ]
+    else:
+        if st.relation(1, 2).parallel:
+            raise RobotError(src, "axes 1, 2", "are parallel: θ1 is not determined by the wrist centre")
+        steps += [
+            Step("theta1", "SP4", (1,),
+                 "k2ᵀ R(−k1, θ1) (w − p1) = k2ᵀ (p_w − p1)   (rotations about 2 ∥ 3 keep the k2 component)",
+                 {"h": _t(k[1]), "k": _t(-k[0]), "p1": _t(p[0]), "d": float(k[1] @ (pw - p[0]))}, 2),
+            Step("theta3", "SP3", (3,),
+                 "‖R(k3, θ3) (p_w − p3) − (p2 − p3)‖ = ‖a − p2‖,  a = p1 + R(k1, −θ1)(w − p1)",
+                 {"k1": _t(k[0]), "p1": _t(p[0]), "k3": _t(k[2]), "p_w_minus_p3": _t(pw - p[2]),
+                  "p2_minus_p3": _t(p[1] - p[2]), "p2": _t(p[1])}, 2),
+            Step("theta2", "SP1", (2,),
+                 "R(k2, θ2) (b − p2) = a − p2,  b = p3 + R(k3, θ3)(p_w − p3)",
+                 {"k2": _t(k[1]), "p2": _t(p[1]), "p3": _t(p[2]), "k3": _t(k[2]),
+                  "p_w_minus_p3": _t(pw - p[2])}, 1),
+        ]
+    v6 = _unit(np.cross(k[5], k[4]))
+    steps += [
+        Step("theta4_theta5", "SP2", (4, 5),
+             "R(k5, θ5) k6 = R(k4, −θ4) R_w k6,  R_w = (R(k1,θ1) R(k2,θ2) R(k3,θ3))ᵀ R(g1)",
+             {"k4": _t(k[3]), "k5": _t(k[4]), "k6": _t(k[5])}, 2),
+        Step("theta6", "SP1", (6,),
+             "R(k6, θ6) v = (R(k4,θ4) R(k5,θ5))ᵀ R_w v,  v ⟂ k6",
+             {"k6": _t(k[5]), "v": _t(v6)}, 1),
+    ]
+    return Plan(robot=robot.name, source=src, family=family, steps=tuple(steps),
+                axes=st.axes, points=st.points, home=st.home, wrist_centre=st.wrist_centre,
+                length_scale=L, pose_tol=POSE_TOL, structure=st)
+
+
+def _check_wrist(st: Structure, src: str):
+    if st.spherical_wrist:
+        return
+    for i, j in ((4, 5), (5, 6)):
+        r = st.relation(i, j)
+        if r.parallel:
+            raise RobotError(src, f"axes {i}, {j}", "are parallel: not a spherical wrist")
+    for i, j in ((4, 5), (5, 6), (4, 6)):
+        r = st.relation(i, j)
+        if not r.intersecting:
+            raise RobotError(src, f"axes {i}, {j}",
+                             f"do not intersect (distance {r.distance:.6g} m > {st.distance_tol:.3g} m): "
+                             "no spherical wrist (supported: 6R arms whose axes 4, 5, 6 meet in a point)")
+    raise RobotError(src, "axes 4, 5, 6", f"do not meet in one point (residual {st.wrist_residual:.6g} m): "
+                     "no spherical wrist")
+
+
+# ---------------------------------------------------------------------------
+# execution
+
+def forward(plan: Plan, q) -> np.ndarray:
+    """T(q) = exp(ξ1 q1) … exp(ξ6 q6) M (4x4) from the plan's axes."""
+    T = np.eye(4)
+    for k, p, t in zip(plan.axes, plan.points, q):
+        R = rot(k, float(t))
+        E = np.eye(4)
+        E[:3, :3] = R
+        E[:3, 3] = np.asarray(p) - R @ np.asarray(p)
+        T = T @ E
+    return T @ np.array(plan.home)
+
+
+def pose_error(plan: Plan, q, T) -> float:
+    """max(max |ΔR|, max |Δp| / length_scale) between FK(q) and T."""
+    F = forward(plan, q)
+    return max(float(np.max(np.abs(F[:3, :3] - T[:3, :3]))),
+               float(np.max(np.abs(F[:3, 3] - T[:3, 3]))) / plan.length_scale)
+
+
+def _arm_intersecting(plan: Plan, w: np.ndarray):
+    s3, s12 = plan.step("theta3").data, plan.step("theta1_theta2").data
+    k1, k2, k3 = (np.array(s12[n]) for n in ("k1", "k2", "k3"))
+    pb = np.array(s12["p_b"])
+    t = w - pb
+    out = []
+    for th3, f3 in spm.sp3(k3, s3["p_w_minus_p3"], s3["p_b_minus_p3"], float(np.linalg.norm(t))):
+        u = np.array(s12["p3_minus_p_b"]) + rot(k3, th3) @ np.array(s12["p_w_minus_p3"])
+        for (th2, m1), f12 in spm.sp2(k2, k1, u, t):
+            out.append(((wrap(-m1), th2, th3), (f3, f12)))
+    return out
+
+
+def _arm_parallel(plan: Plan, w: np.ndarray):
+    s1, s3, s2 = plan.step("theta1").data, plan.step("theta3").data, plan.step("theta2").data
+    p1 = np.array(s3["p1"])
+    k1, k2, k3 = np.array(s3["k1"]), np.array(s2["k2"]), np.array(s2["k3"])
+    p2, p3 = np.array(s2["p2"]), np.array(s2["p3"])
+    out = []
+    for th1, f1 in spm.sp4(s1["h"], s1["k"], w - p1, s1["d"]):
+        a = p1 + rot(k1, -th1) @ (w - p1)
+        for th3, f3 in spm.sp3(k3, s3["p_w_minus_p3"], s3["p2_minus_p3"], float(np.linalg.norm(a - p2))):
+            b = p3 + rot(k3, th3) @ np.array(s2["p_w_minus_p3"])
+            (th2, f2), = spm.sp1(k2, b - p2, a - p2)
+            out.append(((th1, th2, th3), (f1, f3, f2)))
+    return out
+
+
+def _angle_dist(a, b) -> float:
+    d = np.mod(np.asarray(a) - np.asarray(b) + math.pi, 2 * math.pi) - math.pi
+    return float(np.max(np.abs(d)))
+
+
+def solve(plan: Plan, T) -> list:
+    """All IK solutions of ``plan`` for the 4x4 target ``T`` (space frame,
+    ``T = exp(ξ1 q1) … exp(ξ6 q6) M``): a list of ``(q, flag)`` with ``q`` a
+    float array of 6 angles in [-π, π] and ``flag`` one of "exact",
+    "singular", "least_squares" (module doc), in branch order (θ3 or θ1
+    branch, then shoulder, then wrist), duplicates removed.  Up to 8."""
+    T = np.asarray(T, dtype=float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise ValueError("solve: T must be a finite 4x4 matrix")
+    setup = plan.step("target").data
+    g1 = T @ np.array(setup["M_inv"])
+    Rg = g1[:3, :3]
+    w = Rg @ np.array(setup["p_w"]) + g1[:3, 3]
+    if plan.family == FAMILY_INTERSECTING:
+        arms = _arm_intersecting(plan, w)
+    else:
+        arms = _arm_parallel(plan, w)
+    s45, s6 = plan.step("theta4_theta5").data, plan.step("theta6").data
+    k = [np.array(a) for a in plan.axes]
+    k6, v6 = np.array(s45["k6"]), np.array(s6["v"])
+    sols = []
+    for (th1, th2, th3), farm in arms:
+        Rw = (rot(k[0], th1) @ rot(k[1], th2) @ rot(k[2], th3)).T @ Rg
+        for (th5, m4), f45 in spm.sp2(k[4], k[3], k6, Rw @ k6):
+            th4 = wrap(-m4)
+            R45 = rot(k[3], th4) @ rot(k[4], th5)
+            (th6, f6), = spm.sp1(k[5], v6, R45.T @ Rw @ v6)
+            q = np.array([th1, th2, th3, th4, th5, th6])
+            flags = set(farm) | {f45, f6}
+            if pose_error(plan, q, T) > plan.pose_tol:
+                flag = LEAST_SQUARES
+            elif flags == {EXACT}:
+                flag = EXACT
+            else:  # a continuum, a double root, or a clamp at the workspace boundary
+                flag = SINGULAR
+            if not any(_angle_dist(q, q2) <= DUPLICATE_TOL for q2, _ in sols):
+                sols.append((q, flag))
+    return sols

@@ -1,0 +1,254 @@
+"""Paden–Kahan subproblems SP1–SP4 in IK-Geo form: the numeric reference.
+
+Plain NumPy on float64 scalars and 3-vectors.  Every axis ``k`` (and ``k1``,
+``k2``) is a unit vector through the origin: a caller with an axis through a
+point ``r`` subtracts ``r`` from its points first.  ``R(k, θ)`` is the rotation
+by ``θ`` about ``k`` (Rodrigues, right hand, active).
+
+Every function returns a list of solutions, each with a flag:
+
+``"exact"``
+    the angles satisfy the equation (to round-off, see the tolerances below).
+``"least_squares"``
+    the equation has no exact solution; the angles minimise its residual
+    (the quantity named in each function's doc).  Where the residual is the
+    same for a whole continuum of angles the representative is the one with
+    the free angle 0.
+``"singular"``
+    the solution set is degenerate and the returned angles satisfy the
+    equation: either a continuum (a point on the axis, parallel axes: every
+    θ, or every θ1 − ±θ2, solves it; the representative sets the free angle
+    to 0) or a double root (tangency: the two solutions of SP2/SP3/SP4 have
+    merged into the one returned).
+
+Solution counts: SP1 one; SP2, SP3, SP4 two exact, one singular (tangent),
+or one least-squares.  Angles are wrapped to [-π, π].
+
+Numerical rules: no division by a quantity that can be zero (each divisor is
+tested against a tolerance first); ``acos`` arguments are clamped to [-1, 1]
+and a clamp by more than :data:`CLAMP_TOL` is reported as least squares.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+EXACT = "exact"
+LEAST_SQUARES = "least_squares"
+SINGULAR = "singular"
+FLAGS = (EXACT, LEAST_SQUARES, SINGULAR)
+
+#: Relative: a length below ZERO_TOL times the problem's scale (the norms of
+#: its points) counts as zero: a point on an axis, parallel axes.
+ZERO_TOL = 1e-12
+#: Relative: an ``acos`` argument ``x`` with ``1 - CLAMP_TOL <= |x| <= 1 + CLAMP_TOL``
+#: is a double root (one solution, flagged singular, ``|x|`` clamped to 1);
+#: ``|x| > 1 + CLAMP_TOL`` is beyond round-off: clamped and flagged least squares.
+CLAMP_TOL = 1e-12
+#: Relative: a residual below RESIDUAL_TOL times the problem's scale is zero
+#: (SP1 and SP2 exactness, consistency of a degenerate case).
+RESIDUAL_TOL = 1e-10
+
+_TWO_PI = 2.0 * math.pi
+
+
+def wrap(theta: float) -> float:
+    """θ mod 2π in [-π, π]."""
+    return math.remainder(float(theta), _TWO_PI)
+
+
+def _cross(a, b):
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _dot(a, b) -> float:
+    return float(a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
+
+
+def _norm(a) -> float:
+    return math.sqrt(_dot(a, a))
+
+
+def rot(k, theta: float) -> np.ndarray:
+    """R(k, θ) = I + sin θ [k] + (1 - cos θ) [k]² for a unit axis k."""
+    c, s = math.cos(theta), math.sin(theta)
+    x, y, z = float(k[0]), float(k[1]), float(k[2])
+    v = 1.0 - c
+    return np.array([
+        [c + x * x * v, x * y * v - z * s, x * z * v + y * s],
+        [x * y * v + z * s, c + y * y * v, y * z * v - x * s],
+        [x * z * v - y * s, y * z * v + x * s, c + z * z * v],
+    ])
+
+
+def _rotate(k, theta: float, p) -> np.ndarray:
+    """R(k, θ) p by Rodrigues' formula on the vector."""
+    c, s = math.cos(theta), math.sin(theta)
+    kxp = _cross(k, p)
+    return p * c + kxp * s + k * (_dot(k, p) * (1.0 - c))
+
+
+# ---------------------------------------------------------------------------
+# SP1
+
+def sp1(k, p1, p2) -> list:
+    """SP1: θ with ``R(k, θ) p1 = p2``.  Returns ``[(θ, flag)]``.
+
+    Exact when ``‖p1‖ = ‖p2‖`` and ``kᵀp1 = kᵀp2`` (to RESIDUAL_TOL relative);
+    otherwise the least-squares θ, which minimises ``‖R(k, θ) p1 − p2‖`` (it
+    aligns the components of p1 and p2 perpendicular to k).  If p1 is on the
+    axis every θ gives the same residual: θ = 0, flagged singular when
+    ``p1 = p2``, least squares otherwise.  If p2 is on the axis but p1 is not,
+    the residual is again the same for every θ: θ = 0, least squares.
+    """
+    k = np.asarray(k, dtype=float)
+    p1 = np.asarray(p1, dtype=float)
+    p2 = np.asarray(p2, dtype=float)
+    scale = max(_norm(p1), _norm(p2))
+    kxp = _cross(k, p1)  # = k × p1_perp, |kxp| = |p1_perp|
+    tol = RESIDUAL_TOL * scale
+    if _norm(kxp) <= ZERO_TOL * scale:
+        flag = SINGULAR if _norm(p1 - p2) <= tol else LEAST_SQUARES
+        return [(0.0, flag)]
+    p1_perp = p1 - k * _dot(k, p1)
+    # R p1 = k kᵀp1 + cos θ p1_perp + sin θ (k × p1); maximise p2ᵀ R p1
+    y, x = _dot(kxp, p2), _dot(p1_perp, p2)
+    if math.hypot(x, y) <= ZERO_TOL * scale * _norm(kxp):
+        theta = 0.0  # p2 on the axis, p1 not: the residual is the same for every θ
+    else:
+        theta = math.atan2(y, x)
+    res = _norm(_rotate(k, theta, p1) - p2)
+    return [(wrap(theta), EXACT if res <= tol else LEAST_SQUARES)]
+
+
+# ---------------------------------------------------------------------------
+# SP4 (SP3 reduces to it)
+
+def _sp4(h, k, p, d: float) -> list:
+    # hᵀ R p = hᵀ(k kᵀp) + cos θ hᵀ p_perp + sin θ hᵀ(k × p) = ρ cos(θ − φ) + hᵀk kᵀp
+    kp = _dot(k, p)
+    p_perp = p - k * kp
+    a = _dot(h, p_perp)
+    b = _dot(h, _cross(k, p))
+    c = d - _dot(h, k) * kp
+    rho = math.hypot(a, b)  # = |h_perp| |p_perp|
+    scale = _norm(h) * _norm(p)
+    if rho <= ZERO_TOL * scale:
+        # h ∥ k or p ∥ k: hᵀ R p = hᵀk kᵀp for every θ
+        flag = SINGULAR if abs(c) <= RESIDUAL_TOL * max(scale, abs(d)) else LEAST_SQUARES
+        return [(0.0, flag)]
+    phi = math.atan2(b, a)
+    x = c / rho
+    ax = abs(x)
+    if ax < 1.0 - CLAMP_TOL:
+        alpha = math.acos(x)
+        return [(wrap(phi - alpha), EXACT), (wrap(phi + alpha), EXACT)]
+    theta = phi if x > 0 else phi + math.pi  # acos(clamp(x)) = 0 or π
+    return [(wrap(theta), SINGULAR if ax <= 1.0 + CLAMP_TOL else LEAST_SQUARES)]
+
+
+def sp4(h, k, p, d: float) -> list:
+    """SP4: θ with ``hᵀ R(k, θ) p = d``.  Returns ``[(θ, flag), …]``.
+
+    ``h`` need not be unit (SP3 calls it with ``h = p2``).  With
+    ``hᵀR(k, θ)p = ρ cos(θ − φ) + (hᵀk)(kᵀp)``: two exact solutions
+    ``φ ± acos(x)`` for ``|x| < 1``, ``x = (d − (hᵀk)(kᵀp)) / ρ``; one singular
+    (tangent) for ``|x| = 1``; one least-squares θ (``φ`` or ``φ + π``,
+    minimising ``|hᵀR(k, θ)p − d|``) for ``|x| > 1``.  If ``ρ = 0`` (h or p
+    along k) the left side does not depend on θ: θ = 0, singular if it equals
+    d, least squares otherwise.
+    """
+    return _sp4(np.asarray(h, dtype=float), np.asarray(k, dtype=float),
+                np.asarray(p, dtype=float), float(d))
+
+
+def sp3(k, p1, p2, d: float) -> list:
+    """SP3: θ with ``‖R(k, θ) p1 − p2‖ = d`` (``d >= 0``).  Returns ``[(θ, flag), …]``.
+
+    Squaring, ``p2ᵀ R(k, θ) p1 = (‖p1‖² + ‖p2‖² − d²) / 2``: SP4 with ``h = p2``.
+    Two exact, one singular (tangent: d is the largest or smallest distance
+    reachable) or one least-squares θ, which minimises ``|‖R p1 − p2‖ − d|``
+    (the reachable distance nearest to d).  If p1 or p2 is on the axis the
+    distance does not depend on θ: θ = 0, singular or least squares.
+    """
+    d = float(d)
+    if d < 0:
+        raise ValueError(f"sp3: distance d = {d} is negative")
+    p1 = np.asarray(p1, dtype=float)
+    p2 = np.asarray(p2, dtype=float)
+    return _sp4(p2, np.asarray(k, dtype=float), p1, 0.5 * (_dot(p1, p1) + _dot(p2, p2) - d * d))
+
+
+# ---------------------------------------------------------------------------
+# SP2
+
+def sp2(k1, k2, p1, p2) -> list:
+    """SP2: (θ1, θ2) with ``R(k1, θ1) p1 = R(k2, θ2) p2``.  Returns ``[((θ1, θ2), flag), …]``.
+
+    The common vector ``v`` lies on the circle of p1 about k1 and on that of
+    p2 about k2: ``k2ᵀR(k1, θ1)p1 = k2ᵀp2`` (SP4 on unit vectors) gives θ1,
+    then θ2 is SP1 ``R(k2, θ2) p2 = v``.  Two exact pairs, one singular
+    (tangent circles), or one least-squares pair minimising
+    ``‖R(k1, θ1) p1 − R(k2, θ2) p2‖`` (also the result when ``‖p1‖ ≠ ‖p2‖``:
+    the angles are those of the unit vectors).
+
+    Singular cases (a continuum of solutions, representative given):
+    - ``k1 ∥ k2`` (``k2 = s k1``): only ``θ1 − s θ2`` is determined; θ2 = 0.
+    - p1 on axis k1: θ1 is free, θ1 = 0 and θ2 from SP1; likewise p2 on k2.
+    - p1 = p2 = 0: everything solves it, (0, 0).
+    Each is flagged singular if the representative solves the equation and
+    least squares otherwise.
+    """
+    k1 = np.asarray(k1, dtype=float)
+    k2 = np.asarray(k2, dtype=float)
+    p1 = np.asarray(p1, dtype=float)
+    p2 = np.asarray(p2, dtype=float)
+    n1, n2 = _norm(p1), _norm(p2)
+    scale = max(n1, n2)
+    tol = RESIDUAL_TOL * scale
+    zero = ZERO_TOL * scale
+
+    def finish(t1, t2, flag):
+        if flag != LEAST_SQUARES and _norm(_rotate(k1, t1, p1) - _rotate(k2, t2, p2)) > tol:
+            flag = LEAST_SQUARES
+        return ((wrap(t1), wrap(t2)), flag)
+
+    if n1 <= zero or n2 <= zero:  # includes scale == 0
+        return [finish(0.0, 0.0, SINGULAR)]
+    if _norm(_cross(k1, k2)) <= ZERO_TOL:
+        # k2 = s k1: R(k2, θ2) = R(k1, s θ2), so R(k1, θ1 − s θ2) p1 = p2
+        (t, f), = sp1(k1, p1, p2)
+        return [finish(t, 0.0, LEAST_SQUARES if f == LEAST_SQUARES else SINGULAR)]
+    on1 = _norm(_cross(k1, p1)) <= zero
+    on2 = _norm(_cross(k2, p2)) <= zero
+    if on1 and on2:
+        return [finish(0.0, 0.0, SINGULAR)]
+    if on1:  # R(k1, θ1) p1 = p1: R(k2, θ2) p2 = p1
+        (t2, f), = sp1(k2, p2, p1)
+        return [finish(0.0, t2, LEAST_SQUARES if f == LEAST_SQUARES else SINGULAR)]
+    if on2:
+        (t1, f), = sp1(k1, p1, p2)
+        return [finish(t1, 0.0, LEAST_SQUARES if f == LEAST_SQUARES else SINGULAR)]
+
+    u1, u2 = p1 / n1, p2 / n2
+    norms_match = abs(n1 - n2) <= tol
+    sols1 = _sp4(k2, k1, u1, _dot(k2, u2))
+    if len(sols1) == 1 and sols1[0][1] == LEAST_SQUARES:
+        # circles apart: the closest pair lies in the plane of k1 and k2, at one
+        # of the two extremes of k2ᵀR(k1, θ1)u1 (φ and φ + π); take the better
+        best = None
+        for t1 in (sols1[0][0], sols1[0][0] + math.pi):
+            v = _rotate(k1, t1, u1)
+            t2 = sp1(k2, u2, v)[0][0]
+            r = _norm(v - _rotate(k2, t2, u2))
+            if best is None or r < best[0]:
+                best = (r, t1, t2)
+        return [finish(best[1], best[2], LEAST_SQUARES)]
+    out = []
+    for t1, f1 in sols1:
+        v = _rotate(k1, t1, u1)
+        t2 = sp1(k2, u2, v)[0][0]
+        flag = f1 if norms_match else LEAST_SQUARES
+        out.append(finish(t1, t2, flag))
+    return out
