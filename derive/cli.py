@@ -19,6 +19,9 @@ def _parser():
                         "(default: all that apply)")
     p.add_argument("--symbolic", action="store_true",
                    help="keep the robot file's parameters (link lengths) as symbols")
+    p.add_argument("--angle-sums", action="store_true",
+                   help="rewrite c_i c_j - s_i s_j as cos(q_i + q_j) and the like: fewer "
+                        "multiplications, more trig calls")
     p.add_argument("--base", help="URDF base link")
     p.add_argument("--tip", help="URDF tip link")
     p.add_argument("--name", help="robot name to use (default: from the file)")
@@ -60,7 +63,7 @@ def main(argv=None) -> int:
     programs = {}
     for form in forms:
         t = time.perf_counter()
-        programs[form] = derive_fk(robot, form, symbolic=args.symbolic)
+        programs[form] = derive_fk(robot, form, symbolic=args.symbolic, angle_sums=args.angle_sums)
         log(f"[derive] FK {form}: derived, simplified, CSE ({time.perf_counter() - t:.2f} s)")
     t = time.perf_counter()
     paths = write_robot(robot, programs, args.out, symbolic=args.symbolic)

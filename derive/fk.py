@@ -16,10 +16,18 @@ of the perpendicular from the previous point.
 - ``dualquat``: unit dual quaternions (seed 5.8.1), translation t = 2 d ⊗ r*;
 - ``dh``: the product of D-H link matrices (when the robot is given by D-H).
 
-Specialisation: with numeric lengths every zero and one folds away, and
-products of the half-angle (or full-angle) sines and cosines of two joints are
-rewritten as the sine or cosine of their sum or difference where the pattern
-``c_i c_j ∓ s_i s_j`` appears (consecutive parallel axes produce it).
+Specialisation: with numeric lengths every zero and one folds away; rotations
+about parallel consecutive axes are multiplied first (the association of the
+rotation product is chosen for the fewest multiplications).  With
+``angle_sums``, products ``c_i c_j ∓ s_i s_j`` of two joints' cosines and sines
+are rewritten as the cosine or sine of the sum or difference of their angles:
+fewer multiplications for two more trig calls per new angle.
+
+For ``dh``, ``poe`` and ``quaternion`` both association orders of the chain
+(from the base, from the tool) are derived and the one with fewer
+multiplications is kept.  ``dualquat`` is nested from the tool end, where the
+unit-norm identity r r* = 1 of each joint's rotation turns the translation
+t = 2 d r* of the product into t_a + r_a t_b r_a*.
 """
 from __future__ import annotations
 
@@ -54,13 +62,14 @@ class Trig:
     """Statements for cos/sin of joint angles (half angles for quaternions),
     created on first use, and for sums and differences of two of them."""
 
-    def __init__(self, qs, half: bool):
+    def __init__(self, qs, half: bool, angle_sums: bool = False):
         self.qs = qs
         self.half = half
+        self.angle_sums = angle_sums
         self.stmts = []
         self.cs = {}  # key -> (c, s) symbols, key = ((i, +1), (j, ±1)) or ((i, 1),)
-        self.arg = {}
         self.order = []
+        self.fulls = {}
 
     def _angle(self, key):
         return sum(sign * self.qs[i] for i, sign in key)
@@ -77,6 +86,16 @@ class Trig:
 
     def joint(self, i):
         return self.pair(((i, 1),))
+
+    def full(self, i):
+        """cos q_i, sin q_i: from the half angles as (c - s)(c + s) and 2 c s when
+        this Trig works in half angles, else the trig calls themselves."""
+        if not self.half:
+            return self.joint(i)
+        if i not in self.fulls:
+            self.joint(i)
+            self.fulls[i] = (sp.Symbol(f"c{i + 1}", real=True), sp.Symbol(f"s{i + 1}", real=True))
+        return self.fulls[i]
 
     def definitions(self):
         """Assignments for every pair used: the angle (halved) then cos and sin."""
@@ -97,12 +116,21 @@ class Trig:
                 arg = self._angle(key)
             out.append(Assign(c, sp.cos(arg)))
             out.append(Assign(s, sp.sin(arg)))
+        for i, (C, S) in self.fulls.items():
+            c, s = self.cs[((i, 1),)]
+            cs = sp.Symbol(f"cs{i + 1}", real=True)
+            out.append(Assign(C, sp.Mul(c - s, c + s, evaluate=False)))
+            out.append(Assign(cs, c * s))
+            out.append(Assign(S, 2 * cs))
         return out
 
     def rewrite_sums(self, e):
         """c_i c_j - s_i s_j -> cos(a_i + a_j) and the like, wherever the pattern
-        appears in the expanded expression."""
+        appears in the expanded expression (only with ``angle_sums``: each new
+        angle costs a sin and a cos call to save multiplications)."""
         e = sp.expand(e)
+        if not self.angle_sums:
+            return e
         changed = True
         while changed:
             changed = False
@@ -345,6 +373,88 @@ def _dualquat_factor(f, trig):
     return dq.dq_screw(f.value, (z, z, z), c, s)
 
 
+def _nnz(v):
+    return sum(1 for x in v if x != 0)
+
+
+# which component of a ⊗ b each pair (a_i, b_j) feeds (Hamilton table)
+_QMUL_SLOT = [[0, 1, 2, 3], [1, 0, 3, 2], [2, 3, 0, 1], [3, 2, 1, 0]]
+
+
+def _pattern_mul(pa, pb):
+    out = [False] * 4
+    for i in range(4):
+        for j in range(4):
+            if pa[i] and pb[j]:
+                out[_QMUL_SLOT[i][j]] = True
+    return tuple(out)
+
+
+def _pair_cost(pa, pb):
+    return sum(1 for i in range(4) for j in range(4) if pa[i] and pb[j])
+
+
+def _rotation_product(quats, b):
+    """Product of quaternions with the association that needs the fewest
+    multiplications (dynamic programming over sparsity patterns, as for a matrix
+    chain): rotations about one axis combine before they meet dense ones."""
+    items = [tuple(q) for q in quats if not _is_identity(q)]
+    if not items:
+        return (sp.Integer(1),) + (sp.Integer(0),) * 3
+    n = len(items)
+    pat = {(k, k): tuple(x != 0 for x in items[k]) for k in range(n)}
+    cost = {(k, k): 0 for k in range(n)}
+    split = {}
+    for length in range(2, n + 1):
+        for i0 in range(n - length + 1):
+            j0 = i0 + length - 1
+            best = None
+            for k in range(i0, j0):
+                c = cost[(i0, k)] + cost[(k + 1, j0)] + _pair_cost(pat[(i0, k)], pat[(k + 1, j0)])
+                if best is None or c < best[0]:
+                    best = (c, k)
+            cost[(i0, j0)], split[(i0, j0)] = best
+            k = best[1]
+            pat[(i0, j0)] = _pattern_mul(pat[(i0, k)], pat[(k + 1, j0)])
+
+    def build(i0, j0):
+        if i0 == j0:
+            return items[i0]
+        k = split[(i0, j0)]
+        return b.vec(tuple(sp.expand(x) for x in qa.qmul(build(i0, k), build(k + 1, j0))))
+
+    return build(0, n - 1)
+
+
+def _rotate(axis, c, s, v):
+    """Rodrigues: R v = c v + s (d × v) + (1 - c)(d · v) d, expanded."""
+    d = axis
+    cross = (d[1] * v[2] - d[2] * v[1], d[2] * v[0] - d[0] * v[2], d[0] * v[1] - d[1] * v[0])
+    dot = d[0] * v[0] + d[1] * v[1] + d[2] * v[2]
+    return tuple(sp.expand(c * v[k] + s * cross[k] + (1 - c) * dot * d[k]) for k in range(3))
+
+
+def _push_point(factors, trig, b):
+    """The tool position: the origin pushed through the chain from the tool end,
+    p <- a + p for a translation, p <- R_i p for a joint (q_i p q_i* written with
+    cos q_i = (c - s)(c + s), sin q_i = 2 c s of the half angles)."""
+    z = sp.Integer(0)
+    p = (z, z, z)
+    for f in reversed(factors):
+        if f.kind == "trans":
+            p = b.vec(tuple(x + a for x, a in zip(p, f.value)))
+        elif f.kind == "slide":
+            q = trig.qs[f.joint]
+            p = b.vec(tuple(x + q * a for x, a in zip(p, f.value)))
+        elif f.kind == "rotc":
+            R = qa.to_matrix(f.value).applyfunc(sp.expand)
+            p = b.vec(tuple(sp.expand(sum(R[i, j] * p[j] for j in range(3))) for i in range(3)))
+        elif any(x != 0 for x in p):
+            C, S = trig.full(f.joint)
+            p = b.vec(_rotate(f.value, C, S, p))
+    return list(p)
+
+
 def _dualquat_combine(b):
     def combine(x, y):
         r, d = dq.dq_mul(x, y)
@@ -419,7 +529,8 @@ def _matrix_to_quat(b, R, names):
     return [Branch(raw, cases), flip], out
 
 
-def derive_fk(robot: Robot, form: str, symbolic: bool = False, direction: str = None) -> Program:
+def derive_fk(robot: Robot, form: str, symbolic: bool = False, direction: str = None,
+              angle_sums: bool = False) -> Program:
     """FK of ``robot`` in formulation ``form`` as a CSE'd program with input q
     and output pose (x, y, z, qw, qx, qy, qz), qw >= 0."""
     if form not in FORMS:
@@ -431,7 +542,7 @@ def derive_fk(robot: Robot, form: str, symbolic: bool = False, direction: str = 
     if direction is None:
         best = None
         for d in ("left", "right"):
-            p = derive_fk(robot, form, symbolic, d)
+            p = derive_fk(robot, form, symbolic, d, angle_sums)
             from .opcount import count_program
             c = count_program(p)
             key = (c.mul + c.div, c.add, c.trig)
@@ -440,7 +551,7 @@ def derive_fk(robot: Robot, form: str, symbolic: bool = False, direction: str = 
         return best[1]
     rtl = direction == "right"
     half = form in ("quaternion", "dualquat")
-    trig = Trig(qs, half=half)
+    trig = Trig(qs, half=half, angle_sums=angle_sums)
     b = Builder(trig)
     names = Names("w")
     tail = []
@@ -460,8 +571,16 @@ def derive_fk(robot: Robot, form: str, symbolic: bool = False, direction: str = 
             pos = list(t)
             flip, quat = _canonical_quat(b, rq, names)
             tail.append(flip)
+        elif rtl:
+            # the product of the joints' dual quaternions, nested from the tool end:
+            # t(σa σb) = 2 (ra db + da rb)(ra rb)* = ta + ra tb ra*, since rb rb* = 1
+            rr = _rotation_product([_dualquat_factor(f, trig)[0] for f in factors], b)
+            pos = _push_point(factors, trig, b)
+            flip, quat = _canonical_quat(b, rr, names)
+            tail.append(flip)
         else:
-            rr, dd = _fold([_dualquat_factor(f, trig) for f in factors], _dualquat_combine(b), rtl)
+            # the plain product σ1 σ2 … σn M, then t = 2 d r*
+            rr, dd = _fold([_dualquat_factor(f, trig) for f in factors], _dualquat_combine(b), False)
             pos = [b.value(x) for x in dq.dq_translation((rr, dd))]
             flip, quat = _canonical_quat(b, rr, names)
             tail.append(flip)

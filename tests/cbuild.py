@@ -62,22 +62,27 @@ class CSolver:
         self.n = n_joints
         self._funcs = {}
 
-    def symbol(self, form: Optional[str] = None):
+    def symbol(self, form: Optional[str] = None, with_params: bool = False):
         fname = f"{self.name}_fk" if form is None else f"{self.name}_fk_{form}"
-        if fname not in self._funcs:
-            f = getattr(self.lib, fname)        # AttributeError if not exported
-            f.argtypes = [_DPTR, _DPTR]
+        key = (fname, with_params)
+        if key not in self._funcs:
+            f = self.lib[fname]     # a fresh function object; AttributeError if not exported
+            f.argtypes = [_DPTR, _DPTR, _DPTR] if with_params else [_DPTR, _DPTR]
             f.restype = None
-            self._funcs[fname] = f
-        return self._funcs[fname]
+            self._funcs[key] = f
+        return self._funcs[key]
 
-    def fk(self, q, form: Optional[str] = None) -> np.ndarray:
+    def fk(self, q, form: Optional[str] = None, params=None) -> np.ndarray:
         """Call the C function on q of shape (..., n); returns (..., 7).
 
+        ``params`` (a 1-d array) is passed as a middle ``const double p[]``
+        argument, for solvers generated with their parameters kept symbolic.
         Every output row has an eighth slot holding a canary: writing past
         pose[6] is reported as an error.
         """
-        f = self.symbol(form)
+        f = self.symbol(form, with_params=params is not None)
+        if params is not None:
+            pbuf = np.ascontiguousarray(params, dtype=float)
         q = np.ascontiguousarray(q, dtype=float)
         if q.shape[-1] != self.n:
             raise ValueError(f"q has {q.shape[-1]} joints, expected {self.n}")
@@ -85,7 +90,11 @@ class CSolver:
         out = np.full((flat.shape[0], 8), np.nan)
         out[:, 7] = _CANARY
         for i in range(flat.shape[0]):
-            f(flat[i].ctypes.data_as(_DPTR), out[i].ctypes.data_as(_DPTR))
+            if params is None:
+                f(flat[i].ctypes.data_as(_DPTR), out[i].ctypes.data_as(_DPTR))
+            else:
+                f(flat[i].ctypes.data_as(_DPTR), pbuf.ctypes.data_as(_DPTR),
+                  out[i].ctypes.data_as(_DPTR))
         if not np.all(out[:, 7] == _CANARY):
             raise AssertionError(f"{f.__name__} wrote past pose[6]")
         return out[:, :7].reshape(q.shape[:-1] + (7,))
@@ -211,18 +220,28 @@ _KV_RE = re.compile(r"([A-Za-z_]\w*)\s*=\s*(\d+)")
 
 
 def parse_ops_comment(text: str) -> Optional[dict]:
-    """``ops: mul=N add=N ... (sin=6 cos=6)`` -> dict; by-name part under
-    ``by_name`` (None if there is no parenthesised part)."""
+    """``ops: mul=N add=N ... (sin=6 cos=6) cmp=N`` -> dict.
+
+    ``key=N`` pairs outside parentheses are the counts; a parenthesised group
+    of trig names (``sin=6 cos=6``) is the by-name breakdown, under
+    ``by_name`` (None if there is none).  Other parenthesised remarks, e.g.
+    ``(calls robot_fk_dualquat)``, are ignored.
+    """
     m = _OPS_RE.search(text)
     if not m:
         return None
-    body = m.group("body")
-    body = re.sub(r"\*/\s*$", "", body)
-    paren = re.search(r"\(([^)]*)\)", body)
-    main = body[:paren.start()] if paren else body
+    body = re.sub(r"\*/\s*$", "", m.group("body"))
+    groups = re.findall(r"\(([^)]*)\)", body)
+    main = re.sub(r"\([^)]*\)", " ", body)
     out = {k: int(v) for k, v in _KV_RE.findall(main)}
-    out["by_name"] = ({k: int(v) for k, v in _KV_RE.findall(paren.group(1))}
-                      if paren else None)
+    by_name = None
+    for g in groups:
+        kv = _KV_RE.findall(g)
+        if kv and all(k in TRIG_NAMES for k, _ in kv):
+            by_name = by_name or {}
+            for k, v in kv:
+                by_name[k] = by_name.get(k, 0) + int(v)
+    out["by_name"] = by_name
     return out
 
 
@@ -237,7 +256,7 @@ class CFunction:
     def mismatches(self) -> list:
         """Differences between the ops comment and the counted body."""
         if self.declared is None:
-            return [f"{self.name} (line {self.line}): no '// ops:' comment just above it"]
+            return [f"{self.name} (line {self.line}): no 'ops:' comment just above it"]
         out = []
         for k in OP_KEYS:
             if k not in self.declared:

@@ -345,15 +345,51 @@ def test_symbolic_names_appear(gen):
     py = (d / "thesis_arm.py").read_text()
     missing = [s for s in SYMBOLS if s not in _code_names(py)]
     assert not missing, f"thesis_arm --symbolic: {missing} do not appear in the code of the .py"
-    c_names = {t.text for t in cbuild.tokenize_c((d / "thesis_arm.c").read_text())
-               if t.kind == "ident"}
-    missing_c = [s for s in SYMBOLS if s not in c_names]
-    assert not missing_c, f"thesis_arm --symbolic: {missing_c} do not appear in the .c code"
 
 
 def test_symbolic_c_compiles(gen, tmp_path):
     d = gen.dir("thesis_arm", "--symbolic")
     cbuild.compile_shared(d / "thesis_arm.c", tmp_path)
+
+
+def _c_param_order(header: str):
+    """Order of the parameters in a symbolic C solver's p[] argument: from a
+    header comment like 'p[] = {l0, l1, l2}', else the robot file's order."""
+    m = re.search(r"\bp\s*\[\s*\]\s*=\s*\{([^}]*)\}", header)
+    if m:
+        return [t.strip() for t in m.group(1).split(",") if t.strip()]
+    return list(ref.load_robot("thesis_arm").params)
+
+
+def test_symbolic_c_parameters(gen):
+    """The symbolic C solver: either the documented (q, pose) signature with
+    the file's values, or (q, p, pose) with the link lengths in p[]."""
+    d = gen.dir("thesis_arm", "--symbolic")
+    h = (d / "thesis_arm.h").read_text()
+    arr = r"const\s+double\s+\w+\s*\[\s*\]"
+    out = r"double\s+\w+\s*\[\s*7\s*\]"
+    c = gen.csolver("thesis_arm", "--symbolic")
+    q = samples("thesis_arm")
+    forms = expected_forms("thesis_arm")
+    if all(re.search(rf"\bvoid\s+thesis_arm_fk_{f}\s*\(\s*{arr}\s*,\s*{arr}\s*,\s*{out}\s*\)\s*;", h)
+           for f in forms):
+        order = _c_param_order(h)
+        assert sorted(order) == sorted(SYMBOLS), f"p[] holds {order}"
+        m = re.search(r"#\s*define\s+THESIS_ARM_N_PARAMETERS\s+(\d+)", h)
+        if m:
+            assert int(m.group(1)) == len(SYMBOLS)
+        for p in ({"l0": 0.375, "l1": 0.29, "l2": 0.31}, {"l0": 0.5, "l1": 0.41, "l2": 0.23}):
+            r = ref.load_robot("thesis_arm", params=p)
+            pv = np.array([p[k] for k in order])
+            for form in list(forms) + [None]:
+                P = c.fk(q, form, params=pv)
+                check_qw(P, f"thesis_arm --symbolic C {form}")
+                ref.assert_poses_close(P, r.fk(q), TOL,
+                                       f"thesis_arm --symbolic C fk_{form} p={p}", q)
+    else:
+        for form in list(forms) + [None]:
+            ref.assert_poses_close(c.fk(q, form), reference_pose("thesis_arm", q), TOL,
+                                   f"thesis_arm --symbolic C fk_{form} (q, pose)", q)
 
 
 def _param_call_style(fn):
@@ -449,21 +485,33 @@ def test_banner(gen, name, flags):
     assert not bad, "\n".join(bad)
 
 
+def _ops_report(label, funcs):
+    bad = [f for f in funcs if f.declared is not None and f.mismatches()]
+    problems = [m for f in bad for m in f.mismatches()]
+    return problems, (f"{label}: {len(problems)} ops mismatches in {len(bad)}/{len(funcs)} "
+                      "functions:\n" + "\n".join(problems) + "\n--- details:\n"
+                      + "\n".join(f.describe() for f in bad))
+
+
 @pytest.mark.parametrize("name,flags", VARIANTS, ids=VARIANT_IDS)
-def test_c_ops_comments(gen, name, flags):
+def test_c_every_function_has_ops_comment(gen, name, flags):
     d = gen.dir(name, *flags)
     funcs = cbuild.c_functions((d / f"{name}.c").read_text())
-    names = {f.name for f in funcs}
     cid = c_ident(name)
-    forms = expected_forms(name)
-    if not flags:
-        required = {f"{cid}_fk_{f}" for f in forms} | {f"{cid}_fk"}
-        assert required <= names, f"{name}.c: function definitions missing: {required - names}"
-    problems = [m for f in funcs for m in f.mismatches()]
-    detail = "\n".join(f.describe() for f in funcs if f.mismatches())
-    assert not problems, (f"{name}.c: {len(problems)} ops mismatches in "
-                          f"{sum(bool(f.mismatches()) for f in funcs)}/{len(funcs)} functions:\n"
-                          + "\n".join(problems) + "\n--- details:\n" + detail)
+    required = {f"{cid}_fk_{f}" for f in expected_forms(name)} | {f"{cid}_fk"}
+    assert required <= {f.name for f in funcs}, \
+        f"{name}.c: function definitions missing: {required - {f.name for f in funcs}}"
+    missing = [f"{f.name} (line {f.line})" for f in funcs if f.declared is None]
+    assert not missing, f"{name}.c: functions without an '// ops:' line just above: {missing}"
+
+
+@pytest.mark.parametrize("name,flags", VARIANTS, ids=VARIANT_IDS)
+def test_c_ops_comments(gen, name, flags):
+    """The counts in each '// ops:' line equal the operators in the body."""
+    d = gen.dir(name, *flags)
+    funcs = cbuild.c_functions((d / f"{name}.c").read_text())
+    problems, msg = _ops_report(f"{name}.c", funcs)
+    assert not problems, msg
 
 
 # --- the same rules for the Python module (static count of the body) -------
@@ -568,12 +616,19 @@ def python_functions(src: str) -> list:
 
 
 @pytest.mark.parametrize("name,flags", VARIANTS, ids=VARIANT_IDS)
-def test_python_ops_comments(gen, name, flags):
+def test_python_every_function_has_ops_comment(gen, name, flags):
     d = gen.dir(name, *flags)
     funcs = python_functions((d / f"{name}.py").read_text())
     assert {"fk", "fk_matrix"} <= {f.name for f in funcs}
-    problems = [m for f in funcs for m in f.mismatches()]
-    detail = "\n".join(f.describe() + f" structural={f.counted['structural']}"
-                       for f in funcs if f.mismatches())
-    assert not problems, (f"{name}.py: {len(problems)} ops mismatches:\n" + "\n".join(problems)
-                          + "\n--- details:\n" + detail)
+    missing = [f"{f.name} (line {f.line})" for f in funcs if f.declared is None]
+    assert not missing, f"{name}.py: functions without a '# ops:' line just above: {missing}"
+
+
+@pytest.mark.parametrize("name,flags", VARIANTS, ids=VARIANT_IDS)
+def test_python_ops_comments(gen, name, flags):
+    """The counts in each '# ops:' line equal the operators in the body
+    (shape/tuple arithmetic and comparisons with None/str are not counted)."""
+    d = gen.dir(name, *flags)
+    funcs = python_functions((d / f"{name}.py").read_text())
+    problems, msg = _ops_report(f"{name}.py", funcs)
+    assert not problems, msg

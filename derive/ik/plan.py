@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -91,6 +92,11 @@ class Plan:
     length_scale: float
     pose_tol: float
     structure: Structure
+
+    @cached_property
+    def arrays(self):
+        """(axes 6x3, points 6x3, M 4x4) as NumPy arrays."""
+        return np.array(self.axes), np.array(self.points), np.array(self.home)
 
     def step(self, name: str) -> Step:
         for s in self.steps:
@@ -135,7 +141,7 @@ def _fmt(v) -> str:
 
 
 def _t(v) -> tuple:
-    return tuple(float(x) for x in np.asarray(v, dtype=float).ravel())
+    return tuple(float(x) + 0.0 for x in np.asarray(v, dtype=float).ravel())  # + 0.0: no -0
 
 
 def _unit(v):
@@ -270,14 +276,16 @@ def _check_wrist(st: Structure, src: str):
 
 def forward(plan: Plan, q) -> np.ndarray:
     """T(q) = exp(ξ1 q1) … exp(ξ6 q6) M (4x4) from the plan's axes."""
+    K, P, M = plan.arrays
+    R, t = np.eye(3), np.zeros(3)
+    for k, p, th in zip(K, P, q):
+        Ri = rot(k, float(th))
+        t = t + R @ (p - Ri @ p)  # exp(ξθ) = [Ri, (I − Ri) p]
+        R = R @ Ri
     T = np.eye(4)
-    for k, p, t in zip(plan.axes, plan.points, q):
-        R = rot(k, float(t))
-        E = np.eye(4)
-        E[:3, :3] = R
-        E[:3, 3] = np.asarray(p) - R @ np.asarray(p)
-        T = T @ E
-    return T @ np.array(plan.home)
+    T[:3, :3] = R @ M[:3, :3]
+    T[:3, 3] = R @ M[:3, 3] + t
+    return T
 
 
 def pose_error(plan: Plan, q, T) -> float:

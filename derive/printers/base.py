@@ -96,13 +96,10 @@ class ExprPrinter:
         for i, t in enumerate(ordered):
             if _negative(t):
                 mag = -t
-                text = self._wrap(mag, MUL if i else UNARY)
                 if i == 0:
-                    if mag.is_Number:
-                        parts.append("-" + text)  # a negative literal: folded
-                    else:
-                        self.counts.neg += 1
-                        parts.append("-" + text)
+                    if not mag.is_Number:
+                        self.counts.neg += 1  # a negative literal is folded
+                    parts.append("-" + self._wrap(mag, UNARY))
                 else:
                     self.counts.add += 1
                     parts.append(" - " + self._wrap(mag, MUL))
@@ -119,6 +116,10 @@ class ExprPrinter:
         if coeff == -1:
             self.counts.neg += 1
             return "-" + self._wrap(-e, UNARY), UNARY
+        if coeff == 2 and len(factors) == 1 and factors[0].is_Symbol:
+            self.counts.add += 1  # 2 x is printed x + x
+            t = self.symbol(factors[0])
+            return f"{t} + {t}", ADD
         num, den = [], []
         if coeff != 1:  # a constant factor (its sign folded into the literal)
             num.append(("const", coeff))

@@ -8,7 +8,7 @@
 
 #include "franka_panda.h"
 
-// ops: mul=113 add=70 neg=14 div=8 sqrt=4 trig=14 (sin=7 cos=7) cmp=5
+// ops: mul=92 add=70 neg=14 div=8 sqrt=4 trig=14 (sin=7 cos=7) cmp=5
 void franka_panda_fk_poe(const double q[], double pose[7])
 {
     const double c1 = cos(q[0]);
@@ -118,7 +118,7 @@ void franka_panda_fk_poe(const double q[], double pose[7])
     pose[6] = w11;
 }
 
-// ops: mul=151 add=52 neg=7 div=0 sqrt=0 trig=14 (sin=7 cos=7) cmp=1
+// ops: mul=122 add=52 neg=7 div=0 sqrt=0 trig=14 (sin=7 cos=7) cmp=1
 void franka_panda_fk_quaternion(const double q[], double pose[7])
 {
     const double hq6 = 0.5*q[5];
@@ -227,117 +227,104 @@ void franka_panda_fk_quaternion(const double q[], double pose[7])
     pose[6] = w3;
 }
 
-// ops: mul=176 add=73 neg=6 div=0 sqrt=0 trig=14 (sin=7 cos=7) cmp=1
+// ops: mul=85 add=53 neg=6 div=0 sqrt=0 trig=14 (sin=7 cos=7) cmp=1
 void franka_panda_fk_dualquat(const double q[], double pose[7])
 {
     const double hq1 = 0.5*q[0];
     const double ch1 = cos(hq1);
+    const double sh1 = sin(hq1);
     const double hq2 = 0.5*q[1];
     const double ch2 = cos(hq2);
-    const double t0 = ch1*ch2;
-    const double sh1 = sin(hq1);
     const double sh2 = sin(hq2);
-    const double t1 = sh1*sh2;
-    const double t2 = ch1*sh2;
-    const double t3 = ch2*sh1;
-    const double hq7 = 0.5*q[6];
-    const double ch7 = cos(hq7);
-    const double sh7 = sin(hq7);
-    const double hq6 = 0.5*q[5];
-    const double ch6 = cos(hq6);
-    const double sh6 = sin(hq6);
-    const double hq5 = 0.5*q[4];
-    const double ch5 = cos(hq5);
-    const double sh5 = sin(hq5);
-    const double hq4 = 0.5*q[3];
-    const double ch4 = cos(hq4);
-    const double sh4 = sin(hq4);
     const double hq3 = 0.5*q[2];
     const double ch3 = cos(hq3);
     const double sh3 = sin(hq3);
-    const double u11 = ch3*t3 + sh3*t0;
-    const double u1 = -t1;
-    const double u9 = ch3*u1 + sh3*t2;
-    const double u21 = ch4*u9 + sh4*u11;
-    const double u10 = ch3*t2 - sh3*u1;
-    const double u8 = ch3*t0 - sh3*t3;
-    const double u22 = ch4*u10 - sh4*u8;
-    const double u33 = ch5*u21 + sh5*u22;
-    const double u20 = ch4*u8 + sh4*u10;
-    const double u23 = ch4*u11 - sh4*u9;
-    const double u35 = ch5*u23 + sh5*u20;
-    const double u41 = ch6*u33 + sh6*u35;
-    const double u32 = ch5*u20 - sh5*u23;
-    const double u34 = ch5*u22 - sh5*u21;
-    const double u42 = ch6*u34 - sh6*u32;
-    const double u53 = ch7*u41 - sh7*u42;
-    const double t4 = 2.0*u53;
-    const double u40 = ch6*u32 + sh6*u34;
-    const double u5 = -0.1665*t2;
-    const double u6 = -0.1665*t1;
-    const double u13 = ch3*u5 + sh3*u6;
-    const double u17 = 0.158*u10 + u13 + 0.04125*u8;
-    const double u4 = -0.1665*t3;
-    const double u7 = 0.1665*t0;
-    const double u15 = ch3*u7 + sh3*u4;
-    const double u19 = u15 + 0.158*u8 - 0.04125*u10;
-    const double u25 = ch4*u17 + sh4*u19;
-    const double u29 = 0.192*u22 + u25 - 0.04125*u20;
-    const double u12 = ch3*u4 - sh3*u7;
-    const double u16 = u12 - 0.158*u11 - 0.04125*u9;
-    const double u14 = ch3*u6 - sh3*u5;
-    const double u18 = 0.04125*u11 + u14 - 0.158*u9;
-    const double u26 = ch4*u18 - sh4*u16;
-    const double u30 = u26 - 0.192*u21 - 0.04125*u23;
-    const double u37 = ch5*u29 + sh5*u30;
-    const double u24 = ch4*u16 + sh4*u18;
-    const double u28 = 0.04125*u21 + u24 - 0.192*u23;
-    const double u27 = ch4*u19 - sh4*u17;
-    const double u31 = 0.192*u20 + 0.04125*u22 + u27;
-    const double u39 = ch5*u31 + sh5*u28;
-    const double u45 = ch6*u37 + sh6*u39;
-    const double u49 = 0.044*u40 + u45;
-    const double u43 = ch6*u35 - sh6*u33;
-    const double u36 = ch5*u28 - sh5*u31;
-    const double u38 = ch5*u30 - sh5*u29;
-    const double u46 = ch6*u38 - sh6*u36;
-    const double u50 = 0.044*u43 + u46;
-    const double u58 = ch7*u50 + sh7*u49;
-    const double u62 = 0.0535*u53 + u58;
-    const double t5 = 2.0*u62;
-    const double u54 = ch7*u42 + sh7*u41;
-    const double u57 = ch7*u49 - sh7*u50;
-    const double u61 = u57 - 0.0535*u54;
-    const double t6 = 2.0*u61;
-    const double t7 = 2.0*u54;
-    const double u44 = ch6*u36 + sh6*u38;
-    const double u47 = ch6*u39 - sh6*u37;
-    const double u48 = u44 - 0.044*u41;
-    const double u51 = u47 - 0.044*u42;
-    const double u52 = ch7*u40 + sh7*u43;
-    const double u55 = ch7*u43 - sh7*u40;
-    const double u56 = ch7*u48 + sh7*u51;
-    const double u59 = ch7*u51 - sh7*u48;
-    const double u60 = 0.0535*u55 + u56;
-    const double u63 = u59 - 0.0535*u52;
-    const double u64 = t6*u52 + t7*u63 - t4*u60 - t5*u55;
-    const double u65 = t5*u52 + t6*u55 - t4*u63 - t7*u60;
-    const double u66 = t4*u62 + 2.0*u52*u63 - t6*u54 - 2.0*u55*u60;
+    const double hq4 = 0.5*q[3];
+    const double ch4 = cos(hq4);
+    const double sh4 = sin(hq4);
+    const double hq5 = 0.5*q[4];
+    const double ch5 = cos(hq5);
+    const double sh5 = sin(hq5);
+    const double hq6 = 0.5*q[5];
+    const double ch6 = cos(hq6);
+    const double sh6 = sin(hq6);
+    const double hq7 = 0.5*q[6];
+    const double ch7 = cos(hq7);
+    const double sh7 = sin(hq7);
+    const double c6 = (ch6 + sh6)*(ch6 - sh6);
+    const double cs6 = ch6*sh6;
+    const double s6 = cs6 + cs6;
+    const double c5 = (ch5 + sh5)*(ch5 - sh5);
+    const double cs5 = ch5*sh5;
+    const double s5 = cs5 + cs5;
+    const double c4 = (ch4 + sh4)*(ch4 - sh4);
+    const double cs4 = ch4*sh4;
+    const double s4 = cs4 + cs4;
+    const double c3 = (ch3 + sh3)*(ch3 - sh3);
+    const double cs3 = ch3*sh3;
+    const double s3 = cs3 + cs3;
+    const double c2 = (ch2 + sh2)*(ch2 - sh2);
+    const double cs2 = ch2*sh2;
+    const double s2 = cs2 + cs2;
+    const double c1 = (ch1 + sh1)*(ch1 - sh1);
+    const double cs1 = ch1*sh1;
+    const double s1 = cs1 + cs1;
+    const double u0 = -(sh6*sh7);
+    const double u1 = ch6*ch7;
+    const double u2 = -(ch6*sh7);
+    const double u3 = ch7*sh6;
+    const double u4 = ch5*u0 - sh5*u3;
+    const double u5 = ch5*u1 - sh5*u2;
+    const double u6 = ch5*u2 + sh5*u1;
+    const double u7 = ch5*u3 + sh5*u0;
+    const double u8 = ch4*u4 + sh4*u6;
+    const double u9 = ch4*u5 - sh4*u7;
+    const double u10 = ch4*u6 - sh4*u4;
+    const double u11 = ch4*u7 + sh4*u5;
+    const double u12 = ch3*u8 - sh3*u11;
+    const double u13 = ch3*u9 - sh3*u10;
+    const double u14 = ch3*u10 + sh3*u9;
+    const double u15 = ch3*u11 + sh3*u8;
+    const double u16 = ch2*u12 - sh2*u14;
+    const double u17 = ch2*u13 + sh2*u15;
+    const double u18 = ch2*u14 + sh2*u12;
+    const double u19 = ch2*u15 - sh2*u13;
+    const double u20 = ch1*u16 - sh1*u19;
+    const double u21 = ch1*u17 - sh1*u18;
+    const double u22 = ch1*u18 + sh1*u17;
+    const double u23 = ch1*u19 + sh1*u16;
+    const double u24 = 0.088*c6 + 0.107*s6;
+    const double u25 = 0.088*s6 - 0.107*c6;
+    const double u26 = c5*u24;
+    const double u27 = s5*u24;
+    const double u28 = u26 - 0.0825;
+    const double u29 = u25 + 0.384;
+    const double u30 = c4*u28 - s4*u29;
+    const double u31 = c4*u29 + s4*u28;
+    const double u32 = u30 + 0.0825;
+    const double u33 = u31 + 0.316;
+    const double u34 = c3*u32 - s3*u27;
+    const double u35 = c3*u27 + s3*u32;
+    const double u36 = c2*u34 + s2*u33;
+    const double u37 = c2*u33 - s2*u34;
+    const double u38 = c1*u36 - s1*u35;
+    const double u39 = c1*u35 + s1*u36;
+    const double u40 = u37 + 0.333;
     double w0, w1, w2, w3;
-    if (-u53 < 0.0) {
-        w0 = u53;
-        w1 = -u52;
-        w2 = -u55;
-        w3 = u54;
+    if (u20 < 0.0) {
+        w0 = -u20;
+        w1 = -u21;
+        w2 = -u22;
+        w3 = -u23;
     } else {
-        w0 = -u53;
-        w1 = u52;
-        w2 = u55;
-        w3 = -u54;
+        w0 = u20;
+        w1 = u21;
+        w2 = u22;
+        w3 = u23;
     }
-    pose[0] = u64;
-    pose[1] = u65;
-    pose[2] = u66;
+    pose[0] = u38;
+    pose[1] = u39;
+    pose[2] = u40;
     pose[3] = w0;
     pose[4] = w1;
     pose[5] = w2;

@@ -9,7 +9,7 @@ N_JOINTS = 7
 FORMS = ("poe", "quaternion", "dualquat", )
 DEFAULT_FORM = "dualquat"
 
-# ops: mul=113 add=70 neg=14 div=8 sqrt=4 trig=14 (sin=7 cos=7) cmp=5
+# ops: mul=92 add=70 neg=14 div=8 sqrt=4 trig=14 (sin=7 cos=7) cmp=5
 def _fk_poe(q):
     """forward kinematics, poe formulation"""
     q1 = q[..., 0]
@@ -129,7 +129,7 @@ def _fk_poe(q):
     out[..., 6] = w11
     return out
 
-# ops: mul=151 add=52 neg=7 div=0 sqrt=0 trig=14 (sin=7 cos=7) cmp=1
+# ops: mul=122 add=52 neg=7 div=0 sqrt=0 trig=14 (sin=7 cos=7) cmp=1
 def _fk_quaternion(q):
     """forward kinematics, quaternion formulation"""
     q1 = q[..., 0]
@@ -247,7 +247,7 @@ def _fk_quaternion(q):
     out[..., 6] = w3
     return out
 
-# ops: mul=176 add=73 neg=6 div=0 sqrt=0 trig=14 (sin=7 cos=7) cmp=1
+# ops: mul=85 add=53 neg=6 div=0 sqrt=0 trig=14 (sin=7 cos=7) cmp=1
 def _fk_dualquat(q):
     """forward kinematics, dualquat formulation"""
     q1 = q[..., 0]
@@ -259,121 +259,108 @@ def _fk_dualquat(q):
     q7 = q[..., 6]
     hq1 = 0.5*q1
     ch1 = np.cos(hq1)
+    sh1 = np.sin(hq1)
     hq2 = 0.5*q2
     ch2 = np.cos(hq2)
-    t0 = ch1*ch2
-    sh1 = np.sin(hq1)
     sh2 = np.sin(hq2)
-    t1 = sh1*sh2
-    t2 = ch1*sh2
-    t3 = ch2*sh1
-    hq7 = 0.5*q7
-    ch7 = np.cos(hq7)
-    sh7 = np.sin(hq7)
-    hq6 = 0.5*q6
-    ch6 = np.cos(hq6)
-    sh6 = np.sin(hq6)
-    hq5 = 0.5*q5
-    ch5 = np.cos(hq5)
-    sh5 = np.sin(hq5)
-    hq4 = 0.5*q4
-    ch4 = np.cos(hq4)
-    sh4 = np.sin(hq4)
     hq3 = 0.5*q3
     ch3 = np.cos(hq3)
     sh3 = np.sin(hq3)
-    u11 = ch3*t3 + sh3*t0
-    u1 = -t1
-    u9 = ch3*u1 + sh3*t2
-    u21 = ch4*u9 + sh4*u11
-    u10 = ch3*t2 - sh3*u1
-    u8 = ch3*t0 - sh3*t3
-    u22 = ch4*u10 - sh4*u8
-    u33 = ch5*u21 + sh5*u22
-    u20 = ch4*u8 + sh4*u10
-    u23 = ch4*u11 - sh4*u9
-    u35 = ch5*u23 + sh5*u20
-    u41 = ch6*u33 + sh6*u35
-    u32 = ch5*u20 - sh5*u23
-    u34 = ch5*u22 - sh5*u21
-    u42 = ch6*u34 - sh6*u32
-    u53 = ch7*u41 - sh7*u42
-    t4 = 2.0*u53
-    u40 = ch6*u32 + sh6*u34
-    u5 = -0.1665*t2
-    u6 = -0.1665*t1
-    u13 = ch3*u5 + sh3*u6
-    u17 = 0.158*u10 + u13 + 0.04125*u8
-    u4 = -0.1665*t3
-    u7 = 0.1665*t0
-    u15 = ch3*u7 + sh3*u4
-    u19 = u15 + 0.158*u8 - 0.04125*u10
-    u25 = ch4*u17 + sh4*u19
-    u29 = 0.192*u22 + u25 - 0.04125*u20
-    u12 = ch3*u4 - sh3*u7
-    u16 = u12 - 0.158*u11 - 0.04125*u9
-    u14 = ch3*u6 - sh3*u5
-    u18 = 0.04125*u11 + u14 - 0.158*u9
-    u26 = ch4*u18 - sh4*u16
-    u30 = u26 - 0.192*u21 - 0.04125*u23
-    u37 = ch5*u29 + sh5*u30
-    u24 = ch4*u16 + sh4*u18
-    u28 = 0.04125*u21 + u24 - 0.192*u23
-    u27 = ch4*u19 - sh4*u17
-    u31 = 0.192*u20 + 0.04125*u22 + u27
-    u39 = ch5*u31 + sh5*u28
-    u45 = ch6*u37 + sh6*u39
-    u49 = 0.044*u40 + u45
-    u43 = ch6*u35 - sh6*u33
-    u36 = ch5*u28 - sh5*u31
-    u38 = ch5*u30 - sh5*u29
-    u46 = ch6*u38 - sh6*u36
-    u50 = 0.044*u43 + u46
-    u58 = ch7*u50 + sh7*u49
-    u62 = 0.0535*u53 + u58
-    t5 = 2.0*u62
-    u54 = ch7*u42 + sh7*u41
-    u57 = ch7*u49 - sh7*u50
-    u61 = u57 - 0.0535*u54
-    t6 = 2.0*u61
-    t7 = 2.0*u54
-    u44 = ch6*u36 + sh6*u38
-    u47 = ch6*u39 - sh6*u37
-    u48 = u44 - 0.044*u41
-    u51 = u47 - 0.044*u42
-    u52 = ch7*u40 + sh7*u43
-    u55 = ch7*u43 - sh7*u40
-    u56 = ch7*u48 + sh7*u51
-    u59 = ch7*u51 - sh7*u48
-    u60 = 0.0535*u55 + u56
-    u63 = u59 - 0.0535*u52
-    u64 = t6*u52 + t7*u63 - t4*u60 - t5*u55
-    u65 = t5*u52 + t6*u55 - t4*u63 - t7*u60
-    u66 = t4*u62 + 2.0*u52*u63 - t6*u54 - 2.0*u55*u60
-    _c0_w0 = -u53 < 0.0
-    w0__1 = u53
-    w1__1 = -u52
-    w2__1 = -u55
-    w3__1 = u54
-    w0__2 = -u53
-    w1__2 = u52
-    w2__2 = u55
-    w3__2 = -u54
+    hq4 = 0.5*q4
+    ch4 = np.cos(hq4)
+    sh4 = np.sin(hq4)
+    hq5 = 0.5*q5
+    ch5 = np.cos(hq5)
+    sh5 = np.sin(hq5)
+    hq6 = 0.5*q6
+    ch6 = np.cos(hq6)
+    sh6 = np.sin(hq6)
+    hq7 = 0.5*q7
+    ch7 = np.cos(hq7)
+    sh7 = np.sin(hq7)
+    c6 = (ch6 + sh6)*(ch6 - sh6)
+    cs6 = ch6*sh6
+    s6 = cs6 + cs6
+    c5 = (ch5 + sh5)*(ch5 - sh5)
+    cs5 = ch5*sh5
+    s5 = cs5 + cs5
+    c4 = (ch4 + sh4)*(ch4 - sh4)
+    cs4 = ch4*sh4
+    s4 = cs4 + cs4
+    c3 = (ch3 + sh3)*(ch3 - sh3)
+    cs3 = ch3*sh3
+    s3 = cs3 + cs3
+    c2 = (ch2 + sh2)*(ch2 - sh2)
+    cs2 = ch2*sh2
+    s2 = cs2 + cs2
+    c1 = (ch1 + sh1)*(ch1 - sh1)
+    cs1 = ch1*sh1
+    s1 = cs1 + cs1
+    u0 = -(sh6*sh7)
+    u1 = ch6*ch7
+    u2 = -(ch6*sh7)
+    u3 = ch7*sh6
+    u4 = ch5*u0 - sh5*u3
+    u5 = ch5*u1 - sh5*u2
+    u6 = ch5*u2 + sh5*u1
+    u7 = ch5*u3 + sh5*u0
+    u8 = ch4*u4 + sh4*u6
+    u9 = ch4*u5 - sh4*u7
+    u10 = ch4*u6 - sh4*u4
+    u11 = ch4*u7 + sh4*u5
+    u12 = ch3*u8 - sh3*u11
+    u13 = ch3*u9 - sh3*u10
+    u14 = ch3*u10 + sh3*u9
+    u15 = ch3*u11 + sh3*u8
+    u16 = ch2*u12 - sh2*u14
+    u17 = ch2*u13 + sh2*u15
+    u18 = ch2*u14 + sh2*u12
+    u19 = ch2*u15 - sh2*u13
+    u20 = ch1*u16 - sh1*u19
+    u21 = ch1*u17 - sh1*u18
+    u22 = ch1*u18 + sh1*u17
+    u23 = ch1*u19 + sh1*u16
+    u24 = 0.088*c6 + 0.107*s6
+    u25 = 0.088*s6 - 0.107*c6
+    u26 = c5*u24
+    u27 = s5*u24
+    u28 = u26 - 0.0825
+    u29 = u25 + 0.384
+    u30 = c4*u28 - s4*u29
+    u31 = c4*u29 + s4*u28
+    u32 = u30 + 0.0825
+    u33 = u31 + 0.316
+    u34 = c3*u32 - s3*u27
+    u35 = c3*u27 + s3*u32
+    u36 = c2*u34 + s2*u33
+    u37 = c2*u33 - s2*u34
+    u38 = c1*u36 - s1*u35
+    u39 = c1*u35 + s1*u36
+    u40 = u37 + 0.333
+    _c0_w0 = u20 < 0.0
+    w0__1 = -u20
+    w1__1 = -u21
+    w2__1 = -u22
+    w3__1 = -u23
+    w0__2 = u20
+    w1__2 = u21
+    w2__2 = u22
+    w3__2 = u23
     w0 = np.select([_c0_w0], [w0__1], w0__2)
     w1 = np.select([_c0_w0], [w1__1], w1__2)
     w2 = np.select([_c0_w0], [w2__1], w2__2)
     w3 = np.select([_c0_w0], [w3__1], w3__2)
     out = np.empty(q.shape[:-1] + (7,))
-    out[..., 0] = u64
-    out[..., 1] = u65
-    out[..., 2] = u66
+    out[..., 0] = u38
+    out[..., 1] = u39
+    out[..., 2] = u40
     out[..., 3] = w0
     out[..., 4] = w1
     out[..., 5] = w2
     out[..., 6] = w3
     return out
 
-# ops: mul=21 add=11 neg=2 div=0 sqrt=0 trig=0
+# ops: mul=19 add=13 neg=2 div=0 sqrt=0 trig=0
 def _pose_matrix(pose):
     """pose (..., 7) -> rotation and translation rows (..., 12)"""
     p0 = pose[..., 0]
@@ -385,10 +372,10 @@ def _pose_matrix(pose):
     p6 = pose[..., 6]
     t0 = 2.0*p5*p5
     t1 = 2.0*p6*p6 - 1.0
-    t2 = 2.0*p3
+    t2 = p3 + p3
     t3 = p6*t2
     t4 = p5*t2
-    t5 = 2.0*p4
+    t5 = p4 + p4
     t6 = 2.0*p4*p4
     t7 = p4*t2
     out = np.empty(pose.shape[:-1] + (12,))

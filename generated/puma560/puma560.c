@@ -8,87 +8,80 @@
 
 #include "puma560.h"
 
-// ops: mul=85 add=58 neg=9 div=8 sqrt=4 trig=14 (sin=7 cos=7) cmp=5
+// ops: mul=76 add=57 neg=8 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
 void puma560_fk_dh(const double q[], double pose[7])
 {
-    const double t0 = q[1] + q[2];
     const double c1 = cos(q[0]);
-    const double c2 = cos(q[1]);
-    const double t1 = c1*c2;
     const double s1 = sin(q[0]);
-    const double t2 = c2*s1;
-    const double c3 = cos(q[2]);
-    const double t3 = c3*t1;
-    const double s3 = sin(q[2]);
+    const double c2 = cos(q[1]);
     const double s2 = sin(q[1]);
-    const double u1 = -(c1*s2);
-    const double t4 = s3*u1;
-    const double t5 = c3*t2;
-    const double u4 = -(s1*s2);
-    const double t6 = s3*u4;
+    const double c3 = cos(q[2]);
+    const double s3 = sin(q[2]);
     const double c4 = cos(q[3]);
     const double s4 = sin(q[3]);
     const double c5 = cos(q[4]);
     const double s5 = sin(q[4]);
     const double c6 = cos(q[5]);
     const double s6 = sin(q[5]);
-    const double c23 = cos(t0);
-    const double s23 = sin(t0);
-    const double u2 = 0.4318*t1;
-    const double u5 = 0.4318*t2;
-    const double u6 = 0.4318*s2 + 0.67183;
-    const double u7 = t3 + t4;
-    const double u8 = c3*u1 - s3*t1;
-    const double u9 = 0.15005*s1 + 0.0203*t3 + 0.0203*t4 + u2;
-    const double u10 = t5 + t6;
-    const double u11 = c3*u4 - s3*t2;
-    const double u12 = 0.0203*t5 + 0.0203*t6 + u5 - 0.15005*c1;
-    const double u13 = 0.0203*s23 + u6;
-    const double u14 = c4*u7 - s1*s4;
-    const double u15 = c4*s1 + s4*u7;
-    const double u16 = 0.4318*u8 + u9;
-    const double u17 = c1*s4 + c4*u10;
-    const double u18 = s4*u10 - c1*c4;
-    const double u19 = 0.4318*u11 + u12;
-    const double u20 = c4*s23;
-    const double u21 = s23*s4;
-    const double u22 = 0.4318*c23 + u13;
-    const double u23 = c5*u14 + s5*u8;
-    const double u24 = c5*u8 - s5*u14;
-    const double u25 = c5*u17 + s5*u11;
-    const double u26 = c5*u11 - s5*u17;
-    const double u27 = c23*s5 + c5*u20;
-    const double u28 = c23*c5 - s5*u20;
-    const double u29 = c6*u23 - s6*u15;
-    const double u30 = -(c6*u15) - s6*u23;
-    const double u31 = c6*u25 - s6*u18;
-    const double u32 = -(c6*u18) - s6*u25;
-    const double u33 = c6*u27 - s6*u21;
-    const double u34 = -(c6*u21) - s6*u27;
+    const double u0 = c5*c6;
+    const double u1 = -(c5*s6);
+    const double u2 = c6*s5;
+    const double u3 = -(s5*s6);
+    const double u4 = c4*u0 - s4*s6;
+    const double u5 = c4*u1 - c6*s4;
+    const double u6 = -(c4*s5);
+    const double u7 = c4*s6 + s4*u0;
+    const double u8 = c4*c6 + s4*u1;
+    const double u9 = -(s4*s5);
+    const double u10 = c3*u4 - s3*u2;
+    const double u11 = c3*u5 - s3*u3;
+    const double u12 = c3*u6 - c5*s3;
+    const double u13 = 0.0203*c3 - 0.4318*s3;
+    const double u14 = c3*u2 + s3*u4;
+    const double u15 = c3*u3 + s3*u5;
+    const double u16 = c3*c5 + s3*u6;
+    const double u17 = 0.4318*c3 + 0.0203*s3;
+    const double u18 = c2*u10 - s2*u14;
+    const double u19 = c2*u11 - s2*u15;
+    const double u20 = c2*u12 - s2*u16;
+    const double u21 = c2*u13 + 0.4318*c2 - s2*u17;
+    const double u22 = c2*u14 + s2*u10;
+    const double u23 = c2*u15 + s2*u11;
+    const double u24 = c2*u16 + s2*u12;
+    const double u25 = c2*u17 + s2*u13 + 0.4318*s2;
+    const double u26 = c1*u18 - s1*u7;
+    const double u27 = c1*u19 - s1*u8;
+    const double u28 = c1*u20 - s1*u9;
+    const double u29 = c1*u21 + 0.15005*s1;
+    const double u30 = c1*u7 + s1*u18;
+    const double u31 = c1*u8 + s1*u19;
+    const double u32 = c1*u9 + s1*u20;
+    const double u33 = s1*u21 - 0.15005*c1;
+    const double u34 = u25 + 0.67183;
     double w0, w1, w2, w3;
-    if (u28 + u29 + u32 > 0.0) {
-        const double w4 = 0.5/sqrt(u28 + u29 + u32 + 1.0);
+    if (u24 + u26 + u31 > 0.0) {
+        const double w4 = 0.5/sqrt(u24 + u26 + u31 + 1.0);
         w0 = 0.25/w4;
-        w1 = w4*(u34 - u26);
-        w2 = w4*(u24 - u33);
-        w3 = w4*(u31 - u30);
-    } else if (u29 > u28 && u29 > u32) {
-        const double w5 = 0.5/sqrt(u29 + 1.0 - u28 - u32);
-        w0 = w5*(u34 - u26);
+        w1 = w4*(u23 - u32);
+        w2 = w4*(u28 - u22);
+        w3 = w4*(u30 - u27);
+    } else if (u26 > u24 && u26 > u31) {
+        const double w5 = 0.5/sqrt(u26 + 1.0 - u24 - u31);
+        w0 = w5*(u23 - u32);
         w1 = 0.25/w5;
-        w2 = w5*(u30 + u31);
-        w3 = w5*(u24 + u33);
-    } else if (u32 > u28) {
-        const double w6 = 0.5/sqrt(u32 + 1.0 - u28 - u29);
-        w0 = w6*(u24 - u33);
-        w1 = w6*(u30 + u31);
+        w2 = w5*(u27 + u30);
+        w3 = w5*(u22 + u28);
+    } else if (u31 > u24) {
+        const double w6 = 0.5/sqrt(u31 + 1.0 - u24 - u26);
+        w0 = w6*(u28 - u22);
+        w1 = w6*(u27 + u30);
         w2 = 0.25/w6;
-        w3 = w6*(u26 + u34);
+        w3 = w6*(u23 + u32);
     } else {
-        const double w7 = 0.5/sqrt(u28 + 1.0 - u29 - u32);
-        w0 = w7*(u31 - u30);
-        w1 = w7*(u24 + u33);
-        w2 = w7*(u26 + u34);
+        const double w7 = 0.5/sqrt(u24 + 1.0 - u26 - u31);
+        w0 = w7*(u30 - u27);
+        w1 = w7*(u22 + u28);
+        w2 = w7*(u23 + u32);
         w3 = 0.25/w7;
     }
     double w8, w9, w10, w11;
@@ -103,19 +96,18 @@ void puma560_fk_dh(const double q[], double pose[7])
         w10 = w2;
         w11 = w3;
     }
-    pose[0] = u16;
-    pose[1] = u19;
-    pose[2] = u22;
+    pose[0] = u29;
+    pose[1] = u33;
+    pose[2] = u34;
     pose[3] = w8;
     pose[4] = w9;
     pose[5] = w10;
     pose[6] = w11;
 }
 
-// ops: mul=81 add=56 neg=8 div=8 sqrt=4 trig=14 (sin=7 cos=7) cmp=5
+// ops: mul=73 add=57 neg=8 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
 void puma560_fk_poe(const double q[], double pose[7])
 {
-    const double t0 = q[1] + q[2];
     const double c1 = cos(q[0]);
     const double s1 = sin(q[0]);
     const double c2 = cos(q[1]);
@@ -128,8 +120,6 @@ void puma560_fk_poe(const double q[], double pose[7])
     const double s5 = sin(q[4]);
     const double c6 = cos(q[5]);
     const double s6 = sin(q[5]);
-    const double c23 = cos(t0);
-    const double s23 = sin(t0);
     const double u0 = c1*c2;
     const double u1 = -(c1*s2);
     const double u2 = c2*s1;
@@ -139,51 +129,53 @@ void puma560_fk_poe(const double q[], double pose[7])
     const double u6 = c3*u1 - s3*u0;
     const double u7 = c3*u2 + s3*u3;
     const double u8 = c3*u3 - s3*u2;
-    const double u9 = 0.15005*s1 + 0.4318*u0 + 0.0203*u5 + 0.4318*u6;
-    const double u10 = 0.4318*u2 + 0.0203*u7 + 0.4318*u8 - 0.15005*c1;
-    const double u11 = 0.4318*c23 + 0.0203*s23 + u4;
-    const double u12 = c4*u5 - s1*s4;
-    const double u13 = -(c4*s1) - s4*u5;
-    const double u14 = c1*s4 + c4*u7;
-    const double u15 = c1*c4 - s4*u7;
-    const double u16 = c4*s23;
-    const double u17 = -(s23*s4);
-    const double u18 = c5*u12 + s5*u6;
-    const double u19 = c5*u6 - s5*u12;
-    const double u20 = c5*u14 + s5*u8;
-    const double u21 = c5*u8 - s5*u14;
-    const double u22 = c23*s5 + c5*u16;
-    const double u23 = c23*c5 - s5*u16;
-    const double u24 = c6*u18 + s6*u13;
-    const double u25 = c6*u13 - s6*u18;
+    const double u9 = c2*s3 + c3*s2;
+    const double u10 = c2*c3 - s2*s3;
+    const double u11 = 0.15005*s1 + 0.4318*u0 + 0.0203*u5 + 0.4318*u6;
+    const double u12 = 0.4318*u2 + 0.0203*u7 + 0.4318*u8 - 0.15005*c1;
+    const double u13 = 0.4318*u10 + u4 + 0.0203*u9;
+    const double u14 = c4*u5 - s1*s4;
+    const double u15 = -(c4*s1) - s4*u5;
+    const double u16 = c1*s4 + c4*u7;
+    const double u17 = c1*c4 - s4*u7;
+    const double u18 = c4*u9;
+    const double u19 = -(s4*u9);
+    const double u20 = c5*u14 + s5*u6;
+    const double u21 = c5*u6 - s5*u14;
+    const double u22 = c5*u16 + s5*u8;
+    const double u23 = c5*u8 - s5*u16;
+    const double u24 = c5*u18 + s5*u10;
+    const double u25 = c5*u10 - s5*u18;
     const double u26 = c6*u20 + s6*u15;
     const double u27 = c6*u15 - s6*u20;
     const double u28 = c6*u22 + s6*u17;
     const double u29 = c6*u17 - s6*u22;
+    const double u30 = c6*u24 + s6*u19;
+    const double u31 = c6*u19 - s6*u24;
     double w0, w1, w2, w3;
-    if (u23 + u24 + u27 > 0.0) {
-        const double w4 = 0.5/sqrt(u23 + u24 + u27 + 1.0);
+    if (u25 + u26 + u29 > 0.0) {
+        const double w4 = 0.5/sqrt(u25 + u26 + u29 + 1.0);
         w0 = 0.25/w4;
-        w1 = w4*(u29 - u21);
-        w2 = w4*(u19 - u28);
-        w3 = w4*(u26 - u25);
-    } else if (u24 > u23 && u24 > u27) {
-        const double w5 = 0.5/sqrt(u24 + 1.0 - u23 - u27);
-        w0 = w5*(u29 - u21);
+        w1 = w4*(u31 - u23);
+        w2 = w4*(u21 - u30);
+        w3 = w4*(u28 - u27);
+    } else if (u26 > u25 && u26 > u29) {
+        const double w5 = 0.5/sqrt(u26 + 1.0 - u25 - u29);
+        w0 = w5*(u31 - u23);
         w1 = 0.25/w5;
-        w2 = w5*(u25 + u26);
-        w3 = w5*(u19 + u28);
-    } else if (u27 > u23) {
-        const double w6 = 0.5/sqrt(u27 + 1.0 - u23 - u24);
-        w0 = w6*(u19 - u28);
-        w1 = w6*(u25 + u26);
+        w2 = w5*(u27 + u28);
+        w3 = w5*(u21 + u30);
+    } else if (u29 > u25) {
+        const double w6 = 0.5/sqrt(u29 + 1.0 - u25 - u26);
+        w0 = w6*(u21 - u30);
+        w1 = w6*(u27 + u28);
         w2 = 0.25/w6;
-        w3 = w6*(u21 + u29);
+        w3 = w6*(u23 + u31);
     } else {
-        const double w7 = 0.5/sqrt(u23 + 1.0 - u24 - u27);
-        w0 = w7*(u26 - u25);
-        w1 = w7*(u19 + u28);
-        w2 = w7*(u21 + u29);
+        const double w7 = 0.5/sqrt(u25 + 1.0 - u26 - u29);
+        w0 = w7*(u28 - u27);
+        w1 = w7*(u21 + u30);
+        w2 = w7*(u23 + u31);
         w3 = 0.25/w7;
     }
     double w8, w9, w10, w11;
@@ -198,16 +190,16 @@ void puma560_fk_poe(const double q[], double pose[7])
         w10 = w2;
         w11 = w3;
     }
-    pose[0] = u9;
-    pose[1] = u10;
-    pose[2] = u11;
+    pose[0] = u11;
+    pose[1] = u12;
+    pose[2] = u13;
     pose[3] = w8;
     pose[4] = w9;
     pose[5] = w10;
     pose[6] = w11;
 }
 
-// ops: mul=95 add=33 neg=7 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
+// ops: mul=77 add=33 neg=7 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
 void puma560_fk_quaternion(const double q[], double pose[7])
 {
     const double hq3 = 0.5*q[2];
@@ -289,7 +281,7 @@ void puma560_fk_quaternion(const double q[], double pose[7])
     pose[6] = w3;
 }
 
-// ops: mul=135 add=53 neg=6 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
+// ops: mul=56 add=31 neg=7 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
 void puma560_fk_dualquat(const double q[], double pose[7])
 {
     const double hq1 = 0.5*q[0];
@@ -305,77 +297,61 @@ void puma560_fk_dualquat(const double q[], double pose[7])
     const double ch4 = cos(hq4);
     const double sh4 = sin(hq4);
     const double hq5 = 0.5*q[4];
+    const double ch5 = cos(hq5);
     const double sh5 = sin(hq5);
     const double hq6 = 0.5*q[5];
-    const double sh6 = sin(hq6);
-    const double u1 = -(sh5*sh6);
     const double ch6 = cos(hq6);
-    const double u2 = -(ch6*sh5);
-    const double u5 = ch4*u1 - sh4*u2;
-    const double ch5 = cos(hq5);
-    const double u0 = ch5*ch6;
-    const double u3 = ch5*sh6;
-    const double u7 = ch4*u3 + sh4*u0;
-    const double u13 = ch3*u5 - sh3*u7;
-    const double u15 = ch3*u7 + sh3*u5;
-    const double u25 = ch2*u13 - sh2*u15;
-    const double u4 = ch4*u0 - sh4*u3;
-    const double u6 = ch4*u2 + sh4*u1;
-    const double u12 = ch3*u4 + sh3*u6;
-    const double u14 = ch3*u6 - sh3*u4;
-    const double u26 = ch2*u14 - sh2*u12;
-    const double u33 = ch1*u25 - sh1*u26;
-    const double t0 = 2.0*u33;
-    const double u11 = 0.2159*u4 + 0.075025*u5 + 0.01015*u6;
-    const double u9 = 0.01015*u4 - 0.2159*u6 - 0.075025*u7;
-    const double u17 = ch3*u9 - sh3*u11;
-    const double u21 = 0.2159*u12 + u17;
-    const double u19 = ch3*u11 + sh3*u9;
-    const double u23 = 0.2159*u14 + u19;
-    const double u29 = ch2*u21 - sh2*u23;
-    const double u10 = 0.2159*u5 - 0.075025*u4 - 0.01015*u7;
-    const double u8 = 0.075025*u6 - 0.01015*u5 - 0.2159*u7;
-    const double u16 = ch3*u8 + sh3*u10;
-    const double u20 = u16 - 0.2159*u13;
-    const double u18 = ch3*u10 - sh3*u8;
-    const double u22 = u18 - 0.2159*u15;
-    const double u30 = ch2*u22 - sh2*u20;
-    const double u38 = ch1*u30 + sh1*u29;
-    const double u42 = 0.335915*u33 + u38;
-    const double t1 = 2.0*u42;
-    const double u34 = ch1*u26 + sh1*u25;
-    const double u37 = ch1*u29 - sh1*u30;
-    const double u41 = u37 - 0.335915*u34;
-    const double t2 = 2.0*u41;
-    const double t3 = 2.0*u34;
-    const double u24 = ch2*u12 + sh2*u14;
-    const double u27 = ch2*u15 + sh2*u13;
-    const double u28 = ch2*u20 + sh2*u22;
-    const double u31 = ch2*u23 + sh2*u21;
-    const double u32 = ch1*u24 - sh1*u27;
-    const double u35 = ch1*u27 + sh1*u24;
-    const double u36 = ch1*u28 - sh1*u31;
-    const double u39 = ch1*u31 + sh1*u28;
-    const double u40 = u36 - 0.335915*u35;
-    const double u43 = 0.335915*u32 + u39;
-    const double u44 = t2*u32 + t3*u43 - t0*u40 - t1*u35;
-    const double u45 = t1*u32 + t2*u35 - t0*u43 - t3*u40;
-    const double u46 = t0*u42 + 2.0*u32*u43 - t2*u34 - 2.0*u35*u40;
+    const double sh6 = sin(hq6);
+    const double c3 = (ch3 + sh3)*(ch3 - sh3);
+    const double cs3 = ch3*sh3;
+    const double s3 = cs3 + cs3;
+    const double c2 = (ch2 + sh2)*(ch2 - sh2);
+    const double cs2 = ch2*sh2;
+    const double s2 = cs2 + cs2;
+    const double c1 = (ch1 + sh1)*(ch1 - sh1);
+    const double cs1 = ch1*sh1;
+    const double s1 = cs1 + cs1;
+    const double u0 = ch2*ch3 - sh2*sh3;
+    const double u1 = -(ch2*sh3) - ch3*sh2;
+    const double u2 = ch5*ch6;
+    const double u3 = -(sh5*sh6);
+    const double u4 = -(ch6*sh5);
+    const double u5 = ch5*sh6;
+    const double u6 = ch4*u2 - sh4*u5;
+    const double u7 = ch4*u3 - sh4*u4;
+    const double u8 = ch4*u4 + sh4*u3;
+    const double u9 = ch4*u5 + sh4*u2;
+    const double u10 = u0*u6 - u1*u8;
+    const double u11 = u0*u7 + u1*u9;
+    const double u12 = u0*u8 + u1*u6;
+    const double u13 = u0*u9 - u1*u7;
+    const double u14 = ch1*u10 - sh1*u13;
+    const double u15 = ch1*u11 - sh1*u12;
+    const double u16 = ch1*u12 + sh1*u11;
+    const double u17 = ch1*u13 + sh1*u10;
+    const double u18 = 0.0203*c3 - 0.4318*s3;
+    const double u19 = 0.4318*c3 + 0.0203*s3;
+    const double u20 = u18 + 0.4318;
+    const double u21 = c2*u20 - s2*u19;
+    const double u22 = c2*u19 + s2*u20;
+    const double u23 = c1*u21 + 0.15005*s1;
+    const double u24 = s1*u21 - 0.15005*c1;
+    const double u25 = u22 + 0.67183;
     double w0, w1, w2, w3;
-    if (u32 < 0.0) {
-        w0 = -u32;
-        w1 = -u33;
-        w2 = -u34;
-        w3 = -u35;
+    if (u14 < 0.0) {
+        w0 = -u14;
+        w1 = -u15;
+        w2 = -u16;
+        w3 = -u17;
     } else {
-        w0 = u32;
-        w1 = u33;
-        w2 = u34;
-        w3 = u35;
+        w0 = u14;
+        w1 = u15;
+        w2 = u16;
+        w3 = u17;
     }
-    pose[0] = u44;
-    pose[1] = u45;
-    pose[2] = u46;
+    pose[0] = u23;
+    pose[1] = u24;
+    pose[2] = u25;
     pose[3] = w0;
     pose[4] = w1;
     pose[5] = w2;

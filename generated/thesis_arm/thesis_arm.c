@@ -8,10 +8,9 @@
 
 #include "thesis_arm.h"
 
-// ops: mul=77 add=51 neg=5 div=8 sqrt=4 trig=14 (sin=7 cos=7) cmp=5
+// ops: mul=68 add=52 neg=5 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
 void thesis_arm_fk_poe(const double q[], double pose[7])
 {
-    const double t0 = q[1] + q[2];
     const double c1 = cos(q[0]);
     const double s1 = sin(q[0]);
     const double c2 = cos(q[1]);
@@ -24,8 +23,6 @@ void thesis_arm_fk_poe(const double q[], double pose[7])
     const double s5 = sin(q[4]);
     const double c6 = cos(q[5]);
     const double s6 = sin(q[5]);
-    const double c23 = cos(t0);
-    const double s23 = sin(t0);
     const double u0 = c1*c2;
     const double u1 = c1*s2;
     const double u2 = c2*s1;
@@ -35,51 +32,53 @@ void thesis_arm_fk_poe(const double q[], double pose[7])
     const double u6 = c3*u1 + s3*u0;
     const double u7 = c3*u2 - s3*u3;
     const double u8 = c3*u3 + s3*u2;
-    const double u9 = s4*u6 - c4*s1;
-    const double u10 = c4*u6 + s1*s4;
-    const double u11 = c1*c4 + s4*u8;
-    const double u12 = c4*u8 - c1*s4;
-    const double u13 = c23*c4;
-    const double u14 = c23*s4;
-    const double u15 = 0.29*u0 + 0.31*u5;
-    const double u16 = 0.29*u2 + 0.31*u7;
-    const double u17 = u4 - 0.31*s23;
-    const double u18 = c5*u5 - s5*u10;
-    const double u19 = c5*u10 + s5*u5;
-    const double u20 = c5*u7 - s5*u12;
-    const double u21 = c5*u12 + s5*u7;
-    const double u22 = -(c5*s23) - s5*u13;
-    const double u23 = c5*u13 - s23*s5;
-    const double u24 = c6*u9 + s6*u19;
-    const double u25 = c6*u19 - s6*u9;
+    const double u9 = -(c2*s3) - c3*s2;
+    const double u10 = c2*c3 - s2*s3;
+    const double u11 = s4*u6 - c4*s1;
+    const double u12 = c4*u6 + s1*s4;
+    const double u13 = c1*c4 + s4*u8;
+    const double u14 = c4*u8 - c1*s4;
+    const double u15 = c4*u10;
+    const double u16 = s4*u10;
+    const double u17 = 0.29*u0 + 0.31*u5;
+    const double u18 = 0.29*u2 + 0.31*u7;
+    const double u19 = u4 + 0.31*u9;
+    const double u20 = c5*u5 - s5*u12;
+    const double u21 = c5*u12 + s5*u5;
+    const double u22 = c5*u7 - s5*u14;
+    const double u23 = c5*u14 + s5*u7;
+    const double u24 = c5*u9 - s5*u15;
+    const double u25 = c5*u15 + s5*u9;
     const double u26 = c6*u11 + s6*u21;
     const double u27 = c6*u21 - s6*u11;
-    const double u28 = c6*u14 + s6*u23;
-    const double u29 = c6*u23 - s6*u14;
+    const double u28 = c6*u13 + s6*u23;
+    const double u29 = c6*u23 - s6*u13;
+    const double u30 = c6*u16 + s6*u25;
+    const double u31 = c6*u25 - s6*u16;
     double w0, w1, w2, w3;
-    if (u18 + u26 + u29 > 0.0) {
-        const double w4 = 0.5/sqrt(u18 + u26 + u29 + 1.0);
+    if (u20 + u28 + u31 > 0.0) {
+        const double w4 = 0.5/sqrt(u20 + u28 + u31 + 1.0);
         w0 = 0.25/w4;
-        w1 = w4*(u28 - u27);
-        w2 = w4*(u25 - u22);
-        w3 = w4*(u20 - u24);
-    } else if (u18 > u26 && u18 > u29) {
-        const double w5 = 0.5/sqrt(u18 + 1.0 - u26 - u29);
-        w0 = w5*(u28 - u27);
+        w1 = w4*(u30 - u29);
+        w2 = w4*(u27 - u24);
+        w3 = w4*(u22 - u26);
+    } else if (u20 > u28 && u20 > u31) {
+        const double w5 = 0.5/sqrt(u20 + 1.0 - u28 - u31);
+        w0 = w5*(u30 - u29);
         w1 = 0.25/w5;
-        w2 = w5*(u20 + u24);
-        w3 = w5*(u22 + u25);
-    } else if (u26 > u29) {
-        const double w6 = 0.5/sqrt(u26 + 1.0 - u18 - u29);
-        w0 = w6*(u25 - u22);
-        w1 = w6*(u20 + u24);
+        w2 = w5*(u22 + u26);
+        w3 = w5*(u24 + u27);
+    } else if (u28 > u31) {
+        const double w6 = 0.5/sqrt(u28 + 1.0 - u20 - u31);
+        w0 = w6*(u27 - u24);
+        w1 = w6*(u22 + u26);
         w2 = 0.25/w6;
-        w3 = w6*(u27 + u28);
+        w3 = w6*(u29 + u30);
     } else {
-        const double w7 = 0.5/sqrt(u29 + 1.0 - u18 - u26);
-        w0 = w7*(u20 - u24);
-        w1 = w7*(u22 + u25);
-        w2 = w7*(u27 + u28);
+        const double w7 = 0.5/sqrt(u31 + 1.0 - u20 - u28);
+        w0 = w7*(u22 - u26);
+        w1 = w7*(u24 + u27);
+        w2 = w7*(u29 + u30);
         w3 = 0.25/w7;
     }
     double w8, w9, w10, w11;
@@ -94,71 +93,66 @@ void thesis_arm_fk_poe(const double q[], double pose[7])
         w10 = w2;
         w11 = w3;
     }
-    pose[0] = u15;
-    pose[1] = u16;
-    pose[2] = u17;
+    pose[0] = u17;
+    pose[1] = u18;
+    pose[2] = u19;
     pose[3] = w8;
     pose[4] = w9;
     pose[5] = w10;
     pose[6] = w11;
 }
 
-// ops: mul=86 add=26 neg=5 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
+// ops: mul=70 add=30 neg=5 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
 void thesis_arm_fk_quaternion(const double q[], double pose[7])
 {
-    const double hq2 = 0.5*q[1];
-    const double ch2 = cos(hq2);
-    const double t0 = ch2*ch2;
-    const double sh2 = sin(hq2);
-    const double t1 = sh2*sh2;
-    const double t2 = 2.0*ch2*sh2;
     const double hq1 = 0.5*q[0];
     const double ch1 = cos(hq1);
-    const double t3 = ch1*ch1;
+    const double hq2 = 0.5*q[1];
+    const double ch2 = cos(hq2);
+    const double u0 = ch1*ch2;
+    const double t0 = 0.58*u0;
     const double sh1 = sin(hq1);
-    const double t4 = sh1*sh1;
-    const double hq3 = 0.5*q[2];
-    const double ch3 = cos(hq3);
-    const double sh3 = sin(hq3);
+    const double sh2 = sin(hq2);
+    const double u1 = -(sh1*sh2);
+    const double t1 = 0.58*u1;
     const double hq4 = 0.5*q[3];
     const double ch4 = cos(hq4);
     const double sh4 = sin(hq4);
+    const double hq3 = 0.5*q[2];
+    const double ch3 = cos(hq3);
+    const double sh3 = sin(hq3);
+    const double u2 = ch1*sh2;
+    const double u7 = ch3*u0 - sh3*u2;
+    const double u3 = ch2*sh1;
+    const double u8 = ch3*u1 - sh3*u3;
+    const double u11 = ch4*u7 - sh4*u8;
+    const double t2 = 0.62*u11;
+    const double u12 = ch4*u8 + sh4*u7;
+    const double t3 = 0.62*u12;
     const double hq5 = 0.5*q[4];
     const double ch5 = cos(hq5);
     const double sh5 = sin(hq5);
     const double hq6 = 0.5*q[5];
     const double ch6 = cos(hq6);
     const double sh6 = sin(hq6);
-    const double u0 = ch5*ch6;
-    const double u1 = ch5*sh6;
-    const double u2 = ch6*sh5;
-    const double u3 = -(sh5*sh6);
-    const double u4 = ch4*u0 - sh4*u1;
-    const double u5 = ch4*u1 + sh4*u0;
-    const double u6 = ch4*u2 - sh4*u3;
-    const double u7 = ch4*u3 + sh4*u2;
-    const double u8 = 0.31*ch4*ch4 + 0.31*sh4*sh4;
-    const double u9 = ch3*u4 - sh3*u6;
-    const double u10 = ch3*u5 + sh3*u7;
-    const double u11 = ch3*u6 + sh3*u4;
-    const double u12 = ch3*u7 - sh3*u5;
-    const double u13 = u8*ch3*ch3 - u8*sh3*sh3;
-    const double u14 = -2.0*ch3*sh3*u8;
-    const double u15 = u13 + 0.29;
-    const double u16 = ch2*u9 - sh2*u11;
-    const double u17 = ch2*u10 + sh2*u12;
-    const double u18 = ch2*u11 + sh2*u9;
-    const double u19 = ch2*u12 - sh2*u10;
-    const double u20 = t0*u15 + t2*u14 - t1*u15;
-    const double u21 = t0*u14 - t1*u14 - t2*u15;
-    const double u22 = ch1*u16 - sh1*u19;
-    const double u23 = ch1*u17 - sh1*u18;
-    const double u24 = ch1*u18 + sh1*u17;
-    const double u25 = ch1*u19 + sh1*u16;
-    const double u26 = t3*u20 - t4*u20;
-    const double u27 = 2.0*ch1*sh1*u20;
-    const double u28 = t3*u21 + t4*u21;
-    const double u29 = u28 + 0.375;
+    const double u4 = 0.29*u0*u0 + 0.29*u1*u1 - 0.29*u2*u2 - 0.29*u3*u3;
+    const double u5 = t0*u3 + t1*u2;
+    const double u6 = t1*u3 + 0.375 - t0*u2;
+    const double u9 = ch3*u2 + sh3*u0;
+    const double u10 = ch3*u3 + sh3*u1;
+    const double u13 = ch4*u9 + sh4*u10;
+    const double u14 = ch4*u10 - sh4*u9;
+    const double u15 = 0.31*u11*u11 + 0.31*u12*u12 + u4 - 0.31*u13*u13 - 0.31*u14*u14;
+    const double u16 = t2*u14 + t3*u13 + u5;
+    const double u17 = t3*u14 + u6 - t2*u13;
+    const double u18 = ch5*u11 - sh5*u13;
+    const double u19 = ch5*u12 - sh5*u14;
+    const double u20 = ch5*u13 + sh5*u11;
+    const double u21 = ch5*u14 + sh5*u12;
+    const double u22 = ch6*u18 - sh6*u19;
+    const double u23 = ch6*u19 + sh6*u18;
+    const double u24 = ch6*u20 + sh6*u21;
+    const double u25 = ch6*u21 - sh6*u20;
     double w0, w1, w2, w3;
     if (u22 < 0.0) {
         w0 = -u22;
@@ -171,110 +165,85 @@ void thesis_arm_fk_quaternion(const double q[], double pose[7])
         w2 = u24;
         w3 = u25;
     }
-    pose[0] = u26;
-    pose[1] = u27;
-    pose[2] = u29;
+    pose[0] = u15;
+    pose[1] = u16;
+    pose[2] = u17;
     pose[3] = w0;
     pose[4] = w1;
     pose[5] = w2;
     pose[6] = w3;
 }
 
-// ops: mul=127 add=49 neg=7 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
+// ops: mul=52 add=27 neg=6 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
 void thesis_arm_fk_dualquat(const double q[], double pose[7])
 {
-    const double hq4 = 0.5*q[3];
-    const double ch4 = cos(hq4);
-    const double hq5 = 0.5*q[4];
-    const double ch5 = cos(hq5);
-    const double hq6 = 0.5*q[5];
-    const double ch6 = cos(hq6);
-    const double u0 = ch5*ch6;
-    const double t0 = ch4*u0;
-    const double sh4 = sin(hq4);
-    const double sh6 = sin(hq6);
-    const double u1 = ch5*sh6;
-    const double t1 = sh4*u1;
-    const double t2 = ch4*u1;
-    const double t3 = sh4*u0;
-    const double sh5 = sin(hq5);
-    const double u2 = ch6*sh5;
-    const double t4 = ch4*u2;
-    const double u3 = -(sh5*sh6);
-    const double t5 = sh4*u3;
-    const double t6 = ch4*u3;
-    const double t7 = sh4*u2;
+    const double hq3 = 0.5*q[2];
+    const double ch3 = cos(hq3);
+    const double sh3 = sin(hq3);
+    const double cs3 = ch3*sh3;
+    const double s3 = cs3 + cs3;
+    const double t0 = 0.31*s3;
     const double hq1 = 0.5*q[0];
     const double ch1 = cos(hq1);
     const double sh1 = sin(hq1);
     const double hq2 = 0.5*q[1];
     const double ch2 = cos(hq2);
     const double sh2 = sin(hq2);
-    const double hq3 = 0.5*q[2];
-    const double ch3 = cos(hq3);
-    const double sh3 = sin(hq3);
-    const double u5 = t2 + t3;
-    const double u7 = t6 + t7;
-    const double u13 = ch3*u5 + sh3*u7;
-    const double u15 = ch3*u7 - sh3*u5;
-    const double u25 = ch2*u13 + sh2*u15;
-    const double u4 = t0 - t1;
-    const double u6 = t4 - t5;
-    const double u12 = ch3*u4 - sh3*u6;
-    const double u14 = ch3*u6 + sh3*u4;
-    const double u26 = ch2*u14 + sh2*u12;
-    const double u33 = ch1*u25 - sh1*u26;
-    const double t8 = 2.0*u33;
-    const double u11 = 0.155*t4 - 0.155*t5;
-    const double u9 = 0.155*t0 - 0.155*t1;
-    const double u17 = ch3*u9 + sh3*u11;
-    const double u21 = 0.145*u12 + u17;
-    const double u19 = ch3*u11 - sh3*u9;
-    const double u23 = 0.145*u14 + u19;
-    const double u29 = ch2*u21 + sh2*u23;
-    const double u10 = -(0.155*t6) - 0.155*t7;
-    const double u8 = -(0.155*t2) - 0.155*t3;
-    const double u16 = ch3*u8 - sh3*u10;
-    const double u20 = u16 - 0.145*u13;
-    const double u18 = ch3*u10 + sh3*u8;
-    const double u22 = u18 - 0.145*u15;
-    const double u30 = ch2*u22 + sh2*u20;
-    const double u38 = ch1*u30 + sh1*u29;
-    const double u42 = 0.1875*u33 + u38;
-    const double t9 = 2.0*u42;
-    const double u34 = ch1*u26 + sh1*u25;
-    const double u37 = ch1*u29 - sh1*u30;
-    const double u41 = u37 - 0.1875*u34;
-    const double t10 = 2.0*u41;
-    const double t11 = 2.0*u34;
-    const double u24 = ch2*u12 - sh2*u14;
-    const double u27 = ch2*u15 - sh2*u13;
-    const double u28 = ch2*u20 - sh2*u22;
-    const double u31 = ch2*u23 - sh2*u21;
-    const double u32 = ch1*u24 - sh1*u27;
-    const double u35 = ch1*u27 + sh1*u24;
-    const double u36 = ch1*u28 - sh1*u31;
-    const double u39 = ch1*u31 + sh1*u28;
-    const double u40 = u36 - 0.1875*u35;
-    const double u43 = 0.1875*u32 + u39;
-    const double u44 = t10*u32 + t11*u43 - t8*u40 - t9*u35;
-    const double u45 = t10*u35 + t9*u32 - t11*u40 - t8*u43;
-    const double u46 = t8*u42 + 2.0*u32*u43 - t10*u34 - 2.0*u35*u40;
+    const double hq4 = 0.5*q[3];
+    const double ch4 = cos(hq4);
+    const double sh4 = sin(hq4);
+    const double hq5 = 0.5*q[4];
+    const double ch5 = cos(hq5);
+    const double sh5 = sin(hq5);
+    const double hq6 = 0.5*q[5];
+    const double ch6 = cos(hq6);
+    const double sh6 = sin(hq6);
+    const double c3 = (ch3 + sh3)*(ch3 - sh3);
+    const double c2 = (ch2 + sh2)*(ch2 - sh2);
+    const double cs2 = ch2*sh2;
+    const double s2 = cs2 + cs2;
+    const double c1 = (ch1 + sh1)*(ch1 - sh1);
+    const double cs1 = ch1*sh1;
+    const double s1 = cs1 + cs1;
+    const double u0 = ch2*ch3 - sh2*sh3;
+    const double u1 = ch2*sh3 + ch3*sh2;
+    const double u2 = ch5*ch6;
+    const double u3 = ch5*sh6;
+    const double u4 = ch6*sh5;
+    const double u5 = -(sh5*sh6);
+    const double u6 = ch4*u2 - sh4*u3;
+    const double u7 = ch4*u3 + sh4*u2;
+    const double u8 = ch4*u4 - sh4*u5;
+    const double u9 = ch4*u5 + sh4*u4;
+    const double u10 = u0*u6 - u1*u8;
+    const double u11 = u0*u7 + u1*u9;
+    const double u12 = u0*u8 + u1*u6;
+    const double u13 = u0*u9 - u1*u7;
+    const double u14 = ch1*u10 - sh1*u13;
+    const double u15 = ch1*u11 - sh1*u12;
+    const double u16 = ch1*u12 + sh1*u11;
+    const double u17 = ch1*u13 + sh1*u10;
+    const double u18 = 0.31*c3 + 0.29;
+    const double u19 = c2*u18 - s2*t0;
+    const double u20 = -(c2*t0) - s2*u18;
+    const double u21 = c1*u19;
+    const double u22 = s1*u19;
+    const double u23 = u20 + 0.375;
     double w0, w1, w2, w3;
-    if (u32 < 0.0) {
-        w0 = -u32;
-        w1 = -u33;
-        w2 = -u34;
-        w3 = -u35;
+    if (u14 < 0.0) {
+        w0 = -u14;
+        w1 = -u15;
+        w2 = -u16;
+        w3 = -u17;
     } else {
-        w0 = u32;
-        w1 = u33;
-        w2 = u34;
-        w3 = u35;
+        w0 = u14;
+        w1 = u15;
+        w2 = u16;
+        w3 = u17;
     }
-    pose[0] = u44;
-    pose[1] = u45;
-    pose[2] = u46;
+    pose[0] = u21;
+    pose[1] = u22;
+    pose[2] = u23;
     pose[3] = w0;
     pose[4] = w1;
     pose[5] = w2;
