@@ -574,7 +574,9 @@ def count_ops_python(fn: ast.AST) -> dict:
                     c["neg"] += 1
             elif isinstance(node, ast.Compare):
                 operands = [node.left, *node.comparators]
-                if not any(isinstance(o, ast.Constant) and (o.value is None or isinstance(o.value, str))
+                if _structural(node):           # shape checks such as q.ndim == 0
+                    c["structural"] += 1
+                elif not any(isinstance(o, ast.Constant) and (o.value is None or isinstance(o.value, str))
                            for o in operands):
                     c["cmp"] += sum(isinstance(o, (ast.Lt, ast.Gt, ast.LtE, ast.GtE, ast.Eq, ast.NotEq))
                                     for o in node.ops)

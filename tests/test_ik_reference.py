@@ -56,6 +56,12 @@ def fk_batch(axes, points, M, Q):
     return T
 
 
+def circle(k, p, thetas):
+    """R(k, θ) p for each θ -> (N, 3)."""
+    th = np.asarray(thetas)[:, None]
+    return p * np.cos(th) + np.cross(k, p) * np.sin(th) + k * (k @ p) * (1 - np.cos(th))
+
+
 def angdiff(a, b):
     return np.abs(np.mod(np.asarray(a) - np.asarray(b) + math.pi, TWO_PI) - math.pi)
 
@@ -180,7 +186,7 @@ def test_sp1_least_squares_and_singular():
         (t, f), = sp1(k, p1, p2)
         assert f == LEAST_SQUARES
         r = np.linalg.norm(rotm(k, t) @ p1 - p2)
-        assert r <= min(np.linalg.norm(rotm(k, g) @ p1 - p2) for g in grid) + 1e-12
+        assert r <= np.linalg.norm(circle(k, p1, grid) - p2, axis=1).min() + 1e-12
     k = unit(rng)
     assert sp1(k, 2 * k, 2 * k) == [(0.0, SINGULAR)]  # p1 on the axis: any θ
     assert sp1(k, 2 * k, 3 * k) == [(0.0, LEAST_SQUARES)]  # on the axis, no θ
@@ -231,7 +237,7 @@ def test_sp3_counts_random():
             assert abs(np.linalg.norm(rotm(k, t) @ p1 - p2) - d) < 1e-12
         assert min(angdiff(t, th) for t, _ in sols) < 1e-7
         if i < 40:
-            dist = np.array([np.linalg.norm(rotm(k, g) @ p1 - p2) for g in grid])
+            dist = np.linalg.norm(circle(k, p1, grid) - p2, axis=1)
             dmin, dmax = dist.min(), dist.max()
             for target in (dmax + 0.2, max(dmin - 0.2, 0.0)):
                 if target == 0.0 and dmin < 0.2:
@@ -271,7 +277,7 @@ def test_sp2_two_solutions_random():
 
 def test_sp2_tangent_least_squares_singular():
     rng = np.random.default_rng(7)
-    grid = np.linspace(-math.pi, math.pi, 301)
+    grid = np.linspace(-math.pi, math.pi, 721)
     for i in range(60):
         k1, k2 = unit(rng), unit(rng)
         # v in the plane of k1, k2: the circles through it touch there
@@ -286,8 +292,9 @@ def test_sp2_tangent_least_squares_singular():
         for q1, q2 in ((rotm(k1, 0.3).T @ (v + 0.3 * np.cross(k1, k2)), p2), (p1, 1.2 * p2)):
             sols = sp2(k1, k2, q1, q2)
             assert len(sols) >= 1 and all(f == LEAST_SQUARES for _, f in sols)
-            if i < 10:
-                best = min(_sp2_res(k1, k2, q1, q2, g, h) for g in grid for h in grid)
+            if i < 20:
+                c1, c2 = circle(k1, q1, grid), circle(k2, q2, grid)
+                best = np.linalg.norm(c1[:, None, :] - c2[None, :, :], axis=2).min()
                 (a, b), _ = sols[0]
                 assert _sp2_res(k1, k2, q1, q2, a, b) <= best + 1e-9
     k = unit(rng)
@@ -332,7 +339,7 @@ def test_structure_tx60(robots):
     assert st.axes_12_intersect and st.axes_23_parallel and st.spherical_wrist
     assert np.allclose(st.point_12, (0, 0, 0.375))
     assert np.allclose(st.wrist_centre, (0, 0.02, 0.975))
-    assert st.relation(2, 3).distance == pytest.approx(math.hypot(0.02, 0.29))
+    assert st.relation(2, 3).distance == pytest.approx(0.29)  # the 0.02 offset is along the axes
     assert st.relation(4, 6).coincident
     assert "spherical wrist: yes" in st.describe()
 

@@ -397,6 +397,7 @@ def _pose_matrix(pose):
 _FK = {"poe": _fk_poe, "quaternion": _fk_quaternion, "dualquat": _fk_dualquat}
 
 
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0
 def _joints(q):
     q = np.asarray(q, dtype=float)
     if q.ndim == 0 or q.shape[-1] != N_JOINTS:
@@ -404,6 +405,7 @@ def _joints(q):
     return q
 
 
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0
 def _form(form):
     form = DEFAULT_FORM if form is None else form
     if form not in _FK:
@@ -411,6 +413,7 @@ def _form(form):
     return form
 
 
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls the formulation's function)
 def fk(q, form=None):
     """Tool pose (..., 7) = (x, y, z, qw, qx, qy, qz), qw >= 0, for joints q (..., 7)."""
     q = _joints(q)
@@ -418,11 +421,13 @@ def fk(q, form=None):
         return _FK[_form(form)](q)
 
 
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls fk and pose_to_matrix)
 def fk_matrix(q, form=None):
     """Tool pose as (..., 4, 4) homogeneous matrices."""
     return pose_to_matrix(fk(q, form))
 
 
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _pose_matrix)
 def pose_to_matrix(pose):
     """(..., 7) poses -> (..., 4, 4) matrices."""
     pose = np.asarray(pose, dtype=float)
