@@ -29,7 +29,27 @@ def _parser():
     return p
 
 
+def tables_main(argv) -> int:
+    p = argparse.ArgumentParser(prog="derive tables",
+                                description="The seed's op-count tables 6.2, 6.3 and section 6.2, "
+                                            "literal counts beside the seed's, and derived counts")
+    p.add_argument("--format", choices=("markdown", "csv", "latex"), default="markdown")
+    p.add_argument("--robots", default="thesis_arm,staubli_tx60,staubli_tx60l,ur5,puma560,franka_panda",
+                   help="comma-separated robots whose derived counts are listed ('' for none)")
+    args = p.parse_args(argv)
+    from .tables import render, rows
+    robots = [r for r in args.robots.split(",") if r]
+    sys.stdout.write(render(rows(robots=robots), args.format))
+    return 0
+
+
+SUBCOMMANDS = {"tables": tables_main}
+
+
 def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] in SUBCOMMANDS:
+        return SUBCOMMANDS[argv[0]](argv[1:])
     args = _parser().parse_args(argv)
     log = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr, flush=True))
     from . import loaders

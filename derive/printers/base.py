@@ -112,7 +112,8 @@ class ExprPrinter:
         return "".join(parts), ADD
 
     def _mul(self, e):
-        coeff, factors = e.as_coeff_mul()
+        coeff, rest = e.as_coeff_Mul()
+        factors = sp.Mul.make_args(rest)
         if coeff == -1:
             self.counts.neg += 1
             return "-" + self._wrap(-e, UNARY), UNARY
