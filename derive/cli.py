@@ -22,6 +22,9 @@ def _parser():
     p.add_argument("--angle-sums", action="store_true",
                    help="rewrite c_i c_j - s_i s_j as cos(q_i + q_j) and the like: fewer "
                         "multiplications, more trig calls")
+    p.add_argument("--explain", action="store_true",
+                   help="print the axis structure and the IK plan (subproblems, tolerances) and stop")
+    p.add_argument("--no-ik", action="store_true", help="generate forward kinematics only")
     p.add_argument("--base", help="URDF base link")
     p.add_argument("--tip", help="URDF tip link")
     p.add_argument("--name", help="robot name to use (default: from the file)")
@@ -80,15 +83,42 @@ def main(argv=None) -> int:
         return 2
     log(f"[derive] {robot.name}: {robot.n} joints from {robot.origin or robot.name} "
         f"({time.perf_counter() - t0:.2f} s)")
+    if args.explain:
+        from .ik.plan import plan
+        from .ik.structure import analyse
+        try:
+            print(plan(robot).explain())
+        except RobotError as e:
+            print(analyse(robot).describe())
+            print(f"no IK plan: {e}")
+            return 1
+        return 0
     programs = {}
     for form in forms:
         t = time.perf_counter()
         programs[form] = derive_fk(robot, form, symbolic=args.symbolic, angle_sums=args.angle_sums)
         log(f"[derive] FK {form}: derived, simplified, CSE ({time.perf_counter() - t:.2f} s)")
+    ik_programs = {}
+    if not args.no_ik:
+        from .ik.derive_ik import IK_FORMS, derive_ik
+        from .ik.plan import plan
+        try:
+            plan(robot)
+        except RobotError as e:
+            log(f"[derive] IK not generated: {e}")
+        else:
+            if args.symbolic:
+                log("[derive] IK not generated with --symbolic (IK is specialised to numeric lengths)")
+            else:
+                for form in IK_FORMS:
+                    t = time.perf_counter()
+                    ik_programs[form] = derive_ik(robot, form)
+                    log(f"[derive] IK {form}: derived, CSE ({time.perf_counter() - t:.2f} s)")
     t = time.perf_counter()
-    paths = write_robot(robot, programs, args.out, symbolic=args.symbolic)
+    paths = write_robot(robot, programs, args.out, symbolic=args.symbolic, ik_programs=ik_programs)
     log(f"[derive] wrote {', '.join(str(p) for p in paths)} ({time.perf_counter() - t:.2f} s)")
     rows = [(f"fk_{form}", count_program(prog)) for form, prog in programs.items()]
+    rows += [(f"ik_{form}", count_program(prog)) for form, prog in ik_programs.items()]
     print(f"{robot.name}: operation counts of the generated functions")
     print(f"  {'function':<16} {'mul':>5} {'add':>5} {'neg':>5} {'div':>5} {'sqrt':>5} {'trig':>5} {'cmp':>5}")
     for name, c in rows:

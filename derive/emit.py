@@ -56,6 +56,26 @@ def pose_matrix_program() -> Program:
                        doc="pose (..., 7) -> rotation and translation rows (..., 12)"), Names("t"))
 
 
+def matrix_pose_program() -> Program:
+    """(..., 16) row-major 4x4 matrices -> (..., 7) poses, qw >= 0 (Shepperd)."""
+    from .fk import Builder, Trig, _matrix_to_quat
+    from .program import Names, cse
+    m = [sp.Symbol(f"m{i}", real=True) for i in range(16)]
+    R = sp.Matrix(3, 3, lambda i, j: m[4 * i + j])
+    b = Builder(Trig([], half=False))
+    branches, quat = _matrix_to_quat(b, R, Names("w"))
+    prog = Program("matrix_pose", [("m", m)], b.stmts + branches,
+                   [Output("pose", [m[3], m[7], m[11], *quat])],
+                   doc="4x4 matrices (..., 16), row major -> poses (..., 7)")
+    return cse(prog, Names("t"))
+
+
+#: Comparisons the C IK template adds after the program: the rejected-pose
+#: test and one per solution slot when packing.
+def _ik_pack_cmp(n_slots):
+    return 1 + n_slots
+
+
 def _numpy_function(program: Program, batch_from: str, extra_args=()):
     pr = NumpyPrinter()
     unpack = []
@@ -91,8 +111,33 @@ def _c_function(program: Program, robot, symbolic_params):
                 doc=program.doc, body=body, ops=counts.line())
 
 
-def write_robot(robot, programs: dict, out_dir, symbolic: bool = False):
-    """Write <out>/<name>/<name>.py, .h, .c for the FK programs {form: Program}."""
+def _c_ik_function(program: Program, robot):
+    names = {s: f"pose[{i}]" for i, s in enumerate(program.inputs[0][1])}
+    pr = CPrinter(names)
+    body = pr.lines(program)
+    counts = count_program(program)
+    counts.cmp += _ik_pack_cmp(len(program.outputs[1].exprs))
+    local = ", ".join(f"{o.name}[{len(o.exprs)}]" for o in program.outputs)
+    return dict(name=program.name, c_name=f"{robot.c_name}_{program.name}", body=body,
+                ops=counts.line(), locals=local)
+
+
+def _ik_context(robot, ik_programs):
+    from .ik.derive_ik import DEFAULT_IK_FORM, MAX_SOLUTIONS
+    forms = list(ik_programs)
+    first = next(iter(ik_programs.values()))
+    sizes = [len(o.exprs) for o in first.outputs]
+    offs = [sum(sizes[:i]) for i in range(len(sizes) + 1)]
+    sl = lambda i: f"{offs[i]}:{offs[i + 1]}"
+    return dict(forms=forms, forms_tuple="(" + "".join(f"{json.dumps(f)}, " for f in forms) + ")",
+                default=DEFAULT_IK_FORM if DEFAULT_IK_FORM in forms else forms[0],
+                max_solutions=MAX_SOLUTIONS, q_slice=sl(0), flag_slice=sl(1), ok_slice=sl(2),
+                bad_slice=sl(3), functions=[_c_ik_function(p, robot) for p in ik_programs.values()])
+
+
+def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_programs=None):
+    """Write <out>/<name>/<name>.py, .h, .c for the FK programs {form: Program}
+    and, when given, the IK programs {form: Program}."""
     from .fk import DEFAULT_FORM
     out = Path(out_dir) / robot.name
     out.mkdir(parents=True, exist_ok=True)
@@ -118,17 +163,23 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False):
 
     py_funcs = [py_function(programs[f]) for f in forms]
     pm = _numpy_function(pose_matrix_program(), "pose")
+    extra_py = [pm]
+    ik_ctx = _ik_context(robot, ik_programs) if ik_programs else None
+    if ik_programs:
+        extra_py.append(_numpy_function(matrix_pose_program(), "m"))
+        extra_py += [_numpy_function(p, "pose") for p in ik_programs.values()]
     ctx = dict(name=robot.c_name, NAME=robot.c_name.upper(), n_joints=robot.n,
                forms=forms, forms_tuple="(" + "".join(f"{json.dumps(f)}, " for f in forms) + ")",
                default_form=default, parameters=params, param_kwargs=kw, param_pass=ppass,
-               param_pass_kw=ppass_kw, guard=f"DERIVE_{robot.c_name.upper()}_H")
-    ctx["banner_py"] = '"""' + "\n".join(banner_lines(robot, "NumPy forward kinematics")) + '\n"""'
-    ctx["functions"] = py_funcs + [pm]
+               param_pass_kw=ppass_kw, guard=f"DERIVE_{robot.c_name.upper()}_H", ik=ik_ctx)
+    what = "forward and inverse kinematics" if ik_programs else "forward kinematics"
+    ctx["banner_py"] = '"""' + "\n".join(banner_lines(robot, f"NumPy {what}")) + '\n"""'
+    ctx["functions"] = py_funcs + extra_py
     files = {}
     files[f"{robot.c_name}.py"] = env.get_template("numpy/module.py.j2").render(**ctx)
     c_funcs = [_c_function(programs[f], robot, symbolic) for f in forms]
     ctx["functions"] = c_funcs
-    ctx["banner_c"] = "/*\n" + "\n".join(" * " + l for l in banner_lines(robot, "C99 forward kinematics")) + "\n */"
+    ctx["banner_c"] = "/*\n" + "\n".join(" * " + l for l in banner_lines(robot, f"C99 {what}")) + "\n */"
     dargs = ["const double q[]"] + (["const double p[]"] if symbolic else []) + ["double pose[7]"]
     ctx["default_args"] = ", ".join(dargs)
     ctx["default_call"] = "q, p, pose" if symbolic else "q, pose"

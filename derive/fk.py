@@ -296,13 +296,17 @@ class Builder:
         self.trig = trig
         self.stmts = []
         self.names = Names("u")
+        self.seen = {}  # value numbering: one statement per distinct expression
 
     def value(self, e):
         e = self.trig.rewrite_sums(e)
         if e.is_Atom or (e.is_Mul and len(e.args) == 2 and e.args[0].is_Number and e.args[1].is_Atom):
             return e
+        if e in self.seen:
+            return self.seen[e]
         s = self.names()
         self.stmts.append(Assign(s, e))
+        self.seen[e] = s
         return s
 
     def vec(self, v):

@@ -126,6 +126,8 @@ SQRT_NAMES = frozenset({"sqrt"})
 TRIG_NAMES = frozenset({"sin", "cos", "tan", "atan2", "acos", "asin", "atan",
                         "sinh", "cosh", "tanh"})
 COMPARISONS = frozenset({"<", ">", "<=", ">=", "==", "!="})
+#: Calls that are a comparison and a selection (the generator counts them as cmp).
+SELECT_NAMES = frozenset({"derive_max", "derive_min", "fmax", "fmin", "fabs"})
 OP_KEYS = ("mul", "add", "neg", "div", "sqrt", "trig")
 
 
@@ -199,7 +201,9 @@ def count_ops_tokens(body: Sequence[Token]) -> dict:
                 c["incdec"] += 1
         elif t.kind == "ident" and nxt is not None and nxt.text == "(" \
                 and t.text not in C_KEYWORDS:
-            if t.text in SQRT_NAMES:
+            if t.text in SELECT_NAMES:
+                c["cmp"] += 1
+            elif t.text in SQRT_NAMES:
                 c["sqrt"] += 1
             elif t.text in TRIG_NAMES:
                 c["trig"] += 1

@@ -542,6 +542,9 @@ def _structural(node) -> bool:
     return False
 
 
+PY_SELECT = frozenset({"maximum", "minimum", "abs"})
+
+
 def count_ops_python(fn: ast.AST) -> dict:
     c = {k: 0 for k in cbuild.OP_KEYS}
     c.update(cmp=0, neg_literal=0, by_name={}, calls={}, structural=0)
@@ -582,7 +585,9 @@ def count_ops_python(fn: ast.AST) -> dict:
                                     for o in node.ops)
             elif isinstance(node, ast.Call):
                 nm = _call_name(node)
-                if nm == "sqrt":
+                if nm in PY_SELECT:  # np.maximum / np.minimum / np.abs: a comparison each
+                    c["cmp"] += 1
+                elif nm == "sqrt":
                     c["sqrt"] += 1
                 elif nm in PY_TRIG:
                     c["trig"] += 1

@@ -448,8 +448,8 @@ def _check_solutions(axes, points, M, T, sols):
     err = np.abs(fk_batch(axes, points, M, Q) - T).max(axis=(1, 2))
     for (q, f), e in zip(sols, err):
         assert f in FLAGS
-        if f == LEAST_SQUARES:
-            assert e > 1e-9
+        if f == LEAST_SQUARES:  # solve's test is 1e-9 (translation relative to the arm's size)
+            assert e > 5e-10
         else:
             assert e < 1e-10, (q, f, e)
     return Q
@@ -499,21 +499,27 @@ ALL_PLANS = [(n, f) for n in SHIPPED for f in (FAMILY_INTERSECTING, FAMILY_PARAL
 
 @pytest.mark.parametrize("name,family", ALL_PLANS)
 def test_wrist_singular(robots, name, family):
-    """θ5 = 0 (axes 4 and 6 aligned): the generating branch comes back once,
-    flagged singular, with θ4 = 0 and θ6 = q4 + q6."""
+    """θ5 = 0 (axes 4 and 6 aligned): the generating arm branch comes back with
+    θ5 = 0, flagged singular, θ4 + θ6 = q4 + q6 (the representative θ4 = 0 where
+    the alignment survives round-off, else the two nearby roots θ5 = ±ε)."""
     robot = robots[name]
     P = plan(robot, family)
     axes, points, M = numeric(robot)
     rng = np.random.default_rng(21)
+    n_rep = 0
     for _ in range(30):
         q = rng.uniform(-math.pi, math.pi, 6)
         q[4] = 0.0
         T = fk_batch(axes, points, M, q)[0]
         sols = solve(P, T)
         Q = _check_solutions(axes, points, M, T, sols)
-        rep = np.array([q[0], q[1], q[2], 0.0, 0.0, q[3] + q[5]])
-        i = int(np.argmin(angdiff(Q, rep).max(axis=1)))
-        assert angdiff(Q[i], rep).max() < 1e-9 and sols[i][1] == SINGULAR
+        ok = [i for i in range(len(Q)) if angdiff(Q[i, :3], q[:3]).max() < 1e-9]
+        assert ok
+        for i in ok:
+            assert sols[i][1] == SINGULAR and abs(Q[i, 4]) < 1e-9
+            assert angdiff(Q[i, 3] + Q[i, 5], q[3] + q[5]) < 1e-9
+        n_rep += any(Q[i, 3] == 0.0 for i in ok)
+    assert n_rep >= 10  # usually the exact representative θ4 = 0
 
 
 def _stretch_angle(P, d):
@@ -585,16 +591,23 @@ def test_shoulder_singular(robots, name, family):
 @pytest.mark.parametrize("name,family", ALL_PLANS + [(f"random:{FAMILY_PARALLEL}:201", FAMILY_PARALLEL),
                                                      (f"random:{FAMILY_INTERSECTING}:101", FAMILY_INTERSECTING)])
 def test_unreachable(robots, name, family):
-    """Far poses: least-squares solutions only, never NaN; their wrist centre is
-    the reachable one nearest to the target's (checked against 4000 random q)."""
+    """Far poses: least-squares solutions only, never NaN.  Intersecting family:
+    the wrist centre is the reachable one nearest to the target's (checked
+    against 4000 random q).  Parallel family: θ1 keeps the target's wrist centre
+    in the arm's plane, and the wrist centre is the nearest reachable with that θ1
+    (with a shoulder offset a slightly nearer one may exist at another θ1)."""
     robot = _robot(robots, name)
     P = plan(robot, family)
     axes, points, M = numeric(robot)
     Minv = np.linalg.inv(M)
     pw = np.append(P.wrist_centre, 1)
     rng = np.random.default_rng(24)
-    samples = fk_batch(axes, points, M, rng.uniform(-math.pi, math.pi, (4000, 6)))
-    wc_samples = np.einsum("nij,j->ni", samples @ Minv, pw)[:, :3]
+
+    def wrist_centres(Q):
+        return np.einsum("nij,j->ni", fk_batch(axes, points, M, Q) @ Minv, pw)[:, :3]
+
+    Qr = rng.uniform(-math.pi, math.pi, (4000, 6))
+    wc_samples = wrist_centres(Qr)
     for _ in range(10):
         T = np.eye(4)
         T[:3, :3] = rand_rot(rng)
@@ -603,9 +616,14 @@ def test_unreachable(robots, name, family):
         Q = _check_solutions(axes, points, M, T, sols)
         assert all(f == LEAST_SQUARES for _, f in sols)
         w = (T @ Minv @ pw)[:3]
-        wc = np.einsum("nij,j->ni", fk_batch(axes, points, M, Q) @ Minv, pw)[:, :3]
-        best = np.linalg.norm(wc_samples - w, axis=1).min()
-        assert np.linalg.norm(wc - w, axis=1).min() <= best + 1e-9
+        dist = np.linalg.norm(wrist_centres(Q) - w, axis=1)
+        if family == FAMILY_INTERSECTING:
+            assert dist.min() <= np.linalg.norm(wc_samples - w, axis=1).min() + 1e-9
+        else:
+            for q, dq in zip(Q, dist):
+                Qs = Qr.copy()
+                Qs[:, 0] = q[0]
+                assert dq <= np.linalg.norm(wrist_centres(Qs) - w, axis=1).min() + 1e-9
         if not name.startswith("random"):  # an orthogonal wrist still matches the orientation
             R = fk_batch(axes, points, M, Q)[:, :3, :3]
             assert np.abs(R - T[:3, :3]).max() < 1e-9

@@ -32,15 +32,18 @@ kinematics and flagged
 
 - ``"exact"``: FK reproduces T: ``max |ΔR| <= POSE_TOL`` and
   ``max |Δp| <= POSE_TOL * length_scale``;
-- ``"singular"``: as exact, at a singular pose where a subproblem reported a
-  continuum or a double root (or had to clamp beyond round-off and still
-  reproduces T: the boundary of the workspace).  Representatives:
-  wrist (θ5 = 0, axes 4 and 6 aligned): θ4 = 0 and θ6 takes θ4 + θ6;
-  wrist centre on axis 1: θ1 = 0 for the intersecting family (θ1 free),
-  θ1 = 0 for the parallel family with no shoulder offset; stretched or folded
-  elbow (θ3 double root) and, for an arm with a shoulder offset, the wrist
-  centre at the offset distance from axis 1 (θ1 double root): the merged
-  root is returned once;
+- ``"singular"``: as exact, at a singular configuration: a subproblem
+  reported a continuum or a double root (or had to clamp beyond round-off
+  and still reproduces T: the boundary of the workspace), or the solution's
+  wrist or arm measure (:func:`singularity`) is at most SINGULAR_TOL.
+  Representatives, where the degeneracy is exact to round-off (ZERO_TOL of
+  the subproblems): wrist (θ5 = 0, axes 4 and 6 aligned): θ4 = 0 and θ6
+  takes θ4 + θ6; wrist centre on axis 1 (no shoulder offset): θ1 = 0;
+  stretched or folded elbow (θ3 double root) and, with a shoulder offset,
+  the wrist centre at the offset from axis 1 (θ1 double root): the merged
+  root, returned once.  Nearer to the singularity than SINGULAR_TOL but not
+  to round-off, the subproblems return their two nearby exact roots (e.g.
+  θ5 = ±ε with θ4, θ4 + π), each flagged singular;
 - ``"least_squares"``: FK does not reproduce T (unreachable pose, or an
   unreachable branch of a reachable one): the angles minimise each
   subproblem's residual in turn.  Never NaN.
@@ -65,6 +68,9 @@ FAMILIES = (FAMILY_INTERSECTING, FAMILY_PARALLEL)
 #: A solution is exact when FK reproduces the target to this: rotation entries
 #: (dimensionless) and translation relative to the arm's length scale.
 POSE_TOL = 1e-9
+#: A configuration whose wrist or arm measure (:func:`singularity`) is at or
+#: below this is singular (dimensionless: a sine, or det J / length_scale³).
+SINGULAR_TOL = 1e-9
 #: Two solutions closer than this in every joint (rad, mod 2π) are one.
 DUPLICATE_TOL = 1e-9
 
@@ -120,17 +126,19 @@ class Plan:
                f"{st.distance_tol:.3g} m (1e-9 x length scale {self.length_scale:.6g} m); "
                f"subproblems: zero {spm.ZERO_TOL:g}, clamp {spm.CLAMP_TOL:g}, residual {spm.RESIDUAL_TOL:g} "
                f"(relative); a solution is exact if FK reproduces T to {self.pose_tol:g} "
-               f"(rotation entries; translation / length scale)",
+               f"(rotation entries; translation / length scale); singular measure {SINGULAR_TOL:g}",
                st.describe(), "steps:"]
         for n, s in enumerate(self.steps, 1):
             joints = ", ".join(f"θ{j}" for j in s.joints) or "-"
             out.append(f"  {n}. {s.name} [{s.subproblem}] solves {joints} (x{s.branches}): {s.equation}")
             for key, v in s.data.items():
                 out.append(f"       {key} = {_fmt(v) if isinstance(v, tuple) else f'{v:.17g}'}")
-        out.append("singular poses (flagged 'singular', at least one exact solution): "
-                   "θ5 = 0 wrist: θ4 = 0 and θ6 takes the sum; wrist centre on axis 1: θ1 = 0; "
-                   "double roots (stretched/folded elbow, wrist centre at the shoulder offset from axis 1) "
-                   "returned once. Unreachable poses: least-squares solutions, none exact.")
+        out.append(f"flags: exact = FK reproduces T; singular = exact at a configuration whose wrist "
+                   f"measure |det[k4, k5, R5 k6]| or arm measure |det J_wc|/L³ is <= {SINGULAR_TOL:g}, or "
+                   "where a subproblem met a continuum or double root: θ5 = 0 wrist: θ4 = 0 and θ6 takes "
+                   "θ4 + θ6; wrist centre on axis 1: θ1 = 0; stretched/folded elbow and wrist centre at the "
+                   "shoulder offset from axis 1: the double root once; least_squares = FK does not "
+                   "reproduce T (unreachable pose or branch), angles minimise each subproblem's residual.")
         return "\n".join(out)
 
 
@@ -227,14 +235,17 @@ def plan(robot, family: str = None) -> Plan:
     else:
         if st.relation(1, 2).parallel:
             raise RobotError(src, "axes 1, 2", "are parallel: θ1 is not determined by the wrist centre")
+        proj = np.eye(3) - np.outer(k[1], k[1])
         steps += [
             Step("theta1", "SP4", (1,),
                  "k2ᵀ R(−k1, θ1) (w − p1) = k2ᵀ (p_w − p1)   (rotations about 2 ∥ 3 keep the k2 component)",
                  {"h": _t(k[1]), "k": _t(-k[0]), "p1": _t(p[0]), "d": float(k[1] @ (pw - p[0]))}, 2),
             Step("theta3", "SP3", (3,),
-                 "‖R(k3, θ3) (p_w − p3) − (p2 − p3)‖ = ‖a − p2‖,  a = p1 + R(k1, −θ1)(w − p1)",
-                 {"k1": _t(k[0]), "p1": _t(p[0]), "k3": _t(k[2]), "p_w_minus_p3": _t(pw - p[2]),
-                  "p2_minus_p3": _t(p[1] - p[2]), "p2": _t(p[1])}, 2),
+                 "‖R(k3, θ3) P(p_w − p3) − P(p2 − p3)‖ = ‖P(a − p2)‖,  a = p1 + R(k1, −θ1)(w − p1),  "
+                 "P = I − k2 k2ᵀ (in the plane of the arm: R(k3, ·) commutes with P)",
+                 {"k1": _t(k[0]), "p1": _t(p[0]), "k2": _t(k[1]), "k3": _t(k[2]),
+                  "P_p_w_minus_p3": _t(proj @ (pw - p[2])), "P_p2_minus_p3": _t(proj @ (p[1] - p[2])),
+                  "p2": _t(p[1])}, 2),
             Step("theta2", "SP1", (2,),
                  "R(k2, θ2) (b − p2) = a − p2,  b = p3 + R(k3, θ3)(p_w − p3)",
                  {"k2": _t(k[1]), "p2": _t(p[1]), "p3": _t(p[2]), "k3": _t(k[2]),
@@ -316,11 +327,40 @@ def _arm_parallel(plan: Plan, w: np.ndarray):
     out = []
     for th1, f1 in spm.sp4(s1["h"], s1["k"], w - p1, s1["d"]):
         a = p1 + rot(k1, -th1) @ (w - p1)
-        for th3, f3 in spm.sp3(k3, s3["p_w_minus_p3"], s3["p2_minus_p3"], float(np.linalg.norm(a - p2))):
+        ap = a - p2
+        ap = ap - k2 * (k2 @ ap)  # P(a − p2)
+        for th3, f3 in spm.sp3(k3, s3["P_p_w_minus_p3"], s3["P_p2_minus_p3"], float(np.linalg.norm(ap))):
             b = p3 + rot(k3, th3) @ np.array(s2["p_w_minus_p3"])
             (th2, f2), = spm.sp1(k2, b - p2, a - p2)
             out.append(((th1, th2, th3), (f1, f3, f2)))
     return out
+
+
+def singularity(plan: Plan, q) -> tuple:
+    """(wrist, arm) measures of how singular configuration ``q`` is, both
+    dimensionless and 0 at a singularity: ``|det[k4, k5, R(k5, q5) k6]|`` (axes
+    4, 5, 6 coplanar: for an orthogonal wrist ``|sin q5|``) and ``|det J| / L³``
+    with J the 3x3 Jacobian of the wrist centre w.r.t. q1, q2, q3 (stretched or
+    folded elbow, wrist centre on axis 1 or at the shoulder offset from it)."""
+    K, P, _ = plan.arrays
+    wrist = abs(_triple(K[3], K[4], rot(K[4], float(q[4])) @ K[5]))
+    R, t = np.eye(3), np.zeros(3)
+    ks, ps = [], []
+    for i in range(3):
+        ks.append(R @ K[i])
+        ps.append(R @ P[i] + t)
+        Ri = rot(K[i], float(q[i]))
+        t = t + R @ (P[i] - Ri @ P[i])
+        R = R @ Ri
+    w = R @ np.array(plan.wrist_centre) + t
+    J = [spm._cross(k, w - p) for k, p in zip(ks, ps)]
+    return wrist, abs(_triple(*J)) / plan.length_scale ** 3
+
+
+def _triple(a, b, c) -> float:
+    """det[a, b, c] = a · (b × c)."""
+    return float(a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2])
+                 + a[2] * (b[0] * c[1] - b[1] * c[0]))
 
 
 def _angle_dist(a, b) -> float:
@@ -359,10 +399,10 @@ def solve(plan: Plan, T) -> list:
             flags = set(farm) | {f45, f6}
             if pose_error(plan, q, T) > plan.pose_tol:
                 flag = LEAST_SQUARES
-            elif flags == {EXACT}:
+            elif flags == {EXACT} and min(singularity(plan, q)) > SINGULAR_TOL:
                 flag = EXACT
-            else:  # a continuum, a double root, or a clamp at the workspace boundary
-                flag = SINGULAR
+            else:  # a continuum, a double root, a clamp at the workspace boundary,
+                flag = SINGULAR  # or a configuration within SINGULAR_TOL of one
             if not any(_angle_dist(q, q2) <= DUPLICATE_TOL for q2, _ in sols):
                 sols.append((q, flag))
     return sols

@@ -42,15 +42,21 @@ FLAGS = (EXACT, LEAST_SQUARES, SINGULAR)
 #: Relative: a length below ZERO_TOL times the problem's scale (the norms of
 #: its points) counts as zero: a point on an axis, parallel axes.
 ZERO_TOL = 1e-12
-#: Relative: an ``acos`` argument ``x`` with ``1 - CLAMP_TOL <= |x| <= 1 + CLAMP_TOL``
-#: is a double root (one solution, flagged singular, ``|x|`` clamped to 1);
-#: ``|x| > 1 + CLAMP_TOL`` is beyond round-off: clamped and flagged least squares.
+#: Relative: a double root.  Where the ``acos`` argument ``x`` of SP3/SP4 is
+#: near ±1 (or the circles of SP2 nearly touch), the two roots are merged into
+#: one (flagged singular, ``x`` clamped to ±1) when the merged root's residual
+#: is within CLAMP_TOL: SP4 ``||x| − 1| <= CLAMP_TOL``; SP3 the distance error
+#: relative to ``‖p1‖ + ‖p2‖``; SP2 the unit-vector residual.  ``|x| > 1``
+#: beyond that is no round-off: clamped and flagged least squares.
 CLAMP_TOL = 1e-12
 #: Relative: a residual below RESIDUAL_TOL times the problem's scale is zero
 #: (SP1 and SP2 exactness, consistency of a degenerate case).
 RESIDUAL_TOL = 1e-10
 
 _TWO_PI = 2.0 * math.pi
+# |x| this close to 1 (SP3/SP4), or γ² this small (SP2), is tested as a
+# possible double root, by its residual
+_MERGE_WINDOW = 1e-6
 
 
 def wrap(theta: float) -> float:
@@ -125,8 +131,10 @@ def sp1(k, p1, p2) -> list:
 # ---------------------------------------------------------------------------
 # SP4 (SP3 reduces to it)
 
-def _sp4(h, k, p, d: float) -> list:
-    # hᵀ R p = hᵀ(k kᵀp) + cos θ hᵀ p_perp + sin θ hᵀ(k × p) = ρ cos(θ − φ) + hᵀk kᵀp
+def _sp4(h, k, p, d: float, residual=None) -> list:
+    # hᵀ R p = hᵀ(k kᵀp) + cos θ hᵀ p_perp + sin θ hᵀ(k × p) = ρ cos(θ − φ) + hᵀk kᵀp.
+    # ``residual(θ)``, if given, measures a merged double root in the caller's
+    # terms (SP3: |distance − d| / scale); by default it is |x| − 1 (SP4's own).
     kp = _dot(k, p)
     p_perp = p - k * kp
     a = _dot(h, p_perp)
@@ -141,11 +149,15 @@ def _sp4(h, k, p, d: float) -> list:
     phi = math.atan2(b, a)
     x = c / rho
     ax = abs(x)
-    if ax < 1.0 - CLAMP_TOL:
-        alpha = math.acos(x)
-        return [(wrap(phi - alpha), EXACT), (wrap(phi + alpha), EXACT)]
-    theta = phi if x > 0 else phi + math.pi  # acos(clamp(x)) = 0 or π
-    return [(wrap(theta), SINGULAR if ax <= 1.0 + CLAMP_TOL else LEAST_SQUARES)]
+    if ax >= 1.0 - _MERGE_WINDOW:
+        theta = wrap(phi if x > 0 else phi + math.pi)  # acos(clamp(x)) = 0 or π
+        r = abs(ax - 1.0) if residual is None else residual(theta)
+        if r <= CLAMP_TOL:
+            return [(theta, SINGULAR)]  # a double root (or a clamp within round-off)
+        if ax >= 1.0:
+            return [(theta, LEAST_SQUARES)]  # clamped beyond round-off
+    alpha = math.acos(x)
+    return [(wrap(phi - alpha), EXACT), (wrap(phi + alpha), EXACT)]
 
 
 def sp4(h, k, p, d: float) -> list:
@@ -168,16 +180,23 @@ def sp3(k, p1, p2, d: float) -> list:
 
     Squaring, ``p2ᵀ R(k, θ) p1 = (‖p1‖² + ‖p2‖² − d²) / 2``: SP4 with ``h = p2``.
     Two exact, one singular (tangent: d is the largest or smallest distance
-    reachable) or one least-squares θ, which minimises ``|‖R p1 − p2‖ − d|``
+    reachable, to CLAMP_TOL in distance — not in the squared form, which would
+    be lax for a small d) or one least-squares θ, which minimises ``|‖R p1 − p2‖ − d|``
     (the reachable distance nearest to d).  If p1 or p2 is on the axis the
     distance does not depend on θ: θ = 0, singular or least squares.
     """
     d = float(d)
     if d < 0:
         raise ValueError(f"sp3: distance d = {d} is negative")
+    k = np.asarray(k, dtype=float)
     p1 = np.asarray(p1, dtype=float)
     p2 = np.asarray(p2, dtype=float)
-    return _sp4(p2, np.asarray(k, dtype=float), p1, 0.5 * (_dot(p1, p1) + _dot(p2, p2) - d * d))
+    scale = max(_norm(p1) + _norm(p2), d)
+
+    def residual(theta):  # a merged root, as a distance error relative to the scale
+        return abs(_norm(_rotate(k, theta, p1) - p2) - d) / scale
+
+    return _sp4(p2, k, p1, 0.5 * (_dot(p1, p1) + _dot(p2, p2) - d * d), residual)
 
 
 # ---------------------------------------------------------------------------
@@ -187,9 +206,11 @@ def sp2(k1, k2, p1, p2) -> list:
     """SP2: (θ1, θ2) with ``R(k1, θ1) p1 = R(k2, θ2) p2``.  Returns ``[((θ1, θ2), flag), …]``.
 
     The common vector ``v`` lies on the circle of p1 about k1 and on that of
-    p2 about k2: ``k2ᵀR(k1, θ1)p1 = k2ᵀp2`` (SP4 on unit vectors) gives θ1,
-    then θ2 is SP1 ``R(k2, θ2) p2 = v``.  Two exact pairs, one singular
-    (tangent circles), or one least-squares pair minimising
+    p2 about k2 (on unit vectors): ``v = α k1 + β k2 ± γ (k1 × k2)`` from
+    ``k1ᵀv = k1ᵀp1``, ``k2ᵀv = k2ᵀp2``, ``‖v‖ = 1``; then θ1, θ2 are SP1
+    ``R(k1, θ1) p1 = v`` and ``R(k2, θ2) p2 = v``.  Two exact pairs, one
+    singular (tangent circles: the merged pair's residual is within
+    CLAMP_TOL), or one least-squares pair minimising
     ``‖R(k1, θ1) p1 − R(k2, θ2) p2‖`` (also the result when ``‖p1‖ ≠ ‖p2‖``:
     the angles are those of the unit vectors).
 
@@ -233,22 +254,42 @@ def sp2(k1, k2, p1, p2) -> list:
 
     u1, u2 = p1 / n1, p2 / n2
     norms_match = abs(n1 - n2) <= tol
-    sols1 = _sp4(k2, k1, u1, _dot(k2, u2))
-    if len(sols1) == 1 and sols1[0][1] == LEAST_SQUARES:
-        # circles apart: the closest pair lies in the plane of k1 and k2, at one
-        # of the two extremes of k2ᵀR(k1, θ1)u1 (φ and φ + π); take the better
-        best = None
-        for t1 in (sols1[0][0], sols1[0][0] + math.pi):
-            v = _rotate(k1, t1, u1)
-            t2 = sp1(k2, u2, v)[0][0]
-            r = _norm(v - _rotate(k2, t2, u2))
-            if best is None or r < best[0]:
-                best = (r, t1, t2)
-        return [finish(best[1], best[2], LEAST_SQUARES)]
-    out = []
-    for t1, f1 in sols1:
+    # v = α k1 + β k2 ± γ (k1 × k2) with k1ᵀv = a1, k2ᵀv = a2, ‖v‖ = 1 (Paden–Kahan):
+    # γ² s⁴ = s² r2² − (a1 − c a2)² = s² r1² − (a2 − c a1)², r_i the circles' radii.
+    # The form with the smaller radius keeps full precision when that circle
+    # shrinks to a point (near the singular case above): no 1 − cos² cancellation.
+    c = _dot(k1, k2)
+    n = _cross(k1, k2)
+    s2 = _dot(n, n)  # > ZERO_TOL² here
+    a1, a2 = _dot(k1, u1), _dot(k2, u2)
+    r1, r2 = _norm(u1 - k1 * a1), _norm(u2 - k2 * a2)
+    e1, e2 = a1 - c * a2, a2 - c * a1
+    N = s2 * r2 * r2 - e1 * e1 if r2 <= r1 else s2 * r1 * r1 - e2 * e2
+    v0 = k1 * (e1 / s2) + k2 * (e2 / s2)
+
+    def pair(v):
+        t1, t2 = sp1(k1, u1, v)[0][0], sp1(k2, u2, v)[0][0]
+        return t1, t2, _norm(_rotate(k1, t1, u1) - _rotate(k2, t2, u2))
+
+    if N <= _MERGE_WINDOW * s2 * s2:  # γ² <= window: the circles may touch at v0
+        t1, t2, r0 = pair(v0)
+        if r0 <= CLAMP_TOL:  # they do: a double root
+            return [finish(t1, t2, SINGULAR if norms_match else LEAST_SQUARES)]
+    if N > 0.0:
+        g = math.sqrt(N) / s2
+        out = []
+        for sign in (-1.0, 1.0):
+            t1, t2, _ = pair(v0 + n * (sign * g))
+            out.append(finish(t1, t2, EXACT if norms_match else LEAST_SQUARES))
+        return out
+    # circles apart: the closest pair lies in the plane of k1 and k2, at one of
+    # the two in-plane points of circle 1 (the extremes φ, φ + π of k2ᵀR(k1, θ1)u1)
+    phi = math.atan2(_dot(k2, _cross(k1, u1)), _dot(k2, u1 - k1 * a1))
+    best = None
+    for t1 in (phi, phi + math.pi):
         v = _rotate(k1, t1, u1)
         t2 = sp1(k2, u2, v)[0][0]
-        flag = f1 if norms_match else LEAST_SQUARES
-        out.append(finish(t1, t2, flag))
-    return out
+        r = _norm(v - _rotate(k2, t2, u2))
+        if best is None or r < best[0]:
+            best = (r, t1, t2)
+    return [finish(best[1], best[2], LEAST_SQUARES)]

@@ -46,8 +46,8 @@ class ExprPrinter:
         """(text, precedence)."""
         if e.is_Symbol:
             return self.symbol(e), ATOM
-        if e.is_Number:
-            v = float(e)
+        if e.is_Number or (e.is_number and not e.free_symbols and not isinstance(e, sp.Piecewise)):
+            v = float(e)  # constants (pi, -pi/2, sqrt(2) …) are folded at generation time
             return self.number(v), (ATOM if v >= 0 else UNARY)
         if e is sp.true or e is sp.false:
             raise ValueError("boolean constant in arithmetic")
@@ -72,6 +72,8 @@ class ExprPrinter:
         if isinstance(e, sp.Abs):
             self.counts.cmp += 1
             return self.call("fabs", [self._p(e.args[0])[0]]), ATOM
+        if isinstance(e, sp.Piecewise):
+            return self._piecewise(list(e.args)), ATOM
         if isinstance(e, sp.And):
             parts = [self._wrap(a, CMP) for a in e.args]
             return self.logic_and(parts), CMP - 1
@@ -81,6 +83,15 @@ class ExprPrinter:
             b = self._wrap(e.rhs, ADD)
             return f"{a} {e.rel_op} {b}", CMP
         raise NotImplementedError(f"cannot print {type(e).__name__}: {e}")
+
+    def _piecewise(self, pieces):
+        (val, cond), rest = pieces[0], pieces[1:]
+        if cond is sp.true or not rest:
+            return self._p(val)[0]
+        return self.select(self.expr(cond), self._p(val)[0], self._piecewise(rest))
+
+    def select(self, cond, a, b) -> str:
+        return f"({cond} ? {a} : {b})"
 
     def _wrap(self, e, prec):
         text, p = self._p(e)

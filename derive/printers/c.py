@@ -7,7 +7,8 @@ from .base import ExprPrinter
 
 
 class CPrinter(ExprPrinter):
-    func_names = {}
+    # max/min as static inline selections (libm's fmax/fmin are calls at -O2)
+    func_names = {"fmax": "derive_max", "fmin": "derive_min"}
 
     def number(self, x: float) -> str:
         if not math.isfinite(x):

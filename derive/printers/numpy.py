@@ -9,6 +9,9 @@ class NumpyPrinter(ExprPrinter):
                   "atan": "np.arctan", "acos": "np.arccos", "asin": "np.arcsin",
                   "sqrt": "np.sqrt", "fmax": "np.maximum", "fmin": "np.minimum", "fabs": "np.abs"}
 
+    def select(self, cond, a, b) -> str:
+        return f"np.where({cond}, {a}, {b})"
+
     def logic_and(self, parts) -> str:
         return " & ".join(f"({p})" for p in parts)
 

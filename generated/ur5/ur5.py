@@ -3,6 +3,8 @@ robot file: ur5.yaml; source: PyPI example-robot-data: share/example-robot-data/
 conventions: pose (x, y, z, qw, qx, qy, qz), Hamilton quaternion w first, qw >= 0; space-frame product of exponentials T(q) = exp(xi1 q1)...exp(xin qn) M; SI units, radians
 each function is preceded by its exact operation counts (the operators in its body).
 """
+import collections
+
 import numpy as np
 
 N_JOINTS = 6

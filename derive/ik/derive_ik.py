@@ -1,0 +1,382 @@
+"""Closed-form IK of 6R spherical-wrist arms, derived into a program.
+
+The plan (``plan.py``) names the family and the subproblems; this module writes
+them out symbolically, specialised to the robot's axes, as one straight-line
+program that computes every branch (up to 8) at once, each angle carried as its
+(cos, sin) pair until the final atan2.  Degenerate cases are guarded by
+selections (``cond ? a : b``), never by a division that can fail:
+
+- SP3/SP4 (θ3, and θ1 of the parallel family): ``A cos θ + B sin θ = E`` with
+  E clamped to [-ρ, ρ]; beyond CLAMP_TOL the branch is least-squares; at a
+  double root (``ρ² − E² <= CLAMP_TOL ρ²``) the "−" branch is dropped (it is
+  the same solution);
+- SP2 (θ1, θ2 of the intersecting family; θ4, θ5): ``γ² < 0`` is clamped
+  (least-squares beyond CLAMP_TOL), ``γ² <= CLAMP_TOL`` drops the "−" branch;
+- SP1: when the point is on the axis (wrist centre on axis 1: shoulder
+  singularity; θ5 = 0 for θ4: wrist singularity) the angle is free: the
+  representative θ = 0 is returned, flagged singular (for the wrist, θ4 = 0
+  and θ6 takes the sum θ4 + θ6).
+
+With axes 4 ∥ 6 at q = 0 and 5 ⟂ 4, the second wrist solution is the flip
+(θ4 + π, −θ5, θ6 + π) and costs no trig call.
+
+Flags per solution: bit 0 exact, bit 1 least-squares, bit 2 singular.
+"""
+from __future__ import annotations
+
+import sympy as sp
+
+from ..fk import _meet
+from ..program import Assign, Names, Output, Program, cse
+from ..robot import Robot, RobotError
+from .plan import FAMILY_INTERSECTING, plan as make_plan
+
+#: Discriminants below -CLAMP_TOL (relative) are least-squares (clamped beyond round-off).
+CLAMP_TOL = 1e-10
+#: Discriminants below +NEAR_TOL (relative; the two roots within ~1e-6 rad) flag
+#: the solution singular (stretched or folded elbow, wrist at the shoulder offset).
+NEAR_TOL = 1e-12
+#: Discriminants below +DUP_TOL (the roots within ~1e-9 rad) drop the "−" root: one solution.
+DUP_TOL = 1e-18
+#: SP1 is singular (the point on the axis) when |x⊥|²|z⊥|² <= SING_TOL · L⁴.
+SING_TOL = 1e-20
+#: C and NumPy reject poses whose quaternion norm² is off 1 by more than this.
+QUAT_NORM2_TOL = 2e-6
+#: Coordinates above this (or NaN) are rejected as non-finite.
+FINITE_LIMIT = 1e300
+
+MAX_SOLUTIONS = 8
+IK_FORMS = ("poe",)
+DEFAULT_IK_FORM = "dualquat"
+
+
+def dot(a, b):
+    return sum(x * y for x, y in zip(a, b))
+
+
+def cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+def add(a, b):
+    return tuple(x + y for x, y in zip(a, b))
+
+
+def sub(a, b):
+    return tuple(x - y for x, y in zip(a, b))
+
+
+def scale(k, a):
+    return tuple(k * x for x in a)
+
+
+def ind(cond):
+    """1.0 where cond holds, else 0.0."""
+    return sp.Piecewise((sp.Integer(1), cond), (sp.Integer(0), True))
+
+
+class Builder:
+    """Statements with value numbering: an expression built twice (in two
+    branches) is one statement."""
+
+    def __init__(self):
+        self.stmts = []
+        self.names = Names("v")
+        self.seen = {}
+
+    def s(self, e):
+        e = sp.expand(e)
+        if e.is_Atom:
+            return e
+        if e in self.seen:
+            return self.seen[e]
+        sym = self.names()
+        self.stmts.append(Assign(sym, e))
+        self.seen[e] = sym
+        return sym
+
+    def vec(self, v):
+        return tuple(self.s(x) for x in v)
+
+
+class Rotations:
+    """How a formulation applies R(k, θ) to a vector from (cos θ, sin θ).
+
+    ``poe``: the Rodrigues matrix written out (seed 4.4.2);
+    ``quaternion``/``dualquat`` would carry half angles — see ``FORMS``."""
+
+    def __init__(self, b: Builder):
+        self.b = b
+
+    def rotate(self, k, c, s, v):
+        """R(k, θ) v = (k·v) k + c (v − (k·v) k) + s (k × v)."""
+        kv = dot(k, v)
+        par = scale(kv, k)
+        return self.b.vec(add(add(par, scale(c, sub(v, par))), scale(s, cross(k, v))))
+
+
+def _sp4_const(b, A, B, E, rho2, tag):
+    """A cos θ + B sin θ = E with constant A, B (ρ² = A² + B² > 0): both roots
+    as (c, s) pairs, least-squares and double-root indicators."""
+    rho = sp.sqrt(rho2)
+    Ec = b.s(sp.Max(sp.Min(E, rho), -rho))
+    disc = b.s(rho2 - Ec * Ec)
+    root = b.s(sp.sqrt(sp.Max(disc, 0)))
+    ls = b.s(ind(sp.StrictGreaterThan(sp.Abs(E), rho * (1 + CLAMP_TOL))))
+    near = b.s(ind(sp.LessThan(disc, NEAR_TOL * rho2)))
+    dup = b.s(ind(sp.LessThan(disc, DUP_TOL * rho2)))
+    inv = 1 / rho2
+    roots = []
+    for sg in (1, -1):
+        c = b.s((A * Ec - sg * B * root) * inv)
+        s = b.s((B * Ec + sg * A * root) * inv)
+        roots.append((c, s))
+    return roots, ls, near, dup
+
+
+def _sp4_var(b, A, B, E, tag, L2):
+    """A cos θ + B sin θ = E with A, B varying: guarded against ρ² = 0
+    (then θ is free: θ = 0, singular)."""
+    rho2 = b.s(A * A + B * B)
+    free = b.s(ind(sp.LessThan(rho2, SING_TOL * L2)))
+    rho2g = b.s(sp.Piecewise((1, sp.LessThan(rho2, SING_TOL * L2)), (rho2, True)))
+    rho = b.s(sp.sqrt(rho2g))
+    Ec = b.s(sp.Max(sp.Min(E, rho), -rho))
+    disc = b.s(rho2g - Ec * Ec)
+    root = b.s(sp.sqrt(sp.Max(disc, 0)))
+    ls = b.s(ind(sp.And(sp.StrictGreaterThan(sp.Abs(E), rho * (1 + CLAMP_TOL)),
+                        sp.StrictGreaterThan(rho2, SING_TOL * L2))))
+    near = b.s(ind(sp.LessThan(disc, NEAR_TOL * rho2g)))
+    dup = b.s(ind(sp.LessThan(disc, DUP_TOL * rho2g)))
+    inv = b.s(1 / rho2g)
+    roots = []
+    for sg in (1, -1):
+        c = b.s(sp.Piecewise((1, sp.LessThan(rho2, SING_TOL * L2)), ((A * Ec - sg * B * root) * inv, True)))
+        s = b.s(sp.Piecewise((0, sp.LessThan(rho2, SING_TOL * L2)), ((B * Ec + sg * A * root) * inv, True)))
+        roots.append((c, s))
+    return roots, ls, near, dup, free
+
+
+def _sp1(b, k, x, z, L4, norms=None, normalise=True):
+    """R(k, θ) x = z in the least-squares sense: (cos θ, sin θ) from
+    c' = x⊥·z⊥, s' = k·(x × z), normalised by |x⊥||z⊥| (Lagrange: c'² + s'² =
+    |x⊥|²|z⊥|²; ``norms`` = (|x|², k·x, |z|², k·z) when known, so the square
+    root is shared between branches); θ = 0 (singular) when x⊥ or z⊥ vanishes.
+    Without ``normalise`` the raw pair is returned (enough for atan2)."""
+    kx, kz = dot(k, x), dot(k, z)
+    cp = b.s(dot(x, z) - kx * kz)
+    spp = b.s(dot(k, cross(x, z)))
+    if norms is None:
+        n2 = b.s(cp * cp + spp * spp)
+    else:
+        xx, kx_, zz, kz_ = norms
+        n2 = b.s(b.s(xx - kx_ * kx_) * b.s(zz - kz_ * kz_))
+    cond = sp.LessThan(n2, SING_TOL * L4)
+    sing = b.s(ind(cond))
+    if not normalise:
+        return (b.s(sp.Piecewise((1, cond), (cp, True))), b.s(sp.Piecewise((0, cond), (spp, True))), sing)
+    inv = b.s(1 / sp.sqrt(sp.Piecewise((1, cond), (n2, True))))
+    c = b.s(sp.Piecewise((1, cond), (cp * inv, True)))
+    s = b.s(sp.Piecewise((0, cond), (spp * inv, True)))
+    return c, s, sing
+
+
+def _sp2(b, k1, k2, x, y, xx, tol_scale):
+    """R(k1, θ1) R(k2, θ2) x = y: z = R2 x = R1ᵀ y = α k1 + β k2 ± γ (k1 × k2)
+    with k1·z = k1·y, k2·z = k2·x, |z|² = xx.  Returns the two z, LS and
+    double-root indicators."""
+    kap = dot(k1, k2)
+    n = cross(k1, k2)
+    nn = sp.nsimplify(dot(n, n))
+    a1, a2 = dot(k1, y), dot(k2, x)
+    den = kap * kap - 1
+    alpha = b.s((kap * a2 - a1) / den)
+    beta = b.s((kap * a1 - a2) / den)
+    q2 = b.s(alpha * alpha + beta * beta + 2 * kap * alpha * beta)
+    g2 = b.s((xx - q2) / nn)
+    zz = b.s(sp.Max(xx, q2))  # |z|²: xx, or less where γ² was clamped
+    gam = b.s(sp.sqrt(sp.Max(g2, 0)))
+    ls = b.s(ind(sp.StrictLessThan(g2, -CLAMP_TOL * tol_scale)))
+    near = b.s(ind(sp.LessThan(g2, NEAR_TOL * tol_scale)))
+    dup = b.s(ind(sp.LessThan(g2, DUP_TOL * tol_scale)))
+    zs = []
+    for sg in (1, -1):
+        zs.append(b.vec(add(add(scale(alpha, k1), scale(beta, k2)), scale(sg * gam, n))))
+    # k1·z = k1·y and k2·z = k2·x by construction
+    return zs, ls, near, dup, (zz, b.s(a1), b.s(a2))
+
+
+def _angle(b, c, s):
+    """θ = atan2(s, c) in (-π, π] with one atan call, which is cheaper than
+    atan2: atan(s / c) where |s| <= |c| (± π when c < 0), else ±π/2 − atan(c / s).
+    The quotient is at most 1 in magnitude and independent of the pair's scale.
+    (c, s) = (0, 0) is excluded by the callers (singular cases give (1, 0))."""
+    small = sp.LessThan(sp.Abs(s), sp.Abs(c))
+    num = b.s(sp.Piecewise((s, small), (c, True)))
+    den = b.s(sp.Piecewise((c, small), (s, True)))
+    a = b.s(sp.atan(num / den))
+    spos = sp.GreaterThan(s, 0)
+    return b.s(sp.Piecewise(
+        (a, sp.And(small, sp.GreaterThan(c, 0))),
+        (a + sp.Piecewise((sp.pi, spos), (-sp.pi, True)), small),
+        (sp.Piecewise((sp.pi / 2, spos), (-sp.pi / 2, True)) - a, True)))
+
+
+def _wrap_pi(b, theta):
+    """θ + π wrapped to (-π, π]."""
+    return b.s(sp.Piecewise((theta - sp.pi, sp.StrictGreaterThan(theta, 0)), (theta + sp.pi, True)))
+
+
+def _quat_to_matrix(b, w, x, y, z):
+    n2 = b.s(w * w + x * x + y * y + z * z)
+    s = b.s(2 / sp.Piecewise((1, sp.LessThan(n2, 0)), (n2, True)))
+    xx, yy, zz = b.s(s * x * x), b.s(s * y * y), b.s(s * z * z)
+    xy, xz, yz = b.s(s * x * y), b.s(s * x * z), b.s(s * y * z)
+    wx, wy, wz = b.s(s * w * x), b.s(s * w * y), b.s(s * w * z)
+    R = ((1 - yy - zz, xy - wz, xz + wy),
+         (xy + wz, 1 - xx - zz, yz - wx),
+         (xz - wy, yz + wx, 1 - xx - yy))
+    return R, n2
+
+
+def _matvec(R, v):
+    return tuple(sum(R[i][j] * v[j] for j in range(3)) for i in range(3))
+
+
+def _unit_exact(v):
+    n = sp.sqrt(sp.nsimplify(dot(v, v)))
+    return tuple(sp.nsimplify(x / n) for x in v)
+
+
+def derive_ik(robot: Robot, form: str = "poe") -> Program:
+    """The IK program: input pose (x, y, z, qw, qx, qy, qz); outputs q (8 x 6,
+    row major), flags (8), valid (8), bad (1: the pose was rejected)."""
+    pl = make_plan(robot)
+    r = robot.numeric()
+    k = [tuple(j.axis) for j in r.joints]
+    p = [tuple(j.point) for j in r.joints]
+    L = sp.nsimplify(robot.length_scale())
+    L2, L4 = L * L, L ** 4
+    pw = _meet(r, 3, 4, robot.length_scale())
+    if pw is None:
+        raise RobotError(robot.origin or robot.name, "axes 4, 5", "do not meet")
+    from .. import algebra  # noqa: F401  (quaternion helpers below)
+    from ..algebra.quaternion import to_matrix
+    MR = to_matrix(r.home_orientation).applyfunc(sp.nsimplify)
+    Mt = tuple(r.home_position)
+    MRt = MR.T
+    b = Builder()
+    rot = Rotations(b)
+    pose = [sp.Symbol(n, real=True) for n in ("px", "py", "pz", "qw", "qx", "qy", "qz")]
+    px, py, pz, qw, qx, qy, qz = pose
+    R, n2 = _quat_to_matrix(b, qw, qx, qy, qz)
+    bad = sp.Piecewise((0, sp.And(sp.LessThan(sp.Abs(n2 - 1), QUAT_NORM2_TOL),
+                                  sp.StrictLessThan(sp.Abs(px) + sp.Abs(py) + sp.Abs(pz), FINITE_LIMIT))),
+                       (1, True))
+    # wrist centre of the target: w = T M⁻¹ p_w
+    v = tuple(sp.expand(x) for x in MRt * sp.Matrix(sub(pw, Mt)))
+    wt = b.vec(add((px, py, pz), _matvec(R, v)))
+    # constant directions through the wrist, in the tool frame: R_w k6 = R123ᵀ R M_Rᵀ k6
+    k6 = k[5]
+    v6 = _unit_exact(cross(k6, k[4]))
+    g6 = b.vec(_matvec(R, tuple(MRt * sp.Matrix(k6))))
+    gv = b.vec(_matvec(R, tuple(MRt * sp.Matrix(v6))))
+
+    arms = []  # (c1, s1, c2, s2, c3, s3, ls, sing, valid)
+    if pl.family == FAMILY_INTERSECTING:
+        o = _meet(r, 0, 1, robot.length_scale())
+        u = sub(pw, p[2])
+        a = sub(p[2], o)
+        k3 = k[2]
+        A = sp.nsimplify(dot(a, sub(u, scale(dot(k3, u), k3))))
+        B = sp.nsimplify(dot(a, cross(k3, u)))
+        C = sp.nsimplify(dot(a, k3) * dot(k3, u))
+        y = b.vec(sub(wt, o))
+        d2 = b.s(dot(y, y))
+        E = b.s((d2 - dot(u, u) - dot(a, a)) / 2 - C)
+        rho2 = sp.nsimplify(A * A + B * B)
+        if rho2 == 0:
+            raise RobotError(robot.origin or robot.name, "axes 1, 2, 3",
+                             "θ3 does not change the distance of the wrist centre from axes 1, 2")
+        roots3, ls3, near3, dup3 = _sp4_const(b, A, B, E, rho2, "3")
+        for i3, (c3, s3) in enumerate(roots3):
+            x = b.vec(add(rot.rotate(k3, c3, s3, u), a))
+            xx = b.s(dot(x, x))
+            zs, ls12, near12, dup12, (zz, k1y, k2x) = _sp2(b, k[0], k[1], x, y, xx, L2)
+            for i12, z in enumerate(zs):
+                c2, s2, sing2 = _sp1(b, k[1], x, z, L4, norms=(xx, k2x, zz, k2x))
+                c1, s1, sing1 = _sp1(b, k[0], z, y, L4, norms=(zz, k1y, d2, k1y))
+                valid = (1 - dup3 if i3 else 1) * (1 - dup12 if i12 else 1)
+                arms.append(((c1, s1), (c2, s2), (c3, s3), [ls3, ls12], [near3, near12, sing1, sing2], valid))
+    else:
+        k1, k2, k3 = k[0], k[1], k[2]
+        kap = sp.nsimplify(dot(k1, k2))
+        y = b.vec(sub(wt, p[0]))
+        dconst = sp.nsimplify(dot(k2, sub(pw, p[0])))
+        A = b.s(dot(sub(k2, scale(kap, k1)), y))
+        Bv = b.s(dot(cross(k1, k2), y))
+        E = b.s(dconst - kap * dot(k1, y))
+        roots1, ls1, near1, dup1, free1 = _sp4_var(b, A, Bv, E, "1", L2)
+        # distances from axis 2, in the plane perpendicular to 2 ∥ 3
+        P = lambda vv: sub(vv, scale(dot(k2, vv), k2))
+        u = P(sub(pw, p[2]))
+        a = P(sub(p[2], p[1]))
+        A3 = sp.nsimplify(dot(a, sub(u, scale(dot(k3, u), k3))))
+        B3 = sp.nsimplify(dot(a, cross(k3, u)))
+        C3 = sp.nsimplify(dot(a, k3) * dot(k3, u))
+        rho2 = sp.nsimplify(A3 * A3 + B3 * B3)
+        if rho2 == 0:
+            raise RobotError(robot.origin or robot.name, "axes 2, 3",
+                             "θ3 does not change the distance of the wrist centre from axis 2")
+        for i1, (c1, s1) in enumerate(roots1):
+            # a = p1 + R(k1, -θ1)(w - p1) - p2
+            w1 = b.vec(sub(add(rot.rotate(k1, c1, -s1, y), p[0]), p[1]))
+            w1p = P(w1)
+            d2 = b.s(dot(w1p, w1p))
+            E3 = b.s((d2 - dot(u, u) - dot(a, a)) / 2 - C3)
+            roots3, ls3, near3, dup3 = _sp4_const(b, A3, B3, E3, rho2, f"3_{i1}")
+            for i3, (c3, s3) in enumerate(roots3):
+                xfull = b.vec(add(sub(p[2], p[1]), rot.rotate(k3, c3, s3, sub(pw, p[2]))))
+                c2, s2, sing2 = _sp1(b, k2, xfull, w1, L4)
+                valid = (1 - dup1 if i1 else 1) * (1 - dup3 if i3 else 1)
+                arms.append(((c1, s1), (c2, s2), (c3, s3), [ls1, ls3], [near1, free1, near3, sing2], valid))
+
+    flip = (all(x == y for x, y in zip(k[3], k[5])) or all(x == -y for x, y in zip(k[3], k[5]))) \
+        and dot(k[3], k[4]) == 0
+    qout, flags, valids = [], [], []
+    for (c1, s1), (c2, s2), (c3, s3), ls_arm, sing_arm, valid in arms:
+        def undo(vv):
+            vv = rot.rotate(k[0], c1, -s1, vv)
+            vv = rot.rotate(k[1], c2, -s2, vv)
+            return rot.rotate(k[2], c3, -s3, vv)
+        y6 = undo(g6)
+        yv = undo(gv)
+        th = [_angle(b, c1, s1), _angle(b, c2, s2), _angle(b, c3, s3)]
+        zs, ls45, near45, dup45, (zz, k4y, k5x) = _sp2(b, k[3], k[4], k6, y6, 1, 1)
+        wrist = []
+        for i45, z in enumerate(zs if not flip else zs[:1]):
+            c5, s5, sing5 = _sp1(b, k[4], k6, z, 1, norms=(1, k5x, zz, k5x))
+            # |y6| = 1: R_w is a rotation
+            c4, s4, sing4 = _sp1(b, k[3], z, y6, 1, norms=(zz, k4y, 1, k4y))
+            t = rot.rotate(k[3], c4, -s4, yv)
+            t = rot.rotate(k[4], c5, -s5, t)
+            c6, s6, sing6 = _sp1(b, k[5], v6, t, 1, normalise=False)
+            t4, t5, t6 = _angle(b, c4, s4), _angle(b, c5, s5), _angle(b, c6, s6)
+            wrist.append(((t4, t5, t6), [sing4, sing5, sing6], i45))
+        if flip:
+            (t4, t5, t6), sw, _ = wrist[0]
+            wrist.append(((_wrap_pi(b, t4), b.s(-t5), _wrap_pi(b, t6)), sw, 1))
+        for (t4, t5, t6), sw, i45 in wrist:
+            ls = b.s(sp.Max(*ls_arm, ls45))
+            sing = b.s(sp.Max(*sing_arm, *sw, near45))
+            qout += [th[0], th[1], th[2], t4, t5, t6]
+            flags.append(1 + ls + 4 * sing)
+            v = valid * (1 - dup45 if i45 else 1)
+            if i45:
+                v = v * (1 - sw[0])  # the flip of a wrist-singular representative repeats it
+            valids.append(v)
+    outs = [Output(n, [sp.sympify(e) for e in es])
+            for n, es in (("qs", qout), ("fl", flags), ("ok", valids), ("bad", [bad]))]
+    prog = Program(name=f"ik_{form}", inputs=[("pose", pose)], statements=b.stmts, outputs=outs,
+                   doc=f"inverse kinematics, {form} formulation, family {pl.family}: every branch")
+    return cse(prog, Names("t"))
