@@ -244,8 +244,8 @@ def test_count_c_ops_tokeniser():
     assert c["div"] == 2
     assert c["sqrt"] == 1
     assert c["trig"] == 3 and c["by_name"] == {"cos": 1, "atan2": 1, "sin": 1}
-    assert c["cmp"] == 1
-    assert c["calls"] == {"fabs": 1}
+    assert c["cmp"] == 2                        # '<', and fabs (a selection, as the generator counts it)
+    assert c["calls"] == {}
 
 
 def test_c_functions_and_comments():
