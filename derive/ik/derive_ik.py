@@ -46,8 +46,11 @@ QUAT_NORM2_TOL = 2e-6
 FINITE_LIMIT = 1e300
 
 MAX_SOLUTIONS = 8
-IK_FORMS = ("poe",)
-DEFAULT_IK_FORM = "dualquat"
+IK_FORMS = ("poe", "quaternion", "dualquat")
+#: <name>_ik and ik(form=None) use the formulation with the fewest operations:
+#: the quaternion forms pay a square root and a division per joint angle to get
+#: its half angle from the (cos, sin) pair the subproblems produce.
+DEFAULT_IK_FORM = "poe"
 
 
 def dot(a, b):
@@ -99,20 +102,123 @@ class Builder:
         return tuple(self.s(x) for x in v)
 
 
-class Rotations:
-    """How a formulation applies R(k, θ) to a vector from (cos θ, sin θ).
+class MatrixAlgebra:
+    """``poe`` (seed 4.4.2): rotations as 3x3 matrices. The target's rotation
+    R is built from the pose quaternion once; R(k, θ) v is the Rodrigues
+    formula written out from (cos θ, sin θ)."""
 
-    ``poe``: the Rodrigues matrix written out (seed 4.4.2);
-    ``quaternion``/``dualquat`` would carry half angles — see ``FORMS``."""
-
-    def __init__(self, b: Builder):
+    def __init__(self, b: Builder, pose):
         self.b = b
+        px, py, pz, qw, qx, qy, qz = pose
+        self.p = (px, py, pz)
+        self.R, self.n2 = _quat_to_matrix(b, qw, qx, qy, qz)
+
+    def target_rotate(self, v):
+        """R_target v for a constant v."""
+        return self.b.vec(_matvec(self.R, v))
+
+    def wrist_centre(self, v, lines):
+        return self.b.vec(add(self.p, self.target_rotate(v)))
 
     def rotate(self, k, c, s, v):
         """R(k, θ) v = (k·v) k + c (v − (k·v) k) + s (k × v)."""
         kv = dot(k, v)
         par = scale(kv, k)
         return self.b.vec(add(add(par, scale(c, sub(v, par))), scale(s, cross(k, v))))
+
+    def rotate_point(self, k, point, c, s, v):
+        """exp(ξθ) v for the joint through ``point``: point + R (v − point)."""
+        return self.b.vec(add(point, self.rotate(k, c, s, sub(v, point))))
+
+    def undo(self, joints, v):
+        """(R1 R2 … Rm)ᵀ v for joints [(k, c, s)], applied one by one."""
+        for k, c, s in joints:
+            v = self.rotate(k, c, -s, v)
+        return v
+
+
+def _half(b, c, s):
+    """(cos θ/2, sin θ/2) of a unit (cos θ, sin θ), one of its two signs:
+    h = sqrt((1 + |c|)/2) >= 1/√2 is the larger of the two, the other is
+    s / (2 h)."""
+    big = sp.GreaterThan(c, 0)
+    h = b.s(sp.sqrt((1 + sp.Abs(c)) / 2))
+    other = b.s(s / (2 * h))
+    return (b.s(sp.Piecewise((h, big), (other, True))), b.s(sp.Piecewise((other, big), (h, True))))
+
+
+class QuaternionAlgebra(MatrixAlgebra):
+    """``quaternion`` (seed 5.7.2): rotations as unit quaternions
+    (cos θ/2, sin θ/2 k), points rotated by the sandwich q ⊗ p ⊗ q*; the
+    target rotation is the pose quaternion itself (no matrix is formed)."""
+
+    def __init__(self, b: Builder, pose):
+        from ..algebra import quaternion as qa
+        self.b, self.qa = b, qa
+        px, py, pz, qw, qx, qy, qz = pose
+        self.p = (px, py, pz)
+        self.n2 = b.s(qw * qw + qx * qx + qy * qy + qz * qz)
+        self.inv_n2 = b.s(1 / sp.Piecewise((1, sp.LessThan(self.n2, 0)), (self.n2, True)))
+        self.q = (qw, qx, qy, qz)
+
+    def target_rotate(self, v):
+        """q ⊗ v ⊗ q* / |q|² (the pose quaternion may be off unit by 1e-6)."""
+        return self.b.vec(tuple(self.inv_n2 * x for x in self.qa.qrotate(self.q, v)))
+
+    def quat(self, k, c, s):
+        ch, sh = _half(self.b, c, s)
+        return (ch, sh * k[0], sh * k[1], sh * k[2])
+
+    def rotate(self, k, c, s, v):
+        return self.b.vec(self.qa.qrotate(self.quat(k, c, s), v))
+
+    def undo(self, joints, v):
+        """(q1 ⊗ … ⊗ qm)* ⊗ v ⊗ (q1 ⊗ … ⊗ qm): the composed quaternion once."""
+        qa = self.qa
+        q = None
+        for k, c, s in joints:
+            qi = self.quat(k, c, s)
+            q = qi if q is None else self.b.vec(qa.qmul(q, qi))
+        return self.b.vec(qa.qrotate(qa.qconj(q), v))
+
+
+class DualQuaternionAlgebra(QuaternionAlgebra):
+    """``dualquat`` (seed 5.8.2): rigid motions as unit dual quaternions.  The
+    wrist centre of the target is the intersection of the wrist axes 4 and 5
+    moved as Plücker lines by σ_T σ_M⁻¹ (seed appendix C.3); a point moved by a
+    joint is σ ⊗ (1 + ε p) ⊗ σ̄ with σ the joint's screw (moment p_i × k_i)."""
+
+    def wrist_centre(self, v, lines):
+        from ..algebra import dualquat as dq
+        qa, b = self.qa, self.b
+        z = sp.Integer(0)
+        # σ = σ_T σ_M⁻¹ as (rotation q, translation): σ_T = (q, ½ p q); lines are
+        # given in the frame of the tool (already multiplied by M⁻¹)
+        sigma = dq.dq_from_rt(self.q, self.p)
+        moved = []
+        for d, m in lines:
+            lr, ld = dq.dq_mul(dq.dq_mul(sigma, ((z, *d), (z, *m))), dq.dq_conj(sigma))
+            # σ l σ* scales by |q|² (direction) and |q|² (moment): divide once
+            moved.append((b.vec(tuple(self.inv_n2 * x for x in lr[1:])),
+                          b.vec(tuple(self.inv_n2 * x for x in ld[1:]))))
+        (d1, m1), (d2, m2) = moved
+        # intersection: the foot of line 1 (d1 × m1) plus t d1 with t from line 2
+        foot = b.vec(cross(d1, m1))
+        n = b.vec(cross(d1, d2))
+        nn = b.s(dot(n, n))
+        t = b.s(dot(n, sub(m2, cross(foot, d2))) / nn)
+        return b.vec(add(foot, scale(t, d1)))
+
+    def rotate_point(self, k, point, c, s, v):
+        from ..algebra import dualquat as dq
+        ch, sh = _half(self.b, c, s)
+        m = cross(point, k)
+        sigma = dq.dq_screw(k, m, ch, sh)
+        t = dq.dq_translation(sigma)
+        return self.b.vec(add(self.qa.qrotate(sigma[0], v), t))
+
+
+ALGEBRAS = {"poe": MatrixAlgebra, "quaternion": QuaternionAlgebra, "dualquat": DualQuaternionAlgebra}
 
 
 def _sp4_const(b, A, B, E, rho2, tag):
@@ -157,20 +263,16 @@ def _sp4_var(b, A, B, E, tag, L2):
     return roots, ls, near, dup, free
 
 
-def _sp1(b, k, x, z, L4, norms=None, normalise=True):
+def _sp1(b, k, x, z, L4, normalise=True):
     """R(k, θ) x = z in the least-squares sense: (cos θ, sin θ) from
-    c' = x⊥·z⊥, s' = k·(x × z), normalised by |x⊥||z⊥| (Lagrange: c'² + s'² =
-    |x⊥|²|z⊥|²; ``norms`` = (|x|², k·x, |z|², k·z) when known, so the square
-    root is shared between branches); θ = 0 (singular) when x⊥ or z⊥ vanishes.
-    Without ``normalise`` the raw pair is returned (enough for atan2)."""
+    c' = x⊥·z⊥, s' = k·(x × z), normalised by sqrt(c'² + s'²) (= |x⊥||z⊥|; the
+    pair itself is normalised, not the norms' product, which loses digits near
+    singular poses); θ = 0 (singular) when x⊥ or z⊥ vanishes.  Without
+    ``normalise`` the raw pair is returned (enough for an angle)."""
     kx, kz = dot(k, x), dot(k, z)
     cp = b.s(dot(x, z) - kx * kz)
     spp = b.s(dot(k, cross(x, z)))
-    if norms is None:
-        n2 = b.s(cp * cp + spp * spp)
-    else:
-        xx, kx_, zz, kz_ = norms
-        n2 = b.s(b.s(xx - kx_ * kx_) * b.s(zz - kz_ * kz_))
+    n2 = b.s(cp * cp + spp * spp)
     cond = sp.LessThan(n2, SING_TOL * L4)
     sing = b.s(ind(cond))
     if not normalise:
@@ -192,9 +294,7 @@ def _sp2(b, k1, k2, x, y, xx, tol_scale):
     den = kap * kap - 1
     alpha = b.s((kap * a2 - a1) / den)
     beta = b.s((kap * a1 - a2) / den)
-    q2 = b.s(alpha * alpha + beta * beta + 2 * kap * alpha * beta)
-    g2 = b.s((xx - q2) / nn)
-    zz = b.s(sp.Max(xx, q2))  # |z|²: xx, or less where γ² was clamped
+    g2 = b.s((xx - alpha * alpha - beta * beta - 2 * kap * alpha * beta) / nn)
     gam = b.s(sp.sqrt(sp.Max(g2, 0)))
     ls = b.s(ind(sp.StrictLessThan(g2, -CLAMP_TOL * tol_scale)))
     near = b.s(ind(sp.LessThan(g2, NEAR_TOL * tol_scale)))
@@ -202,8 +302,7 @@ def _sp2(b, k1, k2, x, y, xx, tol_scale):
     zs = []
     for sg in (1, -1):
         zs.append(b.vec(add(add(scale(alpha, k1), scale(beta, k2)), scale(sg * gam, n))))
-    # k1·z = k1·y and k2·z = k2·x by construction
-    return zs, ls, near, dup, (zz, b.s(a1), b.s(a2))
+    return zs, ls, near, dup
 
 
 def _angle(b, c, s):
@@ -266,21 +365,27 @@ def derive_ik(robot: Robot, form: str = "poe") -> Program:
     Mt = tuple(r.home_position)
     MRt = MR.T
     b = Builder()
-    rot = Rotations(b)
     pose = [sp.Symbol(n, real=True) for n in ("px", "py", "pz", "qw", "qx", "qy", "qz")]
     px, py, pz, qw, qx, qy, qz = pose
-    R, n2 = _quat_to_matrix(b, qw, qx, qy, qz)
+    rot = ALGEBRAS[form](b, pose)
+    n2 = rot.n2
     bad = sp.Piecewise((0, sp.And(sp.LessThan(sp.Abs(n2 - 1), QUAT_NORM2_TOL),
                                   sp.StrictLessThan(sp.Abs(px) + sp.Abs(py) + sp.Abs(pz), FINITE_LIMIT))),
                        (1, True))
     # wrist centre of the target: w = T M⁻¹ p_w
     v = tuple(sp.expand(x) for x in MRt * sp.Matrix(sub(pw, Mt)))
-    wt = b.vec(add((px, py, pz), _matvec(R, v)))
+    # the wrist axes 4 and 5 in the tool frame (for the dual-quaternion form)
+    tool_lines = []
+    for jj in (3, 4):
+        d = tuple(sp.expand(x) for x in MRt * sp.Matrix(k[jj]))
+        pt = tuple(sp.expand(x) for x in MRt * sp.Matrix(sub(pw, Mt)))
+        tool_lines.append((d, cross(pt, d)))
+    wt = rot.wrist_centre(v, tool_lines)
     # constant directions through the wrist, in the tool frame: R_w k6 = R123ᵀ R M_Rᵀ k6
     k6 = k[5]
     v6 = _unit_exact(cross(k6, k[4]))
-    g6 = b.vec(_matvec(R, tuple(MRt * sp.Matrix(k6))))
-    gv = b.vec(_matvec(R, tuple(MRt * sp.Matrix(v6))))
+    g6 = rot.target_rotate(tuple(MRt * sp.Matrix(k6)))
+    gv = rot.target_rotate(tuple(MRt * sp.Matrix(v6)))
 
     arms = []  # (c1, s1, c2, s2, c3, s3, ls, sing, valid)
     if pl.family == FAMILY_INTERSECTING:
@@ -300,12 +405,12 @@ def derive_ik(robot: Robot, form: str = "poe") -> Program:
                              "θ3 does not change the distance of the wrist centre from axes 1, 2")
         roots3, ls3, near3, dup3 = _sp4_const(b, A, B, E, rho2, "3")
         for i3, (c3, s3) in enumerate(roots3):
-            x = b.vec(add(rot.rotate(k3, c3, s3, u), a))
+            x = b.vec(sub(rot.rotate_point(k3, p[2], c3, s3, pw), o))
             xx = b.s(dot(x, x))
-            zs, ls12, near12, dup12, (zz, k1y, k2x) = _sp2(b, k[0], k[1], x, y, xx, L2)
+            zs, ls12, near12, dup12 = _sp2(b, k[0], k[1], x, y, xx, L2)
             for i12, z in enumerate(zs):
-                c2, s2, sing2 = _sp1(b, k[1], x, z, L4, norms=(xx, k2x, zz, k2x))
-                c1, s1, sing1 = _sp1(b, k[0], z, y, L4, norms=(zz, k1y, d2, k1y))
+                c2, s2, sing2 = _sp1(b, k[1], x, z, L4)
+                c1, s1, sing1 = _sp1(b, k[0], z, y, L4)
                 valid = (1 - dup3 if i3 else 1) * (1 - dup12 if i12 else 1)
                 arms.append(((c1, s1), (c2, s2), (c3, s3), [ls3, ls12], [near3, near12, sing1, sing2], valid))
     else:
@@ -330,13 +435,13 @@ def derive_ik(robot: Robot, form: str = "poe") -> Program:
                              "θ3 does not change the distance of the wrist centre from axis 2")
         for i1, (c1, s1) in enumerate(roots1):
             # a = p1 + R(k1, -θ1)(w - p1) - p2
-            w1 = b.vec(sub(add(rot.rotate(k1, c1, -s1, y), p[0]), p[1]))
+            w1 = b.vec(sub(rot.rotate_point(k1, p[0], c1, -s1, wt), p[1]))
             w1p = P(w1)
             d2 = b.s(dot(w1p, w1p))
             E3 = b.s((d2 - dot(u, u) - dot(a, a)) / 2 - C3)
             roots3, ls3, near3, dup3 = _sp4_const(b, A3, B3, E3, rho2, f"3_{i1}")
             for i3, (c3, s3) in enumerate(roots3):
-                xfull = b.vec(add(sub(p[2], p[1]), rot.rotate(k3, c3, s3, sub(pw, p[2]))))
+                xfull = b.vec(sub(rot.rotate_point(k3, p[2], c3, s3, pw), p[1]))
                 c2, s2, sing2 = _sp1(b, k2, xfull, w1, L4)
                 valid = (1 - dup1 if i1 else 1) * (1 - dup3 if i3 else 1)
                 arms.append(((c1, s1), (c2, s2), (c3, s3), [ls1, ls3], [near1, free1, near3, sing2], valid))
@@ -345,21 +450,16 @@ def derive_ik(robot: Robot, form: str = "poe") -> Program:
         and dot(k[3], k[4]) == 0
     qout, flags, valids = [], [], []
     for (c1, s1), (c2, s2), (c3, s3), ls_arm, sing_arm, valid in arms:
-        def undo(vv):
-            vv = rot.rotate(k[0], c1, -s1, vv)
-            vv = rot.rotate(k[1], c2, -s2, vv)
-            return rot.rotate(k[2], c3, -s3, vv)
-        y6 = undo(g6)
-        yv = undo(gv)
+        arm = [(k[0], c1, s1), (k[1], c2, s2), (k[2], c3, s3)]
+        y6 = rot.undo(arm, g6)
+        yv = rot.undo(arm, gv)
         th = [_angle(b, c1, s1), _angle(b, c2, s2), _angle(b, c3, s3)]
-        zs, ls45, near45, dup45, (zz, k4y, k5x) = _sp2(b, k[3], k[4], k6, y6, 1, 1)
+        zs, ls45, near45, dup45 = _sp2(b, k[3], k[4], k6, y6, 1, 1)
         wrist = []
         for i45, z in enumerate(zs if not flip else zs[:1]):
-            c5, s5, sing5 = _sp1(b, k[4], k6, z, 1, norms=(1, k5x, zz, k5x))
-            # |y6| = 1: R_w is a rotation
-            c4, s4, sing4 = _sp1(b, k[3], z, y6, 1, norms=(zz, k4y, 1, k4y))
-            t = rot.rotate(k[3], c4, -s4, yv)
-            t = rot.rotate(k[4], c5, -s5, t)
+            c5, s5, sing5 = _sp1(b, k[4], k6, z, 1)
+            c4, s4, sing4 = _sp1(b, k[3], z, y6, 1)
+            t = rot.undo([(k[3], c4, s4), (k[4], c5, s5)], yv)
             c6, s6, sing6 = _sp1(b, k[5], v6, t, 1, normalise=False)
             t4, t5, t6 = _angle(b, c4, s4), _angle(b, c5, s5), _angle(b, c6, s6)
             wrist.append(((t4, t5, t6), [sing4, sing5, sing6], i45))

@@ -23,6 +23,8 @@ void staubli_tx60_fk(const double q[], double pose[7]);
  * bit 2 singular; returns their count, or -1 (nothing written) for a pose with
  * NaN/inf or a quaternion norm off 1 by more than 1e-6. */
 int staubli_tx60_ik_poe(const double pose[7], double q[][STAUBLI_TX60_N_JOINTS], int flags[]);
+int staubli_tx60_ik_quaternion(const double pose[7], double q[][STAUBLI_TX60_N_JOINTS], int flags[]);
+int staubli_tx60_ik_dualquat(const double pose[7], double q[][STAUBLI_TX60_N_JOINTS], int flags[]);
 int staubli_tx60_ik(const double pose[7], double q[][STAUBLI_TX60_N_JOINTS], int flags[]);
 
 #endif /* DERIVE_STAUBLI_TX60_H */

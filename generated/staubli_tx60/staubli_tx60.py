@@ -408,7 +408,7 @@ def _matrix_pose(m):
     out[..., 6] = w11
     return out
 
-# ops: mul=249 add=210 neg=22 div=35 sqrt=19 trig=22 (atan=22) cmp=212
+# ops: mul=269 add=212 neg=23 div=39 sqrt=23 trig=22 (atan=22) cmp=210
 def _ik_poe(pose):
     """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -428,526 +428,2114 @@ def _ik_poe(pose):
     v3 = t1*v1
     t5 = v3 - 1.0
     v2 = t0*v1
-    v13 = pz + 0.07*v2 + 0.07*v3 - 0.07
-    v20 = v13 - 0.375
-    t6 = v20*v20
+    v13 = 0.07*v2 + 0.07*v3 - 0.07
+    v16 = pz + v13
+    v23 = v16 - 0.375
+    t6 = v23*v23
     v6 = qz*t3
     v9 = qw*t4
-    v11 = px - 0.07*v6 - 0.07*v9
+    v11 = -(0.07*v6) - 0.07*v9
+    v14 = px + v11
     v7 = qz*t4
     v8 = qw*t3
-    v12 = py + 0.07*v8 - 0.07*v7
-    v21 = t6 + v11*v11 + v12*v12
-    v22 = 0.5*v21 - 0.0903
-    v23 = np.maximum(-0.0899, np.minimum(0.0899, v22))
-    v24 = 0.00808201 - v23*v23
-    v25 = np.sqrt(np.maximum(0.0, v24))
-    t7 = 11.123470522803114*v25
-    v29 = 11.123470522803114*v23
-    v33 = 0.31*v29
-    v34 = v33 + 0.29
-    t8 = v34*v34 + 0.0004
-    t9 = v20*v34
-    v32 = 0.31*t7
-    t10 = v20*v32
-    v35 = t8 + v32*v32
-    v46 = v35 - 0.0004
-    v36 = t6 + 0.0004
-    v38 = np.maximum(v35, v36)
-    v47 = v38 - 0.0004
-    v48 = v46*v47
-    t11 = v48 <= 1.1933923806250201e-20
-    t12 = 0.02*v12
-    t13 = 0.02*v11
-    v55 = v38 - t6
-    v56 = v21 - t6
-    v57 = v55*v56
-    t14 = v57 <= 1.1933923806250201e-20
-    v31 = -t7
-    v70 = 0.31*v31
-    t15 = v20*v70
-    v71 = t8 + v70*v70
-    v81 = v71 - 0.0004
-    v73 = np.maximum(v36, v71)
-    v82 = v73 - 0.0004
-    v83 = v81*v82
-    t16 = v83 <= 1.1933923806250201e-20
-    v90 = v73 - t6
-    v91 = v56*v90
-    t17 = v91 <= 1.1933923806250201e-20
-    v37 = v35 - v36
-    v39 = np.sqrt(np.maximum(0.0, v37))
-    v43 = -v39
-    v53 = t12 + v11*v43
-    v59 = np.where(t14, 1.0, 1.0/np.sqrt(v57))
-    v60 = np.where(t14, 1.0, v53*v59)
-    v54 = v12*v43 - t13
-    v61 = np.where(t14, 0.0, v54*v59)
-    t18 = np.abs(v60) >= np.abs(v61)
-    t19 = v61 >= 0.0
-    t20 = -3.141592653589793
-    t21 = 1.5707963267948966
-    t22 = -t21
-    v44 = t9 + v32*v43
-    v50 = np.where(t11, 1.0, 1.0/np.sqrt(v48))
-    v51 = np.where(t11, 1.0, v44*v50)
-    v45 = v34*v43 - t10
-    v52 = np.where(t11, 0.0, v45*v50)
-    t23 = np.abs(v51) >= np.abs(v52)
-    t24 = v52 >= 0.0
-    t25 = np.abs(v29)
-    t26 = t25 >= np.abs(t7)
-    t27 = v29 >= 0.0
-    t28 = t7 >= 0.0
-    v14 = v6 + v9
-    v15 = v7 - v8
-    v104 = v14*v60 + v15*v61
-    v16 = -t5 - v2
-    v106 = v104*v51 - v16*v52
-    v107 = v104*v52 + v16*v51
-    v109 = t7*v106 + v107*v29
-    t29 = v109*v109
-    v130 = np.maximum(1.0, t29)
-    t30 = v130 <= 1e-20
-    v142 = v130 - t29
-    v143 = 1.0 - t29
-    v144 = v142*v143
-    t31 = v144 <= 1e-20
-    v4 = t2*v1
-    v17 = t5 + v4
-    v10 = qw*qz*v1
-    v5 = qy*t3
-    v18 = -v10 - v5
-    v110 = v17*v60 + v18*v61
-    v19 = v9 - v6
+    v12 = 0.07*v8 - 0.07*v7
+    v15 = py + v12
+    v24 = t6 + v14*v14 + v15*v15
+    v25 = 0.5*v24 - 0.0903
+    v26 = np.maximum(-0.0899, np.minimum(0.0899, v25))
+    v27 = 0.00808201 - v26*v26
+    v28 = np.sqrt(np.maximum(0.0, v27))
+    t7 = 11.123470522803114*v28
+    v32 = 11.123470522803114*v26
+    v36 = 0.31*v32
+    v37 = v36 + 0.665
+    v38 = v37 - 0.375
+    t8 = v38*v38 + 0.0004
+    t9 = t6 + 0.0004
+    t10 = v23*v38
+    v35 = 0.31*t7
+    t11 = v23*v35
+    v39 = t8 + v35*v35
+    v40 = v39 - t9
+    v41 = np.sqrt(np.maximum(0.0, v40))
+    v45 = -v41
+    v46 = t10 + v35*v45
+    v47 = v38*v45 - t11
+    v48 = v46*v46 + v47*v47
+    t12 = v48 <= 1.1933923806250201e-20
+    t13 = 0.02*v15
+    t14 = 0.02*v14
+    v53 = t13 + v14*v45
+    v54 = v15*v45 - t14
+    v55 = v53*v53 + v54*v54
+    t15 = v55 <= 1.1933923806250201e-20
+    v60 = t10 + v35*v41
+    v61 = v38*v41 - t11
+    v62 = v60*v60 + v61*v61
+    t16 = v62 <= 1.1933923806250201e-20
+    v67 = t13 + v14*v41
+    v68 = v15*v41 - t14
+    v69 = v67*v67 + v68*v68
+    t17 = v69 <= 1.1933923806250201e-20
+    v34 = -t7
+    v74 = 0.31*v34
+    t18 = v23*v74
+    v75 = t8 + v74*v74
+    v76 = v75 - t9
+    v77 = np.sqrt(np.maximum(0.0, v76))
+    v81 = -v77
+    v82 = t10 + v74*v81
+    v83 = v38*v81 - t18
+    v84 = v82*v82 + v83*v83
+    t19 = v84 <= 1.1933923806250201e-20
+    v89 = t13 + v14*v81
+    v90 = v15*v81 - t14
+    v91 = v89*v89 + v90*v90
+    t20 = v91 <= 1.1933923806250201e-20
+    v96 = t10 + v74*v77
+    v97 = v38*v77 - t18
+    v98 = v96*v96 + v97*v97
+    t21 = v98 <= 1.1933923806250201e-20
+    v103 = t13 + v14*v77
+    v104 = v15*v77 - t14
+    v105 = v103*v103 + v104*v104
+    t22 = v105 <= 1.1933923806250201e-20
+    v57 = np.where(t15, 1.0, 1.0/np.sqrt(v55))
+    v58 = np.where(t15, 1.0, v53*v57)
+    v59 = np.where(t15, 0.0, v54*v57)
+    t23 = np.abs(v58) >= np.abs(v59)
+    t24 = v59 >= 0.0
+    t25 = -3.141592653589793
+    t26 = 1.5707963267948966
+    t27 = -t26
+    v50 = np.where(t12, 1.0, 1.0/np.sqrt(v48))
+    v51 = np.where(t12, 1.0, v46*v50)
+    v52 = np.where(t12, 0.0, v47*v50)
+    t28 = np.abs(v51) >= np.abs(v52)
+    t29 = v52 >= 0.0
+    t30 = np.abs(v32)
+    t31 = t30 >= np.abs(t7)
+    t32 = v32 >= 0.0
+    t33 = t7 >= 0.0
+    v17 = v6 + v9
+    v18 = v7 - v8
+    v110 = v17*v58 + v18*v59
+    v19 = -t5 - v2
     v112 = v110*v51 - v19*v52
     v113 = v110*v52 + v19*v51
-    v115 = t7*v112 + v113*v29
-    v137 = np.where(t30, 1.0, 1.0/np.sqrt(v130))
-    v138 = np.where(t30, 1.0, v109*v137)
-    v129 = 1.0 - t29
-    v131 = np.sqrt(np.maximum(0.0, v129))
-    v135 = -v131
-    v139 = np.where(t30, 0.0, v135*v137)
-    v111 = v18*v60 - v17*v61
-    v114 = v112*v29 - t7*v113
-    v108 = v106*v29 - t7*v107
-    v140 = v108*v135
-    v146 = np.where(t31, 1.0, 1.0/np.sqrt(v144))
-    v147 = np.where(t31, 1.0, v140*v146)
-    v105 = v15*v60 - v14*v61
-    v141 = v105*v135
-    v148 = np.where(t31, 0.0, v141*v146)
-    v149 = v111*v148 + v114*v147
-    v151 = v138*v149 - v115*v139
-    v153 = -v151
-    v150 = v111*v147 - v114*v148
-    v154 = -v150
-    v155 = v153*v153 + v154*v154
-    t32 = v155 <= 1e-20
-    t33 = np.abs(v147) >= np.abs(v148)
-    t34 = v148 >= 0.0
-    t35 = np.abs(v138) >= np.abs(v139)
-    t36 = v139 >= 0.0
-    v157 = np.where(t32, 1.0, v153)
-    v158 = np.where(t32, 0.0, v154)
-    t37 = np.abs(v157) >= np.abs(v158)
-    t38 = v158 >= 0.0
-    v66 = t12 + v11*v39
-    v68 = np.where(t14, 1.0, v59*v66)
-    v67 = v12*v39 - t13
-    v69 = np.where(t14, 0.0, v59*v67)
-    t39 = np.abs(v68) >= np.abs(v69)
-    t40 = v69 >= 0.0
-    v62 = t9 + v32*v39
-    v64 = np.where(t11, 1.0, v50*v62)
-    v63 = v34*v39 - t10
-    v65 = np.where(t11, 0.0, v50*v63)
-    t41 = np.abs(v64) >= np.abs(v65)
-    t42 = v65 >= 0.0
-    v176 = v14*v68 + v15*v69
-    v178 = v176*v64 - v16*v65
-    v179 = v16*v64 + v176*v65
-    v181 = t7*v178 + v179*v29
-    t43 = v181*v181
-    v198 = np.maximum(1.0, t43)
-    t44 = v198 <= 1e-20
-    v210 = v198 - t43
-    v211 = 1.0 - t43
-    v212 = v210*v211
-    t45 = v212 <= 1e-20
-    v182 = v17*v68 + v18*v69
-    v184 = v182*v64 - v19*v65
-    v185 = v182*v65 + v19*v64
-    v187 = t7*v184 + v185*v29
-    v205 = np.where(t44, 1.0, 1.0/np.sqrt(v198))
-    v206 = np.where(t44, 1.0, v181*v205)
-    v197 = 1.0 - t43
-    v199 = np.sqrt(np.maximum(0.0, v197))
-    v203 = -v199
-    v207 = np.where(t44, 0.0, v203*v205)
-    v183 = v18*v68 - v17*v69
-    v186 = v184*v29 - t7*v185
-    v180 = v178*v29 - t7*v179
-    v208 = v180*v203
-    v214 = np.where(t45, 1.0, 1.0/np.sqrt(v212))
-    v215 = np.where(t45, 1.0, v208*v214)
-    v177 = v15*v68 - v14*v69
-    v209 = v177*v203
-    v216 = np.where(t45, 0.0, v209*v214)
-    v217 = v183*v216 + v186*v215
-    v219 = v206*v217 - v187*v207
+    v115 = t7*v112 + v113*v32
+    t34 = v115*v115
+    v134 = 1.0 - t34
+    v135 = np.sqrt(np.maximum(0.0, v134))
+    v139 = -v135
+    v140 = t34 + v139*v139
+    t35 = v140 <= 1e-20
+    v114 = v112*v32 - t7*v113
+    v145 = v114*v139
+    v111 = v18*v58 - v17*v59
+    v146 = v111*v139
+    v147 = v145*v145 + v146*v146
+    t36 = v147 <= 1e-20
+    v4 = t2*v1
+    v20 = t5 + v4
+    v10 = qw*qz*v1
+    v5 = qy*t3
+    v21 = -v10 - v5
+    v116 = v20*v58 + v21*v59
+    v22 = v9 - v6
+    v118 = v116*v51 - v22*v52
+    v119 = v116*v52 + v22*v51
+    v121 = t7*v118 + v119*v32
+    v142 = np.where(t35, 1.0, 1.0/np.sqrt(v140))
+    v143 = np.where(t35, 1.0, v115*v142)
+    v144 = np.where(t35, 0.0, v139*v142)
+    v117 = v21*v58 - v20*v59
+    v120 = v118*v32 - t7*v119
+    v149 = np.where(t36, 1.0, 1.0/np.sqrt(v147))
+    v150 = np.where(t36, 1.0, v145*v149)
+    v151 = np.where(t36, 0.0, v146*v149)
+    v152 = v117*v151 + v120*v150
+    v154 = v143*v152 - v121*v144
+    v156 = -v154
+    v153 = v117*v150 - v120*v151
+    v157 = -v153
+    v158 = v156*v156 + v157*v157
+    t37 = v158 <= 1e-20
+    t38 = np.abs(v150) >= np.abs(v151)
+    t39 = v151 >= 0.0
+    t40 = np.abs(v143) >= np.abs(v144)
+    t41 = v144 >= 0.0
+    v160 = np.where(t37, 1.0, v156)
+    v161 = np.where(t37, 0.0, v157)
+    t42 = np.abs(v160) >= np.abs(v161)
+    t43 = v161 >= 0.0
+    v71 = np.where(t17, 1.0, 1.0/np.sqrt(v69))
+    v72 = np.where(t17, 1.0, v67*v71)
+    v73 = np.where(t17, 0.0, v68*v71)
+    t44 = np.abs(v72) >= np.abs(v73)
+    t45 = v73 >= 0.0
+    v64 = np.where(t16, 1.0, 1.0/np.sqrt(v62))
+    v65 = np.where(t16, 1.0, v60*v64)
+    v66 = np.where(t16, 0.0, v61*v64)
+    t46 = np.abs(v65) >= np.abs(v66)
+    t47 = v66 >= 0.0
+    v179 = v17*v72 + v18*v73
+    v181 = v179*v65 - v19*v66
+    v182 = v179*v66 + v19*v65
+    v184 = t7*v181 + v182*v32
+    t48 = v184*v184
+    v199 = 1.0 - t48
+    v200 = np.sqrt(np.maximum(0.0, v199))
+    v204 = -v200
+    v205 = t48 + v204*v204
+    t49 = v205 <= 1e-20
+    v183 = v181*v32 - t7*v182
+    v210 = v183*v204
+    v180 = v18*v72 - v17*v73
+    v211 = v180*v204
+    v212 = v210*v210 + v211*v211
+    t50 = v212 <= 1e-20
+    v185 = v20*v72 + v21*v73
+    v187 = v185*v65 - v22*v66
+    v188 = v185*v66 + v22*v65
+    v190 = t7*v187 + v188*v32
+    v207 = np.where(t49, 1.0, 1.0/np.sqrt(v205))
+    v208 = np.where(t49, 1.0, v184*v207)
+    v209 = np.where(t49, 0.0, v204*v207)
+    v186 = v21*v72 - v20*v73
+    v189 = v187*v32 - t7*v188
+    v214 = np.where(t50, 1.0, 1.0/np.sqrt(v212))
+    v215 = np.where(t50, 1.0, v210*v214)
+    v216 = np.where(t50, 0.0, v211*v214)
+    v217 = v186*v216 + v189*v215
+    v219 = v208*v217 - v190*v209
     v221 = -v219
-    v218 = v183*v215 - v186*v216
+    v218 = v186*v215 - v189*v216
     v222 = -v218
     v223 = v221*v221 + v222*v222
-    t46 = v223 <= 1e-20
-    t47 = np.abs(v215) >= np.abs(v216)
-    t48 = v216 >= 0.0
-    t49 = np.abs(v206) >= np.abs(v207)
-    t50 = v207 >= 0.0
-    v225 = np.where(t46, 1.0, v221)
-    v226 = np.where(t46, 0.0, v222)
-    t51 = np.abs(v225) >= np.abs(v226)
-    t52 = v226 >= 0.0
-    v72 = v71 - v36
-    v74 = np.sqrt(np.maximum(0.0, v72))
-    v78 = -v74
-    v88 = t12 + v11*v78
-    v93 = np.where(t17, 1.0, 1.0/np.sqrt(v91))
-    v94 = np.where(t17, 1.0, v88*v93)
-    v89 = v12*v78 - t13
-    v95 = np.where(t17, 0.0, v89*v93)
-    t53 = np.abs(v94) >= np.abs(v95)
-    t54 = v95 >= 0.0
-    v79 = t9 + v70*v78
-    v85 = np.where(t16, 1.0, 1.0/np.sqrt(v83))
-    v86 = np.where(t16, 1.0, v79*v85)
-    v80 = v34*v78 - t15
-    v87 = np.where(t16, 0.0, v80*v85)
-    t55 = np.abs(v86) >= np.abs(v87)
-    t56 = v87 >= 0.0
-    t57 = t25 >= np.abs(v31)
-    t58 = v31 >= 0.0
-    v244 = v14*v94 + v15*v95
-    v246 = v244*v86 - v16*v87
-    v247 = v16*v86 + v244*v87
-    v249 = v246*v31 + v247*v29
-    t59 = v249*v249
-    v270 = np.maximum(1.0, t59)
-    t60 = v270 <= 1e-20
-    v282 = v270 - t59
-    v283 = 1.0 - t59
-    v284 = v282*v283
-    t61 = v284 <= 1e-20
-    v250 = v17*v94 + v18*v95
-    v252 = v250*v86 - v19*v87
-    v253 = v19*v86 + v250*v87
-    v255 = v252*v31 + v253*v29
-    v277 = np.where(t60, 1.0, 1.0/np.sqrt(v270))
-    v278 = np.where(t60, 1.0, v249*v277)
-    v269 = 1.0 - t59
-    v271 = np.sqrt(np.maximum(0.0, v269))
-    v275 = -v271
-    v279 = np.where(t60, 0.0, v275*v277)
-    v251 = v18*v94 - v17*v95
-    v254 = v252*v29 - v253*v31
-    v248 = v246*v29 - v247*v31
-    v280 = v248*v275
-    v286 = np.where(t61, 1.0, 1.0/np.sqrt(v284))
-    v287 = np.where(t61, 1.0, v280*v286)
-    v245 = v15*v94 - v14*v95
-    v281 = v245*v275
-    v288 = np.where(t61, 0.0, v281*v286)
-    v289 = v251*v288 + v254*v287
-    v291 = v278*v289 - v255*v279
-    v293 = -v291
-    v290 = v251*v287 - v254*v288
-    v294 = -v290
-    v295 = v293*v293 + v294*v294
-    t62 = v295 <= 1e-20
-    t63 = np.abs(v287) >= np.abs(v288)
-    t64 = v288 >= 0.0
-    t65 = np.abs(v278) >= np.abs(v279)
-    t66 = v279 >= 0.0
-    v297 = np.where(t62, 1.0, v293)
-    v298 = np.where(t62, 0.0, v294)
-    t67 = np.abs(v297) >= np.abs(v298)
-    t68 = v298 >= 0.0
-    v100 = t12 + v11*v74
-    v102 = np.where(t17, 1.0, v100*v93)
-    v101 = v12*v74 - t13
-    v103 = np.where(t17, 0.0, v101*v93)
-    t69 = np.abs(v102) >= np.abs(v103)
-    t70 = v103 >= 0.0
-    v96 = t9 + v70*v74
-    v98 = np.where(t16, 1.0, v85*v96)
-    v97 = v34*v74 - t15
-    v99 = np.where(t16, 0.0, v85*v97)
-    t71 = np.abs(v98) >= np.abs(v99)
-    t72 = v99 >= 0.0
-    v316 = v102*v14 + v103*v15
-    v318 = v316*v98 - v16*v99
-    v319 = v16*v98 + v316*v99
-    v321 = v29*v319 + v31*v318
-    t73 = v321*v321
-    v338 = np.maximum(1.0, t73)
-    t74 = v338 <= 1e-20
-    v350 = v338 - t73
-    v351 = 1.0 - t73
-    v352 = v350*v351
-    t75 = v352 <= 1e-20
-    v322 = v102*v17 + v103*v18
-    v324 = v322*v98 - v19*v99
-    v325 = v19*v98 + v322*v99
-    v327 = v29*v325 + v31*v324
-    v345 = np.where(t74, 1.0, 1.0/np.sqrt(v338))
-    v346 = np.where(t74, 1.0, v321*v345)
-    v337 = 1.0 - t73
-    v339 = np.sqrt(np.maximum(0.0, v337))
-    v343 = -v339
-    v347 = np.where(t74, 0.0, v343*v345)
-    v323 = v102*v18 - v103*v17
-    v326 = v29*v324 - v31*v325
-    v320 = v29*v318 - v31*v319
-    v348 = v320*v343
-    v354 = np.where(t75, 1.0, 1.0/np.sqrt(v352))
-    v355 = np.where(t75, 1.0, v348*v354)
-    v317 = v102*v15 - v103*v14
-    v349 = v317*v343
-    v356 = np.where(t75, 0.0, v349*v354)
-    v357 = v323*v356 + v326*v355
-    v359 = v346*v357 - v327*v347
-    v361 = -v359
-    v358 = v323*v355 - v326*v356
-    v362 = -v358
-    v363 = v361*v361 + v362*v362
-    t76 = v363 <= 1e-20
-    t77 = np.abs(v355) >= np.abs(v356)
-    t78 = v356 >= 0.0
-    t79 = np.abs(v346) >= np.abs(v347)
-    t80 = v347 >= 0.0
-    v365 = np.where(t76, 1.0, v361)
-    v366 = np.where(t76, 0.0, v362)
-    t81 = np.abs(v365) >= np.abs(v366)
-    t82 = v366 >= 0.0
-    v132 = np.where(v129 < -1e-10, 1.0, 0.0)
-    v26 = np.where(np.abs(v22) > 0.08990000000899, 1.0, 0.0)
-    v40 = np.where(v37 < -1.0924250000000093e-10, 1.0, 0.0)
-    v174 = np.maximum(np.maximum(v132, v26), v40)
-    v133 = np.where(v129 <= 1e-12, 1.0, 0.0)
-    v136 = np.where(t30, 1.0, 0.0)
-    v145 = np.where(t31, 1.0, 0.0)
-    v156 = np.where(t32, 1.0, 0.0)
-    v27 = np.where(v24 <= 8.08201e-15, 1.0, 0.0)
-    v41 = np.where(v37 <= 1.0924250000000093e-12, 1.0, 0.0)
-    v49 = np.where(t11, 1.0, 0.0)
-    v58 = np.where(t14, 1.0, 0.0)
-    v175 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v133, v136), v145), v156), v27), v41), v49), v58)
-    t83 = v174 + 4.0*v175 + 1.0
-    v200 = np.where(v197 < -1e-10, 1.0, 0.0)
-    v242 = np.maximum(np.maximum(v200, v26), v40)
-    v201 = np.where(v197 <= 1e-12, 1.0, 0.0)
-    v204 = np.where(t44, 1.0, 0.0)
-    v213 = np.where(t45, 1.0, 0.0)
-    v224 = np.where(t46, 1.0, 0.0)
-    v243 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v201, v204), v213), v224), v27), v41), v49), v58)
-    t84 = v242 + 4.0*v243 + 1.0
-    v272 = np.where(v269 < -1e-10, 1.0, 0.0)
-    v75 = np.where(v72 < -1.0924250000000093e-10, 1.0, 0.0)
-    v314 = np.maximum(np.maximum(v26, v272), v75)
-    v273 = np.where(v269 <= 1e-12, 1.0, 0.0)
-    v276 = np.where(t60, 1.0, 0.0)
-    v285 = np.where(t61, 1.0, 0.0)
-    v296 = np.where(t62, 1.0, 0.0)
-    v76 = np.where(v72 <= 1.0924250000000093e-12, 1.0, 0.0)
-    v84 = np.where(t16, 1.0, 0.0)
-    v92 = np.where(t17, 1.0, 0.0)
-    v315 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v27, v273), v276), v285), v296), v76), v84), v92)
-    t85 = v314 + 4.0*v315 + 1.0
-    v340 = np.where(v337 < -1e-10, 1.0, 0.0)
-    v382 = np.maximum(np.maximum(v26, v340), v75)
-    v341 = np.where(v337 <= 1e-12, 1.0, 0.0)
-    v344 = np.where(t74, 1.0, 0.0)
-    v353 = np.where(t75, 1.0, 0.0)
-    v364 = np.where(t76, 1.0, 0.0)
-    v383 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v27, v341), v344), v353), v364), v76), v84), v92)
-    t86 = v382 + 4.0*v383 + 1.0
-    v42 = np.where(v37 <= 1.0924250000000094e-18, 1.0, 0.0)
-    t87 = 1.0 - v42
-    v28 = np.where(v24 <= 8.082010000000002e-21, 1.0, 0.0)
-    t88 = 1.0 - v28
-    v77 = np.where(v72 <= 1.0924250000000094e-18, 1.0, 0.0)
-    t89 = t88*(1.0 - v77)
-    v116 = np.where(t18, v61, v60)
-    v117 = np.where(t18, v60, v61)
-    v118 = np.arctan(v116/v117)
-    v119 = np.where((t18) & (v60 >= 0.0), v118, np.where(t18, v118 + np.where(t19, 3.141592653589793, t20), np.where(t19, t21, t22) - v118))
-    v120 = np.where(t23, v52, v51)
-    v121 = np.where(t23, v51, v52)
-    v122 = np.arctan(v120/v121)
-    v123 = np.where((t23) & (v51 >= 0.0), v122, np.where(t23, v122 + np.where(t24, 3.141592653589793, t20), np.where(t24, t21, t22) - v122))
-    v124 = np.where(t26, t7, v29)
-    v125 = np.where(t26, v29, t7)
-    v126 = np.arctan(v124/v125)
-    v127 = np.where((t26) & (t27), v126, np.where(t26, v126 + np.where(t28, 3.141592653589793, t20), np.where(t28, t21, t22) - v126))
-    v134 = np.where(v129 <= 1e-18, 1.0, 0.0)
-    v159 = np.where(t33, v148, v147)
-    v160 = np.where(t33, v147, v148)
-    v161 = np.arctan(v159/v160)
-    v162 = np.where((t33) & (v147 >= 0.0), v161, np.where(t33, v161 + np.where(t34, 3.141592653589793, t20), np.where(t34, t21, t22) - v161))
-    v163 = np.where(t35, v139, v138)
-    v164 = np.where(t35, v138, v139)
-    v165 = np.arctan(v163/v164)
-    v166 = np.where((t35) & (v138 >= 0.0), v165, np.where(t35, v165 + np.where(t36, 3.141592653589793, t20), np.where(t36, t21, t22) - v165))
-    v167 = np.where(t37, v158, v157)
-    v168 = np.where(t37, v157, v158)
-    v169 = np.arctan(v167/v168)
-    v170 = np.where((t37) & (v157 >= 0.0), v169, np.where(t37, v169 + np.where(t38, 3.141592653589793, t20), np.where(t38, t21, t22) - v169))
-    v171 = np.where(v162 > 0.0, t20 + v162, v162 + 3.141592653589793)
-    v172 = -v166
-    v173 = np.where(v170 > 0.0, t20 + v170, v170 + 3.141592653589793)
-    v188 = np.where(t39, v69, v68)
-    v189 = np.where(t39, v68, v69)
-    v190 = np.arctan(v188/v189)
-    v191 = np.where((t39) & (v68 >= 0.0), v190, np.where(t39, v190 + np.where(t40, 3.141592653589793, t20), np.where(t40, t21, t22) - v190))
-    v192 = np.where(t41, v65, v64)
-    v193 = np.where(t41, v64, v65)
-    v194 = np.arctan(v192/v193)
-    v195 = np.where((t41) & (v64 >= 0.0), v194, np.where(t41, v194 + np.where(t42, 3.141592653589793, t20), np.where(t42, t21, t22) - v194))
-    v202 = np.where(v197 <= 1e-18, 1.0, 0.0)
-    v227 = np.where(t47, v216, v215)
-    v228 = np.where(t47, v215, v216)
+    t51 = v223 <= 1e-20
+    t52 = np.abs(v215) >= np.abs(v216)
+    t53 = v216 >= 0.0
+    t54 = np.abs(v208) >= np.abs(v209)
+    t55 = v209 >= 0.0
+    v225 = np.where(t51, 1.0, v221)
+    v226 = np.where(t51, 0.0, v222)
+    t56 = np.abs(v225) >= np.abs(v226)
+    t57 = v226 >= 0.0
+    v93 = np.where(t20, 1.0, 1.0/np.sqrt(v91))
+    v94 = np.where(t20, 1.0, v89*v93)
+    v95 = np.where(t20, 0.0, v90*v93)
+    t58 = np.abs(v94) >= np.abs(v95)
+    t59 = v95 >= 0.0
+    v86 = np.where(t19, 1.0, 1.0/np.sqrt(v84))
+    v87 = np.where(t19, 1.0, v82*v86)
+    v88 = np.where(t19, 0.0, v83*v86)
+    t60 = np.abs(v87) >= np.abs(v88)
+    t61 = v88 >= 0.0
+    t62 = t30 >= np.abs(v34)
+    t63 = v34 >= 0.0
+    v244 = v17*v94 + v18*v95
+    v246 = v244*v87 - v19*v88
+    v247 = v19*v87 + v244*v88
+    v249 = v246*v34 + v247*v32
+    t64 = v249*v249
+    v268 = 1.0 - t64
+    v269 = np.sqrt(np.maximum(0.0, v268))
+    v273 = -v269
+    v274 = t64 + v273*v273
+    t65 = v274 <= 1e-20
+    v248 = v246*v32 - v247*v34
+    v279 = v248*v273
+    v245 = v18*v94 - v17*v95
+    v280 = v245*v273
+    v281 = v279*v279 + v280*v280
+    t66 = v281 <= 1e-20
+    v250 = v20*v94 + v21*v95
+    v252 = v250*v87 - v22*v88
+    v253 = v22*v87 + v250*v88
+    v255 = v252*v34 + v253*v32
+    v276 = np.where(t65, 1.0, 1.0/np.sqrt(v274))
+    v277 = np.where(t65, 1.0, v249*v276)
+    v278 = np.where(t65, 0.0, v273*v276)
+    v251 = v21*v94 - v20*v95
+    v254 = v252*v32 - v253*v34
+    v283 = np.where(t66, 1.0, 1.0/np.sqrt(v281))
+    v284 = np.where(t66, 1.0, v279*v283)
+    v285 = np.where(t66, 0.0, v280*v283)
+    v286 = v251*v285 + v254*v284
+    v288 = v277*v286 - v255*v278
+    v290 = -v288
+    v287 = v251*v284 - v254*v285
+    v291 = -v287
+    v292 = v290*v290 + v291*v291
+    t67 = v292 <= 1e-20
+    t68 = np.abs(v284) >= np.abs(v285)
+    t69 = v285 >= 0.0
+    t70 = np.abs(v277) >= np.abs(v278)
+    t71 = v278 >= 0.0
+    v294 = np.where(t67, 1.0, v290)
+    v295 = np.where(t67, 0.0, v291)
+    t72 = np.abs(v294) >= np.abs(v295)
+    t73 = v295 >= 0.0
+    v107 = np.where(t22, 1.0, 1.0/np.sqrt(v105))
+    v108 = np.where(t22, 1.0, v103*v107)
+    v109 = np.where(t22, 0.0, v104*v107)
+    t74 = np.abs(v108) >= np.abs(v109)
+    t75 = v109 >= 0.0
+    v100 = np.where(t21, 1.0, 1.0/np.sqrt(v98))
+    v101 = np.where(t21, 1.0, v100*v96)
+    v102 = np.where(t21, 0.0, v100*v97)
+    t76 = np.abs(v101) >= np.abs(v102)
+    t77 = v102 >= 0.0
+    v313 = v108*v17 + v109*v18
+    v315 = v101*v313 - v102*v19
+    v316 = v101*v19 + v102*v313
+    v318 = v315*v34 + v316*v32
+    t78 = v318*v318
+    v333 = 1.0 - t78
+    v334 = np.sqrt(np.maximum(0.0, v333))
+    v338 = -v334
+    v339 = t78 + v338*v338
+    t79 = v339 <= 1e-20
+    v317 = v315*v32 - v316*v34
+    v344 = v317*v338
+    v314 = v108*v18 - v109*v17
+    v345 = v314*v338
+    v346 = v344*v344 + v345*v345
+    t80 = v346 <= 1e-20
+    v319 = v108*v20 + v109*v21
+    v321 = v101*v319 - v102*v22
+    v322 = v101*v22 + v102*v319
+    v324 = v32*v322 + v321*v34
+    v341 = np.where(t79, 1.0, 1.0/np.sqrt(v339))
+    v342 = np.where(t79, 1.0, v318*v341)
+    v343 = np.where(t79, 0.0, v338*v341)
+    v320 = v108*v21 - v109*v20
+    v323 = v32*v321 - v322*v34
+    v348 = np.where(t80, 1.0, 1.0/np.sqrt(v346))
+    v349 = np.where(t80, 1.0, v344*v348)
+    v350 = np.where(t80, 0.0, v345*v348)
+    v351 = v320*v350 + v323*v349
+    v353 = v342*v351 - v324*v343
+    v355 = -v353
+    v352 = v320*v349 - v323*v350
+    v356 = -v352
+    v357 = v355*v355 + v356*v356
+    t81 = v357 <= 1e-20
+    t82 = np.abs(v349) >= np.abs(v350)
+    t83 = v350 >= 0.0
+    t84 = np.abs(v342) >= np.abs(v343)
+    t85 = v343 >= 0.0
+    v359 = np.where(t81, 1.0, v355)
+    v360 = np.where(t81, 0.0, v356)
+    t86 = np.abs(v359) >= np.abs(v360)
+    t87 = v360 >= 0.0
+    v136 = np.where(v134 < -1e-10, 1.0, 0.0)
+    v29 = np.where(np.abs(v25) > 0.08990000000899, 1.0, 0.0)
+    v42 = np.where(v40 < -1.0924250000000093e-10, 1.0, 0.0)
+    v177 = np.maximum(np.maximum(v136, v29), v42)
+    v137 = np.where(v134 <= 1e-12, 1.0, 0.0)
+    v141 = np.where(t35, 1.0, 0.0)
+    v148 = np.where(t36, 1.0, 0.0)
+    v159 = np.where(t37, 1.0, 0.0)
+    v30 = np.where(v27 <= 8.08201e-15, 1.0, 0.0)
+    v43 = np.where(v40 <= 1.0924250000000093e-12, 1.0, 0.0)
+    v49 = np.where(t12, 1.0, 0.0)
+    v56 = np.where(t15, 1.0, 0.0)
+    v178 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v137, v141), v148), v159), v30), v43), v49), v56)
+    t88 = v177 + 4.0*v178 + 1.0
+    v201 = np.where(v199 < -1e-10, 1.0, 0.0)
+    v242 = np.maximum(np.maximum(v201, v29), v42)
+    v202 = np.where(v199 <= 1e-12, 1.0, 0.0)
+    v206 = np.where(t49, 1.0, 0.0)
+    v213 = np.where(t50, 1.0, 0.0)
+    v224 = np.where(t51, 1.0, 0.0)
+    v63 = np.where(t16, 1.0, 0.0)
+    v70 = np.where(t17, 1.0, 0.0)
+    v243 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v202, v206), v213), v224), v30), v43), v63), v70)
+    t89 = v242 + 4.0*v243 + 1.0
+    v270 = np.where(v268 < -1e-10, 1.0, 0.0)
+    v78 = np.where(v76 < -1.0924250000000093e-10, 1.0, 0.0)
+    v311 = np.maximum(np.maximum(v270, v29), v78)
+    v271 = np.where(v268 <= 1e-12, 1.0, 0.0)
+    v275 = np.where(t65, 1.0, 0.0)
+    v282 = np.where(t66, 1.0, 0.0)
+    v293 = np.where(t67, 1.0, 0.0)
+    v79 = np.where(v76 <= 1.0924250000000093e-12, 1.0, 0.0)
+    v85 = np.where(t19, 1.0, 0.0)
+    v92 = np.where(t20, 1.0, 0.0)
+    v312 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v271, v275), v282), v293), v30), v79), v85), v92)
+    t90 = v311 + 4.0*v312 + 1.0
+    v335 = np.where(v333 < -1e-10, 1.0, 0.0)
+    v376 = np.maximum(np.maximum(v29, v335), v78)
+    v106 = np.where(t22, 1.0, 0.0)
+    v336 = np.where(v333 <= 1e-12, 1.0, 0.0)
+    v340 = np.where(t79, 1.0, 0.0)
+    v347 = np.where(t80, 1.0, 0.0)
+    v358 = np.where(t81, 1.0, 0.0)
+    v99 = np.where(t21, 1.0, 0.0)
+    v377 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v106, v30), v336), v340), v347), v358), v79), v99)
+    t91 = v376 + 4.0*v377 + 1.0
+    v44 = np.where(v40 <= 1.0924250000000094e-18, 1.0, 0.0)
+    t92 = 1.0 - v44
+    v31 = np.where(v27 <= 8.082010000000002e-21, 1.0, 0.0)
+    t93 = 1.0 - v31
+    v80 = np.where(v76 <= 1.0924250000000094e-18, 1.0, 0.0)
+    t94 = t93*(1.0 - v80)
+    v122 = np.where(t23, v59, v58)
+    v123 = np.where(t23, v58, v59)
+    v124 = np.arctan(v122/v123)
+    v125 = np.where((t23) & (v58 >= 0.0), v124, np.where(t23, v124 + np.where(t24, 3.141592653589793, t25), np.where(t24, t26, t27) - v124))
+    v126 = np.where(t28, v52, v51)
+    v127 = np.where(t28, v51, v52)
+    v128 = np.arctan(v126/v127)
+    v129 = np.where((t28) & (v51 >= 0.0), v128, np.where(t28, v128 + np.where(t29, 3.141592653589793, t25), np.where(t29, t26, t27) - v128))
+    v130 = np.where(t31, t7, v32)
+    v131 = np.where(t31, v32, t7)
+    v132 = np.arctan(v130/v131)
+    v133 = np.where((t31) & (t32), v132, np.where(t31, v132 + np.where(t33, 3.141592653589793, t25), np.where(t33, t26, t27) - v132))
+    v138 = np.where(v134 <= 1e-18, 1.0, 0.0)
+    v162 = np.where(t38, v151, v150)
+    v163 = np.where(t38, v150, v151)
+    v164 = np.arctan(v162/v163)
+    v165 = np.where((t38) & (v150 >= 0.0), v164, np.where(t38, v164 + np.where(t39, 3.141592653589793, t25), np.where(t39, t26, t27) - v164))
+    v166 = np.where(t40, v144, v143)
+    v167 = np.where(t40, v143, v144)
+    v168 = np.arctan(v166/v167)
+    v169 = np.where((t40) & (v143 >= 0.0), v168, np.where(t40, v168 + np.where(t41, 3.141592653589793, t25), np.where(t41, t26, t27) - v168))
+    v170 = np.where(t42, v161, v160)
+    v171 = np.where(t42, v160, v161)
+    v172 = np.arctan(v170/v171)
+    v173 = np.where((t42) & (v160 >= 0.0), v172, np.where(t42, v172 + np.where(t43, 3.141592653589793, t25), np.where(t43, t26, t27) - v172))
+    v174 = np.where(v165 > 0.0, t25 + v165, v165 + 3.141592653589793)
+    v175 = -v169
+    v176 = np.where(v173 > 0.0, t25 + v173, v173 + 3.141592653589793)
+    v191 = np.where(t44, v73, v72)
+    v192 = np.where(t44, v72, v73)
+    v193 = np.arctan(v191/v192)
+    v194 = np.where((t44) & (v72 >= 0.0), v193, np.where(t44, v193 + np.where(t45, 3.141592653589793, t25), np.where(t45, t26, t27) - v193))
+    v195 = np.where(t46, v66, v65)
+    v196 = np.where(t46, v65, v66)
+    v197 = np.arctan(v195/v196)
+    v198 = np.where((t46) & (v65 >= 0.0), v197, np.where(t46, v197 + np.where(t47, 3.141592653589793, t25), np.where(t47, t26, t27) - v197))
+    v203 = np.where(v199 <= 1e-18, 1.0, 0.0)
+    v227 = np.where(t52, v216, v215)
+    v228 = np.where(t52, v215, v216)
     v229 = np.arctan(v227/v228)
-    v230 = np.where((t47) & (v215 >= 0.0), v229, np.where(t47, v229 + np.where(t48, 3.141592653589793, t20), np.where(t48, t21, t22) - v229))
-    v231 = np.where(t49, v207, v206)
-    v232 = np.where(t49, v206, v207)
+    v230 = np.where((t52) & (v215 >= 0.0), v229, np.where(t52, v229 + np.where(t53, 3.141592653589793, t25), np.where(t53, t26, t27) - v229))
+    v231 = np.where(t54, v209, v208)
+    v232 = np.where(t54, v208, v209)
     v233 = np.arctan(v231/v232)
-    v234 = np.where((t49) & (v206 >= 0.0), v233, np.where(t49, v233 + np.where(t50, 3.141592653589793, t20), np.where(t50, t21, t22) - v233))
-    v235 = np.where(t51, v226, v225)
-    v236 = np.where(t51, v225, v226)
+    v234 = np.where((t54) & (v208 >= 0.0), v233, np.where(t54, v233 + np.where(t55, 3.141592653589793, t25), np.where(t55, t26, t27) - v233))
+    v235 = np.where(t56, v226, v225)
+    v236 = np.where(t56, v225, v226)
     v237 = np.arctan(v235/v236)
-    v238 = np.where((t51) & (v225 >= 0.0), v237, np.where(t51, v237 + np.where(t52, 3.141592653589793, t20), np.where(t52, t21, t22) - v237))
-    v239 = np.where(v230 > 0.0, t20 + v230, v230 + 3.141592653589793)
+    v238 = np.where((t56) & (v225 >= 0.0), v237, np.where(t56, v237 + np.where(t57, 3.141592653589793, t25), np.where(t57, t26, t27) - v237))
+    v239 = np.where(v230 > 0.0, t25 + v230, v230 + 3.141592653589793)
     v240 = -v234
-    v241 = np.where(v238 > 0.0, t20 + v238, v238 + 3.141592653589793)
-    v256 = np.where(t53, v95, v94)
-    v257 = np.where(t53, v94, v95)
+    v241 = np.where(v238 > 0.0, t25 + v238, v238 + 3.141592653589793)
+    v256 = np.where(t58, v95, v94)
+    v257 = np.where(t58, v94, v95)
     v258 = np.arctan(v256/v257)
-    v259 = np.where((t53) & (v94 >= 0.0), v258, np.where(t53, v258 + np.where(t54, 3.141592653589793, t20), np.where(t54, t21, t22) - v258))
-    v260 = np.where(t55, v87, v86)
-    v261 = np.where(t55, v86, v87)
+    v259 = np.where((t58) & (v94 >= 0.0), v258, np.where(t58, v258 + np.where(t59, 3.141592653589793, t25), np.where(t59, t26, t27) - v258))
+    v260 = np.where(t60, v88, v87)
+    v261 = np.where(t60, v87, v88)
     v262 = np.arctan(v260/v261)
-    v263 = np.where((t55) & (v86 >= 0.0), v262, np.where(t55, v262 + np.where(t56, 3.141592653589793, t20), np.where(t56, t21, t22) - v262))
-    v264 = np.where(t57, v31, v29)
-    v265 = np.where(t57, v29, v31)
+    v263 = np.where((t60) & (v87 >= 0.0), v262, np.where(t60, v262 + np.where(t61, 3.141592653589793, t25), np.where(t61, t26, t27) - v262))
+    v264 = np.where(t62, v34, v32)
+    v265 = np.where(t62, v32, v34)
     v266 = np.arctan(v264/v265)
-    v267 = np.where((t27) & (t57), v266, np.where(t57, v266 + np.where(t58, 3.141592653589793, t20), np.where(t58, t21, t22) - v266))
-    v274 = np.where(v269 <= 1e-18, 1.0, 0.0)
-    v299 = np.where(t63, v288, v287)
-    v300 = np.where(t63, v287, v288)
-    v301 = np.arctan(v299/v300)
-    v302 = np.where((t63) & (v287 >= 0.0), v301, np.where(t63, v301 + np.where(t64, 3.141592653589793, t20), np.where(t64, t21, t22) - v301))
-    v303 = np.where(t65, v279, v278)
-    v304 = np.where(t65, v278, v279)
-    v305 = np.arctan(v303/v304)
-    v306 = np.where((t65) & (v278 >= 0.0), v305, np.where(t65, v305 + np.where(t66, 3.141592653589793, t20), np.where(t66, t21, t22) - v305))
-    v307 = np.where(t67, v298, v297)
-    v308 = np.where(t67, v297, v298)
-    v309 = np.arctan(v307/v308)
-    v310 = np.where((t67) & (v297 >= 0.0), v309, np.where(t67, v309 + np.where(t68, 3.141592653589793, t20), np.where(t68, t21, t22) - v309))
-    v311 = np.where(v302 > 0.0, t20 + v302, v302 + 3.141592653589793)
-    v312 = -v306
-    v313 = np.where(v310 > 0.0, t20 + v310, v310 + 3.141592653589793)
-    v328 = np.where(t69, v103, v102)
-    v329 = np.where(t69, v102, v103)
-    v330 = np.arctan(v328/v329)
-    v331 = np.where((t69) & (v102 >= 0.0), v330, np.where(t69, v330 + np.where(t70, 3.141592653589793, t20), np.where(t70, t21, t22) - v330))
-    v332 = np.where(t71, v99, v98)
-    v333 = np.where(t71, v98, v99)
-    v334 = np.arctan(v332/v333)
-    v335 = np.where((t71) & (v98 >= 0.0), v334, np.where(t71, v334 + np.where(t72, 3.141592653589793, t20), np.where(t72, t21, t22) - v334))
-    v342 = np.where(v337 <= 1e-18, 1.0, 0.0)
-    v367 = np.where(t77, v356, v355)
-    v368 = np.where(t77, v355, v356)
-    v369 = np.arctan(v367/v368)
-    v370 = np.where((t77) & (v355 >= 0.0), v369, np.where(t77, v369 + np.where(t78, 3.141592653589793, t20), np.where(t78, t21, t22) - v369))
-    v371 = np.where(t79, v347, v346)
-    v372 = np.where(t79, v346, v347)
-    v373 = np.arctan(v371/v372)
-    v374 = np.where((t79) & (v346 >= 0.0), v373, np.where(t79, v373 + np.where(t80, 3.141592653589793, t20), np.where(t80, t21, t22) - v373))
-    v375 = np.where(t81, v366, v365)
-    v376 = np.where(t81, v365, v366)
-    v377 = np.arctan(v375/v376)
-    v378 = np.where((t81) & (v365 >= 0.0), v377, np.where(t81, v377 + np.where(t82, 3.141592653589793, t20), np.where(t82, t21, t22) - v377))
-    v379 = np.where(v370 > 0.0, t20 + v370, v370 + 3.141592653589793)
-    v380 = -v374
-    v381 = np.where(v378 > 0.0, t20 + v378, v378 + 3.141592653589793)
+    v267 = np.where((t32) & (t62), v266, np.where(t62, v266 + np.where(t63, 3.141592653589793, t25), np.where(t63, t26, t27) - v266))
+    v272 = np.where(v268 <= 1e-18, 1.0, 0.0)
+    v296 = np.where(t68, v285, v284)
+    v297 = np.where(t68, v284, v285)
+    v298 = np.arctan(v296/v297)
+    v299 = np.where((t68) & (v284 >= 0.0), v298, np.where(t68, v298 + np.where(t69, 3.141592653589793, t25), np.where(t69, t26, t27) - v298))
+    v300 = np.where(t70, v278, v277)
+    v301 = np.where(t70, v277, v278)
+    v302 = np.arctan(v300/v301)
+    v303 = np.where((t70) & (v277 >= 0.0), v302, np.where(t70, v302 + np.where(t71, 3.141592653589793, t25), np.where(t71, t26, t27) - v302))
+    v304 = np.where(t72, v295, v294)
+    v305 = np.where(t72, v294, v295)
+    v306 = np.arctan(v304/v305)
+    v307 = np.where((t72) & (v294 >= 0.0), v306, np.where(t72, v306 + np.where(t73, 3.141592653589793, t25), np.where(t73, t26, t27) - v306))
+    v308 = np.where(v299 > 0.0, t25 + v299, v299 + 3.141592653589793)
+    v309 = -v303
+    v310 = np.where(v307 > 0.0, t25 + v307, v307 + 3.141592653589793)
+    v325 = np.where(t74, v109, v108)
+    v326 = np.where(t74, v108, v109)
+    v327 = np.arctan(v325/v326)
+    v328 = np.where((t74) & (v108 >= 0.0), v327, np.where(t74, v327 + np.where(t75, 3.141592653589793, t25), np.where(t75, t26, t27) - v327))
+    v329 = np.where(t76, v102, v101)
+    v330 = np.where(t76, v101, v102)
+    v331 = np.arctan(v329/v330)
+    v332 = np.where((t76) & (v101 >= 0.0), v331, np.where(t76, v331 + np.where(t77, 3.141592653589793, t25), np.where(t77, t26, t27) - v331))
+    v337 = np.where(v333 <= 1e-18, 1.0, 0.0)
+    v361 = np.where(t82, v350, v349)
+    v362 = np.where(t82, v349, v350)
+    v363 = np.arctan(v361/v362)
+    v364 = np.where((t82) & (v349 >= 0.0), v363, np.where(t82, v363 + np.where(t83, 3.141592653589793, t25), np.where(t83, t26, t27) - v363))
+    v365 = np.where(t84, v343, v342)
+    v366 = np.where(t84, v342, v343)
+    v367 = np.arctan(v365/v366)
+    v368 = np.where((t84) & (v342 >= 0.0), v367, np.where(t84, v367 + np.where(t85, 3.141592653589793, t25), np.where(t85, t26, t27) - v367))
+    v369 = np.where(t86, v360, v359)
+    v370 = np.where(t86, v359, v360)
+    v371 = np.arctan(v369/v370)
+    v372 = np.where((t86) & (v359 >= 0.0), v371, np.where(t86, v371 + np.where(t87, 3.141592653589793, t25), np.where(t87, t26, t27) - v371))
+    v373 = np.where(v364 > 0.0, t25 + v364, v364 + 3.141592653589793)
+    v374 = -v368
+    v375 = np.where(v372 > 0.0, t25 + v372, v372 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v119
-    out[..., 1] = v123
-    out[..., 2] = v127
-    out[..., 3] = v162
-    out[..., 4] = v166
-    out[..., 5] = v170
-    out[..., 6] = v119
-    out[..., 7] = v123
-    out[..., 8] = v127
-    out[..., 9] = v171
-    out[..., 10] = v172
-    out[..., 11] = v173
-    out[..., 12] = v191
-    out[..., 13] = v195
-    out[..., 14] = v127
+    out[..., 0] = v125
+    out[..., 1] = v129
+    out[..., 2] = v133
+    out[..., 3] = v165
+    out[..., 4] = v169
+    out[..., 5] = v173
+    out[..., 6] = v125
+    out[..., 7] = v129
+    out[..., 8] = v133
+    out[..., 9] = v174
+    out[..., 10] = v175
+    out[..., 11] = v176
+    out[..., 12] = v194
+    out[..., 13] = v198
+    out[..., 14] = v133
     out[..., 15] = v230
     out[..., 16] = v234
     out[..., 17] = v238
-    out[..., 18] = v191
-    out[..., 19] = v195
-    out[..., 20] = v127
+    out[..., 18] = v194
+    out[..., 19] = v198
+    out[..., 20] = v133
     out[..., 21] = v239
     out[..., 22] = v240
     out[..., 23] = v241
     out[..., 24] = v259
     out[..., 25] = v263
     out[..., 26] = v267
-    out[..., 27] = v302
-    out[..., 28] = v306
-    out[..., 29] = v310
+    out[..., 27] = v299
+    out[..., 28] = v303
+    out[..., 29] = v307
     out[..., 30] = v259
     out[..., 31] = v263
     out[..., 32] = v267
-    out[..., 33] = v311
-    out[..., 34] = v312
-    out[..., 35] = v313
-    out[..., 36] = v331
-    out[..., 37] = v335
+    out[..., 33] = v308
+    out[..., 34] = v309
+    out[..., 35] = v310
+    out[..., 36] = v328
+    out[..., 37] = v332
     out[..., 38] = v267
-    out[..., 39] = v370
-    out[..., 40] = v374
-    out[..., 41] = v378
-    out[..., 42] = v331
-    out[..., 43] = v335
+    out[..., 39] = v364
+    out[..., 40] = v368
+    out[..., 41] = v372
+    out[..., 42] = v328
+    out[..., 43] = v332
     out[..., 44] = v267
-    out[..., 45] = v379
-    out[..., 46] = v380
-    out[..., 47] = v381
-    out[..., 0] = t83
-    out[..., 1] = t83
-    out[..., 2] = t84
-    out[..., 3] = t84
-    out[..., 4] = t85
-    out[..., 5] = t85
-    out[..., 6] = t86
-    out[..., 7] = t86
+    out[..., 45] = v373
+    out[..., 46] = v374
+    out[..., 47] = v375
+    out[..., 0] = t88
+    out[..., 1] = t88
+    out[..., 2] = t89
+    out[..., 3] = t89
+    out[..., 4] = t90
+    out[..., 5] = t90
+    out[..., 6] = t91
+    out[..., 7] = t91
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v134)*(1.0 - v145)
-    out[..., 2] = t87
-    out[..., 3] = t87*(1.0 - v202)*(1.0 - v213)
-    out[..., 4] = t88
-    out[..., 5] = t88*(1.0 - v274)*(1.0 - v285)
-    out[..., 6] = t89
-    out[..., 7] = t89*(1.0 - v342)*(1.0 - v353)
+    out[..., 1] = (1.0 - v138)*(1.0 - v148)
+    out[..., 2] = t92
+    out[..., 3] = t92*(1.0 - v203)*(1.0 - v213)
+    out[..., 4] = t93
+    out[..., 5] = t93*(1.0 - v272)*(1.0 - v282)
+    out[..., 6] = t94
+    out[..., 7] = t94*(1.0 - v337)*(1.0 - v347)
+    out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
+    return out
+
+# ops: mul=605 add=436 neg=31 div=56 sqrt=40 trig=22 (atan=22) cmp=210
+def _ik_quaternion(pose):
+    """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch"""
+    px = pose[..., 0]
+    py = pose[..., 1]
+    pz = pose[..., 2]
+    qw = pose[..., 3]
+    qx = pose[..., 4]
+    qy = pose[..., 5]
+    qz = pose[..., 6]
+    t0 = qw*qw
+    t1 = qx*qx
+    t2 = qy*qy
+    t3 = qz*qz
+    v0 = t0 + t1 + t2 + t3
+    v1 = np.where(v0 <= 0.0, 1.0, 1.0/v0)
+    t4 = 0.14*v1
+    t5 = qy*t4
+    t6 = qx*t4
+    t7 = t0*v1
+    t8 = t3*v1
+    t9 = v1 + v1
+    t10 = qw*t9
+    t11 = qy*t10
+    t12 = qx*qz*t9
+    t13 = t1*v1
+    t14 = t7 - t2*v1
+    v4 = 0.07*t1*v1 + 0.07*t2*v1 - 0.07*t7 - 0.07*t8
+    v7 = pz + v4
+    v14 = v7 - 0.375
+    t15 = v14*v14
+    v2 = -(qw*t5) - qz*t6
+    v5 = px + v2
+    v3 = qw*t6 - qz*t5
+    v6 = py + v3
+    v15 = t15 + v5*v5 + v6*v6
+    v16 = 0.5*v15 - 0.0903
+    v17 = np.maximum(-0.0899, np.minimum(0.0899, v16))
+    v18 = 0.00808201 - v17*v17
+    v19 = np.sqrt(np.maximum(0.0, v18))
+    t16 = 11.123470522803114*v19
+    v23 = 11.123470522803114*v17
+    t17 = np.abs(v23)
+    v26 = np.sqrt(0.5*t17 + 0.5)
+    t18 = 0.5/v26
+    t19 = v23 >= 0.0
+    t20 = t15 + 0.0004
+    v27 = t16*t18
+    v28 = np.where(t19, v26, v27)
+    v29 = np.where(t19, v27, v26)
+    v31 = 0.31*v28*v28 - 0.31*v29*v29
+    v32 = v31 + 0.665
+    v33 = v32 - 0.375
+    t21 = v14*v33
+    v30 = 0.62*v28*v29
+    t22 = v14*v30
+    v34 = v30*v30 + v33*v33 + 0.0004
+    v35 = v34 - t20
+    v36 = np.sqrt(np.maximum(0.0, v35))
+    v40 = -v36
+    v41 = t21 + v30*v40
+    v42 = v33*v40 - t22
+    v43 = v41*v41 + v42*v42
+    t23 = v43 <= 1.1933923806250201e-20
+    t24 = 0.02*v6
+    t25 = 0.02*v5
+    t26 = -t25
+    v48 = t24 + v40*v5
+    v49 = t26 + v40*v6
+    v50 = v48*v48 + v49*v49
+    t27 = v50 <= 1.1933923806250201e-20
+    v55 = t21 + v30*v36
+    v56 = v33*v36 - t22
+    v57 = v55*v55 + v56*v56
+    t28 = v57 <= 1.1933923806250201e-20
+    v62 = t24 + v36*v5
+    v63 = t26 + v36*v6
+    v64 = v62*v62 + v63*v63
+    t29 = v64 <= 1.1933923806250201e-20
+    v25 = -t16
+    v69 = t18*v25
+    v70 = np.where(t19, v26, v69)
+    v71 = np.where(t19, v69, v26)
+    v73 = 0.31*v70*v70 - 0.31*v71*v71
+    v74 = v73 + 0.665
+    v75 = v74 - 0.375
+    t30 = v14*v75
+    v72 = 0.62*v70*v71
+    t31 = v14*v72
+    v76 = v72*v72 + v75*v75 + 0.0004
+    v77 = v76 - t20
+    v78 = np.sqrt(np.maximum(0.0, v77))
+    v82 = -v78
+    v83 = t30 + v72*v82
+    v84 = v75*v82 - t31
+    v85 = v83*v83 + v84*v84
+    t32 = v85 <= 1.1933923806250201e-20
+    v90 = t24 + v5*v82
+    v91 = v6*v82 - t25
+    v92 = v90*v90 + v91*v91
+    t33 = v92 <= 1.1933923806250201e-20
+    v97 = t30 + v72*v78
+    v98 = v75*v78 - t31
+    v99 = v97*v97 + v98*v98
+    t34 = v99 <= 1.1933923806250201e-20
+    v104 = t24 + v5*v78
+    v105 = v6*v78 - t25
+    v106 = v104*v104 + v105*v105
+    t35 = v106 <= 1.1933923806250201e-20
+    v52 = np.where(t27, 1.0, 1.0/np.sqrt(v50))
+    v53 = np.where(t27, 1.0, v48*v52)
+    t36 = np.abs(v53)
+    t37 = v53 >= 0.0
+    v45 = np.where(t23, 1.0, 1.0/np.sqrt(v43))
+    v46 = np.where(t23, 1.0, v41*v45)
+    t38 = np.abs(v46)
+    t39 = v46 >= 0.0
+    v111 = np.sqrt(0.5*t36 + 0.5)
+    v54 = np.where(t27, 0.0, v49*v52)
+    v112 = 0.5*v54/v111
+    v113 = np.where(t37, v111, v112)
+    v115 = np.sqrt(0.5*t38 + 0.5)
+    v47 = np.where(t23, 0.0, v42*v45)
+    v116 = 0.5*v47/v115
+    v117 = np.where(t39, v115, v116)
+    v119 = v113*v117
+    v118 = np.where(t39, v116, v115)
+    v121 = v113*v118
+    v123 = v119*v28 - v121*v29
+    t40 = v123*v123
+    v114 = np.where(t37, v112, v111)
+    v120 = -(v114*v118)
+    v122 = v114*v117
+    v124 = v120*v28 - v122*v29
+    t41 = v124*v124
+    v125 = v119*v29 + v121*v28
+    t42 = v125*v125
+    v126 = v120*v29 + v122*v28
+    t43 = v126*v126
+    v10 = t14 + t8 - t13
+    t44 = v10 + v10
+    t45 = t44*v123
+    t46 = t44*v126
+    v9 = 2.0*qy*qz*v1 - qx*t10
+    t47 = v9 + v9
+    t48 = v123*v126
+    t49 = v124*v125
+    v8 = t11 + t12
+    t50 = v8 + v8
+    t51 = v123*v124
+    t52 = v123*v125
+    t53 = v124*v126
+    t54 = v125*v126
+    v13 = t11 - t12
+    t55 = v13 + v13
+    v12 = -(qx*qy*t9) - qz*t10
+    t56 = v12 + v12
+    v11 = t3*v1 - t13 - t14
+    t57 = v11 + v11
+    t58 = t36 >= np.abs(v54)
+    t59 = v54 >= 0.0
+    t60 = -3.141592653589793
+    t61 = 1.5707963267948966
+    t62 = -t61
+    t63 = t38 >= np.abs(v47)
+    t64 = v47 >= 0.0
+    t65 = t17 >= np.abs(t16)
+    t66 = t16 >= 0.0
+    v129 = t40*v10 + t43*v10 + t47*t54 + t50*t52 + t50*t53 - t41*v10 - t42*v10 - t47*t51
+    t67 = v129*v129
+    v145 = 1.0 - t67
+    v146 = np.sqrt(np.maximum(0.0, v145))
+    v150 = -v146
+    v151 = t67 + v150*v150
+    t68 = v151 <= 1e-20
+    v127 = t40*v8 + t41*v8 + t46*v124 + t47*t48 + t47*t49 - t42*v8 - t43*v8 - t45*v125
+    v156 = v127*v150
+    v128 = t40*v9 + t42*v9 + t45*v124 + t46*v125 + t49*t50 - t41*v9 - t43*v9 - t48*t50
+    v157 = v128*v150
+    v158 = v156*v156 + v157*v157
+    t69 = v158 <= 1e-20
+    v160 = np.where(t69, 1.0, 1.0/np.sqrt(v158))
+    v161 = np.where(t69, 1.0, v156*v160)
+    t70 = np.abs(v161)
+    t71 = v161 >= 0.0
+    v153 = np.where(t68, 1.0, 1.0/np.sqrt(v151))
+    v154 = np.where(t68, 1.0, v129*v153)
+    t72 = np.abs(v154)
+    t73 = v154 >= 0.0
+    v163 = np.sqrt(0.5*t70 + 0.5)
+    v162 = np.where(t69, 0.0, v157*v160)
+    v164 = 0.5*v162/v163
+    v165 = np.where(t71, v163, v164)
+    v167 = np.sqrt(0.5*t72 + 0.5)
+    v155 = np.where(t68, 0.0, v150*v153)
+    v168 = 0.5*v155/v167
+    v169 = np.where(t73, v167, v168)
+    v171 = v165*v169
+    t74 = v171*v171
+    v166 = np.where(t71, v164, v163)
+    v170 = np.where(t73, v168, v167)
+    v172 = -(v166*v170)
+    t75 = v172*v172
+    v173 = v165*v170
+    t76 = v173*v173
+    v174 = v166*v169
+    t77 = v174*v174
+    t78 = v171 + v171
+    v132 = t40*v13 + t43*v13 + t52*t57 + t53*t57 + t54*t56 - t41*v13 - t42*v13 - t51*t56
+    t79 = t78*v132
+    t80 = t78*v174
+    t81 = v172 + v172
+    t82 = t81*v173
+    t83 = v132*v174
+    t84 = v173 + v173
+    v130 = t40*v11 + t41*v11 + t48*t56 + t49*t56 + t53*t55 - t42*v11 - t43*v11 - t52*t55
+    v131 = t40*v12 + t42*v12 + t49*t57 + t51*t55 + t54*t55 - t41*v12 - t43*v12 - t48*t57
+    v175 = t74*v130 + t75*v130 + t80*v131 + t81*t83 + t82*v131 - t76*v130 - t77*v130 - t79*v173
+    v178 = -v175
+    v176 = t74*v131 + t76*v131 + t79*v172 + t82*v130 + t83*t84 - t75*v131 - t77*v131 - t80*v130
+    v179 = -v176
+    v180 = v178*v178 + v179*v179
+    t85 = v180 <= 1e-20
+    t86 = t70 >= np.abs(v162)
+    t87 = v162 >= 0.0
+    t88 = t72 >= np.abs(v155)
+    t89 = v155 >= 0.0
+    v182 = np.where(t85, 1.0, v178)
+    v183 = np.where(t85, 0.0, v179)
+    t90 = np.abs(v182) >= np.abs(v183)
+    t91 = v183 >= 0.0
+    v66 = np.where(t29, 1.0, 1.0/np.sqrt(v64))
+    v67 = np.where(t29, 1.0, v62*v66)
+    t92 = np.abs(v67)
+    t93 = v67 >= 0.0
+    v59 = np.where(t28, 1.0, 1.0/np.sqrt(v57))
+    v60 = np.where(t28, 1.0, v55*v59)
+    t94 = np.abs(v60)
+    t95 = v60 >= 0.0
+    v201 = np.sqrt(0.5*t92 + 0.5)
+    v68 = np.where(t29, 0.0, v63*v66)
+    v202 = 0.5*v68/v201
+    v203 = np.where(t93, v201, v202)
+    v205 = np.sqrt(0.5*t94 + 0.5)
+    v61 = np.where(t28, 0.0, v56*v59)
+    v206 = 0.5*v61/v205
+    v207 = np.where(t95, v205, v206)
+    v209 = v203*v207
+    v208 = np.where(t95, v206, v205)
+    v211 = v203*v208
+    v213 = v209*v28 - v211*v29
+    t96 = v213*v213
+    v204 = np.where(t93, v202, v201)
+    v210 = -(v204*v208)
+    v212 = v204*v207
+    v214 = v210*v28 - v212*v29
+    t97 = v214*v214
+    v215 = v209*v29 + v211*v28
+    t98 = v215*v215
+    v216 = v210*v29 + v212*v28
+    t99 = v216*v216
+    t100 = t44*v213
+    t101 = t44*v216
+    t102 = v213*v216
+    t103 = v214*v215
+    t104 = v213*v214
+    t105 = v213*v215
+    t106 = v214*v216
+    t107 = v215*v216
+    t108 = t92 >= np.abs(v68)
+    t109 = v68 >= 0.0
+    t110 = t94 >= np.abs(v61)
+    t111 = v61 >= 0.0
+    v219 = t105*t50 + t106*t50 + t107*t47 + t96*v10 + t99*v10 - t104*t47 - t97*v10 - t98*v10
+    t112 = v219*v219
+    v231 = 1.0 - t112
+    v232 = np.sqrt(np.maximum(0.0, v231))
+    v236 = -v232
+    v237 = t112 + v236*v236
+    t113 = v237 <= 1e-20
+    v217 = t101*v214 + t102*t47 + t103*t47 + t96*v8 + t97*v8 - t100*v215 - t98*v8 - t99*v8
+    v242 = v217*v236
+    v218 = t100*v214 + t101*v215 + t103*t50 + t96*v9 + t98*v9 - t102*t50 - t97*v9 - t99*v9
+    v243 = v218*v236
+    v244 = v242*v242 + v243*v243
+    t114 = v244 <= 1e-20
+    v246 = np.where(t114, 1.0, 1.0/np.sqrt(v244))
+    v247 = np.where(t114, 1.0, v242*v246)
+    t115 = np.abs(v247)
+    t116 = v247 >= 0.0
+    v239 = np.where(t113, 1.0, 1.0/np.sqrt(v237))
+    v240 = np.where(t113, 1.0, v219*v239)
+    t117 = np.abs(v240)
+    t118 = v240 >= 0.0
+    v249 = np.sqrt(0.5*t115 + 0.5)
+    v248 = np.where(t114, 0.0, v243*v246)
+    v250 = 0.5*v248/v249
+    v251 = np.where(t116, v249, v250)
+    v253 = np.sqrt(0.5*t117 + 0.5)
+    v241 = np.where(t113, 0.0, v236*v239)
+    v254 = 0.5*v241/v253
+    v255 = np.where(t118, v253, v254)
+    v257 = v251*v255
+    t119 = v257*v257
+    v252 = np.where(t116, v250, v249)
+    v256 = np.where(t118, v254, v253)
+    v258 = -(v252*v256)
+    t120 = v258*v258
+    v259 = v251*v256
+    t121 = v259*v259
+    v260 = v252*v255
+    t122 = v260*v260
+    t123 = v257 + v257
+    v222 = t105*t57 + t106*t57 + t107*t56 + t96*v13 + t99*v13 - t104*t56 - t97*v13 - t98*v13
+    t124 = t123*v222
+    t125 = t123*v260
+    t126 = v258 + v258
+    t127 = t126*v259
+    t128 = v222*v260
+    t129 = v259 + v259
+    v220 = t102*t56 + t103*t56 + t106*t55 + t96*v11 + t97*v11 - t105*t55 - t98*v11 - t99*v11
+    v221 = t103*t57 + t104*t55 + t107*t55 + t96*v12 + t98*v12 - t102*t57 - t97*v12 - t99*v12
+    v261 = t119*v220 + t120*v220 + t125*v221 + t126*t128 + t127*v221 - t121*v220 - t122*v220 - t124*v259
+    v264 = -v261
+    v262 = t119*v221 + t121*v221 + t124*v258 + t127*v220 + t128*t129 - t120*v221 - t122*v221 - t125*v220
+    v265 = -v262
+    v266 = v264*v264 + v265*v265
+    t130 = v266 <= 1e-20
+    t131 = t115 >= np.abs(v248)
+    t132 = v248 >= 0.0
+    t133 = t117 >= np.abs(v241)
+    t134 = v241 >= 0.0
+    v268 = np.where(t130, 1.0, v264)
+    v269 = np.where(t130, 0.0, v265)
+    t135 = np.abs(v268) >= np.abs(v269)
+    t136 = v269 >= 0.0
+    v94 = np.where(t33, 1.0, 1.0/np.sqrt(v92))
+    v95 = np.where(t33, 1.0, v90*v94)
+    t137 = np.abs(v95)
+    t138 = v95 >= 0.0
+    v87 = np.where(t32, 1.0, 1.0/np.sqrt(v85))
+    v88 = np.where(t32, 1.0, v83*v87)
+    t139 = np.abs(v88)
+    t140 = v88 >= 0.0
+    v287 = np.sqrt(0.5*t137 + 0.5)
+    v96 = np.where(t33, 0.0, v91*v94)
+    v288 = 0.5*v96/v287
+    v289 = np.where(t138, v287, v288)
+    v291 = np.sqrt(0.5*t139 + 0.5)
+    v89 = np.where(t32, 0.0, v84*v87)
+    v292 = 0.5*v89/v291
+    v293 = np.where(t140, v291, v292)
+    v295 = v289*v293
+    v294 = np.where(t140, v292, v291)
+    v297 = v289*v294
+    v299 = v295*v70 - v297*v71
+    t141 = v299*v299
+    v290 = np.where(t138, v288, v287)
+    v296 = -(v290*v294)
+    v298 = v290*v293
+    v300 = v296*v70 - v298*v71
+    t142 = v300*v300
+    v301 = v295*v71 + v297*v70
+    t143 = v301*v301
+    v302 = v296*v71 + v298*v70
+    t144 = v302*v302
+    t145 = t44*v299
+    t146 = t44*v302
+    t147 = v299*v302
+    t148 = v300*v301
+    t149 = v299*v300
+    t150 = v299*v301
+    t151 = v300*v302
+    t152 = v301*v302
+    t153 = t137 >= np.abs(v96)
+    t154 = v96 >= 0.0
+    t155 = t139 >= np.abs(v89)
+    t156 = v89 >= 0.0
+    t157 = t17 >= np.abs(v25)
+    t158 = v25 >= 0.0
+    v305 = t141*v10 + t144*v10 + t150*t50 + t151*t50 + t152*t47 - t142*v10 - t143*v10 - t149*t47
+    t159 = v305*v305
+    v321 = 1.0 - t159
+    v322 = np.sqrt(np.maximum(0.0, v321))
+    v326 = -v322
+    v327 = t159 + v326*v326
+    t160 = v327 <= 1e-20
+    v303 = t141*v8 + t142*v8 + t146*v300 + t147*t47 + t148*t47 - t143*v8 - t144*v8 - t145*v301
+    v332 = v303*v326
+    v304 = t141*v9 + t143*v9 + t145*v300 + t146*v301 + t148*t50 - t142*v9 - t144*v9 - t147*t50
+    v333 = v304*v326
+    v334 = v332*v332 + v333*v333
+    t161 = v334 <= 1e-20
+    v336 = np.where(t161, 1.0, 1.0/np.sqrt(v334))
+    v337 = np.where(t161, 1.0, v332*v336)
+    t162 = np.abs(v337)
+    t163 = v337 >= 0.0
+    v329 = np.where(t160, 1.0, 1.0/np.sqrt(v327))
+    v330 = np.where(t160, 1.0, v305*v329)
+    t164 = np.abs(v330)
+    t165 = v330 >= 0.0
+    v339 = np.sqrt(0.5*t162 + 0.5)
+    v338 = np.where(t161, 0.0, v333*v336)
+    v340 = 0.5*v338/v339
+    v341 = np.where(t163, v339, v340)
+    v343 = np.sqrt(0.5*t164 + 0.5)
+    v331 = np.where(t160, 0.0, v326*v329)
+    v344 = 0.5*v331/v343
+    v345 = np.where(t165, v343, v344)
+    v347 = v341*v345
+    t166 = v347*v347
+    v342 = np.where(t163, v340, v339)
+    v346 = np.where(t165, v344, v343)
+    v348 = -(v342*v346)
+    t167 = v348*v348
+    v349 = v341*v346
+    t168 = v349*v349
+    v350 = v342*v345
+    t169 = v350*v350
+    t170 = v347 + v347
+    v308 = t141*v13 + t144*v13 + t150*t57 + t151*t57 + t152*t56 - t142*v13 - t143*v13 - t149*t56
+    t171 = t170*v308
+    t172 = t170*v350
+    t173 = v348 + v348
+    t174 = t173*v349
+    t175 = v308*v350
+    t176 = v349 + v349
+    v306 = t141*v11 + t142*v11 + t147*t56 + t148*t56 + t151*t55 - t143*v11 - t144*v11 - t150*t55
+    v307 = t141*v12 + t143*v12 + t148*t57 + t149*t55 + t152*t55 - t142*v12 - t144*v12 - t147*t57
+    v351 = t166*v306 + t167*v306 + t172*v307 + t173*t175 + t174*v307 - t168*v306 - t169*v306 - t171*v349
+    v354 = -v351
+    v352 = t166*v307 + t168*v307 + t171*v348 + t174*v306 + t175*t176 - t167*v307 - t169*v307 - t172*v306
+    v355 = -v352
+    v356 = v354*v354 + v355*v355
+    t177 = v356 <= 1e-20
+    t178 = t162 >= np.abs(v338)
+    t179 = v338 >= 0.0
+    t180 = t164 >= np.abs(v331)
+    t181 = v331 >= 0.0
+    v358 = np.where(t177, 1.0, v354)
+    v359 = np.where(t177, 0.0, v355)
+    t182 = np.abs(v358) >= np.abs(v359)
+    t183 = v359 >= 0.0
+    v108 = np.where(t35, 1.0, 1.0/np.sqrt(v106))
+    v109 = np.where(t35, 1.0, v104*v108)
+    t184 = np.abs(v109)
+    t185 = v109 >= 0.0
+    v101 = np.where(t34, 1.0, 1.0/np.sqrt(v99))
+    v102 = np.where(t34, 1.0, v101*v97)
+    t186 = np.abs(v102)
+    t187 = v102 >= 0.0
+    v377 = np.sqrt(0.5*t184 + 0.5)
+    v110 = np.where(t35, 0.0, v105*v108)
+    v378 = 0.5*v110/v377
+    v379 = np.where(t185, v377, v378)
+    v381 = np.sqrt(0.5*t186 + 0.5)
+    v103 = np.where(t34, 0.0, v101*v98)
+    v382 = 0.5*v103/v381
+    v383 = np.where(t187, v381, v382)
+    v385 = v379*v383
+    v384 = np.where(t187, v382, v381)
+    v387 = v379*v384
+    v389 = v385*v70 - v387*v71
+    t188 = v389*v389
+    v380 = np.where(t185, v378, v377)
+    v386 = -(v380*v384)
+    v388 = v380*v383
+    v390 = v386*v70 - v388*v71
+    t189 = v390*v390
+    v391 = v385*v71 + v387*v70
+    t190 = v391*v391
+    v392 = v386*v71 + v388*v70
+    t191 = v392*v392
+    t192 = t44*v389
+    t193 = t44*v392
+    t194 = v389*v392
+    t195 = v390*v391
+    t196 = v389*v390
+    t197 = v389*v391
+    t198 = v390*v392
+    t199 = v391*v392
+    t200 = t184 >= np.abs(v110)
+    t201 = v110 >= 0.0
+    t202 = t186 >= np.abs(v103)
+    t203 = v103 >= 0.0
+    v395 = t188*v10 + t191*v10 + t197*t50 + t198*t50 + t199*t47 - t189*v10 - t190*v10 - t196*t47
+    t204 = v395*v395
+    v407 = 1.0 - t204
+    v408 = np.sqrt(np.maximum(0.0, v407))
+    v412 = -v408
+    v413 = t204 + v412*v412
+    t205 = v413 <= 1e-20
+    v393 = t188*v8 + t189*v8 + t193*v390 + t194*t47 + t195*t47 - t190*v8 - t191*v8 - t192*v391
+    v418 = v393*v412
+    v394 = t188*v9 + t190*v9 + t192*v390 + t193*v391 + t195*t50 - t189*v9 - t191*v9 - t194*t50
+    v419 = v394*v412
+    v420 = v418*v418 + v419*v419
+    t206 = v420 <= 1e-20
+    v422 = np.where(t206, 1.0, 1.0/np.sqrt(v420))
+    v423 = np.where(t206, 1.0, v418*v422)
+    t207 = np.abs(v423)
+    t208 = v423 >= 0.0
+    v415 = np.where(t205, 1.0, 1.0/np.sqrt(v413))
+    v416 = np.where(t205, 1.0, v395*v415)
+    t209 = np.abs(v416)
+    t210 = v416 >= 0.0
+    v425 = np.sqrt(0.5*t207 + 0.5)
+    v424 = np.where(t206, 0.0, v419*v422)
+    v426 = 0.5*v424/v425
+    v427 = np.where(t208, v425, v426)
+    v429 = np.sqrt(0.5*t209 + 0.5)
+    v417 = np.where(t205, 0.0, v412*v415)
+    v430 = 0.5*v417/v429
+    v431 = np.where(t210, v429, v430)
+    v433 = v427*v431
+    t211 = v433*v433
+    v428 = np.where(t208, v426, v425)
+    v432 = np.where(t210, v430, v429)
+    v434 = -(v428*v432)
+    t212 = v434*v434
+    v435 = v427*v432
+    t213 = v435*v435
+    v436 = v428*v431
+    t214 = v436*v436
+    t215 = v433 + v433
+    v398 = t188*v13 + t191*v13 + t197*t57 + t198*t57 + t199*t56 - t189*v13 - t190*v13 - t196*t56
+    t216 = t215*v398
+    t217 = t215*v436
+    t218 = v434 + v434
+    t219 = t218*v435
+    t220 = v398*v436
+    t221 = v435 + v435
+    v396 = t188*v11 + t189*v11 + t194*t56 + t195*t56 + t198*t55 - t190*v11 - t191*v11 - t197*t55
+    v397 = t188*v12 + t190*v12 + t195*t57 + t196*t55 + t199*t55 - t189*v12 - t191*v12 - t194*t57
+    v437 = t211*v396 + t212*v396 + t217*v397 + t218*t220 + t219*v397 - t213*v396 - t214*v396 - t216*v435
+    v440 = -v437
+    v438 = t211*v397 + t213*v397 + t216*v434 + t219*v396 + t220*t221 - t212*v397 - t214*v397 - t217*v396
+    v441 = -v438
+    v442 = v440*v440 + v441*v441
+    t222 = v442 <= 1e-20
+    t223 = t207 >= np.abs(v424)
+    t224 = v424 >= 0.0
+    t225 = t209 >= np.abs(v417)
+    t226 = v417 >= 0.0
+    v444 = np.where(t222, 1.0, v440)
+    v445 = np.where(t222, 0.0, v441)
+    t227 = np.abs(v444) >= np.abs(v445)
+    t228 = v445 >= 0.0
+    v147 = np.where(v145 < -1e-10, 1.0, 0.0)
+    v20 = np.where(np.abs(v16) > 0.08990000000899, 1.0, 0.0)
+    v37 = np.where(v35 < -1.0924250000000093e-10, 1.0, 0.0)
+    v199 = np.maximum(np.maximum(v147, v20), v37)
+    v148 = np.where(v145 <= 1e-12, 1.0, 0.0)
+    v152 = np.where(t68, 1.0, 0.0)
+    v159 = np.where(t69, 1.0, 0.0)
+    v181 = np.where(t85, 1.0, 0.0)
+    v21 = np.where(v18 <= 8.08201e-15, 1.0, 0.0)
+    v38 = np.where(v35 <= 1.0924250000000093e-12, 1.0, 0.0)
+    v44 = np.where(t23, 1.0, 0.0)
+    v51 = np.where(t27, 1.0, 0.0)
+    v200 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v148, v152), v159), v181), v21), v38), v44), v51)
+    t229 = v199 + 4.0*v200 + 1.0
+    v233 = np.where(v231 < -1e-10, 1.0, 0.0)
+    v285 = np.maximum(np.maximum(v20, v233), v37)
+    v234 = np.where(v231 <= 1e-12, 1.0, 0.0)
+    v238 = np.where(t113, 1.0, 0.0)
+    v245 = np.where(t114, 1.0, 0.0)
+    v267 = np.where(t130, 1.0, 0.0)
+    v58 = np.where(t28, 1.0, 0.0)
+    v65 = np.where(t29, 1.0, 0.0)
+    v286 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v21, v234), v238), v245), v267), v38), v58), v65)
+    t230 = v285 + 4.0*v286 + 1.0
+    v323 = np.where(v321 < -1e-10, 1.0, 0.0)
+    v79 = np.where(v77 < -1.0924250000000093e-10, 1.0, 0.0)
+    v375 = np.maximum(np.maximum(v20, v323), v79)
+    v324 = np.where(v321 <= 1e-12, 1.0, 0.0)
+    v328 = np.where(t160, 1.0, 0.0)
+    v335 = np.where(t161, 1.0, 0.0)
+    v357 = np.where(t177, 1.0, 0.0)
+    v80 = np.where(v77 <= 1.0924250000000093e-12, 1.0, 0.0)
+    v86 = np.where(t32, 1.0, 0.0)
+    v93 = np.where(t33, 1.0, 0.0)
+    v376 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v21, v324), v328), v335), v357), v80), v86), v93)
+    t231 = v375 + 4.0*v376 + 1.0
+    v409 = np.where(v407 < -1e-10, 1.0, 0.0)
+    v461 = np.maximum(np.maximum(v20, v409), v79)
+    v100 = np.where(t34, 1.0, 0.0)
+    v107 = np.where(t35, 1.0, 0.0)
+    v410 = np.where(v407 <= 1e-12, 1.0, 0.0)
+    v414 = np.where(t205, 1.0, 0.0)
+    v421 = np.where(t206, 1.0, 0.0)
+    v443 = np.where(t222, 1.0, 0.0)
+    v462 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v100, v107), v21), v410), v414), v421), v443), v80)
+    t232 = v461 + 4.0*v462 + 1.0
+    v39 = np.where(v35 <= 1.0924250000000094e-18, 1.0, 0.0)
+    t233 = 1.0 - v39
+    v22 = np.where(v18 <= 8.082010000000002e-21, 1.0, 0.0)
+    t234 = 1.0 - v22
+    v81 = np.where(v77 <= 1.0924250000000094e-18, 1.0, 0.0)
+    t235 = t234*(1.0 - v81)
+    v133 = np.where(t58, v54, v53)
+    v134 = np.where(t58, v53, v54)
+    v135 = np.arctan(v133/v134)
+    v136 = np.where((t37) & (t58), v135, np.where(t58, v135 + np.where(t59, 3.141592653589793, t60), np.where(t59, t61, t62) - v135))
+    v137 = np.where(t63, v47, v46)
+    v138 = np.where(t63, v46, v47)
+    v139 = np.arctan(v137/v138)
+    v140 = np.where((t39) & (t63), v139, np.where(t63, v139 + np.where(t64, 3.141592653589793, t60), np.where(t64, t61, t62) - v139))
+    v141 = np.where(t65, t16, v23)
+    v142 = np.where(t65, v23, t16)
+    v143 = np.arctan(v141/v142)
+    v144 = np.where((t19) & (t65), v143, np.where(t65, v143 + np.where(t66, 3.141592653589793, t60), np.where(t66, t61, t62) - v143))
+    v149 = np.where(v145 <= 1e-18, 1.0, 0.0)
+    v184 = np.where(t86, v162, v161)
+    v185 = np.where(t86, v161, v162)
+    v186 = np.arctan(v184/v185)
+    v187 = np.where((t71) & (t86), v186, np.where(t86, v186 + np.where(t87, 3.141592653589793, t60), np.where(t87, t61, t62) - v186))
+    v188 = np.where(t88, v155, v154)
+    v189 = np.where(t88, v154, v155)
+    v190 = np.arctan(v188/v189)
+    v191 = np.where((t73) & (t88), v190, np.where(t88, v190 + np.where(t89, 3.141592653589793, t60), np.where(t89, t61, t62) - v190))
+    v192 = np.where(t90, v183, v182)
+    v193 = np.where(t90, v182, v183)
+    v194 = np.arctan(v192/v193)
+    v195 = np.where((t90) & (v182 >= 0.0), v194, np.where(t90, v194 + np.where(t91, 3.141592653589793, t60), np.where(t91, t61, t62) - v194))
+    v196 = np.where(v187 > 0.0, t60 + v187, v187 + 3.141592653589793)
+    v197 = -v191
+    v198 = np.where(v195 > 0.0, t60 + v195, v195 + 3.141592653589793)
+    v223 = np.where(t108, v68, v67)
+    v224 = np.where(t108, v67, v68)
+    v225 = np.arctan(v223/v224)
+    v226 = np.where((t108) & (t93), v225, np.where(t108, v225 + np.where(t109, 3.141592653589793, t60), np.where(t109, t61, t62) - v225))
+    v227 = np.where(t110, v61, v60)
+    v228 = np.where(t110, v60, v61)
+    v229 = np.arctan(v227/v228)
+    v230 = np.where((t110) & (t95), v229, np.where(t110, v229 + np.where(t111, 3.141592653589793, t60), np.where(t111, t61, t62) - v229))
+    v235 = np.where(v231 <= 1e-18, 1.0, 0.0)
+    v270 = np.where(t131, v248, v247)
+    v271 = np.where(t131, v247, v248)
+    v272 = np.arctan(v270/v271)
+    v273 = np.where((t116) & (t131), v272, np.where(t131, v272 + np.where(t132, 3.141592653589793, t60), np.where(t132, t61, t62) - v272))
+    v274 = np.where(t133, v241, v240)
+    v275 = np.where(t133, v240, v241)
+    v276 = np.arctan(v274/v275)
+    v277 = np.where((t118) & (t133), v276, np.where(t133, v276 + np.where(t134, 3.141592653589793, t60), np.where(t134, t61, t62) - v276))
+    v278 = np.where(t135, v269, v268)
+    v279 = np.where(t135, v268, v269)
+    v280 = np.arctan(v278/v279)
+    v281 = np.where((t135) & (v268 >= 0.0), v280, np.where(t135, v280 + np.where(t136, 3.141592653589793, t60), np.where(t136, t61, t62) - v280))
+    v282 = np.where(v273 > 0.0, t60 + v273, v273 + 3.141592653589793)
+    v283 = -v277
+    v284 = np.where(v281 > 0.0, t60 + v281, v281 + 3.141592653589793)
+    v309 = np.where(t153, v96, v95)
+    v310 = np.where(t153, v95, v96)
+    v311 = np.arctan(v309/v310)
+    v312 = np.where((t138) & (t153), v311, np.where(t153, v311 + np.where(t154, 3.141592653589793, t60), np.where(t154, t61, t62) - v311))
+    v313 = np.where(t155, v89, v88)
+    v314 = np.where(t155, v88, v89)
+    v315 = np.arctan(v313/v314)
+    v316 = np.where((t140) & (t155), v315, np.where(t155, v315 + np.where(t156, 3.141592653589793, t60), np.where(t156, t61, t62) - v315))
+    v317 = np.where(t157, v25, v23)
+    v318 = np.where(t157, v23, v25)
+    v319 = np.arctan(v317/v318)
+    v320 = np.where((t157) & (t19), v319, np.where(t157, v319 + np.where(t158, 3.141592653589793, t60), np.where(t158, t61, t62) - v319))
+    v325 = np.where(v321 <= 1e-18, 1.0, 0.0)
+    v360 = np.where(t178, v338, v337)
+    v361 = np.where(t178, v337, v338)
+    v362 = np.arctan(v360/v361)
+    v363 = np.where((t163) & (t178), v362, np.where(t178, v362 + np.where(t179, 3.141592653589793, t60), np.where(t179, t61, t62) - v362))
+    v364 = np.where(t180, v331, v330)
+    v365 = np.where(t180, v330, v331)
+    v366 = np.arctan(v364/v365)
+    v367 = np.where((t165) & (t180), v366, np.where(t180, v366 + np.where(t181, 3.141592653589793, t60), np.where(t181, t61, t62) - v366))
+    v368 = np.where(t182, v359, v358)
+    v369 = np.where(t182, v358, v359)
+    v370 = np.arctan(v368/v369)
+    v371 = np.where((t182) & (v358 >= 0.0), v370, np.where(t182, v370 + np.where(t183, 3.141592653589793, t60), np.where(t183, t61, t62) - v370))
+    v372 = np.where(v363 > 0.0, t60 + v363, v363 + 3.141592653589793)
+    v373 = -v367
+    v374 = np.where(v371 > 0.0, t60 + v371, v371 + 3.141592653589793)
+    v399 = np.where(t200, v110, v109)
+    v400 = np.where(t200, v109, v110)
+    v401 = np.arctan(v399/v400)
+    v402 = np.where((t185) & (t200), v401, np.where(t200, v401 + np.where(t201, 3.141592653589793, t60), np.where(t201, t61, t62) - v401))
+    v403 = np.where(t202, v103, v102)
+    v404 = np.where(t202, v102, v103)
+    v405 = np.arctan(v403/v404)
+    v406 = np.where((t187) & (t202), v405, np.where(t202, v405 + np.where(t203, 3.141592653589793, t60), np.where(t203, t61, t62) - v405))
+    v411 = np.where(v407 <= 1e-18, 1.0, 0.0)
+    v446 = np.where(t223, v424, v423)
+    v447 = np.where(t223, v423, v424)
+    v448 = np.arctan(v446/v447)
+    v449 = np.where((t208) & (t223), v448, np.where(t223, v448 + np.where(t224, 3.141592653589793, t60), np.where(t224, t61, t62) - v448))
+    v450 = np.where(t225, v417, v416)
+    v451 = np.where(t225, v416, v417)
+    v452 = np.arctan(v450/v451)
+    v453 = np.where((t210) & (t225), v452, np.where(t225, v452 + np.where(t226, 3.141592653589793, t60), np.where(t226, t61, t62) - v452))
+    v454 = np.where(t227, v445, v444)
+    v455 = np.where(t227, v444, v445)
+    v456 = np.arctan(v454/v455)
+    v457 = np.where((t227) & (v444 >= 0.0), v456, np.where(t227, v456 + np.where(t228, 3.141592653589793, t60), np.where(t228, t61, t62) - v456))
+    v458 = np.where(v449 > 0.0, t60 + v449, v449 + 3.141592653589793)
+    v459 = -v453
+    v460 = np.where(v457 > 0.0, t60 + v457, v457 + 3.141592653589793)
+    out = np.empty(pose.shape[:-1] + (65,))
+    out[..., 0] = v136
+    out[..., 1] = v140
+    out[..., 2] = v144
+    out[..., 3] = v187
+    out[..., 4] = v191
+    out[..., 5] = v195
+    out[..., 6] = v136
+    out[..., 7] = v140
+    out[..., 8] = v144
+    out[..., 9] = v196
+    out[..., 10] = v197
+    out[..., 11] = v198
+    out[..., 12] = v226
+    out[..., 13] = v230
+    out[..., 14] = v144
+    out[..., 15] = v273
+    out[..., 16] = v277
+    out[..., 17] = v281
+    out[..., 18] = v226
+    out[..., 19] = v230
+    out[..., 20] = v144
+    out[..., 21] = v282
+    out[..., 22] = v283
+    out[..., 23] = v284
+    out[..., 24] = v312
+    out[..., 25] = v316
+    out[..., 26] = v320
+    out[..., 27] = v363
+    out[..., 28] = v367
+    out[..., 29] = v371
+    out[..., 30] = v312
+    out[..., 31] = v316
+    out[..., 32] = v320
+    out[..., 33] = v372
+    out[..., 34] = v373
+    out[..., 35] = v374
+    out[..., 36] = v402
+    out[..., 37] = v406
+    out[..., 38] = v320
+    out[..., 39] = v449
+    out[..., 40] = v453
+    out[..., 41] = v457
+    out[..., 42] = v402
+    out[..., 43] = v406
+    out[..., 44] = v320
+    out[..., 45] = v458
+    out[..., 46] = v459
+    out[..., 47] = v460
+    out[..., 0] = t229
+    out[..., 1] = t229
+    out[..., 2] = t230
+    out[..., 3] = t230
+    out[..., 4] = t231
+    out[..., 5] = t231
+    out[..., 6] = t232
+    out[..., 7] = t232
+    out[..., 0] = 1.0
+    out[..., 1] = (1.0 - v149)*(1.0 - v159)
+    out[..., 2] = t233
+    out[..., 3] = t233*(1.0 - v235)*(1.0 - v245)
+    out[..., 4] = t234
+    out[..., 5] = t234*(1.0 - v325)*(1.0 - v335)
+    out[..., 6] = t235
+    out[..., 7] = t235*(1.0 - v411)*(1.0 - v421)
+    out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
+    return out
+
+# ops: mul=680 add=492 neg=32 div=57 sqrt=40 trig=22 (atan=22) cmp=210
+def _ik_dualquat(pose):
+    """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch"""
+    px = pose[..., 0]
+    py = pose[..., 1]
+    pz = pose[..., 2]
+    qw = pose[..., 3]
+    qx = pose[..., 4]
+    qy = pose[..., 5]
+    qz = pose[..., 6]
+    t0 = qw*qw
+    t1 = qx*qx
+    t2 = qy*qy
+    t3 = qz*qz
+    v0 = t0 + t1 + t2 + t3
+    v1 = np.where(v0 <= 0.0, 1.0, 1.0/v0)
+    t4 = v1 + v1
+    t5 = qw*t4
+    t6 = qy*t5
+    t7 = qz*t4
+    t8 = qx*t7
+    t9 = qx*t5
+    t10 = t3*v1
+    t11 = t2*v1
+    t12 = -t11
+    t13 = t0*v1
+    t14 = t1*v1
+    t15 = t13 - t14
+    t16 = qy*t7
+    t17 = px*t14
+    t18 = px*t13
+    t19 = px*t11 - px*t10
+    t20 = px*t16
+    t21 = px*t9
+    t22 = qx*qy*t4
+    t23 = qz*t5
+    t24 = -t10
+    t25 = 0.14*v1
+    v10 = t16 + t9
+    v3 = 2.0*qy*qz*v1 - t9
+    v4 = t10 + t12 + t15
+    v9 = t11 + t15 + t24
+    v17 = v10*v3 - v4*v9
+    v2 = t6 + t8
+    v8 = t22 - t23
+    v18 = v4*v8 - v10*v2
+    v19 = v2*v9 - v3*v8
+    v20 = v17*v17 + v18*v18 + v19*v19
+    t26 = 1.0/v20
+    t27 = t26*v17
+    t28 = t26*v18
+    t29 = t26*v19
+    v5 = py*t10 + py*t13 + pz*t9 - py*t11 - py*t14 - pz*t16
+    v6 = pz*t6 + pz*t8 + t17 + t19 - t18
+    v16 = v2*v6 - v3*v5
+    v11 = py*t16 + py*t9 + pz*t10 + pz*t14 + 0.07*t13 + 0.07*t14 - pz*t11 - pz*t13 - 0.07*t10 - 0.07*t11
+    v12 = 2.0*pz*qx*qy*v1 + 0.14*qw*qz*v1 + 0.14*qx*qy*v1 - pz*t23 - t20 - t21
+    v13 = py*t23 + qx*qz*t25 + t18 + t19 - py*t22 - qw*qy*t25 - t17
+    v7 = t20 - py*t6 - py*t8 - t21
+    v14 = v3*v7 - v4*v6
+    v15 = v4*v5 - v2*v7
+    v21 = t27*v11 + t27*v16*v9 + t28*v10*v14 + t28*v12 + t29*v13 + t29*v15*v8 - t27*v10*v15 - t28*v16*v8 - t29*v14*v9
+    v24 = v16 + v21*v4
+    v28 = v24 - 0.375
+    t30 = v28*v28
+    v22 = v14 + v2*v21
+    v23 = v15 + v21*v3
+    v29 = t30 + v22*v22 + v23*v23
+    v30 = 0.5*v29 - 0.0903
+    v31 = np.maximum(-0.0899, np.minimum(0.0899, v30))
+    v32 = 0.00808201 - v31*v31
+    v33 = np.sqrt(np.maximum(0.0, v32))
+    t31 = 11.123470522803114*v33
+    v37 = 11.123470522803114*v31
+    t32 = np.abs(v37)
+    v40 = np.sqrt(0.5*t32 + 0.5)
+    t33 = 0.5/v40
+    t34 = v37 >= 0.0
+    v41 = t31*t33
+    v42 = np.where(t34, v40, v41)
+    t35 = v42*v42
+    v43 = np.where(t34, v41, v40)
+    t36 = v43*v43
+    v45 = 0.02*t35 + 0.02*t36
+    t37 = v45*v45
+    v46 = 0.975*t35 + 0.355*t36
+    v47 = v46 - 0.375
+    t38 = v28*v47
+    v44 = 0.62*v42*v43
+    t39 = v28*v44
+    v48 = t37 + v44*v44 + v47*v47
+    v49 = v48 - t30 - t37
+    v50 = np.sqrt(np.maximum(0.0, v49))
+    v54 = -v50
+    v55 = t38 + v44*v54
+    v56 = v47*v54 - t39
+    v57 = v55*v55 + v56*v56
+    t40 = v57 <= 1.1933923806250201e-20
+    t41 = v23*v45
+    t42 = v22*v45
+    v62 = t41 + v22*v54
+    v63 = v23*v54 - t42
+    v64 = v62*v62 + v63*v63
+    t43 = v64 <= 1.1933923806250201e-20
+    v69 = t38 + v44*v50
+    v70 = v47*v50 - t39
+    v71 = v69*v69 + v70*v70
+    t44 = v71 <= 1.1933923806250201e-20
+    v76 = t41 + v22*v50
+    v77 = v23*v50 - t42
+    v78 = v76*v76 + v77*v77
+    t45 = v78 <= 1.1933923806250201e-20
+    v39 = -t31
+    v83 = t33*v39
+    v84 = np.where(t34, v40, v83)
+    t46 = v84*v84
+    v85 = np.where(t34, v83, v40)
+    t47 = v85*v85
+    v87 = 0.02*t46 + 0.02*t47
+    t48 = v87*v87
+    v88 = 0.975*t46 + 0.355*t47
+    v89 = v88 - 0.375
+    t49 = v28*v89
+    v86 = 0.62*v84*v85
+    t50 = v28*v86
+    v90 = t48 + v86*v86 + v89*v89
+    v91 = v90 - t30 - t48
+    v92 = np.sqrt(np.maximum(0.0, v91))
+    v96 = -v92
+    v97 = t49 + v86*v96
+    v98 = v89*v96 - t50
+    v99 = v97*v97 + v98*v98
+    t51 = v99 <= 1.1933923806250201e-20
+    t52 = v23*v87
+    t53 = v22*v87
+    v104 = t52 + v22*v96
+    v105 = v23*v96 - t53
+    v106 = v104*v104 + v105*v105
+    t54 = v106 <= 1.1933923806250201e-20
+    v111 = t49 + v86*v92
+    v112 = v89*v92 - t50
+    v113 = v111*v111 + v112*v112
+    t55 = v113 <= 1.1933923806250201e-20
+    v118 = t52 + v22*v92
+    v119 = v23*v92 - t53
+    v120 = v118*v118 + v119*v119
+    t56 = v120 <= 1.1933923806250201e-20
+    v66 = np.where(t43, 1.0, 1.0/np.sqrt(v64))
+    v67 = np.where(t43, 1.0, v62*v66)
+    t57 = np.abs(v67)
+    t58 = v67 >= 0.0
+    v59 = np.where(t40, 1.0, 1.0/np.sqrt(v57))
+    v60 = np.where(t40, 1.0, v55*v59)
+    t59 = np.abs(v60)
+    t60 = v60 >= 0.0
+    v125 = np.sqrt(0.5*t57 + 0.5)
+    v68 = np.where(t43, 0.0, v63*v66)
+    v126 = 0.5*v68/v125
+    v127 = np.where(t58, v125, v126)
+    v129 = np.sqrt(0.5*t59 + 0.5)
+    v61 = np.where(t40, 0.0, v56*v59)
+    v130 = 0.5*v61/v129
+    v131 = np.where(t60, v129, v130)
+    v133 = v127*v131
+    v132 = np.where(t60, v130, v129)
+    v135 = v127*v132
+    v137 = v133*v42 - v135*v43
+    t61 = v137*v137
+    v128 = np.where(t58, v126, v125)
+    v134 = -(v128*v132)
+    v136 = v128*v131
+    v138 = v134*v42 - v136*v43
+    t62 = v138*v138
+    v139 = v133*v43 + v135*v42
+    t63 = v139*v139
+    v140 = v134*v43 + v136*v42
+    t64 = v140*v140
+    t65 = v137 + v137
+    t66 = t65*v4
+    t67 = t65*v140
+    t68 = v138 + v138
+    t69 = t68*v139
+    t70 = v140*v4
+    t71 = v139 + v139
+    t72 = t65*v138
+    t73 = t65*v139
+    t74 = t68*v140
+    t75 = t71*v140
+    t76 = t57 >= np.abs(v68)
+    t77 = v68 >= 0.0
+    t78 = -3.141592653589793
+    t79 = 1.5707963267948966
+    t80 = -t79
+    t81 = t59 >= np.abs(v61)
+    t82 = v61 >= 0.0
+    t83 = t32 >= np.abs(t31)
+    t84 = t31 >= 0.0
+    v143 = t61*v4 + t64*v4 + t73*v2 + t74*v2 + t75*v3 - t62*v4 - t63*v4 - t72*v3
+    t85 = v143*v143
+    v159 = 1.0 - t85
+    v160 = np.sqrt(np.maximum(0.0, v159))
+    v164 = -v160
+    v165 = t85 + v164*v164
+    t86 = v165 <= 1e-20
+    v141 = t61*v2 + t62*v2 + t67*v3 + t68*t70 + t69*v3 - t63*v2 - t64*v2 - t66*v139
+    v170 = v141*v164
+    v142 = t61*v3 + t63*v3 + t66*v138 + t69*v2 + t70*t71 - t62*v3 - t64*v3 - t67*v2
+    v171 = v142*v164
+    v172 = v170*v170 + v171*v171
+    t87 = v172 <= 1e-20
+    v174 = np.where(t87, 1.0, 1.0/np.sqrt(v172))
+    v175 = np.where(t87, 1.0, v170*v174)
+    t88 = np.abs(v175)
+    t89 = v175 >= 0.0
+    v167 = np.where(t86, 1.0, 1.0/np.sqrt(v165))
+    v168 = np.where(t86, 1.0, v143*v167)
+    t90 = np.abs(v168)
+    t91 = v168 >= 0.0
+    v177 = np.sqrt(0.5*t88 + 0.5)
+    v176 = np.where(t87, 0.0, v171*v174)
+    v178 = 0.5*v176/v177
+    v179 = np.where(t89, v177, v178)
+    v181 = np.sqrt(0.5*t90 + 0.5)
+    v169 = np.where(t86, 0.0, v164*v167)
+    v182 = 0.5*v169/v181
+    v183 = np.where(t91, v181, v182)
+    v185 = v179*v183
+    t92 = v185*v185
+    v180 = np.where(t89, v178, v177)
+    v184 = np.where(t91, v182, v181)
+    v186 = -(v180*v184)
+    t93 = v186*v186
+    v187 = v179*v184
+    t94 = v187*v187
+    v188 = v180*v183
+    t95 = v188*v188
+    t96 = v185 + v185
+    v25 = -t12 - t13 - t14 - t24
+    v26 = -t22 - t23
+    v27 = t6 - t8
+    v146 = t61*v27 + t64*v27 + t73*v25 + t74*v25 + t75*v26 - t62*v27 - t63*v27 - t72*v26
+    t97 = t96*v146
+    t98 = t96*v188
+    t99 = v186 + v186
+    t100 = t99*v187
+    t101 = v146*v188
+    t102 = v187 + v187
+    v144 = t61*v25 + t62*v25 + t67*v26 + t69*v26 + t74*v27 - t63*v25 - t64*v25 - t73*v27
+    v145 = t61*v26 + t63*v26 + t69*v25 + t72*v27 + t75*v27 - t62*v26 - t64*v26 - t67*v25
+    v189 = t100*v145 + t101*t99 + t92*v144 + t93*v144 + t98*v145 - t94*v144 - t95*v144 - t97*v187
+    v192 = -v189
+    v190 = t100*v144 + t101*t102 + t92*v145 + t94*v145 + t97*v186 - t93*v145 - t95*v145 - t98*v144
+    v193 = -v190
+    v194 = v192*v192 + v193*v193
+    t103 = v194 <= 1e-20
+    t104 = t88 >= np.abs(v176)
+    t105 = v176 >= 0.0
+    t106 = t90 >= np.abs(v169)
+    t107 = v169 >= 0.0
+    v196 = np.where(t103, 1.0, v192)
+    v197 = np.where(t103, 0.0, v193)
+    t108 = np.abs(v196) >= np.abs(v197)
+    t109 = v197 >= 0.0
+    v80 = np.where(t45, 1.0, 1.0/np.sqrt(v78))
+    v81 = np.where(t45, 1.0, v76*v80)
+    t110 = np.abs(v81)
+    t111 = v81 >= 0.0
+    v73 = np.where(t44, 1.0, 1.0/np.sqrt(v71))
+    v74 = np.where(t44, 1.0, v69*v73)
+    t112 = np.abs(v74)
+    t113 = v74 >= 0.0
+    v215 = np.sqrt(0.5*t110 + 0.5)
+    v82 = np.where(t45, 0.0, v77*v80)
+    v216 = 0.5*v82/v215
+    v217 = np.where(t111, v215, v216)
+    v219 = np.sqrt(0.5*t112 + 0.5)
+    v75 = np.where(t44, 0.0, v70*v73)
+    v220 = 0.5*v75/v219
+    v221 = np.where(t113, v219, v220)
+    v223 = v217*v221
+    v222 = np.where(t113, v220, v219)
+    v225 = v217*v222
+    v227 = v223*v42 - v225*v43
+    t114 = v227*v227
+    v218 = np.where(t111, v216, v215)
+    v224 = -(v218*v222)
+    v226 = v218*v221
+    v228 = v224*v42 - v226*v43
+    t115 = v228*v228
+    v229 = v223*v43 + v225*v42
+    t116 = v229*v229
+    v230 = v224*v43 + v226*v42
+    t117 = v230*v230
+    t118 = v227 + v227
+    t119 = t118*v4
+    t120 = t118*v230
+    t121 = v228 + v228
+    t122 = t121*v229
+    t123 = v230*v4
+    t124 = v229 + v229
+    t125 = t118*v228
+    t126 = t118*v229
+    t127 = t121*v230
+    t128 = t124*v230
+    t129 = t110 >= np.abs(v82)
+    t130 = v82 >= 0.0
+    t131 = t112 >= np.abs(v75)
+    t132 = v75 >= 0.0
+    v233 = t114*v4 + t117*v4 + t126*v2 + t127*v2 + t128*v3 - t115*v4 - t116*v4 - t125*v3
+    t133 = v233*v233
+    v245 = 1.0 - t133
+    v246 = np.sqrt(np.maximum(0.0, v245))
+    v250 = -v246
+    v251 = t133 + v250*v250
+    t134 = v251 <= 1e-20
+    v231 = t114*v2 + t115*v2 + t120*v3 + t121*t123 + t122*v3 - t116*v2 - t117*v2 - t119*v229
+    v256 = v231*v250
+    v232 = t114*v3 + t116*v3 + t119*v228 + t122*v2 + t123*t124 - t115*v3 - t117*v3 - t120*v2
+    v257 = v232*v250
+    v258 = v256*v256 + v257*v257
+    t135 = v258 <= 1e-20
+    v260 = np.where(t135, 1.0, 1.0/np.sqrt(v258))
+    v261 = np.where(t135, 1.0, v256*v260)
+    t136 = np.abs(v261)
+    t137 = v261 >= 0.0
+    v253 = np.where(t134, 1.0, 1.0/np.sqrt(v251))
+    v254 = np.where(t134, 1.0, v233*v253)
+    t138 = np.abs(v254)
+    t139 = v254 >= 0.0
+    v263 = np.sqrt(0.5*t136 + 0.5)
+    v262 = np.where(t135, 0.0, v257*v260)
+    v264 = 0.5*v262/v263
+    v265 = np.where(t137, v263, v264)
+    v267 = np.sqrt(0.5*t138 + 0.5)
+    v255 = np.where(t134, 0.0, v250*v253)
+    v268 = 0.5*v255/v267
+    v269 = np.where(t139, v267, v268)
+    v271 = v265*v269
+    t140 = v271*v271
+    v266 = np.where(t137, v264, v263)
+    v270 = np.where(t139, v268, v267)
+    v272 = -(v266*v270)
+    t141 = v272*v272
+    v273 = v265*v270
+    t142 = v273*v273
+    v274 = v266*v269
+    t143 = v274*v274
+    t144 = v271 + v271
+    v236 = t114*v27 + t117*v27 + t126*v25 + t127*v25 + t128*v26 - t115*v27 - t116*v27 - t125*v26
+    t145 = t144*v236
+    t146 = t144*v274
+    t147 = v272 + v272
+    t148 = t147*v273
+    t149 = v236*v274
+    t150 = v273 + v273
+    v234 = t114*v25 + t115*v25 + t120*v26 + t122*v26 + t127*v27 - t116*v25 - t117*v25 - t126*v27
+    v235 = t114*v26 + t116*v26 + t122*v25 + t125*v27 + t128*v27 - t115*v26 - t117*v26 - t120*v25
+    v275 = t140*v234 + t141*v234 + t146*v235 + t147*t149 + t148*v235 - t142*v234 - t143*v234 - t145*v273
+    v278 = -v275
+    v276 = t140*v235 + t142*v235 + t145*v272 + t148*v234 + t149*t150 - t141*v235 - t143*v235 - t146*v234
+    v279 = -v276
+    v280 = v278*v278 + v279*v279
+    t151 = v280 <= 1e-20
+    t152 = t136 >= np.abs(v262)
+    t153 = v262 >= 0.0
+    t154 = t138 >= np.abs(v255)
+    t155 = v255 >= 0.0
+    v282 = np.where(t151, 1.0, v278)
+    v283 = np.where(t151, 0.0, v279)
+    t156 = np.abs(v282) >= np.abs(v283)
+    t157 = v283 >= 0.0
+    v108 = np.where(t54, 1.0, 1.0/np.sqrt(v106))
+    v109 = np.where(t54, 1.0, v104*v108)
+    t158 = np.abs(v109)
+    t159 = v109 >= 0.0
+    v101 = np.where(t51, 1.0, 1.0/np.sqrt(v99))
+    v102 = np.where(t51, 1.0, v101*v97)
+    t160 = np.abs(v102)
+    t161 = v102 >= 0.0
+    v301 = np.sqrt(0.5*t158 + 0.5)
+    v110 = np.where(t54, 0.0, v105*v108)
+    v302 = 0.5*v110/v301
+    v303 = np.where(t159, v301, v302)
+    v305 = np.sqrt(0.5*t160 + 0.5)
+    v103 = np.where(t51, 0.0, v101*v98)
+    v306 = 0.5*v103/v305
+    v307 = np.where(t161, v305, v306)
+    v309 = v303*v307
+    v308 = np.where(t161, v306, v305)
+    v311 = v303*v308
+    v313 = v309*v84 - v311*v85
+    t162 = v313*v313
+    v304 = np.where(t159, v302, v301)
+    v310 = -(v304*v308)
+    v312 = v304*v307
+    v314 = v310*v84 - v312*v85
+    t163 = v314*v314
+    v315 = v309*v85 + v311*v84
+    t164 = v315*v315
+    v316 = v310*v85 + v312*v84
+    t165 = v316*v316
+    t166 = v313 + v313
+    t167 = t166*v4
+    t168 = t166*v316
+    t169 = v314 + v314
+    t170 = t169*v315
+    t171 = v316*v4
+    t172 = v315 + v315
+    t173 = t166*v314
+    t174 = t166*v315
+    t175 = t169*v316
+    t176 = t172*v316
+    t177 = t158 >= np.abs(v110)
+    t178 = v110 >= 0.0
+    t179 = t160 >= np.abs(v103)
+    t180 = v103 >= 0.0
+    t181 = t32 >= np.abs(v39)
+    t182 = v39 >= 0.0
+    v319 = t162*v4 + t165*v4 + t174*v2 + t175*v2 + t176*v3 - t163*v4 - t164*v4 - t173*v3
+    t183 = v319*v319
+    v335 = 1.0 - t183
+    v336 = np.sqrt(np.maximum(0.0, v335))
+    v340 = -v336
+    v341 = t183 + v340*v340
+    t184 = v341 <= 1e-20
+    v317 = t162*v2 + t163*v2 + t168*v3 + t169*t171 + t170*v3 - t164*v2 - t165*v2 - t167*v315
+    v346 = v317*v340
+    v318 = t162*v3 + t164*v3 + t167*v314 + t170*v2 + t171*t172 - t163*v3 - t165*v3 - t168*v2
+    v347 = v318*v340
+    v348 = v346*v346 + v347*v347
+    t185 = v348 <= 1e-20
+    v350 = np.where(t185, 1.0, 1.0/np.sqrt(v348))
+    v351 = np.where(t185, 1.0, v346*v350)
+    t186 = np.abs(v351)
+    t187 = v351 >= 0.0
+    v343 = np.where(t184, 1.0, 1.0/np.sqrt(v341))
+    v344 = np.where(t184, 1.0, v319*v343)
+    t188 = np.abs(v344)
+    t189 = v344 >= 0.0
+    v353 = np.sqrt(0.5*t186 + 0.5)
+    v352 = np.where(t185, 0.0, v347*v350)
+    v354 = 0.5*v352/v353
+    v355 = np.where(t187, v353, v354)
+    v357 = np.sqrt(0.5*t188 + 0.5)
+    v345 = np.where(t184, 0.0, v340*v343)
+    v358 = 0.5*v345/v357
+    v359 = np.where(t189, v357, v358)
+    v361 = v355*v359
+    t190 = v361*v361
+    v356 = np.where(t187, v354, v353)
+    v360 = np.where(t189, v358, v357)
+    v362 = -(v356*v360)
+    t191 = v362*v362
+    v363 = v355*v360
+    t192 = v363*v363
+    v364 = v356*v359
+    t193 = v364*v364
+    t194 = v361 + v361
+    v322 = t162*v27 + t165*v27 + t174*v25 + t175*v25 + t176*v26 - t163*v27 - t164*v27 - t173*v26
+    t195 = t194*v322
+    t196 = t194*v364
+    t197 = v362 + v362
+    t198 = t197*v363
+    t199 = v322*v364
+    t200 = v363 + v363
+    v320 = t162*v25 + t163*v25 + t168*v26 + t170*v26 + t175*v27 - t164*v25 - t165*v25 - t174*v27
+    v321 = t162*v26 + t164*v26 + t170*v25 + t173*v27 + t176*v27 - t163*v26 - t165*v26 - t168*v25
+    v365 = t190*v320 + t191*v320 + t196*v321 + t197*t199 + t198*v321 - t192*v320 - t193*v320 - t195*v363
+    v368 = -v365
+    v366 = t190*v321 + t192*v321 + t195*v362 + t198*v320 + t199*t200 - t191*v321 - t193*v321 - t196*v320
+    v369 = -v366
+    v370 = v368*v368 + v369*v369
+    t201 = v370 <= 1e-20
+    t202 = t186 >= np.abs(v352)
+    t203 = v352 >= 0.0
+    t204 = t188 >= np.abs(v345)
+    t205 = v345 >= 0.0
+    v372 = np.where(t201, 1.0, v368)
+    v373 = np.where(t201, 0.0, v369)
+    t206 = np.abs(v372) >= np.abs(v373)
+    t207 = v373 >= 0.0
+    v122 = np.where(t56, 1.0, 1.0/np.sqrt(v120))
+    v123 = np.where(t56, 1.0, v118*v122)
+    t208 = np.abs(v123)
+    t209 = v123 >= 0.0
+    v115 = np.where(t55, 1.0, 1.0/np.sqrt(v113))
+    v116 = np.where(t55, 1.0, v111*v115)
+    t210 = np.abs(v116)
+    t211 = v116 >= 0.0
+    v391 = np.sqrt(0.5*t208 + 0.5)
+    v124 = np.where(t56, 0.0, v119*v122)
+    v392 = 0.5*v124/v391
+    v393 = np.where(t209, v391, v392)
+    v395 = np.sqrt(0.5*t210 + 0.5)
+    v117 = np.where(t55, 0.0, v112*v115)
+    v396 = 0.5*v117/v395
+    v397 = np.where(t211, v395, v396)
+    v399 = v393*v397
+    v398 = np.where(t211, v396, v395)
+    v401 = v393*v398
+    v403 = v399*v84 - v401*v85
+    t212 = v403*v403
+    v394 = np.where(t209, v392, v391)
+    v400 = -(v394*v398)
+    v402 = v394*v397
+    v404 = v400*v84 - v402*v85
+    t213 = v404*v404
+    v405 = v399*v85 + v401*v84
+    t214 = v405*v405
+    v406 = v400*v85 + v402*v84
+    t215 = v406*v406
+    t216 = v403 + v403
+    t217 = t216*v4
+    t218 = t216*v406
+    t219 = v404 + v404
+    t220 = t219*v405
+    t221 = v4*v406
+    t222 = v405 + v405
+    t223 = t216*v404
+    t224 = t216*v405
+    t225 = t219*v406
+    t226 = t222*v406
+    t227 = t208 >= np.abs(v124)
+    t228 = v124 >= 0.0
+    t229 = t210 >= np.abs(v117)
+    t230 = v117 >= 0.0
+    v409 = t212*v4 + t215*v4 + t224*v2 + t225*v2 + t226*v3 - t213*v4 - t214*v4 - t223*v3
+    t231 = v409*v409
+    v421 = 1.0 - t231
+    v422 = np.sqrt(np.maximum(0.0, v421))
+    v426 = -v422
+    v427 = t231 + v426*v426
+    t232 = v427 <= 1e-20
+    v407 = t212*v2 + t213*v2 + t218*v3 + t219*t221 + t220*v3 - t214*v2 - t215*v2 - t217*v405
+    v432 = v407*v426
+    v408 = t212*v3 + t214*v3 + t217*v404 + t220*v2 + t221*t222 - t213*v3 - t215*v3 - t218*v2
+    v433 = v408*v426
+    v434 = v432*v432 + v433*v433
+    t233 = v434 <= 1e-20
+    v436 = np.where(t233, 1.0, 1.0/np.sqrt(v434))
+    v437 = np.where(t233, 1.0, v432*v436)
+    t234 = np.abs(v437)
+    t235 = v437 >= 0.0
+    v429 = np.where(t232, 1.0, 1.0/np.sqrt(v427))
+    v430 = np.where(t232, 1.0, v409*v429)
+    t236 = np.abs(v430)
+    t237 = v430 >= 0.0
+    v439 = np.sqrt(0.5*t234 + 0.5)
+    v438 = np.where(t233, 0.0, v433*v436)
+    v440 = 0.5*v438/v439
+    v441 = np.where(t235, v439, v440)
+    v443 = np.sqrt(0.5*t236 + 0.5)
+    v431 = np.where(t232, 0.0, v426*v429)
+    v444 = 0.5*v431/v443
+    v445 = np.where(t237, v443, v444)
+    v447 = v441*v445
+    t238 = v447*v447
+    v442 = np.where(t235, v440, v439)
+    v446 = np.where(t237, v444, v443)
+    v448 = -(v442*v446)
+    t239 = v448*v448
+    v449 = v441*v446
+    t240 = v449*v449
+    v450 = v442*v445
+    t241 = v450*v450
+    t242 = v447 + v447
+    v412 = t212*v27 + t215*v27 + t224*v25 + t225*v25 + t226*v26 - t213*v27 - t214*v27 - t223*v26
+    t243 = t242*v412
+    t244 = t242*v450
+    t245 = v448 + v448
+    t246 = t245*v449
+    t247 = v412*v450
+    t248 = v449 + v449
+    v410 = t212*v25 + t213*v25 + t218*v26 + t220*v26 + t225*v27 - t214*v25 - t215*v25 - t224*v27
+    v411 = t212*v26 + t214*v26 + t220*v25 + t223*v27 + t226*v27 - t213*v26 - t215*v26 - t218*v25
+    v451 = t238*v410 + t239*v410 + t244*v411 + t245*t247 + t246*v411 - t240*v410 - t241*v410 - t243*v449
+    v454 = -v451
+    v452 = t238*v411 + t240*v411 + t243*v448 + t246*v410 + t247*t248 - t239*v411 - t241*v411 - t244*v410
+    v455 = -v452
+    v456 = v454*v454 + v455*v455
+    t249 = v456 <= 1e-20
+    t250 = t234 >= np.abs(v438)
+    t251 = v438 >= 0.0
+    t252 = t236 >= np.abs(v431)
+    t253 = v431 >= 0.0
+    v458 = np.where(t249, 1.0, v454)
+    v459 = np.where(t249, 0.0, v455)
+    t254 = np.abs(v458) >= np.abs(v459)
+    t255 = v459 >= 0.0
+    v161 = np.where(v159 < -1e-10, 1.0, 0.0)
+    v34 = np.where(np.abs(v30) > 0.08990000000899, 1.0, 0.0)
+    v51 = np.where(v49 < -1.0924250000000093e-10, 1.0, 0.0)
+    v213 = np.maximum(np.maximum(v161, v34), v51)
+    v162 = np.where(v159 <= 1e-12, 1.0, 0.0)
+    v166 = np.where(t86, 1.0, 0.0)
+    v173 = np.where(t87, 1.0, 0.0)
+    v195 = np.where(t103, 1.0, 0.0)
+    v35 = np.where(v32 <= 8.08201e-15, 1.0, 0.0)
+    v52 = np.where(v49 <= 1.0924250000000093e-12, 1.0, 0.0)
+    v58 = np.where(t40, 1.0, 0.0)
+    v65 = np.where(t43, 1.0, 0.0)
+    v214 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v162, v166), v173), v195), v35), v52), v58), v65)
+    t256 = v213 + 4.0*v214 + 1.0
+    v247 = np.where(v245 < -1e-10, 1.0, 0.0)
+    v299 = np.maximum(np.maximum(v247, v34), v51)
+    v248 = np.where(v245 <= 1e-12, 1.0, 0.0)
+    v252 = np.where(t134, 1.0, 0.0)
+    v259 = np.where(t135, 1.0, 0.0)
+    v281 = np.where(t151, 1.0, 0.0)
+    v72 = np.where(t44, 1.0, 0.0)
+    v79 = np.where(t45, 1.0, 0.0)
+    v300 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v248, v252), v259), v281), v35), v52), v72), v79)
+    t257 = v299 + 4.0*v300 + 1.0
+    v337 = np.where(v335 < -1e-10, 1.0, 0.0)
+    v93 = np.where(v91 < -1.0924250000000093e-10, 1.0, 0.0)
+    v389 = np.maximum(np.maximum(v337, v34), v93)
+    v100 = np.where(t51, 1.0, 0.0)
+    v107 = np.where(t54, 1.0, 0.0)
+    v338 = np.where(v335 <= 1e-12, 1.0, 0.0)
+    v342 = np.where(t184, 1.0, 0.0)
+    v349 = np.where(t185, 1.0, 0.0)
+    v371 = np.where(t201, 1.0, 0.0)
+    v94 = np.where(v91 <= 1.0924250000000093e-12, 1.0, 0.0)
+    v390 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v100, v107), v338), v342), v349), v35), v371), v94)
+    t258 = v389 + 4.0*v390 + 1.0
+    v423 = np.where(v421 < -1e-10, 1.0, 0.0)
+    v475 = np.maximum(np.maximum(v34, v423), v93)
+    v114 = np.where(t55, 1.0, 0.0)
+    v121 = np.where(t56, 1.0, 0.0)
+    v424 = np.where(v421 <= 1e-12, 1.0, 0.0)
+    v428 = np.where(t232, 1.0, 0.0)
+    v435 = np.where(t233, 1.0, 0.0)
+    v457 = np.where(t249, 1.0, 0.0)
+    v476 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v114, v121), v35), v424), v428), v435), v457), v94)
+    t259 = v475 + 4.0*v476 + 1.0
+    v53 = np.where(v49 <= 1.0924250000000094e-18, 1.0, 0.0)
+    t260 = 1.0 - v53
+    v36 = np.where(v32 <= 8.082010000000002e-21, 1.0, 0.0)
+    t261 = 1.0 - v36
+    v95 = np.where(v91 <= 1.0924250000000094e-18, 1.0, 0.0)
+    t262 = t261*(1.0 - v95)
+    v147 = np.where(t76, v68, v67)
+    v148 = np.where(t76, v67, v68)
+    v149 = np.arctan(v147/v148)
+    v150 = np.where((t58) & (t76), v149, np.where(t76, v149 + np.where(t77, 3.141592653589793, t78), np.where(t77, t79, t80) - v149))
+    v151 = np.where(t81, v61, v60)
+    v152 = np.where(t81, v60, v61)
+    v153 = np.arctan(v151/v152)
+    v154 = np.where((t60) & (t81), v153, np.where(t81, v153 + np.where(t82, 3.141592653589793, t78), np.where(t82, t79, t80) - v153))
+    v155 = np.where(t83, t31, v37)
+    v156 = np.where(t83, v37, t31)
+    v157 = np.arctan(v155/v156)
+    v158 = np.where((t34) & (t83), v157, np.where(t83, v157 + np.where(t84, 3.141592653589793, t78), np.where(t84, t79, t80) - v157))
+    v163 = np.where(v159 <= 1e-18, 1.0, 0.0)
+    v198 = np.where(t104, v176, v175)
+    v199 = np.where(t104, v175, v176)
+    v200 = np.arctan(v198/v199)
+    v201 = np.where((t104) & (t89), v200, np.where(t104, v200 + np.where(t105, 3.141592653589793, t78), np.where(t105, t79, t80) - v200))
+    v202 = np.where(t106, v169, v168)
+    v203 = np.where(t106, v168, v169)
+    v204 = np.arctan(v202/v203)
+    v205 = np.where((t106) & (t91), v204, np.where(t106, v204 + np.where(t107, 3.141592653589793, t78), np.where(t107, t79, t80) - v204))
+    v206 = np.where(t108, v197, v196)
+    v207 = np.where(t108, v196, v197)
+    v208 = np.arctan(v206/v207)
+    v209 = np.where((t108) & (v196 >= 0.0), v208, np.where(t108, v208 + np.where(t109, 3.141592653589793, t78), np.where(t109, t79, t80) - v208))
+    v210 = np.where(v201 > 0.0, t78 + v201, v201 + 3.141592653589793)
+    v211 = -v205
+    v212 = np.where(v209 > 0.0, t78 + v209, v209 + 3.141592653589793)
+    v237 = np.where(t129, v82, v81)
+    v238 = np.where(t129, v81, v82)
+    v239 = np.arctan(v237/v238)
+    v240 = np.where((t111) & (t129), v239, np.where(t129, v239 + np.where(t130, 3.141592653589793, t78), np.where(t130, t79, t80) - v239))
+    v241 = np.where(t131, v75, v74)
+    v242 = np.where(t131, v74, v75)
+    v243 = np.arctan(v241/v242)
+    v244 = np.where((t113) & (t131), v243, np.where(t131, v243 + np.where(t132, 3.141592653589793, t78), np.where(t132, t79, t80) - v243))
+    v249 = np.where(v245 <= 1e-18, 1.0, 0.0)
+    v284 = np.where(t152, v262, v261)
+    v285 = np.where(t152, v261, v262)
+    v286 = np.arctan(v284/v285)
+    v287 = np.where((t137) & (t152), v286, np.where(t152, v286 + np.where(t153, 3.141592653589793, t78), np.where(t153, t79, t80) - v286))
+    v288 = np.where(t154, v255, v254)
+    v289 = np.where(t154, v254, v255)
+    v290 = np.arctan(v288/v289)
+    v291 = np.where((t139) & (t154), v290, np.where(t154, v290 + np.where(t155, 3.141592653589793, t78), np.where(t155, t79, t80) - v290))
+    v292 = np.where(t156, v283, v282)
+    v293 = np.where(t156, v282, v283)
+    v294 = np.arctan(v292/v293)
+    v295 = np.where((t156) & (v282 >= 0.0), v294, np.where(t156, v294 + np.where(t157, 3.141592653589793, t78), np.where(t157, t79, t80) - v294))
+    v296 = np.where(v287 > 0.0, t78 + v287, v287 + 3.141592653589793)
+    v297 = -v291
+    v298 = np.where(v295 > 0.0, t78 + v295, v295 + 3.141592653589793)
+    v323 = np.where(t177, v110, v109)
+    v324 = np.where(t177, v109, v110)
+    v325 = np.arctan(v323/v324)
+    v326 = np.where((t159) & (t177), v325, np.where(t177, v325 + np.where(t178, 3.141592653589793, t78), np.where(t178, t79, t80) - v325))
+    v327 = np.where(t179, v103, v102)
+    v328 = np.where(t179, v102, v103)
+    v329 = np.arctan(v327/v328)
+    v330 = np.where((t161) & (t179), v329, np.where(t179, v329 + np.where(t180, 3.141592653589793, t78), np.where(t180, t79, t80) - v329))
+    v331 = np.where(t181, v39, v37)
+    v332 = np.where(t181, v37, v39)
+    v333 = np.arctan(v331/v332)
+    v334 = np.where((t181) & (t34), v333, np.where(t181, v333 + np.where(t182, 3.141592653589793, t78), np.where(t182, t79, t80) - v333))
+    v339 = np.where(v335 <= 1e-18, 1.0, 0.0)
+    v374 = np.where(t202, v352, v351)
+    v375 = np.where(t202, v351, v352)
+    v376 = np.arctan(v374/v375)
+    v377 = np.where((t187) & (t202), v376, np.where(t202, v376 + np.where(t203, 3.141592653589793, t78), np.where(t203, t79, t80) - v376))
+    v378 = np.where(t204, v345, v344)
+    v379 = np.where(t204, v344, v345)
+    v380 = np.arctan(v378/v379)
+    v381 = np.where((t189) & (t204), v380, np.where(t204, v380 + np.where(t205, 3.141592653589793, t78), np.where(t205, t79, t80) - v380))
+    v382 = np.where(t206, v373, v372)
+    v383 = np.where(t206, v372, v373)
+    v384 = np.arctan(v382/v383)
+    v385 = np.where((t206) & (v372 >= 0.0), v384, np.where(t206, v384 + np.where(t207, 3.141592653589793, t78), np.where(t207, t79, t80) - v384))
+    v386 = np.where(v377 > 0.0, t78 + v377, v377 + 3.141592653589793)
+    v387 = -v381
+    v388 = np.where(v385 > 0.0, t78 + v385, v385 + 3.141592653589793)
+    v413 = np.where(t227, v124, v123)
+    v414 = np.where(t227, v123, v124)
+    v415 = np.arctan(v413/v414)
+    v416 = np.where((t209) & (t227), v415, np.where(t227, v415 + np.where(t228, 3.141592653589793, t78), np.where(t228, t79, t80) - v415))
+    v417 = np.where(t229, v117, v116)
+    v418 = np.where(t229, v116, v117)
+    v419 = np.arctan(v417/v418)
+    v420 = np.where((t211) & (t229), v419, np.where(t229, v419 + np.where(t230, 3.141592653589793, t78), np.where(t230, t79, t80) - v419))
+    v425 = np.where(v421 <= 1e-18, 1.0, 0.0)
+    v460 = np.where(t250, v438, v437)
+    v461 = np.where(t250, v437, v438)
+    v462 = np.arctan(v460/v461)
+    v463 = np.where((t235) & (t250), v462, np.where(t250, v462 + np.where(t251, 3.141592653589793, t78), np.where(t251, t79, t80) - v462))
+    v464 = np.where(t252, v431, v430)
+    v465 = np.where(t252, v430, v431)
+    v466 = np.arctan(v464/v465)
+    v467 = np.where((t237) & (t252), v466, np.where(t252, v466 + np.where(t253, 3.141592653589793, t78), np.where(t253, t79, t80) - v466))
+    v468 = np.where(t254, v459, v458)
+    v469 = np.where(t254, v458, v459)
+    v470 = np.arctan(v468/v469)
+    v471 = np.where((t254) & (v458 >= 0.0), v470, np.where(t254, v470 + np.where(t255, 3.141592653589793, t78), np.where(t255, t79, t80) - v470))
+    v472 = np.where(v463 > 0.0, t78 + v463, v463 + 3.141592653589793)
+    v473 = -v467
+    v474 = np.where(v471 > 0.0, t78 + v471, v471 + 3.141592653589793)
+    out = np.empty(pose.shape[:-1] + (65,))
+    out[..., 0] = v150
+    out[..., 1] = v154
+    out[..., 2] = v158
+    out[..., 3] = v201
+    out[..., 4] = v205
+    out[..., 5] = v209
+    out[..., 6] = v150
+    out[..., 7] = v154
+    out[..., 8] = v158
+    out[..., 9] = v210
+    out[..., 10] = v211
+    out[..., 11] = v212
+    out[..., 12] = v240
+    out[..., 13] = v244
+    out[..., 14] = v158
+    out[..., 15] = v287
+    out[..., 16] = v291
+    out[..., 17] = v295
+    out[..., 18] = v240
+    out[..., 19] = v244
+    out[..., 20] = v158
+    out[..., 21] = v296
+    out[..., 22] = v297
+    out[..., 23] = v298
+    out[..., 24] = v326
+    out[..., 25] = v330
+    out[..., 26] = v334
+    out[..., 27] = v377
+    out[..., 28] = v381
+    out[..., 29] = v385
+    out[..., 30] = v326
+    out[..., 31] = v330
+    out[..., 32] = v334
+    out[..., 33] = v386
+    out[..., 34] = v387
+    out[..., 35] = v388
+    out[..., 36] = v416
+    out[..., 37] = v420
+    out[..., 38] = v334
+    out[..., 39] = v463
+    out[..., 40] = v467
+    out[..., 41] = v471
+    out[..., 42] = v416
+    out[..., 43] = v420
+    out[..., 44] = v334
+    out[..., 45] = v472
+    out[..., 46] = v473
+    out[..., 47] = v474
+    out[..., 0] = t256
+    out[..., 1] = t256
+    out[..., 2] = t257
+    out[..., 3] = t257
+    out[..., 4] = t258
+    out[..., 5] = t258
+    out[..., 6] = t259
+    out[..., 7] = t259
+    out[..., 0] = 1.0
+    out[..., 1] = (1.0 - v163)*(1.0 - v173)
+    out[..., 2] = t260
+    out[..., 3] = t260*(1.0 - v249)*(1.0 - v259)
+    out[..., 4] = t261
+    out[..., 5] = t261*(1.0 - v339)*(1.0 - v349)
+    out[..., 6] = t262
+    out[..., 7] = t262*(1.0 - v425)*(1.0 - v435)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 
@@ -956,9 +2544,9 @@ _FK = {"poe": _fk_poe, "quaternion": _fk_quaternion, "dualquat": _fk_dualquat}
 
 
 MAX_SOLUTIONS = 8
-IK_FORMS = ("poe", )
+IK_FORMS = ("poe", "quaternion", "dualquat", )
 DEFAULT_IK_FORM = "poe"
-_IK = {"poe": _ik_poe}
+_IK = {"poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _ik_dualquat}
 
 
 #: q (..., MAX_SOLUTIONS, N_JOINTS), NaN where a branch does not exist;

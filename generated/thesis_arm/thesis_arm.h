@@ -23,6 +23,8 @@ void thesis_arm_fk(const double q[], double pose[7]);
  * bit 2 singular; returns their count, or -1 (nothing written) for a pose with
  * NaN/inf or a quaternion norm off 1 by more than 1e-6. */
 int thesis_arm_ik_poe(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int flags[]);
+int thesis_arm_ik_quaternion(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int flags[]);
+int thesis_arm_ik_dualquat(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int flags[]);
 int thesis_arm_ik(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int flags[]);
 
 #endif /* DERIVE_THESIS_ARM_H */
