@@ -47,6 +47,9 @@ def tables_main(argv) -> int:
 
 
 SUBCOMMANDS = {"tables": tables_main}
+SUBCOMMANDS["bench"] = lambda argv: __import__("derive.bench", fromlist=["main"]).main(argv)
+SUBCOMMANDS["simulate"] = lambda argv: __import__("derive.simulate", fromlist=["main"]).main(argv)
+SUBCOMMANDS["draw"] = lambda argv: __import__("derive.draw", fromlist=["main"]).main(argv)
 
 
 def main(argv=None) -> int:
@@ -88,6 +91,8 @@ def main(argv=None) -> int:
         from .ik.structure import analyse
         try:
             print(plan(robot).explain())
+            from .ik.derive_ik import explain_generated
+            print(explain_generated())
         except RobotError as e:
             print(analyse(robot).describe())
             print(f"no IK plan: {e}")

@@ -53,6 +53,17 @@ IK_FORMS = ("poe", "quaternion", "dualquat")
 DEFAULT_IK_FORM = "poe"
 
 
+def explain_generated() -> str:
+    """The tolerances and choices of the generated IK code (for --explain)."""
+    return ("generated IK code: every branch computed at once, angles carried as (cos, sin) pairs; "
+            f"discriminants below -{CLAMP_TOL:g} (relative) are least-squares, below {NEAR_TOL:g} flag "
+            f"the solution singular, below {DUP_TOL:g} drop the repeated root; SP1 is singular (θ = 0 "
+            f"returned) when |x⊥|²|z⊥|² <= {SING_TOL:g} L⁴; poses with |q|² off 1 by more than "
+            f"{QUAT_NORM2_TOL:g} or non-finite are rejected; wrist singularity: θ4 = 0 and θ6 takes "
+            "the sum; with axes 4 ∥ 6 and 5 ⟂ 4 the second wrist solution is the flip "
+            "(θ4 + π, −θ5, θ6 + π)")
+
+
 def dot(a, b):
     return sum(x * y for x, y in zip(a, b))
 
@@ -404,9 +415,12 @@ def derive_ik(robot: Robot, form: str = "poe") -> Program:
             raise RobotError(robot.origin or robot.name, "axes 1, 2, 3",
                              "θ3 does not change the distance of the wrist centre from axes 1, 2")
         roots3, ls3, near3, dup3 = _sp4_const(b, A, B, E, rho2, "3")
+        parallel23 = dot(cross(k[1], k3), cross(k[1], k3)) == 0
         for i3, (c3, s3) in enumerate(roots3):
             x = b.vec(sub(rot.rotate_point(k3, p[2], c3, s3, pw), o))
-            xx = b.s(dot(x, x))
+            # with axes 2 ∥ 3, k2·x is the same for both θ3 roots, and |x| = |y| where
+            # they are exact: using |y|² makes z, hence θ1, common to both roots
+            xx = d2 if parallel23 else b.s(dot(x, x))
             zs, ls12, near12, dup12 = _sp2(b, k[0], k[1], x, y, xx, L2)
             for i12, z in enumerate(zs):
                 c2, s2, sing2 = _sp1(b, k[1], x, z, L4)

@@ -497,7 +497,7 @@ def _matrix_pose(m):
     out[..., 6] = w11
     return out
 
-# ops: mul=274 add=218 neg=15 div=39 sqrt=23 trig=22 (atan=22) cmp=212
+# ops: mul=242 add=194 neg=14 div=35 sqrt=20 trig=20 (atan=20) cmp=196
 def _ik_poe(pose):
     """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -529,517 +529,472 @@ def _ik_poe(pose):
     t10 = 0.25158764852214427*v20
     t11 = 0.25158764852214427*v22
     t12 = 5.351504760190242*v20
-    t13 = t6 + 0.0225150025
     v26 = t10 + t9
     v27 = t11 - t12
     v31 = 0.4318*v26 + 0.0203*v27
     v33 = v31 + 0.67183
     v34 = v33 - 0.67183
-    t14 = v17*v34
+    t13 = v17*v34
     v30 = 0.0203*v26 - 0.4318*v27
     v32 = v30 + 0.4318
-    t15 = v17*v32
-    v35 = v32*v32 + v34*v34 + 0.0225150025
-    v36 = v35 - t13
-    v37 = np.sqrt(np.maximum(0.0, v36))
-    v42 = t14 + v32*v37
-    v43 = t15 - v34*v37
-    v44 = v42*v42 + v43*v43
-    t16 = v44 <= 2.0877608317218906e-20
-    t17 = -0.15005*py
-    t18 = 0.15005*px
-    v49 = px*v37 + t17
-    v50 = py*v37 + t18
-    v51 = v49*v49 + v50*v50
-    t19 = v51 <= 2.0877608317218906e-20
-    v41 = -v37
-    v56 = t14 + v32*v41
-    v57 = t15 - v34*v41
-    v58 = v56*v56 + v57*v57
-    t20 = v58 <= 2.0877608317218906e-20
-    v63 = px*v41 + t17
-    v64 = py*v41 + t18
-    v65 = v63*v63 + v64*v64
-    t21 = v65 <= 2.0877608317218906e-20
+    t14 = v17*v32
+    v35 = v18 - t6 - 0.0225150025
+    v36 = np.sqrt(np.maximum(0.0, v35))
+    v41 = t13 + v32*v36
+    v42 = t14 - v34*v36
+    v43 = v41*v41 + v42*v42
+    t15 = v43 <= 2.0877608317218906e-20
+    t16 = -0.15005*py
+    t17 = 0.15005*px
+    v48 = px*v36 + t16
+    v49 = py*v36 + t17
+    v50 = v48*v48 + v49*v49
+    t18 = v50 <= 2.0877608317218906e-20
+    v40 = -v36
+    v55 = t13 + v32*v40
+    v56 = t14 - v34*v40
+    v57 = v55*v55 + v56*v56
+    t19 = v57 <= 2.0877608317218906e-20
+    v62 = px*v40 + t16
+    v63 = py*v40 + t17
+    v64 = v62*v62 + v63*v63
+    t20 = v64 <= 2.0877608317218906e-20
     v28 = t10 - t9
     v29 = -t11 - t12
-    v71 = 0.4318*v28 + 0.0203*v29
-    v73 = v71 + 0.67183
-    v74 = v73 - 0.67183
-    t22 = v17*v74
-    v70 = 0.0203*v28 - 0.4318*v29
-    v72 = v70 + 0.4318
-    t23 = v17*v72
-    v75 = v72*v72 + v74*v74 + 0.0225150025
-    v76 = v75 - t13
-    v77 = np.sqrt(np.maximum(0.0, v76))
-    v82 = t22 + v72*v77
-    v83 = t23 - v74*v77
-    v84 = v82*v82 + v83*v83
-    t24 = v84 <= 2.0877608317218906e-20
-    v89 = px*v77 + t17
-    v90 = py*v77 + t18
-    v91 = v89*v89 + v90*v90
-    t25 = v91 <= 2.0877608317218906e-20
-    v81 = -v77
-    v96 = t22 + v72*v81
-    v97 = t23 - v74*v81
-    v98 = v96*v96 + v97*v97
-    t26 = v98 <= 2.0877608317218906e-20
-    v103 = px*v81 + t17
-    v104 = py*v81 + t18
-    v105 = v103*v103 + v104*v104
-    t27 = v105 <= 2.0877608317218906e-20
-    v53 = np.where(t19, 1.0, 1.0/np.sqrt(v51))
-    v54 = np.where(t19, 1.0, v49*v53)
-    v55 = np.where(t19, 0.0, v50*v53)
-    t28 = np.abs(v54) >= np.abs(v55)
-    t29 = v55 >= 0.0
-    t30 = -3.141592653589793
-    t31 = 1.5707963267948966
-    t32 = -t31
-    v46 = np.where(t16, 1.0, 1.0/np.sqrt(v44))
-    v47 = np.where(t16, 1.0, v42*v46)
-    v48 = np.where(t16, 0.0, v43*v46)
-    t33 = np.abs(v47) >= np.abs(v48)
-    t34 = v48 >= 0.0
-    t35 = np.abs(v26) >= np.abs(v27)
-    t36 = v27 >= 0.0
+    v70 = 0.4318*v28 + 0.0203*v29
+    v72 = v70 + 0.67183
+    v73 = v72 - 0.67183
+    t21 = v17*v73
+    v69 = 0.0203*v28 - 0.4318*v29
+    v71 = v69 + 0.4318
+    t22 = v17*v71
+    v74 = t21 + v36*v71
+    v75 = t22 - v36*v73
+    v76 = v74*v74 + v75*v75
+    t23 = v76 <= 2.0877608317218906e-20
+    v81 = t21 + v40*v71
+    v82 = t22 - v40*v73
+    v83 = v81*v81 + v82*v82
+    t24 = v83 <= 2.0877608317218906e-20
+    v52 = np.where(t18, 1.0, 1.0/np.sqrt(v50))
+    v53 = np.where(t18, 1.0, v48*v52)
+    v54 = np.where(t18, 0.0, v49*v52)
+    t25 = np.abs(v53) >= np.abs(v54)
+    t26 = v54 >= 0.0
+    t27 = -3.141592653589793
+    t28 = 1.5707963267948966
+    t29 = -t28
+    v45 = np.where(t15, 1.0, 1.0/np.sqrt(v43))
+    v46 = np.where(t15, 1.0, v41*v45)
+    v47 = np.where(t15, 0.0, v42*v45)
+    t30 = np.abs(v46) >= np.abs(v47)
+    t31 = v47 >= 0.0
+    t32 = np.abs(v26) >= np.abs(v27)
+    t33 = v27 >= 0.0
+    v2 = t0*v1
+    v13 = -t5 - v2
     v6 = qz*t3
     v9 = qw*t4
     v11 = v6 + v9
     v7 = qz*t4
     v8 = qw*t3
     v12 = v7 - v8
-    v110 = v11*v54 + v12*v55
-    v2 = t0*v1
-    v13 = -t5 - v2
-    v112 = v110*v47 + v13*v48
-    v113 = v13*v47 - v110*v48
-    v115 = v113*v26 - v112*v27
-    t37 = v115*v115
-    v134 = 1.0 - t37
-    v135 = np.sqrt(np.maximum(0.0, v134))
-    v139 = -v135
-    v140 = t37 + v139*v139
-    t38 = v140 <= 1e-20
-    v114 = v112*v26 + v113*v27
-    v145 = v114*v135
-    v111 = v12*v54 - v11*v55
-    v146 = v111*v135
-    v147 = v145*v145 + v146*v146
-    t39 = v147 <= 1e-20
+    v88 = v11*v53 + v12*v54
+    v90 = v13*v47 + v46*v88
+    v91 = v13*v46 - v47*v88
+    v93 = v26*v91 - v27*v90
+    t34 = v93*v93
+    v112 = 1.0 - t34
+    v113 = np.sqrt(np.maximum(0.0, v112))
+    v117 = -v113
+    v118 = t34 + v117*v117
+    t35 = v118 <= 1e-20
+    v92 = v26*v90 + v27*v91
+    v123 = v113*v92
+    v89 = v12*v53 - v11*v54
+    v124 = v113*v89
+    v125 = v123*v123 + v124*v124
+    t36 = v125 <= 1e-20
+    v127 = np.where(t36, 1.0, 1.0/np.sqrt(v125))
+    v128 = np.where(t36, 1.0, v123*v127)
+    v129 = np.where(t36, 0.0, v124*v127)
     v4 = t2*v1
     v14 = -t5 - v4
     v10 = qw*qz*v1
     v5 = qy*t3
     v15 = v10 + v5
-    v117 = v15*v54 - v14*v55
-    v116 = v14*v54 + v15*v55
+    v95 = v15*v53 - v14*v54
     v16 = v6 - v9
-    v118 = v116*v47 + v16*v48
-    v119 = v16*v47 - v116*v48
-    v120 = v118*v26 + v119*v27
-    v149 = np.where(t39, 1.0, 1.0/np.sqrt(v147))
-    v150 = np.where(t39, 1.0, v145*v149)
-    v151 = np.where(t39, 0.0, v146*v149)
-    v153 = v117*v150 - v120*v151
-    v121 = v119*v26 - v118*v27
-    v142 = np.where(t38, 1.0, 1.0/np.sqrt(v140))
-    v143 = np.where(t38, 1.0, v115*v142)
-    v144 = np.where(t38, 0.0, v139*v142)
-    v152 = v117*v151 + v120*v150
-    v154 = v121*v144 + v143*v152
-    v156 = v153*v153 + v154*v154
-    t40 = v156 <= 1e-20
-    t41 = np.abs(v150) >= np.abs(v151)
-    t42 = v151 >= 0.0
-    t43 = np.abs(v143) >= np.abs(v144)
-    t44 = v144 >= 0.0
-    v158 = np.where(t40, 1.0, v154)
-    v159 = np.where(t40, 0.0, v153)
-    t45 = np.abs(v158) >= np.abs(v159)
-    t46 = v159 >= 0.0
-    v67 = np.where(t21, 1.0, 1.0/np.sqrt(v65))
-    v68 = np.where(t21, 1.0, v63*v67)
-    v69 = np.where(t21, 0.0, v64*v67)
-    t47 = np.abs(v68) >= np.abs(v69)
-    t48 = v69 >= 0.0
-    v60 = np.where(t20, 1.0, 1.0/np.sqrt(v58))
-    v61 = np.where(t20, 1.0, v56*v60)
-    v62 = np.where(t20, 0.0, v57*v60)
-    t49 = np.abs(v61) >= np.abs(v62)
-    t50 = v62 >= 0.0
-    v177 = v11*v68 + v12*v69
-    v179 = v13*v62 + v177*v61
-    v180 = v13*v61 - v177*v62
-    v182 = v180*v26 - v179*v27
-    t51 = v182*v182
-    v197 = 1.0 - t51
-    v198 = np.sqrt(np.maximum(0.0, v197))
-    v202 = -v198
-    v203 = t51 + v202*v202
-    t52 = v203 <= 1e-20
-    v181 = v179*v26 + v180*v27
-    v208 = v181*v198
-    v178 = v12*v68 - v11*v69
-    v209 = v178*v198
-    v210 = v208*v208 + v209*v209
-    t53 = v210 <= 1e-20
-    v184 = v15*v68 - v14*v69
-    v183 = v14*v68 + v15*v69
-    v185 = v16*v62 + v183*v61
-    v186 = v16*v61 - v183*v62
-    v187 = v185*v26 + v186*v27
-    v212 = np.where(t53, 1.0, 1.0/np.sqrt(v210))
-    v213 = np.where(t53, 1.0, v208*v212)
-    v214 = np.where(t53, 0.0, v209*v212)
-    v216 = v184*v213 - v187*v214
-    v188 = v186*v26 - v185*v27
-    v205 = np.where(t52, 1.0, 1.0/np.sqrt(v203))
-    v206 = np.where(t52, 1.0, v182*v205)
-    v207 = np.where(t52, 0.0, v202*v205)
-    v215 = v184*v214 + v187*v213
-    v217 = v188*v207 + v206*v215
-    v219 = v216*v216 + v217*v217
-    t54 = v219 <= 1e-20
-    t55 = np.abs(v213) >= np.abs(v214)
-    t56 = v214 >= 0.0
-    t57 = np.abs(v206) >= np.abs(v207)
-    t58 = v207 >= 0.0
-    v221 = np.where(t54, 1.0, v217)
-    v222 = np.where(t54, 0.0, v216)
-    t59 = np.abs(v221) >= np.abs(v222)
-    t60 = v222 >= 0.0
-    v93 = np.where(t25, 1.0, 1.0/np.sqrt(v91))
-    v94 = np.where(t25, 1.0, v89*v93)
-    v95 = np.where(t25, 0.0, v90*v93)
-    t61 = np.abs(v94) >= np.abs(v95)
-    t62 = v95 >= 0.0
-    v86 = np.where(t24, 1.0, 1.0/np.sqrt(v84))
-    v87 = np.where(t24, 1.0, v82*v86)
-    v88 = np.where(t24, 0.0, v83*v86)
-    t63 = np.abs(v87) >= np.abs(v88)
-    t64 = v88 >= 0.0
-    t65 = np.abs(v28) >= np.abs(v29)
-    t66 = v29 >= 0.0
-    v240 = v11*v94 + v12*v95
-    v242 = v13*v88 + v240*v87
-    v243 = v13*v87 - v240*v88
-    v245 = v243*v28 - v242*v29
-    t67 = v245*v245
-    v264 = 1.0 - t67
-    v265 = np.sqrt(np.maximum(0.0, v264))
-    v269 = -v265
-    v270 = t67 + v269*v269
-    t68 = v270 <= 1e-20
-    v244 = v242*v28 + v243*v29
-    v275 = v244*v265
-    v241 = v12*v94 - v11*v95
-    v276 = v241*v265
-    v277 = v275*v275 + v276*v276
-    t69 = v277 <= 1e-20
-    v247 = v15*v94 - v14*v95
-    v246 = v14*v94 + v15*v95
-    v248 = v16*v88 + v246*v87
-    v249 = v16*v87 - v246*v88
-    v250 = v248*v28 + v249*v29
-    v279 = np.where(t69, 1.0, 1.0/np.sqrt(v277))
-    v280 = np.where(t69, 1.0, v275*v279)
-    v281 = np.where(t69, 0.0, v276*v279)
-    v283 = v247*v280 - v250*v281
-    v251 = v249*v28 - v248*v29
-    v272 = np.where(t68, 1.0, 1.0/np.sqrt(v270))
-    v273 = np.where(t68, 1.0, v245*v272)
-    v274 = np.where(t68, 0.0, v269*v272)
-    v282 = v247*v281 + v250*v280
-    v284 = v251*v274 + v273*v282
-    v286 = v283*v283 + v284*v284
-    t70 = v286 <= 1e-20
-    t71 = np.abs(v280) >= np.abs(v281)
-    t72 = v281 >= 0.0
-    t73 = np.abs(v273) >= np.abs(v274)
-    t74 = v274 >= 0.0
-    v288 = np.where(t70, 1.0, v284)
-    v289 = np.where(t70, 0.0, v283)
-    t75 = np.abs(v288) >= np.abs(v289)
-    t76 = v289 >= 0.0
-    v107 = np.where(t27, 1.0, 1.0/np.sqrt(v105))
-    v108 = np.where(t27, 1.0, v103*v107)
-    v109 = np.where(t27, 0.0, v104*v107)
-    t77 = np.abs(v108) >= np.abs(v109)
-    t78 = v109 >= 0.0
-    v100 = np.where(t26, 1.0, 1.0/np.sqrt(v98))
-    v101 = np.where(t26, 1.0, v100*v96)
-    v102 = np.where(t26, 0.0, v100*v97)
-    t79 = np.abs(v101) >= np.abs(v102)
-    t80 = v102 >= 0.0
-    v307 = v108*v11 + v109*v12
-    v309 = v101*v307 + v102*v13
-    v310 = v101*v13 - v102*v307
-    v312 = v28*v310 - v29*v309
-    t81 = v312*v312
-    v327 = 1.0 - t81
-    v328 = np.sqrt(np.maximum(0.0, v327))
-    v332 = -v328
-    v333 = t81 + v332*v332
-    t82 = v333 <= 1e-20
-    v311 = v28*v309 + v29*v310
-    v338 = v311*v328
-    v308 = v108*v12 - v109*v11
-    v339 = v308*v328
-    v340 = v338*v338 + v339*v339
-    t83 = v340 <= 1e-20
-    v314 = v108*v15 - v109*v14
-    v313 = v108*v14 + v109*v15
-    v315 = v101*v313 + v102*v16
-    v316 = v101*v16 - v102*v313
-    v317 = v28*v315 + v29*v316
-    v342 = np.where(t83, 1.0, 1.0/np.sqrt(v340))
-    v343 = np.where(t83, 1.0, v338*v342)
-    v344 = np.where(t83, 0.0, v339*v342)
-    v346 = v314*v343 - v317*v344
-    v318 = v28*v316 - v29*v315
-    v335 = np.where(t82, 1.0, 1.0/np.sqrt(v333))
-    v336 = np.where(t82, 1.0, v312*v335)
-    v337 = np.where(t82, 0.0, v332*v335)
-    v345 = v314*v344 + v317*v343
-    v347 = v318*v337 + v336*v345
-    v349 = v346*v346 + v347*v347
-    t84 = v349 <= 1e-20
-    t85 = np.abs(v343) >= np.abs(v344)
-    t86 = v344 >= 0.0
-    t87 = np.abs(v336) >= np.abs(v337)
-    t88 = v337 >= 0.0
-    v351 = np.where(t84, 1.0, v347)
-    v352 = np.where(t84, 0.0, v346)
-    t89 = np.abs(v351) >= np.abs(v352)
-    t90 = v352 >= 0.0
-    v136 = np.where(v134 < -1e-10, 1.0, 0.0)
+    v94 = v14*v53 + v15*v54
+    v96 = v16*v47 + v46*v94
+    v97 = v16*v46 - v47*v94
+    v98 = v26*v96 + v27*v97
+    v131 = v128*v95 - v129*v98
+    v120 = np.where(t35, 1.0, 1.0/np.sqrt(v118))
+    v121 = np.where(t35, 1.0, v120*v93)
+    v122 = np.where(t35, 0.0, v117*v120)
+    v130 = v128*v98 + v129*v95
+    v99 = v26*v97 - v27*v96
+    v132 = v121*v130 + v122*v99
+    v134 = v131*v131 + v132*v132
+    t37 = v134 <= 1e-20
+    t38 = np.abs(v128) >= np.abs(v129)
+    t39 = v129 >= 0.0
+    t40 = np.abs(v121) >= np.abs(v122)
+    t41 = v122 >= 0.0
+    v136 = np.where(t37, 1.0, v132)
+    v137 = np.where(t37, 0.0, v131)
+    t42 = np.abs(v136) >= np.abs(v137)
+    t43 = v137 >= 0.0
+    v66 = np.where(t20, 1.0, 1.0/np.sqrt(v64))
+    v67 = np.where(t20, 1.0, v62*v66)
+    v68 = np.where(t20, 0.0, v63*v66)
+    t44 = np.abs(v67) >= np.abs(v68)
+    t45 = v68 >= 0.0
+    v59 = np.where(t19, 1.0, 1.0/np.sqrt(v57))
+    v60 = np.where(t19, 1.0, v55*v59)
+    v61 = np.where(t19, 0.0, v56*v59)
+    t46 = np.abs(v60) >= np.abs(v61)
+    t47 = v61 >= 0.0
+    v155 = v11*v67 + v12*v68
+    v157 = v13*v61 + v155*v60
+    v158 = v13*v60 - v155*v61
+    v160 = v158*v26 - v157*v27
+    t48 = v160*v160
+    v175 = 1.0 - t48
+    v176 = np.sqrt(np.maximum(0.0, v175))
+    v180 = -v176
+    v181 = t48 + v180*v180
+    t49 = v181 <= 1e-20
+    v159 = v157*v26 + v158*v27
+    v186 = v159*v176
+    v156 = v12*v67 - v11*v68
+    v187 = v156*v176
+    v188 = v186*v186 + v187*v187
+    t50 = v188 <= 1e-20
+    v162 = v15*v67 - v14*v68
+    v161 = v14*v67 + v15*v68
+    v163 = v16*v61 + v161*v60
+    v164 = v16*v60 - v161*v61
+    v165 = v163*v26 + v164*v27
+    v190 = np.where(t50, 1.0, 1.0/np.sqrt(v188))
+    v191 = np.where(t50, 1.0, v186*v190)
+    v192 = np.where(t50, 0.0, v187*v190)
+    v194 = v162*v191 - v165*v192
+    v166 = v164*v26 - v163*v27
+    v183 = np.where(t49, 1.0, 1.0/np.sqrt(v181))
+    v184 = np.where(t49, 1.0, v160*v183)
+    v185 = np.where(t49, 0.0, v180*v183)
+    v193 = v162*v192 + v165*v191
+    v195 = v166*v185 + v184*v193
+    v197 = v194*v194 + v195*v195
+    t51 = v197 <= 1e-20
+    t52 = np.abs(v191) >= np.abs(v192)
+    t53 = v192 >= 0.0
+    t54 = np.abs(v184) >= np.abs(v185)
+    t55 = v185 >= 0.0
+    v199 = np.where(t51, 1.0, v195)
+    v200 = np.where(t51, 0.0, v194)
+    t56 = np.abs(v199) >= np.abs(v200)
+    t57 = v200 >= 0.0
+    v78 = np.where(t23, 1.0, 1.0/np.sqrt(v76))
+    v79 = np.where(t23, 1.0, v74*v78)
+    v80 = np.where(t23, 0.0, v75*v78)
+    t58 = np.abs(v79) >= np.abs(v80)
+    t59 = v80 >= 0.0
+    t60 = np.abs(v28) >= np.abs(v29)
+    t61 = v29 >= 0.0
+    v218 = v13*v80 + v79*v88
+    v219 = v13*v79 - v80*v88
+    v221 = v219*v28 - v218*v29
+    t62 = v221*v221
+    v234 = 1.0 - t62
+    v235 = np.sqrt(np.maximum(0.0, v234))
+    v239 = -v235
+    v240 = t62 + v239*v239
+    t63 = v240 <= 1e-20
+    v220 = v218*v28 + v219*v29
+    v245 = v220*v235
+    v246 = v235*v89
+    v247 = v245*v245 + v246*v246
+    t64 = v247 <= 1e-20
+    v222 = v16*v80 + v79*v94
+    v223 = v16*v79 - v80*v94
+    v224 = v222*v28 + v223*v29
+    v249 = np.where(t64, 1.0, 1.0/np.sqrt(v247))
+    v250 = np.where(t64, 1.0, v245*v249)
+    v251 = np.where(t64, 0.0, v246*v249)
+    v253 = v250*v95 - v224*v251
+    v225 = v223*v28 - v222*v29
+    v242 = np.where(t63, 1.0, 1.0/np.sqrt(v240))
+    v243 = np.where(t63, 1.0, v221*v242)
+    v244 = np.where(t63, 0.0, v239*v242)
+    v252 = v224*v250 + v251*v95
+    v254 = v225*v244 + v243*v252
+    v256 = v253*v253 + v254*v254
+    t65 = v256 <= 1e-20
+    t66 = np.abs(v250) >= np.abs(v251)
+    t67 = v251 >= 0.0
+    t68 = np.abs(v243) >= np.abs(v244)
+    t69 = v244 >= 0.0
+    v258 = np.where(t65, 1.0, v254)
+    v259 = np.where(t65, 0.0, v253)
+    t70 = np.abs(v258) >= np.abs(v259)
+    t71 = v259 >= 0.0
+    v85 = np.where(t24, 1.0, 1.0/np.sqrt(v83))
+    v86 = np.where(t24, 1.0, v81*v85)
+    v87 = np.where(t24, 0.0, v82*v85)
+    t72 = np.abs(v86) >= np.abs(v87)
+    t73 = v87 >= 0.0
+    v277 = v13*v87 + v155*v86
+    v278 = v13*v86 - v155*v87
+    v280 = v278*v28 - v277*v29
+    t74 = v280*v280
+    v289 = 1.0 - t74
+    v290 = np.sqrt(np.maximum(0.0, v289))
+    v294 = -v290
+    v295 = t74 + v294*v294
+    t75 = v295 <= 1e-20
+    v279 = v277*v28 + v278*v29
+    v300 = v279*v290
+    v301 = v156*v290
+    v302 = v300*v300 + v301*v301
+    t76 = v302 <= 1e-20
+    v281 = v16*v87 + v161*v86
+    v282 = v16*v86 - v161*v87
+    v283 = v28*v281 + v282*v29
+    v304 = np.where(t76, 1.0, 1.0/np.sqrt(v302))
+    v305 = np.where(t76, 1.0, v300*v304)
+    v306 = np.where(t76, 0.0, v301*v304)
+    v308 = v162*v305 - v283*v306
+    v284 = v28*v282 - v281*v29
+    v297 = np.where(t75, 1.0, 1.0/np.sqrt(v295))
+    v298 = np.where(t75, 1.0, v280*v297)
+    v299 = np.where(t75, 0.0, v294*v297)
+    v307 = v162*v306 + v283*v305
+    v309 = v284*v299 + v298*v307
+    v311 = v308*v308 + v309*v309
+    t77 = v311 <= 1e-20
+    t78 = np.abs(v305) >= np.abs(v306)
+    t79 = v306 >= 0.0
+    t80 = np.abs(v298) >= np.abs(v299)
+    t81 = v299 >= 0.0
+    v313 = np.where(t77, 1.0, v309)
+    v314 = np.where(t77, 0.0, v308)
+    t82 = np.abs(v313) >= np.abs(v314)
+    t83 = v314 >= 0.0
+    v114 = np.where(v112 < -1e-10, 1.0, 0.0)
     v23 = np.where(np.abs(v19) > 4.3180000004318e-05*t7, 1.0, 0.0)
-    v38 = np.where(v36 < -1.4449085893999975e-10, 1.0, 0.0)
-    v175 = np.maximum(np.maximum(v136, v23), v38)
-    v137 = np.where(v134 <= 1e-12, 1.0, 0.0)
-    v141 = np.where(t38, 1.0, 0.0)
-    v148 = np.where(t39, 1.0, 0.0)
-    v157 = np.where(t40, 1.0, 0.0)
+    v37 = np.where(v35 < -1.4449085893999975e-10, 1.0, 0.0)
+    v153 = np.maximum(np.maximum(v114, v23), v37)
+    v115 = np.where(v112 <= 1e-12, 1.0, 0.0)
+    v119 = np.where(t35, 1.0, 0.0)
+    v126 = np.where(t36, 1.0, 0.0)
+    v135 = np.where(t37, 1.0, 0.0)
     v24 = np.where(v21 <= 3.48408995890292e-14, 1.0, 0.0)
-    v39 = np.where(v36 <= 1.4449085893999975e-12, 1.0, 0.0)
-    v45 = np.where(t16, 1.0, 0.0)
-    v52 = np.where(t19, 1.0, 0.0)
-    v176 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v137, v141), v148), v157), v24), v39), v45), v52)
-    t91 = v175 + 4.0*v176 + 1.0
-    v199 = np.where(v197 < -1e-10, 1.0, 0.0)
-    v238 = np.maximum(np.maximum(v199, v23), v38)
-    v200 = np.where(v197 <= 1e-12, 1.0, 0.0)
-    v204 = np.where(t52, 1.0, 0.0)
-    v211 = np.where(t53, 1.0, 0.0)
-    v220 = np.where(t54, 1.0, 0.0)
-    v59 = np.where(t20, 1.0, 0.0)
-    v66 = np.where(t21, 1.0, 0.0)
-    v239 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v200, v204), v211), v220), v24), v39), v59), v66)
-    t92 = v238 + 4.0*v239 + 1.0
-    v266 = np.where(v264 < -1e-10, 1.0, 0.0)
-    v78 = np.where(v76 < -1.4449085893999975e-10, 1.0, 0.0)
-    v305 = np.maximum(np.maximum(v23, v266), v78)
-    v267 = np.where(v264 <= 1e-12, 1.0, 0.0)
-    v271 = np.where(t68, 1.0, 0.0)
-    v278 = np.where(t69, 1.0, 0.0)
-    v287 = np.where(t70, 1.0, 0.0)
-    v79 = np.where(v76 <= 1.4449085893999975e-12, 1.0, 0.0)
-    v85 = np.where(t24, 1.0, 0.0)
-    v92 = np.where(t25, 1.0, 0.0)
-    v306 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v24, v267), v271), v278), v287), v79), v85), v92)
-    t93 = v305 + 4.0*v306 + 1.0
-    v329 = np.where(v327 < -1e-10, 1.0, 0.0)
-    v368 = np.maximum(np.maximum(v23, v329), v78)
-    v106 = np.where(t27, 1.0, 0.0)
-    v330 = np.where(v327 <= 1e-12, 1.0, 0.0)
-    v334 = np.where(t82, 1.0, 0.0)
-    v341 = np.where(t83, 1.0, 0.0)
-    v350 = np.where(t84, 1.0, 0.0)
-    v99 = np.where(t26, 1.0, 0.0)
-    v369 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v106, v24), v330), v334), v341), v350), v79), v99)
-    t94 = v368 + 4.0*v369 + 1.0
-    v40 = np.where(v36 <= 1.4449085893999977e-18, 1.0, 0.0)
-    t95 = 1.0 - v40
+    v38 = np.where(v35 <= 1.4449085893999975e-12, 1.0, 0.0)
+    v44 = np.where(t15, 1.0, 0.0)
+    v51 = np.where(t18, 1.0, 0.0)
+    v154 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v115, v119), v126), v135), v24), v38), v44), v51)
+    t84 = v153 + 4.0*v154 + 1.0
+    v177 = np.where(v175 < -1e-10, 1.0, 0.0)
+    v216 = np.maximum(np.maximum(v177, v23), v37)
+    v178 = np.where(v175 <= 1e-12, 1.0, 0.0)
+    v182 = np.where(t49, 1.0, 0.0)
+    v189 = np.where(t50, 1.0, 0.0)
+    v198 = np.where(t51, 1.0, 0.0)
+    v58 = np.where(t19, 1.0, 0.0)
+    v65 = np.where(t20, 1.0, 0.0)
+    v217 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v178, v182), v189), v198), v24), v38), v58), v65)
+    t85 = v216 + 4.0*v217 + 1.0
+    v236 = np.where(v234 < -1e-10, 1.0, 0.0)
+    v275 = np.maximum(np.maximum(v23, v236), v37)
+    v237 = np.where(v234 <= 1e-12, 1.0, 0.0)
+    v241 = np.where(t63, 1.0, 0.0)
+    v248 = np.where(t64, 1.0, 0.0)
+    v257 = np.where(t65, 1.0, 0.0)
+    v77 = np.where(t23, 1.0, 0.0)
+    v276 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v237, v24), v241), v248), v257), v38), v51), v77)
+    t86 = v275 + 4.0*v276 + 1.0
+    v291 = np.where(v289 < -1e-10, 1.0, 0.0)
+    v330 = np.maximum(np.maximum(v23, v291), v37)
+    v292 = np.where(v289 <= 1e-12, 1.0, 0.0)
+    v296 = np.where(t75, 1.0, 0.0)
+    v303 = np.where(t76, 1.0, 0.0)
+    v312 = np.where(t77, 1.0, 0.0)
+    v84 = np.where(t24, 1.0, 0.0)
+    v331 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v24, v292), v296), v303), v312), v38), v65), v84)
+    t87 = v330 + 4.0*v331 + 1.0
+    v39 = np.where(v35 <= 1.4449085893999977e-18, 1.0, 0.0)
+    t88 = 1.0 - v39
     v25 = np.where(v21 <= 3.484089958902921e-20, 1.0, 0.0)
-    t96 = 1.0 - v25
-    v80 = np.where(v76 <= 1.4449085893999977e-18, 1.0, 0.0)
-    t97 = t96*(1.0 - v80)
-    v122 = np.where(t28, v55, v54)
-    v123 = np.where(t28, v54, v55)
-    v124 = np.arctan(v122/v123)
-    v125 = np.where((t28) & (v54 >= 0.0), v124, np.where(t28, v124 + np.where(t29, 3.141592653589793, t30), np.where(t29, t31, t32) - v124))
-    v126 = np.where(t33, v48, v47)
-    v127 = np.where(t33, v47, v48)
-    v128 = np.arctan(v126/v127)
-    v129 = np.where((t33) & (v47 >= 0.0), v128, np.where(t33, v128 + np.where(t34, 3.141592653589793, t30), np.where(t34, t31, t32) - v128))
-    v130 = np.where(t35, v27, v26)
-    v131 = np.where(t35, v26, v27)
-    v132 = np.arctan(v130/v131)
-    v133 = np.where((t35) & (v26 >= 0.0), v132, np.where(t35, v132 + np.where(t36, 3.141592653589793, t30), np.where(t36, t31, t32) - v132))
-    v138 = np.where(v134 <= 1e-18, 1.0, 0.0)
-    v160 = np.where(t41, v151, v150)
-    v161 = np.where(t41, v150, v151)
-    v162 = np.arctan(v160/v161)
-    v163 = np.where((t41) & (v150 >= 0.0), v162, np.where(t41, v162 + np.where(t42, 3.141592653589793, t30), np.where(t42, t31, t32) - v162))
-    v164 = np.where(t43, v144, v143)
-    v165 = np.where(t43, v143, v144)
-    v166 = np.arctan(v164/v165)
-    v167 = np.where((t43) & (v143 >= 0.0), v166, np.where(t43, v166 + np.where(t44, 3.141592653589793, t30), np.where(t44, t31, t32) - v166))
-    v168 = np.where(t45, v159, v158)
-    v169 = np.where(t45, v158, v159)
-    v170 = np.arctan(v168/v169)
-    v171 = np.where((t45) & (v158 >= 0.0), v170, np.where(t45, v170 + np.where(t46, 3.141592653589793, t30), np.where(t46, t31, t32) - v170))
-    v172 = np.where(v163 > 0.0, t30 + v163, v163 + 3.141592653589793)
-    v173 = -v167
-    v174 = np.where(v171 > 0.0, t30 + v171, v171 + 3.141592653589793)
-    v189 = np.where(t47, v69, v68)
-    v190 = np.where(t47, v68, v69)
-    v191 = np.arctan(v189/v190)
-    v192 = np.where((t47) & (v68 >= 0.0), v191, np.where(t47, v191 + np.where(t48, 3.141592653589793, t30), np.where(t48, t31, t32) - v191))
-    v193 = np.where(t49, v62, v61)
-    v194 = np.where(t49, v61, v62)
-    v195 = np.arctan(v193/v194)
-    v196 = np.where((t49) & (v61 >= 0.0), v195, np.where(t49, v195 + np.where(t50, 3.141592653589793, t30), np.where(t50, t31, t32) - v195))
-    v201 = np.where(v197 <= 1e-18, 1.0, 0.0)
-    v223 = np.where(t55, v214, v213)
-    v224 = np.where(t55, v213, v214)
-    v225 = np.arctan(v223/v224)
-    v226 = np.where((t55) & (v213 >= 0.0), v225, np.where(t55, v225 + np.where(t56, 3.141592653589793, t30), np.where(t56, t31, t32) - v225))
-    v227 = np.where(t57, v207, v206)
-    v228 = np.where(t57, v206, v207)
-    v229 = np.arctan(v227/v228)
-    v230 = np.where((t57) & (v206 >= 0.0), v229, np.where(t57, v229 + np.where(t58, 3.141592653589793, t30), np.where(t58, t31, t32) - v229))
-    v231 = np.where(t59, v222, v221)
-    v232 = np.where(t59, v221, v222)
-    v233 = np.arctan(v231/v232)
-    v234 = np.where((t59) & (v221 >= 0.0), v233, np.where(t59, v233 + np.where(t60, 3.141592653589793, t30), np.where(t60, t31, t32) - v233))
-    v235 = np.where(v226 > 0.0, t30 + v226, v226 + 3.141592653589793)
-    v236 = -v230
-    v237 = np.where(v234 > 0.0, t30 + v234, v234 + 3.141592653589793)
-    v252 = np.where(t61, v95, v94)
-    v253 = np.where(t61, v94, v95)
-    v254 = np.arctan(v252/v253)
-    v255 = np.where((t61) & (v94 >= 0.0), v254, np.where(t61, v254 + np.where(t62, 3.141592653589793, t30), np.where(t62, t31, t32) - v254))
-    v256 = np.where(t63, v88, v87)
-    v257 = np.where(t63, v87, v88)
-    v258 = np.arctan(v256/v257)
-    v259 = np.where((t63) & (v87 >= 0.0), v258, np.where(t63, v258 + np.where(t64, 3.141592653589793, t30), np.where(t64, t31, t32) - v258))
-    v260 = np.where(t65, v29, v28)
-    v261 = np.where(t65, v28, v29)
+    t89 = 1.0 - v25
+    t90 = t88*t89
+    v100 = np.where(t25, v54, v53)
+    v101 = np.where(t25, v53, v54)
+    v102 = np.arctan(v100/v101)
+    v103 = np.where((t25) & (v53 >= 0.0), v102, np.where(t25, v102 + np.where(t26, 3.141592653589793, t27), np.where(t26, t28, t29) - v102))
+    v104 = np.where(t30, v47, v46)
+    v105 = np.where(t30, v46, v47)
+    v106 = np.arctan(v104/v105)
+    v107 = np.where((t30) & (v46 >= 0.0), v106, np.where(t30, v106 + np.where(t31, 3.141592653589793, t27), np.where(t31, t28, t29) - v106))
+    v108 = np.where(t32, v27, v26)
+    v109 = np.where(t32, v26, v27)
+    v110 = np.arctan(v108/v109)
+    v111 = np.where((t32) & (v26 >= 0.0), v110, np.where(t32, v110 + np.where(t33, 3.141592653589793, t27), np.where(t33, t28, t29) - v110))
+    v116 = np.where(v112 <= 1e-18, 1.0, 0.0)
+    v138 = np.where(t38, v129, v128)
+    v139 = np.where(t38, v128, v129)
+    v140 = np.arctan(v138/v139)
+    v141 = np.where((t38) & (v128 >= 0.0), v140, np.where(t38, v140 + np.where(t39, 3.141592653589793, t27), np.where(t39, t28, t29) - v140))
+    v142 = np.where(t40, v122, v121)
+    v143 = np.where(t40, v121, v122)
+    v144 = np.arctan(v142/v143)
+    v145 = np.where((t40) & (v121 >= 0.0), v144, np.where(t40, v144 + np.where(t41, 3.141592653589793, t27), np.where(t41, t28, t29) - v144))
+    v146 = np.where(t42, v137, v136)
+    v147 = np.where(t42, v136, v137)
+    v148 = np.arctan(v146/v147)
+    v149 = np.where((t42) & (v136 >= 0.0), v148, np.where(t42, v148 + np.where(t43, 3.141592653589793, t27), np.where(t43, t28, t29) - v148))
+    v150 = np.where(v141 > 0.0, t27 + v141, v141 + 3.141592653589793)
+    v151 = -v145
+    v152 = np.where(v149 > 0.0, t27 + v149, v149 + 3.141592653589793)
+    v167 = np.where(t44, v68, v67)
+    v168 = np.where(t44, v67, v68)
+    v169 = np.arctan(v167/v168)
+    v170 = np.where((t44) & (v67 >= 0.0), v169, np.where(t44, v169 + np.where(t45, 3.141592653589793, t27), np.where(t45, t28, t29) - v169))
+    v171 = np.where(t46, v61, v60)
+    v172 = np.where(t46, v60, v61)
+    v173 = np.arctan(v171/v172)
+    v174 = np.where((t46) & (v60 >= 0.0), v173, np.where(t46, v173 + np.where(t47, 3.141592653589793, t27), np.where(t47, t28, t29) - v173))
+    v179 = np.where(v175 <= 1e-18, 1.0, 0.0)
+    v201 = np.where(t52, v192, v191)
+    v202 = np.where(t52, v191, v192)
+    v203 = np.arctan(v201/v202)
+    v204 = np.where((t52) & (v191 >= 0.0), v203, np.where(t52, v203 + np.where(t53, 3.141592653589793, t27), np.where(t53, t28, t29) - v203))
+    v205 = np.where(t54, v185, v184)
+    v206 = np.where(t54, v184, v185)
+    v207 = np.arctan(v205/v206)
+    v208 = np.where((t54) & (v184 >= 0.0), v207, np.where(t54, v207 + np.where(t55, 3.141592653589793, t27), np.where(t55, t28, t29) - v207))
+    v209 = np.where(t56, v200, v199)
+    v210 = np.where(t56, v199, v200)
+    v211 = np.arctan(v209/v210)
+    v212 = np.where((t56) & (v199 >= 0.0), v211, np.where(t56, v211 + np.where(t57, 3.141592653589793, t27), np.where(t57, t28, t29) - v211))
+    v213 = np.where(v204 > 0.0, t27 + v204, v204 + 3.141592653589793)
+    v214 = -v208
+    v215 = np.where(v212 > 0.0, t27 + v212, v212 + 3.141592653589793)
+    v226 = np.where(t58, v80, v79)
+    v227 = np.where(t58, v79, v80)
+    v228 = np.arctan(v226/v227)
+    v229 = np.where((t58) & (v79 >= 0.0), v228, np.where(t58, v228 + np.where(t59, 3.141592653589793, t27), np.where(t59, t28, t29) - v228))
+    v230 = np.where(t60, v29, v28)
+    v231 = np.where(t60, v28, v29)
+    v232 = np.arctan(v230/v231)
+    v233 = np.where((t60) & (v28 >= 0.0), v232, np.where(t60, v232 + np.where(t61, 3.141592653589793, t27), np.where(t61, t28, t29) - v232))
+    v238 = np.where(v234 <= 1e-18, 1.0, 0.0)
+    v260 = np.where(t66, v251, v250)
+    v261 = np.where(t66, v250, v251)
     v262 = np.arctan(v260/v261)
-    v263 = np.where((t65) & (v28 >= 0.0), v262, np.where(t65, v262 + np.where(t66, 3.141592653589793, t30), np.where(t66, t31, t32) - v262))
-    v268 = np.where(v264 <= 1e-18, 1.0, 0.0)
-    v290 = np.where(t71, v281, v280)
-    v291 = np.where(t71, v280, v281)
-    v292 = np.arctan(v290/v291)
-    v293 = np.where((t71) & (v280 >= 0.0), v292, np.where(t71, v292 + np.where(t72, 3.141592653589793, t30), np.where(t72, t31, t32) - v292))
-    v294 = np.where(t73, v274, v273)
-    v295 = np.where(t73, v273, v274)
-    v296 = np.arctan(v294/v295)
-    v297 = np.where((t73) & (v273 >= 0.0), v296, np.where(t73, v296 + np.where(t74, 3.141592653589793, t30), np.where(t74, t31, t32) - v296))
-    v298 = np.where(t75, v289, v288)
-    v299 = np.where(t75, v288, v289)
-    v300 = np.arctan(v298/v299)
-    v301 = np.where((t75) & (v288 >= 0.0), v300, np.where(t75, v300 + np.where(t76, 3.141592653589793, t30), np.where(t76, t31, t32) - v300))
-    v302 = np.where(v293 > 0.0, t30 + v293, v293 + 3.141592653589793)
-    v303 = -v297
-    v304 = np.where(v301 > 0.0, t30 + v301, v301 + 3.141592653589793)
-    v319 = np.where(t77, v109, v108)
-    v320 = np.where(t77, v108, v109)
+    v263 = np.where((t66) & (v250 >= 0.0), v262, np.where(t66, v262 + np.where(t67, 3.141592653589793, t27), np.where(t67, t28, t29) - v262))
+    v264 = np.where(t68, v244, v243)
+    v265 = np.where(t68, v243, v244)
+    v266 = np.arctan(v264/v265)
+    v267 = np.where((t68) & (v243 >= 0.0), v266, np.where(t68, v266 + np.where(t69, 3.141592653589793, t27), np.where(t69, t28, t29) - v266))
+    v268 = np.where(t70, v259, v258)
+    v269 = np.where(t70, v258, v259)
+    v270 = np.arctan(v268/v269)
+    v271 = np.where((t70) & (v258 >= 0.0), v270, np.where(t70, v270 + np.where(t71, 3.141592653589793, t27), np.where(t71, t28, t29) - v270))
+    v272 = np.where(v263 > 0.0, t27 + v263, v263 + 3.141592653589793)
+    v273 = -v267
+    v274 = np.where(v271 > 0.0, t27 + v271, v271 + 3.141592653589793)
+    v285 = np.where(t72, v87, v86)
+    v286 = np.where(t72, v86, v87)
+    v287 = np.arctan(v285/v286)
+    v288 = np.where((t72) & (v86 >= 0.0), v287, np.where(t72, v287 + np.where(t73, 3.141592653589793, t27), np.where(t73, t28, t29) - v287))
+    v293 = np.where(v289 <= 1e-18, 1.0, 0.0)
+    v315 = np.where(t78, v306, v305)
+    v316 = np.where(t78, v305, v306)
+    v317 = np.arctan(v315/v316)
+    v318 = np.where((t78) & (v305 >= 0.0), v317, np.where(t78, v317 + np.where(t79, 3.141592653589793, t27), np.where(t79, t28, t29) - v317))
+    v319 = np.where(t80, v299, v298)
+    v320 = np.where(t80, v298, v299)
     v321 = np.arctan(v319/v320)
-    v322 = np.where((t77) & (v108 >= 0.0), v321, np.where(t77, v321 + np.where(t78, 3.141592653589793, t30), np.where(t78, t31, t32) - v321))
-    v323 = np.where(t79, v102, v101)
-    v324 = np.where(t79, v101, v102)
+    v322 = np.where((t80) & (v298 >= 0.0), v321, np.where(t80, v321 + np.where(t81, 3.141592653589793, t27), np.where(t81, t28, t29) - v321))
+    v323 = np.where(t82, v314, v313)
+    v324 = np.where(t82, v313, v314)
     v325 = np.arctan(v323/v324)
-    v326 = np.where((t79) & (v101 >= 0.0), v325, np.where(t79, v325 + np.where(t80, 3.141592653589793, t30), np.where(t80, t31, t32) - v325))
-    v331 = np.where(v327 <= 1e-18, 1.0, 0.0)
-    v353 = np.where(t85, v344, v343)
-    v354 = np.where(t85, v343, v344)
-    v355 = np.arctan(v353/v354)
-    v356 = np.where((t85) & (v343 >= 0.0), v355, np.where(t85, v355 + np.where(t86, 3.141592653589793, t30), np.where(t86, t31, t32) - v355))
-    v357 = np.where(t87, v337, v336)
-    v358 = np.where(t87, v336, v337)
-    v359 = np.arctan(v357/v358)
-    v360 = np.where((t87) & (v336 >= 0.0), v359, np.where(t87, v359 + np.where(t88, 3.141592653589793, t30), np.where(t88, t31, t32) - v359))
-    v361 = np.where(t89, v352, v351)
-    v362 = np.where(t89, v351, v352)
-    v363 = np.arctan(v361/v362)
-    v364 = np.where((t89) & (v351 >= 0.0), v363, np.where(t89, v363 + np.where(t90, 3.141592653589793, t30), np.where(t90, t31, t32) - v363))
-    v365 = np.where(v356 > 0.0, t30 + v356, v356 + 3.141592653589793)
-    v366 = -v360
-    v367 = np.where(v364 > 0.0, t30 + v364, v364 + 3.141592653589793)
+    v326 = np.where((t82) & (v313 >= 0.0), v325, np.where(t82, v325 + np.where(t83, 3.141592653589793, t27), np.where(t83, t28, t29) - v325))
+    v327 = np.where(v318 > 0.0, t27 + v318, v318 + 3.141592653589793)
+    v328 = -v322
+    v329 = np.where(v326 > 0.0, t27 + v326, v326 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v125
-    out[..., 1] = v129
-    out[..., 2] = v133
-    out[..., 3] = v163
-    out[..., 4] = v167
-    out[..., 5] = v171
-    out[..., 6] = v125
-    out[..., 7] = v129
-    out[..., 8] = v133
-    out[..., 9] = v172
-    out[..., 10] = v173
-    out[..., 11] = v174
-    out[..., 12] = v192
-    out[..., 13] = v196
-    out[..., 14] = v133
-    out[..., 15] = v226
-    out[..., 16] = v230
-    out[..., 17] = v234
-    out[..., 18] = v192
-    out[..., 19] = v196
-    out[..., 20] = v133
-    out[..., 21] = v235
-    out[..., 22] = v236
-    out[..., 23] = v237
-    out[..., 24] = v255
-    out[..., 25] = v259
-    out[..., 26] = v263
-    out[..., 27] = v293
-    out[..., 28] = v297
-    out[..., 29] = v301
-    out[..., 30] = v255
-    out[..., 31] = v259
-    out[..., 32] = v263
-    out[..., 33] = v302
-    out[..., 34] = v303
-    out[..., 35] = v304
-    out[..., 36] = v322
-    out[..., 37] = v326
-    out[..., 38] = v263
-    out[..., 39] = v356
-    out[..., 40] = v360
-    out[..., 41] = v364
-    out[..., 42] = v322
-    out[..., 43] = v326
-    out[..., 44] = v263
-    out[..., 45] = v365
-    out[..., 46] = v366
-    out[..., 47] = v367
-    out[..., 0] = t91
-    out[..., 1] = t91
-    out[..., 2] = t92
-    out[..., 3] = t92
-    out[..., 4] = t93
-    out[..., 5] = t93
-    out[..., 6] = t94
-    out[..., 7] = t94
+    out[..., 0] = v103
+    out[..., 1] = v107
+    out[..., 2] = v111
+    out[..., 3] = v141
+    out[..., 4] = v145
+    out[..., 5] = v149
+    out[..., 6] = v103
+    out[..., 7] = v107
+    out[..., 8] = v111
+    out[..., 9] = v150
+    out[..., 10] = v151
+    out[..., 11] = v152
+    out[..., 12] = v170
+    out[..., 13] = v174
+    out[..., 14] = v111
+    out[..., 15] = v204
+    out[..., 16] = v208
+    out[..., 17] = v212
+    out[..., 18] = v170
+    out[..., 19] = v174
+    out[..., 20] = v111
+    out[..., 21] = v213
+    out[..., 22] = v214
+    out[..., 23] = v215
+    out[..., 24] = v103
+    out[..., 25] = v229
+    out[..., 26] = v233
+    out[..., 27] = v263
+    out[..., 28] = v267
+    out[..., 29] = v271
+    out[..., 30] = v103
+    out[..., 31] = v229
+    out[..., 32] = v233
+    out[..., 33] = v272
+    out[..., 34] = v273
+    out[..., 35] = v274
+    out[..., 36] = v170
+    out[..., 37] = v288
+    out[..., 38] = v233
+    out[..., 39] = v318
+    out[..., 40] = v322
+    out[..., 41] = v326
+    out[..., 42] = v170
+    out[..., 43] = v288
+    out[..., 44] = v233
+    out[..., 45] = v327
+    out[..., 46] = v328
+    out[..., 47] = v329
+    out[..., 0] = t84
+    out[..., 1] = t84
+    out[..., 2] = t85
+    out[..., 3] = t85
+    out[..., 4] = t86
+    out[..., 5] = t86
+    out[..., 6] = t87
+    out[..., 7] = t87
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v138)*(1.0 - v148)
-    out[..., 2] = t95
-    out[..., 3] = t95*(1.0 - v201)*(1.0 - v211)
-    out[..., 4] = t96
-    out[..., 5] = t96*(1.0 - v268)*(1.0 - v278)
-    out[..., 6] = t97
-    out[..., 7] = t97*(1.0 - v331)*(1.0 - v341)
+    out[..., 1] = (1.0 - v116)*(1.0 - v126)
+    out[..., 2] = t88
+    out[..., 3] = t88*(1.0 - v179)*(1.0 - v189)
+    out[..., 4] = t89
+    out[..., 5] = t89*(1.0 - v238)*(1.0 - v248)
+    out[..., 6] = t90
+    out[..., 7] = t90*(1.0 - v293)*(1.0 - v303)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 
-# ops: mul=615 add=450 neg=27 div=57 sqrt=41 trig=22 (atan=22) cmp=212
+# ops: mul=609 add=445 neg=29 div=57 sqrt=41 trig=22 (atan=22) cmp=212
 def _ik_quaternion(pose):
     """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -1085,743 +1040,742 @@ def _ik_quaternion(pose):
     v24 = np.where(t18, v22, v21)
     t20 = v24*v24
     t21 = v23*v24
+    t22 = t10 - v9
     v27 = 0.4318*t19 + 0.0406*t21 - 0.4318*t20
     v29 = v27 + 0.67183
     v30 = v29 - 0.67183
-    t22 = v30*v8
+    t23 = v30*v8
     v25 = 0.0203*t19 - 0.0203*t20 - 0.8636*t21
     v28 = v25 + 0.4318
-    t23 = v28*v8
+    t24 = v28*v8
     v26 = -(0.15005*t19) - 0.15005*t20
-    v31 = v26*v26 + v28*v28 + v30*v30
-    v32 = -v26
-    v33 = v31 - t10 - v32*v32
-    v34 = np.sqrt(np.maximum(0.0, v33))
-    v40 = t22 + v28*v34
-    v41 = t23 - v30*v34
-    v42 = v40*v40 + v41*v41
-    t24 = v42 <= 2.0877608317218906e-20
-    v38 = -v32
-    t25 = py*v38
-    t26 = px*v38
-    v47 = px*v34 + t25
-    v48 = py*v34 - t26
-    v49 = v47*v47 + v48*v48
-    t27 = v49 <= 2.0877608317218906e-20
-    v39 = -v34
-    v54 = t22 + v28*v39
-    v55 = t23 - v30*v39
-    v56 = v54*v54 + v55*v55
-    t28 = v56 <= 2.0877608317218906e-20
-    v61 = px*v39 + t25
-    v62 = py*v39 - t26
-    v63 = v61*v61 + v62*v62
-    t29 = v63 <= 2.0877608317218906e-20
+    v31 = -v26
+    v32 = -t22 - v31*v31
+    v33 = np.sqrt(np.maximum(0.0, v32))
+    v39 = t23 + v28*v33
+    v40 = t24 - v30*v33
+    v41 = v39*v39 + v40*v40
+    t25 = v41 <= 2.0877608317218906e-20
+    v37 = -v31
+    t26 = py*v37
+    t27 = px*v37
+    v46 = px*v33 + t26
+    v47 = py*v33 - t27
+    v48 = v46*v46 + v47*v47
+    t28 = v48 <= 2.0877608317218906e-20
+    v38 = -v33
+    v53 = t23 + v28*v38
+    v54 = t24 - v30*v38
+    v55 = v53*v53 + v54*v54
+    t29 = v55 <= 2.0877608317218906e-20
+    v60 = px*v38 + t26
+    v61 = py*v38 - t27
+    v62 = v60*v60 + v61*v61
+    t30 = v62 <= 2.0877608317218906e-20
     v19 = t14 - t13
-    t30 = np.abs(v19)
-    t31 = v19 >= 0.0
-    v68 = np.sqrt(0.5*t30 + 0.5)
+    t31 = np.abs(v19)
+    t32 = v19 >= 0.0
+    v67 = np.sqrt(0.5*t31 + 0.5)
     v20 = -t15 - t16
-    v69 = 0.5*v20/v68
-    v70 = np.where(t31, v68, v69)
-    t32 = v70*v70
-    v71 = np.where(t31, v69, v68)
-    t33 = v71*v71
-    t34 = v70*v71
-    v74 = 0.4318*t32 + 0.0406*t34 - 0.4318*t33
-    v76 = v74 + 0.67183
-    v77 = v76 - 0.67183
-    t35 = v77*v8
-    v72 = 0.0203*t32 - 0.0203*t33 - 0.8636*t34
-    v75 = v72 + 0.4318
-    t36 = v75*v8
-    v73 = -(0.15005*t32) - 0.15005*t33
-    v78 = v73*v73 + v75*v75 + v77*v77
-    v79 = -v73
-    v80 = v78 - t10 - v79*v79
-    v81 = np.sqrt(np.maximum(0.0, v80))
-    v87 = t35 + v75*v81
-    v88 = t36 - v77*v81
-    v89 = v87*v87 + v88*v88
-    t37 = v89 <= 2.0877608317218906e-20
-    v85 = -v79
-    t38 = py*v85
-    t39 = px*v85
-    v94 = px*v81 + t38
-    v95 = py*v81 - t39
-    v96 = v94*v94 + v95*v95
-    t40 = v96 <= 2.0877608317218906e-20
-    v86 = -v81
-    v101 = t35 + v75*v86
-    v102 = t36 - v77*v86
-    v103 = v101*v101 + v102*v102
-    t41 = v103 <= 2.0877608317218906e-20
-    v108 = px*v86 + t38
-    v109 = py*v86 - t39
-    v110 = v108*v108 + v109*v109
-    t42 = v110 <= 2.0877608317218906e-20
-    v51 = np.where(t27, 1.0, 1.0/np.sqrt(v49))
-    v52 = np.where(t27, 1.0, v47*v51)
-    t43 = np.abs(v52)
-    t44 = v52 >= 0.0
-    v44 = np.where(t24, 1.0, 1.0/np.sqrt(v42))
-    v45 = np.where(t24, 1.0, v40*v44)
-    t45 = np.abs(v45)
-    t46 = v45 >= 0.0
-    v115 = np.sqrt(0.5*t43 + 0.5)
-    v53 = np.where(t27, 0.0, v48*v51)
-    v116 = 0.5*v53/v115
-    v117 = np.where(t44, v115, v116)
-    v119 = np.sqrt(0.5*t45 + 0.5)
-    v46 = np.where(t24, 0.0, v41*v44)
-    v120 = 0.5*v46/v119
-    v121 = np.where(t46, v119, v120)
-    v123 = v117*v121
-    v122 = np.where(t46, v120, v119)
-    v125 = -(v117*v122)
-    v127 = v123*v23 + v125*v24
-    t47 = v127*v127
-    v118 = np.where(t44, v116, v115)
-    v124 = v118*v122
-    v126 = v118*v121
-    v128 = v124*v23 + v126*v24
-    t48 = v128*v128
-    v129 = v125*v23 - v123*v24
-    t49 = v129*v129
-    v130 = v126*v23 - v124*v24
-    t50 = v130*v130
-    t51 = v127 + v127
+    v68 = 0.5*v20/v67
+    v69 = np.where(t32, v67, v68)
+    t33 = v69*v69
+    v70 = np.where(t32, v68, v67)
+    t34 = v70*v70
+    t35 = v69*v70
+    v73 = 0.4318*t33 + 0.0406*t35 - 0.4318*t34
+    v75 = v73 + 0.67183
+    v76 = v75 - 0.67183
+    t36 = v76*v8
+    v71 = 0.0203*t33 - 0.0203*t34 - 0.8636*t35
+    v74 = v71 + 0.4318
+    t37 = v74*v8
+    v72 = -(0.15005*t33) - 0.15005*t34
+    v77 = -v72
+    v78 = -t22 - v77*v77
+    v79 = np.sqrt(np.maximum(0.0, v78))
+    v85 = t36 + v74*v79
+    v86 = t37 - v76*v79
+    v87 = v85*v85 + v86*v86
+    t38 = v87 <= 2.0877608317218906e-20
+    v83 = -v77
+    t39 = py*v83
+    t40 = px*v83
+    v92 = px*v79 + t39
+    v93 = py*v79 - t40
+    v94 = v92*v92 + v93*v93
+    t41 = v94 <= 2.0877608317218906e-20
+    v84 = -v79
+    v100 = t37 - v76*v84
+    v99 = t36 + v74*v84
+    v101 = v100*v100 + v99*v99
+    t42 = v101 <= 2.0877608317218906e-20
+    v106 = px*v84 + t39
+    v107 = py*v84 - t40
+    v108 = v106*v106 + v107*v107
+    t43 = v108 <= 2.0877608317218906e-20
+    v50 = np.where(t28, 1.0, 1.0/np.sqrt(v48))
+    v51 = np.where(t28, 1.0, v46*v50)
+    t44 = np.abs(v51)
+    t45 = v51 >= 0.0
+    v43 = np.where(t25, 1.0, 1.0/np.sqrt(v41))
+    v44 = np.where(t25, 1.0, v39*v43)
+    t46 = np.abs(v44)
+    t47 = v44 >= 0.0
+    v113 = np.sqrt(0.5*t44 + 0.5)
+    v52 = np.where(t28, 0.0, v47*v50)
+    v114 = 0.5*v52/v113
+    v115 = np.where(t45, v113, v114)
+    v117 = np.sqrt(0.5*t46 + 0.5)
+    v45 = np.where(t25, 0.0, v40*v43)
+    v118 = 0.5*v45/v117
+    v119 = np.where(t47, v117, v118)
+    v121 = v115*v119
+    v120 = np.where(t47, v118, v117)
+    v123 = -(v115*v120)
+    v125 = v121*v23 + v123*v24
+    t48 = v125*v125
+    v116 = np.where(t45, v114, v113)
+    v122 = v116*v120
+    v124 = v116*v119
+    v126 = v122*v23 + v124*v24
+    t49 = v126*v126
+    v127 = v123*v23 - v121*v24
+    t50 = v127*v127
+    v128 = v124*v23 - v122*v24
+    t51 = v128*v128
+    t52 = v125 + v125
     v4 = t7 + t9 - t8
-    t52 = t51*v4
-    t53 = t51*v130
-    t54 = v128 + v128
-    t55 = t54*v129
-    t56 = v130*v4
-    t57 = v129 + v129
-    t58 = t51*v128
-    t59 = t51*v129
-    t60 = t54*v130
-    t61 = t57*v130
-    t62 = t43 >= np.abs(v53)
-    t63 = v53 >= 0.0
-    t64 = -3.141592653589793
-    t65 = 1.5707963267948966
-    t66 = -t65
-    t67 = t45 >= np.abs(v46)
-    t68 = v46 >= 0.0
-    t69 = t17 >= np.abs(v18)
-    t70 = v18 >= 0.0
+    t53 = t52*v4
+    t54 = t52*v128
+    t55 = v126 + v126
+    t56 = t55*v127
+    t57 = v128*v4
+    t58 = v127 + v127
+    t59 = t52*v126
+    t60 = t52*v127
+    t61 = t55*v128
+    t62 = t58*v128
+    t63 = t44 >= np.abs(v52)
+    t64 = v52 >= 0.0
+    t65 = -3.141592653589793
+    t66 = 1.5707963267948966
+    t67 = -t66
+    t68 = t46 >= np.abs(v45)
+    t69 = v45 >= 0.0
+    t70 = t17 >= np.abs(v18)
+    t71 = v18 >= 0.0
     v2 = qx*qz*t4 + t6
     v3 = 2.0*qy*qz*v1 - qx*t5
-    v133 = t47*v4 + t50*v4 + t59*v2 + t60*v2 + t61*v3 - t48*v4 - t49*v4 - t58*v3
-    t71 = v133*v133
-    v149 = 1.0 - t71
-    v150 = np.sqrt(np.maximum(0.0, v149))
-    v154 = -v150
-    v155 = t71 + v154*v154
-    t72 = v155 <= 1e-20
-    v131 = t47*v2 + t48*v2 + t53*v3 + t54*t56 + t55*v3 - t49*v2 - t50*v2 - t52*v129
-    v160 = v131*v150
-    v132 = t47*v3 + t49*v3 + t52*v128 + t55*v2 + t56*t57 - t48*v3 - t50*v3 - t53*v2
-    v161 = v132*v150
-    v162 = v160*v160 + v161*v161
-    t73 = v162 <= 1e-20
-    v164 = np.where(t73, 1.0, 1.0/np.sqrt(v162))
-    v165 = np.where(t73, 1.0, v160*v164)
-    t74 = np.abs(v165)
-    t75 = v165 >= 0.0
-    v157 = np.where(t72, 1.0, 1.0/np.sqrt(v155))
-    v158 = np.where(t72, 1.0, v133*v157)
-    t76 = np.abs(v158)
-    t77 = v158 >= 0.0
-    v167 = np.sqrt(0.5*t74 + 0.5)
-    v166 = np.where(t73, 0.0, v161*v164)
-    v168 = 0.5*v166/v167
-    v169 = np.where(t75, v167, v168)
-    v171 = np.sqrt(0.5*t76 + 0.5)
-    v159 = np.where(t72, 0.0, v154*v157)
-    v172 = 0.5*v159/v171
-    v173 = np.where(t77, v171, v172)
-    v175 = v169*v173
-    t78 = v175*v175
-    v170 = np.where(t75, v168, v167)
-    v174 = np.where(t77, v172, v171)
-    v176 = v170*v174
-    t79 = v176*v176
-    v177 = -(v169*v174)
-    t80 = v177*v177
-    v178 = v170*v173
-    t81 = v178*v178
-    t82 = v175 + v175
+    v131 = t48*v4 + t51*v4 + t60*v2 + t61*v2 + t62*v3 - t49*v4 - t50*v4 - t59*v3
+    t72 = v131*v131
+    v147 = 1.0 - t72
+    v148 = np.sqrt(np.maximum(0.0, v147))
+    v152 = -v148
+    v153 = t72 + v152*v152
+    t73 = v153 <= 1e-20
+    v129 = t48*v2 + t49*v2 + t54*v3 + t55*t57 + t56*v3 - t50*v2 - t51*v2 - t53*v127
+    v158 = v129*v148
+    v130 = t48*v3 + t50*v3 + t53*v126 + t56*v2 + t57*t58 - t49*v3 - t51*v3 - t54*v2
+    v159 = v130*v148
+    v160 = v158*v158 + v159*v159
+    t74 = v160 <= 1e-20
+    v162 = np.where(t74, 1.0, 1.0/np.sqrt(v160))
+    v163 = np.where(t74, 1.0, v158*v162)
+    t75 = np.abs(v163)
+    t76 = v163 >= 0.0
+    v155 = np.where(t73, 1.0, 1.0/np.sqrt(v153))
+    v156 = np.where(t73, 1.0, v131*v155)
+    t77 = np.abs(v156)
+    t78 = v156 >= 0.0
+    v165 = np.sqrt(0.5*t75 + 0.5)
+    v164 = np.where(t74, 0.0, v159*v162)
+    v166 = 0.5*v164/v165
+    v167 = np.where(t76, v165, v166)
+    v169 = np.sqrt(0.5*t77 + 0.5)
+    v157 = np.where(t73, 0.0, v152*v155)
+    v170 = 0.5*v157/v169
+    v171 = np.where(t78, v169, v170)
+    v173 = v167*v171
+    t79 = v173*v173
+    v168 = np.where(t76, v166, v165)
+    v172 = np.where(t78, v170, v169)
+    v174 = v168*v172
+    t80 = v174*v174
+    v175 = -(v167*v172)
+    t81 = v175*v175
+    v176 = v168*v171
+    t82 = v176*v176
+    t83 = v173 + v173
     v5 = t8 + t9 - t7
     v6 = qx*qy*t4 + qz*t5
     v7 = 2.0*qx*qz*v1 - t6
-    v136 = t47*v7 + t50*v7 + t59*v5 + t60*v5 + t61*v6 - t48*v7 - t49*v7 - t58*v6
-    t83 = t82*v136
-    t84 = t82*v178
-    t85 = v176 + v176
-    t86 = t85*v177
-    t87 = v136*v178
-    t88 = v177 + v177
-    v134 = t47*v5 + t48*v5 + t53*v6 + t55*v6 + t60*v7 - t49*v5 - t50*v5 - t59*v7
-    v135 = t47*v6 + t49*v6 + t55*v5 + t58*v7 + t61*v7 - t48*v6 - t50*v6 - t53*v5
-    v179 = t78*v134 + t79*v134 + t84*v135 + t85*t87 + t86*v135 - t80*v134 - t81*v134 - t83*v177
-    v180 = t78*v135 + t80*v135 + t83*v176 + t86*v134 + t87*t88 - t79*v135 - t81*v135 - t84*v134
-    v182 = v179*v179 + v180*v180
-    t89 = v182 <= 1e-20
-    t90 = t74 >= np.abs(v166)
-    t91 = v166 >= 0.0
-    t92 = t76 >= np.abs(v159)
-    t93 = v159 >= 0.0
-    v184 = np.where(t89, 1.0, v179)
-    v185 = np.where(t89, 0.0, v180)
-    t94 = np.abs(v184) >= np.abs(v185)
-    t95 = v185 >= 0.0
-    v65 = np.where(t29, 1.0, 1.0/np.sqrt(v63))
-    v66 = np.where(t29, 1.0, v61*v65)
-    t96 = np.abs(v66)
-    t97 = v66 >= 0.0
-    v58 = np.where(t28, 1.0, 1.0/np.sqrt(v56))
-    v59 = np.where(t28, 1.0, v54*v58)
-    t98 = np.abs(v59)
-    t99 = v59 >= 0.0
-    v203 = np.sqrt(0.5*t96 + 0.5)
-    v67 = np.where(t29, 0.0, v62*v65)
-    v204 = 0.5*v67/v203
-    v205 = np.where(t97, v203, v204)
-    v207 = np.sqrt(0.5*t98 + 0.5)
-    v60 = np.where(t28, 0.0, v55*v58)
-    v208 = 0.5*v60/v207
-    v209 = np.where(t99, v207, v208)
-    v211 = v205*v209
-    v210 = np.where(t99, v208, v207)
-    v213 = -(v205*v210)
-    v215 = v211*v23 + v213*v24
-    t100 = v215*v215
-    v206 = np.where(t97, v204, v203)
-    v212 = v206*v210
-    v214 = v206*v209
-    v216 = v212*v23 + v214*v24
-    t101 = v216*v216
-    v217 = v213*v23 - v211*v24
-    t102 = v217*v217
-    v218 = v214*v23 - v212*v24
-    t103 = v218*v218
-    t104 = v215 + v215
-    t105 = t104*v4
-    t106 = t104*v218
-    t107 = v216 + v216
-    t108 = t107*v217
-    t109 = v218*v4
-    t110 = v217 + v217
-    t111 = t104*v216
-    t112 = t104*v217
-    t113 = t107*v218
-    t114 = t110*v218
-    t115 = t96 >= np.abs(v67)
-    t116 = v67 >= 0.0
-    t117 = t98 >= np.abs(v60)
-    t118 = v60 >= 0.0
-    v221 = t100*v4 + t103*v4 + t112*v2 + t113*v2 + t114*v3 - t101*v4 - t102*v4 - t111*v3
-    t119 = v221*v221
-    v233 = 1.0 - t119
-    v234 = np.sqrt(np.maximum(0.0, v233))
-    v238 = -v234
-    v239 = t119 + v238*v238
-    t120 = v239 <= 1e-20
-    v219 = t100*v2 + t101*v2 + t106*v3 + t107*t109 + t108*v3 - t102*v2 - t103*v2 - t105*v217
-    v244 = v219*v234
-    v220 = t100*v3 + t102*v3 + t105*v216 + t108*v2 + t109*t110 - t101*v3 - t103*v3 - t106*v2
-    v245 = v220*v234
-    v246 = v244*v244 + v245*v245
-    t121 = v246 <= 1e-20
-    v248 = np.where(t121, 1.0, 1.0/np.sqrt(v246))
-    v249 = np.where(t121, 1.0, v244*v248)
-    t122 = np.abs(v249)
-    t123 = v249 >= 0.0
-    v241 = np.where(t120, 1.0, 1.0/np.sqrt(v239))
-    v242 = np.where(t120, 1.0, v221*v241)
-    t124 = np.abs(v242)
-    t125 = v242 >= 0.0
-    v251 = np.sqrt(0.5*t122 + 0.5)
-    v250 = np.where(t121, 0.0, v245*v248)
-    v252 = 0.5*v250/v251
-    v253 = np.where(t123, v251, v252)
-    v255 = np.sqrt(0.5*t124 + 0.5)
-    v243 = np.where(t120, 0.0, v238*v241)
-    v256 = 0.5*v243/v255
-    v257 = np.where(t125, v255, v256)
-    v259 = v253*v257
-    t126 = v259*v259
-    v254 = np.where(t123, v252, v251)
-    v258 = np.where(t125, v256, v255)
-    v260 = v254*v258
-    t127 = v260*v260
-    v261 = -(v253*v258)
-    t128 = v261*v261
-    v262 = v254*v257
-    t129 = v262*v262
-    t130 = v259 + v259
-    v224 = t100*v7 + t103*v7 + t112*v5 + t113*v5 + t114*v6 - t101*v7 - t102*v7 - t111*v6
-    t131 = t130*v224
-    t132 = t130*v262
-    t133 = v260 + v260
-    t134 = t133*v261
-    t135 = v224*v262
-    t136 = v261 + v261
-    v222 = t100*v5 + t101*v5 + t106*v6 + t108*v6 + t113*v7 - t102*v5 - t103*v5 - t112*v7
-    v223 = t100*v6 + t102*v6 + t108*v5 + t111*v7 + t114*v7 - t101*v6 - t103*v6 - t106*v5
-    v263 = t126*v222 + t127*v222 + t132*v223 + t133*t135 + t134*v223 - t128*v222 - t129*v222 - t131*v261
-    v264 = t126*v223 + t128*v223 + t131*v260 + t134*v222 + t135*t136 - t127*v223 - t129*v223 - t132*v222
-    v266 = v263*v263 + v264*v264
-    t137 = v266 <= 1e-20
-    t138 = t122 >= np.abs(v250)
-    t139 = v250 >= 0.0
-    t140 = t124 >= np.abs(v243)
-    t141 = v243 >= 0.0
-    v268 = np.where(t137, 1.0, v263)
-    v269 = np.where(t137, 0.0, v264)
-    t142 = np.abs(v268) >= np.abs(v269)
-    t143 = v269 >= 0.0
-    v98 = np.where(t40, 1.0, 1.0/np.sqrt(v96))
-    v99 = np.where(t40, 1.0, v94*v98)
-    t144 = np.abs(v99)
-    t145 = v99 >= 0.0
-    v91 = np.where(t37, 1.0, 1.0/np.sqrt(v89))
-    v92 = np.where(t37, 1.0, v87*v91)
-    t146 = np.abs(v92)
-    t147 = v92 >= 0.0
-    v287 = np.sqrt(0.5*t144 + 0.5)
-    v100 = np.where(t40, 0.0, v95*v98)
-    v288 = 0.5*v100/v287
-    v289 = np.where(t145, v287, v288)
-    v291 = np.sqrt(0.5*t146 + 0.5)
-    v93 = np.where(t37, 0.0, v88*v91)
-    v292 = 0.5*v93/v291
-    v293 = np.where(t147, v291, v292)
-    v295 = v289*v293
-    v294 = np.where(t147, v292, v291)
-    v297 = -(v289*v294)
-    v299 = v295*v70 + v297*v71
-    t148 = v299*v299
-    v290 = np.where(t145, v288, v287)
-    v296 = v290*v294
-    v298 = v290*v293
-    v300 = v296*v70 + v298*v71
-    t149 = v300*v300
-    v301 = v297*v70 - v295*v71
-    t150 = v301*v301
-    v302 = v298*v70 - v296*v71
-    t151 = v302*v302
-    t152 = v299 + v299
-    t153 = t152*v4
-    t154 = t152*v302
-    t155 = v300 + v300
-    t156 = t155*v301
-    t157 = v302*v4
-    t158 = v301 + v301
-    t159 = t152*v300
-    t160 = t152*v301
-    t161 = t155*v302
-    t162 = t158*v302
-    t163 = np.abs(v100) <= t144
-    t164 = v100 >= 0.0
-    t165 = t146 >= np.abs(v93)
-    t166 = v93 >= 0.0
-    t167 = t30 >= np.abs(v20)
-    t168 = v20 >= 0.0
-    v305 = t148*v4 + t151*v4 + t160*v2 + t161*v2 + t162*v3 - t149*v4 - t150*v4 - t159*v3
-    t169 = v305*v305
-    v321 = 1.0 - t169
-    v322 = np.sqrt(np.maximum(0.0, v321))
-    v326 = -v322
-    v327 = t169 + v326*v326
-    t170 = v327 <= 1e-20
-    v303 = t148*v2 + t149*v2 + t154*v3 + t155*t157 + t156*v3 - t150*v2 - t151*v2 - t153*v301
-    v332 = v303*v322
-    v304 = t148*v3 + t150*v3 + t153*v300 + t156*v2 + t157*t158 - t149*v3 - t151*v3 - t154*v2
-    v333 = v304*v322
-    v334 = v332*v332 + v333*v333
-    t171 = v334 <= 1e-20
-    v336 = np.where(t171, 1.0, 1.0/np.sqrt(v334))
-    v337 = np.where(t171, 1.0, v332*v336)
-    t172 = np.abs(v337)
-    t173 = v337 >= 0.0
-    v329 = np.where(t170, 1.0, 1.0/np.sqrt(v327))
-    v330 = np.where(t170, 1.0, v305*v329)
-    t174 = np.abs(v330)
-    t175 = v330 >= 0.0
-    v339 = np.sqrt(0.5*t172 + 0.5)
-    v338 = np.where(t171, 0.0, v333*v336)
-    v340 = 0.5*v338/v339
-    v341 = np.where(t173, v339, v340)
-    v343 = np.sqrt(0.5*t174 + 0.5)
-    v331 = np.where(t170, 0.0, v326*v329)
-    v344 = 0.5*v331/v343
-    v345 = np.where(t175, v343, v344)
-    v347 = v341*v345
-    t176 = v347*v347
-    v342 = np.where(t173, v340, v339)
-    v346 = np.where(t175, v344, v343)
-    v348 = v342*v346
-    t177 = v348*v348
-    v349 = -(v341*v346)
-    t178 = v349*v349
-    v350 = v342*v345
-    t179 = v350*v350
-    t180 = v347 + v347
-    v308 = t148*v7 + t151*v7 + t160*v5 + t161*v5 + t162*v6 - t149*v7 - t150*v7 - t159*v6
-    t181 = t180*v308
-    t182 = t180*v350
-    t183 = v348 + v348
-    t184 = t183*v349
-    t185 = v308*v350
-    t186 = v349 + v349
-    v306 = t148*v5 + t149*v5 + t154*v6 + t156*v6 + t161*v7 - t150*v5 - t151*v5 - t160*v7
-    v307 = t148*v6 + t150*v6 + t156*v5 + t159*v7 + t162*v7 - t149*v6 - t151*v6 - t154*v5
-    v351 = t176*v306 + t177*v306 + t182*v307 + t183*t185 + t184*v307 - t178*v306 - t179*v306 - t181*v349
-    v352 = t176*v307 + t178*v307 + t181*v348 + t184*v306 + t185*t186 - t177*v307 - t179*v307 - t182*v306
-    v354 = v351*v351 + v352*v352
-    t187 = v354 <= 1e-20
-    t188 = t172 >= np.abs(v338)
-    t189 = v338 >= 0.0
-    t190 = t174 >= np.abs(v331)
-    t191 = v331 >= 0.0
-    v356 = np.where(t187, 1.0, v351)
-    v357 = np.where(t187, 0.0, v352)
-    t192 = np.abs(v356) >= np.abs(v357)
-    t193 = v357 >= 0.0
-    v112 = np.where(t42, 1.0, 1.0/np.sqrt(v110))
-    v113 = np.where(t42, 1.0, v108*v112)
-    t194 = np.abs(v113)
-    t195 = v113 >= 0.0
-    v105 = np.where(t41, 1.0, 1.0/np.sqrt(v103))
-    v106 = np.where(t41, 1.0, v101*v105)
-    t196 = np.abs(v106)
-    t197 = v106 >= 0.0
-    v375 = np.sqrt(0.5*t194 + 0.5)
-    v114 = np.where(t42, 0.0, v109*v112)
-    v376 = 0.5*v114/v375
-    v377 = np.where(t195, v375, v376)
-    v379 = np.sqrt(0.5*t196 + 0.5)
-    v107 = np.where(t41, 0.0, v102*v105)
-    v380 = 0.5*v107/v379
-    v381 = np.where(t197, v379, v380)
-    v383 = v377*v381
-    v382 = np.where(t197, v380, v379)
-    v385 = -(v377*v382)
-    v387 = v383*v70 + v385*v71
-    t198 = v387*v387
-    v378 = np.where(t195, v376, v375)
-    v384 = v378*v382
-    v386 = v378*v381
-    v388 = v384*v70 + v386*v71
-    t199 = v388*v388
-    v389 = v385*v70 - v383*v71
-    t200 = v389*v389
-    v390 = v386*v70 - v384*v71
-    t201 = v390*v390
-    t202 = v387 + v387
-    t203 = t202*v4
-    t204 = t202*v390
-    t205 = v388 + v388
-    t206 = t205*v389
-    t207 = v390*v4
-    t208 = v389 + v389
-    t209 = t202*v388
-    t210 = t202*v389
-    t211 = t205*v390
-    t212 = t208*v390
-    t213 = t194 >= np.abs(v114)
-    t214 = v114 >= 0.0
-    t215 = t196 >= np.abs(v107)
-    t216 = v107 >= 0.0
-    v393 = t198*v4 + t201*v4 + t210*v2 + t211*v2 + t212*v3 - t199*v4 - t200*v4 - t209*v3
-    t217 = v393*v393
-    v405 = 1.0 - t217
-    v406 = np.sqrt(np.maximum(0.0, v405))
-    v410 = -v406
-    v411 = t217 + v410*v410
-    t218 = v411 <= 1e-20
-    v391 = t198*v2 + t199*v2 + t204*v3 + t205*t207 + t206*v3 - t200*v2 - t201*v2 - t203*v389
-    v416 = v391*v406
-    v392 = t198*v3 + t200*v3 + t203*v388 + t206*v2 + t207*t208 - t199*v3 - t201*v3 - t204*v2
-    v417 = v392*v406
-    v418 = v416*v416 + v417*v417
-    t219 = v418 <= 1e-20
-    v420 = np.where(t219, 1.0, 1.0/np.sqrt(v418))
-    v421 = np.where(t219, 1.0, v416*v420)
-    t220 = np.abs(v421)
-    t221 = v421 >= 0.0
-    v413 = np.where(t218, 1.0, 1.0/np.sqrt(v411))
-    v414 = np.where(t218, 1.0, v393*v413)
-    t222 = np.abs(v414)
-    t223 = v414 >= 0.0
-    v423 = np.sqrt(0.5*t220 + 0.5)
-    v422 = np.where(t219, 0.0, v417*v420)
-    v424 = 0.5*v422/v423
-    v425 = np.where(t221, v423, v424)
-    v427 = np.sqrt(0.5*t222 + 0.5)
-    v415 = np.where(t218, 0.0, v410*v413)
-    v428 = 0.5*v415/v427
-    v429 = np.where(t223, v427, v428)
-    v431 = v425*v429
-    t224 = v431*v431
-    v426 = np.where(t221, v424, v423)
-    v430 = np.where(t223, v428, v427)
-    v432 = v426*v430
-    t225 = v432*v432
-    v433 = -(v425*v430)
-    t226 = v433*v433
-    v434 = v426*v429
-    t227 = v434*v434
-    t228 = v431 + v431
-    v396 = t198*v7 + t201*v7 + t210*v5 + t211*v5 + t212*v6 - t199*v7 - t200*v7 - t209*v6
-    t229 = t228*v396
-    t230 = t228*v434
-    t231 = v432 + v432
-    t232 = t231*v433
-    t233 = v396*v434
-    t234 = v433 + v433
-    v394 = t198*v5 + t199*v5 + t204*v6 + t206*v6 + t211*v7 - t200*v5 - t201*v5 - t210*v7
-    v395 = t198*v6 + t200*v6 + t206*v5 + t209*v7 + t212*v7 - t199*v6 - t201*v6 - t204*v5
-    v435 = t224*v394 + t225*v394 + t230*v395 + t231*t233 + t232*v395 - t226*v394 - t227*v394 - t229*v433
-    v436 = t224*v395 + t226*v395 + t229*v432 + t232*v394 + t233*t234 - t225*v395 - t227*v395 - t230*v394
-    v438 = v435*v435 + v436*v436
-    t235 = v438 <= 1e-20
-    t236 = t220 >= np.abs(v422)
-    t237 = v422 >= 0.0
-    t238 = t222 >= np.abs(v415)
-    t239 = v415 >= 0.0
-    v440 = np.where(t235, 1.0, v435)
-    v441 = np.where(t235, 0.0, v436)
-    t240 = np.abs(v440) >= np.abs(v441)
-    t241 = v441 >= 0.0
+    v134 = t48*v7 + t51*v7 + t60*v5 + t61*v5 + t62*v6 - t49*v7 - t50*v7 - t59*v6
+    t84 = t83*v134
+    t85 = t83*v176
+    t86 = v174 + v174
+    t87 = t86*v175
+    t88 = v134*v176
+    t89 = v175 + v175
+    v132 = t48*v5 + t49*v5 + t54*v6 + t56*v6 + t61*v7 - t50*v5 - t51*v5 - t60*v7
+    v133 = t48*v6 + t50*v6 + t56*v5 + t59*v7 + t62*v7 - t49*v6 - t51*v6 - t54*v5
+    v177 = t79*v132 + t80*v132 + t85*v133 + t86*t88 + t87*v133 - t81*v132 - t82*v132 - t84*v175
+    v178 = t79*v133 + t81*v133 + t84*v174 + t87*v132 + t88*t89 - t80*v133 - t82*v133 - t85*v132
+    v180 = v177*v177 + v178*v178
+    t90 = v180 <= 1e-20
+    t91 = t75 >= np.abs(v164)
+    t92 = v164 >= 0.0
+    t93 = t77 >= np.abs(v157)
+    t94 = v157 >= 0.0
+    v182 = np.where(t90, 1.0, v177)
+    v183 = np.where(t90, 0.0, v178)
+    t95 = np.abs(v182) >= np.abs(v183)
+    t96 = v183 >= 0.0
+    v64 = np.where(t30, 1.0, 1.0/np.sqrt(v62))
+    v65 = np.where(t30, 1.0, v60*v64)
+    t97 = np.abs(v65)
+    t98 = v65 >= 0.0
+    v57 = np.where(t29, 1.0, 1.0/np.sqrt(v55))
+    v58 = np.where(t29, 1.0, v53*v57)
+    t99 = np.abs(v58)
+    t100 = v58 >= 0.0
+    v201 = np.sqrt(0.5*t97 + 0.5)
+    v66 = np.where(t30, 0.0, v61*v64)
+    v202 = 0.5*v66/v201
+    v203 = np.where(t98, v201, v202)
+    v205 = np.sqrt(0.5*t99 + 0.5)
+    v59 = np.where(t29, 0.0, v54*v57)
+    v206 = 0.5*v59/v205
+    v207 = np.where(t100, v205, v206)
+    v209 = v203*v207
+    v208 = np.where(t100, v206, v205)
+    v211 = -(v203*v208)
+    v213 = v209*v23 + v211*v24
+    t101 = v213*v213
+    v204 = np.where(t98, v202, v201)
+    v210 = v204*v208
+    v212 = v204*v207
+    v214 = v210*v23 + v212*v24
+    t102 = v214*v214
+    v215 = v211*v23 - v209*v24
+    t103 = v215*v215
+    v216 = v212*v23 - v210*v24
+    t104 = v216*v216
+    t105 = v213 + v213
+    t106 = t105*v4
+    t107 = t105*v216
+    t108 = v214 + v214
+    t109 = t108*v215
+    t110 = v216*v4
+    t111 = v215 + v215
+    t112 = t105*v214
+    t113 = t105*v215
+    t114 = t108*v216
+    t115 = t111*v216
+    t116 = t97 >= np.abs(v66)
+    t117 = v66 >= 0.0
+    t118 = t99 >= np.abs(v59)
+    t119 = v59 >= 0.0
+    v219 = t101*v4 + t104*v4 + t113*v2 + t114*v2 + t115*v3 - t102*v4 - t103*v4 - t112*v3
+    t120 = v219*v219
+    v231 = 1.0 - t120
+    v232 = np.sqrt(np.maximum(0.0, v231))
+    v236 = -v232
+    v237 = t120 + v236*v236
+    t121 = v237 <= 1e-20
+    v217 = t101*v2 + t102*v2 + t107*v3 + t108*t110 + t109*v3 - t103*v2 - t104*v2 - t106*v215
+    v242 = v217*v232
+    v218 = t101*v3 + t103*v3 + t106*v214 + t109*v2 + t110*t111 - t102*v3 - t104*v3 - t107*v2
+    v243 = v218*v232
+    v244 = v242*v242 + v243*v243
+    t122 = v244 <= 1e-20
+    v246 = np.where(t122, 1.0, 1.0/np.sqrt(v244))
+    v247 = np.where(t122, 1.0, v242*v246)
+    t123 = np.abs(v247)
+    t124 = v247 >= 0.0
+    v239 = np.where(t121, 1.0, 1.0/np.sqrt(v237))
+    v240 = np.where(t121, 1.0, v219*v239)
+    t125 = np.abs(v240)
+    t126 = v240 >= 0.0
+    v249 = np.sqrt(0.5*t123 + 0.5)
+    v248 = np.where(t122, 0.0, v243*v246)
+    v250 = 0.5*v248/v249
+    v251 = np.where(t124, v249, v250)
+    v253 = np.sqrt(0.5*t125 + 0.5)
+    v241 = np.where(t121, 0.0, v236*v239)
+    v254 = 0.5*v241/v253
+    v255 = np.where(t126, v253, v254)
+    v257 = v251*v255
+    t127 = v257*v257
+    v252 = np.where(t124, v250, v249)
+    v256 = np.where(t126, v254, v253)
+    v258 = v252*v256
+    t128 = v258*v258
+    v259 = -(v251*v256)
+    t129 = v259*v259
+    v260 = v252*v255
+    t130 = v260*v260
+    t131 = v257 + v257
+    v222 = t101*v7 + t104*v7 + t113*v5 + t114*v5 + t115*v6 - t102*v7 - t103*v7 - t112*v6
+    t132 = t131*v222
+    t133 = t131*v260
+    t134 = v258 + v258
+    t135 = t134*v259
+    t136 = v222*v260
+    t137 = v259 + v259
+    v220 = t101*v5 + t102*v5 + t107*v6 + t109*v6 + t114*v7 - t103*v5 - t104*v5 - t113*v7
+    v221 = t101*v6 + t103*v6 + t109*v5 + t112*v7 + t115*v7 - t102*v6 - t104*v6 - t107*v5
+    v261 = t127*v220 + t128*v220 + t133*v221 + t134*t136 + t135*v221 - t129*v220 - t130*v220 - t132*v259
+    v262 = t127*v221 + t129*v221 + t132*v258 + t135*v220 + t136*t137 - t128*v221 - t130*v221 - t133*v220
+    v264 = v261*v261 + v262*v262
+    t138 = v264 <= 1e-20
+    t139 = t123 >= np.abs(v248)
+    t140 = v248 >= 0.0
+    t141 = t125 >= np.abs(v241)
+    t142 = v241 >= 0.0
+    v266 = np.where(t138, 1.0, v261)
+    v267 = np.where(t138, 0.0, v262)
+    t143 = np.abs(v266) >= np.abs(v267)
+    t144 = v267 >= 0.0
+    v96 = np.where(t41, 1.0, 1.0/np.sqrt(v94))
+    v97 = np.where(t41, 1.0, v92*v96)
+    t145 = np.abs(v97)
+    t146 = v97 >= 0.0
+    v89 = np.where(t38, 1.0, 1.0/np.sqrt(v87))
+    v90 = np.where(t38, 1.0, v85*v89)
+    t147 = np.abs(v90)
+    t148 = v90 >= 0.0
+    v285 = np.sqrt(0.5*t145 + 0.5)
+    v98 = np.where(t41, 0.0, v93*v96)
+    v286 = 0.5*v98/v285
+    v287 = np.where(t146, v285, v286)
+    v289 = np.sqrt(0.5*t147 + 0.5)
+    v91 = np.where(t38, 0.0, v86*v89)
+    v290 = 0.5*v91/v289
+    v291 = np.where(t148, v289, v290)
+    v293 = v287*v291
+    v292 = np.where(t148, v290, v289)
+    v295 = -(v287*v292)
+    v297 = v293*v69 + v295*v70
+    t149 = v297*v297
+    v288 = np.where(t146, v286, v285)
+    v294 = v288*v292
+    v296 = v288*v291
+    v298 = v294*v69 + v296*v70
+    t150 = v298*v298
+    v299 = v295*v69 - v293*v70
+    t151 = v299*v299
+    v300 = v296*v69 - v294*v70
+    t152 = v300*v300
+    t153 = v297 + v297
+    t154 = t153*v4
+    t155 = t153*v300
+    t156 = v298 + v298
+    t157 = t156*v299
+    t158 = v300*v4
+    t159 = v299 + v299
+    t160 = t153*v298
+    t161 = t153*v299
+    t162 = t156*v300
+    t163 = t159*v300
+    t164 = t145 >= np.abs(v98)
+    t165 = v98 >= 0.0
+    t166 = t147 >= np.abs(v91)
+    t167 = v91 >= 0.0
+    t168 = t31 >= np.abs(v20)
+    t169 = v20 >= 0.0
+    v303 = t149*v4 + t152*v4 + t161*v2 + t162*v2 + t163*v3 - t150*v4 - t151*v4 - t160*v3
+    t170 = v303*v303
+    v319 = 1.0 - t170
+    v320 = np.sqrt(np.maximum(0.0, v319))
+    v324 = -v320
+    v325 = t170 + v324*v324
+    t171 = v325 <= 1e-20
+    v301 = t149*v2 + t150*v2 + t155*v3 + t156*t158 + t157*v3 - t151*v2 - t152*v2 - t154*v299
+    v330 = v301*v320
+    v302 = t149*v3 + t151*v3 + t154*v298 + t157*v2 + t158*t159 - t150*v3 - t152*v3 - t155*v2
+    v331 = v302*v320
+    v332 = v330*v330 + v331*v331
+    t172 = v332 <= 1e-20
+    v334 = np.where(t172, 1.0, 1.0/np.sqrt(v332))
+    v335 = np.where(t172, 1.0, v330*v334)
+    t173 = np.abs(v335)
+    t174 = v335 >= 0.0
+    v327 = np.where(t171, 1.0, 1.0/np.sqrt(v325))
+    v328 = np.where(t171, 1.0, v303*v327)
+    t175 = np.abs(v328)
+    t176 = v328 >= 0.0
+    v337 = np.sqrt(0.5*t173 + 0.5)
+    v336 = np.where(t172, 0.0, v331*v334)
+    v338 = 0.5*v336/v337
+    v339 = np.where(t174, v337, v338)
+    v341 = np.sqrt(0.5*t175 + 0.5)
+    v329 = np.where(t171, 0.0, v324*v327)
+    v342 = 0.5*v329/v341
+    v343 = np.where(t176, v341, v342)
+    v345 = v339*v343
+    t177 = v345*v345
+    v340 = np.where(t174, v338, v337)
+    v344 = np.where(t176, v342, v341)
+    v346 = v340*v344
+    t178 = v346*v346
+    v347 = -(v339*v344)
+    t179 = v347*v347
+    v348 = v340*v343
+    t180 = v348*v348
+    t181 = v345 + v345
+    v306 = t149*v7 + t152*v7 + t161*v5 + t162*v5 + t163*v6 - t150*v7 - t151*v7 - t160*v6
+    t182 = t181*v306
+    t183 = t181*v348
+    t184 = v346 + v346
+    t185 = t184*v347
+    t186 = v306*v348
+    t187 = v347 + v347
+    v304 = t149*v5 + t150*v5 + t155*v6 + t157*v6 + t162*v7 - t151*v5 - t152*v5 - t161*v7
+    v305 = t149*v6 + t151*v6 + t157*v5 + t160*v7 + t163*v7 - t150*v6 - t152*v6 - t155*v5
+    v349 = t177*v304 + t178*v304 + t183*v305 + t184*t186 + t185*v305 - t179*v304 - t180*v304 - t182*v347
+    v350 = t177*v305 + t179*v305 + t182*v346 + t185*v304 + t186*t187 - t178*v305 - t180*v305 - t183*v304
+    v352 = v349*v349 + v350*v350
+    t188 = v352 <= 1e-20
+    t189 = t173 >= np.abs(v336)
+    t190 = v336 >= 0.0
+    t191 = t175 >= np.abs(v329)
+    t192 = v329 >= 0.0
+    v354 = np.where(t188, 1.0, v349)
+    v355 = np.where(t188, 0.0, v350)
+    t193 = np.abs(v354) >= np.abs(v355)
+    t194 = v355 >= 0.0
+    v110 = np.where(t43, 1.0, 1.0/np.sqrt(v108))
+    v111 = np.where(t43, 1.0, v106*v110)
+    t195 = np.abs(v111)
+    t196 = v111 >= 0.0
+    v103 = np.where(t42, 1.0, 1.0/np.sqrt(v101))
+    v104 = np.where(t42, 1.0, v103*v99)
+    t197 = np.abs(v104)
+    t198 = v104 >= 0.0
+    v373 = np.sqrt(0.5*t195 + 0.5)
+    v112 = np.where(t43, 0.0, v107*v110)
+    v374 = 0.5*v112/v373
+    v375 = np.where(t196, v373, v374)
+    v377 = np.sqrt(0.5*t197 + 0.5)
+    v105 = np.where(t42, 0.0, v100*v103)
+    v378 = 0.5*v105/v377
+    v379 = np.where(t198, v377, v378)
+    v381 = v375*v379
+    v380 = np.where(t198, v378, v377)
+    v383 = -(v375*v380)
+    v385 = v381*v69 + v383*v70
+    t199 = v385*v385
+    v376 = np.where(t196, v374, v373)
+    v382 = v376*v380
+    v384 = v376*v379
+    v386 = v382*v69 + v384*v70
+    t200 = v386*v386
+    v387 = v383*v69 - v381*v70
+    t201 = v387*v387
+    v388 = v384*v69 - v382*v70
+    t202 = v388*v388
+    t203 = v385 + v385
+    t204 = t203*v4
+    t205 = t203*v388
+    t206 = v386 + v386
+    t207 = t206*v387
+    t208 = v388*v4
+    t209 = v387 + v387
+    t210 = t203*v386
+    t211 = t203*v387
+    t212 = t206*v388
+    t213 = t209*v388
+    t214 = t195 >= np.abs(v112)
+    t215 = v112 >= 0.0
+    t216 = t197 >= np.abs(v105)
+    t217 = v105 >= 0.0
+    v391 = t199*v4 + t202*v4 + t211*v2 + t212*v2 + t213*v3 - t200*v4 - t201*v4 - t210*v3
+    t218 = v391*v391
+    v403 = 1.0 - t218
+    v404 = np.sqrt(np.maximum(0.0, v403))
+    v408 = -v404
+    v409 = t218 + v408*v408
+    t219 = v409 <= 1e-20
+    v389 = t199*v2 + t200*v2 + t205*v3 + t206*t208 + t207*v3 - t201*v2 - t202*v2 - t204*v387
+    v414 = v389*v404
+    v390 = t199*v3 + t201*v3 + t204*v386 + t207*v2 + t208*t209 - t200*v3 - t202*v3 - t205*v2
+    v415 = v390*v404
+    v416 = v414*v414 + v415*v415
+    t220 = v416 <= 1e-20
+    v418 = np.where(t220, 1.0, 1.0/np.sqrt(v416))
+    v419 = np.where(t220, 1.0, v414*v418)
+    t221 = np.abs(v419)
+    t222 = v419 >= 0.0
+    v411 = np.where(t219, 1.0, 1.0/np.sqrt(v409))
+    v412 = np.where(t219, 1.0, v391*v411)
+    t223 = np.abs(v412)
+    t224 = v412 >= 0.0
+    v421 = np.sqrt(0.5*t221 + 0.5)
+    v420 = np.where(t220, 0.0, v415*v418)
+    v422 = 0.5*v420/v421
+    v423 = np.where(t222, v421, v422)
+    v425 = np.sqrt(0.5*t223 + 0.5)
+    v413 = np.where(t219, 0.0, v408*v411)
+    v426 = 0.5*v413/v425
+    v427 = np.where(t224, v425, v426)
+    v429 = v423*v427
+    t225 = v429*v429
+    v424 = np.where(t222, v422, v421)
+    v428 = np.where(t224, v426, v425)
+    v430 = v424*v428
+    t226 = v430*v430
+    v431 = -(v423*v428)
+    t227 = v431*v431
+    v432 = v424*v427
+    t228 = v432*v432
+    t229 = v429 + v429
+    v394 = t199*v7 + t202*v7 + t211*v5 + t212*v5 + t213*v6 - t200*v7 - t201*v7 - t210*v6
+    t230 = t229*v394
+    t231 = t229*v432
+    t232 = v430 + v430
+    t233 = t232*v431
+    t234 = v394*v432
+    t235 = v431 + v431
+    v392 = t199*v5 + t200*v5 + t205*v6 + t207*v6 + t212*v7 - t201*v5 - t202*v5 - t211*v7
+    v393 = t199*v6 + t201*v6 + t207*v5 + t210*v7 + t213*v7 - t200*v6 - t202*v6 - t205*v5
+    v433 = t225*v392 + t226*v392 + t231*v393 + t232*t234 + t233*v393 - t227*v392 - t228*v392 - t230*v431
+    v434 = t225*v393 + t227*v393 + t230*v430 + t233*v392 + t234*t235 - t226*v393 - t228*v393 - t231*v392
+    v436 = v433*v433 + v434*v434
+    t236 = v436 <= 1e-20
+    t237 = t221 >= np.abs(v420)
+    t238 = v420 >= 0.0
+    t239 = t223 >= np.abs(v413)
+    t240 = v413 >= 0.0
+    v438 = np.where(t236, 1.0, v433)
+    v439 = np.where(t236, 0.0, v434)
+    t241 = np.abs(v438) >= np.abs(v439)
+    t242 = v439 >= 0.0
     v14 = np.where(np.abs(v10) > 4.3180000004318e-05*t11, 1.0, 0.0)
-    v151 = np.where(v149 < -1e-10, 1.0, 0.0)
-    v35 = np.where(v33 < -1.4449085893999975e-10, 1.0, 0.0)
-    v201 = np.maximum(np.maximum(v14, v151), v35)
+    v149 = np.where(v147 < -1e-10, 1.0, 0.0)
+    v34 = np.where(v32 < -1.4449085893999975e-10, 1.0, 0.0)
+    v199 = np.maximum(np.maximum(v14, v149), v34)
     v15 = np.where(v12 <= 3.48408995890292e-14, 1.0, 0.0)
-    v152 = np.where(v149 <= 1e-12, 1.0, 0.0)
-    v156 = np.where(t72, 1.0, 0.0)
-    v163 = np.where(t73, 1.0, 0.0)
-    v183 = np.where(t89, 1.0, 0.0)
-    v36 = np.where(v33 <= 1.4449085893999975e-12, 1.0, 0.0)
-    v43 = np.where(t24, 1.0, 0.0)
-    v50 = np.where(t27, 1.0, 0.0)
-    v202 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v152), v156), v163), v183), v36), v43), v50)
-    t242 = v201 + 4.0*v202 + 1.0
-    v235 = np.where(v233 < -1e-10, 1.0, 0.0)
-    v285 = np.maximum(np.maximum(v14, v235), v35)
-    v236 = np.where(v233 <= 1e-12, 1.0, 0.0)
-    v240 = np.where(t120, 1.0, 0.0)
-    v247 = np.where(t121, 1.0, 0.0)
-    v267 = np.where(t137, 1.0, 0.0)
-    v57 = np.where(t28, 1.0, 0.0)
-    v64 = np.where(t29, 1.0, 0.0)
-    v286 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v236), v240), v247), v267), v36), v57), v64)
-    t243 = v285 + 4.0*v286 + 1.0
-    v323 = np.where(v321 < -1e-10, 1.0, 0.0)
-    v82 = np.where(v80 < -1.4449085893999975e-10, 1.0, 0.0)
-    v373 = np.maximum(np.maximum(v14, v323), v82)
-    v324 = np.where(v321 <= 1e-12, 1.0, 0.0)
-    v328 = np.where(t170, 1.0, 0.0)
-    v335 = np.where(t171, 1.0, 0.0)
-    v355 = np.where(t187, 1.0, 0.0)
-    v83 = np.where(v80 <= 1.4449085893999975e-12, 1.0, 0.0)
-    v90 = np.where(t37, 1.0, 0.0)
-    v97 = np.where(t40, 1.0, 0.0)
-    v374 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v324), v328), v335), v355), v83), v90), v97)
-    t244 = v373 + 4.0*v374 + 1.0
-    v407 = np.where(v405 < -1e-10, 1.0, 0.0)
-    v457 = np.maximum(np.maximum(v14, v407), v82)
-    v104 = np.where(t41, 1.0, 0.0)
-    v111 = np.where(t42, 1.0, 0.0)
-    v408 = np.where(v405 <= 1e-12, 1.0, 0.0)
-    v412 = np.where(t218, 1.0, 0.0)
-    v419 = np.where(t219, 1.0, 0.0)
-    v439 = np.where(t235, 1.0, 0.0)
-    v458 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v104, v111), v15), v408), v412), v419), v439), v83)
-    t245 = v457 + 4.0*v458 + 1.0
-    v37 = np.where(v33 <= 1.4449085893999977e-18, 1.0, 0.0)
-    t246 = 1.0 - v37
+    v150 = np.where(v147 <= 1e-12, 1.0, 0.0)
+    v154 = np.where(t73, 1.0, 0.0)
+    v161 = np.where(t74, 1.0, 0.0)
+    v181 = np.where(t90, 1.0, 0.0)
+    v35 = np.where(v32 <= 1.4449085893999975e-12, 1.0, 0.0)
+    v42 = np.where(t25, 1.0, 0.0)
+    v49 = np.where(t28, 1.0, 0.0)
+    v200 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v150), v154), v161), v181), v35), v42), v49)
+    t243 = v199 + 4.0*v200 + 1.0
+    v233 = np.where(v231 < -1e-10, 1.0, 0.0)
+    v283 = np.maximum(np.maximum(v14, v233), v34)
+    v234 = np.where(v231 <= 1e-12, 1.0, 0.0)
+    v238 = np.where(t121, 1.0, 0.0)
+    v245 = np.where(t122, 1.0, 0.0)
+    v265 = np.where(t138, 1.0, 0.0)
+    v56 = np.where(t29, 1.0, 0.0)
+    v63 = np.where(t30, 1.0, 0.0)
+    v284 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v234), v238), v245), v265), v35), v56), v63)
+    t244 = v283 + 4.0*v284 + 1.0
+    v321 = np.where(v319 < -1e-10, 1.0, 0.0)
+    v80 = np.where(v78 < -1.4449085893999975e-10, 1.0, 0.0)
+    v371 = np.maximum(np.maximum(v14, v321), v80)
+    v322 = np.where(v319 <= 1e-12, 1.0, 0.0)
+    v326 = np.where(t171, 1.0, 0.0)
+    v333 = np.where(t172, 1.0, 0.0)
+    v353 = np.where(t188, 1.0, 0.0)
+    v81 = np.where(v78 <= 1.4449085893999975e-12, 1.0, 0.0)
+    v88 = np.where(t38, 1.0, 0.0)
+    v95 = np.where(t41, 1.0, 0.0)
+    v372 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v322), v326), v333), v353), v81), v88), v95)
+    t245 = v371 + 4.0*v372 + 1.0
+    v405 = np.where(v403 < -1e-10, 1.0, 0.0)
+    v455 = np.maximum(np.maximum(v14, v405), v80)
+    v102 = np.where(t42, 1.0, 0.0)
+    v109 = np.where(t43, 1.0, 0.0)
+    v406 = np.where(v403 <= 1e-12, 1.0, 0.0)
+    v410 = np.where(t219, 1.0, 0.0)
+    v417 = np.where(t220, 1.0, 0.0)
+    v437 = np.where(t236, 1.0, 0.0)
+    v456 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v102, v109), v15), v406), v410), v417), v437), v81)
+    t246 = v455 + 4.0*v456 + 1.0
+    v36 = np.where(v32 <= 1.4449085893999977e-18, 1.0, 0.0)
+    t247 = 1.0 - v36
     v16 = np.where(v12 <= 3.484089958902921e-20, 1.0, 0.0)
-    t247 = 1.0 - v16
-    v84 = np.where(v80 <= 1.4449085893999977e-18, 1.0, 0.0)
-    t248 = t247*(1.0 - v84)
-    v137 = np.where(t62, v53, v52)
-    v138 = np.where(t62, v52, v53)
-    v139 = np.arctan(v137/v138)
-    v140 = np.where((t44) & (t62), v139, np.where(t62, v139 + np.where(t63, 3.141592653589793, t64), np.where(t63, t65, t66) - v139))
-    v141 = np.where(t67, v46, v45)
-    v142 = np.where(t67, v45, v46)
-    v143 = np.arctan(v141/v142)
-    v144 = np.where((t46) & (t67), v143, np.where(t67, v143 + np.where(t68, 3.141592653589793, t64), np.where(t68, t65, t66) - v143))
-    v145 = np.where(t69, v18, v17)
-    v146 = np.where(t69, v17, v18)
-    v147 = np.arctan(v145/v146)
-    v148 = np.where((t18) & (t69), v147, np.where(t69, v147 + np.where(t70, 3.141592653589793, t64), np.where(t70, t65, t66) - v147))
-    v153 = np.where(v149 <= 1e-18, 1.0, 0.0)
-    v186 = np.where(t90, v166, v165)
-    v187 = np.where(t90, v165, v166)
-    v188 = np.arctan(v186/v187)
-    v189 = np.where((t75) & (t90), v188, np.where(t90, v188 + np.where(t91, 3.141592653589793, t64), np.where(t91, t65, t66) - v188))
-    v190 = np.where(t92, v159, v158)
-    v191 = np.where(t92, v158, v159)
-    v192 = np.arctan(v190/v191)
-    v193 = np.where((t77) & (t92), v192, np.where(t92, v192 + np.where(t93, 3.141592653589793, t64), np.where(t93, t65, t66) - v192))
-    v194 = np.where(t94, v185, v184)
-    v195 = np.where(t94, v184, v185)
-    v196 = np.arctan(v194/v195)
-    v197 = np.where((t94) & (v184 >= 0.0), v196, np.where(t94, v196 + np.where(t95, 3.141592653589793, t64), np.where(t95, t65, t66) - v196))
-    v198 = np.where(v189 > 0.0, t64 + v189, v189 + 3.141592653589793)
-    v199 = -v193
-    v200 = np.where(v197 > 0.0, t64 + v197, v197 + 3.141592653589793)
-    v225 = np.where(t115, v67, v66)
-    v226 = np.where(t115, v66, v67)
-    v227 = np.arctan(v225/v226)
-    v228 = np.where((t115) & (t97), v227, np.where(t115, v227 + np.where(t116, 3.141592653589793, t64), np.where(t116, t65, t66) - v227))
-    v229 = np.where(t117, v60, v59)
-    v230 = np.where(t117, v59, v60)
-    v231 = np.arctan(v229/v230)
-    v232 = np.where((t117) & (t99), v231, np.where(t117, v231 + np.where(t118, 3.141592653589793, t64), np.where(t118, t65, t66) - v231))
-    v237 = np.where(v233 <= 1e-18, 1.0, 0.0)
-    v270 = np.where(t138, v250, v249)
-    v271 = np.where(t138, v249, v250)
-    v272 = np.arctan(v270/v271)
-    v273 = np.where((t123) & (t138), v272, np.where(t138, v272 + np.where(t139, 3.141592653589793, t64), np.where(t139, t65, t66) - v272))
-    v274 = np.where(t140, v243, v242)
-    v275 = np.where(t140, v242, v243)
-    v276 = np.arctan(v274/v275)
-    v277 = np.where((t125) & (t140), v276, np.where(t140, v276 + np.where(t141, 3.141592653589793, t64), np.where(t141, t65, t66) - v276))
-    v278 = np.where(t142, v269, v268)
-    v279 = np.where(t142, v268, v269)
-    v280 = np.arctan(v278/v279)
-    v281 = np.where((t142) & (v268 >= 0.0), v280, np.where(t142, v280 + np.where(t143, 3.141592653589793, t64), np.where(t143, t65, t66) - v280))
-    v282 = np.where(v273 > 0.0, t64 + v273, v273 + 3.141592653589793)
-    v283 = -v277
-    v284 = np.where(v281 > 0.0, t64 + v281, v281 + 3.141592653589793)
-    v309 = np.where(t163, v100, v99)
-    v310 = np.where(t163, v99, v100)
-    v311 = np.arctan(v309/v310)
-    v312 = np.where((t145) & (t163), v311, np.where(t163, v311 + np.where(t164, 3.141592653589793, t64), np.where(t164, t65, t66) - v311))
-    v313 = np.where(t165, v93, v92)
-    v314 = np.where(t165, v92, v93)
-    v315 = np.arctan(v313/v314)
-    v316 = np.where((t147) & (t165), v315, np.where(t165, v315 + np.where(t166, 3.141592653589793, t64), np.where(t166, t65, t66) - v315))
-    v317 = np.where(t167, v20, v19)
-    v318 = np.where(t167, v19, v20)
-    v319 = np.arctan(v317/v318)
-    v320 = np.where((t167) & (t31), v319, np.where(t167, v319 + np.where(t168, 3.141592653589793, t64), np.where(t168, t65, t66) - v319))
-    v325 = np.where(v321 <= 1e-18, 1.0, 0.0)
-    v358 = np.where(t188, v338, v337)
-    v359 = np.where(t188, v337, v338)
-    v360 = np.arctan(v358/v359)
-    v361 = np.where((t173) & (t188), v360, np.where(t188, v360 + np.where(t189, 3.141592653589793, t64), np.where(t189, t65, t66) - v360))
-    v362 = np.where(t190, v331, v330)
-    v363 = np.where(t190, v330, v331)
-    v364 = np.arctan(v362/v363)
-    v365 = np.where((t175) & (t190), v364, np.where(t190, v364 + np.where(t191, 3.141592653589793, t64), np.where(t191, t65, t66) - v364))
-    v366 = np.where(t192, v357, v356)
-    v367 = np.where(t192, v356, v357)
-    v368 = np.arctan(v366/v367)
-    v369 = np.where((t192) & (v356 >= 0.0), v368, np.where(t192, v368 + np.where(t193, 3.141592653589793, t64), np.where(t193, t65, t66) - v368))
-    v370 = np.where(v361 > 0.0, t64 + v361, v361 + 3.141592653589793)
-    v371 = -v365
-    v372 = np.where(v369 > 0.0, t64 + v369, v369 + 3.141592653589793)
-    v397 = np.where(t213, v114, v113)
-    v398 = np.where(t213, v113, v114)
-    v399 = np.arctan(v397/v398)
-    v400 = np.where((t195) & (t213), v399, np.where(t213, v399 + np.where(t214, 3.141592653589793, t64), np.where(t214, t65, t66) - v399))
-    v401 = np.where(t215, v107, v106)
-    v402 = np.where(t215, v106, v107)
-    v403 = np.arctan(v401/v402)
-    v404 = np.where((t197) & (t215), v403, np.where(t215, v403 + np.where(t216, 3.141592653589793, t64), np.where(t216, t65, t66) - v403))
-    v409 = np.where(v405 <= 1e-18, 1.0, 0.0)
-    v442 = np.where(t236, v422, v421)
-    v443 = np.where(t236, v421, v422)
-    v444 = np.arctan(v442/v443)
-    v445 = np.where((t221) & (t236), v444, np.where(t236, v444 + np.where(t237, 3.141592653589793, t64), np.where(t237, t65, t66) - v444))
-    v446 = np.where(t238, v415, v414)
-    v447 = np.where(t238, v414, v415)
-    v448 = np.arctan(v446/v447)
-    v449 = np.where((t223) & (t238), v448, np.where(t238, v448 + np.where(t239, 3.141592653589793, t64), np.where(t239, t65, t66) - v448))
-    v450 = np.where(t240, v441, v440)
-    v451 = np.where(t240, v440, v441)
-    v452 = np.arctan(v450/v451)
-    v453 = np.where((t240) & (v440 >= 0.0), v452, np.where(t240, v452 + np.where(t241, 3.141592653589793, t64), np.where(t241, t65, t66) - v452))
-    v454 = np.where(v445 > 0.0, t64 + v445, v445 + 3.141592653589793)
-    v455 = -v449
-    v456 = np.where(v453 > 0.0, t64 + v453, v453 + 3.141592653589793)
+    t248 = 1.0 - v16
+    v82 = np.where(v78 <= 1.4449085893999977e-18, 1.0, 0.0)
+    t249 = t248*(1.0 - v82)
+    v135 = np.where(t63, v52, v51)
+    v136 = np.where(t63, v51, v52)
+    v137 = np.arctan(v135/v136)
+    v138 = np.where((t45) & (t63), v137, np.where(t63, v137 + np.where(t64, 3.141592653589793, t65), np.where(t64, t66, t67) - v137))
+    v139 = np.where(t68, v45, v44)
+    v140 = np.where(t68, v44, v45)
+    v141 = np.arctan(v139/v140)
+    v142 = np.where((t47) & (t68), v141, np.where(t68, v141 + np.where(t69, 3.141592653589793, t65), np.where(t69, t66, t67) - v141))
+    v143 = np.where(t70, v18, v17)
+    v144 = np.where(t70, v17, v18)
+    v145 = np.arctan(v143/v144)
+    v146 = np.where((t18) & (t70), v145, np.where(t70, v145 + np.where(t71, 3.141592653589793, t65), np.where(t71, t66, t67) - v145))
+    v151 = np.where(v147 <= 1e-18, 1.0, 0.0)
+    v184 = np.where(t91, v164, v163)
+    v185 = np.where(t91, v163, v164)
+    v186 = np.arctan(v184/v185)
+    v187 = np.where((t76) & (t91), v186, np.where(t91, v186 + np.where(t92, 3.141592653589793, t65), np.where(t92, t66, t67) - v186))
+    v188 = np.where(t93, v157, v156)
+    v189 = np.where(t93, v156, v157)
+    v190 = np.arctan(v188/v189)
+    v191 = np.where((t78) & (t93), v190, np.where(t93, v190 + np.where(t94, 3.141592653589793, t65), np.where(t94, t66, t67) - v190))
+    v192 = np.where(t95, v183, v182)
+    v193 = np.where(t95, v182, v183)
+    v194 = np.arctan(v192/v193)
+    v195 = np.where((t95) & (v182 >= 0.0), v194, np.where(t95, v194 + np.where(t96, 3.141592653589793, t65), np.where(t96, t66, t67) - v194))
+    v196 = np.where(v187 > 0.0, t65 + v187, v187 + 3.141592653589793)
+    v197 = -v191
+    v198 = np.where(v195 > 0.0, t65 + v195, v195 + 3.141592653589793)
+    v223 = np.where(t116, v66, v65)
+    v224 = np.where(t116, v65, v66)
+    v225 = np.arctan(v223/v224)
+    v226 = np.where((t116) & (t98), v225, np.where(t116, v225 + np.where(t117, 3.141592653589793, t65), np.where(t117, t66, t67) - v225))
+    v227 = np.where(t118, v59, v58)
+    v228 = np.where(t118, v58, v59)
+    v229 = np.arctan(v227/v228)
+    v230 = np.where((t100) & (t118), v229, np.where(t118, v229 + np.where(t119, 3.141592653589793, t65), np.where(t119, t66, t67) - v229))
+    v235 = np.where(v231 <= 1e-18, 1.0, 0.0)
+    v268 = np.where(t139, v248, v247)
+    v269 = np.where(t139, v247, v248)
+    v270 = np.arctan(v268/v269)
+    v271 = np.where((t124) & (t139), v270, np.where(t139, v270 + np.where(t140, 3.141592653589793, t65), np.where(t140, t66, t67) - v270))
+    v272 = np.where(t141, v241, v240)
+    v273 = np.where(t141, v240, v241)
+    v274 = np.arctan(v272/v273)
+    v275 = np.where((t126) & (t141), v274, np.where(t141, v274 + np.where(t142, 3.141592653589793, t65), np.where(t142, t66, t67) - v274))
+    v276 = np.where(t143, v267, v266)
+    v277 = np.where(t143, v266, v267)
+    v278 = np.arctan(v276/v277)
+    v279 = np.where((t143) & (v266 >= 0.0), v278, np.where(t143, v278 + np.where(t144, 3.141592653589793, t65), np.where(t144, t66, t67) - v278))
+    v280 = np.where(v271 > 0.0, t65 + v271, v271 + 3.141592653589793)
+    v281 = -v275
+    v282 = np.where(v279 > 0.0, t65 + v279, v279 + 3.141592653589793)
+    v307 = np.where(t164, v98, v97)
+    v308 = np.where(t164, v97, v98)
+    v309 = np.arctan(v307/v308)
+    v310 = np.where((t146) & (t164), v309, np.where(t164, v309 + np.where(t165, 3.141592653589793, t65), np.where(t165, t66, t67) - v309))
+    v311 = np.where(t166, v91, v90)
+    v312 = np.where(t166, v90, v91)
+    v313 = np.arctan(v311/v312)
+    v314 = np.where((t148) & (t166), v313, np.where(t166, v313 + np.where(t167, 3.141592653589793, t65), np.where(t167, t66, t67) - v313))
+    v315 = np.where(t168, v20, v19)
+    v316 = np.where(t168, v19, v20)
+    v317 = np.arctan(v315/v316)
+    v318 = np.where((t168) & (t32), v317, np.where(t168, v317 + np.where(t169, 3.141592653589793, t65), np.where(t169, t66, t67) - v317))
+    v323 = np.where(v319 <= 1e-18, 1.0, 0.0)
+    v356 = np.where(t189, v336, v335)
+    v357 = np.where(t189, v335, v336)
+    v358 = np.arctan(v356/v357)
+    v359 = np.where((t174) & (t189), v358, np.where(t189, v358 + np.where(t190, 3.141592653589793, t65), np.where(t190, t66, t67) - v358))
+    v360 = np.where(t191, v329, v328)
+    v361 = np.where(t191, v328, v329)
+    v362 = np.arctan(v360/v361)
+    v363 = np.where((t176) & (t191), v362, np.where(t191, v362 + np.where(t192, 3.141592653589793, t65), np.where(t192, t66, t67) - v362))
+    v364 = np.where(t193, v355, v354)
+    v365 = np.where(t193, v354, v355)
+    v366 = np.arctan(v364/v365)
+    v367 = np.where((t193) & (v354 >= 0.0), v366, np.where(t193, v366 + np.where(t194, 3.141592653589793, t65), np.where(t194, t66, t67) - v366))
+    v368 = np.where(v359 > 0.0, t65 + v359, v359 + 3.141592653589793)
+    v369 = -v363
+    v370 = np.where(v367 > 0.0, t65 + v367, v367 + 3.141592653589793)
+    v395 = np.where(t214, v112, v111)
+    v396 = np.where(t214, v111, v112)
+    v397 = np.arctan(v395/v396)
+    v398 = np.where((t196) & (t214), v397, np.where(t214, v397 + np.where(t215, 3.141592653589793, t65), np.where(t215, t66, t67) - v397))
+    v399 = np.where(t216, v105, v104)
+    v400 = np.where(t216, v104, v105)
+    v401 = np.arctan(v399/v400)
+    v402 = np.where((t198) & (t216), v401, np.where(t216, v401 + np.where(t217, 3.141592653589793, t65), np.where(t217, t66, t67) - v401))
+    v407 = np.where(v403 <= 1e-18, 1.0, 0.0)
+    v440 = np.where(t237, v420, v419)
+    v441 = np.where(t237, v419, v420)
+    v442 = np.arctan(v440/v441)
+    v443 = np.where((t222) & (t237), v442, np.where(t237, v442 + np.where(t238, 3.141592653589793, t65), np.where(t238, t66, t67) - v442))
+    v444 = np.where(t239, v413, v412)
+    v445 = np.where(t239, v412, v413)
+    v446 = np.arctan(v444/v445)
+    v447 = np.where((t224) & (t239), v446, np.where(t239, v446 + np.where(t240, 3.141592653589793, t65), np.where(t240, t66, t67) - v446))
+    v448 = np.where(t241, v439, v438)
+    v449 = np.where(t241, v438, v439)
+    v450 = np.arctan(v448/v449)
+    v451 = np.where((t241) & (v438 >= 0.0), v450, np.where(t241, v450 + np.where(t242, 3.141592653589793, t65), np.where(t242, t66, t67) - v450))
+    v452 = np.where(v443 > 0.0, t65 + v443, v443 + 3.141592653589793)
+    v453 = -v447
+    v454 = np.where(v451 > 0.0, t65 + v451, v451 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v140
-    out[..., 1] = v144
-    out[..., 2] = v148
-    out[..., 3] = v189
-    out[..., 4] = v193
-    out[..., 5] = v197
-    out[..., 6] = v140
-    out[..., 7] = v144
-    out[..., 8] = v148
-    out[..., 9] = v198
-    out[..., 10] = v199
-    out[..., 11] = v200
-    out[..., 12] = v228
-    out[..., 13] = v232
-    out[..., 14] = v148
-    out[..., 15] = v273
-    out[..., 16] = v277
-    out[..., 17] = v281
-    out[..., 18] = v228
-    out[..., 19] = v232
-    out[..., 20] = v148
-    out[..., 21] = v282
-    out[..., 22] = v283
-    out[..., 23] = v284
-    out[..., 24] = v312
-    out[..., 25] = v316
-    out[..., 26] = v320
-    out[..., 27] = v361
-    out[..., 28] = v365
-    out[..., 29] = v369
-    out[..., 30] = v312
-    out[..., 31] = v316
-    out[..., 32] = v320
-    out[..., 33] = v370
-    out[..., 34] = v371
-    out[..., 35] = v372
-    out[..., 36] = v400
-    out[..., 37] = v404
-    out[..., 38] = v320
-    out[..., 39] = v445
-    out[..., 40] = v449
-    out[..., 41] = v453
-    out[..., 42] = v400
-    out[..., 43] = v404
-    out[..., 44] = v320
-    out[..., 45] = v454
-    out[..., 46] = v455
-    out[..., 47] = v456
-    out[..., 0] = t242
-    out[..., 1] = t242
-    out[..., 2] = t243
-    out[..., 3] = t243
-    out[..., 4] = t244
-    out[..., 5] = t244
-    out[..., 6] = t245
-    out[..., 7] = t245
+    out[..., 0] = v138
+    out[..., 1] = v142
+    out[..., 2] = v146
+    out[..., 3] = v187
+    out[..., 4] = v191
+    out[..., 5] = v195
+    out[..., 6] = v138
+    out[..., 7] = v142
+    out[..., 8] = v146
+    out[..., 9] = v196
+    out[..., 10] = v197
+    out[..., 11] = v198
+    out[..., 12] = v226
+    out[..., 13] = v230
+    out[..., 14] = v146
+    out[..., 15] = v271
+    out[..., 16] = v275
+    out[..., 17] = v279
+    out[..., 18] = v226
+    out[..., 19] = v230
+    out[..., 20] = v146
+    out[..., 21] = v280
+    out[..., 22] = v281
+    out[..., 23] = v282
+    out[..., 24] = v310
+    out[..., 25] = v314
+    out[..., 26] = v318
+    out[..., 27] = v359
+    out[..., 28] = v363
+    out[..., 29] = v367
+    out[..., 30] = v310
+    out[..., 31] = v314
+    out[..., 32] = v318
+    out[..., 33] = v368
+    out[..., 34] = v369
+    out[..., 35] = v370
+    out[..., 36] = v398
+    out[..., 37] = v402
+    out[..., 38] = v318
+    out[..., 39] = v443
+    out[..., 40] = v447
+    out[..., 41] = v451
+    out[..., 42] = v398
+    out[..., 43] = v402
+    out[..., 44] = v318
+    out[..., 45] = v452
+    out[..., 46] = v453
+    out[..., 47] = v454
+    out[..., 0] = t243
+    out[..., 1] = t243
+    out[..., 2] = t244
+    out[..., 3] = t244
+    out[..., 4] = t245
+    out[..., 5] = t245
+    out[..., 6] = t246
+    out[..., 7] = t246
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v153)*(1.0 - v163)
-    out[..., 2] = t246
-    out[..., 3] = t246*(1.0 - v237)*(1.0 - v247)
-    out[..., 4] = t247
-    out[..., 5] = t247*(1.0 - v325)*(1.0 - v335)
-    out[..., 6] = t248
-    out[..., 7] = t248*(1.0 - v409)*(1.0 - v419)
+    out[..., 1] = (1.0 - v151)*(1.0 - v161)
+    out[..., 2] = t247
+    out[..., 3] = t247*(1.0 - v235)*(1.0 - v245)
+    out[..., 4] = t248
+    out[..., 5] = t248*(1.0 - v323)*(1.0 - v333)
+    out[..., 6] = t249
+    out[..., 7] = t249*(1.0 - v407)*(1.0 - v417)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 
-# ops: mul=687 add=495 neg=31 div=58 sqrt=41 trig=22 (atan=22) cmp=212
+# ops: mul=681 add=490 neg=33 div=58 sqrt=41 trig=22 (atan=22) cmp=212
 def _ik_dualquat(pose):
     """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -1907,731 +1861,730 @@ def _ik_dualquat(pose):
     v43 = np.where(t35, v41, v42)
     t37 = v43*v43
     t38 = v43*v44
+    t39 = t27 - v29
     v47 = 0.24003*t36 + 1.10363*t37 + 0.0406*t38
     v48 = v47 - 0.67183
-    t39 = v28*v48
+    t40 = v28*v48
     v45 = 0.4115*t36 + 0.4521*t37 - 0.8636*t38
-    t40 = v28*v45
+    t41 = v28*v45
     v46 = -(0.15005*t36) - 0.15005*t37
-    v49 = v45*v45 + v46*v46 + v48*v48
-    v50 = -v46
-    v51 = v49 - t27 - v50*v50
-    v52 = np.sqrt(np.maximum(0.0, v51))
-    v58 = t39 + v45*v52
-    v59 = t40 - v48*v52
-    v60 = v58*v58 + v59*v59
-    t41 = v60 <= 2.0877608317218906e-20
-    v56 = -v50
-    t42 = v23*v56
-    t43 = v22*v56
-    v65 = t42 + v22*v52
-    v66 = v23*v52 - t43
-    v67 = v65*v65 + v66*v66
-    t44 = v67 <= 2.0877608317218906e-20
-    v57 = -v52
-    v72 = t39 + v45*v57
-    v73 = t40 - v48*v57
-    v74 = v72*v72 + v73*v73
-    t45 = v74 <= 2.0877608317218906e-20
-    v79 = t42 + v22*v57
-    v80 = v23*v57 - t43
-    v81 = v79*v79 + v80*v80
-    t46 = v81 <= 2.0877608317218906e-20
+    v49 = -v46
+    v50 = -t39 - v49*v49
+    v51 = np.sqrt(np.maximum(0.0, v50))
+    v57 = t40 + v45*v51
+    v58 = t41 - v48*v51
+    v59 = v57*v57 + v58*v58
+    t42 = v59 <= 2.0877608317218906e-20
+    v55 = -v49
+    t43 = v23*v55
+    t44 = v22*v55
+    v64 = t43 + v22*v51
+    v65 = v23*v51 - t44
+    v66 = v64*v64 + v65*v65
+    t45 = v66 <= 2.0877608317218906e-20
+    v56 = -v51
+    v71 = t40 + v45*v56
+    v72 = t41 - v48*v56
+    v73 = v71*v71 + v72*v72
+    t46 = v73 <= 2.0877608317218906e-20
+    v78 = t43 + v22*v56
+    v79 = v23*v56 - t44
+    v80 = v78*v78 + v79*v79
+    t47 = v80 <= 2.0877608317218906e-20
     v39 = t31 - t30
-    t47 = np.abs(v39)
-    t48 = v39 >= 0.0
-    v86 = np.sqrt(0.5*t47 + 0.5)
+    t48 = np.abs(v39)
+    t49 = v39 >= 0.0
+    v85 = np.sqrt(0.5*t48 + 0.5)
     v40 = -t32 - t33
-    v87 = 0.5*v40/v86
-    v89 = np.where(t48, v87, v86)
-    t49 = v89*v89
-    v88 = np.where(t48, v86, v87)
+    v86 = 0.5*v40/v85
+    v88 = np.where(t49, v86, v85)
     t50 = v88*v88
-    t51 = v88*v89
-    v92 = 0.24003*t49 + 1.10363*t50 + 0.0406*t51
-    v93 = v92 - 0.67183
-    t52 = v28*v93
-    v90 = 0.4115*t49 + 0.4521*t50 - 0.8636*t51
-    v91 = -(0.15005*t49) - 0.15005*t50
-    v94 = v90*v90 + v91*v91 + v93*v93
-    v95 = -v91
-    v96 = v94 - t27 - v95*v95
-    v97 = np.sqrt(np.maximum(0.0, v96))
-    v103 = t52 + v90*v97
-    v104 = v28*v90 - v93*v97
-    v105 = v103*v103 + v104*v104
-    t53 = v105 <= 2.0877608317218906e-20
-    v101 = -v95
-    t54 = v101*v23
-    t55 = v101*v22
-    v110 = t54 + v22*v97
-    v111 = v23*v97 - t55
-    v112 = v110*v110 + v111*v111
-    t56 = v112 <= 2.0877608317218906e-20
-    v102 = -v97
-    v117 = t52 + v102*v90
-    v118 = v28*v90 - v102*v93
-    v119 = v117*v117 + v118*v118
-    t57 = v119 <= 2.0877608317218906e-20
-    v124 = t54 + v102*v22
-    v125 = v102*v23 - t55
-    v126 = v124*v124 + v125*v125
-    t58 = v126 <= 2.0877608317218906e-20
-    v69 = np.where(t44, 1.0, 1.0/np.sqrt(v67))
-    v70 = np.where(t44, 1.0, v65*v69)
-    t59 = np.abs(v70)
-    t60 = v70 >= 0.0
-    v62 = np.where(t41, 1.0, 1.0/np.sqrt(v60))
-    v63 = np.where(t41, 1.0, v58*v62)
-    t61 = np.abs(v63)
-    t62 = v63 >= 0.0
-    v131 = np.sqrt(0.5*t59 + 0.5)
-    v71 = np.where(t44, 0.0, v66*v69)
-    v132 = 0.5*v71/v131
-    v133 = np.where(t60, v131, v132)
-    v135 = np.sqrt(0.5*t61 + 0.5)
-    v64 = np.where(t41, 0.0, v59*v62)
-    v136 = 0.5*v64/v135
-    v137 = np.where(t62, v135, v136)
-    v139 = v133*v137
-    v138 = np.where(t62, v136, v135)
-    v141 = -(v133*v138)
-    v143 = v139*v43 + v141*v44
-    t63 = v143*v143
-    v134 = np.where(t60, v132, v131)
-    v140 = v134*v138
-    v142 = v134*v137
-    v144 = v140*v43 + v142*v44
-    t64 = v144*v144
-    v145 = v141*v43 - v139*v44
-    t65 = v145*v145
-    v146 = v142*v43 - v140*v44
-    t66 = v146*v146
-    t67 = v143 + v143
-    t68 = t67*v4
-    t69 = t67*v146
-    t70 = v144 + v144
-    t71 = t70*v145
-    t72 = v146*v4
-    t73 = v145 + v145
-    t74 = t67*v144
-    t75 = t67*v145
-    t76 = t70*v146
-    t77 = t73*v146
-    t78 = t59 >= np.abs(v71)
-    t79 = v71 >= 0.0
-    t80 = -3.141592653589793
-    t81 = 1.5707963267948966
-    t82 = -t81
-    t83 = t61 >= np.abs(v64)
-    t84 = v64 >= 0.0
-    t85 = t34 >= np.abs(v38)
-    t86 = v38 >= 0.0
-    v149 = t63*v4 + t66*v4 + t75*v2 + t76*v2 + t77*v3 - t64*v4 - t65*v4 - t74*v3
-    t87 = v149*v149
-    v165 = 1.0 - t87
-    v166 = np.sqrt(np.maximum(0.0, v165))
-    v170 = -v166
-    v171 = t87 + v170*v170
-    t88 = v171 <= 1e-20
-    v147 = t63*v2 + t64*v2 + t69*v3 + t70*t72 + t71*v3 - t65*v2 - t66*v2 - t68*v145
-    v176 = v147*v166
-    v148 = t63*v3 + t65*v3 + t68*v144 + t71*v2 + t72*t73 - t64*v3 - t66*v3 - t69*v2
-    v177 = v148*v166
-    v178 = v176*v176 + v177*v177
-    t89 = v178 <= 1e-20
-    v180 = np.where(t89, 1.0, 1.0/np.sqrt(v178))
-    v181 = np.where(t89, 1.0, v176*v180)
-    t90 = np.abs(v181)
-    t91 = v181 >= 0.0
-    v173 = np.where(t88, 1.0, 1.0/np.sqrt(v171))
-    v174 = np.where(t88, 1.0, v149*v173)
-    t92 = np.abs(v174)
-    t93 = v174 >= 0.0
-    v183 = np.sqrt(0.5*t90 + 0.5)
-    v182 = np.where(t89, 0.0, v177*v180)
-    v184 = 0.5*v182/v183
-    v185 = np.where(t91, v183, v184)
-    v187 = np.sqrt(0.5*t92 + 0.5)
-    v175 = np.where(t88, 0.0, v170*v173)
-    v188 = 0.5*v175/v187
-    v189 = np.where(t93, v187, v188)
-    v191 = v185*v189
-    t94 = v191*v191
-    v186 = np.where(t91, v184, v183)
-    v190 = np.where(t93, v188, v187)
-    v192 = v186*v190
-    t95 = v192*v192
-    v193 = -(v185*v190)
-    t96 = v193*v193
-    v194 = v186*v189
-    t97 = v194*v194
-    t98 = v191 + v191
+    v87 = np.where(t49, v85, v86)
+    t51 = v87*v87
+    t52 = v87*v88
+    v91 = 0.24003*t50 + 1.10363*t51 + 0.0406*t52
+    v92 = v91 - 0.67183
+    t53 = v28*v92
+    v89 = 0.4115*t50 + 0.4521*t51 - 0.8636*t52
+    v90 = -(0.15005*t50) - 0.15005*t51
+    v93 = -v90
+    v94 = -t39 - v93*v93
+    v95 = np.sqrt(np.maximum(0.0, v94))
+    v101 = t53 + v89*v95
+    v102 = v28*v89 - v92*v95
+    v103 = v101*v101 + v102*v102
+    t54 = v103 <= 2.0877608317218906e-20
+    v99 = -v93
+    t55 = v23*v99
+    t56 = v22*v99
+    v108 = t55 + v22*v95
+    v109 = v23*v95 - t56
+    v110 = v108*v108 + v109*v109
+    t57 = v110 <= 2.0877608317218906e-20
+    v100 = -v95
+    v115 = t53 + v100*v89
+    v116 = v28*v89 - v100*v92
+    v117 = v115*v115 + v116*v116
+    t58 = v117 <= 2.0877608317218906e-20
+    v122 = t55 + v100*v22
+    v123 = v100*v23 - t56
+    v124 = v122*v122 + v123*v123
+    t59 = v124 <= 2.0877608317218906e-20
+    v68 = np.where(t45, 1.0, 1.0/np.sqrt(v66))
+    v69 = np.where(t45, 1.0, v64*v68)
+    t60 = np.abs(v69)
+    t61 = v69 >= 0.0
+    v61 = np.where(t42, 1.0, 1.0/np.sqrt(v59))
+    v62 = np.where(t42, 1.0, v57*v61)
+    t62 = np.abs(v62)
+    t63 = v62 >= 0.0
+    v129 = np.sqrt(0.5*t60 + 0.5)
+    v70 = np.where(t45, 0.0, v65*v68)
+    v130 = 0.5*v70/v129
+    v131 = np.where(t61, v129, v130)
+    v133 = np.sqrt(0.5*t62 + 0.5)
+    v63 = np.where(t42, 0.0, v58*v61)
+    v134 = 0.5*v63/v133
+    v135 = np.where(t63, v133, v134)
+    v137 = v131*v135
+    v136 = np.where(t63, v134, v133)
+    v139 = -(v131*v136)
+    v141 = v137*v43 + v139*v44
+    t64 = v141*v141
+    v132 = np.where(t61, v130, v129)
+    v138 = v132*v136
+    v140 = v132*v135
+    v142 = v138*v43 + v140*v44
+    t65 = v142*v142
+    v143 = v139*v43 - v137*v44
+    t66 = v143*v143
+    v144 = v140*v43 - v138*v44
+    t67 = v144*v144
+    t68 = v141 + v141
+    t69 = t68*v4
+    t70 = t68*v144
+    t71 = v142 + v142
+    t72 = t71*v143
+    t73 = v144*v4
+    t74 = v143 + v143
+    t75 = t68*v142
+    t76 = t68*v143
+    t77 = t71*v144
+    t78 = t74*v144
+    t79 = t60 >= np.abs(v70)
+    t80 = v70 >= 0.0
+    t81 = -3.141592653589793
+    t82 = 1.5707963267948966
+    t83 = -t82
+    t84 = t62 >= np.abs(v63)
+    t85 = v63 >= 0.0
+    t86 = t34 >= np.abs(v38)
+    t87 = v38 >= 0.0
+    v147 = t64*v4 + t67*v4 + t76*v2 + t77*v2 + t78*v3 - t65*v4 - t66*v4 - t75*v3
+    t88 = v147*v147
+    v163 = 1.0 - t88
+    v164 = np.sqrt(np.maximum(0.0, v163))
+    v168 = -v164
+    v169 = t88 + v168*v168
+    t89 = v169 <= 1e-20
+    v145 = t64*v2 + t65*v2 + t70*v3 + t71*t73 + t72*v3 - t66*v2 - t67*v2 - t69*v143
+    v174 = v145*v164
+    v146 = t64*v3 + t66*v3 + t69*v142 + t72*v2 + t73*t74 - t65*v3 - t67*v3 - t70*v2
+    v175 = v146*v164
+    v176 = v174*v174 + v175*v175
+    t90 = v176 <= 1e-20
+    v178 = np.where(t90, 1.0, 1.0/np.sqrt(v176))
+    v179 = np.where(t90, 1.0, v174*v178)
+    t91 = np.abs(v179)
+    t92 = v179 >= 0.0
+    v171 = np.where(t89, 1.0, 1.0/np.sqrt(v169))
+    v172 = np.where(t89, 1.0, v147*v171)
+    t93 = np.abs(v172)
+    t94 = v172 >= 0.0
+    v181 = np.sqrt(0.5*t91 + 0.5)
+    v180 = np.where(t90, 0.0, v175*v178)
+    v182 = 0.5*v180/v181
+    v183 = np.where(t92, v181, v182)
+    v185 = np.sqrt(0.5*t93 + 0.5)
+    v173 = np.where(t89, 0.0, v168*v171)
+    v186 = 0.5*v173/v185
+    v187 = np.where(t94, v185, v186)
+    v189 = v183*v187
+    t95 = v189*v189
+    v184 = np.where(t92, v182, v181)
+    v188 = np.where(t94, v186, v185)
+    v190 = v184*v188
+    t96 = v190*v190
+    v191 = -(v183*v188)
+    t97 = v191*v191
+    v192 = v184*v187
+    t98 = v192*v192
+    t99 = v189 + v189
     v25 = t13 + t14 + t15 + t22
     v26 = t20 + t21
     v27 = 2.0*qx*qz*v1 - t6
-    v152 = t63*v27 + t66*v27 + t75*v25 + t76*v25 + t77*v26 - t64*v27 - t65*v27 - t74*v26
-    t99 = t98*v152
-    t100 = t98*v194
-    t101 = v192 + v192
-    t102 = t101*v193
-    t103 = v152*v194
-    t104 = v193 + v193
-    v150 = t63*v25 + t64*v25 + t69*v26 + t71*v26 + t76*v27 - t65*v25 - t66*v25 - t75*v27
-    v151 = t63*v26 + t65*v26 + t71*v25 + t74*v27 + t77*v27 - t64*v26 - t66*v26 - t69*v25
-    v195 = t100*v151 + t101*t103 + t102*v151 + t94*v150 + t95*v150 - t96*v150 - t97*v150 - t99*v193
-    v196 = t102*v150 + t103*t104 + t94*v151 + t96*v151 + t99*v192 - t100*v150 - t95*v151 - t97*v151
-    v198 = v195*v195 + v196*v196
-    t105 = v198 <= 1e-20
-    t106 = t90 >= np.abs(v182)
-    t107 = v182 >= 0.0
-    t108 = t92 >= np.abs(v175)
-    t109 = v175 >= 0.0
-    v200 = np.where(t105, 1.0, v195)
-    v201 = np.where(t105, 0.0, v196)
-    t110 = np.abs(v200) >= np.abs(v201)
-    t111 = v201 >= 0.0
-    v83 = np.where(t46, 1.0, 1.0/np.sqrt(v81))
-    v84 = np.where(t46, 1.0, v79*v83)
-    t112 = np.abs(v84)
-    t113 = v84 >= 0.0
-    v76 = np.where(t45, 1.0, 1.0/np.sqrt(v74))
-    v77 = np.where(t45, 1.0, v72*v76)
-    t114 = np.abs(v77)
-    t115 = v77 >= 0.0
-    v219 = np.sqrt(0.5*t112 + 0.5)
-    v85 = np.where(t46, 0.0, v80*v83)
-    v220 = 0.5*v85/v219
-    v221 = np.where(t113, v219, v220)
-    v223 = np.sqrt(0.5*t114 + 0.5)
-    v78 = np.where(t45, 0.0, v73*v76)
-    v224 = 0.5*v78/v223
-    v225 = np.where(t115, v223, v224)
-    v227 = v221*v225
-    v226 = np.where(t115, v224, v223)
-    v229 = -(v221*v226)
-    v231 = v227*v43 + v229*v44
-    t116 = v231*v231
-    v222 = np.where(t113, v220, v219)
-    v228 = v222*v226
-    v230 = v222*v225
-    v232 = v228*v43 + v230*v44
-    t117 = v232*v232
-    v233 = v229*v43 - v227*v44
-    t118 = v233*v233
-    v234 = v230*v43 - v228*v44
-    t119 = v234*v234
-    t120 = v231 + v231
-    t121 = t120*v4
-    t122 = t120*v234
-    t123 = v232 + v232
-    t124 = t123*v233
-    t125 = v234*v4
-    t126 = v233 + v233
-    t127 = t120*v232
-    t128 = t120*v233
-    t129 = t123*v234
-    t130 = t126*v234
-    t131 = t112 >= np.abs(v85)
-    t132 = v85 >= 0.0
-    t133 = t114 >= np.abs(v78)
-    t134 = v78 >= 0.0
-    v237 = t116*v4 + t119*v4 + t128*v2 + t129*v2 + t130*v3 - t117*v4 - t118*v4 - t127*v3
-    t135 = v237*v237
-    v249 = 1.0 - t135
-    v250 = np.sqrt(np.maximum(0.0, v249))
-    v254 = -v250
-    v255 = t135 + v254*v254
-    t136 = v255 <= 1e-20
-    v235 = t116*v2 + t117*v2 + t122*v3 + t123*t125 + t124*v3 - t118*v2 - t119*v2 - t121*v233
-    v260 = v235*v250
-    v236 = t116*v3 + t118*v3 + t121*v232 + t124*v2 + t125*t126 - t117*v3 - t119*v3 - t122*v2
-    v261 = v236*v250
-    v262 = v260*v260 + v261*v261
-    t137 = v262 <= 1e-20
-    v264 = np.where(t137, 1.0, 1.0/np.sqrt(v262))
-    v265 = np.where(t137, 1.0, v260*v264)
-    t138 = np.abs(v265)
-    t139 = v265 >= 0.0
-    v257 = np.where(t136, 1.0, 1.0/np.sqrt(v255))
-    v258 = np.where(t136, 1.0, v237*v257)
-    t140 = np.abs(v258)
-    t141 = v258 >= 0.0
-    v267 = np.sqrt(0.5*t138 + 0.5)
-    v266 = np.where(t137, 0.0, v261*v264)
-    v268 = 0.5*v266/v267
-    v269 = np.where(t139, v267, v268)
-    v271 = np.sqrt(0.5*t140 + 0.5)
-    v259 = np.where(t136, 0.0, v254*v257)
-    v272 = 0.5*v259/v271
-    v273 = np.where(t141, v271, v272)
-    v275 = v269*v273
-    t142 = v275*v275
-    v270 = np.where(t139, v268, v267)
-    v274 = np.where(t141, v272, v271)
-    v276 = v270*v274
-    t143 = v276*v276
-    v277 = -(v269*v274)
-    t144 = v277*v277
-    v278 = v270*v273
-    t145 = v278*v278
-    t146 = v275 + v275
-    v240 = t116*v27 + t119*v27 + t128*v25 + t129*v25 + t130*v26 - t117*v27 - t118*v27 - t127*v26
-    t147 = t146*v240
-    t148 = t146*v278
-    t149 = v276 + v276
-    t150 = t149*v277
-    t151 = v240*v278
-    t152 = v277 + v277
-    v238 = t116*v25 + t117*v25 + t122*v26 + t124*v26 + t129*v27 - t118*v25 - t119*v25 - t128*v27
-    v239 = t116*v26 + t118*v26 + t124*v25 + t127*v27 + t130*v27 - t117*v26 - t119*v26 - t122*v25
-    v279 = t142*v238 + t143*v238 + t148*v239 + t149*t151 + t150*v239 - t144*v238 - t145*v238 - t147*v277
-    v280 = t142*v239 + t144*v239 + t147*v276 + t150*v238 + t151*t152 - t143*v239 - t145*v239 - t148*v238
-    v282 = v279*v279 + v280*v280
-    t153 = v282 <= 1e-20
-    t154 = t138 >= np.abs(v266)
-    t155 = v266 >= 0.0
-    t156 = t140 >= np.abs(v259)
-    t157 = v259 >= 0.0
-    v284 = np.where(t153, 1.0, v279)
-    v285 = np.where(t153, 0.0, v280)
-    t158 = np.abs(v284) >= np.abs(v285)
-    t159 = v285 >= 0.0
-    v114 = np.where(t56, 1.0, 1.0/np.sqrt(v112))
-    v115 = np.where(t56, 1.0, v110*v114)
-    t160 = np.abs(v115)
-    t161 = v115 >= 0.0
-    v107 = np.where(t53, 1.0, 1.0/np.sqrt(v105))
-    v108 = np.where(t53, 1.0, v103*v107)
-    t162 = np.abs(v108)
-    t163 = v108 >= 0.0
-    v303 = np.sqrt(0.5*t160 + 0.5)
-    v116 = np.where(t56, 0.0, v111*v114)
-    v304 = 0.5*v116/v303
-    v305 = np.where(t161, v303, v304)
-    v307 = np.sqrt(0.5*t162 + 0.5)
-    v109 = np.where(t53, 0.0, v104*v107)
-    v308 = 0.5*v109/v307
-    v309 = np.where(t163, v307, v308)
-    v311 = v305*v309
-    v310 = np.where(t163, v308, v307)
-    v313 = -(v305*v310)
-    v315 = v311*v88 + v313*v89
-    t164 = v315*v315
-    v306 = np.where(t161, v304, v303)
-    v312 = v306*v310
-    v314 = v306*v309
-    v316 = v312*v88 + v314*v89
-    t165 = v316*v316
-    v317 = v313*v88 - v311*v89
-    t166 = v317*v317
-    v318 = v314*v88 - v312*v89
-    t167 = v318*v318
-    t168 = v315 + v315
-    t169 = t168*v4
-    t170 = t168*v318
-    t171 = v316 + v316
-    t172 = t171*v317
-    t173 = v318*v4
-    t174 = v317 + v317
-    t175 = t168*v316
-    t176 = t168*v317
-    t177 = t171*v318
-    t178 = t174*v318
-    t179 = t160 >= np.abs(v116)
-    t180 = v116 >= 0.0
-    t181 = t162 >= np.abs(v109)
-    t182 = v109 >= 0.0
-    t183 = t47 >= np.abs(v40)
-    t184 = v40 >= 0.0
-    v321 = t164*v4 + t167*v4 + t176*v2 + t177*v2 + t178*v3 - t165*v4 - t166*v4 - t175*v3
-    t185 = v321*v321
-    v337 = 1.0 - t185
-    v338 = np.sqrt(np.maximum(0.0, v337))
-    v342 = -v338
-    v343 = t185 + v342*v342
-    t186 = v343 <= 1e-20
-    v319 = t164*v2 + t165*v2 + t170*v3 + t171*t173 + t172*v3 - t166*v2 - t167*v2 - t169*v317
-    v348 = v319*v338
-    v320 = t164*v3 + t166*v3 + t169*v316 + t172*v2 + t173*t174 - t165*v3 - t167*v3 - t170*v2
-    v349 = v320*v338
-    v350 = v348*v348 + v349*v349
-    t187 = v350 <= 1e-20
-    v352 = np.where(t187, 1.0, 1.0/np.sqrt(v350))
-    v353 = np.where(t187, 1.0, v348*v352)
-    t188 = np.abs(v353)
-    t189 = v353 >= 0.0
-    v345 = np.where(t186, 1.0, 1.0/np.sqrt(v343))
-    v346 = np.where(t186, 1.0, v321*v345)
-    t190 = np.abs(v346)
-    t191 = v346 >= 0.0
-    v355 = np.sqrt(0.5*t188 + 0.5)
-    v354 = np.where(t187, 0.0, v349*v352)
-    v356 = 0.5*v354/v355
-    v357 = np.where(t189, v355, v356)
-    v359 = np.sqrt(0.5*t190 + 0.5)
-    v347 = np.where(t186, 0.0, v342*v345)
-    v360 = 0.5*v347/v359
-    v361 = np.where(t191, v359, v360)
-    v363 = v357*v361
-    t192 = v363*v363
-    v358 = np.where(t189, v356, v355)
-    v362 = np.where(t191, v360, v359)
-    v364 = v358*v362
-    t193 = v364*v364
-    v365 = -(v357*v362)
-    t194 = v365*v365
-    v366 = v358*v361
-    t195 = v366*v366
-    t196 = v363 + v363
-    v324 = t164*v27 + t167*v27 + t176*v25 + t177*v25 + t178*v26 - t165*v27 - t166*v27 - t175*v26
-    t197 = t196*v324
-    t198 = t196*v366
-    t199 = v364 + v364
-    t200 = t199*v365
-    t201 = v324*v366
-    t202 = v365 + v365
-    v322 = t164*v25 + t165*v25 + t170*v26 + t172*v26 + t177*v27 - t166*v25 - t167*v25 - t176*v27
-    v323 = t164*v26 + t166*v26 + t172*v25 + t175*v27 + t178*v27 - t165*v26 - t167*v26 - t170*v25
-    v367 = t192*v322 + t193*v322 + t198*v323 + t199*t201 + t200*v323 - t194*v322 - t195*v322 - t197*v365
-    v368 = t192*v323 + t194*v323 + t197*v364 + t200*v322 + t201*t202 - t193*v323 - t195*v323 - t198*v322
-    v370 = v367*v367 + v368*v368
-    t203 = v370 <= 1e-20
-    t204 = t188 >= np.abs(v354)
-    t205 = v354 >= 0.0
-    t206 = t190 >= np.abs(v347)
-    t207 = v347 >= 0.0
-    v372 = np.where(t203, 1.0, v367)
-    v373 = np.where(t203, 0.0, v368)
-    t208 = np.abs(v372) >= np.abs(v373)
-    t209 = v373 >= 0.0
-    v128 = np.where(t58, 1.0, 1.0/np.sqrt(v126))
-    v129 = np.where(t58, 1.0, v124*v128)
-    t210 = np.abs(v129)
-    t211 = v129 >= 0.0
-    v121 = np.where(t57, 1.0, 1.0/np.sqrt(v119))
-    v122 = np.where(t57, 1.0, v117*v121)
-    t212 = np.abs(v122)
-    t213 = v122 >= 0.0
-    v391 = np.sqrt(0.5*t210 + 0.5)
-    v130 = np.where(t58, 0.0, v125*v128)
-    v392 = 0.5*v130/v391
-    v393 = np.where(t211, v391, v392)
-    v395 = np.sqrt(0.5*t212 + 0.5)
-    v123 = np.where(t57, 0.0, v118*v121)
-    v396 = 0.5*v123/v395
-    v397 = np.where(t213, v395, v396)
-    v399 = v393*v397
-    v398 = np.where(t213, v396, v395)
-    v401 = -(v393*v398)
-    v403 = v399*v88 + v401*v89
-    t214 = v403*v403
-    v394 = np.where(t211, v392, v391)
-    v400 = v394*v398
-    v402 = v394*v397
-    v404 = v400*v88 + v402*v89
-    t215 = v404*v404
-    v405 = v401*v88 - v399*v89
-    t216 = v405*v405
-    v406 = v402*v88 - v400*v89
-    t217 = v406*v406
-    t218 = v403 + v403
-    t219 = t218*v4
-    t220 = t218*v406
-    t221 = v404 + v404
-    t222 = t221*v405
-    t223 = v4*v406
-    t224 = v405 + v405
-    t225 = t218*v404
-    t226 = t218*v405
-    t227 = t221*v406
-    t228 = t224*v406
-    t229 = t210 >= np.abs(v130)
-    t230 = v130 >= 0.0
-    t231 = t212 >= np.abs(v123)
-    t232 = v123 >= 0.0
-    v409 = t214*v4 + t217*v4 + t226*v2 + t227*v2 + t228*v3 - t215*v4 - t216*v4 - t225*v3
-    t233 = v409*v409
-    v421 = 1.0 - t233
-    v422 = np.sqrt(np.maximum(0.0, v421))
-    v426 = -v422
-    v427 = t233 + v426*v426
-    t234 = v427 <= 1e-20
-    v407 = t214*v2 + t215*v2 + t220*v3 + t221*t223 + t222*v3 - t216*v2 - t217*v2 - t219*v405
-    v432 = v407*v422
-    v408 = t214*v3 + t216*v3 + t219*v404 + t222*v2 + t223*t224 - t215*v3 - t217*v3 - t220*v2
-    v433 = v408*v422
-    v434 = v432*v432 + v433*v433
-    t235 = v434 <= 1e-20
-    v436 = np.where(t235, 1.0, 1.0/np.sqrt(v434))
-    v437 = np.where(t235, 1.0, v432*v436)
-    t236 = np.abs(v437)
-    t237 = v437 >= 0.0
-    v429 = np.where(t234, 1.0, 1.0/np.sqrt(v427))
-    v430 = np.where(t234, 1.0, v409*v429)
-    t238 = np.abs(v430)
-    t239 = v430 >= 0.0
-    v439 = np.sqrt(0.5*t236 + 0.5)
-    v438 = np.where(t235, 0.0, v433*v436)
-    v440 = 0.5*v438/v439
-    v441 = np.where(t237, v439, v440)
-    v443 = np.sqrt(0.5*t238 + 0.5)
-    v431 = np.where(t234, 0.0, v426*v429)
-    v444 = 0.5*v431/v443
-    v445 = np.where(t239, v443, v444)
-    v447 = v441*v445
-    t240 = v447*v447
-    v442 = np.where(t237, v440, v439)
-    v446 = np.where(t239, v444, v443)
-    v448 = v442*v446
-    t241 = v448*v448
-    v449 = -(v441*v446)
-    t242 = v449*v449
-    v450 = v442*v445
-    t243 = v450*v450
-    t244 = v447 + v447
-    v412 = t214*v27 + t217*v27 + t226*v25 + t227*v25 + t228*v26 - t215*v27 - t216*v27 - t225*v26
-    t245 = t244*v412
-    t246 = t244*v450
-    t247 = v448 + v448
-    t248 = t247*v449
-    t249 = v412*v450
-    t250 = v449 + v449
-    v410 = t214*v25 + t215*v25 + t220*v26 + t222*v26 + t227*v27 - t216*v25 - t217*v25 - t226*v27
-    v411 = t214*v26 + t216*v26 + t222*v25 + t225*v27 + t228*v27 - t215*v26 - t217*v26 - t220*v25
-    v451 = t240*v410 + t241*v410 + t246*v411 + t247*t249 + t248*v411 - t242*v410 - t243*v410 - t245*v449
-    v452 = t240*v411 + t242*v411 + t245*v448 + t248*v410 + t249*t250 - t241*v411 - t243*v411 - t246*v410
-    v454 = v451*v451 + v452*v452
-    t251 = v454 <= 1e-20
-    t252 = t236 >= np.abs(v438)
-    t253 = v438 >= 0.0
-    t254 = t238 >= np.abs(v431)
-    t255 = v431 >= 0.0
-    v456 = np.where(t251, 1.0, v451)
-    v457 = np.where(t251, 0.0, v452)
-    t256 = np.abs(v456) >= np.abs(v457)
-    t257 = v457 >= 0.0
-    v167 = np.where(v165 < -1e-10, 1.0, 0.0)
+    v150 = t64*v27 + t67*v27 + t76*v25 + t77*v25 + t78*v26 - t65*v27 - t66*v27 - t75*v26
+    t100 = t99*v150
+    t101 = t99*v192
+    t102 = v190 + v190
+    t103 = t102*v191
+    t104 = v150*v192
+    t105 = v191 + v191
+    v148 = t64*v25 + t65*v25 + t70*v26 + t72*v26 + t77*v27 - t66*v25 - t67*v25 - t76*v27
+    v149 = t64*v26 + t66*v26 + t72*v25 + t75*v27 + t78*v27 - t65*v26 - t67*v26 - t70*v25
+    v193 = t101*v149 + t102*t104 + t103*v149 + t95*v148 + t96*v148 - t100*v191 - t97*v148 - t98*v148
+    v194 = t100*v190 + t103*v148 + t104*t105 + t95*v149 + t97*v149 - t101*v148 - t96*v149 - t98*v149
+    v196 = v193*v193 + v194*v194
+    t106 = v196 <= 1e-20
+    t107 = t91 >= np.abs(v180)
+    t108 = v180 >= 0.0
+    t109 = t93 >= np.abs(v173)
+    t110 = v173 >= 0.0
+    v198 = np.where(t106, 1.0, v193)
+    v199 = np.where(t106, 0.0, v194)
+    t111 = np.abs(v198) >= np.abs(v199)
+    t112 = v199 >= 0.0
+    v82 = np.where(t47, 1.0, 1.0/np.sqrt(v80))
+    v83 = np.where(t47, 1.0, v78*v82)
+    t113 = np.abs(v83)
+    t114 = v83 >= 0.0
+    v75 = np.where(t46, 1.0, 1.0/np.sqrt(v73))
+    v76 = np.where(t46, 1.0, v71*v75)
+    t115 = np.abs(v76)
+    t116 = v76 >= 0.0
+    v217 = np.sqrt(0.5*t113 + 0.5)
+    v84 = np.where(t47, 0.0, v79*v82)
+    v218 = 0.5*v84/v217
+    v219 = np.where(t114, v217, v218)
+    v221 = np.sqrt(0.5*t115 + 0.5)
+    v77 = np.where(t46, 0.0, v72*v75)
+    v222 = 0.5*v77/v221
+    v223 = np.where(t116, v221, v222)
+    v225 = v219*v223
+    v224 = np.where(t116, v222, v221)
+    v227 = -(v219*v224)
+    v229 = v225*v43 + v227*v44
+    t117 = v229*v229
+    v220 = np.where(t114, v218, v217)
+    v226 = v220*v224
+    v228 = v220*v223
+    v230 = v226*v43 + v228*v44
+    t118 = v230*v230
+    v231 = v227*v43 - v225*v44
+    t119 = v231*v231
+    v232 = v228*v43 - v226*v44
+    t120 = v232*v232
+    t121 = v229 + v229
+    t122 = t121*v4
+    t123 = t121*v232
+    t124 = v230 + v230
+    t125 = t124*v231
+    t126 = v232*v4
+    t127 = v231 + v231
+    t128 = t121*v230
+    t129 = t121*v231
+    t130 = t124*v232
+    t131 = t127*v232
+    t132 = t113 >= np.abs(v84)
+    t133 = v84 >= 0.0
+    t134 = t115 >= np.abs(v77)
+    t135 = v77 >= 0.0
+    v235 = t117*v4 + t120*v4 + t129*v2 + t130*v2 + t131*v3 - t118*v4 - t119*v4 - t128*v3
+    t136 = v235*v235
+    v247 = 1.0 - t136
+    v248 = np.sqrt(np.maximum(0.0, v247))
+    v252 = -v248
+    v253 = t136 + v252*v252
+    t137 = v253 <= 1e-20
+    v233 = t117*v2 + t118*v2 + t123*v3 + t124*t126 + t125*v3 - t119*v2 - t120*v2 - t122*v231
+    v258 = v233*v248
+    v234 = t117*v3 + t119*v3 + t122*v230 + t125*v2 + t126*t127 - t118*v3 - t120*v3 - t123*v2
+    v259 = v234*v248
+    v260 = v258*v258 + v259*v259
+    t138 = v260 <= 1e-20
+    v262 = np.where(t138, 1.0, 1.0/np.sqrt(v260))
+    v263 = np.where(t138, 1.0, v258*v262)
+    t139 = np.abs(v263)
+    t140 = v263 >= 0.0
+    v255 = np.where(t137, 1.0, 1.0/np.sqrt(v253))
+    v256 = np.where(t137, 1.0, v235*v255)
+    t141 = np.abs(v256)
+    t142 = v256 >= 0.0
+    v265 = np.sqrt(0.5*t139 + 0.5)
+    v264 = np.where(t138, 0.0, v259*v262)
+    v266 = 0.5*v264/v265
+    v267 = np.where(t140, v265, v266)
+    v269 = np.sqrt(0.5*t141 + 0.5)
+    v257 = np.where(t137, 0.0, v252*v255)
+    v270 = 0.5*v257/v269
+    v271 = np.where(t142, v269, v270)
+    v273 = v267*v271
+    t143 = v273*v273
+    v268 = np.where(t140, v266, v265)
+    v272 = np.where(t142, v270, v269)
+    v274 = v268*v272
+    t144 = v274*v274
+    v275 = -(v267*v272)
+    t145 = v275*v275
+    v276 = v268*v271
+    t146 = v276*v276
+    t147 = v273 + v273
+    v238 = t117*v27 + t120*v27 + t129*v25 + t130*v25 + t131*v26 - t118*v27 - t119*v27 - t128*v26
+    t148 = t147*v238
+    t149 = t147*v276
+    t150 = v274 + v274
+    t151 = t150*v275
+    t152 = v238*v276
+    t153 = v275 + v275
+    v236 = t117*v25 + t118*v25 + t123*v26 + t125*v26 + t130*v27 - t119*v25 - t120*v25 - t129*v27
+    v237 = t117*v26 + t119*v26 + t125*v25 + t128*v27 + t131*v27 - t118*v26 - t120*v26 - t123*v25
+    v277 = t143*v236 + t144*v236 + t149*v237 + t150*t152 + t151*v237 - t145*v236 - t146*v236 - t148*v275
+    v278 = t143*v237 + t145*v237 + t148*v274 + t151*v236 + t152*t153 - t144*v237 - t146*v237 - t149*v236
+    v280 = v277*v277 + v278*v278
+    t154 = v280 <= 1e-20
+    t155 = t139 >= np.abs(v264)
+    t156 = v264 >= 0.0
+    t157 = t141 >= np.abs(v257)
+    t158 = v257 >= 0.0
+    v282 = np.where(t154, 1.0, v277)
+    v283 = np.where(t154, 0.0, v278)
+    t159 = np.abs(v282) >= np.abs(v283)
+    t160 = v283 >= 0.0
+    v112 = np.where(t57, 1.0, 1.0/np.sqrt(v110))
+    v113 = np.where(t57, 1.0, v108*v112)
+    t161 = np.abs(v113)
+    t162 = v113 >= 0.0
+    v105 = np.where(t54, 1.0, 1.0/np.sqrt(v103))
+    v106 = np.where(t54, 1.0, v101*v105)
+    t163 = np.abs(v106)
+    t164 = v106 >= 0.0
+    v301 = np.sqrt(0.5*t161 + 0.5)
+    v114 = np.where(t57, 0.0, v109*v112)
+    v302 = 0.5*v114/v301
+    v303 = np.where(t162, v301, v302)
+    v305 = np.sqrt(0.5*t163 + 0.5)
+    v107 = np.where(t54, 0.0, v102*v105)
+    v306 = 0.5*v107/v305
+    v307 = np.where(t164, v305, v306)
+    v309 = v303*v307
+    v308 = np.where(t164, v306, v305)
+    v311 = -(v303*v308)
+    v313 = v309*v87 + v311*v88
+    t165 = v313*v313
+    v304 = np.where(t162, v302, v301)
+    v310 = v304*v308
+    v312 = v304*v307
+    v314 = v310*v87 + v312*v88
+    t166 = v314*v314
+    v315 = v311*v87 - v309*v88
+    t167 = v315*v315
+    v316 = v312*v87 - v310*v88
+    t168 = v316*v316
+    t169 = v313 + v313
+    t170 = t169*v4
+    t171 = t169*v316
+    t172 = v314 + v314
+    t173 = t172*v315
+    t174 = v316*v4
+    t175 = v315 + v315
+    t176 = t169*v314
+    t177 = t169*v315
+    t178 = t172*v316
+    t179 = t175*v316
+    t180 = t161 >= np.abs(v114)
+    t181 = v114 >= 0.0
+    t182 = t163 >= np.abs(v107)
+    t183 = v107 >= 0.0
+    t184 = t48 >= np.abs(v40)
+    t185 = v40 >= 0.0
+    v319 = t165*v4 + t168*v4 + t177*v2 + t178*v2 + t179*v3 - t166*v4 - t167*v4 - t176*v3
+    t186 = v319*v319
+    v335 = 1.0 - t186
+    v336 = np.sqrt(np.maximum(0.0, v335))
+    v340 = -v336
+    v341 = t186 + v340*v340
+    t187 = v341 <= 1e-20
+    v317 = t165*v2 + t166*v2 + t171*v3 + t172*t174 + t173*v3 - t167*v2 - t168*v2 - t170*v315
+    v346 = v317*v336
+    v318 = t165*v3 + t167*v3 + t170*v314 + t173*v2 + t174*t175 - t166*v3 - t168*v3 - t171*v2
+    v347 = v318*v336
+    v348 = v346*v346 + v347*v347
+    t188 = v348 <= 1e-20
+    v350 = np.where(t188, 1.0, 1.0/np.sqrt(v348))
+    v351 = np.where(t188, 1.0, v346*v350)
+    t189 = np.abs(v351)
+    t190 = v351 >= 0.0
+    v343 = np.where(t187, 1.0, 1.0/np.sqrt(v341))
+    v344 = np.where(t187, 1.0, v319*v343)
+    t191 = np.abs(v344)
+    t192 = v344 >= 0.0
+    v353 = np.sqrt(0.5*t189 + 0.5)
+    v352 = np.where(t188, 0.0, v347*v350)
+    v354 = 0.5*v352/v353
+    v355 = np.where(t190, v353, v354)
+    v357 = np.sqrt(0.5*t191 + 0.5)
+    v345 = np.where(t187, 0.0, v340*v343)
+    v358 = 0.5*v345/v357
+    v359 = np.where(t192, v357, v358)
+    v361 = v355*v359
+    t193 = v361*v361
+    v356 = np.where(t190, v354, v353)
+    v360 = np.where(t192, v358, v357)
+    v362 = v356*v360
+    t194 = v362*v362
+    v363 = -(v355*v360)
+    t195 = v363*v363
+    v364 = v356*v359
+    t196 = v364*v364
+    t197 = v361 + v361
+    v322 = t165*v27 + t168*v27 + t177*v25 + t178*v25 + t179*v26 - t166*v27 - t167*v27 - t176*v26
+    t198 = t197*v322
+    t199 = t197*v364
+    t200 = v362 + v362
+    t201 = t200*v363
+    t202 = v322*v364
+    t203 = v363 + v363
+    v320 = t165*v25 + t166*v25 + t171*v26 + t173*v26 + t178*v27 - t167*v25 - t168*v25 - t177*v27
+    v321 = t165*v26 + t167*v26 + t173*v25 + t176*v27 + t179*v27 - t166*v26 - t168*v26 - t171*v25
+    v365 = t193*v320 + t194*v320 + t199*v321 + t200*t202 + t201*v321 - t195*v320 - t196*v320 - t198*v363
+    v366 = t193*v321 + t195*v321 + t198*v362 + t201*v320 + t202*t203 - t194*v321 - t196*v321 - t199*v320
+    v368 = v365*v365 + v366*v366
+    t204 = v368 <= 1e-20
+    t205 = t189 >= np.abs(v352)
+    t206 = v352 >= 0.0
+    t207 = t191 >= np.abs(v345)
+    t208 = v345 >= 0.0
+    v370 = np.where(t204, 1.0, v365)
+    v371 = np.where(t204, 0.0, v366)
+    t209 = np.abs(v370) >= np.abs(v371)
+    t210 = v371 >= 0.0
+    v126 = np.where(t59, 1.0, 1.0/np.sqrt(v124))
+    v127 = np.where(t59, 1.0, v122*v126)
+    t211 = np.abs(v127)
+    t212 = v127 >= 0.0
+    v119 = np.where(t58, 1.0, 1.0/np.sqrt(v117))
+    v120 = np.where(t58, 1.0, v115*v119)
+    t213 = np.abs(v120)
+    t214 = v120 >= 0.0
+    v389 = np.sqrt(0.5*t211 + 0.5)
+    v128 = np.where(t59, 0.0, v123*v126)
+    v390 = 0.5*v128/v389
+    v391 = np.where(t212, v389, v390)
+    v393 = np.sqrt(0.5*t213 + 0.5)
+    v121 = np.where(t58, 0.0, v116*v119)
+    v394 = 0.5*v121/v393
+    v395 = np.where(t214, v393, v394)
+    v397 = v391*v395
+    v396 = np.where(t214, v394, v393)
+    v399 = -(v391*v396)
+    v401 = v397*v87 + v399*v88
+    t215 = v401*v401
+    v392 = np.where(t212, v390, v389)
+    v398 = v392*v396
+    v400 = v392*v395
+    v402 = v398*v87 + v400*v88
+    t216 = v402*v402
+    v403 = v399*v87 - v397*v88
+    t217 = v403*v403
+    v404 = v400*v87 - v398*v88
+    t218 = v404*v404
+    t219 = v401 + v401
+    t220 = t219*v4
+    t221 = t219*v404
+    t222 = v402 + v402
+    t223 = t222*v403
+    t224 = v4*v404
+    t225 = v403 + v403
+    t226 = t219*v402
+    t227 = t219*v403
+    t228 = t222*v404
+    t229 = t225*v404
+    t230 = t211 >= np.abs(v128)
+    t231 = v128 >= 0.0
+    t232 = t213 >= np.abs(v121)
+    t233 = v121 >= 0.0
+    v407 = t215*v4 + t218*v4 + t227*v2 + t228*v2 + t229*v3 - t216*v4 - t217*v4 - t226*v3
+    t234 = v407*v407
+    v419 = 1.0 - t234
+    v420 = np.sqrt(np.maximum(0.0, v419))
+    v424 = -v420
+    v425 = t234 + v424*v424
+    t235 = v425 <= 1e-20
+    v405 = t215*v2 + t216*v2 + t221*v3 + t222*t224 + t223*v3 - t217*v2 - t218*v2 - t220*v403
+    v430 = v405*v420
+    v406 = t215*v3 + t217*v3 + t220*v402 + t223*v2 + t224*t225 - t216*v3 - t218*v3 - t221*v2
+    v431 = v406*v420
+    v432 = v430*v430 + v431*v431
+    t236 = v432 <= 1e-20
+    v434 = np.where(t236, 1.0, 1.0/np.sqrt(v432))
+    v435 = np.where(t236, 1.0, v430*v434)
+    t237 = np.abs(v435)
+    t238 = v435 >= 0.0
+    v427 = np.where(t235, 1.0, 1.0/np.sqrt(v425))
+    v428 = np.where(t235, 1.0, v407*v427)
+    t239 = np.abs(v428)
+    t240 = v428 >= 0.0
+    v437 = np.sqrt(0.5*t237 + 0.5)
+    v436 = np.where(t236, 0.0, v431*v434)
+    v438 = 0.5*v436/v437
+    v439 = np.where(t238, v437, v438)
+    v441 = np.sqrt(0.5*t239 + 0.5)
+    v429 = np.where(t235, 0.0, v424*v427)
+    v442 = 0.5*v429/v441
+    v443 = np.where(t240, v441, v442)
+    v445 = v439*v443
+    t241 = v445*v445
+    v440 = np.where(t238, v438, v437)
+    v444 = np.where(t240, v442, v441)
+    v446 = v440*v444
+    t242 = v446*v446
+    v447 = -(v439*v444)
+    t243 = v447*v447
+    v448 = v440*v443
+    t244 = v448*v448
+    t245 = v445 + v445
+    v410 = t215*v27 + t218*v27 + t227*v25 + t228*v25 + t229*v26 - t216*v27 - t217*v27 - t226*v26
+    t246 = t245*v410
+    t247 = t245*v448
+    t248 = v446 + v446
+    t249 = t248*v447
+    t250 = v410*v448
+    t251 = v447 + v447
+    v408 = t215*v25 + t216*v25 + t221*v26 + t223*v26 + t228*v27 - t217*v25 - t218*v25 - t227*v27
+    v409 = t215*v26 + t217*v26 + t223*v25 + t226*v27 + t229*v27 - t216*v26 - t218*v26 - t221*v25
+    v449 = t241*v408 + t242*v408 + t247*v409 + t248*t250 + t249*v409 - t243*v408 - t244*v408 - t246*v447
+    v450 = t241*v409 + t243*v409 + t246*v446 + t249*v408 + t250*t251 - t242*v409 - t244*v409 - t247*v408
+    v452 = v449*v449 + v450*v450
+    t252 = v452 <= 1e-20
+    t253 = t237 >= np.abs(v436)
+    t254 = v436 >= 0.0
+    t255 = t239 >= np.abs(v429)
+    t256 = v429 >= 0.0
+    v454 = np.where(t252, 1.0, v449)
+    v455 = np.where(t252, 0.0, v450)
+    t257 = np.abs(v454) >= np.abs(v455)
+    t258 = v455 >= 0.0
+    v165 = np.where(v163 < -1e-10, 1.0, 0.0)
     v34 = np.where(np.abs(v30) > 4.3180000004318e-05*t28, 1.0, 0.0)
-    v53 = np.where(v51 < -1.4449085893999975e-10, 1.0, 0.0)
-    v217 = np.maximum(np.maximum(v167, v34), v53)
-    v168 = np.where(v165 <= 1e-12, 1.0, 0.0)
-    v172 = np.where(t88, 1.0, 0.0)
-    v179 = np.where(t89, 1.0, 0.0)
-    v199 = np.where(t105, 1.0, 0.0)
+    v52 = np.where(v50 < -1.4449085893999975e-10, 1.0, 0.0)
+    v215 = np.maximum(np.maximum(v165, v34), v52)
+    v166 = np.where(v163 <= 1e-12, 1.0, 0.0)
+    v170 = np.where(t89, 1.0, 0.0)
+    v177 = np.where(t90, 1.0, 0.0)
+    v197 = np.where(t106, 1.0, 0.0)
     v35 = np.where(v32 <= 3.48408995890292e-14, 1.0, 0.0)
-    v54 = np.where(v51 <= 1.4449085893999975e-12, 1.0, 0.0)
-    v61 = np.where(t41, 1.0, 0.0)
-    v68 = np.where(t44, 1.0, 0.0)
-    v218 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v168, v172), v179), v199), v35), v54), v61), v68)
-    t258 = v217 + 4.0*v218 + 1.0
-    v251 = np.where(v249 < -1e-10, 1.0, 0.0)
-    v301 = np.maximum(np.maximum(v251, v34), v53)
-    v252 = np.where(v249 <= 1e-12, 1.0, 0.0)
-    v256 = np.where(t136, 1.0, 0.0)
-    v263 = np.where(t137, 1.0, 0.0)
-    v283 = np.where(t153, 1.0, 0.0)
-    v75 = np.where(t45, 1.0, 0.0)
-    v82 = np.where(t46, 1.0, 0.0)
-    v302 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v252, v256), v263), v283), v35), v54), v75), v82)
-    t259 = v301 + 4.0*v302 + 1.0
-    v339 = np.where(v337 < -1e-10, 1.0, 0.0)
-    v98 = np.where(v96 < -1.4449085893999975e-10, 1.0, 0.0)
-    v389 = np.maximum(np.maximum(v339, v34), v98)
-    v106 = np.where(t53, 1.0, 0.0)
-    v113 = np.where(t56, 1.0, 0.0)
-    v340 = np.where(v337 <= 1e-12, 1.0, 0.0)
-    v344 = np.where(t186, 1.0, 0.0)
-    v351 = np.where(t187, 1.0, 0.0)
-    v371 = np.where(t203, 1.0, 0.0)
-    v99 = np.where(v96 <= 1.4449085893999975e-12, 1.0, 0.0)
-    v390 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v106, v113), v340), v344), v35), v351), v371), v99)
-    t260 = v389 + 4.0*v390 + 1.0
-    v423 = np.where(v421 < -1e-10, 1.0, 0.0)
-    v473 = np.maximum(np.maximum(v34, v423), v98)
-    v120 = np.where(t57, 1.0, 0.0)
-    v127 = np.where(t58, 1.0, 0.0)
-    v424 = np.where(v421 <= 1e-12, 1.0, 0.0)
-    v428 = np.where(t234, 1.0, 0.0)
-    v435 = np.where(t235, 1.0, 0.0)
-    v455 = np.where(t251, 1.0, 0.0)
-    v474 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v120, v127), v35), v424), v428), v435), v455), v99)
-    t261 = v473 + 4.0*v474 + 1.0
-    v55 = np.where(v51 <= 1.4449085893999977e-18, 1.0, 0.0)
-    t262 = 1.0 - v55
+    v53 = np.where(v50 <= 1.4449085893999975e-12, 1.0, 0.0)
+    v60 = np.where(t42, 1.0, 0.0)
+    v67 = np.where(t45, 1.0, 0.0)
+    v216 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v166, v170), v177), v197), v35), v53), v60), v67)
+    t259 = v215 + 4.0*v216 + 1.0
+    v249 = np.where(v247 < -1e-10, 1.0, 0.0)
+    v299 = np.maximum(np.maximum(v249, v34), v52)
+    v250 = np.where(v247 <= 1e-12, 1.0, 0.0)
+    v254 = np.where(t137, 1.0, 0.0)
+    v261 = np.where(t138, 1.0, 0.0)
+    v281 = np.where(t154, 1.0, 0.0)
+    v74 = np.where(t46, 1.0, 0.0)
+    v81 = np.where(t47, 1.0, 0.0)
+    v300 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v250, v254), v261), v281), v35), v53), v74), v81)
+    t260 = v299 + 4.0*v300 + 1.0
+    v337 = np.where(v335 < -1e-10, 1.0, 0.0)
+    v96 = np.where(v94 < -1.4449085893999975e-10, 1.0, 0.0)
+    v387 = np.maximum(np.maximum(v337, v34), v96)
+    v104 = np.where(t54, 1.0, 0.0)
+    v111 = np.where(t57, 1.0, 0.0)
+    v338 = np.where(v335 <= 1e-12, 1.0, 0.0)
+    v342 = np.where(t187, 1.0, 0.0)
+    v349 = np.where(t188, 1.0, 0.0)
+    v369 = np.where(t204, 1.0, 0.0)
+    v97 = np.where(v94 <= 1.4449085893999975e-12, 1.0, 0.0)
+    v388 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v104, v111), v338), v342), v349), v35), v369), v97)
+    t261 = v387 + 4.0*v388 + 1.0
+    v421 = np.where(v419 < -1e-10, 1.0, 0.0)
+    v471 = np.maximum(np.maximum(v34, v421), v96)
+    v118 = np.where(t58, 1.0, 0.0)
+    v125 = np.where(t59, 1.0, 0.0)
+    v422 = np.where(v419 <= 1e-12, 1.0, 0.0)
+    v426 = np.where(t235, 1.0, 0.0)
+    v433 = np.where(t236, 1.0, 0.0)
+    v453 = np.where(t252, 1.0, 0.0)
+    v472 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v118, v125), v35), v422), v426), v433), v453), v97)
+    t262 = v471 + 4.0*v472 + 1.0
+    v54 = np.where(v50 <= 1.4449085893999977e-18, 1.0, 0.0)
+    t263 = 1.0 - v54
     v36 = np.where(v32 <= 3.484089958902921e-20, 1.0, 0.0)
-    t263 = 1.0 - v36
-    v100 = np.where(v96 <= 1.4449085893999977e-18, 1.0, 0.0)
-    t264 = t263*(1.0 - v100)
-    v153 = np.where(t78, v71, v70)
-    v154 = np.where(t78, v70, v71)
-    v155 = np.arctan(v153/v154)
-    v156 = np.where((t60) & (t78), v155, np.where(t78, v155 + np.where(t79, 3.141592653589793, t80), np.where(t79, t81, t82) - v155))
-    v157 = np.where(t83, v64, v63)
-    v158 = np.where(t83, v63, v64)
-    v159 = np.arctan(v157/v158)
-    v160 = np.where((t62) & (t83), v159, np.where(t83, v159 + np.where(t84, 3.141592653589793, t80), np.where(t84, t81, t82) - v159))
-    v161 = np.where(t85, v38, v37)
-    v162 = np.where(t85, v37, v38)
-    v163 = np.arctan(v161/v162)
-    v164 = np.where((t35) & (t85), v163, np.where(t85, v163 + np.where(t86, 3.141592653589793, t80), np.where(t86, t81, t82) - v163))
-    v169 = np.where(v165 <= 1e-18, 1.0, 0.0)
-    v202 = np.where(t106, v182, v181)
-    v203 = np.where(t106, v181, v182)
-    v204 = np.arctan(v202/v203)
-    v205 = np.where((t106) & (t91), v204, np.where(t106, v204 + np.where(t107, 3.141592653589793, t80), np.where(t107, t81, t82) - v204))
-    v206 = np.where(t108, v175, v174)
-    v207 = np.where(t108, v174, v175)
-    v208 = np.arctan(v206/v207)
-    v209 = np.where((t108) & (t93), v208, np.where(t108, v208 + np.where(t109, 3.141592653589793, t80), np.where(t109, t81, t82) - v208))
-    v210 = np.where(t110, v201, v200)
-    v211 = np.where(t110, v200, v201)
-    v212 = np.arctan(v210/v211)
-    v213 = np.where((t110) & (v200 >= 0.0), v212, np.where(t110, v212 + np.where(t111, 3.141592653589793, t80), np.where(t111, t81, t82) - v212))
-    v214 = np.where(v205 > 0.0, t80 + v205, v205 + 3.141592653589793)
-    v215 = -v209
-    v216 = np.where(v213 > 0.0, t80 + v213, v213 + 3.141592653589793)
-    v241 = np.where(t131, v85, v84)
-    v242 = np.where(t131, v84, v85)
-    v243 = np.arctan(v241/v242)
-    v244 = np.where((t113) & (t131), v243, np.where(t131, v243 + np.where(t132, 3.141592653589793, t80), np.where(t132, t81, t82) - v243))
-    v245 = np.where(t133, v78, v77)
-    v246 = np.where(t133, v77, v78)
-    v247 = np.arctan(v245/v246)
-    v248 = np.where((t115) & (t133), v247, np.where(t133, v247 + np.where(t134, 3.141592653589793, t80), np.where(t134, t81, t82) - v247))
-    v253 = np.where(v249 <= 1e-18, 1.0, 0.0)
-    v286 = np.where(t154, v266, v265)
-    v287 = np.where(t154, v265, v266)
-    v288 = np.arctan(v286/v287)
-    v289 = np.where((t139) & (t154), v288, np.where(t154, v288 + np.where(t155, 3.141592653589793, t80), np.where(t155, t81, t82) - v288))
-    v290 = np.where(t156, v259, v258)
-    v291 = np.where(t156, v258, v259)
-    v292 = np.arctan(v290/v291)
-    v293 = np.where((t141) & (t156), v292, np.where(t156, v292 + np.where(t157, 3.141592653589793, t80), np.where(t157, t81, t82) - v292))
-    v294 = np.where(t158, v285, v284)
-    v295 = np.where(t158, v284, v285)
-    v296 = np.arctan(v294/v295)
-    v297 = np.where((t158) & (v284 >= 0.0), v296, np.where(t158, v296 + np.where(t159, 3.141592653589793, t80), np.where(t159, t81, t82) - v296))
-    v298 = np.where(v289 > 0.0, t80 + v289, v289 + 3.141592653589793)
-    v299 = -v293
-    v300 = np.where(v297 > 0.0, t80 + v297, v297 + 3.141592653589793)
-    v325 = np.where(t179, v116, v115)
-    v326 = np.where(t179, v115, v116)
-    v327 = np.arctan(v325/v326)
-    v328 = np.where((t161) & (t179), v327, np.where(t179, v327 + np.where(t180, 3.141592653589793, t80), np.where(t180, t81, t82) - v327))
-    v329 = np.where(t181, v109, v108)
-    v330 = np.where(t181, v108, v109)
-    v331 = np.arctan(v329/v330)
-    v332 = np.where((t163) & (t181), v331, np.where(t181, v331 + np.where(t182, 3.141592653589793, t80), np.where(t182, t81, t82) - v331))
-    v333 = np.where(t183, v40, v39)
-    v334 = np.where(t183, v39, v40)
-    v335 = np.arctan(v333/v334)
-    v336 = np.where((t183) & (t48), v335, np.where(t183, v335 + np.where(t184, 3.141592653589793, t80), np.where(t184, t81, t82) - v335))
-    v341 = np.where(v337 <= 1e-18, 1.0, 0.0)
-    v374 = np.where(t204, v354, v353)
-    v375 = np.where(t204, v353, v354)
-    v376 = np.arctan(v374/v375)
-    v377 = np.where((t189) & (t204), v376, np.where(t204, v376 + np.where(t205, 3.141592653589793, t80), np.where(t205, t81, t82) - v376))
-    v378 = np.where(t206, v347, v346)
-    v379 = np.where(t206, v346, v347)
-    v380 = np.arctan(v378/v379)
-    v381 = np.where((t191) & (t206), v380, np.where(t206, v380 + np.where(t207, 3.141592653589793, t80), np.where(t207, t81, t82) - v380))
-    v382 = np.where(t208, v373, v372)
-    v383 = np.where(t208, v372, v373)
-    v384 = np.arctan(v382/v383)
-    v385 = np.where((t208) & (v372 >= 0.0), v384, np.where(t208, v384 + np.where(t209, 3.141592653589793, t80), np.where(t209, t81, t82) - v384))
-    v386 = np.where(v377 > 0.0, t80 + v377, v377 + 3.141592653589793)
-    v387 = -v381
-    v388 = np.where(v385 > 0.0, t80 + v385, v385 + 3.141592653589793)
-    v413 = np.where(t229, v130, v129)
-    v414 = np.where(t229, v129, v130)
-    v415 = np.arctan(v413/v414)
-    v416 = np.where((t211) & (t229), v415, np.where(t229, v415 + np.where(t230, 3.141592653589793, t80), np.where(t230, t81, t82) - v415))
-    v417 = np.where(t231, v123, v122)
-    v418 = np.where(t231, v122, v123)
-    v419 = np.arctan(v417/v418)
-    v420 = np.where((t213) & (t231), v419, np.where(t231, v419 + np.where(t232, 3.141592653589793, t80), np.where(t232, t81, t82) - v419))
-    v425 = np.where(v421 <= 1e-18, 1.0, 0.0)
-    v458 = np.where(t252, v438, v437)
-    v459 = np.where(t252, v437, v438)
-    v460 = np.arctan(v458/v459)
-    v461 = np.where((t237) & (t252), v460, np.where(t252, v460 + np.where(t253, 3.141592653589793, t80), np.where(t253, t81, t82) - v460))
-    v462 = np.where(t254, v431, v430)
-    v463 = np.where(t254, v430, v431)
-    v464 = np.arctan(v462/v463)
-    v465 = np.where((t239) & (t254), v464, np.where(t254, v464 + np.where(t255, 3.141592653589793, t80), np.where(t255, t81, t82) - v464))
-    v466 = np.where(t256, v457, v456)
-    v467 = np.where(t256, v456, v457)
-    v468 = np.arctan(v466/v467)
-    v469 = np.where((t256) & (v456 >= 0.0), v468, np.where(t256, v468 + np.where(t257, 3.141592653589793, t80), np.where(t257, t81, t82) - v468))
-    v470 = np.where(v461 > 0.0, t80 + v461, v461 + 3.141592653589793)
-    v471 = -v465
-    v472 = np.where(v469 > 0.0, t80 + v469, v469 + 3.141592653589793)
+    t264 = 1.0 - v36
+    v98 = np.where(v94 <= 1.4449085893999977e-18, 1.0, 0.0)
+    t265 = t264*(1.0 - v98)
+    v151 = np.where(t79, v70, v69)
+    v152 = np.where(t79, v69, v70)
+    v153 = np.arctan(v151/v152)
+    v154 = np.where((t61) & (t79), v153, np.where(t79, v153 + np.where(t80, 3.141592653589793, t81), np.where(t80, t82, t83) - v153))
+    v155 = np.where(t84, v63, v62)
+    v156 = np.where(t84, v62, v63)
+    v157 = np.arctan(v155/v156)
+    v158 = np.where((t63) & (t84), v157, np.where(t84, v157 + np.where(t85, 3.141592653589793, t81), np.where(t85, t82, t83) - v157))
+    v159 = np.where(t86, v38, v37)
+    v160 = np.where(t86, v37, v38)
+    v161 = np.arctan(v159/v160)
+    v162 = np.where((t35) & (t86), v161, np.where(t86, v161 + np.where(t87, 3.141592653589793, t81), np.where(t87, t82, t83) - v161))
+    v167 = np.where(v163 <= 1e-18, 1.0, 0.0)
+    v200 = np.where(t107, v180, v179)
+    v201 = np.where(t107, v179, v180)
+    v202 = np.arctan(v200/v201)
+    v203 = np.where((t107) & (t92), v202, np.where(t107, v202 + np.where(t108, 3.141592653589793, t81), np.where(t108, t82, t83) - v202))
+    v204 = np.where(t109, v173, v172)
+    v205 = np.where(t109, v172, v173)
+    v206 = np.arctan(v204/v205)
+    v207 = np.where((t109) & (t94), v206, np.where(t109, v206 + np.where(t110, 3.141592653589793, t81), np.where(t110, t82, t83) - v206))
+    v208 = np.where(t111, v199, v198)
+    v209 = np.where(t111, v198, v199)
+    v210 = np.arctan(v208/v209)
+    v211 = np.where((t111) & (v198 >= 0.0), v210, np.where(t111, v210 + np.where(t112, 3.141592653589793, t81), np.where(t112, t82, t83) - v210))
+    v212 = np.where(v203 > 0.0, t81 + v203, v203 + 3.141592653589793)
+    v213 = -v207
+    v214 = np.where(v211 > 0.0, t81 + v211, v211 + 3.141592653589793)
+    v239 = np.where(t132, v84, v83)
+    v240 = np.where(t132, v83, v84)
+    v241 = np.arctan(v239/v240)
+    v242 = np.where((t114) & (t132), v241, np.where(t132, v241 + np.where(t133, 3.141592653589793, t81), np.where(t133, t82, t83) - v241))
+    v243 = np.where(t134, v77, v76)
+    v244 = np.where(t134, v76, v77)
+    v245 = np.arctan(v243/v244)
+    v246 = np.where((t116) & (t134), v245, np.where(t134, v245 + np.where(t135, 3.141592653589793, t81), np.where(t135, t82, t83) - v245))
+    v251 = np.where(v247 <= 1e-18, 1.0, 0.0)
+    v284 = np.where(t155, v264, v263)
+    v285 = np.where(t155, v263, v264)
+    v286 = np.arctan(v284/v285)
+    v287 = np.where((t140) & (t155), v286, np.where(t155, v286 + np.where(t156, 3.141592653589793, t81), np.where(t156, t82, t83) - v286))
+    v288 = np.where(t157, v257, v256)
+    v289 = np.where(t157, v256, v257)
+    v290 = np.arctan(v288/v289)
+    v291 = np.where((t142) & (t157), v290, np.where(t157, v290 + np.where(t158, 3.141592653589793, t81), np.where(t158, t82, t83) - v290))
+    v292 = np.where(t159, v283, v282)
+    v293 = np.where(t159, v282, v283)
+    v294 = np.arctan(v292/v293)
+    v295 = np.where((t159) & (v282 >= 0.0), v294, np.where(t159, v294 + np.where(t160, 3.141592653589793, t81), np.where(t160, t82, t83) - v294))
+    v296 = np.where(v287 > 0.0, t81 + v287, v287 + 3.141592653589793)
+    v297 = -v291
+    v298 = np.where(v295 > 0.0, t81 + v295, v295 + 3.141592653589793)
+    v323 = np.where(t180, v114, v113)
+    v324 = np.where(t180, v113, v114)
+    v325 = np.arctan(v323/v324)
+    v326 = np.where((t162) & (t180), v325, np.where(t180, v325 + np.where(t181, 3.141592653589793, t81), np.where(t181, t82, t83) - v325))
+    v327 = np.where(t182, v107, v106)
+    v328 = np.where(t182, v106, v107)
+    v329 = np.arctan(v327/v328)
+    v330 = np.where((t164) & (t182), v329, np.where(t182, v329 + np.where(t183, 3.141592653589793, t81), np.where(t183, t82, t83) - v329))
+    v331 = np.where(t184, v40, v39)
+    v332 = np.where(t184, v39, v40)
+    v333 = np.arctan(v331/v332)
+    v334 = np.where((t184) & (t49), v333, np.where(t184, v333 + np.where(t185, 3.141592653589793, t81), np.where(t185, t82, t83) - v333))
+    v339 = np.where(v335 <= 1e-18, 1.0, 0.0)
+    v372 = np.where(t205, v352, v351)
+    v373 = np.where(t205, v351, v352)
+    v374 = np.arctan(v372/v373)
+    v375 = np.where((t190) & (t205), v374, np.where(t205, v374 + np.where(t206, 3.141592653589793, t81), np.where(t206, t82, t83) - v374))
+    v376 = np.where(t207, v345, v344)
+    v377 = np.where(t207, v344, v345)
+    v378 = np.arctan(v376/v377)
+    v379 = np.where((t192) & (t207), v378, np.where(t207, v378 + np.where(t208, 3.141592653589793, t81), np.where(t208, t82, t83) - v378))
+    v380 = np.where(t209, v371, v370)
+    v381 = np.where(t209, v370, v371)
+    v382 = np.arctan(v380/v381)
+    v383 = np.where((t209) & (v370 >= 0.0), v382, np.where(t209, v382 + np.where(t210, 3.141592653589793, t81), np.where(t210, t82, t83) - v382))
+    v384 = np.where(v375 > 0.0, t81 + v375, v375 + 3.141592653589793)
+    v385 = -v379
+    v386 = np.where(v383 > 0.0, t81 + v383, v383 + 3.141592653589793)
+    v411 = np.where(t230, v128, v127)
+    v412 = np.where(t230, v127, v128)
+    v413 = np.arctan(v411/v412)
+    v414 = np.where((t212) & (t230), v413, np.where(t230, v413 + np.where(t231, 3.141592653589793, t81), np.where(t231, t82, t83) - v413))
+    v415 = np.where(t232, v121, v120)
+    v416 = np.where(t232, v120, v121)
+    v417 = np.arctan(v415/v416)
+    v418 = np.where((t214) & (t232), v417, np.where(t232, v417 + np.where(t233, 3.141592653589793, t81), np.where(t233, t82, t83) - v417))
+    v423 = np.where(v419 <= 1e-18, 1.0, 0.0)
+    v456 = np.where(t253, v436, v435)
+    v457 = np.where(t253, v435, v436)
+    v458 = np.arctan(v456/v457)
+    v459 = np.where((t238) & (t253), v458, np.where(t253, v458 + np.where(t254, 3.141592653589793, t81), np.where(t254, t82, t83) - v458))
+    v460 = np.where(t255, v429, v428)
+    v461 = np.where(t255, v428, v429)
+    v462 = np.arctan(v460/v461)
+    v463 = np.where((t240) & (t255), v462, np.where(t255, v462 + np.where(t256, 3.141592653589793, t81), np.where(t256, t82, t83) - v462))
+    v464 = np.where(t257, v455, v454)
+    v465 = np.where(t257, v454, v455)
+    v466 = np.arctan(v464/v465)
+    v467 = np.where((t257) & (v454 >= 0.0), v466, np.where(t257, v466 + np.where(t258, 3.141592653589793, t81), np.where(t258, t82, t83) - v466))
+    v468 = np.where(v459 > 0.0, t81 + v459, v459 + 3.141592653589793)
+    v469 = -v463
+    v470 = np.where(v467 > 0.0, t81 + v467, v467 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v156
-    out[..., 1] = v160
-    out[..., 2] = v164
-    out[..., 3] = v205
-    out[..., 4] = v209
-    out[..., 5] = v213
-    out[..., 6] = v156
-    out[..., 7] = v160
-    out[..., 8] = v164
-    out[..., 9] = v214
-    out[..., 10] = v215
-    out[..., 11] = v216
-    out[..., 12] = v244
-    out[..., 13] = v248
-    out[..., 14] = v164
-    out[..., 15] = v289
-    out[..., 16] = v293
-    out[..., 17] = v297
-    out[..., 18] = v244
-    out[..., 19] = v248
-    out[..., 20] = v164
-    out[..., 21] = v298
-    out[..., 22] = v299
-    out[..., 23] = v300
-    out[..., 24] = v328
-    out[..., 25] = v332
-    out[..., 26] = v336
-    out[..., 27] = v377
-    out[..., 28] = v381
-    out[..., 29] = v385
-    out[..., 30] = v328
-    out[..., 31] = v332
-    out[..., 32] = v336
-    out[..., 33] = v386
-    out[..., 34] = v387
-    out[..., 35] = v388
-    out[..., 36] = v416
-    out[..., 37] = v420
-    out[..., 38] = v336
-    out[..., 39] = v461
-    out[..., 40] = v465
-    out[..., 41] = v469
-    out[..., 42] = v416
-    out[..., 43] = v420
-    out[..., 44] = v336
-    out[..., 45] = v470
-    out[..., 46] = v471
-    out[..., 47] = v472
-    out[..., 0] = t258
-    out[..., 1] = t258
-    out[..., 2] = t259
-    out[..., 3] = t259
-    out[..., 4] = t260
-    out[..., 5] = t260
-    out[..., 6] = t261
-    out[..., 7] = t261
+    out[..., 0] = v154
+    out[..., 1] = v158
+    out[..., 2] = v162
+    out[..., 3] = v203
+    out[..., 4] = v207
+    out[..., 5] = v211
+    out[..., 6] = v154
+    out[..., 7] = v158
+    out[..., 8] = v162
+    out[..., 9] = v212
+    out[..., 10] = v213
+    out[..., 11] = v214
+    out[..., 12] = v242
+    out[..., 13] = v246
+    out[..., 14] = v162
+    out[..., 15] = v287
+    out[..., 16] = v291
+    out[..., 17] = v295
+    out[..., 18] = v242
+    out[..., 19] = v246
+    out[..., 20] = v162
+    out[..., 21] = v296
+    out[..., 22] = v297
+    out[..., 23] = v298
+    out[..., 24] = v326
+    out[..., 25] = v330
+    out[..., 26] = v334
+    out[..., 27] = v375
+    out[..., 28] = v379
+    out[..., 29] = v383
+    out[..., 30] = v326
+    out[..., 31] = v330
+    out[..., 32] = v334
+    out[..., 33] = v384
+    out[..., 34] = v385
+    out[..., 35] = v386
+    out[..., 36] = v414
+    out[..., 37] = v418
+    out[..., 38] = v334
+    out[..., 39] = v459
+    out[..., 40] = v463
+    out[..., 41] = v467
+    out[..., 42] = v414
+    out[..., 43] = v418
+    out[..., 44] = v334
+    out[..., 45] = v468
+    out[..., 46] = v469
+    out[..., 47] = v470
+    out[..., 0] = t259
+    out[..., 1] = t259
+    out[..., 2] = t260
+    out[..., 3] = t260
+    out[..., 4] = t261
+    out[..., 5] = t261
+    out[..., 6] = t262
+    out[..., 7] = t262
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v169)*(1.0 - v179)
-    out[..., 2] = t262
-    out[..., 3] = t262*(1.0 - v253)*(1.0 - v263)
-    out[..., 4] = t263
-    out[..., 5] = t263*(1.0 - v341)*(1.0 - v351)
-    out[..., 6] = t264
-    out[..., 7] = t264*(1.0 - v425)*(1.0 - v435)
+    out[..., 1] = (1.0 - v167)*(1.0 - v177)
+    out[..., 2] = t263
+    out[..., 3] = t263*(1.0 - v251)*(1.0 - v261)
+    out[..., 4] = t264
+    out[..., 5] = t264*(1.0 - v339)*(1.0 - v349)
+    out[..., 6] = t265
+    out[..., 7] = t265*(1.0 - v423)*(1.0 - v433)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 

@@ -408,7 +408,7 @@ def _matrix_pose(m):
     out[..., 6] = w11
     return out
 
-# ops: mul=269 add=212 neg=23 div=39 sqrt=23 trig=22 (atan=22) cmp=210
+# ops: mul=236 add=189 neg=28 div=35 sqrt=20 trig=20 (atan=20) cmp=194
 def _ik_poe(pose):
     """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -450,511 +450,467 @@ def _ik_poe(pose):
     v36 = 0.45*v32
     v37 = v36 + 0.775
     v38 = v37 - 0.375
-    t8 = v38*v38 + 0.0004
-    t9 = t6 + 0.0004
-    t10 = v23*v38
+    t8 = v23*v38
     v35 = 0.45*t7
-    t11 = v23*v35
-    v39 = t8 + v35*v35
-    v40 = v39 - t9
-    v41 = np.sqrt(np.maximum(0.0, v40))
-    v45 = -v41
-    v46 = t10 + v35*v45
-    v47 = v38*v45 - t11
-    v48 = v46*v46 + v47*v47
-    t12 = v48 <= 2.8137546306249646e-20
-    t13 = 0.02*v15
-    t14 = 0.02*v14
-    v53 = t13 + v14*v45
-    v54 = v15*v45 - t14
-    v55 = v53*v53 + v54*v54
-    t15 = v55 <= 2.8137546306249646e-20
-    v60 = t10 + v35*v41
-    v61 = v38*v41 - t11
-    v62 = v60*v60 + v61*v61
-    t16 = v62 <= 2.8137546306249646e-20
-    v67 = t13 + v14*v41
-    v68 = v15*v41 - t14
-    v69 = v67*v67 + v68*v68
-    t17 = v69 <= 2.8137546306249646e-20
+    t9 = v23*v35
+    v39 = v24 - t6 - 0.0004
+    v40 = np.sqrt(np.maximum(0.0, v39))
+    v44 = -v40
+    t10 = -(v38*v44)
+    v45 = t8 + v35*v44
+    v46 = -t10 - t9
+    v47 = v45*v45 + v46*v46
+    t11 = v47 <= 2.8137546306249646e-20
+    t12 = 0.02*v15
+    t13 = 0.02*v14
+    v52 = t12 + v14*v44
+    v53 = v15*v44 - t13
+    v54 = v52*v52 + v53*v53
+    t14 = v54 <= 2.8137546306249646e-20
+    t15 = -(v38*v40)
+    v59 = t8 + v35*v40
+    v60 = -t15 - t9
+    v61 = v59*v59 + v60*v60
+    t16 = v61 <= 2.8137546306249646e-20
+    v66 = t12 + v14*v40
+    v67 = v15*v40 - t13
+    v68 = v66*v66 + v67*v67
+    t17 = v68 <= 2.8137546306249646e-20
     v34 = -t7
-    v74 = 0.45*v34
-    t18 = v23*v74
-    v75 = t8 + v74*v74
-    v76 = v75 - t9
-    v77 = np.sqrt(np.maximum(0.0, v76))
-    v81 = -v77
-    v82 = t10 + v74*v81
-    v83 = v38*v81 - t18
-    v84 = v82*v82 + v83*v83
-    t19 = v84 <= 2.8137546306249646e-20
-    v89 = t13 + v14*v81
-    v90 = v15*v81 - t14
-    v91 = v89*v89 + v90*v90
-    t20 = v91 <= 2.8137546306249646e-20
-    v96 = t10 + v74*v77
-    v97 = v38*v77 - t18
-    v98 = v96*v96 + v97*v97
-    t21 = v98 <= 2.8137546306249646e-20
-    v103 = t13 + v14*v77
-    v104 = v15*v77 - t14
-    v105 = v103*v103 + v104*v104
-    t22 = v105 <= 2.8137546306249646e-20
-    v57 = np.where(t15, 1.0, 1.0/np.sqrt(v55))
-    v58 = np.where(t15, 1.0, v53*v57)
-    v59 = np.where(t15, 0.0, v54*v57)
-    t23 = np.abs(v58) >= np.abs(v59)
-    t24 = v59 >= 0.0
-    t25 = -3.141592653589793
-    t26 = 1.5707963267948966
-    t27 = -t26
-    v50 = np.where(t12, 1.0, 1.0/np.sqrt(v48))
-    v51 = np.where(t12, 1.0, v46*v50)
-    v52 = np.where(t12, 0.0, v47*v50)
-    t28 = np.abs(v51) >= np.abs(v52)
-    t29 = v52 >= 0.0
-    t30 = np.abs(v32)
-    t31 = t30 >= np.abs(t7)
-    t32 = v32 >= 0.0
-    t33 = t7 >= 0.0
+    v73 = 0.45*v34
+    t18 = v23*v73
+    v74 = t8 + v44*v73
+    v75 = -t10 - t18
+    v76 = v74*v74 + v75*v75
+    t19 = v76 <= 2.8137546306249646e-20
+    v81 = t8 + v40*v73
+    v82 = -t15 - t18
+    v83 = v81*v81 + v82*v82
+    t20 = v83 <= 2.8137546306249646e-20
+    v56 = np.where(t14, 1.0, 1.0/np.sqrt(v54))
+    v57 = np.where(t14, 1.0, v52*v56)
+    v58 = np.where(t14, 0.0, v53*v56)
+    t21 = np.abs(v57) >= np.abs(v58)
+    t22 = v58 >= 0.0
+    t23 = -3.141592653589793
+    t24 = 1.5707963267948966
+    t25 = -t24
+    v49 = np.where(t11, 1.0, 1.0/np.sqrt(v47))
+    v50 = np.where(t11, 1.0, v45*v49)
+    v51 = np.where(t11, 0.0, v46*v49)
+    t26 = np.abs(v50) >= np.abs(v51)
+    t27 = v51 >= 0.0
+    t28 = np.abs(v32)
+    t29 = t28 >= np.abs(t7)
+    t30 = v32 >= 0.0
+    t31 = t7 >= 0.0
+    v19 = -t5 - v2
     v17 = v6 + v9
     v18 = v7 - v8
-    v110 = v17*v58 + v18*v59
-    v19 = -t5 - v2
-    v112 = v110*v51 - v19*v52
-    v113 = v110*v52 + v19*v51
-    v115 = t7*v112 + v113*v32
-    t34 = v115*v115
-    v134 = 1.0 - t34
-    v135 = np.sqrt(np.maximum(0.0, v134))
-    v139 = -v135
-    v140 = t34 + v139*v139
-    t35 = v140 <= 1e-20
-    v114 = v112*v32 - t7*v113
-    v145 = v114*v139
-    v111 = v18*v58 - v17*v59
-    v146 = v111*v139
-    v147 = v145*v145 + v146*v146
-    t36 = v147 <= 1e-20
+    v88 = v17*v57 + v18*v58
+    v90 = v50*v88 - v19*v51
+    v91 = v19*v50 + v51*v88
+    v93 = t7*v90 + v32*v91
+    t32 = v93*v93
+    v112 = 1.0 - t32
+    v113 = np.sqrt(np.maximum(0.0, v112))
+    v117 = -v113
+    v118 = t32 + v117*v117
+    t33 = v118 <= 1e-20
+    v92 = v32*v90 - t7*v91
+    v123 = v117*v92
+    v89 = v18*v57 - v17*v58
+    v124 = v117*v89
+    v125 = v123*v123 + v124*v124
+    t34 = v125 <= 1e-20
+    v120 = np.where(t33, 1.0, 1.0/np.sqrt(v118))
+    v121 = np.where(t33, 1.0, v120*v93)
+    v122 = np.where(t33, 0.0, v117*v120)
+    v127 = np.where(t34, 1.0, 1.0/np.sqrt(v125))
+    v128 = np.where(t34, 1.0, v123*v127)
+    v129 = np.where(t34, 0.0, v124*v127)
     v4 = t2*v1
     v20 = t5 + v4
     v10 = qw*qz*v1
     v5 = qy*t3
     v21 = -v10 - v5
-    v116 = v20*v58 + v21*v59
+    v95 = v21*v57 - v20*v58
     v22 = v9 - v6
-    v118 = v116*v51 - v22*v52
-    v119 = v116*v52 + v22*v51
-    v121 = t7*v118 + v119*v32
-    v142 = np.where(t35, 1.0, 1.0/np.sqrt(v140))
-    v143 = np.where(t35, 1.0, v115*v142)
-    v144 = np.where(t35, 0.0, v139*v142)
-    v117 = v21*v58 - v20*v59
-    v120 = v118*v32 - t7*v119
-    v149 = np.where(t36, 1.0, 1.0/np.sqrt(v147))
-    v150 = np.where(t36, 1.0, v145*v149)
-    v151 = np.where(t36, 0.0, v146*v149)
-    v152 = v117*v151 + v120*v150
-    v154 = v143*v152 - v121*v144
-    v156 = -v154
-    v153 = v117*v150 - v120*v151
-    v157 = -v153
-    v158 = v156*v156 + v157*v157
-    t37 = v158 <= 1e-20
-    t38 = np.abs(v150) >= np.abs(v151)
-    t39 = v151 >= 0.0
-    t40 = np.abs(v143) >= np.abs(v144)
-    t41 = v144 >= 0.0
-    v160 = np.where(t37, 1.0, v156)
-    v161 = np.where(t37, 0.0, v157)
-    t42 = np.abs(v160) >= np.abs(v161)
-    t43 = v161 >= 0.0
-    v71 = np.where(t17, 1.0, 1.0/np.sqrt(v69))
-    v72 = np.where(t17, 1.0, v67*v71)
-    v73 = np.where(t17, 0.0, v68*v71)
-    t44 = np.abs(v72) >= np.abs(v73)
-    t45 = v73 >= 0.0
-    v64 = np.where(t16, 1.0, 1.0/np.sqrt(v62))
-    v65 = np.where(t16, 1.0, v60*v64)
-    v66 = np.where(t16, 0.0, v61*v64)
-    t46 = np.abs(v65) >= np.abs(v66)
-    t47 = v66 >= 0.0
-    v179 = v17*v72 + v18*v73
-    v181 = v179*v65 - v19*v66
-    v182 = v179*v66 + v19*v65
-    v184 = t7*v181 + v182*v32
-    t48 = v184*v184
-    v199 = 1.0 - t48
-    v200 = np.sqrt(np.maximum(0.0, v199))
-    v204 = -v200
-    v205 = t48 + v204*v204
-    t49 = v205 <= 1e-20
-    v183 = v181*v32 - t7*v182
-    v210 = v183*v204
-    v180 = v18*v72 - v17*v73
-    v211 = v180*v204
-    v212 = v210*v210 + v211*v211
-    t50 = v212 <= 1e-20
-    v185 = v20*v72 + v21*v73
-    v187 = v185*v65 - v22*v66
-    v188 = v185*v66 + v22*v65
-    v190 = t7*v187 + v188*v32
-    v207 = np.where(t49, 1.0, 1.0/np.sqrt(v205))
-    v208 = np.where(t49, 1.0, v184*v207)
-    v209 = np.where(t49, 0.0, v204*v207)
-    v186 = v21*v72 - v20*v73
-    v189 = v187*v32 - t7*v188
-    v214 = np.where(t50, 1.0, 1.0/np.sqrt(v212))
-    v215 = np.where(t50, 1.0, v210*v214)
-    v216 = np.where(t50, 0.0, v211*v214)
-    v217 = v186*v216 + v189*v215
-    v219 = v208*v217 - v190*v209
-    v221 = -v219
-    v218 = v186*v215 - v189*v216
-    v222 = -v218
-    v223 = v221*v221 + v222*v222
-    t51 = v223 <= 1e-20
-    t52 = np.abs(v215) >= np.abs(v216)
-    t53 = v216 >= 0.0
-    t54 = np.abs(v208) >= np.abs(v209)
-    t55 = v209 >= 0.0
-    v225 = np.where(t51, 1.0, v221)
-    v226 = np.where(t51, 0.0, v222)
-    t56 = np.abs(v225) >= np.abs(v226)
-    t57 = v226 >= 0.0
-    v93 = np.where(t20, 1.0, 1.0/np.sqrt(v91))
-    v94 = np.where(t20, 1.0, v89*v93)
-    v95 = np.where(t20, 0.0, v90*v93)
-    t58 = np.abs(v94) >= np.abs(v95)
-    t59 = v95 >= 0.0
-    v86 = np.where(t19, 1.0, 1.0/np.sqrt(v84))
-    v87 = np.where(t19, 1.0, v82*v86)
-    v88 = np.where(t19, 0.0, v83*v86)
-    t60 = np.abs(v87) >= np.abs(v88)
-    t61 = v88 >= 0.0
-    t62 = t30 >= np.abs(v34)
-    t63 = v34 >= 0.0
-    v244 = v17*v94 + v18*v95
-    v246 = v244*v87 - v19*v88
-    v247 = v19*v87 + v244*v88
-    v249 = v246*v34 + v247*v32
-    t64 = v249*v249
-    v268 = 1.0 - t64
-    v269 = np.sqrt(np.maximum(0.0, v268))
-    v273 = -v269
-    v274 = t64 + v273*v273
-    t65 = v274 <= 1e-20
-    v248 = v246*v32 - v247*v34
-    v279 = v248*v273
-    v245 = v18*v94 - v17*v95
-    v280 = v245*v273
-    v281 = v279*v279 + v280*v280
-    t66 = v281 <= 1e-20
-    v250 = v20*v94 + v21*v95
-    v252 = v250*v87 - v22*v88
-    v253 = v22*v87 + v250*v88
-    v255 = v252*v34 + v253*v32
-    v276 = np.where(t65, 1.0, 1.0/np.sqrt(v274))
-    v277 = np.where(t65, 1.0, v249*v276)
-    v278 = np.where(t65, 0.0, v273*v276)
-    v251 = v21*v94 - v20*v95
-    v254 = v252*v32 - v253*v34
-    v283 = np.where(t66, 1.0, 1.0/np.sqrt(v281))
-    v284 = np.where(t66, 1.0, v279*v283)
-    v285 = np.where(t66, 0.0, v280*v283)
-    v286 = v251*v285 + v254*v284
-    v288 = v277*v286 - v255*v278
-    v290 = -v288
-    v287 = v251*v284 - v254*v285
-    v291 = -v287
-    v292 = v290*v290 + v291*v291
-    t67 = v292 <= 1e-20
-    t68 = np.abs(v284) >= np.abs(v285)
-    t69 = v285 >= 0.0
-    t70 = np.abs(v277) >= np.abs(v278)
-    t71 = v278 >= 0.0
-    v294 = np.where(t67, 1.0, v290)
-    v295 = np.where(t67, 0.0, v291)
-    t72 = np.abs(v294) >= np.abs(v295)
-    t73 = v295 >= 0.0
-    v107 = np.where(t22, 1.0, 1.0/np.sqrt(v105))
-    v108 = np.where(t22, 1.0, v103*v107)
-    v109 = np.where(t22, 0.0, v104*v107)
-    t74 = np.abs(v108) >= np.abs(v109)
-    t75 = v109 >= 0.0
-    v100 = np.where(t21, 1.0, 1.0/np.sqrt(v98))
-    v101 = np.where(t21, 1.0, v100*v96)
-    v102 = np.where(t21, 0.0, v100*v97)
-    t76 = np.abs(v101) >= np.abs(v102)
-    t77 = v102 >= 0.0
-    v313 = v108*v17 + v109*v18
-    v315 = v101*v313 - v102*v19
-    v316 = v101*v19 + v102*v313
-    v318 = v315*v34 + v316*v32
-    t78 = v318*v318
-    v333 = 1.0 - t78
-    v334 = np.sqrt(np.maximum(0.0, v333))
-    v338 = -v334
-    v339 = t78 + v338*v338
-    t79 = v339 <= 1e-20
-    v317 = v315*v32 - v316*v34
-    v344 = v317*v338
-    v314 = v108*v18 - v109*v17
-    v345 = v314*v338
-    v346 = v344*v344 + v345*v345
-    t80 = v346 <= 1e-20
-    v319 = v108*v20 + v109*v21
-    v321 = v101*v319 - v102*v22
-    v322 = v101*v22 + v102*v319
-    v324 = v32*v322 + v321*v34
-    v341 = np.where(t79, 1.0, 1.0/np.sqrt(v339))
-    v342 = np.where(t79, 1.0, v318*v341)
-    v343 = np.where(t79, 0.0, v338*v341)
-    v320 = v108*v21 - v109*v20
-    v323 = v32*v321 - v322*v34
-    v348 = np.where(t80, 1.0, 1.0/np.sqrt(v346))
-    v349 = np.where(t80, 1.0, v344*v348)
-    v350 = np.where(t80, 0.0, v345*v348)
-    v351 = v320*v350 + v323*v349
-    v353 = v342*v351 - v324*v343
-    v355 = -v353
-    v352 = v320*v349 - v323*v350
-    v356 = -v352
-    v357 = v355*v355 + v356*v356
-    t81 = v357 <= 1e-20
-    t82 = np.abs(v349) >= np.abs(v350)
-    t83 = v350 >= 0.0
-    t84 = np.abs(v342) >= np.abs(v343)
-    t85 = v343 >= 0.0
-    v359 = np.where(t81, 1.0, v355)
-    v360 = np.where(t81, 0.0, v356)
-    t86 = np.abs(v359) >= np.abs(v360)
-    t87 = v360 >= 0.0
-    v136 = np.where(v134 < -1e-10, 1.0, 0.0)
+    v94 = v20*v57 + v21*v58
+    v96 = v50*v94 - v22*v51
+    v97 = v22*v50 + v51*v94
+    v98 = v32*v96 - t7*v97
+    v130 = v128*v98 + v129*v95
+    v99 = t7*v96 + v32*v97
+    v132 = v121*v130 - v122*v99
+    v134 = -v132
+    v131 = v128*v95 - v129*v98
+    v135 = -v131
+    v136 = v134*v134 + v135*v135
+    t35 = v136 <= 1e-20
+    t36 = np.abs(v128) >= np.abs(v129)
+    t37 = v129 >= 0.0
+    t38 = np.abs(v121) >= np.abs(v122)
+    t39 = v122 >= 0.0
+    v138 = np.where(t35, 1.0, v134)
+    v139 = np.where(t35, 0.0, v135)
+    t40 = np.abs(v138) >= np.abs(v139)
+    t41 = v139 >= 0.0
+    v70 = np.where(t17, 1.0, 1.0/np.sqrt(v68))
+    v71 = np.where(t17, 1.0, v66*v70)
+    v72 = np.where(t17, 0.0, v67*v70)
+    t42 = np.abs(v71) >= np.abs(v72)
+    t43 = v72 >= 0.0
+    v63 = np.where(t16, 1.0, 1.0/np.sqrt(v61))
+    v64 = np.where(t16, 1.0, v59*v63)
+    v65 = np.where(t16, 0.0, v60*v63)
+    t44 = np.abs(v64) >= np.abs(v65)
+    t45 = v65 >= 0.0
+    v157 = v17*v71 + v18*v72
+    v159 = v157*v64 - v19*v65
+    v160 = v157*v65 + v19*v64
+    v162 = t7*v159 + v160*v32
+    t46 = v162*v162
+    v177 = 1.0 - t46
+    v178 = np.sqrt(np.maximum(0.0, v177))
+    v182 = -v178
+    v183 = t46 + v182*v182
+    t47 = v183 <= 1e-20
+    v161 = v159*v32 - t7*v160
+    v188 = v161*v182
+    v158 = v18*v71 - v17*v72
+    v189 = v158*v182
+    v190 = v188*v188 + v189*v189
+    t48 = v190 <= 1e-20
+    v163 = v20*v71 + v21*v72
+    v165 = v163*v64 - v22*v65
+    v166 = v163*v65 + v22*v64
+    v168 = t7*v165 + v166*v32
+    v185 = np.where(t47, 1.0, 1.0/np.sqrt(v183))
+    v186 = np.where(t47, 1.0, v162*v185)
+    v187 = np.where(t47, 0.0, v182*v185)
+    v164 = v21*v71 - v20*v72
+    v167 = v165*v32 - t7*v166
+    v192 = np.where(t48, 1.0, 1.0/np.sqrt(v190))
+    v193 = np.where(t48, 1.0, v188*v192)
+    v194 = np.where(t48, 0.0, v189*v192)
+    v195 = v164*v194 + v167*v193
+    v197 = v186*v195 - v168*v187
+    v199 = -v197
+    v196 = v164*v193 - v167*v194
+    v200 = -v196
+    v201 = v199*v199 + v200*v200
+    t49 = v201 <= 1e-20
+    t50 = np.abs(v193) >= np.abs(v194)
+    t51 = v194 >= 0.0
+    t52 = np.abs(v186) >= np.abs(v187)
+    t53 = v187 >= 0.0
+    v203 = np.where(t49, 1.0, v199)
+    v204 = np.where(t49, 0.0, v200)
+    t54 = np.abs(v203) >= np.abs(v204)
+    t55 = v204 >= 0.0
+    v78 = np.where(t19, 1.0, 1.0/np.sqrt(v76))
+    v79 = np.where(t19, 1.0, v74*v78)
+    v80 = np.where(t19, 0.0, v75*v78)
+    t56 = np.abs(v79) >= np.abs(v80)
+    t57 = v80 >= 0.0
+    t58 = t28 >= np.abs(v34)
+    t59 = v34 >= 0.0
+    v222 = v79*v88 - v19*v80
+    v223 = v19*v79 + v80*v88
+    v225 = v222*v34 + v223*v32
+    t60 = v225*v225
+    v238 = 1.0 - t60
+    v239 = np.sqrt(np.maximum(0.0, v238))
+    v243 = -v239
+    v244 = t60 + v243*v243
+    t61 = v244 <= 1e-20
+    v224 = v222*v32 - v223*v34
+    v249 = v224*v243
+    v250 = v243*v89
+    v251 = v249*v249 + v250*v250
+    t62 = v251 <= 1e-20
+    v226 = v79*v94 - v22*v80
+    v227 = v22*v79 + v80*v94
+    v229 = v226*v34 + v227*v32
+    v246 = np.where(t61, 1.0, 1.0/np.sqrt(v244))
+    v247 = np.where(t61, 1.0, v225*v246)
+    v248 = np.where(t61, 0.0, v243*v246)
+    v228 = v226*v32 - v227*v34
+    v253 = np.where(t62, 1.0, 1.0/np.sqrt(v251))
+    v254 = np.where(t62, 1.0, v249*v253)
+    v255 = np.where(t62, 0.0, v250*v253)
+    v256 = v228*v254 + v255*v95
+    v258 = v247*v256 - v229*v248
+    v260 = -v258
+    v257 = v254*v95 - v228*v255
+    v261 = -v257
+    v262 = v260*v260 + v261*v261
+    t63 = v262 <= 1e-20
+    t64 = np.abs(v254) >= np.abs(v255)
+    t65 = v255 >= 0.0
+    t66 = np.abs(v247) >= np.abs(v248)
+    t67 = v248 >= 0.0
+    v264 = np.where(t63, 1.0, v260)
+    v265 = np.where(t63, 0.0, v261)
+    t68 = np.abs(v264) >= np.abs(v265)
+    t69 = v265 >= 0.0
+    v85 = np.where(t20, 1.0, 1.0/np.sqrt(v83))
+    v86 = np.where(t20, 1.0, v81*v85)
+    v87 = np.where(t20, 0.0, v82*v85)
+    t70 = np.abs(v86) >= np.abs(v87)
+    t71 = v87 >= 0.0
+    v283 = v157*v86 - v19*v87
+    v284 = v157*v87 + v19*v86
+    v286 = v283*v34 + v284*v32
+    t72 = v286*v286
+    v295 = 1.0 - t72
+    v296 = np.sqrt(np.maximum(0.0, v295))
+    v300 = -v296
+    v301 = t72 + v300*v300
+    t73 = v301 <= 1e-20
+    v285 = v283*v32 - v284*v34
+    v306 = v285*v300
+    v307 = v158*v300
+    v308 = v306*v306 + v307*v307
+    t74 = v308 <= 1e-20
+    v287 = v163*v86 - v22*v87
+    v288 = v163*v87 + v22*v86
+    v290 = v287*v34 + v288*v32
+    v303 = np.where(t73, 1.0, 1.0/np.sqrt(v301))
+    v304 = np.where(t73, 1.0, v286*v303)
+    v305 = np.where(t73, 0.0, v300*v303)
+    v289 = v287*v32 - v288*v34
+    v310 = np.where(t74, 1.0, 1.0/np.sqrt(v308))
+    v311 = np.where(t74, 1.0, v306*v310)
+    v312 = np.where(t74, 0.0, v307*v310)
+    v313 = v164*v312 + v289*v311
+    v315 = v304*v313 - v290*v305
+    v317 = -v315
+    v314 = v164*v311 - v289*v312
+    v318 = -v314
+    v319 = v317*v317 + v318*v318
+    t75 = v319 <= 1e-20
+    t76 = np.abs(v311) >= np.abs(v312)
+    t77 = v312 >= 0.0
+    t78 = np.abs(v304) >= np.abs(v305)
+    t79 = v305 >= 0.0
+    v321 = np.where(t75, 1.0, v317)
+    v322 = np.where(t75, 0.0, v318)
+    t80 = np.abs(v321) >= np.abs(v322)
+    t81 = v322 >= 0.0
+    v114 = np.where(v112 < -1e-10, 1.0, 0.0)
     v29 = np.where(np.abs(v25) > 0.18000000001799998, 1.0, 0.0)
-    v42 = np.where(v40 < -1.6774249999999897e-10, 1.0, 0.0)
-    v177 = np.maximum(np.maximum(v136, v29), v42)
-    v137 = np.where(v134 <= 1e-12, 1.0, 0.0)
-    v141 = np.where(t35, 1.0, 0.0)
-    v148 = np.where(t36, 1.0, 0.0)
-    v159 = np.where(t37, 1.0, 0.0)
+    v41 = np.where(v39 < -1.6774249999999897e-10, 1.0, 0.0)
+    v155 = np.maximum(np.maximum(v114, v29), v41)
+    v115 = np.where(v112 <= 1e-12, 1.0, 0.0)
+    v119 = np.where(t33, 1.0, 0.0)
+    v126 = np.where(t34, 1.0, 0.0)
+    v137 = np.where(t35, 1.0, 0.0)
     v30 = np.where(v27 <= 3.24e-14, 1.0, 0.0)
-    v43 = np.where(v40 <= 1.6774249999999895e-12, 1.0, 0.0)
-    v49 = np.where(t12, 1.0, 0.0)
-    v56 = np.where(t15, 1.0, 0.0)
-    v178 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v137, v141), v148), v159), v30), v43), v49), v56)
-    t88 = v177 + 4.0*v178 + 1.0
-    v201 = np.where(v199 < -1e-10, 1.0, 0.0)
-    v242 = np.maximum(np.maximum(v201, v29), v42)
-    v202 = np.where(v199 <= 1e-12, 1.0, 0.0)
-    v206 = np.where(t49, 1.0, 0.0)
-    v213 = np.where(t50, 1.0, 0.0)
-    v224 = np.where(t51, 1.0, 0.0)
-    v63 = np.where(t16, 1.0, 0.0)
-    v70 = np.where(t17, 1.0, 0.0)
-    v243 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v202, v206), v213), v224), v30), v43), v63), v70)
-    t89 = v242 + 4.0*v243 + 1.0
-    v270 = np.where(v268 < -1e-10, 1.0, 0.0)
-    v78 = np.where(v76 < -1.6774249999999897e-10, 1.0, 0.0)
-    v311 = np.maximum(np.maximum(v270, v29), v78)
-    v271 = np.where(v268 <= 1e-12, 1.0, 0.0)
-    v275 = np.where(t65, 1.0, 0.0)
-    v282 = np.where(t66, 1.0, 0.0)
-    v293 = np.where(t67, 1.0, 0.0)
-    v79 = np.where(v76 <= 1.6774249999999895e-12, 1.0, 0.0)
-    v85 = np.where(t19, 1.0, 0.0)
-    v92 = np.where(t20, 1.0, 0.0)
-    v312 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v271, v275), v282), v293), v30), v79), v85), v92)
-    t90 = v311 + 4.0*v312 + 1.0
-    v335 = np.where(v333 < -1e-10, 1.0, 0.0)
-    v376 = np.maximum(np.maximum(v29, v335), v78)
-    v106 = np.where(t22, 1.0, 0.0)
-    v336 = np.where(v333 <= 1e-12, 1.0, 0.0)
-    v340 = np.where(t79, 1.0, 0.0)
-    v347 = np.where(t80, 1.0, 0.0)
-    v358 = np.where(t81, 1.0, 0.0)
-    v99 = np.where(t21, 1.0, 0.0)
-    v377 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v106, v30), v336), v340), v347), v358), v79), v99)
-    t91 = v376 + 4.0*v377 + 1.0
-    v44 = np.where(v40 <= 1.6774249999999896e-18, 1.0, 0.0)
-    t92 = 1.0 - v44
+    v42 = np.where(v39 <= 1.6774249999999895e-12, 1.0, 0.0)
+    v48 = np.where(t11, 1.0, 0.0)
+    v55 = np.where(t14, 1.0, 0.0)
+    v156 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v115, v119), v126), v137), v30), v42), v48), v55)
+    t82 = v155 + 4.0*v156 + 1.0
+    v179 = np.where(v177 < -1e-10, 1.0, 0.0)
+    v220 = np.maximum(np.maximum(v179, v29), v41)
+    v180 = np.where(v177 <= 1e-12, 1.0, 0.0)
+    v184 = np.where(t47, 1.0, 0.0)
+    v191 = np.where(t48, 1.0, 0.0)
+    v202 = np.where(t49, 1.0, 0.0)
+    v62 = np.where(t16, 1.0, 0.0)
+    v69 = np.where(t17, 1.0, 0.0)
+    v221 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v180, v184), v191), v202), v30), v42), v62), v69)
+    t83 = v220 + 4.0*v221 + 1.0
+    v240 = np.where(v238 < -1e-10, 1.0, 0.0)
+    v281 = np.maximum(np.maximum(v240, v29), v41)
+    v241 = np.where(v238 <= 1e-12, 1.0, 0.0)
+    v245 = np.where(t61, 1.0, 0.0)
+    v252 = np.where(t62, 1.0, 0.0)
+    v263 = np.where(t63, 1.0, 0.0)
+    v77 = np.where(t19, 1.0, 0.0)
+    v282 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v241, v245), v252), v263), v30), v42), v55), v77)
+    t84 = v281 + 4.0*v282 + 1.0
+    v297 = np.where(v295 < -1e-10, 1.0, 0.0)
+    v338 = np.maximum(np.maximum(v29, v297), v41)
+    v298 = np.where(v295 <= 1e-12, 1.0, 0.0)
+    v302 = np.where(t73, 1.0, 0.0)
+    v309 = np.where(t74, 1.0, 0.0)
+    v320 = np.where(t75, 1.0, 0.0)
+    v84 = np.where(t20, 1.0, 0.0)
+    v339 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v298, v30), v302), v309), v320), v42), v69), v84)
+    t85 = v338 + 4.0*v339 + 1.0
+    v43 = np.where(v39 <= 1.6774249999999896e-18, 1.0, 0.0)
+    t86 = 1.0 - v43
     v31 = np.where(v27 <= 3.24e-20, 1.0, 0.0)
-    t93 = 1.0 - v31
-    v80 = np.where(v76 <= 1.6774249999999896e-18, 1.0, 0.0)
-    t94 = t93*(1.0 - v80)
-    v122 = np.where(t23, v59, v58)
-    v123 = np.where(t23, v58, v59)
-    v124 = np.arctan(v122/v123)
-    v125 = np.where((t23) & (v58 >= 0.0), v124, np.where(t23, v124 + np.where(t24, 3.141592653589793, t25), np.where(t24, t26, t27) - v124))
-    v126 = np.where(t28, v52, v51)
-    v127 = np.where(t28, v51, v52)
-    v128 = np.arctan(v126/v127)
-    v129 = np.where((t28) & (v51 >= 0.0), v128, np.where(t28, v128 + np.where(t29, 3.141592653589793, t25), np.where(t29, t26, t27) - v128))
-    v130 = np.where(t31, t7, v32)
-    v131 = np.where(t31, v32, t7)
-    v132 = np.arctan(v130/v131)
-    v133 = np.where((t31) & (t32), v132, np.where(t31, v132 + np.where(t33, 3.141592653589793, t25), np.where(t33, t26, t27) - v132))
-    v138 = np.where(v134 <= 1e-18, 1.0, 0.0)
-    v162 = np.where(t38, v151, v150)
-    v163 = np.where(t38, v150, v151)
-    v164 = np.arctan(v162/v163)
-    v165 = np.where((t38) & (v150 >= 0.0), v164, np.where(t38, v164 + np.where(t39, 3.141592653589793, t25), np.where(t39, t26, t27) - v164))
-    v166 = np.where(t40, v144, v143)
-    v167 = np.where(t40, v143, v144)
-    v168 = np.arctan(v166/v167)
-    v169 = np.where((t40) & (v143 >= 0.0), v168, np.where(t40, v168 + np.where(t41, 3.141592653589793, t25), np.where(t41, t26, t27) - v168))
-    v170 = np.where(t42, v161, v160)
-    v171 = np.where(t42, v160, v161)
-    v172 = np.arctan(v170/v171)
-    v173 = np.where((t42) & (v160 >= 0.0), v172, np.where(t42, v172 + np.where(t43, 3.141592653589793, t25), np.where(t43, t26, t27) - v172))
-    v174 = np.where(v165 > 0.0, t25 + v165, v165 + 3.141592653589793)
-    v175 = -v169
-    v176 = np.where(v173 > 0.0, t25 + v173, v173 + 3.141592653589793)
-    v191 = np.where(t44, v73, v72)
-    v192 = np.where(t44, v72, v73)
-    v193 = np.arctan(v191/v192)
-    v194 = np.where((t44) & (v72 >= 0.0), v193, np.where(t44, v193 + np.where(t45, 3.141592653589793, t25), np.where(t45, t26, t27) - v193))
-    v195 = np.where(t46, v66, v65)
-    v196 = np.where(t46, v65, v66)
-    v197 = np.arctan(v195/v196)
-    v198 = np.where((t46) & (v65 >= 0.0), v197, np.where(t46, v197 + np.where(t47, 3.141592653589793, t25), np.where(t47, t26, t27) - v197))
-    v203 = np.where(v199 <= 1e-18, 1.0, 0.0)
-    v227 = np.where(t52, v216, v215)
-    v228 = np.where(t52, v215, v216)
-    v229 = np.arctan(v227/v228)
-    v230 = np.where((t52) & (v215 >= 0.0), v229, np.where(t52, v229 + np.where(t53, 3.141592653589793, t25), np.where(t53, t26, t27) - v229))
-    v231 = np.where(t54, v209, v208)
-    v232 = np.where(t54, v208, v209)
-    v233 = np.arctan(v231/v232)
-    v234 = np.where((t54) & (v208 >= 0.0), v233, np.where(t54, v233 + np.where(t55, 3.141592653589793, t25), np.where(t55, t26, t27) - v233))
-    v235 = np.where(t56, v226, v225)
-    v236 = np.where(t56, v225, v226)
-    v237 = np.arctan(v235/v236)
-    v238 = np.where((t56) & (v225 >= 0.0), v237, np.where(t56, v237 + np.where(t57, 3.141592653589793, t25), np.where(t57, t26, t27) - v237))
-    v239 = np.where(v230 > 0.0, t25 + v230, v230 + 3.141592653589793)
-    v240 = -v234
-    v241 = np.where(v238 > 0.0, t25 + v238, v238 + 3.141592653589793)
-    v256 = np.where(t58, v95, v94)
-    v257 = np.where(t58, v94, v95)
-    v258 = np.arctan(v256/v257)
-    v259 = np.where((t58) & (v94 >= 0.0), v258, np.where(t58, v258 + np.where(t59, 3.141592653589793, t25), np.where(t59, t26, t27) - v258))
-    v260 = np.where(t60, v88, v87)
-    v261 = np.where(t60, v87, v88)
-    v262 = np.arctan(v260/v261)
-    v263 = np.where((t60) & (v87 >= 0.0), v262, np.where(t60, v262 + np.where(t61, 3.141592653589793, t25), np.where(t61, t26, t27) - v262))
-    v264 = np.where(t62, v34, v32)
-    v265 = np.where(t62, v32, v34)
-    v266 = np.arctan(v264/v265)
-    v267 = np.where((t32) & (t62), v266, np.where(t62, v266 + np.where(t63, 3.141592653589793, t25), np.where(t63, t26, t27) - v266))
-    v272 = np.where(v268 <= 1e-18, 1.0, 0.0)
-    v296 = np.where(t68, v285, v284)
-    v297 = np.where(t68, v284, v285)
-    v298 = np.arctan(v296/v297)
-    v299 = np.where((t68) & (v284 >= 0.0), v298, np.where(t68, v298 + np.where(t69, 3.141592653589793, t25), np.where(t69, t26, t27) - v298))
-    v300 = np.where(t70, v278, v277)
-    v301 = np.where(t70, v277, v278)
-    v302 = np.arctan(v300/v301)
-    v303 = np.where((t70) & (v277 >= 0.0), v302, np.where(t70, v302 + np.where(t71, 3.141592653589793, t25), np.where(t71, t26, t27) - v302))
-    v304 = np.where(t72, v295, v294)
-    v305 = np.where(t72, v294, v295)
-    v306 = np.arctan(v304/v305)
-    v307 = np.where((t72) & (v294 >= 0.0), v306, np.where(t72, v306 + np.where(t73, 3.141592653589793, t25), np.where(t73, t26, t27) - v306))
-    v308 = np.where(v299 > 0.0, t25 + v299, v299 + 3.141592653589793)
-    v309 = -v303
-    v310 = np.where(v307 > 0.0, t25 + v307, v307 + 3.141592653589793)
-    v325 = np.where(t74, v109, v108)
-    v326 = np.where(t74, v108, v109)
-    v327 = np.arctan(v325/v326)
-    v328 = np.where((t74) & (v108 >= 0.0), v327, np.where(t74, v327 + np.where(t75, 3.141592653589793, t25), np.where(t75, t26, t27) - v327))
-    v329 = np.where(t76, v102, v101)
-    v330 = np.where(t76, v101, v102)
-    v331 = np.arctan(v329/v330)
-    v332 = np.where((t76) & (v101 >= 0.0), v331, np.where(t76, v331 + np.where(t77, 3.141592653589793, t25), np.where(t77, t26, t27) - v331))
-    v337 = np.where(v333 <= 1e-18, 1.0, 0.0)
-    v361 = np.where(t82, v350, v349)
-    v362 = np.where(t82, v349, v350)
-    v363 = np.arctan(v361/v362)
-    v364 = np.where((t82) & (v349 >= 0.0), v363, np.where(t82, v363 + np.where(t83, 3.141592653589793, t25), np.where(t83, t26, t27) - v363))
-    v365 = np.where(t84, v343, v342)
-    v366 = np.where(t84, v342, v343)
-    v367 = np.arctan(v365/v366)
-    v368 = np.where((t84) & (v342 >= 0.0), v367, np.where(t84, v367 + np.where(t85, 3.141592653589793, t25), np.where(t85, t26, t27) - v367))
-    v369 = np.where(t86, v360, v359)
-    v370 = np.where(t86, v359, v360)
-    v371 = np.arctan(v369/v370)
-    v372 = np.where((t86) & (v359 >= 0.0), v371, np.where(t86, v371 + np.where(t87, 3.141592653589793, t25), np.where(t87, t26, t27) - v371))
-    v373 = np.where(v364 > 0.0, t25 + v364, v364 + 3.141592653589793)
-    v374 = -v368
-    v375 = np.where(v372 > 0.0, t25 + v372, v372 + 3.141592653589793)
+    t87 = 1.0 - v31
+    t88 = t86*t87
+    v100 = np.where(t21, v58, v57)
+    v101 = np.where(t21, v57, v58)
+    v102 = np.arctan(v100/v101)
+    v103 = np.where((t21) & (v57 >= 0.0), v102, np.where(t21, v102 + np.where(t22, 3.141592653589793, t23), np.where(t22, t24, t25) - v102))
+    v104 = np.where(t26, v51, v50)
+    v105 = np.where(t26, v50, v51)
+    v106 = np.arctan(v104/v105)
+    v107 = np.where((t26) & (v50 >= 0.0), v106, np.where(t26, v106 + np.where(t27, 3.141592653589793, t23), np.where(t27, t24, t25) - v106))
+    v108 = np.where(t29, t7, v32)
+    v109 = np.where(t29, v32, t7)
+    v110 = np.arctan(v108/v109)
+    v111 = np.where((t29) & (t30), v110, np.where(t29, v110 + np.where(t31, 3.141592653589793, t23), np.where(t31, t24, t25) - v110))
+    v116 = np.where(v112 <= 1e-18, 1.0, 0.0)
+    v140 = np.where(t36, v129, v128)
+    v141 = np.where(t36, v128, v129)
+    v142 = np.arctan(v140/v141)
+    v143 = np.where((t36) & (v128 >= 0.0), v142, np.where(t36, v142 + np.where(t37, 3.141592653589793, t23), np.where(t37, t24, t25) - v142))
+    v144 = np.where(t38, v122, v121)
+    v145 = np.where(t38, v121, v122)
+    v146 = np.arctan(v144/v145)
+    v147 = np.where((t38) & (v121 >= 0.0), v146, np.where(t38, v146 + np.where(t39, 3.141592653589793, t23), np.where(t39, t24, t25) - v146))
+    v148 = np.where(t40, v139, v138)
+    v149 = np.where(t40, v138, v139)
+    v150 = np.arctan(v148/v149)
+    v151 = np.where((t40) & (v138 >= 0.0), v150, np.where(t40, v150 + np.where(t41, 3.141592653589793, t23), np.where(t41, t24, t25) - v150))
+    v152 = np.where(v143 > 0.0, t23 + v143, v143 + 3.141592653589793)
+    v153 = -v147
+    v154 = np.where(v151 > 0.0, t23 + v151, v151 + 3.141592653589793)
+    v169 = np.where(t42, v72, v71)
+    v170 = np.where(t42, v71, v72)
+    v171 = np.arctan(v169/v170)
+    v172 = np.where((t42) & (v71 >= 0.0), v171, np.where(t42, v171 + np.where(t43, 3.141592653589793, t23), np.where(t43, t24, t25) - v171))
+    v173 = np.where(t44, v65, v64)
+    v174 = np.where(t44, v64, v65)
+    v175 = np.arctan(v173/v174)
+    v176 = np.where((t44) & (v64 >= 0.0), v175, np.where(t44, v175 + np.where(t45, 3.141592653589793, t23), np.where(t45, t24, t25) - v175))
+    v181 = np.where(v177 <= 1e-18, 1.0, 0.0)
+    v205 = np.where(t50, v194, v193)
+    v206 = np.where(t50, v193, v194)
+    v207 = np.arctan(v205/v206)
+    v208 = np.where((t50) & (v193 >= 0.0), v207, np.where(t50, v207 + np.where(t51, 3.141592653589793, t23), np.where(t51, t24, t25) - v207))
+    v209 = np.where(t52, v187, v186)
+    v210 = np.where(t52, v186, v187)
+    v211 = np.arctan(v209/v210)
+    v212 = np.where((t52) & (v186 >= 0.0), v211, np.where(t52, v211 + np.where(t53, 3.141592653589793, t23), np.where(t53, t24, t25) - v211))
+    v213 = np.where(t54, v204, v203)
+    v214 = np.where(t54, v203, v204)
+    v215 = np.arctan(v213/v214)
+    v216 = np.where((t54) & (v203 >= 0.0), v215, np.where(t54, v215 + np.where(t55, 3.141592653589793, t23), np.where(t55, t24, t25) - v215))
+    v217 = np.where(v208 > 0.0, t23 + v208, v208 + 3.141592653589793)
+    v218 = -v212
+    v219 = np.where(v216 > 0.0, t23 + v216, v216 + 3.141592653589793)
+    v230 = np.where(t56, v80, v79)
+    v231 = np.where(t56, v79, v80)
+    v232 = np.arctan(v230/v231)
+    v233 = np.where((t56) & (v79 >= 0.0), v232, np.where(t56, v232 + np.where(t57, 3.141592653589793, t23), np.where(t57, t24, t25) - v232))
+    v234 = np.where(t58, v34, v32)
+    v235 = np.where(t58, v32, v34)
+    v236 = np.arctan(v234/v235)
+    v237 = np.where((t30) & (t58), v236, np.where(t58, v236 + np.where(t59, 3.141592653589793, t23), np.where(t59, t24, t25) - v236))
+    v242 = np.where(v238 <= 1e-18, 1.0, 0.0)
+    v266 = np.where(t64, v255, v254)
+    v267 = np.where(t64, v254, v255)
+    v268 = np.arctan(v266/v267)
+    v269 = np.where((t64) & (v254 >= 0.0), v268, np.where(t64, v268 + np.where(t65, 3.141592653589793, t23), np.where(t65, t24, t25) - v268))
+    v270 = np.where(t66, v248, v247)
+    v271 = np.where(t66, v247, v248)
+    v272 = np.arctan(v270/v271)
+    v273 = np.where((t66) & (v247 >= 0.0), v272, np.where(t66, v272 + np.where(t67, 3.141592653589793, t23), np.where(t67, t24, t25) - v272))
+    v274 = np.where(t68, v265, v264)
+    v275 = np.where(t68, v264, v265)
+    v276 = np.arctan(v274/v275)
+    v277 = np.where((t68) & (v264 >= 0.0), v276, np.where(t68, v276 + np.where(t69, 3.141592653589793, t23), np.where(t69, t24, t25) - v276))
+    v278 = np.where(v269 > 0.0, t23 + v269, v269 + 3.141592653589793)
+    v279 = -v273
+    v280 = np.where(v277 > 0.0, t23 + v277, v277 + 3.141592653589793)
+    v291 = np.where(t70, v87, v86)
+    v292 = np.where(t70, v86, v87)
+    v293 = np.arctan(v291/v292)
+    v294 = np.where((t70) & (v86 >= 0.0), v293, np.where(t70, v293 + np.where(t71, 3.141592653589793, t23), np.where(t71, t24, t25) - v293))
+    v299 = np.where(v295 <= 1e-18, 1.0, 0.0)
+    v323 = np.where(t76, v312, v311)
+    v324 = np.where(t76, v311, v312)
+    v325 = np.arctan(v323/v324)
+    v326 = np.where((t76) & (v311 >= 0.0), v325, np.where(t76, v325 + np.where(t77, 3.141592653589793, t23), np.where(t77, t24, t25) - v325))
+    v327 = np.where(t78, v305, v304)
+    v328 = np.where(t78, v304, v305)
+    v329 = np.arctan(v327/v328)
+    v330 = np.where((t78) & (v304 >= 0.0), v329, np.where(t78, v329 + np.where(t79, 3.141592653589793, t23), np.where(t79, t24, t25) - v329))
+    v331 = np.where(t80, v322, v321)
+    v332 = np.where(t80, v321, v322)
+    v333 = np.arctan(v331/v332)
+    v334 = np.where((t80) & (v321 >= 0.0), v333, np.where(t80, v333 + np.where(t81, 3.141592653589793, t23), np.where(t81, t24, t25) - v333))
+    v335 = np.where(v326 > 0.0, t23 + v326, v326 + 3.141592653589793)
+    v336 = -v330
+    v337 = np.where(v334 > 0.0, t23 + v334, v334 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v125
-    out[..., 1] = v129
-    out[..., 2] = v133
-    out[..., 3] = v165
-    out[..., 4] = v169
-    out[..., 5] = v173
-    out[..., 6] = v125
-    out[..., 7] = v129
-    out[..., 8] = v133
-    out[..., 9] = v174
-    out[..., 10] = v175
-    out[..., 11] = v176
-    out[..., 12] = v194
-    out[..., 13] = v198
-    out[..., 14] = v133
-    out[..., 15] = v230
-    out[..., 16] = v234
-    out[..., 17] = v238
-    out[..., 18] = v194
-    out[..., 19] = v198
-    out[..., 20] = v133
-    out[..., 21] = v239
-    out[..., 22] = v240
-    out[..., 23] = v241
-    out[..., 24] = v259
-    out[..., 25] = v263
-    out[..., 26] = v267
-    out[..., 27] = v299
-    out[..., 28] = v303
-    out[..., 29] = v307
-    out[..., 30] = v259
-    out[..., 31] = v263
-    out[..., 32] = v267
-    out[..., 33] = v308
-    out[..., 34] = v309
-    out[..., 35] = v310
-    out[..., 36] = v328
-    out[..., 37] = v332
-    out[..., 38] = v267
-    out[..., 39] = v364
-    out[..., 40] = v368
-    out[..., 41] = v372
-    out[..., 42] = v328
-    out[..., 43] = v332
-    out[..., 44] = v267
-    out[..., 45] = v373
-    out[..., 46] = v374
-    out[..., 47] = v375
-    out[..., 0] = t88
-    out[..., 1] = t88
-    out[..., 2] = t89
-    out[..., 3] = t89
-    out[..., 4] = t90
-    out[..., 5] = t90
-    out[..., 6] = t91
-    out[..., 7] = t91
+    out[..., 0] = v103
+    out[..., 1] = v107
+    out[..., 2] = v111
+    out[..., 3] = v143
+    out[..., 4] = v147
+    out[..., 5] = v151
+    out[..., 6] = v103
+    out[..., 7] = v107
+    out[..., 8] = v111
+    out[..., 9] = v152
+    out[..., 10] = v153
+    out[..., 11] = v154
+    out[..., 12] = v172
+    out[..., 13] = v176
+    out[..., 14] = v111
+    out[..., 15] = v208
+    out[..., 16] = v212
+    out[..., 17] = v216
+    out[..., 18] = v172
+    out[..., 19] = v176
+    out[..., 20] = v111
+    out[..., 21] = v217
+    out[..., 22] = v218
+    out[..., 23] = v219
+    out[..., 24] = v103
+    out[..., 25] = v233
+    out[..., 26] = v237
+    out[..., 27] = v269
+    out[..., 28] = v273
+    out[..., 29] = v277
+    out[..., 30] = v103
+    out[..., 31] = v233
+    out[..., 32] = v237
+    out[..., 33] = v278
+    out[..., 34] = v279
+    out[..., 35] = v280
+    out[..., 36] = v172
+    out[..., 37] = v294
+    out[..., 38] = v237
+    out[..., 39] = v326
+    out[..., 40] = v330
+    out[..., 41] = v334
+    out[..., 42] = v172
+    out[..., 43] = v294
+    out[..., 44] = v237
+    out[..., 45] = v335
+    out[..., 46] = v336
+    out[..., 47] = v337
+    out[..., 0] = t82
+    out[..., 1] = t82
+    out[..., 2] = t83
+    out[..., 3] = t83
+    out[..., 4] = t84
+    out[..., 5] = t84
+    out[..., 6] = t85
+    out[..., 7] = t85
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v138)*(1.0 - v148)
-    out[..., 2] = t92
-    out[..., 3] = t92*(1.0 - v203)*(1.0 - v213)
-    out[..., 4] = t93
-    out[..., 5] = t93*(1.0 - v272)*(1.0 - v282)
-    out[..., 6] = t94
-    out[..., 7] = t94*(1.0 - v337)*(1.0 - v347)
+    out[..., 1] = (1.0 - v116)*(1.0 - v126)
+    out[..., 2] = t86
+    out[..., 3] = t86*(1.0 - v181)*(1.0 - v191)
+    out[..., 4] = t87
+    out[..., 5] = t87*(1.0 - v242)*(1.0 - v252)
+    out[..., 6] = t88
+    out[..., 7] = t88*(1.0 - v299)*(1.0 - v309)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 
-# ops: mul=605 add=436 neg=31 div=56 sqrt=40 trig=22 (atan=22) cmp=210
+# ops: mul=585 add=418 neg=29 div=50 sqrt=35 trig=20 (atan=20) cmp=194
 def _ik_quaternion(pose):
     """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -1000,733 +956,683 @@ def _ik_quaternion(pose):
     v26 = np.sqrt(0.5*t17 + 0.5)
     t18 = 0.5/v26
     t19 = v23 >= 0.0
-    t20 = t15 + 0.0004
     v27 = t16*t18
     v28 = np.where(t19, v26, v27)
     v29 = np.where(t19, v27, v26)
     v31 = 0.45*v28*v28 - 0.45*v29*v29
     v32 = v31 + 0.775
     v33 = v32 - 0.375
-    t21 = v14*v33
+    t20 = v14*v33
     v30 = 0.9*v28*v29
-    t22 = v14*v30
-    v34 = v30*v30 + v33*v33 + 0.0004
-    v35 = v34 - t20
-    v36 = np.sqrt(np.maximum(0.0, v35))
-    v40 = -v36
-    v41 = t21 + v30*v40
-    v42 = v33*v40 - t22
-    v43 = v41*v41 + v42*v42
-    t23 = v43 <= 2.8137546306249646e-20
-    t24 = 0.02*v6
-    t25 = 0.02*v5
-    t26 = -t25
-    v48 = t24 + v40*v5
-    v49 = t26 + v40*v6
-    v50 = v48*v48 + v49*v49
-    t27 = v50 <= 2.8137546306249646e-20
-    v55 = t21 + v30*v36
-    v56 = v33*v36 - t22
-    v57 = v55*v55 + v56*v56
-    t28 = v57 <= 2.8137546306249646e-20
-    v62 = t24 + v36*v5
-    v63 = t26 + v36*v6
-    v64 = v62*v62 + v63*v63
-    t29 = v64 <= 2.8137546306249646e-20
+    t21 = v14*v30
+    v34 = v15 - t15 - 0.0004
+    v35 = np.sqrt(np.maximum(0.0, v34))
+    v39 = -v35
+    v40 = t20 + v30*v39
+    v41 = v33*v39 - t21
+    v42 = v40*v40 + v41*v41
+    t22 = v42 <= 2.8137546306249646e-20
+    t23 = 0.02*v6
+    t24 = -0.02*v5
+    v47 = t23 + v39*v5
+    v48 = t24 + v39*v6
+    v49 = v47*v47 + v48*v48
+    t25 = v49 <= 2.8137546306249646e-20
+    v54 = t20 + v30*v35
+    v55 = v33*v35 - t21
+    v56 = v54*v54 + v55*v55
+    t26 = v56 <= 2.8137546306249646e-20
+    v61 = t23 + v35*v5
+    v62 = t24 + v35*v6
+    v63 = v61*v61 + v62*v62
+    t27 = v63 <= 2.8137546306249646e-20
     v25 = -t16
-    v69 = t18*v25
-    v70 = np.where(t19, v26, v69)
-    v71 = np.where(t19, v69, v26)
-    v73 = 0.45*v70*v70 - 0.45*v71*v71
-    v74 = v73 + 0.775
-    v75 = v74 - 0.375
-    t30 = v14*v75
-    v72 = 0.9*v70*v71
-    t31 = v14*v72
-    v76 = v72*v72 + v75*v75 + 0.0004
-    v77 = v76 - t20
-    v78 = np.sqrt(np.maximum(0.0, v77))
-    v82 = -v78
-    v83 = t30 + v72*v82
-    v84 = v75*v82 - t31
-    v85 = v83*v83 + v84*v84
-    t32 = v85 <= 2.8137546306249646e-20
-    v90 = t24 + v5*v82
-    v91 = v6*v82 - t25
-    v92 = v90*v90 + v91*v91
-    t33 = v92 <= 2.8137546306249646e-20
-    v97 = t30 + v72*v78
-    v98 = v75*v78 - t31
-    v99 = v97*v97 + v98*v98
-    t34 = v99 <= 2.8137546306249646e-20
-    v104 = t24 + v5*v78
-    v105 = v6*v78 - t25
-    v106 = v104*v104 + v105*v105
-    t35 = v106 <= 2.8137546306249646e-20
-    v52 = np.where(t27, 1.0, 1.0/np.sqrt(v50))
-    v53 = np.where(t27, 1.0, v48*v52)
-    t36 = np.abs(v53)
-    t37 = v53 >= 0.0
-    v45 = np.where(t23, 1.0, 1.0/np.sqrt(v43))
-    v46 = np.where(t23, 1.0, v41*v45)
-    t38 = np.abs(v46)
-    t39 = v46 >= 0.0
-    v111 = np.sqrt(0.5*t36 + 0.5)
-    v54 = np.where(t27, 0.0, v49*v52)
-    v112 = 0.5*v54/v111
-    v113 = np.where(t37, v111, v112)
-    v115 = np.sqrt(0.5*t38 + 0.5)
-    v47 = np.where(t23, 0.0, v42*v45)
-    v116 = 0.5*v47/v115
-    v117 = np.where(t39, v115, v116)
-    v119 = v113*v117
-    v118 = np.where(t39, v116, v115)
-    v121 = v113*v118
-    v123 = v119*v28 - v121*v29
-    t40 = v123*v123
-    v114 = np.where(t37, v112, v111)
-    v120 = -(v114*v118)
-    v122 = v114*v117
-    v124 = v120*v28 - v122*v29
-    t41 = v124*v124
-    v125 = v119*v29 + v121*v28
-    t42 = v125*v125
-    v126 = v120*v29 + v122*v28
-    t43 = v126*v126
+    v68 = t18*v25
+    v69 = np.where(t19, v26, v68)
+    v70 = np.where(t19, v68, v26)
+    v72 = 0.45*v69*v69 - 0.45*v70*v70
+    v73 = v72 + 0.775
+    v74 = v73 - 0.375
+    t28 = v14*v74
+    v71 = 0.9*v69*v70
+    t29 = v14*v71
+    v75 = t28 + v39*v71
+    v76 = v39*v74 - t29
+    v77 = v75*v75 + v76*v76
+    t30 = v77 <= 2.8137546306249646e-20
+    v82 = t28 + v35*v71
+    v83 = v35*v74 - t29
+    v84 = v82*v82 + v83*v83
+    t31 = v84 <= 2.8137546306249646e-20
+    v51 = np.where(t25, 1.0, 1.0/np.sqrt(v49))
+    v52 = np.where(t25, 1.0, v47*v51)
+    t32 = np.abs(v52)
+    t33 = v52 >= 0.0
+    v44 = np.where(t22, 1.0, 1.0/np.sqrt(v42))
+    v45 = np.where(t22, 1.0, v40*v44)
+    t34 = np.abs(v45)
+    t35 = v45 >= 0.0
+    v89 = np.sqrt(0.5*t32 + 0.5)
+    v53 = np.where(t25, 0.0, v48*v51)
+    v90 = 0.5*v53/v89
+    v91 = np.where(t33, v89, v90)
+    v93 = np.sqrt(0.5*t34 + 0.5)
+    v46 = np.where(t22, 0.0, v41*v44)
+    v94 = 0.5*v46/v93
+    v95 = np.where(t35, v93, v94)
+    v97 = v91*v95
+    v96 = np.where(t35, v94, v93)
+    v99 = v91*v96
+    v101 = v28*v97 - v29*v99
+    t36 = v101*v101
+    v92 = np.where(t33, v90, v89)
+    v100 = v92*v95
+    v98 = -(v92*v96)
+    v102 = v28*v98 - v100*v29
+    t37 = v102*v102
+    v103 = v28*v99 + v29*v97
+    t38 = v103*v103
+    v104 = v100*v28 + v29*v98
+    t39 = v104*v104
     v10 = t14 + t8 - t13
-    t44 = v10 + v10
-    t45 = t44*v123
-    t46 = t44*v126
+    t40 = v10 + v10
+    t41 = t40*v101
+    t42 = t40*v104
     v9 = 2.0*qy*qz*v1 - qx*t10
-    t47 = v9 + v9
-    t48 = v123*v126
-    t49 = v124*v125
+    t43 = v9 + v9
+    t44 = v101*v104
+    t45 = v102*v103
     v8 = t11 + t12
-    t50 = v8 + v8
-    t51 = v123*v124
-    t52 = v123*v125
-    t53 = v124*v126
-    t54 = v125*v126
+    t46 = v8 + v8
+    t47 = v101*v102
+    t48 = v101*v103
+    t49 = v102*v104
+    t50 = v103*v104
     v13 = t11 - t12
-    t55 = v13 + v13
+    t51 = v13 + v13
     v12 = -(qx*qy*t9) - qz*t10
-    t56 = v12 + v12
+    t52 = v12 + v12
     v11 = t3*v1 - t13 - t14
-    t57 = v11 + v11
-    t58 = t36 >= np.abs(v54)
-    t59 = v54 >= 0.0
-    t60 = -3.141592653589793
-    t61 = 1.5707963267948966
-    t62 = -t61
-    t63 = t38 >= np.abs(v47)
-    t64 = v47 >= 0.0
-    t65 = t17 >= np.abs(t16)
-    t66 = t16 >= 0.0
-    v129 = t40*v10 + t43*v10 + t47*t54 + t50*t52 + t50*t53 - t41*v10 - t42*v10 - t47*t51
-    t67 = v129*v129
-    v145 = 1.0 - t67
-    v146 = np.sqrt(np.maximum(0.0, v145))
-    v150 = -v146
-    v151 = t67 + v150*v150
-    t68 = v151 <= 1e-20
-    v127 = t40*v8 + t41*v8 + t46*v124 + t47*t48 + t47*t49 - t42*v8 - t43*v8 - t45*v125
-    v156 = v127*v150
-    v128 = t40*v9 + t42*v9 + t45*v124 + t46*v125 + t49*t50 - t41*v9 - t43*v9 - t48*t50
-    v157 = v128*v150
+    t53 = v11 + v11
+    t54 = t32 >= np.abs(v53)
+    t55 = v53 >= 0.0
+    t56 = -3.141592653589793
+    t57 = 1.5707963267948966
+    t58 = -t57
+    t59 = t34 >= np.abs(v46)
+    t60 = v46 >= 0.0
+    t61 = t17 >= np.abs(t16)
+    t62 = t16 >= 0.0
+    v107 = t36*v10 + t39*v10 + t43*t50 + t46*t48 + t46*t49 - t37*v10 - t38*v10 - t43*t47
+    t63 = v107*v107
+    v123 = 1.0 - t63
+    v124 = np.sqrt(np.maximum(0.0, v123))
+    v128 = -v124
+    v129 = t63 + v128*v128
+    t64 = v129 <= 1e-20
+    v105 = t36*v8 + t37*v8 + t42*v102 + t43*t44 + t43*t45 - t38*v8 - t39*v8 - t41*v103
+    v134 = v105*v128
+    v106 = t36*v9 + t38*v9 + t41*v102 + t42*v103 + t45*t46 - t37*v9 - t39*v9 - t44*t46
+    v135 = v106*v128
+    v136 = v134*v134 + v135*v135
+    t65 = v136 <= 1e-20
+    v138 = np.where(t65, 1.0, 1.0/np.sqrt(v136))
+    v139 = np.where(t65, 1.0, v134*v138)
+    t66 = np.abs(v139)
+    t67 = v139 >= 0.0
+    v131 = np.where(t64, 1.0, 1.0/np.sqrt(v129))
+    v132 = np.where(t64, 1.0, v107*v131)
+    t68 = np.abs(v132)
+    t69 = v132 >= 0.0
+    v141 = np.sqrt(0.5*t66 + 0.5)
+    v140 = np.where(t65, 0.0, v135*v138)
+    v142 = 0.5*v140/v141
+    v143 = np.where(t67, v141, v142)
+    v145 = np.sqrt(0.5*t68 + 0.5)
+    v133 = np.where(t64, 0.0, v128*v131)
+    v146 = 0.5*v133/v145
+    v147 = np.where(t69, v145, v146)
+    v149 = v143*v147
+    t70 = v149*v149
+    v144 = np.where(t67, v142, v141)
+    v148 = np.where(t69, v146, v145)
+    v150 = -(v144*v148)
+    t71 = v150*v150
+    v151 = v143*v148
+    t72 = v151*v151
+    v152 = v144*v147
+    t73 = v152*v152
+    t74 = v149 + v149
+    v110 = t36*v13 + t39*v13 + t48*t53 + t49*t53 + t50*t52 - t37*v13 - t38*v13 - t47*t52
+    t75 = t74*v110
+    t76 = t74*v152
+    t77 = v150 + v150
+    t78 = t77*v151
+    t79 = v110*v152
+    t80 = v151 + v151
+    v108 = t36*v11 + t37*v11 + t44*t52 + t45*t52 + t49*t51 - t38*v11 - t39*v11 - t48*t51
+    v109 = t36*v12 + t38*v12 + t45*t53 + t47*t51 + t50*t51 - t37*v12 - t39*v12 - t44*t53
+    v153 = t70*v108 + t71*v108 + t76*v109 + t77*t79 + t78*v109 - t72*v108 - t73*v108 - t75*v151
+    v156 = -v153
+    v154 = t70*v109 + t72*v109 + t75*v150 + t78*v108 + t79*t80 - t71*v109 - t73*v109 - t76*v108
+    v157 = -v154
     v158 = v156*v156 + v157*v157
-    t69 = v158 <= 1e-20
-    v160 = np.where(t69, 1.0, 1.0/np.sqrt(v158))
-    v161 = np.where(t69, 1.0, v156*v160)
-    t70 = np.abs(v161)
-    t71 = v161 >= 0.0
-    v153 = np.where(t68, 1.0, 1.0/np.sqrt(v151))
-    v154 = np.where(t68, 1.0, v129*v153)
-    t72 = np.abs(v154)
-    t73 = v154 >= 0.0
-    v163 = np.sqrt(0.5*t70 + 0.5)
-    v162 = np.where(t69, 0.0, v157*v160)
-    v164 = 0.5*v162/v163
-    v165 = np.where(t71, v163, v164)
-    v167 = np.sqrt(0.5*t72 + 0.5)
-    v155 = np.where(t68, 0.0, v150*v153)
-    v168 = 0.5*v155/v167
-    v169 = np.where(t73, v167, v168)
-    v171 = v165*v169
-    t74 = v171*v171
-    v166 = np.where(t71, v164, v163)
-    v170 = np.where(t73, v168, v167)
-    v172 = -(v166*v170)
-    t75 = v172*v172
-    v173 = v165*v170
-    t76 = v173*v173
-    v174 = v166*v169
-    t77 = v174*v174
-    t78 = v171 + v171
-    v132 = t40*v13 + t43*v13 + t52*t57 + t53*t57 + t54*t56 - t41*v13 - t42*v13 - t51*t56
-    t79 = t78*v132
-    t80 = t78*v174
-    t81 = v172 + v172
-    t82 = t81*v173
-    t83 = v132*v174
-    t84 = v173 + v173
-    v130 = t40*v11 + t41*v11 + t48*t56 + t49*t56 + t53*t55 - t42*v11 - t43*v11 - t52*t55
-    v131 = t40*v12 + t42*v12 + t49*t57 + t51*t55 + t54*t55 - t41*v12 - t43*v12 - t48*t57
-    v175 = t74*v130 + t75*v130 + t80*v131 + t81*t83 + t82*v131 - t76*v130 - t77*v130 - t79*v173
-    v178 = -v175
-    v176 = t74*v131 + t76*v131 + t79*v172 + t82*v130 + t83*t84 - t75*v131 - t77*v131 - t80*v130
-    v179 = -v176
-    v180 = v178*v178 + v179*v179
-    t85 = v180 <= 1e-20
-    t86 = t70 >= np.abs(v162)
-    t87 = v162 >= 0.0
-    t88 = t72 >= np.abs(v155)
-    t89 = v155 >= 0.0
-    v182 = np.where(t85, 1.0, v178)
-    v183 = np.where(t85, 0.0, v179)
-    t90 = np.abs(v182) >= np.abs(v183)
-    t91 = v183 >= 0.0
-    v66 = np.where(t29, 1.0, 1.0/np.sqrt(v64))
-    v67 = np.where(t29, 1.0, v62*v66)
-    t92 = np.abs(v67)
-    t93 = v67 >= 0.0
-    v59 = np.where(t28, 1.0, 1.0/np.sqrt(v57))
-    v60 = np.where(t28, 1.0, v55*v59)
-    t94 = np.abs(v60)
-    t95 = v60 >= 0.0
-    v201 = np.sqrt(0.5*t92 + 0.5)
-    v68 = np.where(t29, 0.0, v63*v66)
-    v202 = 0.5*v68/v201
-    v203 = np.where(t93, v201, v202)
-    v205 = np.sqrt(0.5*t94 + 0.5)
-    v61 = np.where(t28, 0.0, v56*v59)
-    v206 = 0.5*v61/v205
-    v207 = np.where(t95, v205, v206)
-    v209 = v203*v207
-    v208 = np.where(t95, v206, v205)
-    v211 = v203*v208
-    v213 = v209*v28 - v211*v29
-    t96 = v213*v213
-    v204 = np.where(t93, v202, v201)
-    v210 = -(v204*v208)
-    v212 = v204*v207
-    v214 = v210*v28 - v212*v29
-    t97 = v214*v214
-    v215 = v209*v29 + v211*v28
-    t98 = v215*v215
-    v216 = v210*v29 + v212*v28
-    t99 = v216*v216
-    t100 = t44*v213
-    t101 = t44*v216
-    t102 = v213*v216
-    t103 = v214*v215
-    t104 = v213*v214
-    t105 = v213*v215
-    t106 = v214*v216
-    t107 = v215*v216
-    t108 = t92 >= np.abs(v68)
-    t109 = v68 >= 0.0
-    t110 = t94 >= np.abs(v61)
-    t111 = v61 >= 0.0
-    v219 = t105*t50 + t106*t50 + t107*t47 + t96*v10 + t99*v10 - t104*t47 - t97*v10 - t98*v10
-    t112 = v219*v219
-    v231 = 1.0 - t112
-    v232 = np.sqrt(np.maximum(0.0, v231))
-    v236 = -v232
-    v237 = t112 + v236*v236
-    t113 = v237 <= 1e-20
-    v217 = t101*v214 + t102*t47 + t103*t47 + t96*v8 + t97*v8 - t100*v215 - t98*v8 - t99*v8
-    v242 = v217*v236
-    v218 = t100*v214 + t101*v215 + t103*t50 + t96*v9 + t98*v9 - t102*t50 - t97*v9 - t99*v9
-    v243 = v218*v236
+    t81 = v158 <= 1e-20
+    t82 = t66 >= np.abs(v140)
+    t83 = v140 >= 0.0
+    t84 = t68 >= np.abs(v133)
+    t85 = v133 >= 0.0
+    v160 = np.where(t81, 1.0, v156)
+    v161 = np.where(t81, 0.0, v157)
+    t86 = np.abs(v160) >= np.abs(v161)
+    t87 = v161 >= 0.0
+    v65 = np.where(t27, 1.0, 1.0/np.sqrt(v63))
+    v66 = np.where(t27, 1.0, v61*v65)
+    t88 = np.abs(v66)
+    t89 = v66 >= 0.0
+    v58 = np.where(t26, 1.0, 1.0/np.sqrt(v56))
+    v59 = np.where(t26, 1.0, v54*v58)
+    t90 = np.abs(v59)
+    t91 = v59 >= 0.0
+    v179 = np.sqrt(0.5*t88 + 0.5)
+    v67 = np.where(t27, 0.0, v62*v65)
+    v180 = 0.5*v67/v179
+    v181 = np.where(t89, v179, v180)
+    v183 = np.sqrt(0.5*t90 + 0.5)
+    v60 = np.where(t26, 0.0, v55*v58)
+    v184 = 0.5*v60/v183
+    v185 = np.where(t91, v183, v184)
+    v187 = v181*v185
+    v186 = np.where(t91, v184, v183)
+    v189 = v181*v186
+    v191 = v187*v28 - v189*v29
+    t92 = v191*v191
+    v182 = np.where(t89, v180, v179)
+    v188 = -(v182*v186)
+    v190 = v182*v185
+    v192 = v188*v28 - v190*v29
+    t93 = v192*v192
+    v193 = v187*v29 + v189*v28
+    t94 = v193*v193
+    v194 = v188*v29 + v190*v28
+    t95 = v194*v194
+    t96 = t40*v191
+    t97 = t40*v194
+    t98 = v191*v194
+    t99 = v192*v193
+    t100 = v191*v192
+    t101 = v191*v193
+    t102 = v192*v194
+    t103 = v193*v194
+    t104 = t88 >= np.abs(v67)
+    t105 = v67 >= 0.0
+    t106 = t90 >= np.abs(v60)
+    t107 = v60 >= 0.0
+    v197 = t101*t46 + t102*t46 + t103*t43 + t92*v10 + t95*v10 - t100*t43 - t93*v10 - t94*v10
+    t108 = v197*v197
+    v209 = 1.0 - t108
+    v210 = np.sqrt(np.maximum(0.0, v209))
+    v214 = -v210
+    v215 = t108 + v214*v214
+    t109 = v215 <= 1e-20
+    v195 = t43*t98 + t43*t99 + t92*v8 + t93*v8 + t97*v192 - t94*v8 - t95*v8 - t96*v193
+    v220 = v195*v214
+    v196 = t46*t99 + t92*v9 + t94*v9 + t96*v192 + t97*v193 - t46*t98 - t93*v9 - t95*v9
+    v221 = v196*v214
+    v222 = v220*v220 + v221*v221
+    t110 = v222 <= 1e-20
+    v224 = np.where(t110, 1.0, 1.0/np.sqrt(v222))
+    v225 = np.where(t110, 1.0, v220*v224)
+    t111 = np.abs(v225)
+    t112 = v225 >= 0.0
+    v217 = np.where(t109, 1.0, 1.0/np.sqrt(v215))
+    v218 = np.where(t109, 1.0, v197*v217)
+    t113 = np.abs(v218)
+    t114 = v218 >= 0.0
+    v227 = np.sqrt(0.5*t111 + 0.5)
+    v226 = np.where(t110, 0.0, v221*v224)
+    v228 = 0.5*v226/v227
+    v229 = np.where(t112, v227, v228)
+    v231 = np.sqrt(0.5*t113 + 0.5)
+    v219 = np.where(t109, 0.0, v214*v217)
+    v232 = 0.5*v219/v231
+    v233 = np.where(t114, v231, v232)
+    v235 = v229*v233
+    t115 = v235*v235
+    v230 = np.where(t112, v228, v227)
+    v234 = np.where(t114, v232, v231)
+    v236 = -(v230*v234)
+    t116 = v236*v236
+    v237 = v229*v234
+    t117 = v237*v237
+    v238 = v230*v233
+    t118 = v238*v238
+    t119 = v235 + v235
+    v200 = t101*t53 + t102*t53 + t103*t52 + t92*v13 + t95*v13 - t100*t52 - t93*v13 - t94*v13
+    t120 = t119*v200
+    t121 = t119*v238
+    t122 = v236 + v236
+    t123 = t122*v237
+    t124 = v200*v238
+    t125 = v237 + v237
+    v198 = t102*t51 + t52*t98 + t52*t99 + t92*v11 + t93*v11 - t101*t51 - t94*v11 - t95*v11
+    v199 = t100*t51 + t103*t51 + t53*t99 + t92*v12 + t94*v12 - t53*t98 - t93*v12 - t95*v12
+    v239 = t115*v198 + t116*v198 + t121*v199 + t122*t124 + t123*v199 - t117*v198 - t118*v198 - t120*v237
+    v242 = -v239
+    v240 = t115*v199 + t117*v199 + t120*v236 + t123*v198 + t124*t125 - t116*v199 - t118*v199 - t121*v198
+    v243 = -v240
     v244 = v242*v242 + v243*v243
-    t114 = v244 <= 1e-20
-    v246 = np.where(t114, 1.0, 1.0/np.sqrt(v244))
-    v247 = np.where(t114, 1.0, v242*v246)
-    t115 = np.abs(v247)
-    t116 = v247 >= 0.0
-    v239 = np.where(t113, 1.0, 1.0/np.sqrt(v237))
-    v240 = np.where(t113, 1.0, v219*v239)
-    t117 = np.abs(v240)
-    t118 = v240 >= 0.0
-    v249 = np.sqrt(0.5*t115 + 0.5)
-    v248 = np.where(t114, 0.0, v243*v246)
-    v250 = 0.5*v248/v249
-    v251 = np.where(t116, v249, v250)
-    v253 = np.sqrt(0.5*t117 + 0.5)
-    v241 = np.where(t113, 0.0, v236*v239)
-    v254 = 0.5*v241/v253
-    v255 = np.where(t118, v253, v254)
-    v257 = v251*v255
-    t119 = v257*v257
-    v252 = np.where(t116, v250, v249)
-    v256 = np.where(t118, v254, v253)
-    v258 = -(v252*v256)
-    t120 = v258*v258
-    v259 = v251*v256
-    t121 = v259*v259
-    v260 = v252*v255
-    t122 = v260*v260
-    t123 = v257 + v257
-    v222 = t105*t57 + t106*t57 + t107*t56 + t96*v13 + t99*v13 - t104*t56 - t97*v13 - t98*v13
-    t124 = t123*v222
-    t125 = t123*v260
-    t126 = v258 + v258
-    t127 = t126*v259
-    t128 = v222*v260
-    t129 = v259 + v259
-    v220 = t102*t56 + t103*t56 + t106*t55 + t96*v11 + t97*v11 - t105*t55 - t98*v11 - t99*v11
-    v221 = t103*t57 + t104*t55 + t107*t55 + t96*v12 + t98*v12 - t102*t57 - t97*v12 - t99*v12
-    v261 = t119*v220 + t120*v220 + t125*v221 + t126*t128 + t127*v221 - t121*v220 - t122*v220 - t124*v259
-    v264 = -v261
-    v262 = t119*v221 + t121*v221 + t124*v258 + t127*v220 + t128*t129 - t120*v221 - t122*v221 - t125*v220
-    v265 = -v262
-    v266 = v264*v264 + v265*v265
-    t130 = v266 <= 1e-20
-    t131 = t115 >= np.abs(v248)
-    t132 = v248 >= 0.0
-    t133 = t117 >= np.abs(v241)
-    t134 = v241 >= 0.0
-    v268 = np.where(t130, 1.0, v264)
-    v269 = np.where(t130, 0.0, v265)
-    t135 = np.abs(v268) >= np.abs(v269)
-    t136 = v269 >= 0.0
-    v94 = np.where(t33, 1.0, 1.0/np.sqrt(v92))
-    v95 = np.where(t33, 1.0, v90*v94)
-    t137 = np.abs(v95)
-    t138 = v95 >= 0.0
-    v87 = np.where(t32, 1.0, 1.0/np.sqrt(v85))
-    v88 = np.where(t32, 1.0, v83*v87)
-    t139 = np.abs(v88)
-    t140 = v88 >= 0.0
-    v287 = np.sqrt(0.5*t137 + 0.5)
-    v96 = np.where(t33, 0.0, v91*v94)
-    v288 = 0.5*v96/v287
-    v289 = np.where(t138, v287, v288)
-    v291 = np.sqrt(0.5*t139 + 0.5)
-    v89 = np.where(t32, 0.0, v84*v87)
-    v292 = 0.5*v89/v291
-    v293 = np.where(t140, v291, v292)
-    v295 = v289*v293
-    v294 = np.where(t140, v292, v291)
-    v297 = v289*v294
-    v299 = v295*v70 - v297*v71
-    t141 = v299*v299
-    v290 = np.where(t138, v288, v287)
-    v296 = -(v290*v294)
-    v298 = v290*v293
-    v300 = v296*v70 - v298*v71
-    t142 = v300*v300
-    v301 = v295*v71 + v297*v70
-    t143 = v301*v301
-    v302 = v296*v71 + v298*v70
-    t144 = v302*v302
-    t145 = t44*v299
-    t146 = t44*v302
-    t147 = v299*v302
-    t148 = v300*v301
-    t149 = v299*v300
-    t150 = v299*v301
-    t151 = v300*v302
-    t152 = v301*v302
-    t153 = t137 >= np.abs(v96)
-    t154 = v96 >= 0.0
-    t155 = t139 >= np.abs(v89)
-    t156 = v89 >= 0.0
-    t157 = t17 >= np.abs(v25)
-    t158 = v25 >= 0.0
-    v305 = t141*v10 + t144*v10 + t150*t50 + t151*t50 + t152*t47 - t142*v10 - t143*v10 - t149*t47
-    t159 = v305*v305
-    v321 = 1.0 - t159
-    v322 = np.sqrt(np.maximum(0.0, v321))
-    v326 = -v322
-    v327 = t159 + v326*v326
-    t160 = v327 <= 1e-20
-    v303 = t141*v8 + t142*v8 + t146*v300 + t147*t47 + t148*t47 - t143*v8 - t144*v8 - t145*v301
-    v332 = v303*v326
-    v304 = t141*v9 + t143*v9 + t145*v300 + t146*v301 + t148*t50 - t142*v9 - t144*v9 - t147*t50
-    v333 = v304*v326
-    v334 = v332*v332 + v333*v333
-    t161 = v334 <= 1e-20
-    v336 = np.where(t161, 1.0, 1.0/np.sqrt(v334))
-    v337 = np.where(t161, 1.0, v332*v336)
-    t162 = np.abs(v337)
-    t163 = v337 >= 0.0
-    v329 = np.where(t160, 1.0, 1.0/np.sqrt(v327))
-    v330 = np.where(t160, 1.0, v305*v329)
-    t164 = np.abs(v330)
-    t165 = v330 >= 0.0
-    v339 = np.sqrt(0.5*t162 + 0.5)
-    v338 = np.where(t161, 0.0, v333*v336)
-    v340 = 0.5*v338/v339
-    v341 = np.where(t163, v339, v340)
-    v343 = np.sqrt(0.5*t164 + 0.5)
-    v331 = np.where(t160, 0.0, v326*v329)
-    v344 = 0.5*v331/v343
-    v345 = np.where(t165, v343, v344)
-    v347 = v341*v345
-    t166 = v347*v347
-    v342 = np.where(t163, v340, v339)
-    v346 = np.where(t165, v344, v343)
-    v348 = -(v342*v346)
-    t167 = v348*v348
-    v349 = v341*v346
-    t168 = v349*v349
-    v350 = v342*v345
-    t169 = v350*v350
-    t170 = v347 + v347
-    v308 = t141*v13 + t144*v13 + t150*t57 + t151*t57 + t152*t56 - t142*v13 - t143*v13 - t149*t56
-    t171 = t170*v308
-    t172 = t170*v350
-    t173 = v348 + v348
-    t174 = t173*v349
-    t175 = v308*v350
-    t176 = v349 + v349
-    v306 = t141*v11 + t142*v11 + t147*t56 + t148*t56 + t151*t55 - t143*v11 - t144*v11 - t150*t55
-    v307 = t141*v12 + t143*v12 + t148*t57 + t149*t55 + t152*t55 - t142*v12 - t144*v12 - t147*t57
-    v351 = t166*v306 + t167*v306 + t172*v307 + t173*t175 + t174*v307 - t168*v306 - t169*v306 - t171*v349
-    v354 = -v351
-    v352 = t166*v307 + t168*v307 + t171*v348 + t174*v306 + t175*t176 - t167*v307 - t169*v307 - t172*v306
-    v355 = -v352
-    v356 = v354*v354 + v355*v355
-    t177 = v356 <= 1e-20
-    t178 = t162 >= np.abs(v338)
-    t179 = v338 >= 0.0
-    t180 = t164 >= np.abs(v331)
-    t181 = v331 >= 0.0
-    v358 = np.where(t177, 1.0, v354)
-    v359 = np.where(t177, 0.0, v355)
-    t182 = np.abs(v358) >= np.abs(v359)
-    t183 = v359 >= 0.0
-    v108 = np.where(t35, 1.0, 1.0/np.sqrt(v106))
-    v109 = np.where(t35, 1.0, v104*v108)
-    t184 = np.abs(v109)
-    t185 = v109 >= 0.0
-    v101 = np.where(t34, 1.0, 1.0/np.sqrt(v99))
-    v102 = np.where(t34, 1.0, v101*v97)
-    t186 = np.abs(v102)
-    t187 = v102 >= 0.0
-    v377 = np.sqrt(0.5*t184 + 0.5)
-    v110 = np.where(t35, 0.0, v105*v108)
-    v378 = 0.5*v110/v377
-    v379 = np.where(t185, v377, v378)
-    v381 = np.sqrt(0.5*t186 + 0.5)
-    v103 = np.where(t34, 0.0, v101*v98)
-    v382 = 0.5*v103/v381
-    v383 = np.where(t187, v381, v382)
-    v385 = v379*v383
-    v384 = np.where(t187, v382, v381)
-    v387 = v379*v384
-    v389 = v385*v70 - v387*v71
-    t188 = v389*v389
-    v380 = np.where(t185, v378, v377)
-    v386 = -(v380*v384)
-    v388 = v380*v383
-    v390 = v386*v70 - v388*v71
-    t189 = v390*v390
-    v391 = v385*v71 + v387*v70
-    t190 = v391*v391
-    v392 = v386*v71 + v388*v70
-    t191 = v392*v392
-    t192 = t44*v389
-    t193 = t44*v392
-    t194 = v389*v392
-    t195 = v390*v391
-    t196 = v389*v390
-    t197 = v389*v391
-    t198 = v390*v392
-    t199 = v391*v392
-    t200 = t184 >= np.abs(v110)
-    t201 = v110 >= 0.0
-    t202 = t186 >= np.abs(v103)
-    t203 = v103 >= 0.0
-    v395 = t188*v10 + t191*v10 + t197*t50 + t198*t50 + t199*t47 - t189*v10 - t190*v10 - t196*t47
-    t204 = v395*v395
-    v407 = 1.0 - t204
-    v408 = np.sqrt(np.maximum(0.0, v407))
-    v412 = -v408
-    v413 = t204 + v412*v412
-    t205 = v413 <= 1e-20
-    v393 = t188*v8 + t189*v8 + t193*v390 + t194*t47 + t195*t47 - t190*v8 - t191*v8 - t192*v391
-    v418 = v393*v412
-    v394 = t188*v9 + t190*v9 + t192*v390 + t193*v391 + t195*t50 - t189*v9 - t191*v9 - t194*t50
-    v419 = v394*v412
-    v420 = v418*v418 + v419*v419
-    t206 = v420 <= 1e-20
-    v422 = np.where(t206, 1.0, 1.0/np.sqrt(v420))
-    v423 = np.where(t206, 1.0, v418*v422)
-    t207 = np.abs(v423)
-    t208 = v423 >= 0.0
-    v415 = np.where(t205, 1.0, 1.0/np.sqrt(v413))
-    v416 = np.where(t205, 1.0, v395*v415)
-    t209 = np.abs(v416)
-    t210 = v416 >= 0.0
-    v425 = np.sqrt(0.5*t207 + 0.5)
-    v424 = np.where(t206, 0.0, v419*v422)
-    v426 = 0.5*v424/v425
-    v427 = np.where(t208, v425, v426)
-    v429 = np.sqrt(0.5*t209 + 0.5)
-    v417 = np.where(t205, 0.0, v412*v415)
-    v430 = 0.5*v417/v429
-    v431 = np.where(t210, v429, v430)
-    v433 = v427*v431
-    t211 = v433*v433
-    v428 = np.where(t208, v426, v425)
-    v432 = np.where(t210, v430, v429)
-    v434 = -(v428*v432)
-    t212 = v434*v434
-    v435 = v427*v432
-    t213 = v435*v435
-    v436 = v428*v431
-    t214 = v436*v436
-    t215 = v433 + v433
-    v398 = t188*v13 + t191*v13 + t197*t57 + t198*t57 + t199*t56 - t189*v13 - t190*v13 - t196*t56
-    t216 = t215*v398
-    t217 = t215*v436
-    t218 = v434 + v434
-    t219 = t218*v435
-    t220 = v398*v436
-    t221 = v435 + v435
-    v396 = t188*v11 + t189*v11 + t194*t56 + t195*t56 + t198*t55 - t190*v11 - t191*v11 - t197*t55
-    v397 = t188*v12 + t190*v12 + t195*t57 + t196*t55 + t199*t55 - t189*v12 - t191*v12 - t194*t57
-    v437 = t211*v396 + t212*v396 + t217*v397 + t218*t220 + t219*v397 - t213*v396 - t214*v396 - t216*v435
-    v440 = -v437
-    v438 = t211*v397 + t213*v397 + t216*v434 + t219*v396 + t220*t221 - t212*v397 - t214*v397 - t217*v396
-    v441 = -v438
-    v442 = v440*v440 + v441*v441
-    t222 = v442 <= 1e-20
-    t223 = t207 >= np.abs(v424)
-    t224 = v424 >= 0.0
-    t225 = t209 >= np.abs(v417)
-    t226 = v417 >= 0.0
-    v444 = np.where(t222, 1.0, v440)
-    v445 = np.where(t222, 0.0, v441)
-    t227 = np.abs(v444) >= np.abs(v445)
-    t228 = v445 >= 0.0
-    v147 = np.where(v145 < -1e-10, 1.0, 0.0)
+    t126 = v244 <= 1e-20
+    t127 = t111 >= np.abs(v226)
+    t128 = v226 >= 0.0
+    t129 = t113 >= np.abs(v219)
+    t130 = v219 >= 0.0
+    v246 = np.where(t126, 1.0, v242)
+    v247 = np.where(t126, 0.0, v243)
+    t131 = np.abs(v246) >= np.abs(v247)
+    t132 = v247 >= 0.0
+    v79 = np.where(t30, 1.0, 1.0/np.sqrt(v77))
+    v80 = np.where(t30, 1.0, v75*v79)
+    t133 = np.abs(v80)
+    t134 = v80 >= 0.0
+    v265 = np.sqrt(0.5*t133 + 0.5)
+    v81 = np.where(t30, 0.0, v76*v79)
+    v266 = 0.5*v81/v265
+    v267 = np.where(t134, v265, v266)
+    v269 = v267*v91
+    v268 = np.where(t134, v266, v265)
+    v271 = v268*v91
+    v273 = v269*v69 - v271*v70
+    t135 = v273*v273
+    v270 = -(v268*v92)
+    v272 = v267*v92
+    v274 = v270*v69 - v272*v70
+    t136 = v274*v274
+    v275 = v269*v70 + v271*v69
+    t137 = v275*v275
+    v276 = v270*v70 + v272*v69
+    t138 = v276*v276
+    t139 = t40*v273
+    t140 = t40*v276
+    t141 = v273*v276
+    t142 = v274*v275
+    t143 = v273*v274
+    t144 = v273*v275
+    t145 = v274*v276
+    t146 = v275*v276
+    t147 = t133 >= np.abs(v81)
+    t148 = v81 >= 0.0
+    t149 = t17 >= np.abs(v25)
+    t150 = v25 >= 0.0
+    v279 = t135*v10 + t138*v10 + t144*t46 + t145*t46 + t146*t43 - t136*v10 - t137*v10 - t143*t43
+    t151 = v279*v279
+    v291 = 1.0 - t151
+    v292 = np.sqrt(np.maximum(0.0, v291))
+    v296 = -v292
+    v297 = t151 + v296*v296
+    t152 = v297 <= 1e-20
+    v277 = t135*v8 + t136*v8 + t140*v274 + t141*t43 + t142*t43 - t137*v8 - t138*v8 - t139*v275
+    v302 = v277*v296
+    v278 = t135*v9 + t137*v9 + t139*v274 + t140*v275 + t142*t46 - t136*v9 - t138*v9 - t141*t46
+    v303 = v278*v296
+    v304 = v302*v302 + v303*v303
+    t153 = v304 <= 1e-20
+    v306 = np.where(t153, 1.0, 1.0/np.sqrt(v304))
+    v307 = np.where(t153, 1.0, v302*v306)
+    t154 = np.abs(v307)
+    t155 = v307 >= 0.0
+    v299 = np.where(t152, 1.0, 1.0/np.sqrt(v297))
+    v300 = np.where(t152, 1.0, v279*v299)
+    t156 = np.abs(v300)
+    t157 = v300 >= 0.0
+    v309 = np.sqrt(0.5*t154 + 0.5)
+    v308 = np.where(t153, 0.0, v303*v306)
+    v310 = 0.5*v308/v309
+    v311 = np.where(t155, v309, v310)
+    v313 = np.sqrt(0.5*t156 + 0.5)
+    v301 = np.where(t152, 0.0, v296*v299)
+    v314 = 0.5*v301/v313
+    v315 = np.where(t157, v313, v314)
+    v317 = v311*v315
+    t158 = v317*v317
+    v312 = np.where(t155, v310, v309)
+    v316 = np.where(t157, v314, v313)
+    v318 = -(v312*v316)
+    t159 = v318*v318
+    v319 = v311*v316
+    t160 = v319*v319
+    v320 = v312*v315
+    t161 = v320*v320
+    t162 = v317 + v317
+    v282 = t135*v13 + t138*v13 + t144*t53 + t145*t53 + t146*t52 - t136*v13 - t137*v13 - t143*t52
+    t163 = t162*v282
+    t164 = t162*v320
+    t165 = v318 + v318
+    t166 = t165*v319
+    t167 = v282*v320
+    t168 = v319 + v319
+    v280 = t135*v11 + t136*v11 + t141*t52 + t142*t52 + t145*t51 - t137*v11 - t138*v11 - t144*t51
+    v281 = t135*v12 + t137*v12 + t142*t53 + t143*t51 + t146*t51 - t136*v12 - t138*v12 - t141*t53
+    v321 = t158*v280 + t159*v280 + t164*v281 + t165*t167 + t166*v281 - t160*v280 - t161*v280 - t163*v319
+    v324 = -v321
+    v322 = t158*v281 + t160*v281 + t163*v318 + t166*v280 + t167*t168 - t159*v281 - t161*v281 - t164*v280
+    v325 = -v322
+    v326 = v324*v324 + v325*v325
+    t169 = v326 <= 1e-20
+    t170 = t154 >= np.abs(v308)
+    t171 = v308 >= 0.0
+    t172 = t156 >= np.abs(v301)
+    t173 = v301 >= 0.0
+    v328 = np.where(t169, 1.0, v324)
+    v329 = np.where(t169, 0.0, v325)
+    t174 = np.abs(v328) >= np.abs(v329)
+    t175 = v329 >= 0.0
+    v86 = np.where(t31, 1.0, 1.0/np.sqrt(v84))
+    v87 = np.where(t31, 1.0, v82*v86)
+    t176 = np.abs(v87)
+    t177 = v87 >= 0.0
+    v347 = np.sqrt(0.5*t176 + 0.5)
+    v88 = np.where(t31, 0.0, v83*v86)
+    v348 = 0.5*v88/v347
+    v349 = np.where(t177, v347, v348)
+    v351 = v181*v349
+    v350 = np.where(t177, v348, v347)
+    v353 = v181*v350
+    v355 = v351*v69 - v353*v70
+    t178 = v355*v355
+    v352 = -(v182*v350)
+    v354 = v182*v349
+    v356 = v352*v69 - v354*v70
+    t179 = v356*v356
+    v357 = v351*v70 + v353*v69
+    t180 = v357*v357
+    v358 = v352*v70 + v354*v69
+    t181 = v358*v358
+    t182 = t40*v355
+    t183 = t40*v358
+    t184 = v355*v358
+    t185 = v356*v357
+    t186 = v355*v356
+    t187 = v355*v357
+    t188 = v356*v358
+    t189 = v357*v358
+    t190 = t176 >= np.abs(v88)
+    t191 = v88 >= 0.0
+    v361 = t178*v10 + t181*v10 + t187*t46 + t188*t46 + t189*t43 - t179*v10 - t180*v10 - t186*t43
+    t192 = v361*v361
+    v369 = 1.0 - t192
+    v370 = np.sqrt(np.maximum(0.0, v369))
+    v374 = -v370
+    v375 = t192 + v374*v374
+    t193 = v375 <= 1e-20
+    v359 = t178*v8 + t179*v8 + t183*v356 + t184*t43 + t185*t43 - t180*v8 - t181*v8 - t182*v357
+    v380 = v359*v374
+    v360 = t178*v9 + t180*v9 + t182*v356 + t183*v357 + t185*t46 - t179*v9 - t181*v9 - t184*t46
+    v381 = v360*v374
+    v382 = v380*v380 + v381*v381
+    t194 = v382 <= 1e-20
+    v384 = np.where(t194, 1.0, 1.0/np.sqrt(v382))
+    v385 = np.where(t194, 1.0, v380*v384)
+    t195 = np.abs(v385)
+    t196 = v385 >= 0.0
+    v377 = np.where(t193, 1.0, 1.0/np.sqrt(v375))
+    v378 = np.where(t193, 1.0, v361*v377)
+    t197 = np.abs(v378)
+    t198 = v378 >= 0.0
+    v387 = np.sqrt(0.5*t195 + 0.5)
+    v386 = np.where(t194, 0.0, v381*v384)
+    v388 = 0.5*v386/v387
+    v389 = np.where(t196, v387, v388)
+    v391 = np.sqrt(0.5*t197 + 0.5)
+    v379 = np.where(t193, 0.0, v374*v377)
+    v392 = 0.5*v379/v391
+    v393 = np.where(t198, v391, v392)
+    v395 = v389*v393
+    t199 = v395*v395
+    v390 = np.where(t196, v388, v387)
+    v394 = np.where(t198, v392, v391)
+    v396 = -(v390*v394)
+    t200 = v396*v396
+    v397 = v389*v394
+    t201 = v397*v397
+    v398 = v390*v393
+    t202 = v398*v398
+    t203 = v395 + v395
+    v364 = t178*v13 + t181*v13 + t187*t53 + t188*t53 + t189*t52 - t179*v13 - t180*v13 - t186*t52
+    t204 = t203*v364
+    t205 = t203*v398
+    t206 = v396 + v396
+    t207 = t206*v397
+    t208 = v364*v398
+    t209 = v397 + v397
+    v362 = t178*v11 + t179*v11 + t184*t52 + t185*t52 + t188*t51 - t180*v11 - t181*v11 - t187*t51
+    v363 = t178*v12 + t180*v12 + t185*t53 + t186*t51 + t189*t51 - t179*v12 - t181*v12 - t184*t53
+    v399 = t199*v362 + t200*v362 + t205*v363 + t206*t208 + t207*v363 - t201*v362 - t202*v362 - t204*v397
+    v402 = -v399
+    v400 = t199*v363 + t201*v363 + t204*v396 + t207*v362 + t208*t209 - t200*v363 - t202*v363 - t205*v362
+    v403 = -v400
+    v404 = v402*v402 + v403*v403
+    t210 = v404 <= 1e-20
+    t211 = t195 >= np.abs(v386)
+    t212 = v386 >= 0.0
+    t213 = t197 >= np.abs(v379)
+    t214 = v379 >= 0.0
+    v406 = np.where(t210, 1.0, v402)
+    v407 = np.where(t210, 0.0, v403)
+    t215 = np.abs(v406) >= np.abs(v407)
+    t216 = v407 >= 0.0
+    v125 = np.where(v123 < -1e-10, 1.0, 0.0)
     v20 = np.where(np.abs(v16) > 0.18000000001799998, 1.0, 0.0)
-    v37 = np.where(v35 < -1.6774249999999897e-10, 1.0, 0.0)
-    v199 = np.maximum(np.maximum(v147, v20), v37)
-    v148 = np.where(v145 <= 1e-12, 1.0, 0.0)
-    v152 = np.where(t68, 1.0, 0.0)
-    v159 = np.where(t69, 1.0, 0.0)
-    v181 = np.where(t85, 1.0, 0.0)
+    v36 = np.where(v34 < -1.6774249999999897e-10, 1.0, 0.0)
+    v177 = np.maximum(np.maximum(v125, v20), v36)
+    v126 = np.where(v123 <= 1e-12, 1.0, 0.0)
+    v130 = np.where(t64, 1.0, 0.0)
+    v137 = np.where(t65, 1.0, 0.0)
+    v159 = np.where(t81, 1.0, 0.0)
     v21 = np.where(v18 <= 3.24e-14, 1.0, 0.0)
-    v38 = np.where(v35 <= 1.6774249999999895e-12, 1.0, 0.0)
-    v44 = np.where(t23, 1.0, 0.0)
-    v51 = np.where(t27, 1.0, 0.0)
-    v200 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v148, v152), v159), v181), v21), v38), v44), v51)
-    t229 = v199 + 4.0*v200 + 1.0
-    v233 = np.where(v231 < -1e-10, 1.0, 0.0)
-    v285 = np.maximum(np.maximum(v20, v233), v37)
-    v234 = np.where(v231 <= 1e-12, 1.0, 0.0)
-    v238 = np.where(t113, 1.0, 0.0)
-    v245 = np.where(t114, 1.0, 0.0)
-    v267 = np.where(t130, 1.0, 0.0)
-    v58 = np.where(t28, 1.0, 0.0)
-    v65 = np.where(t29, 1.0, 0.0)
-    v286 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v21, v234), v238), v245), v267), v38), v58), v65)
-    t230 = v285 + 4.0*v286 + 1.0
-    v323 = np.where(v321 < -1e-10, 1.0, 0.0)
-    v79 = np.where(v77 < -1.6774249999999897e-10, 1.0, 0.0)
-    v375 = np.maximum(np.maximum(v20, v323), v79)
-    v324 = np.where(v321 <= 1e-12, 1.0, 0.0)
-    v328 = np.where(t160, 1.0, 0.0)
-    v335 = np.where(t161, 1.0, 0.0)
-    v357 = np.where(t177, 1.0, 0.0)
-    v80 = np.where(v77 <= 1.6774249999999895e-12, 1.0, 0.0)
-    v86 = np.where(t32, 1.0, 0.0)
-    v93 = np.where(t33, 1.0, 0.0)
-    v376 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v21, v324), v328), v335), v357), v80), v86), v93)
-    t231 = v375 + 4.0*v376 + 1.0
-    v409 = np.where(v407 < -1e-10, 1.0, 0.0)
-    v461 = np.maximum(np.maximum(v20, v409), v79)
-    v100 = np.where(t34, 1.0, 0.0)
-    v107 = np.where(t35, 1.0, 0.0)
-    v410 = np.where(v407 <= 1e-12, 1.0, 0.0)
-    v414 = np.where(t205, 1.0, 0.0)
-    v421 = np.where(t206, 1.0, 0.0)
-    v443 = np.where(t222, 1.0, 0.0)
-    v462 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v100, v107), v21), v410), v414), v421), v443), v80)
-    t232 = v461 + 4.0*v462 + 1.0
-    v39 = np.where(v35 <= 1.6774249999999896e-18, 1.0, 0.0)
-    t233 = 1.0 - v39
+    v37 = np.where(v34 <= 1.6774249999999895e-12, 1.0, 0.0)
+    v43 = np.where(t22, 1.0, 0.0)
+    v50 = np.where(t25, 1.0, 0.0)
+    v178 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v126, v130), v137), v159), v21), v37), v43), v50)
+    t217 = v177 + 4.0*v178 + 1.0
+    v211 = np.where(v209 < -1e-10, 1.0, 0.0)
+    v263 = np.maximum(np.maximum(v20, v211), v36)
+    v212 = np.where(v209 <= 1e-12, 1.0, 0.0)
+    v216 = np.where(t109, 1.0, 0.0)
+    v223 = np.where(t110, 1.0, 0.0)
+    v245 = np.where(t126, 1.0, 0.0)
+    v57 = np.where(t26, 1.0, 0.0)
+    v64 = np.where(t27, 1.0, 0.0)
+    v264 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v21, v212), v216), v223), v245), v37), v57), v64)
+    t218 = v263 + 4.0*v264 + 1.0
+    v293 = np.where(v291 < -1e-10, 1.0, 0.0)
+    v345 = np.maximum(np.maximum(v20, v293), v36)
+    v294 = np.where(v291 <= 1e-12, 1.0, 0.0)
+    v298 = np.where(t152, 1.0, 0.0)
+    v305 = np.where(t153, 1.0, 0.0)
+    v327 = np.where(t169, 1.0, 0.0)
+    v78 = np.where(t30, 1.0, 0.0)
+    v346 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v21, v294), v298), v305), v327), v37), v50), v78)
+    t219 = v345 + 4.0*v346 + 1.0
+    v371 = np.where(v369 < -1e-10, 1.0, 0.0)
+    v423 = np.maximum(np.maximum(v20, v36), v371)
+    v372 = np.where(v369 <= 1e-12, 1.0, 0.0)
+    v376 = np.where(t193, 1.0, 0.0)
+    v383 = np.where(t194, 1.0, 0.0)
+    v405 = np.where(t210, 1.0, 0.0)
+    v85 = np.where(t31, 1.0, 0.0)
+    v424 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v21, v37), v372), v376), v383), v405), v64), v85)
+    t220 = v423 + 4.0*v424 + 1.0
+    v38 = np.where(v34 <= 1.6774249999999896e-18, 1.0, 0.0)
+    t221 = 1.0 - v38
     v22 = np.where(v18 <= 3.24e-20, 1.0, 0.0)
-    t234 = 1.0 - v22
-    v81 = np.where(v77 <= 1.6774249999999896e-18, 1.0, 0.0)
-    t235 = t234*(1.0 - v81)
-    v133 = np.where(t58, v54, v53)
-    v134 = np.where(t58, v53, v54)
-    v135 = np.arctan(v133/v134)
-    v136 = np.where((t37) & (t58), v135, np.where(t58, v135 + np.where(t59, 3.141592653589793, t60), np.where(t59, t61, t62) - v135))
-    v137 = np.where(t63, v47, v46)
-    v138 = np.where(t63, v46, v47)
-    v139 = np.arctan(v137/v138)
-    v140 = np.where((t39) & (t63), v139, np.where(t63, v139 + np.where(t64, 3.141592653589793, t60), np.where(t64, t61, t62) - v139))
-    v141 = np.where(t65, t16, v23)
-    v142 = np.where(t65, v23, t16)
-    v143 = np.arctan(v141/v142)
-    v144 = np.where((t19) & (t65), v143, np.where(t65, v143 + np.where(t66, 3.141592653589793, t60), np.where(t66, t61, t62) - v143))
-    v149 = np.where(v145 <= 1e-18, 1.0, 0.0)
-    v184 = np.where(t86, v162, v161)
-    v185 = np.where(t86, v161, v162)
-    v186 = np.arctan(v184/v185)
-    v187 = np.where((t71) & (t86), v186, np.where(t86, v186 + np.where(t87, 3.141592653589793, t60), np.where(t87, t61, t62) - v186))
-    v188 = np.where(t88, v155, v154)
-    v189 = np.where(t88, v154, v155)
-    v190 = np.arctan(v188/v189)
-    v191 = np.where((t73) & (t88), v190, np.where(t88, v190 + np.where(t89, 3.141592653589793, t60), np.where(t89, t61, t62) - v190))
-    v192 = np.where(t90, v183, v182)
-    v193 = np.where(t90, v182, v183)
-    v194 = np.arctan(v192/v193)
-    v195 = np.where((t90) & (v182 >= 0.0), v194, np.where(t90, v194 + np.where(t91, 3.141592653589793, t60), np.where(t91, t61, t62) - v194))
-    v196 = np.where(v187 > 0.0, t60 + v187, v187 + 3.141592653589793)
-    v197 = -v191
-    v198 = np.where(v195 > 0.0, t60 + v195, v195 + 3.141592653589793)
-    v223 = np.where(t108, v68, v67)
-    v224 = np.where(t108, v67, v68)
-    v225 = np.arctan(v223/v224)
-    v226 = np.where((t108) & (t93), v225, np.where(t108, v225 + np.where(t109, 3.141592653589793, t60), np.where(t109, t61, t62) - v225))
-    v227 = np.where(t110, v61, v60)
-    v228 = np.where(t110, v60, v61)
-    v229 = np.arctan(v227/v228)
-    v230 = np.where((t110) & (t95), v229, np.where(t110, v229 + np.where(t111, 3.141592653589793, t60), np.where(t111, t61, t62) - v229))
-    v235 = np.where(v231 <= 1e-18, 1.0, 0.0)
-    v270 = np.where(t131, v248, v247)
-    v271 = np.where(t131, v247, v248)
-    v272 = np.arctan(v270/v271)
-    v273 = np.where((t116) & (t131), v272, np.where(t131, v272 + np.where(t132, 3.141592653589793, t60), np.where(t132, t61, t62) - v272))
-    v274 = np.where(t133, v241, v240)
-    v275 = np.where(t133, v240, v241)
-    v276 = np.arctan(v274/v275)
-    v277 = np.where((t118) & (t133), v276, np.where(t133, v276 + np.where(t134, 3.141592653589793, t60), np.where(t134, t61, t62) - v276))
-    v278 = np.where(t135, v269, v268)
-    v279 = np.where(t135, v268, v269)
-    v280 = np.arctan(v278/v279)
-    v281 = np.where((t135) & (v268 >= 0.0), v280, np.where(t135, v280 + np.where(t136, 3.141592653589793, t60), np.where(t136, t61, t62) - v280))
-    v282 = np.where(v273 > 0.0, t60 + v273, v273 + 3.141592653589793)
-    v283 = -v277
-    v284 = np.where(v281 > 0.0, t60 + v281, v281 + 3.141592653589793)
-    v309 = np.where(t153, v96, v95)
-    v310 = np.where(t153, v95, v96)
-    v311 = np.arctan(v309/v310)
-    v312 = np.where((t138) & (t153), v311, np.where(t153, v311 + np.where(t154, 3.141592653589793, t60), np.where(t154, t61, t62) - v311))
-    v313 = np.where(t155, v89, v88)
-    v314 = np.where(t155, v88, v89)
-    v315 = np.arctan(v313/v314)
-    v316 = np.where((t140) & (t155), v315, np.where(t155, v315 + np.where(t156, 3.141592653589793, t60), np.where(t156, t61, t62) - v315))
-    v317 = np.where(t157, v25, v23)
-    v318 = np.where(t157, v23, v25)
-    v319 = np.arctan(v317/v318)
-    v320 = np.where((t157) & (t19), v319, np.where(t157, v319 + np.where(t158, 3.141592653589793, t60), np.where(t158, t61, t62) - v319))
-    v325 = np.where(v321 <= 1e-18, 1.0, 0.0)
-    v360 = np.where(t178, v338, v337)
-    v361 = np.where(t178, v337, v338)
-    v362 = np.arctan(v360/v361)
-    v363 = np.where((t163) & (t178), v362, np.where(t178, v362 + np.where(t179, 3.141592653589793, t60), np.where(t179, t61, t62) - v362))
-    v364 = np.where(t180, v331, v330)
-    v365 = np.where(t180, v330, v331)
-    v366 = np.arctan(v364/v365)
-    v367 = np.where((t165) & (t180), v366, np.where(t180, v366 + np.where(t181, 3.141592653589793, t60), np.where(t181, t61, t62) - v366))
-    v368 = np.where(t182, v359, v358)
-    v369 = np.where(t182, v358, v359)
-    v370 = np.arctan(v368/v369)
-    v371 = np.where((t182) & (v358 >= 0.0), v370, np.where(t182, v370 + np.where(t183, 3.141592653589793, t60), np.where(t183, t61, t62) - v370))
-    v372 = np.where(v363 > 0.0, t60 + v363, v363 + 3.141592653589793)
-    v373 = -v367
-    v374 = np.where(v371 > 0.0, t60 + v371, v371 + 3.141592653589793)
-    v399 = np.where(t200, v110, v109)
-    v400 = np.where(t200, v109, v110)
-    v401 = np.arctan(v399/v400)
-    v402 = np.where((t185) & (t200), v401, np.where(t200, v401 + np.where(t201, 3.141592653589793, t60), np.where(t201, t61, t62) - v401))
-    v403 = np.where(t202, v103, v102)
-    v404 = np.where(t202, v102, v103)
-    v405 = np.arctan(v403/v404)
-    v406 = np.where((t187) & (t202), v405, np.where(t202, v405 + np.where(t203, 3.141592653589793, t60), np.where(t203, t61, t62) - v405))
-    v411 = np.where(v407 <= 1e-18, 1.0, 0.0)
-    v446 = np.where(t223, v424, v423)
-    v447 = np.where(t223, v423, v424)
-    v448 = np.arctan(v446/v447)
-    v449 = np.where((t208) & (t223), v448, np.where(t223, v448 + np.where(t224, 3.141592653589793, t60), np.where(t224, t61, t62) - v448))
-    v450 = np.where(t225, v417, v416)
-    v451 = np.where(t225, v416, v417)
-    v452 = np.arctan(v450/v451)
-    v453 = np.where((t210) & (t225), v452, np.where(t225, v452 + np.where(t226, 3.141592653589793, t60), np.where(t226, t61, t62) - v452))
-    v454 = np.where(t227, v445, v444)
-    v455 = np.where(t227, v444, v445)
-    v456 = np.arctan(v454/v455)
-    v457 = np.where((t227) & (v444 >= 0.0), v456, np.where(t227, v456 + np.where(t228, 3.141592653589793, t60), np.where(t228, t61, t62) - v456))
-    v458 = np.where(v449 > 0.0, t60 + v449, v449 + 3.141592653589793)
-    v459 = -v453
-    v460 = np.where(v457 > 0.0, t60 + v457, v457 + 3.141592653589793)
+    t222 = 1.0 - v22
+    t223 = t221*t222
+    v111 = np.where(t54, v53, v52)
+    v112 = np.where(t54, v52, v53)
+    v113 = np.arctan(v111/v112)
+    v114 = np.where((t33) & (t54), v113, np.where(t54, v113 + np.where(t55, 3.141592653589793, t56), np.where(t55, t57, t58) - v113))
+    v115 = np.where(t59, v46, v45)
+    v116 = np.where(t59, v45, v46)
+    v117 = np.arctan(v115/v116)
+    v118 = np.where((t35) & (t59), v117, np.where(t59, v117 + np.where(t60, 3.141592653589793, t56), np.where(t60, t57, t58) - v117))
+    v119 = np.where(t61, t16, v23)
+    v120 = np.where(t61, v23, t16)
+    v121 = np.arctan(v119/v120)
+    v122 = np.where((t19) & (t61), v121, np.where(t61, v121 + np.where(t62, 3.141592653589793, t56), np.where(t62, t57, t58) - v121))
+    v127 = np.where(v123 <= 1e-18, 1.0, 0.0)
+    v162 = np.where(t82, v140, v139)
+    v163 = np.where(t82, v139, v140)
+    v164 = np.arctan(v162/v163)
+    v165 = np.where((t67) & (t82), v164, np.where(t82, v164 + np.where(t83, 3.141592653589793, t56), np.where(t83, t57, t58) - v164))
+    v166 = np.where(t84, v133, v132)
+    v167 = np.where(t84, v132, v133)
+    v168 = np.arctan(v166/v167)
+    v169 = np.where((t69) & (t84), v168, np.where(t84, v168 + np.where(t85, 3.141592653589793, t56), np.where(t85, t57, t58) - v168))
+    v170 = np.where(t86, v161, v160)
+    v171 = np.where(t86, v160, v161)
+    v172 = np.arctan(v170/v171)
+    v173 = np.where((t86) & (v160 >= 0.0), v172, np.where(t86, v172 + np.where(t87, 3.141592653589793, t56), np.where(t87, t57, t58) - v172))
+    v174 = np.where(v165 > 0.0, t56 + v165, v165 + 3.141592653589793)
+    v175 = -v169
+    v176 = np.where(v173 > 0.0, t56 + v173, v173 + 3.141592653589793)
+    v201 = np.where(t104, v67, v66)
+    v202 = np.where(t104, v66, v67)
+    v203 = np.arctan(v201/v202)
+    v204 = np.where((t104) & (t89), v203, np.where(t104, v203 + np.where(t105, 3.141592653589793, t56), np.where(t105, t57, t58) - v203))
+    v205 = np.where(t106, v60, v59)
+    v206 = np.where(t106, v59, v60)
+    v207 = np.arctan(v205/v206)
+    v208 = np.where((t106) & (t91), v207, np.where(t106, v207 + np.where(t107, 3.141592653589793, t56), np.where(t107, t57, t58) - v207))
+    v213 = np.where(v209 <= 1e-18, 1.0, 0.0)
+    v248 = np.where(t127, v226, v225)
+    v249 = np.where(t127, v225, v226)
+    v250 = np.arctan(v248/v249)
+    v251 = np.where((t112) & (t127), v250, np.where(t127, v250 + np.where(t128, 3.141592653589793, t56), np.where(t128, t57, t58) - v250))
+    v252 = np.where(t129, v219, v218)
+    v253 = np.where(t129, v218, v219)
+    v254 = np.arctan(v252/v253)
+    v255 = np.where((t114) & (t129), v254, np.where(t129, v254 + np.where(t130, 3.141592653589793, t56), np.where(t130, t57, t58) - v254))
+    v256 = np.where(t131, v247, v246)
+    v257 = np.where(t131, v246, v247)
+    v258 = np.arctan(v256/v257)
+    v259 = np.where((t131) & (v246 >= 0.0), v258, np.where(t131, v258 + np.where(t132, 3.141592653589793, t56), np.where(t132, t57, t58) - v258))
+    v260 = np.where(v251 > 0.0, t56 + v251, v251 + 3.141592653589793)
+    v261 = -v255
+    v262 = np.where(v259 > 0.0, t56 + v259, v259 + 3.141592653589793)
+    v283 = np.where(t147, v81, v80)
+    v284 = np.where(t147, v80, v81)
+    v285 = np.arctan(v283/v284)
+    v286 = np.where((t134) & (t147), v285, np.where(t147, v285 + np.where(t148, 3.141592653589793, t56), np.where(t148, t57, t58) - v285))
+    v287 = np.where(t149, v25, v23)
+    v288 = np.where(t149, v23, v25)
+    v289 = np.arctan(v287/v288)
+    v290 = np.where((t149) & (t19), v289, np.where(t149, v289 + np.where(t150, 3.141592653589793, t56), np.where(t150, t57, t58) - v289))
+    v295 = np.where(v291 <= 1e-18, 1.0, 0.0)
+    v330 = np.where(t170, v308, v307)
+    v331 = np.where(t170, v307, v308)
+    v332 = np.arctan(v330/v331)
+    v333 = np.where((t155) & (t170), v332, np.where(t170, v332 + np.where(t171, 3.141592653589793, t56), np.where(t171, t57, t58) - v332))
+    v334 = np.where(t172, v301, v300)
+    v335 = np.where(t172, v300, v301)
+    v336 = np.arctan(v334/v335)
+    v337 = np.where((t157) & (t172), v336, np.where(t172, v336 + np.where(t173, 3.141592653589793, t56), np.where(t173, t57, t58) - v336))
+    v338 = np.where(t174, v329, v328)
+    v339 = np.where(t174, v328, v329)
+    v340 = np.arctan(v338/v339)
+    v341 = np.where((t174) & (v328 >= 0.0), v340, np.where(t174, v340 + np.where(t175, 3.141592653589793, t56), np.where(t175, t57, t58) - v340))
+    v342 = np.where(v333 > 0.0, t56 + v333, v333 + 3.141592653589793)
+    v343 = -v337
+    v344 = np.where(v341 > 0.0, t56 + v341, v341 + 3.141592653589793)
+    v365 = np.where(t190, v88, v87)
+    v366 = np.where(t190, v87, v88)
+    v367 = np.arctan(v365/v366)
+    v368 = np.where((t177) & (t190), v367, np.where(t190, v367 + np.where(t191, 3.141592653589793, t56), np.where(t191, t57, t58) - v367))
+    v373 = np.where(v369 <= 1e-18, 1.0, 0.0)
+    v408 = np.where(t211, v386, v385)
+    v409 = np.where(t211, v385, v386)
+    v410 = np.arctan(v408/v409)
+    v411 = np.where((t196) & (t211), v410, np.where(t211, v410 + np.where(t212, 3.141592653589793, t56), np.where(t212, t57, t58) - v410))
+    v412 = np.where(t213, v379, v378)
+    v413 = np.where(t213, v378, v379)
+    v414 = np.arctan(v412/v413)
+    v415 = np.where((t198) & (t213), v414, np.where(t213, v414 + np.where(t214, 3.141592653589793, t56), np.where(t214, t57, t58) - v414))
+    v416 = np.where(t215, v407, v406)
+    v417 = np.where(t215, v406, v407)
+    v418 = np.arctan(v416/v417)
+    v419 = np.where((t215) & (v406 >= 0.0), v418, np.where(t215, v418 + np.where(t216, 3.141592653589793, t56), np.where(t216, t57, t58) - v418))
+    v420 = np.where(v411 > 0.0, t56 + v411, v411 + 3.141592653589793)
+    v421 = -v415
+    v422 = np.where(v419 > 0.0, t56 + v419, v419 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v136
-    out[..., 1] = v140
-    out[..., 2] = v144
-    out[..., 3] = v187
-    out[..., 4] = v191
-    out[..., 5] = v195
-    out[..., 6] = v136
-    out[..., 7] = v140
-    out[..., 8] = v144
-    out[..., 9] = v196
-    out[..., 10] = v197
-    out[..., 11] = v198
-    out[..., 12] = v226
-    out[..., 13] = v230
-    out[..., 14] = v144
-    out[..., 15] = v273
-    out[..., 16] = v277
-    out[..., 17] = v281
-    out[..., 18] = v226
-    out[..., 19] = v230
-    out[..., 20] = v144
-    out[..., 21] = v282
-    out[..., 22] = v283
-    out[..., 23] = v284
-    out[..., 24] = v312
-    out[..., 25] = v316
-    out[..., 26] = v320
-    out[..., 27] = v363
-    out[..., 28] = v367
-    out[..., 29] = v371
-    out[..., 30] = v312
-    out[..., 31] = v316
-    out[..., 32] = v320
-    out[..., 33] = v372
-    out[..., 34] = v373
-    out[..., 35] = v374
-    out[..., 36] = v402
-    out[..., 37] = v406
-    out[..., 38] = v320
-    out[..., 39] = v449
-    out[..., 40] = v453
-    out[..., 41] = v457
-    out[..., 42] = v402
-    out[..., 43] = v406
-    out[..., 44] = v320
-    out[..., 45] = v458
-    out[..., 46] = v459
-    out[..., 47] = v460
-    out[..., 0] = t229
-    out[..., 1] = t229
-    out[..., 2] = t230
-    out[..., 3] = t230
-    out[..., 4] = t231
-    out[..., 5] = t231
-    out[..., 6] = t232
-    out[..., 7] = t232
+    out[..., 0] = v114
+    out[..., 1] = v118
+    out[..., 2] = v122
+    out[..., 3] = v165
+    out[..., 4] = v169
+    out[..., 5] = v173
+    out[..., 6] = v114
+    out[..., 7] = v118
+    out[..., 8] = v122
+    out[..., 9] = v174
+    out[..., 10] = v175
+    out[..., 11] = v176
+    out[..., 12] = v204
+    out[..., 13] = v208
+    out[..., 14] = v122
+    out[..., 15] = v251
+    out[..., 16] = v255
+    out[..., 17] = v259
+    out[..., 18] = v204
+    out[..., 19] = v208
+    out[..., 20] = v122
+    out[..., 21] = v260
+    out[..., 22] = v261
+    out[..., 23] = v262
+    out[..., 24] = v114
+    out[..., 25] = v286
+    out[..., 26] = v290
+    out[..., 27] = v333
+    out[..., 28] = v337
+    out[..., 29] = v341
+    out[..., 30] = v114
+    out[..., 31] = v286
+    out[..., 32] = v290
+    out[..., 33] = v342
+    out[..., 34] = v343
+    out[..., 35] = v344
+    out[..., 36] = v204
+    out[..., 37] = v368
+    out[..., 38] = v290
+    out[..., 39] = v411
+    out[..., 40] = v415
+    out[..., 41] = v419
+    out[..., 42] = v204
+    out[..., 43] = v368
+    out[..., 44] = v290
+    out[..., 45] = v420
+    out[..., 46] = v421
+    out[..., 47] = v422
+    out[..., 0] = t217
+    out[..., 1] = t217
+    out[..., 2] = t218
+    out[..., 3] = t218
+    out[..., 4] = t219
+    out[..., 5] = t219
+    out[..., 6] = t220
+    out[..., 7] = t220
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v149)*(1.0 - v159)
-    out[..., 2] = t233
-    out[..., 3] = t233*(1.0 - v235)*(1.0 - v245)
-    out[..., 4] = t234
-    out[..., 5] = t234*(1.0 - v325)*(1.0 - v335)
-    out[..., 6] = t235
-    out[..., 7] = t235*(1.0 - v411)*(1.0 - v421)
+    out[..., 1] = (1.0 - v127)*(1.0 - v137)
+    out[..., 2] = t221
+    out[..., 3] = t221*(1.0 - v213)*(1.0 - v223)
+    out[..., 4] = t222
+    out[..., 5] = t222*(1.0 - v295)*(1.0 - v305)
+    out[..., 6] = t223
+    out[..., 7] = t223*(1.0 - v373)*(1.0 - v383)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 
-# ops: mul=680 add=492 neg=32 div=57 sqrt=40 trig=22 (atan=22) cmp=210
+# ops: mul=676 add=487 neg=34 div=57 sqrt=40 trig=22 (atan=22) cmp=210
 def _ik_dualquat(pose):
     """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -1809,733 +1715,730 @@ def _ik_dualquat(pose):
     t35 = v42*v42
     v43 = np.where(t34, v41, v40)
     t36 = v43*v43
-    v45 = 0.02*t35 + 0.02*t36
-    t37 = v45*v45
+    t37 = t30 - v29
     v46 = 1.225*t35 + 0.325*t36
     v47 = v46 - 0.375
     t38 = v28*v47
     v44 = 0.9*v42*v43
     t39 = v28*v44
-    v48 = t37 + v44*v44 + v47*v47
-    v49 = v48 - t30 - t37
-    v50 = np.sqrt(np.maximum(0.0, v49))
-    v54 = -v50
-    v55 = t38 + v44*v54
-    v56 = v47*v54 - t39
-    v57 = v55*v55 + v56*v56
-    t40 = v57 <= 2.8137546306249646e-20
+    v45 = 0.02*t35 + 0.02*t36
+    v48 = -t37 - v45*v45
+    v49 = np.sqrt(np.maximum(0.0, v48))
+    v53 = -v49
+    v54 = t38 + v44*v53
+    v55 = v47*v53 - t39
+    v56 = v54*v54 + v55*v55
+    t40 = v56 <= 2.8137546306249646e-20
     t41 = v23*v45
     t42 = v22*v45
-    v62 = t41 + v22*v54
-    v63 = v23*v54 - t42
-    v64 = v62*v62 + v63*v63
-    t43 = v64 <= 2.8137546306249646e-20
-    v69 = t38 + v44*v50
-    v70 = v47*v50 - t39
-    v71 = v69*v69 + v70*v70
-    t44 = v71 <= 2.8137546306249646e-20
-    v76 = t41 + v22*v50
-    v77 = v23*v50 - t42
-    v78 = v76*v76 + v77*v77
-    t45 = v78 <= 2.8137546306249646e-20
+    v61 = t41 + v22*v53
+    v62 = v23*v53 - t42
+    v63 = v61*v61 + v62*v62
+    t43 = v63 <= 2.8137546306249646e-20
+    v68 = t38 + v44*v49
+    v69 = v47*v49 - t39
+    v70 = v68*v68 + v69*v69
+    t44 = v70 <= 2.8137546306249646e-20
+    v75 = t41 + v22*v49
+    v76 = v23*v49 - t42
+    v77 = v75*v75 + v76*v76
+    t45 = v77 <= 2.8137546306249646e-20
     v39 = -t31
-    v83 = t33*v39
-    v84 = np.where(t34, v40, v83)
-    t46 = v84*v84
-    v85 = np.where(t34, v83, v40)
-    t47 = v85*v85
-    v87 = 0.02*t46 + 0.02*t47
-    t48 = v87*v87
-    v88 = 1.225*t46 + 0.325*t47
-    v89 = v88 - 0.375
-    t49 = v28*v89
-    v86 = 0.9*v84*v85
-    t50 = v28*v86
-    v90 = t48 + v86*v86 + v89*v89
-    v91 = v90 - t30 - t48
-    v92 = np.sqrt(np.maximum(0.0, v91))
-    v96 = -v92
-    v97 = t49 + v86*v96
-    v98 = v89*v96 - t50
-    v99 = v97*v97 + v98*v98
-    t51 = v99 <= 2.8137546306249646e-20
-    t52 = v23*v87
-    t53 = v22*v87
-    v104 = t52 + v22*v96
-    v105 = v23*v96 - t53
-    v106 = v104*v104 + v105*v105
-    t54 = v106 <= 2.8137546306249646e-20
-    v111 = t49 + v86*v92
-    v112 = v89*v92 - t50
-    v113 = v111*v111 + v112*v112
-    t55 = v113 <= 2.8137546306249646e-20
-    v118 = t52 + v22*v92
-    v119 = v23*v92 - t53
-    v120 = v118*v118 + v119*v119
-    t56 = v120 <= 2.8137546306249646e-20
-    v66 = np.where(t43, 1.0, 1.0/np.sqrt(v64))
-    v67 = np.where(t43, 1.0, v62*v66)
-    t57 = np.abs(v67)
-    t58 = v67 >= 0.0
-    v59 = np.where(t40, 1.0, 1.0/np.sqrt(v57))
-    v60 = np.where(t40, 1.0, v55*v59)
-    t59 = np.abs(v60)
-    t60 = v60 >= 0.0
-    v125 = np.sqrt(0.5*t57 + 0.5)
-    v68 = np.where(t43, 0.0, v63*v66)
-    v126 = 0.5*v68/v125
-    v127 = np.where(t58, v125, v126)
-    v129 = np.sqrt(0.5*t59 + 0.5)
-    v61 = np.where(t40, 0.0, v56*v59)
-    v130 = 0.5*v61/v129
-    v131 = np.where(t60, v129, v130)
-    v133 = v127*v131
-    v132 = np.where(t60, v130, v129)
-    v135 = v127*v132
-    v137 = v133*v42 - v135*v43
-    t61 = v137*v137
-    v128 = np.where(t58, v126, v125)
-    v134 = -(v128*v132)
-    v136 = v128*v131
-    v138 = v134*v42 - v136*v43
-    t62 = v138*v138
-    v139 = v133*v43 + v135*v42
-    t63 = v139*v139
-    v140 = v134*v43 + v136*v42
-    t64 = v140*v140
-    t65 = v137 + v137
-    t66 = t65*v4
-    t67 = t65*v140
-    t68 = v138 + v138
-    t69 = t68*v139
-    t70 = v140*v4
-    t71 = v139 + v139
-    t72 = t65*v138
-    t73 = t65*v139
-    t74 = t68*v140
-    t75 = t71*v140
-    t76 = t57 >= np.abs(v68)
-    t77 = v68 >= 0.0
-    t78 = -3.141592653589793
-    t79 = 1.5707963267948966
-    t80 = -t79
-    t81 = t59 >= np.abs(v61)
-    t82 = v61 >= 0.0
-    t83 = t32 >= np.abs(t31)
-    t84 = t31 >= 0.0
-    v143 = t61*v4 + t64*v4 + t73*v2 + t74*v2 + t75*v3 - t62*v4 - t63*v4 - t72*v3
-    t85 = v143*v143
-    v159 = 1.0 - t85
-    v160 = np.sqrt(np.maximum(0.0, v159))
-    v164 = -v160
-    v165 = t85 + v164*v164
-    t86 = v165 <= 1e-20
-    v141 = t61*v2 + t62*v2 + t67*v3 + t68*t70 + t69*v3 - t63*v2 - t64*v2 - t66*v139
-    v170 = v141*v164
-    v142 = t61*v3 + t63*v3 + t66*v138 + t69*v2 + t70*t71 - t62*v3 - t64*v3 - t67*v2
-    v171 = v142*v164
-    v172 = v170*v170 + v171*v171
-    t87 = v172 <= 1e-20
-    v174 = np.where(t87, 1.0, 1.0/np.sqrt(v172))
-    v175 = np.where(t87, 1.0, v170*v174)
-    t88 = np.abs(v175)
-    t89 = v175 >= 0.0
-    v167 = np.where(t86, 1.0, 1.0/np.sqrt(v165))
-    v168 = np.where(t86, 1.0, v143*v167)
-    t90 = np.abs(v168)
-    t91 = v168 >= 0.0
-    v177 = np.sqrt(0.5*t88 + 0.5)
-    v176 = np.where(t87, 0.0, v171*v174)
-    v178 = 0.5*v176/v177
-    v179 = np.where(t89, v177, v178)
-    v181 = np.sqrt(0.5*t90 + 0.5)
-    v169 = np.where(t86, 0.0, v164*v167)
-    v182 = 0.5*v169/v181
-    v183 = np.where(t91, v181, v182)
-    v185 = v179*v183
-    t92 = v185*v185
-    v180 = np.where(t89, v178, v177)
-    v184 = np.where(t91, v182, v181)
-    v186 = -(v180*v184)
-    t93 = v186*v186
-    v187 = v179*v184
-    t94 = v187*v187
-    v188 = v180*v183
-    t95 = v188*v188
-    t96 = v185 + v185
+    v82 = t33*v39
+    v83 = np.where(t34, v40, v82)
+    t46 = v83*v83
+    v84 = np.where(t34, v82, v40)
+    t47 = v84*v84
+    v87 = 1.225*t46 + 0.325*t47
+    v88 = v87 - 0.375
+    t48 = v28*v88
+    v85 = 0.9*v83*v84
+    t49 = v28*v85
+    v86 = 0.02*t46 + 0.02*t47
+    v89 = -t37 - v86*v86
+    v90 = np.sqrt(np.maximum(0.0, v89))
+    v94 = -v90
+    v95 = t48 + v85*v94
+    v96 = v88*v94 - t49
+    v97 = v95*v95 + v96*v96
+    t50 = v97 <= 2.8137546306249646e-20
+    t51 = v23*v86
+    t52 = v22*v86
+    v102 = t51 + v22*v94
+    v103 = v23*v94 - t52
+    v104 = v102*v102 + v103*v103
+    t53 = v104 <= 2.8137546306249646e-20
+    v109 = t48 + v85*v90
+    v110 = v88*v90 - t49
+    v111 = v109*v109 + v110*v110
+    t54 = v111 <= 2.8137546306249646e-20
+    v116 = t51 + v22*v90
+    v117 = v23*v90 - t52
+    v118 = v116*v116 + v117*v117
+    t55 = v118 <= 2.8137546306249646e-20
+    v65 = np.where(t43, 1.0, 1.0/np.sqrt(v63))
+    v66 = np.where(t43, 1.0, v61*v65)
+    t56 = np.abs(v66)
+    t57 = v66 >= 0.0
+    v58 = np.where(t40, 1.0, 1.0/np.sqrt(v56))
+    v59 = np.where(t40, 1.0, v54*v58)
+    t58 = np.abs(v59)
+    t59 = v59 >= 0.0
+    v123 = np.sqrt(0.5*t56 + 0.5)
+    v67 = np.where(t43, 0.0, v62*v65)
+    v124 = 0.5*v67/v123
+    v125 = np.where(t57, v123, v124)
+    v127 = np.sqrt(0.5*t58 + 0.5)
+    v60 = np.where(t40, 0.0, v55*v58)
+    v128 = 0.5*v60/v127
+    v129 = np.where(t59, v127, v128)
+    v131 = v125*v129
+    v130 = np.where(t59, v128, v127)
+    v133 = v125*v130
+    v135 = v131*v42 - v133*v43
+    t60 = v135*v135
+    v126 = np.where(t57, v124, v123)
+    v132 = -(v126*v130)
+    v134 = v126*v129
+    v136 = v132*v42 - v134*v43
+    t61 = v136*v136
+    v137 = v131*v43 + v133*v42
+    t62 = v137*v137
+    v138 = v132*v43 + v134*v42
+    t63 = v138*v138
+    t64 = v135 + v135
+    t65 = t64*v4
+    t66 = t64*v138
+    t67 = v136 + v136
+    t68 = t67*v137
+    t69 = v138*v4
+    t70 = v137 + v137
+    t71 = t64*v136
+    t72 = t64*v137
+    t73 = t67*v138
+    t74 = t70*v138
+    t75 = t56 >= np.abs(v67)
+    t76 = v67 >= 0.0
+    t77 = -3.141592653589793
+    t78 = 1.5707963267948966
+    t79 = -t78
+    t80 = t58 >= np.abs(v60)
+    t81 = v60 >= 0.0
+    t82 = t32 >= np.abs(t31)
+    t83 = t31 >= 0.0
+    v141 = t60*v4 + t63*v4 + t72*v2 + t73*v2 + t74*v3 - t61*v4 - t62*v4 - t71*v3
+    t84 = v141*v141
+    v157 = 1.0 - t84
+    v158 = np.sqrt(np.maximum(0.0, v157))
+    v162 = -v158
+    v163 = t84 + v162*v162
+    t85 = v163 <= 1e-20
+    v139 = t60*v2 + t61*v2 + t66*v3 + t67*t69 + t68*v3 - t62*v2 - t63*v2 - t65*v137
+    v168 = v139*v162
+    v140 = t60*v3 + t62*v3 + t65*v136 + t68*v2 + t69*t70 - t61*v3 - t63*v3 - t66*v2
+    v169 = v140*v162
+    v170 = v168*v168 + v169*v169
+    t86 = v170 <= 1e-20
+    v172 = np.where(t86, 1.0, 1.0/np.sqrt(v170))
+    v173 = np.where(t86, 1.0, v168*v172)
+    t87 = np.abs(v173)
+    t88 = v173 >= 0.0
+    v165 = np.where(t85, 1.0, 1.0/np.sqrt(v163))
+    v166 = np.where(t85, 1.0, v141*v165)
+    t89 = np.abs(v166)
+    t90 = v166 >= 0.0
+    v175 = np.sqrt(0.5*t87 + 0.5)
+    v174 = np.where(t86, 0.0, v169*v172)
+    v176 = 0.5*v174/v175
+    v177 = np.where(t88, v175, v176)
+    v179 = np.sqrt(0.5*t89 + 0.5)
+    v167 = np.where(t85, 0.0, v162*v165)
+    v180 = 0.5*v167/v179
+    v181 = np.where(t90, v179, v180)
+    v183 = v177*v181
+    t91 = v183*v183
+    v178 = np.where(t88, v176, v175)
+    v182 = np.where(t90, v180, v179)
+    v184 = -(v178*v182)
+    t92 = v184*v184
+    v185 = v177*v182
+    t93 = v185*v185
+    v186 = v178*v181
+    t94 = v186*v186
+    t95 = v183 + v183
     v25 = -t12 - t13 - t14 - t24
     v26 = -t22 - t23
     v27 = t6 - t8
-    v146 = t61*v27 + t64*v27 + t73*v25 + t74*v25 + t75*v26 - t62*v27 - t63*v27 - t72*v26
-    t97 = t96*v146
-    t98 = t96*v188
-    t99 = v186 + v186
-    t100 = t99*v187
-    t101 = v146*v188
-    t102 = v187 + v187
-    v144 = t61*v25 + t62*v25 + t67*v26 + t69*v26 + t74*v27 - t63*v25 - t64*v25 - t73*v27
-    v145 = t61*v26 + t63*v26 + t69*v25 + t72*v27 + t75*v27 - t62*v26 - t64*v26 - t67*v25
-    v189 = t100*v145 + t101*t99 + t92*v144 + t93*v144 + t98*v145 - t94*v144 - t95*v144 - t97*v187
-    v192 = -v189
-    v190 = t100*v144 + t101*t102 + t92*v145 + t94*v145 + t97*v186 - t93*v145 - t95*v145 - t98*v144
-    v193 = -v190
-    v194 = v192*v192 + v193*v193
-    t103 = v194 <= 1e-20
-    t104 = t88 >= np.abs(v176)
-    t105 = v176 >= 0.0
-    t106 = t90 >= np.abs(v169)
-    t107 = v169 >= 0.0
-    v196 = np.where(t103, 1.0, v192)
-    v197 = np.where(t103, 0.0, v193)
-    t108 = np.abs(v196) >= np.abs(v197)
-    t109 = v197 >= 0.0
-    v80 = np.where(t45, 1.0, 1.0/np.sqrt(v78))
-    v81 = np.where(t45, 1.0, v76*v80)
-    t110 = np.abs(v81)
-    t111 = v81 >= 0.0
-    v73 = np.where(t44, 1.0, 1.0/np.sqrt(v71))
-    v74 = np.where(t44, 1.0, v69*v73)
-    t112 = np.abs(v74)
-    t113 = v74 >= 0.0
-    v215 = np.sqrt(0.5*t110 + 0.5)
-    v82 = np.where(t45, 0.0, v77*v80)
-    v216 = 0.5*v82/v215
-    v217 = np.where(t111, v215, v216)
-    v219 = np.sqrt(0.5*t112 + 0.5)
-    v75 = np.where(t44, 0.0, v70*v73)
-    v220 = 0.5*v75/v219
-    v221 = np.where(t113, v219, v220)
-    v223 = v217*v221
-    v222 = np.where(t113, v220, v219)
-    v225 = v217*v222
-    v227 = v223*v42 - v225*v43
-    t114 = v227*v227
-    v218 = np.where(t111, v216, v215)
-    v224 = -(v218*v222)
-    v226 = v218*v221
-    v228 = v224*v42 - v226*v43
-    t115 = v228*v228
-    v229 = v223*v43 + v225*v42
-    t116 = v229*v229
-    v230 = v224*v43 + v226*v42
-    t117 = v230*v230
-    t118 = v227 + v227
-    t119 = t118*v4
-    t120 = t118*v230
-    t121 = v228 + v228
-    t122 = t121*v229
-    t123 = v230*v4
-    t124 = v229 + v229
-    t125 = t118*v228
-    t126 = t118*v229
-    t127 = t121*v230
-    t128 = t124*v230
-    t129 = t110 >= np.abs(v82)
-    t130 = v82 >= 0.0
-    t131 = t112 >= np.abs(v75)
-    t132 = v75 >= 0.0
-    v233 = t114*v4 + t117*v4 + t126*v2 + t127*v2 + t128*v3 - t115*v4 - t116*v4 - t125*v3
-    t133 = v233*v233
-    v245 = 1.0 - t133
-    v246 = np.sqrt(np.maximum(0.0, v245))
-    v250 = -v246
-    v251 = t133 + v250*v250
-    t134 = v251 <= 1e-20
-    v231 = t114*v2 + t115*v2 + t120*v3 + t121*t123 + t122*v3 - t116*v2 - t117*v2 - t119*v229
-    v256 = v231*v250
-    v232 = t114*v3 + t116*v3 + t119*v228 + t122*v2 + t123*t124 - t115*v3 - t117*v3 - t120*v2
-    v257 = v232*v250
-    v258 = v256*v256 + v257*v257
-    t135 = v258 <= 1e-20
-    v260 = np.where(t135, 1.0, 1.0/np.sqrt(v258))
-    v261 = np.where(t135, 1.0, v256*v260)
-    t136 = np.abs(v261)
-    t137 = v261 >= 0.0
-    v253 = np.where(t134, 1.0, 1.0/np.sqrt(v251))
-    v254 = np.where(t134, 1.0, v233*v253)
-    t138 = np.abs(v254)
-    t139 = v254 >= 0.0
-    v263 = np.sqrt(0.5*t136 + 0.5)
-    v262 = np.where(t135, 0.0, v257*v260)
-    v264 = 0.5*v262/v263
-    v265 = np.where(t137, v263, v264)
-    v267 = np.sqrt(0.5*t138 + 0.5)
-    v255 = np.where(t134, 0.0, v250*v253)
-    v268 = 0.5*v255/v267
-    v269 = np.where(t139, v267, v268)
-    v271 = v265*v269
-    t140 = v271*v271
-    v266 = np.where(t137, v264, v263)
-    v270 = np.where(t139, v268, v267)
-    v272 = -(v266*v270)
-    t141 = v272*v272
-    v273 = v265*v270
-    t142 = v273*v273
-    v274 = v266*v269
-    t143 = v274*v274
-    t144 = v271 + v271
-    v236 = t114*v27 + t117*v27 + t126*v25 + t127*v25 + t128*v26 - t115*v27 - t116*v27 - t125*v26
-    t145 = t144*v236
-    t146 = t144*v274
-    t147 = v272 + v272
-    t148 = t147*v273
-    t149 = v236*v274
-    t150 = v273 + v273
-    v234 = t114*v25 + t115*v25 + t120*v26 + t122*v26 + t127*v27 - t116*v25 - t117*v25 - t126*v27
-    v235 = t114*v26 + t116*v26 + t122*v25 + t125*v27 + t128*v27 - t115*v26 - t117*v26 - t120*v25
-    v275 = t140*v234 + t141*v234 + t146*v235 + t147*t149 + t148*v235 - t142*v234 - t143*v234 - t145*v273
-    v278 = -v275
-    v276 = t140*v235 + t142*v235 + t145*v272 + t148*v234 + t149*t150 - t141*v235 - t143*v235 - t146*v234
-    v279 = -v276
-    v280 = v278*v278 + v279*v279
-    t151 = v280 <= 1e-20
-    t152 = t136 >= np.abs(v262)
-    t153 = v262 >= 0.0
-    t154 = t138 >= np.abs(v255)
-    t155 = v255 >= 0.0
-    v282 = np.where(t151, 1.0, v278)
-    v283 = np.where(t151, 0.0, v279)
-    t156 = np.abs(v282) >= np.abs(v283)
-    t157 = v283 >= 0.0
-    v108 = np.where(t54, 1.0, 1.0/np.sqrt(v106))
-    v109 = np.where(t54, 1.0, v104*v108)
-    t158 = np.abs(v109)
-    t159 = v109 >= 0.0
-    v101 = np.where(t51, 1.0, 1.0/np.sqrt(v99))
-    v102 = np.where(t51, 1.0, v101*v97)
-    t160 = np.abs(v102)
-    t161 = v102 >= 0.0
-    v301 = np.sqrt(0.5*t158 + 0.5)
-    v110 = np.where(t54, 0.0, v105*v108)
-    v302 = 0.5*v110/v301
-    v303 = np.where(t159, v301, v302)
-    v305 = np.sqrt(0.5*t160 + 0.5)
-    v103 = np.where(t51, 0.0, v101*v98)
-    v306 = 0.5*v103/v305
-    v307 = np.where(t161, v305, v306)
-    v309 = v303*v307
-    v308 = np.where(t161, v306, v305)
-    v311 = v303*v308
-    v313 = v309*v84 - v311*v85
-    t162 = v313*v313
-    v304 = np.where(t159, v302, v301)
-    v310 = -(v304*v308)
-    v312 = v304*v307
-    v314 = v310*v84 - v312*v85
-    t163 = v314*v314
-    v315 = v309*v85 + v311*v84
-    t164 = v315*v315
-    v316 = v310*v85 + v312*v84
-    t165 = v316*v316
-    t166 = v313 + v313
-    t167 = t166*v4
-    t168 = t166*v316
-    t169 = v314 + v314
-    t170 = t169*v315
-    t171 = v316*v4
-    t172 = v315 + v315
-    t173 = t166*v314
-    t174 = t166*v315
-    t175 = t169*v316
-    t176 = t172*v316
-    t177 = t158 >= np.abs(v110)
-    t178 = v110 >= 0.0
-    t179 = t160 >= np.abs(v103)
-    t180 = v103 >= 0.0
-    t181 = t32 >= np.abs(v39)
-    t182 = v39 >= 0.0
-    v319 = t162*v4 + t165*v4 + t174*v2 + t175*v2 + t176*v3 - t163*v4 - t164*v4 - t173*v3
-    t183 = v319*v319
-    v335 = 1.0 - t183
-    v336 = np.sqrt(np.maximum(0.0, v335))
-    v340 = -v336
-    v341 = t183 + v340*v340
-    t184 = v341 <= 1e-20
-    v317 = t162*v2 + t163*v2 + t168*v3 + t169*t171 + t170*v3 - t164*v2 - t165*v2 - t167*v315
-    v346 = v317*v340
-    v318 = t162*v3 + t164*v3 + t167*v314 + t170*v2 + t171*t172 - t163*v3 - t165*v3 - t168*v2
-    v347 = v318*v340
-    v348 = v346*v346 + v347*v347
-    t185 = v348 <= 1e-20
-    v350 = np.where(t185, 1.0, 1.0/np.sqrt(v348))
-    v351 = np.where(t185, 1.0, v346*v350)
-    t186 = np.abs(v351)
-    t187 = v351 >= 0.0
-    v343 = np.where(t184, 1.0, 1.0/np.sqrt(v341))
-    v344 = np.where(t184, 1.0, v319*v343)
-    t188 = np.abs(v344)
-    t189 = v344 >= 0.0
-    v353 = np.sqrt(0.5*t186 + 0.5)
-    v352 = np.where(t185, 0.0, v347*v350)
-    v354 = 0.5*v352/v353
-    v355 = np.where(t187, v353, v354)
-    v357 = np.sqrt(0.5*t188 + 0.5)
-    v345 = np.where(t184, 0.0, v340*v343)
-    v358 = 0.5*v345/v357
-    v359 = np.where(t189, v357, v358)
-    v361 = v355*v359
-    t190 = v361*v361
-    v356 = np.where(t187, v354, v353)
-    v360 = np.where(t189, v358, v357)
-    v362 = -(v356*v360)
-    t191 = v362*v362
-    v363 = v355*v360
-    t192 = v363*v363
-    v364 = v356*v359
-    t193 = v364*v364
-    t194 = v361 + v361
-    v322 = t162*v27 + t165*v27 + t174*v25 + t175*v25 + t176*v26 - t163*v27 - t164*v27 - t173*v26
-    t195 = t194*v322
-    t196 = t194*v364
-    t197 = v362 + v362
-    t198 = t197*v363
-    t199 = v322*v364
-    t200 = v363 + v363
-    v320 = t162*v25 + t163*v25 + t168*v26 + t170*v26 + t175*v27 - t164*v25 - t165*v25 - t174*v27
-    v321 = t162*v26 + t164*v26 + t170*v25 + t173*v27 + t176*v27 - t163*v26 - t165*v26 - t168*v25
-    v365 = t190*v320 + t191*v320 + t196*v321 + t197*t199 + t198*v321 - t192*v320 - t193*v320 - t195*v363
-    v368 = -v365
-    v366 = t190*v321 + t192*v321 + t195*v362 + t198*v320 + t199*t200 - t191*v321 - t193*v321 - t196*v320
-    v369 = -v366
-    v370 = v368*v368 + v369*v369
-    t201 = v370 <= 1e-20
-    t202 = t186 >= np.abs(v352)
-    t203 = v352 >= 0.0
-    t204 = t188 >= np.abs(v345)
-    t205 = v345 >= 0.0
-    v372 = np.where(t201, 1.0, v368)
-    v373 = np.where(t201, 0.0, v369)
-    t206 = np.abs(v372) >= np.abs(v373)
-    t207 = v373 >= 0.0
-    v122 = np.where(t56, 1.0, 1.0/np.sqrt(v120))
-    v123 = np.where(t56, 1.0, v118*v122)
-    t208 = np.abs(v123)
-    t209 = v123 >= 0.0
-    v115 = np.where(t55, 1.0, 1.0/np.sqrt(v113))
-    v116 = np.where(t55, 1.0, v111*v115)
-    t210 = np.abs(v116)
-    t211 = v116 >= 0.0
-    v391 = np.sqrt(0.5*t208 + 0.5)
-    v124 = np.where(t56, 0.0, v119*v122)
-    v392 = 0.5*v124/v391
-    v393 = np.where(t209, v391, v392)
-    v395 = np.sqrt(0.5*t210 + 0.5)
-    v117 = np.where(t55, 0.0, v112*v115)
-    v396 = 0.5*v117/v395
-    v397 = np.where(t211, v395, v396)
-    v399 = v393*v397
-    v398 = np.where(t211, v396, v395)
-    v401 = v393*v398
-    v403 = v399*v84 - v401*v85
-    t212 = v403*v403
-    v394 = np.where(t209, v392, v391)
-    v400 = -(v394*v398)
-    v402 = v394*v397
-    v404 = v400*v84 - v402*v85
-    t213 = v404*v404
-    v405 = v399*v85 + v401*v84
-    t214 = v405*v405
-    v406 = v400*v85 + v402*v84
-    t215 = v406*v406
-    t216 = v403 + v403
-    t217 = t216*v4
-    t218 = t216*v406
-    t219 = v404 + v404
-    t220 = t219*v405
-    t221 = v4*v406
-    t222 = v405 + v405
-    t223 = t216*v404
-    t224 = t216*v405
-    t225 = t219*v406
-    t226 = t222*v406
-    t227 = t208 >= np.abs(v124)
-    t228 = v124 >= 0.0
-    t229 = t210 >= np.abs(v117)
-    t230 = v117 >= 0.0
-    v409 = t212*v4 + t215*v4 + t224*v2 + t225*v2 + t226*v3 - t213*v4 - t214*v4 - t223*v3
-    t231 = v409*v409
-    v421 = 1.0 - t231
-    v422 = np.sqrt(np.maximum(0.0, v421))
-    v426 = -v422
-    v427 = t231 + v426*v426
-    t232 = v427 <= 1e-20
-    v407 = t212*v2 + t213*v2 + t218*v3 + t219*t221 + t220*v3 - t214*v2 - t215*v2 - t217*v405
-    v432 = v407*v426
-    v408 = t212*v3 + t214*v3 + t217*v404 + t220*v2 + t221*t222 - t213*v3 - t215*v3 - t218*v2
-    v433 = v408*v426
-    v434 = v432*v432 + v433*v433
-    t233 = v434 <= 1e-20
-    v436 = np.where(t233, 1.0, 1.0/np.sqrt(v434))
-    v437 = np.where(t233, 1.0, v432*v436)
-    t234 = np.abs(v437)
-    t235 = v437 >= 0.0
-    v429 = np.where(t232, 1.0, 1.0/np.sqrt(v427))
-    v430 = np.where(t232, 1.0, v409*v429)
-    t236 = np.abs(v430)
-    t237 = v430 >= 0.0
-    v439 = np.sqrt(0.5*t234 + 0.5)
-    v438 = np.where(t233, 0.0, v433*v436)
-    v440 = 0.5*v438/v439
-    v441 = np.where(t235, v439, v440)
-    v443 = np.sqrt(0.5*t236 + 0.5)
-    v431 = np.where(t232, 0.0, v426*v429)
-    v444 = 0.5*v431/v443
-    v445 = np.where(t237, v443, v444)
-    v447 = v441*v445
-    t238 = v447*v447
-    v442 = np.where(t235, v440, v439)
-    v446 = np.where(t237, v444, v443)
-    v448 = -(v442*v446)
-    t239 = v448*v448
-    v449 = v441*v446
-    t240 = v449*v449
-    v450 = v442*v445
-    t241 = v450*v450
-    t242 = v447 + v447
-    v412 = t212*v27 + t215*v27 + t224*v25 + t225*v25 + t226*v26 - t213*v27 - t214*v27 - t223*v26
-    t243 = t242*v412
-    t244 = t242*v450
-    t245 = v448 + v448
-    t246 = t245*v449
-    t247 = v412*v450
-    t248 = v449 + v449
-    v410 = t212*v25 + t213*v25 + t218*v26 + t220*v26 + t225*v27 - t214*v25 - t215*v25 - t224*v27
-    v411 = t212*v26 + t214*v26 + t220*v25 + t223*v27 + t226*v27 - t213*v26 - t215*v26 - t218*v25
-    v451 = t238*v410 + t239*v410 + t244*v411 + t245*t247 + t246*v411 - t240*v410 - t241*v410 - t243*v449
-    v454 = -v451
-    v452 = t238*v411 + t240*v411 + t243*v448 + t246*v410 + t247*t248 - t239*v411 - t241*v411 - t244*v410
-    v455 = -v452
-    v456 = v454*v454 + v455*v455
-    t249 = v456 <= 1e-20
-    t250 = t234 >= np.abs(v438)
-    t251 = v438 >= 0.0
-    t252 = t236 >= np.abs(v431)
-    t253 = v431 >= 0.0
-    v458 = np.where(t249, 1.0, v454)
-    v459 = np.where(t249, 0.0, v455)
-    t254 = np.abs(v458) >= np.abs(v459)
-    t255 = v459 >= 0.0
-    v161 = np.where(v159 < -1e-10, 1.0, 0.0)
+    v144 = t60*v27 + t63*v27 + t72*v25 + t73*v25 + t74*v26 - t61*v27 - t62*v27 - t71*v26
+    t96 = t95*v144
+    t97 = t95*v186
+    t98 = v184 + v184
+    t99 = t98*v185
+    t100 = v144*v186
+    t101 = v185 + v185
+    v142 = t60*v25 + t61*v25 + t66*v26 + t68*v26 + t73*v27 - t62*v25 - t63*v25 - t72*v27
+    v143 = t60*v26 + t62*v26 + t68*v25 + t71*v27 + t74*v27 - t61*v26 - t63*v26 - t66*v25
+    v187 = t100*t98 + t91*v142 + t92*v142 + t97*v143 + t99*v143 - t93*v142 - t94*v142 - t96*v185
+    v190 = -v187
+    v188 = t100*t101 + t91*v143 + t93*v143 + t96*v184 + t99*v142 - t92*v143 - t94*v143 - t97*v142
+    v191 = -v188
+    v192 = v190*v190 + v191*v191
+    t102 = v192 <= 1e-20
+    t103 = t87 >= np.abs(v174)
+    t104 = v174 >= 0.0
+    t105 = t89 >= np.abs(v167)
+    t106 = v167 >= 0.0
+    v194 = np.where(t102, 1.0, v190)
+    v195 = np.where(t102, 0.0, v191)
+    t107 = np.abs(v194) >= np.abs(v195)
+    t108 = v195 >= 0.0
+    v79 = np.where(t45, 1.0, 1.0/np.sqrt(v77))
+    v80 = np.where(t45, 1.0, v75*v79)
+    t109 = np.abs(v80)
+    t110 = v80 >= 0.0
+    v72 = np.where(t44, 1.0, 1.0/np.sqrt(v70))
+    v73 = np.where(t44, 1.0, v68*v72)
+    t111 = np.abs(v73)
+    t112 = v73 >= 0.0
+    v213 = np.sqrt(0.5*t109 + 0.5)
+    v81 = np.where(t45, 0.0, v76*v79)
+    v214 = 0.5*v81/v213
+    v215 = np.where(t110, v213, v214)
+    v217 = np.sqrt(0.5*t111 + 0.5)
+    v74 = np.where(t44, 0.0, v69*v72)
+    v218 = 0.5*v74/v217
+    v219 = np.where(t112, v217, v218)
+    v221 = v215*v219
+    v220 = np.where(t112, v218, v217)
+    v223 = v215*v220
+    v225 = v221*v42 - v223*v43
+    t113 = v225*v225
+    v216 = np.where(t110, v214, v213)
+    v222 = -(v216*v220)
+    v224 = v216*v219
+    v226 = v222*v42 - v224*v43
+    t114 = v226*v226
+    v227 = v221*v43 + v223*v42
+    t115 = v227*v227
+    v228 = v222*v43 + v224*v42
+    t116 = v228*v228
+    t117 = v225 + v225
+    t118 = t117*v4
+    t119 = t117*v228
+    t120 = v226 + v226
+    t121 = t120*v227
+    t122 = v228*v4
+    t123 = v227 + v227
+    t124 = t117*v226
+    t125 = t117*v227
+    t126 = t120*v228
+    t127 = t123*v228
+    t128 = t109 >= np.abs(v81)
+    t129 = v81 >= 0.0
+    t130 = t111 >= np.abs(v74)
+    t131 = v74 >= 0.0
+    v231 = t113*v4 + t116*v4 + t125*v2 + t126*v2 + t127*v3 - t114*v4 - t115*v4 - t124*v3
+    t132 = v231*v231
+    v243 = 1.0 - t132
+    v244 = np.sqrt(np.maximum(0.0, v243))
+    v248 = -v244
+    v249 = t132 + v248*v248
+    t133 = v249 <= 1e-20
+    v229 = t113*v2 + t114*v2 + t119*v3 + t120*t122 + t121*v3 - t115*v2 - t116*v2 - t118*v227
+    v254 = v229*v248
+    v230 = t113*v3 + t115*v3 + t118*v226 + t121*v2 + t122*t123 - t114*v3 - t116*v3 - t119*v2
+    v255 = v230*v248
+    v256 = v254*v254 + v255*v255
+    t134 = v256 <= 1e-20
+    v258 = np.where(t134, 1.0, 1.0/np.sqrt(v256))
+    v259 = np.where(t134, 1.0, v254*v258)
+    t135 = np.abs(v259)
+    t136 = v259 >= 0.0
+    v251 = np.where(t133, 1.0, 1.0/np.sqrt(v249))
+    v252 = np.where(t133, 1.0, v231*v251)
+    t137 = np.abs(v252)
+    t138 = v252 >= 0.0
+    v261 = np.sqrt(0.5*t135 + 0.5)
+    v260 = np.where(t134, 0.0, v255*v258)
+    v262 = 0.5*v260/v261
+    v263 = np.where(t136, v261, v262)
+    v265 = np.sqrt(0.5*t137 + 0.5)
+    v253 = np.where(t133, 0.0, v248*v251)
+    v266 = 0.5*v253/v265
+    v267 = np.where(t138, v265, v266)
+    v269 = v263*v267
+    t139 = v269*v269
+    v264 = np.where(t136, v262, v261)
+    v268 = np.where(t138, v266, v265)
+    v270 = -(v264*v268)
+    t140 = v270*v270
+    v271 = v263*v268
+    t141 = v271*v271
+    v272 = v264*v267
+    t142 = v272*v272
+    t143 = v269 + v269
+    v234 = t113*v27 + t116*v27 + t125*v25 + t126*v25 + t127*v26 - t114*v27 - t115*v27 - t124*v26
+    t144 = t143*v234
+    t145 = t143*v272
+    t146 = v270 + v270
+    t147 = t146*v271
+    t148 = v234*v272
+    t149 = v271 + v271
+    v232 = t113*v25 + t114*v25 + t119*v26 + t121*v26 + t126*v27 - t115*v25 - t116*v25 - t125*v27
+    v233 = t113*v26 + t115*v26 + t121*v25 + t124*v27 + t127*v27 - t114*v26 - t116*v26 - t119*v25
+    v273 = t139*v232 + t140*v232 + t145*v233 + t146*t148 + t147*v233 - t141*v232 - t142*v232 - t144*v271
+    v276 = -v273
+    v274 = t139*v233 + t141*v233 + t144*v270 + t147*v232 + t148*t149 - t140*v233 - t142*v233 - t145*v232
+    v277 = -v274
+    v278 = v276*v276 + v277*v277
+    t150 = v278 <= 1e-20
+    t151 = t135 >= np.abs(v260)
+    t152 = v260 >= 0.0
+    t153 = t137 >= np.abs(v253)
+    t154 = v253 >= 0.0
+    v280 = np.where(t150, 1.0, v276)
+    v281 = np.where(t150, 0.0, v277)
+    t155 = np.abs(v280) >= np.abs(v281)
+    t156 = v281 >= 0.0
+    v106 = np.where(t53, 1.0, 1.0/np.sqrt(v104))
+    v107 = np.where(t53, 1.0, v102*v106)
+    t157 = np.abs(v107)
+    t158 = v107 >= 0.0
+    v99 = np.where(t50, 1.0, 1.0/np.sqrt(v97))
+    v100 = np.where(t50, 1.0, v95*v99)
+    t159 = np.abs(v100)
+    t160 = v100 >= 0.0
+    v299 = np.sqrt(0.5*t157 + 0.5)
+    v108 = np.where(t53, 0.0, v103*v106)
+    v300 = 0.5*v108/v299
+    v301 = np.where(t158, v299, v300)
+    v303 = np.sqrt(0.5*t159 + 0.5)
+    v101 = np.where(t50, 0.0, v96*v99)
+    v304 = 0.5*v101/v303
+    v305 = np.where(t160, v303, v304)
+    v307 = v301*v305
+    v306 = np.where(t160, v304, v303)
+    v309 = v301*v306
+    v311 = v307*v83 - v309*v84
+    t161 = v311*v311
+    v302 = np.where(t158, v300, v299)
+    v308 = -(v302*v306)
+    v310 = v302*v305
+    v312 = v308*v83 - v310*v84
+    t162 = v312*v312
+    v313 = v307*v84 + v309*v83
+    t163 = v313*v313
+    v314 = v308*v84 + v310*v83
+    t164 = v314*v314
+    t165 = v311 + v311
+    t166 = t165*v4
+    t167 = t165*v314
+    t168 = v312 + v312
+    t169 = t168*v313
+    t170 = v314*v4
+    t171 = v313 + v313
+    t172 = t165*v312
+    t173 = t165*v313
+    t174 = t168*v314
+    t175 = t171*v314
+    t176 = t157 >= np.abs(v108)
+    t177 = v108 >= 0.0
+    t178 = t159 >= np.abs(v101)
+    t179 = v101 >= 0.0
+    t180 = t32 >= np.abs(v39)
+    t181 = v39 >= 0.0
+    v317 = t161*v4 + t164*v4 + t173*v2 + t174*v2 + t175*v3 - t162*v4 - t163*v4 - t172*v3
+    t182 = v317*v317
+    v333 = 1.0 - t182
+    v334 = np.sqrt(np.maximum(0.0, v333))
+    v338 = -v334
+    v339 = t182 + v338*v338
+    t183 = v339 <= 1e-20
+    v315 = t161*v2 + t162*v2 + t167*v3 + t168*t170 + t169*v3 - t163*v2 - t164*v2 - t166*v313
+    v344 = v315*v338
+    v316 = t161*v3 + t163*v3 + t166*v312 + t169*v2 + t170*t171 - t162*v3 - t164*v3 - t167*v2
+    v345 = v316*v338
+    v346 = v344*v344 + v345*v345
+    t184 = v346 <= 1e-20
+    v348 = np.where(t184, 1.0, 1.0/np.sqrt(v346))
+    v349 = np.where(t184, 1.0, v344*v348)
+    t185 = np.abs(v349)
+    t186 = v349 >= 0.0
+    v341 = np.where(t183, 1.0, 1.0/np.sqrt(v339))
+    v342 = np.where(t183, 1.0, v317*v341)
+    t187 = np.abs(v342)
+    t188 = v342 >= 0.0
+    v351 = np.sqrt(0.5*t185 + 0.5)
+    v350 = np.where(t184, 0.0, v345*v348)
+    v352 = 0.5*v350/v351
+    v353 = np.where(t186, v351, v352)
+    v355 = np.sqrt(0.5*t187 + 0.5)
+    v343 = np.where(t183, 0.0, v338*v341)
+    v356 = 0.5*v343/v355
+    v357 = np.where(t188, v355, v356)
+    v359 = v353*v357
+    t189 = v359*v359
+    v354 = np.where(t186, v352, v351)
+    v358 = np.where(t188, v356, v355)
+    v360 = -(v354*v358)
+    t190 = v360*v360
+    v361 = v353*v358
+    t191 = v361*v361
+    v362 = v354*v357
+    t192 = v362*v362
+    t193 = v359 + v359
+    v320 = t161*v27 + t164*v27 + t173*v25 + t174*v25 + t175*v26 - t162*v27 - t163*v27 - t172*v26
+    t194 = t193*v320
+    t195 = t193*v362
+    t196 = v360 + v360
+    t197 = t196*v361
+    t198 = v320*v362
+    t199 = v361 + v361
+    v318 = t161*v25 + t162*v25 + t167*v26 + t169*v26 + t174*v27 - t163*v25 - t164*v25 - t173*v27
+    v319 = t161*v26 + t163*v26 + t169*v25 + t172*v27 + t175*v27 - t162*v26 - t164*v26 - t167*v25
+    v363 = t189*v318 + t190*v318 + t195*v319 + t196*t198 + t197*v319 - t191*v318 - t192*v318 - t194*v361
+    v366 = -v363
+    v364 = t189*v319 + t191*v319 + t194*v360 + t197*v318 + t198*t199 - t190*v319 - t192*v319 - t195*v318
+    v367 = -v364
+    v368 = v366*v366 + v367*v367
+    t200 = v368 <= 1e-20
+    t201 = t185 >= np.abs(v350)
+    t202 = v350 >= 0.0
+    t203 = t187 >= np.abs(v343)
+    t204 = v343 >= 0.0
+    v370 = np.where(t200, 1.0, v366)
+    v371 = np.where(t200, 0.0, v367)
+    t205 = np.abs(v370) >= np.abs(v371)
+    t206 = v371 >= 0.0
+    v120 = np.where(t55, 1.0, 1.0/np.sqrt(v118))
+    v121 = np.where(t55, 1.0, v116*v120)
+    t207 = np.abs(v121)
+    t208 = v121 >= 0.0
+    v113 = np.where(t54, 1.0, 1.0/np.sqrt(v111))
+    v114 = np.where(t54, 1.0, v109*v113)
+    t209 = np.abs(v114)
+    t210 = v114 >= 0.0
+    v389 = np.sqrt(0.5*t207 + 0.5)
+    v122 = np.where(t55, 0.0, v117*v120)
+    v390 = 0.5*v122/v389
+    v391 = np.where(t208, v389, v390)
+    v393 = np.sqrt(0.5*t209 + 0.5)
+    v115 = np.where(t54, 0.0, v110*v113)
+    v394 = 0.5*v115/v393
+    v395 = np.where(t210, v393, v394)
+    v397 = v391*v395
+    v396 = np.where(t210, v394, v393)
+    v399 = v391*v396
+    v401 = v397*v83 - v399*v84
+    t211 = v401*v401
+    v392 = np.where(t208, v390, v389)
+    v398 = -(v392*v396)
+    v400 = v392*v395
+    v402 = v398*v83 - v400*v84
+    t212 = v402*v402
+    v403 = v397*v84 + v399*v83
+    t213 = v403*v403
+    v404 = v398*v84 + v400*v83
+    t214 = v404*v404
+    t215 = v401 + v401
+    t216 = t215*v4
+    t217 = t215*v404
+    t218 = v402 + v402
+    t219 = t218*v403
+    t220 = v4*v404
+    t221 = v403 + v403
+    t222 = t215*v402
+    t223 = t215*v403
+    t224 = t218*v404
+    t225 = t221*v404
+    t226 = t207 >= np.abs(v122)
+    t227 = v122 >= 0.0
+    t228 = t209 >= np.abs(v115)
+    t229 = v115 >= 0.0
+    v407 = t211*v4 + t214*v4 + t223*v2 + t224*v2 + t225*v3 - t212*v4 - t213*v4 - t222*v3
+    t230 = v407*v407
+    v419 = 1.0 - t230
+    v420 = np.sqrt(np.maximum(0.0, v419))
+    v424 = -v420
+    v425 = t230 + v424*v424
+    t231 = v425 <= 1e-20
+    v405 = t211*v2 + t212*v2 + t217*v3 + t218*t220 + t219*v3 - t213*v2 - t214*v2 - t216*v403
+    v430 = v405*v424
+    v406 = t211*v3 + t213*v3 + t216*v402 + t219*v2 + t220*t221 - t212*v3 - t214*v3 - t217*v2
+    v431 = v406*v424
+    v432 = v430*v430 + v431*v431
+    t232 = v432 <= 1e-20
+    v434 = np.where(t232, 1.0, 1.0/np.sqrt(v432))
+    v435 = np.where(t232, 1.0, v430*v434)
+    t233 = np.abs(v435)
+    t234 = v435 >= 0.0
+    v427 = np.where(t231, 1.0, 1.0/np.sqrt(v425))
+    v428 = np.where(t231, 1.0, v407*v427)
+    t235 = np.abs(v428)
+    t236 = v428 >= 0.0
+    v437 = np.sqrt(0.5*t233 + 0.5)
+    v436 = np.where(t232, 0.0, v431*v434)
+    v438 = 0.5*v436/v437
+    v439 = np.where(t234, v437, v438)
+    v441 = np.sqrt(0.5*t235 + 0.5)
+    v429 = np.where(t231, 0.0, v424*v427)
+    v442 = 0.5*v429/v441
+    v443 = np.where(t236, v441, v442)
+    v445 = v439*v443
+    t237 = v445*v445
+    v440 = np.where(t234, v438, v437)
+    v444 = np.where(t236, v442, v441)
+    v446 = -(v440*v444)
+    t238 = v446*v446
+    v447 = v439*v444
+    t239 = v447*v447
+    v448 = v440*v443
+    t240 = v448*v448
+    t241 = v445 + v445
+    v410 = t211*v27 + t214*v27 + t223*v25 + t224*v25 + t225*v26 - t212*v27 - t213*v27 - t222*v26
+    t242 = t241*v410
+    t243 = t241*v448
+    t244 = v446 + v446
+    t245 = t244*v447
+    t246 = v410*v448
+    t247 = v447 + v447
+    v408 = t211*v25 + t212*v25 + t217*v26 + t219*v26 + t224*v27 - t213*v25 - t214*v25 - t223*v27
+    v409 = t211*v26 + t213*v26 + t219*v25 + t222*v27 + t225*v27 - t212*v26 - t214*v26 - t217*v25
+    v449 = t237*v408 + t238*v408 + t243*v409 + t244*t246 + t245*v409 - t239*v408 - t240*v408 - t242*v447
+    v452 = -v449
+    v450 = t237*v409 + t239*v409 + t242*v446 + t245*v408 + t246*t247 - t238*v409 - t240*v409 - t243*v408
+    v453 = -v450
+    v454 = v452*v452 + v453*v453
+    t248 = v454 <= 1e-20
+    t249 = t233 >= np.abs(v436)
+    t250 = v436 >= 0.0
+    t251 = t235 >= np.abs(v429)
+    t252 = v429 >= 0.0
+    v456 = np.where(t248, 1.0, v452)
+    v457 = np.where(t248, 0.0, v453)
+    t253 = np.abs(v456) >= np.abs(v457)
+    t254 = v457 >= 0.0
+    v159 = np.where(v157 < -1e-10, 1.0, 0.0)
     v34 = np.where(np.abs(v30) > 0.18000000001799998, 1.0, 0.0)
-    v51 = np.where(v49 < -1.6774249999999897e-10, 1.0, 0.0)
-    v213 = np.maximum(np.maximum(v161, v34), v51)
-    v162 = np.where(v159 <= 1e-12, 1.0, 0.0)
-    v166 = np.where(t86, 1.0, 0.0)
-    v173 = np.where(t87, 1.0, 0.0)
-    v195 = np.where(t103, 1.0, 0.0)
+    v50 = np.where(v48 < -1.6774249999999897e-10, 1.0, 0.0)
+    v211 = np.maximum(np.maximum(v159, v34), v50)
+    v160 = np.where(v157 <= 1e-12, 1.0, 0.0)
+    v164 = np.where(t85, 1.0, 0.0)
+    v171 = np.where(t86, 1.0, 0.0)
+    v193 = np.where(t102, 1.0, 0.0)
     v35 = np.where(v32 <= 3.24e-14, 1.0, 0.0)
-    v52 = np.where(v49 <= 1.6774249999999895e-12, 1.0, 0.0)
-    v58 = np.where(t40, 1.0, 0.0)
-    v65 = np.where(t43, 1.0, 0.0)
-    v214 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v162, v166), v173), v195), v35), v52), v58), v65)
-    t256 = v213 + 4.0*v214 + 1.0
-    v247 = np.where(v245 < -1e-10, 1.0, 0.0)
-    v299 = np.maximum(np.maximum(v247, v34), v51)
-    v248 = np.where(v245 <= 1e-12, 1.0, 0.0)
-    v252 = np.where(t134, 1.0, 0.0)
-    v259 = np.where(t135, 1.0, 0.0)
-    v281 = np.where(t151, 1.0, 0.0)
-    v72 = np.where(t44, 1.0, 0.0)
-    v79 = np.where(t45, 1.0, 0.0)
-    v300 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v248, v252), v259), v281), v35), v52), v72), v79)
-    t257 = v299 + 4.0*v300 + 1.0
-    v337 = np.where(v335 < -1e-10, 1.0, 0.0)
-    v93 = np.where(v91 < -1.6774249999999897e-10, 1.0, 0.0)
-    v389 = np.maximum(np.maximum(v337, v34), v93)
-    v100 = np.where(t51, 1.0, 0.0)
-    v107 = np.where(t54, 1.0, 0.0)
-    v338 = np.where(v335 <= 1e-12, 1.0, 0.0)
-    v342 = np.where(t184, 1.0, 0.0)
-    v349 = np.where(t185, 1.0, 0.0)
-    v371 = np.where(t201, 1.0, 0.0)
-    v94 = np.where(v91 <= 1.6774249999999895e-12, 1.0, 0.0)
-    v390 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v100, v107), v338), v342), v349), v35), v371), v94)
-    t258 = v389 + 4.0*v390 + 1.0
-    v423 = np.where(v421 < -1e-10, 1.0, 0.0)
-    v475 = np.maximum(np.maximum(v34, v423), v93)
-    v114 = np.where(t55, 1.0, 0.0)
-    v121 = np.where(t56, 1.0, 0.0)
-    v424 = np.where(v421 <= 1e-12, 1.0, 0.0)
-    v428 = np.where(t232, 1.0, 0.0)
-    v435 = np.where(t233, 1.0, 0.0)
-    v457 = np.where(t249, 1.0, 0.0)
-    v476 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v114, v121), v35), v424), v428), v435), v457), v94)
-    t259 = v475 + 4.0*v476 + 1.0
-    v53 = np.where(v49 <= 1.6774249999999896e-18, 1.0, 0.0)
-    t260 = 1.0 - v53
+    v51 = np.where(v48 <= 1.6774249999999895e-12, 1.0, 0.0)
+    v57 = np.where(t40, 1.0, 0.0)
+    v64 = np.where(t43, 1.0, 0.0)
+    v212 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v160, v164), v171), v193), v35), v51), v57), v64)
+    t255 = v211 + 4.0*v212 + 1.0
+    v245 = np.where(v243 < -1e-10, 1.0, 0.0)
+    v297 = np.maximum(np.maximum(v245, v34), v50)
+    v246 = np.where(v243 <= 1e-12, 1.0, 0.0)
+    v250 = np.where(t133, 1.0, 0.0)
+    v257 = np.where(t134, 1.0, 0.0)
+    v279 = np.where(t150, 1.0, 0.0)
+    v71 = np.where(t44, 1.0, 0.0)
+    v78 = np.where(t45, 1.0, 0.0)
+    v298 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v246, v250), v257), v279), v35), v51), v71), v78)
+    t256 = v297 + 4.0*v298 + 1.0
+    v335 = np.where(v333 < -1e-10, 1.0, 0.0)
+    v91 = np.where(v89 < -1.6774249999999897e-10, 1.0, 0.0)
+    v387 = np.maximum(np.maximum(v335, v34), v91)
+    v105 = np.where(t53, 1.0, 0.0)
+    v336 = np.where(v333 <= 1e-12, 1.0, 0.0)
+    v340 = np.where(t183, 1.0, 0.0)
+    v347 = np.where(t184, 1.0, 0.0)
+    v369 = np.where(t200, 1.0, 0.0)
+    v92 = np.where(v89 <= 1.6774249999999895e-12, 1.0, 0.0)
+    v98 = np.where(t50, 1.0, 0.0)
+    v388 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v105, v336), v340), v347), v35), v369), v92), v98)
+    t257 = v387 + 4.0*v388 + 1.0
+    v421 = np.where(v419 < -1e-10, 1.0, 0.0)
+    v473 = np.maximum(np.maximum(v34, v421), v91)
+    v112 = np.where(t54, 1.0, 0.0)
+    v119 = np.where(t55, 1.0, 0.0)
+    v422 = np.where(v419 <= 1e-12, 1.0, 0.0)
+    v426 = np.where(t231, 1.0, 0.0)
+    v433 = np.where(t232, 1.0, 0.0)
+    v455 = np.where(t248, 1.0, 0.0)
+    v474 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v112, v119), v35), v422), v426), v433), v455), v92)
+    t258 = v473 + 4.0*v474 + 1.0
+    v52 = np.where(v48 <= 1.6774249999999896e-18, 1.0, 0.0)
+    t259 = 1.0 - v52
     v36 = np.where(v32 <= 3.24e-20, 1.0, 0.0)
-    t261 = 1.0 - v36
-    v95 = np.where(v91 <= 1.6774249999999896e-18, 1.0, 0.0)
-    t262 = t261*(1.0 - v95)
-    v147 = np.where(t76, v68, v67)
-    v148 = np.where(t76, v67, v68)
-    v149 = np.arctan(v147/v148)
-    v150 = np.where((t58) & (t76), v149, np.where(t76, v149 + np.where(t77, 3.141592653589793, t78), np.where(t77, t79, t80) - v149))
-    v151 = np.where(t81, v61, v60)
-    v152 = np.where(t81, v60, v61)
-    v153 = np.arctan(v151/v152)
-    v154 = np.where((t60) & (t81), v153, np.where(t81, v153 + np.where(t82, 3.141592653589793, t78), np.where(t82, t79, t80) - v153))
-    v155 = np.where(t83, t31, v37)
-    v156 = np.where(t83, v37, t31)
-    v157 = np.arctan(v155/v156)
-    v158 = np.where((t34) & (t83), v157, np.where(t83, v157 + np.where(t84, 3.141592653589793, t78), np.where(t84, t79, t80) - v157))
-    v163 = np.where(v159 <= 1e-18, 1.0, 0.0)
-    v198 = np.where(t104, v176, v175)
-    v199 = np.where(t104, v175, v176)
-    v200 = np.arctan(v198/v199)
-    v201 = np.where((t104) & (t89), v200, np.where(t104, v200 + np.where(t105, 3.141592653589793, t78), np.where(t105, t79, t80) - v200))
-    v202 = np.where(t106, v169, v168)
-    v203 = np.where(t106, v168, v169)
-    v204 = np.arctan(v202/v203)
-    v205 = np.where((t106) & (t91), v204, np.where(t106, v204 + np.where(t107, 3.141592653589793, t78), np.where(t107, t79, t80) - v204))
-    v206 = np.where(t108, v197, v196)
-    v207 = np.where(t108, v196, v197)
-    v208 = np.arctan(v206/v207)
-    v209 = np.where((t108) & (v196 >= 0.0), v208, np.where(t108, v208 + np.where(t109, 3.141592653589793, t78), np.where(t109, t79, t80) - v208))
-    v210 = np.where(v201 > 0.0, t78 + v201, v201 + 3.141592653589793)
-    v211 = -v205
-    v212 = np.where(v209 > 0.0, t78 + v209, v209 + 3.141592653589793)
-    v237 = np.where(t129, v82, v81)
-    v238 = np.where(t129, v81, v82)
-    v239 = np.arctan(v237/v238)
-    v240 = np.where((t111) & (t129), v239, np.where(t129, v239 + np.where(t130, 3.141592653589793, t78), np.where(t130, t79, t80) - v239))
-    v241 = np.where(t131, v75, v74)
-    v242 = np.where(t131, v74, v75)
-    v243 = np.arctan(v241/v242)
-    v244 = np.where((t113) & (t131), v243, np.where(t131, v243 + np.where(t132, 3.141592653589793, t78), np.where(t132, t79, t80) - v243))
-    v249 = np.where(v245 <= 1e-18, 1.0, 0.0)
-    v284 = np.where(t152, v262, v261)
-    v285 = np.where(t152, v261, v262)
-    v286 = np.arctan(v284/v285)
-    v287 = np.where((t137) & (t152), v286, np.where(t152, v286 + np.where(t153, 3.141592653589793, t78), np.where(t153, t79, t80) - v286))
-    v288 = np.where(t154, v255, v254)
-    v289 = np.where(t154, v254, v255)
-    v290 = np.arctan(v288/v289)
-    v291 = np.where((t139) & (t154), v290, np.where(t154, v290 + np.where(t155, 3.141592653589793, t78), np.where(t155, t79, t80) - v290))
-    v292 = np.where(t156, v283, v282)
-    v293 = np.where(t156, v282, v283)
-    v294 = np.arctan(v292/v293)
-    v295 = np.where((t156) & (v282 >= 0.0), v294, np.where(t156, v294 + np.where(t157, 3.141592653589793, t78), np.where(t157, t79, t80) - v294))
-    v296 = np.where(v287 > 0.0, t78 + v287, v287 + 3.141592653589793)
-    v297 = -v291
-    v298 = np.where(v295 > 0.0, t78 + v295, v295 + 3.141592653589793)
-    v323 = np.where(t177, v110, v109)
-    v324 = np.where(t177, v109, v110)
-    v325 = np.arctan(v323/v324)
-    v326 = np.where((t159) & (t177), v325, np.where(t177, v325 + np.where(t178, 3.141592653589793, t78), np.where(t178, t79, t80) - v325))
-    v327 = np.where(t179, v103, v102)
-    v328 = np.where(t179, v102, v103)
-    v329 = np.arctan(v327/v328)
-    v330 = np.where((t161) & (t179), v329, np.where(t179, v329 + np.where(t180, 3.141592653589793, t78), np.where(t180, t79, t80) - v329))
-    v331 = np.where(t181, v39, v37)
-    v332 = np.where(t181, v37, v39)
-    v333 = np.arctan(v331/v332)
-    v334 = np.where((t181) & (t34), v333, np.where(t181, v333 + np.where(t182, 3.141592653589793, t78), np.where(t182, t79, t80) - v333))
-    v339 = np.where(v335 <= 1e-18, 1.0, 0.0)
-    v374 = np.where(t202, v352, v351)
-    v375 = np.where(t202, v351, v352)
-    v376 = np.arctan(v374/v375)
-    v377 = np.where((t187) & (t202), v376, np.where(t202, v376 + np.where(t203, 3.141592653589793, t78), np.where(t203, t79, t80) - v376))
-    v378 = np.where(t204, v345, v344)
-    v379 = np.where(t204, v344, v345)
-    v380 = np.arctan(v378/v379)
-    v381 = np.where((t189) & (t204), v380, np.where(t204, v380 + np.where(t205, 3.141592653589793, t78), np.where(t205, t79, t80) - v380))
-    v382 = np.where(t206, v373, v372)
-    v383 = np.where(t206, v372, v373)
-    v384 = np.arctan(v382/v383)
-    v385 = np.where((t206) & (v372 >= 0.0), v384, np.where(t206, v384 + np.where(t207, 3.141592653589793, t78), np.where(t207, t79, t80) - v384))
-    v386 = np.where(v377 > 0.0, t78 + v377, v377 + 3.141592653589793)
-    v387 = -v381
-    v388 = np.where(v385 > 0.0, t78 + v385, v385 + 3.141592653589793)
-    v413 = np.where(t227, v124, v123)
-    v414 = np.where(t227, v123, v124)
-    v415 = np.arctan(v413/v414)
-    v416 = np.where((t209) & (t227), v415, np.where(t227, v415 + np.where(t228, 3.141592653589793, t78), np.where(t228, t79, t80) - v415))
-    v417 = np.where(t229, v117, v116)
-    v418 = np.where(t229, v116, v117)
-    v419 = np.arctan(v417/v418)
-    v420 = np.where((t211) & (t229), v419, np.where(t229, v419 + np.where(t230, 3.141592653589793, t78), np.where(t230, t79, t80) - v419))
-    v425 = np.where(v421 <= 1e-18, 1.0, 0.0)
-    v460 = np.where(t250, v438, v437)
-    v461 = np.where(t250, v437, v438)
-    v462 = np.arctan(v460/v461)
-    v463 = np.where((t235) & (t250), v462, np.where(t250, v462 + np.where(t251, 3.141592653589793, t78), np.where(t251, t79, t80) - v462))
-    v464 = np.where(t252, v431, v430)
-    v465 = np.where(t252, v430, v431)
-    v466 = np.arctan(v464/v465)
-    v467 = np.where((t237) & (t252), v466, np.where(t252, v466 + np.where(t253, 3.141592653589793, t78), np.where(t253, t79, t80) - v466))
-    v468 = np.where(t254, v459, v458)
-    v469 = np.where(t254, v458, v459)
-    v470 = np.arctan(v468/v469)
-    v471 = np.where((t254) & (v458 >= 0.0), v470, np.where(t254, v470 + np.where(t255, 3.141592653589793, t78), np.where(t255, t79, t80) - v470))
-    v472 = np.where(v463 > 0.0, t78 + v463, v463 + 3.141592653589793)
-    v473 = -v467
-    v474 = np.where(v471 > 0.0, t78 + v471, v471 + 3.141592653589793)
+    t260 = 1.0 - v36
+    v93 = np.where(v89 <= 1.6774249999999896e-18, 1.0, 0.0)
+    t261 = t260*(1.0 - v93)
+    v145 = np.where(t75, v67, v66)
+    v146 = np.where(t75, v66, v67)
+    v147 = np.arctan(v145/v146)
+    v148 = np.where((t57) & (t75), v147, np.where(t75, v147 + np.where(t76, 3.141592653589793, t77), np.where(t76, t78, t79) - v147))
+    v149 = np.where(t80, v60, v59)
+    v150 = np.where(t80, v59, v60)
+    v151 = np.arctan(v149/v150)
+    v152 = np.where((t59) & (t80), v151, np.where(t80, v151 + np.where(t81, 3.141592653589793, t77), np.where(t81, t78, t79) - v151))
+    v153 = np.where(t82, t31, v37)
+    v154 = np.where(t82, v37, t31)
+    v155 = np.arctan(v153/v154)
+    v156 = np.where((t34) & (t82), v155, np.where(t82, v155 + np.where(t83, 3.141592653589793, t77), np.where(t83, t78, t79) - v155))
+    v161 = np.where(v157 <= 1e-18, 1.0, 0.0)
+    v196 = np.where(t103, v174, v173)
+    v197 = np.where(t103, v173, v174)
+    v198 = np.arctan(v196/v197)
+    v199 = np.where((t103) & (t88), v198, np.where(t103, v198 + np.where(t104, 3.141592653589793, t77), np.where(t104, t78, t79) - v198))
+    v200 = np.where(t105, v167, v166)
+    v201 = np.where(t105, v166, v167)
+    v202 = np.arctan(v200/v201)
+    v203 = np.where((t105) & (t90), v202, np.where(t105, v202 + np.where(t106, 3.141592653589793, t77), np.where(t106, t78, t79) - v202))
+    v204 = np.where(t107, v195, v194)
+    v205 = np.where(t107, v194, v195)
+    v206 = np.arctan(v204/v205)
+    v207 = np.where((t107) & (v194 >= 0.0), v206, np.where(t107, v206 + np.where(t108, 3.141592653589793, t77), np.where(t108, t78, t79) - v206))
+    v208 = np.where(v199 > 0.0, t77 + v199, v199 + 3.141592653589793)
+    v209 = -v203
+    v210 = np.where(v207 > 0.0, t77 + v207, v207 + 3.141592653589793)
+    v235 = np.where(t128, v81, v80)
+    v236 = np.where(t128, v80, v81)
+    v237 = np.arctan(v235/v236)
+    v238 = np.where((t110) & (t128), v237, np.where(t128, v237 + np.where(t129, 3.141592653589793, t77), np.where(t129, t78, t79) - v237))
+    v239 = np.where(t130, v74, v73)
+    v240 = np.where(t130, v73, v74)
+    v241 = np.arctan(v239/v240)
+    v242 = np.where((t112) & (t130), v241, np.where(t130, v241 + np.where(t131, 3.141592653589793, t77), np.where(t131, t78, t79) - v241))
+    v247 = np.where(v243 <= 1e-18, 1.0, 0.0)
+    v282 = np.where(t151, v260, v259)
+    v283 = np.where(t151, v259, v260)
+    v284 = np.arctan(v282/v283)
+    v285 = np.where((t136) & (t151), v284, np.where(t151, v284 + np.where(t152, 3.141592653589793, t77), np.where(t152, t78, t79) - v284))
+    v286 = np.where(t153, v253, v252)
+    v287 = np.where(t153, v252, v253)
+    v288 = np.arctan(v286/v287)
+    v289 = np.where((t138) & (t153), v288, np.where(t153, v288 + np.where(t154, 3.141592653589793, t77), np.where(t154, t78, t79) - v288))
+    v290 = np.where(t155, v281, v280)
+    v291 = np.where(t155, v280, v281)
+    v292 = np.arctan(v290/v291)
+    v293 = np.where((t155) & (v280 >= 0.0), v292, np.where(t155, v292 + np.where(t156, 3.141592653589793, t77), np.where(t156, t78, t79) - v292))
+    v294 = np.where(v285 > 0.0, t77 + v285, v285 + 3.141592653589793)
+    v295 = -v289
+    v296 = np.where(v293 > 0.0, t77 + v293, v293 + 3.141592653589793)
+    v321 = np.where(t176, v108, v107)
+    v322 = np.where(t176, v107, v108)
+    v323 = np.arctan(v321/v322)
+    v324 = np.where((t158) & (t176), v323, np.where(t176, v323 + np.where(t177, 3.141592653589793, t77), np.where(t177, t78, t79) - v323))
+    v325 = np.where(t178, v101, v100)
+    v326 = np.where(t178, v100, v101)
+    v327 = np.arctan(v325/v326)
+    v328 = np.where((t160) & (t178), v327, np.where(t178, v327 + np.where(t179, 3.141592653589793, t77), np.where(t179, t78, t79) - v327))
+    v329 = np.where(t180, v39, v37)
+    v330 = np.where(t180, v37, v39)
+    v331 = np.arctan(v329/v330)
+    v332 = np.where((t180) & (t34), v331, np.where(t180, v331 + np.where(t181, 3.141592653589793, t77), np.where(t181, t78, t79) - v331))
+    v337 = np.where(v333 <= 1e-18, 1.0, 0.0)
+    v372 = np.where(t201, v350, v349)
+    v373 = np.where(t201, v349, v350)
+    v374 = np.arctan(v372/v373)
+    v375 = np.where((t186) & (t201), v374, np.where(t201, v374 + np.where(t202, 3.141592653589793, t77), np.where(t202, t78, t79) - v374))
+    v376 = np.where(t203, v343, v342)
+    v377 = np.where(t203, v342, v343)
+    v378 = np.arctan(v376/v377)
+    v379 = np.where((t188) & (t203), v378, np.where(t203, v378 + np.where(t204, 3.141592653589793, t77), np.where(t204, t78, t79) - v378))
+    v380 = np.where(t205, v371, v370)
+    v381 = np.where(t205, v370, v371)
+    v382 = np.arctan(v380/v381)
+    v383 = np.where((t205) & (v370 >= 0.0), v382, np.where(t205, v382 + np.where(t206, 3.141592653589793, t77), np.where(t206, t78, t79) - v382))
+    v384 = np.where(v375 > 0.0, t77 + v375, v375 + 3.141592653589793)
+    v385 = -v379
+    v386 = np.where(v383 > 0.0, t77 + v383, v383 + 3.141592653589793)
+    v411 = np.where(t226, v122, v121)
+    v412 = np.where(t226, v121, v122)
+    v413 = np.arctan(v411/v412)
+    v414 = np.where((t208) & (t226), v413, np.where(t226, v413 + np.where(t227, 3.141592653589793, t77), np.where(t227, t78, t79) - v413))
+    v415 = np.where(t228, v115, v114)
+    v416 = np.where(t228, v114, v115)
+    v417 = np.arctan(v415/v416)
+    v418 = np.where((t210) & (t228), v417, np.where(t228, v417 + np.where(t229, 3.141592653589793, t77), np.where(t229, t78, t79) - v417))
+    v423 = np.where(v419 <= 1e-18, 1.0, 0.0)
+    v458 = np.where(t249, v436, v435)
+    v459 = np.where(t249, v435, v436)
+    v460 = np.arctan(v458/v459)
+    v461 = np.where((t234) & (t249), v460, np.where(t249, v460 + np.where(t250, 3.141592653589793, t77), np.where(t250, t78, t79) - v460))
+    v462 = np.where(t251, v429, v428)
+    v463 = np.where(t251, v428, v429)
+    v464 = np.arctan(v462/v463)
+    v465 = np.where((t236) & (t251), v464, np.where(t251, v464 + np.where(t252, 3.141592653589793, t77), np.where(t252, t78, t79) - v464))
+    v466 = np.where(t253, v457, v456)
+    v467 = np.where(t253, v456, v457)
+    v468 = np.arctan(v466/v467)
+    v469 = np.where((t253) & (v456 >= 0.0), v468, np.where(t253, v468 + np.where(t254, 3.141592653589793, t77), np.where(t254, t78, t79) - v468))
+    v470 = np.where(v461 > 0.0, t77 + v461, v461 + 3.141592653589793)
+    v471 = -v465
+    v472 = np.where(v469 > 0.0, t77 + v469, v469 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v150
-    out[..., 1] = v154
-    out[..., 2] = v158
-    out[..., 3] = v201
-    out[..., 4] = v205
-    out[..., 5] = v209
-    out[..., 6] = v150
-    out[..., 7] = v154
-    out[..., 8] = v158
-    out[..., 9] = v210
-    out[..., 10] = v211
-    out[..., 11] = v212
-    out[..., 12] = v240
-    out[..., 13] = v244
-    out[..., 14] = v158
-    out[..., 15] = v287
-    out[..., 16] = v291
-    out[..., 17] = v295
-    out[..., 18] = v240
-    out[..., 19] = v244
-    out[..., 20] = v158
-    out[..., 21] = v296
-    out[..., 22] = v297
-    out[..., 23] = v298
-    out[..., 24] = v326
-    out[..., 25] = v330
-    out[..., 26] = v334
-    out[..., 27] = v377
-    out[..., 28] = v381
-    out[..., 29] = v385
-    out[..., 30] = v326
-    out[..., 31] = v330
-    out[..., 32] = v334
-    out[..., 33] = v386
-    out[..., 34] = v387
-    out[..., 35] = v388
-    out[..., 36] = v416
-    out[..., 37] = v420
-    out[..., 38] = v334
-    out[..., 39] = v463
-    out[..., 40] = v467
-    out[..., 41] = v471
-    out[..., 42] = v416
-    out[..., 43] = v420
-    out[..., 44] = v334
-    out[..., 45] = v472
-    out[..., 46] = v473
-    out[..., 47] = v474
-    out[..., 0] = t256
-    out[..., 1] = t256
-    out[..., 2] = t257
-    out[..., 3] = t257
-    out[..., 4] = t258
-    out[..., 5] = t258
-    out[..., 6] = t259
-    out[..., 7] = t259
+    out[..., 0] = v148
+    out[..., 1] = v152
+    out[..., 2] = v156
+    out[..., 3] = v199
+    out[..., 4] = v203
+    out[..., 5] = v207
+    out[..., 6] = v148
+    out[..., 7] = v152
+    out[..., 8] = v156
+    out[..., 9] = v208
+    out[..., 10] = v209
+    out[..., 11] = v210
+    out[..., 12] = v238
+    out[..., 13] = v242
+    out[..., 14] = v156
+    out[..., 15] = v285
+    out[..., 16] = v289
+    out[..., 17] = v293
+    out[..., 18] = v238
+    out[..., 19] = v242
+    out[..., 20] = v156
+    out[..., 21] = v294
+    out[..., 22] = v295
+    out[..., 23] = v296
+    out[..., 24] = v324
+    out[..., 25] = v328
+    out[..., 26] = v332
+    out[..., 27] = v375
+    out[..., 28] = v379
+    out[..., 29] = v383
+    out[..., 30] = v324
+    out[..., 31] = v328
+    out[..., 32] = v332
+    out[..., 33] = v384
+    out[..., 34] = v385
+    out[..., 35] = v386
+    out[..., 36] = v414
+    out[..., 37] = v418
+    out[..., 38] = v332
+    out[..., 39] = v461
+    out[..., 40] = v465
+    out[..., 41] = v469
+    out[..., 42] = v414
+    out[..., 43] = v418
+    out[..., 44] = v332
+    out[..., 45] = v470
+    out[..., 46] = v471
+    out[..., 47] = v472
+    out[..., 0] = t255
+    out[..., 1] = t255
+    out[..., 2] = t256
+    out[..., 3] = t256
+    out[..., 4] = t257
+    out[..., 5] = t257
+    out[..., 6] = t258
+    out[..., 7] = t258
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v163)*(1.0 - v173)
-    out[..., 2] = t260
-    out[..., 3] = t260*(1.0 - v249)*(1.0 - v259)
-    out[..., 4] = t261
-    out[..., 5] = t261*(1.0 - v339)*(1.0 - v349)
-    out[..., 6] = t262
-    out[..., 7] = t262*(1.0 - v425)*(1.0 - v435)
+    out[..., 1] = (1.0 - v161)*(1.0 - v171)
+    out[..., 2] = t259
+    out[..., 3] = t259*(1.0 - v247)*(1.0 - v257)
+    out[..., 4] = t260
+    out[..., 5] = t260*(1.0 - v337)*(1.0 - v347)
+    out[..., 6] = t261
+    out[..., 7] = t261*(1.0 - v423)*(1.0 - v433)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 

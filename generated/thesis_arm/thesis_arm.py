@@ -380,7 +380,7 @@ def _matrix_pose(m):
     out[..., 6] = w11
     return out
 
-# ops: mul=261 add=198 neg=22 div=39 sqrt=23 trig=22 (atan=22) cmp=210
+# ops: mul=228 add=180 neg=21 div=35 sqrt=20 trig=20 (atan=20) cmp=194
 def _ik_poe(pose):
     """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -407,516 +407,473 @@ def _ik_poe(pose):
     v21 = 0.00808201 - v20*v20
     v22 = np.sqrt(np.maximum(0.0, v21))
     t7 = 11.123470522803114*v22
-    v26 = 11.123470522803114*v20
-    v29 = 0.31*v26
-    v31 = v29 + 0.29
-    t8 = v31*v31
     v30 = -0.31*t7
     v32 = v30 + 0.375
     v33 = v32 - 0.375
-    t9 = v17*v33
+    t8 = v17*v33
+    v26 = 11.123470522803114*v20
+    v29 = 0.31*v26
+    v31 = v29 + 0.29
+    v34 = v18 - t6
+    v35 = np.sqrt(np.maximum(0.0, v34))
+    v39 = -v35
+    t9 = v31*v39
     t10 = v17*v31
-    v34 = t8 + v33*v33
-    v35 = v34 - t6
-    v36 = np.sqrt(np.maximum(0.0, v35))
-    v40 = -v36
-    v41 = t9 + v31*v40
-    v42 = v33*v40 - t10
-    v43 = v41*v41 + v42*v42
-    t11 = v43 <= 2.506253906249996e-21
-    v48 = px*v40
-    v49 = py*v40
-    v50 = v48*v48 + v49*v49
-    t12 = v50 <= 2.506253906249996e-21
-    v55 = t9 + v31*v36
-    v56 = v33*v36 - t10
-    v57 = v55*v55 + v56*v56
-    t13 = v57 <= 2.506253906249996e-21
-    v62 = px*v36
-    v63 = py*v36
-    v64 = v62*v62 + v63*v63
-    t14 = v64 <= 2.506253906249996e-21
+    v40 = t8 + t9
+    v41 = v33*v39 - t10
+    v42 = v40*v40 + v41*v41
+    t11 = v42 <= 2.506253906249996e-21
+    v47 = px*v39
+    v48 = py*v39
+    v49 = v47*v47 + v48*v48
+    t12 = v49 <= 2.506253906249996e-21
+    t13 = v31*v35
+    v54 = t13 + t8
+    v55 = v33*v35 - t10
+    v56 = v54*v54 + v55*v55
+    t14 = v56 <= 2.506253906249996e-21
+    v61 = px*v35
+    v62 = py*v35
+    v63 = v61*v61 + v62*v62
+    t15 = v63 <= 2.506253906249996e-21
     v28 = -t7
-    v69 = -0.31*v28
-    v70 = v69 + 0.375
-    v71 = v70 - 0.375
-    t15 = v17*v71
-    v72 = t8 + v71*v71
-    v73 = v72 - t6
-    v74 = np.sqrt(np.maximum(0.0, v73))
-    v78 = -v74
-    v79 = t15 + v31*v78
-    v80 = v71*v78 - t10
-    v81 = v79*v79 + v80*v80
-    t16 = v81 <= 2.506253906249996e-21
-    v86 = px*v78
-    v87 = py*v78
-    v88 = v86*v86 + v87*v87
-    t17 = v88 <= 2.506253906249996e-21
-    v93 = t15 + v31*v74
-    v94 = v71*v74 - t10
-    v95 = v93*v93 + v94*v94
-    t18 = v95 <= 2.506253906249996e-21
-    v100 = px*v74
-    v101 = py*v74
-    v102 = v100*v100 + v101*v101
-    t19 = v102 <= 2.506253906249996e-21
-    v52 = np.where(t12, 1.0, 1.0/np.sqrt(v50))
-    v53 = np.where(t12, 1.0, v48*v52)
-    v54 = np.where(t12, 0.0, v49*v52)
-    t20 = np.abs(v53) >= np.abs(v54)
-    t21 = v54 >= 0.0
-    t22 = -3.141592653589793
-    t23 = 1.5707963267948966
-    t24 = -t23
-    v45 = np.where(t11, 1.0, 1.0/np.sqrt(v43))
-    v46 = np.where(t11, 1.0, v41*v45)
-    v47 = np.where(t11, 0.0, v42*v45)
-    t25 = np.abs(v46) >= np.abs(v47)
-    t26 = v47 >= 0.0
-    t27 = np.abs(v26)
-    t28 = t27 >= np.abs(t7)
-    t29 = v26 >= 0.0
-    t30 = t7 >= 0.0
+    v68 = -0.31*v28
+    v69 = v68 + 0.375
+    v70 = v69 - 0.375
+    t16 = v17*v70
+    v71 = t16 + t9
+    v72 = v39*v70 - t10
+    v73 = v71*v71 + v72*v72
+    t17 = v73 <= 2.506253906249996e-21
+    v78 = t13 + t16
+    v79 = v35*v70 - t10
+    v80 = v78*v78 + v79*v79
+    t18 = v80 <= 2.506253906249996e-21
+    v51 = np.where(t12, 1.0, 1.0/np.sqrt(v49))
+    v52 = np.where(t12, 1.0, v47*v51)
+    v53 = np.where(t12, 0.0, v48*v51)
+    t19 = np.abs(v52) >= np.abs(v53)
+    t20 = v53 >= 0.0
+    t21 = -3.141592653589793
+    t22 = 1.5707963267948966
+    t23 = -t22
+    v44 = np.where(t11, 1.0, 1.0/np.sqrt(v42))
+    v45 = np.where(t11, 1.0, v40*v44)
+    v46 = np.where(t11, 0.0, v41*v44)
+    t24 = np.abs(v45) >= np.abs(v46)
+    t25 = v46 >= 0.0
+    t26 = np.abs(v26)
+    t27 = t26 >= np.abs(t7)
+    t28 = v26 >= 0.0
+    t29 = t7 >= 0.0
+    v6 = qz*t3
+    v9 = qw*t4
+    v13 = v6 - v9
     v4 = t2*v1
     v11 = -t5 - v4
     v10 = qw*qz*v1
     v5 = qy*t3
     v12 = v10 + v5
-    v107 = v11*v53 + v12*v54
-    v6 = qz*t3
-    v9 = qw*t4
-    v13 = v6 - v9
-    v109 = v107*v46 - v13*v47
-    v110 = v107*v47 + v13*v46
-    v111 = v109*v26 - t7*v110
-    t31 = v111*v111
-    v131 = 1.0 - t31
-    v132 = np.sqrt(np.maximum(0.0, v131))
-    v136 = -v132
-    v137 = t31 + v136*v136
-    t32 = v137 <= 1e-20
-    v112 = t7*v109 + v110*v26
-    v142 = v112*v132
-    v108 = v12*v53 - v11*v54
-    v143 = -(v108*v132)
-    v144 = v142*v142 + v143*v143
-    t33 = v144 <= 1e-20
+    v85 = v11*v52 + v12*v53
+    v87 = v45*v85 - v13*v46
+    v88 = v13*v45 + v46*v85
+    v89 = v26*v87 - t7*v88
+    t30 = v89*v89
+    v109 = 1.0 - t30
+    v110 = np.sqrt(np.maximum(0.0, v109))
+    v114 = -v110
+    v115 = t30 + v114*v114
+    t31 = v115 <= 1e-20
+    v90 = t7*v87 + v26*v88
+    v120 = v110*v90
+    v86 = v12*v52 - v11*v53
+    v121 = -(v110*v86)
+    v122 = v120*v120 + v121*v121
+    t32 = v122 <= 1e-20
+    v117 = np.where(t31, 1.0, 1.0/np.sqrt(v115))
+    v118 = np.where(t31, 1.0, v117*v89)
+    v119 = np.where(t31, 0.0, v114*v117)
+    v124 = np.where(t32, 1.0, 1.0/np.sqrt(v122))
+    v125 = np.where(t32, 1.0, v120*v124)
+    v126 = np.where(t32, 0.0, v121*v124)
     v14 = v6 + v9
     v7 = qz*t4
     v8 = qw*t3
     v15 = v7 - v8
-    v113 = v14*v53 + v15*v54
+    v92 = v15*v52 - v14*v53
     v2 = t0*v1
     v16 = -t5 - v2
-    v115 = v113*v46 - v16*v47
-    v116 = v113*v47 + v16*v46
-    v117 = v115*v26 - t7*v116
-    v139 = np.where(t32, 1.0, 1.0/np.sqrt(v137))
-    v140 = np.where(t32, 1.0, v111*v139)
-    v141 = np.where(t32, 0.0, v136*v139)
-    v114 = v15*v53 - v14*v54
-    v118 = t7*v115 + v116*v26
-    v146 = np.where(t33, 1.0, 1.0/np.sqrt(v144))
-    v147 = np.where(t33, 1.0, v142*v146)
-    v148 = np.where(t33, 0.0, v143*v146)
-    v150 = v118*v147 - v114*v148
-    v152 = v117*v141 + v140*v150
-    v149 = v114*v147 + v118*v148
-    v153 = -v149
-    v154 = v152*v152 + v153*v153
-    t34 = v154 <= 1e-20
-    t35 = np.abs(v147) >= np.abs(v148)
-    t36 = v148 >= 0.0
-    t37 = np.abs(v140) >= np.abs(v141)
-    t38 = v141 >= 0.0
-    v156 = np.where(t34, 1.0, v152)
-    v157 = np.where(t34, 0.0, v153)
-    t39 = np.abs(v156) >= np.abs(v157)
-    t40 = v157 >= 0.0
-    v66 = np.where(t14, 1.0, 1.0/np.sqrt(v64))
-    v67 = np.where(t14, 1.0, v62*v66)
-    v68 = np.where(t14, 0.0, v63*v66)
-    t41 = np.abs(v67) >= np.abs(v68)
-    t42 = v68 >= 0.0
-    v59 = np.where(t13, 1.0, 1.0/np.sqrt(v57))
-    v60 = np.where(t13, 1.0, v55*v59)
-    v61 = np.where(t13, 0.0, v56*v59)
-    t43 = np.abs(v60) >= np.abs(v61)
-    t44 = v61 >= 0.0
-    v175 = v11*v67 + v12*v68
-    v177 = v175*v60 - v13*v61
-    v178 = v13*v60 + v175*v61
-    v179 = v177*v26 - t7*v178
-    t45 = v179*v179
-    v195 = 1.0 - t45
-    v196 = np.sqrt(np.maximum(0.0, v195))
-    v200 = -v196
-    v201 = t45 + v200*v200
-    t46 = v201 <= 1e-20
-    v180 = t7*v177 + v178*v26
-    v206 = v180*v196
-    v176 = v12*v67 - v11*v68
-    v207 = -(v176*v196)
-    v208 = v206*v206 + v207*v207
-    t47 = v208 <= 1e-20
-    v181 = v14*v67 + v15*v68
-    v183 = v181*v60 - v16*v61
-    v184 = v16*v60 + v181*v61
-    v185 = v183*v26 - t7*v184
-    v203 = np.where(t46, 1.0, 1.0/np.sqrt(v201))
-    v204 = np.where(t46, 1.0, v179*v203)
-    v205 = np.where(t46, 0.0, v200*v203)
-    v182 = v15*v67 - v14*v68
-    v186 = t7*v183 + v184*v26
-    v210 = np.where(t47, 1.0, 1.0/np.sqrt(v208))
-    v211 = np.where(t47, 1.0, v206*v210)
-    v212 = np.where(t47, 0.0, v207*v210)
-    v214 = v186*v211 - v182*v212
-    v216 = v185*v205 + v204*v214
-    v213 = v182*v211 + v186*v212
-    v217 = -v213
-    v218 = v216*v216 + v217*v217
-    t48 = v218 <= 1e-20
-    t49 = np.abs(v211) >= np.abs(v212)
-    t50 = v212 >= 0.0
-    t51 = np.abs(v204) >= np.abs(v205)
-    t52 = v205 >= 0.0
-    v220 = np.where(t48, 1.0, v216)
-    v221 = np.where(t48, 0.0, v217)
-    t53 = np.abs(v220) >= np.abs(v221)
-    t54 = v221 >= 0.0
-    v90 = np.where(t17, 1.0, 1.0/np.sqrt(v88))
-    v91 = np.where(t17, 1.0, v86*v90)
-    v92 = np.where(t17, 0.0, v87*v90)
-    t55 = np.abs(v91) >= np.abs(v92)
-    t56 = v92 >= 0.0
-    v83 = np.where(t16, 1.0, 1.0/np.sqrt(v81))
-    v84 = np.where(t16, 1.0, v79*v83)
-    v85 = np.where(t16, 0.0, v80*v83)
-    t57 = np.abs(v84) >= np.abs(v85)
-    t58 = v85 >= 0.0
-    t59 = t27 >= np.abs(v28)
-    t60 = v28 >= 0.0
-    v239 = v11*v91 + v12*v92
-    v241 = v239*v84 - v13*v85
-    v242 = v13*v84 + v239*v85
-    v243 = v241*v26 - v242*v28
-    t61 = v243*v243
-    v263 = 1.0 - t61
-    v264 = np.sqrt(np.maximum(0.0, v263))
-    v268 = -v264
-    v269 = t61 + v268*v268
-    t62 = v269 <= 1e-20
-    v244 = v241*v28 + v242*v26
-    v274 = v244*v264
-    v240 = v12*v91 - v11*v92
-    v275 = -(v240*v264)
-    v276 = v274*v274 + v275*v275
-    t63 = v276 <= 1e-20
-    v245 = v14*v91 + v15*v92
-    v247 = v245*v84 - v16*v85
-    v248 = v16*v84 + v245*v85
-    v249 = v247*v26 - v248*v28
-    v271 = np.where(t62, 1.0, 1.0/np.sqrt(v269))
-    v272 = np.where(t62, 1.0, v243*v271)
-    v273 = np.where(t62, 0.0, v268*v271)
-    v246 = v15*v91 - v14*v92
-    v250 = v247*v28 + v248*v26
-    v278 = np.where(t63, 1.0, 1.0/np.sqrt(v276))
-    v279 = np.where(t63, 1.0, v274*v278)
-    v280 = np.where(t63, 0.0, v275*v278)
-    v282 = v250*v279 - v246*v280
-    v284 = v249*v273 + v272*v282
-    v281 = v246*v279 + v250*v280
-    v285 = -v281
-    v286 = v284*v284 + v285*v285
-    t64 = v286 <= 1e-20
-    t65 = np.abs(v279) >= np.abs(v280)
-    t66 = v280 >= 0.0
-    t67 = np.abs(v272) >= np.abs(v273)
-    t68 = v273 >= 0.0
-    v288 = np.where(t64, 1.0, v284)
-    v289 = np.where(t64, 0.0, v285)
-    t69 = np.abs(v288) >= np.abs(v289)
-    t70 = v289 >= 0.0
-    v104 = np.where(t19, 1.0, 1.0/np.sqrt(v102))
-    v105 = np.where(t19, 1.0, v100*v104)
-    v106 = np.where(t19, 0.0, v101*v104)
-    t71 = np.abs(v105) >= np.abs(v106)
-    t72 = v106 >= 0.0
-    v97 = np.where(t18, 1.0, 1.0/np.sqrt(v95))
-    v98 = np.where(t18, 1.0, v93*v97)
-    v99 = np.where(t18, 0.0, v94*v97)
-    t73 = np.abs(v98) >= np.abs(v99)
-    t74 = v99 >= 0.0
-    v307 = v105*v11 + v106*v12
-    v309 = v307*v98 - v13*v99
-    v310 = v13*v98 + v307*v99
-    v311 = v26*v309 - v28*v310
-    t75 = v311*v311
-    v327 = 1.0 - t75
-    v328 = np.sqrt(np.maximum(0.0, v327))
-    v332 = -v328
-    v333 = t75 + v332*v332
-    t76 = v333 <= 1e-20
-    v312 = v26*v310 + v28*v309
-    v338 = v312*v328
-    v308 = v105*v12 - v106*v11
-    v339 = -(v308*v328)
-    v340 = v338*v338 + v339*v339
-    t77 = v340 <= 1e-20
-    v313 = v105*v14 + v106*v15
-    v315 = v313*v98 - v16*v99
-    v316 = v16*v98 + v313*v99
-    v317 = v26*v315 - v28*v316
-    v335 = np.where(t76, 1.0, 1.0/np.sqrt(v333))
-    v336 = np.where(t76, 1.0, v311*v335)
-    v337 = np.where(t76, 0.0, v332*v335)
-    v314 = v105*v15 - v106*v14
-    v318 = v26*v316 + v28*v315
-    v342 = np.where(t77, 1.0, 1.0/np.sqrt(v340))
-    v343 = np.where(t77, 1.0, v338*v342)
-    v344 = np.where(t77, 0.0, v339*v342)
-    v346 = v318*v343 - v314*v344
-    v348 = v317*v337 + v336*v346
-    v345 = v314*v343 + v318*v344
-    v349 = -v345
-    v350 = v348*v348 + v349*v349
-    t78 = v350 <= 1e-20
-    t79 = np.abs(v343) >= np.abs(v344)
-    t80 = v344 >= 0.0
-    t81 = np.abs(v336) >= np.abs(v337)
-    t82 = v337 >= 0.0
-    v352 = np.where(t78, 1.0, v348)
-    v353 = np.where(t78, 0.0, v349)
-    t83 = np.abs(v352) >= np.abs(v353)
-    t84 = v353 >= 0.0
-    v133 = np.where(v131 < -1e-10, 1.0, 0.0)
+    v91 = v14*v52 + v15*v53
+    v93 = v45*v91 - v16*v46
+    v94 = v16*v45 + v46*v91
+    v96 = t7*v93 + v26*v94
+    v128 = v125*v96 - v126*v92
+    v95 = v26*v93 - t7*v94
+    v130 = v118*v128 + v119*v95
+    v127 = v125*v92 + v126*v96
+    v131 = -v127
+    v132 = v130*v130 + v131*v131
+    t33 = v132 <= 1e-20
+    t34 = np.abs(v125) >= np.abs(v126)
+    t35 = v126 >= 0.0
+    t36 = np.abs(v118) >= np.abs(v119)
+    t37 = v119 >= 0.0
+    v134 = np.where(t33, 1.0, v130)
+    v135 = np.where(t33, 0.0, v131)
+    t38 = np.abs(v134) >= np.abs(v135)
+    t39 = v135 >= 0.0
+    v65 = np.where(t15, 1.0, 1.0/np.sqrt(v63))
+    v66 = np.where(t15, 1.0, v61*v65)
+    v67 = np.where(t15, 0.0, v62*v65)
+    t40 = np.abs(v66) >= np.abs(v67)
+    t41 = v67 >= 0.0
+    v58 = np.where(t14, 1.0, 1.0/np.sqrt(v56))
+    v59 = np.where(t14, 1.0, v54*v58)
+    v60 = np.where(t14, 0.0, v55*v58)
+    t42 = np.abs(v59) >= np.abs(v60)
+    t43 = v60 >= 0.0
+    v153 = v11*v66 + v12*v67
+    v155 = v153*v59 - v13*v60
+    v156 = v13*v59 + v153*v60
+    v157 = v155*v26 - t7*v156
+    t44 = v157*v157
+    v173 = 1.0 - t44
+    v174 = np.sqrt(np.maximum(0.0, v173))
+    v178 = -v174
+    v179 = t44 + v178*v178
+    t45 = v179 <= 1e-20
+    v158 = t7*v155 + v156*v26
+    v184 = v158*v174
+    v154 = v12*v66 - v11*v67
+    v185 = -(v154*v174)
+    v186 = v184*v184 + v185*v185
+    t46 = v186 <= 1e-20
+    v159 = v14*v66 + v15*v67
+    v161 = v159*v59 - v16*v60
+    v162 = v159*v60 + v16*v59
+    v163 = v161*v26 - t7*v162
+    v181 = np.where(t45, 1.0, 1.0/np.sqrt(v179))
+    v182 = np.where(t45, 1.0, v157*v181)
+    v183 = np.where(t45, 0.0, v178*v181)
+    v160 = v15*v66 - v14*v67
+    v164 = t7*v161 + v162*v26
+    v188 = np.where(t46, 1.0, 1.0/np.sqrt(v186))
+    v189 = np.where(t46, 1.0, v184*v188)
+    v190 = np.where(t46, 0.0, v185*v188)
+    v192 = v164*v189 - v160*v190
+    v194 = v163*v183 + v182*v192
+    v191 = v160*v189 + v164*v190
+    v195 = -v191
+    v196 = v194*v194 + v195*v195
+    t47 = v196 <= 1e-20
+    t48 = np.abs(v189) >= np.abs(v190)
+    t49 = v190 >= 0.0
+    t50 = np.abs(v182) >= np.abs(v183)
+    t51 = v183 >= 0.0
+    v198 = np.where(t47, 1.0, v194)
+    v199 = np.where(t47, 0.0, v195)
+    t52 = np.abs(v198) >= np.abs(v199)
+    t53 = v199 >= 0.0
+    v75 = np.where(t17, 1.0, 1.0/np.sqrt(v73))
+    v76 = np.where(t17, 1.0, v71*v75)
+    v77 = np.where(t17, 0.0, v72*v75)
+    t54 = np.abs(v76) >= np.abs(v77)
+    t55 = v77 >= 0.0
+    t56 = t26 >= np.abs(v28)
+    t57 = v28 >= 0.0
+    v217 = v76*v85 - v13*v77
+    v218 = v13*v76 + v77*v85
+    v219 = v217*v26 - v218*v28
+    t58 = v219*v219
+    v233 = 1.0 - t58
+    v234 = np.sqrt(np.maximum(0.0, v233))
+    v238 = -v234
+    v239 = t58 + v238*v238
+    t59 = v239 <= 1e-20
+    v220 = v217*v28 + v218*v26
+    v244 = v220*v234
+    v245 = -(v234*v86)
+    v246 = v244*v244 + v245*v245
+    t60 = v246 <= 1e-20
+    v221 = v76*v91 - v16*v77
+    v222 = v16*v76 + v77*v91
+    v223 = v221*v26 - v222*v28
+    v241 = np.where(t59, 1.0, 1.0/np.sqrt(v239))
+    v242 = np.where(t59, 1.0, v219*v241)
+    v243 = np.where(t59, 0.0, v238*v241)
+    v224 = v221*v28 + v222*v26
+    v248 = np.where(t60, 1.0, 1.0/np.sqrt(v246))
+    v249 = np.where(t60, 1.0, v244*v248)
+    v250 = np.where(t60, 0.0, v245*v248)
+    v252 = v224*v249 - v250*v92
+    v254 = v223*v243 + v242*v252
+    v251 = v224*v250 + v249*v92
+    v255 = -v251
+    v256 = v254*v254 + v255*v255
+    t61 = v256 <= 1e-20
+    t62 = np.abs(v249) >= np.abs(v250)
+    t63 = v250 >= 0.0
+    t64 = np.abs(v242) >= np.abs(v243)
+    t65 = v243 >= 0.0
+    v258 = np.where(t61, 1.0, v254)
+    v259 = np.where(t61, 0.0, v255)
+    t66 = np.abs(v258) >= np.abs(v259)
+    t67 = v259 >= 0.0
+    v82 = np.where(t18, 1.0, 1.0/np.sqrt(v80))
+    v83 = np.where(t18, 1.0, v78*v82)
+    v84 = np.where(t18, 0.0, v79*v82)
+    t68 = np.abs(v83) >= np.abs(v84)
+    t69 = v84 >= 0.0
+    v277 = v153*v83 - v13*v84
+    v278 = v13*v83 + v153*v84
+    v279 = v26*v277 - v278*v28
+    t70 = v279*v279
+    v289 = 1.0 - t70
+    v290 = np.sqrt(np.maximum(0.0, v289))
+    v294 = -v290
+    v295 = t70 + v294*v294
+    t71 = v295 <= 1e-20
+    v280 = v26*v278 + v277*v28
+    v300 = v280*v290
+    v301 = -(v154*v290)
+    v302 = v300*v300 + v301*v301
+    t72 = v302 <= 1e-20
+    v281 = v159*v83 - v16*v84
+    v282 = v159*v84 + v16*v83
+    v283 = v26*v281 - v28*v282
+    v297 = np.where(t71, 1.0, 1.0/np.sqrt(v295))
+    v298 = np.where(t71, 1.0, v279*v297)
+    v299 = np.where(t71, 0.0, v294*v297)
+    v284 = v26*v282 + v28*v281
+    v304 = np.where(t72, 1.0, 1.0/np.sqrt(v302))
+    v305 = np.where(t72, 1.0, v300*v304)
+    v306 = np.where(t72, 0.0, v301*v304)
+    v308 = v284*v305 - v160*v306
+    v310 = v283*v299 + v298*v308
+    v307 = v160*v305 + v284*v306
+    v311 = -v307
+    v312 = v310*v310 + v311*v311
+    t73 = v312 <= 1e-20
+    t74 = np.abs(v305) >= np.abs(v306)
+    t75 = v306 >= 0.0
+    t76 = np.abs(v298) >= np.abs(v299)
+    t77 = v299 >= 0.0
+    v314 = np.where(t73, 1.0, v310)
+    v315 = np.where(t73, 0.0, v311)
+    t78 = np.abs(v314) >= np.abs(v315)
+    t79 = v315 >= 0.0
+    v111 = np.where(v109 < -1e-10, 1.0, 0.0)
     v23 = np.where(np.abs(v19) > 0.08990000000899, 1.0, 0.0)
-    v37 = np.where(v35 < -5.0062499999999956e-11, 1.0, 0.0)
-    v173 = np.maximum(np.maximum(v133, v23), v37)
-    v134 = np.where(v131 <= 1e-12, 1.0, 0.0)
-    v138 = np.where(t32, 1.0, 0.0)
-    v145 = np.where(t33, 1.0, 0.0)
-    v155 = np.where(t34, 1.0, 0.0)
+    v36 = np.where(v34 < -5.0062499999999956e-11, 1.0, 0.0)
+    v151 = np.maximum(np.maximum(v111, v23), v36)
+    v112 = np.where(v109 <= 1e-12, 1.0, 0.0)
+    v116 = np.where(t31, 1.0, 0.0)
+    v123 = np.where(t32, 1.0, 0.0)
+    v133 = np.where(t33, 1.0, 0.0)
     v24 = np.where(v21 <= 8.08201e-15, 1.0, 0.0)
-    v38 = np.where(v35 <= 5.006249999999995e-13, 1.0, 0.0)
-    v44 = np.where(t11, 1.0, 0.0)
-    v51 = np.where(t12, 1.0, 0.0)
-    v174 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v134, v138), v145), v155), v24), v38), v44), v51)
-    t85 = v173 + 4.0*v174 + 1.0
-    v197 = np.where(v195 < -1e-10, 1.0, 0.0)
-    v237 = np.maximum(np.maximum(v197, v23), v37)
-    v198 = np.where(v195 <= 1e-12, 1.0, 0.0)
-    v202 = np.where(t46, 1.0, 0.0)
-    v209 = np.where(t47, 1.0, 0.0)
-    v219 = np.where(t48, 1.0, 0.0)
-    v58 = np.where(t13, 1.0, 0.0)
-    v65 = np.where(t14, 1.0, 0.0)
-    v238 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v198, v202), v209), v219), v24), v38), v58), v65)
-    t86 = v237 + 4.0*v238 + 1.0
-    v265 = np.where(v263 < -1e-10, 1.0, 0.0)
-    v75 = np.where(v73 < -5.0062499999999956e-11, 1.0, 0.0)
-    v305 = np.maximum(np.maximum(v23, v265), v75)
-    v266 = np.where(v263 <= 1e-12, 1.0, 0.0)
-    v270 = np.where(t62, 1.0, 0.0)
-    v277 = np.where(t63, 1.0, 0.0)
-    v287 = np.where(t64, 1.0, 0.0)
-    v76 = np.where(v73 <= 5.006249999999995e-13, 1.0, 0.0)
-    v82 = np.where(t16, 1.0, 0.0)
-    v89 = np.where(t17, 1.0, 0.0)
-    v306 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v24, v266), v270), v277), v287), v76), v82), v89)
-    t87 = v305 + 4.0*v306 + 1.0
-    v329 = np.where(v327 < -1e-10, 1.0, 0.0)
-    v369 = np.maximum(np.maximum(v23, v329), v75)
-    v103 = np.where(t19, 1.0, 0.0)
-    v330 = np.where(v327 <= 1e-12, 1.0, 0.0)
-    v334 = np.where(t76, 1.0, 0.0)
-    v341 = np.where(t77, 1.0, 0.0)
-    v351 = np.where(t78, 1.0, 0.0)
-    v96 = np.where(t18, 1.0, 0.0)
-    v370 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v103, v24), v330), v334), v341), v351), v76), v96)
-    t88 = v369 + 4.0*v370 + 1.0
-    v39 = np.where(v35 <= 5.006249999999996e-19, 1.0, 0.0)
-    t89 = 1.0 - v39
+    v37 = np.where(v34 <= 5.006249999999995e-13, 1.0, 0.0)
+    v43 = np.where(t11, 1.0, 0.0)
+    v50 = np.where(t12, 1.0, 0.0)
+    v152 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v112, v116), v123), v133), v24), v37), v43), v50)
+    t80 = v151 + 4.0*v152 + 1.0
+    v175 = np.where(v173 < -1e-10, 1.0, 0.0)
+    v215 = np.maximum(np.maximum(v175, v23), v36)
+    v176 = np.where(v173 <= 1e-12, 1.0, 0.0)
+    v180 = np.where(t45, 1.0, 0.0)
+    v187 = np.where(t46, 1.0, 0.0)
+    v197 = np.where(t47, 1.0, 0.0)
+    v57 = np.where(t14, 1.0, 0.0)
+    v64 = np.where(t15, 1.0, 0.0)
+    v216 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v176, v180), v187), v197), v24), v37), v57), v64)
+    t81 = v215 + 4.0*v216 + 1.0
+    v235 = np.where(v233 < -1e-10, 1.0, 0.0)
+    v275 = np.maximum(np.maximum(v23, v235), v36)
+    v236 = np.where(v233 <= 1e-12, 1.0, 0.0)
+    v240 = np.where(t59, 1.0, 0.0)
+    v247 = np.where(t60, 1.0, 0.0)
+    v257 = np.where(t61, 1.0, 0.0)
+    v74 = np.where(t17, 1.0, 0.0)
+    v276 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v236, v24), v240), v247), v257), v37), v50), v74)
+    t82 = v275 + 4.0*v276 + 1.0
+    v291 = np.where(v289 < -1e-10, 1.0, 0.0)
+    v331 = np.maximum(np.maximum(v23, v291), v36)
+    v292 = np.where(v289 <= 1e-12, 1.0, 0.0)
+    v296 = np.where(t71, 1.0, 0.0)
+    v303 = np.where(t72, 1.0, 0.0)
+    v313 = np.where(t73, 1.0, 0.0)
+    v81 = np.where(t18, 1.0, 0.0)
+    v332 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v24, v292), v296), v303), v313), v37), v64), v81)
+    t83 = v331 + 4.0*v332 + 1.0
+    v38 = np.where(v34 <= 5.006249999999996e-19, 1.0, 0.0)
+    t84 = 1.0 - v38
     v25 = np.where(v21 <= 8.082010000000002e-21, 1.0, 0.0)
-    t90 = 1.0 - v25
-    v77 = np.where(v73 <= 5.006249999999996e-19, 1.0, 0.0)
-    t91 = t90*(1.0 - v77)
-    v119 = np.where(t20, v54, v53)
-    v120 = np.where(t20, v53, v54)
-    v121 = np.arctan(v119/v120)
-    v122 = np.where((t20) & (v53 >= 0.0), v121, np.where(t20, v121 + np.where(t21, 3.141592653589793, t22), np.where(t21, t23, t24) - v121))
-    v123 = np.where(t25, v47, v46)
-    v124 = np.where(t25, v46, v47)
-    v125 = np.arctan(v123/v124)
-    v126 = np.where((t25) & (v46 >= 0.0), v125, np.where(t25, v125 + np.where(t26, 3.141592653589793, t22), np.where(t26, t23, t24) - v125))
-    v127 = np.where(t28, t7, v26)
-    v128 = np.where(t28, v26, t7)
-    v129 = np.arctan(v127/v128)
-    v130 = np.where((t28) & (t29), v129, np.where(t28, v129 + np.where(t30, 3.141592653589793, t22), np.where(t30, t23, t24) - v129))
-    v135 = np.where(v131 <= 1e-18, 1.0, 0.0)
-    v158 = np.where(t35, v148, v147)
-    v159 = np.where(t35, v147, v148)
-    v160 = np.arctan(v158/v159)
-    v161 = np.where((t35) & (v147 >= 0.0), v160, np.where(t35, v160 + np.where(t36, 3.141592653589793, t22), np.where(t36, t23, t24) - v160))
-    v162 = np.where(t37, v141, v140)
-    v163 = np.where(t37, v140, v141)
-    v164 = np.arctan(v162/v163)
-    v165 = np.where((t37) & (v140 >= 0.0), v164, np.where(t37, v164 + np.where(t38, 3.141592653589793, t22), np.where(t38, t23, t24) - v164))
-    v166 = np.where(t39, v157, v156)
-    v167 = np.where(t39, v156, v157)
-    v168 = np.arctan(v166/v167)
-    v169 = np.where((t39) & (v156 >= 0.0), v168, np.where(t39, v168 + np.where(t40, 3.141592653589793, t22), np.where(t40, t23, t24) - v168))
-    v170 = np.where(v161 > 0.0, t22 + v161, v161 + 3.141592653589793)
-    v171 = -v165
-    v172 = np.where(v169 > 0.0, t22 + v169, v169 + 3.141592653589793)
-    v187 = np.where(t41, v68, v67)
-    v188 = np.where(t41, v67, v68)
-    v189 = np.arctan(v187/v188)
-    v190 = np.where((t41) & (v67 >= 0.0), v189, np.where(t41, v189 + np.where(t42, 3.141592653589793, t22), np.where(t42, t23, t24) - v189))
-    v191 = np.where(t43, v61, v60)
-    v192 = np.where(t43, v60, v61)
-    v193 = np.arctan(v191/v192)
-    v194 = np.where((t43) & (v60 >= 0.0), v193, np.where(t43, v193 + np.where(t44, 3.141592653589793, t22), np.where(t44, t23, t24) - v193))
-    v199 = np.where(v195 <= 1e-18, 1.0, 0.0)
-    v222 = np.where(t49, v212, v211)
-    v223 = np.where(t49, v211, v212)
-    v224 = np.arctan(v222/v223)
-    v225 = np.where((t49) & (v211 >= 0.0), v224, np.where(t49, v224 + np.where(t50, 3.141592653589793, t22), np.where(t50, t23, t24) - v224))
-    v226 = np.where(t51, v205, v204)
-    v227 = np.where(t51, v204, v205)
-    v228 = np.arctan(v226/v227)
-    v229 = np.where((t51) & (v204 >= 0.0), v228, np.where(t51, v228 + np.where(t52, 3.141592653589793, t22), np.where(t52, t23, t24) - v228))
-    v230 = np.where(t53, v221, v220)
-    v231 = np.where(t53, v220, v221)
-    v232 = np.arctan(v230/v231)
-    v233 = np.where((t53) & (v220 >= 0.0), v232, np.where(t53, v232 + np.where(t54, 3.141592653589793, t22), np.where(t54, t23, t24) - v232))
-    v234 = np.where(v225 > 0.0, t22 + v225, v225 + 3.141592653589793)
-    v235 = -v229
-    v236 = np.where(v233 > 0.0, t22 + v233, v233 + 3.141592653589793)
-    v251 = np.where(t55, v92, v91)
-    v252 = np.where(t55, v91, v92)
-    v253 = np.arctan(v251/v252)
-    v254 = np.where((t55) & (v91 >= 0.0), v253, np.where(t55, v253 + np.where(t56, 3.141592653589793, t22), np.where(t56, t23, t24) - v253))
-    v255 = np.where(t57, v85, v84)
-    v256 = np.where(t57, v84, v85)
-    v257 = np.arctan(v255/v256)
-    v258 = np.where((t57) & (v84 >= 0.0), v257, np.where(t57, v257 + np.where(t58, 3.141592653589793, t22), np.where(t58, t23, t24) - v257))
-    v259 = np.where(t59, v28, v26)
-    v260 = np.where(t59, v26, v28)
-    v261 = np.arctan(v259/v260)
-    v262 = np.where((t29) & (t59), v261, np.where(t59, v261 + np.where(t60, 3.141592653589793, t22), np.where(t60, t23, t24) - v261))
-    v267 = np.where(v263 <= 1e-18, 1.0, 0.0)
-    v290 = np.where(t65, v280, v279)
-    v291 = np.where(t65, v279, v280)
-    v292 = np.arctan(v290/v291)
-    v293 = np.where((t65) & (v279 >= 0.0), v292, np.where(t65, v292 + np.where(t66, 3.141592653589793, t22), np.where(t66, t23, t24) - v292))
-    v294 = np.where(t67, v273, v272)
-    v295 = np.where(t67, v272, v273)
-    v296 = np.arctan(v294/v295)
-    v297 = np.where((t67) & (v272 >= 0.0), v296, np.where(t67, v296 + np.where(t68, 3.141592653589793, t22), np.where(t68, t23, t24) - v296))
-    v298 = np.where(t69, v289, v288)
-    v299 = np.where(t69, v288, v289)
-    v300 = np.arctan(v298/v299)
-    v301 = np.where((t69) & (v288 >= 0.0), v300, np.where(t69, v300 + np.where(t70, 3.141592653589793, t22), np.where(t70, t23, t24) - v300))
-    v302 = np.where(v293 > 0.0, t22 + v293, v293 + 3.141592653589793)
-    v303 = -v297
-    v304 = np.where(v301 > 0.0, t22 + v301, v301 + 3.141592653589793)
-    v319 = np.where(t71, v106, v105)
-    v320 = np.where(t71, v105, v106)
-    v321 = np.arctan(v319/v320)
-    v322 = np.where((t71) & (v105 >= 0.0), v321, np.where(t71, v321 + np.where(t72, 3.141592653589793, t22), np.where(t72, t23, t24) - v321))
-    v323 = np.where(t73, v99, v98)
-    v324 = np.where(t73, v98, v99)
-    v325 = np.arctan(v323/v324)
-    v326 = np.where((t73) & (v98 >= 0.0), v325, np.where(t73, v325 + np.where(t74, 3.141592653589793, t22), np.where(t74, t23, t24) - v325))
-    v331 = np.where(v327 <= 1e-18, 1.0, 0.0)
-    v354 = np.where(t79, v344, v343)
-    v355 = np.where(t79, v343, v344)
-    v356 = np.arctan(v354/v355)
-    v357 = np.where((t79) & (v343 >= 0.0), v356, np.where(t79, v356 + np.where(t80, 3.141592653589793, t22), np.where(t80, t23, t24) - v356))
-    v358 = np.where(t81, v337, v336)
-    v359 = np.where(t81, v336, v337)
-    v360 = np.arctan(v358/v359)
-    v361 = np.where((t81) & (v336 >= 0.0), v360, np.where(t81, v360 + np.where(t82, 3.141592653589793, t22), np.where(t82, t23, t24) - v360))
-    v362 = np.where(t83, v353, v352)
-    v363 = np.where(t83, v352, v353)
-    v364 = np.arctan(v362/v363)
-    v365 = np.where((t83) & (v352 >= 0.0), v364, np.where(t83, v364 + np.where(t84, 3.141592653589793, t22), np.where(t84, t23, t24) - v364))
-    v366 = np.where(v357 > 0.0, t22 + v357, v357 + 3.141592653589793)
-    v367 = -v361
-    v368 = np.where(v365 > 0.0, t22 + v365, v365 + 3.141592653589793)
+    t85 = 1.0 - v25
+    t86 = t84*t85
+    v97 = np.where(t19, v53, v52)
+    v98 = np.where(t19, v52, v53)
+    v99 = np.arctan(v97/v98)
+    v100 = np.where((t19) & (v52 >= 0.0), v99, np.where(t19, v99 + np.where(t20, 3.141592653589793, t21), np.where(t20, t22, t23) - v99))
+    v101 = np.where(t24, v46, v45)
+    v102 = np.where(t24, v45, v46)
+    v103 = np.arctan(v101/v102)
+    v104 = np.where((t24) & (v45 >= 0.0), v103, np.where(t24, v103 + np.where(t25, 3.141592653589793, t21), np.where(t25, t22, t23) - v103))
+    v105 = np.where(t27, t7, v26)
+    v106 = np.where(t27, v26, t7)
+    v107 = np.arctan(v105/v106)
+    v108 = np.where((t27) & (t28), v107, np.where(t27, v107 + np.where(t29, 3.141592653589793, t21), np.where(t29, t22, t23) - v107))
+    v113 = np.where(v109 <= 1e-18, 1.0, 0.0)
+    v136 = np.where(t34, v126, v125)
+    v137 = np.where(t34, v125, v126)
+    v138 = np.arctan(v136/v137)
+    v139 = np.where((t34) & (v125 >= 0.0), v138, np.where(t34, v138 + np.where(t35, 3.141592653589793, t21), np.where(t35, t22, t23) - v138))
+    v140 = np.where(t36, v119, v118)
+    v141 = np.where(t36, v118, v119)
+    v142 = np.arctan(v140/v141)
+    v143 = np.where((t36) & (v118 >= 0.0), v142, np.where(t36, v142 + np.where(t37, 3.141592653589793, t21), np.where(t37, t22, t23) - v142))
+    v144 = np.where(t38, v135, v134)
+    v145 = np.where(t38, v134, v135)
+    v146 = np.arctan(v144/v145)
+    v147 = np.where((t38) & (v134 >= 0.0), v146, np.where(t38, v146 + np.where(t39, 3.141592653589793, t21), np.where(t39, t22, t23) - v146))
+    v148 = np.where(v139 > 0.0, t21 + v139, v139 + 3.141592653589793)
+    v149 = -v143
+    v150 = np.where(v147 > 0.0, t21 + v147, v147 + 3.141592653589793)
+    v165 = np.where(t40, v67, v66)
+    v166 = np.where(t40, v66, v67)
+    v167 = np.arctan(v165/v166)
+    v168 = np.where((t40) & (v66 >= 0.0), v167, np.where(t40, v167 + np.where(t41, 3.141592653589793, t21), np.where(t41, t22, t23) - v167))
+    v169 = np.where(t42, v60, v59)
+    v170 = np.where(t42, v59, v60)
+    v171 = np.arctan(v169/v170)
+    v172 = np.where((t42) & (v59 >= 0.0), v171, np.where(t42, v171 + np.where(t43, 3.141592653589793, t21), np.where(t43, t22, t23) - v171))
+    v177 = np.where(v173 <= 1e-18, 1.0, 0.0)
+    v200 = np.where(t48, v190, v189)
+    v201 = np.where(t48, v189, v190)
+    v202 = np.arctan(v200/v201)
+    v203 = np.where((t48) & (v189 >= 0.0), v202, np.where(t48, v202 + np.where(t49, 3.141592653589793, t21), np.where(t49, t22, t23) - v202))
+    v204 = np.where(t50, v183, v182)
+    v205 = np.where(t50, v182, v183)
+    v206 = np.arctan(v204/v205)
+    v207 = np.where((t50) & (v182 >= 0.0), v206, np.where(t50, v206 + np.where(t51, 3.141592653589793, t21), np.where(t51, t22, t23) - v206))
+    v208 = np.where(t52, v199, v198)
+    v209 = np.where(t52, v198, v199)
+    v210 = np.arctan(v208/v209)
+    v211 = np.where((t52) & (v198 >= 0.0), v210, np.where(t52, v210 + np.where(t53, 3.141592653589793, t21), np.where(t53, t22, t23) - v210))
+    v212 = np.where(v203 > 0.0, t21 + v203, v203 + 3.141592653589793)
+    v213 = -v207
+    v214 = np.where(v211 > 0.0, t21 + v211, v211 + 3.141592653589793)
+    v225 = np.where(t54, v77, v76)
+    v226 = np.where(t54, v76, v77)
+    v227 = np.arctan(v225/v226)
+    v228 = np.where((t54) & (v76 >= 0.0), v227, np.where(t54, v227 + np.where(t55, 3.141592653589793, t21), np.where(t55, t22, t23) - v227))
+    v229 = np.where(t56, v28, v26)
+    v230 = np.where(t56, v26, v28)
+    v231 = np.arctan(v229/v230)
+    v232 = np.where((t28) & (t56), v231, np.where(t56, v231 + np.where(t57, 3.141592653589793, t21), np.where(t57, t22, t23) - v231))
+    v237 = np.where(v233 <= 1e-18, 1.0, 0.0)
+    v260 = np.where(t62, v250, v249)
+    v261 = np.where(t62, v249, v250)
+    v262 = np.arctan(v260/v261)
+    v263 = np.where((t62) & (v249 >= 0.0), v262, np.where(t62, v262 + np.where(t63, 3.141592653589793, t21), np.where(t63, t22, t23) - v262))
+    v264 = np.where(t64, v243, v242)
+    v265 = np.where(t64, v242, v243)
+    v266 = np.arctan(v264/v265)
+    v267 = np.where((t64) & (v242 >= 0.0), v266, np.where(t64, v266 + np.where(t65, 3.141592653589793, t21), np.where(t65, t22, t23) - v266))
+    v268 = np.where(t66, v259, v258)
+    v269 = np.where(t66, v258, v259)
+    v270 = np.arctan(v268/v269)
+    v271 = np.where((t66) & (v258 >= 0.0), v270, np.where(t66, v270 + np.where(t67, 3.141592653589793, t21), np.where(t67, t22, t23) - v270))
+    v272 = np.where(v263 > 0.0, t21 + v263, v263 + 3.141592653589793)
+    v273 = -v267
+    v274 = np.where(v271 > 0.0, t21 + v271, v271 + 3.141592653589793)
+    v285 = np.where(t68, v84, v83)
+    v286 = np.where(t68, v83, v84)
+    v287 = np.arctan(v285/v286)
+    v288 = np.where((t68) & (v83 >= 0.0), v287, np.where(t68, v287 + np.where(t69, 3.141592653589793, t21), np.where(t69, t22, t23) - v287))
+    v293 = np.where(v289 <= 1e-18, 1.0, 0.0)
+    v316 = np.where(t74, v306, v305)
+    v317 = np.where(t74, v305, v306)
+    v318 = np.arctan(v316/v317)
+    v319 = np.where((t74) & (v305 >= 0.0), v318, np.where(t74, v318 + np.where(t75, 3.141592653589793, t21), np.where(t75, t22, t23) - v318))
+    v320 = np.where(t76, v299, v298)
+    v321 = np.where(t76, v298, v299)
+    v322 = np.arctan(v320/v321)
+    v323 = np.where((t76) & (v298 >= 0.0), v322, np.where(t76, v322 + np.where(t77, 3.141592653589793, t21), np.where(t77, t22, t23) - v322))
+    v324 = np.where(t78, v315, v314)
+    v325 = np.where(t78, v314, v315)
+    v326 = np.arctan(v324/v325)
+    v327 = np.where((t78) & (v314 >= 0.0), v326, np.where(t78, v326 + np.where(t79, 3.141592653589793, t21), np.where(t79, t22, t23) - v326))
+    v328 = np.where(v319 > 0.0, t21 + v319, v319 + 3.141592653589793)
+    v329 = -v323
+    v330 = np.where(v327 > 0.0, t21 + v327, v327 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v122
-    out[..., 1] = v126
-    out[..., 2] = v130
-    out[..., 3] = v161
-    out[..., 4] = v165
-    out[..., 5] = v169
-    out[..., 6] = v122
-    out[..., 7] = v126
-    out[..., 8] = v130
-    out[..., 9] = v170
-    out[..., 10] = v171
-    out[..., 11] = v172
-    out[..., 12] = v190
-    out[..., 13] = v194
-    out[..., 14] = v130
-    out[..., 15] = v225
-    out[..., 16] = v229
-    out[..., 17] = v233
-    out[..., 18] = v190
-    out[..., 19] = v194
-    out[..., 20] = v130
-    out[..., 21] = v234
-    out[..., 22] = v235
-    out[..., 23] = v236
-    out[..., 24] = v254
-    out[..., 25] = v258
-    out[..., 26] = v262
-    out[..., 27] = v293
-    out[..., 28] = v297
-    out[..., 29] = v301
-    out[..., 30] = v254
-    out[..., 31] = v258
-    out[..., 32] = v262
-    out[..., 33] = v302
-    out[..., 34] = v303
-    out[..., 35] = v304
-    out[..., 36] = v322
-    out[..., 37] = v326
-    out[..., 38] = v262
-    out[..., 39] = v357
-    out[..., 40] = v361
-    out[..., 41] = v365
-    out[..., 42] = v322
-    out[..., 43] = v326
-    out[..., 44] = v262
-    out[..., 45] = v366
-    out[..., 46] = v367
-    out[..., 47] = v368
-    out[..., 0] = t85
-    out[..., 1] = t85
-    out[..., 2] = t86
-    out[..., 3] = t86
-    out[..., 4] = t87
-    out[..., 5] = t87
-    out[..., 6] = t88
-    out[..., 7] = t88
+    out[..., 0] = v100
+    out[..., 1] = v104
+    out[..., 2] = v108
+    out[..., 3] = v139
+    out[..., 4] = v143
+    out[..., 5] = v147
+    out[..., 6] = v100
+    out[..., 7] = v104
+    out[..., 8] = v108
+    out[..., 9] = v148
+    out[..., 10] = v149
+    out[..., 11] = v150
+    out[..., 12] = v168
+    out[..., 13] = v172
+    out[..., 14] = v108
+    out[..., 15] = v203
+    out[..., 16] = v207
+    out[..., 17] = v211
+    out[..., 18] = v168
+    out[..., 19] = v172
+    out[..., 20] = v108
+    out[..., 21] = v212
+    out[..., 22] = v213
+    out[..., 23] = v214
+    out[..., 24] = v100
+    out[..., 25] = v228
+    out[..., 26] = v232
+    out[..., 27] = v263
+    out[..., 28] = v267
+    out[..., 29] = v271
+    out[..., 30] = v100
+    out[..., 31] = v228
+    out[..., 32] = v232
+    out[..., 33] = v272
+    out[..., 34] = v273
+    out[..., 35] = v274
+    out[..., 36] = v168
+    out[..., 37] = v288
+    out[..., 38] = v232
+    out[..., 39] = v319
+    out[..., 40] = v323
+    out[..., 41] = v327
+    out[..., 42] = v168
+    out[..., 43] = v288
+    out[..., 44] = v232
+    out[..., 45] = v328
+    out[..., 46] = v329
+    out[..., 47] = v330
+    out[..., 0] = t80
+    out[..., 1] = t80
+    out[..., 2] = t81
+    out[..., 3] = t81
+    out[..., 4] = t82
+    out[..., 5] = t82
+    out[..., 6] = t83
+    out[..., 7] = t83
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v135)*(1.0 - v145)
-    out[..., 2] = t89
-    out[..., 3] = t89*(1.0 - v199)*(1.0 - v209)
-    out[..., 4] = t90
-    out[..., 5] = t90*(1.0 - v267)*(1.0 - v277)
-    out[..., 6] = t91
-    out[..., 7] = t91*(1.0 - v331)*(1.0 - v341)
+    out[..., 1] = (1.0 - v113)*(1.0 - v123)
+    out[..., 2] = t84
+    out[..., 3] = t84*(1.0 - v177)*(1.0 - v187)
+    out[..., 4] = t85
+    out[..., 5] = t85*(1.0 - v237)*(1.0 - v247)
+    out[..., 6] = t86
+    out[..., 7] = t86*(1.0 - v293)*(1.0 - v303)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 
-# ops: mul=607 add=425 neg=25 div=56 sqrt=40 trig=22 (atan=22) cmp=210
+# ops: mul=586 add=413 neg=24 div=50 sqrt=35 trig=20 (atan=20) cmp=194
 def _ik_quaternion(pose):
     """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -952,734 +909,684 @@ def _ik_quaternion(pose):
     v20 = np.sqrt(0.5*t13 + 0.5)
     t14 = 0.5/v20
     t15 = v17 >= 0.0
-    t16 = -t11
     v21 = t12*t14
     v22 = np.where(t15, v20, v21)
     v23 = np.where(t15, v21, v20)
     v25 = -0.62*v22*v23
     v27 = v25 + 0.375
     v28 = v27 - 0.375
-    t17 = v28*v8
+    t16 = v28*v8
     v24 = 0.31*v22*v22 - 0.31*v23*v23
     v26 = v24 + 0.29
-    t18 = v26*v8
-    v29 = v26*v26 + v28*v28
-    v30 = t16 + v29
-    v31 = np.sqrt(np.maximum(0.0, v30))
-    v35 = -v31
-    v36 = t17 + v26*v35
-    v37 = v28*v35 - t18
-    v38 = v36*v36 + v37*v37
-    t19 = v38 <= 2.506253906249996e-21
-    v43 = px*v35
-    v44 = py*v35
-    v45 = v43*v43 + v44*v44
-    t20 = v45 <= 2.506253906249996e-21
-    v50 = t17 + v26*v31
-    v51 = v28*v31 - t18
-    v52 = v50*v50 + v51*v51
-    t21 = v52 <= 2.506253906249996e-21
-    v57 = px*v31
-    v58 = py*v31
-    v59 = v57*v57 + v58*v58
-    t22 = v59 <= 2.506253906249996e-21
+    t17 = v26*v8
+    v29 = v9 - t11
+    v30 = np.sqrt(np.maximum(0.0, v29))
+    v34 = -v30
+    v35 = t16 + v26*v34
+    v36 = v28*v34 - t17
+    v37 = v35*v35 + v36*v36
+    t18 = v37 <= 2.506253906249996e-21
+    v42 = px*v34
+    v43 = py*v34
+    v44 = v42*v42 + v43*v43
+    t19 = v44 <= 2.506253906249996e-21
+    v49 = t16 + v26*v30
+    v50 = v28*v30 - t17
+    v51 = v49*v49 + v50*v50
+    t20 = v51 <= 2.506253906249996e-21
+    v56 = px*v30
+    v57 = py*v30
+    v58 = v56*v56 + v57*v57
+    t21 = v58 <= 2.506253906249996e-21
     v19 = -t12
-    v64 = t14*v19
-    v65 = np.where(t15, v20, v64)
-    v66 = np.where(t15, v64, v20)
-    v68 = -0.62*v65*v66
-    v70 = v68 + 0.375
-    v71 = v70 - 0.375
-    t23 = v71*v8
-    v67 = 0.31*v65*v65 - 0.31*v66*v66
-    v69 = v67 + 0.29
-    t24 = v69*v8
-    v72 = v69*v69 + v71*v71
-    v73 = t16 + v72
-    v74 = np.sqrt(np.maximum(0.0, v73))
-    v78 = -v74
-    v79 = t23 + v69*v78
-    v80 = v71*v78 - t24
-    v81 = v79*v79 + v80*v80
-    t25 = v81 <= 2.506253906249996e-21
-    v86 = px*v78
-    v87 = py*v78
-    v88 = v86*v86 + v87*v87
-    t26 = v88 <= 2.506253906249996e-21
-    v93 = t23 + v69*v74
-    v94 = v71*v74 - t24
-    v95 = v93*v93 + v94*v94
-    t27 = v95 <= 2.506253906249996e-21
-    v100 = px*v74
-    v101 = py*v74
-    v102 = v100*v100 + v101*v101
-    t28 = v102 <= 2.506253906249996e-21
-    v47 = np.where(t20, 1.0, 1.0/np.sqrt(v45))
-    v48 = np.where(t20, 1.0, v43*v47)
-    t29 = np.abs(v48)
-    t30 = v48 >= 0.0
-    v40 = np.where(t19, 1.0, 1.0/np.sqrt(v38))
-    v41 = np.where(t19, 1.0, v36*v40)
-    t31 = np.abs(v41)
-    t32 = v41 >= 0.0
-    v107 = np.sqrt(0.5*t29 + 0.5)
-    v49 = np.where(t20, 0.0, v44*v47)
-    v108 = 0.5*v49/v107
-    v109 = np.where(t30, v107, v108)
-    v111 = np.sqrt(0.5*t31 + 0.5)
-    v42 = np.where(t19, 0.0, v37*v40)
-    v112 = 0.5*v42/v111
-    v113 = np.where(t32, v111, v112)
-    v115 = v109*v113
-    v114 = np.where(t32, v112, v111)
-    v117 = v109*v114
-    v119 = v115*v22 - v117*v23
-    t33 = v119*v119
-    v110 = np.where(t30, v108, v107)
-    v116 = -(v110*v114)
-    v118 = v110*v113
-    v120 = v116*v22 - v118*v23
-    t34 = v120*v120
-    v121 = v115*v23 + v117*v22
-    t35 = v121*v121
-    v122 = v116*v23 + v118*v22
-    t36 = v122*v122
-    t37 = v119 + v119
+    v63 = t14*v19
+    v64 = np.where(t15, v20, v63)
+    v65 = np.where(t15, v63, v20)
+    v67 = -0.62*v64*v65
+    v69 = v67 + 0.375
+    v70 = v69 - 0.375
+    t22 = v70*v8
+    v66 = 0.31*v64*v64 - 0.31*v65*v65
+    v68 = v66 + 0.29
+    t23 = -(v68*v8)
+    v71 = t22 + v34*v68
+    v72 = t23 + v34*v70
+    v73 = v71*v71 + v72*v72
+    t24 = v73 <= 2.506253906249996e-21
+    v78 = t22 + v30*v68
+    v79 = t23 + v30*v70
+    v80 = v78*v78 + v79*v79
+    t25 = v80 <= 2.506253906249996e-21
+    v46 = np.where(t19, 1.0, 1.0/np.sqrt(v44))
+    v47 = np.where(t19, 1.0, v42*v46)
+    t26 = np.abs(v47)
+    t27 = v47 >= 0.0
+    v39 = np.where(t18, 1.0, 1.0/np.sqrt(v37))
+    v40 = np.where(t18, 1.0, v35*v39)
+    t28 = np.abs(v40)
+    t29 = v40 >= 0.0
+    v85 = np.sqrt(0.5*t26 + 0.5)
+    v48 = np.where(t19, 0.0, v43*v46)
+    v86 = 0.5*v48/v85
+    v87 = np.where(t27, v85, v86)
+    v89 = np.sqrt(0.5*t28 + 0.5)
+    v41 = np.where(t18, 0.0, v36*v39)
+    v90 = 0.5*v41/v89
+    v91 = np.where(t29, v89, v90)
+    v93 = v87*v91
+    v92 = np.where(t29, v90, v89)
+    v95 = v87*v92
+    v97 = v22*v93 - v23*v95
+    t30 = v97*v97
+    v88 = np.where(t27, v86, v85)
+    v94 = -(v88*v92)
+    v96 = v88*v91
+    v98 = v22*v94 - v23*v96
+    t31 = v98*v98
+    v100 = v22*v96 + v23*v94
+    t32 = v100*v100
+    v99 = v22*v95 + v23*v93
+    t33 = v99*v99
+    t34 = v97 + v97
     v4 = 2.0*qx*qz*v1 - t10
-    t38 = t37*v4
-    t39 = t37*v122
-    t40 = v120 + v120
-    t41 = t40*v121
-    t42 = v122*v4
-    t43 = v121 + v121
-    t44 = t37*v120
-    t45 = t37*v121
-    t46 = t40*v122
-    t47 = t43*v122
-    t48 = t29 >= np.abs(v49)
-    t49 = v49 >= 0.0
-    t50 = -3.141592653589793
-    t51 = 1.5707963267948966
-    t52 = -t51
-    t53 = t31 >= np.abs(v42)
-    t54 = v42 >= 0.0
-    t55 = t13 >= np.abs(t12)
-    t56 = t12 >= 0.0
+    t35 = v4*v99
+    t36 = t34*v100
+    t37 = v98 + v98
+    t38 = t37*v100
+    t39 = t37*v99
+    t40 = v100 + v100
+    t41 = t34*v98
+    t42 = t40*v99
+    t43 = t34*v99
+    t44 = t26 >= np.abs(v48)
+    t45 = v48 >= 0.0
+    t46 = -3.141592653589793
+    t47 = 1.5707963267948966
+    t48 = -t47
+    t49 = t28 >= np.abs(v41)
+    t50 = v41 >= 0.0
+    t51 = t13 >= np.abs(t12)
+    t52 = t12 >= 0.0
     v2 = t4 + t6 - t5
     v3 = qy*t9 + qz*t8
-    v123 = t33*v2 + t34*v2 + t39*v3 + t40*t42 + t41*v3 - t35*v2 - t36*v2 - t38*v121
-    t57 = v123*v123
-    v141 = 1.0 - t57
-    v142 = np.sqrt(np.maximum(0.0, v141))
-    v146 = -v142
-    v147 = t57 + v146*v146
-    t58 = v147 <= 1e-20
-    v125 = t33*v4 + t36*v4 + t45*v2 + t46*v2 + t47*v3 - t34*v4 - t35*v4 - t44*v3
-    v152 = v125*v142
-    v124 = t33*v3 + t35*v3 + t38*v120 + t41*v2 + t42*t43 - t34*v3 - t36*v3 - t39*v2
-    v153 = -(v124*v142)
-    v154 = v152*v152 + v153*v153
-    t59 = v154 <= 1e-20
-    v156 = np.where(t59, 1.0, 1.0/np.sqrt(v154))
-    v157 = np.where(t59, 1.0, v152*v156)
-    t60 = np.abs(v157)
-    t61 = v157 >= 0.0
-    v149 = np.where(t58, 1.0, 1.0/np.sqrt(v147))
-    v150 = np.where(t58, 1.0, v123*v149)
-    t62 = np.abs(v150)
-    t63 = v150 >= 0.0
-    v159 = np.sqrt(0.5*t60 + 0.5)
-    v158 = np.where(t59, 0.0, v153*v156)
-    v160 = 0.5*v158/v159
-    v161 = np.where(t61, v159, v160)
-    v163 = np.sqrt(0.5*t62 + 0.5)
-    v151 = np.where(t58, 0.0, v146*v149)
-    v164 = 0.5*v151/v163
-    v165 = np.where(t63, v163, v164)
-    v167 = v161*v165
-    t64 = v167*v167
-    v162 = np.where(t61, v160, v159)
-    v168 = v162*v165
-    t65 = v168*v168
-    v166 = np.where(t63, v164, v163)
-    v169 = v161*v166
-    t66 = v169*v169
-    v170 = v162*v166
-    t67 = v170*v170
-    t68 = v167 + v167
+    v101 = t30*v2 + t31*v2 + t36*v3 + t38*v4 + t39*v3 - t32*v2 - t33*v2 - t34*t35
+    t53 = v101*v101
+    v119 = 1.0 - t53
+    v120 = np.sqrt(np.maximum(0.0, v119))
+    v124 = -v120
+    v125 = t53 + v124*v124
+    t54 = v125 <= 1e-20
+    v103 = t30*v4 + t32*v4 + t38*v2 + t42*v3 + t43*v2 - t31*v4 - t33*v4 - t41*v3
+    v130 = v103*v120
+    v102 = t30*v3 + t33*v3 + t35*t40 + t39*v2 + t41*v4 - t31*v3 - t32*v3 - t36*v2
+    v131 = -(v102*v120)
+    v132 = v130*v130 + v131*v131
+    t55 = v132 <= 1e-20
+    v134 = np.where(t55, 1.0, 1.0/np.sqrt(v132))
+    v135 = np.where(t55, 1.0, v130*v134)
+    t56 = np.abs(v135)
+    t57 = v135 >= 0.0
+    v127 = np.where(t54, 1.0, 1.0/np.sqrt(v125))
+    v128 = np.where(t54, 1.0, v101*v127)
+    t58 = np.abs(v128)
+    t59 = v128 >= 0.0
+    v137 = np.sqrt(0.5*t56 + 0.5)
+    v136 = np.where(t55, 0.0, v131*v134)
+    v138 = 0.5*v136/v137
+    v139 = np.where(t57, v137, v138)
+    v141 = np.sqrt(0.5*t58 + 0.5)
+    v129 = np.where(t54, 0.0, v124*v127)
+    v142 = 0.5*v129/v141
+    v143 = np.where(t59, v141, v142)
+    v145 = v139*v143
+    t60 = v145*v145
+    v140 = np.where(t57, v138, v137)
+    v146 = v140*v143
+    t61 = v146*v146
+    v144 = np.where(t59, v142, v141)
+    v147 = v139*v144
+    t62 = v147*v147
+    v148 = v140*v144
+    t63 = v148*v148
+    t64 = v145 + v145
     v5 = qz*t9 + t10
     v6 = 2.0*qy*qz*v1 - qx*t8
     v7 = t5 + t6 - t4
-    v128 = t33*v7 + t36*v7 + t45*v5 + t46*v5 + t47*v6 - t34*v7 - t35*v7 - t44*v6
-    t69 = t68*v128
-    t70 = t68*v170
-    t71 = v168 + v168
-    t72 = t71*v169
-    t73 = v128*v170
-    t74 = v169 + v169
-    v126 = t33*v5 + t34*v5 + t39*v6 + t41*v6 + t46*v7 - t35*v5 - t36*v5 - t45*v7
-    v127 = t33*v6 + t35*v6 + t41*v5 + t44*v7 + t47*v7 - t34*v6 - t36*v6 - t39*v5
-    v173 = t64*v128 + t67*v128 + t68*v126*v169 + t71*v126*v170 + t74*v127*v170 - t65*v128 - t66*v128 - t68*v127*v168
-    v172 = t64*v127 + t66*v127 + t69*v168 + t72*v126 + t73*t74 - t65*v127 - t67*v127 - t70*v126
-    v174 = -v172
-    v175 = v173*v173 + v174*v174
-    t75 = v175 <= 1e-20
-    t76 = t60 >= np.abs(v158)
-    t77 = v158 >= 0.0
-    t78 = t62 >= np.abs(v151)
-    t79 = v151 >= 0.0
-    v177 = np.where(t75, 1.0, v173)
-    v178 = np.where(t75, 0.0, v174)
-    t80 = np.abs(v177) >= np.abs(v178)
-    t81 = v178 >= 0.0
-    v61 = np.where(t22, 1.0, 1.0/np.sqrt(v59))
-    v62 = np.where(t22, 1.0, v57*v61)
-    t82 = np.abs(v62)
-    t83 = v62 >= 0.0
-    v54 = np.where(t21, 1.0, 1.0/np.sqrt(v52))
-    v55 = np.where(t21, 1.0, v50*v54)
-    t84 = np.abs(v55)
-    t85 = v55 >= 0.0
-    v196 = np.sqrt(0.5*t82 + 0.5)
-    v63 = np.where(t22, 0.0, v58*v61)
-    v197 = 0.5*v63/v196
-    v198 = np.where(t83, v196, v197)
-    v200 = np.sqrt(0.5*t84 + 0.5)
-    v56 = np.where(t21, 0.0, v51*v54)
-    v201 = 0.5*v56/v200
-    v202 = np.where(t85, v200, v201)
-    v204 = v198*v202
-    v203 = np.where(t85, v201, v200)
-    v206 = v198*v203
-    v208 = v204*v22 - v206*v23
-    t86 = v208*v208
-    v199 = np.where(t83, v197, v196)
-    v205 = -(v199*v203)
-    v207 = v199*v202
-    v209 = v205*v22 - v207*v23
-    t87 = v209*v209
-    v210 = v204*v23 + v206*v22
-    t88 = v210*v210
-    v211 = v205*v23 + v207*v22
-    t89 = v211*v211
-    t90 = v208 + v208
-    t91 = t90*v4
-    t92 = t90*v211
-    t93 = v209 + v209
-    t94 = t93*v210
-    t95 = v211*v4
-    t96 = v210 + v210
-    t97 = t90*v209
-    t98 = t90*v210
-    t99 = t93*v211
-    t100 = t96*v211
-    t101 = t82 >= np.abs(v63)
-    t102 = v63 >= 0.0
-    t103 = t84 >= np.abs(v56)
-    t104 = v56 >= 0.0
-    v212 = t86*v2 + t87*v2 + t92*v3 + t93*t95 + t94*v3 - t88*v2 - t89*v2 - t91*v210
-    t105 = v212*v212
-    v226 = 1.0 - t105
-    v227 = np.sqrt(np.maximum(0.0, v226))
-    v231 = -v227
-    v232 = t105 + v231*v231
-    t106 = v232 <= 1e-20
-    v214 = t100*v3 + t86*v4 + t89*v4 + t98*v2 + t99*v2 - t87*v4 - t88*v4 - t97*v3
-    v237 = v214*v227
-    v213 = t86*v3 + t88*v3 + t91*v209 + t94*v2 + t95*t96 - t87*v3 - t89*v3 - t92*v2
-    v238 = -(v213*v227)
-    v239 = v237*v237 + v238*v238
-    t107 = v239 <= 1e-20
-    v241 = np.where(t107, 1.0, 1.0/np.sqrt(v239))
-    v242 = np.where(t107, 1.0, v237*v241)
-    t108 = np.abs(v242)
-    t109 = v242 >= 0.0
-    v234 = np.where(t106, 1.0, 1.0/np.sqrt(v232))
-    v235 = np.where(t106, 1.0, v212*v234)
-    t110 = np.abs(v235)
-    t111 = v235 >= 0.0
-    v244 = np.sqrt(0.5*t108 + 0.5)
-    v243 = np.where(t107, 0.0, v238*v241)
-    v245 = 0.5*v243/v244
-    v246 = np.where(t109, v244, v245)
-    v248 = np.sqrt(0.5*t110 + 0.5)
-    v236 = np.where(t106, 0.0, v231*v234)
-    v249 = 0.5*v236/v248
-    v250 = np.where(t111, v248, v249)
-    v252 = v246*v250
-    t112 = v252*v252
-    v247 = np.where(t109, v245, v244)
-    v253 = v247*v250
-    t113 = v253*v253
-    v251 = np.where(t111, v249, v248)
-    v254 = v246*v251
-    t114 = v254*v254
-    v255 = v247*v251
-    t115 = v255*v255
-    t116 = v252 + v252
-    v217 = t100*v6 + t86*v7 + t89*v7 + t98*v5 + t99*v5 - t87*v7 - t88*v7 - t97*v6
-    t117 = t116*v217
-    t118 = t116*v255
-    t119 = v253 + v253
-    t120 = t119*v254
-    t121 = v217*v255
-    t122 = v254 + v254
-    v215 = t86*v5 + t87*v5 + t92*v6 + t94*v6 + t99*v7 - t88*v5 - t89*v5 - t98*v7
-    v216 = t100*v7 + t86*v6 + t88*v6 + t94*v5 + t97*v7 - t87*v6 - t89*v6 - t92*v5
-    v258 = t112*v217 + t115*v217 + t116*v215*v254 + t119*v215*v255 + t122*v216*v255 - t113*v217 - t114*v217 - t116*v216*v253
-    v257 = t112*v216 + t114*v216 + t117*v253 + t120*v215 + t121*t122 - t113*v216 - t115*v216 - t118*v215
-    v259 = -v257
-    v260 = v258*v258 + v259*v259
-    t123 = v260 <= 1e-20
-    t124 = t108 >= np.abs(v243)
-    t125 = v243 >= 0.0
-    t126 = t110 >= np.abs(v236)
-    t127 = v236 >= 0.0
-    v262 = np.where(t123, 1.0, v258)
-    v263 = np.where(t123, 0.0, v259)
-    t128 = np.abs(v262) >= np.abs(v263)
-    t129 = v263 >= 0.0
-    v90 = np.where(t26, 1.0, 1.0/np.sqrt(v88))
-    v91 = np.where(t26, 1.0, v86*v90)
-    t130 = np.abs(v91)
-    t131 = v91 >= 0.0
-    v83 = np.where(t25, 1.0, 1.0/np.sqrt(v81))
-    v84 = np.where(t25, 1.0, v79*v83)
-    t132 = np.abs(v84)
-    t133 = v84 >= 0.0
-    v281 = np.sqrt(0.5*t130 + 0.5)
-    v92 = np.where(t26, 0.0, v87*v90)
-    v282 = 0.5*v92/v281
-    v283 = np.where(t131, v281, v282)
-    v285 = np.sqrt(0.5*t132 + 0.5)
-    v85 = np.where(t25, 0.0, v80*v83)
-    v286 = 0.5*v85/v285
-    v287 = np.where(t133, v285, v286)
-    v289 = v283*v287
-    v288 = np.where(t133, v286, v285)
-    v291 = v283*v288
-    v293 = v289*v65 - v291*v66
-    t134 = v293*v293
-    v284 = np.where(t131, v282, v281)
-    v290 = -(v284*v288)
-    v292 = v284*v287
-    v294 = v290*v65 - v292*v66
-    t135 = v294*v294
-    v295 = v289*v66 + v291*v65
-    t136 = v295*v295
-    v296 = v290*v66 + v292*v65
-    t137 = v296*v296
-    t138 = v293 + v293
-    t139 = t138*v4
-    t140 = t138*v296
-    t141 = v294 + v294
-    t142 = t141*v295
-    t143 = v296*v4
-    t144 = v295 + v295
-    t145 = t138*v294
-    t146 = t138*v295
-    t147 = t141*v296
-    t148 = t144*v296
-    t149 = t130 >= np.abs(v92)
-    t150 = v92 >= 0.0
-    t151 = t132 >= np.abs(v85)
-    t152 = v85 >= 0.0
-    t153 = t13 >= np.abs(v19)
-    t154 = v19 >= 0.0
-    v297 = t134*v2 + t135*v2 + t140*v3 + t141*t143 + t142*v3 - t136*v2 - t137*v2 - t139*v295
-    t155 = v297*v297
-    v315 = 1.0 - t155
-    v316 = np.sqrt(np.maximum(0.0, v315))
-    v320 = -v316
-    v321 = t155 + v320*v320
-    t156 = v321 <= 1e-20
-    v299 = t134*v4 + t137*v4 + t146*v2 + t147*v2 + t148*v3 - t135*v4 - t136*v4 - t145*v3
-    v326 = v299*v316
-    v298 = t134*v3 + t136*v3 + t139*v294 + t142*v2 + t143*t144 - t135*v3 - t137*v3 - t140*v2
-    v327 = -(v298*v316)
-    v328 = v326*v326 + v327*v327
-    t157 = v328 <= 1e-20
-    v330 = np.where(t157, 1.0, 1.0/np.sqrt(v328))
-    v331 = np.where(t157, 1.0, v326*v330)
-    t158 = np.abs(v331)
-    t159 = v331 >= 0.0
-    v323 = np.where(t156, 1.0, 1.0/np.sqrt(v321))
-    v324 = np.where(t156, 1.0, v297*v323)
-    t160 = np.abs(v324)
-    t161 = v324 >= 0.0
-    v333 = np.sqrt(0.5*t158 + 0.5)
-    v332 = np.where(t157, 0.0, v327*v330)
-    v334 = 0.5*v332/v333
-    v335 = np.where(t159, v333, v334)
-    v337 = np.sqrt(0.5*t160 + 0.5)
-    v325 = np.where(t156, 0.0, v320*v323)
-    v338 = 0.5*v325/v337
-    v339 = np.where(t161, v337, v338)
-    v341 = v335*v339
-    t162 = v341*v341
-    v336 = np.where(t159, v334, v333)
-    v342 = v336*v339
-    t163 = v342*v342
-    v340 = np.where(t161, v338, v337)
-    v343 = v335*v340
-    t164 = v343*v343
-    v344 = v336*v340
-    t165 = v344*v344
-    t166 = v341 + v341
-    v302 = t134*v7 + t137*v7 + t146*v5 + t147*v5 + t148*v6 - t135*v7 - t136*v7 - t145*v6
-    t167 = t166*v302
-    t168 = t166*v344
-    t169 = v342 + v342
-    t170 = t169*v343
-    t171 = v302*v344
-    t172 = v343 + v343
-    v300 = t134*v5 + t135*v5 + t140*v6 + t142*v6 + t147*v7 - t136*v5 - t137*v5 - t146*v7
-    v301 = t134*v6 + t136*v6 + t142*v5 + t145*v7 + t148*v7 - t135*v6 - t137*v6 - t140*v5
-    v347 = t162*v302 + t165*v302 + t166*v300*v343 + t169*v300*v344 + t172*v301*v344 - t163*v302 - t164*v302 - t166*v301*v342
-    v346 = t162*v301 + t164*v301 + t167*v342 + t170*v300 + t171*t172 - t163*v301 - t165*v301 - t168*v300
-    v348 = -v346
-    v349 = v347*v347 + v348*v348
-    t173 = v349 <= 1e-20
-    t174 = t158 >= np.abs(v332)
-    t175 = v332 >= 0.0
-    t176 = t160 >= np.abs(v325)
-    t177 = v325 >= 0.0
-    v351 = np.where(t173, 1.0, v347)
-    v352 = np.where(t173, 0.0, v348)
-    t178 = np.abs(v351) >= np.abs(v352)
-    t179 = v352 >= 0.0
-    v104 = np.where(t28, 1.0, 1.0/np.sqrt(v102))
-    v105 = np.where(t28, 1.0, v100*v104)
-    t180 = np.abs(v105)
-    t181 = v105 >= 0.0
-    v97 = np.where(t27, 1.0, 1.0/np.sqrt(v95))
-    v98 = np.where(t27, 1.0, v93*v97)
-    t182 = np.abs(v98)
-    t183 = v98 >= 0.0
-    v370 = np.sqrt(0.5*t180 + 0.5)
-    v106 = np.where(t28, 0.0, v101*v104)
-    v371 = 0.5*v106/v370
-    v372 = np.where(t181, v370, v371)
-    v374 = np.sqrt(0.5*t182 + 0.5)
-    v99 = np.where(t27, 0.0, v94*v97)
-    v375 = 0.5*v99/v374
-    v376 = np.where(t183, v374, v375)
-    v378 = v372*v376
-    v377 = np.where(t183, v375, v374)
-    v380 = v372*v377
-    v382 = v378*v65 - v380*v66
-    t184 = v382*v382
-    v373 = np.where(t181, v371, v370)
-    v379 = -(v373*v377)
-    v381 = v373*v376
-    v383 = v379*v65 - v381*v66
-    t185 = v383*v383
-    v384 = v378*v66 + v380*v65
-    t186 = v384*v384
-    v385 = v379*v66 + v381*v65
-    t187 = v385*v385
-    t188 = v382 + v382
-    t189 = t188*v4
-    t190 = t188*v385
-    t191 = v383 + v383
-    t192 = t191*v384
-    t193 = v385*v4
-    t194 = v384 + v384
-    t195 = t188*v383
-    t196 = t188*v384
-    t197 = t191*v385
-    t198 = t194*v385
-    t199 = t180 >= np.abs(v106)
-    t200 = v106 >= 0.0
-    t201 = t182 >= np.abs(v99)
-    t202 = v99 >= 0.0
-    v386 = t184*v2 + t185*v2 + t190*v3 + t191*t193 + t192*v3 - t186*v2 - t187*v2 - t189*v384
-    t203 = v386*v386
-    v400 = 1.0 - t203
-    v401 = np.sqrt(np.maximum(0.0, v400))
-    v405 = -v401
-    v406 = t203 + v405*v405
-    t204 = v406 <= 1e-20
-    v388 = t184*v4 + t187*v4 + t196*v2 + t197*v2 + t198*v3 - t185*v4 - t186*v4 - t195*v3
-    v411 = v388*v401
-    v387 = t184*v3 + t186*v3 + t189*v383 + t192*v2 + t193*t194 - t185*v3 - t187*v3 - t190*v2
-    v412 = -(v387*v401)
-    v413 = v411*v411 + v412*v412
-    t205 = v413 <= 1e-20
-    v415 = np.where(t205, 1.0, 1.0/np.sqrt(v413))
-    v416 = np.where(t205, 1.0, v411*v415)
-    t206 = np.abs(v416)
-    t207 = v416 >= 0.0
-    v408 = np.where(t204, 1.0, 1.0/np.sqrt(v406))
-    v409 = np.where(t204, 1.0, v386*v408)
-    t208 = np.abs(v409)
-    t209 = v409 >= 0.0
-    v418 = np.sqrt(0.5*t206 + 0.5)
-    v417 = np.where(t205, 0.0, v412*v415)
-    v419 = 0.5*v417/v418
-    v420 = np.where(t207, v418, v419)
-    v422 = np.sqrt(0.5*t208 + 0.5)
-    v410 = np.where(t204, 0.0, v405*v408)
-    v423 = 0.5*v410/v422
-    v424 = np.where(t209, v422, v423)
-    v426 = v420*v424
-    t210 = v426*v426
-    v421 = np.where(t207, v419, v418)
-    v427 = v421*v424
-    t211 = v427*v427
-    v425 = np.where(t209, v423, v422)
-    v428 = v420*v425
-    t212 = v428*v428
-    v429 = v421*v425
-    t213 = v429*v429
-    t214 = v426 + v426
-    v391 = t184*v7 + t187*v7 + t196*v5 + t197*v5 + t198*v6 - t185*v7 - t186*v7 - t195*v6
-    t215 = t214*v391
-    t216 = t214*v429
-    t217 = v427 + v427
-    t218 = t217*v428
-    t219 = v391*v429
-    t220 = v428 + v428
-    v389 = t184*v5 + t185*v5 + t190*v6 + t192*v6 + t197*v7 - t186*v5 - t187*v5 - t196*v7
-    v390 = t184*v6 + t186*v6 + t192*v5 + t195*v7 + t198*v7 - t185*v6 - t187*v6 - t190*v5
-    v432 = t210*v391 + t213*v391 + t214*v389*v428 + t217*v389*v429 + t220*v390*v429 - t211*v391 - t212*v391 - t214*v390*v427
-    v431 = t210*v390 + t212*v390 + t215*v427 + t218*v389 + t219*t220 - t211*v390 - t213*v390 - t216*v389
-    v433 = -v431
-    v434 = v432*v432 + v433*v433
-    t221 = v434 <= 1e-20
-    t222 = t206 >= np.abs(v417)
-    t223 = v417 >= 0.0
-    t224 = t208 >= np.abs(v410)
-    t225 = v410 >= 0.0
-    v436 = np.where(t221, 1.0, v432)
-    v437 = np.where(t221, 0.0, v433)
-    t226 = np.abs(v436) >= np.abs(v437)
-    t227 = v437 >= 0.0
+    v106 = t30*v7 + t32*v7 + t38*v5 + t42*v6 + t43*v5 - t31*v7 - t33*v7 - t41*v6
+    t65 = t64*v106
+    t66 = t64*v148
+    t67 = v146 + v146
+    t68 = t67*v147
+    t69 = v106*v148
+    t70 = v147 + v147
+    v104 = t30*v5 + t31*v5 + t36*v6 + t38*v7 + t39*v6 - t32*v5 - t33*v5 - t43*v7
+    v105 = t30*v6 + t33*v6 + t39*v5 + t41*v7 + t42*v7 - t31*v6 - t32*v6 - t36*v5
+    v151 = t60*v106 + t63*v106 + t64*v104*v147 + t67*v104*v148 + t70*v105*v148 - t61*v106 - t62*v106 - t64*v105*v146
+    v150 = t60*v105 + t62*v105 + t65*v146 + t68*v104 + t69*t70 - t61*v105 - t63*v105 - t66*v104
+    v152 = -v150
+    v153 = v151*v151 + v152*v152
+    t71 = v153 <= 1e-20
+    t72 = t56 >= np.abs(v136)
+    t73 = v136 >= 0.0
+    t74 = t58 >= np.abs(v129)
+    t75 = v129 >= 0.0
+    v155 = np.where(t71, 1.0, v151)
+    v156 = np.where(t71, 0.0, v152)
+    t76 = np.abs(v155) >= np.abs(v156)
+    t77 = v156 >= 0.0
+    v60 = np.where(t21, 1.0, 1.0/np.sqrt(v58))
+    v61 = np.where(t21, 1.0, v56*v60)
+    t78 = np.abs(v61)
+    t79 = v61 >= 0.0
+    v53 = np.where(t20, 1.0, 1.0/np.sqrt(v51))
+    v54 = np.where(t20, 1.0, v49*v53)
+    t80 = np.abs(v54)
+    t81 = v54 >= 0.0
+    v174 = np.sqrt(0.5*t78 + 0.5)
+    v62 = np.where(t21, 0.0, v57*v60)
+    v175 = 0.5*v62/v174
+    v176 = np.where(t79, v174, v175)
+    v178 = np.sqrt(0.5*t80 + 0.5)
+    v55 = np.where(t20, 0.0, v50*v53)
+    v179 = 0.5*v55/v178
+    v180 = np.where(t81, v178, v179)
+    v182 = v176*v180
+    v181 = np.where(t81, v179, v178)
+    v184 = v176*v181
+    v186 = v182*v22 - v184*v23
+    t82 = v186*v186
+    v177 = np.where(t79, v175, v174)
+    v183 = -(v177*v181)
+    v185 = v177*v180
+    v187 = v183*v22 - v185*v23
+    t83 = v187*v187
+    v188 = v182*v23 + v184*v22
+    t84 = v188*v188
+    v189 = v183*v23 + v185*v22
+    t85 = v189*v189
+    t86 = v186 + v186
+    t87 = t86*v4
+    t88 = t86*v189
+    t89 = v187 + v187
+    t90 = t89*v188
+    t91 = v189*v4
+    t92 = v188 + v188
+    t93 = t86*v187
+    t94 = t86*v188
+    t95 = t89*v189
+    t96 = t92*v189
+    t97 = t78 >= np.abs(v62)
+    t98 = v62 >= 0.0
+    t99 = t80 >= np.abs(v55)
+    t100 = v55 >= 0.0
+    v190 = t82*v2 + t83*v2 + t88*v3 + t89*t91 + t90*v3 - t84*v2 - t85*v2 - t87*v188
+    t101 = v190*v190
+    v204 = 1.0 - t101
+    v205 = np.sqrt(np.maximum(0.0, v204))
+    v209 = -v205
+    v210 = t101 + v209*v209
+    t102 = v210 <= 1e-20
+    v192 = t82*v4 + t85*v4 + t94*v2 + t95*v2 + t96*v3 - t83*v4 - t84*v4 - t93*v3
+    v215 = v192*v205
+    v191 = t82*v3 + t84*v3 + t87*v187 + t90*v2 + t91*t92 - t83*v3 - t85*v3 - t88*v2
+    v216 = -(v191*v205)
+    v217 = v215*v215 + v216*v216
+    t103 = v217 <= 1e-20
+    v219 = np.where(t103, 1.0, 1.0/np.sqrt(v217))
+    v220 = np.where(t103, 1.0, v215*v219)
+    t104 = np.abs(v220)
+    t105 = v220 >= 0.0
+    v212 = np.where(t102, 1.0, 1.0/np.sqrt(v210))
+    v213 = np.where(t102, 1.0, v190*v212)
+    t106 = np.abs(v213)
+    t107 = v213 >= 0.0
+    v222 = np.sqrt(0.5*t104 + 0.5)
+    v221 = np.where(t103, 0.0, v216*v219)
+    v223 = 0.5*v221/v222
+    v224 = np.where(t105, v222, v223)
+    v226 = np.sqrt(0.5*t106 + 0.5)
+    v214 = np.where(t102, 0.0, v209*v212)
+    v227 = 0.5*v214/v226
+    v228 = np.where(t107, v226, v227)
+    v230 = v224*v228
+    t108 = v230*v230
+    v225 = np.where(t105, v223, v222)
+    v231 = v225*v228
+    t109 = v231*v231
+    v229 = np.where(t107, v227, v226)
+    v232 = v224*v229
+    t110 = v232*v232
+    v233 = v225*v229
+    t111 = v233*v233
+    t112 = v230 + v230
+    v195 = t82*v7 + t85*v7 + t94*v5 + t95*v5 + t96*v6 - t83*v7 - t84*v7 - t93*v6
+    t113 = t112*v195
+    t114 = t112*v233
+    t115 = v231 + v231
+    t116 = t115*v232
+    t117 = v195*v233
+    t118 = v232 + v232
+    v193 = t82*v5 + t83*v5 + t88*v6 + t90*v6 + t95*v7 - t84*v5 - t85*v5 - t94*v7
+    v194 = t82*v6 + t84*v6 + t90*v5 + t93*v7 + t96*v7 - t83*v6 - t85*v6 - t88*v5
+    v236 = t108*v195 + t111*v195 + t112*v193*v232 + t115*v193*v233 + t118*v194*v233 - t109*v195 - t110*v195 - t112*v194*v231
+    v235 = t108*v194 + t110*v194 + t113*v231 + t116*v193 + t117*t118 - t109*v194 - t111*v194 - t114*v193
+    v237 = -v235
+    v238 = v236*v236 + v237*v237
+    t119 = v238 <= 1e-20
+    t120 = t104 >= np.abs(v221)
+    t121 = v221 >= 0.0
+    t122 = t106 >= np.abs(v214)
+    t123 = v214 >= 0.0
+    v240 = np.where(t119, 1.0, v236)
+    v241 = np.where(t119, 0.0, v237)
+    t124 = np.abs(v240) >= np.abs(v241)
+    t125 = v241 >= 0.0
+    v75 = np.where(t24, 1.0, 1.0/np.sqrt(v73))
+    v76 = np.where(t24, 1.0, v71*v75)
+    t126 = np.abs(v76)
+    t127 = v76 >= 0.0
+    v259 = np.sqrt(0.5*t126 + 0.5)
+    v77 = np.where(t24, 0.0, v72*v75)
+    v260 = 0.5*v77/v259
+    v261 = np.where(t127, v259, v260)
+    v263 = v261*v87
+    v262 = np.where(t127, v260, v259)
+    v265 = v262*v87
+    v267 = v263*v64 - v265*v65
+    t128 = v267*v267
+    v264 = -(v262*v88)
+    v266 = v261*v88
+    v268 = v264*v64 - v266*v65
+    t129 = v268*v268
+    v269 = v263*v65 + v265*v64
+    t130 = v269*v269
+    v270 = v264*v65 + v266*v64
+    t131 = v270*v270
+    t132 = v267 + v267
+    t133 = t132*v4
+    t134 = t132*v270
+    t135 = v268 + v268
+    t136 = t135*v269
+    t137 = v270*v4
+    t138 = v269 + v269
+    t139 = t132*v268
+    t140 = t132*v269
+    t141 = t135*v270
+    t142 = t138*v270
+    t143 = t126 >= np.abs(v77)
+    t144 = v77 >= 0.0
+    t145 = t13 >= np.abs(v19)
+    t146 = v19 >= 0.0
+    v271 = t128*v2 + t129*v2 + t134*v3 + t135*t137 + t136*v3 - t130*v2 - t131*v2 - t133*v269
+    t147 = v271*v271
+    v285 = 1.0 - t147
+    v286 = np.sqrt(np.maximum(0.0, v285))
+    v290 = -v286
+    v291 = t147 + v290*v290
+    t148 = v291 <= 1e-20
+    v273 = t128*v4 + t131*v4 + t140*v2 + t141*v2 + t142*v3 - t129*v4 - t130*v4 - t139*v3
+    v296 = v273*v286
+    v272 = t128*v3 + t130*v3 + t133*v268 + t136*v2 + t137*t138 - t129*v3 - t131*v3 - t134*v2
+    v297 = -(v272*v286)
+    v298 = v296*v296 + v297*v297
+    t149 = v298 <= 1e-20
+    v300 = np.where(t149, 1.0, 1.0/np.sqrt(v298))
+    v301 = np.where(t149, 1.0, v296*v300)
+    t150 = np.abs(v301)
+    t151 = v301 >= 0.0
+    v293 = np.where(t148, 1.0, 1.0/np.sqrt(v291))
+    v294 = np.where(t148, 1.0, v271*v293)
+    t152 = np.abs(v294)
+    t153 = v294 >= 0.0
+    v303 = np.sqrt(0.5*t150 + 0.5)
+    v302 = np.where(t149, 0.0, v297*v300)
+    v304 = 0.5*v302/v303
+    v305 = np.where(t151, v303, v304)
+    v307 = np.sqrt(0.5*t152 + 0.5)
+    v295 = np.where(t148, 0.0, v290*v293)
+    v308 = 0.5*v295/v307
+    v309 = np.where(t153, v307, v308)
+    v311 = v305*v309
+    t154 = v311*v311
+    v306 = np.where(t151, v304, v303)
+    v312 = v306*v309
+    t155 = v312*v312
+    v310 = np.where(t153, v308, v307)
+    v313 = v305*v310
+    t156 = v313*v313
+    v314 = v306*v310
+    t157 = v314*v314
+    t158 = v311 + v311
+    v276 = t128*v7 + t131*v7 + t140*v5 + t141*v5 + t142*v6 - t129*v7 - t130*v7 - t139*v6
+    t159 = t158*v276
+    t160 = t158*v314
+    t161 = v312 + v312
+    t162 = t161*v313
+    t163 = v276*v314
+    t164 = v313 + v313
+    v274 = t128*v5 + t129*v5 + t134*v6 + t136*v6 + t141*v7 - t130*v5 - t131*v5 - t140*v7
+    v275 = t128*v6 + t130*v6 + t136*v5 + t139*v7 + t142*v7 - t129*v6 - t131*v6 - t134*v5
+    v317 = t154*v276 + t157*v276 + t158*v274*v313 + t161*v274*v314 + t164*v275*v314 - t155*v276 - t156*v276 - t158*v275*v312
+    v316 = t154*v275 + t156*v275 + t159*v312 + t162*v274 + t163*t164 - t155*v275 - t157*v275 - t160*v274
+    v318 = -v316
+    v319 = v317*v317 + v318*v318
+    t165 = v319 <= 1e-20
+    t166 = t150 >= np.abs(v302)
+    t167 = v302 >= 0.0
+    t168 = t152 >= np.abs(v295)
+    t169 = v295 >= 0.0
+    v321 = np.where(t165, 1.0, v317)
+    v322 = np.where(t165, 0.0, v318)
+    t170 = np.abs(v321) >= np.abs(v322)
+    t171 = v322 >= 0.0
+    v82 = np.where(t25, 1.0, 1.0/np.sqrt(v80))
+    v83 = np.where(t25, 1.0, v78*v82)
+    t172 = np.abs(v83)
+    t173 = v83 >= 0.0
+    v340 = np.sqrt(0.5*t172 + 0.5)
+    v84 = np.where(t25, 0.0, v79*v82)
+    v341 = 0.5*v84/v340
+    v342 = np.where(t173, v340, v341)
+    v344 = v176*v342
+    v343 = np.where(t173, v341, v340)
+    v346 = v176*v343
+    v348 = v344*v64 - v346*v65
+    t174 = v348*v348
+    v345 = -(v177*v343)
+    v347 = v177*v342
+    v349 = v345*v64 - v347*v65
+    t175 = v349*v349
+    v350 = v344*v65 + v346*v64
+    t176 = v350*v350
+    v351 = v345*v65 + v347*v64
+    t177 = v351*v351
+    t178 = v348 + v348
+    t179 = t178*v4
+    t180 = t178*v351
+    t181 = v349 + v349
+    t182 = t181*v350
+    t183 = v351*v4
+    t184 = v350 + v350
+    t185 = t178*v349
+    t186 = t178*v350
+    t187 = t181*v351
+    t188 = t184*v351
+    t189 = t172 >= np.abs(v84)
+    t190 = v84 >= 0.0
+    v352 = t174*v2 + t175*v2 + t180*v3 + t181*t183 + t182*v3 - t176*v2 - t177*v2 - t179*v350
+    t191 = v352*v352
+    v362 = 1.0 - t191
+    v363 = np.sqrt(np.maximum(0.0, v362))
+    v367 = -v363
+    v368 = t191 + v367*v367
+    t192 = v368 <= 1e-20
+    v354 = t174*v4 + t177*v4 + t186*v2 + t187*v2 + t188*v3 - t175*v4 - t176*v4 - t185*v3
+    v373 = v354*v363
+    v353 = t174*v3 + t176*v3 + t179*v349 + t182*v2 + t183*t184 - t175*v3 - t177*v3 - t180*v2
+    v374 = -(v353*v363)
+    v375 = v373*v373 + v374*v374
+    t193 = v375 <= 1e-20
+    v377 = np.where(t193, 1.0, 1.0/np.sqrt(v375))
+    v378 = np.where(t193, 1.0, v373*v377)
+    t194 = np.abs(v378)
+    t195 = v378 >= 0.0
+    v370 = np.where(t192, 1.0, 1.0/np.sqrt(v368))
+    v371 = np.where(t192, 1.0, v352*v370)
+    t196 = np.abs(v371)
+    t197 = v371 >= 0.0
+    v380 = np.sqrt(0.5*t194 + 0.5)
+    v379 = np.where(t193, 0.0, v374*v377)
+    v381 = 0.5*v379/v380
+    v382 = np.where(t195, v380, v381)
+    v384 = np.sqrt(0.5*t196 + 0.5)
+    v372 = np.where(t192, 0.0, v367*v370)
+    v385 = 0.5*v372/v384
+    v386 = np.where(t197, v384, v385)
+    v388 = v382*v386
+    t198 = v388*v388
+    v383 = np.where(t195, v381, v380)
+    v389 = v383*v386
+    t199 = v389*v389
+    v387 = np.where(t197, v385, v384)
+    v390 = v382*v387
+    t200 = v390*v390
+    v391 = v383*v387
+    t201 = v391*v391
+    t202 = v388 + v388
+    v357 = t174*v7 + t177*v7 + t186*v5 + t187*v5 + t188*v6 - t175*v7 - t176*v7 - t185*v6
+    t203 = t202*v357
+    t204 = t202*v391
+    t205 = v389 + v389
+    t206 = t205*v390
+    t207 = v357*v391
+    t208 = v390 + v390
+    v355 = t174*v5 + t175*v5 + t180*v6 + t182*v6 + t187*v7 - t176*v5 - t177*v5 - t186*v7
+    v356 = t174*v6 + t176*v6 + t182*v5 + t185*v7 + t188*v7 - t175*v6 - t177*v6 - t180*v5
+    v394 = t198*v357 + t201*v357 + t202*v355*v390 + t205*v355*v391 + t208*v356*v391 - t199*v357 - t200*v357 - t202*v356*v389
+    v393 = t198*v356 + t200*v356 + t203*v389 + t206*v355 + t207*t208 - t199*v356 - t201*v356 - t204*v355
+    v395 = -v393
+    v396 = v394*v394 + v395*v395
+    t209 = v396 <= 1e-20
+    t210 = t194 >= np.abs(v379)
+    t211 = v379 >= 0.0
+    t212 = t196 >= np.abs(v372)
+    t213 = v372 >= 0.0
+    v398 = np.where(t209, 1.0, v394)
+    v399 = np.where(t209, 0.0, v395)
+    t214 = np.abs(v398) >= np.abs(v399)
+    t215 = v399 >= 0.0
+    v121 = np.where(v119 < -1e-10, 1.0, 0.0)
     v14 = np.where(np.abs(v10) > 0.08990000000899, 1.0, 0.0)
-    v143 = np.where(v141 < -1e-10, 1.0, 0.0)
-    v32 = np.where(v30 < -5.0062499999999956e-11, 1.0, 0.0)
-    v194 = np.maximum(np.maximum(v14, v143), v32)
-    v144 = np.where(v141 <= 1e-12, 1.0, 0.0)
-    v148 = np.where(t58, 1.0, 0.0)
+    v31 = np.where(v29 < -5.0062499999999956e-11, 1.0, 0.0)
+    v172 = np.maximum(np.maximum(v121, v14), v31)
+    v122 = np.where(v119 <= 1e-12, 1.0, 0.0)
+    v126 = np.where(t54, 1.0, 0.0)
+    v133 = np.where(t55, 1.0, 0.0)
     v15 = np.where(v12 <= 8.08201e-15, 1.0, 0.0)
-    v155 = np.where(t59, 1.0, 0.0)
-    v176 = np.where(t75, 1.0, 0.0)
-    v33 = np.where(v30 <= 5.006249999999995e-13, 1.0, 0.0)
-    v39 = np.where(t19, 1.0, 0.0)
-    v46 = np.where(t20, 1.0, 0.0)
-    v195 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v144, v148), v15), v155), v176), v33), v39), v46)
-    t228 = v194 + 4.0*v195 + 1.0
-    v228 = np.where(v226 < -1e-10, 1.0, 0.0)
-    v279 = np.maximum(np.maximum(v14, v228), v32)
-    v229 = np.where(v226 <= 1e-12, 1.0, 0.0)
-    v233 = np.where(t106, 1.0, 0.0)
-    v240 = np.where(t107, 1.0, 0.0)
-    v261 = np.where(t123, 1.0, 0.0)
-    v53 = np.where(t21, 1.0, 0.0)
-    v60 = np.where(t22, 1.0, 0.0)
-    v280 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v229), v233), v240), v261), v33), v53), v60)
-    t229 = v279 + 4.0*v280 + 1.0
-    v317 = np.where(v315 < -1e-10, 1.0, 0.0)
-    v75 = np.where(v73 < -5.0062499999999956e-11, 1.0, 0.0)
-    v368 = np.maximum(np.maximum(v14, v317), v75)
-    v318 = np.where(v315 <= 1e-12, 1.0, 0.0)
-    v322 = np.where(t156, 1.0, 0.0)
-    v329 = np.where(t157, 1.0, 0.0)
-    v350 = np.where(t173, 1.0, 0.0)
-    v76 = np.where(v73 <= 5.006249999999995e-13, 1.0, 0.0)
-    v82 = np.where(t25, 1.0, 0.0)
-    v89 = np.where(t26, 1.0, 0.0)
-    v369 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v318), v322), v329), v350), v76), v82), v89)
-    t230 = v368 + 4.0*v369 + 1.0
-    v402 = np.where(v400 < -1e-10, 1.0, 0.0)
-    v453 = np.maximum(np.maximum(v14, v402), v75)
-    v103 = np.where(t28, 1.0, 0.0)
-    v403 = np.where(v400 <= 1e-12, 1.0, 0.0)
-    v407 = np.where(t204, 1.0, 0.0)
-    v414 = np.where(t205, 1.0, 0.0)
-    v435 = np.where(t221, 1.0, 0.0)
-    v96 = np.where(t27, 1.0, 0.0)
-    v454 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v103, v15), v403), v407), v414), v435), v76), v96)
-    t231 = v453 + 4.0*v454 + 1.0
-    v34 = np.where(v30 <= 5.006249999999996e-19, 1.0, 0.0)
-    t232 = 1.0 - v34
+    v154 = np.where(t71, 1.0, 0.0)
+    v32 = np.where(v29 <= 5.006249999999995e-13, 1.0, 0.0)
+    v38 = np.where(t18, 1.0, 0.0)
+    v45 = np.where(t19, 1.0, 0.0)
+    v173 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v122, v126), v133), v15), v154), v32), v38), v45)
+    t216 = v172 + 4.0*v173 + 1.0
+    v206 = np.where(v204 < -1e-10, 1.0, 0.0)
+    v257 = np.maximum(np.maximum(v14, v206), v31)
+    v207 = np.where(v204 <= 1e-12, 1.0, 0.0)
+    v211 = np.where(t102, 1.0, 0.0)
+    v218 = np.where(t103, 1.0, 0.0)
+    v239 = np.where(t119, 1.0, 0.0)
+    v52 = np.where(t20, 1.0, 0.0)
+    v59 = np.where(t21, 1.0, 0.0)
+    v258 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v207), v211), v218), v239), v32), v52), v59)
+    t217 = v257 + 4.0*v258 + 1.0
+    v287 = np.where(v285 < -1e-10, 1.0, 0.0)
+    v338 = np.maximum(np.maximum(v14, v287), v31)
+    v288 = np.where(v285 <= 1e-12, 1.0, 0.0)
+    v292 = np.where(t148, 1.0, 0.0)
+    v299 = np.where(t149, 1.0, 0.0)
+    v320 = np.where(t165, 1.0, 0.0)
+    v74 = np.where(t24, 1.0, 0.0)
+    v339 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v288), v292), v299), v32), v320), v45), v74)
+    t218 = v338 + 4.0*v339 + 1.0
+    v364 = np.where(v362 < -1e-10, 1.0, 0.0)
+    v415 = np.maximum(np.maximum(v14, v31), v364)
+    v365 = np.where(v362 <= 1e-12, 1.0, 0.0)
+    v369 = np.where(t192, 1.0, 0.0)
+    v376 = np.where(t193, 1.0, 0.0)
+    v397 = np.where(t209, 1.0, 0.0)
+    v81 = np.where(t25, 1.0, 0.0)
+    v416 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v32), v365), v369), v376), v397), v59), v81)
+    t219 = v415 + 4.0*v416 + 1.0
+    v33 = np.where(v29 <= 5.006249999999996e-19, 1.0, 0.0)
+    t220 = 1.0 - v33
     v16 = np.where(v12 <= 8.082010000000002e-21, 1.0, 0.0)
-    t233 = 1.0 - v16
-    v77 = np.where(v73 <= 5.006249999999996e-19, 1.0, 0.0)
-    t234 = t233*(1.0 - v77)
-    v129 = np.where(t48, v49, v48)
-    v130 = np.where(t48, v48, v49)
-    v131 = np.arctan(v129/v130)
-    v132 = np.where((t30) & (t48), v131, np.where(t48, v131 + np.where(t49, 3.141592653589793, t50), np.where(t49, t51, t52) - v131))
-    v133 = np.where(t53, v42, v41)
-    v134 = np.where(t53, v41, v42)
-    v135 = np.arctan(v133/v134)
-    v136 = np.where((t32) & (t53), v135, np.where(t53, v135 + np.where(t54, 3.141592653589793, t50), np.where(t54, t51, t52) - v135))
-    v137 = np.where(t55, t12, v17)
-    v138 = np.where(t55, v17, t12)
-    v139 = np.arctan(v137/v138)
-    v140 = np.where((t15) & (t55), v139, np.where(t55, v139 + np.where(t56, 3.141592653589793, t50), np.where(t56, t51, t52) - v139))
-    v145 = np.where(v141 <= 1e-18, 1.0, 0.0)
-    v179 = np.where(t76, v158, v157)
-    v180 = np.where(t76, v157, v158)
-    v181 = np.arctan(v179/v180)
-    v182 = np.where((t61) & (t76), v181, np.where(t76, v181 + np.where(t77, 3.141592653589793, t50), np.where(t77, t51, t52) - v181))
-    v183 = np.where(t78, v151, v150)
-    v184 = np.where(t78, v150, v151)
-    v185 = np.arctan(v183/v184)
-    v186 = np.where((t63) & (t78), v185, np.where(t78, v185 + np.where(t79, 3.141592653589793, t50), np.where(t79, t51, t52) - v185))
-    v187 = np.where(t80, v178, v177)
-    v188 = np.where(t80, v177, v178)
-    v189 = np.arctan(v187/v188)
-    v190 = np.where((t80) & (v177 >= 0.0), v189, np.where(t80, v189 + np.where(t81, 3.141592653589793, t50), np.where(t81, t51, t52) - v189))
-    v191 = np.where(v182 > 0.0, t50 + v182, v182 + 3.141592653589793)
-    v192 = -v186
-    v193 = np.where(v190 > 0.0, t50 + v190, v190 + 3.141592653589793)
-    v218 = np.where(t101, v63, v62)
-    v219 = np.where(t101, v62, v63)
-    v220 = np.arctan(v218/v219)
-    v221 = np.where((t101) & (t83), v220, np.where(t101, v220 + np.where(t102, 3.141592653589793, t50), np.where(t102, t51, t52) - v220))
-    v222 = np.where(t103, v56, v55)
-    v223 = np.where(t103, v55, v56)
-    v224 = np.arctan(v222/v223)
-    v225 = np.where((t103) & (t85), v224, np.where(t103, v224 + np.where(t104, 3.141592653589793, t50), np.where(t104, t51, t52) - v224))
-    v230 = np.where(v226 <= 1e-18, 1.0, 0.0)
-    v264 = np.where(t124, v243, v242)
-    v265 = np.where(t124, v242, v243)
-    v266 = np.arctan(v264/v265)
-    v267 = np.where((t109) & (t124), v266, np.where(t124, v266 + np.where(t125, 3.141592653589793, t50), np.where(t125, t51, t52) - v266))
-    v268 = np.where(t126, v236, v235)
-    v269 = np.where(t126, v235, v236)
-    v270 = np.arctan(v268/v269)
-    v271 = np.where((t111) & (t126), v270, np.where(t126, v270 + np.where(t127, 3.141592653589793, t50), np.where(t127, t51, t52) - v270))
-    v272 = np.where(t128, v263, v262)
-    v273 = np.where(t128, v262, v263)
-    v274 = np.arctan(v272/v273)
-    v275 = np.where((t128) & (v262 >= 0.0), v274, np.where(t128, v274 + np.where(t129, 3.141592653589793, t50), np.where(t129, t51, t52) - v274))
-    v276 = np.where(v267 > 0.0, t50 + v267, v267 + 3.141592653589793)
-    v277 = -v271
-    v278 = np.where(v275 > 0.0, t50 + v275, v275 + 3.141592653589793)
-    v303 = np.where(t149, v92, v91)
-    v304 = np.where(t149, v91, v92)
-    v305 = np.arctan(v303/v304)
-    v306 = np.where((t131) & (t149), v305, np.where(t149, v305 + np.where(t150, 3.141592653589793, t50), np.where(t150, t51, t52) - v305))
-    v307 = np.where(t151, v85, v84)
-    v308 = np.where(t151, v84, v85)
-    v309 = np.arctan(v307/v308)
-    v310 = np.where((t133) & (t151), v309, np.where(t151, v309 + np.where(t152, 3.141592653589793, t50), np.where(t152, t51, t52) - v309))
-    v311 = np.where(t153, v19, v17)
-    v312 = np.where(t153, v17, v19)
-    v313 = np.arctan(v311/v312)
-    v314 = np.where((t15) & (t153), v313, np.where(t153, v313 + np.where(t154, 3.141592653589793, t50), np.where(t154, t51, t52) - v313))
-    v319 = np.where(v315 <= 1e-18, 1.0, 0.0)
-    v353 = np.where(t174, v332, v331)
-    v354 = np.where(t174, v331, v332)
-    v355 = np.arctan(v353/v354)
-    v356 = np.where((t159) & (t174), v355, np.where(t174, v355 + np.where(t175, 3.141592653589793, t50), np.where(t175, t51, t52) - v355))
-    v357 = np.where(t176, v325, v324)
-    v358 = np.where(t176, v324, v325)
-    v359 = np.arctan(v357/v358)
-    v360 = np.where((t161) & (t176), v359, np.where(t176, v359 + np.where(t177, 3.141592653589793, t50), np.where(t177, t51, t52) - v359))
-    v361 = np.where(t178, v352, v351)
-    v362 = np.where(t178, v351, v352)
-    v363 = np.arctan(v361/v362)
-    v364 = np.where((t178) & (v351 >= 0.0), v363, np.where(t178, v363 + np.where(t179, 3.141592653589793, t50), np.where(t179, t51, t52) - v363))
-    v365 = np.where(v356 > 0.0, t50 + v356, v356 + 3.141592653589793)
-    v366 = -v360
-    v367 = np.where(v364 > 0.0, t50 + v364, v364 + 3.141592653589793)
-    v392 = np.where(t199, v106, v105)
-    v393 = np.where(t199, v105, v106)
-    v394 = np.arctan(v392/v393)
-    v395 = np.where((t181) & (t199), v394, np.where(t199, v394 + np.where(t200, 3.141592653589793, t50), np.where(t200, t51, t52) - v394))
-    v396 = np.where(t201, v99, v98)
-    v397 = np.where(t201, v98, v99)
-    v398 = np.arctan(v396/v397)
-    v399 = np.where((t183) & (t201), v398, np.where(t201, v398 + np.where(t202, 3.141592653589793, t50), np.where(t202, t51, t52) - v398))
-    v404 = np.where(v400 <= 1e-18, 1.0, 0.0)
-    v438 = np.where(t222, v417, v416)
-    v439 = np.where(t222, v416, v417)
-    v440 = np.arctan(v438/v439)
-    v441 = np.where((t207) & (t222), v440, np.where(t222, v440 + np.where(t223, 3.141592653589793, t50), np.where(t223, t51, t52) - v440))
-    v442 = np.where(t224, v410, v409)
-    v443 = np.where(t224, v409, v410)
-    v444 = np.arctan(v442/v443)
-    v445 = np.where((t209) & (t224), v444, np.where(t224, v444 + np.where(t225, 3.141592653589793, t50), np.where(t225, t51, t52) - v444))
-    v446 = np.where(t226, v437, v436)
-    v447 = np.where(t226, v436, v437)
-    v448 = np.arctan(v446/v447)
-    v449 = np.where((t226) & (v436 >= 0.0), v448, np.where(t226, v448 + np.where(t227, 3.141592653589793, t50), np.where(t227, t51, t52) - v448))
-    v450 = np.where(v441 > 0.0, t50 + v441, v441 + 3.141592653589793)
-    v451 = -v445
-    v452 = np.where(v449 > 0.0, t50 + v449, v449 + 3.141592653589793)
+    t221 = 1.0 - v16
+    t222 = t220*t221
+    v107 = np.where(t44, v48, v47)
+    v108 = np.where(t44, v47, v48)
+    v109 = np.arctan(v107/v108)
+    v110 = np.where((t27) & (t44), v109, np.where(t44, v109 + np.where(t45, 3.141592653589793, t46), np.where(t45, t47, t48) - v109))
+    v111 = np.where(t49, v41, v40)
+    v112 = np.where(t49, v40, v41)
+    v113 = np.arctan(v111/v112)
+    v114 = np.where((t29) & (t49), v113, np.where(t49, v113 + np.where(t50, 3.141592653589793, t46), np.where(t50, t47, t48) - v113))
+    v115 = np.where(t51, t12, v17)
+    v116 = np.where(t51, v17, t12)
+    v117 = np.arctan(v115/v116)
+    v118 = np.where((t15) & (t51), v117, np.where(t51, v117 + np.where(t52, 3.141592653589793, t46), np.where(t52, t47, t48) - v117))
+    v123 = np.where(v119 <= 1e-18, 1.0, 0.0)
+    v157 = np.where(t72, v136, v135)
+    v158 = np.where(t72, v135, v136)
+    v159 = np.arctan(v157/v158)
+    v160 = np.where((t57) & (t72), v159, np.where(t72, v159 + np.where(t73, 3.141592653589793, t46), np.where(t73, t47, t48) - v159))
+    v161 = np.where(t74, v129, v128)
+    v162 = np.where(t74, v128, v129)
+    v163 = np.arctan(v161/v162)
+    v164 = np.where((t59) & (t74), v163, np.where(t74, v163 + np.where(t75, 3.141592653589793, t46), np.where(t75, t47, t48) - v163))
+    v165 = np.where(t76, v156, v155)
+    v166 = np.where(t76, v155, v156)
+    v167 = np.arctan(v165/v166)
+    v168 = np.where((t76) & (v155 >= 0.0), v167, np.where(t76, v167 + np.where(t77, 3.141592653589793, t46), np.where(t77, t47, t48) - v167))
+    v169 = np.where(v160 > 0.0, t46 + v160, v160 + 3.141592653589793)
+    v170 = -v164
+    v171 = np.where(v168 > 0.0, t46 + v168, v168 + 3.141592653589793)
+    v196 = np.where(t97, v62, v61)
+    v197 = np.where(t97, v61, v62)
+    v198 = np.arctan(v196/v197)
+    v199 = np.where((t79) & (t97), v198, np.where(t97, v198 + np.where(t98, 3.141592653589793, t46), np.where(t98, t47, t48) - v198))
+    v200 = np.where(t99, v55, v54)
+    v201 = np.where(t99, v54, v55)
+    v202 = np.arctan(v200/v201)
+    v203 = np.where((t81) & (t99), v202, np.where(t99, v202 + np.where(t100, 3.141592653589793, t46), np.where(t100, t47, t48) - v202))
+    v208 = np.where(v204 <= 1e-18, 1.0, 0.0)
+    v242 = np.where(t120, v221, v220)
+    v243 = np.where(t120, v220, v221)
+    v244 = np.arctan(v242/v243)
+    v245 = np.where((t105) & (t120), v244, np.where(t120, v244 + np.where(t121, 3.141592653589793, t46), np.where(t121, t47, t48) - v244))
+    v246 = np.where(t122, v214, v213)
+    v247 = np.where(t122, v213, v214)
+    v248 = np.arctan(v246/v247)
+    v249 = np.where((t107) & (t122), v248, np.where(t122, v248 + np.where(t123, 3.141592653589793, t46), np.where(t123, t47, t48) - v248))
+    v250 = np.where(t124, v241, v240)
+    v251 = np.where(t124, v240, v241)
+    v252 = np.arctan(v250/v251)
+    v253 = np.where((t124) & (v240 >= 0.0), v252, np.where(t124, v252 + np.where(t125, 3.141592653589793, t46), np.where(t125, t47, t48) - v252))
+    v254 = np.where(v245 > 0.0, t46 + v245, v245 + 3.141592653589793)
+    v255 = -v249
+    v256 = np.where(v253 > 0.0, t46 + v253, v253 + 3.141592653589793)
+    v277 = np.where(t143, v77, v76)
+    v278 = np.where(t143, v76, v77)
+    v279 = np.arctan(v277/v278)
+    v280 = np.where((t127) & (t143), v279, np.where(t143, v279 + np.where(t144, 3.141592653589793, t46), np.where(t144, t47, t48) - v279))
+    v281 = np.where(t145, v19, v17)
+    v282 = np.where(t145, v17, v19)
+    v283 = np.arctan(v281/v282)
+    v284 = np.where((t145) & (t15), v283, np.where(t145, v283 + np.where(t146, 3.141592653589793, t46), np.where(t146, t47, t48) - v283))
+    v289 = np.where(v285 <= 1e-18, 1.0, 0.0)
+    v323 = np.where(t166, v302, v301)
+    v324 = np.where(t166, v301, v302)
+    v325 = np.arctan(v323/v324)
+    v326 = np.where((t151) & (t166), v325, np.where(t166, v325 + np.where(t167, 3.141592653589793, t46), np.where(t167, t47, t48) - v325))
+    v327 = np.where(t168, v295, v294)
+    v328 = np.where(t168, v294, v295)
+    v329 = np.arctan(v327/v328)
+    v330 = np.where((t153) & (t168), v329, np.where(t168, v329 + np.where(t169, 3.141592653589793, t46), np.where(t169, t47, t48) - v329))
+    v331 = np.where(t170, v322, v321)
+    v332 = np.where(t170, v321, v322)
+    v333 = np.arctan(v331/v332)
+    v334 = np.where((t170) & (v321 >= 0.0), v333, np.where(t170, v333 + np.where(t171, 3.141592653589793, t46), np.where(t171, t47, t48) - v333))
+    v335 = np.where(v326 > 0.0, t46 + v326, v326 + 3.141592653589793)
+    v336 = -v330
+    v337 = np.where(v334 > 0.0, t46 + v334, v334 + 3.141592653589793)
+    v358 = np.where(t189, v84, v83)
+    v359 = np.where(t189, v83, v84)
+    v360 = np.arctan(v358/v359)
+    v361 = np.where((t173) & (t189), v360, np.where(t189, v360 + np.where(t190, 3.141592653589793, t46), np.where(t190, t47, t48) - v360))
+    v366 = np.where(v362 <= 1e-18, 1.0, 0.0)
+    v400 = np.where(t210, v379, v378)
+    v401 = np.where(t210, v378, v379)
+    v402 = np.arctan(v400/v401)
+    v403 = np.where((t195) & (t210), v402, np.where(t210, v402 + np.where(t211, 3.141592653589793, t46), np.where(t211, t47, t48) - v402))
+    v404 = np.where(t212, v372, v371)
+    v405 = np.where(t212, v371, v372)
+    v406 = np.arctan(v404/v405)
+    v407 = np.where((t197) & (t212), v406, np.where(t212, v406 + np.where(t213, 3.141592653589793, t46), np.where(t213, t47, t48) - v406))
+    v408 = np.where(t214, v399, v398)
+    v409 = np.where(t214, v398, v399)
+    v410 = np.arctan(v408/v409)
+    v411 = np.where((t214) & (v398 >= 0.0), v410, np.where(t214, v410 + np.where(t215, 3.141592653589793, t46), np.where(t215, t47, t48) - v410))
+    v412 = np.where(v403 > 0.0, t46 + v403, v403 + 3.141592653589793)
+    v413 = -v407
+    v414 = np.where(v411 > 0.0, t46 + v411, v411 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v132
-    out[..., 1] = v136
-    out[..., 2] = v140
-    out[..., 3] = v182
-    out[..., 4] = v186
-    out[..., 5] = v190
-    out[..., 6] = v132
-    out[..., 7] = v136
-    out[..., 8] = v140
-    out[..., 9] = v191
-    out[..., 10] = v192
-    out[..., 11] = v193
-    out[..., 12] = v221
-    out[..., 13] = v225
-    out[..., 14] = v140
-    out[..., 15] = v267
-    out[..., 16] = v271
-    out[..., 17] = v275
-    out[..., 18] = v221
-    out[..., 19] = v225
-    out[..., 20] = v140
-    out[..., 21] = v276
-    out[..., 22] = v277
-    out[..., 23] = v278
-    out[..., 24] = v306
-    out[..., 25] = v310
-    out[..., 26] = v314
-    out[..., 27] = v356
-    out[..., 28] = v360
-    out[..., 29] = v364
-    out[..., 30] = v306
-    out[..., 31] = v310
-    out[..., 32] = v314
-    out[..., 33] = v365
-    out[..., 34] = v366
-    out[..., 35] = v367
-    out[..., 36] = v395
-    out[..., 37] = v399
-    out[..., 38] = v314
-    out[..., 39] = v441
-    out[..., 40] = v445
-    out[..., 41] = v449
-    out[..., 42] = v395
-    out[..., 43] = v399
-    out[..., 44] = v314
-    out[..., 45] = v450
-    out[..., 46] = v451
-    out[..., 47] = v452
-    out[..., 0] = t228
-    out[..., 1] = t228
-    out[..., 2] = t229
-    out[..., 3] = t229
-    out[..., 4] = t230
-    out[..., 5] = t230
-    out[..., 6] = t231
-    out[..., 7] = t231
+    out[..., 0] = v110
+    out[..., 1] = v114
+    out[..., 2] = v118
+    out[..., 3] = v160
+    out[..., 4] = v164
+    out[..., 5] = v168
+    out[..., 6] = v110
+    out[..., 7] = v114
+    out[..., 8] = v118
+    out[..., 9] = v169
+    out[..., 10] = v170
+    out[..., 11] = v171
+    out[..., 12] = v199
+    out[..., 13] = v203
+    out[..., 14] = v118
+    out[..., 15] = v245
+    out[..., 16] = v249
+    out[..., 17] = v253
+    out[..., 18] = v199
+    out[..., 19] = v203
+    out[..., 20] = v118
+    out[..., 21] = v254
+    out[..., 22] = v255
+    out[..., 23] = v256
+    out[..., 24] = v110
+    out[..., 25] = v280
+    out[..., 26] = v284
+    out[..., 27] = v326
+    out[..., 28] = v330
+    out[..., 29] = v334
+    out[..., 30] = v110
+    out[..., 31] = v280
+    out[..., 32] = v284
+    out[..., 33] = v335
+    out[..., 34] = v336
+    out[..., 35] = v337
+    out[..., 36] = v199
+    out[..., 37] = v361
+    out[..., 38] = v284
+    out[..., 39] = v403
+    out[..., 40] = v407
+    out[..., 41] = v411
+    out[..., 42] = v199
+    out[..., 43] = v361
+    out[..., 44] = v284
+    out[..., 45] = v412
+    out[..., 46] = v413
+    out[..., 47] = v414
+    out[..., 0] = t216
+    out[..., 1] = t216
+    out[..., 2] = t217
+    out[..., 3] = t217
+    out[..., 4] = t218
+    out[..., 5] = t218
+    out[..., 6] = t219
+    out[..., 7] = t219
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v145)*(1.0 - v155)
-    out[..., 2] = t232
-    out[..., 3] = t232*(1.0 - v230)*(1.0 - v240)
-    out[..., 4] = t233
-    out[..., 5] = t233*(1.0 - v319)*(1.0 - v329)
-    out[..., 6] = t234
-    out[..., 7] = t234*(1.0 - v404)*(1.0 - v414)
+    out[..., 1] = (1.0 - v123)*(1.0 - v133)
+    out[..., 2] = t220
+    out[..., 3] = t220*(1.0 - v208)*(1.0 - v218)
+    out[..., 4] = t221
+    out[..., 5] = t221*(1.0 - v289)*(1.0 - v299)
+    out[..., 6] = t222
+    out[..., 7] = t222*(1.0 - v366)*(1.0 - v376)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 
-# ops: mul=681 add=474 neg=26 div=57 sqrt=40 trig=22 (atan=22) cmp=210
+# ops: mul=661 add=462 neg=25 div=51 sqrt=35 trig=20 (atan=20) cmp=194
 def _ik_dualquat(pose):
     """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -1766,716 +1673,668 @@ def _ik_dualquat(pose):
     t36 = v28*v46
     v44 = 0.6*t35 - 0.02*t34
     t37 = v28*v44
-    v47 = v44*v44 + v46*v46
-    v48 = v47 - t29
-    v49 = np.sqrt(np.maximum(0.0, v48))
-    v53 = -v49
-    v54 = t36 + v44*v53
-    v55 = v46*v53 - t37
-    v56 = v54*v54 + v55*v55
-    t38 = v56 <= 2.506253906249996e-21
-    v61 = v22*v53
-    v62 = v23*v53
-    v63 = v61*v61 + v62*v62
-    t39 = v63 <= 2.506253906249996e-21
-    v68 = t36 + v44*v49
-    v69 = v46*v49 - t37
-    v70 = v68*v68 + v69*v69
-    t40 = v70 <= 2.506253906249996e-21
-    v75 = v22*v49
-    v76 = v23*v49
-    v77 = v75*v75 + v76*v76
-    t41 = v77 <= 2.506253906249996e-21
+    v47 = v29 - t29
+    v48 = np.sqrt(np.maximum(0.0, v47))
+    v52 = -v48
+    v53 = t36 + v44*v52
+    v54 = v46*v52 - t37
+    v55 = v53*v53 + v54*v54
+    t38 = v55 <= 2.506253906249996e-21
+    v60 = v22*v52
+    v61 = v23*v52
+    v62 = v60*v60 + v61*v61
+    t39 = v62 <= 2.506253906249996e-21
+    v67 = t36 + v44*v48
+    v68 = v46*v48 - t37
+    v69 = v67*v67 + v68*v68
+    t40 = v69 <= 2.506253906249996e-21
+    v74 = v22*v48
+    v75 = v23*v48
+    v76 = v74*v74 + v75*v75
+    t41 = v76 <= 2.506253906249996e-21
     v39 = -t30
-    v82 = t32*v39
-    v84 = np.where(t33, v82, v40)
-    t42 = v84*v84
-    v83 = np.where(t33, v40, v82)
-    t43 = v83*v83
-    v86 = 0.375*t42 + 0.375*t43 - 0.62*v83*v84
-    v87 = v86 - 0.375
-    t44 = v28*v87
-    v85 = 0.6*t43 - 0.02*t42
-    t45 = v28*v85
-    v88 = v85*v85 + v87*v87
-    v89 = v88 - t29
-    v90 = np.sqrt(np.maximum(0.0, v89))
-    v94 = -v90
-    v95 = t44 + v85*v94
-    v96 = v87*v94 - t45
-    v97 = v95*v95 + v96*v96
-    t46 = v97 <= 2.506253906249996e-21
-    v102 = v22*v94
-    v103 = v23*v94
-    v104 = v102*v102 + v103*v103
-    t47 = v104 <= 2.506253906249996e-21
-    v109 = t44 + v85*v90
-    v110 = v87*v90 - t45
-    v111 = v109*v109 + v110*v110
-    t48 = v111 <= 2.506253906249996e-21
-    v116 = v22*v90
-    v117 = v23*v90
-    v118 = v116*v116 + v117*v117
-    t49 = v118 <= 2.506253906249996e-21
-    v65 = np.where(t39, 1.0, 1.0/np.sqrt(v63))
-    v66 = np.where(t39, 1.0, v61*v65)
-    t50 = np.abs(v66)
-    t51 = v66 >= 0.0
-    v58 = np.where(t38, 1.0, 1.0/np.sqrt(v56))
-    v59 = np.where(t38, 1.0, v54*v58)
-    t52 = np.abs(v59)
-    t53 = v59 >= 0.0
-    v123 = np.sqrt(0.5*t50 + 0.5)
-    v67 = np.where(t39, 0.0, v62*v65)
-    v124 = 0.5*v67/v123
-    v125 = np.where(t51, v123, v124)
-    v127 = np.sqrt(0.5*t52 + 0.5)
-    v60 = np.where(t38, 0.0, v55*v58)
-    v128 = 0.5*v60/v127
-    v129 = np.where(t53, v127, v128)
-    v131 = v125*v129
-    v130 = np.where(t53, v128, v127)
-    v133 = v125*v130
-    v135 = v131*v42 - v133*v43
-    t54 = v135*v135
-    v126 = np.where(t51, v124, v123)
-    v132 = -(v126*v130)
-    v134 = v126*v129
-    v136 = v132*v42 - v134*v43
-    t55 = v136*v136
-    v137 = v131*v43 + v133*v42
-    t56 = v137*v137
-    v138 = v132*v43 + v134*v42
-    t57 = v138*v138
-    t58 = v135 + v135
-    t59 = t58*v4
-    t60 = t58*v138
-    t61 = v136 + v136
-    t62 = t61*v137
-    t63 = v138*v4
-    t64 = v137 + v137
-    t65 = t58*v136
-    t66 = t58*v137
-    t67 = t61*v138
-    t68 = t64*v138
-    t69 = t50 >= np.abs(v67)
-    t70 = v67 >= 0.0
-    t71 = -3.141592653589793
-    t72 = 1.5707963267948966
-    t73 = -t72
-    t74 = t52 >= np.abs(v60)
-    t75 = v60 >= 0.0
-    t76 = t31 >= np.abs(t30)
-    t77 = t30 >= 0.0
-    v139 = t54*v2 + t55*v2 + t60*v3 + t61*t63 + t62*v3 - t56*v2 - t57*v2 - t59*v137
-    t78 = v139*v139
-    v157 = 1.0 - t78
-    v158 = np.sqrt(np.maximum(0.0, v157))
-    v162 = -v158
-    v163 = t78 + v162*v162
-    t79 = v163 <= 1e-20
-    v141 = t54*v4 + t57*v4 + t66*v2 + t67*v2 + t68*v3 - t55*v4 - t56*v4 - t65*v3
-    v168 = v141*v158
-    v140 = t54*v3 + t56*v3 + t59*v136 + t62*v2 + t63*t64 - t55*v3 - t57*v3 - t60*v2
-    v169 = -(v140*v158)
-    v170 = v168*v168 + v169*v169
-    t80 = v170 <= 1e-20
-    v172 = np.where(t80, 1.0, 1.0/np.sqrt(v170))
-    v173 = np.where(t80, 1.0, v168*v172)
-    t81 = np.abs(v173)
-    t82 = v173 >= 0.0
-    v165 = np.where(t79, 1.0, 1.0/np.sqrt(v163))
-    v166 = np.where(t79, 1.0, v139*v165)
-    t83 = np.abs(v166)
-    t84 = v166 >= 0.0
-    v175 = np.sqrt(0.5*t81 + 0.5)
-    v174 = np.where(t80, 0.0, v169*v172)
-    v176 = 0.5*v174/v175
-    v177 = np.where(t82, v175, v176)
-    v179 = np.sqrt(0.5*t83 + 0.5)
-    v167 = np.where(t79, 0.0, v162*v165)
-    v180 = 0.5*v167/v179
-    v181 = np.where(t84, v179, v180)
-    v183 = v177*v181
-    t85 = v183*v183
-    v178 = np.where(t82, v176, v175)
-    v184 = v178*v181
-    t86 = v184*v184
-    v182 = np.where(t84, v180, v179)
-    v185 = v177*v182
-    t87 = v185*v185
-    v186 = v178*v182
-    t88 = v186*v186
-    t89 = v183 + v183
+    v81 = t32*v39
+    v83 = np.where(t33, v81, v40)
+    t42 = v83*v83
+    v82 = np.where(t33, v40, v81)
+    t43 = v82*v82
+    v85 = 0.375*t42 + 0.375*t43 - 0.62*v82*v83
+    v86 = v85 - 0.375
+    t44 = v28*v86
+    v84 = 0.6*t43 - 0.02*t42
+    t45 = v28*v84
+    v87 = t44 + v52*v84
+    v88 = v52*v86 - t45
+    v89 = v87*v87 + v88*v88
+    t46 = v89 <= 2.506253906249996e-21
+    v94 = t44 + v48*v84
+    v95 = v48*v86 - t45
+    v96 = v94*v94 + v95*v95
+    t47 = v96 <= 2.506253906249996e-21
+    v64 = np.where(t39, 1.0, 1.0/np.sqrt(v62))
+    v65 = np.where(t39, 1.0, v60*v64)
+    t48 = np.abs(v65)
+    t49 = v65 >= 0.0
+    v57 = np.where(t38, 1.0, 1.0/np.sqrt(v55))
+    v58 = np.where(t38, 1.0, v53*v57)
+    t50 = np.abs(v58)
+    t51 = v58 >= 0.0
+    v101 = np.sqrt(0.5*t48 + 0.5)
+    v66 = np.where(t39, 0.0, v61*v64)
+    v102 = 0.5*v66/v101
+    v103 = np.where(t49, v101, v102)
+    v105 = np.sqrt(0.5*t50 + 0.5)
+    v59 = np.where(t38, 0.0, v54*v57)
+    v106 = 0.5*v59/v105
+    v107 = np.where(t51, v105, v106)
+    v109 = v103*v107
+    v108 = np.where(t51, v106, v105)
+    v111 = v103*v108
+    v113 = v109*v42 - v111*v43
+    t52 = v113*v113
+    v104 = np.where(t49, v102, v101)
+    v110 = -(v104*v108)
+    v112 = v104*v107
+    v114 = v110*v42 - v112*v43
+    t53 = v114*v114
+    v115 = v109*v43 + v111*v42
+    t54 = v115*v115
+    v116 = v110*v43 + v112*v42
+    t55 = v116*v116
+    t56 = v113 + v113
+    t57 = t56*v4
+    t58 = t56*v116
+    t59 = v114 + v114
+    t60 = t59*v115
+    t61 = v116*v4
+    t62 = v115 + v115
+    t63 = t56*v114
+    t64 = t56*v115
+    t65 = t59*v116
+    t66 = t62*v116
+    t67 = t48 >= np.abs(v66)
+    t68 = v66 >= 0.0
+    t69 = -3.141592653589793
+    t70 = 1.5707963267948966
+    t71 = -t70
+    t72 = t50 >= np.abs(v59)
+    t73 = v59 >= 0.0
+    t74 = t31 >= np.abs(t30)
+    t75 = t30 >= 0.0
+    v117 = t52*v2 + t53*v2 + t58*v3 + t59*t61 + t60*v3 - t54*v2 - t55*v2 - t57*v115
+    t76 = v117*v117
+    v135 = 1.0 - t76
+    v136 = np.sqrt(np.maximum(0.0, v135))
+    v140 = -v136
+    v141 = t76 + v140*v140
+    t77 = v141 <= 1e-20
+    v119 = t52*v4 + t55*v4 + t64*v2 + t65*v2 + t66*v3 - t53*v4 - t54*v4 - t63*v3
+    v146 = v119*v136
+    v118 = t52*v3 + t54*v3 + t57*v114 + t60*v2 + t61*t62 - t53*v3 - t55*v3 - t58*v2
+    v147 = -(v118*v136)
+    v148 = v146*v146 + v147*v147
+    t78 = v148 <= 1e-20
+    v150 = np.where(t78, 1.0, 1.0/np.sqrt(v148))
+    v151 = np.where(t78, 1.0, v146*v150)
+    t79 = np.abs(v151)
+    t80 = v151 >= 0.0
+    v143 = np.where(t77, 1.0, 1.0/np.sqrt(v141))
+    v144 = np.where(t77, 1.0, v117*v143)
+    t81 = np.abs(v144)
+    t82 = v144 >= 0.0
+    v153 = np.sqrt(0.5*t79 + 0.5)
+    v152 = np.where(t78, 0.0, v147*v150)
+    v154 = 0.5*v152/v153
+    v155 = np.where(t80, v153, v154)
+    v157 = np.sqrt(0.5*t81 + 0.5)
+    v145 = np.where(t77, 0.0, v140*v143)
+    v158 = 0.5*v145/v157
+    v159 = np.where(t82, v157, v158)
+    v161 = v155*v159
+    t83 = v161*v161
+    v156 = np.where(t80, v154, v153)
+    v162 = v156*v159
+    t84 = v162*v162
+    v160 = np.where(t82, v158, v157)
+    v163 = v155*v160
+    t85 = v163*v163
+    v164 = v156*v160
+    t86 = v164*v164
+    t87 = v161 + v161
     v25 = t15 + t20
     v26 = 2.0*qy*qz*v1 - t23
     v27 = t22 + t6 + t7 + t8
-    v144 = t54*v27 + t57*v27 + t66*v25 + t67*v25 + t68*v26 - t55*v27 - t56*v27 - t65*v26
-    t90 = t89*v144
-    t91 = t89*v186
-    t92 = v184 + v184
-    t93 = t92*v185
-    t94 = v144*v186
-    t95 = v185 + v185
-    v142 = t54*v25 + t55*v25 + t60*v26 + t62*v26 + t67*v27 - t56*v25 - t57*v25 - t66*v27
-    v143 = t54*v26 + t56*v26 + t62*v25 + t65*v27 + t68*v27 - t55*v26 - t57*v26 - t60*v25
-    v189 = t85*v144 + t88*v144 + t89*v142*v185 + t92*v142*v186 + t95*v143*v186 - t86*v144 - t87*v144 - t89*v143*v184
-    v188 = t85*v143 + t87*v143 + t90*v184 + t93*v142 + t94*t95 - t86*v143 - t88*v143 - t91*v142
-    v190 = -v188
-    v191 = v189*v189 + v190*v190
-    t96 = v191 <= 1e-20
-    t97 = t81 >= np.abs(v174)
-    t98 = v174 >= 0.0
-    t99 = t83 >= np.abs(v167)
-    t100 = v167 >= 0.0
-    v193 = np.where(t96, 1.0, v189)
-    v194 = np.where(t96, 0.0, v190)
-    t101 = np.abs(v193) >= np.abs(v194)
-    t102 = v194 >= 0.0
-    v79 = np.where(t41, 1.0, 1.0/np.sqrt(v77))
-    v80 = np.where(t41, 1.0, v75*v79)
-    t103 = np.abs(v80)
-    t104 = v80 >= 0.0
-    v72 = np.where(t40, 1.0, 1.0/np.sqrt(v70))
-    v73 = np.where(t40, 1.0, v68*v72)
-    t105 = np.abs(v73)
-    t106 = v73 >= 0.0
-    v212 = np.sqrt(0.5*t103 + 0.5)
-    v81 = np.where(t41, 0.0, v76*v79)
-    v213 = 0.5*v81/v212
-    v214 = np.where(t104, v212, v213)
-    v216 = np.sqrt(0.5*t105 + 0.5)
-    v74 = np.where(t40, 0.0, v69*v72)
-    v217 = 0.5*v74/v216
-    v218 = np.where(t106, v216, v217)
-    v220 = v214*v218
-    v219 = np.where(t106, v217, v216)
-    v222 = v214*v219
-    v224 = v220*v42 - v222*v43
-    t107 = v224*v224
-    v215 = np.where(t104, v213, v212)
-    v221 = -(v215*v219)
-    v223 = v215*v218
-    v225 = v221*v42 - v223*v43
-    t108 = v225*v225
-    v226 = v220*v43 + v222*v42
-    t109 = v226*v226
-    v227 = v221*v43 + v223*v42
-    t110 = v227*v227
-    t111 = v224 + v224
-    t112 = t111*v4
-    t113 = t111*v227
-    t114 = v225 + v225
-    t115 = t114*v226
-    t116 = v227*v4
-    t117 = v226 + v226
-    t118 = t111*v225
-    t119 = t111*v226
-    t120 = t114*v227
-    t121 = t117*v227
-    t122 = t103 >= np.abs(v81)
-    t123 = v81 >= 0.0
-    t124 = t105 >= np.abs(v74)
-    t125 = v74 >= 0.0
-    v228 = t107*v2 + t108*v2 + t113*v3 + t114*t116 + t115*v3 - t109*v2 - t110*v2 - t112*v226
-    t126 = v228*v228
-    v242 = 1.0 - t126
-    v243 = np.sqrt(np.maximum(0.0, v242))
-    v247 = -v243
-    v248 = t126 + v247*v247
-    t127 = v248 <= 1e-20
-    v230 = t107*v4 + t110*v4 + t119*v2 + t120*v2 + t121*v3 - t108*v4 - t109*v4 - t118*v3
-    v253 = v230*v243
-    v229 = t107*v3 + t109*v3 + t112*v225 + t115*v2 + t116*t117 - t108*v3 - t110*v3 - t113*v2
-    v254 = -(v229*v243)
-    v255 = v253*v253 + v254*v254
-    t128 = v255 <= 1e-20
-    v257 = np.where(t128, 1.0, 1.0/np.sqrt(v255))
-    v258 = np.where(t128, 1.0, v253*v257)
-    t129 = np.abs(v258)
-    t130 = v258 >= 0.0
-    v250 = np.where(t127, 1.0, 1.0/np.sqrt(v248))
-    v251 = np.where(t127, 1.0, v228*v250)
-    t131 = np.abs(v251)
-    t132 = v251 >= 0.0
-    v260 = np.sqrt(0.5*t129 + 0.5)
-    v259 = np.where(t128, 0.0, v254*v257)
-    v261 = 0.5*v259/v260
-    v262 = np.where(t130, v260, v261)
-    v264 = np.sqrt(0.5*t131 + 0.5)
-    v252 = np.where(t127, 0.0, v247*v250)
-    v265 = 0.5*v252/v264
-    v266 = np.where(t132, v264, v265)
-    v268 = v262*v266
-    t133 = v268*v268
-    v263 = np.where(t130, v261, v260)
-    v269 = v263*v266
-    t134 = v269*v269
-    v267 = np.where(t132, v265, v264)
-    v270 = v262*v267
-    t135 = v270*v270
-    v271 = v263*v267
-    t136 = v271*v271
-    t137 = v268 + v268
-    v233 = t107*v27 + t110*v27 + t119*v25 + t120*v25 + t121*v26 - t108*v27 - t109*v27 - t118*v26
-    t138 = t137*v233
-    t139 = t137*v271
-    t140 = v269 + v269
-    t141 = t140*v270
-    t142 = v233*v271
-    t143 = v270 + v270
-    v231 = t107*v25 + t108*v25 + t113*v26 + t115*v26 + t120*v27 - t109*v25 - t110*v25 - t119*v27
-    v232 = t107*v26 + t109*v26 + t115*v25 + t118*v27 + t121*v27 - t108*v26 - t110*v26 - t113*v25
-    v274 = t133*v233 + t136*v233 + t137*v231*v270 + t140*v231*v271 + t143*v232*v271 - t134*v233 - t135*v233 - t137*v232*v269
-    v273 = t133*v232 + t135*v232 + t138*v269 + t141*v231 + t142*t143 - t134*v232 - t136*v232 - t139*v231
-    v275 = -v273
-    v276 = v274*v274 + v275*v275
-    t144 = v276 <= 1e-20
-    t145 = t129 >= np.abs(v259)
-    t146 = v259 >= 0.0
-    t147 = t131 >= np.abs(v252)
-    t148 = v252 >= 0.0
-    v278 = np.where(t144, 1.0, v274)
-    v279 = np.where(t144, 0.0, v275)
-    t149 = np.abs(v278) >= np.abs(v279)
-    t150 = v279 >= 0.0
-    v106 = np.where(t47, 1.0, 1.0/np.sqrt(v104))
-    v107 = np.where(t47, 1.0, v102*v106)
-    t151 = np.abs(v107)
-    t152 = v107 >= 0.0
-    v99 = np.where(t46, 1.0, 1.0/np.sqrt(v97))
-    v100 = np.where(t46, 1.0, v95*v99)
-    t153 = np.abs(v100)
-    t154 = v100 >= 0.0
-    v297 = np.sqrt(0.5*t151 + 0.5)
-    v108 = np.where(t47, 0.0, v103*v106)
-    v298 = 0.5*v108/v297
-    v299 = np.where(t152, v297, v298)
-    v301 = np.sqrt(0.5*t153 + 0.5)
-    v101 = np.where(t46, 0.0, v96*v99)
-    v302 = 0.5*v101/v301
-    v303 = np.where(t154, v301, v302)
-    v305 = v299*v303
-    v304 = np.where(t154, v302, v301)
-    v307 = v299*v304
-    v309 = v305*v83 - v307*v84
-    t155 = v309*v309
-    v300 = np.where(t152, v298, v297)
-    v306 = -(v300*v304)
-    v308 = v300*v303
-    v310 = v306*v83 - v308*v84
-    t156 = v310*v310
-    v311 = v305*v84 + v307*v83
-    t157 = v311*v311
-    v312 = v306*v84 + v308*v83
-    t158 = v312*v312
-    t159 = v309 + v309
-    t160 = t159*v4
-    t161 = t159*v312
-    t162 = v310 + v310
-    t163 = t162*v311
-    t164 = v312*v4
-    t165 = v311 + v311
-    t166 = t159*v310
-    t167 = t159*v311
-    t168 = t162*v312
-    t169 = t165*v312
-    t170 = t151 >= np.abs(v108)
-    t171 = v108 >= 0.0
-    t172 = t153 >= np.abs(v101)
-    t173 = v101 >= 0.0
-    t174 = t31 >= np.abs(v39)
-    t175 = v39 >= 0.0
-    v313 = t155*v2 + t156*v2 + t161*v3 + t162*t164 + t163*v3 - t157*v2 - t158*v2 - t160*v311
-    t176 = v313*v313
-    v331 = 1.0 - t176
-    v332 = np.sqrt(np.maximum(0.0, v331))
-    v336 = -v332
-    v337 = t176 + v336*v336
-    t177 = v337 <= 1e-20
-    v315 = t155*v4 + t158*v4 + t167*v2 + t168*v2 + t169*v3 - t156*v4 - t157*v4 - t166*v3
-    v342 = v315*v332
-    v314 = t155*v3 + t157*v3 + t160*v310 + t163*v2 + t164*t165 - t156*v3 - t158*v3 - t161*v2
-    v343 = -(v314*v332)
-    v344 = v342*v342 + v343*v343
-    t178 = v344 <= 1e-20
-    v346 = np.where(t178, 1.0, 1.0/np.sqrt(v344))
-    v347 = np.where(t178, 1.0, v342*v346)
-    t179 = np.abs(v347)
-    t180 = v347 >= 0.0
-    v339 = np.where(t177, 1.0, 1.0/np.sqrt(v337))
-    v340 = np.where(t177, 1.0, v313*v339)
-    t181 = np.abs(v340)
-    t182 = v340 >= 0.0
-    v349 = np.sqrt(0.5*t179 + 0.5)
-    v348 = np.where(t178, 0.0, v343*v346)
-    v350 = 0.5*v348/v349
-    v351 = np.where(t180, v349, v350)
-    v353 = np.sqrt(0.5*t181 + 0.5)
-    v341 = np.where(t177, 0.0, v336*v339)
-    v354 = 0.5*v341/v353
-    v355 = np.where(t182, v353, v354)
-    v357 = v351*v355
-    t183 = v357*v357
-    v352 = np.where(t180, v350, v349)
-    v358 = v352*v355
-    t184 = v358*v358
-    v356 = np.where(t182, v354, v353)
-    v359 = v351*v356
-    t185 = v359*v359
-    v360 = v352*v356
-    t186 = v360*v360
-    t187 = v357 + v357
-    v318 = t155*v27 + t158*v27 + t167*v25 + t168*v25 + t169*v26 - t156*v27 - t157*v27 - t166*v26
-    t188 = t187*v318
-    t189 = t187*v360
-    t190 = v358 + v358
-    t191 = t190*v359
-    t192 = v318*v360
-    t193 = v359 + v359
-    v316 = t155*v25 + t156*v25 + t161*v26 + t163*v26 + t168*v27 - t157*v25 - t158*v25 - t167*v27
-    v317 = t155*v26 + t157*v26 + t163*v25 + t166*v27 + t169*v27 - t156*v26 - t158*v26 - t161*v25
-    v363 = t183*v318 + t186*v318 + t187*v316*v359 + t190*v316*v360 + t193*v317*v360 - t184*v318 - t185*v318 - t187*v317*v358
-    v362 = t183*v317 + t185*v317 + t188*v358 + t191*v316 + t192*t193 - t184*v317 - t186*v317 - t189*v316
-    v364 = -v362
-    v365 = v363*v363 + v364*v364
-    t194 = v365 <= 1e-20
-    t195 = t179 >= np.abs(v348)
-    t196 = v348 >= 0.0
-    t197 = t181 >= np.abs(v341)
-    t198 = v341 >= 0.0
-    v367 = np.where(t194, 1.0, v363)
-    v368 = np.where(t194, 0.0, v364)
-    t199 = np.abs(v367) >= np.abs(v368)
-    t200 = v368 >= 0.0
-    v120 = np.where(t49, 1.0, 1.0/np.sqrt(v118))
-    v121 = np.where(t49, 1.0, v116*v120)
-    t201 = np.abs(v121)
-    t202 = v121 >= 0.0
-    v113 = np.where(t48, 1.0, 1.0/np.sqrt(v111))
-    v114 = np.where(t48, 1.0, v109*v113)
-    t203 = np.abs(v114)
-    t204 = v114 >= 0.0
-    v386 = np.sqrt(0.5*t201 + 0.5)
-    v122 = np.where(t49, 0.0, v117*v120)
-    v387 = 0.5*v122/v386
-    v388 = np.where(t202, v386, v387)
-    v390 = np.sqrt(0.5*t203 + 0.5)
-    v115 = np.where(t48, 0.0, v110*v113)
-    v391 = 0.5*v115/v390
-    v392 = np.where(t204, v390, v391)
-    v394 = v388*v392
-    v393 = np.where(t204, v391, v390)
-    v396 = v388*v393
-    v398 = v394*v83 - v396*v84
-    t205 = v398*v398
-    v389 = np.where(t202, v387, v386)
-    v395 = -(v389*v393)
-    v397 = v389*v392
-    v399 = v395*v83 - v397*v84
-    t206 = v399*v399
-    v400 = v394*v84 + v396*v83
-    t207 = v400*v400
-    v401 = v395*v84 + v397*v83
-    t208 = v401*v401
-    t209 = v398 + v398
-    t210 = t209*v4
-    t211 = t209*v401
-    t212 = v399 + v399
-    t213 = t212*v400
-    t214 = v4*v401
-    t215 = v400 + v400
-    t216 = t209*v399
-    t217 = t209*v400
-    t218 = t212*v401
-    t219 = t215*v401
-    t220 = t201 >= np.abs(v122)
-    t221 = v122 >= 0.0
-    t222 = t203 >= np.abs(v115)
-    t223 = v115 >= 0.0
-    v402 = t205*v2 + t206*v2 + t211*v3 + t212*t214 + t213*v3 - t207*v2 - t208*v2 - t210*v400
-    t224 = v402*v402
-    v416 = 1.0 - t224
-    v417 = np.sqrt(np.maximum(0.0, v416))
-    v421 = -v417
-    v422 = t224 + v421*v421
-    t225 = v422 <= 1e-20
-    v404 = t205*v4 + t208*v4 + t217*v2 + t218*v2 + t219*v3 - t206*v4 - t207*v4 - t216*v3
-    v427 = v404*v417
-    v403 = t205*v3 + t207*v3 + t210*v399 + t213*v2 + t214*t215 - t206*v3 - t208*v3 - t211*v2
-    v428 = -(v403*v417)
-    v429 = v427*v427 + v428*v428
-    t226 = v429 <= 1e-20
-    v431 = np.where(t226, 1.0, 1.0/np.sqrt(v429))
-    v432 = np.where(t226, 1.0, v427*v431)
-    t227 = np.abs(v432)
-    t228 = v432 >= 0.0
-    v424 = np.where(t225, 1.0, 1.0/np.sqrt(v422))
-    v425 = np.where(t225, 1.0, v402*v424)
-    t229 = np.abs(v425)
-    t230 = v425 >= 0.0
-    v434 = np.sqrt(0.5*t227 + 0.5)
-    v433 = np.where(t226, 0.0, v428*v431)
-    v435 = 0.5*v433/v434
-    v436 = np.where(t228, v434, v435)
-    v438 = np.sqrt(0.5*t229 + 0.5)
-    v426 = np.where(t225, 0.0, v421*v424)
-    v439 = 0.5*v426/v438
-    v440 = np.where(t230, v438, v439)
-    v442 = v436*v440
-    t231 = v442*v442
-    v437 = np.where(t228, v435, v434)
-    v443 = v437*v440
-    t232 = v443*v443
-    v441 = np.where(t230, v439, v438)
-    v444 = v436*v441
-    t233 = v444*v444
-    v445 = v437*v441
-    t234 = v445*v445
-    t235 = v442 + v442
-    v407 = t205*v27 + t208*v27 + t217*v25 + t218*v25 + t219*v26 - t206*v27 - t207*v27 - t216*v26
-    t236 = t235*v407
-    t237 = t235*v445
-    t238 = v443 + v443
-    t239 = t238*v444
-    t240 = v407*v445
-    t241 = v444 + v444
-    v405 = t205*v25 + t206*v25 + t211*v26 + t213*v26 + t218*v27 - t207*v25 - t208*v25 - t217*v27
-    v406 = t205*v26 + t207*v26 + t213*v25 + t216*v27 + t219*v27 - t206*v26 - t208*v26 - t211*v25
-    v448 = t231*v407 + t234*v407 + t235*v405*v444 + t238*v405*v445 + t241*v406*v445 - t232*v407 - t233*v407 - t235*v406*v443
-    v447 = t231*v406 + t233*v406 + t236*v443 + t239*v405 + t240*t241 - t232*v406 - t234*v406 - t237*v405
-    v449 = -v447
-    v450 = v448*v448 + v449*v449
-    t242 = v450 <= 1e-20
-    t243 = t227 >= np.abs(v433)
-    t244 = v433 >= 0.0
-    t245 = t229 >= np.abs(v426)
-    t246 = v426 >= 0.0
-    v452 = np.where(t242, 1.0, v448)
-    v453 = np.where(t242, 0.0, v449)
-    t247 = np.abs(v452) >= np.abs(v453)
-    t248 = v453 >= 0.0
-    v159 = np.where(v157 < -1e-10, 1.0, 0.0)
+    v122 = t52*v27 + t55*v27 + t64*v25 + t65*v25 + t66*v26 - t53*v27 - t54*v27 - t63*v26
+    t88 = t87*v122
+    t89 = t87*v164
+    t90 = v162 + v162
+    t91 = t90*v163
+    t92 = v122*v164
+    t93 = v163 + v163
+    v120 = t52*v25 + t53*v25 + t58*v26 + t60*v26 + t65*v27 - t54*v25 - t55*v25 - t64*v27
+    v121 = t52*v26 + t54*v26 + t60*v25 + t63*v27 + t66*v27 - t53*v26 - t55*v26 - t58*v25
+    v167 = t83*v122 + t86*v122 + t87*v120*v163 + t90*v120*v164 + t93*v121*v164 - t84*v122 - t85*v122 - t87*v121*v162
+    v166 = t83*v121 + t85*v121 + t88*v162 + t91*v120 + t92*t93 - t84*v121 - t86*v121 - t89*v120
+    v168 = -v166
+    v169 = v167*v167 + v168*v168
+    t94 = v169 <= 1e-20
+    t95 = t79 >= np.abs(v152)
+    t96 = v152 >= 0.0
+    t97 = t81 >= np.abs(v145)
+    t98 = v145 >= 0.0
+    v171 = np.where(t94, 1.0, v167)
+    v172 = np.where(t94, 0.0, v168)
+    t99 = np.abs(v171) >= np.abs(v172)
+    t100 = v172 >= 0.0
+    v78 = np.where(t41, 1.0, 1.0/np.sqrt(v76))
+    v79 = np.where(t41, 1.0, v74*v78)
+    t101 = np.abs(v79)
+    t102 = v79 >= 0.0
+    v71 = np.where(t40, 1.0, 1.0/np.sqrt(v69))
+    v72 = np.where(t40, 1.0, v67*v71)
+    t103 = np.abs(v72)
+    t104 = v72 >= 0.0
+    v190 = np.sqrt(0.5*t101 + 0.5)
+    v80 = np.where(t41, 0.0, v75*v78)
+    v191 = 0.5*v80/v190
+    v192 = np.where(t102, v190, v191)
+    v194 = np.sqrt(0.5*t103 + 0.5)
+    v73 = np.where(t40, 0.0, v68*v71)
+    v195 = 0.5*v73/v194
+    v196 = np.where(t104, v194, v195)
+    v198 = v192*v196
+    v197 = np.where(t104, v195, v194)
+    v200 = v192*v197
+    v202 = v198*v42 - v200*v43
+    t105 = v202*v202
+    v193 = np.where(t102, v191, v190)
+    v199 = -(v193*v197)
+    v201 = v193*v196
+    v203 = v199*v42 - v201*v43
+    t106 = v203*v203
+    v204 = v198*v43 + v200*v42
+    t107 = v204*v204
+    v205 = v199*v43 + v201*v42
+    t108 = v205*v205
+    t109 = v202 + v202
+    t110 = t109*v4
+    t111 = t109*v205
+    t112 = v203 + v203
+    t113 = t112*v204
+    t114 = v205*v4
+    t115 = v204 + v204
+    t116 = t109*v203
+    t117 = t109*v204
+    t118 = t112*v205
+    t119 = t115*v205
+    t120 = t101 >= np.abs(v80)
+    t121 = v80 >= 0.0
+    t122 = t103 >= np.abs(v73)
+    t123 = v73 >= 0.0
+    v206 = t105*v2 + t106*v2 + t111*v3 + t112*t114 + t113*v3 - t107*v2 - t108*v2 - t110*v204
+    t124 = v206*v206
+    v220 = 1.0 - t124
+    v221 = np.sqrt(np.maximum(0.0, v220))
+    v225 = -v221
+    v226 = t124 + v225*v225
+    t125 = v226 <= 1e-20
+    v208 = t105*v4 + t108*v4 + t117*v2 + t118*v2 + t119*v3 - t106*v4 - t107*v4 - t116*v3
+    v231 = v208*v221
+    v207 = t105*v3 + t107*v3 + t110*v203 + t113*v2 + t114*t115 - t106*v3 - t108*v3 - t111*v2
+    v232 = -(v207*v221)
+    v233 = v231*v231 + v232*v232
+    t126 = v233 <= 1e-20
+    v235 = np.where(t126, 1.0, 1.0/np.sqrt(v233))
+    v236 = np.where(t126, 1.0, v231*v235)
+    t127 = np.abs(v236)
+    t128 = v236 >= 0.0
+    v228 = np.where(t125, 1.0, 1.0/np.sqrt(v226))
+    v229 = np.where(t125, 1.0, v206*v228)
+    t129 = np.abs(v229)
+    t130 = v229 >= 0.0
+    v238 = np.sqrt(0.5*t127 + 0.5)
+    v237 = np.where(t126, 0.0, v232*v235)
+    v239 = 0.5*v237/v238
+    v240 = np.where(t128, v238, v239)
+    v242 = np.sqrt(0.5*t129 + 0.5)
+    v230 = np.where(t125, 0.0, v225*v228)
+    v243 = 0.5*v230/v242
+    v244 = np.where(t130, v242, v243)
+    v246 = v240*v244
+    t131 = v246*v246
+    v241 = np.where(t128, v239, v238)
+    v247 = v241*v244
+    t132 = v247*v247
+    v245 = np.where(t130, v243, v242)
+    v248 = v240*v245
+    t133 = v248*v248
+    v249 = v241*v245
+    t134 = v249*v249
+    t135 = v246 + v246
+    v211 = t105*v27 + t108*v27 + t117*v25 + t118*v25 + t119*v26 - t106*v27 - t107*v27 - t116*v26
+    t136 = t135*v211
+    t137 = t135*v249
+    t138 = v247 + v247
+    t139 = t138*v248
+    t140 = v211*v249
+    t141 = v248 + v248
+    v209 = t105*v25 + t106*v25 + t111*v26 + t113*v26 + t118*v27 - t107*v25 - t108*v25 - t117*v27
+    v210 = t105*v26 + t107*v26 + t113*v25 + t116*v27 + t119*v27 - t106*v26 - t108*v26 - t111*v25
+    v252 = t131*v211 + t134*v211 + t135*v209*v248 + t138*v209*v249 + t141*v210*v249 - t132*v211 - t133*v211 - t135*v210*v247
+    v251 = t131*v210 + t133*v210 + t136*v247 + t139*v209 + t140*t141 - t132*v210 - t134*v210 - t137*v209
+    v253 = -v251
+    v254 = v252*v252 + v253*v253
+    t142 = v254 <= 1e-20
+    t143 = t127 >= np.abs(v237)
+    t144 = v237 >= 0.0
+    t145 = t129 >= np.abs(v230)
+    t146 = v230 >= 0.0
+    v256 = np.where(t142, 1.0, v252)
+    v257 = np.where(t142, 0.0, v253)
+    t147 = np.abs(v256) >= np.abs(v257)
+    t148 = v257 >= 0.0
+    v91 = np.where(t46, 1.0, 1.0/np.sqrt(v89))
+    v92 = np.where(t46, 1.0, v87*v91)
+    t149 = np.abs(v92)
+    t150 = v92 >= 0.0
+    v275 = np.sqrt(0.5*t149 + 0.5)
+    v93 = np.where(t46, 0.0, v88*v91)
+    v276 = 0.5*v93/v275
+    v277 = np.where(t150, v275, v276)
+    v279 = v103*v277
+    v278 = np.where(t150, v276, v275)
+    v281 = v103*v278
+    v283 = v279*v82 - v281*v83
+    t151 = v283*v283
+    v280 = -(v104*v278)
+    v282 = v104*v277
+    v284 = v280*v82 - v282*v83
+    t152 = v284*v284
+    v285 = v279*v83 + v281*v82
+    t153 = v285*v285
+    v286 = v280*v83 + v282*v82
+    t154 = v286*v286
+    t155 = v283 + v283
+    t156 = t155*v4
+    t157 = t155*v286
+    t158 = v284 + v284
+    t159 = t158*v285
+    t160 = v286*v4
+    t161 = v285 + v285
+    t162 = t155*v284
+    t163 = t155*v285
+    t164 = t158*v286
+    t165 = t161*v286
+    t166 = t149 >= np.abs(v93)
+    t167 = v93 >= 0.0
+    t168 = t31 >= np.abs(v39)
+    t169 = v39 >= 0.0
+    v287 = t151*v2 + t152*v2 + t157*v3 + t158*t160 + t159*v3 - t153*v2 - t154*v2 - t156*v285
+    t170 = v287*v287
+    v301 = 1.0 - t170
+    v302 = np.sqrt(np.maximum(0.0, v301))
+    v306 = -v302
+    v307 = t170 + v306*v306
+    t171 = v307 <= 1e-20
+    v289 = t151*v4 + t154*v4 + t163*v2 + t164*v2 + t165*v3 - t152*v4 - t153*v4 - t162*v3
+    v312 = v289*v302
+    v288 = t151*v3 + t153*v3 + t156*v284 + t159*v2 + t160*t161 - t152*v3 - t154*v3 - t157*v2
+    v313 = -(v288*v302)
+    v314 = v312*v312 + v313*v313
+    t172 = v314 <= 1e-20
+    v316 = np.where(t172, 1.0, 1.0/np.sqrt(v314))
+    v317 = np.where(t172, 1.0, v312*v316)
+    t173 = np.abs(v317)
+    t174 = v317 >= 0.0
+    v309 = np.where(t171, 1.0, 1.0/np.sqrt(v307))
+    v310 = np.where(t171, 1.0, v287*v309)
+    t175 = np.abs(v310)
+    t176 = v310 >= 0.0
+    v319 = np.sqrt(0.5*t173 + 0.5)
+    v318 = np.where(t172, 0.0, v313*v316)
+    v320 = 0.5*v318/v319
+    v321 = np.where(t174, v319, v320)
+    v323 = np.sqrt(0.5*t175 + 0.5)
+    v311 = np.where(t171, 0.0, v306*v309)
+    v324 = 0.5*v311/v323
+    v325 = np.where(t176, v323, v324)
+    v327 = v321*v325
+    t177 = v327*v327
+    v322 = np.where(t174, v320, v319)
+    v328 = v322*v325
+    t178 = v328*v328
+    v326 = np.where(t176, v324, v323)
+    v329 = v321*v326
+    t179 = v329*v329
+    v330 = v322*v326
+    t180 = v330*v330
+    t181 = v327 + v327
+    v292 = t151*v27 + t154*v27 + t163*v25 + t164*v25 + t165*v26 - t152*v27 - t153*v27 - t162*v26
+    t182 = t181*v292
+    t183 = t181*v330
+    t184 = v328 + v328
+    t185 = t184*v329
+    t186 = v292*v330
+    t187 = v329 + v329
+    v290 = t151*v25 + t152*v25 + t157*v26 + t159*v26 + t164*v27 - t153*v25 - t154*v25 - t163*v27
+    v291 = t151*v26 + t153*v26 + t159*v25 + t162*v27 + t165*v27 - t152*v26 - t154*v26 - t157*v25
+    v333 = t177*v292 + t180*v292 + t181*v290*v329 + t184*v290*v330 + t187*v291*v330 - t178*v292 - t179*v292 - t181*v291*v328
+    v332 = t177*v291 + t179*v291 + t182*v328 + t185*v290 + t186*t187 - t178*v291 - t180*v291 - t183*v290
+    v334 = -v332
+    v335 = v333*v333 + v334*v334
+    t188 = v335 <= 1e-20
+    t189 = t173 >= np.abs(v318)
+    t190 = v318 >= 0.0
+    t191 = t175 >= np.abs(v311)
+    t192 = v311 >= 0.0
+    v337 = np.where(t188, 1.0, v333)
+    v338 = np.where(t188, 0.0, v334)
+    t193 = np.abs(v337) >= np.abs(v338)
+    t194 = v338 >= 0.0
+    v98 = np.where(t47, 1.0, 1.0/np.sqrt(v96))
+    v99 = np.where(t47, 1.0, v94*v98)
+    t195 = np.abs(v99)
+    t196 = v99 >= 0.0
+    v356 = np.sqrt(0.5*t195 + 0.5)
+    v100 = np.where(t47, 0.0, v95*v98)
+    v357 = 0.5*v100/v356
+    v358 = np.where(t196, v356, v357)
+    v360 = v192*v358
+    v359 = np.where(t196, v357, v356)
+    v362 = v192*v359
+    v364 = v360*v82 - v362*v83
+    t197 = v364*v364
+    v361 = -(v193*v359)
+    v363 = v193*v358
+    v365 = v361*v82 - v363*v83
+    t198 = v365*v365
+    v366 = v360*v83 + v362*v82
+    t199 = v366*v366
+    v367 = v361*v83 + v363*v82
+    t200 = v367*v367
+    t201 = v364 + v364
+    t202 = t201*v4
+    t203 = t201*v367
+    t204 = v365 + v365
+    t205 = t204*v366
+    t206 = v367*v4
+    t207 = v366 + v366
+    t208 = t201*v365
+    t209 = t201*v366
+    t210 = t204*v367
+    t211 = t207*v367
+    t212 = np.abs(v100) <= t195
+    t213 = v100 >= 0.0
+    v368 = t197*v2 + t198*v2 + t203*v3 + t204*t206 + t205*v3 - t199*v2 - t200*v2 - t202*v366
+    t214 = v368*v368
+    v378 = 1.0 - t214
+    v379 = np.sqrt(np.maximum(0.0, v378))
+    v383 = -v379
+    v384 = t214 + v383*v383
+    t215 = v384 <= 1e-20
+    v370 = t197*v4 + t200*v4 + t209*v2 + t210*v2 + t211*v3 - t198*v4 - t199*v4 - t208*v3
+    v389 = v370*v379
+    v369 = t197*v3 + t199*v3 + t202*v365 + t205*v2 + t206*t207 - t198*v3 - t200*v3 - t203*v2
+    v390 = -(v369*v379)
+    v391 = v389*v389 + v390*v390
+    t216 = v391 <= 1e-20
+    v393 = np.where(t216, 1.0, 1.0/np.sqrt(v391))
+    v394 = np.where(t216, 1.0, v389*v393)
+    t217 = np.abs(v394)
+    t218 = v394 >= 0.0
+    v386 = np.where(t215, 1.0, 1.0/np.sqrt(v384))
+    v387 = np.where(t215, 1.0, v368*v386)
+    t219 = np.abs(v387)
+    t220 = v387 >= 0.0
+    v396 = np.sqrt(0.5*t217 + 0.5)
+    v395 = np.where(t216, 0.0, v390*v393)
+    v397 = 0.5*v395/v396
+    v398 = np.where(t218, v396, v397)
+    v400 = np.sqrt(0.5*t219 + 0.5)
+    v388 = np.where(t215, 0.0, v383*v386)
+    v401 = 0.5*v388/v400
+    v402 = np.where(t220, v400, v401)
+    v404 = v398*v402
+    t221 = v404*v404
+    v399 = np.where(t218, v397, v396)
+    v405 = v399*v402
+    t222 = v405*v405
+    v403 = np.where(t220, v401, v400)
+    v406 = v398*v403
+    t223 = v406*v406
+    v407 = v399*v403
+    t224 = v407*v407
+    t225 = v404 + v404
+    v373 = t197*v27 + t200*v27 + t209*v25 + t210*v25 + t211*v26 - t198*v27 - t199*v27 - t208*v26
+    t226 = t225*v373
+    t227 = t225*v407
+    t228 = v405 + v405
+    t229 = t228*v406
+    t230 = v373*v407
+    t231 = v406 + v406
+    v371 = t197*v25 + t198*v25 + t203*v26 + t205*v26 + t210*v27 - t199*v25 - t200*v25 - t209*v27
+    v372 = t197*v26 + t199*v26 + t205*v25 + t208*v27 + t211*v27 - t198*v26 - t200*v26 - t203*v25
+    v410 = t221*v373 + t224*v373 + t225*v371*v406 + t228*v371*v407 + t231*v372*v407 - t222*v373 - t223*v373 - t225*v372*v405
+    v409 = t221*v372 + t223*v372 + t226*v405 + t229*v371 + t230*t231 - t222*v372 - t224*v372 - t227*v371
+    v411 = -v409
+    v412 = v410*v410 + v411*v411
+    t232 = v412 <= 1e-20
+    t233 = t217 >= np.abs(v395)
+    t234 = v395 >= 0.0
+    t235 = t219 >= np.abs(v388)
+    t236 = v388 >= 0.0
+    v414 = np.where(t232, 1.0, v410)
+    v415 = np.where(t232, 0.0, v411)
+    t237 = np.abs(v414) >= np.abs(v415)
+    t238 = v415 >= 0.0
+    v137 = np.where(v135 < -1e-10, 1.0, 0.0)
     v34 = np.where(np.abs(v30) > 0.08990000000899, 1.0, 0.0)
-    v50 = np.where(v48 < -5.0062499999999956e-11, 1.0, 0.0)
-    v210 = np.maximum(np.maximum(v159, v34), v50)
-    v160 = np.where(v157 <= 1e-12, 1.0, 0.0)
-    v164 = np.where(t79, 1.0, 0.0)
-    v171 = np.where(t80, 1.0, 0.0)
-    v192 = np.where(t96, 1.0, 0.0)
+    v49 = np.where(v47 < -5.0062499999999956e-11, 1.0, 0.0)
+    v188 = np.maximum(np.maximum(v137, v34), v49)
+    v138 = np.where(v135 <= 1e-12, 1.0, 0.0)
+    v142 = np.where(t77, 1.0, 0.0)
+    v149 = np.where(t78, 1.0, 0.0)
+    v170 = np.where(t94, 1.0, 0.0)
     v35 = np.where(v32 <= 8.08201e-15, 1.0, 0.0)
-    v51 = np.where(v48 <= 5.006249999999995e-13, 1.0, 0.0)
-    v57 = np.where(t38, 1.0, 0.0)
-    v64 = np.where(t39, 1.0, 0.0)
-    v211 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v160, v164), v171), v192), v35), v51), v57), v64)
-    t249 = v210 + 4.0*v211 + 1.0
-    v244 = np.where(v242 < -1e-10, 1.0, 0.0)
-    v295 = np.maximum(np.maximum(v244, v34), v50)
-    v245 = np.where(v242 <= 1e-12, 1.0, 0.0)
-    v249 = np.where(t127, 1.0, 0.0)
-    v256 = np.where(t128, 1.0, 0.0)
-    v277 = np.where(t144, 1.0, 0.0)
-    v71 = np.where(t40, 1.0, 0.0)
-    v78 = np.where(t41, 1.0, 0.0)
-    v296 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v245, v249), v256), v277), v35), v51), v71), v78)
-    t250 = v295 + 4.0*v296 + 1.0
-    v333 = np.where(v331 < -1e-10, 1.0, 0.0)
-    v91 = np.where(v89 < -5.0062499999999956e-11, 1.0, 0.0)
-    v384 = np.maximum(np.maximum(v333, v34), v91)
-    v105 = np.where(t47, 1.0, 0.0)
-    v334 = np.where(v331 <= 1e-12, 1.0, 0.0)
-    v338 = np.where(t177, 1.0, 0.0)
-    v345 = np.where(t178, 1.0, 0.0)
-    v366 = np.where(t194, 1.0, 0.0)
-    v92 = np.where(v89 <= 5.006249999999995e-13, 1.0, 0.0)
-    v98 = np.where(t46, 1.0, 0.0)
-    v385 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v105, v334), v338), v345), v35), v366), v92), v98)
-    t251 = v384 + 4.0*v385 + 1.0
-    v418 = np.where(v416 < -1e-10, 1.0, 0.0)
-    v469 = np.maximum(np.maximum(v34, v418), v91)
-    v112 = np.where(t48, 1.0, 0.0)
-    v119 = np.where(t49, 1.0, 0.0)
-    v419 = np.where(v416 <= 1e-12, 1.0, 0.0)
-    v423 = np.where(t225, 1.0, 0.0)
-    v430 = np.where(t226, 1.0, 0.0)
-    v451 = np.where(t242, 1.0, 0.0)
-    v470 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v112, v119), v35), v419), v423), v430), v451), v92)
-    t252 = v469 + 4.0*v470 + 1.0
-    v52 = np.where(v48 <= 5.006249999999996e-19, 1.0, 0.0)
-    t253 = 1.0 - v52
+    v50 = np.where(v47 <= 5.006249999999995e-13, 1.0, 0.0)
+    v56 = np.where(t38, 1.0, 0.0)
+    v63 = np.where(t39, 1.0, 0.0)
+    v189 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v138, v142), v149), v170), v35), v50), v56), v63)
+    t239 = v188 + 4.0*v189 + 1.0
+    v222 = np.where(v220 < -1e-10, 1.0, 0.0)
+    v273 = np.maximum(np.maximum(v222, v34), v49)
+    v223 = np.where(v220 <= 1e-12, 1.0, 0.0)
+    v227 = np.where(t125, 1.0, 0.0)
+    v234 = np.where(t126, 1.0, 0.0)
+    v255 = np.where(t142, 1.0, 0.0)
+    v70 = np.where(t40, 1.0, 0.0)
+    v77 = np.where(t41, 1.0, 0.0)
+    v274 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v223, v227), v234), v255), v35), v50), v70), v77)
+    t240 = v273 + 4.0*v274 + 1.0
+    v303 = np.where(v301 < -1e-10, 1.0, 0.0)
+    v354 = np.maximum(np.maximum(v303, v34), v49)
+    v304 = np.where(v301 <= 1e-12, 1.0, 0.0)
+    v308 = np.where(t171, 1.0, 0.0)
+    v315 = np.where(t172, 1.0, 0.0)
+    v336 = np.where(t188, 1.0, 0.0)
+    v90 = np.where(t46, 1.0, 0.0)
+    v355 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v304, v308), v315), v336), v35), v50), v63), v90)
+    t241 = v354 + 4.0*v355 + 1.0
+    v380 = np.where(v378 < -1e-10, 1.0, 0.0)
+    v431 = np.maximum(np.maximum(v34, v380), v49)
+    v381 = np.where(v378 <= 1e-12, 1.0, 0.0)
+    v385 = np.where(t215, 1.0, 0.0)
+    v392 = np.where(t216, 1.0, 0.0)
+    v413 = np.where(t232, 1.0, 0.0)
+    v97 = np.where(t47, 1.0, 0.0)
+    v432 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v35, v381), v385), v392), v413), v50), v77), v97)
+    t242 = v431 + 4.0*v432 + 1.0
+    v51 = np.where(v47 <= 5.006249999999996e-19, 1.0, 0.0)
+    t243 = 1.0 - v51
     v36 = np.where(v32 <= 8.082010000000002e-21, 1.0, 0.0)
-    t254 = 1.0 - v36
-    v93 = np.where(v89 <= 5.006249999999996e-19, 1.0, 0.0)
-    t255 = t254*(1.0 - v93)
-    v145 = np.where(t69, v67, v66)
-    v146 = np.where(t69, v66, v67)
-    v147 = np.arctan(v145/v146)
-    v148 = np.where((t51) & (t69), v147, np.where(t69, v147 + np.where(t70, 3.141592653589793, t71), np.where(t70, t72, t73) - v147))
-    v149 = np.where(t74, v60, v59)
-    v150 = np.where(t74, v59, v60)
-    v151 = np.arctan(v149/v150)
-    v152 = np.where((t53) & (t74), v151, np.where(t74, v151 + np.where(t75, 3.141592653589793, t71), np.where(t75, t72, t73) - v151))
-    v153 = np.where(t76, t30, v37)
-    v154 = np.where(t76, v37, t30)
-    v155 = np.arctan(v153/v154)
-    v156 = np.where((t33) & (t76), v155, np.where(t76, v155 + np.where(t77, 3.141592653589793, t71), np.where(t77, t72, t73) - v155))
-    v161 = np.where(v157 <= 1e-18, 1.0, 0.0)
-    v195 = np.where(t97, v174, v173)
-    v196 = np.where(t97, v173, v174)
-    v197 = np.arctan(v195/v196)
-    v198 = np.where((t82) & (t97), v197, np.where(t97, v197 + np.where(t98, 3.141592653589793, t71), np.where(t98, t72, t73) - v197))
-    v199 = np.where(t99, v167, v166)
-    v200 = np.where(t99, v166, v167)
-    v201 = np.arctan(v199/v200)
-    v202 = np.where((t84) & (t99), v201, np.where(t99, v201 + np.where(t100, 3.141592653589793, t71), np.where(t100, t72, t73) - v201))
-    v203 = np.where(t101, v194, v193)
-    v204 = np.where(t101, v193, v194)
-    v205 = np.arctan(v203/v204)
-    v206 = np.where((t101) & (v193 >= 0.0), v205, np.where(t101, v205 + np.where(t102, 3.141592653589793, t71), np.where(t102, t72, t73) - v205))
-    v207 = np.where(v198 > 0.0, t71 + v198, v198 + 3.141592653589793)
-    v208 = -v202
-    v209 = np.where(v206 > 0.0, t71 + v206, v206 + 3.141592653589793)
-    v234 = np.where(t122, v81, v80)
-    v235 = np.where(t122, v80, v81)
-    v236 = np.arctan(v234/v235)
-    v237 = np.where((t104) & (t122), v236, np.where(t122, v236 + np.where(t123, 3.141592653589793, t71), np.where(t123, t72, t73) - v236))
-    v238 = np.where(t124, v74, v73)
-    v239 = np.where(t124, v73, v74)
-    v240 = np.arctan(v238/v239)
-    v241 = np.where((t106) & (t124), v240, np.where(t124, v240 + np.where(t125, 3.141592653589793, t71), np.where(t125, t72, t73) - v240))
-    v246 = np.where(v242 <= 1e-18, 1.0, 0.0)
-    v280 = np.where(t145, v259, v258)
-    v281 = np.where(t145, v258, v259)
-    v282 = np.arctan(v280/v281)
-    v283 = np.where((t130) & (t145), v282, np.where(t145, v282 + np.where(t146, 3.141592653589793, t71), np.where(t146, t72, t73) - v282))
-    v284 = np.where(t147, v252, v251)
-    v285 = np.where(t147, v251, v252)
-    v286 = np.arctan(v284/v285)
-    v287 = np.where((t132) & (t147), v286, np.where(t147, v286 + np.where(t148, 3.141592653589793, t71), np.where(t148, t72, t73) - v286))
-    v288 = np.where(t149, v279, v278)
-    v289 = np.where(t149, v278, v279)
-    v290 = np.arctan(v288/v289)
-    v291 = np.where((t149) & (v278 >= 0.0), v290, np.where(t149, v290 + np.where(t150, 3.141592653589793, t71), np.where(t150, t72, t73) - v290))
-    v292 = np.where(v283 > 0.0, t71 + v283, v283 + 3.141592653589793)
-    v293 = -v287
-    v294 = np.where(v291 > 0.0, t71 + v291, v291 + 3.141592653589793)
-    v319 = np.where(t170, v108, v107)
-    v320 = np.where(t170, v107, v108)
-    v321 = np.arctan(v319/v320)
-    v322 = np.where((t152) & (t170), v321, np.where(t170, v321 + np.where(t171, 3.141592653589793, t71), np.where(t171, t72, t73) - v321))
-    v323 = np.where(t172, v101, v100)
-    v324 = np.where(t172, v100, v101)
-    v325 = np.arctan(v323/v324)
-    v326 = np.where((t154) & (t172), v325, np.where(t172, v325 + np.where(t173, 3.141592653589793, t71), np.where(t173, t72, t73) - v325))
-    v327 = np.where(t174, v39, v37)
-    v328 = np.where(t174, v37, v39)
-    v329 = np.arctan(v327/v328)
-    v330 = np.where((t174) & (t33), v329, np.where(t174, v329 + np.where(t175, 3.141592653589793, t71), np.where(t175, t72, t73) - v329))
-    v335 = np.where(v331 <= 1e-18, 1.0, 0.0)
-    v369 = np.where(t195, v348, v347)
-    v370 = np.where(t195, v347, v348)
-    v371 = np.arctan(v369/v370)
-    v372 = np.where((t180) & (t195), v371, np.where(t195, v371 + np.where(t196, 3.141592653589793, t71), np.where(t196, t72, t73) - v371))
-    v373 = np.where(t197, v341, v340)
-    v374 = np.where(t197, v340, v341)
-    v375 = np.arctan(v373/v374)
-    v376 = np.where((t182) & (t197), v375, np.where(t197, v375 + np.where(t198, 3.141592653589793, t71), np.where(t198, t72, t73) - v375))
-    v377 = np.where(t199, v368, v367)
-    v378 = np.where(t199, v367, v368)
-    v379 = np.arctan(v377/v378)
-    v380 = np.where((t199) & (v367 >= 0.0), v379, np.where(t199, v379 + np.where(t200, 3.141592653589793, t71), np.where(t200, t72, t73) - v379))
-    v381 = np.where(v372 > 0.0, t71 + v372, v372 + 3.141592653589793)
-    v382 = -v376
-    v383 = np.where(v380 > 0.0, t71 + v380, v380 + 3.141592653589793)
-    v408 = np.where(t220, v122, v121)
-    v409 = np.where(t220, v121, v122)
-    v410 = np.arctan(v408/v409)
-    v411 = np.where((t202) & (t220), v410, np.where(t220, v410 + np.where(t221, 3.141592653589793, t71), np.where(t221, t72, t73) - v410))
-    v412 = np.where(t222, v115, v114)
-    v413 = np.where(t222, v114, v115)
-    v414 = np.arctan(v412/v413)
-    v415 = np.where((t204) & (t222), v414, np.where(t222, v414 + np.where(t223, 3.141592653589793, t71), np.where(t223, t72, t73) - v414))
-    v420 = np.where(v416 <= 1e-18, 1.0, 0.0)
-    v454 = np.where(t243, v433, v432)
-    v455 = np.where(t243, v432, v433)
-    v456 = np.arctan(v454/v455)
-    v457 = np.where((t228) & (t243), v456, np.where(t243, v456 + np.where(t244, 3.141592653589793, t71), np.where(t244, t72, t73) - v456))
-    v458 = np.where(t245, v426, v425)
-    v459 = np.where(t245, v425, v426)
-    v460 = np.arctan(v458/v459)
-    v461 = np.where((t230) & (t245), v460, np.where(t245, v460 + np.where(t246, 3.141592653589793, t71), np.where(t246, t72, t73) - v460))
-    v462 = np.where(t247, v453, v452)
-    v463 = np.where(t247, v452, v453)
-    v464 = np.arctan(v462/v463)
-    v465 = np.where((t247) & (v452 >= 0.0), v464, np.where(t247, v464 + np.where(t248, 3.141592653589793, t71), np.where(t248, t72, t73) - v464))
-    v466 = np.where(v457 > 0.0, t71 + v457, v457 + 3.141592653589793)
-    v467 = -v461
-    v468 = np.where(v465 > 0.0, t71 + v465, v465 + 3.141592653589793)
+    t244 = 1.0 - v36
+    t245 = t243*t244
+    v123 = np.where(t67, v66, v65)
+    v124 = np.where(t67, v65, v66)
+    v125 = np.arctan(v123/v124)
+    v126 = np.where((t49) & (t67), v125, np.where(t67, v125 + np.where(t68, 3.141592653589793, t69), np.where(t68, t70, t71) - v125))
+    v127 = np.where(t72, v59, v58)
+    v128 = np.where(t72, v58, v59)
+    v129 = np.arctan(v127/v128)
+    v130 = np.where((t51) & (t72), v129, np.where(t72, v129 + np.where(t73, 3.141592653589793, t69), np.where(t73, t70, t71) - v129))
+    v131 = np.where(t74, t30, v37)
+    v132 = np.where(t74, v37, t30)
+    v133 = np.arctan(v131/v132)
+    v134 = np.where((t33) & (t74), v133, np.where(t74, v133 + np.where(t75, 3.141592653589793, t69), np.where(t75, t70, t71) - v133))
+    v139 = np.where(v135 <= 1e-18, 1.0, 0.0)
+    v173 = np.where(t95, v152, v151)
+    v174 = np.where(t95, v151, v152)
+    v175 = np.arctan(v173/v174)
+    v176 = np.where((t80) & (t95), v175, np.where(t95, v175 + np.where(t96, 3.141592653589793, t69), np.where(t96, t70, t71) - v175))
+    v177 = np.where(t97, v145, v144)
+    v178 = np.where(t97, v144, v145)
+    v179 = np.arctan(v177/v178)
+    v180 = np.where((t82) & (t97), v179, np.where(t97, v179 + np.where(t98, 3.141592653589793, t69), np.where(t98, t70, t71) - v179))
+    v181 = np.where(t99, v172, v171)
+    v182 = np.where(t99, v171, v172)
+    v183 = np.arctan(v181/v182)
+    v184 = np.where((t99) & (v171 >= 0.0), v183, np.where(t99, v183 + np.where(t100, 3.141592653589793, t69), np.where(t100, t70, t71) - v183))
+    v185 = np.where(v176 > 0.0, t69 + v176, v176 + 3.141592653589793)
+    v186 = -v180
+    v187 = np.where(v184 > 0.0, t69 + v184, v184 + 3.141592653589793)
+    v212 = np.where(t120, v80, v79)
+    v213 = np.where(t120, v79, v80)
+    v214 = np.arctan(v212/v213)
+    v215 = np.where((t102) & (t120), v214, np.where(t120, v214 + np.where(t121, 3.141592653589793, t69), np.where(t121, t70, t71) - v214))
+    v216 = np.where(t122, v73, v72)
+    v217 = np.where(t122, v72, v73)
+    v218 = np.arctan(v216/v217)
+    v219 = np.where((t104) & (t122), v218, np.where(t122, v218 + np.where(t123, 3.141592653589793, t69), np.where(t123, t70, t71) - v218))
+    v224 = np.where(v220 <= 1e-18, 1.0, 0.0)
+    v258 = np.where(t143, v237, v236)
+    v259 = np.where(t143, v236, v237)
+    v260 = np.arctan(v258/v259)
+    v261 = np.where((t128) & (t143), v260, np.where(t143, v260 + np.where(t144, 3.141592653589793, t69), np.where(t144, t70, t71) - v260))
+    v262 = np.where(t145, v230, v229)
+    v263 = np.where(t145, v229, v230)
+    v264 = np.arctan(v262/v263)
+    v265 = np.where((t130) & (t145), v264, np.where(t145, v264 + np.where(t146, 3.141592653589793, t69), np.where(t146, t70, t71) - v264))
+    v266 = np.where(t147, v257, v256)
+    v267 = np.where(t147, v256, v257)
+    v268 = np.arctan(v266/v267)
+    v269 = np.where((t147) & (v256 >= 0.0), v268, np.where(t147, v268 + np.where(t148, 3.141592653589793, t69), np.where(t148, t70, t71) - v268))
+    v270 = np.where(v261 > 0.0, t69 + v261, v261 + 3.141592653589793)
+    v271 = -v265
+    v272 = np.where(v269 > 0.0, t69 + v269, v269 + 3.141592653589793)
+    v293 = np.where(t166, v93, v92)
+    v294 = np.where(t166, v92, v93)
+    v295 = np.arctan(v293/v294)
+    v296 = np.where((t150) & (t166), v295, np.where(t166, v295 + np.where(t167, 3.141592653589793, t69), np.where(t167, t70, t71) - v295))
+    v297 = np.where(t168, v39, v37)
+    v298 = np.where(t168, v37, v39)
+    v299 = np.arctan(v297/v298)
+    v300 = np.where((t168) & (t33), v299, np.where(t168, v299 + np.where(t169, 3.141592653589793, t69), np.where(t169, t70, t71) - v299))
+    v305 = np.where(v301 <= 1e-18, 1.0, 0.0)
+    v339 = np.where(t189, v318, v317)
+    v340 = np.where(t189, v317, v318)
+    v341 = np.arctan(v339/v340)
+    v342 = np.where((t174) & (t189), v341, np.where(t189, v341 + np.where(t190, 3.141592653589793, t69), np.where(t190, t70, t71) - v341))
+    v343 = np.where(t191, v311, v310)
+    v344 = np.where(t191, v310, v311)
+    v345 = np.arctan(v343/v344)
+    v346 = np.where((t176) & (t191), v345, np.where(t191, v345 + np.where(t192, 3.141592653589793, t69), np.where(t192, t70, t71) - v345))
+    v347 = np.where(t193, v338, v337)
+    v348 = np.where(t193, v337, v338)
+    v349 = np.arctan(v347/v348)
+    v350 = np.where((t193) & (v337 >= 0.0), v349, np.where(t193, v349 + np.where(t194, 3.141592653589793, t69), np.where(t194, t70, t71) - v349))
+    v351 = np.where(v342 > 0.0, t69 + v342, v342 + 3.141592653589793)
+    v352 = -v346
+    v353 = np.where(v350 > 0.0, t69 + v350, v350 + 3.141592653589793)
+    v374 = np.where(t212, v100, v99)
+    v375 = np.where(t212, v99, v100)
+    v376 = np.arctan(v374/v375)
+    v377 = np.where((t196) & (t212), v376, np.where(t212, v376 + np.where(t213, 3.141592653589793, t69), np.where(t213, t70, t71) - v376))
+    v382 = np.where(v378 <= 1e-18, 1.0, 0.0)
+    v416 = np.where(t233, v395, v394)
+    v417 = np.where(t233, v394, v395)
+    v418 = np.arctan(v416/v417)
+    v419 = np.where((t218) & (t233), v418, np.where(t233, v418 + np.where(t234, 3.141592653589793, t69), np.where(t234, t70, t71) - v418))
+    v420 = np.where(t235, v388, v387)
+    v421 = np.where(t235, v387, v388)
+    v422 = np.arctan(v420/v421)
+    v423 = np.where((t220) & (t235), v422, np.where(t235, v422 + np.where(t236, 3.141592653589793, t69), np.where(t236, t70, t71) - v422))
+    v424 = np.where(t237, v415, v414)
+    v425 = np.where(t237, v414, v415)
+    v426 = np.arctan(v424/v425)
+    v427 = np.where((t237) & (v414 >= 0.0), v426, np.where(t237, v426 + np.where(t238, 3.141592653589793, t69), np.where(t238, t70, t71) - v426))
+    v428 = np.where(v419 > 0.0, t69 + v419, v419 + 3.141592653589793)
+    v429 = -v423
+    v430 = np.where(v427 > 0.0, t69 + v427, v427 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v148
-    out[..., 1] = v152
-    out[..., 2] = v156
-    out[..., 3] = v198
-    out[..., 4] = v202
-    out[..., 5] = v206
-    out[..., 6] = v148
-    out[..., 7] = v152
-    out[..., 8] = v156
-    out[..., 9] = v207
-    out[..., 10] = v208
-    out[..., 11] = v209
-    out[..., 12] = v237
-    out[..., 13] = v241
-    out[..., 14] = v156
-    out[..., 15] = v283
-    out[..., 16] = v287
-    out[..., 17] = v291
-    out[..., 18] = v237
-    out[..., 19] = v241
-    out[..., 20] = v156
-    out[..., 21] = v292
-    out[..., 22] = v293
-    out[..., 23] = v294
-    out[..., 24] = v322
-    out[..., 25] = v326
-    out[..., 26] = v330
-    out[..., 27] = v372
-    out[..., 28] = v376
-    out[..., 29] = v380
-    out[..., 30] = v322
-    out[..., 31] = v326
-    out[..., 32] = v330
-    out[..., 33] = v381
-    out[..., 34] = v382
-    out[..., 35] = v383
-    out[..., 36] = v411
-    out[..., 37] = v415
-    out[..., 38] = v330
-    out[..., 39] = v457
-    out[..., 40] = v461
-    out[..., 41] = v465
-    out[..., 42] = v411
-    out[..., 43] = v415
-    out[..., 44] = v330
-    out[..., 45] = v466
-    out[..., 46] = v467
-    out[..., 47] = v468
-    out[..., 0] = t249
-    out[..., 1] = t249
-    out[..., 2] = t250
-    out[..., 3] = t250
-    out[..., 4] = t251
-    out[..., 5] = t251
-    out[..., 6] = t252
-    out[..., 7] = t252
+    out[..., 0] = v126
+    out[..., 1] = v130
+    out[..., 2] = v134
+    out[..., 3] = v176
+    out[..., 4] = v180
+    out[..., 5] = v184
+    out[..., 6] = v126
+    out[..., 7] = v130
+    out[..., 8] = v134
+    out[..., 9] = v185
+    out[..., 10] = v186
+    out[..., 11] = v187
+    out[..., 12] = v215
+    out[..., 13] = v219
+    out[..., 14] = v134
+    out[..., 15] = v261
+    out[..., 16] = v265
+    out[..., 17] = v269
+    out[..., 18] = v215
+    out[..., 19] = v219
+    out[..., 20] = v134
+    out[..., 21] = v270
+    out[..., 22] = v271
+    out[..., 23] = v272
+    out[..., 24] = v126
+    out[..., 25] = v296
+    out[..., 26] = v300
+    out[..., 27] = v342
+    out[..., 28] = v346
+    out[..., 29] = v350
+    out[..., 30] = v126
+    out[..., 31] = v296
+    out[..., 32] = v300
+    out[..., 33] = v351
+    out[..., 34] = v352
+    out[..., 35] = v353
+    out[..., 36] = v215
+    out[..., 37] = v377
+    out[..., 38] = v300
+    out[..., 39] = v419
+    out[..., 40] = v423
+    out[..., 41] = v427
+    out[..., 42] = v215
+    out[..., 43] = v377
+    out[..., 44] = v300
+    out[..., 45] = v428
+    out[..., 46] = v429
+    out[..., 47] = v430
+    out[..., 0] = t239
+    out[..., 1] = t239
+    out[..., 2] = t240
+    out[..., 3] = t240
+    out[..., 4] = t241
+    out[..., 5] = t241
+    out[..., 6] = t242
+    out[..., 7] = t242
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v161)*(1.0 - v171)
-    out[..., 2] = t253
-    out[..., 3] = t253*(1.0 - v246)*(1.0 - v256)
-    out[..., 4] = t254
-    out[..., 5] = t254*(1.0 - v335)*(1.0 - v345)
-    out[..., 6] = t255
-    out[..., 7] = t255*(1.0 - v420)*(1.0 - v430)
+    out[..., 1] = (1.0 - v139)*(1.0 - v149)
+    out[..., 2] = t243
+    out[..., 3] = t243*(1.0 - v224)*(1.0 - v234)
+    out[..., 4] = t244
+    out[..., 5] = t244*(1.0 - v305)*(1.0 - v315)
+    out[..., 6] = t245
+    out[..., 7] = t245*(1.0 - v382)*(1.0 - v392)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 
