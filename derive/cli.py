@@ -105,7 +105,7 @@ def main(argv=None) -> int:
         log(f"[derive] FK {form}: derived, simplified, CSE ({time.perf_counter() - t:.2f} s)")
     ik_programs = {}
     if not args.no_ik:
-        from .ik.derive_ik import IK_FORMS, derive_ik
+        from .ik.derive_ik import available_ik_forms, derive_ik
         from .ik.plan import plan
         try:
             plan(robot)
@@ -115,7 +115,7 @@ def main(argv=None) -> int:
             if args.symbolic:
                 log("[derive] IK not generated with --symbolic (IK is specialised to numeric lengths)")
             else:
-                for form in IK_FORMS:
+                for form in available_ik_forms(robot):
                     t = time.perf_counter()
                     ik_programs[form] = derive_ik(robot, form)
                     log(f"[derive] IK {form}: derived, CSE ({time.perf_counter() - t:.2f} s)")

@@ -46,11 +46,16 @@ QUAT_NORM2_TOL = 2e-6
 FINITE_LIMIT = 1e300
 
 MAX_SOLUTIONS = 8
-IK_FORMS = ("poe", "quaternion", "dualquat")
+IK_FORMS = ("dh", "poe", "quaternion", "dualquat")
 #: <name>_ik and ik(form=None) use the formulation with the fewest operations:
 #: the quaternion forms pay a square root and a division per joint angle to get
 #: its half angle from the (cos, sin) pair the subproblems produce.
 DEFAULT_IK_FORM = "poe"
+
+
+def available_ik_forms(robot: Robot):
+    """The IK formulations that apply: ``dh`` only for robots given by D-H."""
+    return tuple(f for f in IK_FORMS if f != "dh" or robot.dh is not None)
 
 
 def explain_generated() -> str:
@@ -229,7 +234,100 @@ class DualQuaternionAlgebra(QuaternionAlgebra):
         return self.b.vec(add(self.qa.qrotate(sigma[0], v), t))
 
 
-ALGEBRAS = {"poe": MatrixAlgebra, "quaternion": QuaternionAlgebra, "dualquat": DualQuaternionAlgebra}
+class DHWrist:
+    """``dh``: the classic D-H solution of a spherical wrist (Siciliano &
+    Sciavicco): R36 = (R_base R01 R12 R23)ᵀ R R_toolᵀ from the link matrices,
+    then Euler angles read off its entries.  Needs a standard D-H table with
+    |α4| = |α5| = π/2 and a4 = a5 = d5 = 0 (a spherical wrist in D-H form)."""
+
+    def __init__(self, robot: Robot):
+        from ..algebra.se3 import dh_matrix, numeric_cos_sin
+        src = robot.origin or robot.name
+        tab = robot.numeric().dh
+        if tab is None:
+            raise RobotError(src, "dh", "the dh IK formulation needs a robot given by a D-H table")
+        if tab.convention != "standard":
+            raise RobotError(src, "dh.convention", "the dh IK formulation is written for the standard convention")
+        rows = tab.rows
+        for i in (3, 4):
+            if sp.Abs(sp.sin(rows[i].alpha)) != 1 or rows[i].a != 0:
+                raise RobotError(src, f"dh joint {i + 1}", "the dh IK formulation needs a spherical wrist "
+                                 "(|alpha4| = |alpha5| = pi/2, a4 = a5 = 0)")
+        if rows[4].d != 0:
+            raise RobotError(src, "dh joint 5", "the dh IK formulation needs d5 = 0")
+        self.rows = rows
+        self.dh_matrix, self.numeric_cos_sin = dh_matrix, numeric_cos_sin
+        self.base = sp.eye(3) if tab.base is None else sp.Matrix(tab.base)[:3, :3]
+        self.tool = sp.eye(3) if tab.tool is None else sp.Matrix(tab.tool)[:3, :3]
+        # W' = Rz(θ4) Rx(α4) Rz(θ5) Rx(α5) Rz(θ6): the entry pattern and its signs
+        c = sp.symbols("c4 s4 c5 s5 c6 s6", real=True)
+        W = sp.eye(3)
+        for i, (ci, si) in zip((3, 4, 5), ((c[0], c[1]), (c[2], c[3]), (c[4], c[5]))):
+            A = dh_matrix("standard", 0, 0, 0, rows[i].alpha if i < 5 else 0, ci, si)[:3, :3]
+            W = W * A
+        W = W.applyfunc(sp.expand)
+        want = {(0, 2): c[0] * c[3], (1, 2): c[1] * c[3], (2, 0): c[3] * c[4], (2, 1): c[3] * c[5],
+                (2, 2): c[2]}
+        self.kappa = {}
+        for (i, j), mono in want.items():
+            ratio = sp.simplify(W[i, j] / mono)
+            if ratio not in (1, -1):
+                raise RobotError(src, "dh joints 4-6", "wrist entries do not have the Euler pattern")
+            self.kappa[(i, j)] = int(ratio)
+        self.W = W
+        self.c = c
+        self.alpha6 = rows[5].alpha
+
+    def joint_cs(self, i, c, s):
+        """(cos θ, sin θ) of the D-H angle θ = sign q + offset from those of q."""
+        row = self.rows[i]
+        co, so = self.numeric_cos_sin(row.offset)
+        ss = row.sign * s
+        return c * co - ss * so, ss * co + c * so
+
+    def q_from_theta(self, i, theta):
+        row = self.rows[i]
+        return row.sign * (theta - row.offset)
+
+
+def _dh_wrist(b, wr: DHWrist, R, arm_cs):
+    """The two wrist solutions (θ4, θ5 >= 0, θ6) and its flip, from R36."""
+    R03 = wr.base
+    for i, (c, s) in enumerate(arm_cs):
+        ct, st = wr.joint_cs(i, c, s)
+        row = wr.rows[i]
+        R03 = (R03 * wr.dh_matrix("standard", 0, row.d, row.a, row.alpha, ct, st)[:3, :3]).applyfunc(b.s)
+    ca6, sa6 = wr.numeric_cos_sin(wr.alpha6)
+    Rx6t = sp.Matrix([[1, 0, 0], [0, ca6, sa6], [0, -sa6, ca6]])
+    tail = (sp.Matrix(3, 3, lambda i, j: R[i][j]) * wr.tool.T * Rx6t).applyfunc(b.s)
+    W = (R03.T * tail).applyfunc(b.s)
+    k = wr.kappa
+    s5 = b.s(sp.sqrt(W[0, 2] ** 2 + W[1, 2] ** 2))
+    c5 = b.s(k[(2, 2)] * W[2, 2])
+    sing_cond = sp.LessThan(s5, 1e-10)
+    sing = b.s(ind(sing_cond))
+    t5 = _angle(b, c5, s5)
+    t4n = _angle(b, k[(0, 2)] * W[0, 2], k[(1, 2)] * W[1, 2])
+    t6n = _angle(b, k[(2, 0)] * W[2, 0], k[(2, 1)] * W[2, 1])
+    # singular (s5 = 0): θ4 = 0, Rz(θ6) = (Rx(α4) Rz(θ5) Rx(α5))ᵀ W' with cos θ5 = ±1
+    cc = wr.c
+    Mid = wr.W.subs({cc[0]: 1, cc[1]: 0, cc[3]: 0, cc[4]: 1, cc[5]: 0})  # Rx(α4) Rz(θ5) Rx(α5), θ5 = 0 or π
+    sg = sp.Piecewise((1, sp.GreaterThan(c5, 0)), (-1, True))
+    N = (Mid.subs(cc[2], sg).T * W).applyfunc(b.s)
+    t6s = _angle(b, N[0, 0], N[1, 0])
+    t4 = b.s(sp.Piecewise((0, sing_cond), (t4n, True)))
+    t6 = b.s(sp.Piecewise((t6s, sing_cond), (t6n, True)))
+    q4 = b.s(wr.q_from_theta(3, t4))
+    q5 = b.s(wr.q_from_theta(4, t5))
+    q6 = b.s(wr.q_from_theta(5, t6))
+    # the flip: (θ4 + π, −θ5, θ6 + π) in D-H angles
+    f4 = b.s(wr.q_from_theta(3, _wrap_pi(b, t4)))
+    f5 = b.s(wr.q_from_theta(4, -t5))
+    f6 = b.s(wr.q_from_theta(5, _wrap_pi(b, t6)))
+    return [((q4, q5, q6), [sing], 0), ((f4, f5, f6), [sing], 1)], sing
+
+
+ALGEBRAS = {"dh": MatrixAlgebra, "poe": MatrixAlgebra, "quaternion": QuaternionAlgebra, "dualquat": DualQuaternionAlgebra}
 
 
 def _sp4_const(b, A, B, E, rho2, tag):
@@ -379,6 +477,7 @@ def derive_ik(robot: Robot, form: str = "poe") -> Program:
     pose = [sp.Symbol(n, real=True) for n in ("px", "py", "pz", "qw", "qx", "qy", "qz")]
     px, py, pz, qw, qx, qy, qz = pose
     rot = ALGEBRAS[form](b, pose)
+    dhw = DHWrist(robot) if form == "dh" else None
     n2 = rot.n2
     bad = sp.Piecewise((0, sp.And(sp.LessThan(sp.Abs(n2 - 1), QUAT_NORM2_TOL),
                                   sp.StrictLessThan(sp.Abs(px) + sp.Abs(py) + sp.Abs(pz), FINITE_LIMIT))),
@@ -465,11 +564,17 @@ def derive_ik(robot: Robot, form: str = "poe") -> Program:
     qout, flags, valids = [], [], []
     for (c1, s1), (c2, s2), (c3, s3), ls_arm, sing_arm, valid in arms:
         arm = [(k[0], c1, s1), (k[1], c2, s2), (k[2], c3, s3)]
-        y6 = rot.undo(arm, g6)
-        yv = rot.undo(arm, gv)
+        if form != "dh":
+            y6 = rot.undo(arm, g6)
+            yv = rot.undo(arm, gv)
         th = [_angle(b, c1, s1), _angle(b, c2, s2), _angle(b, c3, s3)]
-        zs, ls45, near45, dup45 = _sp2(b, k[3], k[4], k6, y6, 1, 1)
-        wrist = []
+        if form == "dh":
+            wrist, sing_w = _dh_wrist(b, dhw, rot.R, [(c1, s1), (c2, s2), (c3, s3)])
+            ls45, near45, dup45 = 0, sing_w, sing_w
+            zs = []
+        else:
+            zs, ls45, near45, dup45 = _sp2(b, k[3], k[4], k6, y6, 1, 1)
+            wrist = []
         for i45, z in enumerate(zs if not flip else zs[:1]):
             c5, s5, sing5 = _sp1(b, k[4], k6, z, 1)
             c4, s4, sing4 = _sp1(b, k[3], z, y6, 1)
@@ -477,7 +582,7 @@ def derive_ik(robot: Robot, form: str = "poe") -> Program:
             c6, s6, sing6 = _sp1(b, k[5], v6, t, 1, normalise=False)
             t4, t5, t6 = _angle(b, c4, s4), _angle(b, c5, s5), _angle(b, c6, s6)
             wrist.append(((t4, t5, t6), [sing4, sing5, sing6], i45))
-        if flip:
+        if flip and form != "dh":
             (t4, t5, t6), sw, _ = wrist[0]
             wrist.append(((_wrap_pi(b, t4), b.s(-t5), _wrap_pi(b, t6)), sw, 1))
         for (t4, t5, t6), sw, i45 in wrist:

@@ -497,6 +497,494 @@ def _matrix_pose(m):
     out[..., 6] = w11
     return out
 
+# ops: mul=232 add=207 neg=46 div=31 sqrt=12 trig=24 (atan=24) cmp=166
+def _ik_dh(pose):
+    """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch"""
+    px = pose[..., 0]
+    py = pose[..., 1]
+    pz = pose[..., 2]
+    qw = pose[..., 3]
+    qx = pose[..., 4]
+    qy = pose[..., 5]
+    qz = pose[..., 6]
+    t0 = qx*qx
+    t1 = qy*qy
+    t2 = qz*qz
+    v0 = qw*qw + t0 + t1 + t2
+    v1 = 2.0*np.where(v0 <= 0.0, 1.0, 1.0/v0)
+    t3 = qx*v1
+    t4 = qy*v1
+    v3 = t1*v1
+    t5 = v3 - 1.0
+    v17 = pz - 0.67183
+    t6 = v17*v17
+    t7 = 4322.769135635166
+    t8 = 4.318e-05*t7
+    v18 = px*px + py*py + t6
+    v19 = 0.5*v18 - 0.19791478625
+    v20 = np.maximum(-t8, np.minimum(t8, v19))
+    v21 = 0.0348408995890292 - v20*v20
+    v22 = np.sqrt(np.maximum(0.0, v21))
+    t9 = 5.351504760190242*v22
+    t10 = 0.25158764852214427*v20
+    t11 = 0.25158764852214427*v22
+    t12 = 5.351504760190242*v20
+    v26 = t10 + t9
+    v27 = t11 - t12
+    v31 = 0.4318*v26 + 0.0203*v27
+    v33 = v31 + 0.67183
+    v34 = v33 - 0.67183
+    t13 = v17*v34
+    v30 = 0.0203*v26 - 0.4318*v27
+    v32 = v30 + 0.4318
+    t14 = v17*v32
+    v35 = v18 - t6 - 0.0225150025
+    v36 = np.sqrt(np.maximum(0.0, v35))
+    v41 = t13 + v32*v36
+    v42 = t14 - v34*v36
+    v43 = v41*v41 + v42*v42
+    t15 = v43 <= 2.0877608317218906e-20
+    t16 = -0.15005*py
+    t17 = 0.15005*px
+    v48 = px*v36 + t16
+    v49 = py*v36 + t17
+    v50 = v48*v48 + v49*v49
+    t18 = v50 <= 2.0877608317218906e-20
+    v40 = -v36
+    v55 = t13 + v32*v40
+    v56 = t14 - v34*v40
+    v57 = v55*v55 + v56*v56
+    t19 = v57 <= 2.0877608317218906e-20
+    v62 = px*v40 + t16
+    v63 = py*v40 + t17
+    v64 = v62*v62 + v63*v63
+    t20 = v64 <= 2.0877608317218906e-20
+    v28 = t10 - t9
+    v29 = -t11 - t12
+    v70 = 0.4318*v28 + 0.0203*v29
+    v72 = v70 + 0.67183
+    v73 = v72 - 0.67183
+    t21 = v17*v73
+    v69 = 0.0203*v28 - 0.4318*v29
+    v71 = v69 + 0.4318
+    t22 = v17*v71
+    v74 = t21 + v36*v71
+    v75 = t22 - v36*v73
+    v76 = v74*v74 + v75*v75
+    t23 = v76 <= 2.0877608317218906e-20
+    v81 = t21 + v40*v71
+    v82 = t22 - v40*v73
+    v83 = v81*v81 + v82*v82
+    t24 = v83 <= 2.0877608317218906e-20
+    v52 = np.where(t18, 1.0, 1.0/np.sqrt(v50))
+    v53 = np.where(t18, 1.0, v48*v52)
+    v54 = np.where(t18, 0.0, v49*v52)
+    t25 = np.abs(v53) >= np.abs(v54)
+    t26 = v54 >= 0.0
+    t27 = -3.141592653589793
+    t28 = 1.5707963267948966
+    t29 = -t28
+    v45 = np.where(t15, 1.0, 1.0/np.sqrt(v43))
+    v46 = np.where(t15, 1.0, v41*v45)
+    v47 = np.where(t15, 0.0, v42*v45)
+    t30 = np.abs(v46) >= np.abs(v47)
+    t31 = v47 >= 0.0
+    t32 = np.abs(v26) >= np.abs(v27)
+    t33 = v27 >= 0.0
+    v107 = -v54
+    v6 = qz*t3
+    v9 = qw*t4
+    v11 = v6 + v9
+    v100 = -v53
+    v110 = -v100
+    v7 = qz*t4
+    v8 = qw*t3
+    v12 = v7 - v8
+    v124 = v107*v11 + v110*v12
+    t34 = v124*v124
+    v101 = v46*v53
+    v102 = -(v47*v53)
+    v105 = v101*v26 + v102*v27
+    v103 = v46*v54
+    v104 = -(v47*v54)
+    v108 = v103*v26 + v104*v27
+    v111 = v26*v47 + v27*v46
+    v2 = t0*v1
+    v13 = -t5 - v2
+    v118 = v105*v11 + v108*v12 + v111*v13
+    v125 = np.sqrt(t34 + v118*v118)
+    t35 = v125 <= 1e-10
+    v106 = v102*v26 - v101*v27
+    v109 = v104*v26 - v103*v27
+    v112 = v26*v46 - v27*v47
+    v121 = v106*v11 + v109*v12 + v112*v13
+    t36 = np.abs(v121) >= np.abs(v125)
+    t37 = v121 >= 0.0
+    t38 = v125 >= 0.0
+    t39 = -v124
+    t40 = np.abs(v124)
+    t41 = np.abs(v118) >= t40
+    t42 = -v118
+    t43 = v124 <= 0.0
+    t44 = np.where(t43, 3.141592653589793, t27)
+    t45 = -np.where(t43, t28, t29)
+    v10 = qw*qz*v1
+    v5 = qy*t3
+    v113 = v5 - v10
+    v4 = t2*v1
+    v114 = 1.0 - v2 - v4
+    v115 = v7 + v8
+    v120 = v106*v113 + v109*v114 + v112*v115
+    t46 = -v120
+    v14 = -t5 - v4
+    v15 = v10 + v5
+    v16 = v6 - v9
+    v119 = v106*v14 + v109*v15 + v112*v16
+    t47 = np.abs(v119) >= np.abs(v120)
+    t48 = v120 <= 0.0
+    t49 = np.where(t37, 1.0, -1.0)
+    v122 = v107*v14 + v110*v15
+    t50 = np.abs(v122)
+    v116 = v105*v14 + v108*v15 + v111*v16
+    v139 = t49*v116
+    t51 = t50 <= np.abs(v139)
+    t52 = v122 >= 0.0
+    t53 = np.where(t52, 3.141592653589793, t27)
+    t54 = -np.where(t52, t28, t29)
+    v66 = np.where(t20, 1.0, 1.0/np.sqrt(v64))
+    v67 = np.where(t20, 1.0, v62*v66)
+    v68 = np.where(t20, 0.0, v63*v66)
+    t55 = np.abs(v67) >= np.abs(v68)
+    t56 = v68 >= 0.0
+    v59 = np.where(t19, 1.0, 1.0/np.sqrt(v57))
+    v60 = np.where(t19, 1.0, v55*v59)
+    v61 = np.where(t19, 0.0, v56*v59)
+    t57 = np.abs(v60) >= np.abs(v61)
+    t58 = v61 >= 0.0
+    v171 = -v68
+    v164 = -v67
+    v174 = -v164
+    v185 = v11*v171 + v12*v174
+    t59 = v185*v185
+    v165 = v60*v67
+    v166 = -(v61*v67)
+    v169 = v165*v26 + v166*v27
+    v167 = v60*v68
+    v168 = -(v61*v68)
+    v172 = v167*v26 + v168*v27
+    v175 = v26*v61 + v27*v60
+    v179 = v11*v169 + v12*v172 + v13*v175
+    v186 = np.sqrt(t59 + v179*v179)
+    t60 = v186 <= 1e-10
+    v170 = v166*v26 - v165*v27
+    v173 = v168*v26 - v167*v27
+    v176 = v26*v60 - v27*v61
+    v182 = v11*v170 + v12*v173 + v13*v176
+    t61 = np.abs(v182) >= np.abs(v186)
+    t62 = v182 >= 0.0
+    t63 = v186 >= 0.0
+    t64 = -v185
+    t65 = np.abs(v185)
+    t66 = np.abs(v179) >= t65
+    t67 = -v179
+    t68 = v185 <= 0.0
+    t69 = np.where(t68, 3.141592653589793, t27)
+    t70 = -np.where(t68, t28, t29)
+    v181 = v113*v170 + v114*v173 + v115*v176
+    t71 = -v181
+    v180 = v14*v170 + v15*v173 + v16*v176
+    t72 = np.abs(v180) >= np.abs(v181)
+    t73 = v181 <= 0.0
+    t74 = np.where(t62, 1.0, -1.0)
+    v183 = v14*v171 + v15*v174
+    t75 = np.abs(v183)
+    v177 = v14*v169 + v15*v172 + v16*v175
+    v200 = t74*v177
+    t76 = t75 <= np.abs(v200)
+    t77 = v183 >= 0.0
+    t78 = np.where(t77, 3.141592653589793, t27)
+    t79 = -np.where(t77, t28, t29)
+    v78 = np.where(t23, 1.0, 1.0/np.sqrt(v76))
+    v79 = np.where(t23, 1.0, v74*v78)
+    v80 = np.where(t23, 0.0, v75*v78)
+    t80 = np.abs(v79) >= np.abs(v80)
+    t81 = v80 >= 0.0
+    t82 = np.abs(v28) >= np.abs(v29)
+    t83 = v29 >= 0.0
+    v224 = v53*v79
+    v225 = -(v53*v80)
+    v228 = v224*v28 + v225*v29
+    v226 = v54*v79
+    v227 = -(v54*v80)
+    v230 = v226*v28 + v227*v29
+    v232 = v28*v80 + v29*v79
+    v236 = v11*v228 + v12*v230 + v13*v232
+    v240 = np.sqrt(t34 + v236*v236)
+    t84 = v240 <= 1e-10
+    v229 = v225*v28 - v224*v29
+    v231 = v227*v28 - v226*v29
+    v233 = v28*v79 - v29*v80
+    v239 = v11*v229 + v12*v231 + v13*v233
+    t85 = np.abs(v239) >= np.abs(v240)
+    t86 = v239 >= 0.0
+    t87 = v240 >= 0.0
+    t88 = t40 <= np.abs(v236)
+    t89 = -v236
+    v238 = v113*v229 + v114*v231 + v115*v233
+    t90 = -v238
+    v237 = v14*v229 + v15*v231 + v16*v233
+    t91 = np.abs(v237) >= np.abs(v238)
+    t92 = v238 <= 0.0
+    t93 = np.where(t86, 1.0, -1.0)
+    v234 = v14*v228 + v15*v230 + v16*v232
+    v254 = t93*v234
+    t94 = t50 <= np.abs(v254)
+    v85 = np.where(t24, 1.0, 1.0/np.sqrt(v83))
+    v86 = np.where(t24, 1.0, v81*v85)
+    v87 = np.where(t24, 0.0, v82*v85)
+    t95 = np.abs(v86) >= np.abs(v87)
+    t96 = v87 >= 0.0
+    v274 = v67*v86
+    v275 = -(v67*v87)
+    v278 = v274*v28 + v275*v29
+    v276 = v68*v86
+    v277 = -(v68*v87)
+    v280 = v276*v28 + v277*v29
+    v282 = v28*v87 + v29*v86
+    v286 = v11*v278 + v12*v280 + v13*v282
+    v290 = np.sqrt(t59 + v286*v286)
+    t97 = v290 <= 1e-10
+    v279 = v275*v28 - v274*v29
+    v281 = v277*v28 - v276*v29
+    v283 = v28*v86 - v29*v87
+    v289 = v11*v279 + v12*v281 + v13*v283
+    t98 = np.abs(v289) >= np.abs(v290)
+    t99 = v289 >= 0.0
+    t100 = v290 >= 0.0
+    t101 = t65 <= np.abs(v286)
+    t102 = -v286
+    v288 = v113*v279 + v114*v281 + v115*v283
+    t103 = -v288
+    v287 = v14*v279 + v15*v281 + v16*v283
+    t104 = np.abs(v287) >= np.abs(v288)
+    t105 = v288 <= 0.0
+    t106 = np.where(t99, 1.0, -1.0)
+    v284 = v14*v278 + v15*v280 + v16*v282
+    v304 = t106*v284
+    t107 = t75 <= np.abs(v304)
+    v23 = np.where(np.abs(v19) > 4.3180000004318e-05*t7, 1.0, 0.0)
+    v37 = np.where(v35 < -1.4449085893999975e-10, 1.0, 0.0)
+    v154 = np.maximum(np.maximum(0.0, v23), v37)
+    t108 = v154 + 1.0
+    v126 = np.where(t35, 1.0, 0.0)
+    v24 = np.where(v21 <= 3.48408995890292e-14, 1.0, 0.0)
+    v38 = np.where(v35 <= 1.4449085893999975e-12, 1.0, 0.0)
+    v44 = np.where(t15, 1.0, 0.0)
+    v51 = np.where(t18, 1.0, 0.0)
+    v155 = np.maximum(np.maximum(np.maximum(np.maximum(v126, v24), v38), v44), v51)
+    t109 = t108 + 4.0*v155
+    v187 = np.where(t60, 1.0, 0.0)
+    v58 = np.where(t19, 1.0, 0.0)
+    v65 = np.where(t20, 1.0, 0.0)
+    v215 = np.maximum(np.maximum(np.maximum(np.maximum(v187, v24), v38), v58), v65)
+    t110 = t108 + 4.0*v215
+    v241 = np.where(t84, 1.0, 0.0)
+    v77 = np.where(t23, 1.0, 0.0)
+    v269 = np.maximum(np.maximum(np.maximum(np.maximum(v24, v241), v38), v51), v77)
+    t111 = t108 + 4.0*v269
+    v291 = np.where(t97, 1.0, 0.0)
+    v84 = np.where(t24, 1.0, 0.0)
+    v319 = np.maximum(np.maximum(np.maximum(np.maximum(v24, v291), v38), v65), v84)
+    t112 = t108 + 4.0*v319
+    v39 = np.where(v35 <= 1.4449085893999977e-18, 1.0, 0.0)
+    t113 = 1.0 - v39
+    v25 = np.where(v21 <= 3.484089958902921e-20, 1.0, 0.0)
+    t114 = 1.0 - v25
+    t115 = t113*t114
+    v88 = np.where(t25, v54, v53)
+    v89 = np.where(t25, v53, v54)
+    v90 = np.arctan(v88/v89)
+    v91 = np.where((t25) & (v53 >= 0.0), v90, np.where(t25, v90 + np.where(t26, 3.141592653589793, t27), np.where(t26, t28, t29) - v90))
+    v92 = np.where(t30, v47, v46)
+    v93 = np.where(t30, v46, v47)
+    v94 = np.arctan(v92/v93)
+    v95 = np.where((t30) & (v46 >= 0.0), v94, np.where(t30, v94 + np.where(t31, 3.141592653589793, t27), np.where(t31, t28, t29) - v94))
+    v96 = np.where(t32, v27, v26)
+    v97 = np.where(t32, v26, v27)
+    v98 = np.arctan(v96/v97)
+    v99 = np.where((t32) & (v26 >= 0.0), v98, np.where(t32, v98 + np.where(t33, 3.141592653589793, t27), np.where(t33, t28, t29) - v98))
+    v127 = np.where(t36, v125, v121)
+    v128 = np.where(t36, v121, v125)
+    v129 = np.arctan(v127/v128)
+    v130 = np.where((t36) & (t37), v129, np.where(t36, v129 + np.where(t38, 3.141592653589793, t27), np.where(t38, t28, t29) - v129))
+    v131 = np.where(t41, t39, t42)
+    v132 = np.where(t41, t42, t39)
+    v133 = np.arctan(v131/v132)
+    v134 = np.where((t41) & (v118 <= 0.0), v133, np.where(t41, t44 + v133, -t45 - v133))
+    v135 = np.where(t47, t46, v119)
+    v136 = np.where(t47, v119, t46)
+    v137 = np.arctan(v135/v136)
+    v138 = np.where((t47) & (v119 >= 0.0), v137, np.where(t47, v137 + np.where(t48, 3.141592653589793, t27), np.where(t48, t28, t29) - v137))
+    v145 = np.where(t51, v122, v139)
+    v146 = np.where(t51, v139, v122)
+    v147 = np.arctan(v145/v146)
+    v148 = np.where((t51) & (v139 >= 0.0), v147, np.where(t51, t53 + v147, -t54 - v147))
+    v149 = np.where(t35, 0.0, v134)
+    v150 = np.where(t35, v148, v138)
+    v151 = np.where(v149 > 0.0, t27 + v149, v149 + 3.141592653589793)
+    v152 = -v130
+    v153 = np.where(v150 > 0.0, t27 + v150, v150 + 3.141592653589793)
+    v156 = np.where(t55, v68, v67)
+    v157 = np.where(t55, v67, v68)
+    v158 = np.arctan(v156/v157)
+    v159 = np.where((t55) & (v67 >= 0.0), v158, np.where(t55, v158 + np.where(t56, 3.141592653589793, t27), np.where(t56, t28, t29) - v158))
+    v160 = np.where(t57, v61, v60)
+    v161 = np.where(t57, v60, v61)
+    v162 = np.arctan(v160/v161)
+    v163 = np.where((t57) & (v60 >= 0.0), v162, np.where(t57, v162 + np.where(t58, 3.141592653589793, t27), np.where(t58, t28, t29) - v162))
+    v188 = np.where(t61, v186, v182)
+    v189 = np.where(t61, v182, v186)
+    v190 = np.arctan(v188/v189)
+    v191 = np.where((t61) & (t62), v190, np.where(t61, v190 + np.where(t63, 3.141592653589793, t27), np.where(t63, t28, t29) - v190))
+    v192 = np.where(t66, t64, t67)
+    v193 = np.where(t66, t67, t64)
+    v194 = np.arctan(v192/v193)
+    v195 = np.where((t66) & (v179 <= 0.0), v194, np.where(t66, t69 + v194, -t70 - v194))
+    v196 = np.where(t72, t71, v180)
+    v197 = np.where(t72, v180, t71)
+    v198 = np.arctan(v196/v197)
+    v199 = np.where((t72) & (v180 >= 0.0), v198, np.where(t72, v198 + np.where(t73, 3.141592653589793, t27), np.where(t73, t28, t29) - v198))
+    v206 = np.where(t76, v183, v200)
+    v207 = np.where(t76, v200, v183)
+    v208 = np.arctan(v206/v207)
+    v209 = np.where((t76) & (v200 >= 0.0), v208, np.where(t76, t78 + v208, -t79 - v208))
+    v210 = np.where(t60, 0.0, v195)
+    v211 = np.where(t60, v209, v199)
+    v212 = np.where(v210 > 0.0, t27 + v210, v210 + 3.141592653589793)
+    v213 = -v191
+    v214 = np.where(v211 > 0.0, t27 + v211, v211 + 3.141592653589793)
+    v216 = np.where(t80, v80, v79)
+    v217 = np.where(t80, v79, v80)
+    v218 = np.arctan(v216/v217)
+    v219 = np.where((t80) & (v79 >= 0.0), v218, np.where(t80, v218 + np.where(t81, 3.141592653589793, t27), np.where(t81, t28, t29) - v218))
+    v220 = np.where(t82, v29, v28)
+    v221 = np.where(t82, v28, v29)
+    v222 = np.arctan(v220/v221)
+    v223 = np.where((t82) & (v28 >= 0.0), v222, np.where(t82, v222 + np.where(t83, 3.141592653589793, t27), np.where(t83, t28, t29) - v222))
+    v242 = np.where(t85, v240, v239)
+    v243 = np.where(t85, v239, v240)
+    v244 = np.arctan(v242/v243)
+    v245 = np.where((t85) & (t86), v244, np.where(t85, v244 + np.where(t87, 3.141592653589793, t27), np.where(t87, t28, t29) - v244))
+    v246 = np.where(t88, t39, t89)
+    v247 = np.where(t88, t89, t39)
+    v248 = np.arctan(v246/v247)
+    v249 = np.where((t88) & (v236 <= 0.0), v248, np.where(t88, t44 + v248, -t45 - v248))
+    v250 = np.where(t91, t90, v237)
+    v251 = np.where(t91, v237, t90)
+    v252 = np.arctan(v250/v251)
+    v253 = np.where((t91) & (v237 >= 0.0), v252, np.where(t91, v252 + np.where(t92, 3.141592653589793, t27), np.where(t92, t28, t29) - v252))
+    v260 = np.where(t94, v122, v254)
+    v261 = np.where(t94, v254, v122)
+    v262 = np.arctan(v260/v261)
+    v263 = np.where((t94) & (v254 >= 0.0), v262, np.where(t94, t53 + v262, -t54 - v262))
+    v264 = np.where(t84, 0.0, v249)
+    v265 = np.where(t84, v263, v253)
+    v266 = np.where(v264 > 0.0, t27 + v264, v264 + 3.141592653589793)
+    v267 = -v245
+    v268 = np.where(v265 > 0.0, t27 + v265, v265 + 3.141592653589793)
+    v270 = np.where(t95, v87, v86)
+    v271 = np.where(t95, v86, v87)
+    v272 = np.arctan(v270/v271)
+    v273 = np.where((t95) & (v86 >= 0.0), v272, np.where(t95, v272 + np.where(t96, 3.141592653589793, t27), np.where(t96, t28, t29) - v272))
+    v292 = np.where(t98, v290, v289)
+    v293 = np.where(t98, v289, v290)
+    v294 = np.arctan(v292/v293)
+    v295 = np.where((t98) & (t99), v294, np.where(t98, v294 + np.where(t100, 3.141592653589793, t27), np.where(t100, t28, t29) - v294))
+    v296 = np.where(t101, t64, t102)
+    v297 = np.where(t101, t102, t64)
+    v298 = np.arctan(v296/v297)
+    v299 = np.where((t101) & (v286 <= 0.0), v298, np.where(t101, t69 + v298, -t70 - v298))
+    v300 = np.where(t104, t103, v287)
+    v301 = np.where(t104, v287, t103)
+    v302 = np.arctan(v300/v301)
+    v303 = np.where((t104) & (v287 >= 0.0), v302, np.where(t104, v302 + np.where(t105, 3.141592653589793, t27), np.where(t105, t28, t29) - v302))
+    v310 = np.where(t107, v183, v304)
+    v311 = np.where(t107, v304, v183)
+    v312 = np.arctan(v310/v311)
+    v313 = np.where((t107) & (v304 >= 0.0), v312, np.where(t107, t78 + v312, -t79 - v312))
+    v314 = np.where(t97, 0.0, v299)
+    v315 = np.where(t97, v313, v303)
+    v316 = np.where(v314 > 0.0, t27 + v314, v314 + 3.141592653589793)
+    v317 = -v295
+    v318 = np.where(v315 > 0.0, t27 + v315, v315 + 3.141592653589793)
+    out = np.empty(pose.shape[:-1] + (65,))
+    out[..., 0] = v91
+    out[..., 1] = v95
+    out[..., 2] = v99
+    out[..., 3] = v149
+    out[..., 4] = v130
+    out[..., 5] = v150
+    out[..., 6] = v91
+    out[..., 7] = v95
+    out[..., 8] = v99
+    out[..., 9] = v151
+    out[..., 10] = v152
+    out[..., 11] = v153
+    out[..., 12] = v159
+    out[..., 13] = v163
+    out[..., 14] = v99
+    out[..., 15] = v210
+    out[..., 16] = v191
+    out[..., 17] = v211
+    out[..., 18] = v159
+    out[..., 19] = v163
+    out[..., 20] = v99
+    out[..., 21] = v212
+    out[..., 22] = v213
+    out[..., 23] = v214
+    out[..., 24] = v91
+    out[..., 25] = v219
+    out[..., 26] = v223
+    out[..., 27] = v264
+    out[..., 28] = v245
+    out[..., 29] = v265
+    out[..., 30] = v91
+    out[..., 31] = v219
+    out[..., 32] = v223
+    out[..., 33] = v266
+    out[..., 34] = v267
+    out[..., 35] = v268
+    out[..., 36] = v159
+    out[..., 37] = v273
+    out[..., 38] = v223
+    out[..., 39] = v314
+    out[..., 40] = v295
+    out[..., 41] = v315
+    out[..., 42] = v159
+    out[..., 43] = v273
+    out[..., 44] = v223
+    out[..., 45] = v316
+    out[..., 46] = v317
+    out[..., 47] = v318
+    out[..., 0] = t109
+    out[..., 1] = t109
+    out[..., 2] = t110
+    out[..., 3] = t110
+    out[..., 4] = t111
+    out[..., 5] = t111
+    out[..., 6] = t112
+    out[..., 7] = t112
+    out[..., 0] = 1.0
+    out[..., 1] = (1.0 - v126)*(1.0 - v126)
+    out[..., 2] = t113
+    out[..., 3] = t113*(1.0 - v187)*(1.0 - v187)
+    out[..., 4] = t114
+    out[..., 5] = t114*(1.0 - v241)*(1.0 - v241)
+    out[..., 6] = t115
+    out[..., 7] = t115*(1.0 - v291)*(1.0 - v291)
+    out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
+    return out
+
 # ops: mul=242 add=194 neg=14 div=35 sqrt=20 trig=20 (atan=20) cmp=196
 def _ik_poe(pose):
     """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch"""
@@ -2593,9 +3081,9 @@ _FK = {"dh": _fk_dh, "poe": _fk_poe, "quaternion": _fk_quaternion, "dualquat": _
 
 
 MAX_SOLUTIONS = 8
-IK_FORMS = ("poe", "quaternion", "dualquat", )
+IK_FORMS = ("dh", "poe", "quaternion", "dualquat", )
 DEFAULT_IK_FORM = "poe"
-_IK = {"poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _ik_dualquat}
+_IK = {"dh": _ik_dh, "poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _ik_dualquat}
 
 
 #: q (..., MAX_SOLUTIONS, N_JOINTS), NaN where a branch does not exist;
