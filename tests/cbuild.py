@@ -127,7 +127,7 @@ TRIG_NAMES = frozenset({"sin", "cos", "tan", "atan2", "acos", "asin", "atan",
                         "sinh", "cosh", "tanh"})
 COMPARISONS = frozenset({"<", ">", "<=", ">=", "==", "!="})
 #: Calls that are a comparison and a selection (the generator counts them as cmp).
-SELECT_NAMES = frozenset({"derive_max", "derive_min", "fmax", "fmin", "fabs"})
+SELECT_NAMES = frozenset({"derive_max", "derive_min", "fmax", "fmin", "fabs", "copysign"})
 OP_KEYS = ("mul", "add", "neg", "div", "sqrt", "trig")
 
 
@@ -355,3 +355,63 @@ def c_functions(src: str) -> list:
             depth -= 1
         k += 1
     return funcs
+
+
+# ---------------------------------------------------------------------------
+# inverse kinematics through ctypes
+# ---------------------------------------------------------------------------
+
+_IK_CANARY_INT = -123456789
+
+
+class CIKSolver:
+    """ctypes wrapper around ``int <name>_ik_<form>(const double pose[7],
+    double q[][N], int flags[])`` / ``<name>_ik``.
+
+    Buffers have one slot more than ``max_solutions`` and are pre-filled with
+    canaries: rows beyond the returned count (all rows when -1 is returned)
+    must stay untouched, which :meth:`solve` checks.
+    """
+
+    def __init__(self, lib_path, name: str, n_joints: int, max_solutions: int):
+        self.lib = ctypes.CDLL(str(lib_path))
+        self.name = name
+        self.n = n_joints
+        self.max_solutions = max_solutions
+        self._funcs = {}
+
+    def symbol(self, form: Optional[str] = None):
+        fname = f"{self.name}_ik" if form is None else f"{self.name}_ik_{form}"
+        if fname not in self._funcs:
+            f = self.lib[fname]     # AttributeError if not exported
+            f.argtypes = [_DPTR, _DPTR, ctypes.POINTER(ctypes.c_int)]
+            f.restype = ctypes.c_int
+            self._funcs[fname] = f
+        return self._funcs[fname]
+
+    def solve(self, pose, form: Optional[str] = None):
+        """One pose (7,) -> (count, q (max(count, 0), n), flags (max(count, 0),)).
+
+        Raises AssertionError if the function wrote outside the rows it
+        reported (or anything at all when it returned -1)."""
+        f = self.symbol(form)
+        p = np.ascontiguousarray(pose, dtype=float)
+        if p.shape != (7,):
+            raise ValueError(f"pose must have shape (7,), got {p.shape}")
+        m = self.max_solutions + 1
+        qbuf = np.full((m, self.n), _CANARY)
+        fbuf = np.full(m, _IK_CANARY_INT, dtype=np.intc)
+        n = f(p.ctypes.data_as(_DPTR), qbuf.ctypes.data_as(_DPTR),
+              fbuf.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
+        k = max(n, 0)
+        if n < -1 or n > self.max_solutions:
+            raise AssertionError(f"{f.__name__} returned {n} (max {self.max_solutions})")
+        if not (np.all(qbuf[k:] == _CANARY) and np.all(fbuf[k:] == _IK_CANARY_INT)):
+            raise AssertionError(f"{f.__name__} returned {n} but wrote beyond row {k} "
+                                 f"for pose {np.array2string(p, precision=17)}")
+        return n, qbuf[:k].copy(), fbuf[:k].astype(int)
+
+    def solve_batch(self, poses, form: Optional[str] = None):
+        """Poses (N, 7) -> list of (count, q, flags)."""
+        poses = np.asarray(poses, dtype=float).reshape(-1, 7)
+        return [self.solve(p, form) for p in poses]

@@ -542,7 +542,7 @@ def _structural(node) -> bool:
     return False
 
 
-PY_SELECT = frozenset({"maximum", "minimum", "abs"})
+PY_SELECT = frozenset({"maximum", "minimum", "abs", "copysign"})
 
 
 def count_ops_python(fn: ast.AST) -> dict:

@@ -174,7 +174,7 @@ class QuaternionAlgebra(MatrixAlgebra):
         px, py, pz, qw, qx, qy, qz = pose
         self.p = (px, py, pz)
         self.n2 = b.s(qw * qw + qx * qx + qy * qy + qz * qz)
-        self.inv_n2 = b.s(1 / sp.Piecewise((1, sp.LessThan(self.n2, 0)), (self.n2, True)))
+        self.inv_n2 = b.s(1 / sp.Max(self.n2, sp.Rational(1, 2)))
         self.q = (qw, qx, qy, qz)
 
     def target_rotate(self, v):
@@ -354,7 +354,7 @@ def _sp4_var(b, A, B, E, tag, L2):
     (then θ is free: θ = 0, singular)."""
     rho2 = b.s(A * A + B * B)
     free = b.s(ind(sp.LessThan(rho2, SING_TOL * L2)))
-    rho2g = b.s(sp.Piecewise((1, sp.LessThan(rho2, SING_TOL * L2)), (rho2, True)))
+    rho2g = b.s(sp.Max(rho2, SING_TOL * L2))
     rho = b.s(sp.sqrt(rho2g))
     Ec = b.s(sp.Max(sp.Min(E, rho), -rho))
     disc = b.s(rho2g - Ec * Ec)
@@ -386,7 +386,7 @@ def _sp1(b, k, x, z, L4, normalise=True):
     sing = b.s(ind(cond))
     if not normalise:
         return (b.s(sp.Piecewise((1, cond), (cp, True))), b.s(sp.Piecewise((0, cond), (spp, True))), sing)
-    inv = b.s(1 / sp.sqrt(sp.Piecewise((1, cond), (n2, True))))
+    inv = b.s(1 / sp.sqrt(sp.Max(n2, SING_TOL * L4)))  # finite either way: no branch
     c = b.s(sp.Piecewise((1, cond), (cp * inv, True)))
     s = b.s(sp.Piecewise((0, cond), (spp * inv, True)))
     return c, s, sing
@@ -415,19 +415,26 @@ def _sp2(b, k1, k2, x, y, xx, tol_scale):
 
 
 def _angle(b, c, s):
-    """θ = atan2(s, c) in (-π, π] with one atan call, which is cheaper than
-    atan2: atan(s / c) where |s| <= |c| (± π when c < 0), else ±π/2 − atan(c / s).
-    The quotient is at most 1 in magnitude and independent of the pair's scale.
-    (c, s) = (0, 0) is excluded by the callers (singular cases give (1, 0))."""
-    small = sp.LessThan(sp.Abs(s), sp.Abs(c))
-    num = b.s(sp.Piecewise((s, small), (c, True)))
-    den = b.s(sp.Piecewise((c, small), (s, True)))
+    """θ = atan2(s, c) in [-π, π] with one atan call, which is cheaper than
+    atan2: a = atan(s / c) where |s| <= |c| (plus ±π when c < 0), else
+    ±π/2 − atan(c / s); the quotient is at most 1 in magnitude and independent of
+    the pair's scale.  The selections are between computed values, so C
+    compilers emit them without branches.  (c, s) = (0, 0) is excluded by the
+    callers (singular cases give (1, 0))."""
+    swap = sp.StrictGreaterThan(sp.Abs(s), sp.Abs(c))
+    num = b.s(sp.Piecewise((c, swap), (s, True)))
+    den = b.s(sp.Piecewise((s, swap), (c, True)))
     a = b.s(sp.atan(num / den))
-    spos = sp.GreaterThan(s, 0)
-    return b.s(sp.Piecewise(
-        (a, sp.And(small, sp.GreaterThan(c, 0))),
-        (a + sp.Piecewise((sp.pi, spos), (-sp.pi, True)), small),
-        (sp.Piecewise((sp.pi / 2, spos), (-sp.pi / 2, True)) - a, True)))
+    half_pi = b.s(CopySign(sp.pi / 2, s))
+    pi_s = b.s(CopySign(sp.pi, s))
+    off = b.s(sp.Piecewise((half_pi, swap), (sp.Piecewise((0, sp.GreaterThan(c, 0)), (pi_s, True)), True)))
+    sa = b.s(sp.Piecewise((-a, swap), (a, True)))
+    return b.s(off + sa)
+
+
+class CopySign(sp.Function):
+    """copysign(x, y): |x| with the sign of y (C99 copysign, np.copysign)."""
+    nargs = 2
 
 
 def _wrap_pi(b, theta):
@@ -437,7 +444,7 @@ def _wrap_pi(b, theta):
 
 def _quat_to_matrix(b, w, x, y, z):
     n2 = b.s(w * w + x * x + y * y + z * z)
-    s = b.s(2 / sp.Piecewise((1, sp.LessThan(n2, 0)), (n2, True)))
+    s = b.s(2 / sp.Max(n2, sp.Rational(1, 2)))  # |q|² is near 1 for every accepted pose
     xx, yy, zz = b.s(s * x * x), b.s(s * y * y), b.s(s * z * z)
     xy, xz, yz = b.s(s * x * y), b.s(s * x * z), b.s(s * y * z)
     wx, wy, wz = b.s(s * w * x), b.s(s * w * y), b.s(s * w * z)

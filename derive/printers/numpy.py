@@ -7,7 +7,8 @@ from .base import ExprPrinter
 class NumpyPrinter(ExprPrinter):
     func_names = {"sin": "np.sin", "cos": "np.cos", "tan": "np.tan", "atan2": "np.arctan2",
                   "atan": "np.arctan", "acos": "np.arccos", "asin": "np.arcsin",
-                  "sqrt": "np.sqrt", "fmax": "np.maximum", "fmin": "np.minimum", "fabs": "np.abs"}
+                  "sqrt": "np.sqrt", "fmax": "np.maximum", "fmin": "np.minimum", "fabs": "np.abs",
+                  "copysign": "np.copysign"}
 
     def select(self, cond, a, b) -> str:
         return f"np.where({cond}, {a}, {b})"

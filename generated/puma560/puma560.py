@@ -497,7 +497,7 @@ def _matrix_pose(m):
     out[..., 6] = w11
     return out
 
-# ops: mul=232 add=207 neg=46 div=31 sqrt=12 trig=24 (atan=24) cmp=166
+# ops: mul=231 add=183 neg=57 div=31 sqrt=12 trig=24 (atan=24) cmp=192
 def _ik_dh(pose):
     """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -511,7 +511,7 @@ def _ik_dh(pose):
     t1 = qy*qy
     t2 = qz*qz
     v0 = qw*qw + t0 + t1 + t2
-    v1 = 2.0*np.where(v0 <= 0.0, 1.0, 1.0/v0)
+    v1 = 2.0/np.maximum(0.5, v0)
     t3 = qx*v1
     t4 = qy*v1
     v3 = t1*v1
@@ -576,416 +576,475 @@ def _ik_dh(pose):
     v82 = t22 - v40*v73
     v83 = v81*v81 + v82*v82
     t24 = v83 <= 2.0877608317218906e-20
-    v52 = np.where(t18, 1.0, 1.0/np.sqrt(v50))
+    v52 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v50))
     v53 = np.where(t18, 1.0, v48*v52)
     v54 = np.where(t18, 0.0, v49*v52)
-    t25 = np.abs(v53) >= np.abs(v54)
-    t26 = v54 >= 0.0
-    t27 = -3.141592653589793
-    t28 = 1.5707963267948966
-    t29 = -t28
-    v45 = np.where(t15, 1.0, 1.0/np.sqrt(v43))
+    t25 = np.abs(v53) < np.abs(v54)
+    t26 = 1.5707963267948966
+    v45 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v43))
     v46 = np.where(t15, 1.0, v41*v45)
     v47 = np.where(t15, 0.0, v42*v45)
-    t30 = np.abs(v46) >= np.abs(v47)
-    t31 = v47 >= 0.0
-    t32 = np.abs(v26) >= np.abs(v27)
-    t33 = v27 >= 0.0
-    v107 = -v54
+    t27 = np.abs(v46) < np.abs(v47)
+    t28 = np.abs(v26) < np.abs(v27)
     v6 = qz*t3
     v9 = qw*t4
     v11 = v6 + v9
-    v100 = -v53
-    v110 = -v100
+    v119 = -v54
     v7 = qz*t4
     v8 = qw*t3
     v12 = v7 - v8
-    v124 = v107*v11 + v110*v12
-    t34 = v124*v124
-    v101 = v46*v53
-    v102 = -(v47*v53)
-    v105 = v101*v26 + v102*v27
-    v103 = v46*v54
-    v104 = -(v47*v54)
-    v108 = v103*v26 + v104*v27
-    v111 = v26*v47 + v27*v46
+    v112 = -v53
+    v122 = -v112
+    v136 = v11*v119 + v12*v122
+    t29 = v136*v136
+    v113 = v46*v53
+    v114 = -(v47*v53)
+    v117 = v113*v26 + v114*v27
+    v115 = v46*v54
+    v116 = -(v47*v54)
+    v120 = v115*v26 + v116*v27
+    v123 = v26*v47 + v27*v46
     v2 = t0*v1
     v13 = -t5 - v2
-    v118 = v105*v11 + v108*v12 + v111*v13
-    v125 = np.sqrt(t34 + v118*v118)
-    t35 = v125 <= 1e-10
-    v106 = v102*v26 - v101*v27
-    v109 = v104*v26 - v103*v27
-    v112 = v26*v46 - v27*v47
-    v121 = v106*v11 + v109*v12 + v112*v13
-    t36 = np.abs(v121) >= np.abs(v125)
-    t37 = v121 >= 0.0
-    t38 = v125 >= 0.0
-    t39 = -v124
-    t40 = np.abs(v124)
-    t41 = np.abs(v118) >= t40
-    t42 = -v118
-    t43 = v124 <= 0.0
-    t44 = np.where(t43, 3.141592653589793, t27)
-    t45 = -np.where(t43, t28, t29)
+    v130 = v11*v117 + v12*v120 + v123*v13
+    v137 = np.sqrt(t29 + v130*v130)
+    t30 = v137 <= 1e-10
+    v118 = v114*v26 - v113*v27
+    v121 = v116*v26 - v115*v27
+    v124 = v26*v46 - v27*v47
+    v133 = v11*v118 + v12*v121 + v124*v13
+    t31 = np.abs(v133) < np.abs(v137)
+    t32 = v133 >= 0.0
+    t33 = -v130
+    t34 = np.abs(v136)
+    t35 = np.abs(v130) < t34
+    t36 = -v136
+    v4 = t2*v1
+    v14 = -t5 - v4
     v10 = qw*qz*v1
     v5 = qy*t3
-    v113 = v5 - v10
-    v4 = t2*v1
-    v114 = 1.0 - v2 - v4
-    v115 = v7 + v8
-    v120 = v106*v113 + v109*v114 + v112*v115
-    t46 = -v120
-    v14 = -t5 - v4
     v15 = v10 + v5
     v16 = v6 - v9
-    v119 = v106*v14 + v109*v15 + v112*v16
-    t47 = np.abs(v119) >= np.abs(v120)
-    t48 = v120 <= 0.0
-    t49 = np.where(t37, 1.0, -1.0)
-    v122 = v107*v14 + v110*v15
-    t50 = np.abs(v122)
-    v116 = v105*v14 + v108*v15 + v111*v16
-    v139 = t49*v116
-    t51 = t50 <= np.abs(v139)
-    t52 = v122 >= 0.0
-    t53 = np.where(t52, 3.141592653589793, t27)
-    t54 = -np.where(t52, t28, t29)
-    v66 = np.where(t20, 1.0, 1.0/np.sqrt(v64))
+    v131 = v118*v14 + v121*v15 + v124*v16
+    v125 = v5 - v10
+    v126 = 1.0 - v2 - v4
+    v127 = v7 + v8
+    v132 = v118*v125 + v121*v126 + v124*v127
+    t37 = np.abs(v131) < np.abs(v132)
+    t38 = -v132
+    t39 = np.where(t32, 1.0, -1.0)
+    v134 = v119*v14 + v122*v15
+    t40 = np.abs(v134)
+    v128 = v117*v14 + v120*v15 + v123*v16
+    v163 = t39*v128
+    t41 = t40 > np.abs(v163)
+    t42 = -3.141592653589793
+    v66 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v64))
     v67 = np.where(t20, 1.0, v62*v66)
     v68 = np.where(t20, 0.0, v63*v66)
-    t55 = np.abs(v67) >= np.abs(v68)
-    t56 = v68 >= 0.0
-    v59 = np.where(t19, 1.0, 1.0/np.sqrt(v57))
+    t43 = np.abs(v67) < np.abs(v68)
+    v59 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v57))
     v60 = np.where(t19, 1.0, v55*v59)
     v61 = np.where(t19, 0.0, v56*v59)
-    t57 = np.abs(v60) >= np.abs(v61)
-    t58 = v61 >= 0.0
-    v171 = -v68
-    v164 = -v67
-    v174 = -v164
-    v185 = v11*v171 + v12*v174
-    t59 = v185*v185
-    v165 = v60*v67
-    v166 = -(v61*v67)
-    v169 = v165*v26 + v166*v27
-    v167 = v60*v68
-    v168 = -(v61*v68)
-    v172 = v167*v26 + v168*v27
-    v175 = v26*v61 + v27*v60
-    v179 = v11*v169 + v12*v172 + v13*v175
-    v186 = np.sqrt(t59 + v179*v179)
-    t60 = v186 <= 1e-10
-    v170 = v166*v26 - v165*v27
-    v173 = v168*v26 - v167*v27
-    v176 = v26*v60 - v27*v61
-    v182 = v11*v170 + v12*v173 + v13*v176
-    t61 = np.abs(v182) >= np.abs(v186)
-    t62 = v182 >= 0.0
-    t63 = v186 >= 0.0
-    t64 = -v185
-    t65 = np.abs(v185)
-    t66 = np.abs(v179) >= t65
-    t67 = -v179
-    t68 = v185 <= 0.0
-    t69 = np.where(t68, 3.141592653589793, t27)
-    t70 = -np.where(t68, t28, t29)
-    v181 = v113*v170 + v114*v173 + v115*v176
-    t71 = -v181
-    v180 = v14*v170 + v15*v173 + v16*v176
-    t72 = np.abs(v180) >= np.abs(v181)
-    t73 = v181 <= 0.0
-    t74 = np.where(t62, 1.0, -1.0)
-    v183 = v14*v171 + v15*v174
-    t75 = np.abs(v183)
-    v177 = v14*v169 + v15*v172 + v16*v175
-    v200 = t74*v177
-    t76 = t75 <= np.abs(v200)
-    t77 = v183 >= 0.0
-    t78 = np.where(t77, 3.141592653589793, t27)
-    t79 = -np.where(t77, t28, t29)
-    v78 = np.where(t23, 1.0, 1.0/np.sqrt(v76))
+    t44 = np.abs(v60) < np.abs(v61)
+    v207 = -v68
+    v200 = -v67
+    v210 = -v200
+    v221 = v11*v207 + v12*v210
+    t45 = v221*v221
+    v201 = v60*v67
+    v202 = -(v61*v67)
+    v205 = v201*v26 + v202*v27
+    v203 = v60*v68
+    v204 = -(v61*v68)
+    v208 = v203*v26 + v204*v27
+    v211 = v26*v61 + v27*v60
+    v215 = v11*v205 + v12*v208 + v13*v211
+    v222 = np.sqrt(t45 + v215*v215)
+    t46 = v222 <= 1e-10
+    v206 = v202*v26 - v201*v27
+    v209 = v204*v26 - v203*v27
+    v212 = v26*v60 - v27*v61
+    v218 = v11*v206 + v12*v209 + v13*v212
+    t47 = np.abs(v218) < np.abs(v222)
+    t48 = v218 >= 0.0
+    t49 = -v215
+    t50 = np.abs(v221)
+    t51 = np.abs(v215) < t50
+    t52 = -v221
+    v216 = v14*v206 + v15*v209 + v16*v212
+    v217 = v125*v206 + v126*v209 + v127*v212
+    t53 = np.abs(v216) < np.abs(v217)
+    t54 = -v217
+    t55 = np.where(t48, 1.0, -1.0)
+    v219 = v14*v207 + v15*v210
+    t56 = np.abs(v219)
+    v213 = v14*v205 + v15*v208 + v16*v211
+    v248 = t55*v213
+    t57 = t56 > np.abs(v248)
+    v78 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v76))
     v79 = np.where(t23, 1.0, v74*v78)
     v80 = np.where(t23, 0.0, v75*v78)
-    t80 = np.abs(v79) >= np.abs(v80)
-    t81 = v80 >= 0.0
-    t82 = np.abs(v28) >= np.abs(v29)
-    t83 = v29 >= 0.0
-    v224 = v53*v79
-    v225 = -(v53*v80)
-    v228 = v224*v28 + v225*v29
-    v226 = v54*v79
-    v227 = -(v54*v80)
-    v230 = v226*v28 + v227*v29
-    v232 = v28*v80 + v29*v79
-    v236 = v11*v228 + v12*v230 + v13*v232
-    v240 = np.sqrt(t34 + v236*v236)
-    t84 = v240 <= 1e-10
-    v229 = v225*v28 - v224*v29
-    v231 = v227*v28 - v226*v29
-    v233 = v28*v79 - v29*v80
-    v239 = v11*v229 + v12*v231 + v13*v233
-    t85 = np.abs(v239) >= np.abs(v240)
-    t86 = v239 >= 0.0
-    t87 = v240 >= 0.0
-    t88 = t40 <= np.abs(v236)
-    t89 = -v236
-    v238 = v113*v229 + v114*v231 + v115*v233
-    t90 = -v238
-    v237 = v14*v229 + v15*v231 + v16*v233
-    t91 = np.abs(v237) >= np.abs(v238)
-    t92 = v238 <= 0.0
-    t93 = np.where(t86, 1.0, -1.0)
-    v234 = v14*v228 + v15*v230 + v16*v232
-    v254 = t93*v234
-    t94 = t50 <= np.abs(v254)
-    v85 = np.where(t24, 1.0, 1.0/np.sqrt(v83))
+    t58 = np.abs(v79) < np.abs(v80)
+    t59 = np.abs(v28) < np.abs(v29)
+    v284 = v53*v79
+    v285 = -(v53*v80)
+    v288 = v28*v284 + v285*v29
+    v286 = v54*v79
+    v287 = -(v54*v80)
+    v290 = v28*v286 + v287*v29
+    v292 = v28*v80 + v29*v79
+    v296 = v11*v288 + v12*v290 + v13*v292
+    v300 = np.sqrt(t29 + v296*v296)
+    t60 = v300 <= 1e-10
+    v289 = v28*v285 - v284*v29
+    v291 = v28*v287 - v286*v29
+    v293 = v28*v79 - v29*v80
+    v299 = v11*v289 + v12*v291 + v13*v293
+    t61 = np.abs(v299) < np.abs(v300)
+    t62 = v299 >= 0.0
+    t63 = -v296
+    t64 = t34 > np.abs(v296)
+    v297 = v14*v289 + v15*v291 + v16*v293
+    v298 = v125*v289 + v126*v291 + v127*v293
+    t65 = np.abs(v297) < np.abs(v298)
+    t66 = -v298
+    t67 = np.where(t62, 1.0, -1.0)
+    v294 = v14*v288 + v15*v290 + v16*v292
+    v324 = t67*v294
+    t68 = t40 > np.abs(v324)
+    v85 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v83))
     v86 = np.where(t24, 1.0, v81*v85)
     v87 = np.where(t24, 0.0, v82*v85)
-    t95 = np.abs(v86) >= np.abs(v87)
-    t96 = v87 >= 0.0
-    v274 = v67*v86
-    v275 = -(v67*v87)
-    v278 = v274*v28 + v275*v29
-    v276 = v68*v86
-    v277 = -(v68*v87)
-    v280 = v276*v28 + v277*v29
-    v282 = v28*v87 + v29*v86
-    v286 = v11*v278 + v12*v280 + v13*v282
-    v290 = np.sqrt(t59 + v286*v286)
-    t97 = v290 <= 1e-10
-    v279 = v275*v28 - v274*v29
-    v281 = v277*v28 - v276*v29
-    v283 = v28*v86 - v29*v87
-    v289 = v11*v279 + v12*v281 + v13*v283
-    t98 = np.abs(v289) >= np.abs(v290)
-    t99 = v289 >= 0.0
-    t100 = v290 >= 0.0
-    t101 = t65 <= np.abs(v286)
-    t102 = -v286
-    v288 = v113*v279 + v114*v281 + v115*v283
-    t103 = -v288
-    v287 = v14*v279 + v15*v281 + v16*v283
-    t104 = np.abs(v287) >= np.abs(v288)
-    t105 = v288 <= 0.0
-    t106 = np.where(t99, 1.0, -1.0)
-    v284 = v14*v278 + v15*v280 + v16*v282
-    v304 = t106*v284
-    t107 = t75 <= np.abs(v304)
+    t69 = np.abs(v86) < np.abs(v87)
+    v350 = v67*v86
+    v351 = -(v67*v87)
+    v354 = v28*v350 + v29*v351
+    v352 = v68*v86
+    v353 = -(v68*v87)
+    v356 = v28*v352 + v29*v353
+    v358 = v28*v87 + v29*v86
+    v362 = v11*v354 + v12*v356 + v13*v358
+    v366 = np.sqrt(t45 + v362*v362)
+    t70 = v366 <= 1e-10
+    v355 = v28*v351 - v29*v350
+    v357 = v28*v353 - v29*v352
+    v359 = v28*v86 - v29*v87
+    v365 = v11*v355 + v12*v357 + v13*v359
+    t71 = np.abs(v365) < np.abs(v366)
+    t72 = v365 >= 0.0
+    t73 = -v362
+    t74 = t50 > np.abs(v362)
+    v363 = v14*v355 + v15*v357 + v16*v359
+    v364 = v125*v355 + v126*v357 + v127*v359
+    t75 = np.abs(v363) < np.abs(v364)
+    t76 = -v364
+    t77 = np.where(t72, 1.0, -1.0)
+    v360 = v14*v354 + v15*v356 + v16*v358
+    v390 = t77*v360
+    t78 = t56 > np.abs(v390)
     v23 = np.where(np.abs(v19) > 4.3180000004318e-05*t7, 1.0, 0.0)
     v37 = np.where(v35 < -1.4449085893999975e-10, 1.0, 0.0)
-    v154 = np.maximum(np.maximum(0.0, v23), v37)
-    t108 = v154 + 1.0
-    v126 = np.where(t35, 1.0, 0.0)
+    v182 = np.maximum(np.maximum(0.0, v23), v37)
+    t79 = v182 + 1.0
+    v138 = np.where(t30, 1.0, 0.0)
     v24 = np.where(v21 <= 3.48408995890292e-14, 1.0, 0.0)
     v38 = np.where(v35 <= 1.4449085893999975e-12, 1.0, 0.0)
     v44 = np.where(t15, 1.0, 0.0)
     v51 = np.where(t18, 1.0, 0.0)
-    v155 = np.maximum(np.maximum(np.maximum(np.maximum(v126, v24), v38), v44), v51)
-    t109 = t108 + 4.0*v155
-    v187 = np.where(t60, 1.0, 0.0)
+    v183 = np.maximum(np.maximum(np.maximum(np.maximum(v138, v24), v38), v44), v51)
+    t80 = t79 + 4.0*v183
+    v223 = np.where(t46, 1.0, 0.0)
     v58 = np.where(t19, 1.0, 0.0)
     v65 = np.where(t20, 1.0, 0.0)
-    v215 = np.maximum(np.maximum(np.maximum(np.maximum(v187, v24), v38), v58), v65)
-    t110 = t108 + 4.0*v215
-    v241 = np.where(t84, 1.0, 0.0)
+    v267 = np.maximum(np.maximum(np.maximum(np.maximum(v223, v24), v38), v58), v65)
+    t81 = t79 + 4.0*v267
+    v301 = np.where(t60, 1.0, 0.0)
     v77 = np.where(t23, 1.0, 0.0)
-    v269 = np.maximum(np.maximum(np.maximum(np.maximum(v24, v241), v38), v51), v77)
-    t111 = t108 + 4.0*v269
-    v291 = np.where(t97, 1.0, 0.0)
+    v341 = np.maximum(np.maximum(np.maximum(np.maximum(v24, v301), v38), v51), v77)
+    t82 = t79 + 4.0*v341
+    v367 = np.where(t70, 1.0, 0.0)
     v84 = np.where(t24, 1.0, 0.0)
-    v319 = np.maximum(np.maximum(np.maximum(np.maximum(v24, v291), v38), v65), v84)
-    t112 = t108 + 4.0*v319
+    v407 = np.maximum(np.maximum(np.maximum(np.maximum(v24, v367), v38), v65), v84)
+    t83 = t79 + 4.0*v407
     v39 = np.where(v35 <= 1.4449085893999977e-18, 1.0, 0.0)
-    t113 = 1.0 - v39
+    t84 = 1.0 - v39
     v25 = np.where(v21 <= 3.484089958902921e-20, 1.0, 0.0)
-    t114 = 1.0 - v25
-    t115 = t113*t114
-    v88 = np.where(t25, v54, v53)
-    v89 = np.where(t25, v53, v54)
+    t85 = 1.0 - v25
+    t86 = t84*t85
+    v88 = np.where(t25, v53, v54)
+    v89 = np.where(t25, v54, v53)
     v90 = np.arctan(v88/v89)
-    v91 = np.where((t25) & (v53 >= 0.0), v90, np.where(t25, v90 + np.where(t26, 3.141592653589793, t27), np.where(t26, t28, t29) - v90))
-    v92 = np.where(t30, v47, v46)
-    v93 = np.where(t30, v46, v47)
-    v94 = np.arctan(v92/v93)
-    v95 = np.where((t30) & (v46 >= 0.0), v94, np.where(t30, v94 + np.where(t31, 3.141592653589793, t27), np.where(t31, t28, t29) - v94))
-    v96 = np.where(t32, v27, v26)
-    v97 = np.where(t32, v26, v27)
+    v91 = np.copysign(t26, v54)
+    v92 = np.copysign(3.141592653589793, v54)
+    v93 = np.where(t25, v91, np.where(v53 >= 0.0, 0.0, v92))
+    v94 = np.where(t25, -v90, v90)
+    v95 = v93 + v94
+    v96 = np.where(t27, v46, v47)
+    v97 = np.where(t27, v47, v46)
     v98 = np.arctan(v96/v97)
-    v99 = np.where((t32) & (v26 >= 0.0), v98, np.where(t32, v98 + np.where(t33, 3.141592653589793, t27), np.where(t33, t28, t29) - v98))
-    v127 = np.where(t36, v125, v121)
-    v128 = np.where(t36, v121, v125)
-    v129 = np.arctan(v127/v128)
-    v130 = np.where((t36) & (t37), v129, np.where(t36, v129 + np.where(t38, 3.141592653589793, t27), np.where(t38, t28, t29) - v129))
-    v131 = np.where(t41, t39, t42)
-    v132 = np.where(t41, t42, t39)
-    v133 = np.arctan(v131/v132)
-    v134 = np.where((t41) & (v118 <= 0.0), v133, np.where(t41, t44 + v133, -t45 - v133))
-    v135 = np.where(t47, t46, v119)
-    v136 = np.where(t47, v119, t46)
-    v137 = np.arctan(v135/v136)
-    v138 = np.where((t47) & (v119 >= 0.0), v137, np.where(t47, v137 + np.where(t48, 3.141592653589793, t27), np.where(t48, t28, t29) - v137))
-    v145 = np.where(t51, v122, v139)
-    v146 = np.where(t51, v139, v122)
-    v147 = np.arctan(v145/v146)
-    v148 = np.where((t51) & (v139 >= 0.0), v147, np.where(t51, t53 + v147, -t54 - v147))
-    v149 = np.where(t35, 0.0, v134)
-    v150 = np.where(t35, v148, v138)
-    v151 = np.where(v149 > 0.0, t27 + v149, v149 + 3.141592653589793)
-    v152 = -v130
-    v153 = np.where(v150 > 0.0, t27 + v150, v150 + 3.141592653589793)
-    v156 = np.where(t55, v68, v67)
-    v157 = np.where(t55, v67, v68)
-    v158 = np.arctan(v156/v157)
-    v159 = np.where((t55) & (v67 >= 0.0), v158, np.where(t55, v158 + np.where(t56, 3.141592653589793, t27), np.where(t56, t28, t29) - v158))
-    v160 = np.where(t57, v61, v60)
-    v161 = np.where(t57, v60, v61)
-    v162 = np.arctan(v160/v161)
-    v163 = np.where((t57) & (v60 >= 0.0), v162, np.where(t57, v162 + np.where(t58, 3.141592653589793, t27), np.where(t58, t28, t29) - v162))
-    v188 = np.where(t61, v186, v182)
-    v189 = np.where(t61, v182, v186)
-    v190 = np.arctan(v188/v189)
-    v191 = np.where((t61) & (t62), v190, np.where(t61, v190 + np.where(t63, 3.141592653589793, t27), np.where(t63, t28, t29) - v190))
-    v192 = np.where(t66, t64, t67)
-    v193 = np.where(t66, t67, t64)
+    v99 = np.copysign(t26, v47)
+    v100 = np.copysign(3.141592653589793, v47)
+    v101 = np.where(t27, v99, np.where(v46 >= 0.0, 0.0, v100))
+    v102 = np.where(t27, -v98, v98)
+    v103 = v101 + v102
+    v104 = np.where(t28, v26, v27)
+    v105 = np.where(t28, v27, v26)
+    v106 = np.arctan(v104/v105)
+    v107 = np.copysign(t26, v27)
+    v108 = np.copysign(3.141592653589793, v27)
+    v109 = np.where(t28, v107, np.where(v26 >= 0.0, 0.0, v108))
+    v110 = np.where(t28, -v106, v106)
+    v111 = v109 + v110
+    v139 = np.where(t31, v133, v137)
+    v140 = np.where(t31, v137, v133)
+    v141 = np.arctan(v139/v140)
+    v142 = np.copysign(t26, v137)
+    v143 = np.copysign(3.141592653589793, v137)
+    v144 = np.where(t31, v142, np.where(t32, 0.0, v143))
+    v145 = np.where(t31, -v141, v141)
+    v146 = v144 + v145
+    v147 = np.where(t35, t33, t36)
+    v148 = np.where(t35, t36, t33)
+    v149 = np.arctan(v147/v148)
+    v150 = np.copysign(t26, t36)
+    v151 = np.copysign(3.141592653589793, t36)
+    v152 = np.where(t35, v150, np.where(v130 <= 0.0, 0.0, v151))
+    v153 = np.where(t35, -v149, v149)
+    v154 = v152 + v153
+    v155 = np.where(t37, v131, t38)
+    v156 = np.where(t37, t38, v131)
+    v157 = np.arctan(v155/v156)
+    v158 = np.copysign(t26, t38)
+    v159 = np.copysign(3.141592653589793, t38)
+    v160 = np.where(t37, v158, np.where(v131 >= 0.0, 0.0, v159))
+    v161 = np.where(t37, -v157, v157)
+    v162 = v160 + v161
+    v169 = np.where(t41, v163, v134)
+    v170 = np.where(t41, v134, v163)
+    v171 = np.arctan(v169/v170)
+    v172 = np.copysign(t26, v134)
+    v173 = np.copysign(3.141592653589793, v134)
+    v174 = np.where(t41, v172, np.where(v163 >= 0.0, 0.0, v173))
+    v175 = np.where(t41, -v171, v171)
+    v176 = v174 + v175
+    v177 = np.where(t30, 0.0, v154)
+    v178 = np.where(t30, v176, v162)
+    v179 = np.where(v177 > 0.0, t42 + v177, v177 + 3.141592653589793)
+    v180 = -v146
+    v181 = np.where(v178 > 0.0, t42 + v178, v178 + 3.141592653589793)
+    v184 = np.where(t43, v67, v68)
+    v185 = np.where(t43, v68, v67)
+    v186 = np.arctan(v184/v185)
+    v187 = np.copysign(t26, v68)
+    v188 = np.copysign(3.141592653589793, v68)
+    v189 = np.where(t43, v187, np.where(v67 >= 0.0, 0.0, v188))
+    v190 = np.where(t43, -v186, v186)
+    v191 = v189 + v190
+    v192 = np.where(t44, v60, v61)
+    v193 = np.where(t44, v61, v60)
     v194 = np.arctan(v192/v193)
-    v195 = np.where((t66) & (v179 <= 0.0), v194, np.where(t66, t69 + v194, -t70 - v194))
-    v196 = np.where(t72, t71, v180)
-    v197 = np.where(t72, v180, t71)
-    v198 = np.arctan(v196/v197)
-    v199 = np.where((t72) & (v180 >= 0.0), v198, np.where(t72, v198 + np.where(t73, 3.141592653589793, t27), np.where(t73, t28, t29) - v198))
-    v206 = np.where(t76, v183, v200)
-    v207 = np.where(t76, v200, v183)
-    v208 = np.arctan(v206/v207)
-    v209 = np.where((t76) & (v200 >= 0.0), v208, np.where(t76, t78 + v208, -t79 - v208))
-    v210 = np.where(t60, 0.0, v195)
-    v211 = np.where(t60, v209, v199)
-    v212 = np.where(v210 > 0.0, t27 + v210, v210 + 3.141592653589793)
-    v213 = -v191
-    v214 = np.where(v211 > 0.0, t27 + v211, v211 + 3.141592653589793)
-    v216 = np.where(t80, v80, v79)
-    v217 = np.where(t80, v79, v80)
-    v218 = np.arctan(v216/v217)
-    v219 = np.where((t80) & (v79 >= 0.0), v218, np.where(t80, v218 + np.where(t81, 3.141592653589793, t27), np.where(t81, t28, t29) - v218))
-    v220 = np.where(t82, v29, v28)
-    v221 = np.where(t82, v28, v29)
-    v222 = np.arctan(v220/v221)
-    v223 = np.where((t82) & (v28 >= 0.0), v222, np.where(t82, v222 + np.where(t83, 3.141592653589793, t27), np.where(t83, t28, t29) - v222))
-    v242 = np.where(t85, v240, v239)
-    v243 = np.where(t85, v239, v240)
-    v244 = np.arctan(v242/v243)
-    v245 = np.where((t85) & (t86), v244, np.where(t85, v244 + np.where(t87, 3.141592653589793, t27), np.where(t87, t28, t29) - v244))
-    v246 = np.where(t88, t39, t89)
-    v247 = np.where(t88, t89, t39)
-    v248 = np.arctan(v246/v247)
-    v249 = np.where((t88) & (v236 <= 0.0), v248, np.where(t88, t44 + v248, -t45 - v248))
-    v250 = np.where(t91, t90, v237)
-    v251 = np.where(t91, v237, t90)
-    v252 = np.arctan(v250/v251)
-    v253 = np.where((t91) & (v237 >= 0.0), v252, np.where(t91, v252 + np.where(t92, 3.141592653589793, t27), np.where(t92, t28, t29) - v252))
-    v260 = np.where(t94, v122, v254)
-    v261 = np.where(t94, v254, v122)
-    v262 = np.arctan(v260/v261)
-    v263 = np.where((t94) & (v254 >= 0.0), v262, np.where(t94, t53 + v262, -t54 - v262))
-    v264 = np.where(t84, 0.0, v249)
-    v265 = np.where(t84, v263, v253)
-    v266 = np.where(v264 > 0.0, t27 + v264, v264 + 3.141592653589793)
-    v267 = -v245
-    v268 = np.where(v265 > 0.0, t27 + v265, v265 + 3.141592653589793)
-    v270 = np.where(t95, v87, v86)
-    v271 = np.where(t95, v86, v87)
-    v272 = np.arctan(v270/v271)
-    v273 = np.where((t95) & (v86 >= 0.0), v272, np.where(t95, v272 + np.where(t96, 3.141592653589793, t27), np.where(t96, t28, t29) - v272))
-    v292 = np.where(t98, v290, v289)
-    v293 = np.where(t98, v289, v290)
-    v294 = np.arctan(v292/v293)
-    v295 = np.where((t98) & (t99), v294, np.where(t98, v294 + np.where(t100, 3.141592653589793, t27), np.where(t100, t28, t29) - v294))
-    v296 = np.where(t101, t64, t102)
-    v297 = np.where(t101, t102, t64)
-    v298 = np.arctan(v296/v297)
-    v299 = np.where((t101) & (v286 <= 0.0), v298, np.where(t101, t69 + v298, -t70 - v298))
-    v300 = np.where(t104, t103, v287)
-    v301 = np.where(t104, v287, t103)
-    v302 = np.arctan(v300/v301)
-    v303 = np.where((t104) & (v287 >= 0.0), v302, np.where(t104, v302 + np.where(t105, 3.141592653589793, t27), np.where(t105, t28, t29) - v302))
-    v310 = np.where(t107, v183, v304)
-    v311 = np.where(t107, v304, v183)
+    v195 = np.copysign(t26, v61)
+    v196 = np.copysign(3.141592653589793, v61)
+    v197 = np.where(t44, v195, np.where(v60 >= 0.0, 0.0, v196))
+    v198 = np.where(t44, -v194, v194)
+    v199 = v197 + v198
+    v224 = np.where(t47, v218, v222)
+    v225 = np.where(t47, v222, v218)
+    v226 = np.arctan(v224/v225)
+    v227 = np.copysign(t26, v222)
+    v228 = np.copysign(3.141592653589793, v222)
+    v229 = np.where(t47, v227, np.where(t48, 0.0, v228))
+    v230 = np.where(t47, -v226, v226)
+    v231 = v229 + v230
+    v232 = np.where(t51, t49, t52)
+    v233 = np.where(t51, t52, t49)
+    v234 = np.arctan(v232/v233)
+    v235 = np.copysign(t26, t52)
+    v236 = np.copysign(3.141592653589793, t52)
+    v237 = np.where(t51, v235, np.where(v215 <= 0.0, 0.0, v236))
+    v238 = np.where(t51, -v234, v234)
+    v239 = v237 + v238
+    v240 = np.where(t53, v216, t54)
+    v241 = np.where(t53, t54, v216)
+    v242 = np.arctan(v240/v241)
+    v243 = np.copysign(t26, t54)
+    v244 = np.copysign(3.141592653589793, t54)
+    v245 = np.where(t53, v243, np.where(v216 >= 0.0, 0.0, v244))
+    v246 = np.where(t53, -v242, v242)
+    v247 = v245 + v246
+    v254 = np.where(t57, v248, v219)
+    v255 = np.where(t57, v219, v248)
+    v256 = np.arctan(v254/v255)
+    v257 = np.copysign(t26, v219)
+    v258 = np.copysign(3.141592653589793, v219)
+    v259 = np.where(t57, v257, np.where(v248 >= 0.0, 0.0, v258))
+    v260 = np.where(t57, -v256, v256)
+    v261 = v259 + v260
+    v262 = np.where(t46, 0.0, v239)
+    v263 = np.where(t46, v261, v247)
+    v264 = np.where(v262 > 0.0, t42 + v262, v262 + 3.141592653589793)
+    v265 = -v231
+    v266 = np.where(v263 > 0.0, t42 + v263, v263 + 3.141592653589793)
+    v268 = np.where(t58, v79, v80)
+    v269 = np.where(t58, v80, v79)
+    v270 = np.arctan(v268/v269)
+    v271 = np.copysign(t26, v80)
+    v272 = np.copysign(3.141592653589793, v80)
+    v273 = np.where(t58, v271, np.where(v79 >= 0.0, 0.0, v272))
+    v274 = np.where(t58, -v270, v270)
+    v275 = v273 + v274
+    v276 = np.where(t59, v28, v29)
+    v277 = np.where(t59, v29, v28)
+    v278 = np.arctan(v276/v277)
+    v279 = np.copysign(t26, v29)
+    v280 = np.copysign(3.141592653589793, v29)
+    v281 = np.where(t59, v279, np.where(v28 >= 0.0, 0.0, v280))
+    v282 = np.where(t59, -v278, v278)
+    v283 = v281 + v282
+    v302 = np.where(t61, v299, v300)
+    v303 = np.where(t61, v300, v299)
+    v304 = np.arctan(v302/v303)
+    v305 = np.copysign(t26, v300)
+    v306 = np.copysign(3.141592653589793, v300)
+    v307 = np.where(t61, v305, np.where(t62, 0.0, v306))
+    v308 = np.where(t61, -v304, v304)
+    v309 = v307 + v308
+    v310 = np.where(t64, t63, t36)
+    v311 = np.where(t64, t36, t63)
     v312 = np.arctan(v310/v311)
-    v313 = np.where((t107) & (v304 >= 0.0), v312, np.where(t107, t78 + v312, -t79 - v312))
-    v314 = np.where(t97, 0.0, v299)
-    v315 = np.where(t97, v313, v303)
-    v316 = np.where(v314 > 0.0, t27 + v314, v314 + 3.141592653589793)
-    v317 = -v295
-    v318 = np.where(v315 > 0.0, t27 + v315, v315 + 3.141592653589793)
+    v313 = np.where(t64, v150, np.where(v296 <= 0.0, 0.0, v151))
+    v314 = np.where(t64, -v312, v312)
+    v315 = v313 + v314
+    v316 = np.where(t65, v297, t66)
+    v317 = np.where(t65, t66, v297)
+    v318 = np.arctan(v316/v317)
+    v319 = np.copysign(t26, t66)
+    v320 = np.copysign(3.141592653589793, t66)
+    v321 = np.where(t65, v319, np.where(v297 >= 0.0, 0.0, v320))
+    v322 = np.where(t65, -v318, v318)
+    v323 = v321 + v322
+    v330 = np.where(t68, v324, v134)
+    v331 = np.where(t68, v134, v324)
+    v332 = np.arctan(v330/v331)
+    v333 = np.where(t68, v172, np.where(v324 >= 0.0, 0.0, v173))
+    v334 = np.where(t68, -v332, v332)
+    v335 = v333 + v334
+    v336 = np.where(t60, 0.0, v315)
+    v337 = np.where(t60, v335, v323)
+    v338 = np.where(v336 > 0.0, t42 + v336, v336 + 3.141592653589793)
+    v339 = -v309
+    v340 = np.where(v337 > 0.0, t42 + v337, v337 + 3.141592653589793)
+    v342 = np.where(t69, v86, v87)
+    v343 = np.where(t69, v87, v86)
+    v344 = np.arctan(v342/v343)
+    v345 = np.copysign(t26, v87)
+    v346 = np.copysign(3.141592653589793, v87)
+    v347 = np.where(t69, v345, np.where(v86 >= 0.0, 0.0, v346))
+    v348 = np.where(t69, -v344, v344)
+    v349 = v347 + v348
+    v368 = np.where(t71, v365, v366)
+    v369 = np.where(t71, v366, v365)
+    v370 = np.arctan(v368/v369)
+    v371 = np.copysign(t26, v366)
+    v372 = np.copysign(3.141592653589793, v366)
+    v373 = np.where(t71, v371, np.where(t72, 0.0, v372))
+    v374 = np.where(t71, -v370, v370)
+    v375 = v373 + v374
+    v376 = np.where(t74, t73, t52)
+    v377 = np.where(t74, t52, t73)
+    v378 = np.arctan(v376/v377)
+    v379 = np.where(t74, v235, np.where(v362 <= 0.0, 0.0, v236))
+    v380 = np.where(t74, -v378, v378)
+    v381 = v379 + v380
+    v382 = np.where(t75, v363, t76)
+    v383 = np.where(t75, t76, v363)
+    v384 = np.arctan(v382/v383)
+    v385 = np.copysign(t26, t76)
+    v386 = np.copysign(3.141592653589793, t76)
+    v387 = np.where(t75, v385, np.where(v363 >= 0.0, 0.0, v386))
+    v388 = np.where(t75, -v384, v384)
+    v389 = v387 + v388
+    v396 = np.where(t78, v390, v219)
+    v397 = np.where(t78, v219, v390)
+    v398 = np.arctan(v396/v397)
+    v399 = np.where(t78, v257, np.where(v390 >= 0.0, 0.0, v258))
+    v400 = np.where(t78, -v398, v398)
+    v401 = v399 + v400
+    v402 = np.where(t70, 0.0, v381)
+    v403 = np.where(t70, v401, v389)
+    v404 = np.where(v402 > 0.0, t42 + v402, v402 + 3.141592653589793)
+    v405 = -v375
+    v406 = np.where(v403 > 0.0, t42 + v403, v403 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v91
-    out[..., 1] = v95
-    out[..., 2] = v99
-    out[..., 3] = v149
-    out[..., 4] = v130
-    out[..., 5] = v150
-    out[..., 6] = v91
-    out[..., 7] = v95
-    out[..., 8] = v99
-    out[..., 9] = v151
-    out[..., 10] = v152
-    out[..., 11] = v153
-    out[..., 12] = v159
-    out[..., 13] = v163
-    out[..., 14] = v99
-    out[..., 15] = v210
-    out[..., 16] = v191
-    out[..., 17] = v211
-    out[..., 18] = v159
-    out[..., 19] = v163
-    out[..., 20] = v99
-    out[..., 21] = v212
-    out[..., 22] = v213
-    out[..., 23] = v214
-    out[..., 24] = v91
-    out[..., 25] = v219
-    out[..., 26] = v223
-    out[..., 27] = v264
-    out[..., 28] = v245
-    out[..., 29] = v265
-    out[..., 30] = v91
-    out[..., 31] = v219
-    out[..., 32] = v223
-    out[..., 33] = v266
-    out[..., 34] = v267
-    out[..., 35] = v268
-    out[..., 36] = v159
-    out[..., 37] = v273
-    out[..., 38] = v223
-    out[..., 39] = v314
-    out[..., 40] = v295
-    out[..., 41] = v315
-    out[..., 42] = v159
-    out[..., 43] = v273
-    out[..., 44] = v223
-    out[..., 45] = v316
-    out[..., 46] = v317
-    out[..., 47] = v318
-    out[..., 0] = t109
-    out[..., 1] = t109
-    out[..., 2] = t110
-    out[..., 3] = t110
-    out[..., 4] = t111
-    out[..., 5] = t111
-    out[..., 6] = t112
-    out[..., 7] = t112
+    out[..., 0] = v95
+    out[..., 1] = v103
+    out[..., 2] = v111
+    out[..., 3] = v177
+    out[..., 4] = v146
+    out[..., 5] = v178
+    out[..., 6] = v95
+    out[..., 7] = v103
+    out[..., 8] = v111
+    out[..., 9] = v179
+    out[..., 10] = v180
+    out[..., 11] = v181
+    out[..., 12] = v191
+    out[..., 13] = v199
+    out[..., 14] = v111
+    out[..., 15] = v262
+    out[..., 16] = v231
+    out[..., 17] = v263
+    out[..., 18] = v191
+    out[..., 19] = v199
+    out[..., 20] = v111
+    out[..., 21] = v264
+    out[..., 22] = v265
+    out[..., 23] = v266
+    out[..., 24] = v95
+    out[..., 25] = v275
+    out[..., 26] = v283
+    out[..., 27] = v336
+    out[..., 28] = v309
+    out[..., 29] = v337
+    out[..., 30] = v95
+    out[..., 31] = v275
+    out[..., 32] = v283
+    out[..., 33] = v338
+    out[..., 34] = v339
+    out[..., 35] = v340
+    out[..., 36] = v191
+    out[..., 37] = v349
+    out[..., 38] = v283
+    out[..., 39] = v402
+    out[..., 40] = v375
+    out[..., 41] = v403
+    out[..., 42] = v191
+    out[..., 43] = v349
+    out[..., 44] = v283
+    out[..., 45] = v404
+    out[..., 46] = v405
+    out[..., 47] = v406
+    out[..., 0] = t80
+    out[..., 1] = t80
+    out[..., 2] = t81
+    out[..., 3] = t81
+    out[..., 4] = t82
+    out[..., 5] = t82
+    out[..., 6] = t83
+    out[..., 7] = t83
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v126)*(1.0 - v126)
-    out[..., 2] = t113
-    out[..., 3] = t113*(1.0 - v187)*(1.0 - v187)
-    out[..., 4] = t114
-    out[..., 5] = t114*(1.0 - v241)*(1.0 - v241)
-    out[..., 6] = t115
-    out[..., 7] = t115*(1.0 - v291)*(1.0 - v291)
+    out[..., 1] = (1.0 - v138)*(1.0 - v138)
+    out[..., 2] = t84
+    out[..., 3] = t84*(1.0 - v223)*(1.0 - v223)
+    out[..., 4] = t85
+    out[..., 5] = t85*(1.0 - v301)*(1.0 - v301)
+    out[..., 6] = t86
+    out[..., 7] = t86*(1.0 - v367)*(1.0 - v367)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 
-# ops: mul=242 add=194 neg=14 div=35 sqrt=20 trig=20 (atan=20) cmp=196
+# ops: mul=241 add=174 neg=33 div=35 sqrt=20 trig=20 (atan=20) cmp=230
 def _ik_poe(pose):
     """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -999,7 +1058,7 @@ def _ik_poe(pose):
     t1 = qy*qy
     t2 = qz*qz
     v0 = qw*qw + t0 + t1 + t2
-    v1 = 2.0*np.where(v0 <= 0.0, 1.0, 1.0/v0)
+    v1 = 2.0/np.maximum(0.5, v0)
     t3 = qx*v1
     t4 = qy*v1
     v3 = t1*v1
@@ -1064,21 +1123,16 @@ def _ik_poe(pose):
     v82 = t22 - v40*v73
     v83 = v81*v81 + v82*v82
     t24 = v83 <= 2.0877608317218906e-20
-    v52 = np.where(t18, 1.0, 1.0/np.sqrt(v50))
+    v52 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v50))
     v53 = np.where(t18, 1.0, v48*v52)
     v54 = np.where(t18, 0.0, v49*v52)
-    t25 = np.abs(v53) >= np.abs(v54)
-    t26 = v54 >= 0.0
-    t27 = -3.141592653589793
-    t28 = 1.5707963267948966
-    t29 = -t28
-    v45 = np.where(t15, 1.0, 1.0/np.sqrt(v43))
+    t25 = np.abs(v53) < np.abs(v54)
+    t26 = 1.5707963267948966
+    v45 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v43))
     v46 = np.where(t15, 1.0, v41*v45)
     v47 = np.where(t15, 0.0, v42*v45)
-    t30 = np.abs(v46) >= np.abs(v47)
-    t31 = v47 >= 0.0
-    t32 = np.abs(v26) >= np.abs(v27)
-    t33 = v27 >= 0.0
+    t27 = np.abs(v46) < np.abs(v47)
+    t28 = np.abs(v26) < np.abs(v27)
     v2 = t0*v1
     v13 = -t5 - v2
     v6 = qz*t3
@@ -1091,21 +1145,21 @@ def _ik_poe(pose):
     v90 = v13*v47 + v46*v88
     v91 = v13*v46 - v47*v88
     v93 = v26*v91 - v27*v90
-    t34 = v93*v93
-    v112 = 1.0 - t34
-    v113 = np.sqrt(np.maximum(0.0, v112))
-    v117 = -v113
-    v118 = t34 + v117*v117
-    t35 = v118 <= 1e-20
+    t29 = v93*v93
+    v124 = 1.0 - t29
+    v125 = np.sqrt(np.maximum(0.0, v124))
+    v129 = -v125
+    v130 = t29 + v129*v129
+    t30 = v130 <= 1e-20
     v92 = v26*v90 + v27*v91
-    v123 = v113*v92
+    v135 = v125*v92
     v89 = v12*v53 - v11*v54
-    v124 = v113*v89
-    v125 = v123*v123 + v124*v124
-    t36 = v125 <= 1e-20
-    v127 = np.where(t36, 1.0, 1.0/np.sqrt(v125))
-    v128 = np.where(t36, 1.0, v123*v127)
-    v129 = np.where(t36, 0.0, v124*v127)
+    v136 = v125*v89
+    v137 = v135*v135 + v136*v136
+    t31 = v137 <= 1e-20
+    v139 = 1.0/np.sqrt(np.maximum(1e-20, v137))
+    v140 = np.where(t31, 1.0, v135*v139)
+    v141 = np.where(t31, 0.0, v136*v139)
     v4 = t2*v1
     v14 = -t5 - v4
     v10 = qw*qz*v1
@@ -1117,372 +1171,436 @@ def _ik_poe(pose):
     v96 = v16*v47 + v46*v94
     v97 = v16*v46 - v47*v94
     v98 = v26*v96 + v27*v97
-    v131 = v128*v95 - v129*v98
-    v120 = np.where(t35, 1.0, 1.0/np.sqrt(v118))
-    v121 = np.where(t35, 1.0, v120*v93)
-    v122 = np.where(t35, 0.0, v117*v120)
-    v130 = v128*v98 + v129*v95
+    v143 = v140*v95 - v141*v98
+    v132 = 1.0/np.sqrt(np.maximum(1e-20, v130))
+    v133 = np.where(t30, 1.0, v132*v93)
+    v134 = np.where(t30, 0.0, v129*v132)
+    v142 = v140*v98 + v141*v95
     v99 = v26*v97 - v27*v96
-    v132 = v121*v130 + v122*v99
-    v134 = v131*v131 + v132*v132
-    t37 = v134 <= 1e-20
-    t38 = np.abs(v128) >= np.abs(v129)
-    t39 = v129 >= 0.0
-    t40 = np.abs(v121) >= np.abs(v122)
-    t41 = v122 >= 0.0
-    v136 = np.where(t37, 1.0, v132)
-    v137 = np.where(t37, 0.0, v131)
-    t42 = np.abs(v136) >= np.abs(v137)
-    t43 = v137 >= 0.0
-    v66 = np.where(t20, 1.0, 1.0/np.sqrt(v64))
+    v144 = v133*v142 + v134*v99
+    v146 = v143*v143 + v144*v144
+    t32 = v146 <= 1e-20
+    t33 = np.abs(v140) < np.abs(v141)
+    t34 = np.abs(v133) < np.abs(v134)
+    v148 = np.where(t32, 1.0, v144)
+    v149 = np.where(t32, 0.0, v143)
+    t35 = np.abs(v148) < np.abs(v149)
+    t36 = -3.141592653589793
+    v66 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v64))
     v67 = np.where(t20, 1.0, v62*v66)
     v68 = np.where(t20, 0.0, v63*v66)
-    t44 = np.abs(v67) >= np.abs(v68)
-    t45 = v68 >= 0.0
-    v59 = np.where(t19, 1.0, 1.0/np.sqrt(v57))
+    t37 = np.abs(v67) < np.abs(v68)
+    v59 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v57))
     v60 = np.where(t19, 1.0, v55*v59)
     v61 = np.where(t19, 0.0, v56*v59)
-    t46 = np.abs(v60) >= np.abs(v61)
-    t47 = v61 >= 0.0
-    v155 = v11*v67 + v12*v68
-    v157 = v13*v61 + v155*v60
-    v158 = v13*v60 - v155*v61
-    v160 = v158*v26 - v157*v27
-    t48 = v160*v160
-    v175 = 1.0 - t48
-    v176 = np.sqrt(np.maximum(0.0, v175))
-    v180 = -v176
-    v181 = t48 + v180*v180
-    t49 = v181 <= 1e-20
-    v159 = v157*v26 + v158*v27
-    v186 = v159*v176
-    v156 = v12*v67 - v11*v68
-    v187 = v156*v176
-    v188 = v186*v186 + v187*v187
-    t50 = v188 <= 1e-20
-    v162 = v15*v67 - v14*v68
-    v161 = v14*v67 + v15*v68
-    v163 = v16*v61 + v161*v60
-    v164 = v16*v60 - v161*v61
-    v165 = v163*v26 + v164*v27
-    v190 = np.where(t50, 1.0, 1.0/np.sqrt(v188))
-    v191 = np.where(t50, 1.0, v186*v190)
-    v192 = np.where(t50, 0.0, v187*v190)
-    v194 = v162*v191 - v165*v192
-    v166 = v164*v26 - v163*v27
-    v183 = np.where(t49, 1.0, 1.0/np.sqrt(v181))
-    v184 = np.where(t49, 1.0, v160*v183)
-    v185 = np.where(t49, 0.0, v180*v183)
-    v193 = v162*v192 + v165*v191
-    v195 = v166*v185 + v184*v193
-    v197 = v194*v194 + v195*v195
-    t51 = v197 <= 1e-20
-    t52 = np.abs(v191) >= np.abs(v192)
-    t53 = v192 >= 0.0
-    t54 = np.abs(v184) >= np.abs(v185)
-    t55 = v185 >= 0.0
-    v199 = np.where(t51, 1.0, v195)
-    v200 = np.where(t51, 0.0, v194)
-    t56 = np.abs(v199) >= np.abs(v200)
-    t57 = v200 >= 0.0
-    v78 = np.where(t23, 1.0, 1.0/np.sqrt(v76))
+    t38 = np.abs(v60) < np.abs(v61)
+    v179 = v11*v67 + v12*v68
+    v181 = v13*v61 + v179*v60
+    v182 = v13*v60 - v179*v61
+    v184 = v182*v26 - v181*v27
+    t39 = v184*v184
+    v207 = 1.0 - t39
+    v208 = np.sqrt(np.maximum(0.0, v207))
+    v212 = -v208
+    v213 = t39 + v212*v212
+    t40 = v213 <= 1e-20
+    v183 = v181*v26 + v182*v27
+    v218 = v183*v208
+    v180 = v12*v67 - v11*v68
+    v219 = v180*v208
+    v220 = v218*v218 + v219*v219
+    t41 = v220 <= 1e-20
+    v186 = v15*v67 - v14*v68
+    v185 = v14*v67 + v15*v68
+    v187 = v16*v61 + v185*v60
+    v188 = v16*v60 - v185*v61
+    v189 = v187*v26 + v188*v27
+    v222 = 1.0/np.sqrt(np.maximum(1e-20, v220))
+    v223 = np.where(t41, 1.0, v218*v222)
+    v224 = np.where(t41, 0.0, v219*v222)
+    v226 = v186*v223 - v189*v224
+    v190 = v188*v26 - v187*v27
+    v215 = 1.0/np.sqrt(np.maximum(1e-20, v213))
+    v216 = np.where(t40, 1.0, v184*v215)
+    v217 = np.where(t40, 0.0, v212*v215)
+    v225 = v186*v224 + v189*v223
+    v227 = v190*v217 + v216*v225
+    v229 = v226*v226 + v227*v227
+    t42 = v229 <= 1e-20
+    t43 = np.abs(v223) < np.abs(v224)
+    t44 = np.abs(v216) < np.abs(v217)
+    v231 = np.where(t42, 1.0, v227)
+    v232 = np.where(t42, 0.0, v226)
+    t45 = np.abs(v231) < np.abs(v232)
+    v78 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v76))
     v79 = np.where(t23, 1.0, v74*v78)
     v80 = np.where(t23, 0.0, v75*v78)
-    t58 = np.abs(v79) >= np.abs(v80)
-    t59 = v80 >= 0.0
-    t60 = np.abs(v28) >= np.abs(v29)
-    t61 = v29 >= 0.0
-    v218 = v13*v80 + v79*v88
-    v219 = v13*v79 - v80*v88
-    v221 = v219*v28 - v218*v29
-    t62 = v221*v221
-    v234 = 1.0 - t62
-    v235 = np.sqrt(np.maximum(0.0, v234))
-    v239 = -v235
-    v240 = t62 + v239*v239
-    t63 = v240 <= 1e-20
-    v220 = v218*v28 + v219*v29
-    v245 = v220*v235
-    v246 = v235*v89
-    v247 = v245*v245 + v246*v246
-    t64 = v247 <= 1e-20
-    v222 = v16*v80 + v79*v94
-    v223 = v16*v79 - v80*v94
-    v224 = v222*v28 + v223*v29
-    v249 = np.where(t64, 1.0, 1.0/np.sqrt(v247))
-    v250 = np.where(t64, 1.0, v245*v249)
-    v251 = np.where(t64, 0.0, v246*v249)
-    v253 = v250*v95 - v224*v251
-    v225 = v223*v28 - v222*v29
-    v242 = np.where(t63, 1.0, 1.0/np.sqrt(v240))
-    v243 = np.where(t63, 1.0, v221*v242)
-    v244 = np.where(t63, 0.0, v239*v242)
-    v252 = v224*v250 + v251*v95
-    v254 = v225*v244 + v243*v252
-    v256 = v253*v253 + v254*v254
-    t65 = v256 <= 1e-20
-    t66 = np.abs(v250) >= np.abs(v251)
-    t67 = v251 >= 0.0
-    t68 = np.abs(v243) >= np.abs(v244)
-    t69 = v244 >= 0.0
-    v258 = np.where(t65, 1.0, v254)
-    v259 = np.where(t65, 0.0, v253)
-    t70 = np.abs(v258) >= np.abs(v259)
-    t71 = v259 >= 0.0
-    v85 = np.where(t24, 1.0, 1.0/np.sqrt(v83))
+    t46 = np.abs(v79) < np.abs(v80)
+    t47 = np.abs(v28) < np.abs(v29)
+    v262 = v13*v80 + v79*v88
+    v263 = v13*v79 - v80*v88
+    v265 = v263*v28 - v262*v29
+    t48 = v265*v265
+    v286 = 1.0 - t48
+    v287 = np.sqrt(np.maximum(0.0, v286))
+    v291 = -v287
+    v292 = t48 + v291*v291
+    t49 = v292 <= 1e-20
+    v264 = v262*v28 + v263*v29
+    v297 = v264*v287
+    v298 = v287*v89
+    v299 = v297*v297 + v298*v298
+    t50 = v299 <= 1e-20
+    v266 = v16*v80 + v79*v94
+    v267 = v16*v79 - v80*v94
+    v268 = v266*v28 + v267*v29
+    v301 = 1.0/np.sqrt(np.maximum(1e-20, v299))
+    v302 = np.where(t50, 1.0, v297*v301)
+    v303 = np.where(t50, 0.0, v298*v301)
+    v305 = v302*v95 - v268*v303
+    v269 = v267*v28 - v266*v29
+    v294 = 1.0/np.sqrt(np.maximum(1e-20, v292))
+    v295 = np.where(t49, 1.0, v265*v294)
+    v296 = np.where(t49, 0.0, v291*v294)
+    v304 = v268*v302 + v303*v95
+    v306 = v269*v296 + v295*v304
+    v308 = v305*v305 + v306*v306
+    t51 = v308 <= 1e-20
+    t52 = np.abs(v302) < np.abs(v303)
+    t53 = np.abs(v295) < np.abs(v296)
+    v310 = np.where(t51, 1.0, v306)
+    v311 = np.where(t51, 0.0, v305)
+    t54 = np.abs(v310) < np.abs(v311)
+    v85 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v83))
     v86 = np.where(t24, 1.0, v81*v85)
     v87 = np.where(t24, 0.0, v82*v85)
-    t72 = np.abs(v86) >= np.abs(v87)
-    t73 = v87 >= 0.0
-    v277 = v13*v87 + v155*v86
-    v278 = v13*v86 - v155*v87
-    v280 = v278*v28 - v277*v29
-    t74 = v280*v280
-    v289 = 1.0 - t74
-    v290 = np.sqrt(np.maximum(0.0, v289))
-    v294 = -v290
-    v295 = t74 + v294*v294
-    t75 = v295 <= 1e-20
-    v279 = v277*v28 + v278*v29
-    v300 = v279*v290
-    v301 = v156*v290
-    v302 = v300*v300 + v301*v301
-    t76 = v302 <= 1e-20
-    v281 = v16*v87 + v161*v86
-    v282 = v16*v86 - v161*v87
-    v283 = v28*v281 + v282*v29
-    v304 = np.where(t76, 1.0, 1.0/np.sqrt(v302))
-    v305 = np.where(t76, 1.0, v300*v304)
-    v306 = np.where(t76, 0.0, v301*v304)
-    v308 = v162*v305 - v283*v306
-    v284 = v28*v282 - v281*v29
-    v297 = np.where(t75, 1.0, 1.0/np.sqrt(v295))
-    v298 = np.where(t75, 1.0, v280*v297)
-    v299 = np.where(t75, 0.0, v294*v297)
-    v307 = v162*v306 + v283*v305
-    v309 = v284*v299 + v298*v307
-    v311 = v308*v308 + v309*v309
-    t77 = v311 <= 1e-20
-    t78 = np.abs(v305) >= np.abs(v306)
-    t79 = v306 >= 0.0
-    t80 = np.abs(v298) >= np.abs(v299)
-    t81 = v299 >= 0.0
-    v313 = np.where(t77, 1.0, v309)
-    v314 = np.where(t77, 0.0, v308)
-    t82 = np.abs(v313) >= np.abs(v314)
-    t83 = v314 >= 0.0
-    v114 = np.where(v112 < -1e-10, 1.0, 0.0)
+    t55 = np.abs(v86) < np.abs(v87)
+    v341 = v13*v87 + v179*v86
+    v342 = v13*v86 - v179*v87
+    v344 = v28*v342 - v29*v341
+    t56 = v344*v344
+    v357 = 1.0 - t56
+    v358 = np.sqrt(np.maximum(0.0, v357))
+    v362 = -v358
+    v363 = t56 + v362*v362
+    t57 = v363 <= 1e-20
+    v343 = v28*v341 + v29*v342
+    v368 = v343*v358
+    v369 = v180*v358
+    v370 = v368*v368 + v369*v369
+    t58 = v370 <= 1e-20
+    v345 = v16*v87 + v185*v86
+    v346 = v16*v86 - v185*v87
+    v347 = v28*v345 + v29*v346
+    v372 = 1.0/np.sqrt(np.maximum(1e-20, v370))
+    v373 = np.where(t58, 1.0, v368*v372)
+    v374 = np.where(t58, 0.0, v369*v372)
+    v376 = v186*v373 - v347*v374
+    v348 = v28*v346 - v29*v345
+    v365 = 1.0/np.sqrt(np.maximum(1e-20, v363))
+    v366 = np.where(t57, 1.0, v344*v365)
+    v367 = np.where(t57, 0.0, v362*v365)
+    v375 = v186*v374 + v347*v373
+    v377 = v348*v367 + v366*v375
+    v379 = v376*v376 + v377*v377
+    t59 = v379 <= 1e-20
+    t60 = np.abs(v373) < np.abs(v374)
+    t61 = np.abs(v366) < np.abs(v367)
+    v381 = np.where(t59, 1.0, v377)
+    v382 = np.where(t59, 0.0, v376)
+    t62 = np.abs(v381) < np.abs(v382)
+    v126 = np.where(v124 < -1e-10, 1.0, 0.0)
     v23 = np.where(np.abs(v19) > 4.3180000004318e-05*t7, 1.0, 0.0)
     v37 = np.where(v35 < -1.4449085893999975e-10, 1.0, 0.0)
-    v153 = np.maximum(np.maximum(v114, v23), v37)
-    v115 = np.where(v112 <= 1e-12, 1.0, 0.0)
-    v119 = np.where(t35, 1.0, 0.0)
-    v126 = np.where(t36, 1.0, 0.0)
-    v135 = np.where(t37, 1.0, 0.0)
+    v177 = np.maximum(np.maximum(v126, v23), v37)
+    v127 = np.where(v124 <= 1e-12, 1.0, 0.0)
+    v131 = np.where(t30, 1.0, 0.0)
+    v138 = np.where(t31, 1.0, 0.0)
+    v147 = np.where(t32, 1.0, 0.0)
     v24 = np.where(v21 <= 3.48408995890292e-14, 1.0, 0.0)
     v38 = np.where(v35 <= 1.4449085893999975e-12, 1.0, 0.0)
     v44 = np.where(t15, 1.0, 0.0)
     v51 = np.where(t18, 1.0, 0.0)
-    v154 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v115, v119), v126), v135), v24), v38), v44), v51)
-    t84 = v153 + 4.0*v154 + 1.0
-    v177 = np.where(v175 < -1e-10, 1.0, 0.0)
-    v216 = np.maximum(np.maximum(v177, v23), v37)
-    v178 = np.where(v175 <= 1e-12, 1.0, 0.0)
-    v182 = np.where(t49, 1.0, 0.0)
-    v189 = np.where(t50, 1.0, 0.0)
-    v198 = np.where(t51, 1.0, 0.0)
+    v178 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v127, v131), v138), v147), v24), v38), v44), v51)
+    t63 = v177 + 4.0*v178 + 1.0
+    v209 = np.where(v207 < -1e-10, 1.0, 0.0)
+    v260 = np.maximum(np.maximum(v209, v23), v37)
+    v210 = np.where(v207 <= 1e-12, 1.0, 0.0)
+    v214 = np.where(t40, 1.0, 0.0)
+    v221 = np.where(t41, 1.0, 0.0)
+    v230 = np.where(t42, 1.0, 0.0)
     v58 = np.where(t19, 1.0, 0.0)
     v65 = np.where(t20, 1.0, 0.0)
-    v217 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v178, v182), v189), v198), v24), v38), v58), v65)
-    t85 = v216 + 4.0*v217 + 1.0
-    v236 = np.where(v234 < -1e-10, 1.0, 0.0)
-    v275 = np.maximum(np.maximum(v23, v236), v37)
-    v237 = np.where(v234 <= 1e-12, 1.0, 0.0)
-    v241 = np.where(t63, 1.0, 0.0)
-    v248 = np.where(t64, 1.0, 0.0)
-    v257 = np.where(t65, 1.0, 0.0)
+    v261 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v210, v214), v221), v230), v24), v38), v58), v65)
+    t64 = v260 + 4.0*v261 + 1.0
+    v288 = np.where(v286 < -1e-10, 1.0, 0.0)
+    v339 = np.maximum(np.maximum(v23, v288), v37)
+    v289 = np.where(v286 <= 1e-12, 1.0, 0.0)
+    v293 = np.where(t49, 1.0, 0.0)
+    v300 = np.where(t50, 1.0, 0.0)
+    v309 = np.where(t51, 1.0, 0.0)
     v77 = np.where(t23, 1.0, 0.0)
-    v276 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v237, v24), v241), v248), v257), v38), v51), v77)
-    t86 = v275 + 4.0*v276 + 1.0
-    v291 = np.where(v289 < -1e-10, 1.0, 0.0)
-    v330 = np.maximum(np.maximum(v23, v291), v37)
-    v292 = np.where(v289 <= 1e-12, 1.0, 0.0)
-    v296 = np.where(t75, 1.0, 0.0)
-    v303 = np.where(t76, 1.0, 0.0)
-    v312 = np.where(t77, 1.0, 0.0)
+    v340 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v24, v289), v293), v300), v309), v38), v51), v77)
+    t65 = v339 + 4.0*v340 + 1.0
+    v359 = np.where(v357 < -1e-10, 1.0, 0.0)
+    v410 = np.maximum(np.maximum(v23, v359), v37)
+    v360 = np.where(v357 <= 1e-12, 1.0, 0.0)
+    v364 = np.where(t57, 1.0, 0.0)
+    v371 = np.where(t58, 1.0, 0.0)
+    v380 = np.where(t59, 1.0, 0.0)
     v84 = np.where(t24, 1.0, 0.0)
-    v331 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v24, v292), v296), v303), v312), v38), v65), v84)
-    t87 = v330 + 4.0*v331 + 1.0
+    v411 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v24, v360), v364), v371), v38), v380), v65), v84)
+    t66 = v410 + 4.0*v411 + 1.0
     v39 = np.where(v35 <= 1.4449085893999977e-18, 1.0, 0.0)
-    t88 = 1.0 - v39
+    t67 = 1.0 - v39
     v25 = np.where(v21 <= 3.484089958902921e-20, 1.0, 0.0)
-    t89 = 1.0 - v25
-    t90 = t88*t89
-    v100 = np.where(t25, v54, v53)
-    v101 = np.where(t25, v53, v54)
+    t68 = 1.0 - v25
+    t69 = t67*t68
+    v100 = np.where(t25, v53, v54)
+    v101 = np.where(t25, v54, v53)
     v102 = np.arctan(v100/v101)
-    v103 = np.where((t25) & (v53 >= 0.0), v102, np.where(t25, v102 + np.where(t26, 3.141592653589793, t27), np.where(t26, t28, t29) - v102))
-    v104 = np.where(t30, v47, v46)
-    v105 = np.where(t30, v46, v47)
-    v106 = np.arctan(v104/v105)
-    v107 = np.where((t30) & (v46 >= 0.0), v106, np.where(t30, v106 + np.where(t31, 3.141592653589793, t27), np.where(t31, t28, t29) - v106))
-    v108 = np.where(t32, v27, v26)
-    v109 = np.where(t32, v26, v27)
+    v103 = np.copysign(t26, v54)
+    v104 = np.copysign(3.141592653589793, v54)
+    v105 = np.where(t25, v103, np.where(v53 >= 0.0, 0.0, v104))
+    v106 = np.where(t25, -v102, v102)
+    v107 = v105 + v106
+    v108 = np.where(t27, v46, v47)
+    v109 = np.where(t27, v47, v46)
     v110 = np.arctan(v108/v109)
-    v111 = np.where((t32) & (v26 >= 0.0), v110, np.where(t32, v110 + np.where(t33, 3.141592653589793, t27), np.where(t33, t28, t29) - v110))
-    v116 = np.where(v112 <= 1e-18, 1.0, 0.0)
-    v138 = np.where(t38, v129, v128)
-    v139 = np.where(t38, v128, v129)
-    v140 = np.arctan(v138/v139)
-    v141 = np.where((t38) & (v128 >= 0.0), v140, np.where(t38, v140 + np.where(t39, 3.141592653589793, t27), np.where(t39, t28, t29) - v140))
-    v142 = np.where(t40, v122, v121)
-    v143 = np.where(t40, v121, v122)
-    v144 = np.arctan(v142/v143)
-    v145 = np.where((t40) & (v121 >= 0.0), v144, np.where(t40, v144 + np.where(t41, 3.141592653589793, t27), np.where(t41, t28, t29) - v144))
-    v146 = np.where(t42, v137, v136)
-    v147 = np.where(t42, v136, v137)
-    v148 = np.arctan(v146/v147)
-    v149 = np.where((t42) & (v136 >= 0.0), v148, np.where(t42, v148 + np.where(t43, 3.141592653589793, t27), np.where(t43, t28, t29) - v148))
-    v150 = np.where(v141 > 0.0, t27 + v141, v141 + 3.141592653589793)
-    v151 = -v145
-    v152 = np.where(v149 > 0.0, t27 + v149, v149 + 3.141592653589793)
-    v167 = np.where(t44, v68, v67)
-    v168 = np.where(t44, v67, v68)
-    v169 = np.arctan(v167/v168)
-    v170 = np.where((t44) & (v67 >= 0.0), v169, np.where(t44, v169 + np.where(t45, 3.141592653589793, t27), np.where(t45, t28, t29) - v169))
-    v171 = np.where(t46, v61, v60)
-    v172 = np.where(t46, v60, v61)
-    v173 = np.arctan(v171/v172)
-    v174 = np.where((t46) & (v60 >= 0.0), v173, np.where(t46, v173 + np.where(t47, 3.141592653589793, t27), np.where(t47, t28, t29) - v173))
-    v179 = np.where(v175 <= 1e-18, 1.0, 0.0)
-    v201 = np.where(t52, v192, v191)
-    v202 = np.where(t52, v191, v192)
-    v203 = np.arctan(v201/v202)
-    v204 = np.where((t52) & (v191 >= 0.0), v203, np.where(t52, v203 + np.where(t53, 3.141592653589793, t27), np.where(t53, t28, t29) - v203))
-    v205 = np.where(t54, v185, v184)
-    v206 = np.where(t54, v184, v185)
-    v207 = np.arctan(v205/v206)
-    v208 = np.where((t54) & (v184 >= 0.0), v207, np.where(t54, v207 + np.where(t55, 3.141592653589793, t27), np.where(t55, t28, t29) - v207))
-    v209 = np.where(t56, v200, v199)
-    v210 = np.where(t56, v199, v200)
-    v211 = np.arctan(v209/v210)
-    v212 = np.where((t56) & (v199 >= 0.0), v211, np.where(t56, v211 + np.where(t57, 3.141592653589793, t27), np.where(t57, t28, t29) - v211))
-    v213 = np.where(v204 > 0.0, t27 + v204, v204 + 3.141592653589793)
-    v214 = -v208
-    v215 = np.where(v212 > 0.0, t27 + v212, v212 + 3.141592653589793)
-    v226 = np.where(t58, v80, v79)
-    v227 = np.where(t58, v79, v80)
-    v228 = np.arctan(v226/v227)
-    v229 = np.where((t58) & (v79 >= 0.0), v228, np.where(t58, v228 + np.where(t59, 3.141592653589793, t27), np.where(t59, t28, t29) - v228))
-    v230 = np.where(t60, v29, v28)
-    v231 = np.where(t60, v28, v29)
-    v232 = np.arctan(v230/v231)
-    v233 = np.where((t60) & (v28 >= 0.0), v232, np.where(t60, v232 + np.where(t61, 3.141592653589793, t27), np.where(t61, t28, t29) - v232))
-    v238 = np.where(v234 <= 1e-18, 1.0, 0.0)
-    v260 = np.where(t66, v251, v250)
-    v261 = np.where(t66, v250, v251)
-    v262 = np.arctan(v260/v261)
-    v263 = np.where((t66) & (v250 >= 0.0), v262, np.where(t66, v262 + np.where(t67, 3.141592653589793, t27), np.where(t67, t28, t29) - v262))
-    v264 = np.where(t68, v244, v243)
-    v265 = np.where(t68, v243, v244)
-    v266 = np.arctan(v264/v265)
-    v267 = np.where((t68) & (v243 >= 0.0), v266, np.where(t68, v266 + np.where(t69, 3.141592653589793, t27), np.where(t69, t28, t29) - v266))
-    v268 = np.where(t70, v259, v258)
-    v269 = np.where(t70, v258, v259)
-    v270 = np.arctan(v268/v269)
-    v271 = np.where((t70) & (v258 >= 0.0), v270, np.where(t70, v270 + np.where(t71, 3.141592653589793, t27), np.where(t71, t28, t29) - v270))
-    v272 = np.where(v263 > 0.0, t27 + v263, v263 + 3.141592653589793)
-    v273 = -v267
-    v274 = np.where(v271 > 0.0, t27 + v271, v271 + 3.141592653589793)
-    v285 = np.where(t72, v87, v86)
-    v286 = np.where(t72, v86, v87)
-    v287 = np.arctan(v285/v286)
-    v288 = np.where((t72) & (v86 >= 0.0), v287, np.where(t72, v287 + np.where(t73, 3.141592653589793, t27), np.where(t73, t28, t29) - v287))
-    v293 = np.where(v289 <= 1e-18, 1.0, 0.0)
-    v315 = np.where(t78, v306, v305)
-    v316 = np.where(t78, v305, v306)
-    v317 = np.arctan(v315/v316)
-    v318 = np.where((t78) & (v305 >= 0.0), v317, np.where(t78, v317 + np.where(t79, 3.141592653589793, t27), np.where(t79, t28, t29) - v317))
-    v319 = np.where(t80, v299, v298)
-    v320 = np.where(t80, v298, v299)
-    v321 = np.arctan(v319/v320)
-    v322 = np.where((t80) & (v298 >= 0.0), v321, np.where(t80, v321 + np.where(t81, 3.141592653589793, t27), np.where(t81, t28, t29) - v321))
-    v323 = np.where(t82, v314, v313)
-    v324 = np.where(t82, v313, v314)
-    v325 = np.arctan(v323/v324)
-    v326 = np.where((t82) & (v313 >= 0.0), v325, np.where(t82, v325 + np.where(t83, 3.141592653589793, t27), np.where(t83, t28, t29) - v325))
-    v327 = np.where(v318 > 0.0, t27 + v318, v318 + 3.141592653589793)
-    v328 = -v322
-    v329 = np.where(v326 > 0.0, t27 + v326, v326 + 3.141592653589793)
+    v111 = np.copysign(t26, v47)
+    v112 = np.copysign(3.141592653589793, v47)
+    v113 = np.where(t27, v111, np.where(v46 >= 0.0, 0.0, v112))
+    v114 = np.where(t27, -v110, v110)
+    v115 = v113 + v114
+    v116 = np.where(t28, v26, v27)
+    v117 = np.where(t28, v27, v26)
+    v118 = np.arctan(v116/v117)
+    v119 = np.copysign(t26, v27)
+    v120 = np.copysign(3.141592653589793, v27)
+    v121 = np.where(t28, v119, np.where(v26 >= 0.0, 0.0, v120))
+    v122 = np.where(t28, -v118, v118)
+    v123 = v121 + v122
+    v128 = np.where(v124 <= 1e-18, 1.0, 0.0)
+    v150 = np.where(t33, v140, v141)
+    v151 = np.where(t33, v141, v140)
+    v152 = np.arctan(v150/v151)
+    v153 = np.copysign(t26, v141)
+    v154 = np.copysign(3.141592653589793, v141)
+    v155 = np.where(t33, v153, np.where(v140 >= 0.0, 0.0, v154))
+    v156 = np.where(t33, -v152, v152)
+    v157 = v155 + v156
+    v158 = np.where(t34, v133, v134)
+    v159 = np.where(t34, v134, v133)
+    v160 = np.arctan(v158/v159)
+    v161 = np.copysign(t26, v134)
+    v162 = np.copysign(3.141592653589793, v134)
+    v163 = np.where(t34, v161, np.where(v133 >= 0.0, 0.0, v162))
+    v164 = np.where(t34, -v160, v160)
+    v165 = v163 + v164
+    v166 = np.where(t35, v148, v149)
+    v167 = np.where(t35, v149, v148)
+    v168 = np.arctan(v166/v167)
+    v169 = np.copysign(t26, v149)
+    v170 = np.copysign(3.141592653589793, v149)
+    v171 = np.where(t35, v169, np.where(v148 >= 0.0, 0.0, v170))
+    v172 = np.where(t35, -v168, v168)
+    v173 = v171 + v172
+    v174 = np.where(v157 > 0.0, t36 + v157, v157 + 3.141592653589793)
+    v175 = -v165
+    v176 = np.where(v173 > 0.0, t36 + v173, v173 + 3.141592653589793)
+    v191 = np.where(t37, v67, v68)
+    v192 = np.where(t37, v68, v67)
+    v193 = np.arctan(v191/v192)
+    v194 = np.copysign(t26, v68)
+    v195 = np.copysign(3.141592653589793, v68)
+    v196 = np.where(t37, v194, np.where(v67 >= 0.0, 0.0, v195))
+    v197 = np.where(t37, -v193, v193)
+    v198 = v196 + v197
+    v199 = np.where(t38, v60, v61)
+    v200 = np.where(t38, v61, v60)
+    v201 = np.arctan(v199/v200)
+    v202 = np.copysign(t26, v61)
+    v203 = np.copysign(3.141592653589793, v61)
+    v204 = np.where(t38, v202, np.where(v60 >= 0.0, 0.0, v203))
+    v205 = np.where(t38, -v201, v201)
+    v206 = v204 + v205
+    v211 = np.where(v207 <= 1e-18, 1.0, 0.0)
+    v233 = np.where(t43, v223, v224)
+    v234 = np.where(t43, v224, v223)
+    v235 = np.arctan(v233/v234)
+    v236 = np.copysign(t26, v224)
+    v237 = np.copysign(3.141592653589793, v224)
+    v238 = np.where(t43, v236, np.where(v223 >= 0.0, 0.0, v237))
+    v239 = np.where(t43, -v235, v235)
+    v240 = v238 + v239
+    v241 = np.where(t44, v216, v217)
+    v242 = np.where(t44, v217, v216)
+    v243 = np.arctan(v241/v242)
+    v244 = np.copysign(t26, v217)
+    v245 = np.copysign(3.141592653589793, v217)
+    v246 = np.where(t44, v244, np.where(v216 >= 0.0, 0.0, v245))
+    v247 = np.where(t44, -v243, v243)
+    v248 = v246 + v247
+    v249 = np.where(t45, v231, v232)
+    v250 = np.where(t45, v232, v231)
+    v251 = np.arctan(v249/v250)
+    v252 = np.copysign(t26, v232)
+    v253 = np.copysign(3.141592653589793, v232)
+    v254 = np.where(t45, v252, np.where(v231 >= 0.0, 0.0, v253))
+    v255 = np.where(t45, -v251, v251)
+    v256 = v254 + v255
+    v257 = np.where(v240 > 0.0, t36 + v240, v240 + 3.141592653589793)
+    v258 = -v248
+    v259 = np.where(v256 > 0.0, t36 + v256, v256 + 3.141592653589793)
+    v270 = np.where(t46, v79, v80)
+    v271 = np.where(t46, v80, v79)
+    v272 = np.arctan(v270/v271)
+    v273 = np.copysign(t26, v80)
+    v274 = np.copysign(3.141592653589793, v80)
+    v275 = np.where(t46, v273, np.where(v79 >= 0.0, 0.0, v274))
+    v276 = np.where(t46, -v272, v272)
+    v277 = v275 + v276
+    v278 = np.where(t47, v28, v29)
+    v279 = np.where(t47, v29, v28)
+    v280 = np.arctan(v278/v279)
+    v281 = np.copysign(t26, v29)
+    v282 = np.copysign(3.141592653589793, v29)
+    v283 = np.where(t47, v281, np.where(v28 >= 0.0, 0.0, v282))
+    v284 = np.where(t47, -v280, v280)
+    v285 = v283 + v284
+    v290 = np.where(v286 <= 1e-18, 1.0, 0.0)
+    v312 = np.where(t52, v302, v303)
+    v313 = np.where(t52, v303, v302)
+    v314 = np.arctan(v312/v313)
+    v315 = np.copysign(t26, v303)
+    v316 = np.copysign(3.141592653589793, v303)
+    v317 = np.where(t52, v315, np.where(v302 >= 0.0, 0.0, v316))
+    v318 = np.where(t52, -v314, v314)
+    v319 = v317 + v318
+    v320 = np.where(t53, v295, v296)
+    v321 = np.where(t53, v296, v295)
+    v322 = np.arctan(v320/v321)
+    v323 = np.copysign(t26, v296)
+    v324 = np.copysign(3.141592653589793, v296)
+    v325 = np.where(t53, v323, np.where(v295 >= 0.0, 0.0, v324))
+    v326 = np.where(t53, -v322, v322)
+    v327 = v325 + v326
+    v328 = np.where(t54, v310, v311)
+    v329 = np.where(t54, v311, v310)
+    v330 = np.arctan(v328/v329)
+    v331 = np.copysign(t26, v311)
+    v332 = np.copysign(3.141592653589793, v311)
+    v333 = np.where(t54, v331, np.where(v310 >= 0.0, 0.0, v332))
+    v334 = np.where(t54, -v330, v330)
+    v335 = v333 + v334
+    v336 = np.where(v319 > 0.0, t36 + v319, v319 + 3.141592653589793)
+    v337 = -v327
+    v338 = np.where(v335 > 0.0, t36 + v335, v335 + 3.141592653589793)
+    v349 = np.where(t55, v86, v87)
+    v350 = np.where(t55, v87, v86)
+    v351 = np.arctan(v349/v350)
+    v352 = np.copysign(t26, v87)
+    v353 = np.copysign(3.141592653589793, v87)
+    v354 = np.where(t55, v352, np.where(v86 >= 0.0, 0.0, v353))
+    v355 = np.where(t55, -v351, v351)
+    v356 = v354 + v355
+    v361 = np.where(v357 <= 1e-18, 1.0, 0.0)
+    v383 = np.where(t60, v373, v374)
+    v384 = np.where(t60, v374, v373)
+    v385 = np.arctan(v383/v384)
+    v386 = np.copysign(t26, v374)
+    v387 = np.copysign(3.141592653589793, v374)
+    v388 = np.where(t60, v386, np.where(v373 >= 0.0, 0.0, v387))
+    v389 = np.where(t60, -v385, v385)
+    v390 = v388 + v389
+    v391 = np.where(t61, v366, v367)
+    v392 = np.where(t61, v367, v366)
+    v393 = np.arctan(v391/v392)
+    v394 = np.copysign(t26, v367)
+    v395 = np.copysign(3.141592653589793, v367)
+    v396 = np.where(t61, v394, np.where(v366 >= 0.0, 0.0, v395))
+    v397 = np.where(t61, -v393, v393)
+    v398 = v396 + v397
+    v399 = np.where(t62, v381, v382)
+    v400 = np.where(t62, v382, v381)
+    v401 = np.arctan(v399/v400)
+    v402 = np.copysign(t26, v382)
+    v403 = np.copysign(3.141592653589793, v382)
+    v404 = np.where(t62, v402, np.where(v381 >= 0.0, 0.0, v403))
+    v405 = np.where(t62, -v401, v401)
+    v406 = v404 + v405
+    v407 = np.where(v390 > 0.0, t36 + v390, v390 + 3.141592653589793)
+    v408 = -v398
+    v409 = np.where(v406 > 0.0, t36 + v406, v406 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v103
-    out[..., 1] = v107
-    out[..., 2] = v111
-    out[..., 3] = v141
-    out[..., 4] = v145
-    out[..., 5] = v149
-    out[..., 6] = v103
-    out[..., 7] = v107
-    out[..., 8] = v111
-    out[..., 9] = v150
-    out[..., 10] = v151
-    out[..., 11] = v152
-    out[..., 12] = v170
-    out[..., 13] = v174
-    out[..., 14] = v111
-    out[..., 15] = v204
-    out[..., 16] = v208
-    out[..., 17] = v212
-    out[..., 18] = v170
-    out[..., 19] = v174
-    out[..., 20] = v111
-    out[..., 21] = v213
-    out[..., 22] = v214
-    out[..., 23] = v215
-    out[..., 24] = v103
-    out[..., 25] = v229
-    out[..., 26] = v233
-    out[..., 27] = v263
-    out[..., 28] = v267
-    out[..., 29] = v271
-    out[..., 30] = v103
-    out[..., 31] = v229
-    out[..., 32] = v233
-    out[..., 33] = v272
-    out[..., 34] = v273
-    out[..., 35] = v274
-    out[..., 36] = v170
-    out[..., 37] = v288
-    out[..., 38] = v233
-    out[..., 39] = v318
-    out[..., 40] = v322
-    out[..., 41] = v326
-    out[..., 42] = v170
-    out[..., 43] = v288
-    out[..., 44] = v233
-    out[..., 45] = v327
-    out[..., 46] = v328
-    out[..., 47] = v329
-    out[..., 0] = t84
-    out[..., 1] = t84
-    out[..., 2] = t85
-    out[..., 3] = t85
-    out[..., 4] = t86
-    out[..., 5] = t86
-    out[..., 6] = t87
-    out[..., 7] = t87
+    out[..., 0] = v107
+    out[..., 1] = v115
+    out[..., 2] = v123
+    out[..., 3] = v157
+    out[..., 4] = v165
+    out[..., 5] = v173
+    out[..., 6] = v107
+    out[..., 7] = v115
+    out[..., 8] = v123
+    out[..., 9] = v174
+    out[..., 10] = v175
+    out[..., 11] = v176
+    out[..., 12] = v198
+    out[..., 13] = v206
+    out[..., 14] = v123
+    out[..., 15] = v240
+    out[..., 16] = v248
+    out[..., 17] = v256
+    out[..., 18] = v198
+    out[..., 19] = v206
+    out[..., 20] = v123
+    out[..., 21] = v257
+    out[..., 22] = v258
+    out[..., 23] = v259
+    out[..., 24] = v107
+    out[..., 25] = v277
+    out[..., 26] = v285
+    out[..., 27] = v319
+    out[..., 28] = v327
+    out[..., 29] = v335
+    out[..., 30] = v107
+    out[..., 31] = v277
+    out[..., 32] = v285
+    out[..., 33] = v336
+    out[..., 34] = v337
+    out[..., 35] = v338
+    out[..., 36] = v198
+    out[..., 37] = v356
+    out[..., 38] = v285
+    out[..., 39] = v390
+    out[..., 40] = v398
+    out[..., 41] = v406
+    out[..., 42] = v198
+    out[..., 43] = v356
+    out[..., 44] = v285
+    out[..., 45] = v407
+    out[..., 46] = v408
+    out[..., 47] = v409
+    out[..., 0] = t63
+    out[..., 1] = t63
+    out[..., 2] = t64
+    out[..., 3] = t64
+    out[..., 4] = t65
+    out[..., 5] = t65
+    out[..., 6] = t66
+    out[..., 7] = t66
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v116)*(1.0 - v126)
-    out[..., 2] = t88
-    out[..., 3] = t88*(1.0 - v179)*(1.0 - v189)
-    out[..., 4] = t89
-    out[..., 5] = t89*(1.0 - v238)*(1.0 - v248)
-    out[..., 6] = t90
-    out[..., 7] = t90*(1.0 - v293)*(1.0 - v303)
+    out[..., 1] = (1.0 - v128)*(1.0 - v138)
+    out[..., 2] = t67
+    out[..., 3] = t67*(1.0 - v211)*(1.0 - v221)
+    out[..., 4] = t68
+    out[..., 5] = t68*(1.0 - v290)*(1.0 - v300)
+    out[..., 6] = t69
+    out[..., 7] = t69*(1.0 - v361)*(1.0 - v371)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 
-# ops: mul=609 add=445 neg=29 div=57 sqrt=41 trig=22 (atan=22) cmp=212
+# ops: mul=609 add=423 neg=50 div=57 sqrt=41 trig=22 (atan=22) cmp=250
 def _ik_quaternion(pose):
     """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -1497,7 +1615,7 @@ def _ik_quaternion(pose):
     t2 = qy*qy
     t3 = qz*qz
     v0 = t0 + t1 + t2 + t3
-    v1 = np.where(v0 <= 0.0, 1.0, 1.0/v0)
+    v1 = 1.0/np.maximum(0.5, v0)
     t4 = v1 + v1
     t5 = qw*t4
     t6 = qy*t5
@@ -1602,11 +1720,11 @@ def _ik_quaternion(pose):
     v107 = py*v84 - t40
     v108 = v106*v106 + v107*v107
     t43 = v108 <= 2.0877608317218906e-20
-    v50 = np.where(t28, 1.0, 1.0/np.sqrt(v48))
+    v50 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v48))
     v51 = np.where(t28, 1.0, v46*v50)
     t44 = np.abs(v51)
     t45 = v51 >= 0.0
-    v43 = np.where(t25, 1.0, 1.0/np.sqrt(v41))
+    v43 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v41))
     v44 = np.where(t25, 1.0, v39*v43)
     t46 = np.abs(v44)
     t47 = v44 >= 0.0
@@ -1644,626 +1762,691 @@ def _ik_quaternion(pose):
     t60 = t52*v127
     t61 = t55*v128
     t62 = t58*v128
-    t63 = t44 >= np.abs(v52)
-    t64 = v52 >= 0.0
-    t65 = -3.141592653589793
-    t66 = 1.5707963267948966
-    t67 = -t66
-    t68 = t46 >= np.abs(v45)
-    t69 = v45 >= 0.0
-    t70 = t17 >= np.abs(v18)
-    t71 = v18 >= 0.0
+    t63 = t44 < np.abs(v52)
+    t64 = 1.5707963267948966
+    t65 = t46 < np.abs(v45)
+    t66 = t17 < np.abs(v18)
     v2 = qx*qz*t4 + t6
     v3 = 2.0*qy*qz*v1 - qx*t5
     v131 = t48*v4 + t51*v4 + t60*v2 + t61*v2 + t62*v3 - t49*v4 - t50*v4 - t59*v3
-    t72 = v131*v131
-    v147 = 1.0 - t72
-    v148 = np.sqrt(np.maximum(0.0, v147))
-    v152 = -v148
-    v153 = t72 + v152*v152
-    t73 = v153 <= 1e-20
+    t67 = v131*v131
+    v159 = 1.0 - t67
+    v160 = np.sqrt(np.maximum(0.0, v159))
+    v164 = -v160
+    v165 = t67 + v164*v164
+    t68 = v165 <= 1e-20
     v129 = t48*v2 + t49*v2 + t54*v3 + t55*t57 + t56*v3 - t50*v2 - t51*v2 - t53*v127
-    v158 = v129*v148
+    v170 = v129*v160
     v130 = t48*v3 + t50*v3 + t53*v126 + t56*v2 + t57*t58 - t49*v3 - t51*v3 - t54*v2
-    v159 = v130*v148
-    v160 = v158*v158 + v159*v159
-    t74 = v160 <= 1e-20
-    v162 = np.where(t74, 1.0, 1.0/np.sqrt(v160))
-    v163 = np.where(t74, 1.0, v158*v162)
-    t75 = np.abs(v163)
-    t76 = v163 >= 0.0
-    v155 = np.where(t73, 1.0, 1.0/np.sqrt(v153))
-    v156 = np.where(t73, 1.0, v131*v155)
-    t77 = np.abs(v156)
-    t78 = v156 >= 0.0
-    v165 = np.sqrt(0.5*t75 + 0.5)
-    v164 = np.where(t74, 0.0, v159*v162)
-    v166 = 0.5*v164/v165
-    v167 = np.where(t76, v165, v166)
-    v169 = np.sqrt(0.5*t77 + 0.5)
-    v157 = np.where(t73, 0.0, v152*v155)
-    v170 = 0.5*v157/v169
-    v171 = np.where(t78, v169, v170)
-    v173 = v167*v171
-    t79 = v173*v173
-    v168 = np.where(t76, v166, v165)
-    v172 = np.where(t78, v170, v169)
-    v174 = v168*v172
-    t80 = v174*v174
-    v175 = -(v167*v172)
-    t81 = v175*v175
-    v176 = v168*v171
-    t82 = v176*v176
-    t83 = v173 + v173
+    v171 = v130*v160
+    v172 = v170*v170 + v171*v171
+    t69 = v172 <= 1e-20
+    v174 = 1.0/np.sqrt(np.maximum(1e-20, v172))
+    v175 = np.where(t69, 1.0, v170*v174)
+    t70 = np.abs(v175)
+    t71 = v175 >= 0.0
+    v167 = 1.0/np.sqrt(np.maximum(1e-20, v165))
+    v168 = np.where(t68, 1.0, v131*v167)
+    t72 = np.abs(v168)
+    t73 = v168 >= 0.0
+    v177 = np.sqrt(0.5*t70 + 0.5)
+    v176 = np.where(t69, 0.0, v171*v174)
+    v178 = 0.5*v176/v177
+    v179 = np.where(t71, v177, v178)
+    v181 = np.sqrt(0.5*t72 + 0.5)
+    v169 = np.where(t68, 0.0, v164*v167)
+    v182 = 0.5*v169/v181
+    v183 = np.where(t73, v181, v182)
+    v185 = v179*v183
+    t74 = v185*v185
+    v180 = np.where(t71, v178, v177)
+    v184 = np.where(t73, v182, v181)
+    v186 = v180*v184
+    t75 = v186*v186
+    v187 = -(v179*v184)
+    t76 = v187*v187
+    v188 = v180*v183
+    t77 = v188*v188
+    t78 = v185 + v185
     v5 = t8 + t9 - t7
     v6 = qx*qy*t4 + qz*t5
     v7 = 2.0*qx*qz*v1 - t6
     v134 = t48*v7 + t51*v7 + t60*v5 + t61*v5 + t62*v6 - t49*v7 - t50*v7 - t59*v6
-    t84 = t83*v134
-    t85 = t83*v176
-    t86 = v174 + v174
-    t87 = t86*v175
-    t88 = v134*v176
-    t89 = v175 + v175
+    t79 = t78*v134
+    t80 = t78*v188
+    t81 = v186 + v186
+    t82 = t81*v187
+    t83 = v134*v188
+    t84 = v187 + v187
     v132 = t48*v5 + t49*v5 + t54*v6 + t56*v6 + t61*v7 - t50*v5 - t51*v5 - t60*v7
     v133 = t48*v6 + t50*v6 + t56*v5 + t59*v7 + t62*v7 - t49*v6 - t51*v6 - t54*v5
-    v177 = t79*v132 + t80*v132 + t85*v133 + t86*t88 + t87*v133 - t81*v132 - t82*v132 - t84*v175
-    v178 = t79*v133 + t81*v133 + t84*v174 + t87*v132 + t88*t89 - t80*v133 - t82*v133 - t85*v132
-    v180 = v177*v177 + v178*v178
-    t90 = v180 <= 1e-20
-    t91 = t75 >= np.abs(v164)
-    t92 = v164 >= 0.0
-    t93 = t77 >= np.abs(v157)
-    t94 = v157 >= 0.0
-    v182 = np.where(t90, 1.0, v177)
-    v183 = np.where(t90, 0.0, v178)
-    t95 = np.abs(v182) >= np.abs(v183)
-    t96 = v183 >= 0.0
-    v64 = np.where(t30, 1.0, 1.0/np.sqrt(v62))
+    v189 = t74*v132 + t75*v132 + t80*v133 + t81*t83 + t82*v133 - t76*v132 - t77*v132 - t79*v187
+    v190 = t74*v133 + t76*v133 + t79*v186 + t82*v132 + t83*t84 - t75*v133 - t77*v133 - t80*v132
+    v192 = v189*v189 + v190*v190
+    t85 = v192 <= 1e-20
+    t86 = t70 < np.abs(v176)
+    t87 = t72 < np.abs(v169)
+    v194 = np.where(t85, 1.0, v189)
+    v195 = np.where(t85, 0.0, v190)
+    t88 = np.abs(v194) < np.abs(v195)
+    t89 = -3.141592653589793
+    v64 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v62))
     v65 = np.where(t30, 1.0, v60*v64)
-    t97 = np.abs(v65)
-    t98 = v65 >= 0.0
-    v57 = np.where(t29, 1.0, 1.0/np.sqrt(v55))
+    t90 = np.abs(v65)
+    t91 = v65 >= 0.0
+    v57 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v55))
     v58 = np.where(t29, 1.0, v53*v57)
-    t99 = np.abs(v58)
-    t100 = v58 >= 0.0
-    v201 = np.sqrt(0.5*t97 + 0.5)
+    t92 = np.abs(v58)
+    t93 = v58 >= 0.0
+    v225 = np.sqrt(0.5*t90 + 0.5)
     v66 = np.where(t30, 0.0, v61*v64)
-    v202 = 0.5*v66/v201
-    v203 = np.where(t98, v201, v202)
-    v205 = np.sqrt(0.5*t99 + 0.5)
+    v226 = 0.5*v66/v225
+    v227 = np.where(t91, v225, v226)
+    v229 = np.sqrt(0.5*t92 + 0.5)
     v59 = np.where(t29, 0.0, v54*v57)
-    v206 = 0.5*v59/v205
-    v207 = np.where(t100, v205, v206)
-    v209 = v203*v207
-    v208 = np.where(t100, v206, v205)
-    v211 = -(v203*v208)
-    v213 = v209*v23 + v211*v24
-    t101 = v213*v213
-    v204 = np.where(t98, v202, v201)
-    v210 = v204*v208
-    v212 = v204*v207
-    v214 = v210*v23 + v212*v24
-    t102 = v214*v214
-    v215 = v211*v23 - v209*v24
-    t103 = v215*v215
-    v216 = v212*v23 - v210*v24
-    t104 = v216*v216
-    t105 = v213 + v213
-    t106 = t105*v4
-    t107 = t105*v216
-    t108 = v214 + v214
-    t109 = t108*v215
-    t110 = v216*v4
-    t111 = v215 + v215
-    t112 = t105*v214
-    t113 = t105*v215
-    t114 = t108*v216
-    t115 = t111*v216
-    t116 = t97 >= np.abs(v66)
-    t117 = v66 >= 0.0
-    t118 = t99 >= np.abs(v59)
-    t119 = v59 >= 0.0
-    v219 = t101*v4 + t104*v4 + t113*v2 + t114*v2 + t115*v3 - t102*v4 - t103*v4 - t112*v3
-    t120 = v219*v219
-    v231 = 1.0 - t120
-    v232 = np.sqrt(np.maximum(0.0, v231))
-    v236 = -v232
-    v237 = t120 + v236*v236
-    t121 = v237 <= 1e-20
-    v217 = t101*v2 + t102*v2 + t107*v3 + t108*t110 + t109*v3 - t103*v2 - t104*v2 - t106*v215
-    v242 = v217*v232
-    v218 = t101*v3 + t103*v3 + t106*v214 + t109*v2 + t110*t111 - t102*v3 - t104*v3 - t107*v2
-    v243 = v218*v232
-    v244 = v242*v242 + v243*v243
-    t122 = v244 <= 1e-20
-    v246 = np.where(t122, 1.0, 1.0/np.sqrt(v244))
-    v247 = np.where(t122, 1.0, v242*v246)
-    t123 = np.abs(v247)
-    t124 = v247 >= 0.0
-    v239 = np.where(t121, 1.0, 1.0/np.sqrt(v237))
-    v240 = np.where(t121, 1.0, v219*v239)
-    t125 = np.abs(v240)
-    t126 = v240 >= 0.0
-    v249 = np.sqrt(0.5*t123 + 0.5)
-    v248 = np.where(t122, 0.0, v243*v246)
-    v250 = 0.5*v248/v249
-    v251 = np.where(t124, v249, v250)
-    v253 = np.sqrt(0.5*t125 + 0.5)
-    v241 = np.where(t121, 0.0, v236*v239)
-    v254 = 0.5*v241/v253
-    v255 = np.where(t126, v253, v254)
-    v257 = v251*v255
-    t127 = v257*v257
-    v252 = np.where(t124, v250, v249)
-    v256 = np.where(t126, v254, v253)
-    v258 = v252*v256
-    t128 = v258*v258
-    v259 = -(v251*v256)
-    t129 = v259*v259
-    v260 = v252*v255
-    t130 = v260*v260
-    t131 = v257 + v257
-    v222 = t101*v7 + t104*v7 + t113*v5 + t114*v5 + t115*v6 - t102*v7 - t103*v7 - t112*v6
-    t132 = t131*v222
-    t133 = t131*v260
-    t134 = v258 + v258
-    t135 = t134*v259
-    t136 = v222*v260
-    t137 = v259 + v259
-    v220 = t101*v5 + t102*v5 + t107*v6 + t109*v6 + t114*v7 - t103*v5 - t104*v5 - t113*v7
-    v221 = t101*v6 + t103*v6 + t109*v5 + t112*v7 + t115*v7 - t102*v6 - t104*v6 - t107*v5
-    v261 = t127*v220 + t128*v220 + t133*v221 + t134*t136 + t135*v221 - t129*v220 - t130*v220 - t132*v259
-    v262 = t127*v221 + t129*v221 + t132*v258 + t135*v220 + t136*t137 - t128*v221 - t130*v221 - t133*v220
-    v264 = v261*v261 + v262*v262
-    t138 = v264 <= 1e-20
-    t139 = t123 >= np.abs(v248)
-    t140 = v248 >= 0.0
-    t141 = t125 >= np.abs(v241)
-    t142 = v241 >= 0.0
-    v266 = np.where(t138, 1.0, v261)
-    v267 = np.where(t138, 0.0, v262)
-    t143 = np.abs(v266) >= np.abs(v267)
-    t144 = v267 >= 0.0
-    v96 = np.where(t41, 1.0, 1.0/np.sqrt(v94))
+    v230 = 0.5*v59/v229
+    v231 = np.where(t93, v229, v230)
+    v233 = v227*v231
+    v232 = np.where(t93, v230, v229)
+    v235 = -(v227*v232)
+    v237 = v23*v233 + v235*v24
+    t94 = v237*v237
+    v228 = np.where(t91, v226, v225)
+    v234 = v228*v232
+    v236 = v228*v231
+    v238 = v23*v234 + v236*v24
+    t95 = v238*v238
+    v239 = v23*v235 - v233*v24
+    t96 = v239*v239
+    v240 = v23*v236 - v234*v24
+    t97 = v240*v240
+    t98 = v237 + v237
+    t99 = t98*v4
+    t100 = t98*v240
+    t101 = v238 + v238
+    t102 = t101*v239
+    t103 = v240*v4
+    t104 = v239 + v239
+    t105 = t98*v238
+    t106 = t98*v239
+    t107 = t101*v240
+    t108 = t104*v240
+    t109 = t90 < np.abs(v66)
+    t110 = t92 < np.abs(v59)
+    v243 = t106*v2 + t107*v2 + t108*v3 + t94*v4 + t97*v4 - t105*v3 - t95*v4 - t96*v4
+    t111 = v243*v243
+    v263 = 1.0 - t111
+    v264 = np.sqrt(np.maximum(0.0, v263))
+    v268 = -v264
+    v269 = t111 + v268*v268
+    t112 = v269 <= 1e-20
+    v241 = t100*v3 + t101*t103 + t102*v3 + t94*v2 + t95*v2 - t96*v2 - t97*v2 - t99*v239
+    v274 = v241*v264
+    v242 = t102*v2 + t103*t104 + t94*v3 + t96*v3 + t99*v238 - t100*v2 - t95*v3 - t97*v3
+    v275 = v242*v264
+    v276 = v274*v274 + v275*v275
+    t113 = v276 <= 1e-20
+    v278 = 1.0/np.sqrt(np.maximum(1e-20, v276))
+    v279 = np.where(t113, 1.0, v274*v278)
+    t114 = np.abs(v279)
+    t115 = v279 >= 0.0
+    v271 = 1.0/np.sqrt(np.maximum(1e-20, v269))
+    v272 = np.where(t112, 1.0, v243*v271)
+    t116 = np.abs(v272)
+    t117 = v272 >= 0.0
+    v281 = np.sqrt(0.5*t114 + 0.5)
+    v280 = np.where(t113, 0.0, v275*v278)
+    v282 = 0.5*v280/v281
+    v283 = np.where(t115, v281, v282)
+    v285 = np.sqrt(0.5*t116 + 0.5)
+    v273 = np.where(t112, 0.0, v268*v271)
+    v286 = 0.5*v273/v285
+    v287 = np.where(t117, v285, v286)
+    v289 = v283*v287
+    t118 = v289*v289
+    v284 = np.where(t115, v282, v281)
+    v288 = np.where(t117, v286, v285)
+    v290 = v284*v288
+    t119 = v290*v290
+    v291 = -(v283*v288)
+    t120 = v291*v291
+    v292 = v284*v287
+    t121 = v292*v292
+    t122 = v289 + v289
+    v246 = t106*v5 + t107*v5 + t108*v6 + t94*v7 + t97*v7 - t105*v6 - t95*v7 - t96*v7
+    t123 = t122*v246
+    t124 = t122*v292
+    t125 = v290 + v290
+    t126 = t125*v291
+    t127 = v246*v292
+    t128 = v291 + v291
+    v244 = t100*v6 + t102*v6 + t107*v7 + t94*v5 + t95*v5 - t106*v7 - t96*v5 - t97*v5
+    v245 = t102*v5 + t105*v7 + t108*v7 + t94*v6 + t96*v6 - t100*v5 - t95*v6 - t97*v6
+    v293 = t118*v244 + t119*v244 + t124*v245 + t125*t127 + t126*v245 - t120*v244 - t121*v244 - t123*v291
+    v294 = t118*v245 + t120*v245 + t123*v290 + t126*v244 + t127*t128 - t119*v245 - t121*v245 - t124*v244
+    v296 = v293*v293 + v294*v294
+    t129 = v296 <= 1e-20
+    t130 = t114 < np.abs(v280)
+    t131 = t116 < np.abs(v273)
+    v298 = np.where(t129, 1.0, v293)
+    v299 = np.where(t129, 0.0, v294)
+    t132 = np.abs(v298) < np.abs(v299)
+    v96 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v94))
     v97 = np.where(t41, 1.0, v92*v96)
-    t145 = np.abs(v97)
-    t146 = v97 >= 0.0
-    v89 = np.where(t38, 1.0, 1.0/np.sqrt(v87))
+    t133 = np.abs(v97)
+    t134 = v97 >= 0.0
+    v89 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v87))
     v90 = np.where(t38, 1.0, v85*v89)
-    t147 = np.abs(v90)
-    t148 = v90 >= 0.0
-    v285 = np.sqrt(0.5*t145 + 0.5)
+    t135 = np.abs(v90)
+    t136 = v90 >= 0.0
+    v329 = np.sqrt(0.5*t133 + 0.5)
     v98 = np.where(t41, 0.0, v93*v96)
-    v286 = 0.5*v98/v285
-    v287 = np.where(t146, v285, v286)
-    v289 = np.sqrt(0.5*t147 + 0.5)
+    v330 = 0.5*v98/v329
+    v331 = np.where(t134, v329, v330)
+    v333 = np.sqrt(0.5*t135 + 0.5)
     v91 = np.where(t38, 0.0, v86*v89)
-    v290 = 0.5*v91/v289
-    v291 = np.where(t148, v289, v290)
-    v293 = v287*v291
-    v292 = np.where(t148, v290, v289)
-    v295 = -(v287*v292)
-    v297 = v293*v69 + v295*v70
-    t149 = v297*v297
-    v288 = np.where(t146, v286, v285)
-    v294 = v288*v292
-    v296 = v288*v291
-    v298 = v294*v69 + v296*v70
-    t150 = v298*v298
-    v299 = v295*v69 - v293*v70
-    t151 = v299*v299
-    v300 = v296*v69 - v294*v70
-    t152 = v300*v300
-    t153 = v297 + v297
-    t154 = t153*v4
-    t155 = t153*v300
-    t156 = v298 + v298
-    t157 = t156*v299
-    t158 = v300*v4
-    t159 = v299 + v299
-    t160 = t153*v298
-    t161 = t153*v299
-    t162 = t156*v300
-    t163 = t159*v300
-    t164 = t145 >= np.abs(v98)
-    t165 = v98 >= 0.0
-    t166 = t147 >= np.abs(v91)
-    t167 = v91 >= 0.0
-    t168 = t31 >= np.abs(v20)
-    t169 = v20 >= 0.0
-    v303 = t149*v4 + t152*v4 + t161*v2 + t162*v2 + t163*v3 - t150*v4 - t151*v4 - t160*v3
-    t170 = v303*v303
-    v319 = 1.0 - t170
-    v320 = np.sqrt(np.maximum(0.0, v319))
-    v324 = -v320
-    v325 = t170 + v324*v324
-    t171 = v325 <= 1e-20
-    v301 = t149*v2 + t150*v2 + t155*v3 + t156*t158 + t157*v3 - t151*v2 - t152*v2 - t154*v299
-    v330 = v301*v320
-    v302 = t149*v3 + t151*v3 + t154*v298 + t157*v2 + t158*t159 - t150*v3 - t152*v3 - t155*v2
-    v331 = v302*v320
-    v332 = v330*v330 + v331*v331
-    t172 = v332 <= 1e-20
-    v334 = np.where(t172, 1.0, 1.0/np.sqrt(v332))
-    v335 = np.where(t172, 1.0, v330*v334)
-    t173 = np.abs(v335)
-    t174 = v335 >= 0.0
-    v327 = np.where(t171, 1.0, 1.0/np.sqrt(v325))
-    v328 = np.where(t171, 1.0, v303*v327)
-    t175 = np.abs(v328)
-    t176 = v328 >= 0.0
-    v337 = np.sqrt(0.5*t173 + 0.5)
-    v336 = np.where(t172, 0.0, v331*v334)
-    v338 = 0.5*v336/v337
-    v339 = np.where(t174, v337, v338)
-    v341 = np.sqrt(0.5*t175 + 0.5)
-    v329 = np.where(t171, 0.0, v324*v327)
-    v342 = 0.5*v329/v341
-    v343 = np.where(t176, v341, v342)
-    v345 = v339*v343
-    t177 = v345*v345
-    v340 = np.where(t174, v338, v337)
-    v344 = np.where(t176, v342, v341)
-    v346 = v340*v344
-    t178 = v346*v346
-    v347 = -(v339*v344)
-    t179 = v347*v347
-    v348 = v340*v343
-    t180 = v348*v348
-    t181 = v345 + v345
-    v306 = t149*v7 + t152*v7 + t161*v5 + t162*v5 + t163*v6 - t150*v7 - t151*v7 - t160*v6
-    t182 = t181*v306
-    t183 = t181*v348
-    t184 = v346 + v346
-    t185 = t184*v347
-    t186 = v306*v348
-    t187 = v347 + v347
-    v304 = t149*v5 + t150*v5 + t155*v6 + t157*v6 + t162*v7 - t151*v5 - t152*v5 - t161*v7
-    v305 = t149*v6 + t151*v6 + t157*v5 + t160*v7 + t163*v7 - t150*v6 - t152*v6 - t155*v5
-    v349 = t177*v304 + t178*v304 + t183*v305 + t184*t186 + t185*v305 - t179*v304 - t180*v304 - t182*v347
-    v350 = t177*v305 + t179*v305 + t182*v346 + t185*v304 + t186*t187 - t178*v305 - t180*v305 - t183*v304
-    v352 = v349*v349 + v350*v350
-    t188 = v352 <= 1e-20
-    t189 = t173 >= np.abs(v336)
-    t190 = v336 >= 0.0
-    t191 = t175 >= np.abs(v329)
-    t192 = v329 >= 0.0
-    v354 = np.where(t188, 1.0, v349)
-    v355 = np.where(t188, 0.0, v350)
-    t193 = np.abs(v354) >= np.abs(v355)
-    t194 = v355 >= 0.0
-    v110 = np.where(t43, 1.0, 1.0/np.sqrt(v108))
+    v334 = 0.5*v91/v333
+    v335 = np.where(t136, v333, v334)
+    v337 = v331*v335
+    v336 = np.where(t136, v334, v333)
+    v339 = -(v331*v336)
+    v341 = v337*v69 + v339*v70
+    t137 = v341*v341
+    v332 = np.where(t134, v330, v329)
+    v338 = v332*v336
+    v340 = v332*v335
+    v342 = v338*v69 + v340*v70
+    t138 = v342*v342
+    v343 = v339*v69 - v337*v70
+    t139 = v343*v343
+    v344 = v340*v69 - v338*v70
+    t140 = v344*v344
+    t141 = v341 + v341
+    t142 = t141*v4
+    t143 = t141*v344
+    t144 = v342 + v342
+    t145 = t144*v343
+    t146 = v344*v4
+    t147 = v343 + v343
+    t148 = t141*v342
+    t149 = t141*v343
+    t150 = t144*v344
+    t151 = t147*v344
+    t152 = t133 < np.abs(v98)
+    t153 = t135 < np.abs(v91)
+    t154 = t31 < np.abs(v20)
+    v347 = t137*v4 + t140*v4 + t149*v2 + t150*v2 + t151*v3 - t138*v4 - t139*v4 - t148*v3
+    t155 = v347*v347
+    v375 = 1.0 - t155
+    v376 = np.sqrt(np.maximum(0.0, v375))
+    v380 = -v376
+    v381 = t155 + v380*v380
+    t156 = v381 <= 1e-20
+    v345 = t137*v2 + t138*v2 + t143*v3 + t144*t146 + t145*v3 - t139*v2 - t140*v2 - t142*v343
+    v386 = v345*v376
+    v346 = t137*v3 + t139*v3 + t142*v342 + t145*v2 + t146*t147 - t138*v3 - t140*v3 - t143*v2
+    v387 = v346*v376
+    v388 = v386*v386 + v387*v387
+    t157 = v388 <= 1e-20
+    v390 = 1.0/np.sqrt(np.maximum(1e-20, v388))
+    v391 = np.where(t157, 1.0, v386*v390)
+    t158 = np.abs(v391)
+    t159 = v391 >= 0.0
+    v383 = 1.0/np.sqrt(np.maximum(1e-20, v381))
+    v384 = np.where(t156, 1.0, v347*v383)
+    t160 = np.abs(v384)
+    t161 = v384 >= 0.0
+    v393 = np.sqrt(0.5*t158 + 0.5)
+    v392 = np.where(t157, 0.0, v387*v390)
+    v394 = 0.5*v392/v393
+    v395 = np.where(t159, v393, v394)
+    v397 = np.sqrt(0.5*t160 + 0.5)
+    v385 = np.where(t156, 0.0, v380*v383)
+    v398 = 0.5*v385/v397
+    v399 = np.where(t161, v397, v398)
+    v401 = v395*v399
+    t162 = v401*v401
+    v396 = np.where(t159, v394, v393)
+    v400 = np.where(t161, v398, v397)
+    v402 = v396*v400
+    t163 = v402*v402
+    v403 = -(v395*v400)
+    t164 = v403*v403
+    v404 = v396*v399
+    t165 = v404*v404
+    t166 = v401 + v401
+    v350 = t137*v7 + t140*v7 + t149*v5 + t150*v5 + t151*v6 - t138*v7 - t139*v7 - t148*v6
+    t167 = t166*v350
+    t168 = t166*v404
+    t169 = v402 + v402
+    t170 = t169*v403
+    t171 = v350*v404
+    t172 = v403 + v403
+    v348 = t137*v5 + t138*v5 + t143*v6 + t145*v6 + t150*v7 - t139*v5 - t140*v5 - t149*v7
+    v349 = t137*v6 + t139*v6 + t145*v5 + t148*v7 + t151*v7 - t138*v6 - t140*v6 - t143*v5
+    v405 = t162*v348 + t163*v348 + t168*v349 + t169*t171 + t170*v349 - t164*v348 - t165*v348 - t167*v403
+    v406 = t162*v349 + t164*v349 + t167*v402 + t170*v348 + t171*t172 - t163*v349 - t165*v349 - t168*v348
+    v408 = v405*v405 + v406*v406
+    t173 = v408 <= 1e-20
+    t174 = t158 < np.abs(v392)
+    t175 = t160 < np.abs(v385)
+    v410 = np.where(t173, 1.0, v405)
+    v411 = np.where(t173, 0.0, v406)
+    t176 = np.abs(v410) < np.abs(v411)
+    v110 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v108))
     v111 = np.where(t43, 1.0, v106*v110)
-    t195 = np.abs(v111)
-    t196 = v111 >= 0.0
-    v103 = np.where(t42, 1.0, 1.0/np.sqrt(v101))
+    t177 = np.abs(v111)
+    t178 = v111 >= 0.0
+    v103 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v101))
     v104 = np.where(t42, 1.0, v103*v99)
-    t197 = np.abs(v104)
-    t198 = v104 >= 0.0
-    v373 = np.sqrt(0.5*t195 + 0.5)
+    t179 = np.abs(v104)
+    t180 = v104 >= 0.0
+    v441 = np.sqrt(0.5*t177 + 0.5)
     v112 = np.where(t43, 0.0, v107*v110)
-    v374 = 0.5*v112/v373
-    v375 = np.where(t196, v373, v374)
-    v377 = np.sqrt(0.5*t197 + 0.5)
+    v442 = 0.5*v112/v441
+    v443 = np.where(t178, v441, v442)
+    v445 = np.sqrt(0.5*t179 + 0.5)
     v105 = np.where(t42, 0.0, v100*v103)
-    v378 = 0.5*v105/v377
-    v379 = np.where(t198, v377, v378)
-    v381 = v375*v379
-    v380 = np.where(t198, v378, v377)
-    v383 = -(v375*v380)
-    v385 = v381*v69 + v383*v70
-    t199 = v385*v385
-    v376 = np.where(t196, v374, v373)
-    v382 = v376*v380
-    v384 = v376*v379
-    v386 = v382*v69 + v384*v70
-    t200 = v386*v386
-    v387 = v383*v69 - v381*v70
-    t201 = v387*v387
-    v388 = v384*v69 - v382*v70
-    t202 = v388*v388
-    t203 = v385 + v385
-    t204 = t203*v4
-    t205 = t203*v388
-    t206 = v386 + v386
-    t207 = t206*v387
-    t208 = v388*v4
-    t209 = v387 + v387
-    t210 = t203*v386
-    t211 = t203*v387
-    t212 = t206*v388
-    t213 = t209*v388
-    t214 = t195 >= np.abs(v112)
-    t215 = v112 >= 0.0
-    t216 = t197 >= np.abs(v105)
-    t217 = v105 >= 0.0
-    v391 = t199*v4 + t202*v4 + t211*v2 + t212*v2 + t213*v3 - t200*v4 - t201*v4 - t210*v3
-    t218 = v391*v391
-    v403 = 1.0 - t218
-    v404 = np.sqrt(np.maximum(0.0, v403))
-    v408 = -v404
-    v409 = t218 + v408*v408
-    t219 = v409 <= 1e-20
-    v389 = t199*v2 + t200*v2 + t205*v3 + t206*t208 + t207*v3 - t201*v2 - t202*v2 - t204*v387
-    v414 = v389*v404
-    v390 = t199*v3 + t201*v3 + t204*v386 + t207*v2 + t208*t209 - t200*v3 - t202*v3 - t205*v2
-    v415 = v390*v404
-    v416 = v414*v414 + v415*v415
-    t220 = v416 <= 1e-20
-    v418 = np.where(t220, 1.0, 1.0/np.sqrt(v416))
-    v419 = np.where(t220, 1.0, v414*v418)
-    t221 = np.abs(v419)
-    t222 = v419 >= 0.0
-    v411 = np.where(t219, 1.0, 1.0/np.sqrt(v409))
-    v412 = np.where(t219, 1.0, v391*v411)
-    t223 = np.abs(v412)
-    t224 = v412 >= 0.0
-    v421 = np.sqrt(0.5*t221 + 0.5)
-    v420 = np.where(t220, 0.0, v415*v418)
-    v422 = 0.5*v420/v421
-    v423 = np.where(t222, v421, v422)
-    v425 = np.sqrt(0.5*t223 + 0.5)
-    v413 = np.where(t219, 0.0, v408*v411)
-    v426 = 0.5*v413/v425
-    v427 = np.where(t224, v425, v426)
-    v429 = v423*v427
-    t225 = v429*v429
-    v424 = np.where(t222, v422, v421)
-    v428 = np.where(t224, v426, v425)
-    v430 = v424*v428
-    t226 = v430*v430
-    v431 = -(v423*v428)
-    t227 = v431*v431
-    v432 = v424*v427
-    t228 = v432*v432
-    t229 = v429 + v429
-    v394 = t199*v7 + t202*v7 + t211*v5 + t212*v5 + t213*v6 - t200*v7 - t201*v7 - t210*v6
-    t230 = t229*v394
-    t231 = t229*v432
-    t232 = v430 + v430
-    t233 = t232*v431
-    t234 = v394*v432
-    t235 = v431 + v431
-    v392 = t199*v5 + t200*v5 + t205*v6 + t207*v6 + t212*v7 - t201*v5 - t202*v5 - t211*v7
-    v393 = t199*v6 + t201*v6 + t207*v5 + t210*v7 + t213*v7 - t200*v6 - t202*v6 - t205*v5
-    v433 = t225*v392 + t226*v392 + t231*v393 + t232*t234 + t233*v393 - t227*v392 - t228*v392 - t230*v431
-    v434 = t225*v393 + t227*v393 + t230*v430 + t233*v392 + t234*t235 - t226*v393 - t228*v393 - t231*v392
-    v436 = v433*v433 + v434*v434
-    t236 = v436 <= 1e-20
-    t237 = t221 >= np.abs(v420)
-    t238 = v420 >= 0.0
-    t239 = t223 >= np.abs(v413)
-    t240 = v413 >= 0.0
-    v438 = np.where(t236, 1.0, v433)
-    v439 = np.where(t236, 0.0, v434)
-    t241 = np.abs(v438) >= np.abs(v439)
-    t242 = v439 >= 0.0
+    v446 = 0.5*v105/v445
+    v447 = np.where(t180, v445, v446)
+    v449 = v443*v447
+    v448 = np.where(t180, v446, v445)
+    v451 = -(v443*v448)
+    v453 = v449*v69 + v451*v70
+    t181 = v453*v453
+    v444 = np.where(t178, v442, v441)
+    v450 = v444*v448
+    v452 = v444*v447
+    v454 = v450*v69 + v452*v70
+    t182 = v454*v454
+    v455 = v451*v69 - v449*v70
+    t183 = v455*v455
+    v456 = v452*v69 - v450*v70
+    t184 = v456*v456
+    t185 = v453 + v453
+    t186 = t185*v4
+    t187 = t185*v456
+    t188 = v454 + v454
+    t189 = t188*v455
+    t190 = v4*v456
+    t191 = v455 + v455
+    t192 = t185*v454
+    t193 = t185*v455
+    t194 = t188*v456
+    t195 = t191*v456
+    t196 = t177 < np.abs(v112)
+    t197 = t179 < np.abs(v105)
+    v459 = t181*v4 + t184*v4 + t193*v2 + t194*v2 + t195*v3 - t182*v4 - t183*v4 - t192*v3
+    t198 = v459*v459
+    v479 = 1.0 - t198
+    v480 = np.sqrt(np.maximum(0.0, v479))
+    v484 = -v480
+    v485 = t198 + v484*v484
+    t199 = v485 <= 1e-20
+    v457 = t181*v2 + t182*v2 + t187*v3 + t188*t190 + t189*v3 - t183*v2 - t184*v2 - t186*v455
+    v490 = v457*v480
+    v458 = t181*v3 + t183*v3 + t186*v454 + t189*v2 + t190*t191 - t182*v3 - t184*v3 - t187*v2
+    v491 = v458*v480
+    v492 = v490*v490 + v491*v491
+    t200 = v492 <= 1e-20
+    v494 = 1.0/np.sqrt(np.maximum(1e-20, v492))
+    v495 = np.where(t200, 1.0, v490*v494)
+    t201 = np.abs(v495)
+    t202 = v495 >= 0.0
+    v487 = 1.0/np.sqrt(np.maximum(1e-20, v485))
+    v488 = np.where(t199, 1.0, v459*v487)
+    t203 = np.abs(v488)
+    t204 = v488 >= 0.0
+    v497 = np.sqrt(0.5*t201 + 0.5)
+    v496 = np.where(t200, 0.0, v491*v494)
+    v498 = 0.5*v496/v497
+    v499 = np.where(t202, v497, v498)
+    v501 = np.sqrt(0.5*t203 + 0.5)
+    v489 = np.where(t199, 0.0, v484*v487)
+    v502 = 0.5*v489/v501
+    v503 = np.where(t204, v501, v502)
+    v505 = v499*v503
+    t205 = v505*v505
+    v500 = np.where(t202, v498, v497)
+    v504 = np.where(t204, v502, v501)
+    v506 = v500*v504
+    t206 = v506*v506
+    v507 = -(v499*v504)
+    t207 = v507*v507
+    v508 = v500*v503
+    t208 = v508*v508
+    t209 = v505 + v505
+    v462 = t181*v7 + t184*v7 + t193*v5 + t194*v5 + t195*v6 - t182*v7 - t183*v7 - t192*v6
+    t210 = t209*v462
+    t211 = t209*v508
+    t212 = v506 + v506
+    t213 = t212*v507
+    t214 = v462*v508
+    t215 = v507 + v507
+    v460 = t181*v5 + t182*v5 + t187*v6 + t189*v6 + t194*v7 - t183*v5 - t184*v5 - t193*v7
+    v461 = t181*v6 + t183*v6 + t189*v5 + t192*v7 + t195*v7 - t182*v6 - t184*v6 - t187*v5
+    v509 = t205*v460 + t206*v460 + t211*v461 + t212*t214 + t213*v461 - t207*v460 - t208*v460 - t210*v507
+    v510 = t205*v461 + t207*v461 + t210*v506 + t213*v460 + t214*t215 - t206*v461 - t208*v461 - t211*v460
+    v512 = v509*v509 + v510*v510
+    t216 = v512 <= 1e-20
+    t217 = t201 < np.abs(v496)
+    t218 = t203 < np.abs(v489)
+    v514 = np.where(t216, 1.0, v509)
+    v515 = np.where(t216, 0.0, v510)
+    t219 = np.abs(v514) < np.abs(v515)
     v14 = np.where(np.abs(v10) > 4.3180000004318e-05*t11, 1.0, 0.0)
-    v149 = np.where(v147 < -1e-10, 1.0, 0.0)
+    v161 = np.where(v159 < -1e-10, 1.0, 0.0)
     v34 = np.where(v32 < -1.4449085893999975e-10, 1.0, 0.0)
-    v199 = np.maximum(np.maximum(v14, v149), v34)
+    v223 = np.maximum(np.maximum(v14, v161), v34)
     v15 = np.where(v12 <= 3.48408995890292e-14, 1.0, 0.0)
-    v150 = np.where(v147 <= 1e-12, 1.0, 0.0)
-    v154 = np.where(t73, 1.0, 0.0)
-    v161 = np.where(t74, 1.0, 0.0)
-    v181 = np.where(t90, 1.0, 0.0)
+    v162 = np.where(v159 <= 1e-12, 1.0, 0.0)
+    v166 = np.where(t68, 1.0, 0.0)
+    v173 = np.where(t69, 1.0, 0.0)
+    v193 = np.where(t85, 1.0, 0.0)
     v35 = np.where(v32 <= 1.4449085893999975e-12, 1.0, 0.0)
     v42 = np.where(t25, 1.0, 0.0)
     v49 = np.where(t28, 1.0, 0.0)
-    v200 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v150), v154), v161), v181), v35), v42), v49)
-    t243 = v199 + 4.0*v200 + 1.0
-    v233 = np.where(v231 < -1e-10, 1.0, 0.0)
-    v283 = np.maximum(np.maximum(v14, v233), v34)
-    v234 = np.where(v231 <= 1e-12, 1.0, 0.0)
-    v238 = np.where(t121, 1.0, 0.0)
-    v245 = np.where(t122, 1.0, 0.0)
-    v265 = np.where(t138, 1.0, 0.0)
+    v224 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v162), v166), v173), v193), v35), v42), v49)
+    t220 = v223 + 4.0*v224 + 1.0
+    v265 = np.where(v263 < -1e-10, 1.0, 0.0)
+    v327 = np.maximum(np.maximum(v14, v265), v34)
+    v266 = np.where(v263 <= 1e-12, 1.0, 0.0)
+    v270 = np.where(t112, 1.0, 0.0)
+    v277 = np.where(t113, 1.0, 0.0)
+    v297 = np.where(t129, 1.0, 0.0)
     v56 = np.where(t29, 1.0, 0.0)
     v63 = np.where(t30, 1.0, 0.0)
-    v284 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v234), v238), v245), v265), v35), v56), v63)
-    t244 = v283 + 4.0*v284 + 1.0
-    v321 = np.where(v319 < -1e-10, 1.0, 0.0)
+    v328 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v266), v270), v277), v297), v35), v56), v63)
+    t221 = v327 + 4.0*v328 + 1.0
+    v377 = np.where(v375 < -1e-10, 1.0, 0.0)
     v80 = np.where(v78 < -1.4449085893999975e-10, 1.0, 0.0)
-    v371 = np.maximum(np.maximum(v14, v321), v80)
-    v322 = np.where(v319 <= 1e-12, 1.0, 0.0)
-    v326 = np.where(t171, 1.0, 0.0)
-    v333 = np.where(t172, 1.0, 0.0)
-    v353 = np.where(t188, 1.0, 0.0)
+    v439 = np.maximum(np.maximum(v14, v377), v80)
+    v378 = np.where(v375 <= 1e-12, 1.0, 0.0)
+    v382 = np.where(t156, 1.0, 0.0)
+    v389 = np.where(t157, 1.0, 0.0)
+    v409 = np.where(t173, 1.0, 0.0)
     v81 = np.where(v78 <= 1.4449085893999975e-12, 1.0, 0.0)
     v88 = np.where(t38, 1.0, 0.0)
     v95 = np.where(t41, 1.0, 0.0)
-    v372 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v322), v326), v333), v353), v81), v88), v95)
-    t245 = v371 + 4.0*v372 + 1.0
-    v405 = np.where(v403 < -1e-10, 1.0, 0.0)
-    v455 = np.maximum(np.maximum(v14, v405), v80)
+    v440 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v378), v382), v389), v409), v81), v88), v95)
+    t222 = v439 + 4.0*v440 + 1.0
+    v481 = np.where(v479 < -1e-10, 1.0, 0.0)
+    v543 = np.maximum(np.maximum(v14, v481), v80)
     v102 = np.where(t42, 1.0, 0.0)
     v109 = np.where(t43, 1.0, 0.0)
-    v406 = np.where(v403 <= 1e-12, 1.0, 0.0)
-    v410 = np.where(t219, 1.0, 0.0)
-    v417 = np.where(t220, 1.0, 0.0)
-    v437 = np.where(t236, 1.0, 0.0)
-    v456 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v102, v109), v15), v406), v410), v417), v437), v81)
-    t246 = v455 + 4.0*v456 + 1.0
+    v482 = np.where(v479 <= 1e-12, 1.0, 0.0)
+    v486 = np.where(t199, 1.0, 0.0)
+    v493 = np.where(t200, 1.0, 0.0)
+    v513 = np.where(t216, 1.0, 0.0)
+    v544 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v102, v109), v15), v482), v486), v493), v513), v81)
+    t223 = v543 + 4.0*v544 + 1.0
     v36 = np.where(v32 <= 1.4449085893999977e-18, 1.0, 0.0)
-    t247 = 1.0 - v36
+    t224 = 1.0 - v36
     v16 = np.where(v12 <= 3.484089958902921e-20, 1.0, 0.0)
-    t248 = 1.0 - v16
+    t225 = 1.0 - v16
     v82 = np.where(v78 <= 1.4449085893999977e-18, 1.0, 0.0)
-    t249 = t248*(1.0 - v82)
-    v135 = np.where(t63, v52, v51)
-    v136 = np.where(t63, v51, v52)
+    t226 = t225*(1.0 - v82)
+    v135 = np.where(t63, v51, v52)
+    v136 = np.where(t63, v52, v51)
     v137 = np.arctan(v135/v136)
-    v138 = np.where((t45) & (t63), v137, np.where(t63, v137 + np.where(t64, 3.141592653589793, t65), np.where(t64, t66, t67) - v137))
-    v139 = np.where(t68, v45, v44)
-    v140 = np.where(t68, v44, v45)
-    v141 = np.arctan(v139/v140)
-    v142 = np.where((t47) & (t68), v141, np.where(t68, v141 + np.where(t69, 3.141592653589793, t65), np.where(t69, t66, t67) - v141))
-    v143 = np.where(t70, v18, v17)
-    v144 = np.where(t70, v17, v18)
+    v138 = np.copysign(t64, v52)
+    v139 = np.copysign(3.141592653589793, v52)
+    v140 = np.where(t63, v138, np.where(t45, 0.0, v139))
+    v141 = np.where(t63, -v137, v137)
+    v142 = v140 + v141
+    v143 = np.where(t65, v44, v45)
+    v144 = np.where(t65, v45, v44)
     v145 = np.arctan(v143/v144)
-    v146 = np.where((t18) & (t70), v145, np.where(t70, v145 + np.where(t71, 3.141592653589793, t65), np.where(t71, t66, t67) - v145))
-    v151 = np.where(v147 <= 1e-18, 1.0, 0.0)
-    v184 = np.where(t91, v164, v163)
-    v185 = np.where(t91, v163, v164)
-    v186 = np.arctan(v184/v185)
-    v187 = np.where((t76) & (t91), v186, np.where(t91, v186 + np.where(t92, 3.141592653589793, t65), np.where(t92, t66, t67) - v186))
-    v188 = np.where(t93, v157, v156)
-    v189 = np.where(t93, v156, v157)
-    v190 = np.arctan(v188/v189)
-    v191 = np.where((t78) & (t93), v190, np.where(t93, v190 + np.where(t94, 3.141592653589793, t65), np.where(t94, t66, t67) - v190))
-    v192 = np.where(t95, v183, v182)
-    v193 = np.where(t95, v182, v183)
-    v194 = np.arctan(v192/v193)
-    v195 = np.where((t95) & (v182 >= 0.0), v194, np.where(t95, v194 + np.where(t96, 3.141592653589793, t65), np.where(t96, t66, t67) - v194))
-    v196 = np.where(v187 > 0.0, t65 + v187, v187 + 3.141592653589793)
-    v197 = -v191
-    v198 = np.where(v195 > 0.0, t65 + v195, v195 + 3.141592653589793)
-    v223 = np.where(t116, v66, v65)
-    v224 = np.where(t116, v65, v66)
-    v225 = np.arctan(v223/v224)
-    v226 = np.where((t116) & (t98), v225, np.where(t116, v225 + np.where(t117, 3.141592653589793, t65), np.where(t117, t66, t67) - v225))
-    v227 = np.where(t118, v59, v58)
-    v228 = np.where(t118, v58, v59)
-    v229 = np.arctan(v227/v228)
-    v230 = np.where((t100) & (t118), v229, np.where(t118, v229 + np.where(t119, 3.141592653589793, t65), np.where(t119, t66, t67) - v229))
-    v235 = np.where(v231 <= 1e-18, 1.0, 0.0)
-    v268 = np.where(t139, v248, v247)
-    v269 = np.where(t139, v247, v248)
-    v270 = np.arctan(v268/v269)
-    v271 = np.where((t124) & (t139), v270, np.where(t139, v270 + np.where(t140, 3.141592653589793, t65), np.where(t140, t66, t67) - v270))
-    v272 = np.where(t141, v241, v240)
-    v273 = np.where(t141, v240, v241)
-    v274 = np.arctan(v272/v273)
-    v275 = np.where((t126) & (t141), v274, np.where(t141, v274 + np.where(t142, 3.141592653589793, t65), np.where(t142, t66, t67) - v274))
-    v276 = np.where(t143, v267, v266)
-    v277 = np.where(t143, v266, v267)
-    v278 = np.arctan(v276/v277)
-    v279 = np.where((t143) & (v266 >= 0.0), v278, np.where(t143, v278 + np.where(t144, 3.141592653589793, t65), np.where(t144, t66, t67) - v278))
-    v280 = np.where(v271 > 0.0, t65 + v271, v271 + 3.141592653589793)
-    v281 = -v275
-    v282 = np.where(v279 > 0.0, t65 + v279, v279 + 3.141592653589793)
-    v307 = np.where(t164, v98, v97)
-    v308 = np.where(t164, v97, v98)
-    v309 = np.arctan(v307/v308)
-    v310 = np.where((t146) & (t164), v309, np.where(t164, v309 + np.where(t165, 3.141592653589793, t65), np.where(t165, t66, t67) - v309))
-    v311 = np.where(t166, v91, v90)
-    v312 = np.where(t166, v90, v91)
-    v313 = np.arctan(v311/v312)
-    v314 = np.where((t148) & (t166), v313, np.where(t166, v313 + np.where(t167, 3.141592653589793, t65), np.where(t167, t66, t67) - v313))
-    v315 = np.where(t168, v20, v19)
-    v316 = np.where(t168, v19, v20)
-    v317 = np.arctan(v315/v316)
-    v318 = np.where((t168) & (t32), v317, np.where(t168, v317 + np.where(t169, 3.141592653589793, t65), np.where(t169, t66, t67) - v317))
-    v323 = np.where(v319 <= 1e-18, 1.0, 0.0)
-    v356 = np.where(t189, v336, v335)
-    v357 = np.where(t189, v335, v336)
-    v358 = np.arctan(v356/v357)
-    v359 = np.where((t174) & (t189), v358, np.where(t189, v358 + np.where(t190, 3.141592653589793, t65), np.where(t190, t66, t67) - v358))
-    v360 = np.where(t191, v329, v328)
-    v361 = np.where(t191, v328, v329)
-    v362 = np.arctan(v360/v361)
-    v363 = np.where((t176) & (t191), v362, np.where(t191, v362 + np.where(t192, 3.141592653589793, t65), np.where(t192, t66, t67) - v362))
-    v364 = np.where(t193, v355, v354)
-    v365 = np.where(t193, v354, v355)
-    v366 = np.arctan(v364/v365)
-    v367 = np.where((t193) & (v354 >= 0.0), v366, np.where(t193, v366 + np.where(t194, 3.141592653589793, t65), np.where(t194, t66, t67) - v366))
-    v368 = np.where(v359 > 0.0, t65 + v359, v359 + 3.141592653589793)
-    v369 = -v363
-    v370 = np.where(v367 > 0.0, t65 + v367, v367 + 3.141592653589793)
-    v395 = np.where(t214, v112, v111)
-    v396 = np.where(t214, v111, v112)
-    v397 = np.arctan(v395/v396)
-    v398 = np.where((t196) & (t214), v397, np.where(t214, v397 + np.where(t215, 3.141592653589793, t65), np.where(t215, t66, t67) - v397))
-    v399 = np.where(t216, v105, v104)
-    v400 = np.where(t216, v104, v105)
-    v401 = np.arctan(v399/v400)
-    v402 = np.where((t198) & (t216), v401, np.where(t216, v401 + np.where(t217, 3.141592653589793, t65), np.where(t217, t66, t67) - v401))
-    v407 = np.where(v403 <= 1e-18, 1.0, 0.0)
-    v440 = np.where(t237, v420, v419)
-    v441 = np.where(t237, v419, v420)
-    v442 = np.arctan(v440/v441)
-    v443 = np.where((t222) & (t237), v442, np.where(t237, v442 + np.where(t238, 3.141592653589793, t65), np.where(t238, t66, t67) - v442))
-    v444 = np.where(t239, v413, v412)
-    v445 = np.where(t239, v412, v413)
-    v446 = np.arctan(v444/v445)
-    v447 = np.where((t224) & (t239), v446, np.where(t239, v446 + np.where(t240, 3.141592653589793, t65), np.where(t240, t66, t67) - v446))
-    v448 = np.where(t241, v439, v438)
-    v449 = np.where(t241, v438, v439)
-    v450 = np.arctan(v448/v449)
-    v451 = np.where((t241) & (v438 >= 0.0), v450, np.where(t241, v450 + np.where(t242, 3.141592653589793, t65), np.where(t242, t66, t67) - v450))
-    v452 = np.where(v443 > 0.0, t65 + v443, v443 + 3.141592653589793)
-    v453 = -v447
-    v454 = np.where(v451 > 0.0, t65 + v451, v451 + 3.141592653589793)
+    v146 = np.copysign(t64, v45)
+    v147 = np.copysign(3.141592653589793, v45)
+    v148 = np.where(t65, v146, np.where(t47, 0.0, v147))
+    v149 = np.where(t65, -v145, v145)
+    v150 = v148 + v149
+    v151 = np.where(t66, v17, v18)
+    v152 = np.where(t66, v18, v17)
+    v153 = np.arctan(v151/v152)
+    v154 = np.copysign(t64, v18)
+    v155 = np.copysign(3.141592653589793, v18)
+    v156 = np.where(t66, v154, np.where(t18, 0.0, v155))
+    v157 = np.where(t66, -v153, v153)
+    v158 = v156 + v157
+    v163 = np.where(v159 <= 1e-18, 1.0, 0.0)
+    v196 = np.where(t86, v175, v176)
+    v197 = np.where(t86, v176, v175)
+    v198 = np.arctan(v196/v197)
+    v199 = np.copysign(t64, v176)
+    v200 = np.copysign(3.141592653589793, v176)
+    v201 = np.where(t86, v199, np.where(t71, 0.0, v200))
+    v202 = np.where(t86, -v198, v198)
+    v203 = v201 + v202
+    v204 = np.where(t87, v168, v169)
+    v205 = np.where(t87, v169, v168)
+    v206 = np.arctan(v204/v205)
+    v207 = np.copysign(t64, v169)
+    v208 = np.copysign(3.141592653589793, v169)
+    v209 = np.where(t87, v207, np.where(t73, 0.0, v208))
+    v210 = np.where(t87, -v206, v206)
+    v211 = v209 + v210
+    v212 = np.where(t88, v194, v195)
+    v213 = np.where(t88, v195, v194)
+    v214 = np.arctan(v212/v213)
+    v215 = np.copysign(t64, v195)
+    v216 = np.copysign(3.141592653589793, v195)
+    v217 = np.where(t88, v215, np.where(v194 >= 0.0, 0.0, v216))
+    v218 = np.where(t88, -v214, v214)
+    v219 = v217 + v218
+    v220 = np.where(v203 > 0.0, t89 + v203, v203 + 3.141592653589793)
+    v221 = -v211
+    v222 = np.where(v219 > 0.0, t89 + v219, v219 + 3.141592653589793)
+    v247 = np.where(t109, v65, v66)
+    v248 = np.where(t109, v66, v65)
+    v249 = np.arctan(v247/v248)
+    v250 = np.copysign(t64, v66)
+    v251 = np.copysign(3.141592653589793, v66)
+    v252 = np.where(t109, v250, np.where(t91, 0.0, v251))
+    v253 = np.where(t109, -v249, v249)
+    v254 = v252 + v253
+    v255 = np.where(t110, v58, v59)
+    v256 = np.where(t110, v59, v58)
+    v257 = np.arctan(v255/v256)
+    v258 = np.copysign(t64, v59)
+    v259 = np.copysign(3.141592653589793, v59)
+    v260 = np.where(t110, v258, np.where(t93, 0.0, v259))
+    v261 = np.where(t110, -v257, v257)
+    v262 = v260 + v261
+    v267 = np.where(v263 <= 1e-18, 1.0, 0.0)
+    v300 = np.where(t130, v279, v280)
+    v301 = np.where(t130, v280, v279)
+    v302 = np.arctan(v300/v301)
+    v303 = np.copysign(t64, v280)
+    v304 = np.copysign(3.141592653589793, v280)
+    v305 = np.where(t130, v303, np.where(t115, 0.0, v304))
+    v306 = np.where(t130, -v302, v302)
+    v307 = v305 + v306
+    v308 = np.where(t131, v272, v273)
+    v309 = np.where(t131, v273, v272)
+    v310 = np.arctan(v308/v309)
+    v311 = np.copysign(t64, v273)
+    v312 = np.copysign(3.141592653589793, v273)
+    v313 = np.where(t131, v311, np.where(t117, 0.0, v312))
+    v314 = np.where(t131, -v310, v310)
+    v315 = v313 + v314
+    v316 = np.where(t132, v298, v299)
+    v317 = np.where(t132, v299, v298)
+    v318 = np.arctan(v316/v317)
+    v319 = np.copysign(t64, v299)
+    v320 = np.copysign(3.141592653589793, v299)
+    v321 = np.where(t132, v319, np.where(v298 >= 0.0, 0.0, v320))
+    v322 = np.where(t132, -v318, v318)
+    v323 = v321 + v322
+    v324 = np.where(v307 > 0.0, t89 + v307, v307 + 3.141592653589793)
+    v325 = -v315
+    v326 = np.where(v323 > 0.0, t89 + v323, v323 + 3.141592653589793)
+    v351 = np.where(t152, v97, v98)
+    v352 = np.where(t152, v98, v97)
+    v353 = np.arctan(v351/v352)
+    v354 = np.copysign(t64, v98)
+    v355 = np.copysign(3.141592653589793, v98)
+    v356 = np.where(t152, v354, np.where(t134, 0.0, v355))
+    v357 = np.where(t152, -v353, v353)
+    v358 = v356 + v357
+    v359 = np.where(t153, v90, v91)
+    v360 = np.where(t153, v91, v90)
+    v361 = np.arctan(v359/v360)
+    v362 = np.copysign(t64, v91)
+    v363 = np.copysign(3.141592653589793, v91)
+    v364 = np.where(t153, v362, np.where(t136, 0.0, v363))
+    v365 = np.where(t153, -v361, v361)
+    v366 = v364 + v365
+    v367 = np.where(t154, v19, v20)
+    v368 = np.where(t154, v20, v19)
+    v369 = np.arctan(v367/v368)
+    v370 = np.copysign(t64, v20)
+    v371 = np.copysign(3.141592653589793, v20)
+    v372 = np.where(t154, v370, np.where(t32, 0.0, v371))
+    v373 = np.where(t154, -v369, v369)
+    v374 = v372 + v373
+    v379 = np.where(v375 <= 1e-18, 1.0, 0.0)
+    v412 = np.where(t174, v391, v392)
+    v413 = np.where(t174, v392, v391)
+    v414 = np.arctan(v412/v413)
+    v415 = np.copysign(t64, v392)
+    v416 = np.copysign(3.141592653589793, v392)
+    v417 = np.where(t174, v415, np.where(t159, 0.0, v416))
+    v418 = np.where(t174, -v414, v414)
+    v419 = v417 + v418
+    v420 = np.where(t175, v384, v385)
+    v421 = np.where(t175, v385, v384)
+    v422 = np.arctan(v420/v421)
+    v423 = np.copysign(t64, v385)
+    v424 = np.copysign(3.141592653589793, v385)
+    v425 = np.where(t175, v423, np.where(t161, 0.0, v424))
+    v426 = np.where(t175, -v422, v422)
+    v427 = v425 + v426
+    v428 = np.where(t176, v410, v411)
+    v429 = np.where(t176, v411, v410)
+    v430 = np.arctan(v428/v429)
+    v431 = np.copysign(t64, v411)
+    v432 = np.copysign(3.141592653589793, v411)
+    v433 = np.where(t176, v431, np.where(v410 >= 0.0, 0.0, v432))
+    v434 = np.where(t176, -v430, v430)
+    v435 = v433 + v434
+    v436 = np.where(v419 > 0.0, t89 + v419, v419 + 3.141592653589793)
+    v437 = -v427
+    v438 = np.where(v435 > 0.0, t89 + v435, v435 + 3.141592653589793)
+    v463 = np.where(t196, v111, v112)
+    v464 = np.where(t196, v112, v111)
+    v465 = np.arctan(v463/v464)
+    v466 = np.copysign(t64, v112)
+    v467 = np.copysign(3.141592653589793, v112)
+    v468 = np.where(t196, v466, np.where(t178, 0.0, v467))
+    v469 = np.where(t196, -v465, v465)
+    v470 = v468 + v469
+    v471 = np.where(t197, v104, v105)
+    v472 = np.where(t197, v105, v104)
+    v473 = np.arctan(v471/v472)
+    v474 = np.copysign(t64, v105)
+    v475 = np.copysign(3.141592653589793, v105)
+    v476 = np.where(t197, v474, np.where(t180, 0.0, v475))
+    v477 = np.where(t197, -v473, v473)
+    v478 = v476 + v477
+    v483 = np.where(v479 <= 1e-18, 1.0, 0.0)
+    v516 = np.where(t217, v495, v496)
+    v517 = np.where(t217, v496, v495)
+    v518 = np.arctan(v516/v517)
+    v519 = np.copysign(t64, v496)
+    v520 = np.copysign(3.141592653589793, v496)
+    v521 = np.where(t217, v519, np.where(t202, 0.0, v520))
+    v522 = np.where(t217, -v518, v518)
+    v523 = v521 + v522
+    v524 = np.where(t218, v488, v489)
+    v525 = np.where(t218, v489, v488)
+    v526 = np.arctan(v524/v525)
+    v527 = np.copysign(t64, v489)
+    v528 = np.copysign(3.141592653589793, v489)
+    v529 = np.where(t218, v527, np.where(t204, 0.0, v528))
+    v530 = np.where(t218, -v526, v526)
+    v531 = v529 + v530
+    v532 = np.where(t219, v514, v515)
+    v533 = np.where(t219, v515, v514)
+    v534 = np.arctan(v532/v533)
+    v535 = np.copysign(t64, v515)
+    v536 = np.copysign(3.141592653589793, v515)
+    v537 = np.where(t219, v535, np.where(v514 >= 0.0, 0.0, v536))
+    v538 = np.where(t219, -v534, v534)
+    v539 = v537 + v538
+    v540 = np.where(v523 > 0.0, t89 + v523, v523 + 3.141592653589793)
+    v541 = -v531
+    v542 = np.where(v539 > 0.0, t89 + v539, v539 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v138
-    out[..., 1] = v142
-    out[..., 2] = v146
-    out[..., 3] = v187
-    out[..., 4] = v191
-    out[..., 5] = v195
-    out[..., 6] = v138
-    out[..., 7] = v142
-    out[..., 8] = v146
-    out[..., 9] = v196
-    out[..., 10] = v197
-    out[..., 11] = v198
-    out[..., 12] = v226
-    out[..., 13] = v230
-    out[..., 14] = v146
-    out[..., 15] = v271
-    out[..., 16] = v275
-    out[..., 17] = v279
-    out[..., 18] = v226
-    out[..., 19] = v230
-    out[..., 20] = v146
-    out[..., 21] = v280
-    out[..., 22] = v281
-    out[..., 23] = v282
-    out[..., 24] = v310
-    out[..., 25] = v314
-    out[..., 26] = v318
-    out[..., 27] = v359
-    out[..., 28] = v363
-    out[..., 29] = v367
-    out[..., 30] = v310
-    out[..., 31] = v314
-    out[..., 32] = v318
-    out[..., 33] = v368
-    out[..., 34] = v369
-    out[..., 35] = v370
-    out[..., 36] = v398
-    out[..., 37] = v402
-    out[..., 38] = v318
-    out[..., 39] = v443
-    out[..., 40] = v447
-    out[..., 41] = v451
-    out[..., 42] = v398
-    out[..., 43] = v402
-    out[..., 44] = v318
-    out[..., 45] = v452
-    out[..., 46] = v453
-    out[..., 47] = v454
-    out[..., 0] = t243
-    out[..., 1] = t243
-    out[..., 2] = t244
-    out[..., 3] = t244
-    out[..., 4] = t245
-    out[..., 5] = t245
-    out[..., 6] = t246
-    out[..., 7] = t246
+    out[..., 0] = v142
+    out[..., 1] = v150
+    out[..., 2] = v158
+    out[..., 3] = v203
+    out[..., 4] = v211
+    out[..., 5] = v219
+    out[..., 6] = v142
+    out[..., 7] = v150
+    out[..., 8] = v158
+    out[..., 9] = v220
+    out[..., 10] = v221
+    out[..., 11] = v222
+    out[..., 12] = v254
+    out[..., 13] = v262
+    out[..., 14] = v158
+    out[..., 15] = v307
+    out[..., 16] = v315
+    out[..., 17] = v323
+    out[..., 18] = v254
+    out[..., 19] = v262
+    out[..., 20] = v158
+    out[..., 21] = v324
+    out[..., 22] = v325
+    out[..., 23] = v326
+    out[..., 24] = v358
+    out[..., 25] = v366
+    out[..., 26] = v374
+    out[..., 27] = v419
+    out[..., 28] = v427
+    out[..., 29] = v435
+    out[..., 30] = v358
+    out[..., 31] = v366
+    out[..., 32] = v374
+    out[..., 33] = v436
+    out[..., 34] = v437
+    out[..., 35] = v438
+    out[..., 36] = v470
+    out[..., 37] = v478
+    out[..., 38] = v374
+    out[..., 39] = v523
+    out[..., 40] = v531
+    out[..., 41] = v539
+    out[..., 42] = v470
+    out[..., 43] = v478
+    out[..., 44] = v374
+    out[..., 45] = v540
+    out[..., 46] = v541
+    out[..., 47] = v542
+    out[..., 0] = t220
+    out[..., 1] = t220
+    out[..., 2] = t221
+    out[..., 3] = t221
+    out[..., 4] = t222
+    out[..., 5] = t222
+    out[..., 6] = t223
+    out[..., 7] = t223
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v151)*(1.0 - v161)
-    out[..., 2] = t247
-    out[..., 3] = t247*(1.0 - v235)*(1.0 - v245)
-    out[..., 4] = t248
-    out[..., 5] = t248*(1.0 - v323)*(1.0 - v333)
-    out[..., 6] = t249
-    out[..., 7] = t249*(1.0 - v407)*(1.0 - v417)
+    out[..., 1] = (1.0 - v163)*(1.0 - v173)
+    out[..., 2] = t224
+    out[..., 3] = t224*(1.0 - v267)*(1.0 - v277)
+    out[..., 4] = t225
+    out[..., 5] = t225*(1.0 - v379)*(1.0 - v389)
+    out[..., 6] = t226
+    out[..., 7] = t226*(1.0 - v483)*(1.0 - v493)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 
-# ops: mul=681 add=490 neg=33 div=58 sqrt=41 trig=22 (atan=22) cmp=212
+# ops: mul=681 add=468 neg=54 div=58 sqrt=41 trig=22 (atan=22) cmp=250
 def _ik_dualquat(pose):
     """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -2278,7 +2461,7 @@ def _ik_dualquat(pose):
     t2 = qy*qy
     t3 = qz*qz
     v0 = t0 + t1 + t2 + t3
-    v1 = np.where(v0 <= 0.0, 1.0, 1.0/v0)
+    v1 = 1.0/np.maximum(0.5, v0)
     t4 = v1 + v1
     t5 = qw*t4
     t6 = qy*t5
@@ -2418,11 +2601,11 @@ def _ik_dualquat(pose):
     v123 = v100*v23 - t56
     v124 = v122*v122 + v123*v123
     t59 = v124 <= 2.0877608317218906e-20
-    v68 = np.where(t45, 1.0, 1.0/np.sqrt(v66))
+    v68 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v66))
     v69 = np.where(t45, 1.0, v64*v68)
     t60 = np.abs(v69)
     t61 = v69 >= 0.0
-    v61 = np.where(t42, 1.0, 1.0/np.sqrt(v59))
+    v61 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v59))
     v62 = np.where(t42, 1.0, v57*v61)
     t62 = np.abs(v62)
     t63 = v62 >= 0.0
@@ -2459,620 +2642,685 @@ def _ik_dualquat(pose):
     t76 = t68*v143
     t77 = t71*v144
     t78 = t74*v144
-    t79 = t60 >= np.abs(v70)
-    t80 = v70 >= 0.0
-    t81 = -3.141592653589793
-    t82 = 1.5707963267948966
-    t83 = -t82
-    t84 = t62 >= np.abs(v63)
-    t85 = v63 >= 0.0
-    t86 = t34 >= np.abs(v38)
-    t87 = v38 >= 0.0
+    t79 = t60 < np.abs(v70)
+    t80 = 1.5707963267948966
+    t81 = t62 < np.abs(v63)
+    t82 = t34 < np.abs(v38)
     v147 = t64*v4 + t67*v4 + t76*v2 + t77*v2 + t78*v3 - t65*v4 - t66*v4 - t75*v3
-    t88 = v147*v147
-    v163 = 1.0 - t88
-    v164 = np.sqrt(np.maximum(0.0, v163))
-    v168 = -v164
-    v169 = t88 + v168*v168
-    t89 = v169 <= 1e-20
+    t83 = v147*v147
+    v175 = 1.0 - t83
+    v176 = np.sqrt(np.maximum(0.0, v175))
+    v180 = -v176
+    v181 = t83 + v180*v180
+    t84 = v181 <= 1e-20
     v145 = t64*v2 + t65*v2 + t70*v3 + t71*t73 + t72*v3 - t66*v2 - t67*v2 - t69*v143
-    v174 = v145*v164
+    v186 = v145*v176
     v146 = t64*v3 + t66*v3 + t69*v142 + t72*v2 + t73*t74 - t65*v3 - t67*v3 - t70*v2
-    v175 = v146*v164
-    v176 = v174*v174 + v175*v175
-    t90 = v176 <= 1e-20
-    v178 = np.where(t90, 1.0, 1.0/np.sqrt(v176))
-    v179 = np.where(t90, 1.0, v174*v178)
-    t91 = np.abs(v179)
-    t92 = v179 >= 0.0
-    v171 = np.where(t89, 1.0, 1.0/np.sqrt(v169))
-    v172 = np.where(t89, 1.0, v147*v171)
-    t93 = np.abs(v172)
-    t94 = v172 >= 0.0
-    v181 = np.sqrt(0.5*t91 + 0.5)
-    v180 = np.where(t90, 0.0, v175*v178)
-    v182 = 0.5*v180/v181
-    v183 = np.where(t92, v181, v182)
-    v185 = np.sqrt(0.5*t93 + 0.5)
-    v173 = np.where(t89, 0.0, v168*v171)
-    v186 = 0.5*v173/v185
-    v187 = np.where(t94, v185, v186)
-    v189 = v183*v187
-    t95 = v189*v189
-    v184 = np.where(t92, v182, v181)
-    v188 = np.where(t94, v186, v185)
-    v190 = v184*v188
-    t96 = v190*v190
-    v191 = -(v183*v188)
-    t97 = v191*v191
-    v192 = v184*v187
-    t98 = v192*v192
-    t99 = v189 + v189
+    v187 = v146*v176
+    v188 = v186*v186 + v187*v187
+    t85 = v188 <= 1e-20
+    v190 = 1.0/np.sqrt(np.maximum(1e-20, v188))
+    v191 = np.where(t85, 1.0, v186*v190)
+    t86 = np.abs(v191)
+    t87 = v191 >= 0.0
+    v183 = 1.0/np.sqrt(np.maximum(1e-20, v181))
+    v184 = np.where(t84, 1.0, v147*v183)
+    t88 = np.abs(v184)
+    t89 = v184 >= 0.0
+    v193 = np.sqrt(0.5*t86 + 0.5)
+    v192 = np.where(t85, 0.0, v187*v190)
+    v194 = 0.5*v192/v193
+    v195 = np.where(t87, v193, v194)
+    v197 = np.sqrt(0.5*t88 + 0.5)
+    v185 = np.where(t84, 0.0, v180*v183)
+    v198 = 0.5*v185/v197
+    v199 = np.where(t89, v197, v198)
+    v201 = v195*v199
+    t90 = v201*v201
+    v196 = np.where(t87, v194, v193)
+    v200 = np.where(t89, v198, v197)
+    v202 = v196*v200
+    t91 = v202*v202
+    v203 = -(v195*v200)
+    t92 = v203*v203
+    v204 = v196*v199
+    t93 = v204*v204
+    t94 = v201 + v201
     v25 = t13 + t14 + t15 + t22
     v26 = t20 + t21
     v27 = 2.0*qx*qz*v1 - t6
     v150 = t64*v27 + t67*v27 + t76*v25 + t77*v25 + t78*v26 - t65*v27 - t66*v27 - t75*v26
-    t100 = t99*v150
-    t101 = t99*v192
-    t102 = v190 + v190
-    t103 = t102*v191
-    t104 = v150*v192
-    t105 = v191 + v191
+    t95 = t94*v150
+    t96 = t94*v204
+    t97 = v202 + v202
+    t98 = t97*v203
+    t99 = v150*v204
+    t100 = v203 + v203
     v148 = t64*v25 + t65*v25 + t70*v26 + t72*v26 + t77*v27 - t66*v25 - t67*v25 - t76*v27
     v149 = t64*v26 + t66*v26 + t72*v25 + t75*v27 + t78*v27 - t65*v26 - t67*v26 - t70*v25
-    v193 = t101*v149 + t102*t104 + t103*v149 + t95*v148 + t96*v148 - t100*v191 - t97*v148 - t98*v148
-    v194 = t100*v190 + t103*v148 + t104*t105 + t95*v149 + t97*v149 - t101*v148 - t96*v149 - t98*v149
-    v196 = v193*v193 + v194*v194
-    t106 = v196 <= 1e-20
-    t107 = t91 >= np.abs(v180)
-    t108 = v180 >= 0.0
-    t109 = t93 >= np.abs(v173)
-    t110 = v173 >= 0.0
-    v198 = np.where(t106, 1.0, v193)
-    v199 = np.where(t106, 0.0, v194)
-    t111 = np.abs(v198) >= np.abs(v199)
-    t112 = v199 >= 0.0
-    v82 = np.where(t47, 1.0, 1.0/np.sqrt(v80))
+    v205 = t90*v148 + t91*v148 + t96*v149 + t97*t99 + t98*v149 - t92*v148 - t93*v148 - t95*v203
+    v206 = t100*t99 + t90*v149 + t92*v149 + t95*v202 + t98*v148 - t91*v149 - t93*v149 - t96*v148
+    v208 = v205*v205 + v206*v206
+    t101 = v208 <= 1e-20
+    t102 = t86 < np.abs(v192)
+    t103 = t88 < np.abs(v185)
+    v210 = np.where(t101, 1.0, v205)
+    v211 = np.where(t101, 0.0, v206)
+    t104 = np.abs(v210) < np.abs(v211)
+    t105 = -3.141592653589793
+    v82 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v80))
     v83 = np.where(t47, 1.0, v78*v82)
-    t113 = np.abs(v83)
-    t114 = v83 >= 0.0
-    v75 = np.where(t46, 1.0, 1.0/np.sqrt(v73))
+    t106 = np.abs(v83)
+    t107 = v83 >= 0.0
+    v75 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v73))
     v76 = np.where(t46, 1.0, v71*v75)
-    t115 = np.abs(v76)
-    t116 = v76 >= 0.0
-    v217 = np.sqrt(0.5*t113 + 0.5)
+    t108 = np.abs(v76)
+    t109 = v76 >= 0.0
+    v241 = np.sqrt(0.5*t106 + 0.5)
     v84 = np.where(t47, 0.0, v79*v82)
-    v218 = 0.5*v84/v217
-    v219 = np.where(t114, v217, v218)
-    v221 = np.sqrt(0.5*t115 + 0.5)
+    v242 = 0.5*v84/v241
+    v243 = np.where(t107, v241, v242)
+    v245 = np.sqrt(0.5*t108 + 0.5)
     v77 = np.where(t46, 0.0, v72*v75)
-    v222 = 0.5*v77/v221
-    v223 = np.where(t116, v221, v222)
-    v225 = v219*v223
-    v224 = np.where(t116, v222, v221)
-    v227 = -(v219*v224)
-    v229 = v225*v43 + v227*v44
-    t117 = v229*v229
-    v220 = np.where(t114, v218, v217)
-    v226 = v220*v224
-    v228 = v220*v223
-    v230 = v226*v43 + v228*v44
-    t118 = v230*v230
-    v231 = v227*v43 - v225*v44
-    t119 = v231*v231
-    v232 = v228*v43 - v226*v44
-    t120 = v232*v232
-    t121 = v229 + v229
-    t122 = t121*v4
-    t123 = t121*v232
-    t124 = v230 + v230
-    t125 = t124*v231
-    t126 = v232*v4
-    t127 = v231 + v231
-    t128 = t121*v230
-    t129 = t121*v231
-    t130 = t124*v232
-    t131 = t127*v232
-    t132 = t113 >= np.abs(v84)
-    t133 = v84 >= 0.0
-    t134 = t115 >= np.abs(v77)
-    t135 = v77 >= 0.0
-    v235 = t117*v4 + t120*v4 + t129*v2 + t130*v2 + t131*v3 - t118*v4 - t119*v4 - t128*v3
-    t136 = v235*v235
-    v247 = 1.0 - t136
-    v248 = np.sqrt(np.maximum(0.0, v247))
-    v252 = -v248
-    v253 = t136 + v252*v252
-    t137 = v253 <= 1e-20
-    v233 = t117*v2 + t118*v2 + t123*v3 + t124*t126 + t125*v3 - t119*v2 - t120*v2 - t122*v231
-    v258 = v233*v248
-    v234 = t117*v3 + t119*v3 + t122*v230 + t125*v2 + t126*t127 - t118*v3 - t120*v3 - t123*v2
-    v259 = v234*v248
-    v260 = v258*v258 + v259*v259
-    t138 = v260 <= 1e-20
-    v262 = np.where(t138, 1.0, 1.0/np.sqrt(v260))
-    v263 = np.where(t138, 1.0, v258*v262)
-    t139 = np.abs(v263)
-    t140 = v263 >= 0.0
-    v255 = np.where(t137, 1.0, 1.0/np.sqrt(v253))
-    v256 = np.where(t137, 1.0, v235*v255)
-    t141 = np.abs(v256)
-    t142 = v256 >= 0.0
-    v265 = np.sqrt(0.5*t139 + 0.5)
-    v264 = np.where(t138, 0.0, v259*v262)
-    v266 = 0.5*v264/v265
-    v267 = np.where(t140, v265, v266)
-    v269 = np.sqrt(0.5*t141 + 0.5)
-    v257 = np.where(t137, 0.0, v252*v255)
-    v270 = 0.5*v257/v269
-    v271 = np.where(t142, v269, v270)
-    v273 = v267*v271
-    t143 = v273*v273
-    v268 = np.where(t140, v266, v265)
-    v272 = np.where(t142, v270, v269)
-    v274 = v268*v272
-    t144 = v274*v274
-    v275 = -(v267*v272)
-    t145 = v275*v275
-    v276 = v268*v271
-    t146 = v276*v276
-    t147 = v273 + v273
-    v238 = t117*v27 + t120*v27 + t129*v25 + t130*v25 + t131*v26 - t118*v27 - t119*v27 - t128*v26
-    t148 = t147*v238
-    t149 = t147*v276
-    t150 = v274 + v274
-    t151 = t150*v275
-    t152 = v238*v276
-    t153 = v275 + v275
-    v236 = t117*v25 + t118*v25 + t123*v26 + t125*v26 + t130*v27 - t119*v25 - t120*v25 - t129*v27
-    v237 = t117*v26 + t119*v26 + t125*v25 + t128*v27 + t131*v27 - t118*v26 - t120*v26 - t123*v25
-    v277 = t143*v236 + t144*v236 + t149*v237 + t150*t152 + t151*v237 - t145*v236 - t146*v236 - t148*v275
-    v278 = t143*v237 + t145*v237 + t148*v274 + t151*v236 + t152*t153 - t144*v237 - t146*v237 - t149*v236
-    v280 = v277*v277 + v278*v278
-    t154 = v280 <= 1e-20
-    t155 = t139 >= np.abs(v264)
-    t156 = v264 >= 0.0
-    t157 = t141 >= np.abs(v257)
-    t158 = v257 >= 0.0
-    v282 = np.where(t154, 1.0, v277)
-    v283 = np.where(t154, 0.0, v278)
-    t159 = np.abs(v282) >= np.abs(v283)
-    t160 = v283 >= 0.0
-    v112 = np.where(t57, 1.0, 1.0/np.sqrt(v110))
+    v246 = 0.5*v77/v245
+    v247 = np.where(t109, v245, v246)
+    v249 = v243*v247
+    v248 = np.where(t109, v246, v245)
+    v251 = -(v243*v248)
+    v253 = v249*v43 + v251*v44
+    t110 = v253*v253
+    v244 = np.where(t107, v242, v241)
+    v250 = v244*v248
+    v252 = v244*v247
+    v254 = v250*v43 + v252*v44
+    t111 = v254*v254
+    v255 = v251*v43 - v249*v44
+    t112 = v255*v255
+    v256 = v252*v43 - v250*v44
+    t113 = v256*v256
+    t114 = v253 + v253
+    t115 = t114*v4
+    t116 = t114*v256
+    t117 = v254 + v254
+    t118 = t117*v255
+    t119 = v256*v4
+    t120 = v255 + v255
+    t121 = t114*v254
+    t122 = t114*v255
+    t123 = t117*v256
+    t124 = t120*v256
+    t125 = t106 < np.abs(v84)
+    t126 = t108 < np.abs(v77)
+    v259 = t110*v4 + t113*v4 + t122*v2 + t123*v2 + t124*v3 - t111*v4 - t112*v4 - t121*v3
+    t127 = v259*v259
+    v279 = 1.0 - t127
+    v280 = np.sqrt(np.maximum(0.0, v279))
+    v284 = -v280
+    v285 = t127 + v284*v284
+    t128 = v285 <= 1e-20
+    v257 = t110*v2 + t111*v2 + t116*v3 + t117*t119 + t118*v3 - t112*v2 - t113*v2 - t115*v255
+    v290 = v257*v280
+    v258 = t110*v3 + t112*v3 + t115*v254 + t118*v2 + t119*t120 - t111*v3 - t113*v3 - t116*v2
+    v291 = v258*v280
+    v292 = v290*v290 + v291*v291
+    t129 = v292 <= 1e-20
+    v294 = 1.0/np.sqrt(np.maximum(1e-20, v292))
+    v295 = np.where(t129, 1.0, v290*v294)
+    t130 = np.abs(v295)
+    t131 = v295 >= 0.0
+    v287 = 1.0/np.sqrt(np.maximum(1e-20, v285))
+    v288 = np.where(t128, 1.0, v259*v287)
+    t132 = np.abs(v288)
+    t133 = v288 >= 0.0
+    v297 = np.sqrt(0.5*t130 + 0.5)
+    v296 = np.where(t129, 0.0, v291*v294)
+    v298 = 0.5*v296/v297
+    v299 = np.where(t131, v297, v298)
+    v301 = np.sqrt(0.5*t132 + 0.5)
+    v289 = np.where(t128, 0.0, v284*v287)
+    v302 = 0.5*v289/v301
+    v303 = np.where(t133, v301, v302)
+    v305 = v299*v303
+    t134 = v305*v305
+    v300 = np.where(t131, v298, v297)
+    v304 = np.where(t133, v302, v301)
+    v306 = v300*v304
+    t135 = v306*v306
+    v307 = -(v299*v304)
+    t136 = v307*v307
+    v308 = v300*v303
+    t137 = v308*v308
+    t138 = v305 + v305
+    v262 = t110*v27 + t113*v27 + t122*v25 + t123*v25 + t124*v26 - t111*v27 - t112*v27 - t121*v26
+    t139 = t138*v262
+    t140 = t138*v308
+    t141 = v306 + v306
+    t142 = t141*v307
+    t143 = v262*v308
+    t144 = v307 + v307
+    v260 = t110*v25 + t111*v25 + t116*v26 + t118*v26 + t123*v27 - t112*v25 - t113*v25 - t122*v27
+    v261 = t110*v26 + t112*v26 + t118*v25 + t121*v27 + t124*v27 - t111*v26 - t113*v26 - t116*v25
+    v309 = t134*v260 + t135*v260 + t140*v261 + t141*t143 + t142*v261 - t136*v260 - t137*v260 - t139*v307
+    v310 = t134*v261 + t136*v261 + t139*v306 + t142*v260 + t143*t144 - t135*v261 - t137*v261 - t140*v260
+    v312 = v309*v309 + v310*v310
+    t145 = v312 <= 1e-20
+    t146 = t130 < np.abs(v296)
+    t147 = t132 < np.abs(v289)
+    v314 = np.where(t145, 1.0, v309)
+    v315 = np.where(t145, 0.0, v310)
+    t148 = np.abs(v314) < np.abs(v315)
+    v112 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v110))
     v113 = np.where(t57, 1.0, v108*v112)
-    t161 = np.abs(v113)
-    t162 = v113 >= 0.0
-    v105 = np.where(t54, 1.0, 1.0/np.sqrt(v103))
+    t149 = np.abs(v113)
+    t150 = v113 >= 0.0
+    v105 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v103))
     v106 = np.where(t54, 1.0, v101*v105)
-    t163 = np.abs(v106)
-    t164 = v106 >= 0.0
-    v301 = np.sqrt(0.5*t161 + 0.5)
+    t151 = np.abs(v106)
+    t152 = v106 >= 0.0
+    v345 = np.sqrt(0.5*t149 + 0.5)
     v114 = np.where(t57, 0.0, v109*v112)
-    v302 = 0.5*v114/v301
-    v303 = np.where(t162, v301, v302)
-    v305 = np.sqrt(0.5*t163 + 0.5)
+    v346 = 0.5*v114/v345
+    v347 = np.where(t150, v345, v346)
+    v349 = np.sqrt(0.5*t151 + 0.5)
     v107 = np.where(t54, 0.0, v102*v105)
-    v306 = 0.5*v107/v305
-    v307 = np.where(t164, v305, v306)
-    v309 = v303*v307
-    v308 = np.where(t164, v306, v305)
-    v311 = -(v303*v308)
-    v313 = v309*v87 + v311*v88
-    t165 = v313*v313
-    v304 = np.where(t162, v302, v301)
-    v310 = v304*v308
-    v312 = v304*v307
-    v314 = v310*v87 + v312*v88
-    t166 = v314*v314
-    v315 = v311*v87 - v309*v88
-    t167 = v315*v315
-    v316 = v312*v87 - v310*v88
-    t168 = v316*v316
-    t169 = v313 + v313
-    t170 = t169*v4
-    t171 = t169*v316
-    t172 = v314 + v314
-    t173 = t172*v315
-    t174 = v316*v4
-    t175 = v315 + v315
-    t176 = t169*v314
-    t177 = t169*v315
-    t178 = t172*v316
-    t179 = t175*v316
-    t180 = t161 >= np.abs(v114)
-    t181 = v114 >= 0.0
-    t182 = t163 >= np.abs(v107)
-    t183 = v107 >= 0.0
-    t184 = t48 >= np.abs(v40)
-    t185 = v40 >= 0.0
-    v319 = t165*v4 + t168*v4 + t177*v2 + t178*v2 + t179*v3 - t166*v4 - t167*v4 - t176*v3
-    t186 = v319*v319
-    v335 = 1.0 - t186
-    v336 = np.sqrt(np.maximum(0.0, v335))
-    v340 = -v336
-    v341 = t186 + v340*v340
-    t187 = v341 <= 1e-20
-    v317 = t165*v2 + t166*v2 + t171*v3 + t172*t174 + t173*v3 - t167*v2 - t168*v2 - t170*v315
-    v346 = v317*v336
-    v318 = t165*v3 + t167*v3 + t170*v314 + t173*v2 + t174*t175 - t166*v3 - t168*v3 - t171*v2
-    v347 = v318*v336
-    v348 = v346*v346 + v347*v347
-    t188 = v348 <= 1e-20
-    v350 = np.where(t188, 1.0, 1.0/np.sqrt(v348))
-    v351 = np.where(t188, 1.0, v346*v350)
-    t189 = np.abs(v351)
-    t190 = v351 >= 0.0
-    v343 = np.where(t187, 1.0, 1.0/np.sqrt(v341))
-    v344 = np.where(t187, 1.0, v319*v343)
-    t191 = np.abs(v344)
-    t192 = v344 >= 0.0
-    v353 = np.sqrt(0.5*t189 + 0.5)
-    v352 = np.where(t188, 0.0, v347*v350)
-    v354 = 0.5*v352/v353
-    v355 = np.where(t190, v353, v354)
-    v357 = np.sqrt(0.5*t191 + 0.5)
-    v345 = np.where(t187, 0.0, v340*v343)
-    v358 = 0.5*v345/v357
-    v359 = np.where(t192, v357, v358)
-    v361 = v355*v359
-    t193 = v361*v361
-    v356 = np.where(t190, v354, v353)
-    v360 = np.where(t192, v358, v357)
-    v362 = v356*v360
-    t194 = v362*v362
-    v363 = -(v355*v360)
-    t195 = v363*v363
-    v364 = v356*v359
-    t196 = v364*v364
-    t197 = v361 + v361
-    v322 = t165*v27 + t168*v27 + t177*v25 + t178*v25 + t179*v26 - t166*v27 - t167*v27 - t176*v26
-    t198 = t197*v322
-    t199 = t197*v364
-    t200 = v362 + v362
-    t201 = t200*v363
-    t202 = v322*v364
-    t203 = v363 + v363
-    v320 = t165*v25 + t166*v25 + t171*v26 + t173*v26 + t178*v27 - t167*v25 - t168*v25 - t177*v27
-    v321 = t165*v26 + t167*v26 + t173*v25 + t176*v27 + t179*v27 - t166*v26 - t168*v26 - t171*v25
-    v365 = t193*v320 + t194*v320 + t199*v321 + t200*t202 + t201*v321 - t195*v320 - t196*v320 - t198*v363
-    v366 = t193*v321 + t195*v321 + t198*v362 + t201*v320 + t202*t203 - t194*v321 - t196*v321 - t199*v320
-    v368 = v365*v365 + v366*v366
-    t204 = v368 <= 1e-20
-    t205 = t189 >= np.abs(v352)
-    t206 = v352 >= 0.0
-    t207 = t191 >= np.abs(v345)
-    t208 = v345 >= 0.0
-    v370 = np.where(t204, 1.0, v365)
-    v371 = np.where(t204, 0.0, v366)
-    t209 = np.abs(v370) >= np.abs(v371)
-    t210 = v371 >= 0.0
-    v126 = np.where(t59, 1.0, 1.0/np.sqrt(v124))
+    v350 = 0.5*v107/v349
+    v351 = np.where(t152, v349, v350)
+    v353 = v347*v351
+    v352 = np.where(t152, v350, v349)
+    v355 = -(v347*v352)
+    v357 = v353*v87 + v355*v88
+    t153 = v357*v357
+    v348 = np.where(t150, v346, v345)
+    v354 = v348*v352
+    v356 = v348*v351
+    v358 = v354*v87 + v356*v88
+    t154 = v358*v358
+    v359 = v355*v87 - v353*v88
+    t155 = v359*v359
+    v360 = v356*v87 - v354*v88
+    t156 = v360*v360
+    t157 = v357 + v357
+    t158 = t157*v4
+    t159 = t157*v360
+    t160 = v358 + v358
+    t161 = t160*v359
+    t162 = v360*v4
+    t163 = v359 + v359
+    t164 = t157*v358
+    t165 = t157*v359
+    t166 = t160*v360
+    t167 = t163*v360
+    t168 = t149 < np.abs(v114)
+    t169 = t151 < np.abs(v107)
+    t170 = t48 < np.abs(v40)
+    v363 = t153*v4 + t156*v4 + t165*v2 + t166*v2 + t167*v3 - t154*v4 - t155*v4 - t164*v3
+    t171 = v363*v363
+    v391 = 1.0 - t171
+    v392 = np.sqrt(np.maximum(0.0, v391))
+    v396 = -v392
+    v397 = t171 + v396*v396
+    t172 = v397 <= 1e-20
+    v361 = t153*v2 + t154*v2 + t159*v3 + t160*t162 + t161*v3 - t155*v2 - t156*v2 - t158*v359
+    v402 = v361*v392
+    v362 = t153*v3 + t155*v3 + t158*v358 + t161*v2 + t162*t163 - t154*v3 - t156*v3 - t159*v2
+    v403 = v362*v392
+    v404 = v402*v402 + v403*v403
+    t173 = v404 <= 1e-20
+    v406 = 1.0/np.sqrt(np.maximum(1e-20, v404))
+    v407 = np.where(t173, 1.0, v402*v406)
+    t174 = np.abs(v407)
+    t175 = v407 >= 0.0
+    v399 = 1.0/np.sqrt(np.maximum(1e-20, v397))
+    v400 = np.where(t172, 1.0, v363*v399)
+    t176 = np.abs(v400)
+    t177 = v400 >= 0.0
+    v409 = np.sqrt(0.5*t174 + 0.5)
+    v408 = np.where(t173, 0.0, v403*v406)
+    v410 = 0.5*v408/v409
+    v411 = np.where(t175, v409, v410)
+    v413 = np.sqrt(0.5*t176 + 0.5)
+    v401 = np.where(t172, 0.0, v396*v399)
+    v414 = 0.5*v401/v413
+    v415 = np.where(t177, v413, v414)
+    v417 = v411*v415
+    t178 = v417*v417
+    v412 = np.where(t175, v410, v409)
+    v416 = np.where(t177, v414, v413)
+    v418 = v412*v416
+    t179 = v418*v418
+    v419 = -(v411*v416)
+    t180 = v419*v419
+    v420 = v412*v415
+    t181 = v420*v420
+    t182 = v417 + v417
+    v366 = t153*v27 + t156*v27 + t165*v25 + t166*v25 + t167*v26 - t154*v27 - t155*v27 - t164*v26
+    t183 = t182*v366
+    t184 = t182*v420
+    t185 = v418 + v418
+    t186 = t185*v419
+    t187 = v366*v420
+    t188 = v419 + v419
+    v364 = t153*v25 + t154*v25 + t159*v26 + t161*v26 + t166*v27 - t155*v25 - t156*v25 - t165*v27
+    v365 = t153*v26 + t155*v26 + t161*v25 + t164*v27 + t167*v27 - t154*v26 - t156*v26 - t159*v25
+    v421 = t178*v364 + t179*v364 + t184*v365 + t185*t187 + t186*v365 - t180*v364 - t181*v364 - t183*v419
+    v422 = t178*v365 + t180*v365 + t183*v418 + t186*v364 + t187*t188 - t179*v365 - t181*v365 - t184*v364
+    v424 = v421*v421 + v422*v422
+    t189 = v424 <= 1e-20
+    t190 = t174 < np.abs(v408)
+    t191 = t176 < np.abs(v401)
+    v426 = np.where(t189, 1.0, v421)
+    v427 = np.where(t189, 0.0, v422)
+    t192 = np.abs(v426) < np.abs(v427)
+    v126 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v124))
     v127 = np.where(t59, 1.0, v122*v126)
-    t211 = np.abs(v127)
-    t212 = v127 >= 0.0
-    v119 = np.where(t58, 1.0, 1.0/np.sqrt(v117))
+    t193 = np.abs(v127)
+    t194 = v127 >= 0.0
+    v119 = 1.0/np.sqrt(np.maximum(2.0877608317218906e-20, v117))
     v120 = np.where(t58, 1.0, v115*v119)
-    t213 = np.abs(v120)
-    t214 = v120 >= 0.0
-    v389 = np.sqrt(0.5*t211 + 0.5)
+    t195 = np.abs(v120)
+    t196 = v120 >= 0.0
+    v457 = np.sqrt(0.5*t193 + 0.5)
     v128 = np.where(t59, 0.0, v123*v126)
-    v390 = 0.5*v128/v389
-    v391 = np.where(t212, v389, v390)
-    v393 = np.sqrt(0.5*t213 + 0.5)
+    v458 = 0.5*v128/v457
+    v459 = np.where(t194, v457, v458)
+    v461 = np.sqrt(0.5*t195 + 0.5)
     v121 = np.where(t58, 0.0, v116*v119)
-    v394 = 0.5*v121/v393
-    v395 = np.where(t214, v393, v394)
-    v397 = v391*v395
-    v396 = np.where(t214, v394, v393)
-    v399 = -(v391*v396)
-    v401 = v397*v87 + v399*v88
-    t215 = v401*v401
-    v392 = np.where(t212, v390, v389)
-    v398 = v392*v396
-    v400 = v392*v395
-    v402 = v398*v87 + v400*v88
-    t216 = v402*v402
-    v403 = v399*v87 - v397*v88
-    t217 = v403*v403
-    v404 = v400*v87 - v398*v88
-    t218 = v404*v404
-    t219 = v401 + v401
-    t220 = t219*v4
-    t221 = t219*v404
-    t222 = v402 + v402
-    t223 = t222*v403
-    t224 = v4*v404
-    t225 = v403 + v403
-    t226 = t219*v402
-    t227 = t219*v403
-    t228 = t222*v404
-    t229 = t225*v404
-    t230 = t211 >= np.abs(v128)
-    t231 = v128 >= 0.0
-    t232 = t213 >= np.abs(v121)
-    t233 = v121 >= 0.0
-    v407 = t215*v4 + t218*v4 + t227*v2 + t228*v2 + t229*v3 - t216*v4 - t217*v4 - t226*v3
-    t234 = v407*v407
-    v419 = 1.0 - t234
-    v420 = np.sqrt(np.maximum(0.0, v419))
-    v424 = -v420
-    v425 = t234 + v424*v424
-    t235 = v425 <= 1e-20
-    v405 = t215*v2 + t216*v2 + t221*v3 + t222*t224 + t223*v3 - t217*v2 - t218*v2 - t220*v403
-    v430 = v405*v420
-    v406 = t215*v3 + t217*v3 + t220*v402 + t223*v2 + t224*t225 - t216*v3 - t218*v3 - t221*v2
-    v431 = v406*v420
-    v432 = v430*v430 + v431*v431
-    t236 = v432 <= 1e-20
-    v434 = np.where(t236, 1.0, 1.0/np.sqrt(v432))
-    v435 = np.where(t236, 1.0, v430*v434)
-    t237 = np.abs(v435)
-    t238 = v435 >= 0.0
-    v427 = np.where(t235, 1.0, 1.0/np.sqrt(v425))
-    v428 = np.where(t235, 1.0, v407*v427)
-    t239 = np.abs(v428)
-    t240 = v428 >= 0.0
-    v437 = np.sqrt(0.5*t237 + 0.5)
-    v436 = np.where(t236, 0.0, v431*v434)
-    v438 = 0.5*v436/v437
-    v439 = np.where(t238, v437, v438)
-    v441 = np.sqrt(0.5*t239 + 0.5)
-    v429 = np.where(t235, 0.0, v424*v427)
-    v442 = 0.5*v429/v441
-    v443 = np.where(t240, v441, v442)
-    v445 = v439*v443
-    t241 = v445*v445
-    v440 = np.where(t238, v438, v437)
-    v444 = np.where(t240, v442, v441)
-    v446 = v440*v444
-    t242 = v446*v446
-    v447 = -(v439*v444)
-    t243 = v447*v447
-    v448 = v440*v443
-    t244 = v448*v448
-    t245 = v445 + v445
-    v410 = t215*v27 + t218*v27 + t227*v25 + t228*v25 + t229*v26 - t216*v27 - t217*v27 - t226*v26
-    t246 = t245*v410
-    t247 = t245*v448
-    t248 = v446 + v446
-    t249 = t248*v447
-    t250 = v410*v448
-    t251 = v447 + v447
-    v408 = t215*v25 + t216*v25 + t221*v26 + t223*v26 + t228*v27 - t217*v25 - t218*v25 - t227*v27
-    v409 = t215*v26 + t217*v26 + t223*v25 + t226*v27 + t229*v27 - t216*v26 - t218*v26 - t221*v25
-    v449 = t241*v408 + t242*v408 + t247*v409 + t248*t250 + t249*v409 - t243*v408 - t244*v408 - t246*v447
-    v450 = t241*v409 + t243*v409 + t246*v446 + t249*v408 + t250*t251 - t242*v409 - t244*v409 - t247*v408
-    v452 = v449*v449 + v450*v450
-    t252 = v452 <= 1e-20
-    t253 = t237 >= np.abs(v436)
-    t254 = v436 >= 0.0
-    t255 = t239 >= np.abs(v429)
-    t256 = v429 >= 0.0
-    v454 = np.where(t252, 1.0, v449)
-    v455 = np.where(t252, 0.0, v450)
-    t257 = np.abs(v454) >= np.abs(v455)
-    t258 = v455 >= 0.0
-    v165 = np.where(v163 < -1e-10, 1.0, 0.0)
+    v462 = 0.5*v121/v461
+    v463 = np.where(t196, v461, v462)
+    v465 = v459*v463
+    v464 = np.where(t196, v462, v461)
+    v467 = -(v459*v464)
+    v469 = v465*v87 + v467*v88
+    t197 = v469*v469
+    v460 = np.where(t194, v458, v457)
+    v466 = v460*v464
+    v468 = v460*v463
+    v470 = v466*v87 + v468*v88
+    t198 = v470*v470
+    v471 = v467*v87 - v465*v88
+    t199 = v471*v471
+    v472 = v468*v87 - v466*v88
+    t200 = v472*v472
+    t201 = v469 + v469
+    t202 = t201*v4
+    t203 = t201*v472
+    t204 = v470 + v470
+    t205 = t204*v471
+    t206 = v4*v472
+    t207 = v471 + v471
+    t208 = t201*v470
+    t209 = t201*v471
+    t210 = t204*v472
+    t211 = t207*v472
+    t212 = t193 < np.abs(v128)
+    t213 = t195 < np.abs(v121)
+    v475 = t197*v4 + t200*v4 + t209*v2 + t210*v2 + t211*v3 - t198*v4 - t199*v4 - t208*v3
+    t214 = v475*v475
+    v495 = 1.0 - t214
+    v496 = np.sqrt(np.maximum(0.0, v495))
+    v500 = -v496
+    v501 = t214 + v500*v500
+    t215 = v501 <= 1e-20
+    v473 = t197*v2 + t198*v2 + t203*v3 + t204*t206 + t205*v3 - t199*v2 - t200*v2 - t202*v471
+    v506 = v473*v496
+    v474 = t197*v3 + t199*v3 + t202*v470 + t205*v2 + t206*t207 - t198*v3 - t200*v3 - t203*v2
+    v507 = v474*v496
+    v508 = v506*v506 + v507*v507
+    t216 = v508 <= 1e-20
+    v510 = 1.0/np.sqrt(np.maximum(1e-20, v508))
+    v511 = np.where(t216, 1.0, v506*v510)
+    t217 = np.abs(v511)
+    t218 = v511 >= 0.0
+    v503 = 1.0/np.sqrt(np.maximum(1e-20, v501))
+    v504 = np.where(t215, 1.0, v475*v503)
+    t219 = np.abs(v504)
+    t220 = v504 >= 0.0
+    v513 = np.sqrt(0.5*t217 + 0.5)
+    v512 = np.where(t216, 0.0, v507*v510)
+    v514 = 0.5*v512/v513
+    v515 = np.where(t218, v513, v514)
+    v517 = np.sqrt(0.5*t219 + 0.5)
+    v505 = np.where(t215, 0.0, v500*v503)
+    v518 = 0.5*v505/v517
+    v519 = np.where(t220, v517, v518)
+    v521 = v515*v519
+    t221 = v521*v521
+    v516 = np.where(t218, v514, v513)
+    v520 = np.where(t220, v518, v517)
+    v522 = v516*v520
+    t222 = v522*v522
+    v523 = -(v515*v520)
+    t223 = v523*v523
+    v524 = v516*v519
+    t224 = v524*v524
+    t225 = v521 + v521
+    v478 = t197*v27 + t200*v27 + t209*v25 + t210*v25 + t211*v26 - t198*v27 - t199*v27 - t208*v26
+    t226 = t225*v478
+    t227 = t225*v524
+    t228 = v522 + v522
+    t229 = t228*v523
+    t230 = v478*v524
+    t231 = v523 + v523
+    v476 = t197*v25 + t198*v25 + t203*v26 + t205*v26 + t210*v27 - t199*v25 - t200*v25 - t209*v27
+    v477 = t197*v26 + t199*v26 + t205*v25 + t208*v27 + t211*v27 - t198*v26 - t200*v26 - t203*v25
+    v525 = t221*v476 + t222*v476 + t227*v477 + t228*t230 + t229*v477 - t223*v476 - t224*v476 - t226*v523
+    v526 = t221*v477 + t223*v477 + t226*v522 + t229*v476 + t230*t231 - t222*v477 - t224*v477 - t227*v476
+    v528 = v525*v525 + v526*v526
+    t232 = v528 <= 1e-20
+    t233 = t217 < np.abs(v512)
+    t234 = t219 < np.abs(v505)
+    v530 = np.where(t232, 1.0, v525)
+    v531 = np.where(t232, 0.0, v526)
+    t235 = np.abs(v530) < np.abs(v531)
+    v177 = np.where(v175 < -1e-10, 1.0, 0.0)
     v34 = np.where(np.abs(v30) > 4.3180000004318e-05*t28, 1.0, 0.0)
     v52 = np.where(v50 < -1.4449085893999975e-10, 1.0, 0.0)
-    v215 = np.maximum(np.maximum(v165, v34), v52)
-    v166 = np.where(v163 <= 1e-12, 1.0, 0.0)
-    v170 = np.where(t89, 1.0, 0.0)
-    v177 = np.where(t90, 1.0, 0.0)
-    v197 = np.where(t106, 1.0, 0.0)
+    v239 = np.maximum(np.maximum(v177, v34), v52)
+    v178 = np.where(v175 <= 1e-12, 1.0, 0.0)
+    v182 = np.where(t84, 1.0, 0.0)
+    v189 = np.where(t85, 1.0, 0.0)
+    v209 = np.where(t101, 1.0, 0.0)
     v35 = np.where(v32 <= 3.48408995890292e-14, 1.0, 0.0)
     v53 = np.where(v50 <= 1.4449085893999975e-12, 1.0, 0.0)
     v60 = np.where(t42, 1.0, 0.0)
     v67 = np.where(t45, 1.0, 0.0)
-    v216 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v166, v170), v177), v197), v35), v53), v60), v67)
-    t259 = v215 + 4.0*v216 + 1.0
-    v249 = np.where(v247 < -1e-10, 1.0, 0.0)
-    v299 = np.maximum(np.maximum(v249, v34), v52)
-    v250 = np.where(v247 <= 1e-12, 1.0, 0.0)
-    v254 = np.where(t137, 1.0, 0.0)
-    v261 = np.where(t138, 1.0, 0.0)
-    v281 = np.where(t154, 1.0, 0.0)
+    v240 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v178, v182), v189), v209), v35), v53), v60), v67)
+    t236 = v239 + 4.0*v240 + 1.0
+    v281 = np.where(v279 < -1e-10, 1.0, 0.0)
+    v343 = np.maximum(np.maximum(v281, v34), v52)
+    v282 = np.where(v279 <= 1e-12, 1.0, 0.0)
+    v286 = np.where(t128, 1.0, 0.0)
+    v293 = np.where(t129, 1.0, 0.0)
+    v313 = np.where(t145, 1.0, 0.0)
     v74 = np.where(t46, 1.0, 0.0)
     v81 = np.where(t47, 1.0, 0.0)
-    v300 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v250, v254), v261), v281), v35), v53), v74), v81)
-    t260 = v299 + 4.0*v300 + 1.0
-    v337 = np.where(v335 < -1e-10, 1.0, 0.0)
+    v344 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v282, v286), v293), v313), v35), v53), v74), v81)
+    t237 = v343 + 4.0*v344 + 1.0
+    v393 = np.where(v391 < -1e-10, 1.0, 0.0)
     v96 = np.where(v94 < -1.4449085893999975e-10, 1.0, 0.0)
-    v387 = np.maximum(np.maximum(v337, v34), v96)
+    v455 = np.maximum(np.maximum(v34, v393), v96)
     v104 = np.where(t54, 1.0, 0.0)
     v111 = np.where(t57, 1.0, 0.0)
-    v338 = np.where(v335 <= 1e-12, 1.0, 0.0)
-    v342 = np.where(t187, 1.0, 0.0)
-    v349 = np.where(t188, 1.0, 0.0)
-    v369 = np.where(t204, 1.0, 0.0)
+    v394 = np.where(v391 <= 1e-12, 1.0, 0.0)
+    v398 = np.where(t172, 1.0, 0.0)
+    v405 = np.where(t173, 1.0, 0.0)
+    v425 = np.where(t189, 1.0, 0.0)
     v97 = np.where(v94 <= 1.4449085893999975e-12, 1.0, 0.0)
-    v388 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v104, v111), v338), v342), v349), v35), v369), v97)
-    t261 = v387 + 4.0*v388 + 1.0
-    v421 = np.where(v419 < -1e-10, 1.0, 0.0)
-    v471 = np.maximum(np.maximum(v34, v421), v96)
+    v456 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v104, v111), v35), v394), v398), v405), v425), v97)
+    t238 = v455 + 4.0*v456 + 1.0
+    v497 = np.where(v495 < -1e-10, 1.0, 0.0)
+    v559 = np.maximum(np.maximum(v34, v497), v96)
     v118 = np.where(t58, 1.0, 0.0)
     v125 = np.where(t59, 1.0, 0.0)
-    v422 = np.where(v419 <= 1e-12, 1.0, 0.0)
-    v426 = np.where(t235, 1.0, 0.0)
-    v433 = np.where(t236, 1.0, 0.0)
-    v453 = np.where(t252, 1.0, 0.0)
-    v472 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v118, v125), v35), v422), v426), v433), v453), v97)
-    t262 = v471 + 4.0*v472 + 1.0
+    v498 = np.where(v495 <= 1e-12, 1.0, 0.0)
+    v502 = np.where(t215, 1.0, 0.0)
+    v509 = np.where(t216, 1.0, 0.0)
+    v529 = np.where(t232, 1.0, 0.0)
+    v560 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v118, v125), v35), v498), v502), v509), v529), v97)
+    t239 = v559 + 4.0*v560 + 1.0
     v54 = np.where(v50 <= 1.4449085893999977e-18, 1.0, 0.0)
-    t263 = 1.0 - v54
+    t240 = 1.0 - v54
     v36 = np.where(v32 <= 3.484089958902921e-20, 1.0, 0.0)
-    t264 = 1.0 - v36
+    t241 = 1.0 - v36
     v98 = np.where(v94 <= 1.4449085893999977e-18, 1.0, 0.0)
-    t265 = t264*(1.0 - v98)
-    v151 = np.where(t79, v70, v69)
-    v152 = np.where(t79, v69, v70)
+    t242 = t241*(1.0 - v98)
+    v151 = np.where(t79, v69, v70)
+    v152 = np.where(t79, v70, v69)
     v153 = np.arctan(v151/v152)
-    v154 = np.where((t61) & (t79), v153, np.where(t79, v153 + np.where(t80, 3.141592653589793, t81), np.where(t80, t82, t83) - v153))
-    v155 = np.where(t84, v63, v62)
-    v156 = np.where(t84, v62, v63)
-    v157 = np.arctan(v155/v156)
-    v158 = np.where((t63) & (t84), v157, np.where(t84, v157 + np.where(t85, 3.141592653589793, t81), np.where(t85, t82, t83) - v157))
-    v159 = np.where(t86, v38, v37)
-    v160 = np.where(t86, v37, v38)
+    v154 = np.copysign(t80, v70)
+    v155 = np.copysign(3.141592653589793, v70)
+    v156 = np.where(t79, v154, np.where(t61, 0.0, v155))
+    v157 = np.where(t79, -v153, v153)
+    v158 = v156 + v157
+    v159 = np.where(t81, v62, v63)
+    v160 = np.where(t81, v63, v62)
     v161 = np.arctan(v159/v160)
-    v162 = np.where((t35) & (t86), v161, np.where(t86, v161 + np.where(t87, 3.141592653589793, t81), np.where(t87, t82, t83) - v161))
-    v167 = np.where(v163 <= 1e-18, 1.0, 0.0)
-    v200 = np.where(t107, v180, v179)
-    v201 = np.where(t107, v179, v180)
-    v202 = np.arctan(v200/v201)
-    v203 = np.where((t107) & (t92), v202, np.where(t107, v202 + np.where(t108, 3.141592653589793, t81), np.where(t108, t82, t83) - v202))
-    v204 = np.where(t109, v173, v172)
-    v205 = np.where(t109, v172, v173)
-    v206 = np.arctan(v204/v205)
-    v207 = np.where((t109) & (t94), v206, np.where(t109, v206 + np.where(t110, 3.141592653589793, t81), np.where(t110, t82, t83) - v206))
-    v208 = np.where(t111, v199, v198)
-    v209 = np.where(t111, v198, v199)
-    v210 = np.arctan(v208/v209)
-    v211 = np.where((t111) & (v198 >= 0.0), v210, np.where(t111, v210 + np.where(t112, 3.141592653589793, t81), np.where(t112, t82, t83) - v210))
-    v212 = np.where(v203 > 0.0, t81 + v203, v203 + 3.141592653589793)
-    v213 = -v207
-    v214 = np.where(v211 > 0.0, t81 + v211, v211 + 3.141592653589793)
-    v239 = np.where(t132, v84, v83)
-    v240 = np.where(t132, v83, v84)
-    v241 = np.arctan(v239/v240)
-    v242 = np.where((t114) & (t132), v241, np.where(t132, v241 + np.where(t133, 3.141592653589793, t81), np.where(t133, t82, t83) - v241))
-    v243 = np.where(t134, v77, v76)
-    v244 = np.where(t134, v76, v77)
-    v245 = np.arctan(v243/v244)
-    v246 = np.where((t116) & (t134), v245, np.where(t134, v245 + np.where(t135, 3.141592653589793, t81), np.where(t135, t82, t83) - v245))
-    v251 = np.where(v247 <= 1e-18, 1.0, 0.0)
-    v284 = np.where(t155, v264, v263)
-    v285 = np.where(t155, v263, v264)
-    v286 = np.arctan(v284/v285)
-    v287 = np.where((t140) & (t155), v286, np.where(t155, v286 + np.where(t156, 3.141592653589793, t81), np.where(t156, t82, t83) - v286))
-    v288 = np.where(t157, v257, v256)
-    v289 = np.where(t157, v256, v257)
-    v290 = np.arctan(v288/v289)
-    v291 = np.where((t142) & (t157), v290, np.where(t157, v290 + np.where(t158, 3.141592653589793, t81), np.where(t158, t82, t83) - v290))
-    v292 = np.where(t159, v283, v282)
-    v293 = np.where(t159, v282, v283)
-    v294 = np.arctan(v292/v293)
-    v295 = np.where((t159) & (v282 >= 0.0), v294, np.where(t159, v294 + np.where(t160, 3.141592653589793, t81), np.where(t160, t82, t83) - v294))
-    v296 = np.where(v287 > 0.0, t81 + v287, v287 + 3.141592653589793)
-    v297 = -v291
-    v298 = np.where(v295 > 0.0, t81 + v295, v295 + 3.141592653589793)
-    v323 = np.where(t180, v114, v113)
-    v324 = np.where(t180, v113, v114)
-    v325 = np.arctan(v323/v324)
-    v326 = np.where((t162) & (t180), v325, np.where(t180, v325 + np.where(t181, 3.141592653589793, t81), np.where(t181, t82, t83) - v325))
-    v327 = np.where(t182, v107, v106)
-    v328 = np.where(t182, v106, v107)
-    v329 = np.arctan(v327/v328)
-    v330 = np.where((t164) & (t182), v329, np.where(t182, v329 + np.where(t183, 3.141592653589793, t81), np.where(t183, t82, t83) - v329))
-    v331 = np.where(t184, v40, v39)
-    v332 = np.where(t184, v39, v40)
-    v333 = np.arctan(v331/v332)
-    v334 = np.where((t184) & (t49), v333, np.where(t184, v333 + np.where(t185, 3.141592653589793, t81), np.where(t185, t82, t83) - v333))
-    v339 = np.where(v335 <= 1e-18, 1.0, 0.0)
-    v372 = np.where(t205, v352, v351)
-    v373 = np.where(t205, v351, v352)
-    v374 = np.arctan(v372/v373)
-    v375 = np.where((t190) & (t205), v374, np.where(t205, v374 + np.where(t206, 3.141592653589793, t81), np.where(t206, t82, t83) - v374))
-    v376 = np.where(t207, v345, v344)
-    v377 = np.where(t207, v344, v345)
-    v378 = np.arctan(v376/v377)
-    v379 = np.where((t192) & (t207), v378, np.where(t207, v378 + np.where(t208, 3.141592653589793, t81), np.where(t208, t82, t83) - v378))
-    v380 = np.where(t209, v371, v370)
-    v381 = np.where(t209, v370, v371)
-    v382 = np.arctan(v380/v381)
-    v383 = np.where((t209) & (v370 >= 0.0), v382, np.where(t209, v382 + np.where(t210, 3.141592653589793, t81), np.where(t210, t82, t83) - v382))
-    v384 = np.where(v375 > 0.0, t81 + v375, v375 + 3.141592653589793)
-    v385 = -v379
-    v386 = np.where(v383 > 0.0, t81 + v383, v383 + 3.141592653589793)
-    v411 = np.where(t230, v128, v127)
-    v412 = np.where(t230, v127, v128)
-    v413 = np.arctan(v411/v412)
-    v414 = np.where((t212) & (t230), v413, np.where(t230, v413 + np.where(t231, 3.141592653589793, t81), np.where(t231, t82, t83) - v413))
-    v415 = np.where(t232, v121, v120)
-    v416 = np.where(t232, v120, v121)
-    v417 = np.arctan(v415/v416)
-    v418 = np.where((t214) & (t232), v417, np.where(t232, v417 + np.where(t233, 3.141592653589793, t81), np.where(t233, t82, t83) - v417))
-    v423 = np.where(v419 <= 1e-18, 1.0, 0.0)
-    v456 = np.where(t253, v436, v435)
-    v457 = np.where(t253, v435, v436)
-    v458 = np.arctan(v456/v457)
-    v459 = np.where((t238) & (t253), v458, np.where(t253, v458 + np.where(t254, 3.141592653589793, t81), np.where(t254, t82, t83) - v458))
-    v460 = np.where(t255, v429, v428)
-    v461 = np.where(t255, v428, v429)
-    v462 = np.arctan(v460/v461)
-    v463 = np.where((t240) & (t255), v462, np.where(t255, v462 + np.where(t256, 3.141592653589793, t81), np.where(t256, t82, t83) - v462))
-    v464 = np.where(t257, v455, v454)
-    v465 = np.where(t257, v454, v455)
-    v466 = np.arctan(v464/v465)
-    v467 = np.where((t257) & (v454 >= 0.0), v466, np.where(t257, v466 + np.where(t258, 3.141592653589793, t81), np.where(t258, t82, t83) - v466))
-    v468 = np.where(v459 > 0.0, t81 + v459, v459 + 3.141592653589793)
-    v469 = -v463
-    v470 = np.where(v467 > 0.0, t81 + v467, v467 + 3.141592653589793)
+    v162 = np.copysign(t80, v63)
+    v163 = np.copysign(3.141592653589793, v63)
+    v164 = np.where(t81, v162, np.where(t63, 0.0, v163))
+    v165 = np.where(t81, -v161, v161)
+    v166 = v164 + v165
+    v167 = np.where(t82, v37, v38)
+    v168 = np.where(t82, v38, v37)
+    v169 = np.arctan(v167/v168)
+    v170 = np.copysign(t80, v38)
+    v171 = np.copysign(3.141592653589793, v38)
+    v172 = np.where(t82, v170, np.where(t35, 0.0, v171))
+    v173 = np.where(t82, -v169, v169)
+    v174 = v172 + v173
+    v179 = np.where(v175 <= 1e-18, 1.0, 0.0)
+    v212 = np.where(t102, v191, v192)
+    v213 = np.where(t102, v192, v191)
+    v214 = np.arctan(v212/v213)
+    v215 = np.copysign(t80, v192)
+    v216 = np.copysign(3.141592653589793, v192)
+    v217 = np.where(t102, v215, np.where(t87, 0.0, v216))
+    v218 = np.where(t102, -v214, v214)
+    v219 = v217 + v218
+    v220 = np.where(t103, v184, v185)
+    v221 = np.where(t103, v185, v184)
+    v222 = np.arctan(v220/v221)
+    v223 = np.copysign(t80, v185)
+    v224 = np.copysign(3.141592653589793, v185)
+    v225 = np.where(t103, v223, np.where(t89, 0.0, v224))
+    v226 = np.where(t103, -v222, v222)
+    v227 = v225 + v226
+    v228 = np.where(t104, v210, v211)
+    v229 = np.where(t104, v211, v210)
+    v230 = np.arctan(v228/v229)
+    v231 = np.copysign(t80, v211)
+    v232 = np.copysign(3.141592653589793, v211)
+    v233 = np.where(t104, v231, np.where(v210 >= 0.0, 0.0, v232))
+    v234 = np.where(t104, -v230, v230)
+    v235 = v233 + v234
+    v236 = np.where(v219 > 0.0, t105 + v219, v219 + 3.141592653589793)
+    v237 = -v227
+    v238 = np.where(v235 > 0.0, t105 + v235, v235 + 3.141592653589793)
+    v263 = np.where(t125, v83, v84)
+    v264 = np.where(t125, v84, v83)
+    v265 = np.arctan(v263/v264)
+    v266 = np.copysign(t80, v84)
+    v267 = np.copysign(3.141592653589793, v84)
+    v268 = np.where(t125, v266, np.where(t107, 0.0, v267))
+    v269 = np.where(t125, -v265, v265)
+    v270 = v268 + v269
+    v271 = np.where(t126, v76, v77)
+    v272 = np.where(t126, v77, v76)
+    v273 = np.arctan(v271/v272)
+    v274 = np.copysign(t80, v77)
+    v275 = np.copysign(3.141592653589793, v77)
+    v276 = np.where(t126, v274, np.where(t109, 0.0, v275))
+    v277 = np.where(t126, -v273, v273)
+    v278 = v276 + v277
+    v283 = np.where(v279 <= 1e-18, 1.0, 0.0)
+    v316 = np.where(t146, v295, v296)
+    v317 = np.where(t146, v296, v295)
+    v318 = np.arctan(v316/v317)
+    v319 = np.copysign(t80, v296)
+    v320 = np.copysign(3.141592653589793, v296)
+    v321 = np.where(t146, v319, np.where(t131, 0.0, v320))
+    v322 = np.where(t146, -v318, v318)
+    v323 = v321 + v322
+    v324 = np.where(t147, v288, v289)
+    v325 = np.where(t147, v289, v288)
+    v326 = np.arctan(v324/v325)
+    v327 = np.copysign(t80, v289)
+    v328 = np.copysign(3.141592653589793, v289)
+    v329 = np.where(t147, v327, np.where(t133, 0.0, v328))
+    v330 = np.where(t147, -v326, v326)
+    v331 = v329 + v330
+    v332 = np.where(t148, v314, v315)
+    v333 = np.where(t148, v315, v314)
+    v334 = np.arctan(v332/v333)
+    v335 = np.copysign(t80, v315)
+    v336 = np.copysign(3.141592653589793, v315)
+    v337 = np.where(t148, v335, np.where(v314 >= 0.0, 0.0, v336))
+    v338 = np.where(t148, -v334, v334)
+    v339 = v337 + v338
+    v340 = np.where(v323 > 0.0, t105 + v323, v323 + 3.141592653589793)
+    v341 = -v331
+    v342 = np.where(v339 > 0.0, t105 + v339, v339 + 3.141592653589793)
+    v367 = np.where(t168, v113, v114)
+    v368 = np.where(t168, v114, v113)
+    v369 = np.arctan(v367/v368)
+    v370 = np.copysign(t80, v114)
+    v371 = np.copysign(3.141592653589793, v114)
+    v372 = np.where(t168, v370, np.where(t150, 0.0, v371))
+    v373 = np.where(t168, -v369, v369)
+    v374 = v372 + v373
+    v375 = np.where(t169, v106, v107)
+    v376 = np.where(t169, v107, v106)
+    v377 = np.arctan(v375/v376)
+    v378 = np.copysign(t80, v107)
+    v379 = np.copysign(3.141592653589793, v107)
+    v380 = np.where(t169, v378, np.where(t152, 0.0, v379))
+    v381 = np.where(t169, -v377, v377)
+    v382 = v380 + v381
+    v383 = np.where(t170, v39, v40)
+    v384 = np.where(t170, v40, v39)
+    v385 = np.arctan(v383/v384)
+    v386 = np.copysign(t80, v40)
+    v387 = np.copysign(3.141592653589793, v40)
+    v388 = np.where(t170, v386, np.where(t49, 0.0, v387))
+    v389 = np.where(t170, -v385, v385)
+    v390 = v388 + v389
+    v395 = np.where(v391 <= 1e-18, 1.0, 0.0)
+    v428 = np.where(t190, v407, v408)
+    v429 = np.where(t190, v408, v407)
+    v430 = np.arctan(v428/v429)
+    v431 = np.copysign(t80, v408)
+    v432 = np.copysign(3.141592653589793, v408)
+    v433 = np.where(t190, v431, np.where(t175, 0.0, v432))
+    v434 = np.where(t190, -v430, v430)
+    v435 = v433 + v434
+    v436 = np.where(t191, v400, v401)
+    v437 = np.where(t191, v401, v400)
+    v438 = np.arctan(v436/v437)
+    v439 = np.copysign(t80, v401)
+    v440 = np.copysign(3.141592653589793, v401)
+    v441 = np.where(t191, v439, np.where(t177, 0.0, v440))
+    v442 = np.where(t191, -v438, v438)
+    v443 = v441 + v442
+    v444 = np.where(t192, v426, v427)
+    v445 = np.where(t192, v427, v426)
+    v446 = np.arctan(v444/v445)
+    v447 = np.copysign(t80, v427)
+    v448 = np.copysign(3.141592653589793, v427)
+    v449 = np.where(t192, v447, np.where(v426 >= 0.0, 0.0, v448))
+    v450 = np.where(t192, -v446, v446)
+    v451 = v449 + v450
+    v452 = np.where(v435 > 0.0, t105 + v435, v435 + 3.141592653589793)
+    v453 = -v443
+    v454 = np.where(v451 > 0.0, t105 + v451, v451 + 3.141592653589793)
+    v479 = np.where(t212, v127, v128)
+    v480 = np.where(t212, v128, v127)
+    v481 = np.arctan(v479/v480)
+    v482 = np.copysign(t80, v128)
+    v483 = np.copysign(3.141592653589793, v128)
+    v484 = np.where(t212, v482, np.where(t194, 0.0, v483))
+    v485 = np.where(t212, -v481, v481)
+    v486 = v484 + v485
+    v487 = np.where(t213, v120, v121)
+    v488 = np.where(t213, v121, v120)
+    v489 = np.arctan(v487/v488)
+    v490 = np.copysign(t80, v121)
+    v491 = np.copysign(3.141592653589793, v121)
+    v492 = np.where(t213, v490, np.where(t196, 0.0, v491))
+    v493 = np.where(t213, -v489, v489)
+    v494 = v492 + v493
+    v499 = np.where(v495 <= 1e-18, 1.0, 0.0)
+    v532 = np.where(t233, v511, v512)
+    v533 = np.where(t233, v512, v511)
+    v534 = np.arctan(v532/v533)
+    v535 = np.copysign(t80, v512)
+    v536 = np.copysign(3.141592653589793, v512)
+    v537 = np.where(t233, v535, np.where(t218, 0.0, v536))
+    v538 = np.where(t233, -v534, v534)
+    v539 = v537 + v538
+    v540 = np.where(t234, v504, v505)
+    v541 = np.where(t234, v505, v504)
+    v542 = np.arctan(v540/v541)
+    v543 = np.copysign(t80, v505)
+    v544 = np.copysign(3.141592653589793, v505)
+    v545 = np.where(t234, v543, np.where(t220, 0.0, v544))
+    v546 = np.where(t234, -v542, v542)
+    v547 = v545 + v546
+    v548 = np.where(t235, v530, v531)
+    v549 = np.where(t235, v531, v530)
+    v550 = np.arctan(v548/v549)
+    v551 = np.copysign(t80, v531)
+    v552 = np.copysign(3.141592653589793, v531)
+    v553 = np.where(t235, v551, np.where(v530 >= 0.0, 0.0, v552))
+    v554 = np.where(t235, -v550, v550)
+    v555 = v553 + v554
+    v556 = np.where(v539 > 0.0, t105 + v539, v539 + 3.141592653589793)
+    v557 = -v547
+    v558 = np.where(v555 > 0.0, t105 + v555, v555 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v154
-    out[..., 1] = v158
-    out[..., 2] = v162
-    out[..., 3] = v203
-    out[..., 4] = v207
-    out[..., 5] = v211
-    out[..., 6] = v154
-    out[..., 7] = v158
-    out[..., 8] = v162
-    out[..., 9] = v212
-    out[..., 10] = v213
-    out[..., 11] = v214
-    out[..., 12] = v242
-    out[..., 13] = v246
-    out[..., 14] = v162
-    out[..., 15] = v287
-    out[..., 16] = v291
-    out[..., 17] = v295
-    out[..., 18] = v242
-    out[..., 19] = v246
-    out[..., 20] = v162
-    out[..., 21] = v296
-    out[..., 22] = v297
-    out[..., 23] = v298
-    out[..., 24] = v326
-    out[..., 25] = v330
-    out[..., 26] = v334
-    out[..., 27] = v375
-    out[..., 28] = v379
-    out[..., 29] = v383
-    out[..., 30] = v326
-    out[..., 31] = v330
-    out[..., 32] = v334
-    out[..., 33] = v384
-    out[..., 34] = v385
-    out[..., 35] = v386
-    out[..., 36] = v414
-    out[..., 37] = v418
-    out[..., 38] = v334
-    out[..., 39] = v459
-    out[..., 40] = v463
-    out[..., 41] = v467
-    out[..., 42] = v414
-    out[..., 43] = v418
-    out[..., 44] = v334
-    out[..., 45] = v468
-    out[..., 46] = v469
-    out[..., 47] = v470
-    out[..., 0] = t259
-    out[..., 1] = t259
-    out[..., 2] = t260
-    out[..., 3] = t260
-    out[..., 4] = t261
-    out[..., 5] = t261
-    out[..., 6] = t262
-    out[..., 7] = t262
+    out[..., 0] = v158
+    out[..., 1] = v166
+    out[..., 2] = v174
+    out[..., 3] = v219
+    out[..., 4] = v227
+    out[..., 5] = v235
+    out[..., 6] = v158
+    out[..., 7] = v166
+    out[..., 8] = v174
+    out[..., 9] = v236
+    out[..., 10] = v237
+    out[..., 11] = v238
+    out[..., 12] = v270
+    out[..., 13] = v278
+    out[..., 14] = v174
+    out[..., 15] = v323
+    out[..., 16] = v331
+    out[..., 17] = v339
+    out[..., 18] = v270
+    out[..., 19] = v278
+    out[..., 20] = v174
+    out[..., 21] = v340
+    out[..., 22] = v341
+    out[..., 23] = v342
+    out[..., 24] = v374
+    out[..., 25] = v382
+    out[..., 26] = v390
+    out[..., 27] = v435
+    out[..., 28] = v443
+    out[..., 29] = v451
+    out[..., 30] = v374
+    out[..., 31] = v382
+    out[..., 32] = v390
+    out[..., 33] = v452
+    out[..., 34] = v453
+    out[..., 35] = v454
+    out[..., 36] = v486
+    out[..., 37] = v494
+    out[..., 38] = v390
+    out[..., 39] = v539
+    out[..., 40] = v547
+    out[..., 41] = v555
+    out[..., 42] = v486
+    out[..., 43] = v494
+    out[..., 44] = v390
+    out[..., 45] = v556
+    out[..., 46] = v557
+    out[..., 47] = v558
+    out[..., 0] = t236
+    out[..., 1] = t236
+    out[..., 2] = t237
+    out[..., 3] = t237
+    out[..., 4] = t238
+    out[..., 5] = t238
+    out[..., 6] = t239
+    out[..., 7] = t239
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v167)*(1.0 - v177)
-    out[..., 2] = t263
-    out[..., 3] = t263*(1.0 - v251)*(1.0 - v261)
-    out[..., 4] = t264
-    out[..., 5] = t264*(1.0 - v339)*(1.0 - v349)
-    out[..., 6] = t265
-    out[..., 7] = t265*(1.0 - v423)*(1.0 - v433)
+    out[..., 1] = (1.0 - v179)*(1.0 - v189)
+    out[..., 2] = t240
+    out[..., 3] = t240*(1.0 - v283)*(1.0 - v293)
+    out[..., 4] = t241
+    out[..., 5] = t241*(1.0 - v395)*(1.0 - v405)
+    out[..., 6] = t242
+    out[..., 7] = t242*(1.0 - v499)*(1.0 - v509)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 

@@ -408,7 +408,7 @@ def _matrix_pose(m):
     out[..., 6] = w11
     return out
 
-# ops: mul=236 add=189 neg=28 div=35 sqrt=20 trig=20 (atan=20) cmp=194
+# ops: mul=235 add=169 neg=47 div=35 sqrt=20 trig=20 (atan=20) cmp=228
 def _ik_poe(pose):
     """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -422,7 +422,7 @@ def _ik_poe(pose):
     t1 = qy*qy
     t2 = qz*qz
     v0 = qw*qw + t0 + t1 + t2
-    v1 = 2.0*np.where(v0 <= 0.0, 1.0, 1.0/v0)
+    v1 = 2.0/np.maximum(0.5, v0)
     t3 = qx*v1
     t4 = qy*v1
     v3 = t1*v1
@@ -487,23 +487,18 @@ def _ik_poe(pose):
     v82 = -t15 - t18
     v83 = v81*v81 + v82*v82
     t20 = v83 <= 2.8137546306249646e-20
-    v56 = np.where(t14, 1.0, 1.0/np.sqrt(v54))
+    v56 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v54))
     v57 = np.where(t14, 1.0, v52*v56)
     v58 = np.where(t14, 0.0, v53*v56)
-    t21 = np.abs(v57) >= np.abs(v58)
-    t22 = v58 >= 0.0
-    t23 = -3.141592653589793
-    t24 = 1.5707963267948966
-    t25 = -t24
-    v49 = np.where(t11, 1.0, 1.0/np.sqrt(v47))
+    t21 = np.abs(v57) < np.abs(v58)
+    t22 = 1.5707963267948966
+    v49 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v47))
     v50 = np.where(t11, 1.0, v45*v49)
     v51 = np.where(t11, 0.0, v46*v49)
-    t26 = np.abs(v50) >= np.abs(v51)
-    t27 = v51 >= 0.0
-    t28 = np.abs(v32)
-    t29 = t28 >= np.abs(t7)
-    t30 = v32 >= 0.0
-    t31 = t7 >= 0.0
+    t23 = np.abs(v50) < np.abs(v51)
+    t24 = np.abs(v32)
+    t25 = t24 < np.abs(t7)
+    t26 = v32 >= 0.0
     v19 = -t5 - v2
     v17 = v6 + v9
     v18 = v7 - v8
@@ -511,24 +506,24 @@ def _ik_poe(pose):
     v90 = v50*v88 - v19*v51
     v91 = v19*v50 + v51*v88
     v93 = t7*v90 + v32*v91
-    t32 = v93*v93
-    v112 = 1.0 - t32
-    v113 = np.sqrt(np.maximum(0.0, v112))
-    v117 = -v113
-    v118 = t32 + v117*v117
-    t33 = v118 <= 1e-20
+    t27 = v93*v93
+    v124 = 1.0 - t27
+    v125 = np.sqrt(np.maximum(0.0, v124))
+    v129 = -v125
+    v130 = t27 + v129*v129
+    t28 = v130 <= 1e-20
     v92 = v32*v90 - t7*v91
-    v123 = v117*v92
+    v135 = v129*v92
     v89 = v18*v57 - v17*v58
-    v124 = v117*v89
-    v125 = v123*v123 + v124*v124
-    t34 = v125 <= 1e-20
-    v120 = np.where(t33, 1.0, 1.0/np.sqrt(v118))
-    v121 = np.where(t33, 1.0, v120*v93)
-    v122 = np.where(t33, 0.0, v117*v120)
-    v127 = np.where(t34, 1.0, 1.0/np.sqrt(v125))
-    v128 = np.where(t34, 1.0, v123*v127)
-    v129 = np.where(t34, 0.0, v124*v127)
+    v136 = v129*v89
+    v137 = v135*v135 + v136*v136
+    t29 = v137 <= 1e-20
+    v132 = 1.0/np.sqrt(np.maximum(1e-20, v130))
+    v133 = np.where(t28, 1.0, v132*v93)
+    v134 = np.where(t28, 0.0, v129*v132)
+    v139 = 1.0/np.sqrt(np.maximum(1e-20, v137))
+    v140 = np.where(t29, 1.0, v135*v139)
+    v141 = np.where(t29, 0.0, v136*v139)
     v4 = t2*v1
     v20 = t5 + v4
     v10 = qw*qz*v1
@@ -540,377 +535,441 @@ def _ik_poe(pose):
     v96 = v50*v94 - v22*v51
     v97 = v22*v50 + v51*v94
     v98 = v32*v96 - t7*v97
-    v130 = v128*v98 + v129*v95
+    v142 = v140*v98 + v141*v95
     v99 = t7*v96 + v32*v97
-    v132 = v121*v130 - v122*v99
-    v134 = -v132
-    v131 = v128*v95 - v129*v98
-    v135 = -v131
-    v136 = v134*v134 + v135*v135
-    t35 = v136 <= 1e-20
-    t36 = np.abs(v128) >= np.abs(v129)
-    t37 = v129 >= 0.0
-    t38 = np.abs(v121) >= np.abs(v122)
-    t39 = v122 >= 0.0
-    v138 = np.where(t35, 1.0, v134)
-    v139 = np.where(t35, 0.0, v135)
-    t40 = np.abs(v138) >= np.abs(v139)
-    t41 = v139 >= 0.0
-    v70 = np.where(t17, 1.0, 1.0/np.sqrt(v68))
+    v144 = v133*v142 - v134*v99
+    v146 = -v144
+    v143 = v140*v95 - v141*v98
+    v147 = -v143
+    v148 = v146*v146 + v147*v147
+    t30 = v148 <= 1e-20
+    t31 = np.abs(v140) < np.abs(v141)
+    t32 = np.abs(v133) < np.abs(v134)
+    v150 = np.where(t30, 1.0, v146)
+    v151 = np.where(t30, 0.0, v147)
+    t33 = np.abs(v150) < np.abs(v151)
+    t34 = -3.141592653589793
+    v70 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v68))
     v71 = np.where(t17, 1.0, v66*v70)
     v72 = np.where(t17, 0.0, v67*v70)
-    t42 = np.abs(v71) >= np.abs(v72)
-    t43 = v72 >= 0.0
-    v63 = np.where(t16, 1.0, 1.0/np.sqrt(v61))
+    t35 = np.abs(v71) < np.abs(v72)
+    v63 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v61))
     v64 = np.where(t16, 1.0, v59*v63)
     v65 = np.where(t16, 0.0, v60*v63)
-    t44 = np.abs(v64) >= np.abs(v65)
-    t45 = v65 >= 0.0
-    v157 = v17*v71 + v18*v72
-    v159 = v157*v64 - v19*v65
-    v160 = v157*v65 + v19*v64
-    v162 = t7*v159 + v160*v32
-    t46 = v162*v162
-    v177 = 1.0 - t46
-    v178 = np.sqrt(np.maximum(0.0, v177))
-    v182 = -v178
-    v183 = t46 + v182*v182
-    t47 = v183 <= 1e-20
-    v161 = v159*v32 - t7*v160
-    v188 = v161*v182
-    v158 = v18*v71 - v17*v72
-    v189 = v158*v182
-    v190 = v188*v188 + v189*v189
-    t48 = v190 <= 1e-20
-    v163 = v20*v71 + v21*v72
-    v165 = v163*v64 - v22*v65
-    v166 = v163*v65 + v22*v64
-    v168 = t7*v165 + v166*v32
-    v185 = np.where(t47, 1.0, 1.0/np.sqrt(v183))
-    v186 = np.where(t47, 1.0, v162*v185)
-    v187 = np.where(t47, 0.0, v182*v185)
-    v164 = v21*v71 - v20*v72
-    v167 = v165*v32 - t7*v166
-    v192 = np.where(t48, 1.0, 1.0/np.sqrt(v190))
-    v193 = np.where(t48, 1.0, v188*v192)
-    v194 = np.where(t48, 0.0, v189*v192)
-    v195 = v164*v194 + v167*v193
-    v197 = v186*v195 - v168*v187
-    v199 = -v197
-    v196 = v164*v193 - v167*v194
-    v200 = -v196
-    v201 = v199*v199 + v200*v200
-    t49 = v201 <= 1e-20
-    t50 = np.abs(v193) >= np.abs(v194)
-    t51 = v194 >= 0.0
-    t52 = np.abs(v186) >= np.abs(v187)
-    t53 = v187 >= 0.0
-    v203 = np.where(t49, 1.0, v199)
-    v204 = np.where(t49, 0.0, v200)
-    t54 = np.abs(v203) >= np.abs(v204)
-    t55 = v204 >= 0.0
-    v78 = np.where(t19, 1.0, 1.0/np.sqrt(v76))
+    t36 = np.abs(v64) < np.abs(v65)
+    v181 = v17*v71 + v18*v72
+    v183 = v181*v64 - v19*v65
+    v184 = v181*v65 + v19*v64
+    v186 = t7*v183 + v184*v32
+    t37 = v186*v186
+    v209 = 1.0 - t37
+    v210 = np.sqrt(np.maximum(0.0, v209))
+    v214 = -v210
+    v215 = t37 + v214*v214
+    t38 = v215 <= 1e-20
+    v185 = v183*v32 - t7*v184
+    v220 = v185*v214
+    v182 = v18*v71 - v17*v72
+    v221 = v182*v214
+    v222 = v220*v220 + v221*v221
+    t39 = v222 <= 1e-20
+    v187 = v20*v71 + v21*v72
+    v189 = v187*v64 - v22*v65
+    v190 = v187*v65 + v22*v64
+    v192 = t7*v189 + v190*v32
+    v217 = 1.0/np.sqrt(np.maximum(1e-20, v215))
+    v218 = np.where(t38, 1.0, v186*v217)
+    v219 = np.where(t38, 0.0, v214*v217)
+    v188 = v21*v71 - v20*v72
+    v191 = v189*v32 - t7*v190
+    v224 = 1.0/np.sqrt(np.maximum(1e-20, v222))
+    v225 = np.where(t39, 1.0, v220*v224)
+    v226 = np.where(t39, 0.0, v221*v224)
+    v227 = v188*v226 + v191*v225
+    v229 = v218*v227 - v192*v219
+    v231 = -v229
+    v228 = v188*v225 - v191*v226
+    v232 = -v228
+    v233 = v231*v231 + v232*v232
+    t40 = v233 <= 1e-20
+    t41 = np.abs(v225) < np.abs(v226)
+    t42 = np.abs(v218) < np.abs(v219)
+    v235 = np.where(t40, 1.0, v231)
+    v236 = np.where(t40, 0.0, v232)
+    t43 = np.abs(v235) < np.abs(v236)
+    v78 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v76))
     v79 = np.where(t19, 1.0, v74*v78)
     v80 = np.where(t19, 0.0, v75*v78)
-    t56 = np.abs(v79) >= np.abs(v80)
-    t57 = v80 >= 0.0
-    t58 = t28 >= np.abs(v34)
-    t59 = v34 >= 0.0
-    v222 = v79*v88 - v19*v80
-    v223 = v19*v79 + v80*v88
-    v225 = v222*v34 + v223*v32
-    t60 = v225*v225
-    v238 = 1.0 - t60
-    v239 = np.sqrt(np.maximum(0.0, v238))
-    v243 = -v239
-    v244 = t60 + v243*v243
-    t61 = v244 <= 1e-20
-    v224 = v222*v32 - v223*v34
-    v249 = v224*v243
-    v250 = v243*v89
-    v251 = v249*v249 + v250*v250
-    t62 = v251 <= 1e-20
-    v226 = v79*v94 - v22*v80
-    v227 = v22*v79 + v80*v94
-    v229 = v226*v34 + v227*v32
-    v246 = np.where(t61, 1.0, 1.0/np.sqrt(v244))
-    v247 = np.where(t61, 1.0, v225*v246)
-    v248 = np.where(t61, 0.0, v243*v246)
-    v228 = v226*v32 - v227*v34
-    v253 = np.where(t62, 1.0, 1.0/np.sqrt(v251))
-    v254 = np.where(t62, 1.0, v249*v253)
-    v255 = np.where(t62, 0.0, v250*v253)
-    v256 = v228*v254 + v255*v95
-    v258 = v247*v256 - v229*v248
-    v260 = -v258
-    v257 = v254*v95 - v228*v255
-    v261 = -v257
-    v262 = v260*v260 + v261*v261
-    t63 = v262 <= 1e-20
-    t64 = np.abs(v254) >= np.abs(v255)
-    t65 = v255 >= 0.0
-    t66 = np.abs(v247) >= np.abs(v248)
-    t67 = v248 >= 0.0
-    v264 = np.where(t63, 1.0, v260)
-    v265 = np.where(t63, 0.0, v261)
-    t68 = np.abs(v264) >= np.abs(v265)
-    t69 = v265 >= 0.0
-    v85 = np.where(t20, 1.0, 1.0/np.sqrt(v83))
+    t44 = np.abs(v79) < np.abs(v80)
+    t45 = t24 < np.abs(v34)
+    v266 = v79*v88 - v19*v80
+    v267 = v19*v79 + v80*v88
+    v269 = v266*v34 + v267*v32
+    t46 = v269*v269
+    v290 = 1.0 - t46
+    v291 = np.sqrt(np.maximum(0.0, v290))
+    v295 = -v291
+    v296 = t46 + v295*v295
+    t47 = v296 <= 1e-20
+    v268 = v266*v32 - v267*v34
+    v301 = v268*v295
+    v302 = v295*v89
+    v303 = v301*v301 + v302*v302
+    t48 = v303 <= 1e-20
+    v270 = v79*v94 - v22*v80
+    v271 = v22*v79 + v80*v94
+    v273 = v270*v34 + v271*v32
+    v298 = 1.0/np.sqrt(np.maximum(1e-20, v296))
+    v299 = np.where(t47, 1.0, v269*v298)
+    v300 = np.where(t47, 0.0, v295*v298)
+    v272 = v270*v32 - v271*v34
+    v305 = 1.0/np.sqrt(np.maximum(1e-20, v303))
+    v306 = np.where(t48, 1.0, v301*v305)
+    v307 = np.where(t48, 0.0, v302*v305)
+    v308 = v272*v306 + v307*v95
+    v310 = v299*v308 - v273*v300
+    v312 = -v310
+    v309 = v306*v95 - v272*v307
+    v313 = -v309
+    v314 = v312*v312 + v313*v313
+    t49 = v314 <= 1e-20
+    t50 = np.abs(v306) < np.abs(v307)
+    t51 = np.abs(v299) < np.abs(v300)
+    v316 = np.where(t49, 1.0, v312)
+    v317 = np.where(t49, 0.0, v313)
+    t52 = np.abs(v316) < np.abs(v317)
+    v85 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v83))
     v86 = np.where(t20, 1.0, v81*v85)
     v87 = np.where(t20, 0.0, v82*v85)
-    t70 = np.abs(v86) >= np.abs(v87)
-    t71 = v87 >= 0.0
-    v283 = v157*v86 - v19*v87
-    v284 = v157*v87 + v19*v86
-    v286 = v283*v34 + v284*v32
-    t72 = v286*v286
-    v295 = 1.0 - t72
-    v296 = np.sqrt(np.maximum(0.0, v295))
-    v300 = -v296
-    v301 = t72 + v300*v300
-    t73 = v301 <= 1e-20
-    v285 = v283*v32 - v284*v34
-    v306 = v285*v300
-    v307 = v158*v300
-    v308 = v306*v306 + v307*v307
-    t74 = v308 <= 1e-20
-    v287 = v163*v86 - v22*v87
-    v288 = v163*v87 + v22*v86
-    v290 = v287*v34 + v288*v32
-    v303 = np.where(t73, 1.0, 1.0/np.sqrt(v301))
-    v304 = np.where(t73, 1.0, v286*v303)
-    v305 = np.where(t73, 0.0, v300*v303)
-    v289 = v287*v32 - v288*v34
-    v310 = np.where(t74, 1.0, 1.0/np.sqrt(v308))
-    v311 = np.where(t74, 1.0, v306*v310)
-    v312 = np.where(t74, 0.0, v307*v310)
-    v313 = v164*v312 + v289*v311
-    v315 = v304*v313 - v290*v305
-    v317 = -v315
-    v314 = v164*v311 - v289*v312
-    v318 = -v314
-    v319 = v317*v317 + v318*v318
-    t75 = v319 <= 1e-20
-    t76 = np.abs(v311) >= np.abs(v312)
-    t77 = v312 >= 0.0
-    t78 = np.abs(v304) >= np.abs(v305)
-    t79 = v305 >= 0.0
-    v321 = np.where(t75, 1.0, v317)
-    v322 = np.where(t75, 0.0, v318)
-    t80 = np.abs(v321) >= np.abs(v322)
-    t81 = v322 >= 0.0
-    v114 = np.where(v112 < -1e-10, 1.0, 0.0)
+    t53 = np.abs(v86) < np.abs(v87)
+    v347 = v181*v86 - v19*v87
+    v348 = v181*v87 + v19*v86
+    v350 = v32*v348 + v34*v347
+    t54 = v350*v350
+    v363 = 1.0 - t54
+    v364 = np.sqrt(np.maximum(0.0, v363))
+    v368 = -v364
+    v369 = t54 + v368*v368
+    t55 = v369 <= 1e-20
+    v349 = v32*v347 - v34*v348
+    v374 = v349*v368
+    v375 = v182*v368
+    v376 = v374*v374 + v375*v375
+    t56 = v376 <= 1e-20
+    v351 = v187*v86 - v22*v87
+    v352 = v187*v87 + v22*v86
+    v354 = v32*v352 + v34*v351
+    v371 = 1.0/np.sqrt(np.maximum(1e-20, v369))
+    v372 = np.where(t55, 1.0, v350*v371)
+    v373 = np.where(t55, 0.0, v368*v371)
+    v353 = v32*v351 - v34*v352
+    v378 = 1.0/np.sqrt(np.maximum(1e-20, v376))
+    v379 = np.where(t56, 1.0, v374*v378)
+    v380 = np.where(t56, 0.0, v375*v378)
+    v381 = v188*v380 + v353*v379
+    v383 = v372*v381 - v354*v373
+    v385 = -v383
+    v382 = v188*v379 - v353*v380
+    v386 = -v382
+    v387 = v385*v385 + v386*v386
+    t57 = v387 <= 1e-20
+    t58 = np.abs(v379) < np.abs(v380)
+    t59 = np.abs(v372) < np.abs(v373)
+    v389 = np.where(t57, 1.0, v385)
+    v390 = np.where(t57, 0.0, v386)
+    t60 = np.abs(v389) < np.abs(v390)
+    v126 = np.where(v124 < -1e-10, 1.0, 0.0)
     v29 = np.where(np.abs(v25) > 0.18000000001799998, 1.0, 0.0)
     v41 = np.where(v39 < -1.6774249999999897e-10, 1.0, 0.0)
-    v155 = np.maximum(np.maximum(v114, v29), v41)
-    v115 = np.where(v112 <= 1e-12, 1.0, 0.0)
-    v119 = np.where(t33, 1.0, 0.0)
-    v126 = np.where(t34, 1.0, 0.0)
-    v137 = np.where(t35, 1.0, 0.0)
+    v179 = np.maximum(np.maximum(v126, v29), v41)
+    v127 = np.where(v124 <= 1e-12, 1.0, 0.0)
+    v131 = np.where(t28, 1.0, 0.0)
+    v138 = np.where(t29, 1.0, 0.0)
+    v149 = np.where(t30, 1.0, 0.0)
     v30 = np.where(v27 <= 3.24e-14, 1.0, 0.0)
     v42 = np.where(v39 <= 1.6774249999999895e-12, 1.0, 0.0)
     v48 = np.where(t11, 1.0, 0.0)
     v55 = np.where(t14, 1.0, 0.0)
-    v156 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v115, v119), v126), v137), v30), v42), v48), v55)
-    t82 = v155 + 4.0*v156 + 1.0
-    v179 = np.where(v177 < -1e-10, 1.0, 0.0)
-    v220 = np.maximum(np.maximum(v179, v29), v41)
-    v180 = np.where(v177 <= 1e-12, 1.0, 0.0)
-    v184 = np.where(t47, 1.0, 0.0)
-    v191 = np.where(t48, 1.0, 0.0)
-    v202 = np.where(t49, 1.0, 0.0)
+    v180 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v127, v131), v138), v149), v30), v42), v48), v55)
+    t61 = v179 + 4.0*v180 + 1.0
+    v211 = np.where(v209 < -1e-10, 1.0, 0.0)
+    v264 = np.maximum(np.maximum(v211, v29), v41)
+    v212 = np.where(v209 <= 1e-12, 1.0, 0.0)
+    v216 = np.where(t38, 1.0, 0.0)
+    v223 = np.where(t39, 1.0, 0.0)
+    v234 = np.where(t40, 1.0, 0.0)
     v62 = np.where(t16, 1.0, 0.0)
     v69 = np.where(t17, 1.0, 0.0)
-    v221 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v180, v184), v191), v202), v30), v42), v62), v69)
-    t83 = v220 + 4.0*v221 + 1.0
-    v240 = np.where(v238 < -1e-10, 1.0, 0.0)
-    v281 = np.maximum(np.maximum(v240, v29), v41)
-    v241 = np.where(v238 <= 1e-12, 1.0, 0.0)
-    v245 = np.where(t61, 1.0, 0.0)
-    v252 = np.where(t62, 1.0, 0.0)
-    v263 = np.where(t63, 1.0, 0.0)
+    v265 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v212, v216), v223), v234), v30), v42), v62), v69)
+    t62 = v264 + 4.0*v265 + 1.0
+    v292 = np.where(v290 < -1e-10, 1.0, 0.0)
+    v345 = np.maximum(np.maximum(v29, v292), v41)
+    v293 = np.where(v290 <= 1e-12, 1.0, 0.0)
+    v297 = np.where(t47, 1.0, 0.0)
+    v304 = np.where(t48, 1.0, 0.0)
+    v315 = np.where(t49, 1.0, 0.0)
     v77 = np.where(t19, 1.0, 0.0)
-    v282 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v241, v245), v252), v263), v30), v42), v55), v77)
-    t84 = v281 + 4.0*v282 + 1.0
-    v297 = np.where(v295 < -1e-10, 1.0, 0.0)
-    v338 = np.maximum(np.maximum(v29, v297), v41)
-    v298 = np.where(v295 <= 1e-12, 1.0, 0.0)
-    v302 = np.where(t73, 1.0, 0.0)
-    v309 = np.where(t74, 1.0, 0.0)
-    v320 = np.where(t75, 1.0, 0.0)
+    v346 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v293, v297), v30), v304), v315), v42), v55), v77)
+    t63 = v345 + 4.0*v346 + 1.0
+    v365 = np.where(v363 < -1e-10, 1.0, 0.0)
+    v418 = np.maximum(np.maximum(v29, v365), v41)
+    v366 = np.where(v363 <= 1e-12, 1.0, 0.0)
+    v370 = np.where(t55, 1.0, 0.0)
+    v377 = np.where(t56, 1.0, 0.0)
+    v388 = np.where(t57, 1.0, 0.0)
     v84 = np.where(t20, 1.0, 0.0)
-    v339 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v298, v30), v302), v309), v320), v42), v69), v84)
-    t85 = v338 + 4.0*v339 + 1.0
+    v419 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v30, v366), v370), v377), v388), v42), v69), v84)
+    t64 = v418 + 4.0*v419 + 1.0
     v43 = np.where(v39 <= 1.6774249999999896e-18, 1.0, 0.0)
-    t86 = 1.0 - v43
+    t65 = 1.0 - v43
     v31 = np.where(v27 <= 3.24e-20, 1.0, 0.0)
-    t87 = 1.0 - v31
-    t88 = t86*t87
-    v100 = np.where(t21, v58, v57)
-    v101 = np.where(t21, v57, v58)
+    t66 = 1.0 - v31
+    t67 = t65*t66
+    v100 = np.where(t21, v57, v58)
+    v101 = np.where(t21, v58, v57)
     v102 = np.arctan(v100/v101)
-    v103 = np.where((t21) & (v57 >= 0.0), v102, np.where(t21, v102 + np.where(t22, 3.141592653589793, t23), np.where(t22, t24, t25) - v102))
-    v104 = np.where(t26, v51, v50)
-    v105 = np.where(t26, v50, v51)
-    v106 = np.arctan(v104/v105)
-    v107 = np.where((t26) & (v50 >= 0.0), v106, np.where(t26, v106 + np.where(t27, 3.141592653589793, t23), np.where(t27, t24, t25) - v106))
-    v108 = np.where(t29, t7, v32)
-    v109 = np.where(t29, v32, t7)
+    v103 = np.copysign(t22, v58)
+    v104 = np.copysign(3.141592653589793, v58)
+    v105 = np.where(t21, v103, np.where(v57 >= 0.0, 0.0, v104))
+    v106 = np.where(t21, -v102, v102)
+    v107 = v105 + v106
+    v108 = np.where(t23, v50, v51)
+    v109 = np.where(t23, v51, v50)
     v110 = np.arctan(v108/v109)
-    v111 = np.where((t29) & (t30), v110, np.where(t29, v110 + np.where(t31, 3.141592653589793, t23), np.where(t31, t24, t25) - v110))
-    v116 = np.where(v112 <= 1e-18, 1.0, 0.0)
-    v140 = np.where(t36, v129, v128)
-    v141 = np.where(t36, v128, v129)
-    v142 = np.arctan(v140/v141)
-    v143 = np.where((t36) & (v128 >= 0.0), v142, np.where(t36, v142 + np.where(t37, 3.141592653589793, t23), np.where(t37, t24, t25) - v142))
-    v144 = np.where(t38, v122, v121)
-    v145 = np.where(t38, v121, v122)
-    v146 = np.arctan(v144/v145)
-    v147 = np.where((t38) & (v121 >= 0.0), v146, np.where(t38, v146 + np.where(t39, 3.141592653589793, t23), np.where(t39, t24, t25) - v146))
-    v148 = np.where(t40, v139, v138)
-    v149 = np.where(t40, v138, v139)
-    v150 = np.arctan(v148/v149)
-    v151 = np.where((t40) & (v138 >= 0.0), v150, np.where(t40, v150 + np.where(t41, 3.141592653589793, t23), np.where(t41, t24, t25) - v150))
-    v152 = np.where(v143 > 0.0, t23 + v143, v143 + 3.141592653589793)
-    v153 = -v147
-    v154 = np.where(v151 > 0.0, t23 + v151, v151 + 3.141592653589793)
-    v169 = np.where(t42, v72, v71)
-    v170 = np.where(t42, v71, v72)
-    v171 = np.arctan(v169/v170)
-    v172 = np.where((t42) & (v71 >= 0.0), v171, np.where(t42, v171 + np.where(t43, 3.141592653589793, t23), np.where(t43, t24, t25) - v171))
-    v173 = np.where(t44, v65, v64)
-    v174 = np.where(t44, v64, v65)
-    v175 = np.arctan(v173/v174)
-    v176 = np.where((t44) & (v64 >= 0.0), v175, np.where(t44, v175 + np.where(t45, 3.141592653589793, t23), np.where(t45, t24, t25) - v175))
-    v181 = np.where(v177 <= 1e-18, 1.0, 0.0)
-    v205 = np.where(t50, v194, v193)
-    v206 = np.where(t50, v193, v194)
-    v207 = np.arctan(v205/v206)
-    v208 = np.where((t50) & (v193 >= 0.0), v207, np.where(t50, v207 + np.where(t51, 3.141592653589793, t23), np.where(t51, t24, t25) - v207))
-    v209 = np.where(t52, v187, v186)
-    v210 = np.where(t52, v186, v187)
-    v211 = np.arctan(v209/v210)
-    v212 = np.where((t52) & (v186 >= 0.0), v211, np.where(t52, v211 + np.where(t53, 3.141592653589793, t23), np.where(t53, t24, t25) - v211))
-    v213 = np.where(t54, v204, v203)
-    v214 = np.where(t54, v203, v204)
-    v215 = np.arctan(v213/v214)
-    v216 = np.where((t54) & (v203 >= 0.0), v215, np.where(t54, v215 + np.where(t55, 3.141592653589793, t23), np.where(t55, t24, t25) - v215))
-    v217 = np.where(v208 > 0.0, t23 + v208, v208 + 3.141592653589793)
-    v218 = -v212
-    v219 = np.where(v216 > 0.0, t23 + v216, v216 + 3.141592653589793)
-    v230 = np.where(t56, v80, v79)
-    v231 = np.where(t56, v79, v80)
-    v232 = np.arctan(v230/v231)
-    v233 = np.where((t56) & (v79 >= 0.0), v232, np.where(t56, v232 + np.where(t57, 3.141592653589793, t23), np.where(t57, t24, t25) - v232))
-    v234 = np.where(t58, v34, v32)
-    v235 = np.where(t58, v32, v34)
-    v236 = np.arctan(v234/v235)
-    v237 = np.where((t30) & (t58), v236, np.where(t58, v236 + np.where(t59, 3.141592653589793, t23), np.where(t59, t24, t25) - v236))
-    v242 = np.where(v238 <= 1e-18, 1.0, 0.0)
-    v266 = np.where(t64, v255, v254)
-    v267 = np.where(t64, v254, v255)
-    v268 = np.arctan(v266/v267)
-    v269 = np.where((t64) & (v254 >= 0.0), v268, np.where(t64, v268 + np.where(t65, 3.141592653589793, t23), np.where(t65, t24, t25) - v268))
-    v270 = np.where(t66, v248, v247)
-    v271 = np.where(t66, v247, v248)
-    v272 = np.arctan(v270/v271)
-    v273 = np.where((t66) & (v247 >= 0.0), v272, np.where(t66, v272 + np.where(t67, 3.141592653589793, t23), np.where(t67, t24, t25) - v272))
-    v274 = np.where(t68, v265, v264)
-    v275 = np.where(t68, v264, v265)
+    v111 = np.copysign(t22, v51)
+    v112 = np.copysign(3.141592653589793, v51)
+    v113 = np.where(t23, v111, np.where(v50 >= 0.0, 0.0, v112))
+    v114 = np.where(t23, -v110, v110)
+    v115 = v113 + v114
+    v116 = np.where(t25, v32, t7)
+    v117 = np.where(t25, t7, v32)
+    v118 = np.arctan(v116/v117)
+    v119 = np.copysign(t22, t7)
+    v120 = np.copysign(3.141592653589793, t7)
+    v121 = np.where(t25, v119, np.where(t26, 0.0, v120))
+    v122 = np.where(t25, -v118, v118)
+    v123 = v121 + v122
+    v128 = np.where(v124 <= 1e-18, 1.0, 0.0)
+    v152 = np.where(t31, v140, v141)
+    v153 = np.where(t31, v141, v140)
+    v154 = np.arctan(v152/v153)
+    v155 = np.copysign(t22, v141)
+    v156 = np.copysign(3.141592653589793, v141)
+    v157 = np.where(t31, v155, np.where(v140 >= 0.0, 0.0, v156))
+    v158 = np.where(t31, -v154, v154)
+    v159 = v157 + v158
+    v160 = np.where(t32, v133, v134)
+    v161 = np.where(t32, v134, v133)
+    v162 = np.arctan(v160/v161)
+    v163 = np.copysign(t22, v134)
+    v164 = np.copysign(3.141592653589793, v134)
+    v165 = np.where(t32, v163, np.where(v133 >= 0.0, 0.0, v164))
+    v166 = np.where(t32, -v162, v162)
+    v167 = v165 + v166
+    v168 = np.where(t33, v150, v151)
+    v169 = np.where(t33, v151, v150)
+    v170 = np.arctan(v168/v169)
+    v171 = np.copysign(t22, v151)
+    v172 = np.copysign(3.141592653589793, v151)
+    v173 = np.where(t33, v171, np.where(v150 >= 0.0, 0.0, v172))
+    v174 = np.where(t33, -v170, v170)
+    v175 = v173 + v174
+    v176 = np.where(v159 > 0.0, t34 + v159, v159 + 3.141592653589793)
+    v177 = -v167
+    v178 = np.where(v175 > 0.0, t34 + v175, v175 + 3.141592653589793)
+    v193 = np.where(t35, v71, v72)
+    v194 = np.where(t35, v72, v71)
+    v195 = np.arctan(v193/v194)
+    v196 = np.copysign(t22, v72)
+    v197 = np.copysign(3.141592653589793, v72)
+    v198 = np.where(t35, v196, np.where(v71 >= 0.0, 0.0, v197))
+    v199 = np.where(t35, -v195, v195)
+    v200 = v198 + v199
+    v201 = np.where(t36, v64, v65)
+    v202 = np.where(t36, v65, v64)
+    v203 = np.arctan(v201/v202)
+    v204 = np.copysign(t22, v65)
+    v205 = np.copysign(3.141592653589793, v65)
+    v206 = np.where(t36, v204, np.where(v64 >= 0.0, 0.0, v205))
+    v207 = np.where(t36, -v203, v203)
+    v208 = v206 + v207
+    v213 = np.where(v209 <= 1e-18, 1.0, 0.0)
+    v237 = np.where(t41, v225, v226)
+    v238 = np.where(t41, v226, v225)
+    v239 = np.arctan(v237/v238)
+    v240 = np.copysign(t22, v226)
+    v241 = np.copysign(3.141592653589793, v226)
+    v242 = np.where(t41, v240, np.where(v225 >= 0.0, 0.0, v241))
+    v243 = np.where(t41, -v239, v239)
+    v244 = v242 + v243
+    v245 = np.where(t42, v218, v219)
+    v246 = np.where(t42, v219, v218)
+    v247 = np.arctan(v245/v246)
+    v248 = np.copysign(t22, v219)
+    v249 = np.copysign(3.141592653589793, v219)
+    v250 = np.where(t42, v248, np.where(v218 >= 0.0, 0.0, v249))
+    v251 = np.where(t42, -v247, v247)
+    v252 = v250 + v251
+    v253 = np.where(t43, v235, v236)
+    v254 = np.where(t43, v236, v235)
+    v255 = np.arctan(v253/v254)
+    v256 = np.copysign(t22, v236)
+    v257 = np.copysign(3.141592653589793, v236)
+    v258 = np.where(t43, v256, np.where(v235 >= 0.0, 0.0, v257))
+    v259 = np.where(t43, -v255, v255)
+    v260 = v258 + v259
+    v261 = np.where(v244 > 0.0, t34 + v244, v244 + 3.141592653589793)
+    v262 = -v252
+    v263 = np.where(v260 > 0.0, t34 + v260, v260 + 3.141592653589793)
+    v274 = np.where(t44, v79, v80)
+    v275 = np.where(t44, v80, v79)
     v276 = np.arctan(v274/v275)
-    v277 = np.where((t68) & (v264 >= 0.0), v276, np.where(t68, v276 + np.where(t69, 3.141592653589793, t23), np.where(t69, t24, t25) - v276))
-    v278 = np.where(v269 > 0.0, t23 + v269, v269 + 3.141592653589793)
-    v279 = -v273
-    v280 = np.where(v277 > 0.0, t23 + v277, v277 + 3.141592653589793)
-    v291 = np.where(t70, v87, v86)
-    v292 = np.where(t70, v86, v87)
-    v293 = np.arctan(v291/v292)
-    v294 = np.where((t70) & (v86 >= 0.0), v293, np.where(t70, v293 + np.where(t71, 3.141592653589793, t23), np.where(t71, t24, t25) - v293))
-    v299 = np.where(v295 <= 1e-18, 1.0, 0.0)
-    v323 = np.where(t76, v312, v311)
-    v324 = np.where(t76, v311, v312)
-    v325 = np.arctan(v323/v324)
-    v326 = np.where((t76) & (v311 >= 0.0), v325, np.where(t76, v325 + np.where(t77, 3.141592653589793, t23), np.where(t77, t24, t25) - v325))
-    v327 = np.where(t78, v305, v304)
-    v328 = np.where(t78, v304, v305)
-    v329 = np.arctan(v327/v328)
-    v330 = np.where((t78) & (v304 >= 0.0), v329, np.where(t78, v329 + np.where(t79, 3.141592653589793, t23), np.where(t79, t24, t25) - v329))
-    v331 = np.where(t80, v322, v321)
-    v332 = np.where(t80, v321, v322)
-    v333 = np.arctan(v331/v332)
-    v334 = np.where((t80) & (v321 >= 0.0), v333, np.where(t80, v333 + np.where(t81, 3.141592653589793, t23), np.where(t81, t24, t25) - v333))
-    v335 = np.where(v326 > 0.0, t23 + v326, v326 + 3.141592653589793)
-    v336 = -v330
-    v337 = np.where(v334 > 0.0, t23 + v334, v334 + 3.141592653589793)
+    v277 = np.copysign(t22, v80)
+    v278 = np.copysign(3.141592653589793, v80)
+    v279 = np.where(t44, v277, np.where(v79 >= 0.0, 0.0, v278))
+    v280 = np.where(t44, -v276, v276)
+    v281 = v279 + v280
+    v282 = np.where(t45, v32, v34)
+    v283 = np.where(t45, v34, v32)
+    v284 = np.arctan(v282/v283)
+    v285 = np.copysign(t22, v34)
+    v286 = np.copysign(3.141592653589793, v34)
+    v287 = np.where(t45, v285, np.where(t26, 0.0, v286))
+    v288 = np.where(t45, -v284, v284)
+    v289 = v287 + v288
+    v294 = np.where(v290 <= 1e-18, 1.0, 0.0)
+    v318 = np.where(t50, v306, v307)
+    v319 = np.where(t50, v307, v306)
+    v320 = np.arctan(v318/v319)
+    v321 = np.copysign(t22, v307)
+    v322 = np.copysign(3.141592653589793, v307)
+    v323 = np.where(t50, v321, np.where(v306 >= 0.0, 0.0, v322))
+    v324 = np.where(t50, -v320, v320)
+    v325 = v323 + v324
+    v326 = np.where(t51, v299, v300)
+    v327 = np.where(t51, v300, v299)
+    v328 = np.arctan(v326/v327)
+    v329 = np.copysign(t22, v300)
+    v330 = np.copysign(3.141592653589793, v300)
+    v331 = np.where(t51, v329, np.where(v299 >= 0.0, 0.0, v330))
+    v332 = np.where(t51, -v328, v328)
+    v333 = v331 + v332
+    v334 = np.where(t52, v316, v317)
+    v335 = np.where(t52, v317, v316)
+    v336 = np.arctan(v334/v335)
+    v337 = np.copysign(t22, v317)
+    v338 = np.copysign(3.141592653589793, v317)
+    v339 = np.where(t52, v337, np.where(v316 >= 0.0, 0.0, v338))
+    v340 = np.where(t52, -v336, v336)
+    v341 = v339 + v340
+    v342 = np.where(v325 > 0.0, t34 + v325, v325 + 3.141592653589793)
+    v343 = -v333
+    v344 = np.where(v341 > 0.0, t34 + v341, v341 + 3.141592653589793)
+    v355 = np.where(t53, v86, v87)
+    v356 = np.where(t53, v87, v86)
+    v357 = np.arctan(v355/v356)
+    v358 = np.copysign(t22, v87)
+    v359 = np.copysign(3.141592653589793, v87)
+    v360 = np.where(t53, v358, np.where(v86 >= 0.0, 0.0, v359))
+    v361 = np.where(t53, -v357, v357)
+    v362 = v360 + v361
+    v367 = np.where(v363 <= 1e-18, 1.0, 0.0)
+    v391 = np.where(t58, v379, v380)
+    v392 = np.where(t58, v380, v379)
+    v393 = np.arctan(v391/v392)
+    v394 = np.copysign(t22, v380)
+    v395 = np.copysign(3.141592653589793, v380)
+    v396 = np.where(t58, v394, np.where(v379 >= 0.0, 0.0, v395))
+    v397 = np.where(t58, -v393, v393)
+    v398 = v396 + v397
+    v399 = np.where(t59, v372, v373)
+    v400 = np.where(t59, v373, v372)
+    v401 = np.arctan(v399/v400)
+    v402 = np.copysign(t22, v373)
+    v403 = np.copysign(3.141592653589793, v373)
+    v404 = np.where(t59, v402, np.where(v372 >= 0.0, 0.0, v403))
+    v405 = np.where(t59, -v401, v401)
+    v406 = v404 + v405
+    v407 = np.where(t60, v389, v390)
+    v408 = np.where(t60, v390, v389)
+    v409 = np.arctan(v407/v408)
+    v410 = np.copysign(t22, v390)
+    v411 = np.copysign(3.141592653589793, v390)
+    v412 = np.where(t60, v410, np.where(v389 >= 0.0, 0.0, v411))
+    v413 = np.where(t60, -v409, v409)
+    v414 = v412 + v413
+    v415 = np.where(v398 > 0.0, t34 + v398, v398 + 3.141592653589793)
+    v416 = -v406
+    v417 = np.where(v414 > 0.0, t34 + v414, v414 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v103
-    out[..., 1] = v107
-    out[..., 2] = v111
-    out[..., 3] = v143
-    out[..., 4] = v147
-    out[..., 5] = v151
-    out[..., 6] = v103
-    out[..., 7] = v107
-    out[..., 8] = v111
-    out[..., 9] = v152
-    out[..., 10] = v153
-    out[..., 11] = v154
-    out[..., 12] = v172
-    out[..., 13] = v176
-    out[..., 14] = v111
-    out[..., 15] = v208
-    out[..., 16] = v212
-    out[..., 17] = v216
-    out[..., 18] = v172
-    out[..., 19] = v176
-    out[..., 20] = v111
-    out[..., 21] = v217
-    out[..., 22] = v218
-    out[..., 23] = v219
-    out[..., 24] = v103
-    out[..., 25] = v233
-    out[..., 26] = v237
-    out[..., 27] = v269
-    out[..., 28] = v273
-    out[..., 29] = v277
-    out[..., 30] = v103
-    out[..., 31] = v233
-    out[..., 32] = v237
-    out[..., 33] = v278
-    out[..., 34] = v279
-    out[..., 35] = v280
-    out[..., 36] = v172
-    out[..., 37] = v294
-    out[..., 38] = v237
-    out[..., 39] = v326
-    out[..., 40] = v330
-    out[..., 41] = v334
-    out[..., 42] = v172
-    out[..., 43] = v294
-    out[..., 44] = v237
-    out[..., 45] = v335
-    out[..., 46] = v336
-    out[..., 47] = v337
-    out[..., 0] = t82
-    out[..., 1] = t82
-    out[..., 2] = t83
-    out[..., 3] = t83
-    out[..., 4] = t84
-    out[..., 5] = t84
-    out[..., 6] = t85
-    out[..., 7] = t85
+    out[..., 0] = v107
+    out[..., 1] = v115
+    out[..., 2] = v123
+    out[..., 3] = v159
+    out[..., 4] = v167
+    out[..., 5] = v175
+    out[..., 6] = v107
+    out[..., 7] = v115
+    out[..., 8] = v123
+    out[..., 9] = v176
+    out[..., 10] = v177
+    out[..., 11] = v178
+    out[..., 12] = v200
+    out[..., 13] = v208
+    out[..., 14] = v123
+    out[..., 15] = v244
+    out[..., 16] = v252
+    out[..., 17] = v260
+    out[..., 18] = v200
+    out[..., 19] = v208
+    out[..., 20] = v123
+    out[..., 21] = v261
+    out[..., 22] = v262
+    out[..., 23] = v263
+    out[..., 24] = v107
+    out[..., 25] = v281
+    out[..., 26] = v289
+    out[..., 27] = v325
+    out[..., 28] = v333
+    out[..., 29] = v341
+    out[..., 30] = v107
+    out[..., 31] = v281
+    out[..., 32] = v289
+    out[..., 33] = v342
+    out[..., 34] = v343
+    out[..., 35] = v344
+    out[..., 36] = v200
+    out[..., 37] = v362
+    out[..., 38] = v289
+    out[..., 39] = v398
+    out[..., 40] = v406
+    out[..., 41] = v414
+    out[..., 42] = v200
+    out[..., 43] = v362
+    out[..., 44] = v289
+    out[..., 45] = v415
+    out[..., 46] = v416
+    out[..., 47] = v417
+    out[..., 0] = t61
+    out[..., 1] = t61
+    out[..., 2] = t62
+    out[..., 3] = t62
+    out[..., 4] = t63
+    out[..., 5] = t63
+    out[..., 6] = t64
+    out[..., 7] = t64
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v116)*(1.0 - v126)
-    out[..., 2] = t86
-    out[..., 3] = t86*(1.0 - v181)*(1.0 - v191)
-    out[..., 4] = t87
-    out[..., 5] = t87*(1.0 - v242)*(1.0 - v252)
-    out[..., 6] = t88
-    out[..., 7] = t88*(1.0 - v299)*(1.0 - v309)
+    out[..., 1] = (1.0 - v128)*(1.0 - v138)
+    out[..., 2] = t65
+    out[..., 3] = t65*(1.0 - v213)*(1.0 - v223)
+    out[..., 4] = t66
+    out[..., 5] = t66*(1.0 - v294)*(1.0 - v304)
+    out[..., 6] = t67
+    out[..., 7] = t67*(1.0 - v367)*(1.0 - v377)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 
-# ops: mul=585 add=418 neg=29 div=50 sqrt=35 trig=20 (atan=20) cmp=194
+# ops: mul=585 add=398 neg=48 div=50 sqrt=35 trig=20 (atan=20) cmp=228
 def _ik_quaternion(pose):
     """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -925,7 +984,7 @@ def _ik_quaternion(pose):
     t2 = qy*qy
     t3 = qz*qz
     v0 = t0 + t1 + t2 + t3
-    v1 = np.where(v0 <= 0.0, 1.0, 1.0/v0)
+    v1 = 1.0/np.maximum(0.5, v0)
     t4 = 0.14*v1
     t5 = qy*t4
     t6 = qx*t4
@@ -1004,11 +1063,11 @@ def _ik_quaternion(pose):
     v83 = v35*v74 - t29
     v84 = v82*v82 + v83*v83
     t31 = v84 <= 2.8137546306249646e-20
-    v51 = np.where(t25, 1.0, 1.0/np.sqrt(v49))
+    v51 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v49))
     v52 = np.where(t25, 1.0, v47*v51)
     t32 = np.abs(v52)
     t33 = v52 >= 0.0
-    v44 = np.where(t22, 1.0, 1.0/np.sqrt(v42))
+    v44 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v42))
     v45 = np.where(t22, 1.0, v40*v44)
     t34 = np.abs(v45)
     t35 = v45 >= 0.0
@@ -1054,585 +1113,644 @@ def _ik_quaternion(pose):
     t52 = v12 + v12
     v11 = t3*v1 - t13 - t14
     t53 = v11 + v11
-    t54 = t32 >= np.abs(v53)
-    t55 = v53 >= 0.0
-    t56 = -3.141592653589793
-    t57 = 1.5707963267948966
-    t58 = -t57
-    t59 = t34 >= np.abs(v46)
-    t60 = v46 >= 0.0
-    t61 = t17 >= np.abs(t16)
-    t62 = t16 >= 0.0
+    t54 = t32 < np.abs(v53)
+    t55 = 1.5707963267948966
+    t56 = t34 < np.abs(v46)
+    t57 = t17 < np.abs(t16)
     v107 = t36*v10 + t39*v10 + t43*t50 + t46*t48 + t46*t49 - t37*v10 - t38*v10 - t43*t47
-    t63 = v107*v107
-    v123 = 1.0 - t63
-    v124 = np.sqrt(np.maximum(0.0, v123))
-    v128 = -v124
-    v129 = t63 + v128*v128
-    t64 = v129 <= 1e-20
+    t58 = v107*v107
+    v135 = 1.0 - t58
+    v136 = np.sqrt(np.maximum(0.0, v135))
+    v140 = -v136
+    v141 = t58 + v140*v140
+    t59 = v141 <= 1e-20
     v105 = t36*v8 + t37*v8 + t42*v102 + t43*t44 + t43*t45 - t38*v8 - t39*v8 - t41*v103
-    v134 = v105*v128
+    v146 = v105*v140
     v106 = t36*v9 + t38*v9 + t41*v102 + t42*v103 + t45*t46 - t37*v9 - t39*v9 - t44*t46
-    v135 = v106*v128
-    v136 = v134*v134 + v135*v135
-    t65 = v136 <= 1e-20
-    v138 = np.where(t65, 1.0, 1.0/np.sqrt(v136))
-    v139 = np.where(t65, 1.0, v134*v138)
-    t66 = np.abs(v139)
-    t67 = v139 >= 0.0
-    v131 = np.where(t64, 1.0, 1.0/np.sqrt(v129))
-    v132 = np.where(t64, 1.0, v107*v131)
-    t68 = np.abs(v132)
-    t69 = v132 >= 0.0
-    v141 = np.sqrt(0.5*t66 + 0.5)
-    v140 = np.where(t65, 0.0, v135*v138)
-    v142 = 0.5*v140/v141
-    v143 = np.where(t67, v141, v142)
-    v145 = np.sqrt(0.5*t68 + 0.5)
-    v133 = np.where(t64, 0.0, v128*v131)
-    v146 = 0.5*v133/v145
-    v147 = np.where(t69, v145, v146)
-    v149 = v143*v147
-    t70 = v149*v149
-    v144 = np.where(t67, v142, v141)
-    v148 = np.where(t69, v146, v145)
-    v150 = -(v144*v148)
-    t71 = v150*v150
-    v151 = v143*v148
-    t72 = v151*v151
-    v152 = v144*v147
-    t73 = v152*v152
-    t74 = v149 + v149
+    v147 = v106*v140
+    v148 = v146*v146 + v147*v147
+    t60 = v148 <= 1e-20
+    v150 = 1.0/np.sqrt(np.maximum(1e-20, v148))
+    v151 = np.where(t60, 1.0, v146*v150)
+    t61 = np.abs(v151)
+    t62 = v151 >= 0.0
+    v143 = 1.0/np.sqrt(np.maximum(1e-20, v141))
+    v144 = np.where(t59, 1.0, v107*v143)
+    t63 = np.abs(v144)
+    t64 = v144 >= 0.0
+    v153 = np.sqrt(0.5*t61 + 0.5)
+    v152 = np.where(t60, 0.0, v147*v150)
+    v154 = 0.5*v152/v153
+    v155 = np.where(t62, v153, v154)
+    v157 = np.sqrt(0.5*t63 + 0.5)
+    v145 = np.where(t59, 0.0, v140*v143)
+    v158 = 0.5*v145/v157
+    v159 = np.where(t64, v157, v158)
+    v161 = v155*v159
+    t65 = v161*v161
+    v156 = np.where(t62, v154, v153)
+    v160 = np.where(t64, v158, v157)
+    v162 = -(v156*v160)
+    t66 = v162*v162
+    v163 = v155*v160
+    t67 = v163*v163
+    v164 = v156*v159
+    t68 = v164*v164
+    t69 = v161 + v161
     v110 = t36*v13 + t39*v13 + t48*t53 + t49*t53 + t50*t52 - t37*v13 - t38*v13 - t47*t52
-    t75 = t74*v110
-    t76 = t74*v152
-    t77 = v150 + v150
-    t78 = t77*v151
-    t79 = v110*v152
-    t80 = v151 + v151
+    t70 = t69*v110
+    t71 = t69*v164
+    t72 = v162 + v162
+    t73 = t72*v163
+    t74 = v110*v164
+    t75 = v163 + v163
     v108 = t36*v11 + t37*v11 + t44*t52 + t45*t52 + t49*t51 - t38*v11 - t39*v11 - t48*t51
     v109 = t36*v12 + t38*v12 + t45*t53 + t47*t51 + t50*t51 - t37*v12 - t39*v12 - t44*t53
-    v153 = t70*v108 + t71*v108 + t76*v109 + t77*t79 + t78*v109 - t72*v108 - t73*v108 - t75*v151
-    v156 = -v153
-    v154 = t70*v109 + t72*v109 + t75*v150 + t78*v108 + t79*t80 - t71*v109 - t73*v109 - t76*v108
-    v157 = -v154
-    v158 = v156*v156 + v157*v157
-    t81 = v158 <= 1e-20
-    t82 = t66 >= np.abs(v140)
-    t83 = v140 >= 0.0
-    t84 = t68 >= np.abs(v133)
-    t85 = v133 >= 0.0
-    v160 = np.where(t81, 1.0, v156)
-    v161 = np.where(t81, 0.0, v157)
-    t86 = np.abs(v160) >= np.abs(v161)
-    t87 = v161 >= 0.0
-    v65 = np.where(t27, 1.0, 1.0/np.sqrt(v63))
+    v165 = t65*v108 + t66*v108 + t71*v109 + t72*t74 + t73*v109 - t67*v108 - t68*v108 - t70*v163
+    v168 = -v165
+    v166 = t65*v109 + t67*v109 + t70*v162 + t73*v108 + t74*t75 - t66*v109 - t68*v109 - t71*v108
+    v169 = -v166
+    v170 = v168*v168 + v169*v169
+    t76 = v170 <= 1e-20
+    t77 = t61 < np.abs(v152)
+    t78 = t63 < np.abs(v145)
+    v172 = np.where(t76, 1.0, v168)
+    v173 = np.where(t76, 0.0, v169)
+    t79 = np.abs(v172) < np.abs(v173)
+    t80 = -3.141592653589793
+    v65 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v63))
     v66 = np.where(t27, 1.0, v61*v65)
-    t88 = np.abs(v66)
-    t89 = v66 >= 0.0
-    v58 = np.where(t26, 1.0, 1.0/np.sqrt(v56))
+    t81 = np.abs(v66)
+    t82 = v66 >= 0.0
+    v58 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v56))
     v59 = np.where(t26, 1.0, v54*v58)
-    t90 = np.abs(v59)
-    t91 = v59 >= 0.0
-    v179 = np.sqrt(0.5*t88 + 0.5)
+    t83 = np.abs(v59)
+    t84 = v59 >= 0.0
+    v203 = np.sqrt(0.5*t81 + 0.5)
     v67 = np.where(t27, 0.0, v62*v65)
-    v180 = 0.5*v67/v179
-    v181 = np.where(t89, v179, v180)
-    v183 = np.sqrt(0.5*t90 + 0.5)
+    v204 = 0.5*v67/v203
+    v205 = np.where(t82, v203, v204)
+    v207 = np.sqrt(0.5*t83 + 0.5)
     v60 = np.where(t26, 0.0, v55*v58)
-    v184 = 0.5*v60/v183
-    v185 = np.where(t91, v183, v184)
-    v187 = v181*v185
-    v186 = np.where(t91, v184, v183)
-    v189 = v181*v186
-    v191 = v187*v28 - v189*v29
-    t92 = v191*v191
-    v182 = np.where(t89, v180, v179)
-    v188 = -(v182*v186)
-    v190 = v182*v185
-    v192 = v188*v28 - v190*v29
-    t93 = v192*v192
-    v193 = v187*v29 + v189*v28
-    t94 = v193*v193
-    v194 = v188*v29 + v190*v28
-    t95 = v194*v194
-    t96 = t40*v191
-    t97 = t40*v194
-    t98 = v191*v194
-    t99 = v192*v193
-    t100 = v191*v192
-    t101 = v191*v193
-    t102 = v192*v194
-    t103 = v193*v194
-    t104 = t88 >= np.abs(v67)
-    t105 = v67 >= 0.0
-    t106 = t90 >= np.abs(v60)
-    t107 = v60 >= 0.0
-    v197 = t101*t46 + t102*t46 + t103*t43 + t92*v10 + t95*v10 - t100*t43 - t93*v10 - t94*v10
-    t108 = v197*v197
-    v209 = 1.0 - t108
-    v210 = np.sqrt(np.maximum(0.0, v209))
-    v214 = -v210
-    v215 = t108 + v214*v214
-    t109 = v215 <= 1e-20
-    v195 = t43*t98 + t43*t99 + t92*v8 + t93*v8 + t97*v192 - t94*v8 - t95*v8 - t96*v193
-    v220 = v195*v214
-    v196 = t46*t99 + t92*v9 + t94*v9 + t96*v192 + t97*v193 - t46*t98 - t93*v9 - t95*v9
-    v221 = v196*v214
-    v222 = v220*v220 + v221*v221
-    t110 = v222 <= 1e-20
-    v224 = np.where(t110, 1.0, 1.0/np.sqrt(v222))
-    v225 = np.where(t110, 1.0, v220*v224)
-    t111 = np.abs(v225)
-    t112 = v225 >= 0.0
-    v217 = np.where(t109, 1.0, 1.0/np.sqrt(v215))
-    v218 = np.where(t109, 1.0, v197*v217)
-    t113 = np.abs(v218)
-    t114 = v218 >= 0.0
-    v227 = np.sqrt(0.5*t111 + 0.5)
-    v226 = np.where(t110, 0.0, v221*v224)
-    v228 = 0.5*v226/v227
-    v229 = np.where(t112, v227, v228)
-    v231 = np.sqrt(0.5*t113 + 0.5)
-    v219 = np.where(t109, 0.0, v214*v217)
-    v232 = 0.5*v219/v231
-    v233 = np.where(t114, v231, v232)
-    v235 = v229*v233
-    t115 = v235*v235
-    v230 = np.where(t112, v228, v227)
-    v234 = np.where(t114, v232, v231)
-    v236 = -(v230*v234)
-    t116 = v236*v236
-    v237 = v229*v234
-    t117 = v237*v237
-    v238 = v230*v233
-    t118 = v238*v238
-    t119 = v235 + v235
-    v200 = t101*t53 + t102*t53 + t103*t52 + t92*v13 + t95*v13 - t100*t52 - t93*v13 - t94*v13
-    t120 = t119*v200
-    t121 = t119*v238
-    t122 = v236 + v236
-    t123 = t122*v237
-    t124 = v200*v238
-    t125 = v237 + v237
-    v198 = t102*t51 + t52*t98 + t52*t99 + t92*v11 + t93*v11 - t101*t51 - t94*v11 - t95*v11
-    v199 = t100*t51 + t103*t51 + t53*t99 + t92*v12 + t94*v12 - t53*t98 - t93*v12 - t95*v12
-    v239 = t115*v198 + t116*v198 + t121*v199 + t122*t124 + t123*v199 - t117*v198 - t118*v198 - t120*v237
-    v242 = -v239
-    v240 = t115*v199 + t117*v199 + t120*v236 + t123*v198 + t124*t125 - t116*v199 - t118*v199 - t121*v198
-    v243 = -v240
-    v244 = v242*v242 + v243*v243
-    t126 = v244 <= 1e-20
-    t127 = t111 >= np.abs(v226)
-    t128 = v226 >= 0.0
-    t129 = t113 >= np.abs(v219)
-    t130 = v219 >= 0.0
-    v246 = np.where(t126, 1.0, v242)
-    v247 = np.where(t126, 0.0, v243)
-    t131 = np.abs(v246) >= np.abs(v247)
-    t132 = v247 >= 0.0
-    v79 = np.where(t30, 1.0, 1.0/np.sqrt(v77))
+    v208 = 0.5*v60/v207
+    v209 = np.where(t84, v207, v208)
+    v211 = v205*v209
+    v210 = np.where(t84, v208, v207)
+    v213 = v205*v210
+    v215 = v211*v28 - v213*v29
+    t85 = v215*v215
+    v206 = np.where(t82, v204, v203)
+    v212 = -(v206*v210)
+    v214 = v206*v209
+    v216 = v212*v28 - v214*v29
+    t86 = v216*v216
+    v217 = v211*v29 + v213*v28
+    t87 = v217*v217
+    v218 = v212*v29 + v214*v28
+    t88 = v218*v218
+    t89 = t40*v215
+    t90 = t40*v218
+    t91 = v215*v218
+    t92 = v216*v217
+    t93 = v215*v216
+    t94 = v215*v217
+    t95 = v216*v218
+    t96 = v217*v218
+    t97 = t81 < np.abs(v67)
+    t98 = t83 < np.abs(v60)
+    v221 = t43*t96 + t46*t94 + t46*t95 + t85*v10 + t88*v10 - t43*t93 - t86*v10 - t87*v10
+    t99 = v221*v221
+    v241 = 1.0 - t99
+    v242 = np.sqrt(np.maximum(0.0, v241))
+    v246 = -v242
+    v247 = t99 + v246*v246
+    t100 = v247 <= 1e-20
+    v219 = t43*t91 + t43*t92 + t85*v8 + t86*v8 + t90*v216 - t87*v8 - t88*v8 - t89*v217
+    v252 = v219*v246
+    v220 = t46*t92 + t85*v9 + t87*v9 + t89*v216 + t90*v217 - t46*t91 - t86*v9 - t88*v9
+    v253 = v220*v246
+    v254 = v252*v252 + v253*v253
+    t101 = v254 <= 1e-20
+    v256 = 1.0/np.sqrt(np.maximum(1e-20, v254))
+    v257 = np.where(t101, 1.0, v252*v256)
+    t102 = np.abs(v257)
+    t103 = v257 >= 0.0
+    v249 = 1.0/np.sqrt(np.maximum(1e-20, v247))
+    v250 = np.where(t100, 1.0, v221*v249)
+    t104 = np.abs(v250)
+    t105 = v250 >= 0.0
+    v259 = np.sqrt(0.5*t102 + 0.5)
+    v258 = np.where(t101, 0.0, v253*v256)
+    v260 = 0.5*v258/v259
+    v261 = np.where(t103, v259, v260)
+    v263 = np.sqrt(0.5*t104 + 0.5)
+    v251 = np.where(t100, 0.0, v246*v249)
+    v264 = 0.5*v251/v263
+    v265 = np.where(t105, v263, v264)
+    v267 = v261*v265
+    t106 = v267*v267
+    v262 = np.where(t103, v260, v259)
+    v266 = np.where(t105, v264, v263)
+    v268 = -(v262*v266)
+    t107 = v268*v268
+    v269 = v261*v266
+    t108 = v269*v269
+    v270 = v262*v265
+    t109 = v270*v270
+    t110 = v267 + v267
+    v224 = t52*t96 + t53*t94 + t53*t95 + t85*v13 + t88*v13 - t52*t93 - t86*v13 - t87*v13
+    t111 = t110*v224
+    t112 = t110*v270
+    t113 = v268 + v268
+    t114 = t113*v269
+    t115 = v224*v270
+    t116 = v269 + v269
+    v222 = t51*t95 + t52*t91 + t52*t92 + t85*v11 + t86*v11 - t51*t94 - t87*v11 - t88*v11
+    v223 = t51*t93 + t51*t96 + t53*t92 + t85*v12 + t87*v12 - t53*t91 - t86*v12 - t88*v12
+    v271 = t106*v222 + t107*v222 + t112*v223 + t113*t115 + t114*v223 - t108*v222 - t109*v222 - t111*v269
+    v274 = -v271
+    v272 = t106*v223 + t108*v223 + t111*v268 + t114*v222 + t115*t116 - t107*v223 - t109*v223 - t112*v222
+    v275 = -v272
+    v276 = v274*v274 + v275*v275
+    t117 = v276 <= 1e-20
+    t118 = t102 < np.abs(v258)
+    t119 = t104 < np.abs(v251)
+    v278 = np.where(t117, 1.0, v274)
+    v279 = np.where(t117, 0.0, v275)
+    t120 = np.abs(v278) < np.abs(v279)
+    v79 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v77))
     v80 = np.where(t30, 1.0, v75*v79)
-    t133 = np.abs(v80)
-    t134 = v80 >= 0.0
-    v265 = np.sqrt(0.5*t133 + 0.5)
+    t121 = np.abs(v80)
+    t122 = v80 >= 0.0
+    v309 = np.sqrt(0.5*t121 + 0.5)
     v81 = np.where(t30, 0.0, v76*v79)
-    v266 = 0.5*v81/v265
-    v267 = np.where(t134, v265, v266)
-    v269 = v267*v91
-    v268 = np.where(t134, v266, v265)
-    v271 = v268*v91
-    v273 = v269*v69 - v271*v70
-    t135 = v273*v273
-    v270 = -(v268*v92)
-    v272 = v267*v92
-    v274 = v270*v69 - v272*v70
-    t136 = v274*v274
-    v275 = v269*v70 + v271*v69
-    t137 = v275*v275
-    v276 = v270*v70 + v272*v69
-    t138 = v276*v276
-    t139 = t40*v273
-    t140 = t40*v276
-    t141 = v273*v276
-    t142 = v274*v275
-    t143 = v273*v274
-    t144 = v273*v275
-    t145 = v274*v276
-    t146 = v275*v276
-    t147 = t133 >= np.abs(v81)
-    t148 = v81 >= 0.0
-    t149 = t17 >= np.abs(v25)
-    t150 = v25 >= 0.0
-    v279 = t135*v10 + t138*v10 + t144*t46 + t145*t46 + t146*t43 - t136*v10 - t137*v10 - t143*t43
-    t151 = v279*v279
-    v291 = 1.0 - t151
-    v292 = np.sqrt(np.maximum(0.0, v291))
-    v296 = -v292
-    v297 = t151 + v296*v296
-    t152 = v297 <= 1e-20
-    v277 = t135*v8 + t136*v8 + t140*v274 + t141*t43 + t142*t43 - t137*v8 - t138*v8 - t139*v275
-    v302 = v277*v296
-    v278 = t135*v9 + t137*v9 + t139*v274 + t140*v275 + t142*t46 - t136*v9 - t138*v9 - t141*t46
-    v303 = v278*v296
-    v304 = v302*v302 + v303*v303
-    t153 = v304 <= 1e-20
-    v306 = np.where(t153, 1.0, 1.0/np.sqrt(v304))
-    v307 = np.where(t153, 1.0, v302*v306)
-    t154 = np.abs(v307)
-    t155 = v307 >= 0.0
-    v299 = np.where(t152, 1.0, 1.0/np.sqrt(v297))
-    v300 = np.where(t152, 1.0, v279*v299)
-    t156 = np.abs(v300)
-    t157 = v300 >= 0.0
-    v309 = np.sqrt(0.5*t154 + 0.5)
-    v308 = np.where(t153, 0.0, v303*v306)
-    v310 = 0.5*v308/v309
-    v311 = np.where(t155, v309, v310)
-    v313 = np.sqrt(0.5*t156 + 0.5)
-    v301 = np.where(t152, 0.0, v296*v299)
-    v314 = 0.5*v301/v313
-    v315 = np.where(t157, v313, v314)
-    v317 = v311*v315
-    t158 = v317*v317
-    v312 = np.where(t155, v310, v309)
-    v316 = np.where(t157, v314, v313)
-    v318 = -(v312*v316)
-    t159 = v318*v318
-    v319 = v311*v316
-    t160 = v319*v319
-    v320 = v312*v315
-    t161 = v320*v320
-    t162 = v317 + v317
-    v282 = t135*v13 + t138*v13 + t144*t53 + t145*t53 + t146*t52 - t136*v13 - t137*v13 - t143*t52
-    t163 = t162*v282
-    t164 = t162*v320
-    t165 = v318 + v318
-    t166 = t165*v319
-    t167 = v282*v320
-    t168 = v319 + v319
-    v280 = t135*v11 + t136*v11 + t141*t52 + t142*t52 + t145*t51 - t137*v11 - t138*v11 - t144*t51
-    v281 = t135*v12 + t137*v12 + t142*t53 + t143*t51 + t146*t51 - t136*v12 - t138*v12 - t141*t53
-    v321 = t158*v280 + t159*v280 + t164*v281 + t165*t167 + t166*v281 - t160*v280 - t161*v280 - t163*v319
-    v324 = -v321
-    v322 = t158*v281 + t160*v281 + t163*v318 + t166*v280 + t167*t168 - t159*v281 - t161*v281 - t164*v280
-    v325 = -v322
-    v326 = v324*v324 + v325*v325
-    t169 = v326 <= 1e-20
-    t170 = t154 >= np.abs(v308)
-    t171 = v308 >= 0.0
-    t172 = t156 >= np.abs(v301)
-    t173 = v301 >= 0.0
-    v328 = np.where(t169, 1.0, v324)
-    v329 = np.where(t169, 0.0, v325)
-    t174 = np.abs(v328) >= np.abs(v329)
-    t175 = v329 >= 0.0
-    v86 = np.where(t31, 1.0, 1.0/np.sqrt(v84))
+    v310 = 0.5*v81/v309
+    v311 = np.where(t122, v309, v310)
+    v313 = v311*v91
+    v312 = np.where(t122, v310, v309)
+    v315 = v312*v91
+    v317 = v313*v69 - v315*v70
+    t123 = v317*v317
+    v314 = -(v312*v92)
+    v316 = v311*v92
+    v318 = v314*v69 - v316*v70
+    t124 = v318*v318
+    v319 = v313*v70 + v315*v69
+    t125 = v319*v319
+    v320 = v314*v70 + v316*v69
+    t126 = v320*v320
+    t127 = t40*v317
+    t128 = t40*v320
+    t129 = v317*v320
+    t130 = v318*v319
+    t131 = v317*v318
+    t132 = v317*v319
+    t133 = v318*v320
+    t134 = v319*v320
+    t135 = t121 < np.abs(v81)
+    t136 = t17 < np.abs(v25)
+    v323 = t123*v10 + t126*v10 + t132*t46 + t133*t46 + t134*t43 - t124*v10 - t125*v10 - t131*t43
+    t137 = v323*v323
+    v343 = 1.0 - t137
+    v344 = np.sqrt(np.maximum(0.0, v343))
+    v348 = -v344
+    v349 = t137 + v348*v348
+    t138 = v349 <= 1e-20
+    v321 = t123*v8 + t124*v8 + t128*v318 + t129*t43 + t130*t43 - t125*v8 - t126*v8 - t127*v319
+    v354 = v321*v348
+    v322 = t123*v9 + t125*v9 + t127*v318 + t128*v319 + t130*t46 - t124*v9 - t126*v9 - t129*t46
+    v355 = v322*v348
+    v356 = v354*v354 + v355*v355
+    t139 = v356 <= 1e-20
+    v358 = 1.0/np.sqrt(np.maximum(1e-20, v356))
+    v359 = np.where(t139, 1.0, v354*v358)
+    t140 = np.abs(v359)
+    t141 = v359 >= 0.0
+    v351 = 1.0/np.sqrt(np.maximum(1e-20, v349))
+    v352 = np.where(t138, 1.0, v323*v351)
+    t142 = np.abs(v352)
+    t143 = v352 >= 0.0
+    v361 = np.sqrt(0.5*t140 + 0.5)
+    v360 = np.where(t139, 0.0, v355*v358)
+    v362 = 0.5*v360/v361
+    v363 = np.where(t141, v361, v362)
+    v365 = np.sqrt(0.5*t142 + 0.5)
+    v353 = np.where(t138, 0.0, v348*v351)
+    v366 = 0.5*v353/v365
+    v367 = np.where(t143, v365, v366)
+    v369 = v363*v367
+    t144 = v369*v369
+    v364 = np.where(t141, v362, v361)
+    v368 = np.where(t143, v366, v365)
+    v370 = -(v364*v368)
+    t145 = v370*v370
+    v371 = v363*v368
+    t146 = v371*v371
+    v372 = v364*v367
+    t147 = v372*v372
+    t148 = v369 + v369
+    v326 = t123*v13 + t126*v13 + t132*t53 + t133*t53 + t134*t52 - t124*v13 - t125*v13 - t131*t52
+    t149 = t148*v326
+    t150 = t148*v372
+    t151 = v370 + v370
+    t152 = t151*v371
+    t153 = v326*v372
+    t154 = v371 + v371
+    v324 = t123*v11 + t124*v11 + t129*t52 + t130*t52 + t133*t51 - t125*v11 - t126*v11 - t132*t51
+    v325 = t123*v12 + t125*v12 + t130*t53 + t131*t51 + t134*t51 - t124*v12 - t126*v12 - t129*t53
+    v373 = t144*v324 + t145*v324 + t150*v325 + t151*t153 + t152*v325 - t146*v324 - t147*v324 - t149*v371
+    v376 = -v373
+    v374 = t144*v325 + t146*v325 + t149*v370 + t152*v324 + t153*t154 - t145*v325 - t147*v325 - t150*v324
+    v377 = -v374
+    v378 = v376*v376 + v377*v377
+    t155 = v378 <= 1e-20
+    t156 = t140 < np.abs(v360)
+    t157 = t142 < np.abs(v353)
+    v380 = np.where(t155, 1.0, v376)
+    v381 = np.where(t155, 0.0, v377)
+    t158 = np.abs(v380) < np.abs(v381)
+    v86 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v84))
     v87 = np.where(t31, 1.0, v82*v86)
-    t176 = np.abs(v87)
-    t177 = v87 >= 0.0
-    v347 = np.sqrt(0.5*t176 + 0.5)
+    t159 = np.abs(v87)
+    t160 = v87 >= 0.0
+    v411 = np.sqrt(0.5*t159 + 0.5)
     v88 = np.where(t31, 0.0, v83*v86)
-    v348 = 0.5*v88/v347
-    v349 = np.where(t177, v347, v348)
-    v351 = v181*v349
-    v350 = np.where(t177, v348, v347)
-    v353 = v181*v350
-    v355 = v351*v69 - v353*v70
-    t178 = v355*v355
-    v352 = -(v182*v350)
-    v354 = v182*v349
-    v356 = v352*v69 - v354*v70
-    t179 = v356*v356
-    v357 = v351*v70 + v353*v69
-    t180 = v357*v357
-    v358 = v352*v70 + v354*v69
-    t181 = v358*v358
-    t182 = t40*v355
-    t183 = t40*v358
-    t184 = v355*v358
-    t185 = v356*v357
-    t186 = v355*v356
-    t187 = v355*v357
-    t188 = v356*v358
-    t189 = v357*v358
-    t190 = t176 >= np.abs(v88)
-    t191 = v88 >= 0.0
-    v361 = t178*v10 + t181*v10 + t187*t46 + t188*t46 + t189*t43 - t179*v10 - t180*v10 - t186*t43
-    t192 = v361*v361
-    v369 = 1.0 - t192
-    v370 = np.sqrt(np.maximum(0.0, v369))
-    v374 = -v370
-    v375 = t192 + v374*v374
-    t193 = v375 <= 1e-20
-    v359 = t178*v8 + t179*v8 + t183*v356 + t184*t43 + t185*t43 - t180*v8 - t181*v8 - t182*v357
-    v380 = v359*v374
-    v360 = t178*v9 + t180*v9 + t182*v356 + t183*v357 + t185*t46 - t179*v9 - t181*v9 - t184*t46
-    v381 = v360*v374
-    v382 = v380*v380 + v381*v381
-    t194 = v382 <= 1e-20
-    v384 = np.where(t194, 1.0, 1.0/np.sqrt(v382))
-    v385 = np.where(t194, 1.0, v380*v384)
-    t195 = np.abs(v385)
-    t196 = v385 >= 0.0
-    v377 = np.where(t193, 1.0, 1.0/np.sqrt(v375))
-    v378 = np.where(t193, 1.0, v361*v377)
-    t197 = np.abs(v378)
-    t198 = v378 >= 0.0
-    v387 = np.sqrt(0.5*t195 + 0.5)
-    v386 = np.where(t194, 0.0, v381*v384)
-    v388 = 0.5*v386/v387
-    v389 = np.where(t196, v387, v388)
-    v391 = np.sqrt(0.5*t197 + 0.5)
-    v379 = np.where(t193, 0.0, v374*v377)
-    v392 = 0.5*v379/v391
-    v393 = np.where(t198, v391, v392)
-    v395 = v389*v393
-    t199 = v395*v395
-    v390 = np.where(t196, v388, v387)
-    v394 = np.where(t198, v392, v391)
-    v396 = -(v390*v394)
-    t200 = v396*v396
-    v397 = v389*v394
-    t201 = v397*v397
-    v398 = v390*v393
-    t202 = v398*v398
-    t203 = v395 + v395
-    v364 = t178*v13 + t181*v13 + t187*t53 + t188*t53 + t189*t52 - t179*v13 - t180*v13 - t186*t52
-    t204 = t203*v364
-    t205 = t203*v398
-    t206 = v396 + v396
-    t207 = t206*v397
-    t208 = v364*v398
-    t209 = v397 + v397
-    v362 = t178*v11 + t179*v11 + t184*t52 + t185*t52 + t188*t51 - t180*v11 - t181*v11 - t187*t51
-    v363 = t178*v12 + t180*v12 + t185*t53 + t186*t51 + t189*t51 - t179*v12 - t181*v12 - t184*t53
-    v399 = t199*v362 + t200*v362 + t205*v363 + t206*t208 + t207*v363 - t201*v362 - t202*v362 - t204*v397
-    v402 = -v399
-    v400 = t199*v363 + t201*v363 + t204*v396 + t207*v362 + t208*t209 - t200*v363 - t202*v363 - t205*v362
-    v403 = -v400
-    v404 = v402*v402 + v403*v403
-    t210 = v404 <= 1e-20
-    t211 = t195 >= np.abs(v386)
-    t212 = v386 >= 0.0
-    t213 = t197 >= np.abs(v379)
-    t214 = v379 >= 0.0
-    v406 = np.where(t210, 1.0, v402)
-    v407 = np.where(t210, 0.0, v403)
-    t215 = np.abs(v406) >= np.abs(v407)
-    t216 = v407 >= 0.0
-    v125 = np.where(v123 < -1e-10, 1.0, 0.0)
+    v412 = 0.5*v88/v411
+    v413 = np.where(t160, v411, v412)
+    v415 = v205*v413
+    v414 = np.where(t160, v412, v411)
+    v417 = v205*v414
+    v419 = v415*v69 - v417*v70
+    t161 = v419*v419
+    v416 = -(v206*v414)
+    v418 = v206*v413
+    v420 = v416*v69 - v418*v70
+    t162 = v420*v420
+    v421 = v415*v70 + v417*v69
+    t163 = v421*v421
+    v422 = v416*v70 + v418*v69
+    t164 = v422*v422
+    t165 = t40*v419
+    t166 = t40*v422
+    t167 = v419*v422
+    t168 = v420*v421
+    t169 = v419*v420
+    t170 = v419*v421
+    t171 = v420*v422
+    t172 = v421*v422
+    t173 = t159 < np.abs(v88)
+    v425 = t161*v10 + t164*v10 + t170*t46 + t171*t46 + t172*t43 - t162*v10 - t163*v10 - t169*t43
+    t174 = v425*v425
+    v437 = 1.0 - t174
+    v438 = np.sqrt(np.maximum(0.0, v437))
+    v442 = -v438
+    v443 = t174 + v442*v442
+    t175 = v443 <= 1e-20
+    v423 = t161*v8 + t162*v8 + t166*v420 + t167*t43 + t168*t43 - t163*v8 - t164*v8 - t165*v421
+    v448 = v423*v442
+    v424 = t161*v9 + t163*v9 + t165*v420 + t166*v421 + t168*t46 - t162*v9 - t164*v9 - t167*t46
+    v449 = v424*v442
+    v450 = v448*v448 + v449*v449
+    t176 = v450 <= 1e-20
+    v452 = 1.0/np.sqrt(np.maximum(1e-20, v450))
+    v453 = np.where(t176, 1.0, v448*v452)
+    t177 = np.abs(v453)
+    t178 = v453 >= 0.0
+    v445 = 1.0/np.sqrt(np.maximum(1e-20, v443))
+    v446 = np.where(t175, 1.0, v425*v445)
+    t179 = np.abs(v446)
+    t180 = v446 >= 0.0
+    v455 = np.sqrt(0.5*t177 + 0.5)
+    v454 = np.where(t176, 0.0, v449*v452)
+    v456 = 0.5*v454/v455
+    v457 = np.where(t178, v455, v456)
+    v459 = np.sqrt(0.5*t179 + 0.5)
+    v447 = np.where(t175, 0.0, v442*v445)
+    v460 = 0.5*v447/v459
+    v461 = np.where(t180, v459, v460)
+    v463 = v457*v461
+    t181 = v463*v463
+    v458 = np.where(t178, v456, v455)
+    v462 = np.where(t180, v460, v459)
+    v464 = -(v458*v462)
+    t182 = v464*v464
+    v465 = v457*v462
+    t183 = v465*v465
+    v466 = v458*v461
+    t184 = v466*v466
+    t185 = v463 + v463
+    v428 = t161*v13 + t164*v13 + t170*t53 + t171*t53 + t172*t52 - t162*v13 - t163*v13 - t169*t52
+    t186 = t185*v428
+    t187 = t185*v466
+    t188 = v464 + v464
+    t189 = t188*v465
+    t190 = v428*v466
+    t191 = v465 + v465
+    v426 = t161*v11 + t162*v11 + t167*t52 + t168*t52 + t171*t51 - t163*v11 - t164*v11 - t170*t51
+    v427 = t161*v12 + t163*v12 + t168*t53 + t169*t51 + t172*t51 - t162*v12 - t164*v12 - t167*t53
+    v467 = t181*v426 + t182*v426 + t187*v427 + t188*t190 + t189*v427 - t183*v426 - t184*v426 - t186*v465
+    v470 = -v467
+    v468 = t181*v427 + t183*v427 + t186*v464 + t189*v426 + t190*t191 - t182*v427 - t184*v427 - t187*v426
+    v471 = -v468
+    v472 = v470*v470 + v471*v471
+    t192 = v472 <= 1e-20
+    t193 = t177 < np.abs(v454)
+    t194 = t179 < np.abs(v447)
+    v474 = np.where(t192, 1.0, v470)
+    v475 = np.where(t192, 0.0, v471)
+    t195 = np.abs(v474) < np.abs(v475)
+    v137 = np.where(v135 < -1e-10, 1.0, 0.0)
     v20 = np.where(np.abs(v16) > 0.18000000001799998, 1.0, 0.0)
     v36 = np.where(v34 < -1.6774249999999897e-10, 1.0, 0.0)
-    v177 = np.maximum(np.maximum(v125, v20), v36)
-    v126 = np.where(v123 <= 1e-12, 1.0, 0.0)
-    v130 = np.where(t64, 1.0, 0.0)
-    v137 = np.where(t65, 1.0, 0.0)
-    v159 = np.where(t81, 1.0, 0.0)
+    v201 = np.maximum(np.maximum(v137, v20), v36)
+    v138 = np.where(v135 <= 1e-12, 1.0, 0.0)
+    v142 = np.where(t59, 1.0, 0.0)
+    v149 = np.where(t60, 1.0, 0.0)
+    v171 = np.where(t76, 1.0, 0.0)
     v21 = np.where(v18 <= 3.24e-14, 1.0, 0.0)
     v37 = np.where(v34 <= 1.6774249999999895e-12, 1.0, 0.0)
     v43 = np.where(t22, 1.0, 0.0)
     v50 = np.where(t25, 1.0, 0.0)
-    v178 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v126, v130), v137), v159), v21), v37), v43), v50)
-    t217 = v177 + 4.0*v178 + 1.0
-    v211 = np.where(v209 < -1e-10, 1.0, 0.0)
-    v263 = np.maximum(np.maximum(v20, v211), v36)
-    v212 = np.where(v209 <= 1e-12, 1.0, 0.0)
-    v216 = np.where(t109, 1.0, 0.0)
-    v223 = np.where(t110, 1.0, 0.0)
-    v245 = np.where(t126, 1.0, 0.0)
+    v202 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v138, v142), v149), v171), v21), v37), v43), v50)
+    t196 = v201 + 4.0*v202 + 1.0
+    v243 = np.where(v241 < -1e-10, 1.0, 0.0)
+    v307 = np.maximum(np.maximum(v20, v243), v36)
+    v244 = np.where(v241 <= 1e-12, 1.0, 0.0)
+    v248 = np.where(t100, 1.0, 0.0)
+    v255 = np.where(t101, 1.0, 0.0)
+    v277 = np.where(t117, 1.0, 0.0)
     v57 = np.where(t26, 1.0, 0.0)
     v64 = np.where(t27, 1.0, 0.0)
-    v264 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v21, v212), v216), v223), v245), v37), v57), v64)
-    t218 = v263 + 4.0*v264 + 1.0
-    v293 = np.where(v291 < -1e-10, 1.0, 0.0)
-    v345 = np.maximum(np.maximum(v20, v293), v36)
-    v294 = np.where(v291 <= 1e-12, 1.0, 0.0)
-    v298 = np.where(t152, 1.0, 0.0)
-    v305 = np.where(t153, 1.0, 0.0)
-    v327 = np.where(t169, 1.0, 0.0)
+    v308 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v21, v244), v248), v255), v277), v37), v57), v64)
+    t197 = v307 + 4.0*v308 + 1.0
+    v345 = np.where(v343 < -1e-10, 1.0, 0.0)
+    v409 = np.maximum(np.maximum(v20, v345), v36)
+    v346 = np.where(v343 <= 1e-12, 1.0, 0.0)
+    v350 = np.where(t138, 1.0, 0.0)
+    v357 = np.where(t139, 1.0, 0.0)
+    v379 = np.where(t155, 1.0, 0.0)
     v78 = np.where(t30, 1.0, 0.0)
-    v346 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v21, v294), v298), v305), v327), v37), v50), v78)
-    t219 = v345 + 4.0*v346 + 1.0
-    v371 = np.where(v369 < -1e-10, 1.0, 0.0)
-    v423 = np.maximum(np.maximum(v20, v36), v371)
-    v372 = np.where(v369 <= 1e-12, 1.0, 0.0)
-    v376 = np.where(t193, 1.0, 0.0)
-    v383 = np.where(t194, 1.0, 0.0)
-    v405 = np.where(t210, 1.0, 0.0)
+    v410 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v21, v346), v350), v357), v37), v379), v50), v78)
+    t198 = v409 + 4.0*v410 + 1.0
+    v439 = np.where(v437 < -1e-10, 1.0, 0.0)
+    v503 = np.maximum(np.maximum(v20, v36), v439)
+    v440 = np.where(v437 <= 1e-12, 1.0, 0.0)
+    v444 = np.where(t175, 1.0, 0.0)
+    v451 = np.where(t176, 1.0, 0.0)
+    v473 = np.where(t192, 1.0, 0.0)
     v85 = np.where(t31, 1.0, 0.0)
-    v424 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v21, v37), v372), v376), v383), v405), v64), v85)
-    t220 = v423 + 4.0*v424 + 1.0
+    v504 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v21, v37), v440), v444), v451), v473), v64), v85)
+    t199 = v503 + 4.0*v504 + 1.0
     v38 = np.where(v34 <= 1.6774249999999896e-18, 1.0, 0.0)
-    t221 = 1.0 - v38
+    t200 = 1.0 - v38
     v22 = np.where(v18 <= 3.24e-20, 1.0, 0.0)
-    t222 = 1.0 - v22
-    t223 = t221*t222
-    v111 = np.where(t54, v53, v52)
-    v112 = np.where(t54, v52, v53)
+    t201 = 1.0 - v22
+    t202 = t200*t201
+    v111 = np.where(t54, v52, v53)
+    v112 = np.where(t54, v53, v52)
     v113 = np.arctan(v111/v112)
-    v114 = np.where((t33) & (t54), v113, np.where(t54, v113 + np.where(t55, 3.141592653589793, t56), np.where(t55, t57, t58) - v113))
-    v115 = np.where(t59, v46, v45)
-    v116 = np.where(t59, v45, v46)
-    v117 = np.arctan(v115/v116)
-    v118 = np.where((t35) & (t59), v117, np.where(t59, v117 + np.where(t60, 3.141592653589793, t56), np.where(t60, t57, t58) - v117))
-    v119 = np.where(t61, t16, v23)
-    v120 = np.where(t61, v23, t16)
+    v114 = np.copysign(t55, v53)
+    v115 = np.copysign(3.141592653589793, v53)
+    v116 = np.where(t54, v114, np.where(t33, 0.0, v115))
+    v117 = np.where(t54, -v113, v113)
+    v118 = v116 + v117
+    v119 = np.where(t56, v45, v46)
+    v120 = np.where(t56, v46, v45)
     v121 = np.arctan(v119/v120)
-    v122 = np.where((t19) & (t61), v121, np.where(t61, v121 + np.where(t62, 3.141592653589793, t56), np.where(t62, t57, t58) - v121))
-    v127 = np.where(v123 <= 1e-18, 1.0, 0.0)
-    v162 = np.where(t82, v140, v139)
-    v163 = np.where(t82, v139, v140)
-    v164 = np.arctan(v162/v163)
-    v165 = np.where((t67) & (t82), v164, np.where(t82, v164 + np.where(t83, 3.141592653589793, t56), np.where(t83, t57, t58) - v164))
-    v166 = np.where(t84, v133, v132)
-    v167 = np.where(t84, v132, v133)
-    v168 = np.arctan(v166/v167)
-    v169 = np.where((t69) & (t84), v168, np.where(t84, v168 + np.where(t85, 3.141592653589793, t56), np.where(t85, t57, t58) - v168))
-    v170 = np.where(t86, v161, v160)
-    v171 = np.where(t86, v160, v161)
-    v172 = np.arctan(v170/v171)
-    v173 = np.where((t86) & (v160 >= 0.0), v172, np.where(t86, v172 + np.where(t87, 3.141592653589793, t56), np.where(t87, t57, t58) - v172))
-    v174 = np.where(v165 > 0.0, t56 + v165, v165 + 3.141592653589793)
-    v175 = -v169
-    v176 = np.where(v173 > 0.0, t56 + v173, v173 + 3.141592653589793)
-    v201 = np.where(t104, v67, v66)
-    v202 = np.where(t104, v66, v67)
-    v203 = np.arctan(v201/v202)
-    v204 = np.where((t104) & (t89), v203, np.where(t104, v203 + np.where(t105, 3.141592653589793, t56), np.where(t105, t57, t58) - v203))
-    v205 = np.where(t106, v60, v59)
-    v206 = np.where(t106, v59, v60)
-    v207 = np.arctan(v205/v206)
-    v208 = np.where((t106) & (t91), v207, np.where(t106, v207 + np.where(t107, 3.141592653589793, t56), np.where(t107, t57, t58) - v207))
-    v213 = np.where(v209 <= 1e-18, 1.0, 0.0)
-    v248 = np.where(t127, v226, v225)
-    v249 = np.where(t127, v225, v226)
-    v250 = np.arctan(v248/v249)
-    v251 = np.where((t112) & (t127), v250, np.where(t127, v250 + np.where(t128, 3.141592653589793, t56), np.where(t128, t57, t58) - v250))
-    v252 = np.where(t129, v219, v218)
-    v253 = np.where(t129, v218, v219)
-    v254 = np.arctan(v252/v253)
-    v255 = np.where((t114) & (t129), v254, np.where(t129, v254 + np.where(t130, 3.141592653589793, t56), np.where(t130, t57, t58) - v254))
-    v256 = np.where(t131, v247, v246)
-    v257 = np.where(t131, v246, v247)
-    v258 = np.arctan(v256/v257)
-    v259 = np.where((t131) & (v246 >= 0.0), v258, np.where(t131, v258 + np.where(t132, 3.141592653589793, t56), np.where(t132, t57, t58) - v258))
-    v260 = np.where(v251 > 0.0, t56 + v251, v251 + 3.141592653589793)
-    v261 = -v255
-    v262 = np.where(v259 > 0.0, t56 + v259, v259 + 3.141592653589793)
-    v283 = np.where(t147, v81, v80)
-    v284 = np.where(t147, v80, v81)
-    v285 = np.arctan(v283/v284)
-    v286 = np.where((t134) & (t147), v285, np.where(t147, v285 + np.where(t148, 3.141592653589793, t56), np.where(t148, t57, t58) - v285))
-    v287 = np.where(t149, v25, v23)
-    v288 = np.where(t149, v23, v25)
-    v289 = np.arctan(v287/v288)
-    v290 = np.where((t149) & (t19), v289, np.where(t149, v289 + np.where(t150, 3.141592653589793, t56), np.where(t150, t57, t58) - v289))
-    v295 = np.where(v291 <= 1e-18, 1.0, 0.0)
-    v330 = np.where(t170, v308, v307)
-    v331 = np.where(t170, v307, v308)
-    v332 = np.arctan(v330/v331)
-    v333 = np.where((t155) & (t170), v332, np.where(t170, v332 + np.where(t171, 3.141592653589793, t56), np.where(t171, t57, t58) - v332))
-    v334 = np.where(t172, v301, v300)
-    v335 = np.where(t172, v300, v301)
-    v336 = np.arctan(v334/v335)
-    v337 = np.where((t157) & (t172), v336, np.where(t172, v336 + np.where(t173, 3.141592653589793, t56), np.where(t173, t57, t58) - v336))
-    v338 = np.where(t174, v329, v328)
-    v339 = np.where(t174, v328, v329)
-    v340 = np.arctan(v338/v339)
-    v341 = np.where((t174) & (v328 >= 0.0), v340, np.where(t174, v340 + np.where(t175, 3.141592653589793, t56), np.where(t175, t57, t58) - v340))
-    v342 = np.where(v333 > 0.0, t56 + v333, v333 + 3.141592653589793)
-    v343 = -v337
-    v344 = np.where(v341 > 0.0, t56 + v341, v341 + 3.141592653589793)
-    v365 = np.where(t190, v88, v87)
-    v366 = np.where(t190, v87, v88)
-    v367 = np.arctan(v365/v366)
-    v368 = np.where((t177) & (t190), v367, np.where(t190, v367 + np.where(t191, 3.141592653589793, t56), np.where(t191, t57, t58) - v367))
-    v373 = np.where(v369 <= 1e-18, 1.0, 0.0)
-    v408 = np.where(t211, v386, v385)
-    v409 = np.where(t211, v385, v386)
-    v410 = np.arctan(v408/v409)
-    v411 = np.where((t196) & (t211), v410, np.where(t211, v410 + np.where(t212, 3.141592653589793, t56), np.where(t212, t57, t58) - v410))
-    v412 = np.where(t213, v379, v378)
-    v413 = np.where(t213, v378, v379)
-    v414 = np.arctan(v412/v413)
-    v415 = np.where((t198) & (t213), v414, np.where(t213, v414 + np.where(t214, 3.141592653589793, t56), np.where(t214, t57, t58) - v414))
-    v416 = np.where(t215, v407, v406)
-    v417 = np.where(t215, v406, v407)
-    v418 = np.arctan(v416/v417)
-    v419 = np.where((t215) & (v406 >= 0.0), v418, np.where(t215, v418 + np.where(t216, 3.141592653589793, t56), np.where(t216, t57, t58) - v418))
-    v420 = np.where(v411 > 0.0, t56 + v411, v411 + 3.141592653589793)
-    v421 = -v415
-    v422 = np.where(v419 > 0.0, t56 + v419, v419 + 3.141592653589793)
+    v122 = np.copysign(t55, v46)
+    v123 = np.copysign(3.141592653589793, v46)
+    v124 = np.where(t56, v122, np.where(t35, 0.0, v123))
+    v125 = np.where(t56, -v121, v121)
+    v126 = v124 + v125
+    v127 = np.where(t57, v23, t16)
+    v128 = np.where(t57, t16, v23)
+    v129 = np.arctan(v127/v128)
+    v130 = np.copysign(t55, t16)
+    v131 = np.copysign(3.141592653589793, t16)
+    v132 = np.where(t57, v130, np.where(t19, 0.0, v131))
+    v133 = np.where(t57, -v129, v129)
+    v134 = v132 + v133
+    v139 = np.where(v135 <= 1e-18, 1.0, 0.0)
+    v174 = np.where(t77, v151, v152)
+    v175 = np.where(t77, v152, v151)
+    v176 = np.arctan(v174/v175)
+    v177 = np.copysign(t55, v152)
+    v178 = np.copysign(3.141592653589793, v152)
+    v179 = np.where(t77, v177, np.where(t62, 0.0, v178))
+    v180 = np.where(t77, -v176, v176)
+    v181 = v179 + v180
+    v182 = np.where(t78, v144, v145)
+    v183 = np.where(t78, v145, v144)
+    v184 = np.arctan(v182/v183)
+    v185 = np.copysign(t55, v145)
+    v186 = np.copysign(3.141592653589793, v145)
+    v187 = np.where(t78, v185, np.where(t64, 0.0, v186))
+    v188 = np.where(t78, -v184, v184)
+    v189 = v187 + v188
+    v190 = np.where(t79, v172, v173)
+    v191 = np.where(t79, v173, v172)
+    v192 = np.arctan(v190/v191)
+    v193 = np.copysign(t55, v173)
+    v194 = np.copysign(3.141592653589793, v173)
+    v195 = np.where(t79, v193, np.where(v172 >= 0.0, 0.0, v194))
+    v196 = np.where(t79, -v192, v192)
+    v197 = v195 + v196
+    v198 = np.where(v181 > 0.0, t80 + v181, v181 + 3.141592653589793)
+    v199 = -v189
+    v200 = np.where(v197 > 0.0, t80 + v197, v197 + 3.141592653589793)
+    v225 = np.where(t97, v66, v67)
+    v226 = np.where(t97, v67, v66)
+    v227 = np.arctan(v225/v226)
+    v228 = np.copysign(t55, v67)
+    v229 = np.copysign(3.141592653589793, v67)
+    v230 = np.where(t97, v228, np.where(t82, 0.0, v229))
+    v231 = np.where(t97, -v227, v227)
+    v232 = v230 + v231
+    v233 = np.where(t98, v59, v60)
+    v234 = np.where(t98, v60, v59)
+    v235 = np.arctan(v233/v234)
+    v236 = np.copysign(t55, v60)
+    v237 = np.copysign(3.141592653589793, v60)
+    v238 = np.where(t98, v236, np.where(t84, 0.0, v237))
+    v239 = np.where(t98, -v235, v235)
+    v240 = v238 + v239
+    v245 = np.where(v241 <= 1e-18, 1.0, 0.0)
+    v280 = np.where(t118, v257, v258)
+    v281 = np.where(t118, v258, v257)
+    v282 = np.arctan(v280/v281)
+    v283 = np.copysign(t55, v258)
+    v284 = np.copysign(3.141592653589793, v258)
+    v285 = np.where(t118, v283, np.where(t103, 0.0, v284))
+    v286 = np.where(t118, -v282, v282)
+    v287 = v285 + v286
+    v288 = np.where(t119, v250, v251)
+    v289 = np.where(t119, v251, v250)
+    v290 = np.arctan(v288/v289)
+    v291 = np.copysign(t55, v251)
+    v292 = np.copysign(3.141592653589793, v251)
+    v293 = np.where(t119, v291, np.where(t105, 0.0, v292))
+    v294 = np.where(t119, -v290, v290)
+    v295 = v293 + v294
+    v296 = np.where(t120, v278, v279)
+    v297 = np.where(t120, v279, v278)
+    v298 = np.arctan(v296/v297)
+    v299 = np.copysign(t55, v279)
+    v300 = np.copysign(3.141592653589793, v279)
+    v301 = np.where(t120, v299, np.where(v278 >= 0.0, 0.0, v300))
+    v302 = np.where(t120, -v298, v298)
+    v303 = v301 + v302
+    v304 = np.where(v287 > 0.0, t80 + v287, v287 + 3.141592653589793)
+    v305 = -v295
+    v306 = np.where(v303 > 0.0, t80 + v303, v303 + 3.141592653589793)
+    v327 = np.where(t135, v80, v81)
+    v328 = np.where(t135, v81, v80)
+    v329 = np.arctan(v327/v328)
+    v330 = np.copysign(t55, v81)
+    v331 = np.copysign(3.141592653589793, v81)
+    v332 = np.where(t135, v330, np.where(t122, 0.0, v331))
+    v333 = np.where(t135, -v329, v329)
+    v334 = v332 + v333
+    v335 = np.where(t136, v23, v25)
+    v336 = np.where(t136, v25, v23)
+    v337 = np.arctan(v335/v336)
+    v338 = np.copysign(t55, v25)
+    v339 = np.copysign(3.141592653589793, v25)
+    v340 = np.where(t136, v338, np.where(t19, 0.0, v339))
+    v341 = np.where(t136, -v337, v337)
+    v342 = v340 + v341
+    v347 = np.where(v343 <= 1e-18, 1.0, 0.0)
+    v382 = np.where(t156, v359, v360)
+    v383 = np.where(t156, v360, v359)
+    v384 = np.arctan(v382/v383)
+    v385 = np.copysign(t55, v360)
+    v386 = np.copysign(3.141592653589793, v360)
+    v387 = np.where(t156, v385, np.where(t141, 0.0, v386))
+    v388 = np.where(t156, -v384, v384)
+    v389 = v387 + v388
+    v390 = np.where(t157, v352, v353)
+    v391 = np.where(t157, v353, v352)
+    v392 = np.arctan(v390/v391)
+    v393 = np.copysign(t55, v353)
+    v394 = np.copysign(3.141592653589793, v353)
+    v395 = np.where(t157, v393, np.where(t143, 0.0, v394))
+    v396 = np.where(t157, -v392, v392)
+    v397 = v395 + v396
+    v398 = np.where(t158, v380, v381)
+    v399 = np.where(t158, v381, v380)
+    v400 = np.arctan(v398/v399)
+    v401 = np.copysign(t55, v381)
+    v402 = np.copysign(3.141592653589793, v381)
+    v403 = np.where(t158, v401, np.where(v380 >= 0.0, 0.0, v402))
+    v404 = np.where(t158, -v400, v400)
+    v405 = v403 + v404
+    v406 = np.where(v389 > 0.0, t80 + v389, v389 + 3.141592653589793)
+    v407 = -v397
+    v408 = np.where(v405 > 0.0, t80 + v405, v405 + 3.141592653589793)
+    v429 = np.where(t173, v87, v88)
+    v430 = np.where(t173, v88, v87)
+    v431 = np.arctan(v429/v430)
+    v432 = np.copysign(t55, v88)
+    v433 = np.copysign(3.141592653589793, v88)
+    v434 = np.where(t173, v432, np.where(t160, 0.0, v433))
+    v435 = np.where(t173, -v431, v431)
+    v436 = v434 + v435
+    v441 = np.where(v437 <= 1e-18, 1.0, 0.0)
+    v476 = np.where(t193, v453, v454)
+    v477 = np.where(t193, v454, v453)
+    v478 = np.arctan(v476/v477)
+    v479 = np.copysign(t55, v454)
+    v480 = np.copysign(3.141592653589793, v454)
+    v481 = np.where(t193, v479, np.where(t178, 0.0, v480))
+    v482 = np.where(t193, -v478, v478)
+    v483 = v481 + v482
+    v484 = np.where(t194, v446, v447)
+    v485 = np.where(t194, v447, v446)
+    v486 = np.arctan(v484/v485)
+    v487 = np.copysign(t55, v447)
+    v488 = np.copysign(3.141592653589793, v447)
+    v489 = np.where(t194, v487, np.where(t180, 0.0, v488))
+    v490 = np.where(t194, -v486, v486)
+    v491 = v489 + v490
+    v492 = np.where(t195, v474, v475)
+    v493 = np.where(t195, v475, v474)
+    v494 = np.arctan(v492/v493)
+    v495 = np.copysign(t55, v475)
+    v496 = np.copysign(3.141592653589793, v475)
+    v497 = np.where(t195, v495, np.where(v474 >= 0.0, 0.0, v496))
+    v498 = np.where(t195, -v494, v494)
+    v499 = v497 + v498
+    v500 = np.where(v483 > 0.0, t80 + v483, v483 + 3.141592653589793)
+    v501 = -v491
+    v502 = np.where(v499 > 0.0, t80 + v499, v499 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v114
-    out[..., 1] = v118
-    out[..., 2] = v122
-    out[..., 3] = v165
-    out[..., 4] = v169
-    out[..., 5] = v173
-    out[..., 6] = v114
-    out[..., 7] = v118
-    out[..., 8] = v122
-    out[..., 9] = v174
-    out[..., 10] = v175
-    out[..., 11] = v176
-    out[..., 12] = v204
-    out[..., 13] = v208
-    out[..., 14] = v122
-    out[..., 15] = v251
-    out[..., 16] = v255
-    out[..., 17] = v259
-    out[..., 18] = v204
-    out[..., 19] = v208
-    out[..., 20] = v122
-    out[..., 21] = v260
-    out[..., 22] = v261
-    out[..., 23] = v262
-    out[..., 24] = v114
-    out[..., 25] = v286
-    out[..., 26] = v290
-    out[..., 27] = v333
-    out[..., 28] = v337
-    out[..., 29] = v341
-    out[..., 30] = v114
-    out[..., 31] = v286
-    out[..., 32] = v290
-    out[..., 33] = v342
-    out[..., 34] = v343
-    out[..., 35] = v344
-    out[..., 36] = v204
-    out[..., 37] = v368
-    out[..., 38] = v290
-    out[..., 39] = v411
-    out[..., 40] = v415
-    out[..., 41] = v419
-    out[..., 42] = v204
-    out[..., 43] = v368
-    out[..., 44] = v290
-    out[..., 45] = v420
-    out[..., 46] = v421
-    out[..., 47] = v422
-    out[..., 0] = t217
-    out[..., 1] = t217
-    out[..., 2] = t218
-    out[..., 3] = t218
-    out[..., 4] = t219
-    out[..., 5] = t219
-    out[..., 6] = t220
-    out[..., 7] = t220
+    out[..., 0] = v118
+    out[..., 1] = v126
+    out[..., 2] = v134
+    out[..., 3] = v181
+    out[..., 4] = v189
+    out[..., 5] = v197
+    out[..., 6] = v118
+    out[..., 7] = v126
+    out[..., 8] = v134
+    out[..., 9] = v198
+    out[..., 10] = v199
+    out[..., 11] = v200
+    out[..., 12] = v232
+    out[..., 13] = v240
+    out[..., 14] = v134
+    out[..., 15] = v287
+    out[..., 16] = v295
+    out[..., 17] = v303
+    out[..., 18] = v232
+    out[..., 19] = v240
+    out[..., 20] = v134
+    out[..., 21] = v304
+    out[..., 22] = v305
+    out[..., 23] = v306
+    out[..., 24] = v118
+    out[..., 25] = v334
+    out[..., 26] = v342
+    out[..., 27] = v389
+    out[..., 28] = v397
+    out[..., 29] = v405
+    out[..., 30] = v118
+    out[..., 31] = v334
+    out[..., 32] = v342
+    out[..., 33] = v406
+    out[..., 34] = v407
+    out[..., 35] = v408
+    out[..., 36] = v232
+    out[..., 37] = v436
+    out[..., 38] = v342
+    out[..., 39] = v483
+    out[..., 40] = v491
+    out[..., 41] = v499
+    out[..., 42] = v232
+    out[..., 43] = v436
+    out[..., 44] = v342
+    out[..., 45] = v500
+    out[..., 46] = v501
+    out[..., 47] = v502
+    out[..., 0] = t196
+    out[..., 1] = t196
+    out[..., 2] = t197
+    out[..., 3] = t197
+    out[..., 4] = t198
+    out[..., 5] = t198
+    out[..., 6] = t199
+    out[..., 7] = t199
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v127)*(1.0 - v137)
-    out[..., 2] = t221
-    out[..., 3] = t221*(1.0 - v213)*(1.0 - v223)
-    out[..., 4] = t222
-    out[..., 5] = t222*(1.0 - v295)*(1.0 - v305)
-    out[..., 6] = t223
-    out[..., 7] = t223*(1.0 - v373)*(1.0 - v383)
+    out[..., 1] = (1.0 - v139)*(1.0 - v149)
+    out[..., 2] = t200
+    out[..., 3] = t200*(1.0 - v245)*(1.0 - v255)
+    out[..., 4] = t201
+    out[..., 5] = t201*(1.0 - v347)*(1.0 - v357)
+    out[..., 6] = t202
+    out[..., 7] = t202*(1.0 - v441)*(1.0 - v451)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 
-# ops: mul=676 add=487 neg=34 div=57 sqrt=40 trig=22 (atan=22) cmp=210
+# ops: mul=676 add=465 neg=55 div=57 sqrt=40 trig=22 (atan=22) cmp=248
 def _ik_dualquat(pose):
     """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -1647,7 +1765,7 @@ def _ik_dualquat(pose):
     t2 = qy*qy
     t3 = qz*qz
     v0 = t0 + t1 + t2 + t3
-    v1 = np.where(v0 <= 0.0, 1.0, 1.0/v0)
+    v1 = 1.0/np.maximum(0.5, v0)
     t4 = v1 + v1
     t5 = qw*t4
     t6 = qy*t5
@@ -1776,11 +1894,11 @@ def _ik_dualquat(pose):
     v117 = v23*v90 - t52
     v118 = v116*v116 + v117*v117
     t55 = v118 <= 2.8137546306249646e-20
-    v65 = np.where(t43, 1.0, 1.0/np.sqrt(v63))
+    v65 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v63))
     v66 = np.where(t43, 1.0, v61*v65)
     t56 = np.abs(v66)
     t57 = v66 >= 0.0
-    v58 = np.where(t40, 1.0, 1.0/np.sqrt(v56))
+    v58 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v56))
     v59 = np.where(t40, 1.0, v54*v58)
     t58 = np.abs(v59)
     t59 = v59 >= 0.0
@@ -1817,628 +1935,693 @@ def _ik_dualquat(pose):
     t72 = t64*v137
     t73 = t67*v138
     t74 = t70*v138
-    t75 = t56 >= np.abs(v67)
-    t76 = v67 >= 0.0
-    t77 = -3.141592653589793
-    t78 = 1.5707963267948966
-    t79 = -t78
-    t80 = t58 >= np.abs(v60)
-    t81 = v60 >= 0.0
-    t82 = t32 >= np.abs(t31)
-    t83 = t31 >= 0.0
+    t75 = t56 < np.abs(v67)
+    t76 = 1.5707963267948966
+    t77 = t58 < np.abs(v60)
+    t78 = t32 < np.abs(t31)
     v141 = t60*v4 + t63*v4 + t72*v2 + t73*v2 + t74*v3 - t61*v4 - t62*v4 - t71*v3
-    t84 = v141*v141
-    v157 = 1.0 - t84
-    v158 = np.sqrt(np.maximum(0.0, v157))
-    v162 = -v158
-    v163 = t84 + v162*v162
-    t85 = v163 <= 1e-20
+    t79 = v141*v141
+    v169 = 1.0 - t79
+    v170 = np.sqrt(np.maximum(0.0, v169))
+    v174 = -v170
+    v175 = t79 + v174*v174
+    t80 = v175 <= 1e-20
     v139 = t60*v2 + t61*v2 + t66*v3 + t67*t69 + t68*v3 - t62*v2 - t63*v2 - t65*v137
-    v168 = v139*v162
+    v180 = v139*v174
     v140 = t60*v3 + t62*v3 + t65*v136 + t68*v2 + t69*t70 - t61*v3 - t63*v3 - t66*v2
-    v169 = v140*v162
-    v170 = v168*v168 + v169*v169
-    t86 = v170 <= 1e-20
-    v172 = np.where(t86, 1.0, 1.0/np.sqrt(v170))
-    v173 = np.where(t86, 1.0, v168*v172)
-    t87 = np.abs(v173)
-    t88 = v173 >= 0.0
-    v165 = np.where(t85, 1.0, 1.0/np.sqrt(v163))
-    v166 = np.where(t85, 1.0, v141*v165)
-    t89 = np.abs(v166)
-    t90 = v166 >= 0.0
-    v175 = np.sqrt(0.5*t87 + 0.5)
-    v174 = np.where(t86, 0.0, v169*v172)
-    v176 = 0.5*v174/v175
-    v177 = np.where(t88, v175, v176)
-    v179 = np.sqrt(0.5*t89 + 0.5)
-    v167 = np.where(t85, 0.0, v162*v165)
-    v180 = 0.5*v167/v179
-    v181 = np.where(t90, v179, v180)
-    v183 = v177*v181
-    t91 = v183*v183
-    v178 = np.where(t88, v176, v175)
-    v182 = np.where(t90, v180, v179)
-    v184 = -(v178*v182)
-    t92 = v184*v184
-    v185 = v177*v182
-    t93 = v185*v185
-    v186 = v178*v181
-    t94 = v186*v186
-    t95 = v183 + v183
+    v181 = v140*v174
+    v182 = v180*v180 + v181*v181
+    t81 = v182 <= 1e-20
+    v184 = 1.0/np.sqrt(np.maximum(1e-20, v182))
+    v185 = np.where(t81, 1.0, v180*v184)
+    t82 = np.abs(v185)
+    t83 = v185 >= 0.0
+    v177 = 1.0/np.sqrt(np.maximum(1e-20, v175))
+    v178 = np.where(t80, 1.0, v141*v177)
+    t84 = np.abs(v178)
+    t85 = v178 >= 0.0
+    v187 = np.sqrt(0.5*t82 + 0.5)
+    v186 = np.where(t81, 0.0, v181*v184)
+    v188 = 0.5*v186/v187
+    v189 = np.where(t83, v187, v188)
+    v191 = np.sqrt(0.5*t84 + 0.5)
+    v179 = np.where(t80, 0.0, v174*v177)
+    v192 = 0.5*v179/v191
+    v193 = np.where(t85, v191, v192)
+    v195 = v189*v193
+    t86 = v195*v195
+    v190 = np.where(t83, v188, v187)
+    v194 = np.where(t85, v192, v191)
+    v196 = -(v190*v194)
+    t87 = v196*v196
+    v197 = v189*v194
+    t88 = v197*v197
+    v198 = v190*v193
+    t89 = v198*v198
+    t90 = v195 + v195
     v25 = -t12 - t13 - t14 - t24
     v26 = -t22 - t23
     v27 = t6 - t8
     v144 = t60*v27 + t63*v27 + t72*v25 + t73*v25 + t74*v26 - t61*v27 - t62*v27 - t71*v26
-    t96 = t95*v144
-    t97 = t95*v186
-    t98 = v184 + v184
-    t99 = t98*v185
-    t100 = v144*v186
-    t101 = v185 + v185
+    t91 = t90*v144
+    t92 = t90*v198
+    t93 = v196 + v196
+    t94 = t93*v197
+    t95 = v144*v198
+    t96 = v197 + v197
     v142 = t60*v25 + t61*v25 + t66*v26 + t68*v26 + t73*v27 - t62*v25 - t63*v25 - t72*v27
     v143 = t60*v26 + t62*v26 + t68*v25 + t71*v27 + t74*v27 - t61*v26 - t63*v26 - t66*v25
-    v187 = t100*t98 + t91*v142 + t92*v142 + t97*v143 + t99*v143 - t93*v142 - t94*v142 - t96*v185
-    v190 = -v187
-    v188 = t100*t101 + t91*v143 + t93*v143 + t96*v184 + t99*v142 - t92*v143 - t94*v143 - t97*v142
-    v191 = -v188
-    v192 = v190*v190 + v191*v191
-    t102 = v192 <= 1e-20
-    t103 = t87 >= np.abs(v174)
-    t104 = v174 >= 0.0
-    t105 = t89 >= np.abs(v167)
-    t106 = v167 >= 0.0
-    v194 = np.where(t102, 1.0, v190)
-    v195 = np.where(t102, 0.0, v191)
-    t107 = np.abs(v194) >= np.abs(v195)
-    t108 = v195 >= 0.0
-    v79 = np.where(t45, 1.0, 1.0/np.sqrt(v77))
+    v199 = t86*v142 + t87*v142 + t92*v143 + t93*t95 + t94*v143 - t88*v142 - t89*v142 - t91*v197
+    v202 = -v199
+    v200 = t86*v143 + t88*v143 + t91*v196 + t94*v142 + t95*t96 - t87*v143 - t89*v143 - t92*v142
+    v203 = -v200
+    v204 = v202*v202 + v203*v203
+    t97 = v204 <= 1e-20
+    t98 = t82 < np.abs(v186)
+    t99 = t84 < np.abs(v179)
+    v206 = np.where(t97, 1.0, v202)
+    v207 = np.where(t97, 0.0, v203)
+    t100 = np.abs(v206) < np.abs(v207)
+    t101 = -3.141592653589793
+    v79 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v77))
     v80 = np.where(t45, 1.0, v75*v79)
-    t109 = np.abs(v80)
-    t110 = v80 >= 0.0
-    v72 = np.where(t44, 1.0, 1.0/np.sqrt(v70))
+    t102 = np.abs(v80)
+    t103 = v80 >= 0.0
+    v72 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v70))
     v73 = np.where(t44, 1.0, v68*v72)
-    t111 = np.abs(v73)
-    t112 = v73 >= 0.0
-    v213 = np.sqrt(0.5*t109 + 0.5)
+    t104 = np.abs(v73)
+    t105 = v73 >= 0.0
+    v237 = np.sqrt(0.5*t102 + 0.5)
     v81 = np.where(t45, 0.0, v76*v79)
-    v214 = 0.5*v81/v213
-    v215 = np.where(t110, v213, v214)
-    v217 = np.sqrt(0.5*t111 + 0.5)
+    v238 = 0.5*v81/v237
+    v239 = np.where(t103, v237, v238)
+    v241 = np.sqrt(0.5*t104 + 0.5)
     v74 = np.where(t44, 0.0, v69*v72)
-    v218 = 0.5*v74/v217
-    v219 = np.where(t112, v217, v218)
-    v221 = v215*v219
-    v220 = np.where(t112, v218, v217)
-    v223 = v215*v220
-    v225 = v221*v42 - v223*v43
-    t113 = v225*v225
-    v216 = np.where(t110, v214, v213)
-    v222 = -(v216*v220)
-    v224 = v216*v219
-    v226 = v222*v42 - v224*v43
-    t114 = v226*v226
-    v227 = v221*v43 + v223*v42
-    t115 = v227*v227
-    v228 = v222*v43 + v224*v42
-    t116 = v228*v228
-    t117 = v225 + v225
-    t118 = t117*v4
-    t119 = t117*v228
-    t120 = v226 + v226
-    t121 = t120*v227
-    t122 = v228*v4
-    t123 = v227 + v227
-    t124 = t117*v226
-    t125 = t117*v227
-    t126 = t120*v228
-    t127 = t123*v228
-    t128 = t109 >= np.abs(v81)
-    t129 = v81 >= 0.0
-    t130 = t111 >= np.abs(v74)
-    t131 = v74 >= 0.0
-    v231 = t113*v4 + t116*v4 + t125*v2 + t126*v2 + t127*v3 - t114*v4 - t115*v4 - t124*v3
-    t132 = v231*v231
-    v243 = 1.0 - t132
-    v244 = np.sqrt(np.maximum(0.0, v243))
-    v248 = -v244
-    v249 = t132 + v248*v248
-    t133 = v249 <= 1e-20
-    v229 = t113*v2 + t114*v2 + t119*v3 + t120*t122 + t121*v3 - t115*v2 - t116*v2 - t118*v227
-    v254 = v229*v248
-    v230 = t113*v3 + t115*v3 + t118*v226 + t121*v2 + t122*t123 - t114*v3 - t116*v3 - t119*v2
-    v255 = v230*v248
-    v256 = v254*v254 + v255*v255
-    t134 = v256 <= 1e-20
-    v258 = np.where(t134, 1.0, 1.0/np.sqrt(v256))
-    v259 = np.where(t134, 1.0, v254*v258)
-    t135 = np.abs(v259)
-    t136 = v259 >= 0.0
-    v251 = np.where(t133, 1.0, 1.0/np.sqrt(v249))
-    v252 = np.where(t133, 1.0, v231*v251)
-    t137 = np.abs(v252)
-    t138 = v252 >= 0.0
-    v261 = np.sqrt(0.5*t135 + 0.5)
-    v260 = np.where(t134, 0.0, v255*v258)
-    v262 = 0.5*v260/v261
-    v263 = np.where(t136, v261, v262)
-    v265 = np.sqrt(0.5*t137 + 0.5)
-    v253 = np.where(t133, 0.0, v248*v251)
-    v266 = 0.5*v253/v265
-    v267 = np.where(t138, v265, v266)
-    v269 = v263*v267
-    t139 = v269*v269
-    v264 = np.where(t136, v262, v261)
-    v268 = np.where(t138, v266, v265)
-    v270 = -(v264*v268)
-    t140 = v270*v270
-    v271 = v263*v268
-    t141 = v271*v271
-    v272 = v264*v267
-    t142 = v272*v272
-    t143 = v269 + v269
-    v234 = t113*v27 + t116*v27 + t125*v25 + t126*v25 + t127*v26 - t114*v27 - t115*v27 - t124*v26
-    t144 = t143*v234
-    t145 = t143*v272
-    t146 = v270 + v270
-    t147 = t146*v271
-    t148 = v234*v272
-    t149 = v271 + v271
-    v232 = t113*v25 + t114*v25 + t119*v26 + t121*v26 + t126*v27 - t115*v25 - t116*v25 - t125*v27
-    v233 = t113*v26 + t115*v26 + t121*v25 + t124*v27 + t127*v27 - t114*v26 - t116*v26 - t119*v25
-    v273 = t139*v232 + t140*v232 + t145*v233 + t146*t148 + t147*v233 - t141*v232 - t142*v232 - t144*v271
-    v276 = -v273
-    v274 = t139*v233 + t141*v233 + t144*v270 + t147*v232 + t148*t149 - t140*v233 - t142*v233 - t145*v232
-    v277 = -v274
-    v278 = v276*v276 + v277*v277
-    t150 = v278 <= 1e-20
-    t151 = t135 >= np.abs(v260)
-    t152 = v260 >= 0.0
-    t153 = t137 >= np.abs(v253)
-    t154 = v253 >= 0.0
-    v280 = np.where(t150, 1.0, v276)
-    v281 = np.where(t150, 0.0, v277)
-    t155 = np.abs(v280) >= np.abs(v281)
-    t156 = v281 >= 0.0
-    v106 = np.where(t53, 1.0, 1.0/np.sqrt(v104))
+    v242 = 0.5*v74/v241
+    v243 = np.where(t105, v241, v242)
+    v245 = v239*v243
+    v244 = np.where(t105, v242, v241)
+    v247 = v239*v244
+    v249 = v245*v42 - v247*v43
+    t106 = v249*v249
+    v240 = np.where(t103, v238, v237)
+    v246 = -(v240*v244)
+    v248 = v240*v243
+    v250 = v246*v42 - v248*v43
+    t107 = v250*v250
+    v251 = v245*v43 + v247*v42
+    t108 = v251*v251
+    v252 = v246*v43 + v248*v42
+    t109 = v252*v252
+    t110 = v249 + v249
+    t111 = t110*v4
+    t112 = t110*v252
+    t113 = v250 + v250
+    t114 = t113*v251
+    t115 = v252*v4
+    t116 = v251 + v251
+    t117 = t110*v250
+    t118 = t110*v251
+    t119 = t113*v252
+    t120 = t116*v252
+    t121 = t102 < np.abs(v81)
+    t122 = t104 < np.abs(v74)
+    v255 = t106*v4 + t109*v4 + t118*v2 + t119*v2 + t120*v3 - t107*v4 - t108*v4 - t117*v3
+    t123 = v255*v255
+    v275 = 1.0 - t123
+    v276 = np.sqrt(np.maximum(0.0, v275))
+    v280 = -v276
+    v281 = t123 + v280*v280
+    t124 = v281 <= 1e-20
+    v253 = t106*v2 + t107*v2 + t112*v3 + t113*t115 + t114*v3 - t108*v2 - t109*v2 - t111*v251
+    v286 = v253*v280
+    v254 = t106*v3 + t108*v3 + t111*v250 + t114*v2 + t115*t116 - t107*v3 - t109*v3 - t112*v2
+    v287 = v254*v280
+    v288 = v286*v286 + v287*v287
+    t125 = v288 <= 1e-20
+    v290 = 1.0/np.sqrt(np.maximum(1e-20, v288))
+    v291 = np.where(t125, 1.0, v286*v290)
+    t126 = np.abs(v291)
+    t127 = v291 >= 0.0
+    v283 = 1.0/np.sqrt(np.maximum(1e-20, v281))
+    v284 = np.where(t124, 1.0, v255*v283)
+    t128 = np.abs(v284)
+    t129 = v284 >= 0.0
+    v293 = np.sqrt(0.5*t126 + 0.5)
+    v292 = np.where(t125, 0.0, v287*v290)
+    v294 = 0.5*v292/v293
+    v295 = np.where(t127, v293, v294)
+    v297 = np.sqrt(0.5*t128 + 0.5)
+    v285 = np.where(t124, 0.0, v280*v283)
+    v298 = 0.5*v285/v297
+    v299 = np.where(t129, v297, v298)
+    v301 = v295*v299
+    t130 = v301*v301
+    v296 = np.where(t127, v294, v293)
+    v300 = np.where(t129, v298, v297)
+    v302 = -(v296*v300)
+    t131 = v302*v302
+    v303 = v295*v300
+    t132 = v303*v303
+    v304 = v296*v299
+    t133 = v304*v304
+    t134 = v301 + v301
+    v258 = t106*v27 + t109*v27 + t118*v25 + t119*v25 + t120*v26 - t107*v27 - t108*v27 - t117*v26
+    t135 = t134*v258
+    t136 = t134*v304
+    t137 = v302 + v302
+    t138 = t137*v303
+    t139 = v258*v304
+    t140 = v303 + v303
+    v256 = t106*v25 + t107*v25 + t112*v26 + t114*v26 + t119*v27 - t108*v25 - t109*v25 - t118*v27
+    v257 = t106*v26 + t108*v26 + t114*v25 + t117*v27 + t120*v27 - t107*v26 - t109*v26 - t112*v25
+    v305 = t130*v256 + t131*v256 + t136*v257 + t137*t139 + t138*v257 - t132*v256 - t133*v256 - t135*v303
+    v308 = -v305
+    v306 = t130*v257 + t132*v257 + t135*v302 + t138*v256 + t139*t140 - t131*v257 - t133*v257 - t136*v256
+    v309 = -v306
+    v310 = v308*v308 + v309*v309
+    t141 = v310 <= 1e-20
+    t142 = t126 < np.abs(v292)
+    t143 = t128 < np.abs(v285)
+    v312 = np.where(t141, 1.0, v308)
+    v313 = np.where(t141, 0.0, v309)
+    t144 = np.abs(v312) < np.abs(v313)
+    v106 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v104))
     v107 = np.where(t53, 1.0, v102*v106)
-    t157 = np.abs(v107)
-    t158 = v107 >= 0.0
-    v99 = np.where(t50, 1.0, 1.0/np.sqrt(v97))
+    t145 = np.abs(v107)
+    t146 = v107 >= 0.0
+    v99 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v97))
     v100 = np.where(t50, 1.0, v95*v99)
-    t159 = np.abs(v100)
-    t160 = v100 >= 0.0
-    v299 = np.sqrt(0.5*t157 + 0.5)
+    t147 = np.abs(v100)
+    t148 = v100 >= 0.0
+    v343 = np.sqrt(0.5*t145 + 0.5)
     v108 = np.where(t53, 0.0, v103*v106)
-    v300 = 0.5*v108/v299
-    v301 = np.where(t158, v299, v300)
-    v303 = np.sqrt(0.5*t159 + 0.5)
+    v344 = 0.5*v108/v343
+    v345 = np.where(t146, v343, v344)
+    v347 = np.sqrt(0.5*t147 + 0.5)
     v101 = np.where(t50, 0.0, v96*v99)
-    v304 = 0.5*v101/v303
-    v305 = np.where(t160, v303, v304)
-    v307 = v301*v305
-    v306 = np.where(t160, v304, v303)
-    v309 = v301*v306
-    v311 = v307*v83 - v309*v84
-    t161 = v311*v311
-    v302 = np.where(t158, v300, v299)
-    v308 = -(v302*v306)
-    v310 = v302*v305
-    v312 = v308*v83 - v310*v84
-    t162 = v312*v312
-    v313 = v307*v84 + v309*v83
-    t163 = v313*v313
-    v314 = v308*v84 + v310*v83
-    t164 = v314*v314
-    t165 = v311 + v311
-    t166 = t165*v4
-    t167 = t165*v314
-    t168 = v312 + v312
-    t169 = t168*v313
-    t170 = v314*v4
-    t171 = v313 + v313
-    t172 = t165*v312
-    t173 = t165*v313
-    t174 = t168*v314
-    t175 = t171*v314
-    t176 = t157 >= np.abs(v108)
-    t177 = v108 >= 0.0
-    t178 = t159 >= np.abs(v101)
-    t179 = v101 >= 0.0
-    t180 = t32 >= np.abs(v39)
-    t181 = v39 >= 0.0
-    v317 = t161*v4 + t164*v4 + t173*v2 + t174*v2 + t175*v3 - t162*v4 - t163*v4 - t172*v3
-    t182 = v317*v317
-    v333 = 1.0 - t182
-    v334 = np.sqrt(np.maximum(0.0, v333))
-    v338 = -v334
-    v339 = t182 + v338*v338
-    t183 = v339 <= 1e-20
-    v315 = t161*v2 + t162*v2 + t167*v3 + t168*t170 + t169*v3 - t163*v2 - t164*v2 - t166*v313
-    v344 = v315*v338
-    v316 = t161*v3 + t163*v3 + t166*v312 + t169*v2 + t170*t171 - t162*v3 - t164*v3 - t167*v2
-    v345 = v316*v338
-    v346 = v344*v344 + v345*v345
-    t184 = v346 <= 1e-20
-    v348 = np.where(t184, 1.0, 1.0/np.sqrt(v346))
-    v349 = np.where(t184, 1.0, v344*v348)
-    t185 = np.abs(v349)
-    t186 = v349 >= 0.0
-    v341 = np.where(t183, 1.0, 1.0/np.sqrt(v339))
-    v342 = np.where(t183, 1.0, v317*v341)
-    t187 = np.abs(v342)
-    t188 = v342 >= 0.0
-    v351 = np.sqrt(0.5*t185 + 0.5)
-    v350 = np.where(t184, 0.0, v345*v348)
-    v352 = 0.5*v350/v351
-    v353 = np.where(t186, v351, v352)
-    v355 = np.sqrt(0.5*t187 + 0.5)
-    v343 = np.where(t183, 0.0, v338*v341)
-    v356 = 0.5*v343/v355
-    v357 = np.where(t188, v355, v356)
-    v359 = v353*v357
-    t189 = v359*v359
-    v354 = np.where(t186, v352, v351)
-    v358 = np.where(t188, v356, v355)
-    v360 = -(v354*v358)
-    t190 = v360*v360
-    v361 = v353*v358
-    t191 = v361*v361
-    v362 = v354*v357
-    t192 = v362*v362
-    t193 = v359 + v359
-    v320 = t161*v27 + t164*v27 + t173*v25 + t174*v25 + t175*v26 - t162*v27 - t163*v27 - t172*v26
-    t194 = t193*v320
-    t195 = t193*v362
-    t196 = v360 + v360
-    t197 = t196*v361
-    t198 = v320*v362
-    t199 = v361 + v361
-    v318 = t161*v25 + t162*v25 + t167*v26 + t169*v26 + t174*v27 - t163*v25 - t164*v25 - t173*v27
-    v319 = t161*v26 + t163*v26 + t169*v25 + t172*v27 + t175*v27 - t162*v26 - t164*v26 - t167*v25
-    v363 = t189*v318 + t190*v318 + t195*v319 + t196*t198 + t197*v319 - t191*v318 - t192*v318 - t194*v361
-    v366 = -v363
-    v364 = t189*v319 + t191*v319 + t194*v360 + t197*v318 + t198*t199 - t190*v319 - t192*v319 - t195*v318
-    v367 = -v364
-    v368 = v366*v366 + v367*v367
-    t200 = v368 <= 1e-20
-    t201 = t185 >= np.abs(v350)
-    t202 = v350 >= 0.0
-    t203 = t187 >= np.abs(v343)
-    t204 = v343 >= 0.0
-    v370 = np.where(t200, 1.0, v366)
-    v371 = np.where(t200, 0.0, v367)
-    t205 = np.abs(v370) >= np.abs(v371)
-    t206 = v371 >= 0.0
-    v120 = np.where(t55, 1.0, 1.0/np.sqrt(v118))
+    v348 = 0.5*v101/v347
+    v349 = np.where(t148, v347, v348)
+    v351 = v345*v349
+    v350 = np.where(t148, v348, v347)
+    v353 = v345*v350
+    v355 = v351*v83 - v353*v84
+    t149 = v355*v355
+    v346 = np.where(t146, v344, v343)
+    v352 = -(v346*v350)
+    v354 = v346*v349
+    v356 = v352*v83 - v354*v84
+    t150 = v356*v356
+    v357 = v351*v84 + v353*v83
+    t151 = v357*v357
+    v358 = v352*v84 + v354*v83
+    t152 = v358*v358
+    t153 = v355 + v355
+    t154 = t153*v4
+    t155 = t153*v358
+    t156 = v356 + v356
+    t157 = t156*v357
+    t158 = v358*v4
+    t159 = v357 + v357
+    t160 = t153*v356
+    t161 = t153*v357
+    t162 = t156*v358
+    t163 = t159*v358
+    t164 = t145 < np.abs(v108)
+    t165 = t147 < np.abs(v101)
+    t166 = t32 < np.abs(v39)
+    v361 = t149*v4 + t152*v4 + t161*v2 + t162*v2 + t163*v3 - t150*v4 - t151*v4 - t160*v3
+    t167 = v361*v361
+    v389 = 1.0 - t167
+    v390 = np.sqrt(np.maximum(0.0, v389))
+    v394 = -v390
+    v395 = t167 + v394*v394
+    t168 = v395 <= 1e-20
+    v359 = t149*v2 + t150*v2 + t155*v3 + t156*t158 + t157*v3 - t151*v2 - t152*v2 - t154*v357
+    v400 = v359*v394
+    v360 = t149*v3 + t151*v3 + t154*v356 + t157*v2 + t158*t159 - t150*v3 - t152*v3 - t155*v2
+    v401 = v360*v394
+    v402 = v400*v400 + v401*v401
+    t169 = v402 <= 1e-20
+    v404 = 1.0/np.sqrt(np.maximum(1e-20, v402))
+    v405 = np.where(t169, 1.0, v400*v404)
+    t170 = np.abs(v405)
+    t171 = v405 >= 0.0
+    v397 = 1.0/np.sqrt(np.maximum(1e-20, v395))
+    v398 = np.where(t168, 1.0, v361*v397)
+    t172 = np.abs(v398)
+    t173 = v398 >= 0.0
+    v407 = np.sqrt(0.5*t170 + 0.5)
+    v406 = np.where(t169, 0.0, v401*v404)
+    v408 = 0.5*v406/v407
+    v409 = np.where(t171, v407, v408)
+    v411 = np.sqrt(0.5*t172 + 0.5)
+    v399 = np.where(t168, 0.0, v394*v397)
+    v412 = 0.5*v399/v411
+    v413 = np.where(t173, v411, v412)
+    v415 = v409*v413
+    t174 = v415*v415
+    v410 = np.where(t171, v408, v407)
+    v414 = np.where(t173, v412, v411)
+    v416 = -(v410*v414)
+    t175 = v416*v416
+    v417 = v409*v414
+    t176 = v417*v417
+    v418 = v410*v413
+    t177 = v418*v418
+    t178 = v415 + v415
+    v364 = t149*v27 + t152*v27 + t161*v25 + t162*v25 + t163*v26 - t150*v27 - t151*v27 - t160*v26
+    t179 = t178*v364
+    t180 = t178*v418
+    t181 = v416 + v416
+    t182 = t181*v417
+    t183 = v364*v418
+    t184 = v417 + v417
+    v362 = t149*v25 + t150*v25 + t155*v26 + t157*v26 + t162*v27 - t151*v25 - t152*v25 - t161*v27
+    v363 = t149*v26 + t151*v26 + t157*v25 + t160*v27 + t163*v27 - t150*v26 - t152*v26 - t155*v25
+    v419 = t174*v362 + t175*v362 + t180*v363 + t181*t183 + t182*v363 - t176*v362 - t177*v362 - t179*v417
+    v422 = -v419
+    v420 = t174*v363 + t176*v363 + t179*v416 + t182*v362 + t183*t184 - t175*v363 - t177*v363 - t180*v362
+    v423 = -v420
+    v424 = v422*v422 + v423*v423
+    t185 = v424 <= 1e-20
+    t186 = t170 < np.abs(v406)
+    t187 = t172 < np.abs(v399)
+    v426 = np.where(t185, 1.0, v422)
+    v427 = np.where(t185, 0.0, v423)
+    t188 = np.abs(v426) < np.abs(v427)
+    v120 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v118))
     v121 = np.where(t55, 1.0, v116*v120)
-    t207 = np.abs(v121)
-    t208 = v121 >= 0.0
-    v113 = np.where(t54, 1.0, 1.0/np.sqrt(v111))
+    t189 = np.abs(v121)
+    t190 = v121 >= 0.0
+    v113 = 1.0/np.sqrt(np.maximum(2.8137546306249646e-20, v111))
     v114 = np.where(t54, 1.0, v109*v113)
-    t209 = np.abs(v114)
-    t210 = v114 >= 0.0
-    v389 = np.sqrt(0.5*t207 + 0.5)
+    t191 = np.abs(v114)
+    t192 = v114 >= 0.0
+    v457 = np.sqrt(0.5*t189 + 0.5)
     v122 = np.where(t55, 0.0, v117*v120)
-    v390 = 0.5*v122/v389
-    v391 = np.where(t208, v389, v390)
-    v393 = np.sqrt(0.5*t209 + 0.5)
+    v458 = 0.5*v122/v457
+    v459 = np.where(t190, v457, v458)
+    v461 = np.sqrt(0.5*t191 + 0.5)
     v115 = np.where(t54, 0.0, v110*v113)
-    v394 = 0.5*v115/v393
-    v395 = np.where(t210, v393, v394)
-    v397 = v391*v395
-    v396 = np.where(t210, v394, v393)
-    v399 = v391*v396
-    v401 = v397*v83 - v399*v84
-    t211 = v401*v401
-    v392 = np.where(t208, v390, v389)
-    v398 = -(v392*v396)
-    v400 = v392*v395
-    v402 = v398*v83 - v400*v84
-    t212 = v402*v402
-    v403 = v397*v84 + v399*v83
-    t213 = v403*v403
-    v404 = v398*v84 + v400*v83
-    t214 = v404*v404
-    t215 = v401 + v401
-    t216 = t215*v4
-    t217 = t215*v404
-    t218 = v402 + v402
-    t219 = t218*v403
-    t220 = v4*v404
-    t221 = v403 + v403
-    t222 = t215*v402
-    t223 = t215*v403
-    t224 = t218*v404
-    t225 = t221*v404
-    t226 = t207 >= np.abs(v122)
-    t227 = v122 >= 0.0
-    t228 = t209 >= np.abs(v115)
-    t229 = v115 >= 0.0
-    v407 = t211*v4 + t214*v4 + t223*v2 + t224*v2 + t225*v3 - t212*v4 - t213*v4 - t222*v3
-    t230 = v407*v407
-    v419 = 1.0 - t230
-    v420 = np.sqrt(np.maximum(0.0, v419))
-    v424 = -v420
-    v425 = t230 + v424*v424
-    t231 = v425 <= 1e-20
-    v405 = t211*v2 + t212*v2 + t217*v3 + t218*t220 + t219*v3 - t213*v2 - t214*v2 - t216*v403
-    v430 = v405*v424
-    v406 = t211*v3 + t213*v3 + t216*v402 + t219*v2 + t220*t221 - t212*v3 - t214*v3 - t217*v2
-    v431 = v406*v424
-    v432 = v430*v430 + v431*v431
-    t232 = v432 <= 1e-20
-    v434 = np.where(t232, 1.0, 1.0/np.sqrt(v432))
-    v435 = np.where(t232, 1.0, v430*v434)
-    t233 = np.abs(v435)
-    t234 = v435 >= 0.0
-    v427 = np.where(t231, 1.0, 1.0/np.sqrt(v425))
-    v428 = np.where(t231, 1.0, v407*v427)
-    t235 = np.abs(v428)
-    t236 = v428 >= 0.0
-    v437 = np.sqrt(0.5*t233 + 0.5)
-    v436 = np.where(t232, 0.0, v431*v434)
-    v438 = 0.5*v436/v437
-    v439 = np.where(t234, v437, v438)
-    v441 = np.sqrt(0.5*t235 + 0.5)
-    v429 = np.where(t231, 0.0, v424*v427)
-    v442 = 0.5*v429/v441
-    v443 = np.where(t236, v441, v442)
-    v445 = v439*v443
-    t237 = v445*v445
-    v440 = np.where(t234, v438, v437)
-    v444 = np.where(t236, v442, v441)
-    v446 = -(v440*v444)
-    t238 = v446*v446
-    v447 = v439*v444
-    t239 = v447*v447
-    v448 = v440*v443
-    t240 = v448*v448
-    t241 = v445 + v445
-    v410 = t211*v27 + t214*v27 + t223*v25 + t224*v25 + t225*v26 - t212*v27 - t213*v27 - t222*v26
-    t242 = t241*v410
-    t243 = t241*v448
-    t244 = v446 + v446
-    t245 = t244*v447
-    t246 = v410*v448
-    t247 = v447 + v447
-    v408 = t211*v25 + t212*v25 + t217*v26 + t219*v26 + t224*v27 - t213*v25 - t214*v25 - t223*v27
-    v409 = t211*v26 + t213*v26 + t219*v25 + t222*v27 + t225*v27 - t212*v26 - t214*v26 - t217*v25
-    v449 = t237*v408 + t238*v408 + t243*v409 + t244*t246 + t245*v409 - t239*v408 - t240*v408 - t242*v447
-    v452 = -v449
-    v450 = t237*v409 + t239*v409 + t242*v446 + t245*v408 + t246*t247 - t238*v409 - t240*v409 - t243*v408
-    v453 = -v450
-    v454 = v452*v452 + v453*v453
-    t248 = v454 <= 1e-20
-    t249 = t233 >= np.abs(v436)
-    t250 = v436 >= 0.0
-    t251 = t235 >= np.abs(v429)
-    t252 = v429 >= 0.0
-    v456 = np.where(t248, 1.0, v452)
-    v457 = np.where(t248, 0.0, v453)
-    t253 = np.abs(v456) >= np.abs(v457)
-    t254 = v457 >= 0.0
-    v159 = np.where(v157 < -1e-10, 1.0, 0.0)
+    v462 = 0.5*v115/v461
+    v463 = np.where(t192, v461, v462)
+    v465 = v459*v463
+    v464 = np.where(t192, v462, v461)
+    v467 = v459*v464
+    v469 = v465*v83 - v467*v84
+    t193 = v469*v469
+    v460 = np.where(t190, v458, v457)
+    v466 = -(v460*v464)
+    v468 = v460*v463
+    v470 = v466*v83 - v468*v84
+    t194 = v470*v470
+    v471 = v465*v84 + v467*v83
+    t195 = v471*v471
+    v472 = v466*v84 + v468*v83
+    t196 = v472*v472
+    t197 = v469 + v469
+    t198 = t197*v4
+    t199 = t197*v472
+    t200 = v470 + v470
+    t201 = t200*v471
+    t202 = v4*v472
+    t203 = v471 + v471
+    t204 = t197*v470
+    t205 = t197*v471
+    t206 = t200*v472
+    t207 = t203*v472
+    t208 = t189 < np.abs(v122)
+    t209 = t191 < np.abs(v115)
+    v475 = t193*v4 + t196*v4 + t205*v2 + t206*v2 + t207*v3 - t194*v4 - t195*v4 - t204*v3
+    t210 = v475*v475
+    v495 = 1.0 - t210
+    v496 = np.sqrt(np.maximum(0.0, v495))
+    v500 = -v496
+    v501 = t210 + v500*v500
+    t211 = v501 <= 1e-20
+    v473 = t193*v2 + t194*v2 + t199*v3 + t200*t202 + t201*v3 - t195*v2 - t196*v2 - t198*v471
+    v506 = v473*v500
+    v474 = t193*v3 + t195*v3 + t198*v470 + t201*v2 + t202*t203 - t194*v3 - t196*v3 - t199*v2
+    v507 = v474*v500
+    v508 = v506*v506 + v507*v507
+    t212 = v508 <= 1e-20
+    v510 = 1.0/np.sqrt(np.maximum(1e-20, v508))
+    v511 = np.where(t212, 1.0, v506*v510)
+    t213 = np.abs(v511)
+    t214 = v511 >= 0.0
+    v503 = 1.0/np.sqrt(np.maximum(1e-20, v501))
+    v504 = np.where(t211, 1.0, v475*v503)
+    t215 = np.abs(v504)
+    t216 = v504 >= 0.0
+    v513 = np.sqrt(0.5*t213 + 0.5)
+    v512 = np.where(t212, 0.0, v507*v510)
+    v514 = 0.5*v512/v513
+    v515 = np.where(t214, v513, v514)
+    v517 = np.sqrt(0.5*t215 + 0.5)
+    v505 = np.where(t211, 0.0, v500*v503)
+    v518 = 0.5*v505/v517
+    v519 = np.where(t216, v517, v518)
+    v521 = v515*v519
+    t217 = v521*v521
+    v516 = np.where(t214, v514, v513)
+    v520 = np.where(t216, v518, v517)
+    v522 = -(v516*v520)
+    t218 = v522*v522
+    v523 = v515*v520
+    t219 = v523*v523
+    v524 = v516*v519
+    t220 = v524*v524
+    t221 = v521 + v521
+    v478 = t193*v27 + t196*v27 + t205*v25 + t206*v25 + t207*v26 - t194*v27 - t195*v27 - t204*v26
+    t222 = t221*v478
+    t223 = t221*v524
+    t224 = v522 + v522
+    t225 = t224*v523
+    t226 = v478*v524
+    t227 = v523 + v523
+    v476 = t193*v25 + t194*v25 + t199*v26 + t201*v26 + t206*v27 - t195*v25 - t196*v25 - t205*v27
+    v477 = t193*v26 + t195*v26 + t201*v25 + t204*v27 + t207*v27 - t194*v26 - t196*v26 - t199*v25
+    v525 = t217*v476 + t218*v476 + t223*v477 + t224*t226 + t225*v477 - t219*v476 - t220*v476 - t222*v523
+    v528 = -v525
+    v526 = t217*v477 + t219*v477 + t222*v522 + t225*v476 + t226*t227 - t218*v477 - t220*v477 - t223*v476
+    v529 = -v526
+    v530 = v528*v528 + v529*v529
+    t228 = v530 <= 1e-20
+    t229 = t213 < np.abs(v512)
+    t230 = t215 < np.abs(v505)
+    v532 = np.where(t228, 1.0, v528)
+    v533 = np.where(t228, 0.0, v529)
+    t231 = np.abs(v532) < np.abs(v533)
+    v171 = np.where(v169 < -1e-10, 1.0, 0.0)
     v34 = np.where(np.abs(v30) > 0.18000000001799998, 1.0, 0.0)
     v50 = np.where(v48 < -1.6774249999999897e-10, 1.0, 0.0)
-    v211 = np.maximum(np.maximum(v159, v34), v50)
-    v160 = np.where(v157 <= 1e-12, 1.0, 0.0)
-    v164 = np.where(t85, 1.0, 0.0)
-    v171 = np.where(t86, 1.0, 0.0)
-    v193 = np.where(t102, 1.0, 0.0)
+    v235 = np.maximum(np.maximum(v171, v34), v50)
+    v172 = np.where(v169 <= 1e-12, 1.0, 0.0)
+    v176 = np.where(t80, 1.0, 0.0)
+    v183 = np.where(t81, 1.0, 0.0)
+    v205 = np.where(t97, 1.0, 0.0)
     v35 = np.where(v32 <= 3.24e-14, 1.0, 0.0)
     v51 = np.where(v48 <= 1.6774249999999895e-12, 1.0, 0.0)
     v57 = np.where(t40, 1.0, 0.0)
     v64 = np.where(t43, 1.0, 0.0)
-    v212 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v160, v164), v171), v193), v35), v51), v57), v64)
-    t255 = v211 + 4.0*v212 + 1.0
-    v245 = np.where(v243 < -1e-10, 1.0, 0.0)
-    v297 = np.maximum(np.maximum(v245, v34), v50)
-    v246 = np.where(v243 <= 1e-12, 1.0, 0.0)
-    v250 = np.where(t133, 1.0, 0.0)
-    v257 = np.where(t134, 1.0, 0.0)
-    v279 = np.where(t150, 1.0, 0.0)
+    v236 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v172, v176), v183), v205), v35), v51), v57), v64)
+    t232 = v235 + 4.0*v236 + 1.0
+    v277 = np.where(v275 < -1e-10, 1.0, 0.0)
+    v341 = np.maximum(np.maximum(v277, v34), v50)
+    v278 = np.where(v275 <= 1e-12, 1.0, 0.0)
+    v282 = np.where(t124, 1.0, 0.0)
+    v289 = np.where(t125, 1.0, 0.0)
+    v311 = np.where(t141, 1.0, 0.0)
     v71 = np.where(t44, 1.0, 0.0)
     v78 = np.where(t45, 1.0, 0.0)
-    v298 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v246, v250), v257), v279), v35), v51), v71), v78)
-    t256 = v297 + 4.0*v298 + 1.0
-    v335 = np.where(v333 < -1e-10, 1.0, 0.0)
+    v342 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v278, v282), v289), v311), v35), v51), v71), v78)
+    t233 = v341 + 4.0*v342 + 1.0
+    v391 = np.where(v389 < -1e-10, 1.0, 0.0)
     v91 = np.where(v89 < -1.6774249999999897e-10, 1.0, 0.0)
-    v387 = np.maximum(np.maximum(v335, v34), v91)
+    v455 = np.maximum(np.maximum(v34, v391), v91)
     v105 = np.where(t53, 1.0, 0.0)
-    v336 = np.where(v333 <= 1e-12, 1.0, 0.0)
-    v340 = np.where(t183, 1.0, 0.0)
-    v347 = np.where(t184, 1.0, 0.0)
-    v369 = np.where(t200, 1.0, 0.0)
+    v392 = np.where(v389 <= 1e-12, 1.0, 0.0)
+    v396 = np.where(t168, 1.0, 0.0)
+    v403 = np.where(t169, 1.0, 0.0)
+    v425 = np.where(t185, 1.0, 0.0)
     v92 = np.where(v89 <= 1.6774249999999895e-12, 1.0, 0.0)
     v98 = np.where(t50, 1.0, 0.0)
-    v388 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v105, v336), v340), v347), v35), v369), v92), v98)
-    t257 = v387 + 4.0*v388 + 1.0
-    v421 = np.where(v419 < -1e-10, 1.0, 0.0)
-    v473 = np.maximum(np.maximum(v34, v421), v91)
+    v456 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v105, v35), v392), v396), v403), v425), v92), v98)
+    t234 = v455 + 4.0*v456 + 1.0
+    v497 = np.where(v495 < -1e-10, 1.0, 0.0)
+    v561 = np.maximum(np.maximum(v34, v497), v91)
     v112 = np.where(t54, 1.0, 0.0)
     v119 = np.where(t55, 1.0, 0.0)
-    v422 = np.where(v419 <= 1e-12, 1.0, 0.0)
-    v426 = np.where(t231, 1.0, 0.0)
-    v433 = np.where(t232, 1.0, 0.0)
-    v455 = np.where(t248, 1.0, 0.0)
-    v474 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v112, v119), v35), v422), v426), v433), v455), v92)
-    t258 = v473 + 4.0*v474 + 1.0
+    v498 = np.where(v495 <= 1e-12, 1.0, 0.0)
+    v502 = np.where(t211, 1.0, 0.0)
+    v509 = np.where(t212, 1.0, 0.0)
+    v531 = np.where(t228, 1.0, 0.0)
+    v562 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v112, v119), v35), v498), v502), v509), v531), v92)
+    t235 = v561 + 4.0*v562 + 1.0
     v52 = np.where(v48 <= 1.6774249999999896e-18, 1.0, 0.0)
-    t259 = 1.0 - v52
+    t236 = 1.0 - v52
     v36 = np.where(v32 <= 3.24e-20, 1.0, 0.0)
-    t260 = 1.0 - v36
+    t237 = 1.0 - v36
     v93 = np.where(v89 <= 1.6774249999999896e-18, 1.0, 0.0)
-    t261 = t260*(1.0 - v93)
-    v145 = np.where(t75, v67, v66)
-    v146 = np.where(t75, v66, v67)
+    t238 = t237*(1.0 - v93)
+    v145 = np.where(t75, v66, v67)
+    v146 = np.where(t75, v67, v66)
     v147 = np.arctan(v145/v146)
-    v148 = np.where((t57) & (t75), v147, np.where(t75, v147 + np.where(t76, 3.141592653589793, t77), np.where(t76, t78, t79) - v147))
-    v149 = np.where(t80, v60, v59)
-    v150 = np.where(t80, v59, v60)
-    v151 = np.arctan(v149/v150)
-    v152 = np.where((t59) & (t80), v151, np.where(t80, v151 + np.where(t81, 3.141592653589793, t77), np.where(t81, t78, t79) - v151))
-    v153 = np.where(t82, t31, v37)
-    v154 = np.where(t82, v37, t31)
+    v148 = np.copysign(t76, v67)
+    v149 = np.copysign(3.141592653589793, v67)
+    v150 = np.where(t75, v148, np.where(t57, 0.0, v149))
+    v151 = np.where(t75, -v147, v147)
+    v152 = v150 + v151
+    v153 = np.where(t77, v59, v60)
+    v154 = np.where(t77, v60, v59)
     v155 = np.arctan(v153/v154)
-    v156 = np.where((t34) & (t82), v155, np.where(t82, v155 + np.where(t83, 3.141592653589793, t77), np.where(t83, t78, t79) - v155))
-    v161 = np.where(v157 <= 1e-18, 1.0, 0.0)
-    v196 = np.where(t103, v174, v173)
-    v197 = np.where(t103, v173, v174)
-    v198 = np.arctan(v196/v197)
-    v199 = np.where((t103) & (t88), v198, np.where(t103, v198 + np.where(t104, 3.141592653589793, t77), np.where(t104, t78, t79) - v198))
-    v200 = np.where(t105, v167, v166)
-    v201 = np.where(t105, v166, v167)
-    v202 = np.arctan(v200/v201)
-    v203 = np.where((t105) & (t90), v202, np.where(t105, v202 + np.where(t106, 3.141592653589793, t77), np.where(t106, t78, t79) - v202))
-    v204 = np.where(t107, v195, v194)
-    v205 = np.where(t107, v194, v195)
-    v206 = np.arctan(v204/v205)
-    v207 = np.where((t107) & (v194 >= 0.0), v206, np.where(t107, v206 + np.where(t108, 3.141592653589793, t77), np.where(t108, t78, t79) - v206))
-    v208 = np.where(v199 > 0.0, t77 + v199, v199 + 3.141592653589793)
-    v209 = -v203
-    v210 = np.where(v207 > 0.0, t77 + v207, v207 + 3.141592653589793)
-    v235 = np.where(t128, v81, v80)
-    v236 = np.where(t128, v80, v81)
-    v237 = np.arctan(v235/v236)
-    v238 = np.where((t110) & (t128), v237, np.where(t128, v237 + np.where(t129, 3.141592653589793, t77), np.where(t129, t78, t79) - v237))
-    v239 = np.where(t130, v74, v73)
-    v240 = np.where(t130, v73, v74)
-    v241 = np.arctan(v239/v240)
-    v242 = np.where((t112) & (t130), v241, np.where(t130, v241 + np.where(t131, 3.141592653589793, t77), np.where(t131, t78, t79) - v241))
-    v247 = np.where(v243 <= 1e-18, 1.0, 0.0)
-    v282 = np.where(t151, v260, v259)
-    v283 = np.where(t151, v259, v260)
-    v284 = np.arctan(v282/v283)
-    v285 = np.where((t136) & (t151), v284, np.where(t151, v284 + np.where(t152, 3.141592653589793, t77), np.where(t152, t78, t79) - v284))
-    v286 = np.where(t153, v253, v252)
-    v287 = np.where(t153, v252, v253)
-    v288 = np.arctan(v286/v287)
-    v289 = np.where((t138) & (t153), v288, np.where(t153, v288 + np.where(t154, 3.141592653589793, t77), np.where(t154, t78, t79) - v288))
-    v290 = np.where(t155, v281, v280)
-    v291 = np.where(t155, v280, v281)
-    v292 = np.arctan(v290/v291)
-    v293 = np.where((t155) & (v280 >= 0.0), v292, np.where(t155, v292 + np.where(t156, 3.141592653589793, t77), np.where(t156, t78, t79) - v292))
-    v294 = np.where(v285 > 0.0, t77 + v285, v285 + 3.141592653589793)
-    v295 = -v289
-    v296 = np.where(v293 > 0.0, t77 + v293, v293 + 3.141592653589793)
-    v321 = np.where(t176, v108, v107)
-    v322 = np.where(t176, v107, v108)
-    v323 = np.arctan(v321/v322)
-    v324 = np.where((t158) & (t176), v323, np.where(t176, v323 + np.where(t177, 3.141592653589793, t77), np.where(t177, t78, t79) - v323))
-    v325 = np.where(t178, v101, v100)
-    v326 = np.where(t178, v100, v101)
-    v327 = np.arctan(v325/v326)
-    v328 = np.where((t160) & (t178), v327, np.where(t178, v327 + np.where(t179, 3.141592653589793, t77), np.where(t179, t78, t79) - v327))
-    v329 = np.where(t180, v39, v37)
-    v330 = np.where(t180, v37, v39)
-    v331 = np.arctan(v329/v330)
-    v332 = np.where((t180) & (t34), v331, np.where(t180, v331 + np.where(t181, 3.141592653589793, t77), np.where(t181, t78, t79) - v331))
-    v337 = np.where(v333 <= 1e-18, 1.0, 0.0)
-    v372 = np.where(t201, v350, v349)
-    v373 = np.where(t201, v349, v350)
-    v374 = np.arctan(v372/v373)
-    v375 = np.where((t186) & (t201), v374, np.where(t201, v374 + np.where(t202, 3.141592653589793, t77), np.where(t202, t78, t79) - v374))
-    v376 = np.where(t203, v343, v342)
-    v377 = np.where(t203, v342, v343)
-    v378 = np.arctan(v376/v377)
-    v379 = np.where((t188) & (t203), v378, np.where(t203, v378 + np.where(t204, 3.141592653589793, t77), np.where(t204, t78, t79) - v378))
-    v380 = np.where(t205, v371, v370)
-    v381 = np.where(t205, v370, v371)
-    v382 = np.arctan(v380/v381)
-    v383 = np.where((t205) & (v370 >= 0.0), v382, np.where(t205, v382 + np.where(t206, 3.141592653589793, t77), np.where(t206, t78, t79) - v382))
-    v384 = np.where(v375 > 0.0, t77 + v375, v375 + 3.141592653589793)
-    v385 = -v379
-    v386 = np.where(v383 > 0.0, t77 + v383, v383 + 3.141592653589793)
-    v411 = np.where(t226, v122, v121)
-    v412 = np.where(t226, v121, v122)
-    v413 = np.arctan(v411/v412)
-    v414 = np.where((t208) & (t226), v413, np.where(t226, v413 + np.where(t227, 3.141592653589793, t77), np.where(t227, t78, t79) - v413))
-    v415 = np.where(t228, v115, v114)
-    v416 = np.where(t228, v114, v115)
-    v417 = np.arctan(v415/v416)
-    v418 = np.where((t210) & (t228), v417, np.where(t228, v417 + np.where(t229, 3.141592653589793, t77), np.where(t229, t78, t79) - v417))
-    v423 = np.where(v419 <= 1e-18, 1.0, 0.0)
-    v458 = np.where(t249, v436, v435)
-    v459 = np.where(t249, v435, v436)
-    v460 = np.arctan(v458/v459)
-    v461 = np.where((t234) & (t249), v460, np.where(t249, v460 + np.where(t250, 3.141592653589793, t77), np.where(t250, t78, t79) - v460))
-    v462 = np.where(t251, v429, v428)
-    v463 = np.where(t251, v428, v429)
-    v464 = np.arctan(v462/v463)
-    v465 = np.where((t236) & (t251), v464, np.where(t251, v464 + np.where(t252, 3.141592653589793, t77), np.where(t252, t78, t79) - v464))
-    v466 = np.where(t253, v457, v456)
-    v467 = np.where(t253, v456, v457)
-    v468 = np.arctan(v466/v467)
-    v469 = np.where((t253) & (v456 >= 0.0), v468, np.where(t253, v468 + np.where(t254, 3.141592653589793, t77), np.where(t254, t78, t79) - v468))
-    v470 = np.where(v461 > 0.0, t77 + v461, v461 + 3.141592653589793)
-    v471 = -v465
-    v472 = np.where(v469 > 0.0, t77 + v469, v469 + 3.141592653589793)
+    v156 = np.copysign(t76, v60)
+    v157 = np.copysign(3.141592653589793, v60)
+    v158 = np.where(t77, v156, np.where(t59, 0.0, v157))
+    v159 = np.where(t77, -v155, v155)
+    v160 = v158 + v159
+    v161 = np.where(t78, v37, t31)
+    v162 = np.where(t78, t31, v37)
+    v163 = np.arctan(v161/v162)
+    v164 = np.copysign(t76, t31)
+    v165 = np.copysign(3.141592653589793, t31)
+    v166 = np.where(t78, v164, np.where(t34, 0.0, v165))
+    v167 = np.where(t78, -v163, v163)
+    v168 = v166 + v167
+    v173 = np.where(v169 <= 1e-18, 1.0, 0.0)
+    v208 = np.where(t98, v185, v186)
+    v209 = np.where(t98, v186, v185)
+    v210 = np.arctan(v208/v209)
+    v211 = np.copysign(t76, v186)
+    v212 = np.copysign(3.141592653589793, v186)
+    v213 = np.where(t98, v211, np.where(t83, 0.0, v212))
+    v214 = np.where(t98, -v210, v210)
+    v215 = v213 + v214
+    v216 = np.where(t99, v178, v179)
+    v217 = np.where(t99, v179, v178)
+    v218 = np.arctan(v216/v217)
+    v219 = np.copysign(t76, v179)
+    v220 = np.copysign(3.141592653589793, v179)
+    v221 = np.where(t99, v219, np.where(t85, 0.0, v220))
+    v222 = np.where(t99, -v218, v218)
+    v223 = v221 + v222
+    v224 = np.where(t100, v206, v207)
+    v225 = np.where(t100, v207, v206)
+    v226 = np.arctan(v224/v225)
+    v227 = np.copysign(t76, v207)
+    v228 = np.copysign(3.141592653589793, v207)
+    v229 = np.where(t100, v227, np.where(v206 >= 0.0, 0.0, v228))
+    v230 = np.where(t100, -v226, v226)
+    v231 = v229 + v230
+    v232 = np.where(v215 > 0.0, t101 + v215, v215 + 3.141592653589793)
+    v233 = -v223
+    v234 = np.where(v231 > 0.0, t101 + v231, v231 + 3.141592653589793)
+    v259 = np.where(t121, v80, v81)
+    v260 = np.where(t121, v81, v80)
+    v261 = np.arctan(v259/v260)
+    v262 = np.copysign(t76, v81)
+    v263 = np.copysign(3.141592653589793, v81)
+    v264 = np.where(t121, v262, np.where(t103, 0.0, v263))
+    v265 = np.where(t121, -v261, v261)
+    v266 = v264 + v265
+    v267 = np.where(t122, v73, v74)
+    v268 = np.where(t122, v74, v73)
+    v269 = np.arctan(v267/v268)
+    v270 = np.copysign(t76, v74)
+    v271 = np.copysign(3.141592653589793, v74)
+    v272 = np.where(t122, v270, np.where(t105, 0.0, v271))
+    v273 = np.where(t122, -v269, v269)
+    v274 = v272 + v273
+    v279 = np.where(v275 <= 1e-18, 1.0, 0.0)
+    v314 = np.where(t142, v291, v292)
+    v315 = np.where(t142, v292, v291)
+    v316 = np.arctan(v314/v315)
+    v317 = np.copysign(t76, v292)
+    v318 = np.copysign(3.141592653589793, v292)
+    v319 = np.where(t142, v317, np.where(t127, 0.0, v318))
+    v320 = np.where(t142, -v316, v316)
+    v321 = v319 + v320
+    v322 = np.where(t143, v284, v285)
+    v323 = np.where(t143, v285, v284)
+    v324 = np.arctan(v322/v323)
+    v325 = np.copysign(t76, v285)
+    v326 = np.copysign(3.141592653589793, v285)
+    v327 = np.where(t143, v325, np.where(t129, 0.0, v326))
+    v328 = np.where(t143, -v324, v324)
+    v329 = v327 + v328
+    v330 = np.where(t144, v312, v313)
+    v331 = np.where(t144, v313, v312)
+    v332 = np.arctan(v330/v331)
+    v333 = np.copysign(t76, v313)
+    v334 = np.copysign(3.141592653589793, v313)
+    v335 = np.where(t144, v333, np.where(v312 >= 0.0, 0.0, v334))
+    v336 = np.where(t144, -v332, v332)
+    v337 = v335 + v336
+    v338 = np.where(v321 > 0.0, t101 + v321, v321 + 3.141592653589793)
+    v339 = -v329
+    v340 = np.where(v337 > 0.0, t101 + v337, v337 + 3.141592653589793)
+    v365 = np.where(t164, v107, v108)
+    v366 = np.where(t164, v108, v107)
+    v367 = np.arctan(v365/v366)
+    v368 = np.copysign(t76, v108)
+    v369 = np.copysign(3.141592653589793, v108)
+    v370 = np.where(t164, v368, np.where(t146, 0.0, v369))
+    v371 = np.where(t164, -v367, v367)
+    v372 = v370 + v371
+    v373 = np.where(t165, v100, v101)
+    v374 = np.where(t165, v101, v100)
+    v375 = np.arctan(v373/v374)
+    v376 = np.copysign(t76, v101)
+    v377 = np.copysign(3.141592653589793, v101)
+    v378 = np.where(t165, v376, np.where(t148, 0.0, v377))
+    v379 = np.where(t165, -v375, v375)
+    v380 = v378 + v379
+    v381 = np.where(t166, v37, v39)
+    v382 = np.where(t166, v39, v37)
+    v383 = np.arctan(v381/v382)
+    v384 = np.copysign(t76, v39)
+    v385 = np.copysign(3.141592653589793, v39)
+    v386 = np.where(t166, v384, np.where(t34, 0.0, v385))
+    v387 = np.where(t166, -v383, v383)
+    v388 = v386 + v387
+    v393 = np.where(v389 <= 1e-18, 1.0, 0.0)
+    v428 = np.where(t186, v405, v406)
+    v429 = np.where(t186, v406, v405)
+    v430 = np.arctan(v428/v429)
+    v431 = np.copysign(t76, v406)
+    v432 = np.copysign(3.141592653589793, v406)
+    v433 = np.where(t186, v431, np.where(t171, 0.0, v432))
+    v434 = np.where(t186, -v430, v430)
+    v435 = v433 + v434
+    v436 = np.where(t187, v398, v399)
+    v437 = np.where(t187, v399, v398)
+    v438 = np.arctan(v436/v437)
+    v439 = np.copysign(t76, v399)
+    v440 = np.copysign(3.141592653589793, v399)
+    v441 = np.where(t187, v439, np.where(t173, 0.0, v440))
+    v442 = np.where(t187, -v438, v438)
+    v443 = v441 + v442
+    v444 = np.where(t188, v426, v427)
+    v445 = np.where(t188, v427, v426)
+    v446 = np.arctan(v444/v445)
+    v447 = np.copysign(t76, v427)
+    v448 = np.copysign(3.141592653589793, v427)
+    v449 = np.where(t188, v447, np.where(v426 >= 0.0, 0.0, v448))
+    v450 = np.where(t188, -v446, v446)
+    v451 = v449 + v450
+    v452 = np.where(v435 > 0.0, t101 + v435, v435 + 3.141592653589793)
+    v453 = -v443
+    v454 = np.where(v451 > 0.0, t101 + v451, v451 + 3.141592653589793)
+    v479 = np.where(t208, v121, v122)
+    v480 = np.where(t208, v122, v121)
+    v481 = np.arctan(v479/v480)
+    v482 = np.copysign(t76, v122)
+    v483 = np.copysign(3.141592653589793, v122)
+    v484 = np.where(t208, v482, np.where(t190, 0.0, v483))
+    v485 = np.where(t208, -v481, v481)
+    v486 = v484 + v485
+    v487 = np.where(t209, v114, v115)
+    v488 = np.where(t209, v115, v114)
+    v489 = np.arctan(v487/v488)
+    v490 = np.copysign(t76, v115)
+    v491 = np.copysign(3.141592653589793, v115)
+    v492 = np.where(t209, v490, np.where(t192, 0.0, v491))
+    v493 = np.where(t209, -v489, v489)
+    v494 = v492 + v493
+    v499 = np.where(v495 <= 1e-18, 1.0, 0.0)
+    v534 = np.where(t229, v511, v512)
+    v535 = np.where(t229, v512, v511)
+    v536 = np.arctan(v534/v535)
+    v537 = np.copysign(t76, v512)
+    v538 = np.copysign(3.141592653589793, v512)
+    v539 = np.where(t229, v537, np.where(t214, 0.0, v538))
+    v540 = np.where(t229, -v536, v536)
+    v541 = v539 + v540
+    v542 = np.where(t230, v504, v505)
+    v543 = np.where(t230, v505, v504)
+    v544 = np.arctan(v542/v543)
+    v545 = np.copysign(t76, v505)
+    v546 = np.copysign(3.141592653589793, v505)
+    v547 = np.where(t230, v545, np.where(t216, 0.0, v546))
+    v548 = np.where(t230, -v544, v544)
+    v549 = v547 + v548
+    v550 = np.where(t231, v532, v533)
+    v551 = np.where(t231, v533, v532)
+    v552 = np.arctan(v550/v551)
+    v553 = np.copysign(t76, v533)
+    v554 = np.copysign(3.141592653589793, v533)
+    v555 = np.where(t231, v553, np.where(v532 >= 0.0, 0.0, v554))
+    v556 = np.where(t231, -v552, v552)
+    v557 = v555 + v556
+    v558 = np.where(v541 > 0.0, t101 + v541, v541 + 3.141592653589793)
+    v559 = -v549
+    v560 = np.where(v557 > 0.0, t101 + v557, v557 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v148
-    out[..., 1] = v152
-    out[..., 2] = v156
-    out[..., 3] = v199
-    out[..., 4] = v203
-    out[..., 5] = v207
-    out[..., 6] = v148
-    out[..., 7] = v152
-    out[..., 8] = v156
-    out[..., 9] = v208
-    out[..., 10] = v209
-    out[..., 11] = v210
-    out[..., 12] = v238
-    out[..., 13] = v242
-    out[..., 14] = v156
-    out[..., 15] = v285
-    out[..., 16] = v289
-    out[..., 17] = v293
-    out[..., 18] = v238
-    out[..., 19] = v242
-    out[..., 20] = v156
-    out[..., 21] = v294
-    out[..., 22] = v295
-    out[..., 23] = v296
-    out[..., 24] = v324
-    out[..., 25] = v328
-    out[..., 26] = v332
-    out[..., 27] = v375
-    out[..., 28] = v379
-    out[..., 29] = v383
-    out[..., 30] = v324
-    out[..., 31] = v328
-    out[..., 32] = v332
-    out[..., 33] = v384
-    out[..., 34] = v385
-    out[..., 35] = v386
-    out[..., 36] = v414
-    out[..., 37] = v418
-    out[..., 38] = v332
-    out[..., 39] = v461
-    out[..., 40] = v465
-    out[..., 41] = v469
-    out[..., 42] = v414
-    out[..., 43] = v418
-    out[..., 44] = v332
-    out[..., 45] = v470
-    out[..., 46] = v471
-    out[..., 47] = v472
-    out[..., 0] = t255
-    out[..., 1] = t255
-    out[..., 2] = t256
-    out[..., 3] = t256
-    out[..., 4] = t257
-    out[..., 5] = t257
-    out[..., 6] = t258
-    out[..., 7] = t258
+    out[..., 0] = v152
+    out[..., 1] = v160
+    out[..., 2] = v168
+    out[..., 3] = v215
+    out[..., 4] = v223
+    out[..., 5] = v231
+    out[..., 6] = v152
+    out[..., 7] = v160
+    out[..., 8] = v168
+    out[..., 9] = v232
+    out[..., 10] = v233
+    out[..., 11] = v234
+    out[..., 12] = v266
+    out[..., 13] = v274
+    out[..., 14] = v168
+    out[..., 15] = v321
+    out[..., 16] = v329
+    out[..., 17] = v337
+    out[..., 18] = v266
+    out[..., 19] = v274
+    out[..., 20] = v168
+    out[..., 21] = v338
+    out[..., 22] = v339
+    out[..., 23] = v340
+    out[..., 24] = v372
+    out[..., 25] = v380
+    out[..., 26] = v388
+    out[..., 27] = v435
+    out[..., 28] = v443
+    out[..., 29] = v451
+    out[..., 30] = v372
+    out[..., 31] = v380
+    out[..., 32] = v388
+    out[..., 33] = v452
+    out[..., 34] = v453
+    out[..., 35] = v454
+    out[..., 36] = v486
+    out[..., 37] = v494
+    out[..., 38] = v388
+    out[..., 39] = v541
+    out[..., 40] = v549
+    out[..., 41] = v557
+    out[..., 42] = v486
+    out[..., 43] = v494
+    out[..., 44] = v388
+    out[..., 45] = v558
+    out[..., 46] = v559
+    out[..., 47] = v560
+    out[..., 0] = t232
+    out[..., 1] = t232
+    out[..., 2] = t233
+    out[..., 3] = t233
+    out[..., 4] = t234
+    out[..., 5] = t234
+    out[..., 6] = t235
+    out[..., 7] = t235
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v161)*(1.0 - v171)
-    out[..., 2] = t259
-    out[..., 3] = t259*(1.0 - v247)*(1.0 - v257)
-    out[..., 4] = t260
-    out[..., 5] = t260*(1.0 - v337)*(1.0 - v347)
-    out[..., 6] = t261
-    out[..., 7] = t261*(1.0 - v423)*(1.0 - v433)
+    out[..., 1] = (1.0 - v173)*(1.0 - v183)
+    out[..., 2] = t236
+    out[..., 3] = t236*(1.0 - v279)*(1.0 - v289)
+    out[..., 4] = t237
+    out[..., 5] = t237*(1.0 - v393)*(1.0 - v403)
+    out[..., 6] = t238
+    out[..., 7] = t238*(1.0 - v499)*(1.0 - v509)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 

@@ -380,7 +380,7 @@ def _matrix_pose(m):
     out[..., 6] = w11
     return out
 
-# ops: mul=228 add=180 neg=21 div=35 sqrt=20 trig=20 (atan=20) cmp=194
+# ops: mul=227 add=160 neg=40 div=35 sqrt=20 trig=20 (atan=20) cmp=228
 def _ik_poe(pose):
     """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -394,7 +394,7 @@ def _ik_poe(pose):
     t1 = qy*qy
     t2 = qz*qz
     v0 = qw*qw + t0 + t1 + t2
-    v1 = 2.0*np.where(v0 <= 0.0, 1.0, 1.0/v0)
+    v1 = 2.0/np.maximum(0.5, v0)
     t3 = qx*v1
     t4 = qy*v1
     v3 = t1*v1
@@ -449,23 +449,18 @@ def _ik_poe(pose):
     v79 = v35*v70 - t10
     v80 = v78*v78 + v79*v79
     t18 = v80 <= 2.506253906249996e-21
-    v51 = np.where(t12, 1.0, 1.0/np.sqrt(v49))
+    v51 = 1.0/np.sqrt(np.maximum(2.506253906249996e-21, v49))
     v52 = np.where(t12, 1.0, v47*v51)
     v53 = np.where(t12, 0.0, v48*v51)
-    t19 = np.abs(v52) >= np.abs(v53)
-    t20 = v53 >= 0.0
-    t21 = -3.141592653589793
-    t22 = 1.5707963267948966
-    t23 = -t22
-    v44 = np.where(t11, 1.0, 1.0/np.sqrt(v42))
+    t19 = np.abs(v52) < np.abs(v53)
+    t20 = 1.5707963267948966
+    v44 = 1.0/np.sqrt(np.maximum(2.506253906249996e-21, v42))
     v45 = np.where(t11, 1.0, v40*v44)
     v46 = np.where(t11, 0.0, v41*v44)
-    t24 = np.abs(v45) >= np.abs(v46)
-    t25 = v46 >= 0.0
-    t26 = np.abs(v26)
-    t27 = t26 >= np.abs(t7)
-    t28 = v26 >= 0.0
-    t29 = t7 >= 0.0
+    t21 = np.abs(v45) < np.abs(v46)
+    t22 = np.abs(v26)
+    t23 = t22 < np.abs(t7)
+    t24 = v26 >= 0.0
     v6 = qz*t3
     v9 = qw*t4
     v13 = v6 - v9
@@ -478,24 +473,24 @@ def _ik_poe(pose):
     v87 = v45*v85 - v13*v46
     v88 = v13*v45 + v46*v85
     v89 = v26*v87 - t7*v88
-    t30 = v89*v89
-    v109 = 1.0 - t30
-    v110 = np.sqrt(np.maximum(0.0, v109))
-    v114 = -v110
-    v115 = t30 + v114*v114
-    t31 = v115 <= 1e-20
+    t25 = v89*v89
+    v121 = 1.0 - t25
+    v122 = np.sqrt(np.maximum(0.0, v121))
+    v126 = -v122
+    v127 = t25 + v126*v126
+    t26 = v127 <= 1e-20
     v90 = t7*v87 + v26*v88
-    v120 = v110*v90
+    v132 = v122*v90
     v86 = v12*v52 - v11*v53
-    v121 = -(v110*v86)
-    v122 = v120*v120 + v121*v121
-    t32 = v122 <= 1e-20
-    v117 = np.where(t31, 1.0, 1.0/np.sqrt(v115))
-    v118 = np.where(t31, 1.0, v117*v89)
-    v119 = np.where(t31, 0.0, v114*v117)
-    v124 = np.where(t32, 1.0, 1.0/np.sqrt(v122))
-    v125 = np.where(t32, 1.0, v120*v124)
-    v126 = np.where(t32, 0.0, v121*v124)
+    v133 = -(v122*v86)
+    v134 = v132*v132 + v133*v133
+    t27 = v134 <= 1e-20
+    v129 = 1.0/np.sqrt(np.maximum(1e-20, v127))
+    v130 = np.where(t26, 1.0, v129*v89)
+    v131 = np.where(t26, 0.0, v126*v129)
+    v136 = 1.0/np.sqrt(np.maximum(1e-20, v134))
+    v137 = np.where(t27, 1.0, v132*v136)
+    v138 = np.where(t27, 0.0, v133*v136)
     v14 = v6 + v9
     v7 = qz*t4
     v8 = qw*t3
@@ -507,373 +502,437 @@ def _ik_poe(pose):
     v93 = v45*v91 - v16*v46
     v94 = v16*v45 + v46*v91
     v96 = t7*v93 + v26*v94
-    v128 = v125*v96 - v126*v92
+    v140 = v137*v96 - v138*v92
     v95 = v26*v93 - t7*v94
-    v130 = v118*v128 + v119*v95
-    v127 = v125*v92 + v126*v96
-    v131 = -v127
-    v132 = v130*v130 + v131*v131
-    t33 = v132 <= 1e-20
-    t34 = np.abs(v125) >= np.abs(v126)
-    t35 = v126 >= 0.0
-    t36 = np.abs(v118) >= np.abs(v119)
-    t37 = v119 >= 0.0
-    v134 = np.where(t33, 1.0, v130)
-    v135 = np.where(t33, 0.0, v131)
-    t38 = np.abs(v134) >= np.abs(v135)
-    t39 = v135 >= 0.0
-    v65 = np.where(t15, 1.0, 1.0/np.sqrt(v63))
+    v142 = v130*v140 + v131*v95
+    v139 = v137*v92 + v138*v96
+    v143 = -v139
+    v144 = v142*v142 + v143*v143
+    t28 = v144 <= 1e-20
+    t29 = np.abs(v137) < np.abs(v138)
+    t30 = np.abs(v130) < np.abs(v131)
+    v146 = np.where(t28, 1.0, v142)
+    v147 = np.where(t28, 0.0, v143)
+    t31 = np.abs(v146) < np.abs(v147)
+    t32 = -3.141592653589793
+    v65 = 1.0/np.sqrt(np.maximum(2.506253906249996e-21, v63))
     v66 = np.where(t15, 1.0, v61*v65)
     v67 = np.where(t15, 0.0, v62*v65)
-    t40 = np.abs(v66) >= np.abs(v67)
-    t41 = v67 >= 0.0
-    v58 = np.where(t14, 1.0, 1.0/np.sqrt(v56))
+    t33 = np.abs(v66) < np.abs(v67)
+    v58 = 1.0/np.sqrt(np.maximum(2.506253906249996e-21, v56))
     v59 = np.where(t14, 1.0, v54*v58)
     v60 = np.where(t14, 0.0, v55*v58)
-    t42 = np.abs(v59) >= np.abs(v60)
-    t43 = v60 >= 0.0
-    v153 = v11*v66 + v12*v67
-    v155 = v153*v59 - v13*v60
-    v156 = v13*v59 + v153*v60
-    v157 = v155*v26 - t7*v156
-    t44 = v157*v157
-    v173 = 1.0 - t44
-    v174 = np.sqrt(np.maximum(0.0, v173))
-    v178 = -v174
-    v179 = t44 + v178*v178
-    t45 = v179 <= 1e-20
-    v158 = t7*v155 + v156*v26
-    v184 = v158*v174
-    v154 = v12*v66 - v11*v67
-    v185 = -(v154*v174)
-    v186 = v184*v184 + v185*v185
-    t46 = v186 <= 1e-20
-    v159 = v14*v66 + v15*v67
-    v161 = v159*v59 - v16*v60
-    v162 = v159*v60 + v16*v59
-    v163 = v161*v26 - t7*v162
-    v181 = np.where(t45, 1.0, 1.0/np.sqrt(v179))
-    v182 = np.where(t45, 1.0, v157*v181)
-    v183 = np.where(t45, 0.0, v178*v181)
-    v160 = v15*v66 - v14*v67
-    v164 = t7*v161 + v162*v26
-    v188 = np.where(t46, 1.0, 1.0/np.sqrt(v186))
-    v189 = np.where(t46, 1.0, v184*v188)
-    v190 = np.where(t46, 0.0, v185*v188)
-    v192 = v164*v189 - v160*v190
-    v194 = v163*v183 + v182*v192
-    v191 = v160*v189 + v164*v190
-    v195 = -v191
-    v196 = v194*v194 + v195*v195
-    t47 = v196 <= 1e-20
-    t48 = np.abs(v189) >= np.abs(v190)
-    t49 = v190 >= 0.0
-    t50 = np.abs(v182) >= np.abs(v183)
-    t51 = v183 >= 0.0
-    v198 = np.where(t47, 1.0, v194)
-    v199 = np.where(t47, 0.0, v195)
-    t52 = np.abs(v198) >= np.abs(v199)
-    t53 = v199 >= 0.0
-    v75 = np.where(t17, 1.0, 1.0/np.sqrt(v73))
+    t34 = np.abs(v59) < np.abs(v60)
+    v177 = v11*v66 + v12*v67
+    v179 = v177*v59 - v13*v60
+    v180 = v13*v59 + v177*v60
+    v181 = v179*v26 - t7*v180
+    t35 = v181*v181
+    v205 = 1.0 - t35
+    v206 = np.sqrt(np.maximum(0.0, v205))
+    v210 = -v206
+    v211 = t35 + v210*v210
+    t36 = v211 <= 1e-20
+    v182 = t7*v179 + v180*v26
+    v216 = v182*v206
+    v178 = v12*v66 - v11*v67
+    v217 = -(v178*v206)
+    v218 = v216*v216 + v217*v217
+    t37 = v218 <= 1e-20
+    v183 = v14*v66 + v15*v67
+    v185 = v183*v59 - v16*v60
+    v186 = v16*v59 + v183*v60
+    v187 = v185*v26 - t7*v186
+    v213 = 1.0/np.sqrt(np.maximum(1e-20, v211))
+    v214 = np.where(t36, 1.0, v181*v213)
+    v215 = np.where(t36, 0.0, v210*v213)
+    v184 = v15*v66 - v14*v67
+    v188 = t7*v185 + v186*v26
+    v220 = 1.0/np.sqrt(np.maximum(1e-20, v218))
+    v221 = np.where(t37, 1.0, v216*v220)
+    v222 = np.where(t37, 0.0, v217*v220)
+    v224 = v188*v221 - v184*v222
+    v226 = v187*v215 + v214*v224
+    v223 = v184*v221 + v188*v222
+    v227 = -v223
+    v228 = v226*v226 + v227*v227
+    t38 = v228 <= 1e-20
+    t39 = np.abs(v221) < np.abs(v222)
+    t40 = np.abs(v214) < np.abs(v215)
+    v230 = np.where(t38, 1.0, v226)
+    v231 = np.where(t38, 0.0, v227)
+    t41 = np.abs(v230) < np.abs(v231)
+    v75 = 1.0/np.sqrt(np.maximum(2.506253906249996e-21, v73))
     v76 = np.where(t17, 1.0, v71*v75)
     v77 = np.where(t17, 0.0, v72*v75)
-    t54 = np.abs(v76) >= np.abs(v77)
-    t55 = v77 >= 0.0
-    t56 = t26 >= np.abs(v28)
-    t57 = v28 >= 0.0
-    v217 = v76*v85 - v13*v77
-    v218 = v13*v76 + v77*v85
-    v219 = v217*v26 - v218*v28
-    t58 = v219*v219
-    v233 = 1.0 - t58
-    v234 = np.sqrt(np.maximum(0.0, v233))
-    v238 = -v234
-    v239 = t58 + v238*v238
-    t59 = v239 <= 1e-20
-    v220 = v217*v28 + v218*v26
-    v244 = v220*v234
-    v245 = -(v234*v86)
-    v246 = v244*v244 + v245*v245
-    t60 = v246 <= 1e-20
-    v221 = v76*v91 - v16*v77
-    v222 = v16*v76 + v77*v91
-    v223 = v221*v26 - v222*v28
-    v241 = np.where(t59, 1.0, 1.0/np.sqrt(v239))
-    v242 = np.where(t59, 1.0, v219*v241)
-    v243 = np.where(t59, 0.0, v238*v241)
-    v224 = v221*v28 + v222*v26
-    v248 = np.where(t60, 1.0, 1.0/np.sqrt(v246))
-    v249 = np.where(t60, 1.0, v244*v248)
-    v250 = np.where(t60, 0.0, v245*v248)
-    v252 = v224*v249 - v250*v92
-    v254 = v223*v243 + v242*v252
-    v251 = v224*v250 + v249*v92
-    v255 = -v251
-    v256 = v254*v254 + v255*v255
-    t61 = v256 <= 1e-20
-    t62 = np.abs(v249) >= np.abs(v250)
-    t63 = v250 >= 0.0
-    t64 = np.abs(v242) >= np.abs(v243)
-    t65 = v243 >= 0.0
-    v258 = np.where(t61, 1.0, v254)
-    v259 = np.where(t61, 0.0, v255)
-    t66 = np.abs(v258) >= np.abs(v259)
-    t67 = v259 >= 0.0
-    v82 = np.where(t18, 1.0, 1.0/np.sqrt(v80))
+    t42 = np.abs(v76) < np.abs(v77)
+    t43 = t22 < np.abs(v28)
+    v261 = v76*v85 - v13*v77
+    v262 = v13*v76 + v77*v85
+    v263 = v26*v261 - v262*v28
+    t44 = v263*v263
+    v285 = 1.0 - t44
+    v286 = np.sqrt(np.maximum(0.0, v285))
+    v290 = -v286
+    v291 = t44 + v290*v290
+    t45 = v291 <= 1e-20
+    v264 = v26*v262 + v261*v28
+    v296 = v264*v286
+    v297 = -(v286*v86)
+    v298 = v296*v296 + v297*v297
+    t46 = v298 <= 1e-20
+    v265 = v76*v91 - v16*v77
+    v266 = v16*v76 + v77*v91
+    v267 = v26*v265 - v266*v28
+    v293 = 1.0/np.sqrt(np.maximum(1e-20, v291))
+    v294 = np.where(t45, 1.0, v263*v293)
+    v295 = np.where(t45, 0.0, v290*v293)
+    v268 = v26*v266 + v265*v28
+    v300 = 1.0/np.sqrt(np.maximum(1e-20, v298))
+    v301 = np.where(t46, 1.0, v296*v300)
+    v302 = np.where(t46, 0.0, v297*v300)
+    v304 = v268*v301 - v302*v92
+    v306 = v267*v295 + v294*v304
+    v303 = v268*v302 + v301*v92
+    v307 = -v303
+    v308 = v306*v306 + v307*v307
+    t47 = v308 <= 1e-20
+    t48 = np.abs(v301) < np.abs(v302)
+    t49 = np.abs(v294) < np.abs(v295)
+    v310 = np.where(t47, 1.0, v306)
+    v311 = np.where(t47, 0.0, v307)
+    t50 = np.abs(v310) < np.abs(v311)
+    v82 = 1.0/np.sqrt(np.maximum(2.506253906249996e-21, v80))
     v83 = np.where(t18, 1.0, v78*v82)
     v84 = np.where(t18, 0.0, v79*v82)
-    t68 = np.abs(v83) >= np.abs(v84)
-    t69 = v84 >= 0.0
-    v277 = v153*v83 - v13*v84
-    v278 = v13*v83 + v153*v84
-    v279 = v26*v277 - v278*v28
-    t70 = v279*v279
-    v289 = 1.0 - t70
-    v290 = np.sqrt(np.maximum(0.0, v289))
-    v294 = -v290
-    v295 = t70 + v294*v294
-    t71 = v295 <= 1e-20
-    v280 = v26*v278 + v277*v28
-    v300 = v280*v290
-    v301 = -(v154*v290)
-    v302 = v300*v300 + v301*v301
-    t72 = v302 <= 1e-20
-    v281 = v159*v83 - v16*v84
-    v282 = v159*v84 + v16*v83
-    v283 = v26*v281 - v28*v282
-    v297 = np.where(t71, 1.0, 1.0/np.sqrt(v295))
-    v298 = np.where(t71, 1.0, v279*v297)
-    v299 = np.where(t71, 0.0, v294*v297)
-    v284 = v26*v282 + v28*v281
-    v304 = np.where(t72, 1.0, 1.0/np.sqrt(v302))
-    v305 = np.where(t72, 1.0, v300*v304)
-    v306 = np.where(t72, 0.0, v301*v304)
-    v308 = v284*v305 - v160*v306
-    v310 = v283*v299 + v298*v308
-    v307 = v160*v305 + v284*v306
-    v311 = -v307
-    v312 = v310*v310 + v311*v311
-    t73 = v312 <= 1e-20
-    t74 = np.abs(v305) >= np.abs(v306)
-    t75 = v306 >= 0.0
-    t76 = np.abs(v298) >= np.abs(v299)
-    t77 = v299 >= 0.0
-    v314 = np.where(t73, 1.0, v310)
-    v315 = np.where(t73, 0.0, v311)
-    t78 = np.abs(v314) >= np.abs(v315)
-    t79 = v315 >= 0.0
-    v111 = np.where(v109 < -1e-10, 1.0, 0.0)
+    t51 = np.abs(v83) < np.abs(v84)
+    v341 = v177*v83 - v13*v84
+    v342 = v13*v83 + v177*v84
+    v343 = v26*v341 - v28*v342
+    t52 = v343*v343
+    v357 = 1.0 - t52
+    v358 = np.sqrt(np.maximum(0.0, v357))
+    v362 = -v358
+    v363 = t52 + v362*v362
+    t53 = v363 <= 1e-20
+    v344 = v26*v342 + v28*v341
+    v368 = v344*v358
+    v369 = -(v178*v358)
+    v370 = v368*v368 + v369*v369
+    t54 = v370 <= 1e-20
+    v345 = v183*v83 - v16*v84
+    v346 = v16*v83 + v183*v84
+    v347 = v26*v345 - v28*v346
+    v365 = 1.0/np.sqrt(np.maximum(1e-20, v363))
+    v366 = np.where(t53, 1.0, v343*v365)
+    v367 = np.where(t53, 0.0, v362*v365)
+    v348 = v26*v346 + v28*v345
+    v372 = 1.0/np.sqrt(np.maximum(1e-20, v370))
+    v373 = np.where(t54, 1.0, v368*v372)
+    v374 = np.where(t54, 0.0, v369*v372)
+    v376 = v348*v373 - v184*v374
+    v378 = v347*v367 + v366*v376
+    v375 = v184*v373 + v348*v374
+    v379 = -v375
+    v380 = v378*v378 + v379*v379
+    t55 = v380 <= 1e-20
+    t56 = np.abs(v373) < np.abs(v374)
+    t57 = np.abs(v366) < np.abs(v367)
+    v382 = np.where(t55, 1.0, v378)
+    v383 = np.where(t55, 0.0, v379)
+    t58 = np.abs(v382) < np.abs(v383)
+    v123 = np.where(v121 < -1e-10, 1.0, 0.0)
     v23 = np.where(np.abs(v19) > 0.08990000000899, 1.0, 0.0)
     v36 = np.where(v34 < -5.0062499999999956e-11, 1.0, 0.0)
-    v151 = np.maximum(np.maximum(v111, v23), v36)
-    v112 = np.where(v109 <= 1e-12, 1.0, 0.0)
-    v116 = np.where(t31, 1.0, 0.0)
-    v123 = np.where(t32, 1.0, 0.0)
-    v133 = np.where(t33, 1.0, 0.0)
+    v175 = np.maximum(np.maximum(v123, v23), v36)
+    v124 = np.where(v121 <= 1e-12, 1.0, 0.0)
+    v128 = np.where(t26, 1.0, 0.0)
+    v135 = np.where(t27, 1.0, 0.0)
+    v145 = np.where(t28, 1.0, 0.0)
     v24 = np.where(v21 <= 8.08201e-15, 1.0, 0.0)
     v37 = np.where(v34 <= 5.006249999999995e-13, 1.0, 0.0)
     v43 = np.where(t11, 1.0, 0.0)
     v50 = np.where(t12, 1.0, 0.0)
-    v152 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v112, v116), v123), v133), v24), v37), v43), v50)
-    t80 = v151 + 4.0*v152 + 1.0
-    v175 = np.where(v173 < -1e-10, 1.0, 0.0)
-    v215 = np.maximum(np.maximum(v175, v23), v36)
-    v176 = np.where(v173 <= 1e-12, 1.0, 0.0)
-    v180 = np.where(t45, 1.0, 0.0)
-    v187 = np.where(t46, 1.0, 0.0)
-    v197 = np.where(t47, 1.0, 0.0)
+    v176 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v124, v128), v135), v145), v24), v37), v43), v50)
+    t59 = v175 + 4.0*v176 + 1.0
+    v207 = np.where(v205 < -1e-10, 1.0, 0.0)
+    v259 = np.maximum(np.maximum(v207, v23), v36)
+    v208 = np.where(v205 <= 1e-12, 1.0, 0.0)
+    v212 = np.where(t36, 1.0, 0.0)
+    v219 = np.where(t37, 1.0, 0.0)
+    v229 = np.where(t38, 1.0, 0.0)
     v57 = np.where(t14, 1.0, 0.0)
     v64 = np.where(t15, 1.0, 0.0)
-    v216 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v176, v180), v187), v197), v24), v37), v57), v64)
-    t81 = v215 + 4.0*v216 + 1.0
-    v235 = np.where(v233 < -1e-10, 1.0, 0.0)
-    v275 = np.maximum(np.maximum(v23, v235), v36)
-    v236 = np.where(v233 <= 1e-12, 1.0, 0.0)
-    v240 = np.where(t59, 1.0, 0.0)
-    v247 = np.where(t60, 1.0, 0.0)
-    v257 = np.where(t61, 1.0, 0.0)
+    v260 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v208, v212), v219), v229), v24), v37), v57), v64)
+    t60 = v259 + 4.0*v260 + 1.0
+    v287 = np.where(v285 < -1e-10, 1.0, 0.0)
+    v339 = np.maximum(np.maximum(v23, v287), v36)
+    v288 = np.where(v285 <= 1e-12, 1.0, 0.0)
+    v292 = np.where(t45, 1.0, 0.0)
+    v299 = np.where(t46, 1.0, 0.0)
+    v309 = np.where(t47, 1.0, 0.0)
     v74 = np.where(t17, 1.0, 0.0)
-    v276 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v236, v24), v240), v247), v257), v37), v50), v74)
-    t82 = v275 + 4.0*v276 + 1.0
-    v291 = np.where(v289 < -1e-10, 1.0, 0.0)
-    v331 = np.maximum(np.maximum(v23, v291), v36)
-    v292 = np.where(v289 <= 1e-12, 1.0, 0.0)
-    v296 = np.where(t71, 1.0, 0.0)
-    v303 = np.where(t72, 1.0, 0.0)
-    v313 = np.where(t73, 1.0, 0.0)
+    v340 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v24, v288), v292), v299), v309), v37), v50), v74)
+    t61 = v339 + 4.0*v340 + 1.0
+    v359 = np.where(v357 < -1e-10, 1.0, 0.0)
+    v411 = np.maximum(np.maximum(v23, v359), v36)
+    v360 = np.where(v357 <= 1e-12, 1.0, 0.0)
+    v364 = np.where(t53, 1.0, 0.0)
+    v371 = np.where(t54, 1.0, 0.0)
+    v381 = np.where(t55, 1.0, 0.0)
     v81 = np.where(t18, 1.0, 0.0)
-    v332 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v24, v292), v296), v303), v313), v37), v64), v81)
-    t83 = v331 + 4.0*v332 + 1.0
+    v412 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v24, v360), v364), v37), v371), v381), v64), v81)
+    t62 = v411 + 4.0*v412 + 1.0
     v38 = np.where(v34 <= 5.006249999999996e-19, 1.0, 0.0)
-    t84 = 1.0 - v38
+    t63 = 1.0 - v38
     v25 = np.where(v21 <= 8.082010000000002e-21, 1.0, 0.0)
-    t85 = 1.0 - v25
-    t86 = t84*t85
-    v97 = np.where(t19, v53, v52)
-    v98 = np.where(t19, v52, v53)
+    t64 = 1.0 - v25
+    t65 = t63*t64
+    v97 = np.where(t19, v52, v53)
+    v98 = np.where(t19, v53, v52)
     v99 = np.arctan(v97/v98)
-    v100 = np.where((t19) & (v52 >= 0.0), v99, np.where(t19, v99 + np.where(t20, 3.141592653589793, t21), np.where(t20, t22, t23) - v99))
-    v101 = np.where(t24, v46, v45)
-    v102 = np.where(t24, v45, v46)
-    v103 = np.arctan(v101/v102)
-    v104 = np.where((t24) & (v45 >= 0.0), v103, np.where(t24, v103 + np.where(t25, 3.141592653589793, t21), np.where(t25, t22, t23) - v103))
-    v105 = np.where(t27, t7, v26)
-    v106 = np.where(t27, v26, t7)
+    v100 = np.copysign(t20, v53)
+    v101 = np.copysign(3.141592653589793, v53)
+    v102 = np.where(t19, v100, np.where(v52 >= 0.0, 0.0, v101))
+    v103 = np.where(t19, -v99, v99)
+    v104 = v102 + v103
+    v105 = np.where(t21, v45, v46)
+    v106 = np.where(t21, v46, v45)
     v107 = np.arctan(v105/v106)
-    v108 = np.where((t27) & (t28), v107, np.where(t27, v107 + np.where(t29, 3.141592653589793, t21), np.where(t29, t22, t23) - v107))
-    v113 = np.where(v109 <= 1e-18, 1.0, 0.0)
-    v136 = np.where(t34, v126, v125)
-    v137 = np.where(t34, v125, v126)
-    v138 = np.arctan(v136/v137)
-    v139 = np.where((t34) & (v125 >= 0.0), v138, np.where(t34, v138 + np.where(t35, 3.141592653589793, t21), np.where(t35, t22, t23) - v138))
-    v140 = np.where(t36, v119, v118)
-    v141 = np.where(t36, v118, v119)
-    v142 = np.arctan(v140/v141)
-    v143 = np.where((t36) & (v118 >= 0.0), v142, np.where(t36, v142 + np.where(t37, 3.141592653589793, t21), np.where(t37, t22, t23) - v142))
-    v144 = np.where(t38, v135, v134)
-    v145 = np.where(t38, v134, v135)
-    v146 = np.arctan(v144/v145)
-    v147 = np.where((t38) & (v134 >= 0.0), v146, np.where(t38, v146 + np.where(t39, 3.141592653589793, t21), np.where(t39, t22, t23) - v146))
-    v148 = np.where(v139 > 0.0, t21 + v139, v139 + 3.141592653589793)
-    v149 = -v143
-    v150 = np.where(v147 > 0.0, t21 + v147, v147 + 3.141592653589793)
-    v165 = np.where(t40, v67, v66)
-    v166 = np.where(t40, v66, v67)
-    v167 = np.arctan(v165/v166)
-    v168 = np.where((t40) & (v66 >= 0.0), v167, np.where(t40, v167 + np.where(t41, 3.141592653589793, t21), np.where(t41, t22, t23) - v167))
-    v169 = np.where(t42, v60, v59)
-    v170 = np.where(t42, v59, v60)
-    v171 = np.arctan(v169/v170)
-    v172 = np.where((t42) & (v59 >= 0.0), v171, np.where(t42, v171 + np.where(t43, 3.141592653589793, t21), np.where(t43, t22, t23) - v171))
-    v177 = np.where(v173 <= 1e-18, 1.0, 0.0)
-    v200 = np.where(t48, v190, v189)
-    v201 = np.where(t48, v189, v190)
-    v202 = np.arctan(v200/v201)
-    v203 = np.where((t48) & (v189 >= 0.0), v202, np.where(t48, v202 + np.where(t49, 3.141592653589793, t21), np.where(t49, t22, t23) - v202))
-    v204 = np.where(t50, v183, v182)
-    v205 = np.where(t50, v182, v183)
-    v206 = np.arctan(v204/v205)
-    v207 = np.where((t50) & (v182 >= 0.0), v206, np.where(t50, v206 + np.where(t51, 3.141592653589793, t21), np.where(t51, t22, t23) - v206))
-    v208 = np.where(t52, v199, v198)
-    v209 = np.where(t52, v198, v199)
-    v210 = np.arctan(v208/v209)
-    v211 = np.where((t52) & (v198 >= 0.0), v210, np.where(t52, v210 + np.where(t53, 3.141592653589793, t21), np.where(t53, t22, t23) - v210))
-    v212 = np.where(v203 > 0.0, t21 + v203, v203 + 3.141592653589793)
-    v213 = -v207
-    v214 = np.where(v211 > 0.0, t21 + v211, v211 + 3.141592653589793)
-    v225 = np.where(t54, v77, v76)
-    v226 = np.where(t54, v76, v77)
-    v227 = np.arctan(v225/v226)
-    v228 = np.where((t54) & (v76 >= 0.0), v227, np.where(t54, v227 + np.where(t55, 3.141592653589793, t21), np.where(t55, t22, t23) - v227))
-    v229 = np.where(t56, v28, v26)
-    v230 = np.where(t56, v26, v28)
-    v231 = np.arctan(v229/v230)
-    v232 = np.where((t28) & (t56), v231, np.where(t56, v231 + np.where(t57, 3.141592653589793, t21), np.where(t57, t22, t23) - v231))
-    v237 = np.where(v233 <= 1e-18, 1.0, 0.0)
-    v260 = np.where(t62, v250, v249)
-    v261 = np.where(t62, v249, v250)
-    v262 = np.arctan(v260/v261)
-    v263 = np.where((t62) & (v249 >= 0.0), v262, np.where(t62, v262 + np.where(t63, 3.141592653589793, t21), np.where(t63, t22, t23) - v262))
-    v264 = np.where(t64, v243, v242)
-    v265 = np.where(t64, v242, v243)
-    v266 = np.arctan(v264/v265)
-    v267 = np.where((t64) & (v242 >= 0.0), v266, np.where(t64, v266 + np.where(t65, 3.141592653589793, t21), np.where(t65, t22, t23) - v266))
-    v268 = np.where(t66, v259, v258)
-    v269 = np.where(t66, v258, v259)
-    v270 = np.arctan(v268/v269)
-    v271 = np.where((t66) & (v258 >= 0.0), v270, np.where(t66, v270 + np.where(t67, 3.141592653589793, t21), np.where(t67, t22, t23) - v270))
-    v272 = np.where(v263 > 0.0, t21 + v263, v263 + 3.141592653589793)
-    v273 = -v267
-    v274 = np.where(v271 > 0.0, t21 + v271, v271 + 3.141592653589793)
-    v285 = np.where(t68, v84, v83)
-    v286 = np.where(t68, v83, v84)
-    v287 = np.arctan(v285/v286)
-    v288 = np.where((t68) & (v83 >= 0.0), v287, np.where(t68, v287 + np.where(t69, 3.141592653589793, t21), np.where(t69, t22, t23) - v287))
-    v293 = np.where(v289 <= 1e-18, 1.0, 0.0)
-    v316 = np.where(t74, v306, v305)
-    v317 = np.where(t74, v305, v306)
-    v318 = np.arctan(v316/v317)
-    v319 = np.where((t74) & (v305 >= 0.0), v318, np.where(t74, v318 + np.where(t75, 3.141592653589793, t21), np.where(t75, t22, t23) - v318))
-    v320 = np.where(t76, v299, v298)
-    v321 = np.where(t76, v298, v299)
+    v108 = np.copysign(t20, v46)
+    v109 = np.copysign(3.141592653589793, v46)
+    v110 = np.where(t21, v108, np.where(v45 >= 0.0, 0.0, v109))
+    v111 = np.where(t21, -v107, v107)
+    v112 = v110 + v111
+    v113 = np.where(t23, v26, t7)
+    v114 = np.where(t23, t7, v26)
+    v115 = np.arctan(v113/v114)
+    v116 = np.copysign(t20, t7)
+    v117 = np.copysign(3.141592653589793, t7)
+    v118 = np.where(t23, v116, np.where(t24, 0.0, v117))
+    v119 = np.where(t23, -v115, v115)
+    v120 = v118 + v119
+    v125 = np.where(v121 <= 1e-18, 1.0, 0.0)
+    v148 = np.where(t29, v137, v138)
+    v149 = np.where(t29, v138, v137)
+    v150 = np.arctan(v148/v149)
+    v151 = np.copysign(t20, v138)
+    v152 = np.copysign(3.141592653589793, v138)
+    v153 = np.where(t29, v151, np.where(v137 >= 0.0, 0.0, v152))
+    v154 = np.where(t29, -v150, v150)
+    v155 = v153 + v154
+    v156 = np.where(t30, v130, v131)
+    v157 = np.where(t30, v131, v130)
+    v158 = np.arctan(v156/v157)
+    v159 = np.copysign(t20, v131)
+    v160 = np.copysign(3.141592653589793, v131)
+    v161 = np.where(t30, v159, np.where(v130 >= 0.0, 0.0, v160))
+    v162 = np.where(t30, -v158, v158)
+    v163 = v161 + v162
+    v164 = np.where(t31, v146, v147)
+    v165 = np.where(t31, v147, v146)
+    v166 = np.arctan(v164/v165)
+    v167 = np.copysign(t20, v147)
+    v168 = np.copysign(3.141592653589793, v147)
+    v169 = np.where(t31, v167, np.where(v146 >= 0.0, 0.0, v168))
+    v170 = np.where(t31, -v166, v166)
+    v171 = v169 + v170
+    v172 = np.where(v155 > 0.0, t32 + v155, v155 + 3.141592653589793)
+    v173 = -v163
+    v174 = np.where(v171 > 0.0, t32 + v171, v171 + 3.141592653589793)
+    v189 = np.where(t33, v66, v67)
+    v190 = np.where(t33, v67, v66)
+    v191 = np.arctan(v189/v190)
+    v192 = np.copysign(t20, v67)
+    v193 = np.copysign(3.141592653589793, v67)
+    v194 = np.where(t33, v192, np.where(v66 >= 0.0, 0.0, v193))
+    v195 = np.where(t33, -v191, v191)
+    v196 = v194 + v195
+    v197 = np.where(t34, v59, v60)
+    v198 = np.where(t34, v60, v59)
+    v199 = np.arctan(v197/v198)
+    v200 = np.copysign(t20, v60)
+    v201 = np.copysign(3.141592653589793, v60)
+    v202 = np.where(t34, v200, np.where(v59 >= 0.0, 0.0, v201))
+    v203 = np.where(t34, -v199, v199)
+    v204 = v202 + v203
+    v209 = np.where(v205 <= 1e-18, 1.0, 0.0)
+    v232 = np.where(t39, v221, v222)
+    v233 = np.where(t39, v222, v221)
+    v234 = np.arctan(v232/v233)
+    v235 = np.copysign(t20, v222)
+    v236 = np.copysign(3.141592653589793, v222)
+    v237 = np.where(t39, v235, np.where(v221 >= 0.0, 0.0, v236))
+    v238 = np.where(t39, -v234, v234)
+    v239 = v237 + v238
+    v240 = np.where(t40, v214, v215)
+    v241 = np.where(t40, v215, v214)
+    v242 = np.arctan(v240/v241)
+    v243 = np.copysign(t20, v215)
+    v244 = np.copysign(3.141592653589793, v215)
+    v245 = np.where(t40, v243, np.where(v214 >= 0.0, 0.0, v244))
+    v246 = np.where(t40, -v242, v242)
+    v247 = v245 + v246
+    v248 = np.where(t41, v230, v231)
+    v249 = np.where(t41, v231, v230)
+    v250 = np.arctan(v248/v249)
+    v251 = np.copysign(t20, v231)
+    v252 = np.copysign(3.141592653589793, v231)
+    v253 = np.where(t41, v251, np.where(v230 >= 0.0, 0.0, v252))
+    v254 = np.where(t41, -v250, v250)
+    v255 = v253 + v254
+    v256 = np.where(v239 > 0.0, t32 + v239, v239 + 3.141592653589793)
+    v257 = -v247
+    v258 = np.where(v255 > 0.0, t32 + v255, v255 + 3.141592653589793)
+    v269 = np.where(t42, v76, v77)
+    v270 = np.where(t42, v77, v76)
+    v271 = np.arctan(v269/v270)
+    v272 = np.copysign(t20, v77)
+    v273 = np.copysign(3.141592653589793, v77)
+    v274 = np.where(t42, v272, np.where(v76 >= 0.0, 0.0, v273))
+    v275 = np.where(t42, -v271, v271)
+    v276 = v274 + v275
+    v277 = np.where(t43, v26, v28)
+    v278 = np.where(t43, v28, v26)
+    v279 = np.arctan(v277/v278)
+    v280 = np.copysign(t20, v28)
+    v281 = np.copysign(3.141592653589793, v28)
+    v282 = np.where(t43, v280, np.where(t24, 0.0, v281))
+    v283 = np.where(t43, -v279, v279)
+    v284 = v282 + v283
+    v289 = np.where(v285 <= 1e-18, 1.0, 0.0)
+    v312 = np.where(t48, v301, v302)
+    v313 = np.where(t48, v302, v301)
+    v314 = np.arctan(v312/v313)
+    v315 = np.copysign(t20, v302)
+    v316 = np.copysign(3.141592653589793, v302)
+    v317 = np.where(t48, v315, np.where(v301 >= 0.0, 0.0, v316))
+    v318 = np.where(t48, -v314, v314)
+    v319 = v317 + v318
+    v320 = np.where(t49, v294, v295)
+    v321 = np.where(t49, v295, v294)
     v322 = np.arctan(v320/v321)
-    v323 = np.where((t76) & (v298 >= 0.0), v322, np.where(t76, v322 + np.where(t77, 3.141592653589793, t21), np.where(t77, t22, t23) - v322))
-    v324 = np.where(t78, v315, v314)
-    v325 = np.where(t78, v314, v315)
-    v326 = np.arctan(v324/v325)
-    v327 = np.where((t78) & (v314 >= 0.0), v326, np.where(t78, v326 + np.where(t79, 3.141592653589793, t21), np.where(t79, t22, t23) - v326))
-    v328 = np.where(v319 > 0.0, t21 + v319, v319 + 3.141592653589793)
-    v329 = -v323
-    v330 = np.where(v327 > 0.0, t21 + v327, v327 + 3.141592653589793)
+    v323 = np.copysign(t20, v295)
+    v324 = np.copysign(3.141592653589793, v295)
+    v325 = np.where(t49, v323, np.where(v294 >= 0.0, 0.0, v324))
+    v326 = np.where(t49, -v322, v322)
+    v327 = v325 + v326
+    v328 = np.where(t50, v310, v311)
+    v329 = np.where(t50, v311, v310)
+    v330 = np.arctan(v328/v329)
+    v331 = np.copysign(t20, v311)
+    v332 = np.copysign(3.141592653589793, v311)
+    v333 = np.where(t50, v331, np.where(v310 >= 0.0, 0.0, v332))
+    v334 = np.where(t50, -v330, v330)
+    v335 = v333 + v334
+    v336 = np.where(v319 > 0.0, t32 + v319, v319 + 3.141592653589793)
+    v337 = -v327
+    v338 = np.where(v335 > 0.0, t32 + v335, v335 + 3.141592653589793)
+    v349 = np.where(t51, v83, v84)
+    v350 = np.where(t51, v84, v83)
+    v351 = np.arctan(v349/v350)
+    v352 = np.copysign(t20, v84)
+    v353 = np.copysign(3.141592653589793, v84)
+    v354 = np.where(t51, v352, np.where(v83 >= 0.0, 0.0, v353))
+    v355 = np.where(t51, -v351, v351)
+    v356 = v354 + v355
+    v361 = np.where(v357 <= 1e-18, 1.0, 0.0)
+    v384 = np.where(t56, v373, v374)
+    v385 = np.where(t56, v374, v373)
+    v386 = np.arctan(v384/v385)
+    v387 = np.copysign(t20, v374)
+    v388 = np.copysign(3.141592653589793, v374)
+    v389 = np.where(t56, v387, np.where(v373 >= 0.0, 0.0, v388))
+    v390 = np.where(t56, -v386, v386)
+    v391 = v389 + v390
+    v392 = np.where(t57, v366, v367)
+    v393 = np.where(t57, v367, v366)
+    v394 = np.arctan(v392/v393)
+    v395 = np.copysign(t20, v367)
+    v396 = np.copysign(3.141592653589793, v367)
+    v397 = np.where(t57, v395, np.where(v366 >= 0.0, 0.0, v396))
+    v398 = np.where(t57, -v394, v394)
+    v399 = v397 + v398
+    v400 = np.where(t58, v382, v383)
+    v401 = np.where(t58, v383, v382)
+    v402 = np.arctan(v400/v401)
+    v403 = np.copysign(t20, v383)
+    v404 = np.copysign(3.141592653589793, v383)
+    v405 = np.where(t58, v403, np.where(v382 >= 0.0, 0.0, v404))
+    v406 = np.where(t58, -v402, v402)
+    v407 = v405 + v406
+    v408 = np.where(v391 > 0.0, t32 + v391, v391 + 3.141592653589793)
+    v409 = -v399
+    v410 = np.where(v407 > 0.0, t32 + v407, v407 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v100
-    out[..., 1] = v104
-    out[..., 2] = v108
-    out[..., 3] = v139
-    out[..., 4] = v143
-    out[..., 5] = v147
-    out[..., 6] = v100
-    out[..., 7] = v104
-    out[..., 8] = v108
-    out[..., 9] = v148
-    out[..., 10] = v149
-    out[..., 11] = v150
-    out[..., 12] = v168
-    out[..., 13] = v172
-    out[..., 14] = v108
-    out[..., 15] = v203
-    out[..., 16] = v207
-    out[..., 17] = v211
-    out[..., 18] = v168
-    out[..., 19] = v172
-    out[..., 20] = v108
-    out[..., 21] = v212
-    out[..., 22] = v213
-    out[..., 23] = v214
-    out[..., 24] = v100
-    out[..., 25] = v228
-    out[..., 26] = v232
-    out[..., 27] = v263
-    out[..., 28] = v267
-    out[..., 29] = v271
-    out[..., 30] = v100
-    out[..., 31] = v228
-    out[..., 32] = v232
-    out[..., 33] = v272
-    out[..., 34] = v273
-    out[..., 35] = v274
-    out[..., 36] = v168
-    out[..., 37] = v288
-    out[..., 38] = v232
-    out[..., 39] = v319
-    out[..., 40] = v323
-    out[..., 41] = v327
-    out[..., 42] = v168
-    out[..., 43] = v288
-    out[..., 44] = v232
-    out[..., 45] = v328
-    out[..., 46] = v329
-    out[..., 47] = v330
-    out[..., 0] = t80
-    out[..., 1] = t80
-    out[..., 2] = t81
-    out[..., 3] = t81
-    out[..., 4] = t82
-    out[..., 5] = t82
-    out[..., 6] = t83
-    out[..., 7] = t83
+    out[..., 0] = v104
+    out[..., 1] = v112
+    out[..., 2] = v120
+    out[..., 3] = v155
+    out[..., 4] = v163
+    out[..., 5] = v171
+    out[..., 6] = v104
+    out[..., 7] = v112
+    out[..., 8] = v120
+    out[..., 9] = v172
+    out[..., 10] = v173
+    out[..., 11] = v174
+    out[..., 12] = v196
+    out[..., 13] = v204
+    out[..., 14] = v120
+    out[..., 15] = v239
+    out[..., 16] = v247
+    out[..., 17] = v255
+    out[..., 18] = v196
+    out[..., 19] = v204
+    out[..., 20] = v120
+    out[..., 21] = v256
+    out[..., 22] = v257
+    out[..., 23] = v258
+    out[..., 24] = v104
+    out[..., 25] = v276
+    out[..., 26] = v284
+    out[..., 27] = v319
+    out[..., 28] = v327
+    out[..., 29] = v335
+    out[..., 30] = v104
+    out[..., 31] = v276
+    out[..., 32] = v284
+    out[..., 33] = v336
+    out[..., 34] = v337
+    out[..., 35] = v338
+    out[..., 36] = v196
+    out[..., 37] = v356
+    out[..., 38] = v284
+    out[..., 39] = v391
+    out[..., 40] = v399
+    out[..., 41] = v407
+    out[..., 42] = v196
+    out[..., 43] = v356
+    out[..., 44] = v284
+    out[..., 45] = v408
+    out[..., 46] = v409
+    out[..., 47] = v410
+    out[..., 0] = t59
+    out[..., 1] = t59
+    out[..., 2] = t60
+    out[..., 3] = t60
+    out[..., 4] = t61
+    out[..., 5] = t61
+    out[..., 6] = t62
+    out[..., 7] = t62
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v113)*(1.0 - v123)
-    out[..., 2] = t84
-    out[..., 3] = t84*(1.0 - v177)*(1.0 - v187)
-    out[..., 4] = t85
-    out[..., 5] = t85*(1.0 - v237)*(1.0 - v247)
-    out[..., 6] = t86
-    out[..., 7] = t86*(1.0 - v293)*(1.0 - v303)
+    out[..., 1] = (1.0 - v125)*(1.0 - v135)
+    out[..., 2] = t63
+    out[..., 3] = t63*(1.0 - v209)*(1.0 - v219)
+    out[..., 4] = t64
+    out[..., 5] = t64*(1.0 - v289)*(1.0 - v299)
+    out[..., 6] = t65
+    out[..., 7] = t65*(1.0 - v361)*(1.0 - v371)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 
-# ops: mul=586 add=413 neg=24 div=50 sqrt=35 trig=20 (atan=20) cmp=194
+# ops: mul=586 add=393 neg=43 div=50 sqrt=35 trig=20 (atan=20) cmp=228
 def _ik_quaternion(pose):
     """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -888,7 +947,7 @@ def _ik_quaternion(pose):
     t2 = qy*qy
     t3 = qz*qz
     v0 = t0 + t1 + t2 + t3
-    v1 = np.where(v0 <= 0.0, 1.0, 1.0/v0)
+    v1 = 1.0/np.maximum(0.5, v0)
     t4 = t1*v1
     t5 = t3*v1
     t6 = t0*v1 - t2*v1
@@ -957,11 +1016,11 @@ def _ik_quaternion(pose):
     v79 = t23 + v30*v70
     v80 = v78*v78 + v79*v79
     t25 = v80 <= 2.506253906249996e-21
-    v46 = np.where(t19, 1.0, 1.0/np.sqrt(v44))
+    v46 = 1.0/np.sqrt(np.maximum(2.506253906249996e-21, v44))
     v47 = np.where(t19, 1.0, v42*v46)
     t26 = np.abs(v47)
     t27 = v47 >= 0.0
-    v39 = np.where(t18, 1.0, 1.0/np.sqrt(v37))
+    v39 = 1.0/np.sqrt(np.maximum(2.506253906249996e-21, v37))
     v40 = np.where(t18, 1.0, v35*v39)
     t28 = np.abs(v40)
     t29 = v40 >= 0.0
@@ -998,595 +1057,654 @@ def _ik_quaternion(pose):
     t41 = t34*v98
     t42 = t40*v99
     t43 = t34*v99
-    t44 = t26 >= np.abs(v48)
-    t45 = v48 >= 0.0
-    t46 = -3.141592653589793
-    t47 = 1.5707963267948966
-    t48 = -t47
-    t49 = t28 >= np.abs(v41)
-    t50 = v41 >= 0.0
-    t51 = t13 >= np.abs(t12)
-    t52 = t12 >= 0.0
+    t44 = t26 < np.abs(v48)
+    t45 = 1.5707963267948966
+    t46 = t28 < np.abs(v41)
+    t47 = t13 < np.abs(t12)
     v2 = t4 + t6 - t5
     v3 = qy*t9 + qz*t8
     v101 = t30*v2 + t31*v2 + t36*v3 + t38*v4 + t39*v3 - t32*v2 - t33*v2 - t34*t35
-    t53 = v101*v101
-    v119 = 1.0 - t53
-    v120 = np.sqrt(np.maximum(0.0, v119))
-    v124 = -v120
-    v125 = t53 + v124*v124
-    t54 = v125 <= 1e-20
+    t48 = v101*v101
+    v131 = 1.0 - t48
+    v132 = np.sqrt(np.maximum(0.0, v131))
+    v136 = -v132
+    v137 = t48 + v136*v136
+    t49 = v137 <= 1e-20
     v103 = t30*v4 + t32*v4 + t38*v2 + t42*v3 + t43*v2 - t31*v4 - t33*v4 - t41*v3
-    v130 = v103*v120
+    v142 = v103*v132
     v102 = t30*v3 + t33*v3 + t35*t40 + t39*v2 + t41*v4 - t31*v3 - t32*v3 - t36*v2
-    v131 = -(v102*v120)
-    v132 = v130*v130 + v131*v131
-    t55 = v132 <= 1e-20
-    v134 = np.where(t55, 1.0, 1.0/np.sqrt(v132))
-    v135 = np.where(t55, 1.0, v130*v134)
-    t56 = np.abs(v135)
-    t57 = v135 >= 0.0
-    v127 = np.where(t54, 1.0, 1.0/np.sqrt(v125))
-    v128 = np.where(t54, 1.0, v101*v127)
-    t58 = np.abs(v128)
-    t59 = v128 >= 0.0
-    v137 = np.sqrt(0.5*t56 + 0.5)
-    v136 = np.where(t55, 0.0, v131*v134)
-    v138 = 0.5*v136/v137
-    v139 = np.where(t57, v137, v138)
-    v141 = np.sqrt(0.5*t58 + 0.5)
-    v129 = np.where(t54, 0.0, v124*v127)
-    v142 = 0.5*v129/v141
-    v143 = np.where(t59, v141, v142)
-    v145 = v139*v143
-    t60 = v145*v145
-    v140 = np.where(t57, v138, v137)
-    v146 = v140*v143
-    t61 = v146*v146
-    v144 = np.where(t59, v142, v141)
-    v147 = v139*v144
-    t62 = v147*v147
-    v148 = v140*v144
-    t63 = v148*v148
-    t64 = v145 + v145
+    v143 = -(v102*v132)
+    v144 = v142*v142 + v143*v143
+    t50 = v144 <= 1e-20
+    v146 = 1.0/np.sqrt(np.maximum(1e-20, v144))
+    v147 = np.where(t50, 1.0, v142*v146)
+    t51 = np.abs(v147)
+    t52 = v147 >= 0.0
+    v139 = 1.0/np.sqrt(np.maximum(1e-20, v137))
+    v140 = np.where(t49, 1.0, v101*v139)
+    t53 = np.abs(v140)
+    t54 = v140 >= 0.0
+    v149 = np.sqrt(0.5*t51 + 0.5)
+    v148 = np.where(t50, 0.0, v143*v146)
+    v150 = 0.5*v148/v149
+    v151 = np.where(t52, v149, v150)
+    v153 = np.sqrt(0.5*t53 + 0.5)
+    v141 = np.where(t49, 0.0, v136*v139)
+    v154 = 0.5*v141/v153
+    v155 = np.where(t54, v153, v154)
+    v157 = v151*v155
+    t55 = v157*v157
+    v152 = np.where(t52, v150, v149)
+    v158 = v152*v155
+    t56 = v158*v158
+    v156 = np.where(t54, v154, v153)
+    v159 = v151*v156
+    t57 = v159*v159
+    v160 = v152*v156
+    t58 = v160*v160
+    t59 = v157 + v157
     v5 = qz*t9 + t10
     v6 = 2.0*qy*qz*v1 - qx*t8
     v7 = t5 + t6 - t4
     v106 = t30*v7 + t32*v7 + t38*v5 + t42*v6 + t43*v5 - t31*v7 - t33*v7 - t41*v6
-    t65 = t64*v106
-    t66 = t64*v148
-    t67 = v146 + v146
-    t68 = t67*v147
-    t69 = v106*v148
-    t70 = v147 + v147
+    t60 = t59*v106
+    t61 = t59*v160
+    t62 = v158 + v158
+    t63 = t62*v159
+    t64 = v106*v160
+    t65 = v159 + v159
     v104 = t30*v5 + t31*v5 + t36*v6 + t38*v7 + t39*v6 - t32*v5 - t33*v5 - t43*v7
     v105 = t30*v6 + t33*v6 + t39*v5 + t41*v7 + t42*v7 - t31*v6 - t32*v6 - t36*v5
-    v151 = t60*v106 + t63*v106 + t64*v104*v147 + t67*v104*v148 + t70*v105*v148 - t61*v106 - t62*v106 - t64*v105*v146
-    v150 = t60*v105 + t62*v105 + t65*v146 + t68*v104 + t69*t70 - t61*v105 - t63*v105 - t66*v104
-    v152 = -v150
-    v153 = v151*v151 + v152*v152
-    t71 = v153 <= 1e-20
-    t72 = t56 >= np.abs(v136)
-    t73 = v136 >= 0.0
-    t74 = t58 >= np.abs(v129)
-    t75 = v129 >= 0.0
-    v155 = np.where(t71, 1.0, v151)
-    v156 = np.where(t71, 0.0, v152)
-    t76 = np.abs(v155) >= np.abs(v156)
-    t77 = v156 >= 0.0
-    v60 = np.where(t21, 1.0, 1.0/np.sqrt(v58))
+    v163 = t55*v106 + t58*v106 + t59*v104*v159 + t62*v104*v160 + t65*v105*v160 - t56*v106 - t57*v106 - t59*v105*v158
+    v162 = t55*v105 + t57*v105 + t60*v158 + t63*v104 + t64*t65 - t56*v105 - t58*v105 - t61*v104
+    v164 = -v162
+    v165 = v163*v163 + v164*v164
+    t66 = v165 <= 1e-20
+    t67 = t51 < np.abs(v148)
+    t68 = t53 < np.abs(v141)
+    v167 = np.where(t66, 1.0, v163)
+    v168 = np.where(t66, 0.0, v164)
+    t69 = np.abs(v167) < np.abs(v168)
+    t70 = -3.141592653589793
+    v60 = 1.0/np.sqrt(np.maximum(2.506253906249996e-21, v58))
     v61 = np.where(t21, 1.0, v56*v60)
-    t78 = np.abs(v61)
-    t79 = v61 >= 0.0
-    v53 = np.where(t20, 1.0, 1.0/np.sqrt(v51))
+    t71 = np.abs(v61)
+    t72 = v61 >= 0.0
+    v53 = 1.0/np.sqrt(np.maximum(2.506253906249996e-21, v51))
     v54 = np.where(t20, 1.0, v49*v53)
-    t80 = np.abs(v54)
-    t81 = v54 >= 0.0
-    v174 = np.sqrt(0.5*t78 + 0.5)
+    t73 = np.abs(v54)
+    t74 = v54 >= 0.0
+    v198 = np.sqrt(0.5*t71 + 0.5)
     v62 = np.where(t21, 0.0, v57*v60)
-    v175 = 0.5*v62/v174
-    v176 = np.where(t79, v174, v175)
-    v178 = np.sqrt(0.5*t80 + 0.5)
+    v199 = 0.5*v62/v198
+    v200 = np.where(t72, v198, v199)
+    v202 = np.sqrt(0.5*t73 + 0.5)
     v55 = np.where(t20, 0.0, v50*v53)
-    v179 = 0.5*v55/v178
-    v180 = np.where(t81, v178, v179)
-    v182 = v176*v180
-    v181 = np.where(t81, v179, v178)
-    v184 = v176*v181
-    v186 = v182*v22 - v184*v23
-    t82 = v186*v186
-    v177 = np.where(t79, v175, v174)
-    v183 = -(v177*v181)
-    v185 = v177*v180
-    v187 = v183*v22 - v185*v23
-    t83 = v187*v187
-    v188 = v182*v23 + v184*v22
-    t84 = v188*v188
-    v189 = v183*v23 + v185*v22
-    t85 = v189*v189
-    t86 = v186 + v186
-    t87 = t86*v4
-    t88 = t86*v189
-    t89 = v187 + v187
-    t90 = t89*v188
-    t91 = v189*v4
-    t92 = v188 + v188
-    t93 = t86*v187
-    t94 = t86*v188
-    t95 = t89*v189
-    t96 = t92*v189
-    t97 = t78 >= np.abs(v62)
-    t98 = v62 >= 0.0
-    t99 = t80 >= np.abs(v55)
-    t100 = v55 >= 0.0
-    v190 = t82*v2 + t83*v2 + t88*v3 + t89*t91 + t90*v3 - t84*v2 - t85*v2 - t87*v188
-    t101 = v190*v190
-    v204 = 1.0 - t101
-    v205 = np.sqrt(np.maximum(0.0, v204))
-    v209 = -v205
-    v210 = t101 + v209*v209
-    t102 = v210 <= 1e-20
-    v192 = t82*v4 + t85*v4 + t94*v2 + t95*v2 + t96*v3 - t83*v4 - t84*v4 - t93*v3
-    v215 = v192*v205
-    v191 = t82*v3 + t84*v3 + t87*v187 + t90*v2 + t91*t92 - t83*v3 - t85*v3 - t88*v2
-    v216 = -(v191*v205)
-    v217 = v215*v215 + v216*v216
-    t103 = v217 <= 1e-20
-    v219 = np.where(t103, 1.0, 1.0/np.sqrt(v217))
-    v220 = np.where(t103, 1.0, v215*v219)
-    t104 = np.abs(v220)
-    t105 = v220 >= 0.0
-    v212 = np.where(t102, 1.0, 1.0/np.sqrt(v210))
-    v213 = np.where(t102, 1.0, v190*v212)
-    t106 = np.abs(v213)
-    t107 = v213 >= 0.0
-    v222 = np.sqrt(0.5*t104 + 0.5)
-    v221 = np.where(t103, 0.0, v216*v219)
-    v223 = 0.5*v221/v222
-    v224 = np.where(t105, v222, v223)
-    v226 = np.sqrt(0.5*t106 + 0.5)
-    v214 = np.where(t102, 0.0, v209*v212)
-    v227 = 0.5*v214/v226
-    v228 = np.where(t107, v226, v227)
-    v230 = v224*v228
-    t108 = v230*v230
-    v225 = np.where(t105, v223, v222)
-    v231 = v225*v228
-    t109 = v231*v231
-    v229 = np.where(t107, v227, v226)
-    v232 = v224*v229
-    t110 = v232*v232
-    v233 = v225*v229
-    t111 = v233*v233
-    t112 = v230 + v230
-    v195 = t82*v7 + t85*v7 + t94*v5 + t95*v5 + t96*v6 - t83*v7 - t84*v7 - t93*v6
-    t113 = t112*v195
-    t114 = t112*v233
-    t115 = v231 + v231
-    t116 = t115*v232
-    t117 = v195*v233
-    t118 = v232 + v232
-    v193 = t82*v5 + t83*v5 + t88*v6 + t90*v6 + t95*v7 - t84*v5 - t85*v5 - t94*v7
-    v194 = t82*v6 + t84*v6 + t90*v5 + t93*v7 + t96*v7 - t83*v6 - t85*v6 - t88*v5
-    v236 = t108*v195 + t111*v195 + t112*v193*v232 + t115*v193*v233 + t118*v194*v233 - t109*v195 - t110*v195 - t112*v194*v231
-    v235 = t108*v194 + t110*v194 + t113*v231 + t116*v193 + t117*t118 - t109*v194 - t111*v194 - t114*v193
-    v237 = -v235
-    v238 = v236*v236 + v237*v237
-    t119 = v238 <= 1e-20
-    t120 = t104 >= np.abs(v221)
-    t121 = v221 >= 0.0
-    t122 = t106 >= np.abs(v214)
-    t123 = v214 >= 0.0
-    v240 = np.where(t119, 1.0, v236)
-    v241 = np.where(t119, 0.0, v237)
-    t124 = np.abs(v240) >= np.abs(v241)
-    t125 = v241 >= 0.0
-    v75 = np.where(t24, 1.0, 1.0/np.sqrt(v73))
+    v203 = 0.5*v55/v202
+    v204 = np.where(t74, v202, v203)
+    v206 = v200*v204
+    v205 = np.where(t74, v203, v202)
+    v208 = v200*v205
+    v210 = v206*v22 - v208*v23
+    t75 = v210*v210
+    v201 = np.where(t72, v199, v198)
+    v207 = -(v201*v205)
+    v209 = v201*v204
+    v211 = v207*v22 - v209*v23
+    t76 = v211*v211
+    v212 = v206*v23 + v208*v22
+    t77 = v212*v212
+    v213 = v207*v23 + v209*v22
+    t78 = v213*v213
+    t79 = v210 + v210
+    t80 = t79*v4
+    t81 = t79*v213
+    t82 = v211 + v211
+    t83 = t82*v212
+    t84 = v213*v4
+    t85 = v212 + v212
+    t86 = t79*v211
+    t87 = t79*v212
+    t88 = t82*v213
+    t89 = t85*v213
+    t90 = t71 < np.abs(v62)
+    t91 = t73 < np.abs(v55)
+    v214 = t75*v2 + t76*v2 + t81*v3 + t82*t84 + t83*v3 - t77*v2 - t78*v2 - t80*v212
+    t92 = v214*v214
+    v236 = 1.0 - t92
+    v237 = np.sqrt(np.maximum(0.0, v236))
+    v241 = -v237
+    v242 = t92 + v241*v241
+    t93 = v242 <= 1e-20
+    v216 = t75*v4 + t78*v4 + t87*v2 + t88*v2 + t89*v3 - t76*v4 - t77*v4 - t86*v3
+    v247 = v216*v237
+    v215 = t75*v3 + t77*v3 + t80*v211 + t83*v2 + t84*t85 - t76*v3 - t78*v3 - t81*v2
+    v248 = -(v215*v237)
+    v249 = v247*v247 + v248*v248
+    t94 = v249 <= 1e-20
+    v251 = 1.0/np.sqrt(np.maximum(1e-20, v249))
+    v252 = np.where(t94, 1.0, v247*v251)
+    t95 = np.abs(v252)
+    t96 = v252 >= 0.0
+    v244 = 1.0/np.sqrt(np.maximum(1e-20, v242))
+    v245 = np.where(t93, 1.0, v214*v244)
+    t97 = np.abs(v245)
+    t98 = v245 >= 0.0
+    v254 = np.sqrt(0.5*t95 + 0.5)
+    v253 = np.where(t94, 0.0, v248*v251)
+    v255 = 0.5*v253/v254
+    v256 = np.where(t96, v254, v255)
+    v258 = np.sqrt(0.5*t97 + 0.5)
+    v246 = np.where(t93, 0.0, v241*v244)
+    v259 = 0.5*v246/v258
+    v260 = np.where(t98, v258, v259)
+    v262 = v256*v260
+    t99 = v262*v262
+    v257 = np.where(t96, v255, v254)
+    v263 = v257*v260
+    t100 = v263*v263
+    v261 = np.where(t98, v259, v258)
+    v264 = v256*v261
+    t101 = v264*v264
+    v265 = v257*v261
+    t102 = v265*v265
+    t103 = v262 + v262
+    v219 = t75*v7 + t78*v7 + t87*v5 + t88*v5 + t89*v6 - t76*v7 - t77*v7 - t86*v6
+    t104 = t103*v219
+    t105 = t103*v265
+    t106 = v263 + v263
+    t107 = t106*v264
+    t108 = v219*v265
+    t109 = v264 + v264
+    v217 = t75*v5 + t76*v5 + t81*v6 + t83*v6 + t88*v7 - t77*v5 - t78*v5 - t87*v7
+    v218 = t75*v6 + t77*v6 + t83*v5 + t86*v7 + t89*v7 - t76*v6 - t78*v6 - t81*v5
+    v268 = t102*v219 + t103*v217*v264 + t106*v217*v265 + t109*v218*v265 + t99*v219 - t100*v219 - t101*v219 - t103*v218*v263
+    v267 = t101*v218 + t104*v263 + t107*v217 + t108*t109 + t99*v218 - t100*v218 - t102*v218 - t105*v217
+    v269 = -v267
+    v270 = v268*v268 + v269*v269
+    t110 = v270 <= 1e-20
+    t111 = t95 < np.abs(v253)
+    t112 = t97 < np.abs(v246)
+    v272 = np.where(t110, 1.0, v268)
+    v273 = np.where(t110, 0.0, v269)
+    t113 = np.abs(v272) < np.abs(v273)
+    v75 = 1.0/np.sqrt(np.maximum(2.506253906249996e-21, v73))
     v76 = np.where(t24, 1.0, v71*v75)
-    t126 = np.abs(v76)
-    t127 = v76 >= 0.0
-    v259 = np.sqrt(0.5*t126 + 0.5)
+    t114 = np.abs(v76)
+    t115 = v76 >= 0.0
+    v303 = np.sqrt(0.5*t114 + 0.5)
     v77 = np.where(t24, 0.0, v72*v75)
-    v260 = 0.5*v77/v259
-    v261 = np.where(t127, v259, v260)
-    v263 = v261*v87
-    v262 = np.where(t127, v260, v259)
-    v265 = v262*v87
-    v267 = v263*v64 - v265*v65
-    t128 = v267*v267
-    v264 = -(v262*v88)
-    v266 = v261*v88
-    v268 = v264*v64 - v266*v65
-    t129 = v268*v268
-    v269 = v263*v65 + v265*v64
-    t130 = v269*v269
-    v270 = v264*v65 + v266*v64
-    t131 = v270*v270
-    t132 = v267 + v267
-    t133 = t132*v4
-    t134 = t132*v270
-    t135 = v268 + v268
-    t136 = t135*v269
-    t137 = v270*v4
-    t138 = v269 + v269
-    t139 = t132*v268
-    t140 = t132*v269
-    t141 = t135*v270
-    t142 = t138*v270
-    t143 = t126 >= np.abs(v77)
-    t144 = v77 >= 0.0
-    t145 = t13 >= np.abs(v19)
-    t146 = v19 >= 0.0
-    v271 = t128*v2 + t129*v2 + t134*v3 + t135*t137 + t136*v3 - t130*v2 - t131*v2 - t133*v269
-    t147 = v271*v271
-    v285 = 1.0 - t147
-    v286 = np.sqrt(np.maximum(0.0, v285))
-    v290 = -v286
-    v291 = t147 + v290*v290
-    t148 = v291 <= 1e-20
-    v273 = t128*v4 + t131*v4 + t140*v2 + t141*v2 + t142*v3 - t129*v4 - t130*v4 - t139*v3
-    v296 = v273*v286
-    v272 = t128*v3 + t130*v3 + t133*v268 + t136*v2 + t137*t138 - t129*v3 - t131*v3 - t134*v2
-    v297 = -(v272*v286)
-    v298 = v296*v296 + v297*v297
-    t149 = v298 <= 1e-20
-    v300 = np.where(t149, 1.0, 1.0/np.sqrt(v298))
-    v301 = np.where(t149, 1.0, v296*v300)
-    t150 = np.abs(v301)
-    t151 = v301 >= 0.0
-    v293 = np.where(t148, 1.0, 1.0/np.sqrt(v291))
-    v294 = np.where(t148, 1.0, v271*v293)
-    t152 = np.abs(v294)
-    t153 = v294 >= 0.0
-    v303 = np.sqrt(0.5*t150 + 0.5)
-    v302 = np.where(t149, 0.0, v297*v300)
-    v304 = 0.5*v302/v303
-    v305 = np.where(t151, v303, v304)
-    v307 = np.sqrt(0.5*t152 + 0.5)
-    v295 = np.where(t148, 0.0, v290*v293)
-    v308 = 0.5*v295/v307
-    v309 = np.where(t153, v307, v308)
-    v311 = v305*v309
-    t154 = v311*v311
-    v306 = np.where(t151, v304, v303)
-    v312 = v306*v309
-    t155 = v312*v312
-    v310 = np.where(t153, v308, v307)
-    v313 = v305*v310
-    t156 = v313*v313
-    v314 = v306*v310
-    t157 = v314*v314
-    t158 = v311 + v311
-    v276 = t128*v7 + t131*v7 + t140*v5 + t141*v5 + t142*v6 - t129*v7 - t130*v7 - t139*v6
-    t159 = t158*v276
-    t160 = t158*v314
-    t161 = v312 + v312
-    t162 = t161*v313
-    t163 = v276*v314
-    t164 = v313 + v313
-    v274 = t128*v5 + t129*v5 + t134*v6 + t136*v6 + t141*v7 - t130*v5 - t131*v5 - t140*v7
-    v275 = t128*v6 + t130*v6 + t136*v5 + t139*v7 + t142*v7 - t129*v6 - t131*v6 - t134*v5
-    v317 = t154*v276 + t157*v276 + t158*v274*v313 + t161*v274*v314 + t164*v275*v314 - t155*v276 - t156*v276 - t158*v275*v312
-    v316 = t154*v275 + t156*v275 + t159*v312 + t162*v274 + t163*t164 - t155*v275 - t157*v275 - t160*v274
-    v318 = -v316
-    v319 = v317*v317 + v318*v318
-    t165 = v319 <= 1e-20
-    t166 = t150 >= np.abs(v302)
-    t167 = v302 >= 0.0
-    t168 = t152 >= np.abs(v295)
-    t169 = v295 >= 0.0
-    v321 = np.where(t165, 1.0, v317)
-    v322 = np.where(t165, 0.0, v318)
-    t170 = np.abs(v321) >= np.abs(v322)
-    t171 = v322 >= 0.0
-    v82 = np.where(t25, 1.0, 1.0/np.sqrt(v80))
+    v304 = 0.5*v77/v303
+    v305 = np.where(t115, v303, v304)
+    v307 = v305*v87
+    v306 = np.where(t115, v304, v303)
+    v309 = v306*v87
+    v311 = v307*v64 - v309*v65
+    t116 = v311*v311
+    v308 = -(v306*v88)
+    v310 = v305*v88
+    v312 = v308*v64 - v310*v65
+    t117 = v312*v312
+    v313 = v307*v65 + v309*v64
+    t118 = v313*v313
+    v314 = v308*v65 + v310*v64
+    t119 = v314*v314
+    t120 = v311 + v311
+    t121 = t120*v4
+    t122 = t120*v314
+    t123 = v312 + v312
+    t124 = t123*v313
+    t125 = v314*v4
+    t126 = v313 + v313
+    t127 = t120*v312
+    t128 = t120*v313
+    t129 = t123*v314
+    t130 = t126*v314
+    t131 = t114 < np.abs(v77)
+    t132 = t13 < np.abs(v19)
+    v315 = t116*v2 + t117*v2 + t122*v3 + t123*t125 + t124*v3 - t118*v2 - t119*v2 - t121*v313
+    t133 = v315*v315
+    v337 = 1.0 - t133
+    v338 = np.sqrt(np.maximum(0.0, v337))
+    v342 = -v338
+    v343 = t133 + v342*v342
+    t134 = v343 <= 1e-20
+    v317 = t116*v4 + t119*v4 + t128*v2 + t129*v2 + t130*v3 - t117*v4 - t118*v4 - t127*v3
+    v348 = v317*v338
+    v316 = t116*v3 + t118*v3 + t121*v312 + t124*v2 + t125*t126 - t117*v3 - t119*v3 - t122*v2
+    v349 = -(v316*v338)
+    v350 = v348*v348 + v349*v349
+    t135 = v350 <= 1e-20
+    v352 = 1.0/np.sqrt(np.maximum(1e-20, v350))
+    v353 = np.where(t135, 1.0, v348*v352)
+    t136 = np.abs(v353)
+    t137 = v353 >= 0.0
+    v345 = 1.0/np.sqrt(np.maximum(1e-20, v343))
+    v346 = np.where(t134, 1.0, v315*v345)
+    t138 = np.abs(v346)
+    t139 = v346 >= 0.0
+    v355 = np.sqrt(0.5*t136 + 0.5)
+    v354 = np.where(t135, 0.0, v349*v352)
+    v356 = 0.5*v354/v355
+    v357 = np.where(t137, v355, v356)
+    v359 = np.sqrt(0.5*t138 + 0.5)
+    v347 = np.where(t134, 0.0, v342*v345)
+    v360 = 0.5*v347/v359
+    v361 = np.where(t139, v359, v360)
+    v363 = v357*v361
+    t140 = v363*v363
+    v358 = np.where(t137, v356, v355)
+    v364 = v358*v361
+    t141 = v364*v364
+    v362 = np.where(t139, v360, v359)
+    v365 = v357*v362
+    t142 = v365*v365
+    v366 = v358*v362
+    t143 = v366*v366
+    t144 = v363 + v363
+    v320 = t116*v7 + t119*v7 + t128*v5 + t129*v5 + t130*v6 - t117*v7 - t118*v7 - t127*v6
+    t145 = t144*v320
+    t146 = t144*v366
+    t147 = v364 + v364
+    t148 = t147*v365
+    t149 = v320*v366
+    t150 = v365 + v365
+    v318 = t116*v5 + t117*v5 + t122*v6 + t124*v6 + t129*v7 - t118*v5 - t119*v5 - t128*v7
+    v319 = t116*v6 + t118*v6 + t124*v5 + t127*v7 + t130*v7 - t117*v6 - t119*v6 - t122*v5
+    v369 = t140*v320 + t143*v320 + t144*v318*v365 + t147*v318*v366 + t150*v319*v366 - t141*v320 - t142*v320 - t144*v319*v364
+    v368 = t140*v319 + t142*v319 + t145*v364 + t148*v318 + t149*t150 - t141*v319 - t143*v319 - t146*v318
+    v370 = -v368
+    v371 = v369*v369 + v370*v370
+    t151 = v371 <= 1e-20
+    t152 = t136 < np.abs(v354)
+    t153 = t138 < np.abs(v347)
+    v373 = np.where(t151, 1.0, v369)
+    v374 = np.where(t151, 0.0, v370)
+    t154 = np.abs(v373) < np.abs(v374)
+    v82 = 1.0/np.sqrt(np.maximum(2.506253906249996e-21, v80))
     v83 = np.where(t25, 1.0, v78*v82)
-    t172 = np.abs(v83)
-    t173 = v83 >= 0.0
-    v340 = np.sqrt(0.5*t172 + 0.5)
+    t155 = np.abs(v83)
+    t156 = v83 >= 0.0
+    v404 = np.sqrt(0.5*t155 + 0.5)
     v84 = np.where(t25, 0.0, v79*v82)
-    v341 = 0.5*v84/v340
-    v342 = np.where(t173, v340, v341)
-    v344 = v176*v342
-    v343 = np.where(t173, v341, v340)
-    v346 = v176*v343
-    v348 = v344*v64 - v346*v65
-    t174 = v348*v348
-    v345 = -(v177*v343)
-    v347 = v177*v342
-    v349 = v345*v64 - v347*v65
-    t175 = v349*v349
-    v350 = v344*v65 + v346*v64
-    t176 = v350*v350
-    v351 = v345*v65 + v347*v64
-    t177 = v351*v351
-    t178 = v348 + v348
-    t179 = t178*v4
-    t180 = t178*v351
-    t181 = v349 + v349
-    t182 = t181*v350
-    t183 = v351*v4
-    t184 = v350 + v350
-    t185 = t178*v349
-    t186 = t178*v350
-    t187 = t181*v351
-    t188 = t184*v351
-    t189 = t172 >= np.abs(v84)
-    t190 = v84 >= 0.0
-    v352 = t174*v2 + t175*v2 + t180*v3 + t181*t183 + t182*v3 - t176*v2 - t177*v2 - t179*v350
-    t191 = v352*v352
-    v362 = 1.0 - t191
-    v363 = np.sqrt(np.maximum(0.0, v362))
-    v367 = -v363
-    v368 = t191 + v367*v367
-    t192 = v368 <= 1e-20
-    v354 = t174*v4 + t177*v4 + t186*v2 + t187*v2 + t188*v3 - t175*v4 - t176*v4 - t185*v3
-    v373 = v354*v363
-    v353 = t174*v3 + t176*v3 + t179*v349 + t182*v2 + t183*t184 - t175*v3 - t177*v3 - t180*v2
-    v374 = -(v353*v363)
-    v375 = v373*v373 + v374*v374
-    t193 = v375 <= 1e-20
-    v377 = np.where(t193, 1.0, 1.0/np.sqrt(v375))
-    v378 = np.where(t193, 1.0, v373*v377)
-    t194 = np.abs(v378)
-    t195 = v378 >= 0.0
-    v370 = np.where(t192, 1.0, 1.0/np.sqrt(v368))
-    v371 = np.where(t192, 1.0, v352*v370)
-    t196 = np.abs(v371)
-    t197 = v371 >= 0.0
-    v380 = np.sqrt(0.5*t194 + 0.5)
-    v379 = np.where(t193, 0.0, v374*v377)
-    v381 = 0.5*v379/v380
-    v382 = np.where(t195, v380, v381)
-    v384 = np.sqrt(0.5*t196 + 0.5)
-    v372 = np.where(t192, 0.0, v367*v370)
-    v385 = 0.5*v372/v384
-    v386 = np.where(t197, v384, v385)
-    v388 = v382*v386
-    t198 = v388*v388
-    v383 = np.where(t195, v381, v380)
-    v389 = v383*v386
-    t199 = v389*v389
-    v387 = np.where(t197, v385, v384)
-    v390 = v382*v387
-    t200 = v390*v390
-    v391 = v383*v387
-    t201 = v391*v391
-    t202 = v388 + v388
-    v357 = t174*v7 + t177*v7 + t186*v5 + t187*v5 + t188*v6 - t175*v7 - t176*v7 - t185*v6
-    t203 = t202*v357
-    t204 = t202*v391
-    t205 = v389 + v389
-    t206 = t205*v390
-    t207 = v357*v391
-    t208 = v390 + v390
-    v355 = t174*v5 + t175*v5 + t180*v6 + t182*v6 + t187*v7 - t176*v5 - t177*v5 - t186*v7
-    v356 = t174*v6 + t176*v6 + t182*v5 + t185*v7 + t188*v7 - t175*v6 - t177*v6 - t180*v5
-    v394 = t198*v357 + t201*v357 + t202*v355*v390 + t205*v355*v391 + t208*v356*v391 - t199*v357 - t200*v357 - t202*v356*v389
-    v393 = t198*v356 + t200*v356 + t203*v389 + t206*v355 + t207*t208 - t199*v356 - t201*v356 - t204*v355
-    v395 = -v393
-    v396 = v394*v394 + v395*v395
-    t209 = v396 <= 1e-20
-    t210 = t194 >= np.abs(v379)
-    t211 = v379 >= 0.0
-    t212 = t196 >= np.abs(v372)
-    t213 = v372 >= 0.0
-    v398 = np.where(t209, 1.0, v394)
-    v399 = np.where(t209, 0.0, v395)
-    t214 = np.abs(v398) >= np.abs(v399)
-    t215 = v399 >= 0.0
-    v121 = np.where(v119 < -1e-10, 1.0, 0.0)
+    v405 = 0.5*v84/v404
+    v406 = np.where(t156, v404, v405)
+    v408 = v200*v406
+    v407 = np.where(t156, v405, v404)
+    v410 = v200*v407
+    v412 = v408*v64 - v410*v65
+    t157 = v412*v412
+    v409 = -(v201*v407)
+    v411 = v201*v406
+    v413 = v409*v64 - v411*v65
+    t158 = v413*v413
+    v414 = v408*v65 + v410*v64
+    t159 = v414*v414
+    v415 = v409*v65 + v411*v64
+    t160 = v415*v415
+    t161 = v412 + v412
+    t162 = t161*v4
+    t163 = t161*v415
+    t164 = v413 + v413
+    t165 = t164*v414
+    t166 = v4*v415
+    t167 = v414 + v414
+    t168 = t161*v413
+    t169 = t161*v414
+    t170 = t164*v415
+    t171 = t167*v415
+    t172 = t155 < np.abs(v84)
+    v416 = t157*v2 + t158*v2 + t163*v3 + t164*t166 + t165*v3 - t159*v2 - t160*v2 - t162*v414
+    t173 = v416*v416
+    v430 = 1.0 - t173
+    v431 = np.sqrt(np.maximum(0.0, v430))
+    v435 = -v431
+    v436 = t173 + v435*v435
+    t174 = v436 <= 1e-20
+    v418 = t157*v4 + t160*v4 + t169*v2 + t170*v2 + t171*v3 - t158*v4 - t159*v4 - t168*v3
+    v441 = v418*v431
+    v417 = t157*v3 + t159*v3 + t162*v413 + t165*v2 + t166*t167 - t158*v3 - t160*v3 - t163*v2
+    v442 = -(v417*v431)
+    v443 = v441*v441 + v442*v442
+    t175 = v443 <= 1e-20
+    v445 = 1.0/np.sqrt(np.maximum(1e-20, v443))
+    v446 = np.where(t175, 1.0, v441*v445)
+    t176 = np.abs(v446)
+    t177 = v446 >= 0.0
+    v438 = 1.0/np.sqrt(np.maximum(1e-20, v436))
+    v439 = np.where(t174, 1.0, v416*v438)
+    t178 = np.abs(v439)
+    t179 = v439 >= 0.0
+    v448 = np.sqrt(0.5*t176 + 0.5)
+    v447 = np.where(t175, 0.0, v442*v445)
+    v449 = 0.5*v447/v448
+    v450 = np.where(t177, v448, v449)
+    v452 = np.sqrt(0.5*t178 + 0.5)
+    v440 = np.where(t174, 0.0, v435*v438)
+    v453 = 0.5*v440/v452
+    v454 = np.where(t179, v452, v453)
+    v456 = v450*v454
+    t180 = v456*v456
+    v451 = np.where(t177, v449, v448)
+    v457 = v451*v454
+    t181 = v457*v457
+    v455 = np.where(t179, v453, v452)
+    v458 = v450*v455
+    t182 = v458*v458
+    v459 = v451*v455
+    t183 = v459*v459
+    t184 = v456 + v456
+    v421 = t157*v7 + t160*v7 + t169*v5 + t170*v5 + t171*v6 - t158*v7 - t159*v7 - t168*v6
+    t185 = t184*v421
+    t186 = t184*v459
+    t187 = v457 + v457
+    t188 = t187*v458
+    t189 = v421*v459
+    t190 = v458 + v458
+    v419 = t157*v5 + t158*v5 + t163*v6 + t165*v6 + t170*v7 - t159*v5 - t160*v5 - t169*v7
+    v420 = t157*v6 + t159*v6 + t165*v5 + t168*v7 + t171*v7 - t158*v6 - t160*v6 - t163*v5
+    v462 = t180*v421 + t183*v421 + t184*v419*v458 + t187*v419*v459 + t190*v420*v459 - t181*v421 - t182*v421 - t184*v420*v457
+    v461 = t180*v420 + t182*v420 + t185*v457 + t188*v419 + t189*t190 - t181*v420 - t183*v420 - t186*v419
+    v463 = -v461
+    v464 = v462*v462 + v463*v463
+    t191 = v464 <= 1e-20
+    t192 = t176 < np.abs(v447)
+    t193 = t178 < np.abs(v440)
+    v466 = np.where(t191, 1.0, v462)
+    v467 = np.where(t191, 0.0, v463)
+    t194 = np.abs(v466) < np.abs(v467)
+    v133 = np.where(v131 < -1e-10, 1.0, 0.0)
     v14 = np.where(np.abs(v10) > 0.08990000000899, 1.0, 0.0)
     v31 = np.where(v29 < -5.0062499999999956e-11, 1.0, 0.0)
-    v172 = np.maximum(np.maximum(v121, v14), v31)
-    v122 = np.where(v119 <= 1e-12, 1.0, 0.0)
-    v126 = np.where(t54, 1.0, 0.0)
-    v133 = np.where(t55, 1.0, 0.0)
+    v196 = np.maximum(np.maximum(v133, v14), v31)
+    v134 = np.where(v131 <= 1e-12, 1.0, 0.0)
+    v138 = np.where(t49, 1.0, 0.0)
+    v145 = np.where(t50, 1.0, 0.0)
     v15 = np.where(v12 <= 8.08201e-15, 1.0, 0.0)
-    v154 = np.where(t71, 1.0, 0.0)
+    v166 = np.where(t66, 1.0, 0.0)
     v32 = np.where(v29 <= 5.006249999999995e-13, 1.0, 0.0)
     v38 = np.where(t18, 1.0, 0.0)
     v45 = np.where(t19, 1.0, 0.0)
-    v173 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v122, v126), v133), v15), v154), v32), v38), v45)
-    t216 = v172 + 4.0*v173 + 1.0
-    v206 = np.where(v204 < -1e-10, 1.0, 0.0)
-    v257 = np.maximum(np.maximum(v14, v206), v31)
-    v207 = np.where(v204 <= 1e-12, 1.0, 0.0)
-    v211 = np.where(t102, 1.0, 0.0)
-    v218 = np.where(t103, 1.0, 0.0)
-    v239 = np.where(t119, 1.0, 0.0)
+    v197 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v134, v138), v145), v15), v166), v32), v38), v45)
+    t195 = v196 + 4.0*v197 + 1.0
+    v238 = np.where(v236 < -1e-10, 1.0, 0.0)
+    v301 = np.maximum(np.maximum(v14, v238), v31)
+    v239 = np.where(v236 <= 1e-12, 1.0, 0.0)
+    v243 = np.where(t93, 1.0, 0.0)
+    v250 = np.where(t94, 1.0, 0.0)
+    v271 = np.where(t110, 1.0, 0.0)
     v52 = np.where(t20, 1.0, 0.0)
     v59 = np.where(t21, 1.0, 0.0)
-    v258 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v207), v211), v218), v239), v32), v52), v59)
-    t217 = v257 + 4.0*v258 + 1.0
-    v287 = np.where(v285 < -1e-10, 1.0, 0.0)
-    v338 = np.maximum(np.maximum(v14, v287), v31)
-    v288 = np.where(v285 <= 1e-12, 1.0, 0.0)
-    v292 = np.where(t148, 1.0, 0.0)
-    v299 = np.where(t149, 1.0, 0.0)
-    v320 = np.where(t165, 1.0, 0.0)
+    v302 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v239), v243), v250), v271), v32), v52), v59)
+    t196 = v301 + 4.0*v302 + 1.0
+    v339 = np.where(v337 < -1e-10, 1.0, 0.0)
+    v402 = np.maximum(np.maximum(v14, v31), v339)
+    v340 = np.where(v337 <= 1e-12, 1.0, 0.0)
+    v344 = np.where(t134, 1.0, 0.0)
+    v351 = np.where(t135, 1.0, 0.0)
+    v372 = np.where(t151, 1.0, 0.0)
     v74 = np.where(t24, 1.0, 0.0)
-    v339 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v288), v292), v299), v32), v320), v45), v74)
-    t218 = v338 + 4.0*v339 + 1.0
-    v364 = np.where(v362 < -1e-10, 1.0, 0.0)
-    v415 = np.maximum(np.maximum(v14, v31), v364)
-    v365 = np.where(v362 <= 1e-12, 1.0, 0.0)
-    v369 = np.where(t192, 1.0, 0.0)
-    v376 = np.where(t193, 1.0, 0.0)
-    v397 = np.where(t209, 1.0, 0.0)
+    v403 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v32), v340), v344), v351), v372), v45), v74)
+    t197 = v402 + 4.0*v403 + 1.0
+    v432 = np.where(v430 < -1e-10, 1.0, 0.0)
+    v495 = np.maximum(np.maximum(v14, v31), v432)
+    v433 = np.where(v430 <= 1e-12, 1.0, 0.0)
+    v437 = np.where(t174, 1.0, 0.0)
+    v444 = np.where(t175, 1.0, 0.0)
+    v465 = np.where(t191, 1.0, 0.0)
     v81 = np.where(t25, 1.0, 0.0)
-    v416 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v32), v365), v369), v376), v397), v59), v81)
-    t219 = v415 + 4.0*v416 + 1.0
+    v496 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v15, v32), v433), v437), v444), v465), v59), v81)
+    t198 = v495 + 4.0*v496 + 1.0
     v33 = np.where(v29 <= 5.006249999999996e-19, 1.0, 0.0)
-    t220 = 1.0 - v33
+    t199 = 1.0 - v33
     v16 = np.where(v12 <= 8.082010000000002e-21, 1.0, 0.0)
-    t221 = 1.0 - v16
-    t222 = t220*t221
-    v107 = np.where(t44, v48, v47)
-    v108 = np.where(t44, v47, v48)
+    t200 = 1.0 - v16
+    t201 = t199*t200
+    v107 = np.where(t44, v47, v48)
+    v108 = np.where(t44, v48, v47)
     v109 = np.arctan(v107/v108)
-    v110 = np.where((t27) & (t44), v109, np.where(t44, v109 + np.where(t45, 3.141592653589793, t46), np.where(t45, t47, t48) - v109))
-    v111 = np.where(t49, v41, v40)
-    v112 = np.where(t49, v40, v41)
-    v113 = np.arctan(v111/v112)
-    v114 = np.where((t29) & (t49), v113, np.where(t49, v113 + np.where(t50, 3.141592653589793, t46), np.where(t50, t47, t48) - v113))
-    v115 = np.where(t51, t12, v17)
-    v116 = np.where(t51, v17, t12)
+    v110 = np.copysign(t45, v48)
+    v111 = np.copysign(3.141592653589793, v48)
+    v112 = np.where(t44, v110, np.where(t27, 0.0, v111))
+    v113 = np.where(t44, -v109, v109)
+    v114 = v112 + v113
+    v115 = np.where(t46, v40, v41)
+    v116 = np.where(t46, v41, v40)
     v117 = np.arctan(v115/v116)
-    v118 = np.where((t15) & (t51), v117, np.where(t51, v117 + np.where(t52, 3.141592653589793, t46), np.where(t52, t47, t48) - v117))
-    v123 = np.where(v119 <= 1e-18, 1.0, 0.0)
-    v157 = np.where(t72, v136, v135)
-    v158 = np.where(t72, v135, v136)
-    v159 = np.arctan(v157/v158)
-    v160 = np.where((t57) & (t72), v159, np.where(t72, v159 + np.where(t73, 3.141592653589793, t46), np.where(t73, t47, t48) - v159))
-    v161 = np.where(t74, v129, v128)
-    v162 = np.where(t74, v128, v129)
-    v163 = np.arctan(v161/v162)
-    v164 = np.where((t59) & (t74), v163, np.where(t74, v163 + np.where(t75, 3.141592653589793, t46), np.where(t75, t47, t48) - v163))
-    v165 = np.where(t76, v156, v155)
-    v166 = np.where(t76, v155, v156)
-    v167 = np.arctan(v165/v166)
-    v168 = np.where((t76) & (v155 >= 0.0), v167, np.where(t76, v167 + np.where(t77, 3.141592653589793, t46), np.where(t77, t47, t48) - v167))
-    v169 = np.where(v160 > 0.0, t46 + v160, v160 + 3.141592653589793)
-    v170 = -v164
-    v171 = np.where(v168 > 0.0, t46 + v168, v168 + 3.141592653589793)
-    v196 = np.where(t97, v62, v61)
-    v197 = np.where(t97, v61, v62)
-    v198 = np.arctan(v196/v197)
-    v199 = np.where((t79) & (t97), v198, np.where(t97, v198 + np.where(t98, 3.141592653589793, t46), np.where(t98, t47, t48) - v198))
-    v200 = np.where(t99, v55, v54)
-    v201 = np.where(t99, v54, v55)
-    v202 = np.arctan(v200/v201)
-    v203 = np.where((t81) & (t99), v202, np.where(t99, v202 + np.where(t100, 3.141592653589793, t46), np.where(t100, t47, t48) - v202))
-    v208 = np.where(v204 <= 1e-18, 1.0, 0.0)
-    v242 = np.where(t120, v221, v220)
-    v243 = np.where(t120, v220, v221)
-    v244 = np.arctan(v242/v243)
-    v245 = np.where((t105) & (t120), v244, np.where(t120, v244 + np.where(t121, 3.141592653589793, t46), np.where(t121, t47, t48) - v244))
-    v246 = np.where(t122, v214, v213)
-    v247 = np.where(t122, v213, v214)
-    v248 = np.arctan(v246/v247)
-    v249 = np.where((t107) & (t122), v248, np.where(t122, v248 + np.where(t123, 3.141592653589793, t46), np.where(t123, t47, t48) - v248))
-    v250 = np.where(t124, v241, v240)
-    v251 = np.where(t124, v240, v241)
-    v252 = np.arctan(v250/v251)
-    v253 = np.where((t124) & (v240 >= 0.0), v252, np.where(t124, v252 + np.where(t125, 3.141592653589793, t46), np.where(t125, t47, t48) - v252))
-    v254 = np.where(v245 > 0.0, t46 + v245, v245 + 3.141592653589793)
-    v255 = -v249
-    v256 = np.where(v253 > 0.0, t46 + v253, v253 + 3.141592653589793)
-    v277 = np.where(t143, v77, v76)
-    v278 = np.where(t143, v76, v77)
-    v279 = np.arctan(v277/v278)
-    v280 = np.where((t127) & (t143), v279, np.where(t143, v279 + np.where(t144, 3.141592653589793, t46), np.where(t144, t47, t48) - v279))
-    v281 = np.where(t145, v19, v17)
-    v282 = np.where(t145, v17, v19)
-    v283 = np.arctan(v281/v282)
-    v284 = np.where((t145) & (t15), v283, np.where(t145, v283 + np.where(t146, 3.141592653589793, t46), np.where(t146, t47, t48) - v283))
-    v289 = np.where(v285 <= 1e-18, 1.0, 0.0)
-    v323 = np.where(t166, v302, v301)
-    v324 = np.where(t166, v301, v302)
-    v325 = np.arctan(v323/v324)
-    v326 = np.where((t151) & (t166), v325, np.where(t166, v325 + np.where(t167, 3.141592653589793, t46), np.where(t167, t47, t48) - v325))
-    v327 = np.where(t168, v295, v294)
-    v328 = np.where(t168, v294, v295)
-    v329 = np.arctan(v327/v328)
-    v330 = np.where((t153) & (t168), v329, np.where(t168, v329 + np.where(t169, 3.141592653589793, t46), np.where(t169, t47, t48) - v329))
-    v331 = np.where(t170, v322, v321)
-    v332 = np.where(t170, v321, v322)
-    v333 = np.arctan(v331/v332)
-    v334 = np.where((t170) & (v321 >= 0.0), v333, np.where(t170, v333 + np.where(t171, 3.141592653589793, t46), np.where(t171, t47, t48) - v333))
-    v335 = np.where(v326 > 0.0, t46 + v326, v326 + 3.141592653589793)
-    v336 = -v330
-    v337 = np.where(v334 > 0.0, t46 + v334, v334 + 3.141592653589793)
-    v358 = np.where(t189, v84, v83)
-    v359 = np.where(t189, v83, v84)
-    v360 = np.arctan(v358/v359)
-    v361 = np.where((t173) & (t189), v360, np.where(t189, v360 + np.where(t190, 3.141592653589793, t46), np.where(t190, t47, t48) - v360))
-    v366 = np.where(v362 <= 1e-18, 1.0, 0.0)
-    v400 = np.where(t210, v379, v378)
-    v401 = np.where(t210, v378, v379)
-    v402 = np.arctan(v400/v401)
-    v403 = np.where((t195) & (t210), v402, np.where(t210, v402 + np.where(t211, 3.141592653589793, t46), np.where(t211, t47, t48) - v402))
-    v404 = np.where(t212, v372, v371)
-    v405 = np.where(t212, v371, v372)
-    v406 = np.arctan(v404/v405)
-    v407 = np.where((t197) & (t212), v406, np.where(t212, v406 + np.where(t213, 3.141592653589793, t46), np.where(t213, t47, t48) - v406))
-    v408 = np.where(t214, v399, v398)
-    v409 = np.where(t214, v398, v399)
-    v410 = np.arctan(v408/v409)
-    v411 = np.where((t214) & (v398 >= 0.0), v410, np.where(t214, v410 + np.where(t215, 3.141592653589793, t46), np.where(t215, t47, t48) - v410))
-    v412 = np.where(v403 > 0.0, t46 + v403, v403 + 3.141592653589793)
-    v413 = -v407
-    v414 = np.where(v411 > 0.0, t46 + v411, v411 + 3.141592653589793)
+    v118 = np.copysign(t45, v41)
+    v119 = np.copysign(3.141592653589793, v41)
+    v120 = np.where(t46, v118, np.where(t29, 0.0, v119))
+    v121 = np.where(t46, -v117, v117)
+    v122 = v120 + v121
+    v123 = np.where(t47, v17, t12)
+    v124 = np.where(t47, t12, v17)
+    v125 = np.arctan(v123/v124)
+    v126 = np.copysign(t45, t12)
+    v127 = np.copysign(3.141592653589793, t12)
+    v128 = np.where(t47, v126, np.where(t15, 0.0, v127))
+    v129 = np.where(t47, -v125, v125)
+    v130 = v128 + v129
+    v135 = np.where(v131 <= 1e-18, 1.0, 0.0)
+    v169 = np.where(t67, v147, v148)
+    v170 = np.where(t67, v148, v147)
+    v171 = np.arctan(v169/v170)
+    v172 = np.copysign(t45, v148)
+    v173 = np.copysign(3.141592653589793, v148)
+    v174 = np.where(t67, v172, np.where(t52, 0.0, v173))
+    v175 = np.where(t67, -v171, v171)
+    v176 = v174 + v175
+    v177 = np.where(t68, v140, v141)
+    v178 = np.where(t68, v141, v140)
+    v179 = np.arctan(v177/v178)
+    v180 = np.copysign(t45, v141)
+    v181 = np.copysign(3.141592653589793, v141)
+    v182 = np.where(t68, v180, np.where(t54, 0.0, v181))
+    v183 = np.where(t68, -v179, v179)
+    v184 = v182 + v183
+    v185 = np.where(t69, v167, v168)
+    v186 = np.where(t69, v168, v167)
+    v187 = np.arctan(v185/v186)
+    v188 = np.copysign(t45, v168)
+    v189 = np.copysign(3.141592653589793, v168)
+    v190 = np.where(t69, v188, np.where(v167 >= 0.0, 0.0, v189))
+    v191 = np.where(t69, -v187, v187)
+    v192 = v190 + v191
+    v193 = np.where(v176 > 0.0, t70 + v176, v176 + 3.141592653589793)
+    v194 = -v184
+    v195 = np.where(v192 > 0.0, t70 + v192, v192 + 3.141592653589793)
+    v220 = np.where(t90, v61, v62)
+    v221 = np.where(t90, v62, v61)
+    v222 = np.arctan(v220/v221)
+    v223 = np.copysign(t45, v62)
+    v224 = np.copysign(3.141592653589793, v62)
+    v225 = np.where(t90, v223, np.where(t72, 0.0, v224))
+    v226 = np.where(t90, -v222, v222)
+    v227 = v225 + v226
+    v228 = np.where(t91, v54, v55)
+    v229 = np.where(t91, v55, v54)
+    v230 = np.arctan(v228/v229)
+    v231 = np.copysign(t45, v55)
+    v232 = np.copysign(3.141592653589793, v55)
+    v233 = np.where(t91, v231, np.where(t74, 0.0, v232))
+    v234 = np.where(t91, -v230, v230)
+    v235 = v233 + v234
+    v240 = np.where(v236 <= 1e-18, 1.0, 0.0)
+    v274 = np.where(t111, v252, v253)
+    v275 = np.where(t111, v253, v252)
+    v276 = np.arctan(v274/v275)
+    v277 = np.copysign(t45, v253)
+    v278 = np.copysign(3.141592653589793, v253)
+    v279 = np.where(t111, v277, np.where(t96, 0.0, v278))
+    v280 = np.where(t111, -v276, v276)
+    v281 = v279 + v280
+    v282 = np.where(t112, v245, v246)
+    v283 = np.where(t112, v246, v245)
+    v284 = np.arctan(v282/v283)
+    v285 = np.copysign(t45, v246)
+    v286 = np.copysign(3.141592653589793, v246)
+    v287 = np.where(t112, v285, np.where(t98, 0.0, v286))
+    v288 = np.where(t112, -v284, v284)
+    v289 = v287 + v288
+    v290 = np.where(t113, v272, v273)
+    v291 = np.where(t113, v273, v272)
+    v292 = np.arctan(v290/v291)
+    v293 = np.copysign(t45, v273)
+    v294 = np.copysign(3.141592653589793, v273)
+    v295 = np.where(t113, v293, np.where(v272 >= 0.0, 0.0, v294))
+    v296 = np.where(t113, -v292, v292)
+    v297 = v295 + v296
+    v298 = np.where(v281 > 0.0, t70 + v281, v281 + 3.141592653589793)
+    v299 = -v289
+    v300 = np.where(v297 > 0.0, t70 + v297, v297 + 3.141592653589793)
+    v321 = np.where(t131, v76, v77)
+    v322 = np.where(t131, v77, v76)
+    v323 = np.arctan(v321/v322)
+    v324 = np.copysign(t45, v77)
+    v325 = np.copysign(3.141592653589793, v77)
+    v326 = np.where(t131, v324, np.where(t115, 0.0, v325))
+    v327 = np.where(t131, -v323, v323)
+    v328 = v326 + v327
+    v329 = np.where(t132, v17, v19)
+    v330 = np.where(t132, v19, v17)
+    v331 = np.arctan(v329/v330)
+    v332 = np.copysign(t45, v19)
+    v333 = np.copysign(3.141592653589793, v19)
+    v334 = np.where(t132, v332, np.where(t15, 0.0, v333))
+    v335 = np.where(t132, -v331, v331)
+    v336 = v334 + v335
+    v341 = np.where(v337 <= 1e-18, 1.0, 0.0)
+    v375 = np.where(t152, v353, v354)
+    v376 = np.where(t152, v354, v353)
+    v377 = np.arctan(v375/v376)
+    v378 = np.copysign(t45, v354)
+    v379 = np.copysign(3.141592653589793, v354)
+    v380 = np.where(t152, v378, np.where(t137, 0.0, v379))
+    v381 = np.where(t152, -v377, v377)
+    v382 = v380 + v381
+    v383 = np.where(t153, v346, v347)
+    v384 = np.where(t153, v347, v346)
+    v385 = np.arctan(v383/v384)
+    v386 = np.copysign(t45, v347)
+    v387 = np.copysign(3.141592653589793, v347)
+    v388 = np.where(t153, v386, np.where(t139, 0.0, v387))
+    v389 = np.where(t153, -v385, v385)
+    v390 = v388 + v389
+    v391 = np.where(t154, v373, v374)
+    v392 = np.where(t154, v374, v373)
+    v393 = np.arctan(v391/v392)
+    v394 = np.copysign(t45, v374)
+    v395 = np.copysign(3.141592653589793, v374)
+    v396 = np.where(t154, v394, np.where(v373 >= 0.0, 0.0, v395))
+    v397 = np.where(t154, -v393, v393)
+    v398 = v396 + v397
+    v399 = np.where(v382 > 0.0, t70 + v382, v382 + 3.141592653589793)
+    v400 = -v390
+    v401 = np.where(v398 > 0.0, t70 + v398, v398 + 3.141592653589793)
+    v422 = np.where(t172, v83, v84)
+    v423 = np.where(t172, v84, v83)
+    v424 = np.arctan(v422/v423)
+    v425 = np.copysign(t45, v84)
+    v426 = np.copysign(3.141592653589793, v84)
+    v427 = np.where(t172, v425, np.where(t156, 0.0, v426))
+    v428 = np.where(t172, -v424, v424)
+    v429 = v427 + v428
+    v434 = np.where(v430 <= 1e-18, 1.0, 0.0)
+    v468 = np.where(t192, v446, v447)
+    v469 = np.where(t192, v447, v446)
+    v470 = np.arctan(v468/v469)
+    v471 = np.copysign(t45, v447)
+    v472 = np.copysign(3.141592653589793, v447)
+    v473 = np.where(t192, v471, np.where(t177, 0.0, v472))
+    v474 = np.where(t192, -v470, v470)
+    v475 = v473 + v474
+    v476 = np.where(t193, v439, v440)
+    v477 = np.where(t193, v440, v439)
+    v478 = np.arctan(v476/v477)
+    v479 = np.copysign(t45, v440)
+    v480 = np.copysign(3.141592653589793, v440)
+    v481 = np.where(t193, v479, np.where(t179, 0.0, v480))
+    v482 = np.where(t193, -v478, v478)
+    v483 = v481 + v482
+    v484 = np.where(t194, v466, v467)
+    v485 = np.where(t194, v467, v466)
+    v486 = np.arctan(v484/v485)
+    v487 = np.copysign(t45, v467)
+    v488 = np.copysign(3.141592653589793, v467)
+    v489 = np.where(t194, v487, np.where(v466 >= 0.0, 0.0, v488))
+    v490 = np.where(t194, -v486, v486)
+    v491 = v489 + v490
+    v492 = np.where(v475 > 0.0, t70 + v475, v475 + 3.141592653589793)
+    v493 = -v483
+    v494 = np.where(v491 > 0.0, t70 + v491, v491 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v110
-    out[..., 1] = v114
-    out[..., 2] = v118
-    out[..., 3] = v160
-    out[..., 4] = v164
-    out[..., 5] = v168
-    out[..., 6] = v110
-    out[..., 7] = v114
-    out[..., 8] = v118
-    out[..., 9] = v169
-    out[..., 10] = v170
-    out[..., 11] = v171
-    out[..., 12] = v199
-    out[..., 13] = v203
-    out[..., 14] = v118
-    out[..., 15] = v245
-    out[..., 16] = v249
-    out[..., 17] = v253
-    out[..., 18] = v199
-    out[..., 19] = v203
-    out[..., 20] = v118
-    out[..., 21] = v254
-    out[..., 22] = v255
-    out[..., 23] = v256
-    out[..., 24] = v110
-    out[..., 25] = v280
-    out[..., 26] = v284
-    out[..., 27] = v326
-    out[..., 28] = v330
-    out[..., 29] = v334
-    out[..., 30] = v110
-    out[..., 31] = v280
-    out[..., 32] = v284
-    out[..., 33] = v335
-    out[..., 34] = v336
-    out[..., 35] = v337
-    out[..., 36] = v199
-    out[..., 37] = v361
-    out[..., 38] = v284
-    out[..., 39] = v403
-    out[..., 40] = v407
-    out[..., 41] = v411
-    out[..., 42] = v199
-    out[..., 43] = v361
-    out[..., 44] = v284
-    out[..., 45] = v412
-    out[..., 46] = v413
-    out[..., 47] = v414
-    out[..., 0] = t216
-    out[..., 1] = t216
-    out[..., 2] = t217
-    out[..., 3] = t217
-    out[..., 4] = t218
-    out[..., 5] = t218
-    out[..., 6] = t219
-    out[..., 7] = t219
+    out[..., 0] = v114
+    out[..., 1] = v122
+    out[..., 2] = v130
+    out[..., 3] = v176
+    out[..., 4] = v184
+    out[..., 5] = v192
+    out[..., 6] = v114
+    out[..., 7] = v122
+    out[..., 8] = v130
+    out[..., 9] = v193
+    out[..., 10] = v194
+    out[..., 11] = v195
+    out[..., 12] = v227
+    out[..., 13] = v235
+    out[..., 14] = v130
+    out[..., 15] = v281
+    out[..., 16] = v289
+    out[..., 17] = v297
+    out[..., 18] = v227
+    out[..., 19] = v235
+    out[..., 20] = v130
+    out[..., 21] = v298
+    out[..., 22] = v299
+    out[..., 23] = v300
+    out[..., 24] = v114
+    out[..., 25] = v328
+    out[..., 26] = v336
+    out[..., 27] = v382
+    out[..., 28] = v390
+    out[..., 29] = v398
+    out[..., 30] = v114
+    out[..., 31] = v328
+    out[..., 32] = v336
+    out[..., 33] = v399
+    out[..., 34] = v400
+    out[..., 35] = v401
+    out[..., 36] = v227
+    out[..., 37] = v429
+    out[..., 38] = v336
+    out[..., 39] = v475
+    out[..., 40] = v483
+    out[..., 41] = v491
+    out[..., 42] = v227
+    out[..., 43] = v429
+    out[..., 44] = v336
+    out[..., 45] = v492
+    out[..., 46] = v493
+    out[..., 47] = v494
+    out[..., 0] = t195
+    out[..., 1] = t195
+    out[..., 2] = t196
+    out[..., 3] = t196
+    out[..., 4] = t197
+    out[..., 5] = t197
+    out[..., 6] = t198
+    out[..., 7] = t198
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v123)*(1.0 - v133)
-    out[..., 2] = t220
-    out[..., 3] = t220*(1.0 - v208)*(1.0 - v218)
-    out[..., 4] = t221
-    out[..., 5] = t221*(1.0 - v289)*(1.0 - v299)
-    out[..., 6] = t222
-    out[..., 7] = t222*(1.0 - v366)*(1.0 - v376)
+    out[..., 1] = (1.0 - v135)*(1.0 - v145)
+    out[..., 2] = t199
+    out[..., 3] = t199*(1.0 - v240)*(1.0 - v250)
+    out[..., 4] = t200
+    out[..., 5] = t200*(1.0 - v341)*(1.0 - v351)
+    out[..., 6] = t201
+    out[..., 7] = t201*(1.0 - v434)*(1.0 - v444)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 
-# ops: mul=661 add=462 neg=25 div=51 sqrt=35 trig=20 (atan=20) cmp=194
+# ops: mul=661 add=442 neg=44 div=51 sqrt=35 trig=20 (atan=20) cmp=228
 def _ik_dualquat(pose):
     """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -1601,7 +1719,7 @@ def _ik_dualquat(pose):
     t2 = qy*qy
     t3 = qz*qz
     v0 = t0 + t1 + t2 + t3
-    v1 = np.where(v0 <= 0.0, 1.0, 1.0/v0)
+    v1 = 1.0/np.maximum(0.5, v0)
     t4 = t1*v1
     t5 = t2*v1
     t6 = -t5
@@ -1711,11 +1829,11 @@ def _ik_dualquat(pose):
     v95 = v48*v86 - t45
     v96 = v94*v94 + v95*v95
     t47 = v96 <= 2.506253906249996e-21
-    v64 = np.where(t39, 1.0, 1.0/np.sqrt(v62))
+    v64 = 1.0/np.sqrt(np.maximum(2.506253906249996e-21, v62))
     v65 = np.where(t39, 1.0, v60*v64)
     t48 = np.abs(v65)
     t49 = v65 >= 0.0
-    v57 = np.where(t38, 1.0, 1.0/np.sqrt(v55))
+    v57 = 1.0/np.sqrt(np.maximum(2.506253906249996e-21, v55))
     v58 = np.where(t38, 1.0, v53*v57)
     t50 = np.abs(v58)
     t51 = v58 >= 0.0
@@ -1752,589 +1870,648 @@ def _ik_dualquat(pose):
     t64 = t56*v115
     t65 = t59*v116
     t66 = t62*v116
-    t67 = t48 >= np.abs(v66)
-    t68 = v66 >= 0.0
-    t69 = -3.141592653589793
-    t70 = 1.5707963267948966
-    t71 = -t70
-    t72 = t50 >= np.abs(v59)
-    t73 = v59 >= 0.0
-    t74 = t31 >= np.abs(t30)
-    t75 = t30 >= 0.0
+    t67 = t48 < np.abs(v66)
+    t68 = 1.5707963267948966
+    t69 = t50 < np.abs(v59)
+    t70 = t31 < np.abs(t30)
     v117 = t52*v2 + t53*v2 + t58*v3 + t59*t61 + t60*v3 - t54*v2 - t55*v2 - t57*v115
-    t76 = v117*v117
-    v135 = 1.0 - t76
-    v136 = np.sqrt(np.maximum(0.0, v135))
-    v140 = -v136
-    v141 = t76 + v140*v140
-    t77 = v141 <= 1e-20
+    t71 = v117*v117
+    v147 = 1.0 - t71
+    v148 = np.sqrt(np.maximum(0.0, v147))
+    v152 = -v148
+    v153 = t71 + v152*v152
+    t72 = v153 <= 1e-20
     v119 = t52*v4 + t55*v4 + t64*v2 + t65*v2 + t66*v3 - t53*v4 - t54*v4 - t63*v3
-    v146 = v119*v136
+    v158 = v119*v148
     v118 = t52*v3 + t54*v3 + t57*v114 + t60*v2 + t61*t62 - t53*v3 - t55*v3 - t58*v2
-    v147 = -(v118*v136)
-    v148 = v146*v146 + v147*v147
-    t78 = v148 <= 1e-20
-    v150 = np.where(t78, 1.0, 1.0/np.sqrt(v148))
-    v151 = np.where(t78, 1.0, v146*v150)
-    t79 = np.abs(v151)
-    t80 = v151 >= 0.0
-    v143 = np.where(t77, 1.0, 1.0/np.sqrt(v141))
-    v144 = np.where(t77, 1.0, v117*v143)
-    t81 = np.abs(v144)
-    t82 = v144 >= 0.0
-    v153 = np.sqrt(0.5*t79 + 0.5)
-    v152 = np.where(t78, 0.0, v147*v150)
-    v154 = 0.5*v152/v153
-    v155 = np.where(t80, v153, v154)
-    v157 = np.sqrt(0.5*t81 + 0.5)
-    v145 = np.where(t77, 0.0, v140*v143)
-    v158 = 0.5*v145/v157
-    v159 = np.where(t82, v157, v158)
-    v161 = v155*v159
-    t83 = v161*v161
-    v156 = np.where(t80, v154, v153)
-    v162 = v156*v159
-    t84 = v162*v162
-    v160 = np.where(t82, v158, v157)
-    v163 = v155*v160
-    t85 = v163*v163
-    v164 = v156*v160
-    t86 = v164*v164
-    t87 = v161 + v161
+    v159 = -(v118*v148)
+    v160 = v158*v158 + v159*v159
+    t73 = v160 <= 1e-20
+    v162 = 1.0/np.sqrt(np.maximum(1e-20, v160))
+    v163 = np.where(t73, 1.0, v158*v162)
+    t74 = np.abs(v163)
+    t75 = v163 >= 0.0
+    v155 = 1.0/np.sqrt(np.maximum(1e-20, v153))
+    v156 = np.where(t72, 1.0, v117*v155)
+    t76 = np.abs(v156)
+    t77 = v156 >= 0.0
+    v165 = np.sqrt(0.5*t74 + 0.5)
+    v164 = np.where(t73, 0.0, v159*v162)
+    v166 = 0.5*v164/v165
+    v167 = np.where(t75, v165, v166)
+    v169 = np.sqrt(0.5*t76 + 0.5)
+    v157 = np.where(t72, 0.0, v152*v155)
+    v170 = 0.5*v157/v169
+    v171 = np.where(t77, v169, v170)
+    v173 = v167*v171
+    t78 = v173*v173
+    v168 = np.where(t75, v166, v165)
+    v174 = v168*v171
+    t79 = v174*v174
+    v172 = np.where(t77, v170, v169)
+    v175 = v167*v172
+    t80 = v175*v175
+    v176 = v168*v172
+    t81 = v176*v176
+    t82 = v173 + v173
     v25 = t15 + t20
     v26 = 2.0*qy*qz*v1 - t23
     v27 = t22 + t6 + t7 + t8
     v122 = t52*v27 + t55*v27 + t64*v25 + t65*v25 + t66*v26 - t53*v27 - t54*v27 - t63*v26
-    t88 = t87*v122
-    t89 = t87*v164
-    t90 = v162 + v162
-    t91 = t90*v163
-    t92 = v122*v164
-    t93 = v163 + v163
+    t83 = t82*v122
+    t84 = t82*v176
+    t85 = v174 + v174
+    t86 = t85*v175
+    t87 = v122*v176
+    t88 = v175 + v175
     v120 = t52*v25 + t53*v25 + t58*v26 + t60*v26 + t65*v27 - t54*v25 - t55*v25 - t64*v27
     v121 = t52*v26 + t54*v26 + t60*v25 + t63*v27 + t66*v27 - t53*v26 - t55*v26 - t58*v25
-    v167 = t83*v122 + t86*v122 + t87*v120*v163 + t90*v120*v164 + t93*v121*v164 - t84*v122 - t85*v122 - t87*v121*v162
-    v166 = t83*v121 + t85*v121 + t88*v162 + t91*v120 + t92*t93 - t84*v121 - t86*v121 - t89*v120
-    v168 = -v166
-    v169 = v167*v167 + v168*v168
-    t94 = v169 <= 1e-20
-    t95 = t79 >= np.abs(v152)
-    t96 = v152 >= 0.0
-    t97 = t81 >= np.abs(v145)
-    t98 = v145 >= 0.0
-    v171 = np.where(t94, 1.0, v167)
-    v172 = np.where(t94, 0.0, v168)
-    t99 = np.abs(v171) >= np.abs(v172)
-    t100 = v172 >= 0.0
-    v78 = np.where(t41, 1.0, 1.0/np.sqrt(v76))
+    v179 = t78*v122 + t81*v122 + t82*v120*v175 + t85*v120*v176 + t88*v121*v176 - t79*v122 - t80*v122 - t82*v121*v174
+    v178 = t78*v121 + t80*v121 + t83*v174 + t86*v120 + t87*t88 - t79*v121 - t81*v121 - t84*v120
+    v180 = -v178
+    v181 = v179*v179 + v180*v180
+    t89 = v181 <= 1e-20
+    t90 = t74 < np.abs(v164)
+    t91 = t76 < np.abs(v157)
+    v183 = np.where(t89, 1.0, v179)
+    v184 = np.where(t89, 0.0, v180)
+    t92 = np.abs(v183) < np.abs(v184)
+    t93 = -3.141592653589793
+    v78 = 1.0/np.sqrt(np.maximum(2.506253906249996e-21, v76))
     v79 = np.where(t41, 1.0, v74*v78)
-    t101 = np.abs(v79)
-    t102 = v79 >= 0.0
-    v71 = np.where(t40, 1.0, 1.0/np.sqrt(v69))
+    t94 = np.abs(v79)
+    t95 = v79 >= 0.0
+    v71 = 1.0/np.sqrt(np.maximum(2.506253906249996e-21, v69))
     v72 = np.where(t40, 1.0, v67*v71)
-    t103 = np.abs(v72)
-    t104 = v72 >= 0.0
-    v190 = np.sqrt(0.5*t101 + 0.5)
+    t96 = np.abs(v72)
+    t97 = v72 >= 0.0
+    v214 = np.sqrt(0.5*t94 + 0.5)
     v80 = np.where(t41, 0.0, v75*v78)
-    v191 = 0.5*v80/v190
-    v192 = np.where(t102, v190, v191)
-    v194 = np.sqrt(0.5*t103 + 0.5)
+    v215 = 0.5*v80/v214
+    v216 = np.where(t95, v214, v215)
+    v218 = np.sqrt(0.5*t96 + 0.5)
     v73 = np.where(t40, 0.0, v68*v71)
-    v195 = 0.5*v73/v194
-    v196 = np.where(t104, v194, v195)
-    v198 = v192*v196
-    v197 = np.where(t104, v195, v194)
-    v200 = v192*v197
-    v202 = v198*v42 - v200*v43
-    t105 = v202*v202
-    v193 = np.where(t102, v191, v190)
-    v199 = -(v193*v197)
-    v201 = v193*v196
-    v203 = v199*v42 - v201*v43
-    t106 = v203*v203
-    v204 = v198*v43 + v200*v42
-    t107 = v204*v204
-    v205 = v199*v43 + v201*v42
-    t108 = v205*v205
-    t109 = v202 + v202
-    t110 = t109*v4
-    t111 = t109*v205
-    t112 = v203 + v203
-    t113 = t112*v204
-    t114 = v205*v4
-    t115 = v204 + v204
-    t116 = t109*v203
-    t117 = t109*v204
-    t118 = t112*v205
-    t119 = t115*v205
-    t120 = t101 >= np.abs(v80)
-    t121 = v80 >= 0.0
-    t122 = t103 >= np.abs(v73)
-    t123 = v73 >= 0.0
-    v206 = t105*v2 + t106*v2 + t111*v3 + t112*t114 + t113*v3 - t107*v2 - t108*v2 - t110*v204
-    t124 = v206*v206
-    v220 = 1.0 - t124
-    v221 = np.sqrt(np.maximum(0.0, v220))
-    v225 = -v221
-    v226 = t124 + v225*v225
-    t125 = v226 <= 1e-20
-    v208 = t105*v4 + t108*v4 + t117*v2 + t118*v2 + t119*v3 - t106*v4 - t107*v4 - t116*v3
-    v231 = v208*v221
-    v207 = t105*v3 + t107*v3 + t110*v203 + t113*v2 + t114*t115 - t106*v3 - t108*v3 - t111*v2
-    v232 = -(v207*v221)
-    v233 = v231*v231 + v232*v232
-    t126 = v233 <= 1e-20
-    v235 = np.where(t126, 1.0, 1.0/np.sqrt(v233))
-    v236 = np.where(t126, 1.0, v231*v235)
-    t127 = np.abs(v236)
-    t128 = v236 >= 0.0
-    v228 = np.where(t125, 1.0, 1.0/np.sqrt(v226))
-    v229 = np.where(t125, 1.0, v206*v228)
-    t129 = np.abs(v229)
-    t130 = v229 >= 0.0
-    v238 = np.sqrt(0.5*t127 + 0.5)
-    v237 = np.where(t126, 0.0, v232*v235)
-    v239 = 0.5*v237/v238
-    v240 = np.where(t128, v238, v239)
-    v242 = np.sqrt(0.5*t129 + 0.5)
-    v230 = np.where(t125, 0.0, v225*v228)
-    v243 = 0.5*v230/v242
-    v244 = np.where(t130, v242, v243)
-    v246 = v240*v244
-    t131 = v246*v246
-    v241 = np.where(t128, v239, v238)
-    v247 = v241*v244
-    t132 = v247*v247
-    v245 = np.where(t130, v243, v242)
-    v248 = v240*v245
-    t133 = v248*v248
-    v249 = v241*v245
-    t134 = v249*v249
-    t135 = v246 + v246
-    v211 = t105*v27 + t108*v27 + t117*v25 + t118*v25 + t119*v26 - t106*v27 - t107*v27 - t116*v26
-    t136 = t135*v211
-    t137 = t135*v249
-    t138 = v247 + v247
-    t139 = t138*v248
-    t140 = v211*v249
-    t141 = v248 + v248
-    v209 = t105*v25 + t106*v25 + t111*v26 + t113*v26 + t118*v27 - t107*v25 - t108*v25 - t117*v27
-    v210 = t105*v26 + t107*v26 + t113*v25 + t116*v27 + t119*v27 - t106*v26 - t108*v26 - t111*v25
-    v252 = t131*v211 + t134*v211 + t135*v209*v248 + t138*v209*v249 + t141*v210*v249 - t132*v211 - t133*v211 - t135*v210*v247
-    v251 = t131*v210 + t133*v210 + t136*v247 + t139*v209 + t140*t141 - t132*v210 - t134*v210 - t137*v209
-    v253 = -v251
-    v254 = v252*v252 + v253*v253
-    t142 = v254 <= 1e-20
-    t143 = t127 >= np.abs(v237)
-    t144 = v237 >= 0.0
-    t145 = t129 >= np.abs(v230)
-    t146 = v230 >= 0.0
-    v256 = np.where(t142, 1.0, v252)
-    v257 = np.where(t142, 0.0, v253)
-    t147 = np.abs(v256) >= np.abs(v257)
-    t148 = v257 >= 0.0
-    v91 = np.where(t46, 1.0, 1.0/np.sqrt(v89))
+    v219 = 0.5*v73/v218
+    v220 = np.where(t97, v218, v219)
+    v222 = v216*v220
+    v221 = np.where(t97, v219, v218)
+    v224 = v216*v221
+    v226 = v222*v42 - v224*v43
+    t98 = v226*v226
+    v217 = np.where(t95, v215, v214)
+    v223 = -(v217*v221)
+    v225 = v217*v220
+    v227 = v223*v42 - v225*v43
+    t99 = v227*v227
+    v228 = v222*v43 + v224*v42
+    t100 = v228*v228
+    v229 = v223*v43 + v225*v42
+    t101 = v229*v229
+    t102 = v226 + v226
+    t103 = t102*v4
+    t104 = t102*v229
+    t105 = v227 + v227
+    t106 = t105*v228
+    t107 = v229*v4
+    t108 = v228 + v228
+    t109 = t102*v227
+    t110 = t102*v228
+    t111 = t105*v229
+    t112 = t108*v229
+    t113 = t94 < np.abs(v80)
+    t114 = t96 < np.abs(v73)
+    v230 = t104*v3 + t105*t107 + t106*v3 + t98*v2 + t99*v2 - t100*v2 - t101*v2 - t103*v228
+    t115 = v230*v230
+    v252 = 1.0 - t115
+    v253 = np.sqrt(np.maximum(0.0, v252))
+    v257 = -v253
+    v258 = t115 + v257*v257
+    t116 = v258 <= 1e-20
+    v232 = t101*v4 + t110*v2 + t111*v2 + t112*v3 + t98*v4 - t100*v4 - t109*v3 - t99*v4
+    v263 = v232*v253
+    v231 = t100*v3 + t103*v227 + t106*v2 + t107*t108 + t98*v3 - t101*v3 - t104*v2 - t99*v3
+    v264 = -(v231*v253)
+    v265 = v263*v263 + v264*v264
+    t117 = v265 <= 1e-20
+    v267 = 1.0/np.sqrt(np.maximum(1e-20, v265))
+    v268 = np.where(t117, 1.0, v263*v267)
+    t118 = np.abs(v268)
+    t119 = v268 >= 0.0
+    v260 = 1.0/np.sqrt(np.maximum(1e-20, v258))
+    v261 = np.where(t116, 1.0, v230*v260)
+    t120 = np.abs(v261)
+    t121 = v261 >= 0.0
+    v270 = np.sqrt(0.5*t118 + 0.5)
+    v269 = np.where(t117, 0.0, v264*v267)
+    v271 = 0.5*v269/v270
+    v272 = np.where(t119, v270, v271)
+    v274 = np.sqrt(0.5*t120 + 0.5)
+    v262 = np.where(t116, 0.0, v257*v260)
+    v275 = 0.5*v262/v274
+    v276 = np.where(t121, v274, v275)
+    v278 = v272*v276
+    t122 = v278*v278
+    v273 = np.where(t119, v271, v270)
+    v279 = v273*v276
+    t123 = v279*v279
+    v277 = np.where(t121, v275, v274)
+    v280 = v272*v277
+    t124 = v280*v280
+    v281 = v273*v277
+    t125 = v281*v281
+    t126 = v278 + v278
+    v235 = t101*v27 + t110*v25 + t111*v25 + t112*v26 + t98*v27 - t100*v27 - t109*v26 - t99*v27
+    t127 = t126*v235
+    t128 = t126*v281
+    t129 = v279 + v279
+    t130 = t129*v280
+    t131 = v235*v281
+    t132 = v280 + v280
+    v233 = t104*v26 + t106*v26 + t111*v27 + t98*v25 + t99*v25 - t100*v25 - t101*v25 - t110*v27
+    v234 = t100*v26 + t106*v25 + t109*v27 + t112*v27 + t98*v26 - t101*v26 - t104*v25 - t99*v26
+    v284 = t122*v235 + t125*v235 + t126*v233*v280 + t129*v233*v281 + t132*v234*v281 - t123*v235 - t124*v235 - t126*v234*v279
+    v283 = t122*v234 + t124*v234 + t127*v279 + t130*v233 + t131*t132 - t123*v234 - t125*v234 - t128*v233
+    v285 = -v283
+    v286 = v284*v284 + v285*v285
+    t133 = v286 <= 1e-20
+    t134 = t118 < np.abs(v269)
+    t135 = t120 < np.abs(v262)
+    v288 = np.where(t133, 1.0, v284)
+    v289 = np.where(t133, 0.0, v285)
+    t136 = np.abs(v288) < np.abs(v289)
+    v91 = 1.0/np.sqrt(np.maximum(2.506253906249996e-21, v89))
     v92 = np.where(t46, 1.0, v87*v91)
-    t149 = np.abs(v92)
-    t150 = v92 >= 0.0
-    v275 = np.sqrt(0.5*t149 + 0.5)
+    t137 = np.abs(v92)
+    t138 = v92 >= 0.0
+    v319 = np.sqrt(0.5*t137 + 0.5)
     v93 = np.where(t46, 0.0, v88*v91)
-    v276 = 0.5*v93/v275
-    v277 = np.where(t150, v275, v276)
-    v279 = v103*v277
-    v278 = np.where(t150, v276, v275)
-    v281 = v103*v278
-    v283 = v279*v82 - v281*v83
-    t151 = v283*v283
-    v280 = -(v104*v278)
-    v282 = v104*v277
-    v284 = v280*v82 - v282*v83
-    t152 = v284*v284
-    v285 = v279*v83 + v281*v82
-    t153 = v285*v285
-    v286 = v280*v83 + v282*v82
-    t154 = v286*v286
-    t155 = v283 + v283
-    t156 = t155*v4
-    t157 = t155*v286
-    t158 = v284 + v284
-    t159 = t158*v285
-    t160 = v286*v4
-    t161 = v285 + v285
-    t162 = t155*v284
-    t163 = t155*v285
-    t164 = t158*v286
-    t165 = t161*v286
-    t166 = t149 >= np.abs(v93)
-    t167 = v93 >= 0.0
-    t168 = t31 >= np.abs(v39)
-    t169 = v39 >= 0.0
-    v287 = t151*v2 + t152*v2 + t157*v3 + t158*t160 + t159*v3 - t153*v2 - t154*v2 - t156*v285
-    t170 = v287*v287
-    v301 = 1.0 - t170
-    v302 = np.sqrt(np.maximum(0.0, v301))
-    v306 = -v302
-    v307 = t170 + v306*v306
-    t171 = v307 <= 1e-20
-    v289 = t151*v4 + t154*v4 + t163*v2 + t164*v2 + t165*v3 - t152*v4 - t153*v4 - t162*v3
-    v312 = v289*v302
-    v288 = t151*v3 + t153*v3 + t156*v284 + t159*v2 + t160*t161 - t152*v3 - t154*v3 - t157*v2
-    v313 = -(v288*v302)
-    v314 = v312*v312 + v313*v313
-    t172 = v314 <= 1e-20
-    v316 = np.where(t172, 1.0, 1.0/np.sqrt(v314))
-    v317 = np.where(t172, 1.0, v312*v316)
-    t173 = np.abs(v317)
-    t174 = v317 >= 0.0
-    v309 = np.where(t171, 1.0, 1.0/np.sqrt(v307))
-    v310 = np.where(t171, 1.0, v287*v309)
-    t175 = np.abs(v310)
-    t176 = v310 >= 0.0
-    v319 = np.sqrt(0.5*t173 + 0.5)
-    v318 = np.where(t172, 0.0, v313*v316)
-    v320 = 0.5*v318/v319
-    v321 = np.where(t174, v319, v320)
-    v323 = np.sqrt(0.5*t175 + 0.5)
-    v311 = np.where(t171, 0.0, v306*v309)
-    v324 = 0.5*v311/v323
-    v325 = np.where(t176, v323, v324)
-    v327 = v321*v325
-    t177 = v327*v327
-    v322 = np.where(t174, v320, v319)
-    v328 = v322*v325
-    t178 = v328*v328
-    v326 = np.where(t176, v324, v323)
-    v329 = v321*v326
-    t179 = v329*v329
-    v330 = v322*v326
-    t180 = v330*v330
-    t181 = v327 + v327
-    v292 = t151*v27 + t154*v27 + t163*v25 + t164*v25 + t165*v26 - t152*v27 - t153*v27 - t162*v26
-    t182 = t181*v292
-    t183 = t181*v330
-    t184 = v328 + v328
-    t185 = t184*v329
-    t186 = v292*v330
-    t187 = v329 + v329
-    v290 = t151*v25 + t152*v25 + t157*v26 + t159*v26 + t164*v27 - t153*v25 - t154*v25 - t163*v27
-    v291 = t151*v26 + t153*v26 + t159*v25 + t162*v27 + t165*v27 - t152*v26 - t154*v26 - t157*v25
-    v333 = t177*v292 + t180*v292 + t181*v290*v329 + t184*v290*v330 + t187*v291*v330 - t178*v292 - t179*v292 - t181*v291*v328
-    v332 = t177*v291 + t179*v291 + t182*v328 + t185*v290 + t186*t187 - t178*v291 - t180*v291 - t183*v290
-    v334 = -v332
-    v335 = v333*v333 + v334*v334
-    t188 = v335 <= 1e-20
-    t189 = t173 >= np.abs(v318)
-    t190 = v318 >= 0.0
-    t191 = t175 >= np.abs(v311)
-    t192 = v311 >= 0.0
-    v337 = np.where(t188, 1.0, v333)
-    v338 = np.where(t188, 0.0, v334)
-    t193 = np.abs(v337) >= np.abs(v338)
-    t194 = v338 >= 0.0
-    v98 = np.where(t47, 1.0, 1.0/np.sqrt(v96))
+    v320 = 0.5*v93/v319
+    v321 = np.where(t138, v319, v320)
+    v323 = v103*v321
+    v322 = np.where(t138, v320, v319)
+    v325 = v103*v322
+    v327 = v323*v82 - v325*v83
+    t139 = v327*v327
+    v324 = -(v104*v322)
+    v326 = v104*v321
+    v328 = v324*v82 - v326*v83
+    t140 = v328*v328
+    v329 = v323*v83 + v325*v82
+    t141 = v329*v329
+    v330 = v324*v83 + v326*v82
+    t142 = v330*v330
+    t143 = v327 + v327
+    t144 = t143*v4
+    t145 = t143*v330
+    t146 = v328 + v328
+    t147 = t146*v329
+    t148 = v330*v4
+    t149 = v329 + v329
+    t150 = t143*v328
+    t151 = t143*v329
+    t152 = t146*v330
+    t153 = t149*v330
+    t154 = t137 < np.abs(v93)
+    t155 = t31 < np.abs(v39)
+    v331 = t139*v2 + t140*v2 + t145*v3 + t146*t148 + t147*v3 - t141*v2 - t142*v2 - t144*v329
+    t156 = v331*v331
+    v353 = 1.0 - t156
+    v354 = np.sqrt(np.maximum(0.0, v353))
+    v358 = -v354
+    v359 = t156 + v358*v358
+    t157 = v359 <= 1e-20
+    v333 = t139*v4 + t142*v4 + t151*v2 + t152*v2 + t153*v3 - t140*v4 - t141*v4 - t150*v3
+    v364 = v333*v354
+    v332 = t139*v3 + t141*v3 + t144*v328 + t147*v2 + t148*t149 - t140*v3 - t142*v3 - t145*v2
+    v365 = -(v332*v354)
+    v366 = v364*v364 + v365*v365
+    t158 = v366 <= 1e-20
+    v368 = 1.0/np.sqrt(np.maximum(1e-20, v366))
+    v369 = np.where(t158, 1.0, v364*v368)
+    t159 = np.abs(v369)
+    t160 = v369 >= 0.0
+    v361 = 1.0/np.sqrt(np.maximum(1e-20, v359))
+    v362 = np.where(t157, 1.0, v331*v361)
+    t161 = np.abs(v362)
+    t162 = v362 >= 0.0
+    v371 = np.sqrt(0.5*t159 + 0.5)
+    v370 = np.where(t158, 0.0, v365*v368)
+    v372 = 0.5*v370/v371
+    v373 = np.where(t160, v371, v372)
+    v375 = np.sqrt(0.5*t161 + 0.5)
+    v363 = np.where(t157, 0.0, v358*v361)
+    v376 = 0.5*v363/v375
+    v377 = np.where(t162, v375, v376)
+    v379 = v373*v377
+    t163 = v379*v379
+    v374 = np.where(t160, v372, v371)
+    v380 = v374*v377
+    t164 = v380*v380
+    v378 = np.where(t162, v376, v375)
+    v381 = v373*v378
+    t165 = v381*v381
+    v382 = v374*v378
+    t166 = v382*v382
+    t167 = v379 + v379
+    v336 = t139*v27 + t142*v27 + t151*v25 + t152*v25 + t153*v26 - t140*v27 - t141*v27 - t150*v26
+    t168 = t167*v336
+    t169 = t167*v382
+    t170 = v380 + v380
+    t171 = t170*v381
+    t172 = v336*v382
+    t173 = v381 + v381
+    v334 = t139*v25 + t140*v25 + t145*v26 + t147*v26 + t152*v27 - t141*v25 - t142*v25 - t151*v27
+    v335 = t139*v26 + t141*v26 + t147*v25 + t150*v27 + t153*v27 - t140*v26 - t142*v26 - t145*v25
+    v385 = t163*v336 + t166*v336 + t167*v334*v381 + t170*v334*v382 + t173*v335*v382 - t164*v336 - t165*v336 - t167*v335*v380
+    v384 = t163*v335 + t165*v335 + t168*v380 + t171*v334 + t172*t173 - t164*v335 - t166*v335 - t169*v334
+    v386 = -v384
+    v387 = v385*v385 + v386*v386
+    t174 = v387 <= 1e-20
+    t175 = t159 < np.abs(v370)
+    t176 = t161 < np.abs(v363)
+    v389 = np.where(t174, 1.0, v385)
+    v390 = np.where(t174, 0.0, v386)
+    t177 = np.abs(v389) < np.abs(v390)
+    v98 = 1.0/np.sqrt(np.maximum(2.506253906249996e-21, v96))
     v99 = np.where(t47, 1.0, v94*v98)
-    t195 = np.abs(v99)
-    t196 = v99 >= 0.0
-    v356 = np.sqrt(0.5*t195 + 0.5)
+    t178 = np.abs(v99)
+    t179 = v99 >= 0.0
+    v420 = np.sqrt(0.5*t178 + 0.5)
     v100 = np.where(t47, 0.0, v95*v98)
-    v357 = 0.5*v100/v356
-    v358 = np.where(t196, v356, v357)
-    v360 = v192*v358
-    v359 = np.where(t196, v357, v356)
-    v362 = v192*v359
-    v364 = v360*v82 - v362*v83
-    t197 = v364*v364
-    v361 = -(v193*v359)
-    v363 = v193*v358
-    v365 = v361*v82 - v363*v83
-    t198 = v365*v365
-    v366 = v360*v83 + v362*v82
-    t199 = v366*v366
-    v367 = v361*v83 + v363*v82
-    t200 = v367*v367
-    t201 = v364 + v364
-    t202 = t201*v4
-    t203 = t201*v367
-    t204 = v365 + v365
-    t205 = t204*v366
-    t206 = v367*v4
-    t207 = v366 + v366
-    t208 = t201*v365
-    t209 = t201*v366
-    t210 = t204*v367
-    t211 = t207*v367
-    t212 = np.abs(v100) <= t195
-    t213 = v100 >= 0.0
-    v368 = t197*v2 + t198*v2 + t203*v3 + t204*t206 + t205*v3 - t199*v2 - t200*v2 - t202*v366
-    t214 = v368*v368
-    v378 = 1.0 - t214
-    v379 = np.sqrt(np.maximum(0.0, v378))
-    v383 = -v379
-    v384 = t214 + v383*v383
-    t215 = v384 <= 1e-20
-    v370 = t197*v4 + t200*v4 + t209*v2 + t210*v2 + t211*v3 - t198*v4 - t199*v4 - t208*v3
-    v389 = v370*v379
-    v369 = t197*v3 + t199*v3 + t202*v365 + t205*v2 + t206*t207 - t198*v3 - t200*v3 - t203*v2
-    v390 = -(v369*v379)
-    v391 = v389*v389 + v390*v390
-    t216 = v391 <= 1e-20
-    v393 = np.where(t216, 1.0, 1.0/np.sqrt(v391))
-    v394 = np.where(t216, 1.0, v389*v393)
-    t217 = np.abs(v394)
-    t218 = v394 >= 0.0
-    v386 = np.where(t215, 1.0, 1.0/np.sqrt(v384))
-    v387 = np.where(t215, 1.0, v368*v386)
-    t219 = np.abs(v387)
-    t220 = v387 >= 0.0
-    v396 = np.sqrt(0.5*t217 + 0.5)
-    v395 = np.where(t216, 0.0, v390*v393)
-    v397 = 0.5*v395/v396
-    v398 = np.where(t218, v396, v397)
-    v400 = np.sqrt(0.5*t219 + 0.5)
-    v388 = np.where(t215, 0.0, v383*v386)
-    v401 = 0.5*v388/v400
-    v402 = np.where(t220, v400, v401)
-    v404 = v398*v402
-    t221 = v404*v404
-    v399 = np.where(t218, v397, v396)
-    v405 = v399*v402
-    t222 = v405*v405
-    v403 = np.where(t220, v401, v400)
-    v406 = v398*v403
-    t223 = v406*v406
-    v407 = v399*v403
-    t224 = v407*v407
-    t225 = v404 + v404
-    v373 = t197*v27 + t200*v27 + t209*v25 + t210*v25 + t211*v26 - t198*v27 - t199*v27 - t208*v26
-    t226 = t225*v373
-    t227 = t225*v407
-    t228 = v405 + v405
-    t229 = t228*v406
-    t230 = v373*v407
-    t231 = v406 + v406
-    v371 = t197*v25 + t198*v25 + t203*v26 + t205*v26 + t210*v27 - t199*v25 - t200*v25 - t209*v27
-    v372 = t197*v26 + t199*v26 + t205*v25 + t208*v27 + t211*v27 - t198*v26 - t200*v26 - t203*v25
-    v410 = t221*v373 + t224*v373 + t225*v371*v406 + t228*v371*v407 + t231*v372*v407 - t222*v373 - t223*v373 - t225*v372*v405
-    v409 = t221*v372 + t223*v372 + t226*v405 + t229*v371 + t230*t231 - t222*v372 - t224*v372 - t227*v371
-    v411 = -v409
-    v412 = v410*v410 + v411*v411
-    t232 = v412 <= 1e-20
-    t233 = t217 >= np.abs(v395)
-    t234 = v395 >= 0.0
-    t235 = t219 >= np.abs(v388)
-    t236 = v388 >= 0.0
-    v414 = np.where(t232, 1.0, v410)
-    v415 = np.where(t232, 0.0, v411)
-    t237 = np.abs(v414) >= np.abs(v415)
-    t238 = v415 >= 0.0
-    v137 = np.where(v135 < -1e-10, 1.0, 0.0)
+    v421 = 0.5*v100/v420
+    v422 = np.where(t179, v420, v421)
+    v424 = v216*v422
+    v423 = np.where(t179, v421, v420)
+    v426 = v216*v423
+    v428 = v424*v82 - v426*v83
+    t180 = v428*v428
+    v425 = -(v217*v423)
+    v427 = v217*v422
+    v429 = v425*v82 - v427*v83
+    t181 = v429*v429
+    v430 = v424*v83 + v426*v82
+    t182 = v430*v430
+    v431 = v425*v83 + v427*v82
+    t183 = v431*v431
+    t184 = v428 + v428
+    t185 = t184*v4
+    t186 = t184*v431
+    t187 = v429 + v429
+    t188 = t187*v430
+    t189 = v4*v431
+    t190 = v430 + v430
+    t191 = t184*v429
+    t192 = t184*v430
+    t193 = t187*v431
+    t194 = t190*v431
+    t195 = np.abs(v100) > t178
+    v432 = t180*v2 + t181*v2 + t186*v3 + t187*t189 + t188*v3 - t182*v2 - t183*v2 - t185*v430
+    t196 = v432*v432
+    v446 = 1.0 - t196
+    v447 = np.sqrt(np.maximum(0.0, v446))
+    v451 = -v447
+    v452 = t196 + v451*v451
+    t197 = v452 <= 1e-20
+    v434 = t180*v4 + t183*v4 + t192*v2 + t193*v2 + t194*v3 - t181*v4 - t182*v4 - t191*v3
+    v457 = v434*v447
+    v433 = t180*v3 + t182*v3 + t185*v429 + t188*v2 + t189*t190 - t181*v3 - t183*v3 - t186*v2
+    v458 = -(v433*v447)
+    v459 = v457*v457 + v458*v458
+    t198 = v459 <= 1e-20
+    v461 = 1.0/np.sqrt(np.maximum(1e-20, v459))
+    v462 = np.where(t198, 1.0, v457*v461)
+    t199 = np.abs(v462)
+    t200 = v462 >= 0.0
+    v454 = 1.0/np.sqrt(np.maximum(1e-20, v452))
+    v455 = np.where(t197, 1.0, v432*v454)
+    t201 = np.abs(v455)
+    t202 = v455 >= 0.0
+    v464 = np.sqrt(0.5*t199 + 0.5)
+    v463 = np.where(t198, 0.0, v458*v461)
+    v465 = 0.5*v463/v464
+    v466 = np.where(t200, v464, v465)
+    v468 = np.sqrt(0.5*t201 + 0.5)
+    v456 = np.where(t197, 0.0, v451*v454)
+    v469 = 0.5*v456/v468
+    v470 = np.where(t202, v468, v469)
+    v472 = v466*v470
+    t203 = v472*v472
+    v467 = np.where(t200, v465, v464)
+    v473 = v467*v470
+    t204 = v473*v473
+    v471 = np.where(t202, v469, v468)
+    v474 = v466*v471
+    t205 = v474*v474
+    v475 = v467*v471
+    t206 = v475*v475
+    t207 = v472 + v472
+    v437 = t180*v27 + t183*v27 + t192*v25 + t193*v25 + t194*v26 - t181*v27 - t182*v27 - t191*v26
+    t208 = t207*v437
+    t209 = t207*v475
+    t210 = v473 + v473
+    t211 = t210*v474
+    t212 = v437*v475
+    t213 = v474 + v474
+    v435 = t180*v25 + t181*v25 + t186*v26 + t188*v26 + t193*v27 - t182*v25 - t183*v25 - t192*v27
+    v436 = t180*v26 + t182*v26 + t188*v25 + t191*v27 + t194*v27 - t181*v26 - t183*v26 - t186*v25
+    v478 = t203*v437 + t206*v437 + t207*v435*v474 + t210*v435*v475 + t213*v436*v475 - t204*v437 - t205*v437 - t207*v436*v473
+    v477 = t203*v436 + t205*v436 + t208*v473 + t211*v435 + t212*t213 - t204*v436 - t206*v436 - t209*v435
+    v479 = -v477
+    v480 = v478*v478 + v479*v479
+    t214 = v480 <= 1e-20
+    t215 = t199 < np.abs(v463)
+    t216 = t201 < np.abs(v456)
+    v482 = np.where(t214, 1.0, v478)
+    v483 = np.where(t214, 0.0, v479)
+    t217 = np.abs(v482) < np.abs(v483)
+    v149 = np.where(v147 < -1e-10, 1.0, 0.0)
     v34 = np.where(np.abs(v30) > 0.08990000000899, 1.0, 0.0)
     v49 = np.where(v47 < -5.0062499999999956e-11, 1.0, 0.0)
-    v188 = np.maximum(np.maximum(v137, v34), v49)
-    v138 = np.where(v135 <= 1e-12, 1.0, 0.0)
-    v142 = np.where(t77, 1.0, 0.0)
-    v149 = np.where(t78, 1.0, 0.0)
-    v170 = np.where(t94, 1.0, 0.0)
+    v212 = np.maximum(np.maximum(v149, v34), v49)
+    v150 = np.where(v147 <= 1e-12, 1.0, 0.0)
+    v154 = np.where(t72, 1.0, 0.0)
+    v161 = np.where(t73, 1.0, 0.0)
+    v182 = np.where(t89, 1.0, 0.0)
     v35 = np.where(v32 <= 8.08201e-15, 1.0, 0.0)
     v50 = np.where(v47 <= 5.006249999999995e-13, 1.0, 0.0)
     v56 = np.where(t38, 1.0, 0.0)
     v63 = np.where(t39, 1.0, 0.0)
-    v189 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v138, v142), v149), v170), v35), v50), v56), v63)
-    t239 = v188 + 4.0*v189 + 1.0
-    v222 = np.where(v220 < -1e-10, 1.0, 0.0)
-    v273 = np.maximum(np.maximum(v222, v34), v49)
-    v223 = np.where(v220 <= 1e-12, 1.0, 0.0)
-    v227 = np.where(t125, 1.0, 0.0)
-    v234 = np.where(t126, 1.0, 0.0)
-    v255 = np.where(t142, 1.0, 0.0)
+    v213 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v150, v154), v161), v182), v35), v50), v56), v63)
+    t218 = v212 + 4.0*v213 + 1.0
+    v254 = np.where(v252 < -1e-10, 1.0, 0.0)
+    v317 = np.maximum(np.maximum(v254, v34), v49)
+    v255 = np.where(v252 <= 1e-12, 1.0, 0.0)
+    v259 = np.where(t116, 1.0, 0.0)
+    v266 = np.where(t117, 1.0, 0.0)
+    v287 = np.where(t133, 1.0, 0.0)
     v70 = np.where(t40, 1.0, 0.0)
     v77 = np.where(t41, 1.0, 0.0)
-    v274 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v223, v227), v234), v255), v35), v50), v70), v77)
-    t240 = v273 + 4.0*v274 + 1.0
-    v303 = np.where(v301 < -1e-10, 1.0, 0.0)
-    v354 = np.maximum(np.maximum(v303, v34), v49)
-    v304 = np.where(v301 <= 1e-12, 1.0, 0.0)
-    v308 = np.where(t171, 1.0, 0.0)
-    v315 = np.where(t172, 1.0, 0.0)
-    v336 = np.where(t188, 1.0, 0.0)
+    v318 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v255, v259), v266), v287), v35), v50), v70), v77)
+    t219 = v317 + 4.0*v318 + 1.0
+    v355 = np.where(v353 < -1e-10, 1.0, 0.0)
+    v418 = np.maximum(np.maximum(v34, v355), v49)
+    v356 = np.where(v353 <= 1e-12, 1.0, 0.0)
+    v360 = np.where(t157, 1.0, 0.0)
+    v367 = np.where(t158, 1.0, 0.0)
+    v388 = np.where(t174, 1.0, 0.0)
     v90 = np.where(t46, 1.0, 0.0)
-    v355 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v304, v308), v315), v336), v35), v50), v63), v90)
-    t241 = v354 + 4.0*v355 + 1.0
-    v380 = np.where(v378 < -1e-10, 1.0, 0.0)
-    v431 = np.maximum(np.maximum(v34, v380), v49)
-    v381 = np.where(v378 <= 1e-12, 1.0, 0.0)
-    v385 = np.where(t215, 1.0, 0.0)
-    v392 = np.where(t216, 1.0, 0.0)
-    v413 = np.where(t232, 1.0, 0.0)
+    v419 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v35, v356), v360), v367), v388), v50), v63), v90)
+    t220 = v418 + 4.0*v419 + 1.0
+    v448 = np.where(v446 < -1e-10, 1.0, 0.0)
+    v511 = np.maximum(np.maximum(v34, v448), v49)
+    v449 = np.where(v446 <= 1e-12, 1.0, 0.0)
+    v453 = np.where(t197, 1.0, 0.0)
+    v460 = np.where(t198, 1.0, 0.0)
+    v481 = np.where(t214, 1.0, 0.0)
     v97 = np.where(t47, 1.0, 0.0)
-    v432 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v35, v381), v385), v392), v413), v50), v77), v97)
-    t242 = v431 + 4.0*v432 + 1.0
+    v512 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v35, v449), v453), v460), v481), v50), v77), v97)
+    t221 = v511 + 4.0*v512 + 1.0
     v51 = np.where(v47 <= 5.006249999999996e-19, 1.0, 0.0)
-    t243 = 1.0 - v51
+    t222 = 1.0 - v51
     v36 = np.where(v32 <= 8.082010000000002e-21, 1.0, 0.0)
-    t244 = 1.0 - v36
-    t245 = t243*t244
-    v123 = np.where(t67, v66, v65)
-    v124 = np.where(t67, v65, v66)
+    t223 = 1.0 - v36
+    t224 = t222*t223
+    v123 = np.where(t67, v65, v66)
+    v124 = np.where(t67, v66, v65)
     v125 = np.arctan(v123/v124)
-    v126 = np.where((t49) & (t67), v125, np.where(t67, v125 + np.where(t68, 3.141592653589793, t69), np.where(t68, t70, t71) - v125))
-    v127 = np.where(t72, v59, v58)
-    v128 = np.where(t72, v58, v59)
-    v129 = np.arctan(v127/v128)
-    v130 = np.where((t51) & (t72), v129, np.where(t72, v129 + np.where(t73, 3.141592653589793, t69), np.where(t73, t70, t71) - v129))
-    v131 = np.where(t74, t30, v37)
-    v132 = np.where(t74, v37, t30)
+    v126 = np.copysign(t68, v66)
+    v127 = np.copysign(3.141592653589793, v66)
+    v128 = np.where(t67, v126, np.where(t49, 0.0, v127))
+    v129 = np.where(t67, -v125, v125)
+    v130 = v128 + v129
+    v131 = np.where(t69, v58, v59)
+    v132 = np.where(t69, v59, v58)
     v133 = np.arctan(v131/v132)
-    v134 = np.where((t33) & (t74), v133, np.where(t74, v133 + np.where(t75, 3.141592653589793, t69), np.where(t75, t70, t71) - v133))
-    v139 = np.where(v135 <= 1e-18, 1.0, 0.0)
-    v173 = np.where(t95, v152, v151)
-    v174 = np.where(t95, v151, v152)
-    v175 = np.arctan(v173/v174)
-    v176 = np.where((t80) & (t95), v175, np.where(t95, v175 + np.where(t96, 3.141592653589793, t69), np.where(t96, t70, t71) - v175))
-    v177 = np.where(t97, v145, v144)
-    v178 = np.where(t97, v144, v145)
-    v179 = np.arctan(v177/v178)
-    v180 = np.where((t82) & (t97), v179, np.where(t97, v179 + np.where(t98, 3.141592653589793, t69), np.where(t98, t70, t71) - v179))
-    v181 = np.where(t99, v172, v171)
-    v182 = np.where(t99, v171, v172)
-    v183 = np.arctan(v181/v182)
-    v184 = np.where((t99) & (v171 >= 0.0), v183, np.where(t99, v183 + np.where(t100, 3.141592653589793, t69), np.where(t100, t70, t71) - v183))
-    v185 = np.where(v176 > 0.0, t69 + v176, v176 + 3.141592653589793)
-    v186 = -v180
-    v187 = np.where(v184 > 0.0, t69 + v184, v184 + 3.141592653589793)
-    v212 = np.where(t120, v80, v79)
-    v213 = np.where(t120, v79, v80)
-    v214 = np.arctan(v212/v213)
-    v215 = np.where((t102) & (t120), v214, np.where(t120, v214 + np.where(t121, 3.141592653589793, t69), np.where(t121, t70, t71) - v214))
-    v216 = np.where(t122, v73, v72)
-    v217 = np.where(t122, v72, v73)
-    v218 = np.arctan(v216/v217)
-    v219 = np.where((t104) & (t122), v218, np.where(t122, v218 + np.where(t123, 3.141592653589793, t69), np.where(t123, t70, t71) - v218))
-    v224 = np.where(v220 <= 1e-18, 1.0, 0.0)
-    v258 = np.where(t143, v237, v236)
-    v259 = np.where(t143, v236, v237)
-    v260 = np.arctan(v258/v259)
-    v261 = np.where((t128) & (t143), v260, np.where(t143, v260 + np.where(t144, 3.141592653589793, t69), np.where(t144, t70, t71) - v260))
-    v262 = np.where(t145, v230, v229)
-    v263 = np.where(t145, v229, v230)
-    v264 = np.arctan(v262/v263)
-    v265 = np.where((t130) & (t145), v264, np.where(t145, v264 + np.where(t146, 3.141592653589793, t69), np.where(t146, t70, t71) - v264))
-    v266 = np.where(t147, v257, v256)
-    v267 = np.where(t147, v256, v257)
-    v268 = np.arctan(v266/v267)
-    v269 = np.where((t147) & (v256 >= 0.0), v268, np.where(t147, v268 + np.where(t148, 3.141592653589793, t69), np.where(t148, t70, t71) - v268))
-    v270 = np.where(v261 > 0.0, t69 + v261, v261 + 3.141592653589793)
-    v271 = -v265
-    v272 = np.where(v269 > 0.0, t69 + v269, v269 + 3.141592653589793)
-    v293 = np.where(t166, v93, v92)
-    v294 = np.where(t166, v92, v93)
-    v295 = np.arctan(v293/v294)
-    v296 = np.where((t150) & (t166), v295, np.where(t166, v295 + np.where(t167, 3.141592653589793, t69), np.where(t167, t70, t71) - v295))
-    v297 = np.where(t168, v39, v37)
-    v298 = np.where(t168, v37, v39)
-    v299 = np.arctan(v297/v298)
-    v300 = np.where((t168) & (t33), v299, np.where(t168, v299 + np.where(t169, 3.141592653589793, t69), np.where(t169, t70, t71) - v299))
-    v305 = np.where(v301 <= 1e-18, 1.0, 0.0)
-    v339 = np.where(t189, v318, v317)
-    v340 = np.where(t189, v317, v318)
-    v341 = np.arctan(v339/v340)
-    v342 = np.where((t174) & (t189), v341, np.where(t189, v341 + np.where(t190, 3.141592653589793, t69), np.where(t190, t70, t71) - v341))
-    v343 = np.where(t191, v311, v310)
-    v344 = np.where(t191, v310, v311)
-    v345 = np.arctan(v343/v344)
-    v346 = np.where((t176) & (t191), v345, np.where(t191, v345 + np.where(t192, 3.141592653589793, t69), np.where(t192, t70, t71) - v345))
-    v347 = np.where(t193, v338, v337)
-    v348 = np.where(t193, v337, v338)
-    v349 = np.arctan(v347/v348)
-    v350 = np.where((t193) & (v337 >= 0.0), v349, np.where(t193, v349 + np.where(t194, 3.141592653589793, t69), np.where(t194, t70, t71) - v349))
-    v351 = np.where(v342 > 0.0, t69 + v342, v342 + 3.141592653589793)
-    v352 = -v346
-    v353 = np.where(v350 > 0.0, t69 + v350, v350 + 3.141592653589793)
-    v374 = np.where(t212, v100, v99)
-    v375 = np.where(t212, v99, v100)
-    v376 = np.arctan(v374/v375)
-    v377 = np.where((t196) & (t212), v376, np.where(t212, v376 + np.where(t213, 3.141592653589793, t69), np.where(t213, t70, t71) - v376))
-    v382 = np.where(v378 <= 1e-18, 1.0, 0.0)
-    v416 = np.where(t233, v395, v394)
-    v417 = np.where(t233, v394, v395)
-    v418 = np.arctan(v416/v417)
-    v419 = np.where((t218) & (t233), v418, np.where(t233, v418 + np.where(t234, 3.141592653589793, t69), np.where(t234, t70, t71) - v418))
-    v420 = np.where(t235, v388, v387)
-    v421 = np.where(t235, v387, v388)
-    v422 = np.arctan(v420/v421)
-    v423 = np.where((t220) & (t235), v422, np.where(t235, v422 + np.where(t236, 3.141592653589793, t69), np.where(t236, t70, t71) - v422))
-    v424 = np.where(t237, v415, v414)
-    v425 = np.where(t237, v414, v415)
-    v426 = np.arctan(v424/v425)
-    v427 = np.where((t237) & (v414 >= 0.0), v426, np.where(t237, v426 + np.where(t238, 3.141592653589793, t69), np.where(t238, t70, t71) - v426))
-    v428 = np.where(v419 > 0.0, t69 + v419, v419 + 3.141592653589793)
-    v429 = -v423
-    v430 = np.where(v427 > 0.0, t69 + v427, v427 + 3.141592653589793)
+    v134 = np.copysign(t68, v59)
+    v135 = np.copysign(3.141592653589793, v59)
+    v136 = np.where(t69, v134, np.where(t51, 0.0, v135))
+    v137 = np.where(t69, -v133, v133)
+    v138 = v136 + v137
+    v139 = np.where(t70, v37, t30)
+    v140 = np.where(t70, t30, v37)
+    v141 = np.arctan(v139/v140)
+    v142 = np.copysign(t68, t30)
+    v143 = np.copysign(3.141592653589793, t30)
+    v144 = np.where(t70, v142, np.where(t33, 0.0, v143))
+    v145 = np.where(t70, -v141, v141)
+    v146 = v144 + v145
+    v151 = np.where(v147 <= 1e-18, 1.0, 0.0)
+    v185 = np.where(t90, v163, v164)
+    v186 = np.where(t90, v164, v163)
+    v187 = np.arctan(v185/v186)
+    v188 = np.copysign(t68, v164)
+    v189 = np.copysign(3.141592653589793, v164)
+    v190 = np.where(t90, v188, np.where(t75, 0.0, v189))
+    v191 = np.where(t90, -v187, v187)
+    v192 = v190 + v191
+    v193 = np.where(t91, v156, v157)
+    v194 = np.where(t91, v157, v156)
+    v195 = np.arctan(v193/v194)
+    v196 = np.copysign(t68, v157)
+    v197 = np.copysign(3.141592653589793, v157)
+    v198 = np.where(t91, v196, np.where(t77, 0.0, v197))
+    v199 = np.where(t91, -v195, v195)
+    v200 = v198 + v199
+    v201 = np.where(t92, v183, v184)
+    v202 = np.where(t92, v184, v183)
+    v203 = np.arctan(v201/v202)
+    v204 = np.copysign(t68, v184)
+    v205 = np.copysign(3.141592653589793, v184)
+    v206 = np.where(t92, v204, np.where(v183 >= 0.0, 0.0, v205))
+    v207 = np.where(t92, -v203, v203)
+    v208 = v206 + v207
+    v209 = np.where(v192 > 0.0, t93 + v192, v192 + 3.141592653589793)
+    v210 = -v200
+    v211 = np.where(v208 > 0.0, t93 + v208, v208 + 3.141592653589793)
+    v236 = np.where(t113, v79, v80)
+    v237 = np.where(t113, v80, v79)
+    v238 = np.arctan(v236/v237)
+    v239 = np.copysign(t68, v80)
+    v240 = np.copysign(3.141592653589793, v80)
+    v241 = np.where(t113, v239, np.where(t95, 0.0, v240))
+    v242 = np.where(t113, -v238, v238)
+    v243 = v241 + v242
+    v244 = np.where(t114, v72, v73)
+    v245 = np.where(t114, v73, v72)
+    v246 = np.arctan(v244/v245)
+    v247 = np.copysign(t68, v73)
+    v248 = np.copysign(3.141592653589793, v73)
+    v249 = np.where(t114, v247, np.where(t97, 0.0, v248))
+    v250 = np.where(t114, -v246, v246)
+    v251 = v249 + v250
+    v256 = np.where(v252 <= 1e-18, 1.0, 0.0)
+    v290 = np.where(t134, v268, v269)
+    v291 = np.where(t134, v269, v268)
+    v292 = np.arctan(v290/v291)
+    v293 = np.copysign(t68, v269)
+    v294 = np.copysign(3.141592653589793, v269)
+    v295 = np.where(t134, v293, np.where(t119, 0.0, v294))
+    v296 = np.where(t134, -v292, v292)
+    v297 = v295 + v296
+    v298 = np.where(t135, v261, v262)
+    v299 = np.where(t135, v262, v261)
+    v300 = np.arctan(v298/v299)
+    v301 = np.copysign(t68, v262)
+    v302 = np.copysign(3.141592653589793, v262)
+    v303 = np.where(t135, v301, np.where(t121, 0.0, v302))
+    v304 = np.where(t135, -v300, v300)
+    v305 = v303 + v304
+    v306 = np.where(t136, v288, v289)
+    v307 = np.where(t136, v289, v288)
+    v308 = np.arctan(v306/v307)
+    v309 = np.copysign(t68, v289)
+    v310 = np.copysign(3.141592653589793, v289)
+    v311 = np.where(t136, v309, np.where(v288 >= 0.0, 0.0, v310))
+    v312 = np.where(t136, -v308, v308)
+    v313 = v311 + v312
+    v314 = np.where(v297 > 0.0, t93 + v297, v297 + 3.141592653589793)
+    v315 = -v305
+    v316 = np.where(v313 > 0.0, t93 + v313, v313 + 3.141592653589793)
+    v337 = np.where(t154, v92, v93)
+    v338 = np.where(t154, v93, v92)
+    v339 = np.arctan(v337/v338)
+    v340 = np.copysign(t68, v93)
+    v341 = np.copysign(3.141592653589793, v93)
+    v342 = np.where(t154, v340, np.where(t138, 0.0, v341))
+    v343 = np.where(t154, -v339, v339)
+    v344 = v342 + v343
+    v345 = np.where(t155, v37, v39)
+    v346 = np.where(t155, v39, v37)
+    v347 = np.arctan(v345/v346)
+    v348 = np.copysign(t68, v39)
+    v349 = np.copysign(3.141592653589793, v39)
+    v350 = np.where(t155, v348, np.where(t33, 0.0, v349))
+    v351 = np.where(t155, -v347, v347)
+    v352 = v350 + v351
+    v357 = np.where(v353 <= 1e-18, 1.0, 0.0)
+    v391 = np.where(t175, v369, v370)
+    v392 = np.where(t175, v370, v369)
+    v393 = np.arctan(v391/v392)
+    v394 = np.copysign(t68, v370)
+    v395 = np.copysign(3.141592653589793, v370)
+    v396 = np.where(t175, v394, np.where(t160, 0.0, v395))
+    v397 = np.where(t175, -v393, v393)
+    v398 = v396 + v397
+    v399 = np.where(t176, v362, v363)
+    v400 = np.where(t176, v363, v362)
+    v401 = np.arctan(v399/v400)
+    v402 = np.copysign(t68, v363)
+    v403 = np.copysign(3.141592653589793, v363)
+    v404 = np.where(t176, v402, np.where(t162, 0.0, v403))
+    v405 = np.where(t176, -v401, v401)
+    v406 = v404 + v405
+    v407 = np.where(t177, v389, v390)
+    v408 = np.where(t177, v390, v389)
+    v409 = np.arctan(v407/v408)
+    v410 = np.copysign(t68, v390)
+    v411 = np.copysign(3.141592653589793, v390)
+    v412 = np.where(t177, v410, np.where(v389 >= 0.0, 0.0, v411))
+    v413 = np.where(t177, -v409, v409)
+    v414 = v412 + v413
+    v415 = np.where(v398 > 0.0, t93 + v398, v398 + 3.141592653589793)
+    v416 = -v406
+    v417 = np.where(v414 > 0.0, t93 + v414, v414 + 3.141592653589793)
+    v438 = np.where(t195, v99, v100)
+    v439 = np.where(t195, v100, v99)
+    v440 = np.arctan(v438/v439)
+    v441 = np.copysign(t68, v100)
+    v442 = np.copysign(3.141592653589793, v100)
+    v443 = np.where(t195, v441, np.where(t179, 0.0, v442))
+    v444 = np.where(t195, -v440, v440)
+    v445 = v443 + v444
+    v450 = np.where(v446 <= 1e-18, 1.0, 0.0)
+    v484 = np.where(t215, v462, v463)
+    v485 = np.where(t215, v463, v462)
+    v486 = np.arctan(v484/v485)
+    v487 = np.copysign(t68, v463)
+    v488 = np.copysign(3.141592653589793, v463)
+    v489 = np.where(t215, v487, np.where(t200, 0.0, v488))
+    v490 = np.where(t215, -v486, v486)
+    v491 = v489 + v490
+    v492 = np.where(t216, v455, v456)
+    v493 = np.where(t216, v456, v455)
+    v494 = np.arctan(v492/v493)
+    v495 = np.copysign(t68, v456)
+    v496 = np.copysign(3.141592653589793, v456)
+    v497 = np.where(t216, v495, np.where(t202, 0.0, v496))
+    v498 = np.where(t216, -v494, v494)
+    v499 = v497 + v498
+    v500 = np.where(t217, v482, v483)
+    v501 = np.where(t217, v483, v482)
+    v502 = np.arctan(v500/v501)
+    v503 = np.copysign(t68, v483)
+    v504 = np.copysign(3.141592653589793, v483)
+    v505 = np.where(t217, v503, np.where(v482 >= 0.0, 0.0, v504))
+    v506 = np.where(t217, -v502, v502)
+    v507 = v505 + v506
+    v508 = np.where(v491 > 0.0, t93 + v491, v491 + 3.141592653589793)
+    v509 = -v499
+    v510 = np.where(v507 > 0.0, t93 + v507, v507 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v126
-    out[..., 1] = v130
-    out[..., 2] = v134
-    out[..., 3] = v176
-    out[..., 4] = v180
-    out[..., 5] = v184
-    out[..., 6] = v126
-    out[..., 7] = v130
-    out[..., 8] = v134
-    out[..., 9] = v185
-    out[..., 10] = v186
-    out[..., 11] = v187
-    out[..., 12] = v215
-    out[..., 13] = v219
-    out[..., 14] = v134
-    out[..., 15] = v261
-    out[..., 16] = v265
-    out[..., 17] = v269
-    out[..., 18] = v215
-    out[..., 19] = v219
-    out[..., 20] = v134
-    out[..., 21] = v270
-    out[..., 22] = v271
-    out[..., 23] = v272
-    out[..., 24] = v126
-    out[..., 25] = v296
-    out[..., 26] = v300
-    out[..., 27] = v342
-    out[..., 28] = v346
-    out[..., 29] = v350
-    out[..., 30] = v126
-    out[..., 31] = v296
-    out[..., 32] = v300
-    out[..., 33] = v351
-    out[..., 34] = v352
-    out[..., 35] = v353
-    out[..., 36] = v215
-    out[..., 37] = v377
-    out[..., 38] = v300
-    out[..., 39] = v419
-    out[..., 40] = v423
-    out[..., 41] = v427
-    out[..., 42] = v215
-    out[..., 43] = v377
-    out[..., 44] = v300
-    out[..., 45] = v428
-    out[..., 46] = v429
-    out[..., 47] = v430
-    out[..., 0] = t239
-    out[..., 1] = t239
-    out[..., 2] = t240
-    out[..., 3] = t240
-    out[..., 4] = t241
-    out[..., 5] = t241
-    out[..., 6] = t242
-    out[..., 7] = t242
+    out[..., 0] = v130
+    out[..., 1] = v138
+    out[..., 2] = v146
+    out[..., 3] = v192
+    out[..., 4] = v200
+    out[..., 5] = v208
+    out[..., 6] = v130
+    out[..., 7] = v138
+    out[..., 8] = v146
+    out[..., 9] = v209
+    out[..., 10] = v210
+    out[..., 11] = v211
+    out[..., 12] = v243
+    out[..., 13] = v251
+    out[..., 14] = v146
+    out[..., 15] = v297
+    out[..., 16] = v305
+    out[..., 17] = v313
+    out[..., 18] = v243
+    out[..., 19] = v251
+    out[..., 20] = v146
+    out[..., 21] = v314
+    out[..., 22] = v315
+    out[..., 23] = v316
+    out[..., 24] = v130
+    out[..., 25] = v344
+    out[..., 26] = v352
+    out[..., 27] = v398
+    out[..., 28] = v406
+    out[..., 29] = v414
+    out[..., 30] = v130
+    out[..., 31] = v344
+    out[..., 32] = v352
+    out[..., 33] = v415
+    out[..., 34] = v416
+    out[..., 35] = v417
+    out[..., 36] = v243
+    out[..., 37] = v445
+    out[..., 38] = v352
+    out[..., 39] = v491
+    out[..., 40] = v499
+    out[..., 41] = v507
+    out[..., 42] = v243
+    out[..., 43] = v445
+    out[..., 44] = v352
+    out[..., 45] = v508
+    out[..., 46] = v509
+    out[..., 47] = v510
+    out[..., 0] = t218
+    out[..., 1] = t218
+    out[..., 2] = t219
+    out[..., 3] = t219
+    out[..., 4] = t220
+    out[..., 5] = t220
+    out[..., 6] = t221
+    out[..., 7] = t221
     out[..., 0] = 1.0
-    out[..., 1] = (1.0 - v139)*(1.0 - v149)
-    out[..., 2] = t243
-    out[..., 3] = t243*(1.0 - v224)*(1.0 - v234)
-    out[..., 4] = t244
-    out[..., 5] = t244*(1.0 - v305)*(1.0 - v315)
-    out[..., 6] = t245
-    out[..., 7] = t245*(1.0 - v382)*(1.0 - v392)
+    out[..., 1] = (1.0 - v151)*(1.0 - v161)
+    out[..., 2] = t222
+    out[..., 3] = t222*(1.0 - v256)*(1.0 - v266)
+    out[..., 4] = t223
+    out[..., 5] = t223*(1.0 - v357)*(1.0 - v367)
+    out[..., 6] = t224
+    out[..., 7] = t224*(1.0 - v450)*(1.0 - v460)
     out[..., 0] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 
