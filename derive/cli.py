@@ -24,6 +24,8 @@ def _parser():
                         "multiplications, more trig calls")
     p.add_argument("--explain", action="store_true",
                    help="print the axis structure and the IK plan (subproblems, tolerances) and stop")
+    p.add_argument("--emit", default="code",
+                   help="comma-separated outputs: code (NumPy and C, the default), latex")
     p.add_argument("--no-ik", action="store_true", help="generate forward kinematics only")
     p.add_argument("--base", help="URDF base link")
     p.add_argument("--tip", help="URDF tip link")
@@ -112,15 +114,29 @@ def main(argv=None) -> int:
         except RobotError as e:
             log(f"[derive] IK not generated: {e}")
         else:
-            if args.symbolic:
-                log("[derive] IK not generated with --symbolic (IK is specialised to numeric lengths)")
-            else:
-                for form in available_ik_forms(robot):
-                    t = time.perf_counter()
-                    ik_programs[form] = derive_ik(robot, form)
-                    log(f"[derive] IK {form}: derived, CSE ({time.perf_counter() - t:.2f} s)")
+            for form in available_ik_forms(robot):
+                t = time.perf_counter()
+                ik_programs[form] = derive_ik(robot, form, symbolic=args.symbolic)
+                log(f"[derive] IK {form}: derived, CSE ({time.perf_counter() - t:.2f} s)")
     t = time.perf_counter()
-    paths = write_robot(robot, programs, args.out, symbolic=args.symbolic, ik_programs=ik_programs)
+    emit = {e.strip() for e in args.emit.split(",") if e.strip()}
+    unknown = emit - {"code", "latex"}
+    if unknown:
+        print(f"derive: error: unknown --emit value(s) {', '.join(sorted(unknown))} "
+              "(expected code, latex)", file=sys.stderr)
+        return 2
+    paths = []
+    if "code" in emit:
+        code_ik = ik_programs
+        if args.symbolic and ik_programs:
+            log("[derive] IK code is written for numeric lengths only; with --symbolic its "
+                "derivation goes to --emit latex")
+            code_ik = {}
+        paths += write_robot(robot, programs, args.out, symbolic=args.symbolic, ik_programs=code_ik)
+    if "latex" in emit:
+        from .emit import write_latex
+        paths.append(write_latex(robot, programs, args.out, symbolic=args.symbolic,
+                                 ik_programs=ik_programs))
     log(f"[derive] wrote {', '.join(str(p) for p in paths)} ({time.perf_counter() - t:.2f} s)")
     rows = [(f"fk_{form}", count_program(prog)) for form, prog in programs.items()]
     rows += [(f"ik_{form}", count_program(prog)) for form, prog in ik_programs.items()]

@@ -192,3 +192,37 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
         path.write_text(text)
         written.append(path)
     return written
+
+
+def write_latex(robot, programs: dict, out_dir, symbolic: bool = False, ik_programs=None):
+    """<out>/<name>/<name>.tex: the FK and IK equations of every formulation."""
+    from .printers import latex as lx
+    out = Path(out_dir) / robot.name
+    out.mkdir(parents=True, exist_ok=True)
+    r = robot if symbolic else robot.numeric()
+    axes = []
+    names = {}
+    for i, j in enumerate(r.joints, 1):
+        d = lx.latex(sp.Matrix(j.axis).T, names)
+        p = lx.latex(sp.Matrix(j.point).T, names)
+        axes.append(rf"d_{{{i}}} &= {d}, \quad p_{{{i}}} = {p} \quad \text{{({j.type})}}")
+    axes.append(r"M &= \left(" + lx.latex(sp.Matrix(r.home_position).T, names) + r",\ "
+                + lx.latex(sp.Matrix(r.home_orientation).T, names) + r"\right)")
+    fk = []
+    for form, prog in programs.items():
+        lines = lx.statement_lines(prog.statements) + lx.outputs_lines(prog)
+        fk.append(dict(form=form, ops=count_program(prog).line(), lines=lines,
+                       note="Generated code after specialisation and CSE."))
+    ik = []
+    for form, prog in (ik_programs or {}).items():
+        steps = [dict(title=title, lines=lx.statement_lines(stmts))
+                 for title, stmts in getattr(prog, "steps", [])]
+        ik.append(dict(form=form, ops=count_program(prog).line(), steps=steps))
+    params = ", ".join(f"{s.name} = {float(v)!r}" for s, v in robot.parameters) if symbolic else ""
+    text = _env().get_template("latex/document.tex.j2").render(
+        banner=banner_lines(robot, "LaTeX of the derivation")[0], title=robot.name.replace("_", r"\_"),
+        version=__version__, origin=(Path(robot.origin).name if robot.origin else robot.name).replace("_", r"\_"),
+        parameters=params.replace("_", r"\_"), axes=axes, fk=fk, ik=ik)
+    path = out / f"{robot.c_name}.tex"
+    path.write_text(text)
+    return path

@@ -102,6 +102,10 @@ class Builder:
         self.stmts = []
         self.names = Names("v")
         self.seen = {}
+        self.marks = []  # (statement index, title): the derivation's steps, for LaTeX
+
+    def section(self, title):
+        self.marks.append((len(self.stmts), title))
 
     def s(self, e):
         e = sp.expand(e)
@@ -463,11 +467,11 @@ def _unit_exact(v):
     return tuple(sp.nsimplify(x / n) for x in v)
 
 
-def derive_ik(robot: Robot, form: str = "poe") -> Program:
+def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Program:
     """The IK program: input pose (x, y, z, qw, qx, qy, qz); outputs q (8 x 6,
     row major), flags (8), valid (8), bad (1: the pose was rejected)."""
     pl = make_plan(robot)
-    r = robot.numeric()
+    r = robot if symbolic else robot.numeric()
     k = [tuple(j.axis) for j in r.joints]
     p = [tuple(j.point) for j in r.joints]
     L = sp.nsimplify(robot.length_scale())
@@ -485,6 +489,7 @@ def derive_ik(robot: Robot, form: str = "poe") -> Program:
     px, py, pz, qw, qx, qy, qz = pose
     rot = ALGEBRAS[form](b, pose)
     dhw = DHWrist(robot) if form == "dh" else None
+    b.section(r"target: rotation of the pose and the wrist centre $w = T M^{-1} p_w$")
     n2 = rot.n2
     bad = sp.Piecewise((0, sp.And(sp.LessThan(sp.Abs(n2 - 1), QUAT_NORM2_TOL),
                                   sp.StrictLessThan(sp.Abs(px) + sp.Abs(py) + sp.Abs(pz), FINITE_LIMIT))),
@@ -520,9 +525,13 @@ def derive_ik(robot: Robot, form: str = "poe") -> Program:
         if rho2 == 0:
             raise RobotError(robot.origin or robot.name, "axes 1, 2, 3",
                              "θ3 does not change the distance of the wrist centre from axes 1, 2")
+        b.section(r"SP3 for $\theta_3$: $\|R(k_3,\theta_3)(p_w - p_3) + p_3 - o\| = \|w - o\|$, "
+                  r"as $A \cos\theta_3 + B \sin\theta_3 = E$")
         roots3, ls3, near3, dup3 = _sp4_const(b, A, B, E, rho2, "3")
         parallel23 = dot(cross(k[1], k3), cross(k[1], k3)) == 0
         for i3, (c3, s3) in enumerate(roots3):
+            b.section(rf"SP2 for $\theta_1, \theta_2$ (root {i3 + 1} of $\theta_3$): "
+                      r"$R(k_1,\theta_1) R(k_2,\theta_2) x = w - o$, then SP1 for each")
             x = b.vec(sub(rot.rotate_point(k3, p[2], c3, s3, pw), o))
             # with axes 2 ∥ 3, k2·x is the same for both θ3 roots, and |x| = |y| where
             # they are exact: using |y|² makes z, hence θ1, common to both roots
@@ -541,6 +550,7 @@ def derive_ik(robot: Robot, form: str = "poe") -> Program:
         A = b.s(dot(sub(k2, scale(kap, k1)), y))
         Bv = b.s(dot(cross(k1, k2), y))
         E = b.s(dconst - kap * dot(k1, y))
+        b.section(r"SP4 for $\theta_1$: $k_2^T R(k_1, -\theta_1)(w - p_1) = k_2^T (p_w - p_1)$")
         roots1, ls1, near1, dup1, free1 = _sp4_var(b, A, Bv, E, "1", L2)
         # distances from axis 2, in the plane perpendicular to 2 ∥ 3
         P = lambda vv: sub(vv, scale(dot(k2, vv), k2))
@@ -554,6 +564,7 @@ def derive_ik(robot: Robot, form: str = "poe") -> Program:
             raise RobotError(robot.origin or robot.name, "axes 2, 3",
                              "θ3 does not change the distance of the wrist centre from axis 2")
         for i1, (c1, s1) in enumerate(roots1):
+            b.section(rf"SP3 for $\theta_3$ and SP1 for $\theta_2$ (root {i1 + 1} of $\theta_1$)")
             # a = p1 + R(k1, -θ1)(w - p1) - p2
             w1 = b.vec(sub(rot.rotate_point(k1, p[0], c1, -s1, wt), p[1]))
             w1p = P(w1)
@@ -569,7 +580,10 @@ def derive_ik(robot: Robot, form: str = "poe") -> Program:
     flip = (all(x == y for x, y in zip(k[3], k[5])) or all(x == -y for x, y in zip(k[3], k[5]))) \
         and dot(k[3], k[4]) == 0
     qout, flags, valids = [], [], []
-    for (c1, s1), (c2, s2), (c3, s3), ls_arm, sing_arm, valid in arms:
+    for n_arm, ((c1, s1), (c2, s2), (c3, s3), ls_arm, sing_arm, valid) in enumerate(arms, 1):
+        b.section(rf"wrist for arm solution {n_arm}: " +
+                  (r"Euler angles from $R_{36}$" if form == "dh" else
+                   r"SP2 for $\theta_4, \theta_5$: $R_4 R_5 k_6 = R_w k_6$; SP1 for $\theta_6$"))
         arm = [(k[0], c1, s1), (k[1], c2, s2), (k[2], c3, s3)]
         if form != "dh":
             y6 = rot.undo(arm, g6)
@@ -605,4 +619,12 @@ def derive_ik(robot: Robot, form: str = "poe") -> Program:
             for n, es in (("qs", qout), ("fl", flags), ("ok", valids), ("bad", [bad]))]
     prog = Program(name=f"ik_{form}", inputs=[("pose", pose)], statements=b.stmts, outputs=outs,
                    doc=f"inverse kinematics, {form} formulation, family {pl.family}: every branch")
-    return cse(prog, Names("t"))
+    steps = _steps(b)
+    out = cse(prog, Names("t"))
+    out.steps = steps  # the statements as derived (before CSE), step by step
+    return out
+
+
+def _steps(b: Builder):
+    bounds = b.marks + [(len(b.stmts), None)]
+    return [(title, b.stmts[i:j]) for (i, title), (j, _) in zip(bounds, bounds[1:]) if j > i]
