@@ -84,9 +84,11 @@ def _numpy_function(program: Program, batch_from: str, extra_args=()):
             unpack.append(f"{s.name} = {arr}[..., {i}]")
     body = pr.lines(program)
     stores = []
+    k = 0  # output groups are laid out one after the other in out[..., :]
     for o in program.outputs:
-        for i, e in enumerate(o.exprs):
-            stores.append(f"out[..., {i}] = {pr.expr(e)}")
+        for e in o.exprs:
+            stores.append(f"out[..., {k}] = {pr.expr(e)}")
+            k += 1
     counts = count_program(program)
     return dict(name=program.name, args=", ".join([arr for arr, _ in program.inputs if arr != "p"]
                                                   + list(extra_args)),

@@ -38,8 +38,17 @@ CLAMP_TOL = 1e-10
 NEAR_TOL = 1e-12
 #: Discriminants below +DUP_TOL (the roots within ~1e-9 rad) drop the "−" root: one solution.
 DUP_TOL = 1e-18
-#: SP1 is singular (the point on the axis) when |x⊥|²|z⊥|² <= SING_TOL · L⁴.
-SING_TOL = 1e-20
+#: SP1 (and the SP4 of θ1 in the parallel family) with the point within
+#: ~1e-9 L of the axis flags the solution singular: |x⊥|²|z⊥|² <= SING_TOL · L⁴.
+#: The angle is still computed from the pair (its components carry absolute
+#: errors ~1e-16 L, so it stays accurate); only when the pair vanishes to
+#: FREE_TOL (|x⊥||z⊥| <= 1e-30 L²) is the free angle set to the representative 0.
+SING_TOL = 1e-36
+FREE_TOL = 1e-60
+#: The wrist (axes 4 ∥ 6 at q = 0, 5 ⟂ 4) is singular when sin θ5 <= WRIST_SING_TOL;
+#: below WRIST_FREE_TOL θ4 is set to 0 and θ6 takes the sum.
+WRIST_SING_TOL = 1e-9
+WRIST_FREE_TOL = 1e-13
 #: C and NumPy reject poses whose quaternion norm² is off 1 by more than this.
 QUAT_NORM2_TOL = 2e-6
 #: Coordinates above this (or NaN) are rejected as non-finite.
@@ -63,7 +72,9 @@ def explain_generated() -> str:
     return ("generated IK code: every branch computed at once, angles carried as (cos, sin) pairs; "
             f"discriminants below -{CLAMP_TOL:g} (relative) are least-squares, below {NEAR_TOL:g} flag "
             f"the solution singular, below {DUP_TOL:g} drop the repeated root; SP1 is singular (θ = 0 "
-            f"returned) when |x⊥|²|z⊥|² <= {SING_TOL:g} L⁴; poses with |q|² off 1 by more than "
+            f"returned) when |x⊥||z⊥| <= {FREE_TOL ** 0.5:g} L², flagged singular below "
+            f"{SING_TOL ** 0.5:g} L²; the wrist is singular when sin θ5 <= {WRIST_SING_TOL:g} "
+            f"(θ4 = 0 below {WRIST_FREE_TOL:g}); poses with |q|² off 1 by more than "
             f"{QUAT_NORM2_TOL:g} or non-finite are rejected; wrist singularity: θ4 = 0 and θ6 takes "
             "the sum; with axes 4 ∥ 6 and 5 ⟂ 4 the second wrist solution is the flip "
             "(θ4 + π, −θ5, θ6 + π)")
@@ -308,19 +319,22 @@ def _dh_wrist(b, wr: DHWrist, R, arm_cs):
     k = wr.kappa
     s5 = b.s(sp.sqrt(W[0, 2] ** 2 + W[1, 2] ** 2))
     c5 = b.s(k[(2, 2)] * W[2, 2])
-    sing_cond = sp.LessThan(s5, 1e-10)
-    sing = b.s(ind(sing_cond))
-    t5 = _angle(b, c5, s5)
-    t4n = _angle(b, k[(0, 2)] * W[0, 2], k[(1, 2)] * W[1, 2])
-    t6n = _angle(b, k[(2, 0)] * W[2, 0], k[(2, 1)] * W[2, 1])
-    # singular (s5 = 0): θ4 = 0, Rz(θ6) = (Rx(α4) Rz(θ5) Rx(α5))ᵀ W' with cos θ5 = ±1
+    sing = b.s(ind(sp.LessThan(s5, WRIST_SING_TOL)))
+    # (cos, sin) of θ4 (the pair normalised by s5) and θ5; θ4 = 0 where s5 vanishes
+    free = sp.LessThan(s5, WRIST_FREE_TOL)
+    inv = b.s(1 / sp.Max(s5, WRIST_FREE_TOL))
+    c4 = b.s(sp.Piecewise((1, free), (k[(0, 2)] * W[0, 2] * inv, True)))
+    s4 = b.s(sp.Piecewise((0, free), (k[(1, 2)] * W[1, 2] * inv, True)))
+    n5 = b.s(1 / sp.sqrt(c5 * c5 + s5 * s5))
+    c5n, s5n = b.s(c5 * n5), b.s(s5 * n5)
+    t4, t5 = _angle(b, c4, s4), _angle(b, c5n, s5n)
+    # θ6 from what θ4, θ5 leave: Rz(θ6) = (Rz(θ4) Rx(α4) Rz(θ5) Rx(α5))ᵀ W'; reading θ6
+    # off W' on its own (the textbook way) loses it near s5 = 0, where only θ4 + θ6 is defined
     cc = wr.c
-    Mid = wr.W.subs({cc[0]: 1, cc[1]: 0, cc[3]: 0, cc[4]: 1, cc[5]: 0})  # Rx(α4) Rz(θ5) Rx(α5), θ5 = 0 or π
-    sg = sp.Piecewise((1, sp.GreaterThan(c5, 0)), (-1, True))
-    N = (Mid.subs(cc[2], sg).T * W).applyfunc(b.s)
-    t6s = _angle(b, N[0, 0], N[1, 0])
-    t4 = b.s(sp.Piecewise((0, sing_cond), (t4n, True)))
-    t6 = b.s(sp.Piecewise((t6s, sing_cond), (t6n, True)))
+    Mid = wr.W.subs({cc[4]: 1, cc[5]: 0})  # Rz(θ4) Rx(α4) Rz(θ5) Rx(α5)
+    Mid = Mid.subs({cc[0]: c4, cc[1]: s4, cc[2]: c5n, cc[3]: s5n})
+    N = (Mid.T * W).applyfunc(b.s)
+    t6 = _angle(b, N[0, 0], N[1, 0])
     q4 = b.s(wr.q_from_theta(3, t4))
     q5 = b.s(wr.q_from_theta(4, t5))
     q6 = b.s(wr.q_from_theta(5, t6))
@@ -328,7 +342,7 @@ def _dh_wrist(b, wr: DHWrist, R, arm_cs):
     f4 = b.s(wr.q_from_theta(3, _wrap_pi(b, t4)))
     f5 = b.s(wr.q_from_theta(4, -t5))
     f6 = b.s(wr.q_from_theta(5, _wrap_pi(b, t6)))
-    return [((q4, q5, q6), [sing], 0), ((f4, f5, f6), [sing], 1)], sing
+    return [((q4, q5, q6), [sing], 0), ((f4, f5, f6), [sing], 1)], sing, b.s(ind(free))
 
 
 ALGEBRAS = {"dh": MatrixAlgebra, "poe": MatrixAlgebra, "quaternion": QuaternionAlgebra, "dualquat": DualQuaternionAlgebra}
@@ -357,21 +371,22 @@ def _sp4_var(b, A, B, E, tag, L2):
     """A cos θ + B sin θ = E with A, B varying: guarded against ρ² = 0
     (then θ is free: θ = 0, singular)."""
     rho2 = b.s(A * A + B * B)
-    free = b.s(ind(sp.LessThan(rho2, SING_TOL * L2)))
-    rho2g = b.s(sp.Max(rho2, SING_TOL * L2))
+    free_cond = sp.LessThan(rho2, FREE_TOL ** 0.5 * L2)
+    free = b.s(ind(sp.LessThan(rho2, SING_TOL ** 0.5 * L2)))  # the singular flag
+    rho2g = b.s(sp.Max(rho2, FREE_TOL ** 0.5 * L2))
     rho = b.s(sp.sqrt(rho2g))
     Ec = b.s(sp.Max(sp.Min(E, rho), -rho))
     disc = b.s(rho2g - Ec * Ec)
     root = b.s(sp.sqrt(sp.Max(disc, 0)))
     ls = b.s(ind(sp.And(sp.StrictGreaterThan(sp.Abs(E), rho * (1 + CLAMP_TOL)),
-                        sp.StrictGreaterThan(rho2, SING_TOL * L2))))
+                        sp.StrictGreaterThan(rho2, FREE_TOL ** 0.5 * L2))))
     near = b.s(ind(sp.LessThan(disc, NEAR_TOL * rho2g)))
     dup = b.s(ind(sp.LessThan(disc, DUP_TOL * rho2g)))
     inv = b.s(1 / rho2g)
     roots = []
     for sg in (1, -1):
-        c = b.s(sp.Piecewise((1, sp.LessThan(rho2, SING_TOL * L2)), ((A * Ec - sg * B * root) * inv, True)))
-        s = b.s(sp.Piecewise((0, sp.LessThan(rho2, SING_TOL * L2)), ((B * Ec + sg * A * root) * inv, True)))
+        c = b.s(sp.Piecewise((1, free_cond), ((A * Ec - sg * B * root) * inv, True)))
+        s = b.s(sp.Piecewise((0, free_cond), ((B * Ec + sg * A * root) * inv, True)))
         roots.append((c, s))
     return roots, ls, near, dup, free
 
@@ -386,20 +401,22 @@ def _sp1(b, k, x, z, L4, normalise=True):
     cp = b.s(dot(x, z) - kx * kz)
     spp = b.s(dot(k, cross(x, z)))
     n2 = b.s(cp * cp + spp * spp)
-    cond = sp.LessThan(n2, SING_TOL * L4)
-    sing = b.s(ind(cond))
+    cond = sp.LessThan(n2, FREE_TOL * L4)
+    sing = b.s(ind(sp.LessThan(n2, SING_TOL * L4)))
     if not normalise:
         return (b.s(sp.Piecewise((1, cond), (cp, True))), b.s(sp.Piecewise((0, cond), (spp, True))), sing)
-    inv = b.s(1 / sp.sqrt(sp.Max(n2, SING_TOL * L4)))  # finite either way: no branch
+    inv = b.s(1 / sp.sqrt(sp.Max(n2, FREE_TOL * L4)))  # finite either way: no branch
     c = b.s(sp.Piecewise((1, cond), (cp * inv, True)))
     s = b.s(sp.Piecewise((0, cond), (spp * inv, True)))
     return c, s, sing
 
 
-def _sp2(b, k1, k2, x, y, xx, tol_scale):
+def _sp2(b, k1, k2, x, y, xx, tol_scale, xx_is_yy=False):
     """R(k1, θ1) R(k2, θ2) x = y: z = R2 x = R1ᵀ y = α k1 + β k2 ± γ (k1 × k2)
     with k1·z = k1·y, k2·z = k2·x, |z|² = xx.  Returns the two z, LS and
-    double-root indicators."""
+    double-root indicators.  With ``xx_is_yy`` (|z|² = |y|²) and k1 ⟂ k2,
+    γ² = |y − (k1·y) k1|² − β² is formed from the components of y across k1,
+    without the cancellation of |y|² − (k1·y)² near axis 1."""
     kap = dot(k1, k2)
     n = cross(k1, k2)
     nn = sp.nsimplify(dot(n, n))
@@ -407,7 +424,11 @@ def _sp2(b, k1, k2, x, y, xx, tol_scale):
     den = kap * kap - 1
     alpha = b.s((kap * a2 - a1) / den)
     beta = b.s((kap * a1 - a2) / den)
-    g2 = b.s((xx - alpha * alpha - beta * beta - 2 * kap * alpha * beta) / nn)
+    if xx_is_yy and kap == 0:
+        yp = sub(y, scale(a1, k1))
+        g2 = b.s((dot(yp, yp) - beta * beta) / nn)
+    else:
+        g2 = b.s((xx - alpha * alpha - beta * beta - 2 * kap * alpha * beta) / nn)
     gam = b.s(sp.sqrt(sp.Max(g2, 0)))
     ls = b.s(ind(sp.StrictLessThan(g2, -CLAMP_TOL * tol_scale)))
     near = b.s(ind(sp.LessThan(g2, NEAR_TOL * tol_scale)))
@@ -441,6 +462,33 @@ class CopySign(sp.Function):
     nargs = 2
 
 
+def _euler_wrist(b, rot, k, y6, yv, v6):
+    """A wrist with axes 4 ∥ 6 at q = 0 and 5 ⟂ 4 (e = k4, f = k5, g = e × f,
+    k6 = σ e): R4 R5 k6 = y6 gives σ y6 = cos θ5 e − sin θ5 cos θ4 g + sin θ5 sin θ4 f,
+    so sin θ5 = |(g·y6, f·y6)| >= 0 without cancellation (the SP2 form loses half
+    the digits as θ5 -> 0) and (cos θ4, sin θ4) is that pair normalised; θ6 by SP1
+    from the rest.  Below WRIST_FREE_TOL, θ4 = 0 and θ6 takes the sum."""
+    e, f = k[3], k[4]
+    g = cross(e, f)
+    sg = 1 if all(x == y for x, y in zip(k[5], e)) else -1
+    c5r = b.s(sg * dot(e, y6))
+    a = b.s(-sg * dot(g, y6))
+    bb = b.s(sg * dot(f, y6))
+    s5r = b.s(sp.sqrt(a * a + bb * bb))
+    n5 = b.s(1 / sp.sqrt(c5r * c5r + s5r * s5r))
+    c5, s5 = b.s(c5r * n5), b.s(s5r * n5)
+    free = sp.LessThan(s5r, WRIST_FREE_TOL)
+    inv = b.s(1 / sp.Max(s5r, WRIST_FREE_TOL))
+    c4 = b.s(sp.Piecewise((1, free), (a * inv, True)))
+    s4 = b.s(sp.Piecewise((0, free), (bb * inv, True)))
+    sing = b.s(ind(sp.LessThan(s5r, WRIST_SING_TOL)))
+    dup = b.s(ind(free))
+    t = rot.undo([(k[3], c4, s4), (k[4], c5, s5)], yv)
+    c6, s6, _ = _sp1(b, k[5], v6, t, 1, normalise=False)
+    t4, t5, t6 = _angle(b, c4, s4), _angle(b, c5, s5), _angle(b, c6, s6)
+    return [((t4, t5, t6), [sing], 0)], sing, dup
+
+
 def _wrap_pi(b, theta):
     """θ + π wrapped to (-π, π]."""
     return b.s(sp.Piecewise((theta - sp.pi, sp.StrictGreaterThan(theta, 0)), (theta + sp.pi, True)))
@@ -464,7 +512,7 @@ def _matvec(R, v):
 
 def _unit_exact(v):
     n = sp.sqrt(sp.nsimplify(dot(v, v)))
-    return tuple(sp.nsimplify(x / n) for x in v)
+    return tuple(sp.radsimp(x / n) for x in v)
 
 
 def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Program:
@@ -536,7 +584,7 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Progra
             # with axes 2 ∥ 3, k2·x is the same for both θ3 roots, and |x| = |y| where
             # they are exact: using |y|² makes z, hence θ1, common to both roots
             xx = d2 if parallel23 else b.s(dot(x, x))
-            zs, ls12, near12, dup12 = _sp2(b, k[0], k[1], x, y, xx, L2)
+            zs, ls12, near12, dup12 = _sp2(b, k[0], k[1], x, y, xx, L2, xx_is_yy=parallel23)
             for i12, z in enumerate(zs):
                 c2, s2, sing2 = _sp1(b, k[1], x, z, L4)
                 c1, s1, sing1 = _sp1(b, k[0], z, y, L4)
@@ -590,11 +638,14 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Progra
             yv = rot.undo(arm, gv)
         th = [_angle(b, c1, s1), _angle(b, c2, s2), _angle(b, c3, s3)]
         if form == "dh":
-            wrist, sing_w = _dh_wrist(b, dhw, rot.R, [(c1, s1), (c2, s2), (c3, s3)])
-            ls45, near45, dup45 = 0, sing_w, sing_w
+            wrist, near45, dup45 = _dh_wrist(b, dhw, rot.R, [(c1, s1), (c2, s2), (c3, s3)])
+            ls45 = 0
             zs = []
+        elif flip:
+            wrist, near45, dup45 = _euler_wrist(b, rot, k, y6, yv, v6)
+            ls45, zs = 0, []
         else:
-            zs, ls45, near45, dup45 = _sp2(b, k[3], k[4], k6, y6, 1, 1)
+            zs, ls45, near45, dup45 = _sp2(b, k[3], k[4], k6, y6, 1, 1, xx_is_yy=True)
             wrist = []
         for i45, z in enumerate(zs if not flip else zs[:1]):
             c5, s5, sing5 = _sp1(b, k[4], k6, z, 1)
@@ -611,10 +662,8 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Progra
             sing = b.s(sp.Max(*sing_arm, *sw, near45))
             qout += [th[0], th[1], th[2], t4, t5, t6]
             flags.append(1 + ls + 4 * sing)
-            v = valid * (1 - dup45 if i45 else 1)
-            if i45:
-                v = v * (1 - sw[0])  # the flip of a wrist-singular representative repeats it
-            valids.append(v)
+            # the flip of the wrist-singular representative repeats it: dup45 drops it
+            valids.append(valid * (1 - dup45 if i45 else 1))
     outs = [Output(n, [sp.sympify(e) for e in es])
             for n, es in (("qs", qout), ("fl", flags), ("ok", valids), ("bad", [bad]))]
     prog = Program(name=f"ik_{form}", inputs=[("pose", pose)], statements=b.stmts, outputs=outs,
