@@ -52,6 +52,7 @@ SUBCOMMANDS = {"tables": tables_main}
 SUBCOMMANDS["bench"] = lambda argv: __import__("derive.bench", fromlist=["main"]).main(argv)
 SUBCOMMANDS["simulate"] = lambda argv: __import__("derive.simulate", fromlist=["main"]).main(argv)
 SUBCOMMANDS["draw"] = lambda argv: __import__("derive.draw", fromlist=["main"]).main(argv)
+SUBCOMMANDS["accuracy"] = lambda argv: __import__("derive.accuracy", fromlist=["main"]).main(argv)
 
 
 def main(argv=None) -> int:

@@ -187,6 +187,17 @@ def rows(robots=None, n_values=range(1, 9)):
             pm, pa, om, oa = seed_chain(form, robot.n)
             row("derived", f"fk {robot.name}", form, robot.n, "", c, (om, oa),
                 "generated code after specialisation and CSE; seed column: its 'optimised' formula")
+        from .ik.derive_ik import available_ik_forms, derive_ik
+        from .ik.plan import plan
+        from .robot import RobotError
+        try:
+            plan(robot)
+        except RobotError:
+            continue  # no closed-form IK for this arm
+        for form in available_ik_forms(robot):
+            c = count_program(derive_ik(robot, form))
+            row("derived", f"ik {robot.name}", form, robot.n, "", c, (None, None),
+                "generated code, all 8 branches; the seed prints no IK operation counts")
     return out
 
 
