@@ -58,11 +58,11 @@ def pose_matrix_program() -> Program:
 
 def matrix_pose_program() -> Program:
     """(..., 16) row-major 4x4 matrices -> (..., 7) poses, qw >= 0 (Shepperd)."""
-    from .fk import Builder, Trig, _matrix_to_quat
+    from .fk import Trig, _builder, _matrix_to_quat
     from .program import Names, cse
     m = [sp.Symbol(f"m{i}", real=True) for i in range(16)]
     R = sp.Matrix(3, 3, lambda i, j: m[4 * i + j])
-    b = Builder(Trig([], half=False))
+    b = _builder(Trig([], half=False))
     branches, quat = _matrix_to_quat(b, R, Names("w"))
     prog = Program("matrix_pose", [("m", m)], b.stmts + branches,
                    [Output("pose", [m[3], m[7], m[11], *quat])],

@@ -40,7 +40,7 @@ from .algebra import dualquat as dq
 from .algebra import quaternion as qa
 from .algebra.se3 import dh_matrix, numeric_cos_sin, rodrigues
 from .loaders.dh import dh_variable_values
-from .program import Assign, Branch, Names, Output, Program, cse
+from .program import Assign, Branch, Builder, Names, Output, Program, cse
 from .robot import Robot
 
 FORMS = ("dh", "poe", "quaternion", "dualquat")
@@ -289,28 +289,9 @@ def chain(robot: Robot):
 # ---------------------------------------------------------------------------
 # staged evaluation
 
-class Builder:
-    """Collects statements; materialises intermediate values as symbols."""
-
-    def __init__(self, trig: Trig):
-        self.trig = trig
-        self.stmts = []
-        self.names = Names("u")
-        self.seen = {}  # value numbering: one statement per distinct expression
-
-    def value(self, e):
-        e = self.trig.rewrite_sums(e)
-        if e.is_Atom or (e.is_Mul and len(e.args) == 2 and e.args[0].is_Number and e.args[1].is_Atom):
-            return e
-        if e in self.seen:
-            return self.seen[e]
-        s = self.names()
-        self.stmts.append(Assign(s, e))
-        self.seen[e] = s
-        return s
-
-    def vec(self, v):
-        return tuple(self.value(x) for x in v)
+def _builder(trig: Trig) -> Builder:
+    """The FK builder: each value expanded, and rewritten by angle sums when asked."""
+    return Builder("u", rewrite=trig.rewrite_sums)
 
 
 def _fold(items, combine, right_to_left: bool):
@@ -556,7 +537,7 @@ def derive_fk(robot: Robot, form: str, symbolic: bool = False, direction: str = 
     rtl = direction == "right"
     half = form in ("quaternion", "dualquat")
     trig = Trig(qs, half=half, angle_sums=angle_sums)
-    b = Builder(trig)
+    b = _builder(trig)
     names = Names("w")
     tail = []
     if form == "dh":

@@ -79,6 +79,44 @@ class Names:
             yield self()
 
 
+class Builder:
+    """Collects single assignments while a derivation builds its values, with
+    value numbering: an expression built twice (say in two branches) becomes one
+    statement.  ``rewrite`` normalises each value first (default: expand);
+    values that are atoms, or a constant times an atom, stay inline."""
+
+    def __init__(self, prefix="v", rewrite=sp.expand):
+        self.stmts: List[Assign] = []
+        self.names = Names(prefix)
+        self.rewrite = rewrite
+        self.seen = {}
+        self.marks = []  # (statement index, title): the derivation's steps, for LaTeX
+
+    def value(self, e):
+        e = self.rewrite(e)
+        if e.is_Atom or (e.is_Mul and len(e.args) == 2 and e.args[0].is_Number and e.args[1].is_Atom):
+            return e
+        if e in self.seen:
+            return self.seen[e]
+        sym = self.names()
+        self.stmts.append(Assign(sym, e))
+        self.seen[e] = sym
+        return sym
+
+    s = value
+
+    def vec(self, v):
+        return tuple(self.value(x) for x in v)
+
+    def section(self, title):
+        self.marks.append((len(self.stmts), title))
+
+    def steps(self):
+        """[(title, statements)] between the marks, in derivation order."""
+        bounds = self.marks + [(len(self.stmts), None)]
+        return [(title, self.stmts[i:j]) for (i, title), (j, _) in zip(bounds, bounds[1:]) if j > i]
+
+
 def _is_atomic(e) -> bool:
     return e.is_Atom or (e.is_Mul and len(e.args) == 2 and e.args[0] == -1 and e.args[1].is_Atom)
 

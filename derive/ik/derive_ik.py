@@ -27,7 +27,7 @@ from __future__ import annotations
 import sympy as sp
 
 from ..fk import _meet
-from ..program import Assign, Names, Output, Program, cse
+from ..program import Assign, Builder, Names, Output, Program, cse
 from ..robot import Robot, RobotError
 from .plan import FAMILY_INTERSECTING, plan as make_plan
 
@@ -103,34 +103,6 @@ def scale(k, a):
 def ind(cond):
     """1.0 where cond holds, else 0.0."""
     return sp.Piecewise((sp.Integer(1), cond), (sp.Integer(0), True))
-
-
-class Builder:
-    """Statements with value numbering: an expression built twice (in two
-    branches) is one statement."""
-
-    def __init__(self):
-        self.stmts = []
-        self.names = Names("v")
-        self.seen = {}
-        self.marks = []  # (statement index, title): the derivation's steps, for LaTeX
-
-    def section(self, title):
-        self.marks.append((len(self.stmts), title))
-
-    def s(self, e):
-        e = sp.expand(e)
-        if e.is_Atom:
-            return e
-        if e in self.seen:
-            return self.seen[e]
-        sym = self.names()
-        self.stmts.append(Assign(sym, e))
-        self.seen[e] = sym
-        return sym
-
-    def vec(self, v):
-        return tuple(self.s(x) for x in v)
 
 
 class MatrixAlgebra:
@@ -668,12 +640,8 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Progra
             for n, es in (("qs", qout), ("fl", flags), ("ok", valids), ("bad", [bad]))]
     prog = Program(name=f"ik_{form}", inputs=[("pose", pose)], statements=b.stmts, outputs=outs,
                    doc=f"inverse kinematics, {form} formulation, family {pl.family}: every branch")
-    steps = _steps(b)
+    steps = b.steps()
     out = cse(prog, Names("t"))
     out.steps = steps  # the statements as derived (before CSE), step by step
     return out
 
-
-def _steps(b: Builder):
-    bounds = b.marks + [(len(b.stmts), None)]
-    return [(title, b.stmts[i:j]) for (i, title), (j, _) in zip(bounds, bounds[1:]) if j > i]
