@@ -69,12 +69,17 @@ class Literal:
         return count_literal(self.exprs)
 
 
-def rotation_matrix_product():
+def _matrix_product(n):
+    """The product of two generic n x n matrices, written out."""
     L = Literal()
-    A = sp.Matrix(3, 3, L.gen.syms(9))
-    B = sp.Matrix(3, 3, L.gen.syms(9))
+    A = sp.Matrix(n, n, L.gen.syms(n * n))
+    B = sp.Matrix(n, n, L.gen.syms(n * n))
     L.stage(list(A * B))
     return L.counts()
+
+
+def rotation_matrix_product():
+    return _matrix_product(3)
 
 
 def quaternion_product():
@@ -84,11 +89,8 @@ def quaternion_product():
 
 
 def homogeneous_product():
-    L = Literal()
-    A = sp.Matrix(4, 4, L.gen.syms(16))
-    B = sp.Matrix(4, 4, L.gen.syms(16))
-    L.stage(list(A * B))
-    return L.counts()
+    """A 4x4 written out in full, as the seed counts it (its last row too)."""
+    return _matrix_product(4)
 
 
 def dual_quaternion_product():
