@@ -12,7 +12,6 @@ import math
 
 import numpy as np
 
-from .robot import quat_to_matrix_float
 
 # ---------------------------------------------------------------------------
 # quaternions (w, x, y, z), Hamilton, and poses (x, y, z, qw, qx, qy, qz)

@@ -147,7 +147,6 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
     forms = list(programs)
     default = DEFAULT_FORM if DEFAULT_FORM in programs else forms[-1]
     params = [dict(name=s.name, value=repr(float(v))) for s, v in robot.parameters] if symbolic else []
-    pmap = {}
     if symbolic:
         # parameters become a second input array p[]
         psyms = [s for s, _ in robot.parameters]

@@ -192,10 +192,6 @@ class Factor:
     joint: int = -1
 
 
-def _num(v):
-    return [float(x) for x in v]
-
-
 def _meet(robot, i, j, scale):
     """The intersection point of axes i and j (exact), or None."""
     ji, jj = robot.joints[i], robot.joints[j]
@@ -306,10 +302,6 @@ def _fold(items, combine, right_to_left: bool):
     return acc
 
 
-def _half(f, trig):
-    return (sp.Rational(1, 2) * trig.qs[f.joint]) if f.kind == "slide" else None
-
-
 # -- quaternion: (r, t) pairs --------------------------------------------------
 
 def _quaternion_factor(f, trig):
@@ -356,10 +348,6 @@ def _dualquat_factor(f, trig):
     c, s = trig.joint(f.joint)
     # the screw (seed eq. 5.39-5.40) of an axis through the origin: moment 0
     return dq.dq_screw(f.value, (z, z, z), c, s)
-
-
-def _nnz(v):
-    return sum(1 for x in v if x != 0)
 
 
 # which component of a ⊗ b each pair (a_i, b_j) feeds (Hamilton table)

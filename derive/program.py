@@ -11,8 +11,8 @@ Everything after the derivation reads only this form: :func:`cse` rewrites it,
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import List, Optional, Sequence, Tuple
+from dataclasses import dataclass
+from typing import List, Optional, Tuple
 
 import sympy as sp
 
@@ -115,10 +115,6 @@ class Builder:
         """[(title, statements)] between the marks, in derivation order."""
         bounds = self.marks + [(len(self.stmts), None)]
         return [(title, self.stmts[i:j]) for (i, title), (j, _) in zip(bounds, bounds[1:]) if j > i]
-
-
-def _is_atomic(e) -> bool:
-    return e.is_Atom or (e.is_Mul and len(e.args) == 2 and e.args[0] == -1 and e.args[1].is_Atom)
 
 
 def cse(program: Program, names: Optional[Names] = None, keep=frozenset()) -> Program:

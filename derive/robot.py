@@ -9,7 +9,7 @@ keep link lengths symbolic or substitute their values.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Optional
 
 import sympy as sp

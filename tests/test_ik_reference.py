@@ -13,7 +13,6 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from derive.ik import subproblems as spm
 from derive.ik.plan import FAMILY_INTERSECTING, FAMILY_PARALLEL, Plan, plan, solve
 from derive.ik.structure import ANGLE_TOL, DISTANCE_TOL_REL, analyse
 from derive.ik.subproblems import EXACT, FLAGS, LEAST_SQUARES, SINGULAR, sp1, sp2, sp3, sp4

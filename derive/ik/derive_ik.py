@@ -27,7 +27,7 @@ from __future__ import annotations
 import sympy as sp
 
 from ..fk import _meet
-from ..program import Assign, Builder, Names, Output, Program, cse
+from ..program import Builder, Names, Output, Program, cse
 from ..robot import Robot, RobotError
 from .plan import FAMILY_INTERSECTING, plan as make_plan
 
@@ -193,7 +193,7 @@ class DualQuaternionAlgebra(QuaternionAlgebra):
 
     def wrist_centre(self, v, lines):
         from ..algebra import dualquat as dq
-        qa, b = self.qa, self.b
+        b = self.b
         z = sp.Integer(0)
         # σ = σ_T σ_M⁻¹ as (rotation q, translation): σ_T = (q, ½ p q); lines are
         # given in the frame of the tool (already multiplied by M⁻¹)
@@ -499,7 +499,6 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Progra
     pw = _meet(r, 3, 4, robot.length_scale())
     if pw is None:
         raise RobotError(robot.origin or robot.name, "axes 4, 5", "do not meet")
-    from .. import algebra  # noqa: F401  (quaternion helpers below)
     from ..algebra.quaternion import to_matrix
     MR = to_matrix(r.home_orientation).applyfunc(sp.nsimplify)
     Mt = tuple(r.home_position)
