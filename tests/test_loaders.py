@@ -698,3 +698,15 @@ def test_urdf_error_unreadable(tmp_path):
 def test_urdf_error_link_with_two_parents(tmp_path):
     dup = J2_OK + ('<joint name="j3" type="fixed"><parent link="a"/><child link="c"/></joint>')
     urdf_error(two_joint_urdf(tmp_path, dup), "a", "c", "joint 'j3'", "already the child")
+
+
+def test_unparseable_expression_is_a_clean_error(tmp_path):
+    from derive.loaders import load
+    from derive.robot import RobotError
+    f = tmp_path / "bad_expr.yaml"
+    f.write_text('name: x\njoints:\n  - {name: j1, type: revolute, axis: [0, 0, "np.float64(1)"], '
+                 'point: [0, 0, 0]}\nhome: {position: [0, 0, 0]}\n')
+    with pytest.raises(RobotError) as e:
+        load(str(f))
+    msg = str(e.value)
+    assert str(f) in msg and "joint 1" in msg and "cannot parse" in msg

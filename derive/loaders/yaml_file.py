@@ -55,7 +55,7 @@ class ValueParser:
             local.update(self.symbols)
             try:
                 e = sp.sympify(v, locals=local, rational=True)
-            except (sp.SympifyError, SyntaxError, TypeError) as exc:
+            except Exception as exc:  # sympify raises many kinds on bad text
                 raise RobotError(self.source, where, f"cannot parse {v!r} ({type(exc).__name__})")
             unknown = sorted(str(s) for s in e.free_symbols if s not in self.values)
             if unknown:
