@@ -74,7 +74,7 @@ def main(argv=None) -> int:
     if args.name:
         from dataclasses import replace
         robot = replace(robot, name=args.name)
-    forms = available_forms(robot)
+    forms = available_forms(robot, symbolic=args.symbolic)
     if args.forms:
         asked = [f.strip() for f in args.forms.split(",") if f.strip()]
         bad = [f for f in asked if f not in forms]
@@ -115,7 +115,7 @@ def main(argv=None) -> int:
         except RobotError as e:
             log(f"[derive] IK not generated: {e}")
         else:
-            for form in available_ik_forms(robot):
+            for form in available_ik_forms(robot, symbolic=args.symbolic):
                 t = time.perf_counter()
                 ik_programs[form] = derive_ik(robot, form, symbolic=args.symbolic)
                 log(f"[derive] IK {form}: derived, CSE ({time.perf_counter() - t:.2f} s)")

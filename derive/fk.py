@@ -51,8 +51,12 @@ MATRIX_FORMS = ("dh", "poe")
 MEET_TOL = 1e-9
 
 
-def available_forms(robot: Robot):
-    return tuple(f for f in FORMS if f != "dh" or robot.dh is not None)
+def available_forms(robot: Robot, symbolic: bool = False):
+    """Formulations that apply: ``dh`` needs a D-H table (given, or derived from
+    the axes; a derived one is numeric, so not with ``symbolic``)."""
+    def dh_ok():
+        return robot.dh is not None and not (symbolic and robot.dh.derived)
+    return tuple(f for f in FORMS if f != "dh" or dh_ok())
 
 
 # ---------------------------------------------------------------------------

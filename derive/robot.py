@@ -72,6 +72,7 @@ class DHTable:
     rows: tuple
     base: tuple = None  # 4x4 as nested tuples, None = identity
     tool: tuple = None  # 4x4 as nested tuples, None = identity
+    derived: bool = False  # True when derived from the screw axes (not given by the user)
 
 
 @dataclass(frozen=True)

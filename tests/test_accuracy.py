@@ -19,7 +19,7 @@ def test_accuracy_report_recovers_seed_inputs():
     # the random-pose summary: every input found
     summary = text.split("random joint vectors")[1]
     found = re.findall(r"\| (\w+) \| ([0-9.e+-]+) \| ([0-9.e+-]+) \| ([0-9.e+-]+) \| (\d+) \|", summary)
-    assert {f for f, *_ in found} == {"poe", "quaternion", "dualquat"}
+    assert {f for f, *_ in found} == {"dh", "poe", "quaternion", "dualquat"}  # D-H derived from the axes
     for form, worst, median, residual, missing in found:
         assert float(worst) < 1e-9 and float(residual) < 1e-9 and int(missing) == 0, form
     assert "θ4 = 0 and θ6 = θ4 + θ6" in text

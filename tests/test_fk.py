@@ -31,10 +31,12 @@ DEFAULT_C_FORM = "dualquat"
 SHIPPED = ref.SHIPPED_ROBOTS
 
 
-def expected_forms(name: str) -> tuple:
-    """'dh' only for robots given by a D-H table (puma560)."""
+def expected_forms(name: str, symbolic: bool = False) -> tuple:
+    """Every formulation: 'dh' from the given D-H table (puma560) or one the
+    generator derives from the screw axes; with --symbolic only from a given one
+    (a derived table is numeric)."""
     r = ref.load_robot(name)
-    return ALL_FORMS if r.dh is not None else ALL_FORMS[1:]
+    return ALL_FORMS if (r.dh is not None or not symbolic) else ALL_FORMS[1:]
 
 
 CASES = [(name, form) for name in SHIPPED for form in expected_forms(name)]
@@ -300,13 +302,14 @@ def test_puma560_dh_form_vs_chain_and_shared_screws(gen):
 
 
 def test_robot_given_by_path(gen):
-    """ROBOT may be a path: the screw-axis puma560 from shared/ has no dh form."""
+    """ROBOT may be a path: the screw-axis puma560 from shared/, whose dh form
+    uses a D-H table derived from its axes."""
     shared = ref.shared_dir()
     if shared is None:
         pytest.skip("shared/ (beside the repository) is not present")
     path = shared / "robots" / "puma560.yaml"
     mod = gen.module(str(path))
-    assert set(mod.FORMS) == {"poe", "quaternion", "dualquat"}, mod.FORMS
+    assert set(mod.FORMS) == {"dh", "poe", "quaternion", "dualquat"}, mod.FORMS
     r = ref.load_robot(path)
     q = samples("puma560")
     for form in mod.FORMS:
@@ -370,7 +373,7 @@ def test_symbolic_c_parameters(gen):
     out = r"double\s+\w+\s*\[\s*7\s*\]"
     c = gen.csolver("thesis_arm", "--symbolic")
     q = samples("thesis_arm")
-    forms = expected_forms("thesis_arm")
+    forms = expected_forms("thesis_arm", symbolic=True)
     if all(re.search(rf"\bvoid\s+thesis_arm_fk_{f}\s*\(\s*{arr}\s*,\s*{arr}\s*,\s*{out}\s*\)\s*;", h)
            for f in forms):
         order = _c_param_order(h)
@@ -498,7 +501,7 @@ def test_c_every_function_has_ops_comment(gen, name, flags):
     d = gen.dir(name, *flags)
     funcs = cbuild.c_functions((d / f"{name}.c").read_text())
     cid = c_ident(name)
-    required = {f"{cid}_fk_{f}" for f in expected_forms(name)} | {f"{cid}_fk"}
+    required = {f"{cid}_fk_{f}" for f in expected_forms(name, "--symbolic" in flags)} | {f"{cid}_fk"}
     assert required <= {f.name for f in funcs}, \
         f"{name}.c: function definitions missing: {required - {f.name for f in funcs}}"
     missing = [f"{f.name} (line {f.line})" for f in funcs if f.declared is None]

@@ -62,9 +62,19 @@ IK_FORMS = ("dh", "poe", "quaternion", "dualquat")
 DEFAULT_IK_FORM = "poe"
 
 
-def available_ik_forms(robot: Robot):
-    """The IK formulations that apply: ``dh`` only for robots given by D-H."""
-    return tuple(f for f in IK_FORMS if f != "dh" or robot.dh is not None)
+def available_ik_forms(robot: Robot, symbolic: bool = False):
+    """The IK formulations that apply: ``dh`` needs a D-H table whose wrist is in
+    the Euler form (given, or derived from the axes; a derived one is numeric,
+    so not with ``symbolic``)."""
+    def dh_ok():
+        if robot.dh is None or (symbolic and robot.dh.derived):
+            return False
+        try:
+            DHWrist(robot)
+        except RobotError:
+            return False
+        return True
+    return tuple(f for f in IK_FORMS if f != "dh" or dh_ok())
 
 
 def explain_generated() -> str:

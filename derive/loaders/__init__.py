@@ -22,8 +22,21 @@ def load(spec: str, base: str = None, tip: str = None, name: str = None):
         from .urdf import load_urdf
         if not base or not tip:
             raise RobotError(str(p), "", "a URDF needs --base and --tip link names")
-        return load_urdf(p, base, tip, name=name)
-    if p.suffix.lower() in (".yaml", ".yml"):
+        robot = load_urdf(p, base, tip, name=name)
+    elif p.suffix.lower() in (".yaml", ".yml"):
         from .yaml_file import load_yaml
-        return load_yaml(p)
-    raise RobotError(str(p), "", f"unknown file type {p.suffix!r} (expected .yaml, .yml or .urdf)")
+        robot = load_yaml(p)
+    else:
+        raise RobotError(str(p), "", f"unknown file type {p.suffix!r} (expected .yaml, .yml or .urdf)")
+    return with_dh(robot)
+
+
+def with_dh(robot):
+    """The robot with a D-H table: the one it was given, or one derived from its
+    screw axes (checked against them), so the dh formulation applies."""
+    if robot.dh is not None:
+        return robot
+    from dataclasses import replace
+    from .dh import dh_from_screws
+    table = dh_from_screws(robot)
+    return robot if table is None else replace(robot, dh=table)

@@ -155,3 +155,134 @@ def _matrix_to_quat_exact(R):
     if float(q[0]) < 0 or (float(q[0]) == 0 and first < 0):
         q = [-c for c in q]
     return tuple(q)
+
+
+# ---------------------------------------------------------------------------
+# screw axes -> standard D-H (so the dh formulation applies to every arm)
+
+#: Lines closer than this (relative to the arm's size) intersect; directions
+#: closer than this (rad) are parallel; the derived table must reproduce the
+#: screw FK to DH_CHECK_TOL at random joint values or it is not used.
+DH_LINE_TOL = 1e-9
+DH_CHECK_TOL = 1e-9
+
+
+def _snap_angle(a: float):
+    """An angle as k·π/2 exactly when it is one (to 1e-12), else its exact decimal."""
+    import math
+    from ..robot import exact_number
+    k = round(a / (math.pi / 2))
+    if abs(a - k * math.pi / 2) < 1e-12:
+        return sp.Rational(k, 2) * sp.pi
+    return exact_number(a)
+
+
+def dh_from_screws(robot: Robot):
+    """A standard D-H table (with base and tool frames) equivalent to the
+    robot's screw axes, or None when the robot keeps symbolic lengths or the
+    check against the screw FK fails.  Frame i-1 has z along joint i; x_i runs
+    along the common normal from axis i to axis i+1 (for parallel axes the one
+    through o_{i-1}, so d_i = 0; for intersecting axes x_i = z_{i-1} × z_i);
+    frame 0 sits on axis 1 at the foot of the base origin, x_0 along the base x
+    axis where it can."""
+    import numpy as np
+    from ..robot import exact_number
+    axes, points, M = robot.numeric_values()  # parameters at their values
+    n = robot.n
+    L = robot.length_scale()
+
+    def unit(v):
+        return v / np.linalg.norm(v)
+
+    def perp(v, z):
+        return v - z * (z @ v)
+
+    def num(v):
+        """A derived length as the short decimal it is to round-off (0.29, not
+        0.29000000000000004)."""
+        short = float(f"{v:.12g}")
+        return exact_number(short if abs(short - v) <= 1e-13 * L else v)
+
+    z0 = unit(axes[0])
+    o0 = points[0] + z0 * (z0 @ (np.zeros(3) - points[0]))
+    x0 = perp(np.array([1.0, 0, 0]), z0)
+    if np.linalg.norm(x0) < 1e-6:
+        x0 = perp(np.array([0, 1.0, 0]), z0)
+    frames = [(unit(x0), z0, o0)]
+    for i in range(1, n + 1):
+        x_prev, z_prev, o_prev = frames[-1]
+        if i == n:
+            frames.append((x_prev, z_prev, o_prev))
+            break
+        z = unit(axes[i])
+        p = points[i]
+        c = np.cross(z_prev, z)
+        if np.linalg.norm(c) < DH_LINE_TOL:  # parallel (or the same line)
+            w = perp(p - o_prev, z_prev)
+            x = unit(w) if np.linalg.norm(w) > DH_LINE_TOL * L else x_prev
+            o = o_prev + perp(p - o_prev, z_prev)
+        else:
+            nrm = unit(c)
+            # feet of the common normal: o_prev + t z_prev and p + u z
+            A = np.array([[z_prev @ z_prev, -(z_prev @ z)], [z_prev @ z, -(z @ z)]])
+            rhs = np.array([(p - o_prev) @ z_prev, (p - o_prev) @ z])
+            t, u = np.linalg.solve(A, rhs)
+            f1, f2 = o_prev + t * z_prev, p + u * z
+            gap = f2 - f1
+            x = unit(gap) if np.linalg.norm(gap) > DH_LINE_TOL * L else nrm
+            o = f2
+        frames.append((x, z, o))
+    # x_0 along x_1 (both are perpendicular to axis 1): θ1's offset is then 0
+    frames[0] = (frames[1][0], frames[0][1], frames[0][2])
+    rows = []
+    for i, jt in enumerate(robot.joints):
+        (xa, za, oa), (xb, zb, ob) = frames[i], frames[i + 1]
+        d = float(za @ (ob - oa))
+        a = float(xb @ (ob - oa))
+        theta0 = float(np.arctan2(np.cross(xa, xb) @ za, xa @ xb))
+        alpha = float(np.arctan2(np.cross(za, zb) @ xb, za @ zb))
+        if jt.revolute:
+            rows.append(DHRow(type=REVOLUTE, theta=sp.Integer(0), d=num(d), a=num(a),
+                              alpha=_snap_angle(alpha), offset=_snap_angle(theta0)))
+        else:
+            rows.append(DHRow(type=PRISMATIC, theta=_snap_angle(theta0), d=sp.Integer(0),
+                              a=num(a), alpha=_snap_angle(alpha), offset=num(d)))
+
+    def frame_matrix(x, z, o):
+        T = np.eye(4)
+        T[:3, 0], T[:3, 1], T[:3, 2], T[:3, 3] = x, np.cross(z, x), z, o
+        return T
+
+    B = frame_matrix(*frames[0])
+    tool = np.linalg.inv(frame_matrix(*frames[n])) @ M
+    exact = lambda T: tuple(tuple(exact_number(float(v)) for v in row) for row in T)
+    table = DHTable(convention="standard", rows=tuple(rows), base=exact(B), tool=exact(tool),
+                    derived=True)
+    # check against the screw FK before trusting the table
+    rng = np.random.default_rng(0)
+    from ..algebra.se3 import dh_matrix
+    for _ in range(20):
+        q = rng.uniform(-np.pi, np.pi, n)
+        T = np.array(table.base, dtype=float)
+        for row, qi in zip(table.rows, q):
+            th, dd = dh_variable_values(row, qi)
+            T = T @ np.array(dh_matrix("standard", sp.Float(float(th)), dd, row.a, row.alpha), dtype=float)
+        T = T @ np.array(table.tool, dtype=float)
+        if np.abs(T - _screw_fk(axes, points, M, [j.revolute for j in robot.joints], q)).max() > DH_CHECK_TOL * max(L, 1):
+            return None
+    return table
+
+
+def _screw_fk(axes, points, M, revolute, q):
+    import numpy as np
+    T = np.eye(4)
+    for k, p, rv, qi in zip(axes, points, revolute, q):
+        E = np.eye(4)
+        if rv:
+            K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+            R = np.eye(3) + np.sin(qi) * K + (1 - np.cos(qi)) * K @ K
+            E[:3, :3], E[:3, 3] = R, (np.eye(3) - R) @ p
+        else:
+            E[:3, 3] = k * qi
+        T = T @ E
+    return T @ M

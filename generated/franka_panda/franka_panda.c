@@ -8,6 +8,119 @@
 
 #include "franka_panda.h"
 
+// ops: mul=100 add=71 neg=30 div=8 sqrt=4 trig=14 (sin=7 cos=7) cmp=5
+void franka_panda_fk_dh(const double q[], double pose[7])
+{
+    const double c1 = cos(q[0]);
+    const double s1 = sin(q[0]);
+    const double c2 = cos(q[1]);
+    const double s2 = sin(q[1]);
+    const double c3 = cos(q[2]);
+    const double s3 = sin(q[2]);
+    const double c4 = cos(q[3]);
+    const double s4 = sin(q[3]);
+    const double c5 = cos(q[4]);
+    const double s5 = sin(q[4]);
+    const double c6 = cos(q[5]);
+    const double s6 = sin(q[5]);
+    const double c7 = cos(q[6]);
+    const double s7 = sin(q[6]);
+    const double u0 = c6*c7;
+    const double u1 = -(c6*s7);
+    const double u2 = 0.088*c6 + 0.10699999999999987*s6;
+    const double u3 = c7*s6;
+    const double u4 = -(s6*s7);
+    const double u5 = 0.088*s6 - 0.10699999999999987*c6;
+    const double u6 = -(c5*u0) - s5*s7;
+    const double u7 = -(c5*u1) - c7*s5;
+    const double u8 = -(c5*s6);
+    const double u9 = -(c5*u2);
+    const double u10 = c5*s7 - s5*u0;
+    const double u11 = c5*c7 - s5*u1;
+    const double u12 = -(s5*s6);
+    const double u13 = -(s5*u2);
+    const double u14 = u5 + 0.384;
+    const double u15 = -(c4*u6) - s4*u3;
+    const double u16 = -(c4*u7) - s4*u4;
+    const double u17 = c6*s4 - c4*u8;
+    const double u18 = -(c4*u9) - 0.0825*c4 - s4*u14;
+    const double u19 = c4*u3 - s4*u6;
+    const double u20 = c4*u4 - s4*u7;
+    const double u21 = -(c4*c6) - s4*u8;
+    const double u22 = c4*u14 - s4*u9 - 0.0825*s4;
+    const double u23 = c3*u15 + s3*u10;
+    const double u24 = c3*u16 + s3*u11;
+    const double u25 = c3*u17 + s3*u12;
+    const double u26 = c3*u18 + 0.0825*c3 + s3*u13;
+    const double u27 = s3*u15 - c3*u10;
+    const double u28 = s3*u16 - c3*u11;
+    const double u29 = s3*u17 - c3*u12;
+    const double u30 = s3*u18 + 0.0825*s3 - c3*u13;
+    const double u31 = u22 + 0.316;
+    const double u32 = -(c2*u23) - s2*u19;
+    const double u33 = -(c2*u24) - s2*u20;
+    const double u34 = -(c2*u25) - s2*u21;
+    const double u35 = -(c2*u26) - s2*u31;
+    const double u36 = c2*u19 - s2*u23;
+    const double u37 = c2*u20 - s2*u24;
+    const double u38 = c2*u21 - s2*u25;
+    const double u39 = c2*u31 - s2*u26;
+    const double u40 = c1*u32 + s1*u27;
+    const double u41 = c1*u33 + s1*u28;
+    const double u42 = c1*u34 + s1*u29;
+    const double u43 = c1*u35 + s1*u30;
+    const double u44 = s1*u32 - c1*u27;
+    const double u45 = s1*u33 - c1*u28;
+    const double u46 = s1*u34 - c1*u29;
+    const double u47 = s1*u35 - c1*u30;
+    const double u48 = u39 + 0.333;
+    double w0, w1, w2, w3;
+    if (u38 - u40 - u45 > 0.0) {
+        const double w4 = 0.5/sqrt(u38 + 1.0 - u40 - u45);
+        w0 = 0.25/w4;
+        w1 = w4*(u37 + u46);
+        w2 = w4*(-u36 - u42);
+        w3 = w4*(u41 - u44);
+    } else if (-u40 > u38 && -u40 > -u45) {
+        const double w5 = 0.5/sqrt(u45 + 1.0 - u38 - u40);
+        w0 = w5*(u37 + u46);
+        w1 = 0.25/w5;
+        w2 = w5*(-u41 - u44);
+        w3 = w5*(u36 - u42);
+    } else if (-u45 > u38) {
+        const double w6 = 0.5/sqrt(u40 + 1.0 - u38 - u45);
+        w0 = w6*(-u36 - u42);
+        w1 = w6*(-u41 - u44);
+        w2 = 0.25/w6;
+        w3 = w6*(u37 - u46);
+    } else {
+        const double w7 = 0.5/sqrt(u38 + u40 + u45 + 1.0);
+        w0 = w7*(u41 - u44);
+        w1 = w7*(u36 - u42);
+        w2 = w7*(u37 - u46);
+        w3 = 0.25/w7;
+    }
+    double w8, w9, w10, w11;
+    if (w0 < 0.0) {
+        w8 = -w0;
+        w9 = -w1;
+        w10 = -w2;
+        w11 = -w3;
+    } else {
+        w8 = w0;
+        w9 = w1;
+        w10 = w2;
+        w11 = w3;
+    }
+    pose[0] = -u43;
+    pose[1] = -u47;
+    pose[2] = u48;
+    pose[3] = w8;
+    pose[4] = w9;
+    pose[5] = w10;
+    pose[6] = w11;
+}
+
 // ops: mul=92 add=70 neg=14 div=8 sqrt=4 trig=14 (sin=7 cos=7) cmp=5
 void franka_panda_fk_poe(const double q[], double pose[7])
 {

@@ -9,6 +9,8 @@
 
 #define FRANKA_PANDA_N_JOINTS 7
 
+/* forward kinematics, dh formulation */
+void franka_panda_fk_dh(const double q[], double pose[7]);
 /* forward kinematics, poe formulation */
 void franka_panda_fk_poe(const double q[], double pose[7]);
 /* forward kinematics, quaternion formulation */

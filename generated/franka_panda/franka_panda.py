@@ -8,8 +8,131 @@ import collections
 import numpy as np
 
 N_JOINTS = 7
-FORMS = ("poe", "quaternion", "dualquat", )
+FORMS = ("dh", "poe", "quaternion", "dualquat", )
 DEFAULT_FORM = "dualquat"
+
+# ops: mul=100 add=71 neg=30 div=8 sqrt=4 trig=14 (sin=7 cos=7) cmp=5
+def _fk_dh(q):
+    """forward kinematics, dh formulation"""
+    q1 = q[..., 0]
+    q2 = q[..., 1]
+    q3 = q[..., 2]
+    q4 = q[..., 3]
+    q5 = q[..., 4]
+    q6 = q[..., 5]
+    q7 = q[..., 6]
+    c1 = np.cos(q1)
+    s1 = np.sin(q1)
+    c2 = np.cos(q2)
+    s2 = np.sin(q2)
+    c3 = np.cos(q3)
+    s3 = np.sin(q3)
+    c4 = np.cos(q4)
+    s4 = np.sin(q4)
+    c5 = np.cos(q5)
+    s5 = np.sin(q5)
+    c6 = np.cos(q6)
+    s6 = np.sin(q6)
+    c7 = np.cos(q7)
+    s7 = np.sin(q7)
+    u0 = c6*c7
+    u1 = -(c6*s7)
+    u2 = 0.088*c6 + 0.10699999999999987*s6
+    u3 = c7*s6
+    u4 = -(s6*s7)
+    u5 = 0.088*s6 - 0.10699999999999987*c6
+    u6 = -(c5*u0) - s5*s7
+    u7 = -(c5*u1) - c7*s5
+    u8 = -(c5*s6)
+    u9 = -(c5*u2)
+    u10 = c5*s7 - s5*u0
+    u11 = c5*c7 - s5*u1
+    u12 = -(s5*s6)
+    u13 = -(s5*u2)
+    u14 = u5 + 0.384
+    u15 = -(c4*u6) - s4*u3
+    u16 = -(c4*u7) - s4*u4
+    u17 = c6*s4 - c4*u8
+    u18 = -(c4*u9) - 0.0825*c4 - s4*u14
+    u19 = c4*u3 - s4*u6
+    u20 = c4*u4 - s4*u7
+    u21 = -(c4*c6) - s4*u8
+    u22 = c4*u14 - s4*u9 - 0.0825*s4
+    u23 = c3*u15 + s3*u10
+    u24 = c3*u16 + s3*u11
+    u25 = c3*u17 + s3*u12
+    u26 = c3*u18 + 0.0825*c3 + s3*u13
+    u27 = s3*u15 - c3*u10
+    u28 = s3*u16 - c3*u11
+    u29 = s3*u17 - c3*u12
+    u30 = s3*u18 + 0.0825*s3 - c3*u13
+    u31 = u22 + 0.316
+    u32 = -(c2*u23) - s2*u19
+    u33 = -(c2*u24) - s2*u20
+    u34 = -(c2*u25) - s2*u21
+    u35 = -(c2*u26) - s2*u31
+    u36 = c2*u19 - s2*u23
+    u37 = c2*u20 - s2*u24
+    u38 = c2*u21 - s2*u25
+    u39 = c2*u31 - s2*u26
+    u40 = c1*u32 + s1*u27
+    u41 = c1*u33 + s1*u28
+    u42 = c1*u34 + s1*u29
+    u43 = c1*u35 + s1*u30
+    u44 = s1*u32 - c1*u27
+    u45 = s1*u33 - c1*u28
+    u46 = s1*u34 - c1*u29
+    u47 = s1*u35 - c1*u30
+    u48 = u39 + 0.333
+    _c0_w0 = u38 - u40 - u45 > 0.0
+    w4 = 0.5/np.sqrt(u38 + 1.0 - u40 - u45)
+    w0__1 = 0.25/w4
+    w1__1 = w4*(u37 + u46)
+    w2__1 = w4*(-u36 - u42)
+    w3__1 = w4*(u41 - u44)
+    _c1_w0 = (-u40 > u38) & (-u40 > -u45)
+    w5 = 0.5/np.sqrt(u45 + 1.0 - u38 - u40)
+    w0__2 = w5*(u37 + u46)
+    w1__2 = 0.25/w5
+    w2__2 = w5*(-u41 - u44)
+    w3__2 = w5*(u36 - u42)
+    _c2_w0 = -u45 > u38
+    w6 = 0.5/np.sqrt(u40 + 1.0 - u38 - u45)
+    w0__3 = w6*(-u36 - u42)
+    w1__3 = w6*(-u41 - u44)
+    w2__3 = 0.25/w6
+    w3__3 = w6*(u37 - u46)
+    w7 = 0.5/np.sqrt(u38 + u40 + u45 + 1.0)
+    w0__4 = w7*(u41 - u44)
+    w1__4 = w7*(u36 - u42)
+    w2__4 = w7*(u37 - u46)
+    w3__4 = 0.25/w7
+    w0 = np.select([_c0_w0, _c1_w0, _c2_w0], [w0__1, w0__2, w0__3], w0__4)
+    w1 = np.select([_c0_w0, _c1_w0, _c2_w0], [w1__1, w1__2, w1__3], w1__4)
+    w2 = np.select([_c0_w0, _c1_w0, _c2_w0], [w2__1, w2__2, w2__3], w2__4)
+    w3 = np.select([_c0_w0, _c1_w0, _c2_w0], [w3__1, w3__2, w3__3], w3__4)
+    _c0_w8 = w0 < 0.0
+    w8__1 = -w0
+    w9__1 = -w1
+    w10__1 = -w2
+    w11__1 = -w3
+    w8__2 = w0
+    w9__2 = w1
+    w10__2 = w2
+    w11__2 = w3
+    w8 = np.select([_c0_w8], [w8__1], w8__2)
+    w9 = np.select([_c0_w8], [w9__1], w9__2)
+    w10 = np.select([_c0_w8], [w10__1], w10__2)
+    w11 = np.select([_c0_w8], [w11__1], w11__2)
+    out = np.empty(q.shape[:-1] + (7,))
+    out[..., 0] = -u43
+    out[..., 1] = -u47
+    out[..., 2] = u48
+    out[..., 3] = w8
+    out[..., 4] = w9
+    out[..., 5] = w10
+    out[..., 6] = w11
+    return out
 
 # ops: mul=92 add=70 neg=14 div=8 sqrt=4 trig=14 (sin=7 cos=7) cmp=5
 def _fk_poe(q):
@@ -396,7 +519,7 @@ def _pose_matrix(pose):
     return out
 
 
-_FK = {"poe": _fk_poe, "quaternion": _fk_quaternion, "dualquat": _fk_dualquat}
+_FK = {"dh": _fk_dh, "poe": _fk_poe, "quaternion": _fk_quaternion, "dualquat": _fk_dualquat}
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0

@@ -8,8 +8,118 @@ import collections
 import numpy as np
 
 N_JOINTS = 6
-FORMS = ("poe", "quaternion", "dualquat", )
+FORMS = ("dh", "poe", "quaternion", "dualquat", )
 DEFAULT_FORM = "dualquat"
+
+# ops: mul=73 add=57 neg=12 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
+def _fk_dh(q):
+    """forward kinematics, dh formulation"""
+    q1 = q[..., 0]
+    q2 = q[..., 1]
+    q3 = q[..., 2]
+    q4 = q[..., 3]
+    q5 = q[..., 4]
+    q6 = q[..., 5]
+    c1 = np.cos(q1)
+    s2 = np.sin(q2)
+    t0 = c1*s2
+    s1 = np.sin(q1)
+    t1 = s1*s2
+    c2 = np.cos(q2)
+    c3 = np.cos(q3)
+    s3 = np.sin(q3)
+    c4 = np.cos(q4)
+    s4 = np.sin(q4)
+    c5 = np.cos(q5)
+    s5 = np.sin(q5)
+    c6 = np.cos(q6)
+    s6 = np.sin(q6)
+    u1 = c1*c2
+    u2 = 0.4*t0
+    u4 = c2*s1
+    u5 = 0.4*t1
+    u6 = 0.4*c2 + 0.375
+    u7 = c3*u1 - s3*t0
+    u8 = c3*t0 + s3*u1
+    u9 = u2 - 0.02*s1
+    u10 = c3*u4 - s3*t1
+    u11 = c3*t1 + s3*u4
+    u12 = 0.02*c1 + u5
+    u13 = -(c2*s3) - c3*s2
+    u14 = c2*c3 - s2*s3
+    u15 = s1*s4 - c4*u7
+    u16 = -(c4*s1) - s4*u7
+    u17 = 0.45*u8 + u9
+    u18 = -(c1*s4) - c4*u10
+    u19 = c1*c4 - s4*u10
+    u20 = 0.45*u11 + u12
+    u21 = -(c4*u13)
+    u22 = -(s4*u13)
+    u23 = 0.45*u14 + u6
+    u24 = -(c5*u15) - s5*u8
+    u25 = c5*u8 - s5*u15
+    u26 = -(c5*u18) - s5*u11
+    u27 = c5*u11 - s5*u18
+    u28 = -(c5*u21) - s5*u14
+    u29 = c5*u14 - s5*u21
+    u30 = c6*u24 + s6*u16
+    u31 = c6*u16 - s6*u24
+    u32 = c6*u26 + s6*u19
+    u33 = c6*u19 - s6*u26
+    u34 = c6*u28 + s6*u22
+    u35 = c6*u22 - s6*u28
+    u36 = u17 + 0.06999999999999984*u25
+    u37 = u20 + 0.06999999999999984*u27
+    u38 = u23 + 0.06999999999999984*u29
+    _c0_w0 = u29 + u30 + u33 > 0.0
+    w4 = 0.5/np.sqrt(u29 + u30 + u33 + 1.0)
+    w0__1 = 0.25/w4
+    w1__1 = w4*(u35 - u27)
+    w2__1 = w4*(u25 - u34)
+    w3__1 = w4*(u32 - u31)
+    _c1_w0 = (u30 > u29) & (u30 > u33)
+    w5 = 0.5/np.sqrt(u30 + 1.0 - u29 - u33)
+    w0__2 = w5*(u35 - u27)
+    w1__2 = 0.25/w5
+    w2__2 = w5*(u31 + u32)
+    w3__2 = w5*(u25 + u34)
+    _c2_w0 = u33 > u29
+    w6 = 0.5/np.sqrt(u33 + 1.0 - u29 - u30)
+    w0__3 = w6*(u25 - u34)
+    w1__3 = w6*(u31 + u32)
+    w2__3 = 0.25/w6
+    w3__3 = w6*(u27 + u35)
+    w7 = 0.5/np.sqrt(u29 + 1.0 - u30 - u33)
+    w0__4 = w7*(u32 - u31)
+    w1__4 = w7*(u25 + u34)
+    w2__4 = w7*(u27 + u35)
+    w3__4 = 0.25/w7
+    w0 = np.select([_c0_w0, _c1_w0, _c2_w0], [w0__1, w0__2, w0__3], w0__4)
+    w1 = np.select([_c0_w0, _c1_w0, _c2_w0], [w1__1, w1__2, w1__3], w1__4)
+    w2 = np.select([_c0_w0, _c1_w0, _c2_w0], [w2__1, w2__2, w2__3], w2__4)
+    w3 = np.select([_c0_w0, _c1_w0, _c2_w0], [w3__1, w3__2, w3__3], w3__4)
+    _c0_w8 = w0 < 0.0
+    w8__1 = -w0
+    w9__1 = -w1
+    w10__1 = -w2
+    w11__1 = -w3
+    w8__2 = w0
+    w9__2 = w1
+    w10__2 = w2
+    w11__2 = w3
+    w8 = np.select([_c0_w8], [w8__1], w8__2)
+    w9 = np.select([_c0_w8], [w9__1], w9__2)
+    w10 = np.select([_c0_w8], [w10__1], w10__2)
+    w11 = np.select([_c0_w8], [w11__1], w11__2)
+    out = np.empty(q.shape[:-1] + (7,))
+    out[..., 0] = u36
+    out[..., 1] = u37
+    out[..., 2] = u38
+    out[..., 3] = w8
+    out[..., 4] = w9
+    out[..., 5] = w10
+    out[..., 6] = w11
+    return out
 
 # ops: mul=73 add=57 neg=7 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
 def _fk_poe(q):
@@ -406,6 +516,527 @@ def _matrix_pose(m):
     out[..., 4] = w9
     out[..., 5] = w10
     out[..., 6] = w11
+    return out
+
+# ops: mul=254 add=181 neg=37 div=35 sqrt=16 trig=20 (atan=20) cmp=190
+def _ik_dh(pose):
+    """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch"""
+    px = pose[..., 0]
+    py = pose[..., 1]
+    pz = pose[..., 2]
+    qw = pose[..., 3]
+    qx = pose[..., 4]
+    qy = pose[..., 5]
+    qz = pose[..., 6]
+    t0 = qx*qx
+    t1 = qy*qy
+    t2 = qz*qz
+    v0 = qw*qw + t0 + t1 + t2
+    v1 = 2.0/np.maximum(0.5, v0)
+    t3 = qx*v1
+    t4 = qy*v1
+    v3 = t1*v1
+    t5 = v3 - 1.0
+    v4 = t2*v1
+    t6 = t5 + v4
+    v10 = qw*qz*v1
+    v5 = qy*t3
+    t7 = v10 + v5
+    v6 = qz*t3
+    v9 = qw*t4
+    t8 = v6 - v9
+    v11 = -(0.07*v6) - 0.07*v9
+    v14 = px + v11
+    v7 = qz*t4
+    v8 = qw*t3
+    v12 = 0.07*v8 - 0.07*v7
+    v15 = py + v12
+    t9 = v14*v14 + v15*v15
+    v2 = t0*v1
+    v13 = 0.07*v2 + 0.07*v3 - 0.07
+    v16 = pz + v13
+    v23 = v16 - 0.375
+    v24 = t9 + v23*v23
+    v25 = 0.5*v24 - 0.18145
+    v26 = np.maximum(-0.18, np.minimum(0.18, v25))
+    v32 = 2.5*v26 + 0.775
+    v33 = v32 - 0.375
+    t10 = v23*v33
+    v27 = 0.0324 - v26*v26
+    v28 = np.sqrt(np.maximum(0.0, v27))
+    t11 = 2.5*v28
+    v34 = t9 - 0.0004
+    v35 = np.sqrt(np.maximum(0.0, v34))
+    t12 = t11*v35
+    t13 = v33*v35
+    t14 = t11*v23
+    t15 = t13 + t14
+    v39 = t10 - t12
+    t16 = v39*v39
+    v40 = -t15
+    v41 = t16 + v40*v40
+    t17 = v41 <= 2.813754630624965e-60
+    t18 = v14*v35
+    t19 = 0.02*v14
+    t20 = v15*v35
+    v46 = 0.02*v15 - t18
+    v47 = -t19 - t20
+    v48 = v46*v46 + v47*v47
+    t21 = v48 <= 2.813754630624965e-60
+    t22 = t14 - t13
+    v53 = t10 + t12
+    t23 = v53*v53
+    v54 = -t22
+    v55 = t23 + v54*v54
+    t24 = v55 <= 2.813754630624965e-60
+    v60 = t18 + 0.02*v15
+    v61 = t20 - t19
+    v62 = v60*v60 + v61*v61
+    t25 = v62 <= 2.813754630624965e-60
+    v68 = t22*t22 + t23
+    t26 = v68 <= 2.813754630624965e-60
+    v74 = t15*t15 + t16
+    t27 = v74 <= 2.813754630624965e-60
+    v50 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v48))
+    v51 = np.where(t21, 1.0, v46*v50)
+    v52 = np.where(t21, 0.0, v47*v50)
+    t28 = np.abs(v51) < np.abs(v52)
+    t29 = 1.5707963267948966
+    v43 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v41))
+    v44 = np.where(t17, 1.0, v39*v43)
+    v45 = np.where(t17, 0.0, v40*v43)
+    t30 = np.abs(v44) < np.abs(v45)
+    t31 = 5.555555555555555*v26
+    t32 = np.abs(v26) < np.abs(v28)
+    t33 = 5.555555555555555*v28
+    t34 = v26 >= 0.0
+    v17 = v6 + v9
+    v18 = v7 - v8
+    v127 = v18*v51 - v17*v52
+    t35 = v127*v127
+    v103 = v45*v51
+    v104 = v44*v51
+    v107 = 5.555555555555555*v104*v26 - t33*v103
+    v105 = v45*v52
+    v106 = v44*v52
+    v109 = 5.555555555555555*v106*v26 - t33*v105
+    v111 = -(t31*v45) - t33*v44
+    v19 = -t5 - v2
+    v121 = v107*v17 + v109*v18 + v111*v19
+    v128 = np.sqrt(t35 + v121*v121)
+    t36 = v128 <= 1e-13
+    v130 = 1.0/np.maximum(1e-13, v128)
+    v131 = np.where(t36, 1.0, v121*v130)
+    v132 = np.where(t36, 0.0, v127*v130)
+    t37 = np.abs(v131) < np.abs(v132)
+    v108 = t31*v103 + t33*v104
+    v110 = t31*v105 + t33*v106
+    v112 = t31*v44 - t33*v45
+    v124 = v108*v17 + v110*v18 + v112*v19
+    v133 = 1.0/np.sqrt(v124*v124 + v128*v128)
+    v134 = -(v124*v133)
+    v135 = v128*v133
+    t38 = np.abs(v134) < np.abs(v135)
+    t39 = v131*v134
+    t40 = v132*v134
+    v113 = -t6
+    v119 = t7*v109 + t8*v111 + v107*v113
+    v122 = t7*v110 + t8*v112 + v108*v113
+    v125 = t7*v51 - v113*v52
+    v152 = t39*v119 + t40*v125 + v122*v135
+    v155 = v119*v132 - v125*v131
+    t43 = np.abs(v152) < np.abs(v155)
+    t44 = -3.141592653589793
+    v139 = np.copysign(t29, v132)
+    v140 = np.copysign(3.141592653589793, v132)
+    v141 = np.where(t37, v139, np.where(v131 >= 0.0, 0.0, v140))
+    v136 = np.where(t37, v131, v132)
+    v137 = np.where(t37, v132, v131)
+    v138 = np.arctan(v136/v137)
+    v142 = np.where(t37, -v138, v138)
+    v143 = v141 + v142
+    t45 = t44 + v143
+    v64 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v62))
+    v65 = np.where(t25, 1.0, v60*v64)
+    v66 = np.where(t25, 0.0, v61*v64)
+    t46 = np.abs(v65) < np.abs(v66)
+    v57 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v55))
+    v58 = np.where(t24, 1.0, v53*v57)
+    v59 = np.where(t24, 0.0, v54*v57)
+    t47 = np.abs(v58) < np.abs(v59)
+    v212 = v18*v65 - v17*v66
+    t48 = v212*v212
+    v194 = v59*v65
+    v195 = v58*v65
+    v198 = 5.555555555555555*v195*v26 - t33*v194
+    v196 = v59*v66
+    v197 = v58*v66
+    v200 = 5.555555555555555*v197*v26 - t33*v196
+    v202 = -(t31*v59) - t33*v58
+    v206 = v17*v198 + v18*v200 + v19*v202
+    v213 = np.sqrt(t48 + v206*v206)
+    t49 = v213 <= 1e-13
+    v215 = 1.0/np.maximum(1e-13, v213)
+    v216 = np.where(t49, 1.0, v206*v215)
+    v217 = np.where(t49, 0.0, v212*v215)
+    t50 = np.abs(v216) < np.abs(v217)
+    v199 = t31*v194 + t33*v195
+    v201 = t31*v196 + t33*v197
+    v203 = t31*v58 - t33*v59
+    v209 = v17*v199 + v18*v201 + v19*v203
+    v218 = 1.0/np.sqrt(v209*v209 + v213*v213)
+    v219 = -(v209*v218)
+    v220 = v213*v218
+    t51 = np.abs(v219) < np.abs(v220)
+    t52 = v216*v219
+    t53 = v217*v219
+    v204 = t7*v200 + t8*v202 + v113*v198
+    v207 = t7*v201 + t8*v203 + v113*v199
+    v210 = t7*v65 - v113*v66
+    v237 = t52*v204 + t53*v210 + v207*v220
+    v240 = v204*v217 - v210*v216
+    t56 = np.abs(v237) < np.abs(v240)
+    v224 = np.copysign(t29, v217)
+    v225 = np.copysign(3.141592653589793, v217)
+    v226 = np.where(t50, v224, np.where(v216 >= 0.0, 0.0, v225))
+    v221 = np.where(t50, v216, v217)
+    v222 = np.where(t50, v217, v216)
+    v223 = np.arctan(v221/v222)
+    v227 = np.where(t50, -v223, v223)
+    v228 = v226 + v227
+    t57 = t44 + v228
+    v70 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v68))
+    v71 = np.where(t26, 1.0, v53*v70)
+    v72 = np.where(t26, 0.0, t22*v70)
+    t58 = np.abs(v71) < np.abs(v72)
+    t59 = -t33
+    v278 = v51*v72
+    v279 = v51*v71
+    v282 = t31*v279 + t33*v278
+    v280 = v52*v72
+    v281 = v52*v71
+    v284 = t31*v281 + t33*v280
+    v286 = 5.555555555555555*v28*v71 - t31*v72
+    v290 = v17*v282 + v18*v284 + v19*v286
+    v294 = np.sqrt(t35 + v290*v290)
+    t60 = v294 <= 1e-13
+    v296 = 1.0/np.maximum(1e-13, v294)
+    v297 = np.where(t60, 1.0, v290*v296)
+    v298 = np.where(t60, 0.0, v127*v296)
+    t61 = np.abs(v297) < np.abs(v298)
+    v283 = t31*v278 - t33*v279
+    v285 = t31*v280 - t33*v281
+    v287 = t31*v71 + t33*v72
+    v293 = v17*v283 + v18*v285 + v19*v287
+    v299 = 1.0/np.sqrt(v293*v293 + v294*v294)
+    v300 = -(v293*v299)
+    v301 = v294*v299
+    t62 = np.abs(v300) < np.abs(v301)
+    t63 = v298*v300
+    t64 = v297*v300
+    v288 = t7*v284 + t8*v286 + v113*v282
+    v291 = t7*v285 + t8*v287 + v113*v283
+    v318 = t63*v125 + t64*v288 + v291*v301
+    v321 = v288*v298 - v125*v297
+    t67 = np.abs(v318) < np.abs(v321)
+    v305 = np.copysign(t29, v298)
+    v306 = np.copysign(3.141592653589793, v298)
+    v307 = np.where(t61, v305, np.where(v297 >= 0.0, 0.0, v306))
+    v302 = np.where(t61, v297, v298)
+    v303 = np.where(t61, v298, v297)
+    v304 = np.arctan(v302/v303)
+    v308 = np.where(t61, -v304, v304)
+    v309 = v307 + v308
+    t68 = t44 + v309
+    v76 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v74))
+    v77 = np.where(t27, 1.0, v39*v76)
+    v78 = np.where(t27, 0.0, t15*v76)
+    t69 = np.abs(v77) < np.abs(v78)
+    v351 = v65*v78
+    v352 = v65*v77
+    v355 = t31*v352 + t33*v351
+    v353 = v66*v78
+    v354 = v66*v77
+    v357 = t31*v354 + t33*v353
+    v359 = 5.555555555555555*v28*v77 - t31*v78
+    v363 = v17*v355 + v18*v357 + v19*v359
+    v367 = np.sqrt(t48 + v363*v363)
+    t70 = v367 <= 1e-13
+    v369 = 1.0/np.maximum(1e-13, v367)
+    v370 = np.where(t70, 1.0, v363*v369)
+    v371 = np.where(t70, 0.0, v212*v369)
+    t71 = np.abs(v370) < np.abs(v371)
+    v356 = t31*v351 - t33*v352
+    v358 = t31*v353 - t33*v354
+    v360 = t31*v77 + t33*v78
+    v366 = v17*v356 + v18*v358 + v19*v360
+    v372 = 1.0/np.sqrt(v366*v366 + v367*v367)
+    v373 = -(v366*v372)
+    v374 = v367*v372
+    t72 = np.abs(v373) < np.abs(v374)
+    t73 = v371*v373
+    t74 = v370*v373
+    v361 = t7*v357 + t8*v359 + v113*v355
+    v364 = t7*v358 + t8*v360 + v113*v356
+    v391 = t73*v210 + t74*v361 + v364*v374
+    v394 = v361*v371 - v210*v370
+    t77 = np.abs(v391) < np.abs(v394)
+    v378 = np.copysign(t29, v371)
+    v379 = np.copysign(3.141592653589793, v371)
+    v380 = np.where(t71, v378, np.where(v370 >= 0.0, 0.0, v379))
+    v375 = np.where(t71, v370, v371)
+    v376 = np.where(t71, v371, v370)
+    v377 = np.arctan(v375/v376)
+    v381 = np.where(t71, -v377, v377)
+    v382 = v380 + v381
+    t78 = t44 + v382
+    v29 = np.where(np.abs(v25) > 0.18000000001799998, 1.0, 0.0)
+    v36 = np.where(v34 < -1.6774249999999897e-10, 1.0, 0.0)
+    v176 = np.maximum(np.maximum(0.0, v29), v36)
+    t79 = v176 + 1.0
+    v129 = np.where(v128 <= 1e-09, 1.0, 0.0)
+    v30 = np.where(v27 <= 3.24e-14, 1.0, 0.0)
+    v37 = np.where(v34 <= 1.6774249999999895e-12, 1.0, 0.0)
+    v42 = np.where(v41 <= 2.8137546306249647e-36, 1.0, 0.0)
+    v49 = np.where(v48 <= 2.8137546306249647e-36, 1.0, 0.0)
+    v177 = np.maximum(np.maximum(np.maximum(np.maximum(v129, v30), v37), v42), v49)
+    t80 = t79 + 4.0*v177
+    v214 = np.where(v213 <= 1e-09, 1.0, 0.0)
+    v56 = np.where(v55 <= 2.8137546306249647e-36, 1.0, 0.0)
+    v63 = np.where(v62 <= 2.8137546306249647e-36, 1.0, 0.0)
+    v261 = np.maximum(np.maximum(np.maximum(np.maximum(v214, v30), v37), v56), v63)
+    t81 = t79 + 4.0*v261
+    v295 = np.where(v294 <= 1e-09, 1.0, 0.0)
+    v69 = np.where(v68 <= 2.8137546306249647e-36, 1.0, 0.0)
+    v342 = np.maximum(np.maximum(np.maximum(np.maximum(v295, v30), v37), v49), v69)
+    t82 = t79 + 4.0*v342
+    v368 = np.where(v367 <= 1e-09, 1.0, 0.0)
+    v75 = np.where(v74 <= 2.8137546306249647e-36, 1.0, 0.0)
+    v415 = np.maximum(np.maximum(np.maximum(np.maximum(v30, v368), v37), v63), v75)
+    t83 = t79 + 4.0*v415
+    v38 = np.where(v34 <= 1.6774249999999896e-18, 1.0, 0.0)
+    t84 = 1.0 - v38
+    v31 = np.where(v27 <= 3.24e-20, 1.0, 0.0)
+    t85 = 1.0 - v31
+    t86 = t84*t85
+    v79 = np.where(t28, v51, v52)
+    v80 = np.where(t28, v52, v51)
+    v81 = np.arctan(v79/v80)
+    v82 = np.copysign(t29, v52)
+    v83 = np.copysign(3.141592653589793, v52)
+    v84 = np.where(t28, v82, np.where(v51 >= 0.0, 0.0, v83))
+    v85 = np.where(t28, -v81, v81)
+    v86 = v84 + v85
+    v87 = np.where(t30, v44, v45)
+    v88 = np.where(t30, v45, v44)
+    v89 = np.arctan(v87/v88)
+    v90 = np.copysign(t29, v45)
+    v91 = np.copysign(3.141592653589793, v45)
+    v92 = np.where(t30, v90, np.where(v44 >= 0.0, 0.0, v91))
+    v93 = np.where(t30, -v89, v89)
+    v94 = v92 + v93
+    v95 = np.where(t32, t31, t33)
+    v96 = np.where(t32, t33, t31)
+    v97 = np.arctan(v95/v96)
+    v98 = np.copysign(t29, t33)
+    v99 = np.copysign(3.141592653589793, t33)
+    v100 = np.where(t32, v98, np.where(t34, 0.0, v99))
+    v101 = np.where(t32, -v97, v97)
+    v102 = v100 + v101
+    v144 = np.where(t38, v134, v135)
+    v145 = np.where(t38, v135, v134)
+    v146 = np.arctan(v144/v145)
+    v147 = np.copysign(t29, v135)
+    v148 = np.copysign(3.141592653589793, v135)
+    v149 = np.where(t38, v147, np.where(v134 >= 0.0, 0.0, v148))
+    v150 = np.where(t38, -v146, v146)
+    v151 = v149 + v150
+    v161 = np.where(t43, v152, v155)
+    v162 = np.where(t43, v155, v152)
+    v163 = np.arctan(v161/v162)
+    v164 = np.copysign(t29, v155)
+    v165 = np.copysign(3.141592653589793, v155)
+    v166 = np.where(t43, v164, np.where(v152 >= 0.0, 0.0, v165))
+    v167 = np.where(t43, -v163, v163)
+    v168 = v166 + v167
+    v170 = t44 + v151
+    v171 = np.where(v143 > 0.0, t45, v143 + 3.141592653589793)
+    v172 = t44 + v171
+    v173 = -v151 - 3.141592653589793
+    v174 = np.where(v168 > 0.0, t44 + v168, v168 + 3.141592653589793)
+    v175 = np.where(t36, 1.0, 0.0)
+    v178 = np.where(t46, v65, v66)
+    v179 = np.where(t46, v66, v65)
+    v180 = np.arctan(v178/v179)
+    v181 = np.copysign(t29, v66)
+    v182 = np.copysign(3.141592653589793, v66)
+    v183 = np.where(t46, v181, np.where(v65 >= 0.0, 0.0, v182))
+    v184 = np.where(t46, -v180, v180)
+    v185 = v183 + v184
+    v186 = np.where(t47, v58, v59)
+    v187 = np.where(t47, v59, v58)
+    v188 = np.arctan(v186/v187)
+    v189 = np.copysign(t29, v59)
+    v190 = np.copysign(3.141592653589793, v59)
+    v191 = np.where(t47, v189, np.where(v58 >= 0.0, 0.0, v190))
+    v192 = np.where(t47, -v188, v188)
+    v193 = v191 + v192
+    v229 = np.where(t51, v219, v220)
+    v230 = np.where(t51, v220, v219)
+    v231 = np.arctan(v229/v230)
+    v232 = np.copysign(t29, v220)
+    v233 = np.copysign(3.141592653589793, v220)
+    v234 = np.where(t51, v232, np.where(v219 >= 0.0, 0.0, v233))
+    v235 = np.where(t51, -v231, v231)
+    v236 = v234 + v235
+    v246 = np.where(t56, v237, v240)
+    v247 = np.where(t56, v240, v237)
+    v248 = np.arctan(v246/v247)
+    v249 = np.copysign(t29, v240)
+    v250 = np.copysign(3.141592653589793, v240)
+    v251 = np.where(t56, v249, np.where(v237 >= 0.0, 0.0, v250))
+    v252 = np.where(t56, -v248, v248)
+    v253 = v251 + v252
+    v255 = t44 + v236
+    v256 = np.where(v228 > 0.0, t57, v228 + 3.141592653589793)
+    v257 = t44 + v256
+    v258 = -v236 - 3.141592653589793
+    v259 = np.where(v253 > 0.0, t44 + v253, v253 + 3.141592653589793)
+    v260 = np.where(t49, 1.0, 0.0)
+    v262 = np.where(t58, v71, v72)
+    v263 = np.where(t58, v72, v71)
+    v264 = np.arctan(v262/v263)
+    v265 = np.copysign(t29, v72)
+    v266 = np.copysign(3.141592653589793, v72)
+    v267 = np.where(t58, v265, np.where(v71 >= 0.0, 0.0, v266))
+    v268 = np.where(t58, -v264, v264)
+    v269 = v267 + v268
+    v270 = np.where(t32, t31, t59)
+    v271 = np.where(t32, t59, t31)
+    v272 = np.arctan(v270/v271)
+    v273 = np.copysign(t29, t59)
+    v274 = np.copysign(3.141592653589793, t59)
+    v275 = np.where(t32, v273, np.where(t34, 0.0, v274))
+    v276 = np.where(t32, -v272, v272)
+    v277 = v275 + v276
+    v310 = np.where(t62, v300, v301)
+    v311 = np.where(t62, v301, v300)
+    v312 = np.arctan(v310/v311)
+    v313 = np.copysign(t29, v301)
+    v314 = np.copysign(3.141592653589793, v301)
+    v315 = np.where(t62, v313, np.where(v300 >= 0.0, 0.0, v314))
+    v316 = np.where(t62, -v312, v312)
+    v317 = v315 + v316
+    v327 = np.where(t67, v318, v321)
+    v328 = np.where(t67, v321, v318)
+    v329 = np.arctan(v327/v328)
+    v330 = np.copysign(t29, v321)
+    v331 = np.copysign(3.141592653589793, v321)
+    v332 = np.where(t67, v330, np.where(v318 >= 0.0, 0.0, v331))
+    v333 = np.where(t67, -v329, v329)
+    v334 = v332 + v333
+    v336 = t44 + v317
+    v337 = np.where(v309 > 0.0, t68, v309 + 3.141592653589793)
+    v338 = t44 + v337
+    v339 = -v317 - 3.141592653589793
+    v340 = np.where(v334 > 0.0, t44 + v334, v334 + 3.141592653589793)
+    v341 = np.where(t60, 1.0, 0.0)
+    v343 = np.where(t69, v77, v78)
+    v344 = np.where(t69, v78, v77)
+    v345 = np.arctan(v343/v344)
+    v346 = np.copysign(t29, v78)
+    v347 = np.copysign(3.141592653589793, v78)
+    v348 = np.where(t69, v346, np.where(v77 >= 0.0, 0.0, v347))
+    v349 = np.where(t69, -v345, v345)
+    v350 = v348 + v349
+    v383 = np.where(t72, v373, v374)
+    v384 = np.where(t72, v374, v373)
+    v385 = np.arctan(v383/v384)
+    v386 = np.copysign(t29, v374)
+    v387 = np.copysign(3.141592653589793, v374)
+    v388 = np.where(t72, v386, np.where(v373 >= 0.0, 0.0, v387))
+    v389 = np.where(t72, -v385, v385)
+    v390 = v388 + v389
+    v400 = np.where(t77, v391, v394)
+    v401 = np.where(t77, v394, v391)
+    v402 = np.arctan(v400/v401)
+    v403 = np.copysign(t29, v394)
+    v404 = np.copysign(3.141592653589793, v394)
+    v405 = np.where(t77, v403, np.where(v391 >= 0.0, 0.0, v404))
+    v406 = np.where(t77, -v402, v402)
+    v407 = v405 + v406
+    v409 = t44 + v390
+    v410 = np.where(v382 > 0.0, t78, v382 + 3.141592653589793)
+    v411 = t44 + v410
+    v412 = -v390 - 3.141592653589793
+    v413 = np.where(v407 > 0.0, t44 + v407, v407 + 3.141592653589793)
+    v414 = np.where(t70, 1.0, 0.0)
+    out = np.empty(pose.shape[:-1] + (65,))
+    out[..., 0] = v86
+    out[..., 1] = v94
+    out[..., 2] = v102
+    out[..., 3] = t45
+    out[..., 4] = v170
+    out[..., 5] = v168
+    out[..., 6] = v86
+    out[..., 7] = v94
+    out[..., 8] = v102
+    out[..., 9] = v172
+    out[..., 10] = v173
+    out[..., 11] = v174
+    out[..., 12] = v185
+    out[..., 13] = v193
+    out[..., 14] = v102
+    out[..., 15] = t57
+    out[..., 16] = v255
+    out[..., 17] = v253
+    out[..., 18] = v185
+    out[..., 19] = v193
+    out[..., 20] = v102
+    out[..., 21] = v257
+    out[..., 22] = v258
+    out[..., 23] = v259
+    out[..., 24] = v86
+    out[..., 25] = v269
+    out[..., 26] = v277
+    out[..., 27] = t68
+    out[..., 28] = v336
+    out[..., 29] = v334
+    out[..., 30] = v86
+    out[..., 31] = v269
+    out[..., 32] = v277
+    out[..., 33] = v338
+    out[..., 34] = v339
+    out[..., 35] = v340
+    out[..., 36] = v185
+    out[..., 37] = v350
+    out[..., 38] = v277
+    out[..., 39] = t78
+    out[..., 40] = v409
+    out[..., 41] = v407
+    out[..., 42] = v185
+    out[..., 43] = v350
+    out[..., 44] = v277
+    out[..., 45] = v411
+    out[..., 46] = v412
+    out[..., 47] = v413
+    out[..., 48] = t80
+    out[..., 49] = t80
+    out[..., 50] = t81
+    out[..., 51] = t81
+    out[..., 52] = t82
+    out[..., 53] = t82
+    out[..., 54] = t83
+    out[..., 55] = t83
+    out[..., 56] = 1.0
+    out[..., 57] = 1.0 - v175
+    out[..., 58] = t84
+    out[..., 59] = t84*(1.0 - v260)
+    out[..., 60] = t85
+    out[..., 61] = t85*(1.0 - v341)
+    out[..., 62] = t86
+    out[..., 63] = t86*(1.0 - v414)
+    out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 
 # ops: mul=214 add=153 neg=39 div=35 sqrt=16 trig=20 (atan=20) cmp=194
@@ -2442,13 +3073,13 @@ def _ik_dualquat(pose):
     return out
 
 
-_FK = {"poe": _fk_poe, "quaternion": _fk_quaternion, "dualquat": _fk_dualquat}
+_FK = {"dh": _fk_dh, "poe": _fk_poe, "quaternion": _fk_quaternion, "dualquat": _fk_dualquat}
 
 
 MAX_SOLUTIONS = 8
-IK_FORMS = ("poe", "quaternion", "dualquat", )
+IK_FORMS = ("dh", "poe", "quaternion", "dualquat", )
 DEFAULT_IK_FORM = "poe"
-_IK = {"poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _ik_dualquat}
+_IK = {"dh": _ik_dh, "poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _ik_dualquat}
 
 
 #: q (..., MAX_SOLUTIONS, N_JOINTS), NaN where a branch does not exist;

@@ -9,6 +9,8 @@
 
 #define THESIS_ARM_N_JOINTS 6
 
+/* forward kinematics, dh formulation */
+void thesis_arm_fk_dh(const double q[], double pose[7]);
 /* forward kinematics, poe formulation */
 void thesis_arm_fk_poe(const double q[], double pose[7]);
 /* forward kinematics, quaternion formulation */
@@ -22,6 +24,7 @@ void thesis_arm_fk(const double q[], double pose[7]);
 /* IK: writes the solutions packed first, flags bit 0 exact, bit 1 least-squares,
  * bit 2 singular; returns their count, or -1 (nothing written) for a pose with
  * NaN/inf or a quaternion norm off 1 by more than 1e-6. */
+int thesis_arm_ik_dh(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int flags[]);
 int thesis_arm_ik_poe(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int flags[]);
 int thesis_arm_ik_quaternion(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int flags[]);
 int thesis_arm_ik_dualquat(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int flags[]);

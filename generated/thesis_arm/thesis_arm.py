@@ -8,8 +8,113 @@ import collections
 import numpy as np
 
 N_JOINTS = 6
-FORMS = ("poe", "quaternion", "dualquat", )
+FORMS = ("dh", "poe", "quaternion", "dualquat", )
 DEFAULT_FORM = "dualquat"
+
+# ops: mul=68 add=52 neg=18 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
+def _fk_dh(q):
+    """forward kinematics, dh formulation"""
+    q1 = q[..., 0]
+    q2 = q[..., 1]
+    q3 = q[..., 2]
+    q4 = q[..., 3]
+    q5 = q[..., 4]
+    q6 = q[..., 5]
+    c1 = np.cos(q1)
+    c2 = np.cos(q2)
+    t0 = c1*c2
+    s1 = np.sin(q1)
+    t1 = c2*s1
+    s2 = np.sin(q2)
+    c3 = np.cos(q3)
+    s3 = np.sin(q3)
+    c4 = np.cos(q4)
+    s4 = np.sin(q4)
+    c5 = np.cos(q5)
+    s5 = np.sin(q5)
+    c6 = np.cos(q6)
+    s6 = np.sin(q6)
+    u1 = -(c1*s2)
+    u2 = 0.29*t0
+    u4 = -(s1*s2)
+    u5 = 0.29*t1
+    u6 = 0.375 - 0.29*s2
+    u7 = c3*u1 - s3*t0
+    u8 = c3*t0 + s3*u1
+    u9 = c3*u4 - s3*t1
+    u10 = c3*t1 + s3*u4
+    u11 = s2*s3 - c2*c3
+    u12 = -(c2*s3) - c3*s2
+    u13 = s1*s4 - c4*u7
+    u14 = -(c4*s1) - s4*u7
+    u15 = u2 + 0.31*u8
+    u16 = -(c1*s4) - c4*u9
+    u17 = c1*c4 - s4*u9
+    u18 = 0.31*u10 + u5
+    u19 = -(c4*u11)
+    u20 = -(s4*u11)
+    u21 = 0.31*u12 + u6
+    u22 = -(c5*u13) - s5*u8
+    u23 = c5*u8 - s5*u13
+    u24 = -(c5*u16) - s5*u10
+    u25 = c5*u10 - s5*u16
+    u26 = -(c5*u19) - s5*u12
+    u27 = c5*u12 - s5*u19
+    u28 = c6*u22 + s6*u14
+    u29 = c6*u14 - s6*u22
+    u30 = c6*u24 + s6*u17
+    u31 = c6*u17 - s6*u24
+    u32 = c6*u26 + s6*u20
+    u33 = c6*u20 - s6*u26
+    _c0_w0 = u23 + u31 - u32 > 0.0
+    w4 = 0.5/np.sqrt(u23 + u31 + 1.0 - u32)
+    w0__1 = 0.25/w4
+    w1__1 = w4*(u30 + u33)
+    w2__1 = w4*(-u27 - u28)
+    w3__1 = w4*(u25 - u29)
+    _c1_w0 = (u23 > u31) & (u23 > -u32)
+    w5 = 0.5/np.sqrt(u23 + u32 + 1.0 - u31)
+    w0__2 = w5*(u30 + u33)
+    w1__2 = 0.25/w5
+    w2__2 = w5*(u25 + u29)
+    w3__2 = w5*(u27 - u28)
+    _c2_w0 = u31 > -u32
+    w6 = 0.5/np.sqrt(u31 + u32 + 1.0 - u23)
+    w0__3 = w6*(-u27 - u28)
+    w1__3 = w6*(u25 + u29)
+    w2__3 = 0.25/w6
+    w3__3 = w6*(u33 - u30)
+    w7 = 0.5/np.sqrt(1.0 - u23 - u31 - u32)
+    w0__4 = w7*(u25 - u29)
+    w1__4 = w7*(u27 - u28)
+    w2__4 = w7*(u33 - u30)
+    w3__4 = 0.25/w7
+    w0 = np.select([_c0_w0, _c1_w0, _c2_w0], [w0__1, w0__2, w0__3], w0__4)
+    w1 = np.select([_c0_w0, _c1_w0, _c2_w0], [w1__1, w1__2, w1__3], w1__4)
+    w2 = np.select([_c0_w0, _c1_w0, _c2_w0], [w2__1, w2__2, w2__3], w2__4)
+    w3 = np.select([_c0_w0, _c1_w0, _c2_w0], [w3__1, w3__2, w3__3], w3__4)
+    _c0_w8 = w0 < 0.0
+    w8__1 = -w0
+    w9__1 = -w1
+    w10__1 = -w2
+    w11__1 = -w3
+    w8__2 = w0
+    w9__2 = w1
+    w10__2 = w2
+    w11__2 = w3
+    w8 = np.select([_c0_w8], [w8__1], w8__2)
+    w9 = np.select([_c0_w8], [w9__1], w9__2)
+    w10 = np.select([_c0_w8], [w10__1], w10__2)
+    w11 = np.select([_c0_w8], [w11__1], w11__2)
+    out = np.empty(q.shape[:-1] + (7,))
+    out[..., 0] = u15
+    out[..., 1] = u18
+    out[..., 2] = u21
+    out[..., 3] = w8
+    out[..., 4] = w9
+    out[..., 5] = w10
+    out[..., 6] = w11
+    return out
 
 # ops: mul=68 add=52 neg=5 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
 def _fk_poe(q):
@@ -378,6 +483,524 @@ def _matrix_pose(m):
     out[..., 4] = w9
     out[..., 5] = w10
     out[..., 6] = w11
+    return out
+
+# ops: mul=251 add=176 neg=49 div=35 sqrt=16 trig=20 (atan=20) cmp=190
+def _ik_dh(pose):
+    """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch"""
+    px = pose[..., 0]
+    py = pose[..., 1]
+    pz = pose[..., 2]
+    qw = pose[..., 3]
+    qx = pose[..., 4]
+    qy = pose[..., 5]
+    qz = pose[..., 6]
+    t0 = qx*qx
+    t1 = qy*qy
+    t2 = qz*qz
+    v0 = qw*qw + t0 + t1 + t2
+    v1 = 2.0/np.maximum(0.5, v0)
+    t3 = qx*v1
+    t4 = qy*v1
+    v3 = t1*v1
+    t5 = v3 - 1.0
+    v6 = qz*t3
+    v9 = qw*t4
+    t6 = v6 + v9
+    v7 = qz*t4
+    v8 = qw*t3
+    t7 = v7 - v8
+    v2 = t0*v1
+    t8 = t5 + v2
+    t9 = px*px + py*py
+    v17 = pz - 0.375
+    v18 = t9 + v17*v17
+    v19 = 0.5*v18 - 0.0901
+    v20 = np.maximum(-0.0899, np.minimum(0.0899, v19))
+    v21 = 0.00808201 - v20*v20
+    v22 = np.sqrt(np.maximum(0.0, v21))
+    t10 = 3.4482758620689653*v22
+    v27 = 0.375 - t10
+    v28 = v27 - 0.375
+    t11 = v17*v28
+    v26 = 3.4482758620689653*v20 + 0.29
+    v30 = np.sqrt(np.maximum(0.0, t9))
+    t12 = v26*v30
+    t13 = -t12
+    t14 = v17*v26
+    t15 = v28*v30
+    v34 = t11 + t13
+    v35 = -t14 - t15
+    v36 = v34*v34 + v35*v35
+    t16 = v36 <= 2.506253906249996e-61
+    t17 = px*v30
+    t18 = py*v30
+    v41 = -t17
+    v42 = -t18
+    v43 = v41*v41 + v42*v42
+    t19 = v43 <= 2.506253906249996e-61
+    v48 = t11 + t12
+    v49 = t15 - t14
+    v50 = v48*v48 + v49*v49
+    t20 = v50 <= 2.506253906249996e-61
+    v57 = t17*t17 + t18*t18
+    t21 = v57 <= 2.506253906249996e-61
+    v62 = t10 + 0.375
+    v63 = v62 - 0.375
+    t22 = v17*v63
+    t23 = v30*v63
+    v64 = t13 + t22
+    v65 = -t14 - t23
+    v66 = v64*v64 + v65*v65
+    t24 = v66 <= 2.506253906249996e-61
+    v71 = t12 + t22
+    v72 = t23 - t14
+    v73 = v71*v71 + v72*v72
+    t25 = v73 <= 2.506253906249996e-61
+    v45 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v43))
+    v46 = np.where(t19, 1.0, v41*v45)
+    v47 = np.where(t19, 0.0, v42*v45)
+    t26 = np.abs(v46) < np.abs(v47)
+    t27 = 1.5707963267948966
+    v38 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v36))
+    v39 = np.where(t16, 1.0, v34*v38)
+    v40 = np.where(t16, 0.0, v35*v38)
+    t28 = np.abs(v39) < np.abs(v40)
+    t29 = 11.123470522803114*v20
+    t30 = np.abs(v20) < np.abs(v22)
+    t31 = 11.123470522803114*v22
+    t32 = v20 >= 0.0
+    v4 = t2*v1
+    v11 = -t5 - v4
+    v10 = qw*qz*v1
+    v5 = qy*t3
+    v12 = v10 + v5
+    v126 = v12*v46 - v11*v47
+    t33 = v126*v126
+    v102 = v39*v46
+    v103 = -(v40*v46)
+    v106 = 11.123470522803114*v103*v20 - t31*v102
+    v104 = v39*v47
+    v105 = -(v40*v47)
+    v108 = 11.123470522803114*v105*v20 - t31*v104
+    v110 = 11.123470522803114*v22*v40 - t29*v39
+    v13 = v6 - v9
+    v120 = v106*v11 + v108*v12 + v110*v13
+    v127 = np.sqrt(t33 + v120*v120)
+    t34 = v127 <= 1e-13
+    v129 = 1.0/np.maximum(1e-13, v127)
+    v130 = np.where(t34, 1.0, v120*v129)
+    v131 = np.where(t34, 0.0, v126*v129)
+    t35 = np.abs(v130) < np.abs(v131)
+    v107 = t29*v102 + t31*v103
+    v109 = t29*v104 + t31*v105
+    v111 = -(t29*v40) - t31*v39
+    v123 = v107*v11 + v109*v12 + v111*v13
+    v132 = 1.0/np.sqrt(v123*v123 + v127*v127)
+    v133 = -(v123*v132)
+    v134 = v127*v132
+    t36 = np.abs(v133) < np.abs(v134)
+    t37 = v130*v133
+    t38 = v131*v133
+    v112 = -t6
+    v114 = -t7
+    v118 = t8*v110 + v106*v112 + v108*v114
+    v121 = t8*v111 + v107*v112 + v109*v114
+    v124 = v114*v46 - v112*v47
+    v151 = t37*v118 + t38*v124 + v121*v134
+    v154 = v118*v131 - v124*v130
+    t41 = np.abs(v151) < np.abs(v154)
+    t42 = -3.141592653589793
+    v138 = np.copysign(t27, v131)
+    v139 = np.copysign(3.141592653589793, v131)
+    v140 = np.where(t35, v138, np.where(v130 >= 0.0, 0.0, v139))
+    v135 = np.where(t35, v130, v131)
+    v136 = np.where(t35, v131, v130)
+    v137 = np.arctan(v135/v136)
+    v141 = np.where(t35, -v137, v137)
+    v142 = v140 + v141
+    t43 = t42 + v142
+    v59 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v57))
+    v60 = np.where(t21, 1.0, t17*v59)
+    v61 = np.where(t21, 0.0, t18*v59)
+    t44 = np.abs(v60) < np.abs(v61)
+    v52 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v50))
+    v53 = np.where(t20, 1.0, v48*v52)
+    v54 = np.where(t20, 0.0, v49*v52)
+    t45 = np.abs(v53) < np.abs(v54)
+    v211 = v12*v60 - v11*v61
+    t46 = v211*v211
+    v193 = v53*v60
+    v194 = -(v54*v60)
+    v197 = 11.123470522803114*v194*v20 - t31*v193
+    v195 = v53*v61
+    v196 = -(v54*v61)
+    v199 = 11.123470522803114*v196*v20 - t31*v195
+    v201 = 11.123470522803114*v22*v54 - t29*v53
+    v205 = v11*v197 + v12*v199 + v13*v201
+    v212 = np.sqrt(t46 + v205*v205)
+    t47 = v212 <= 1e-13
+    v214 = 1.0/np.maximum(1e-13, v212)
+    v215 = np.where(t47, 1.0, v205*v214)
+    v216 = np.where(t47, 0.0, v211*v214)
+    t48 = np.abs(v215) < np.abs(v216)
+    v198 = t29*v193 + t31*v194
+    v200 = t29*v195 + t31*v196
+    v202 = -(t29*v54) - t31*v53
+    v208 = v11*v198 + v12*v200 + v13*v202
+    v217 = 1.0/np.sqrt(v208*v208 + v212*v212)
+    v218 = -(v208*v217)
+    v219 = v212*v217
+    t49 = np.abs(v218) < np.abs(v219)
+    t50 = v215*v218
+    t51 = v216*v218
+    v203 = t8*v201 + v112*v197 + v114*v199
+    v206 = t8*v202 + v112*v198 + v114*v200
+    v209 = v114*v60 - v112*v61
+    v236 = t50*v203 + t51*v209 + v206*v219
+    v239 = v203*v216 - v209*v215
+    t54 = np.abs(v236) < np.abs(v239)
+    v223 = np.copysign(t27, v216)
+    v224 = np.copysign(3.141592653589793, v216)
+    v225 = np.where(t48, v223, np.where(v215 >= 0.0, 0.0, v224))
+    v220 = np.where(t48, v215, v216)
+    v221 = np.where(t48, v216, v215)
+    v222 = np.arctan(v220/v221)
+    v226 = np.where(t48, -v222, v222)
+    v227 = v225 + v226
+    t55 = t42 + v227
+    v68 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v66))
+    v69 = np.where(t24, 1.0, v64*v68)
+    v70 = np.where(t24, 0.0, v65*v68)
+    t56 = np.abs(v69) < np.abs(v70)
+    t57 = -t31
+    v277 = v46*v69
+    v278 = -(v46*v70)
+    v281 = t29*v278 + t31*v277
+    v279 = v47*v69
+    v280 = -(v47*v70)
+    v283 = t29*v280 + t31*v279
+    v285 = -(t29*v69) - t31*v70
+    v289 = v11*v281 + v12*v283 + v13*v285
+    v293 = np.sqrt(t33 + v289*v289)
+    t58 = v293 <= 1e-13
+    v295 = 1.0/np.maximum(1e-13, v293)
+    v296 = np.where(t58, 1.0, v289*v295)
+    v297 = np.where(t58, 0.0, v126*v295)
+    t59 = np.abs(v296) < np.abs(v297)
+    v282 = t29*v277 - t31*v278
+    v284 = t29*v279 - t31*v280
+    v286 = 11.123470522803114*v22*v69 - t29*v70
+    v292 = v11*v282 + v12*v284 + v13*v286
+    v298 = 1.0/np.sqrt(v292*v292 + v293*v293)
+    v299 = -(v292*v298)
+    v300 = v293*v298
+    t60 = np.abs(v299) < np.abs(v300)
+    t61 = v297*v299
+    t62 = v296*v299
+    v287 = t8*v285 + v112*v281 + v114*v283
+    v290 = t8*v286 + v112*v282 + v114*v284
+    v317 = t61*v124 + t62*v287 + v290*v300
+    v320 = v287*v297 - v124*v296
+    t65 = np.abs(v317) < np.abs(v320)
+    v304 = np.copysign(t27, v297)
+    v305 = np.copysign(3.141592653589793, v297)
+    v306 = np.where(t59, v304, np.where(v296 >= 0.0, 0.0, v305))
+    v301 = np.where(t59, v296, v297)
+    v302 = np.where(t59, v297, v296)
+    v303 = np.arctan(v301/v302)
+    v307 = np.where(t59, -v303, v303)
+    v308 = v306 + v307
+    t66 = t42 + v308
+    v75 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v73))
+    v76 = np.where(t25, 1.0, v71*v75)
+    v77 = np.where(t25, 0.0, v72*v75)
+    t67 = np.abs(v76) < np.abs(v77)
+    v350 = v60*v76
+    v351 = -(v60*v77)
+    v354 = t29*v351 + t31*v350
+    v352 = v61*v76
+    v353 = -(v61*v77)
+    v356 = t29*v353 + t31*v352
+    v358 = -(t29*v76) - t31*v77
+    v362 = v11*v354 + v12*v356 + v13*v358
+    v366 = np.sqrt(t46 + v362*v362)
+    t68 = v366 <= 1e-13
+    v368 = 1.0/np.maximum(1e-13, v366)
+    v369 = np.where(t68, 1.0, v362*v368)
+    v370 = np.where(t68, 0.0, v211*v368)
+    t69 = np.abs(v369) < np.abs(v370)
+    v355 = t29*v350 - t31*v351
+    v357 = t29*v352 - t31*v353
+    v359 = 11.123470522803114*v22*v76 - t29*v77
+    v365 = v11*v355 + v12*v357 + v13*v359
+    v371 = 1.0/np.sqrt(v365*v365 + v366*v366)
+    v372 = -(v365*v371)
+    v373 = v366*v371
+    t70 = np.abs(v372) < np.abs(v373)
+    t71 = v370*v372
+    t72 = v369*v372
+    v360 = t8*v358 + v112*v354 + v114*v356
+    v363 = t8*v359 + v112*v355 + v114*v357
+    v390 = t71*v209 + t72*v360 + v363*v373
+    v393 = v360*v370 - v209*v369
+    t75 = np.abs(v390) < np.abs(v393)
+    v377 = np.copysign(t27, v370)
+    v378 = np.copysign(3.141592653589793, v370)
+    v379 = np.where(t69, v377, np.where(v369 >= 0.0, 0.0, v378))
+    v374 = np.where(t69, v369, v370)
+    v375 = np.where(t69, v370, v369)
+    v376 = np.arctan(v374/v375)
+    v380 = np.where(t69, -v376, v376)
+    v381 = v379 + v380
+    t76 = t42 + v381
+    v23 = np.where(np.abs(v19) > 0.08990000000899, 1.0, 0.0)
+    v31 = np.where(t9 < -5.0062499999999956e-11, 1.0, 0.0)
+    v175 = np.maximum(np.maximum(0.0, v23), v31)
+    t77 = v175 + 1.0
+    v128 = np.where(v127 <= 1e-09, 1.0, 0.0)
+    v24 = np.where(v21 <= 8.08201e-15, 1.0, 0.0)
+    v32 = np.where(t9 <= 5.006249999999995e-13, 1.0, 0.0)
+    v37 = np.where(v36 <= 2.506253906249996e-37, 1.0, 0.0)
+    v44 = np.where(v43 <= 2.506253906249996e-37, 1.0, 0.0)
+    v176 = np.maximum(np.maximum(np.maximum(np.maximum(v128, v24), v32), v37), v44)
+    t78 = t77 + 4.0*v176
+    v213 = np.where(v212 <= 1e-09, 1.0, 0.0)
+    v51 = np.where(v50 <= 2.506253906249996e-37, 1.0, 0.0)
+    v58 = np.where(v57 <= 2.506253906249996e-37, 1.0, 0.0)
+    v260 = np.maximum(np.maximum(np.maximum(np.maximum(v213, v24), v32), v51), v58)
+    t79 = t77 + 4.0*v260
+    v294 = np.where(v293 <= 1e-09, 1.0, 0.0)
+    v67 = np.where(v66 <= 2.506253906249996e-37, 1.0, 0.0)
+    v341 = np.maximum(np.maximum(np.maximum(np.maximum(v24, v294), v32), v44), v67)
+    t80 = t77 + 4.0*v341
+    v367 = np.where(v366 <= 1e-09, 1.0, 0.0)
+    v74 = np.where(v73 <= 2.506253906249996e-37, 1.0, 0.0)
+    v414 = np.maximum(np.maximum(np.maximum(np.maximum(v24, v32), v367), v58), v74)
+    t81 = t77 + 4.0*v414
+    v33 = np.where(t9 <= 5.006249999999996e-19, 1.0, 0.0)
+    t82 = 1.0 - v33
+    v25 = np.where(v21 <= 8.082010000000002e-21, 1.0, 0.0)
+    t83 = 1.0 - v25
+    t84 = t82*t83
+    v78 = np.where(t26, v46, v47)
+    v79 = np.where(t26, v47, v46)
+    v80 = np.arctan(v78/v79)
+    v81 = np.copysign(t27, v47)
+    v82 = np.copysign(3.141592653589793, v47)
+    v83 = np.where(t26, v81, np.where(v46 >= 0.0, 0.0, v82))
+    v84 = np.where(t26, -v80, v80)
+    v85 = v83 + v84
+    v86 = np.where(t28, v39, v40)
+    v87 = np.where(t28, v40, v39)
+    v88 = np.arctan(v86/v87)
+    v89 = np.copysign(t27, v40)
+    v90 = np.copysign(3.141592653589793, v40)
+    v91 = np.where(t28, v89, np.where(v39 >= 0.0, 0.0, v90))
+    v92 = np.where(t28, -v88, v88)
+    v93 = v91 + v92
+    v94 = np.where(t30, t29, t31)
+    v95 = np.where(t30, t31, t29)
+    v96 = np.arctan(v94/v95)
+    v97 = np.copysign(t27, t31)
+    v98 = np.copysign(3.141592653589793, t31)
+    v99 = np.where(t30, v97, np.where(t32, 0.0, v98))
+    v100 = np.where(t30, -v96, v96)
+    v101 = v100 + v99
+    v143 = np.where(t36, v133, v134)
+    v144 = np.where(t36, v134, v133)
+    v145 = np.arctan(v143/v144)
+    v146 = np.copysign(t27, v134)
+    v147 = np.copysign(3.141592653589793, v134)
+    v148 = np.where(t36, v146, np.where(v133 >= 0.0, 0.0, v147))
+    v149 = np.where(t36, -v145, v145)
+    v150 = v148 + v149
+    v160 = np.where(t41, v151, v154)
+    v161 = np.where(t41, v154, v151)
+    v162 = np.arctan(v160/v161)
+    v163 = np.copysign(t27, v154)
+    v164 = np.copysign(3.141592653589793, v154)
+    v165 = np.where(t41, v163, np.where(v151 >= 0.0, 0.0, v164))
+    v166 = np.where(t41, -v162, v162)
+    v167 = v165 + v166
+    v169 = t42 + v150
+    v170 = np.where(v142 > 0.0, t43, v142 + 3.141592653589793)
+    v171 = t42 + v170
+    v172 = -v150 - 3.141592653589793
+    v173 = np.where(v167 > 0.0, t42 + v167, v167 + 3.141592653589793)
+    v174 = np.where(t34, 1.0, 0.0)
+    v177 = np.where(t44, v60, v61)
+    v178 = np.where(t44, v61, v60)
+    v179 = np.arctan(v177/v178)
+    v180 = np.copysign(t27, v61)
+    v181 = np.copysign(3.141592653589793, v61)
+    v182 = np.where(t44, v180, np.where(v60 >= 0.0, 0.0, v181))
+    v183 = np.where(t44, -v179, v179)
+    v184 = v182 + v183
+    v185 = np.where(t45, v53, v54)
+    v186 = np.where(t45, v54, v53)
+    v187 = np.arctan(v185/v186)
+    v188 = np.copysign(t27, v54)
+    v189 = np.copysign(3.141592653589793, v54)
+    v190 = np.where(t45, v188, np.where(v53 >= 0.0, 0.0, v189))
+    v191 = np.where(t45, -v187, v187)
+    v192 = v190 + v191
+    v228 = np.where(t49, v218, v219)
+    v229 = np.where(t49, v219, v218)
+    v230 = np.arctan(v228/v229)
+    v231 = np.copysign(t27, v219)
+    v232 = np.copysign(3.141592653589793, v219)
+    v233 = np.where(t49, v231, np.where(v218 >= 0.0, 0.0, v232))
+    v234 = np.where(t49, -v230, v230)
+    v235 = v233 + v234
+    v245 = np.where(t54, v236, v239)
+    v246 = np.where(t54, v239, v236)
+    v247 = np.arctan(v245/v246)
+    v248 = np.copysign(t27, v239)
+    v249 = np.copysign(3.141592653589793, v239)
+    v250 = np.where(t54, v248, np.where(v236 >= 0.0, 0.0, v249))
+    v251 = np.where(t54, -v247, v247)
+    v252 = v250 + v251
+    v254 = t42 + v235
+    v255 = np.where(v227 > 0.0, t55, v227 + 3.141592653589793)
+    v256 = t42 + v255
+    v257 = -v235 - 3.141592653589793
+    v258 = np.where(v252 > 0.0, t42 + v252, v252 + 3.141592653589793)
+    v259 = np.where(t47, 1.0, 0.0)
+    v261 = np.where(t56, v69, v70)
+    v262 = np.where(t56, v70, v69)
+    v263 = np.arctan(v261/v262)
+    v264 = np.copysign(t27, v70)
+    v265 = np.copysign(3.141592653589793, v70)
+    v266 = np.where(t56, v264, np.where(v69 >= 0.0, 0.0, v265))
+    v267 = np.where(t56, -v263, v263)
+    v268 = v266 + v267
+    v269 = np.where(t30, t29, t57)
+    v270 = np.where(t30, t57, t29)
+    v271 = np.arctan(v269/v270)
+    v272 = np.copysign(t27, t57)
+    v273 = np.copysign(3.141592653589793, t57)
+    v274 = np.where(t30, v272, np.where(t32, 0.0, v273))
+    v275 = np.where(t30, -v271, v271)
+    v276 = v274 + v275
+    v309 = np.where(t60, v299, v300)
+    v310 = np.where(t60, v300, v299)
+    v311 = np.arctan(v309/v310)
+    v312 = np.copysign(t27, v300)
+    v313 = np.copysign(3.141592653589793, v300)
+    v314 = np.where(t60, v312, np.where(v299 >= 0.0, 0.0, v313))
+    v315 = np.where(t60, -v311, v311)
+    v316 = v314 + v315
+    v326 = np.where(t65, v317, v320)
+    v327 = np.where(t65, v320, v317)
+    v328 = np.arctan(v326/v327)
+    v329 = np.copysign(t27, v320)
+    v330 = np.copysign(3.141592653589793, v320)
+    v331 = np.where(t65, v329, np.where(v317 >= 0.0, 0.0, v330))
+    v332 = np.where(t65, -v328, v328)
+    v333 = v331 + v332
+    v335 = t42 + v316
+    v336 = np.where(v308 > 0.0, t66, v308 + 3.141592653589793)
+    v337 = t42 + v336
+    v338 = -v316 - 3.141592653589793
+    v339 = np.where(v333 > 0.0, t42 + v333, v333 + 3.141592653589793)
+    v340 = np.where(t58, 1.0, 0.0)
+    v342 = np.where(t67, v76, v77)
+    v343 = np.where(t67, v77, v76)
+    v344 = np.arctan(v342/v343)
+    v345 = np.copysign(t27, v77)
+    v346 = np.copysign(3.141592653589793, v77)
+    v347 = np.where(t67, v345, np.where(v76 >= 0.0, 0.0, v346))
+    v348 = np.where(t67, -v344, v344)
+    v349 = v347 + v348
+    v382 = np.where(t70, v372, v373)
+    v383 = np.where(t70, v373, v372)
+    v384 = np.arctan(v382/v383)
+    v385 = np.copysign(t27, v373)
+    v386 = np.copysign(3.141592653589793, v373)
+    v387 = np.where(t70, v385, np.where(v372 >= 0.0, 0.0, v386))
+    v388 = np.where(t70, -v384, v384)
+    v389 = v387 + v388
+    v399 = np.where(t75, v390, v393)
+    v400 = np.where(t75, v393, v390)
+    v401 = np.arctan(v399/v400)
+    v402 = np.copysign(t27, v393)
+    v403 = np.copysign(3.141592653589793, v393)
+    v404 = np.where(t75, v402, np.where(v390 >= 0.0, 0.0, v403))
+    v405 = np.where(t75, -v401, v401)
+    v406 = v404 + v405
+    v408 = t42 + v389
+    v409 = np.where(v381 > 0.0, t76, v381 + 3.141592653589793)
+    v410 = t42 + v409
+    v411 = -v389 - 3.141592653589793
+    v412 = np.where(v406 > 0.0, t42 + v406, v406 + 3.141592653589793)
+    v413 = np.where(t68, 1.0, 0.0)
+    out = np.empty(pose.shape[:-1] + (65,))
+    out[..., 0] = v85
+    out[..., 1] = v93
+    out[..., 2] = v101
+    out[..., 3] = t43
+    out[..., 4] = v169
+    out[..., 5] = v167
+    out[..., 6] = v85
+    out[..., 7] = v93
+    out[..., 8] = v101
+    out[..., 9] = v171
+    out[..., 10] = v172
+    out[..., 11] = v173
+    out[..., 12] = v184
+    out[..., 13] = v192
+    out[..., 14] = v101
+    out[..., 15] = t55
+    out[..., 16] = v254
+    out[..., 17] = v252
+    out[..., 18] = v184
+    out[..., 19] = v192
+    out[..., 20] = v101
+    out[..., 21] = v256
+    out[..., 22] = v257
+    out[..., 23] = v258
+    out[..., 24] = v85
+    out[..., 25] = v268
+    out[..., 26] = v276
+    out[..., 27] = t66
+    out[..., 28] = v335
+    out[..., 29] = v333
+    out[..., 30] = v85
+    out[..., 31] = v268
+    out[..., 32] = v276
+    out[..., 33] = v337
+    out[..., 34] = v338
+    out[..., 35] = v339
+    out[..., 36] = v184
+    out[..., 37] = v349
+    out[..., 38] = v276
+    out[..., 39] = t76
+    out[..., 40] = v408
+    out[..., 41] = v406
+    out[..., 42] = v184
+    out[..., 43] = v349
+    out[..., 44] = v276
+    out[..., 45] = v410
+    out[..., 46] = v411
+    out[..., 47] = v412
+    out[..., 48] = t78
+    out[..., 49] = t78
+    out[..., 50] = t79
+    out[..., 51] = t79
+    out[..., 52] = t80
+    out[..., 53] = t80
+    out[..., 54] = t81
+    out[..., 55] = t81
+    out[..., 56] = 1.0
+    out[..., 57] = 1.0 - v174
+    out[..., 58] = t82
+    out[..., 59] = t82*(1.0 - v259)
+    out[..., 60] = t83
+    out[..., 61] = t83*(1.0 - v340)
+    out[..., 62] = t84
+    out[..., 63] = t84*(1.0 - v413)
+    out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
     return out
 
 # ops: mul=207 add=148 neg=40 div=35 sqrt=16 trig=20 (atan=20) cmp=194
@@ -2339,13 +2962,13 @@ def _ik_dualquat(pose):
     return out
 
 
-_FK = {"poe": _fk_poe, "quaternion": _fk_quaternion, "dualquat": _fk_dualquat}
+_FK = {"dh": _fk_dh, "poe": _fk_poe, "quaternion": _fk_quaternion, "dualquat": _fk_dualquat}
 
 
 MAX_SOLUTIONS = 8
-IK_FORMS = ("poe", "quaternion", "dualquat", )
+IK_FORMS = ("dh", "poe", "quaternion", "dualquat", )
 DEFAULT_IK_FORM = "poe"
-_IK = {"poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _ik_dualquat}
+_IK = {"dh": _ik_dh, "poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _ik_dualquat}
 
 
 #: q (..., MAX_SOLUTIONS, N_JOINTS), NaN where a branch does not exist;

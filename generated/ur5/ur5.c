@@ -8,6 +8,116 @@
 
 #include "ur5.h"
 
+// ops: mul=79 add=63 neg=22 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
+void ur5_fk_dh(const double q[], double pose[7])
+{
+    const double c1 = cos(q[0]);
+    const double c2 = cos(q[1]);
+    const double t0 = c1*c2;
+    const double s1 = sin(q[0]);
+    const double t1 = c2*s1;
+    const double c3 = cos(q[2]);
+    const double t2 = c3*t0;
+    const double s3 = sin(q[2]);
+    const double s2 = sin(q[1]);
+    const double u1 = -(c1*s2);
+    const double t3 = s3*u1;
+    const double t4 = c3*t1;
+    const double u4 = -(s1*s2);
+    const double t5 = s3*u4;
+    const double t6 = c2*s3;
+    const double t7 = c3*s2;
+    const double c4 = cos(q[3]);
+    const double s4 = sin(q[3]);
+    const double c5 = cos(q[4]);
+    const double s5 = sin(q[4]);
+    const double c6 = cos(q[5]);
+    const double s6 = sin(q[5]);
+    const double u2 = 0.425*t0;
+    const double u5 = 0.425*t1;
+    const double u6 = 0.089159 - 0.425*s2;
+    const double u7 = t2 + t3;
+    const double u8 = c3*u1 - s3*t0;
+    const double u9 = 0.39225*t2 + 0.39225*t3 + u2;
+    const double u10 = t4 + t5;
+    const double u11 = c3*u4 - s3*t1;
+    const double u12 = 0.39225*t4 + 0.39225*t5 + u5;
+    const double u13 = -t6 - t7;
+    const double u14 = s2*s3 - c2*c3;
+    const double u15 = u6 - 0.39225*t6 - 0.39225*t7;
+    const double u16 = -(c4*u7) - s4*u8;
+    const double u17 = c4*u8 - s4*u7;
+    const double u18 = u9 - 0.10915*s1;
+    const double u19 = -(c4*u10) - s4*u11;
+    const double u20 = c4*u11 - s4*u10;
+    const double u21 = 0.10915*c1 + u12;
+    const double u22 = -(c4*u13) - s4*u14;
+    const double u23 = c4*u14 - s4*u13;
+    const double u24 = s1*s5 - c5*u16;
+    const double u25 = -(c5*s1) - s5*u16;
+    const double u26 = 0.09465*u17 + u18;
+    const double u27 = -(c1*s5) - c5*u19;
+    const double u28 = c1*c5 - s5*u19;
+    const double u29 = 0.09465*u20 + u21;
+    const double u30 = -(c5*u22);
+    const double u31 = -(s5*u22);
+    const double u32 = u15 + 0.09465*u23;
+    const double u33 = c6*u24 + s6*u17;
+    const double u34 = c6*u17 - s6*u24;
+    const double u35 = c6*u27 + s6*u20;
+    const double u36 = c6*u20 - s6*u27;
+    const double u37 = c6*u30 + s6*u23;
+    const double u38 = c6*u23 - s6*u30;
+    const double u39 = 0.08230000000000001*u25 + u26;
+    const double u40 = 0.08230000000000001*u28 + u29;
+    const double u41 = 0.08230000000000001*u31 + u32;
+    double w0, w1, w2, w3;
+    if (u31 - u33 - u36 > 0.0) {
+        const double w4 = 0.5/sqrt(u31 + 1.0 - u33 - u36);
+        w0 = 0.25/w4;
+        w1 = w4*(-u28 - u38);
+        w2 = w4*(u25 + u37);
+        w3 = w4*(u34 - u35);
+    } else if (-u33 > u31 && -u33 > -u36) {
+        const double w5 = 0.5/sqrt(u36 + 1.0 - u31 - u33);
+        w0 = w5*(-u28 - u38);
+        w1 = 0.25/w5;
+        w2 = w5*(-u34 - u35);
+        w3 = w5*(u25 - u37);
+    } else if (-u36 > u31) {
+        const double w6 = 0.5/sqrt(u33 + 1.0 - u31 - u36);
+        w0 = w6*(u25 + u37);
+        w1 = w6*(-u34 - u35);
+        w2 = 0.25/w6;
+        w3 = w6*(u28 - u38);
+    } else {
+        const double w7 = 0.5/sqrt(u31 + u33 + u36 + 1.0);
+        w0 = w7*(u34 - u35);
+        w1 = w7*(u25 - u37);
+        w2 = w7*(u28 - u38);
+        w3 = 0.25/w7;
+    }
+    double w8, w9, w10, w11;
+    if (w0 < 0.0) {
+        w8 = -w0;
+        w9 = -w1;
+        w10 = -w2;
+        w11 = -w3;
+    } else {
+        w8 = w0;
+        w9 = w1;
+        w10 = w2;
+        w11 = w3;
+    }
+    pose[0] = u39;
+    pose[1] = u40;
+    pose[2] = u41;
+    pose[3] = w8;
+    pose[4] = w9;
+    pose[5] = w10;
+    pose[6] = w11;
+}
+
 // ops: mul=93 add=66 neg=8 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
 void ur5_fk_poe(const double q[], double pose[7])
 {

@@ -9,6 +9,8 @@
 
 #define UR5_N_JOINTS 6
 
+/* forward kinematics, dh formulation */
+void ur5_fk_dh(const double q[], double pose[7]);
 /* forward kinematics, poe formulation */
 void ur5_fk_poe(const double q[], double pose[7]);
 /* forward kinematics, quaternion formulation */

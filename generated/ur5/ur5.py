@@ -8,8 +8,127 @@ import collections
 import numpy as np
 
 N_JOINTS = 6
-FORMS = ("poe", "quaternion", "dualquat", )
+FORMS = ("dh", "poe", "quaternion", "dualquat", )
 DEFAULT_FORM = "dualquat"
+
+# ops: mul=79 add=63 neg=22 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
+def _fk_dh(q):
+    """forward kinematics, dh formulation"""
+    q1 = q[..., 0]
+    q2 = q[..., 1]
+    q3 = q[..., 2]
+    q4 = q[..., 3]
+    q5 = q[..., 4]
+    q6 = q[..., 5]
+    c1 = np.cos(q1)
+    c2 = np.cos(q2)
+    t0 = c1*c2
+    s1 = np.sin(q1)
+    t1 = c2*s1
+    c3 = np.cos(q3)
+    t2 = c3*t0
+    s3 = np.sin(q3)
+    s2 = np.sin(q2)
+    u1 = -(c1*s2)
+    t3 = s3*u1
+    t4 = c3*t1
+    u4 = -(s1*s2)
+    t5 = s3*u4
+    t6 = c2*s3
+    t7 = c3*s2
+    c4 = np.cos(q4)
+    s4 = np.sin(q4)
+    c5 = np.cos(q5)
+    s5 = np.sin(q5)
+    c6 = np.cos(q6)
+    s6 = np.sin(q6)
+    u2 = 0.425*t0
+    u5 = 0.425*t1
+    u6 = 0.089159 - 0.425*s2
+    u7 = t2 + t3
+    u8 = c3*u1 - s3*t0
+    u9 = 0.39225*t2 + 0.39225*t3 + u2
+    u10 = t4 + t5
+    u11 = c3*u4 - s3*t1
+    u12 = 0.39225*t4 + 0.39225*t5 + u5
+    u13 = -t6 - t7
+    u14 = s2*s3 - c2*c3
+    u15 = u6 - 0.39225*t6 - 0.39225*t7
+    u16 = -(c4*u7) - s4*u8
+    u17 = c4*u8 - s4*u7
+    u18 = u9 - 0.10915*s1
+    u19 = -(c4*u10) - s4*u11
+    u20 = c4*u11 - s4*u10
+    u21 = 0.10915*c1 + u12
+    u22 = -(c4*u13) - s4*u14
+    u23 = c4*u14 - s4*u13
+    u24 = s1*s5 - c5*u16
+    u25 = -(c5*s1) - s5*u16
+    u26 = 0.09465*u17 + u18
+    u27 = -(c1*s5) - c5*u19
+    u28 = c1*c5 - s5*u19
+    u29 = 0.09465*u20 + u21
+    u30 = -(c5*u22)
+    u31 = -(s5*u22)
+    u32 = u15 + 0.09465*u23
+    u33 = c6*u24 + s6*u17
+    u34 = c6*u17 - s6*u24
+    u35 = c6*u27 + s6*u20
+    u36 = c6*u20 - s6*u27
+    u37 = c6*u30 + s6*u23
+    u38 = c6*u23 - s6*u30
+    u39 = 0.08230000000000001*u25 + u26
+    u40 = 0.08230000000000001*u28 + u29
+    u41 = 0.08230000000000001*u31 + u32
+    _c0_w0 = u31 - u33 - u36 > 0.0
+    w4 = 0.5/np.sqrt(u31 + 1.0 - u33 - u36)
+    w0__1 = 0.25/w4
+    w1__1 = w4*(-u28 - u38)
+    w2__1 = w4*(u25 + u37)
+    w3__1 = w4*(u34 - u35)
+    _c1_w0 = (-u33 > u31) & (-u33 > -u36)
+    w5 = 0.5/np.sqrt(u36 + 1.0 - u31 - u33)
+    w0__2 = w5*(-u28 - u38)
+    w1__2 = 0.25/w5
+    w2__2 = w5*(-u34 - u35)
+    w3__2 = w5*(u25 - u37)
+    _c2_w0 = -u36 > u31
+    w6 = 0.5/np.sqrt(u33 + 1.0 - u31 - u36)
+    w0__3 = w6*(u25 + u37)
+    w1__3 = w6*(-u34 - u35)
+    w2__3 = 0.25/w6
+    w3__3 = w6*(u28 - u38)
+    w7 = 0.5/np.sqrt(u31 + u33 + u36 + 1.0)
+    w0__4 = w7*(u34 - u35)
+    w1__4 = w7*(u25 - u37)
+    w2__4 = w7*(u28 - u38)
+    w3__4 = 0.25/w7
+    w0 = np.select([_c0_w0, _c1_w0, _c2_w0], [w0__1, w0__2, w0__3], w0__4)
+    w1 = np.select([_c0_w0, _c1_w0, _c2_w0], [w1__1, w1__2, w1__3], w1__4)
+    w2 = np.select([_c0_w0, _c1_w0, _c2_w0], [w2__1, w2__2, w2__3], w2__4)
+    w3 = np.select([_c0_w0, _c1_w0, _c2_w0], [w3__1, w3__2, w3__3], w3__4)
+    _c0_w8 = w0 < 0.0
+    w8__1 = -w0
+    w9__1 = -w1
+    w10__1 = -w2
+    w11__1 = -w3
+    w8__2 = w0
+    w9__2 = w1
+    w10__2 = w2
+    w11__2 = w3
+    w8 = np.select([_c0_w8], [w8__1], w8__2)
+    w9 = np.select([_c0_w8], [w9__1], w9__2)
+    w10 = np.select([_c0_w8], [w10__1], w10__2)
+    w11 = np.select([_c0_w8], [w11__1], w11__2)
+    out = np.empty(q.shape[:-1] + (7,))
+    out[..., 0] = u39
+    out[..., 1] = u40
+    out[..., 2] = u41
+    out[..., 3] = w8
+    out[..., 4] = w9
+    out[..., 5] = w10
+    out[..., 6] = w11
+    return out
 
 # ops: mul=93 add=66 neg=8 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
 def _fk_poe(q):
@@ -374,7 +493,7 @@ def _pose_matrix(pose):
     return out
 
 
-_FK = {"poe": _fk_poe, "quaternion": _fk_quaternion, "dualquat": _fk_dualquat}
+_FK = {"dh": _fk_dh, "poe": _fk_poe, "quaternion": _fk_quaternion, "dualquat": _fk_dualquat}
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0
