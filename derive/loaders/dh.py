@@ -255,7 +255,12 @@ def dh_from_screws(robot: Robot):
 
     B = frame_matrix(*frames[0])
     tool = np.linalg.inv(frame_matrix(*frames[n])) @ M
-    exact = lambda T: tuple(tuple(exact_number(float(v)) for v in row) for row in T)
+    def exact(T):
+        """Rotation entries snapped (0, ±1) by exact_number, translations shortened
+        like the lengths, so that round-off in the last bit of the linear algebra
+        does not reach the generated constants."""
+        return tuple(tuple(num(float(v)) if j == 3 else exact_number(float(v))
+                           for j, v in enumerate(row)) for row in T)
     table = DHTable(convention="standard", rows=tuple(rows), base=exact(B), tool=exact(tool),
                     derived=True)
     # check against the screw FK before trusting the table

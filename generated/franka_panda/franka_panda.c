@@ -27,10 +27,10 @@ void franka_panda_fk_dh(const double q[], double pose[7])
     const double s7 = sin(q[6]);
     const double u0 = c6*c7;
     const double u1 = -(c6*s7);
-    const double u2 = 0.088*c6 + 0.10699999999999987*s6;
+    const double u2 = 0.088*c6 + 0.107*s6;
     const double u3 = c7*s6;
     const double u4 = -(s6*s7);
-    const double u5 = 0.088*s6 - 0.10699999999999987*c6;
+    const double u5 = 0.088*s6 - 0.107*c6;
     const double u6 = -(c5*u0) - s5*s7;
     const double u7 = -(c5*u1) - c7*s5;
     const double u8 = -(c5*s6);

@@ -64,9 +64,9 @@ void staubli_tx60_fk_dh(const double q[], double pose[7])
     const double u33 = c6*u19 - s6*u26;
     const double u34 = c6*u28 + s6*u22;
     const double u35 = c6*u22 - s6*u28;
-    const double u36 = u17 + 0.06999999999999995*u25;
-    const double u37 = u20 + 0.06999999999999995*u27;
-    const double u38 = u23 + 0.06999999999999995*u29;
+    const double u36 = u17 + 0.07*u25;
+    const double u37 = u20 + 0.07*u27;
+    const double u38 = u23 + 0.07*u29;
     double w0, w1, w2, w3;
     if (u29 + u30 + u33 > 0.0) {
         const double w4 = 0.5/sqrt(u29 + u30 + u33 + 1.0);

@@ -68,9 +68,9 @@ void ur5_fk_dh(const double q[], double pose[7])
     const double u36 = c6*u20 - s6*u27;
     const double u37 = c6*u30 + s6*u23;
     const double u38 = c6*u23 - s6*u30;
-    const double u39 = 0.08230000000000001*u25 + u26;
-    const double u40 = 0.08230000000000001*u28 + u29;
-    const double u41 = 0.08230000000000001*u31 + u32;
+    const double u39 = 0.0823*u25 + u26;
+    const double u40 = 0.0823*u28 + u29;
+    const double u41 = 0.0823*u31 + u32;
     double w0, w1, w2, w3;
     if (u31 - u33 - u36 > 0.0) {
         const double w4 = 0.5/sqrt(u31 + 1.0 - u33 - u36);
