@@ -70,7 +70,6 @@ class Trig:
         self.qs = qs
         self.half = half
         self.angle_sums = angle_sums
-        self.stmts = []
         self.cs = {}  # key -> (c, s) symbols, key = ((i, +1), (j, ±1)) or ((i, 1),)
         self.order = []
         self.fulls = {}
@@ -325,7 +324,12 @@ def _quaternion_factor(f, trig):
 def _quaternion_combine(b):
     def combine(x, y):
         (ra, ta), (rb, tb) = x, y
-        r = b.vec(qa.qmul(ra, rb)) if not _is_identity(ra) and not _is_identity(rb) else (rb if _is_identity(ra) else ra)
+        if _is_identity(ra):
+            r = rb
+        elif _is_identity(rb):
+            r = ra
+        else:
+            r = b.vec(qa.qmul(ra, rb))
         if all(v == 0 for v in tb):
             t = ta
         else:
