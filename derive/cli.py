@@ -128,12 +128,7 @@ def main(argv=None) -> int:
         return 2
     paths = []
     if "code" in emit:
-        code_ik = ik_programs
-        if args.symbolic and ik_programs:
-            log("[derive] IK code is written for numeric lengths only; with --symbolic its "
-                "derivation goes to --emit latex")
-            code_ik = {}
-        paths += write_robot(robot, programs, args.out, symbolic=args.symbolic, ik_programs=code_ik)
+        paths += write_robot(robot, programs, args.out, symbolic=args.symbolic, ik_programs=ik_programs)
     if "latex" in emit:
         from .emit import write_latex
         paths.append(write_latex(robot, programs, args.out, symbolic=args.symbolic,

@@ -114,7 +114,10 @@ def _c_function(program: Program, robot, symbolic_params):
 
 
 def _c_ik_function(program: Program, robot):
-    names = {s: f"pose[{i}]" for i, s in enumerate(program.inputs[0][1])}
+    names = {}
+    for arr, syms in program.inputs:
+        for i, s in enumerate(syms):
+            names[s] = f"{arr}[{i}]"
     pr = CPrinter(names)
     body = pr.lines(program)
     counts = count_program(program)
@@ -150,7 +153,7 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
     if symbolic:
         # parameters become a second input array p[]
         psyms = [s for s, _ in robot.parameters]
-        for form, prog in programs.items():
+        for prog in list(programs.values()) + list((ik_programs or {}).values()):
             prog.inputs = [prog.inputs[0], ("p", psyms)]
     kw = "".join(f", {p['name']}={p['value']}" for p in params)
     ppass = "".join(f", {p['name']}" for p in params)
@@ -166,9 +169,17 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
     pm = _numpy_function(pose_matrix_program(), "pose")
     extra_py = [pm]
     ik_ctx = _ik_context(robot, ik_programs) if ik_programs else None
+    if ik_ctx:
+        name_upper = robot.c_name.upper()
+        ik_ctx["c_args"] = ", ".join(["const double pose[7]"] + (["const double p[]"] if symbolic else [])
+                                     + [f"double q[][{name_upper}_N_JOINTS]", "int flags[]"])
+        ik_ctx["c_call"] = "pose, p, q, flags" if symbolic else "pose, q, flags"
     if ik_programs:
         extra_py.append(_numpy_function(matrix_pose_program(), "m"))
-        extra_py += [_numpy_function(p, "pose") for p in ik_programs.values()]
+        for p in ik_programs.values():
+            f = _numpy_function(p, "pose", extra_args=[q["name"] for q in params])
+            f["unpack"] = [u for u in f["unpack"] if not u.split(" = ")[1].startswith("p[")]
+            extra_py.append(f)
     ctx = dict(name=robot.c_name, NAME=robot.c_name.upper(), n_joints=robot.n,
                forms=forms, forms_tuple="(" + "".join(f"{json.dumps(f)}, " for f in forms) + ")",
                default_form=default, parameters=params, param_kwargs=kw, param_pass=ppass,
