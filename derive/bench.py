@@ -288,6 +288,11 @@ def opw_baseline_params(robot_name):
 def run_c(gen, fk_forms, ik_forms, max_solutions, work, reps, target_ms):
     drv = Path(work) / "bench_main.c"
     opw = opw_baseline_params(gen.robot.name) if gen.robot.n == 6 else None
+    if opw is not None and not OPW_BASELINE_C.exists():
+        # benchmarks/ is part of the checkout, not of an installed wheel
+        print(f"[bench] {OPW_BASELINE_C} not found (run from a checkout): no OPW baseline",
+              file=sys.stderr)
+        opw = None
     drv.write_text(driver_source(gen, fk_forms, ik_forms, max_solutions, opw))
     exe = Path(work) / "bench_main"
     extra = [f"-I{OPW_BASELINE_C.parent}", str(OPW_BASELINE_C)] if opw else []
