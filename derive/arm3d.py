@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from .robot import quat_to_matrix  # noqa: F401  (part of this module's pose helpers)
+
 
 # ---------------------------------------------------------------------------
 # quaternions (w, x, y, z), Hamilton, and poses (x, y, z, qw, qx, qy, qz)
@@ -45,22 +47,6 @@ def qaxis(axis, angle):
 def qcanon(q):
     q = np.asarray(q, float)
     return np.where(q[..., :1] < 0, -q, q)
-
-
-def quat_to_matrix(q):
-    q = np.asarray(q, float)
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    R = np.empty(q.shape[:-1] + (3, 3))
-    R[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    R[..., 0, 1] = 2 * (x * y - w * z)
-    R[..., 0, 2] = 2 * (x * z + w * y)
-    R[..., 1, 0] = 2 * (x * y + w * z)
-    R[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    R[..., 1, 2] = 2 * (y * z - w * x)
-    R[..., 2, 0] = 2 * (x * z - w * y)
-    R[..., 2, 1] = 2 * (y * z + w * x)
-    R[..., 2, 2] = 1 - 2 * (x * x + y * y)
-    return R
 
 
 def matrix_to_quat(R):

@@ -97,30 +97,24 @@ def _numpy_function(program: Program, batch_from: str, extra_args=()):
                 batch_shape=f"{batch_from}.shape[:-1]", ops=counts.line())
 
 
+def _c_body(program: Program):
+    """Body lines with inputs read from their arrays (q[i], pose[i], p[i]), and counts."""
+    names = {s: f"{arr}[{i}]" for arr, syms in program.inputs for i, s in enumerate(syms)}
+    return CPrinter(names).lines(program), count_program(program)
+
+
 def _c_function(program: Program, robot, symbolic_params):
-    names = {}
-    for arr, syms in program.inputs:
-        for i, s in enumerate(syms):
-            names[s] = f"{arr}[{i}]"
-    pr = CPrinter(names)
-    body = pr.lines(program)
+    body, counts = _c_body(program)
     args = ["const double q[]"]
     if symbolic_params:
         args.append("const double p[]")
     args.append("double pose[7]")
-    counts = count_program(program)
     return dict(name=program.name, c_name=f"{robot.c_name}_{program.name}", c_args=", ".join(args),
                 doc=program.doc, body=body, ops=counts.line())
 
 
 def _c_ik_function(program: Program, robot):
-    names = {}
-    for arr, syms in program.inputs:
-        for i, s in enumerate(syms):
-            names[s] = f"{arr}[{i}]"
-    pr = CPrinter(names)
-    body = pr.lines(program)
-    counts = count_program(program)
+    body, counts = _c_body(program)
     counts.cmp += _ik_pack_cmp(len(program.outputs[1].exprs))
     local = ", ".join(f"{o.name}[{len(o.exprs)}]" for o in program.outputs)
     return dict(name=program.name, c_name=f"{robot.c_name}_{program.name}", body=body,

@@ -130,7 +130,7 @@ class Robot:
         r = self.numeric()
         w, x, y, z = (float(v) for v in r.home_orientation)
         T = np.eye(4)
-        T[:3, :3] = quat_to_matrix_float(w, x, y, z)
+        T[:3, :3] = quat_to_matrix((w, x, y, z))
         T[:3, 3] = [float(v) for v in r.home_position]
         return T
 
@@ -153,13 +153,22 @@ def _s_mat(m, sub):
     return tuple(tuple(_s(v, sub) for v in row) for row in m)
 
 
-def quat_to_matrix_float(w, x, y, z):
+def quat_to_matrix(q):
+    """Unit quaternions (..., 4) = (w, x, y, z) -> rotation matrices (..., 3, 3), floats."""
     import numpy as np
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
+    q = np.asarray(q, float)
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    R = np.empty(q.shape[:-1] + (3, 3))
+    R[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    R[..., 0, 1] = 2 * (x * y - w * z)
+    R[..., 0, 2] = 2 * (x * z + w * y)
+    R[..., 1, 0] = 2 * (x * y + w * z)
+    R[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    R[..., 1, 2] = 2 * (y * z - w * x)
+    R[..., 2, 0] = 2 * (x * z - w * y)
+    R[..., 2, 1] = 2 * (y * z + w * x)
+    R[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return R
 
 
 def c_identifier(name: str) -> str:
