@@ -5,7 +5,7 @@ import argparse
 import sys
 import time
 
-from .robot import RobotError
+from .robot import RobotError, printable
 
 
 def _parser():
@@ -56,9 +56,37 @@ SUBCOMMANDS["accuracy"] = lambda argv: __import__("derive.accuracy", fromlist=["
 
 
 def main(argv=None) -> int:
+    """The ``derive`` command.  Bad input (robot file, command line, file
+    system) is one line on stderr and exit status 2, never a traceback."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv and argv[0] in SUBCOMMANDS:
-        return SUBCOMMANDS[argv[0]](argv[1:])
+    try:
+        if argv and argv[0] in SUBCOMMANDS:
+            return SUBCOMMANDS[argv[0]](argv[1:])
+        return _derive(argv)
+    except RobotError as e:
+        print(f"derive: error: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:
+        where = printable(e.filename) if e.filename else "derive"
+        print(f"derive: error: {where}: {printable(e.strerror or e)}", file=sys.stderr)
+        return 2
+
+
+def regenerate_command(args) -> list:
+    """The argument vector that regenerates the files of ``args`` (without --out)."""
+    cmd = ["derive", args.robot]
+    for opt in ("base", "tip", "name", "forms"):
+        if getattr(args, opt):
+            cmd += [f"--{opt}", getattr(args, opt)]
+    for flag in ("symbolic", "angle_sums", "no_ik"):
+        if getattr(args, flag):
+            cmd.append("--" + flag.replace("_", "-"))
+    if args.emit != "code":
+        cmd += ["--emit", args.emit]
+    return cmd
+
+
+def _derive(argv) -> int:
     args = _parser().parse_args(argv)
     log = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr, flush=True))
     from . import loaders
@@ -66,32 +94,35 @@ def main(argv=None) -> int:
     from .fk import available_forms, derive_fk
     from .opcount import count_program
     t0 = time.perf_counter()
-    try:
-        robot = loaders.load(args.robot, base=args.base, tip=args.tip, name=args.name)
-    except RobotError as e:
-        print(f"derive: error: {e}", file=sys.stderr)
-        return 2
+    from pathlib import Path
+    if not args.explain and Path(args.out).exists() and not Path(args.out).is_dir():
+        raise RobotError(args.out, "", "--out is not a directory")
+    robot = loaders.load(args.robot, base=args.base, tip=args.tip, name=args.name)
     if args.name:
         from dataclasses import replace
-        robot = replace(robot, name=args.name)
+        from .robot import validate
+        robot = validate(replace(robot, name=args.name))
+    shown = printable(robot.name, 80)
     forms = available_forms(robot, symbolic=args.symbolic)
     if args.forms:
         asked = [f.strip() for f in args.forms.split(",") if f.strip()]
         bad = [f for f in asked if f not in forms]
         if bad:
-            print(f"derive: error: {robot.name}: formulation(s) {', '.join(bad)} not available "
+            print(f"derive: error: {shown}: formulation(s) {', '.join(bad)} not available "
                   f"(available: {', '.join(forms)})", file=sys.stderr)
             return 2
         forms = tuple(asked)
     if args.symbolic and not robot.parameters:
-        print(f"derive: error: {robot.origin or robot.name}: --symbolic needs a robot file with "
+        print(f"derive: error: {printable(robot.origin) or shown}: --symbolic needs a robot file with "
               "'parameters'", file=sys.stderr)
         return 2
-    log(f"[derive] {robot.name}: {robot.n} joints from {robot.origin or robot.name} "
+    log(f"[derive] {shown}: {robot.n} joints from {printable(robot.origin) or shown} "
         f"({time.perf_counter() - t0:.2f} s)")
     if args.explain:
+        from dataclasses import replace
         from .ik.plan import plan
         from .ik.structure import analyse
+        robot = replace(robot, name=shown, origin=printable(robot.origin))  # printed, one line each
         try:
             print(plan(robot).explain())
             from .ik.derive_ik import explain_generated
@@ -128,15 +159,16 @@ def main(argv=None) -> int:
         return 2
     paths = []
     if "code" in emit:
-        paths += write_robot(robot, programs, args.out, symbolic=args.symbolic, ik_programs=ik_programs)
+        paths += write_robot(robot, programs, args.out, symbolic=args.symbolic, ik_programs=ik_programs,
+                             command=regenerate_command(args))
     if "latex" in emit:
         from .emit import write_latex
         paths.append(write_latex(robot, programs, args.out, symbolic=args.symbolic,
-                                 ik_programs=ik_programs))
-    log(f"[derive] wrote {', '.join(str(p) for p in paths)} ({time.perf_counter() - t:.2f} s)")
+                                 ik_programs=ik_programs, command=regenerate_command(args)))
+    log(f"[derive] wrote {', '.join(printable(p) for p in paths)} ({time.perf_counter() - t:.2f} s)")
     rows = [(f"fk_{form}", count_program(prog)) for form, prog in programs.items()]
     rows += [(f"ik_{form}", count_program(prog)) for form, prog in ik_programs.items()]
-    print(f"{robot.name}: operation counts of the generated functions")
+    print(f"{shown}: operation counts of the generated functions")
     print(f"  {'function':<16} {'mul':>5} {'add':>5} {'neg':>5} {'div':>5} {'sqrt':>5} {'trig':>5} {'cmp':>5}")
     for name, c in rows:
         print(f"  {name:<16} {c.mul:>5} {c.add:>5} {c.neg:>5} {c.div:>5} {c.sqrt:>5} {c.trig:>5} {c.cmp:>5}")

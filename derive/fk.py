@@ -40,7 +40,7 @@ from .algebra import dualquat as dq
 from .algebra import quaternion as qa
 from .algebra.se3 import dh_matrix, numeric_cos_sin, rodrigues
 from .loaders.dh import dh_variable_values
-from .program import Assign, Branch, Builder, Names, Output, Program, cse
+from .program import Assign, Branch, Builder, Names, Output, Program, branch, cse
 from .robot import Robot
 
 FORMS = ("dh", "poe", "quaternion", "dualquat")
@@ -207,8 +207,11 @@ def _meet(robot, i, j, scale):
         nn = float(n.dot(n))
         if nn < 1e-18:
             return None  # parallel
-        dist = abs(float((p2 - p1).dot(n))) / nn ** 0.5
-        if dist > MEET_TOL * scale:
+        gap = (p2 - p1).dot(n)
+        if gap.free_symbols:  # symbolic lengths: the axes meet only if they do for all values
+            if sp.simplify(gap) != 0:
+                return None
+        elif abs(float(gap)) / nn ** 0.5 > MEET_TOL * scale:
             return None
     else:
         if sp.simplify((p2 - p1).dot(n)) != 0 or n == sp.zeros(3, 1):
@@ -473,7 +476,7 @@ def _canonical_quat(b, r, names):
     """qw >= 0: a branch that negates all four components when qw < 0."""
     out = [names() for _ in range(4)]
     r = [b.value(x) for x in r]
-    flip = Branch(out, [(sp.StrictLessThan(r[0], 0), [Assign(o, -x) for o, x in zip(out, r)]),
+    flip = branch(out, [(sp.StrictLessThan(r[0], 0), [Assign(o, -x) for o, x in zip(out, r)]),
                         (None, [Assign(o, x) for o, x in zip(out, r)])])
     return flip, out
 
@@ -487,7 +490,12 @@ def _matrix_to_quat(b, R, names):
     half, quarter = sp.Rational(1, 2), sp.Rational(1, 4)
     cases = []
     s0 = names()
-    cases.append((sp.StrictGreaterThan(tr, 0), [
+    def never(radicand):
+        # 4 q_i² as a constant <= 0: that component is never the largest (an arm
+        # whose rotations keep it 0), so the case is dropped
+        return radicand.is_number and bool(radicand <= 0)
+
+    cases.append((sp.false if never(tr + 1) else sp.StrictGreaterThan(tr, 0), [
         Assign(s0, half / sp.sqrt(tr + 1)),
         Assign(raw[0], quarter / s0),
         Assign(raw[1], (R[2][1] - R[1][2]) * s0),
@@ -503,11 +511,14 @@ def _matrix_to_quat(b, R, names):
         comps[1 + i] = quarter / si
         comps[1 + j] = (R[j][i] + R[i][j]) * si
         comps[1 + k] = (R[k][i] + R[i][k]) * si
-        body = [Assign(si, half / sp.sqrt(1 + R[i][i] - R[j][j] - R[k][k]))]
+        radicand = 1 + R[i][i] - R[j][j] - R[k][k]
+        if never(radicand):
+            continue
+        body = [Assign(si, half / sp.sqrt(radicand))]
         body += [Assign(o, x) for o, x in zip(raw, comps)]
         cases.append((cond, body))
     flip, out = _canonical_quat(b, raw, names)
-    return [Branch(raw, cases), flip], out
+    return branch(raw, cases) + flip, out
 
 
 def derive_fk(robot: Robot, form: str, symbolic: bool = False, direction: str = None,
@@ -551,20 +562,20 @@ def derive_fk(robot: Robot, form: str, symbolic: bool = False, direction: str = 
             rq, t = _fold([_quaternion_factor(f, trig) for f in factors], _quaternion_combine(b), rtl)
             pos = list(t)
             flip, quat = _canonical_quat(b, rq, names)
-            tail.append(flip)
+            tail += flip
         elif rtl:
             # the product of the joints' dual quaternions, nested from the tool end:
             # t(σa σb) = 2 (ra db + da rb)(ra rb)* = ta + ra tb ra*, since rb rb* = 1
             rr = _rotation_product([_dualquat_factor(f, trig)[0] for f in factors], b)
             pos = _push_point(factors, trig, b)
             flip, quat = _canonical_quat(b, rr, names)
-            tail.append(flip)
+            tail += flip
         else:
             # the plain product σ1 σ2 … σn M, then t = 2 d r*
             rr, dd = _fold([_dualquat_factor(f, trig) for f in factors], _dualquat_combine(b), False)
             pos = [b.value(x) for x in dq.dq_translation((rr, dd))]
             flip, quat = _canonical_quat(b, rr, names)
-            tail.append(flip)
+            tail += flip
     stmts = trig.definitions() + b.stmts + tail
     program = Program(name=f"fk_{form}", inputs=[("q", qs)], statements=stmts,
                       outputs=[Output("pose", [*pos, *quat])],

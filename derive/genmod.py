@@ -33,18 +33,18 @@ class Generated:
 
 
 def _paths(robot, out_dir):
-    d = Path(out_dir) / robot.name
+    d = Path(out_dir) / robot.c_name
     stem = robot.c_name
     return d, d / f"{stem}.py", d / f"{stem}.h", d / f"{stem}.c"
 
 
 def generate(spec: str, out_dir, extra_args=()) -> Generated:
     """Run ``derive SPEC --out OUT_DIR -q`` in-process; raise on failure."""
-    from .cli import main
+    from .cli import _derive
     robot = loaders.load(spec)
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
-        rc = main([spec, "--out", str(out_dir), "-q", *extra_args])
+        rc = _derive([spec, "--out", str(out_dir), "-q", *extra_args])  # bad input raises RobotError
     if rc != 0:
         raise RuntimeError(f"derive {spec} failed (exit {rc})")
     d, py, h, c = _paths(robot, out_dir)

@@ -35,6 +35,28 @@ class Branch:
 Statement = object  # Assign | Branch
 
 
+def branch(phis, cases) -> list:
+    """The statements of ``Branch(phis, cases)`` with conditions that are
+    constant at generation time decided now: false cases dropped, a true one
+    made the last.  One case left: its statements, without a branch.  A case
+    whose condition is false here may be one its caller proved unreachable."""
+    kept = []
+    for cond, body in cases:
+        if cond is sp.false:
+            continue
+        if cond is None or cond is sp.true:
+            kept.append((None, body))
+            break
+        kept.append((cond, body))
+    if kept and kept[-1][0] is not None:
+        # the else case was dropped: the caller knows the remaining conditions
+        # cover every input, so the last of them becomes the else
+        kept[-1] = (None, kept[-1][1])
+    if len(kept) == 1:
+        return list(kept[0][1])
+    return [Branch(list(phis), kept)]
+
+
 @dataclass
 class Output:
     name: str  # array name in the signature
@@ -196,7 +218,7 @@ def propagate(program: Program, keep=frozenset()) -> Program:
             for cond, body in st.cases:
                 inner = propagate_block(body, dict(sub), keep=set(keep) | set(st.phis))
                 cases.append((cond.xreplace(sub) if cond is not None else None, inner))
-            stmts.append(Branch(st.phis, cases))
+            stmts.extend(branch(st.phis, cases))  # a condition may have become constant
     outputs = [Output(o.name, [e.xreplace(sub) for e in o.exprs]) for o in program.outputs]
     return prune(Program(program.name, program.inputs, stmts, outputs, program.doc))
 
@@ -213,7 +235,7 @@ def propagate_block(body, sub, keep):
         else:
             cases = [(c.xreplace(sub) if c is not None else None, propagate_block(b, dict(sub), keep | set(st.phis)))
                      for c, b in st.cases]
-            out.append(Branch(st.phis, cases))
+            out.extend(branch(st.phis, cases))
     return out
 
 

@@ -24,15 +24,40 @@ AXIS_NORM_TOL = 1e-6
 QUAT_NORM_TOL = 1e-6
 #: Numbers this close to 0 or ±1 (after normalisation) are snapped exactly.
 SNAP_TOL = 1e-12
+#: Largest magnitude of any length (m) or angle (rad) in a robot description.
+MAX_MAGNITUDE = 1e6
+#: Longest robot name (characters): it names files and C identifiers.
+MAX_NAME = 64
+#: Longest error message (characters) before it is shortened.
+_MAX_MESSAGE = 400
+
+
+def printable(text, limit: int = _MAX_MESSAGE) -> str:
+    """``text`` on one line: control characters, line breaks and other
+    non-printable characters written as escapes, shortened beyond ``limit``."""
+    text = str(text)
+    out = "".join(ch if ch.isprintable() else ascii(ch)[1:-1] for ch in text)
+    return out if len(out) <= limit else out[:limit - 3] + "..."
+
+
+def number_problem(v: float, text=None):
+    """Why a float may not be a length or angle (None when it may)."""
+    shown = printable(text if text is not None else repr(v), 40)
+    if not math.isfinite(v):
+        return f"non-finite number {shown}"
+    if abs(v) > MAX_MAGNITUDE:
+        return f"{shown} is larger than {MAX_MAGNITUDE:g} in magnitude"
+    return None
 
 
 class RobotError(ValueError):
-    """Bad robot input. The message names the file, the joint and the problem."""
+    """Bad robot input. The message names the file, the joint and the problem,
+    on one line (whatever characters the input holds)."""
 
     def __init__(self, source: str, where: str, problem: str):
         self.source, self.where, self.problem = source, where, problem
-        loc = f"{source}: {where}" if where else source
-        super().__init__(f"{loc}: {problem}")
+        loc = f"{printable(source, 120)}: {printable(where, 120)}" if where else printable(source, 120)
+        super().__init__(printable(f"{loc}: {problem}"))
 
 
 Expr = sp.Expr
@@ -142,8 +167,16 @@ class Robot:
         return max([1e-3] + [math.sqrt(sum(float(c) ** 2 for c in p)) for p in pts])
 
 
+def as_expr(e) -> sp.Expr:
+    """A number or sympy object as a sympy object; text is refused (text is read
+    only by :mod:`derive.loaders.expr`, never by sympify)."""
+    if isinstance(e, str):
+        raise TypeError("text is not converted to an expression here")
+    return sp.sympify(e)
+
+
 def _s(e, sub):
-    e = sp.sympify(e)
+    e = as_expr(e)
     return e.subs(sub) if e.free_symbols else e
 
 
@@ -172,9 +205,12 @@ def quat_to_matrix(q):
 
 
 def c_identifier(name: str) -> str:
-    out = "".join(ch if (ch.isalnum() or ch == "_") else "_" for ch in name)
-    if not out or out[0].isdigit():
-        out = "r_" + out
+    """The name as a C and Python identifier and a file name: ASCII letters,
+    digits and underscores only (no path separator, no dot), not starting
+    with a digit or an underscore."""
+    out = "".join(ch if (ch.isascii() and (ch.isalnum() or ch == "_")) else "_" for ch in name)
+    if not out or not out[0].isalpha():
+        out = "r" + ("_" if not out.startswith("_") else "") + out
     return out
 
 
@@ -202,12 +238,15 @@ def exact_number(x) -> sp.Expr:
 
 
 def check_finite(e: sp.Expr, values: dict, source: str, where: str) -> float:
+    """The float value of ``e`` (parameters substituted): finite and of
+    magnitude at most MAX_MAGNITUDE, else a RobotError."""
     try:
-        v = float(sp.sympify(e).subs(values))
-    except (TypeError, ValueError):
-        raise RobotError(source, where, f"value {e} does not evaluate to a number")
-    if not math.isfinite(v):
-        raise RobotError(source, where, f"value {e} is not finite")
+        v = float(as_expr(e).subs(values))
+    except (TypeError, ValueError, OverflowError):
+        raise RobotError(source, where, f"value {printable(e, 60)} does not evaluate to a number")
+    problem = number_problem(v, str(e))
+    if problem:
+        raise RobotError(source, where, f"value {problem}")
     return v
 
 
@@ -224,9 +263,9 @@ def normalise_axis(axis: tuple, values: dict, source: str, where: str, strict: b
     if strict and abs(norm - 1.0) > AXIS_NORM_TOL:
         raise RobotError(source, where, f"axis {list(num)} is not unit (norm {norm:.9g}; "
                                         f"tolerance {AXIS_NORM_TOL:g})")
-    if any(sp.sympify(a).free_symbols for a in axis):
-        return tuple(sp.sympify(a) for a in axis)  # symbolic axis: trust the user
-    exact = [sp.sympify(a) for a in axis]
+    if any(as_expr(a).free_symbols for a in axis):
+        return tuple(as_expr(a) for a in axis)  # symbolic axis: trust the user
+    exact = [as_expr(a) for a in axis]
     n2 = sum(a * a for a in exact)
     if n2 == 1:
         return tuple(exact)
@@ -237,6 +276,13 @@ def normalise_axis(axis: tuple, values: dict, source: str, where: str, strict: b
 def validate(robot: Robot) -> Robot:
     """Structural checks common to every loader (axes already normalised)."""
     src = robot.origin or robot.name
+    if not isinstance(robot.name, str) or not robot.name.strip():
+        raise RobotError(src, "name", f"name must be a non-empty string, got {robot.name!r}")
+    if len(robot.name) > MAX_NAME:
+        raise RobotError(src, "name", f"name is {len(robot.name)} characters long (at most "
+                                      f"{MAX_NAME}; give a shorter one with --name)")
+    if not isinstance(robot.source, str):
+        raise RobotError(src, "source", f"source must be a string, got {type(robot.source).__name__}")
     if robot.n == 0:
         raise RobotError(src, "joints", "no joints")
     names = set()

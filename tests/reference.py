@@ -63,6 +63,7 @@ _BINOPS = {
     ast.Mult: operator.mul,
     ast.Div: operator.truediv,
     ast.Pow: operator.pow,
+    ast.BitXor: operator.pow,  # the robot file format reads ^ as a power
 }
 _UNOPS = {ast.UAdd: operator.pos, ast.USub: operator.neg}
 _FUNCS = {

@@ -184,7 +184,7 @@ def test_yaml_near_unit_axis_is_normalised(tmp_path):
     (good_yaml(axis="[0, .nan, 1]"), ["joint 2", "non-finite"]),
     (good_yaml(point="[.inf, 0, 0]"), ["joint 2", "non-finite"]),
     (good_yaml(point="[l1, -.inf, 0]"), ["joint 2", "non-finite"]),
-    (good_yaml(point="[l1 + l9, 0, 0]"), ["joint 2", "unknown symbol l9"]),
+    (good_yaml(point="[l1 + l9, 0, 0]"), ["joint 2", "'l9' is not a number, a parameter"]),
     (good_yaml(limits="[2, -2]"), ["joint 2", "limits", "lower <= upper"]),
     (good_yaml(limits="[-2]"), ["joint 2", "limits must be [lower, upper]"]),
     (good_yaml(limits="[-2, .nan]"), ["joint 2", "non-finite"]),
@@ -194,7 +194,7 @@ def test_yaml_near_unit_axis_is_normalised(tmp_path):
     (good_yaml().replace("point: [l1, 0, 0], ", ""), ["joint 2", "missing field 'point'"]),
     (good_yaml().replace("{name: j2, type: revolute, ", "{name: j2, "), ["joint 2", "missing field 'type'"]),
     (good_yaml().split("home:")[0], ["missing field 'home'"]),
-    (good_yaml().replace("l1 + l2, 0, 0", "l1 + l9, 0, 0"), ["home.position", "unknown symbol l9"]),
+    (good_yaml().replace("l1 + l2, 0, 0", "l1 + l9, 0, 0"), ["home.position", "'l9' is not a number, a parameter"]),
 ])
 def test_yaml_errors(tmp_path, text, words):
     assert text != good_yaml()
@@ -304,7 +304,7 @@ def test_modified_dh_against_numeric_fk(tmp_path):
     (lambda t: t.replace("d: 0.05, a: 0.1, ", "d: 0.05, "), ["dh joint 2", "missing field 'a'"]),
     (lambda t: t.replace("sign: SIGN4", "sign: 2"), ["dh joint 4", "sign must be 1 or -1"]),
     (lambda t: t.replace("sign: SIGN4", "sign: minus"), ["dh joint 4", "sign must be 1 or -1"]),
-    (lambda t: t.replace("a: A5", "a: l9"), ["dh joint 5", "unknown symbol l9"]),
+    (lambda t: t.replace("a: A5", "a: l9"), ["dh joint 5", "'l9' is not a number, a parameter"]),
     (lambda t: t.replace("a: A5", "a: .nan"), ["dh joint 5", "non-finite"]),
     (lambda t: t.replace("type: prismatic", "type: screw"), ["dh joint 3", "unknown joint type"]),
 ])
@@ -709,4 +709,4 @@ def test_unparseable_expression_is_a_clean_error(tmp_path):
     with pytest.raises(RobotError) as e:
         load(str(f))
     msg = str(e.value)
-    assert str(f) in msg and "joint 1" in msg and "cannot parse" in msg
+    assert str(f) in msg and "joint 1" in msg and "np.float64" in msg and "not a number, a parameter or an allowed function" in msg

@@ -23,7 +23,7 @@ import sympy as sp
 
 from ..algebra.se3 import dh_matrix, matrix_from_pose
 from ..robot import (PRISMATIC, REVOLUTE, DHRow, DHTable, Joint, Robot, RobotError,
-                     normalise_axis, validate)
+                     normalise_axis, printable, validate)
 
 CONVENTIONS = ("standard", "modified")
 
@@ -33,6 +33,8 @@ def _frame(section, vp, src, where):
         return None
     if not isinstance(section, dict):
         raise RobotError(src, where, "expected {position: [...], orientation: [w, x, y, z]}")
+    from .yaml_file import HOME_KEYS, check_keys
+    check_keys(section, HOME_KEYS, src, where)
     pos = vp.vector(section.get("position", [0, 0, 0]), 3, where + ".position")
     ori = vp.vector(section.get("orientation", [1, 0, 0, 0]), 4, where + ".orientation")
     n2 = sum(vp.number(c, where + ".orientation") ** 2 for c in ori)
@@ -46,36 +48,40 @@ def robot_from_dh(section, vp, name, source, parameters, origin) -> Robot:
     src = origin
     if not isinstance(section, dict):
         raise RobotError(src, "dh", "expected a mapping with convention and joints")
+    from .yaml_file import check_keys
+    check_keys(section, ("convention", "joints", "base", "tool"), src, "dh")
     conv = section.get("convention")
-    if conv not in CONVENTIONS:
-        raise RobotError(src, "dh.convention",
-                         f"convention must be one of {', '.join(CONVENTIONS)}, got {conv!r}")
+    if not isinstance(conv, str) or conv not in CONVENTIONS:
+        raise RobotError(src, "dh.convention", f"convention must be one of {', '.join(CONVENTIONS)}, "
+                                               f"got {printable(repr(conv), 40)}")
     rows_data = section.get("joints")
     if not isinstance(rows_data, list) or not rows_data:
         raise RobotError(src, "dh.joints", "expected a non-empty list of D-H rows")
     rows, names, limits = [], [], []
     for i, rd in enumerate(rows_data, 1):
         if not isinstance(rd, dict):
-            raise RobotError(src, f"dh joint {i}", f"expected a mapping, got {rd!r}")
-        jname = str(rd.get("name", f"joint_{i}"))
+            raise RobotError(src, f"dh joint {i}", f"expected a mapping, got {printable(repr(rd), 60)}")
+        jname = rd.get("name", f"joint_{i}")
+        if not isinstance(jname, (str, int)) or isinstance(jname, bool):
+            raise RobotError(src, f"dh joint {i}", "a joint name must be text")
+        jname = str(jname)
         where = f"dh joint {i} ({jname})"
         jtype = rd.get("type", REVOLUTE)
-        if jtype not in (REVOLUTE, PRISMATIC):
-            raise RobotError(src, where, f"unknown joint type {jtype!r} (expected revolute or prismatic)")
+        if not isinstance(jtype, str) or jtype not in (REVOLUTE, PRISMATIC):
+            raise RobotError(src, where, f"unknown joint type {printable(repr(jtype), 40)} "
+                                         "(expected revolute or prismatic)")
         fixed = "d" if jtype == REVOLUTE else "theta"
         for key in (fixed, "a", "alpha"):
             if key not in rd:
                 raise RobotError(src, where, f"missing field {key!r}")
-        extra = set(rd) - {"name", "type", "theta", "d", "a", "alpha", "offset", "sign", "limits"}
-        if extra:
-            raise RobotError(src, where, f"unknown field(s) {', '.join(sorted(extra))}")
+        check_keys(rd, ("name", "type", "theta", "d", "a", "alpha", "offset", "sign", "limits"), src, where)
         if jtype == REVOLUTE and "theta" in rd:
             raise RobotError(src, where, "a revolute row takes 'offset' for theta, not 'theta'")
         if jtype == PRISMATIC and "d" in rd:
             raise RobotError(src, where, "a prismatic row takes 'offset' for d, not 'd'")
         sign = rd.get("sign", 1)
-        if sign not in (1, -1):
-            raise RobotError(src, where, f"sign must be 1 or -1, got {sign!r}")
+        if isinstance(sign, bool) or sign not in (1, -1):
+            raise RobotError(src, where, f"sign must be 1 or -1, got {printable(repr(sign), 40)}")
         offset = vp.value(rd.get("offset", 0), where + " offset")
         theta = vp.value(rd.get("theta", 0), where + " theta")
         d = vp.value(rd.get("d", 0), where + " d")
@@ -85,8 +91,8 @@ def robot_from_dh(section, vp, name, source, parameters, origin) -> Robot:
         lim = rd.get("limits")
         if lim is not None:
             if not isinstance(lim, (list, tuple)) or len(lim) != 2:
-                raise RobotError(src, where, f"limits must be [lower, upper], got {lim!r}")
-            lim = tuple(vp.number(x, where + " limits") for x in lim)
+                raise RobotError(src, where, f"limits must be [lower, upper], got {printable(repr(lim), 60)}")
+            lim = tuple(vp.number(x, f"{where} limits[{k}]") for k, x in enumerate(lim))
         limits.append(lim)
     table = DHTable(convention=conv, rows=tuple(rows),
                     base=_frame(section.get("base"), vp, src, "dh.base"),
@@ -97,7 +103,10 @@ def robot_from_dh(section, vp, name, source, parameters, origin) -> Robot:
                          point=pt, limits=lim)
                    for i, (n, r, (ax, pt), lim) in enumerate(zip(names, rows, joints, limits), 1))
     pos = tuple(M[i, 3] for i in range(3))
-    quat = _matrix_to_quat_exact(M[:3, :3])
+    try:
+        quat = _matrix_to_quat_exact(M[:3, :3])
+    except ValueError as e:
+        raise RobotError(src, "dh", str(e))
     robot = Robot(name=name, source=source, joints=joints, home_position=pos,
                   home_orientation=quat, parameters=parameters, dh=table, origin=origin)
     return validate(robot)

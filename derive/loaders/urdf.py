@@ -24,8 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..robot import (PRISMATIC, REVOLUTE, Joint, Robot, RobotError, exact_number,
-                     normalise_axis, validate)
+from ..robot import (number_problem, PRISMATIC, REVOLUTE, Joint, Robot, RobotError, exact_number,
+                     normalise_axis, printable, validate)
+
+#: Largest URDF read (bytes); a URDF with meshes referenced by name is rarely over 1 MB.
+MAX_URDF_BYTES = 32 << 20
 
 #: URDF joint type -> Robot joint type (None: fixed, folded into the transform).
 _TYPE_MAP = {"revolute": REVOLUTE, "continuous": REVOLUTE, "prismatic": PRISMATIC, "fixed": None}
@@ -57,8 +60,9 @@ def _numbers(text, n, src, where, what) -> np.ndarray:
         vals = [float(p) for p in parts]
     except ValueError:
         raise RobotError(src, where, f"malformed {what} {text!r}: not a list of {n} numbers")
-    if not all(math.isfinite(v) for v in vals):
-        raise RobotError(src, where, f"non-finite number in {what} {text!r}")
+    for v in vals:
+        if number_problem(v):
+            raise RobotError(src, where, f"{number_problem(v)} in {what} {text!r}")
     return np.array(vals, dtype=float)
 
 
@@ -67,8 +71,8 @@ def _number(text, src, where, what) -> float:
         v = float(text.strip())
     except ValueError:
         raise RobotError(src, where, f"malformed {what} {text!r}: not a number")
-    if not math.isfinite(v):
-        raise RobotError(src, where, f"non-finite {what} {text!r}")
+    if number_problem(v):
+        raise RobotError(src, where, f"{what}: {number_problem(v, text)}")
     return v
 
 
@@ -128,13 +132,23 @@ def _exact_vec(v) -> tuple:
 
 def _parse(path: Path, src: str):
     try:
+        if path.is_dir():
+            raise RobotError(src, "", "is a directory, not a URDF")
+        size = path.stat().st_size
+        if size > MAX_URDF_BYTES:
+            raise RobotError(src, "", f"file is {size} bytes (at most {MAX_URDF_BYTES})")
         text = path.read_bytes()
     except OSError as e:
         raise RobotError(src, "", f"cannot read file ({e.strerror or e})")
+    if b"<!entity" in text.lower():
+        # entity expansion is how XML files grow without bound; URDFs do not use it
+        raise RobotError(src, "", "XML entity declarations (<!ENTITY>) are not accepted in a URDF")
     try:
         root = ET.fromstring(text)
     except ET.ParseError as e:
         raise RobotError(src, "", f"not valid XML: {e}")
+    except (RecursionError, ValueError):
+        raise RobotError(src, "", "not valid XML")
     if _local(root.tag) != "robot":
         raise RobotError(src, "", f"not a URDF: root element is <{_local(root.tag)}>, expected <robot>")
     return root

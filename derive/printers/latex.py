@@ -8,7 +8,7 @@ import sympy as sp
 from ..program import Assign, Branch
 
 
-def _symbol_names(exprs):
+def symbol_names(exprs):
     names = {}
     for e in exprs:
         for s in sp.sympify(e).free_symbols:
@@ -32,7 +32,7 @@ def statement_lines(stmts):
     for st in stmts:
         if isinstance(st, Assign):
             exprs += [st.symbol, st.expr]
-    names = _symbol_names(exprs)
+    names = symbol_names(exprs)
     out = []
     for st in stmts:
         if isinstance(st, Assign):
@@ -47,7 +47,7 @@ def statement_lines(stmts):
 
 def outputs_lines(program):
     exprs = [e for o in program.outputs for e in o.exprs]
-    names = _symbol_names(exprs)
+    names = symbol_names(exprs)
     out = []
     for o in program.outputs:
         for i, e in enumerate(o.exprs):
