@@ -63,7 +63,6 @@ _BINOPS = {
     ast.Mult: operator.mul,
     ast.Div: operator.truediv,
     ast.Pow: operator.pow,
-    ast.BitXor: operator.pow,  # the robot file format reads ^ as a power
 }
 _UNOPS = {ast.UAdd: operator.pos, ast.USub: operator.neg}
 _FUNCS = {
@@ -92,7 +91,8 @@ def safe_eval(value, params: Optional[Mapping[str, float]] = None) -> float:
         return float(value)
     if not isinstance(value, str):
         raise ValueError(f"cannot evaluate {value!r}")
-    tree = ast.parse(value.strip(), mode="eval")
+    # the robot file format reads ^ as ** (a power, with the precedence of **)
+    tree = ast.parse(value.strip().replace("^", "**"), mode="eval")
 
     def ev(node):
         if isinstance(node, ast.Expression):
@@ -107,15 +107,19 @@ def safe_eval(value, params: Optional[Mapping[str, float]] = None) -> float:
                 return _CONSTS[node.id]
             raise ValueError(f"unknown name {node.id!r} in {value!r}")
         if isinstance(node, ast.BinOp) and type(node.op) in _BINOPS:
-            return _BINOPS[type(node.op)](ev(node.left), ev(node.right))
+            return _BINOPS[type(node.op)](ev0(node.left), ev0(node.right))
         if isinstance(node, ast.UnaryOp) and type(node.op) in _UNOPS:
-            return _UNOPS[type(node.op)](ev(node.operand))
+            return _UNOPS[type(node.op)](ev0(node.operand))
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) \
                 and node.func.id in _FUNCS and not node.keywords:
-            return _FUNCS[node.func.id](*[ev(a) for a in node.args])
+            return _FUNCS[node.func.id](*[ev0(a) for a in node.args])
         raise ValueError(f"disallowed expression {ast.dump(node)} in {value!r}")
 
-    return float(ev(tree))
+    def ev0(node):
+        # exact arithmetic has no signed zero: -0.0 is 0.0 (atan2(-0.0, -1) would be -pi)
+        return ev(node) + 0.0
+
+    return float(ev0(tree))
 
 
 def _vec(values, params, length=3) -> np.ndarray:

@@ -329,7 +329,7 @@ def test_expressions_that_hang_sympify_are_refused_quickly(tmp_path):
 
 
 @pytest.mark.parametrize("text, value", [("0.1 + 0.2*2", 0.5), ("l1 + l2", 0.5), ("pi/2 - pi/2", 0.0),
-                                          ("2^-1", 0.5), ("sqrt(l1**2)", 0.2), ("-(l1 - 2*l2)", 0.4),
+                                          ("2^-1", 0.5), ("l1^2 + l2^2 - 0.13 + 0.5", 0.5), ("sqrt(l1**2)", 0.2), ("-(l1 - 2*l2)", 0.4),
                                           ("deg(90)/pi", 0.5), ("atan2(l1, l1)*4/pi", 1.0),
                                           ("cos(0) - 1 + l2", 0.3), ("1e-3*500", 0.5)])
 def test_plain_arithmetic_keeps_working(tmp_path, text, value):

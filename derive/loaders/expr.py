@@ -7,7 +7,7 @@ into sympy objects node by node.  Nothing is evaluated as Python, and the text
 never reaches ``eval``, ``sympify`` or ``parse_expr``.
 
 Accepted: numbers (``3``, ``0.375``, ``1e-3``), the file's parameter names,
-``+ - * / ** ^`` (``^`` is a power, as in the papers), parentheses, unary
+``+ - * / ** ^`` (``^`` is ``**``, with its precedence), parentheses, unary
 minus and plus, ``pi``, and the functions ``sqrt sin cos tan atan2 deg``
 (``deg(90)`` is π/2).  Anything else is a one-line :class:`RobotError`.
 
@@ -50,7 +50,7 @@ CONSTANTS = {"pi": (sp.pi, math.pi)}
 #: Names a parameter may not take (they mean something in an expression).
 RESERVED = frozenset(FUNCTIONS) | frozenset(CONSTANTS)
 
-_BINARY = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**", ast.BitXor: "^"}
+_BINARY = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/", ast.Pow: "**"}
 
 
 class _Reject(Exception):
@@ -68,7 +68,9 @@ def parse_expression(text: str, symbols: dict, values: dict, source: str, where:
         raise RobotError(source, where, f"expression {shown!r} is {len(text)} characters long "
                                         f"(at most {MAX_LENGTH})")
     try:
-        tree = ast.parse(text.strip(), mode="eval")
+        # ^ is a power with the precedence of ** (l1^2 + l2^2 is (l1²) + (l2²)):
+        # Python's ^ binds looser than +, so it is rewritten before parsing
+        tree = ast.parse(text.strip().replace("^", "**"), mode="eval")
     except (SyntaxError, ValueError, MemoryError, RecursionError):
         raise RobotError(source, where, f"cannot parse {shown!r} as an expression")
     reader = _Reader(symbols, values)
@@ -181,6 +183,8 @@ class _Reader:
         if n.keywords or len(n.args) != nargs or any(isinstance(a, ast.Starred) for a in n.args):
             raise _Reject(f"{n.func.id} takes {nargs} argument{'s' if nargs > 1 else ''}")
         args = [self.node(a, depth + 1) for a in n.args]
+        if n.func.id == "atan2" and all(v == 0.0 for _, v in args):
+            raise _Reject("atan2 is not defined at 0, 0")
         try:
             v = evaluate(*(v for _, v in args))
         except (ValueError, OverflowError):
@@ -188,6 +192,8 @@ class _Reader:
         return self._checked(build(*(e for e, _ in args)), v)
 
     def _checked(self, e, v):
+        if isinstance(e, sp.Basic) and e.has(sp.nan, sp.zoo, sp.oo, -sp.oo):
+            raise _Reject("an undefined value")
         if not math.isfinite(v) or abs(v) > MAX_INTERMEDIATE:
             raise _Reject(f"a value larger than {MAX_INTERMEDIATE:g}")
         for r in (e.atoms(sp.Rational) if isinstance(e, sp.Basic) else ()):
