@@ -16,6 +16,7 @@ import numpy as np
 
 from . import genmod
 from .arm3d import Arm, matrix_to_pose, pose_errors, wrap
+from .robot import printable
 
 #: The seed's table 6.5 input (nonsingular) and table 6.6 input (its singular case).
 SEED_65 = (0.6283, 0.5236, 0.4488, 0.5236, 0.2856, 1.0472)
@@ -88,10 +89,10 @@ def run(robot_spec, n_random=1000, seed=0):
     gen = genmod.generate(robot_spec, genmod._tmpdir())
     mod = gen.module()
     if not hasattr(mod, "ik"):
-        raise SystemExit(f"derive accuracy: {gen.robot.name} has no generated IK "
+        raise SystemExit(f"derive accuracy: {printable(gen.robot.name)} has no generated IK "
                          "(needs a 6R arm with a spherical wrist; see derive ROBOT --explain)")
     arm = Arm(gen.robot)
-    out = [f"# IK accuracy of {gen.robot.name} (generated NumPy, every formulation)"]
+    out = [f"# IK accuracy of {printable(gen.robot.name)} (generated NumPy, every formulation)"]
     _table("Seed table 6.5 input (nonsingular):", SEED_65, evaluate(mod, arm, SEED_65), out)
     rows66 = evaluate(mod, arm, SEED_66)
     _table("Seed table 6.6 input (the seed's singular case):", SEED_66, rows66, out)

@@ -422,7 +422,7 @@ def run(robot="staubli_tx60", quick=False, log=None) -> Results:
                                         target_s, batch)
         np_found = {f: float(mod.ik(Pb[:POOL], form=f).valid.sum()) for f in ik_forms}
         opw, note = run_opw(gen.robot.name, mod, Qb, reps_single, reps_batch, target_s, batch)
-    res = Results(robot=gen.robot.name, fk_forms=fk_forms, ik_forms=ik_forms, c=c,
+    res = Results(robot=gen.robot.c_name, fk_forms=fk_forms, ik_forms=ik_forms, c=c,
                   np_single=single, np_batch=bat, ops_c=ops_c, ops_py=ops_py, opw=opw,
                   batch=batch, quick=quick, machine=machine_info(), command="",
                   date=_dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z"),

@@ -127,10 +127,9 @@ def _derive(argv) -> int:
             print(plan(robot).explain())
             from .ik.derive_ik import explain_generated
             print(explain_generated())
-        except RobotError as e:
+        except RobotError as e:  # explained: the arm gets FK only
             print(analyse(robot).describe())
             print(f"no IK plan: {e}")
-            return 1
         return 0
     programs = {}
     for form in forms:
@@ -146,7 +145,11 @@ def _derive(argv) -> int:
         except RobotError as e:
             log(f"[derive] IK not generated: {e}")
         else:
-            for form in available_ik_forms(robot, symbolic=args.symbolic):
+            ik_forms = [f for f in available_ik_forms(robot, symbolic=args.symbolic) if f in forms]
+            if not ik_forms:
+                log(f"[derive] IK not generated: none of the formulations {', '.join(forms)} has IK "
+                    f"for this arm")
+            for form in ik_forms:
                 t = time.perf_counter()
                 ik_programs[form] = derive_ik(robot, form, symbolic=args.symbolic)
                 log(f"[derive] IK {form}: derived, CSE ({time.perf_counter() - t:.2f} s)")

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from . import arm3d, genmod
-from .robot import RobotError
+from .robot import RobotError, printable
 
 
 def parse_pose(text: str) -> np.ndarray:
@@ -68,7 +68,7 @@ def draw(robot_spec: str, pose, out, generated=None) -> tuple:
         arm3d.draw_arm(ax, pts_all[0], color="0.6")
         arm3d.set_equal(ax, scene)
         ax.set_title("no valid IK solution for this pose (arm drawn at q = 0)", fontsize=9)
-    fig.suptitle(f"{gen.robot.name}: IK solutions of pose "
+    fig.suptitle(f"{printable(gen.robot.name)}: IK solutions of pose "
                  f"({', '.join(f'{v:.4g}' for v in pose)})", fontsize=10)
     fig.tight_layout(rect=(0, 0, 1, 0.96), h_pad=2.0)
     out = Path(out)
