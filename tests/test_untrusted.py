@@ -202,7 +202,8 @@ def test_names_never_leave_out(tmp_path, capsys, name):
 
 @pytest.mark.parametrize("pname", ["q", "p", "pose", "np", "math", "out", "t0", "c1", "s2", "q1",
                                    "w3", "v0", "p0", "m5", "px", "qw", "int", "return", "class",
-                                   "lambda", "sqrt", "pi", "double", "fabs", "_x", "l0*/",
+                                   "lambda", "sqrt", "pi", "double", "fabs", "_x", "l0*/", "N_JOINTS",
+                                   "MAX_SOLUTIONS", "FORMS", "batch", "valid", "flags",
                                    "a b", "1l", "x" * 40, "é"])
 def test_parameter_names_that_clash_are_refused(tmp_path, capsys, pname):
     robot = write_arm(tmp_path / "arm.yaml", params="{" + yq(pname) + ": 0.3, l0: 0.3}")

@@ -42,8 +42,11 @@ _LIBM = """acos asin atan atan2 cos sin tan cosh sinh tanh exp log log10 pow sqr
 fmod copysign fmax fmin hypot round trunc nan isnan isinf isfinite signbit cbrt""".split()
 _CODE_NAMES = """q p pose m out np math collections flags n bad ok fl qs form forms seed free
 within_limits valid exact least_squares singular px py pz qw qx qy qz derive abs float int
-object len range min max sum type print np_ fk ik fk_matrix pose_to_matrix matrix_to_pose
-IKSolutions""".split()
+object len range min max sum type print fk ik fk_matrix pose_to_matrix matrix_to_pose
+IKSolutions batch ndim shape R det finite i orth rejected row what wrong keepdims axis
+dtype""".split()
+#: Module-level constants of the generated NumPy module (N_JOINTS, IK_FORMS, ...).
+_CONSTANT_RE = re.compile(r"[A-Z][A-Z0-9]*_[A-Z0-9_]*|FORMS|PARAMETERS|LIMITS")
 RESERVED_PARAMETER_NAMES = frozenset(keyword.kwlist) | frozenset(keyword.softkwlist) \
     | frozenset(_C_WORDS) | frozenset(_LIBM) | frozenset(_CODE_NAMES) | _EXPR_NAMES
 
@@ -67,7 +70,7 @@ def check_parameter_name(name, source: str) -> str:
     if not isinstance(name, str) or not _PARAM_RE.fullmatch(name):
         raise RobotError(source, where, "a parameter name must be a letter followed by at most 31 "
                                         "letters, digits or underscores (ASCII)")
-    if name in RESERVED_PARAMETER_NAMES or _GENERATED_RE.fullmatch(name):
+    if name in RESERVED_PARAMETER_NAMES or _GENERATED_RE.fullmatch(name) or _CONSTANT_RE.fullmatch(name):
         raise RobotError(source, where, f"the name {name!r} is taken by the generated code, "
                                         "Python, C or the expression syntax; rename the parameter")
     return name
