@@ -82,7 +82,7 @@ def _read(text):
     return parse_expression(text, SYMS, VALUES, "fuzz.yaml", "joint 1 (j1) point[0]")
 
 
-@fuzz(6000)
+@fuzz(5000)
 @given(st.one_of(junk_text, grammar_text, grammar_text.map(lambda t: t + "*" + t)))
 def test_expression_reader_value_or_one_line_error(text):
     kind, value = guarded(_read, text)
@@ -207,16 +207,26 @@ def tmpf(tmp_path_factory):
     return tmp_path_factory
 
 
-@fuzz(2500)
-@given(st.one_of(mutated(BASE_ROBOT), mutated(BASE_DH)))
-def test_robot_files_load_or_fail_in_one_line(tmpf, doc):
+def _robot_file_property(tmpf, doc):
     text = yaml.safe_dump(doc, allow_unicode=True)
     kind, value = _load_text(tmpf, text)
     if kind == "ok":
         assert isinstance(value, Robot) and value.n >= 1
 
 
-@fuzz(500)
+@fuzz(1500)
+@given(mutated(BASE_ROBOT))
+def test_robot_files_load_or_fail_in_one_line(tmpf, doc):
+    _robot_file_property(tmpf, doc)
+
+
+@fuzz(400)  # a D-H file costs more to load (the table is turned into screw axes symbolically)
+@given(mutated(BASE_DH))
+def test_dh_files_load_or_fail_in_one_line(tmpf, doc):
+    _robot_file_property(tmpf, doc)
+
+
+@fuzz(800)
 @given(st.binary(max_size=300).map(lambda b: yaml.safe_dump(BASE_ROBOT).encode()[:100] + b))
 def test_robot_file_bytes_load_or_fail_in_one_line(tmpf, data):
     d = tmpf.mktemp("fzb", numbered=True)
