@@ -82,6 +82,11 @@ def parse_expression(text: str, symbols: dict, values: dict, source: str, where:
                 raise _Reject(f"{n.id!r} is not a number, a parameter or an allowed function"
                               + reader._known())
         expr, value = reader.node(tree.body, 1)
+        if not expr.free_symbols and expr.has(sp.sin, sp.cos, sp.tan, sp.atan2, sp.atan):
+            # a transcendental constant sympy could not reduce (sin(1), atan2(1, 3)): its
+            # decimal value, as a number typed in the file is; exact forms such as
+            # sin(pi/6) = 1/2 or atan2(1, 1) = pi/4 were reduced and stay exact
+            expr = exact_number(value)
     except _Reject as e:
         msg = str(e)
         if not msg.startswith(repr(text.strip())):
