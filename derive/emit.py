@@ -122,7 +122,7 @@ def _c_ik_function(program: Program, robot):
 
 
 def _ik_context(robot, ik_programs):
-    from .ik.derive_ik import DEFAULT_IK_FORM, MAX_SOLUTIONS
+    from .ik.derive_ik import DEFAULT_IK_FORM, MAX_SOLUTIONS, POSITION_LIMIT, QUAT_NORM2_TOL, position_limit
     forms = list(ik_programs)
     first = next(iter(ik_programs.values()))
     sizes = [len(o.exprs) for o in first.outputs]
@@ -130,7 +130,9 @@ def _ik_context(robot, ik_programs):
     sl = lambda i: f"{offs[i]}:{offs[i + 1]}"
     return dict(forms=forms, forms_tuple="(" + "".join(f"{json.dumps(f)}, " for f in forms) + ")",
                 default=DEFAULT_IK_FORM if DEFAULT_IK_FORM in forms else forms[0],
-                max_solutions=MAX_SOLUTIONS, q_slice=sl(0), flag_slice=sl(1), ok_slice=sl(2),
+                max_solutions=MAX_SOLUTIONS, position_limit=repr(position_limit(robot)),
+                position_factor=f"{POSITION_LIMIT:g}",
+                norm2_tol=repr(QUAT_NORM2_TOL), q_slice=sl(0), flag_slice=sl(1), ok_slice=sl(2),
                 bad_slice=sl(3), functions=[_c_ik_function(p, robot) for p in ik_programs.values()])
 
 

@@ -612,7 +612,11 @@ def test_numpy_interface(ikgen, key):
     for shape in [(), (5,), (2, 3)]:
         Pin = P[: int(np.prod(shape, dtype=int))].reshape(shape + (7,))
         res = mod.ik(Pin)
-        assert tuple(res._fields) == ("q", "valid", "exact", "least_squares", "singular"), res._fields
+        assert tuple(res._fields) == ("q", "valid", "exact", "least_squares", "singular", "rejected"), \
+            res._fields
+        assert res.rejected.shape == shape and res.rejected.dtype == bool, \
+            f"{key}: rejected shape {res.rejected.shape} dtype {res.rejected.dtype}"
+        assert not res.rejected.any(), f"{key}: reachable poses rejected"
         assert res.q.shape == shape + (MAX_SOLUTIONS, n), f"{key}: q shape {res.q.shape} for {Pin.shape}"
         for f in ("valid", "exact", "least_squares", "singular"):
             v = getattr(res, f)

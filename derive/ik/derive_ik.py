@@ -51,8 +51,17 @@ WRIST_SING_TOL = 1e-9
 WRIST_FREE_TOL = 1e-13
 #: C and NumPy reject poses whose quaternion norm² is off 1 by more than this.
 QUAT_NORM2_TOL = 2e-6
-#: Coordinates above this (or NaN) are rejected as non-finite.
-FINITE_LIMIT = 1e300
+#: Positions with |x| + |y| + |z| >= POSITION_LIMIT · L (L = robot.length_scale(),
+#: from the robot file's values) are rejected like NaN/inf: far beyond any reach
+#: (every pose there is least-squares), and it keeps every intermediate of the
+#: program finite (the SP1 tests form fourth powers of coordinates, which
+#: overflow from about 1e77 m).
+POSITION_LIMIT = 1e6
+
+
+def position_limit(robot: Robot) -> float:
+    """The rejected-position bound of the generated IK: POSITION_LIMIT · L, in metres."""
+    return POSITION_LIMIT * robot.length_scale()
 
 MAX_SOLUTIONS = 8
 IK_FORMS = ("dh", "poe", "quaternion", "dualquat")
@@ -85,7 +94,8 @@ def explain_generated() -> str:
             f"returned) when |x⊥||z⊥| <= {FREE_TOL ** 0.5:g} L², flagged singular below "
             f"{SING_TOL ** 0.5:g} L²; the wrist is singular when sin θ5 <= {WRIST_SING_TOL:g} "
             f"(θ4 = 0 below {WRIST_FREE_TOL:g}); poses with |q|² off 1 by more than "
-            f"{QUAT_NORM2_TOL:g} or non-finite are rejected; wrist singularity: θ4 = 0 and θ6 takes "
+            f"{QUAT_NORM2_TOL:g}, non-finite, or with |x| + |y| + |z| >= {POSITION_LIMIT:g} L are "
+            "rejected; wrist singularity: θ4 = 0 and θ6 takes "
             "the sum; with axes 4 ∥ 6 and 5 ⟂ 4 the second wrist solution is the flip "
             "(θ4 + π, −θ5, θ6 + π)")
 
@@ -521,7 +531,8 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Progra
     b.section(r"target: rotation of the pose and the wrist centre $w = T M^{-1} p_w$")
     n2 = rot.n2
     bad = sp.Piecewise((0, sp.And(sp.LessThan(sp.Abs(n2 - 1), QUAT_NORM2_TOL),
-                                  sp.StrictLessThan(sp.Abs(px) + sp.Abs(py) + sp.Abs(pz), FINITE_LIMIT))),
+                                  sp.StrictLessThan(sp.Abs(px) + sp.Abs(py) + sp.Abs(pz),
+                                                    sp.Float(position_limit(robot), 17)))),
                        (1, True))
     # wrist centre of the target: w = T M⁻¹ p_w
     v = tuple(sp.expand(x) for x in MRt * sp.Matrix(sub(pw, Mt)))

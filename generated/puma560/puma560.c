@@ -876,7 +876,7 @@ int puma560_ik_dh(const double pose[7], double q[][PUMA560_N_JOINTS], int flags[
     ok[5] = t81*(1.0 - v334);
     ok[6] = t82;
     ok[7] = t82*(1.0 - v403);
-    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1e+300 ? 0.0 : 1.0);
+    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1202043.5056186612 ? 0.0 : 1.0);
     if (bad[0] != 0.0) {
         return -1;
     }
@@ -1463,7 +1463,7 @@ int puma560_ik_poe(const double pose[7], double q[][PUMA560_N_JOINTS], int flags
     ok[5] = t69*(1.0 - v272);
     ok[6] = t70;
     ok[7] = t70*(1.0 - v332);
-    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1e+300 ? 0.0 : 1.0);
+    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1202043.5056186612 ? 0.0 : 1.0);
     if (bad[0] != 0.0) {
         return -1;
     }
@@ -2332,7 +2332,7 @@ int puma560_ik_quaternion(const double pose[7], double q[][PUMA560_N_JOINTS], in
     ok[5] = t222*(1.0 - v356);
     ok[6] = t223;
     ok[7] = t223*(1.0 - v450);
-    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1e+300 ? 0.0 : 1.0);
+    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1202043.5056186612 ? 0.0 : 1.0);
     if (bad[0] != 0.0) {
         return -1;
     }
@@ -3236,7 +3236,7 @@ int puma560_ik_dualquat(const double pose[7], double q[][PUMA560_N_JOINTS], int 
     ok[5] = t241*(1.0 - v372);
     ok[6] = t242;
     ok[7] = t242*(1.0 - v466);
-    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1e+300 ? 0.0 : 1.0);
+    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1202043.5056186612 ? 0.0 : 1.0);
     if (bad[0] != 0.0) {
         return -1;
     }

@@ -1036,7 +1036,7 @@ def _ik_dh(pose):
     out[..., 61] = t85*(1.0 - v341)
     out[..., 62] = t86
     out[..., 63] = t86*(1.0 - v414)
-    out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
+    out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1045191.3700370854), 0.0, 1.0)
     return out
 
 # ops: mul=214 add=153 neg=39 div=35 sqrt=16 trig=20 (atan=20) cmp=194
@@ -1532,7 +1532,7 @@ def _ik_poe(pose):
     out[..., 61] = t66*(1.0 - v264)
     out[..., 62] = t67
     out[..., 63] = t67*(1.0 - v324)
-    out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
+    out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1045191.3700370854), 0.0, 1.0)
     return out
 
 # ops: mul=567 add=386 neg=47 div=50 sqrt=31 trig=20 (atan=20) cmp=194
@@ -2253,7 +2253,7 @@ def _ik_quaternion(pose):
     out[..., 61] = t200*(1.0 - v322)
     out[..., 62] = t201
     out[..., 63] = t201*(1.0 - v403)
-    out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
+    out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1045191.3700370854), 0.0, 1.0)
     return out
 
 # ops: mul=657 add=454 neg=52 div=57 sqrt=36 trig=22 (atan=22) cmp=218
@@ -3069,7 +3069,7 @@ def _ik_dualquat(pose):
     out[..., 61] = t237*(1.0 - v367)
     out[..., 62] = t238
     out[..., 63] = t238*(1.0 - v461)
-    out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1e+300), 0.0, 1.0)
+    out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1045191.3700370854), 0.0, 1.0)
     return out
 
 
@@ -3079,36 +3079,66 @@ _FK = {"dh": _fk_dh, "poe": _fk_poe, "quaternion": _fk_quaternion, "dualquat": _
 MAX_SOLUTIONS = 8
 IK_FORMS = ("dh", "poe", "quaternion", "dualquat", )
 DEFAULT_IK_FORM = "poe"
+#: Poses with |x| + |y| + |z| >= this (m; 1e+06 times the arm's length scale) are rejected.
+IK_POSITION_LIMIT = 1045191.3700370854
 _IK = {"dh": _ik_dh, "poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _ik_dualquat}
 
 
 #: q (..., MAX_SOLUTIONS, N_JOINTS), NaN where a branch does not exist;
-#: valid, exact, least_squares, singular: (..., MAX_SOLUTIONS) bool.
-IKSolutions = collections.namedtuple("IKSolutions", "q valid exact least_squares singular")
+#: valid, exact, least_squares, singular: (..., MAX_SOLUTIONS) bool;
+#: rejected (...,) bool: the pose was rejected (the C returns -1), nothing is valid.
+IKSolutions = collections.namedtuple("IKSolutions", "q valid exact least_squares singular rejected")
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _matrix_pose, the formulation's _ik_*)
+# ops: mul=0 add=2 neg=0 div=0 sqrt=1 trig=0 cmp=7 (the rigid-transform checks; calls _matrix_pose)
+def _rigid_matrix_pose(m):
+    """(..., 4, 4) -> (..., 7) unit-quaternion poses; ValueError for a finite
+    matrix that is not a rigid transform (last row 0 0 0 1 to 1e-6, R^T R = I
+    to 2e-06, det R > 0); matrices with NaN/inf give NaN poses (rejected)."""
+    finite = np.isfinite(m).all(axis=(-2, -1))
+    R = m[..., :3, :3]
+    row = np.abs(m[..., 3, :] - np.array([0.0, 0.0, 0.0, 1.0])).max(axis=-1)
+    orth = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
+    det = np.einsum("...i,...i->...", R[..., 0, :], np.cross(R[..., 1, :], R[..., 2, :]))
+    wrong = finite & ~((row <= 1e-6) & (orth <= 2e-06) & (det > 0))
+    if wrong.any():
+        i = tuple(int(k) for k in np.argwhere(wrong)[0])
+        what = ("its last row is not 0 0 0 1" if not row[i] <= 1e-6 else
+                "its rotation is not orthonormal" if not orth[i] <= 2e-06 else
+                "its rotation is a reflection")
+        raise ValueError(f"pose matrix{' ' + str(list(i)) if i else ''} is not a rigid transform: {what} "
+                         f"(last row off by {row[i]:.3g}, |R^T R - I| = {orth[i]:.3g}, det R = {det[i]:.6g})")
+    pose = _matrix_pose(m.reshape(m.shape[:-2] + (16,)))
+    pose[..., 3:] /= np.sqrt(np.sum(pose[..., 3:] ** 2, axis=-1, keepdims=True))
+    pose[~finite] = np.nan
+    return pose
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, the formulation's _ik_*)
 def ik(pose, form=None):
     """Every IK solution of poses (..., 7) = (x, y, z, qw, qx, qy, qz) or
-    matrices (..., 4, 4).  Poses with NaN/inf or a quaternion norm off by more
-    than 1e-6 have no valid solution."""
+    matrices (..., 4, 4).  A pose with NaN/inf, a quaternion norm off 1 by more
+    than 1e-6 or |x| + |y| + |z| >= IK_POSITION_LIMIT is rejected (the C
+    returns -1): rejected is True there and no solution is valid.  A finite
+    matrix that is not a rigid transform raises ValueError."""
     pose = np.asarray(pose, dtype=float)
-    if pose.shape[-2:] == (4, 4):
-        pose = _matrix_pose(pose.reshape(pose.shape[:-2] + (16,)))
-    if pose.ndim == 0 or pose.shape[-1] != 7:
-        raise ValueError(f"pose must have shape (..., 7) or (..., 4, 4), got {pose.shape}")
     form = DEFAULT_IK_FORM if form is None else form
     if form not in _IK:
         raise ValueError(f"unknown IK formulation {form!r}; this robot has {', '.join(IK_FORMS)}")
-    with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+    with np.errstate(all="ignore"):
+        if pose.ndim >= 2 and pose.shape[-2:] == (4, 4):
+            pose = _rigid_matrix_pose(pose)
+        elif pose.ndim == 0 or pose.shape[-1] != 7:
+            raise ValueError(f"pose must have shape (..., 7) or (..., 4, 4), got {pose.shape}")
         out = _IK[form](pose)
     batch = pose.shape[:-1]
     q = out[..., 0:48].reshape(batch + (MAX_SOLUTIONS, N_JOINTS))
-    flags = out[..., 48:56].astype(int)
-    valid = out[..., 56:64].astype(bool) & ~out[..., 64:65].astype(bool)
+    rejected = out[..., 64:65][..., 0] != 0.0
+    valid = (out[..., 56:64] == 1.0) & ~rejected[..., None]
+    flags = np.where(valid, out[..., 48:56], 0.0).astype(int)
     q = np.where(valid[..., None], q, np.nan)
     return IKSolutions(q, valid, valid & (flags & 1).astype(bool), valid & (flags & 2).astype(bool),
-                       valid & (flags & 4).astype(bool))
+                       valid & (flags & 4).astype(bool), rejected)
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0
 def _joints(q):
@@ -3130,7 +3160,7 @@ def _form(form):
 def fk(q, form=None):
     """Tool pose (..., 7) = (x, y, z, qw, qx, qy, qz), qw >= 0, for joints q (..., 6)."""
     q = _joints(q)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(all="ignore"):
         return _FK[_form(form)](q)
 
 
@@ -3144,7 +3174,10 @@ def fk_matrix(q, form=None):
 def pose_to_matrix(pose):
     """(..., 7) poses -> (..., 4, 4) matrices."""
     pose = np.asarray(pose, dtype=float)
-    m = _pose_matrix(pose)
+    if pose.ndim == 0 or pose.shape[-1] != 7:
+        raise ValueError(f"pose must have shape (..., 7), got {pose.shape}")
+    with np.errstate(all="ignore"):
+        m = _pose_matrix(pose)
     out = np.zeros(pose.shape[:-1] + (4, 4))
     out[..., :3, :] = m.reshape(pose.shape[:-1] + (3, 4))
     out[..., 3, 3] = 1.0

@@ -901,7 +901,7 @@ int staubli_tx60l_ik_dh(const double pose[7], double q[][STAUBLI_TX60L_N_JOINTS]
     ok[5] = t85*(1.0 - v341);
     ok[6] = t86;
     ok[7] = t86*(1.0 - v414);
-    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1e+300 ? 0.0 : 1.0);
+    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1295154.4309463638 ? 0.0 : 1.0);
     if (bad[0] != 0.0) {
         return -1;
     }
@@ -1475,7 +1475,7 @@ int staubli_tx60l_ik_poe(const double pose[7], double q[][STAUBLI_TX60L_N_JOINTS
     ok[5] = t66*(1.0 - v264);
     ok[6] = t67;
     ok[7] = t67*(1.0 - v324);
-    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1e+300 ? 0.0 : 1.0);
+    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1295154.4309463638 ? 0.0 : 1.0);
     if (bad[0] != 0.0) {
         return -1;
     }
@@ -2274,7 +2274,7 @@ int staubli_tx60l_ik_quaternion(const double pose[7], double q[][STAUBLI_TX60L_N
     ok[5] = t200*(1.0 - v322);
     ok[6] = t201;
     ok[7] = t201*(1.0 - v403);
-    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1e+300 ? 0.0 : 1.0);
+    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1295154.4309463638 ? 0.0 : 1.0);
     if (bad[0] != 0.0) {
         return -1;
     }
@@ -3168,7 +3168,7 @@ int staubli_tx60l_ik_dualquat(const double pose[7], double q[][STAUBLI_TX60L_N_J
     ok[5] = t237*(1.0 - v367);
     ok[6] = t238;
     ok[7] = t238*(1.0 - v461);
-    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1e+300 ? 0.0 : 1.0);
+    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1295154.4309463638 ? 0.0 : 1.0);
     if (bad[0] != 0.0) {
         return -1;
     }

@@ -21,9 +21,12 @@ void staubli_tx60l_fk_dualquat(const double q[], double pose[7]);
 void staubli_tx60l_fk(const double q[], double pose[7]);
 
 #define STAUBLI_TX60L_MAX_SOLUTIONS 8
+/* positions with |x| + |y| + |z| >= this (m; 1e+06 times the arm's length scale) are rejected */
+#define STAUBLI_TX60L_IK_POSITION_LIMIT 1295154.4309463638
 /* IK: writes the solutions packed first, flags bit 0 exact, bit 1 least-squares,
  * bit 2 singular; returns their count, or -1 (nothing written) for a pose with
- * NaN/inf or a quaternion norm off 1 by more than 1e-6. */
+ * NaN/inf, a quaternion norm off 1 by more than 1e-6, or a position at or beyond
+ * STAUBLI_TX60L_IK_POSITION_LIMIT. For every other pose the solutions are finite. */
 int staubli_tx60l_ik_dh(const double pose[7], double q[][STAUBLI_TX60L_N_JOINTS], int flags[]);
 int staubli_tx60l_ik_poe(const double pose[7], double q[][STAUBLI_TX60L_N_JOINTS], int flags[]);
 int staubli_tx60l_ik_quaternion(const double pose[7], double q[][STAUBLI_TX60L_N_JOINTS], int flags[]);

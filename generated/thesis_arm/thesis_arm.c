@@ -865,7 +865,7 @@ int thesis_arm_ik_dh(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int 
     ok[5] = t83*(1.0 - v340);
     ok[6] = t84;
     ok[7] = t84*(1.0 - v413);
-    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1e+300 ? 0.0 : 1.0);
+    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 707548.5849042453 ? 0.0 : 1.0);
     if (bad[0] != 0.0) {
         return -1;
     }
@@ -1435,7 +1435,7 @@ int thesis_arm_ik_poe(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int
     ok[5] = t64*(1.0 - v263);
     ok[6] = t65;
     ok[7] = t65*(1.0 - v323);
-    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1e+300 ? 0.0 : 1.0);
+    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 707548.5849042453 ? 0.0 : 1.0);
     if (bad[0] != 0.0) {
         return -1;
     }
@@ -2226,7 +2226,7 @@ int thesis_arm_ik_quaternion(const double pose[7], double q[][THESIS_ARM_N_JOINT
     ok[5] = t199*(1.0 - v318);
     ok[6] = t200;
     ok[7] = t200*(1.0 - v399);
-    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1e+300 ? 0.0 : 1.0);
+    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 707548.5849042453 ? 0.0 : 1.0);
     if (bad[0] != 0.0) {
         return -1;
     }
@@ -3057,7 +3057,7 @@ int thesis_arm_ik_dualquat(const double pose[7], double q[][THESIS_ARM_N_JOINTS]
     ok[5] = t223*(1.0 - v334);
     ok[6] = t224;
     ok[7] = t224*(1.0 - v415);
-    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 1e+300 ? 0.0 : 1.0);
+    bad[0] = (fabs(v0 - 1.0) <= 2e-06 && fabs(pose[0]) + fabs(pose[1]) + fabs(pose[2]) < 707548.5849042453 ? 0.0 : 1.0);
     if (bad[0] != 0.0) {
         return -1;
     }

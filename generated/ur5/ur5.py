@@ -516,7 +516,7 @@ def _form(form):
 def fk(q, form=None):
     """Tool pose (..., 7) = (x, y, z, qw, qx, qy, qz), qw >= 0, for joints q (..., 6)."""
     q = _joints(q)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    with np.errstate(all="ignore"):
         return _FK[_form(form)](q)
 
 
@@ -530,7 +530,10 @@ def fk_matrix(q, form=None):
 def pose_to_matrix(pose):
     """(..., 7) poses -> (..., 4, 4) matrices."""
     pose = np.asarray(pose, dtype=float)
-    m = _pose_matrix(pose)
+    if pose.ndim == 0 or pose.shape[-1] != 7:
+        raise ValueError(f"pose must have shape (..., 7), got {pose.shape}")
+    with np.errstate(all="ignore"):
+        m = _pose_matrix(pose)
     out = np.zeros(pose.shape[:-1] + (4, 4))
     out[..., :3, :] = m.reshape(pose.shape[:-1] + (3, 4))
     out[..., 3, 3] = 1.0
