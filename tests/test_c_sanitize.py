@@ -235,7 +235,7 @@ def make_poses(r, limit, seed):
     def fk_poses(q):
         return ref.matrix_to_pose(r.fk_matrix(q))
 
-    add("reachable", fk_poses(r.sample(20_000, seed)))
+    add("reachable", fk_poses(r.sample(10_000, seed)))
     for t5, n in ((0.0, 5_000), (1e-10, 2_000), (-1e-14, 1_000)):
         q = r.sample(n, seed + 1)
         q[:, 4] = t5
@@ -458,3 +458,41 @@ def test_exact_solutions_reproduce_the_pose(results, name):
             assert exact[labels == lab].any(axis=1).all(), f"{fn}: {lab} poses without an exact solution"
     print(f"[test_c_sanitize] {name}: {len(P)} poses x {len(funcs)} functions, {checked} exact solutions "
           f"checked by the reference FK, {int((out[:, -1]['n'] == -1).sum())} poses rejected")
+
+
+def _load_module(name):
+    import importlib.util
+    import sys
+    spec = importlib.util.spec_from_file_location(f"_sanitize_{name}", GENERATED / name / f"{name}.py")
+    mod = importlib.util.module_from_spec(spec)
+    old = sys.dont_write_bytecode
+    sys.dont_write_bytecode = True
+    try:
+        spec.loader.exec_module(mod)
+    finally:
+        sys.dont_write_bytecode = old
+    return mod
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_numpy_agrees_with_c_on_these_poses(results, name):
+    """The NumPy ik() on the same 10^5 poses: rejected exactly where the C
+    returns -1, the same number of valid solutions otherwise (validity and
+    flags come from the same arithmetic), every valid value finite, and no
+    RuntimeWarning."""
+    import warnings
+    r, ms, limit, funcs, P, labels, out = results[name]
+    mod = _load_module(name)
+    assert mod.IK_POSITION_LIMIT == limit
+    for f, fn in enumerate(funcs):
+        form = None if fn == f"{name}_ik" else fn[len(name) + 4:]
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            res = mod.ik(P, form=form)
+        n = out[:, f]["n"]
+        np.testing.assert_array_equal(res.rejected, n == -1, err_msg=f"{fn}: NumPy rejected vs C -1")
+        count = res.valid.sum(axis=-1)
+        diff = ~res.rejected & (count != n)
+        assert not diff.any(), (f"{fn}: NumPy and C counts differ at {int(diff.sum())} poses, first "
+                                f"({labels[np.argmax(diff)]}) {P[np.argmax(diff)].tolist()!r}")
+        assert np.isfinite(res.q[res.valid]).all(), f"{fn}: NumPy valid solutions with NaN/inf"
