@@ -12,7 +12,8 @@ that ASan sees any write past them), and writes the count, the solution rows
 and the flags to a binary file that this module reads.
 
 Poses: reachable ones (reference FK of random joints), singular ones (wrist
-θ5 = 0 and 1e-10, elbow stretched and folded, wrist centre on axis 1),
+θ5 = 0 and 1e-10, elbow stretched and folded, wrist centre on axis 1 or, with
+a shoulder offset, as near to it as it gets),
 unreachable ones, huge positions (1e10 … 1e300 m and the rejection bound
 itself, ± a few ulps), denormal and signed-zero components, quaternion norms
 at the 1e-6 tolerance edge, NaN/inf components and random bit patterns.
@@ -214,6 +215,34 @@ def elbow_extremes(r):
     return t_max, (t_max + math.pi if t_max <= 0 else t_max - math.pi)
 
 
+def nearest_axis1_theta2(r, q):
+    """θ2 that puts the wrist centre at its least distance from axis 1 (on it,
+    without a shoulder offset): with axes 1, 2 meeting in o and n = k1 × k2,
+    g(θ2) = (w − o)·n vanishes; at θ1 = 0, g = c + A cos θ2 + B sin θ2 (w moves
+    on a circle about axis 2), fitted at three angles, one root chosen at random
+    per sample.  Rotating about axis 1 keeps the distance, so θ1 stays."""
+    j = r.joints
+    o, _ = line_meet(j[0].axis, j[0].point, j[1].axis, j[1].point)
+    nv = np.cross(j[0].axis, j[1].axis)
+    nv /= np.linalg.norm(nv)
+
+    def g(t2):
+        qq = q.copy()
+        qq[:, 0] = 0.0
+        qq[:, 1] = t2
+        return (wrist_centre(r, r.fk_matrix(qq)) - o) @ nv
+
+    g0, g1, g2 = g(0.0), g(math.pi / 2), g(math.pi)
+    c, A = 0.5 * (g0 + g2), 0.5 * (g0 - g2)
+    B = g1 - c
+    rho = np.hypot(A, B)
+    sign = np.where(np.arange(len(q)) % 2 == 0, 1.0, -1.0)
+    t2 = np.arctan2(B, A) + sign * np.arccos(np.clip(-c / rho, -1.0, 1.0))
+    t2 = np.mod(t2 + math.pi, 2 * math.pi) - math.pi
+    assert np.abs(g(t2)).max() < 1e-12, f"{r.name}: the wrist centre is not nearest axis 1"
+    return t2
+
+
 def random_quats(rng, n):
     qv = rng.normal(size=(n, 4))
     return qv / np.linalg.norm(qv, axis=1, keepdims=True)
@@ -245,9 +274,12 @@ def make_poses(r, limit, seed):
         q = r.sample(2_000, seed + 2)
         q[:, 2] = t3
         add(f"elbow {what}", fk_poses(q))
+    q = r.sample(3_000, seed + 7)
+    q[:, 1] = nearest_axis1_theta2(r, q)
+    add("wrist centre nearest axis 1", fk_poses(q))
     # wrist centre on axis 1 (for an arm with a shoulder offset: unreachable,
     # least-squares): w = p1 + h k1, p = w − R M⁻¹ p_w
-    n = 4_000
+    n = 2_000
     j1 = r.joints[0]
     h = rng.uniform(-L, L, n)
     w = j1.point + h[:, None] * j1.axis
@@ -454,7 +486,7 @@ def test_exact_solutions_reproduce_the_pose(results, name):
                                  f"pose to {EXACT_TOL:g}; worst ({labels[i]}) residual {res[w]:.3e} at pose "
                                  f"{P[i].tolist()!r}, q = {q[w].tolist()!r}")
         checked += len(res)
-        for lab in ("reachable", "wrist θ5 = 0", "elbow stretched"):
+        for lab in ("reachable", "wrist θ5 = 0", "elbow stretched", "wrist centre nearest axis 1"):
             assert exact[labels == lab].any(axis=1).all(), f"{fn}: {lab} poses without an exact solution"
     print(f"[test_c_sanitize] {name}: {len(P)} poses x {len(funcs)} functions, {checked} exact solutions "
           f"checked by the reference FK, {int((out[:, -1]['n'] == -1).sum())} poses rejected")
