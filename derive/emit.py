@@ -122,7 +122,7 @@ def _c_ik_function(program: Program, robot):
 
 
 def _ik_context(robot, ik_programs):
-    from .ik.derive_ik import DEFAULT_IK_FORM, MAX_SOLUTIONS, POSITION_LIMIT, QUAT_NORM2_TOL, position_limit
+    from .ik.derive_ik import DEFAULT_IK_FORM, MAX_SOLUTIONS, POSITION_LIMIT_TEXT, QUAT_NORM2_TOL, position_limit
     forms = list(ik_programs)
     first = next(iter(ik_programs.values()))
     sizes = [len(o.exprs) for o in first.outputs]
@@ -131,7 +131,7 @@ def _ik_context(robot, ik_programs):
     return dict(forms=forms, forms_tuple="(" + "".join(f"{json.dumps(f)}, " for f in forms) + ")",
                 default=DEFAULT_IK_FORM if DEFAULT_IK_FORM in forms else forms[0],
                 max_solutions=MAX_SOLUTIONS, position_limit=repr(position_limit(robot)),
-                position_factor=f"{POSITION_LIMIT:g}",
+                position_factor=POSITION_LIMIT_TEXT,
                 norm2_tol=repr(QUAT_NORM2_TOL), q_slice=sl(0), flag_slice=sl(1), ok_slice=sl(2),
                 bad_slice=sl(3), functions=[_c_ik_function(p, robot) for p in ik_programs.values()])
 

@@ -57,6 +57,8 @@ QUAT_NORM2_TOL = 2e-6
 #: program finite (the SP1 tests form fourth powers of coordinates, which
 #: overflow from about 1e77 m).
 POSITION_LIMIT = 1e6
+#: POSITION_LIMIT as written in comments and messages
+POSITION_LIMIT_TEXT = "1e6"
 
 
 def position_limit(robot: Robot) -> float:
@@ -94,7 +96,7 @@ def explain_generated() -> str:
             f"returned) when |x⊥||z⊥| <= {FREE_TOL ** 0.5:g} L², flagged singular below "
             f"{SING_TOL ** 0.5:g} L²; the wrist is singular when sin θ5 <= {WRIST_SING_TOL:g} "
             f"(θ4 = 0 below {WRIST_FREE_TOL:g}); poses with |q|² off 1 by more than "
-            f"{QUAT_NORM2_TOL:g}, non-finite, or with |x| + |y| + |z| >= {POSITION_LIMIT:g} L are "
+            f"{QUAT_NORM2_TOL:g}, non-finite, or with |x| + |y| + |z| >= {POSITION_LIMIT_TEXT} L are "
             "rejected; wrist singularity: θ4 = 0 and θ6 takes "
             "the sum; with axes 4 ∥ 6 and 5 ⟂ 4 the second wrist solution is the flip "
             "(θ4 + π, −θ5, θ6 + π)")

@@ -21,7 +21,7 @@ void puma560_fk_dualquat(const double q[], double pose[7]);
 void puma560_fk(const double q[], double pose[7]);
 
 #define PUMA560_MAX_SOLUTIONS 8
-/* positions with |x| + |y| + |z| >= this (m; 1e+06 times the arm's length scale) are rejected */
+/* positions with |x| + |y| + |z| >= this (m; 1e6 times the arm's length scale) are rejected */
 #define PUMA560_IK_POSITION_LIMIT 1202043.5056186612
 /* IK: writes the solutions packed first, flags bit 0 exact, bit 1 least-squares,
  * bit 2 singular; returns their count, or -1 (nothing written) for a pose with

@@ -3147,7 +3147,7 @@ _FK = {"dh": _fk_dh, "poe": _fk_poe, "quaternion": _fk_quaternion, "dualquat": _
 MAX_SOLUTIONS = 8
 IK_FORMS = ("dh", "poe", "quaternion", "dualquat", )
 DEFAULT_IK_FORM = "poe"
-#: Poses with |x| + |y| + |z| >= this (m; 1e+06 times the arm's length scale) are rejected.
+#: Poses with |x| + |y| + |z| >= this (m; 1e6 times the arm's length scale) are rejected.
 IK_POSITION_LIMIT = 1202043.5056186612
 _IK = {"dh": _ik_dh, "poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _ik_dualquat}
 

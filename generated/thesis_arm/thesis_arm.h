@@ -21,7 +21,7 @@ void thesis_arm_fk_dualquat(const double q[], double pose[7]);
 void thesis_arm_fk(const double q[], double pose[7]);
 
 #define THESIS_ARM_MAX_SOLUTIONS 8
-/* positions with |x| + |y| + |z| >= this (m; 1e+06 times the arm's length scale) are rejected */
+/* positions with |x| + |y| + |z| >= this (m; 1e6 times the arm's length scale) are rejected */
 #define THESIS_ARM_IK_POSITION_LIMIT 707548.5849042453
 /* IK: writes the solutions packed first, flags bit 0 exact, bit 1 least-squares,
  * bit 2 singular; returns their count, or -1 (nothing written) for a pose with
