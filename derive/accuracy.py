@@ -9,11 +9,11 @@ returns and why.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 
 import numpy as np
 
+from .argparsing import ArgumentParser
 from . import genmod
 from .arm3d import Arm, matrix_to_pose, pose_errors, wrap
 from .robot import printable
@@ -135,7 +135,7 @@ def run(robot_spec, n_random=1000, seed=0):
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="derive accuracy",
+    p = ArgumentParser(prog="derive accuracy",
                                 description="IK accuracy on the seed's table 6.5/6.6 inputs and random poses")
     p.add_argument("robot", nargs="?", default="staubli_tx60")
     p.add_argument("-n", type=int, default=1000, help="random joint vectors (default 1000)")

@@ -15,7 +15,6 @@ two PNG bar charts, and a section in BENCHMARKS.md.
 """
 from __future__ import annotations
 
-import argparse
 import datetime as _dt
 import os
 import platform
@@ -31,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .argparsing import ArgumentParser
 from . import genmod
 
 CC = os.environ.get("CC", "cc")
@@ -637,7 +637,7 @@ def _rel(p: Path, base: Path) -> str:
 
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    ap = argparse.ArgumentParser(prog="derive bench", description=__doc__.split("\n\n")[0])
+    ap = ArgumentParser(prog="derive bench", description=__doc__.split("\n\n")[0])
     ap.add_argument("robot", nargs="?", default="staubli_tx60")
     ap.add_argument("--out", default="bench", help="directory of the PNG charts (default: bench)")
     ap.add_argument("--markdown", default="BENCHMARKS.md",

@@ -1,15 +1,15 @@
 """Command line: argument parsing and progress only."""
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 
+from .argparsing import ArgumentParser
 from .robot import RobotError, printable
 
 
 def _parser():
-    p = argparse.ArgumentParser(
+    p = ArgumentParser(
         prog="derive",
         description="Derive closed-form kinematics of a serial arm and emit NumPy and C solvers.")
     p.add_argument("robot", help="a shipped robot name, or a path to a .yaml robot/D-H file or a .urdf")
@@ -35,7 +35,7 @@ def _parser():
 
 
 def tables_main(argv) -> int:
-    p = argparse.ArgumentParser(prog="derive tables",
+    p = ArgumentParser(prog="derive tables",
                                 description="The seed's op-count tables 6.2, 6.3 and section 6.2, "
                                             "literal counts beside the seed's, and derived counts")
     p.add_argument("--format", choices=("markdown", "csv", "latex"), default="markdown")

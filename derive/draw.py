@@ -5,13 +5,13 @@ grey segment along +d, which tells the wrist flips apart), with the target
 frame, the solution's flags and its pose error in the title."""
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from .argparsing import ArgumentParser
 from . import arm3d, genmod
 from .robot import RobotError, printable
 
@@ -80,7 +80,7 @@ def draw(robot_spec: str, pose, out, generated=None) -> tuple:
 
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    ap = argparse.ArgumentParser(prog="derive draw", description=__doc__.split("\n\n")[0])
+    ap = ArgumentParser(prog="derive draw", description=__doc__.split("\n\n")[0])
     ap.add_argument("robot", help="a shipped robot name or a robot file")
     ap.add_argument("--pose", required=True, help="x,y,z,qw,qx,qy,qz (metres, unit quaternion)")
     ap.add_argument("--out", default=None, help="PNG file (default: ROBOT_ik.png)")

@@ -40,7 +40,7 @@ from .algebra import dualquat as dq
 from .algebra import quaternion as qa
 from .algebra.se3 import dh_matrix, numeric_cos_sin, rodrigues
 from .loaders.dh import dh_variable_values
-from .program import Assign, Branch, Builder, Names, Output, Program, branch, cse
+from .program import Assign, Builder, Names, Output, Program, branch, cse
 from .robot import Robot
 
 FORMS = ("dh", "poe", "quaternion", "dualquat")

@@ -23,7 +23,6 @@ and ``KIND.gif`` (the animation, matplotlib's Pillow writer).
 """
 from __future__ import annotations
 
-import argparse
 import csv
 import math
 import sys
@@ -33,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .argparsing import ArgumentParser
 from . import arm3d, genmod
 from .arm3d import Arm, qaxis, qmul, transform, rot_z, wrap
 
@@ -470,7 +470,7 @@ def run(kind, out_dir="sim", steps=200, frames=36, generated=None, write=True) -
 
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    ap = argparse.ArgumentParser(prog="derive simulate",
+    ap = ArgumentParser(prog="derive simulate",
                                  description="The seed's section 6.1 simulations with the "
                                              "generated staubli_tx60 solvers")
     ap.add_argument("kind", choices=KINDS + ("all",))

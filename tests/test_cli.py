@@ -59,3 +59,15 @@ def test_explain_succeeds_for_fk_only_arms(capsys):
     assert main(["franka_panda", "--explain", "-q"]) == 0
     out = capsys.readouterr().out
     assert "axis structure of franka_panda" in out and "no IK plan" in out
+
+
+def test_command_line_errors_are_one_line(capsys):
+    import pytest
+    for argv in ([], ["staubli_tx60", "--nosuch"], ["draw", "staubli_tx60", "--pose", "1,2"],
+                 ["simulate", "nosuch"], ["bench", "--quick", "--nosuch"], ["accuracy", "-n", "x"],
+                 ["tables", "--format", "docx"]):
+        with pytest.raises(SystemExit) as e:
+            main(argv)
+        err = capsys.readouterr().err
+        assert e.value.code == 2 and len(err.strip().splitlines()) == 1, (argv, err)
+        assert err.startswith("derive") and "error:" in err

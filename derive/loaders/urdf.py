@@ -24,8 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..robot import (number_problem, PRISMATIC, REVOLUTE, Joint, Robot, RobotError, exact_number,
-                     normalise_axis, printable, validate)
+from ..robot import (PRISMATIC, REVOLUTE, Joint, Robot, RobotError, exact_number, number_problem,
+                     normalise_axis, validate)
 
 #: Largest URDF read (bytes); a URDF with meshes referenced by name is rarely over 1 MB.
 MAX_URDF_BYTES = 32 << 20
