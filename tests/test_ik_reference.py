@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from derive.ik.plan import FAMILY_INTERSECTING, FAMILY_PARALLEL, Plan, plan, solve
+from derive.ik.plan import FAMILY_INTERSECTING, FAMILY_PARALLEL, FAMILY_THREE_PARALLEL, Plan, plan, solve
 from derive.ik.structure import ANGLE_TOL, DISTANCE_TOL_REL, analyse
 from derive.ik.subproblems import EXACT, FLAGS, LEAST_SQUARES, SINGULAR, sp1, sp2, sp3, sp4
 from derive.loaders import load
@@ -393,9 +393,13 @@ def test_plan_is_data(robots):
 
 
 def test_plan_errors(robots):
+    assert plan(load("ur5")).family == FAMILY_THREE_PARALLEL  # no spherical wrist: UR type
     with pytest.raises(RobotError) as e:
-        plan(load("ur5"))
+        plan(load("ur5"), FAMILY_INTERSECTING)
     assert e.value.where == "axes 4, 6" and "spherical wrist" in str(e.value)
+    with pytest.raises(RobotError) as e:
+        plan(robots["staubli_tx60"], FAMILY_THREE_PARALLEL)
+    assert "axes 3, 4 are not parallel" in str(e.value)  # the TX60 has 2 ∥ 3 only
     with pytest.raises(RobotError) as e:
         plan(load("franka_panda"))
     assert e.value.where == "joints"
