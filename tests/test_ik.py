@@ -4,8 +4,8 @@ the independent reference FK in tests/reference.py.
 Robots: the shipped 6R spherical-wrist arms (staubli_tx60, staubli_tx60l,
 thesis_arm, puma560), random arms of both closed-form families written as
 robot files by this module (axes 1, 2 intersecting; axes 2 ∥ 3 with a
-shoulder offset so that axes 1, 2 are skew), and ur5 / franka_panda, for
-which no IK may be generated.  Every robot is generated once per session with
+shoulder offset so that axes 1, 2 are skew), and franka_panda, for which no
+IK may be generated (the UR family, ur5 included, is in test_ik_ur.py).  Every robot is generated once per session with
 ``derive.cli.main([robot, '--out', dir, '-q'])`` (two worker processes), the
 NumPy module imported and the C file compiled with the strict flags.
 
@@ -36,7 +36,7 @@ import reference as ref
 TWO_PI = 2.0 * math.pi
 
 SHIPPED_IK = ("staubli_tx60", "staubli_tx60l", "thesis_arm", "puma560")
-NO_IK = ("ur5", "franka_panda")
+NO_IK = ("franka_panda",)  # ur5: tests/test_ik_ur.py
 MAX_SOLUTIONS = 8
 
 N_SHIPPED = 10_000          # random joint vectors per shipped robot

@@ -29,7 +29,7 @@ import sympy as sp
 from ..fk import _meet
 from ..program import Builder, Names, Output, Program, cse
 from ..robot import Robot, RobotError
-from .plan import FAMILY_INTERSECTING, plan as make_plan
+from .plan import FAMILY_INTERSECTING, FAMILY_THREE_PARALLEL, plan as make_plan
 
 #: Discriminants below -CLAMP_TOL (relative) are least-squares (clamped beyond round-off).
 CLAMP_TOL = 1e-10
@@ -49,6 +49,9 @@ FREE_TOL = 1e-60
 #: below WRIST_FREE_TOL θ4 is set to 0 and θ6 takes the sum.
 WRIST_SING_TOL = 1e-9
 WRIST_FREE_TOL = 1e-13
+#: Three-parallel family: the θ6 pair |x⊥|²|z⊥|² below this (θ5 within ~1e-11 of
+#: axis 6 ∥ 2, 3, 4) sets φ from the position and θ6 takes the rest.
+WRIST3_FREE_TOL = 1e-44
 #: C and NumPy reject poses whose quaternion norm² is off 1 by more than this.
 QUAT_NORM2_TOL = 2e-6
 #: Coordinates above this (or NaN) are rejected as non-finite.
@@ -330,12 +333,13 @@ def _dh_wrist(b, wr: DHWrist, R, arm_cs):
 ALGEBRAS = {"dh": MatrixAlgebra, "poe": MatrixAlgebra, "quaternion": QuaternionAlgebra, "dualquat": DualQuaternionAlgebra}
 
 
-def _sp4_const(b, A, B, E, rho2, tag):
+def _sp4_const(b, A, B, E, rho2, tag, disc=None):
     """A cos θ + B sin θ = E with constant A, B (ρ² = A² + B² > 0): both roots
-    as (c, s) pairs, least-squares and double-root indicators."""
+    as (c, s) pairs, least-squares and double-root indicators.  ``disc``, if
+    given, is ρ² − E² computed by the caller without cancellation."""
     rho = sp.sqrt(rho2)
     Ec = b.s(sp.Max(sp.Min(E, rho), -rho))
-    disc = b.s(rho2 - Ec * Ec)
+    disc = b.s(rho2 - Ec * Ec) if disc is None else b.s(disc)
     root = b.s(sp.sqrt(sp.Max(disc, 0)))
     ls = b.s(ind(sp.StrictGreaterThan(sp.Abs(E), rho * (1 + CLAMP_TOL))))
     near = b.s(ind(sp.LessThan(disc, NEAR_TOL * rho2)))
@@ -382,6 +386,12 @@ def _sp1(b, k, x, z, L4, normalise=True):
     kx, kz = dot(k, x), dot(k, z)
     cp = b.s(dot(x, z) - kx * kz)
     spp = b.s(dot(k, cross(x, z)))
+    return _pair(b, cp, spp, L4, normalise)
+
+
+def _pair(b, cp, spp, L4, normalise=True):
+    """(cos θ, sin θ) from the unnormalised pair (c', s') of an SP1 (see
+    :func:`_sp1`): θ = 0 (singular) when the pair vanishes."""
     n2 = b.s(cp * cp + spp * spp)
     cond = sp.LessThan(n2, FREE_TOL * L4)
     sing = b.s(ind(sp.LessThan(n2, SING_TOL * L4)))
@@ -506,9 +516,10 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Progra
     p = [tuple(j.point) for j in r.joints]
     L = sp.nsimplify(robot.length_scale())
     L2, L4 = L * L, L ** 4
-    pw = _meet(r, 3, 4, robot.length_scale())
-    if pw is None:
-        raise RobotError(robot.origin or robot.name, "axes 4, 5", "do not meet")
+    if pl.family != FAMILY_THREE_PARALLEL:
+        pw = _meet(r, 3, 4, robot.length_scale())
+        if pw is None:
+            raise RobotError(robot.origin or robot.name, "axes 4, 5", "do not meet")
     from ..algebra.quaternion import to_matrix
     MR = to_matrix(r.home_orientation).applyfunc(sp.nsimplify)
     Mt = tuple(r.home_position)
@@ -523,6 +534,9 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Progra
     bad = sp.Piecewise((0, sp.And(sp.LessThan(sp.Abs(n2 - 1), QUAT_NORM2_TOL),
                                   sp.StrictLessThan(sp.Abs(px) + sp.Abs(py) + sp.Abs(pz), FINITE_LIMIT))),
                        (1, True))
+    if pl.family == FAMILY_THREE_PARALLEL:
+        qout, flags, valids = _three_parallel(b, rot, robot, r, k, p, MRt, Mt, L4)
+        return _program(b, form, pl, pose, qout, flags, valids, bad)
     # wrist centre of the target: w = T M⁻¹ p_w
     v = tuple(sp.expand(x) for x in MRt * sp.Matrix(sub(pw, Mt)))
     # the wrist axes 4 and 5 in the tool frame (for the dual-quaternion form)
@@ -645,6 +659,10 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Progra
             flags.append(1 + ls + 4 * sing)
             # the flip of the wrist-singular representative repeats it: dup45 drops it
             valids.append(valid * (1 - dup45 if i45 else 1))
+    return _program(b, form, pl, pose, qout, flags, valids, bad)
+
+
+def _program(b, form, pl, pose, qout, flags, valids, bad):
     outs = [Output(n, [sp.sympify(e) for e in es])
             for n, es in (("qs", qout), ("fl", flags), ("ok", valids), ("bad", [bad]))]
     prog = Program(name=f"ik_{form}", inputs=[("pose", pose)], statements=b.stmts, outputs=outs,
@@ -654,3 +672,130 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Progra
     out.steps = steps  # the statements as derived (before CSE), step by step
     return out
 
+
+
+def _three_parallel(b, rot, robot, r, k, p, MRt, Mt, L4):
+    """Family three_parallel_two_intersecting (plan.py): every branch, θ1 (2)
+    × θ5 (2) × θ3 (2).  Returns (q expressions, flags, valid indicators)."""
+    src = robot.origin or robot.name
+    Ls = robot.length_scale()
+    p56 = _meet(r, 4, 5, Ls)
+    if p56 is None:
+        raise RobotError(src, "axes 5, 6", "do not meet")
+    k1, k2, k3, k4, k5, k6 = k
+    p1, p2, p3 = p[0], p[1], p[2]
+    p4 = add(p[3], scale(sp.nsimplify(dot(k4, sub(p56, p[3]))), k4))  # foot of p_56 on axis 4
+    sig3 = 1 if float(dot(k2, k3)) > 0 else -1
+    sig4 = 1 if float(dot(k2, k4)) > 0 else -1
+    v6 = _unit_exact(cross(k6, k5))
+    u6 = tuple(sp.radsimp(x) for x in cross(k6, v6))
+    b.section(r"target: rotation of the pose and $w = T M^{-1} p_{56}$, where axes 5 and 6 meet")
+    v = tuple(sp.expand(x) for x in MRt * sp.Matrix(sub(p56, Mt)))
+    tool_lines = []
+    for jj in (4, 5):
+        d = tuple(sp.expand(x) for x in MRt * sp.Matrix(k[jj]))
+        tool_lines.append((d, cross(v, d)))
+    wt = rot.wrist_centre(v, tool_lines)
+    g6 = rot.target_rotate(tuple(MRt * sp.Matrix(k6)))
+    gv = rot.target_rotate(tuple(MRt * sp.Matrix(v6)))
+    kap = sp.nsimplify(dot(k1, k2))
+    y = b.vec(sub(wt, p1))
+    dconst = sp.nsimplify(dot(k2, sub(p56, p1)))
+    A = b.s(dot(sub(k2, scale(kap, k1)), y))
+    Bv = b.s(dot(cross(k1, k2), y))
+    E = b.s(dconst - kap * dot(k1, y))
+    b.section(r"SP4 for $\theta_1$: $k_2^T R(k_1, -\theta_1)(w - p_1) = k_2^T (p_{56} - p_1)$")
+    L2 = sp.nsimplify(Ls) ** 2
+    roots1, ls1, near1, dup1, free1 = _sp4_var(b, A, Bv, E, "1", L2)
+    # θ5: k2ᵀ R(k5, θ5) k6 = A5 cos θ5 + B5 sin θ5 + m5 = k2ᵀ R_w k6
+    m5 = sp.nsimplify(dot(k5, k6) * dot(k2, k5))
+    A5 = sp.nsimplify(dot(k2, sub(k6, scale(dot(k5, k6), k5))))
+    B5 = sp.nsimplify(dot(k2, cross(k5, k6)))
+    rho5 = sp.nsimplify(A5 * A5 + B5 * B5)
+    if rho5 == 0:
+        raise RobotError(src, "axes 5, 6", "θ5 does not change the k2 component of axis 6")
+    # in the plane: distances from axis 2
+    P = lambda vv: sub(vv, scale(dot(k2, vv), k2))
+    u = P(sub(p4, p3))
+    a = P(sub(p3, p2))
+    A3 = sp.nsimplify(dot(a, sub(u, scale(dot(k3, u), k3))))
+    B3 = sp.nsimplify(dot(a, cross(k3, u)))
+    C3 = sp.nsimplify(dot(a, k3) * dot(k3, u))
+    rho3 = sp.nsimplify(A3 * A3 + B3 * B3)
+    if rho3 == 0:
+        raise RobotError(src, "axes 2, 3", "θ3 does not change the distance of axis 4 from axis 2")
+    off = sub(p56, p4)
+    roff = sp.sqrt(sp.nsimplify(dot(off, off)))
+    dmid = sp.Max(sp.sqrt(sp.nsimplify(dot(u, u))), sp.sqrt(sp.nsimplify(dot(a, a))))
+    qout, flags, valids = [], [], []
+    for i1, (c1, s1) in enumerate(roots1):
+        b.section(rf"SP4 for $\theta_5$ (root {i1 + 1} of $\theta_1$): "
+                  r"$k_2^T R(k_5, \theta_5) k_6 = k_2^T R_1^T R_g k_6$")
+        z6 = rot.undo([(k1, c1, s1)], g6)  # R_w k6
+        zv = rot.undo([(k1, c1, s1)], gv)  # R_w v6
+        zu = b.vec(cross(z6, zv))  # R_w u6
+        apt = rot.rotate_point(k1, p1, c1, -s1, wt)  # e1⁻¹ w
+        E5 = b.s(dot(k2, z6) - m5)
+        disc5 = None
+        if m5 == 0 and rho5 == 1:  # k5 ⟂ k2, k6 ⟂ k5 (UR): ρ² − E² = |k2 × R_w k6|², no cancellation
+            kz = cross(k2, z6)
+            disc5 = dot(kz, kz)
+        roots5, ls5, near5, dup5 = _sp4_const(b, A5, B5, E5, rho5, f"5_{i1}", disc=disc5)
+        xv, xu = b.s(dot(k2, zv)), b.s(dot(k2, zu))  # R_wᵀ k2 in the frame (v6, u6)
+        # for a wrist-singular branch (axis 6 ∥ 2, 3, 4, only φ + σ6 θ6 fixed): φ* puts the
+        # point e2 e3 p4 = e1⁻¹w − R(k2, φ*) off at the distance d* from axis 2 nearest the
+        # middle of the reachable annulus (SP4; it depends on θ1 only)
+        hh = P(sub(apt, p2))
+        nh2 = b.s(dot(hh, hh))
+        nh = b.s(sp.sqrt(nh2))
+        dstar = b.s(sp.Min(sp.Max(dmid, sp.Abs(nh - roff)), nh + roff))
+        rootsf, _, _, _, _ = _sp4_var(b, b.s(dot(hh, off)), b.s(dot(hh, cross(k2, off))),
+                                      b.s((nh2 + roff * roff - dstar * dstar) / 2), f"f_{i1}", L2)
+        cpf, spf = rootsf[0]
+        for i5, (c5, s5) in enumerate(roots5):
+            b.section(rf"SP1 for $\theta_6$ and for $\varphi = \theta_2 + \theta_3 + \theta_4$ "
+                      rf"(roots {i1 + 1}, {i5 + 1} of $\theta_1, \theta_5$)")
+            r5v = rot.rotate(k5, c5, s5, v6)
+            r5u = rot.rotate(k5, c5, s5, u6)
+            zv5, zu5 = b.s(dot(k2, r5v)), b.s(dot(k2, r5u))  # R5ᵀ k2 in the frame (v6, u6)
+            c6p, s6p = xv * zv5 + xu * zu5, xv * zu5 - xu * zv5
+            c6, s6, sing6 = _pair(b, c6p, s6p, 1)
+            free6 = sp.LessThan(b.s(c6p * c6p + s6p * s6p), WRIST3_FREE_TOL)
+            # R(k2, φ) x = z for x = R5 R6 c, z = R_w c, c = k6 and v6: the sum of both
+            # pairs never vanishes (|pair| >= 1 where the pose is reachable)
+            x1 = rot.rotate(k5, c5, s5, k6)
+            x2 = b.vec(add(scale(c6, r5v), scale(s6, r5u)))
+            cpp, spp = 0, 0
+            for xx, zz in ((x1, z6), (x2, zv)):
+                cpp += dot(xx, zz) - dot(k2, xx) * dot(k2, zz)
+                spp += dot(k2, cross(xx, zz))
+            cph, sph, singph = _pair(b, cpp, spp, 1)
+            sig6 = b.s(dot(k2, x1))  # ±1 where the wrist is singular
+            cT, sT = b.s(cph * c6 - sph * sig6 * s6), b.s(sph * c6 + cph * sig6 * s6)  # Φ = φ + σ6 θ6
+            c6 = b.s(sp.Piecewise((cT * cpf + sT * spf, free6), (c6, True)))
+            s6 = b.s(sp.Piecewise((sig6 * (sT * cpf - cT * spf), free6), (s6, True)))
+            cph = b.s(sp.Piecewise((cpf, free6), (cph, True)))
+            sph = b.s(sp.Piecewise((spf, free6), (sph, True)))
+            b.section(rf"SP3 for $\theta_3$ and SP1 for $\theta_2$ in the plane of axes 2, 3, 4 "
+                      rf"(roots {i1 + 1}, {i5 + 1}): the point $e_2 e_3 p_4$")
+            a4 = b.vec(sub(apt, rot.rotate(k2, cph, sph, off)))
+            w1 = b.vec(sub(a4, p2))
+            w1p = P(w1)
+            d2 = b.s(dot(w1p, w1p))
+            E3 = b.s((d2 - dot(u, u) - dot(a, a)) / 2 - C3)
+            roots3, ls3, near3, dup3 = _sp4_const(b, A3, B3, E3, rho3, f"3_{i1}_{i5}")
+            t1, t5, t6 = _angle(b, c1, s1), _angle(b, c5, s5), _angle(b, c6, s6)
+            for i3, (c3, s3) in enumerate(roots3):
+                xfull = b.vec(sub(rot.rotate_point(k3, p3, c3, s3, p4), p2))
+                c2, s2, sing2 = _sp1(b, k2, xfull, w1, L4)
+                # θ4 = σ4 (φ − θ2 − σ3 θ3) on the (cos, sin) pairs
+                ca, sa = b.s(cph * c2 + sph * s2), b.s(sph * c2 - cph * s2)
+                c4 = b.s(ca * c3 + sig3 * sa * s3)
+                s4 = b.s(sig4 * (sa * c3 - sig3 * ca * s3))
+                t2, t3, t4 = _angle(b, c2, s2), _angle(b, c3, s3), _angle(b, c4, s4)
+                qout += [t1, t2, t3, t4, t5, t6]
+                ls = b.s(sp.Max(ls1, ls5, ls3))
+                sing = b.s(sp.Max(near1, free1, near5, sing6, singph, near3, sing2))
+                flags.append(1 + ls + 4 * sing)
+                valids.append((1 - dup1 if i1 else 1) * (1 - dup5 if i5 else 1) * (1 - dup3 if i3 else 1))
+    return qout, flags, valids

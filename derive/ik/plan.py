@@ -35,7 +35,10 @@ for θ6, with ``R_w = (R1 R2 R3)ᵀ R(g1)``.
     σ4 θ4`` of ``R(k2, φ) = R_w R6ᵀ R5ᵀ`` (σi = k2ᵀki = ±1), then in the plane
     SP3 θ3 and SP1 θ2 for the point ``e2 e3 p4 = e1⁻¹ w − R(k2, φ)(p_56 − p4)``
     of axis 4, and ``θ4 = σ4 (φ − θ2 − σ3 θ3)``.  Singular representatives:
-    θ5 double root (axis 6 ∥ 2, 3, 4): θ6 = 0 and φ takes the rest.
+    axis 6 ∥ 2, 3, 4 (θ5 double root, R5 k6 = σ6 k2): only φ + σ6 θ6 is
+    fixed by the rotation; φ is chosen (SP4) so that the point e2 e3 p4 is at
+    the distance from axis 2 nearest the middle of the reachable annulus
+    (``d_mid`` = the longer in-plane link), and θ6 takes the rest.
 
 When both spherical families apply (TX60, PUMA 560, the seed's arm) the
 intersecting one is chosen; ``plan(robot, family=…)`` forces the other.  The
@@ -164,7 +167,7 @@ class Plan:
             out.append(f"flags: exact = FK reproduces T; singular = exact at a configuration whose wrist "
                        f"measure |k2 × R5 k6| or arm measure |det J|/L³ (6x6 space Jacobian) is <= "
                        f"{SINGULAR_TOL:g}, or where a subproblem met a continuum or double root: θ5 "
-                       "double root (axis 6 ∥ 2, 3, 4): θ6 = 0 and φ takes the rest; point p_56 of the "
+                       "double root (axis 6 ∥ 2, 3, 4): φ chosen so that the point of axis 4 is at the distance from axis 2 nearest the middle of its reachable annulus, θ6 takes the rest; point p_56 of the "
                        "target on axis 1 (k2ᵀ(p_56 − p1) = 0): θ1 = 0; stretched/folded elbow: the double "
                        "root once; least_squares = FK does not reproduce T (unreachable pose or branch), "
                        "angles minimise each subproblem's residual.")
@@ -395,7 +398,9 @@ def _plan_three_parallel(robot, st: Structure, src: str) -> Plan:
              "‖R(k3, θ3) P(p4 − p3) − P(p2 − p3)‖ = ‖P(a4 − p2)‖,  a4 = p1 + R(k1, −θ1)(w − p1) − "
              "R(k2, φ)(p_56 − p4) (= e2 e3 p4),  P = I − k2 k2ᵀ",
              {"k3": _t(k[2]), "P_p4_minus_p3": _t(proj @ (p4 - p[2])),
-              "P_p2_minus_p3": _t(proj @ (p[1] - p[2])), "p56_minus_p4": _t(p56 - p4), "p2": _t(p[1])}, 2),
+              "P_p2_minus_p3": _t(proj @ (p[1] - p[2])), "p56_minus_p4": _t(p56 - p4), "p2": _t(p[1]),
+              "d_mid": float(max(np.linalg.norm(proj @ (p4 - p[2])), np.linalg.norm(proj @ (p[2] - p[1]))))},
+             2),
         Step("theta2", "SP1", (2,), "R(k2, θ2) (b − p2) = a4 − p2,  b = p3 + R(k3, θ3)(p4 − p3)",
              {"k2": _t(k2), "p2": _t(p[1]), "p3": _t(p[2]), "p4": _t(p4)}, 1),
         Step("theta4", "difference", (4,), "θ4 = σ4 (φ − θ2 − σ3 θ3)", {}, 1),
@@ -548,6 +553,21 @@ def _candidates_spherical(plan: Plan, T):
             yield np.array([th1, th2, th3, th4, th5, th6]), set(farm) | {f45, f6}
 
 
+def _theta5(plan: Plan, k2, k5, k6, z):
+    """θ5 with k2ᵀ R(k5, θ5) k6 = k2ᵀ z (z = R_w k6, a unit vector).  With
+    k5 ⟂ k2 and k5 ⟂ k6 (UR) this is cos(θ5 − φ5) = k2ᵀz and the sine is
+    |k2 × z|, formed without cancellation: θ5 = φ5 ± atan2(|k2 × z|, k2ᵀz),
+    one root (singular) when |k2 × z| <= ZERO_TOL.  Otherwise SP4."""
+    if abs(k5 @ k2) > 1e-15 or abs(k5 @ k6) > 1e-15:
+        return spm.sp4(k2, k5, k6, float(k2 @ z))
+    A, B = float(k2 @ k6), float(k2 @ np.cross(k5, k6))
+    phi5 = math.atan2(B, A)
+    alpha = math.atan2(float(np.linalg.norm(np.cross(k2, z))), float(k2 @ z))
+    if float(np.linalg.norm(np.cross(k2, z))) <= spm.ZERO_TOL:
+        return [(wrap(phi5 + alpha), SINGULAR)]
+    return [(wrap(phi5 - alpha), EXACT), (wrap(phi5 + alpha), EXACT)]
+
+
 def _candidates_three_parallel(plan: Plan, T):
     setup = plan.step("target").data
     g1 = T @ np.array(setup["M_inv"])
@@ -564,12 +584,25 @@ def _candidates_three_parallel(plan: Plan, T):
         R1 = rot(k[0], th1)
         Rw = R1.T @ Rg
         a = p1 + R1.T @ (w - p1)
-        for th5, f5 in spm.sp4(k2, k[4], k[5], float(k2 @ Rw @ k[5])):
+        for th5, f5 in _theta5(plan, k2, k[4], k[5], Rw @ k[5]):
             R5 = rot(k[4], th5)
             (th6, f6), = spm.sp1(k[5], Rw.T @ k2, R5.T @ k2)
             R234 = Rw @ rot(k[5], th6).T @ R5.T
             (phi, fphi), = spm.sp1(k2, e, R234 @ e)
-            a4 = a - rot(k2, phi) @ np.array(s3["p56_minus_p4"])
+            off = np.array(s3["p56_minus_p4"])
+            if f6 != EXACT:
+                # axis 6 ∥ 2, 3, 4 (R5 k6 = σ6 k2): only Φ = φ + σ6 θ6 is fixed by the
+                # rotation; φ is chosen so that e2 e3 p4 = a − R(k2, φ) off is at the
+                # distance d* from axis 2 nearest the middle of the reachable annulus
+                sig6 = float(np.sign(k2 @ R5 @ k[5]))
+                total = phi + sig6 * th6
+                h = a - p2
+                h = h - k2 * (k2 @ h)
+                nh, r = float(np.linalg.norm(h)), float(np.linalg.norm(off))
+                dstar = min(max(s3["d_mid"], abs(nh - r)), nh + r)
+                (phi, fphi), *_ = spm.sp4(h, k2, off, 0.5 * (nh * nh + r * r - dstar * dstar))
+                th6 = wrap(sig6 * (total - phi))
+            a4 = a - rot(k2, phi) @ off
             ap = a4 - p2
             ap = ap - k2 * (k2 @ ap)
             for th3, f3 in spm.sp3(s3["k3"], s3["P_p4_minus_p3"], s3["P_p2_minus_p3"],
