@@ -73,7 +73,7 @@ def available_ik_forms(robot: Robot, symbolic: bool = False):
         if robot.dh is None or (symbolic and robot.dh.derived):
             return False
         try:
-            DHWrist(robot)
+            DHWrist(robot, three_parallel=make_plan(robot).family == FAMILY_THREE_PARALLEL)
         except RobotError:
             return False
         return True
@@ -90,7 +90,13 @@ def explain_generated() -> str:
             f"(θ4 = 0 below {WRIST_FREE_TOL:g}); poses with |q|² off 1 by more than "
             f"{QUAT_NORM2_TOL:g} or non-finite are rejected; wrist singularity: θ4 = 0 and θ6 takes "
             "the sum; with axes 4 ∥ 6 and 5 ⟂ 4 the second wrist solution is the flip "
-            "(θ4 + π, −θ5, θ6 + π)")
+            "(θ4 + π, −θ5, θ6 + π); three-parallel family: θ5's discriminant from |k2 × R_w k6|² "
+            "(no cancellation) where k5 ⟂ k2 and k5 ⟂ k6, the angle sum φ = θ2 + θ3 + θ4 from two SP1 "
+            "pairs summed (never vanishing), and where the θ6 pair |x⊥|²|z⊥|² is below "
+            f"{WRIST3_FREE_TOL:g} (axis 6 ∥ 2, 3, 4) φ is chosen so that the point of axis 4 lies at the "
+            "distance from axis 2 nearest the middle of its reachable annulus, θ6 taking the rest; "
+            "dh: (φ, θ5, θ6) read off the D-H rotation Rz(φ) Rx(α4) Rz(θ5) Rx(α5) Rz(θ6) like a "
+            "spherical wrist")
 
 
 def dot(a, b):
@@ -240,7 +246,7 @@ class DHWrist:
     then Euler angles read off its entries.  Needs a standard D-H table with
     |α4| = |α5| = π/2 and a4 = a5 = d5 = 0 (a spherical wrist in D-H form)."""
 
-    def __init__(self, robot: Robot):
+    def __init__(self, robot: Robot, three_parallel: bool = False):
         from ..algebra.se3 import dh_matrix, numeric_cos_sin
         src = robot.origin or robot.name
         tab = robot.numeric().dh
@@ -253,7 +259,12 @@ class DHWrist:
             if sp.Abs(sp.sin(rows[i].alpha)) != 1 or rows[i].a != 0:
                 raise RobotError(src, f"dh joint {i + 1}", "the dh IK formulation needs a spherical wrist "
                                  "(|alpha4| = |alpha5| = pi/2, a4 = a5 = 0)")
-        if rows[4].d != 0:
+        if three_parallel:  # joints 2, 3, 4 parallel in D-H form: the rotation is Rz(θ2 + θ3 + θ4)
+            for i in (1, 2):
+                if rows[i].alpha != 0:
+                    raise RobotError(src, f"dh joint {i + 1}", "the dh IK formulation of the three-parallel "
+                                     "family needs alpha2 = alpha3 = 0")
+        elif rows[4].d != 0:
             raise RobotError(src, "dh joint 5", "the dh IK formulation needs d5 = 0")
         self.rows = rows
         self.dh_matrix, self.numeric_cos_sin = dh_matrix, numeric_cos_sin
@@ -528,14 +539,14 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Progra
     pose = [sp.Symbol(n, real=True) for n in ("px", "py", "pz", "qw", "qx", "qy", "qz")]
     px, py, pz, qw, qx, qy, qz = pose
     rot = ALGEBRAS[form](b, pose)
-    dhw = DHWrist(robot) if form == "dh" else None
+    dhw = DHWrist(robot, three_parallel=pl.family == FAMILY_THREE_PARALLEL) if form == "dh" else None
     b.section(r"target: rotation of the pose and the wrist centre $w = T M^{-1} p_w$")
     n2 = rot.n2
     bad = sp.Piecewise((0, sp.And(sp.LessThan(sp.Abs(n2 - 1), QUAT_NORM2_TOL),
                                   sp.StrictLessThan(sp.Abs(px) + sp.Abs(py) + sp.Abs(pz), FINITE_LIMIT))),
                        (1, True))
     if pl.family == FAMILY_THREE_PARALLEL:
-        qout, flags, valids = _three_parallel(b, rot, robot, r, k, p, MRt, Mt, L4)
+        qout, flags, valids = _three_parallel(b, rot, dhw, robot, r, k, p, MRt, Mt, L4)
         return _program(b, form, pl, pose, qout, flags, valids, bad)
     # wrist centre of the target: w = T M⁻¹ p_w
     v = tuple(sp.expand(x) for x in MRt * sp.Matrix(sub(pw, Mt)))
@@ -674,7 +685,7 @@ def _program(b, form, pl, pose, qout, flags, valids, bad):
 
 
 
-def _three_parallel(b, rot, robot, r, k, p, MRt, Mt, L4):
+def _three_parallel(b, rot, dhw, robot, r, k, p, MRt, Mt, L4):
     """Family three_parallel_two_intersecting (plan.py): every branch, θ1 (2)
     × θ5 (2) × θ3 (2).  Returns (q expressions, flags, valid indicators)."""
     src = robot.origin or robot.name
@@ -729,19 +740,9 @@ def _three_parallel(b, rot, robot, r, k, p, MRt, Mt, L4):
     dmid = sp.Max(sp.sqrt(sp.nsimplify(dot(u, u))), sp.sqrt(sp.nsimplify(dot(a, a))))
     qout, flags, valids = [], [], []
     for i1, (c1, s1) in enumerate(roots1):
-        b.section(rf"SP4 for $\theta_5$ (root {i1 + 1} of $\theta_1$): "
-                  r"$k_2^T R(k_5, \theta_5) k_6 = k_2^T R_1^T R_g k_6$")
-        z6 = rot.undo([(k1, c1, s1)], g6)  # R_w k6
-        zv = rot.undo([(k1, c1, s1)], gv)  # R_w v6
-        zu = b.vec(cross(z6, zv))  # R_w u6
+        b.section(rf"wrist for root {i1 + 1} of $\theta_1$: $\theta_5$, $\theta_6$ and "
+                  r"$\varphi = \theta_2 + \theta_3 + \theta_4$")
         apt = rot.rotate_point(k1, p1, c1, -s1, wt)  # e1⁻¹ w
-        E5 = b.s(dot(k2, z6) - m5)
-        disc5 = None
-        if m5 == 0 and rho5 == 1:  # k5 ⟂ k2, k6 ⟂ k5 (UR): ρ² − E² = |k2 × R_w k6|², no cancellation
-            kz = cross(k2, z6)
-            disc5 = dot(kz, kz)
-        roots5, ls5, near5, dup5 = _sp4_const(b, A5, B5, E5, rho5, f"5_{i1}", disc=disc5)
-        xv, xu = b.s(dot(k2, zv)), b.s(dot(k2, zu))  # R_wᵀ k2 in the frame (v6, u6)
         # for a wrist-singular branch (axis 6 ∥ 2, 3, 4, only φ + σ6 θ6 fixed): φ* puts the
         # point e2 e3 p4 = e1⁻¹w − R(k2, φ*) off at the distance d* from axis 2 nearest the
         # middle of the reachable annulus (SP4; it depends on θ1 only)
@@ -752,30 +753,11 @@ def _three_parallel(b, rot, robot, r, k, p, MRt, Mt, L4):
         rootsf, _, _, _, _ = _sp4_var(b, b.s(dot(hh, off)), b.s(dot(hh, cross(k2, off))),
                                       b.s((nh2 + roff * roff - dstar * dstar) / 2), f"f_{i1}", L2)
         cpf, spf = rootsf[0]
-        for i5, (c5, s5) in enumerate(roots5):
-            b.section(rf"SP1 for $\theta_6$ and for $\varphi = \theta_2 + \theta_3 + \theta_4$ "
-                      rf"(roots {i1 + 1}, {i5 + 1} of $\theta_1, \theta_5$)")
-            r5v = rot.rotate(k5, c5, s5, v6)
-            r5u = rot.rotate(k5, c5, s5, u6)
-            zv5, zu5 = b.s(dot(k2, r5v)), b.s(dot(k2, r5u))  # R5ᵀ k2 in the frame (v6, u6)
-            c6p, s6p = xv * zv5 + xu * zu5, xv * zu5 - xu * zv5
-            c6, s6, sing6 = _pair(b, c6p, s6p, 1)
-            free6 = sp.LessThan(b.s(c6p * c6p + s6p * s6p), WRIST3_FREE_TOL)
-            # R(k2, φ) x = z for x = R5 R6 c, z = R_w c, c = k6 and v6: the sum of both
-            # pairs never vanishes (|pair| >= 1 where the pose is reachable)
-            x1 = rot.rotate(k5, c5, s5, k6)
-            x2 = b.vec(add(scale(c6, r5v), scale(s6, r5u)))
-            cpp, spp = 0, 0
-            for xx, zz in ((x1, z6), (x2, zv)):
-                cpp += dot(xx, zz) - dot(k2, xx) * dot(k2, zz)
-                spp += dot(k2, cross(xx, zz))
-            cph, sph, singph = _pair(b, cpp, spp, 1)
-            sig6 = b.s(dot(k2, x1))  # ±1 where the wrist is singular
-            cT, sT = b.s(cph * c6 - sph * sig6 * s6), b.s(sph * c6 + cph * sig6 * s6)  # Φ = φ + σ6 θ6
-            c6 = b.s(sp.Piecewise((cT * cpf + sT * spf, free6), (c6, True)))
-            s6 = b.s(sp.Piecewise((sig6 * (sT * cpf - cT * spf), free6), (s6, True)))
-            cph = b.s(sp.Piecewise((cpf, free6), (cph, True)))
-            sph = b.s(sp.Piecewise((spf, free6), (sph, True)))
+        if dhw is None:
+            wrists = _tp_wrist_subproblems(b, rot, k, c1, s1, g6, gv, (m5, A5, B5, rho5), v6, u6, cpf, spf)
+        else:
+            wrists = _tp_wrist_dh(b, rot, dhw, k, c1, s1, cpf, spf)
+        for i5, (c5, s5, c6, s6, cph, sph, ls5, sing5, dup5) in enumerate(wrists):
             b.section(rf"SP3 for $\theta_3$ and SP1 for $\theta_2$ in the plane of axes 2, 3, 4 "
                       rf"(roots {i1 + 1}, {i5 + 1}): the point $e_2 e_3 p_4$")
             a4 = b.vec(sub(apt, rot.rotate(k2, cph, sph, off)))
@@ -795,7 +777,124 @@ def _three_parallel(b, rot, robot, r, k, p, MRt, Mt, L4):
                 t2, t3, t4 = _angle(b, c2, s2), _angle(b, c3, s3), _angle(b, c4, s4)
                 qout += [t1, t2, t3, t4, t5, t6]
                 ls = b.s(sp.Max(ls1, ls5, ls3))
-                sing = b.s(sp.Max(near1, free1, near5, sing6, singph, near3, sing2))
+                sing = b.s(sp.Max(near1, free1, *sing5, near3, sing2))
                 flags.append(1 + ls + 4 * sing)
-                valids.append((1 - dup1 if i1 else 1) * (1 - dup5 if i5 else 1) * (1 - dup3 if i3 else 1))
+                valids.append((1 - dup1 if i1 else 1) * (1 - dup5) * (1 - dup3 if i3 else 1))
     return qout, flags, valids
+
+
+def _tp_override(b, rot, k, c5, s5, c6, s6, cph, sph, free6, cpf, spf):
+    """Where ``free6`` (axis 6 ∥ 2, 3, 4): φ = φ* and θ6 = σ6 (Φ − φ*) with the
+    total Φ = φ + σ6 θ6 of the computed pairs, σ6 = k2·R5 k6 (±1 there)."""
+    k2, k5, k6 = k[1], k[4], k[5]
+    x1 = rot.rotate(k5, c5, s5, k6)
+    sig6 = b.s(dot(k2, x1))
+    cT, sT = b.s(cph * c6 - sph * sig6 * s6), b.s(sph * c6 + cph * sig6 * s6)
+    c6 = b.s(sp.Piecewise((cT * cpf + sT * spf, free6), (c6, True)))
+    s6 = b.s(sp.Piecewise((sig6 * (sT * cpf - cT * spf), free6), (s6, True)))
+    cph = b.s(sp.Piecewise((cpf, free6), (cph, True)))
+    sph = b.s(sp.Piecewise((spf, free6), (sph, True)))
+    return c6, s6, cph, sph
+
+
+def _tp_wrist_subproblems(b, rot, k, c1, s1, g6, gv, consts, v6, u6, cpf, spf):
+    """Three-parallel family, one θ1 root: the two (θ5, θ6, φ) branches by SP4
+    (θ5) and SP1 pairs (θ6, φ), as (c5, s5, c6, s6, cφ, sφ, ls, [singular
+    indicators], dup) in PoE angles."""
+    k1, k2, k5, k6 = k[0], k[1], k[4], k[5]
+    m5, A5, B5, rho5 = consts
+    z6 = rot.undo([(k1, c1, s1)], g6)  # R_w k6
+    zv = rot.undo([(k1, c1, s1)], gv)  # R_w v6
+    zu = b.vec(cross(z6, zv))  # R_w u6
+    disc5 = None
+    if abs(float(m5)) <= 1e-12 and abs(float(rho5) - 1) <= 1e-12:
+        # a UR wrist (k5 ⟂ k2, k6 ⟂ k5 to round-off): cos(θ5 − φ5) = f / N, f = k2·R_w k6,
+        # N = |k2| |R_w k6|, and ρ² − E² = |k2 × R_w k6|² / N² (Lagrange's identity, for any
+        # norms) from the components: full precision as axis 6 turns parallel to 2, 3, 4
+        kz = b.vec(cross(k2, z6))  # named: an expanded |k2 × z|² would cancel again
+        inv = b.s(1 / sp.sqrt(sp.nsimplify(dot(k2, k2)) * dot(z6, z6)))
+        E5 = b.s(dot(k2, z6) * inv)
+        disc5 = dot(kz, kz) * inv * inv
+        A5, B5, rho5 = A5 / sp.sqrt(rho5), B5 / sp.sqrt(rho5), sp.Integer(1)
+    else:
+        E5 = b.s(dot(k2, z6) - m5)
+    roots5, ls5, near5, dup5 = _sp4_const(b, A5, B5, E5, rho5, "5", disc=disc5)
+    if disc5 is not None:
+        # the two roots ±ε lead to different φ (and points of axis 4): one is dropped only
+        # where both become the wrist-singular representative (θ6 pair below WRIST3_FREE_TOL)
+        dup5 = b.s(ind(sp.LessThan(b.s(disc5), WRIST3_FREE_TOL ** 0.5)))
+    xv, xu = b.s(dot(k2, zv)), b.s(dot(k2, zu))  # R_wᵀ k2 in the frame (v6, u6)
+    out = []
+    for i5, (c5, s5) in enumerate(roots5):
+        r5v = rot.rotate(k5, c5, s5, v6)
+        r5u = rot.rotate(k5, c5, s5, u6)
+        zv5, zu5 = b.s(dot(k2, r5v)), b.s(dot(k2, r5u))  # R5ᵀ k2 in the frame (v6, u6)
+        c6p, s6p = xv * zv5 + xu * zu5, xv * zu5 - xu * zv5
+        c6, s6, sing6 = _pair(b, c6p, s6p, 1)
+        free6 = sp.LessThan(b.s(c6p * c6p + s6p * s6p), WRIST3_FREE_TOL)
+        # R(k2, φ) x = z for x = R5 R6 c, z = R_w c, c = k6 and v6: the sum of both
+        # pairs never vanishes (|pair| >= 1 where the pose is reachable)
+        x1 = rot.rotate(k5, c5, s5, k6)
+        x2 = b.vec(add(scale(c6, r5v), scale(s6, r5u)))
+        cpp, spp = 0, 0
+        for xx, zz in ((x1, z6), (x2, zv)):
+            cpp += dot(xx, zz) - dot(k2, xx) * dot(k2, zz)
+            spp += dot(k2, cross(xx, zz))
+        cph, sph, singph = _pair(b, cpp, spp, 1)
+        c6, s6, cph, sph = _tp_override(b, rot, k, c5, s5, c6, s6, cph, sph, free6, cpf, spf)
+        out.append((c5, s5, c6, s6, cph, sph, ls5, [near5, sing6, singph], dup5 if i5 else 0))
+    return out
+
+
+def _tp_wrist_dh(b, rot, wr, k, c1, s1, cpf, spf):
+    """``dh`` for the three-parallel family: with α2 = α3 = 0 the D-H rotation
+    W = (R_base R01)ᵀ R R_toolᵀ Rx(α6)ᵀ is Rz(φ_DH) Rx(α4) Rz(θ5) Rx(α5) Rz(θ6),
+    the Euler pattern of a spherical wrist with θ4 replaced by the angle sum
+    φ_DH = θ2 + θ3 + θ4: read off as there (θ5 >= 0 and its flip), then in PoE
+    angles; wrist-singular branches (sin θ5 below ~1e-11) as in the poe form."""
+    row = wr.rows[0]
+    ct, st = wr.joint_cs(0, c1, s1)
+    R01 = (wr.base * wr.dh_matrix("standard", 0, row.d, row.a, row.alpha, ct, st)[:3, :3]).applyfunc(b.s)
+    ca6, sa6 = wr.numeric_cos_sin(wr.alpha6)
+    Rx6t = sp.Matrix([[1, 0, 0], [0, ca6, sa6], [0, -sa6, ca6]])
+    R = rot.R
+    tail = (sp.Matrix(3, 3, lambda i, j: R[i][j]) * wr.tool.T * Rx6t).applyfunc(b.s)
+    W = (R01.T * tail).applyfunc(b.s)
+    kk = wr.kappa
+    s5r = b.s(sp.sqrt(W[0, 2] ** 2 + W[1, 2] ** 2))
+    c5r = b.s(kk[(2, 2)] * W[2, 2])
+    free = sp.LessThan(s5r, WRIST_FREE_TOL)
+    inv = b.s(1 / sp.Max(s5r, WRIST_FREE_TOL))
+    c4 = b.s(sp.Piecewise((1, free), (kk[(0, 2)] * W[0, 2] * inv, True)))
+    s4 = b.s(sp.Piecewise((0, free), (kk[(1, 2)] * W[1, 2] * inv, True)))
+    n5 = b.s(1 / sp.sqrt(c5r * c5r + s5r * s5r))
+    c5, s5 = b.s(c5r * n5), b.s(s5r * n5)
+    cc = wr.c
+    Mid = wr.W.subs({cc[4]: 1, cc[5]: 0}).subs({cc[0]: c4, cc[1]: s4, cc[2]: c5, cc[3]: s5})
+    N = (Mid.T * W).applyfunc(b.s)
+    c6, s6 = N[0, 0], N[1, 0]
+    # the same singular indicators as the poe form: θ5 "near" (sin² θ5 <= NEAR_TOL), the
+    # flip a duplicate and φ from the position where sin⁴ θ5 <= WRIST3_FREE_TOL
+    sing = b.s(ind(sp.LessThan(s5r * s5r, NEAR_TOL)))
+    dup = b.s(ind(sp.LessThan(s5r * s5r, WRIST3_FREE_TOL ** 0.5)))
+    free6 = sp.LessThan(s5r ** 4, WRIST3_FREE_TOL)
+    phi_off = sum((wr.rows[i].offset for i in (1, 2, 3)), sp.Integer(0))
+    out = []
+    for flip in (0, 1):
+        f4 = (-c4, -s4) if flip else (c4, s4)  # (φ_DH + π, −θ5, θ6 + π)
+        f5 = (c5, -s5) if flip else (c5, s5)
+        f6 = (-c6, -s6) if flip else (c6, s6)
+        q5 = _dh_to_q(b, wr, 4, *f5)
+        q6 = _dh_to_q(b, wr, 5, *f6)
+        ph = _dh_to_q(b, wr, 1, *f4, offset=phi_off)
+        c6q, s6q, cph, sph = _tp_override(b, rot, k, q5[0], q5[1], q6[0], q6[1], ph[0], ph[1], free6,
+                                          cpf, spf)
+        out.append((q5[0], q5[1], c6q, s6q, cph, sph, 0, [sing], dup if flip else 0))
+    return out
+
+
+def _dh_to_q(b, wr, i, c, s, offset=None):
+    """(cos q, sin q) with q = sign (θ − offset) of D-H row i, from (cos θ, sin θ)."""
+    row = wr.rows[i]
+    co, so = wr.numeric_cos_sin(row.offset if offset is None else offset)
+    return b.s(c * co + s * so), b.s(row.sign * (s * co - c * so))

@@ -118,8 +118,10 @@ def sp1(k, p1, p2) -> list:
         flag = SINGULAR if _norm(p1 - p2) <= tol else LEAST_SQUARES
         return [(0.0, flag)]
     p1_perp = p1 - k * _dot(k, p1)
-    # R p1 = k kᵀp1 + cos θ p1_perp + sin θ (k × p1); maximise p2ᵀ R p1
-    y, x = _dot(kxp, p2), _dot(p1_perp, p2)
+    p2_perp = p2 - k * _dot(k, p2)
+    # R p1 = k kᵀp1 + cos θ p1_perp + sin θ (k × p1); maximise p2ᵀ R p1.  The dots are taken
+    # with p2's part across k: with p1, p2 nearly along k the parallel parts would swamp them
+    y, x = _dot(kxp, p2_perp), _dot(p1_perp, p2_perp)
     if math.hypot(x, y) <= ZERO_TOL * scale * _norm(kxp):
         theta = 0.0  # p2 on the axis, p1 not: the residual is the same for every θ
     else:

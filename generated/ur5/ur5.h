@@ -24,6 +24,7 @@ void ur5_fk(const double q[], double pose[7]);
 /* IK: writes the solutions packed first, flags bit 0 exact, bit 1 least-squares,
  * bit 2 singular; returns their count, or -1 (nothing written) for a pose with
  * NaN/inf or a quaternion norm off 1 by more than 1e-6. */
+int ur5_ik_dh(const double pose[7], double q[][UR5_N_JOINTS], int flags[]);
 int ur5_ik_poe(const double pose[7], double q[][UR5_N_JOINTS], int flags[]);
 int ur5_ik_quaternion(const double pose[7], double q[][UR5_N_JOINTS], int flags[]);
 int ur5_ik_dualquat(const double pose[7], double q[][UR5_N_JOINTS], int flags[]);
