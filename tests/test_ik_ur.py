@@ -26,7 +26,8 @@ from derive.ik.plan import FAMILY_THREE_PARALLEL, forward, plan, solve
 from derive.loaders import load
 
 TWO_PI = 2.0 * math.pi
-N_ROUNDTRIP = 4000        # random joint vectors per arm (NumPy, every form; C the same)
+N_ROUNDTRIP = 4000        # random joint vectors for ur5 (NumPy, every form; C the same)
+N_ROUNDTRIP_RANDOM = 2000  # per random arm (their generated code is longer)
 N_REFERENCE = 300         # per arm for the scalar numeric reference
 N_SING = 25               # poses per singular case
 N_PEER = 300              # generic poses compared with EAIK / IK-Geo
@@ -165,7 +166,8 @@ def gen(tmp_path_factory):
     return Gen(tmp_path_factory.mktemp("ik_ur"))
 
 
-def samples(arm, n=N_ROUNDTRIP, salt=0):
+def samples(arm, n=None, salt=0):
+    n = (N_ROUNDTRIP if arm.key == "ur5" else N_ROUNDTRIP_RANDOM) if n is None else n
     q = arm.r.sample(n, tk.seed_of(arm.key) + salt)
     T = arm.r.fk_matrix(q)
     return q, T, ref.matrix_to_pose(T)
