@@ -29,7 +29,7 @@ import sympy as sp
 from ..fk import _meet
 from ..program import Builder, Names, Output, Program, cse
 from ..robot import Robot, RobotError
-from .plan import FAMILY_INTERSECTING, plan as make_plan
+from .plan import FAMILY_INTERSECTING, FAMILY_THREE_PARALLEL, plan as make_plan
 
 #: Discriminants below -CLAMP_TOL (relative) are least-squares (clamped beyond round-off).
 CLAMP_TOL = 1e-10
@@ -49,6 +49,9 @@ FREE_TOL = 1e-60
 #: below WRIST_FREE_TOL θ4 is set to 0 and θ6 takes the sum.
 WRIST_SING_TOL = 1e-9
 WRIST_FREE_TOL = 1e-13
+#: Three-parallel family: the θ6 pair |x⊥|²|z⊥|² below this (θ5 within ~1e-11 of
+#: axis 6 ∥ 2, 3, 4) sets φ from the position and θ6 takes the rest.
+WRIST3_FREE_TOL = 1e-44
 #: C and NumPy reject poses whose quaternion norm² is off 1 by more than this.
 QUAT_NORM2_TOL = 2e-6
 #: Positions with |x| + |y| + |z| >= POSITION_LIMIT · L (L = robot.length_scale(),
@@ -81,7 +84,7 @@ def available_ik_forms(robot: Robot, symbolic: bool = False):
         if robot.dh is None or (symbolic and robot.dh.derived):
             return False
         try:
-            DHWrist(robot)
+            DHWrist(robot, three_parallel=make_plan(robot).family == FAMILY_THREE_PARALLEL)
         except RobotError:
             return False
         return True
@@ -99,7 +102,13 @@ def explain_generated() -> str:
             f"{QUAT_NORM2_TOL:g}, non-finite, or with |x| + |y| + |z| >= {POSITION_LIMIT_TEXT} L are "
             "rejected; wrist singularity: θ4 = 0 and θ6 takes "
             "the sum; with axes 4 ∥ 6 and 5 ⟂ 4 the second wrist solution is the flip "
-            "(θ4 + π, −θ5, θ6 + π)")
+            "(θ4 + π, −θ5, θ6 + π); three-parallel family: θ5's discriminant from |k2 × R_w k6|² "
+            "(no cancellation) where k5 ⟂ k2 and k5 ⟂ k6, the angle sum φ = θ2 + θ3 + θ4 from two SP1 "
+            "pairs summed (never vanishing), and where the θ6 pair |x⊥|²|z⊥|² is below "
+            f"{WRIST3_FREE_TOL:g} (axis 6 ∥ 2, 3, 4) φ is chosen so that the point of axis 4 lies at the "
+            "distance from axis 2 nearest the middle of its reachable annulus, θ6 taking the rest; "
+            "dh: (φ, θ5, θ6) read off the D-H rotation Rz(φ) Rx(α4) Rz(θ5) Rx(α5) Rz(θ6) like a "
+            "spherical wrist")
 
 
 def dot(a, b):
@@ -249,7 +258,7 @@ class DHWrist:
     then Euler angles read off its entries.  Needs a standard D-H table with
     |α4| = |α5| = π/2 and a4 = a5 = d5 = 0 (a spherical wrist in D-H form)."""
 
-    def __init__(self, robot: Robot):
+    def __init__(self, robot: Robot, three_parallel: bool = False):
         from ..algebra.se3 import dh_matrix, numeric_cos_sin
         src = robot.origin or robot.name
         tab = robot.numeric().dh
@@ -262,7 +271,12 @@ class DHWrist:
             if sp.Abs(sp.sin(rows[i].alpha)) != 1 or rows[i].a != 0:
                 raise RobotError(src, f"dh joint {i + 1}", "the dh IK formulation needs a spherical wrist "
                                  "(|alpha4| = |alpha5| = pi/2, a4 = a5 = 0)")
-        if rows[4].d != 0:
+        if three_parallel:  # joints 2, 3, 4 parallel in D-H form: the rotation is Rz(θ2 + θ3 + θ4)
+            for i in (1, 2):
+                if rows[i].alpha != 0:
+                    raise RobotError(src, f"dh joint {i + 1}", "the dh IK formulation of the three-parallel "
+                                     "family needs alpha2 = alpha3 = 0")
+        elif rows[4].d != 0:
             raise RobotError(src, "dh joint 5", "the dh IK formulation needs d5 = 0")
         self.rows = rows
         self.dh_matrix, self.numeric_cos_sin = dh_matrix, numeric_cos_sin
@@ -342,12 +356,13 @@ def _dh_wrist(b, wr: DHWrist, R, arm_cs):
 ALGEBRAS = {"dh": MatrixAlgebra, "poe": MatrixAlgebra, "quaternion": QuaternionAlgebra, "dualquat": DualQuaternionAlgebra}
 
 
-def _sp4_const(b, A, B, E, rho2, tag):
+def _sp4_const(b, A, B, E, rho2, tag, disc=None):
     """A cos θ + B sin θ = E with constant A, B (ρ² = A² + B² > 0): both roots
-    as (c, s) pairs, least-squares and double-root indicators."""
+    as (c, s) pairs, least-squares and double-root indicators.  ``disc``, if
+    given, is ρ² − E² computed by the caller without cancellation."""
     rho = sp.sqrt(rho2)
     Ec = b.s(sp.Max(sp.Min(E, rho), -rho))
-    disc = b.s(rho2 - Ec * Ec)
+    disc = b.s(rho2 - Ec * Ec) if disc is None else b.s(disc)
     root = b.s(sp.sqrt(sp.Max(disc, 0)))
     ls = b.s(ind(sp.StrictGreaterThan(sp.Abs(E), rho * (1 + CLAMP_TOL))))
     near = b.s(ind(sp.LessThan(disc, NEAR_TOL * rho2)))
@@ -394,6 +409,12 @@ def _sp1(b, k, x, z, L4, normalise=True):
     kx, kz = dot(k, x), dot(k, z)
     cp = b.s(dot(x, z) - kx * kz)
     spp = b.s(dot(k, cross(x, z)))
+    return _pair(b, cp, spp, L4, normalise)
+
+
+def _pair(b, cp, spp, L4, normalise=True):
+    """(cos θ, sin θ) from the unnormalised pair (c', s') of an SP1 (see
+    :func:`_sp1`): θ = 0 (singular) when the pair vanishes."""
     n2 = b.s(cp * cp + spp * spp)
     cond = sp.LessThan(n2, FREE_TOL * L4)
     sing = b.s(ind(sp.LessThan(n2, SING_TOL * L4)))
@@ -518,9 +539,10 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Progra
     p = [tuple(j.point) for j in r.joints]
     L = sp.nsimplify(robot.length_scale())
     L2, L4 = L * L, L ** 4
-    pw = _meet(r, 3, 4, robot.length_scale())
-    if pw is None:
-        raise RobotError(robot.origin or robot.name, "axes 4, 5", "do not meet")
+    if pl.family != FAMILY_THREE_PARALLEL:
+        pw = _meet(r, 3, 4, robot.length_scale())
+        if pw is None:
+            raise RobotError(robot.origin or robot.name, "axes 4, 5", "do not meet")
     from ..algebra.quaternion import to_matrix
     MR = to_matrix(r.home_orientation).applyfunc(sp.nsimplify)
     Mt = tuple(r.home_position)
@@ -529,13 +551,16 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Progra
     pose = [sp.Symbol(n, real=True) for n in ("px", "py", "pz", "qw", "qx", "qy", "qz")]
     px, py, pz, qw, qx, qy, qz = pose
     rot = ALGEBRAS[form](b, pose)
-    dhw = DHWrist(robot) if form == "dh" else None
+    dhw = DHWrist(robot, three_parallel=pl.family == FAMILY_THREE_PARALLEL) if form == "dh" else None
     b.section(r"target: rotation of the pose and the wrist centre $w = T M^{-1} p_w$")
     n2 = rot.n2
     bad = sp.Piecewise((0, sp.And(sp.LessThan(sp.Abs(n2 - 1), QUAT_NORM2_TOL),
                                   sp.StrictLessThan(sp.Abs(px) + sp.Abs(py) + sp.Abs(pz),
                                                     sp.Float(position_limit(robot), 17)))),
                        (1, True))
+    if pl.family == FAMILY_THREE_PARALLEL:
+        qout, flags, valids = _three_parallel(b, rot, dhw, robot, r, k, p, MRt, Mt, L4)
+        return _program(b, form, pl, pose, qout, flags, valids, bad)
     # wrist centre of the target: w = T M⁻¹ p_w
     v = tuple(sp.expand(x) for x in MRt * sp.Matrix(sub(pw, Mt)))
     # the wrist axes 4 and 5 in the tool frame (for the dual-quaternion form)
@@ -658,6 +683,10 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Progra
             flags.append(1 + ls + 4 * sing)
             # the flip of the wrist-singular representative repeats it: dup45 drops it
             valids.append(valid * (1 - dup45 if i45 else 1))
+    return _program(b, form, pl, pose, qout, flags, valids, bad)
+
+
+def _program(b, form, pl, pose, qout, flags, valids, bad):
     outs = [Output(n, [sp.sympify(e) for e in es])
             for n, es in (("qs", qout), ("fl", flags), ("ok", valids), ("bad", [bad]))]
     prog = Program(name=f"ik_{form}", inputs=[("pose", pose)], statements=b.stmts, outputs=outs,
@@ -667,3 +696,218 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Progra
     out.steps = steps  # the statements as derived (before CSE), step by step
     return out
 
+
+
+def _three_parallel(b, rot, dhw, robot, r, k, p, MRt, Mt, L4):
+    """Family three_parallel_two_intersecting (plan.py): every branch, θ1 (2)
+    × θ5 (2) × θ3 (2).  Returns (q expressions, flags, valid indicators)."""
+    src = robot.origin or robot.name
+    Ls = robot.length_scale()
+    p56 = _meet(r, 4, 5, Ls)
+    if p56 is None:
+        raise RobotError(src, "axes 5, 6", "do not meet")
+    k1, k2, k3, k4, k5, k6 = k
+    p1, p2, p3 = p[0], p[1], p[2]
+    p4 = add(p[3], scale(sp.nsimplify(dot(k4, sub(p56, p[3]))), k4))  # foot of p_56 on axis 4
+    sig3 = 1 if float(dot(k2, k3)) > 0 else -1
+    sig4 = 1 if float(dot(k2, k4)) > 0 else -1
+    v6 = _unit_exact(cross(k6, k5))
+    u6 = tuple(sp.radsimp(x) for x in cross(k6, v6))
+    b.section(r"target: rotation of the pose and $w = T M^{-1} p_{56}$, where axes 5 and 6 meet")
+    v = tuple(sp.expand(x) for x in MRt * sp.Matrix(sub(p56, Mt)))
+    tool_lines = []
+    for jj in (4, 5):
+        d = tuple(sp.expand(x) for x in MRt * sp.Matrix(k[jj]))
+        tool_lines.append((d, cross(v, d)))
+    wt = rot.wrist_centre(v, tool_lines)
+    g6 = rot.target_rotate(tuple(MRt * sp.Matrix(k6)))
+    gv = rot.target_rotate(tuple(MRt * sp.Matrix(v6)))
+    kap = sp.nsimplify(dot(k1, k2))
+    y = b.vec(sub(wt, p1))
+    dconst = sp.nsimplify(dot(k2, sub(p56, p1)))
+    A = b.s(dot(sub(k2, scale(kap, k1)), y))
+    Bv = b.s(dot(cross(k1, k2), y))
+    E = b.s(dconst - kap * dot(k1, y))
+    b.section(r"SP4 for $\theta_1$: $k_2^T R(k_1, -\theta_1)(w - p_1) = k_2^T (p_{56} - p_1)$")
+    L2 = sp.nsimplify(Ls) ** 2
+    roots1, ls1, near1, dup1, free1 = _sp4_var(b, A, Bv, E, "1", L2)
+    # θ5: k2ᵀ R(k5, θ5) k6 = A5 cos θ5 + B5 sin θ5 + m5 = k2ᵀ R_w k6
+    m5 = sp.nsimplify(dot(k5, k6) * dot(k2, k5))
+    A5 = sp.nsimplify(dot(k2, sub(k6, scale(dot(k5, k6), k5))))
+    B5 = sp.nsimplify(dot(k2, cross(k5, k6)))
+    rho5 = sp.nsimplify(A5 * A5 + B5 * B5)
+    if rho5 == 0:
+        raise RobotError(src, "axes 5, 6", "θ5 does not change the k2 component of axis 6")
+    # in the plane: distances from axis 2
+    P = lambda vv: sub(vv, scale(dot(k2, vv), k2))
+    u = P(sub(p4, p3))
+    a = P(sub(p3, p2))
+    A3 = sp.nsimplify(dot(a, sub(u, scale(dot(k3, u), k3))))
+    B3 = sp.nsimplify(dot(a, cross(k3, u)))
+    C3 = sp.nsimplify(dot(a, k3) * dot(k3, u))
+    rho3 = sp.nsimplify(A3 * A3 + B3 * B3)
+    if rho3 == 0:
+        raise RobotError(src, "axes 2, 3", "θ3 does not change the distance of axis 4 from axis 2")
+    off = sub(p56, p4)
+    roff = sp.sqrt(sp.nsimplify(dot(off, off)))
+    dmid = sp.Max(sp.sqrt(sp.nsimplify(dot(u, u))), sp.sqrt(sp.nsimplify(dot(a, a))))
+    qout, flags, valids = [], [], []
+    for i1, (c1, s1) in enumerate(roots1):
+        b.section(rf"wrist for root {i1 + 1} of $\theta_1$: $\theta_5$, $\theta_6$ and "
+                  r"$\varphi = \theta_2 + \theta_3 + \theta_4$")
+        apt = rot.rotate_point(k1, p1, c1, -s1, wt)  # e1⁻¹ w
+        # for a wrist-singular branch (axis 6 ∥ 2, 3, 4, only φ + σ6 θ6 fixed): φ* puts the
+        # point e2 e3 p4 = e1⁻¹w − R(k2, φ*) off at the distance d* from axis 2 nearest the
+        # middle of the reachable annulus (SP4; it depends on θ1 only)
+        hh = P(sub(apt, p2))
+        nh2 = b.s(dot(hh, hh))
+        nh = b.s(sp.sqrt(nh2))
+        dstar = b.s(sp.Min(sp.Max(dmid, sp.Abs(nh - roff)), nh + roff))
+        rootsf, _, _, _, _ = _sp4_var(b, b.s(dot(hh, off)), b.s(dot(hh, cross(k2, off))),
+                                      b.s((nh2 + roff * roff - dstar * dstar) / 2), f"f_{i1}", L2)
+        cpf, spf = rootsf[0]
+        if dhw is None:
+            wrists = _tp_wrist_subproblems(b, rot, k, c1, s1, g6, gv, (m5, A5, B5, rho5), v6, u6, cpf, spf)
+        else:
+            wrists = _tp_wrist_dh(b, rot, dhw, k, c1, s1, cpf, spf)
+        for i5, (c5, s5, c6, s6, cph, sph, ls5, sing5, dup5) in enumerate(wrists):
+            b.section(rf"SP3 for $\theta_3$ and SP1 for $\theta_2$ in the plane of axes 2, 3, 4 "
+                      rf"(roots {i1 + 1}, {i5 + 1}): the point $e_2 e_3 p_4$")
+            a4 = b.vec(sub(apt, rot.rotate(k2, cph, sph, off)))
+            w1 = b.vec(sub(a4, p2))
+            w1p = P(w1)
+            d2 = b.s(dot(w1p, w1p))
+            E3 = b.s((d2 - dot(u, u) - dot(a, a)) / 2 - C3)
+            roots3, ls3, near3, dup3 = _sp4_const(b, A3, B3, E3, rho3, f"3_{i1}_{i5}")
+            t1, t5, t6 = _angle(b, c1, s1), _angle(b, c5, s5), _angle(b, c6, s6)
+            for i3, (c3, s3) in enumerate(roots3):
+                xfull = b.vec(sub(rot.rotate_point(k3, p3, c3, s3, p4), p2))
+                c2, s2, sing2 = _sp1(b, k2, xfull, w1, L4)
+                # θ4 = σ4 (φ − θ2 − σ3 θ3) on the (cos, sin) pairs
+                ca, sa = b.s(cph * c2 + sph * s2), b.s(sph * c2 - cph * s2)
+                c4 = b.s(ca * c3 + sig3 * sa * s3)
+                s4 = b.s(sig4 * (sa * c3 - sig3 * ca * s3))
+                t2, t3, t4 = _angle(b, c2, s2), _angle(b, c3, s3), _angle(b, c4, s4)
+                qout += [t1, t2, t3, t4, t5, t6]
+                ls = b.s(sp.Max(ls1, ls5, ls3))
+                sing = b.s(sp.Max(near1, free1, *sing5, near3, sing2))
+                flags.append(1 + ls + 4 * sing)
+                valids.append((1 - dup1 if i1 else 1) * (1 - dup5) * (1 - dup3 if i3 else 1))
+    return qout, flags, valids
+
+
+def _tp_override(b, rot, k, c5, s5, c6, s6, cph, sph, free6, cpf, spf):
+    """Where ``free6`` (axis 6 ∥ 2, 3, 4): φ = φ* and θ6 = σ6 (Φ − φ*) with the
+    total Φ = φ + σ6 θ6 of the computed pairs, σ6 = k2·R5 k6 (±1 there)."""
+    k2, k5, k6 = k[1], k[4], k[5]
+    x1 = rot.rotate(k5, c5, s5, k6)
+    sig6 = b.s(dot(k2, x1))
+    cT, sT = b.s(cph * c6 - sph * sig6 * s6), b.s(sph * c6 + cph * sig6 * s6)
+    c6 = b.s(sp.Piecewise((cT * cpf + sT * spf, free6), (c6, True)))
+    s6 = b.s(sp.Piecewise((sig6 * (sT * cpf - cT * spf), free6), (s6, True)))
+    cph = b.s(sp.Piecewise((cpf, free6), (cph, True)))
+    sph = b.s(sp.Piecewise((spf, free6), (sph, True)))
+    return c6, s6, cph, sph
+
+
+def _tp_wrist_subproblems(b, rot, k, c1, s1, g6, gv, consts, v6, u6, cpf, spf):
+    """Three-parallel family, one θ1 root: the two (θ5, θ6, φ) branches by SP4
+    (θ5) and SP1 pairs (θ6, φ), as (c5, s5, c6, s6, cφ, sφ, ls, [singular
+    indicators], dup) in PoE angles."""
+    k1, k2, k5, k6 = k[0], k[1], k[4], k[5]
+    m5, A5, B5, rho5 = consts
+    z6 = rot.undo([(k1, c1, s1)], g6)  # R_w k6
+    zv = rot.undo([(k1, c1, s1)], gv)  # R_w v6
+    zu = b.vec(cross(z6, zv))  # R_w u6
+    disc5 = None
+    if abs(float(m5)) <= 1e-12 and abs(float(rho5) - 1) <= 1e-12:
+        # a UR wrist (k5 ⟂ k2, k6 ⟂ k5 to round-off): cos(θ5 − φ5) = f / N, f = k2·R_w k6,
+        # N = |k2| |R_w k6|, and ρ² − E² = |k2 × R_w k6|² / N² (Lagrange's identity, for any
+        # norms) from the components: full precision as axis 6 turns parallel to 2, 3, 4
+        kz = b.vec(cross(k2, z6))  # named: an expanded |k2 × z|² would cancel again
+        inv = b.s(1 / sp.sqrt(sp.nsimplify(dot(k2, k2)) * dot(z6, z6)))
+        E5 = b.s(dot(k2, z6) * inv)
+        disc5 = dot(kz, kz) * inv * inv
+        A5, B5, rho5 = A5 / sp.sqrt(rho5), B5 / sp.sqrt(rho5), sp.Integer(1)
+    else:
+        E5 = b.s(dot(k2, z6) - m5)
+    roots5, ls5, near5, dup5 = _sp4_const(b, A5, B5, E5, rho5, "5", disc=disc5)
+    if disc5 is not None:
+        # the two roots ±ε lead to different φ (and points of axis 4): one is dropped only
+        # where both become the wrist-singular representative (θ6 pair below WRIST3_FREE_TOL)
+        dup5 = b.s(ind(sp.LessThan(b.s(disc5), WRIST3_FREE_TOL ** 0.5)))
+    xv, xu = b.s(dot(k2, zv)), b.s(dot(k2, zu))  # R_wᵀ k2 in the frame (v6, u6)
+    out = []
+    for i5, (c5, s5) in enumerate(roots5):
+        r5v = rot.rotate(k5, c5, s5, v6)
+        r5u = rot.rotate(k5, c5, s5, u6)
+        zv5, zu5 = b.s(dot(k2, r5v)), b.s(dot(k2, r5u))  # R5ᵀ k2 in the frame (v6, u6)
+        c6p, s6p = xv * zv5 + xu * zu5, xv * zu5 - xu * zv5
+        c6, s6, sing6 = _pair(b, c6p, s6p, 1)
+        free6 = sp.LessThan(b.s(c6p * c6p + s6p * s6p), WRIST3_FREE_TOL)
+        # R(k2, φ) x = z for x = R5 R6 c, z = R_w c, c = k6 and v6: the sum of both
+        # pairs never vanishes (|pair| >= 1 where the pose is reachable)
+        x1 = rot.rotate(k5, c5, s5, k6)
+        x2 = b.vec(add(scale(c6, r5v), scale(s6, r5u)))
+        cpp, spp = 0, 0
+        for xx, zz in ((x1, z6), (x2, zv)):
+            cpp += dot(xx, zz) - dot(k2, xx) * dot(k2, zz)
+            spp += dot(k2, cross(xx, zz))
+        cph, sph, singph = _pair(b, cpp, spp, 1)
+        c6, s6, cph, sph = _tp_override(b, rot, k, c5, s5, c6, s6, cph, sph, free6, cpf, spf)
+        out.append((c5, s5, c6, s6, cph, sph, ls5, [near5, sing6, singph], dup5 if i5 else 0))
+    return out
+
+
+def _tp_wrist_dh(b, rot, wr, k, c1, s1, cpf, spf):
+    """``dh`` for the three-parallel family: with α2 = α3 = 0 the D-H rotation
+    W = (R_base R01)ᵀ R R_toolᵀ Rx(α6)ᵀ is Rz(φ_DH) Rx(α4) Rz(θ5) Rx(α5) Rz(θ6),
+    the Euler pattern of a spherical wrist with θ4 replaced by the angle sum
+    φ_DH = θ2 + θ3 + θ4: read off as there (θ5 >= 0 and its flip), then in PoE
+    angles; wrist-singular branches (sin θ5 below ~1e-11) as in the poe form."""
+    row = wr.rows[0]
+    ct, st = wr.joint_cs(0, c1, s1)
+    R01 = (wr.base * wr.dh_matrix("standard", 0, row.d, row.a, row.alpha, ct, st)[:3, :3]).applyfunc(b.s)
+    ca6, sa6 = wr.numeric_cos_sin(wr.alpha6)
+    Rx6t = sp.Matrix([[1, 0, 0], [0, ca6, sa6], [0, -sa6, ca6]])
+    R = rot.R
+    tail = (sp.Matrix(3, 3, lambda i, j: R[i][j]) * wr.tool.T * Rx6t).applyfunc(b.s)
+    W = (R01.T * tail).applyfunc(b.s)
+    kk = wr.kappa
+    s5r = b.s(sp.sqrt(W[0, 2] ** 2 + W[1, 2] ** 2))
+    c5r = b.s(kk[(2, 2)] * W[2, 2])
+    free = sp.LessThan(s5r, WRIST_FREE_TOL)
+    inv = b.s(1 / sp.Max(s5r, WRIST_FREE_TOL))
+    c4 = b.s(sp.Piecewise((1, free), (kk[(0, 2)] * W[0, 2] * inv, True)))
+    s4 = b.s(sp.Piecewise((0, free), (kk[(1, 2)] * W[1, 2] * inv, True)))
+    n5 = b.s(1 / sp.sqrt(c5r * c5r + s5r * s5r))
+    c5, s5 = b.s(c5r * n5), b.s(s5r * n5)
+    cc = wr.c
+    Mid = wr.W.subs({cc[4]: 1, cc[5]: 0}).subs({cc[0]: c4, cc[1]: s4, cc[2]: c5, cc[3]: s5})
+    N = (Mid.T * W).applyfunc(b.s)
+    c6, s6 = N[0, 0], N[1, 0]
+    # the same singular indicators as the poe form: θ5 "near" (sin² θ5 <= NEAR_TOL), the
+    # flip a duplicate and φ from the position where sin⁴ θ5 <= WRIST3_FREE_TOL
+    sing = b.s(ind(sp.LessThan(s5r * s5r, NEAR_TOL)))
+    dup = b.s(ind(sp.LessThan(s5r * s5r, WRIST3_FREE_TOL ** 0.5)))
+    free6 = sp.LessThan(s5r ** 4, WRIST3_FREE_TOL)
+    phi_off = sum((wr.rows[i].offset for i in (1, 2, 3)), sp.Integer(0))
+    out = []
+    for flip in (0, 1):
+        f4 = (-c4, -s4) if flip else (c4, s4)  # (φ_DH + π, −θ5, θ6 + π)
+        f5 = (c5, -s5) if flip else (c5, s5)
+        f6 = (-c6, -s6) if flip else (c6, s6)
+        q5 = _dh_to_q(b, wr, 4, *f5)
+        q6 = _dh_to_q(b, wr, 5, *f6)
+        ph = _dh_to_q(b, wr, 1, *f4, offset=phi_off)
+        c6q, s6q, cph, sph = _tp_override(b, rot, k, q5[0], q5[1], q6[0], q6[1], ph[0], ph[1], free6,
+                                          cpf, spf)
+        out.append((q5[0], q5[1], c6q, s6q, cph, sph, 0, [sing], dup if flip else 0))
+    return out
+
+
+def _dh_to_q(b, wr, i, c, s, offset=None):
+    """(cos q, sin q) with q = sign (θ − offset) of D-H row i, from (cos θ, sin θ)."""
+    row = wr.rows[i]
+    co, so = wr.numeric_cos_sin(row.offset if offset is None else offset)
+    return b.s(c * co + s * so), b.s(row.sign * (s * co - c * so))
