@@ -574,7 +574,7 @@ def _candidates_three_parallel(plan: Plan, T):
     Rg = g1[:3, :3]
     p56 = np.array(setup["p_56"])
     w = Rg @ p56 + g1[:3, 3]
-    s1, s5, s6 = plan.step("theta1").data, plan.step("theta5").data, plan.step("theta6").data
+    s1 = plan.step("theta1").data
     sphi, s3, s2 = plan.step("phi").data, plan.step("theta3").data, plan.step("theta2").data
     k = [np.array(a) for a in plan.axes]
     k2, e = np.array(sphi["k2"]), np.array(sphi["e"])

@@ -131,15 +131,8 @@ def _exact_vec(v) -> tuple:
 
 
 def _parse(path: Path, src: str):
-    try:
-        if path.is_dir():
-            raise RobotError(src, "", "is a directory, not a URDF")
-        size = path.stat().st_size
-        if size > MAX_URDF_BYTES:
-            raise RobotError(src, "", f"file is {size} bytes (at most {MAX_URDF_BYTES})")
-        text = path.read_bytes()
-    except OSError as e:
-        raise RobotError(src, "", f"cannot read file ({e.strerror or e})")
+    from . import read_input
+    text = read_input(path, src, MAX_URDF_BYTES, "a URDF")
     if b"<!entity" in text.lower():
         # entity expansion is how XML files grow without bound; URDFs do not use it
         raise RobotError(src, "", "XML entity declarations (<!ENTITY>) are not accepted in a URDF")

@@ -215,15 +215,8 @@ def load_yaml(path) -> Robot:
 
 def read_text(path: Path, src: str) -> str:
     """The file's text (UTF-8), with one-line errors for what the file system says."""
-    try:
-        if path.is_dir():
-            raise RobotError(src, "", "is a directory, not a robot file")
-        size = path.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise RobotError(src, "", f"file is {size} bytes (at most {MAX_FILE_BYTES})")
-        data = path.read_bytes()
-    except OSError as e:
-        raise RobotError(src, "", f"cannot read file ({e.strerror or e})")
+    from . import read_input
+    data = read_input(path, src, MAX_FILE_BYTES, "a robot file")
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as e:
