@@ -94,14 +94,10 @@ def _derive(argv) -> int:
     from .fk import available_forms, derive_fk
     from .opcount import count_program
     t0 = time.perf_counter()
-    from pathlib import Path
-    if not args.explain and Path(args.out).exists() and not Path(args.out).is_dir():
-        raise RobotError(args.out, "", "--out is not a directory")
+    if not args.explain:
+        from .emit import check_out
+        check_out(args.out)  # before the derivation, not after it
     robot = loaders.load(args.robot, base=args.base, tip=args.tip, name=args.name)
-    if args.name:
-        from dataclasses import replace
-        from .robot import validate
-        robot = validate(replace(robot, name=args.name))
     shown = printable(robot.name, 80)
     forms = available_forms(robot, symbolic=args.symbolic)
     if args.forms:

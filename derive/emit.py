@@ -55,9 +55,8 @@ def output_dir(robot, out_dir) -> Path:
     ``out``; file-system problems are one-line RobotErrors."""
     out = Path(out_dir)
     target = out / robot.c_name
+    check_out(out)
     try:
-        if out.exists() and not out.is_dir():
-            raise RobotError(str(out), "", "--out is not a directory")
         target.mkdir(parents=True, exist_ok=True)
         inside = target.resolve().parent == out.resolve()
     except OSError as e:
@@ -66,6 +65,13 @@ def output_dir(robot, out_dir) -> Path:
     if not inside:
         raise RobotError(str(target), "", "resolves outside --out (a symbolic link?); not writing")
     return target
+
+
+def check_out(out_dir):
+    """A RobotError when ``--out`` exists and is not a directory."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise RobotError(str(out), "", "--out is not a directory")
 
 
 def write_file(path: Path, text: str) -> Path:

@@ -493,17 +493,8 @@ def test_exact_solutions_reproduce_the_pose(results, name):
 
 
 def _load_module(name):
-    import importlib.util
-    import sys
-    spec = importlib.util.spec_from_file_location(f"_sanitize_{name}", GENERATED / name / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    old = sys.dont_write_bytecode
-    sys.dont_write_bytecode = True
-    try:
-        spec.loader.exec_module(mod)
-    finally:
-        sys.dont_write_bytecode = old
-    return mod
+    from derive.genmod import import_module
+    return import_module(GENERATED / name / f"{name}.py")
 
 
 @pytest.mark.parametrize("name", ROBOTS)

@@ -44,12 +44,10 @@ def test_banner_command_regenerates_the_same_files(tmp_path, monkeypatch):
 
 
 def test_forms_restricts_ik(tmp_path):
-    import importlib.util
+    from derive.genmod import import_module
     assert main(["thesis_arm", "--forms", "poe,quaternion", "--out", str(tmp_path), "-q"]) == 0
     py = tmp_path / "thesis_arm" / "thesis_arm.py"
-    spec = importlib.util.spec_from_file_location("thesis_forms", py)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = import_module(py)
     assert mod.FORMS == ("poe", "quaternion") and mod.IK_FORMS == ("poe", "quaternion")
     c = (tmp_path / "thesis_arm" / "thesis_arm.c").read_text()
     assert "thesis_arm_ik_poe(" in c and "thesis_arm_ik_dualquat(" not in c

@@ -15,8 +15,6 @@ Poses and matrices come from the reference FK of tests/reference.py.
 """
 from __future__ import annotations
 
-import importlib.util
-import sys
 import warnings
 
 import numpy as np
@@ -24,21 +22,14 @@ import pytest
 
 import cbuild
 import reference as ref
+from derive.genmod import import_module
 from test_c_sanitize import GENERATED, expected_rejected, length_scale
 
 ROBOTS = ("staubli_tx60", "puma560", "thesis_arm")
 
 
 def _load(name):
-    spec = importlib.util.spec_from_file_location(f"_contract_{name}", GENERATED / name / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    old = sys.dont_write_bytecode
-    sys.dont_write_bytecode = True
-    try:
-        spec.loader.exec_module(mod)
-    finally:
-        sys.dont_write_bytecode = old
-    return mod
+    return import_module(GENERATED / name / f"{name}.py")
 
 
 @pytest.fixture(scope="module", params=ROBOTS)

@@ -10,7 +10,6 @@ exit status 2, never a traceback.
 from __future__ import annotations
 
 import ast
-import importlib.util
 import re
 import shlex
 import shutil
@@ -21,6 +20,7 @@ import numpy as np
 import pytest
 
 from derive.cli import main
+from derive.genmod import import_module
 from derive.robot import RobotError
 
 import cbuild
@@ -73,9 +73,7 @@ def check_outputs(gen_dir, marker, tmp_path, text_in_docstring=None):
     body = tree.body[1:]  # everything but the docstring
     names = {n.id for n in ast.walk(ast.Module(body=body, type_ignores=[])) if isinstance(n, ast.Name)}
     assert "pathlib" not in names
-    spec = importlib.util.spec_from_file_location(f"untrusted_{py.stem}", py)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = import_module(py)
     assert not marker.exists(), "text from the input ran on import"
     # C: compiles with the strict flags; after preprocessing (comments gone) no injected code
     c = next(gen_dir.glob("*.c"))
@@ -226,9 +224,7 @@ home: {position: ["a1 + alpha_x*lower", d_4, L]}
     rc, _, err = run([robot, "--out", tmp_path / "out", "--symbolic", "-q"], capsys)
     assert rc == 0, err
     gen = tmp_path / "out" / "names_ok"
-    spec = importlib.util.spec_from_file_location("names_ok", gen / "names_ok.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = import_module(gen / "names_ok.py")
     vals = {"L": 0.5, "a1": 0.1, "d_4": -0.2, "alpha_x": 0.3, "lower": 0.4}
     r = ref.load_robot(robot, params=vals)
     Q = np.random.default_rng(1).uniform(-2, 2, (50, 3))
@@ -406,9 +402,7 @@ def test_small_and_planar_arms_get_their_fk(tmp_path, capsys, text):
     rc, _, err = run([robot, "--out", tmp_path / "out", "-q"], capsys)
     assert rc == 0, err
     (gen,) = [p for p in (tmp_path / "out").iterdir() if p.is_dir()]
-    spec = importlib.util.spec_from_file_location(gen.name, gen / f"{gen.name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+    mod = import_module(gen / f"{gen.name}.py")
     r = ref.load_robot(robot)
     Q = np.random.default_rng(2).uniform(-3, 3, (300, mod.N_JOINTS))
     if r.dh is not None:

@@ -42,6 +42,10 @@ def load(spec: str, base: str = None, tip: str = None, name: str = None):
         robot = load_yaml(p)
     else:
         raise RobotError(str(p), "", f"unknown file type {p.suffix!r} (expected .yaml, .yml or .urdf)")
+    if name:  # a URDF takes it above; a robot or D-H file is renamed here
+        from dataclasses import replace
+        from ..robot import validate
+        robot = validate(replace(robot, name=name))
     return with_dh(robot)
 
 
