@@ -160,6 +160,49 @@ def _c_ik_function(program: Program, robot):
                 ops=counts.line(), locals=local)
 
 
+def _c_double(x: float) -> str:
+    """A finite float as a C literal that reads back exactly; infinities as +-HUGE_VAL."""
+    if x == float("inf"):
+        return "HUGE_VAL"
+    if x == -float("inf"):
+        return "-HUGE_VAL"
+    return repr(float(x))
+
+
+def _py_double(x: float) -> str:
+    return "np.inf" if x == float("inf") else "-np.inf" if x == -float("inf") else repr(float(x))
+
+
+def _limits_context(robot):
+    """The robot file's joint limits for LIMITS / <NAME>_LIMITS: (lower, upper)
+    per joint, -inf/inf for a joint without limits."""
+    inf = float("inf")
+    lim = [(float(j.limits[0]), float(j.limits[1])) if j.limits is not None else (-inf, inf)
+           for j in robot.joints]
+    return dict(
+        py=[f"({_py_double(lo)}, {_py_double(hi)})" for lo, hi in lim],
+        c="{ " + ", ".join(f"{{{_c_double(lo)}, {_c_double(hi)}}}" for lo, hi in lim) + " }",
+        c_needs_math=any(j.limits is None for j in robot.joints),
+        types=[j.type for j in robot.joints],
+        revolute=[bool(j.revolute) for j in robot.joints],
+        limited=[j.limits is not None for j in robot.joints],
+        bounds=lim)
+
+
+#: 2*pi as the generated code writes it (the step between copies of a revolute angle).
+TWO_PI = 6.283185307179586
+
+
+def _limit_copies(limits):
+    """Per joint, how many 2*pi copies of one revolute angle can lie within its
+    limits (floor(width / 2 pi) + 1; 1e-9 of slack so that a width that is a
+    multiple of 2 pi up to round-off gets the extra copy); 1 for a prismatic
+    joint or one without limits (only the angle itself, or its copy nearest the seed)."""
+    import math
+    return [math.floor((hi - lo) / TWO_PI + 1e-9) + 1 if rev and lim else 1
+            for (lo, hi), rev, lim in zip(limits["bounds"], limits["revolute"], limits["limited"])]
+
+
 def _ik_context(robot, ik_programs):
     from .ik.derive_ik import DEFAULT_IK_FORM, MAX_SOLUTIONS, POSITION_LIMIT_TEXT, QUAT_NORM2_TOL, position_limit
     forms = list(ik_programs)
@@ -167,9 +210,14 @@ def _ik_context(robot, ik_programs):
     sizes = [len(o.exprs) for o in first.outputs]
     offs = [sum(sizes[:i]) for i in range(len(sizes) + 1)]
     sl = lambda i: f"{offs[i]}:{offs[i + 1]}"
+    copies = _limit_copies(_limits_context(robot))
+    n_copies = 1
+    for c in copies:
+        n_copies *= c
     return dict(forms=forms, forms_tuple="(" + "".join(f"{json.dumps(f)}, " for f in forms) + ")",
                 default=DEFAULT_IK_FORM if DEFAULT_IK_FORM in forms else forms[0],
-                max_solutions=MAX_SOLUTIONS, position_limit=repr(position_limit(robot)),
+                max_solutions=MAX_SOLUTIONS, copies=copies, n_copies=n_copies,
+                max_limited=MAX_SOLUTIONS * n_copies, two_pi=repr(TWO_PI), position_limit=repr(position_limit(robot)),
                 position_factor=POSITION_LIMIT_TEXT,
                 norm2_tol=repr(QUAT_NORM2_TOL), q_slice=sl(0), flag_slice=sl(1), ok_slice=sl(2),
                 bad_slice=sl(3), functions=[_c_ik_function(p, robot) for p in ik_programs.values()])
@@ -210,6 +258,9 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
         ik_ctx["c_args"] = ", ".join(["const double pose[7]"] + (["const double p[]"] if symbolic else [])
                                      + [f"double q[][{name_upper}_N_JOINTS]", "int flags[]"])
         ik_ctx["c_call"] = "pose, p, q, flags" if symbolic else "pose, q, flags"
+        ik_ctx["nearest_args"] = ", ".join(["const double pose[7]"] + (["const double p[]"] if symbolic else [])
+                                           + ["const double seed[]", "double q[]"])
+        ik_ctx["nearest_call"] = "pose, p, qs, fl" if symbolic else "pose, qs, fl"
     if ik_programs:
         extra_py.append(_numpy_function(matrix_pose_program(), "m"))
         for p in ik_programs.values():
@@ -219,7 +270,8 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
     ctx = dict(name=robot.c_name, NAME=robot.c_name.upper(), n_joints=robot.n,
                forms=forms, forms_tuple="(" + "".join(f"{json.dumps(f)}, " for f in forms) + ")",
                default_form=default, parameters=params, param_kwargs=kw, param_pass=ppass,
-               param_pass_kw=ppass_kw, guard=f"DERIVE_{robot.c_name.upper()}_H", ik=ik_ctx)
+               param_pass_kw=ppass_kw, guard=f"DERIVE_{robot.c_name.upper()}_H", ik=ik_ctx,
+               limits=_limits_context(robot))
     what = "forward and inverse kinematics" if ik_programs else "forward kinematics"
     ctx["banner_py"] = '"""' + "\n".join(tx.py_docstring(line) for line in
                                           banner_lines(robot, f"NumPy {what}", command)) + '\n"""'
