@@ -8,6 +8,10 @@
 #define DERIVE_FRANKA_PANDA_H
 
 #define FRANKA_PANDA_N_JOINTS 7
+/* joint limits {lower, upper} per joint from the robot file (radians; metres for a
+ * prismatic joint), -HUGE_VAL, HUGE_VAL for a joint without limits; an initializer:
+ * const double lim[FRANKA_PANDA_N_JOINTS][2] = FRANKA_PANDA_LIMITS; */
+#define FRANKA_PANDA_LIMITS { {-2.8973, 2.8973}, {-1.7628, 1.7628}, {-2.8973, 2.8973}, {-3.0718, -0.0698}, {-2.8973, 2.8973}, {-0.0175, 3.7525}, {-2.8973, 2.8973} }
 
 /* forward kinematics, dh formulation */
 void franka_panda_fk_dh(const double q[], double pose[7]);

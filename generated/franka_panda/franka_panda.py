@@ -10,6 +10,12 @@ import numpy as np
 N_JOINTS = 7
 FORMS = ("dh", "poe", "quaternion", "dualquat", )
 DEFAULT_FORM = "dualquat"
+#: Joint limits (N_JOINTS, 2): (lower, upper) per joint from the robot file, radians
+#: (metres for a prismatic joint); -inf, inf for a joint without limits. Read-only.
+LIMITS = np.array([(-2.8973, 2.8973), (-1.7628, 1.7628), (-2.8973, 2.8973), (-3.0718, -0.0698), (-2.8973, 2.8973), (-0.0175, 3.7525), (-2.8973, 2.8973)])
+LIMITS.flags.writeable = False
+#: "revolute" or "prismatic", per joint (a prismatic joint has no 2 pi copies).
+JOINT_TYPES = ("revolute", "revolute", "revolute", "revolute", "revolute", "revolute", "revolute", )
 
 # ops: mul=100 add=71 neg=30 div=8 sqrt=4 trig=14 (sin=7 cos=7) cmp=5
 def _fk_dh(q):

@@ -8,6 +8,10 @@
 #define DERIVE_PUMA560_H
 
 #define PUMA560_N_JOINTS 6
+/* joint limits {lower, upper} per joint from the robot file (radians; metres for a
+ * prismatic joint), -HUGE_VAL, HUGE_VAL for a joint without limits; an initializer:
+ * const double lim[PUMA560_N_JOINTS][2] = PUMA560_LIMITS; */
+#define PUMA560_LIMITS { {-2.792527, 2.792527}, {-0.785398, 3.926991}, {-3.926991, 0.785398}, {-1.919862, 2.96706}, {-1.745329, 1.745329}, {-4.642576, 4.642576} }
 
 /* forward kinematics, dh formulation */
 void puma560_fk_dh(const double q[], double pose[7]);
@@ -32,5 +36,15 @@ int puma560_ik_poe(const double pose[7], double q[][PUMA560_N_JOINTS], int flags
 int puma560_ik_quaternion(const double pose[7], double q[][PUMA560_N_JOINTS], int flags[]);
 int puma560_ik_dualquat(const double pose[7], double q[][PUMA560_N_JOINTS], int flags[]);
 int puma560_ik(const double pose[7], double q[][PUMA560_N_JOINTS], int flags[]);
+/* The solution of puma560_ik nearest to seed[] (PUMA560_N_JOINTS values) within
+ * PUMA560_LIMITS: each revolute angle is moved by the multiple of 2 pi nearest the
+ * seed that keeps it within its limits (for a joint without limits, the copy nearest
+ * the seed); a solution with a joint outside its limits is skipped; of the rest, the
+ * one whose largest single-joint move |q[j] - seed[j]| is smallest is written to q[]
+ * (ties: the smaller sum of the moves, then the first solution) and its flags (as
+ * puma560_ik: bit 0 exact, bit 1 least-squares, bit 2 singular) are returned.
+ * Returns -1 (nothing written) for a rejected pose, when no solution lies within the
+ * limits, or when seed[] holds NaN/inf. No allocation. */
+int puma560_ik_nearest(const double pose[7], const double seed[], double q[]);
 
 #endif /* DERIVE_PUMA560_H */

@@ -10,6 +10,12 @@ import numpy as np
 N_JOINTS = 6
 FORMS = ("dh", "poe", "quaternion", "dualquat", )
 DEFAULT_FORM = "dualquat"
+#: Joint limits (N_JOINTS, 2): (lower, upper) per joint from the robot file, radians
+#: (metres for a prismatic joint); -inf, inf for a joint without limits. Read-only.
+LIMITS = np.array([(-3.141593, 3.141593), (-2.225295, 2.225295), (-2.487094, 2.487094), (-4.712389, 4.712389), (-2.138028, 2.312561), (-4.712389, 4.712389)])
+LIMITS.flags.writeable = False
+#: "revolute" or "prismatic", per joint (a prismatic joint has no 2 pi copies).
+JOINT_TYPES = ("revolute", "revolute", "revolute", "revolute", "revolute", "revolute", )
 
 # ops: mul=73 add=57 neg=12 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
 def _fk_dh(q):
@@ -3081,6 +3087,22 @@ IK_FORMS = ("dh", "poe", "quaternion", "dualquat", )
 DEFAULT_IK_FORM = "poe"
 #: Poses with |x| + |y| + |z| >= this (m; 1e6 times the arm's length scale) are rejected.
 IK_POSITION_LIMIT = 1045191.3700370854
+#: Slots of ik(..., within_limits=True): MAX_SOLUTIONS times the number of 2 pi
+#: copies of one solution that can lie within LIMITS at once (2 x 1 x 1 x 2 x 1 x 2 per joint).
+MAX_LIMITED_SOLUTIONS = 64
+_TWO_PI = 6.283185307179586
+_LOWER = LIMITS[:, 0]
+_UPPER = LIMITS[:, 1]
+_REVOLUTE = np.array([True, True, True, True, True, True, ])
+#: revolute joints with limits (their copies within the limits are enumerated)
+_LIMITED = np.array([True, True, True, True, True, True, ])
+#: revolute joints without limits (taken as the copy nearest the seed, when there is one)
+_FREE = _REVOLUTE & ~_LIMITED
+_N_COPIES = 8
+#: (_N_COPIES, N_JOINTS): copy m of a solution, in steps of 2 pi above the lowest copy
+#: within the limits, the last joint counting fastest.
+_COPY_STEPS = np.stack(np.meshgrid(*[np.arange(float(c)) for c in (2, 1, 1, 2, 1, 2, )],
+                                   indexing="ij"), axis=-1).reshape(_N_COPIES, N_JOINTS)
 _IK = {"dh": _ik_dh, "poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _ik_dualquat}
 
 
@@ -3114,13 +3136,92 @@ def _rigid_matrix_pose(m):
     return pose
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, the formulation's _ik_*)
-def ik(pose, form=None):
+# ops: mul=1 add=3 neg=0 div=1 sqrt=0 trig=0 (calls np.floor)
+def _nearest_copy(q, s):
+    """q moved by the multiple of 2 pi that brings it nearest to s."""
+    return q + np.floor((s - q) / _TWO_PI + 0.5) * _TWO_PI
+
+
+# ops: mul=1 add=3 neg=0 div=1 sqrt=0 trig=0 cmp=2 (calls np.ceil)
+def _limited_copies(q, valid):
+    """(..., MAX_SOLUTIONS, N_JOINTS) -> (..., MAX_LIMITED_SOLUTIONS, N_JOINTS):
+    slot b * _N_COPIES + m holds copy m of branch b (each revolute joint with
+    limits stepped by 2 pi from its lowest copy at or above the lower limit), and
+    whether branch b is valid with every joint within LIMITS."""
+    k = np.where(_LIMITED, np.ceil((_LOWER - q) / _TWO_PI), 0.0)
+    k = k[..., :, None, :]
+    v = q[..., :, None, :]
+    v = v + (k + _COPY_STEPS) * _TWO_PI
+    inside = ((v >= _LOWER) & (v <= _UPPER)).all(axis=-1)
+    ok = valid[..., :, None] & inside
+    return v.reshape(q.shape[:-2] + (MAX_LIMITED_SOLUTIONS, N_JOINTS)), ok.reshape(q.shape[:-2] + (MAX_LIMITED_SOLUTIONS,))
+
+
+# ops: mul=0 add=1 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls np.max, np.sum over the joints and np.lexsort)
+def _by_move(q, valid, seed):
+    """Slot order (..., slots): the valid solutions first, by their largest
+    single-joint move max |q - seed|, then by the sum of the moves, then by slot."""
+    s = seed[..., None, :]
+    d = np.abs(q - s)
+    move = np.where(valid, d.max(axis=-1), np.inf)
+    total = np.where(valid, d.sum(axis=-1), np.inf)
+    return np.lexsort((total, move), axis=-1)
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _nearest_copy, _limited_copies, _by_move)
+def _limits_and_seed(res, within_limits, seed):
+    """ik()'s within_limits and seed options applied to its plain result."""
+    q, valid, exact, least_squares, singular, rejected = res
+    batch = rejected.shape
+    if seed is not None:
+        seed = np.asarray(seed, dtype=float)
+        if seed.ndim == 0 or seed.shape[-1] != N_JOINTS:
+            raise ValueError(f"seed must have shape (..., {N_JOINTS}), got {seed.shape}")
+        try:
+            batch = np.broadcast_shapes(batch, seed.shape[:-1])
+        except ValueError:
+            raise ValueError(f"seed of shape {seed.shape} does not broadcast against poses "
+                             f"of batch shape {rejected.shape}") from None
+        seed = np.broadcast_to(seed, batch + (N_JOINTS,))
+        q = np.broadcast_to(q, batch + q.shape[-2:])
+        valid, exact, least_squares, singular = (np.broadcast_to(a, batch + a.shape[-1:])
+                                                 for a in (valid, exact, least_squares, singular))
+        rejected = np.broadcast_to(rejected, batch)
+        s = seed[..., None, :]
+        q = np.where(_FREE if within_limits else _REVOLUTE, _nearest_copy(q, s), q)
+        valid = valid & np.isfinite(s).all(axis=-1)
+    if within_limits:
+        q, valid = _limited_copies(q, valid)
+        exact, least_squares, singular = (np.repeat(a, _N_COPIES, axis=-1)
+                                          for a in (exact, least_squares, singular))
+    if seed is not None:
+        order = _by_move(q, valid, seed)
+        q = np.take_along_axis(q, order[..., None], axis=-2)
+        valid, exact, least_squares, singular = (np.take_along_axis(a, order, axis=-1)
+                                                 for a in (valid, exact, least_squares, singular))
+    q = np.where(valid[..., None], q, np.nan)
+    return IKSolutions(q, valid, valid & exact, valid & least_squares, valid & singular, rejected.copy())
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, the formulation's _ik_*, _limits_and_seed)
+def ik(pose, form=None, *, within_limits=False, seed=None):
     """Every IK solution of poses (..., 7) = (x, y, z, qw, qx, qy, qz) or
     matrices (..., 4, 4).  A pose with NaN/inf, a quaternion norm off 1 by more
     than 1e-6 or |x| + |y| + |z| >= IK_POSITION_LIMIT is rejected (the C
     returns -1): rejected is True there and no solution is valid.  A finite
-    matrix that is not a rigid transform raises ValueError."""
+    matrix that is not a rigid transform raises ValueError.
+
+    within_limits=True: (..., MAX_LIMITED_SOLUTIONS) slots, slot
+    b * MAX_LIMITED_SOLUTIONS // MAX_SOLUTIONS + m holding the m-th 2 pi copy of
+    branch b (revolute joints with limits), valid where it lies within LIMITS
+    (lower <= q <= upper); a revolute joint without limits keeps its angle (or its
+    copy nearest the seed).  seed (..., N_JOINTS), broadcast against the poses:
+    revolute angles are taken as their copy nearest the seed (within_limits: for
+    the joints without limits) and the valid solutions are packed first, nearest
+    first by their largest single-joint move max |q - seed| (ties: the smaller sum
+    of the moves, then the slot order); a seed with NaN/inf leaves no valid
+    solution for its pose (the C ik_nearest returns -1).  exact, least_squares,
+    singular are those of the branch a solution comes from."""
     pose = np.asarray(pose, dtype=float)
     form = DEFAULT_IK_FORM if form is None else form
     if form not in _IK:
@@ -3137,8 +3238,12 @@ def ik(pose, form=None):
     valid = (out[..., 56:64] == 1.0) & ~rejected[..., None]
     flags = np.where(valid, out[..., 48:56], 0.0).astype(int)
     q = np.where(valid[..., None], q, np.nan)
-    return IKSolutions(q, valid, valid & (flags & 1).astype(bool), valid & (flags & 2).astype(bool),
-                       valid & (flags & 4).astype(bool), rejected)
+    out = IKSolutions(q, valid, valid & (flags & 1).astype(bool), valid & (flags & 2).astype(bool),
+                      valid & (flags & 4).astype(bool), rejected)
+    if within_limits or seed is not None:
+        with np.errstate(all="ignore"):
+            out = _limits_and_seed(out, within_limits, seed)
+    return out
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0
 def _joints(q):

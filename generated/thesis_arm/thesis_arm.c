@@ -3150,3 +3150,59 @@ int thesis_arm_ik(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int fla
 {
     return thesis_arm_ik_poe(pose, q, flags);
 }
+
+// ops: mul=1 add=7 neg=0 div=3 sqrt=0 trig=0 cmp=18 (the body as written, each loop body counted once: per call the inner loop runs 6 times for each of the up to THESIS_ARM_MAX_SOLUTIONS solutions; also 2 floor and 1 ceil per revolute joint and solution; calls thesis_arm_ik)
+int thesis_arm_ik_nearest(const double pose[7], const double seed[], double q[])
+{
+    const double lim[THESIS_ARM_N_JOINTS][2] = THESIS_ARM_LIMITS;
+    const int revolute[THESIS_ARM_N_JOINTS] = {1, 1, 1, 1, 1, 1};
+    double qs[THESIS_ARM_MAX_SOLUTIONS][THESIS_ARM_N_JOINTS];
+    int fl[THESIS_ARM_MAX_SOLUTIONS];
+    double best[THESIS_ARM_N_JOINTS];
+    double best_move = 0.0;
+    double best_sum = 0.0;
+    int best_flags = -1;
+    for (int j = 0; j < THESIS_ARM_N_JOINTS; j++) {
+        if (!(fabs(seed[j]) < HUGE_VAL)) {
+            return -1;
+        }
+    }
+    int n = thesis_arm_ik(pose, qs, fl);
+    for (int i = 0; i < n; i++) {
+        double cand[THESIS_ARM_N_JOINTS];
+        double move = 0.0;
+        double sum = 0.0;
+        int inside = 1;
+        for (int j = 0; j < THESIS_ARM_N_JOINTS; j++) {
+            double v = qs[i][j];
+            if (revolute[j]) {
+                /* the multiple of 2 pi nearest the seed, clamped to the copies within the limits */
+                double k = floor((seed[j] - v) / 6.283185307179586 + 0.5);
+                k = derive_max(k, ceil((lim[j][0] - v) / 6.283185307179586));
+                k = derive_min(k, floor((lim[j][1] - v) / 6.283185307179586));
+                v = v + k * 6.283185307179586;
+            }
+            if (!(v >= lim[j][0] && v <= lim[j][1])) {
+                inside = 0;
+            }
+            double d = fabs(v - seed[j]);
+            move = derive_max(move, d);
+            sum = sum + d;
+            cand[j] = v;
+        }
+        if (inside && (best_flags < 0 || move < best_move || (move == best_move && sum < best_sum))) {
+            for (int j = 0; j < THESIS_ARM_N_JOINTS; j++) {
+                best[j] = cand[j];
+            }
+            best_move = move;
+            best_sum = sum;
+            best_flags = fl[i];
+        }
+    }
+    if (best_flags >= 0) {
+        for (int j = 0; j < THESIS_ARM_N_JOINTS; j++) {
+            q[j] = best[j];
+        }
+    }
+    return best_flags;
+}

@@ -8,6 +8,11 @@
 #define DERIVE_THESIS_ARM_H
 
 #define THESIS_ARM_N_JOINTS 6
+#include <math.h> /* HUGE_VAL in THESIS_ARM_LIMITS */
+/* joint limits {lower, upper} per joint from the robot file (radians; metres for a
+ * prismatic joint), -HUGE_VAL, HUGE_VAL for a joint without limits; an initializer:
+ * const double lim[THESIS_ARM_N_JOINTS][2] = THESIS_ARM_LIMITS; */
+#define THESIS_ARM_LIMITS { {-HUGE_VAL, HUGE_VAL}, {-HUGE_VAL, HUGE_VAL}, {-HUGE_VAL, HUGE_VAL}, {-HUGE_VAL, HUGE_VAL}, {-HUGE_VAL, HUGE_VAL}, {-HUGE_VAL, HUGE_VAL} }
 
 /* forward kinematics, dh formulation */
 void thesis_arm_fk_dh(const double q[], double pose[7]);
@@ -32,5 +37,15 @@ int thesis_arm_ik_poe(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int
 int thesis_arm_ik_quaternion(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int flags[]);
 int thesis_arm_ik_dualquat(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int flags[]);
 int thesis_arm_ik(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int flags[]);
+/* The solution of thesis_arm_ik nearest to seed[] (THESIS_ARM_N_JOINTS values) within
+ * THESIS_ARM_LIMITS: each revolute angle is moved by the multiple of 2 pi nearest the
+ * seed that keeps it within its limits (for a joint without limits, the copy nearest
+ * the seed); a solution with a joint outside its limits is skipped; of the rest, the
+ * one whose largest single-joint move |q[j] - seed[j]| is smallest is written to q[]
+ * (ties: the smaller sum of the moves, then the first solution) and its flags (as
+ * thesis_arm_ik: bit 0 exact, bit 1 least-squares, bit 2 singular) are returned.
+ * Returns -1 (nothing written) for a rejected pose, when no solution lies within the
+ * limits, or when seed[] holds NaN/inf. No allocation. */
+int thesis_arm_ik_nearest(const double pose[7], const double seed[], double q[]);
 
 #endif /* DERIVE_THESIS_ARM_H */

@@ -8,6 +8,10 @@
 #define DERIVE_UR5_H
 
 #define UR5_N_JOINTS 6
+/* joint limits {lower, upper} per joint from the robot file (radians; metres for a
+ * prismatic joint), -HUGE_VAL, HUGE_VAL for a joint without limits; an initializer:
+ * const double lim[UR5_N_JOINTS][2] = UR5_LIMITS; */
+#define UR5_LIMITS { {-6.283185, 6.283185}, {-6.283185, 6.283185}, {-3.141593, 3.141593}, {-6.283185, 6.283185}, {-6.283185, 6.283185}, {-6.283185, 6.283185} }
 
 /* forward kinematics, dh formulation */
 void ur5_fk_dh(const double q[], double pose[7]);
@@ -32,5 +36,15 @@ int ur5_ik_poe(const double pose[7], double q[][UR5_N_JOINTS], int flags[]);
 int ur5_ik_quaternion(const double pose[7], double q[][UR5_N_JOINTS], int flags[]);
 int ur5_ik_dualquat(const double pose[7], double q[][UR5_N_JOINTS], int flags[]);
 int ur5_ik(const double pose[7], double q[][UR5_N_JOINTS], int flags[]);
+/* The solution of ur5_ik nearest to seed[] (UR5_N_JOINTS values) within
+ * UR5_LIMITS: each revolute angle is moved by the multiple of 2 pi nearest the
+ * seed that keeps it within its limits (for a joint without limits, the copy nearest
+ * the seed); a solution with a joint outside its limits is skipped; of the rest, the
+ * one whose largest single-joint move |q[j] - seed[j]| is smallest is written to q[]
+ * (ties: the smaller sum of the moves, then the first solution) and its flags (as
+ * ur5_ik: bit 0 exact, bit 1 least-squares, bit 2 singular) are returned.
+ * Returns -1 (nothing written) for a rejected pose, when no solution lies within the
+ * limits, or when seed[] holds NaN/inf. No allocation. */
+int ur5_ik_nearest(const double pose[7], const double seed[], double q[]);
 
 #endif /* DERIVE_UR5_H */
