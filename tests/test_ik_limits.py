@@ -406,3 +406,106 @@ def test_c_nearest_rejects(arm):
         assert arm.nearest(P[1], s) == (-1, None)
         assert not mod.ik(P[1], within_limits=True, seed=s).valid.any()
         assert not mod.ik(P[1], seed=s).valid.any()
+
+
+# ---------------------------------------------------------------------------
+# the C nearest solution under AddressSanitizer and UndefinedBehaviorSanitizer
+
+SAN_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-fsanitize=address,undefined",
+             "-fsanitize=float-cast-overflow", "-fno-sanitize-recover=all", "-g")
+
+DRIVER = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "@NAME@.h"
+
+#define NJ @UNAME@_N_JOINTS
+
+int main(int argc, char **argv)
+{
+    long n;
+    FILE *f = fopen(argv[1], "rb");
+    if (argc != 3 || !f || fread(&n, sizeof n, 1, f) != 1) {
+        return 2;
+    }
+    double *in = malloc((size_t)n * (7 + NJ) * sizeof(double));
+    double *out = malloc((size_t)n * (1 + NJ) * sizeof(double));
+    if (fread(in, sizeof(double), (size_t)n * (7 + NJ), f) != (size_t)n * (7 + NJ)) {
+        return 2;
+    }
+    fclose(f);
+    for (long i = 0; i < n; i++) {
+        /* heap buffers of exactly the documented sizes, so that ASan sees any access past them */
+        double *pose = malloc(7 * sizeof(double));
+        double *seed = malloc(NJ * sizeof(double));
+        double *q = malloc(NJ * sizeof(double));
+        memcpy(pose, in + i * (7 + NJ), 7 * sizeof(double));
+        memcpy(seed, in + i * (7 + NJ) + 7, NJ * sizeof(double));
+        int rc = @NAME@_ik_nearest(pose, seed, q);
+        out[i * (1 + NJ)] = rc;
+        for (int j = 0; j < NJ; j++) {
+            out[i * (1 + NJ) + 1 + j] = rc >= 0 ? q[j] : 0.0;
+        }
+        free(pose);
+        free(seed);
+        free(q);
+    }
+    f = fopen(argv[2], "wb");
+    if (!f || fwrite(out, sizeof(double), (size_t)n * (1 + NJ), f) != (size_t)n * (1 + NJ)) {
+        return 2;
+    }
+    fclose(f);
+    free(in);
+    free(out);
+    return 0;
+}
+"""
+
+
+def test_c_nearest_under_sanitizers(arm, tmp_path):
+    """Reachable, unreachable and rejected poses with ordinary, huge, denormal
+    and non-finite seeds: no sanitizer report, -1 exactly for rejected poses and
+    non-finite seeds or when nothing lies within the limits (NumPy), otherwise
+    finite joints within the limits and a flags value of ik."""
+    import subprocess
+    n_j = arm.ref.n
+    rng = np.random.default_rng(12)
+    q = random_q(arm, 400, 13)
+    P = poses_of(arm, q)
+    far = P[:50].copy()
+    far[:, :3] *= 10.0                                  # unreachable: least-squares solutions
+    bad = P[:30].copy()
+    bad[np.arange(30), rng.integers(0, 7, 30)] = rng.choice([np.nan, np.inf, -np.inf], 30)
+    poses = np.concatenate([P, far, bad])
+    seeds = _seeds(arm, np.concatenate([q, q[:50], q[:30]]), rng)
+    hostile = rng.choice([1e300, -1e308, 5e-324, -0.0, 1e17, np.inf, -np.inf, np.nan], (150, n_j))
+    pick = rng.random((150, n_j)) < 0.5
+    seeds[:150] = np.where(pick, hostile, seeds[:150])
+    src = tmp_path / "driver.c"
+    src.write_text(DRIVER.replace("@NAME@", arm.name).replace("@UNAME@", arm.name.upper()))
+    exe = tmp_path / "driver"
+    c_file = arm.mod.__file__[:-3] + ".c"
+    proc = subprocess.run(["cc", *SAN_FLAGS, f"-I{tmp_path}", f"-I{c_file.rsplit('/', 1)[0]}", "-o", str(exe),
+                           str(src), c_file, "-lm"], capture_output=True, text=True)
+    assert proc.returncode == 0 and not (proc.stdout + proc.stderr).strip(), proc.stderr[-3000:]
+    inp = tmp_path / "in.bin"
+    with open(inp, "wb") as fh:
+        fh.write(np.array([len(poses)], dtype=np.int64).tobytes())
+        fh.write(np.ascontiguousarray(np.concatenate([poses, seeds], axis=1)).tobytes())
+    outp = tmp_path / "out.bin"
+    run = subprocess.run([str(exe), str(inp), str(outp)], capture_output=True, text=True, timeout=600,
+                         env=dict(ASAN_OPTIONS="detect_leaks=1:exitcode=99",
+                                  UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:exitcode=98"))
+    assert run.returncode == 0 and not run.stderr.strip(), run.stderr[-3000:]
+    out = np.fromfile(outp).reshape(len(poses), 1 + n_j)
+    rc, qc = out[:, 0], out[:, 1:]
+    res = arm.mod.ik(poses, within_limits=True, seed=np.where(np.isfinite(seeds), seeds, 0.0))
+    must_fail = res.rejected | ~np.isfinite(seeds).all(axis=1)
+    assert (rc[must_fail] == -1).all()
+    ok = rc >= 0
+    assert set(np.unique(rc[ok]).astype(int)) <= set(range(8))
+    assert np.isfinite(qc[ok]).all() and ((qc[ok] >= arm.lo) & (qc[ok] <= arm.hi)).all()
+    # where NumPy (with the same finite seed) has a solution within the limits, so does the C
+    np.testing.assert_array_equal(ok, ~must_fail & res.valid.any(axis=1))
+    assert ok[:400].sum() > 100 and ok[400:450].any() and not ok[450:].any()
