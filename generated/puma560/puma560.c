@@ -3330,7 +3330,7 @@ int puma560_ik(const double pose[7], double q[][PUMA560_N_JOINTS], int flags[])
     return puma560_ik_poe(pose, q, flags);
 }
 
-// ops: mul=1 add=7 neg=0 div=3 sqrt=0 trig=0 cmp=18 (the body as written, each loop body counted once: per call the inner loop runs 6 times for each of the up to PUMA560_MAX_SOLUTIONS solutions; also 2 floor and 1 ceil per revolute joint and solution; calls puma560_ik)
+// ops: mul=6 add=9 neg=0 div=0 sqrt=0 trig=0 cmp=18 (the body as written, each loop body and both arms of a branch counted once: per call the inner loop runs 6 times for each of the up to PUMA560_MAX_SOLUTIONS solutions; also 1 floor per revolute joint and solution, and 1 ceil or floor more where that copy lies outside the limits; calls puma560_ik)
 int puma560_ik_nearest(const double pose[7], const double seed[], double q[])
 {
     const double lim[PUMA560_N_JOINTS][2] = PUMA560_LIMITS;
@@ -3355,11 +3355,15 @@ int puma560_ik_nearest(const double pose[7], const double seed[], double q[])
         for (int j = 0; j < PUMA560_N_JOINTS; j++) {
             double v = qs[i][j];
             if (revolute[j]) {
-                /* the multiple of 2 pi nearest the seed, clamped to the copies within the limits */
-                double k = floor((seed[j] - v) / 6.283185307179586 + 0.5);
-                k = derive_max(k, ceil((lim[j][0] - v) / 6.283185307179586));
-                k = derive_min(k, floor((lim[j][1] - v) / 6.283185307179586));
-                v = v + k * 6.283185307179586;
+                /* the copy nearest the seed; below (above) the limits: the lowest (highest)
+                 * copy within them, if there is one (from the solved angle, exact for any seed) */
+                double w = v + floor((seed[j] - v) * 0.15915494309189535 + 0.5) * 6.283185307179586;
+                if (w < lim[j][0]) {
+                    w = v + ceil((lim[j][0] - v) * 0.15915494309189535) * 6.283185307179586;
+                } else if (w > lim[j][1]) {
+                    w = v + floor((lim[j][1] - v) * 0.15915494309189535) * 6.283185307179586;
+                }
+                v = w;
             }
             if (!(v >= lim[j][0] && v <= lim[j][1])) {
                 inside = 0;

@@ -2980,6 +2980,7 @@ IK_POSITION_LIMIT = 707548.5849042453
 #: copies of one solution that can lie within LIMITS at once (1 x 1 x 1 x 1 x 1 x 1 per joint).
 MAX_LIMITED_SOLUTIONS = 8
 _TWO_PI = 6.283185307179586
+_INV_TWO_PI = 0.15915494309189535
 _LOWER = LIMITS[:, 0]
 _UPPER = LIMITS[:, 1]
 _REVOLUTE = np.array([True, True, True, True, True, True, ])
@@ -3025,19 +3026,19 @@ def _rigid_matrix_pose(m):
     return pose
 
 
-# ops: mul=1 add=3 neg=0 div=1 sqrt=0 trig=0 (calls np.floor)
+# ops: mul=2 add=3 neg=0 div=0 sqrt=0 trig=0 (calls np.floor)
 def _nearest_copy(q, s):
     """q moved by the multiple of 2 pi that brings it nearest to s."""
-    return q + np.floor((s - q) / _TWO_PI + 0.5) * _TWO_PI
+    return q + np.floor((s - q) * _INV_TWO_PI + 0.5) * _TWO_PI
 
 
-# ops: mul=1 add=3 neg=0 div=1 sqrt=0 trig=0 cmp=2 (calls np.ceil)
+# ops: mul=2 add=3 neg=0 div=0 sqrt=0 trig=0 cmp=2 (calls np.ceil)
 def _limited_copies(q, valid):
     """(..., MAX_SOLUTIONS, N_JOINTS) -> (..., MAX_LIMITED_SOLUTIONS, N_JOINTS):
     slot b * _N_COPIES + m holds copy m of branch b (each revolute joint with
     limits stepped by 2 pi from its lowest copy at or above the lower limit), and
     whether branch b is valid with every joint within LIMITS."""
-    k = np.where(_LIMITED, np.ceil((_LOWER - q) / _TWO_PI), 0.0)
+    k = np.where(_LIMITED, np.ceil((_LOWER - q) * _INV_TWO_PI), 0.0)
     k = k[..., :, None, :]
     v = q[..., :, None, :]
     v = v + (k + _COPY_STEPS) * _TWO_PI
