@@ -321,13 +321,20 @@ def test_seed_with_limits_brute_force(arm):
         assert res.valid[i, :n].all() and not res.valid[i, n:].any(), (i, n, res.valid[i].sum())
         if n == 0:
             continue
+        got = res.q[i, :n]
+        np.testing.assert_allclose(sorted(map(tuple, got)), sorted(map(tuple, cands)), rtol=0, atol=1e-12)
         wmove, wsum = moves(cands, seed[i])
-        gmove, gsum = moves(res.q[i, :n], seed[i])
+        gmove, gsum = moves(got, seed[i])
         np.testing.assert_allclose(gmove, np.sort(wmove), rtol=0, atol=1e-12)
-        best = np.lexsort((wsum, wmove))[0]
-        if abs(wmove[best] - np.sort(wmove)[min(1, n - 1)]) > 1e-9 or n == 1:
-            np.testing.assert_allclose(res.q[i, 0], cands[best], rtol=0, atol=1e-12)
-        assert ((res.q[i, :n] >= arm.lo) & (res.q[i, :n] <= arm.hi)).all()
+        for a in range(n - 1):
+            assert gmove[a] <= gmove[a + 1] + 1e-12
+            if abs(gmove[a] - gmove[a + 1]) <= 1e-15:
+                assert gsum[a] <= gsum[a + 1] + 1e-12
+        order = np.lexsort((wsum, wmove))
+        best = order[0]
+        if n == 1 or max(abs(wmove[order[1]] - wmove[best]), abs(wsum[order[1]] - wsum[best])) > 1e-12:
+            np.testing.assert_allclose(got[0], cands[best], rtol=0, atol=1e-12)
+        assert ((got >= arm.lo) & (got <= arm.hi)).all()
 
 
 def test_seed_broadcasts_and_checks_its_shape(arm):

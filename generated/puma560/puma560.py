@@ -3176,7 +3176,8 @@ _IK = {"dh": _ik_dh, "poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _
 
 
 #: q (..., MAX_SOLUTIONS, N_JOINTS), NaN where a branch does not exist;
-#: valid, exact, least_squares, singular: (..., MAX_SOLUTIONS) bool;
+#: valid, exact, least_squares, singular: (..., MAX_SOLUTIONS) bool
+#: (MAX_LIMITED_SOLUTIONS slots with ik(..., within_limits=True));
 #: rejected (...,) bool: the pose was rejected (the C returns -1), nothing is valid.
 IKSolutions = collections.namedtuple("IKSolutions", "q valid exact least_squares singular rejected")
 
