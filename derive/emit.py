@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import jinja2
@@ -198,7 +199,6 @@ def _limit_copies(limits):
     limits (floor(width / 2 pi) + 1; 1e-9 of slack so that a width that is a
     multiple of 2 pi up to round-off gets the extra copy); 1 for a prismatic
     joint or one without limits (only the angle itself, or its copy nearest the seed)."""
-    import math
     return [math.floor((hi - lo) / TWO_PI + 1e-9) + 1 if rev and lim else 1
             for (lo, hi), rev, lim in zip(limits["bounds"], limits["revolute"], limits["limited"])]
 
@@ -217,7 +217,8 @@ def _ik_context(robot, ik_programs):
     return dict(forms=forms, forms_tuple="(" + "".join(f"{json.dumps(f)}, " for f in forms) + ")",
                 default=DEFAULT_IK_FORM if DEFAULT_IK_FORM in forms else forms[0],
                 max_solutions=MAX_SOLUTIONS, copies=copies, n_copies=n_copies,
-                max_limited=MAX_SOLUTIONS * n_copies, two_pi=repr(TWO_PI), inv_two_pi=repr(1.0 / TWO_PI), position_limit=repr(position_limit(robot)),
+                max_limited=MAX_SOLUTIONS * n_copies, two_pi=repr(TWO_PI), inv_two_pi=repr(1.0 / TWO_PI),
+                position_limit=repr(position_limit(robot)),
                 position_factor=POSITION_LIMIT_TEXT,
                 norm2_tol=repr(QUAT_NORM2_TOL), q_slice=sl(0), flag_slice=sl(1), ok_slice=sl(2),
                 bad_slice=sl(3), functions=[_c_ik_function(p, robot) for p in ik_programs.values()])
