@@ -40,7 +40,7 @@ def _paths(robot, out_dir):
 
 def generate(spec: str, out_dir, extra_args=()) -> Generated:
     """Run ``derive SPEC --out OUT_DIR -q`` in-process; raise on failure."""
-    from .cli import _derive
+    from .commands.cli import _derive
     robot = loaders.load(spec)
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):

@@ -1,7 +1,7 @@
 """derive accuracy: the seed's tables 6.5 / 6.6 inputs and random poses."""
 import re
 
-from derive.accuracy import SEED_65, run
+from derive.commands.accuracy import SEED_65, run
 
 
 def test_accuracy_report_recovers_seed_inputs():

@@ -18,8 +18,8 @@ import pytest
 pytest.importorskip("matplotlib")
 PIL = pytest.importorskip("PIL.Image")
 
-from derive import arm3d, bench, simulate  # noqa: E402
-from derive.cli import main  # noqa: E402
+from derive.commands import arm3d, bench, simulate  # noqa: E402
+from derive.commands.cli import main  # noqa: E402
 
 STEPS = 40
 FRAMES = 6

@@ -5,7 +5,7 @@ from __future__ import annotations
 import ast
 import shlex
 
-from derive.cli import main
+from derive.commands.cli import main
 
 URDF = """<?xml version="1.0"?>
 <robot name="two">

@@ -1,7 +1,7 @@
 """Generated forward-kinematics solvers (NumPy module and C99) against the
 independent reference in tests/reference.py.
 
-Every shipped robot is generated once per session with ``derive.cli.main``
+Every shipped robot is generated once per session with ``derive.commands.cli.main``
 into a temporary directory; the tests then import the NumPy module, compile
 the C file with ``cc -std=c99 -Wall -Wextra -Werror -O2 -shared -fPIC`` and
 compare both with the reference at 1000 seeded random joint vectors.
@@ -86,7 +86,7 @@ class Generated:
 
     def dir(self, robot: str, *flags: str) -> Path:
         def make():
-            from derive.cli import main
+            from derive.commands.cli import main
             out = self.factory.mktemp("gen")
             rc = main([str(robot), "--out", str(out), *flags])
             assert rc == 0, f"derive {robot} {' '.join(flags)} returned {rc}"

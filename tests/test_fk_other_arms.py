@@ -6,7 +6,7 @@ import importlib.util
 import numpy as np
 import pytest
 
-from derive.cli import main
+from derive.commands.cli import main
 
 import cbuild
 import reference as ref

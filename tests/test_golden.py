@@ -29,7 +29,7 @@ def _first_diff(a: bytes, b: bytes, name: str) -> str:
 
 @pytest.mark.parametrize("name", ref.SHIPPED_ROBOTS)
 def test_golden_files_are_up_to_date(name, tmp_path):
-    from derive.cli import main
+    from derive.commands.cli import main
     rc = main([name, "--out", str(tmp_path)])
     assert rc == 0, f"derive {name} --out {tmp_path} returned {rc}"
     new_dir = tmp_path / name

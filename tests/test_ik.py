@@ -6,7 +6,7 @@ thesis_arm, puma560), random arms of both closed-form families written as
 robot files by this module (axes 1, 2 intersecting; axes 2 ∥ 3 with a
 shoulder offset so that axes 1, 2 are skew), and franka_panda, for which no
 IK may be generated (the UR family, ur5 included, is in test_ik_ur.py).  Every robot is generated once per session with
-``derive.cli.main([robot, '--out', dir, '-q'])`` (two worker processes), the
+``derive.commands.cli.main([robot, '--out', dir, '-q'])`` (two worker processes), the
 NumPy module imported and the C file compiled with the strict flags.
 
 Truth is always the reference FK: a solution is checked by computing its pose
@@ -153,8 +153,8 @@ KUKA_SEEDS = (301,)
 # ---------------------------------------------------------------------------
 
 def _derive_worker(robot: str, out: str, quiet: bool):
-    """Run derive.cli.main in a worker process; return (rc, stdout, stderr)."""
-    from derive.cli import main
+    """Run derive.commands.cli.main in a worker process; return (rc, stdout, stderr)."""
+    from derive.commands.cli import main
     so, se = io.StringIO(), io.StringIO()
     try:
         with contextlib.redirect_stdout(so), contextlib.redirect_stderr(se):

@@ -9,7 +9,7 @@ import pytest
 
 import cbuild
 import reference as ref
-from derive.cli import main
+from derive.commands.cli import main
 
 LENGTHS = ({"l0": 0.375, "l1": 0.29, "l2": 0.31}, {"l0": 0.5, "l1": 0.41, "l2": 0.23},
            {"l0": 0.1, "l1": 0.8, "l2": 0.6})

@@ -4,7 +4,7 @@ import subprocess
 
 import pytest
 
-from derive.cli import main
+from derive.commands.cli import main
 
 
 @pytest.fixture(scope="module")

@@ -2,7 +2,7 @@
 import pytest
 import sympy as sp
 
-from derive import tables
+from derive.commands import tables
 from derive.opcount import count_literal
 
 x, y, z, w = sp.symbols("x y z w", real=True)

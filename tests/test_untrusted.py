@@ -19,7 +19,7 @@ import time
 import numpy as np
 import pytest
 
-from derive.cli import main
+from derive.commands.cli import main
 from derive.genmod import import_module
 from derive.robot import RobotError
 

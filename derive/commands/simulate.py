@@ -32,8 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .argparsing import ArgumentParser
-from . import arm3d, genmod
+from .args import ArgumentParser
+from .. import genmod
+from . import arm3d
 from .arm3d import Arm, qaxis, qmul, transform, rot_z, wrap
 
 KINDS = ("single", "cooperative", "master-slave")

@@ -12,9 +12,9 @@ import io
 
 import sympy as sp
 
-from .algebra import dualquat as dq
-from .algebra import quaternion as qa
-from .opcount import Counts, count_literal
+from ..algebra import dualquat as dq
+from ..algebra import quaternion as qa
+from ..opcount import Counts, count_literal
 
 #: The seed's printed figures: (mul, add).
 SEED_62 = {"rotation matrix product": (27, 18, 9), "quaternion product": (16, 12, 4)}
@@ -180,18 +180,18 @@ def rows(robots=None, n_values=range(1, 9)):
                             sqrt="", trig="", seed_mul=om, seed_add=oa,
                             note="the seed's formula; it gives no derivation to count"))
     for robot_name in robots or ():
-        from . import loaders
-        from .fk import available_forms, derive_fk
-        from .opcount import count_program
+        from .. import loaders
+        from ..fk import available_forms, derive_fk
+        from ..opcount import count_program
         robot = loaders.load(robot_name)
         for form in available_forms(robot):
             c = count_program(derive_fk(robot, form))
             pm, pa, om, oa = seed_chain(form, robot.n)
             row("derived", f"fk {robot.name}", form, robot.n, "", c, (om, oa),
                 "generated code after specialisation and CSE; seed column: its 'optimised' formula")
-        from .ik.derive_ik import available_ik_forms, derive_ik
-        from .ik.plan import plan
-        from .robot import RobotError
+        from ..ik.derive_ik import available_ik_forms, derive_ik
+        from ..ik.plan import plan
+        from ..robot import RobotError
         try:
             plan(robot)
         except RobotError:

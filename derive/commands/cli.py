@@ -4,8 +4,8 @@ from __future__ import annotations
 import sys
 import time
 
-from .argparsing import ArgumentParser
-from .robot import RobotError, printable
+from .args import ArgumentParser
+from ..robot import RobotError, printable
 
 
 def _parser():
@@ -49,10 +49,10 @@ def tables_main(argv) -> int:
 
 
 SUBCOMMANDS = {"tables": tables_main}
-SUBCOMMANDS["bench"] = lambda argv: __import__("derive.bench", fromlist=["main"]).main(argv)
-SUBCOMMANDS["simulate"] = lambda argv: __import__("derive.simulate", fromlist=["main"]).main(argv)
-SUBCOMMANDS["draw"] = lambda argv: __import__("derive.draw", fromlist=["main"]).main(argv)
-SUBCOMMANDS["accuracy"] = lambda argv: __import__("derive.accuracy", fromlist=["main"]).main(argv)
+SUBCOMMANDS["bench"] = lambda argv: __import__("derive.commands.bench", fromlist=["main"]).main(argv)
+SUBCOMMANDS["simulate"] = lambda argv: __import__("derive.commands.simulate", fromlist=["main"]).main(argv)
+SUBCOMMANDS["draw"] = lambda argv: __import__("derive.commands.draw", fromlist=["main"]).main(argv)
+SUBCOMMANDS["accuracy"] = lambda argv: __import__("derive.commands.accuracy", fromlist=["main"]).main(argv)
 
 
 def main(argv=None) -> int:
@@ -89,13 +89,13 @@ def regenerate_command(args) -> list:
 def _derive(argv) -> int:
     args = _parser().parse_args(argv)
     log = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr, flush=True))
-    from . import loaders
-    from .emit import write_robot
-    from .fk import available_forms, derive_fk
-    from .opcount import count_program
+    from .. import loaders
+    from ..emit import write_robot
+    from ..fk import available_forms, derive_fk
+    from ..opcount import count_program
     t0 = time.perf_counter()
     if not args.explain:
-        from .emit import check_out
+        from ..emit import check_out
         check_out(args.out)  # before the derivation, not after it
     robot = loaders.load(args.robot, base=args.base, tip=args.tip, name=args.name)
     shown = printable(robot.name, 80)
@@ -116,12 +116,12 @@ def _derive(argv) -> int:
         f"({time.perf_counter() - t0:.2f} s)")
     if args.explain:
         from dataclasses import replace
-        from .ik.plan import plan
-        from .ik.structure import analyse
+        from ..ik.plan import plan
+        from ..ik.structure import analyse
         robot = replace(robot, name=shown, origin=printable(robot.origin))  # printed, one line each
         try:
             print(plan(robot).explain())
-            from .ik.derive_ik import explain_generated
+            from ..ik.derive_ik import explain_generated
             print(explain_generated())
         except RobotError as e:  # explained: the arm gets FK only
             print(analyse(robot).describe())
@@ -134,8 +134,8 @@ def _derive(argv) -> int:
         log(f"[derive] FK {form}: derived, simplified, CSE ({time.perf_counter() - t:.2f} s)")
     ik_programs = {}
     if not args.no_ik:
-        from .ik.derive_ik import available_ik_forms, derive_ik
-        from .ik.plan import plan
+        from ..ik.derive_ik import available_ik_forms, derive_ik
+        from ..ik.plan import plan
         try:
             plan(robot)
         except RobotError as e:
@@ -161,7 +161,7 @@ def _derive(argv) -> int:
         paths += write_robot(robot, programs, args.out, symbolic=args.symbolic, ik_programs=ik_programs,
                              command=regenerate_command(args))
     if "latex" in emit:
-        from .emit import write_latex
+        from ..emit import write_latex
         paths.append(write_latex(robot, programs, args.out, symbolic=args.symbolic,
                                  ik_programs=ik_programs, command=regenerate_command(args)))
     log(f"[derive] wrote {', '.join(printable(p) for p in paths)} ({time.perf_counter() - t:.2f} s)")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from .robot import printable
+from ..robot import printable
 
 
 class ArgumentParser(argparse.ArgumentParser):

@@ -30,8 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .argparsing import ArgumentParser
-from . import genmod
+from .args import ArgumentParser
+from .. import genmod
 
 CC = os.environ.get("CC", "cc")
 CFLAGS = ("-O2", "-std=c99")
@@ -256,7 +256,7 @@ def machine_info() -> dict:
 #: The hand-written C baseline of the OPW algorithm (Brandstötter et al. 2014)
 #: in the checkout, timed beside the generated C IK when the robot has an OPW
 #: model (``OPW_MODELS``).
-OPW_BASELINE_C = Path(__file__).resolve().parent.parent / "benchmarks" / "opw_baseline.c"
+OPW_BASELINE_C = Path(__file__).resolve().parents[2] / "benchmarks" / "opw_baseline.c"
 
 
 def driver_source(gen, fk_forms, ik_forms, max_solutions, opw_prm=None) -> str:
@@ -649,7 +649,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     log = (lambda *a: None) if args.quiet else (lambda *a: print(*a, file=sys.stderr, flush=True))
     res = run(args.robot, quick=args.quick, log=log)
-    as_module = Path(sys.argv[0]).resolve() == Path(__file__).resolve().parent / "__main__.py"
+    as_module = Path(sys.argv[0]).resolve() == Path(__file__).resolve().parents[1] / "__main__.py"
     res.command = shlex.join((["python", "-m"] if as_module else []) + ["derive", "bench", *argv])
     print(f"{res.robot}: medians ({'quick' if res.quick else 'full'} run)")
     print(text_table(res))

@@ -13,10 +13,10 @@ import sys
 
 import numpy as np
 
-from .argparsing import ArgumentParser
-from . import genmod
+from .args import ArgumentParser
+from .. import genmod
 from .arm3d import Arm, matrix_to_pose, pose_errors, wrap
-from .robot import printable
+from ..robot import printable
 
 #: The seed's table 6.5 input (nonsingular) and table 6.6 input (its singular case).
 SEED_65 = (0.6283, 0.5236, 0.4488, 0.5236, 0.2856, 1.0472)

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from .robot import quat_to_matrix  # noqa: F401  (part of this module's pose helpers)
+from ..robot import quat_to_matrix  # noqa: F401  (part of this module's pose helpers)
 
 
 # ---------------------------------------------------------------------------

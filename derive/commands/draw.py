@@ -11,9 +11,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .argparsing import ArgumentParser
-from . import arm3d, genmod
-from .robot import RobotError, printable
+from .args import ArgumentParser
+from .. import genmod
+from . import arm3d
+from ..robot import RobotError, printable
 
 
 def parse_pose(text: str) -> np.ndarray:
