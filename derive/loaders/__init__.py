@@ -6,20 +6,6 @@ from ..robot import RobotError
 SHIPPED_DIR = Path(__file__).resolve().parent.parent / "robots"
 
 
-def read_input(path: Path, src: str, max_bytes: int, what: str) -> bytes:
-    """The bytes of an input file, at most ``max_bytes``, with one-line errors
-    for what the file system says (``what`` names the kind of file expected)."""
-    try:
-        if path.is_dir():
-            raise RobotError(src, "", f"is a directory, not {what}")
-        size = path.stat().st_size
-        if size > max_bytes:
-            raise RobotError(src, "", f"file is {size} bytes (at most {max_bytes})")
-        return path.read_bytes()
-    except OSError as e:
-        raise RobotError(src, "", f"cannot read file ({e.strerror or e})")
-
-
 def shipped_names():
     return sorted(p.stem for p in SHIPPED_DIR.glob("*.yaml"))
 

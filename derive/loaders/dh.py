@@ -33,7 +33,7 @@ def _frame(section, vp, src, where):
         return None
     if not isinstance(section, dict):
         raise RobotError(src, where, "expected {position: [...], orientation: [w, x, y, z]}")
-    from .yaml_file import HOME_KEYS, check_keys
+    from .common import HOME_KEYS, check_keys
     check_keys(section, HOME_KEYS, src, where)
     pos = vp.vector(section.get("position", [0, 0, 0]), 3, where + ".position")
     ori = vp.vector(section.get("orientation", [1, 0, 0, 0]), 4, where + ".orientation")
@@ -48,7 +48,7 @@ def robot_from_dh(section, vp, name, source, parameters, origin) -> Robot:
     src = origin
     if not isinstance(section, dict):
         raise RobotError(src, "dh", "expected a mapping with convention and joints")
-    from .yaml_file import check_keys
+    from .common import check_keys
     check_keys(section, ("convention", "joints", "base", "tool"), src, "dh")
     conv = section.get("convention")
     if not isinstance(conv, str) or conv not in CONVENTIONS:

@@ -131,7 +131,7 @@ def _exact_vec(v) -> tuple:
 
 
 def _parse(path: Path, src: str):
-    from . import read_input
+    from .common import read_input
     text = read_input(path, src, MAX_URDF_BYTES, "a URDF")
     if b"<!entity" in text.lower():
         # entity expansion is how XML files grow without bound; URDFs do not use it

@@ -13,7 +13,6 @@ A D-H file has ``dh`` instead of ``joints`` and ``home`` (see ``loaders/dh.py``)
 """
 from __future__ import annotations
 
-import difflib
 import keyword
 import math
 import re
@@ -24,6 +23,7 @@ import yaml
 
 from ..robot import (JOINT_TYPES, QUAT_NORM_TOL, Joint, Robot, RobotError, as_expr,
                      exact_number, check_finite, normalise_axis, number_problem, printable, validate)
+from .common import HOME_KEYS, check_keys, read_input
 from .expr import RESERVED as _EXPR_NAMES, parse_expression
 
 #: Largest robot file read (bytes): real robot files are a few kilobytes.
@@ -53,16 +53,6 @@ RESERVED_PARAMETER_NAMES = frozenset(keyword.kwlist) | frozenset(keyword.softkwl
 #: Known keys of a robot file, by section (a typo is an error naming the nearest key).
 TOP_KEYS = ("name", "source", "parameters", "joints", "home", "dh")
 JOINT_KEYS = ("name", "type", "axis", "point", "limits")
-HOME_KEYS = ("position", "orientation")
-
-
-def check_keys(d: dict, known, source: str, where: str):
-    """A RobotError for the first key of ``d`` that is not in ``known``."""
-    for k in d:
-        if k not in known:
-            near = difflib.get_close_matches(str(k), known, n=1)
-            hint = f" (did you mean {near[0]!r}?)" if near else f" (known: {', '.join(known)})"
-            raise RobotError(source, where, f"unknown field {printable(k, 40)!r}{hint}")
 
 
 def check_parameter_name(name, source: str) -> str:
@@ -215,7 +205,6 @@ def load_yaml(path) -> Robot:
 
 def read_text(path: Path, src: str) -> str:
     """The file's text (UTF-8), with one-line errors for what the file system says."""
-    from . import read_input
     data = read_input(path, src, MAX_FILE_BYTES, "a robot file")
     try:
         return data.decode("utf-8")

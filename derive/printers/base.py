@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ..opcount import Counts
+from ..counts import Counts
 from ..program import Assign, Branch
 
 ATOM, UNARY, MUL, ADD, CMP = 6, 5, 4, 3, 2
