@@ -7,7 +7,7 @@ from pathlib import Path
 import jinja2
 import sympy as sp
 
-from . import __version__
+from .version import __version__
 from .opcount import count_program
 from .printers.c import CPrinter
 from .printers.numpy import NumpyPrinter

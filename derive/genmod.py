@@ -1,22 +1,21 @@
 """Generate a robot's solvers into a directory and import the NumPy module.
 
-Used by ``derive bench``, ``derive simulate`` and ``derive draw``: they run the
-same generator as ``derive ROBOT`` (through :func:`derive.cli.main`) and work
-on what it wrote, so they measure and animate exactly the emitted code.
+Used by ``derive bench``, ``accuracy``, ``simulate`` and ``draw``: they
+generate through :func:`derive.pipeline.generate` (what ``derive ROBOT``
+runs) and work on what it wrote, so they measure and animate exactly the
+emitted code.
 """
 from __future__ import annotations
 
 import atexit
-import contextlib
 import importlib.util
-import io
 import shutil
 import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import loaders
+from .pipeline import GeneratedFiles, generate as _generate, robot as _load
 
 
 @dataclass
@@ -26,45 +25,39 @@ class Generated:
     py: Path
     h: Path
     c: Path
-    counts_table: str      # what `derive ROBOT` printed on stdout
+    files: GeneratedFiles = None   # what derive.generate returned (None for existing files)
 
     def module(self):
         return import_module(self.py)
 
 
-def _paths(robot, out_dir):
+def _located(robot, out_dir, files=None) -> Generated:
     d = Path(out_dir) / robot.c_name
     stem = robot.c_name
-    return d, d / f"{stem}.py", d / f"{stem}.h", d / f"{stem}.c"
+    return Generated(robot, d, d / f"{stem}.py", d / f"{stem}.h", d / f"{stem}.c", files)
 
 
-def generate(spec: str, out_dir, extra_args=()) -> Generated:
-    """Run ``derive SPEC --out OUT_DIR -q`` in-process; raise on failure."""
-    from .commands.cli import _derive
-    robot = loaders.load(spec)
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf):
-        rc = _derive([spec, "--out", str(out_dir), "-q", *extra_args])  # bad input raises RobotError
-    if rc != 0:
-        raise RuntimeError(f"derive {spec} failed (exit {rc})")
-    d, py, h, c = _paths(robot, out_dir)
-    return Generated(robot, d, py, h, c, buf.getvalue())
+def generate(robot, out_dir, progress=None, **options) -> Generated:
+    """:func:`derive.generate` of ``robot`` (a Robot or a spec) into ``out_dir``."""
+    r = _load(robot)
+    return _located(r, out_dir, _generate(r, out_dir, progress=progress, **options))
 
 
-def existing(spec: str, out_dir) -> Generated:
+def existing(robot, out_dir) -> Generated:
     """A robot already generated into OUT_DIR (e.g. the checkout's generated/)."""
-    robot = loaders.load(spec)
-    d, py, h, c = _paths(robot, out_dir)
-    if not py.exists():
-        raise FileNotFoundError(f"{py} does not exist (run `derive {spec} --out {out_dir}`)")
-    return Generated(robot, d, py, h, c, "")
+    r = _load(robot)
+    g = _located(r, out_dir)
+    if not g.py.exists():
+        raise FileNotFoundError(f"{g.py} does not exist (run `derive {r.name} --out {out_dir}`)")
+    return g
 
 
 _TMP = []
 _CACHE = {}
 
 
-def _tmpdir() -> Path:
+def tmpdir() -> Path:
+    """A temporary directory for this process, removed at exit."""
     if not _TMP:
         d = Path(tempfile.mkdtemp(prefix="derive-gen-"))
         _TMP.append(d)
@@ -72,12 +65,13 @@ def _tmpdir() -> Path:
     return _TMP[0]
 
 
-def cached(spec: str, generated_dir=None) -> Generated:
+def cached(robot, generated_dir=None, progress=None) -> Generated:
     """Fresh generation into a per-process temporary directory (once per robot),
     or, with ``generated_dir``, the files already there."""
-    key = (spec, str(generated_dir) if generated_dir else None)
+    r = _load(robot)
+    key = (r.load_args or r.name, str(generated_dir) if generated_dir else None)
     if key not in _CACHE:
-        _CACHE[key] = existing(spec, generated_dir) if generated_dir else generate(spec, _tmpdir())
+        _CACHE[key] = existing(r, generated_dir) if generated_dir else generate(r, tmpdir(), progress)
     return _CACHE[key]
 
 

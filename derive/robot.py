@@ -110,6 +110,9 @@ class Robot:
     parameters: tuple = ()  # ((Symbol, value Expr), ...)
     dh: Optional[DHTable] = None
     origin: str = ""  # file the robot was read from, for messages and banners
+    #: the robot arguments that load it again, as typed: ``(ROBOT, "--base", B,
+    #: "--tip", T, "--name", N)`` (what the banners' regenerate line quotes)
+    load_args: tuple = ()
 
     @property
     def n(self) -> int:

@@ -13,10 +13,11 @@ import sys
 
 import numpy as np
 
-from .args import ArgumentParser
-from .. import genmod
+from .args import ArgumentParser, add_quiet, add_robot_arguments, load_robot
+from .. import genmod, pipeline
 from .arm3d import Arm, matrix_to_pose, pose_errors, wrap
-from ..robot import printable
+from ..progress import bar, stderr_lines
+from ..robot import RobotError, printable
 
 #: The seed's table 6.5 input (nonsingular) and table 6.6 input (its singular case).
 SEED_65 = (0.6283, 0.5236, 0.4488, 0.5236, 0.2856, 1.0472)
@@ -85,12 +86,16 @@ def _table(title, q, rows, out):
                    f"worst residual of the exact ones {r['residual']:.1e} (m or rad)")
 
 
-def run(robot_spec, n_random=1000, seed=0):
-    gen = genmod.generate(robot_spec, genmod._tmpdir())
+def run(robot, n_random=1000, seed=0, progress=None):
+    """The report (Markdown) for ``robot`` (a Robot or a spec), generated afresh
+    into a temporary directory; ``progress`` as in :func:`derive.generate`
+    (and a bar over the random poses)."""
+    r = pipeline.robot(robot)
+    if not pipeline.available_ik_forms(r):
+        raise RobotError(printable(r.name, 80), "", "no IK is generated for this arm (see "
+                         "`derive ROBOT --explain`)")
+    gen = genmod.generate(r, genmod.tmpdir(), progress=progress)
     mod = gen.module()
-    if not hasattr(mod, "ik"):
-        raise SystemExit(f"derive accuracy: {printable(gen.robot.name)} has no generated IK "
-                         "(needs a 6R arm with a spherical wrist; see derive ROBOT --explain)")
     arm = Arm(gen.robot)
     out = [f"# IK accuracy of {printable(gen.robot.name)} (generated NumPy, every formulation)"]
     _table("Seed table 6.5 input (nonsingular):", SEED_65, evaluate(mod, arm, SEED_65), out)
@@ -111,12 +116,14 @@ def run(robot_spec, n_random=1000, seed=0):
     lo = np.array([j.limits[0] if j.limits else -np.pi for j in gen.robot.joints])
     hi = np.array([j.limits[1] if j.limits else np.pi for j in gen.robot.joints])
     Q = rng.uniform(lo, hi, size=(n_random, gen.robot.n))
-    poses = matrix_to_pose(np.stack([arm.fk_base(q) for q in Q]))
+    show = progress is not None
+    poses = matrix_to_pose(np.stack([arm.fk_base(q) for q in
+                                     bar(Q, desc="accuracy: poses", unit="pose", enabled=show)]))
     out.append(f"\n{n_random} random joint vectors (seed {seed}, within the joint limits):")
     out.append("| formulation | worst joint error of the nearest solution (rad) | median | "
                "worst residual of exact solutions | poses whose input was not found |")
     out.append("|---|---|---|---|---|")
-    for form in mod.IK_FORMS:
+    for form in bar(mod.IK_FORMS, desc="accuracy: formulations", unit="form", enabled=show):
         sols = mod.ik(poses, form)
         d = np.abs(wrap(sols.q - Q[:, None, :])).max(-1)
         d = np.where(sols.valid, d, np.inf)
@@ -137,9 +144,12 @@ def run(robot_spec, n_random=1000, seed=0):
 def main(argv=None) -> int:
     p = ArgumentParser(prog="derive accuracy",
                                 description="IK accuracy on the seed's table 6.5/6.6 inputs and random poses")
-    p.add_argument("robot", nargs="?", default="staubli_tx60")
+    add_robot_arguments(p, default="staubli_tx60")
     p.add_argument("-n", type=int, default=1000, help="random joint vectors (default 1000)")
     p.add_argument("--seed", type=int, default=0)
+    add_quiet(p)
     args = p.parse_args(argv)
-    sys.stdout.write(run(args.robot, args.n, args.seed))
+    if args.n < 1:
+        p.error("-n must be at least 1")
+    sys.stdout.write(run(load_robot(args), args.n, args.seed, progress=stderr_lines(args.quiet)))
     return 0

@@ -11,8 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .args import ArgumentParser
+from .args import ArgumentParser, add_quiet, add_robot_arguments, load_robot
 from .. import genmod
+from ..progress import stderr_lines
 from . import arm3d
 from ..robot import RobotError, printable
 
@@ -34,12 +35,14 @@ def flags_text(sol, k) -> str:
     return ", ".join(f) or "valid"
 
 
-def draw(robot_spec: str, pose, out, generated=None) -> tuple:
-    """Write the PNG; returns (path, number of valid solutions)."""
-    gen = genmod.cached(robot_spec, generated)
+def draw(robot, pose, out, generated=None, progress=None) -> tuple:
+    """Write the PNG for ``robot`` (a Robot or a spec); returns (path, number of
+    valid solutions).  The solver is generated afresh (``progress`` as in
+    :func:`derive.generate`) unless ``generated`` names a directory holding it."""
+    gen = genmod.cached(robot, generated, progress)
     mod = gen.module()
     if not hasattr(mod, "ik"):
-        raise RobotError(robot_spec, "", "no IK was generated for this robot")
+        raise RobotError(printable(gen.robot.name, 80), "", "no IK was generated for this robot")
     pose = np.asarray(pose, float)
     sol = mod.ik(pose)
     idx = [k for k in range(len(sol.valid)) if sol.valid[k]]
@@ -82,19 +85,21 @@ def draw(robot_spec: str, pose, out, generated=None) -> tuple:
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     ap = ArgumentParser(prog="derive draw", description=__doc__.split("\n\n")[0])
-    ap.add_argument("robot", help="a shipped robot name or a robot file")
+    add_robot_arguments(ap)
     ap.add_argument("--pose", required=True, help="x,y,z,qw,qx,qy,qz (metres, unit quaternion)")
-    ap.add_argument("--out", default=None, help="PNG file (default: ROBOT_ik.png)")
+    ap.add_argument("--out", default=None, help="PNG file (default: NAME_ik.png, NAME the robot's name)")
     ap.add_argument("--generated", default=None,
                     help="use the module already generated under DIR (default: generate afresh)")
+    add_quiet(ap)
     args = ap.parse_args(argv)
     try:
         pose = parse_pose(args.pose)
     except ValueError as e:
         ap.error(str(e))
-    out = args.out or f"{Path(args.robot).stem}_ik.png"
     try:
-        path, n = draw(args.robot, pose, out, args.generated)
+        robot = load_robot(args)
+        out = args.out or f"{robot.c_name}_ik.png"
+        path, n = draw(robot, pose, out, args.generated, stderr_lines(args.quiet))
     except RobotError as e:
         print(f"derive draw: error: {e}", file=sys.stderr)
         return 2

@@ -32,8 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .args import ArgumentParser
+from .args import ArgumentParser, add_quiet, add_robot_arguments, load_robot
 from .. import genmod
+from ..progress import bar, stderr_lines
 from . import arm3d
 from .arm3d import Arm, qaxis, qmul, transform, rot_z, wrap
 
@@ -152,8 +153,9 @@ def choose(cands, ref, arm):
     return k, c[k], bool(ok[k])
 
 
-def follow(mod, arm, targets_world, label, q_ref=None):
-    """Solve every target with one batched ``ik`` call, then walk the path."""
+def follow(mod, arm, targets_world, label, q_ref=None, show=False):
+    """Solve every target with one batched ``ik`` call, then walk the path
+    (``show``: a progress bar over the steps when stderr is a terminal)."""
     T_base = arm.to_base(targets_world)
     poses = arm3d.matrix_to_pose(T_base)
     sol = mod.ik(poses)
@@ -163,7 +165,7 @@ def follow(mod, arm, targets_world, label, q_ref=None):
     tr.singular = np.zeros(N, bool)
     tr.n_valid = sol.valid.sum(axis=1)
     prev = (Q_READY if q_ref is None else np.asarray(q_ref, float)).copy()
-    for k in range(N):
+    for k in bar(range(N), desc=f"simulate: {label}", unit="step", enabled=show):
         idx = np.flatnonzero(sol.valid[k])
         if idx.size == 0:
             tr.missing_steps.append(k)
@@ -224,7 +226,7 @@ Q_PLUS_X = qaxis([0, 1, 0], math.pi / 2)    # tool z along +x
 Q_MINUS_X = qaxis([0, 1, 0], -math.pi / 2)  # tool z along -x
 
 
-def scenario_single(mod, robot, steps):
+def scenario_single(mod, robot, steps, show=False):
     a0 = math.atan2(-0.20, 0.40)
     yaw = lambda psi: qmul(qaxis([0, 0, 1], psi), Q_DOWN)
     segs = [line((0.40, -0.20, 0.25), (0.40, -0.20, 0.45), yaw(a0)),
@@ -234,7 +236,7 @@ def scenario_single(mod, robot, steps):
     P, Q = sample(segs, steps)
     T = frames_from(P, Q)
     arm = Arm(robot)
-    tr = follow(mod, arm, T, "arm1")
+    tr = follow(mod, arm, T, "arm1", show=show)
     objects = [[_box_edges(t) for t in tr.targets]]
     return [tr], P[None], objects
 
@@ -255,7 +257,7 @@ def _ball_path(steps):
 CRADLE = 0.5
 
 
-def scenario_cooperative(mod, robot, steps):
+def scenario_cooperative(mod, robot, steps, show=False):
     C, Qb = _ball_path(steps)
     Rb = arm3d.quat_to_matrix(Qb)
     q1 = qaxis([0, 1, 0], math.pi / 2 - CRADLE)      # tool z = (cos, 0, sin) CRADLE
@@ -264,8 +266,8 @@ def scenario_cooperative(mod, robot, steps):
     z2 = arm3d.quat_to_matrix(q2)[:, 2]
     T1 = frames_from(C - BALL_R * (Rb @ z1), qmul(Qb, q1))
     T2 = frames_from(C - BALL_R * (Rb @ z2), qmul(Qb, q2))
-    tr1 = follow(mod, Arm(robot), T1, "arm1")
-    tr2 = follow(mod, Arm(robot, base=BASE2), T2, "arm2")
+    tr1 = follow(mod, Arm(robot), T1, "arm1", show=show)
+    tr2 = follow(mod, Arm(robot, base=BASE2), T2, "arm2", show=show)
     balls = [_ball_edges(c, R=R) for c, R in zip(C, Rb)]
     return [tr1, tr2], np.stack([T1[:, :3, 3], T2[:, :3, 3], C]), [balls]
 
@@ -275,7 +277,7 @@ def scenario_cooperative(mod, robot, steps):
 TILT = 0.45
 
 
-def scenario_master_slave(mod, robot, steps):
+def scenario_master_slave(mod, robot, steps, show=False):
     c = np.array([0.35, 0.0, 0.50])
     r = 0.12
     start = c + np.array([0, 0, -r])
@@ -287,7 +289,7 @@ def scenario_master_slave(mod, robot, steps):
     P, Q = sample(segs, steps)
     T1 = frames_from(P, Q)
     m = Arm(robot)
-    tr1 = follow(mod, m, T1, "master")
+    tr1 = follow(mod, m, T1, "master", show=show)
     # what the master sends: its tool pose from FK of its chosen joints
     sent = mod.fk_matrix(tr1.q)                        # base 1 = world
     # the slave holds the ball from the far side, below its equator (CRADLE),
@@ -297,7 +299,7 @@ def scenario_master_slave(mod, robot, steps):
     offset = transform(arm3d.quat_to_matrix(qaxis([0, 1, 0], math.pi + a)),
                        BALL_R * (np.array([0.0, 0.0, 1.0]) + u))
     T2 = sent @ offset
-    tr2 = follow(mod, Arm(robot, base=BASE2), T2, "slave")
+    tr2 = follow(mod, Arm(robot, base=BASE2), T2, "slave", show=show)
     centres = sent[:, :3, 3] + BALL_R * sent[:, :3, 2]
     balls = [_ball_edges(cc, R=t[:3, :3]) for cc, t in zip(centres, sent)]
     return [tr1, tr2], np.stack([P, T2[:, :3, 3]]), [balls]
@@ -323,6 +325,7 @@ class SimResult:
     png: Path = None
     gif: Path = None
     seconds: float = 0.0
+    robot: str = ROBOT         # the arm's name
 
     @property
     def worst_pos(self):
@@ -412,7 +415,7 @@ def write_png(res: SimResult, path, snapshots=5):
             ax.plot(o[:, 0], o[:, 1], o[:, 2], color="C2", alpha=a, lw=1)
     arm3d.set_equal(ax, _scene(res))
     ax.legend(loc="upper left", fontsize=8)
-    ax.set_title(f"{res.kind}: {ROBOT}, {res.steps} steps, worst pose error "
+    ax.set_title(f"{res.kind}: {res.robot}, {res.steps} steps, worst pose error "
                  f"{res.worst_pos:.1e} m / {res.worst_rot:.1e} rad\n"
                  f"branch switches: {len(res.switches)}, singular-flag changes: "
                  f"{len(res.singular_events)}", fontsize=9)
@@ -421,7 +424,7 @@ def write_png(res: SimResult, path, snapshots=5):
     plt.close(fig)
 
 
-def write_gif(res: SimResult, path, frames=36, fps=12):
+def write_gif(res: SimResult, path, frames=36, fps=12, show=False):
     plt = arm3d.pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
     fig = plt.figure(figsize=(5, 4.5))
@@ -444,19 +447,30 @@ def write_gif(res: SimResult, path, frames=36, fps=12):
         return arms + objs + [title]
 
     anim = FuncAnimation(fig, update, frames=list(ks), blit=False)
-    anim.save(str(path), writer=PillowWriter(fps=fps))
+    with bar(total=len(ks), desc=f"simulate: {path.name}", unit="frame", enabled=show) as b:
+        anim.save(str(path), writer=PillowWriter(fps=fps),
+                  progress_callback=lambda i, n: b.update(1))
     plt.close(fig)
 
 
-def run(kind, out_dir="sim", steps=200, frames=36, generated=None, write=True) -> SimResult:
+def run(kind, out_dir="sim", steps=200, frames=36, generated=None, write=True, robot=ROBOT,
+        progress=None) -> SimResult:
+    """One experiment with ``robot`` (a Robot or a spec; the paths are sized for
+    the TX60), its solver generated afresh unless ``generated`` holds it;
+    ``progress`` as in :func:`derive.generate` (and bars over the steps and
+    the GIF frames)."""
     if kind not in SCENARIOS:
         raise ValueError(f"unknown simulation {kind!r} (one of {', '.join(KINDS)})")
     t0 = time.perf_counter()
-    gen = genmod.cached(ROBOT, generated)
+    gen = genmod.cached(robot, generated, progress)
     mod = gen.module()
-    tracks, paths, objects = SCENARIOS[kind](mod, gen.robot, steps)
+    if not hasattr(mod, "ik"):
+        from ..robot import RobotError, printable
+        raise RobotError(printable(gen.robot.name, 80), "", "no IK was generated for this robot")
+    show = progress is not None
+    tracks, paths, objects = SCENARIOS[kind](mod, gen.robot, steps, show=show)
     res = SimResult(kind, len(tracks[0].q), np.linspace(0, DURATION, len(tracks[0].q)),
-                    tracks, paths, objects)
+                    tracks, paths, objects, robot=gen.robot.name)
     if write:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -464,7 +478,7 @@ def run(kind, out_dir="sim", steps=200, frames=36, generated=None, write=True) -
         res.csv, res.png, res.gif = out / f"{stem}.csv", out / f"{stem}.png", out / f"{stem}.gif"
         write_csv(res, res.csv)
         write_png(res, res.png)
-        write_gif(res, res.gif, frames=frames)
+        write_gif(res, res.gif, frames=frames, show=show)
     res.seconds = time.perf_counter() - t0
     return res
 
@@ -472,22 +486,27 @@ def run(kind, out_dir="sim", steps=200, frames=36, generated=None, write=True) -
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     ap = ArgumentParser(prog="derive simulate",
-                                 description="The seed's section 6.1 simulations with the "
-                                             "generated staubli_tx60 solvers")
+                        description="The seed's section 6.1 simulations with generated solvers "
+                                    "(the paths are sized for the TX60, the default arm)")
     ap.add_argument("kind", choices=KINDS + ("all",))
+    add_robot_arguments(ap, default=ROBOT)
     ap.add_argument("--out", default="sim", help="output directory (default: sim)")
     ap.add_argument("--steps", type=int, default=200, help="path samples (default: 200)")
     ap.add_argument("--frames", type=int, default=36, help="GIF frames (default: 36)")
     ap.add_argument("--generated", default=None,
-                    help="use DIR/staubli_tx60/staubli_tx60.py already generated there "
+                    help="use DIR/NAME/NAME.py already generated there "
                          "(default: generate afresh into a temporary directory)")
+    add_quiet(ap)
     args = ap.parse_args(argv)
     if args.steps < 2:
         ap.error("--steps must be at least 2")
+    robot = load_robot(args)
+    progress = stderr_lines(args.quiet)
     kinds = KINDS if args.kind == "all" else (args.kind,)
     bad = False
     for k in kinds:
-        res = run(k, args.out, args.steps, args.frames, args.generated)
+        res = run(k, args.out, args.steps, args.frames, args.generated, robot=robot,
+                  progress=progress)
         print(res.report())
         bad |= any(t.missing_steps for t in res.tracks)
     return 1 if bad else 0

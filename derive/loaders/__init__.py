@@ -11,7 +11,13 @@ def shipped_names():
 
 
 def load(spec: str, base: str = None, tip: str = None, name: str = None):
-    """A Robot from a shipped name or a path (.yaml/.yml robot or D-H file, .urdf)."""
+    """A Robot from a shipped name or a path (.yaml/.yml robot or D-H file, .urdf).
+
+    A URDF needs ``base`` and ``tip`` (there is no default chain); without
+    ``name`` its robot is called ``<robot name>_<tip>``, so that two chains of
+    one file (Baxter's left and right arm) get two names, two output
+    directories and two sets of C symbols."""
+    spec = str(spec)
     p = Path(spec)
     if not p.exists() and (SHIPPED_DIR / f"{spec}.yaml").exists():
         p = SHIPPED_DIR / f"{spec}.yaml"
@@ -23,16 +29,24 @@ def load(spec: str, base: str = None, tip: str = None, name: str = None):
         if not base or not tip:
             raise RobotError(str(p), "", "a URDF needs --base and --tip link names")
         robot = load_urdf(p, base, tip, name=name)
+        if not name:
+            from dataclasses import replace
+            from ..robot import validate
+            robot = validate(replace(robot, name=f"{robot.name}_{tip}"))
     elif p.suffix.lower() in (".yaml", ".yml"):
         from .yaml_file import load_yaml
         robot = load_yaml(p)
     else:
         raise RobotError(str(p), "", f"unknown file type {p.suffix!r} (expected .yaml, .yml or .urdf)")
-    if name:  # a URDF takes it above; a robot or D-H file is renamed here
-        from dataclasses import replace
+    from dataclasses import replace
+    if name and p.suffix.lower() != ".urdf":  # a URDF takes it above; a robot or D-H file is renamed here
         from ..robot import validate
         robot = validate(replace(robot, name=name))
-    return with_dh(robot)
+    args = [spec]
+    for opt, v in (("--base", base), ("--tip", tip), ("--name", name)):
+        if v:
+            args += [opt, v]
+    return with_dh(replace(robot, load_args=tuple(args)))
 
 
 def with_dh(robot):

@@ -1,0 +1,520 @@
+"""The pipeline as functions: robot model -> derivation -> op counts -> files.
+
+These are the functions ``import derive`` exposes (:func:`robot`, :func:`fk`,
+:func:`ik`, :func:`generate`); the ``derive`` command line and every command
+that uses a generated solver call them and add only argument parsing and
+printing.  Each stage is a module of its own (:mod:`derive.loaders`,
+:mod:`derive.fk`, :mod:`derive.ik`, :mod:`derive.program`,
+:mod:`derive.opcount`, :mod:`derive.printers`, :mod:`derive.emit`); this module
+only chains them.
+
+Example (the seed's arm with symbolic link lengths)::
+
+    import derive
+    arm = derive.robot("thesis_arm")
+    d = derive.fk(arm, "dualquat", symbolic=True)
+    d.q, d.parameters      # (q1, ..., q6), (l0, l1, l2)
+    d.pose                 # 7 sympy expressions x, y, z, qw, qx, qy, qz
+    d.counts.mul           # multiplications of the generated code
+    print(derive.ik(arm).plan)
+    derive.generate(arm, "out", forms=["poe", "dualquat"])
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Callable, Iterable, Optional, Sequence, Union
+
+import sympy as sp
+
+from . import loaders
+from .counts import Counts
+from .program import Assign, Branch, Program
+from .robot import Robot, RobotError, printable
+
+__all__ = ["robot", "fk", "ik", "generate", "explain", "Derivation", "IKDerivation",
+           "GeneratedFiles", "FK_FORMS", "IK_FORMS", "EMIT_KINDS"]
+
+#: Every FK formulation, in the order the generated files list them.
+FK_FORMS = ("dh", "poe", "quaternion", "dualquat")
+#: Every IK formulation.
+IK_FORMS = ("dh", "poe", "quaternion", "dualquat")
+#: What :func:`generate` can write: ``code`` (NumPy module, C header and source), ``latex``.
+EMIT_KINDS = ("code", "latex")
+
+RobotLike = Union[Robot, str, Path]
+Progress = Optional[Callable[[str], None]]
+
+
+# ---------------------------------------------------------------------------
+# the robot
+
+
+def robot(spec: RobotLike, *, base: str = None, tip: str = None, name: str = None) -> Robot:
+    """Load a robot.
+
+    Args:
+        spec: a shipped robot name (``"staubli_tx60"``, ``"ur5"``, ...), the path
+            of a robot or D-H file (``.yaml``/``.yml``) or of a URDF (``.urdf``).
+            A :class:`~derive.robot.Robot` is returned as it is (renamed when
+            ``name`` is given).
+        base: the URDF link the chain starts from (required for a URDF).
+        tip: the URDF link the chain ends at (required for a URDF): the tool
+            frame is this link's frame.
+        name: the robot's name, used for the output directory, the file names
+            and the C symbols.  Default: the file's ``name``; for a URDF the
+            robot's name and the tip link, ``<robot>_<tip>``, so that two chains
+            of one file get two names.
+
+    Returns:
+        The :class:`~derive.robot.Robot`: joints as screw axes in the base frame
+        at q = 0, the home pose, the file's parameters, a D-H table when one was
+        given or can be derived from the axes.
+
+    Raises:
+        RobotError: bad input (file, chain, names), with a one-line message
+            naming the file and the problem.
+    """
+    if isinstance(spec, Robot):
+        if name:
+            from .robot import validate
+            return validate(replace(spec, name=name))
+        return spec
+    return loaders.load(str(spec), base=base, tip=tip, name=name)
+
+
+def _robot(r: RobotLike) -> Robot:
+    return r if isinstance(r, Robot) else robot(r)
+
+
+def _check_symbolic(r: Robot, symbolic: bool):
+    if symbolic and not r.parameters:
+        raise RobotError(printable(r.origin) or printable(r.name, 80), "",
+                         "--symbolic needs a robot file with 'parameters'")
+
+
+def available_fk_forms(r: RobotLike, symbolic: bool = False) -> tuple:
+    """The FK formulations that apply to the robot (``dh`` needs a D-H table:
+    given, or derived from the axes, which is numeric, so not with ``symbolic``)."""
+    from .fk import available_forms
+    return available_forms(_robot(r), symbolic=symbolic)
+
+
+def available_ik_forms(r: RobotLike, symbolic: bool = False) -> tuple:
+    """The IK formulations generated for the robot: () when it has no IK plan."""
+    from .ik.derive_ik import available_ik_forms as forms
+    from .ik.plan import plan
+    r = _robot(r)
+    try:
+        plan(r)
+    except RobotError:
+        return ()
+    return forms(r, symbolic=symbolic)
+
+
+# ---------------------------------------------------------------------------
+# forward kinematics
+
+
+def inline(program: Program) -> list:
+    """The program's outputs as single sympy expressions in its inputs: every
+    assignment substituted, every branch a ``Piecewise`` over its cases."""
+    sub = {}
+
+    def run(stmts, env):
+        for st in stmts:
+            if isinstance(st, Assign):
+                env[st.symbol] = st.expr.xreplace(env)
+            elif isinstance(st, Branch):
+                cases = []
+                for cond, body in st.cases:
+                    inner = dict(env)
+                    run(body, inner)
+                    cases.append((sp.true if cond is None else cond.xreplace(env), inner))
+                for phi in st.phis:
+                    env[phi] = sp.Piecewise(*[(e[phi], c) for c, e in cases])
+            else:
+                raise TypeError(st)
+
+    run(program.statements, sub)
+    return [e.xreplace(sub) for o in program.outputs for e in o.exprs]
+
+
+def _latex_block(lines) -> str:
+    return "\\begin{align*}\n" + "".join(f"{line} \\\\\n" for line in lines) + "\\end{align*}\n"
+
+
+@dataclass(eq=False)
+class Derivation:
+    """The forward kinematics of one robot in one formulation (from :func:`fk`).
+
+    Attributes:
+        robot: the robot it was derived for.
+        form: the formulation (``dh``, ``poe``, ``quaternion``, ``dualquat``).
+        symbolic: whether the robot's parameters were kept as symbols.
+        angle_sums: whether products of two joints' cosines and sines were
+            rewritten as the cosine or sine of their sum.
+        program: the program the generated code is printed from: single
+            assignments after common-subexpression elimination, then the
+            output pose (a :class:`~derive.program.Program`).
+    """
+
+    robot: Robot
+    form: str
+    symbolic: bool
+    angle_sums: bool
+    program: Program
+
+    @property
+    def q(self) -> tuple:
+        """The joint variables ``(q1, ..., qn)``, sympy symbols (real)."""
+        return tuple(self.program.inputs[0][1])
+
+    @property
+    def parameters(self) -> tuple:
+        """The robot's parameter symbols (link lengths) when ``symbolic``, else ``()``."""
+        return tuple(s for s, _ in self.robot.parameters) if self.symbolic else ()
+
+    @property
+    def parameter_values(self) -> dict:
+        """``{parameter symbol: its value in the robot file}`` (empty unless ``symbolic``):
+        ``pose[i].subs(d.parameter_values)`` is the numeric robot's pose."""
+        return {s: v for s, v in self.robot.parameters} if self.symbolic else {}
+
+    @property
+    def pose(self) -> tuple:
+        """The pose ``(x, y, z, qw, qx, qy, qz)`` as seven sympy expressions in
+        :attr:`q` (and :attr:`parameters`): the program with every intermediate
+        substituted.  Branches of the program (choosing how to read a
+        quaternion off a rotation matrix, and its sign so that ``qw >= 0``)
+        are ``Piecewise`` expressions."""
+        if not hasattr(self, "_pose"):
+            self._pose = tuple(inline(self.program))
+        return self._pose
+
+    @property
+    def matrix(self) -> sp.Matrix:
+        """The 4x4 homogeneous transform of :attr:`pose` (rotation from the unit
+        quaternion, translation, last row ``0 0 0 1``)."""
+        from .algebra.quaternion import to_matrix
+        p = self.pose
+        T = sp.eye(4)
+        T[:3, :3] = to_matrix(p[3:])
+        T[:3, 3] = sp.Matrix(p[:3])
+        return T
+
+    @property
+    def counts(self) -> Counts:
+        """Operation counts of the generated function (mul, add, neg, div, sqrt,
+        trig, cmp; ``counts.trig_by_name`` per function)."""
+        from .opcount import count_program
+        return count_program(self.program)
+
+    def latex(self) -> str:
+        """The program as LaTeX: an ``align*`` environment, one line per
+        assignment and per output."""
+        from .printers import latex as lx
+        return _latex_block(lx.statement_lines(self.program.statements) + lx.outputs_lines(self.program))
+
+
+def fk(robot: RobotLike, form: str = "dualquat", *, symbolic: bool = False,
+       angle_sums: bool = False) -> Derivation:
+    """Derive the forward kinematics of a robot in one formulation.
+
+    Args:
+        robot: a :class:`~derive.robot.Robot` or anything :func:`robot` accepts.
+        form: ``"dh"`` (product of D-H link matrices), ``"poe"`` (product of
+            exponentials, 4x4 matrices), ``"quaternion"`` (rotation quaternion and
+            translation vector) or ``"dualquat"`` (unit dual quaternions).
+        symbolic: keep the robot file's parameters (link lengths) as symbols.
+        angle_sums: rewrite ``c_i c_j - s_i s_j`` and the like as the cosine or
+            sine of ``q_i + q_j``: fewer multiplications, more trig calls.
+
+    Returns:
+        A :class:`Derivation` with the joint symbols, the pose and matrix as
+        sympy expressions, the program, its op counts and its LaTeX.
+
+    Raises:
+        RobotError: the formulation does not apply to this robot, or
+            ``symbolic`` for a robot without parameters.
+    """
+    from .fk import available_forms, derive_fk
+    r = _robot(robot)
+    _check_symbolic(r, symbolic)
+    if form not in available_forms(r, symbolic=symbolic):
+        raise RobotError(printable(r.name, 80), "", f"formulation {form!r} not available "
+                         f"(available: {', '.join(available_forms(r, symbolic=symbolic))})")
+    return Derivation(r, form, symbolic, angle_sums,
+                      derive_fk(r, form, symbolic=symbolic, angle_sums=angle_sums))
+
+
+# ---------------------------------------------------------------------------
+# inverse kinematics
+
+
+@dataclass(eq=False)
+class IKDerivation:
+    """The inverse kinematics of one robot in one formulation (from :func:`ik`).
+
+    Attributes:
+        robot: the robot it was derived for.
+        form: the formulation of the rotations (``dh``, ``poe``, ``quaternion``,
+            ``dualquat``).
+        symbolic: whether the robot's parameters were kept as symbols.
+        plan: the IK plan (:class:`~derive.ik.plan.Plan`): the family and the
+            subproblem sequence; ``print(d.plan)`` prints it as
+            ``derive ROBOT --explain`` does.
+        program: the generated program: input the pose ``(x, y, z, qw, qx,
+            qy, qz)``; outputs every solution's joints (``qs``, 8 x n), flags
+            (``fl``), validity (``ok``) and the rejected-pose flag (``bad``).
+    """
+
+    robot: Robot
+    form: str
+    symbolic: bool
+    plan: object
+    program: Program
+
+    @property
+    def pose(self) -> tuple:
+        """The input symbols ``(px, py, pz, qw, qx, qy, qz)``."""
+        return tuple(self.program.inputs[0][1])
+
+    @property
+    def counts(self) -> Counts:
+        """Operation counts of the program (what ``derive ROBOT`` prints and the
+        NumPy ``ops:`` line says; the C function adds ``1 + 8`` comparisons
+        that pack the valid solutions)."""
+        from .opcount import count_program
+        return count_program(self.program)
+
+    def explain(self) -> str:
+        """What ``derive ROBOT --explain`` prints: the axis structure, the
+        plan, and the tolerances of the generated code."""
+        from .ik.derive_ik import explain_generated
+        return self.plan.explain() + "\n" + explain_generated()
+
+    def latex(self) -> str:
+        """The derivation step by step as LaTeX: per step a ``\\subsection*``
+        title and an ``align*`` environment of its statements (before CSE)."""
+        from .printers import latex as lx
+        out = []
+        for title, stmts in getattr(self.program, "steps", []):
+            out.append(f"\\subsection*{{{title}}}\n" + _latex_block(lx.statement_lines(stmts)))
+        return "\n".join(out)
+
+
+def ik(robot: RobotLike, form: str = "poe", *, symbolic: bool = False) -> IKDerivation:
+    """Derive the closed-form inverse kinematics of a 6R arm in one formulation.
+
+    Args:
+        robot: a :class:`~derive.robot.Robot` or anything :func:`robot` accepts.
+        form: ``"poe"`` (rotation matrices), ``"quaternion"``, ``"dualquat"``
+            (the wrist centre by Plücker lines) or ``"dh"`` (the wrist read off
+            the D-H rotation).
+        symbolic: keep the robot file's parameters as symbols.
+
+    Returns:
+        An :class:`IKDerivation` with the plan, the program and its op counts.
+
+    Raises:
+        RobotError: the arm has no closed-form IK plan here (the message says
+            why), the formulation does not apply, or ``symbolic`` for a robot
+            without parameters.
+    """
+    from .ik.derive_ik import available_ik_forms as forms, derive_ik
+    from .ik.plan import plan
+    r = _robot(robot)
+    _check_symbolic(r, symbolic)
+    pl = plan(r)
+    ok = forms(r, symbolic=symbolic)
+    if form not in ok:
+        raise RobotError(printable(r.name, 80), "", f"IK formulation {form!r} not available "
+                         f"(available: {', '.join(ok)})")
+    return IKDerivation(r, form, symbolic, pl, derive_ik(r, form, symbolic=symbolic))
+
+
+def explain(robot: RobotLike) -> tuple:
+    """``(text, has_ik)``: what ``derive ROBOT --explain`` prints, and whether
+    the arm has an IK plan (an FK-only arm is explained too: its axis structure
+    and why there is no plan)."""
+    from .ik.derive_ik import explain_generated
+    from .ik.plan import plan
+    from .ik.structure import analyse
+    r = _robot(robot)
+    r = replace(r, name=printable(r.name, 80), origin=printable(r.origin))  # printed, one line each
+    try:
+        return plan(r).explain() + "\n" + explain_generated(), True
+    except RobotError as e:
+        return analyse(r).describe() + f"\nno IK plan: {e}", False
+
+
+# ---------------------------------------------------------------------------
+# files
+
+
+class GeneratedFiles(list):
+    """The paths :func:`generate` wrote (a list of :class:`~pathlib.Path`), with
+    what was generated:
+
+    Attributes:
+        robot: the robot.
+        directory: ``<out>/<robot name>``.
+        fk_forms: the FK formulations generated.
+        ik_forms: the IK formulations generated (empty without IK).
+        ik_note: why there is no IK, or ``""``.
+        counts: ``{function name: Counts}`` for ``fk_<form>`` and ``ik_<form>``.
+    """
+
+    def __init__(self, paths=(), **info):
+        super().__init__(paths)
+        self.robot = info.get("robot")
+        self.directory = info.get("directory")
+        self.fk_forms = tuple(info.get("fk_forms", ()))
+        self.ik_forms = tuple(info.get("ik_forms", ()))
+        self.ik_note = info.get("ik_note", "")
+        self.counts = dict(info.get("counts", {}))
+
+    def file(self, suffix: str) -> Path:
+        """The written file ending in ``suffix`` (``".py"``, ``".h"``, ``".c"``, ``".tex"``)."""
+        for p in self:
+            if p.name.endswith(suffix):
+                return p
+        raise KeyError(f"no {suffix} file was generated")
+
+    def counts_table(self) -> str:
+        """The op-count table ``derive ROBOT`` prints."""
+        lines = [f"{printable(self.robot.name, 80)}: operation counts of the generated functions",
+                 f"  {'function':<16} {'mul':>5} {'add':>5} {'neg':>5} {'div':>5} {'sqrt':>5} "
+                 f"{'trig':>5} {'cmp':>5}"]
+        for name, c in self.counts.items():
+            lines.append(f"  {name:<16} {c.mul:>5} {c.add:>5} {c.neg:>5} {c.div:>5} {c.sqrt:>5} "
+                         f"{c.trig:>5} {c.cmp:>5}")
+        return "\n".join(lines) + "\n"
+
+
+def regenerate_command(r: Robot, *, forms=None, symbolic=False, angle_sums=False, ik=True,
+                       emit=("code",)) -> list:
+    """The argument vector (without ``--out``) of the ``derive`` command that
+    writes these files again: the robot arguments as they were given, then
+    the options."""
+    cmd = ["derive", *(r.load_args or (r.name,))]
+    if forms:
+        cmd += ["--forms", ",".join(forms)]
+    for flag, on in (("--symbolic", symbolic), ("--angle-sums", angle_sums), ("--no-ik", not ik)):
+        if on:
+            cmd.append(flag)
+    if tuple(emit) != ("code",):
+        cmd += ["--emit", ",".join(emit)]
+    return cmd
+
+
+def _stage(progress, text, t0):
+    if progress is not None:
+        progress(f"[derive] {text} ({time.perf_counter() - t0:.2f} s)")
+
+
+def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
+             forms: Optional[Sequence[str]] = None, symbolic: bool = False,
+             emit: Iterable[str] = ("code",), progress: Progress = None,
+             angle_sums: bool = False, ik: bool = True, command: Sequence[str] = None
+             ) -> GeneratedFiles:
+    """Derive a robot's FK (and IK where it has a plan) and write the solvers.
+
+    Writes ``<out>/<name>/<name>.py`` (NumPy), ``.h`` and ``.c`` (C99) for
+    ``emit=("code",)``, and ``<name>.tex`` for ``"latex"``.  This is what the
+    ``derive ROBOT`` command runs.
+
+    Args:
+        robot: a :class:`~derive.robot.Robot` or anything :func:`robot` accepts.
+        out: the output directory; the files go to its subdirectory named
+            after the robot (which is checked to stay inside ``out``).
+        forms: the formulations to generate, FK and IK alike (default: every
+            one that applies).
+        symbolic: keep the parameters as symbols: the generated functions take
+            them as arguments (NumPy keywords, a C array ``p[]``).
+        emit: ``"code"`` and/or ``"latex"``.
+        progress: called with one line of text per stage (loading, each
+            derivation, writing), or None for silence.  With a callable, a
+            progress bar over the derivations is also shown on stderr when
+            stderr is a terminal.
+        angle_sums: as in :func:`fk`.
+        ik: generate IK (for arms with a plan); False for FK only.
+        command: the argument vector the banners quote as the way to
+            regenerate the files (default: the ``derive`` command for these
+            arguments, see :func:`regenerate_command`).
+
+    Returns:
+        The written paths, a :class:`GeneratedFiles` (a list) that also holds
+        the formulations and op counts.
+
+    Raises:
+        RobotError: bad input or a formulation that does not apply, before
+            anything is written; file-system problems while writing.
+    """
+    from .emit import check_out, write_latex, write_robot
+    from .fk import available_forms, derive_fk
+    from .opcount import count_program
+    from .progress import bar
+    emit = tuple(e.strip() for e in emit if e.strip())
+    unknown = sorted(set(emit) - set(EMIT_KINDS))
+    if unknown:
+        raise RobotError("--emit", "", f"unknown value(s) {', '.join(unknown)} (expected code, latex)")
+    check_out(out)  # before the derivation, not after it
+    r = _robot(robot)
+    shown = printable(r.name, 80)
+    available = available_forms(r, symbolic=symbolic)
+    if forms:
+        asked = tuple(forms)
+        bad = [f for f in asked if f not in available]
+        if bad:
+            raise RobotError(shown, "", f"formulation(s) {', '.join(bad)} not available "
+                             f"(available: {', '.join(available)})")
+        use = asked
+    else:
+        use = available
+    _check_symbolic(r, symbolic)
+    ik_forms, ik_note = (), ""
+    if ik:
+        from .ik.derive_ik import available_ik_forms as ik_available
+        from .ik.plan import plan
+        try:
+            plan(r)
+        except RobotError as e:
+            ik_note = f"IK not generated: {e}"
+        else:
+            ik_forms = tuple(f for f in ik_available(r, symbolic=symbolic) if f in use)
+            if not ik_forms:
+                ik_note = (f"IK not generated: none of the formulations {', '.join(use)} has IK "
+                           "for this arm")
+        if ik_note and progress is not None:
+            progress(f"[derive] {ik_note}")
+    stages = [("FK", f) for f in use] + [("IK", f) for f in ik_forms]
+    programs, ik_programs = {}, {}
+    from .ik.derive_ik import derive_ik
+    for kind, form in bar(stages, desc=f"derive {shown}", unit="derivation",
+                          enabled=progress is not None):
+        t = time.perf_counter()
+        if kind == "FK":
+            programs[form] = derive_fk(r, form, symbolic=symbolic, angle_sums=angle_sums)
+            _stage(progress, f"FK {form}: derived, simplified, CSE", t)
+        else:
+            ik_programs[form] = derive_ik(r, form, symbolic=symbolic)
+            _stage(progress, f"IK {form}: derived, CSE", t)
+    t = time.perf_counter()
+    if command is None:
+        command = regenerate_command(r, forms=forms, symbolic=symbolic, angle_sums=angle_sums,
+                                     ik=ik, emit=emit)
+    paths = []
+    if "code" in emit:
+        paths += write_robot(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
+                             command=list(command))
+    if "latex" in emit:
+        paths.append(write_latex(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
+                                 command=list(command)))
+    _stage(progress, f"wrote {', '.join(printable(p) for p in paths)}", t)
+    counts = {f"fk_{f}": count_program(p) for f, p in programs.items()}
+    counts.update({f"ik_{f}": count_program(p) for f, p in ik_programs.items()})
+    return GeneratedFiles(paths, robot=r, directory=Path(out) / r.c_name, fk_forms=use,
+                          ik_forms=ik_forms, ik_note=ik_note, counts=counts)

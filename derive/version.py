@@ -1,0 +1,2 @@
+"""The package version (a leaf module: the emitted banners quote it)."""
+__version__ = "0.1.0"
