@@ -112,9 +112,10 @@ def test_no_import_cycles():
 
 
 def test_commands_are_not_imported_by_the_stages():
-    """Data flows one way: nothing outside derive.commands imports a command."""
+    """Data flows one way: nothing outside derive.commands imports a command
+    (but ``python -m derive``, derive/__main__.py, which runs the command line)."""
     g = graph()
     bad = {m: sorted(n for n in deps if n.startswith("derive.commands"))
-           for m, deps in g.items() if not m.startswith("derive.commands")}
+           for m, deps in g.items() if not m.startswith("derive.commands") and m != "derive.__main__"}
     bad = {m: d for m, d in bad.items() if d}
     assert not bad, bad

@@ -1,0 +1,120 @@
+"""``derive bench``: time the generated FK and IK, in C and NumPy (the seed's
+figures 6.5 and 6.6, regenerated).
+
+The robot is generated into a temporary directory with the same code path as
+``derive ROBOT``.  Its C file is compiled with ``cc -O2 -std=c99`` together
+with a small benchmark driver (``DRIVER_C`` below, a separate translation
+unit, so no call is inlined into the timing loop); the driver times each
+``<name>_fk_<form>`` and ``<name>_ik_<form>`` with ``clock_gettime`` over
+many calls on a pool of 1024 seeded random joint vectors (for IK: their FK
+poses) and prints the median over repeated runs in ns per call.  The NumPy
+module is timed for one pose per call and for one batch of 10^5 poses.  If
+``py_opw_kinematics`` (Rust behind a Python binding) is importable, its IK of
+the TX60 is timed beside ours as a reference.  Results: a table on stdout,
+two PNG bar charts, and a section in BENCHMARKS.md.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import os
+import shlex
+import sys
+import tempfile
+from pathlib import Path
+
+from ..args import ArgumentParser, add_quiet, add_robot_arguments, load_robot
+from ... import genmod
+from ...progress import stderr_lines
+from .c_timing import run_c
+from .numpy_timing import run_numpy, run_opw
+from .report import charts, opw_lines, text_table, update_markdown
+from .results import CC, CFLAGS, POOL, Results, machine_info, ops_lines, short_ops
+
+__all__ = ["run", "main", "ops_lines", "short_ops", "Results"]
+
+BATCH = 100_000
+QUICK_BATCH = 10_000
+
+
+def run(robot="staubli_tx60", quick=False, log=None) -> Results:
+    """Generate ``robot`` (a Robot or a spec) into a temporary directory and
+    time its C and NumPy functions.  ``log``: the progress callable (as in
+    :func:`derive.generate`; with one, progress bars on a terminal)."""
+    show = log is not None
+    log = log or (lambda *a: None)
+    reps_c, target_ms = (3, 5.0) if quick else (15, 50.0)
+    reps_single, reps_batch, target_s = (3, 2, 0.02) if quick else (9, 7, 0.2)
+    batch = QUICK_BATCH if quick else BATCH
+    with tempfile.TemporaryDirectory(prefix="derive-bench-") as work:
+        gen = genmod.generate(robot, work, progress=log if show else None)
+        mod = genmod.import_module(gen.py)
+        fk_forms = list(mod.FORMS)
+        ik_forms = list(getattr(mod, "IK_FORMS", ()))
+        nsol = int(getattr(mod, "MAX_SOLUTIONS", 1))
+        oc, op = ops_lines(gen.c), ops_lines(gen.py)
+        name = gen.robot.c_name
+        ops_c = {("fk", f): oc.get(f"{name}_fk_{f}", "?") for f in fk_forms}
+        ops_c.update({("ik", f): oc.get(f"{name}_ik_{f}", "?") for f in ik_forms})
+        ops_py = {("fk", f): op.get(f"_fk_{f}", "?") for f in fk_forms}
+        ops_py.update({("ik", f): op.get(f"_ik_{f}", "?") for f in ik_forms})
+        log(f"[bench] C: {CC} {' '.join(CFLAGS)}, {reps_c} repetitions of ~{target_ms:g} ms")
+        c, sols, _ = run_c(gen, fk_forms, ik_forms, nsol, work, reps_c, target_ms, show)
+        log(f"[bench] NumPy: one call ({reps_single} repetitions), batch {batch} ({reps_batch})")
+        single, bat, Qb, Pb = run_numpy(mod, fk_forms, ik_forms, reps_single, reps_batch,
+                                        target_s, batch, show)
+        np_found = {f: float(mod.ik(Pb[:POOL], form=f).valid.sum()) for f in ik_forms}
+        opw, note = run_opw(gen.robot.name, mod, Qb, reps_single, reps_batch, target_s, batch)
+    res = Results(robot=gen.robot.c_name, fk_forms=fk_forms, ik_forms=ik_forms, c=c,
+                  np_single=single, np_batch=bat, ops_c=ops_c, ops_py=ops_py, opw=opw,
+                  batch=batch, quick=quick, machine=machine_info(), command="",
+                  date=_dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z"),
+                  solutions_c=sols, reps_c=reps_c, reps_single=reps_single,
+                  reps_batch=reps_batch, target_ms=target_ms)
+    if note:
+        res.notes.append(note)
+    for f, n in np_found.items():
+        if n < 0.5 * nsol * POOL:
+            res.notes.append(f"WARNING: the NumPy ik(form={f!r}) returned only {int(n)} valid "
+                             f"solutions for {POOL} reachable poses (C: "
+                             f"{sols.get(f, ('?',))[0]}): its time is that of the computation, "
+                             "its output is wrong")
+    res.np_found = np_found
+    return res
+
+
+def _rel(p: Path, base: Path) -> str:
+    try:
+        return os.path.relpath(p.resolve(), base.resolve())
+    except ValueError:
+        return str(p)
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    ap = ArgumentParser(prog="derive bench", description=__doc__.split("\n\n")[0])
+    add_robot_arguments(ap, default="staubli_tx60")
+    ap.add_argument("--out", default="bench", help="directory of the PNG charts (default: bench)")
+    ap.add_argument("--markdown", default="BENCHMARKS.md",
+                    help="Markdown file whose section for ROBOT is written or replaced "
+                         "(default: BENCHMARKS.md)")
+    ap.add_argument("--quick", action="store_true",
+                    help="fewer repetitions and a batch of 10^4 (for tests; numbers are noisier)")
+    add_quiet(ap)
+    args = ap.parse_args(argv)
+    progress = stderr_lines(args.quiet)
+    log = progress or (lambda *a: None)
+    res = run(load_robot(args), quick=args.quick, log=progress)
+    as_module = Path(sys.argv[0]).resolve() == Path(__file__).resolve().parents[2] / "__main__.py"
+    res.command = shlex.join((["python", "-m"] if as_module else []) + ["derive", "bench", *argv])
+    print(f"{res.robot}: medians ({'quick' if res.quick else 'full'} run)")
+    print(text_table(res))
+    for line in opw_lines(res):
+        print(f"py_opw_kinematics (Rust behind Python) {line}")
+    for n in res.notes:
+        print(n)
+    pngs = charts(res, args.out)
+    md = Path(args.markdown)
+    names = [_rel(p, md.parent) for p in pngs]
+    update_markdown(md, res, names)
+    log(f"[bench] wrote {', '.join(str(p) for p in pngs)} and the {res.robot} section of {md}")
+    return 0
