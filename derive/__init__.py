@@ -13,12 +13,20 @@ names; the command line (``derive ...``, :mod:`derive.commands`) is built on
 them.
 """
 from .version import __version__
-from .pipeline import (EMIT_KINDS, FK_FORMS, IK_FORMS, Derivation, GeneratedFiles, IKDerivation,
-                       explain, fk, generate, ik)
-# last: the submodule derive.robot (the model) is imported above, and the name
-# ``derive.robot`` is the function
-from .pipeline import robot
+# The stages derive.robot (the model), derive.fk and derive.ik share their names
+# with the API functions.  Python sets a package attribute when it first imports
+# a submodule, so they are imported here, before the functions are bound:
+# afterwards ``derive.robot``, ``derive.fk`` and ``derive.ik`` are the functions,
+# and ``from derive.fk import ...`` still reaches the module (through sys.modules).
+import importlib as _importlib
+
+for _stage in ("robot", "fk", "ik"):
+    _importlib.import_module(f"{__name__}.{_stage}")
 from .robot import Robot, RobotError
+from .pipeline import (EMIT_KINDS, FK_FORMS, IK_FORMS, Derivation, GeneratedFiles, IKDerivation,
+                       explain, fk, generate, ik, robot)
+
+del _importlib, _stage
 
 __all__ = ["__version__", "robot", "fk", "ik", "generate", "explain", "Robot", "RobotError",
            "Derivation", "IKDerivation", "GeneratedFiles", "FK_FORMS", "IK_FORMS", "EMIT_KINDS"]

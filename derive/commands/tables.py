@@ -179,25 +179,16 @@ def rows(robots=None, n_values=range(1, 9)):
                             formulation=form, n=n, storage="", mul="", add="", neg="", div="",
                             sqrt="", trig="", seed_mul=om, seed_add=oa,
                             note="the seed's formula; it gives no derivation to count"))
+    from .. import pipeline
     for robot_name in robots or ():
-        from .. import loaders
-        from ..fk import available_forms, derive_fk
-        from ..opcount import count_program
-        robot = loaders.load(robot_name)
-        for form in available_forms(robot):
-            c = count_program(derive_fk(robot, form))
+        robot = pipeline.robot(robot_name)
+        for form in pipeline.available_fk_forms(robot):
+            c = pipeline.fk(robot, form).counts
             pm, pa, om, oa = seed_chain(form, robot.n)
             row("derived", f"fk {robot.name}", form, robot.n, "", c, (om, oa),
                 "generated code after specialisation and CSE; seed column: its 'optimised' formula")
-        from ..ik.derive_ik import available_ik_forms, derive_ik
-        from ..ik.plan import plan
-        from ..robot import RobotError
-        try:
-            plan(robot)
-        except RobotError:
-            continue  # no closed-form IK for this arm
-        for form in available_ik_forms(robot):
-            c = count_program(derive_ik(robot, form))
+        for form in pipeline.available_ik_forms(robot):  # none without a closed-form IK plan
+            c = pipeline.ik(robot, form).counts
             row("derived", f"ik {robot.name}", form, robot.n, "", c, (None, None),
                 "generated code, all 8 branches; the seed prints no IK operation counts")
     return out
@@ -244,3 +235,19 @@ def render(rs, fmt="markdown"):
     for r in rs:
         lines.append("| " + " | ".join(cell(r[k]) for k in cols) + " |")
     return "\n".join(lines) + "\n"
+
+
+def main(argv=None) -> int:
+    """``derive tables``: the tables on stdout."""
+    import sys
+    from .args import ArgumentParser
+    p = ArgumentParser(prog="derive tables",
+                       description="The seed's op-count tables 6.2, 6.3 and section 6.2, "
+                                   "literal counts beside the seed's, and derived counts")
+    p.add_argument("--format", choices=("markdown", "csv", "latex"), default="markdown")
+    p.add_argument("--robots", default="thesis_arm,staubli_tx60,staubli_tx60l,ur5,puma560,franka_panda",
+                   help="comma-separated robots whose derived counts are listed ('' for none)")
+    args = p.parse_args(argv)
+    robots = [r for r in args.robots.split(",") if r]
+    sys.stdout.write(render(rows(robots=robots), args.format))
+    return 0

@@ -136,6 +136,9 @@ class Plan:
             n *= s.branches
         return n
 
+    def __str__(self) -> str:
+        return self.explain()
+
     def explain(self) -> str:
         st = self.structure
         out = [f"IK plan for {self.robot} ({self.source})",
