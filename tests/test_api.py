@@ -16,7 +16,7 @@ import derive
 import reference as ref
 from derive.robot import RobotError
 
-N_Q = 3          # joint vectors per case: evaluating a Piecewise pose in sympy takes ~0.1 s
+N_Q = 2          # joint vectors per case: evaluating a Piecewise pose in sympy takes ~0.5 s
 TOL = 1e-12
 
 NUMERIC = [("thesis_arm", f) for f in ("dh", "poe", "quaternion", "dualquat")] + \
@@ -62,7 +62,7 @@ def test_symbolic_fk_pose_matches_the_reference(name, form):
     ref.assert_poses_close(got, ref.load_robot(name).fk(q), TOL, f"{name} {form} file values", q)
 
 
-@pytest.mark.parametrize("form", ["poe", "dualquat"])
+@pytest.mark.parametrize("form", ["quaternion", "dualquat"])
 def test_fk_matrix_matches_the_reference(form):
     d = derive.fk("staubli_tx60", form)
     r = ref.load_robot("staubli_tx60")
@@ -93,22 +93,22 @@ def test_latex_is_one_align_environment():
     assert "l_{0}" in text and "q_{1}" in text
 
 
-def test_ik_is_what_the_command_line_generates(tmp_path, capsys):
+def test_ik_is_what_the_command_line_generates(capsys):
     """The plan prints as --explain prints it; the program's counts are the
-    ``ops:`` line of the generated NumPy ik function (the solvers themselves
-    are checked against references in test_ik*.py)."""
+    ``ops:`` line of the generated NumPy ik function in generated/ (which
+    test_golden.py regenerates; the solvers are checked against references in
+    test_ik*.py)."""
     from derive.commands.cli import main
-    s = derive.ik("ur5", "dualquat")
+    s = derive.ik("ur5", "poe")
     assert s.plan.family == "three_parallel_two_intersecting"
     assert main(["ur5", "--explain", "-q"]) == 0
-    explained = capsys.readouterr().out
-    # --explain prints the file path through printable(); the plan is the same
-    assert str(s.plan).splitlines()[1:] == explained.splitlines()[1:len(str(s.plan).splitlines())]
-    assert s.explain().splitlines()[-1] == explained.rstrip("\n").splitlines()[-1]
-    files = derive.generate("ur5", tmp_path, forms=["dualquat"])
-    assert files.ik_forms == ("dualquat",)
-    py = files.file(".py").read_text().splitlines()
-    i = next(k for k, line in enumerate(py) if line.startswith("def _ik_dualquat("))
+    explained = capsys.readouterr().out.rstrip("\n").splitlines()
+    plan_lines = str(s.plan).splitlines()
+    # line 1 names the robot file (printed through printable() by --explain)
+    assert plan_lines[1:] == explained[1:len(plan_lines)]
+    assert s.explain().splitlines()[-1] == explained[-1]
+    py = (ref.REPO / "generated" / "ur5" / "ur5.py").read_text().splitlines()
+    i = next(k for k, line in enumerate(py) if line.startswith("def _ik_poe("))
     assert py[i - 1].strip() == f"# ops: {s.counts.line()}"
     assert "\\subsection*" in s.latex() and "\\begin{align*}" in s.latex()
 

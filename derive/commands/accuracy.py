@@ -88,13 +88,13 @@ def _table(title, q, rows, out):
 
 def run(robot, n_random=1000, seed=0, progress=None):
     """The report (Markdown) for ``robot`` (a Robot or a spec), generated afresh
-    into a temporary directory; ``progress`` as in :func:`derive.generate`
+    into this process's temporary directory (once per robot); ``progress`` as in :func:`derive.generate`
     (and a bar over the random poses)."""
     r = pipeline.robot(robot)
     if not pipeline.available_ik_forms(r):
         raise RobotError(printable(r.name, 80), "", "no IK is generated for this arm (see "
                          "`derive ROBOT --explain`)")
-    gen = genmod.generate(r, genmod.tmpdir(), progress=progress)
+    gen = genmod.cached(r, progress=progress)
     mod = gen.module()
     arm = Arm(gen.robot)
     out = [f"# IK accuracy of {printable(gen.robot.name)} (generated NumPy, every formulation)"]

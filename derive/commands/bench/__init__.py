@@ -37,8 +37,8 @@ QUICK_BATCH = 10_000
 
 
 def run(robot="staubli_tx60", quick=False, log=None) -> Results:
-    """Generate ``robot`` (a Robot or a spec) into a temporary directory and
-    time its C and NumPy functions.  ``log``: the progress callable (as in
+    """Generate ``robot`` (a Robot or a spec; once per process, into a
+    temporary directory) and time its C and NumPy functions.  ``log``: the progress callable (as in
     :func:`derive.generate`; with one, progress bars on a terminal)."""
     show = log is not None
     log = log or (lambda *a: None)
@@ -46,7 +46,7 @@ def run(robot="staubli_tx60", quick=False, log=None) -> Results:
     reps_single, reps_batch, target_s = (3, 2, 0.02) if quick else (9, 7, 0.2)
     batch = QUICK_BATCH if quick else BATCH
     with tempfile.TemporaryDirectory(prefix="derive-bench-") as work:
-        gen = genmod.generate(robot, work, progress=log if show else None)
+        gen = genmod.cached(robot, progress=log if show else None)
         mod = genmod.import_module(gen.py)
         fk_forms = list(mod.FORMS)
         ik_forms = list(getattr(mod, "IK_FORMS", ()))
