@@ -23,7 +23,6 @@ and ``KIND.gif`` (the animation, matplotlib's Pillow writer).
 """
 from __future__ import annotations
 
-import csv
 import math
 import sys
 import time
@@ -37,6 +36,8 @@ from .. import genmod
 from ..progress import bar, stderr_lines
 from . import arm3d
 from .arm3d import Arm, qaxis, qmul, transform, rot_z, wrap
+from .simulate_files import write_csv, write_gif, write_png
+from .simulate_paths import arc, frames_from, line, sample
 
 KINDS = ("single", "cooperative", "master-slave")
 ROBOT = "staubli_tx60"
@@ -47,79 +48,6 @@ BASE2 = transform(rot_z(math.pi), (0.9, 0.0, 0.0))
 #: The first step takes the solution nearest this posture (in each arm's own
 #: base frame): shoulder facing the work, elbow up, wrist not flipped.
 Q_READY = np.array([0.0, 0.5, 1.3, 0.0, 1.2, 0.0])
-
-
-# ---------------------------------------------------------------------------
-# paths: segments s in [0, 1] -> (position (3,), quaternion (4,))
-
-
-def slerp(qa, qb, s):
-    qa, qb = np.asarray(qa, float), np.asarray(qb, float)
-    d = float(np.dot(qa, qb))
-    if d < 0:
-        qb, d = -qb, -d
-    if d > 1 - 1e-12:
-        q = qa + s * (qb - qa)
-        return q / np.linalg.norm(q)
-    th = math.acos(min(1.0, d))
-    return (math.sin((1 - s) * th) * qa + math.sin(s * th) * qb) / math.sin(th)
-
-
-@dataclass
-class Segment:
-    length: float
-    at: object  # callable s -> (p, q)
-
-
-def line(a, b, qa, qb=None):
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    qb = qa if qb is None else qb
-    return Segment(float(np.linalg.norm(b - a)), lambda s: (a + s * (b - a), slerp(qa, qb, s)))
-
-
-def arc(center, axis, start, angle, orient):
-    """Rotate ``start`` about the line (center, axis) by s * angle; ``orient(s)``."""
-    c, st = np.asarray(center, float), np.asarray(start, float)
-    r = float(np.linalg.norm(st - c))
-
-    def at(s):
-        R = arm3d.quat_to_matrix(qaxis(axis, s * angle))
-        return c + R @ (st - c), orient(s)
-    return Segment(abs(angle) * r, at)
-
-
-def sample(segments, n):
-    """n samples along the segments, by length, with a smooth (cosine) speed
-    profile inside each segment (at rest at the corners)."""
-    lengths = np.array([s.length for s in segments])
-    counts = np.maximum(2, np.round(lengths / lengths.sum() * (n - 1)).astype(int))
-    while counts.sum() > n - 1:
-        counts[np.argmax(counts)] -= 1
-    while counts.sum() < n - 1:
-        counts[np.argmax(lengths / counts)] += 1
-    P, Q = [], []
-    for seg, c in zip(segments, counts):
-        for k in range(c):
-            u = k / c
-            p, q = seg.at(0.5 - 0.5 * math.cos(math.pi * u))
-            P.append(p)
-            Q.append(q)
-    p, q = segments[-1].at(1.0)
-    P.append(p)
-    Q.append(q)
-    return np.array(P), arm3d.qcanon(np.array(Q))
-
-
-def frames_from(P, Q):
-    T = np.zeros((len(P), 4, 4))
-    T[:, :3, :3] = arm3d.quat_to_matrix(Q)
-    T[:, :3, 3] = P
-    T[:, 3, 3] = 1.0
-    return T
-
-
-# ---------------------------------------------------------------------------
-# following a path with the generated IK
 
 
 @dataclass
@@ -370,87 +298,6 @@ class SimResult:
                 L.append("    no branch switch, no singular-flag change")
         L.append(f"  wrote {self.csv}, {self.png}, {self.gif}")
         return "\n".join(L)
-
-
-def write_csv(res: SimResult, path):
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["step", "t"] + res.columns())
-        Q = np.concatenate([t.q for t in res.tracks], axis=1)
-        for k in range(res.steps):
-            w.writerow([k, f"{res.t[k]:.6f}"] + [repr(float(v)) for v in Q[k]])
-
-
-_COLORS = ("C0", "C3")
-
-
-def _scene(res: SimResult):
-    pts = [t.arm.joint_positions(t.q).reshape(-1, 3) for t in res.tracks]
-    pts.append(res.paths.reshape(-1, 3))
-    pts.append(np.array([[0, 0, 0.0]]))
-    return np.concatenate(pts)
-
-
-def _draw_static(ax, res):
-    for p in res.paths:
-        ax.plot(p[:, 0], p[:, 1], p[:, 2], "--", color="0.4", lw=1)
-    for t in res.tracks:
-        b = t.arm.base[:3, 3]
-        ax.scatter([b[0]], [b[1]], [b[2]], marker="s", s=60, color="k")
-
-
-def write_png(res: SimResult, path, snapshots=5):
-    plt = arm3d.pyplot()
-    fig = plt.figure(figsize=(7, 6))
-    ax = fig.add_subplot(projection="3d")
-    _draw_static(ax, res)
-    ks = np.linspace(0, res.steps - 1, snapshots).round().astype(int)
-    for i, k in enumerate(ks):
-        a = 0.25 + 0.75 * i / max(1, len(ks) - 1)
-        for t, c in zip(res.tracks, _COLORS):
-            arm3d.draw_arm(ax, t.arm.joint_positions(t.q[k]), color=c, alpha=a,
-                           label=t.label if i == len(ks) - 1 else None)
-        for obj in res.objects:
-            o = obj[k]
-            ax.plot(o[:, 0], o[:, 1], o[:, 2], color="C2", alpha=a, lw=1)
-    arm3d.set_equal(ax, _scene(res))
-    ax.legend(loc="upper left", fontsize=8)
-    ax.set_title(f"{res.kind}: {res.robot}, {res.steps} steps, worst pose error "
-                 f"{res.worst_pos:.1e} m / {res.worst_rot:.1e} rad\n"
-                 f"branch switches: {len(res.switches)}, singular-flag changes: "
-                 f"{len(res.singular_events)}", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-
-
-def write_gif(res: SimResult, path, frames=36, fps=12, show=False):
-    plt = arm3d.pyplot()
-    from matplotlib.animation import FuncAnimation, PillowWriter
-    fig = plt.figure(figsize=(5, 4.5))
-    ax = fig.add_subplot(projection="3d")
-    _draw_static(ax, res)
-    arm3d.set_equal(ax, _scene(res))
-    ks = np.unique(np.linspace(0, res.steps - 1, min(frames, res.steps)).round().astype(int))
-    arms = [arm3d.draw_arm(ax, t.arm.joint_positions(t.q[0]), color=c)
-            for t, c in zip(res.tracks, _COLORS)]
-    objs = [ax.plot(*o[0].T, color="C2", lw=1)[0] for o in res.objects]
-    title = ax.set_title("", fontsize=9)
-
-    def update(k):
-        for line_, t in zip(arms, res.tracks):
-            p = t.arm.joint_positions(t.q[k])
-            line_.set_data_3d(p[:, 0], p[:, 1], p[:, 2])
-        for line_, o in zip(objs, res.objects):
-            line_.set_data_3d(o[k][:, 0], o[k][:, 1], o[k][:, 2])
-        title.set_text(f"{res.kind}  t = {res.t[k]:.2f} s  (step {k})")
-        return arms + objs + [title]
-
-    anim = FuncAnimation(fig, update, frames=list(ks), blit=False)
-    with bar(total=len(ks), desc=f"simulate: {path.name}", unit="frame", enabled=show) as b:
-        anim.save(str(path), writer=PillowWriter(fps=fps),
-                  progress_callback=lambda i, n: b.update(1))
-    plt.close(fig)
 
 
 def run(kind, out_dir="sim", steps=200, frames=36, generated=None, write=True, robot=ROBOT,
