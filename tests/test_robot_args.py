@@ -138,3 +138,12 @@ def test_bench_of_a_urdf(tx60_urdf, tmp_path, capsys):
     assert "| ik_poe |" in text and "| fk_dualquat |" in text
     assert sorted(p.name for p in (tmp_path / "png").iterdir()) == [
         f"{TX60_NAME}_fk_times.png", f"{TX60_NAME}_ik_times.png"]
+
+
+def test_long_chain_names_stay_unique_and_short():
+    from derive.loaders import chain_name
+    from derive.robot import MAX_NAME
+    assert chain_name("baxter", "left_hand") == "baxter_left_hand"
+    long_robot = "r" * 60
+    a, b = chain_name(long_robot, "left_gripper_tip"), chain_name(long_robot, "right_gripper_tip")
+    assert a != b and len(a) == len(b) == MAX_NAME and a.startswith("r" * 50)

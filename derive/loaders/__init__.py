@@ -14,9 +14,9 @@ def load(spec: str, base: str = None, tip: str = None, name: str = None):
     """A Robot from a shipped name or a path (.yaml/.yml robot or D-H file, .urdf).
 
     A URDF needs ``base`` and ``tip`` (there is no default chain); without
-    ``name`` its robot is called ``<robot name>_<tip>``, so that two chains of
-    one file (Baxter's left and right arm) get two names, two output
-    directories and two sets of C symbols."""
+    ``name`` its robot is called ``<robot name>_<tip>`` (:func:`chain_name`),
+    so that two chains of one file (Baxter's left and right arm) get two
+    names, two output directories and two sets of C symbols."""
     spec = str(spec)
     p = Path(spec)
     if not p.exists() and (SHIPPED_DIR / f"{spec}.yaml").exists():
@@ -32,7 +32,7 @@ def load(spec: str, base: str = None, tip: str = None, name: str = None):
         if not name:
             from dataclasses import replace
             from ..robot import validate
-            robot = validate(replace(robot, name=f"{robot.name}_{tip}"))
+            robot = validate(replace(robot, name=chain_name(robot.name, tip)))
     elif p.suffix.lower() in (".yaml", ".yml"):
         from .yaml_file import load_yaml
         robot = load_yaml(p)
@@ -47,6 +47,18 @@ def load(spec: str, base: str = None, tip: str = None, name: str = None):
         if v:
             args += [opt, v]
     return with_dh(replace(robot, load_args=tuple(args)))
+
+
+def chain_name(robot_name: str, tip: str) -> str:
+    """``<robot>_<tip>``, the default name of a URDF chain; when that is longer
+    than a name may be, the robot name cut short and a checksum of the tip
+    link (still one name per chain, at most MAX_NAME characters)."""
+    import zlib
+    from ..robot import MAX_NAME
+    name = f"{robot_name}_{tip}"
+    if len(name) <= MAX_NAME:
+        return name
+    return f"{robot_name[:MAX_NAME - 9]}_{zlib.crc32(tip.encode('utf-8')):08x}"
 
 
 def with_dh(robot):
