@@ -6,7 +6,14 @@ that uses a generated solver call them and add only argument parsing and
 printing.  Each stage is a module of its own (:mod:`derive.loaders`,
 :mod:`derive.fk`, :mod:`derive.ik`, :mod:`derive.program`,
 :mod:`derive.opcount`, :mod:`derive.printers`, :mod:`derive.emit`); this module
-only chains them.
+only chains them.  (``derive.load``, importing a generated solver, is
+reserved for the module that will provide it.)
+
+Naming: the attributes ``derive.robot``, ``derive.fk`` and ``derive.ik`` are
+these functions, although ``derive/robot.py`` (the model), ``derive/fk.py``
+and ``derive/ik/`` are also modules.  ``from derive.fk import derive_fk`` and
+``importlib.import_module("derive.fk")`` reach the module; ``import derive.fk
+as m`` gives the function (Python reads that statement as an attribute).
 
 Example (the seed's arm with symbolic link lengths)::
 

@@ -149,6 +149,9 @@ def test_generate_refuses_before_writing(tmp_path):
 
 
 def test_api_names():
+    import importlib
+    for stage in ("derive.robot", "derive.fk", "derive.ik", "derive.ik.derive_ik", "derive.ik.plan"):
+        importlib.import_module(stage)  # a late first import would rebind the package attribute
     assert callable(derive.robot) and callable(derive.fk) and callable(derive.ik)
     assert callable(derive.generate)
     for f in (derive.robot, derive.fk, derive.ik, derive.generate):
