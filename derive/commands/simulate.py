@@ -1,5 +1,6 @@
-"""``derive simulate``: the seed's section 6.1 experiments with the generated
-TX60 solvers.
+"""``derive simulate KIND [ROBOT]``: the seed's section 6.1 experiments with the
+generated solvers of the TX60 (the default; the paths are sized for it, and
+any 6R arm with IK whose workspace holds them can take its place).
 
 - ``single``: one TX60 carries a box along straight segments and an arc, the
   tool pointing down and turning with the arc.
