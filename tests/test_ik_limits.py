@@ -107,7 +107,7 @@ def arm(request, tmp_path_factory):
     if request.param == "variant":
         path = tmp / "tx60_limits_variant.yaml"
         path.write_text(VARIANT)
-        gen = genmod.generate(str(path), tmp / "out", ["--forms", "poe"])
+        gen = genmod.generate(str(path), tmp / "out", forms=["poe"])
         return Arm(gen.robot.c_name, gen.py, gen.c, path, tmp)
     name = request.param
     d = GENERATED / name
@@ -181,8 +181,8 @@ def test_urdf_limits(tmp_path):
     """<limit lower upper> of revolute and prismatic joints; continuous: none."""
     path = tmp_path / "limits_urdf.urdf"
     path.write_text(URDF)
-    from derive.cli import main
-    assert main([str(path), "--base", "base", "--tip", "tip", "--out", str(tmp_path / "out"), "-q"]) == 0
+    from derive.commands.cli import main
+    assert main([str(path), "--base", "base", "--tip", "tip", "--name", "limits_urdf", "--out", str(tmp_path / "out"), "-q"]) == 0
     d = tmp_path / "out" / "limits_urdf"
     mod = genmod.import_module(d / "limits_urdf.py")
     want = np.array([[-1.25, 2.5], [-np.inf, np.inf], [0.0125, 0.375]])
