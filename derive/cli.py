@@ -27,6 +27,9 @@ def _parser():
     p.add_argument("--emit", default="code",
                    help="comma-separated outputs: code (NumPy and C, the default), latex")
     p.add_argument("--no-ik", action="store_true", help="generate forward kinematics only")
+    p.add_argument("--exact-geometry", action="store_true",
+                   help="take the geometry as written: no snapping of round-off (1.57079632679 "
+                        "stays 4.9e-12 off pi/2; see --explain for what is snapped otherwise)")
     p.add_argument("--base", help="URDF base link")
     p.add_argument("--tip", help="URDF tip link")
     p.add_argument("--name", help="robot name to use (default: from the file)")
@@ -78,7 +81,7 @@ def regenerate_command(args) -> list:
     for opt in ("base", "tip", "name", "forms"):
         if getattr(args, opt):
             cmd += [f"--{opt}", getattr(args, opt)]
-    for flag in ("symbolic", "angle_sums", "no_ik"):
+    for flag in ("symbolic", "angle_sums", "no_ik", "exact_geometry"):
         if getattr(args, flag):
             cmd.append("--" + flag.replace("_", "-"))
     if args.emit != "code":
@@ -97,7 +100,8 @@ def _derive(argv) -> int:
     if not args.explain:
         from .emit import check_out
         check_out(args.out)  # before the derivation, not after it
-    robot = loaders.load(args.robot, base=args.base, tip=args.tip, name=args.name)
+    robot = loaders.load(args.robot, base=args.base, tip=args.tip, name=args.name,
+                         exact_geometry=args.exact_geometry)
     shown = printable(robot.name, 80)
     forms = available_forms(robot, symbolic=args.symbolic)
     if args.forms:
@@ -119,6 +123,9 @@ def _derive(argv) -> int:
         from .ik.plan import plan
         from .ik.structure import analyse
         robot = replace(robot, name=shown, origin=printable(robot.origin))  # printed, one line each
+        if not args.exact_geometry:
+            from .geometry import explain as explain_geometry
+            print(explain_geometry(robot))
         try:
             print(plan(robot).explain())
             from .ik.derive_ik import explain_generated

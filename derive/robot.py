@@ -110,6 +110,7 @@ class Robot:
     parameters: tuple = ()  # ((Symbol, value Expr), ...)
     dh: Optional[DHTable] = None
     origin: str = ""  # file the robot was read from, for messages and banners
+    snaps: tuple = ()  # geometry.Snap records: round-off the geometry cleaner replaced
 
     @property
     def n(self) -> int:

@@ -24,8 +24,13 @@ def shipped_names():
     return sorted(p.stem for p in SHIPPED_DIR.glob("*.yaml"))
 
 
-def load(spec: str, base: str = None, tip: str = None, name: str = None):
-    """A Robot from a shipped name or a path (.yaml/.yml robot or D-H file, .urdf)."""
+def load(spec: str, base: str = None, tip: str = None, name: str = None,
+         exact_geometry: bool = False):
+    """A Robot from a shipped name or a path (.yaml/.yml robot or D-H file, .urdf),
+    its round-off snapped by the geometry cleaner (derive/geometry.py) unless
+    ``exact_geometry``."""
+    from .. import geometry
+    tol = None if exact_geometry else geometry.ANGLE_TOL
     p = Path(spec)
     if not p.exists() and (SHIPPED_DIR / f"{spec}.yaml").exists():
         p = SHIPPED_DIR / f"{spec}.yaml"
@@ -36,7 +41,7 @@ def load(spec: str, base: str = None, tip: str = None, name: str = None):
         from .urdf import load_urdf
         if not base or not tip:
             raise RobotError(str(p), "", "a URDF needs --base and --tip link names")
-        robot = load_urdf(p, base, tip, name=name)
+        robot = load_urdf(p, base, tip, name=name, angle_tol=tol)
     elif p.suffix.lower() in (".yaml", ".yml"):
         from .yaml_file import load_yaml
         robot = load_yaml(p)
@@ -46,6 +51,8 @@ def load(spec: str, base: str = None, tip: str = None, name: str = None):
         from dataclasses import replace
         from ..robot import validate
         robot = validate(replace(robot, name=name))
+    if not exact_geometry:
+        robot = geometry.clean(robot, tol)
     return with_dh(robot)
 
 

@@ -97,19 +97,35 @@ def robot_from_dh(section, vp, name, source, parameters, origin) -> Robot:
     table = DHTable(convention=conv, rows=tuple(rows),
                     base=_frame(section.get("base"), vp, src, "dh.base"),
                     tool=_frame(section.get("tool"), vp, src, "dh.tool"))
+    joints, pos, quat = _screw_model(table, names, limits, vp.values, src)
+    robot = Robot(name=name, source=source, joints=joints, home_position=pos,
+                  home_orientation=quat, parameters=parameters, dh=table, origin=origin)
+    return validate(robot)
+
+
+def _screw_model(table, names, limits, values, src):
+    """(joints, home position, home quaternion) of a D-H table."""
     joints, M = screw_axes_from_dh(table)
     joints = tuple(Joint(name=n, type=r.type,
-                         axis=normalise_axis(ax, vp.values, src, f"dh joint {i} ({n})"),
+                         axis=normalise_axis(ax, values, src, f"dh joint {i} ({n})"),
                          point=pt, limits=lim)
-                   for i, (n, r, (ax, pt), lim) in enumerate(zip(names, rows, joints, limits), 1))
+                   for i, (n, r, (ax, pt), lim) in enumerate(zip(names, table.rows, joints, limits), 1))
     pos = tuple(M[i, 3] for i in range(3))
     try:
         quat = _matrix_to_quat_exact(M[:3, :3])
     except ValueError as e:
         raise RobotError(src, "dh", str(e))
-    robot = Robot(name=name, source=source, joints=joints, home_position=pos,
-                  home_orientation=quat, parameters=parameters, dh=table, origin=origin)
-    return validate(robot)
+    return joints, pos, quat
+
+
+def robot_with_table(robot: Robot, table: DHTable) -> Robot:
+    """``robot`` with its D-H table replaced by ``table`` (same rows, new
+    values) and the screw axes and home pose rebuilt from it."""
+    from dataclasses import replace
+    src = robot.origin or robot.name
+    joints, pos, quat = _screw_model(table, [j.name for j in robot.joints],
+                                     [j.limits for j in robot.joints], robot.parameter_values, src)
+    return validate(replace(robot, joints=joints, home_position=pos, home_orientation=quat, dh=table))
 
 
 def dh_variable_values(row: DHRow, q):

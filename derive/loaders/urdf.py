@@ -76,24 +76,45 @@ def _number(text, src, where, what) -> float:
     return v
 
 
-def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """Rz(yaw) @ Ry(pitch) @ Rx(roll) (URDF fixed-axis roll, pitch, yaw)."""
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp_ = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
+def _cos_sin(a) -> tuple:
+    """(cos a, sin a) as floats; ``a`` a float or an exact sympy angle (then
+    cos(pi/2) is 0.0, not 6.1e-17)."""
+    if isinstance(a, (int, float)):
+        return math.cos(a), math.sin(a)
+    import sympy as sp
+    return float(sp.cos(a)), float(sp.sin(a))
+
+
+def rpy_matrix(roll, pitch, yaw) -> np.ndarray:
+    """Rz(yaw) @ Ry(pitch) @ Rx(roll) (URDF fixed-axis roll, pitch, yaw); each
+    angle a float or an exact sympy angle."""
+    cr, sr = _cos_sin(roll)
+    cp, sp_ = _cos_sin(pitch)
+    cy, sy = _cos_sin(yaw)
     Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
     Ry = np.array([[cp, 0, sp_], [0, 1, 0], [-sp_, 0, cp]])
     Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
     return Rz @ Ry @ Rx
 
 
-def _origin(joint_elem, src, where) -> np.ndarray:
+def _origin(joint_elem, src, where, angle_tol=None, snaps=None) -> np.ndarray:
+    """The joint's origin transform.  With ``angle_tol`` each rpy angle within
+    it of a multiple of pi/12 is taken as that multiple (derive.geometry),
+    before the rotation is formed, and the change appended to ``snaps``."""
     T = np.eye(4)
     o = _child(joint_elem, "origin")
     if o is None:
         return T
     xyz = _numbers(o.get("xyz", "0 0 0"), 3, src, where, "origin xyz")
-    rpy = _numbers(o.get("rpy", "0 0 0"), 3, src, where, "origin rpy")
+    rpy = list(_numbers(o.get("rpy", "0 0 0"), 3, src, where, "origin rpy"))
+    if angle_tol is not None:
+        from ..geometry import Snap, snap_angle
+        for k, a in enumerate(rpy):
+            exact = snap_angle(float(a), angle_tol) if a != 0 else None
+            if exact is not None:
+                rpy[k] = exact
+                snaps.append(Snap(where, f"origin rpy[{k}]", repr(float(a)), str(exact),
+                                  abs(float(a) - float(exact))))
     T[:3, :3] = rpy_matrix(*rpy)
     T[:3, 3] = xyz
     return T
@@ -155,7 +176,10 @@ def _link_list(names) -> str:
     return shown or "none"
 
 
-def load_urdf(path, base: str, tip: str, name: str | None = None) -> Robot:
+def load_urdf(path, base: str, tip: str, name: str | None = None, angle_tol: float | None = None) -> Robot:
+    """The chain from link ``base`` to link ``tip``.  ``angle_tol``: snap rpy
+    angles within it of a multiple of pi/12 (the snaps are on ``Robot.snaps``);
+    None reads them as written."""
     path = Path(path)
     src = str(path)
     root = _parse(path, src)
@@ -213,7 +237,7 @@ def load_urdf(path, base: str, tip: str, name: str | None = None) -> Robot:
     chain.reverse()
 
     T = np.eye(4)  # base -> current link, at q = 0
-    joints = []
+    joints, snaps = [], []
     for jname, jtype, _parent, je in chain:
         where = f"joint {jname!r}"
         if jtype in _UNSUPPORTED:
@@ -224,7 +248,7 @@ def load_urdf(path, base: str, tip: str, name: str | None = None) -> Robot:
                                          f"continuous, prismatic or fixed)")
         if _child(je, "mimic") is not None and _TYPE_MAP[jtype] is not None:
             raise RobotError(src, where, "mimic joints are not supported (not an independent joint)")
-        T = T @ _origin(je, src, where)
+        T = T @ _origin(je, src, where, angle_tol, snaps)
         kind = _TYPE_MAP[jtype]
         if kind is None:
             continue
@@ -253,5 +277,5 @@ def load_urdf(path, base: str, tip: str, name: str | None = None) -> Robot:
                   joints=tuple(joints),
                   home_position=_exact_vec(T[:3, 3]),
                   home_orientation=_exact_vec(matrix_to_quat(T[:3, :3])),
-                  origin=src)
+                  origin=src, snaps=tuple(snaps))
     return validate(robot)
