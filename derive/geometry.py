@@ -111,6 +111,8 @@ def snap_unit(v, tol: float = DIRECTION_TOL):
         snapped = [s if s == 0 else None for s in snapped]
     else:
         return None
+    if all(s is None or (s.is_Rational and float(s) == c) for s, c in zip(snapped, v)):
+        return None  # every special component is already exactly that value
     out = list(snapped)
     if free:
         scale = math.sqrt(float(rest)) / nf
