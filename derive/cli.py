@@ -30,6 +30,12 @@ def _parser():
     p.add_argument("--exact-geometry", action="store_true",
                    help="take the geometry as written: no snapping of round-off (1.57079632679 "
                         "stays 4.9e-12 off pi/2; see --explain for what is snapped otherwise)")
+    p.add_argument("--near-angle-tol", type=float, default=None,
+                   help="near-ideal IK: axes within this angle (rad) count as parallel for a family, "
+                        "solved for the ideal arm and polished on the true one (default 1e-3)")
+    p.add_argument("--near-distance-tol", type=float, default=None,
+                   help="near-ideal IK: axes within this distance (x the arm's length scale) count as "
+                        "intersecting (default 1e-3)")
     p.add_argument("--base", help="URDF base link")
     p.add_argument("--tip", help="URDF tip link")
     p.add_argument("--name", help="robot name to use (default: from the file)")
@@ -81,6 +87,9 @@ def regenerate_command(args) -> list:
     for opt in ("base", "tip", "name", "forms"):
         if getattr(args, opt):
             cmd += [f"--{opt}", getattr(args, opt)]
+    for opt in ("near_angle_tol", "near_distance_tol"):
+        if getattr(args, opt, None) is not None:
+            cmd += ["--" + opt.replace("_", "-"), repr(getattr(args, opt))]
     for flag in ("symbolic", "angle_sums", "no_ik", "exact_geometry"):
         if getattr(args, flag):
             cmd.append("--" + flag.replace("_", "-"))
@@ -102,6 +111,12 @@ def _derive(argv) -> int:
         check_out(args.out)  # before the derivation, not after it
     robot = loaders.load(args.robot, base=args.base, tip=args.tip, name=args.name,
                          exact_geometry=args.exact_geometry)
+    if args.near_angle_tol is not None or args.near_distance_tol is not None:
+        from dataclasses import replace
+        from .ik import near
+        robot = replace(robot, near_tolerances=(
+            near.ANGLE_TOL if args.near_angle_tol is None else args.near_angle_tol,
+            near.DISTANCE_TOL_REL if args.near_distance_tol is None else args.near_distance_tol))
     shown = printable(robot.name, 80)
     forms = available_forms(robot, symbolic=args.symbolic)
     if args.forms:

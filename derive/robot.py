@@ -111,6 +111,7 @@ class Robot:
     dh: Optional[DHTable] = None
     origin: str = ""  # file the robot was read from, for messages and banners
     snaps: tuple = ()  # geometry.Snap records: round-off the geometry cleaner replaced
+    near_tolerances: Optional[tuple] = None  # (rad, x length scale) of near-ideal IK; None: defaults
 
     @property
     def n(self) -> int:

@@ -81,10 +81,12 @@ def available_ik_forms(robot: Robot, symbolic: bool = False):
     the Euler form (given, or derived from the axes; a derived one is numeric,
     so not with ``symbolic``)."""
     def dh_ok():
-        if robot.dh is None or (symbolic and robot.dh.derived):
+        pl = make_plan(robot)
+        rb = robot if pl.idealisation is None else pl.idealisation.robot
+        if rb.dh is None or (symbolic and rb.dh.derived):
             return False
         try:
-            DHWrist(robot, three_parallel=make_plan(robot).family == FAMILY_THREE_PARALLEL)
+            DHWrist(rb, three_parallel=pl.family == FAMILY_THREE_PARALLEL)
         except RobotError:
             return False
         return True
@@ -534,6 +536,11 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Progra
     """The IK program: input pose (x, y, z, qw, qx, qy, qz); outputs q (8 x 6,
     row major), flags (8), valid (8), bad (1: the pose was rejected)."""
     pl = make_plan(robot)
+    if pl.idealisation is not None:  # near-ideal: the ideal arm's IK, polished on this one
+        if symbolic:
+            raise RobotError(robot.origin or robot.name, "axes", "a near-ideal arm has no symbolic IK")
+        from .near import polish
+        return polish(derive_ik(pl.idealisation.robot, form), robot, form)
     r = robot if symbolic else robot.numeric()
     k = [tuple(j.axis) for j in r.joints]
     p = [tuple(j.point) for j in r.joints]

@@ -117,6 +117,7 @@ class Plan:
     length_scale: float
     pose_tol: float
     structure: Structure
+    idealisation: object = None  # near.Idealisation: planned for the nearest ideal arm
 
     @cached_property
     def arrays(self):
@@ -139,6 +140,7 @@ class Plan:
     def explain(self) -> str:
         st = self.structure
         out = [f"IK plan for {self.robot} ({self.source})",
+               *([self.idealisation.explain()] if self.idealisation is not None else []),
                f"family: {self.family} ("
                + (f"axes 5, 6 meet at {_fmt(self.wrist_centre)}" if self.family == FAMILY_THREE_PARALLEL
                   else f"spherical wrist at {_fmt(self.wrist_centre)}")
@@ -245,6 +247,25 @@ def family_reasons(st: Structure) -> dict:
 
 
 def plan(robot, family: str = None) -> Plan:
+    """The IK plan of a 6R ``robot`` (:func:`plan_exact`); an arm of no family
+    within the exact tolerances but of one within the near-ideal tolerances
+    (``near.py``) gets the plan of its nearest ideal arm, with the
+    idealisation on ``Plan.idealisation``."""
+    try:
+        return plan_exact(robot, family)
+    except RobotError:
+        if family is not None:
+            raise
+        from dataclasses import replace
+        from .near import idealisation
+        found = idealisation(robot, plan_exact)
+        if found is None:
+            raise
+        idl, pl = found
+        return replace(pl, idealisation=idl)
+
+
+def plan_exact(robot, family: str = None) -> Plan:
     """The IK plan of a 6R ``robot``; ``family`` forces one of :data:`FAMILIES`
     (default: a spherical-wrist family if the arm has a spherical wrist — the
     intersecting one if axes 1, 2 meet, else the parallel one — otherwise
