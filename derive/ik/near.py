@@ -31,14 +31,14 @@ import numpy as np
 import sympy as sp
 
 from ..robot import Robot, RobotError, exact_number
-from .structure import closest_point, line_relation
+from .structure import closest_point
 
 #: Default looser tolerances: directions within this angle (rad) are parallel ...
 ANGLE_TOL = 1e-3
 #: ... and lines within this distance (× the arm's length scale) intersect.
 DISTANCE_TOL_REL = 1e-3
 #: Newton steps on the true geometry per solution (fixed: straight-line code).
-NEWTON_STEPS = 2
+NEWTON_STEPS = 4
 #: Damping of the Newton steps (dimensionless: J is scaled by 1/L in its
 #: translation rows): (JᵀJ + λ I) Δq = Jᵀ e never divides by zero.
 DAMPING = 1e-14
@@ -230,7 +230,7 @@ def _residual(b, Rd, pd, R, pos, Linv):
 def polish(prog, robot: Robot, form: str, n_joints: int = 6):
     """``prog`` (the IK program of the ideal arm) with every solution polished
     on ``robot``'s true geometry and its exact bit set by FK of the true arm."""
-    from ..program import Assign, Builder, Output, Program
+    from ..program import Builder, Output, Program
     from .plan import POSE_TOL
     r = robot.numeric()
     k = [tuple(j.axis) for j in r.joints]
