@@ -230,7 +230,7 @@ def _residual(b, Rd, pd, R, pos, Linv):
 def polish(prog, robot: Robot, form: str, n_joints: int = 6):
     """``prog`` (the IK program of the ideal arm) with every solution polished
     on ``robot``'s true geometry and its exact bit set by FK of the true arm."""
-    from ..program import Builder, Output, Program
+    from ..program import Builder, Output, Program, prune
     from .plan import POSE_TOL
     r = robot.numeric()
     k = [tuple(j.axis) for j in r.joints]
@@ -283,6 +283,7 @@ def polish(prog, robot: Robot, form: str, n_joints: int = 6):
     out = Program(name=prog.name, inputs=prog.inputs, statements=list(prog.statements) + b.stmts,
                   outputs=outputs, doc=prog.doc + f"; polished by {NEWTON_STEPS} Newton steps on the "
                   "true geometry (near-ideal arm)")
+    out = prune(out)  # the last FK's error twist is not used, only its residual
     if hasattr(prog, "steps"):
         out.steps = list(prog.steps) + [("Newton polish on the true geometry", b.stmts)]
     return out
