@@ -54,7 +54,9 @@ Progress = Optional[Callable[[str], None]]
 # the robot
 
 
-def robot(spec: RobotLike, *, base: str = None, tip: str = None, name: str = None) -> Robot:
+def robot(spec: RobotLike, *, base: str = None, tip: str = None, name: str = None,
+          exact_geometry: bool = False, near_angle_tol: float = None,
+          near_distance_tol: float = None) -> Robot:
     """Load a robot.
 
     Args:
@@ -69,6 +71,14 @@ def robot(spec: RobotLike, *, base: str = None, tip: str = None, name: str = Non
             and the C symbols.  Default: the file's ``name``; for a URDF the
             robot's name and the tip link, ``<robot>_<tip>``, so that two chains
             of one file get two names.
+        exact_geometry: take the file's numbers as written; by default the
+            geometry cleaner (:mod:`derive.geometry`) snaps round-off such as
+            ``1.57079632679`` for pi/2 to exact values and records each snap
+            in ``Robot.snaps``.
+        near_angle_tol: near-ideal IK (:mod:`derive.ik.near`): axes within
+            this angle (rad) count as parallel for a family (default 1e-3).
+        near_distance_tol: near-ideal IK: axes within this distance, times the
+            arm's length scale, count as intersecting (default 1e-3).
 
     Returns:
         The :class:`~derive.robot.Robot`: joints as screw axes in the base frame
@@ -80,11 +90,22 @@ def robot(spec: RobotLike, *, base: str = None, tip: str = None, name: str = Non
             naming the file and the problem.
     """
     if isinstance(spec, Robot):
+        r = spec
         if name:
             from .robot import validate
-            return validate(replace(spec, name=name))
-        return spec
-    return loaders.load(str(spec), base=base, tip=tip, name=name)
+            r = validate(replace(spec, name=name))
+    else:
+        r = loaders.load(str(spec), base=base, tip=tip, name=name, exact_geometry=exact_geometry)
+    if near_angle_tol is not None or near_distance_tol is not None:
+        from .ik import near
+        tols = (near.ANGLE_TOL if near_angle_tol is None else float(near_angle_tol),
+                near.DISTANCE_TOL_REL if near_distance_tol is None else float(near_distance_tol))
+        args = list(r.load_args)
+        for opt, v in (("--near-angle-tol", near_angle_tol), ("--near-distance-tol", near_distance_tol)):
+            if v is not None:
+                args += [opt, repr(float(v))]
+        r = replace(r, near_tolerances=tols, load_args=tuple(args))
+    return r
 
 
 def _robot(r: RobotLike) -> Robot:
@@ -193,11 +214,14 @@ def explain(robot: RobotLike) -> tuple:
     from .ik.plan import plan
     from .ik.structure import analyse
     r = _robot(robot)
+    from .geometry import explain as explain_geometry
     r = replace(r, name=printable(r.name, 80), origin=printable(r.origin))  # printed, one line each
+    geometry = ("geometry as written (--exact-geometry): no round-off snapped"
+                if "--exact-geometry" in r.load_args else explain_geometry(r))
     try:
-        return plan(r).explain() + "\n" + explain_generated(), True
+        return geometry + "\n" + plan(r).explain() + "\n" + explain_generated(), True
     except RobotError as e:
-        return analyse(r).describe() + f"\nno IK plan: {e}", False
+        return geometry + "\n" + analyse(r).describe() + f"\nno IK plan: {e}", False
 
 
 # ---------------------------------------------------------------------------

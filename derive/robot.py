@@ -113,6 +113,8 @@ class Robot:
     #: the robot arguments that load it again, as typed: ``(ROBOT, "--base", B,
     #: "--tip", T, "--name", N)`` (what the banners' regenerate line quotes)
     load_args: tuple = ()
+    snaps: tuple = ()  # geometry.Snap records: round-off the geometry cleaner replaced
+    near_tolerances: Optional[tuple] = None  # (rad, x length scale) of near-ideal IK; None: defaults
 
     @property
     def n(self) -> int:

@@ -30,13 +30,24 @@ def add_robot_arguments(parser, default: str = None):
     g.add_argument("--tip", help="URDF tip link, the tool frame (required for a URDF)")
     g.add_argument("--name", help="robot name: output directory, file names, C symbols (default: the "
                                   "file's name; for a URDF <robot>_<tip>)")
+    g.add_argument("--exact-geometry", action="store_true",
+                   help="take the geometry as written: no snapping of round-off (1.57079632679 "
+                        "stays 4.9e-12 off pi/2; --explain lists what is snapped otherwise)")
+    g.add_argument("--near-angle-tol", type=float, default=None,
+                   help="near-ideal IK: axes within this angle (rad) count as parallel for a family, "
+                        "solved for the ideal arm and polished on the true one (default 1e-3)")
+    g.add_argument("--near-distance-tol", type=float, default=None,
+                   help="near-ideal IK: axes within this distance (x the arm's length scale) count as "
+                        "intersecting (default 1e-3)")
     return parser
 
 
 def load_robot(args):
     """The robot the parsed robot arguments name (see :func:`derive.robot`)."""
     from ..pipeline import robot
-    return robot(args.robot, base=args.base, tip=args.tip, name=args.name)
+    return robot(args.robot, base=args.base, tip=args.tip, name=args.name,
+                 exact_geometry=args.exact_geometry, near_angle_tol=args.near_angle_tol,
+                 near_distance_tol=args.near_distance_tol)
 
 
 def add_quiet(parser):

@@ -10,14 +10,19 @@ def shipped_names():
     return sorted(p.stem for p in SHIPPED_DIR.glob("*.yaml"))
 
 
-def load(spec: str, base: str = None, tip: str = None, name: str = None):
-    """A Robot from a shipped name or a path (.yaml/.yml robot or D-H file, .urdf).
+def load(spec: str, base: str = None, tip: str = None, name: str = None,
+         exact_geometry: bool = False):
+    """A Robot from a shipped name or a path (.yaml/.yml robot or D-H file, .urdf),
+    its round-off snapped by the geometry cleaner (derive/geometry.py) unless
+    ``exact_geometry``.
 
     A URDF needs ``base`` and ``tip`` (there is no default chain); without
     ``name`` its robot is called ``<robot name>_<tip>`` (:func:`chain_name`),
     so that two chains of one file (Baxter's left and right arm) get two
     names, two output directories and two sets of C symbols."""
+    from .. import geometry
     spec = str(spec)
+    tol = None if exact_geometry else geometry.ANGLE_TOL
     p = Path(spec)
     if not p.exists() and (SHIPPED_DIR / f"{spec}.yaml").exists():
         p = SHIPPED_DIR / f"{spec}.yaml"
@@ -28,7 +33,7 @@ def load(spec: str, base: str = None, tip: str = None, name: str = None):
         from .urdf import load_urdf
         if not base or not tip:
             raise RobotError(str(p), "", "a URDF needs --base and --tip link names")
-        robot = load_urdf(p, base, tip, name=name)
+        robot = load_urdf(p, base, tip, name=name, angle_tol=tol)
         if not name:
             from dataclasses import replace
             from ..robot import validate
@@ -42,10 +47,14 @@ def load(spec: str, base: str = None, tip: str = None, name: str = None):
     if name and p.suffix.lower() != ".urdf":  # a URDF takes it above; a robot or D-H file is renamed here
         from ..robot import validate
         robot = validate(replace(robot, name=name))
+    if not exact_geometry:
+        robot = geometry.clean(robot, tol)
     args = [spec]
     for opt, v in (("--base", base), ("--tip", tip), ("--name", name)):
         if v:
             args += [opt, v]
+    if exact_geometry:
+        args.append("--exact-geometry")
     return with_dh(replace(robot, load_args=tuple(args)))
 
 
