@@ -8,8 +8,8 @@ The public API (see :mod:`derive.pipeline` for the details)::
     s = derive.ik(arm, "poe")                     # .plan .program .counts .latex()
     paths = derive.generate(arm, "generated")     # <out>/<name>/<name>.py .h .c
 
-:func:`robot`, :func:`fk`, :func:`ik` and :func:`generate` are the stable
-names; the command line (``derive ...``, :mod:`derive.commands`) is built on
+:func:`robot`, :func:`robot_from_axes` (an arm described in Python),
+:func:`fk`, :func:`ik` and :func:`generate` are the stable names; the command line (``derive ...``, :mod:`derive.commands`) is built on
 them.
 """
 from .version import __version__
@@ -24,9 +24,9 @@ for _stage in ("robot", "fk", "ik"):
     _importlib.import_module(f"{__name__}.{_stage}")
 from .robot import Robot, RobotError
 from .pipeline import (EMIT_KINDS, FK_FORMS, IK_FORMS, Derivation, GeneratedFiles, IKDerivation,
-                       explain, fk, generate, ik, robot)
+                       explain, fk, generate, ik, robot, robot_from_axes)
 
 del _importlib, _stage
 
-__all__ = ["__version__", "robot", "fk", "ik", "generate", "explain", "Robot", "RobotError",
+__all__ = ["__version__", "robot", "robot_from_axes", "fk", "ik", "generate", "explain", "Robot", "RobotError",
            "Derivation", "IKDerivation", "GeneratedFiles", "FK_FORMS", "IK_FORMS", "EMIT_KINDS"]

@@ -39,7 +39,7 @@ from .fk import FORMS as FK_FORMS
 from .ik.derive_ik import IK_FORMS
 from .robot import Robot, RobotError, printable
 
-__all__ = ["robot", "fk", "ik", "generate", "explain", "available_fk_forms", "available_ik_forms",
+__all__ = ["robot", "robot_from_axes", "fk", "ik", "generate", "explain", "available_fk_forms", "available_ik_forms",
            "regenerate_command", "Derivation", "IKDerivation", "GeneratedFiles", "inline",
            "FK_FORMS", "IK_FORMS", "EMIT_KINDS"]
 
@@ -85,6 +85,80 @@ def robot(spec: RobotLike, *, base: str = None, tip: str = None, name: str = Non
             return validate(replace(spec, name=name))
         return spec
     return loaders.load(str(spec), base=base, tip=tip, name=name)
+
+
+def robot_from_axes(name: str, axes: Sequence, points: Sequence, home_position: Sequence, *,
+                    home_orientation: Sequence = (1, 0, 0, 0), types: Sequence[str] = None,
+                    limits: Sequence = None, joint_names: Sequence[str] = None,
+                    parameters: dict = None, source: str = "") -> Robot:
+    """Describe a robot in Python: its joints as screw axes at q = 0 in the base frame.
+
+    The same description as a robot file (the ``joints`` and ``home`` of
+    ``docs/robot-files.md``), checked by the same code: every number may be
+    an int, a float or an expression string in the ``parameters``
+    (``"l0 + l1"``, ``"pi/2"``, read from its syntax tree, never evaluated).
+
+    Example (the seed's arm)::
+
+        arm = derive.robot_from_axes(
+            "my_arm",
+            axes=[(0, 0, 1), (0, 1, 0), (0, 1, 0), (1, 0, 0), (0, 1, 0), (1, 0, 0)],
+            points=[(0, 0, "l0"), (0, 0, "l0"), ("l1", 0, "l0")] + [("l1 + l2", 0, "l0")] * 3,
+            home_position=("l1 + l2", 0, "l0"),
+            parameters={"l0": 0.375, "l1": 0.29, "l2": 0.31})
+
+    Args:
+        name: the robot's name (files and C symbols are named after it).
+        axes: one direction per joint (normalised; a norm off 1 by more
+            than 1e-6 is an error, as in a robot file).
+        points: one point on each joint's axis.
+        home_position: the tool frame's origin at q = 0.
+        home_orientation: the tool frame's rotation at q = 0, a unit
+            quaternion ``(w, x, y, z)``.
+        types: ``"revolute"`` or ``"prismatic"`` per joint (default: all revolute).
+        limits: ``(lower, upper)`` or None per joint (default: no limits).
+        joint_names: the joints' names (default ``joint_1``, ``joint_2``, ...).
+        parameters: ``{name: value}``, the link lengths :func:`fk` and
+            :func:`generate` keep as symbols with ``symbolic=True``.
+        source: where the numbers come from (quoted in the generated files).
+
+    Returns:
+        The :class:`~derive.robot.Robot`, with a D-H table derived from the axes
+        when there is one (so every formulation applies).  It has no file to
+        regenerate it from: :func:`generate` quotes ``derive NAME`` in its
+        banners unless it is given ``command=``.
+
+    Raises:
+        RobotError: the same one-line errors a robot file with these values gets.
+    """
+    from .loaders import with_dh
+    from .loaders.yaml_file import robot_from_mapping
+    n = len(axes)
+    for what, seq in (("points", points), ("types", types), ("limits", limits),
+                      ("joint_names", joint_names)):
+        if seq is not None and len(seq) != n:
+            raise RobotError(printable(name, 80), what, f"{len(seq)} entries for {n} axes")
+
+    def value(v):
+        return v if isinstance(v, str) else float(v)
+
+    def vec(v):
+        return [value(c) for c in v]
+
+    joints = []
+    for i in range(n):
+        j = {"name": joint_names[i] if joint_names else f"joint_{i + 1}",
+             "type": types[i] if types else "revolute",
+             "axis": vec(axes[i]), "point": vec(points[i])}
+        if limits is not None and limits[i] is not None:
+            j["limits"] = vec(limits[i])
+        joints.append(j)
+    data = {"name": name, "source": source, "joints": joints,
+            "home": {"position": vec(home_position), "orientation": vec(home_orientation)}}
+    if parameters:
+        data["parameters"] = {k: value(v) for k, v in parameters.items()}
+    r = robot_from_mapping(data, printable(name, 80) if isinstance(name, str) else "robot", "robot")
+    return with_dh(replace(r, origin=""))
 
 
 def _robot(r: RobotLike) -> Robot:

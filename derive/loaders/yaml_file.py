@@ -137,10 +137,17 @@ def load_yaml(path) -> Robot:
         raise RobotError(src, "", f"not valid YAML: {str(e).splitlines()[0]}")
     except RecursionError:
         raise RobotError(src, "", "not valid YAML: nested too deeply")
+    return robot_from_mapping(data, src, path.stem)
+
+
+def robot_from_mapping(data, src: str, default_name: str) -> Robot:
+    """A Robot from the parsed contents of a robot or D-H file (the mapping
+    ``yaml.safe_load`` returns), checked as the file would be; ``src`` names
+    the input in messages."""
     if not isinstance(data, dict):
         raise RobotError(src, "", "expected a mapping at the top level")
     check_keys(data, TOP_KEYS, src, "")
-    name = data.get("name", path.stem)
+    name = data.get("name", default_name)
     if not isinstance(name, str) or not name:
         raise RobotError(src, "name", f"name must be a non-empty string, got {printable(repr(name), 60)}")
     source = data.get("source", "")
