@@ -6,7 +6,7 @@ expressions and as LaTeX, and the operation counts of every formulation side
 by side.  Writes ``pose_dualquat.txt`` (one sympy expression per line: x, y,
 z, qw, qx, qy, qz) and ``fk_dualquat.tex`` into the output directory.
 
-    python examples/chapter5_thesis_arm.py [OUT_DIR]
+    python examples/chapter5_thesis_arm.py [OUT_DIR]   (default out/...)
 """
 import sys
 from pathlib import Path
@@ -15,7 +15,7 @@ import sympy as sp
 
 import derive
 
-out = Path(sys.argv[1] if len(sys.argv) > 1 else "chapter5_out")
+out = Path(sys.argv[1] if len(sys.argv) > 1 else "out/chapter5")
 out.mkdir(parents=True, exist_ok=True)
 
 # 1. the arm: joints as screw axes, link lengths as parameters l0, l1, l2

@@ -7,7 +7,7 @@ describe yours.  Derives the FK in every formulation, prints their counts
 side by side, and generates the NumPy and C code (FK only) into the output
 directory, so that the counts can be checked against the emitted C.
 
-    python examples/compare_formulations.py [OUT_DIR]
+    python examples/compare_formulations.py [OUT_DIR]   (default out/...)
 """
 import sys
 from pathlib import Path
@@ -35,4 +35,4 @@ def main(out: Path) -> None:
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1] if len(sys.argv) > 1 else "formulations_out"))
+    main(Path(sys.argv[1] if len(sys.argv) > 1 else "out/formulations"))

@@ -34,7 +34,7 @@ def ur5_urdf() -> Path:
              "or give a URDF: urdf_ik_path.py OUT ROBOT.urdf BASE TIP")
 
 
-out = Path(sys.argv[1] if len(sys.argv) > 1 else "urdf_ik_out")
+out = Path(sys.argv[1] if len(sys.argv) > 1 else "out/urdf_ik")
 urdf, base, tip = (sys.argv[2:5] if len(sys.argv) >= 5 else (ur5_urdf(), "base_link", "tool0"))
 
 # 1. the chain base -> tip of the URDF, and its solvers (the poe IK only, to be quick)
