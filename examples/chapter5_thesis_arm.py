@@ -4,7 +4,8 @@ Derives the forward kinematics of ``thesis_arm`` (spherical wrist, link
 lengths l0, l1, l2 kept as symbols), prints the dual-quaternion pose as sympy
 expressions and as LaTeX, and the operation counts of every formulation side
 by side.  Writes ``pose_dualquat.txt`` (one sympy expression per line: x, y,
-z, qw, qx, qy, qz) and ``fk_dualquat.tex`` into the output directory.
+z, qw, qx, qy, qz), ``fk_dualquat.tex`` and the generated symbolic solvers
+(``thesis_arm/``) into the output directory.
 
     python examples/chapter5_thesis_arm.py [OUT_DIR]   (default out/...)
 """
@@ -35,15 +36,13 @@ tex = d.latex()
 print(tex)
 (out / "fk_dualquat.tex").write_text(tex)
 
-# 4. operation counts of each formulation, symbolic and numeric lengths
-rows = []
-for form in derive.FK_FORMS:
-    for symbolic in (True, False):
-        if form not in derive.pipeline.available_fk_forms(arm, symbolic=symbolic):
-            continue  # dh: a D-H table derived from the axes is numeric
-        c = (d if (form, symbolic) == ("dualquat", True)
-             else derive.fk(arm, form, symbolic=symbolic)).counts
-        rows.append((form, "symbolic" if symbolic else "numeric", c))
+# 4. operation counts of each formulation, symbolic and numeric lengths; the
+#    symbolic ones from the generated files (out/thesis_arm/thesis_arm.py, .h,
+#    .c: the functions take the lengths as arguments)
+files = derive.generate(arm, out, symbolic=True, ik=False)
+rows = [(form, "symbolic", files.counts[f"fk_{form}"]) for form in files.fk_forms]
+rows += [(form, "numeric", derive.fk(arm, form).counts) for form in derive.FK_FORMS]
+rows.sort(key=lambda row: derive.FK_FORMS.index(row[0]))  # dh: numeric only (derived table)
 print(f"{'form':<11} {'lengths':<9} {'mul':>4} {'add':>4} {'neg':>4} {'div':>4} {'sqrt':>4} {'trig':>4}")
 for form, kind, c in rows:
     print(f"{form:<11} {kind:<9} {c.mul:>4} {c.add:>4} {c.neg:>4} {c.div:>4} {c.sqrt:>4} {c.trig:>4}")

@@ -70,8 +70,12 @@ def test_chapter5_thesis_arm(tmp_path):
     c_file = REPO / "generated" / "thesis_arm" / "thesis_arm.c"
     for form in ("dh", "poe", "quaternion", "dualquat"):
         assert rows[(form, "numeric")] == c_counts(c_file, f"thesis_arm_fk_{form}"), form
+    # the symbolic ones are those of the symbolic C the example wrote
+    sym_c = tmp_path / "thesis_arm" / "thesis_arm.c"
+    assert "const double p[]" in sym_c.read_text()
     for form in ("poe", "quaternion", "dualquat"):
-        assert (form, "symbolic") in rows
+        assert rows[(form, "symbolic")] == c_counts(sym_c, f"thesis_arm_fk_{form}"), form
+    assert ("dh", "symbolic") not in rows
     # the seed's point (chapter 5): the dual quaternions need the fewest multiplications
     for kind in ("numeric", "symbolic"):
         muls = {f: c["mul"] for (f, k), c in rows.items() if k == kind}
