@@ -34,3 +34,24 @@ def test_docs_build_fails_on_a_broken_reference(tmp_path):
         f.write("\n::: derive.pipeline.no_such_function\n")
     proc = build(copy, tmp_path / "site")
     assert proc.returncode != 0 and "no_such_function" in proc.stdout + proc.stderr
+
+
+def test_robot_file_examples_load(tmp_path):
+    """The YAML examples of docs/robot-files.md are robot files derive loads;
+    the commented screw-axis one is the shipped thesis_arm with joint 6 limited."""
+    import re
+
+    import derive
+    text = (REPO / "docs" / "robot-files.md").read_text()
+    blocks = re.findall(r"```yaml\n(.*?)```", text, re.S)
+    assert len(blocks) == 2
+    robots = []
+    for i, block in enumerate(blocks):
+        path = tmp_path / f"example{i}.yaml"
+        path.write_text(block)
+        robots.append(derive.robot(path))
+    shipped = derive.robot("thesis_arm")
+    assert robots[0].joints[:5] == shipped.joints[:5]
+    assert robots[0].joints[5].limits == (-3.14, 3.14)
+    assert robots[0].home_position == shipped.home_position
+    assert robots[1].dh is not None and robots[1].n == 3
