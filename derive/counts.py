@@ -14,6 +14,10 @@ TRIG = ("sin", "cos", "tan", "atan2", "atan", "acos", "asin")
 
 @dataclass
 class Counts:
+    """Operation counts of a function: multiplications, additions and
+    subtractions, negations, divisions, square roots, comparisons, and the
+    trigonometric calls by name (``trig`` is their total)."""
+
     mul: int = 0
     add: int = 0
     neg: int = 0

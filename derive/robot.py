@@ -66,6 +66,17 @@ Vec3 = tuple  # tuple of three sympy expressions
 
 @dataclass(frozen=True)
 class Joint:
+    """One joint, as a screw axis at q = 0 in the base frame.
+
+    Attributes:
+        name: the joint's name.
+        type: ``"revolute"`` or ``"prismatic"``.
+        axis: the unit direction (three sympy expressions).
+        point: a point on the axis (not used by a prismatic joint's motion).
+        limits: ``(lower, upper)`` floats (radians, metres for a prismatic
+            joint), or None for a joint without limits.
+    """
+
     name: str
     type: str  # REVOLUTE or PRISMATIC
     axis: Vec3  # unit direction in the base frame at q = 0
@@ -93,6 +104,9 @@ class DHRow:
 
 @dataclass(frozen=True)
 class DHTable:
+    """A D-H table: its convention, its rows (:class:`DHRow`), an optional base
+    and tool transform, and whether it was derived from the screw axes."""
+
     convention: str  # "standard" (distal) or "modified" (Craig)
     rows: tuple
     base: tuple = None  # 4x4 as nested tuples, None = identity
@@ -102,6 +116,21 @@ class DHTable:
 
 @dataclass(frozen=True)
 class Robot:
+    """A serial arm as every stage after the loaders sees it.
+
+    Attributes:
+        name: the name files, directories and C symbols are made from.
+        source: where the numbers come from (the robot file's ``source``).
+        joints: the joints (:class:`Joint`), base to tip.
+        home_position: the tool frame's origin at q = 0.
+        home_orientation: the tool frame's rotation at q = 0, ``(w, x, y, z)``.
+        parameters: ``((symbol, value), ...)``: the named lengths, which the
+            joints and home pose are written in.
+        dh: the D-H table, given or derived from the axes, or None.
+        origin: the file it was read from (for messages).
+        load_args: the robot arguments that load it again (quoted in banners).
+    """
+
     name: str
     source: str
     joints: tuple
