@@ -68,7 +68,7 @@ kinematics and flagged
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
@@ -81,8 +81,22 @@ from .subproblems import EXACT, LEAST_SQUARES, SINGULAR, rot, wrap
 FAMILY_INTERSECTING = "spherical_two_intersecting"
 FAMILY_PARALLEL = "spherical_two_parallel"
 FAMILY_THREE_PARALLEL = "three_parallel_two_intersecting"
-FAMILIES = (FAMILY_INTERSECTING, FAMILY_PARALLEL, FAMILY_THREE_PARALLEL)
+FAMILY_FIRST_THREE_PARALLEL = "first_three_parallel_two_intersecting"
+DIRECT_FAMILIES = (FAMILY_INTERSECTING, FAMILY_PARALLEL, FAMILY_THREE_PARALLEL, FAMILY_FIRST_THREE_PARALLEL)
+#: families whose plan starts from the point where axes 5, 6 meet (no spherical wrist)
+PARALLEL_56_FAMILIES = (FAMILY_THREE_PARALLEL, FAMILY_FIRST_THREE_PARALLEL)
 SPHERICAL_FAMILIES = (FAMILY_INTERSECTING, FAMILY_PARALLEL)
+#: A family of the reversed chain (reverse.py) is the arm's family ``reversed_<family>``.
+REVERSED_PREFIX = "reversed_"
+REVERSED_FAMILIES = tuple(REVERSED_PREFIX + f for f in DIRECT_FAMILIES)
+FAMILIES = DIRECT_FAMILIES + REVERSED_FAMILIES
+#: What each family of the reversed chain is on the arm itself (joint i' = joint 7 − i).
+REVERSED_SHAPES = {
+    FAMILY_INTERSECTING: "spherical shoulder: axes 1, 2, 3 meet; axes 5, 6 meet",
+    FAMILY_PARALLEL: "spherical shoulder: axes 1, 2, 3 meet; axes 4 ∥ 5",
+    FAMILY_THREE_PARALLEL: "axes 3 ∥ 4 ∥ 5; axes 1, 2 meet",
+    FAMILY_FIRST_THREE_PARALLEL: "axes 4 ∥ 5 ∥ 6; axes 1, 2 meet",
+}
 
 #: A solution is exact when FK reproduces the target to this: rotation entries
 #: (dimensionless) and translation relative to the arm's length scale.
@@ -117,6 +131,16 @@ class Plan:
     length_scale: float
     pose_tol: float
     structure: Structure
+    #: for a reversed_<family> plan: the plan of the reversed chain (reverse.py),
+    #: whose steps and data are in that chain's joint numbers and frame
+    inner: "Plan" = None
+    #: {family: None if it applies, else why not} over FAMILIES (None: the
+    #: direct families only, from the structure)
+    reasons: dict = None
+
+    @property
+    def reversed(self) -> bool:
+        return self.inner is not None
 
     @cached_property
     def arrays(self):
@@ -137,47 +161,103 @@ class Plan:
         return n
 
     def explain(self) -> str:
+        if self.reversed:
+            return self._explain_reversed()
+        return "\n".join(self._explain_head() + ["other families:"] + self._explain_others()
+                         + self._explain_steps() + [self._explain_flags()])
+
+    def _sequence(self, number=lambda j: j) -> str:
+        return " → ".join(f"{s.subproblem} {','.join(f'θ{number(j)}' for j in s.joints) or 'φ'}"
+                          for s in self.steps if s.subproblem != "setup")
+
+    def _explain_head(self) -> list:
         st = self.structure
-        out = [f"IK plan for {self.robot} ({self.source})",
-               f"family: {self.family} ("
-               + (f"axes 5, 6 meet at {_fmt(self.wrist_centre)}" if self.family == FAMILY_THREE_PARALLEL
-                  else f"spherical wrist at {_fmt(self.wrist_centre)}")
-               + f"), up to {self.max_solutions} solutions; subproblem sequence "
-               + " → ".join(f"{s.subproblem} {','.join(f'θ{j}' for j in s.joints) or 'φ'}"
-                            for s in self.steps if s.subproblem != "setup"),
-               f"tolerances: axes parallel if angle <= {st.angle_tol:g} rad, intersecting if distance <= "
-               f"{st.distance_tol:.3g} m (1e-9 x length scale {self.length_scale:.6g} m); "
-               f"subproblems: zero {spm.ZERO_TOL:g}, clamp {spm.CLAMP_TOL:g}, residual {spm.RESIDUAL_TOL:g} "
-               f"(relative); a solution is exact if FK reproduces T to {self.pose_tol:g} "
-               f"(rotation entries; translation / length scale); singular measure {SINGULAR_TOL:g}",
-               st.describe(), "other families:"]
-        for fam, why in family_reasons(st).items():
-            if fam != self.family:
-                out.append(f"  {fam}: " + ("applies too (not chosen: " + (
-                    "axes 1, 2 intersect, the intersecting family is preferred)" if fam == FAMILY_PARALLEL
-                    else "the spherical-wrist families come first)" if fam == FAMILY_THREE_PARALLEL
-                    else "forced by family=)") if why is None else f"does not apply: {why}"))
-        out.append("steps:")
+        return [f"IK plan for {self.robot} ({self.source})",
+                f"family: {self.family} ("
+                + (f"axes 5, 6 meet at {_fmt(self.wrist_centre)}" if self.family in PARALLEL_56_FAMILIES
+                   else f"spherical wrist at {_fmt(self.wrist_centre)}")
+                + f"), up to {self.max_solutions} solutions; subproblem sequence " + self._sequence(),
+                self._explain_tolerances(), st.describe()]
+
+    def _explain_tolerances(self) -> str:
+        st = self.structure
+        return (f"tolerances: axes parallel if angle <= {st.angle_tol:g} rad, intersecting if distance <= "
+                f"{st.distance_tol:.3g} m (1e-9 x length scale {self.length_scale:.6g} m); "
+                f"subproblems: zero {spm.ZERO_TOL:g}, clamp {spm.CLAMP_TOL:g}, residual {spm.RESIDUAL_TOL:g} "
+                f"(relative); a solution is exact if FK reproduces T to {self.pose_tol:g} "
+                f"(rotation entries; translation / length scale); singular measure {SINGULAR_TOL:g}")
+
+    def _explain_others(self) -> list:
+        out = []
+        reasons = self.reasons if self.reasons is not None else family_reasons(self.structure)
+        for fam, why in reasons.items():
+            if fam == self.family:
+                continue
+            if why is not None:
+                out.append(f"  {fam}: does not apply: {why}")
+                continue
+            if fam in REVERSED_FAMILIES and self.family in DIRECT_FAMILIES:
+                pref = "a family of the arm's own chain comes first"
+            else:
+                inner = fam[len(REVERSED_PREFIX):] if fam in REVERSED_FAMILIES else fam
+                chosen = (self.family[len(REVERSED_PREFIX):] if self.family in REVERSED_FAMILIES
+                          else self.family)
+                pref = ("axes 1, 2 intersect, the intersecting family is preferred" if inner == FAMILY_PARALLEL
+                        else "the spherical-wrist families come first"
+                        if inner in PARALLEL_56_FAMILIES and chosen in SPHERICAL_FAMILIES
+                        else "forced by family=")
+            out.append(f"  {fam}: applies too (not chosen: {pref})")
+        return out
+
+    def _explain_steps(self, number=lambda j: j) -> list:
+        out = ["steps:"]
         for n, s in enumerate(self.steps, 1):
-            joints = ", ".join(f"θ{j}" for j in s.joints) or "-"
+            joints = ", ".join(f"θ{number(j)}" for j in s.joints) or "-"
             out.append(f"  {n}. {s.name} [{s.subproblem}] solves {joints} (x{s.branches}): {s.equation}")
             for key, v in s.data.items():
                 out.append(f"       {key} = {_fmt(v) if isinstance(v, tuple) else f'{v:.17g}'}")
+        return out
+
+    def _explain_flags(self) -> str:
+        if self.family == FAMILY_FIRST_THREE_PARALLEL:
+            return (f"flags: exact = FK reproduces T; singular = exact at a configuration whose wrist "
+                    f"measure |k1 × R4 R5 k6| or arm measure |det J|/L³ (6x6 space Jacobian) is <= "
+                    f"{SINGULAR_TOL:g}, or where a subproblem met a continuum or double root: axis 6 ∥ "
+                    "1, 2, 3 in the target (θ6 free): φ chosen so that the point of axis 3 is at the "
+                    "distance from axis 1 nearest the middle of its reachable annulus, θ6 takes the rest; "
+                    "stretched/folded elbow: the double root once; least_squares = FK does not reproduce "
+                    "T (unreachable pose or branch), angles minimise each subproblem's residual.")
         if self.family == FAMILY_THREE_PARALLEL:
-            out.append(f"flags: exact = FK reproduces T; singular = exact at a configuration whose wrist "
-                       f"measure |k2 × R5 k6| or arm measure |det J|/L³ (6x6 space Jacobian) is <= "
-                       f"{SINGULAR_TOL:g}, or where a subproblem met a continuum or double root: θ5 "
-                       "double root (axis 6 ∥ 2, 3, 4): φ chosen so that the point of axis 4 is at the distance from axis 2 nearest the middle of its reachable annulus, θ6 takes the rest; point p_56 of the "
-                       "target on axis 1 (k2ᵀ(p_56 − p1) = 0): θ1 = 0; stretched/folded elbow: the double "
-                       "root once; least_squares = FK does not reproduce T (unreachable pose or branch), "
-                       "angles minimise each subproblem's residual.")
-            return "\n".join(out)
-        out.append(f"flags: exact = FK reproduces T; singular = exact at a configuration whose wrist "
-                   f"measure |det[k4, k5, R5 k6]| or arm measure |det J_wc|/L³ is <= {SINGULAR_TOL:g}, or "
-                   "where a subproblem met a continuum or double root: θ5 = 0 wrist: θ4 = 0 and θ6 takes "
-                   "θ4 + θ6; wrist centre on axis 1: θ1 = 0; stretched/folded elbow and wrist centre at the "
-                   "shoulder offset from axis 1: the double root once; least_squares = FK does not "
-                   "reproduce T (unreachable pose or branch), angles minimise each subproblem's residual.")
+            return (f"flags: exact = FK reproduces T; singular = exact at a configuration whose wrist "
+                    f"measure |k2 × R5 k6| or arm measure |det J|/L³ (6x6 space Jacobian) is <= "
+                    f"{SINGULAR_TOL:g}, or where a subproblem met a continuum or double root: θ5 "
+                    "double root (axis 6 ∥ 2, 3, 4): φ chosen so that the point of axis 4 is at the distance from axis 2 nearest the middle of its reachable annulus, θ6 takes the rest; point p_56 of the "
+                    "target on axis 1 (k2ᵀ(p_56 − p1) = 0): θ1 = 0; stretched/folded elbow: the double "
+                    "root once; least_squares = FK does not reproduce T (unreachable pose or branch), "
+                    "angles minimise each subproblem's residual.")
+        return (f"flags: exact = FK reproduces T; singular = exact at a configuration whose wrist "
+                f"measure |det[k4, k5, R5 k6]| or arm measure |det J_wc|/L³ is <= {SINGULAR_TOL:g}, or "
+                "where a subproblem met a continuum or double root: θ5 = 0 wrist: θ4 = 0 and θ6 takes "
+                "θ4 + θ6; wrist centre on axis 1: θ1 = 0; stretched/folded elbow and wrist centre at the "
+                "shoulder offset from axis 1: the double root once; least_squares = FK does not "
+                "reproduce T (unreachable pose or branch), angles minimise each subproblem's residual.")
+
+    def _explain_reversed(self) -> str:
+        inner = self.inner
+        arm = lambda j: 7 - j  # noqa: E731  joint j of the reversed chain is joint 7 − j of the arm
+        what = "axes 1, 2 meet at" if inner.family in PARALLEL_56_FAMILIES else "axes 1, 2, 3 meet at"
+        out = [f"IK plan for {self.robot} ({self.source})",
+               f"family: {self.family} ({REVERSED_SHAPES[inner.family]}; {what} {_fmt(self.wrist_centre)}): "
+               f"solved through the reversed chain (joint i' = joint 7 − i, base at the tool frame at "
+               f"q = 0, target T⁻¹, directions −R_Mᵀ k, points R_Mᵀ (p − t_M)) as family {inner.family}, "
+               f"then the angles read backwards; up to {self.max_solutions} solutions; subproblem "
+               "sequence (the arm's joint numbers) " + inner._sequence(arm),
+               inner._explain_tolerances(), self.structure.describe(), "other families:"]
+        out += self._explain_others()
+        out += ["reversed chain " + inner.structure.describe().replace("\n", "\n  "),
+                "steps (of the reversed chain, in its joint numbers θi' and frame; θi' = θ(7 − i)):"]
+        out += inner._explain_steps()[1:]
+        out.append(inner._explain_flags().replace("flags:", "flags (in the reversed chain's joint numbers):", 1))
         return "\n".join(out)
 
 
@@ -221,6 +301,30 @@ def three_parallel_reason(st: Structure):
     return None
 
 
+def first_three_parallel_reason(st: Structure):
+    """None if axes 1 ∥ 2 ∥ 3 (none coincident), axis 4 not parallel to them,
+    and axes 5, 6 meeting in a point off axis 4 (the family
+    first_three_parallel_two_intersecting); otherwise why not (a sentence)."""
+    for i, j in ((1, 2), (2, 3)):
+        r = st.relation(i, j)
+        if r.coincident:
+            return f"axes {i}, {j} coincide"
+        if not r.parallel:
+            return f"axes {i}, {j} are not parallel (angle {r.angle:.6g} rad > {st.angle_tol:g} rad)"
+    if st.relation(3, 4).parallel:
+        return "axes 3, 4 are parallel (four parallel axes)"
+    r56 = st.relation(5, 6)
+    if r56.parallel:
+        return "axes 5, 6 are parallel"
+    if not r56.intersecting:
+        return f"axes 5, 6 do not intersect (distance {r56.distance:.6g} m > {st.distance_tol:.3g} m)"
+    k4, p4, c = (np.array(v) for v in (st.axes[3], st.points[3], r56.point))
+    v = c - p4
+    if np.linalg.norm(v - k4 * (k4 @ v)) <= st.distance_tol:
+        return "the point where axes 5, 6 meet is on axis 4 (θ4 does not move it)"
+    return None
+
+
 def spherical_reasons(st: Structure) -> dict:
     """{family: None if it applies, else why not} for the spherical-wrist families."""
     try:
@@ -241,6 +345,19 @@ def family_reasons(st: Structure) -> dict:
     """{family: None if it applies to the arm, else why not}, every family."""
     out = spherical_reasons(st)
     out[FAMILY_THREE_PARALLEL] = three_parallel_reason(st)
+    out[FAMILY_FIRST_THREE_PARALLEL] = first_three_parallel_reason(st)
+    return out
+
+
+def all_reasons(robot, st: Structure = None, reversed_st: Structure = None) -> dict:
+    """{family: None if it applies, else why not} over FAMILIES: the direct
+    families from the arm's axes, the reversed ones from the reversed chain's."""
+    from .reverse import reversed_robot
+    out = family_reasons(st if st is not None else analyse(robot))
+    rst = reversed_st if reversed_st is not None else analyse(reversed_robot(robot))
+    for fam, why in family_reasons(rst).items():
+        out[REVERSED_PREFIX + fam] = None if why is None else (
+            f"in the reversed chain (joint i' = joint 7 − i): {why}")
     return out
 
 
@@ -248,8 +365,9 @@ def plan(robot, family: str = None) -> Plan:
     """The IK plan of a 6R ``robot``; ``family`` forces one of :data:`FAMILIES`
     (default: a spherical-wrist family if the arm has a spherical wrist — the
     intersecting one if axes 1, 2 meet, else the parallel one — otherwise
-    three_parallel_two_intersecting).  Raises RobotError naming the axes when
-    the arm is outside the supported families."""
+    three_parallel_two_intersecting; if none applies, the same families of
+    the reversed chain, as ``reversed_<family>``).  Raises RobotError naming
+    the axes when the arm is outside the supported families."""
     src = robot.origin or robot.name
     st = analyse(robot)
     if st.n != 6:
@@ -259,17 +377,54 @@ def plan(robot, family: str = None) -> Plan:
             raise RobotError(src, f"joint {i}", "prismatic: IK plans cover 6R arms only")
     if family is not None and family not in FAMILIES:
         raise ValueError(f"unknown IK family {family!r} (expected one of {', '.join(FAMILIES)})")
+    if family in REVERSED_FAMILIES:
+        return _plan_reversed(robot, st, src, family[len(REVERSED_PREFIX):])
+    if family is not None:
+        return _plan_direct(robot, st, src, family)
+    try:
+        pl = _plan_direct(robot, st, src, None)
+    except RobotError as e:
+        try:
+            return _plan_reversed(robot, st, src, None)
+        except RobotError as e2:
+            raise RobotError(src, e.where, f"{e.problem}; in the reversed chain (joint i' = joint 7 − i): "
+                             f"{e2.where} {e2.problem}") from None
+    return replace(pl, reasons=all_reasons(robot, st))
+
+
+def _plan_reversed(robot, st: Structure, src: str, family) -> Plan:
+    """reversed_<family>: the plan of the reversed chain (reverse.py) wrapped."""
+    from .reverse import reversed_robot
+    rev = reversed_robot(robot)
+    rst = analyse(rev)
+    inner = _plan_direct(rev, rst, src, family)
+    M = np.array(st.home)
+    wc = M[:3, :3] @ np.array(inner.wrist_centre) + M[:3, 3]
+    return Plan(robot=robot.name, source=src, family=REVERSED_PREFIX + inner.family, steps=inner.steps,
+                axes=st.axes, points=st.points, home=st.home, wrist_centre=_t(wc),
+                length_scale=st.length_scale, pose_tol=POSE_TOL, structure=st, inner=inner,
+                reasons=all_reasons(robot, st, rst))
+
+
+def _plan_direct(robot, st: Structure, src: str, family) -> Plan:
+    """A family of the arm's own chain (``family`` one of DIRECT_FAMILIES or None)."""
     why3 = three_parallel_reason(st)
     if family == FAMILY_THREE_PARALLEL or (family is None and not st.spherical_wrist and why3 is None):
         if why3 is not None:
             raise RobotError(src, "axes 2-6", f"{why3}: family {FAMILY_THREE_PARALLEL} does not apply")
         return _plan_three_parallel(robot, st, src)
+    whyf = first_three_parallel_reason(st)
+    if family == FAMILY_FIRST_THREE_PARALLEL or (family is None and not st.spherical_wrist and whyf is None):
+        if whyf is not None:
+            raise RobotError(src, "axes 1-6", f"{whyf}: family {FAMILY_FIRST_THREE_PARALLEL} does not apply")
+        return _plan_first_three_parallel(robot, st, src)
     try:
         _check_wrist(st, src)
     except RobotError as e:
         if family is None:
             raise RobotError(src, e.where, f"{e.problem}; and family {FAMILY_THREE_PARALLEL} does not "
-                             f"apply: {why3}") from None
+                             f"apply: {why3}; and family {FAMILY_FIRST_THREE_PARALLEL} does not apply: "
+                             f"{whyf}") from None
         raise
     ok12 = st.axes_12_intersect
     ok23 = st.axes_23_parallel
@@ -410,6 +565,50 @@ def _plan_three_parallel(robot, st: Structure, src: str) -> Plan:
                 length_scale=st.length_scale, pose_tol=POSE_TOL, structure=st)
 
 
+def _plan_first_three_parallel(robot, st: Structure, src: str) -> Plan:
+    k = [np.array(a) for a in st.axes]
+    p = [np.array(x) for x in st.points]
+    Minv = np.linalg.inv(np.array(st.home))
+    p56 = np.array(st.relation(5, 6).point)
+    k1 = k[0]
+    s2, s3 = float(np.sign(k1 @ k[1])), float(np.sign(k1 @ k[2]))
+    # the point of axis 4 nearest p_56
+    p4 = p[3] + k[3] * float(k[3] @ (p56 - p[3]))
+    proj = np.eye(3) - np.outer(k1, k1)
+    tol = st.distance_tol
+    if np.linalg.norm(proj @ (p[2] - p[1])) <= tol or np.linalg.norm(proj @ (p[1] - p[0])) <= tol:
+        raise RobotError(src, "axes 1, 2, 3", "two of the parallel axes coincide")
+    e1 = _unit(np.cross(k1, k[3]))  # ⟂ k1, for the angle sum φ
+    steps = (
+        Step("target", "setup", (), "g1 = T · M⁻¹;  w = g1 · p_56 (where axes 5, 6 meet, in the target)",
+             {"M_inv": tuple(_t(r) for r in Minv), "p_56": _t(p56)}),
+        Step("theta4", "SP4", (4,),
+             "k1ᵀ R(k4, θ4) (p_56 − p4) = k1ᵀ (w − p4)   (rotations about 1 ∥ 2 ∥ 3 keep the k1 "
+             "component, e5 and e6 fix p_56)",
+             {"h": _t(k1), "k": _t(k[3]), "p56_minus_p4": _t(p56 - p4), "p4": _t(p4)}, 2),
+        Step("theta6", "SP4", (6,),
+             "(R_gᵀ k1)ᵀ R(−k6, θ6) k5 = (R(k4, θ4)ᵀ k1)ᵀ k5,  R_g = R(g1) (k1ᵀ R_g = k1ᵀ R4 R5 R6)",
+             {"k6": _t(k[5]), "k5": _t(k[4])}, 2),
+        Step("theta5", "SP1", (5,), "R(k5, θ5) R(k6, θ6) R_gᵀ k1 = R(k4, θ4)ᵀ k1", {"k5": _t(k[4])}, 1),
+        Step("phi", "SP1", (),
+             "R(k1, φ) e = R_g R6ᵀ R5ᵀ R4ᵀ e,  φ = θ1 + σ2 θ2 + σ3 θ3,  e ⟂ k1",
+             {"k1": _t(k1), "e": _t(e1), "sigma2": s2, "sigma3": s3}, 1),
+        Step("theta2", "SP3", (2,),
+             "‖R(k2, θ2) P(p3 − p2) − P(p1 − p2)‖ = ‖P(b3 − p1)‖,  b3 = w − R(k1, φ)(R(k4, θ4)(p_56 − p4) "
+             "+ p4 − p3) (= e1 e2 p3),  P = I − k1 k1ᵀ",
+             {"k2": _t(k[1]), "P_p3_minus_p2": _t(proj @ (p[2] - p[1])),
+              "P_p1_minus_p2": _t(proj @ (p[0] - p[1])), "p3": _t(p[2]),
+              "d_mid": float(max(np.linalg.norm(proj @ (p[2] - p[1])), np.linalg.norm(proj @ (p[1] - p[0]))))},
+             2),
+        Step("theta1", "SP1", (1,), "R(k1, θ1) (b − p1) = b3 − p1,  b = p2 + R(k2, θ2)(p3 − p2)",
+             {"p1": _t(p[0]), "p2": _t(p[1])}, 1),
+        Step("theta3", "difference", (3,), "θ3 = σ3 (φ − θ1 − σ2 θ2)", {}, 1),
+    )
+    return Plan(robot=robot.name, source=src, family=FAMILY_FIRST_THREE_PARALLEL, steps=steps,
+                axes=st.axes, points=st.points, home=st.home, wrist_centre=_t(p56),
+                length_scale=st.length_scale, pose_tol=POSE_TOL, structure=st)
+
+
 def _check_wrist(st: Structure, src: str):
     if st.spherical_wrist:
         return
@@ -487,8 +686,10 @@ def singularity(plan: Plan, q) -> tuple:
     4, 5, 6 coplanar: for an orthogonal wrist ``|sin q5|``) and ``|det J| / L³``
     with J the 3x3 Jacobian of the wrist centre w.r.t. q1, q2, q3 (stretched or
     folded elbow, wrist centre on axis 1 or at the shoulder offset from it)."""
+    if plan.reversed:
+        return singularity(plan.inner, np.asarray(q)[::-1])
     K, P, _ = plan.arrays
-    if plan.family == FAMILY_THREE_PARALLEL:
+    if plan.family in PARALLEL_56_FAMILIES:
         return _singularity_three_parallel(plan, q)
     wrist = abs(_triple(K[3], K[4], rot(K[4], float(q[4])) @ K[5]))
     R, t = np.eye(3), np.zeros(3)
@@ -509,7 +710,10 @@ def _singularity_three_parallel(plan: Plan, q) -> tuple:
     parallel to 2, 3, 4: θ6 and φ only as a sum) and ``|det J| / L³`` of the
     6x6 space Jacobian (every singularity: elbow, shoulder, wrist)."""
     K, P, _ = plan.arrays
-    wrist = float(np.linalg.norm(np.cross(K[1], rot(K[4], float(q[4])) @ K[5])))
+    if plan.family == FAMILY_FIRST_THREE_PARALLEL:  # |k1 × R4 R5 k6|
+        wrist = float(np.linalg.norm(np.cross(K[0], rot(K[3], float(q[3])) @ rot(K[4], float(q[4])) @ K[5])))
+    else:
+        wrist = float(np.linalg.norm(np.cross(K[1], rot(K[4], float(q[4])) @ K[5])))
     R, t = np.eye(3), np.zeros(3)
     J = np.zeros((6, 6))
     for i in range(6):
@@ -613,6 +817,50 @@ def _candidates_three_parallel(plan: Plan, T):
                 yield (np.array([th1, th2, th3, th4, th5, th6]), {f1, f5, f6, fphi, f3, f2})
 
 
+def _candidates_first_three_parallel(plan: Plan, T):
+    setup = plan.step("target").data
+    g1 = T @ np.array(setup["M_inv"])
+    Rg = g1[:3, :3]
+    p56 = np.array(setup["p_56"])
+    w = Rg @ p56 + g1[:3, 3]
+    s4, sphi, s2, s1 = (plan.step(n).data for n in ("theta4", "phi", "theta2", "theta1"))
+    k = [np.array(a) for a in plan.axes]
+    k1, e = np.array(sphi["k1"]), np.array(sphi["e"])
+    p1, p2, p3, p4 = (np.array(x) for x in (s1["p1"], s1["p2"], s2["p3"], s4["p4"]))
+    off56 = np.array(s4["p56_minus_p4"])
+    sig2, sig3 = sphi["sigma2"], sphi["sigma3"]
+    P = lambda v: v - k1 * (k1 @ v)  # noqa: E731
+    hg = Rg.T @ k1
+    free6 = float(np.linalg.norm(np.cross(hg, k[5]))) <= spm.ZERO_TOL
+    for th4, f4 in spm.sp4(k1, k[3], off56, float(k1 @ (w - p4))):
+        R4 = rot(k[3], th4)
+        a = R4.T @ k1
+        off = R4 @ off56 + p4 - p3
+        for th6, f6 in spm.sp4(hg, -k[5], k[4], float(a @ k[4])):
+            R6 = rot(k[5], th6)
+            (th5, f5), = spm.sp1(k[4], R6 @ hg, a)
+            R5 = rot(k[4], th5)
+            (phi, fphi), = spm.sp1(k1, e, Rg @ R6.T @ R5.T @ R4.T @ e)
+            if free6:
+                # axis 6 ∥ 1, 2, 3 in the target: only Φ = φ + σ6 θ6 is fixed by the rotation; φ
+                # puts the point e1 e2 p3 = w − R(k1, φ) off at the distance d* from axis 1 nearest
+                # the middle of the reachable annulus
+                sig6 = float(np.sign(k1 @ R4 @ R5 @ k[5]))
+                total = phi + sig6 * th6
+                h, po = P(w - p1), P(off)
+                nh, r = float(np.linalg.norm(h)), float(np.linalg.norm(po))
+                dstar = min(max(s2["d_mid"], abs(nh - r)), nh + r)
+                (phi, fphi), *_ = spm.sp4(h, k1, po, 0.5 * (nh * nh + r * r - dstar * dstar))
+                th6 = wrap(sig6 * (total - phi))
+            b3 = w - rot(k1, phi) @ off
+            for th2, f2 in spm.sp3(s2["k2"], s2["P_p3_minus_p2"], s2["P_p1_minus_p2"],
+                                   float(np.linalg.norm(P(b3 - p1)))):
+                b = p2 + rot(k[1], th2) @ (p3 - p2)
+                (th1, f1), = spm.sp1(k1, b - p1, b3 - p1)
+                th3 = wrap(sig3 * (phi - th1 - sig2 * th2))
+                yield (np.array([th1, th2, th3, th4, th5, th6]), {f4, f6, f5, fphi, f2, f1})
+
+
 def solve(plan: Plan, T) -> list:
     """All IK solutions of ``plan`` for the 4x4 target ``T`` (space frame,
     ``T = exp(ξ1 q1) … exp(ξ6 q6) M``): a list of ``(q, flag)`` with ``q`` a
@@ -622,9 +870,23 @@ def solve(plan: Plan, T) -> list:
     T = np.asarray(T, dtype=float)
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):
         raise ValueError("solve: T must be a finite 4x4 matrix")
+    if plan.reversed:
+        # the reversed chain's solutions for T⁻¹, read backwards; re-checked on the arm
+        Ti = np.eye(4)
+        Ti[:3, :3] = T[:3, :3].T
+        Ti[:3, 3] = -T[:3, :3].T @ T[:3, 3]
+        out = []
+        for q, flag in solve(plan.inner, Ti):
+            q = q[::-1].copy()
+            if flag != LEAST_SQUARES and pose_error(plan, q, T) > plan.pose_tol:
+                flag = LEAST_SQUARES
+            out.append((q, flag))
+        return out
     sols = []
-    for q, flags in (_candidates_three_parallel(plan, T) if plan.family == FAMILY_THREE_PARALLEL
-                     else _candidates_spherical(plan, T)):
+    cands = (_candidates_three_parallel if plan.family == FAMILY_THREE_PARALLEL else
+             _candidates_first_three_parallel if plan.family == FAMILY_FIRST_THREE_PARALLEL else
+             _candidates_spherical)
+    for q, flags in cands(plan, T):
         if pose_error(plan, q, T) > plan.pose_tol:
             flag = LEAST_SQUARES
         elif flags == {EXACT} and min(singularity(plan, q)) > SINGULAR_TOL:

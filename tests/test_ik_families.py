@@ -1,0 +1,401 @@
+"""IK of the families solved through the reversed chain (derive/ik/reverse.py):
+a spherical shoulder (axes 1, 2, 3 meet) with axes 5, 6 meeting or axes
+4 ∥ 5, and axes 3 ∥ 4 ∥ 5 with axes 1, 2 meeting (the UR family read from
+the tool).  The numeric reference (derive.ik.plan.solve) and the generated
+NumPy ``ik()`` / C ``<name>_ik*`` are checked against the independent
+reference FK in tests/reference.py, and against EAIK (which reverses such
+chains itself) where it is installed.
+
+The arms are random, written as robot files by this module from their
+defining geometry (lines through common points, parallel directions), not
+from derive's reversal: axis-aligned directions and random millimetre
+lengths and signs in the arm's own frame, the whole arm moved by a random
+rotation with exact 4-digit entries (so the generated code stays short, as
+in test_ik_ur).  In each, axes 1 and 3 are parallel at q = 0 (axis 1 along
+z, axis 2 along y), so θ2 = 0 is the singular configuration of the
+reversed chain's wrist.
+
+Sample sizes are below the issue's 10⁴ joint vectors per arm to keep this
+file near a minute here: N_ROUNDTRIP per arm for NumPy and C in every form.
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import multiprocessing
+
+import numpy as np
+import pytest
+
+import cbuild
+import reference as ref
+import test_ik as tk
+from test_ik_ur import _peer_exact_count, _rand_rot
+from derive.ik.plan import REVERSED_PREFIX, FAMILY_INTERSECTING, FAMILY_PARALLEL, FAMILY_THREE_PARALLEL, \
+    forward, plan, solve
+from derive.loaders import load
+
+N_ROUNDTRIP = 1000   # random joint vectors per arm, NumPy and C, every form
+N_REFERENCE = 150    # per arm for the scalar numeric reference
+N_SING = 20          # poses per singular case
+N_PEER = 200         # generic poses compared with EAIK
+
+
+# ---------------------------------------------------------------------------
+# arms
+
+def _quat_mul(a, b):
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+
+def _place(rng, name, axes, pts, tool, source, rotate=True):
+    """The arm given in its own frame (axis-aligned directions, millimetre
+    points) moved by a random rotation Rb with exact 4-digit entries and a
+    random translation (``rotate=False``: the translation only); the tool frame is Rb times a half turn about a random
+    coordinate axis (or none), so its quaternion is exact too."""
+    Rb, qb = _rand_rot(rng) if rotate else (np.eye(3), np.array([1.0, 0.0, 0.0, 0.0]))
+    tb = np.round(rng.uniform(-0.3, 0.3, 3), 3)
+    q0 = np.eye(4)[rng.integers(0, 4)]
+    mm7 = lambda v: np.round(v, 7)  # noqa: E731  4-digit rotation times millimetres: exact
+    return name, tk._robot_yaml(name, [np.round(Rb @ k, 4) for k in axes], [mm7(Rb @ p + tb) for p in pts],
+                                mm7(Rb @ tool + tb), _quat_mul(qb, q0), source)
+
+
+def _mm(rng, lo, hi, n=3):
+    return np.round(rng.uniform(lo, hi, n), 3)
+
+
+def shoulder_arm(kind: str, seed: int):
+    """A spherical shoulder: axes 1 (z), 2 (y), 3 (±z) through one point; then
+    ``intersecting``: axis 4 along x, axes 5 (±y), 6 (±z) through one point;
+    ``parallel``: axes 4 ∥ 5 (±y, on distinct lines), axis 6 (±x) skew to 5.
+    Lengths and signs random, the arm placed by :func:`_place`."""
+    rng = np.random.default_rng(seed)
+    x, y, z = np.eye(3)
+    sg = lambda: 1.0 if rng.random() < 0.5 else -1.0  # noqa: E731
+    ps = np.array([0.0, 0.0, np.round(rng.uniform(0.1, 0.3), 3)])
+    p4 = ps + _mm(rng, 0.1, 0.4) * np.array([1.0, sg(), sg()])
+    if kind == "intersecting":
+        axes = [z, y, sg() * z, x, sg() * y, sg() * z]
+        p5 = p4 + _mm(rng, 0.1, 0.4) * np.array([1.0, sg(), sg()])
+        p6 = p5
+    elif kind == "parallel":
+        axes = [z, y, sg() * z, y, sg() * y, sg() * x]
+        p5 = p4 + _mm(rng, 0.2, 0.4) * np.array([1.0, 0.0, sg()])
+        p6 = p5 + _mm(rng, 0.05, 0.15) * np.array([1.0, sg(), sg()])
+    else:
+        raise ValueError(kind)
+    tool = p6 + _mm(rng, 0.03, 0.1)
+    return _place(rng, f"shoulder_{kind}_{seed}", axes, [ps, ps, ps, p4, p5, p6], tool,
+                  f"test_ik_families spherical-shoulder arm ({kind}), seed {seed}", rotate=kind == "parallel")
+
+
+def ur_reversed_arm(seed: int):
+    """Axes 1 (z), 2 (y) through one point, axes 3 ∥ 4 ∥ 5 along ±z (distinct
+    lines), axis 6 along ±y; lengths and signs random, placed by :func:`_place`."""
+    rng = np.random.default_rng(seed)
+    x, y, z = np.eye(3)
+    sg = lambda: 1.0 if rng.random() < 0.5 else -1.0  # noqa: E731
+    p1 = np.array([0.0, 0.0, np.round(rng.uniform(0.05, 0.2), 3)])
+    p3 = p1 + _mm(rng, 0.05, 0.12) * np.array([sg(), 1.0, sg()])
+    p4 = p3 + _mm(rng, 0.25, 0.45) * np.array([1.0, sg(), 0.1])
+    p5 = p4 + _mm(rng, 0.2, 0.4) * np.array([1.0, sg(), 0.1])
+    p6 = p5 + _mm(rng, 0.05, 0.12) * np.array([sg(), 0.0, sg()])
+    tool = p6 + _mm(rng, 0.03, 0.1)
+    return _place(rng, f"ur_reversed_{seed}", [z, y, sg() * z, sg() * z, sg() * z, sg() * y],
+                  [p1, p1, p3, p4, p5, p6], tool,
+                  f"test_ik_families arm with axes 3 ∥ 4 ∥ 5 and axes 1, 2 meeting, seed {seed}", rotate=False)
+
+
+ARMS = dict((shoulder_arm("intersecting", 601), shoulder_arm("parallel", 602), ur_reversed_arm(603)))
+FAMILY = {"shoulder_intersecting_601": REVERSED_PREFIX + FAMILY_INTERSECTING,
+          "shoulder_parallel_602": REVERSED_PREFIX + FAMILY_PARALLEL,
+          "ur_reversed_603": REVERSED_PREFIX + FAMILY_THREE_PARALLEL}
+KEYS = tuple(ARMS)
+
+
+# ---------------------------------------------------------------------------
+# generation once per module: derive, import, compile
+
+class Gen:
+    def __init__(self, tmp):
+        robot_dir = tmp / "robots"
+        robot_dir.mkdir()
+        jobs = {}
+        for name, text in ARMS.items():
+            path = robot_dir / f"{name}.yaml"
+            path.write_text(text)
+            jobs[name] = (str(path), ref.load_robot(path))
+        out = {k: tmp / f"gen_{k}" for k in jobs}
+        for d in out.values():
+            d.mkdir()
+        ctx = multiprocessing.get_context("fork")
+        with cf.ProcessPoolExecutor(max_workers=2, mp_context=ctx) as ex:
+            futs = {k: ex.submit(tk._derive_worker, arg, str(out[k]), False) for k, (arg, _) in jobs.items()}
+            results = {k: f.result() for k, f in futs.items()}
+        self.arms = {}
+        for k, (arg, r) in jobs.items():
+            rc, so, se = results[k]
+            arm = tk.Arm(k, arg, r, out[k] / r.name, rc, so, se)
+            self.arms[k] = arm
+            if rc != 0:
+                arm.error = f"derive {arg} returned {rc}:\n{se[-3000:]}"
+                continue
+            arm.mod = tk._load_module(arm.dir / f"{arm.name}.py", f"_test_ik_fam_{k}")
+        todo = [a for a in self.arms.values() if a.error is None]
+
+        def build(arm):
+            try:
+                arm.so = cbuild.compile_shared(arm.dir / f"{arm.name}.c", tmp / "build" / arm.key)
+                arm.c = cbuild.CIKSolver(arm.so, arm.cid, 6, tk.MAX_SOLUTIONS)
+            except Exception as exc:                        # noqa: BLE001
+                arm.error = f"C does not compile: {exc}"
+
+        with cf.ThreadPoolExecutor(max_workers=2) as ex:
+            list(ex.map(build, todo))
+
+    def __getitem__(self, key):
+        return self.arms[key].require()
+
+
+@pytest.fixture(scope="module")
+def gen(tmp_path_factory):
+    return Gen(tmp_path_factory.mktemp("ik_families"))
+
+
+def samples(arm, n=N_ROUNDTRIP, salt=0):
+    q = arm.r.sample(n, tk.seed_of(arm.key) + salt)
+    T = arm.r.fk_matrix(q)
+    return q, T, ref.matrix_to_pose(T)
+
+
+def data(arm):
+    return tk.cached(arm, "samples", None, lambda: samples(arm))
+
+
+def sols(arm, impl, form):
+    q, T, P = data(arm)
+    fn = tk.c_sols if impl == "c" else tk.numpy_sols
+    return tk.cached(arm, impl, form, lambda: fn(arm, P, form))
+
+
+def _robot(tmp_path, key):
+    path = tmp_path / f"{key}.yaml"
+    path.write_text(ARMS[key])
+    return load(str(path)), ref.load_robot(path)
+
+
+# ---------------------------------------------------------------------------
+# geometry of the arms (independent of derive) and the plan
+
+@pytest.mark.parametrize("key", KEYS)
+def test_arm_geometry(tmp_path, key):
+    """The written arms have the family's shape (reference joints only)."""
+    _, r = _robot(tmp_path, key)
+    j = r.joints
+    par = lambda a, b: np.linalg.norm(np.cross(j[a].axis, j[b].axis)) < 1e-12  # noqa: E731
+    meet = lambda a, b: tk.line_meet(j[a].axis, j[a].point, j[b].axis, j[b].point)[2] < 1e-9  # noqa: E731
+    if key.startswith("shoulder"):
+        a, b, _ = tk.line_meet(j[0].axis, j[0].point, j[1].axis, j[1].point)
+        c = 0.5 * (a + b) - j[2].point
+        assert meet(0, 1) and meet(1, 2) and np.linalg.norm(c - j[2].axis * (j[2].axis @ c)) < 1e-9
+        if key.startswith("shoulder_parallel"):
+            assert par(3, 4) and not par(4, 5) and not meet(4, 5)
+        else:
+            assert meet(4, 5) and not par(3, 4) and not meet(3, 4), "axes 4, 5, 6 do not meet (no wrist)"
+    else:
+        assert par(2, 3) and par(3, 4) and meet(0, 1) and not par(1, 2) and not par(4, 5)
+
+
+@pytest.mark.parametrize("key", KEYS)
+def test_plan_family_and_explain(tmp_path, key):
+    robot, _ = _robot(tmp_path, key)
+    P = plan(robot)
+    assert P.family == FAMILY[key] and P.reversed and P.max_solutions == 8
+    text = P.explain()
+    assert f"family: {FAMILY[key]}" in text and "reversed chain" in text
+    for s in P.steps:
+        assert s.equation in text
+    # every other family is named with a reason
+    for fam in FAMILY.values():
+        if fam != P.family:
+            assert f"  {fam}: does not apply: in the reversed chain" in text
+    for fam in (FAMILY_INTERSECTING, FAMILY_PARALLEL, FAMILY_THREE_PARALLEL):
+        assert f"  {fam}: does not apply: " in text
+    # the arm's joint numbers in the subproblem sequence: the first step solves θ6 or θ4 of the arm
+    seq = text.split("subproblem sequence (the arm's joint numbers) ")[1].split("\n")[0]
+    inner_first = [s for s in P.inner.steps if s.subproblem != "setup"][0]
+    assert seq.startswith(f"{inner_first.subproblem} θ{7 - inner_first.joints[0]}")
+
+
+@pytest.mark.parametrize("key", KEYS)
+def test_reference_solve(tmp_path, key):
+    """plan.solve on FK(q) (reference FK): q is among the solutions, every
+    exact or singular solution reproduces T to 1e-10, the plan's FK is the
+    reference's."""
+    robot, r = _robot(tmp_path, key)
+    P = plan(robot)
+    q = r.sample(N_REFERENCE, tk.seed_of(key) + 1)
+    T = r.fk_matrix(q)
+    assert np.max(np.abs(forward(P, q[0]) - T[0])) < 1e-12
+    worst = 0.0
+    for i in range(len(q)):
+        ss = solve(P, T[i])
+        assert 1 <= len(ss) <= 8
+        d = min(float(tk.angdiff(s, q[i]).max()) for s, _ in ss)
+        assert d < tk.Q_TOL, f"{key}: q = {tk.fmt(q[i])} not among {[tk.fmt(s) for s, _ in ss]}"
+        for s, f in ss:
+            if f != "least_squares":
+                res = float(tk.pose_residual(r, s[None], T[i][None])[0])
+                assert res <= tk.EXACT_TOL, f"{key}: {f} solution {tk.fmt(s)} residual {res:.3e}"
+                worst = max(worst, res)
+    tk.report(f"{key} reference: worst exact residual {worst:.2e}")
+
+
+# ---------------------------------------------------------------------------
+# generated code
+
+@pytest.mark.parametrize("impl", tk.IMPLS)
+@pytest.mark.parametrize("key", KEYS)
+def test_roundtrip(gen, key, impl):
+    arm = gen[key]
+    q, T, P = data(arm)
+    assert FAMILY[key] in (arm.dir / f"{arm.name}.py").read_text()
+    assert set(arm.forms()) >= {"poe", "quaternion", "dualquat"}, arm.forms()
+    for form in (None,) + arm.forms():
+        s = sols(arm, impl, form)
+        assert s.count.min() >= 1, f"{s.label}: reachable poses without a solution"
+        tk.check_no_nan(s)
+        dq = tk.check_generating_q(s, q)
+        de = tk.check_exact_reproduces(arm.r, s, T, tk.EXACT_TOL, q)
+        tk.report(f"{s.label}: {len(q)} poses, worst generating-q distance {dq:.2e}, worst exact residual "
+                  f"{de:.2e}, exact counts {np.bincount(s.exact.sum(axis=1), minlength=9).tolist()}")
+
+
+@pytest.mark.parametrize("key", KEYS)
+def test_numpy_and_c_agree(gen, key):
+    arm = gen[key]
+    q, T, P = data(arm)
+    for form in (None,) + arm.forms():
+        tk.check_same_sets(sols(arm, "c", form), sols(arm, "numpy", form), tk.IMPL_TOL, P)
+
+
+@pytest.mark.parametrize("key", KEYS)
+def test_forms_agree(gen, key):
+    arm = gen[key]
+    q, T, P = data(arm)
+    for impl in tk.IMPLS:
+        base = sols(arm, impl, None)
+        for form in arm.forms():
+            tk.check_same_sets(base, sols(arm, impl, form), tk.FORM_TOL, P)
+
+
+@pytest.mark.parametrize("key", KEYS)
+def test_generated_matches_reference(gen, key):
+    """Generic poses (|det J| / L³ > 1e-3): the generated code's exact
+    solutions are the numeric reference's."""
+    arm = gen[key]
+    q, T, P = data(arm)
+    pl = plan(load(arm.robot_arg))
+    det = np.abs(tk.spatial_jacobian_det(arm.r, q[:N_REFERENCE])) / tk.arm_length(arm.r) ** 3
+    s = sols(arm, "numpy", None)
+    checked = 0
+    for i in np.flatnonzero(det > 1e-3):
+        ex = [x for x, f in solve(pl, T[i]) if f == "exact"]
+        mine = s.q[i][s.exact[i]]
+        assert len(ex) == len(mine), f"{key}: pose {i}: reference {len(ex)} exact, generated {len(mine)}"
+        for x in ex:
+            assert tk.angdiff(mine, x).max(axis=1).min() < 1e-8
+        checked += 1
+    assert checked > N_REFERENCE // 4
+
+
+def _eaik():
+    try:
+        from eaik.IK_HP import HPRobot
+    except ImportError:
+        return None
+    return HPRobot
+
+
+@pytest.mark.parametrize("key", KEYS)
+def test_eaik_exact_counts(gen, key):
+    """Generic poses: our number of exact solutions equals the number of
+    distinct EAIK solutions that reproduce the pose (reference FK, 1e-9).
+    EAIK gets the arm as it is (H, P) and reverses the chain itself; its
+    parallel axes are given one direction (it mis-solves antiparallel ones,
+    see test_ik_ur), the angles multiplied back by the signs."""
+    HPRobot = _eaik()
+    if HPRobot is None:
+        pytest.skip("eaik is not importable (pip install eaik)")
+    arm = gen[key]
+    r = arm.r
+    H = np.array([j.axis for j in r.joints])
+    sg = np.ones(6)
+    if key.startswith("ur_reversed"):
+        sg[3:5] = np.sign(H[3:5] @ H[2])
+    elif key.startswith("shoulder_parallel"):
+        sg[4] = np.sign(H[4] @ H[3])
+    pts = np.array([j.point for j in r.joints])
+    Pv = np.vstack([pts[0], np.diff(pts, axis=0), r.M[:3, 3] - pts[-1]])
+    rb = HPRobot(H * sg[:, None], Pv)
+    q, T, P = samples(arm, N_PEER, salt=11)
+    det = np.abs(tk.spatial_jacobian_det(r, q)) / tk.arm_length(r) ** 3
+    s = tk.numpy_sols(arm, P)
+    differ, compared = [], 0
+    for i in np.flatnonzero(det > 1e-3):
+        G = T[i].copy()
+        G[:3, :3] = T[i][:3, :3] @ r.M[:3, :3].T
+        n_peer = _peer_exact_count(r, T[i], np.asarray(rb.IK(G).Q, dtype=float).reshape(-1, 6) * sg)
+        compared += 1
+        if n_peer != int(s.exact[i].sum()):
+            differ.append((i, int(s.exact[i].sum()), n_peer))
+    assert compared > N_PEER // 4
+    assert not differ, f"{key} vs eaik: exact counts differ at {len(differ)}/{compared} poses: {differ[:5]}"
+    tk.report(f"{key} vs eaik: {compared} generic poses, same exact counts")
+
+
+# ---------------------------------------------------------------------------
+# singular and unreachable poses
+
+@pytest.mark.parametrize("impl", tk.IMPLS)
+@pytest.mark.parametrize("theta2", (0.0, math.pi))
+@pytest.mark.parametrize("key", KEYS)
+def test_reversed_wrist_singular(gen, key, theta2, impl):
+    """θ2 = 0 or π: axes 1 and 3 aligned (the reversed chain's wrist
+    singularity): an exact solution, one flagged singular, no NaN; every
+    exact solution reproduces the pose to 1e-9."""
+    arm = gen[key]
+    j = arm.r.joints
+    assert np.linalg.norm(np.cross(j[0].axis, j[2].axis)) < 1e-12
+    q = arm.r.sample(N_SING, tk.seed_of(key) + 7)
+    q[:, 1] = theta2
+    T = arm.r.fk_matrix(q)
+    P = ref.matrix_to_pose(T)
+    for form in (None,) + arm.forms():
+        s = tk.solve(arm, impl, P, form)
+        tk.check_no_nan(s)
+        assert s.exact.any(axis=1).all(), f"{s.label}: poses without an exact solution"
+        assert (s.singular & s.exact).any(axis=1).all(), f"{s.label}: no exact solution flagged singular"
+        tk.check_exact_reproduces(arm.r, s, T, tk.EXACT_DEF_TOL, q)
+
+
+@pytest.mark.parametrize("impl", tk.IMPLS)
+@pytest.mark.parametrize("key", KEYS)
+def test_unreachable(gen, key, impl):
+    """Positions scaled beyond the reach bound (the sum of the distances
+    between consecutive joint points and the tool): all least squares."""
+    arm = gen[key]
+    r = arm.r
+    pts = [j.point for j in r.joints] + [r.M[:3, 3]]
+    bound = sum(float(np.linalg.norm(b - a)) for a, b in zip(pts, pts[1:]))
+    q = r.sample(400, tk.seed_of(key) + 5)
+    P = r.fk(q)
+    P[:, :3] = pts[0] + 4.0 * (P[:, :3] - pts[0])
+    far = np.linalg.norm(P[:, :3] - pts[0], axis=-1) > 1.05 * bound
+    assert far.sum() >= 50, f"{key}: only {far.sum()} poses beyond the reach bound {bound:.3f} m"
+    for form in (None,) + arm.forms():
+        tk._check_all_ls(tk.solve(arm, impl, P[far][:100], form), "beyond reach")
