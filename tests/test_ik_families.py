@@ -1,7 +1,9 @@
-"""IK of the families solved through the reversed chain (derive/ik/reverse.py):
-a spherical shoulder (axes 1, 2, 3 meet) with axes 5, 6 meeting or axes
-4 ∥ 5, and axes 3 ∥ 4 ∥ 5 with axes 1, 2 meeting (the UR family read from
-the tool).  The numeric reference (derive.ik.plan.solve) and the generated
+"""IK of the families added beside the spherical-wrist and UR ones: those
+solved through the reversed chain (derive/ik/reverse.py) — a spherical
+shoulder (axes 1, 2, 3 meet) with axes 5, 6 meeting or axes 4 ∥ 5, axes
+3 ∥ 4 ∥ 5 with axes 1, 2 meeting (the UR family read from the tool), axes
+4 ∥ 5 ∥ 6 with axes 1, 2 meeting — and first_three_parallel_two_intersecting
+(axes 1 ∥ 2 ∥ 3, axes 5, 6 meeting).  The numeric reference (derive.ik.plan.solve) and the generated
 NumPy ``ik()`` / C ``<name>_ik*`` are checked against the independent
 reference FK in tests/reference.py, and against EAIK (which reverses such
 chains itself) where it is installed.
@@ -13,7 +15,7 @@ lengths and signs in the arm's own frame, the whole arm moved by a random
 rotation with exact 4-digit entries (so the generated code stays short, as
 in test_ik_ur).  In each, axes 1 and 3 are parallel at q = 0 (axis 1 along
 z, axis 2 along y), so θ2 = 0 is the singular configuration of the
-reversed chain's wrist.
+reversed chain's wrist (first3 / last3: see SINGULAR_JOINTS).
 
 Sample sizes are below the issue's 10⁴ joint vectors per arm to keep this
 file near a minute here: N_ROUNDTRIP per arm for NumPy and C in every form.
@@ -31,8 +33,8 @@ import cbuild
 import reference as ref
 import test_ik as tk
 from test_ik_ur import _peer_exact_count, _rand_rot
-from derive.ik.plan import REVERSED_PREFIX, FAMILY_INTERSECTING, FAMILY_PARALLEL, FAMILY_THREE_PARALLEL, \
-    forward, plan, solve
+from derive.ik.plan import REVERSED_PREFIX, FAMILY_FIRST_THREE_PARALLEL, FAMILY_INTERSECTING, \
+    FAMILY_PARALLEL, FAMILY_THREE_PARALLEL, forward, plan, solve
 from derive.loaders import load
 
 N_ROUNDTRIP = 1000   # random joint vectors per arm, NumPy and C, every form
@@ -110,11 +112,49 @@ def ur_reversed_arm(seed: int):
                   f"test_ik_families arm with axes 3 ∥ 4 ∥ 5 and axes 1, 2 meeting, seed {seed}", rotate=False)
 
 
-ARMS = dict((shoulder_arm("intersecting", 601), shoulder_arm("parallel", 602), ur_reversed_arm(603)))
+def first3_arm(seed: int, reverse: bool = False):
+    """Axes 1 ∥ 2 ∥ 3 along ±z (distinct lines), axis 4 along x, axes 5 (y) and
+    6 (±z) through one point off axis 4; lengths and signs random, placed by
+    :func:`_place`.  Axis 6 is parallel to 1, 2, 3 at θ4 = θ5 = 0.
+    ``reverse``: the mirrored pattern, axes 1 (z), 2 (y) through one point,
+    axis 3 along x, axes 4 ∥ 5 ∥ 6 along ±z (axis 1 ∥ 4, 5, 6 at θ2 = θ3 = 0)."""
+    rng = np.random.default_rng(seed)
+    x, y, z = np.eye(3)
+    sg = lambda: 1.0 if rng.random() < 0.5 else -1.0  # noqa: E731
+    base = np.array([0.0, 0.0, np.round(rng.uniform(0.05, 0.2), 3)])
+    if not reverse:
+        p1 = base
+        p2 = p1 + _mm(rng, 0.25, 0.4) * np.array([1.0, sg(), 0.0])
+        p3 = p2 + _mm(rng, 0.2, 0.35) * np.array([1.0, sg(), sg()])
+        p4 = p3 + _mm(rng, 0.05, 0.12) * np.array([0.0, sg(), 1.0])
+        p5 = p4 + _mm(rng, 0.08, 0.15) * np.array([1.0, 0.5 * sg(), sg()])
+        axes, pts = [z, sg() * z, sg() * z, x, y, sg() * z], [p1, p2, p3, p4, p5, p5]
+        tool = p5 + _mm(rng, 0.03, 0.1)
+        name, what = f"first3_{seed}", "axes 1 ∥ 2 ∥ 3 and axes 5, 6 meeting"
+    else:
+        p1 = base
+        p3 = p1 + _mm(rng, 0.08, 0.15) * np.array([sg(), 1.0, sg()])
+        p4 = p3 + _mm(rng, 0.05, 0.12) * np.array([1.0, sg(), 1.0])
+        p5 = p4 + _mm(rng, 0.25, 0.4) * np.array([1.0, sg(), 0.0])
+        p6 = p5 + _mm(rng, 0.2, 0.35) * np.array([1.0, sg(), sg()])
+        axes, pts = [z, y, x, z, sg() * z, sg() * z], [p1, p1, p3, p4, p5, p6]
+        tool = p6 + _mm(rng, 0.03, 0.1)
+        name, what = f"last3_{seed}", "axes 4 ∥ 5 ∥ 6 and axes 1, 2 meeting"
+    return _place(rng, name, axes, pts, tool, f"test_ik_families arm with {what}, seed {seed}",
+                  rotate=not reverse)
+
+
+ARMS = dict((shoulder_arm("intersecting", 601), shoulder_arm("parallel", 602), ur_reversed_arm(603),
+             first3_arm(604), first3_arm(605, reverse=True)))
 FAMILY = {"shoulder_intersecting_601": REVERSED_PREFIX + FAMILY_INTERSECTING,
           "shoulder_parallel_602": REVERSED_PREFIX + FAMILY_PARALLEL,
-          "ur_reversed_603": REVERSED_PREFIX + FAMILY_THREE_PARALLEL}
+          "ur_reversed_603": REVERSED_PREFIX + FAMILY_THREE_PARALLEL,
+          "first3_604": FAMILY_FIRST_THREE_PARALLEL,
+          "last3_605": REVERSED_PREFIX + FAMILY_FIRST_THREE_PARALLEL}
 KEYS = tuple(ARMS)
+#: joints set to 0 for the singular configuration of each arm (the reversed chain's wrist
+#: singularity, or axis 6 ∥ 1, 2, 3 for first3), and the axes made parallel there
+SINGULAR_JOINTS = {"first3_604": ((3, 4), (0, 5)), "last3_605": ((1, 2), (0, 3))}
 
 
 # ---------------------------------------------------------------------------
@@ -206,29 +246,35 @@ def test_arm_geometry(tmp_path, key):
             assert par(3, 4) and not par(4, 5) and not meet(4, 5)
         else:
             assert meet(4, 5) and not par(3, 4) and not meet(3, 4), "axes 4, 5, 6 do not meet (no wrist)"
-    else:
+    elif key.startswith("ur_reversed"):
         assert par(2, 3) and par(3, 4) and meet(0, 1) and not par(1, 2) and not par(4, 5)
+    elif key.startswith("first3"):
+        assert par(0, 1) and par(1, 2) and meet(4, 5) and not par(2, 3) and not par(4, 5)
+    else:
+        assert par(3, 4) and par(4, 5) and meet(0, 1) and not par(2, 3) and not par(0, 1)
 
 
 @pytest.mark.parametrize("key", KEYS)
 def test_plan_family_and_explain(tmp_path, key):
     robot, _ = _robot(tmp_path, key)
     P = plan(robot)
-    assert P.family == FAMILY[key] and P.reversed and P.max_solutions == 8
+    assert P.family == FAMILY[key] and P.reversed == FAMILY[key].startswith(REVERSED_PREFIX)
+    assert P.max_solutions == 8
     text = P.explain()
-    assert f"family: {FAMILY[key]}" in text and "reversed chain" in text
+    assert f"family: {FAMILY[key]}" in text
     for s in P.steps:
         assert s.equation in text
     # every other family is named with a reason
-    for fam in FAMILY.values():
+    for fam in set(FAMILY.values()) | {FAMILY_INTERSECTING, FAMILY_PARALLEL, FAMILY_THREE_PARALLEL,
+                                       FAMILY_FIRST_THREE_PARALLEL}:
         if fam != P.family:
-            assert f"  {fam}: does not apply: in the reversed chain" in text
-    for fam in (FAMILY_INTERSECTING, FAMILY_PARALLEL, FAMILY_THREE_PARALLEL):
-        assert f"  {fam}: does not apply: " in text
-    # the arm's joint numbers in the subproblem sequence: the first step solves θ6 or θ4 of the arm
-    seq = text.split("subproblem sequence (the arm's joint numbers) ")[1].split("\n")[0]
-    inner_first = [s for s in P.inner.steps if s.subproblem != "setup"][0]
-    assert seq.startswith(f"{inner_first.subproblem} θ{7 - inner_first.joints[0]}")
+            assert f"  {fam}: does not apply: " in text, fam
+    if P.reversed:
+        assert "reversed chain" in text
+        # the arm's joint numbers in the subproblem sequence
+        seq = text.split("subproblem sequence (the arm's joint numbers) ")[1].split("\n")[0]
+        inner_first = [s for s in P.inner.steps if s.subproblem != "setup"][0]
+        assert seq.startswith(f"{inner_first.subproblem} θ{7 - inner_first.joints[0]}")
 
 
 @pytest.mark.parametrize("key", KEYS)
@@ -283,14 +329,27 @@ def test_numpy_and_c_agree(gen, key):
         tk.check_same_sets(sols(arm, "c", form), sols(arm, "numpy", form), tk.IMPL_TOL, P)
 
 
+#: least-squares solutions at a clamped double root move by about √ε between
+#: formulations (measured up to 1.3e-7 rad on first3_604): compared to this
+LS_FORM_TOL = 1e-6
+
+
+def _exact_only(s):
+    return tk.Sols(s.q, s.exact, s.flags, s.label + " (exact)")
+
+
 @pytest.mark.parametrize("key", KEYS)
 def test_forms_agree(gen, key):
+    """Same solution sets and flags in every formulation; the exact solutions
+    to FORM_TOL, the least-squares ones to LS_FORM_TOL."""
     arm = gen[key]
     q, T, P = data(arm)
     for impl in tk.IMPLS:
         base = sols(arm, impl, None)
         for form in arm.forms():
-            tk.check_same_sets(base, sols(arm, impl, form), tk.FORM_TOL, P)
+            other = sols(arm, impl, form)
+            tk.check_same_sets(base, other, LS_FORM_TOL, P)
+            tk.check_same_sets(_exact_only(base), _exact_only(other), tk.FORM_TOL, P)
 
 
 @pytest.mark.parametrize("key", KEYS)
@@ -339,6 +398,10 @@ def test_eaik_exact_counts(gen, key):
         sg[3:5] = np.sign(H[3:5] @ H[2])
     elif key.startswith("shoulder_parallel"):
         sg[4] = np.sign(H[4] @ H[3])
+    elif key.startswith("first3"):
+        sg[1:3] = np.sign(H[1:3] @ H[0])
+    elif key.startswith("last3"):
+        sg[4:6] = np.sign(H[4:6] @ H[3])
     pts = np.array([j.point for j in r.joints])
     Pv = np.vstack([pts[0], np.diff(pts, axis=0), r.M[:3, 3] - pts[-1]])
     rb = HPRobot(H * sg[:, None], Pv)
@@ -362,17 +425,19 @@ def test_eaik_exact_counts(gen, key):
 # singular and unreachable poses
 
 @pytest.mark.parametrize("impl", tk.IMPLS)
-@pytest.mark.parametrize("theta2", (0.0, math.pi))
+@pytest.mark.parametrize("theta", (0.0, math.pi))
 @pytest.mark.parametrize("key", KEYS)
-def test_reversed_wrist_singular(gen, key, theta2, impl):
-    """θ2 = 0 or π: axes 1 and 3 aligned (the reversed chain's wrist
-    singularity): an exact solution, one flagged singular, no NaN; every
-    exact solution reproduces the pose to 1e-9."""
+def test_wrist_singular(gen, key, theta, impl):
+    """θ2 = 0 or π (first3: θ4 = θ5 = 0 or π; last3: θ2 = θ3 = ...): axes 1 and
+    3 (first3: 1 and 6, last3: 1 and 4) aligned, the reversed chain's wrist
+    singularity or the free θ6 of first3: an exact solution, one flagged
+    singular, no NaN; every exact solution reproduces the pose to 1e-9."""
     arm = gen[key]
     j = arm.r.joints
-    assert np.linalg.norm(np.cross(j[0].axis, j[2].axis)) < 1e-12
+    zero, (a, b) = SINGULAR_JOINTS.get(key, ((1,), (0, 2)))
+    assert np.linalg.norm(np.cross(j[a].axis, j[b].axis)) < 1e-12
     q = arm.r.sample(N_SING, tk.seed_of(key) + 7)
-    q[:, 1] = theta2
+    q[:, list(zero)] = theta
     T = arm.r.fk_matrix(q)
     P = ref.matrix_to_pose(T)
     for form in (None,) + arm.forms():
@@ -399,3 +464,55 @@ def test_unreachable(gen, key, impl):
     assert far.sum() >= 50, f"{key}: only {far.sum()} poses beyond the reach bound {bound:.3f} m"
     for form in (None,) + arm.forms():
         tk._check_all_ls(tk.solve(arm, impl, P[far][:100], form), "beyond reach")
+
+
+# ---------------------------------------------------------------------------
+# real chains: example-robot-data's humanoid legs (hip axes meet: a spherical shoulder)
+
+def _erd_robots():
+    import sysconfig
+    from pathlib import Path
+    return Path(sysconfig.get_paths()["purelib"]) / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
+
+
+LEGS = (("talos_data/robots/talos_reduced.urdf", "base_link", "leg_left_6_link"),
+        ("icub_description/robots/icub.urdf", "root_link", "l_ankle_2"))
+
+
+@pytest.mark.parametrize("urdf,base,tip", LEGS)
+def test_humanoid_legs(urdf, base, tip):
+    """6-joint legs of example-robot-data (pip install example-robot-data):
+    family reversed_spherical_two_intersecting; the numeric reference
+    (plan.solve) on targets from pinocchio's FK of the URDF (pip install
+    pin): the generating q among the solutions, every exact one reproducing
+    the target by pinocchio's FK to 1e-10."""
+    path = _erd_robots() / urdf
+    if not path.is_file():
+        pytest.skip(f"example-robot-data not installed ({path})")
+    pin = pytest.importorskip("pinocchio")
+    model = pin.buildModelFromUrdf(str(path))
+    pdata = model.createData()
+    fb, ft = model.getFrameId(base), model.getFrameId(tip)
+    robot = load(str(path), base=base, tip=tip)
+    idx = [model.joints[model.getJointId(j.name)].idx_q for j in robot.joints]
+
+    def fk(q):
+        qq = pin.neutral(model)
+        qq[idx] = q
+        pin.framesForwardKinematics(model, pdata, qq)
+        return (pdata.oMf[fb].inverse() * pdata.oMf[ft]).homogeneous
+
+    P = plan(robot)
+    assert P.family == REVERSED_PREFIX + FAMILY_INTERSECTING
+    rng = np.random.default_rng(tk.seed_of(urdf))
+    worst = 0.0
+    for _ in range(60):
+        q = rng.uniform(-math.pi, math.pi, 6)
+        T = fk(q)
+        ss = solve(P, T)
+        assert min(float(tk.angdiff(s, q).max()) for s, _ in ss) < tk.Q_TOL
+        for s, f in ss:
+            if f != "least_squares":
+                worst = max(worst, float(np.max(np.abs(fk(s) - T))))
+    assert worst < 1e-10, worst
+    tk.report(f"{urdf} {base} -> {tip}: worst exact residual (pinocchio FK) {worst:.2e}")

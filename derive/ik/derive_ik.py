@@ -53,6 +53,10 @@ WRIST_FREE_TOL = 1e-13
 #: Three-parallel family: the θ6 pair |x⊥|²|z⊥|² below this (θ5 within ~1e-11 of
 #: axis 6 ∥ 2, 3, 4) sets φ from the position and θ6 takes the rest.
 WRIST3_FREE_TOL = 1e-44
+#: First-three-parallel family: with θ6 free, a θ4 branch whose θ6 equation is
+#: off by more than this (dimensionless: a difference of unit-vector components)
+#: is least squares.
+FREE3_RESIDUAL_TOL = 1e-10
 #: C and NumPy reject poses whose quaternion norm² is off 1 by more than this.
 QUAT_NORM2_TOL = 2e-6
 #: Positions with |x| + |y| + |z| >= POSITION_LIMIT · L (L = robot.length_scale(),
@@ -1007,7 +1011,10 @@ def _first_three_parallel(b, rot, robot, r, k, p, MRt, Mt, L4):
         B6 = b.s(dot(hg, cross(m6, k5)))
         E6 = b.s(dot(k1, rot.rotate(k4, c4, s4, k5)) - dot(hg, m6) * dot(m6, k5))
         roots6, ls6, near6, dup6, free6i = _sp4_var(b, A6, B6, E6, f"6_{i4}", 1)
-        free6 = sp.LessThan(b.s(A6 * A6 + B6 * B6), FREE_TOL ** 0.5)
+        # θ6 free (axis 6 ∥ 1, 2, 3 in the target, to ~1e-11 as in the UR family): then the
+        # equation must hold for every θ6 (E6 = 0), else this θ4 branch is least squares
+        free6 = sp.LessThan(b.s(A6 * A6 + B6 * B6), WRIST3_FREE_TOL ** 0.5)
+        ls6 = b.s(sp.Max(ls6, ind(sp.And(free6, sp.StrictGreaterThan(sp.Abs(E6), FREE3_RESIDUAL_TOL)))))
         a1 = rot.rotate(k4, c4, -s4, k1)  # R4ᵀ k1
         off = b.vec(add(rot.rotate(k4, c4, s4, v4), sub(p4, p3)))  # R4 (p_56 − p4) + p4 − p3
         # φ* for the free θ6 (axis 6 ∥ 1, 2, 3 in the target): e1 e2 p3 = w − R(k1, φ*) off at
@@ -1057,6 +1064,9 @@ def _first_three_parallel(b, rot, robot, r, k, p, MRt, Mt, L4):
                 qout += [t1, t2, t3, t4, t5, t6]
                 flags.append(1 + b.s(sp.Max(ls4, ls6, ls2)) + 4 * b.s(sp.Max(near4, near6, free6i, sing5,
                                                                              singph, near2, sing1)))
-                dup6f = b.s(sp.Max(dup6, ind(free6)))
-                valids.append((1 - dup4 if i4 else 1) * (1 - dup6f if i6 else 1) * (1 - dup2 if i2 else 1))
+                # a clamped (least-squares) double root is one solution too, whatever the
+                # round-off of ρ² − E² (which differs between the formulations)
+                d4, d6 = b.s(sp.Max(dup4, ls4)), b.s(sp.Max(dup6, ls6, ind(free6)))
+                d2 = b.s(sp.Max(dup2, ls2))
+                valids.append((1 - d4 if i4 else 1) * (1 - d6 if i6 else 1) * (1 - d2 if i2 else 1))
     return qout, flags, valids

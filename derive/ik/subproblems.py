@@ -295,3 +295,218 @@ def sp2(k1, k2, p1, p2) -> list:
         if best is None or r < best[0]:
             best = (r, t1, t2)
     return [finish(best[1], best[2], LEAST_SQUARES)]
+
+
+# ---------------------------------------------------------------------------
+# polynomial roots in closed form (for SP5), fixed steps only
+
+#: Newton steps that polish each closed-form root (fixed: no input-dependent loop)
+POLISH_STEPS = 3
+#: Relative: roots of the (normalised) quartic closer than this are one double
+#: root (merged, flagged); a quadratic discriminant within its square of 0 is
+#: clamped to 0 (roots that close cannot be told apart in double precision).
+ROOT_MERGE_TOL = 1e-7
+#: Relative: a complex pair whose quadratic discriminant is this close to 0 is
+#: kept as a candidate double root (a double root perturbed by round-off);
+#: SP5 keeps it only if it solves the equation.
+NEAR_REAL_TOL = 1e-9
+
+
+def _polish(coeffs, x: float) -> float:
+    """POLISH_STEPS Newton steps on the polynomial (highest degree first);
+    a step is skipped where the derivative vanishes (a double root)."""
+    d = np.polyder(coeffs)
+    for _ in range(POLISH_STEPS):
+        f, fp = float(np.polyval(coeffs, x)), float(np.polyval(d, x))
+        if abs(fp) > 1e-300 and math.isfinite(f / fp):
+            step = f / fp
+            if abs(step) <= 1e-3 * (1.0 + abs(x)):  # a Newton step never leaves its root's basin
+                x -= step
+    return x
+
+
+def _cubic_largest_root(a: float, b: float, c: float) -> float:
+    """The largest real root of t³ + a t² + b t + c (Cardano / trigonometric)."""
+    p = b - a * a / 3.0
+    q = 2.0 * a ** 3 / 27.0 - a * b / 3.0 + c
+    disc = (q / 2.0) ** 2 + (p / 3.0) ** 3
+    if disc > 0.0:  # one real root
+        sq = math.sqrt(disc)
+        u = -q / 2.0 + (sq if q <= 0 else -sq)
+        cu = math.copysign(abs(u) ** (1.0 / 3.0), u)
+        t = cu - p / (3.0 * cu) if cu != 0.0 else 0.0
+    elif p == 0.0:
+        t = 0.0
+    else:  # three real roots: the largest is k = 0
+        r = math.sqrt(-p / 3.0)
+        arg = max(-1.0, min(1.0, (3.0 * q / (2.0 * p)) / r))
+        t = 2.0 * r * math.cos(math.acos(arg) / 3.0)
+    return t - a / 3.0
+
+
+def quartic_real_roots(coeffs) -> list:
+    """The real roots of ``c0 z⁴ + c1 z³ + c2 z² + c3 z + c4`` (c0 ≠ 0), each
+    as ``(z, double)``: Ferrari's method (the largest root of the resolvent
+    cubic, then two quadratics), every root polished by POLISH_STEPS Newton
+    steps on the quartic; a quadratic discriminant within ROOT_MERGE_TOL of 0
+    (relative) is clamped to 0 and its root reported once with ``double``
+    True, as are two roots that agree to ROOT_MERGE_TOL.  Sorted."""
+    c = np.asarray(coeffs, dtype=float)
+    if c.shape != (5,) or c[0] == 0.0 or not np.all(np.isfinite(c)):
+        raise ValueError("quartic_real_roots: 5 finite coefficients with c0 != 0")
+    mono = c / c[0]
+    # scale z = λ t so that the monic coefficients are O(1)
+    lam = max(abs(mono[i]) ** (1.0 / i) for i in range(1, 5)) or 1.0
+    b, cc, d, e = (mono[i] / lam ** i for i in range(1, 5))
+    s = b / 4.0  # t = y − s
+    p = cc - 6.0 * s * s
+    q = d - 2.0 * cc * s + 8.0 * s ** 3
+    r = e - d * s + cc * s * s - 3.0 * s ** 4
+    cand = []  # (y, double)
+
+    def quad(B, C):  # y² + B y + C = 0
+        D = B * B - 4.0 * C
+        scale = max(B * B, abs(C), 1e-300)
+        if D < -NEAR_REAL_TOL * scale:
+            return
+        if D <= ROOT_MERGE_TOL ** 2 * scale:  # a double root, or a pair within round-off of one
+            cand.append((-B / 2.0, True))
+            return
+        sq = math.sqrt(D)
+        y1 = -(B + math.copysign(sq, B)) / 2.0  # no cancellation; the other from the product
+        cand.append((y1, False))
+        cand.append((C / y1 if y1 != 0.0 else -B - y1, False))
+
+    if abs(q) <= 1e-14 * max(1.0, abs(p), abs(r)):  # biquadratic: y² = w
+        ws = []
+        D = p * p - 4.0 * r
+        scale = max(p * p, abs(r), 1e-300)
+        if D >= -ROOT_MERGE_TOL ** 2 * scale:
+            sq = math.sqrt(max(D, 0.0))
+            ws = [(-p + sq) / 2.0, (-p - sq) / 2.0] if D > ROOT_MERGE_TOL ** 2 * scale else [-p / 2.0]
+        for w in ws:
+            if w > ROOT_MERGE_TOL * max(1.0, abs(p)):
+                cand += [(math.sqrt(w), False), (-math.sqrt(w), False)]
+            elif w >= -ROOT_MERGE_TOL * max(1.0, abs(p)):
+                cand.append((0.0, True))
+    else:
+        # (y² + p/2 + m)² = 2m (y − q / (4m))² for the resolvent root m > 0:
+        # m³ + p m² + (p²/4 − r) m − q²/8 = 0
+        m = _cubic_largest_root(p, p * p / 4.0 - r, -q * q / 8.0)
+        m = _polish(np.array([1.0, p, p * p / 4.0 - r, -q * q / 8.0]), m)
+        m = max(m, 1e-300)
+        w = math.sqrt(2.0 * m)
+        quad(-w, p / 2.0 + m + q / (2.0 * w))
+        quad(w, p / 2.0 + m - q / (2.0 * w))
+    poly = np.array([1.0, b, cc, d, e])
+    roots = sorted((_polish(poly, y - s), dbl) for y, dbl in cand)
+    out = []
+    for t, dbl in roots:
+        if out and abs(t - out[-1][0]) <= ROOT_MERGE_TOL * max(1.0, abs(t)):
+            out[-1] = (0.5 * (out[-1][0] + t), True)
+        else:
+            out.append((t, dbl))
+    return [(t * lam, dbl) for t, dbl in out]
+
+
+# ---------------------------------------------------------------------------
+# SP5
+
+def _dot2(a, b) -> float:
+    return float(a[0] * b[0] + a[1] * b[1])
+
+
+def sp5(p0, p1, p2, p3, k1, k2, k3) -> list:
+    """SP5: (θ1, θ2, θ3) with ``p0 + R(k1, θ1) p1 = R(k2, θ2) (p2 + R(k3, θ3) p3)``.
+    Returns ``[((θ1, θ2, θ3), flag), …]``, up to 4.
+
+    The common point has the same height ``z`` along k2 and the same norm on
+    both sides (R(k2, ·) keeps both).  On circle 1, ``x = c1 + A1 u`` with
+    ``u = (cos θ1, sin θ1)``: ``z = α1 + β1ᵀu`` fixes u up to the sign of a
+    square root, and then ``‖x‖² = P1(z) ± S1 √(‖β1‖² − (z − α1)²)``; likewise
+    circle 3.  Equal norms, squared twice, is a quartic in z (IK-Geo's
+    construction); its real roots (:func:`quartic_real_roots`) each give the
+    sign pair with the smaller norm mismatch, then θ2 by SP1.  Flags: exact
+    when the equation holds to RESIDUAL_TOL (relative), singular for a double
+    root of the quartic, least squares otherwise.  No real root: [].
+    Requires circles 1 and 3 to change height along k2 (k1 ∦ k2, p1 off axis
+    1; k3 ∦ k2, p3 off axis 3): ValueError otherwise.
+    """
+    p0, p1, p2, p3, k1, k2, k3 = (np.asarray(v, dtype=float) for v in (p0, p1, p2, p3, k1, k2, k3))
+    scale = max(_norm(p0) + _norm(p1), _norm(p2) + _norm(p3), 1e-300)
+
+    def circle(c0, k, p):
+        c = c0 + k * _dot(k, p)
+        a, b = p - k * _dot(k, p), _cross(k, p)
+        alpha = _dot(k2, c)
+        beta = np.array([_dot(k2, a), _dot(k2, b)])
+        gamma = _dot(c, c) + _dot(a, a)
+        delta = 2.0 * np.array([_dot(c, a), _dot(c, b)])
+        return c, a, b, alpha, beta, gamma, delta
+
+    C1, C3 = circle(p0, k1, p1), circle(p2, k3, p3)
+    for name, C in (("1", C1), ("3", C3)):
+        if _dot2(C[4], C[4]) <= (ZERO_TOL * scale) ** 2:
+            raise ValueError(f"sp5: circle {name} does not change its height along k2")
+
+    def parts(C):
+        """n(z) = P(z) ± S √R(z): P, R as polynomials in z, S a number."""
+        _, _, _, alpha, beta, gamma, delta = C
+        bb = _dot2(beta, beta)
+        J = np.array([-beta[1], beta[0]])
+        P = np.array([_dot2(delta, beta) / bb, gamma - alpha * _dot2(delta, beta) / bb])
+        S = _dot2(delta, J) / bb
+        R = np.array([-1.0, 2.0 * alpha, bb - alpha * alpha])
+        return P, S, R
+
+    P1, S1, R1 = parts(C1)
+    P3, S3, R3 = parts(C3)
+    D = np.polysub(P1, P3)
+    A, B = S1 * S1 * R1, S3 * S3 * R3
+    E = np.polysub(np.polymul(D, D), np.polyadd(A, B))
+    quart = np.polysub(np.polymul(E, E), 4.0 * np.polymul(A, B))
+    quart = np.concatenate([np.zeros(5 - len(quart)), quart])
+    if abs(quart[0]) <= 1e-14 * float(np.max(np.abs(quart))):
+        raise ValueError("sp5: degenerate quartic (leading coefficient vanishes)")
+
+    def point(C, z, sg):
+        c, a, b, alpha, beta, _, _ = C
+        bb = _dot2(beta, beta)
+        h = z - alpha
+        root = math.sqrt(max(bb - h * h, 0.0))
+        J = np.array([-beta[1], beta[0]])
+        u = (h * beta + sg * root * J) / bb
+        return u, c + a * u[0] + b * u[1]
+
+    def g(z, s1, s3):
+        """n1 − n3 on the branch (s1, s3) and its derivative in z."""
+        val, der = np.polyval(D, z), D[0]
+        for sg, S, R in ((s1, S1, R1), (-s3, S3, R3)):
+            rr = max(float(np.polyval(R, z)), 0.0)
+            sq = math.sqrt(rr)
+            val += sg * S * sq
+            if sq > 0.0:
+                der += sg * S * float(np.polyval(np.polyder(R), z)) / (2.0 * sq)
+        return float(val), float(der)
+
+    out = []
+    for z, dbl in quartic_real_roots(quart):
+        # the branch (signs of the two square roots) the root belongs to; then the root
+        # polished on the unsquared equation n1(z) = n3(z) of that branch (fixed steps)
+        s1, s3 = min(((a, b) for a in (1.0, -1.0) for b in (1.0, -1.0)), key=lambda sb: abs(g(z, *sb)[0]))
+        for _ in range(POLISH_STEPS):
+            val, der = g(z, s1, s3)
+            if abs(der) > 1e-300 and abs(val / der) <= 1e-3 * scale:
+                z -= val / der
+        (u, x), (v, y) = point(C1, z, s1), point(C3, z, s3)
+        t1, t3 = math.atan2(u[1], u[0]), math.atan2(v[1], v[0])
+        (t2, _), = sp1(k2, y, x)
+        q = (wrap(t1), wrap(t2), wrap(t3))
+        res = _norm(p0 + _rotate(k1, t1, p1) - _rotate(k2, t2, p2 + _rotate(k3, t3, p3)))
+        flag = LEAST_SQUARES if res > RESIDUAL_TOL * scale else (SINGULAR if dbl else EXACT)
+        if dbl and flag == LEAST_SQUARES:
+            continue  # a complex pair near a double root that is not one
+        if any(max(abs(wrap(a - b)) for a, b in zip(q, q2)) <= 1e-9 for q2, _ in out):
+            continue  # two roots polished onto one solution
+        out.append((q, flag))
+    return out
