@@ -406,7 +406,9 @@ def quartic_real_roots(coeffs) -> list:
             out[-1] = (0.5 * (out[-1][0] + t), True)
         else:
             out.append((t, dbl))
-    return [(t * lam, dbl) for t, dbl in out]
+    # a double root is a simple root of the derivative: polished there
+    dpoly = np.polyder(poly)
+    return [((_polish(dpoly, t) if dbl else t) * lam, dbl) for t, dbl in out]
 
 
 # ---------------------------------------------------------------------------
