@@ -118,7 +118,12 @@ def explain_generated() -> str:
             f"{WRIST3_FREE_TOL:g} (axis 6 ∥ 2, 3, 4) φ is chosen so that the point of axis 4 lies at the "
             "distance from axis 2 nearest the middle of its reachable annulus, θ6 taking the rest; "
             "dh: (φ, θ5, θ6) read off the D-H rotation Rz(φ) Rx(α4) Rz(θ5) Rx(α5) Rz(θ6) like a "
-            "spherical wrist")
+            "spherical wrist; first-three-parallel family: θ6 free where ρ² of its SP4 "
+            "(|R_gᵀ k1 × k6|² |k6 × k5|²) <= "
+            f"{WRIST3_FREE_TOL ** 0.5:g} (φ from the position as in the UR family; the branch is "
+            f"least squares if its θ6 equation is off by more than {FREE3_RESIDUAL_TOL:g}); "
+            "reversed_<family>: the family's code for the reversed chain on T⁻¹ = (−Rᵀ p, q*), the "
+            "angles read backwards")
 
 
 def dot(a, b):

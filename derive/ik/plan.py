@@ -1,4 +1,4 @@
-"""IK plans for 6R arms with a spherical wrist, and their numeric execution.
+"""IK plans for 6R arms of the closed-form families, and their numeric execution.
 
 A :class:`Plan` is data: an ordered list of :class:`Step` s, each naming the
 subproblem it solves, the joints it determines, the equation (in the plan's
@@ -40,9 +40,27 @@ for θ6, with ``R_w = (R1 R2 R3)ᵀ R(g1)``.
     the distance from axis 2 nearest the middle of the reachable annulus
     (``d_mid`` = the longer in-plane link), and θ6 takes the rest.
 
+``first_three_parallel_two_intersecting``
+    axes 1 ∥ 2 ∥ 3 (direction k1, up to sign), axis 4 not parallel to them,
+    axes 5, 6 meeting in ``p_56`` off axis 4 (EAIK's h1 ∥ h2 ∥ h3 case):
+    SP4 θ4 from the k1 component of ``w = g1 p_56``, SP4 θ6 from
+    ``k1ᵀ R_g = k1ᵀ R4 R5 R6`` applied to k5, SP1 θ5, SP1 the angle sum
+    ``φ = θ1 + σ2 θ2 + σ3 θ3``, then in the plane SP3 θ2 and SP1 θ1 for the
+    point ``e1 e2 p3 = w − R(k1, φ)(R4 (p_56 − p4) + p4 − p3)`` of axis 3,
+    and ``θ3 = σ3 (φ − θ1 − σ2 θ2)``.  Where axis 6 is parallel to 1, 2, 3 in
+    the target only φ + σ6 θ6 is fixed: φ is chosen as in the UR family.
+
+``reversed_<family>``
+    any of the above for the reversed chain (reverse.py: joint i' = joint
+    7 − i, base at the tool frame at q = 0): a spherical shoulder (axes 1, 2,
+    3 meet), axes 3 ∥ 4 ∥ 5 with 1, 2 meeting, axes 4 ∥ 5 ∥ 6 with 1, 2
+    meeting.  The plan wraps the reversed chain's plan (``inner``); solve()
+    solves it for T⁻¹ and reads the angles backwards.
+
 When both spherical families apply (TX60, PUMA 560, the seed's arm) the
 intersecting one is chosen; ``plan(robot, family=…)`` forces the other.  The
-spherical-wrist families are tried before the three-parallel one.
+spherical-wrist families are tried before the three-parallel ones, the
+arm's own chain before the reversed one.
 
 Solutions and flags (:func:`solve`): up to 8; each is checked by forward
 kinematics and flagged
