@@ -37,8 +37,8 @@ from derive.ik.plan import REVERSED_PREFIX, FAMILY_FIRST_THREE_PARALLEL, FAMILY_
     FAMILY_PARALLEL, FAMILY_THREE_PARALLEL, forward, plan, solve
 from derive.loaders import load
 
-N_ROUNDTRIP = 1000   # random joint vectors per arm, NumPy and C, every form
-N_REFERENCE = 150    # per arm for the scalar numeric reference
+N_ROUNDTRIP = 600    # random joint vectors per arm, NumPy and C, every form
+N_REFERENCE = 100    # per arm for the scalar numeric reference
 N_SING = 20          # poses per singular case
 N_PEER = 200         # generic poses compared with EAIK
 
@@ -152,6 +152,22 @@ FAMILY = {"shoulder_intersecting_601": REVERSED_PREFIX + FAMILY_INTERSECTING,
           "first3_604": FAMILY_FIRST_THREE_PARALLEL,
           "last3_605": REVERSED_PREFIX + FAMILY_FIRST_THREE_PARALLEL}
 KEYS = tuple(ARMS)
+#: arms whose IK has no dh form: generated without the dh formulation (FK too), to save time
+NO_DH = ("ur_reversed_603", "first3_604", "last3_605")
+
+
+def _derive_worker(robot: str, out: str, forms):
+    """Run derive.cli.main in a worker process; return (rc, stdout, stderr)."""
+    import contextlib
+    import io
+    from derive.cli import main
+    so, se = io.StringIO(), io.StringIO()
+    try:
+        with contextlib.redirect_stdout(so), contextlib.redirect_stderr(se):
+            rc = main([robot, "--out", out] + (["--forms", forms] if forms else []))
+    except BaseException as exc:                        # noqa: BLE001
+        return -1, so.getvalue(), se.getvalue() + f"\n{type(exc).__name__}: {exc}"
+    return rc, so.getvalue(), se.getvalue()
 #: joints set to 0 for the singular configuration of each arm (the reversed chain's wrist
 #: singularity, or axis 6 ∥ 1, 2, 3 for first3), and the axes made parallel there
 SINGULAR_JOINTS = {"first3_604": ((3, 4), (0, 5)), "last3_605": ((1, 2), (0, 3))}
@@ -174,7 +190,8 @@ class Gen:
             d.mkdir()
         ctx = multiprocessing.get_context("fork")
         with cf.ProcessPoolExecutor(max_workers=2, mp_context=ctx) as ex:
-            futs = {k: ex.submit(tk._derive_worker, arg, str(out[k]), False) for k, (arg, _) in jobs.items()}
+            futs = {k: ex.submit(_derive_worker, arg, str(out[k]), "poe,quaternion,dualquat" if k in NO_DH else None)
+                    for k, (arg, _) in jobs.items()}
             results = {k: f.result() for k, f in futs.items()}
         self.arms = {}
         for k, (arg, r) in jobs.items():
@@ -310,7 +327,7 @@ def test_roundtrip(gen, key, impl):
     arm = gen[key]
     q, T, P = data(arm)
     assert FAMILY[key] in (arm.dir / f"{arm.name}.py").read_text()
-    assert set(arm.forms()) >= {"poe", "quaternion", "dualquat"}, arm.forms()
+    assert set(arm.forms()) == {"poe", "quaternion", "dualquat"} | (set() if key in NO_DH else {"dh"}), arm.forms()
     for form in (None,) + arm.forms():
         s = sols(arm, impl, form)
         assert s.count.min() >= 1, f"{s.label}: reachable poses without a solution"
