@@ -178,6 +178,9 @@ class Plan:
             n *= s.branches
         return n
 
+    def __str__(self) -> str:
+        return self.explain()
+
     def explain(self) -> str:
         if self.reversed:
             return self._explain_reversed()

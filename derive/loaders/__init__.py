@@ -6,26 +6,18 @@ from ..robot import RobotError
 SHIPPED_DIR = Path(__file__).resolve().parent.parent / "robots"
 
 
-def read_input(path: Path, src: str, max_bytes: int, what: str) -> bytes:
-    """The bytes of an input file, at most ``max_bytes``, with one-line errors
-    for what the file system says (``what`` names the kind of file expected)."""
-    try:
-        if path.is_dir():
-            raise RobotError(src, "", f"is a directory, not {what}")
-        size = path.stat().st_size
-        if size > max_bytes:
-            raise RobotError(src, "", f"file is {size} bytes (at most {max_bytes})")
-        return path.read_bytes()
-    except OSError as e:
-        raise RobotError(src, "", f"cannot read file ({e.strerror or e})")
-
-
 def shipped_names():
     return sorted(p.stem for p in SHIPPED_DIR.glob("*.yaml"))
 
 
 def load(spec: str, base: str = None, tip: str = None, name: str = None):
-    """A Robot from a shipped name or a path (.yaml/.yml robot or D-H file, .urdf)."""
+    """A Robot from a shipped name or a path (.yaml/.yml robot or D-H file, .urdf).
+
+    A URDF needs ``base`` and ``tip`` (there is no default chain); without
+    ``name`` its robot is called ``<robot name>_<tip>`` (:func:`chain_name`),
+    so that two chains of one file (Baxter's left and right arm) get two
+    names, two output directories and two sets of C symbols."""
+    spec = str(spec)
     p = Path(spec)
     if not p.exists() and (SHIPPED_DIR / f"{spec}.yaml").exists():
         p = SHIPPED_DIR / f"{spec}.yaml"
@@ -37,16 +29,36 @@ def load(spec: str, base: str = None, tip: str = None, name: str = None):
         if not base or not tip:
             raise RobotError(str(p), "", "a URDF needs --base and --tip link names")
         robot = load_urdf(p, base, tip, name=name)
+        if not name:
+            from dataclasses import replace
+            from ..robot import validate
+            robot = validate(replace(robot, name=chain_name(robot.name, tip)))
     elif p.suffix.lower() in (".yaml", ".yml"):
         from .yaml_file import load_yaml
         robot = load_yaml(p)
     else:
         raise RobotError(str(p), "", f"unknown file type {p.suffix!r} (expected .yaml, .yml or .urdf)")
-    if name:  # a URDF takes it above; a robot or D-H file is renamed here
-        from dataclasses import replace
+    from dataclasses import replace
+    if name and p.suffix.lower() != ".urdf":  # a URDF takes it above; a robot or D-H file is renamed here
         from ..robot import validate
         robot = validate(replace(robot, name=name))
-    return with_dh(robot)
+    args = [spec]
+    for opt, v in (("--base", base), ("--tip", tip), ("--name", name)):
+        if v:
+            args += [opt, v]
+    return with_dh(replace(robot, load_args=tuple(args)))
+
+
+def chain_name(robot_name: str, tip: str) -> str:
+    """``<robot>_<tip>``, the default name of a URDF chain; when that is longer
+    than a name may be, the robot name cut short and a checksum of the tip
+    link (still one name per chain, at most MAX_NAME characters)."""
+    import zlib
+    from ..robot import MAX_NAME
+    name = f"{robot_name}_{tip}"
+    if len(name) <= MAX_NAME:
+        return name
+    return f"{robot_name[:MAX_NAME - 9]}_{zlib.crc32(tip.encode('utf-8')):08x}"
 
 
 def with_dh(robot):
