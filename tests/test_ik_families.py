@@ -157,10 +157,10 @@ NO_DH = ("ur_reversed_603", "first3_604", "last3_605")
 
 
 def _derive_worker(robot: str, out: str, forms):
-    """Run derive.cli.main in a worker process; return (rc, stdout, stderr)."""
+    """Run derive.commands.cli.main in a worker process; return (rc, stdout, stderr)."""
     import contextlib
     import io
-    from derive.cli import main
+    from derive.commands.cli import main
     so, se = io.StringIO(), io.StringIO()
     try:
         with contextlib.redirect_stdout(so), contextlib.redirect_stderr(se):
