@@ -25,7 +25,8 @@ def _parser():
     p.add_argument("--explain", action="store_true",
                    help="print the axis structure and the IK plan (subproblems, tolerances) and stop")
     p.add_argument("--emit", default="code",
-                   help="comma-separated outputs: code (NumPy and C, the default), latex")
+                   help="comma-separated outputs: code (NumPy and C, the default), latex (the derivation "
+                        "as a document), listing (with latex: the programs as an appendix)")
     p.add_argument("--no-ik", action="store_true", help="generate forward kinematics only")
     p.add_argument("--base", help="URDF base link")
     p.add_argument("--tip", help="URDF tip link")
@@ -151,19 +152,20 @@ def _derive(argv) -> int:
                 log(f"[derive] IK {form}: derived, CSE ({time.perf_counter() - t:.2f} s)")
     t = time.perf_counter()
     emit = {e.strip() for e in args.emit.split(",") if e.strip()}
-    unknown = emit - {"code", "latex"}
+    unknown = emit - {"code", "latex", "listing"}
     if unknown:
         print(f"derive: error: unknown --emit value(s) {', '.join(sorted(unknown))} "
-              "(expected code, latex)", file=sys.stderr)
+              "(expected code, latex, listing)", file=sys.stderr)
         return 2
     paths = []
     if "code" in emit:
         paths += write_robot(robot, programs, args.out, symbolic=args.symbolic, ik_programs=ik_programs,
                              command=regenerate_command(args))
-    if "latex" in emit:
+    if "latex" in emit or "listing" in emit:
         from .emit import write_latex
         paths.append(write_latex(robot, programs, args.out, symbolic=args.symbolic,
-                                 ik_programs=ik_programs, command=regenerate_command(args)))
+                                 ik_programs=ik_programs, command=regenerate_command(args),
+                                 listing="listing" in emit))
     log(f"[derive] wrote {', '.join(printable(p) for p in paths)} ({time.perf_counter() - t:.2f} s)")
     rows = [(f"fk_{form}", count_program(prog)) for form, prog in programs.items()]
     rows += [(f"ik_{form}", count_program(prog)) for form, prog in ik_programs.items()]

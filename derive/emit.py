@@ -240,34 +240,13 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
 
 
 def write_latex(robot, programs: dict, out_dir, symbolic: bool = False, ik_programs=None,
-                command=None):
-    """<out>/<name>/<name>.tex: the FK and IK equations of every formulation."""
-    from .printers import latex as lx
+                command=None, listing: bool = False):
+    """<out>/<name>/<name>.tex: the derivation as a document (printers/latex_doc.py);
+    ``listing`` adds the generated programs as an appendix."""
+    from .printers import latex_doc
     out = output_dir(robot, out_dir)
-    r = robot if symbolic else robot.numeric()
-    axes = []
-    names = {}
-    for i, j in enumerate(r.joints, 1):
-        d = lx.latex(sp.Matrix(j.axis).T, names)
-        p = lx.latex(sp.Matrix(j.point).T, names)
-        axes.append(rf"d_{{{i}}} &= {d}, \quad p_{{{i}}} = {p} \quad \text{{({j.type})}}")
-    axes.append(r"M &= \left(" + lx.latex(sp.Matrix(r.home_position).T, names) + r",\ "
-                + lx.latex(sp.Matrix(r.home_orientation).T, names) + r"\right)")
-    fk = []
-    for form, prog in programs.items():
-        lines = lx.statement_lines(prog.statements) + lx.outputs_lines(prog)
-        fk.append(dict(form=form, ops=count_program(prog).line(), lines=lines,
-                       note="Generated code after specialisation and CSE."))
-    ik = []
-    for form, prog in (ik_programs or {}).items():
-        steps = [dict(title=title, lines=lx.statement_lines(stmts))
-                 for title, stmts in getattr(prog, "steps", [])]
-        ik.append(dict(form=form, ops=count_program(prog).line(), steps=steps))
-    params = ", ".join(f"{lx.latex(s, lx.symbol_names([s]))} = {float(v)!r}"
-                       for s, v in robot.parameters) if symbolic else ""
-    text = _env().get_template("latex/document.tex.j2").render(
+    text = latex_doc.document(
+        robot, programs, ik_programs, symbolic=symbolic, listing_appendix=listing,
         banner=tx.latex_comment(banner_lines(robot, "LaTeX of the derivation", command)[0]),
-        title=tx.latex_text(robot.name), version=__version__,
-        origin=tx.latex_text(Path(robot.origin).name if robot.origin else robot.name),
-        parameters=params, axes=axes, fk=fk, ik=ik)
+        version=__version__)
     return write_file(out / f"{robot.c_name}.tex", text)

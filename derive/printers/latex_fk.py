@@ -217,7 +217,7 @@ class Equation:
     matrix / tuple of them); ``symbol`` names it when later equations use it."""
     lhs: str
     rhs: object
-    symbol: object = None
+    syms: tuple = ()  # the symbols naming the components of rhs (named parts)
 
 
 @dataclass
@@ -379,7 +379,7 @@ def _matrix_form(robot, A, form):
             Rt = _tidy_matrix(A, T[:3, :3])
             lhs = (rf"R_{{{_rng(g)}}}" + (r"\,R_M" if k == len(groups) - 1 and form == "poe" else "")
                    if form == "poe" else rf"R_{{{_rng(g)}}}")
-            parts.append(Equation(lhs + " = (" + ("a" if k == 0 else "b") + r"_{ij})", Rt))
+            parts.append(Equation(lhs, Rt, tuple(x for row in ms for x in row)))
             for i in range(3):
                 for j in range(3):
                     defs.append((ms[i][j], Rt[i, j]))
@@ -479,7 +479,7 @@ def _quat_parts(robot, A, groups, qM):
         s = _qsyms(tag)
         _names(A.tex, s, "a" if k == 0 else "b")
         lhs = rf"q_{{{_rng(g)}}}" + (r" \otimes q_M" if k == len(groups) - 1 and qM != (1, 0, 0, 0) else "")
-        parts.append(Equation(lhs + " = (" + ("a" if k == 0 else "b") + r"_w, \ldots)", q))
+        parts.append(Equation(lhs, q, s))
         defs += list(zip(s, q))
         syms.append(s)
     quat = tuple(qa.qmul(*syms))
@@ -533,8 +533,8 @@ def _dualquat_form(robot, A):
             _names(A.tex, rs, base)
             _names(A.tex, ds, base + "^0")
             lhs = rf"\hat q_{{{_rng(g)}}}" + (r" \odot \hat q_M" if k == len(groups) - 1 and has_M else "")
-            parts.append(Equation(lhs + rf" = {base} + \varepsilon\, {base}^0:\ ({base}_w, \ldots)", r))
-            parts.append(Equation(rf"({base}^0_w, \ldots)", d))
+            parts.append(Equation(lhs + rf" = {base} + \varepsilon\, {base}^0", r, rs))
+            parts.append(Equation("", d, ds))
             defs += list(zip(rs, r)) + list(zip(ds, d))
             syms.append((rs, ds))
         (ra, da), (rb, db) = syms

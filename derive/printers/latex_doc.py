@@ -1,0 +1,468 @@
+"""The LaTeX document of a derivation (``--emit latex``): the model, the forward
+kinematics of each formulation as equations (:mod:`.latex_fk`), the inverse
+kinematics step by step from the plan (:mod:`.latex_ik`), the operation counts,
+and the program listing only as an optional appendix.
+
+Entry points: :func:`fk_document` / :func:`ik_document` (LaTeX fragments of one
+formulation, for the library API) and :func:`document` (the whole file).
+Layout lives in ``templates/latex/``; this module writes the math.
+"""
+from __future__ import annotations
+
+import re
+
+import sympy as sp
+
+from . import latex_fk as lf
+from . import latex_ik as li
+from . import text as tx
+
+#: widest equation line, in (roughly) characters of typeset math; the page's
+#: text width holds about 95 at 10pt
+LINE = 72
+
+FORM_TITLES = {"dh": "Denavit--Hartenberg matrices", "poe": "product of exponentials",
+               "quaternion": "quaternions", "dualquat": "dual quaternions"}
+
+
+def _env():
+    """The templates (``templates/latex/``), found as :func:`derive.emit.template_dir`
+    finds them (not imported from there: emit calls this module)."""
+    from pathlib import Path
+
+    import jinja2
+    here = Path(__file__).resolve().parent.parent
+    for cand in (here / "templates", here.parent / "templates"):
+        if (cand / "latex" / "document.tex.j2").exists():
+            return jinja2.Environment(loader=jinja2.FileSystemLoader(str(cand)), keep_trailing_newline=True,
+                                      trim_blocks=True, lstrip_blocks=True, undefined=jinja2.StrictUndefined)
+    raise FileNotFoundError("derive templates not found (neither in the package nor the checkout)")
+
+
+# ---------------------------------------------------------------------------
+# expressions to lines
+
+def param_names(robot):
+    from .latex import symbol_names
+    return symbol_names([s for s, _ in robot.parameters])
+
+
+def _round(e):
+    """Exact rationals with long denominators (numeric robots) as 10-digit decimals."""
+    e = sp.sympify(e)
+    reps = {r: sp.Float(r, 10) for r in e.atoms(sp.Rational) if not r.is_Integer and r.q > 10 ** 4}
+    return e.xreplace(reps) if reps else e
+
+
+def tex(e, names) -> str:
+    s = sp.latex(_round(e), symbol_names=names, inv_trig_style="full")
+    return re.sub(r"(\d\.\d*?)0{3,}\d?(?=\D|$)", r"\1", s)
+
+
+def width(s: str) -> int:
+    """Rough typeset width of LaTeX math, in characters."""
+    s = re.sub(r"\\(left|right|bigl|bigr|Bigl|Bigr|quad|qquad|,|;|!|displaystyle|mathrm|operatorname)", "", s)
+    s = re.sub(r"\\frac\{([^{}]*)\}\{([^{}]*)\}", lambda m: "x" * max(len(m.group(1)), len(m.group(2))), s)
+    s = re.sub(r"\\[a-zA-Z]+", "x", s)
+    s = re.sub(r"[{}^_ &]", "", s)
+    return len(s)
+
+
+def _chunks(e, names):
+    """Pieces of ``e`` that may end a line: the terms of a sum, and the terms of
+    the longest sum inside a product (with its other factors in front)."""
+    s = tex(e, names)
+    if width(s) <= LINE - 12:
+        return [s]
+    if e.is_Add:
+        out = []
+        for k, t in enumerate(e.as_ordered_terms()):
+            neg = t.could_extract_minus_sign()
+            sub = _chunks(-t if neg else t, names)
+            lead = "- " if neg else ("+ " if k else "")
+            out.append(lead + sub[0])
+            out += sub[1:]
+        return out
+    if e.is_Mul:
+        adds = [f for f in e.args if f.is_Add]
+        if adds:
+            addf = max(adds, key=lambda f: len(str(f)))
+            rest = sp.Mul(*[f for f in e.args if f is not addf])
+            pre = "" if rest == 1 else ("- " if rest == -1 else tex(rest, names) + " ")
+            inner = _chunks(addf, names)
+            if len(inner) == 1:
+                return [pre + r"\bigl(" + inner[0] + r"\bigr)"]
+            return [pre + r"\bigl(" + inner[0]] + inner[1:-1] + [inner[-1] + r"\bigr)"]
+    return [s]
+
+
+def eq_lines(lhs: str, e, names, rel="=") -> list:
+    """Rows of an align* for ``lhs = e``, broken between terms to fit the line."""
+    chunks = _chunks(sp.sympify(e), names)
+    lines, cur = [], ""
+    room = LINE - width(lhs)
+    for c in chunks:
+        if cur and width(cur + c) > room:
+            lines.append(cur)
+            cur = c
+        else:
+            cur = (cur + " " + c) if cur else c
+    lines.append(cur)
+    rows = [f"{lhs} &{rel} {lines[0]}"]
+    rows += [rf"&\quad {ln}" for ln in lines[1:]]
+    return rows
+
+
+def pack(items, room=LINE, sep=r",\quad "):
+    """Short ``a = b`` items side by side, as many per row as fit."""
+    rows, cur = [], []
+    for it in items:
+        if cur and width(sep.join(cur + [it])) > room:
+            rows.append(sep.join(cur))
+            cur = []
+        cur.append(it)
+    if cur:
+        rows.append(sep.join(cur))
+    return rows
+
+
+def vec(v, names) -> str:
+    return r"\left(" + ", ".join(tex(x, names) for x in v) + r"\right)"
+
+
+def matrix(M, names) -> str:
+    M = sp.Matrix(M)
+    return (r"\begin{bmatrix}" + r" \\ ".join(" & ".join(tex(M[i, j], names) for j in range(M.cols))
+                                              for i in range(M.rows)) + r"\end{bmatrix}")
+
+
+def matrix_fits(M, names, lhs="") -> bool:
+    M = sp.Matrix(M)
+    cols = [max(width(tex(M[i, j], names)) for i in range(M.rows)) for j in range(M.cols)]
+    return sum(cols) + 3 * M.cols + width(lhs) <= LINE
+
+
+# ---------------------------------------------------------------------------
+# the model
+
+def model(robot, names):
+    """Rows of the table of axes, points and moments, and the home pose."""
+    rows = []
+    for i, j in enumerate(robot.joints, 1):
+        m = lf.moment(j.point, j.axis)
+        rows.append(dict(i=i, type=j.type, d=vec(j.axis, names), p=vec(j.point, names),
+                         m=vec(m, names) if j.revolute else "--"))
+    home = (vec(robot.home_position, names), vec(robot.home_orientation, names))
+    return rows, home
+
+
+def dh_rows(robot, names):
+    if robot.dh is None:
+        return None
+    out = []
+    for i, r in enumerate(robot.dh.rows, 1):
+        var = rf"\theta_{{{i}}}" if r.type == "revolute" else rf"d_{{{i}}}"
+        sign = "" if r.sign == 1 else "-"
+        off = "" if r.offset == 0 else " + " + tex(r.offset, names)
+        theta = (sign + var + off) if r.type == "revolute" else tex(r.theta, names)
+        d = tex(r.d, names) if r.type == "revolute" else (sign + var + off + (" + " + tex(r.d, names)
+                                                                             if r.d != 0 else ""))
+        out.append(dict(i=i, theta=theta, d=d, a=tex(r.a, names), alpha=tex(r.alpha, names)))
+    return dict(convention=robot.dh.convention, derived=robot.dh.derived, rows=out,
+                base=None if robot.dh.base is None else matrix(robot.dh.base, names),
+                tool=None if robot.dh.tool is None else matrix(robot.dh.tool, names))
+
+
+# ---------------------------------------------------------------------------
+# forward kinematics
+
+def _factor_rows(eqs, names):
+    rows = []
+    for f in eqs.factors:
+        if eqs.form in ("poe", "dh"):
+            R, t = f.rhs
+            one = f"{f.lhs} &: R = {matrix(R, names)}, \\quad t = {vec(t, names)}"
+            if width(one) <= LINE:
+                rows.append(one)
+            else:
+                rows.append(f"{f.lhs} &: R = {matrix(R, names)}")
+                rows += eq_lines(r"\qquad t", 0, names)[:0] + [rf"&\quad t = {vec(t, names)}"]
+        elif eqs.form == "quaternion":
+            rows.append(f"{f.lhs} &= {vec(f.rhs, names)}")
+        else:
+            r, d = f.rhs
+            one = f"{f.lhs} &= {vec(r, names)} + \\varepsilon\\, {vec(d, names)}"
+            if width(one) <= LINE:
+                rows.append(one)
+            else:
+                rows.append(f"{f.lhs} &= {vec(r, names)}")
+                rows.append(rf"&\quad + \varepsilon\, {vec(d, names)}")
+    return rows
+
+
+def _part_blocks(eqs, names):
+    """[(heading LaTeX, rows)] for the named partial products."""
+    blocks = []
+    for p in eqs.parts:
+        if isinstance(p.rhs, sp.MatrixBase):
+            base = names[p.syms[0]].split("_")[0]
+            lhs = f"{p.lhs} = ({base}_{{ij}})"
+            if matrix_fits(p.rhs, names, lhs):
+                blocks.append((None, [f"{lhs} &= {matrix(p.rhs, names)}"]))
+                continue
+            rows = []
+            items = []
+            for s, e in zip(p.syms, list(p.rhs)):
+                one = f"{names[s]} = {tex(e, names)}"
+                if width(one) <= LINE // 2 - 4:
+                    items.append(one)
+                else:
+                    if items:
+                        rows += ["&" + r for r in pack(items)]
+                        items = []
+                    rows += eq_lines(names[s], e, names)
+            if items:
+                rows += ["&" + r for r in pack(items)]
+            blocks.append((f"${lhs}$:", rows))
+        else:
+            rows = []
+            items = []
+            for s, e in zip(p.syms, p.rhs):
+                one = f"{names[s]} = {tex(e, names)}"
+                if width(one) <= LINE // 2 - 4:
+                    items.append(one)
+                else:
+                    if items:
+                        rows += ["&" + r for r in pack(items)]
+                        items = []
+                    rows += eq_lines(names[s], e, names)
+            if items:
+                rows += ["&" + r for r in pack(items)]
+            blocks.append(((f"${p.lhs}$:" if p.lhs else None), rows))
+    return blocks
+
+
+SHEPPERD = (r"The quaternion of $R = (r_{ij})$ (Shepperd's method, as the generated code): if "
+            r"$r_{11} + r_{22} + r_{33} > 0$, $q_w = \tfrac12\sqrt{1 + r_{11} + r_{22} + r_{33}}$, "
+            r"$q_x = (r_{32} - r_{23})/(4 q_w)$, $q_y = (r_{13} - r_{31})/(4 q_w)$, "
+            r"$q_z = (r_{21} - r_{12})/(4 q_w)$; otherwise from the largest diagonal entry $r_{ii}$, "
+            r"$q_i = \tfrac12\sqrt{1 + 2 r_{ii} - r_{11} - r_{22} - r_{33}}$ and the other components "
+            r"divided by $4 q_i$; finally $q \to -q$ where $q_w < 0$.")
+
+
+def fk_context(robot, form, symbolic):
+    """The template context of one formulation's FK section."""
+    r = robot if symbolic else robot.numeric()
+    eqs = lf.fk_equations(r, form)
+    names = dict(param_names(robot))
+    names.update(eqs.angles.tex)
+    legend = [f"{a} = {b}" for a, b in eqs.angles.definitions(False) + eqs.angles.definitions(True)
+              if re.search(r"_\{\d+[+\-]?\d", a)]
+    pose = []
+    for e in eqs.pose:
+        if e.rhs is None:
+            continue
+        if isinstance(e.rhs, sp.MatrixBase):
+            if matrix_fits(e.rhs, names, "R"):
+                pose.append(f"R &= {matrix(e.rhs, names)}")
+            else:
+                for i in range(3):
+                    for j in range(3):
+                        pose += eq_lines(f"r_{{{i + 1}{j + 1}}}", e.rhs[i, j], names)
+            continue
+        pose += eq_lines(e.lhs, e.rhs, names)
+    quat_note = SHEPPERD if form in ("poe", "dh") else (
+        r"The components $(q_w, q_x, q_y, q_z)$ are those of the product, negated where $q_w < 0$.")
+    return dict(form=form, title=FORM_TITLES[form], chain=eqs.chain, note=eqs.factor_note,
+                factors=_factor_rows(eqs, names), parts=_part_blocks(eqs, names),
+                rotation_note=eqs.rotation_note, pose=pose, quat_note=quat_note,
+                legend=pack(legend))
+
+
+def fk_document(robot, form, symbolic=False) -> str:
+    """LaTeX (a section, no preamble) of the forward kinematics of ``robot`` in
+    formulation ``form``: the chain, its factors, the named parts, the pose."""
+    return _env().get_template("latex/fk.tex.j2").render(f=fk_context(robot, form, symbolic))
+
+
+# ---------------------------------------------------------------------------
+# inverse kinematics
+
+IK_FORM_NOTES = {
+    "poe": (r"Rotations are $3 \times 3$ matrices: $R(k, \theta)\,v = (k^T v)\,k + c\,(v - (k^T v)\,k) "
+            r"+ s\,(k \times v)$ from the pair $(c, s) = (\cos\theta, \sin\theta)$ a subproblem returns; "
+            r"$R(g_1)$ is formed once from the pose quaternion."),
+    "dh": (r"As \texttt{poe} for the arm; the wrist is read off the D-H rotation "
+           r"$R_{36} = (R_{01} R_{12} R_{23})^T R\, R_E^T$ like Euler angles: "
+           r"$\sin\theta_5 = \sqrt{r_{13}^2 + r_{23}^2}$, $\cos\theta_5 = \pm r_{33}$, "
+           r"$(\cos\theta_4, \sin\theta_4) = \pm(r_{13}, r_{23})/\sin\theta_5$, $\theta_6$ from "
+           r"what $\theta_4, \theta_5$ leave, and the flip $(\theta_4 + \pi, -\theta_5, \theta_6 + \pi)$."),
+    "quaternion": (r"Rotations are unit quaternions: $R(k, \theta)\,v = q \otimes v \otimes q^*$ with "
+                   r"$q = (\cos\tfrac{\theta}{2}, \sin\tfrac{\theta}{2}\, k)$, the half angle from the "
+                   r"subproblem's pair by $\cos\tfrac{\theta}{2} = \sqrt{(1 + \cos\theta)/2}$ (or "
+                   r"$\sin\tfrac{\theta}{2}$ from $|{\sin\theta}|$, whichever is larger); the target rotation "
+                   r"is the pose quaternion itself, no matrix is formed."),
+    "dualquat": (r"Rigid motions are unit dual quaternions: the wrist centre of the target is the "
+                 r"intersection of the wrist axes moved as Pl\"ucker lines by $\hat q_T \odot \hat q_M^{-1}$ "
+                 r"(seed appendix C.3), and a point moved by joint $i$ is "
+                 r"$\hat q_i \odot (1 + \varepsilon\, p) \odot \bar{\hat q}_i$ with the joint's screw "
+                 r"(moment $m_i = p_i \times k_i$); rotations of directions as for quaternions."),
+}
+
+
+def ik_context(robot, symbolic):
+    """The template context of the IK section (shared by every formulation), or None."""
+    from ..ik.plan import plan as make_plan
+    from ..robot import RobotError
+    try:
+        pl = make_plan(robot)
+    except RobotError:
+        return None
+    r = robot if symbolic else robot.numeric()
+    values = robot.parameter_values if symbolic else {}
+    names = dict(param_names(robot))
+    steps = []
+    for d in li.step_docs(pl, r, values):
+        eq_rows = [x.strip() for x in re.split(r",\\ |;\\ ", d.equation) if x.strip()]
+        eq_rows = [_fit_text_eq(x) for x in eq_rows]
+        consts = []
+        items = []
+        for c in d.constants:
+            if c.value is None:
+                val = li.fmt_value(c.numeric)
+                note = r"\ \text{(number)}" if symbolic else ""
+            elif isinstance(c.value, sp.MatrixBase):
+                val = matrix(c.value, names)
+                note = ""
+            elif isinstance(c.value, tuple):
+                val = vec(c.value, names)
+                note = ""
+            else:
+                val = tex(c.value, names)
+                note = ""
+            items.append(f"{c.tex} = {val}{note}")
+        for it in items:
+            if width(it) > LINE // 2 - 4:
+                consts.append(it)
+            else:
+                consts.append(it)
+        consts = pack(consts)
+        reduced = []
+        for lhs, v in d.reduced:
+            reduced.append(f"{lhs} = {v if isinstance(v, str) else tex(v, names)}")
+        steps.append(dict(title=d.title, intro=li.INTRO.get(d.subproblem, ""), equation=eq_rows,
+                          constants=consts, reduced=pack(reduced), solution=d.solution,
+                          degenerate=d.degenerate, branches=d.branches))
+    heads, rows = li.branch_table(pl)
+    return dict(family=pl.family.replace("_", r"\_"), steps=steps, max_solutions=pl.max_solutions,
+                branch_heads=heads, branch_rows=rows, family_note=li.FAMILY_NOTES.get(pl.family, ""),
+                symbolic=symbolic)
+
+
+def _fit_text_eq(s):
+    """A long step equation broken at its top-level ``=`` into two rows."""
+    if width(s) <= LINE:
+        return s.replace("=", "&=", 1) if "=" in s else "&" + s
+    depth, cut = 0, None
+    for i, ch in enumerate(s):
+        if ch in "({[":
+            depth += 1
+        elif ch in ")}]":
+            depth -= 1
+        elif ch == "=" and depth == 0 and cut is None:
+            cut = i
+    if cut is None:
+        return "&" + s
+    return s[:cut] + r"&= " + s[cut + 1:].replace(r"\ (", r" \\ &\quad (", 1)
+
+
+def ik_document(robot, form, symbolic=False, program=None) -> str:
+    """LaTeX (sections, no preamble) of the IK of ``robot``: the plan's steps and
+    the note on formulation ``form``; '' when the arm has no IK plan."""
+    ctx = ik_context(robot, symbolic)
+    if ctx is None:
+        return ""
+    ops = _counts(program) if program is not None else None
+    return _env().get_template("latex/ik.tex.j2").render(ik=ctx, forms=[dict(
+        form=form, note=IK_FORM_NOTES.get(form, ""), ops=ops)])
+
+
+# ---------------------------------------------------------------------------
+# op counts, seed tables, listing
+
+def _counts(prog):
+    from ..opcount import count_program
+    c = count_program(prog)
+    return dict(mul=c.mul, add=c.add, neg=c.neg, div=c.div, sqrt=c.sqrt, trig=c.trig, cmp=c.cmp,
+                line=c.line())
+
+
+def seed_tables():
+    from ..tables import rows
+    out = []
+    for r in rows(robots=[]):
+        if str(r["table"]) in ("6.2", "6.3"):
+            out.append({k: ("" if r[k] is None else tx.latex_text(str(r[k]))) for k in
+                        ("table", "operation", "formulation", "mul", "add", "seed_mul", "seed_add", "note")})
+    return out
+
+
+def listing(programs, ik_programs):
+    """Inline-math paragraphs of every statement of the programs (appendix)."""
+    from . import latex as lx
+    from ..program import Assign, Branch
+    out = []
+    for title, prog in [(f"FK {f}", p) for f, p in programs.items()] + \
+                       [(f"IK {f}", p) for f, p in (ik_programs or {}).items()]:
+        exprs = []
+        for st in prog.statements:
+            if isinstance(st, Assign):
+                exprs += [st.symbol, st.expr]
+        names = lx.symbol_names(exprs + [e for o in prog.outputs for e in o.exprs])
+        lines = []
+
+        def walk(stmts, depth):
+            for st in stmts:
+                if isinstance(st, Assign):
+                    lines.append((depth, f"{lx.latex(st.symbol, names)} = {lx.latex(st.expr, names)}"))
+                elif isinstance(st, Branch):
+                    for cond, body in st.cases:
+                        head = r"\text{otherwise}" if cond is None else r"\text{if } " + lx.latex(cond, names)
+                        lines.append((depth, head))
+                        walk(body, depth + 1)
+        walk(prog.statements, 0)
+        for o in prog.outputs:
+            for i, e in enumerate(o.exprs):
+                lines.append((0, rf"\mathrm{{{o.name}}}_{{{i}}} = {lx.latex(e, names)}"))
+        out.append(dict(title=title, lines=lines))
+    return out
+
+
+# ---------------------------------------------------------------------------
+# the document
+
+def document(robot, programs: dict, ik_programs=None, symbolic=False, listing_appendix=False,
+             banner="", version="") -> str:
+    """The whole LaTeX file."""
+    from ..fk import FORMS
+    r = robot if symbolic else robot.numeric()
+    names = dict(param_names(robot))
+    mrows, home = model(r, names)
+    forms = [f for f in FORMS if f in programs]
+    fk_sections = [_env().get_template("latex/fk.tex.j2").render(f=fk_context(robot, f, symbolic))
+                   for f in forms]
+    ik = ik_context(robot, symbolic) if ik_programs else None
+    ik_forms = [dict(form=f, note=IK_FORM_NOTES.get(f, ""), ops=_counts(p)) for f, p in ik_programs.items()] \
+        if ik_programs else []
+    ik_section = (_env().get_template("latex/ik.tex.j2").render(ik=ik, forms=ik_forms)
+                  if ik is not None else "")
+    ops = [dict(name=f"fk\\_{f}", **_counts(programs[f])) for f in forms]
+    ops += [dict(name=f"ik\\_{f}", **c) for f, c in ((d["form"], d["ops"]) for d in ik_forms)]
+    params = [f"{tex(s, names)} = {tex(v, names)}" for s, v in robot.parameters] if symbolic else []
+    return _env().get_template("latex/document.tex.j2").render(
+        banner=banner, title=tx.latex_text(robot.name), version=version,
+        origin=tx.latex_text(robot.origin.rsplit("/", 1)[-1] if robot.origin else robot.name),
+        source=tx.latex_text(robot.source or ""), parameters=", ".join(params), model=mrows, home=home,
+        n=robot.n, dh=dh_rows(r, names), fk_sections=fk_sections, ik_section=ik_section, ops=ops,
+        seed_tables=seed_tables(), listing=listing(programs, ik_programs) if listing_appendix else None,
+        has_ik=bool(ik_programs))
