@@ -1,36 +1,241 @@
-"""--emit latex: the derivation as a LaTeX document that pdflatex compiles."""
+"""--emit latex: the derivation as a document to read.
+
+Checked here: the document compiles with pdflatex without errors or overfull
+boxes and within its page budget, its main text holds no generated temporary;
+the FK equations it typesets (the very sympy objects, evaluated) agree with the
+independent reference (tests/reference.py) at random joint values and, for the
+symbolic arm, random link lengths; the IK constants and formulas it prints,
+applied by hand to the seed's table 6.5 pose, give the table 6.5 angles; the
+op-count table equals the ops: lines of the emitted NumPy module.
+"""
+import math
+import re
 import shutil
 import subprocess
 
+import numpy as np
 import pytest
 
+import reference as ref
+from derive import loaders
 from derive.cli import main
+from derive.fk import available_forms
+from derive.ik.plan import plan
+from derive.printers import latex_doc, latex_fk, latex_ik
+
+TABLE_6_5 = (0.6283, 0.5236, 0.4488, 0.5236, 0.2856, 1.0472)
+#: the thesis_arm document's page budget (FK and IK, three formulations)
+PAGES_THESIS = 25
+#: numeric robots (four formulations; the 7-joint Panda has the longest wrist)
+PAGES_OTHER = 30
+HAVE_PDFLATEX = shutil.which("pdflatex") is not None
+TEMPORARY = re.compile(r"(?<![A-Za-z\\])[tuw]_\{\d+\}")
 
 
 @pytest.fixture(scope="module")
-def thesis_tex(tmp_path_factory):
+def thesis_out(tmp_path_factory):
     out = tmp_path_factory.mktemp("tex")
-    assert main(["thesis_arm", "--symbolic", "--emit", "latex", "--out", str(out), "-q"]) == 0
-    return out / "thesis_arm" / "thesis_arm.tex"
+    assert main(["thesis_arm", "--symbolic", "--emit", "code,latex", "--out", str(out), "-q"]) == 0
+    return out / "thesis_arm"
 
 
-def test_document_holds_symbolic_fk_and_ik_steps(thesis_tex):
-    text = thesis_tex.read_text()
-    for form in ("poe", "quaternion", "dualquat"):
-        assert f"Forward kinematics, {form} formulation" in text
-        assert f"Inverse kinematics, {form} formulation" in text
-    assert "SP3 for $\\theta_3$" in text and "SP2 for $\\theta_1, \\theta_2$" in text
-    # link lengths stay symbols: l_{0}, l_{1}, l_{2} appear in the equations
-    for sym in ("l_{0}", "l_{1}", "l_{2}"):
-        assert sym in text
-    assert "0.29" not in text.split("\\section*{Joint axes")[1]  # no substituted length
-
-
-@pytest.mark.skipif(shutil.which("pdflatex") is None,
-                    reason="pdflatex not installed (Debian texlive-latex-base; .ci/run installs it)")
-def test_pdflatex_compiles(thesis_tex):
-    proc = subprocess.run(["pdflatex", "-interaction=nonstopmode", "-halt-on-error", thesis_tex.name],
-                          cwd=thesis_tex.parent, capture_output=True, text=True, timeout=300)
+def compile_tex(path):
+    proc = subprocess.run(["pdflatex", "-interaction=nonstopmode", "-halt-on-error", path.name],
+                          cwd=path.parent, capture_output=True, text=True, timeout=300)
+    log = path.with_suffix(".log").read_text(errors="replace")
     assert proc.returncode == 0, proc.stdout[-3000:]
-    pdf = thesis_tex.with_suffix(".pdf")
-    assert pdf.exists() and pdf.read_bytes()[:5] == b"%PDF-"
+    m = re.search(r"Output written on .*\((\d+) pages?", log)
+    assert m, log[-2000:]
+    return int(m.group(1)), log
+
+
+def main_text(text):
+    return text.split(r"\appendix")[0]
+
+
+def test_document_structure(thesis_out):
+    text = (thesis_out / "thesis_arm.tex").read_text()
+    body = main_text(text)
+    for form in ("poe", "quaternion", "dualquat"):
+        assert rf"(\texttt{{{form}}})" in body
+    assert r"\section{Inverse kinematics}" in body and "SP3 for $\\theta_{3}$" in body
+    # link lengths stay symbols, the seed's law of cosines for θ3: A = -l1 l2
+    assert "A = - l_{1} l_{2}" in body
+    assert r"x &= c_{1} \bigl(" in body or r"x &= \left(c_{2} l_{1}" in body or "x &= c_{1}" in body
+    assert not TEMPORARY.search(body), TEMPORARY.search(body).group(0)
+    for word in ("CopySign", "Piecewise", r"\\text{otherwise}", r"\\text{if }"):
+        assert word not in body
+    assert r"\appendix" not in text  # the listing only on request
+
+
+@pytest.mark.skipif(not HAVE_PDFLATEX, reason="pdflatex not installed (Debian texlive-latex-base)")
+def test_pdflatex_compiles_without_overfull_boxes(thesis_out):
+    pages, log = compile_tex(thesis_out / "thesis_arm.tex")
+    assert "Overfull \\hbox" not in log, re.findall(r"Overfull \\hbox.*", log)[:5]
+    assert pages <= PAGES_THESIS
+
+
+def _ops_lines(py_text):
+    """{function: 'mul=… …'} from the '# ops:' line above each def."""
+    out = {}
+    lines = py_text.splitlines()
+    for a, b in zip(lines, lines[1:]):
+        m = re.match(r"# ops: (.*)", a)
+        d = re.match(r"def _?(\w+)\(", b)
+        if m and d:
+            out[d.group(1)] = dict(re.findall(r"(mul|add|neg|div|sqrt|trig|cmp)=(\d+)", m.group(1)))
+    return out
+
+
+def test_op_count_table_equals_emitted_ops_lines(thesis_out):
+    text = (thesis_out / "thesis_arm.tex").read_text()
+    ops = _ops_lines((thesis_out / "thesis_arm.py").read_text())
+    rows = re.findall(r"\\texttt\{(fk|ik)\\_(\w+)\} & (\d+) & (\d+) & (\d+) & (\d+) & (\d+) & (\d+) & (\d+)",
+                      text)
+    assert len(rows) == 6
+    for kind, form, *nums in rows:
+        want = ops[f"{kind}_{form}"]
+        got = dict(zip(("mul", "add", "neg", "div", "sqrt", "trig", "cmp"), nums))
+        for k in got:
+            assert got[k] == want.get(k, "0"), (kind, form, k)
+
+
+# ---------------------------------------------------------------------------
+# the typeset FK against the reference
+
+FK_CASES = [("thesis_arm", True, f) for f in ("poe", "quaternion", "dualquat")]
+FK_CASES += [(name, False, f) for name in ("staubli_tx60", "ur5") for f in ("dh", "poe", "quaternion", "dualquat")]
+FK_CASES += [("puma560", False, "dh"), ("puma560", False, "poe"), ("franka_panda", False, "poe"),
+             ("staubli_tx60l", False, "dualquat"), ("thesis_arm", False, "dh")]
+
+
+@pytest.mark.parametrize("name,symbolic,form", FK_CASES)
+def test_typeset_fk_equals_reference(name, symbolic, form):
+    robot = loaders.load(name)
+    rng = np.random.default_rng(12)
+    r = robot if symbolic else robot.numeric()
+    eqs = latex_fk.fk_equations(r, form)
+    for _ in range(3):
+        params = {s.name: float(v) * rng.uniform(0.5, 1.5) for s, v in robot.parameters} if symbolic else None
+        R = ref.load_robot(name, params)
+        q = rng.uniform(-math.pi, math.pi, robot.n)
+        pos, rot = latex_fk.evaluate(eqs, q, {s: params[s.name] for s, _ in robot.parameters}
+                                     if symbolic else None)
+        T = R.fk_matrix(q)
+        assert np.abs(np.array(pos) - T[:3, 3]).max() < 1e-12
+        rot = np.array(rot)
+        if rot.shape == (4,):
+            want = ref.matrix_to_quat(T[:3, :3])
+            rot = rot if rot[0] >= 0 else -rot
+            assert np.abs(rot - want).max() < 1e-12
+        else:
+            assert np.abs(rot - T[:3, :3]).max() < 1e-12
+
+
+# ---------------------------------------------------------------------------
+# the typeset IK on the seed's table 6.5
+
+def _rot(k, t):
+    return ref.rodrigues(np.asarray(k, float), t)
+
+
+def _sp1(k, x, z):
+    """The document's SP1: θ = atan2(kᵀ(x × z), xᵀz − (kᵀx)(kᵀz))."""
+    k, x, z = (np.asarray(v, float) for v in (k, x, z))
+    return math.atan2(k @ np.cross(x, z), x @ z - (k @ x) * (k @ z))
+
+
+def _sp2(ka, kb, x, y):
+    """The document's SP2: both (θa, θb) of R(ka, θa) R(kb, θb) x = y."""
+    ka, kb, x, y = (np.asarray(v, float) for v in (ka, kb, x, y))
+    kap = ka @ kb
+    al = (kap * (kb @ x) - ka @ y) / (kap ** 2 - 1)
+    be = (kap * (ka @ y) - kb @ x) / (kap ** 2 - 1)
+    n = np.cross(ka, kb)
+    g2 = (x @ x - al ** 2 - be ** 2 - 2 * kap * al * be) / (n @ n)
+    out = []
+    for sg in (1, -1):
+        z = al * ka + be * kb + sg * math.sqrt(max(g2, 0)) * n
+        out.append((_sp1(ka, z, y), _sp1(kb, x, z)))
+    return out
+
+
+def _angdiff(a, b):
+    return abs((a - b + math.pi) % (2 * math.pi) - math.pi)
+
+
+def test_typeset_ik_gives_table_6_5():
+    robot = loaders.load("thesis_arm")
+    values = robot.parameter_values
+    docs = latex_ik.step_docs(plan(robot), robot, values)
+    ev = lambda v: np.array([float(x.subs(values)) for x in v])  # noqa: E731
+    const = [{c.tex.split(" = ")[0]: c for c in d.constants} for d in docs]
+    assert [d.subproblem for d in docs] == ["setup", "SP3", "SP2", "SP2", "SP1"]
+    assert all(c.value is not None for cs in const for c in cs.values())  # all named, no numbers
+    T = ref.load_robot("thesis_arm").fk_matrix(np.array(TABLE_6_5))
+    Minv = np.array(const[0]["M^{-1}"].value.subs(values), dtype=float)
+    w = (T @ Minv @ np.append(ev(const[0]["p_w"].value), 1))[:3]
+    # step 2: A cos θ3 + B sin θ3 = E with the printed A, B, C
+    red = dict((k, v) for k, v in docs[1].reduced if not isinstance(v, str))
+    A, B, C = (float(red[k].subs(values)) for k in ("A", "B", "C"))
+    u, v = ev(const[1]["p_w - p_{3}"].value), ev(const[1]["p_b - p_{3}"].value)
+    delta2 = float(np.sum((w - ev(const[1]["p_b"].value)) ** 2))
+    E = 0.5 * (u @ u + v @ v - delta2) - C
+    disc = A * A + B * B - E * E
+    roots3 = [math.atan2(B, A) + sg * math.atan2(math.sqrt(max(disc, 0)), E) for sg in (1, -1)]
+    found = []
+    k = [ev(robot.joints[i].axis) for i in range(6)]
+    pb = ev(const[1]["p_b"].value)
+    for t3 in roots3:
+        # step 3: R(k2, θ2) u = R(k1, −θ1) t
+        uu = ev(const[2]["p_{3} - p_b"].value) + _rot(k[2], t3) @ ev(const[2]["p_w - p_{3}"].value)
+        for t1, t2 in _sp2(k[0], k[1], uu, w - pb):
+            Rw = (_rot(k[0], t1) @ _rot(k[1], t2) @ _rot(k[2], t3)).T @ T[:3, :3]
+            # step 4: R(k5, θ5) k6 = R(k4, −θ4) R_w k6
+            for t4, t5 in _sp2(k[3], k[4], k[5], Rw @ k[5]):
+                vv = ev(const[4]["v"].value)
+                t6 = _sp1(k[5], vv, (_rot(k[3], t4) @ _rot(k[4], t5)).T @ Rw @ vv)
+                found.append((t1, t2, t3, t4, t5, t6))
+    assert len(found) == 8
+    best = min(max(_angdiff(a, b) for a, b in zip(s, TABLE_6_5)) for s in found)
+    assert best < 1e-9
+
+
+# ---------------------------------------------------------------------------
+# every shipped robot, numeric, and ur5's three-parallel family
+
+#: the formulations each robot's document is built with here (all four for the TX60 and
+#: the UR5; the others share the FK equations of the reference test above, which are cached)
+DOC_ROBOTS = {"staubli_tx60": None, "ur5": None, "puma560": ("dh", "poe"), "franka_panda": ("poe",),
+              "staubli_tx60l": ("dualquat",), "thesis_arm": ("dh",)}
+
+
+@pytest.mark.skipif(not HAVE_PDFLATEX, reason="pdflatex not installed (Debian texlive-latex-base)")
+@pytest.mark.parametrize("name", DOC_ROBOTS)
+def test_every_robot_document_compiles(tmp_path, name):
+    robot = loaders.load(name)
+    forms = DOC_ROBOTS[name] or available_forms(robot)
+    try:
+        plan(robot)
+        ik = {f: None for f in ("poe",)}
+    except Exception:
+        ik = None
+    text = latex_doc.document(robot, {f: None for f in forms}, ik, symbolic=False, version="test")
+    assert not TEMPORARY.search(main_text(text))
+    path = tmp_path / f"{name}.tex"
+    path.write_text(text)
+    pages, log = compile_tex(path)
+    assert "Overfull \\hbox" not in log, re.findall(r"Overfull \\hbox.*", log)[:5]
+    assert pages <= PAGES_OTHER
+    if ik:
+        assert r"\section{Inverse kinematics}" in text
+
+
+@pytest.mark.skipif(not HAVE_PDFLATEX, reason="pdflatex not installed (Debian texlive-latex-base)")
+def test_listing_appendix_in_two_columns(tmp_path):
+    assert main(["puma560", "--forms", "dh", "--no-ik", "--emit", "latex,listing", "--out", str(tmp_path),
+                 "-q"]) == 0
+    path = tmp_path / "puma560" / "puma560.tex"
+    text = path.read_text()
+    assert r"\appendix" in text and r"\begin{multicols}{2}" in text.split(r"\appendix")[1]
+    compile_tex(path)

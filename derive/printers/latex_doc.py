@@ -62,7 +62,7 @@ def tex(e, names) -> str:
 def width(s: str) -> int:
     """Rough typeset width of LaTeX math, in characters."""
     s = re.sub(r"\\(left|right|bigl|bigr|Bigl|Bigr|quad|qquad|,|;|!|displaystyle|mathrm|operatorname)", "", s)
-    s = re.sub(r"\\frac\{([^{}]*)\}\{([^{}]*)\}", lambda m: "x" * max(len(m.group(1)), len(m.group(2))), s)
+    s = re.sub(r"\\t?frac\{([^{}]*)\}\{([^{}]*)\}", lambda m: "x" * max(len(m.group(1)), len(m.group(2))), s)
     s = re.sub(r"\\[a-zA-Z]+", "x", s)
     s = re.sub(r"[{}^_ &]", "", s)
     return len(s)
@@ -113,7 +113,7 @@ def eq_lines(lhs: str, e, names, rel="=") -> list:
     return rows
 
 
-def pack(items, room=LINE, sep=r",\quad "):
+def pack(items, room=LINE - 6, sep=r",\quad "):
     """Short ``a = b`` items side by side, as many per row as fit."""
     rows, cur = [], []
     for it in items:
@@ -250,14 +250,29 @@ SHEPPERD = (r"The quaternion of $R = (r_{ij})$ (Shepperd's method, as the genera
             r"divided by $4 q_i$; finally $q \to -q$ where $q_w < 0$.")
 
 
+def _flatten(x):
+    if x is None:
+        return []
+    if isinstance(x, (tuple, list)):
+        return [y for e in x for y in _flatten(e)]
+    if isinstance(x, sp.MatrixBase):
+        return list(x)
+    return [x]
+
+
 def fk_context(robot, form, symbolic):
     """The template context of one formulation's FK section."""
     r = robot if symbolic else robot.numeric()
     eqs = lf.fk_equations(r, form)
     names = dict(param_names(robot))
     names.update(eqs.angles.tex)
+    used = set()
+    for e in _flatten([f.rhs for f in eqs.factors] + [p.rhs for p in eqs.parts] + [e.rhs for e in eqs.pose]
+                      + list(eqs.position)):
+        used |= sp.sympify(e).free_symbols
+    inv = {v: k for k, v in eqs.angles.tex.items()}
     legend = [f"{a} = {b}" for a, b in eqs.angles.definitions(False) + eqs.angles.definitions(True)
-              if re.search(r"_\{\d+[+\-]?\d", a)]
+              if re.search(r"_\{\d+[+\-]?\d", a) and inv.get(a) in used]
     pose = []
     for e in eqs.pose:
         if e.rhs is None:
@@ -441,6 +456,11 @@ def listing(programs, ik_programs):
 # ---------------------------------------------------------------------------
 # the document
 
+def _breakable(text):
+    """Escaped text that may break after a slash, dot or underscore (long paths)."""
+    return re.sub(r"(/|\\_|\.)", lambda m: m.group(1) + r"\allowbreak{}", text)
+
+
 def document(robot, programs: dict, ik_programs=None, symbolic=False, listing_appendix=False,
              banner="", version="") -> str:
     """The whole LaTeX file."""
@@ -452,17 +472,18 @@ def document(robot, programs: dict, ik_programs=None, symbolic=False, listing_ap
     fk_sections = [_env().get_template("latex/fk.tex.j2").render(f=fk_context(robot, f, symbolic))
                    for f in forms]
     ik = ik_context(robot, symbolic) if ik_programs else None
-    ik_forms = [dict(form=f, note=IK_FORM_NOTES.get(f, ""), ops=_counts(p)) for f, p in ik_programs.items()] \
-        if ik_programs else []
+    ik_forms = [dict(form=f, note=IK_FORM_NOTES.get(f, ""), ops=_counts(p) if p is not None else None)
+                for f, p in ik_programs.items()] if ik_programs else []
     ik_section = (_env().get_template("latex/ik.tex.j2").render(ik=ik, forms=ik_forms)
                   if ik is not None else "")
-    ops = [dict(name=f"fk\\_{f}", **_counts(programs[f])) for f in forms]
-    ops += [dict(name=f"ik\\_{f}", **c) for f, c in ((d["form"], d["ops"]) for d in ik_forms)]
-    params = [f"{tex(s, names)} = {tex(v, names)}" for s, v in robot.parameters] if symbolic else []
+    ops = [dict(name=f"fk\\_{f}", **_counts(programs[f])) for f in forms if programs[f] is not None]
+    ops += [dict(name=f"ik\\_{d['form']}", **d["ops"]) for d in ik_forms if d["ops"] is not None]
+    params = [f"{tex(s, names)} = {li.fmt_number(v)}" for s, v in robot.parameters] if symbolic else []
     return _env().get_template("latex/document.tex.j2").render(
         banner=banner, title=tx.latex_text(robot.name), version=version,
-        origin=tx.latex_text(robot.origin.rsplit("/", 1)[-1] if robot.origin else robot.name),
-        source=tx.latex_text(robot.source or ""), parameters=", ".join(params), model=mrows, home=home,
+        origin=_breakable(tx.latex_text(robot.origin.rsplit("/", 1)[-1] if robot.origin else robot.name)),
+        source=_breakable(tx.latex_text(robot.source or "")), parameters=", ".join(params), model=mrows, home=home,
         n=robot.n, dh=dh_rows(r, names), fk_sections=fk_sections, ik_section=ik_section, ops=ops,
-        seed_tables=seed_tables(), listing=listing(programs, ik_programs) if listing_appendix else None,
+        seed_tables=seed_tables(),
+        listing=listing(programs, ik_programs) if listing_appendix else None,
         has_ik=bool(ik_programs))

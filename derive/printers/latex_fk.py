@@ -21,6 +21,7 @@ defined once; the pose is their product.
 """
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass, field
 
@@ -271,6 +272,7 @@ def _mnames(tex, syms, base):
             tex[s] = rf"{base}_{{{i}{j}}}"
 
 
+@functools.lru_cache(maxsize=32)
 def fk_equations(robot, form: str) -> FKEquations:
     """The equations of formulation ``form`` for ``robot`` (symbolic or numeric
     as given: pass ``robot.numeric()`` for numbers)."""
@@ -341,10 +343,12 @@ def _matrix_form(robot, A, form):
         mats = [_joint_matrix(robot, A, i) for i in range(n)]
         base, tool = sp.eye(4), _home_matrix(robot)
         chain = " ".join(rf"e^{{\hat\xi_{{{i + 1}}}\theta_{{{i + 1}}}}}" for i in range(n)) + r"\, M"
-        note = (r"$e^{\hat\xi_i\theta_i} = \begin{bmatrix} R_i & (I - R_i)\,p_i \\ 0 & 1\end{bmatrix}$ "
+        note = (r"$e^{\hat\xi_i\theta_i} = \left[\begin{smallmatrix} R_i & (I - R_i)\,p_i \\ 0 & 1"
+                r"\end{smallmatrix}\right]$ "
                 r"with Rodrigues' $R_i = I + s_i [d_i]_\times + (1 - c_i)[d_i]_\times^2$, "
                 r"$c_i = \cos\theta_i$, $s_i = \sin\theta_i$; prismatic: "
-                r"$\begin{bmatrix} I & d_i\,\theta_i \\ 0 & 1\end{bmatrix}$.")
+                r"$\left[\begin{smallmatrix} I & d_i\,\theta_i \\ 0 & 1\end{smallmatrix}\right]$; below, "
+                r"each factor as its rotation $R$ and translation $t$.")
         names = [rf"e^{{\hat\xi_{{{i + 1}}}\theta_{{{i + 1}}}}}" for i in range(n)]
     factors = []
     for i, T in enumerate(mats):
@@ -453,10 +457,9 @@ def _quaternion_form(robot, A):
     chain = (r"q = " + r" \otimes ".join(f"q_{{{i + 1}}}" for i in range(n))
              + (r" \otimes q_M" if qM != (1, 0, 0, 0) else ""))
     note = (r"$q_i = \hat c_i + \hat s_i\, d_i$ (a unit quaternion, $\hat c_i = \cos\tfrac{\theta_i}{2}$, "
-            r"$\hat s_i = \sin\tfrac{\theta_i}{2}$); the position is the origin of the tool frame carried "
-            r"through the chain, $t = \sum_i q_{1:i-1} \otimes (p_i - q_i \otimes p_i \otimes q_i^*) \otimes "
-            r"q_{1:i-1}^* + q \otimes p_M \otimes q^*$, $p_M$ the home position (written below in full "
-            r"angles by $\hat c_i^2 = \tfrac{1 + c_i}{2}$, $\hat s_i^2 = \tfrac{1 - c_i}{2}$, "
+            r"$\hat s_i = \sin\tfrac{\theta_i}{2}$); the position is the home position $p_M$ carried "
+            r"from the tool end, $x_{n+1} = p_M$, $x_i = p_i + q_i \otimes (x_{i+1} - p_i) \otimes q_i^*$, "
+            r"$t = x_1$ (each step written in full angles by $\hat c_i^2 = \tfrac{1 + c_i}{2}$, $\hat s_i^2 = \tfrac{1 - c_i}{2}$, "
             r"$\hat c_i \hat s_i = \tfrac{s_i}{2}$).")
     pose = [Equation("x", pos[0]), Equation("y", pos[1]), Equation("z", pos[2])]
     pose += [Equation(f"q_{c}", e) for c, e in zip("wxyz", quat)]
@@ -490,8 +493,6 @@ def _dualquat_form(robot, A):
     n = robot.n
     groups = _groups(n)
     qM = tuple(robot.home_orientation)
-    z = sp.Integer(0)
-
     def sigma(i):
         j = robot.joints[i]
         if not j.revolute:
@@ -545,7 +546,9 @@ def _dualquat_form(robot, A):
     note = (r"$\hat q_i = q_i + \varepsilon\, q_i^0$ with $q_i = \hat c_i + \hat s_i\, d_i$ and "
             r"$q_i^0 = \hat s_i\, m_i$ (seed eqs.~5.39--5.40; prismatic: $1 + \varepsilon\,\tfrac{\theta_i}{2} d_i$); "
             r"$\hat q_M = q_M + \tfrac{\varepsilon}{2}\, p_M \otimes q_M$; "
-            r"the position is $t = 2\, q^0 \otimes q^*$ (written in full angles).")
+            r"the position is $t = 2\, q^0 \otimes q^*$, evaluated from the tool end as "
+            r"$x_{n+1} = p_M$, $x_i = t_i + q_i \otimes x_{i+1} \otimes q_i^*$ with $t_i = 2\, q_i^0 \otimes q_i^*$, "
+            r"$t = x_1$ (in full angles).")
     pose = [Equation("x", pos[0]), Equation("y", pos[1]), Equation("z", pos[2])]
     pose += [Equation(f"q_{c}", e) for c, e in zip("wxyz", quat)]
     return FKEquations(form="dualquat", half=True, chain=chain, factor_note=note, factors=factors,

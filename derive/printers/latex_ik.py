@@ -341,13 +341,20 @@ def step_docs(plan, robot, values):
             if len(keys) >= 2 and kk is not None and all(c.value is not None for c in (*keys[:2], kk)):
                 A, B, C, uv = sp3_constants(kk.value, keys[0].value, keys[1].value)
                 doc.reduced = [("u", keys[0].tex), ("v", keys[1].tex), ("k", kk.tex),
-                               ("A", A), ("B", B), ("C", C), ("E", r"\tfrac{1}{2}\bigl(" + _tex_plain(uv)
-                                                            + r" - \delta^2\bigr) - C")]
+                               ("A", A), ("B", B), ("C", C),
+                               ("E", (uv - sp.Symbol("delta") ** 2) / 2 - sp.Symbol("C"))]
+        if st.subproblem == "SP2":
+            m = re.match(r"R\((k\d), θ(\d)\) (.+?) = R\((k\d), −θ(\d)\) (.+?)(?:,|$)", st.equation)
+            if m:
+                kb, jb, x, ka, ja, y = m.groups()
+                doc.reduced = [("k_a", text_to_latex(ka)), (r"\theta_a", rf"\theta_{{{ja}}}"),
+                               ("k_b", text_to_latex(kb)), (r"\theta_b", rf"\theta_{{{jb}}}"),
+                               ("x", text_to_latex(x)), ("y", text_to_latex(y))]
         if st.subproblem == "SP4":
             h, k, p = named.get("h"), named.get("k"), named.get("p")
             if h is not None and k is not None and p is not None and None not in (h.value, k.value, p.value):
                 A, B, C = sp4_constants(h.value, k.value, p.value)
-                doc.reduced = [("A", A), ("B", B), ("C", C), ("E", "d - C")]
+                doc.reduced = [("A", A), ("B", B), ("C", C), ("E", sp.Symbol("d") - sp.Symbol("C"))]
         out.append(doc)
     return out
 
