@@ -48,9 +48,10 @@ def param_names(robot):
 
 
 def _round(e):
-    """Exact rationals with long denominators (numeric robots) as 10-digit decimals."""
+    """Exact rationals (the decimals of numeric robots: 17/40) as decimals, up to
+    10 digits; halves, thirds and quarters stay fractions."""
     e = sp.sympify(e)
-    reps = {r: sp.Float(r, 10) for r in e.atoms(sp.Rational) if not r.is_Integer and r.q > 10 ** 4}
+    reps = {r: sp.Float(r, 10) for r in e.atoms(sp.Rational) if not r.is_Integer and r.q not in (2, 3, 4)}
     return e.xreplace(reps) if reps else e
 
 
@@ -486,4 +487,4 @@ def document(robot, programs: dict, ik_programs=None, symbolic=False, listing_ap
         n=robot.n, dh=dh_rows(r, names), fk_sections=fk_sections, ik_section=ik_section, ops=ops,
         seed_tables=seed_tables(),
         listing=listing(programs, ik_programs) if listing_appendix else None,
-        has_ik=bool(ik_programs))
+        has_ik=bool(ik_programs), symbolic=symbolic)

@@ -206,7 +206,25 @@ def shortest(e):
     except (sp.PolynomialError, ValueError, TypeError):
         pass
     cands.append(sp.factor_terms(e))
-    return min(cands, key=lambda x: (sp.count_ops(x), len(str(x))))
+    best = min(cands, key=lambda x: (sp.count_ops(x), len(str(x))))
+    return _coeff_inside(best)
+
+
+def _coeff_inside(e):
+    """1/20000 (8500 c_1 + …) -> (0.425 c_1 + …): a fractional numeric factor goes
+    back into the sum it was pulled from (lengths read as the robot file has them)."""
+    if not e.is_Mul:
+        return e
+    c, rest = e.as_coeff_Mul()
+    if not (c.is_Rational and not c.is_Integer):
+        return e
+    facs = list(sp.Mul.make_args(rest))
+    adds = [f for f in facs if f.is_Add]
+    if not adds:
+        return e
+    f = adds[0]
+    facs.remove(f)
+    return sp.Mul(*facs, sp.expand(c * f))
 
 
 # ---------------------------------------------------------------------------

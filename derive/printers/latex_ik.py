@@ -88,6 +88,9 @@ def text_to_latex(text: str) -> str:
         word = re.fullmatch(r"[A-Za-z]+", tok) is not None and (
             (len(tok) >= 3 and tok not in _MATH_WORDS) or (tok in _TEXT_SMALL and bool(words)))
         if word:
+            if not words and n and toks[n - 1].isspace() and out and out[-1] in (" ", r"\ "):
+                out.pop()
+                words.append(" ")
             words.append(tok)
             continue
         if tok.isspace() and words:
