@@ -63,7 +63,7 @@ def test_document_structure(thesis_out):
     assert "A = - l_{1} l_{2}" in body
     assert r"x &= c_{1} \bigl(" in body or r"x &= \left(c_{2} l_{1}" in body or "x &= c_{1}" in body
     assert not TEMPORARY.search(body), TEMPORARY.search(body).group(0)
-    for word in ("CopySign", "Piecewise", r"\\text{otherwise}", r"\\text{if }"):
+    for word in ("CopySign", "Piecewise", r"\text{otherwise}", r"\text{if }"):
         assert word not in body
     assert r"\appendix" not in text  # the listing only on request
 

@@ -439,7 +439,14 @@ def listing(programs, ik_programs):
 
         def walk(stmts, depth):
             for st in stmts:
-                if isinstance(st, Assign):
+                if isinstance(st, Assign) and isinstance(st.expr, sp.Piecewise):
+                    # one line per case: inline math breaks at the operators, a cases block does not
+                    lhs = lx.latex(st.symbol, names)
+                    for k, (val, cond) in enumerate(st.expr.args):
+                        head = f"{lhs} = " if k == 0 else r"\quad"
+                        tail = r"\ \text{otherwise}" if cond is sp.true else r"\ \text{if } " + lx.latex(cond, names)
+                        lines.append((depth, f"{head} {lx.latex(val, names)}{tail}"))
+                elif isinstance(st, Assign):
                     lines.append((depth, f"{lx.latex(st.symbol, names)} = {lx.latex(st.expr, names)}"))
                 elif isinstance(st, Branch):
                     for cond, body in st.cases:

@@ -34,6 +34,9 @@ from ..algebra.se3 import dh_matrix, numeric_cos_sin, rodrigues
 #: chains with at least this many joints are split into arm (1..SPLIT) and wrist
 SPLIT_FROM = 5
 SPLIT = 3
+#: sums longer than this are not given to sympy.factor (slow there, and a long
+#: sum rarely factors; common factors of all terms are still pulled out)
+FACTOR_TERMS = 24
 
 
 class Angles:
@@ -201,10 +204,11 @@ def shortest(e):
     """``e`` with its common factors pulled out, if that is not longer."""
     e = sp.expand(e)
     cands = [e]
-    try:
-        cands.append(sp.factor(e))
-    except (sp.PolynomialError, ValueError, TypeError):
-        pass
+    if len(sp.Add.make_args(e)) <= FACTOR_TERMS:
+        try:
+            cands.append(sp.factor(e))
+        except (sp.PolynomialError, ValueError, TypeError):
+            pass
     cands.append(sp.factor_terms(e))
     best = min(cands, key=lambda x: (sp.count_ops(x), len(str(x))))
     return _coeff_inside(best)
@@ -383,11 +387,13 @@ def _matrix_form(robot, A, form):
         if k == len(groups) - 1:
             T = (T * tool).applyfunc(sp.expand)
         prods.append(T)
-    full = sp.eye(4)
-    for T in prods:
-        full = (full * T).applyfunc(sp.expand)
-    pos = tuple(A.tidy(full[i, 3]) for i in range(3))
+    # the position: the last column of the product, nested from the tool end
+    t = sp.Matrix([0, 0, 0, 1])
+    for T in reversed(prods):
+        t = (T * t).applyfunc(sp.expand)
+    pos = tuple(A.tidy(t[i]) for i in range(3))
     if len(groups) == 1:
+        full = prods[0]
         Rm = _tidy_matrix(A, full[:3, :3])
         matrix = tuple(tuple(Rm[i, j] for j in range(3)) for i in range(3))
         rot_eqs = [Equation("R", Rm)]
