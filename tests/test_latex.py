@@ -238,4 +238,15 @@ def test_listing_appendix_in_two_columns(tmp_path):
     path = tmp_path / "puma560" / "puma560.tex"
     text = path.read_text()
     assert r"\appendix" in text and r"\begin{multicols}{2}" in text.split(r"\appendix")[1]
-    compile_tex(path)
+    _, log = compile_tex(path)
+    assert "Overfull \\hbox" not in log, re.findall(r"Overfull \\hbox.*", log)[:5]
+
+
+def test_library_fragments_per_formulation():
+    robot = loaders.load("thesis_arm")
+    fk = latex_doc.fk_document(robot, "quaternion", symbolic=True)
+    assert fk.startswith(r"\subsection{Forward kinematics with quaternions") and r"\documentclass" not in fk
+    assert "l_{1}" in fk and not TEMPORARY.search(fk)
+    ik = latex_doc.ik_document(robot, "dualquat", symbolic=True)
+    assert r"\section{Inverse kinematics}" in ik and "SP2 for $\\theta_{4}, \\theta_{5}$" in ik
+    assert latex_doc.ik_document(loaders.load("franka_panda"), "poe") == ""  # 7 joints: no IK plan

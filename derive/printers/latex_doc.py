@@ -437,17 +437,22 @@ def listing(programs, ik_programs):
         names = lx.symbol_names(exprs + [e for o in prog.outputs for e in o.exprs])
         lines = []
 
+        def assign(depth, lhs, expr):
+            expr = _round(expr)
+            if isinstance(expr, sp.Piecewise):
+                # one line per case: inline math breaks at the operators, a cases block does not
+                for k, (val, cond) in enumerate(expr.args):
+                    head = f"{lhs} = " if k == 0 else r"\quad"
+                    tail = (r"\ \text{otherwise}" if cond is sp.true
+                            else r"\ \text{if } " + lx.latex(cond, names))
+                    lines.append((depth, f"{head} {lx.latex(val, names)}{tail}"))
+            else:
+                lines.append((depth, f"{lhs} = {lx.latex(expr, names)}"))
+
         def walk(stmts, depth):
             for st in stmts:
-                if isinstance(st, Assign) and isinstance(st.expr, sp.Piecewise):
-                    # one line per case: inline math breaks at the operators, a cases block does not
-                    lhs = lx.latex(st.symbol, names)
-                    for k, (val, cond) in enumerate(st.expr.args):
-                        head = f"{lhs} = " if k == 0 else r"\quad"
-                        tail = r"\ \text{otherwise}" if cond is sp.true else r"\ \text{if } " + lx.latex(cond, names)
-                        lines.append((depth, f"{head} {lx.latex(val, names)}{tail}"))
-                elif isinstance(st, Assign):
-                    lines.append((depth, f"{lx.latex(st.symbol, names)} = {lx.latex(st.expr, names)}"))
+                if isinstance(st, Assign):
+                    assign(depth, lx.latex(st.symbol, names), st.expr)
                 elif isinstance(st, Branch):
                     for cond, body in st.cases:
                         head = r"\text{otherwise}" if cond is None else r"\text{if } " + lx.latex(cond, names)
@@ -456,7 +461,7 @@ def listing(programs, ik_programs):
         walk(prog.statements, 0)
         for o in prog.outputs:
             for i, e in enumerate(o.exprs):
-                lines.append((0, rf"\mathrm{{{o.name}}}_{{{i}}} = {lx.latex(e, names)}"))
+                assign(0, rf"\mathrm{{{o.name}}}_{{{i}}}", e)
         out.append(dict(title=title, lines=lines))
     return out
 
