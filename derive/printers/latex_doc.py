@@ -9,6 +9,7 @@ Layout lives in ``templates/latex/``; this module writes the math.
 """
 from __future__ import annotations
 
+import functools
 import re
 
 import sympy as sp
@@ -413,14 +414,19 @@ def _counts(prog):
                 line=c.line())
 
 
+@functools.lru_cache(maxsize=1)
 def seed_tables():
+    """The rows of the seed's tables 6.2 and 6.3 as ``derive tables`` has them."""
     from ..tables import rows
     out = []
-    for r in rows(robots=[]):
+    for r in rows(robots=[], n_values=()):
         if str(r["table"]) in ("6.2", "6.3"):
-            out.append({k: ("" if r[k] is None else tx.latex_text(str(r[k]))) for k in
-                        ("table", "operation", "formulation", "mul", "add", "seed_mul", "seed_add", "note")})
-    return out
+            d = {k: ("" if r[k] is None else tx.latex_text(str(r[k]))) for k in
+                 ("table", "operation", "storage", "mul", "add", "seed_mul", "seed_add", "note")}
+            d["seed_total"] = r["seed_mul"] + r["seed_add"]
+            d["total"] = r["mul"] + r["add"]
+            out.append(d)
+    return tuple(out)
 
 
 def listing(programs, ik_programs):
