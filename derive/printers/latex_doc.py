@@ -158,6 +158,11 @@ def model(robot, names):
     return rows, home
 
 
+def model_fits(rows) -> bool:
+    """The axes table fits the page (else the template lists the joints one per line)."""
+    return all(width(r["d"] + r["p"] + r["m"]) <= LINE - 12 for r in rows)
+
+
 def dh_rows(robot, names):
     if robot.dh is None:
         return None
@@ -178,27 +183,51 @@ def dh_rows(robot, names):
 # ---------------------------------------------------------------------------
 # forward kinematics
 
+def _vector_rows(lhs, v, names, comps="xyz", lead="&\\quad "):
+    """``lhs = (a, b, c)`` as one row if it fits, else one component per row."""
+    one = f"{lhs} = {vec(v, names)}"
+    if width(one) <= LINE - 8:
+        return [lead + one]
+    rows = []
+    base = f"({lhs})" if ("_" in lhs or "^" in lhs) else lhs
+    for c, e in zip(comps, v):
+        sub = eq_lines(f"{base}_{{{c}}}", e, names)
+        rows.append(lead + sub[0].replace("&=", "=", 1))
+        rows += [lead + r.replace("&\\quad", "\\quad", 1) for r in sub[1:]]
+    return rows
+
+
+def _matrix_rows(lhs, M, names):
+    if matrix_fits(M, names, lhs):
+        return [f"{lhs} = {matrix(M, names)}"]
+    M = sp.Matrix(M)
+    return pack([f"{lhs}_{{{i + 1}{j + 1}}} = {tex(M[i, j], names)}" for i in range(3) for j in range(3)])
+
+
 def _factor_rows(eqs, names):
     rows = []
     for f in eqs.factors:
         if eqs.form in ("poe", "dh"):
             R, t = f.rhs
             one = f"{f.lhs} &: R = {matrix(R, names)}, \\quad t = {vec(t, names)}"
-            if width(one) <= LINE:
+            if width(one) <= LINE and matrix_fits(R, names, f.lhs + " t = " + vec(t, names)):
                 rows.append(one)
             else:
-                rows.append(f"{f.lhs} &: R = {matrix(R, names)}")
-                rows += eq_lines(r"\qquad t", 0, names)[:0] + [rf"&\quad t = {vec(t, names)}"]
+                mr = _matrix_rows("R", R, names)
+                rows.append(f"{f.lhs} &: {mr[0]}")
+                rows += [rf"&\quad {r}" for r in mr[1:]]
+                rows += _vector_rows("t", t, names)
         elif eqs.form == "quaternion":
-            rows.append(f"{f.lhs} &= {vec(f.rhs, names)}")
+            vr = _vector_rows(f.lhs, f.rhs, names, "wxyz", lead="")
+            rows += [vr[0].replace(" = ", " &= ", 1)] + ["&" + r for r in vr[1:]]
         else:
             r, d = f.rhs
             one = f"{f.lhs} &= {vec(r, names)} + \\varepsilon\\, {vec(d, names)}"
             if width(one) <= LINE:
                 rows.append(one)
             else:
-                rows.append(f"{f.lhs} &= {vec(r, names)}")
-                rows.append(rf"&\quad + \varepsilon\, {vec(d, names)}")
+                rows.append(f"{f.lhs} &= {vec(r, names)} + \\varepsilon\\, {f.lhs}^0")
+                rows += _vector_rows(f"{f.lhs}^0", d, names, "wxyz")
     return rows
 
 
@@ -501,7 +530,8 @@ def document(robot, programs: dict, ik_programs=None, symbolic=False, listing_ap
     return _env().get_template("latex/document.tex.j2").render(
         banner=banner, title=tx.latex_text(robot.name), version=version,
         origin=_breakable(tx.latex_text(robot.origin.rsplit("/", 1)[-1] if robot.origin else robot.name)),
-        source=_breakable(tx.latex_text(robot.source or "")), parameters=", ".join(params), model=mrows, home=home,
+        source=_breakable(tx.latex_text(robot.source or "")), parameters=", ".join(params), model=mrows,
+        model_table=model_fits(mrows), home=home,
         n=robot.n, dh=dh_rows(r, names), fk_sections=fk_sections, ik_section=ik_section, ops=ops,
         seed_tables=seed_tables(),
         listing=listing(programs, ik_programs) if listing_appendix else None,
