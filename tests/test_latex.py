@@ -18,7 +18,7 @@ import pytest
 
 import reference as ref
 from derive import loaders
-from derive.cli import main
+from derive.commands.cli import main
 from derive.fk import available_forms
 from derive.ik.plan import plan
 from derive.printers import latex_doc, latex_fk, latex_ik
@@ -250,3 +250,14 @@ def test_library_fragments_per_formulation():
     ik = latex_doc.ik_document(robot, "dualquat", symbolic=True)
     assert r"\section{Inverse kinematics}" in ik and "SP2 for $\\theta_{4}, \\theta_{5}$" in ik
     assert latex_doc.ik_document(loaders.load("franka_panda"), "poe") == ""  # 7 joints: no IK plan
+
+
+def test_seed_tables_match_derive_tables():
+    from derive.commands.tables import rows
+    want = {r["operation"]: r for r in rows(robots=[], n_values=()) if r["table"] in ("6.2", "6.3")}
+    got = latex_doc.seed_tables()
+    assert len(got) == len(want) == 4
+    for r in got:
+        w = want[r["operation"]]
+        assert (r["mul"], r["add"], r["seed_mul"], r["seed_add"]) == (w["mul"], w["add"], w["seed_mul"],
+                                                                      w["seed_add"])

@@ -3261,3 +3261,63 @@ int staubli_tx60_ik(const double pose[7], double q[][STAUBLI_TX60_N_JOINTS], int
 {
     return staubli_tx60_ik_poe(pose, q, flags);
 }
+
+// ops: mul=6 add=9 neg=0 div=0 sqrt=0 trig=0 cmp=18 (the body as written, each loop body and both arms of a branch counted once: per call the inner loop runs 6 times for each of the up to STAUBLI_TX60_MAX_SOLUTIONS solutions; also 1 floor per revolute joint and solution, and 1 ceil or floor more where that copy lies outside the limits; calls staubli_tx60_ik)
+int staubli_tx60_ik_nearest(const double pose[7], const double seed[], double q[])
+{
+    const double lim[STAUBLI_TX60_N_JOINTS][2] = STAUBLI_TX60_LIMITS;
+    const int revolute[STAUBLI_TX60_N_JOINTS] = {1, 1, 1, 1, 1, 1};
+    double qs[STAUBLI_TX60_MAX_SOLUTIONS][STAUBLI_TX60_N_JOINTS];
+    int fl[STAUBLI_TX60_MAX_SOLUTIONS];
+    double best[STAUBLI_TX60_N_JOINTS];
+    double best_move = 0.0;
+    double best_sum = 0.0;
+    int best_flags = -1;
+    for (int j = 0; j < STAUBLI_TX60_N_JOINTS; j++) {
+        if (!(fabs(seed[j]) < HUGE_VAL)) {
+            return -1;
+        }
+    }
+    int n = staubli_tx60_ik(pose, qs, fl);
+    for (int i = 0; i < n; i++) {
+        double cand[STAUBLI_TX60_N_JOINTS];
+        double move = 0.0;
+        double sum = 0.0;
+        int inside = 1;
+        for (int j = 0; j < STAUBLI_TX60_N_JOINTS; j++) {
+            double v = qs[i][j];
+            if (revolute[j]) {
+                /* the copy nearest the seed; below (above) the limits: the lowest (highest)
+                 * copy within them, if there is one (from the solved angle, exact for any seed) */
+                double w = v + floor((seed[j] - v) * 0.15915494309189535 + 0.5) * 6.283185307179586;
+                if (w < lim[j][0]) {
+                    w = v + ceil((lim[j][0] - v) * 0.15915494309189535) * 6.283185307179586;
+                } else if (w > lim[j][1]) {
+                    w = v + floor((lim[j][1] - v) * 0.15915494309189535) * 6.283185307179586;
+                }
+                v = w;
+            }
+            if (!(v >= lim[j][0] && v <= lim[j][1])) {
+                inside = 0;
+            }
+            double d = fabs(v - seed[j]);
+            move = derive_max(move, d);
+            sum = sum + d;
+            cand[j] = v;
+        }
+        if (inside && (best_flags < 0 || move < best_move || (move == best_move && sum < best_sum))) {
+            for (int j = 0; j < STAUBLI_TX60_N_JOINTS; j++) {
+                best[j] = cand[j];
+            }
+            best_move = move;
+            best_sum = sum;
+            best_flags = fl[i];
+        }
+    }
+    if (best_flags >= 0) {
+        for (int j = 0; j < STAUBLI_TX60_N_JOINTS; j++) {
+            q[j] = best[j];
+        }
+    }
+    return best_flags;
+}

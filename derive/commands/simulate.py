@@ -1,5 +1,6 @@
-"""``derive simulate``: the seed's section 6.1 experiments with the generated
-TX60 solvers.
+"""``derive simulate KIND [ROBOT]``: the seed's section 6.1 experiments with the
+generated solvers of the TX60 (the default; the paths are sized for it, and
+any 6R arm with IK whose workspace holds them can take its place).
 
 - ``single``: one TX60 carries a box along straight segments and an arc, the
   tool pointing down and turning with the arc.
@@ -23,7 +24,6 @@ and ``KIND.gif`` (the animation, matplotlib's Pillow writer).
 """
 from __future__ import annotations
 
-import csv
 import math
 import sys
 import time
@@ -32,9 +32,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .argparsing import ArgumentParser
-from . import arm3d, genmod
+from .args import ArgumentParser, add_quiet, add_robot_arguments, load_robot
+from .. import genmod
+from ..progress import bar, stderr_lines
+from . import arm3d
 from .arm3d import Arm, qaxis, qmul, transform, rot_z, wrap
+from .simulate_files import write_csv, write_gif, write_png
+from .simulate_paths import arc, frames_from, line, sample
 
 KINDS = ("single", "cooperative", "master-slave")
 ROBOT = "staubli_tx60"
@@ -45,79 +49,6 @@ BASE2 = transform(rot_z(math.pi), (0.9, 0.0, 0.0))
 #: The first step takes the solution nearest this posture (in each arm's own
 #: base frame): shoulder facing the work, elbow up, wrist not flipped.
 Q_READY = np.array([0.0, 0.5, 1.3, 0.0, 1.2, 0.0])
-
-
-# ---------------------------------------------------------------------------
-# paths: segments s in [0, 1] -> (position (3,), quaternion (4,))
-
-
-def slerp(qa, qb, s):
-    qa, qb = np.asarray(qa, float), np.asarray(qb, float)
-    d = float(np.dot(qa, qb))
-    if d < 0:
-        qb, d = -qb, -d
-    if d > 1 - 1e-12:
-        q = qa + s * (qb - qa)
-        return q / np.linalg.norm(q)
-    th = math.acos(min(1.0, d))
-    return (math.sin((1 - s) * th) * qa + math.sin(s * th) * qb) / math.sin(th)
-
-
-@dataclass
-class Segment:
-    length: float
-    at: object  # callable s -> (p, q)
-
-
-def line(a, b, qa, qb=None):
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    qb = qa if qb is None else qb
-    return Segment(float(np.linalg.norm(b - a)), lambda s: (a + s * (b - a), slerp(qa, qb, s)))
-
-
-def arc(center, axis, start, angle, orient):
-    """Rotate ``start`` about the line (center, axis) by s * angle; ``orient(s)``."""
-    c, st = np.asarray(center, float), np.asarray(start, float)
-    r = float(np.linalg.norm(st - c))
-
-    def at(s):
-        R = arm3d.quat_to_matrix(qaxis(axis, s * angle))
-        return c + R @ (st - c), orient(s)
-    return Segment(abs(angle) * r, at)
-
-
-def sample(segments, n):
-    """n samples along the segments, by length, with a smooth (cosine) speed
-    profile inside each segment (at rest at the corners)."""
-    lengths = np.array([s.length for s in segments])
-    counts = np.maximum(2, np.round(lengths / lengths.sum() * (n - 1)).astype(int))
-    while counts.sum() > n - 1:
-        counts[np.argmax(counts)] -= 1
-    while counts.sum() < n - 1:
-        counts[np.argmax(lengths / counts)] += 1
-    P, Q = [], []
-    for seg, c in zip(segments, counts):
-        for k in range(c):
-            u = k / c
-            p, q = seg.at(0.5 - 0.5 * math.cos(math.pi * u))
-            P.append(p)
-            Q.append(q)
-    p, q = segments[-1].at(1.0)
-    P.append(p)
-    Q.append(q)
-    return np.array(P), arm3d.qcanon(np.array(Q))
-
-
-def frames_from(P, Q):
-    T = np.zeros((len(P), 4, 4))
-    T[:, :3, :3] = arm3d.quat_to_matrix(Q)
-    T[:, :3, 3] = P
-    T[:, 3, 3] = 1.0
-    return T
-
-
-# ---------------------------------------------------------------------------
-# following a path with the generated IK
 
 
 @dataclass
@@ -151,8 +82,9 @@ def choose(cands, ref, arm):
     return k, c[k], bool(ok[k])
 
 
-def follow(mod, arm, targets_world, label, q_ref=None):
-    """Solve every target with one batched ``ik`` call, then walk the path."""
+def follow(mod, arm, targets_world, label, q_ref=None, show=False):
+    """Solve every target with one batched ``ik`` call, then walk the path
+    (``show``: a progress bar over the steps when stderr is a terminal)."""
     T_base = arm.to_base(targets_world)
     poses = arm3d.matrix_to_pose(T_base)
     sol = mod.ik(poses)
@@ -162,7 +94,7 @@ def follow(mod, arm, targets_world, label, q_ref=None):
     tr.singular = np.zeros(N, bool)
     tr.n_valid = sol.valid.sum(axis=1)
     prev = (Q_READY if q_ref is None else np.asarray(q_ref, float)).copy()
-    for k in range(N):
+    for k in bar(range(N), desc=f"simulate: {label}", unit="step", enabled=show):
         idx = np.flatnonzero(sol.valid[k])
         if idx.size == 0:
             tr.missing_steps.append(k)
@@ -223,7 +155,7 @@ Q_PLUS_X = qaxis([0, 1, 0], math.pi / 2)    # tool z along +x
 Q_MINUS_X = qaxis([0, 1, 0], -math.pi / 2)  # tool z along -x
 
 
-def scenario_single(mod, robot, steps):
+def scenario_single(mod, robot, steps, show=False):
     a0 = math.atan2(-0.20, 0.40)
     yaw = lambda psi: qmul(qaxis([0, 0, 1], psi), Q_DOWN)
     segs = [line((0.40, -0.20, 0.25), (0.40, -0.20, 0.45), yaw(a0)),
@@ -233,7 +165,7 @@ def scenario_single(mod, robot, steps):
     P, Q = sample(segs, steps)
     T = frames_from(P, Q)
     arm = Arm(robot)
-    tr = follow(mod, arm, T, "arm1")
+    tr = follow(mod, arm, T, "arm1", show=show)
     objects = [[_box_edges(t) for t in tr.targets]]
     return [tr], P[None], objects
 
@@ -254,7 +186,7 @@ def _ball_path(steps):
 CRADLE = 0.5
 
 
-def scenario_cooperative(mod, robot, steps):
+def scenario_cooperative(mod, robot, steps, show=False):
     C, Qb = _ball_path(steps)
     Rb = arm3d.quat_to_matrix(Qb)
     q1 = qaxis([0, 1, 0], math.pi / 2 - CRADLE)      # tool z = (cos, 0, sin) CRADLE
@@ -263,8 +195,8 @@ def scenario_cooperative(mod, robot, steps):
     z2 = arm3d.quat_to_matrix(q2)[:, 2]
     T1 = frames_from(C - BALL_R * (Rb @ z1), qmul(Qb, q1))
     T2 = frames_from(C - BALL_R * (Rb @ z2), qmul(Qb, q2))
-    tr1 = follow(mod, Arm(robot), T1, "arm1")
-    tr2 = follow(mod, Arm(robot, base=BASE2), T2, "arm2")
+    tr1 = follow(mod, Arm(robot), T1, "arm1", show=show)
+    tr2 = follow(mod, Arm(robot, base=BASE2), T2, "arm2", show=show)
     balls = [_ball_edges(c, R=R) for c, R in zip(C, Rb)]
     return [tr1, tr2], np.stack([T1[:, :3, 3], T2[:, :3, 3], C]), [balls]
 
@@ -274,7 +206,7 @@ def scenario_cooperative(mod, robot, steps):
 TILT = 0.45
 
 
-def scenario_master_slave(mod, robot, steps):
+def scenario_master_slave(mod, robot, steps, show=False):
     c = np.array([0.35, 0.0, 0.50])
     r = 0.12
     start = c + np.array([0, 0, -r])
@@ -286,7 +218,7 @@ def scenario_master_slave(mod, robot, steps):
     P, Q = sample(segs, steps)
     T1 = frames_from(P, Q)
     m = Arm(robot)
-    tr1 = follow(mod, m, T1, "master")
+    tr1 = follow(mod, m, T1, "master", show=show)
     # what the master sends: its tool pose from FK of its chosen joints
     sent = mod.fk_matrix(tr1.q)                        # base 1 = world
     # the slave holds the ball from the far side, below its equator (CRADLE),
@@ -296,7 +228,7 @@ def scenario_master_slave(mod, robot, steps):
     offset = transform(arm3d.quat_to_matrix(qaxis([0, 1, 0], math.pi + a)),
                        BALL_R * (np.array([0.0, 0.0, 1.0]) + u))
     T2 = sent @ offset
-    tr2 = follow(mod, Arm(robot, base=BASE2), T2, "slave")
+    tr2 = follow(mod, Arm(robot, base=BASE2), T2, "slave", show=show)
     centres = sent[:, :3, 3] + BALL_R * sent[:, :3, 2]
     balls = [_ball_edges(cc, R=t[:3, :3]) for cc, t in zip(centres, sent)]
     return [tr1, tr2], np.stack([P, T2[:, :3, 3]]), [balls]
@@ -322,6 +254,7 @@ class SimResult:
     png: Path = None
     gif: Path = None
     seconds: float = 0.0
+    robot: str = ROBOT         # the arm's name
 
     @property
     def worst_pos(self):
@@ -368,94 +301,24 @@ class SimResult:
         return "\n".join(L)
 
 
-def write_csv(res: SimResult, path):
-    with open(path, "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["step", "t"] + res.columns())
-        Q = np.concatenate([t.q for t in res.tracks], axis=1)
-        for k in range(res.steps):
-            w.writerow([k, f"{res.t[k]:.6f}"] + [repr(float(v)) for v in Q[k]])
-
-
-_COLORS = ("C0", "C3")
-
-
-def _scene(res: SimResult):
-    pts = [t.arm.joint_positions(t.q).reshape(-1, 3) for t in res.tracks]
-    pts.append(res.paths.reshape(-1, 3))
-    pts.append(np.array([[0, 0, 0.0]]))
-    return np.concatenate(pts)
-
-
-def _draw_static(ax, res):
-    for p in res.paths:
-        ax.plot(p[:, 0], p[:, 1], p[:, 2], "--", color="0.4", lw=1)
-    for t in res.tracks:
-        b = t.arm.base[:3, 3]
-        ax.scatter([b[0]], [b[1]], [b[2]], marker="s", s=60, color="k")
-
-
-def write_png(res: SimResult, path, snapshots=5):
-    plt = arm3d.pyplot()
-    fig = plt.figure(figsize=(7, 6))
-    ax = fig.add_subplot(projection="3d")
-    _draw_static(ax, res)
-    ks = np.linspace(0, res.steps - 1, snapshots).round().astype(int)
-    for i, k in enumerate(ks):
-        a = 0.25 + 0.75 * i / max(1, len(ks) - 1)
-        for t, c in zip(res.tracks, _COLORS):
-            arm3d.draw_arm(ax, t.arm.joint_positions(t.q[k]), color=c, alpha=a,
-                           label=t.label if i == len(ks) - 1 else None)
-        for obj in res.objects:
-            o = obj[k]
-            ax.plot(o[:, 0], o[:, 1], o[:, 2], color="C2", alpha=a, lw=1)
-    arm3d.set_equal(ax, _scene(res))
-    ax.legend(loc="upper left", fontsize=8)
-    ax.set_title(f"{res.kind}: {ROBOT}, {res.steps} steps, worst pose error "
-                 f"{res.worst_pos:.1e} m / {res.worst_rot:.1e} rad\n"
-                 f"branch switches: {len(res.switches)}, singular-flag changes: "
-                 f"{len(res.singular_events)}", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
-
-
-def write_gif(res: SimResult, path, frames=36, fps=12):
-    plt = arm3d.pyplot()
-    from matplotlib.animation import FuncAnimation, PillowWriter
-    fig = plt.figure(figsize=(5, 4.5))
-    ax = fig.add_subplot(projection="3d")
-    _draw_static(ax, res)
-    arm3d.set_equal(ax, _scene(res))
-    ks = np.unique(np.linspace(0, res.steps - 1, min(frames, res.steps)).round().astype(int))
-    arms = [arm3d.draw_arm(ax, t.arm.joint_positions(t.q[0]), color=c)
-            for t, c in zip(res.tracks, _COLORS)]
-    objs = [ax.plot(*o[0].T, color="C2", lw=1)[0] for o in res.objects]
-    title = ax.set_title("", fontsize=9)
-
-    def update(k):
-        for line_, t in zip(arms, res.tracks):
-            p = t.arm.joint_positions(t.q[k])
-            line_.set_data_3d(p[:, 0], p[:, 1], p[:, 2])
-        for line_, o in zip(objs, res.objects):
-            line_.set_data_3d(o[k][:, 0], o[k][:, 1], o[k][:, 2])
-        title.set_text(f"{res.kind}  t = {res.t[k]:.2f} s  (step {k})")
-        return arms + objs + [title]
-
-    anim = FuncAnimation(fig, update, frames=list(ks), blit=False)
-    anim.save(str(path), writer=PillowWriter(fps=fps))
-    plt.close(fig)
-
-
-def run(kind, out_dir="sim", steps=200, frames=36, generated=None, write=True) -> SimResult:
+def run(kind, out_dir="sim", steps=200, frames=36, generated=None, write=True, robot=ROBOT,
+        progress=None) -> SimResult:
+    """One experiment with ``robot`` (a Robot or a spec; the paths are sized for
+    the TX60), its solver generated afresh unless ``generated`` holds it;
+    ``progress`` as in :func:`derive.generate` (and bars over the steps and
+    the GIF frames)."""
     if kind not in SCENARIOS:
         raise ValueError(f"unknown simulation {kind!r} (one of {', '.join(KINDS)})")
     t0 = time.perf_counter()
-    gen = genmod.cached(ROBOT, generated)
+    gen = genmod.cached(robot, generated, progress)
     mod = gen.module()
-    tracks, paths, objects = SCENARIOS[kind](mod, gen.robot, steps)
+    if not hasattr(mod, "ik"):
+        from ..robot import RobotError, printable
+        raise RobotError(printable(gen.robot.name, 80), "", "no IK was generated for this robot")
+    show = progress is not None
+    tracks, paths, objects = SCENARIOS[kind](mod, gen.robot, steps, show=show)
     res = SimResult(kind, len(tracks[0].q), np.linspace(0, DURATION, len(tracks[0].q)),
-                    tracks, paths, objects)
+                    tracks, paths, objects, robot=gen.robot.name)
     if write:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
@@ -463,7 +326,7 @@ def run(kind, out_dir="sim", steps=200, frames=36, generated=None, write=True) -
         res.csv, res.png, res.gif = out / f"{stem}.csv", out / f"{stem}.png", out / f"{stem}.gif"
         write_csv(res, res.csv)
         write_png(res, res.png)
-        write_gif(res, res.gif, frames=frames)
+        write_gif(res, res.gif, frames=frames, show=show)
     res.seconds = time.perf_counter() - t0
     return res
 
@@ -471,22 +334,27 @@ def run(kind, out_dir="sim", steps=200, frames=36, generated=None, write=True) -
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     ap = ArgumentParser(prog="derive simulate",
-                                 description="The seed's section 6.1 simulations with the "
-                                             "generated staubli_tx60 solvers")
+                        description="The seed's section 6.1 simulations with generated solvers "
+                                    "(the paths are sized for the TX60, the default arm)")
     ap.add_argument("kind", choices=KINDS + ("all",))
+    add_robot_arguments(ap, default=ROBOT)
     ap.add_argument("--out", default="sim", help="output directory (default: sim)")
     ap.add_argument("--steps", type=int, default=200, help="path samples (default: 200)")
     ap.add_argument("--frames", type=int, default=36, help="GIF frames (default: 36)")
     ap.add_argument("--generated", default=None,
-                    help="use DIR/staubli_tx60/staubli_tx60.py already generated there "
+                    help="use DIR/NAME/NAME.py already generated there "
                          "(default: generate afresh into a temporary directory)")
+    add_quiet(ap)
     args = ap.parse_args(argv)
     if args.steps < 2:
         ap.error("--steps must be at least 2")
+    robot = load_robot(args)
+    progress = stderr_lines(args.quiet)
     kinds = KINDS if args.kind == "all" else (args.kind,)
     bad = False
     for k in kinds:
-        res = run(k, args.out, args.steps, args.frames, args.generated)
+        res = run(k, args.out, args.steps, args.frames, args.generated, robot=robot,
+                  progress=progress)
         print(res.report())
         bad |= any(t.missing_steps for t in res.tracks)
     return 1 if bad else 0
