@@ -43,8 +43,9 @@ __all__ = ["robot", "robot_from_axes", "fk", "ik", "generate", "explain", "avail
            "regenerate_command", "Derivation", "IKDerivation", "GeneratedFiles", "inline",
            "FK_FORMS", "IK_FORMS", "EMIT_KINDS"]
 
-#: What :func:`generate` can write: ``code`` (NumPy module, C header and source), ``latex``.
-EMIT_KINDS = ("code", "latex")
+#: What :func:`generate` can write: ``code`` (NumPy module, C header and source), ``latex``
+#: (the derivation as a document), ``listing`` (with it, the programs as an appendix).
+EMIT_KINDS = ("code", "latex", "listing")
 
 RobotLike = Union[Robot, str, Path]
 Progress = Optional[Callable[[str], None]]
@@ -368,7 +369,7 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
     emit = tuple(e.strip() for e in emit if e.strip())
     unknown = sorted(set(emit) - set(EMIT_KINDS))
     if unknown:
-        raise RobotError("--emit", "", f"unknown value(s) {', '.join(unknown)} (expected code, latex)")
+        raise RobotError("--emit", "", f"unknown value(s) {', '.join(unknown)} (expected code, latex, listing)")
     check_out(out)  # before the derivation, not after it
     r = _robot(robot)
     shown = printable(r.name, 80)
@@ -418,9 +419,9 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
     if "code" in emit:
         paths += write_robot(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
                              command=list(command))
-    if "latex" in emit:
+    if "latex" in emit or "listing" in emit:
         paths.append(write_latex(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
-                                 command=list(command)))
+                                 command=list(command), listing="listing" in emit))
     _stage(progress, f"wrote {', '.join(printable(p) for p in paths)}", t)
     counts = {f"fk_{f}": count_program(p) for f, p in programs.items()}
     counts.update({f"ik_{f}": count_program(p) for f, p in ik_programs.items()})

@@ -27,7 +27,8 @@ def _parser():
     p.add_argument("--explain", action="store_true",
                    help="print the axis structure and the IK plan (subproblems, tolerances) and stop")
     p.add_argument("--emit", default="code",
-                   help="comma-separated outputs: code (NumPy and C, the default), latex")
+                   help="comma-separated outputs: code (NumPy and C, the default), latex (the derivation "
+                        "as a document), listing (with latex: the programs as an appendix)")
     p.add_argument("--no-ik", action="store_true", help="generate forward kinematics only")
     add_quiet(p)
     return p
