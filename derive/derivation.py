@@ -109,8 +109,17 @@ class Derivation:
         return count_program(self.program)
 
     def latex(self) -> str:
-        """The program as LaTeX: an ``align*`` environment, one line per
-        assignment and per output."""
+        """The forward kinematics as a reader wants it (what ``--emit latex``
+        typesets for this formulation): the chain, each factor in ``c_i, s_i``
+        or half angles, the named partial products and the pose in closed form;
+        a LaTeX section without preamble (needs amsmath).  The generated
+        program itself is :meth:`listing`."""
+        from .printers.latex_doc import fk_document
+        return fk_document(self.robot, self.form, self.symbolic)
+
+    def listing(self) -> str:
+        """The generated program as LaTeX: an ``align*`` environment, one line
+        per assignment and per output."""
         from .printers import latex as lx
         return _latex_block(lx.statement_lines(self.program.statements) + lx.outputs_lines(self.program))
 
@@ -158,8 +167,18 @@ class IKDerivation:
         return self.plan.explain() + "\n" + explain_generated()
 
     def latex(self) -> str:
-        """The derivation step by step as LaTeX: per step a ``\\subsection*``
-        title and an ``align*`` environment of its statements (before CSE)."""
+        """The inverse kinematics step by step as a reader wants it (what
+        ``--emit latex`` typesets): each subproblem's equation with its
+        parameters, the closed-form solution and its branches, the singular
+        cases; a LaTeX section without preamble.  The generated program's
+        steps are :meth:`listing`."""
+        from .printers.latex_doc import ik_document
+        return ik_document(self.robot, self.form, self.symbolic, self.program)
+
+    def listing(self) -> str:
+        """The generated program step by step as LaTeX: per step a
+        ``\\subsection*`` title and an ``align*`` environment of its
+        statements (before CSE)."""
         from .printers import latex as lx
         out = []
         for title, stmts in getattr(self.program, "steps", []):

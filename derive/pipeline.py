@@ -294,9 +294,9 @@ def explain(robot: RobotLike) -> tuple:
     geometry = ("geometry as written (--exact-geometry): no round-off snapped"
                 if "--exact-geometry" in r.load_args else explain_geometry(r))
     try:
-        return geometry + "\n" + plan(r).explain() + "\n" + explain_generated(), True
+        return plan(r).explain() + "\n" + geometry + "\n" + explain_generated(), True
     except RobotError as e:
-        return geometry + "\n" + analyse(r).describe() + f"\nno IK plan: {e}", False
+        return analyse(r).describe() + f"\nno IK plan: {e}\n" + geometry, False
 
 
 # ---------------------------------------------------------------------------

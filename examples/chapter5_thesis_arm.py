@@ -31,7 +31,7 @@ for label, e in zip(("x", "y", "z", "qw", "qx", "qy", "qz"), d.pose):
     print(f"{label} = {e}")
 (out / "pose_dualquat.txt").write_text("".join(f"{sp.sstr(e)}\n" for e in d.pose))
 
-# 3. the same as LaTeX: the program the C and NumPy code are printed from
+# 3. the same as LaTeX: the chain, its factors and the pose, as --emit latex typesets them
 tex = d.latex()
 print(tex)
 (out / "fk_dualquat.tex").write_text(tex)

@@ -6,6 +6,7 @@ and ``derive.generate`` against what the command line writes."""
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -87,10 +88,14 @@ def test_counts_are_those_of_the_emitted_c(tmp_path):
         assert files.counts[f"fk_{form}"].line() == c.line()
 
 
-def test_latex_is_one_align_environment():
-    text = derive.fk("thesis_arm", "dualquat", symbolic=True).latex()
-    assert text.startswith("\\begin{align*}") and text.rstrip().endswith("\\end{align*}")
-    assert "l_{0}" in text and "q_{1}" in text
+def test_latex_is_the_readable_fk_and_listing_the_program():
+    d = derive.fk("thesis_arm", "dualquat", symbolic=True)
+    text = d.latex()
+    assert "\\begin{align" in text and "l_{0}" in text
+    assert not re.search(r"\bu_\{?\d", text), "temporaries in the readable FK"
+    listing = d.listing()
+    assert listing.startswith("\\begin{align*}") and listing.rstrip().endswith("\\end{align*}")
+    assert "l_{0}" in listing and "q_{1}" in listing
 
 
 def test_ik_is_what_the_command_line_generates(capsys):
@@ -110,7 +115,8 @@ def test_ik_is_what_the_command_line_generates(capsys):
     py = (ref.REPO / "generated" / "ur5" / "ur5.py").read_text().splitlines()
     i = next(k for k, line in enumerate(py) if line.startswith("def _ik_poe("))
     assert py[i - 1].strip() == f"# ops: {s.counts.line()}"
-    assert "\\subsection*" in s.latex() and "\\begin{align*}" in s.latex()
+    assert "\\subsection*" in s.listing() and "\\begin{align*}" in s.listing()
+    assert "atan2" in s.latex() or "operatorname{atan2}" in s.latex()
 
 
 def test_ik_of_an_arm_without_a_plan_says_why():

@@ -63,7 +63,7 @@ def test_chapter5_thesis_arm(tmp_path):
             got = np.array(f(qv, lengths), dtype=float)
             ref.assert_poses_close(got[None], r.fk(qv[None]), 1e-12, "thesis_arm", q=qv[None])
     tex = (tmp_path / "fk_dualquat.tex").read_text()
-    assert tex.startswith("\\begin{align*}") and tex in out
+    assert "\\begin{align" in tex and tex.strip() in out
     assert all(f"l_{{{i}}}" in tex for i in range(3))
     # the numeric counts are those of the emitted C (generated/ is checked in and golden)
     rows = count_rows(out, 2)
