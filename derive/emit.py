@@ -12,6 +12,7 @@ from . import __version__
 from .opcount import count_program
 from .printers.c import CPrinter
 from .printers.numpy import NumpyPrinter
+from .printers.pyscalar import MathPrinter
 from .printers import text as tx
 from .program import Output, Program
 from .robot import RobotError
@@ -137,6 +138,17 @@ def _numpy_function(program: Program, batch_from: str, extra_args=()):
                 batch_shape=f"{batch_from}.shape[:-1]", ops=counts.line())
 
 
+def _scalar_function(program: Program, extra_args=()):
+    """The one-pose twin of :func:`_numpy_function`: Python floats in, a list out
+    (the same layout as the array function's last axis)."""
+    pr = MathPrinter()
+    args = [s.name for arr, syms in program.inputs if arr != "p" for s in syms] + list(extra_args)
+    body = pr.lines(program)
+    values = [pr.expr(e) for o in program.outputs for e in o.exprs]
+    return dict(name=program.name, args=", ".join(args), doc=program.doc, body=body,
+                returns=values, ops=count_program(program).line())
+
+
 def _c_body(program: Program):
     """Body lines with inputs read from their arrays (q[i], pose[i], p[i]), and counts."""
     names = {s: f"{arr}[{i}]" for arr, syms in program.inputs for i, s in enumerate(syms)}
@@ -221,7 +233,7 @@ def _ik_context(robot, ik_programs):
                 position_limit=repr(position_limit(robot)),
                 position_factor=POSITION_LIMIT_TEXT,
                 norm2_tol=repr(QUAT_NORM2_TOL), q_slice=sl(0), flag_slice=sl(1), ok_slice=sl(2),
-                bad_slice=sl(3), functions=[_c_ik_function(p, robot) for p in ik_programs.values()])
+                bad_slice=sl(3), q_start=offs[0], bad_start=offs[3], functions=[_c_ik_function(p, robot) for p in ik_programs.values()])
 
 
 def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_programs=None,
@@ -277,6 +289,9 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
     ctx["banner_py"] = '"""' + "\n".join(tx.py_docstring(line) for line in
                                           banner_lines(robot, f"NumPy {what}", command)) + '\n"""'
     ctx["functions"] = py_funcs + extra_py
+    pnames = [p["name"] for p in params]
+    ctx["scalar_fk"] = [_scalar_function(programs[f], pnames) for f in forms]
+    ctx["scalar_ik"] = [_scalar_function(p, pnames) for p in (ik_programs or {}).values()]
     files = {}
     files[f"{robot.c_name}.py"] = env.get_template("numpy/module.py.j2").render(**ctx)
     c_funcs = [_c_function(programs[f], robot, symbolic) for f in forms]

@@ -545,7 +545,7 @@ def _structural(node) -> bool:
     return False
 
 
-PY_SELECT = frozenset({"maximum", "minimum", "abs", "copysign"})
+PY_SELECT = frozenset({"maximum", "minimum", "_maximum", "_minimum", "abs", "copysign"})
 
 
 def count_ops_python(fn: ast.AST) -> dict:

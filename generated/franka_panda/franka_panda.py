@@ -4,6 +4,7 @@ conventions: pose (x, y, z, qw, qx, qy, qz), Hamilton quaternion w first, qw >= 
 each function is preceded by its exact operation counts (the operators in its body).
 """
 import collections
+import math
 
 import numpy as np
 
@@ -525,7 +526,465 @@ def _pose_matrix(pose):
     return out
 
 
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=2
+def _maximum(a, b):
+    """np.maximum of two floats: NaN when either is NaN (Python's max is not)."""
+    return a if a >= b else b if b >= a else math.nan
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=2
+def _minimum(a, b):
+    """np.minimum of two floats: NaN when either is NaN."""
+    return a if a <= b else b if b <= a else math.nan
+
+
+# ops: mul=100 add=71 neg=30 div=8 sqrt=4 trig=14 (sin=7 cos=7) cmp=5
+def _fk_dh_1(q1, q2, q3, q4, q5, q6, q7):
+    """forward kinematics, dh formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    c1 = math.cos(q1)
+    s1 = math.sin(q1)
+    c2 = math.cos(q2)
+    s2 = math.sin(q2)
+    c3 = math.cos(q3)
+    s3 = math.sin(q3)
+    c4 = math.cos(q4)
+    s4 = math.sin(q4)
+    c5 = math.cos(q5)
+    s5 = math.sin(q5)
+    c6 = math.cos(q6)
+    s6 = math.sin(q6)
+    c7 = math.cos(q7)
+    s7 = math.sin(q7)
+    u0 = c6*c7
+    u1 = -(c6*s7)
+    u2 = 0.088*c6 + 0.107*s6
+    u3 = c7*s6
+    u4 = -(s6*s7)
+    u5 = 0.088*s6 - 0.107*c6
+    u6 = -(c5*u0) - s5*s7
+    u7 = -(c5*u1) - c7*s5
+    u8 = -(c5*s6)
+    u9 = -(c5*u2)
+    u10 = c5*s7 - s5*u0
+    u11 = c5*c7 - s5*u1
+    u12 = -(s5*s6)
+    u13 = -(s5*u2)
+    u14 = u5 + 0.384
+    u15 = -(c4*u6) - s4*u3
+    u16 = -(c4*u7) - s4*u4
+    u17 = c6*s4 - c4*u8
+    u18 = -(c4*u9) - 0.0825*c4 - s4*u14
+    u19 = c4*u3 - s4*u6
+    u20 = c4*u4 - s4*u7
+    u21 = -(c4*c6) - s4*u8
+    u22 = c4*u14 - s4*u9 - 0.0825*s4
+    u23 = c3*u15 + s3*u10
+    u24 = c3*u16 + s3*u11
+    u25 = c3*u17 + s3*u12
+    u26 = c3*u18 + 0.0825*c3 + s3*u13
+    u27 = s3*u15 - c3*u10
+    u28 = s3*u16 - c3*u11
+    u29 = s3*u17 - c3*u12
+    u30 = s3*u18 + 0.0825*s3 - c3*u13
+    u31 = u22 + 0.316
+    u32 = -(c2*u23) - s2*u19
+    u33 = -(c2*u24) - s2*u20
+    u34 = -(c2*u25) - s2*u21
+    u35 = -(c2*u26) - s2*u31
+    u36 = c2*u19 - s2*u23
+    u37 = c2*u20 - s2*u24
+    u38 = c2*u21 - s2*u25
+    u39 = c2*u31 - s2*u26
+    u40 = c1*u32 + s1*u27
+    u41 = c1*u33 + s1*u28
+    u42 = c1*u34 + s1*u29
+    u43 = c1*u35 + s1*u30
+    u44 = s1*u32 - c1*u27
+    u45 = s1*u33 - c1*u28
+    u46 = s1*u34 - c1*u29
+    u47 = s1*u35 - c1*u30
+    u48 = u39 + 0.333
+    if u38 - u40 - u45 > 0.0:
+        w4 = 0.5/math.sqrt(u38 + 1.0 - u40 - u45)
+        w0 = 0.25/w4
+        w1 = w4*(u37 + u46)
+        w2 = w4*(-u36 - u42)
+        w3 = w4*(u41 - u44)
+    elif (-u40 > u38) and (-u40 > -u45):
+        w5 = 0.5/math.sqrt(u45 + 1.0 - u38 - u40)
+        w0 = w5*(u37 + u46)
+        w1 = 0.25/w5
+        w2 = w5*(-u41 - u44)
+        w3 = w5*(u36 - u42)
+    elif -u45 > u38:
+        w6 = 0.5/math.sqrt(u40 + 1.0 - u38 - u45)
+        w0 = w6*(-u36 - u42)
+        w1 = w6*(-u41 - u44)
+        w2 = 0.25/w6
+        w3 = w6*(u37 - u46)
+    else:
+        w7 = 0.5/math.sqrt(u38 + u40 + u45 + 1.0)
+        w0 = w7*(u41 - u44)
+        w1 = w7*(u36 - u42)
+        w2 = w7*(u37 - u46)
+        w3 = 0.25/w7
+    if w0 < 0.0:
+        w8 = -w0
+        w9 = -w1
+        w10 = -w2
+        w11 = -w3
+    else:
+        w8 = w0
+        w9 = w1
+        w10 = w2
+        w11 = w3
+    return [
+        -u43,
+        -u47,
+        u48,
+        w8,
+        w9,
+        w10,
+        w11,
+    ]
+
+
+# ops: mul=92 add=70 neg=14 div=8 sqrt=4 trig=14 (sin=7 cos=7) cmp=5
+def _fk_poe_1(q1, q2, q3, q4, q5, q6, q7):
+    """forward kinematics, poe formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    c1 = math.cos(q1)
+    s1 = math.sin(q1)
+    c2 = math.cos(q2)
+    s2 = math.sin(q2)
+    c3 = math.cos(q3)
+    s3 = math.sin(q3)
+    c4 = math.cos(q4)
+    s4 = math.sin(q4)
+    c5 = math.cos(q5)
+    s5 = math.sin(q5)
+    c6 = math.cos(q6)
+    s6 = math.sin(q6)
+    c7 = math.cos(q7)
+    s7 = math.sin(q7)
+    u0 = c1*c2
+    u1 = c1*s2
+    u2 = c2*s1
+    u3 = s1*s2
+    u4 = c3*u0 - s1*s3
+    u5 = -(c3*s1) - s3*u0
+    u6 = c1*s3 + c3*u2
+    u7 = c1*c3 - s3*u2
+    u8 = -(c3*s2)
+    u9 = s2*s3
+    u10 = 0.316*u1 + 0.0825*u4
+    u11 = 0.316*u3 + 0.0825*u6
+    u12 = 0.316*c2 + 0.0825*u8 + 0.333
+    u13 = c4*u4 + s4*u1
+    u14 = c4*u1 - s4*u4
+    u15 = c4*u6 + s4*u3
+    u16 = c4*u3 - s4*u6
+    u17 = c2*s4 + c4*u8
+    u18 = c2*c4 - s4*u8
+    u19 = u10 + 0.384*u14 - 0.0825*u13
+    u20 = u11 + 0.384*u16 - 0.0825*u15
+    u21 = u12 + 0.384*u18 - 0.0825*u17
+    u22 = c5*u13 + s5*u5
+    u23 = c5*u5 - s5*u13
+    u24 = c5*u15 + s5*u7
+    u25 = c5*u7 - s5*u15
+    u26 = c5*u17 + s5*u9
+    u27 = c5*u9 - s5*u17
+    u28 = c6*u22 + s6*u14
+    u29 = c6*u14 - s6*u22
+    u30 = c6*u24 + s6*u16
+    u31 = c6*u16 - s6*u24
+    u32 = c6*u26 + s6*u18
+    u33 = c6*u18 - s6*u26
+    u34 = u19 + 0.088*u28
+    u35 = u20 + 0.088*u30
+    u36 = u21 + 0.088*u32
+    u37 = c7*u28 - s7*u23
+    u38 = c7*u23 + s7*u28
+    u39 = c7*u30 - s7*u25
+    u40 = c7*u25 + s7*u30
+    u41 = c7*u32 - s7*u27
+    u42 = c7*u27 + s7*u32
+    u43 = u34 - 0.107*u29
+    u44 = u35 - 0.107*u31
+    u45 = u36 - 0.107*u33
+    if u37 - u33 - u40 > 0.0:
+        w4 = 0.5/math.sqrt(u37 + 1.0 - u33 - u40)
+        w0 = 0.25/w4
+        w1 = w4*(u31 - u42)
+        w2 = w4*(-u29 - u41)
+        w3 = w4*(u38 + u39)
+    elif (u37 > -u33) and (u37 > -u40):
+        w5 = 0.5/math.sqrt(u33 + u37 + u40 + 1.0)
+        w0 = w5*(u31 - u42)
+        w1 = 0.25/w5
+        w2 = w5*(u39 - u38)
+        w3 = w5*(u41 - u29)
+    elif -u40 > -u33:
+        w6 = 0.5/math.sqrt(u33 + 1.0 - u37 - u40)
+        w0 = w6*(-u29 - u41)
+        w1 = w6*(u39 - u38)
+        w2 = 0.25/w6
+        w3 = w6*(-u31 - u42)
+    else:
+        w7 = 0.5/math.sqrt(u40 + 1.0 - u33 - u37)
+        w0 = w7*(u38 + u39)
+        w1 = w7*(u41 - u29)
+        w2 = w7*(-u31 - u42)
+        w3 = 0.25/w7
+    if w0 < 0.0:
+        w8 = -w0
+        w9 = -w1
+        w10 = -w2
+        w11 = -w3
+    else:
+        w8 = w0
+        w9 = w1
+        w10 = w2
+        w11 = w3
+    return [
+        u43,
+        u44,
+        u45,
+        w8,
+        w9,
+        w10,
+        w11,
+    ]
+
+
+# ops: mul=122 add=52 neg=7 div=0 sqrt=0 trig=14 (sin=7 cos=7) cmp=1
+def _fk_quaternion_1(q1, q2, q3, q4, q5, q6, q7):
+    """forward kinematics, quaternion formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    hq6 = 0.5*q6
+    ch6 = math.cos(hq6)
+    t0 = ch6*ch6
+    sh6 = math.sin(hq6)
+    t1 = sh6*sh6
+    t2 = ch6*sh6
+    hq5 = 0.5*q5
+    ch5 = math.cos(hq5)
+    t3 = ch5*ch5
+    sh5 = math.sin(hq5)
+    t4 = sh5*sh5
+    hq4 = 0.5*q4
+    sh4 = math.sin(hq4)
+    t5 = sh4*sh4
+    ch4 = math.cos(hq4)
+    t6 = ch4*ch4
+    t7 = 2.0*ch4*sh4
+    hq3 = 0.5*q3
+    sh3 = math.sin(hq3)
+    t8 = sh3*sh3
+    ch3 = math.cos(hq3)
+    t9 = ch3*ch3
+    t10 = 2.0*ch3*sh3
+    hq2 = 0.5*q2
+    ch2 = math.cos(hq2)
+    t11 = ch2*ch2
+    sh2 = math.sin(hq2)
+    t12 = sh2*sh2
+    t13 = 2.0*ch2*sh2
+    hq1 = 0.5*q1
+    sh1 = math.sin(hq1)
+    t14 = sh1*sh1
+    ch1 = math.cos(hq1)
+    t15 = ch1*ch1
+    t16 = 2.0*ch1*sh1
+    hq7 = 0.5*q7
+    ch7 = math.cos(hq7)
+    sh7 = math.sin(hq7)
+    u0 = -(0.107*ch7*ch7) - 0.107*sh7*sh7
+    u1 = -(sh6*sh7)
+    u2 = ch6*ch7
+    u3 = -(ch6*sh7)
+    u4 = ch7*sh6
+    u5 = 0.088*t0 - 0.088*t1 - 2.0*t2*u0
+    u6 = t0*u0 + 0.176*t2 - t1*u0
+    u7 = ch5*u1 - sh5*u4
+    u8 = ch5*u2 - sh5*u3
+    u9 = ch5*u3 + sh5*u2
+    u10 = ch5*u4 + sh5*u1
+    u11 = t3*u5 - t4*u5
+    u12 = 2.0*ch5*sh5*u5
+    u13 = t3*u6 + t4*u6
+    u14 = u11 - 0.0825
+    u15 = u13 + 0.384
+    u16 = ch4*u7 + sh4*u9
+    u17 = ch4*u8 - sh4*u10
+    u18 = ch4*u9 - sh4*u7
+    u19 = ch4*u10 + sh4*u8
+    u20 = t6*u14 - t5*u14 - t7*u15
+    u21 = t5*u12 + t6*u12
+    u22 = t6*u15 + t7*u14 - t5*u15
+    u23 = u20 + 0.0825
+    u24 = u22 + 0.316
+    u25 = ch3*u16 - sh3*u19
+    u26 = ch3*u17 - sh3*u18
+    u27 = ch3*u18 + sh3*u17
+    u28 = ch3*u19 + sh3*u16
+    u29 = t9*u23 - t10*u21 - t8*u23
+    u30 = t10*u23 + t9*u21 - t8*u21
+    u31 = t8*u24 + t9*u24
+    u32 = ch2*u25 - sh2*u27
+    u33 = ch2*u26 + sh2*u28
+    u34 = ch2*u27 + sh2*u25
+    u35 = ch2*u28 - sh2*u26
+    u36 = t11*u29 + t13*u31 - t12*u29
+    u37 = t11*u30 + t12*u30
+    u38 = t11*u31 - t12*u31 - t13*u29
+    u39 = ch1*u32 - sh1*u35
+    u40 = ch1*u33 - sh1*u34
+    u41 = ch1*u34 + sh1*u33
+    u42 = ch1*u35 + sh1*u32
+    u43 = t15*u36 - t14*u36 - t16*u37
+    u44 = t15*u37 + t16*u36 - t14*u37
+    u45 = t14*u38 + t15*u38
+    u46 = u45 + 0.333
+    if u39 < 0.0:
+        w0 = -u39
+        w1 = -u40
+        w2 = -u41
+        w3 = -u42
+    else:
+        w0 = u39
+        w1 = u40
+        w2 = u41
+        w3 = u42
+    return [
+        u43,
+        u44,
+        u46,
+        w0,
+        w1,
+        w2,
+        w3,
+    ]
+
+
+# ops: mul=85 add=53 neg=6 div=0 sqrt=0 trig=14 (sin=7 cos=7) cmp=1
+def _fk_dualquat_1(q1, q2, q3, q4, q5, q6, q7):
+    """forward kinematics, dualquat formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    hq1 = 0.5*q1
+    ch1 = math.cos(hq1)
+    sh1 = math.sin(hq1)
+    hq2 = 0.5*q2
+    ch2 = math.cos(hq2)
+    sh2 = math.sin(hq2)
+    hq3 = 0.5*q3
+    ch3 = math.cos(hq3)
+    sh3 = math.sin(hq3)
+    hq4 = 0.5*q4
+    ch4 = math.cos(hq4)
+    sh4 = math.sin(hq4)
+    hq5 = 0.5*q5
+    ch5 = math.cos(hq5)
+    sh5 = math.sin(hq5)
+    hq6 = 0.5*q6
+    ch6 = math.cos(hq6)
+    sh6 = math.sin(hq6)
+    hq7 = 0.5*q7
+    ch7 = math.cos(hq7)
+    sh7 = math.sin(hq7)
+    c6 = (ch6 + sh6)*(ch6 - sh6)
+    cs6 = ch6*sh6
+    s6 = cs6 + cs6
+    c5 = (ch5 + sh5)*(ch5 - sh5)
+    cs5 = ch5*sh5
+    s5 = cs5 + cs5
+    c4 = (ch4 + sh4)*(ch4 - sh4)
+    cs4 = ch4*sh4
+    s4 = cs4 + cs4
+    c3 = (ch3 + sh3)*(ch3 - sh3)
+    cs3 = ch3*sh3
+    s3 = cs3 + cs3
+    c2 = (ch2 + sh2)*(ch2 - sh2)
+    cs2 = ch2*sh2
+    s2 = cs2 + cs2
+    c1 = (ch1 + sh1)*(ch1 - sh1)
+    cs1 = ch1*sh1
+    s1 = cs1 + cs1
+    u0 = -(sh6*sh7)
+    u1 = ch6*ch7
+    u2 = -(ch6*sh7)
+    u3 = ch7*sh6
+    u4 = ch5*u0 - sh5*u3
+    u5 = ch5*u1 - sh5*u2
+    u6 = ch5*u2 + sh5*u1
+    u7 = ch5*u3 + sh5*u0
+    u8 = ch4*u4 + sh4*u6
+    u9 = ch4*u5 - sh4*u7
+    u10 = ch4*u6 - sh4*u4
+    u11 = ch4*u7 + sh4*u5
+    u12 = ch3*u8 - sh3*u11
+    u13 = ch3*u9 - sh3*u10
+    u14 = ch3*u10 + sh3*u9
+    u15 = ch3*u11 + sh3*u8
+    u16 = ch2*u12 - sh2*u14
+    u17 = ch2*u13 + sh2*u15
+    u18 = ch2*u14 + sh2*u12
+    u19 = ch2*u15 - sh2*u13
+    u20 = ch1*u16 - sh1*u19
+    u21 = ch1*u17 - sh1*u18
+    u22 = ch1*u18 + sh1*u17
+    u23 = ch1*u19 + sh1*u16
+    u24 = 0.088*c6 + 0.107*s6
+    u25 = 0.088*s6 - 0.107*c6
+    u26 = c5*u24
+    u27 = s5*u24
+    u28 = u26 - 0.0825
+    u29 = u25 + 0.384
+    u30 = c4*u28 - s4*u29
+    u31 = c4*u29 + s4*u28
+    u32 = u30 + 0.0825
+    u33 = u31 + 0.316
+    u34 = c3*u32 - s3*u27
+    u35 = c3*u27 + s3*u32
+    u36 = c2*u34 + s2*u33
+    u37 = c2*u33 - s2*u34
+    u38 = c1*u36 - s1*u35
+    u39 = c1*u35 + s1*u36
+    u40 = u37 + 0.333
+    if u20 < 0.0:
+        w0 = -u20
+        w1 = -u21
+        w2 = -u22
+        w3 = -u23
+    else:
+        w0 = u20
+        w1 = u21
+        w2 = u22
+        w3 = u23
+    return [
+        u38,
+        u39,
+        u40,
+        w0,
+        w1,
+        w2,
+        w3,
+    ]
+
+
+#: Batches longer than this are evaluated this many at a time (bounded memory,
+#: intermediates that stay in cache).
+_CHUNK = 2048
+#: What the one-point functions raise where the array functions give NaN/inf.
+_MATH_ERRORS = (ValueError, ZeroDivisionError, OverflowError)
+
+
+# ops: mul=0 add=1 neg=0 div=0 sqrt=0 trig=0
+def _chunks(n):
+    """Slices of _CHUNK items covering range(n)."""
+    return [slice(i, i + _CHUNK) for i in range(0, n, _CHUNK)]
+
+
 _FK = {"dh": _fk_dh, "poe": _fk_poe, "quaternion": _fk_quaternion, "dualquat": _fk_dualquat}
+_FK1 = {"dh": _fk_dh_1, "poe": _fk_poe_1, "quaternion": _fk_quaternion_1, "dualquat": _fk_dualquat_1}
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0
@@ -544,12 +1003,25 @@ def _form(form):
     return form
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls the formulation's function)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls the formulation's one-point or array function, per _CHUNK joint vectors)
 def fk(q, form=None):
     """Tool pose (..., 7) = (x, y, z, qw, qx, qy, qz), qw >= 0, for joints q (..., 7)."""
     q = _joints(q)
+    form = _form(form)
+    if q.ndim == 1:
+        try:
+            return np.array(_FK1[form](*q.tolist()))
+        except _MATH_ERRORS:
+            pass
+    n = math.prod(q.shape[:-1])
     with np.errstate(all="ignore"):
-        return _FK[_form(form)](q)
+        if n <= _CHUNK:
+            return _FK[form](q)
+        flat = q.reshape(n, N_JOINTS)
+        out = np.empty((n, 7))
+        for s in _chunks(n):
+            out[s] = _FK[form](flat[s])
+    return out.reshape(q.shape[:-1] + (7,))
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls fk and pose_to_matrix)

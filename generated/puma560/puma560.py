@@ -4,6 +4,7 @@ conventions: pose (x, y, z, qw, qx, qy, qz), Hamilton quaternion w first, qw >= 
 each function is preceded by its exact operation counts (the operators in its body).
 """
 import collections
+import math
 
 import numpy as np
 
@@ -3147,7 +3148,2998 @@ def _ik_dualquat(pose):
     return out
 
 
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=2
+def _maximum(a, b):
+    """np.maximum of two floats: NaN when either is NaN (Python's max is not)."""
+    return a if a >= b else b if b >= a else math.nan
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=2
+def _minimum(a, b):
+    """np.minimum of two floats: NaN when either is NaN."""
+    return a if a <= b else b if b <= a else math.nan
+
+
+# ops: mul=76 add=57 neg=8 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
+def _fk_dh_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, dh formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    c1 = math.cos(q1)
+    s1 = math.sin(q1)
+    c2 = math.cos(q2)
+    s2 = math.sin(q2)
+    c3 = math.cos(q3)
+    s3 = math.sin(q3)
+    c4 = math.cos(q4)
+    s4 = math.sin(q4)
+    c5 = math.cos(q5)
+    s5 = math.sin(q5)
+    c6 = math.cos(q6)
+    s6 = math.sin(q6)
+    u0 = c5*c6
+    u1 = -(c5*s6)
+    u2 = c6*s5
+    u3 = -(s5*s6)
+    u4 = c4*u0 - s4*s6
+    u5 = c4*u1 - c6*s4
+    u6 = -(c4*s5)
+    u7 = c4*s6 + s4*u0
+    u8 = c4*c6 + s4*u1
+    u9 = -(s4*s5)
+    u10 = c3*u4 - s3*u2
+    u11 = c3*u5 - s3*u3
+    u12 = c3*u6 - c5*s3
+    u13 = 0.0203*c3 - 0.4318*s3
+    u14 = c3*u2 + s3*u4
+    u15 = c3*u3 + s3*u5
+    u16 = c3*c5 + s3*u6
+    u17 = 0.4318*c3 + 0.0203*s3
+    u18 = c2*u10 - s2*u14
+    u19 = c2*u11 - s2*u15
+    u20 = c2*u12 - s2*u16
+    u21 = c2*u13 + 0.4318*c2 - s2*u17
+    u22 = c2*u14 + s2*u10
+    u23 = c2*u15 + s2*u11
+    u24 = c2*u16 + s2*u12
+    u25 = c2*u17 + s2*u13 + 0.4318*s2
+    u26 = c1*u18 - s1*u7
+    u27 = c1*u19 - s1*u8
+    u28 = c1*u20 - s1*u9
+    u29 = c1*u21 + 0.15005*s1
+    u30 = c1*u7 + s1*u18
+    u31 = c1*u8 + s1*u19
+    u32 = c1*u9 + s1*u20
+    u33 = s1*u21 - 0.15005*c1
+    u34 = u25 + 0.67183
+    if u24 + u26 + u31 > 0.0:
+        w4 = 0.5/math.sqrt(u24 + u26 + u31 + 1.0)
+        w0 = 0.25/w4
+        w1 = w4*(u23 - u32)
+        w2 = w4*(u28 - u22)
+        w3 = w4*(u30 - u27)
+    elif (u26 > u24) and (u26 > u31):
+        w5 = 0.5/math.sqrt(u26 + 1.0 - u24 - u31)
+        w0 = w5*(u23 - u32)
+        w1 = 0.25/w5
+        w2 = w5*(u27 + u30)
+        w3 = w5*(u22 + u28)
+    elif u31 > u24:
+        w6 = 0.5/math.sqrt(u31 + 1.0 - u24 - u26)
+        w0 = w6*(u28 - u22)
+        w1 = w6*(u27 + u30)
+        w2 = 0.25/w6
+        w3 = w6*(u23 + u32)
+    else:
+        w7 = 0.5/math.sqrt(u24 + 1.0 - u26 - u31)
+        w0 = w7*(u30 - u27)
+        w1 = w7*(u22 + u28)
+        w2 = w7*(u23 + u32)
+        w3 = 0.25/w7
+    if w0 < 0.0:
+        w8 = -w0
+        w9 = -w1
+        w10 = -w2
+        w11 = -w3
+    else:
+        w8 = w0
+        w9 = w1
+        w10 = w2
+        w11 = w3
+    return [
+        u29,
+        u33,
+        u34,
+        w8,
+        w9,
+        w10,
+        w11,
+    ]
+
+
+# ops: mul=73 add=57 neg=8 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
+def _fk_poe_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, poe formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    c1 = math.cos(q1)
+    s1 = math.sin(q1)
+    c2 = math.cos(q2)
+    s2 = math.sin(q2)
+    c3 = math.cos(q3)
+    s3 = math.sin(q3)
+    c4 = math.cos(q4)
+    s4 = math.sin(q4)
+    c5 = math.cos(q5)
+    s5 = math.sin(q5)
+    c6 = math.cos(q6)
+    s6 = math.sin(q6)
+    u0 = c1*c2
+    u1 = -(c1*s2)
+    u2 = c2*s1
+    u3 = -(s1*s2)
+    u4 = 0.4318*s2 + 0.67183
+    u5 = c3*u0 + s3*u1
+    u6 = c3*u1 - s3*u0
+    u7 = c3*u2 + s3*u3
+    u8 = c3*u3 - s3*u2
+    u9 = c2*s3 + c3*s2
+    u10 = c2*c3 - s2*s3
+    u11 = 0.15005*s1 + 0.4318*u0 + 0.0203*u5 + 0.4318*u6
+    u12 = 0.4318*u2 + 0.0203*u7 + 0.4318*u8 - 0.15005*c1
+    u13 = 0.4318*u10 + u4 + 0.0203*u9
+    u14 = c4*u5 - s1*s4
+    u15 = -(c4*s1) - s4*u5
+    u16 = c1*s4 + c4*u7
+    u17 = c1*c4 - s4*u7
+    u18 = c4*u9
+    u19 = -(s4*u9)
+    u20 = c5*u14 + s5*u6
+    u21 = c5*u6 - s5*u14
+    u22 = c5*u16 + s5*u8
+    u23 = c5*u8 - s5*u16
+    u24 = c5*u18 + s5*u10
+    u25 = c5*u10 - s5*u18
+    u26 = c6*u20 + s6*u15
+    u27 = c6*u15 - s6*u20
+    u28 = c6*u22 + s6*u17
+    u29 = c6*u17 - s6*u22
+    u30 = c6*u24 + s6*u19
+    u31 = c6*u19 - s6*u24
+    if u25 + u26 + u29 > 0.0:
+        w4 = 0.5/math.sqrt(u25 + u26 + u29 + 1.0)
+        w0 = 0.25/w4
+        w1 = w4*(u31 - u23)
+        w2 = w4*(u21 - u30)
+        w3 = w4*(u28 - u27)
+    elif (u26 > u25) and (u26 > u29):
+        w5 = 0.5/math.sqrt(u26 + 1.0 - u25 - u29)
+        w0 = w5*(u31 - u23)
+        w1 = 0.25/w5
+        w2 = w5*(u27 + u28)
+        w3 = w5*(u21 + u30)
+    elif u29 > u25:
+        w6 = 0.5/math.sqrt(u29 + 1.0 - u25 - u26)
+        w0 = w6*(u21 - u30)
+        w1 = w6*(u27 + u28)
+        w2 = 0.25/w6
+        w3 = w6*(u23 + u31)
+    else:
+        w7 = 0.5/math.sqrt(u25 + 1.0 - u26 - u29)
+        w0 = w7*(u28 - u27)
+        w1 = w7*(u21 + u30)
+        w2 = w7*(u23 + u31)
+        w3 = 0.25/w7
+    if w0 < 0.0:
+        w8 = -w0
+        w9 = -w1
+        w10 = -w2
+        w11 = -w3
+    else:
+        w8 = w0
+        w9 = w1
+        w10 = w2
+        w11 = w3
+    return [
+        u11,
+        u12,
+        u13,
+        w8,
+        w9,
+        w10,
+        w11,
+    ]
+
+
+# ops: mul=77 add=33 neg=7 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
+def _fk_quaternion_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, quaternion formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    hq3 = 0.5*q3
+    ch3 = math.cos(hq3)
+    t0 = ch3*ch3
+    sh3 = math.sin(hq3)
+    t1 = sh3*sh3
+    t2 = ch3*sh3
+    hq2 = 0.5*q2
+    sh2 = math.sin(hq2)
+    t3 = sh2*sh2
+    ch2 = math.cos(hq2)
+    t4 = ch2*ch2
+    t5 = 2.0*ch2*sh2
+    hq1 = 0.5*q1
+    sh1 = math.sin(hq1)
+    t6 = sh1*sh1
+    ch1 = math.cos(hq1)
+    t7 = ch1*ch1
+    t8 = 2.0*ch1*sh1
+    hq4 = 0.5*q4
+    ch4 = math.cos(hq4)
+    sh4 = math.sin(hq4)
+    hq5 = 0.5*q5
+    ch5 = math.cos(hq5)
+    sh5 = math.sin(hq5)
+    hq6 = 0.5*q6
+    ch6 = math.cos(hq6)
+    sh6 = math.sin(hq6)
+    u0 = ch5*ch6
+    u1 = -(sh5*sh6)
+    u2 = -(ch6*sh5)
+    u3 = ch5*sh6
+    u4 = ch4*u0 - sh4*u3
+    u5 = ch4*u1 - sh4*u2
+    u6 = ch4*u2 + sh4*u1
+    u7 = ch4*u3 + sh4*u0
+    u8 = ch3*u4 + sh3*u6
+    u9 = ch3*u5 - sh3*u7
+    u10 = ch3*u6 - sh3*u4
+    u11 = ch3*u7 + sh3*u5
+    u12 = 0.0203*t0 - 0.0203*t1 - 0.8636*t2
+    u13 = -(0.15005*t0) - 0.15005*t1
+    u14 = 0.4318*t0 + 0.0406*t2 - 0.4318*t1
+    u15 = u12 + 0.4318
+    u16 = ch2*u8 + sh2*u10
+    u17 = ch2*u9 - sh2*u11
+    u18 = ch2*u10 - sh2*u8
+    u19 = ch2*u11 + sh2*u9
+    u20 = t4*u15 - t3*u15 - t5*u14
+    u21 = t3*u13 + t4*u13
+    u22 = t4*u14 + t5*u15 - t3*u14
+    u23 = ch1*u16 - sh1*u19
+    u24 = ch1*u17 - sh1*u18
+    u25 = ch1*u18 + sh1*u17
+    u26 = ch1*u19 + sh1*u16
+    u27 = t7*u20 - t6*u20 - t8*u21
+    u28 = t7*u21 + t8*u20 - t6*u21
+    u29 = t6*u22 + t7*u22
+    u30 = u29 + 0.67183
+    if u23 < 0.0:
+        w0 = -u23
+        w1 = -u24
+        w2 = -u25
+        w3 = -u26
+    else:
+        w0 = u23
+        w1 = u24
+        w2 = u25
+        w3 = u26
+    return [
+        u27,
+        u28,
+        u30,
+        w0,
+        w1,
+        w2,
+        w3,
+    ]
+
+
+# ops: mul=56 add=31 neg=7 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
+def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, dualquat formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    hq1 = 0.5*q1
+    ch1 = math.cos(hq1)
+    sh1 = math.sin(hq1)
+    hq2 = 0.5*q2
+    ch2 = math.cos(hq2)
+    sh2 = math.sin(hq2)
+    hq3 = 0.5*q3
+    ch3 = math.cos(hq3)
+    sh3 = math.sin(hq3)
+    hq4 = 0.5*q4
+    ch4 = math.cos(hq4)
+    sh4 = math.sin(hq4)
+    hq5 = 0.5*q5
+    ch5 = math.cos(hq5)
+    sh5 = math.sin(hq5)
+    hq6 = 0.5*q6
+    ch6 = math.cos(hq6)
+    sh6 = math.sin(hq6)
+    c3 = (ch3 + sh3)*(ch3 - sh3)
+    cs3 = ch3*sh3
+    s3 = cs3 + cs3
+    c2 = (ch2 + sh2)*(ch2 - sh2)
+    cs2 = ch2*sh2
+    s2 = cs2 + cs2
+    c1 = (ch1 + sh1)*(ch1 - sh1)
+    cs1 = ch1*sh1
+    s1 = cs1 + cs1
+    u0 = ch2*ch3 - sh2*sh3
+    u1 = -(ch2*sh3) - ch3*sh2
+    u2 = ch5*ch6
+    u3 = -(sh5*sh6)
+    u4 = -(ch6*sh5)
+    u5 = ch5*sh6
+    u6 = ch4*u2 - sh4*u5
+    u7 = ch4*u3 - sh4*u4
+    u8 = ch4*u4 + sh4*u3
+    u9 = ch4*u5 + sh4*u2
+    u10 = u0*u6 - u1*u8
+    u11 = u0*u7 + u1*u9
+    u12 = u0*u8 + u1*u6
+    u13 = u0*u9 - u1*u7
+    u14 = ch1*u10 - sh1*u13
+    u15 = ch1*u11 - sh1*u12
+    u16 = ch1*u12 + sh1*u11
+    u17 = ch1*u13 + sh1*u10
+    u18 = 0.0203*c3 - 0.4318*s3
+    u19 = 0.4318*c3 + 0.0203*s3
+    u20 = u18 + 0.4318
+    u21 = c2*u20 - s2*u19
+    u22 = c2*u19 + s2*u20
+    u23 = c1*u21 + 0.15005*s1
+    u24 = s1*u21 - 0.15005*c1
+    u25 = u22 + 0.67183
+    if u14 < 0.0:
+        w0 = -u14
+        w1 = -u15
+        w2 = -u16
+        w3 = -u17
+    else:
+        w0 = u14
+        w1 = u15
+        w2 = u16
+        w3 = u17
+    return [
+        u23,
+        u24,
+        u25,
+        w0,
+        w1,
+        w2,
+        w3,
+    ]
+
+
+# ops: mul=257 add=178 neg=45 div=35 sqrt=16 trig=20 (atan=20) cmp=194
+def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qx*qx
+    t1 = qy*qy
+    t2 = qz*qz
+    v0 = qw*qw + t0 + t1 + t2
+    v1 = 2.0/(0.5 if 0.5 >= v0 else v0)
+    t3 = qx*v1
+    t4 = qy*v1
+    v3 = t1*v1
+    t5 = v3 - 1.0
+    t6 = px*px + py*py
+    t7 = 4322.769135635166
+    t8 = 4.318e-05*t7
+    v17 = pz - 0.67183
+    v18 = t6 + v17*v17
+    v19 = 0.5*v18 - 0.19791478625
+    v20 = _maximum(-t8, _minimum(t8, v19))
+    v21 = 0.0348408995890292 - v20*v20
+    v22 = math.sqrt((0.0 if 0.0 >= v21 else v21))
+    t9 = 5.351504760190242*v22
+    t10 = 0.25158764852214427*v20
+    t11 = 0.25158764852214427*v22
+    t12 = 5.351504760190242*v20
+    v26 = t10 + t9
+    v27 = t11 - t12
+    v31 = 0.4318*v26 + 0.0203*v27
+    v33 = v31 + 0.67183
+    v34 = v33 - 0.67183
+    t13 = v17*v34
+    v30 = 0.0203*v26 - 0.4318*v27
+    v32 = v30 + 0.4318
+    v35 = t6 - 0.0225150025
+    v36 = math.sqrt((0.0 if 0.0 >= v35 else v35))
+    t14 = v32*v36
+    t15 = v17*v32
+    t16 = v34*v36
+    v40 = t13 + t14
+    v41 = t15 - t16
+    v42 = v40*v40 + v41*v41
+    t17 = v42 <= 2.0877608317218908e-60
+    t18 = 0.15005*py
+    t19 = px*v36
+    t20 = 0.15005*px
+    t21 = py*v36
+    v47 = t19 - t18
+    v48 = t20 + t21
+    v49 = v47*v47 + v48*v48
+    t22 = v49 <= 2.0877608317218908e-60
+    v54 = t13 - t14
+    v55 = t15 + t16
+    v56 = v54*v54 + v55*v55
+    t23 = v56 <= 2.0877608317218908e-60
+    v61 = -t18 - t19
+    v62 = t20 - t21
+    v63 = v61*v61 + v62*v62
+    t24 = v63 <= 2.0877608317218908e-60
+    v28 = t10 - t9
+    v29 = -t11 - t12
+    v69 = 0.4318*v28 + 0.0203*v29
+    v71 = v69 + 0.67183
+    v72 = v71 - 0.67183
+    t25 = v17*v72
+    v68 = 0.0203*v28 - 0.4318*v29
+    v70 = v68 + 0.4318
+    t26 = v36*v70
+    t27 = v17*v70
+    t28 = v36*v72
+    v73 = t25 + t26
+    v74 = t27 - t28
+    v75 = v73*v73 + v74*v74
+    t29 = v75 <= 2.0877608317218908e-60
+    v80 = t25 - t26
+    v81 = t27 + t28
+    v82 = v80*v80 + v81*v81
+    t30 = v82 <= 2.0877608317218908e-60
+    v51 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v49 else v49))
+    v52 = (1.0 if t22 else v47*v51)
+    v53 = (0.0 if t22 else v48*v51)
+    t31 = abs(v52) < abs(v53)
+    t32 = 1.5707963267948966
+    v44 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v42 else v42))
+    v45 = (1.0 if t17 else v40*v44)
+    v46 = (0.0 if t17 else v41*v44)
+    t33 = abs(v45) < abs(v46)
+    t34 = abs(v26) < abs(v27)
+    v6 = qz*t3
+    v9 = qw*t4
+    v11 = v6 + v9
+    v7 = qz*t4
+    v8 = qw*t3
+    v12 = v7 - v8
+    v132 = v12*v52 - v11*v53
+    t35 = v132*v132
+    v111 = v45*v52
+    v112 = -(v46*v52)
+    v115 = v111*v26 + v112*v27
+    v113 = v45*v53
+    v114 = -(v46*v53)
+    v117 = v113*v26 + v114*v27
+    v119 = v26*v46 + v27*v45
+    v2 = t0*v1
+    v13 = -t5 - v2
+    v126 = v11*v115 + v117*v12 + v119*v13
+    v133 = math.sqrt(t35 + v126*v126)
+    t36 = v133 <= 1e-13
+    v135 = 1.0/(1e-13 if 1e-13 >= v133 else v133)
+    v136 = (1.0 if t36 else -(v126*v135))
+    v137 = (0.0 if t36 else -(v132*v135))
+    t37 = abs(v136) < abs(v137)
+    v116 = v112*v26 - v111*v27
+    v118 = v114*v26 - v113*v27
+    v120 = v26*v45 - v27*v46
+    v129 = v11*v116 + v118*v12 + v120*v13
+    v138 = 1.0/math.sqrt(v129*v129 + v133*v133)
+    v139 = v129*v138
+    v140 = v133*v138
+    t38 = abs(v139) < abs(v140)
+    t39 = v136*v139
+    t40 = v137*v139
+    v4 = t2*v1
+    v14 = -t5 - v4
+    v10 = qw*qz*v1
+    v5 = qy*t3
+    v15 = v10 + v5
+    v16 = v6 - v9
+    v124 = v115*v14 + v117*v15 + v119*v16
+    v127 = v116*v14 + v118*v15 + v120*v16
+    v130 = v15*v52 - v14*v53
+    v157 = t39*v124 + t40*v130 + v127*v140
+    v160 = v130*v136 - v124*v137
+    t43 = abs(v157) < abs(v160)
+    t44 = -3.141592653589793
+    v65 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v63 else v63))
+    v66 = (1.0 if t24 else v61*v65)
+    v67 = (0.0 if t24 else v62*v65)
+    t45 = abs(v66) < abs(v67)
+    v58 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v56 else v56))
+    v59 = (1.0 if t23 else v54*v58)
+    v60 = (0.0 if t23 else v55*v58)
+    t46 = abs(v59) < abs(v60)
+    v213 = v12*v66 - v11*v67
+    t47 = v213*v213
+    v195 = v59*v66
+    v196 = -(v60*v66)
+    v199 = v195*v26 + v196*v27
+    v197 = v59*v67
+    v198 = -(v60*v67)
+    v201 = v197*v26 + v198*v27
+    v203 = v26*v60 + v27*v59
+    v207 = v11*v199 + v12*v201 + v13*v203
+    v214 = math.sqrt(t47 + v207*v207)
+    t48 = v214 <= 1e-13
+    v216 = 1.0/(1e-13 if 1e-13 >= v214 else v214)
+    v217 = (1.0 if t48 else -(v207*v216))
+    v218 = (0.0 if t48 else -(v213*v216))
+    t49 = abs(v217) < abs(v218)
+    v200 = v196*v26 - v195*v27
+    v202 = v198*v26 - v197*v27
+    v204 = v26*v59 - v27*v60
+    v210 = v11*v200 + v12*v202 + v13*v204
+    v219 = 1.0/math.sqrt(v210*v210 + v214*v214)
+    v220 = v210*v219
+    v221 = v214*v219
+    t50 = abs(v220) < abs(v221)
+    t51 = v217*v220
+    t52 = v218*v220
+    v205 = v14*v199 + v15*v201 + v16*v203
+    v208 = v14*v200 + v15*v202 + v16*v204
+    v211 = v15*v66 - v14*v67
+    v238 = t51*v205 + t52*v211 + v208*v221
+    v241 = v211*v217 - v205*v218
+    t55 = abs(v238) < abs(v241)
+    v77 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v75 else v75))
+    v78 = (1.0 if t29 else v73*v77)
+    v79 = (0.0 if t29 else v74*v77)
+    t56 = abs(v78) < abs(v79)
+    t57 = abs(v28) < abs(v29)
+    v275 = v52*v78
+    v276 = -(v52*v79)
+    v279 = v275*v28 + v276*v29
+    v277 = v53*v78
+    v278 = -(v53*v79)
+    v281 = v277*v28 + v278*v29
+    v283 = v28*v79 + v29*v78
+    v287 = v11*v279 + v12*v281 + v13*v283
+    v291 = math.sqrt(t35 + v287*v287)
+    t58 = v291 <= 1e-13
+    v293 = 1.0/(1e-13 if 1e-13 >= v291 else v291)
+    v294 = (1.0 if t58 else -(v287*v293))
+    v295 = (0.0 if t58 else -(v132*v293))
+    t59 = abs(v294) < abs(v295)
+    v280 = v276*v28 - v275*v29
+    v282 = v278*v28 - v277*v29
+    v284 = v28*v78 - v29*v79
+    v290 = v11*v280 + v12*v282 + v13*v284
+    v296 = 1.0/math.sqrt(v290*v290 + v291*v291)
+    v297 = v290*v296
+    v298 = v291*v296
+    t60 = abs(v297) < abs(v298)
+    t61 = v295*v297
+    t62 = v294*v297
+    v285 = v14*v279 + v15*v281 + v16*v283
+    v288 = v14*v280 + v15*v282 + v16*v284
+    v315 = t61*v130 + t62*v285 + v288*v298
+    v318 = v130*v294 - v285*v295
+    t65 = abs(v315) < abs(v318)
+    v84 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v82 else v82))
+    v85 = (1.0 if t30 else v80*v84)
+    v86 = (0.0 if t30 else v81*v84)
+    t66 = abs(v85) < abs(v86)
+    v344 = v66*v85
+    v345 = -(v66*v86)
+    v348 = v28*v344 + v29*v345
+    v346 = v67*v85
+    v347 = -(v67*v86)
+    v350 = v28*v346 + v29*v347
+    v352 = v28*v86 + v29*v85
+    v356 = v11*v348 + v12*v350 + v13*v352
+    v360 = math.sqrt(t47 + v356*v356)
+    t67 = v360 <= 1e-13
+    v362 = 1.0/(1e-13 if 1e-13 >= v360 else v360)
+    v363 = (1.0 if t67 else -(v356*v362))
+    v364 = (0.0 if t67 else -(v213*v362))
+    t68 = abs(v363) < abs(v364)
+    v349 = v28*v345 - v29*v344
+    v351 = v28*v347 - v29*v346
+    v353 = v28*v85 - v29*v86
+    v359 = v11*v349 + v12*v351 + v13*v353
+    v365 = 1.0/math.sqrt(v359*v359 + v360*v360)
+    v366 = v359*v365
+    v367 = v360*v365
+    t69 = abs(v366) < abs(v367)
+    t70 = v364*v366
+    t71 = v363*v366
+    v354 = v14*v348 + v15*v350 + v16*v352
+    v357 = v14*v349 + v15*v351 + v16*v353
+    v384 = t70*v211 + t71*v354 + v357*v367
+    v387 = v211*v363 - v354*v364
+    t74 = abs(v384) < abs(v387)
+    v23 = (1.0 if abs(v19) > 4.3180000004318e-05*t7 else 0.0)
+    v37 = (1.0 if v35 < -1.4449085893999975e-10 else 0.0)
+    v177 = _maximum((0.0 if 0.0 >= v23 else v23), v37)
+    t75 = v177 + 1.0
+    v134 = (1.0 if v133 <= 1e-09 else 0.0)
+    v24 = (1.0 if v21 <= 3.48408995890292e-14 else 0.0)
+    v38 = (1.0 if v35 <= 1.4449085893999975e-12 else 0.0)
+    v43 = (1.0 if v42 <= 2.0877608317218905e-36 else 0.0)
+    v50 = (1.0 if v49 <= 2.0877608317218905e-36 else 0.0)
+    v178 = _maximum(_maximum(_maximum(_maximum(v134, v24), v38), v43), v50)
+    t76 = t75 + 4.0*v178
+    v215 = (1.0 if v214 <= 1e-09 else 0.0)
+    v57 = (1.0 if v56 <= 2.0877608317218905e-36 else 0.0)
+    v64 = (1.0 if v63 <= 2.0877608317218905e-36 else 0.0)
+    v258 = _maximum(_maximum(_maximum(_maximum(v215, v24), v38), v57), v64)
+    t77 = t75 + 4.0*v258
+    v292 = (1.0 if v291 <= 1e-09 else 0.0)
+    v76 = (1.0 if v75 <= 2.0877608317218905e-36 else 0.0)
+    v335 = _maximum(_maximum(_maximum(_maximum(v24, v292), v38), v50), v76)
+    t78 = t75 + 4.0*v335
+    v361 = (1.0 if v360 <= 1e-09 else 0.0)
+    v83 = (1.0 if v82 <= 2.0877608317218905e-36 else 0.0)
+    v404 = _maximum(_maximum(_maximum(_maximum(v24, v361), v38), v64), v83)
+    t79 = t75 + 4.0*v404
+    v39 = (1.0 if v35 <= 1.4449085893999977e-18 else 0.0)
+    t80 = 1.0 - v39
+    v25 = (1.0 if v21 <= 3.484089958902921e-20 else 0.0)
+    t81 = 1.0 - v25
+    t82 = t80*t81
+    v87 = (v52 if t31 else v53)
+    v88 = (v53 if t31 else v52)
+    v89 = math.atan(v87/v88)
+    v90 = math.copysign(t32, v53)
+    v91 = math.copysign(3.141592653589793, v53)
+    v92 = (v90 if t31 else (0.0 if v52 >= 0.0 else v91))
+    v93 = (-v89 if t31 else v89)
+    v94 = v92 + v93
+    v95 = (v45 if t33 else v46)
+    v96 = (v46 if t33 else v45)
+    v97 = math.atan(v95/v96)
+    v98 = math.copysign(t32, v46)
+    v99 = math.copysign(3.141592653589793, v46)
+    v100 = (v98 if t33 else (0.0 if v45 >= 0.0 else v99))
+    v101 = (-v97 if t33 else v97)
+    v102 = v100 + v101
+    v103 = (v26 if t34 else v27)
+    v104 = (v27 if t34 else v26)
+    v105 = math.atan(v103/v104)
+    v106 = math.copysign(t32, v27)
+    v107 = math.copysign(3.141592653589793, v27)
+    v108 = (v106 if t34 else (0.0 if v26 >= 0.0 else v107))
+    v109 = (-v105 if t34 else v105)
+    v110 = v108 + v109
+    v141 = (v136 if t37 else v137)
+    v142 = (v137 if t37 else v136)
+    v143 = math.atan(v141/v142)
+    v144 = math.copysign(t32, v137)
+    v145 = math.copysign(3.141592653589793, v137)
+    v146 = (v144 if t37 else (0.0 if v136 >= 0.0 else v145))
+    v147 = (-v143 if t37 else v143)
+    v148 = v146 + v147
+    v149 = (v139 if t38 else v140)
+    v150 = (v140 if t38 else v139)
+    v151 = math.atan(v149/v150)
+    v152 = math.copysign(t32, v140)
+    v153 = math.copysign(3.141592653589793, v140)
+    v154 = (v152 if t38 else (0.0 if v139 >= 0.0 else v153))
+    v155 = (-v151 if t38 else v151)
+    v156 = v154 + v155
+    v166 = (v157 if t43 else v160)
+    v167 = (v160 if t43 else v157)
+    v168 = math.atan(v166/v167)
+    v169 = math.copysign(t32, v160)
+    v170 = math.copysign(3.141592653589793, v160)
+    v171 = (v169 if t43 else (0.0 if v157 >= 0.0 else v170))
+    v172 = (-v168 if t43 else v168)
+    v173 = v171 + v172
+    v174 = (t44 + v148 if v148 > 0.0 else v148 + 3.141592653589793)
+    v175 = (t44 + v173 if v173 > 0.0 else v173 + 3.141592653589793)
+    v176 = (1.0 if t36 else 0.0)
+    v179 = (v66 if t45 else v67)
+    v180 = (v67 if t45 else v66)
+    v181 = math.atan(v179/v180)
+    v182 = math.copysign(t32, v67)
+    v183 = math.copysign(3.141592653589793, v67)
+    v184 = (v182 if t45 else (0.0 if v66 >= 0.0 else v183))
+    v185 = (-v181 if t45 else v181)
+    v186 = v184 + v185
+    v187 = (v59 if t46 else v60)
+    v188 = (v60 if t46 else v59)
+    v189 = math.atan(v187/v188)
+    v190 = math.copysign(t32, v60)
+    v191 = math.copysign(3.141592653589793, v60)
+    v192 = (v190 if t46 else (0.0 if v59 >= 0.0 else v191))
+    v193 = (-v189 if t46 else v189)
+    v194 = v192 + v193
+    v222 = (v217 if t49 else v218)
+    v223 = (v218 if t49 else v217)
+    v224 = math.atan(v222/v223)
+    v225 = math.copysign(t32, v218)
+    v226 = math.copysign(3.141592653589793, v218)
+    v227 = (v225 if t49 else (0.0 if v217 >= 0.0 else v226))
+    v228 = (-v224 if t49 else v224)
+    v229 = v227 + v228
+    v230 = (v220 if t50 else v221)
+    v231 = (v221 if t50 else v220)
+    v232 = math.atan(v230/v231)
+    v233 = math.copysign(t32, v221)
+    v234 = math.copysign(3.141592653589793, v221)
+    v235 = (v233 if t50 else (0.0 if v220 >= 0.0 else v234))
+    v236 = (-v232 if t50 else v232)
+    v237 = v235 + v236
+    v247 = (v238 if t55 else v241)
+    v248 = (v241 if t55 else v238)
+    v249 = math.atan(v247/v248)
+    v250 = math.copysign(t32, v241)
+    v251 = math.copysign(3.141592653589793, v241)
+    v252 = (v250 if t55 else (0.0 if v238 >= 0.0 else v251))
+    v253 = (-v249 if t55 else v249)
+    v254 = v252 + v253
+    v255 = (t44 + v229 if v229 > 0.0 else v229 + 3.141592653589793)
+    v256 = (t44 + v254 if v254 > 0.0 else v254 + 3.141592653589793)
+    v257 = (1.0 if t48 else 0.0)
+    v259 = (v78 if t56 else v79)
+    v260 = (v79 if t56 else v78)
+    v261 = math.atan(v259/v260)
+    v262 = math.copysign(t32, v79)
+    v263 = math.copysign(3.141592653589793, v79)
+    v264 = (v262 if t56 else (0.0 if v78 >= 0.0 else v263))
+    v265 = (-v261 if t56 else v261)
+    v266 = v264 + v265
+    v267 = (v28 if t57 else v29)
+    v268 = (v29 if t57 else v28)
+    v269 = math.atan(v267/v268)
+    v270 = math.copysign(t32, v29)
+    v271 = math.copysign(3.141592653589793, v29)
+    v272 = (v270 if t57 else (0.0 if v28 >= 0.0 else v271))
+    v273 = (-v269 if t57 else v269)
+    v274 = v272 + v273
+    v299 = (v294 if t59 else v295)
+    v300 = (v295 if t59 else v294)
+    v301 = math.atan(v299/v300)
+    v302 = math.copysign(t32, v295)
+    v303 = math.copysign(3.141592653589793, v295)
+    v304 = (v302 if t59 else (0.0 if v294 >= 0.0 else v303))
+    v305 = (-v301 if t59 else v301)
+    v306 = v304 + v305
+    v307 = (v297 if t60 else v298)
+    v308 = (v298 if t60 else v297)
+    v309 = math.atan(v307/v308)
+    v310 = math.copysign(t32, v298)
+    v311 = math.copysign(3.141592653589793, v298)
+    v312 = (v310 if t60 else (0.0 if v297 >= 0.0 else v311))
+    v313 = (-v309 if t60 else v309)
+    v314 = v312 + v313
+    v324 = (v315 if t65 else v318)
+    v325 = (v318 if t65 else v315)
+    v326 = math.atan(v324/v325)
+    v327 = math.copysign(t32, v318)
+    v328 = math.copysign(3.141592653589793, v318)
+    v329 = (v327 if t65 else (0.0 if v315 >= 0.0 else v328))
+    v330 = (-v326 if t65 else v326)
+    v331 = v329 + v330
+    v332 = (t44 + v306 if v306 > 0.0 else v306 + 3.141592653589793)
+    v333 = (t44 + v331 if v331 > 0.0 else v331 + 3.141592653589793)
+    v334 = (1.0 if t58 else 0.0)
+    v336 = (v85 if t66 else v86)
+    v337 = (v86 if t66 else v85)
+    v338 = math.atan(v336/v337)
+    v339 = math.copysign(t32, v86)
+    v340 = math.copysign(3.141592653589793, v86)
+    v341 = (v339 if t66 else (0.0 if v85 >= 0.0 else v340))
+    v342 = (-v338 if t66 else v338)
+    v343 = v341 + v342
+    v368 = (v363 if t68 else v364)
+    v369 = (v364 if t68 else v363)
+    v370 = math.atan(v368/v369)
+    v371 = math.copysign(t32, v364)
+    v372 = math.copysign(3.141592653589793, v364)
+    v373 = (v371 if t68 else (0.0 if v363 >= 0.0 else v372))
+    v374 = (-v370 if t68 else v370)
+    v375 = v373 + v374
+    v376 = (v366 if t69 else v367)
+    v377 = (v367 if t69 else v366)
+    v378 = math.atan(v376/v377)
+    v379 = math.copysign(t32, v367)
+    v380 = math.copysign(3.141592653589793, v367)
+    v381 = (v379 if t69 else (0.0 if v366 >= 0.0 else v380))
+    v382 = (-v378 if t69 else v378)
+    v383 = v381 + v382
+    v393 = (v384 if t74 else v387)
+    v394 = (v387 if t74 else v384)
+    v395 = math.atan(v393/v394)
+    v396 = math.copysign(t32, v387)
+    v397 = math.copysign(3.141592653589793, v387)
+    v398 = (v396 if t74 else (0.0 if v384 >= 0.0 else v397))
+    v399 = (-v395 if t74 else v395)
+    v400 = v398 + v399
+    v401 = (t44 + v375 if v375 > 0.0 else v375 + 3.141592653589793)
+    v402 = (t44 + v400 if v400 > 0.0 else v400 + 3.141592653589793)
+    v403 = (1.0 if t67 else 0.0)
+    return [
+        v94,
+        v102,
+        v110,
+        v148,
+        v156,
+        v173,
+        v94,
+        v102,
+        v110,
+        v174,
+        -v156,
+        v175,
+        v186,
+        v194,
+        v110,
+        v229,
+        v237,
+        v254,
+        v186,
+        v194,
+        v110,
+        v255,
+        -v237,
+        v256,
+        v94,
+        v266,
+        v274,
+        v306,
+        v314,
+        v331,
+        v94,
+        v266,
+        v274,
+        v332,
+        -v314,
+        v333,
+        v186,
+        v343,
+        v274,
+        v375,
+        v383,
+        v400,
+        v186,
+        v343,
+        v274,
+        v401,
+        -v383,
+        v402,
+        t76,
+        t76,
+        t77,
+        t77,
+        t78,
+        t78,
+        t79,
+        t79,
+        1.0,
+        1.0 - v176,
+        t80,
+        t80*(1.0 - v257),
+        t81,
+        t81*(1.0 - v334),
+        t82,
+        t82*(1.0 - v403),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1202043.5056186612) else 1.0),
+    ]
+
+
+# ops: mul=221 add=162 neg=37 div=35 sqrt=16 trig=20 (atan=20) cmp=198
+def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qx*qx
+    t1 = qy*qy
+    t2 = qz*qz
+    v0 = qw*qw + t0 + t1 + t2
+    v1 = 2.0/(0.5 if 0.5 >= v0 else v0)
+    t3 = qx*v1
+    t4 = qy*v1
+    v3 = t1*v1
+    t5 = v3 - 1.0
+    t6 = px*px + py*py
+    t7 = 4322.769135635166
+    t8 = 4.318e-05*t7
+    v17 = pz - 0.67183
+    v18 = t6 + v17*v17
+    v19 = 0.5*v18 - 0.19791478625
+    v20 = _maximum(-t8, _minimum(t8, v19))
+    v21 = 0.0348408995890292 - v20*v20
+    v22 = math.sqrt((0.0 if 0.0 >= v21 else v21))
+    t9 = 5.351504760190242*v22
+    t10 = 0.25158764852214427*v20
+    t11 = 0.25158764852214427*v22
+    t12 = 5.351504760190242*v20
+    v26 = t10 + t9
+    v27 = t11 - t12
+    v31 = 0.4318*v26 + 0.0203*v27
+    v33 = v31 + 0.67183
+    v34 = v33 - 0.67183
+    t13 = v17*v34
+    v30 = 0.0203*v26 - 0.4318*v27
+    v32 = v30 + 0.4318
+    v35 = t6 - 0.0225150025
+    v36 = math.sqrt((0.0 if 0.0 >= v35 else v35))
+    t14 = v32*v36
+    t15 = v17*v32
+    t16 = v34*v36
+    v40 = t13 + t14
+    v41 = t15 - t16
+    v42 = v40*v40 + v41*v41
+    t17 = v42 <= 2.0877608317218908e-60
+    t18 = 0.15005*py
+    t19 = px*v36
+    t20 = 0.15005*px
+    t21 = py*v36
+    v47 = t19 - t18
+    v48 = t20 + t21
+    v49 = v47*v47 + v48*v48
+    t22 = v49 <= 2.0877608317218908e-60
+    v54 = t13 - t14
+    v55 = t15 + t16
+    v56 = v54*v54 + v55*v55
+    t23 = v56 <= 2.0877608317218908e-60
+    v61 = -t18 - t19
+    v62 = t20 - t21
+    v63 = v61*v61 + v62*v62
+    t24 = v63 <= 2.0877608317218908e-60
+    v28 = t10 - t9
+    v29 = -t11 - t12
+    v69 = 0.4318*v28 + 0.0203*v29
+    v71 = v69 + 0.67183
+    v72 = v71 - 0.67183
+    t25 = v17*v72
+    v68 = 0.0203*v28 - 0.4318*v29
+    v70 = v68 + 0.4318
+    t26 = v36*v70
+    t27 = v17*v70
+    t28 = v36*v72
+    v73 = t25 + t26
+    v74 = t27 - t28
+    v75 = v73*v73 + v74*v74
+    t29 = v75 <= 2.0877608317218908e-60
+    v80 = t25 - t26
+    v81 = t27 + t28
+    v82 = v80*v80 + v81*v81
+    t30 = v82 <= 2.0877608317218908e-60
+    v51 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v49 else v49))
+    v52 = (1.0 if t22 else v47*v51)
+    v53 = (0.0 if t22 else v48*v51)
+    t31 = abs(v52) < abs(v53)
+    t32 = 1.5707963267948966
+    v44 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v42 else v42))
+    v45 = (1.0 if t17 else v40*v44)
+    v46 = (0.0 if t17 else v41*v44)
+    t33 = abs(v45) < abs(v46)
+    t34 = abs(v26) < abs(v27)
+    v6 = qz*t3
+    v9 = qw*t4
+    v11 = v6 + v9
+    v7 = qz*t4
+    v8 = qw*t3
+    v12 = v7 - v8
+    v88 = v12*v52 - v11*v53
+    t35 = v88*v88
+    v2 = t0*v1
+    v13 = -t5 - v2
+    v87 = v11*v52 + v12*v53
+    v89 = v13*v46 + v45*v87
+    v90 = v13*v45 - v46*v87
+    v91 = v26*v89 + v27*v90
+    v123 = math.sqrt(t35 + v91*v91)
+    t36 = v123 <= 1e-13
+    v127 = 1.0/(1e-13 if 1e-13 >= v123 else v123)
+    v128 = (1.0 if t36 else -(v127*v91))
+    v129 = (0.0 if t36 else -(v127*v88))
+    v4 = t2*v1
+    v14 = -t5 - v4
+    v10 = qw*qz*v1
+    v5 = qy*t3
+    v15 = v10 + v5
+    v94 = v15*v52 - v14*v53
+    v16 = v6 - v9
+    v93 = v14*v52 + v15*v53
+    v95 = v16*v46 + v45*v93
+    v96 = v16*v45 - v46*v93
+    v97 = v26*v95 + v27*v96
+    v133 = v128*v94 - v129*v97
+    v92 = v26*v90 - v27*v89
+    v124 = 1.0/math.sqrt(v123*v123 + v92*v92)
+    v125 = v124*v92
+    v126 = v123*v124
+    v132 = v128*v97 + v129*v94
+    v98 = v26*v96 - v27*v95
+    v134 = v125*v132 + v126*v98
+    v136 = v133*v133 + v134*v134
+    t37 = v136 <= 1e-60
+    t38 = abs(v128) < abs(v129)
+    t39 = abs(v125) < abs(v126)
+    v138 = (1.0 if t37 else v134)
+    v139 = (0.0 if t37 else v133)
+    t40 = abs(v138) < abs(v139)
+    t41 = -3.141592653589793
+    v65 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v63 else v63))
+    v66 = (1.0 if t24 else v61*v65)
+    v67 = (0.0 if t24 else v62*v65)
+    t42 = abs(v66) < abs(v67)
+    v58 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v56 else v56))
+    v59 = (1.0 if t23 else v54*v58)
+    v60 = (0.0 if t23 else v55*v58)
+    t43 = abs(v59) < abs(v60)
+    v169 = v12*v66 - v11*v67
+    t44 = v169*v169
+    v168 = v11*v66 + v12*v67
+    v170 = v13*v60 + v168*v59
+    v171 = v13*v59 - v168*v60
+    v172 = v170*v26 + v171*v27
+    v196 = math.sqrt(t44 + v172*v172)
+    t45 = v196 <= 1e-13
+    v175 = v15*v66 - v14*v67
+    v174 = v14*v66 + v15*v67
+    v176 = v16*v60 + v174*v59
+    v177 = v16*v59 - v174*v60
+    v178 = v176*v26 + v177*v27
+    v200 = 1.0/(1e-13 if 1e-13 >= v196 else v196)
+    v201 = (1.0 if t45 else -(v172*v200))
+    v202 = (0.0 if t45 else -(v169*v200))
+    v206 = v175*v201 - v178*v202
+    v179 = v177*v26 - v176*v27
+    v173 = v171*v26 - v170*v27
+    v197 = 1.0/math.sqrt(v173*v173 + v196*v196)
+    v198 = v173*v197
+    v199 = v196*v197
+    v205 = v175*v202 + v178*v201
+    v207 = v179*v199 + v198*v205
+    v209 = v206*v206 + v207*v207
+    t46 = v209 <= 1e-60
+    t47 = abs(v201) < abs(v202)
+    t48 = abs(v198) < abs(v199)
+    v211 = (1.0 if t46 else v207)
+    v212 = (0.0 if t46 else v206)
+    t49 = abs(v211) < abs(v212)
+    v77 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v75 else v75))
+    v78 = (1.0 if t29 else v73*v77)
+    v79 = (0.0 if t29 else v74*v77)
+    t50 = abs(v78) < abs(v79)
+    t51 = abs(v28) < abs(v29)
+    v240 = v13*v79 + v78*v87
+    v241 = v13*v78 - v79*v87
+    v242 = v240*v28 + v241*v29
+    v264 = math.sqrt(t35 + v242*v242)
+    t52 = v264 <= 1e-13
+    v244 = v16*v79 + v78*v93
+    v245 = v16*v78 - v79*v93
+    v246 = v244*v28 + v245*v29
+    v268 = 1.0/(1e-13 if 1e-13 >= v264 else v264)
+    v269 = (1.0 if t52 else -(v242*v268))
+    v270 = (0.0 if t52 else -(v268*v88))
+    v274 = v269*v94 - v246*v270
+    v247 = v245*v28 - v244*v29
+    v243 = v241*v28 - v240*v29
+    v265 = 1.0/math.sqrt(v243*v243 + v264*v264)
+    v266 = v243*v265
+    v267 = v264*v265
+    v273 = v246*v269 + v270*v94
+    v275 = v247*v267 + v266*v273
+    v277 = v274*v274 + v275*v275
+    t53 = v277 <= 1e-60
+    t54 = abs(v269) < abs(v270)
+    t55 = abs(v266) < abs(v267)
+    v279 = (1.0 if t53 else v275)
+    v280 = (0.0 if t53 else v274)
+    t56 = abs(v279) < abs(v280)
+    v84 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v82 else v82))
+    v85 = (1.0 if t30 else v80*v84)
+    v86 = (0.0 if t30 else v81*v84)
+    t57 = abs(v85) < abs(v86)
+    v308 = v13*v86 + v168*v85
+    v309 = v13*v85 - v168*v86
+    v310 = v28*v308 + v29*v309
+    v324 = math.sqrt(t44 + v310*v310)
+    t58 = v324 <= 1e-13
+    v312 = v16*v86 + v174*v85
+    v313 = v16*v85 - v174*v86
+    v314 = v28*v312 + v29*v313
+    v328 = 1.0/(1e-13 if 1e-13 >= v324 else v324)
+    v329 = (1.0 if t58 else -(v310*v328))
+    v330 = (0.0 if t58 else -(v169*v328))
+    v334 = v175*v329 - v314*v330
+    v315 = v28*v313 - v29*v312
+    v311 = v28*v309 - v29*v308
+    v325 = 1.0/math.sqrt(v311*v311 + v324*v324)
+    v326 = v311*v325
+    v327 = v324*v325
+    v333 = v175*v330 + v314*v329
+    v335 = v315*v327 + v326*v333
+    v337 = v334*v334 + v335*v335
+    t59 = v337 <= 1e-60
+    t60 = abs(v329) < abs(v330)
+    t61 = abs(v326) < abs(v327)
+    v339 = (1.0 if t59 else v335)
+    v340 = (0.0 if t59 else v334)
+    t62 = abs(v339) < abs(v340)
+    v23 = (1.0 if abs(v19) > 4.3180000004318e-05*t7 else 0.0)
+    v37 = (1.0 if v35 < -1.4449085893999975e-10 else 0.0)
+    v166 = _maximum((0.0 if 0.0 >= v23 else v23), v37)
+    t63 = v166 + 1.0
+    v130 = (1.0 if v123 <= 1e-09 else 0.0)
+    v24 = (1.0 if v21 <= 3.48408995890292e-14 else 0.0)
+    v38 = (1.0 if v35 <= 1.4449085893999975e-12 else 0.0)
+    v43 = (1.0 if v42 <= 2.0877608317218905e-36 else 0.0)
+    v50 = (1.0 if v49 <= 2.0877608317218905e-36 else 0.0)
+    v167 = _maximum(_maximum(_maximum(_maximum(v130, v24), v38), v43), v50)
+    t64 = t63 + 4.0*v167
+    v203 = (1.0 if v196 <= 1e-09 else 0.0)
+    v57 = (1.0 if v56 <= 2.0877608317218905e-36 else 0.0)
+    v64 = (1.0 if v63 <= 2.0877608317218905e-36 else 0.0)
+    v239 = _maximum(_maximum(_maximum(_maximum(v203, v24), v38), v57), v64)
+    t65 = t63 + 4.0*v239
+    v271 = (1.0 if v264 <= 1e-09 else 0.0)
+    v76 = (1.0 if v75 <= 2.0877608317218905e-36 else 0.0)
+    v307 = _maximum(_maximum(_maximum(_maximum(v24, v271), v38), v50), v76)
+    t66 = t63 + 4.0*v307
+    v331 = (1.0 if v324 <= 1e-09 else 0.0)
+    v83 = (1.0 if v82 <= 2.0877608317218905e-36 else 0.0)
+    v367 = _maximum(_maximum(_maximum(_maximum(v24, v331), v38), v64), v83)
+    t67 = t63 + 4.0*v367
+    v39 = (1.0 if v35 <= 1.4449085893999977e-18 else 0.0)
+    t68 = 1.0 - v39
+    v25 = (1.0 if v21 <= 3.484089958902921e-20 else 0.0)
+    t69 = 1.0 - v25
+    t70 = t68*t69
+    v99 = (v52 if t31 else v53)
+    v100 = (v53 if t31 else v52)
+    v101 = math.atan(v99/v100)
+    v102 = math.copysign(t32, v53)
+    v103 = math.copysign(3.141592653589793, v53)
+    v104 = (v102 if t31 else (0.0 if v52 >= 0.0 else v103))
+    v105 = (-v101 if t31 else v101)
+    v106 = v104 + v105
+    v107 = (v45 if t33 else v46)
+    v108 = (v46 if t33 else v45)
+    v109 = math.atan(v107/v108)
+    v110 = math.copysign(t32, v46)
+    v111 = math.copysign(3.141592653589793, v46)
+    v112 = (v110 if t33 else (0.0 if v45 >= 0.0 else v111))
+    v113 = (-v109 if t33 else v109)
+    v114 = v112 + v113
+    v115 = (v26 if t34 else v27)
+    v116 = (v27 if t34 else v26)
+    v117 = math.atan(v115/v116)
+    v118 = math.copysign(t32, v27)
+    v119 = math.copysign(3.141592653589793, v27)
+    v120 = (v118 if t34 else (0.0 if v26 >= 0.0 else v119))
+    v121 = (-v117 if t34 else v117)
+    v122 = v120 + v121
+    v131 = (1.0 if t36 else 0.0)
+    v140 = (v128 if t38 else v129)
+    v141 = (v129 if t38 else v128)
+    v142 = math.atan(v140/v141)
+    v143 = math.copysign(t32, v129)
+    v144 = math.copysign(3.141592653589793, v129)
+    v145 = (v143 if t38 else (0.0 if v128 >= 0.0 else v144))
+    v146 = (-v142 if t38 else v142)
+    v147 = v145 + v146
+    v148 = (v125 if t39 else v126)
+    v149 = (v126 if t39 else v125)
+    v150 = math.atan(v148/v149)
+    v151 = math.copysign(t32, v126)
+    v152 = math.copysign(3.141592653589793, v126)
+    v153 = (v151 if t39 else (0.0 if v125 >= 0.0 else v152))
+    v154 = (-v150 if t39 else v150)
+    v155 = v153 + v154
+    v156 = (v138 if t40 else v139)
+    v157 = (v139 if t40 else v138)
+    v158 = math.atan(v156/v157)
+    v159 = math.copysign(t32, v139)
+    v160 = math.copysign(3.141592653589793, v139)
+    v161 = (v159 if t40 else (0.0 if v138 >= 0.0 else v160))
+    v162 = (-v158 if t40 else v158)
+    v163 = v161 + v162
+    v164 = (t41 + v147 if v147 > 0.0 else v147 + 3.141592653589793)
+    v165 = (t41 + v163 if v163 > 0.0 else v163 + 3.141592653589793)
+    v180 = (v66 if t42 else v67)
+    v181 = (v67 if t42 else v66)
+    v182 = math.atan(v180/v181)
+    v183 = math.copysign(t32, v67)
+    v184 = math.copysign(3.141592653589793, v67)
+    v185 = (v183 if t42 else (0.0 if v66 >= 0.0 else v184))
+    v186 = (-v182 if t42 else v182)
+    v187 = v185 + v186
+    v188 = (v59 if t43 else v60)
+    v189 = (v60 if t43 else v59)
+    v190 = math.atan(v188/v189)
+    v191 = math.copysign(t32, v60)
+    v192 = math.copysign(3.141592653589793, v60)
+    v193 = (v191 if t43 else (0.0 if v59 >= 0.0 else v192))
+    v194 = (-v190 if t43 else v190)
+    v195 = v193 + v194
+    v204 = (1.0 if t45 else 0.0)
+    v213 = (v201 if t47 else v202)
+    v214 = (v202 if t47 else v201)
+    v215 = math.atan(v213/v214)
+    v216 = math.copysign(t32, v202)
+    v217 = math.copysign(3.141592653589793, v202)
+    v218 = (v216 if t47 else (0.0 if v201 >= 0.0 else v217))
+    v219 = (-v215 if t47 else v215)
+    v220 = v218 + v219
+    v221 = (v198 if t48 else v199)
+    v222 = (v199 if t48 else v198)
+    v223 = math.atan(v221/v222)
+    v224 = math.copysign(t32, v199)
+    v225 = math.copysign(3.141592653589793, v199)
+    v226 = (v224 if t48 else (0.0 if v198 >= 0.0 else v225))
+    v227 = (-v223 if t48 else v223)
+    v228 = v226 + v227
+    v229 = (v211 if t49 else v212)
+    v230 = (v212 if t49 else v211)
+    v231 = math.atan(v229/v230)
+    v232 = math.copysign(t32, v212)
+    v233 = math.copysign(3.141592653589793, v212)
+    v234 = (v232 if t49 else (0.0 if v211 >= 0.0 else v233))
+    v235 = (-v231 if t49 else v231)
+    v236 = v234 + v235
+    v237 = (t41 + v220 if v220 > 0.0 else v220 + 3.141592653589793)
+    v238 = (t41 + v236 if v236 > 0.0 else v236 + 3.141592653589793)
+    v248 = (v78 if t50 else v79)
+    v249 = (v79 if t50 else v78)
+    v250 = math.atan(v248/v249)
+    v251 = math.copysign(t32, v79)
+    v252 = math.copysign(3.141592653589793, v79)
+    v253 = (v251 if t50 else (0.0 if v78 >= 0.0 else v252))
+    v254 = (-v250 if t50 else v250)
+    v255 = v253 + v254
+    v256 = (v28 if t51 else v29)
+    v257 = (v29 if t51 else v28)
+    v258 = math.atan(v256/v257)
+    v259 = math.copysign(t32, v29)
+    v260 = math.copysign(3.141592653589793, v29)
+    v261 = (v259 if t51 else (0.0 if v28 >= 0.0 else v260))
+    v262 = (-v258 if t51 else v258)
+    v263 = v261 + v262
+    v272 = (1.0 if t52 else 0.0)
+    v281 = (v269 if t54 else v270)
+    v282 = (v270 if t54 else v269)
+    v283 = math.atan(v281/v282)
+    v284 = math.copysign(t32, v270)
+    v285 = math.copysign(3.141592653589793, v270)
+    v286 = (v284 if t54 else (0.0 if v269 >= 0.0 else v285))
+    v287 = (-v283 if t54 else v283)
+    v288 = v286 + v287
+    v289 = (v266 if t55 else v267)
+    v290 = (v267 if t55 else v266)
+    v291 = math.atan(v289/v290)
+    v292 = math.copysign(t32, v267)
+    v293 = math.copysign(3.141592653589793, v267)
+    v294 = (v292 if t55 else (0.0 if v266 >= 0.0 else v293))
+    v295 = (-v291 if t55 else v291)
+    v296 = v294 + v295
+    v297 = (v279 if t56 else v280)
+    v298 = (v280 if t56 else v279)
+    v299 = math.atan(v297/v298)
+    v300 = math.copysign(t32, v280)
+    v301 = math.copysign(3.141592653589793, v280)
+    v302 = (v300 if t56 else (0.0 if v279 >= 0.0 else v301))
+    v303 = (-v299 if t56 else v299)
+    v304 = v302 + v303
+    v305 = (t41 + v288 if v288 > 0.0 else v288 + 3.141592653589793)
+    v306 = (t41 + v304 if v304 > 0.0 else v304 + 3.141592653589793)
+    v316 = (v85 if t57 else v86)
+    v317 = (v86 if t57 else v85)
+    v318 = math.atan(v316/v317)
+    v319 = math.copysign(t32, v86)
+    v320 = math.copysign(3.141592653589793, v86)
+    v321 = (v319 if t57 else (0.0 if v85 >= 0.0 else v320))
+    v322 = (-v318 if t57 else v318)
+    v323 = v321 + v322
+    v332 = (1.0 if t58 else 0.0)
+    v341 = (v329 if t60 else v330)
+    v342 = (v330 if t60 else v329)
+    v343 = math.atan(v341/v342)
+    v344 = math.copysign(t32, v330)
+    v345 = math.copysign(3.141592653589793, v330)
+    v346 = (v344 if t60 else (0.0 if v329 >= 0.0 else v345))
+    v347 = (-v343 if t60 else v343)
+    v348 = v346 + v347
+    v349 = (v326 if t61 else v327)
+    v350 = (v327 if t61 else v326)
+    v351 = math.atan(v349/v350)
+    v352 = math.copysign(t32, v327)
+    v353 = math.copysign(3.141592653589793, v327)
+    v354 = (v352 if t61 else (0.0 if v326 >= 0.0 else v353))
+    v355 = (-v351 if t61 else v351)
+    v356 = v354 + v355
+    v357 = (v339 if t62 else v340)
+    v358 = (v340 if t62 else v339)
+    v359 = math.atan(v357/v358)
+    v360 = math.copysign(t32, v340)
+    v361 = math.copysign(3.141592653589793, v340)
+    v362 = (v360 if t62 else (0.0 if v339 >= 0.0 else v361))
+    v363 = (-v359 if t62 else v359)
+    v364 = v362 + v363
+    v365 = (t41 + v348 if v348 > 0.0 else v348 + 3.141592653589793)
+    v366 = (t41 + v364 if v364 > 0.0 else v364 + 3.141592653589793)
+    return [
+        v106,
+        v114,
+        v122,
+        v147,
+        v155,
+        v163,
+        v106,
+        v114,
+        v122,
+        v164,
+        -v155,
+        v165,
+        v187,
+        v195,
+        v122,
+        v220,
+        v228,
+        v236,
+        v187,
+        v195,
+        v122,
+        v237,
+        -v228,
+        v238,
+        v106,
+        v255,
+        v263,
+        v288,
+        v296,
+        v304,
+        v106,
+        v255,
+        v263,
+        v305,
+        -v296,
+        v306,
+        v187,
+        v323,
+        v263,
+        v348,
+        v356,
+        v364,
+        v187,
+        v323,
+        v263,
+        v365,
+        -v356,
+        v366,
+        t64,
+        t64,
+        t65,
+        t65,
+        t66,
+        t66,
+        t67,
+        t67,
+        1.0,
+        1.0 - v131,
+        t68,
+        t68*(1.0 - v204),
+        t69,
+        t69*(1.0 - v272),
+        t70,
+        t70*(1.0 - v332),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1202043.5056186612) else 1.0),
+    ]
+
+
+# ops: mul=593 add=412 neg=48 div=57 sqrt=37 trig=22 (atan=22) cmp=222
+def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qw*qw
+    t1 = qx*qx
+    t2 = qy*qy
+    t3 = qz*qz
+    v0 = t0 + t1 + t2 + t3
+    v1 = 1.0/(0.5 if 0.5 >= v0 else v0)
+    t4 = v1 + v1
+    t5 = qw*t4
+    t6 = qy*t5
+    t7 = t3*v1
+    t8 = t1*v1
+    t9 = t0*v1 - t2*v1
+    t10 = px*px + py*py
+    t11 = 4322.769135635166
+    t12 = 4.318e-05*t11
+    v8 = pz - 0.67183
+    v9 = t10 + v8*v8
+    v10 = 0.5*v9 - 0.19791478625
+    v11 = _maximum(-t12, _minimum(t12, v10))
+    v12 = 0.0348408995890292 - v11*v11
+    v13 = math.sqrt((0.0 if 0.0 >= v12 else v12))
+    t13 = 5.351504760190242*v13
+    t14 = 0.25158764852214427*v11
+    t15 = 0.25158764852214427*v13
+    t16 = 5.351504760190242*v11
+    v17 = t13 + t14
+    t17 = abs(v17)
+    t18 = v17 >= 0.0
+    v21 = math.sqrt(0.5*t17 + 0.5)
+    v18 = t15 - t16
+    v22 = 0.5*v18/v21
+    v23 = (v21 if t18 else v22)
+    t19 = v23*v23
+    v24 = (v22 if t18 else v21)
+    t20 = v24*v24
+    t21 = v23*v24
+    v25 = 0.0203*t19 - 0.0203*t20 - 0.8636*t21
+    v28 = v25 + 0.4318
+    v26 = -(0.15005*t19) - 0.15005*t20
+    v31 = t10 - v26*v26
+    v32 = math.sqrt((0.0 if 0.0 >= v31 else v31))
+    t22 = v28*v32
+    t23 = v28*v8
+    v27 = 0.4318*t19 + 0.0406*t21 - 0.4318*t20
+    v29 = v27 + 0.67183
+    v30 = v29 - 0.67183
+    t24 = v30*v32
+    v36 = t22 + v30*v8
+    v37 = t23 - t24
+    v38 = v36*v36 + v37*v37
+    t25 = v38 <= 2.0877608317218908e-60
+    t26 = px*v32
+    t27 = px*v26
+    t28 = py*v32
+    v43 = py*v26 + t26
+    v44 = t28 - t27
+    v45 = v43*v43 + v44*v44
+    t29 = v45 <= 2.0877608317218908e-60
+    v50 = v30*v8 - t22
+    v51 = t23 + t24
+    v52 = v50*v50 + v51*v51
+    t30 = v52 <= 2.0877608317218908e-60
+    v57 = py*v26 - t26
+    v58 = -t27 - t28
+    v59 = v57*v57 + v58*v58
+    t31 = v59 <= 2.0877608317218908e-60
+    v19 = t14 - t13
+    t32 = abs(v19)
+    t33 = v19 >= 0.0
+    v64 = math.sqrt(0.5*t32 + 0.5)
+    v20 = -t15 - t16
+    v65 = 0.5*v20/v64
+    v66 = (v64 if t33 else v65)
+    t34 = v66*v66
+    v67 = (v65 if t33 else v64)
+    t35 = v67*v67
+    t36 = v66*v67
+    v68 = 0.0203*t34 - 0.0203*t35 - 0.8636*t36
+    v71 = v68 + 0.4318
+    v69 = -(0.15005*t34) - 0.15005*t35
+    v74 = t10 - v69*v69
+    v75 = math.sqrt((0.0 if 0.0 >= v74 else v74))
+    t37 = v71*v75
+    t38 = v71*v8
+    v70 = 0.4318*t34 + 0.0406*t36 - 0.4318*t35
+    v72 = v70 + 0.67183
+    v73 = v72 - 0.67183
+    t39 = v73*v75
+    v79 = t37 + v73*v8
+    v80 = t38 - t39
+    v81 = v79*v79 + v80*v80
+    t40 = v81 <= 2.0877608317218908e-60
+    t41 = px*v75
+    t42 = px*v69
+    t43 = py*v75
+    v86 = py*v69 + t41
+    v87 = t43 - t42
+    v88 = v86*v86 + v87*v87
+    t44 = v88 <= 2.0877608317218908e-60
+    v93 = v73*v8 - t37
+    v94 = t38 + t39
+    v95 = v93*v93 + v94*v94
+    t45 = v95 <= 2.0877608317218908e-60
+    v100 = py*v69 - t41
+    v101 = -t42 - t43
+    v102 = v100*v100 + v101*v101
+    t46 = v102 <= 2.0877608317218908e-60
+    v47 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v45 else v45))
+    v48 = (1.0 if t29 else v43*v47)
+    t47 = abs(v48)
+    t48 = v48 >= 0.0
+    v40 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v38 else v38))
+    v41 = (1.0 if t25 else v36*v40)
+    t49 = abs(v41)
+    t50 = v41 >= 0.0
+    v107 = math.sqrt(0.5*t47 + 0.5)
+    v49 = (0.0 if t29 else v44*v47)
+    v108 = 0.5*v49/v107
+    v109 = (v107 if t48 else v108)
+    v111 = math.sqrt(0.5*t49 + 0.5)
+    v42 = (0.0 if t25 else v37*v40)
+    v112 = 0.5*v42/v111
+    v113 = (v111 if t50 else v112)
+    v115 = v109*v113
+    v114 = (v112 if t50 else v111)
+    v117 = -(v109*v114)
+    v119 = v115*v23 + v117*v24
+    t51 = v119*v119
+    v110 = (v108 if t48 else v107)
+    v116 = v110*v114
+    v118 = v110*v113
+    v120 = v116*v23 + v118*v24
+    t52 = v120*v120
+    v121 = v117*v23 - v115*v24
+    t53 = v121*v121
+    v122 = v118*v23 - v116*v24
+    t54 = v122*v122
+    t55 = v119 + v119
+    v4 = t7 + t9 - t8
+    t56 = t55*v4
+    t57 = t55*v122
+    t58 = v120 + v120
+    t59 = t58*v121
+    t60 = v122*v4
+    t61 = v121 + v121
+    t62 = t55*v120
+    t63 = t55*v121
+    t64 = t58*v122
+    t65 = t61*v122
+    t66 = t47 < abs(v49)
+    t67 = 1.5707963267948966
+    t68 = t49 < abs(v42)
+    t69 = t17 < abs(v18)
+    v2 = qx*qz*t4 + t6
+    v3 = 2.0*qy*qz*v1 - qx*t5
+    v123 = t51*v2 + t52*v2 + t57*v3 + t58*t60 + t59*v3 - t53*v2 - t54*v2 - t56*v121
+    v124 = t51*v3 + t53*v3 + t56*v120 + t59*v2 + t60*t61 - t52*v3 - t54*v3 - t57*v2
+    v153 = math.sqrt(v123*v123 + v124*v124)
+    t70 = v153 <= 1e-13
+    v157 = 1.0/(1e-13 if 1e-13 >= v153 else v153)
+    v158 = (1.0 if t70 else -(v123*v157))
+    t71 = abs(v158)
+    t72 = v158 >= 0.0
+    v125 = t51*v4 + t54*v4 + t63*v2 + t64*v2 + t65*v3 - t52*v4 - t53*v4 - t62*v3
+    v154 = 1.0/math.sqrt(v125*v125 + v153*v153)
+    v155 = v125*v154
+    t73 = abs(v155)
+    t74 = v155 >= 0.0
+    v162 = math.sqrt(0.5*t71 + 0.5)
+    v159 = (0.0 if t70 else -(v124*v157))
+    v163 = 0.5*v159/v162
+    v164 = (v162 if t72 else v163)
+    v166 = math.sqrt(0.5*t73 + 0.5)
+    v156 = v153*v154
+    v167 = 0.5*v156/v166
+    v168 = (v166 if t74 else v167)
+    v170 = v164*v168
+    t75 = v170*v170
+    v165 = (v163 if t72 else v162)
+    v169 = (v167 if t74 else v166)
+    v171 = v165*v169
+    t76 = v171*v171
+    v172 = -(v164*v169)
+    t77 = v172*v172
+    v173 = v165*v168
+    t78 = v173*v173
+    t79 = v170 + v170
+    v5 = t8 + t9 - t7
+    v6 = qx*qy*t4 + qz*t5
+    v7 = 2.0*qx*qz*v1 - t6
+    v128 = t51*v7 + t54*v7 + t63*v5 + t64*v5 + t65*v6 - t52*v7 - t53*v7 - t62*v6
+    t80 = t79*v128
+    t81 = t79*v173
+    t82 = v171 + v171
+    t83 = t82*v172
+    t84 = v128*v173
+    t85 = v172 + v172
+    v126 = t51*v5 + t52*v5 + t57*v6 + t59*v6 + t64*v7 - t53*v5 - t54*v5 - t63*v7
+    v127 = t51*v6 + t53*v6 + t59*v5 + t62*v7 + t65*v7 - t52*v6 - t54*v6 - t57*v5
+    v174 = t75*v126 + t76*v126 + t81*v127 + t82*t84 + t83*v127 - t77*v126 - t78*v126 - t80*v172
+    v175 = t75*v127 + t77*v127 + t80*v171 + t83*v126 + t84*t85 - t76*v127 - t78*v127 - t81*v126
+    v177 = v174*v174 + v175*v175
+    t86 = v177 <= 1e-60
+    t87 = t71 < abs(v159)
+    t88 = t73 < abs(v156)
+    v179 = (1.0 if t86 else v174)
+    v180 = (0.0 if t86 else v175)
+    t89 = abs(v179) < abs(v180)
+    t90 = -3.141592653589793
+    v61 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v59 else v59))
+    v62 = (1.0 if t31 else v57*v61)
+    t91 = abs(v62)
+    t92 = v62 >= 0.0
+    v54 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v52 else v52))
+    v55 = (1.0 if t30 else v50*v54)
+    t93 = abs(v55)
+    t94 = v55 >= 0.0
+    v209 = math.sqrt(0.5*t91 + 0.5)
+    v63 = (0.0 if t31 else v58*v61)
+    v210 = 0.5*v63/v209
+    v211 = (v209 if t92 else v210)
+    v213 = math.sqrt(0.5*t93 + 0.5)
+    v56 = (0.0 if t30 else v51*v54)
+    v214 = 0.5*v56/v213
+    v215 = (v213 if t94 else v214)
+    v217 = v211*v215
+    v216 = (v214 if t94 else v213)
+    v219 = -(v211*v216)
+    v221 = v217*v23 + v219*v24
+    t95 = v221*v221
+    v212 = (v210 if t92 else v209)
+    v218 = v212*v216
+    v220 = v212*v215
+    v222 = v218*v23 + v220*v24
+    t96 = v222*v222
+    v223 = v219*v23 - v217*v24
+    t97 = v223*v223
+    v224 = v220*v23 - v218*v24
+    t98 = v224*v224
+    t99 = v221 + v221
+    t100 = t99*v4
+    t101 = t99*v224
+    t102 = v222 + v222
+    t103 = t102*v223
+    t104 = v224*v4
+    t105 = v223 + v223
+    t106 = t99*v222
+    t107 = t99*v223
+    t108 = t102*v224
+    t109 = t105*v224
+    t110 = t91 < abs(v63)
+    t111 = t93 < abs(v56)
+    v225 = t101*v3 + t102*t104 + t103*v3 + t95*v2 + t96*v2 - t100*v223 - t97*v2 - t98*v2
+    v226 = t100*v222 + t103*v2 + t104*t105 + t95*v3 + t97*v3 - t101*v2 - t96*v3 - t98*v3
+    v247 = math.sqrt(v225*v225 + v226*v226)
+    t112 = v247 <= 1e-13
+    v251 = 1.0/(1e-13 if 1e-13 >= v247 else v247)
+    v252 = (1.0 if t112 else -(v225*v251))
+    t113 = abs(v252)
+    t114 = v252 >= 0.0
+    v227 = t107*v2 + t108*v2 + t109*v3 + t95*v4 + t98*v4 - t106*v3 - t96*v4 - t97*v4
+    v248 = 1.0/math.sqrt(v227*v227 + v247*v247)
+    v249 = v227*v248
+    t115 = abs(v249)
+    t116 = v249 >= 0.0
+    v256 = math.sqrt(0.5*t113 + 0.5)
+    v253 = (0.0 if t112 else -(v226*v251))
+    v257 = 0.5*v253/v256
+    v258 = (v256 if t114 else v257)
+    v260 = math.sqrt(0.5*t115 + 0.5)
+    v250 = v247*v248
+    v261 = 0.5*v250/v260
+    v262 = (v260 if t116 else v261)
+    v264 = v258*v262
+    t117 = v264*v264
+    v259 = (v257 if t114 else v256)
+    v263 = (v261 if t116 else v260)
+    v265 = v259*v263
+    t118 = v265*v265
+    v266 = -(v258*v263)
+    t119 = v266*v266
+    v267 = v259*v262
+    t120 = v267*v267
+    t121 = v264 + v264
+    v230 = t107*v5 + t108*v5 + t109*v6 + t95*v7 + t98*v7 - t106*v6 - t96*v7 - t97*v7
+    t122 = t121*v230
+    t123 = t121*v267
+    t124 = v265 + v265
+    t125 = t124*v266
+    t126 = v230*v267
+    t127 = v266 + v266
+    v228 = t101*v6 + t103*v6 + t108*v7 + t95*v5 + t96*v5 - t107*v7 - t97*v5 - t98*v5
+    v229 = t103*v5 + t106*v7 + t109*v7 + t95*v6 + t97*v6 - t101*v5 - t96*v6 - t98*v6
+    v268 = t117*v228 + t118*v228 + t123*v229 + t124*t126 + t125*v229 - t119*v228 - t120*v228 - t122*v266
+    v269 = t117*v229 + t119*v229 + t122*v265 + t125*v228 + t126*t127 - t118*v229 - t120*v229 - t123*v228
+    v271 = v268*v268 + v269*v269
+    t128 = v271 <= 1e-60
+    t129 = t113 < abs(v253)
+    t130 = t115 < abs(v250)
+    v273 = (1.0 if t128 else v268)
+    v274 = (0.0 if t128 else v269)
+    t131 = abs(v273) < abs(v274)
+    v90 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v88 else v88))
+    v91 = (1.0 if t44 else v86*v90)
+    t132 = abs(v91)
+    t133 = v91 >= 0.0
+    v83 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v81 else v81))
+    v84 = (1.0 if t40 else v79*v83)
+    t134 = abs(v84)
+    t135 = v84 >= 0.0
+    v302 = math.sqrt(0.5*t132 + 0.5)
+    v92 = (0.0 if t44 else v87*v90)
+    v303 = 0.5*v92/v302
+    v304 = (v302 if t133 else v303)
+    v306 = math.sqrt(0.5*t134 + 0.5)
+    v85 = (0.0 if t40 else v80*v83)
+    v307 = 0.5*v85/v306
+    v308 = (v306 if t135 else v307)
+    v310 = v304*v308
+    v309 = (v307 if t135 else v306)
+    v312 = -(v304*v309)
+    v314 = v310*v66 + v312*v67
+    t136 = v314*v314
+    v305 = (v303 if t133 else v302)
+    v311 = v305*v309
+    v313 = v305*v308
+    v315 = v311*v66 + v313*v67
+    t137 = v315*v315
+    v316 = v312*v66 - v310*v67
+    t138 = v316*v316
+    v317 = v313*v66 - v311*v67
+    t139 = v317*v317
+    t140 = v314 + v314
+    t141 = t140*v4
+    t142 = t140*v317
+    t143 = v315 + v315
+    t144 = t143*v316
+    t145 = v317*v4
+    t146 = v316 + v316
+    t147 = t140*v315
+    t148 = t140*v316
+    t149 = t143*v317
+    t150 = t146*v317
+    t151 = t132 < abs(v92)
+    t152 = t134 < abs(v85)
+    t153 = t32 < abs(v20)
+    v318 = t136*v2 + t137*v2 + t142*v3 + t143*t145 + t144*v3 - t138*v2 - t139*v2 - t141*v316
+    v319 = t136*v3 + t138*v3 + t141*v315 + t144*v2 + t145*t146 - t137*v3 - t139*v3 - t142*v2
+    v348 = math.sqrt(v318*v318 + v319*v319)
+    t154 = v348 <= 1e-13
+    v352 = 1.0/(1e-13 if 1e-13 >= v348 else v348)
+    v353 = (1.0 if t154 else -(v318*v352))
+    t155 = abs(v353)
+    t156 = v353 >= 0.0
+    v320 = t136*v4 + t139*v4 + t148*v2 + t149*v2 + t150*v3 - t137*v4 - t138*v4 - t147*v3
+    v349 = 1.0/math.sqrt(v320*v320 + v348*v348)
+    v350 = v320*v349
+    t157 = abs(v350)
+    t158 = v350 >= 0.0
+    v357 = math.sqrt(0.5*t155 + 0.5)
+    v354 = (0.0 if t154 else -(v319*v352))
+    v358 = 0.5*v354/v357
+    v359 = (v357 if t156 else v358)
+    v361 = math.sqrt(0.5*t157 + 0.5)
+    v351 = v348*v349
+    v362 = 0.5*v351/v361
+    v363 = (v361 if t158 else v362)
+    v365 = v359*v363
+    t159 = v365*v365
+    v360 = (v358 if t156 else v357)
+    v364 = (v362 if t158 else v361)
+    v366 = v360*v364
+    t160 = v366*v366
+    v367 = -(v359*v364)
+    t161 = v367*v367
+    v368 = v360*v363
+    t162 = v368*v368
+    t163 = v365 + v365
+    v323 = t136*v7 + t139*v7 + t148*v5 + t149*v5 + t150*v6 - t137*v7 - t138*v7 - t147*v6
+    t164 = t163*v323
+    t165 = t163*v368
+    t166 = v366 + v366
+    t167 = t166*v367
+    t168 = v323*v368
+    t169 = v367 + v367
+    v321 = t136*v5 + t137*v5 + t142*v6 + t144*v6 + t149*v7 - t138*v5 - t139*v5 - t148*v7
+    v322 = t136*v6 + t138*v6 + t144*v5 + t147*v7 + t150*v7 - t137*v6 - t139*v6 - t142*v5
+    v369 = t159*v321 + t160*v321 + t165*v322 + t166*t168 + t167*v322 - t161*v321 - t162*v321 - t164*v367
+    v370 = t159*v322 + t161*v322 + t164*v366 + t167*v321 + t168*t169 - t160*v322 - t162*v322 - t165*v321
+    v372 = v369*v369 + v370*v370
+    t170 = v372 <= 1e-60
+    t171 = t155 < abs(v354)
+    t172 = t157 < abs(v351)
+    v374 = (1.0 if t170 else v369)
+    v375 = (0.0 if t170 else v370)
+    t173 = abs(v374) < abs(v375)
+    v104 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v102 else v102))
+    v105 = (1.0 if t46 else v100*v104)
+    t174 = abs(v105)
+    t175 = v105 >= 0.0
+    v97 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v95 else v95))
+    v98 = (1.0 if t45 else v93*v97)
+    t176 = abs(v98)
+    t177 = v98 >= 0.0
+    v404 = math.sqrt(0.5*t174 + 0.5)
+    v106 = (0.0 if t46 else v101*v104)
+    v405 = 0.5*v106/v404
+    v406 = (v404 if t175 else v405)
+    v408 = math.sqrt(0.5*t176 + 0.5)
+    v99 = (0.0 if t45 else v94*v97)
+    v409 = 0.5*v99/v408
+    v410 = (v408 if t177 else v409)
+    v412 = v406*v410
+    v411 = (v409 if t177 else v408)
+    v414 = -(v406*v411)
+    v416 = v412*v66 + v414*v67
+    t178 = v416*v416
+    v407 = (v405 if t175 else v404)
+    v413 = v407*v411
+    v415 = v407*v410
+    v417 = v413*v66 + v415*v67
+    t179 = v417*v417
+    v418 = v414*v66 - v412*v67
+    t180 = v418*v418
+    v419 = v415*v66 - v413*v67
+    t181 = v419*v419
+    t182 = v416 + v416
+    t183 = t182*v4
+    t184 = t182*v419
+    t185 = v417 + v417
+    t186 = t185*v418
+    t187 = v4*v419
+    t188 = v418 + v418
+    t189 = t182*v417
+    t190 = t182*v418
+    t191 = t185*v419
+    t192 = t188*v419
+    t193 = t174 < abs(v106)
+    t194 = t176 < abs(v99)
+    v420 = t178*v2 + t179*v2 + t184*v3 + t185*t187 + t186*v3 - t180*v2 - t181*v2 - t183*v418
+    v421 = t178*v3 + t180*v3 + t183*v417 + t186*v2 + t187*t188 - t179*v3 - t181*v3 - t184*v2
+    v442 = math.sqrt(v420*v420 + v421*v421)
+    t195 = v442 <= 1e-13
+    v446 = 1.0/(1e-13 if 1e-13 >= v442 else v442)
+    v447 = (1.0 if t195 else -(v420*v446))
+    t196 = abs(v447)
+    t197 = v447 >= 0.0
+    v422 = t178*v4 + t181*v4 + t190*v2 + t191*v2 + t192*v3 - t179*v4 - t180*v4 - t189*v3
+    v443 = 1.0/math.sqrt(v422*v422 + v442*v442)
+    v444 = v422*v443
+    t198 = abs(v444)
+    t199 = v444 >= 0.0
+    v451 = math.sqrt(0.5*t196 + 0.5)
+    v448 = (0.0 if t195 else -(v421*v446))
+    v452 = 0.5*v448/v451
+    v453 = (v451 if t197 else v452)
+    v455 = math.sqrt(0.5*t198 + 0.5)
+    v445 = v442*v443
+    v456 = 0.5*v445/v455
+    v457 = (v455 if t199 else v456)
+    v459 = v453*v457
+    t200 = v459*v459
+    v454 = (v452 if t197 else v451)
+    v458 = (v456 if t199 else v455)
+    v460 = v454*v458
+    t201 = v460*v460
+    v461 = -(v453*v458)
+    t202 = v461*v461
+    v462 = v454*v457
+    t203 = v462*v462
+    t204 = v459 + v459
+    v425 = t178*v7 + t181*v7 + t190*v5 + t191*v5 + t192*v6 - t179*v7 - t180*v7 - t189*v6
+    t205 = t204*v425
+    t206 = t204*v462
+    t207 = v460 + v460
+    t208 = t207*v461
+    t209 = v425*v462
+    t210 = v461 + v461
+    v423 = t178*v5 + t179*v5 + t184*v6 + t186*v6 + t191*v7 - t180*v5 - t181*v5 - t190*v7
+    v424 = t178*v6 + t180*v6 + t186*v5 + t189*v7 + t192*v7 - t179*v6 - t181*v6 - t184*v5
+    v463 = t200*v423 + t201*v423 + t206*v424 + t207*t209 + t208*v424 - t202*v423 - t203*v423 - t205*v461
+    v464 = t200*v424 + t202*v424 + t205*v460 + t208*v423 + t209*t210 - t201*v424 - t203*v424 - t206*v423
+    v466 = v463*v463 + v464*v464
+    t211 = v466 <= 1e-60
+    t212 = t196 < abs(v448)
+    t213 = t198 < abs(v445)
+    v468 = (1.0 if t211 else v463)
+    v469 = (0.0 if t211 else v464)
+    t214 = abs(v468) < abs(v469)
+    v14 = (1.0 if abs(v10) > 4.3180000004318e-05*t11 else 0.0)
+    v33 = (1.0 if v31 < -1.4449085893999975e-10 else 0.0)
+    v207 = _maximum((0.0 if 0.0 >= v14 else v14), v33)
+    t215 = v207 + 1.0
+    v15 = (1.0 if v12 <= 3.48408995890292e-14 else 0.0)
+    v160 = (1.0 if v153 <= 1e-09 else 0.0)
+    v34 = (1.0 if v31 <= 1.4449085893999975e-12 else 0.0)
+    v39 = (1.0 if v38 <= 2.0877608317218905e-36 else 0.0)
+    v46 = (1.0 if v45 <= 2.0877608317218905e-36 else 0.0)
+    v208 = _maximum(_maximum(_maximum(_maximum(v15, v160), v34), v39), v46)
+    t216 = t215 + 4.0*v208
+    v254 = (1.0 if v247 <= 1e-09 else 0.0)
+    v53 = (1.0 if v52 <= 2.0877608317218905e-36 else 0.0)
+    v60 = (1.0 if v59 <= 2.0877608317218905e-36 else 0.0)
+    v301 = _maximum(_maximum(_maximum(_maximum(v15, v254), v34), v53), v60)
+    t217 = t215 + 4.0*v301
+    v76 = (1.0 if v74 < -1.4449085893999975e-10 else 0.0)
+    v402 = _maximum((0.0 if 0.0 >= v14 else v14), v76)
+    t218 = v402 + 1.0
+    v355 = (1.0 if v348 <= 1e-09 else 0.0)
+    v77 = (1.0 if v74 <= 1.4449085893999975e-12 else 0.0)
+    v82 = (1.0 if v81 <= 2.0877608317218905e-36 else 0.0)
+    v89 = (1.0 if v88 <= 2.0877608317218905e-36 else 0.0)
+    v403 = _maximum(_maximum(_maximum(_maximum(v15, v355), v77), v82), v89)
+    t219 = t218 + 4.0*v403
+    v103 = (1.0 if v102 <= 2.0877608317218905e-36 else 0.0)
+    v449 = (1.0 if v442 <= 1e-09 else 0.0)
+    v96 = (1.0 if v95 <= 2.0877608317218905e-36 else 0.0)
+    v496 = _maximum(_maximum(_maximum(_maximum(v103, v15), v449), v77), v96)
+    t220 = t218 + 4.0*v496
+    v35 = (1.0 if v31 <= 1.4449085893999977e-18 else 0.0)
+    t221 = 1.0 - v35
+    v16 = (1.0 if v12 <= 3.484089958902921e-20 else 0.0)
+    t222 = 1.0 - v16
+    v78 = (1.0 if v74 <= 1.4449085893999977e-18 else 0.0)
+    t223 = t222*(1.0 - v78)
+    v129 = (v48 if t66 else v49)
+    v130 = (v49 if t66 else v48)
+    v131 = math.atan(v129/v130)
+    v132 = math.copysign(t67, v49)
+    v133 = math.copysign(3.141592653589793, v49)
+    v134 = (v132 if t66 else (0.0 if t48 else v133))
+    v135 = (-v131 if t66 else v131)
+    v136 = v134 + v135
+    v137 = (v41 if t68 else v42)
+    v138 = (v42 if t68 else v41)
+    v139 = math.atan(v137/v138)
+    v140 = math.copysign(t67, v42)
+    v141 = math.copysign(3.141592653589793, v42)
+    v142 = (v140 if t68 else (0.0 if t50 else v141))
+    v143 = (-v139 if t68 else v139)
+    v144 = v142 + v143
+    v145 = (v17 if t69 else v18)
+    v146 = (v18 if t69 else v17)
+    v147 = math.atan(v145/v146)
+    v148 = math.copysign(t67, v18)
+    v149 = math.copysign(3.141592653589793, v18)
+    v150 = (v148 if t69 else (0.0 if t18 else v149))
+    v151 = (-v147 if t69 else v147)
+    v152 = v150 + v151
+    v161 = (1.0 if t70 else 0.0)
+    v181 = (v158 if t87 else v159)
+    v182 = (v159 if t87 else v158)
+    v183 = math.atan(v181/v182)
+    v184 = math.copysign(t67, v159)
+    v185 = math.copysign(3.141592653589793, v159)
+    v186 = (v184 if t87 else (0.0 if t72 else v185))
+    v187 = (-v183 if t87 else v183)
+    v188 = v186 + v187
+    v189 = (v155 if t88 else v156)
+    v190 = (v156 if t88 else v155)
+    v191 = math.atan(v189/v190)
+    v192 = math.copysign(t67, v156)
+    v193 = math.copysign(3.141592653589793, v156)
+    v194 = (v192 if t88 else (0.0 if t74 else v193))
+    v195 = (-v191 if t88 else v191)
+    v196 = v194 + v195
+    v197 = (v179 if t89 else v180)
+    v198 = (v180 if t89 else v179)
+    v199 = math.atan(v197/v198)
+    v200 = math.copysign(t67, v180)
+    v201 = math.copysign(3.141592653589793, v180)
+    v202 = (v200 if t89 else (0.0 if v179 >= 0.0 else v201))
+    v203 = (-v199 if t89 else v199)
+    v204 = v202 + v203
+    v205 = (t90 + v188 if v188 > 0.0 else v188 + 3.141592653589793)
+    v206 = (t90 + v204 if v204 > 0.0 else v204 + 3.141592653589793)
+    v231 = (v62 if t110 else v63)
+    v232 = (v63 if t110 else v62)
+    v233 = math.atan(v231/v232)
+    v234 = math.copysign(t67, v63)
+    v235 = math.copysign(3.141592653589793, v63)
+    v236 = (v234 if t110 else (0.0 if t92 else v235))
+    v237 = (-v233 if t110 else v233)
+    v238 = v236 + v237
+    v239 = (v55 if t111 else v56)
+    v240 = (v56 if t111 else v55)
+    v241 = math.atan(v239/v240)
+    v242 = math.copysign(t67, v56)
+    v243 = math.copysign(3.141592653589793, v56)
+    v244 = (v242 if t111 else (0.0 if t94 else v243))
+    v245 = (-v241 if t111 else v241)
+    v246 = v244 + v245
+    v255 = (1.0 if t112 else 0.0)
+    v275 = (v252 if t129 else v253)
+    v276 = (v253 if t129 else v252)
+    v277 = math.atan(v275/v276)
+    v278 = math.copysign(t67, v253)
+    v279 = math.copysign(3.141592653589793, v253)
+    v280 = (v278 if t129 else (0.0 if t114 else v279))
+    v281 = (-v277 if t129 else v277)
+    v282 = v280 + v281
+    v283 = (v249 if t130 else v250)
+    v284 = (v250 if t130 else v249)
+    v285 = math.atan(v283/v284)
+    v286 = math.copysign(t67, v250)
+    v287 = math.copysign(3.141592653589793, v250)
+    v288 = (v286 if t130 else (0.0 if t116 else v287))
+    v289 = (-v285 if t130 else v285)
+    v290 = v288 + v289
+    v291 = (v273 if t131 else v274)
+    v292 = (v274 if t131 else v273)
+    v293 = math.atan(v291/v292)
+    v294 = math.copysign(t67, v274)
+    v295 = math.copysign(3.141592653589793, v274)
+    v296 = (v294 if t131 else (0.0 if v273 >= 0.0 else v295))
+    v297 = (-v293 if t131 else v293)
+    v298 = v296 + v297
+    v299 = (t90 + v282 if v282 > 0.0 else v282 + 3.141592653589793)
+    v300 = (t90 + v298 if v298 > 0.0 else v298 + 3.141592653589793)
+    v324 = (v91 if t151 else v92)
+    v325 = (v92 if t151 else v91)
+    v326 = math.atan(v324/v325)
+    v327 = math.copysign(t67, v92)
+    v328 = math.copysign(3.141592653589793, v92)
+    v329 = (v327 if t151 else (0.0 if t133 else v328))
+    v330 = (-v326 if t151 else v326)
+    v331 = v329 + v330
+    v332 = (v84 if t152 else v85)
+    v333 = (v85 if t152 else v84)
+    v334 = math.atan(v332/v333)
+    v335 = math.copysign(t67, v85)
+    v336 = math.copysign(3.141592653589793, v85)
+    v337 = (v335 if t152 else (0.0 if t135 else v336))
+    v338 = (-v334 if t152 else v334)
+    v339 = v337 + v338
+    v340 = (v19 if t153 else v20)
+    v341 = (v20 if t153 else v19)
+    v342 = math.atan(v340/v341)
+    v343 = math.copysign(t67, v20)
+    v344 = math.copysign(3.141592653589793, v20)
+    v345 = (v343 if t153 else (0.0 if t33 else v344))
+    v346 = (-v342 if t153 else v342)
+    v347 = v345 + v346
+    v356 = (1.0 if t154 else 0.0)
+    v376 = (v353 if t171 else v354)
+    v377 = (v354 if t171 else v353)
+    v378 = math.atan(v376/v377)
+    v379 = math.copysign(t67, v354)
+    v380 = math.copysign(3.141592653589793, v354)
+    v381 = (v379 if t171 else (0.0 if t156 else v380))
+    v382 = (-v378 if t171 else v378)
+    v383 = v381 + v382
+    v384 = (v350 if t172 else v351)
+    v385 = (v351 if t172 else v350)
+    v386 = math.atan(v384/v385)
+    v387 = math.copysign(t67, v351)
+    v388 = math.copysign(3.141592653589793, v351)
+    v389 = (v387 if t172 else (0.0 if t158 else v388))
+    v390 = (-v386 if t172 else v386)
+    v391 = v389 + v390
+    v392 = (v374 if t173 else v375)
+    v393 = (v375 if t173 else v374)
+    v394 = math.atan(v392/v393)
+    v395 = math.copysign(t67, v375)
+    v396 = math.copysign(3.141592653589793, v375)
+    v397 = (v395 if t173 else (0.0 if v374 >= 0.0 else v396))
+    v398 = (-v394 if t173 else v394)
+    v399 = v397 + v398
+    v400 = (t90 + v383 if v383 > 0.0 else v383 + 3.141592653589793)
+    v401 = (t90 + v399 if v399 > 0.0 else v399 + 3.141592653589793)
+    v426 = (v105 if t193 else v106)
+    v427 = (v106 if t193 else v105)
+    v428 = math.atan(v426/v427)
+    v429 = math.copysign(t67, v106)
+    v430 = math.copysign(3.141592653589793, v106)
+    v431 = (v429 if t193 else (0.0 if t175 else v430))
+    v432 = (-v428 if t193 else v428)
+    v433 = v431 + v432
+    v434 = (v98 if t194 else v99)
+    v435 = (v99 if t194 else v98)
+    v436 = math.atan(v434/v435)
+    v437 = math.copysign(t67, v99)
+    v438 = math.copysign(3.141592653589793, v99)
+    v439 = (v437 if t194 else (0.0 if t177 else v438))
+    v440 = (-v436 if t194 else v436)
+    v441 = v439 + v440
+    v450 = (1.0 if t195 else 0.0)
+    v470 = (v447 if t212 else v448)
+    v471 = (v448 if t212 else v447)
+    v472 = math.atan(v470/v471)
+    v473 = math.copysign(t67, v448)
+    v474 = math.copysign(3.141592653589793, v448)
+    v475 = (v473 if t212 else (0.0 if t197 else v474))
+    v476 = (-v472 if t212 else v472)
+    v477 = v475 + v476
+    v478 = (v444 if t213 else v445)
+    v479 = (v445 if t213 else v444)
+    v480 = math.atan(v478/v479)
+    v481 = math.copysign(t67, v445)
+    v482 = math.copysign(3.141592653589793, v445)
+    v483 = (v481 if t213 else (0.0 if t199 else v482))
+    v484 = (-v480 if t213 else v480)
+    v485 = v483 + v484
+    v486 = (v468 if t214 else v469)
+    v487 = (v469 if t214 else v468)
+    v488 = math.atan(v486/v487)
+    v489 = math.copysign(t67, v469)
+    v490 = math.copysign(3.141592653589793, v469)
+    v491 = (v489 if t214 else (0.0 if v468 >= 0.0 else v490))
+    v492 = (-v488 if t214 else v488)
+    v493 = v491 + v492
+    v494 = (t90 + v477 if v477 > 0.0 else v477 + 3.141592653589793)
+    v495 = (t90 + v493 if v493 > 0.0 else v493 + 3.141592653589793)
+    return [
+        v136,
+        v144,
+        v152,
+        v188,
+        v196,
+        v204,
+        v136,
+        v144,
+        v152,
+        v205,
+        -v196,
+        v206,
+        v238,
+        v246,
+        v152,
+        v282,
+        v290,
+        v298,
+        v238,
+        v246,
+        v152,
+        v299,
+        -v290,
+        v300,
+        v331,
+        v339,
+        v347,
+        v383,
+        v391,
+        v399,
+        v331,
+        v339,
+        v347,
+        v400,
+        -v391,
+        v401,
+        v433,
+        v441,
+        v347,
+        v477,
+        v485,
+        v493,
+        v433,
+        v441,
+        v347,
+        v494,
+        -v485,
+        v495,
+        t216,
+        t216,
+        t217,
+        t217,
+        t219,
+        t219,
+        t220,
+        t220,
+        1.0,
+        1.0 - v161,
+        t221,
+        t221*(1.0 - v255),
+        t222,
+        t222*(1.0 - v356),
+        t223,
+        t223*(1.0 - v450),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1202043.5056186612) else 1.0),
+    ]
+
+
+# ops: mul=662 add=457 neg=52 div=58 sqrt=37 trig=22 (atan=22) cmp=222
+def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qw*qw
+    t1 = qx*qx
+    t2 = qy*qy
+    t3 = qz*qz
+    v0 = t0 + t1 + t2 + t3
+    v1 = 1.0/(0.5 if 0.5 >= v0 else v0)
+    t4 = v1 + v1
+    t5 = qw*t4
+    t6 = qy*t5
+    t7 = qz*t4
+    t8 = qx*t7
+    t9 = qy*t7
+    t10 = qx*t5
+    t11 = t3*v1
+    t12 = t2*v1
+    t13 = -t12
+    t14 = t0*v1
+    t15 = t1*v1
+    t16 = t14 - t15
+    t17 = px*t14
+    t18 = px*t12 - px*t11
+    t19 = px*t10
+    t20 = qx*qy*t4
+    t21 = qz*t5
+    t22 = -t11
+    v10 = -t10 - t9
+    v3 = t9 - t10
+    v4 = t11 + t13 + t16
+    v9 = -t12 - t16 - t22
+    v17 = v10*v3 - v4*v9
+    v2 = t6 + t8
+    v8 = t21 - t20
+    v18 = v4*v8 - v10*v2
+    v19 = v2*v9 - v3*v8
+    v20 = v17*v17 + v18*v18 + v19*v19
+    t23 = 1.0/v20
+    t24 = t23*v17
+    t25 = t23*v18
+    t26 = t23*v19
+    v6 = px*t15 + pz*t6 + pz*t8 + t18 - t17
+    v7 = 2.0*px*qy*qz*v1 - py*t6 - py*t8 - t19
+    v14 = v3*v7 - v4*v6
+    v11 = pz*t0*v1 + pz*t2*v1 - py*t10 - py*t9 - pz*t11 - pz*t15
+    v12 = px*t9 + pz*t21 + t19 - pz*t20
+    v13 = px*t1*v1 + 2.0*py*qx*qy*v1 - py*t21 - t17 - t18
+    v5 = py*t11 + py*t14 + pz*t10 - py*t12 - py*t15 - pz*t9
+    v15 = v4*v5 - v2*v7
+    v16 = v2*v6 - v3*v5
+    v21 = t24*v11 + t24*v16*v9 + t25*v10*v14 + t25*v12 + t26*v13 + t26*v15*v8 - t24*v10*v15 - t25*v16*v8 - t26*v14*v9
+    v22 = v14 + v2*v21
+    v23 = v15 + v21*v3
+    t27 = v22*v22 + v23*v23
+    t28 = 4322.769135635166
+    t29 = 4.318e-05*t28
+    v24 = v16 + v21*v4
+    v28 = v24 - 0.67183
+    v29 = t27 + v28*v28
+    v30 = 0.5*v29 - 0.19791478625
+    v31 = _maximum(-t29, _minimum(t29, v30))
+    v32 = 0.0348408995890292 - v31*v31
+    v33 = math.sqrt((0.0 if 0.0 >= v32 else v32))
+    t30 = 5.351504760190242*v33
+    t31 = 0.25158764852214427*v31
+    t32 = 0.25158764852214427*v33
+    t33 = 5.351504760190242*v31
+    v37 = t30 + t31
+    t34 = abs(v37)
+    t35 = v37 >= 0.0
+    v41 = math.sqrt(0.5*t34 + 0.5)
+    v38 = t32 - t33
+    v42 = 0.5*v38/v41
+    v44 = (v42 if t35 else v41)
+    t36 = v44*v44
+    v43 = (v41 if t35 else v42)
+    t37 = v43*v43
+    t38 = v43*v44
+    v47 = 0.24003*t36 + 1.10363*t37 + 0.0406*t38
+    v48 = v47 - 0.67183
+    t39 = v28*v48
+    v45 = 0.4115*t36 + 0.4521*t37 - 0.8636*t38
+    v46 = -(0.15005*t36) - 0.15005*t37
+    v49 = t27 - v46*v46
+    v50 = math.sqrt((0.0 if 0.0 >= v49 else v49))
+    t40 = v45*v50
+    t41 = v28*v45
+    t42 = v48*v50
+    v54 = t39 + t40
+    v55 = t41 - t42
+    v56 = v54*v54 + v55*v55
+    t43 = v56 <= 2.0877608317218908e-60
+    t44 = v22*v50
+    t45 = v22*v46
+    t46 = v23*v50
+    v61 = t44 + v23*v46
+    v62 = t46 - t45
+    v63 = v61*v61 + v62*v62
+    t47 = v63 <= 2.0877608317218908e-60
+    v68 = t39 - t40
+    v69 = t41 + t42
+    v70 = v68*v68 + v69*v69
+    t48 = v70 <= 2.0877608317218908e-60
+    v75 = v23*v46 - t44
+    v76 = -t45 - t46
+    v77 = v75*v75 + v76*v76
+    t49 = v77 <= 2.0877608317218908e-60
+    v39 = t31 - t30
+    t50 = abs(v39)
+    t51 = v39 >= 0.0
+    v82 = math.sqrt(0.5*t50 + 0.5)
+    v40 = -t32 - t33
+    v83 = 0.5*v40/v82
+    v85 = (v83 if t51 else v82)
+    t52 = v85*v85
+    v84 = (v82 if t51 else v83)
+    t53 = v84*v84
+    t54 = v84*v85
+    v88 = 0.24003*t52 + 1.10363*t53 + 0.0406*t54
+    v89 = v88 - 0.67183
+    t55 = v28*v89
+    v86 = 0.4115*t52 + 0.4521*t53 - 0.8636*t54
+    v87 = -(0.15005*t52) - 0.15005*t53
+    v90 = t27 - v87*v87
+    v91 = math.sqrt((0.0 if 0.0 >= v90 else v90))
+    t56 = v86*v91
+    t57 = v28*v86
+    t58 = v89*v91
+    v95 = t55 + t56
+    v96 = t57 - t58
+    v97 = v95*v95 + v96*v96
+    t59 = v97 <= 2.0877608317218908e-60
+    t60 = v22*v91
+    t61 = v22*v87
+    t62 = v23*v91
+    v102 = t60 + v23*v87
+    v103 = t62 - t61
+    v104 = v102*v102 + v103*v103
+    t63 = v104 <= 2.0877608317218908e-60
+    v109 = t55 - t56
+    v110 = t57 + t58
+    v111 = v109*v109 + v110*v110
+    t64 = v111 <= 2.0877608317218908e-60
+    v116 = v23*v87 - t60
+    v117 = -t61 - t62
+    v118 = v116*v116 + v117*v117
+    t65 = v118 <= 2.0877608317218908e-60
+    v65 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v63 else v63))
+    v66 = (1.0 if t47 else v61*v65)
+    t66 = abs(v66)
+    t67 = v66 >= 0.0
+    v58 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v56 else v56))
+    v59 = (1.0 if t43 else v54*v58)
+    t68 = abs(v59)
+    t69 = v59 >= 0.0
+    v123 = math.sqrt(0.5*t66 + 0.5)
+    v67 = (0.0 if t47 else v62*v65)
+    v124 = 0.5*v67/v123
+    v125 = (v123 if t67 else v124)
+    v127 = math.sqrt(0.5*t68 + 0.5)
+    v60 = (0.0 if t43 else v55*v58)
+    v128 = 0.5*v60/v127
+    v129 = (v127 if t69 else v128)
+    v131 = v125*v129
+    v130 = (v128 if t69 else v127)
+    v133 = -(v125*v130)
+    v135 = v131*v43 + v133*v44
+    t70 = v135*v135
+    v126 = (v124 if t67 else v123)
+    v132 = v126*v130
+    v134 = v126*v129
+    v136 = v132*v43 + v134*v44
+    t71 = v136*v136
+    v137 = v133*v43 - v131*v44
+    t72 = v137*v137
+    v138 = v134*v43 - v132*v44
+    t73 = v138*v138
+    t74 = v135 + v135
+    t75 = t74*v4
+    t76 = t74*v138
+    t77 = v136 + v136
+    t78 = t77*v137
+    t79 = v138*v4
+    t80 = v137 + v137
+    t81 = t74*v136
+    t82 = t74*v137
+    t83 = t77*v138
+    t84 = t80*v138
+    t85 = t66 < abs(v67)
+    t86 = 1.5707963267948966
+    t87 = t68 < abs(v60)
+    t88 = t34 < abs(v38)
+    v139 = t70*v2 + t71*v2 + t76*v3 + t77*t79 + t78*v3 - t72*v2 - t73*v2 - t75*v137
+    v140 = t70*v3 + t72*v3 + t75*v136 + t78*v2 + t79*t80 - t71*v3 - t73*v3 - t76*v2
+    v169 = math.sqrt(v139*v139 + v140*v140)
+    t89 = v169 <= 1e-13
+    v173 = 1.0/(1e-13 if 1e-13 >= v169 else v169)
+    v174 = (1.0 if t89 else -(v139*v173))
+    t90 = abs(v174)
+    t91 = v174 >= 0.0
+    v141 = t70*v4 + t73*v4 + t82*v2 + t83*v2 + t84*v3 - t71*v4 - t72*v4 - t81*v3
+    v170 = 1.0/math.sqrt(v141*v141 + v169*v169)
+    v171 = v141*v170
+    t92 = abs(v171)
+    t93 = v171 >= 0.0
+    v178 = math.sqrt(0.5*t90 + 0.5)
+    v175 = (0.0 if t89 else -(v140*v173))
+    v179 = 0.5*v175/v178
+    v180 = (v178 if t91 else v179)
+    v182 = math.sqrt(0.5*t92 + 0.5)
+    v172 = v169*v170
+    v183 = 0.5*v172/v182
+    v184 = (v182 if t93 else v183)
+    v186 = v180*v184
+    t94 = v186*v186
+    v181 = (v179 if t91 else v178)
+    v185 = (v183 if t93 else v182)
+    v187 = v181*v185
+    t95 = v187*v187
+    v188 = -(v180*v185)
+    t96 = v188*v188
+    v189 = v181*v184
+    t97 = v189*v189
+    t98 = v186 + v186
+    v25 = t13 + t14 + t15 + t22
+    v26 = t20 + t21
+    v27 = 2.0*qx*qz*v1 - t6
+    v144 = t70*v27 + t73*v27 + t82*v25 + t83*v25 + t84*v26 - t71*v27 - t72*v27 - t81*v26
+    t99 = t98*v144
+    t100 = t98*v189
+    t101 = v187 + v187
+    t102 = t101*v188
+    t103 = v144*v189
+    t104 = v188 + v188
+    v142 = t70*v25 + t71*v25 + t76*v26 + t78*v26 + t83*v27 - t72*v25 - t73*v25 - t82*v27
+    v143 = t70*v26 + t72*v26 + t78*v25 + t81*v27 + t84*v27 - t71*v26 - t73*v26 - t76*v25
+    v190 = t100*v143 + t101*t103 + t102*v143 + t94*v142 + t95*v142 - t96*v142 - t97*v142 - t99*v188
+    v191 = t102*v142 + t103*t104 + t94*v143 + t96*v143 + t99*v187 - t100*v142 - t95*v143 - t97*v143
+    v193 = v190*v190 + v191*v191
+    t105 = v193 <= 1e-60
+    t106 = t90 < abs(v175)
+    t107 = t92 < abs(v172)
+    v195 = (1.0 if t105 else v190)
+    v196 = (0.0 if t105 else v191)
+    t108 = abs(v195) < abs(v196)
+    t109 = -3.141592653589793
+    v79 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v77 else v77))
+    v80 = (1.0 if t49 else v75*v79)
+    t110 = abs(v80)
+    t111 = v80 >= 0.0
+    v72 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v70 else v70))
+    v73 = (1.0 if t48 else v68*v72)
+    t112 = abs(v73)
+    t113 = v73 >= 0.0
+    v225 = math.sqrt(0.5*t110 + 0.5)
+    v81 = (0.0 if t49 else v76*v79)
+    v226 = 0.5*v81/v225
+    v227 = (v225 if t111 else v226)
+    v229 = math.sqrt(0.5*t112 + 0.5)
+    v74 = (0.0 if t48 else v69*v72)
+    v230 = 0.5*v74/v229
+    v231 = (v229 if t113 else v230)
+    v233 = v227*v231
+    v232 = (v230 if t113 else v229)
+    v235 = -(v227*v232)
+    v237 = v233*v43 + v235*v44
+    t114 = v237*v237
+    v228 = (v226 if t111 else v225)
+    v234 = v228*v232
+    v236 = v228*v231
+    v238 = v234*v43 + v236*v44
+    t115 = v238*v238
+    v239 = v235*v43 - v233*v44
+    t116 = v239*v239
+    v240 = v236*v43 - v234*v44
+    t117 = v240*v240
+    t118 = v237 + v237
+    t119 = t118*v4
+    t120 = t118*v240
+    t121 = v238 + v238
+    t122 = t121*v239
+    t123 = v240*v4
+    t124 = v239 + v239
+    t125 = t118*v238
+    t126 = t118*v239
+    t127 = t121*v240
+    t128 = t124*v240
+    t129 = t110 < abs(v81)
+    t130 = t112 < abs(v74)
+    v241 = t114*v2 + t115*v2 + t120*v3 + t121*t123 + t122*v3 - t116*v2 - t117*v2 - t119*v239
+    v242 = t114*v3 + t116*v3 + t119*v238 + t122*v2 + t123*t124 - t115*v3 - t117*v3 - t120*v2
+    v263 = math.sqrt(v241*v241 + v242*v242)
+    t131 = v263 <= 1e-13
+    v267 = 1.0/(1e-13 if 1e-13 >= v263 else v263)
+    v268 = (1.0 if t131 else -(v241*v267))
+    t132 = abs(v268)
+    t133 = v268 >= 0.0
+    v243 = t114*v4 + t117*v4 + t126*v2 + t127*v2 + t128*v3 - t115*v4 - t116*v4 - t125*v3
+    v264 = 1.0/math.sqrt(v243*v243 + v263*v263)
+    v265 = v243*v264
+    t134 = abs(v265)
+    t135 = v265 >= 0.0
+    v272 = math.sqrt(0.5*t132 + 0.5)
+    v269 = (0.0 if t131 else -(v242*v267))
+    v273 = 0.5*v269/v272
+    v274 = (v272 if t133 else v273)
+    v276 = math.sqrt(0.5*t134 + 0.5)
+    v266 = v263*v264
+    v277 = 0.5*v266/v276
+    v278 = (v276 if t135 else v277)
+    v280 = v274*v278
+    t136 = v280*v280
+    v275 = (v273 if t133 else v272)
+    v279 = (v277 if t135 else v276)
+    v281 = v275*v279
+    t137 = v281*v281
+    v282 = -(v274*v279)
+    t138 = v282*v282
+    v283 = v275*v278
+    t139 = v283*v283
+    t140 = v280 + v280
+    v246 = t114*v27 + t117*v27 + t126*v25 + t127*v25 + t128*v26 - t115*v27 - t116*v27 - t125*v26
+    t141 = t140*v246
+    t142 = t140*v283
+    t143 = v281 + v281
+    t144 = t143*v282
+    t145 = v246*v283
+    t146 = v282 + v282
+    v244 = t114*v25 + t115*v25 + t120*v26 + t122*v26 + t127*v27 - t116*v25 - t117*v25 - t126*v27
+    v245 = t114*v26 + t116*v26 + t122*v25 + t125*v27 + t128*v27 - t115*v26 - t117*v26 - t120*v25
+    v284 = t136*v244 + t137*v244 + t142*v245 + t143*t145 + t144*v245 - t138*v244 - t139*v244 - t141*v282
+    v285 = t136*v245 + t138*v245 + t141*v281 + t144*v244 + t145*t146 - t137*v245 - t139*v245 - t142*v244
+    v287 = v284*v284 + v285*v285
+    t147 = v287 <= 1e-60
+    t148 = t132 < abs(v269)
+    t149 = t134 < abs(v266)
+    v289 = (1.0 if t147 else v284)
+    v290 = (0.0 if t147 else v285)
+    t150 = abs(v289) < abs(v290)
+    v106 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v104 else v104))
+    v107 = (1.0 if t63 else v102*v106)
+    t151 = abs(v107)
+    t152 = v107 >= 0.0
+    v99 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v97 else v97))
+    v100 = (1.0 if t59 else v95*v99)
+    t153 = abs(v100)
+    t154 = v100 >= 0.0
+    v318 = math.sqrt(0.5*t151 + 0.5)
+    v108 = (0.0 if t63 else v103*v106)
+    v319 = 0.5*v108/v318
+    v320 = (v318 if t152 else v319)
+    v322 = math.sqrt(0.5*t153 + 0.5)
+    v101 = (0.0 if t59 else v96*v99)
+    v323 = 0.5*v101/v322
+    v324 = (v322 if t154 else v323)
+    v326 = v320*v324
+    v325 = (v323 if t154 else v322)
+    v328 = -(v320*v325)
+    v330 = v326*v84 + v328*v85
+    t155 = v330*v330
+    v321 = (v319 if t152 else v318)
+    v327 = v321*v325
+    v329 = v321*v324
+    v331 = v327*v84 + v329*v85
+    t156 = v331*v331
+    v332 = v328*v84 - v326*v85
+    t157 = v332*v332
+    v333 = v329*v84 - v327*v85
+    t158 = v333*v333
+    t159 = v330 + v330
+    t160 = t159*v4
+    t161 = t159*v333
+    t162 = v331 + v331
+    t163 = t162*v332
+    t164 = v333*v4
+    t165 = v332 + v332
+    t166 = t159*v331
+    t167 = t159*v332
+    t168 = t162*v333
+    t169 = t165*v333
+    t170 = t151 < abs(v108)
+    t171 = t153 < abs(v101)
+    t172 = t50 < abs(v40)
+    v334 = t155*v2 + t156*v2 + t161*v3 + t162*t164 + t163*v3 - t157*v2 - t158*v2 - t160*v332
+    v335 = t155*v3 + t157*v3 + t160*v331 + t163*v2 + t164*t165 - t156*v3 - t158*v3 - t161*v2
+    v364 = math.sqrt(v334*v334 + v335*v335)
+    t173 = v364 <= 1e-13
+    v368 = 1.0/(1e-13 if 1e-13 >= v364 else v364)
+    v369 = (1.0 if t173 else -(v334*v368))
+    t174 = abs(v369)
+    t175 = v369 >= 0.0
+    v336 = t155*v4 + t158*v4 + t167*v2 + t168*v2 + t169*v3 - t156*v4 - t157*v4 - t166*v3
+    v365 = 1.0/math.sqrt(v336*v336 + v364*v364)
+    v366 = v336*v365
+    t176 = abs(v366)
+    t177 = v366 >= 0.0
+    v373 = math.sqrt(0.5*t174 + 0.5)
+    v370 = (0.0 if t173 else -(v335*v368))
+    v374 = 0.5*v370/v373
+    v375 = (v373 if t175 else v374)
+    v377 = math.sqrt(0.5*t176 + 0.5)
+    v367 = v364*v365
+    v378 = 0.5*v367/v377
+    v379 = (v377 if t177 else v378)
+    v381 = v375*v379
+    t178 = v381*v381
+    v376 = (v374 if t175 else v373)
+    v380 = (v378 if t177 else v377)
+    v382 = v376*v380
+    t179 = v382*v382
+    v383 = -(v375*v380)
+    t180 = v383*v383
+    v384 = v376*v379
+    t181 = v384*v384
+    t182 = v381 + v381
+    v339 = t155*v27 + t158*v27 + t167*v25 + t168*v25 + t169*v26 - t156*v27 - t157*v27 - t166*v26
+    t183 = t182*v339
+    t184 = t182*v384
+    t185 = v382 + v382
+    t186 = t185*v383
+    t187 = v339*v384
+    t188 = v383 + v383
+    v337 = t155*v25 + t156*v25 + t161*v26 + t163*v26 + t168*v27 - t157*v25 - t158*v25 - t167*v27
+    v338 = t155*v26 + t157*v26 + t163*v25 + t166*v27 + t169*v27 - t156*v26 - t158*v26 - t161*v25
+    v385 = t178*v337 + t179*v337 + t184*v338 + t185*t187 + t186*v338 - t180*v337 - t181*v337 - t183*v383
+    v386 = t178*v338 + t180*v338 + t183*v382 + t186*v337 + t187*t188 - t179*v338 - t181*v338 - t184*v337
+    v388 = v385*v385 + v386*v386
+    t189 = v388 <= 1e-60
+    t190 = t174 < abs(v370)
+    t191 = t176 < abs(v367)
+    v390 = (1.0 if t189 else v385)
+    v391 = (0.0 if t189 else v386)
+    t192 = abs(v390) < abs(v391)
+    v120 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v118 else v118))
+    v121 = (1.0 if t65 else v116*v120)
+    t193 = abs(v121)
+    t194 = v121 >= 0.0
+    v113 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v111 else v111))
+    v114 = (1.0 if t64 else v109*v113)
+    t195 = abs(v114)
+    t196 = v114 >= 0.0
+    v420 = math.sqrt(0.5*t193 + 0.5)
+    v122 = (0.0 if t65 else v117*v120)
+    v421 = 0.5*v122/v420
+    v422 = (v420 if t194 else v421)
+    v424 = math.sqrt(0.5*t195 + 0.5)
+    v115 = (0.0 if t64 else v110*v113)
+    v425 = 0.5*v115/v424
+    v426 = (v424 if t196 else v425)
+    v428 = v422*v426
+    v427 = (v425 if t196 else v424)
+    v430 = -(v422*v427)
+    v432 = v428*v84 + v430*v85
+    t197 = v432*v432
+    v423 = (v421 if t194 else v420)
+    v429 = v423*v427
+    v431 = v423*v426
+    v433 = v429*v84 + v431*v85
+    t198 = v433*v433
+    v434 = v430*v84 - v428*v85
+    t199 = v434*v434
+    v435 = v431*v84 - v429*v85
+    t200 = v435*v435
+    t201 = v432 + v432
+    t202 = t201*v4
+    t203 = t201*v435
+    t204 = v433 + v433
+    t205 = t204*v434
+    t206 = v4*v435
+    t207 = v434 + v434
+    t208 = t201*v433
+    t209 = t201*v434
+    t210 = t204*v435
+    t211 = t207*v435
+    t212 = t193 < abs(v122)
+    t213 = t195 < abs(v115)
+    v436 = t197*v2 + t198*v2 + t203*v3 + t204*t206 + t205*v3 - t199*v2 - t200*v2 - t202*v434
+    v437 = t197*v3 + t199*v3 + t202*v433 + t205*v2 + t206*t207 - t198*v3 - t200*v3 - t203*v2
+    v458 = math.sqrt(v436*v436 + v437*v437)
+    t214 = v458 <= 1e-13
+    v462 = 1.0/(1e-13 if 1e-13 >= v458 else v458)
+    v463 = (1.0 if t214 else -(v436*v462))
+    t215 = abs(v463)
+    t216 = v463 >= 0.0
+    v438 = t197*v4 + t200*v4 + t209*v2 + t210*v2 + t211*v3 - t198*v4 - t199*v4 - t208*v3
+    v459 = 1.0/math.sqrt(v438*v438 + v458*v458)
+    v460 = v438*v459
+    t217 = abs(v460)
+    t218 = v460 >= 0.0
+    v467 = math.sqrt(0.5*t215 + 0.5)
+    v464 = (0.0 if t214 else -(v437*v462))
+    v468 = 0.5*v464/v467
+    v469 = (v467 if t216 else v468)
+    v471 = math.sqrt(0.5*t217 + 0.5)
+    v461 = v458*v459
+    v472 = 0.5*v461/v471
+    v473 = (v471 if t218 else v472)
+    v475 = v469*v473
+    t219 = v475*v475
+    v470 = (v468 if t216 else v467)
+    v474 = (v472 if t218 else v471)
+    v476 = v470*v474
+    t220 = v476*v476
+    v477 = -(v469*v474)
+    t221 = v477*v477
+    v478 = v470*v473
+    t222 = v478*v478
+    t223 = v475 + v475
+    v441 = t197*v27 + t200*v27 + t209*v25 + t210*v25 + t211*v26 - t198*v27 - t199*v27 - t208*v26
+    t224 = t223*v441
+    t225 = t223*v478
+    t226 = v476 + v476
+    t227 = t226*v477
+    t228 = v441*v478
+    t229 = v477 + v477
+    v439 = t197*v25 + t198*v25 + t203*v26 + t205*v26 + t210*v27 - t199*v25 - t200*v25 - t209*v27
+    v440 = t197*v26 + t199*v26 + t205*v25 + t208*v27 + t211*v27 - t198*v26 - t200*v26 - t203*v25
+    v479 = t219*v439 + t220*v439 + t225*v440 + t226*t228 + t227*v440 - t221*v439 - t222*v439 - t224*v477
+    v480 = t219*v440 + t221*v440 + t224*v476 + t227*v439 + t228*t229 - t220*v440 - t222*v440 - t225*v439
+    v482 = v479*v479 + v480*v480
+    t230 = v482 <= 1e-60
+    t231 = t215 < abs(v464)
+    t232 = t217 < abs(v461)
+    v484 = (1.0 if t230 else v479)
+    v485 = (0.0 if t230 else v480)
+    t233 = abs(v484) < abs(v485)
+    v34 = (1.0 if abs(v30) > 4.3180000004318e-05*t28 else 0.0)
+    v51 = (1.0 if v49 < -1.4449085893999975e-10 else 0.0)
+    v223 = _maximum((0.0 if 0.0 >= v34 else v34), v51)
+    t234 = v223 + 1.0
+    v176 = (1.0 if v169 <= 1e-09 else 0.0)
+    v35 = (1.0 if v32 <= 3.48408995890292e-14 else 0.0)
+    v52 = (1.0 if v49 <= 1.4449085893999975e-12 else 0.0)
+    v57 = (1.0 if v56 <= 2.0877608317218905e-36 else 0.0)
+    v64 = (1.0 if v63 <= 2.0877608317218905e-36 else 0.0)
+    v224 = _maximum(_maximum(_maximum(_maximum(v176, v35), v52), v57), v64)
+    t235 = t234 + 4.0*v224
+    v270 = (1.0 if v263 <= 1e-09 else 0.0)
+    v71 = (1.0 if v70 <= 2.0877608317218905e-36 else 0.0)
+    v78 = (1.0 if v77 <= 2.0877608317218905e-36 else 0.0)
+    v317 = _maximum(_maximum(_maximum(_maximum(v270, v35), v52), v71), v78)
+    t236 = t234 + 4.0*v317
+    v92 = (1.0 if v90 < -1.4449085893999975e-10 else 0.0)
+    v418 = _maximum((0.0 if 0.0 >= v34 else v34), v92)
+    t237 = v418 + 1.0
+    v105 = (1.0 if v104 <= 2.0877608317218905e-36 else 0.0)
+    v371 = (1.0 if v364 <= 1e-09 else 0.0)
+    v93 = (1.0 if v90 <= 1.4449085893999975e-12 else 0.0)
+    v98 = (1.0 if v97 <= 2.0877608317218905e-36 else 0.0)
+    v419 = _maximum(_maximum(_maximum(_maximum(v105, v35), v371), v93), v98)
+    t238 = t237 + 4.0*v419
+    v112 = (1.0 if v111 <= 2.0877608317218905e-36 else 0.0)
+    v119 = (1.0 if v118 <= 2.0877608317218905e-36 else 0.0)
+    v465 = (1.0 if v458 <= 1e-09 else 0.0)
+    v512 = _maximum(_maximum(_maximum(_maximum(v112, v119), v35), v465), v93)
+    t239 = t237 + 4.0*v512
+    v53 = (1.0 if v49 <= 1.4449085893999977e-18 else 0.0)
+    t240 = 1.0 - v53
+    v36 = (1.0 if v32 <= 3.484089958902921e-20 else 0.0)
+    t241 = 1.0 - v36
+    v94 = (1.0 if v90 <= 1.4449085893999977e-18 else 0.0)
+    t242 = t241*(1.0 - v94)
+    v145 = (v66 if t85 else v67)
+    v146 = (v67 if t85 else v66)
+    v147 = math.atan(v145/v146)
+    v148 = math.copysign(t86, v67)
+    v149 = math.copysign(3.141592653589793, v67)
+    v150 = (v148 if t85 else (0.0 if t67 else v149))
+    v151 = (-v147 if t85 else v147)
+    v152 = v150 + v151
+    v153 = (v59 if t87 else v60)
+    v154 = (v60 if t87 else v59)
+    v155 = math.atan(v153/v154)
+    v156 = math.copysign(t86, v60)
+    v157 = math.copysign(3.141592653589793, v60)
+    v158 = (v156 if t87 else (0.0 if t69 else v157))
+    v159 = (-v155 if t87 else v155)
+    v160 = v158 + v159
+    v161 = (v37 if t88 else v38)
+    v162 = (v38 if t88 else v37)
+    v163 = math.atan(v161/v162)
+    v164 = math.copysign(t86, v38)
+    v165 = math.copysign(3.141592653589793, v38)
+    v166 = (v164 if t88 else (0.0 if t35 else v165))
+    v167 = (-v163 if t88 else v163)
+    v168 = v166 + v167
+    v177 = (1.0 if t89 else 0.0)
+    v197 = (v174 if t106 else v175)
+    v198 = (v175 if t106 else v174)
+    v199 = math.atan(v197/v198)
+    v200 = math.copysign(t86, v175)
+    v201 = math.copysign(3.141592653589793, v175)
+    v202 = (v200 if t106 else (0.0 if t91 else v201))
+    v203 = (-v199 if t106 else v199)
+    v204 = v202 + v203
+    v205 = (v171 if t107 else v172)
+    v206 = (v172 if t107 else v171)
+    v207 = math.atan(v205/v206)
+    v208 = math.copysign(t86, v172)
+    v209 = math.copysign(3.141592653589793, v172)
+    v210 = (v208 if t107 else (0.0 if t93 else v209))
+    v211 = (-v207 if t107 else v207)
+    v212 = v210 + v211
+    v213 = (v195 if t108 else v196)
+    v214 = (v196 if t108 else v195)
+    v215 = math.atan(v213/v214)
+    v216 = math.copysign(t86, v196)
+    v217 = math.copysign(3.141592653589793, v196)
+    v218 = (v216 if t108 else (0.0 if v195 >= 0.0 else v217))
+    v219 = (-v215 if t108 else v215)
+    v220 = v218 + v219
+    v221 = (t109 + v204 if v204 > 0.0 else v204 + 3.141592653589793)
+    v222 = (t109 + v220 if v220 > 0.0 else v220 + 3.141592653589793)
+    v247 = (v80 if t129 else v81)
+    v248 = (v81 if t129 else v80)
+    v249 = math.atan(v247/v248)
+    v250 = math.copysign(t86, v81)
+    v251 = math.copysign(3.141592653589793, v81)
+    v252 = (v250 if t129 else (0.0 if t111 else v251))
+    v253 = (-v249 if t129 else v249)
+    v254 = v252 + v253
+    v255 = (v73 if t130 else v74)
+    v256 = (v74 if t130 else v73)
+    v257 = math.atan(v255/v256)
+    v258 = math.copysign(t86, v74)
+    v259 = math.copysign(3.141592653589793, v74)
+    v260 = (v258 if t130 else (0.0 if t113 else v259))
+    v261 = (-v257 if t130 else v257)
+    v262 = v260 + v261
+    v271 = (1.0 if t131 else 0.0)
+    v291 = (v268 if t148 else v269)
+    v292 = (v269 if t148 else v268)
+    v293 = math.atan(v291/v292)
+    v294 = math.copysign(t86, v269)
+    v295 = math.copysign(3.141592653589793, v269)
+    v296 = (v294 if t148 else (0.0 if t133 else v295))
+    v297 = (-v293 if t148 else v293)
+    v298 = v296 + v297
+    v299 = (v265 if t149 else v266)
+    v300 = (v266 if t149 else v265)
+    v301 = math.atan(v299/v300)
+    v302 = math.copysign(t86, v266)
+    v303 = math.copysign(3.141592653589793, v266)
+    v304 = (v302 if t149 else (0.0 if t135 else v303))
+    v305 = (-v301 if t149 else v301)
+    v306 = v304 + v305
+    v307 = (v289 if t150 else v290)
+    v308 = (v290 if t150 else v289)
+    v309 = math.atan(v307/v308)
+    v310 = math.copysign(t86, v290)
+    v311 = math.copysign(3.141592653589793, v290)
+    v312 = (v310 if t150 else (0.0 if v289 >= 0.0 else v311))
+    v313 = (-v309 if t150 else v309)
+    v314 = v312 + v313
+    v315 = (t109 + v298 if v298 > 0.0 else v298 + 3.141592653589793)
+    v316 = (t109 + v314 if v314 > 0.0 else v314 + 3.141592653589793)
+    v340 = (v107 if t170 else v108)
+    v341 = (v108 if t170 else v107)
+    v342 = math.atan(v340/v341)
+    v343 = math.copysign(t86, v108)
+    v344 = math.copysign(3.141592653589793, v108)
+    v345 = (v343 if t170 else (0.0 if t152 else v344))
+    v346 = (-v342 if t170 else v342)
+    v347 = v345 + v346
+    v348 = (v100 if t171 else v101)
+    v349 = (v101 if t171 else v100)
+    v350 = math.atan(v348/v349)
+    v351 = math.copysign(t86, v101)
+    v352 = math.copysign(3.141592653589793, v101)
+    v353 = (v351 if t171 else (0.0 if t154 else v352))
+    v354 = (-v350 if t171 else v350)
+    v355 = v353 + v354
+    v356 = (v39 if t172 else v40)
+    v357 = (v40 if t172 else v39)
+    v358 = math.atan(v356/v357)
+    v359 = math.copysign(t86, v40)
+    v360 = math.copysign(3.141592653589793, v40)
+    v361 = (v359 if t172 else (0.0 if t51 else v360))
+    v362 = (-v358 if t172 else v358)
+    v363 = v361 + v362
+    v372 = (1.0 if t173 else 0.0)
+    v392 = (v369 if t190 else v370)
+    v393 = (v370 if t190 else v369)
+    v394 = math.atan(v392/v393)
+    v395 = math.copysign(t86, v370)
+    v396 = math.copysign(3.141592653589793, v370)
+    v397 = (v395 if t190 else (0.0 if t175 else v396))
+    v398 = (-v394 if t190 else v394)
+    v399 = v397 + v398
+    v400 = (v366 if t191 else v367)
+    v401 = (v367 if t191 else v366)
+    v402 = math.atan(v400/v401)
+    v403 = math.copysign(t86, v367)
+    v404 = math.copysign(3.141592653589793, v367)
+    v405 = (v403 if t191 else (0.0 if t177 else v404))
+    v406 = (-v402 if t191 else v402)
+    v407 = v405 + v406
+    v408 = (v390 if t192 else v391)
+    v409 = (v391 if t192 else v390)
+    v410 = math.atan(v408/v409)
+    v411 = math.copysign(t86, v391)
+    v412 = math.copysign(3.141592653589793, v391)
+    v413 = (v411 if t192 else (0.0 if v390 >= 0.0 else v412))
+    v414 = (-v410 if t192 else v410)
+    v415 = v413 + v414
+    v416 = (t109 + v399 if v399 > 0.0 else v399 + 3.141592653589793)
+    v417 = (t109 + v415 if v415 > 0.0 else v415 + 3.141592653589793)
+    v442 = (v121 if t212 else v122)
+    v443 = (v122 if t212 else v121)
+    v444 = math.atan(v442/v443)
+    v445 = math.copysign(t86, v122)
+    v446 = math.copysign(3.141592653589793, v122)
+    v447 = (v445 if t212 else (0.0 if t194 else v446))
+    v448 = (-v444 if t212 else v444)
+    v449 = v447 + v448
+    v450 = (v114 if t213 else v115)
+    v451 = (v115 if t213 else v114)
+    v452 = math.atan(v450/v451)
+    v453 = math.copysign(t86, v115)
+    v454 = math.copysign(3.141592653589793, v115)
+    v455 = (v453 if t213 else (0.0 if t196 else v454))
+    v456 = (-v452 if t213 else v452)
+    v457 = v455 + v456
+    v466 = (1.0 if t214 else 0.0)
+    v486 = (v463 if t231 else v464)
+    v487 = (v464 if t231 else v463)
+    v488 = math.atan(v486/v487)
+    v489 = math.copysign(t86, v464)
+    v490 = math.copysign(3.141592653589793, v464)
+    v491 = (v489 if t231 else (0.0 if t216 else v490))
+    v492 = (-v488 if t231 else v488)
+    v493 = v491 + v492
+    v494 = (v460 if t232 else v461)
+    v495 = (v461 if t232 else v460)
+    v496 = math.atan(v494/v495)
+    v497 = math.copysign(t86, v461)
+    v498 = math.copysign(3.141592653589793, v461)
+    v499 = (v497 if t232 else (0.0 if t218 else v498))
+    v500 = (-v496 if t232 else v496)
+    v501 = v499 + v500
+    v502 = (v484 if t233 else v485)
+    v503 = (v485 if t233 else v484)
+    v504 = math.atan(v502/v503)
+    v505 = math.copysign(t86, v485)
+    v506 = math.copysign(3.141592653589793, v485)
+    v507 = (v505 if t233 else (0.0 if v484 >= 0.0 else v506))
+    v508 = (-v504 if t233 else v504)
+    v509 = v507 + v508
+    v510 = (t109 + v493 if v493 > 0.0 else v493 + 3.141592653589793)
+    v511 = (t109 + v509 if v509 > 0.0 else v509 + 3.141592653589793)
+    return [
+        v152,
+        v160,
+        v168,
+        v204,
+        v212,
+        v220,
+        v152,
+        v160,
+        v168,
+        v221,
+        -v212,
+        v222,
+        v254,
+        v262,
+        v168,
+        v298,
+        v306,
+        v314,
+        v254,
+        v262,
+        v168,
+        v315,
+        -v306,
+        v316,
+        v347,
+        v355,
+        v363,
+        v399,
+        v407,
+        v415,
+        v347,
+        v355,
+        v363,
+        v416,
+        -v407,
+        v417,
+        v449,
+        v457,
+        v363,
+        v493,
+        v501,
+        v509,
+        v449,
+        v457,
+        v363,
+        v510,
+        -v501,
+        v511,
+        t235,
+        t235,
+        t236,
+        t236,
+        t238,
+        t238,
+        t239,
+        t239,
+        1.0,
+        1.0 - v177,
+        t240,
+        t240*(1.0 - v271),
+        t241,
+        t241*(1.0 - v372),
+        t242,
+        t242*(1.0 - v466),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1202043.5056186612) else 1.0),
+    ]
+
+
+#: Batches longer than this are evaluated this many at a time (bounded memory,
+#: intermediates that stay in cache).
+_CHUNK = 2048
+#: What the one-point functions raise where the array functions give NaN/inf.
+_MATH_ERRORS = (ValueError, ZeroDivisionError, OverflowError)
+
+
+# ops: mul=0 add=1 neg=0 div=0 sqrt=0 trig=0
+def _chunks(n):
+    """Slices of _CHUNK items covering range(n)."""
+    return [slice(i, i + _CHUNK) for i in range(0, n, _CHUNK)]
+
+
 _FK = {"dh": _fk_dh, "poe": _fk_poe, "quaternion": _fk_quaternion, "dualquat": _fk_dualquat}
+_FK1 = {"dh": _fk_dh_1, "poe": _fk_poe_1, "quaternion": _fk_quaternion_1, "dualquat": _fk_dualquat_1}
 
 
 MAX_SOLUTIONS = 8
@@ -3173,6 +6165,14 @@ _N_COPIES = 2
 _COPY_STEPS = np.stack(np.meshgrid(*[np.arange(float(c)) for c in (1, 1, 1, 1, 1, 2, )],
                                    indexing="ij"), axis=-1).reshape(_N_COPIES, N_JOINTS)
 _IK = {"dh": _ik_dh, "poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _ik_dualquat}
+_IK1 = {"dh": _ik_dh_1, "poe": _ik_poe_1, "quaternion": _ik_quaternion_1, "dualquat": _ik_dualquat_1}
+#: where the IK functions' outputs lie: q, flags, ok, rejected
+_Q = slice(0, 48)
+_Q_ROWS = [slice(k * N_JOINTS, (k + 1) * N_JOINTS) for k in range(MAX_SOLUTIONS)]
+_NAN_ROW = [math.nan] * N_JOINTS
+_FLAGS = slice(48, 56)
+_OK = slice(56, 64)
+_BAD = 64
 
 
 #: q (..., MAX_SOLUTIONS, N_JOINTS), NaN where a branch does not exist;
@@ -3273,7 +6273,66 @@ def _limits_and_seed(res, within_limits, seed):
     return IKSolutions(q, valid, valid & exact, valid & least_squares, valid & singular, rejected.copy())
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, the formulation's _ik_*, _limits_and_seed)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=5 (calls the formulation's _ik_*_1)
+def _ik_one(pose, form):
+    """One pose (7,) through the one-point function, as ik() returns it; None
+    when math raised (the pose then goes through the array function)."""
+    try:
+        v = _IK1[form](*pose.tolist())
+        rejected = v[_BAD] != 0.0
+        valid = [o == 1.0 and not rejected for o in v[_OK]]
+        flags = [int(f) if g else 0 for f, g in zip(v[_FLAGS], valid)]
+    except _MATH_ERRORS:
+        return None
+    q = v[_Q]
+    for r, g in zip(_Q_ROWS, valid):
+        if not g:
+            q[r] = _NAN_ROW
+    b = np.array([valid, [f & 1 != 0 for f in flags], [f & 2 != 0 for f in flags],
+                  [f & 4 != 0 for f in flags]])
+    return IKSolutions(np.array(q).reshape(MAX_SOLUTIONS, N_JOINTS), b[0], b[1], b[2], b[3],
+                       np.bool_(rejected))
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, _ik_one or the formulation's _ik_*, _limits_and_seed)
+def _ik_block(pose, form, within_limits, seed):
+    """ik() of poses (..., 7) or matrices (..., 4, 4), all at once."""
+    out = _ik_one(pose, form) if pose.ndim == 1 else None
+    with np.errstate(all="ignore"):
+        if out is None and pose.shape[-1] != 7:
+            pose = _rigid_matrix_pose(pose)
+            out = _ik_one(pose, form) if pose.ndim == 1 else None
+        if out is None:
+            out = _ik_arrays(pose, form)
+        if within_limits or seed is not None:
+            out = _limits_and_seed(out, within_limits, seed)
+    return out
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls the formulation's _ik_*)
+def _ik_arrays(pose, form):
+    """The plain ik() result of poses (..., 7) through the array function."""
+    out = _IK[form](pose)
+    batch = pose.shape[:-1]
+    q = out[..., 0:48].reshape(batch + (MAX_SOLUTIONS, N_JOINTS))
+    rejected = out[..., 64:65][..., 0] != 0.0
+    valid = (out[..., 56:64] == 1.0) & ~rejected[..., None]
+    flags = np.where(valid, out[..., 48:56], 0.0).astype(int)
+    q = np.where(valid[..., None], q, np.nan)
+    return IKSolutions(q, valid, valid & (flags & 1).astype(bool), valid & (flags & 2).astype(bool),
+                       valid & (flags & 4).astype(bool), rejected)
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls np.broadcast_shapes)
+def _widens(batch, other):
+    """Whether broadcasting a batch shape against another changes it (or fails)."""
+    try:
+        return np.broadcast_shapes(batch, other) != batch
+    except ValueError:
+        return True
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls _ik_block per _CHUNK poses)
 def ik(pose, form=None, *, within_limits=False, seed=None):
     """Every IK solution of poses (..., 7) = (x, y, z, qw, qx, qy, qz) or
     matrices (..., 4, 4).  A pose with NaN/inf, a quaternion norm off 1 by more
@@ -3296,24 +6355,32 @@ def ik(pose, form=None, *, within_limits=False, seed=None):
     form = DEFAULT_IK_FORM if form is None else form
     if form not in _IK:
         raise ValueError(f"unknown IK formulation {form!r}; this robot has {', '.join(IK_FORMS)}")
-    with np.errstate(all="ignore"):
-        if pose.ndim >= 2 and pose.shape[-2:] == (4, 4):
-            pose = _rigid_matrix_pose(pose)
-        elif pose.ndim == 0 or pose.shape[-1] != 7:
-            raise ValueError(f"pose must have shape (..., 7) or (..., 4, 4), got {pose.shape}")
-        out = _IK[form](pose)
-    batch = pose.shape[:-1]
-    q = out[..., 0:48].reshape(batch + (MAX_SOLUTIONS, N_JOINTS))
-    rejected = out[..., 64:65][..., 0] != 0.0
-    valid = (out[..., 56:64] == 1.0) & ~rejected[..., None]
-    flags = np.where(valid, out[..., 48:56], 0.0).astype(int)
-    q = np.where(valid[..., None], q, np.nan)
-    out = IKSolutions(q, valid, valid & (flags & 1).astype(bool), valid & (flags & 2).astype(bool),
-                      valid & (flags & 4).astype(bool), rejected)
-    if within_limits or seed is not None:
-        with np.errstate(all="ignore"):
-            out = _limits_and_seed(out, within_limits, seed)
-    return out
+    if pose.ndim >= 2 and pose.shape[-2:] == (4, 4):
+        tail = (4, 4)
+    elif pose.ndim == 0 or pose.shape[-1] != 7:
+        raise ValueError(f"pose must have shape (..., 7) or (..., 4, 4), got {pose.shape}")
+    else:
+        tail = (7,)
+    batch = pose.shape[:pose.ndim - len(tail)]
+    n = math.prod(batch)
+    if seed is not None:
+        seed = np.asarray(seed, dtype=float)
+        # a seed that widens the batch (or is malformed) goes through in one block
+        if seed.ndim == 0 or seed.shape[-1] != N_JOINTS or _widens(batch, seed.shape[:-1]):
+            n = 0
+    if n <= _CHUNK:
+        return _ik_block(pose, form, within_limits, seed)
+    flat = pose.reshape((n,) + tail)
+    if seed is not None:
+        seed = np.broadcast_to(seed, batch + (N_JOINTS,)).reshape(n, N_JOINTS)
+    res = None
+    for s in _chunks(n):
+        part = _ik_block(flat[s], form, within_limits, None if seed is None else seed[s])
+        if res is None:
+            res = [np.empty((n,) + a.shape[1:], a.dtype) for a in part]
+        for dst, a in zip(res, part):
+            dst[s] = a
+    return IKSolutions(*[a.reshape(batch + a.shape[1:]) for a in res])
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0
 def _joints(q):
@@ -3331,12 +6398,25 @@ def _form(form):
     return form
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls the formulation's function)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls the formulation's one-point or array function, per _CHUNK joint vectors)
 def fk(q, form=None):
     """Tool pose (..., 7) = (x, y, z, qw, qx, qy, qz), qw >= 0, for joints q (..., 6)."""
     q = _joints(q)
+    form = _form(form)
+    if q.ndim == 1:
+        try:
+            return np.array(_FK1[form](*q.tolist()))
+        except _MATH_ERRORS:
+            pass
+    n = math.prod(q.shape[:-1])
     with np.errstate(all="ignore"):
-        return _FK[_form(form)](q)
+        if n <= _CHUNK:
+            return _FK[form](q)
+        flat = q.reshape(n, N_JOINTS)
+        out = np.empty((n, 7))
+        for s in _chunks(n):
+            out[s] = _FK[form](flat[s])
+    return out.reshape(q.shape[:-1] + (7,))
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls fk and pose_to_matrix)

@@ -4,6 +4,7 @@ conventions: pose (x, y, z, qw, qx, qy, qz), Hamilton quaternion w first, qw >= 
 each function is preceded by its exact operation counts (the operators in its body).
 """
 import collections
+import math
 
 import numpy as np
 
@@ -3079,7 +3080,2930 @@ def _ik_dualquat(pose):
     return out
 
 
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=2
+def _maximum(a, b):
+    """np.maximum of two floats: NaN when either is NaN (Python's max is not)."""
+    return a if a >= b else b if b >= a else math.nan
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=2
+def _minimum(a, b):
+    """np.minimum of two floats: NaN when either is NaN."""
+    return a if a <= b else b if b <= a else math.nan
+
+
+# ops: mul=73 add=57 neg=12 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
+def _fk_dh_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, dh formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    c1 = math.cos(q1)
+    s2 = math.sin(q2)
+    t0 = c1*s2
+    s1 = math.sin(q1)
+    t1 = s1*s2
+    c2 = math.cos(q2)
+    c3 = math.cos(q3)
+    s3 = math.sin(q3)
+    c4 = math.cos(q4)
+    s4 = math.sin(q4)
+    c5 = math.cos(q5)
+    s5 = math.sin(q5)
+    c6 = math.cos(q6)
+    s6 = math.sin(q6)
+    u1 = c1*c2
+    u2 = 0.4*t0
+    u4 = c2*s1
+    u5 = 0.4*t1
+    u6 = 0.4*c2 + 0.375
+    u7 = c3*u1 - s3*t0
+    u8 = c3*t0 + s3*u1
+    u9 = u2 - 0.02*s1
+    u10 = c3*u4 - s3*t1
+    u11 = c3*t1 + s3*u4
+    u12 = 0.02*c1 + u5
+    u13 = -(c2*s3) - c3*s2
+    u14 = c2*c3 - s2*s3
+    u15 = s1*s4 - c4*u7
+    u16 = -(c4*s1) - s4*u7
+    u17 = 0.45*u8 + u9
+    u18 = -(c1*s4) - c4*u10
+    u19 = c1*c4 - s4*u10
+    u20 = 0.45*u11 + u12
+    u21 = -(c4*u13)
+    u22 = -(s4*u13)
+    u23 = 0.45*u14 + u6
+    u24 = -(c5*u15) - s5*u8
+    u25 = c5*u8 - s5*u15
+    u26 = -(c5*u18) - s5*u11
+    u27 = c5*u11 - s5*u18
+    u28 = -(c5*u21) - s5*u14
+    u29 = c5*u14 - s5*u21
+    u30 = c6*u24 + s6*u16
+    u31 = c6*u16 - s6*u24
+    u32 = c6*u26 + s6*u19
+    u33 = c6*u19 - s6*u26
+    u34 = c6*u28 + s6*u22
+    u35 = c6*u22 - s6*u28
+    u36 = u17 + 0.07*u25
+    u37 = u20 + 0.07*u27
+    u38 = u23 + 0.07*u29
+    if u29 + u30 + u33 > 0.0:
+        w4 = 0.5/math.sqrt(u29 + u30 + u33 + 1.0)
+        w0 = 0.25/w4
+        w1 = w4*(u35 - u27)
+        w2 = w4*(u25 - u34)
+        w3 = w4*(u32 - u31)
+    elif (u30 > u29) and (u30 > u33):
+        w5 = 0.5/math.sqrt(u30 + 1.0 - u29 - u33)
+        w0 = w5*(u35 - u27)
+        w1 = 0.25/w5
+        w2 = w5*(u31 + u32)
+        w3 = w5*(u25 + u34)
+    elif u33 > u29:
+        w6 = 0.5/math.sqrt(u33 + 1.0 - u29 - u30)
+        w0 = w6*(u25 - u34)
+        w1 = w6*(u31 + u32)
+        w2 = 0.25/w6
+        w3 = w6*(u27 + u35)
+    else:
+        w7 = 0.5/math.sqrt(u29 + 1.0 - u30 - u33)
+        w0 = w7*(u32 - u31)
+        w1 = w7*(u25 + u34)
+        w2 = w7*(u27 + u35)
+        w3 = 0.25/w7
+    if w0 < 0.0:
+        w8 = -w0
+        w9 = -w1
+        w10 = -w2
+        w11 = -w3
+    else:
+        w8 = w0
+        w9 = w1
+        w10 = w2
+        w11 = w3
+    return [
+        u36,
+        u37,
+        u38,
+        w8,
+        w9,
+        w10,
+        w11,
+    ]
+
+
+# ops: mul=73 add=57 neg=7 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
+def _fk_poe_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, poe formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    c1 = math.cos(q1)
+    s1 = math.sin(q1)
+    c2 = math.cos(q2)
+    s2 = math.sin(q2)
+    c3 = math.cos(q3)
+    s3 = math.sin(q3)
+    c4 = math.cos(q4)
+    s4 = math.sin(q4)
+    c5 = math.cos(q5)
+    s5 = math.sin(q5)
+    c6 = math.cos(q6)
+    s6 = math.sin(q6)
+    u0 = c1*c2
+    u1 = c1*s2
+    u2 = c2*s1
+    u3 = s1*s2
+    u4 = 0.4*u1 - 0.02*s1
+    u5 = 0.02*c1 + 0.4*u3
+    u6 = 0.4*c2 + 0.375
+    u7 = c3*u0 - s3*u1
+    u8 = c3*u1 + s3*u0
+    u9 = c3*u2 - s3*u3
+    u10 = c3*u3 + s3*u2
+    u11 = -(c2*s3) - c3*s2
+    u12 = c2*c3 - s2*s3
+    u13 = c4*u7 - s1*s4
+    u14 = -(c4*s1) - s4*u7
+    u15 = c1*s4 + c4*u9
+    u16 = c1*c4 - s4*u9
+    u17 = c4*u11
+    u18 = -(s4*u11)
+    u19 = u4 + 0.45*u8
+    u20 = 0.45*u10 + u5
+    u21 = 0.45*u12 + u6
+    u22 = c5*u13 - s5*u8
+    u23 = c5*u8 + s5*u13
+    u24 = c5*u15 - s5*u10
+    u25 = c5*u10 + s5*u15
+    u26 = c5*u17 - s5*u12
+    u27 = c5*u12 + s5*u17
+    u28 = c6*u22 + s6*u14
+    u29 = c6*u14 - s6*u22
+    u30 = c6*u24 + s6*u16
+    u31 = c6*u16 - s6*u24
+    u32 = c6*u26 + s6*u18
+    u33 = c6*u18 - s6*u26
+    u34 = u19 + 0.07*u23
+    u35 = u20 + 0.07*u25
+    u36 = u21 + 0.07*u27
+    if u27 + u28 + u31 > 0.0:
+        w4 = 0.5/math.sqrt(u27 + u28 + u31 + 1.0)
+        w0 = 0.25/w4
+        w1 = w4*(u33 - u25)
+        w2 = w4*(u23 - u32)
+        w3 = w4*(u30 - u29)
+    elif (u28 > u27) and (u28 > u31):
+        w5 = 0.5/math.sqrt(u28 + 1.0 - u27 - u31)
+        w0 = w5*(u33 - u25)
+        w1 = 0.25/w5
+        w2 = w5*(u29 + u30)
+        w3 = w5*(u23 + u32)
+    elif u31 > u27:
+        w6 = 0.5/math.sqrt(u31 + 1.0 - u27 - u28)
+        w0 = w6*(u23 - u32)
+        w1 = w6*(u29 + u30)
+        w2 = 0.25/w6
+        w3 = w6*(u25 + u33)
+    else:
+        w7 = 0.5/math.sqrt(u27 + 1.0 - u28 - u31)
+        w0 = w7*(u30 - u29)
+        w1 = w7*(u23 + u32)
+        w2 = w7*(u25 + u33)
+        w3 = 0.25/w7
+    if w0 < 0.0:
+        w8 = -w0
+        w9 = -w1
+        w10 = -w2
+        w11 = -w3
+    else:
+        w8 = w0
+        w9 = w1
+        w10 = w2
+        w11 = w3
+    return [
+        u34,
+        u35,
+        u36,
+        w8,
+        w9,
+        w10,
+        w11,
+    ]
+
+
+# ops: mul=94 add=46 neg=5 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
+def _fk_quaternion_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, quaternion formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    hq1 = 0.5*q1
+    ch1 = math.cos(hq1)
+    hq2 = 0.5*q2
+    ch2 = math.cos(hq2)
+    u0 = ch1*ch2
+    t0 = 0.04*u0
+    sh2 = math.sin(hq2)
+    u2 = ch1*sh2
+    t1 = 0.04*u2
+    t2 = 0.8*u0
+    sh1 = math.sin(hq1)
+    u3 = ch2*sh1
+    t3 = 0.8*u3
+    u1 = -(sh1*sh2)
+    t4 = u1*u1
+    t5 = u3*u3
+    t6 = u0*u0
+    t7 = u2*u2
+    hq4 = 0.5*q4
+    ch4 = math.cos(hq4)
+    sh4 = math.sin(hq4)
+    hq3 = 0.5*q3
+    ch3 = math.cos(hq3)
+    sh3 = math.sin(hq3)
+    u10 = ch3*u3 + sh3*u1
+    u7 = ch3*u0 - sh3*u2
+    u11 = ch4*u7 - sh4*u10
+    t8 = 0.9*u11
+    u14 = ch4*u10 + sh4*u7
+    t9 = 0.9*u14
+    hq6 = 0.5*q6
+    ch6 = math.cos(hq6)
+    sh6 = math.sin(hq6)
+    hq5 = 0.5*q5
+    ch5 = math.cos(hq5)
+    sh5 = math.sin(hq5)
+    u8 = ch3*u1 - sh3*u3
+    u9 = ch3*u2 + sh3*u0
+    u13 = ch4*u9 - sh4*u8
+    u18 = ch5*u11 - sh5*u13
+    u12 = ch4*u8 + sh4*u9
+    u21 = ch5*u14 + sh5*u12
+    u22 = ch6*u18 - sh6*u21
+    t10 = 0.14*u22
+    u25 = ch6*u21 + sh6*u18
+    t11 = 0.14*u25
+    u4 = t1*u1 + t2*u2 + t3*u1 - t0*u3
+    u5 = t3*u2 + 0.02*t6 + 0.02*t7 - t2*u1 - 0.02*t4 - 0.02*t5
+    u6 = t0*u1 + t1*u3 + 0.4*t5 + 0.4*t6 + 0.375 - 0.4*t4 - 0.4*t7
+    u15 = t8*u13 + t9*u12 + u4
+    u16 = t9*u13 + u5 - t8*u12
+    u17 = 0.45*u11*u11 + 0.45*u14*u14 + u6 - 0.45*u12*u12 - 0.45*u13*u13
+    u19 = ch5*u12 - sh5*u14
+    u20 = ch5*u13 + sh5*u11
+    u23 = ch6*u19 + sh6*u20
+    u24 = ch6*u20 - sh6*u19
+    u26 = t10*u24 + t11*u23 + u15
+    u27 = t11*u24 + u16 - t10*u23
+    u28 = u17 + 0.07*u22*u22 + 0.07*u25*u25 - 0.07*u23*u23 - 0.07*u24*u24
+    if u22 < 0.0:
+        w0 = -u22
+        w1 = -u23
+        w2 = -u24
+        w3 = -u25
+    else:
+        w0 = u22
+        w1 = u23
+        w2 = u24
+        w3 = u25
+    return [
+        u26,
+        u27,
+        u28,
+        w0,
+        w1,
+        w2,
+        w3,
+    ]
+
+
+# ops: mul=64 add=39 neg=4 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
+def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, dualquat formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    hq5 = 0.5*q5
+    ch5 = math.cos(hq5)
+    sh5 = math.sin(hq5)
+    cs5 = ch5*sh5
+    s5 = cs5 + cs5
+    t0 = 0.07*s5
+    hq1 = 0.5*q1
+    ch1 = math.cos(hq1)
+    sh1 = math.sin(hq1)
+    hq2 = 0.5*q2
+    ch2 = math.cos(hq2)
+    sh2 = math.sin(hq2)
+    hq3 = 0.5*q3
+    ch3 = math.cos(hq3)
+    sh3 = math.sin(hq3)
+    hq4 = 0.5*q4
+    ch4 = math.cos(hq4)
+    sh4 = math.sin(hq4)
+    hq6 = 0.5*q6
+    ch6 = math.cos(hq6)
+    sh6 = math.sin(hq6)
+    c5 = (ch5 + sh5)*(ch5 - sh5)
+    c4 = (ch4 + sh4)*(ch4 - sh4)
+    cs4 = ch4*sh4
+    s4 = cs4 + cs4
+    c3 = (ch3 + sh3)*(ch3 - sh3)
+    cs3 = ch3*sh3
+    s3 = cs3 + cs3
+    c2 = (ch2 + sh2)*(ch2 - sh2)
+    cs2 = ch2*sh2
+    s2 = cs2 + cs2
+    c1 = (ch1 + sh1)*(ch1 - sh1)
+    cs1 = ch1*sh1
+    s1 = cs1 + cs1
+    u0 = ch2*ch3 - sh2*sh3
+    u1 = ch2*sh3 + ch3*sh2
+    u2 = ch5*ch6
+    u3 = sh5*sh6
+    u4 = ch6*sh5
+    u5 = ch5*sh6
+    u6 = ch4*u2 - sh4*u5
+    u7 = ch4*u3 - sh4*u4
+    u8 = ch4*u4 + sh4*u3
+    u9 = ch4*u5 + sh4*u2
+    u10 = u0*u6 - u1*u8
+    u11 = u0*u7 + u1*u9
+    u12 = u0*u8 + u1*u6
+    u13 = u0*u9 - u1*u7
+    u14 = ch1*u10 - sh1*u13
+    u15 = ch1*u11 - sh1*u12
+    u16 = ch1*u12 + sh1*u11
+    u17 = ch1*u13 + sh1*u10
+    u18 = 0.07*c5 + 0.45
+    u19 = c4*t0
+    u20 = s4*t0
+    u21 = c3*u19 + s3*u18
+    u22 = c3*u18 - s3*u19
+    u23 = u20 + 0.02
+    u24 = u22 + 0.4
+    u25 = c2*u21 + s2*u24
+    u26 = c2*u24 - s2*u21
+    u27 = c1*u25 - s1*u23
+    u28 = c1*u23 + s1*u25
+    u29 = u26 + 0.375
+    if u14 < 0.0:
+        w0 = -u14
+        w1 = -u15
+        w2 = -u16
+        w3 = -u17
+    else:
+        w0 = u14
+        w1 = u15
+        w2 = u16
+        w3 = u17
+    return [
+        u27,
+        u28,
+        u29,
+        w0,
+        w1,
+        w2,
+        w3,
+    ]
+
+
+# ops: mul=254 add=181 neg=37 div=35 sqrt=16 trig=20 (atan=20) cmp=190
+def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qx*qx
+    t1 = qy*qy
+    t2 = qz*qz
+    v0 = qw*qw + t0 + t1 + t2
+    v1 = 2.0/(0.5 if 0.5 >= v0 else v0)
+    t3 = qx*v1
+    t4 = qy*v1
+    v3 = t1*v1
+    t5 = v3 - 1.0
+    v4 = t2*v1
+    t6 = t5 + v4
+    v10 = qw*qz*v1
+    v5 = qy*t3
+    t7 = v10 + v5
+    v6 = qz*t3
+    v9 = qw*t4
+    t8 = v6 - v9
+    v11 = -(0.07*v6) - 0.07*v9
+    v14 = px + v11
+    v7 = qz*t4
+    v8 = qw*t3
+    v12 = 0.07*v8 - 0.07*v7
+    v15 = py + v12
+    t9 = v14*v14 + v15*v15
+    v2 = t0*v1
+    v13 = 0.07*v2 + 0.07*v3 - 0.07
+    v16 = pz + v13
+    v23 = v16 - 0.375
+    v24 = t9 + v23*v23
+    v25 = 0.5*v24 - 0.18145
+    v26 = (-0.18 if -0.18 >= (_m0 := (0.18 if 0.18 <= v25 else v25)) else _m0)
+    v32 = 2.5*v26 + 0.775
+    v33 = v32 - 0.375
+    t10 = v23*v33
+    v27 = 0.0324 - v26*v26
+    v28 = math.sqrt((0.0 if 0.0 >= v27 else v27))
+    t11 = 2.5*v28
+    v34 = t9 - 0.0004
+    v35 = math.sqrt((0.0 if 0.0 >= v34 else v34))
+    t12 = t11*v35
+    t13 = v33*v35
+    t14 = t11*v23
+    t15 = t13 + t14
+    v39 = t10 - t12
+    t16 = v39*v39
+    v40 = -t15
+    v41 = t16 + v40*v40
+    t17 = v41 <= 2.813754630624965e-60
+    t18 = v14*v35
+    t19 = 0.02*v14
+    t20 = v15*v35
+    v46 = 0.02*v15 - t18
+    v47 = -t19 - t20
+    v48 = v46*v46 + v47*v47
+    t21 = v48 <= 2.813754630624965e-60
+    t22 = t14 - t13
+    v53 = t10 + t12
+    t23 = v53*v53
+    v54 = -t22
+    v55 = t23 + v54*v54
+    t24 = v55 <= 2.813754630624965e-60
+    v60 = t18 + 0.02*v15
+    v61 = t20 - t19
+    v62 = v60*v60 + v61*v61
+    t25 = v62 <= 2.813754630624965e-60
+    v68 = t22*t22 + t23
+    t26 = v68 <= 2.813754630624965e-60
+    v74 = t15*t15 + t16
+    t27 = v74 <= 2.813754630624965e-60
+    v50 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v48 else v48))
+    v51 = (1.0 if t21 else v46*v50)
+    v52 = (0.0 if t21 else v47*v50)
+    t28 = abs(v51) < abs(v52)
+    t29 = 1.5707963267948966
+    v43 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v41 else v41))
+    v44 = (1.0 if t17 else v39*v43)
+    v45 = (0.0 if t17 else v40*v43)
+    t30 = abs(v44) < abs(v45)
+    t31 = 5.555555555555555*v26
+    t32 = abs(v26) < abs(v28)
+    t33 = 5.555555555555555*v28
+    t34 = v26 >= 0.0
+    v17 = v6 + v9
+    v18 = v7 - v8
+    v127 = v18*v51 - v17*v52
+    t35 = v127*v127
+    v103 = v45*v51
+    v104 = v44*v51
+    v107 = 5.555555555555555*v104*v26 - t33*v103
+    v105 = v45*v52
+    v106 = v44*v52
+    v109 = 5.555555555555555*v106*v26 - t33*v105
+    v111 = -(t31*v45) - t33*v44
+    v19 = -t5 - v2
+    v121 = v107*v17 + v109*v18 + v111*v19
+    v128 = math.sqrt(t35 + v121*v121)
+    t36 = v128 <= 1e-13
+    v130 = 1.0/(1e-13 if 1e-13 >= v128 else v128)
+    v131 = (1.0 if t36 else v121*v130)
+    v132 = (0.0 if t36 else v127*v130)
+    t37 = abs(v131) < abs(v132)
+    v108 = t31*v103 + t33*v104
+    v110 = t31*v105 + t33*v106
+    v112 = t31*v44 - t33*v45
+    v124 = v108*v17 + v110*v18 + v112*v19
+    v133 = 1.0/math.sqrt(v124*v124 + v128*v128)
+    v134 = -(v124*v133)
+    v135 = v128*v133
+    t38 = abs(v134) < abs(v135)
+    t39 = v131*v134
+    t40 = v132*v134
+    v113 = -t6
+    v119 = t7*v109 + t8*v111 + v107*v113
+    v122 = t7*v110 + t8*v112 + v108*v113
+    v125 = t7*v51 - v113*v52
+    v152 = t39*v119 + t40*v125 + v122*v135
+    v155 = v119*v132 - v125*v131
+    t43 = abs(v152) < abs(v155)
+    t44 = -3.141592653589793
+    v139 = math.copysign(t29, v132)
+    v140 = math.copysign(3.141592653589793, v132)
+    v141 = (v139 if t37 else (0.0 if v131 >= 0.0 else v140))
+    v136 = (v131 if t37 else v132)
+    v137 = (v132 if t37 else v131)
+    v138 = math.atan(v136/v137)
+    v142 = (-v138 if t37 else v138)
+    v143 = v141 + v142
+    t45 = t44 + v143
+    v64 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v62 else v62))
+    v65 = (1.0 if t25 else v60*v64)
+    v66 = (0.0 if t25 else v61*v64)
+    t46 = abs(v65) < abs(v66)
+    v57 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v55 else v55))
+    v58 = (1.0 if t24 else v53*v57)
+    v59 = (0.0 if t24 else v54*v57)
+    t47 = abs(v58) < abs(v59)
+    v212 = v18*v65 - v17*v66
+    t48 = v212*v212
+    v194 = v59*v65
+    v195 = v58*v65
+    v198 = 5.555555555555555*v195*v26 - t33*v194
+    v196 = v59*v66
+    v197 = v58*v66
+    v200 = 5.555555555555555*v197*v26 - t33*v196
+    v202 = -(t31*v59) - t33*v58
+    v206 = v17*v198 + v18*v200 + v19*v202
+    v213 = math.sqrt(t48 + v206*v206)
+    t49 = v213 <= 1e-13
+    v215 = 1.0/(1e-13 if 1e-13 >= v213 else v213)
+    v216 = (1.0 if t49 else v206*v215)
+    v217 = (0.0 if t49 else v212*v215)
+    t50 = abs(v216) < abs(v217)
+    v199 = t31*v194 + t33*v195
+    v201 = t31*v196 + t33*v197
+    v203 = t31*v58 - t33*v59
+    v209 = v17*v199 + v18*v201 + v19*v203
+    v218 = 1.0/math.sqrt(v209*v209 + v213*v213)
+    v219 = -(v209*v218)
+    v220 = v213*v218
+    t51 = abs(v219) < abs(v220)
+    t52 = v216*v219
+    t53 = v217*v219
+    v204 = t7*v200 + t8*v202 + v113*v198
+    v207 = t7*v201 + t8*v203 + v113*v199
+    v210 = t7*v65 - v113*v66
+    v237 = t52*v204 + t53*v210 + v207*v220
+    v240 = v204*v217 - v210*v216
+    t56 = abs(v237) < abs(v240)
+    v224 = math.copysign(t29, v217)
+    v225 = math.copysign(3.141592653589793, v217)
+    v226 = (v224 if t50 else (0.0 if v216 >= 0.0 else v225))
+    v221 = (v216 if t50 else v217)
+    v222 = (v217 if t50 else v216)
+    v223 = math.atan(v221/v222)
+    v227 = (-v223 if t50 else v223)
+    v228 = v226 + v227
+    t57 = t44 + v228
+    v70 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v68 else v68))
+    v71 = (1.0 if t26 else v53*v70)
+    v72 = (0.0 if t26 else t22*v70)
+    t58 = abs(v71) < abs(v72)
+    t59 = -t33
+    v278 = v51*v72
+    v279 = v51*v71
+    v282 = t31*v279 + t33*v278
+    v280 = v52*v72
+    v281 = v52*v71
+    v284 = t31*v281 + t33*v280
+    v286 = 5.555555555555555*v28*v71 - t31*v72
+    v290 = v17*v282 + v18*v284 + v19*v286
+    v294 = math.sqrt(t35 + v290*v290)
+    t60 = v294 <= 1e-13
+    v296 = 1.0/(1e-13 if 1e-13 >= v294 else v294)
+    v297 = (1.0 if t60 else v290*v296)
+    v298 = (0.0 if t60 else v127*v296)
+    t61 = abs(v297) < abs(v298)
+    v283 = t31*v278 - t33*v279
+    v285 = t31*v280 - t33*v281
+    v287 = t31*v71 + t33*v72
+    v293 = v17*v283 + v18*v285 + v19*v287
+    v299 = 1.0/math.sqrt(v293*v293 + v294*v294)
+    v300 = -(v293*v299)
+    v301 = v294*v299
+    t62 = abs(v300) < abs(v301)
+    t63 = v298*v300
+    t64 = v297*v300
+    v288 = t7*v284 + t8*v286 + v113*v282
+    v291 = t7*v285 + t8*v287 + v113*v283
+    v318 = t63*v125 + t64*v288 + v291*v301
+    v321 = v288*v298 - v125*v297
+    t67 = abs(v318) < abs(v321)
+    v305 = math.copysign(t29, v298)
+    v306 = math.copysign(3.141592653589793, v298)
+    v307 = (v305 if t61 else (0.0 if v297 >= 0.0 else v306))
+    v302 = (v297 if t61 else v298)
+    v303 = (v298 if t61 else v297)
+    v304 = math.atan(v302/v303)
+    v308 = (-v304 if t61 else v304)
+    v309 = v307 + v308
+    t68 = t44 + v309
+    v76 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v74 else v74))
+    v77 = (1.0 if t27 else v39*v76)
+    v78 = (0.0 if t27 else t15*v76)
+    t69 = abs(v77) < abs(v78)
+    v351 = v65*v78
+    v352 = v65*v77
+    v355 = t31*v352 + t33*v351
+    v353 = v66*v78
+    v354 = v66*v77
+    v357 = t31*v354 + t33*v353
+    v359 = 5.555555555555555*v28*v77 - t31*v78
+    v363 = v17*v355 + v18*v357 + v19*v359
+    v367 = math.sqrt(t48 + v363*v363)
+    t70 = v367 <= 1e-13
+    v369 = 1.0/(1e-13 if 1e-13 >= v367 else v367)
+    v370 = (1.0 if t70 else v363*v369)
+    v371 = (0.0 if t70 else v212*v369)
+    t71 = abs(v370) < abs(v371)
+    v356 = t31*v351 - t33*v352
+    v358 = t31*v353 - t33*v354
+    v360 = t31*v77 + t33*v78
+    v366 = v17*v356 + v18*v358 + v19*v360
+    v372 = 1.0/math.sqrt(v366*v366 + v367*v367)
+    v373 = -(v366*v372)
+    v374 = v367*v372
+    t72 = abs(v373) < abs(v374)
+    t73 = v371*v373
+    t74 = v370*v373
+    v361 = t7*v357 + t8*v359 + v113*v355
+    v364 = t7*v358 + t8*v360 + v113*v356
+    v391 = t73*v210 + t74*v361 + v364*v374
+    v394 = v361*v371 - v210*v370
+    t77 = abs(v391) < abs(v394)
+    v378 = math.copysign(t29, v371)
+    v379 = math.copysign(3.141592653589793, v371)
+    v380 = (v378 if t71 else (0.0 if v370 >= 0.0 else v379))
+    v375 = (v370 if t71 else v371)
+    v376 = (v371 if t71 else v370)
+    v377 = math.atan(v375/v376)
+    v381 = (-v377 if t71 else v377)
+    v382 = v380 + v381
+    t78 = t44 + v382
+    v29 = (1.0 if abs(v25) > 0.18000000001799998 else 0.0)
+    v36 = (1.0 if v34 < -1.6774249999999897e-10 else 0.0)
+    v176 = _maximum((0.0 if 0.0 >= v29 else v29), v36)
+    t79 = v176 + 1.0
+    v129 = (1.0 if v128 <= 1e-09 else 0.0)
+    v30 = (1.0 if v27 <= 3.24e-14 else 0.0)
+    v37 = (1.0 if v34 <= 1.6774249999999895e-12 else 0.0)
+    v42 = (1.0 if v41 <= 2.8137546306249647e-36 else 0.0)
+    v49 = (1.0 if v48 <= 2.8137546306249647e-36 else 0.0)
+    v177 = _maximum(_maximum(_maximum(_maximum(v129, v30), v37), v42), v49)
+    t80 = t79 + 4.0*v177
+    v214 = (1.0 if v213 <= 1e-09 else 0.0)
+    v56 = (1.0 if v55 <= 2.8137546306249647e-36 else 0.0)
+    v63 = (1.0 if v62 <= 2.8137546306249647e-36 else 0.0)
+    v261 = _maximum(_maximum(_maximum(_maximum(v214, v30), v37), v56), v63)
+    t81 = t79 + 4.0*v261
+    v295 = (1.0 if v294 <= 1e-09 else 0.0)
+    v69 = (1.0 if v68 <= 2.8137546306249647e-36 else 0.0)
+    v342 = _maximum(_maximum(_maximum(_maximum(v295, v30), v37), v49), v69)
+    t82 = t79 + 4.0*v342
+    v368 = (1.0 if v367 <= 1e-09 else 0.0)
+    v75 = (1.0 if v74 <= 2.8137546306249647e-36 else 0.0)
+    v415 = _maximum(_maximum(_maximum(_maximum(v30, v368), v37), v63), v75)
+    t83 = t79 + 4.0*v415
+    v38 = (1.0 if v34 <= 1.6774249999999896e-18 else 0.0)
+    t84 = 1.0 - v38
+    v31 = (1.0 if v27 <= 3.24e-20 else 0.0)
+    t85 = 1.0 - v31
+    t86 = t84*t85
+    v79 = (v51 if t28 else v52)
+    v80 = (v52 if t28 else v51)
+    v81 = math.atan(v79/v80)
+    v82 = math.copysign(t29, v52)
+    v83 = math.copysign(3.141592653589793, v52)
+    v84 = (v82 if t28 else (0.0 if v51 >= 0.0 else v83))
+    v85 = (-v81 if t28 else v81)
+    v86 = v84 + v85
+    v87 = (v44 if t30 else v45)
+    v88 = (v45 if t30 else v44)
+    v89 = math.atan(v87/v88)
+    v90 = math.copysign(t29, v45)
+    v91 = math.copysign(3.141592653589793, v45)
+    v92 = (v90 if t30 else (0.0 if v44 >= 0.0 else v91))
+    v93 = (-v89 if t30 else v89)
+    v94 = v92 + v93
+    v95 = (t31 if t32 else t33)
+    v96 = (t33 if t32 else t31)
+    v97 = math.atan(v95/v96)
+    v98 = math.copysign(t29, t33)
+    v99 = math.copysign(3.141592653589793, t33)
+    v100 = (v98 if t32 else (0.0 if t34 else v99))
+    v101 = (-v97 if t32 else v97)
+    v102 = v100 + v101
+    v144 = (v134 if t38 else v135)
+    v145 = (v135 if t38 else v134)
+    v146 = math.atan(v144/v145)
+    v147 = math.copysign(t29, v135)
+    v148 = math.copysign(3.141592653589793, v135)
+    v149 = (v147 if t38 else (0.0 if v134 >= 0.0 else v148))
+    v150 = (-v146 if t38 else v146)
+    v151 = v149 + v150
+    v161 = (v152 if t43 else v155)
+    v162 = (v155 if t43 else v152)
+    v163 = math.atan(v161/v162)
+    v164 = math.copysign(t29, v155)
+    v165 = math.copysign(3.141592653589793, v155)
+    v166 = (v164 if t43 else (0.0 if v152 >= 0.0 else v165))
+    v167 = (-v163 if t43 else v163)
+    v168 = v166 + v167
+    v170 = t44 + v151
+    v171 = (t45 if v143 > 0.0 else v143 + 3.141592653589793)
+    v172 = t44 + v171
+    v173 = -v151 - 3.141592653589793
+    v174 = (t44 + v168 if v168 > 0.0 else v168 + 3.141592653589793)
+    v175 = (1.0 if t36 else 0.0)
+    v178 = (v65 if t46 else v66)
+    v179 = (v66 if t46 else v65)
+    v180 = math.atan(v178/v179)
+    v181 = math.copysign(t29, v66)
+    v182 = math.copysign(3.141592653589793, v66)
+    v183 = (v181 if t46 else (0.0 if v65 >= 0.0 else v182))
+    v184 = (-v180 if t46 else v180)
+    v185 = v183 + v184
+    v186 = (v58 if t47 else v59)
+    v187 = (v59 if t47 else v58)
+    v188 = math.atan(v186/v187)
+    v189 = math.copysign(t29, v59)
+    v190 = math.copysign(3.141592653589793, v59)
+    v191 = (v189 if t47 else (0.0 if v58 >= 0.0 else v190))
+    v192 = (-v188 if t47 else v188)
+    v193 = v191 + v192
+    v229 = (v219 if t51 else v220)
+    v230 = (v220 if t51 else v219)
+    v231 = math.atan(v229/v230)
+    v232 = math.copysign(t29, v220)
+    v233 = math.copysign(3.141592653589793, v220)
+    v234 = (v232 if t51 else (0.0 if v219 >= 0.0 else v233))
+    v235 = (-v231 if t51 else v231)
+    v236 = v234 + v235
+    v246 = (v237 if t56 else v240)
+    v247 = (v240 if t56 else v237)
+    v248 = math.atan(v246/v247)
+    v249 = math.copysign(t29, v240)
+    v250 = math.copysign(3.141592653589793, v240)
+    v251 = (v249 if t56 else (0.0 if v237 >= 0.0 else v250))
+    v252 = (-v248 if t56 else v248)
+    v253 = v251 + v252
+    v255 = t44 + v236
+    v256 = (t57 if v228 > 0.0 else v228 + 3.141592653589793)
+    v257 = t44 + v256
+    v258 = -v236 - 3.141592653589793
+    v259 = (t44 + v253 if v253 > 0.0 else v253 + 3.141592653589793)
+    v260 = (1.0 if t49 else 0.0)
+    v262 = (v71 if t58 else v72)
+    v263 = (v72 if t58 else v71)
+    v264 = math.atan(v262/v263)
+    v265 = math.copysign(t29, v72)
+    v266 = math.copysign(3.141592653589793, v72)
+    v267 = (v265 if t58 else (0.0 if v71 >= 0.0 else v266))
+    v268 = (-v264 if t58 else v264)
+    v269 = v267 + v268
+    v270 = (t31 if t32 else t59)
+    v271 = (t59 if t32 else t31)
+    v272 = math.atan(v270/v271)
+    v273 = math.copysign(t29, t59)
+    v274 = math.copysign(3.141592653589793, t59)
+    v275 = (v273 if t32 else (0.0 if t34 else v274))
+    v276 = (-v272 if t32 else v272)
+    v277 = v275 + v276
+    v310 = (v300 if t62 else v301)
+    v311 = (v301 if t62 else v300)
+    v312 = math.atan(v310/v311)
+    v313 = math.copysign(t29, v301)
+    v314 = math.copysign(3.141592653589793, v301)
+    v315 = (v313 if t62 else (0.0 if v300 >= 0.0 else v314))
+    v316 = (-v312 if t62 else v312)
+    v317 = v315 + v316
+    v327 = (v318 if t67 else v321)
+    v328 = (v321 if t67 else v318)
+    v329 = math.atan(v327/v328)
+    v330 = math.copysign(t29, v321)
+    v331 = math.copysign(3.141592653589793, v321)
+    v332 = (v330 if t67 else (0.0 if v318 >= 0.0 else v331))
+    v333 = (-v329 if t67 else v329)
+    v334 = v332 + v333
+    v336 = t44 + v317
+    v337 = (t68 if v309 > 0.0 else v309 + 3.141592653589793)
+    v338 = t44 + v337
+    v339 = -v317 - 3.141592653589793
+    v340 = (t44 + v334 if v334 > 0.0 else v334 + 3.141592653589793)
+    v341 = (1.0 if t60 else 0.0)
+    v343 = (v77 if t69 else v78)
+    v344 = (v78 if t69 else v77)
+    v345 = math.atan(v343/v344)
+    v346 = math.copysign(t29, v78)
+    v347 = math.copysign(3.141592653589793, v78)
+    v348 = (v346 if t69 else (0.0 if v77 >= 0.0 else v347))
+    v349 = (-v345 if t69 else v345)
+    v350 = v348 + v349
+    v383 = (v373 if t72 else v374)
+    v384 = (v374 if t72 else v373)
+    v385 = math.atan(v383/v384)
+    v386 = math.copysign(t29, v374)
+    v387 = math.copysign(3.141592653589793, v374)
+    v388 = (v386 if t72 else (0.0 if v373 >= 0.0 else v387))
+    v389 = (-v385 if t72 else v385)
+    v390 = v388 + v389
+    v400 = (v391 if t77 else v394)
+    v401 = (v394 if t77 else v391)
+    v402 = math.atan(v400/v401)
+    v403 = math.copysign(t29, v394)
+    v404 = math.copysign(3.141592653589793, v394)
+    v405 = (v403 if t77 else (0.0 if v391 >= 0.0 else v404))
+    v406 = (-v402 if t77 else v402)
+    v407 = v405 + v406
+    v409 = t44 + v390
+    v410 = (t78 if v382 > 0.0 else v382 + 3.141592653589793)
+    v411 = t44 + v410
+    v412 = -v390 - 3.141592653589793
+    v413 = (t44 + v407 if v407 > 0.0 else v407 + 3.141592653589793)
+    v414 = (1.0 if t70 else 0.0)
+    return [
+        v86,
+        v94,
+        v102,
+        t45,
+        v170,
+        v168,
+        v86,
+        v94,
+        v102,
+        v172,
+        v173,
+        v174,
+        v185,
+        v193,
+        v102,
+        t57,
+        v255,
+        v253,
+        v185,
+        v193,
+        v102,
+        v257,
+        v258,
+        v259,
+        v86,
+        v269,
+        v277,
+        t68,
+        v336,
+        v334,
+        v86,
+        v269,
+        v277,
+        v338,
+        v339,
+        v340,
+        v185,
+        v350,
+        v277,
+        t78,
+        v409,
+        v407,
+        v185,
+        v350,
+        v277,
+        v411,
+        v412,
+        v413,
+        t80,
+        t80,
+        t81,
+        t81,
+        t82,
+        t82,
+        t83,
+        t83,
+        1.0,
+        1.0 - v175,
+        t84,
+        t84*(1.0 - v260),
+        t85,
+        t85*(1.0 - v341),
+        t86,
+        t86*(1.0 - v414),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1295154.4309463638) else 1.0),
+    ]
+
+
+# ops: mul=214 add=153 neg=39 div=35 sqrt=16 trig=20 (atan=20) cmp=194
+def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qx*qx
+    t1 = qy*qy
+    t2 = qz*qz
+    v0 = qw*qw + t0 + t1 + t2
+    v1 = 2.0/(0.5 if 0.5 >= v0 else v0)
+    t3 = qx*v1
+    t4 = qy*v1
+    v3 = t1*v1
+    t5 = v3 - 1.0
+    v6 = qz*t3
+    v9 = qw*t4
+    v11 = -(0.07*v6) - 0.07*v9
+    v14 = px + v11
+    v7 = qz*t4
+    v8 = qw*t3
+    v12 = 0.07*v8 - 0.07*v7
+    v15 = py + v12
+    t6 = v14*v14 + v15*v15
+    v2 = t0*v1
+    v13 = 0.07*v2 + 0.07*v3 - 0.07
+    v16 = pz + v13
+    v23 = v16 - 0.375
+    v24 = t6 + v23*v23
+    v25 = 0.5*v24 - 0.18145
+    v26 = (-0.18 if -0.18 >= (_m0 := (0.18 if 0.18 <= v25 else v25)) else _m0)
+    v32 = 2.5*v26 + 0.775
+    v33 = v32 - 0.375
+    t7 = v23*v33
+    v27 = 0.0324 - v26*v26
+    v28 = math.sqrt((0.0 if 0.0 >= v27 else v27))
+    t8 = 2.5*v28
+    v34 = t6 - 0.0004
+    v35 = math.sqrt((0.0 if 0.0 >= v34 else v34))
+    t9 = t8*v35
+    t10 = v33*v35
+    t11 = t8*v23
+    t12 = t10 + t11
+    v39 = t7 - t9
+    t13 = v39*v39
+    v40 = -t12
+    v41 = t13 + v40*v40
+    t14 = v41 <= 2.813754630624965e-60
+    t15 = v14*v35
+    t16 = 0.02*v14
+    t17 = v15*v35
+    v46 = 0.02*v15 - t15
+    v47 = -t16 - t17
+    v48 = v46*v46 + v47*v47
+    t18 = v48 <= 2.813754630624965e-60
+    t19 = t11 - t10
+    v53 = t7 + t9
+    t20 = v53*v53
+    v54 = -t19
+    v55 = t20 + v54*v54
+    t21 = v55 <= 2.813754630624965e-60
+    v60 = t15 + 0.02*v15
+    v61 = t17 - t16
+    v62 = v60*v60 + v61*v61
+    t22 = v62 <= 2.813754630624965e-60
+    v68 = t19*t19 + t20
+    t23 = v68 <= 2.813754630624965e-60
+    v74 = t12*t12 + t13
+    t24 = v74 <= 2.813754630624965e-60
+    t25 = 5.555555555555555*v28
+    t26 = 5.555555555555555*v26
+    v50 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v48 else v48))
+    v51 = (1.0 if t18 else v46*v50)
+    v52 = (0.0 if t18 else v47*v50)
+    t27 = abs(v51) < abs(v52)
+    t28 = 1.5707963267948966
+    v43 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v41 else v41))
+    v44 = (1.0 if t14 else v39*v43)
+    v45 = (0.0 if t14 else v40*v43)
+    t29 = abs(v44) < abs(v45)
+    t30 = abs(v26) < abs(v28)
+    t31 = v26 >= 0.0
+    v17 = v6 + v9
+    v18 = v7 - v8
+    v80 = v18*v51 - v17*v52
+    t32 = v80*v80
+    v19 = -t5 - v2
+    v79 = v17*v51 + v18*v52
+    v81 = v44*v79 - v19*v45
+    v82 = v19*v44 + v45*v79
+    v83 = t26*v81 - t25*v82
+    v115 = math.sqrt(t32 + v83*v83)
+    t33 = v115 <= 1e-13
+    v119 = 1.0/(1e-13 if 1e-13 >= v115 else v115)
+    v120 = (1.0 if t33 else v119*v83)
+    v121 = (0.0 if t33 else v119*v80)
+    v4 = t2*v1
+    v20 = t5 + v4
+    v10 = qw*qz*v1
+    v5 = qy*t3
+    v21 = -v10 - v5
+    v86 = v21*v51 - v20*v52
+    v22 = v9 - v6
+    v85 = v20*v51 + v21*v52
+    v87 = v44*v85 - v22*v45
+    v88 = v22*v44 + v45*v85
+    v89 = t26*v87 - t25*v88
+    v125 = v120*v86 - v121*v89
+    v84 = t25*v81 + t26*v82
+    v116 = 1.0/math.sqrt(v115*v115 + v84*v84)
+    v117 = v116*v84
+    v118 = v115*v116
+    v124 = v120*v89 + v121*v86
+    v90 = t25*v87 + t26*v88
+    v126 = v117*v124 - v118*v90
+    v128 = v125*v125 + v126*v126
+    t34 = v128 <= 1e-60
+    t35 = abs(v120) < abs(v121)
+    t36 = abs(v117) < abs(v118)
+    v130 = (1.0 if t34 else -v126)
+    v131 = (0.0 if t34 else -v125)
+    t37 = abs(v130) < abs(v131)
+    t38 = -3.141592653589793
+    v64 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v62 else v62))
+    v65 = (1.0 if t22 else v60*v64)
+    v66 = (0.0 if t22 else v61*v64)
+    t39 = abs(v65) < abs(v66)
+    v57 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v55 else v55))
+    v58 = (1.0 if t21 else v53*v57)
+    v59 = (0.0 if t21 else v54*v57)
+    t40 = abs(v58) < abs(v59)
+    v161 = v18*v65 - v17*v66
+    t41 = v161*v161
+    v160 = v17*v65 + v18*v66
+    v162 = v160*v58 - v19*v59
+    v163 = v160*v59 + v19*v58
+    v164 = t26*v162 - t25*v163
+    v188 = math.sqrt(t41 + v164*v164)
+    t42 = v188 <= 1e-13
+    v167 = v21*v65 - v20*v66
+    v166 = v20*v65 + v21*v66
+    v168 = v166*v58 - v22*v59
+    v169 = v166*v59 + v22*v58
+    v170 = t26*v168 - t25*v169
+    v192 = 1.0/(1e-13 if 1e-13 >= v188 else v188)
+    v193 = (1.0 if t42 else v164*v192)
+    v194 = (0.0 if t42 else v161*v192)
+    v198 = v167*v193 - v170*v194
+    v171 = t25*v168 + t26*v169
+    v165 = t25*v162 + t26*v163
+    v189 = 1.0/math.sqrt(v165*v165 + v188*v188)
+    v190 = v165*v189
+    v191 = v188*v189
+    v197 = v167*v194 + v170*v193
+    v199 = v190*v197 - v171*v191
+    v201 = v198*v198 + v199*v199
+    t43 = v201 <= 1e-60
+    t44 = abs(v193) < abs(v194)
+    t45 = abs(v190) < abs(v191)
+    v203 = (1.0 if t43 else -v199)
+    v204 = (0.0 if t43 else -v198)
+    t46 = abs(v203) < abs(v204)
+    v70 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v68 else v68))
+    v71 = (1.0 if t23 else v53*v70)
+    v72 = (0.0 if t23 else t19*v70)
+    t47 = abs(v71) < abs(v72)
+    t48 = -t25
+    v232 = v71*v79 - v19*v72
+    v233 = v19*v71 + v72*v79
+    v234 = t25*v233 + t26*v232
+    v256 = math.sqrt(t32 + v234*v234)
+    t49 = v256 <= 1e-13
+    v236 = v71*v85 - v22*v72
+    v237 = v22*v71 + v72*v85
+    v238 = t25*v237 + t26*v236
+    v260 = 1.0/(1e-13 if 1e-13 >= v256 else v256)
+    v261 = (1.0 if t49 else v234*v260)
+    v262 = (0.0 if t49 else v260*v80)
+    v266 = v261*v86 - v238*v262
+    v239 = 5.555555555555555*v237*v26 - t25*v236
+    v235 = 5.555555555555555*v233*v26 - t25*v232
+    v257 = 1.0/math.sqrt(v235*v235 + v256*v256)
+    v258 = v235*v257
+    v259 = v256*v257
+    v265 = v238*v261 + v262*v86
+    v267 = v258*v265 - v239*v259
+    v269 = v266*v266 + v267*v267
+    t50 = v269 <= 1e-60
+    t51 = abs(v261) < abs(v262)
+    t52 = abs(v258) < abs(v259)
+    v271 = (1.0 if t50 else -v267)
+    v272 = (0.0 if t50 else -v266)
+    t53 = abs(v271) < abs(v272)
+    v76 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v74 else v74))
+    v77 = (1.0 if t24 else v39*v76)
+    v78 = (0.0 if t24 else t12*v76)
+    t54 = abs(v77) < abs(v78)
+    v300 = v160*v77 - v19*v78
+    v301 = v160*v78 + v19*v77
+    v302 = t25*v301 + t26*v300
+    v316 = math.sqrt(t41 + v302*v302)
+    t55 = v316 <= 1e-13
+    v304 = v166*v77 - v22*v78
+    v305 = v166*v78 + v22*v77
+    v306 = t25*v305 + t26*v304
+    v320 = 1.0/(1e-13 if 1e-13 >= v316 else v316)
+    v321 = (1.0 if t55 else v302*v320)
+    v322 = (0.0 if t55 else v161*v320)
+    v326 = v167*v321 - v306*v322
+    v307 = t26*v305 - t25*v304
+    v303 = t26*v301 - t25*v300
+    v317 = 1.0/math.sqrt(v303*v303 + v316*v316)
+    v318 = v303*v317
+    v319 = v316*v317
+    v325 = v167*v322 + v306*v321
+    v327 = v318*v325 - v307*v319
+    v329 = v326*v326 + v327*v327
+    t56 = v329 <= 1e-60
+    t57 = abs(v321) < abs(v322)
+    t58 = abs(v318) < abs(v319)
+    v331 = (1.0 if t56 else -v327)
+    v332 = (0.0 if t56 else -v326)
+    t59 = abs(v331) < abs(v332)
+    v29 = (1.0 if abs(v25) > 0.18000000001799998 else 0.0)
+    v36 = (1.0 if v34 < -1.6774249999999897e-10 else 0.0)
+    v158 = _maximum((0.0 if 0.0 >= v29 else v29), v36)
+    t60 = v158 + 1.0
+    v122 = (1.0 if v115 <= 1e-09 else 0.0)
+    v30 = (1.0 if v27 <= 3.24e-14 else 0.0)
+    v37 = (1.0 if v34 <= 1.6774249999999895e-12 else 0.0)
+    v42 = (1.0 if v41 <= 2.8137546306249647e-36 else 0.0)
+    v49 = (1.0 if v48 <= 2.8137546306249647e-36 else 0.0)
+    v159 = _maximum(_maximum(_maximum(_maximum(v122, v30), v37), v42), v49)
+    t61 = t60 + 4.0*v159
+    v195 = (1.0 if v188 <= 1e-09 else 0.0)
+    v56 = (1.0 if v55 <= 2.8137546306249647e-36 else 0.0)
+    v63 = (1.0 if v62 <= 2.8137546306249647e-36 else 0.0)
+    v231 = _maximum(_maximum(_maximum(_maximum(v195, v30), v37), v56), v63)
+    t62 = t60 + 4.0*v231
+    v263 = (1.0 if v256 <= 1e-09 else 0.0)
+    v69 = (1.0 if v68 <= 2.8137546306249647e-36 else 0.0)
+    v299 = _maximum(_maximum(_maximum(_maximum(v263, v30), v37), v49), v69)
+    t63 = t60 + 4.0*v299
+    v323 = (1.0 if v316 <= 1e-09 else 0.0)
+    v75 = (1.0 if v74 <= 2.8137546306249647e-36 else 0.0)
+    v359 = _maximum(_maximum(_maximum(_maximum(v30, v323), v37), v63), v75)
+    t64 = t60 + 4.0*v359
+    v38 = (1.0 if v34 <= 1.6774249999999896e-18 else 0.0)
+    t65 = 1.0 - v38
+    v31 = (1.0 if v27 <= 3.24e-20 else 0.0)
+    t66 = 1.0 - v31
+    t67 = t65*t66
+    v91 = (v51 if t27 else v52)
+    v92 = (v52 if t27 else v51)
+    v93 = math.atan(v91/v92)
+    v94 = math.copysign(t28, v52)
+    v95 = math.copysign(3.141592653589793, v52)
+    v96 = (v94 if t27 else (0.0 if v51 >= 0.0 else v95))
+    v97 = (-v93 if t27 else v93)
+    v98 = v96 + v97
+    v99 = (v44 if t29 else v45)
+    v100 = (v45 if t29 else v44)
+    v101 = math.atan(v99/v100)
+    v102 = math.copysign(t28, v45)
+    v103 = math.copysign(3.141592653589793, v45)
+    v104 = (v102 if t29 else (0.0 if v44 >= 0.0 else v103))
+    v105 = (-v101 if t29 else v101)
+    v106 = v104 + v105
+    v107 = (t26 if t30 else t25)
+    v108 = (t25 if t30 else t26)
+    v109 = math.atan(v107/v108)
+    v110 = math.copysign(t28, t25)
+    v111 = math.copysign(3.141592653589793, t25)
+    v112 = (v110 if t30 else (0.0 if t31 else v111))
+    v113 = (-v109 if t30 else v109)
+    v114 = v112 + v113
+    v123 = (1.0 if t33 else 0.0)
+    v132 = (v120 if t35 else v121)
+    v133 = (v121 if t35 else v120)
+    v134 = math.atan(v132/v133)
+    v135 = math.copysign(t28, v121)
+    v136 = math.copysign(3.141592653589793, v121)
+    v137 = (v135 if t35 else (0.0 if v120 >= 0.0 else v136))
+    v138 = (-v134 if t35 else v134)
+    v139 = v137 + v138
+    v140 = (v117 if t36 else v118)
+    v141 = (v118 if t36 else v117)
+    v142 = math.atan(v140/v141)
+    v143 = math.copysign(t28, v118)
+    v144 = math.copysign(3.141592653589793, v118)
+    v145 = (v143 if t36 else (0.0 if v117 >= 0.0 else v144))
+    v146 = (-v142 if t36 else v142)
+    v147 = v145 + v146
+    v148 = (v130 if t37 else v131)
+    v149 = (v131 if t37 else v130)
+    v150 = math.atan(v148/v149)
+    v151 = math.copysign(t28, v131)
+    v152 = math.copysign(3.141592653589793, v131)
+    v153 = (v151 if t37 else (0.0 if v130 >= 0.0 else v152))
+    v154 = (-v150 if t37 else v150)
+    v155 = v153 + v154
+    v156 = (t38 + v139 if v139 > 0.0 else v139 + 3.141592653589793)
+    v157 = (t38 + v155 if v155 > 0.0 else v155 + 3.141592653589793)
+    v172 = (v65 if t39 else v66)
+    v173 = (v66 if t39 else v65)
+    v174 = math.atan(v172/v173)
+    v175 = math.copysign(t28, v66)
+    v176 = math.copysign(3.141592653589793, v66)
+    v177 = (v175 if t39 else (0.0 if v65 >= 0.0 else v176))
+    v178 = (-v174 if t39 else v174)
+    v179 = v177 + v178
+    v180 = (v58 if t40 else v59)
+    v181 = (v59 if t40 else v58)
+    v182 = math.atan(v180/v181)
+    v183 = math.copysign(t28, v59)
+    v184 = math.copysign(3.141592653589793, v59)
+    v185 = (v183 if t40 else (0.0 if v58 >= 0.0 else v184))
+    v186 = (-v182 if t40 else v182)
+    v187 = v185 + v186
+    v196 = (1.0 if t42 else 0.0)
+    v205 = (v193 if t44 else v194)
+    v206 = (v194 if t44 else v193)
+    v207 = math.atan(v205/v206)
+    v208 = math.copysign(t28, v194)
+    v209 = math.copysign(3.141592653589793, v194)
+    v210 = (v208 if t44 else (0.0 if v193 >= 0.0 else v209))
+    v211 = (-v207 if t44 else v207)
+    v212 = v210 + v211
+    v213 = (v190 if t45 else v191)
+    v214 = (v191 if t45 else v190)
+    v215 = math.atan(v213/v214)
+    v216 = math.copysign(t28, v191)
+    v217 = math.copysign(3.141592653589793, v191)
+    v218 = (v216 if t45 else (0.0 if v190 >= 0.0 else v217))
+    v219 = (-v215 if t45 else v215)
+    v220 = v218 + v219
+    v221 = (v203 if t46 else v204)
+    v222 = (v204 if t46 else v203)
+    v223 = math.atan(v221/v222)
+    v224 = math.copysign(t28, v204)
+    v225 = math.copysign(3.141592653589793, v204)
+    v226 = (v224 if t46 else (0.0 if v203 >= 0.0 else v225))
+    v227 = (-v223 if t46 else v223)
+    v228 = v226 + v227
+    v229 = (t38 + v212 if v212 > 0.0 else v212 + 3.141592653589793)
+    v230 = (t38 + v228 if v228 > 0.0 else v228 + 3.141592653589793)
+    v240 = (v71 if t47 else v72)
+    v241 = (v72 if t47 else v71)
+    v242 = math.atan(v240/v241)
+    v243 = math.copysign(t28, v72)
+    v244 = math.copysign(3.141592653589793, v72)
+    v245 = (v243 if t47 else (0.0 if v71 >= 0.0 else v244))
+    v246 = (-v242 if t47 else v242)
+    v247 = v245 + v246
+    v248 = (t26 if t30 else t48)
+    v249 = (t48 if t30 else t26)
+    v250 = math.atan(v248/v249)
+    v251 = math.copysign(t28, t48)
+    v252 = math.copysign(3.141592653589793, t48)
+    v253 = (v251 if t30 else (0.0 if t31 else v252))
+    v254 = (-v250 if t30 else v250)
+    v255 = v253 + v254
+    v264 = (1.0 if t49 else 0.0)
+    v273 = (v261 if t51 else v262)
+    v274 = (v262 if t51 else v261)
+    v275 = math.atan(v273/v274)
+    v276 = math.copysign(t28, v262)
+    v277 = math.copysign(3.141592653589793, v262)
+    v278 = (v276 if t51 else (0.0 if v261 >= 0.0 else v277))
+    v279 = (-v275 if t51 else v275)
+    v280 = v278 + v279
+    v281 = (v258 if t52 else v259)
+    v282 = (v259 if t52 else v258)
+    v283 = math.atan(v281/v282)
+    v284 = math.copysign(t28, v259)
+    v285 = math.copysign(3.141592653589793, v259)
+    v286 = (v284 if t52 else (0.0 if v258 >= 0.0 else v285))
+    v287 = (-v283 if t52 else v283)
+    v288 = v286 + v287
+    v289 = (v271 if t53 else v272)
+    v290 = (v272 if t53 else v271)
+    v291 = math.atan(v289/v290)
+    v292 = math.copysign(t28, v272)
+    v293 = math.copysign(3.141592653589793, v272)
+    v294 = (v292 if t53 else (0.0 if v271 >= 0.0 else v293))
+    v295 = (-v291 if t53 else v291)
+    v296 = v294 + v295
+    v297 = (t38 + v280 if v280 > 0.0 else v280 + 3.141592653589793)
+    v298 = (t38 + v296 if v296 > 0.0 else v296 + 3.141592653589793)
+    v308 = (v77 if t54 else v78)
+    v309 = (v78 if t54 else v77)
+    v310 = math.atan(v308/v309)
+    v311 = math.copysign(t28, v78)
+    v312 = math.copysign(3.141592653589793, v78)
+    v313 = (v311 if t54 else (0.0 if v77 >= 0.0 else v312))
+    v314 = (-v310 if t54 else v310)
+    v315 = v313 + v314
+    v324 = (1.0 if t55 else 0.0)
+    v333 = (v321 if t57 else v322)
+    v334 = (v322 if t57 else v321)
+    v335 = math.atan(v333/v334)
+    v336 = math.copysign(t28, v322)
+    v337 = math.copysign(3.141592653589793, v322)
+    v338 = (v336 if t57 else (0.0 if v321 >= 0.0 else v337))
+    v339 = (-v335 if t57 else v335)
+    v340 = v338 + v339
+    v341 = (v318 if t58 else v319)
+    v342 = (v319 if t58 else v318)
+    v343 = math.atan(v341/v342)
+    v344 = math.copysign(t28, v319)
+    v345 = math.copysign(3.141592653589793, v319)
+    v346 = (v344 if t58 else (0.0 if v318 >= 0.0 else v345))
+    v347 = (-v343 if t58 else v343)
+    v348 = v346 + v347
+    v349 = (v331 if t59 else v332)
+    v350 = (v332 if t59 else v331)
+    v351 = math.atan(v349/v350)
+    v352 = math.copysign(t28, v332)
+    v353 = math.copysign(3.141592653589793, v332)
+    v354 = (v352 if t59 else (0.0 if v331 >= 0.0 else v353))
+    v355 = (-v351 if t59 else v351)
+    v356 = v354 + v355
+    v357 = (t38 + v340 if v340 > 0.0 else v340 + 3.141592653589793)
+    v358 = (t38 + v356 if v356 > 0.0 else v356 + 3.141592653589793)
+    return [
+        v98,
+        v106,
+        v114,
+        v139,
+        v147,
+        v155,
+        v98,
+        v106,
+        v114,
+        v156,
+        -v147,
+        v157,
+        v179,
+        v187,
+        v114,
+        v212,
+        v220,
+        v228,
+        v179,
+        v187,
+        v114,
+        v229,
+        -v220,
+        v230,
+        v98,
+        v247,
+        v255,
+        v280,
+        v288,
+        v296,
+        v98,
+        v247,
+        v255,
+        v297,
+        -v288,
+        v298,
+        v179,
+        v315,
+        v255,
+        v340,
+        v348,
+        v356,
+        v179,
+        v315,
+        v255,
+        v357,
+        -v348,
+        v358,
+        t61,
+        t61,
+        t62,
+        t62,
+        t63,
+        t63,
+        t64,
+        t64,
+        1.0,
+        1.0 - v123,
+        t65,
+        t65*(1.0 - v196),
+        t66,
+        t66*(1.0 - v264),
+        t67,
+        t67*(1.0 - v324),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1295154.4309463638) else 1.0),
+    ]
+
+
+# ops: mul=567 add=386 neg=47 div=50 sqrt=31 trig=20 (atan=20) cmp=194
+def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qw*qw
+    t1 = qx*qx
+    t2 = qy*qy
+    t3 = qz*qz
+    v0 = t0 + t1 + t2 + t3
+    v1 = 1.0/(0.5 if 0.5 >= v0 else v0)
+    t4 = 0.14*v1
+    t5 = qy*t4
+    t6 = qx*t4
+    t7 = t0*v1
+    t8 = t3*v1
+    t9 = v1 + v1
+    t10 = qw*t9
+    t11 = qy*t10
+    t12 = qx*qz*t9
+    t13 = t1*v1
+    t14 = t7 - t2*v1
+    v2 = -(qw*t5) - qz*t6
+    v5 = px + v2
+    v3 = qw*t6 - qz*t5
+    v6 = py + v3
+    t15 = v5*v5 + v6*v6
+    v4 = 0.07*t1*v1 + 0.07*t2*v1 - 0.07*t7 - 0.07*t8
+    v7 = pz + v4
+    v14 = v7 - 0.375
+    v15 = t15 + v14*v14
+    v16 = 0.5*v15 - 0.18145
+    v17 = (-0.18 if -0.18 >= (_m0 := (0.18 if 0.18 <= v16 else v16)) else _m0)
+    t16 = abs(v17)
+    v18 = 0.0324 - v17*v17
+    v19 = math.sqrt((0.0 if 0.0 >= v18 else v18))
+    v23 = math.sqrt(2.7777777777777777*t16 + 0.5)
+    t17 = 2.7777777777777777*v19/v23
+    t18 = v17 >= 0.0
+    v25 = (v23 if t18 else t17)
+    v26 = (t17 if t18 else v23)
+    v28 = 0.45*v25*v25 - 0.45*v26*v26
+    v29 = v28 + 0.775
+    v30 = v29 - 0.375
+    t19 = v14*v30
+    v27 = 0.9*v25*v26
+    v31 = t15 - 0.0004
+    v32 = math.sqrt((0.0 if 0.0 >= v31 else v31))
+    t20 = v27*v32
+    t21 = v14*v27
+    t22 = v30*v32
+    v36 = t19 - t20
+    v37 = -t21 - t22
+    v38 = v36*v36 + v37*v37
+    t23 = v38 <= 2.813754630624965e-60
+    t24 = v32*v5
+    t25 = 0.02*v5
+    t26 = v32*v6
+    v43 = 0.02*v6 - t24
+    v44 = -t25 - t26
+    v45 = v43*v43 + v44*v44
+    t27 = v45 <= 2.813754630624965e-60
+    v50 = t19 + t20
+    v51 = t22 - t21
+    v52 = v50*v50 + v51*v51
+    t28 = v52 <= 2.813754630624965e-60
+    v57 = t24 + 0.02*v6
+    v58 = t26 - t25
+    v59 = v57*v57 + v58*v58
+    t29 = v59 <= 2.813754630624965e-60
+    v64 = -t17
+    v65 = (v23 if t18 else v64)
+    v66 = (v64 if t18 else v23)
+    v68 = 0.45*v65*v65 - 0.45*v66*v66
+    v69 = v68 + 0.775
+    v70 = v69 - 0.375
+    t30 = v14*v70
+    v67 = 0.9*v65*v66
+    t31 = v32*v67
+    t32 = v14*v67
+    t33 = v32*v70
+    v71 = t30 - t31
+    v72 = -t32 - t33
+    v73 = v71*v71 + v72*v72
+    t34 = v73 <= 2.813754630624965e-60
+    v78 = t30 + t31
+    v79 = t33 - t32
+    v80 = v78*v78 + v79*v79
+    t35 = v80 <= 2.813754630624965e-60
+    v47 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v45 else v45))
+    v48 = (1.0 if t27 else v43*v47)
+    t36 = abs(v48)
+    t37 = v48 >= 0.0
+    v40 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v38 else v38))
+    v41 = (1.0 if t23 else v36*v40)
+    t38 = abs(v41)
+    t39 = v41 >= 0.0
+    v85 = math.sqrt(0.5*t36 + 0.5)
+    v49 = (0.0 if t27 else v44*v47)
+    v86 = 0.5*v49/v85
+    v87 = (v85 if t37 else v86)
+    v89 = math.sqrt(0.5*t38 + 0.5)
+    v42 = (0.0 if t23 else v37*v40)
+    v90 = 0.5*v42/v89
+    v91 = (v89 if t39 else v90)
+    v93 = v87*v91
+    v92 = (v90 if t39 else v89)
+    v95 = v87*v92
+    v97 = v25*v93 - v26*v95
+    t40 = v97*v97
+    v88 = (v86 if t37 else v85)
+    v94 = -(v88*v92)
+    v96 = v88*v91
+    v98 = v25*v94 - v26*v96
+    t41 = v98*v98
+    v100 = v25*v96 + v26*v94
+    t42 = v100*v100
+    v99 = v25*v95 + v26*v93
+    t43 = v99*v99
+    v10 = t14 + t8 - t13
+    t44 = v10 + v10
+    t45 = t44*v99
+    t46 = t44*v98
+    v9 = 2.0*qy*qz*v1 - qx*t10
+    t47 = v9 + v9
+    t48 = v100*v97
+    t49 = v98*v99
+    v8 = t11 + t12
+    t50 = v8 + v8
+    t51 = v97*v98
+    t52 = v100*v98
+    t53 = v100*v99
+    t54 = v97*v99
+    v13 = t11 - t12
+    t55 = v13 + v13
+    v12 = -(qx*qy*t9) - qz*t10
+    t56 = v12 + v12
+    v11 = t3*v1 - t13 - t14
+    t57 = v11 + v11
+    t58 = t36 < abs(v49)
+    t59 = 1.5707963267948966
+    t60 = t38 < abs(v42)
+    t61 = 5.555555555555555*v17
+    t62 = t16 < abs(v19)
+    t63 = 5.555555555555555*v19
+    v101 = t40*v8 + t41*v8 + t46*v100 + t47*t48 + t47*t49 - t42*v8 - t43*v8 - t45*v97
+    v102 = t40*v9 + t43*v9 + t45*v100 + t46*v97 + t49*t50 - t41*v9 - t42*v9 - t48*t50
+    v131 = math.sqrt(v101*v101 + v102*v102)
+    t64 = v131 <= 1e-13
+    v135 = 1.0/(1e-13 if 1e-13 >= v131 else v131)
+    v136 = (1.0 if t64 else v101*v135)
+    t65 = abs(v136)
+    t66 = v136 >= 0.0
+    v103 = t40*v10 + t42*v10 + t47*t53 + t50*t52 + t50*t54 - t41*v10 - t43*v10 - t47*t51
+    v132 = 1.0/math.sqrt(v103*v103 + v131*v131)
+    v133 = v103*v132
+    t67 = abs(v133)
+    t68 = v133 >= 0.0
+    v140 = math.sqrt(0.5*t65 + 0.5)
+    v137 = (0.0 if t64 else v102*v135)
+    v141 = 0.5*v137/v140
+    v142 = (v140 if t66 else v141)
+    v144 = math.sqrt(0.5*t67 + 0.5)
+    v134 = v131*v132
+    v145 = 0.5*v134/v144
+    v146 = (v144 if t68 else v145)
+    v148 = v142*v146
+    t69 = v148*v148
+    v143 = (v141 if t66 else v140)
+    v147 = (v145 if t68 else v144)
+    v149 = -(v143*v147)
+    t70 = v149*v149
+    v150 = v142*v147
+    t71 = v150*v150
+    v151 = v143*v146
+    t72 = v151*v151
+    t73 = v148 + v148
+    v106 = t40*v13 + t42*v13 + t52*t57 + t53*t56 + t54*t57 - t41*v13 - t43*v13 - t51*t56
+    t74 = t73*v106
+    t75 = t73*v151
+    t76 = v149 + v149
+    t77 = t76*v150
+    t78 = v106*v151
+    t79 = v150 + v150
+    v104 = t40*v11 + t41*v11 + t48*t56 + t49*t56 + t52*t55 - t42*v11 - t43*v11 - t54*t55
+    v105 = t40*v12 + t43*v12 + t49*t57 + t51*t55 + t53*t55 - t41*v12 - t42*v12 - t48*t57
+    v152 = t69*v104 + t70*v104 + t75*v105 + t76*t78 + t77*v105 - t71*v104 - t72*v104 - t74*v150
+    v153 = t69*v105 + t71*v105 + t74*v149 + t77*v104 + t78*t79 - t70*v105 - t72*v105 - t75*v104
+    v155 = v152*v152 + v153*v153
+    t80 = v155 <= 1e-60
+    t81 = t65 < abs(v137)
+    t82 = t67 < abs(v134)
+    v157 = (1.0 if t80 else -v152)
+    v158 = (0.0 if t80 else -v153)
+    t83 = abs(v157) < abs(v158)
+    t84 = -3.141592653589793
+    v61 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v59 else v59))
+    v62 = (1.0 if t29 else v57*v61)
+    t85 = abs(v62)
+    t86 = v62 >= 0.0
+    v54 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v52 else v52))
+    v55 = (1.0 if t28 else v50*v54)
+    t87 = abs(v55)
+    t88 = v55 >= 0.0
+    v187 = math.sqrt(0.5*t85 + 0.5)
+    v63 = (0.0 if t29 else v58*v61)
+    v188 = 0.5*v63/v187
+    v189 = (v187 if t86 else v188)
+    v191 = math.sqrt(0.5*t87 + 0.5)
+    v56 = (0.0 if t28 else v51*v54)
+    v192 = 0.5*v56/v191
+    v193 = (v191 if t88 else v192)
+    v195 = v189*v193
+    v194 = (v192 if t88 else v191)
+    v197 = v189*v194
+    v199 = v195*v25 - v197*v26
+    t89 = v199*v199
+    v190 = (v188 if t86 else v187)
+    v196 = -(v190*v194)
+    v198 = v190*v193
+    v200 = v196*v25 - v198*v26
+    t90 = v200*v200
+    v201 = v195*v26 + v197*v25
+    t91 = v201*v201
+    v202 = v196*v26 + v198*v25
+    t92 = v202*v202
+    t93 = t44*v199
+    t94 = t44*v202
+    t95 = v199*v202
+    t96 = v200*v201
+    t97 = v199*v200
+    t98 = v199*v201
+    t99 = v200*v202
+    t100 = v201*v202
+    t101 = t85 < abs(v63)
+    t102 = t87 < abs(v56)
+    v203 = t47*t95 + t47*t96 + t89*v8 + t90*v8 + t94*v200 - t91*v8 - t92*v8 - t93*v201
+    v204 = t50*t96 + t89*v9 + t91*v9 + t93*v200 + t94*v201 - t50*t95 - t90*v9 - t92*v9
+    v225 = math.sqrt(v203*v203 + v204*v204)
+    t103 = v225 <= 1e-13
+    v229 = 1.0/(1e-13 if 1e-13 >= v225 else v225)
+    v230 = (1.0 if t103 else v203*v229)
+    t104 = abs(v230)
+    t105 = v230 >= 0.0
+    v205 = t100*t47 + t50*t98 + t50*t99 + t89*v10 + t92*v10 - t47*t97 - t90*v10 - t91*v10
+    v226 = 1.0/math.sqrt(v205*v205 + v225*v225)
+    v227 = v205*v226
+    t106 = abs(v227)
+    t107 = v227 >= 0.0
+    v234 = math.sqrt(0.5*t104 + 0.5)
+    v231 = (0.0 if t103 else v204*v229)
+    v235 = 0.5*v231/v234
+    v236 = (v234 if t105 else v235)
+    v238 = math.sqrt(0.5*t106 + 0.5)
+    v228 = v225*v226
+    v239 = 0.5*v228/v238
+    v240 = (v238 if t107 else v239)
+    v242 = v236*v240
+    t108 = v242*v242
+    v237 = (v235 if t105 else v234)
+    v241 = (v239 if t107 else v238)
+    v243 = -(v237*v241)
+    t109 = v243*v243
+    v244 = v236*v241
+    t110 = v244*v244
+    v245 = v237*v240
+    t111 = v245*v245
+    t112 = v242 + v242
+    v208 = t100*t56 + t57*t98 + t57*t99 + t89*v13 + t92*v13 - t56*t97 - t90*v13 - t91*v13
+    t113 = t112*v208
+    t114 = t112*v245
+    t115 = v243 + v243
+    t116 = t115*v244
+    t117 = v208*v245
+    t118 = v244 + v244
+    v206 = t55*t99 + t56*t95 + t56*t96 + t89*v11 + t90*v11 - t55*t98 - t91*v11 - t92*v11
+    v207 = t100*t55 + t55*t97 + t57*t96 + t89*v12 + t91*v12 - t57*t95 - t90*v12 - t92*v12
+    v246 = t108*v206 + t109*v206 + t114*v207 + t115*t117 + t116*v207 - t110*v206 - t111*v206 - t113*v244
+    v247 = t108*v207 + t110*v207 + t113*v243 + t116*v206 + t117*t118 - t109*v207 - t111*v207 - t114*v206
+    v249 = v246*v246 + v247*v247
+    t119 = v249 <= 1e-60
+    t120 = t104 < abs(v231)
+    t121 = t106 < abs(v228)
+    v251 = (1.0 if t119 else -v246)
+    v252 = (0.0 if t119 else -v247)
+    t122 = abs(v251) < abs(v252)
+    v75 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v73 else v73))
+    v76 = (1.0 if t34 else v71*v75)
+    t123 = abs(v76)
+    t124 = v76 >= 0.0
+    v280 = math.sqrt(0.5*t123 + 0.5)
+    v77 = (0.0 if t34 else v72*v75)
+    v281 = 0.5*v77/v280
+    v282 = (v280 if t124 else v281)
+    v284 = v282*v87
+    v283 = (v281 if t124 else v280)
+    v286 = v283*v87
+    v288 = v284*v65 - v286*v66
+    t125 = v288*v288
+    v285 = -(v283*v88)
+    v287 = v282*v88
+    v289 = v285*v65 - v287*v66
+    t126 = v289*v289
+    v290 = v284*v66 + v286*v65
+    t127 = v290*v290
+    v291 = v285*v66 + v287*v65
+    t128 = v291*v291
+    t129 = t44*v288
+    t130 = t44*v291
+    t131 = v288*v291
+    t132 = v289*v290
+    t133 = v288*v289
+    t134 = v288*v290
+    t135 = v289*v291
+    t136 = v290*v291
+    t137 = t123 < abs(v77)
+    t138 = -t63
+    v292 = t125*v8 + t126*v8 + t130*v289 + t131*t47 + t132*t47 - t127*v8 - t128*v8 - t129*v290
+    v293 = t125*v9 + t127*v9 + t129*v289 + t130*v290 + t132*t50 - t126*v9 - t128*v9 - t131*t50
+    v314 = math.sqrt(v292*v292 + v293*v293)
+    t139 = v314 <= 1e-13
+    v318 = 1.0/(1e-13 if 1e-13 >= v314 else v314)
+    v319 = (1.0 if t139 else v292*v318)
+    t140 = abs(v319)
+    t141 = v319 >= 0.0
+    v294 = t125*v10 + t128*v10 + t134*t50 + t135*t50 + t136*t47 - t126*v10 - t127*v10 - t133*t47
+    v315 = 1.0/math.sqrt(v294*v294 + v314*v314)
+    v316 = v294*v315
+    t142 = abs(v316)
+    t143 = v316 >= 0.0
+    v323 = math.sqrt(0.5*t140 + 0.5)
+    v320 = (0.0 if t139 else v293*v318)
+    v324 = 0.5*v320/v323
+    v325 = (v323 if t141 else v324)
+    v327 = math.sqrt(0.5*t142 + 0.5)
+    v317 = v314*v315
+    v328 = 0.5*v317/v327
+    v329 = (v327 if t143 else v328)
+    v331 = v325*v329
+    t144 = v331*v331
+    v326 = (v324 if t141 else v323)
+    v330 = (v328 if t143 else v327)
+    v332 = -(v326*v330)
+    t145 = v332*v332
+    v333 = v325*v330
+    t146 = v333*v333
+    v334 = v326*v329
+    t147 = v334*v334
+    t148 = v331 + v331
+    v297 = t125*v13 + t128*v13 + t134*t57 + t135*t57 + t136*t56 - t126*v13 - t127*v13 - t133*t56
+    t149 = t148*v297
+    t150 = t148*v334
+    t151 = v332 + v332
+    t152 = t151*v333
+    t153 = v297*v334
+    t154 = v333 + v333
+    v295 = t125*v11 + t126*v11 + t131*t56 + t132*t56 + t135*t55 - t127*v11 - t128*v11 - t134*t55
+    v296 = t125*v12 + t127*v12 + t132*t57 + t133*t55 + t136*t55 - t126*v12 - t128*v12 - t131*t57
+    v335 = t144*v295 + t145*v295 + t150*v296 + t151*t153 + t152*v296 - t146*v295 - t147*v295 - t149*v333
+    v336 = t144*v296 + t146*v296 + t149*v332 + t152*v295 + t153*t154 - t145*v296 - t147*v296 - t150*v295
+    v338 = v335*v335 + v336*v336
+    t155 = v338 <= 1e-60
+    t156 = t140 < abs(v320)
+    t157 = t142 < abs(v317)
+    v340 = (1.0 if t155 else -v335)
+    v341 = (0.0 if t155 else -v336)
+    t158 = abs(v340) < abs(v341)
+    v82 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v80 else v80))
+    v83 = (1.0 if t35 else v78*v82)
+    t159 = abs(v83)
+    t160 = v83 >= 0.0
+    v369 = math.sqrt(0.5*t159 + 0.5)
+    v84 = (0.0 if t35 else v79*v82)
+    v370 = 0.5*v84/v369
+    v371 = (v369 if t160 else v370)
+    v373 = v189*v371
+    v372 = (v370 if t160 else v369)
+    v375 = v189*v372
+    v377 = v373*v65 - v375*v66
+    t161 = v377*v377
+    v374 = -(v190*v372)
+    v376 = v190*v371
+    v378 = v374*v65 - v376*v66
+    t162 = v378*v378
+    v379 = v373*v66 + v375*v65
+    t163 = v379*v379
+    v380 = v374*v66 + v376*v65
+    t164 = v380*v380
+    t165 = t44*v377
+    t166 = t44*v380
+    t167 = v377*v380
+    t168 = v378*v379
+    t169 = v377*v378
+    t170 = v377*v379
+    t171 = v378*v380
+    t172 = v379*v380
+    t173 = t159 < abs(v84)
+    v381 = t161*v8 + t162*v8 + t166*v378 + t167*t47 + t168*t47 - t163*v8 - t164*v8 - t165*v379
+    v382 = t161*v9 + t163*v9 + t165*v378 + t166*v379 + t168*t50 - t162*v9 - t164*v9 - t167*t50
+    v395 = math.sqrt(v381*v381 + v382*v382)
+    t174 = v395 <= 1e-13
+    v399 = 1.0/(1e-13 if 1e-13 >= v395 else v395)
+    v400 = (1.0 if t174 else v381*v399)
+    t175 = abs(v400)
+    t176 = v400 >= 0.0
+    v383 = t161*v10 + t164*v10 + t170*t50 + t171*t50 + t172*t47 - t162*v10 - t163*v10 - t169*t47
+    v396 = 1.0/math.sqrt(v383*v383 + v395*v395)
+    v397 = v383*v396
+    t177 = abs(v397)
+    t178 = v397 >= 0.0
+    v404 = math.sqrt(0.5*t175 + 0.5)
+    v401 = (0.0 if t174 else v382*v399)
+    v405 = 0.5*v401/v404
+    v406 = (v404 if t176 else v405)
+    v408 = math.sqrt(0.5*t177 + 0.5)
+    v398 = v395*v396
+    v409 = 0.5*v398/v408
+    v410 = (v408 if t178 else v409)
+    v412 = v406*v410
+    t179 = v412*v412
+    v407 = (v405 if t176 else v404)
+    v411 = (v409 if t178 else v408)
+    v413 = -(v407*v411)
+    t180 = v413*v413
+    v414 = v406*v411
+    t181 = v414*v414
+    v415 = v407*v410
+    t182 = v415*v415
+    t183 = v412 + v412
+    v386 = t161*v13 + t164*v13 + t170*t57 + t171*t57 + t172*t56 - t162*v13 - t163*v13 - t169*t56
+    t184 = t183*v386
+    t185 = t183*v415
+    t186 = v413 + v413
+    t187 = t186*v414
+    t188 = v386*v415
+    t189 = v414 + v414
+    v384 = t161*v11 + t162*v11 + t167*t56 + t168*t56 + t171*t55 - t163*v11 - t164*v11 - t170*t55
+    v385 = t161*v12 + t163*v12 + t168*t57 + t169*t55 + t172*t55 - t162*v12 - t164*v12 - t167*t57
+    v416 = t179*v384 + t180*v384 + t185*v385 + t186*t188 + t187*v385 - t181*v384 - t182*v384 - t184*v414
+    v417 = t179*v385 + t181*v385 + t184*v413 + t187*v384 + t188*t189 - t180*v385 - t182*v385 - t185*v384
+    v419 = v416*v416 + v417*v417
+    t190 = v419 <= 1e-60
+    t191 = t175 < abs(v401)
+    t192 = t177 < abs(v398)
+    v421 = (1.0 if t190 else -v416)
+    v422 = (0.0 if t190 else -v417)
+    t193 = abs(v421) < abs(v422)
+    v20 = (1.0 if abs(v16) > 0.18000000001799998 else 0.0)
+    v33 = (1.0 if v31 < -1.6774249999999897e-10 else 0.0)
+    v185 = _maximum((0.0 if 0.0 >= v20 else v20), v33)
+    t194 = v185 + 1.0
+    v138 = (1.0 if v131 <= 1e-09 else 0.0)
+    v21 = (1.0 if v18 <= 3.24e-14 else 0.0)
+    v34 = (1.0 if v31 <= 1.6774249999999895e-12 else 0.0)
+    v39 = (1.0 if v38 <= 2.8137546306249647e-36 else 0.0)
+    v46 = (1.0 if v45 <= 2.8137546306249647e-36 else 0.0)
+    v186 = _maximum(_maximum(_maximum(_maximum(v138, v21), v34), v39), v46)
+    t195 = t194 + 4.0*v186
+    v232 = (1.0 if v225 <= 1e-09 else 0.0)
+    v53 = (1.0 if v52 <= 2.8137546306249647e-36 else 0.0)
+    v60 = (1.0 if v59 <= 2.8137546306249647e-36 else 0.0)
+    v279 = _maximum(_maximum(_maximum(_maximum(v21, v232), v34), v53), v60)
+    t196 = t194 + 4.0*v279
+    v321 = (1.0 if v314 <= 1e-09 else 0.0)
+    v74 = (1.0 if v73 <= 2.8137546306249647e-36 else 0.0)
+    v368 = _maximum(_maximum(_maximum(_maximum(v21, v321), v34), v46), v74)
+    t197 = t194 + 4.0*v368
+    v402 = (1.0 if v395 <= 1e-09 else 0.0)
+    v81 = (1.0 if v80 <= 2.8137546306249647e-36 else 0.0)
+    v449 = _maximum(_maximum(_maximum(_maximum(v21, v34), v402), v60), v81)
+    t198 = t194 + 4.0*v449
+    v35 = (1.0 if v31 <= 1.6774249999999896e-18 else 0.0)
+    t199 = 1.0 - v35
+    v22 = (1.0 if v18 <= 3.24e-20 else 0.0)
+    t200 = 1.0 - v22
+    t201 = t199*t200
+    v107 = (v48 if t58 else v49)
+    v108 = (v49 if t58 else v48)
+    v109 = math.atan(v107/v108)
+    v110 = math.copysign(t59, v49)
+    v111 = math.copysign(3.141592653589793, v49)
+    v112 = (v110 if t58 else (0.0 if t37 else v111))
+    v113 = (-v109 if t58 else v109)
+    v114 = v112 + v113
+    v115 = (v41 if t60 else v42)
+    v116 = (v42 if t60 else v41)
+    v117 = math.atan(v115/v116)
+    v118 = math.copysign(t59, v42)
+    v119 = math.copysign(3.141592653589793, v42)
+    v120 = (v118 if t60 else (0.0 if t39 else v119))
+    v121 = (-v117 if t60 else v117)
+    v122 = v120 + v121
+    v123 = (t61 if t62 else t63)
+    v124 = (t63 if t62 else t61)
+    v125 = math.atan(v123/v124)
+    v126 = math.copysign(t59, t63)
+    v127 = math.copysign(3.141592653589793, t63)
+    v128 = (v126 if t62 else (0.0 if t18 else v127))
+    v129 = (-v125 if t62 else v125)
+    v130 = v128 + v129
+    v139 = (1.0 if t64 else 0.0)
+    v159 = (v136 if t81 else v137)
+    v160 = (v137 if t81 else v136)
+    v161 = math.atan(v159/v160)
+    v162 = math.copysign(t59, v137)
+    v163 = math.copysign(3.141592653589793, v137)
+    v164 = (v162 if t81 else (0.0 if t66 else v163))
+    v165 = (-v161 if t81 else v161)
+    v166 = v164 + v165
+    v167 = (v133 if t82 else v134)
+    v168 = (v134 if t82 else v133)
+    v169 = math.atan(v167/v168)
+    v170 = math.copysign(t59, v134)
+    v171 = math.copysign(3.141592653589793, v134)
+    v172 = (v170 if t82 else (0.0 if t68 else v171))
+    v173 = (-v169 if t82 else v169)
+    v174 = v172 + v173
+    v175 = (v157 if t83 else v158)
+    v176 = (v158 if t83 else v157)
+    v177 = math.atan(v175/v176)
+    v178 = math.copysign(t59, v158)
+    v179 = math.copysign(3.141592653589793, v158)
+    v180 = (v178 if t83 else (0.0 if v157 >= 0.0 else v179))
+    v181 = (-v177 if t83 else v177)
+    v182 = v180 + v181
+    v183 = (t84 + v166 if v166 > 0.0 else v166 + 3.141592653589793)
+    v184 = (t84 + v182 if v182 > 0.0 else v182 + 3.141592653589793)
+    v209 = (v62 if t101 else v63)
+    v210 = (v63 if t101 else v62)
+    v211 = math.atan(v209/v210)
+    v212 = math.copysign(t59, v63)
+    v213 = math.copysign(3.141592653589793, v63)
+    v214 = (v212 if t101 else (0.0 if t86 else v213))
+    v215 = (-v211 if t101 else v211)
+    v216 = v214 + v215
+    v217 = (v55 if t102 else v56)
+    v218 = (v56 if t102 else v55)
+    v219 = math.atan(v217/v218)
+    v220 = math.copysign(t59, v56)
+    v221 = math.copysign(3.141592653589793, v56)
+    v222 = (v220 if t102 else (0.0 if t88 else v221))
+    v223 = (-v219 if t102 else v219)
+    v224 = v222 + v223
+    v233 = (1.0 if t103 else 0.0)
+    v253 = (v230 if t120 else v231)
+    v254 = (v231 if t120 else v230)
+    v255 = math.atan(v253/v254)
+    v256 = math.copysign(t59, v231)
+    v257 = math.copysign(3.141592653589793, v231)
+    v258 = (v256 if t120 else (0.0 if t105 else v257))
+    v259 = (-v255 if t120 else v255)
+    v260 = v258 + v259
+    v261 = (v227 if t121 else v228)
+    v262 = (v228 if t121 else v227)
+    v263 = math.atan(v261/v262)
+    v264 = math.copysign(t59, v228)
+    v265 = math.copysign(3.141592653589793, v228)
+    v266 = (v264 if t121 else (0.0 if t107 else v265))
+    v267 = (-v263 if t121 else v263)
+    v268 = v266 + v267
+    v269 = (v251 if t122 else v252)
+    v270 = (v252 if t122 else v251)
+    v271 = math.atan(v269/v270)
+    v272 = math.copysign(t59, v252)
+    v273 = math.copysign(3.141592653589793, v252)
+    v274 = (v272 if t122 else (0.0 if v251 >= 0.0 else v273))
+    v275 = (-v271 if t122 else v271)
+    v276 = v274 + v275
+    v277 = (t84 + v260 if v260 > 0.0 else v260 + 3.141592653589793)
+    v278 = (t84 + v276 if v276 > 0.0 else v276 + 3.141592653589793)
+    v298 = (v76 if t137 else v77)
+    v299 = (v77 if t137 else v76)
+    v300 = math.atan(v298/v299)
+    v301 = math.copysign(t59, v77)
+    v302 = math.copysign(3.141592653589793, v77)
+    v303 = (v301 if t137 else (0.0 if t124 else v302))
+    v304 = (-v300 if t137 else v300)
+    v305 = v303 + v304
+    v306 = (t61 if t62 else t138)
+    v307 = (t138 if t62 else t61)
+    v308 = math.atan(v306/v307)
+    v309 = math.copysign(t59, t138)
+    v310 = math.copysign(3.141592653589793, t138)
+    v311 = (v309 if t62 else (0.0 if t18 else v310))
+    v312 = (-v308 if t62 else v308)
+    v313 = v311 + v312
+    v322 = (1.0 if t139 else 0.0)
+    v342 = (v319 if t156 else v320)
+    v343 = (v320 if t156 else v319)
+    v344 = math.atan(v342/v343)
+    v345 = math.copysign(t59, v320)
+    v346 = math.copysign(3.141592653589793, v320)
+    v347 = (v345 if t156 else (0.0 if t141 else v346))
+    v348 = (-v344 if t156 else v344)
+    v349 = v347 + v348
+    v350 = (v316 if t157 else v317)
+    v351 = (v317 if t157 else v316)
+    v352 = math.atan(v350/v351)
+    v353 = math.copysign(t59, v317)
+    v354 = math.copysign(3.141592653589793, v317)
+    v355 = (v353 if t157 else (0.0 if t143 else v354))
+    v356 = (-v352 if t157 else v352)
+    v357 = v355 + v356
+    v358 = (v340 if t158 else v341)
+    v359 = (v341 if t158 else v340)
+    v360 = math.atan(v358/v359)
+    v361 = math.copysign(t59, v341)
+    v362 = math.copysign(3.141592653589793, v341)
+    v363 = (v361 if t158 else (0.0 if v340 >= 0.0 else v362))
+    v364 = (-v360 if t158 else v360)
+    v365 = v363 + v364
+    v366 = (t84 + v349 if v349 > 0.0 else v349 + 3.141592653589793)
+    v367 = (t84 + v365 if v365 > 0.0 else v365 + 3.141592653589793)
+    v387 = (v83 if t173 else v84)
+    v388 = (v84 if t173 else v83)
+    v389 = math.atan(v387/v388)
+    v390 = math.copysign(t59, v84)
+    v391 = math.copysign(3.141592653589793, v84)
+    v392 = (v390 if t173 else (0.0 if t160 else v391))
+    v393 = (-v389 if t173 else v389)
+    v394 = v392 + v393
+    v403 = (1.0 if t174 else 0.0)
+    v423 = (v400 if t191 else v401)
+    v424 = (v401 if t191 else v400)
+    v425 = math.atan(v423/v424)
+    v426 = math.copysign(t59, v401)
+    v427 = math.copysign(3.141592653589793, v401)
+    v428 = (v426 if t191 else (0.0 if t176 else v427))
+    v429 = (-v425 if t191 else v425)
+    v430 = v428 + v429
+    v431 = (v397 if t192 else v398)
+    v432 = (v398 if t192 else v397)
+    v433 = math.atan(v431/v432)
+    v434 = math.copysign(t59, v398)
+    v435 = math.copysign(3.141592653589793, v398)
+    v436 = (v434 if t192 else (0.0 if t178 else v435))
+    v437 = (-v433 if t192 else v433)
+    v438 = v436 + v437
+    v439 = (v421 if t193 else v422)
+    v440 = (v422 if t193 else v421)
+    v441 = math.atan(v439/v440)
+    v442 = math.copysign(t59, v422)
+    v443 = math.copysign(3.141592653589793, v422)
+    v444 = (v442 if t193 else (0.0 if v421 >= 0.0 else v443))
+    v445 = (-v441 if t193 else v441)
+    v446 = v444 + v445
+    v447 = (t84 + v430 if v430 > 0.0 else v430 + 3.141592653589793)
+    v448 = (t84 + v446 if v446 > 0.0 else v446 + 3.141592653589793)
+    return [
+        v114,
+        v122,
+        v130,
+        v166,
+        v174,
+        v182,
+        v114,
+        v122,
+        v130,
+        v183,
+        -v174,
+        v184,
+        v216,
+        v224,
+        v130,
+        v260,
+        v268,
+        v276,
+        v216,
+        v224,
+        v130,
+        v277,
+        -v268,
+        v278,
+        v114,
+        v305,
+        v313,
+        v349,
+        v357,
+        v365,
+        v114,
+        v305,
+        v313,
+        v366,
+        -v357,
+        v367,
+        v216,
+        v394,
+        v313,
+        v430,
+        v438,
+        v446,
+        v216,
+        v394,
+        v313,
+        v447,
+        -v438,
+        v448,
+        t195,
+        t195,
+        t196,
+        t196,
+        t197,
+        t197,
+        t198,
+        t198,
+        1.0,
+        1.0 - v139,
+        t199,
+        t199*(1.0 - v233),
+        t200,
+        t200*(1.0 - v322),
+        t201,
+        t201*(1.0 - v403),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1295154.4309463638) else 1.0),
+    ]
+
+
+# ops: mul=657 add=454 neg=52 div=57 sqrt=36 trig=22 (atan=22) cmp=218
+def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qw*qw
+    t1 = qx*qx
+    t2 = qy*qy
+    t3 = qz*qz
+    v0 = t0 + t1 + t2 + t3
+    v1 = 1.0/(0.5 if 0.5 >= v0 else v0)
+    t4 = v1 + v1
+    t5 = qw*t4
+    t6 = qy*t5
+    t7 = qz*t4
+    t8 = qx*t7
+    t9 = qx*t5
+    t10 = t3*v1
+    t11 = t2*v1
+    t12 = -t11
+    t13 = t0*v1
+    t14 = t1*v1
+    t15 = t13 - t14
+    t16 = qy*t7
+    t17 = px*t14
+    t18 = px*t13
+    t19 = px*t11 - px*t10
+    t20 = px*t16
+    t21 = px*t9
+    t22 = qx*qy*t4
+    t23 = qz*t5
+    t24 = -t10
+    t25 = 0.14*v1
+    v10 = t16 + t9
+    v3 = 2.0*qy*qz*v1 - t9
+    v4 = t10 + t12 + t15
+    v9 = t11 + t15 + t24
+    v17 = v10*v3 - v4*v9
+    v2 = t6 + t8
+    v8 = t22 - t23
+    v18 = v4*v8 - v10*v2
+    v19 = v2*v9 - v3*v8
+    v20 = v17*v17 + v18*v18 + v19*v19
+    t26 = 1.0/v20
+    t27 = t26*v17
+    t28 = t26*v18
+    t29 = t26*v19
+    v6 = pz*t6 + pz*t8 + t17 + t19 - t18
+    v7 = t20 - py*t6 - py*t8 - t21
+    v14 = v3*v7 - v4*v6
+    v11 = py*t16 + py*t9 + pz*t10 + pz*t14 + 0.07*t13 + 0.07*t14 - pz*t11 - pz*t13 - 0.07*t10 - 0.07*t11
+    v12 = 2.0*pz*qx*qy*v1 + 0.14*qw*qz*v1 + 0.14*qx*qy*v1 - pz*t23 - t20 - t21
+    v13 = py*t23 + qx*qz*t25 + t18 + t19 - py*t22 - qw*qy*t25 - t17
+    v5 = py*t10 + py*t13 + pz*t9 - py*t11 - py*t14 - pz*t16
+    v15 = v4*v5 - v2*v7
+    v16 = v2*v6 - v3*v5
+    v21 = t27*v11 + t27*v16*v9 + t28*v10*v14 + t28*v12 + t29*v13 + t29*v15*v8 - t27*v10*v15 - t28*v16*v8 - t29*v14*v9
+    v22 = v14 + v2*v21
+    v23 = v15 + v21*v3
+    t30 = v22*v22 + v23*v23
+    v24 = v16 + v21*v4
+    v28 = v24 - 0.375
+    v29 = t30 + v28*v28
+    v30 = 0.5*v29 - 0.18145
+    v31 = (-0.18 if -0.18 >= (_m0 := (0.18 if 0.18 <= v30 else v30)) else _m0)
+    t31 = abs(v31)
+    v32 = 0.0324 - v31*v31
+    v33 = math.sqrt((0.0 if 0.0 >= v32 else v32))
+    v37 = math.sqrt(2.7777777777777777*t31 + 0.5)
+    t32 = 2.7777777777777777*v33/v37
+    t33 = v31 >= 0.0
+    v39 = (v37 if t33 else t32)
+    t34 = v39*v39
+    v40 = (t32 if t33 else v37)
+    t35 = v40*v40
+    v43 = 1.225*t34 + 0.325*t35
+    v44 = v43 - 0.375
+    t36 = v28*v44
+    v41 = 0.9*v39*v40
+    v42 = 0.02*t34 + 0.02*t35
+    v45 = t30 - v42*v42
+    v46 = math.sqrt((0.0 if 0.0 >= v45 else v45))
+    t37 = v41*v46
+    t38 = v28*v41
+    t39 = v44*v46
+    v50 = t36 - t37
+    v51 = -t38 - t39
+    v52 = v50*v50 + v51*v51
+    t40 = v52 <= 2.813754630624965e-60
+    t41 = v22*v46
+    t42 = v22*v42
+    t43 = v23*v46
+    v57 = v23*v42 - t41
+    v58 = -t42 - t43
+    v59 = v57*v57 + v58*v58
+    t44 = v59 <= 2.813754630624965e-60
+    v64 = t36 + t37
+    v65 = t39 - t38
+    v66 = v64*v64 + v65*v65
+    t45 = v66 <= 2.813754630624965e-60
+    v71 = t41 + v23*v42
+    v72 = t43 - t42
+    v73 = v71*v71 + v72*v72
+    t46 = v73 <= 2.813754630624965e-60
+    v78 = -t32
+    v79 = (v37 if t33 else v78)
+    t47 = v79*v79
+    v80 = (v78 if t33 else v37)
+    t48 = v80*v80
+    v83 = 1.225*t47 + 0.325*t48
+    v84 = v83 - 0.375
+    t49 = v28*v84
+    v81 = 0.9*v79*v80
+    v82 = 0.02*t47 + 0.02*t48
+    v85 = t30 - v82*v82
+    v86 = math.sqrt((0.0 if 0.0 >= v85 else v85))
+    t50 = v81*v86
+    t51 = v28*v81
+    t52 = v84*v86
+    v90 = t49 - t50
+    v91 = -t51 - t52
+    v92 = v90*v90 + v91*v91
+    t53 = v92 <= 2.813754630624965e-60
+    t54 = v22*v86
+    t55 = v22*v82
+    t56 = v23*v86
+    v97 = v23*v82 - t54
+    v98 = -t55 - t56
+    v99 = v97*v97 + v98*v98
+    t57 = v99 <= 2.813754630624965e-60
+    v104 = t49 + t50
+    v105 = t52 - t51
+    v106 = v104*v104 + v105*v105
+    t58 = v106 <= 2.813754630624965e-60
+    v111 = t54 + v23*v82
+    v112 = t56 - t55
+    v113 = v111*v111 + v112*v112
+    t59 = v113 <= 2.813754630624965e-60
+    v61 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v59 else v59))
+    v62 = (1.0 if t44 else v57*v61)
+    t60 = abs(v62)
+    t61 = v62 >= 0.0
+    v54 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v52 else v52))
+    v55 = (1.0 if t40 else v50*v54)
+    t62 = abs(v55)
+    t63 = v55 >= 0.0
+    v118 = math.sqrt(0.5*t60 + 0.5)
+    v63 = (0.0 if t44 else v58*v61)
+    v119 = 0.5*v63/v118
+    v120 = (v118 if t61 else v119)
+    v122 = math.sqrt(0.5*t62 + 0.5)
+    v56 = (0.0 if t40 else v51*v54)
+    v123 = 0.5*v56/v122
+    v124 = (v122 if t63 else v123)
+    v126 = v120*v124
+    v125 = (v123 if t63 else v122)
+    v128 = v120*v125
+    v130 = v126*v39 - v128*v40
+    t64 = v130*v130
+    v121 = (v119 if t61 else v118)
+    v127 = -(v121*v125)
+    v129 = v121*v124
+    v131 = v127*v39 - v129*v40
+    t65 = v131*v131
+    v132 = v126*v40 + v128*v39
+    t66 = v132*v132
+    v133 = v127*v40 + v129*v39
+    t67 = v133*v133
+    t68 = v130 + v130
+    t69 = t68*v4
+    t70 = t68*v133
+    t71 = v131 + v131
+    t72 = t71*v132
+    t73 = v133*v4
+    t74 = v132 + v132
+    t75 = t68*v131
+    t76 = t68*v132
+    t77 = t71*v133
+    t78 = t74*v133
+    t79 = t60 < abs(v63)
+    t80 = 1.5707963267948966
+    t81 = t62 < abs(v56)
+    t82 = 5.555555555555555*v31
+    t83 = t31 < abs(v33)
+    t84 = 5.555555555555555*v33
+    v134 = t64*v2 + t65*v2 + t70*v3 + t71*t73 + t72*v3 - t66*v2 - t67*v2 - t69*v132
+    v135 = t64*v3 + t66*v3 + t69*v131 + t72*v2 + t73*t74 - t65*v3 - t67*v3 - t70*v2
+    v164 = math.sqrt(v134*v134 + v135*v135)
+    t85 = v164 <= 1e-13
+    v168 = 1.0/(1e-13 if 1e-13 >= v164 else v164)
+    v169 = (1.0 if t85 else v134*v168)
+    t86 = abs(v169)
+    t87 = v169 >= 0.0
+    v136 = t64*v4 + t67*v4 + t76*v2 + t77*v2 + t78*v3 - t65*v4 - t66*v4 - t75*v3
+    v165 = 1.0/math.sqrt(v136*v136 + v164*v164)
+    v166 = v136*v165
+    t88 = abs(v166)
+    t89 = v166 >= 0.0
+    v173 = math.sqrt(0.5*t86 + 0.5)
+    v170 = (0.0 if t85 else v135*v168)
+    v174 = 0.5*v170/v173
+    v175 = (v173 if t87 else v174)
+    v177 = math.sqrt(0.5*t88 + 0.5)
+    v167 = v164*v165
+    v178 = 0.5*v167/v177
+    v179 = (v177 if t89 else v178)
+    v181 = v175*v179
+    t90 = v181*v181
+    v176 = (v174 if t87 else v173)
+    v180 = (v178 if t89 else v177)
+    v182 = -(v176*v180)
+    t91 = v182*v182
+    v183 = v175*v180
+    t92 = v183*v183
+    v184 = v176*v179
+    t93 = v184*v184
+    t94 = v181 + v181
+    v25 = -t12 - t13 - t14 - t24
+    v26 = -t22 - t23
+    v27 = t6 - t8
+    v139 = t64*v27 + t67*v27 + t76*v25 + t77*v25 + t78*v26 - t65*v27 - t66*v27 - t75*v26
+    t95 = t94*v139
+    t96 = t94*v184
+    t97 = v182 + v182
+    t98 = t97*v183
+    t99 = v139*v184
+    t100 = v183 + v183
+    v137 = t64*v25 + t65*v25 + t70*v26 + t72*v26 + t77*v27 - t66*v25 - t67*v25 - t76*v27
+    v138 = t64*v26 + t66*v26 + t72*v25 + t75*v27 + t78*v27 - t65*v26 - t67*v26 - t70*v25
+    v185 = t90*v137 + t91*v137 + t96*v138 + t97*t99 + t98*v138 - t92*v137 - t93*v137 - t95*v183
+    v186 = t100*t99 + t90*v138 + t92*v138 + t95*v182 + t98*v137 - t91*v138 - t93*v138 - t96*v137
+    v188 = v185*v185 + v186*v186
+    t101 = v188 <= 1e-60
+    t102 = t86 < abs(v170)
+    t103 = t88 < abs(v167)
+    v190 = (1.0 if t101 else -v185)
+    v191 = (0.0 if t101 else -v186)
+    t104 = abs(v190) < abs(v191)
+    t105 = -3.141592653589793
+    v75 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v73 else v73))
+    v76 = (1.0 if t46 else v71*v75)
+    t106 = abs(v76)
+    t107 = v76 >= 0.0
+    v68 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v66 else v66))
+    v69 = (1.0 if t45 else v64*v68)
+    t108 = abs(v69)
+    t109 = v69 >= 0.0
+    v220 = math.sqrt(0.5*t106 + 0.5)
+    v77 = (0.0 if t46 else v72*v75)
+    v221 = 0.5*v77/v220
+    v222 = (v220 if t107 else v221)
+    v224 = math.sqrt(0.5*t108 + 0.5)
+    v70 = (0.0 if t45 else v65*v68)
+    v225 = 0.5*v70/v224
+    v226 = (v224 if t109 else v225)
+    v228 = v222*v226
+    v227 = (v225 if t109 else v224)
+    v230 = v222*v227
+    v232 = v228*v39 - v230*v40
+    t110 = v232*v232
+    v223 = (v221 if t107 else v220)
+    v229 = -(v223*v227)
+    v231 = v223*v226
+    v233 = v229*v39 - v231*v40
+    t111 = v233*v233
+    v234 = v228*v40 + v230*v39
+    t112 = v234*v234
+    v235 = v229*v40 + v231*v39
+    t113 = v235*v235
+    t114 = v232 + v232
+    t115 = t114*v4
+    t116 = t114*v235
+    t117 = v233 + v233
+    t118 = t117*v234
+    t119 = v235*v4
+    t120 = v234 + v234
+    t121 = t114*v233
+    t122 = t114*v234
+    t123 = t117*v235
+    t124 = t120*v235
+    t125 = t106 < abs(v77)
+    t126 = t108 < abs(v70)
+    v236 = t110*v2 + t111*v2 + t116*v3 + t117*t119 + t118*v3 - t112*v2 - t113*v2 - t115*v234
+    v237 = t110*v3 + t112*v3 + t115*v233 + t118*v2 + t119*t120 - t111*v3 - t113*v3 - t116*v2
+    v258 = math.sqrt(v236*v236 + v237*v237)
+    t127 = v258 <= 1e-13
+    v262 = 1.0/(1e-13 if 1e-13 >= v258 else v258)
+    v263 = (1.0 if t127 else v236*v262)
+    t128 = abs(v263)
+    t129 = v263 >= 0.0
+    v238 = t110*v4 + t113*v4 + t122*v2 + t123*v2 + t124*v3 - t111*v4 - t112*v4 - t121*v3
+    v259 = 1.0/math.sqrt(v238*v238 + v258*v258)
+    v260 = v238*v259
+    t130 = abs(v260)
+    t131 = v260 >= 0.0
+    v267 = math.sqrt(0.5*t128 + 0.5)
+    v264 = (0.0 if t127 else v237*v262)
+    v268 = 0.5*v264/v267
+    v269 = (v267 if t129 else v268)
+    v271 = math.sqrt(0.5*t130 + 0.5)
+    v261 = v258*v259
+    v272 = 0.5*v261/v271
+    v273 = (v271 if t131 else v272)
+    v275 = v269*v273
+    t132 = v275*v275
+    v270 = (v268 if t129 else v267)
+    v274 = (v272 if t131 else v271)
+    v276 = -(v270*v274)
+    t133 = v276*v276
+    v277 = v269*v274
+    t134 = v277*v277
+    v278 = v270*v273
+    t135 = v278*v278
+    t136 = v275 + v275
+    v241 = t110*v27 + t113*v27 + t122*v25 + t123*v25 + t124*v26 - t111*v27 - t112*v27 - t121*v26
+    t137 = t136*v241
+    t138 = t136*v278
+    t139 = v276 + v276
+    t140 = t139*v277
+    t141 = v241*v278
+    t142 = v277 + v277
+    v239 = t110*v25 + t111*v25 + t116*v26 + t118*v26 + t123*v27 - t112*v25 - t113*v25 - t122*v27
+    v240 = t110*v26 + t112*v26 + t118*v25 + t121*v27 + t124*v27 - t111*v26 - t113*v26 - t116*v25
+    v279 = t132*v239 + t133*v239 + t138*v240 + t139*t141 + t140*v240 - t134*v239 - t135*v239 - t137*v277
+    v280 = t132*v240 + t134*v240 + t137*v276 + t140*v239 + t141*t142 - t133*v240 - t135*v240 - t138*v239
+    v282 = v279*v279 + v280*v280
+    t143 = v282 <= 1e-60
+    t144 = t128 < abs(v264)
+    t145 = t130 < abs(v261)
+    v284 = (1.0 if t143 else -v279)
+    v285 = (0.0 if t143 else -v280)
+    t146 = abs(v284) < abs(v285)
+    v101 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v99 else v99))
+    v102 = (1.0 if t57 else v101*v97)
+    t147 = abs(v102)
+    t148 = v102 >= 0.0
+    v94 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v92 else v92))
+    v95 = (1.0 if t53 else v90*v94)
+    t149 = abs(v95)
+    t150 = v95 >= 0.0
+    v313 = math.sqrt(0.5*t147 + 0.5)
+    v103 = (0.0 if t57 else v101*v98)
+    v314 = 0.5*v103/v313
+    v315 = (v313 if t148 else v314)
+    v317 = math.sqrt(0.5*t149 + 0.5)
+    v96 = (0.0 if t53 else v91*v94)
+    v318 = 0.5*v96/v317
+    v319 = (v317 if t150 else v318)
+    v321 = v315*v319
+    v320 = (v318 if t150 else v317)
+    v323 = v315*v320
+    v325 = v321*v79 - v323*v80
+    t151 = v325*v325
+    v316 = (v314 if t148 else v313)
+    v322 = -(v316*v320)
+    v324 = v316*v319
+    v326 = v322*v79 - v324*v80
+    t152 = v326*v326
+    v327 = v321*v80 + v323*v79
+    t153 = v327*v327
+    v328 = v322*v80 + v324*v79
+    t154 = v328*v328
+    t155 = v325 + v325
+    t156 = t155*v4
+    t157 = t155*v328
+    t158 = v326 + v326
+    t159 = t158*v327
+    t160 = v328*v4
+    t161 = v327 + v327
+    t162 = t155*v326
+    t163 = t155*v327
+    t164 = t158*v328
+    t165 = t161*v328
+    t166 = t147 < abs(v103)
+    t167 = t149 < abs(v96)
+    t168 = -t84
+    v329 = t151*v2 + t152*v2 + t157*v3 + t158*t160 + t159*v3 - t153*v2 - t154*v2 - t156*v327
+    v330 = t151*v3 + t153*v3 + t156*v326 + t159*v2 + t160*t161 - t152*v3 - t154*v3 - t157*v2
+    v359 = math.sqrt(v329*v329 + v330*v330)
+    t169 = v359 <= 1e-13
+    v363 = 1.0/(1e-13 if 1e-13 >= v359 else v359)
+    v364 = (1.0 if t169 else v329*v363)
+    t170 = abs(v364)
+    t171 = v364 >= 0.0
+    v331 = t151*v4 + t154*v4 + t163*v2 + t164*v2 + t165*v3 - t152*v4 - t153*v4 - t162*v3
+    v360 = 1.0/math.sqrt(v331*v331 + v359*v359)
+    v361 = v331*v360
+    t172 = abs(v361)
+    t173 = v361 >= 0.0
+    v368 = math.sqrt(0.5*t170 + 0.5)
+    v365 = (0.0 if t169 else v330*v363)
+    v369 = 0.5*v365/v368
+    v370 = (v368 if t171 else v369)
+    v372 = math.sqrt(0.5*t172 + 0.5)
+    v362 = v359*v360
+    v373 = 0.5*v362/v372
+    v374 = (v372 if t173 else v373)
+    v376 = v370*v374
+    t174 = v376*v376
+    v371 = (v369 if t171 else v368)
+    v375 = (v373 if t173 else v372)
+    v377 = -(v371*v375)
+    t175 = v377*v377
+    v378 = v370*v375
+    t176 = v378*v378
+    v379 = v371*v374
+    t177 = v379*v379
+    t178 = v376 + v376
+    v334 = t151*v27 + t154*v27 + t163*v25 + t164*v25 + t165*v26 - t152*v27 - t153*v27 - t162*v26
+    t179 = t178*v334
+    t180 = t178*v379
+    t181 = v377 + v377
+    t182 = t181*v378
+    t183 = v334*v379
+    t184 = v378 + v378
+    v332 = t151*v25 + t152*v25 + t157*v26 + t159*v26 + t164*v27 - t153*v25 - t154*v25 - t163*v27
+    v333 = t151*v26 + t153*v26 + t159*v25 + t162*v27 + t165*v27 - t152*v26 - t154*v26 - t157*v25
+    v380 = t174*v332 + t175*v332 + t180*v333 + t181*t183 + t182*v333 - t176*v332 - t177*v332 - t179*v378
+    v381 = t174*v333 + t176*v333 + t179*v377 + t182*v332 + t183*t184 - t175*v333 - t177*v333 - t180*v332
+    v383 = v380*v380 + v381*v381
+    t185 = v383 <= 1e-60
+    t186 = t170 < abs(v365)
+    t187 = t172 < abs(v362)
+    v385 = (1.0 if t185 else -v380)
+    v386 = (0.0 if t185 else -v381)
+    t188 = abs(v385) < abs(v386)
+    v115 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v113 else v113))
+    v116 = (1.0 if t59 else v111*v115)
+    t189 = abs(v116)
+    t190 = v116 >= 0.0
+    v108 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v106 else v106))
+    v109 = (1.0 if t58 else v104*v108)
+    t191 = abs(v109)
+    t192 = v109 >= 0.0
+    v415 = math.sqrt(0.5*t189 + 0.5)
+    v117 = (0.0 if t59 else v112*v115)
+    v416 = 0.5*v117/v415
+    v417 = (v415 if t190 else v416)
+    v419 = math.sqrt(0.5*t191 + 0.5)
+    v110 = (0.0 if t58 else v105*v108)
+    v420 = 0.5*v110/v419
+    v421 = (v419 if t192 else v420)
+    v423 = v417*v421
+    v422 = (v420 if t192 else v419)
+    v425 = v417*v422
+    v427 = v423*v79 - v425*v80
+    t193 = v427*v427
+    v418 = (v416 if t190 else v415)
+    v424 = -(v418*v422)
+    v426 = v418*v421
+    v428 = v424*v79 - v426*v80
+    t194 = v428*v428
+    v429 = v423*v80 + v425*v79
+    t195 = v429*v429
+    v430 = v424*v80 + v426*v79
+    t196 = v430*v430
+    t197 = v427 + v427
+    t198 = t197*v4
+    t199 = t197*v430
+    t200 = v428 + v428
+    t201 = t200*v429
+    t202 = v4*v430
+    t203 = v429 + v429
+    t204 = t197*v428
+    t205 = t197*v429
+    t206 = t200*v430
+    t207 = t203*v430
+    t208 = t189 < abs(v117)
+    t209 = t191 < abs(v110)
+    v431 = t193*v2 + t194*v2 + t199*v3 + t200*t202 + t201*v3 - t195*v2 - t196*v2 - t198*v429
+    v432 = t193*v3 + t195*v3 + t198*v428 + t201*v2 + t202*t203 - t194*v3 - t196*v3 - t199*v2
+    v453 = math.sqrt(v431*v431 + v432*v432)
+    t210 = v453 <= 1e-13
+    v457 = 1.0/(1e-13 if 1e-13 >= v453 else v453)
+    v458 = (1.0 if t210 else v431*v457)
+    t211 = abs(v458)
+    t212 = v458 >= 0.0
+    v433 = t193*v4 + t196*v4 + t205*v2 + t206*v2 + t207*v3 - t194*v4 - t195*v4 - t204*v3
+    v454 = 1.0/math.sqrt(v433*v433 + v453*v453)
+    v455 = v433*v454
+    t213 = abs(v455)
+    t214 = v455 >= 0.0
+    v462 = math.sqrt(0.5*t211 + 0.5)
+    v459 = (0.0 if t210 else v432*v457)
+    v463 = 0.5*v459/v462
+    v464 = (v462 if t212 else v463)
+    v466 = math.sqrt(0.5*t213 + 0.5)
+    v456 = v453*v454
+    v467 = 0.5*v456/v466
+    v468 = (v466 if t214 else v467)
+    v470 = v464*v468
+    t215 = v470*v470
+    v465 = (v463 if t212 else v462)
+    v469 = (v467 if t214 else v466)
+    v471 = -(v465*v469)
+    t216 = v471*v471
+    v472 = v464*v469
+    t217 = v472*v472
+    v473 = v465*v468
+    t218 = v473*v473
+    t219 = v470 + v470
+    v436 = t193*v27 + t196*v27 + t205*v25 + t206*v25 + t207*v26 - t194*v27 - t195*v27 - t204*v26
+    t220 = t219*v436
+    t221 = t219*v473
+    t222 = v471 + v471
+    t223 = t222*v472
+    t224 = v436*v473
+    t225 = v472 + v472
+    v434 = t193*v25 + t194*v25 + t199*v26 + t201*v26 + t206*v27 - t195*v25 - t196*v25 - t205*v27
+    v435 = t193*v26 + t195*v26 + t201*v25 + t204*v27 + t207*v27 - t194*v26 - t196*v26 - t199*v25
+    v474 = t215*v434 + t216*v434 + t221*v435 + t222*t224 + t223*v435 - t217*v434 - t218*v434 - t220*v472
+    v475 = t215*v435 + t217*v435 + t220*v471 + t223*v434 + t224*t225 - t216*v435 - t218*v435 - t221*v434
+    v477 = v474*v474 + v475*v475
+    t226 = v477 <= 1e-60
+    t227 = t211 < abs(v459)
+    t228 = t213 < abs(v456)
+    v479 = (1.0 if t226 else -v474)
+    v480 = (0.0 if t226 else -v475)
+    t229 = abs(v479) < abs(v480)
+    v34 = (1.0 if abs(v30) > 0.18000000001799998 else 0.0)
+    v47 = (1.0 if v45 < -1.6774249999999897e-10 else 0.0)
+    v218 = _maximum((0.0 if 0.0 >= v34 else v34), v47)
+    t230 = v218 + 1.0
+    v171 = (1.0 if v164 <= 1e-09 else 0.0)
+    v35 = (1.0 if v32 <= 3.24e-14 else 0.0)
+    v48 = (1.0 if v45 <= 1.6774249999999895e-12 else 0.0)
+    v53 = (1.0 if v52 <= 2.8137546306249647e-36 else 0.0)
+    v60 = (1.0 if v59 <= 2.8137546306249647e-36 else 0.0)
+    v219 = _maximum(_maximum(_maximum(_maximum(v171, v35), v48), v53), v60)
+    t231 = t230 + 4.0*v219
+    v265 = (1.0 if v258 <= 1e-09 else 0.0)
+    v67 = (1.0 if v66 <= 2.8137546306249647e-36 else 0.0)
+    v74 = (1.0 if v73 <= 2.8137546306249647e-36 else 0.0)
+    v312 = _maximum(_maximum(_maximum(_maximum(v265, v35), v48), v67), v74)
+    t232 = t230 + 4.0*v312
+    v87 = (1.0 if v85 < -1.6774249999999897e-10 else 0.0)
+    v413 = _maximum((0.0 if 0.0 >= v34 else v34), v87)
+    t233 = v413 + 1.0
+    v100 = (1.0 if v99 <= 2.8137546306249647e-36 else 0.0)
+    v366 = (1.0 if v359 <= 1e-09 else 0.0)
+    v88 = (1.0 if v85 <= 1.6774249999999895e-12 else 0.0)
+    v93 = (1.0 if v92 <= 2.8137546306249647e-36 else 0.0)
+    v414 = _maximum(_maximum(_maximum(_maximum(v100, v35), v366), v88), v93)
+    t234 = t233 + 4.0*v414
+    v107 = (1.0 if v106 <= 2.8137546306249647e-36 else 0.0)
+    v114 = (1.0 if v113 <= 2.8137546306249647e-36 else 0.0)
+    v460 = (1.0 if v453 <= 1e-09 else 0.0)
+    v507 = _maximum(_maximum(_maximum(_maximum(v107, v114), v35), v460), v88)
+    t235 = t233 + 4.0*v507
+    v49 = (1.0 if v45 <= 1.6774249999999896e-18 else 0.0)
+    t236 = 1.0 - v49
+    v36 = (1.0 if v32 <= 3.24e-20 else 0.0)
+    t237 = 1.0 - v36
+    v89 = (1.0 if v85 <= 1.6774249999999896e-18 else 0.0)
+    t238 = t237*(1.0 - v89)
+    v140 = (v62 if t79 else v63)
+    v141 = (v63 if t79 else v62)
+    v142 = math.atan(v140/v141)
+    v143 = math.copysign(t80, v63)
+    v144 = math.copysign(3.141592653589793, v63)
+    v145 = (v143 if t79 else (0.0 if t61 else v144))
+    v146 = (-v142 if t79 else v142)
+    v147 = v145 + v146
+    v148 = (v55 if t81 else v56)
+    v149 = (v56 if t81 else v55)
+    v150 = math.atan(v148/v149)
+    v151 = math.copysign(t80, v56)
+    v152 = math.copysign(3.141592653589793, v56)
+    v153 = (v151 if t81 else (0.0 if t63 else v152))
+    v154 = (-v150 if t81 else v150)
+    v155 = v153 + v154
+    v156 = (t82 if t83 else t84)
+    v157 = (t84 if t83 else t82)
+    v158 = math.atan(v156/v157)
+    v159 = math.copysign(t80, t84)
+    v160 = math.copysign(3.141592653589793, t84)
+    v161 = (v159 if t83 else (0.0 if t33 else v160))
+    v162 = (-v158 if t83 else v158)
+    v163 = v161 + v162
+    v172 = (1.0 if t85 else 0.0)
+    v192 = (v169 if t102 else v170)
+    v193 = (v170 if t102 else v169)
+    v194 = math.atan(v192/v193)
+    v195 = math.copysign(t80, v170)
+    v196 = math.copysign(3.141592653589793, v170)
+    v197 = (v195 if t102 else (0.0 if t87 else v196))
+    v198 = (-v194 if t102 else v194)
+    v199 = v197 + v198
+    v200 = (v166 if t103 else v167)
+    v201 = (v167 if t103 else v166)
+    v202 = math.atan(v200/v201)
+    v203 = math.copysign(t80, v167)
+    v204 = math.copysign(3.141592653589793, v167)
+    v205 = (v203 if t103 else (0.0 if t89 else v204))
+    v206 = (-v202 if t103 else v202)
+    v207 = v205 + v206
+    v208 = (v190 if t104 else v191)
+    v209 = (v191 if t104 else v190)
+    v210 = math.atan(v208/v209)
+    v211 = math.copysign(t80, v191)
+    v212 = math.copysign(3.141592653589793, v191)
+    v213 = (v211 if t104 else (0.0 if v190 >= 0.0 else v212))
+    v214 = (-v210 if t104 else v210)
+    v215 = v213 + v214
+    v216 = (t105 + v199 if v199 > 0.0 else v199 + 3.141592653589793)
+    v217 = (t105 + v215 if v215 > 0.0 else v215 + 3.141592653589793)
+    v242 = (v76 if t125 else v77)
+    v243 = (v77 if t125 else v76)
+    v244 = math.atan(v242/v243)
+    v245 = math.copysign(t80, v77)
+    v246 = math.copysign(3.141592653589793, v77)
+    v247 = (v245 if t125 else (0.0 if t107 else v246))
+    v248 = (-v244 if t125 else v244)
+    v249 = v247 + v248
+    v250 = (v69 if t126 else v70)
+    v251 = (v70 if t126 else v69)
+    v252 = math.atan(v250/v251)
+    v253 = math.copysign(t80, v70)
+    v254 = math.copysign(3.141592653589793, v70)
+    v255 = (v253 if t126 else (0.0 if t109 else v254))
+    v256 = (-v252 if t126 else v252)
+    v257 = v255 + v256
+    v266 = (1.0 if t127 else 0.0)
+    v286 = (v263 if t144 else v264)
+    v287 = (v264 if t144 else v263)
+    v288 = math.atan(v286/v287)
+    v289 = math.copysign(t80, v264)
+    v290 = math.copysign(3.141592653589793, v264)
+    v291 = (v289 if t144 else (0.0 if t129 else v290))
+    v292 = (-v288 if t144 else v288)
+    v293 = v291 + v292
+    v294 = (v260 if t145 else v261)
+    v295 = (v261 if t145 else v260)
+    v296 = math.atan(v294/v295)
+    v297 = math.copysign(t80, v261)
+    v298 = math.copysign(3.141592653589793, v261)
+    v299 = (v297 if t145 else (0.0 if t131 else v298))
+    v300 = (-v296 if t145 else v296)
+    v301 = v299 + v300
+    v302 = (v284 if t146 else v285)
+    v303 = (v285 if t146 else v284)
+    v304 = math.atan(v302/v303)
+    v305 = math.copysign(t80, v285)
+    v306 = math.copysign(3.141592653589793, v285)
+    v307 = (v305 if t146 else (0.0 if v284 >= 0.0 else v306))
+    v308 = (-v304 if t146 else v304)
+    v309 = v307 + v308
+    v310 = (t105 + v293 if v293 > 0.0 else v293 + 3.141592653589793)
+    v311 = (t105 + v309 if v309 > 0.0 else v309 + 3.141592653589793)
+    v335 = (v102 if t166 else v103)
+    v336 = (v103 if t166 else v102)
+    v337 = math.atan(v335/v336)
+    v338 = math.copysign(t80, v103)
+    v339 = math.copysign(3.141592653589793, v103)
+    v340 = (v338 if t166 else (0.0 if t148 else v339))
+    v341 = (-v337 if t166 else v337)
+    v342 = v340 + v341
+    v343 = (v95 if t167 else v96)
+    v344 = (v96 if t167 else v95)
+    v345 = math.atan(v343/v344)
+    v346 = math.copysign(t80, v96)
+    v347 = math.copysign(3.141592653589793, v96)
+    v348 = (v346 if t167 else (0.0 if t150 else v347))
+    v349 = (-v345 if t167 else v345)
+    v350 = v348 + v349
+    v351 = (t82 if t83 else t168)
+    v352 = (t168 if t83 else t82)
+    v353 = math.atan(v351/v352)
+    v354 = math.copysign(t80, t168)
+    v355 = math.copysign(3.141592653589793, t168)
+    v356 = (v354 if t83 else (0.0 if t33 else v355))
+    v357 = (-v353 if t83 else v353)
+    v358 = v356 + v357
+    v367 = (1.0 if t169 else 0.0)
+    v387 = (v364 if t186 else v365)
+    v388 = (v365 if t186 else v364)
+    v389 = math.atan(v387/v388)
+    v390 = math.copysign(t80, v365)
+    v391 = math.copysign(3.141592653589793, v365)
+    v392 = (v390 if t186 else (0.0 if t171 else v391))
+    v393 = (-v389 if t186 else v389)
+    v394 = v392 + v393
+    v395 = (v361 if t187 else v362)
+    v396 = (v362 if t187 else v361)
+    v397 = math.atan(v395/v396)
+    v398 = math.copysign(t80, v362)
+    v399 = math.copysign(3.141592653589793, v362)
+    v400 = (v398 if t187 else (0.0 if t173 else v399))
+    v401 = (-v397 if t187 else v397)
+    v402 = v400 + v401
+    v403 = (v385 if t188 else v386)
+    v404 = (v386 if t188 else v385)
+    v405 = math.atan(v403/v404)
+    v406 = math.copysign(t80, v386)
+    v407 = math.copysign(3.141592653589793, v386)
+    v408 = (v406 if t188 else (0.0 if v385 >= 0.0 else v407))
+    v409 = (-v405 if t188 else v405)
+    v410 = v408 + v409
+    v411 = (t105 + v394 if v394 > 0.0 else v394 + 3.141592653589793)
+    v412 = (t105 + v410 if v410 > 0.0 else v410 + 3.141592653589793)
+    v437 = (v116 if t208 else v117)
+    v438 = (v117 if t208 else v116)
+    v439 = math.atan(v437/v438)
+    v440 = math.copysign(t80, v117)
+    v441 = math.copysign(3.141592653589793, v117)
+    v442 = (v440 if t208 else (0.0 if t190 else v441))
+    v443 = (-v439 if t208 else v439)
+    v444 = v442 + v443
+    v445 = (v109 if t209 else v110)
+    v446 = (v110 if t209 else v109)
+    v447 = math.atan(v445/v446)
+    v448 = math.copysign(t80, v110)
+    v449 = math.copysign(3.141592653589793, v110)
+    v450 = (v448 if t209 else (0.0 if t192 else v449))
+    v451 = (-v447 if t209 else v447)
+    v452 = v450 + v451
+    v461 = (1.0 if t210 else 0.0)
+    v481 = (v458 if t227 else v459)
+    v482 = (v459 if t227 else v458)
+    v483 = math.atan(v481/v482)
+    v484 = math.copysign(t80, v459)
+    v485 = math.copysign(3.141592653589793, v459)
+    v486 = (v484 if t227 else (0.0 if t212 else v485))
+    v487 = (-v483 if t227 else v483)
+    v488 = v486 + v487
+    v489 = (v455 if t228 else v456)
+    v490 = (v456 if t228 else v455)
+    v491 = math.atan(v489/v490)
+    v492 = math.copysign(t80, v456)
+    v493 = math.copysign(3.141592653589793, v456)
+    v494 = (v492 if t228 else (0.0 if t214 else v493))
+    v495 = (-v491 if t228 else v491)
+    v496 = v494 + v495
+    v497 = (v479 if t229 else v480)
+    v498 = (v480 if t229 else v479)
+    v499 = math.atan(v497/v498)
+    v500 = math.copysign(t80, v480)
+    v501 = math.copysign(3.141592653589793, v480)
+    v502 = (v500 if t229 else (0.0 if v479 >= 0.0 else v501))
+    v503 = (-v499 if t229 else v499)
+    v504 = v502 + v503
+    v505 = (t105 + v488 if v488 > 0.0 else v488 + 3.141592653589793)
+    v506 = (t105 + v504 if v504 > 0.0 else v504 + 3.141592653589793)
+    return [
+        v147,
+        v155,
+        v163,
+        v199,
+        v207,
+        v215,
+        v147,
+        v155,
+        v163,
+        v216,
+        -v207,
+        v217,
+        v249,
+        v257,
+        v163,
+        v293,
+        v301,
+        v309,
+        v249,
+        v257,
+        v163,
+        v310,
+        -v301,
+        v311,
+        v342,
+        v350,
+        v358,
+        v394,
+        v402,
+        v410,
+        v342,
+        v350,
+        v358,
+        v411,
+        -v402,
+        v412,
+        v444,
+        v452,
+        v358,
+        v488,
+        v496,
+        v504,
+        v444,
+        v452,
+        v358,
+        v505,
+        -v496,
+        v506,
+        t231,
+        t231,
+        t232,
+        t232,
+        t234,
+        t234,
+        t235,
+        t235,
+        1.0,
+        1.0 - v172,
+        t236,
+        t236*(1.0 - v266),
+        t237,
+        t237*(1.0 - v367),
+        t238,
+        t238*(1.0 - v461),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1295154.4309463638) else 1.0),
+    ]
+
+
+#: Batches longer than this are evaluated this many at a time (bounded memory,
+#: intermediates that stay in cache).
+_CHUNK = 2048
+#: What the one-point functions raise where the array functions give NaN/inf.
+_MATH_ERRORS = (ValueError, ZeroDivisionError, OverflowError)
+
+
+# ops: mul=0 add=1 neg=0 div=0 sqrt=0 trig=0
+def _chunks(n):
+    """Slices of _CHUNK items covering range(n)."""
+    return [slice(i, i + _CHUNK) for i in range(0, n, _CHUNK)]
+
+
 _FK = {"dh": _fk_dh, "poe": _fk_poe, "quaternion": _fk_quaternion, "dualquat": _fk_dualquat}
+_FK1 = {"dh": _fk_dh_1, "poe": _fk_poe_1, "quaternion": _fk_quaternion_1, "dualquat": _fk_dualquat_1}
 
 
 MAX_SOLUTIONS = 8
@@ -3105,6 +6029,14 @@ _N_COPIES = 8
 _COPY_STEPS = np.stack(np.meshgrid(*[np.arange(float(c)) for c in (2, 1, 1, 2, 1, 2, )],
                                    indexing="ij"), axis=-1).reshape(_N_COPIES, N_JOINTS)
 _IK = {"dh": _ik_dh, "poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _ik_dualquat}
+_IK1 = {"dh": _ik_dh_1, "poe": _ik_poe_1, "quaternion": _ik_quaternion_1, "dualquat": _ik_dualquat_1}
+#: where the IK functions' outputs lie: q, flags, ok, rejected
+_Q = slice(0, 48)
+_Q_ROWS = [slice(k * N_JOINTS, (k + 1) * N_JOINTS) for k in range(MAX_SOLUTIONS)]
+_NAN_ROW = [math.nan] * N_JOINTS
+_FLAGS = slice(48, 56)
+_OK = slice(56, 64)
+_BAD = 64
 
 
 #: q (..., MAX_SOLUTIONS, N_JOINTS), NaN where a branch does not exist;
@@ -3205,7 +6137,66 @@ def _limits_and_seed(res, within_limits, seed):
     return IKSolutions(q, valid, valid & exact, valid & least_squares, valid & singular, rejected.copy())
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, the formulation's _ik_*, _limits_and_seed)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=5 (calls the formulation's _ik_*_1)
+def _ik_one(pose, form):
+    """One pose (7,) through the one-point function, as ik() returns it; None
+    when math raised (the pose then goes through the array function)."""
+    try:
+        v = _IK1[form](*pose.tolist())
+        rejected = v[_BAD] != 0.0
+        valid = [o == 1.0 and not rejected for o in v[_OK]]
+        flags = [int(f) if g else 0 for f, g in zip(v[_FLAGS], valid)]
+    except _MATH_ERRORS:
+        return None
+    q = v[_Q]
+    for r, g in zip(_Q_ROWS, valid):
+        if not g:
+            q[r] = _NAN_ROW
+    b = np.array([valid, [f & 1 != 0 for f in flags], [f & 2 != 0 for f in flags],
+                  [f & 4 != 0 for f in flags]])
+    return IKSolutions(np.array(q).reshape(MAX_SOLUTIONS, N_JOINTS), b[0], b[1], b[2], b[3],
+                       np.bool_(rejected))
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, _ik_one or the formulation's _ik_*, _limits_and_seed)
+def _ik_block(pose, form, within_limits, seed):
+    """ik() of poses (..., 7) or matrices (..., 4, 4), all at once."""
+    out = _ik_one(pose, form) if pose.ndim == 1 else None
+    with np.errstate(all="ignore"):
+        if out is None and pose.shape[-1] != 7:
+            pose = _rigid_matrix_pose(pose)
+            out = _ik_one(pose, form) if pose.ndim == 1 else None
+        if out is None:
+            out = _ik_arrays(pose, form)
+        if within_limits or seed is not None:
+            out = _limits_and_seed(out, within_limits, seed)
+    return out
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls the formulation's _ik_*)
+def _ik_arrays(pose, form):
+    """The plain ik() result of poses (..., 7) through the array function."""
+    out = _IK[form](pose)
+    batch = pose.shape[:-1]
+    q = out[..., 0:48].reshape(batch + (MAX_SOLUTIONS, N_JOINTS))
+    rejected = out[..., 64:65][..., 0] != 0.0
+    valid = (out[..., 56:64] == 1.0) & ~rejected[..., None]
+    flags = np.where(valid, out[..., 48:56], 0.0).astype(int)
+    q = np.where(valid[..., None], q, np.nan)
+    return IKSolutions(q, valid, valid & (flags & 1).astype(bool), valid & (flags & 2).astype(bool),
+                       valid & (flags & 4).astype(bool), rejected)
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls np.broadcast_shapes)
+def _widens(batch, other):
+    """Whether broadcasting a batch shape against another changes it (or fails)."""
+    try:
+        return np.broadcast_shapes(batch, other) != batch
+    except ValueError:
+        return True
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls _ik_block per _CHUNK poses)
 def ik(pose, form=None, *, within_limits=False, seed=None):
     """Every IK solution of poses (..., 7) = (x, y, z, qw, qx, qy, qz) or
     matrices (..., 4, 4).  A pose with NaN/inf, a quaternion norm off 1 by more
@@ -3228,24 +6219,32 @@ def ik(pose, form=None, *, within_limits=False, seed=None):
     form = DEFAULT_IK_FORM if form is None else form
     if form not in _IK:
         raise ValueError(f"unknown IK formulation {form!r}; this robot has {', '.join(IK_FORMS)}")
-    with np.errstate(all="ignore"):
-        if pose.ndim >= 2 and pose.shape[-2:] == (4, 4):
-            pose = _rigid_matrix_pose(pose)
-        elif pose.ndim == 0 or pose.shape[-1] != 7:
-            raise ValueError(f"pose must have shape (..., 7) or (..., 4, 4), got {pose.shape}")
-        out = _IK[form](pose)
-    batch = pose.shape[:-1]
-    q = out[..., 0:48].reshape(batch + (MAX_SOLUTIONS, N_JOINTS))
-    rejected = out[..., 64:65][..., 0] != 0.0
-    valid = (out[..., 56:64] == 1.0) & ~rejected[..., None]
-    flags = np.where(valid, out[..., 48:56], 0.0).astype(int)
-    q = np.where(valid[..., None], q, np.nan)
-    out = IKSolutions(q, valid, valid & (flags & 1).astype(bool), valid & (flags & 2).astype(bool),
-                      valid & (flags & 4).astype(bool), rejected)
-    if within_limits or seed is not None:
-        with np.errstate(all="ignore"):
-            out = _limits_and_seed(out, within_limits, seed)
-    return out
+    if pose.ndim >= 2 and pose.shape[-2:] == (4, 4):
+        tail = (4, 4)
+    elif pose.ndim == 0 or pose.shape[-1] != 7:
+        raise ValueError(f"pose must have shape (..., 7) or (..., 4, 4), got {pose.shape}")
+    else:
+        tail = (7,)
+    batch = pose.shape[:pose.ndim - len(tail)]
+    n = math.prod(batch)
+    if seed is not None:
+        seed = np.asarray(seed, dtype=float)
+        # a seed that widens the batch (or is malformed) goes through in one block
+        if seed.ndim == 0 or seed.shape[-1] != N_JOINTS or _widens(batch, seed.shape[:-1]):
+            n = 0
+    if n <= _CHUNK:
+        return _ik_block(pose, form, within_limits, seed)
+    flat = pose.reshape((n,) + tail)
+    if seed is not None:
+        seed = np.broadcast_to(seed, batch + (N_JOINTS,)).reshape(n, N_JOINTS)
+    res = None
+    for s in _chunks(n):
+        part = _ik_block(flat[s], form, within_limits, None if seed is None else seed[s])
+        if res is None:
+            res = [np.empty((n,) + a.shape[1:], a.dtype) for a in part]
+        for dst, a in zip(res, part):
+            dst[s] = a
+    return IKSolutions(*[a.reshape(batch + a.shape[1:]) for a in res])
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0
 def _joints(q):
@@ -3263,12 +6262,25 @@ def _form(form):
     return form
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls the formulation's function)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls the formulation's one-point or array function, per _CHUNK joint vectors)
 def fk(q, form=None):
     """Tool pose (..., 7) = (x, y, z, qw, qx, qy, qz), qw >= 0, for joints q (..., 6)."""
     q = _joints(q)
+    form = _form(form)
+    if q.ndim == 1:
+        try:
+            return np.array(_FK1[form](*q.tolist()))
+        except _MATH_ERRORS:
+            pass
+    n = math.prod(q.shape[:-1])
     with np.errstate(all="ignore"):
-        return _FK[_form(form)](q)
+        if n <= _CHUNK:
+            return _FK[form](q)
+        flat = q.reshape(n, N_JOINTS)
+        out = np.empty((n, 7))
+        for s in _chunks(n):
+            out[s] = _FK[form](flat[s])
+    return out.reshape(q.shape[:-1] + (7,))
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls fk and pose_to_matrix)

@@ -4,6 +4,7 @@ conventions: pose (x, y, z, qw, qx, qy, qz), Hamilton quaternion w first, qw >= 
 each function is preceded by its exact operation counts (the operators in its body).
 """
 import collections
+import math
 
 import numpy as np
 
@@ -2968,7 +2969,2819 @@ def _ik_dualquat(pose):
     return out
 
 
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=2
+def _maximum(a, b):
+    """np.maximum of two floats: NaN when either is NaN (Python's max is not)."""
+    return a if a >= b else b if b >= a else math.nan
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=2
+def _minimum(a, b):
+    """np.minimum of two floats: NaN when either is NaN."""
+    return a if a <= b else b if b <= a else math.nan
+
+
+# ops: mul=68 add=52 neg=18 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
+def _fk_dh_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, dh formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    c1 = math.cos(q1)
+    c2 = math.cos(q2)
+    t0 = c1*c2
+    s1 = math.sin(q1)
+    t1 = c2*s1
+    s2 = math.sin(q2)
+    c3 = math.cos(q3)
+    s3 = math.sin(q3)
+    c4 = math.cos(q4)
+    s4 = math.sin(q4)
+    c5 = math.cos(q5)
+    s5 = math.sin(q5)
+    c6 = math.cos(q6)
+    s6 = math.sin(q6)
+    u1 = -(c1*s2)
+    u2 = 0.29*t0
+    u4 = -(s1*s2)
+    u5 = 0.29*t1
+    u6 = 0.375 - 0.29*s2
+    u7 = c3*u1 - s3*t0
+    u8 = c3*t0 + s3*u1
+    u9 = c3*u4 - s3*t1
+    u10 = c3*t1 + s3*u4
+    u11 = s2*s3 - c2*c3
+    u12 = -(c2*s3) - c3*s2
+    u13 = s1*s4 - c4*u7
+    u14 = -(c4*s1) - s4*u7
+    u15 = u2 + 0.31*u8
+    u16 = -(c1*s4) - c4*u9
+    u17 = c1*c4 - s4*u9
+    u18 = 0.31*u10 + u5
+    u19 = -(c4*u11)
+    u20 = -(s4*u11)
+    u21 = 0.31*u12 + u6
+    u22 = -(c5*u13) - s5*u8
+    u23 = c5*u8 - s5*u13
+    u24 = -(c5*u16) - s5*u10
+    u25 = c5*u10 - s5*u16
+    u26 = -(c5*u19) - s5*u12
+    u27 = c5*u12 - s5*u19
+    u28 = c6*u22 + s6*u14
+    u29 = c6*u14 - s6*u22
+    u30 = c6*u24 + s6*u17
+    u31 = c6*u17 - s6*u24
+    u32 = c6*u26 + s6*u20
+    u33 = c6*u20 - s6*u26
+    if u23 + u31 - u32 > 0.0:
+        w4 = 0.5/math.sqrt(u23 + u31 + 1.0 - u32)
+        w0 = 0.25/w4
+        w1 = w4*(u30 + u33)
+        w2 = w4*(-u27 - u28)
+        w3 = w4*(u25 - u29)
+    elif (u23 > u31) and (u23 > -u32):
+        w5 = 0.5/math.sqrt(u23 + u32 + 1.0 - u31)
+        w0 = w5*(u30 + u33)
+        w1 = 0.25/w5
+        w2 = w5*(u25 + u29)
+        w3 = w5*(u27 - u28)
+    elif u31 > -u32:
+        w6 = 0.5/math.sqrt(u31 + u32 + 1.0 - u23)
+        w0 = w6*(-u27 - u28)
+        w1 = w6*(u25 + u29)
+        w2 = 0.25/w6
+        w3 = w6*(u33 - u30)
+    else:
+        w7 = 0.5/math.sqrt(1.0 - u23 - u31 - u32)
+        w0 = w7*(u25 - u29)
+        w1 = w7*(u27 - u28)
+        w2 = w7*(u33 - u30)
+        w3 = 0.25/w7
+    if w0 < 0.0:
+        w8 = -w0
+        w9 = -w1
+        w10 = -w2
+        w11 = -w3
+    else:
+        w8 = w0
+        w9 = w1
+        w10 = w2
+        w11 = w3
+    return [
+        u15,
+        u18,
+        u21,
+        w8,
+        w9,
+        w10,
+        w11,
+    ]
+
+
+# ops: mul=68 add=52 neg=5 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
+def _fk_poe_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, poe formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    c1 = math.cos(q1)
+    s1 = math.sin(q1)
+    c2 = math.cos(q2)
+    s2 = math.sin(q2)
+    c3 = math.cos(q3)
+    s3 = math.sin(q3)
+    c4 = math.cos(q4)
+    s4 = math.sin(q4)
+    c5 = math.cos(q5)
+    s5 = math.sin(q5)
+    c6 = math.cos(q6)
+    s6 = math.sin(q6)
+    u0 = c1*c2
+    u1 = c1*s2
+    u2 = c2*s1
+    u3 = s1*s2
+    u4 = 0.375 - 0.29*s2
+    u5 = c3*u0 - s3*u1
+    u6 = c3*u1 + s3*u0
+    u7 = c3*u2 - s3*u3
+    u8 = c3*u3 + s3*u2
+    u9 = -(c2*s3) - c3*s2
+    u10 = c2*c3 - s2*s3
+    u11 = s4*u6 - c4*s1
+    u12 = c4*u6 + s1*s4
+    u13 = c1*c4 + s4*u8
+    u14 = c4*u8 - c1*s4
+    u15 = c4*u10
+    u16 = s4*u10
+    u17 = 0.29*u0 + 0.31*u5
+    u18 = 0.29*u2 + 0.31*u7
+    u19 = u4 + 0.31*u9
+    u20 = c5*u5 - s5*u12
+    u21 = c5*u12 + s5*u5
+    u22 = c5*u7 - s5*u14
+    u23 = c5*u14 + s5*u7
+    u24 = c5*u9 - s5*u15
+    u25 = c5*u15 + s5*u9
+    u26 = c6*u11 + s6*u21
+    u27 = c6*u21 - s6*u11
+    u28 = c6*u13 + s6*u23
+    u29 = c6*u23 - s6*u13
+    u30 = c6*u16 + s6*u25
+    u31 = c6*u25 - s6*u16
+    if u20 + u28 + u31 > 0.0:
+        w4 = 0.5/math.sqrt(u20 + u28 + u31 + 1.0)
+        w0 = 0.25/w4
+        w1 = w4*(u30 - u29)
+        w2 = w4*(u27 - u24)
+        w3 = w4*(u22 - u26)
+    elif (u20 > u28) and (u20 > u31):
+        w5 = 0.5/math.sqrt(u20 + 1.0 - u28 - u31)
+        w0 = w5*(u30 - u29)
+        w1 = 0.25/w5
+        w2 = w5*(u22 + u26)
+        w3 = w5*(u24 + u27)
+    elif u28 > u31:
+        w6 = 0.5/math.sqrt(u28 + 1.0 - u20 - u31)
+        w0 = w6*(u27 - u24)
+        w1 = w6*(u22 + u26)
+        w2 = 0.25/w6
+        w3 = w6*(u29 + u30)
+    else:
+        w7 = 0.5/math.sqrt(u31 + 1.0 - u20 - u28)
+        w0 = w7*(u22 - u26)
+        w1 = w7*(u24 + u27)
+        w2 = w7*(u29 + u30)
+        w3 = 0.25/w7
+    if w0 < 0.0:
+        w8 = -w0
+        w9 = -w1
+        w10 = -w2
+        w11 = -w3
+    else:
+        w8 = w0
+        w9 = w1
+        w10 = w2
+        w11 = w3
+    return [
+        u17,
+        u18,
+        u19,
+        w8,
+        w9,
+        w10,
+        w11,
+    ]
+
+
+# ops: mul=70 add=30 neg=5 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
+def _fk_quaternion_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, quaternion formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    hq1 = 0.5*q1
+    ch1 = math.cos(hq1)
+    hq2 = 0.5*q2
+    ch2 = math.cos(hq2)
+    u0 = ch1*ch2
+    t0 = 0.58*u0
+    sh1 = math.sin(hq1)
+    sh2 = math.sin(hq2)
+    u1 = -(sh1*sh2)
+    t1 = 0.58*u1
+    hq4 = 0.5*q4
+    ch4 = math.cos(hq4)
+    sh4 = math.sin(hq4)
+    hq3 = 0.5*q3
+    ch3 = math.cos(hq3)
+    sh3 = math.sin(hq3)
+    u2 = ch1*sh2
+    u7 = ch3*u0 - sh3*u2
+    u3 = ch2*sh1
+    u8 = ch3*u1 - sh3*u3
+    u11 = ch4*u7 - sh4*u8
+    t2 = 0.62*u11
+    u12 = ch4*u8 + sh4*u7
+    t3 = 0.62*u12
+    hq5 = 0.5*q5
+    ch5 = math.cos(hq5)
+    sh5 = math.sin(hq5)
+    hq6 = 0.5*q6
+    ch6 = math.cos(hq6)
+    sh6 = math.sin(hq6)
+    u4 = 0.29*u0*u0 + 0.29*u1*u1 - 0.29*u2*u2 - 0.29*u3*u3
+    u5 = t0*u3 + t1*u2
+    u6 = t1*u3 + 0.375 - t0*u2
+    u9 = ch3*u2 + sh3*u0
+    u10 = ch3*u3 + sh3*u1
+    u13 = ch4*u9 + sh4*u10
+    u14 = ch4*u10 - sh4*u9
+    u15 = 0.31*u11*u11 + 0.31*u12*u12 + u4 - 0.31*u13*u13 - 0.31*u14*u14
+    u16 = t2*u14 + t3*u13 + u5
+    u17 = t3*u14 + u6 - t2*u13
+    u18 = ch5*u11 - sh5*u13
+    u19 = ch5*u12 - sh5*u14
+    u20 = ch5*u13 + sh5*u11
+    u21 = ch5*u14 + sh5*u12
+    u22 = ch6*u18 - sh6*u19
+    u23 = ch6*u19 + sh6*u18
+    u24 = ch6*u20 + sh6*u21
+    u25 = ch6*u21 - sh6*u20
+    if u22 < 0.0:
+        w0 = -u22
+        w1 = -u23
+        w2 = -u24
+        w3 = -u25
+    else:
+        w0 = u22
+        w1 = u23
+        w2 = u24
+        w3 = u25
+    return [
+        u15,
+        u16,
+        u17,
+        w0,
+        w1,
+        w2,
+        w3,
+    ]
+
+
+# ops: mul=52 add=27 neg=6 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
+def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, dualquat formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    hq3 = 0.5*q3
+    ch3 = math.cos(hq3)
+    sh3 = math.sin(hq3)
+    cs3 = ch3*sh3
+    s3 = cs3 + cs3
+    t0 = 0.31*s3
+    hq1 = 0.5*q1
+    ch1 = math.cos(hq1)
+    sh1 = math.sin(hq1)
+    hq2 = 0.5*q2
+    ch2 = math.cos(hq2)
+    sh2 = math.sin(hq2)
+    hq4 = 0.5*q4
+    ch4 = math.cos(hq4)
+    sh4 = math.sin(hq4)
+    hq5 = 0.5*q5
+    ch5 = math.cos(hq5)
+    sh5 = math.sin(hq5)
+    hq6 = 0.5*q6
+    ch6 = math.cos(hq6)
+    sh6 = math.sin(hq6)
+    c3 = (ch3 + sh3)*(ch3 - sh3)
+    c2 = (ch2 + sh2)*(ch2 - sh2)
+    cs2 = ch2*sh2
+    s2 = cs2 + cs2
+    c1 = (ch1 + sh1)*(ch1 - sh1)
+    cs1 = ch1*sh1
+    s1 = cs1 + cs1
+    u0 = ch2*ch3 - sh2*sh3
+    u1 = ch2*sh3 + ch3*sh2
+    u2 = ch5*ch6
+    u3 = ch5*sh6
+    u4 = ch6*sh5
+    u5 = -(sh5*sh6)
+    u6 = ch4*u2 - sh4*u3
+    u7 = ch4*u3 + sh4*u2
+    u8 = ch4*u4 - sh4*u5
+    u9 = ch4*u5 + sh4*u4
+    u10 = u0*u6 - u1*u8
+    u11 = u0*u7 + u1*u9
+    u12 = u0*u8 + u1*u6
+    u13 = u0*u9 - u1*u7
+    u14 = ch1*u10 - sh1*u13
+    u15 = ch1*u11 - sh1*u12
+    u16 = ch1*u12 + sh1*u11
+    u17 = ch1*u13 + sh1*u10
+    u18 = 0.31*c3 + 0.29
+    u19 = c2*u18 - s2*t0
+    u20 = -(c2*t0) - s2*u18
+    u21 = c1*u19
+    u22 = s1*u19
+    u23 = u20 + 0.375
+    if u14 < 0.0:
+        w0 = -u14
+        w1 = -u15
+        w2 = -u16
+        w3 = -u17
+    else:
+        w0 = u14
+        w1 = u15
+        w2 = u16
+        w3 = u17
+    return [
+        u21,
+        u22,
+        u23,
+        w0,
+        w1,
+        w2,
+        w3,
+    ]
+
+
+# ops: mul=251 add=176 neg=49 div=35 sqrt=16 trig=20 (atan=20) cmp=190
+def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qx*qx
+    t1 = qy*qy
+    t2 = qz*qz
+    v0 = qw*qw + t0 + t1 + t2
+    v1 = 2.0/(0.5 if 0.5 >= v0 else v0)
+    t3 = qx*v1
+    t4 = qy*v1
+    v3 = t1*v1
+    t5 = v3 - 1.0
+    v6 = qz*t3
+    v9 = qw*t4
+    t6 = v6 + v9
+    v7 = qz*t4
+    v8 = qw*t3
+    t7 = v7 - v8
+    v2 = t0*v1
+    t8 = t5 + v2
+    t9 = px*px + py*py
+    v17 = pz - 0.375
+    v18 = t9 + v17*v17
+    v19 = 0.5*v18 - 0.0901
+    v20 = (-0.0899 if -0.0899 >= (_m0 := (0.0899 if 0.0899 <= v19 else v19)) else _m0)
+    v21 = 0.00808201 - v20*v20
+    v22 = math.sqrt((0.0 if 0.0 >= v21 else v21))
+    t10 = 3.4482758620689653*v22
+    v27 = 0.375 - t10
+    v28 = v27 - 0.375
+    t11 = v17*v28
+    v26 = 3.4482758620689653*v20 + 0.29
+    v30 = math.sqrt((0.0 if 0.0 >= t9 else t9))
+    t12 = v26*v30
+    t13 = -t12
+    t14 = v17*v26
+    t15 = v28*v30
+    v34 = t11 + t13
+    v35 = -t14 - t15
+    v36 = v34*v34 + v35*v35
+    t16 = v36 <= 2.506253906249996e-61
+    t17 = px*v30
+    t18 = py*v30
+    v41 = -t17
+    v42 = -t18
+    v43 = v41*v41 + v42*v42
+    t19 = v43 <= 2.506253906249996e-61
+    v48 = t11 + t12
+    v49 = t15 - t14
+    v50 = v48*v48 + v49*v49
+    t20 = v50 <= 2.506253906249996e-61
+    v57 = t17*t17 + t18*t18
+    t21 = v57 <= 2.506253906249996e-61
+    v62 = t10 + 0.375
+    v63 = v62 - 0.375
+    t22 = v17*v63
+    t23 = v30*v63
+    v64 = t13 + t22
+    v65 = -t14 - t23
+    v66 = v64*v64 + v65*v65
+    t24 = v66 <= 2.506253906249996e-61
+    v71 = t12 + t22
+    v72 = t23 - t14
+    v73 = v71*v71 + v72*v72
+    t25 = v73 <= 2.506253906249996e-61
+    v45 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v43 else v43))
+    v46 = (1.0 if t19 else v41*v45)
+    v47 = (0.0 if t19 else v42*v45)
+    t26 = abs(v46) < abs(v47)
+    t27 = 1.5707963267948966
+    v38 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v36 else v36))
+    v39 = (1.0 if t16 else v34*v38)
+    v40 = (0.0 if t16 else v35*v38)
+    t28 = abs(v39) < abs(v40)
+    t29 = 11.123470522803114*v20
+    t30 = abs(v20) < abs(v22)
+    t31 = 11.123470522803114*v22
+    t32 = v20 >= 0.0
+    v4 = t2*v1
+    v11 = -t5 - v4
+    v10 = qw*qz*v1
+    v5 = qy*t3
+    v12 = v10 + v5
+    v126 = v12*v46 - v11*v47
+    t33 = v126*v126
+    v102 = v39*v46
+    v103 = -(v40*v46)
+    v106 = 11.123470522803114*v103*v20 - t31*v102
+    v104 = v39*v47
+    v105 = -(v40*v47)
+    v108 = 11.123470522803114*v105*v20 - t31*v104
+    v110 = 11.123470522803114*v22*v40 - t29*v39
+    v13 = v6 - v9
+    v120 = v106*v11 + v108*v12 + v110*v13
+    v127 = math.sqrt(t33 + v120*v120)
+    t34 = v127 <= 1e-13
+    v129 = 1.0/(1e-13 if 1e-13 >= v127 else v127)
+    v130 = (1.0 if t34 else v120*v129)
+    v131 = (0.0 if t34 else v126*v129)
+    t35 = abs(v130) < abs(v131)
+    v107 = t29*v102 + t31*v103
+    v109 = t29*v104 + t31*v105
+    v111 = -(t29*v40) - t31*v39
+    v123 = v107*v11 + v109*v12 + v111*v13
+    v132 = 1.0/math.sqrt(v123*v123 + v127*v127)
+    v133 = -(v123*v132)
+    v134 = v127*v132
+    t36 = abs(v133) < abs(v134)
+    t37 = v130*v133
+    t38 = v131*v133
+    v112 = -t6
+    v114 = -t7
+    v118 = t8*v110 + v106*v112 + v108*v114
+    v121 = t8*v111 + v107*v112 + v109*v114
+    v124 = v114*v46 - v112*v47
+    v151 = t37*v118 + t38*v124 + v121*v134
+    v154 = v118*v131 - v124*v130
+    t41 = abs(v151) < abs(v154)
+    t42 = -3.141592653589793
+    v138 = math.copysign(t27, v131)
+    v139 = math.copysign(3.141592653589793, v131)
+    v140 = (v138 if t35 else (0.0 if v130 >= 0.0 else v139))
+    v135 = (v130 if t35 else v131)
+    v136 = (v131 if t35 else v130)
+    v137 = math.atan(v135/v136)
+    v141 = (-v137 if t35 else v137)
+    v142 = v140 + v141
+    t43 = t42 + v142
+    v59 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v57 else v57))
+    v60 = (1.0 if t21 else t17*v59)
+    v61 = (0.0 if t21 else t18*v59)
+    t44 = abs(v60) < abs(v61)
+    v52 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v50 else v50))
+    v53 = (1.0 if t20 else v48*v52)
+    v54 = (0.0 if t20 else v49*v52)
+    t45 = abs(v53) < abs(v54)
+    v211 = v12*v60 - v11*v61
+    t46 = v211*v211
+    v193 = v53*v60
+    v194 = -(v54*v60)
+    v197 = 11.123470522803114*v194*v20 - t31*v193
+    v195 = v53*v61
+    v196 = -(v54*v61)
+    v199 = 11.123470522803114*v196*v20 - t31*v195
+    v201 = 11.123470522803114*v22*v54 - t29*v53
+    v205 = v11*v197 + v12*v199 + v13*v201
+    v212 = math.sqrt(t46 + v205*v205)
+    t47 = v212 <= 1e-13
+    v214 = 1.0/(1e-13 if 1e-13 >= v212 else v212)
+    v215 = (1.0 if t47 else v205*v214)
+    v216 = (0.0 if t47 else v211*v214)
+    t48 = abs(v215) < abs(v216)
+    v198 = t29*v193 + t31*v194
+    v200 = t29*v195 + t31*v196
+    v202 = -(t29*v54) - t31*v53
+    v208 = v11*v198 + v12*v200 + v13*v202
+    v217 = 1.0/math.sqrt(v208*v208 + v212*v212)
+    v218 = -(v208*v217)
+    v219 = v212*v217
+    t49 = abs(v218) < abs(v219)
+    t50 = v215*v218
+    t51 = v216*v218
+    v203 = t8*v201 + v112*v197 + v114*v199
+    v206 = t8*v202 + v112*v198 + v114*v200
+    v209 = v114*v60 - v112*v61
+    v236 = t50*v203 + t51*v209 + v206*v219
+    v239 = v203*v216 - v209*v215
+    t54 = abs(v236) < abs(v239)
+    v223 = math.copysign(t27, v216)
+    v224 = math.copysign(3.141592653589793, v216)
+    v225 = (v223 if t48 else (0.0 if v215 >= 0.0 else v224))
+    v220 = (v215 if t48 else v216)
+    v221 = (v216 if t48 else v215)
+    v222 = math.atan(v220/v221)
+    v226 = (-v222 if t48 else v222)
+    v227 = v225 + v226
+    t55 = t42 + v227
+    v68 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v66 else v66))
+    v69 = (1.0 if t24 else v64*v68)
+    v70 = (0.0 if t24 else v65*v68)
+    t56 = abs(v69) < abs(v70)
+    t57 = -t31
+    v277 = v46*v69
+    v278 = -(v46*v70)
+    v281 = t29*v278 + t31*v277
+    v279 = v47*v69
+    v280 = -(v47*v70)
+    v283 = t29*v280 + t31*v279
+    v285 = -(t29*v69) - t31*v70
+    v289 = v11*v281 + v12*v283 + v13*v285
+    v293 = math.sqrt(t33 + v289*v289)
+    t58 = v293 <= 1e-13
+    v295 = 1.0/(1e-13 if 1e-13 >= v293 else v293)
+    v296 = (1.0 if t58 else v289*v295)
+    v297 = (0.0 if t58 else v126*v295)
+    t59 = abs(v296) < abs(v297)
+    v282 = t29*v277 - t31*v278
+    v284 = t29*v279 - t31*v280
+    v286 = 11.123470522803114*v22*v69 - t29*v70
+    v292 = v11*v282 + v12*v284 + v13*v286
+    v298 = 1.0/math.sqrt(v292*v292 + v293*v293)
+    v299 = -(v292*v298)
+    v300 = v293*v298
+    t60 = abs(v299) < abs(v300)
+    t61 = v297*v299
+    t62 = v296*v299
+    v287 = t8*v285 + v112*v281 + v114*v283
+    v290 = t8*v286 + v112*v282 + v114*v284
+    v317 = t61*v124 + t62*v287 + v290*v300
+    v320 = v287*v297 - v124*v296
+    t65 = abs(v317) < abs(v320)
+    v304 = math.copysign(t27, v297)
+    v305 = math.copysign(3.141592653589793, v297)
+    v306 = (v304 if t59 else (0.0 if v296 >= 0.0 else v305))
+    v301 = (v296 if t59 else v297)
+    v302 = (v297 if t59 else v296)
+    v303 = math.atan(v301/v302)
+    v307 = (-v303 if t59 else v303)
+    v308 = v306 + v307
+    t66 = t42 + v308
+    v75 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v73 else v73))
+    v76 = (1.0 if t25 else v71*v75)
+    v77 = (0.0 if t25 else v72*v75)
+    t67 = abs(v76) < abs(v77)
+    v350 = v60*v76
+    v351 = -(v60*v77)
+    v354 = t29*v351 + t31*v350
+    v352 = v61*v76
+    v353 = -(v61*v77)
+    v356 = t29*v353 + t31*v352
+    v358 = -(t29*v76) - t31*v77
+    v362 = v11*v354 + v12*v356 + v13*v358
+    v366 = math.sqrt(t46 + v362*v362)
+    t68 = v366 <= 1e-13
+    v368 = 1.0/(1e-13 if 1e-13 >= v366 else v366)
+    v369 = (1.0 if t68 else v362*v368)
+    v370 = (0.0 if t68 else v211*v368)
+    t69 = abs(v369) < abs(v370)
+    v355 = t29*v350 - t31*v351
+    v357 = t29*v352 - t31*v353
+    v359 = 11.123470522803114*v22*v76 - t29*v77
+    v365 = v11*v355 + v12*v357 + v13*v359
+    v371 = 1.0/math.sqrt(v365*v365 + v366*v366)
+    v372 = -(v365*v371)
+    v373 = v366*v371
+    t70 = abs(v372) < abs(v373)
+    t71 = v370*v372
+    t72 = v369*v372
+    v360 = t8*v358 + v112*v354 + v114*v356
+    v363 = t8*v359 + v112*v355 + v114*v357
+    v390 = t71*v209 + t72*v360 + v363*v373
+    v393 = v360*v370 - v209*v369
+    t75 = abs(v390) < abs(v393)
+    v377 = math.copysign(t27, v370)
+    v378 = math.copysign(3.141592653589793, v370)
+    v379 = (v377 if t69 else (0.0 if v369 >= 0.0 else v378))
+    v374 = (v369 if t69 else v370)
+    v375 = (v370 if t69 else v369)
+    v376 = math.atan(v374/v375)
+    v380 = (-v376 if t69 else v376)
+    v381 = v379 + v380
+    t76 = t42 + v381
+    v23 = (1.0 if abs(v19) > 0.08990000000899 else 0.0)
+    v31 = (1.0 if t9 < -5.0062499999999956e-11 else 0.0)
+    v175 = _maximum((0.0 if 0.0 >= v23 else v23), v31)
+    t77 = v175 + 1.0
+    v128 = (1.0 if v127 <= 1e-09 else 0.0)
+    v24 = (1.0 if v21 <= 8.08201e-15 else 0.0)
+    v32 = (1.0 if t9 <= 5.006249999999995e-13 else 0.0)
+    v37 = (1.0 if v36 <= 2.506253906249996e-37 else 0.0)
+    v44 = (1.0 if v43 <= 2.506253906249996e-37 else 0.0)
+    v176 = _maximum(_maximum(_maximum(_maximum(v128, v24), v32), v37), v44)
+    t78 = t77 + 4.0*v176
+    v213 = (1.0 if v212 <= 1e-09 else 0.0)
+    v51 = (1.0 if v50 <= 2.506253906249996e-37 else 0.0)
+    v58 = (1.0 if v57 <= 2.506253906249996e-37 else 0.0)
+    v260 = _maximum(_maximum(_maximum(_maximum(v213, v24), v32), v51), v58)
+    t79 = t77 + 4.0*v260
+    v294 = (1.0 if v293 <= 1e-09 else 0.0)
+    v67 = (1.0 if v66 <= 2.506253906249996e-37 else 0.0)
+    v341 = _maximum(_maximum(_maximum(_maximum(v24, v294), v32), v44), v67)
+    t80 = t77 + 4.0*v341
+    v367 = (1.0 if v366 <= 1e-09 else 0.0)
+    v74 = (1.0 if v73 <= 2.506253906249996e-37 else 0.0)
+    v414 = _maximum(_maximum(_maximum(_maximum(v24, v32), v367), v58), v74)
+    t81 = t77 + 4.0*v414
+    v33 = (1.0 if t9 <= 5.006249999999996e-19 else 0.0)
+    t82 = 1.0 - v33
+    v25 = (1.0 if v21 <= 8.082010000000002e-21 else 0.0)
+    t83 = 1.0 - v25
+    t84 = t82*t83
+    v78 = (v46 if t26 else v47)
+    v79 = (v47 if t26 else v46)
+    v80 = math.atan(v78/v79)
+    v81 = math.copysign(t27, v47)
+    v82 = math.copysign(3.141592653589793, v47)
+    v83 = (v81 if t26 else (0.0 if v46 >= 0.0 else v82))
+    v84 = (-v80 if t26 else v80)
+    v85 = v83 + v84
+    v86 = (v39 if t28 else v40)
+    v87 = (v40 if t28 else v39)
+    v88 = math.atan(v86/v87)
+    v89 = math.copysign(t27, v40)
+    v90 = math.copysign(3.141592653589793, v40)
+    v91 = (v89 if t28 else (0.0 if v39 >= 0.0 else v90))
+    v92 = (-v88 if t28 else v88)
+    v93 = v91 + v92
+    v94 = (t29 if t30 else t31)
+    v95 = (t31 if t30 else t29)
+    v96 = math.atan(v94/v95)
+    v97 = math.copysign(t27, t31)
+    v98 = math.copysign(3.141592653589793, t31)
+    v99 = (v97 if t30 else (0.0 if t32 else v98))
+    v100 = (-v96 if t30 else v96)
+    v101 = v100 + v99
+    v143 = (v133 if t36 else v134)
+    v144 = (v134 if t36 else v133)
+    v145 = math.atan(v143/v144)
+    v146 = math.copysign(t27, v134)
+    v147 = math.copysign(3.141592653589793, v134)
+    v148 = (v146 if t36 else (0.0 if v133 >= 0.0 else v147))
+    v149 = (-v145 if t36 else v145)
+    v150 = v148 + v149
+    v160 = (v151 if t41 else v154)
+    v161 = (v154 if t41 else v151)
+    v162 = math.atan(v160/v161)
+    v163 = math.copysign(t27, v154)
+    v164 = math.copysign(3.141592653589793, v154)
+    v165 = (v163 if t41 else (0.0 if v151 >= 0.0 else v164))
+    v166 = (-v162 if t41 else v162)
+    v167 = v165 + v166
+    v169 = t42 + v150
+    v170 = (t43 if v142 > 0.0 else v142 + 3.141592653589793)
+    v171 = t42 + v170
+    v172 = -v150 - 3.141592653589793
+    v173 = (t42 + v167 if v167 > 0.0 else v167 + 3.141592653589793)
+    v174 = (1.0 if t34 else 0.0)
+    v177 = (v60 if t44 else v61)
+    v178 = (v61 if t44 else v60)
+    v179 = math.atan(v177/v178)
+    v180 = math.copysign(t27, v61)
+    v181 = math.copysign(3.141592653589793, v61)
+    v182 = (v180 if t44 else (0.0 if v60 >= 0.0 else v181))
+    v183 = (-v179 if t44 else v179)
+    v184 = v182 + v183
+    v185 = (v53 if t45 else v54)
+    v186 = (v54 if t45 else v53)
+    v187 = math.atan(v185/v186)
+    v188 = math.copysign(t27, v54)
+    v189 = math.copysign(3.141592653589793, v54)
+    v190 = (v188 if t45 else (0.0 if v53 >= 0.0 else v189))
+    v191 = (-v187 if t45 else v187)
+    v192 = v190 + v191
+    v228 = (v218 if t49 else v219)
+    v229 = (v219 if t49 else v218)
+    v230 = math.atan(v228/v229)
+    v231 = math.copysign(t27, v219)
+    v232 = math.copysign(3.141592653589793, v219)
+    v233 = (v231 if t49 else (0.0 if v218 >= 0.0 else v232))
+    v234 = (-v230 if t49 else v230)
+    v235 = v233 + v234
+    v245 = (v236 if t54 else v239)
+    v246 = (v239 if t54 else v236)
+    v247 = math.atan(v245/v246)
+    v248 = math.copysign(t27, v239)
+    v249 = math.copysign(3.141592653589793, v239)
+    v250 = (v248 if t54 else (0.0 if v236 >= 0.0 else v249))
+    v251 = (-v247 if t54 else v247)
+    v252 = v250 + v251
+    v254 = t42 + v235
+    v255 = (t55 if v227 > 0.0 else v227 + 3.141592653589793)
+    v256 = t42 + v255
+    v257 = -v235 - 3.141592653589793
+    v258 = (t42 + v252 if v252 > 0.0 else v252 + 3.141592653589793)
+    v259 = (1.0 if t47 else 0.0)
+    v261 = (v69 if t56 else v70)
+    v262 = (v70 if t56 else v69)
+    v263 = math.atan(v261/v262)
+    v264 = math.copysign(t27, v70)
+    v265 = math.copysign(3.141592653589793, v70)
+    v266 = (v264 if t56 else (0.0 if v69 >= 0.0 else v265))
+    v267 = (-v263 if t56 else v263)
+    v268 = v266 + v267
+    v269 = (t29 if t30 else t57)
+    v270 = (t57 if t30 else t29)
+    v271 = math.atan(v269/v270)
+    v272 = math.copysign(t27, t57)
+    v273 = math.copysign(3.141592653589793, t57)
+    v274 = (v272 if t30 else (0.0 if t32 else v273))
+    v275 = (-v271 if t30 else v271)
+    v276 = v274 + v275
+    v309 = (v299 if t60 else v300)
+    v310 = (v300 if t60 else v299)
+    v311 = math.atan(v309/v310)
+    v312 = math.copysign(t27, v300)
+    v313 = math.copysign(3.141592653589793, v300)
+    v314 = (v312 if t60 else (0.0 if v299 >= 0.0 else v313))
+    v315 = (-v311 if t60 else v311)
+    v316 = v314 + v315
+    v326 = (v317 if t65 else v320)
+    v327 = (v320 if t65 else v317)
+    v328 = math.atan(v326/v327)
+    v329 = math.copysign(t27, v320)
+    v330 = math.copysign(3.141592653589793, v320)
+    v331 = (v329 if t65 else (0.0 if v317 >= 0.0 else v330))
+    v332 = (-v328 if t65 else v328)
+    v333 = v331 + v332
+    v335 = t42 + v316
+    v336 = (t66 if v308 > 0.0 else v308 + 3.141592653589793)
+    v337 = t42 + v336
+    v338 = -v316 - 3.141592653589793
+    v339 = (t42 + v333 if v333 > 0.0 else v333 + 3.141592653589793)
+    v340 = (1.0 if t58 else 0.0)
+    v342 = (v76 if t67 else v77)
+    v343 = (v77 if t67 else v76)
+    v344 = math.atan(v342/v343)
+    v345 = math.copysign(t27, v77)
+    v346 = math.copysign(3.141592653589793, v77)
+    v347 = (v345 if t67 else (0.0 if v76 >= 0.0 else v346))
+    v348 = (-v344 if t67 else v344)
+    v349 = v347 + v348
+    v382 = (v372 if t70 else v373)
+    v383 = (v373 if t70 else v372)
+    v384 = math.atan(v382/v383)
+    v385 = math.copysign(t27, v373)
+    v386 = math.copysign(3.141592653589793, v373)
+    v387 = (v385 if t70 else (0.0 if v372 >= 0.0 else v386))
+    v388 = (-v384 if t70 else v384)
+    v389 = v387 + v388
+    v399 = (v390 if t75 else v393)
+    v400 = (v393 if t75 else v390)
+    v401 = math.atan(v399/v400)
+    v402 = math.copysign(t27, v393)
+    v403 = math.copysign(3.141592653589793, v393)
+    v404 = (v402 if t75 else (0.0 if v390 >= 0.0 else v403))
+    v405 = (-v401 if t75 else v401)
+    v406 = v404 + v405
+    v408 = t42 + v389
+    v409 = (t76 if v381 > 0.0 else v381 + 3.141592653589793)
+    v410 = t42 + v409
+    v411 = -v389 - 3.141592653589793
+    v412 = (t42 + v406 if v406 > 0.0 else v406 + 3.141592653589793)
+    v413 = (1.0 if t68 else 0.0)
+    return [
+        v85,
+        v93,
+        v101,
+        t43,
+        v169,
+        v167,
+        v85,
+        v93,
+        v101,
+        v171,
+        v172,
+        v173,
+        v184,
+        v192,
+        v101,
+        t55,
+        v254,
+        v252,
+        v184,
+        v192,
+        v101,
+        v256,
+        v257,
+        v258,
+        v85,
+        v268,
+        v276,
+        t66,
+        v335,
+        v333,
+        v85,
+        v268,
+        v276,
+        v337,
+        v338,
+        v339,
+        v184,
+        v349,
+        v276,
+        t76,
+        v408,
+        v406,
+        v184,
+        v349,
+        v276,
+        v410,
+        v411,
+        v412,
+        t78,
+        t78,
+        t79,
+        t79,
+        t80,
+        t80,
+        t81,
+        t81,
+        1.0,
+        1.0 - v174,
+        t82,
+        t82*(1.0 - v259),
+        t83,
+        t83*(1.0 - v340),
+        t84,
+        t84*(1.0 - v413),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 707548.5849042453) else 1.0),
+    ]
+
+
+# ops: mul=207 add=148 neg=40 div=35 sqrt=16 trig=20 (atan=20) cmp=194
+def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qx*qx
+    t1 = qy*qy
+    t2 = qz*qz
+    v0 = qw*qw + t0 + t1 + t2
+    v1 = 2.0/(0.5 if 0.5 >= v0 else v0)
+    t3 = qx*v1
+    t4 = qy*v1
+    v3 = t1*v1
+    t5 = v3 - 1.0
+    t6 = px*px + py*py
+    v17 = pz - 0.375
+    v18 = t6 + v17*v17
+    v19 = 0.5*v18 - 0.0901
+    v20 = (-0.0899 if -0.0899 >= (_m0 := (0.0899 if 0.0899 <= v19 else v19)) else _m0)
+    v21 = 0.00808201 - v20*v20
+    v22 = math.sqrt((0.0 if 0.0 >= v21 else v21))
+    t7 = 3.4482758620689653*v22
+    v27 = 0.375 - t7
+    v28 = v27 - 0.375
+    t8 = v17*v28
+    v26 = 3.4482758620689653*v20 + 0.29
+    v30 = math.sqrt((0.0 if 0.0 >= t6 else t6))
+    t9 = v26*v30
+    t10 = -t9
+    t11 = v17*v26
+    t12 = v28*v30
+    v34 = t10 + t8
+    v35 = -t11 - t12
+    v36 = v34*v34 + v35*v35
+    t13 = v36 <= 2.506253906249996e-61
+    t14 = px*v30
+    t15 = py*v30
+    v41 = -t14
+    v42 = -t15
+    v43 = v41*v41 + v42*v42
+    t16 = v43 <= 2.506253906249996e-61
+    v48 = t8 + t9
+    v49 = t12 - t11
+    v50 = v48*v48 + v49*v49
+    t17 = v50 <= 2.506253906249996e-61
+    v57 = t14*t14 + t15*t15
+    t18 = v57 <= 2.506253906249996e-61
+    v62 = t7 + 0.375
+    v63 = v62 - 0.375
+    t19 = v17*v63
+    t20 = v30*v63
+    v64 = t10 + t19
+    v65 = -t11 - t20
+    v66 = v64*v64 + v65*v65
+    t21 = v66 <= 2.506253906249996e-61
+    v71 = t19 + t9
+    v72 = t20 - t11
+    v73 = v71*v71 + v72*v72
+    t22 = v73 <= 2.506253906249996e-61
+    t23 = 11.123470522803114*v22
+    t24 = 11.123470522803114*v20
+    v45 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v43 else v43))
+    v46 = (1.0 if t16 else v41*v45)
+    v47 = (0.0 if t16 else v42*v45)
+    t25 = abs(v46) < abs(v47)
+    t26 = 1.5707963267948966
+    v38 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v36 else v36))
+    v39 = (1.0 if t13 else v34*v38)
+    v40 = (0.0 if t13 else v35*v38)
+    t27 = abs(v39) < abs(v40)
+    t28 = abs(v20) < abs(v22)
+    t29 = v20 >= 0.0
+    v4 = t2*v1
+    v11 = -t5 - v4
+    v10 = qw*qz*v1
+    v5 = qy*t3
+    v12 = v10 + v5
+    v79 = v12*v46 - v11*v47
+    t30 = v79*v79
+    v6 = qz*t3
+    v9 = qw*t4
+    v13 = v6 - v9
+    v78 = v11*v46 + v12*v47
+    v80 = v39*v78 - v13*v40
+    v81 = v13*v39 + v40*v78
+    v83 = t23*v80 + t24*v81
+    v114 = math.sqrt(t30 + v83*v83)
+    t31 = v114 <= 1e-13
+    v118 = 1.0/(1e-13 if 1e-13 >= v114 else v114)
+    v119 = (1.0 if t31 else -(v118*v83))
+    v120 = (0.0 if t31 else v118*v79)
+    v14 = v6 + v9
+    v7 = qz*t4
+    v8 = qw*t3
+    v15 = v7 - v8
+    v85 = v15*v46 - v14*v47
+    v2 = t0*v1
+    v16 = -t5 - v2
+    v84 = v14*v46 + v15*v47
+    v86 = v39*v84 - v16*v40
+    v87 = v16*v39 + v40*v84
+    v89 = t23*v86 + t24*v87
+    v123 = v119*v85 + v120*v89
+    v82 = t24*v80 - t23*v81
+    v115 = 1.0/math.sqrt(v114*v114 + v82*v82)
+    v116 = v115*v82
+    v117 = v114*v115
+    v124 = v119*v89 - v120*v85
+    v88 = t24*v86 - t23*v87
+    v126 = v116*v124 + v117*v88
+    v127 = v123*v123 + v126*v126
+    t32 = v127 <= 1e-60
+    t33 = abs(v119) < abs(v120)
+    t34 = abs(v116) < abs(v117)
+    v129 = (1.0 if t32 else v126)
+    v130 = (0.0 if t32 else -v123)
+    t35 = abs(v129) < abs(v130)
+    t36 = -3.141592653589793
+    v59 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v57 else v57))
+    v60 = (1.0 if t18 else t14*v59)
+    v61 = (0.0 if t18 else t15*v59)
+    t37 = abs(v60) < abs(v61)
+    v52 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v50 else v50))
+    v53 = (1.0 if t17 else v48*v52)
+    v54 = (0.0 if t17 else v49*v52)
+    t38 = abs(v53) < abs(v54)
+    v160 = v12*v60 - v11*v61
+    t39 = v160*v160
+    v159 = v11*v60 + v12*v61
+    v161 = v159*v53 - v13*v54
+    v162 = v13*v53 + v159*v54
+    v164 = t23*v161 + t24*v162
+    v187 = math.sqrt(t39 + v164*v164)
+    t40 = v187 <= 1e-13
+    v166 = v15*v60 - v14*v61
+    v165 = v14*v60 + v15*v61
+    v167 = v165*v53 - v16*v54
+    v168 = v16*v53 + v165*v54
+    v170 = t23*v167 + t24*v168
+    v191 = 1.0/(1e-13 if 1e-13 >= v187 else v187)
+    v192 = (1.0 if t40 else -(v164*v191))
+    v193 = (0.0 if t40 else v160*v191)
+    v196 = v166*v192 + v170*v193
+    v169 = t24*v167 - t23*v168
+    v163 = t24*v161 - t23*v162
+    v188 = 1.0/math.sqrt(v163*v163 + v187*v187)
+    v189 = v163*v188
+    v190 = v187*v188
+    v197 = v170*v192 - v166*v193
+    v199 = v169*v190 + v189*v197
+    v200 = v196*v196 + v199*v199
+    t41 = v200 <= 1e-60
+    t42 = abs(v192) < abs(v193)
+    t43 = abs(v189) < abs(v190)
+    v202 = (1.0 if t41 else v199)
+    v203 = (0.0 if t41 else -v196)
+    t44 = abs(v202) < abs(v203)
+    v68 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v66 else v66))
+    v69 = (1.0 if t21 else v64*v68)
+    v70 = (0.0 if t21 else v65*v68)
+    t45 = abs(v69) < abs(v70)
+    t46 = -t23
+    v231 = v69*v78 - v13*v70
+    v232 = v13*v69 + v70*v78
+    v234 = t24*v232 - t23*v231
+    v255 = math.sqrt(t30 + v234*v234)
+    t47 = v255 <= 1e-13
+    v235 = v69*v84 - v16*v70
+    v236 = v16*v69 + v70*v84
+    v238 = t24*v236 - t23*v235
+    v259 = 1.0/(1e-13 if 1e-13 >= v255 else v255)
+    v260 = (1.0 if t47 else -(v234*v259))
+    v261 = (0.0 if t47 else v259*v79)
+    v264 = v238*v261 + v260*v85
+    v237 = t23*v236 + t24*v235
+    v233 = t23*v232 + t24*v231
+    v256 = 1.0/math.sqrt(v233*v233 + v255*v255)
+    v257 = v233*v256
+    v258 = v255*v256
+    v265 = v238*v260 - v261*v85
+    v267 = v237*v258 + v257*v265
+    v268 = v264*v264 + v267*v267
+    t48 = v268 <= 1e-60
+    t49 = abs(v260) < abs(v261)
+    t50 = abs(v257) < abs(v258)
+    v270 = (1.0 if t48 else v267)
+    v271 = (0.0 if t48 else -v264)
+    t51 = abs(v270) < abs(v271)
+    v75 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v73 else v73))
+    v76 = (1.0 if t22 else v71*v75)
+    v77 = (0.0 if t22 else v72*v75)
+    t52 = abs(v76) < abs(v77)
+    v299 = v159*v76 - v13*v77
+    v300 = v13*v76 + v159*v77
+    v302 = t24*v300 - t23*v299
+    v315 = math.sqrt(t39 + v302*v302)
+    t53 = v315 <= 1e-13
+    v303 = v165*v76 - v16*v77
+    v304 = v16*v76 + v165*v77
+    v306 = t24*v304 - t23*v303
+    v319 = 1.0/(1e-13 if 1e-13 >= v315 else v315)
+    v320 = (1.0 if t53 else -(v302*v319))
+    v321 = (0.0 if t53 else v160*v319)
+    v324 = v166*v320 + v306*v321
+    v305 = t23*v304 + t24*v303
+    v301 = t23*v300 + t24*v299
+    v316 = 1.0/math.sqrt(v301*v301 + v315*v315)
+    v317 = v301*v316
+    v318 = v315*v316
+    v325 = v306*v320 - v166*v321
+    v327 = v305*v318 + v317*v325
+    v328 = v324*v324 + v327*v327
+    t54 = v328 <= 1e-60
+    t55 = abs(v320) < abs(v321)
+    t56 = abs(v317) < abs(v318)
+    v330 = (1.0 if t54 else v327)
+    v331 = (0.0 if t54 else -v324)
+    t57 = abs(v330) < abs(v331)
+    v23 = (1.0 if abs(v19) > 0.08990000000899 else 0.0)
+    v31 = (1.0 if t6 < -5.0062499999999956e-11 else 0.0)
+    v157 = _maximum((0.0 if 0.0 >= v23 else v23), v31)
+    t58 = v157 + 1.0
+    v121 = (1.0 if v114 <= 1e-09 else 0.0)
+    v24 = (1.0 if v21 <= 8.08201e-15 else 0.0)
+    v32 = (1.0 if t6 <= 5.006249999999995e-13 else 0.0)
+    v37 = (1.0 if v36 <= 2.506253906249996e-37 else 0.0)
+    v44 = (1.0 if v43 <= 2.506253906249996e-37 else 0.0)
+    v158 = _maximum(_maximum(_maximum(_maximum(v121, v24), v32), v37), v44)
+    t59 = t58 + 4.0*v158
+    v194 = (1.0 if v187 <= 1e-09 else 0.0)
+    v51 = (1.0 if v50 <= 2.506253906249996e-37 else 0.0)
+    v58 = (1.0 if v57 <= 2.506253906249996e-37 else 0.0)
+    v230 = _maximum(_maximum(_maximum(_maximum(v194, v24), v32), v51), v58)
+    t60 = t58 + 4.0*v230
+    v262 = (1.0 if v255 <= 1e-09 else 0.0)
+    v67 = (1.0 if v66 <= 2.506253906249996e-37 else 0.0)
+    v298 = _maximum(_maximum(_maximum(_maximum(v24, v262), v32), v44), v67)
+    t61 = t58 + 4.0*v298
+    v322 = (1.0 if v315 <= 1e-09 else 0.0)
+    v74 = (1.0 if v73 <= 2.506253906249996e-37 else 0.0)
+    v358 = _maximum(_maximum(_maximum(_maximum(v24, v32), v322), v58), v74)
+    t62 = t58 + 4.0*v358
+    v33 = (1.0 if t6 <= 5.006249999999996e-19 else 0.0)
+    t63 = 1.0 - v33
+    v25 = (1.0 if v21 <= 8.082010000000002e-21 else 0.0)
+    t64 = 1.0 - v25
+    t65 = t63*t64
+    v90 = (v46 if t25 else v47)
+    v91 = (v47 if t25 else v46)
+    v92 = math.atan(v90/v91)
+    v93 = math.copysign(t26, v47)
+    v94 = math.copysign(3.141592653589793, v47)
+    v95 = (v93 if t25 else (0.0 if v46 >= 0.0 else v94))
+    v96 = (-v92 if t25 else v92)
+    v97 = v95 + v96
+    v98 = (v39 if t27 else v40)
+    v99 = (v40 if t27 else v39)
+    v100 = math.atan(v98/v99)
+    v101 = math.copysign(t26, v40)
+    v102 = math.copysign(3.141592653589793, v40)
+    v103 = (v101 if t27 else (0.0 if v39 >= 0.0 else v102))
+    v104 = (-v100 if t27 else v100)
+    v105 = v103 + v104
+    v106 = (t24 if t28 else t23)
+    v107 = (t23 if t28 else t24)
+    v108 = math.atan(v106/v107)
+    v109 = math.copysign(t26, t23)
+    v110 = math.copysign(3.141592653589793, t23)
+    v111 = (v109 if t28 else (0.0 if t29 else v110))
+    v112 = (-v108 if t28 else v108)
+    v113 = v111 + v112
+    v122 = (1.0 if t31 else 0.0)
+    v131 = (v119 if t33 else v120)
+    v132 = (v120 if t33 else v119)
+    v133 = math.atan(v131/v132)
+    v134 = math.copysign(t26, v120)
+    v135 = math.copysign(3.141592653589793, v120)
+    v136 = (v134 if t33 else (0.0 if v119 >= 0.0 else v135))
+    v137 = (-v133 if t33 else v133)
+    v138 = v136 + v137
+    v139 = (v116 if t34 else v117)
+    v140 = (v117 if t34 else v116)
+    v141 = math.atan(v139/v140)
+    v142 = math.copysign(t26, v117)
+    v143 = math.copysign(3.141592653589793, v117)
+    v144 = (v142 if t34 else (0.0 if v116 >= 0.0 else v143))
+    v145 = (-v141 if t34 else v141)
+    v146 = v144 + v145
+    v147 = (v129 if t35 else v130)
+    v148 = (v130 if t35 else v129)
+    v149 = math.atan(v147/v148)
+    v150 = math.copysign(t26, v130)
+    v151 = math.copysign(3.141592653589793, v130)
+    v152 = (v150 if t35 else (0.0 if v129 >= 0.0 else v151))
+    v153 = (-v149 if t35 else v149)
+    v154 = v152 + v153
+    v155 = (t36 + v138 if v138 > 0.0 else v138 + 3.141592653589793)
+    v156 = (t36 + v154 if v154 > 0.0 else v154 + 3.141592653589793)
+    v171 = (v60 if t37 else v61)
+    v172 = (v61 if t37 else v60)
+    v173 = math.atan(v171/v172)
+    v174 = math.copysign(t26, v61)
+    v175 = math.copysign(3.141592653589793, v61)
+    v176 = (v174 if t37 else (0.0 if v60 >= 0.0 else v175))
+    v177 = (-v173 if t37 else v173)
+    v178 = v176 + v177
+    v179 = (v53 if t38 else v54)
+    v180 = (v54 if t38 else v53)
+    v181 = math.atan(v179/v180)
+    v182 = math.copysign(t26, v54)
+    v183 = math.copysign(3.141592653589793, v54)
+    v184 = (v182 if t38 else (0.0 if v53 >= 0.0 else v183))
+    v185 = (-v181 if t38 else v181)
+    v186 = v184 + v185
+    v195 = (1.0 if t40 else 0.0)
+    v204 = (v192 if t42 else v193)
+    v205 = (v193 if t42 else v192)
+    v206 = math.atan(v204/v205)
+    v207 = math.copysign(t26, v193)
+    v208 = math.copysign(3.141592653589793, v193)
+    v209 = (v207 if t42 else (0.0 if v192 >= 0.0 else v208))
+    v210 = (-v206 if t42 else v206)
+    v211 = v209 + v210
+    v212 = (v189 if t43 else v190)
+    v213 = (v190 if t43 else v189)
+    v214 = math.atan(v212/v213)
+    v215 = math.copysign(t26, v190)
+    v216 = math.copysign(3.141592653589793, v190)
+    v217 = (v215 if t43 else (0.0 if v189 >= 0.0 else v216))
+    v218 = (-v214 if t43 else v214)
+    v219 = v217 + v218
+    v220 = (v202 if t44 else v203)
+    v221 = (v203 if t44 else v202)
+    v222 = math.atan(v220/v221)
+    v223 = math.copysign(t26, v203)
+    v224 = math.copysign(3.141592653589793, v203)
+    v225 = (v223 if t44 else (0.0 if v202 >= 0.0 else v224))
+    v226 = (-v222 if t44 else v222)
+    v227 = v225 + v226
+    v228 = (t36 + v211 if v211 > 0.0 else v211 + 3.141592653589793)
+    v229 = (t36 + v227 if v227 > 0.0 else v227 + 3.141592653589793)
+    v239 = (v69 if t45 else v70)
+    v240 = (v70 if t45 else v69)
+    v241 = math.atan(v239/v240)
+    v242 = math.copysign(t26, v70)
+    v243 = math.copysign(3.141592653589793, v70)
+    v244 = (v242 if t45 else (0.0 if v69 >= 0.0 else v243))
+    v245 = (-v241 if t45 else v241)
+    v246 = v244 + v245
+    v247 = (t24 if t28 else t46)
+    v248 = (t46 if t28 else t24)
+    v249 = math.atan(v247/v248)
+    v250 = math.copysign(t26, t46)
+    v251 = math.copysign(3.141592653589793, t46)
+    v252 = (v250 if t28 else (0.0 if t29 else v251))
+    v253 = (-v249 if t28 else v249)
+    v254 = v252 + v253
+    v263 = (1.0 if t47 else 0.0)
+    v272 = (v260 if t49 else v261)
+    v273 = (v261 if t49 else v260)
+    v274 = math.atan(v272/v273)
+    v275 = math.copysign(t26, v261)
+    v276 = math.copysign(3.141592653589793, v261)
+    v277 = (v275 if t49 else (0.0 if v260 >= 0.0 else v276))
+    v278 = (-v274 if t49 else v274)
+    v279 = v277 + v278
+    v280 = (v257 if t50 else v258)
+    v281 = (v258 if t50 else v257)
+    v282 = math.atan(v280/v281)
+    v283 = math.copysign(t26, v258)
+    v284 = math.copysign(3.141592653589793, v258)
+    v285 = (v283 if t50 else (0.0 if v257 >= 0.0 else v284))
+    v286 = (-v282 if t50 else v282)
+    v287 = v285 + v286
+    v288 = (v270 if t51 else v271)
+    v289 = (v271 if t51 else v270)
+    v290 = math.atan(v288/v289)
+    v291 = math.copysign(t26, v271)
+    v292 = math.copysign(3.141592653589793, v271)
+    v293 = (v291 if t51 else (0.0 if v270 >= 0.0 else v292))
+    v294 = (-v290 if t51 else v290)
+    v295 = v293 + v294
+    v296 = (t36 + v279 if v279 > 0.0 else v279 + 3.141592653589793)
+    v297 = (t36 + v295 if v295 > 0.0 else v295 + 3.141592653589793)
+    v307 = (v76 if t52 else v77)
+    v308 = (v77 if t52 else v76)
+    v309 = math.atan(v307/v308)
+    v310 = math.copysign(t26, v77)
+    v311 = math.copysign(3.141592653589793, v77)
+    v312 = (v310 if t52 else (0.0 if v76 >= 0.0 else v311))
+    v313 = (-v309 if t52 else v309)
+    v314 = v312 + v313
+    v323 = (1.0 if t53 else 0.0)
+    v332 = (v320 if t55 else v321)
+    v333 = (v321 if t55 else v320)
+    v334 = math.atan(v332/v333)
+    v335 = math.copysign(t26, v321)
+    v336 = math.copysign(3.141592653589793, v321)
+    v337 = (v335 if t55 else (0.0 if v320 >= 0.0 else v336))
+    v338 = (-v334 if t55 else v334)
+    v339 = v337 + v338
+    v340 = (v317 if t56 else v318)
+    v341 = (v318 if t56 else v317)
+    v342 = math.atan(v340/v341)
+    v343 = math.copysign(t26, v318)
+    v344 = math.copysign(3.141592653589793, v318)
+    v345 = (v343 if t56 else (0.0 if v317 >= 0.0 else v344))
+    v346 = (-v342 if t56 else v342)
+    v347 = v345 + v346
+    v348 = (v330 if t57 else v331)
+    v349 = (v331 if t57 else v330)
+    v350 = math.atan(v348/v349)
+    v351 = math.copysign(t26, v331)
+    v352 = math.copysign(3.141592653589793, v331)
+    v353 = (v351 if t57 else (0.0 if v330 >= 0.0 else v352))
+    v354 = (-v350 if t57 else v350)
+    v355 = v353 + v354
+    v356 = (t36 + v339 if v339 > 0.0 else v339 + 3.141592653589793)
+    v357 = (t36 + v355 if v355 > 0.0 else v355 + 3.141592653589793)
+    return [
+        v97,
+        v105,
+        v113,
+        v138,
+        v146,
+        v154,
+        v97,
+        v105,
+        v113,
+        v155,
+        -v146,
+        v156,
+        v178,
+        v186,
+        v113,
+        v211,
+        v219,
+        v227,
+        v178,
+        v186,
+        v113,
+        v228,
+        -v219,
+        v229,
+        v97,
+        v246,
+        v254,
+        v279,
+        v287,
+        v295,
+        v97,
+        v246,
+        v254,
+        v296,
+        -v287,
+        v297,
+        v178,
+        v314,
+        v254,
+        v339,
+        v347,
+        v355,
+        v178,
+        v314,
+        v254,
+        v356,
+        -v347,
+        v357,
+        t59,
+        t59,
+        t60,
+        t60,
+        t61,
+        t61,
+        t62,
+        t62,
+        1.0,
+        1.0 - v122,
+        t63,
+        t63*(1.0 - v195),
+        t64,
+        t64*(1.0 - v263),
+        t65,
+        t65*(1.0 - v323),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 707548.5849042453) else 1.0),
+    ]
+
+
+# ops: mul=570 add=381 neg=42 div=50 sqrt=31 trig=20 (atan=20) cmp=194
+def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qw*qw
+    t1 = qx*qx
+    t2 = qy*qy
+    t3 = qz*qz
+    v0 = t0 + t1 + t2 + t3
+    v1 = 1.0/(0.5 if 0.5 >= v0 else v0)
+    t4 = t1*v1
+    t5 = t3*v1
+    t6 = t0*v1 - t2*v1
+    t7 = v1 + v1
+    t8 = qw*t7
+    t9 = qx*t7
+    t10 = qy*t8
+    t11 = px*px + py*py
+    v8 = pz - 0.375
+    v9 = t11 + v8*v8
+    v10 = 0.5*v9 - 0.0901
+    v11 = (-0.0899 if -0.0899 >= (_m0 := (0.0899 if 0.0899 <= v10 else v10)) else _m0)
+    t12 = abs(v11)
+    v12 = 0.00808201 - v11*v11
+    v13 = math.sqrt((0.0 if 0.0 >= v12 else v12))
+    v17 = math.sqrt(5.561735261401557*t12 + 0.5)
+    t13 = 5.561735261401557*v13/v17
+    t14 = v11 >= 0.0
+    v19 = (v17 if t14 else t13)
+    v20 = (t13 if t14 else v17)
+    v21 = 0.31*v19*v19 - 0.31*v20*v20
+    v23 = v21 + 0.29
+    v27 = math.sqrt((0.0 if 0.0 >= t11 else t11))
+    t15 = v23*v27
+    t16 = v23*v8
+    v22 = -0.62*v19*v20
+    v24 = v22 + 0.375
+    v25 = v24 - 0.375
+    t17 = v25*v27
+    v31 = v25*v8 - t15
+    v32 = -t16 - t17
+    v33 = v31*v31 + v32*v32
+    t18 = v33 <= 2.506253906249996e-61
+    t19 = px*v27
+    t20 = py*v27
+    v38 = -t19
+    v39 = -t20
+    v40 = v38*v38 + v39*v39
+    t21 = v40 <= 2.506253906249996e-61
+    v45 = t15 + v25*v8
+    v46 = t17 - t16
+    v47 = v45*v45 + v46*v46
+    t22 = v47 <= 2.506253906249996e-61
+    v54 = t19*t19 + t20*t20
+    t23 = v54 <= 2.506253906249996e-61
+    v59 = -t13
+    v60 = (v17 if t14 else v59)
+    v61 = (v59 if t14 else v17)
+    v62 = 0.31*v60*v60 - 0.31*v61*v61
+    v64 = v62 + 0.29
+    t24 = v27*v64
+    v63 = -0.62*v60*v61
+    v65 = v63 + 0.375
+    v66 = v65 - 0.375
+    t25 = v27*v66
+    t26 = v64*v8
+    v67 = v66*v8 - t24
+    v68 = -t25 - t26
+    v69 = v67*v67 + v68*v68
+    t27 = v69 <= 2.506253906249996e-61
+    v74 = t24 + v66*v8
+    v75 = t25 - t26
+    v76 = v74*v74 + v75*v75
+    t28 = v76 <= 2.506253906249996e-61
+    v42 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v40 else v40))
+    v43 = (1.0 if t21 else v38*v42)
+    t29 = abs(v43)
+    t30 = v43 >= 0.0
+    v35 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v33 else v33))
+    v36 = (1.0 if t18 else v31*v35)
+    t31 = abs(v36)
+    t32 = v36 >= 0.0
+    v81 = math.sqrt(0.5*t29 + 0.5)
+    v44 = (0.0 if t21 else v39*v42)
+    v82 = 0.5*v44/v81
+    v83 = (v81 if t30 else v82)
+    v85 = math.sqrt(0.5*t31 + 0.5)
+    v37 = (0.0 if t18 else v32*v35)
+    v86 = 0.5*v37/v85
+    v87 = (v85 if t32 else v86)
+    v89 = v83*v87
+    v88 = (v86 if t32 else v85)
+    v91 = v83*v88
+    v93 = v19*v89 - v20*v91
+    t33 = v93*v93
+    v84 = (v82 if t30 else v81)
+    v90 = -(v84*v88)
+    v92 = v84*v87
+    v94 = v19*v90 - v20*v92
+    t34 = v94*v94
+    v95 = v19*v91 + v20*v89
+    t35 = v95*v95
+    v96 = v19*v92 + v20*v90
+    t36 = v96*v96
+    t37 = v93 + v93
+    v4 = 2.0*qx*qz*v1 - t10
+    t38 = t37*v4
+    t39 = t37*v96
+    t40 = v94 + v94
+    t41 = t40*v95
+    t42 = v4*v96
+    t43 = v95 + v95
+    t44 = t37*v94
+    t45 = t37*v95
+    t46 = t40*v96
+    t47 = t43*v96
+    t48 = t29 < abs(v44)
+    t49 = 1.5707963267948966
+    t50 = t31 < abs(v37)
+    t51 = 11.123470522803114*v11
+    t52 = t12 < abs(v13)
+    t53 = 11.123470522803114*v13
+    v2 = t4 + t6 - t5
+    v3 = qy*t9 + qz*t8
+    v98 = t33*v3 + t35*v3 + t38*v94 + t41*v2 + t42*t43 - t34*v3 - t36*v3 - t39*v2
+    v99 = t33*v4 + t36*v4 + t45*v2 + t46*v2 + t47*v3 - t34*v4 - t35*v4 - t44*v3
+    v127 = math.sqrt(v98*v98 + v99*v99)
+    t54 = v127 <= 1e-13
+    v131 = 1.0/(1e-13 if 1e-13 >= v127 else v127)
+    v132 = (1.0 if t54 else -(v131*v99))
+    t55 = abs(v132)
+    t56 = v132 >= 0.0
+    v97 = t33*v2 + t34*v2 + t39*v3 + t40*t42 + t41*v3 - t35*v2 - t36*v2 - t38*v95
+    v128 = 1.0/math.sqrt(v127*v127 + v97*v97)
+    v129 = v128*v97
+    t57 = abs(v129)
+    t58 = v129 >= 0.0
+    v136 = math.sqrt(0.5*t55 + 0.5)
+    v133 = (0.0 if t54 else v131*v98)
+    v137 = 0.5*v133/v136
+    v138 = (v136 if t56 else v137)
+    v140 = math.sqrt(0.5*t57 + 0.5)
+    v130 = v127*v128
+    v141 = 0.5*v130/v140
+    v142 = (v140 if t58 else v141)
+    v144 = v138*v142
+    t59 = v144*v144
+    v139 = (v137 if t56 else v136)
+    v145 = v139*v142
+    t60 = v145*v145
+    v143 = (v141 if t58 else v140)
+    v146 = v138*v143
+    t61 = v146*v146
+    v147 = v139*v143
+    t62 = v147*v147
+    t63 = v144 + v144
+    v5 = qz*t9 + t10
+    v6 = 2.0*qy*qz*v1 - qx*t8
+    v7 = t5 + t6 - t4
+    v102 = t33*v7 + t36*v7 + t45*v5 + t46*v5 + t47*v6 - t34*v7 - t35*v7 - t44*v6
+    t64 = t63*v102
+    t65 = t63*v147
+    t66 = v145 + v145
+    t67 = t66*v146
+    t68 = v102*v147
+    t69 = v146 + v146
+    v100 = t33*v5 + t34*v5 + t39*v6 + t41*v6 + t46*v7 - t35*v5 - t36*v5 - t45*v7
+    v101 = t33*v6 + t35*v6 + t41*v5 + t44*v7 + t47*v7 - t34*v6 - t36*v6 - t39*v5
+    v149 = t59*v101 + t61*v101 + t64*v145 + t67*v100 + t68*t69 - t60*v101 - t62*v101 - t65*v100
+    v150 = t59*v102 + t62*v102 + t63*v100*v146 + t66*v100*v147 + t69*v101*v147 - t60*v102 - t61*v102 - t63*v101*v145
+    v151 = v149*v149 + v150*v150
+    t70 = v151 <= 1e-60
+    t71 = t55 < abs(v133)
+    t72 = t57 < abs(v130)
+    v153 = (1.0 if t70 else v150)
+    v154 = (0.0 if t70 else -v149)
+    t73 = abs(v153) < abs(v154)
+    t74 = -3.141592653589793
+    v56 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v54 else v54))
+    v57 = (1.0 if t23 else t19*v56)
+    t75 = abs(v57)
+    t76 = v57 >= 0.0
+    v49 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v47 else v47))
+    v50 = (1.0 if t22 else v45*v49)
+    t77 = abs(v50)
+    t78 = v50 >= 0.0
+    v183 = math.sqrt(0.5*t75 + 0.5)
+    v58 = (0.0 if t23 else t20*v56)
+    v184 = 0.5*v58/v183
+    v185 = (v183 if t76 else v184)
+    v187 = math.sqrt(0.5*t77 + 0.5)
+    v51 = (0.0 if t22 else v46*v49)
+    v188 = 0.5*v51/v187
+    v189 = (v187 if t78 else v188)
+    v191 = v185*v189
+    v190 = (v188 if t78 else v187)
+    v193 = v185*v190
+    v195 = v19*v191 - v193*v20
+    t79 = v195*v195
+    v186 = (v184 if t76 else v183)
+    v192 = -(v186*v190)
+    v194 = v186*v189
+    v196 = v19*v192 - v194*v20
+    t80 = v196*v196
+    v197 = v19*v193 + v191*v20
+    t81 = v197*v197
+    v198 = v19*v194 + v192*v20
+    t82 = v198*v198
+    t83 = v195 + v195
+    t84 = t83*v4
+    t85 = t83*v198
+    t86 = v196 + v196
+    t87 = t86*v197
+    t88 = v198*v4
+    t89 = v197 + v197
+    t90 = t83*v196
+    t91 = t83*v197
+    t92 = t86*v198
+    t93 = t89*v198
+    t94 = t75 < abs(v58)
+    t95 = t77 < abs(v51)
+    v200 = t79*v3 + t81*v3 + t84*v196 + t87*v2 + t88*t89 - t80*v3 - t82*v3 - t85*v2
+    v201 = t79*v4 + t82*v4 + t91*v2 + t92*v2 + t93*v3 - t80*v4 - t81*v4 - t90*v3
+    v221 = math.sqrt(v200*v200 + v201*v201)
+    t96 = v221 <= 1e-13
+    v225 = 1.0/(1e-13 if 1e-13 >= v221 else v221)
+    v226 = (1.0 if t96 else -(v201*v225))
+    t97 = abs(v226)
+    t98 = v226 >= 0.0
+    v199 = t79*v2 + t80*v2 + t85*v3 + t86*t88 + t87*v3 - t81*v2 - t82*v2 - t84*v197
+    v222 = 1.0/math.sqrt(v199*v199 + v221*v221)
+    v223 = v199*v222
+    t99 = abs(v223)
+    t100 = v223 >= 0.0
+    v230 = math.sqrt(0.5*t97 + 0.5)
+    v227 = (0.0 if t96 else v200*v225)
+    v231 = 0.5*v227/v230
+    v232 = (v230 if t98 else v231)
+    v234 = math.sqrt(0.5*t99 + 0.5)
+    v224 = v221*v222
+    v235 = 0.5*v224/v234
+    v236 = (v234 if t100 else v235)
+    v238 = v232*v236
+    t101 = v238*v238
+    v233 = (v231 if t98 else v230)
+    v239 = v233*v236
+    t102 = v239*v239
+    v237 = (v235 if t100 else v234)
+    v240 = v232*v237
+    t103 = v240*v240
+    v241 = v233*v237
+    t104 = v241*v241
+    t105 = v238 + v238
+    v204 = t79*v7 + t82*v7 + t91*v5 + t92*v5 + t93*v6 - t80*v7 - t81*v7 - t90*v6
+    t106 = t105*v204
+    t107 = t105*v241
+    t108 = v239 + v239
+    t109 = t108*v240
+    t110 = v204*v241
+    t111 = v240 + v240
+    v202 = t79*v5 + t80*v5 + t85*v6 + t87*v6 + t92*v7 - t81*v5 - t82*v5 - t91*v7
+    v203 = t79*v6 + t81*v6 + t87*v5 + t90*v7 + t93*v7 - t80*v6 - t82*v6 - t85*v5
+    v243 = t101*v203 + t103*v203 + t106*v239 + t109*v202 + t110*t111 - t102*v203 - t104*v203 - t107*v202
+    v244 = t101*v204 + t104*v204 + t105*v202*v240 + t108*v202*v241 + t111*v203*v241 - t102*v204 - t103*v204 - t105*v203*v239
+    v245 = v243*v243 + v244*v244
+    t112 = v245 <= 1e-60
+    t113 = t97 < abs(v227)
+    t114 = t99 < abs(v224)
+    v247 = (1.0 if t112 else v244)
+    v248 = (0.0 if t112 else -v243)
+    t115 = abs(v247) < abs(v248)
+    v71 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v69 else v69))
+    v72 = (1.0 if t27 else v67*v71)
+    t116 = abs(v72)
+    t117 = v72 >= 0.0
+    v276 = math.sqrt(0.5*t116 + 0.5)
+    v73 = (0.0 if t27 else v68*v71)
+    v277 = 0.5*v73/v276
+    v278 = (v276 if t117 else v277)
+    v280 = v278*v83
+    v279 = (v277 if t117 else v276)
+    v282 = v279*v83
+    v284 = v280*v60 - v282*v61
+    t118 = v284*v284
+    v281 = -(v279*v84)
+    v283 = v278*v84
+    v285 = v281*v60 - v283*v61
+    t119 = v285*v285
+    v286 = v280*v61 + v282*v60
+    t120 = v286*v286
+    v287 = v281*v61 + v283*v60
+    t121 = v287*v287
+    t122 = v284 + v284
+    t123 = t122*v4
+    t124 = t122*v287
+    t125 = v285 + v285
+    t126 = t125*v286
+    t127 = v287*v4
+    t128 = v286 + v286
+    t129 = t122*v285
+    t130 = t122*v286
+    t131 = t125*v287
+    t132 = t128*v287
+    t133 = t116 < abs(v73)
+    t134 = -t53
+    v289 = t118*v3 + t120*v3 + t123*v285 + t126*v2 + t127*t128 - t119*v3 - t121*v3 - t124*v2
+    v290 = t118*v4 + t121*v4 + t130*v2 + t131*v2 + t132*v3 - t119*v4 - t120*v4 - t129*v3
+    v310 = math.sqrt(v289*v289 + v290*v290)
+    t135 = v310 <= 1e-13
+    v314 = 1.0/(1e-13 if 1e-13 >= v310 else v310)
+    v315 = (1.0 if t135 else -(v290*v314))
+    t136 = abs(v315)
+    t137 = v315 >= 0.0
+    v288 = t118*v2 + t119*v2 + t124*v3 + t125*t127 + t126*v3 - t120*v2 - t121*v2 - t123*v286
+    v311 = 1.0/math.sqrt(v288*v288 + v310*v310)
+    v312 = v288*v311
+    t138 = abs(v312)
+    t139 = v312 >= 0.0
+    v319 = math.sqrt(0.5*t136 + 0.5)
+    v316 = (0.0 if t135 else v289*v314)
+    v320 = 0.5*v316/v319
+    v321 = (v319 if t137 else v320)
+    v323 = math.sqrt(0.5*t138 + 0.5)
+    v313 = v310*v311
+    v324 = 0.5*v313/v323
+    v325 = (v323 if t139 else v324)
+    v327 = v321*v325
+    t140 = v327*v327
+    v322 = (v320 if t137 else v319)
+    v328 = v322*v325
+    t141 = v328*v328
+    v326 = (v324 if t139 else v323)
+    v329 = v321*v326
+    t142 = v329*v329
+    v330 = v322*v326
+    t143 = v330*v330
+    t144 = v327 + v327
+    v293 = t118*v7 + t121*v7 + t130*v5 + t131*v5 + t132*v6 - t119*v7 - t120*v7 - t129*v6
+    t145 = t144*v293
+    t146 = t144*v330
+    t147 = v328 + v328
+    t148 = t147*v329
+    t149 = v293*v330
+    t150 = v329 + v329
+    v291 = t118*v5 + t119*v5 + t124*v6 + t126*v6 + t131*v7 - t120*v5 - t121*v5 - t130*v7
+    v292 = t118*v6 + t120*v6 + t126*v5 + t129*v7 + t132*v7 - t119*v6 - t121*v6 - t124*v5
+    v332 = t140*v292 + t142*v292 + t145*v328 + t148*v291 + t149*t150 - t141*v292 - t143*v292 - t146*v291
+    v333 = t140*v293 + t143*v293 + t144*v291*v329 + t147*v291*v330 + t150*v292*v330 - t141*v293 - t142*v293 - t144*v292*v328
+    v334 = v332*v332 + v333*v333
+    t151 = v334 <= 1e-60
+    t152 = t136 < abs(v316)
+    t153 = t138 < abs(v313)
+    v336 = (1.0 if t151 else v333)
+    v337 = (0.0 if t151 else -v332)
+    t154 = abs(v336) < abs(v337)
+    v78 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v76 else v76))
+    v79 = (1.0 if t28 else v74*v78)
+    t155 = abs(v79)
+    t156 = v79 >= 0.0
+    v365 = math.sqrt(0.5*t155 + 0.5)
+    v80 = (0.0 if t28 else v75*v78)
+    v366 = 0.5*v80/v365
+    v367 = (v365 if t156 else v366)
+    v369 = v185*v367
+    v368 = (v366 if t156 else v365)
+    v371 = v185*v368
+    v373 = v369*v60 - v371*v61
+    t157 = v373*v373
+    v370 = -(v186*v368)
+    v372 = v186*v367
+    v374 = v370*v60 - v372*v61
+    t158 = v374*v374
+    v375 = v369*v61 + v371*v60
+    t159 = v375*v375
+    v376 = v370*v61 + v372*v60
+    t160 = v376*v376
+    t161 = v373 + v373
+    t162 = t161*v4
+    t163 = t161*v376
+    t164 = v374 + v374
+    t165 = t164*v375
+    t166 = v376*v4
+    t167 = v375 + v375
+    t168 = t161*v374
+    t169 = t161*v375
+    t170 = t164*v376
+    t171 = t167*v376
+    t172 = t155 < abs(v80)
+    v378 = t157*v3 + t159*v3 + t162*v374 + t165*v2 + t166*t167 - t158*v3 - t160*v3 - t163*v2
+    v379 = t157*v4 + t160*v4 + t169*v2 + t170*v2 + t171*v3 - t158*v4 - t159*v4 - t168*v3
+    v391 = math.sqrt(v378*v378 + v379*v379)
+    t173 = v391 <= 1e-13
+    v395 = 1.0/(1e-13 if 1e-13 >= v391 else v391)
+    v396 = (1.0 if t173 else -(v379*v395))
+    t174 = abs(v396)
+    t175 = v396 >= 0.0
+    v377 = t157*v2 + t158*v2 + t163*v3 + t164*t166 + t165*v3 - t159*v2 - t160*v2 - t162*v375
+    v392 = 1.0/math.sqrt(v377*v377 + v391*v391)
+    v393 = v377*v392
+    t176 = abs(v393)
+    t177 = v393 >= 0.0
+    v400 = math.sqrt(0.5*t174 + 0.5)
+    v397 = (0.0 if t173 else v378*v395)
+    v401 = 0.5*v397/v400
+    v402 = (v400 if t175 else v401)
+    v404 = math.sqrt(0.5*t176 + 0.5)
+    v394 = v391*v392
+    v405 = 0.5*v394/v404
+    v406 = (v404 if t177 else v405)
+    v408 = v402*v406
+    t178 = v408*v408
+    v403 = (v401 if t175 else v400)
+    v409 = v403*v406
+    t179 = v409*v409
+    v407 = (v405 if t177 else v404)
+    v410 = v402*v407
+    t180 = v410*v410
+    v411 = v403*v407
+    t181 = v411*v411
+    t182 = v408 + v408
+    v382 = t157*v7 + t160*v7 + t169*v5 + t170*v5 + t171*v6 - t158*v7 - t159*v7 - t168*v6
+    t183 = t182*v382
+    t184 = t182*v411
+    t185 = v409 + v409
+    t186 = t185*v410
+    t187 = v382*v411
+    t188 = v410 + v410
+    v380 = t157*v5 + t158*v5 + t163*v6 + t165*v6 + t170*v7 - t159*v5 - t160*v5 - t169*v7
+    v381 = t157*v6 + t159*v6 + t165*v5 + t168*v7 + t171*v7 - t158*v6 - t160*v6 - t163*v5
+    v413 = t178*v381 + t180*v381 + t183*v409 + t186*v380 + t187*t188 - t179*v381 - t181*v381 - t184*v380
+    v414 = t178*v382 + t181*v382 + t182*v380*v410 + t185*v380*v411 + t188*v381*v411 - t179*v382 - t180*v382 - t182*v381*v409
+    v415 = v413*v413 + v414*v414
+    t189 = v415 <= 1e-60
+    t190 = t174 < abs(v397)
+    t191 = t176 < abs(v394)
+    v417 = (1.0 if t189 else v414)
+    v418 = (0.0 if t189 else -v413)
+    t192 = abs(v417) < abs(v418)
+    v14 = (1.0 if abs(v10) > 0.08990000000899 else 0.0)
+    v28 = (1.0 if t11 < -5.0062499999999956e-11 else 0.0)
+    v181 = _maximum((0.0 if 0.0 >= v14 else v14), v28)
+    t193 = v181 + 1.0
+    v134 = (1.0 if v127 <= 1e-09 else 0.0)
+    v15 = (1.0 if v12 <= 8.08201e-15 else 0.0)
+    v29 = (1.0 if t11 <= 5.006249999999995e-13 else 0.0)
+    v34 = (1.0 if v33 <= 2.506253906249996e-37 else 0.0)
+    v41 = (1.0 if v40 <= 2.506253906249996e-37 else 0.0)
+    v182 = _maximum(_maximum(_maximum(_maximum(v134, v15), v29), v34), v41)
+    t194 = t193 + 4.0*v182
+    v228 = (1.0 if v221 <= 1e-09 else 0.0)
+    v48 = (1.0 if v47 <= 2.506253906249996e-37 else 0.0)
+    v55 = (1.0 if v54 <= 2.506253906249996e-37 else 0.0)
+    v275 = _maximum(_maximum(_maximum(_maximum(v15, v228), v29), v48), v55)
+    t195 = t193 + 4.0*v275
+    v317 = (1.0 if v310 <= 1e-09 else 0.0)
+    v70 = (1.0 if v69 <= 2.506253906249996e-37 else 0.0)
+    v364 = _maximum(_maximum(_maximum(_maximum(v15, v29), v317), v41), v70)
+    t196 = t193 + 4.0*v364
+    v398 = (1.0 if v391 <= 1e-09 else 0.0)
+    v77 = (1.0 if v76 <= 2.506253906249996e-37 else 0.0)
+    v445 = _maximum(_maximum(_maximum(_maximum(v15, v29), v398), v55), v77)
+    t197 = t193 + 4.0*v445
+    v30 = (1.0 if t11 <= 5.006249999999996e-19 else 0.0)
+    t198 = 1.0 - v30
+    v16 = (1.0 if v12 <= 8.082010000000002e-21 else 0.0)
+    t199 = 1.0 - v16
+    t200 = t198*t199
+    v103 = (v43 if t48 else v44)
+    v104 = (v44 if t48 else v43)
+    v105 = math.atan(v103/v104)
+    v106 = math.copysign(t49, v44)
+    v107 = math.copysign(3.141592653589793, v44)
+    v108 = (v106 if t48 else (0.0 if t30 else v107))
+    v109 = (-v105 if t48 else v105)
+    v110 = v108 + v109
+    v111 = (v36 if t50 else v37)
+    v112 = (v37 if t50 else v36)
+    v113 = math.atan(v111/v112)
+    v114 = math.copysign(t49, v37)
+    v115 = math.copysign(3.141592653589793, v37)
+    v116 = (v114 if t50 else (0.0 if t32 else v115))
+    v117 = (-v113 if t50 else v113)
+    v118 = v116 + v117
+    v119 = (t51 if t52 else t53)
+    v120 = (t53 if t52 else t51)
+    v121 = math.atan(v119/v120)
+    v122 = math.copysign(t49, t53)
+    v123 = math.copysign(3.141592653589793, t53)
+    v124 = (v122 if t52 else (0.0 if t14 else v123))
+    v125 = (-v121 if t52 else v121)
+    v126 = v124 + v125
+    v135 = (1.0 if t54 else 0.0)
+    v155 = (v132 if t71 else v133)
+    v156 = (v133 if t71 else v132)
+    v157 = math.atan(v155/v156)
+    v158 = math.copysign(t49, v133)
+    v159 = math.copysign(3.141592653589793, v133)
+    v160 = (v158 if t71 else (0.0 if t56 else v159))
+    v161 = (-v157 if t71 else v157)
+    v162 = v160 + v161
+    v163 = (v129 if t72 else v130)
+    v164 = (v130 if t72 else v129)
+    v165 = math.atan(v163/v164)
+    v166 = math.copysign(t49, v130)
+    v167 = math.copysign(3.141592653589793, v130)
+    v168 = (v166 if t72 else (0.0 if t58 else v167))
+    v169 = (-v165 if t72 else v165)
+    v170 = v168 + v169
+    v171 = (v153 if t73 else v154)
+    v172 = (v154 if t73 else v153)
+    v173 = math.atan(v171/v172)
+    v174 = math.copysign(t49, v154)
+    v175 = math.copysign(3.141592653589793, v154)
+    v176 = (v174 if t73 else (0.0 if v153 >= 0.0 else v175))
+    v177 = (-v173 if t73 else v173)
+    v178 = v176 + v177
+    v179 = (t74 + v162 if v162 > 0.0 else v162 + 3.141592653589793)
+    v180 = (t74 + v178 if v178 > 0.0 else v178 + 3.141592653589793)
+    v205 = (v57 if t94 else v58)
+    v206 = (v58 if t94 else v57)
+    v207 = math.atan(v205/v206)
+    v208 = math.copysign(t49, v58)
+    v209 = math.copysign(3.141592653589793, v58)
+    v210 = (v208 if t94 else (0.0 if t76 else v209))
+    v211 = (-v207 if t94 else v207)
+    v212 = v210 + v211
+    v213 = (v50 if t95 else v51)
+    v214 = (v51 if t95 else v50)
+    v215 = math.atan(v213/v214)
+    v216 = math.copysign(t49, v51)
+    v217 = math.copysign(3.141592653589793, v51)
+    v218 = (v216 if t95 else (0.0 if t78 else v217))
+    v219 = (-v215 if t95 else v215)
+    v220 = v218 + v219
+    v229 = (1.0 if t96 else 0.0)
+    v249 = (v226 if t113 else v227)
+    v250 = (v227 if t113 else v226)
+    v251 = math.atan(v249/v250)
+    v252 = math.copysign(t49, v227)
+    v253 = math.copysign(3.141592653589793, v227)
+    v254 = (v252 if t113 else (0.0 if t98 else v253))
+    v255 = (-v251 if t113 else v251)
+    v256 = v254 + v255
+    v257 = (v223 if t114 else v224)
+    v258 = (v224 if t114 else v223)
+    v259 = math.atan(v257/v258)
+    v260 = math.copysign(t49, v224)
+    v261 = math.copysign(3.141592653589793, v224)
+    v262 = (v260 if t114 else (0.0 if t100 else v261))
+    v263 = (-v259 if t114 else v259)
+    v264 = v262 + v263
+    v265 = (v247 if t115 else v248)
+    v266 = (v248 if t115 else v247)
+    v267 = math.atan(v265/v266)
+    v268 = math.copysign(t49, v248)
+    v269 = math.copysign(3.141592653589793, v248)
+    v270 = (v268 if t115 else (0.0 if v247 >= 0.0 else v269))
+    v271 = (-v267 if t115 else v267)
+    v272 = v270 + v271
+    v273 = (t74 + v256 if v256 > 0.0 else v256 + 3.141592653589793)
+    v274 = (t74 + v272 if v272 > 0.0 else v272 + 3.141592653589793)
+    v294 = (v72 if t133 else v73)
+    v295 = (v73 if t133 else v72)
+    v296 = math.atan(v294/v295)
+    v297 = math.copysign(t49, v73)
+    v298 = math.copysign(3.141592653589793, v73)
+    v299 = (v297 if t133 else (0.0 if t117 else v298))
+    v300 = (-v296 if t133 else v296)
+    v301 = v299 + v300
+    v302 = (t51 if t52 else t134)
+    v303 = (t134 if t52 else t51)
+    v304 = math.atan(v302/v303)
+    v305 = math.copysign(t49, t134)
+    v306 = math.copysign(3.141592653589793, t134)
+    v307 = (v305 if t52 else (0.0 if t14 else v306))
+    v308 = (-v304 if t52 else v304)
+    v309 = v307 + v308
+    v318 = (1.0 if t135 else 0.0)
+    v338 = (v315 if t152 else v316)
+    v339 = (v316 if t152 else v315)
+    v340 = math.atan(v338/v339)
+    v341 = math.copysign(t49, v316)
+    v342 = math.copysign(3.141592653589793, v316)
+    v343 = (v341 if t152 else (0.0 if t137 else v342))
+    v344 = (-v340 if t152 else v340)
+    v345 = v343 + v344
+    v346 = (v312 if t153 else v313)
+    v347 = (v313 if t153 else v312)
+    v348 = math.atan(v346/v347)
+    v349 = math.copysign(t49, v313)
+    v350 = math.copysign(3.141592653589793, v313)
+    v351 = (v349 if t153 else (0.0 if t139 else v350))
+    v352 = (-v348 if t153 else v348)
+    v353 = v351 + v352
+    v354 = (v336 if t154 else v337)
+    v355 = (v337 if t154 else v336)
+    v356 = math.atan(v354/v355)
+    v357 = math.copysign(t49, v337)
+    v358 = math.copysign(3.141592653589793, v337)
+    v359 = (v357 if t154 else (0.0 if v336 >= 0.0 else v358))
+    v360 = (-v356 if t154 else v356)
+    v361 = v359 + v360
+    v362 = (t74 + v345 if v345 > 0.0 else v345 + 3.141592653589793)
+    v363 = (t74 + v361 if v361 > 0.0 else v361 + 3.141592653589793)
+    v383 = (v79 if t172 else v80)
+    v384 = (v80 if t172 else v79)
+    v385 = math.atan(v383/v384)
+    v386 = math.copysign(t49, v80)
+    v387 = math.copysign(3.141592653589793, v80)
+    v388 = (v386 if t172 else (0.0 if t156 else v387))
+    v389 = (-v385 if t172 else v385)
+    v390 = v388 + v389
+    v399 = (1.0 if t173 else 0.0)
+    v419 = (v396 if t190 else v397)
+    v420 = (v397 if t190 else v396)
+    v421 = math.atan(v419/v420)
+    v422 = math.copysign(t49, v397)
+    v423 = math.copysign(3.141592653589793, v397)
+    v424 = (v422 if t190 else (0.0 if t175 else v423))
+    v425 = (-v421 if t190 else v421)
+    v426 = v424 + v425
+    v427 = (v393 if t191 else v394)
+    v428 = (v394 if t191 else v393)
+    v429 = math.atan(v427/v428)
+    v430 = math.copysign(t49, v394)
+    v431 = math.copysign(3.141592653589793, v394)
+    v432 = (v430 if t191 else (0.0 if t177 else v431))
+    v433 = (-v429 if t191 else v429)
+    v434 = v432 + v433
+    v435 = (v417 if t192 else v418)
+    v436 = (v418 if t192 else v417)
+    v437 = math.atan(v435/v436)
+    v438 = math.copysign(t49, v418)
+    v439 = math.copysign(3.141592653589793, v418)
+    v440 = (v438 if t192 else (0.0 if v417 >= 0.0 else v439))
+    v441 = (-v437 if t192 else v437)
+    v442 = v440 + v441
+    v443 = (t74 + v426 if v426 > 0.0 else v426 + 3.141592653589793)
+    v444 = (t74 + v442 if v442 > 0.0 else v442 + 3.141592653589793)
+    return [
+        v110,
+        v118,
+        v126,
+        v162,
+        v170,
+        v178,
+        v110,
+        v118,
+        v126,
+        v179,
+        -v170,
+        v180,
+        v212,
+        v220,
+        v126,
+        v256,
+        v264,
+        v272,
+        v212,
+        v220,
+        v126,
+        v273,
+        -v264,
+        v274,
+        v110,
+        v301,
+        v309,
+        v345,
+        v353,
+        v361,
+        v110,
+        v301,
+        v309,
+        v362,
+        -v353,
+        v363,
+        v212,
+        v390,
+        v309,
+        v426,
+        v434,
+        v442,
+        v212,
+        v390,
+        v309,
+        v443,
+        -v434,
+        v444,
+        t194,
+        t194,
+        t195,
+        t195,
+        t196,
+        t196,
+        t197,
+        t197,
+        1.0,
+        1.0 - v135,
+        t198,
+        t198*(1.0 - v229),
+        t199,
+        t199*(1.0 - v318),
+        t200,
+        t200*(1.0 - v399),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 707548.5849042453) else 1.0),
+    ]
+
+
+# ops: mul=642 add=430 neg=44 div=51 sqrt=31 trig=20 (atan=20) cmp=194
+def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qw*qw
+    t1 = qx*qx
+    t2 = qy*qy
+    t3 = qz*qz
+    v0 = t0 + t1 + t2 + t3
+    v1 = 1.0/(0.5 if 0.5 >= v0 else v0)
+    t4 = t1*v1
+    t5 = t2*v1
+    t6 = -t5
+    t7 = t0*v1
+    t8 = t3*v1
+    t9 = t7 - t8
+    t10 = v1 + v1
+    t11 = qw*t10
+    t12 = qz*t11
+    t13 = qx*t10
+    t14 = qy*t13
+    t15 = qy*t11
+    t16 = pz*t12
+    t17 = pz*t14
+    t18 = pz*t7
+    t19 = pz*t8
+    t20 = qz*t13
+    t21 = pz*t4 - pz*t5
+    t22 = -t4
+    t23 = qx*t11
+    t24 = qy*qz*t10
+    v10 = t23 + t24
+    v3 = t12 + t14
+    v4 = 2.0*qx*qz*v1 - t15
+    v9 = t22 + t5 + t9
+    v17 = v10*v3 - v4*v9
+    v2 = t4 + t6 + t9
+    v8 = 2.0*qx*qy*v1 - t12
+    v18 = v4*v8 - v10*v2
+    v19 = v2*v9 - v3*v8
+    v20 = v17*v17 + v18*v18 + v19*v19
+    t25 = 1.0/v20
+    t26 = t25*v17
+    t27 = t25*v18
+    t28 = t25*v19
+    v6 = px*t15 + t18 + t21 - px*t20 - t19
+    v7 = px*t12 + px*t14 + py*t5 + py*t8 - py*t4 - py*t7
+    v14 = v3*v7 - v4*v6
+    v11 = py*t23 + py*t24 + t19 + t21 - t18
+    v12 = t17 - px*t23 - px*t24 - t16
+    v13 = px*t5 + px*t7 + py*t12 - px*t4 - px*t8 - py*t14
+    v5 = 2.0*py*qx*qz*v1 - py*t15 - t16 - t17
+    v15 = v4*v5 - v2*v7
+    v16 = v2*v6 - v3*v5
+    v21 = t26*v11 + t26*v16*v9 + t27*v10*v14 + t27*v12 + t28*v13 + t28*v15*v8 - t26*v10*v15 - t27*v16*v8 - t28*v14*v9
+    v22 = v14 + v2*v21
+    v23 = v15 + v21*v3
+    t29 = v22*v22 + v23*v23
+    v24 = v16 + v21*v4
+    v28 = v24 - 0.375
+    v29 = t29 + v28*v28
+    v30 = 0.5*v29 - 0.0901
+    v31 = (-0.0899 if -0.0899 >= (_m0 := (0.0899 if 0.0899 <= v30 else v30)) else _m0)
+    t30 = abs(v31)
+    v32 = 0.00808201 - v31*v31
+    v33 = math.sqrt((0.0 if 0.0 >= v32 else v32))
+    v37 = math.sqrt(5.561735261401557*t30 + 0.5)
+    t31 = 5.561735261401557*v33/v37
+    t32 = v31 >= 0.0
+    v40 = (t31 if t32 else v37)
+    t33 = v40*v40
+    v39 = (v37 if t32 else t31)
+    t34 = v39*v39
+    v42 = 0.375*t33 + 0.375*t34 - 0.62*v39*v40
+    v43 = v42 - 0.375
+    t35 = v28*v43
+    v41 = 0.6*t34 - 0.02*t33
+    v45 = math.sqrt((0.0 if 0.0 >= t29 else t29))
+    t36 = v41*v45
+    t37 = v28*v41
+    t38 = v43*v45
+    v49 = t35 - t36
+    v50 = -t37 - t38
+    v51 = v49*v49 + v50*v50
+    t39 = v51 <= 2.506253906249996e-61
+    t40 = v22*v45
+    t41 = v23*v45
+    v56 = -t40
+    v57 = -t41
+    v58 = v56*v56 + v57*v57
+    t42 = v58 <= 2.506253906249996e-61
+    v63 = t35 + t36
+    v64 = t38 - t37
+    v65 = v63*v63 + v64*v64
+    t43 = v65 <= 2.506253906249996e-61
+    v72 = t40*t40 + t41*t41
+    t44 = v72 <= 2.506253906249996e-61
+    v77 = -t31
+    v79 = (v77 if t32 else v37)
+    t45 = v79*v79
+    v78 = (v37 if t32 else v77)
+    t46 = v78*v78
+    v81 = 0.375*t45 + 0.375*t46 - 0.62*v78*v79
+    v82 = v81 - 0.375
+    t47 = v28*v82
+    v80 = 0.6*t46 - 0.02*t45
+    t48 = v45*v80
+    t49 = v28*v80
+    t50 = v45*v82
+    v83 = t47 - t48
+    v84 = -t49 - t50
+    v85 = v83*v83 + v84*v84
+    t51 = v85 <= 2.506253906249996e-61
+    v90 = t47 + t48
+    v91 = t50 - t49
+    v92 = v90*v90 + v91*v91
+    t52 = v92 <= 2.506253906249996e-61
+    v60 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v58 else v58))
+    v61 = (1.0 if t42 else v56*v60)
+    t53 = abs(v61)
+    t54 = v61 >= 0.0
+    v53 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v51 else v51))
+    v54 = (1.0 if t39 else v49*v53)
+    t55 = abs(v54)
+    t56 = v54 >= 0.0
+    v101 = math.sqrt(0.5*t55 + 0.5)
+    v55 = (0.0 if t39 else v50*v53)
+    v102 = 0.5*v55/v101
+    v103 = (v101 if t56 else v102)
+    v97 = math.sqrt(0.5*t53 + 0.5)
+    v62 = (0.0 if t42 else v57*v60)
+    v98 = 0.5*v62/v97
+    v99 = (v97 if t54 else v98)
+    v105 = v103*v99
+    v104 = (v102 if t56 else v101)
+    v107 = v104*v99
+    v109 = v105*v39 - v107*v40
+    t57 = v109*v109
+    v100 = (v98 if t54 else v97)
+    v106 = -(v100*v104)
+    v108 = v100*v103
+    v110 = v106*v39 - v108*v40
+    t58 = v110*v110
+    v111 = v105*v40 + v107*v39
+    t59 = v111*v111
+    v112 = v106*v40 + v108*v39
+    t60 = v112*v112
+    t61 = v109 + v109
+    t62 = t61*v4
+    t63 = t61*v112
+    t64 = v110 + v110
+    t65 = t64*v111
+    t66 = v112*v4
+    t67 = v111 + v111
+    t68 = t61*v110
+    t69 = t61*v111
+    t70 = t64*v112
+    t71 = t67*v112
+    t72 = t53 < abs(v62)
+    t73 = 1.5707963267948966
+    t74 = t55 < abs(v55)
+    t75 = 11.123470522803114*v31
+    t76 = t30 < abs(v33)
+    t77 = 11.123470522803114*v33
+    v114 = t57*v3 + t59*v3 + t62*v110 + t65*v2 + t66*t67 - t58*v3 - t60*v3 - t63*v2
+    v115 = t57*v4 + t60*v4 + t69*v2 + t70*v2 + t71*v3 - t58*v4 - t59*v4 - t68*v3
+    v143 = math.sqrt(v114*v114 + v115*v115)
+    t78 = v143 <= 1e-13
+    v147 = 1.0/(1e-13 if 1e-13 >= v143 else v143)
+    v148 = (1.0 if t78 else -(v115*v147))
+    t79 = abs(v148)
+    t80 = v148 >= 0.0
+    v113 = t57*v2 + t58*v2 + t63*v3 + t64*t66 + t65*v3 - t59*v2 - t60*v2 - t62*v111
+    v144 = 1.0/math.sqrt(v113*v113 + v143*v143)
+    v145 = v113*v144
+    t81 = abs(v145)
+    t82 = v145 >= 0.0
+    v152 = math.sqrt(0.5*t79 + 0.5)
+    v149 = (0.0 if t78 else v114*v147)
+    v153 = 0.5*v149/v152
+    v154 = (v152 if t80 else v153)
+    v156 = math.sqrt(0.5*t81 + 0.5)
+    v146 = v143*v144
+    v157 = 0.5*v146/v156
+    v158 = (v156 if t82 else v157)
+    v160 = v154*v158
+    t83 = v160*v160
+    v155 = (v153 if t80 else v152)
+    v161 = v155*v158
+    t84 = v161*v161
+    v159 = (v157 if t82 else v156)
+    v162 = v154*v159
+    t85 = v162*v162
+    v163 = v155*v159
+    t86 = v163*v163
+    t87 = v160 + v160
+    v25 = t15 + t20
+    v26 = 2.0*qy*qz*v1 - t23
+    v27 = t22 + t6 + t7 + t8
+    v118 = t57*v27 + t60*v27 + t69*v25 + t70*v25 + t71*v26 - t58*v27 - t59*v27 - t68*v26
+    t88 = t87*v118
+    t89 = t87*v163
+    t90 = v161 + v161
+    t91 = t90*v162
+    t92 = v118*v163
+    t93 = v162 + v162
+    v116 = t57*v25 + t58*v25 + t63*v26 + t65*v26 + t70*v27 - t59*v25 - t60*v25 - t69*v27
+    v117 = t57*v26 + t59*v26 + t65*v25 + t68*v27 + t71*v27 - t58*v26 - t60*v26 - t63*v25
+    v165 = t83*v117 + t85*v117 + t88*v161 + t91*v116 + t92*t93 - t84*v117 - t86*v117 - t89*v116
+    v166 = t83*v118 + t86*v118 + t87*v116*v162 + t90*v116*v163 + t93*v117*v163 - t84*v118 - t85*v118 - t87*v117*v161
+    v167 = v165*v165 + v166*v166
+    t94 = v167 <= 1e-60
+    t95 = t79 < abs(v149)
+    t96 = t81 < abs(v146)
+    v169 = (1.0 if t94 else v166)
+    v170 = (0.0 if t94 else -v165)
+    t97 = abs(v169) < abs(v170)
+    t98 = -3.141592653589793
+    v74 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v72 else v72))
+    v75 = (1.0 if t44 else t40*v74)
+    t99 = abs(v75)
+    t100 = v75 >= 0.0
+    v67 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v65 else v65))
+    v68 = (1.0 if t43 else v63*v67)
+    t101 = abs(v68)
+    t102 = v68 >= 0.0
+    v199 = math.sqrt(0.5*t99 + 0.5)
+    v76 = (0.0 if t44 else t41*v74)
+    v200 = 0.5*v76/v199
+    v201 = (v199 if t100 else v200)
+    v203 = math.sqrt(0.5*t101 + 0.5)
+    v69 = (0.0 if t43 else v64*v67)
+    v204 = 0.5*v69/v203
+    v205 = (v203 if t102 else v204)
+    v207 = v201*v205
+    v206 = (v204 if t102 else v203)
+    v209 = v201*v206
+    v211 = v207*v39 - v209*v40
+    t103 = v211*v211
+    v202 = (v200 if t100 else v199)
+    v208 = -(v202*v206)
+    v210 = v202*v205
+    v212 = v208*v39 - v210*v40
+    t104 = v212*v212
+    v213 = v207*v40 + v209*v39
+    t105 = v213*v213
+    v214 = v208*v40 + v210*v39
+    t106 = v214*v214
+    t107 = v211 + v211
+    t108 = t107*v4
+    t109 = t107*v214
+    t110 = v212 + v212
+    t111 = t110*v213
+    t112 = v214*v4
+    t113 = v213 + v213
+    t114 = t107*v212
+    t115 = t107*v213
+    t116 = t110*v214
+    t117 = t113*v214
+    t118 = t99 < abs(v76)
+    t119 = t101 < abs(v69)
+    v216 = t103*v3 + t105*v3 + t108*v212 + t111*v2 + t112*t113 - t104*v3 - t106*v3 - t109*v2
+    v217 = t103*v4 + t106*v4 + t115*v2 + t116*v2 + t117*v3 - t104*v4 - t105*v4 - t114*v3
+    v237 = math.sqrt(v216*v216 + v217*v217)
+    t120 = v237 <= 1e-13
+    v241 = 1.0/(1e-13 if 1e-13 >= v237 else v237)
+    v242 = (1.0 if t120 else -(v217*v241))
+    t121 = abs(v242)
+    t122 = v242 >= 0.0
+    v215 = t103*v2 + t104*v2 + t109*v3 + t110*t112 + t111*v3 - t105*v2 - t106*v2 - t108*v213
+    v238 = 1.0/math.sqrt(v215*v215 + v237*v237)
+    v239 = v215*v238
+    t123 = abs(v239)
+    t124 = v239 >= 0.0
+    v246 = math.sqrt(0.5*t121 + 0.5)
+    v243 = (0.0 if t120 else v216*v241)
+    v247 = 0.5*v243/v246
+    v248 = (v246 if t122 else v247)
+    v250 = math.sqrt(0.5*t123 + 0.5)
+    v240 = v237*v238
+    v251 = 0.5*v240/v250
+    v252 = (v250 if t124 else v251)
+    v254 = v248*v252
+    t125 = v254*v254
+    v249 = (v247 if t122 else v246)
+    v255 = v249*v252
+    t126 = v255*v255
+    v253 = (v251 if t124 else v250)
+    v256 = v248*v253
+    t127 = v256*v256
+    v257 = v249*v253
+    t128 = v257*v257
+    t129 = v254 + v254
+    v220 = t103*v27 + t106*v27 + t115*v25 + t116*v25 + t117*v26 - t104*v27 - t105*v27 - t114*v26
+    t130 = t129*v220
+    t131 = t129*v257
+    t132 = v255 + v255
+    t133 = t132*v256
+    t134 = v220*v257
+    t135 = v256 + v256
+    v218 = t103*v25 + t104*v25 + t109*v26 + t111*v26 + t116*v27 - t105*v25 - t106*v25 - t115*v27
+    v219 = t103*v26 + t105*v26 + t111*v25 + t114*v27 + t117*v27 - t104*v26 - t106*v26 - t109*v25
+    v259 = t125*v219 + t127*v219 + t130*v255 + t133*v218 + t134*t135 - t126*v219 - t128*v219 - t131*v218
+    v260 = t125*v220 + t128*v220 + t129*v218*v256 + t132*v218*v257 + t135*v219*v257 - t126*v220 - t127*v220 - t129*v219*v255
+    v261 = v259*v259 + v260*v260
+    t136 = v261 <= 1e-60
+    t137 = t121 < abs(v243)
+    t138 = t123 < abs(v240)
+    v263 = (1.0 if t136 else v260)
+    v264 = (0.0 if t136 else -v259)
+    t139 = abs(v263) < abs(v264)
+    v87 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v85 else v85))
+    v88 = (1.0 if t51 else v83*v87)
+    t140 = abs(v88)
+    t141 = v88 >= 0.0
+    v292 = math.sqrt(0.5*t140 + 0.5)
+    v89 = (0.0 if t51 else v84*v87)
+    v293 = 0.5*v89/v292
+    v294 = (v292 if t141 else v293)
+    v296 = v294*v99
+    v295 = (v293 if t141 else v292)
+    v298 = v295*v99
+    v300 = v296*v78 - v298*v79
+    t142 = v300*v300
+    v297 = -(v100*v295)
+    v299 = v100*v294
+    v301 = v297*v78 - v299*v79
+    t143 = v301*v301
+    v302 = v296*v79 + v298*v78
+    t144 = v302*v302
+    v303 = v297*v79 + v299*v78
+    t145 = v303*v303
+    t146 = v300 + v300
+    t147 = t146*v4
+    t148 = t146*v303
+    t149 = v301 + v301
+    t150 = t149*v302
+    t151 = v303*v4
+    t152 = v302 + v302
+    t153 = t146*v301
+    t154 = t146*v302
+    t155 = t149*v303
+    t156 = t152*v303
+    t157 = t140 < abs(v89)
+    t158 = -t77
+    v305 = t142*v3 + t144*v3 + t147*v301 + t150*v2 + t151*t152 - t143*v3 - t145*v3 - t148*v2
+    v306 = t142*v4 + t145*v4 + t154*v2 + t155*v2 + t156*v3 - t143*v4 - t144*v4 - t153*v3
+    v326 = math.sqrt(v305*v305 + v306*v306)
+    t159 = v326 <= 1e-13
+    v330 = 1.0/(1e-13 if 1e-13 >= v326 else v326)
+    v331 = (1.0 if t159 else -(v306*v330))
+    t160 = abs(v331)
+    t161 = v331 >= 0.0
+    v304 = t142*v2 + t143*v2 + t148*v3 + t149*t151 + t150*v3 - t144*v2 - t145*v2 - t147*v302
+    v327 = 1.0/math.sqrt(v304*v304 + v326*v326)
+    v328 = v304*v327
+    t162 = abs(v328)
+    t163 = v328 >= 0.0
+    v335 = math.sqrt(0.5*t160 + 0.5)
+    v332 = (0.0 if t159 else v305*v330)
+    v336 = 0.5*v332/v335
+    v337 = (v335 if t161 else v336)
+    v339 = math.sqrt(0.5*t162 + 0.5)
+    v329 = v326*v327
+    v340 = 0.5*v329/v339
+    v341 = (v339 if t163 else v340)
+    v343 = v337*v341
+    t164 = v343*v343
+    v338 = (v336 if t161 else v335)
+    v344 = v338*v341
+    t165 = v344*v344
+    v342 = (v340 if t163 else v339)
+    v345 = v337*v342
+    t166 = v345*v345
+    v346 = v338*v342
+    t167 = v346*v346
+    t168 = v343 + v343
+    v309 = t142*v27 + t145*v27 + t154*v25 + t155*v25 + t156*v26 - t143*v27 - t144*v27 - t153*v26
+    t169 = t168*v309
+    t170 = t168*v346
+    t171 = v344 + v344
+    t172 = t171*v345
+    t173 = v309*v346
+    t174 = v345 + v345
+    v307 = t142*v25 + t143*v25 + t148*v26 + t150*v26 + t155*v27 - t144*v25 - t145*v25 - t154*v27
+    v308 = t142*v26 + t144*v26 + t150*v25 + t153*v27 + t156*v27 - t143*v26 - t145*v26 - t148*v25
+    v348 = t164*v308 + t166*v308 + t169*v344 + t172*v307 + t173*t174 - t165*v308 - t167*v308 - t170*v307
+    v349 = t164*v309 + t167*v309 + t168*v307*v345 + t171*v307*v346 + t174*v308*v346 - t165*v309 - t166*v309 - t168*v308*v344
+    v350 = v348*v348 + v349*v349
+    t175 = v350 <= 1e-60
+    t176 = t160 < abs(v332)
+    t177 = t162 < abs(v329)
+    v352 = (1.0 if t175 else v349)
+    v353 = (0.0 if t175 else -v348)
+    t178 = abs(v352) < abs(v353)
+    v94 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v92 else v92))
+    v95 = (1.0 if t52 else v90*v94)
+    t179 = abs(v95)
+    t180 = v95 >= 0.0
+    v381 = math.sqrt(0.5*t179 + 0.5)
+    v96 = (0.0 if t52 else v91*v94)
+    v382 = 0.5*v96/v381
+    v383 = (v381 if t180 else v382)
+    v385 = v201*v383
+    v384 = (v382 if t180 else v381)
+    v387 = v201*v384
+    v389 = v385*v78 - v387*v79
+    t181 = v389*v389
+    v386 = -(v202*v384)
+    v388 = v202*v383
+    v390 = v386*v78 - v388*v79
+    t182 = v390*v390
+    v391 = v385*v79 + v387*v78
+    t183 = v391*v391
+    v392 = v386*v79 + v388*v78
+    t184 = v392*v392
+    t185 = v389 + v389
+    t186 = t185*v4
+    t187 = t185*v392
+    t188 = v390 + v390
+    t189 = t188*v391
+    t190 = v392*v4
+    t191 = v391 + v391
+    t192 = t185*v390
+    t193 = t185*v391
+    t194 = t188*v392
+    t195 = t191*v392
+    t196 = t179 < abs(v96)
+    v394 = t181*v3 + t183*v3 + t186*v390 + t189*v2 + t190*t191 - t182*v3 - t184*v3 - t187*v2
+    v395 = t181*v4 + t184*v4 + t193*v2 + t194*v2 + t195*v3 - t182*v4 - t183*v4 - t192*v3
+    v407 = math.sqrt(v394*v394 + v395*v395)
+    t197 = v407 <= 1e-13
+    v411 = 1.0/(1e-13 if 1e-13 >= v407 else v407)
+    v412 = (1.0 if t197 else -(v395*v411))
+    t198 = abs(v412)
+    t199 = v412 >= 0.0
+    v393 = t181*v2 + t182*v2 + t187*v3 + t188*t190 + t189*v3 - t183*v2 - t184*v2 - t186*v391
+    v408 = 1.0/math.sqrt(v393*v393 + v407*v407)
+    v409 = v393*v408
+    t200 = abs(v409)
+    t201 = v409 >= 0.0
+    v416 = math.sqrt(0.5*t198 + 0.5)
+    v413 = (0.0 if t197 else v394*v411)
+    v417 = 0.5*v413/v416
+    v418 = (v416 if t199 else v417)
+    v420 = math.sqrt(0.5*t200 + 0.5)
+    v410 = v407*v408
+    v421 = 0.5*v410/v420
+    v422 = (v420 if t201 else v421)
+    v424 = v418*v422
+    t202 = v424*v424
+    v419 = (v417 if t199 else v416)
+    v425 = v419*v422
+    t203 = v425*v425
+    v423 = (v421 if t201 else v420)
+    v426 = v418*v423
+    t204 = v426*v426
+    v427 = v419*v423
+    t205 = v427*v427
+    t206 = v424 + v424
+    v398 = t181*v27 + t184*v27 + t193*v25 + t194*v25 + t195*v26 - t182*v27 - t183*v27 - t192*v26
+    t207 = t206*v398
+    t208 = t206*v427
+    t209 = v425 + v425
+    t210 = t209*v426
+    t211 = v398*v427
+    t212 = v426 + v426
+    v396 = t181*v25 + t182*v25 + t187*v26 + t189*v26 + t194*v27 - t183*v25 - t184*v25 - t193*v27
+    v397 = t181*v26 + t183*v26 + t189*v25 + t192*v27 + t195*v27 - t182*v26 - t184*v26 - t187*v25
+    v429 = t202*v397 + t204*v397 + t207*v425 + t210*v396 + t211*t212 - t203*v397 - t205*v397 - t208*v396
+    v430 = t202*v398 + t205*v398 + t206*v396*v426 + t209*v396*v427 + t212*v397*v427 - t203*v398 - t204*v398 - t206*v397*v425
+    v431 = v429*v429 + v430*v430
+    t213 = v431 <= 1e-60
+    t214 = t198 < abs(v413)
+    t215 = t200 < abs(v410)
+    v433 = (1.0 if t213 else v430)
+    v434 = (0.0 if t213 else -v429)
+    t216 = abs(v433) < abs(v434)
+    v34 = (1.0 if abs(v30) > 0.08990000000899 else 0.0)
+    v46 = (1.0 if t29 < -5.0062499999999956e-11 else 0.0)
+    v197 = _maximum((0.0 if 0.0 >= v34 else v34), v46)
+    t217 = v197 + 1.0
+    v150 = (1.0 if v143 <= 1e-09 else 0.0)
+    v35 = (1.0 if v32 <= 8.08201e-15 else 0.0)
+    v47 = (1.0 if t29 <= 5.006249999999995e-13 else 0.0)
+    v52 = (1.0 if v51 <= 2.506253906249996e-37 else 0.0)
+    v59 = (1.0 if v58 <= 2.506253906249996e-37 else 0.0)
+    v198 = _maximum(_maximum(_maximum(_maximum(v150, v35), v47), v52), v59)
+    t218 = t217 + 4.0*v198
+    v244 = (1.0 if v237 <= 1e-09 else 0.0)
+    v66 = (1.0 if v65 <= 2.506253906249996e-37 else 0.0)
+    v73 = (1.0 if v72 <= 2.506253906249996e-37 else 0.0)
+    v291 = _maximum(_maximum(_maximum(_maximum(v244, v35), v47), v66), v73)
+    t219 = t217 + 4.0*v291
+    v333 = (1.0 if v326 <= 1e-09 else 0.0)
+    v86 = (1.0 if v85 <= 2.506253906249996e-37 else 0.0)
+    v380 = _maximum(_maximum(_maximum(_maximum(v333, v35), v47), v59), v86)
+    t220 = t217 + 4.0*v380
+    v414 = (1.0 if v407 <= 1e-09 else 0.0)
+    v93 = (1.0 if v92 <= 2.506253906249996e-37 else 0.0)
+    v461 = _maximum(_maximum(_maximum(_maximum(v35, v414), v47), v73), v93)
+    t221 = t217 + 4.0*v461
+    v48 = (1.0 if t29 <= 5.006249999999996e-19 else 0.0)
+    t222 = 1.0 - v48
+    v36 = (1.0 if v32 <= 8.082010000000002e-21 else 0.0)
+    t223 = 1.0 - v36
+    t224 = t222*t223
+    v119 = (v61 if t72 else v62)
+    v120 = (v62 if t72 else v61)
+    v121 = math.atan(v119/v120)
+    v122 = math.copysign(t73, v62)
+    v123 = math.copysign(3.141592653589793, v62)
+    v124 = (v122 if t72 else (0.0 if t54 else v123))
+    v125 = (-v121 if t72 else v121)
+    v126 = v124 + v125
+    v127 = (v54 if t74 else v55)
+    v128 = (v55 if t74 else v54)
+    v129 = math.atan(v127/v128)
+    v130 = math.copysign(t73, v55)
+    v131 = math.copysign(3.141592653589793, v55)
+    v132 = (v130 if t74 else (0.0 if t56 else v131))
+    v133 = (-v129 if t74 else v129)
+    v134 = v132 + v133
+    v135 = (t75 if t76 else t77)
+    v136 = (t77 if t76 else t75)
+    v137 = math.atan(v135/v136)
+    v138 = math.copysign(t73, t77)
+    v139 = math.copysign(3.141592653589793, t77)
+    v140 = (v138 if t76 else (0.0 if t32 else v139))
+    v141 = (-v137 if t76 else v137)
+    v142 = v140 + v141
+    v151 = (1.0 if t78 else 0.0)
+    v171 = (v148 if t95 else v149)
+    v172 = (v149 if t95 else v148)
+    v173 = math.atan(v171/v172)
+    v174 = math.copysign(t73, v149)
+    v175 = math.copysign(3.141592653589793, v149)
+    v176 = (v174 if t95 else (0.0 if t80 else v175))
+    v177 = (-v173 if t95 else v173)
+    v178 = v176 + v177
+    v179 = (v145 if t96 else v146)
+    v180 = (v146 if t96 else v145)
+    v181 = math.atan(v179/v180)
+    v182 = math.copysign(t73, v146)
+    v183 = math.copysign(3.141592653589793, v146)
+    v184 = (v182 if t96 else (0.0 if t82 else v183))
+    v185 = (-v181 if t96 else v181)
+    v186 = v184 + v185
+    v187 = (v169 if t97 else v170)
+    v188 = (v170 if t97 else v169)
+    v189 = math.atan(v187/v188)
+    v190 = math.copysign(t73, v170)
+    v191 = math.copysign(3.141592653589793, v170)
+    v192 = (v190 if t97 else (0.0 if v169 >= 0.0 else v191))
+    v193 = (-v189 if t97 else v189)
+    v194 = v192 + v193
+    v195 = (t98 + v178 if v178 > 0.0 else v178 + 3.141592653589793)
+    v196 = (t98 + v194 if v194 > 0.0 else v194 + 3.141592653589793)
+    v221 = (v75 if t118 else v76)
+    v222 = (v76 if t118 else v75)
+    v223 = math.atan(v221/v222)
+    v224 = math.copysign(t73, v76)
+    v225 = math.copysign(3.141592653589793, v76)
+    v226 = (v224 if t118 else (0.0 if t100 else v225))
+    v227 = (-v223 if t118 else v223)
+    v228 = v226 + v227
+    v229 = (v68 if t119 else v69)
+    v230 = (v69 if t119 else v68)
+    v231 = math.atan(v229/v230)
+    v232 = math.copysign(t73, v69)
+    v233 = math.copysign(3.141592653589793, v69)
+    v234 = (v232 if t119 else (0.0 if t102 else v233))
+    v235 = (-v231 if t119 else v231)
+    v236 = v234 + v235
+    v245 = (1.0 if t120 else 0.0)
+    v265 = (v242 if t137 else v243)
+    v266 = (v243 if t137 else v242)
+    v267 = math.atan(v265/v266)
+    v268 = math.copysign(t73, v243)
+    v269 = math.copysign(3.141592653589793, v243)
+    v270 = (v268 if t137 else (0.0 if t122 else v269))
+    v271 = (-v267 if t137 else v267)
+    v272 = v270 + v271
+    v273 = (v239 if t138 else v240)
+    v274 = (v240 if t138 else v239)
+    v275 = math.atan(v273/v274)
+    v276 = math.copysign(t73, v240)
+    v277 = math.copysign(3.141592653589793, v240)
+    v278 = (v276 if t138 else (0.0 if t124 else v277))
+    v279 = (-v275 if t138 else v275)
+    v280 = v278 + v279
+    v281 = (v263 if t139 else v264)
+    v282 = (v264 if t139 else v263)
+    v283 = math.atan(v281/v282)
+    v284 = math.copysign(t73, v264)
+    v285 = math.copysign(3.141592653589793, v264)
+    v286 = (v284 if t139 else (0.0 if v263 >= 0.0 else v285))
+    v287 = (-v283 if t139 else v283)
+    v288 = v286 + v287
+    v289 = (t98 + v272 if v272 > 0.0 else v272 + 3.141592653589793)
+    v290 = (t98 + v288 if v288 > 0.0 else v288 + 3.141592653589793)
+    v310 = (v88 if t157 else v89)
+    v311 = (v89 if t157 else v88)
+    v312 = math.atan(v310/v311)
+    v313 = math.copysign(t73, v89)
+    v314 = math.copysign(3.141592653589793, v89)
+    v315 = (v313 if t157 else (0.0 if t141 else v314))
+    v316 = (-v312 if t157 else v312)
+    v317 = v315 + v316
+    v318 = (t75 if t76 else t158)
+    v319 = (t158 if t76 else t75)
+    v320 = math.atan(v318/v319)
+    v321 = math.copysign(t73, t158)
+    v322 = math.copysign(3.141592653589793, t158)
+    v323 = (v321 if t76 else (0.0 if t32 else v322))
+    v324 = (-v320 if t76 else v320)
+    v325 = v323 + v324
+    v334 = (1.0 if t159 else 0.0)
+    v354 = (v331 if t176 else v332)
+    v355 = (v332 if t176 else v331)
+    v356 = math.atan(v354/v355)
+    v357 = math.copysign(t73, v332)
+    v358 = math.copysign(3.141592653589793, v332)
+    v359 = (v357 if t176 else (0.0 if t161 else v358))
+    v360 = (-v356 if t176 else v356)
+    v361 = v359 + v360
+    v362 = (v328 if t177 else v329)
+    v363 = (v329 if t177 else v328)
+    v364 = math.atan(v362/v363)
+    v365 = math.copysign(t73, v329)
+    v366 = math.copysign(3.141592653589793, v329)
+    v367 = (v365 if t177 else (0.0 if t163 else v366))
+    v368 = (-v364 if t177 else v364)
+    v369 = v367 + v368
+    v370 = (v352 if t178 else v353)
+    v371 = (v353 if t178 else v352)
+    v372 = math.atan(v370/v371)
+    v373 = math.copysign(t73, v353)
+    v374 = math.copysign(3.141592653589793, v353)
+    v375 = (v373 if t178 else (0.0 if v352 >= 0.0 else v374))
+    v376 = (-v372 if t178 else v372)
+    v377 = v375 + v376
+    v378 = (t98 + v361 if v361 > 0.0 else v361 + 3.141592653589793)
+    v379 = (t98 + v377 if v377 > 0.0 else v377 + 3.141592653589793)
+    v399 = (v95 if t196 else v96)
+    v400 = (v96 if t196 else v95)
+    v401 = math.atan(v399/v400)
+    v402 = math.copysign(t73, v96)
+    v403 = math.copysign(3.141592653589793, v96)
+    v404 = (v402 if t196 else (0.0 if t180 else v403))
+    v405 = (-v401 if t196 else v401)
+    v406 = v404 + v405
+    v415 = (1.0 if t197 else 0.0)
+    v435 = (v412 if t214 else v413)
+    v436 = (v413 if t214 else v412)
+    v437 = math.atan(v435/v436)
+    v438 = math.copysign(t73, v413)
+    v439 = math.copysign(3.141592653589793, v413)
+    v440 = (v438 if t214 else (0.0 if t199 else v439))
+    v441 = (-v437 if t214 else v437)
+    v442 = v440 + v441
+    v443 = (v409 if t215 else v410)
+    v444 = (v410 if t215 else v409)
+    v445 = math.atan(v443/v444)
+    v446 = math.copysign(t73, v410)
+    v447 = math.copysign(3.141592653589793, v410)
+    v448 = (v446 if t215 else (0.0 if t201 else v447))
+    v449 = (-v445 if t215 else v445)
+    v450 = v448 + v449
+    v451 = (v433 if t216 else v434)
+    v452 = (v434 if t216 else v433)
+    v453 = math.atan(v451/v452)
+    v454 = math.copysign(t73, v434)
+    v455 = math.copysign(3.141592653589793, v434)
+    v456 = (v454 if t216 else (0.0 if v433 >= 0.0 else v455))
+    v457 = (-v453 if t216 else v453)
+    v458 = v456 + v457
+    v459 = (t98 + v442 if v442 > 0.0 else v442 + 3.141592653589793)
+    v460 = (t98 + v458 if v458 > 0.0 else v458 + 3.141592653589793)
+    return [
+        v126,
+        v134,
+        v142,
+        v178,
+        v186,
+        v194,
+        v126,
+        v134,
+        v142,
+        v195,
+        -v186,
+        v196,
+        v228,
+        v236,
+        v142,
+        v272,
+        v280,
+        v288,
+        v228,
+        v236,
+        v142,
+        v289,
+        -v280,
+        v290,
+        v126,
+        v317,
+        v325,
+        v361,
+        v369,
+        v377,
+        v126,
+        v317,
+        v325,
+        v378,
+        -v369,
+        v379,
+        v228,
+        v406,
+        v325,
+        v442,
+        v450,
+        v458,
+        v228,
+        v406,
+        v325,
+        v459,
+        -v450,
+        v460,
+        t218,
+        t218,
+        t219,
+        t219,
+        t220,
+        t220,
+        t221,
+        t221,
+        1.0,
+        1.0 - v151,
+        t222,
+        t222*(1.0 - v245),
+        t223,
+        t223*(1.0 - v334),
+        t224,
+        t224*(1.0 - v415),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 707548.5849042453) else 1.0),
+    ]
+
+
+#: Batches longer than this are evaluated this many at a time (bounded memory,
+#: intermediates that stay in cache).
+_CHUNK = 2048
+#: What the one-point functions raise where the array functions give NaN/inf.
+_MATH_ERRORS = (ValueError, ZeroDivisionError, OverflowError)
+
+
+# ops: mul=0 add=1 neg=0 div=0 sqrt=0 trig=0
+def _chunks(n):
+    """Slices of _CHUNK items covering range(n)."""
+    return [slice(i, i + _CHUNK) for i in range(0, n, _CHUNK)]
+
+
 _FK = {"dh": _fk_dh, "poe": _fk_poe, "quaternion": _fk_quaternion, "dualquat": _fk_dualquat}
+_FK1 = {"dh": _fk_dh_1, "poe": _fk_poe_1, "quaternion": _fk_quaternion_1, "dualquat": _fk_dualquat_1}
 
 
 MAX_SOLUTIONS = 8
@@ -2994,6 +5807,14 @@ _N_COPIES = 1
 _COPY_STEPS = np.stack(np.meshgrid(*[np.arange(float(c)) for c in (1, 1, 1, 1, 1, 1, )],
                                    indexing="ij"), axis=-1).reshape(_N_COPIES, N_JOINTS)
 _IK = {"dh": _ik_dh, "poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _ik_dualquat}
+_IK1 = {"dh": _ik_dh_1, "poe": _ik_poe_1, "quaternion": _ik_quaternion_1, "dualquat": _ik_dualquat_1}
+#: where the IK functions' outputs lie: q, flags, ok, rejected
+_Q = slice(0, 48)
+_Q_ROWS = [slice(k * N_JOINTS, (k + 1) * N_JOINTS) for k in range(MAX_SOLUTIONS)]
+_NAN_ROW = [math.nan] * N_JOINTS
+_FLAGS = slice(48, 56)
+_OK = slice(56, 64)
+_BAD = 64
 
 
 #: q (..., MAX_SOLUTIONS, N_JOINTS), NaN where a branch does not exist;
@@ -3094,7 +5915,66 @@ def _limits_and_seed(res, within_limits, seed):
     return IKSolutions(q, valid, valid & exact, valid & least_squares, valid & singular, rejected.copy())
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, the formulation's _ik_*, _limits_and_seed)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=5 (calls the formulation's _ik_*_1)
+def _ik_one(pose, form):
+    """One pose (7,) through the one-point function, as ik() returns it; None
+    when math raised (the pose then goes through the array function)."""
+    try:
+        v = _IK1[form](*pose.tolist())
+        rejected = v[_BAD] != 0.0
+        valid = [o == 1.0 and not rejected for o in v[_OK]]
+        flags = [int(f) if g else 0 for f, g in zip(v[_FLAGS], valid)]
+    except _MATH_ERRORS:
+        return None
+    q = v[_Q]
+    for r, g in zip(_Q_ROWS, valid):
+        if not g:
+            q[r] = _NAN_ROW
+    b = np.array([valid, [f & 1 != 0 for f in flags], [f & 2 != 0 for f in flags],
+                  [f & 4 != 0 for f in flags]])
+    return IKSolutions(np.array(q).reshape(MAX_SOLUTIONS, N_JOINTS), b[0], b[1], b[2], b[3],
+                       np.bool_(rejected))
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, _ik_one or the formulation's _ik_*, _limits_and_seed)
+def _ik_block(pose, form, within_limits, seed):
+    """ik() of poses (..., 7) or matrices (..., 4, 4), all at once."""
+    out = _ik_one(pose, form) if pose.ndim == 1 else None
+    with np.errstate(all="ignore"):
+        if out is None and pose.shape[-1] != 7:
+            pose = _rigid_matrix_pose(pose)
+            out = _ik_one(pose, form) if pose.ndim == 1 else None
+        if out is None:
+            out = _ik_arrays(pose, form)
+        if within_limits or seed is not None:
+            out = _limits_and_seed(out, within_limits, seed)
+    return out
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls the formulation's _ik_*)
+def _ik_arrays(pose, form):
+    """The plain ik() result of poses (..., 7) through the array function."""
+    out = _IK[form](pose)
+    batch = pose.shape[:-1]
+    q = out[..., 0:48].reshape(batch + (MAX_SOLUTIONS, N_JOINTS))
+    rejected = out[..., 64:65][..., 0] != 0.0
+    valid = (out[..., 56:64] == 1.0) & ~rejected[..., None]
+    flags = np.where(valid, out[..., 48:56], 0.0).astype(int)
+    q = np.where(valid[..., None], q, np.nan)
+    return IKSolutions(q, valid, valid & (flags & 1).astype(bool), valid & (flags & 2).astype(bool),
+                       valid & (flags & 4).astype(bool), rejected)
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls np.broadcast_shapes)
+def _widens(batch, other):
+    """Whether broadcasting a batch shape against another changes it (or fails)."""
+    try:
+        return np.broadcast_shapes(batch, other) != batch
+    except ValueError:
+        return True
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls _ik_block per _CHUNK poses)
 def ik(pose, form=None, *, within_limits=False, seed=None):
     """Every IK solution of poses (..., 7) = (x, y, z, qw, qx, qy, qz) or
     matrices (..., 4, 4).  A pose with NaN/inf, a quaternion norm off 1 by more
@@ -3117,24 +5997,32 @@ def ik(pose, form=None, *, within_limits=False, seed=None):
     form = DEFAULT_IK_FORM if form is None else form
     if form not in _IK:
         raise ValueError(f"unknown IK formulation {form!r}; this robot has {', '.join(IK_FORMS)}")
-    with np.errstate(all="ignore"):
-        if pose.ndim >= 2 and pose.shape[-2:] == (4, 4):
-            pose = _rigid_matrix_pose(pose)
-        elif pose.ndim == 0 or pose.shape[-1] != 7:
-            raise ValueError(f"pose must have shape (..., 7) or (..., 4, 4), got {pose.shape}")
-        out = _IK[form](pose)
-    batch = pose.shape[:-1]
-    q = out[..., 0:48].reshape(batch + (MAX_SOLUTIONS, N_JOINTS))
-    rejected = out[..., 64:65][..., 0] != 0.0
-    valid = (out[..., 56:64] == 1.0) & ~rejected[..., None]
-    flags = np.where(valid, out[..., 48:56], 0.0).astype(int)
-    q = np.where(valid[..., None], q, np.nan)
-    out = IKSolutions(q, valid, valid & (flags & 1).astype(bool), valid & (flags & 2).astype(bool),
-                      valid & (flags & 4).astype(bool), rejected)
-    if within_limits or seed is not None:
-        with np.errstate(all="ignore"):
-            out = _limits_and_seed(out, within_limits, seed)
-    return out
+    if pose.ndim >= 2 and pose.shape[-2:] == (4, 4):
+        tail = (4, 4)
+    elif pose.ndim == 0 or pose.shape[-1] != 7:
+        raise ValueError(f"pose must have shape (..., 7) or (..., 4, 4), got {pose.shape}")
+    else:
+        tail = (7,)
+    batch = pose.shape[:pose.ndim - len(tail)]
+    n = math.prod(batch)
+    if seed is not None:
+        seed = np.asarray(seed, dtype=float)
+        # a seed that widens the batch (or is malformed) goes through in one block
+        if seed.ndim == 0 or seed.shape[-1] != N_JOINTS or _widens(batch, seed.shape[:-1]):
+            n = 0
+    if n <= _CHUNK:
+        return _ik_block(pose, form, within_limits, seed)
+    flat = pose.reshape((n,) + tail)
+    if seed is not None:
+        seed = np.broadcast_to(seed, batch + (N_JOINTS,)).reshape(n, N_JOINTS)
+    res = None
+    for s in _chunks(n):
+        part = _ik_block(flat[s], form, within_limits, None if seed is None else seed[s])
+        if res is None:
+            res = [np.empty((n,) + a.shape[1:], a.dtype) for a in part]
+        for dst, a in zip(res, part):
+            dst[s] = a
+    return IKSolutions(*[a.reshape(batch + a.shape[1:]) for a in res])
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0
 def _joints(q):
@@ -3152,12 +6040,25 @@ def _form(form):
     return form
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls the formulation's function)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls the formulation's one-point or array function, per _CHUNK joint vectors)
 def fk(q, form=None):
     """Tool pose (..., 7) = (x, y, z, qw, qx, qy, qz), qw >= 0, for joints q (..., 6)."""
     q = _joints(q)
+    form = _form(form)
+    if q.ndim == 1:
+        try:
+            return np.array(_FK1[form](*q.tolist()))
+        except _MATH_ERRORS:
+            pass
+    n = math.prod(q.shape[:-1])
     with np.errstate(all="ignore"):
-        return _FK[_form(form)](q)
+        if n <= _CHUNK:
+            return _FK[form](q)
+        flat = q.reshape(n, N_JOINTS)
+        out = np.empty((n, 7))
+        for s in _chunks(n):
+            out[s] = _FK[form](flat[s])
+    return out.reshape(q.shape[:-1] + (7,))
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls fk and pose_to_matrix)

@@ -4,6 +4,7 @@ conventions: pose (x, y, z, qw, qx, qy, qz), Hamilton quaternion w first, qw >= 
 each function is preceded by its exact operation counts (the operators in its body).
 """
 import collections
+import math
 
 import numpy as np
 
@@ -4248,7 +4249,4099 @@ def _ik_dualquat(pose):
     return out
 
 
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=2
+def _maximum(a, b):
+    """np.maximum of two floats: NaN when either is NaN (Python's max is not)."""
+    return a if a >= b else b if b >= a else math.nan
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=2
+def _minimum(a, b):
+    """np.minimum of two floats: NaN when either is NaN."""
+    return a if a <= b else b if b <= a else math.nan
+
+
+# ops: mul=79 add=63 neg=22 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
+def _fk_dh_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, dh formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    c1 = math.cos(q1)
+    c2 = math.cos(q2)
+    t0 = c1*c2
+    s1 = math.sin(q1)
+    t1 = c2*s1
+    c3 = math.cos(q3)
+    t2 = c3*t0
+    s3 = math.sin(q3)
+    s2 = math.sin(q2)
+    u1 = -(c1*s2)
+    t3 = s3*u1
+    t4 = c3*t1
+    u4 = -(s1*s2)
+    t5 = s3*u4
+    t6 = c2*s3
+    t7 = c3*s2
+    c4 = math.cos(q4)
+    s4 = math.sin(q4)
+    c5 = math.cos(q5)
+    s5 = math.sin(q5)
+    c6 = math.cos(q6)
+    s6 = math.sin(q6)
+    u2 = 0.425*t0
+    u5 = 0.425*t1
+    u6 = 0.089159 - 0.425*s2
+    u7 = t2 + t3
+    u8 = c3*u1 - s3*t0
+    u9 = 0.39225*t2 + 0.39225*t3 + u2
+    u10 = t4 + t5
+    u11 = c3*u4 - s3*t1
+    u12 = 0.39225*t4 + 0.39225*t5 + u5
+    u13 = -t6 - t7
+    u14 = s2*s3 - c2*c3
+    u15 = u6 - 0.39225*t6 - 0.39225*t7
+    u16 = -(c4*u7) - s4*u8
+    u17 = c4*u8 - s4*u7
+    u18 = u9 - 0.10915*s1
+    u19 = -(c4*u10) - s4*u11
+    u20 = c4*u11 - s4*u10
+    u21 = 0.10915*c1 + u12
+    u22 = -(c4*u13) - s4*u14
+    u23 = c4*u14 - s4*u13
+    u24 = s1*s5 - c5*u16
+    u25 = -(c5*s1) - s5*u16
+    u26 = 0.09465*u17 + u18
+    u27 = -(c1*s5) - c5*u19
+    u28 = c1*c5 - s5*u19
+    u29 = 0.09465*u20 + u21
+    u30 = -(c5*u22)
+    u31 = -(s5*u22)
+    u32 = u15 + 0.09465*u23
+    u33 = c6*u24 + s6*u17
+    u34 = c6*u17 - s6*u24
+    u35 = c6*u27 + s6*u20
+    u36 = c6*u20 - s6*u27
+    u37 = c6*u30 + s6*u23
+    u38 = c6*u23 - s6*u30
+    u39 = 0.0823*u25 + u26
+    u40 = 0.0823*u28 + u29
+    u41 = 0.0823*u31 + u32
+    if u31 - u33 - u36 > 0.0:
+        w4 = 0.5/math.sqrt(u31 + 1.0 - u33 - u36)
+        w0 = 0.25/w4
+        w1 = w4*(-u28 - u38)
+        w2 = w4*(u25 + u37)
+        w3 = w4*(u34 - u35)
+    elif (-u33 > u31) and (-u33 > -u36):
+        w5 = 0.5/math.sqrt(u36 + 1.0 - u31 - u33)
+        w0 = w5*(-u28 - u38)
+        w1 = 0.25/w5
+        w2 = w5*(-u34 - u35)
+        w3 = w5*(u25 - u37)
+    elif -u36 > u31:
+        w6 = 0.5/math.sqrt(u33 + 1.0 - u31 - u36)
+        w0 = w6*(u25 + u37)
+        w1 = w6*(-u34 - u35)
+        w2 = 0.25/w6
+        w3 = w6*(u28 - u38)
+    else:
+        w7 = 0.5/math.sqrt(u31 + u33 + u36 + 1.0)
+        w0 = w7*(u34 - u35)
+        w1 = w7*(u25 - u37)
+        w2 = w7*(u28 - u38)
+        w3 = 0.25/w7
+    if w0 < 0.0:
+        w8 = -w0
+        w9 = -w1
+        w10 = -w2
+        w11 = -w3
+    else:
+        w8 = w0
+        w9 = w1
+        w10 = w2
+        w11 = w3
+    return [
+        u39,
+        u40,
+        u41,
+        w8,
+        w9,
+        w10,
+        w11,
+    ]
+
+
+# ops: mul=93 add=66 neg=8 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
+def _fk_poe_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, poe formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    c6 = math.cos(q6)
+    t0 = 1.0000000000000004*c6
+    c5 = math.cos(q5)
+    t1 = 2.1382670241413152e-16*c5
+    s5 = math.sin(q5)
+    t2 = 2.1382670241413152e-16*s5
+    t3 = 1.0000000000000002*c5
+    s6 = math.sin(q6)
+    t4 = 1.0000000000000004*s6
+    s4 = math.sin(q4)
+    t5 = c6*s4
+    t6 = 0.0823*s5
+    c4 = math.cos(q4)
+    t7 = c4*c6
+    c1 = math.cos(q1)
+    s1 = math.sin(q1)
+    c2 = math.cos(q2)
+    s2 = math.sin(q2)
+    c3 = math.cos(q3)
+    s3 = math.sin(q3)
+    u0 = -(c5*t0)
+    u1 = 1.0000000000000002*s5 - s6*t1
+    u2 = s6*t3 - t2
+    u3 = s5*t0
+    u4 = s6*t2 + t3
+    u5 = -(1.0000000000000002*s5*s6) - t1
+    u6 = c4*u0 + s4*t4
+    u7 = c4*u1 - 2.1382670241413152e-16*t5
+    u8 = c4*u2 + 1.0000000000000002*t5
+    u9 = c4*t6 - 0.09465*s4
+    u10 = c4*t4 - s4*u0
+    u11 = -(s4*u1) - 2.1382670241413152e-16*t7
+    u12 = 1.0000000000000002*t7 - s4*u2
+    u13 = -(0.09465*c4) - s4*t6
+    u14 = u9 + 0.39225
+    u15 = 0.0823*c5 + 0.10915
+    u16 = c3*u6 + s3*u10
+    u17 = c3*u7 + s3*u11
+    u18 = c3*u8 + s3*u12
+    u19 = c3*u14 + s3*u13
+    u20 = c3*u10 - s3*u6
+    u21 = c3*u11 - s3*u7
+    u22 = c3*u12 - s3*u8
+    u23 = c3*u13 - s3*u14
+    u24 = u19 + 0.425
+    u25 = c2*u16 + s2*u20
+    u26 = c2*u17 + s2*u21
+    u27 = c2*u18 + s2*u22
+    u28 = c2*u24 + s2*u23
+    u29 = c2*u20 - s2*u16
+    u30 = c2*u21 - s2*u17
+    u31 = c2*u22 - s2*u18
+    u32 = c2*u23 - s2*u24
+    u33 = c1*u25 - s1*u3
+    u34 = c1*u26 - s1*u4
+    u35 = c1*u27 - s1*u5
+    u36 = c1*u28 - s1*u15
+    u37 = c1*u3 + s1*u25
+    u38 = c1*u4 + s1*u26
+    u39 = c1*u5 + s1*u27
+    u40 = c1*u15 + s1*u28
+    u41 = u32 + 0.089159
+    if u30 + u33 + u39 > 0.0:
+        w4 = 0.5/math.sqrt(u30 + u33 + u39 + 1.0)
+        w0 = 0.25/w4
+        w1 = w4*(u31 - u38)
+        w2 = w4*(u34 - u29)
+        w3 = w4*(u37 - u35)
+    elif (u33 > u30) and (u33 > u39):
+        w5 = 0.5/math.sqrt(u33 + 1.0 - u30 - u39)
+        w0 = w5*(u31 - u38)
+        w1 = 0.25/w5
+        w2 = w5*(u35 + u37)
+        w3 = w5*(u29 + u34)
+    elif u39 > u30:
+        w6 = 0.5/math.sqrt(u39 + 1.0 - u30 - u33)
+        w0 = w6*(u34 - u29)
+        w1 = w6*(u35 + u37)
+        w2 = 0.25/w6
+        w3 = w6*(u31 + u38)
+    else:
+        w7 = 0.5/math.sqrt(u30 + 1.0 - u33 - u39)
+        w0 = w7*(u37 - u35)
+        w1 = w7*(u29 + u34)
+        w2 = w7*(u31 + u38)
+        w3 = 0.25/w7
+    if w0 < 0.0:
+        w8 = -w0
+        w9 = -w1
+        w10 = -w2
+        w11 = -w3
+    else:
+        w8 = w0
+        w9 = w1
+        w10 = w2
+        w11 = w3
+    return [
+        u36,
+        u40,
+        u41,
+        w8,
+        w9,
+        w10,
+        w11,
+    ]
+
+
+# ops: mul=107 add=47 neg=5 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
+def _fk_quaternion_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, quaternion formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    hq6 = 0.5*q6
+    sh6 = math.sin(hq6)
+    t0 = 0.7071067811865476*sh6
+    hq5 = 0.5*q5
+    ch5 = math.cos(hq5)
+    t1 = ch5*t0
+    ch6 = math.cos(hq6)
+    t2 = 0.7071067811865476*ch6
+    sh5 = math.sin(hq5)
+    t3 = sh5*t0
+    t4 = ch5*t2
+    t5 = ch5*ch5
+    t6 = sh5*sh5
+    hq4 = 0.5*q4
+    ch4 = math.cos(hq4)
+    t7 = ch4*ch4
+    sh4 = math.sin(hq4)
+    t8 = sh4*sh4
+    t9 = 2.0*ch4*sh4
+    hq3 = 0.5*q3
+    ch3 = math.cos(hq3)
+    t10 = ch3*ch3
+    sh3 = math.sin(hq3)
+    t11 = sh3*sh3
+    t12 = 2.0*ch3*sh3
+    hq2 = 0.5*q2
+    ch2 = math.cos(hq2)
+    t13 = ch2*ch2
+    sh2 = math.sin(hq2)
+    t14 = sh2*sh2
+    t15 = 2.0*ch2*sh2
+    hq1 = 0.5*q1
+    sh1 = math.sin(hq1)
+    t16 = sh1*sh1
+    ch1 = math.cos(hq1)
+    t17 = ch1*ch1
+    t18 = 2.0*ch1*sh1
+    u0 = 0.0823*ch6*ch6 + 0.0823*sh6*sh6
+    u1 = 0.7071067811865476*ch6*sh5 - t1
+    u2 = sh5*t2 + t1
+    u3 = t4 - t3
+    u4 = t3 + t4
+    u5 = 2.0*ch5*sh5*u0
+    u6 = t5*u0 - t6*u0
+    u7 = -(0.09465*t5) - 0.09465*t6
+    u8 = ch4*u1 - sh4*u3
+    u9 = ch4*u2 + sh4*u4
+    u10 = ch4*u3 + sh4*u1
+    u11 = ch4*u4 - sh4*u2
+    u12 = t7*u5 + t9*u7 - t8*u5
+    u13 = t7*u6 + t8*u6
+    u14 = t7*u7 - t8*u7 - t9*u5
+    u15 = u12 + 0.39225
+    u16 = u13 + 0.10915
+    u17 = ch3*u8 - sh3*u10
+    u18 = ch3*u9 + sh3*u11
+    u19 = ch3*u10 + sh3*u8
+    u20 = ch3*u11 - sh3*u9
+    u21 = t10*u15 + t12*u14 - t11*u15
+    u22 = t10*u16 + t11*u16
+    u23 = t10*u14 - t11*u14 - t12*u15
+    u24 = u21 + 0.425
+    u25 = ch2*u17 - sh2*u19
+    u26 = ch2*u18 + sh2*u20
+    u27 = ch2*u19 + sh2*u17
+    u28 = ch2*u20 - sh2*u18
+    u29 = t13*u24 + t15*u23 - t14*u24
+    u30 = t13*u22 + t14*u22
+    u31 = t13*u23 - t14*u23 - t15*u24
+    u32 = ch1*u25 - sh1*u28
+    u33 = ch1*u26 - sh1*u27
+    u34 = ch1*u27 + sh1*u26
+    u35 = ch1*u28 + sh1*u25
+    u36 = t17*u29 - t16*u29 - t18*u30
+    u37 = t17*u30 + t18*u29 - t16*u30
+    u38 = t16*u31 + t17*u31
+    u39 = u38 + 0.089159
+    if u32 < 0.0:
+        w0 = -u32
+        w1 = -u33
+        w2 = -u34
+        w3 = -u35
+    else:
+        w0 = u32
+        w1 = u33
+        w2 = u34
+        w3 = u35
+    return [
+        u36,
+        u37,
+        u39,
+        w0,
+        w1,
+        w2,
+        w3,
+    ]
+
+
+# ops: mul=66 add=43 neg=5 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
+def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, dualquat formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    hq6 = 0.5*q6
+    sh6 = math.sin(hq6)
+    t0 = 0.7071067811865476*sh6
+    hq5 = 0.5*q5
+    ch5 = math.cos(hq5)
+    t1 = ch5*t0
+    ch6 = math.cos(hq6)
+    t2 = 0.7071067811865476*ch6
+    sh5 = math.sin(hq5)
+    t3 = sh5*t0
+    t4 = ch5*t2
+    cs5 = ch5*sh5
+    s5 = cs5 + cs5
+    t5 = 0.0823*s5
+    hq1 = 0.5*q1
+    ch1 = math.cos(hq1)
+    sh1 = math.sin(hq1)
+    hq2 = 0.5*q2
+    ch2 = math.cos(hq2)
+    sh2 = math.sin(hq2)
+    hq3 = 0.5*q3
+    ch3 = math.cos(hq3)
+    sh3 = math.sin(hq3)
+    hq4 = 0.5*q4
+    ch4 = math.cos(hq4)
+    sh4 = math.sin(hq4)
+    c5 = (ch5 + sh5)*(ch5 - sh5)
+    c4 = (ch4 + sh4)*(ch4 - sh4)
+    cs4 = ch4*sh4
+    s4 = cs4 + cs4
+    c3 = (ch3 + sh3)*(ch3 - sh3)
+    cs3 = ch3*sh3
+    s3 = cs3 + cs3
+    c2 = (ch2 + sh2)*(ch2 - sh2)
+    cs2 = ch2*sh2
+    s2 = cs2 + cs2
+    c1 = (ch1 + sh1)*(ch1 - sh1)
+    cs1 = ch1*sh1
+    s1 = cs1 + cs1
+    u0 = ch3*ch4 - sh3*sh4
+    u1 = ch3*sh4 + ch4*sh3
+    u2 = ch2*u0 - sh2*u1
+    u3 = ch2*u1 + sh2*u0
+    u4 = 0.7071067811865476*ch6*sh5 - t1
+    u5 = sh5*t2 + t1
+    u6 = t4 - t3
+    u7 = t3 + t4
+    u8 = u2*u4 - u3*u6
+    u9 = u2*u5 + u3*u7
+    u10 = u2*u6 + u3*u4
+    u11 = u2*u7 - u3*u5
+    u12 = ch1*u8 - sh1*u11
+    u13 = ch1*u9 - sh1*u10
+    u14 = ch1*u10 + sh1*u9
+    u15 = ch1*u11 + sh1*u8
+    u16 = c4*t5 - 0.09465*s4
+    u17 = -(0.09465*c4) - s4*t5
+    u18 = u16 + 0.39225
+    u19 = 0.0823*c5 + 0.10915
+    u20 = c3*u18 + s3*u17
+    u21 = c3*u17 - s3*u18
+    u22 = u20 + 0.425
+    u23 = c2*u22 + s2*u21
+    u24 = c2*u21 - s2*u22
+    u25 = c1*u23 - s1*u19
+    u26 = c1*u19 + s1*u23
+    u27 = u24 + 0.089159
+    if u12 < 0.0:
+        w0 = -u12
+        w1 = -u13
+        w2 = -u14
+        w3 = -u15
+    else:
+        w0 = u12
+        w1 = u13
+        w2 = u14
+        w3 = u15
+    return [
+        u25,
+        u26,
+        u27,
+        w0,
+        w1,
+        w2,
+        w3,
+    ]
+
+
+# ops: mul=319 add=238 neg=67 div=50 sqrt=24 trig=34 (atan=34) cmp=315
+def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, dh formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qx*qx
+    t1 = qy*qy
+    t2 = qz*qz
+    v0 = qw*qw + t0 + t1 + t2
+    v1 = 2.0/(0.5 if 0.5 >= v0 else v0)
+    t3 = qx*v1
+    t4 = qy*v1
+    v6 = qz*t3
+    v9 = qw*t4
+    t5 = v6 + v9
+    v7 = qz*t4
+    v8 = qw*t3
+    t6 = v7 - v8
+    v2 = t0*v1
+    v3 = t1*v1
+    t7 = v2 + v3 - 1.0
+    v4 = t2*v1
+    t8 = v4 - 1.0
+    t9 = t8 + v3
+    v10 = qw*qz*v1
+    v5 = qy*t3
+    t10 = v10 + v5
+    t11 = v6 - v9
+    v11 = 1.7597937608683025e-17*v5 - 1.7597937608683025e-17*v10 - 0.0823*v6 - 0.0823*v9
+    v14 = px + v11
+    v12 = 0.0823*v8 + 1.7597937608683025e-17 - 1.7597937608683025e-17*v2 - 1.7597937608683025e-17*v4 - 0.0823*v7
+    v15 = py + v12
+    v24 = v14*v14 + v15*v15
+    t12 = v24 <= 7.045808160810008e-31
+    v26 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v24 else v24)
+    v27 = math.sqrt(v26)
+    v28 = _maximum(-v27, (0.10915 if 0.10915 <= v27 else v27))
+    v29 = v26 - v28*v28
+    v30 = math.sqrt((0.0 if 0.0 >= v29 else v29))
+    v34 = 1.0/v26
+    t13 = v30*v34
+    t14 = t13*v14
+    t15 = v28*v34
+    t16 = t15*v14
+    t17 = t13*v15
+    v35 = (1.0 if t12 else t14 + t15*v15)
+    v36 = (0.0 if t12 else t17 - t16)
+    v39 = v14*v35 + v15*v36
+    t18 = v39*v39
+    v13 = 0.0823*v2 + 0.0823*v3 + 1.7597937608683025e-17*v7 + 1.7597937608683025e-17*v8 - 0.0823
+    v16 = pz + v13
+    v23 = v16 - 0.089159
+    v41 = v23 + 0.089159
+    t19 = v41*v41 + 0.007949327281 - 0.178318*v41
+    v45 = 0.00843889935 - 0.09465*v41
+    t20 = v45*v45
+    v47 = 0.0089586225*t18 + t20
+    t21 = v47 <= 7.045808160810008e-31
+    v49 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v47 else v47)
+    v57 = 1.0/v49
+    t22 = v45*v57
+    t23 = 0.09465*v39*v57
+    v42 = t18 + t19
+    v43 = math.sqrt(v42)
+    v44 = _minimum(v43 + 0.09465, (0.425 if 0.425 >= (_m0 := abs(v43 - 0.09465)) else _m0))
+    v46 = 0.5*v42 + 0.00447931125 - 0.5*v44*v44
+    v50 = math.sqrt(v49)
+    v51 = _maximum(-v50, _minimum(v46, v50))
+    v52 = v49 - v51*v51
+    v53 = math.sqrt((0.0 if 0.0 >= v52 else v52))
+    t24 = t23*v53
+    t25 = t22*v53
+    t26 = t23*v51
+    v70 = -t7
+    t27 = v70*v70
+    v73 = -(t5*v35) - t6*v36
+    v77 = math.sqrt(t27 + v73*v73)
+    t28 = v77 <= 1e-13
+    t29 = v77*v77
+    v78 = 1.0/(1e-13 if 1e-13 >= v77 else v77)
+    v80 = (0.0 if t28 else v70*v78)
+    v76 = t6*v35 - t5*v36
+    v81 = 1.0/math.sqrt(t29 + v76*v76)
+    v82 = -(v76*v81)
+    t30 = v80*v82
+    v79 = (1.0 if t28 else v73*v78)
+    t31 = v79*v82
+    v83 = v77*v81
+    v58 = (1.0 if t21 else t22*v51 + t24)
+    v59 = (0.0 if t21 else t25 - t26)
+    v68 = -t11
+    v65 = -t10
+    v71 = -(t9*v35) - v36*v65
+    v74 = v35*v65 - t9*v36
+    v84 = t30*v68 + t31*v71 + v74*v83
+    v87 = v71*v80 - v68*v79
+    v95 = t30*v87 + v79*v84
+    v96 = v80*v84 - t31*v87
+    t34 = v58*v95 + v59*v96
+    t35 = v77*v77*v77*v77 <= 1e-44
+    t36 = v59*v82*v95 - v58*v82*v96
+    t37 = abs(v35) < abs(v36)
+    t38 = 1.5707963267948966
+    t39 = -v82
+    t40 = abs(v82) < abs(v83)
+    t41 = -v83
+    t42 = v82 <= 0.0
+    v97 = (t34 if t35 else v84)
+    v98 = (t36 if t35 else v87)
+    t43 = abs(v97) < abs(v98)
+    v100 = (v59 if t35 else v80)
+    v105 = 0.09465*v100 + v39
+    v99 = (v58 if t35 else v79)
+    v106 = v41 + 0.09465*v99
+    v108 = v106 - 0.089159
+    v109 = v105*v105 + v108*v108
+    v110 = 0.5*v109 - 0.16724253125
+    v111 = (-0.16670625 if -0.16670625 >= (_m1 := (0.16670625 if 0.16670625 <= v110 else v110)) else _m1)
+    v112 = 0.0277909737890625 - v111*v111
+    v113 = math.sqrt((0.0 if 0.0 >= v112 else v112))
+    t44 = 2.3529411764705883*v113
+    v141 = 2.3529411764705883*v111 + 0.425
+    t45 = v105*v141
+    t46 = -(v108*v141)
+    v142 = 0.089159 - t44
+    v143 = v142 - 0.089159
+    v144 = t45 + v108*v143
+    v145 = t46 + v105*v143
+    v146 = v144*v144 + v145*v145
+    t47 = v146 <= 4.964341263893691e-61
+    t48 = 5.99857533835714*v111
+    t49 = 5.99857533835714*v113
+    v148 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v146 else v146))
+    v149 = (1.0 if t47 else v144*v148)
+    v150 = (0.0 if t47 else v145*v148)
+    t50 = abs(v149) < abs(v150)
+    t51 = abs(v111) < abs(v113)
+    t52 = v111 >= 0.0
+    v151 = v100*v150 + v149*v99
+    v152 = v100*v149 - v150*v99
+    v153 = t48*v151 + t49*v152
+    v154 = t48*v152 - t49*v151
+    t53 = abs(v153) < abs(v154)
+    v181 = t44 + 0.089159
+    v182 = v181 - 0.089159
+    v183 = t45 + v108*v182
+    v184 = t46 + v105*v182
+    v185 = v183*v183 + v184*v184
+    t54 = v185 <= 4.964341263893691e-61
+    v187 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v185 else v185))
+    v188 = (1.0 if t54 else v183*v187)
+    v189 = (0.0 if t54 else v184*v187)
+    t55 = abs(v188) < abs(v189)
+    t56 = -t49
+    v190 = v100*v189 + v188*v99
+    v191 = v100*v188 - v189*v99
+    v192 = t48*v190 - t49*v191
+    v193 = t48*v191 + t49*v190
+    t57 = abs(v192) < abs(v193)
+    v101 = (t34 if t35 else -v84)
+    v102 = (t36 if t35 else -v87)
+    t58 = abs(v101) < abs(v102)
+    v104 = (v59 if t35 else -v80)
+    v219 = 0.09465*v104 + v39
+    v103 = (v58 if t35 else -v79)
+    v220 = 0.09465*v103 + v41
+    v221 = v220 - 0.089159
+    v222 = v219*v219 + v221*v221
+    v223 = 0.5*v222 - 0.16724253125
+    v224 = (-0.16670625 if -0.16670625 >= (_m2 := (0.16670625 if 0.16670625 <= v223 else v223)) else _m2)
+    v225 = 0.0277909737890625 - v224*v224
+    v226 = math.sqrt((0.0 if 0.0 >= v225 else v225))
+    t59 = 2.3529411764705883*v226
+    v246 = 2.3529411764705883*v224 + 0.425
+    t60 = v219*v246
+    t61 = -(v221*v246)
+    v247 = 0.089159 - t59
+    v248 = v247 - 0.089159
+    v249 = t60 + v221*v248
+    v250 = t61 + v219*v248
+    v251 = v249*v249 + v250*v250
+    t62 = v251 <= 4.964341263893691e-61
+    t63 = 5.99857533835714*v224
+    t64 = 5.99857533835714*v226
+    v253 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v251 else v251))
+    v254 = (1.0 if t62 else v249*v253)
+    v255 = (0.0 if t62 else v250*v253)
+    t65 = abs(v254) < abs(v255)
+    t66 = abs(v224) < abs(v226)
+    t67 = v224 >= 0.0
+    v256 = v103*v254 + v104*v255
+    v257 = v104*v254 - v103*v255
+    v258 = t63*v256 + t64*v257
+    v259 = t63*v257 - t64*v256
+    t68 = abs(v258) < abs(v259)
+    v286 = t59 + 0.089159
+    v287 = v286 - 0.089159
+    v288 = t60 + v221*v287
+    v289 = t61 + v219*v287
+    v290 = v288*v288 + v289*v289
+    t69 = v290 <= 4.964341263893691e-61
+    v292 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v290 else v290))
+    v293 = (1.0 if t69 else v288*v292)
+    v294 = (0.0 if t69 else v289*v292)
+    t70 = abs(v293) < abs(v294)
+    t71 = -t64
+    v295 = v103*v293 + v104*v294
+    v296 = v104*v293 - v103*v294
+    v297 = t63*v295 - t64*v296
+    v298 = t63*v296 + t64*v295
+    t72 = abs(v297) < abs(v298)
+    v37 = (1.0 if t12 else v15*v28*v34 - t14)
+    v38 = (0.0 if t12 else -t16 - t17)
+    v324 = v14*v37 + v15*v38
+    t73 = v324*v324
+    v330 = t20 + 0.0089586225*t73
+    t74 = v330 <= 7.045808160810008e-31
+    v332 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v330 else v330)
+    v340 = 1.0/v332
+    t75 = v340*v45
+    t76 = 0.09465*v324*v340
+    v326 = t19 + t73
+    v327 = math.sqrt(v326)
+    v328 = _minimum(v327 + 0.09465, (0.425 if 0.425 >= (_m3 := abs(v327 - 0.09465)) else _m3))
+    v329 = 0.5*v326 + 0.00447931125 - 0.5*v328*v328
+    v333 = math.sqrt(v332)
+    v334 = _maximum(-v333, _minimum(v329, v333))
+    v335 = v332 - v334*v334
+    v336 = math.sqrt((0.0 if 0.0 >= v335 else v335))
+    t77 = t76*v336
+    t78 = t75*v336
+    t79 = t76*v334
+    v347 = -(t5*v37) - t6*v38
+    v351 = math.sqrt(t27 + v347*v347)
+    t80 = v351 <= 1e-13
+    t81 = v351*v351
+    v352 = 1.0/(1e-13 if 1e-13 >= v351 else v351)
+    v353 = (1.0 if t80 else v347*v352)
+    v350 = t6*v37 - t5*v38
+    v355 = 1.0/math.sqrt(t81 + v350*v350)
+    v356 = -(v350*v355)
+    t82 = v353*v356
+    v354 = (0.0 if t80 else v352*v70)
+    t83 = v354*v356
+    v357 = v351*v355
+    v341 = (1.0 if t74 else t75*v334 + t77)
+    v342 = (0.0 if t74 else t78 - t79)
+    v345 = -(t9*v37) - v38*v65
+    v348 = v37*v65 - t9*v38
+    v358 = t82*v345 + t83*v68 + v348*v357
+    v361 = v345*v354 - v353*v68
+    v369 = t83*v361 + v353*v358
+    v370 = v354*v358 - t82*v361
+    t86 = v341*v369 + v342*v370
+    t87 = v351*v351*v351*v351 <= 1e-44
+    t88 = v342*v356*v369 - v341*v356*v370
+    t89 = abs(v37) < abs(v38)
+    t90 = -v356
+    t91 = abs(v356) < abs(v357)
+    t92 = -v357
+    t93 = v356 <= 0.0
+    v371 = (t86 if t87 else v358)
+    v372 = (t88 if t87 else v361)
+    t94 = abs(v371) < abs(v372)
+    v374 = (v342 if t87 else v354)
+    v379 = v324 + 0.09465*v374
+    v373 = (v341 if t87 else v353)
+    v380 = 0.09465*v373 + v41
+    v382 = v380 - 0.089159
+    v383 = v379*v379 + v382*v382
+    v384 = 0.5*v383 - 0.16724253125
+    v385 = (-0.16670625 if -0.16670625 >= (_m4 := (0.16670625 if 0.16670625 <= v384 else v384)) else _m4)
+    v386 = 0.0277909737890625 - v385*v385
+    v387 = math.sqrt((0.0 if 0.0 >= v386 else v386))
+    t95 = 2.3529411764705883*v387
+    v415 = 2.3529411764705883*v385 + 0.425
+    t96 = v379*v415
+    t97 = -(v382*v415)
+    v416 = 0.089159 - t95
+    v417 = v416 - 0.089159
+    v418 = t96 + v382*v417
+    v419 = t97 + v379*v417
+    v420 = v418*v418 + v419*v419
+    t98 = v420 <= 4.964341263893691e-61
+    t99 = 5.99857533835714*v385
+    t100 = 5.99857533835714*v387
+    v422 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v420 else v420))
+    v423 = (1.0 if t98 else v418*v422)
+    v424 = (0.0 if t98 else v419*v422)
+    t101 = abs(v423) < abs(v424)
+    t102 = abs(v385) < abs(v387)
+    t103 = v385 >= 0.0
+    v425 = v373*v423 + v374*v424
+    v426 = v374*v423 - v373*v424
+    v427 = t100*v426 + t99*v425
+    v428 = t99*v426 - t100*v425
+    t104 = abs(v427) < abs(v428)
+    v455 = t95 + 0.089159
+    v456 = v455 - 0.089159
+    v457 = t96 + v382*v456
+    v458 = t97 + v379*v456
+    v459 = v457*v457 + v458*v458
+    t105 = v459 <= 4.964341263893691e-61
+    v461 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v459 else v459))
+    v462 = (1.0 if t105 else v457*v461)
+    v463 = (0.0 if t105 else v458*v461)
+    t106 = abs(v462) < abs(v463)
+    t107 = -t100
+    v464 = v373*v462 + v374*v463
+    v465 = v374*v462 - v373*v463
+    v466 = t99*v464 - t100*v465
+    v467 = t100*v464 + t99*v465
+    t108 = abs(v466) < abs(v467)
+    v375 = (t86 if t87 else -v358)
+    v376 = (t88 if t87 else -v361)
+    t109 = abs(v375) < abs(v376)
+    v378 = (v342 if t87 else -v354)
+    v493 = v324 + 0.09465*v378
+    v377 = (v341 if t87 else -v353)
+    v494 = 0.09465*v377 + v41
+    v495 = v494 - 0.089159
+    v496 = v493*v493 + v495*v495
+    v497 = 0.5*v496 - 0.16724253125
+    v498 = (-0.16670625 if -0.16670625 >= (_m5 := (0.16670625 if 0.16670625 <= v497 else v497)) else _m5)
+    v499 = 0.0277909737890625 - v498*v498
+    v500 = math.sqrt((0.0 if 0.0 >= v499 else v499))
+    t110 = 2.3529411764705883*v500
+    v520 = 2.3529411764705883*v498 + 0.425
+    t111 = v493*v520
+    t112 = -(v495*v520)
+    v521 = 0.089159 - t110
+    v522 = v521 - 0.089159
+    v523 = t111 + v495*v522
+    v524 = t112 + v493*v522
+    v525 = v523*v523 + v524*v524
+    t113 = v525 <= 4.964341263893691e-61
+    t114 = 5.99857533835714*v498
+    t115 = 5.99857533835714*v500
+    v527 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v525 else v525))
+    v528 = (1.0 if t113 else v523*v527)
+    v529 = (0.0 if t113 else v524*v527)
+    t116 = abs(v528) < abs(v529)
+    t117 = abs(v498) < abs(v500)
+    t118 = v498 >= 0.0
+    v530 = v377*v528 + v378*v529
+    v531 = v378*v528 - v377*v529
+    v532 = t114*v530 + t115*v531
+    v533 = t114*v531 - t115*v530
+    t119 = abs(v532) < abs(v533)
+    v560 = t110 + 0.089159
+    v561 = v560 - 0.089159
+    v562 = t111 + v495*v561
+    v563 = t112 + v493*v561
+    v564 = v562*v562 + v563*v563
+    t120 = v564 <= 4.964341263893691e-61
+    v566 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v564 else v564))
+    v567 = (1.0 if t120 else v562*v566)
+    v568 = (0.0 if t120 else v563*v566)
+    t121 = abs(v567) < abs(v568)
+    t122 = -t115
+    v569 = v377*v567 + v378*v568
+    v570 = v378*v567 - v377*v568
+    v571 = t114*v569 - t115*v570
+    v572 = t114*v570 + t115*v569
+    t123 = abs(v571) < abs(v572)
+    v114 = (1.0 if abs(v110) > 0.16670625001667064 else 0.0)
+    v31 = (1.0 if (v24 > 7.045808160810008e-31) and (1.0000000001*v27 < 0.10915) else 0.0)
+    v179 = _maximum((0.0 if 0.0 >= v114 else v114), v31)
+    t124 = v179 + 1.0
+    v227 = (1.0 if abs(v223) > 0.16670625001667064 else 0.0)
+    v284 = _maximum((0.0 if 0.0 >= v227 else v227), v31)
+    t125 = v284 + 1.0
+    v388 = (1.0 if abs(v384) > 0.16670625001667064 else 0.0)
+    v453 = _maximum((0.0 if 0.0 >= v31 else v31), v388)
+    t126 = v453 + 1.0
+    v501 = (1.0 if abs(v497) > 0.16670625001667064 else 0.0)
+    v558 = _maximum((0.0 if 0.0 >= v31 else v31), v501)
+    t127 = v558 + 1.0
+    v94 = (1.0 if t29 <= 9.999999999999999e-23 else 0.0)
+    t128 = 1.0 - v94
+    v33 = (1.0 if v29 <= 1e-18*v26 else 0.0)
+    t129 = 1.0 - v33
+    v368 = (1.0 if t81 <= 9.999999999999999e-23 else 0.0)
+    t130 = t129*(1.0 - v368)
+    v25 = (1.0 if v24 <= 7.045808160810008e-19 else 0.0)
+    v32 = (1.0 if v29 <= 1e-12*v26 else 0.0)
+    v93 = (1.0 if t29 <= 1e-12 else 0.0)
+    v115 = (1.0 if v112 <= 2.77909737890625e-14 else 0.0)
+    v116 = (1.0 if v112 <= 2.77909737890625e-20 else 0.0)
+    v117 = (v35 if t37 else v36)
+    v118 = (v36 if t37 else v35)
+    v119 = math.atan(v117/v118)
+    v120 = math.copysign(t38, v36)
+    v121 = math.copysign(3.141592653589793, v36)
+    v122 = (v120 if t37 else (0.0 if v35 >= 0.0 else v121))
+    v123 = (-v119 if t37 else v119)
+    v124 = v122 + v123
+    v125 = (t39 if t40 else t41)
+    v126 = (t41 if t40 else t39)
+    v127 = math.atan(v125/v126)
+    v128 = math.copysign(t38, t41)
+    v129 = math.copysign(3.141592653589793, t41)
+    v130 = (v128 if t40 else (0.0 if t42 else v129))
+    v131 = (-v127 if t40 else v127)
+    v132 = v130 + v131
+    v133 = (v97 if t43 else v98)
+    v134 = (v98 if t43 else v97)
+    v135 = math.atan(v133/v134)
+    v136 = math.copysign(t38, v98)
+    v137 = math.copysign(3.141592653589793, v98)
+    v138 = (v136 if t43 else (0.0 if v97 >= 0.0 else v137))
+    v139 = (-v135 if t43 else v135)
+    v140 = v138 + v139
+    v147 = (1.0 if v146 <= 4.964341263893691e-37 else 0.0)
+    v155 = (v149 if t50 else v150)
+    v156 = (v150 if t50 else v149)
+    v157 = math.atan(v155/v156)
+    v158 = math.copysign(t38, v150)
+    v159 = math.copysign(3.141592653589793, v150)
+    v160 = (v158 if t50 else (0.0 if v149 >= 0.0 else v159))
+    v161 = (-v157 if t50 else v157)
+    v162 = v160 + v161
+    v163 = (t48 if t51 else t49)
+    v164 = (t49 if t51 else t48)
+    v165 = math.atan(v163/v164)
+    v166 = math.copysign(t38, t49)
+    v167 = math.copysign(3.141592653589793, t49)
+    v168 = (v166 if t51 else (0.0 if t52 else v167))
+    v169 = (-v165 if t51 else v165)
+    v170 = v168 + v169
+    v171 = (v153 if t53 else v154)
+    v172 = (v154 if t53 else v153)
+    v173 = math.atan(v171/v172)
+    v174 = math.copysign(t38, v154)
+    v175 = math.copysign(3.141592653589793, v154)
+    v176 = (v174 if t53 else (0.0 if v153 >= 0.0 else v175))
+    v177 = (-v173 if t53 else v173)
+    v178 = v176 + v177
+    v180 = _maximum(_maximum(_maximum(_maximum(v115, v147), v25), v32), v93)
+    v186 = (1.0 if v185 <= 4.964341263893691e-37 else 0.0)
+    v194 = (v188 if t55 else v189)
+    v195 = (v189 if t55 else v188)
+    v196 = math.atan(v194/v195)
+    v197 = math.copysign(t38, v189)
+    v198 = math.copysign(3.141592653589793, v189)
+    v199 = (v197 if t55 else (0.0 if v188 >= 0.0 else v198))
+    v200 = (-v196 if t55 else v196)
+    v201 = v199 + v200
+    v202 = (t48 if t51 else t56)
+    v203 = (t56 if t51 else t48)
+    v204 = math.atan(v202/v203)
+    v205 = math.copysign(t38, t56)
+    v206 = math.copysign(3.141592653589793, t56)
+    v207 = (v205 if t51 else (0.0 if t52 else v206))
+    v208 = (-v204 if t51 else v204)
+    v209 = v207 + v208
+    v210 = (v192 if t57 else v193)
+    v211 = (v193 if t57 else v192)
+    v212 = math.atan(v210/v211)
+    v213 = math.copysign(t38, v193)
+    v214 = math.copysign(3.141592653589793, v193)
+    v215 = (v213 if t57 else (0.0 if v192 >= 0.0 else v214))
+    v216 = (-v212 if t57 else v212)
+    v217 = v215 + v216
+    v218 = _maximum(_maximum(_maximum(_maximum(v115, v186), v25), v32), v93)
+    v228 = (1.0 if v225 <= 2.77909737890625e-14 else 0.0)
+    v229 = (1.0 if v225 <= 2.77909737890625e-20 else 0.0)
+    v230 = (t39 if t40 else v83)
+    v231 = (v83 if t40 else t39)
+    v232 = math.atan(v230/v231)
+    v233 = math.copysign(t38, v83)
+    v234 = math.copysign(3.141592653589793, v83)
+    v235 = (v233 if t40 else (0.0 if t42 else v234))
+    v236 = (-v232 if t40 else v232)
+    v237 = v235 + v236
+    v238 = (v101 if t58 else v102)
+    v239 = (v102 if t58 else v101)
+    v240 = math.atan(v238/v239)
+    v241 = math.copysign(t38, v102)
+    v242 = math.copysign(3.141592653589793, v102)
+    v243 = (v241 if t58 else (0.0 if v101 >= 0.0 else v242))
+    v244 = (-v240 if t58 else v240)
+    v245 = v243 + v244
+    v252 = (1.0 if v251 <= 4.964341263893691e-37 else 0.0)
+    v260 = (v254 if t65 else v255)
+    v261 = (v255 if t65 else v254)
+    v262 = math.atan(v260/v261)
+    v263 = math.copysign(t38, v255)
+    v264 = math.copysign(3.141592653589793, v255)
+    v265 = (v263 if t65 else (0.0 if v254 >= 0.0 else v264))
+    v266 = (-v262 if t65 else v262)
+    v267 = v265 + v266
+    v268 = (t63 if t66 else t64)
+    v269 = (t64 if t66 else t63)
+    v270 = math.atan(v268/v269)
+    v271 = math.copysign(t38, t64)
+    v272 = math.copysign(3.141592653589793, t64)
+    v273 = (v271 if t66 else (0.0 if t67 else v272))
+    v274 = (-v270 if t66 else v270)
+    v275 = v273 + v274
+    v276 = (v258 if t68 else v259)
+    v277 = (v259 if t68 else v258)
+    v278 = math.atan(v276/v277)
+    v279 = math.copysign(t38, v259)
+    v280 = math.copysign(3.141592653589793, v259)
+    v281 = (v279 if t68 else (0.0 if v258 >= 0.0 else v280))
+    v282 = (-v278 if t68 else v278)
+    v283 = v281 + v282
+    v285 = _maximum(_maximum(_maximum(_maximum(v228, v25), v252), v32), v93)
+    v291 = (1.0 if v290 <= 4.964341263893691e-37 else 0.0)
+    v299 = (v293 if t70 else v294)
+    v300 = (v294 if t70 else v293)
+    v301 = math.atan(v299/v300)
+    v302 = math.copysign(t38, v294)
+    v303 = math.copysign(3.141592653589793, v294)
+    v304 = (v302 if t70 else (0.0 if v293 >= 0.0 else v303))
+    v305 = (-v301 if t70 else v301)
+    v306 = v304 + v305
+    v307 = (t63 if t66 else t71)
+    v308 = (t71 if t66 else t63)
+    v309 = math.atan(v307/v308)
+    v310 = math.copysign(t38, t71)
+    v311 = math.copysign(3.141592653589793, t71)
+    v312 = (v310 if t66 else (0.0 if t67 else v311))
+    v313 = (-v309 if t66 else v309)
+    v314 = v312 + v313
+    v315 = (v297 if t72 else v298)
+    v316 = (v298 if t72 else v297)
+    v317 = math.atan(v315/v316)
+    v318 = math.copysign(t38, v298)
+    v319 = math.copysign(3.141592653589793, v298)
+    v320 = (v318 if t72 else (0.0 if v297 >= 0.0 else v319))
+    v321 = (-v317 if t72 else v317)
+    v322 = v320 + v321
+    v323 = _maximum(_maximum(_maximum(_maximum(v228, v25), v291), v32), v93)
+    v367 = (1.0 if t81 <= 1e-12 else 0.0)
+    v389 = (1.0 if v386 <= 2.77909737890625e-14 else 0.0)
+    v390 = (1.0 if v386 <= 2.77909737890625e-20 else 0.0)
+    v391 = (v37 if t89 else v38)
+    v392 = (v38 if t89 else v37)
+    v393 = math.atan(v391/v392)
+    v394 = math.copysign(t38, v38)
+    v395 = math.copysign(3.141592653589793, v38)
+    v396 = (v394 if t89 else (0.0 if v37 >= 0.0 else v395))
+    v397 = (-v393 if t89 else v393)
+    v398 = v396 + v397
+    v399 = (t90 if t91 else t92)
+    v400 = (t92 if t91 else t90)
+    v401 = math.atan(v399/v400)
+    v402 = math.copysign(t38, t92)
+    v403 = math.copysign(3.141592653589793, t92)
+    v404 = (v402 if t91 else (0.0 if t93 else v403))
+    v405 = (-v401 if t91 else v401)
+    v406 = v404 + v405
+    v407 = (v371 if t94 else v372)
+    v408 = (v372 if t94 else v371)
+    v409 = math.atan(v407/v408)
+    v410 = math.copysign(t38, v372)
+    v411 = math.copysign(3.141592653589793, v372)
+    v412 = (v410 if t94 else (0.0 if v371 >= 0.0 else v411))
+    v413 = (-v409 if t94 else v409)
+    v414 = v412 + v413
+    v421 = (1.0 if v420 <= 4.964341263893691e-37 else 0.0)
+    v429 = (v423 if t101 else v424)
+    v430 = (v424 if t101 else v423)
+    v431 = math.atan(v429/v430)
+    v432 = math.copysign(t38, v424)
+    v433 = math.copysign(3.141592653589793, v424)
+    v434 = (v432 if t101 else (0.0 if v423 >= 0.0 else v433))
+    v435 = (-v431 if t101 else v431)
+    v436 = v434 + v435
+    v437 = (t99 if t102 else t100)
+    v438 = (t100 if t102 else t99)
+    v439 = math.atan(v437/v438)
+    v440 = math.copysign(t38, t100)
+    v441 = math.copysign(3.141592653589793, t100)
+    v442 = (v440 if t102 else (0.0 if t103 else v441))
+    v443 = (-v439 if t102 else v439)
+    v444 = v442 + v443
+    v445 = (v427 if t104 else v428)
+    v446 = (v428 if t104 else v427)
+    v447 = math.atan(v445/v446)
+    v448 = math.copysign(t38, v428)
+    v449 = math.copysign(3.141592653589793, v428)
+    v450 = (v448 if t104 else (0.0 if v427 >= 0.0 else v449))
+    v451 = (-v447 if t104 else v447)
+    v452 = v450 + v451
+    v454 = _maximum(_maximum(_maximum(_maximum(v25, v32), v367), v389), v421)
+    v460 = (1.0 if v459 <= 4.964341263893691e-37 else 0.0)
+    v468 = (v462 if t106 else v463)
+    v469 = (v463 if t106 else v462)
+    v470 = math.atan(v468/v469)
+    v471 = math.copysign(t38, v463)
+    v472 = math.copysign(3.141592653589793, v463)
+    v473 = (v471 if t106 else (0.0 if v462 >= 0.0 else v472))
+    v474 = (-v470 if t106 else v470)
+    v475 = v473 + v474
+    v476 = (t99 if t102 else t107)
+    v477 = (t107 if t102 else t99)
+    v478 = math.atan(v476/v477)
+    v479 = math.copysign(t38, t107)
+    v480 = math.copysign(3.141592653589793, t107)
+    v481 = (v479 if t102 else (0.0 if t103 else v480))
+    v482 = (-v478 if t102 else v478)
+    v483 = v481 + v482
+    v484 = (v466 if t108 else v467)
+    v485 = (v467 if t108 else v466)
+    v486 = math.atan(v484/v485)
+    v487 = math.copysign(t38, v467)
+    v488 = math.copysign(3.141592653589793, v467)
+    v489 = (v487 if t108 else (0.0 if v466 >= 0.0 else v488))
+    v490 = (-v486 if t108 else v486)
+    v491 = v489 + v490
+    v492 = _maximum(_maximum(_maximum(_maximum(v25, v32), v367), v389), v460)
+    v502 = (1.0 if v499 <= 2.77909737890625e-14 else 0.0)
+    v503 = (1.0 if v499 <= 2.77909737890625e-20 else 0.0)
+    v504 = (t90 if t91 else v357)
+    v505 = (v357 if t91 else t90)
+    v506 = math.atan(v504/v505)
+    v507 = math.copysign(t38, v357)
+    v508 = math.copysign(3.141592653589793, v357)
+    v509 = (v507 if t91 else (0.0 if t93 else v508))
+    v510 = (-v506 if t91 else v506)
+    v511 = v509 + v510
+    v512 = (v375 if t109 else v376)
+    v513 = (v376 if t109 else v375)
+    v514 = math.atan(v512/v513)
+    v515 = math.copysign(t38, v376)
+    v516 = math.copysign(3.141592653589793, v376)
+    v517 = (v515 if t109 else (0.0 if v375 >= 0.0 else v516))
+    v518 = (-v514 if t109 else v514)
+    v519 = v517 + v518
+    v526 = (1.0 if v525 <= 4.964341263893691e-37 else 0.0)
+    v534 = (v528 if t116 else v529)
+    v535 = (v529 if t116 else v528)
+    v536 = math.atan(v534/v535)
+    v537 = math.copysign(t38, v529)
+    v538 = math.copysign(3.141592653589793, v529)
+    v539 = (v537 if t116 else (0.0 if v528 >= 0.0 else v538))
+    v540 = (-v536 if t116 else v536)
+    v541 = v539 + v540
+    v542 = (t114 if t117 else t115)
+    v543 = (t115 if t117 else t114)
+    v544 = math.atan(v542/v543)
+    v545 = math.copysign(t38, t115)
+    v546 = math.copysign(3.141592653589793, t115)
+    v547 = (v545 if t117 else (0.0 if t118 else v546))
+    v548 = (-v544 if t117 else v544)
+    v549 = v547 + v548
+    v550 = (v532 if t119 else v533)
+    v551 = (v533 if t119 else v532)
+    v552 = math.atan(v550/v551)
+    v553 = math.copysign(t38, v533)
+    v554 = math.copysign(3.141592653589793, v533)
+    v555 = (v553 if t119 else (0.0 if v532 >= 0.0 else v554))
+    v556 = (-v552 if t119 else v552)
+    v557 = v555 + v556
+    v559 = _maximum(_maximum(_maximum(_maximum(v25, v32), v367), v502), v526)
+    v565 = (1.0 if v564 <= 4.964341263893691e-37 else 0.0)
+    v573 = (v567 if t121 else v568)
+    v574 = (v568 if t121 else v567)
+    v575 = math.atan(v573/v574)
+    v576 = math.copysign(t38, v568)
+    v577 = math.copysign(3.141592653589793, v568)
+    v578 = (v576 if t121 else (0.0 if v567 >= 0.0 else v577))
+    v579 = (-v575 if t121 else v575)
+    v580 = v578 + v579
+    v581 = (t114 if t117 else t122)
+    v582 = (t122 if t117 else t114)
+    v583 = math.atan(v581/v582)
+    v584 = math.copysign(t38, t122)
+    v585 = math.copysign(3.141592653589793, t122)
+    v586 = (v584 if t117 else (0.0 if t118 else v585))
+    v587 = (-v583 if t117 else v583)
+    v588 = v586 + v587
+    v589 = (v571 if t123 else v572)
+    v590 = (v572 if t123 else v571)
+    v591 = math.atan(v589/v590)
+    v592 = math.copysign(t38, v572)
+    v593 = math.copysign(3.141592653589793, v572)
+    v594 = (v592 if t123 else (0.0 if v571 >= 0.0 else v593))
+    v595 = (-v591 if t123 else v591)
+    v596 = v594 + v595
+    v597 = _maximum(_maximum(_maximum(_maximum(v25, v32), v367), v502), v565)
+    return [
+        v124,
+        v162,
+        v170,
+        v178,
+        v132,
+        v140,
+        v124,
+        v201,
+        v209,
+        v217,
+        v132,
+        v140,
+        v124,
+        v267,
+        v275,
+        v283,
+        v237,
+        v245,
+        v124,
+        v306,
+        v314,
+        v322,
+        v237,
+        v245,
+        v398,
+        v436,
+        v444,
+        v452,
+        v406,
+        v414,
+        v398,
+        v475,
+        v483,
+        v491,
+        v406,
+        v414,
+        v398,
+        v541,
+        v549,
+        v557,
+        v511,
+        v519,
+        v398,
+        v580,
+        v588,
+        v596,
+        v511,
+        v519,
+        t124 + 4.0*v180,
+        t124 + 4.0*v218,
+        t125 + 4.0*v285,
+        t125 + 4.0*v323,
+        t126 + 4.0*v454,
+        t126 + 4.0*v492,
+        t127 + 4.0*v559,
+        t127 + 4.0*v597,
+        1.0,
+        1.0 - v116,
+        t128,
+        t128*(1.0 - v229),
+        t129,
+        t129*(1.0 - v390),
+        t130,
+        t130*(1.0 - v503),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
+    ]
+
+
+# ops: mul=444 add=304 neg=58 div=54 sqrt=30 trig=34 (atan=34) cmp=355
+def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, poe formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qx*qx
+    t1 = qy*qy
+    t2 = qz*qz
+    v0 = qw*qw + t0 + t1 + t2
+    v1 = 2.0/(0.5 if 0.5 >= v0 else v0)
+    t3 = qx*v1
+    t4 = qy*v1
+    v3 = t1*v1
+    t5 = v3 - 1.0
+    v10 = qw*qz*v1
+    v5 = qy*t3
+    v6 = qz*t3
+    v9 = qw*t4
+    v11 = 1.7597937608683025e-17*v5 - 1.7597937608683025e-17*v10 - 0.0823*v6 - 0.0823*v9
+    v14 = px + v11
+    v2 = t0*v1
+    v4 = t2*v1
+    v7 = qz*t4
+    v8 = qw*t3
+    v12 = 0.0823*v8 + 1.7597937608683025e-17 - 1.7597937608683025e-17*v2 - 1.7597937608683025e-17*v4 - 0.0823*v7
+    v15 = py + v12
+    v24 = v14*v14 + v15*v15
+    t6 = v24 <= 7.045808160810008e-31
+    v26 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v24 else v24)
+    v27 = math.sqrt(v26)
+    v28 = _maximum(-v27, (0.10915 if 0.10915 <= v27 else v27))
+    v29 = v26 - v28*v28
+    v30 = math.sqrt((0.0 if 0.0 >= v29 else v29))
+    v34 = 1.0/v26
+    t7 = v30*v34
+    t8 = t7*v14
+    t9 = v28*v34
+    t10 = t9*v14
+    t11 = t7*v15
+    v35 = (1.0 if t6 else t8 + t9*v15)
+    v36 = (0.0 if t6 else t11 - t10)
+    v39 = v14*v35 + v15*v36
+    t12 = v39*v39
+    v13 = 0.0823*v2 + 0.0823*v3 + 1.7597937608683025e-17*v7 + 1.7597937608683025e-17*v8 - 0.0823
+    v16 = pz + v13
+    v23 = v16 - 0.089159
+    v41 = v23 + 0.089159
+    t13 = v41*v41 + 0.007949327281 - 0.178318*v41
+    v45 = 0.00843889935 - 0.09465*v41
+    t14 = v45*v45
+    v47 = 0.0089586225*t12 + t14
+    t15 = v47 <= 7.045808160810008e-31
+    v49 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v47 else v47)
+    v57 = 1.0/v49
+    t16 = v45*v57
+    t17 = 0.09465*v39*v57
+    v42 = t12 + t13
+    v43 = math.sqrt(v42)
+    v44 = _minimum(v43 + 0.09465, (0.425 if 0.425 >= (_m0 := abs(v43 - 0.09465)) else _m0))
+    v46 = 0.5*v42 + 0.00447931125 - 0.5*v44*v44
+    v50 = math.sqrt(v49)
+    v51 = _maximum(-v50, _minimum(v46, v50))
+    v52 = v49 - v51*v51
+    v53 = math.sqrt((0.0 if 0.0 >= v52 else v52))
+    t18 = t17*v53
+    t19 = t16*v53
+    t20 = t17*v51
+    v19 = -t5 - v2 - 2.1382670241413152e-16*v7 - 2.1382670241413152e-16*v8
+    v20 = -t5 - v4
+    v21 = v10 + v5
+    v64 = v20*v35 + v21*v36
+    t21 = v19*v64
+    v22 = v6 - v9
+    v17 = 2.1382670241413152e-16*v10 + v6 + v9 - 2.1382670241413152e-16*v5
+    v18 = 2.1382670241413152e-16*v2 + 2.1382670241413152e-16*v4 + v7 - v8 - 2.1382670241413152e-16
+    v62 = v17*v35 + v18*v36
+    t22 = v22*v62
+    t23 = v19*v19
+    t24 = v62*v62
+    v63 = v18*v35 - v17*v36
+    v69 = 1.0/math.sqrt(t23 + t24 + v63*v63)
+    t25 = v69*v69
+    v72 = t23*t25 + t24*t25
+    v73 = math.sqrt((0.0 if 0.0 >= v72 else v72))
+    t26 = v73*v73
+    v65 = v21*v35 - v20*v36
+    v67 = t21 - t22
+    v78 = t26*v65*v65 + t26*v67*v67
+    t27 = v78 <= 1e-60
+    v80 = 1.0/math.sqrt((1e-60 if 1e-60 >= v78 else v78))
+    t28 = v73*v80
+    t29 = t28*v65
+    t30 = t28*v67
+    t31 = v22*v22
+    v82 = (0.0 if t27 else -t30)
+    t32 = v82*v82
+    v70 = v63*v69
+    v71 = (-1.0 if -1.0 >= (_m1 := (1.0 if 1.0 <= v70 else v70)) else _m1)
+    v81 = (1.0 if t27 else t29)
+    v83 = -(v71*v81)
+    t33 = v83*v83
+    t34 = v64*v64
+    t35 = v73 + v73
+    t36 = t35*v82
+    t37 = t35*v83
+    t38 = v19*v22
+    t39 = v62*v64
+    t40 = t23*t26 + t24*t26
+    v85 = t22*t36 + t31*t32 + t31*t33 + t32*t34 + t33*t34 + t37*t38 + t37*t39 + t40 - t21*t36
+    t41 = v85 <= 1e-60
+    v87 = 1.0/math.sqrt((1e-60 if 1e-60 >= v85 else v85))
+    t42 = v73*v87
+    t43 = v83*v87
+    t44 = v71*v82
+    t45 = v78 <= 1e-44
+    v59 = (0.0 if t15 else t19 - t20)
+    t46 = v59*v71
+    v97 = (0.0 if t27 else t30)
+    t47 = v97*v97
+    v96 = (1.0 if t27 else -t29)
+    v98 = -(v71*v96)
+    t48 = v98*v98
+    t49 = t35*v98
+    t50 = t35*v97
+    v100 = t21*t50 + t31*t47 + t31*t48 + t34*t47 + t34*t48 + t40 - t22*t50 - t38*t49 - t39*t49
+    t51 = v100 <= 1e-60
+    v102 = 1.0/math.sqrt((1e-60 if 1e-60 >= v100 else v100))
+    t52 = v102*v97
+    t53 = v102*v98
+    t54 = v102*v73
+    t55 = v71*v97
+    t56 = abs(v35) < abs(v36)
+    t57 = 1.5707963267948966
+    t58 = abs(v71) < abs(v73)
+    t59 = v71 >= 0.0
+    v58 = (1.0 if t15 else t16*v51 + t18)
+    v88 = (1.0 if t41 else t42*v62 + t43*v64 + v22*v82*v87)
+    v89 = (0.0 if t41 else v64*v82*v87 - t42*v19 - t43*v22)
+    v90 = v81*v88 - t44*v89
+    v91 = t44*v88 + v81*v89
+    v92 = (v58*v90 + v59*v91 if t45 else v81)
+    v93 = (v58*v71*v91 - t46*v90 if t45 else v82)
+    t60 = abs(v92) < abs(v93)
+    v95 = (v59 if t45 else v89)
+    v111 = v39 + 0.09465*v95
+    v94 = (v58 if t45 else v88)
+    v112 = v41 + 0.09465*v94
+    v114 = v112 - 0.089159
+    v115 = v111*v111 + v114*v114
+    v116 = 0.5*v115 - 0.16724253125
+    v117 = (-0.16670625 if -0.16670625 >= (_m2 := (0.16670625 if 0.16670625 <= v116 else v116)) else _m2)
+    v118 = 0.0277909737890625 - v117*v117
+    v119 = math.sqrt((0.0 if 0.0 >= v118 else v118))
+    t61 = 2.3529411764705883*v119
+    v147 = 2.3529411764705883*v117 + 0.425
+    t62 = v111*v147
+    t63 = -(v114*v147)
+    v148 = 0.089159 - t61
+    v149 = v148 - 0.089159
+    v150 = t62 + v114*v149
+    v151 = t63 + v111*v149
+    v152 = v150*v150 + v151*v151
+    t64 = v152 <= 4.964341263893691e-61
+    t65 = 5.99857533835714*v117
+    t66 = 5.99857533835714*v119
+    v154 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v152 else v152))
+    v155 = (1.0 if t64 else v150*v154)
+    v156 = (0.0 if t64 else v151*v154)
+    t67 = abs(v155) < abs(v156)
+    t68 = abs(v117) < abs(v119)
+    t69 = v117 >= 0.0
+    v157 = v155*v94 + v156*v95
+    v158 = v155*v95 - v156*v94
+    v159 = t65*v157 + t66*v158
+    v160 = t65*v158 - t66*v157
+    t70 = abs(v159) < abs(v160)
+    v187 = t61 + 0.089159
+    v188 = v187 - 0.089159
+    v189 = t62 + v114*v188
+    v190 = t63 + v111*v188
+    v191 = v189*v189 + v190*v190
+    t71 = v191 <= 4.964341263893691e-61
+    v193 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v191 else v191))
+    v194 = (1.0 if t71 else v189*v193)
+    v195 = (0.0 if t71 else v190*v193)
+    t72 = abs(v194) < abs(v195)
+    t73 = -t66
+    v196 = v194*v94 + v195*v95
+    v197 = v194*v95 - v195*v94
+    v198 = t65*v196 - t66*v197
+    v199 = t65*v197 + t66*v196
+    t74 = abs(v198) < abs(v199)
+    t75 = -v73
+    v103 = (1.0 if t51 else t52*v22 + t53*v64 - t54*v62)
+    v104 = (0.0 if t51 else t52*v64 + t54*v19 - t53*v22)
+    v105 = v103*v96 - t55*v104
+    v106 = t55*v103 + v104*v96
+    v107 = (v105*v58 + v106*v59 if t45 else v96)
+    v108 = (v106*v58*v71 - t46*v105 if t45 else v97)
+    t76 = abs(v107) < abs(v108)
+    v110 = (v59 if t45 else v104)
+    v225 = 0.09465*v110 + v39
+    v109 = (v58 if t45 else v103)
+    v226 = 0.09465*v109 + v41
+    v227 = v226 - 0.089159
+    v228 = v225*v225 + v227*v227
+    v229 = 0.5*v228 - 0.16724253125
+    v230 = (-0.16670625 if -0.16670625 >= (_m3 := (0.16670625 if 0.16670625 <= v229 else v229)) else _m3)
+    v231 = 0.0277909737890625 - v230*v230
+    v232 = math.sqrt((0.0 if 0.0 >= v231 else v231))
+    t77 = 2.3529411764705883*v232
+    v252 = 2.3529411764705883*v230 + 0.425
+    t78 = v225*v252
+    t79 = -(v227*v252)
+    v253 = 0.089159 - t77
+    v254 = v253 - 0.089159
+    v255 = t78 + v227*v254
+    v256 = t79 + v225*v254
+    v257 = v255*v255 + v256*v256
+    t80 = v257 <= 4.964341263893691e-61
+    t81 = 5.99857533835714*v230
+    t82 = 5.99857533835714*v232
+    v259 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v257 else v257))
+    v260 = (1.0 if t80 else v255*v259)
+    v261 = (0.0 if t80 else v256*v259)
+    t83 = abs(v260) < abs(v261)
+    t84 = abs(v230) < abs(v232)
+    t85 = v230 >= 0.0
+    v262 = v109*v260 + v110*v261
+    v263 = v110*v260 - v109*v261
+    v264 = t81*v262 + t82*v263
+    v265 = t81*v263 - t82*v262
+    t86 = abs(v264) < abs(v265)
+    v292 = t77 + 0.089159
+    v293 = v292 - 0.089159
+    v294 = t78 + v227*v293
+    v295 = t79 + v225*v293
+    v296 = v294*v294 + v295*v295
+    t87 = v296 <= 4.964341263893691e-61
+    v298 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v296 else v296))
+    v299 = (1.0 if t87 else v294*v298)
+    v300 = (0.0 if t87 else v295*v298)
+    t88 = abs(v299) < abs(v300)
+    t89 = -t82
+    v301 = v109*v299 + v110*v300
+    v302 = v110*v299 - v109*v300
+    v303 = t81*v301 - t82*v302
+    v304 = t81*v302 + t82*v301
+    t90 = abs(v303) < abs(v304)
+    v37 = (1.0 if t6 else v15*v28*v34 - t8)
+    v38 = (0.0 if t6 else -t10 - t11)
+    v330 = v14*v37 + v15*v38
+    t91 = v330*v330
+    v336 = t14 + 0.0089586225*t91
+    t92 = v336 <= 7.045808160810008e-31
+    v338 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v336 else v336)
+    v346 = 1.0/v338
+    t93 = v346*v45
+    t94 = 0.09465*v330*v346
+    v332 = t13 + t91
+    v333 = math.sqrt(v332)
+    v334 = _minimum(v333 + 0.09465, (0.425 if 0.425 >= (_m4 := abs(v333 - 0.09465)) else _m4))
+    v335 = 0.5*v332 + 0.00447931125 - 0.5*v334*v334
+    v339 = math.sqrt(v338)
+    v340 = _maximum(-v339, _minimum(v335, v339))
+    v341 = v338 - v340*v340
+    v342 = math.sqrt((0.0 if 0.0 >= v341 else v341))
+    t95 = t94*v342
+    t96 = t93*v342
+    t97 = t94*v340
+    v353 = v20*v37 + v21*v38
+    t98 = v19*v353
+    v351 = v17*v37 + v18*v38
+    t99 = v22*v351
+    t100 = v351*v351
+    v352 = v18*v37 - v17*v38
+    v358 = 1.0/math.sqrt(t100 + t23 + v352*v352)
+    t101 = v358*v358
+    v361 = t100*t101 + t101*t23
+    v362 = math.sqrt((0.0 if 0.0 >= v361 else v361))
+    t102 = v362*v362
+    v354 = v21*v37 - v20*v38
+    v356 = t98 - t99
+    v367 = t102*v354*v354 + t102*v356*v356
+    t103 = v367 <= 1e-60
+    v369 = 1.0/math.sqrt((1e-60 if 1e-60 >= v367 else v367))
+    t104 = v362*v369
+    t105 = t104*v354
+    t106 = t104*v356
+    v371 = (0.0 if t103 else -t106)
+    t107 = v371*v371
+    v359 = v352*v358
+    v360 = (-1.0 if -1.0 >= (_m5 := (1.0 if 1.0 <= v359 else v359)) else _m5)
+    v370 = (1.0 if t103 else t105)
+    v372 = -(v360*v370)
+    t108 = v372*v372
+    t109 = v353*v353
+    t110 = v362 + v362
+    t111 = t110*v371
+    t112 = t110*v372
+    t113 = v351*v353
+    t114 = t100*t102 + t102*t23
+    v374 = t107*t109 + t107*t31 + t108*t109 + t108*t31 + t111*t99 + t112*t113 + t112*t38 + t114 - t111*t98
+    t115 = v374 <= 1e-60
+    v376 = 1.0/math.sqrt((1e-60 if 1e-60 >= v374 else v374))
+    t116 = v362*v376
+    t117 = v372*v376
+    t118 = v360*v371
+    t119 = v367 <= 1e-44
+    v347 = (1.0 if t92 else t93*v340 + t95)
+    t120 = v347*v360
+    v348 = (0.0 if t92 else t96 - t97)
+    t121 = v348*v360
+    v386 = (0.0 if t103 else t106)
+    t122 = v386*v386
+    v385 = (1.0 if t103 else -t105)
+    v387 = -(v360*v385)
+    t123 = v387*v387
+    t124 = t110*v387
+    t125 = t110*v386
+    v389 = t109*t122 + t109*t123 + t114 + t122*t31 + t123*t31 + t125*t98 - t113*t124 - t124*t38 - t125*t99
+    t126 = v389 <= 1e-60
+    v391 = 1.0/math.sqrt((1e-60 if 1e-60 >= v389 else v389))
+    t127 = v386*v391
+    t128 = v387*v391
+    t129 = v362*v391
+    t130 = v360*v386
+    t131 = abs(v37) < abs(v38)
+    t132 = abs(v360) < abs(v362)
+    t133 = v360 >= 0.0
+    v377 = (1.0 if t115 else t116*v351 + t117*v353 + v22*v371*v376)
+    v378 = (0.0 if t115 else v353*v371*v376 - t116*v19 - t117*v22)
+    v379 = v370*v377 - t118*v378
+    v380 = t118*v377 + v370*v378
+    v381 = (v347*v379 + v348*v380 if t119 else v370)
+    v382 = (t120*v380 - t121*v379 if t119 else v371)
+    t134 = abs(v381) < abs(v382)
+    v384 = (v348 if t119 else v378)
+    v400 = v330 + 0.09465*v384
+    v383 = (v347 if t119 else v377)
+    v401 = 0.09465*v383 + v41
+    v403 = v401 - 0.089159
+    v404 = v400*v400 + v403*v403
+    v405 = 0.5*v404 - 0.16724253125
+    v406 = (-0.16670625 if -0.16670625 >= (_m6 := (0.16670625 if 0.16670625 <= v405 else v405)) else _m6)
+    v407 = 0.0277909737890625 - v406*v406
+    v408 = math.sqrt((0.0 if 0.0 >= v407 else v407))
+    t135 = 2.3529411764705883*v408
+    v436 = 2.3529411764705883*v406 + 0.425
+    t136 = v400*v436
+    t137 = -(v403*v436)
+    v437 = 0.089159 - t135
+    v438 = v437 - 0.089159
+    v439 = t136 + v403*v438
+    v440 = t137 + v400*v438
+    v441 = v439*v439 + v440*v440
+    t138 = v441 <= 4.964341263893691e-61
+    t139 = 5.99857533835714*v406
+    t140 = 5.99857533835714*v408
+    v443 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v441 else v441))
+    v444 = (1.0 if t138 else v439*v443)
+    v445 = (0.0 if t138 else v440*v443)
+    t141 = abs(v444) < abs(v445)
+    t142 = abs(v406) < abs(v408)
+    t143 = v406 >= 0.0
+    v446 = v383*v444 + v384*v445
+    v447 = v384*v444 - v383*v445
+    v448 = t139*v446 + t140*v447
+    v449 = t139*v447 - t140*v446
+    t144 = abs(v448) < abs(v449)
+    v476 = t135 + 0.089159
+    v477 = v476 - 0.089159
+    v478 = t136 + v403*v477
+    v479 = t137 + v400*v477
+    v480 = v478*v478 + v479*v479
+    t145 = v480 <= 4.964341263893691e-61
+    v482 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v480 else v480))
+    v483 = (1.0 if t145 else v478*v482)
+    v484 = (0.0 if t145 else v479*v482)
+    t146 = abs(v483) < abs(v484)
+    t147 = -t140
+    v485 = v383*v483 + v384*v484
+    v486 = v384*v483 - v383*v484
+    v487 = t139*v485 - t140*v486
+    v488 = t139*v486 + t140*v485
+    t148 = abs(v487) < abs(v488)
+    t149 = -v362
+    v392 = (1.0 if t126 else t127*v22 + t128*v353 - t129*v351)
+    v393 = (0.0 if t126 else t127*v353 + t129*v19 - t128*v22)
+    v394 = v385*v392 - t130*v393
+    v395 = t130*v392 + v385*v393
+    v396 = (v347*v394 + v348*v395 if t119 else v385)
+    v397 = (t120*v395 - t121*v394 if t119 else v386)
+    t150 = abs(v396) < abs(v397)
+    v399 = (v348 if t119 else v393)
+    v514 = v330 + 0.09465*v399
+    v398 = (v347 if t119 else v392)
+    v515 = 0.09465*v398 + v41
+    v516 = v515 - 0.089159
+    v517 = v514*v514 + v516*v516
+    v518 = 0.5*v517 - 0.16724253125
+    v519 = (-0.16670625 if -0.16670625 >= (_m7 := (0.16670625 if 0.16670625 <= v518 else v518)) else _m7)
+    v520 = 0.0277909737890625 - v519*v519
+    v521 = math.sqrt((0.0 if 0.0 >= v520 else v520))
+    t151 = 2.3529411764705883*v521
+    v541 = 2.3529411764705883*v519 + 0.425
+    t152 = v514*v541
+    t153 = -(v516*v541)
+    v542 = 0.089159 - t151
+    v543 = v542 - 0.089159
+    v544 = t152 + v516*v543
+    v545 = t153 + v514*v543
+    v546 = v544*v544 + v545*v545
+    t154 = v546 <= 4.964341263893691e-61
+    t155 = 5.99857533835714*v519
+    t156 = 5.99857533835714*v521
+    v548 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v546 else v546))
+    v549 = (1.0 if t154 else v544*v548)
+    v550 = (0.0 if t154 else v545*v548)
+    t157 = abs(v549) < abs(v550)
+    t158 = abs(v519) < abs(v521)
+    t159 = v519 >= 0.0
+    v551 = v398*v549 + v399*v550
+    v552 = v399*v549 - v398*v550
+    v553 = t155*v551 + t156*v552
+    v554 = t155*v552 - t156*v551
+    t160 = abs(v553) < abs(v554)
+    v581 = t151 + 0.089159
+    v582 = v581 - 0.089159
+    v583 = t152 + v516*v582
+    v584 = t153 + v514*v582
+    v585 = v583*v583 + v584*v584
+    t161 = v585 <= 4.964341263893691e-61
+    v587 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v585 else v585))
+    v588 = (1.0 if t161 else v583*v587)
+    v589 = (0.0 if t161 else v584*v587)
+    t162 = abs(v588) < abs(v589)
+    t163 = -t156
+    v590 = v398*v588 + v399*v589
+    v591 = v399*v588 - v398*v589
+    v592 = t155*v590 - t156*v591
+    v593 = t155*v591 + t156*v590
+    t164 = abs(v592) < abs(v593)
+    v120 = (1.0 if abs(v116) > 0.16670625001667064 else 0.0)
+    v31 = (1.0 if (v24 > 7.045808160810008e-31) and (1.0000000001*v27 < 0.10915) else 0.0)
+    v74 = (1.0 if abs(v70) > 1.0000000001 else 0.0)
+    v185 = _maximum(_maximum(v120, v31), v74)
+    t165 = v185 + 1.0
+    v233 = (1.0 if abs(v229) > 0.16670625001667064 else 0.0)
+    v290 = _maximum(_maximum(v233, v31), v74)
+    t166 = v290 + 1.0
+    v363 = (1.0 if abs(v359) > 1.0000000001 else 0.0)
+    v409 = (1.0 if abs(v405) > 0.16670625001667064 else 0.0)
+    v474 = _maximum(_maximum(v31, v363), v409)
+    t167 = v474 + 1.0
+    v522 = (1.0 if abs(v518) > 0.16670625001667064 else 0.0)
+    v579 = _maximum(_maximum(v31, v363), v522)
+    t168 = v579 + 1.0
+    v77 = (1.0 if v72 <= 9.999999999999999e-23 else 0.0)
+    t169 = 1.0 - v77
+    v33 = (1.0 if v29 <= 1e-18*v26 else 0.0)
+    t170 = 1.0 - v33
+    v366 = (1.0 if v361 <= 9.999999999999999e-23 else 0.0)
+    t171 = t170*(1.0 - v366)
+    v25 = (1.0 if v24 <= 7.045808160810008e-19 else 0.0)
+    v32 = (1.0 if v29 <= 1e-12*v26 else 0.0)
+    v75 = (1.0 if v72 <= 1e-12 else 0.0)
+    v79 = (1.0 if v78 <= 1e-36 else 0.0)
+    v86 = (1.0 if v85 <= 1e-36 else 0.0)
+    v101 = (1.0 if v100 <= 1e-36 else 0.0)
+    v121 = (1.0 if v118 <= 2.77909737890625e-14 else 0.0)
+    v122 = (1.0 if v118 <= 2.77909737890625e-20 else 0.0)
+    v123 = (v35 if t56 else v36)
+    v124 = (v36 if t56 else v35)
+    v125 = math.atan(v123/v124)
+    v126 = math.copysign(t57, v36)
+    v127 = math.copysign(3.141592653589793, v36)
+    v128 = (v126 if t56 else (0.0 if v35 >= 0.0 else v127))
+    v129 = (-v125 if t56 else v125)
+    v130 = v128 + v129
+    v131 = (v71 if t58 else v73)
+    v132 = (v73 if t58 else v71)
+    v133 = math.atan(v131/v132)
+    v134 = math.copysign(t57, v73)
+    v135 = math.copysign(3.141592653589793, v73)
+    v136 = (v134 if t58 else (0.0 if t59 else v135))
+    v137 = (-v133 if t58 else v133)
+    v138 = v136 + v137
+    v139 = (v92 if t60 else v93)
+    v140 = (v93 if t60 else v92)
+    v141 = math.atan(v139/v140)
+    v142 = math.copysign(t57, v93)
+    v143 = math.copysign(3.141592653589793, v93)
+    v144 = (v142 if t60 else (0.0 if v92 >= 0.0 else v143))
+    v145 = (-v141 if t60 else v141)
+    v146 = v144 + v145
+    v153 = (1.0 if v152 <= 4.964341263893691e-37 else 0.0)
+    v161 = (v155 if t67 else v156)
+    v162 = (v156 if t67 else v155)
+    v163 = math.atan(v161/v162)
+    v164 = math.copysign(t57, v156)
+    v165 = math.copysign(3.141592653589793, v156)
+    v166 = (v164 if t67 else (0.0 if v155 >= 0.0 else v165))
+    v167 = (-v163 if t67 else v163)
+    v168 = v166 + v167
+    v169 = (t65 if t68 else t66)
+    v170 = (t66 if t68 else t65)
+    v171 = math.atan(v169/v170)
+    v172 = math.copysign(t57, t66)
+    v173 = math.copysign(3.141592653589793, t66)
+    v174 = (v172 if t68 else (0.0 if t69 else v173))
+    v175 = (-v171 if t68 else v171)
+    v176 = v174 + v175
+    v177 = (v159 if t70 else v160)
+    v178 = (v160 if t70 else v159)
+    v179 = math.atan(v177/v178)
+    v180 = math.copysign(t57, v160)
+    v181 = math.copysign(3.141592653589793, v160)
+    v182 = (v180 if t70 else (0.0 if v159 >= 0.0 else v181))
+    v183 = (-v179 if t70 else v179)
+    v184 = v182 + v183
+    v186 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v121, v153), v25), v32), v75), v79), v86)
+    v192 = (1.0 if v191 <= 4.964341263893691e-37 else 0.0)
+    v200 = (v194 if t72 else v195)
+    v201 = (v195 if t72 else v194)
+    v202 = math.atan(v200/v201)
+    v203 = math.copysign(t57, v195)
+    v204 = math.copysign(3.141592653589793, v195)
+    v205 = (v203 if t72 else (0.0 if v194 >= 0.0 else v204))
+    v206 = (-v202 if t72 else v202)
+    v207 = v205 + v206
+    v208 = (t65 if t68 else t73)
+    v209 = (t73 if t68 else t65)
+    v210 = math.atan(v208/v209)
+    v211 = math.copysign(t57, t73)
+    v212 = math.copysign(3.141592653589793, t73)
+    v213 = (v211 if t68 else (0.0 if t69 else v212))
+    v214 = (-v210 if t68 else v210)
+    v215 = v213 + v214
+    v216 = (v198 if t74 else v199)
+    v217 = (v199 if t74 else v198)
+    v218 = math.atan(v216/v217)
+    v219 = math.copysign(t57, v199)
+    v220 = math.copysign(3.141592653589793, v199)
+    v221 = (v219 if t74 else (0.0 if v198 >= 0.0 else v220))
+    v222 = (-v218 if t74 else v218)
+    v223 = v221 + v222
+    v224 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v121, v192), v25), v32), v75), v79), v86)
+    v234 = (1.0 if v231 <= 2.77909737890625e-14 else 0.0)
+    v235 = (1.0 if v231 <= 2.77909737890625e-20 else 0.0)
+    v236 = (v71 if t58 else t75)
+    v237 = (t75 if t58 else v71)
+    v238 = math.atan(v236/v237)
+    v239 = math.copysign(t57, t75)
+    v240 = math.copysign(3.141592653589793, t75)
+    v241 = (v239 if t58 else (0.0 if t59 else v240))
+    v242 = (-v238 if t58 else v238)
+    v243 = v241 + v242
+    v244 = (v107 if t76 else v108)
+    v245 = (v108 if t76 else v107)
+    v246 = math.atan(v244/v245)
+    v247 = math.copysign(t57, v108)
+    v248 = math.copysign(3.141592653589793, v108)
+    v249 = (v247 if t76 else (0.0 if v107 >= 0.0 else v248))
+    v250 = (-v246 if t76 else v246)
+    v251 = v249 + v250
+    v258 = (1.0 if v257 <= 4.964341263893691e-37 else 0.0)
+    v266 = (v260 if t83 else v261)
+    v267 = (v261 if t83 else v260)
+    v268 = math.atan(v266/v267)
+    v269 = math.copysign(t57, v261)
+    v270 = math.copysign(3.141592653589793, v261)
+    v271 = (v269 if t83 else (0.0 if v260 >= 0.0 else v270))
+    v272 = (-v268 if t83 else v268)
+    v273 = v271 + v272
+    v274 = (t81 if t84 else t82)
+    v275 = (t82 if t84 else t81)
+    v276 = math.atan(v274/v275)
+    v277 = math.copysign(t57, t82)
+    v278 = math.copysign(3.141592653589793, t82)
+    v279 = (v277 if t84 else (0.0 if t85 else v278))
+    v280 = (-v276 if t84 else v276)
+    v281 = v279 + v280
+    v282 = (v264 if t86 else v265)
+    v283 = (v265 if t86 else v264)
+    v284 = math.atan(v282/v283)
+    v285 = math.copysign(t57, v265)
+    v286 = math.copysign(3.141592653589793, v265)
+    v287 = (v285 if t86 else (0.0 if v264 >= 0.0 else v286))
+    v288 = (-v284 if t86 else v284)
+    v289 = v287 + v288
+    v291 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v101, v234), v25), v258), v32), v75), v79)
+    v297 = (1.0 if v296 <= 4.964341263893691e-37 else 0.0)
+    v305 = (v299 if t88 else v300)
+    v306 = (v300 if t88 else v299)
+    v307 = math.atan(v305/v306)
+    v308 = math.copysign(t57, v300)
+    v309 = math.copysign(3.141592653589793, v300)
+    v310 = (v308 if t88 else (0.0 if v299 >= 0.0 else v309))
+    v311 = (-v307 if t88 else v307)
+    v312 = v310 + v311
+    v313 = (t81 if t84 else t89)
+    v314 = (t89 if t84 else t81)
+    v315 = math.atan(v313/v314)
+    v316 = math.copysign(t57, t89)
+    v317 = math.copysign(3.141592653589793, t89)
+    v318 = (v316 if t84 else (0.0 if t85 else v317))
+    v319 = (-v315 if t84 else v315)
+    v320 = v318 + v319
+    v321 = (v303 if t90 else v304)
+    v322 = (v304 if t90 else v303)
+    v323 = math.atan(v321/v322)
+    v324 = math.copysign(t57, v304)
+    v325 = math.copysign(3.141592653589793, v304)
+    v326 = (v324 if t90 else (0.0 if v303 >= 0.0 else v325))
+    v327 = (-v323 if t90 else v323)
+    v328 = v326 + v327
+    v329 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v101, v234), v25), v297), v32), v75), v79)
+    v364 = (1.0 if v361 <= 1e-12 else 0.0)
+    v368 = (1.0 if v367 <= 1e-36 else 0.0)
+    v375 = (1.0 if v374 <= 1e-36 else 0.0)
+    v390 = (1.0 if v389 <= 1e-36 else 0.0)
+    v410 = (1.0 if v407 <= 2.77909737890625e-14 else 0.0)
+    v411 = (1.0 if v407 <= 2.77909737890625e-20 else 0.0)
+    v412 = (v37 if t131 else v38)
+    v413 = (v38 if t131 else v37)
+    v414 = math.atan(v412/v413)
+    v415 = math.copysign(t57, v38)
+    v416 = math.copysign(3.141592653589793, v38)
+    v417 = (v415 if t131 else (0.0 if v37 >= 0.0 else v416))
+    v418 = (-v414 if t131 else v414)
+    v419 = v417 + v418
+    v420 = (v360 if t132 else v362)
+    v421 = (v362 if t132 else v360)
+    v422 = math.atan(v420/v421)
+    v423 = math.copysign(t57, v362)
+    v424 = math.copysign(3.141592653589793, v362)
+    v425 = (v423 if t132 else (0.0 if t133 else v424))
+    v426 = (-v422 if t132 else v422)
+    v427 = v425 + v426
+    v428 = (v381 if t134 else v382)
+    v429 = (v382 if t134 else v381)
+    v430 = math.atan(v428/v429)
+    v431 = math.copysign(t57, v382)
+    v432 = math.copysign(3.141592653589793, v382)
+    v433 = (v431 if t134 else (0.0 if v381 >= 0.0 else v432))
+    v434 = (-v430 if t134 else v430)
+    v435 = v433 + v434
+    v442 = (1.0 if v441 <= 4.964341263893691e-37 else 0.0)
+    v450 = (v444 if t141 else v445)
+    v451 = (v445 if t141 else v444)
+    v452 = math.atan(v450/v451)
+    v453 = math.copysign(t57, v445)
+    v454 = math.copysign(3.141592653589793, v445)
+    v455 = (v453 if t141 else (0.0 if v444 >= 0.0 else v454))
+    v456 = (-v452 if t141 else v452)
+    v457 = v455 + v456
+    v458 = (t139 if t142 else t140)
+    v459 = (t140 if t142 else t139)
+    v460 = math.atan(v458/v459)
+    v461 = math.copysign(t57, t140)
+    v462 = math.copysign(3.141592653589793, t140)
+    v463 = (v461 if t142 else (0.0 if t143 else v462))
+    v464 = (-v460 if t142 else v460)
+    v465 = v463 + v464
+    v466 = (v448 if t144 else v449)
+    v467 = (v449 if t144 else v448)
+    v468 = math.atan(v466/v467)
+    v469 = math.copysign(t57, v449)
+    v470 = math.copysign(3.141592653589793, v449)
+    v471 = (v469 if t144 else (0.0 if v448 >= 0.0 else v470))
+    v472 = (-v468 if t144 else v468)
+    v473 = v471 + v472
+    v475 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v25, v32), v364), v368), v375), v410), v442)
+    v481 = (1.0 if v480 <= 4.964341263893691e-37 else 0.0)
+    v489 = (v483 if t146 else v484)
+    v490 = (v484 if t146 else v483)
+    v491 = math.atan(v489/v490)
+    v492 = math.copysign(t57, v484)
+    v493 = math.copysign(3.141592653589793, v484)
+    v494 = (v492 if t146 else (0.0 if v483 >= 0.0 else v493))
+    v495 = (-v491 if t146 else v491)
+    v496 = v494 + v495
+    v497 = (t139 if t142 else t147)
+    v498 = (t147 if t142 else t139)
+    v499 = math.atan(v497/v498)
+    v500 = math.copysign(t57, t147)
+    v501 = math.copysign(3.141592653589793, t147)
+    v502 = (v500 if t142 else (0.0 if t143 else v501))
+    v503 = (-v499 if t142 else v499)
+    v504 = v502 + v503
+    v505 = (v487 if t148 else v488)
+    v506 = (v488 if t148 else v487)
+    v507 = math.atan(v505/v506)
+    v508 = math.copysign(t57, v488)
+    v509 = math.copysign(3.141592653589793, v488)
+    v510 = (v508 if t148 else (0.0 if v487 >= 0.0 else v509))
+    v511 = (-v507 if t148 else v507)
+    v512 = v510 + v511
+    v513 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v25, v32), v364), v368), v375), v410), v481)
+    v523 = (1.0 if v520 <= 2.77909737890625e-14 else 0.0)
+    v524 = (1.0 if v520 <= 2.77909737890625e-20 else 0.0)
+    v525 = (v360 if t132 else t149)
+    v526 = (t149 if t132 else v360)
+    v527 = math.atan(v525/v526)
+    v528 = math.copysign(t57, t149)
+    v529 = math.copysign(3.141592653589793, t149)
+    v530 = (v528 if t132 else (0.0 if t133 else v529))
+    v531 = (-v527 if t132 else v527)
+    v532 = v530 + v531
+    v533 = (v396 if t150 else v397)
+    v534 = (v397 if t150 else v396)
+    v535 = math.atan(v533/v534)
+    v536 = math.copysign(t57, v397)
+    v537 = math.copysign(3.141592653589793, v397)
+    v538 = (v536 if t150 else (0.0 if v396 >= 0.0 else v537))
+    v539 = (-v535 if t150 else v535)
+    v540 = v538 + v539
+    v547 = (1.0 if v546 <= 4.964341263893691e-37 else 0.0)
+    v555 = (v549 if t157 else v550)
+    v556 = (v550 if t157 else v549)
+    v557 = math.atan(v555/v556)
+    v558 = math.copysign(t57, v550)
+    v559 = math.copysign(3.141592653589793, v550)
+    v560 = (v558 if t157 else (0.0 if v549 >= 0.0 else v559))
+    v561 = (-v557 if t157 else v557)
+    v562 = v560 + v561
+    v563 = (t155 if t158 else t156)
+    v564 = (t156 if t158 else t155)
+    v565 = math.atan(v563/v564)
+    v566 = math.copysign(t57, t156)
+    v567 = math.copysign(3.141592653589793, t156)
+    v568 = (v566 if t158 else (0.0 if t159 else v567))
+    v569 = (-v565 if t158 else v565)
+    v570 = v568 + v569
+    v571 = (v553 if t160 else v554)
+    v572 = (v554 if t160 else v553)
+    v573 = math.atan(v571/v572)
+    v574 = math.copysign(t57, v554)
+    v575 = math.copysign(3.141592653589793, v554)
+    v576 = (v574 if t160 else (0.0 if v553 >= 0.0 else v575))
+    v577 = (-v573 if t160 else v573)
+    v578 = v576 + v577
+    v580 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v25, v32), v364), v368), v390), v523), v547)
+    v586 = (1.0 if v585 <= 4.964341263893691e-37 else 0.0)
+    v594 = (v588 if t162 else v589)
+    v595 = (v589 if t162 else v588)
+    v596 = math.atan(v594/v595)
+    v597 = math.copysign(t57, v589)
+    v598 = math.copysign(3.141592653589793, v589)
+    v599 = (v597 if t162 else (0.0 if v588 >= 0.0 else v598))
+    v600 = (-v596 if t162 else v596)
+    v601 = v599 + v600
+    v602 = (t155 if t158 else t163)
+    v603 = (t163 if t158 else t155)
+    v604 = math.atan(v602/v603)
+    v605 = math.copysign(t57, t163)
+    v606 = math.copysign(3.141592653589793, t163)
+    v607 = (v605 if t158 else (0.0 if t159 else v606))
+    v608 = (-v604 if t158 else v604)
+    v609 = v607 + v608
+    v610 = (v592 if t164 else v593)
+    v611 = (v593 if t164 else v592)
+    v612 = math.atan(v610/v611)
+    v613 = math.copysign(t57, v593)
+    v614 = math.copysign(3.141592653589793, v593)
+    v615 = (v613 if t164 else (0.0 if v592 >= 0.0 else v614))
+    v616 = (-v612 if t164 else v612)
+    v617 = v615 + v616
+    v618 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v25, v32), v364), v368), v390), v523), v586)
+    return [
+        v130,
+        v168,
+        v176,
+        v184,
+        v138,
+        v146,
+        v130,
+        v207,
+        v215,
+        v223,
+        v138,
+        v146,
+        v130,
+        v273,
+        v281,
+        v289,
+        v243,
+        v251,
+        v130,
+        v312,
+        v320,
+        v328,
+        v243,
+        v251,
+        v419,
+        v457,
+        v465,
+        v473,
+        v427,
+        v435,
+        v419,
+        v496,
+        v504,
+        v512,
+        v427,
+        v435,
+        v419,
+        v562,
+        v570,
+        v578,
+        v532,
+        v540,
+        v419,
+        v601,
+        v609,
+        v617,
+        v532,
+        v540,
+        t165 + 4.0*v186,
+        t165 + 4.0*v224,
+        t166 + 4.0*v291,
+        t166 + 4.0*v329,
+        t167 + 4.0*v475,
+        t167 + 4.0*v513,
+        t168 + 4.0*v580,
+        t168 + 4.0*v618,
+        1.0,
+        1.0 - v122,
+        t169,
+        t169*(1.0 - v235),
+        t170,
+        t170*(1.0 - v411),
+        t171,
+        t171*(1.0 - v524),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
+    ]
+
+
+# ops: mul=639 add=382 neg=66 div=68 sqrt=44 trig=34 (atan=34) cmp=371
+def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, quaternion formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qw*qw
+    t1 = qx*qx
+    t2 = qy*qy
+    t3 = qz*qz
+    v0 = t0 + t1 + t2 + t3
+    v1 = 1.0/(0.5 if 0.5 >= v0 else v0)
+    t4 = qw*v1
+    t5 = 0.1646*qy
+    t6 = qx*v1
+    t7 = qz*t6
+    t8 = 3.519587521736605e-17*t4
+    t9 = t1*v1
+    t10 = t3*v1
+    t11 = t0*v1
+    t12 = t2*v1
+    t13 = qz*v1
+    t14 = qx*t4
+    t15 = qy + qy
+    t16 = t15*t4
+    t17 = 4.2765340482826304e-16*qy
+    t18 = qz*t4
+    t19 = t9 - t10
+    v2 = 3.519587521736605e-17*qx*qy*v1 - qz*t8 - t4*t5 - 0.1646*t7
+    v5 = px + v2
+    v3 = 1.7597937608683025e-17*t11 + 1.7597937608683025e-17*t12 + 0.1646*t14 - 1.7597937608683025e-17*t10 - t13*t5 - 1.7597937608683025e-17*t9
+    v6 = py + v3
+    v15 = v5*v5 + v6*v6
+    t20 = v15 <= 7.045808160810008e-31
+    v17 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v15 else v15)
+    v25 = 1.0/v17
+    t21 = v25*v6
+    v18 = math.sqrt(v17)
+    v19 = _maximum(-v18, (0.10915 if 0.10915 <= v18 else v18))
+    t22 = t21*v19
+    t23 = v25*v5
+    v20 = v17 - v19*v19
+    v21 = math.sqrt((0.0 if 0.0 >= v20 else v20))
+    t24 = t23*v21
+    t25 = t23*v19
+    t26 = t21*v21
+    v26 = (1.0 if t20 else t22 + t24)
+    t27 = abs(v26)
+    v27 = (0.0 if t20 else t26 - t25)
+    v30 = math.sqrt(0.5*t27 + 0.5)
+    t28 = 0.5*v27/v30
+    t29 = v26 >= 0.0
+    v31 = -t28
+    v33 = (v31 if t29 else v30)
+    t30 = v33*v33
+    v32 = (v30 if t29 else v31)
+    t31 = v32*v32
+    t32 = v6 + v6
+    t33 = v32*v33
+    v34 = t31*v5 - t30*v5 - t32*t33
+    t35 = v34*v34
+    v4 = qx*t8 + 3.519587521736605e-17*qy*t13 + 0.0823*t12 + 0.0823*t9 - 0.0823*t10 - 0.0823*t11
+    v7 = pz + v4
+    v36 = t30*v7 + t31*v7 - 0.089159*t30 - 0.089159*t31
+    v37 = v36 + 0.089159
+    v41 = 0.00843889935 - 0.09465*v37
+    v43 = 0.0089586225*t35 + v41*v41
+    t36 = v43 <= 7.045808160810008e-31
+    v45 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v43 else v43)
+    v53 = 1.0/v45
+    t37 = v41*v53
+    t38 = 0.09465*v34*v53
+    v38 = t35 + v37*v37 + 0.007949327281 - 0.178318*v37
+    v39 = math.sqrt(v38)
+    v40 = _minimum(v39 + 0.09465, (0.425 if 0.425 >= (_m0 := abs(v39 - 0.09465)) else _m0))
+    v42 = 0.5*v38 + 0.00447931125 - 0.5*v40*v40
+    v46 = math.sqrt(v45)
+    v47 = _maximum(-v46, _minimum(v42, v46))
+    v48 = v45 - v47*v47
+    v49 = math.sqrt((0.0 if 0.0 >= v48 else v48))
+    t39 = t38*v49
+    t40 = t37*v49
+    t41 = t38*v47
+    v59 = (v30 if t29 else t28)
+    t42 = v59*v59
+    v60 = (t28 if t29 else v30)
+    t43 = v60*v60
+    v9 = 2.0*qy*qz*v1 + 2.1382670241413152e-16*t1*v1 + 2.1382670241413152e-16*t3*v1 - 2.1382670241413152e-16*t11 - 2.1382670241413152e-16*t12 - (t14 + t14)
+    t44 = v9 + v9
+    t45 = v59*v60
+    t46 = t45 + t45
+    v8 = t16 + 4.2765340482826304e-16*t18 + (t7 + t7) - t17*t6
+    v61 = t42*v8 + t44*t45 - t43*v8
+    v13 = 2.0*qx*qz*v1 - t16
+    v66 = t42*v13 + t43*v13
+    t47 = v61*v66
+    t48 = v61*v61
+    v10 = t0*v1 - t12 - t13*t17 - 4.2765340482826304e-16*t14 - t19
+    v63 = t42*v10 + t43*v10
+    t49 = v63*v63
+    v62 = t42*v9 - t43*v9 - t46*v8
+    v70 = 1.0/math.sqrt(t48 + t49 + v62*v62)
+    t50 = v70*v70
+    v71 = v62*v70
+    v72 = (-1.0 if -1.0 >= (_m1 := (1.0 if 1.0 <= v71 else v71)) else _m1)
+    t51 = abs(v72)
+    v73 = t48*t50 + t49*t50
+    v74 = math.sqrt((0.0 if 0.0 >= v73 else v73))
+    v79 = math.sqrt(0.5*t51 + 0.5)
+    t52 = 0.5*v74/v79
+    t53 = v72 >= 0.0
+    v81 = (v79 if t53 else t52)
+    t54 = v81*v81
+    v82 = (t52 if t53 else v79)
+    t55 = v82*v82
+    t56 = t54 - t55
+    v11 = t11 + t19 - t12
+    v12 = t15*t6 + (t18 + t18)
+    v65 = t42*v12 - t43*v12 - t46*v11
+    t57 = v65*v65
+    v84 = 2.0*v81*v82
+    t58 = v84*v84
+    v64 = t42*v11 + t46*v12 - t43*v11
+    v68 = v63*v64 - t47
+    t59 = v68*v68
+    v86 = t57*t58 + t58*t59
+    t60 = v86 <= 1e-60
+    v88 = 1.0/math.sqrt((1e-60 if 1e-60 >= v86 else v86))
+    t61 = v84*v88
+    t62 = v64*v64
+    v83 = -t56
+    v89 = (1.0 if t60 else t61*v65)
+    v92 = v83*v89
+    t63 = v92*v92
+    v85 = t54 + t55
+    v90 = (0.0 if t60 else -(t61*v68))
+    v94 = v85*v90
+    t64 = v94*v94
+    t65 = v66*v66
+    t66 = v63*v64
+    t67 = v84 + v84
+    t68 = t67*v94
+    t69 = t67*v92
+    t70 = v61*v64
+    t71 = v63*v66
+    v95 = t47*t68 + t48*t58 + t49*t58 + t62*t63 + t62*t64 + t63*t65 + t64*t65 + t69*t70 + t69*t71 - t66*t68
+    t72 = v95 <= 1e-60
+    v97 = 1.0/math.sqrt((1e-60 if 1e-60 >= v95 else v95))
+    t73 = v84*v97
+    t74 = v66*v97
+    t75 = t56*v90
+    t76 = v86 <= 1e-44
+    v106 = -t52
+    v107 = (v79 if t53 else v106)
+    t77 = v107*v107
+    v108 = (v106 if t53 else v79)
+    t78 = v108*v108
+    t79 = t77 - t78
+    v110 = 2.0*v107*v108
+    t80 = v110*v110
+    v112 = t57*t80 + t59*t80
+    t81 = v112 <= 1e-60
+    v114 = 1.0/math.sqrt((1e-60 if 1e-60 >= v112 else v112))
+    t82 = v110*v114
+    v109 = -t79
+    v115 = (1.0 if t81 else t82*v65)
+    v118 = v109*v115
+    t83 = v118*v118
+    v111 = t77 + t78
+    v116 = (0.0 if t81 else -(t82*v68))
+    v120 = v111*v116
+    t84 = v120*v120
+    t85 = v110 + v110
+    t86 = t85*v120
+    t87 = t85*v118
+    v121 = t47*t86 + t48*t80 + t49*t80 + t62*t83 + t62*t84 + t65*t83 + t65*t84 + t70*t87 + t71*t87 - t66*t86
+    t88 = v121 <= 1e-60
+    v123 = 1.0/math.sqrt((1e-60 if 1e-60 >= v121 else v121))
+    t89 = v110*v123
+    t90 = v123*v66
+    t91 = t79*v116
+    t92 = v112 <= 1e-44
+    v54 = (1.0 if t36 else t37*v47 + t39)
+    v98 = (1.0 if t72 else t73*v61 + t74*v94 + v64*v92*v97)
+    v104 = (v54 if t76 else v98)
+    t93 = v104 >= 0.0
+    t94 = -v34
+    t95 = -v37
+    t96 = t27 < abs(v27)
+    t97 = 1.5707963267948966
+    t98 = t51 < abs(v74)
+    v99 = (0.0 if t72 else v64*v94*v97 - t73*v63 - t74*v92)
+    v100 = v89*v98 - t75*v99
+    v101 = t75*v98 + v89*v99
+    v55 = (0.0 if t36 else t40 - t41)
+    v102 = (v100*v54 + v101*v55 if t76 else v89)
+    v103 = (t56*v101*v54 - t56*v100*v55 if t76 else v90)
+    t99 = abs(v102) < abs(v103)
+    v132 = math.sqrt(0.5*abs(v104) + 0.5)
+    v105 = (v55 if t76 else v99)
+    v133 = 0.5*v105/v132
+    v134 = (v132 if t93 else v133)
+    v135 = (v133 if t93 else v132)
+    v136 = -0.1893*v134*v135
+    v138 = -t94 - v136
+    v137 = 0.09465*v135*v135 - 0.09465*v134*v134
+    v139 = -t95 - v137
+    v141 = v139 - 0.089159
+    v142 = v138*v138 + v141*v141
+    v143 = 0.5*v142 - 0.16724253125
+    v144 = (-0.16670625 if -0.16670625 >= (_m2 := (0.16670625 if 0.16670625 <= v143 else v143)) else _m2)
+    t100 = abs(v144)
+    v145 = 0.0277909737890625 - v144*v144
+    v146 = math.sqrt((0.0 if 0.0 >= v145 else v145))
+    v174 = math.sqrt(2.99928766917857*t100 + 0.5)
+    t101 = 2.99928766917857*v146/v174
+    t102 = v144 >= 0.0
+    v177 = (t101 if t102 else v174)
+    t103 = v177*v177
+    v176 = (v174 if t102 else t101)
+    t104 = v176*v176
+    v178 = 0.39225*t104 - 0.39225*t103
+    v181 = v178 + 0.425
+    v180 = -0.7845*v176*v177
+    v183 = v180 + 0.089159
+    v185 = v183 - 0.089159
+    v186 = v138*v181 + v141*v185
+    v187 = v138*v185 - v141*v181
+    v188 = v186*v186 + v187*v187
+    t105 = v188 <= 4.964341263893691e-61
+    t106 = 5.99857533835714*v144
+    t107 = 5.99857533835714*v146
+    v190 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v188 else v188))
+    v191 = (1.0 if t105 else v186*v190)
+    v192 = (0.0 if t105 else v187*v190)
+    t108 = abs(v191) < abs(v192)
+    t109 = t100 < abs(v146)
+    v193 = v104*v191 + v105*v192
+    v194 = v105*v191 - v104*v192
+    v195 = t106*v193 + t107*v194
+    v196 = t106*v194 - t107*v193
+    t110 = abs(v195) < abs(v196)
+    v223 = -t101
+    v225 = (v223 if t102 else v174)
+    t111 = v225*v225
+    v224 = (v174 if t102 else v223)
+    t112 = v224*v224
+    v226 = 0.39225*t112 - 0.39225*t111
+    v229 = v226 + 0.425
+    v228 = -0.7845*v224*v225
+    v231 = v228 + 0.089159
+    v233 = v231 - 0.089159
+    v234 = v138*v229 + v141*v233
+    v235 = v138*v233 - v141*v229
+    v236 = v234*v234 + v235*v235
+    t113 = v236 <= 4.964341263893691e-61
+    v238 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v236 else v236))
+    v239 = (1.0 if t113 else v234*v238)
+    v240 = (0.0 if t113 else v235*v238)
+    t114 = abs(v239) < abs(v240)
+    t115 = -t107
+    v241 = v104*v239 + v105*v240
+    v242 = v105*v239 - v104*v240
+    v243 = t106*v241 - t107*v242
+    v244 = t106*v242 + t107*v241
+    t116 = abs(v243) < abs(v244)
+    v124 = (1.0 if t88 else t89*v61 + t90*v120 + v118*v123*v64)
+    v130 = (v54 if t92 else v124)
+    t117 = v130 >= 0.0
+    t118 = -v74
+    v125 = (0.0 if t88 else v120*v123*v64 - t89*v63 - t90*v118)
+    v126 = v115*v124 - t91*v125
+    v127 = t91*v124 + v115*v125
+    v128 = (v126*v54 + v127*v55 if t92 else v115)
+    v129 = (t79*v127*v54 - t79*v126*v55 if t92 else v116)
+    t119 = abs(v128) < abs(v129)
+    v270 = math.sqrt(0.5*abs(v130) + 0.5)
+    v131 = (v55 if t92 else v125)
+    v271 = 0.5*v131/v270
+    v272 = (v270 if t117 else v271)
+    v273 = (v271 if t117 else v270)
+    v274 = -0.1893*v272*v273
+    v276 = -t94 - v274
+    v275 = 0.09465*v273*v273 - 0.09465*v272*v272
+    v277 = -t95 - v275
+    v278 = v277 - 0.089159
+    v279 = v276*v276 + v278*v278
+    v280 = 0.5*v279 - 0.16724253125
+    v281 = (-0.16670625 if -0.16670625 >= (_m3 := (0.16670625 if 0.16670625 <= v280 else v280)) else _m3)
+    t120 = abs(v281)
+    v282 = 0.0277909737890625 - v281*v281
+    v283 = math.sqrt((0.0 if 0.0 >= v282 else v282))
+    v303 = math.sqrt(2.99928766917857*t120 + 0.5)
+    t121 = 2.99928766917857*v283/v303
+    t122 = v281 >= 0.0
+    v306 = (t121 if t122 else v303)
+    t123 = v306*v306
+    v305 = (v303 if t122 else t121)
+    t124 = v305*v305
+    v307 = 0.39225*t124 - 0.39225*t123
+    v310 = v307 + 0.425
+    v309 = -0.7845*v305*v306
+    v312 = v309 + 0.089159
+    v314 = v312 - 0.089159
+    v315 = v276*v310 + v278*v314
+    v316 = v276*v314 - v278*v310
+    v317 = v315*v315 + v316*v316
+    t125 = v317 <= 4.964341263893691e-61
+    t126 = 5.99857533835714*v281
+    t127 = 5.99857533835714*v283
+    v319 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v317 else v317))
+    v320 = (1.0 if t125 else v315*v319)
+    v321 = (0.0 if t125 else v316*v319)
+    t128 = abs(v320) < abs(v321)
+    t129 = t120 < abs(v283)
+    v322 = v130*v320 + v131*v321
+    v323 = v131*v320 - v130*v321
+    v324 = t126*v322 + t127*v323
+    v325 = t126*v323 - t127*v322
+    t130 = abs(v324) < abs(v325)
+    v352 = -t121
+    v354 = (v352 if t122 else v303)
+    t131 = v354*v354
+    v353 = (v303 if t122 else v352)
+    t132 = v353*v353
+    v355 = 0.39225*t132 - 0.39225*t131
+    v358 = v355 + 0.425
+    v357 = -0.7845*v353*v354
+    v360 = v357 + 0.089159
+    v362 = v360 - 0.089159
+    v363 = v276*v358 + v278*v362
+    v364 = v276*v362 - v278*v358
+    v365 = v363*v363 + v364*v364
+    t133 = v365 <= 4.964341263893691e-61
+    v367 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v365 else v365))
+    v368 = (1.0 if t133 else v363*v367)
+    v369 = (0.0 if t133 else v364*v367)
+    t134 = abs(v368) < abs(v369)
+    t135 = -t127
+    v370 = v130*v368 + v131*v369
+    v371 = v131*v368 - v130*v369
+    v372 = t126*v370 - t127*v371
+    v373 = t126*v371 + t127*v370
+    t136 = abs(v372) < abs(v373)
+    v28 = (1.0 if t20 else t22 - t24)
+    t137 = abs(v28)
+    v29 = (0.0 if t20 else -t25 - t26)
+    v399 = math.sqrt(0.5*t137 + 0.5)
+    t138 = 0.5*v29/v399
+    t139 = v28 >= 0.0
+    v400 = -t138
+    v402 = (v400 if t139 else v399)
+    t140 = v402*v402
+    v401 = (v399 if t139 else v400)
+    t141 = v401*v401
+    t142 = v401*v402
+    v403 = t141*v5 - t140*v5 - t142*t32
+    t143 = v403*v403
+    v405 = t140*v7 + t141*v7 - 0.089159*t140 - 0.089159*t141
+    v406 = v405 + 0.089159
+    v410 = 0.00843889935 - 0.09465*v406
+    v412 = 0.0089586225*t143 + v410*v410
+    t144 = v412 <= 7.045808160810008e-31
+    v414 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v412 else v412)
+    v422 = 1.0/v414
+    t145 = v410*v422
+    t146 = 0.09465*v403*v422
+    v407 = t143 + v406*v406 + 0.007949327281 - 0.178318*v406
+    v408 = math.sqrt(v407)
+    v409 = _minimum(v408 + 0.09465, (0.425 if 0.425 >= (_m4 := abs(v408 - 0.09465)) else _m4))
+    v411 = 0.5*v407 + 0.00447931125 - 0.5*v409*v409
+    v415 = math.sqrt(v414)
+    v416 = _maximum(-v415, _minimum(v411, v415))
+    v417 = v414 - v416*v416
+    v418 = math.sqrt((0.0 if 0.0 >= v417 else v417))
+    t147 = t146*v418
+    t148 = t145*v418
+    t149 = t146*v416
+    v428 = (v399 if t139 else t138)
+    t150 = v428*v428
+    v429 = (t138 if t139 else v399)
+    t151 = v429*v429
+    t152 = v428*v429
+    t153 = t152 + t152
+    v430 = t150*v8 + t152*t44 - t151*v8
+    v435 = t150*v13 + t151*v13
+    t154 = v430*v435
+    t155 = v430*v430
+    v432 = t150*v10 + t151*v10
+    t156 = v432*v432
+    v431 = t150*v9 - t151*v9 - t153*v8
+    v439 = 1.0/math.sqrt(t155 + t156 + v431*v431)
+    t157 = v439*v439
+    v440 = v431*v439
+    v441 = (-1.0 if -1.0 >= (_m5 := (1.0 if 1.0 <= v440 else v440)) else _m5)
+    t158 = abs(v441)
+    v442 = t155*t157 + t156*t157
+    v443 = math.sqrt((0.0 if 0.0 >= v442 else v442))
+    v448 = math.sqrt(0.5*t158 + 0.5)
+    t159 = 0.5*v443/v448
+    t160 = v441 >= 0.0
+    v450 = (v448 if t160 else t159)
+    t161 = v450*v450
+    v451 = (t159 if t160 else v448)
+    t162 = v451*v451
+    t163 = t161 - t162
+    v434 = t150*v12 - t151*v12 - t153*v11
+    t164 = v434*v434
+    v453 = 2.0*v450*v451
+    t165 = v453*v453
+    v433 = t150*v11 + t153*v12 - t151*v11
+    v437 = v432*v433 - t154
+    t166 = v437*v437
+    v455 = t164*t165 + t165*t166
+    t167 = v455 <= 1e-60
+    v457 = 1.0/math.sqrt((1e-60 if 1e-60 >= v455 else v455))
+    t168 = v453*v457
+    t169 = v433*v433
+    v452 = -t163
+    v458 = (1.0 if t167 else t168*v434)
+    v461 = v452*v458
+    t170 = v461*v461
+    v454 = t161 + t162
+    v459 = (0.0 if t167 else -(t168*v437))
+    v463 = v454*v459
+    t171 = v463*v463
+    t172 = v435*v435
+    t173 = v432*v433
+    t174 = v453 + v453
+    t175 = t174*v463
+    t176 = t174*v461
+    t177 = v430*v433
+    t178 = v432*v435
+    v464 = t154*t175 + t155*t165 + t156*t165 + t169*t170 + t169*t171 + t170*t172 + t171*t172 + t176*t177 + t176*t178 - t173*t175
+    t179 = v464 <= 1e-60
+    v466 = 1.0/math.sqrt((1e-60 if 1e-60 >= v464 else v464))
+    t180 = v453*v466
+    t181 = v435*v466
+    t182 = t163*v459
+    t183 = v455 <= 1e-44
+    v475 = -t159
+    v476 = (v448 if t160 else v475)
+    t184 = v476*v476
+    v477 = (v475 if t160 else v448)
+    t185 = v477*v477
+    t186 = t184 - t185
+    v479 = 2.0*v476*v477
+    t187 = v479*v479
+    v481 = t164*t187 + t166*t187
+    t188 = v481 <= 1e-60
+    v483 = 1.0/math.sqrt((1e-60 if 1e-60 >= v481 else v481))
+    t189 = v479*v483
+    v478 = -t186
+    v484 = (1.0 if t188 else t189*v434)
+    v487 = v478*v484
+    t190 = v487*v487
+    v480 = t184 + t185
+    v485 = (0.0 if t188 else -(t189*v437))
+    v489 = v480*v485
+    t191 = v489*v489
+    t192 = v479 + v479
+    t193 = t192*v489
+    t194 = t192*v487
+    v490 = t154*t193 + t155*t187 + t156*t187 + t169*t190 + t169*t191 + t172*t190 + t172*t191 + t177*t194 + t178*t194 - t173*t193
+    t195 = v490 <= 1e-60
+    v492 = 1.0/math.sqrt((1e-60 if 1e-60 >= v490 else v490))
+    t196 = v479*v492
+    t197 = v435*v492
+    t198 = t186*v485
+    t199 = v481 <= 1e-44
+    v423 = (1.0 if t144 else t145*v416 + t147)
+    v467 = (1.0 if t179 else t180*v430 + t181*v463 + v433*v461*v466)
+    v473 = (v423 if t183 else v467)
+    t200 = v473 >= 0.0
+    t201 = t137 < abs(v29)
+    t202 = t158 < abs(v443)
+    v424 = (0.0 if t144 else t148 - t149)
+    v468 = (0.0 if t179 else v433*v463*v466 - t180*v432 - t181*v461)
+    v469 = v458*v467 - t182*v468
+    v470 = t182*v467 + v458*v468
+    v471 = (v423*v469 + v424*v470 if t183 else v458)
+    v472 = (t163*v423*v470 - t163*v424*v469 if t183 else v459)
+    t203 = abs(v471) < abs(v472)
+    v501 = math.sqrt(0.5*abs(v473) + 0.5)
+    v474 = (v424 if t183 else v468)
+    v502 = 0.5*v474/v501
+    v503 = (v501 if t200 else v502)
+    v504 = (v502 if t200 else v501)
+    v505 = -0.1893*v503*v504
+    v507 = v403 - v505
+    v506 = 0.09465*v504*v504 - 0.09465*v503*v503
+    v508 = v406 - v506
+    v510 = v508 - 0.089159
+    v511 = v507*v507 + v510*v510
+    v512 = 0.5*v511 - 0.16724253125
+    v513 = (-0.16670625 if -0.16670625 >= (_m6 := (0.16670625 if 0.16670625 <= v512 else v512)) else _m6)
+    t204 = abs(v513)
+    v514 = 0.0277909737890625 - v513*v513
+    v515 = math.sqrt((0.0 if 0.0 >= v514 else v514))
+    v543 = math.sqrt(2.99928766917857*t204 + 0.5)
+    t205 = 2.99928766917857*v515/v543
+    t206 = v513 >= 0.0
+    v546 = (t205 if t206 else v543)
+    t207 = v546*v546
+    v545 = (v543 if t206 else t205)
+    t208 = v545*v545
+    v547 = 0.39225*t208 - 0.39225*t207
+    v550 = v547 + 0.425
+    v549 = -0.7845*v545*v546
+    v552 = v549 + 0.089159
+    v554 = v552 - 0.089159
+    v555 = v507*v550 + v510*v554
+    v556 = v507*v554 - v510*v550
+    v557 = v555*v555 + v556*v556
+    t209 = v557 <= 4.964341263893691e-61
+    t210 = 5.99857533835714*v513
+    t211 = 5.99857533835714*v515
+    v559 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v557 else v557))
+    v560 = (1.0 if t209 else v555*v559)
+    v561 = (0.0 if t209 else v556*v559)
+    t212 = abs(v560) < abs(v561)
+    t213 = t204 < abs(v515)
+    v562 = v473*v560 + v474*v561
+    v563 = v474*v560 - v473*v561
+    v564 = t210*v562 + t211*v563
+    v565 = t210*v563 - t211*v562
+    t214 = abs(v564) < abs(v565)
+    v592 = -t205
+    v594 = (v592 if t206 else v543)
+    t215 = v594*v594
+    v593 = (v543 if t206 else v592)
+    t216 = v593*v593
+    v595 = 0.39225*t216 - 0.39225*t215
+    v598 = v595 + 0.425
+    v597 = -0.7845*v593*v594
+    v600 = v597 + 0.089159
+    v602 = v600 - 0.089159
+    v603 = v507*v598 + v510*v602
+    v604 = v507*v602 - v510*v598
+    v605 = v603*v603 + v604*v604
+    t217 = v605 <= 4.964341263893691e-61
+    v607 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v605 else v605))
+    v608 = (1.0 if t217 else v603*v607)
+    v609 = (0.0 if t217 else v604*v607)
+    t218 = abs(v608) < abs(v609)
+    t219 = -t211
+    v610 = v473*v608 + v474*v609
+    v611 = v474*v608 - v473*v609
+    v612 = t210*v610 - t211*v611
+    v613 = t210*v611 + t211*v610
+    t220 = abs(v612) < abs(v613)
+    v493 = (1.0 if t195 else t196*v430 + t197*v489 + v433*v487*v492)
+    v499 = (v423 if t199 else v493)
+    t221 = v499 >= 0.0
+    t222 = -v443
+    v494 = (0.0 if t195 else v433*v489*v492 - t196*v432 - t197*v487)
+    v495 = v484*v493 - t198*v494
+    v496 = t198*v493 + v484*v494
+    v497 = (v423*v495 + v424*v496 if t199 else v484)
+    v498 = (t186*v423*v496 - t186*v424*v495 if t199 else v485)
+    t223 = abs(v497) < abs(v498)
+    v639 = math.sqrt(0.5*abs(v499) + 0.5)
+    v500 = (v424 if t199 else v494)
+    v640 = 0.5*v500/v639
+    v641 = (v639 if t221 else v640)
+    v642 = (v640 if t221 else v639)
+    v643 = -0.1893*v641*v642
+    v645 = v403 - v643
+    v644 = 0.09465*v642*v642 - 0.09465*v641*v641
+    v646 = v406 - v644
+    v647 = v646 - 0.089159
+    v648 = v645*v645 + v647*v647
+    v649 = 0.5*v648 - 0.16724253125
+    v650 = (-0.16670625 if -0.16670625 >= (_m7 := (0.16670625 if 0.16670625 <= v649 else v649)) else _m7)
+    t224 = abs(v650)
+    v651 = 0.0277909737890625 - v650*v650
+    v652 = math.sqrt((0.0 if 0.0 >= v651 else v651))
+    v672 = math.sqrt(2.99928766917857*t224 + 0.5)
+    t225 = 2.99928766917857*v652/v672
+    t226 = v650 >= 0.0
+    v675 = (t225 if t226 else v672)
+    t227 = v675*v675
+    v674 = (v672 if t226 else t225)
+    t228 = v674*v674
+    v676 = 0.39225*t228 - 0.39225*t227
+    v679 = v676 + 0.425
+    v678 = -0.7845*v674*v675
+    v681 = v678 + 0.089159
+    v683 = v681 - 0.089159
+    v684 = v645*v679 + v647*v683
+    v685 = v645*v683 - v647*v679
+    v686 = v684*v684 + v685*v685
+    t229 = v686 <= 4.964341263893691e-61
+    t230 = 5.99857533835714*v650
+    t231 = 5.99857533835714*v652
+    v688 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v686 else v686))
+    v689 = (1.0 if t229 else v684*v688)
+    v690 = (0.0 if t229 else v685*v688)
+    t232 = abs(v689) < abs(v690)
+    t233 = t224 < abs(v652)
+    v691 = v499*v689 + v500*v690
+    v692 = v500*v689 - v499*v690
+    v693 = t230*v691 + t231*v692
+    v694 = t230*v692 - t231*v691
+    t234 = abs(v693) < abs(v694)
+    v721 = -t225
+    v723 = (v721 if t226 else v672)
+    t235 = v723*v723
+    v722 = (v672 if t226 else v721)
+    t236 = v722*v722
+    v724 = 0.39225*t236 - 0.39225*t235
+    v727 = v724 + 0.425
+    v726 = -0.7845*v722*v723
+    v729 = v726 + 0.089159
+    v731 = v729 - 0.089159
+    v732 = v645*v727 + v647*v731
+    v733 = v645*v731 - v647*v727
+    v734 = v732*v732 + v733*v733
+    t237 = v734 <= 4.964341263893691e-61
+    v736 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v734 else v734))
+    v737 = (1.0 if t237 else v732*v736)
+    v738 = (0.0 if t237 else v733*v736)
+    t238 = abs(v737) < abs(v738)
+    t239 = -t231
+    v739 = v499*v737 + v500*v738
+    v740 = v500*v737 - v499*v738
+    v741 = t230*v739 - t231*v740
+    v742 = t230*v740 + t231*v739
+    t240 = abs(v741) < abs(v742)
+    v147 = (1.0 if abs(v143) > 0.16670625001667064 else 0.0)
+    v22 = (1.0 if (v15 > 7.045808160810008e-31) and (1.0000000001*v18 < 0.10915) else 0.0)
+    v75 = (1.0 if abs(v71) > 1.0000000001 else 0.0)
+    v221 = _maximum(_maximum(v147, v22), v75)
+    t241 = v221 + 1.0
+    v284 = (1.0 if abs(v280) > 0.16670625001667064 else 0.0)
+    v350 = _maximum(_maximum(v22, v284), v75)
+    t242 = v350 + 1.0
+    v444 = (1.0 if abs(v440) > 1.0000000001 else 0.0)
+    v516 = (1.0 if abs(v512) > 0.16670625001667064 else 0.0)
+    v590 = _maximum(_maximum(v22, v444), v516)
+    t243 = v590 + 1.0
+    v653 = (1.0 if abs(v649) > 0.16670625001667064 else 0.0)
+    v719 = _maximum(_maximum(v22, v444), v653)
+    t244 = v719 + 1.0
+    v78 = (1.0 if v73 <= 9.999999999999999e-23 else 0.0)
+    t245 = 1.0 - v78
+    v24 = (1.0 if v20 <= 1e-18*v17 else 0.0)
+    t246 = 1.0 - v24
+    v447 = (1.0 if v442 <= 9.999999999999999e-23 else 0.0)
+    t247 = t246*(1.0 - v447)
+    v16 = (1.0 if v15 <= 7.045808160810008e-19 else 0.0)
+    v23 = (1.0 if v20 <= 1e-12*v17 else 0.0)
+    v76 = (1.0 if v73 <= 1e-12 else 0.0)
+    v87 = (1.0 if v86 <= 1e-36 else 0.0)
+    v96 = (1.0 if v95 <= 1e-36 else 0.0)
+    v113 = (1.0 if v112 <= 1e-36 else 0.0)
+    v122 = (1.0 if v121 <= 1e-36 else 0.0)
+    v148 = (1.0 if v145 <= 2.77909737890625e-14 else 0.0)
+    v149 = (1.0 if v145 <= 2.77909737890625e-20 else 0.0)
+    v150 = (v26 if t96 else v27)
+    v151 = (v27 if t96 else v26)
+    v152 = math.atan(v150/v151)
+    v153 = math.copysign(t97, v27)
+    v154 = math.copysign(3.141592653589793, v27)
+    v155 = (v153 if t96 else (0.0 if t29 else v154))
+    v156 = (-v152 if t96 else v152)
+    v157 = v155 + v156
+    v158 = (v72 if t98 else v74)
+    v159 = (v74 if t98 else v72)
+    v160 = math.atan(v158/v159)
+    v161 = math.copysign(t97, v74)
+    v162 = math.copysign(3.141592653589793, v74)
+    v163 = (v161 if t98 else (0.0 if t53 else v162))
+    v164 = (-v160 if t98 else v160)
+    v165 = v163 + v164
+    v166 = (v102 if t99 else v103)
+    v167 = (v103 if t99 else v102)
+    v168 = math.atan(v166/v167)
+    v169 = math.copysign(t97, v103)
+    v170 = math.copysign(3.141592653589793, v103)
+    v171 = (v169 if t99 else (0.0 if v102 >= 0.0 else v170))
+    v172 = (-v168 if t99 else v168)
+    v173 = v171 + v172
+    v189 = (1.0 if v188 <= 4.964341263893691e-37 else 0.0)
+    v197 = (v191 if t108 else v192)
+    v198 = (v192 if t108 else v191)
+    v199 = math.atan(v197/v198)
+    v200 = math.copysign(t97, v192)
+    v201 = math.copysign(3.141592653589793, v192)
+    v202 = (v200 if t108 else (0.0 if v191 >= 0.0 else v201))
+    v203 = (-v199 if t108 else v199)
+    v204 = v202 + v203
+    v205 = (t106 if t109 else t107)
+    v206 = (t107 if t109 else t106)
+    v207 = math.atan(v205/v206)
+    v208 = math.copysign(t97, t107)
+    v209 = math.copysign(3.141592653589793, t107)
+    v210 = (v208 if t109 else (0.0 if t102 else v209))
+    v211 = (-v207 if t109 else v207)
+    v212 = v210 + v211
+    v213 = (v195 if t110 else v196)
+    v214 = (v196 if t110 else v195)
+    v215 = math.atan(v213/v214)
+    v216 = math.copysign(t97, v196)
+    v217 = math.copysign(3.141592653589793, v196)
+    v218 = (v216 if t110 else (0.0 if v195 >= 0.0 else v217))
+    v219 = (-v215 if t110 else v215)
+    v220 = v218 + v219
+    v222 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v148, v16), v189), v23), v76), v87), v96)
+    v237 = (1.0 if v236 <= 4.964341263893691e-37 else 0.0)
+    v245 = (v239 if t114 else v240)
+    v246 = (v240 if t114 else v239)
+    v247 = math.atan(v245/v246)
+    v248 = math.copysign(t97, v240)
+    v249 = math.copysign(3.141592653589793, v240)
+    v250 = (v248 if t114 else (0.0 if v239 >= 0.0 else v249))
+    v251 = (-v247 if t114 else v247)
+    v252 = v250 + v251
+    v253 = (t106 if t109 else t115)
+    v254 = (t115 if t109 else t106)
+    v255 = math.atan(v253/v254)
+    v256 = math.copysign(t97, t115)
+    v257 = math.copysign(3.141592653589793, t115)
+    v258 = (v256 if t109 else (0.0 if t102 else v257))
+    v259 = (-v255 if t109 else v255)
+    v260 = v258 + v259
+    v261 = (v243 if t116 else v244)
+    v262 = (v244 if t116 else v243)
+    v263 = math.atan(v261/v262)
+    v264 = math.copysign(t97, v244)
+    v265 = math.copysign(3.141592653589793, v244)
+    v266 = (v264 if t116 else (0.0 if v243 >= 0.0 else v265))
+    v267 = (-v263 if t116 else v263)
+    v268 = v266 + v267
+    v269 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v148, v16), v23), v237), v76), v87), v96)
+    v285 = (1.0 if v282 <= 2.77909737890625e-14 else 0.0)
+    v286 = (1.0 if v282 <= 2.77909737890625e-20 else 0.0)
+    v287 = (v72 if t98 else t118)
+    v288 = (t118 if t98 else v72)
+    v289 = math.atan(v287/v288)
+    v290 = math.copysign(t97, t118)
+    v291 = math.copysign(3.141592653589793, t118)
+    v292 = (v290 if t98 else (0.0 if t53 else v291))
+    v293 = (-v289 if t98 else v289)
+    v294 = v292 + v293
+    v295 = (v128 if t119 else v129)
+    v296 = (v129 if t119 else v128)
+    v297 = math.atan(v295/v296)
+    v298 = math.copysign(t97, v129)
+    v299 = math.copysign(3.141592653589793, v129)
+    v300 = (v298 if t119 else (0.0 if v128 >= 0.0 else v299))
+    v301 = (-v297 if t119 else v297)
+    v302 = v300 + v301
+    v318 = (1.0 if v317 <= 4.964341263893691e-37 else 0.0)
+    v326 = (v320 if t128 else v321)
+    v327 = (v321 if t128 else v320)
+    v328 = math.atan(v326/v327)
+    v329 = math.copysign(t97, v321)
+    v330 = math.copysign(3.141592653589793, v321)
+    v331 = (v329 if t128 else (0.0 if v320 >= 0.0 else v330))
+    v332 = (-v328 if t128 else v328)
+    v333 = v331 + v332
+    v334 = (t126 if t129 else t127)
+    v335 = (t127 if t129 else t126)
+    v336 = math.atan(v334/v335)
+    v337 = math.copysign(t97, t127)
+    v338 = math.copysign(3.141592653589793, t127)
+    v339 = (v337 if t129 else (0.0 if t122 else v338))
+    v340 = (-v336 if t129 else v336)
+    v341 = v339 + v340
+    v342 = (v324 if t130 else v325)
+    v343 = (v325 if t130 else v324)
+    v344 = math.atan(v342/v343)
+    v345 = math.copysign(t97, v325)
+    v346 = math.copysign(3.141592653589793, v325)
+    v347 = (v345 if t130 else (0.0 if v324 >= 0.0 else v346))
+    v348 = (-v344 if t130 else v344)
+    v349 = v347 + v348
+    v351 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v113, v122), v16), v23), v285), v318), v76)
+    v366 = (1.0 if v365 <= 4.964341263893691e-37 else 0.0)
+    v374 = (v368 if t134 else v369)
+    v375 = (v369 if t134 else v368)
+    v376 = math.atan(v374/v375)
+    v377 = math.copysign(t97, v369)
+    v378 = math.copysign(3.141592653589793, v369)
+    v379 = (v377 if t134 else (0.0 if v368 >= 0.0 else v378))
+    v380 = (-v376 if t134 else v376)
+    v381 = v379 + v380
+    v382 = (t126 if t129 else t135)
+    v383 = (t135 if t129 else t126)
+    v384 = math.atan(v382/v383)
+    v385 = math.copysign(t97, t135)
+    v386 = math.copysign(3.141592653589793, t135)
+    v387 = (v385 if t129 else (0.0 if t122 else v386))
+    v388 = (-v384 if t129 else v384)
+    v389 = v387 + v388
+    v390 = (v372 if t136 else v373)
+    v391 = (v373 if t136 else v372)
+    v392 = math.atan(v390/v391)
+    v393 = math.copysign(t97, v373)
+    v394 = math.copysign(3.141592653589793, v373)
+    v395 = (v393 if t136 else (0.0 if v372 >= 0.0 else v394))
+    v396 = (-v392 if t136 else v392)
+    v397 = v395 + v396
+    v398 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v113, v122), v16), v23), v285), v366), v76)
+    v445 = (1.0 if v442 <= 1e-12 else 0.0)
+    v456 = (1.0 if v455 <= 1e-36 else 0.0)
+    v465 = (1.0 if v464 <= 1e-36 else 0.0)
+    v482 = (1.0 if v481 <= 1e-36 else 0.0)
+    v491 = (1.0 if v490 <= 1e-36 else 0.0)
+    v517 = (1.0 if v514 <= 2.77909737890625e-14 else 0.0)
+    v518 = (1.0 if v514 <= 2.77909737890625e-20 else 0.0)
+    v519 = (v28 if t201 else v29)
+    v520 = (v29 if t201 else v28)
+    v521 = math.atan(v519/v520)
+    v522 = math.copysign(t97, v29)
+    v523 = math.copysign(3.141592653589793, v29)
+    v524 = (v522 if t201 else (0.0 if t139 else v523))
+    v525 = (-v521 if t201 else v521)
+    v526 = v524 + v525
+    v527 = (v441 if t202 else v443)
+    v528 = (v443 if t202 else v441)
+    v529 = math.atan(v527/v528)
+    v530 = math.copysign(t97, v443)
+    v531 = math.copysign(3.141592653589793, v443)
+    v532 = (v530 if t202 else (0.0 if t160 else v531))
+    v533 = (-v529 if t202 else v529)
+    v534 = v532 + v533
+    v535 = (v471 if t203 else v472)
+    v536 = (v472 if t203 else v471)
+    v537 = math.atan(v535/v536)
+    v538 = math.copysign(t97, v472)
+    v539 = math.copysign(3.141592653589793, v472)
+    v540 = (v538 if t203 else (0.0 if v471 >= 0.0 else v539))
+    v541 = (-v537 if t203 else v537)
+    v542 = v540 + v541
+    v558 = (1.0 if v557 <= 4.964341263893691e-37 else 0.0)
+    v566 = (v560 if t212 else v561)
+    v567 = (v561 if t212 else v560)
+    v568 = math.atan(v566/v567)
+    v569 = math.copysign(t97, v561)
+    v570 = math.copysign(3.141592653589793, v561)
+    v571 = (v569 if t212 else (0.0 if v560 >= 0.0 else v570))
+    v572 = (-v568 if t212 else v568)
+    v573 = v571 + v572
+    v574 = (t210 if t213 else t211)
+    v575 = (t211 if t213 else t210)
+    v576 = math.atan(v574/v575)
+    v577 = math.copysign(t97, t211)
+    v578 = math.copysign(3.141592653589793, t211)
+    v579 = (v577 if t213 else (0.0 if t206 else v578))
+    v580 = (-v576 if t213 else v576)
+    v581 = v579 + v580
+    v582 = (v564 if t214 else v565)
+    v583 = (v565 if t214 else v564)
+    v584 = math.atan(v582/v583)
+    v585 = math.copysign(t97, v565)
+    v586 = math.copysign(3.141592653589793, v565)
+    v587 = (v585 if t214 else (0.0 if v564 >= 0.0 else v586))
+    v588 = (-v584 if t214 else v584)
+    v589 = v587 + v588
+    v591 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v445), v456), v465), v517), v558)
+    v606 = (1.0 if v605 <= 4.964341263893691e-37 else 0.0)
+    v614 = (v608 if t218 else v609)
+    v615 = (v609 if t218 else v608)
+    v616 = math.atan(v614/v615)
+    v617 = math.copysign(t97, v609)
+    v618 = math.copysign(3.141592653589793, v609)
+    v619 = (v617 if t218 else (0.0 if v608 >= 0.0 else v618))
+    v620 = (-v616 if t218 else v616)
+    v621 = v619 + v620
+    v622 = (t210 if t213 else t219)
+    v623 = (t219 if t213 else t210)
+    v624 = math.atan(v622/v623)
+    v625 = math.copysign(t97, t219)
+    v626 = math.copysign(3.141592653589793, t219)
+    v627 = (v625 if t213 else (0.0 if t206 else v626))
+    v628 = (-v624 if t213 else v624)
+    v629 = v627 + v628
+    v630 = (v612 if t220 else v613)
+    v631 = (v613 if t220 else v612)
+    v632 = math.atan(v630/v631)
+    v633 = math.copysign(t97, v613)
+    v634 = math.copysign(3.141592653589793, v613)
+    v635 = (v633 if t220 else (0.0 if v612 >= 0.0 else v634))
+    v636 = (-v632 if t220 else v632)
+    v637 = v635 + v636
+    v638 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v445), v456), v465), v517), v606)
+    v654 = (1.0 if v651 <= 2.77909737890625e-14 else 0.0)
+    v655 = (1.0 if v651 <= 2.77909737890625e-20 else 0.0)
+    v656 = (v441 if t202 else t222)
+    v657 = (t222 if t202 else v441)
+    v658 = math.atan(v656/v657)
+    v659 = math.copysign(t97, t222)
+    v660 = math.copysign(3.141592653589793, t222)
+    v661 = (v659 if t202 else (0.0 if t160 else v660))
+    v662 = (-v658 if t202 else v658)
+    v663 = v661 + v662
+    v664 = (v497 if t223 else v498)
+    v665 = (v498 if t223 else v497)
+    v666 = math.atan(v664/v665)
+    v667 = math.copysign(t97, v498)
+    v668 = math.copysign(3.141592653589793, v498)
+    v669 = (v667 if t223 else (0.0 if v497 >= 0.0 else v668))
+    v670 = (-v666 if t223 else v666)
+    v671 = v669 + v670
+    v687 = (1.0 if v686 <= 4.964341263893691e-37 else 0.0)
+    v695 = (v689 if t232 else v690)
+    v696 = (v690 if t232 else v689)
+    v697 = math.atan(v695/v696)
+    v698 = math.copysign(t97, v690)
+    v699 = math.copysign(3.141592653589793, v690)
+    v700 = (v698 if t232 else (0.0 if v689 >= 0.0 else v699))
+    v701 = (-v697 if t232 else v697)
+    v702 = v700 + v701
+    v703 = (t230 if t233 else t231)
+    v704 = (t231 if t233 else t230)
+    v705 = math.atan(v703/v704)
+    v706 = math.copysign(t97, t231)
+    v707 = math.copysign(3.141592653589793, t231)
+    v708 = (v706 if t233 else (0.0 if t226 else v707))
+    v709 = (-v705 if t233 else v705)
+    v710 = v708 + v709
+    v711 = (v693 if t234 else v694)
+    v712 = (v694 if t234 else v693)
+    v713 = math.atan(v711/v712)
+    v714 = math.copysign(t97, v694)
+    v715 = math.copysign(3.141592653589793, v694)
+    v716 = (v714 if t234 else (0.0 if v693 >= 0.0 else v715))
+    v717 = (-v713 if t234 else v713)
+    v718 = v716 + v717
+    v720 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v445), v482), v491), v654), v687)
+    v735 = (1.0 if v734 <= 4.964341263893691e-37 else 0.0)
+    v743 = (v737 if t238 else v738)
+    v744 = (v738 if t238 else v737)
+    v745 = math.atan(v743/v744)
+    v746 = math.copysign(t97, v738)
+    v747 = math.copysign(3.141592653589793, v738)
+    v748 = (v746 if t238 else (0.0 if v737 >= 0.0 else v747))
+    v749 = (-v745 if t238 else v745)
+    v750 = v748 + v749
+    v751 = (t230 if t233 else t239)
+    v752 = (t239 if t233 else t230)
+    v753 = math.atan(v751/v752)
+    v754 = math.copysign(t97, t239)
+    v755 = math.copysign(3.141592653589793, t239)
+    v756 = (v754 if t233 else (0.0 if t226 else v755))
+    v757 = (-v753 if t233 else v753)
+    v758 = v756 + v757
+    v759 = (v741 if t240 else v742)
+    v760 = (v742 if t240 else v741)
+    v761 = math.atan(v759/v760)
+    v762 = math.copysign(t97, v742)
+    v763 = math.copysign(3.141592653589793, v742)
+    v764 = (v762 if t240 else (0.0 if v741 >= 0.0 else v763))
+    v765 = (-v761 if t240 else v761)
+    v766 = v764 + v765
+    v767 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v445), v482), v491), v654), v735)
+    return [
+        v157,
+        v204,
+        v212,
+        v220,
+        v165,
+        v173,
+        v157,
+        v252,
+        v260,
+        v268,
+        v165,
+        v173,
+        v157,
+        v333,
+        v341,
+        v349,
+        v294,
+        v302,
+        v157,
+        v381,
+        v389,
+        v397,
+        v294,
+        v302,
+        v526,
+        v573,
+        v581,
+        v589,
+        v534,
+        v542,
+        v526,
+        v621,
+        v629,
+        v637,
+        v534,
+        v542,
+        v526,
+        v702,
+        v710,
+        v718,
+        v663,
+        v671,
+        v526,
+        v750,
+        v758,
+        v766,
+        v663,
+        v671,
+        t241 + 4.0*v222,
+        t241 + 4.0*v269,
+        t242 + 4.0*v351,
+        t242 + 4.0*v398,
+        t243 + 4.0*v591,
+        t243 + 4.0*v638,
+        t244 + 4.0*v720,
+        t244 + 4.0*v767,
+        1.0,
+        1.0 - v149,
+        t245,
+        t245*(1.0 - v286),
+        t246,
+        t246*(1.0 - v518),
+        t247,
+        t247*(1.0 - v655),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
+    ]
+
+
+# ops: mul=773 add=448 neg=67 div=69 sqrt=44 trig=34 (atan=34) cmp=371
+def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, dualquat formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qw*qw
+    t1 = qx*qx
+    t2 = qy*qy
+    t3 = qz*qz
+    v0 = t0 + t1 + t2 + t3
+    v1 = 1.0/(0.5 if 0.5 >= v0 else v0)
+    t4 = v1 + v1
+    t5 = qx*t4
+    t6 = qy*t5
+    t7 = qz*t4
+    t8 = qw*t7
+    t9 = 4.2765340482826304e-16*v1
+    t10 = qw*qy
+    t11 = t10*t9
+    t12 = qx*t9
+    t13 = qz*t12
+    t14 = t1*v1
+    t15 = qz*t9
+    t16 = qy*t15
+    t17 = t0*v1
+    t18 = t3*v1
+    t19 = -t18
+    t20 = t17 + t19
+    t21 = t2*v1
+    t22 = qw*t12
+    t23 = t21 + t22
+    t24 = 2.1382670241413152e-16*t17
+    t25 = 2.1382670241413152e-16*t14
+    t26 = qy*t7
+    t27 = 2.1382670241413152e-16*t21
+    t28 = qw*t5
+    t29 = t27 + t28 - 2.1382670241413152e-16*t3*v1
+    t30 = 0.1646*v1
+    t31 = qz*t30
+    t32 = px*t24
+    t33 = 2.1382670241413152e-16*t18
+    t34 = px*t27 + px*t28 - px*t33
+    t35 = px*t17
+    t36 = px*t21 + px*t22 - px*t18
+    t37 = t10*t4
+    t38 = qz*t5
+    t39 = qy*t12
+    t40 = qw*t15
+    v10 = t17 - t14 - t16 - t19 - t23
+    v3 = t14 + t16 - t20 - t23
+    v4 = t24 - t25 - t26 - t29
+    v9 = t25 + t26 - t24 - t29
+    v17 = v10*v3 - v4*v9
+    v2 = t11 + t13 + t8 - t6
+    v8 = t37 + t38 + t40 - t39
+    v18 = v4*v8 - v10*v2
+    v19 = v2*v9 - v3*v8
+    v20 = v17*v17 + v18*v18 + v19*v19
+    t41 = 1.0/v20
+    t42 = t41*v17
+    t43 = t41*v18
+    t44 = t41*v19
+    v6 = px*t25 + px*t26 + pz*t11 + pz*t13 + pz*t8 + t34 - pz*t6 - qw*t31 - qx*qy*t30 - t32
+    v7 = 4.2765340482826304e-16*px*qy*qz*v1 + px*t1*v1 + 2.0*py*qx*qy*v1 + 0.1646*qw*qy*v1 - py*t11 - py*t13 - py*t8 - qx*t31 - t35 - t36
+    v14 = v3*v7 - v4*v6
+    v11 = py*t0*v1 + py*t3*v1 + 2.0*pz*qw*qx*v1 + 2.1382670241413152e-16*pz*t0*v1 + 2.1382670241413152e-16*pz*t2*v1 - py*t14 - py*t16 - py*t21 - py*t22 - pz*t25 - pz*t26 - pz*t33
+    v12 = px*t14 + px*t16 + pz*t37 + pz*t38 + pz*t40 + t36 - pz*t39 - t35
+    v13 = 2.0*px*qy*qz*v1 + 2.1382670241413152e-16*px*t1*v1 + 4.2765340482826304e-16*py*qx*qy*v1 - py*t37 - py*t38 - py*t40 - t32 - t34
+    v5 = 2.1382670241413152e-16*py*t0*v1 + 2.1382670241413152e-16*py*t3*v1 + 4.2765340482826304e-16*pz*qw*qx*v1 + pz*t0*v1 + pz*t2*v1 + 0.0823*t2*v1 + 0.0823*t3*v1 - py*t25 - py*t26 - py*t27 - py*t28 - pz*t14 - pz*t16 - pz*t18 - 0.0823*t14 - 0.0823*t17
+    v15 = v4*v5 - v2*v7
+    v16 = v2*v6 - v3*v5
+    v21 = t42*v11 + t42*v16*v9 + t43*v10*v14 + t43*v12 + t44*v13 + t44*v15*v8 - t42*v10*v15 - t43*v16*v8 - t44*v14*v9
+    v22 = v14 + v2*v21
+    v23 = v15 + v21*v3
+    v29 = v22*v22 + v23*v23
+    t45 = v29 <= 7.045808160810008e-31
+    v31 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v29 else v29)
+    v32 = math.sqrt(v31)
+    v33 = _maximum(-v32, (0.10915 if 0.10915 <= v32 else v32))
+    v34 = v31 - v33*v33
+    v35 = math.sqrt((0.0 if 0.0 >= v34 else v34))
+    v39 = 1.0/v31
+    t46 = v35*v39
+    t47 = t46*v22
+    t48 = v33*v39
+    t49 = t48*v22
+    t50 = t46*v23
+    v40 = (1.0 if t45 else t47 + t48*v23)
+    t51 = abs(v40)
+    v41 = (0.0 if t45 else t50 - t49)
+    v44 = math.sqrt(0.5*t51 + 0.5)
+    t52 = 0.5*v41/v44
+    t53 = v40 >= 0.0
+    v45 = -t52
+    v47 = (v45 if t53 else v44)
+    t54 = v47*v47
+    v46 = (v44 if t53 else v45)
+    t55 = v46*v46
+    t56 = v23 + v23
+    t57 = v46*v47
+    v48 = t55*v22 - t54*v22 - t56*t57
+    t59 = v48*v48
+    v24 = v16 + v21*v4
+    v50 = t54*v24 + t55*v24
+    v54 = 0.00843889935 - 0.09465*v50
+    v56 = 0.0089586225*t59 + v54*v54
+    t60 = v56 <= 7.045808160810008e-31
+    v58 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v56 else v56)
+    v66 = 1.0/v58
+    t61 = v54*v66
+    t62 = 0.09465*v48*v66
+    v51 = t59 + v50*v50 + 0.007949327281 - 0.178318*v50
+    v52 = math.sqrt(v51)
+    v53 = _minimum(v52 + 0.09465, (0.425 if 0.425 >= (_m0 := abs(v52 - 0.09465)) else _m0))
+    v55 = 0.5*v51 + 0.00447931125 - 0.5*v53*v53
+    v59 = math.sqrt(v58)
+    v60 = _maximum(-v59, _minimum(v55, v59))
+    v61 = v58 - v60*v60
+    v62 = math.sqrt((0.0 if 0.0 >= v61 else v61))
+    t63 = t62*v62
+    t64 = t61*v62
+    t65 = t62*v60
+    v72 = (v44 if t53 else t52)
+    t66 = v72*v72
+    v73 = (t52 if t53 else v44)
+    t67 = v73*v73
+    t68 = v9 + v9
+    t69 = v72*v73
+    t70 = t69 + t69
+    v74 = t66*v8 + t68*t69 - t67*v8
+    v27 = 2.0*qx*qz*v1 - t37
+    v79 = t66*v27 + t67*v27
+    t71 = v74*v79
+    t72 = v74*v74
+    v76 = t66*v10 + t67*v10
+    t73 = v76*v76
+    v75 = t66*v9 - t67*v9 - t70*v8
+    v83 = 1.0/math.sqrt(t72 + t73 + v75*v75)
+    t74 = v83*v83
+    v84 = v75*v83
+    v85 = (-1.0 if -1.0 >= (_m1 := (1.0 if 1.0 <= v84 else v84)) else _m1)
+    t75 = abs(v85)
+    v86 = t72*t74 + t73*t74
+    v87 = math.sqrt((0.0 if 0.0 >= v86 else v86))
+    v92 = math.sqrt(0.5*t75 + 0.5)
+    t76 = 0.5*v87/v92
+    t77 = v85 >= 0.0
+    v94 = (v92 if t77 else t76)
+    t78 = v94*v94
+    v95 = (t76 if t77 else v92)
+    t79 = v95*v95
+    t80 = t78 - t79
+    v25 = t14 + t20 - t21
+    v26 = t6 + t8
+    v78 = t66*v26 - t67*v26 - t70*v25
+    t81 = v78*v78
+    v97 = 2.0*v94*v95
+    t82 = v97*v97
+    v77 = t66*v25 + t70*v26 - t67*v25
+    v81 = v76*v77 - t71
+    t83 = v81*v81
+    v99 = t81*t82 + t82*t83
+    t84 = v99 <= 1e-60
+    v101 = 1.0/math.sqrt((1e-60 if 1e-60 >= v99 else v99))
+    t85 = v101*v97
+    v102 = (1.0 if t84 else t85*v78)
+    v96 = -t80
+    v105 = v102*v96
+    t86 = v105*v105
+    t87 = v77*v77
+    t88 = v79*v79
+    v103 = (0.0 if t84 else -(t85*v81))
+    v98 = t78 + t79
+    v107 = v103*v98
+    t89 = v107*v107
+    t90 = v76*v77
+    t91 = v97 + v97
+    t92 = t91*v107
+    t93 = t91*v105
+    t94 = v74*v77
+    t95 = v76*v79
+    v108 = t71*t92 + t72*t82 + t73*t82 + t86*t87 + t86*t88 + t87*t89 + t88*t89 + t93*t94 + t93*t95 - t90*t92
+    t96 = v108 <= 1e-60
+    v110 = 1.0/math.sqrt((1e-60 if 1e-60 >= v108 else v108))
+    t97 = v110*v79
+    t98 = v110*v97
+    t99 = t80*v103
+    t100 = v99 <= 1e-44
+    v119 = -t76
+    v120 = (v92 if t77 else v119)
+    t101 = v120*v120
+    v121 = (v119 if t77 else v92)
+    t102 = v121*v121
+    t103 = t101 - t102
+    v123 = 2.0*v120*v121
+    t104 = v123*v123
+    v125 = t104*t81 + t104*t83
+    t105 = v125 <= 1e-60
+    v127 = 1.0/math.sqrt((1e-60 if 1e-60 >= v125 else v125))
+    t106 = v123*v127
+    v122 = -t103
+    v128 = (1.0 if t105 else t106*v78)
+    v131 = v122*v128
+    t107 = v131*v131
+    v124 = t101 + t102
+    v129 = (0.0 if t105 else -(t106*v81))
+    v133 = v124*v129
+    t108 = v133*v133
+    t109 = v123 + v123
+    t110 = t109*v133
+    t111 = t109*v131
+    v134 = t104*t72 + t104*t73 + t107*t87 + t107*t88 + t108*t87 + t108*t88 + t110*t71 + t111*t94 + t111*t95 - t110*t90
+    t112 = v134 <= 1e-60
+    v136 = 1.0/math.sqrt((1e-60 if 1e-60 >= v134 else v134))
+    t113 = v123*v136
+    t114 = v136*v79
+    t115 = t103*v129
+    t116 = v125 <= 1e-44
+    v111 = (1.0 if t96 else t97*v107 + t98*v74 + v105*v110*v77)
+    v67 = (1.0 if t60 else t61*v60 + t63)
+    v117 = (v67 if t100 else v111)
+    t117 = v117 >= 0.0
+    t118 = -v48
+    t119 = -v50
+    t120 = t51 < abs(v41)
+    t121 = 1.5707963267948966
+    t122 = t75 < abs(v87)
+    v112 = (0.0 if t96 else v107*v110*v77 - t97*v105 - t98*v76)
+    v113 = v102*v111 - t99*v112
+    v114 = t99*v111 + v102*v112
+    v68 = (0.0 if t60 else t64 - t65)
+    v115 = (v113*v67 + v114*v68 if t100 else v102)
+    v116 = (t80*v114*v67 - t80*v113*v68 if t100 else v103)
+    t123 = abs(v115) < abs(v116)
+    v145 = math.sqrt(0.5*abs(v117) + 0.5)
+    v118 = (v68 if t100 else v112)
+    v146 = 0.5*v118/v145
+    v147 = (v145 if t117 else v146)
+    v148 = (v146 if t117 else v145)
+    v149 = -0.1893*v147*v148
+    v151 = -t118 - v149
+    v150 = 0.09465*v148*v148 - 0.09465*v147*v147
+    v152 = -t119 - v150
+    v154 = v152 - 0.089159
+    v155 = v151*v151 + v154*v154
+    v156 = 0.5*v155 - 0.16724253125
+    v157 = (-0.16670625 if -0.16670625 >= (_m2 := (0.16670625 if 0.16670625 <= v156 else v156)) else _m2)
+    t124 = abs(v157)
+    v158 = 0.0277909737890625 - v157*v157
+    v159 = math.sqrt((0.0 if 0.0 >= v158 else v158))
+    v187 = math.sqrt(2.99928766917857*t124 + 0.5)
+    t125 = 2.99928766917857*v159/v187
+    t126 = v157 >= 0.0
+    v190 = (t125 if t126 else v187)
+    t127 = v190*v190
+    v189 = (v187 if t126 else t125)
+    t128 = v189*v189
+    v191 = 0.03275*t127 + 0.81725*t128
+    v193 = 0.089159*t127 + 0.089159*t128 - 0.7845*v189*v190
+    v195 = v193 - 0.089159
+    v196 = v151*v191 + v154*v195
+    v197 = v151*v195 - v154*v191
+    v198 = v196*v196 + v197*v197
+    t129 = v198 <= 4.964341263893691e-61
+    t130 = 5.99857533835714*v157
+    t131 = 5.99857533835714*v159
+    v200 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v198 else v198))
+    v201 = (1.0 if t129 else v196*v200)
+    v202 = (0.0 if t129 else v197*v200)
+    t132 = abs(v201) < abs(v202)
+    t133 = t124 < abs(v159)
+    v203 = v117*v201 + v118*v202
+    v204 = v118*v201 - v117*v202
+    v205 = t130*v203 + t131*v204
+    v206 = t130*v204 - t131*v203
+    t134 = abs(v205) < abs(v206)
+    v233 = -t125
+    v235 = (v233 if t126 else v187)
+    t135 = v235*v235
+    v234 = (v187 if t126 else v233)
+    t136 = v234*v234
+    v236 = 0.03275*t135 + 0.81725*t136
+    v238 = 0.089159*t135 + 0.089159*t136 - 0.7845*v234*v235
+    v240 = v238 - 0.089159
+    v241 = v151*v236 + v154*v240
+    v242 = v151*v240 - v154*v236
+    v243 = v241*v241 + v242*v242
+    t137 = v243 <= 4.964341263893691e-61
+    v245 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v243 else v243))
+    v246 = (1.0 if t137 else v241*v245)
+    v247 = (0.0 if t137 else v242*v245)
+    t138 = abs(v246) < abs(v247)
+    t139 = -t131
+    v248 = v117*v246 + v118*v247
+    v249 = v118*v246 - v117*v247
+    v250 = t130*v248 - t131*v249
+    v251 = t130*v249 + t131*v248
+    t140 = abs(v250) < abs(v251)
+    v137 = (1.0 if t112 else t113*v74 + t114*v133 + v131*v136*v77)
+    v143 = (v67 if t116 else v137)
+    t141 = v143 >= 0.0
+    t142 = -v87
+    v138 = (0.0 if t112 else v133*v136*v77 - t113*v76 - t114*v131)
+    v139 = v128*v137 - t115*v138
+    v140 = t115*v137 + v128*v138
+    v141 = (v139*v67 + v140*v68 if t116 else v128)
+    v142 = (t103*v140*v67 - t103*v139*v68 if t116 else v129)
+    t143 = abs(v141) < abs(v142)
+    v277 = math.sqrt(0.5*abs(v143) + 0.5)
+    v144 = (v68 if t116 else v138)
+    v278 = 0.5*v144/v277
+    v279 = (v277 if t141 else v278)
+    v280 = (v278 if t141 else v277)
+    v281 = -0.1893*v279*v280
+    v283 = -t118 - v281
+    v282 = 0.09465*v280*v280 - 0.09465*v279*v279
+    v284 = -t119 - v282
+    v285 = v284 - 0.089159
+    v286 = v283*v283 + v285*v285
+    v287 = 0.5*v286 - 0.16724253125
+    v288 = (-0.16670625 if -0.16670625 >= (_m3 := (0.16670625 if 0.16670625 <= v287 else v287)) else _m3)
+    t144 = abs(v288)
+    v289 = 0.0277909737890625 - v288*v288
+    v290 = math.sqrt((0.0 if 0.0 >= v289 else v289))
+    v310 = math.sqrt(2.99928766917857*t144 + 0.5)
+    t145 = 2.99928766917857*v290/v310
+    t146 = v288 >= 0.0
+    v313 = (t145 if t146 else v310)
+    t147 = v313*v313
+    v312 = (v310 if t146 else t145)
+    t148 = v312*v312
+    v314 = 0.03275*t147 + 0.81725*t148
+    v316 = 0.089159*t147 + 0.089159*t148 - 0.7845*v312*v313
+    v318 = v316 - 0.089159
+    v319 = v283*v314 + v285*v318
+    v320 = v283*v318 - v285*v314
+    v321 = v319*v319 + v320*v320
+    t149 = v321 <= 4.964341263893691e-61
+    t150 = 5.99857533835714*v288
+    t151 = 5.99857533835714*v290
+    v323 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v321 else v321))
+    v324 = (1.0 if t149 else v319*v323)
+    v325 = (0.0 if t149 else v320*v323)
+    t152 = abs(v324) < abs(v325)
+    t153 = t144 < abs(v290)
+    v326 = v143*v324 + v144*v325
+    v327 = v144*v324 - v143*v325
+    v328 = t150*v326 + t151*v327
+    v329 = t150*v327 - t151*v326
+    t154 = abs(v328) < abs(v329)
+    v356 = -t145
+    v358 = (v356 if t146 else v310)
+    t155 = v358*v358
+    v357 = (v310 if t146 else v356)
+    t156 = v357*v357
+    v359 = 0.03275*t155 + 0.81725*t156
+    v361 = 0.089159*t155 + 0.089159*t156 - 0.7845*v357*v358
+    v363 = v361 - 0.089159
+    v364 = v283*v359 + v285*v363
+    v365 = v283*v363 - v285*v359
+    v366 = v364*v364 + v365*v365
+    t157 = v366 <= 4.964341263893691e-61
+    v368 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v366 else v366))
+    v369 = (1.0 if t157 else v364*v368)
+    v370 = (0.0 if t157 else v365*v368)
+    t158 = abs(v369) < abs(v370)
+    t159 = -t151
+    v371 = v143*v369 + v144*v370
+    v372 = v144*v369 - v143*v370
+    v373 = t150*v371 - t151*v372
+    v374 = t150*v372 + t151*v371
+    t160 = abs(v373) < abs(v374)
+    v42 = (1.0 if t45 else v23*v33*v39 - t47)
+    t161 = abs(v42)
+    v400 = math.sqrt(0.5*t161 + 0.5)
+    v43 = (0.0 if t45 else -t49 - t50)
+    t162 = 0.5*v43/v400
+    t163 = v42 >= 0.0
+    v401 = -t162
+    v403 = (v401 if t163 else v400)
+    t164 = v403*v403
+    v402 = (v400 if t163 else v401)
+    t165 = v402*v402
+    t166 = v402*v403
+    v404 = t165*v22 - t164*v22 - t166*t56
+    t167 = v404*v404
+    v406 = t164*v24 + t165*v24
+    v410 = 0.00843889935 - 0.09465*v406
+    v412 = 0.0089586225*t167 + v410*v410
+    t168 = v412 <= 7.045808160810008e-31
+    v414 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v412 else v412)
+    v422 = 1.0/v414
+    t169 = v410*v422
+    t170 = 0.09465*v404*v422
+    v407 = t167 + v406*v406 + 0.007949327281 - 0.178318*v406
+    v408 = math.sqrt(v407)
+    v409 = _minimum(v408 + 0.09465, (0.425 if 0.425 >= (_m4 := abs(v408 - 0.09465)) else _m4))
+    v411 = 0.5*v407 + 0.00447931125 - 0.5*v409*v409
+    v415 = math.sqrt(v414)
+    v416 = _maximum(-v415, _minimum(v411, v415))
+    v417 = v414 - v416*v416
+    v418 = math.sqrt((0.0 if 0.0 >= v417 else v417))
+    t171 = t170*v418
+    t172 = t169*v418
+    t173 = t170*v416
+    v428 = (v400 if t163 else t162)
+    t174 = v428*v428
+    v429 = (t162 if t163 else v400)
+    t175 = v429*v429
+    t176 = v428*v429
+    t177 = t176 + t176
+    v430 = t174*v8 + t176*t68 - t175*v8
+    v435 = t174*v27 + t175*v27
+    t178 = v430*v435
+    t179 = v430*v430
+    v432 = t174*v10 + t175*v10
+    t180 = v432*v432
+    v431 = t174*v9 - t175*v9 - t177*v8
+    v439 = 1.0/math.sqrt(t179 + t180 + v431*v431)
+    t181 = v439*v439
+    v440 = v431*v439
+    v441 = (-1.0 if -1.0 >= (_m5 := (1.0 if 1.0 <= v440 else v440)) else _m5)
+    t182 = abs(v441)
+    v442 = t179*t181 + t180*t181
+    v443 = math.sqrt((0.0 if 0.0 >= v442 else v442))
+    v448 = math.sqrt(0.5*t182 + 0.5)
+    t183 = 0.5*v443/v448
+    t184 = v441 >= 0.0
+    v450 = (v448 if t184 else t183)
+    t185 = v450*v450
+    v451 = (t183 if t184 else v448)
+    t186 = v451*v451
+    t187 = t185 - t186
+    v434 = t174*v26 - t175*v26 - t177*v25
+    t188 = v434*v434
+    v453 = 2.0*v450*v451
+    t189 = v453*v453
+    v433 = t174*v25 + t177*v26 - t175*v25
+    v437 = v432*v433 - t178
+    t190 = v437*v437
+    v455 = t188*t189 + t189*t190
+    t191 = v455 <= 1e-60
+    v457 = 1.0/math.sqrt((1e-60 if 1e-60 >= v455 else v455))
+    t192 = v453*v457
+    t193 = v433*v433
+    v452 = -t187
+    v458 = (1.0 if t191 else t192*v434)
+    v461 = v452*v458
+    t194 = v461*v461
+    v454 = t185 + t186
+    v459 = (0.0 if t191 else -(t192*v437))
+    v463 = v454*v459
+    t195 = v463*v463
+    t196 = v435*v435
+    t197 = v432*v433
+    t198 = v453 + v453
+    t199 = t198*v463
+    t200 = t198*v461
+    t201 = v430*v433
+    t202 = v432*v435
+    v464 = t178*t199 + t179*t189 + t180*t189 + t193*t194 + t193*t195 + t194*t196 + t195*t196 + t200*t201 + t200*t202 - t197*t199
+    t203 = v464 <= 1e-60
+    v466 = 1.0/math.sqrt((1e-60 if 1e-60 >= v464 else v464))
+    t204 = v453*v466
+    t205 = v435*v466
+    t206 = t187*v459
+    t207 = v455 <= 1e-44
+    v475 = -t183
+    v476 = (v448 if t184 else v475)
+    t208 = v476*v476
+    v477 = (v475 if t184 else v448)
+    t209 = v477*v477
+    t210 = t208 - t209
+    v479 = 2.0*v476*v477
+    t211 = v479*v479
+    v481 = t188*t211 + t190*t211
+    t212 = v481 <= 1e-60
+    v483 = 1.0/math.sqrt((1e-60 if 1e-60 >= v481 else v481))
+    t213 = v479*v483
+    v478 = -t210
+    v484 = (1.0 if t212 else t213*v434)
+    v487 = v478*v484
+    t214 = v487*v487
+    v480 = t208 + t209
+    v485 = (0.0 if t212 else -(t213*v437))
+    v489 = v480*v485
+    t215 = v489*v489
+    t216 = v479 + v479
+    t217 = t216*v489
+    t218 = t216*v487
+    v490 = t178*t217 + t179*t211 + t180*t211 + t193*t214 + t193*t215 + t196*t214 + t196*t215 + t201*t218 + t202*t218 - t197*t217
+    t219 = v490 <= 1e-60
+    v492 = 1.0/math.sqrt((1e-60 if 1e-60 >= v490 else v490))
+    t220 = v479*v492
+    t221 = v435*v492
+    t222 = t210*v485
+    t223 = v481 <= 1e-44
+    v423 = (1.0 if t168 else t169*v416 + t171)
+    v467 = (1.0 if t203 else t204*v430 + t205*v463 + v433*v461*v466)
+    v473 = (v423 if t207 else v467)
+    t224 = v473 >= 0.0
+    t225 = t161 < abs(v43)
+    t226 = t182 < abs(v443)
+    v424 = (0.0 if t168 else t172 - t173)
+    v468 = (0.0 if t203 else v433*v463*v466 - t204*v432 - t205*v461)
+    v469 = v458*v467 - t206*v468
+    v470 = t206*v467 + v458*v468
+    v471 = (v423*v469 + v424*v470 if t207 else v458)
+    v472 = (t187*v423*v470 - t187*v424*v469 if t207 else v459)
+    t227 = abs(v471) < abs(v472)
+    v501 = math.sqrt(0.5*abs(v473) + 0.5)
+    v474 = (v424 if t207 else v468)
+    v502 = 0.5*v474/v501
+    v503 = (v501 if t224 else v502)
+    v504 = (v502 if t224 else v501)
+    v505 = -0.1893*v503*v504
+    v507 = v404 - v505
+    v506 = 0.09465*v504*v504 - 0.09465*v503*v503
+    v508 = v406 - v506
+    v510 = v508 - 0.089159
+    v511 = v507*v507 + v510*v510
+    v512 = 0.5*v511 - 0.16724253125
+    v513 = (-0.16670625 if -0.16670625 >= (_m6 := (0.16670625 if 0.16670625 <= v512 else v512)) else _m6)
+    t228 = abs(v513)
+    v514 = 0.0277909737890625 - v513*v513
+    v515 = math.sqrt((0.0 if 0.0 >= v514 else v514))
+    v543 = math.sqrt(2.99928766917857*t228 + 0.5)
+    t229 = 2.99928766917857*v515/v543
+    t230 = v513 >= 0.0
+    v546 = (t229 if t230 else v543)
+    t231 = v546*v546
+    v545 = (v543 if t230 else t229)
+    t232 = v545*v545
+    v547 = 0.03275*t231 + 0.81725*t232
+    v549 = 0.089159*t231 + 0.089159*t232 - 0.7845*v545*v546
+    v551 = v549 - 0.089159
+    v552 = v507*v547 + v510*v551
+    v553 = v507*v551 - v510*v547
+    v554 = v552*v552 + v553*v553
+    t233 = v554 <= 4.964341263893691e-61
+    t234 = 5.99857533835714*v513
+    t235 = 5.99857533835714*v515
+    v556 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v554 else v554))
+    v557 = (1.0 if t233 else v552*v556)
+    v558 = (0.0 if t233 else v553*v556)
+    t236 = abs(v557) < abs(v558)
+    t237 = t228 < abs(v515)
+    v559 = v473*v557 + v474*v558
+    v560 = v474*v557 - v473*v558
+    v561 = t234*v559 + t235*v560
+    v562 = t234*v560 - t235*v559
+    t238 = abs(v561) < abs(v562)
+    v589 = -t229
+    v591 = (v589 if t230 else v543)
+    t239 = v591*v591
+    v590 = (v543 if t230 else v589)
+    t240 = v590*v590
+    v592 = 0.03275*t239 + 0.81725*t240
+    v594 = 0.089159*t239 + 0.089159*t240 - 0.7845*v590*v591
+    v596 = v594 - 0.089159
+    v597 = v507*v592 + v510*v596
+    v598 = v507*v596 - v510*v592
+    v599 = v597*v597 + v598*v598
+    t241 = v599 <= 4.964341263893691e-61
+    v601 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v599 else v599))
+    v602 = (1.0 if t241 else v597*v601)
+    v603 = (0.0 if t241 else v598*v601)
+    t242 = abs(v602) < abs(v603)
+    t243 = -t235
+    v604 = v473*v602 + v474*v603
+    v605 = v474*v602 - v473*v603
+    v606 = t234*v604 - t235*v605
+    v607 = t234*v605 + t235*v604
+    t244 = abs(v606) < abs(v607)
+    v493 = (1.0 if t219 else t220*v430 + t221*v489 + v433*v487*v492)
+    v499 = (v423 if t223 else v493)
+    t245 = v499 >= 0.0
+    t246 = -v443
+    v494 = (0.0 if t219 else v433*v489*v492 - t220*v432 - t221*v487)
+    v495 = v484*v493 - t222*v494
+    v496 = t222*v493 + v484*v494
+    v497 = (v423*v495 + v424*v496 if t223 else v484)
+    v498 = (t210*v423*v496 - t210*v424*v495 if t223 else v485)
+    t247 = abs(v497) < abs(v498)
+    v633 = math.sqrt(0.5*abs(v499) + 0.5)
+    v500 = (v424 if t223 else v494)
+    v634 = 0.5*v500/v633
+    v635 = (v633 if t245 else v634)
+    v636 = (v634 if t245 else v633)
+    v637 = -0.1893*v635*v636
+    v639 = v404 - v637
+    v638 = 0.09465*v636*v636 - 0.09465*v635*v635
+    v640 = v406 - v638
+    v641 = v640 - 0.089159
+    v642 = v639*v639 + v641*v641
+    v643 = 0.5*v642 - 0.16724253125
+    v644 = (-0.16670625 if -0.16670625 >= (_m7 := (0.16670625 if 0.16670625 <= v643 else v643)) else _m7)
+    t248 = abs(v644)
+    v645 = 0.0277909737890625 - v644*v644
+    v646 = math.sqrt((0.0 if 0.0 >= v645 else v645))
+    v666 = math.sqrt(2.99928766917857*t248 + 0.5)
+    t249 = 2.99928766917857*v646/v666
+    t250 = v644 >= 0.0
+    v669 = (t249 if t250 else v666)
+    t251 = v669*v669
+    v668 = (v666 if t250 else t249)
+    t252 = v668*v668
+    v670 = 0.03275*t251 + 0.81725*t252
+    v672 = 0.089159*t251 + 0.089159*t252 - 0.7845*v668*v669
+    v674 = v672 - 0.089159
+    v675 = v639*v670 + v641*v674
+    v676 = v639*v674 - v641*v670
+    v677 = v675*v675 + v676*v676
+    t253 = v677 <= 4.964341263893691e-61
+    t254 = 5.99857533835714*v644
+    t255 = 5.99857533835714*v646
+    v679 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v677 else v677))
+    v680 = (1.0 if t253 else v675*v679)
+    v681 = (0.0 if t253 else v676*v679)
+    t256 = abs(v680) < abs(v681)
+    t257 = t248 < abs(v646)
+    v682 = v499*v680 + v500*v681
+    v683 = v500*v680 - v499*v681
+    v684 = t254*v682 + t255*v683
+    v685 = t254*v683 - t255*v682
+    t258 = abs(v684) < abs(v685)
+    v712 = -t249
+    v714 = (v712 if t250 else v666)
+    t259 = v714*v714
+    v713 = (v666 if t250 else v712)
+    t260 = v713*v713
+    v715 = 0.03275*t259 + 0.81725*t260
+    v717 = 0.089159*t259 + 0.089159*t260 - 0.7845*v713*v714
+    v719 = v717 - 0.089159
+    v720 = v639*v715 + v641*v719
+    v721 = v639*v719 - v641*v715
+    v722 = v720*v720 + v721*v721
+    t261 = v722 <= 4.964341263893691e-61
+    v724 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v722 else v722))
+    v725 = (1.0 if t261 else v720*v724)
+    v726 = (0.0 if t261 else v721*v724)
+    t262 = abs(v725) < abs(v726)
+    t263 = -t255
+    v727 = v499*v725 + v500*v726
+    v728 = v500*v725 - v499*v726
+    v729 = t254*v727 - t255*v728
+    v730 = t254*v728 + t255*v727
+    t264 = abs(v729) < abs(v730)
+    v160 = (1.0 if abs(v156) > 0.16670625001667064 else 0.0)
+    v36 = (1.0 if (v29 > 7.045808160810008e-31) and (1.0000000001*v32 < 0.10915) else 0.0)
+    v88 = (1.0 if abs(v84) > 1.0000000001 else 0.0)
+    v231 = _maximum(_maximum(v160, v36), v88)
+    t265 = v231 + 1.0
+    v291 = (1.0 if abs(v287) > 0.16670625001667064 else 0.0)
+    v354 = _maximum(_maximum(v291, v36), v88)
+    t266 = v354 + 1.0
+    v444 = (1.0 if abs(v440) > 1.0000000001 else 0.0)
+    v516 = (1.0 if abs(v512) > 0.16670625001667064 else 0.0)
+    v587 = _maximum(_maximum(v36, v444), v516)
+    t267 = v587 + 1.0
+    v647 = (1.0 if abs(v643) > 0.16670625001667064 else 0.0)
+    v710 = _maximum(_maximum(v36, v444), v647)
+    t268 = v710 + 1.0
+    v91 = (1.0 if v86 <= 9.999999999999999e-23 else 0.0)
+    t269 = 1.0 - v91
+    v38 = (1.0 if v34 <= 1e-18*v31 else 0.0)
+    t270 = 1.0 - v38
+    v447 = (1.0 if v442 <= 9.999999999999999e-23 else 0.0)
+    t271 = t270*(1.0 - v447)
+    v30 = (1.0 if v29 <= 7.045808160810008e-19 else 0.0)
+    v37 = (1.0 if v34 <= 1e-12*v31 else 0.0)
+    v89 = (1.0 if v86 <= 1e-12 else 0.0)
+    v100 = (1.0 if v99 <= 1e-36 else 0.0)
+    v109 = (1.0 if v108 <= 1e-36 else 0.0)
+    v126 = (1.0 if v125 <= 1e-36 else 0.0)
+    v135 = (1.0 if v134 <= 1e-36 else 0.0)
+    v161 = (1.0 if v158 <= 2.77909737890625e-14 else 0.0)
+    v162 = (1.0 if v158 <= 2.77909737890625e-20 else 0.0)
+    v163 = (v40 if t120 else v41)
+    v164 = (v41 if t120 else v40)
+    v165 = math.atan(v163/v164)
+    v166 = math.copysign(t121, v41)
+    v167 = math.copysign(3.141592653589793, v41)
+    v168 = (v166 if t120 else (0.0 if t53 else v167))
+    v169 = (-v165 if t120 else v165)
+    v170 = v168 + v169
+    v171 = (v85 if t122 else v87)
+    v172 = (v87 if t122 else v85)
+    v173 = math.atan(v171/v172)
+    v174 = math.copysign(t121, v87)
+    v175 = math.copysign(3.141592653589793, v87)
+    v176 = (v174 if t122 else (0.0 if t77 else v175))
+    v177 = (-v173 if t122 else v173)
+    v178 = v176 + v177
+    v179 = (v115 if t123 else v116)
+    v180 = (v116 if t123 else v115)
+    v181 = math.atan(v179/v180)
+    v182 = math.copysign(t121, v116)
+    v183 = math.copysign(3.141592653589793, v116)
+    v184 = (v182 if t123 else (0.0 if v115 >= 0.0 else v183))
+    v185 = (-v181 if t123 else v181)
+    v186 = v184 + v185
+    v199 = (1.0 if v198 <= 4.964341263893691e-37 else 0.0)
+    v207 = (v201 if t132 else v202)
+    v208 = (v202 if t132 else v201)
+    v209 = math.atan(v207/v208)
+    v210 = math.copysign(t121, v202)
+    v211 = math.copysign(3.141592653589793, v202)
+    v212 = (v210 if t132 else (0.0 if v201 >= 0.0 else v211))
+    v213 = (-v209 if t132 else v209)
+    v214 = v212 + v213
+    v215 = (t130 if t133 else t131)
+    v216 = (t131 if t133 else t130)
+    v217 = math.atan(v215/v216)
+    v218 = math.copysign(t121, t131)
+    v219 = math.copysign(3.141592653589793, t131)
+    v220 = (v218 if t133 else (0.0 if t126 else v219))
+    v221 = (-v217 if t133 else v217)
+    v222 = v220 + v221
+    v223 = (v205 if t134 else v206)
+    v224 = (v206 if t134 else v205)
+    v225 = math.atan(v223/v224)
+    v226 = math.copysign(t121, v206)
+    v227 = math.copysign(3.141592653589793, v206)
+    v228 = (v226 if t134 else (0.0 if v205 >= 0.0 else v227))
+    v229 = (-v225 if t134 else v225)
+    v230 = v228 + v229
+    v232 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v100, v109), v161), v199), v30), v37), v89)
+    v244 = (1.0 if v243 <= 4.964341263893691e-37 else 0.0)
+    v252 = (v246 if t138 else v247)
+    v253 = (v247 if t138 else v246)
+    v254 = math.atan(v252/v253)
+    v255 = math.copysign(t121, v247)
+    v256 = math.copysign(3.141592653589793, v247)
+    v257 = (v255 if t138 else (0.0 if v246 >= 0.0 else v256))
+    v258 = (-v254 if t138 else v254)
+    v259 = v257 + v258
+    v260 = (t130 if t133 else t139)
+    v261 = (t139 if t133 else t130)
+    v262 = math.atan(v260/v261)
+    v263 = math.copysign(t121, t139)
+    v264 = math.copysign(3.141592653589793, t139)
+    v265 = (v263 if t133 else (0.0 if t126 else v264))
+    v266 = (-v262 if t133 else v262)
+    v267 = v265 + v266
+    v268 = (v250 if t140 else v251)
+    v269 = (v251 if t140 else v250)
+    v270 = math.atan(v268/v269)
+    v271 = math.copysign(t121, v251)
+    v272 = math.copysign(3.141592653589793, v251)
+    v273 = (v271 if t140 else (0.0 if v250 >= 0.0 else v272))
+    v274 = (-v270 if t140 else v270)
+    v275 = v273 + v274
+    v276 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v100, v109), v161), v244), v30), v37), v89)
+    v292 = (1.0 if v289 <= 2.77909737890625e-14 else 0.0)
+    v293 = (1.0 if v289 <= 2.77909737890625e-20 else 0.0)
+    v294 = (v85 if t122 else t142)
+    v295 = (t142 if t122 else v85)
+    v296 = math.atan(v294/v295)
+    v297 = math.copysign(t121, t142)
+    v298 = math.copysign(3.141592653589793, t142)
+    v299 = (v297 if t122 else (0.0 if t77 else v298))
+    v300 = (-v296 if t122 else v296)
+    v301 = v299 + v300
+    v302 = (v141 if t143 else v142)
+    v303 = (v142 if t143 else v141)
+    v304 = math.atan(v302/v303)
+    v305 = math.copysign(t121, v142)
+    v306 = math.copysign(3.141592653589793, v142)
+    v307 = (v305 if t143 else (0.0 if v141 >= 0.0 else v306))
+    v308 = (-v304 if t143 else v304)
+    v309 = v307 + v308
+    v322 = (1.0 if v321 <= 4.964341263893691e-37 else 0.0)
+    v330 = (v324 if t152 else v325)
+    v331 = (v325 if t152 else v324)
+    v332 = math.atan(v330/v331)
+    v333 = math.copysign(t121, v325)
+    v334 = math.copysign(3.141592653589793, v325)
+    v335 = (v333 if t152 else (0.0 if v324 >= 0.0 else v334))
+    v336 = (-v332 if t152 else v332)
+    v337 = v335 + v336
+    v338 = (t150 if t153 else t151)
+    v339 = (t151 if t153 else t150)
+    v340 = math.atan(v338/v339)
+    v341 = math.copysign(t121, t151)
+    v342 = math.copysign(3.141592653589793, t151)
+    v343 = (v341 if t153 else (0.0 if t146 else v342))
+    v344 = (-v340 if t153 else v340)
+    v345 = v343 + v344
+    v346 = (v328 if t154 else v329)
+    v347 = (v329 if t154 else v328)
+    v348 = math.atan(v346/v347)
+    v349 = math.copysign(t121, v329)
+    v350 = math.copysign(3.141592653589793, v329)
+    v351 = (v349 if t154 else (0.0 if v328 >= 0.0 else v350))
+    v352 = (-v348 if t154 else v348)
+    v353 = v351 + v352
+    v355 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v126, v135), v292), v30), v322), v37), v89)
+    v367 = (1.0 if v366 <= 4.964341263893691e-37 else 0.0)
+    v375 = (v369 if t158 else v370)
+    v376 = (v370 if t158 else v369)
+    v377 = math.atan(v375/v376)
+    v378 = math.copysign(t121, v370)
+    v379 = math.copysign(3.141592653589793, v370)
+    v380 = (v378 if t158 else (0.0 if v369 >= 0.0 else v379))
+    v381 = (-v377 if t158 else v377)
+    v382 = v380 + v381
+    v383 = (t150 if t153 else t159)
+    v384 = (t159 if t153 else t150)
+    v385 = math.atan(v383/v384)
+    v386 = math.copysign(t121, t159)
+    v387 = math.copysign(3.141592653589793, t159)
+    v388 = (v386 if t153 else (0.0 if t146 else v387))
+    v389 = (-v385 if t153 else v385)
+    v390 = v388 + v389
+    v391 = (v373 if t160 else v374)
+    v392 = (v374 if t160 else v373)
+    v393 = math.atan(v391/v392)
+    v394 = math.copysign(t121, v374)
+    v395 = math.copysign(3.141592653589793, v374)
+    v396 = (v394 if t160 else (0.0 if v373 >= 0.0 else v395))
+    v397 = (-v393 if t160 else v393)
+    v398 = v396 + v397
+    v399 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v126, v135), v292), v30), v367), v37), v89)
+    v445 = (1.0 if v442 <= 1e-12 else 0.0)
+    v456 = (1.0 if v455 <= 1e-36 else 0.0)
+    v465 = (1.0 if v464 <= 1e-36 else 0.0)
+    v482 = (1.0 if v481 <= 1e-36 else 0.0)
+    v491 = (1.0 if v490 <= 1e-36 else 0.0)
+    v517 = (1.0 if v514 <= 2.77909737890625e-14 else 0.0)
+    v518 = (1.0 if v514 <= 2.77909737890625e-20 else 0.0)
+    v519 = (v42 if t225 else v43)
+    v520 = (v43 if t225 else v42)
+    v521 = math.atan(v519/v520)
+    v522 = math.copysign(t121, v43)
+    v523 = math.copysign(3.141592653589793, v43)
+    v524 = (v522 if t225 else (0.0 if t163 else v523))
+    v525 = (-v521 if t225 else v521)
+    v526 = v524 + v525
+    v527 = (v441 if t226 else v443)
+    v528 = (v443 if t226 else v441)
+    v529 = math.atan(v527/v528)
+    v530 = math.copysign(t121, v443)
+    v531 = math.copysign(3.141592653589793, v443)
+    v532 = (v530 if t226 else (0.0 if t184 else v531))
+    v533 = (-v529 if t226 else v529)
+    v534 = v532 + v533
+    v535 = (v471 if t227 else v472)
+    v536 = (v472 if t227 else v471)
+    v537 = math.atan(v535/v536)
+    v538 = math.copysign(t121, v472)
+    v539 = math.copysign(3.141592653589793, v472)
+    v540 = (v538 if t227 else (0.0 if v471 >= 0.0 else v539))
+    v541 = (-v537 if t227 else v537)
+    v542 = v540 + v541
+    v555 = (1.0 if v554 <= 4.964341263893691e-37 else 0.0)
+    v563 = (v557 if t236 else v558)
+    v564 = (v558 if t236 else v557)
+    v565 = math.atan(v563/v564)
+    v566 = math.copysign(t121, v558)
+    v567 = math.copysign(3.141592653589793, v558)
+    v568 = (v566 if t236 else (0.0 if v557 >= 0.0 else v567))
+    v569 = (-v565 if t236 else v565)
+    v570 = v568 + v569
+    v571 = (t234 if t237 else t235)
+    v572 = (t235 if t237 else t234)
+    v573 = math.atan(v571/v572)
+    v574 = math.copysign(t121, t235)
+    v575 = math.copysign(3.141592653589793, t235)
+    v576 = (v574 if t237 else (0.0 if t230 else v575))
+    v577 = (-v573 if t237 else v573)
+    v578 = v576 + v577
+    v579 = (v561 if t238 else v562)
+    v580 = (v562 if t238 else v561)
+    v581 = math.atan(v579/v580)
+    v582 = math.copysign(t121, v562)
+    v583 = math.copysign(3.141592653589793, v562)
+    v584 = (v582 if t238 else (0.0 if v561 >= 0.0 else v583))
+    v585 = (-v581 if t238 else v581)
+    v586 = v584 + v585
+    v588 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v37), v445), v456), v465), v517), v555)
+    v600 = (1.0 if v599 <= 4.964341263893691e-37 else 0.0)
+    v608 = (v602 if t242 else v603)
+    v609 = (v603 if t242 else v602)
+    v610 = math.atan(v608/v609)
+    v611 = math.copysign(t121, v603)
+    v612 = math.copysign(3.141592653589793, v603)
+    v613 = (v611 if t242 else (0.0 if v602 >= 0.0 else v612))
+    v614 = (-v610 if t242 else v610)
+    v615 = v613 + v614
+    v616 = (t234 if t237 else t243)
+    v617 = (t243 if t237 else t234)
+    v618 = math.atan(v616/v617)
+    v619 = math.copysign(t121, t243)
+    v620 = math.copysign(3.141592653589793, t243)
+    v621 = (v619 if t237 else (0.0 if t230 else v620))
+    v622 = (-v618 if t237 else v618)
+    v623 = v621 + v622
+    v624 = (v606 if t244 else v607)
+    v625 = (v607 if t244 else v606)
+    v626 = math.atan(v624/v625)
+    v627 = math.copysign(t121, v607)
+    v628 = math.copysign(3.141592653589793, v607)
+    v629 = (v627 if t244 else (0.0 if v606 >= 0.0 else v628))
+    v630 = (-v626 if t244 else v626)
+    v631 = v629 + v630
+    v632 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v37), v445), v456), v465), v517), v600)
+    v648 = (1.0 if v645 <= 2.77909737890625e-14 else 0.0)
+    v649 = (1.0 if v645 <= 2.77909737890625e-20 else 0.0)
+    v650 = (v441 if t226 else t246)
+    v651 = (t246 if t226 else v441)
+    v652 = math.atan(v650/v651)
+    v653 = math.copysign(t121, t246)
+    v654 = math.copysign(3.141592653589793, t246)
+    v655 = (v653 if t226 else (0.0 if t184 else v654))
+    v656 = (-v652 if t226 else v652)
+    v657 = v655 + v656
+    v658 = (v497 if t247 else v498)
+    v659 = (v498 if t247 else v497)
+    v660 = math.atan(v658/v659)
+    v661 = math.copysign(t121, v498)
+    v662 = math.copysign(3.141592653589793, v498)
+    v663 = (v661 if t247 else (0.0 if v497 >= 0.0 else v662))
+    v664 = (-v660 if t247 else v660)
+    v665 = v663 + v664
+    v678 = (1.0 if v677 <= 4.964341263893691e-37 else 0.0)
+    v686 = (v680 if t256 else v681)
+    v687 = (v681 if t256 else v680)
+    v688 = math.atan(v686/v687)
+    v689 = math.copysign(t121, v681)
+    v690 = math.copysign(3.141592653589793, v681)
+    v691 = (v689 if t256 else (0.0 if v680 >= 0.0 else v690))
+    v692 = (-v688 if t256 else v688)
+    v693 = v691 + v692
+    v694 = (t254 if t257 else t255)
+    v695 = (t255 if t257 else t254)
+    v696 = math.atan(v694/v695)
+    v697 = math.copysign(t121, t255)
+    v698 = math.copysign(3.141592653589793, t255)
+    v699 = (v697 if t257 else (0.0 if t250 else v698))
+    v700 = (-v696 if t257 else v696)
+    v701 = v699 + v700
+    v702 = (v684 if t258 else v685)
+    v703 = (v685 if t258 else v684)
+    v704 = math.atan(v702/v703)
+    v705 = math.copysign(t121, v685)
+    v706 = math.copysign(3.141592653589793, v685)
+    v707 = (v705 if t258 else (0.0 if v684 >= 0.0 else v706))
+    v708 = (-v704 if t258 else v704)
+    v709 = v707 + v708
+    v711 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v37), v445), v482), v491), v648), v678)
+    v723 = (1.0 if v722 <= 4.964341263893691e-37 else 0.0)
+    v731 = (v725 if t262 else v726)
+    v732 = (v726 if t262 else v725)
+    v733 = math.atan(v731/v732)
+    v734 = math.copysign(t121, v726)
+    v735 = math.copysign(3.141592653589793, v726)
+    v736 = (v734 if t262 else (0.0 if v725 >= 0.0 else v735))
+    v737 = (-v733 if t262 else v733)
+    v738 = v736 + v737
+    v739 = (t254 if t257 else t263)
+    v740 = (t263 if t257 else t254)
+    v741 = math.atan(v739/v740)
+    v742 = math.copysign(t121, t263)
+    v743 = math.copysign(3.141592653589793, t263)
+    v744 = (v742 if t257 else (0.0 if t250 else v743))
+    v745 = (-v741 if t257 else v741)
+    v746 = v744 + v745
+    v747 = (v729 if t264 else v730)
+    v748 = (v730 if t264 else v729)
+    v749 = math.atan(v747/v748)
+    v750 = math.copysign(t121, v730)
+    v751 = math.copysign(3.141592653589793, v730)
+    v752 = (v750 if t264 else (0.0 if v729 >= 0.0 else v751))
+    v753 = (-v749 if t264 else v749)
+    v754 = v752 + v753
+    v755 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v37), v445), v482), v491), v648), v723)
+    return [
+        v170,
+        v214,
+        v222,
+        v230,
+        v178,
+        v186,
+        v170,
+        v259,
+        v267,
+        v275,
+        v178,
+        v186,
+        v170,
+        v337,
+        v345,
+        v353,
+        v301,
+        v309,
+        v170,
+        v382,
+        v390,
+        v398,
+        v301,
+        v309,
+        v526,
+        v570,
+        v578,
+        v586,
+        v534,
+        v542,
+        v526,
+        v615,
+        v623,
+        v631,
+        v534,
+        v542,
+        v526,
+        v693,
+        v701,
+        v709,
+        v657,
+        v665,
+        v526,
+        v738,
+        v746,
+        v754,
+        v657,
+        v665,
+        t265 + 4.0*v232,
+        t265 + 4.0*v276,
+        t266 + 4.0*v355,
+        t266 + 4.0*v399,
+        t267 + 4.0*v588,
+        t267 + 4.0*v632,
+        t268 + 4.0*v711,
+        t268 + 4.0*v755,
+        1.0,
+        1.0 - v162,
+        t269,
+        t269*(1.0 - v293),
+        t270,
+        t270*(1.0 - v518),
+        t271,
+        t271*(1.0 - v649),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
+    ]
+
+
+#: Batches longer than this are evaluated this many at a time (bounded memory,
+#: intermediates that stay in cache).
+_CHUNK = 2048
+#: What the one-point functions raise where the array functions give NaN/inf.
+_MATH_ERRORS = (ValueError, ZeroDivisionError, OverflowError)
+
+
+# ops: mul=0 add=1 neg=0 div=0 sqrt=0 trig=0
+def _chunks(n):
+    """Slices of _CHUNK items covering range(n)."""
+    return [slice(i, i + _CHUNK) for i in range(0, n, _CHUNK)]
+
+
 _FK = {"dh": _fk_dh, "poe": _fk_poe, "quaternion": _fk_quaternion, "dualquat": _fk_dualquat}
+_FK1 = {"dh": _fk_dh_1, "poe": _fk_poe_1, "quaternion": _fk_quaternion_1, "dualquat": _fk_dualquat_1}
 
 
 MAX_SOLUTIONS = 8
@@ -4274,6 +8367,14 @@ _N_COPIES = 64
 _COPY_STEPS = np.stack(np.meshgrid(*[np.arange(float(c)) for c in (2, 2, 2, 2, 2, 2, )],
                                    indexing="ij"), axis=-1).reshape(_N_COPIES, N_JOINTS)
 _IK = {"dh": _ik_dh, "poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _ik_dualquat}
+_IK1 = {"dh": _ik_dh_1, "poe": _ik_poe_1, "quaternion": _ik_quaternion_1, "dualquat": _ik_dualquat_1}
+#: where the IK functions' outputs lie: q, flags, ok, rejected
+_Q = slice(0, 48)
+_Q_ROWS = [slice(k * N_JOINTS, (k + 1) * N_JOINTS) for k in range(MAX_SOLUTIONS)]
+_NAN_ROW = [math.nan] * N_JOINTS
+_FLAGS = slice(48, 56)
+_OK = slice(56, 64)
+_BAD = 64
 
 
 #: q (..., MAX_SOLUTIONS, N_JOINTS), NaN where a branch does not exist;
@@ -4374,7 +8475,66 @@ def _limits_and_seed(res, within_limits, seed):
     return IKSolutions(q, valid, valid & exact, valid & least_squares, valid & singular, rejected.copy())
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, the formulation's _ik_*, _limits_and_seed)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=5 (calls the formulation's _ik_*_1)
+def _ik_one(pose, form):
+    """One pose (7,) through the one-point function, as ik() returns it; None
+    when math raised (the pose then goes through the array function)."""
+    try:
+        v = _IK1[form](*pose.tolist())
+        rejected = v[_BAD] != 0.0
+        valid = [o == 1.0 and not rejected for o in v[_OK]]
+        flags = [int(f) if g else 0 for f, g in zip(v[_FLAGS], valid)]
+    except _MATH_ERRORS:
+        return None
+    q = v[_Q]
+    for r, g in zip(_Q_ROWS, valid):
+        if not g:
+            q[r] = _NAN_ROW
+    b = np.array([valid, [f & 1 != 0 for f in flags], [f & 2 != 0 for f in flags],
+                  [f & 4 != 0 for f in flags]])
+    return IKSolutions(np.array(q).reshape(MAX_SOLUTIONS, N_JOINTS), b[0], b[1], b[2], b[3],
+                       np.bool_(rejected))
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, _ik_one or the formulation's _ik_*, _limits_and_seed)
+def _ik_block(pose, form, within_limits, seed):
+    """ik() of poses (..., 7) or matrices (..., 4, 4), all at once."""
+    out = _ik_one(pose, form) if pose.ndim == 1 else None
+    with np.errstate(all="ignore"):
+        if out is None and pose.shape[-1] != 7:
+            pose = _rigid_matrix_pose(pose)
+            out = _ik_one(pose, form) if pose.ndim == 1 else None
+        if out is None:
+            out = _ik_arrays(pose, form)
+        if within_limits or seed is not None:
+            out = _limits_and_seed(out, within_limits, seed)
+    return out
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls the formulation's _ik_*)
+def _ik_arrays(pose, form):
+    """The plain ik() result of poses (..., 7) through the array function."""
+    out = _IK[form](pose)
+    batch = pose.shape[:-1]
+    q = out[..., 0:48].reshape(batch + (MAX_SOLUTIONS, N_JOINTS))
+    rejected = out[..., 64:65][..., 0] != 0.0
+    valid = (out[..., 56:64] == 1.0) & ~rejected[..., None]
+    flags = np.where(valid, out[..., 48:56], 0.0).astype(int)
+    q = np.where(valid[..., None], q, np.nan)
+    return IKSolutions(q, valid, valid & (flags & 1).astype(bool), valid & (flags & 2).astype(bool),
+                       valid & (flags & 4).astype(bool), rejected)
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls np.broadcast_shapes)
+def _widens(batch, other):
+    """Whether broadcasting a batch shape against another changes it (or fails)."""
+    try:
+        return np.broadcast_shapes(batch, other) != batch
+    except ValueError:
+        return True
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls _ik_block per _CHUNK poses)
 def ik(pose, form=None, *, within_limits=False, seed=None):
     """Every IK solution of poses (..., 7) = (x, y, z, qw, qx, qy, qz) or
     matrices (..., 4, 4).  A pose with NaN/inf, a quaternion norm off 1 by more
@@ -4397,24 +8557,32 @@ def ik(pose, form=None, *, within_limits=False, seed=None):
     form = DEFAULT_IK_FORM if form is None else form
     if form not in _IK:
         raise ValueError(f"unknown IK formulation {form!r}; this robot has {', '.join(IK_FORMS)}")
-    with np.errstate(all="ignore"):
-        if pose.ndim >= 2 and pose.shape[-2:] == (4, 4):
-            pose = _rigid_matrix_pose(pose)
-        elif pose.ndim == 0 or pose.shape[-1] != 7:
-            raise ValueError(f"pose must have shape (..., 7) or (..., 4, 4), got {pose.shape}")
-        out = _IK[form](pose)
-    batch = pose.shape[:-1]
-    q = out[..., 0:48].reshape(batch + (MAX_SOLUTIONS, N_JOINTS))
-    rejected = out[..., 64:65][..., 0] != 0.0
-    valid = (out[..., 56:64] == 1.0) & ~rejected[..., None]
-    flags = np.where(valid, out[..., 48:56], 0.0).astype(int)
-    q = np.where(valid[..., None], q, np.nan)
-    out = IKSolutions(q, valid, valid & (flags & 1).astype(bool), valid & (flags & 2).astype(bool),
-                      valid & (flags & 4).astype(bool), rejected)
-    if within_limits or seed is not None:
-        with np.errstate(all="ignore"):
-            out = _limits_and_seed(out, within_limits, seed)
-    return out
+    if pose.ndim >= 2 and pose.shape[-2:] == (4, 4):
+        tail = (4, 4)
+    elif pose.ndim == 0 or pose.shape[-1] != 7:
+        raise ValueError(f"pose must have shape (..., 7) or (..., 4, 4), got {pose.shape}")
+    else:
+        tail = (7,)
+    batch = pose.shape[:pose.ndim - len(tail)]
+    n = math.prod(batch)
+    if seed is not None:
+        seed = np.asarray(seed, dtype=float)
+        # a seed that widens the batch (or is malformed) goes through in one block
+        if seed.ndim == 0 or seed.shape[-1] != N_JOINTS or _widens(batch, seed.shape[:-1]):
+            n = 0
+    if n <= _CHUNK:
+        return _ik_block(pose, form, within_limits, seed)
+    flat = pose.reshape((n,) + tail)
+    if seed is not None:
+        seed = np.broadcast_to(seed, batch + (N_JOINTS,)).reshape(n, N_JOINTS)
+    res = None
+    for s in _chunks(n):
+        part = _ik_block(flat[s], form, within_limits, None if seed is None else seed[s])
+        if res is None:
+            res = [np.empty((n,) + a.shape[1:], a.dtype) for a in part]
+        for dst, a in zip(res, part):
+            dst[s] = a
+    return IKSolutions(*[a.reshape(batch + a.shape[1:]) for a in res])
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0
 def _joints(q):
@@ -4432,12 +8600,25 @@ def _form(form):
     return form
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls the formulation's function)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls the formulation's one-point or array function, per _CHUNK joint vectors)
 def fk(q, form=None):
     """Tool pose (..., 7) = (x, y, z, qw, qx, qy, qz), qw >= 0, for joints q (..., 6)."""
     q = _joints(q)
+    form = _form(form)
+    if q.ndim == 1:
+        try:
+            return np.array(_FK1[form](*q.tolist()))
+        except _MATH_ERRORS:
+            pass
+    n = math.prod(q.shape[:-1])
     with np.errstate(all="ignore"):
-        return _FK[_form(form)](q)
+        if n <= _CHUNK:
+            return _FK[form](q)
+        flat = q.reshape(n, N_JOINTS)
+        out = np.empty((n, 7))
+        for s in _chunks(n):
+            out[s] = _FK[form](flat[s])
+    return out.reshape(q.shape[:-1] + (7,))
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls fk and pose_to_matrix)
