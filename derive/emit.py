@@ -292,6 +292,8 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
     pnames = [p["name"] for p in params]
     ctx["scalar_fk"] = [_scalar_function(programs[f], pnames) for f in forms]
     ctx["scalar_ik"] = [_scalar_function(p, pnames) for p in (ik_programs or {}).values()]
+    if ik_programs:
+        ctx["scalar_ik"].append(_scalar_function(matrix_pose_program()))
     files = {}
     files[f"{robot.c_name}.py"] = env.get_template("numpy/module.py.j2").render(**ctx)
     c_funcs = [_c_function(programs[f], robot, symbolic) for f in forms]
