@@ -5767,6 +5767,54 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     ]
 
 
+# ops: mul=12 add=26 neg=4 div=8 sqrt=4 trig=0 cmp=5
+def _matrix_pose_1(m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15):
+    """4x4 matrices (..., 16), row major -> poses (..., 7); one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    if m0 + m10 + m5 > 0.0:
+        w4 = 0.5/math.sqrt(m0 + m10 + m5 + 1.0)
+        w0 = 0.25/w4
+        w1 = w4*(m9 - m6)
+        w2 = w4*(m2 - m8)
+        w3 = w4*(m4 - m1)
+    elif (m0 > m10) and (m0 > m5):
+        w5 = 0.5/math.sqrt(m0 + 1.0 - m10 - m5)
+        w0 = w5*(m9 - m6)
+        w1 = 0.25/w5
+        w2 = w5*(m1 + m4)
+        w3 = w5*(m2 + m8)
+    elif m5 > m10:
+        w6 = 0.5/math.sqrt(m5 + 1.0 - m0 - m10)
+        w0 = w6*(m2 - m8)
+        w1 = w6*(m1 + m4)
+        w2 = 0.25/w6
+        w3 = w6*(m6 + m9)
+    else:
+        w7 = 0.5/math.sqrt(m10 + 1.0 - m0 - m5)
+        w0 = w7*(m4 - m1)
+        w1 = w7*(m2 + m8)
+        w2 = w7*(m6 + m9)
+        w3 = 0.25/w7
+    if w0 < 0.0:
+        w8 = -w0
+        w9 = -w1
+        w10 = -w2
+        w11 = -w3
+    else:
+        w8 = w0
+        w9 = w1
+        w10 = w2
+        w11 = w3
+    return [
+        m3,
+        m7,
+        m11,
+        w8,
+        w9,
+        w10,
+        w11,
+    ]
+
+
 #: Batches longer than this are evaluated this many at a time (bounded memory,
 #: intermediates that stay in cache).
 _CHUNK = 2048
@@ -5846,6 +5894,29 @@ def _rigid_matrix_pose(m):
     pose[..., 3:] /= np.sqrt(np.sum(pose[..., 3:] ** 2, axis=-1, keepdims=True))
     pose[~finite] = np.nan
     return pose
+
+
+# ops: mul=31 add=24 neg=0 div=5 sqrt=1 trig=0 cmp=13 (calls _matrix_pose_1)
+def _rigid_matrix_pose_1(m):
+    """One (4, 4) matrix -> a (7,) pose as _rigid_matrix_pose gives it, in Python
+    floats; None unless the matrix is finite and clearly rigid (last row off by
+    at most half of 1e-6, |R^T R - I| at most half of 2e-06, det R > 0.5):
+    _rigid_matrix_pose then decides (NaN pose or ValueError)."""
+    v = m.ravel().tolist()
+    if not all(map(math.isfinite, v)):
+        return None
+    a, b, c, _, d, e, f, _, g, h, i, _, r0, r1, r2, r3 = v
+    row = max(abs(r0), abs(r1), abs(r2), abs(r3 - 1.0))
+    orth = max(abs(a * a + d * d + g * g - 1.0), abs(b * b + e * e + h * h - 1.0),
+               abs(c * c + f * f + i * i - 1.0), abs(a * b + d * e + g * h),
+               abs(a * c + d * f + g * i), abs(b * c + e * f + h * i))
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    if not (row <= 5e-7 and orth <= 2e-06 / 2 and det > 0.5):
+        return None
+    pose = _matrix_pose_1(*v)
+    w, x, y, z = pose[3:]
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    return np.array(pose[:3] + [w / n, x / n, y / n, z / n])
 
 
 # ops: mul=2 add=3 neg=0 div=0 sqrt=0 trig=0 (calls np.floor)
@@ -5939,7 +6010,15 @@ def _ik_one(pose, form):
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, _ik_one or the formulation's _ik_*, _limits_and_seed)
 def _ik_block(pose, form, within_limits, seed):
     """ik() of poses (..., 7) or matrices (..., 4, 4), all at once."""
-    out = _ik_one(pose, form) if pose.ndim == 1 else None
+    out = None
+    if pose.ndim == 2 and pose.shape[-1] != 7:
+        one = _rigid_matrix_pose_1(pose)
+        if one is not None:
+            pose = one
+    if pose.ndim == 1:
+        out = _ik_one(pose, form)
+    if out is not None and not within_limits and seed is None:
+        return out
     with np.errstate(all="ignore"):
         if out is None and pose.shape[-1] != 7:
             pose = _rigid_matrix_pose(pose)
