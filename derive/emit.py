@@ -304,6 +304,13 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
     ctx["default_args"] = ", ".join(dargs)
     ctx["default_call"] = "q, p, pose" if symbolic else "q, pose"
     ctx["default_ops"] = f"mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls {robot.c_name}_fk_{default})"
+    sym = ", p" if symbolic else ""
+    ctx["batch"] = dict(
+        fk_args="size_t n, const double *q, " + ("const double *p, " if symbolic else "")
+        + "double *poses, int threads", fk_call=f"q{sym}, poses",
+        ik_args="size_t n, const double *poses, " + ("const double *p, " if symbolic else "")
+        + "double *q, int *flags, int *counts, int threads",
+        ik_call=f"poses{sym}, (double (*)[{robot.c_name.upper()}_N_JOINTS])q, flags")
     files[f"{robot.c_name}.h"] = env.get_template("c/header.h.j2").render(**ctx)
     files[f"{robot.c_name}.c"] = env.get_template("c/source.c.j2").render(**ctx)
     return [write_file(out / fname, text) for fname, text in files.items()]

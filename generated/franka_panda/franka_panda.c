@@ -449,3 +449,14 @@ void franka_panda_fk(const double q[], double pose[7])
 {
     franka_panda_fk_dualquat(q, pose);
 }
+
+// ops: mul=0 add=2 neg=0 div=0 sqrt=0 trig=0 cmp=1 (the loop body counted once: per call it runs n times; calls franka_panda_fk)
+void franka_panda_fk_batch(size_t n, const double *q, double *poses, int threads)
+{
+    (void)threads;
+    for (size_t i = 0; i < n; i++) {
+        franka_panda_fk(q, poses);
+        q += 7;
+        poses += 7;
+    }
+}

@@ -7,6 +7,8 @@
 #ifndef DERIVE_FRANKA_PANDA_H
 #define DERIVE_FRANKA_PANDA_H
 
+#include <stddef.h> /* size_t */
+
 #define FRANKA_PANDA_N_JOINTS 7
 /* joint limits {lower, upper} per joint from the robot file (radians; metres for a
  * prismatic joint), -HUGE_VAL, HUGE_VAL for a joint without limits; an initializer:
@@ -23,5 +25,9 @@ void franka_panda_fk_quaternion(const double q[], double pose[7]);
 void franka_panda_fk_dualquat(const double q[], double pose[7]);
 /* the default formulation (dualquat) */
 void franka_panda_fk(const double q[], double pose[7]);
+/* franka_panda_fk on n joint vectors: q[n * FRANKA_PANDA_N_JOINTS] -> poses[n * 7], row
+ * by row. threads: accepted for the interface; this implementation runs on the
+ * calling thread whatever its value. No allocation, no globals. */
+void franka_panda_fk_batch(size_t n, const double *q, double *poses, int threads);
 
 #endif /* DERIVE_FRANKA_PANDA_H */

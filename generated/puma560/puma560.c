@@ -369,6 +369,17 @@ void puma560_fk(const double q[], double pose[7])
     puma560_fk_dualquat(q, pose);
 }
 
+// ops: mul=0 add=2 neg=0 div=0 sqrt=0 trig=0 cmp=1 (the loop body counted once: per call it runs n times; calls puma560_fk)
+void puma560_fk_batch(size_t n, const double *q, double *poses, int threads)
+{
+    (void)threads;
+    for (size_t i = 0; i < n; i++) {
+        puma560_fk(q, poses);
+        q += 6;
+        poses += 7;
+    }
+}
+
 // ops: mul=257 add=178 neg=45 div=35 sqrt=16 trig=20 (atan=20) cmp=203
 int puma560_ik_dh(const double pose[7], double q[][PUMA560_N_JOINTS], int flags[])
 {
@@ -3322,6 +3333,18 @@ int puma560_ik_dualquat(const double pose[7], double q[][PUMA560_N_JOINTS], int 
         n++;
     }
     return n;
+}
+
+// ops: mul=0 add=3 neg=0 div=0 sqrt=0 trig=0 cmp=1 (the loop body counted once: per call it runs n times; calls puma560_ik)
+void puma560_ik_batch(size_t n, const double *poses, double *q, int *flags, int *counts, int threads)
+{
+    (void)threads;
+    for (size_t i = 0; i < n; i++) {
+        counts[i] = puma560_ik(poses, (double (*)[PUMA560_N_JOINTS])q, flags);
+        poses += 7;
+        q += 48; /* PUMA560_MAX_SOLUTIONS * PUMA560_N_JOINTS */
+        flags += 8;
+    }
 }
 
 // ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls puma560_ik_poe)

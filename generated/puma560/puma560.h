@@ -7,6 +7,8 @@
 #ifndef DERIVE_PUMA560_H
 #define DERIVE_PUMA560_H
 
+#include <stddef.h> /* size_t */
+
 #define PUMA560_N_JOINTS 6
 /* joint limits {lower, upper} per joint from the robot file (radians; metres for a
  * prismatic joint), -HUGE_VAL, HUGE_VAL for a joint without limits; an initializer:
@@ -23,6 +25,10 @@ void puma560_fk_quaternion(const double q[], double pose[7]);
 void puma560_fk_dualquat(const double q[], double pose[7]);
 /* the default formulation (dualquat) */
 void puma560_fk(const double q[], double pose[7]);
+/* puma560_fk on n joint vectors: q[n * PUMA560_N_JOINTS] -> poses[n * 7], row
+ * by row. threads: accepted for the interface; this implementation runs on the
+ * calling thread whatever its value. No allocation, no globals. */
+void puma560_fk_batch(size_t n, const double *q, double *poses, int threads);
 
 #define PUMA560_MAX_SOLUTIONS 8
 /* positions with |x| + |y| + |z| >= this (m; 1e6 times the arm's length scale) are rejected */
@@ -46,5 +52,12 @@ int puma560_ik(const double pose[7], double q[][PUMA560_N_JOINTS], int flags[]);
  * Returns -1 (nothing written) for a rejected pose, when no solution lies within the
  * limits, or when seed[] holds NaN/inf. No allocation. */
 int puma560_ik_nearest(const double pose[7], const double seed[], double q[]);
+/* puma560_ik on n poses: poses[n * 7]; pose i's solutions in
+ * q[i * PUMA560_MAX_SOLUTIONS * PUMA560_N_JOINTS ...] and flags[i * PUMA560_MAX_SOLUTIONS ...],
+ * packed first as puma560_ik writes them (the slots after them are not written),
+ * counts[i] = what puma560_ik returns (-1 for a rejected pose). threads: accepted
+ * for the interface; this implementation runs on the calling thread whatever its
+ * value. No allocation, no globals. */
+void puma560_ik_batch(size_t n, const double *poses, double *q, int *flags, int *counts, int threads);
 
 #endif /* DERIVE_PUMA560_H */

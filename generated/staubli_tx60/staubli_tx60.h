@@ -7,6 +7,8 @@
 #ifndef DERIVE_STAUBLI_TX60_H
 #define DERIVE_STAUBLI_TX60_H
 
+#include <stddef.h> /* size_t */
+
 #define STAUBLI_TX60_N_JOINTS 6
 /* joint limits {lower, upper} per joint from the robot file (radians; metres for a
  * prismatic joint), -HUGE_VAL, HUGE_VAL for a joint without limits; an initializer:
@@ -23,6 +25,10 @@ void staubli_tx60_fk_quaternion(const double q[], double pose[7]);
 void staubli_tx60_fk_dualquat(const double q[], double pose[7]);
 /* the default formulation (dualquat) */
 void staubli_tx60_fk(const double q[], double pose[7]);
+/* staubli_tx60_fk on n joint vectors: q[n * STAUBLI_TX60_N_JOINTS] -> poses[n * 7], row
+ * by row. threads: accepted for the interface; this implementation runs on the
+ * calling thread whatever its value. No allocation, no globals. */
+void staubli_tx60_fk_batch(size_t n, const double *q, double *poses, int threads);
 
 #define STAUBLI_TX60_MAX_SOLUTIONS 8
 /* positions with |x| + |y| + |z| >= this (m; 1e6 times the arm's length scale) are rejected */
@@ -46,5 +52,12 @@ int staubli_tx60_ik(const double pose[7], double q[][STAUBLI_TX60_N_JOINTS], int
  * Returns -1 (nothing written) for a rejected pose, when no solution lies within the
  * limits, or when seed[] holds NaN/inf. No allocation. */
 int staubli_tx60_ik_nearest(const double pose[7], const double seed[], double q[]);
+/* staubli_tx60_ik on n poses: poses[n * 7]; pose i's solutions in
+ * q[i * STAUBLI_TX60_MAX_SOLUTIONS * STAUBLI_TX60_N_JOINTS ...] and flags[i * STAUBLI_TX60_MAX_SOLUTIONS ...],
+ * packed first as staubli_tx60_ik writes them (the slots after them are not written),
+ * counts[i] = what staubli_tx60_ik returns (-1 for a rejected pose). threads: accepted
+ * for the interface; this implementation runs on the calling thread whatever its
+ * value. No allocation, no globals. */
+void staubli_tx60_ik_batch(size_t n, const double *poses, double *q, int *flags, int *counts, int threads);
 
 #endif /* DERIVE_STAUBLI_TX60_H */

@@ -390,6 +390,17 @@ void staubli_tx60l_fk(const double q[], double pose[7])
     staubli_tx60l_fk_dualquat(q, pose);
 }
 
+// ops: mul=0 add=2 neg=0 div=0 sqrt=0 trig=0 cmp=1 (the loop body counted once: per call it runs n times; calls staubli_tx60l_fk)
+void staubli_tx60l_fk_batch(size_t n, const double *q, double *poses, int threads)
+{
+    (void)threads;
+    for (size_t i = 0; i < n; i++) {
+        staubli_tx60l_fk(q, poses);
+        q += 6;
+        poses += 7;
+    }
+}
+
 // ops: mul=254 add=181 neg=37 div=35 sqrt=16 trig=20 (atan=20) cmp=199
 int staubli_tx60l_ik_dh(const double pose[7], double q[][STAUBLI_TX60L_N_JOINTS], int flags[])
 {
@@ -3254,6 +3265,18 @@ int staubli_tx60l_ik_dualquat(const double pose[7], double q[][STAUBLI_TX60L_N_J
         n++;
     }
     return n;
+}
+
+// ops: mul=0 add=3 neg=0 div=0 sqrt=0 trig=0 cmp=1 (the loop body counted once: per call it runs n times; calls staubli_tx60l_ik)
+void staubli_tx60l_ik_batch(size_t n, const double *poses, double *q, int *flags, int *counts, int threads)
+{
+    (void)threads;
+    for (size_t i = 0; i < n; i++) {
+        counts[i] = staubli_tx60l_ik(poses, (double (*)[STAUBLI_TX60L_N_JOINTS])q, flags);
+        poses += 7;
+        q += 48; /* STAUBLI_TX60L_MAX_SOLUTIONS * STAUBLI_TX60L_N_JOINTS */
+        flags += 8;
+    }
 }
 
 // ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls staubli_tx60l_ik_poe)

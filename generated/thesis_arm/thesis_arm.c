@@ -357,6 +357,17 @@ void thesis_arm_fk(const double q[], double pose[7])
     thesis_arm_fk_dualquat(q, pose);
 }
 
+// ops: mul=0 add=2 neg=0 div=0 sqrt=0 trig=0 cmp=1 (the loop body counted once: per call it runs n times; calls thesis_arm_fk)
+void thesis_arm_fk_batch(size_t n, const double *q, double *poses, int threads)
+{
+    (void)threads;
+    for (size_t i = 0; i < n; i++) {
+        thesis_arm_fk(q, poses);
+        q += 6;
+        poses += 7;
+    }
+}
+
 // ops: mul=251 add=176 neg=49 div=35 sqrt=16 trig=20 (atan=20) cmp=199
 int thesis_arm_ik_dh(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int flags[])
 {
@@ -3143,6 +3154,18 @@ int thesis_arm_ik_dualquat(const double pose[7], double q[][THESIS_ARM_N_JOINTS]
         n++;
     }
     return n;
+}
+
+// ops: mul=0 add=3 neg=0 div=0 sqrt=0 trig=0 cmp=1 (the loop body counted once: per call it runs n times; calls thesis_arm_ik)
+void thesis_arm_ik_batch(size_t n, const double *poses, double *q, int *flags, int *counts, int threads)
+{
+    (void)threads;
+    for (size_t i = 0; i < n; i++) {
+        counts[i] = thesis_arm_ik(poses, (double (*)[THESIS_ARM_N_JOINTS])q, flags);
+        poses += 7;
+        q += 48; /* THESIS_ARM_MAX_SOLUTIONS * THESIS_ARM_N_JOINTS */
+        flags += 8;
+    }
 }
 
 // ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls thesis_arm_ik_poe)

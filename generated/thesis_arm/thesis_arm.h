@@ -7,6 +7,8 @@
 #ifndef DERIVE_THESIS_ARM_H
 #define DERIVE_THESIS_ARM_H
 
+#include <stddef.h> /* size_t */
+
 #define THESIS_ARM_N_JOINTS 6
 #include <math.h> /* HUGE_VAL in THESIS_ARM_LIMITS */
 /* joint limits {lower, upper} per joint from the robot file (radians; metres for a
@@ -24,6 +26,10 @@ void thesis_arm_fk_quaternion(const double q[], double pose[7]);
 void thesis_arm_fk_dualquat(const double q[], double pose[7]);
 /* the default formulation (dualquat) */
 void thesis_arm_fk(const double q[], double pose[7]);
+/* thesis_arm_fk on n joint vectors: q[n * THESIS_ARM_N_JOINTS] -> poses[n * 7], row
+ * by row. threads: accepted for the interface; this implementation runs on the
+ * calling thread whatever its value. No allocation, no globals. */
+void thesis_arm_fk_batch(size_t n, const double *q, double *poses, int threads);
 
 #define THESIS_ARM_MAX_SOLUTIONS 8
 /* positions with |x| + |y| + |z| >= this (m; 1e6 times the arm's length scale) are rejected */
@@ -47,5 +53,12 @@ int thesis_arm_ik(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int fla
  * Returns -1 (nothing written) for a rejected pose, when no solution lies within the
  * limits, or when seed[] holds NaN/inf. No allocation. */
 int thesis_arm_ik_nearest(const double pose[7], const double seed[], double q[]);
+/* thesis_arm_ik on n poses: poses[n * 7]; pose i's solutions in
+ * q[i * THESIS_ARM_MAX_SOLUTIONS * THESIS_ARM_N_JOINTS ...] and flags[i * THESIS_ARM_MAX_SOLUTIONS ...],
+ * packed first as thesis_arm_ik writes them (the slots after them are not written),
+ * counts[i] = what thesis_arm_ik returns (-1 for a rejected pose). threads: accepted
+ * for the interface; this implementation runs on the calling thread whatever its
+ * value. No allocation, no globals. */
+void thesis_arm_ik_batch(size_t n, const double *poses, double *q, int *flags, int *counts, int threads);
 
 #endif /* DERIVE_THESIS_ARM_H */

@@ -433,6 +433,17 @@ void ur5_fk(const double q[], double pose[7])
     ur5_fk_dualquat(q, pose);
 }
 
+// ops: mul=0 add=2 neg=0 div=0 sqrt=0 trig=0 cmp=1 (the loop body counted once: per call it runs n times; calls ur5_fk)
+void ur5_fk_batch(size_t n, const double *q, double *poses, int threads)
+{
+    (void)threads;
+    for (size_t i = 0; i < n; i++) {
+        ur5_fk(q, poses);
+        q += 6;
+        poses += 7;
+    }
+}
+
 // ops: mul=319 add=238 neg=67 div=50 sqrt=24 trig=34 (atan=34) cmp=324
 int ur5_ik_dh(const double pose[7], double q[][UR5_N_JOINTS], int flags[])
 {
@@ -4423,6 +4434,18 @@ int ur5_ik_dualquat(const double pose[7], double q[][UR5_N_JOINTS], int flags[])
         n++;
     }
     return n;
+}
+
+// ops: mul=0 add=3 neg=0 div=0 sqrt=0 trig=0 cmp=1 (the loop body counted once: per call it runs n times; calls ur5_ik)
+void ur5_ik_batch(size_t n, const double *poses, double *q, int *flags, int *counts, int threads)
+{
+    (void)threads;
+    for (size_t i = 0; i < n; i++) {
+        counts[i] = ur5_ik(poses, (double (*)[UR5_N_JOINTS])q, flags);
+        poses += 7;
+        q += 48; /* UR5_MAX_SOLUTIONS * UR5_N_JOINTS */
+        flags += 8;
+    }
 }
 
 // ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls ur5_ik_poe)
