@@ -4,6 +4,7 @@ conventions: pose (x, y, z, qw, qx, qy, qz), Hamilton quaternion w first, qw >= 
 each function is preceded by its exact operation counts (the operators in its body).
 """
 import collections
+import math
 
 import numpy as np
 
@@ -4215,7 +4216,4114 @@ def _ik_dualquat(pose):
     return out
 
 
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=2
+def _maximum(a, b):
+    """np.maximum of two floats: NaN when either is NaN (Python's max is not)."""
+    return a if a >= b else b if b >= a else math.nan
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=2
+def _minimum(a, b):
+    """np.minimum of two floats: NaN when either is NaN."""
+    return a if a <= b else b if b <= a else math.nan
+
+
+# ops: mul=79 add=63 neg=22 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
+def _fk_dh_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, dh formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    c1 = math.cos(q1)
+    c2 = math.cos(q2)
+    t0 = c1*c2
+    s1 = math.sin(q1)
+    t1 = c2*s1
+    c3 = math.cos(q3)
+    t2 = c3*t0
+    s3 = math.sin(q3)
+    s2 = math.sin(q2)
+    u1 = -(c1*s2)
+    t3 = s3*u1
+    t4 = c3*t1
+    u4 = -(s1*s2)
+    t5 = s3*u4
+    t6 = c2*s3
+    t7 = c3*s2
+    c4 = math.cos(q4)
+    s4 = math.sin(q4)
+    c5 = math.cos(q5)
+    s5 = math.sin(q5)
+    c6 = math.cos(q6)
+    s6 = math.sin(q6)
+    u2 = 0.425*t0
+    u5 = 0.425*t1
+    u6 = 0.089159 - 0.425*s2
+    u7 = t2 + t3
+    u8 = c3*u1 - s3*t0
+    u9 = 0.39225*t2 + 0.39225*t3 + u2
+    u10 = t4 + t5
+    u11 = c3*u4 - s3*t1
+    u12 = 0.39225*t4 + 0.39225*t5 + u5
+    u13 = -t6 - t7
+    u14 = s2*s3 - c2*c3
+    u15 = u6 - 0.39225*t6 - 0.39225*t7
+    u16 = -(c4*u7) - s4*u8
+    u17 = c4*u8 - s4*u7
+    u18 = u9 - 0.10915*s1
+    u19 = -(c4*u10) - s4*u11
+    u20 = c4*u11 - s4*u10
+    u21 = 0.10915*c1 + u12
+    u22 = -(c4*u13) - s4*u14
+    u23 = c4*u14 - s4*u13
+    u24 = s1*s5 - c5*u16
+    u25 = -(c5*s1) - s5*u16
+    u26 = 0.09465*u17 + u18
+    u27 = -(c1*s5) - c5*u19
+    u28 = c1*c5 - s5*u19
+    u29 = 0.09465*u20 + u21
+    u30 = -(c5*u22)
+    u31 = -(s5*u22)
+    u32 = u15 + 0.09465*u23
+    u33 = c6*u24 + s6*u17
+    u34 = c6*u17 - s6*u24
+    u35 = c6*u27 + s6*u20
+    u36 = c6*u20 - s6*u27
+    u37 = c6*u30 + s6*u23
+    u38 = c6*u23 - s6*u30
+    u39 = 0.0823*u25 + u26
+    u40 = 0.0823*u28 + u29
+    u41 = 0.0823*u31 + u32
+    if u31 - u33 - u36 > 0.0:
+        w4 = 0.5/math.sqrt(u31 + 1.0 - u33 - u36)
+        w0 = 0.25/w4
+        w1 = w4*(-u28 - u38)
+        w2 = w4*(u25 + u37)
+        w3 = w4*(u34 - u35)
+    elif (-u33 > u31) and (-u33 > -u36):
+        w5 = 0.5/math.sqrt(u36 + 1.0 - u31 - u33)
+        w0 = w5*(-u28 - u38)
+        w1 = 0.25/w5
+        w2 = w5*(-u34 - u35)
+        w3 = w5*(u25 - u37)
+    elif -u36 > u31:
+        w6 = 0.5/math.sqrt(u33 + 1.0 - u31 - u36)
+        w0 = w6*(u25 + u37)
+        w1 = w6*(-u34 - u35)
+        w2 = 0.25/w6
+        w3 = w6*(u28 - u38)
+    else:
+        w7 = 0.5/math.sqrt(u31 + u33 + u36 + 1.0)
+        w0 = w7*(u34 - u35)
+        w1 = w7*(u25 - u37)
+        w2 = w7*(u28 - u38)
+        w3 = 0.25/w7
+    if w0 < 0.0:
+        w8 = -w0
+        w9 = -w1
+        w10 = -w2
+        w11 = -w3
+    else:
+        w8 = w0
+        w9 = w1
+        w10 = w2
+        w11 = w3
+    return [
+        u39,
+        u40,
+        u41,
+        w8,
+        w9,
+        w10,
+        w11,
+    ]
+
+
+# ops: mul=76 add=60 neg=9 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
+def _fk_poe_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, poe formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    c1 = math.cos(q1)
+    s1 = math.sin(q1)
+    c2 = math.cos(q2)
+    s2 = math.sin(q2)
+    c3 = math.cos(q3)
+    s3 = math.sin(q3)
+    c4 = math.cos(q4)
+    s4 = math.sin(q4)
+    c5 = math.cos(q5)
+    s5 = math.sin(q5)
+    c6 = math.cos(q6)
+    s6 = math.sin(q6)
+    u0 = c1*c2
+    u1 = c1*s2
+    u2 = c2*s1
+    u3 = s1*s2
+    u4 = 0.089159 - 0.425*s2
+    u5 = c3*u0 - s3*u1
+    u6 = c3*u1 + s3*u0
+    u7 = c3*u2 - s3*u3
+    u8 = c3*u3 + s3*u2
+    u9 = -(c2*s3) - c3*s2
+    u10 = c2*c3 - s2*s3
+    u11 = 0.425*u0 + 0.39225*u5 - 0.10915*s1
+    u12 = 0.10915*c1 + 0.425*u2 + 0.39225*u7
+    u13 = u4 + 0.39225*u9
+    u14 = c4*u5 - s4*u6
+    u15 = c4*u6 + s4*u5
+    u16 = c4*u7 - s4*u8
+    u17 = c4*u8 + s4*u7
+    u18 = c4*u9 - s4*u10
+    u19 = c4*u10 + s4*u9
+    u20 = c5*u14 + s1*s5
+    u21 = s5*u14 - c5*s1
+    u22 = c5*u16 - c1*s5
+    u23 = c1*c5 + s5*u16
+    u24 = c5*u18
+    u25 = s5*u18
+    u26 = u11 - 0.09465*u15
+    u27 = u12 - 0.09465*u17
+    u28 = u13 - 0.09465*u19
+    u29 = c6*u20 - s6*u15
+    u30 = c6*u15 + s6*u20
+    u31 = c6*u22 - s6*u17
+    u32 = c6*u17 + s6*u22
+    u33 = c6*u24 - s6*u19
+    u34 = c6*u19 + s6*u24
+    u35 = 0.0823*u21 + u26
+    u36 = 0.0823*u23 + u27
+    u37 = 0.0823*u25 + u28
+    if u25 + u32 - u29 > 0.0:
+        w4 = 0.5/math.sqrt(u25 + u32 + 1.0 - u29)
+        w0 = 0.25/w4
+        w1 = w4*(u34 - u23)
+        w2 = w4*(u21 + u33)
+        w3 = w4*(-u30 - u31)
+    elif (-u29 > u25) and (-u29 > u32):
+        w5 = 0.5/math.sqrt(1.0 - u25 - u29 - u32)
+        w0 = w5*(u34 - u23)
+        w1 = 0.25/w5
+        w2 = w5*(u30 - u31)
+        w3 = w5*(u21 - u33)
+    elif u32 > u25:
+        w6 = 0.5/math.sqrt(u29 + u32 + 1.0 - u25)
+        w0 = w6*(u21 + u33)
+        w1 = w6*(u30 - u31)
+        w2 = 0.25/w6
+        w3 = w6*(u23 + u34)
+    else:
+        w7 = 0.5/math.sqrt(u25 + u29 + 1.0 - u32)
+        w0 = w7*(-u30 - u31)
+        w1 = w7*(u21 - u33)
+        w2 = w7*(u23 + u34)
+        w3 = 0.25/w7
+    if w0 < 0.0:
+        w8 = -w0
+        w9 = -w1
+        w10 = -w2
+        w11 = -w3
+    else:
+        w8 = w0
+        w9 = w1
+        w10 = w2
+        w11 = w3
+    return [
+        u35,
+        u36,
+        u37,
+        w8,
+        w9,
+        w10,
+        w11,
+    ]
+
+
+# ops: mul=107 add=47 neg=6 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
+def _fk_quaternion_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, quaternion formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = 0.7071067811865476
+    hq6 = 0.5*q6
+    sh6 = math.sin(hq6)
+    t1 = sh6*t0
+    hq5 = 0.5*q5
+    sh5 = math.sin(hq5)
+    ch6 = math.cos(hq6)
+    u2 = ch6*t0
+    t2 = sh5*u2
+    ch5 = math.cos(hq5)
+    t3 = ch5*u2
+    t4 = ch5*ch5
+    t5 = sh5*sh5
+    hq4 = 0.5*q4
+    ch4 = math.cos(hq4)
+    t6 = ch4*ch4
+    sh4 = math.sin(hq4)
+    t7 = sh4*sh4
+    t8 = 2.0*ch4*sh4
+    hq3 = 0.5*q3
+    ch3 = math.cos(hq3)
+    t9 = ch3*ch3
+    sh3 = math.sin(hq3)
+    t10 = sh3*sh3
+    t11 = 2.0*ch3*sh3
+    hq2 = 0.5*q2
+    ch2 = math.cos(hq2)
+    t12 = ch2*ch2
+    sh2 = math.sin(hq2)
+    t13 = sh2*sh2
+    t14 = 2.0*ch2*sh2
+    hq1 = 0.5*q1
+    sh1 = math.sin(hq1)
+    t15 = sh1*sh1
+    ch1 = math.cos(hq1)
+    t16 = ch1*ch1
+    t17 = 2.0*ch1*sh1
+    u0 = -t1
+    u3 = 0.0823*ch6*ch6 + 0.0823*sh6*sh6
+    u4 = ch5*u0 + t2
+    u5 = ch5*t1 + t2
+    u6 = t3 - sh5*t1
+    u7 = t3 - sh5*u0
+    u8 = 2.0*ch5*sh5*u3
+    u9 = t4*u3 - t5*u3
+    u10 = -(0.09465*t4) - 0.09465*t5
+    u11 = ch4*u4 - sh4*u6
+    u12 = ch4*u5 + sh4*u7
+    u13 = ch4*u6 + sh4*u4
+    u14 = ch4*u7 - sh4*u5
+    u15 = t6*u8 + t8*u10 - t7*u8
+    u16 = t6*u9 + t7*u9
+    u17 = t6*u10 - t7*u10 - t8*u8
+    u18 = u15 + 0.39225
+    u19 = u16 + 0.10915
+    u20 = ch3*u11 - sh3*u13
+    u21 = ch3*u12 + sh3*u14
+    u22 = ch3*u13 + sh3*u11
+    u23 = ch3*u14 - sh3*u12
+    u24 = t11*u17 + t9*u18 - t10*u18
+    u25 = t10*u19 + t9*u19
+    u26 = t9*u17 - t10*u17 - t11*u18
+    u27 = u24 + 0.425
+    u28 = ch2*u20 - sh2*u22
+    u29 = ch2*u21 + sh2*u23
+    u30 = ch2*u22 + sh2*u20
+    u31 = ch2*u23 - sh2*u21
+    u32 = t12*u27 + t14*u26 - t13*u27
+    u33 = t12*u25 + t13*u25
+    u34 = t12*u26 - t13*u26 - t14*u27
+    u35 = ch1*u28 - sh1*u31
+    u36 = ch1*u29 - sh1*u30
+    u37 = ch1*u30 + sh1*u29
+    u38 = ch1*u31 + sh1*u28
+    u39 = t16*u32 - t15*u32 - t17*u33
+    u40 = t16*u33 + t17*u32 - t15*u33
+    u41 = t15*u34 + t16*u34
+    u42 = u41 + 0.089159
+    if u35 < 0.0:
+        w0 = -u35
+        w1 = -u36
+        w2 = -u37
+        w3 = -u38
+    else:
+        w0 = u35
+        w1 = u36
+        w2 = u37
+        w3 = u38
+    return [
+        u39,
+        u40,
+        u42,
+        w0,
+        w1,
+        w2,
+        w3,
+    ]
+
+
+# ops: mul=66 add=43 neg=6 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
+def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
+    """forward kinematics, dualquat formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = 0.7071067811865476
+    hq6 = 0.5*q6
+    sh6 = math.sin(hq6)
+    t1 = sh6*t0
+    hq5 = 0.5*q5
+    sh5 = math.sin(hq5)
+    ch6 = math.cos(hq6)
+    u6 = ch6*t0
+    t2 = sh5*u6
+    ch5 = math.cos(hq5)
+    t3 = ch5*u6
+    cs5 = ch5*sh5
+    s5 = cs5 + cs5
+    t4 = 0.0823*s5
+    hq1 = 0.5*q1
+    ch1 = math.cos(hq1)
+    sh1 = math.sin(hq1)
+    hq2 = 0.5*q2
+    ch2 = math.cos(hq2)
+    sh2 = math.sin(hq2)
+    hq3 = 0.5*q3
+    ch3 = math.cos(hq3)
+    sh3 = math.sin(hq3)
+    hq4 = 0.5*q4
+    ch4 = math.cos(hq4)
+    sh4 = math.sin(hq4)
+    c5 = (ch5 + sh5)*(ch5 - sh5)
+    c4 = (ch4 + sh4)*(ch4 - sh4)
+    cs4 = ch4*sh4
+    s4 = cs4 + cs4
+    c3 = (ch3 + sh3)*(ch3 - sh3)
+    cs3 = ch3*sh3
+    s3 = cs3 + cs3
+    c2 = (ch2 + sh2)*(ch2 - sh2)
+    cs2 = ch2*sh2
+    s2 = cs2 + cs2
+    c1 = (ch1 + sh1)*(ch1 - sh1)
+    cs1 = ch1*sh1
+    s1 = cs1 + cs1
+    u0 = ch3*ch4 - sh3*sh4
+    u1 = ch3*sh4 + ch4*sh3
+    u2 = ch2*u0 - sh2*u1
+    u3 = ch2*u1 + sh2*u0
+    u4 = -t1
+    u7 = ch5*u4 + t2
+    u8 = ch5*t1 + t2
+    u9 = t3 - sh5*t1
+    u10 = t3 - sh5*u4
+    u11 = u2*u7 - u3*u9
+    u12 = u10*u3 + u2*u8
+    u13 = u2*u9 + u3*u7
+    u14 = u10*u2 - u3*u8
+    u15 = ch1*u11 - sh1*u14
+    u16 = ch1*u12 - sh1*u13
+    u17 = ch1*u13 + sh1*u12
+    u18 = ch1*u14 + sh1*u11
+    u19 = c4*t4 - 0.09465*s4
+    u20 = -(0.09465*c4) - s4*t4
+    u21 = u19 + 0.39225
+    u22 = 0.0823*c5 + 0.10915
+    u23 = c3*u21 + s3*u20
+    u24 = c3*u20 - s3*u21
+    u25 = u23 + 0.425
+    u26 = c2*u25 + s2*u24
+    u27 = c2*u24 - s2*u25
+    u28 = c1*u26 - s1*u22
+    u29 = c1*u22 + s1*u26
+    u30 = u27 + 0.089159
+    if u15 < 0.0:
+        w0 = -u15
+        w1 = -u16
+        w2 = -u17
+        w3 = -u18
+    else:
+        w0 = u15
+        w1 = u16
+        w2 = u17
+        w3 = u18
+    return [
+        u28,
+        u29,
+        u30,
+        w0,
+        w1,
+        w2,
+        w3,
+    ]
+
+
+# ops: mul=313 add=230 neg=68 div=50 sqrt=24 trig=34 (atan=34) cmp=315
+def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, dh formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qx*qx
+    t1 = qy*qy
+    t2 = qz*qz
+    v0 = qw*qw + t0 + t1 + t2
+    v1 = 2.0/(0.5 if 0.5 >= v0 else v0)
+    t3 = qx*v1
+    t4 = qy*v1
+    v3 = t1*v1
+    t5 = v3 - 1.0
+    v4 = t2*v1
+    t6 = t5 + v4
+    v10 = qw*qz*v1
+    v5 = qy*t3
+    t7 = v10 + v5
+    v6 = qz*t3
+    v9 = qw*t4
+    t8 = v6 - v9
+    v11 = -(0.0823*v6) - 0.0823*v9
+    v14 = px + v11
+    v7 = qz*t4
+    v8 = qw*t3
+    v12 = 0.0823*v8 - 0.0823*v7
+    v15 = py + v12
+    v24 = v14*v14 + v15*v15
+    t9 = v24 <= 7.045808160810008e-31
+    v26 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v24 else v24)
+    v27 = math.sqrt(v26)
+    v28 = _maximum(-v27, (0.10915 if 0.10915 <= v27 else v27))
+    v29 = v26 - v28*v28
+    v30 = math.sqrt((0.0 if 0.0 >= v29 else v29))
+    v34 = 1.0/v26
+    t10 = v30*v34
+    t11 = t10*v14
+    t12 = v28*v34
+    t13 = t12*v14
+    t14 = t10*v15
+    v35 = (1.0 if t9 else t11 + t12*v15)
+    v36 = (0.0 if t9 else t14 - t13)
+    v39 = v14*v35 + v15*v36
+    t15 = v39*v39
+    v2 = t0*v1
+    v13 = 0.0823*v2 + 0.0823*v3 - 0.0823
+    v16 = pz + v13
+    v23 = v16 - 0.089159
+    v41 = v23 + 0.089159
+    t16 = v41*v41 + 0.007949327281 - 0.178318*v41
+    v45 = 0.00843889935 - 0.09465*v41
+    t17 = v45*v45
+    v47 = 0.0089586225*t15 + t17
+    t18 = v47 <= 7.045808160810008e-31
+    v49 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v47 else v47)
+    v57 = 1.0/v49
+    t19 = v45*v57
+    t20 = 0.09465*v39*v57
+    v42 = t15 + t16
+    v43 = math.sqrt(v42)
+    v44 = _minimum(v43 + 0.09465, (0.425 if 0.425 >= (_m0 := abs(v43 - 0.09465)) else _m0))
+    v46 = 0.5*v42 + 0.00447931125 - 0.5*v44*v44
+    v50 = math.sqrt(v49)
+    v51 = _maximum(-v50, _minimum(v46, v50))
+    v52 = v49 - v51*v51
+    v53 = math.sqrt((0.0 if 0.0 >= v52 else v52))
+    t21 = t20*v53
+    t22 = t19*v53
+    t23 = t20*v51
+    v19 = -t5 - v2
+    t24 = v19*v19
+    v17 = v6 + v9
+    v18 = v7 - v8
+    v70 = -(v17*v35) - v18*v36
+    v74 = math.sqrt(t24 + v70*v70)
+    t25 = v74 <= 1e-13
+    t26 = v74*v74
+    v75 = 1.0/(1e-13 if 1e-13 >= v74 else v74)
+    v77 = (0.0 if t25 else v19*v75)
+    v73 = v18*v35 - v17*v36
+    v78 = 1.0/math.sqrt(t26 + v73*v73)
+    v79 = -(v73*v78)
+    t27 = v77*v79
+    v76 = (1.0 if t25 else v70*v75)
+    t28 = v76*v79
+    v80 = v74*v78
+    v58 = (1.0 if t18 else t19*v51 + t21)
+    v59 = (0.0 if t18 else t22 - t23)
+    v66 = -t8
+    v64 = -t7
+    v68 = -(t6*v35) - v36*v64
+    v71 = v35*v64 - t6*v36
+    v81 = t27*v66 + t28*v68 + v71*v80
+    v84 = v68*v77 - v66*v76
+    v92 = t27*v84 + v76*v81
+    v93 = v77*v81 - t28*v84
+    t31 = v58*v92 + v59*v93
+    t32 = v74*v74*v74*v74 <= 1e-44
+    t33 = v59*v79*v92 - v58*v79*v93
+    t34 = abs(v35) < abs(v36)
+    t35 = 1.5707963267948966
+    t36 = -v79
+    t37 = abs(v79) < abs(v80)
+    t38 = -v80
+    t39 = v79 <= 0.0
+    v94 = (t31 if t32 else v81)
+    v95 = (t33 if t32 else v84)
+    t40 = abs(v94) < abs(v95)
+    v97 = (v59 if t32 else v77)
+    v102 = v39 + 0.09465*v97
+    v96 = (v58 if t32 else v76)
+    v103 = v41 + 0.09465*v96
+    v105 = v103 - 0.089159
+    v106 = v102*v102 + v105*v105
+    v107 = 0.5*v106 - 0.16724253125
+    v108 = (-0.16670625 if -0.16670625 >= (_m1 := (0.16670625 if 0.16670625 <= v107 else v107)) else _m1)
+    v109 = 0.0277909737890625 - v108*v108
+    v110 = math.sqrt((0.0 if 0.0 >= v109 else v109))
+    t41 = 2.3529411764705883*v110
+    v138 = 2.3529411764705883*v108 + 0.425
+    t42 = v102*v138
+    t43 = -(v105*v138)
+    v139 = 0.089159 - t41
+    v140 = v139 - 0.089159
+    v141 = t42 + v105*v140
+    v142 = t43 + v102*v140
+    v143 = v141*v141 + v142*v142
+    t44 = v143 <= 4.964341263893691e-61
+    t45 = 5.99857533835714*v108
+    t46 = 5.99857533835714*v110
+    v145 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v143 else v143))
+    v146 = (1.0 if t44 else v141*v145)
+    v147 = (0.0 if t44 else v142*v145)
+    t47 = abs(v146) < abs(v147)
+    t48 = abs(v108) < abs(v110)
+    t49 = v108 >= 0.0
+    v148 = v146*v96 + v147*v97
+    v149 = v146*v97 - v147*v96
+    v150 = t45*v148 + t46*v149
+    v151 = t45*v149 - t46*v148
+    t50 = abs(v150) < abs(v151)
+    v178 = t41 + 0.089159
+    v179 = v178 - 0.089159
+    v180 = t42 + v105*v179
+    v181 = t43 + v102*v179
+    v182 = v180*v180 + v181*v181
+    t51 = v182 <= 4.964341263893691e-61
+    v184 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v182 else v182))
+    v185 = (1.0 if t51 else v180*v184)
+    v186 = (0.0 if t51 else v181*v184)
+    t52 = abs(v185) < abs(v186)
+    t53 = -t46
+    v187 = v185*v96 + v186*v97
+    v188 = v185*v97 - v186*v96
+    v189 = t45*v187 - t46*v188
+    v190 = t45*v188 + t46*v187
+    t54 = abs(v189) < abs(v190)
+    v98 = (t31 if t32 else -v81)
+    v99 = (t33 if t32 else -v84)
+    t55 = abs(v98) < abs(v99)
+    v101 = (v59 if t32 else -v77)
+    v216 = 0.09465*v101 + v39
+    v100 = (v58 if t32 else -v76)
+    v217 = 0.09465*v100 + v41
+    v218 = v217 - 0.089159
+    v219 = v216*v216 + v218*v218
+    v220 = 0.5*v219 - 0.16724253125
+    v221 = (-0.16670625 if -0.16670625 >= (_m2 := (0.16670625 if 0.16670625 <= v220 else v220)) else _m2)
+    v222 = 0.0277909737890625 - v221*v221
+    v223 = math.sqrt((0.0 if 0.0 >= v222 else v222))
+    t56 = 2.3529411764705883*v223
+    v243 = 2.3529411764705883*v221 + 0.425
+    t57 = v216*v243
+    t58 = -(v218*v243)
+    v244 = 0.089159 - t56
+    v245 = v244 - 0.089159
+    v246 = t57 + v218*v245
+    v247 = t58 + v216*v245
+    v248 = v246*v246 + v247*v247
+    t59 = v248 <= 4.964341263893691e-61
+    t60 = 5.99857533835714*v221
+    t61 = 5.99857533835714*v223
+    v250 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v248 else v248))
+    v251 = (1.0 if t59 else v246*v250)
+    v252 = (0.0 if t59 else v247*v250)
+    t62 = abs(v251) < abs(v252)
+    t63 = abs(v221) < abs(v223)
+    t64 = v221 >= 0.0
+    v253 = v100*v251 + v101*v252
+    v254 = v101*v251 - v100*v252
+    v255 = t60*v253 + t61*v254
+    v256 = t60*v254 - t61*v253
+    t65 = abs(v255) < abs(v256)
+    v283 = t56 + 0.089159
+    v284 = v283 - 0.089159
+    v285 = t57 + v218*v284
+    v286 = t58 + v216*v284
+    v287 = v285*v285 + v286*v286
+    t66 = v287 <= 4.964341263893691e-61
+    v289 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v287 else v287))
+    v290 = (1.0 if t66 else v285*v289)
+    v291 = (0.0 if t66 else v286*v289)
+    t67 = abs(v290) < abs(v291)
+    t68 = -t61
+    v292 = v100*v290 + v101*v291
+    v293 = v101*v290 - v100*v291
+    v294 = t60*v292 - t61*v293
+    v295 = t60*v293 + t61*v292
+    t69 = abs(v294) < abs(v295)
+    v37 = (1.0 if t9 else v15*v28*v34 - t11)
+    v38 = (0.0 if t9 else -t13 - t14)
+    v321 = v14*v37 + v15*v38
+    t70 = v321*v321
+    v327 = t17 + 0.0089586225*t70
+    t71 = v327 <= 7.045808160810008e-31
+    v329 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v327 else v327)
+    v337 = 1.0/v329
+    t72 = v337*v45
+    t73 = 0.09465*v321*v337
+    v323 = t16 + t70
+    v324 = math.sqrt(v323)
+    v325 = _minimum(v324 + 0.09465, (0.425 if 0.425 >= (_m3 := abs(v324 - 0.09465)) else _m3))
+    v326 = 0.5*v323 + 0.00447931125 - 0.5*v325*v325
+    v330 = math.sqrt(v329)
+    v331 = _maximum(-v330, _minimum(v326, v330))
+    v332 = v329 - v331*v331
+    v333 = math.sqrt((0.0 if 0.0 >= v332 else v332))
+    t74 = t73*v333
+    t75 = t72*v333
+    t76 = t73*v331
+    v344 = -(v17*v37) - v18*v38
+    v348 = math.sqrt(t24 + v344*v344)
+    t77 = v348 <= 1e-13
+    t78 = v348*v348
+    v349 = 1.0/(1e-13 if 1e-13 >= v348 else v348)
+    v350 = (1.0 if t77 else v344*v349)
+    v347 = v18*v37 - v17*v38
+    v352 = 1.0/math.sqrt(t78 + v347*v347)
+    v353 = -(v347*v352)
+    t79 = v350*v353
+    v351 = (0.0 if t77 else v19*v349)
+    t80 = v351*v353
+    v354 = v348*v352
+    v338 = (1.0 if t71 else t72*v331 + t74)
+    v339 = (0.0 if t71 else t75 - t76)
+    v342 = -(t6*v37) - v38*v64
+    v345 = v37*v64 - t6*v38
+    v355 = t79*v342 + t80*v66 + v345*v354
+    v358 = v342*v351 - v350*v66
+    v366 = t80*v358 + v350*v355
+    v367 = v351*v355 - t79*v358
+    t83 = v338*v366 + v339*v367
+    t84 = v348*v348*v348*v348 <= 1e-44
+    t85 = v339*v353*v366 - v338*v353*v367
+    t86 = abs(v37) < abs(v38)
+    t87 = -v353
+    t88 = abs(v353) < abs(v354)
+    t89 = -v354
+    t90 = v353 <= 0.0
+    v368 = (t83 if t84 else v355)
+    v369 = (t85 if t84 else v358)
+    t91 = abs(v368) < abs(v369)
+    v371 = (v339 if t84 else v351)
+    v376 = v321 + 0.09465*v371
+    v370 = (v338 if t84 else v350)
+    v377 = 0.09465*v370 + v41
+    v379 = v377 - 0.089159
+    v380 = v376*v376 + v379*v379
+    v381 = 0.5*v380 - 0.16724253125
+    v382 = (-0.16670625 if -0.16670625 >= (_m4 := (0.16670625 if 0.16670625 <= v381 else v381)) else _m4)
+    v383 = 0.0277909737890625 - v382*v382
+    v384 = math.sqrt((0.0 if 0.0 >= v383 else v383))
+    t92 = 2.3529411764705883*v384
+    v412 = 2.3529411764705883*v382 + 0.425
+    t93 = v376*v412
+    t94 = -(v379*v412)
+    v413 = 0.089159 - t92
+    v414 = v413 - 0.089159
+    v415 = t93 + v379*v414
+    v416 = t94 + v376*v414
+    v417 = v415*v415 + v416*v416
+    t95 = v417 <= 4.964341263893691e-61
+    t96 = 5.99857533835714*v382
+    t97 = 5.99857533835714*v384
+    v419 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v417 else v417))
+    v420 = (1.0 if t95 else v415*v419)
+    v421 = (0.0 if t95 else v416*v419)
+    t98 = abs(v420) < abs(v421)
+    t99 = abs(v382) < abs(v384)
+    t100 = v382 >= 0.0
+    v422 = v370*v420 + v371*v421
+    v423 = v371*v420 - v370*v421
+    v424 = t96*v422 + t97*v423
+    v425 = t96*v423 - t97*v422
+    t101 = abs(v424) < abs(v425)
+    v452 = t92 + 0.089159
+    v453 = v452 - 0.089159
+    v454 = t93 + v379*v453
+    v455 = t94 + v376*v453
+    v456 = v454*v454 + v455*v455
+    t102 = v456 <= 4.964341263893691e-61
+    v458 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v456 else v456))
+    v459 = (1.0 if t102 else v454*v458)
+    v460 = (0.0 if t102 else v455*v458)
+    t103 = abs(v459) < abs(v460)
+    t104 = -t97
+    v461 = v370*v459 + v371*v460
+    v462 = v371*v459 - v370*v460
+    v463 = t96*v461 - t97*v462
+    v464 = t96*v462 + t97*v461
+    t105 = abs(v463) < abs(v464)
+    v372 = (t83 if t84 else -v355)
+    v373 = (t85 if t84 else -v358)
+    t106 = abs(v372) < abs(v373)
+    v375 = (v339 if t84 else -v351)
+    v490 = v321 + 0.09465*v375
+    v374 = (v338 if t84 else -v350)
+    v491 = 0.09465*v374 + v41
+    v492 = v491 - 0.089159
+    v493 = v490*v490 + v492*v492
+    v494 = 0.5*v493 - 0.16724253125
+    v495 = (-0.16670625 if -0.16670625 >= (_m5 := (0.16670625 if 0.16670625 <= v494 else v494)) else _m5)
+    v496 = 0.0277909737890625 - v495*v495
+    v497 = math.sqrt((0.0 if 0.0 >= v496 else v496))
+    t107 = 2.3529411764705883*v497
+    v517 = 2.3529411764705883*v495 + 0.425
+    t108 = v490*v517
+    t109 = -(v492*v517)
+    v518 = 0.089159 - t107
+    v519 = v518 - 0.089159
+    v520 = t108 + v492*v519
+    v521 = t109 + v490*v519
+    v522 = v520*v520 + v521*v521
+    t110 = v522 <= 4.964341263893691e-61
+    t111 = 5.99857533835714*v495
+    t112 = 5.99857533835714*v497
+    v524 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v522 else v522))
+    v525 = (1.0 if t110 else v520*v524)
+    v526 = (0.0 if t110 else v521*v524)
+    t113 = abs(v525) < abs(v526)
+    t114 = abs(v495) < abs(v497)
+    t115 = v495 >= 0.0
+    v527 = v374*v525 + v375*v526
+    v528 = v375*v525 - v374*v526
+    v529 = t111*v527 + t112*v528
+    v530 = t111*v528 - t112*v527
+    t116 = abs(v529) < abs(v530)
+    v557 = t107 + 0.089159
+    v558 = v557 - 0.089159
+    v559 = t108 + v492*v558
+    v560 = t109 + v490*v558
+    v561 = v559*v559 + v560*v560
+    t117 = v561 <= 4.964341263893691e-61
+    v563 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v561 else v561))
+    v564 = (1.0 if t117 else v559*v563)
+    v565 = (0.0 if t117 else v560*v563)
+    t118 = abs(v564) < abs(v565)
+    t119 = -t112
+    v566 = v374*v564 + v375*v565
+    v567 = v375*v564 - v374*v565
+    v568 = t111*v566 - t112*v567
+    v569 = t111*v567 + t112*v566
+    t120 = abs(v568) < abs(v569)
+    v111 = (1.0 if abs(v107) > 0.16670625001667064 else 0.0)
+    v31 = (1.0 if (v24 > 7.045808160810008e-31) and (1.0000000001*v27 < 0.10915) else 0.0)
+    v176 = _maximum((0.0 if 0.0 >= v111 else v111), v31)
+    t121 = v176 + 1.0
+    v224 = (1.0 if abs(v220) > 0.16670625001667064 else 0.0)
+    v281 = _maximum((0.0 if 0.0 >= v224 else v224), v31)
+    t122 = v281 + 1.0
+    v385 = (1.0 if abs(v381) > 0.16670625001667064 else 0.0)
+    v450 = _maximum((0.0 if 0.0 >= v31 else v31), v385)
+    t123 = v450 + 1.0
+    v498 = (1.0 if abs(v494) > 0.16670625001667064 else 0.0)
+    v555 = _maximum((0.0 if 0.0 >= v31 else v31), v498)
+    t124 = v555 + 1.0
+    v91 = (1.0 if t26 <= 9.999999999999999e-23 else 0.0)
+    t125 = 1.0 - v91
+    v33 = (1.0 if v29 <= 1e-18*v26 else 0.0)
+    t126 = 1.0 - v33
+    v365 = (1.0 if t78 <= 9.999999999999999e-23 else 0.0)
+    t127 = t126*(1.0 - v365)
+    v25 = (1.0 if v24 <= 7.045808160810008e-19 else 0.0)
+    v32 = (1.0 if v29 <= 1e-12*v26 else 0.0)
+    v90 = (1.0 if t26 <= 1e-12 else 0.0)
+    v112 = (1.0 if v109 <= 2.77909737890625e-14 else 0.0)
+    v113 = (1.0 if v109 <= 2.77909737890625e-20 else 0.0)
+    v114 = (v35 if t34 else v36)
+    v115 = (v36 if t34 else v35)
+    v116 = math.atan(v114/v115)
+    v117 = math.copysign(t35, v36)
+    v118 = math.copysign(3.141592653589793, v36)
+    v119 = (v117 if t34 else (0.0 if v35 >= 0.0 else v118))
+    v120 = (-v116 if t34 else v116)
+    v121 = v119 + v120
+    v122 = (t36 if t37 else t38)
+    v123 = (t38 if t37 else t36)
+    v124 = math.atan(v122/v123)
+    v125 = math.copysign(t35, t38)
+    v126 = math.copysign(3.141592653589793, t38)
+    v127 = (v125 if t37 else (0.0 if t39 else v126))
+    v128 = (-v124 if t37 else v124)
+    v129 = v127 + v128
+    v130 = (v94 if t40 else v95)
+    v131 = (v95 if t40 else v94)
+    v132 = math.atan(v130/v131)
+    v133 = math.copysign(t35, v95)
+    v134 = math.copysign(3.141592653589793, v95)
+    v135 = (v133 if t40 else (0.0 if v94 >= 0.0 else v134))
+    v136 = (-v132 if t40 else v132)
+    v137 = v135 + v136
+    v144 = (1.0 if v143 <= 4.964341263893691e-37 else 0.0)
+    v152 = (v146 if t47 else v147)
+    v153 = (v147 if t47 else v146)
+    v154 = math.atan(v152/v153)
+    v155 = math.copysign(t35, v147)
+    v156 = math.copysign(3.141592653589793, v147)
+    v157 = (v155 if t47 else (0.0 if v146 >= 0.0 else v156))
+    v158 = (-v154 if t47 else v154)
+    v159 = v157 + v158
+    v160 = (t45 if t48 else t46)
+    v161 = (t46 if t48 else t45)
+    v162 = math.atan(v160/v161)
+    v163 = math.copysign(t35, t46)
+    v164 = math.copysign(3.141592653589793, t46)
+    v165 = (v163 if t48 else (0.0 if t49 else v164))
+    v166 = (-v162 if t48 else v162)
+    v167 = v165 + v166
+    v168 = (v150 if t50 else v151)
+    v169 = (v151 if t50 else v150)
+    v170 = math.atan(v168/v169)
+    v171 = math.copysign(t35, v151)
+    v172 = math.copysign(3.141592653589793, v151)
+    v173 = (v171 if t50 else (0.0 if v150 >= 0.0 else v172))
+    v174 = (-v170 if t50 else v170)
+    v175 = v173 + v174
+    v177 = _maximum(_maximum(_maximum(_maximum(v112, v144), v25), v32), v90)
+    v183 = (1.0 if v182 <= 4.964341263893691e-37 else 0.0)
+    v191 = (v185 if t52 else v186)
+    v192 = (v186 if t52 else v185)
+    v193 = math.atan(v191/v192)
+    v194 = math.copysign(t35, v186)
+    v195 = math.copysign(3.141592653589793, v186)
+    v196 = (v194 if t52 else (0.0 if v185 >= 0.0 else v195))
+    v197 = (-v193 if t52 else v193)
+    v198 = v196 + v197
+    v199 = (t45 if t48 else t53)
+    v200 = (t53 if t48 else t45)
+    v201 = math.atan(v199/v200)
+    v202 = math.copysign(t35, t53)
+    v203 = math.copysign(3.141592653589793, t53)
+    v204 = (v202 if t48 else (0.0 if t49 else v203))
+    v205 = (-v201 if t48 else v201)
+    v206 = v204 + v205
+    v207 = (v189 if t54 else v190)
+    v208 = (v190 if t54 else v189)
+    v209 = math.atan(v207/v208)
+    v210 = math.copysign(t35, v190)
+    v211 = math.copysign(3.141592653589793, v190)
+    v212 = (v210 if t54 else (0.0 if v189 >= 0.0 else v211))
+    v213 = (-v209 if t54 else v209)
+    v214 = v212 + v213
+    v215 = _maximum(_maximum(_maximum(_maximum(v112, v183), v25), v32), v90)
+    v225 = (1.0 if v222 <= 2.77909737890625e-14 else 0.0)
+    v226 = (1.0 if v222 <= 2.77909737890625e-20 else 0.0)
+    v227 = (t36 if t37 else v80)
+    v228 = (v80 if t37 else t36)
+    v229 = math.atan(v227/v228)
+    v230 = math.copysign(t35, v80)
+    v231 = math.copysign(3.141592653589793, v80)
+    v232 = (v230 if t37 else (0.0 if t39 else v231))
+    v233 = (-v229 if t37 else v229)
+    v234 = v232 + v233
+    v235 = (v98 if t55 else v99)
+    v236 = (v99 if t55 else v98)
+    v237 = math.atan(v235/v236)
+    v238 = math.copysign(t35, v99)
+    v239 = math.copysign(3.141592653589793, v99)
+    v240 = (v238 if t55 else (0.0 if v98 >= 0.0 else v239))
+    v241 = (-v237 if t55 else v237)
+    v242 = v240 + v241
+    v249 = (1.0 if v248 <= 4.964341263893691e-37 else 0.0)
+    v257 = (v251 if t62 else v252)
+    v258 = (v252 if t62 else v251)
+    v259 = math.atan(v257/v258)
+    v260 = math.copysign(t35, v252)
+    v261 = math.copysign(3.141592653589793, v252)
+    v262 = (v260 if t62 else (0.0 if v251 >= 0.0 else v261))
+    v263 = (-v259 if t62 else v259)
+    v264 = v262 + v263
+    v265 = (t60 if t63 else t61)
+    v266 = (t61 if t63 else t60)
+    v267 = math.atan(v265/v266)
+    v268 = math.copysign(t35, t61)
+    v269 = math.copysign(3.141592653589793, t61)
+    v270 = (v268 if t63 else (0.0 if t64 else v269))
+    v271 = (-v267 if t63 else v267)
+    v272 = v270 + v271
+    v273 = (v255 if t65 else v256)
+    v274 = (v256 if t65 else v255)
+    v275 = math.atan(v273/v274)
+    v276 = math.copysign(t35, v256)
+    v277 = math.copysign(3.141592653589793, v256)
+    v278 = (v276 if t65 else (0.0 if v255 >= 0.0 else v277))
+    v279 = (-v275 if t65 else v275)
+    v280 = v278 + v279
+    v282 = _maximum(_maximum(_maximum(_maximum(v225, v249), v25), v32), v90)
+    v288 = (1.0 if v287 <= 4.964341263893691e-37 else 0.0)
+    v296 = (v290 if t67 else v291)
+    v297 = (v291 if t67 else v290)
+    v298 = math.atan(v296/v297)
+    v299 = math.copysign(t35, v291)
+    v300 = math.copysign(3.141592653589793, v291)
+    v301 = (v299 if t67 else (0.0 if v290 >= 0.0 else v300))
+    v302 = (-v298 if t67 else v298)
+    v303 = v301 + v302
+    v304 = (t60 if t63 else t68)
+    v305 = (t68 if t63 else t60)
+    v306 = math.atan(v304/v305)
+    v307 = math.copysign(t35, t68)
+    v308 = math.copysign(3.141592653589793, t68)
+    v309 = (v307 if t63 else (0.0 if t64 else v308))
+    v310 = (-v306 if t63 else v306)
+    v311 = v309 + v310
+    v312 = (v294 if t69 else v295)
+    v313 = (v295 if t69 else v294)
+    v314 = math.atan(v312/v313)
+    v315 = math.copysign(t35, v295)
+    v316 = math.copysign(3.141592653589793, v295)
+    v317 = (v315 if t69 else (0.0 if v294 >= 0.0 else v316))
+    v318 = (-v314 if t69 else v314)
+    v319 = v317 + v318
+    v320 = _maximum(_maximum(_maximum(_maximum(v225, v25), v288), v32), v90)
+    v364 = (1.0 if t78 <= 1e-12 else 0.0)
+    v386 = (1.0 if v383 <= 2.77909737890625e-14 else 0.0)
+    v387 = (1.0 if v383 <= 2.77909737890625e-20 else 0.0)
+    v388 = (v37 if t86 else v38)
+    v389 = (v38 if t86 else v37)
+    v390 = math.atan(v388/v389)
+    v391 = math.copysign(t35, v38)
+    v392 = math.copysign(3.141592653589793, v38)
+    v393 = (v391 if t86 else (0.0 if v37 >= 0.0 else v392))
+    v394 = (-v390 if t86 else v390)
+    v395 = v393 + v394
+    v396 = (t87 if t88 else t89)
+    v397 = (t89 if t88 else t87)
+    v398 = math.atan(v396/v397)
+    v399 = math.copysign(t35, t89)
+    v400 = math.copysign(3.141592653589793, t89)
+    v401 = (v399 if t88 else (0.0 if t90 else v400))
+    v402 = (-v398 if t88 else v398)
+    v403 = v401 + v402
+    v404 = (v368 if t91 else v369)
+    v405 = (v369 if t91 else v368)
+    v406 = math.atan(v404/v405)
+    v407 = math.copysign(t35, v369)
+    v408 = math.copysign(3.141592653589793, v369)
+    v409 = (v407 if t91 else (0.0 if v368 >= 0.0 else v408))
+    v410 = (-v406 if t91 else v406)
+    v411 = v409 + v410
+    v418 = (1.0 if v417 <= 4.964341263893691e-37 else 0.0)
+    v426 = (v420 if t98 else v421)
+    v427 = (v421 if t98 else v420)
+    v428 = math.atan(v426/v427)
+    v429 = math.copysign(t35, v421)
+    v430 = math.copysign(3.141592653589793, v421)
+    v431 = (v429 if t98 else (0.0 if v420 >= 0.0 else v430))
+    v432 = (-v428 if t98 else v428)
+    v433 = v431 + v432
+    v434 = (t96 if t99 else t97)
+    v435 = (t97 if t99 else t96)
+    v436 = math.atan(v434/v435)
+    v437 = math.copysign(t35, t97)
+    v438 = math.copysign(3.141592653589793, t97)
+    v439 = (v437 if t99 else (0.0 if t100 else v438))
+    v440 = (-v436 if t99 else v436)
+    v441 = v439 + v440
+    v442 = (v424 if t101 else v425)
+    v443 = (v425 if t101 else v424)
+    v444 = math.atan(v442/v443)
+    v445 = math.copysign(t35, v425)
+    v446 = math.copysign(3.141592653589793, v425)
+    v447 = (v445 if t101 else (0.0 if v424 >= 0.0 else v446))
+    v448 = (-v444 if t101 else v444)
+    v449 = v447 + v448
+    v451 = _maximum(_maximum(_maximum(_maximum(v25, v32), v364), v386), v418)
+    v457 = (1.0 if v456 <= 4.964341263893691e-37 else 0.0)
+    v465 = (v459 if t103 else v460)
+    v466 = (v460 if t103 else v459)
+    v467 = math.atan(v465/v466)
+    v468 = math.copysign(t35, v460)
+    v469 = math.copysign(3.141592653589793, v460)
+    v470 = (v468 if t103 else (0.0 if v459 >= 0.0 else v469))
+    v471 = (-v467 if t103 else v467)
+    v472 = v470 + v471
+    v473 = (t96 if t99 else t104)
+    v474 = (t104 if t99 else t96)
+    v475 = math.atan(v473/v474)
+    v476 = math.copysign(t35, t104)
+    v477 = math.copysign(3.141592653589793, t104)
+    v478 = (v476 if t99 else (0.0 if t100 else v477))
+    v479 = (-v475 if t99 else v475)
+    v480 = v478 + v479
+    v481 = (v463 if t105 else v464)
+    v482 = (v464 if t105 else v463)
+    v483 = math.atan(v481/v482)
+    v484 = math.copysign(t35, v464)
+    v485 = math.copysign(3.141592653589793, v464)
+    v486 = (v484 if t105 else (0.0 if v463 >= 0.0 else v485))
+    v487 = (-v483 if t105 else v483)
+    v488 = v486 + v487
+    v489 = _maximum(_maximum(_maximum(_maximum(v25, v32), v364), v386), v457)
+    v499 = (1.0 if v496 <= 2.77909737890625e-14 else 0.0)
+    v500 = (1.0 if v496 <= 2.77909737890625e-20 else 0.0)
+    v501 = (t87 if t88 else v354)
+    v502 = (v354 if t88 else t87)
+    v503 = math.atan(v501/v502)
+    v504 = math.copysign(t35, v354)
+    v505 = math.copysign(3.141592653589793, v354)
+    v506 = (v504 if t88 else (0.0 if t90 else v505))
+    v507 = (-v503 if t88 else v503)
+    v508 = v506 + v507
+    v509 = (v372 if t106 else v373)
+    v510 = (v373 if t106 else v372)
+    v511 = math.atan(v509/v510)
+    v512 = math.copysign(t35, v373)
+    v513 = math.copysign(3.141592653589793, v373)
+    v514 = (v512 if t106 else (0.0 if v372 >= 0.0 else v513))
+    v515 = (-v511 if t106 else v511)
+    v516 = v514 + v515
+    v523 = (1.0 if v522 <= 4.964341263893691e-37 else 0.0)
+    v531 = (v525 if t113 else v526)
+    v532 = (v526 if t113 else v525)
+    v533 = math.atan(v531/v532)
+    v534 = math.copysign(t35, v526)
+    v535 = math.copysign(3.141592653589793, v526)
+    v536 = (v534 if t113 else (0.0 if v525 >= 0.0 else v535))
+    v537 = (-v533 if t113 else v533)
+    v538 = v536 + v537
+    v539 = (t111 if t114 else t112)
+    v540 = (t112 if t114 else t111)
+    v541 = math.atan(v539/v540)
+    v542 = math.copysign(t35, t112)
+    v543 = math.copysign(3.141592653589793, t112)
+    v544 = (v542 if t114 else (0.0 if t115 else v543))
+    v545 = (-v541 if t114 else v541)
+    v546 = v544 + v545
+    v547 = (v529 if t116 else v530)
+    v548 = (v530 if t116 else v529)
+    v549 = math.atan(v547/v548)
+    v550 = math.copysign(t35, v530)
+    v551 = math.copysign(3.141592653589793, v530)
+    v552 = (v550 if t116 else (0.0 if v529 >= 0.0 else v551))
+    v553 = (-v549 if t116 else v549)
+    v554 = v552 + v553
+    v556 = _maximum(_maximum(_maximum(_maximum(v25, v32), v364), v499), v523)
+    v562 = (1.0 if v561 <= 4.964341263893691e-37 else 0.0)
+    v570 = (v564 if t118 else v565)
+    v571 = (v565 if t118 else v564)
+    v572 = math.atan(v570/v571)
+    v573 = math.copysign(t35, v565)
+    v574 = math.copysign(3.141592653589793, v565)
+    v575 = (v573 if t118 else (0.0 if v564 >= 0.0 else v574))
+    v576 = (-v572 if t118 else v572)
+    v577 = v575 + v576
+    v578 = (t111 if t114 else t119)
+    v579 = (t119 if t114 else t111)
+    v580 = math.atan(v578/v579)
+    v581 = math.copysign(t35, t119)
+    v582 = math.copysign(3.141592653589793, t119)
+    v583 = (v581 if t114 else (0.0 if t115 else v582))
+    v584 = (-v580 if t114 else v580)
+    v585 = v583 + v584
+    v586 = (v568 if t120 else v569)
+    v587 = (v569 if t120 else v568)
+    v588 = math.atan(v586/v587)
+    v589 = math.copysign(t35, v569)
+    v590 = math.copysign(3.141592653589793, v569)
+    v591 = (v589 if t120 else (0.0 if v568 >= 0.0 else v590))
+    v592 = (-v588 if t120 else v588)
+    v593 = v591 + v592
+    v594 = _maximum(_maximum(_maximum(_maximum(v25, v32), v364), v499), v562)
+    return [
+        v121,
+        v159,
+        v167,
+        v175,
+        v129,
+        v137,
+        v121,
+        v198,
+        v206,
+        v214,
+        v129,
+        v137,
+        v121,
+        v264,
+        v272,
+        v280,
+        v234,
+        v242,
+        v121,
+        v303,
+        v311,
+        v319,
+        v234,
+        v242,
+        v395,
+        v433,
+        v441,
+        v449,
+        v403,
+        v411,
+        v395,
+        v472,
+        v480,
+        v488,
+        v403,
+        v411,
+        v395,
+        v538,
+        v546,
+        v554,
+        v508,
+        v516,
+        v395,
+        v577,
+        v585,
+        v593,
+        v508,
+        v516,
+        t121 + 4.0*v177,
+        t121 + 4.0*v215,
+        t122 + 4.0*v282,
+        t122 + 4.0*v320,
+        t123 + 4.0*v451,
+        t123 + 4.0*v489,
+        t124 + 4.0*v556,
+        t124 + 4.0*v594,
+        1.0,
+        1.0 - v113,
+        t125,
+        t125*(1.0 - v226),
+        t126,
+        t126*(1.0 - v387),
+        t127,
+        t127*(1.0 - v500),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
+    ]
+
+
+# ops: mul=432 add=290 neg=59 div=54 sqrt=30 trig=34 (atan=34) cmp=355
+def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, poe formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qx*qx
+    t1 = qy*qy
+    t2 = qz*qz
+    v0 = qw*qw + t0 + t1 + t2
+    v1 = 2.0/(0.5 if 0.5 >= v0 else v0)
+    t3 = qx*v1
+    t4 = qy*v1
+    v3 = t1*v1
+    t5 = v3 - 1.0
+    v6 = qz*t3
+    v9 = qw*t4
+    v11 = -(0.0823*v6) - 0.0823*v9
+    v14 = px + v11
+    v7 = qz*t4
+    v8 = qw*t3
+    v12 = 0.0823*v8 - 0.0823*v7
+    v15 = py + v12
+    v24 = v14*v14 + v15*v15
+    t6 = v24 <= 7.045808160810008e-31
+    v26 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v24 else v24)
+    v27 = math.sqrt(v26)
+    v28 = _maximum(-v27, (0.10915 if 0.10915 <= v27 else v27))
+    v29 = v26 - v28*v28
+    v30 = math.sqrt((0.0 if 0.0 >= v29 else v29))
+    v34 = 1.0/v26
+    t7 = v30*v34
+    t8 = t7*v14
+    t9 = v28*v34
+    t10 = t9*v14
+    t11 = t7*v15
+    v35 = (1.0 if t6 else t8 + t9*v15)
+    v36 = (0.0 if t6 else t11 - t10)
+    v39 = v14*v35 + v15*v36
+    t12 = v39*v39
+    v2 = t0*v1
+    v13 = 0.0823*v2 + 0.0823*v3 - 0.0823
+    v16 = pz + v13
+    v23 = v16 - 0.089159
+    v41 = v23 + 0.089159
+    t13 = v41*v41 + 0.007949327281 - 0.178318*v41
+    v45 = 0.00843889935 - 0.09465*v41
+    t14 = v45*v45
+    v47 = 0.0089586225*t12 + t14
+    t15 = v47 <= 7.045808160810008e-31
+    v49 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v47 else v47)
+    v57 = 1.0/v49
+    t16 = v45*v57
+    t17 = 0.09465*v39*v57
+    v42 = t12 + t13
+    v43 = math.sqrt(v42)
+    v44 = _minimum(v43 + 0.09465, (0.425 if 0.425 >= (_m0 := abs(v43 - 0.09465)) else _m0))
+    v46 = 0.5*v42 + 0.00447931125 - 0.5*v44*v44
+    v50 = math.sqrt(v49)
+    v51 = _maximum(-v50, _minimum(v46, v50))
+    v52 = v49 - v51*v51
+    v53 = math.sqrt((0.0 if 0.0 >= v52 else v52))
+    t18 = t17*v53
+    t19 = t16*v53
+    t20 = t17*v51
+    v19 = -t5 - v2
+    v4 = t2*v1
+    v20 = -t5 - v4
+    v10 = qw*qz*v1
+    v5 = qy*t3
+    v21 = v10 + v5
+    v64 = v20*v35 + v21*v36
+    t21 = v19*v64
+    v22 = v6 - v9
+    v17 = v6 + v9
+    v18 = v7 - v8
+    v62 = v17*v35 + v18*v36
+    t22 = v22*v62
+    t23 = v19*v19
+    t24 = v62*v62
+    v63 = v18*v35 - v17*v36
+    v69 = 1.0/math.sqrt(t23 + t24 + v63*v63)
+    t25 = v69*v69
+    v72 = t23*t25 + t24*t25
+    v73 = math.sqrt((0.0 if 0.0 >= v72 else v72))
+    t26 = v73*v73
+    v65 = v21*v35 - v20*v36
+    v67 = t21 - t22
+    v78 = t26*v65*v65 + t26*v67*v67
+    t27 = v78 <= 1e-60
+    v80 = 1.0/math.sqrt((1e-60 if 1e-60 >= v78 else v78))
+    t28 = v73*v80
+    t29 = t28*v65
+    t30 = t28*v67
+    t31 = v22*v22
+    v82 = (0.0 if t27 else -t30)
+    t32 = v82*v82
+    v70 = v63*v69
+    v71 = (-1.0 if -1.0 >= (_m1 := (1.0 if 1.0 <= v70 else v70)) else _m1)
+    v81 = (1.0 if t27 else t29)
+    v83 = -(v71*v81)
+    t33 = v83*v83
+    t34 = v64*v64
+    t35 = v73 + v73
+    t36 = t35*v82
+    t37 = t35*v83
+    t38 = v19*v22
+    t39 = v62*v64
+    t40 = t23*t26 + t24*t26
+    v85 = t22*t36 + t31*t32 + t31*t33 + t32*t34 + t33*t34 + t37*t38 + t37*t39 + t40 - t21*t36
+    t41 = v85 <= 1e-60
+    v87 = 1.0/math.sqrt((1e-60 if 1e-60 >= v85 else v85))
+    t42 = v73*v87
+    t43 = v83*v87
+    t44 = v71*v82
+    t45 = v78 <= 1e-44
+    v59 = (0.0 if t15 else t19 - t20)
+    t46 = v59*v71
+    v97 = (0.0 if t27 else t30)
+    t47 = v97*v97
+    v96 = (1.0 if t27 else -t29)
+    v98 = -(v71*v96)
+    t48 = v98*v98
+    t49 = t35*v98
+    t50 = t35*v97
+    v100 = t21*t50 + t31*t47 + t31*t48 + t34*t47 + t34*t48 + t40 - t22*t50 - t38*t49 - t39*t49
+    t51 = v100 <= 1e-60
+    v102 = 1.0/math.sqrt((1e-60 if 1e-60 >= v100 else v100))
+    t52 = v102*v97
+    t53 = v102*v98
+    t54 = v102*v73
+    t55 = v71*v97
+    t56 = abs(v35) < abs(v36)
+    t57 = 1.5707963267948966
+    t58 = abs(v71) < abs(v73)
+    t59 = v71 >= 0.0
+    v58 = (1.0 if t15 else t16*v51 + t18)
+    v88 = (1.0 if t41 else t42*v62 + t43*v64 + v22*v82*v87)
+    v89 = (0.0 if t41 else v64*v82*v87 - t42*v19 - t43*v22)
+    v90 = v81*v88 - t44*v89
+    v91 = t44*v88 + v81*v89
+    v92 = (v58*v90 + v59*v91 if t45 else v81)
+    v93 = (v58*v71*v91 - t46*v90 if t45 else v82)
+    t60 = abs(v92) < abs(v93)
+    v95 = (v59 if t45 else v89)
+    v111 = v39 + 0.09465*v95
+    v94 = (v58 if t45 else v88)
+    v112 = v41 + 0.09465*v94
+    v114 = v112 - 0.089159
+    v115 = v111*v111 + v114*v114
+    v116 = 0.5*v115 - 0.16724253125
+    v117 = (-0.16670625 if -0.16670625 >= (_m2 := (0.16670625 if 0.16670625 <= v116 else v116)) else _m2)
+    v118 = 0.0277909737890625 - v117*v117
+    v119 = math.sqrt((0.0 if 0.0 >= v118 else v118))
+    t61 = 2.3529411764705883*v119
+    v147 = 2.3529411764705883*v117 + 0.425
+    t62 = v111*v147
+    t63 = -(v114*v147)
+    v148 = 0.089159 - t61
+    v149 = v148 - 0.089159
+    v150 = t62 + v114*v149
+    v151 = t63 + v111*v149
+    v152 = v150*v150 + v151*v151
+    t64 = v152 <= 4.964341263893691e-61
+    t65 = 5.99857533835714*v117
+    t66 = 5.99857533835714*v119
+    v154 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v152 else v152))
+    v155 = (1.0 if t64 else v150*v154)
+    v156 = (0.0 if t64 else v151*v154)
+    t67 = abs(v155) < abs(v156)
+    t68 = abs(v117) < abs(v119)
+    t69 = v117 >= 0.0
+    v157 = v155*v94 + v156*v95
+    v158 = v155*v95 - v156*v94
+    v159 = t65*v157 + t66*v158
+    v160 = t65*v158 - t66*v157
+    t70 = abs(v159) < abs(v160)
+    v187 = t61 + 0.089159
+    v188 = v187 - 0.089159
+    v189 = t62 + v114*v188
+    v190 = t63 + v111*v188
+    v191 = v189*v189 + v190*v190
+    t71 = v191 <= 4.964341263893691e-61
+    v193 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v191 else v191))
+    v194 = (1.0 if t71 else v189*v193)
+    v195 = (0.0 if t71 else v190*v193)
+    t72 = abs(v194) < abs(v195)
+    t73 = -t66
+    v196 = v194*v94 + v195*v95
+    v197 = v194*v95 - v195*v94
+    v198 = t65*v196 - t66*v197
+    v199 = t65*v197 + t66*v196
+    t74 = abs(v198) < abs(v199)
+    t75 = -v73
+    v103 = (1.0 if t51 else t52*v22 + t53*v64 - t54*v62)
+    v104 = (0.0 if t51 else t52*v64 + t54*v19 - t53*v22)
+    v105 = v103*v96 - t55*v104
+    v106 = t55*v103 + v104*v96
+    v107 = (v105*v58 + v106*v59 if t45 else v96)
+    v108 = (v106*v58*v71 - t46*v105 if t45 else v97)
+    t76 = abs(v107) < abs(v108)
+    v110 = (v59 if t45 else v104)
+    v225 = 0.09465*v110 + v39
+    v109 = (v58 if t45 else v103)
+    v226 = 0.09465*v109 + v41
+    v227 = v226 - 0.089159
+    v228 = v225*v225 + v227*v227
+    v229 = 0.5*v228 - 0.16724253125
+    v230 = (-0.16670625 if -0.16670625 >= (_m3 := (0.16670625 if 0.16670625 <= v229 else v229)) else _m3)
+    v231 = 0.0277909737890625 - v230*v230
+    v232 = math.sqrt((0.0 if 0.0 >= v231 else v231))
+    t77 = 2.3529411764705883*v232
+    v252 = 2.3529411764705883*v230 + 0.425
+    t78 = v225*v252
+    t79 = -(v227*v252)
+    v253 = 0.089159 - t77
+    v254 = v253 - 0.089159
+    v255 = t78 + v227*v254
+    v256 = t79 + v225*v254
+    v257 = v255*v255 + v256*v256
+    t80 = v257 <= 4.964341263893691e-61
+    t81 = 5.99857533835714*v230
+    t82 = 5.99857533835714*v232
+    v259 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v257 else v257))
+    v260 = (1.0 if t80 else v255*v259)
+    v261 = (0.0 if t80 else v256*v259)
+    t83 = abs(v260) < abs(v261)
+    t84 = abs(v230) < abs(v232)
+    t85 = v230 >= 0.0
+    v262 = v109*v260 + v110*v261
+    v263 = v110*v260 - v109*v261
+    v264 = t81*v262 + t82*v263
+    v265 = t81*v263 - t82*v262
+    t86 = abs(v264) < abs(v265)
+    v292 = t77 + 0.089159
+    v293 = v292 - 0.089159
+    v294 = t78 + v227*v293
+    v295 = t79 + v225*v293
+    v296 = v294*v294 + v295*v295
+    t87 = v296 <= 4.964341263893691e-61
+    v298 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v296 else v296))
+    v299 = (1.0 if t87 else v294*v298)
+    v300 = (0.0 if t87 else v295*v298)
+    t88 = abs(v299) < abs(v300)
+    t89 = -t82
+    v301 = v109*v299 + v110*v300
+    v302 = v110*v299 - v109*v300
+    v303 = t81*v301 - t82*v302
+    v304 = t81*v302 + t82*v301
+    t90 = abs(v303) < abs(v304)
+    v37 = (1.0 if t6 else v15*v28*v34 - t8)
+    v38 = (0.0 if t6 else -t10 - t11)
+    v330 = v14*v37 + v15*v38
+    t91 = v330*v330
+    v336 = t14 + 0.0089586225*t91
+    t92 = v336 <= 7.045808160810008e-31
+    v338 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v336 else v336)
+    v346 = 1.0/v338
+    t93 = v346*v45
+    t94 = 0.09465*v330*v346
+    v332 = t13 + t91
+    v333 = math.sqrt(v332)
+    v334 = _minimum(v333 + 0.09465, (0.425 if 0.425 >= (_m4 := abs(v333 - 0.09465)) else _m4))
+    v335 = 0.5*v332 + 0.00447931125 - 0.5*v334*v334
+    v339 = math.sqrt(v338)
+    v340 = _maximum(-v339, _minimum(v335, v339))
+    v341 = v338 - v340*v340
+    v342 = math.sqrt((0.0 if 0.0 >= v341 else v341))
+    t95 = t94*v342
+    t96 = t93*v342
+    t97 = t94*v340
+    v353 = v20*v37 + v21*v38
+    t98 = v19*v353
+    v351 = v17*v37 + v18*v38
+    t99 = v22*v351
+    t100 = v351*v351
+    v352 = v18*v37 - v17*v38
+    v358 = 1.0/math.sqrt(t100 + t23 + v352*v352)
+    t101 = v358*v358
+    v361 = t100*t101 + t101*t23
+    v362 = math.sqrt((0.0 if 0.0 >= v361 else v361))
+    t102 = v362*v362
+    v354 = v21*v37 - v20*v38
+    v356 = t98 - t99
+    v367 = t102*v354*v354 + t102*v356*v356
+    t103 = v367 <= 1e-60
+    v369 = 1.0/math.sqrt((1e-60 if 1e-60 >= v367 else v367))
+    t104 = v362*v369
+    t105 = t104*v354
+    t106 = t104*v356
+    v371 = (0.0 if t103 else -t106)
+    t107 = v371*v371
+    v359 = v352*v358
+    v360 = (-1.0 if -1.0 >= (_m5 := (1.0 if 1.0 <= v359 else v359)) else _m5)
+    v370 = (1.0 if t103 else t105)
+    v372 = -(v360*v370)
+    t108 = v372*v372
+    t109 = v353*v353
+    t110 = v362 + v362
+    t111 = t110*v371
+    t112 = t110*v372
+    t113 = v351*v353
+    t114 = t100*t102 + t102*t23
+    v374 = t107*t109 + t107*t31 + t108*t109 + t108*t31 + t111*t99 + t112*t113 + t112*t38 + t114 - t111*t98
+    t115 = v374 <= 1e-60
+    v376 = 1.0/math.sqrt((1e-60 if 1e-60 >= v374 else v374))
+    t116 = v362*v376
+    t117 = v372*v376
+    t118 = v360*v371
+    t119 = v367 <= 1e-44
+    v347 = (1.0 if t92 else t93*v340 + t95)
+    t120 = v347*v360
+    v348 = (0.0 if t92 else t96 - t97)
+    t121 = v348*v360
+    v386 = (0.0 if t103 else t106)
+    t122 = v386*v386
+    v385 = (1.0 if t103 else -t105)
+    v387 = -(v360*v385)
+    t123 = v387*v387
+    t124 = t110*v387
+    t125 = t110*v386
+    v389 = t109*t122 + t109*t123 + t114 + t122*t31 + t123*t31 + t125*t98 - t113*t124 - t124*t38 - t125*t99
+    t126 = v389 <= 1e-60
+    v391 = 1.0/math.sqrt((1e-60 if 1e-60 >= v389 else v389))
+    t127 = v386*v391
+    t128 = v387*v391
+    t129 = v362*v391
+    t130 = v360*v386
+    t131 = abs(v37) < abs(v38)
+    t132 = abs(v360) < abs(v362)
+    t133 = v360 >= 0.0
+    v377 = (1.0 if t115 else t116*v351 + t117*v353 + v22*v371*v376)
+    v378 = (0.0 if t115 else v353*v371*v376 - t116*v19 - t117*v22)
+    v379 = v370*v377 - t118*v378
+    v380 = t118*v377 + v370*v378
+    v381 = (v347*v379 + v348*v380 if t119 else v370)
+    v382 = (t120*v380 - t121*v379 if t119 else v371)
+    t134 = abs(v381) < abs(v382)
+    v384 = (v348 if t119 else v378)
+    v400 = v330 + 0.09465*v384
+    v383 = (v347 if t119 else v377)
+    v401 = 0.09465*v383 + v41
+    v403 = v401 - 0.089159
+    v404 = v400*v400 + v403*v403
+    v405 = 0.5*v404 - 0.16724253125
+    v406 = (-0.16670625 if -0.16670625 >= (_m6 := (0.16670625 if 0.16670625 <= v405 else v405)) else _m6)
+    v407 = 0.0277909737890625 - v406*v406
+    v408 = math.sqrt((0.0 if 0.0 >= v407 else v407))
+    t135 = 2.3529411764705883*v408
+    v436 = 2.3529411764705883*v406 + 0.425
+    t136 = v400*v436
+    t137 = -(v403*v436)
+    v437 = 0.089159 - t135
+    v438 = v437 - 0.089159
+    v439 = t136 + v403*v438
+    v440 = t137 + v400*v438
+    v441 = v439*v439 + v440*v440
+    t138 = v441 <= 4.964341263893691e-61
+    t139 = 5.99857533835714*v406
+    t140 = 5.99857533835714*v408
+    v443 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v441 else v441))
+    v444 = (1.0 if t138 else v439*v443)
+    v445 = (0.0 if t138 else v440*v443)
+    t141 = abs(v444) < abs(v445)
+    t142 = abs(v406) < abs(v408)
+    t143 = v406 >= 0.0
+    v446 = v383*v444 + v384*v445
+    v447 = v384*v444 - v383*v445
+    v448 = t139*v446 + t140*v447
+    v449 = t139*v447 - t140*v446
+    t144 = abs(v448) < abs(v449)
+    v476 = t135 + 0.089159
+    v477 = v476 - 0.089159
+    v478 = t136 + v403*v477
+    v479 = t137 + v400*v477
+    v480 = v478*v478 + v479*v479
+    t145 = v480 <= 4.964341263893691e-61
+    v482 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v480 else v480))
+    v483 = (1.0 if t145 else v478*v482)
+    v484 = (0.0 if t145 else v479*v482)
+    t146 = abs(v483) < abs(v484)
+    t147 = -t140
+    v485 = v383*v483 + v384*v484
+    v486 = v384*v483 - v383*v484
+    v487 = t139*v485 - t140*v486
+    v488 = t139*v486 + t140*v485
+    t148 = abs(v487) < abs(v488)
+    t149 = -v362
+    v392 = (1.0 if t126 else t127*v22 + t128*v353 - t129*v351)
+    v393 = (0.0 if t126 else t127*v353 + t129*v19 - t128*v22)
+    v394 = v385*v392 - t130*v393
+    v395 = t130*v392 + v385*v393
+    v396 = (v347*v394 + v348*v395 if t119 else v385)
+    v397 = (t120*v395 - t121*v394 if t119 else v386)
+    t150 = abs(v396) < abs(v397)
+    v399 = (v348 if t119 else v393)
+    v514 = v330 + 0.09465*v399
+    v398 = (v347 if t119 else v392)
+    v515 = 0.09465*v398 + v41
+    v516 = v515 - 0.089159
+    v517 = v514*v514 + v516*v516
+    v518 = 0.5*v517 - 0.16724253125
+    v519 = (-0.16670625 if -0.16670625 >= (_m7 := (0.16670625 if 0.16670625 <= v518 else v518)) else _m7)
+    v520 = 0.0277909737890625 - v519*v519
+    v521 = math.sqrt((0.0 if 0.0 >= v520 else v520))
+    t151 = 2.3529411764705883*v521
+    v541 = 2.3529411764705883*v519 + 0.425
+    t152 = v514*v541
+    t153 = -(v516*v541)
+    v542 = 0.089159 - t151
+    v543 = v542 - 0.089159
+    v544 = t152 + v516*v543
+    v545 = t153 + v514*v543
+    v546 = v544*v544 + v545*v545
+    t154 = v546 <= 4.964341263893691e-61
+    t155 = 5.99857533835714*v519
+    t156 = 5.99857533835714*v521
+    v548 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v546 else v546))
+    v549 = (1.0 if t154 else v544*v548)
+    v550 = (0.0 if t154 else v545*v548)
+    t157 = abs(v549) < abs(v550)
+    t158 = abs(v519) < abs(v521)
+    t159 = v519 >= 0.0
+    v551 = v398*v549 + v399*v550
+    v552 = v399*v549 - v398*v550
+    v553 = t155*v551 + t156*v552
+    v554 = t155*v552 - t156*v551
+    t160 = abs(v553) < abs(v554)
+    v581 = t151 + 0.089159
+    v582 = v581 - 0.089159
+    v583 = t152 + v516*v582
+    v584 = t153 + v514*v582
+    v585 = v583*v583 + v584*v584
+    t161 = v585 <= 4.964341263893691e-61
+    v587 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v585 else v585))
+    v588 = (1.0 if t161 else v583*v587)
+    v589 = (0.0 if t161 else v584*v587)
+    t162 = abs(v588) < abs(v589)
+    t163 = -t156
+    v590 = v398*v588 + v399*v589
+    v591 = v399*v588 - v398*v589
+    v592 = t155*v590 - t156*v591
+    v593 = t155*v591 + t156*v590
+    t164 = abs(v592) < abs(v593)
+    v120 = (1.0 if abs(v116) > 0.16670625001667064 else 0.0)
+    v31 = (1.0 if (v24 > 7.045808160810008e-31) and (1.0000000001*v27 < 0.10915) else 0.0)
+    v74 = (1.0 if abs(v70) > 1.0000000001 else 0.0)
+    v185 = _maximum(_maximum(v120, v31), v74)
+    t165 = v185 + 1.0
+    v233 = (1.0 if abs(v229) > 0.16670625001667064 else 0.0)
+    v290 = _maximum(_maximum(v233, v31), v74)
+    t166 = v290 + 1.0
+    v363 = (1.0 if abs(v359) > 1.0000000001 else 0.0)
+    v409 = (1.0 if abs(v405) > 0.16670625001667064 else 0.0)
+    v474 = _maximum(_maximum(v31, v363), v409)
+    t167 = v474 + 1.0
+    v522 = (1.0 if abs(v518) > 0.16670625001667064 else 0.0)
+    v579 = _maximum(_maximum(v31, v363), v522)
+    t168 = v579 + 1.0
+    v77 = (1.0 if v72 <= 9.999999999999999e-23 else 0.0)
+    t169 = 1.0 - v77
+    v33 = (1.0 if v29 <= 1e-18*v26 else 0.0)
+    t170 = 1.0 - v33
+    v366 = (1.0 if v361 <= 9.999999999999999e-23 else 0.0)
+    t171 = t170*(1.0 - v366)
+    v25 = (1.0 if v24 <= 7.045808160810008e-19 else 0.0)
+    v32 = (1.0 if v29 <= 1e-12*v26 else 0.0)
+    v75 = (1.0 if v72 <= 1e-12 else 0.0)
+    v79 = (1.0 if v78 <= 1e-36 else 0.0)
+    v86 = (1.0 if v85 <= 1e-36 else 0.0)
+    v101 = (1.0 if v100 <= 1e-36 else 0.0)
+    v121 = (1.0 if v118 <= 2.77909737890625e-14 else 0.0)
+    v122 = (1.0 if v118 <= 2.77909737890625e-20 else 0.0)
+    v123 = (v35 if t56 else v36)
+    v124 = (v36 if t56 else v35)
+    v125 = math.atan(v123/v124)
+    v126 = math.copysign(t57, v36)
+    v127 = math.copysign(3.141592653589793, v36)
+    v128 = (v126 if t56 else (0.0 if v35 >= 0.0 else v127))
+    v129 = (-v125 if t56 else v125)
+    v130 = v128 + v129
+    v131 = (v71 if t58 else v73)
+    v132 = (v73 if t58 else v71)
+    v133 = math.atan(v131/v132)
+    v134 = math.copysign(t57, v73)
+    v135 = math.copysign(3.141592653589793, v73)
+    v136 = (v134 if t58 else (0.0 if t59 else v135))
+    v137 = (-v133 if t58 else v133)
+    v138 = v136 + v137
+    v139 = (v92 if t60 else v93)
+    v140 = (v93 if t60 else v92)
+    v141 = math.atan(v139/v140)
+    v142 = math.copysign(t57, v93)
+    v143 = math.copysign(3.141592653589793, v93)
+    v144 = (v142 if t60 else (0.0 if v92 >= 0.0 else v143))
+    v145 = (-v141 if t60 else v141)
+    v146 = v144 + v145
+    v153 = (1.0 if v152 <= 4.964341263893691e-37 else 0.0)
+    v161 = (v155 if t67 else v156)
+    v162 = (v156 if t67 else v155)
+    v163 = math.atan(v161/v162)
+    v164 = math.copysign(t57, v156)
+    v165 = math.copysign(3.141592653589793, v156)
+    v166 = (v164 if t67 else (0.0 if v155 >= 0.0 else v165))
+    v167 = (-v163 if t67 else v163)
+    v168 = v166 + v167
+    v169 = (t65 if t68 else t66)
+    v170 = (t66 if t68 else t65)
+    v171 = math.atan(v169/v170)
+    v172 = math.copysign(t57, t66)
+    v173 = math.copysign(3.141592653589793, t66)
+    v174 = (v172 if t68 else (0.0 if t69 else v173))
+    v175 = (-v171 if t68 else v171)
+    v176 = v174 + v175
+    v177 = (v159 if t70 else v160)
+    v178 = (v160 if t70 else v159)
+    v179 = math.atan(v177/v178)
+    v180 = math.copysign(t57, v160)
+    v181 = math.copysign(3.141592653589793, v160)
+    v182 = (v180 if t70 else (0.0 if v159 >= 0.0 else v181))
+    v183 = (-v179 if t70 else v179)
+    v184 = v182 + v183
+    v186 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v121, v153), v25), v32), v75), v79), v86)
+    v192 = (1.0 if v191 <= 4.964341263893691e-37 else 0.0)
+    v200 = (v194 if t72 else v195)
+    v201 = (v195 if t72 else v194)
+    v202 = math.atan(v200/v201)
+    v203 = math.copysign(t57, v195)
+    v204 = math.copysign(3.141592653589793, v195)
+    v205 = (v203 if t72 else (0.0 if v194 >= 0.0 else v204))
+    v206 = (-v202 if t72 else v202)
+    v207 = v205 + v206
+    v208 = (t65 if t68 else t73)
+    v209 = (t73 if t68 else t65)
+    v210 = math.atan(v208/v209)
+    v211 = math.copysign(t57, t73)
+    v212 = math.copysign(3.141592653589793, t73)
+    v213 = (v211 if t68 else (0.0 if t69 else v212))
+    v214 = (-v210 if t68 else v210)
+    v215 = v213 + v214
+    v216 = (v198 if t74 else v199)
+    v217 = (v199 if t74 else v198)
+    v218 = math.atan(v216/v217)
+    v219 = math.copysign(t57, v199)
+    v220 = math.copysign(3.141592653589793, v199)
+    v221 = (v219 if t74 else (0.0 if v198 >= 0.0 else v220))
+    v222 = (-v218 if t74 else v218)
+    v223 = v221 + v222
+    v224 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v121, v192), v25), v32), v75), v79), v86)
+    v234 = (1.0 if v231 <= 2.77909737890625e-14 else 0.0)
+    v235 = (1.0 if v231 <= 2.77909737890625e-20 else 0.0)
+    v236 = (v71 if t58 else t75)
+    v237 = (t75 if t58 else v71)
+    v238 = math.atan(v236/v237)
+    v239 = math.copysign(t57, t75)
+    v240 = math.copysign(3.141592653589793, t75)
+    v241 = (v239 if t58 else (0.0 if t59 else v240))
+    v242 = (-v238 if t58 else v238)
+    v243 = v241 + v242
+    v244 = (v107 if t76 else v108)
+    v245 = (v108 if t76 else v107)
+    v246 = math.atan(v244/v245)
+    v247 = math.copysign(t57, v108)
+    v248 = math.copysign(3.141592653589793, v108)
+    v249 = (v247 if t76 else (0.0 if v107 >= 0.0 else v248))
+    v250 = (-v246 if t76 else v246)
+    v251 = v249 + v250
+    v258 = (1.0 if v257 <= 4.964341263893691e-37 else 0.0)
+    v266 = (v260 if t83 else v261)
+    v267 = (v261 if t83 else v260)
+    v268 = math.atan(v266/v267)
+    v269 = math.copysign(t57, v261)
+    v270 = math.copysign(3.141592653589793, v261)
+    v271 = (v269 if t83 else (0.0 if v260 >= 0.0 else v270))
+    v272 = (-v268 if t83 else v268)
+    v273 = v271 + v272
+    v274 = (t81 if t84 else t82)
+    v275 = (t82 if t84 else t81)
+    v276 = math.atan(v274/v275)
+    v277 = math.copysign(t57, t82)
+    v278 = math.copysign(3.141592653589793, t82)
+    v279 = (v277 if t84 else (0.0 if t85 else v278))
+    v280 = (-v276 if t84 else v276)
+    v281 = v279 + v280
+    v282 = (v264 if t86 else v265)
+    v283 = (v265 if t86 else v264)
+    v284 = math.atan(v282/v283)
+    v285 = math.copysign(t57, v265)
+    v286 = math.copysign(3.141592653589793, v265)
+    v287 = (v285 if t86 else (0.0 if v264 >= 0.0 else v286))
+    v288 = (-v284 if t86 else v284)
+    v289 = v287 + v288
+    v291 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v101, v234), v25), v258), v32), v75), v79)
+    v297 = (1.0 if v296 <= 4.964341263893691e-37 else 0.0)
+    v305 = (v299 if t88 else v300)
+    v306 = (v300 if t88 else v299)
+    v307 = math.atan(v305/v306)
+    v308 = math.copysign(t57, v300)
+    v309 = math.copysign(3.141592653589793, v300)
+    v310 = (v308 if t88 else (0.0 if v299 >= 0.0 else v309))
+    v311 = (-v307 if t88 else v307)
+    v312 = v310 + v311
+    v313 = (t81 if t84 else t89)
+    v314 = (t89 if t84 else t81)
+    v315 = math.atan(v313/v314)
+    v316 = math.copysign(t57, t89)
+    v317 = math.copysign(3.141592653589793, t89)
+    v318 = (v316 if t84 else (0.0 if t85 else v317))
+    v319 = (-v315 if t84 else v315)
+    v320 = v318 + v319
+    v321 = (v303 if t90 else v304)
+    v322 = (v304 if t90 else v303)
+    v323 = math.atan(v321/v322)
+    v324 = math.copysign(t57, v304)
+    v325 = math.copysign(3.141592653589793, v304)
+    v326 = (v324 if t90 else (0.0 if v303 >= 0.0 else v325))
+    v327 = (-v323 if t90 else v323)
+    v328 = v326 + v327
+    v329 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v101, v234), v25), v297), v32), v75), v79)
+    v364 = (1.0 if v361 <= 1e-12 else 0.0)
+    v368 = (1.0 if v367 <= 1e-36 else 0.0)
+    v375 = (1.0 if v374 <= 1e-36 else 0.0)
+    v390 = (1.0 if v389 <= 1e-36 else 0.0)
+    v410 = (1.0 if v407 <= 2.77909737890625e-14 else 0.0)
+    v411 = (1.0 if v407 <= 2.77909737890625e-20 else 0.0)
+    v412 = (v37 if t131 else v38)
+    v413 = (v38 if t131 else v37)
+    v414 = math.atan(v412/v413)
+    v415 = math.copysign(t57, v38)
+    v416 = math.copysign(3.141592653589793, v38)
+    v417 = (v415 if t131 else (0.0 if v37 >= 0.0 else v416))
+    v418 = (-v414 if t131 else v414)
+    v419 = v417 + v418
+    v420 = (v360 if t132 else v362)
+    v421 = (v362 if t132 else v360)
+    v422 = math.atan(v420/v421)
+    v423 = math.copysign(t57, v362)
+    v424 = math.copysign(3.141592653589793, v362)
+    v425 = (v423 if t132 else (0.0 if t133 else v424))
+    v426 = (-v422 if t132 else v422)
+    v427 = v425 + v426
+    v428 = (v381 if t134 else v382)
+    v429 = (v382 if t134 else v381)
+    v430 = math.atan(v428/v429)
+    v431 = math.copysign(t57, v382)
+    v432 = math.copysign(3.141592653589793, v382)
+    v433 = (v431 if t134 else (0.0 if v381 >= 0.0 else v432))
+    v434 = (-v430 if t134 else v430)
+    v435 = v433 + v434
+    v442 = (1.0 if v441 <= 4.964341263893691e-37 else 0.0)
+    v450 = (v444 if t141 else v445)
+    v451 = (v445 if t141 else v444)
+    v452 = math.atan(v450/v451)
+    v453 = math.copysign(t57, v445)
+    v454 = math.copysign(3.141592653589793, v445)
+    v455 = (v453 if t141 else (0.0 if v444 >= 0.0 else v454))
+    v456 = (-v452 if t141 else v452)
+    v457 = v455 + v456
+    v458 = (t139 if t142 else t140)
+    v459 = (t140 if t142 else t139)
+    v460 = math.atan(v458/v459)
+    v461 = math.copysign(t57, t140)
+    v462 = math.copysign(3.141592653589793, t140)
+    v463 = (v461 if t142 else (0.0 if t143 else v462))
+    v464 = (-v460 if t142 else v460)
+    v465 = v463 + v464
+    v466 = (v448 if t144 else v449)
+    v467 = (v449 if t144 else v448)
+    v468 = math.atan(v466/v467)
+    v469 = math.copysign(t57, v449)
+    v470 = math.copysign(3.141592653589793, v449)
+    v471 = (v469 if t144 else (0.0 if v448 >= 0.0 else v470))
+    v472 = (-v468 if t144 else v468)
+    v473 = v471 + v472
+    v475 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v25, v32), v364), v368), v375), v410), v442)
+    v481 = (1.0 if v480 <= 4.964341263893691e-37 else 0.0)
+    v489 = (v483 if t146 else v484)
+    v490 = (v484 if t146 else v483)
+    v491 = math.atan(v489/v490)
+    v492 = math.copysign(t57, v484)
+    v493 = math.copysign(3.141592653589793, v484)
+    v494 = (v492 if t146 else (0.0 if v483 >= 0.0 else v493))
+    v495 = (-v491 if t146 else v491)
+    v496 = v494 + v495
+    v497 = (t139 if t142 else t147)
+    v498 = (t147 if t142 else t139)
+    v499 = math.atan(v497/v498)
+    v500 = math.copysign(t57, t147)
+    v501 = math.copysign(3.141592653589793, t147)
+    v502 = (v500 if t142 else (0.0 if t143 else v501))
+    v503 = (-v499 if t142 else v499)
+    v504 = v502 + v503
+    v505 = (v487 if t148 else v488)
+    v506 = (v488 if t148 else v487)
+    v507 = math.atan(v505/v506)
+    v508 = math.copysign(t57, v488)
+    v509 = math.copysign(3.141592653589793, v488)
+    v510 = (v508 if t148 else (0.0 if v487 >= 0.0 else v509))
+    v511 = (-v507 if t148 else v507)
+    v512 = v510 + v511
+    v513 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v25, v32), v364), v368), v375), v410), v481)
+    v523 = (1.0 if v520 <= 2.77909737890625e-14 else 0.0)
+    v524 = (1.0 if v520 <= 2.77909737890625e-20 else 0.0)
+    v525 = (v360 if t132 else t149)
+    v526 = (t149 if t132 else v360)
+    v527 = math.atan(v525/v526)
+    v528 = math.copysign(t57, t149)
+    v529 = math.copysign(3.141592653589793, t149)
+    v530 = (v528 if t132 else (0.0 if t133 else v529))
+    v531 = (-v527 if t132 else v527)
+    v532 = v530 + v531
+    v533 = (v396 if t150 else v397)
+    v534 = (v397 if t150 else v396)
+    v535 = math.atan(v533/v534)
+    v536 = math.copysign(t57, v397)
+    v537 = math.copysign(3.141592653589793, v397)
+    v538 = (v536 if t150 else (0.0 if v396 >= 0.0 else v537))
+    v539 = (-v535 if t150 else v535)
+    v540 = v538 + v539
+    v547 = (1.0 if v546 <= 4.964341263893691e-37 else 0.0)
+    v555 = (v549 if t157 else v550)
+    v556 = (v550 if t157 else v549)
+    v557 = math.atan(v555/v556)
+    v558 = math.copysign(t57, v550)
+    v559 = math.copysign(3.141592653589793, v550)
+    v560 = (v558 if t157 else (0.0 if v549 >= 0.0 else v559))
+    v561 = (-v557 if t157 else v557)
+    v562 = v560 + v561
+    v563 = (t155 if t158 else t156)
+    v564 = (t156 if t158 else t155)
+    v565 = math.atan(v563/v564)
+    v566 = math.copysign(t57, t156)
+    v567 = math.copysign(3.141592653589793, t156)
+    v568 = (v566 if t158 else (0.0 if t159 else v567))
+    v569 = (-v565 if t158 else v565)
+    v570 = v568 + v569
+    v571 = (v553 if t160 else v554)
+    v572 = (v554 if t160 else v553)
+    v573 = math.atan(v571/v572)
+    v574 = math.copysign(t57, v554)
+    v575 = math.copysign(3.141592653589793, v554)
+    v576 = (v574 if t160 else (0.0 if v553 >= 0.0 else v575))
+    v577 = (-v573 if t160 else v573)
+    v578 = v576 + v577
+    v580 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v25, v32), v364), v368), v390), v523), v547)
+    v586 = (1.0 if v585 <= 4.964341263893691e-37 else 0.0)
+    v594 = (v588 if t162 else v589)
+    v595 = (v589 if t162 else v588)
+    v596 = math.atan(v594/v595)
+    v597 = math.copysign(t57, v589)
+    v598 = math.copysign(3.141592653589793, v589)
+    v599 = (v597 if t162 else (0.0 if v588 >= 0.0 else v598))
+    v600 = (-v596 if t162 else v596)
+    v601 = v599 + v600
+    v602 = (t155 if t158 else t163)
+    v603 = (t163 if t158 else t155)
+    v604 = math.atan(v602/v603)
+    v605 = math.copysign(t57, t163)
+    v606 = math.copysign(3.141592653589793, t163)
+    v607 = (v605 if t158 else (0.0 if t159 else v606))
+    v608 = (-v604 if t158 else v604)
+    v609 = v607 + v608
+    v610 = (v592 if t164 else v593)
+    v611 = (v593 if t164 else v592)
+    v612 = math.atan(v610/v611)
+    v613 = math.copysign(t57, v593)
+    v614 = math.copysign(3.141592653589793, v593)
+    v615 = (v613 if t164 else (0.0 if v592 >= 0.0 else v614))
+    v616 = (-v612 if t164 else v612)
+    v617 = v615 + v616
+    v618 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v25, v32), v364), v368), v390), v523), v586)
+    return [
+        v130,
+        v168,
+        v176,
+        v184,
+        v138,
+        v146,
+        v130,
+        v207,
+        v215,
+        v223,
+        v138,
+        v146,
+        v130,
+        v273,
+        v281,
+        v289,
+        v243,
+        v251,
+        v130,
+        v312,
+        v320,
+        v328,
+        v243,
+        v251,
+        v419,
+        v457,
+        v465,
+        v473,
+        v427,
+        v435,
+        v419,
+        v496,
+        v504,
+        v512,
+        v427,
+        v435,
+        v419,
+        v562,
+        v570,
+        v578,
+        v532,
+        v540,
+        v419,
+        v601,
+        v609,
+        v617,
+        v532,
+        v540,
+        t165 + 4.0*v186,
+        t165 + 4.0*v224,
+        t166 + 4.0*v291,
+        t166 + 4.0*v329,
+        t167 + 4.0*v475,
+        t167 + 4.0*v513,
+        t168 + 4.0*v580,
+        t168 + 4.0*v618,
+        1.0,
+        1.0 - v122,
+        t169,
+        t169*(1.0 - v235),
+        t170,
+        t170*(1.0 - v411),
+        t171,
+        t171*(1.0 - v524),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
+    ]
+
+
+# ops: mul=619 add=363 neg=67 div=68 sqrt=44 trig=34 (atan=34) cmp=371
+def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, quaternion formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qw*qw
+    t1 = qx*qx
+    t2 = qy*qy
+    t3 = qz*qz
+    v0 = t0 + t1 + t2 + t3
+    v1 = 1.0/(0.5 if 0.5 >= v0 else v0)
+    t4 = 0.1646*v1
+    t5 = qy*t4
+    t6 = qx*t4
+    t7 = t0*v1
+    t8 = t3*v1
+    t9 = v1 + v1
+    t10 = qw*t9
+    t11 = qy*t10
+    t12 = t1*v1
+    t13 = t7 - t2*v1
+    v2 = -(qw*t5) - qz*t6
+    v5 = px + v2
+    v3 = qw*t6 - qz*t5
+    v6 = py + v3
+    v15 = v5*v5 + v6*v6
+    t14 = v15 <= 7.045808160810008e-31
+    v17 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v15 else v15)
+    v25 = 1.0/v17
+    t15 = v25*v6
+    v18 = math.sqrt(v17)
+    v19 = _maximum(-v18, (0.10915 if 0.10915 <= v18 else v18))
+    t16 = t15*v19
+    t17 = v25*v5
+    v20 = v17 - v19*v19
+    v21 = math.sqrt((0.0 if 0.0 >= v20 else v20))
+    t18 = t17*v21
+    t19 = t17*v19
+    t20 = t15*v21
+    v26 = (1.0 if t14 else t16 + t18)
+    t21 = abs(v26)
+    v27 = (0.0 if t14 else t20 - t19)
+    v30 = math.sqrt(0.5*t21 + 0.5)
+    t22 = 0.5*v27/v30
+    t23 = v26 >= 0.0
+    v31 = -t22
+    v33 = (v31 if t23 else v30)
+    t24 = v33*v33
+    v32 = (v30 if t23 else v31)
+    t25 = v32*v32
+    t26 = v6 + v6
+    t27 = v32*v33
+    v34 = t25*v5 - t24*v5 - t26*t27
+    t29 = v34*v34
+    v4 = 0.0823*t1*v1 + 0.0823*t2*v1 - 0.0823*t7 - 0.0823*t8
+    v7 = pz + v4
+    v36 = t24*v7 + t25*v7 - 0.089159*t24 - 0.089159*t25
+    v37 = v36 + 0.089159
+    v41 = 0.00843889935 - 0.09465*v37
+    v43 = 0.0089586225*t29 + v41*v41
+    t30 = v43 <= 7.045808160810008e-31
+    v45 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v43 else v43)
+    v53 = 1.0/v45
+    t31 = v41*v53
+    t32 = 0.09465*v34*v53
+    v38 = t29 + v37*v37 + 0.007949327281 - 0.178318*v37
+    v39 = math.sqrt(v38)
+    v40 = _minimum(v39 + 0.09465, (0.425 if 0.425 >= (_m0 := abs(v39 - 0.09465)) else _m0))
+    v42 = 0.5*v38 + 0.00447931125 - 0.5*v40*v40
+    v46 = math.sqrt(v45)
+    v47 = _maximum(-v46, _minimum(v42, v46))
+    v48 = v45 - v47*v47
+    v49 = math.sqrt((0.0 if 0.0 >= v48 else v48))
+    t33 = t32*v49
+    t34 = t31*v49
+    t35 = t32*v47
+    v59 = (v30 if t23 else t22)
+    t36 = v59*v59
+    v60 = (t22 if t23 else v30)
+    t37 = v60*v60
+    v9 = 2.0*qy*qz*v1 - qx*t10
+    t38 = v9 + v9
+    t39 = v59*v60
+    t40 = t39 + t39
+    v8 = qx*qz*t9 + t11
+    v61 = t36*v8 + t38*t39 - t37*v8
+    v13 = 2.0*qx*qz*v1 - t11
+    v66 = t36*v13 + t37*v13
+    t41 = v61*v66
+    t42 = v61*v61
+    v10 = t13 + t8 - t12
+    v63 = t36*v10 + t37*v10
+    t43 = v63*v63
+    v62 = t36*v9 - t37*v9 - t40*v8
+    v70 = 1.0/math.sqrt(t42 + t43 + v62*v62)
+    t44 = v70*v70
+    v71 = v62*v70
+    v72 = (-1.0 if -1.0 >= (_m1 := (1.0 if 1.0 <= v71 else v71)) else _m1)
+    t45 = abs(v72)
+    v73 = t42*t44 + t43*t44
+    v74 = math.sqrt((0.0 if 0.0 >= v73 else v73))
+    v79 = math.sqrt(0.5*t45 + 0.5)
+    t46 = 0.5*v74/v79
+    t47 = v72 >= 0.0
+    v81 = (v79 if t47 else t46)
+    t48 = v81*v81
+    v82 = (t46 if t47 else v79)
+    t49 = v82*v82
+    t50 = t48 - t49
+    v11 = t12 + t13 - t8
+    v12 = qx*qy*t9 + qz*t10
+    v65 = t36*v12 - t37*v12 - t40*v11
+    t51 = v65*v65
+    v84 = 2.0*v81*v82
+    t52 = v84*v84
+    v64 = t36*v11 + t40*v12 - t37*v11
+    v68 = v63*v64 - t41
+    t53 = v68*v68
+    v86 = t51*t52 + t52*t53
+    t54 = v86 <= 1e-60
+    v88 = 1.0/math.sqrt((1e-60 if 1e-60 >= v86 else v86))
+    t55 = v84*v88
+    t56 = v64*v64
+    v83 = -t50
+    v89 = (1.0 if t54 else t55*v65)
+    v92 = v83*v89
+    t57 = v92*v92
+    v85 = t48 + t49
+    v90 = (0.0 if t54 else -(t55*v68))
+    v94 = v85*v90
+    t58 = v94*v94
+    t59 = v66*v66
+    t60 = v63*v64
+    t61 = v84 + v84
+    t62 = t61*v94
+    t63 = t61*v92
+    t64 = v61*v64
+    t65 = v63*v66
+    v95 = t41*t62 + t42*t52 + t43*t52 + t56*t57 + t56*t58 + t57*t59 + t58*t59 + t63*t64 + t63*t65 - t60*t62
+    t66 = v95 <= 1e-60
+    v97 = 1.0/math.sqrt((1e-60 if 1e-60 >= v95 else v95))
+    t67 = v84*v97
+    t68 = v66*v97
+    t69 = t50*v90
+    t70 = v86 <= 1e-44
+    v106 = -t46
+    v107 = (v79 if t47 else v106)
+    t71 = v107*v107
+    v108 = (v106 if t47 else v79)
+    t72 = v108*v108
+    t73 = t71 - t72
+    v110 = 2.0*v107*v108
+    t74 = v110*v110
+    v112 = t51*t74 + t53*t74
+    t75 = v112 <= 1e-60
+    v114 = 1.0/math.sqrt((1e-60 if 1e-60 >= v112 else v112))
+    t76 = v110*v114
+    v109 = -t73
+    v115 = (1.0 if t75 else t76*v65)
+    v118 = v109*v115
+    t77 = v118*v118
+    v111 = t71 + t72
+    v116 = (0.0 if t75 else -(t76*v68))
+    v120 = v111*v116
+    t78 = v120*v120
+    t79 = v110 + v110
+    t80 = t79*v120
+    t81 = t79*v118
+    v121 = t41*t80 + t42*t74 + t43*t74 + t56*t77 + t56*t78 + t59*t77 + t59*t78 + t64*t81 + t65*t81 - t60*t80
+    t82 = v121 <= 1e-60
+    v123 = 1.0/math.sqrt((1e-60 if 1e-60 >= v121 else v121))
+    t83 = v110*v123
+    t84 = v123*v66
+    t85 = t73*v116
+    t86 = v112 <= 1e-44
+    v54 = (1.0 if t30 else t31*v47 + t33)
+    v98 = (1.0 if t66 else t67*v61 + t68*v94 + v64*v92*v97)
+    v104 = (v54 if t70 else v98)
+    t87 = v104 >= 0.0
+    t88 = -v34
+    t89 = -v37
+    t90 = t21 < abs(v27)
+    t91 = 1.5707963267948966
+    t92 = t45 < abs(v74)
+    v99 = (0.0 if t66 else v64*v94*v97 - t67*v63 - t68*v92)
+    v100 = v89*v98 - t69*v99
+    v101 = t69*v98 + v89*v99
+    v55 = (0.0 if t30 else t34 - t35)
+    v102 = (v100*v54 + v101*v55 if t70 else v89)
+    v103 = (t50*v101*v54 - t50*v100*v55 if t70 else v90)
+    t93 = abs(v102) < abs(v103)
+    v132 = math.sqrt(0.5*abs(v104) + 0.5)
+    v105 = (v55 if t70 else v99)
+    v133 = 0.5*v105/v132
+    v134 = (v132 if t87 else v133)
+    v135 = (v133 if t87 else v132)
+    v136 = -0.1893*v134*v135
+    v138 = -t88 - v136
+    v137 = 0.09465*v135*v135 - 0.09465*v134*v134
+    v139 = -t89 - v137
+    v141 = v139 - 0.089159
+    v142 = v138*v138 + v141*v141
+    v143 = 0.5*v142 - 0.16724253125
+    v144 = (-0.16670625 if -0.16670625 >= (_m2 := (0.16670625 if 0.16670625 <= v143 else v143)) else _m2)
+    t94 = abs(v144)
+    v145 = 0.0277909737890625 - v144*v144
+    v146 = math.sqrt((0.0 if 0.0 >= v145 else v145))
+    v174 = math.sqrt(2.99928766917857*t94 + 0.5)
+    t95 = 2.99928766917857*v146/v174
+    t96 = v144 >= 0.0
+    v177 = (t95 if t96 else v174)
+    t97 = v177*v177
+    v176 = (v174 if t96 else t95)
+    t98 = v176*v176
+    v178 = 0.39225*t98 - 0.39225*t97
+    v181 = v178 + 0.425
+    v180 = -0.7845*v176*v177
+    v183 = v180 + 0.089159
+    v185 = v183 - 0.089159
+    v186 = v138*v181 + v141*v185
+    v187 = v138*v185 - v141*v181
+    v188 = v186*v186 + v187*v187
+    t99 = v188 <= 4.964341263893691e-61
+    t100 = 5.99857533835714*v144
+    t101 = 5.99857533835714*v146
+    v190 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v188 else v188))
+    v191 = (1.0 if t99 else v186*v190)
+    v192 = (0.0 if t99 else v187*v190)
+    t102 = abs(v191) < abs(v192)
+    t103 = t94 < abs(v146)
+    v193 = v104*v191 + v105*v192
+    v194 = v105*v191 - v104*v192
+    v195 = t100*v193 + t101*v194
+    v196 = t100*v194 - t101*v193
+    t104 = abs(v195) < abs(v196)
+    v223 = -t95
+    v225 = (v223 if t96 else v174)
+    t105 = v225*v225
+    v224 = (v174 if t96 else v223)
+    t106 = v224*v224
+    v226 = 0.39225*t106 - 0.39225*t105
+    v229 = v226 + 0.425
+    v228 = -0.7845*v224*v225
+    v231 = v228 + 0.089159
+    v233 = v231 - 0.089159
+    v234 = v138*v229 + v141*v233
+    v235 = v138*v233 - v141*v229
+    v236 = v234*v234 + v235*v235
+    t107 = v236 <= 4.964341263893691e-61
+    v238 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v236 else v236))
+    v239 = (1.0 if t107 else v234*v238)
+    v240 = (0.0 if t107 else v235*v238)
+    t108 = abs(v239) < abs(v240)
+    t109 = -t101
+    v241 = v104*v239 + v105*v240
+    v242 = v105*v239 - v104*v240
+    v243 = t100*v241 - t101*v242
+    v244 = t100*v242 + t101*v241
+    t110 = abs(v243) < abs(v244)
+    v124 = (1.0 if t82 else t83*v61 + t84*v120 + v118*v123*v64)
+    v130 = (v54 if t86 else v124)
+    t111 = v130 >= 0.0
+    t112 = -v74
+    v125 = (0.0 if t82 else v120*v123*v64 - t83*v63 - t84*v118)
+    v126 = v115*v124 - t85*v125
+    v127 = t85*v124 + v115*v125
+    v128 = (v126*v54 + v127*v55 if t86 else v115)
+    v129 = (t73*v127*v54 - t73*v126*v55 if t86 else v116)
+    t113 = abs(v128) < abs(v129)
+    v270 = math.sqrt(0.5*abs(v130) + 0.5)
+    v131 = (v55 if t86 else v125)
+    v271 = 0.5*v131/v270
+    v272 = (v270 if t111 else v271)
+    v273 = (v271 if t111 else v270)
+    v274 = -0.1893*v272*v273
+    v276 = -t88 - v274
+    v275 = 0.09465*v273*v273 - 0.09465*v272*v272
+    v277 = -t89 - v275
+    v278 = v277 - 0.089159
+    v279 = v276*v276 + v278*v278
+    v280 = 0.5*v279 - 0.16724253125
+    v281 = (-0.16670625 if -0.16670625 >= (_m3 := (0.16670625 if 0.16670625 <= v280 else v280)) else _m3)
+    t114 = abs(v281)
+    v282 = 0.0277909737890625 - v281*v281
+    v283 = math.sqrt((0.0 if 0.0 >= v282 else v282))
+    v303 = math.sqrt(2.99928766917857*t114 + 0.5)
+    t115 = 2.99928766917857*v283/v303
+    t116 = v281 >= 0.0
+    v306 = (t115 if t116 else v303)
+    t117 = v306*v306
+    v305 = (v303 if t116 else t115)
+    t118 = v305*v305
+    v307 = 0.39225*t118 - 0.39225*t117
+    v310 = v307 + 0.425
+    v309 = -0.7845*v305*v306
+    v312 = v309 + 0.089159
+    v314 = v312 - 0.089159
+    v315 = v276*v310 + v278*v314
+    v316 = v276*v314 - v278*v310
+    v317 = v315*v315 + v316*v316
+    t119 = v317 <= 4.964341263893691e-61
+    t120 = 5.99857533835714*v281
+    t121 = 5.99857533835714*v283
+    v319 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v317 else v317))
+    v320 = (1.0 if t119 else v315*v319)
+    v321 = (0.0 if t119 else v316*v319)
+    t122 = abs(v320) < abs(v321)
+    t123 = t114 < abs(v283)
+    v322 = v130*v320 + v131*v321
+    v323 = v131*v320 - v130*v321
+    v324 = t120*v322 + t121*v323
+    v325 = t120*v323 - t121*v322
+    t124 = abs(v324) < abs(v325)
+    v352 = -t115
+    v354 = (v352 if t116 else v303)
+    t125 = v354*v354
+    v353 = (v303 if t116 else v352)
+    t126 = v353*v353
+    v355 = 0.39225*t126 - 0.39225*t125
+    v358 = v355 + 0.425
+    v357 = -0.7845*v353*v354
+    v360 = v357 + 0.089159
+    v362 = v360 - 0.089159
+    v363 = v276*v358 + v278*v362
+    v364 = v276*v362 - v278*v358
+    v365 = v363*v363 + v364*v364
+    t127 = v365 <= 4.964341263893691e-61
+    v367 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v365 else v365))
+    v368 = (1.0 if t127 else v363*v367)
+    v369 = (0.0 if t127 else v364*v367)
+    t128 = abs(v368) < abs(v369)
+    t129 = -t121
+    v370 = v130*v368 + v131*v369
+    v371 = v131*v368 - v130*v369
+    v372 = t120*v370 - t121*v371
+    v373 = t120*v371 + t121*v370
+    t130 = abs(v372) < abs(v373)
+    v28 = (1.0 if t14 else t16 - t18)
+    t131 = abs(v28)
+    v29 = (0.0 if t14 else -t19 - t20)
+    v399 = math.sqrt(0.5*t131 + 0.5)
+    t132 = 0.5*v29/v399
+    t133 = v28 >= 0.0
+    v400 = -t132
+    v402 = (v400 if t133 else v399)
+    t134 = v402*v402
+    v401 = (v399 if t133 else v400)
+    t135 = v401*v401
+    t136 = v401*v402
+    v403 = t135*v5 - t134*v5 - t136*t26
+    t137 = v403*v403
+    v405 = t134*v7 + t135*v7 - 0.089159*t134 - 0.089159*t135
+    v406 = v405 + 0.089159
+    v410 = 0.00843889935 - 0.09465*v406
+    v412 = 0.0089586225*t137 + v410*v410
+    t138 = v412 <= 7.045808160810008e-31
+    v414 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v412 else v412)
+    v422 = 1.0/v414
+    t139 = v410*v422
+    t140 = 0.09465*v403*v422
+    v407 = t137 + v406*v406 + 0.007949327281 - 0.178318*v406
+    v408 = math.sqrt(v407)
+    v409 = _minimum(v408 + 0.09465, (0.425 if 0.425 >= (_m4 := abs(v408 - 0.09465)) else _m4))
+    v411 = 0.5*v407 + 0.00447931125 - 0.5*v409*v409
+    v415 = math.sqrt(v414)
+    v416 = _maximum(-v415, _minimum(v411, v415))
+    v417 = v414 - v416*v416
+    v418 = math.sqrt((0.0 if 0.0 >= v417 else v417))
+    t141 = t140*v418
+    t142 = t139*v418
+    t143 = t140*v416
+    v428 = (v399 if t133 else t132)
+    t144 = v428*v428
+    v429 = (t132 if t133 else v399)
+    t145 = v429*v429
+    t146 = v428*v429
+    t147 = t146 + t146
+    v430 = t144*v8 + t146*t38 - t145*v8
+    v435 = t144*v13 + t145*v13
+    t148 = v430*v435
+    t149 = v430*v430
+    v432 = t144*v10 + t145*v10
+    t150 = v432*v432
+    v431 = t144*v9 - t145*v9 - t147*v8
+    v439 = 1.0/math.sqrt(t149 + t150 + v431*v431)
+    t151 = v439*v439
+    v440 = v431*v439
+    v441 = (-1.0 if -1.0 >= (_m5 := (1.0 if 1.0 <= v440 else v440)) else _m5)
+    t152 = abs(v441)
+    v442 = t149*t151 + t150*t151
+    v443 = math.sqrt((0.0 if 0.0 >= v442 else v442))
+    v448 = math.sqrt(0.5*t152 + 0.5)
+    t153 = 0.5*v443/v448
+    t154 = v441 >= 0.0
+    v450 = (v448 if t154 else t153)
+    t155 = v450*v450
+    v451 = (t153 if t154 else v448)
+    t156 = v451*v451
+    t157 = t155 - t156
+    v434 = t144*v12 - t145*v12 - t147*v11
+    t158 = v434*v434
+    v453 = 2.0*v450*v451
+    t159 = v453*v453
+    v433 = t144*v11 + t147*v12 - t145*v11
+    v437 = v432*v433 - t148
+    t160 = v437*v437
+    v455 = t158*t159 + t159*t160
+    t161 = v455 <= 1e-60
+    v457 = 1.0/math.sqrt((1e-60 if 1e-60 >= v455 else v455))
+    t162 = v453*v457
+    t163 = v433*v433
+    v452 = -t157
+    v458 = (1.0 if t161 else t162*v434)
+    v461 = v452*v458
+    t164 = v461*v461
+    v454 = t155 + t156
+    v459 = (0.0 if t161 else -(t162*v437))
+    v463 = v454*v459
+    t165 = v463*v463
+    t166 = v435*v435
+    t167 = v432*v433
+    t168 = v453 + v453
+    t169 = t168*v463
+    t170 = t168*v461
+    t171 = v430*v433
+    t172 = v432*v435
+    v464 = t148*t169 + t149*t159 + t150*t159 + t163*t164 + t163*t165 + t164*t166 + t165*t166 + t170*t171 + t170*t172 - t167*t169
+    t173 = v464 <= 1e-60
+    v466 = 1.0/math.sqrt((1e-60 if 1e-60 >= v464 else v464))
+    t174 = v453*v466
+    t175 = v435*v466
+    t176 = t157*v459
+    t177 = v455 <= 1e-44
+    v475 = -t153
+    v476 = (v448 if t154 else v475)
+    t178 = v476*v476
+    v477 = (v475 if t154 else v448)
+    t179 = v477*v477
+    t180 = t178 - t179
+    v479 = 2.0*v476*v477
+    t181 = v479*v479
+    v481 = t158*t181 + t160*t181
+    t182 = v481 <= 1e-60
+    v483 = 1.0/math.sqrt((1e-60 if 1e-60 >= v481 else v481))
+    t183 = v479*v483
+    v478 = -t180
+    v484 = (1.0 if t182 else t183*v434)
+    v487 = v478*v484
+    t184 = v487*v487
+    v480 = t178 + t179
+    v485 = (0.0 if t182 else -(t183*v437))
+    v489 = v480*v485
+    t185 = v489*v489
+    t186 = v479 + v479
+    t187 = t186*v489
+    t188 = t186*v487
+    v490 = t148*t187 + t149*t181 + t150*t181 + t163*t184 + t163*t185 + t166*t184 + t166*t185 + t171*t188 + t172*t188 - t167*t187
+    t189 = v490 <= 1e-60
+    v492 = 1.0/math.sqrt((1e-60 if 1e-60 >= v490 else v490))
+    t190 = v479*v492
+    t191 = v435*v492
+    t192 = t180*v485
+    t193 = v481 <= 1e-44
+    v423 = (1.0 if t138 else t139*v416 + t141)
+    v467 = (1.0 if t173 else t174*v430 + t175*v463 + v433*v461*v466)
+    v473 = (v423 if t177 else v467)
+    t194 = v473 >= 0.0
+    t195 = t131 < abs(v29)
+    t196 = t152 < abs(v443)
+    v424 = (0.0 if t138 else t142 - t143)
+    v468 = (0.0 if t173 else v433*v463*v466 - t174*v432 - t175*v461)
+    v469 = v458*v467 - t176*v468
+    v470 = t176*v467 + v458*v468
+    v471 = (v423*v469 + v424*v470 if t177 else v458)
+    v472 = (t157*v423*v470 - t157*v424*v469 if t177 else v459)
+    t197 = abs(v471) < abs(v472)
+    v501 = math.sqrt(0.5*abs(v473) + 0.5)
+    v474 = (v424 if t177 else v468)
+    v502 = 0.5*v474/v501
+    v503 = (v501 if t194 else v502)
+    v504 = (v502 if t194 else v501)
+    v505 = -0.1893*v503*v504
+    v507 = v403 - v505
+    v506 = 0.09465*v504*v504 - 0.09465*v503*v503
+    v508 = v406 - v506
+    v510 = v508 - 0.089159
+    v511 = v507*v507 + v510*v510
+    v512 = 0.5*v511 - 0.16724253125
+    v513 = (-0.16670625 if -0.16670625 >= (_m6 := (0.16670625 if 0.16670625 <= v512 else v512)) else _m6)
+    t198 = abs(v513)
+    v514 = 0.0277909737890625 - v513*v513
+    v515 = math.sqrt((0.0 if 0.0 >= v514 else v514))
+    v543 = math.sqrt(2.99928766917857*t198 + 0.5)
+    t199 = 2.99928766917857*v515/v543
+    t200 = v513 >= 0.0
+    v546 = (t199 if t200 else v543)
+    t201 = v546*v546
+    v545 = (v543 if t200 else t199)
+    t202 = v545*v545
+    v547 = 0.39225*t202 - 0.39225*t201
+    v550 = v547 + 0.425
+    v549 = -0.7845*v545*v546
+    v552 = v549 + 0.089159
+    v554 = v552 - 0.089159
+    v555 = v507*v550 + v510*v554
+    v556 = v507*v554 - v510*v550
+    v557 = v555*v555 + v556*v556
+    t203 = v557 <= 4.964341263893691e-61
+    t204 = 5.99857533835714*v513
+    t205 = 5.99857533835714*v515
+    v559 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v557 else v557))
+    v560 = (1.0 if t203 else v555*v559)
+    v561 = (0.0 if t203 else v556*v559)
+    t206 = abs(v560) < abs(v561)
+    t207 = t198 < abs(v515)
+    v562 = v473*v560 + v474*v561
+    v563 = v474*v560 - v473*v561
+    v564 = t204*v562 + t205*v563
+    v565 = t204*v563 - t205*v562
+    t208 = abs(v564) < abs(v565)
+    v592 = -t199
+    v594 = (v592 if t200 else v543)
+    t209 = v594*v594
+    v593 = (v543 if t200 else v592)
+    t210 = v593*v593
+    v595 = 0.39225*t210 - 0.39225*t209
+    v598 = v595 + 0.425
+    v597 = -0.7845*v593*v594
+    v600 = v597 + 0.089159
+    v602 = v600 - 0.089159
+    v603 = v507*v598 + v510*v602
+    v604 = v507*v602 - v510*v598
+    v605 = v603*v603 + v604*v604
+    t211 = v605 <= 4.964341263893691e-61
+    v607 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v605 else v605))
+    v608 = (1.0 if t211 else v603*v607)
+    v609 = (0.0 if t211 else v604*v607)
+    t212 = abs(v608) < abs(v609)
+    t213 = -t205
+    v610 = v473*v608 + v474*v609
+    v611 = v474*v608 - v473*v609
+    v612 = t204*v610 - t205*v611
+    v613 = t204*v611 + t205*v610
+    t214 = abs(v612) < abs(v613)
+    v493 = (1.0 if t189 else t190*v430 + t191*v489 + v433*v487*v492)
+    v499 = (v423 if t193 else v493)
+    t215 = v499 >= 0.0
+    t216 = -v443
+    v494 = (0.0 if t189 else v433*v489*v492 - t190*v432 - t191*v487)
+    v495 = v484*v493 - t192*v494
+    v496 = t192*v493 + v484*v494
+    v497 = (v423*v495 + v424*v496 if t193 else v484)
+    v498 = (t180*v423*v496 - t180*v424*v495 if t193 else v485)
+    t217 = abs(v497) < abs(v498)
+    v639 = math.sqrt(0.5*abs(v499) + 0.5)
+    v500 = (v424 if t193 else v494)
+    v640 = 0.5*v500/v639
+    v641 = (v639 if t215 else v640)
+    v642 = (v640 if t215 else v639)
+    v643 = -0.1893*v641*v642
+    v645 = v403 - v643
+    v644 = 0.09465*v642*v642 - 0.09465*v641*v641
+    v646 = v406 - v644
+    v647 = v646 - 0.089159
+    v648 = v645*v645 + v647*v647
+    v649 = 0.5*v648 - 0.16724253125
+    v650 = (-0.16670625 if -0.16670625 >= (_m7 := (0.16670625 if 0.16670625 <= v649 else v649)) else _m7)
+    t218 = abs(v650)
+    v651 = 0.0277909737890625 - v650*v650
+    v652 = math.sqrt((0.0 if 0.0 >= v651 else v651))
+    v672 = math.sqrt(2.99928766917857*t218 + 0.5)
+    t219 = 2.99928766917857*v652/v672
+    t220 = v650 >= 0.0
+    v675 = (t219 if t220 else v672)
+    t221 = v675*v675
+    v674 = (v672 if t220 else t219)
+    t222 = v674*v674
+    v676 = 0.39225*t222 - 0.39225*t221
+    v679 = v676 + 0.425
+    v678 = -0.7845*v674*v675
+    v681 = v678 + 0.089159
+    v683 = v681 - 0.089159
+    v684 = v645*v679 + v647*v683
+    v685 = v645*v683 - v647*v679
+    v686 = v684*v684 + v685*v685
+    t223 = v686 <= 4.964341263893691e-61
+    t224 = 5.99857533835714*v650
+    t225 = 5.99857533835714*v652
+    v688 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v686 else v686))
+    v689 = (1.0 if t223 else v684*v688)
+    v690 = (0.0 if t223 else v685*v688)
+    t226 = abs(v689) < abs(v690)
+    t227 = t218 < abs(v652)
+    v691 = v499*v689 + v500*v690
+    v692 = v500*v689 - v499*v690
+    v693 = t224*v691 + t225*v692
+    v694 = t224*v692 - t225*v691
+    t228 = abs(v693) < abs(v694)
+    v721 = -t219
+    v723 = (v721 if t220 else v672)
+    t229 = v723*v723
+    v722 = (v672 if t220 else v721)
+    t230 = v722*v722
+    v724 = 0.39225*t230 - 0.39225*t229
+    v727 = v724 + 0.425
+    v726 = -0.7845*v722*v723
+    v729 = v726 + 0.089159
+    v731 = v729 - 0.089159
+    v732 = v645*v727 + v647*v731
+    v733 = v645*v731 - v647*v727
+    v734 = v732*v732 + v733*v733
+    t231 = v734 <= 4.964341263893691e-61
+    v736 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v734 else v734))
+    v737 = (1.0 if t231 else v732*v736)
+    v738 = (0.0 if t231 else v733*v736)
+    t232 = abs(v737) < abs(v738)
+    t233 = -t225
+    v739 = v499*v737 + v500*v738
+    v740 = v500*v737 - v499*v738
+    v741 = t224*v739 - t225*v740
+    v742 = t224*v740 + t225*v739
+    t234 = abs(v741) < abs(v742)
+    v147 = (1.0 if abs(v143) > 0.16670625001667064 else 0.0)
+    v22 = (1.0 if (v15 > 7.045808160810008e-31) and (1.0000000001*v18 < 0.10915) else 0.0)
+    v75 = (1.0 if abs(v71) > 1.0000000001 else 0.0)
+    v221 = _maximum(_maximum(v147, v22), v75)
+    t235 = v221 + 1.0
+    v284 = (1.0 if abs(v280) > 0.16670625001667064 else 0.0)
+    v350 = _maximum(_maximum(v22, v284), v75)
+    t236 = v350 + 1.0
+    v444 = (1.0 if abs(v440) > 1.0000000001 else 0.0)
+    v516 = (1.0 if abs(v512) > 0.16670625001667064 else 0.0)
+    v590 = _maximum(_maximum(v22, v444), v516)
+    t237 = v590 + 1.0
+    v653 = (1.0 if abs(v649) > 0.16670625001667064 else 0.0)
+    v719 = _maximum(_maximum(v22, v444), v653)
+    t238 = v719 + 1.0
+    v78 = (1.0 if v73 <= 9.999999999999999e-23 else 0.0)
+    t239 = 1.0 - v78
+    v24 = (1.0 if v20 <= 1e-18*v17 else 0.0)
+    t240 = 1.0 - v24
+    v447 = (1.0 if v442 <= 9.999999999999999e-23 else 0.0)
+    t241 = t240*(1.0 - v447)
+    v16 = (1.0 if v15 <= 7.045808160810008e-19 else 0.0)
+    v23 = (1.0 if v20 <= 1e-12*v17 else 0.0)
+    v76 = (1.0 if v73 <= 1e-12 else 0.0)
+    v87 = (1.0 if v86 <= 1e-36 else 0.0)
+    v96 = (1.0 if v95 <= 1e-36 else 0.0)
+    v113 = (1.0 if v112 <= 1e-36 else 0.0)
+    v122 = (1.0 if v121 <= 1e-36 else 0.0)
+    v148 = (1.0 if v145 <= 2.77909737890625e-14 else 0.0)
+    v149 = (1.0 if v145 <= 2.77909737890625e-20 else 0.0)
+    v150 = (v26 if t90 else v27)
+    v151 = (v27 if t90 else v26)
+    v152 = math.atan(v150/v151)
+    v153 = math.copysign(t91, v27)
+    v154 = math.copysign(3.141592653589793, v27)
+    v155 = (v153 if t90 else (0.0 if t23 else v154))
+    v156 = (-v152 if t90 else v152)
+    v157 = v155 + v156
+    v158 = (v72 if t92 else v74)
+    v159 = (v74 if t92 else v72)
+    v160 = math.atan(v158/v159)
+    v161 = math.copysign(t91, v74)
+    v162 = math.copysign(3.141592653589793, v74)
+    v163 = (v161 if t92 else (0.0 if t47 else v162))
+    v164 = (-v160 if t92 else v160)
+    v165 = v163 + v164
+    v166 = (v102 if t93 else v103)
+    v167 = (v103 if t93 else v102)
+    v168 = math.atan(v166/v167)
+    v169 = math.copysign(t91, v103)
+    v170 = math.copysign(3.141592653589793, v103)
+    v171 = (v169 if t93 else (0.0 if v102 >= 0.0 else v170))
+    v172 = (-v168 if t93 else v168)
+    v173 = v171 + v172
+    v189 = (1.0 if v188 <= 4.964341263893691e-37 else 0.0)
+    v197 = (v191 if t102 else v192)
+    v198 = (v192 if t102 else v191)
+    v199 = math.atan(v197/v198)
+    v200 = math.copysign(t91, v192)
+    v201 = math.copysign(3.141592653589793, v192)
+    v202 = (v200 if t102 else (0.0 if v191 >= 0.0 else v201))
+    v203 = (-v199 if t102 else v199)
+    v204 = v202 + v203
+    v205 = (t100 if t103 else t101)
+    v206 = (t101 if t103 else t100)
+    v207 = math.atan(v205/v206)
+    v208 = math.copysign(t91, t101)
+    v209 = math.copysign(3.141592653589793, t101)
+    v210 = (v208 if t103 else (0.0 if t96 else v209))
+    v211 = (-v207 if t103 else v207)
+    v212 = v210 + v211
+    v213 = (v195 if t104 else v196)
+    v214 = (v196 if t104 else v195)
+    v215 = math.atan(v213/v214)
+    v216 = math.copysign(t91, v196)
+    v217 = math.copysign(3.141592653589793, v196)
+    v218 = (v216 if t104 else (0.0 if v195 >= 0.0 else v217))
+    v219 = (-v215 if t104 else v215)
+    v220 = v218 + v219
+    v222 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v148, v16), v189), v23), v76), v87), v96)
+    v237 = (1.0 if v236 <= 4.964341263893691e-37 else 0.0)
+    v245 = (v239 if t108 else v240)
+    v246 = (v240 if t108 else v239)
+    v247 = math.atan(v245/v246)
+    v248 = math.copysign(t91, v240)
+    v249 = math.copysign(3.141592653589793, v240)
+    v250 = (v248 if t108 else (0.0 if v239 >= 0.0 else v249))
+    v251 = (-v247 if t108 else v247)
+    v252 = v250 + v251
+    v253 = (t100 if t103 else t109)
+    v254 = (t109 if t103 else t100)
+    v255 = math.atan(v253/v254)
+    v256 = math.copysign(t91, t109)
+    v257 = math.copysign(3.141592653589793, t109)
+    v258 = (v256 if t103 else (0.0 if t96 else v257))
+    v259 = (-v255 if t103 else v255)
+    v260 = v258 + v259
+    v261 = (v243 if t110 else v244)
+    v262 = (v244 if t110 else v243)
+    v263 = math.atan(v261/v262)
+    v264 = math.copysign(t91, v244)
+    v265 = math.copysign(3.141592653589793, v244)
+    v266 = (v264 if t110 else (0.0 if v243 >= 0.0 else v265))
+    v267 = (-v263 if t110 else v263)
+    v268 = v266 + v267
+    v269 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v148, v16), v23), v237), v76), v87), v96)
+    v285 = (1.0 if v282 <= 2.77909737890625e-14 else 0.0)
+    v286 = (1.0 if v282 <= 2.77909737890625e-20 else 0.0)
+    v287 = (v72 if t92 else t112)
+    v288 = (t112 if t92 else v72)
+    v289 = math.atan(v287/v288)
+    v290 = math.copysign(t91, t112)
+    v291 = math.copysign(3.141592653589793, t112)
+    v292 = (v290 if t92 else (0.0 if t47 else v291))
+    v293 = (-v289 if t92 else v289)
+    v294 = v292 + v293
+    v295 = (v128 if t113 else v129)
+    v296 = (v129 if t113 else v128)
+    v297 = math.atan(v295/v296)
+    v298 = math.copysign(t91, v129)
+    v299 = math.copysign(3.141592653589793, v129)
+    v300 = (v298 if t113 else (0.0 if v128 >= 0.0 else v299))
+    v301 = (-v297 if t113 else v297)
+    v302 = v300 + v301
+    v318 = (1.0 if v317 <= 4.964341263893691e-37 else 0.0)
+    v326 = (v320 if t122 else v321)
+    v327 = (v321 if t122 else v320)
+    v328 = math.atan(v326/v327)
+    v329 = math.copysign(t91, v321)
+    v330 = math.copysign(3.141592653589793, v321)
+    v331 = (v329 if t122 else (0.0 if v320 >= 0.0 else v330))
+    v332 = (-v328 if t122 else v328)
+    v333 = v331 + v332
+    v334 = (t120 if t123 else t121)
+    v335 = (t121 if t123 else t120)
+    v336 = math.atan(v334/v335)
+    v337 = math.copysign(t91, t121)
+    v338 = math.copysign(3.141592653589793, t121)
+    v339 = (v337 if t123 else (0.0 if t116 else v338))
+    v340 = (-v336 if t123 else v336)
+    v341 = v339 + v340
+    v342 = (v324 if t124 else v325)
+    v343 = (v325 if t124 else v324)
+    v344 = math.atan(v342/v343)
+    v345 = math.copysign(t91, v325)
+    v346 = math.copysign(3.141592653589793, v325)
+    v347 = (v345 if t124 else (0.0 if v324 >= 0.0 else v346))
+    v348 = (-v344 if t124 else v344)
+    v349 = v347 + v348
+    v351 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v113, v122), v16), v23), v285), v318), v76)
+    v366 = (1.0 if v365 <= 4.964341263893691e-37 else 0.0)
+    v374 = (v368 if t128 else v369)
+    v375 = (v369 if t128 else v368)
+    v376 = math.atan(v374/v375)
+    v377 = math.copysign(t91, v369)
+    v378 = math.copysign(3.141592653589793, v369)
+    v379 = (v377 if t128 else (0.0 if v368 >= 0.0 else v378))
+    v380 = (-v376 if t128 else v376)
+    v381 = v379 + v380
+    v382 = (t120 if t123 else t129)
+    v383 = (t129 if t123 else t120)
+    v384 = math.atan(v382/v383)
+    v385 = math.copysign(t91, t129)
+    v386 = math.copysign(3.141592653589793, t129)
+    v387 = (v385 if t123 else (0.0 if t116 else v386))
+    v388 = (-v384 if t123 else v384)
+    v389 = v387 + v388
+    v390 = (v372 if t130 else v373)
+    v391 = (v373 if t130 else v372)
+    v392 = math.atan(v390/v391)
+    v393 = math.copysign(t91, v373)
+    v394 = math.copysign(3.141592653589793, v373)
+    v395 = (v393 if t130 else (0.0 if v372 >= 0.0 else v394))
+    v396 = (-v392 if t130 else v392)
+    v397 = v395 + v396
+    v398 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v113, v122), v16), v23), v285), v366), v76)
+    v445 = (1.0 if v442 <= 1e-12 else 0.0)
+    v456 = (1.0 if v455 <= 1e-36 else 0.0)
+    v465 = (1.0 if v464 <= 1e-36 else 0.0)
+    v482 = (1.0 if v481 <= 1e-36 else 0.0)
+    v491 = (1.0 if v490 <= 1e-36 else 0.0)
+    v517 = (1.0 if v514 <= 2.77909737890625e-14 else 0.0)
+    v518 = (1.0 if v514 <= 2.77909737890625e-20 else 0.0)
+    v519 = (v28 if t195 else v29)
+    v520 = (v29 if t195 else v28)
+    v521 = math.atan(v519/v520)
+    v522 = math.copysign(t91, v29)
+    v523 = math.copysign(3.141592653589793, v29)
+    v524 = (v522 if t195 else (0.0 if t133 else v523))
+    v525 = (-v521 if t195 else v521)
+    v526 = v524 + v525
+    v527 = (v441 if t196 else v443)
+    v528 = (v443 if t196 else v441)
+    v529 = math.atan(v527/v528)
+    v530 = math.copysign(t91, v443)
+    v531 = math.copysign(3.141592653589793, v443)
+    v532 = (v530 if t196 else (0.0 if t154 else v531))
+    v533 = (-v529 if t196 else v529)
+    v534 = v532 + v533
+    v535 = (v471 if t197 else v472)
+    v536 = (v472 if t197 else v471)
+    v537 = math.atan(v535/v536)
+    v538 = math.copysign(t91, v472)
+    v539 = math.copysign(3.141592653589793, v472)
+    v540 = (v538 if t197 else (0.0 if v471 >= 0.0 else v539))
+    v541 = (-v537 if t197 else v537)
+    v542 = v540 + v541
+    v558 = (1.0 if v557 <= 4.964341263893691e-37 else 0.0)
+    v566 = (v560 if t206 else v561)
+    v567 = (v561 if t206 else v560)
+    v568 = math.atan(v566/v567)
+    v569 = math.copysign(t91, v561)
+    v570 = math.copysign(3.141592653589793, v561)
+    v571 = (v569 if t206 else (0.0 if v560 >= 0.0 else v570))
+    v572 = (-v568 if t206 else v568)
+    v573 = v571 + v572
+    v574 = (t204 if t207 else t205)
+    v575 = (t205 if t207 else t204)
+    v576 = math.atan(v574/v575)
+    v577 = math.copysign(t91, t205)
+    v578 = math.copysign(3.141592653589793, t205)
+    v579 = (v577 if t207 else (0.0 if t200 else v578))
+    v580 = (-v576 if t207 else v576)
+    v581 = v579 + v580
+    v582 = (v564 if t208 else v565)
+    v583 = (v565 if t208 else v564)
+    v584 = math.atan(v582/v583)
+    v585 = math.copysign(t91, v565)
+    v586 = math.copysign(3.141592653589793, v565)
+    v587 = (v585 if t208 else (0.0 if v564 >= 0.0 else v586))
+    v588 = (-v584 if t208 else v584)
+    v589 = v587 + v588
+    v591 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v445), v456), v465), v517), v558)
+    v606 = (1.0 if v605 <= 4.964341263893691e-37 else 0.0)
+    v614 = (v608 if t212 else v609)
+    v615 = (v609 if t212 else v608)
+    v616 = math.atan(v614/v615)
+    v617 = math.copysign(t91, v609)
+    v618 = math.copysign(3.141592653589793, v609)
+    v619 = (v617 if t212 else (0.0 if v608 >= 0.0 else v618))
+    v620 = (-v616 if t212 else v616)
+    v621 = v619 + v620
+    v622 = (t204 if t207 else t213)
+    v623 = (t213 if t207 else t204)
+    v624 = math.atan(v622/v623)
+    v625 = math.copysign(t91, t213)
+    v626 = math.copysign(3.141592653589793, t213)
+    v627 = (v625 if t207 else (0.0 if t200 else v626))
+    v628 = (-v624 if t207 else v624)
+    v629 = v627 + v628
+    v630 = (v612 if t214 else v613)
+    v631 = (v613 if t214 else v612)
+    v632 = math.atan(v630/v631)
+    v633 = math.copysign(t91, v613)
+    v634 = math.copysign(3.141592653589793, v613)
+    v635 = (v633 if t214 else (0.0 if v612 >= 0.0 else v634))
+    v636 = (-v632 if t214 else v632)
+    v637 = v635 + v636
+    v638 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v445), v456), v465), v517), v606)
+    v654 = (1.0 if v651 <= 2.77909737890625e-14 else 0.0)
+    v655 = (1.0 if v651 <= 2.77909737890625e-20 else 0.0)
+    v656 = (v441 if t196 else t216)
+    v657 = (t216 if t196 else v441)
+    v658 = math.atan(v656/v657)
+    v659 = math.copysign(t91, t216)
+    v660 = math.copysign(3.141592653589793, t216)
+    v661 = (v659 if t196 else (0.0 if t154 else v660))
+    v662 = (-v658 if t196 else v658)
+    v663 = v661 + v662
+    v664 = (v497 if t217 else v498)
+    v665 = (v498 if t217 else v497)
+    v666 = math.atan(v664/v665)
+    v667 = math.copysign(t91, v498)
+    v668 = math.copysign(3.141592653589793, v498)
+    v669 = (v667 if t217 else (0.0 if v497 >= 0.0 else v668))
+    v670 = (-v666 if t217 else v666)
+    v671 = v669 + v670
+    v687 = (1.0 if v686 <= 4.964341263893691e-37 else 0.0)
+    v695 = (v689 if t226 else v690)
+    v696 = (v690 if t226 else v689)
+    v697 = math.atan(v695/v696)
+    v698 = math.copysign(t91, v690)
+    v699 = math.copysign(3.141592653589793, v690)
+    v700 = (v698 if t226 else (0.0 if v689 >= 0.0 else v699))
+    v701 = (-v697 if t226 else v697)
+    v702 = v700 + v701
+    v703 = (t224 if t227 else t225)
+    v704 = (t225 if t227 else t224)
+    v705 = math.atan(v703/v704)
+    v706 = math.copysign(t91, t225)
+    v707 = math.copysign(3.141592653589793, t225)
+    v708 = (v706 if t227 else (0.0 if t220 else v707))
+    v709 = (-v705 if t227 else v705)
+    v710 = v708 + v709
+    v711 = (v693 if t228 else v694)
+    v712 = (v694 if t228 else v693)
+    v713 = math.atan(v711/v712)
+    v714 = math.copysign(t91, v694)
+    v715 = math.copysign(3.141592653589793, v694)
+    v716 = (v714 if t228 else (0.0 if v693 >= 0.0 else v715))
+    v717 = (-v713 if t228 else v713)
+    v718 = v716 + v717
+    v720 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v445), v482), v491), v654), v687)
+    v735 = (1.0 if v734 <= 4.964341263893691e-37 else 0.0)
+    v743 = (v737 if t232 else v738)
+    v744 = (v738 if t232 else v737)
+    v745 = math.atan(v743/v744)
+    v746 = math.copysign(t91, v738)
+    v747 = math.copysign(3.141592653589793, v738)
+    v748 = (v746 if t232 else (0.0 if v737 >= 0.0 else v747))
+    v749 = (-v745 if t232 else v745)
+    v750 = v748 + v749
+    v751 = (t224 if t227 else t233)
+    v752 = (t233 if t227 else t224)
+    v753 = math.atan(v751/v752)
+    v754 = math.copysign(t91, t233)
+    v755 = math.copysign(3.141592653589793, t233)
+    v756 = (v754 if t227 else (0.0 if t220 else v755))
+    v757 = (-v753 if t227 else v753)
+    v758 = v756 + v757
+    v759 = (v741 if t234 else v742)
+    v760 = (v742 if t234 else v741)
+    v761 = math.atan(v759/v760)
+    v762 = math.copysign(t91, v742)
+    v763 = math.copysign(3.141592653589793, v742)
+    v764 = (v762 if t234 else (0.0 if v741 >= 0.0 else v763))
+    v765 = (-v761 if t234 else v761)
+    v766 = v764 + v765
+    v767 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v445), v482), v491), v654), v735)
+    return [
+        v157,
+        v204,
+        v212,
+        v220,
+        v165,
+        v173,
+        v157,
+        v252,
+        v260,
+        v268,
+        v165,
+        v173,
+        v157,
+        v333,
+        v341,
+        v349,
+        v294,
+        v302,
+        v157,
+        v381,
+        v389,
+        v397,
+        v294,
+        v302,
+        v526,
+        v573,
+        v581,
+        v589,
+        v534,
+        v542,
+        v526,
+        v621,
+        v629,
+        v637,
+        v534,
+        v542,
+        v526,
+        v702,
+        v710,
+        v718,
+        v663,
+        v671,
+        v526,
+        v750,
+        v758,
+        v766,
+        v663,
+        v671,
+        t235 + 4.0*v222,
+        t235 + 4.0*v269,
+        t236 + 4.0*v351,
+        t236 + 4.0*v398,
+        t237 + 4.0*v591,
+        t237 + 4.0*v638,
+        t238 + 4.0*v720,
+        t238 + 4.0*v767,
+        1.0,
+        1.0 - v149,
+        t239,
+        t239*(1.0 - v286),
+        t240,
+        t240*(1.0 - v518),
+        t241,
+        t241*(1.0 - v655),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
+    ]
+
+
+# ops: mul=706 add=406 neg=70 div=69 sqrt=44 trig=34 (atan=34) cmp=371
+def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
+    """inverse kinematics, dualquat formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    t0 = qw*qw
+    t1 = qx*qx
+    t2 = qy*qy
+    t3 = qz*qz
+    v0 = t0 + t1 + t2 + t3
+    v1 = 1.0/(0.5 if 0.5 >= v0 else v0)
+    t4 = v1 + v1
+    t5 = qx*t4
+    t6 = qy*t5
+    t7 = qz*t4
+    t8 = qw*t7
+    t9 = t2*v1
+    t10 = t3*v1
+    t11 = -t10
+    t12 = t0*v1
+    t13 = t1*v1
+    t14 = t12 - t13
+    t15 = qw*t5
+    t16 = qy*t7
+    t17 = 0.1646*v1
+    t18 = qz*t17
+    t19 = px*t15
+    t20 = px*t12
+    t21 = px*t9 - px*t10
+    t22 = qw*qy*t4
+    t23 = qz*t5
+    t24 = -t9
+    v10 = t10 + t14 + t24
+    v3 = -t11 - t14 - t9
+    v4 = -t15 - t16
+    v9 = t16 - t15
+    v17 = v10*v3 - v4*v9
+    v2 = t8 - t6
+    v8 = t22 + t23
+    v18 = v4*v8 - v10*v2
+    v19 = v2*v9 - v3*v8
+    v20 = v17*v17 + v18*v18 + v19*v19
+    t25 = 1.0/v20
+    t26 = t25*v17
+    t27 = t25*v18
+    t28 = t25*v19
+    v6 = px*t16 + pz*t8 + t19 - pz*t6 - qw*t18 - qx*qy*t17
+    v7 = px*t1*v1 + 2.0*py*qx*qy*v1 + 0.1646*qw*qy*v1 - py*t8 - qx*t18 - t20 - t21
+    v14 = v3*v7 - v4*v6
+    v11 = py*t10 + py*t12 + pz*t15 - py*t13 - py*t9 - pz*t16
+    v12 = px*t13 + pz*t22 + pz*t23 + t21 - t20
+    v13 = 2.0*px*qy*qz*v1 - py*t22 - py*t23 - t19
+    v5 = pz*t0*v1 + pz*t2*v1 + 0.0823*t2*v1 + 0.0823*t3*v1 - py*t15 - py*t16 - pz*t10 - pz*t13 - 0.0823*t12 - 0.0823*t13
+    v15 = v4*v5 - v2*v7
+    v16 = v2*v6 - v3*v5
+    v21 = t26*v11 + t26*v16*v9 + t27*v10*v14 + t27*v12 + t28*v13 + t28*v15*v8 - t26*v10*v15 - t27*v16*v8 - t28*v14*v9
+    v22 = v14 + v2*v21
+    v23 = v15 + v21*v3
+    v29 = v22*v22 + v23*v23
+    t29 = v29 <= 7.045808160810008e-31
+    v31 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v29 else v29)
+    v32 = math.sqrt(v31)
+    v33 = _maximum(-v32, (0.10915 if 0.10915 <= v32 else v32))
+    v34 = v31 - v33*v33
+    v35 = math.sqrt((0.0 if 0.0 >= v34 else v34))
+    v39 = 1.0/v31
+    t30 = v35*v39
+    t31 = t30*v22
+    t32 = v33*v39
+    t33 = t32*v22
+    t34 = t30*v23
+    v40 = (1.0 if t29 else t31 + t32*v23)
+    t35 = abs(v40)
+    v41 = (0.0 if t29 else t34 - t33)
+    v44 = math.sqrt(0.5*t35 + 0.5)
+    t36 = 0.5*v41/v44
+    t37 = v40 >= 0.0
+    v45 = -t36
+    v47 = (v45 if t37 else v44)
+    t38 = v47*v47
+    v46 = (v44 if t37 else v45)
+    t39 = v46*v46
+    t40 = v23 + v23
+    t41 = v46*v47
+    v48 = t39*v22 - t38*v22 - t40*t41
+    t43 = v48*v48
+    v24 = v16 + v21*v4
+    v50 = t38*v24 + t39*v24
+    v54 = 0.00843889935 - 0.09465*v50
+    v56 = 0.0089586225*t43 + v54*v54
+    t44 = v56 <= 7.045808160810008e-31
+    v58 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v56 else v56)
+    v66 = 1.0/v58
+    t45 = v54*v66
+    t46 = 0.09465*v48*v66
+    v51 = t43 + v50*v50 + 0.007949327281 - 0.178318*v50
+    v52 = math.sqrt(v51)
+    v53 = _minimum(v52 + 0.09465, (0.425 if 0.425 >= (_m0 := abs(v52 - 0.09465)) else _m0))
+    v55 = 0.5*v51 + 0.00447931125 - 0.5*v53*v53
+    v59 = math.sqrt(v58)
+    v60 = _maximum(-v59, _minimum(v55, v59))
+    v61 = v58 - v60*v60
+    v62 = math.sqrt((0.0 if 0.0 >= v61 else v61))
+    t47 = t46*v62
+    t48 = t45*v62
+    t49 = t46*v60
+    v72 = (v44 if t37 else t36)
+    t50 = v72*v72
+    v73 = (t36 if t37 else v44)
+    t51 = v73*v73
+    t52 = v9 + v9
+    t53 = v72*v73
+    t54 = t53 + t53
+    v74 = t50*v8 + t52*t53 - t51*v8
+    v27 = 2.0*qx*qz*v1 - t22
+    v79 = t50*v27 + t51*v27
+    t55 = v74*v79
+    t56 = v74*v74
+    v76 = t50*v10 + t51*v10
+    t57 = v76*v76
+    v75 = t50*v9 - t51*v9 - t54*v8
+    v83 = 1.0/math.sqrt(t56 + t57 + v75*v75)
+    t58 = v83*v83
+    v84 = v75*v83
+    v85 = (-1.0 if -1.0 >= (_m1 := (1.0 if 1.0 <= v84 else v84)) else _m1)
+    t59 = abs(v85)
+    v86 = t56*t58 + t57*t58
+    v87 = math.sqrt((0.0 if 0.0 >= v86 else v86))
+    v92 = math.sqrt(0.5*t59 + 0.5)
+    t60 = 0.5*v87/v92
+    t61 = v85 >= 0.0
+    v94 = (v92 if t61 else t60)
+    t62 = v94*v94
+    v95 = (t60 if t61 else v92)
+    t63 = v95*v95
+    t64 = t62 - t63
+    v25 = t11 + t12 + t13 + t24
+    v26 = t6 + t8
+    v78 = t50*v26 - t51*v26 - t54*v25
+    t65 = v78*v78
+    v97 = 2.0*v94*v95
+    t66 = v97*v97
+    v77 = t50*v25 + t54*v26 - t51*v25
+    v81 = v76*v77 - t55
+    t67 = v81*v81
+    v99 = t65*t66 + t66*t67
+    t68 = v99 <= 1e-60
+    v101 = 1.0/math.sqrt((1e-60 if 1e-60 >= v99 else v99))
+    t69 = v101*v97
+    v102 = (1.0 if t68 else t69*v78)
+    v96 = -t64
+    v105 = v102*v96
+    t70 = v105*v105
+    t71 = v77*v77
+    t72 = v79*v79
+    v103 = (0.0 if t68 else -(t69*v81))
+    v98 = t62 + t63
+    v107 = v103*v98
+    t73 = v107*v107
+    t74 = v76*v77
+    t75 = v97 + v97
+    t76 = t75*v107
+    t77 = t75*v105
+    t78 = v74*v77
+    t79 = v76*v79
+    v108 = t55*t76 + t56*t66 + t57*t66 + t70*t71 + t70*t72 + t71*t73 + t72*t73 + t77*t78 + t77*t79 - t74*t76
+    t80 = v108 <= 1e-60
+    v110 = 1.0/math.sqrt((1e-60 if 1e-60 >= v108 else v108))
+    t81 = v110*v79
+    t82 = v110*v97
+    t83 = t64*v103
+    t84 = v99 <= 1e-44
+    v119 = -t60
+    v120 = (v92 if t61 else v119)
+    t85 = v120*v120
+    v121 = (v119 if t61 else v92)
+    t86 = v121*v121
+    t87 = t85 - t86
+    v123 = 2.0*v120*v121
+    t88 = v123*v123
+    v125 = t65*t88 + t67*t88
+    t89 = v125 <= 1e-60
+    v127 = 1.0/math.sqrt((1e-60 if 1e-60 >= v125 else v125))
+    t90 = v123*v127
+    v122 = -t87
+    v128 = (1.0 if t89 else t90*v78)
+    v131 = v122*v128
+    t91 = v131*v131
+    v124 = t85 + t86
+    v129 = (0.0 if t89 else -(t90*v81))
+    v133 = v124*v129
+    t92 = v133*v133
+    t93 = v123 + v123
+    t94 = t93*v133
+    t95 = t93*v131
+    v134 = t55*t94 + t56*t88 + t57*t88 + t71*t91 + t71*t92 + t72*t91 + t72*t92 + t78*t95 + t79*t95 - t74*t94
+    t96 = v134 <= 1e-60
+    v136 = 1.0/math.sqrt((1e-60 if 1e-60 >= v134 else v134))
+    t97 = v123*v136
+    t98 = v136*v79
+    t99 = t87*v129
+    t100 = v125 <= 1e-44
+    v111 = (1.0 if t80 else t81*v107 + t82*v74 + v105*v110*v77)
+    v67 = (1.0 if t44 else t45*v60 + t47)
+    v117 = (v67 if t84 else v111)
+    t101 = v117 >= 0.0
+    t102 = -v48
+    t103 = -v50
+    t104 = t35 < abs(v41)
+    t105 = 1.5707963267948966
+    t106 = t59 < abs(v87)
+    v112 = (0.0 if t80 else v107*v110*v77 - t81*v105 - t82*v76)
+    v113 = v102*v111 - t83*v112
+    v114 = t83*v111 + v102*v112
+    v68 = (0.0 if t44 else t48 - t49)
+    v115 = (v113*v67 + v114*v68 if t84 else v102)
+    v116 = (t64*v114*v67 - t64*v113*v68 if t84 else v103)
+    t107 = abs(v115) < abs(v116)
+    v145 = math.sqrt(0.5*abs(v117) + 0.5)
+    v118 = (v68 if t84 else v112)
+    v146 = 0.5*v118/v145
+    v147 = (v145 if t101 else v146)
+    v148 = (v146 if t101 else v145)
+    v149 = -0.1893*v147*v148
+    v151 = -t102 - v149
+    v150 = 0.09465*v148*v148 - 0.09465*v147*v147
+    v152 = -t103 - v150
+    v154 = v152 - 0.089159
+    v155 = v151*v151 + v154*v154
+    v156 = 0.5*v155 - 0.16724253125
+    v157 = (-0.16670625 if -0.16670625 >= (_m2 := (0.16670625 if 0.16670625 <= v156 else v156)) else _m2)
+    t108 = abs(v157)
+    v158 = 0.0277909737890625 - v157*v157
+    v159 = math.sqrt((0.0 if 0.0 >= v158 else v158))
+    v187 = math.sqrt(2.99928766917857*t108 + 0.5)
+    t109 = 2.99928766917857*v159/v187
+    t110 = v157 >= 0.0
+    v190 = (t109 if t110 else v187)
+    t111 = v190*v190
+    v189 = (v187 if t110 else t109)
+    t112 = v189*v189
+    v191 = 0.03275*t111 + 0.81725*t112
+    v193 = 0.089159*t111 + 0.089159*t112 - 0.7845*v189*v190
+    v195 = v193 - 0.089159
+    v196 = v151*v191 + v154*v195
+    v197 = v151*v195 - v154*v191
+    v198 = v196*v196 + v197*v197
+    t113 = v198 <= 4.964341263893691e-61
+    t114 = 5.99857533835714*v157
+    t115 = 5.99857533835714*v159
+    v200 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v198 else v198))
+    v201 = (1.0 if t113 else v196*v200)
+    v202 = (0.0 if t113 else v197*v200)
+    t116 = abs(v201) < abs(v202)
+    t117 = t108 < abs(v159)
+    v203 = v117*v201 + v118*v202
+    v204 = v118*v201 - v117*v202
+    v205 = t114*v203 + t115*v204
+    v206 = t114*v204 - t115*v203
+    t118 = abs(v205) < abs(v206)
+    v233 = -t109
+    v235 = (v233 if t110 else v187)
+    t119 = v235*v235
+    v234 = (v187 if t110 else v233)
+    t120 = v234*v234
+    v236 = 0.03275*t119 + 0.81725*t120
+    v238 = 0.089159*t119 + 0.089159*t120 - 0.7845*v234*v235
+    v240 = v238 - 0.089159
+    v241 = v151*v236 + v154*v240
+    v242 = v151*v240 - v154*v236
+    v243 = v241*v241 + v242*v242
+    t121 = v243 <= 4.964341263893691e-61
+    v245 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v243 else v243))
+    v246 = (1.0 if t121 else v241*v245)
+    v247 = (0.0 if t121 else v242*v245)
+    t122 = abs(v246) < abs(v247)
+    t123 = -t115
+    v248 = v117*v246 + v118*v247
+    v249 = v118*v246 - v117*v247
+    v250 = t114*v248 - t115*v249
+    v251 = t114*v249 + t115*v248
+    t124 = abs(v250) < abs(v251)
+    v137 = (1.0 if t96 else t97*v74 + t98*v133 + v131*v136*v77)
+    v143 = (v67 if t100 else v137)
+    t125 = v143 >= 0.0
+    t126 = -v87
+    v138 = (0.0 if t96 else v133*v136*v77 - t97*v76 - t98*v131)
+    v139 = v128*v137 - t99*v138
+    v140 = t99*v137 + v128*v138
+    v141 = (v139*v67 + v140*v68 if t100 else v128)
+    v142 = (t87*v140*v67 - t87*v139*v68 if t100 else v129)
+    t127 = abs(v141) < abs(v142)
+    v277 = math.sqrt(0.5*abs(v143) + 0.5)
+    v144 = (v68 if t100 else v138)
+    v278 = 0.5*v144/v277
+    v279 = (v277 if t125 else v278)
+    v280 = (v278 if t125 else v277)
+    v281 = -0.1893*v279*v280
+    v283 = -t102 - v281
+    v282 = 0.09465*v280*v280 - 0.09465*v279*v279
+    v284 = -t103 - v282
+    v285 = v284 - 0.089159
+    v286 = v283*v283 + v285*v285
+    v287 = 0.5*v286 - 0.16724253125
+    v288 = (-0.16670625 if -0.16670625 >= (_m3 := (0.16670625 if 0.16670625 <= v287 else v287)) else _m3)
+    t128 = abs(v288)
+    v289 = 0.0277909737890625 - v288*v288
+    v290 = math.sqrt((0.0 if 0.0 >= v289 else v289))
+    v310 = math.sqrt(2.99928766917857*t128 + 0.5)
+    t129 = 2.99928766917857*v290/v310
+    t130 = v288 >= 0.0
+    v313 = (t129 if t130 else v310)
+    t131 = v313*v313
+    v312 = (v310 if t130 else t129)
+    t132 = v312*v312
+    v314 = 0.03275*t131 + 0.81725*t132
+    v316 = 0.089159*t131 + 0.089159*t132 - 0.7845*v312*v313
+    v318 = v316 - 0.089159
+    v319 = v283*v314 + v285*v318
+    v320 = v283*v318 - v285*v314
+    v321 = v319*v319 + v320*v320
+    t133 = v321 <= 4.964341263893691e-61
+    t134 = 5.99857533835714*v288
+    t135 = 5.99857533835714*v290
+    v323 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v321 else v321))
+    v324 = (1.0 if t133 else v319*v323)
+    v325 = (0.0 if t133 else v320*v323)
+    t136 = abs(v324) < abs(v325)
+    t137 = t128 < abs(v290)
+    v326 = v143*v324 + v144*v325
+    v327 = v144*v324 - v143*v325
+    v328 = t134*v326 + t135*v327
+    v329 = t134*v327 - t135*v326
+    t138 = abs(v328) < abs(v329)
+    v356 = -t129
+    v358 = (v356 if t130 else v310)
+    t139 = v358*v358
+    v357 = (v310 if t130 else v356)
+    t140 = v357*v357
+    v359 = 0.03275*t139 + 0.81725*t140
+    v361 = 0.089159*t139 + 0.089159*t140 - 0.7845*v357*v358
+    v363 = v361 - 0.089159
+    v364 = v283*v359 + v285*v363
+    v365 = v283*v363 - v285*v359
+    v366 = v364*v364 + v365*v365
+    t141 = v366 <= 4.964341263893691e-61
+    v368 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v366 else v366))
+    v369 = (1.0 if t141 else v364*v368)
+    v370 = (0.0 if t141 else v365*v368)
+    t142 = abs(v369) < abs(v370)
+    t143 = -t135
+    v371 = v143*v369 + v144*v370
+    v372 = v144*v369 - v143*v370
+    v373 = t134*v371 - t135*v372
+    v374 = t134*v372 + t135*v371
+    t144 = abs(v373) < abs(v374)
+    v42 = (1.0 if t29 else v23*v33*v39 - t31)
+    t145 = abs(v42)
+    v400 = math.sqrt(0.5*t145 + 0.5)
+    v43 = (0.0 if t29 else -t33 - t34)
+    t146 = 0.5*v43/v400
+    t147 = v42 >= 0.0
+    v401 = -t146
+    v403 = (v401 if t147 else v400)
+    t148 = v403*v403
+    v402 = (v400 if t147 else v401)
+    t149 = v402*v402
+    t150 = v402*v403
+    v404 = t149*v22 - t148*v22 - t150*t40
+    t151 = v404*v404
+    v406 = t148*v24 + t149*v24
+    v410 = 0.00843889935 - 0.09465*v406
+    v412 = 0.0089586225*t151 + v410*v410
+    t152 = v412 <= 7.045808160810008e-31
+    v414 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v412 else v412)
+    v422 = 1.0/v414
+    t153 = v410*v422
+    t154 = 0.09465*v404*v422
+    v407 = t151 + v406*v406 + 0.007949327281 - 0.178318*v406
+    v408 = math.sqrt(v407)
+    v409 = _minimum(v408 + 0.09465, (0.425 if 0.425 >= (_m4 := abs(v408 - 0.09465)) else _m4))
+    v411 = 0.5*v407 + 0.00447931125 - 0.5*v409*v409
+    v415 = math.sqrt(v414)
+    v416 = _maximum(-v415, _minimum(v411, v415))
+    v417 = v414 - v416*v416
+    v418 = math.sqrt((0.0 if 0.0 >= v417 else v417))
+    t155 = t154*v418
+    t156 = t153*v418
+    t157 = t154*v416
+    v428 = (v400 if t147 else t146)
+    t158 = v428*v428
+    v429 = (t146 if t147 else v400)
+    t159 = v429*v429
+    t160 = v428*v429
+    t161 = t160 + t160
+    v430 = t158*v8 + t160*t52 - t159*v8
+    v435 = t158*v27 + t159*v27
+    t162 = v430*v435
+    t163 = v430*v430
+    v432 = t158*v10 + t159*v10
+    t164 = v432*v432
+    v431 = t158*v9 - t159*v9 - t161*v8
+    v439 = 1.0/math.sqrt(t163 + t164 + v431*v431)
+    t165 = v439*v439
+    v440 = v431*v439
+    v441 = (-1.0 if -1.0 >= (_m5 := (1.0 if 1.0 <= v440 else v440)) else _m5)
+    t166 = abs(v441)
+    v442 = t163*t165 + t164*t165
+    v443 = math.sqrt((0.0 if 0.0 >= v442 else v442))
+    v448 = math.sqrt(0.5*t166 + 0.5)
+    t167 = 0.5*v443/v448
+    t168 = v441 >= 0.0
+    v450 = (v448 if t168 else t167)
+    t169 = v450*v450
+    v451 = (t167 if t168 else v448)
+    t170 = v451*v451
+    t171 = t169 - t170
+    v434 = t158*v26 - t159*v26 - t161*v25
+    t172 = v434*v434
+    v453 = 2.0*v450*v451
+    t173 = v453*v453
+    v433 = t158*v25 + t161*v26 - t159*v25
+    v437 = v432*v433 - t162
+    t174 = v437*v437
+    v455 = t172*t173 + t173*t174
+    t175 = v455 <= 1e-60
+    v457 = 1.0/math.sqrt((1e-60 if 1e-60 >= v455 else v455))
+    t176 = v453*v457
+    t177 = v433*v433
+    v452 = -t171
+    v458 = (1.0 if t175 else t176*v434)
+    v461 = v452*v458
+    t178 = v461*v461
+    v454 = t169 + t170
+    v459 = (0.0 if t175 else -(t176*v437))
+    v463 = v454*v459
+    t179 = v463*v463
+    t180 = v435*v435
+    t181 = v432*v433
+    t182 = v453 + v453
+    t183 = t182*v463
+    t184 = t182*v461
+    t185 = v430*v433
+    t186 = v432*v435
+    v464 = t162*t183 + t163*t173 + t164*t173 + t177*t178 + t177*t179 + t178*t180 + t179*t180 + t184*t185 + t184*t186 - t181*t183
+    t187 = v464 <= 1e-60
+    v466 = 1.0/math.sqrt((1e-60 if 1e-60 >= v464 else v464))
+    t188 = v453*v466
+    t189 = v435*v466
+    t190 = t171*v459
+    t191 = v455 <= 1e-44
+    v475 = -t167
+    v476 = (v448 if t168 else v475)
+    t192 = v476*v476
+    v477 = (v475 if t168 else v448)
+    t193 = v477*v477
+    t194 = t192 - t193
+    v479 = 2.0*v476*v477
+    t195 = v479*v479
+    v481 = t172*t195 + t174*t195
+    t196 = v481 <= 1e-60
+    v483 = 1.0/math.sqrt((1e-60 if 1e-60 >= v481 else v481))
+    t197 = v479*v483
+    v478 = -t194
+    v484 = (1.0 if t196 else t197*v434)
+    v487 = v478*v484
+    t198 = v487*v487
+    v480 = t192 + t193
+    v485 = (0.0 if t196 else -(t197*v437))
+    v489 = v480*v485
+    t199 = v489*v489
+    t200 = v479 + v479
+    t201 = t200*v489
+    t202 = t200*v487
+    v490 = t162*t201 + t163*t195 + t164*t195 + t177*t198 + t177*t199 + t180*t198 + t180*t199 + t185*t202 + t186*t202 - t181*t201
+    t203 = v490 <= 1e-60
+    v492 = 1.0/math.sqrt((1e-60 if 1e-60 >= v490 else v490))
+    t204 = v479*v492
+    t205 = v435*v492
+    t206 = t194*v485
+    t207 = v481 <= 1e-44
+    v423 = (1.0 if t152 else t153*v416 + t155)
+    v467 = (1.0 if t187 else t188*v430 + t189*v463 + v433*v461*v466)
+    v473 = (v423 if t191 else v467)
+    t208 = v473 >= 0.0
+    t209 = t145 < abs(v43)
+    t210 = t166 < abs(v443)
+    v424 = (0.0 if t152 else t156 - t157)
+    v468 = (0.0 if t187 else v433*v463*v466 - t188*v432 - t189*v461)
+    v469 = v458*v467 - t190*v468
+    v470 = t190*v467 + v458*v468
+    v471 = (v423*v469 + v424*v470 if t191 else v458)
+    v472 = (t171*v423*v470 - t171*v424*v469 if t191 else v459)
+    t211 = abs(v471) < abs(v472)
+    v501 = math.sqrt(0.5*abs(v473) + 0.5)
+    v474 = (v424 if t191 else v468)
+    v502 = 0.5*v474/v501
+    v503 = (v501 if t208 else v502)
+    v504 = (v502 if t208 else v501)
+    v505 = -0.1893*v503*v504
+    v507 = v404 - v505
+    v506 = 0.09465*v504*v504 - 0.09465*v503*v503
+    v508 = v406 - v506
+    v510 = v508 - 0.089159
+    v511 = v507*v507 + v510*v510
+    v512 = 0.5*v511 - 0.16724253125
+    v513 = (-0.16670625 if -0.16670625 >= (_m6 := (0.16670625 if 0.16670625 <= v512 else v512)) else _m6)
+    t212 = abs(v513)
+    v514 = 0.0277909737890625 - v513*v513
+    v515 = math.sqrt((0.0 if 0.0 >= v514 else v514))
+    v543 = math.sqrt(2.99928766917857*t212 + 0.5)
+    t213 = 2.99928766917857*v515/v543
+    t214 = v513 >= 0.0
+    v546 = (t213 if t214 else v543)
+    t215 = v546*v546
+    v545 = (v543 if t214 else t213)
+    t216 = v545*v545
+    v547 = 0.03275*t215 + 0.81725*t216
+    v549 = 0.089159*t215 + 0.089159*t216 - 0.7845*v545*v546
+    v551 = v549 - 0.089159
+    v552 = v507*v547 + v510*v551
+    v553 = v507*v551 - v510*v547
+    v554 = v552*v552 + v553*v553
+    t217 = v554 <= 4.964341263893691e-61
+    t218 = 5.99857533835714*v513
+    t219 = 5.99857533835714*v515
+    v556 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v554 else v554))
+    v557 = (1.0 if t217 else v552*v556)
+    v558 = (0.0 if t217 else v553*v556)
+    t220 = abs(v557) < abs(v558)
+    t221 = t212 < abs(v515)
+    v559 = v473*v557 + v474*v558
+    v560 = v474*v557 - v473*v558
+    v561 = t218*v559 + t219*v560
+    v562 = t218*v560 - t219*v559
+    t222 = abs(v561) < abs(v562)
+    v589 = -t213
+    v591 = (v589 if t214 else v543)
+    t223 = v591*v591
+    v590 = (v543 if t214 else v589)
+    t224 = v590*v590
+    v592 = 0.03275*t223 + 0.81725*t224
+    v594 = 0.089159*t223 + 0.089159*t224 - 0.7845*v590*v591
+    v596 = v594 - 0.089159
+    v597 = v507*v592 + v510*v596
+    v598 = v507*v596 - v510*v592
+    v599 = v597*v597 + v598*v598
+    t225 = v599 <= 4.964341263893691e-61
+    v601 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v599 else v599))
+    v602 = (1.0 if t225 else v597*v601)
+    v603 = (0.0 if t225 else v598*v601)
+    t226 = abs(v602) < abs(v603)
+    t227 = -t219
+    v604 = v473*v602 + v474*v603
+    v605 = v474*v602 - v473*v603
+    v606 = t218*v604 - t219*v605
+    v607 = t218*v605 + t219*v604
+    t228 = abs(v606) < abs(v607)
+    v493 = (1.0 if t203 else t204*v430 + t205*v489 + v433*v487*v492)
+    v499 = (v423 if t207 else v493)
+    t229 = v499 >= 0.0
+    t230 = -v443
+    v494 = (0.0 if t203 else v433*v489*v492 - t204*v432 - t205*v487)
+    v495 = v484*v493 - t206*v494
+    v496 = t206*v493 + v484*v494
+    v497 = (v423*v495 + v424*v496 if t207 else v484)
+    v498 = (t194*v423*v496 - t194*v424*v495 if t207 else v485)
+    t231 = abs(v497) < abs(v498)
+    v633 = math.sqrt(0.5*abs(v499) + 0.5)
+    v500 = (v424 if t207 else v494)
+    v634 = 0.5*v500/v633
+    v635 = (v633 if t229 else v634)
+    v636 = (v634 if t229 else v633)
+    v637 = -0.1893*v635*v636
+    v639 = v404 - v637
+    v638 = 0.09465*v636*v636 - 0.09465*v635*v635
+    v640 = v406 - v638
+    v641 = v640 - 0.089159
+    v642 = v639*v639 + v641*v641
+    v643 = 0.5*v642 - 0.16724253125
+    v644 = (-0.16670625 if -0.16670625 >= (_m7 := (0.16670625 if 0.16670625 <= v643 else v643)) else _m7)
+    t232 = abs(v644)
+    v645 = 0.0277909737890625 - v644*v644
+    v646 = math.sqrt((0.0 if 0.0 >= v645 else v645))
+    v666 = math.sqrt(2.99928766917857*t232 + 0.5)
+    t233 = 2.99928766917857*v646/v666
+    t234 = v644 >= 0.0
+    v669 = (t233 if t234 else v666)
+    t235 = v669*v669
+    v668 = (v666 if t234 else t233)
+    t236 = v668*v668
+    v670 = 0.03275*t235 + 0.81725*t236
+    v672 = 0.089159*t235 + 0.089159*t236 - 0.7845*v668*v669
+    v674 = v672 - 0.089159
+    v675 = v639*v670 + v641*v674
+    v676 = v639*v674 - v641*v670
+    v677 = v675*v675 + v676*v676
+    t237 = v677 <= 4.964341263893691e-61
+    t238 = 5.99857533835714*v644
+    t239 = 5.99857533835714*v646
+    v679 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v677 else v677))
+    v680 = (1.0 if t237 else v675*v679)
+    v681 = (0.0 if t237 else v676*v679)
+    t240 = abs(v680) < abs(v681)
+    t241 = t232 < abs(v646)
+    v682 = v499*v680 + v500*v681
+    v683 = v500*v680 - v499*v681
+    v684 = t238*v682 + t239*v683
+    v685 = t238*v683 - t239*v682
+    t242 = abs(v684) < abs(v685)
+    v712 = -t233
+    v714 = (v712 if t234 else v666)
+    t243 = v714*v714
+    v713 = (v666 if t234 else v712)
+    t244 = v713*v713
+    v715 = 0.03275*t243 + 0.81725*t244
+    v717 = 0.089159*t243 + 0.089159*t244 - 0.7845*v713*v714
+    v719 = v717 - 0.089159
+    v720 = v639*v715 + v641*v719
+    v721 = v639*v719 - v641*v715
+    v722 = v720*v720 + v721*v721
+    t245 = v722 <= 4.964341263893691e-61
+    v724 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v722 else v722))
+    v725 = (1.0 if t245 else v720*v724)
+    v726 = (0.0 if t245 else v721*v724)
+    t246 = abs(v725) < abs(v726)
+    t247 = -t239
+    v727 = v499*v725 + v500*v726
+    v728 = v500*v725 - v499*v726
+    v729 = t238*v727 - t239*v728
+    v730 = t238*v728 + t239*v727
+    t248 = abs(v729) < abs(v730)
+    v160 = (1.0 if abs(v156) > 0.16670625001667064 else 0.0)
+    v36 = (1.0 if (v29 > 7.045808160810008e-31) and (1.0000000001*v32 < 0.10915) else 0.0)
+    v88 = (1.0 if abs(v84) > 1.0000000001 else 0.0)
+    v231 = _maximum(_maximum(v160, v36), v88)
+    t249 = v231 + 1.0
+    v291 = (1.0 if abs(v287) > 0.16670625001667064 else 0.0)
+    v354 = _maximum(_maximum(v291, v36), v88)
+    t250 = v354 + 1.0
+    v444 = (1.0 if abs(v440) > 1.0000000001 else 0.0)
+    v516 = (1.0 if abs(v512) > 0.16670625001667064 else 0.0)
+    v587 = _maximum(_maximum(v36, v444), v516)
+    t251 = v587 + 1.0
+    v647 = (1.0 if abs(v643) > 0.16670625001667064 else 0.0)
+    v710 = _maximum(_maximum(v36, v444), v647)
+    t252 = v710 + 1.0
+    v91 = (1.0 if v86 <= 9.999999999999999e-23 else 0.0)
+    t253 = 1.0 - v91
+    v38 = (1.0 if v34 <= 1e-18*v31 else 0.0)
+    t254 = 1.0 - v38
+    v447 = (1.0 if v442 <= 9.999999999999999e-23 else 0.0)
+    t255 = t254*(1.0 - v447)
+    v30 = (1.0 if v29 <= 7.045808160810008e-19 else 0.0)
+    v37 = (1.0 if v34 <= 1e-12*v31 else 0.0)
+    v89 = (1.0 if v86 <= 1e-12 else 0.0)
+    v100 = (1.0 if v99 <= 1e-36 else 0.0)
+    v109 = (1.0 if v108 <= 1e-36 else 0.0)
+    v126 = (1.0 if v125 <= 1e-36 else 0.0)
+    v135 = (1.0 if v134 <= 1e-36 else 0.0)
+    v161 = (1.0 if v158 <= 2.77909737890625e-14 else 0.0)
+    v162 = (1.0 if v158 <= 2.77909737890625e-20 else 0.0)
+    v163 = (v40 if t104 else v41)
+    v164 = (v41 if t104 else v40)
+    v165 = math.atan(v163/v164)
+    v166 = math.copysign(t105, v41)
+    v167 = math.copysign(3.141592653589793, v41)
+    v168 = (v166 if t104 else (0.0 if t37 else v167))
+    v169 = (-v165 if t104 else v165)
+    v170 = v168 + v169
+    v171 = (v85 if t106 else v87)
+    v172 = (v87 if t106 else v85)
+    v173 = math.atan(v171/v172)
+    v174 = math.copysign(t105, v87)
+    v175 = math.copysign(3.141592653589793, v87)
+    v176 = (v174 if t106 else (0.0 if t61 else v175))
+    v177 = (-v173 if t106 else v173)
+    v178 = v176 + v177
+    v179 = (v115 if t107 else v116)
+    v180 = (v116 if t107 else v115)
+    v181 = math.atan(v179/v180)
+    v182 = math.copysign(t105, v116)
+    v183 = math.copysign(3.141592653589793, v116)
+    v184 = (v182 if t107 else (0.0 if v115 >= 0.0 else v183))
+    v185 = (-v181 if t107 else v181)
+    v186 = v184 + v185
+    v199 = (1.0 if v198 <= 4.964341263893691e-37 else 0.0)
+    v207 = (v201 if t116 else v202)
+    v208 = (v202 if t116 else v201)
+    v209 = math.atan(v207/v208)
+    v210 = math.copysign(t105, v202)
+    v211 = math.copysign(3.141592653589793, v202)
+    v212 = (v210 if t116 else (0.0 if v201 >= 0.0 else v211))
+    v213 = (-v209 if t116 else v209)
+    v214 = v212 + v213
+    v215 = (t114 if t117 else t115)
+    v216 = (t115 if t117 else t114)
+    v217 = math.atan(v215/v216)
+    v218 = math.copysign(t105, t115)
+    v219 = math.copysign(3.141592653589793, t115)
+    v220 = (v218 if t117 else (0.0 if t110 else v219))
+    v221 = (-v217 if t117 else v217)
+    v222 = v220 + v221
+    v223 = (v205 if t118 else v206)
+    v224 = (v206 if t118 else v205)
+    v225 = math.atan(v223/v224)
+    v226 = math.copysign(t105, v206)
+    v227 = math.copysign(3.141592653589793, v206)
+    v228 = (v226 if t118 else (0.0 if v205 >= 0.0 else v227))
+    v229 = (-v225 if t118 else v225)
+    v230 = v228 + v229
+    v232 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v100, v109), v161), v199), v30), v37), v89)
+    v244 = (1.0 if v243 <= 4.964341263893691e-37 else 0.0)
+    v252 = (v246 if t122 else v247)
+    v253 = (v247 if t122 else v246)
+    v254 = math.atan(v252/v253)
+    v255 = math.copysign(t105, v247)
+    v256 = math.copysign(3.141592653589793, v247)
+    v257 = (v255 if t122 else (0.0 if v246 >= 0.0 else v256))
+    v258 = (-v254 if t122 else v254)
+    v259 = v257 + v258
+    v260 = (t114 if t117 else t123)
+    v261 = (t123 if t117 else t114)
+    v262 = math.atan(v260/v261)
+    v263 = math.copysign(t105, t123)
+    v264 = math.copysign(3.141592653589793, t123)
+    v265 = (v263 if t117 else (0.0 if t110 else v264))
+    v266 = (-v262 if t117 else v262)
+    v267 = v265 + v266
+    v268 = (v250 if t124 else v251)
+    v269 = (v251 if t124 else v250)
+    v270 = math.atan(v268/v269)
+    v271 = math.copysign(t105, v251)
+    v272 = math.copysign(3.141592653589793, v251)
+    v273 = (v271 if t124 else (0.0 if v250 >= 0.0 else v272))
+    v274 = (-v270 if t124 else v270)
+    v275 = v273 + v274
+    v276 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v100, v109), v161), v244), v30), v37), v89)
+    v292 = (1.0 if v289 <= 2.77909737890625e-14 else 0.0)
+    v293 = (1.0 if v289 <= 2.77909737890625e-20 else 0.0)
+    v294 = (v85 if t106 else t126)
+    v295 = (t126 if t106 else v85)
+    v296 = math.atan(v294/v295)
+    v297 = math.copysign(t105, t126)
+    v298 = math.copysign(3.141592653589793, t126)
+    v299 = (v297 if t106 else (0.0 if t61 else v298))
+    v300 = (-v296 if t106 else v296)
+    v301 = v299 + v300
+    v302 = (v141 if t127 else v142)
+    v303 = (v142 if t127 else v141)
+    v304 = math.atan(v302/v303)
+    v305 = math.copysign(t105, v142)
+    v306 = math.copysign(3.141592653589793, v142)
+    v307 = (v305 if t127 else (0.0 if v141 >= 0.0 else v306))
+    v308 = (-v304 if t127 else v304)
+    v309 = v307 + v308
+    v322 = (1.0 if v321 <= 4.964341263893691e-37 else 0.0)
+    v330 = (v324 if t136 else v325)
+    v331 = (v325 if t136 else v324)
+    v332 = math.atan(v330/v331)
+    v333 = math.copysign(t105, v325)
+    v334 = math.copysign(3.141592653589793, v325)
+    v335 = (v333 if t136 else (0.0 if v324 >= 0.0 else v334))
+    v336 = (-v332 if t136 else v332)
+    v337 = v335 + v336
+    v338 = (t134 if t137 else t135)
+    v339 = (t135 if t137 else t134)
+    v340 = math.atan(v338/v339)
+    v341 = math.copysign(t105, t135)
+    v342 = math.copysign(3.141592653589793, t135)
+    v343 = (v341 if t137 else (0.0 if t130 else v342))
+    v344 = (-v340 if t137 else v340)
+    v345 = v343 + v344
+    v346 = (v328 if t138 else v329)
+    v347 = (v329 if t138 else v328)
+    v348 = math.atan(v346/v347)
+    v349 = math.copysign(t105, v329)
+    v350 = math.copysign(3.141592653589793, v329)
+    v351 = (v349 if t138 else (0.0 if v328 >= 0.0 else v350))
+    v352 = (-v348 if t138 else v348)
+    v353 = v351 + v352
+    v355 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v126, v135), v292), v30), v322), v37), v89)
+    v367 = (1.0 if v366 <= 4.964341263893691e-37 else 0.0)
+    v375 = (v369 if t142 else v370)
+    v376 = (v370 if t142 else v369)
+    v377 = math.atan(v375/v376)
+    v378 = math.copysign(t105, v370)
+    v379 = math.copysign(3.141592653589793, v370)
+    v380 = (v378 if t142 else (0.0 if v369 >= 0.0 else v379))
+    v381 = (-v377 if t142 else v377)
+    v382 = v380 + v381
+    v383 = (t134 if t137 else t143)
+    v384 = (t143 if t137 else t134)
+    v385 = math.atan(v383/v384)
+    v386 = math.copysign(t105, t143)
+    v387 = math.copysign(3.141592653589793, t143)
+    v388 = (v386 if t137 else (0.0 if t130 else v387))
+    v389 = (-v385 if t137 else v385)
+    v390 = v388 + v389
+    v391 = (v373 if t144 else v374)
+    v392 = (v374 if t144 else v373)
+    v393 = math.atan(v391/v392)
+    v394 = math.copysign(t105, v374)
+    v395 = math.copysign(3.141592653589793, v374)
+    v396 = (v394 if t144 else (0.0 if v373 >= 0.0 else v395))
+    v397 = (-v393 if t144 else v393)
+    v398 = v396 + v397
+    v399 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v126, v135), v292), v30), v367), v37), v89)
+    v445 = (1.0 if v442 <= 1e-12 else 0.0)
+    v456 = (1.0 if v455 <= 1e-36 else 0.0)
+    v465 = (1.0 if v464 <= 1e-36 else 0.0)
+    v482 = (1.0 if v481 <= 1e-36 else 0.0)
+    v491 = (1.0 if v490 <= 1e-36 else 0.0)
+    v517 = (1.0 if v514 <= 2.77909737890625e-14 else 0.0)
+    v518 = (1.0 if v514 <= 2.77909737890625e-20 else 0.0)
+    v519 = (v42 if t209 else v43)
+    v520 = (v43 if t209 else v42)
+    v521 = math.atan(v519/v520)
+    v522 = math.copysign(t105, v43)
+    v523 = math.copysign(3.141592653589793, v43)
+    v524 = (v522 if t209 else (0.0 if t147 else v523))
+    v525 = (-v521 if t209 else v521)
+    v526 = v524 + v525
+    v527 = (v441 if t210 else v443)
+    v528 = (v443 if t210 else v441)
+    v529 = math.atan(v527/v528)
+    v530 = math.copysign(t105, v443)
+    v531 = math.copysign(3.141592653589793, v443)
+    v532 = (v530 if t210 else (0.0 if t168 else v531))
+    v533 = (-v529 if t210 else v529)
+    v534 = v532 + v533
+    v535 = (v471 if t211 else v472)
+    v536 = (v472 if t211 else v471)
+    v537 = math.atan(v535/v536)
+    v538 = math.copysign(t105, v472)
+    v539 = math.copysign(3.141592653589793, v472)
+    v540 = (v538 if t211 else (0.0 if v471 >= 0.0 else v539))
+    v541 = (-v537 if t211 else v537)
+    v542 = v540 + v541
+    v555 = (1.0 if v554 <= 4.964341263893691e-37 else 0.0)
+    v563 = (v557 if t220 else v558)
+    v564 = (v558 if t220 else v557)
+    v565 = math.atan(v563/v564)
+    v566 = math.copysign(t105, v558)
+    v567 = math.copysign(3.141592653589793, v558)
+    v568 = (v566 if t220 else (0.0 if v557 >= 0.0 else v567))
+    v569 = (-v565 if t220 else v565)
+    v570 = v568 + v569
+    v571 = (t218 if t221 else t219)
+    v572 = (t219 if t221 else t218)
+    v573 = math.atan(v571/v572)
+    v574 = math.copysign(t105, t219)
+    v575 = math.copysign(3.141592653589793, t219)
+    v576 = (v574 if t221 else (0.0 if t214 else v575))
+    v577 = (-v573 if t221 else v573)
+    v578 = v576 + v577
+    v579 = (v561 if t222 else v562)
+    v580 = (v562 if t222 else v561)
+    v581 = math.atan(v579/v580)
+    v582 = math.copysign(t105, v562)
+    v583 = math.copysign(3.141592653589793, v562)
+    v584 = (v582 if t222 else (0.0 if v561 >= 0.0 else v583))
+    v585 = (-v581 if t222 else v581)
+    v586 = v584 + v585
+    v588 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v37), v445), v456), v465), v517), v555)
+    v600 = (1.0 if v599 <= 4.964341263893691e-37 else 0.0)
+    v608 = (v602 if t226 else v603)
+    v609 = (v603 if t226 else v602)
+    v610 = math.atan(v608/v609)
+    v611 = math.copysign(t105, v603)
+    v612 = math.copysign(3.141592653589793, v603)
+    v613 = (v611 if t226 else (0.0 if v602 >= 0.0 else v612))
+    v614 = (-v610 if t226 else v610)
+    v615 = v613 + v614
+    v616 = (t218 if t221 else t227)
+    v617 = (t227 if t221 else t218)
+    v618 = math.atan(v616/v617)
+    v619 = math.copysign(t105, t227)
+    v620 = math.copysign(3.141592653589793, t227)
+    v621 = (v619 if t221 else (0.0 if t214 else v620))
+    v622 = (-v618 if t221 else v618)
+    v623 = v621 + v622
+    v624 = (v606 if t228 else v607)
+    v625 = (v607 if t228 else v606)
+    v626 = math.atan(v624/v625)
+    v627 = math.copysign(t105, v607)
+    v628 = math.copysign(3.141592653589793, v607)
+    v629 = (v627 if t228 else (0.0 if v606 >= 0.0 else v628))
+    v630 = (-v626 if t228 else v626)
+    v631 = v629 + v630
+    v632 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v37), v445), v456), v465), v517), v600)
+    v648 = (1.0 if v645 <= 2.77909737890625e-14 else 0.0)
+    v649 = (1.0 if v645 <= 2.77909737890625e-20 else 0.0)
+    v650 = (v441 if t210 else t230)
+    v651 = (t230 if t210 else v441)
+    v652 = math.atan(v650/v651)
+    v653 = math.copysign(t105, t230)
+    v654 = math.copysign(3.141592653589793, t230)
+    v655 = (v653 if t210 else (0.0 if t168 else v654))
+    v656 = (-v652 if t210 else v652)
+    v657 = v655 + v656
+    v658 = (v497 if t231 else v498)
+    v659 = (v498 if t231 else v497)
+    v660 = math.atan(v658/v659)
+    v661 = math.copysign(t105, v498)
+    v662 = math.copysign(3.141592653589793, v498)
+    v663 = (v661 if t231 else (0.0 if v497 >= 0.0 else v662))
+    v664 = (-v660 if t231 else v660)
+    v665 = v663 + v664
+    v678 = (1.0 if v677 <= 4.964341263893691e-37 else 0.0)
+    v686 = (v680 if t240 else v681)
+    v687 = (v681 if t240 else v680)
+    v688 = math.atan(v686/v687)
+    v689 = math.copysign(t105, v681)
+    v690 = math.copysign(3.141592653589793, v681)
+    v691 = (v689 if t240 else (0.0 if v680 >= 0.0 else v690))
+    v692 = (-v688 if t240 else v688)
+    v693 = v691 + v692
+    v694 = (t238 if t241 else t239)
+    v695 = (t239 if t241 else t238)
+    v696 = math.atan(v694/v695)
+    v697 = math.copysign(t105, t239)
+    v698 = math.copysign(3.141592653589793, t239)
+    v699 = (v697 if t241 else (0.0 if t234 else v698))
+    v700 = (-v696 if t241 else v696)
+    v701 = v699 + v700
+    v702 = (v684 if t242 else v685)
+    v703 = (v685 if t242 else v684)
+    v704 = math.atan(v702/v703)
+    v705 = math.copysign(t105, v685)
+    v706 = math.copysign(3.141592653589793, v685)
+    v707 = (v705 if t242 else (0.0 if v684 >= 0.0 else v706))
+    v708 = (-v704 if t242 else v704)
+    v709 = v707 + v708
+    v711 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v37), v445), v482), v491), v648), v678)
+    v723 = (1.0 if v722 <= 4.964341263893691e-37 else 0.0)
+    v731 = (v725 if t246 else v726)
+    v732 = (v726 if t246 else v725)
+    v733 = math.atan(v731/v732)
+    v734 = math.copysign(t105, v726)
+    v735 = math.copysign(3.141592653589793, v726)
+    v736 = (v734 if t246 else (0.0 if v725 >= 0.0 else v735))
+    v737 = (-v733 if t246 else v733)
+    v738 = v736 + v737
+    v739 = (t238 if t241 else t247)
+    v740 = (t247 if t241 else t238)
+    v741 = math.atan(v739/v740)
+    v742 = math.copysign(t105, t247)
+    v743 = math.copysign(3.141592653589793, t247)
+    v744 = (v742 if t241 else (0.0 if t234 else v743))
+    v745 = (-v741 if t241 else v741)
+    v746 = v744 + v745
+    v747 = (v729 if t248 else v730)
+    v748 = (v730 if t248 else v729)
+    v749 = math.atan(v747/v748)
+    v750 = math.copysign(t105, v730)
+    v751 = math.copysign(3.141592653589793, v730)
+    v752 = (v750 if t248 else (0.0 if v729 >= 0.0 else v751))
+    v753 = (-v749 if t248 else v749)
+    v754 = v752 + v753
+    v755 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v37), v445), v482), v491), v648), v723)
+    return [
+        v170,
+        v214,
+        v222,
+        v230,
+        v178,
+        v186,
+        v170,
+        v259,
+        v267,
+        v275,
+        v178,
+        v186,
+        v170,
+        v337,
+        v345,
+        v353,
+        v301,
+        v309,
+        v170,
+        v382,
+        v390,
+        v398,
+        v301,
+        v309,
+        v526,
+        v570,
+        v578,
+        v586,
+        v534,
+        v542,
+        v526,
+        v615,
+        v623,
+        v631,
+        v534,
+        v542,
+        v526,
+        v693,
+        v701,
+        v709,
+        v657,
+        v665,
+        v526,
+        v738,
+        v746,
+        v754,
+        v657,
+        v665,
+        t249 + 4.0*v232,
+        t249 + 4.0*v276,
+        t250 + 4.0*v355,
+        t250 + 4.0*v399,
+        t251 + 4.0*v588,
+        t251 + 4.0*v632,
+        t252 + 4.0*v711,
+        t252 + 4.0*v755,
+        1.0,
+        1.0 - v162,
+        t253,
+        t253*(1.0 - v293),
+        t254,
+        t254*(1.0 - v518),
+        t255,
+        t255*(1.0 - v649),
+        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
+    ]
+
+
+# ops: mul=12 add=26 neg=4 div=8 sqrt=4 trig=0 cmp=5
+def _matrix_pose_1(m0, m1, m2, m3, m4, m5, m6, m7, m8, m9, m10, m11, m12, m13, m14, m15):
+    """4x4 matrices (..., 16), row major -> poses (..., 7); one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
+    if m0 + m10 + m5 > 0.0:
+        w4 = 0.5/math.sqrt(m0 + m10 + m5 + 1.0)
+        w0 = 0.25/w4
+        w1 = w4*(m9 - m6)
+        w2 = w4*(m2 - m8)
+        w3 = w4*(m4 - m1)
+    elif (m0 > m10) and (m0 > m5):
+        w5 = 0.5/math.sqrt(m0 + 1.0 - m10 - m5)
+        w0 = w5*(m9 - m6)
+        w1 = 0.25/w5
+        w2 = w5*(m1 + m4)
+        w3 = w5*(m2 + m8)
+    elif m5 > m10:
+        w6 = 0.5/math.sqrt(m5 + 1.0 - m0 - m10)
+        w0 = w6*(m2 - m8)
+        w1 = w6*(m1 + m4)
+        w2 = 0.25/w6
+        w3 = w6*(m6 + m9)
+    else:
+        w7 = 0.5/math.sqrt(m10 + 1.0 - m0 - m5)
+        w0 = w7*(m4 - m1)
+        w1 = w7*(m2 + m8)
+        w2 = w7*(m6 + m9)
+        w3 = 0.25/w7
+    if w0 < 0.0:
+        w8 = -w0
+        w9 = -w1
+        w10 = -w2
+        w11 = -w3
+    else:
+        w8 = w0
+        w9 = w1
+        w10 = w2
+        w11 = w3
+    return [
+        m3,
+        m7,
+        m11,
+        w8,
+        w9,
+        w10,
+        w11,
+    ]
+
+
+#: Batches longer than this are evaluated this many at a time (bounded memory,
+#: intermediates that stay in cache).
+_CHUNK = 2048
+#: What the one-point functions raise where the array functions give NaN/inf.
+_MATH_ERRORS = (ValueError, ZeroDivisionError, OverflowError)
+
+
+# ops: mul=0 add=1 neg=0 div=0 sqrt=0 trig=0
+def _chunks(n):
+    """Slices of _CHUNK items covering range(n)."""
+    return [slice(i, i + _CHUNK) for i in range(0, n, _CHUNK)]
+
+
 _FK = {"dh": _fk_dh, "poe": _fk_poe, "quaternion": _fk_quaternion, "dualquat": _fk_dualquat}
+_FK1 = {"dh": _fk_dh_1, "poe": _fk_poe_1, "quaternion": _fk_quaternion_1, "dualquat": _fk_dualquat_1}
 
 
 MAX_SOLUTIONS = 8
@@ -4241,6 +8349,14 @@ _N_COPIES = 64
 _COPY_STEPS = np.stack(np.meshgrid(*[np.arange(float(c)) for c in (2, 2, 2, 2, 2, 2, )],
                                    indexing="ij"), axis=-1).reshape(_N_COPIES, N_JOINTS)
 _IK = {"dh": _ik_dh, "poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _ik_dualquat}
+_IK1 = {"dh": _ik_dh_1, "poe": _ik_poe_1, "quaternion": _ik_quaternion_1, "dualquat": _ik_dualquat_1}
+#: where the IK functions' outputs lie: q, flags, ok, rejected
+_Q = slice(0, 48)
+_Q_ROWS = [slice(k * N_JOINTS, (k + 1) * N_JOINTS) for k in range(MAX_SOLUTIONS)]
+_NAN_ROW = [math.nan] * N_JOINTS
+_FLAGS = slice(48, 56)
+_OK = slice(56, 64)
+_BAD = 64
 
 
 #: q (..., MAX_SOLUTIONS, N_JOINTS), NaN where a branch does not exist;
@@ -4272,6 +8388,29 @@ def _rigid_matrix_pose(m):
     pose[..., 3:] /= np.sqrt(np.sum(pose[..., 3:] ** 2, axis=-1, keepdims=True))
     pose[~finite] = np.nan
     return pose
+
+
+# ops: mul=31 add=24 neg=0 div=5 sqrt=1 trig=0 cmp=13 (calls _matrix_pose_1)
+def _rigid_matrix_pose_1(m):
+    """One (4, 4) matrix -> a (7,) pose as _rigid_matrix_pose gives it, in Python
+    floats; None unless the matrix is finite and clearly rigid (last row off by
+    at most half of 1e-6, |R^T R - I| at most half of 2e-06, det R > 0.5):
+    _rigid_matrix_pose then decides (NaN pose or ValueError)."""
+    v = m.ravel().tolist()
+    if not all(map(math.isfinite, v)):
+        return None
+    a, b, c, _, d, e, f, _, g, h, i, _, r0, r1, r2, r3 = v
+    row = max(abs(r0), abs(r1), abs(r2), abs(r3 - 1.0))
+    orth = max(abs(a * a + d * d + g * g - 1.0), abs(b * b + e * e + h * h - 1.0),
+               abs(c * c + f * f + i * i - 1.0), abs(a * b + d * e + g * h),
+               abs(a * c + d * f + g * i), abs(b * c + e * f + h * i))
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    if not (row <= 5e-7 and orth <= 2e-06 / 2 and det > 0.5):
+        return None
+    pose = _matrix_pose_1(*v)
+    w, x, y, z = pose[3:]
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    return np.array(pose[:3] + [w / n, x / n, y / n, z / n])
 
 
 # ops: mul=2 add=3 neg=0 div=0 sqrt=0 trig=0 (calls np.floor)
@@ -4341,7 +8480,74 @@ def _limits_and_seed(res, within_limits, seed):
     return IKSolutions(q, valid, valid & exact, valid & least_squares, valid & singular, rejected.copy())
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, the formulation's _ik_*, _limits_and_seed)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=5 (calls the formulation's _ik_*_1)
+def _ik_one(pose, form):
+    """One pose (7,) through the one-point function, as ik() returns it; None
+    when math raised (the pose then goes through the array function)."""
+    try:
+        v = _IK1[form](*pose.tolist())
+        rejected = v[_BAD] != 0.0
+        valid = [o == 1.0 and not rejected for o in v[_OK]]
+        flags = [int(f) if g else 0 for f, g in zip(v[_FLAGS], valid)]
+    except _MATH_ERRORS:
+        return None
+    q = v[_Q]
+    for r, g in zip(_Q_ROWS, valid):
+        if not g:
+            q[r] = _NAN_ROW
+    b = np.array([valid, [f & 1 != 0 for f in flags], [f & 2 != 0 for f in flags],
+                  [f & 4 != 0 for f in flags]])
+    return IKSolutions(np.array(q).reshape(MAX_SOLUTIONS, N_JOINTS), b[0], b[1], b[2], b[3],
+                       np.bool_(rejected))
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, _ik_one or the formulation's _ik_*, _limits_and_seed)
+def _ik_block(pose, form, within_limits, seed):
+    """ik() of poses (..., 7) or matrices (..., 4, 4), all at once."""
+    out = None
+    if pose.ndim == 2 and pose.shape[-1] != 7:
+        one = _rigid_matrix_pose_1(pose)
+        if one is not None:
+            pose = one
+    if pose.ndim == 1:
+        out = _ik_one(pose, form)
+    if out is not None and not within_limits and seed is None:
+        return out
+    with np.errstate(all="ignore"):
+        if out is None and pose.shape[-1] != 7:
+            pose = _rigid_matrix_pose(pose)
+            out = _ik_one(pose, form) if pose.ndim == 1 else None
+        if out is None:
+            out = _ik_arrays(pose, form)
+        if within_limits or seed is not None:
+            out = _limits_and_seed(out, within_limits, seed)
+    return out
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls the formulation's _ik_*)
+def _ik_arrays(pose, form):
+    """The plain ik() result of poses (..., 7) through the array function."""
+    out = _IK[form](pose)
+    batch = pose.shape[:-1]
+    q = out[..., 0:48].reshape(batch + (MAX_SOLUTIONS, N_JOINTS))
+    rejected = out[..., 64:65][..., 0] != 0.0
+    valid = (out[..., 56:64] == 1.0) & ~rejected[..., None]
+    flags = np.where(valid, out[..., 48:56], 0.0).astype(int)
+    q = np.where(valid[..., None], q, np.nan)
+    return IKSolutions(q, valid, valid & (flags & 1).astype(bool), valid & (flags & 2).astype(bool),
+                       valid & (flags & 4).astype(bool), rejected)
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls np.broadcast_shapes)
+def _widens(batch, other):
+    """Whether broadcasting a batch shape against another changes it (or fails)."""
+    try:
+        return np.broadcast_shapes(batch, other) != batch
+    except ValueError:
+        return True
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls _ik_block per _CHUNK poses)
 def ik(pose, form=None, *, within_limits=False, seed=None):
     """Every IK solution of poses (..., 7) = (x, y, z, qw, qx, qy, qz) or
     matrices (..., 4, 4).  A pose with NaN/inf, a quaternion norm off 1 by more
@@ -4364,24 +8570,32 @@ def ik(pose, form=None, *, within_limits=False, seed=None):
     form = DEFAULT_IK_FORM if form is None else form
     if form not in _IK:
         raise ValueError(f"unknown IK formulation {form!r}; this robot has {', '.join(IK_FORMS)}")
-    with np.errstate(all="ignore"):
-        if pose.ndim >= 2 and pose.shape[-2:] == (4, 4):
-            pose = _rigid_matrix_pose(pose)
-        elif pose.ndim == 0 or pose.shape[-1] != 7:
-            raise ValueError(f"pose must have shape (..., 7) or (..., 4, 4), got {pose.shape}")
-        out = _IK[form](pose)
-    batch = pose.shape[:-1]
-    q = out[..., 0:48].reshape(batch + (MAX_SOLUTIONS, N_JOINTS))
-    rejected = out[..., 64:65][..., 0] != 0.0
-    valid = (out[..., 56:64] == 1.0) & ~rejected[..., None]
-    flags = np.where(valid, out[..., 48:56], 0.0).astype(int)
-    q = np.where(valid[..., None], q, np.nan)
-    out = IKSolutions(q, valid, valid & (flags & 1).astype(bool), valid & (flags & 2).astype(bool),
-                      valid & (flags & 4).astype(bool), rejected)
-    if within_limits or seed is not None:
-        with np.errstate(all="ignore"):
-            out = _limits_and_seed(out, within_limits, seed)
-    return out
+    if pose.ndim >= 2 and pose.shape[-2:] == (4, 4):
+        tail = (4, 4)
+    elif pose.ndim == 0 or pose.shape[-1] != 7:
+        raise ValueError(f"pose must have shape (..., 7) or (..., 4, 4), got {pose.shape}")
+    else:
+        tail = (7,)
+    batch = pose.shape[:pose.ndim - len(tail)]
+    n = math.prod(batch)
+    if seed is not None:
+        seed = np.asarray(seed, dtype=float)
+        # a seed that widens the batch (or is malformed) goes through in one block
+        if seed.ndim == 0 or seed.shape[-1] != N_JOINTS or _widens(batch, seed.shape[:-1]):
+            n = 0
+    if n <= _CHUNK:
+        return _ik_block(pose, form, within_limits, seed)
+    flat = pose.reshape((n,) + tail)
+    if seed is not None:
+        seed = np.broadcast_to(seed, batch + (N_JOINTS,)).reshape(n, N_JOINTS)
+    res = None
+    for s in _chunks(n):
+        part = _ik_block(flat[s], form, within_limits, None if seed is None else seed[s])
+        if res is None:
+            res = [np.empty((n,) + a.shape[1:], a.dtype) for a in part]
+        for dst, a in zip(res, part):
+            dst[s] = a
+    return IKSolutions(*[a.reshape(batch + a.shape[1:]) for a in res])
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0
 def _joints(q):
@@ -4399,12 +8613,25 @@ def _form(form):
     return form
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls the formulation's function)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls the formulation's one-point or array function, per _CHUNK joint vectors)
 def fk(q, form=None):
     """Tool pose (..., 7) = (x, y, z, qw, qx, qy, qz), qw >= 0, for joints q (..., 6)."""
     q = _joints(q)
+    form = _form(form)
+    if q.ndim == 1:
+        try:
+            return np.array(_FK1[form](*q.tolist()))
+        except _MATH_ERRORS:
+            pass
+    n = math.prod(q.shape[:-1])
     with np.errstate(all="ignore"):
-        return _FK[_form(form)](q)
+        if n <= _CHUNK:
+            return _FK[form](q)
+        flat = q.reshape(n, N_JOINTS)
+        out = np.empty((n, 7))
+        for s in _chunks(n):
+            out[s] = _FK[form](flat[s])
+    return out.reshape(q.shape[:-1] + (7,))
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls fk and pose_to_matrix)
