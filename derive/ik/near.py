@@ -116,7 +116,7 @@ def _meet(idx, axes, points, changes, dtol):
 
 def _candidates(robot, atol, dtol):
     """(family, ideal robot, changes) for each pattern that holds within the tolerances."""
-    from .plan import FAMILY_INTERSECTING, FAMILY_PARALLEL, FAMILY_THREE_PARALLEL
+    from .families.base import FAMILY_INTERSECTING, FAMILY_PARALLEL, FAMILY_THREE_PARALLEL
     axes, points, _ = robot.numeric_values()
     for family in (FAMILY_INTERSECTING, FAMILY_PARALLEL, FAMILY_THREE_PARALLEL):
         changes = []
@@ -231,7 +231,7 @@ def polish(prog, robot: Robot, form: str, n_joints: int = 6):
     """``prog`` (the IK program of the ideal arm) with every solution polished
     on ``robot``'s true geometry and its exact bit set by FK of the true arm."""
     from ..program import Builder, Output, Program, prune
-    from .plan import POSE_TOL
+    from .families.base import POSE_TOL
     r = robot.numeric()
     k = [tuple(j.axis) for j in r.joints]
     p = [tuple(j.point) for j in r.joints]

@@ -11,44 +11,12 @@ revolute joint with unit direction ``k``; ``p_i`` is the point of axis i,
 ``p_w`` the wrist centre (where axes 4, 5, 6 meet) at q = 0,
 ``g1 = T M⁻¹`` and ``w = g1 p_w`` the wrist centre of the target.
 
-Families (IK-Geo names):
-
-``spherical_two_intersecting``
-    axes 1, 2 meet in ``p_b`` (the seed's section 4.4.2, Paden–Kahan): SP3 for
-    θ3 from ``‖exp(ξ3θ3) p_w − p_b‖ = ‖w − p_b‖``, SP2 for (θ1, θ2), then the wrist.
-    Axis 3 may be any line not through ``p_b`` (parallel to 2 or not).
-``spherical_two_parallel``
-    axes 2 ∥ 3 (KUKA/ABB type: axis 1 may miss axis 2, offset a1): SP4 for θ1
-    (the component of the wrist centre along axis 2 is fixed), SP3 for θ3,
-    SP1 for θ2, then the wrist.
-
-Both end with the wrist: SP2 for (θ4, θ5) from ``R4 R5 k6 = R_w k6`` and SP1
-for θ6, with ``R_w = (R1 R2 R3)ᵀ R(g1)``.
-
-``three_parallel_two_intersecting``
-    axes 2 ∥ 3 ∥ 4 (direction k2, up to sign), axis 1 not parallel to them,
-    axes 5, 6 meeting in ``p_56`` (Universal Robots type): rotations about
-    2, 3, 4 keep the k2 component of a point and of a direction, and e5, e6
-    fix ``p_56``, so SP4 gives θ1 from ``w = g1 p_56``, SP4 θ5 from the k2
-    component of ``R(g1) k6``, SP1 θ6 from ``R(k6, θ6) R_wᵀ k2 = R5ᵀ k2``
-    (``R_w = R1ᵀ R(g1)``), SP1 the angle sum ``φ = θ2 + σ3 θ3 +
-    σ4 θ4`` of ``R(k2, φ) = R_w R6ᵀ R5ᵀ`` (σi = k2ᵀki = ±1), then in the plane
-    SP3 θ3 and SP1 θ2 for the point ``e2 e3 p4 = e1⁻¹ w − R(k2, φ)(p_56 − p4)``
-    of axis 4, and ``θ4 = σ4 (φ − θ2 − σ3 θ3)``.  Singular representatives:
-    axis 6 ∥ 2, 3, 4 (θ5 double root, R5 k6 = σ6 k2): only φ + σ6 θ6 is
-    fixed by the rotation; φ is chosen (SP4) so that the point e2 e3 p4 is at
-    the distance from axis 2 nearest the middle of the reachable annulus
-    (``d_mid`` = the longer in-plane link), and θ6 takes the rest.
-
-``first_three_parallel_two_intersecting``
-    axes 1 ∥ 2 ∥ 3 (direction k1, up to sign), axis 4 not parallel to them,
-    axes 5, 6 meeting in ``p_56`` off axis 4 (EAIK's h1 ∥ h2 ∥ h3 case):
-    SP4 θ4 from the k1 component of ``w = g1 p_56``, SP4 θ6 from
-    ``k1ᵀ R_g = k1ᵀ R4 R5 R6`` applied to k5, SP1 θ5, SP1 the angle sum
-    ``φ = θ1 + σ2 θ2 + σ3 θ3``, then in the plane SP3 θ2 and SP1 θ1 for the
-    point ``e1 e2 p3 = w − R(k1, φ)(R4 (p_56 − p4) + p4 − p3)`` of axis 3,
-    and ``θ3 = σ3 (φ − θ1 − σ2 θ2)``.  Where axis 6 is parallel to 1, 2, 3 in
-    the target only φ + σ6 θ6 is fixed: φ is chosen as in the UR family.
+Families (IK-Geo names), one module each in ``families/`` (planner, the
+reasons it applies or not, numeric candidates and singularity measures;
+the plan's steps are described there): ``spherical_two_intersecting`` and
+``spherical_two_parallel`` (families/spherical.py),
+``three_parallel_two_intersecting`` (families/three_parallel.py),
+``first_three_parallel_two_intersecting`` (families/first_three_parallel.py); and
 
 ``reversed_<family>``
     any of the above for the reversed chain (reverse.py: joint i' = joint
@@ -86,54 +54,27 @@ kinematics and flagged
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from functools import cached_property
 
 import numpy as np
 
 from ..robot import RobotError
 from . import subproblems as spm
+from .families import first_three_parallel, spherical, three_parallel
+from .families.base import (  # re-exported: the names other modules and tests import from here
+    DIRECT_FAMILIES, DUPLICATE_TOL, FAMILIES, FAMILY_FIRST_THREE_PARALLEL, FAMILY_INTERSECTING, FAMILY_PARALLEL,
+    FAMILY_THREE_PARALLEL, PARALLEL_56_FAMILIES, POSE_TOL, REVERSED_FAMILIES, REVERSED_PREFIX, REVERSED_SHAPES,
+    SINGULAR_TOL, SPHERICAL_FAMILIES, Step, _t)
+from .families.first_three_parallel import first_three_parallel_reason
+from .families.spherical import spherical_reasons
+from .families.three_parallel import three_parallel_reason
 from .structure import Structure, analyse
-from .subproblems import EXACT, LEAST_SQUARES, SINGULAR, rot, wrap
+from .subproblems import EXACT, LEAST_SQUARES, SINGULAR, rot
 
-FAMILY_INTERSECTING = "spherical_two_intersecting"
-FAMILY_PARALLEL = "spherical_two_parallel"
-FAMILY_THREE_PARALLEL = "three_parallel_two_intersecting"
-FAMILY_FIRST_THREE_PARALLEL = "first_three_parallel_two_intersecting"
-DIRECT_FAMILIES = (FAMILY_INTERSECTING, FAMILY_PARALLEL, FAMILY_THREE_PARALLEL, FAMILY_FIRST_THREE_PARALLEL)
-#: families whose plan starts from the point where axes 5, 6 meet (no spherical wrist)
-PARALLEL_56_FAMILIES = (FAMILY_THREE_PARALLEL, FAMILY_FIRST_THREE_PARALLEL)
-SPHERICAL_FAMILIES = (FAMILY_INTERSECTING, FAMILY_PARALLEL)
-#: A family of the reversed chain (reverse.py) is the arm's family ``reversed_<family>``.
-REVERSED_PREFIX = "reversed_"
-REVERSED_FAMILIES = tuple(REVERSED_PREFIX + f for f in DIRECT_FAMILIES)
-FAMILIES = DIRECT_FAMILIES + REVERSED_FAMILIES
-#: What each family of the reversed chain is on the arm itself (joint i' = joint 7 − i).
-REVERSED_SHAPES = {
-    FAMILY_INTERSECTING: "spherical shoulder: axes 1, 2, 3 meet; axes 5, 6 meet",
-    FAMILY_PARALLEL: "spherical shoulder: axes 1, 2, 3 meet; axes 4 ∥ 5",
-    FAMILY_THREE_PARALLEL: "axes 3 ∥ 4 ∥ 5; axes 1, 2 meet",
-    FAMILY_FIRST_THREE_PARALLEL: "axes 4 ∥ 5 ∥ 6; axes 1, 2 meet",
-}
-
-#: A solution is exact when FK reproduces the target to this: rotation entries
-#: (dimensionless) and translation relative to the arm's length scale.
-POSE_TOL = 1e-9
-#: A configuration whose wrist or arm measure (:func:`singularity`) is at or
-#: below this is singular (dimensionless: a sine, or det J / length_scale³).
-SINGULAR_TOL = 1e-9
-#: Two solutions closer than this in every joint (rad, mod 2π) are one.
-DUPLICATE_TOL = 1e-9
-
-
-@dataclass(frozen=True)
-class Step:
-    name: str
-    subproblem: str  # "setup", "SP1", "SP2", "SP3", "SP4"
-    joints: tuple  # 1-based joints this step determines
-    equation: str
-    data: dict = field(default_factory=dict)  # name -> float or tuple of floats
-    branches: int = 1  # most solutions this step can add per incoming branch
+#: the family registry: each direct family's module (planner, reasons, candidates, singularity, flags)
+_FAMILY_MODULES = {FAMILY_INTERSECTING: spherical, FAMILY_PARALLEL: spherical,
+                   FAMILY_THREE_PARALLEL: three_parallel, FAMILY_FIRST_THREE_PARALLEL: first_three_parallel}
 
 
 @dataclass(frozen=True, eq=False)
@@ -242,28 +183,7 @@ class Plan:
         return out
 
     def _explain_flags(self) -> str:
-        if self.family == FAMILY_FIRST_THREE_PARALLEL:
-            return (f"flags: exact = FK reproduces T; singular = exact at a configuration whose wrist "
-                    f"measure |k1 × R4 R5 k6| or arm measure |det J|/L³ (6x6 space Jacobian) is <= "
-                    f"{SINGULAR_TOL:g}, or where a subproblem met a continuum or double root: axis 6 ∥ "
-                    "1, 2, 3 in the target (θ6 free): φ chosen so that the point of axis 3 is at the "
-                    "distance from axis 1 nearest the middle of its reachable annulus, θ6 takes the rest; "
-                    "stretched/folded elbow: the double root once; least_squares = FK does not reproduce "
-                    "T (unreachable pose or branch), angles minimise each subproblem's residual.")
-        if self.family == FAMILY_THREE_PARALLEL:
-            return (f"flags: exact = FK reproduces T; singular = exact at a configuration whose wrist "
-                    f"measure |k2 × R5 k6| or arm measure |det J|/L³ (6x6 space Jacobian) is <= "
-                    f"{SINGULAR_TOL:g}, or where a subproblem met a continuum or double root: θ5 "
-                    "double root (axis 6 ∥ 2, 3, 4): φ chosen so that the point of axis 4 is at the distance from axis 2 nearest the middle of its reachable annulus, θ6 takes the rest; point p_56 of the "
-                    "target on axis 1 (k2ᵀ(p_56 − p1) = 0): θ1 = 0; stretched/folded elbow: the double "
-                    "root once; least_squares = FK does not reproduce T (unreachable pose or branch), "
-                    "angles minimise each subproblem's residual.")
-        return (f"flags: exact = FK reproduces T; singular = exact at a configuration whose wrist "
-                f"measure |det[k4, k5, R5 k6]| or arm measure |det J_wc|/L³ is <= {SINGULAR_TOL:g}, or "
-                "where a subproblem met a continuum or double root: θ5 = 0 wrist: θ4 = 0 and θ6 takes "
-                "θ4 + θ6; wrist centre on axis 1: θ1 = 0; stretched/folded elbow and wrist centre at the "
-                "shoulder offset from axis 1: the double root once; least_squares = FK does not "
-                "reproduce T (unreachable pose or branch), angles minimise each subproblem's residual.")
+        return _FAMILY_MODULES[self.family].flags_text()
 
     def _explain_reversed(self) -> str:
         inner = self.inner
@@ -290,79 +210,8 @@ def _fmt(v) -> str:
     return "(" + ", ".join(f"{x:.17g}" for x in v) + ")"
 
 
-def _t(v) -> tuple:
-    return tuple(float(x) + 0.0 for x in np.asarray(v, dtype=float).ravel())  # + 0.0: no -0
-
-
-def _unit(v):
-    return v / np.linalg.norm(v)
-
-
 # ---------------------------------------------------------------------------
 # planning
-
-def three_parallel_reason(st: Structure):
-    """None if axes 2 ∥ 3 ∥ 4 (none coincident), axis 1 ∦ 2, and axes 5, 6
-    meet in a point not on axis 4, with axis 5 ∦ 4 (the family
-    three_parallel_two_intersecting); otherwise why not (a sentence)."""
-    for i, j in ((2, 3), (3, 4)):
-        r = st.relation(i, j)
-        if r.coincident:
-            return f"axes {i}, {j} coincide"
-        if not r.parallel:
-            return f"axes {i}, {j} are not parallel (angle {r.angle:.6g} rad > {st.angle_tol:g} rad)"
-    if st.relation(1, 2).parallel:
-        return "axes 1, 2 are parallel (four parallel axes: θ1 is not determined by the k2 components)"
-    if st.relation(4, 5).parallel:
-        return "axes 4, 5 are parallel (four parallel axes)"
-    r56 = st.relation(5, 6)
-    if r56.parallel:
-        return "axes 5, 6 are parallel"
-    if not r56.intersecting:
-        return (f"axes 5, 6 do not intersect (distance {r56.distance:.6g} m > {st.distance_tol:.3g} m): "
-                "θ1 would need SP6")
-    return None
-
-
-def first_three_parallel_reason(st: Structure):
-    """None if axes 1 ∥ 2 ∥ 3 (none coincident), axis 4 not parallel to them,
-    and axes 5, 6 meeting in a point off axis 4 (the family
-    first_three_parallel_two_intersecting); otherwise why not (a sentence)."""
-    for i, j in ((1, 2), (2, 3)):
-        r = st.relation(i, j)
-        if r.coincident:
-            return f"axes {i}, {j} coincide"
-        if not r.parallel:
-            return f"axes {i}, {j} are not parallel (angle {r.angle:.6g} rad > {st.angle_tol:g} rad)"
-    if st.relation(3, 4).parallel:
-        return "axes 3, 4 are parallel (four parallel axes)"
-    r56 = st.relation(5, 6)
-    if r56.parallel:
-        return "axes 5, 6 are parallel"
-    if not r56.intersecting:
-        return f"axes 5, 6 do not intersect (distance {r56.distance:.6g} m > {st.distance_tol:.3g} m)"
-    k4, p4, c = (np.array(v) for v in (st.axes[3], st.points[3], r56.point))
-    v = c - p4
-    if np.linalg.norm(v - k4 * (k4 @ v)) <= st.distance_tol:
-        return "the point where axes 5, 6 meet is on axis 4 (θ4 does not move it)"
-    return None
-
-
-def spherical_reasons(st: Structure) -> dict:
-    """{family: None if it applies, else why not} for the spherical-wrist families."""
-    try:
-        _check_wrist(st, st.source)
-    except RobotError as e:
-        why = f"{e.where} {e.problem}"
-        return {f: why for f in SPHERICAL_FAMILIES}
-    r12, r23 = st.relation(1, 2), st.relation(2, 3)
-    return {FAMILY_INTERSECTING: None if st.axes_12_intersect else (
-                "axes 1, 2 coincide" if r12.coincident else
-                f"axes 1, 2 do not intersect (distance {r12.distance:.6g} m > {st.distance_tol:.3g} m)"),
-            FAMILY_PARALLEL: None if (st.axes_23_parallel and not r12.parallel) else (
-                "axes 2, 3 coincide" if r23.coincident else "axes 1, 2 are parallel" if r12.parallel
-                else f"axes 2, 3 are not parallel (angle {r23.angle:.6g} rad > {st.angle_tol:g} rad)")}
-
 
 def family_reasons(st: Structure) -> dict:
     """{family: None if it applies to the arm, else why not}, every family."""
@@ -454,218 +303,28 @@ def _plan_direct(robot, st: Structure, src: str, family) -> Plan:
     if family == FAMILY_THREE_PARALLEL or (family is None and not st.spherical_wrist and why3 is None):
         if why3 is not None:
             raise RobotError(src, "axes 2-6", f"{why3}: family {FAMILY_THREE_PARALLEL} does not apply")
-        return _plan_three_parallel(robot, st, src)
+        return _make(robot, st, src, FAMILY_THREE_PARALLEL, *three_parallel.plan_steps(st, src))
     whyf = first_three_parallel_reason(st)
     if family == FAMILY_FIRST_THREE_PARALLEL or (family is None and not st.spherical_wrist and whyf is None):
         if whyf is not None:
             raise RobotError(src, "axes 1-6", f"{whyf}: family {FAMILY_FIRST_THREE_PARALLEL} does not apply")
-        return _plan_first_three_parallel(robot, st, src)
+        return _make(robot, st, src, FAMILY_FIRST_THREE_PARALLEL,
+                     *first_three_parallel.plan_steps(st, src))
     try:
-        _check_wrist(st, src)
+        spherical.check_wrist(st, src)
     except RobotError as e:
         if family is None:
             raise RobotError(src, e.where, f"{e.problem}; and family {FAMILY_THREE_PARALLEL} does not "
                              f"apply: {why3}; and family {FAMILY_FIRST_THREE_PARALLEL} does not apply: "
                              f"{whyf}") from None
         raise
-    ok12 = st.axes_12_intersect
-    ok23 = st.axes_23_parallel
-    if family is None:
-        if ok12:
-            family = FAMILY_INTERSECTING
-        elif ok23:
-            family = FAMILY_PARALLEL
-        else:
-            r12, r23 = st.relation(1, 2), st.relation(2, 3)
-            why12 = ("coincide" if r12.coincident else
-                     f"do not intersect (distance {r12.distance:.6g} m > {st.distance_tol:.3g} m)")
-            why23 = ("coincide" if r23.coincident else
-                     f"are not parallel (angle {r23.angle:.6g} rad > {st.angle_tol:g} rad)")
-            raise RobotError(src, "axes 1, 2, 3",
-                             f"axes 1, 2 {why12} and axes 2, 3 {why23}: no closed-form family "
-                             "(spherical wrist needs axes 1, 2 intersecting or axes 2, 3 parallel)")
-    if family == FAMILY_INTERSECTING and not ok12:
-        r = st.relation(1, 2)
-        raise RobotError(src, "axes 1, 2", "coincide" if r.coincident else
-                         f"do not intersect (distance {r.distance:.6g} m > {st.distance_tol:.3g} m): "
-                         f"family {FAMILY_INTERSECTING} does not apply")
-    if family == FAMILY_PARALLEL and not ok23:
-        r = st.relation(2, 3)
-        raise RobotError(src, "axes 2, 3", "coincide" if r.coincident else
-                         f"are not parallel (angle {r.angle:.6g} rad > {st.angle_tol:g} rad): "
-                         f"family {FAMILY_PARALLEL} does not apply")
-
-    k = [np.array(a) for a in st.axes]
-    p = [np.array(x) for x in st.points]
-    pw = np.array(st.wrist_centre)
-    M = np.array(st.home)
-    Minv = np.linalg.inv(M)
-    L = st.length_scale
-    tol = st.distance_tol
-
-    def dist_to_axis(x, i):
-        v = x - p[i]
-        return float(np.linalg.norm(v - k[i] * (k[i] @ v)))
-
-    if dist_to_axis(pw, 2) <= tol:
-        raise RobotError(src, "axes 3, 4", "axis 3 passes through the wrist centre (axes 4, 5, 6): "
-                         "θ3 does not move it")
-    steps = [Step("target", "setup", (), "g1 = T · M⁻¹;  w = g1 · p_w (wrist centre of the target)",
-                  {"M_inv": tuple(_t(r) for r in Minv), "p_w": _t(pw)})]
-    if family == FAMILY_INTERSECTING:
-        pb = np.array(st.point_12)
-        if dist_to_axis(pb, 2) <= tol:
-            raise RobotError(src, "axes 1, 2, 3", "meet in one point: θ3 cannot change the reach")
-        steps += [
-            Step("theta3", "SP3", (3,),
-                 "‖R(k3, θ3) (p_w − p3) − (p_b − p3)‖ = ‖w − p_b‖",
-                 {"k3": _t(k[2]), "p_w_minus_p3": _t(pw - p[2]), "p_b_minus_p3": _t(pb - p[2]),
-                  "p_b": _t(pb)}, 2),
-            Step("theta1_theta2", "SP2", (1, 2),
-                 "R(k2, θ2) u = R(k1, −θ1) t,  u = (p3 − p_b) + R(k3, θ3)(p_w − p3),  t = w − p_b",
-                 {"k1": _t(k[0]), "k2": _t(k[1]), "k3": _t(k[2]), "p3_minus_p_b": _t(p[2] - pb),
-                  "p_w_minus_p3": _t(pw - p[2]), "p_b": _t(pb)}, 2),
-        ]
-    else:
-        if st.relation(1, 2).parallel:
-            raise RobotError(src, "axes 1, 2", "are parallel: θ1 is not determined by the wrist centre")
-        proj = np.eye(3) - np.outer(k[1], k[1])
-        steps += [
-            Step("theta1", "SP4", (1,),
-                 "k2ᵀ R(−k1, θ1) (w − p1) = k2ᵀ (p_w − p1)   (rotations about 2 ∥ 3 keep the k2 component)",
-                 {"h": _t(k[1]), "k": _t(-k[0]), "p1": _t(p[0]), "d": float(k[1] @ (pw - p[0]))}, 2),
-            Step("theta3", "SP3", (3,),
-                 "‖R(k3, θ3) P(p_w − p3) − P(p2 − p3)‖ = ‖P(a − p2)‖,  a = p1 + R(k1, −θ1)(w − p1),  "
-                 "P = I − k2 k2ᵀ (in the plane of the arm: R(k3, ·) commutes with P)",
-                 {"k1": _t(k[0]), "p1": _t(p[0]), "k2": _t(k[1]), "k3": _t(k[2]),
-                  "P_p_w_minus_p3": _t(proj @ (pw - p[2])), "P_p2_minus_p3": _t(proj @ (p[1] - p[2])),
-                  "p2": _t(p[1])}, 2),
-            Step("theta2", "SP1", (2,),
-                 "R(k2, θ2) (b − p2) = a − p2,  b = p3 + R(k3, θ3)(p_w − p3)",
-                 {"k2": _t(k[1]), "p2": _t(p[1]), "p3": _t(p[2]), "k3": _t(k[2]),
-                  "p_w_minus_p3": _t(pw - p[2])}, 1),
-        ]
-    v6 = _unit(np.cross(k[5], k[4]))
-    steps += [
-        Step("theta4_theta5", "SP2", (4, 5),
-             "R(k5, θ5) k6 = R(k4, −θ4) R_w k6,  R_w = (R(k1,θ1) R(k2,θ2) R(k3,θ3))ᵀ R(g1)",
-             {"k4": _t(k[3]), "k5": _t(k[4]), "k6": _t(k[5])}, 2),
-        Step("theta6", "SP1", (6,),
-             "R(k6, θ6) v = (R(k4,θ4) R(k5,θ5))ᵀ R_w v,  v ⟂ k6",
-             {"k6": _t(k[5]), "v": _t(v6)}, 1),
-    ]
-    return Plan(robot=robot.name, source=src, family=family, steps=tuple(steps),
-                axes=st.axes, points=st.points, home=st.home, wrist_centre=st.wrist_centre,
-                length_scale=L, pose_tol=POSE_TOL, structure=st)
+    return _make(robot, st, src, *spherical.plan_steps(st, src, family))
 
 
-def _plan_three_parallel(robot, st: Structure, src: str) -> Plan:
-    k = [np.array(a) for a in st.axes]
-    p = [np.array(x) for x in st.points]
-    M = np.array(st.home)
-    Minv = np.linalg.inv(M)
-    p56 = np.array(st.relation(5, 6).point)
-    k2 = k[1]
-    s3, s4 = float(np.sign(k2 @ k[2])), float(np.sign(k2 @ k[3]))
-    # the point of axis 4 nearest p_56 (any point of axis 4 would do)
-    p4 = p[3] + k[3] * float(k[3] @ (p56 - p[3]))
-    proj = np.eye(3) - np.outer(k2, k2)
-    tol = st.distance_tol
-    if np.linalg.norm(proj @ (p4 - p[2])) <= tol or np.linalg.norm(proj @ (p[2] - p[1])) <= tol:
-        raise RobotError(src, "axes 2, 3, 4", "two of the parallel axes coincide")
-    v6 = _unit(np.cross(k[5], k[4]))
-    u6 = np.cross(k[5], v6)
-    e2 = _unit(np.cross(k2, k[0]))  # ⟂ k2, for the angle sum φ
-    steps = (
-        Step("target", "setup", (), "g1 = T · M⁻¹;  w = g1 · p_56 (where axes 5, 6 meet, in the target)",
-             {"M_inv": tuple(_t(r) for r in Minv), "p_56": _t(p56)}),
-        Step("theta1", "SP4", (1,),
-             "k2ᵀ R(−k1, θ1) (w − p1) = k2ᵀ (p_56 − p1)   (rotations about 2 ∥ 3 ∥ 4 keep the k2 "
-             "component, e5 and e6 fix p_56)",
-             {"h": _t(k2), "k": _t(-k[0]), "p1": _t(p[0]), "d": float(k2 @ (p56 - p[0]))}, 2),
-        Step("theta5", "SP4", (5,),
-             "k2ᵀ R(k5, θ5) k6 = k2ᵀ R_w k6,  R_w = R(k1, θ1)ᵀ R(g1)",
-             {"h": _t(k2), "k": _t(k[4]), "p": _t(k[5])}, 2),
-        Step("theta6", "SP1", (6,), "R(k6, θ6) R_wᵀ k2 = R(k5, θ5)ᵀ k2",
-             {"k6": _t(k[5]), "v": _t(v6), "u": _t(u6)}, 1),
-        Step("phi", "SP1", (),
-             "R(k2, φ) e = R_w R(k6, θ6)ᵀ R(k5, θ5)ᵀ e,  φ = θ2 + σ3 θ3 + σ4 θ4,  e ⟂ k2",
-             {"k2": _t(k2), "e": _t(e2), "sigma3": s3, "sigma4": s4}, 1),
-        Step("theta3", "SP3", (3,),
-             "‖R(k3, θ3) P(p4 − p3) − P(p2 − p3)‖ = ‖P(a4 − p2)‖,  a4 = p1 + R(k1, −θ1)(w − p1) − "
-             "R(k2, φ)(p_56 − p4) (= e2 e3 p4),  P = I − k2 k2ᵀ",
-             {"k3": _t(k[2]), "P_p4_minus_p3": _t(proj @ (p4 - p[2])),
-              "P_p2_minus_p3": _t(proj @ (p[1] - p[2])), "p56_minus_p4": _t(p56 - p4), "p2": _t(p[1]),
-              "d_mid": float(max(np.linalg.norm(proj @ (p4 - p[2])), np.linalg.norm(proj @ (p[2] - p[1]))))},
-             2),
-        Step("theta2", "SP1", (2,), "R(k2, θ2) (b − p2) = a4 − p2,  b = p3 + R(k3, θ3)(p4 − p3)",
-             {"k2": _t(k2), "p2": _t(p[1]), "p3": _t(p[2]), "p4": _t(p4)}, 1),
-        Step("theta4", "difference", (4,), "θ4 = σ4 (φ − θ2 − σ3 θ3)", {}, 1),
-    )
-    return Plan(robot=robot.name, source=src, family=FAMILY_THREE_PARALLEL, steps=steps,
-                axes=st.axes, points=st.points, home=st.home, wrist_centre=_t(p56),
+def _make(robot, st: Structure, src: str, family: str, steps: tuple, wrist_centre: tuple) -> Plan:
+    return Plan(robot=robot.name, source=src, family=family, steps=steps,
+                axes=st.axes, points=st.points, home=st.home, wrist_centre=wrist_centre,
                 length_scale=st.length_scale, pose_tol=POSE_TOL, structure=st)
-
-
-def _plan_first_three_parallel(robot, st: Structure, src: str) -> Plan:
-    k = [np.array(a) for a in st.axes]
-    p = [np.array(x) for x in st.points]
-    Minv = np.linalg.inv(np.array(st.home))
-    p56 = np.array(st.relation(5, 6).point)
-    k1 = k[0]
-    s2, s3 = float(np.sign(k1 @ k[1])), float(np.sign(k1 @ k[2]))
-    # the point of axis 4 nearest p_56
-    p4 = p[3] + k[3] * float(k[3] @ (p56 - p[3]))
-    proj = np.eye(3) - np.outer(k1, k1)
-    tol = st.distance_tol
-    if np.linalg.norm(proj @ (p[2] - p[1])) <= tol or np.linalg.norm(proj @ (p[1] - p[0])) <= tol:
-        raise RobotError(src, "axes 1, 2, 3", "two of the parallel axes coincide")
-    e1 = _unit(np.cross(k1, k[3]))  # ⟂ k1, for the angle sum φ
-    steps = (
-        Step("target", "setup", (), "g1 = T · M⁻¹;  w = g1 · p_56 (where axes 5, 6 meet, in the target)",
-             {"M_inv": tuple(_t(r) for r in Minv), "p_56": _t(p56)}),
-        Step("theta4", "SP4", (4,),
-             "k1ᵀ R(k4, θ4) (p_56 − p4) = k1ᵀ (w − p4)   (rotations about 1 ∥ 2 ∥ 3 keep the k1 "
-             "component, e5 and e6 fix p_56)",
-             {"h": _t(k1), "k": _t(k[3]), "p56_minus_p4": _t(p56 - p4), "p4": _t(p4)}, 2),
-        Step("theta6", "SP4", (6,),
-             "(R_gᵀ k1)ᵀ R(−k6, θ6) k5 = (R(k4, θ4)ᵀ k1)ᵀ k5,  R_g = R(g1) (k1ᵀ R_g = k1ᵀ R4 R5 R6)",
-             {"k6": _t(k[5]), "k5": _t(k[4])}, 2),
-        Step("theta5", "SP1", (5,), "R(k5, θ5) R(k6, θ6) R_gᵀ k1 = R(k4, θ4)ᵀ k1", {"k5": _t(k[4])}, 1),
-        Step("phi", "SP1", (),
-             "R(k1, φ) e = R_g R6ᵀ R5ᵀ R4ᵀ e,  φ = θ1 + σ2 θ2 + σ3 θ3,  e ⟂ k1",
-             {"k1": _t(k1), "e": _t(e1), "sigma2": s2, "sigma3": s3}, 1),
-        Step("theta2", "SP3", (2,),
-             "‖R(k2, θ2) P(p3 − p2) − P(p1 − p2)‖ = ‖P(b3 − p1)‖,  b3 = w − R(k1, φ)(R(k4, θ4)(p_56 − p4) "
-             "+ p4 − p3) (= e1 e2 p3),  P = I − k1 k1ᵀ",
-             {"k2": _t(k[1]), "P_p3_minus_p2": _t(proj @ (p[2] - p[1])),
-              "P_p1_minus_p2": _t(proj @ (p[0] - p[1])), "p3": _t(p[2]),
-              "d_mid": float(max(np.linalg.norm(proj @ (p[2] - p[1])), np.linalg.norm(proj @ (p[1] - p[0]))))},
-             2),
-        Step("theta1", "SP1", (1,), "R(k1, θ1) (b − p1) = b3 − p1,  b = p2 + R(k2, θ2)(p3 − p2)",
-             {"p1": _t(p[0]), "p2": _t(p[1])}, 1),
-        Step("theta3", "difference", (3,), "θ3 = σ3 (φ − θ1 − σ2 θ2)", {}, 1),
-    )
-    return Plan(robot=robot.name, source=src, family=FAMILY_FIRST_THREE_PARALLEL, steps=steps,
-                axes=st.axes, points=st.points, home=st.home, wrist_centre=_t(p56),
-                length_scale=st.length_scale, pose_tol=POSE_TOL, structure=st)
-
-
-def _check_wrist(st: Structure, src: str):
-    if st.spherical_wrist:
-        return
-    for i, j in ((4, 5), (5, 6)):
-        r = st.relation(i, j)
-        if r.parallel:
-            raise RobotError(src, f"axes {i}, {j}", "are parallel: not a spherical wrist")
-    for i, j in ((4, 5), (5, 6), (4, 6)):
-        r = st.relation(i, j)
-        if not r.intersecting:
-            raise RobotError(src, f"axes {i}, {j}",
-                             f"do not intersect (distance {r.distance:.6g} m > {st.distance_tol:.3g} m): "
-                             "no spherical wrist (supported: 6R arms whose axes 4, 5, 6 meet in a point)")
-    raise RobotError(src, "axes 4, 5, 6", f"do not meet in one point (residual {st.wrist_residual:.6g} m): "
-                     "no spherical wrist")
 
 
 # ---------------------------------------------------------------------------
@@ -692,215 +351,20 @@ def pose_error(plan: Plan, q, T) -> float:
                float(np.max(np.abs(F[:3, 3] - T[:3, 3]))) / plan.length_scale)
 
 
-def _arm_intersecting(plan: Plan, w: np.ndarray):
-    s3, s12 = plan.step("theta3").data, plan.step("theta1_theta2").data
-    k1, k2, k3 = (np.array(s12[n]) for n in ("k1", "k2", "k3"))
-    pb = np.array(s12["p_b"])
-    t = w - pb
-    out = []
-    for th3, f3 in spm.sp3(k3, s3["p_w_minus_p3"], s3["p_b_minus_p3"], float(np.linalg.norm(t))):
-        u = np.array(s12["p3_minus_p_b"]) + rot(k3, th3) @ np.array(s12["p_w_minus_p3"])
-        for (th2, m1), f12 in spm.sp2(k2, k1, u, t):
-            out.append(((wrap(-m1), th2, th3), (f3, f12)))
-    return out
-
-
-def _arm_parallel(plan: Plan, w: np.ndarray):
-    s1, s3, s2 = plan.step("theta1").data, plan.step("theta3").data, plan.step("theta2").data
-    p1 = np.array(s3["p1"])
-    k1, k2, k3 = np.array(s3["k1"]), np.array(s2["k2"]), np.array(s2["k3"])
-    p2, p3 = np.array(s2["p2"]), np.array(s2["p3"])
-    out = []
-    for th1, f1 in spm.sp4(s1["h"], s1["k"], w - p1, s1["d"]):
-        a = p1 + rot(k1, -th1) @ (w - p1)
-        ap = a - p2
-        ap = ap - k2 * (k2 @ ap)  # P(a − p2)
-        for th3, f3 in spm.sp3(k3, s3["P_p_w_minus_p3"], s3["P_p2_minus_p3"], float(np.linalg.norm(ap))):
-            b = p3 + rot(k3, th3) @ np.array(s2["p_w_minus_p3"])
-            (th2, f2), = spm.sp1(k2, b - p2, a - p2)
-            out.append(((th1, th2, th3), (f1, f3, f2)))
-    return out
-
-
 def singularity(plan: Plan, q) -> tuple:
     """(wrist, arm) measures of how singular configuration ``q`` is, both
-    dimensionless and 0 at a singularity: ``|det[k4, k5, R(k5, q5) k6]|`` (axes
-    4, 5, 6 coplanar: for an orthogonal wrist ``|sin q5|``) and ``|det J| / L³``
-    with J the 3x3 Jacobian of the wrist centre w.r.t. q1, q2, q3 (stretched or
-    folded elbow, wrist centre on axis 1 or at the shoulder offset from it)."""
+    dimensionless and 0 at a singularity; each family defines its own (its
+    module's ``singularity``: for the spherical wrist ``|det[k4, k5, R(k5, q5) k6]|``
+    and ``|det J_wc| / L³``; for the parallel-axes families the wrist measure and
+    ``|det J| / L³`` of the 6x6 space Jacobian)."""
     if plan.reversed:
         return singularity(plan.inner, np.asarray(q)[::-1])
-    K, P, _ = plan.arrays
-    if plan.family in PARALLEL_56_FAMILIES:
-        return _singularity_three_parallel(plan, q)
-    wrist = abs(_triple(K[3], K[4], rot(K[4], float(q[4])) @ K[5]))
-    R, t = np.eye(3), np.zeros(3)
-    ks, ps = [], []
-    for i in range(3):
-        ks.append(R @ K[i])
-        ps.append(R @ P[i] + t)
-        Ri = rot(K[i], float(q[i]))
-        t = t + R @ (P[i] - Ri @ P[i])
-        R = R @ Ri
-    w = R @ np.array(plan.wrist_centre) + t
-    J = [spm._cross(k, w - p) for k, p in zip(ks, ps)]
-    return wrist, abs(_triple(*J)) / plan.length_scale ** 3
-
-
-def _singularity_three_parallel(plan: Plan, q) -> tuple:
-    """(wrist, arm) for the three-parallel family: ``|k2 × R5 k6|`` (axis 6
-    parallel to 2, 3, 4: θ6 and φ only as a sum) and ``|det J| / L³`` of the
-    6x6 space Jacobian (every singularity: elbow, shoulder, wrist)."""
-    K, P, _ = plan.arrays
-    if plan.family == FAMILY_FIRST_THREE_PARALLEL:  # |k1 × R4 R5 k6|
-        wrist = float(np.linalg.norm(np.cross(K[0], rot(K[3], float(q[3])) @ rot(K[4], float(q[4])) @ K[5])))
-    else:
-        wrist = float(np.linalg.norm(np.cross(K[1], rot(K[4], float(q[4])) @ K[5])))
-    R, t = np.eye(3), np.zeros(3)
-    J = np.zeros((6, 6))
-    for i in range(6):
-        k, pt = R @ K[i], R @ P[i] + t
-        J[:3, i], J[3:, i] = -np.cross(k, pt), k
-        Ri = rot(K[i], float(q[i]))
-        t = t + R @ (P[i] - Ri @ P[i])
-        R = R @ Ri
-    return wrist, abs(float(np.linalg.det(J))) / plan.length_scale ** 3
-
-
-def _triple(a, b, c) -> float:
-    """det[a, b, c] = a · (b × c)."""
-    return float(a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2])
-                 + a[2] * (b[0] * c[1] - b[1] * c[0]))
+    return _FAMILY_MODULES[plan.family].singularity(plan, q)
 
 
 def _angle_dist(a, b) -> float:
     d = np.mod(np.asarray(a) - np.asarray(b) + math.pi, 2 * math.pi) - math.pi
     return float(np.max(np.abs(d)))
-
-
-def _candidates_spherical(plan: Plan, T):
-    setup = plan.step("target").data
-    g1 = T @ np.array(setup["M_inv"])
-    Rg = g1[:3, :3]
-    w = Rg @ np.array(setup["p_w"]) + g1[:3, 3]
-    if plan.family == FAMILY_INTERSECTING:
-        arms = _arm_intersecting(plan, w)
-    else:
-        arms = _arm_parallel(plan, w)
-    s45, s6 = plan.step("theta4_theta5").data, plan.step("theta6").data
-    k = [np.array(a) for a in plan.axes]
-    k6, v6 = np.array(s45["k6"]), np.array(s6["v"])
-    for (th1, th2, th3), farm in arms:
-        Rw = (rot(k[0], th1) @ rot(k[1], th2) @ rot(k[2], th3)).T @ Rg
-        for (th5, m4), f45 in spm.sp2(k[4], k[3], k6, Rw @ k6):
-            th4 = wrap(-m4)
-            R45 = rot(k[3], th4) @ rot(k[4], th5)
-            (th6, f6), = spm.sp1(k[5], v6, R45.T @ Rw @ v6)
-            yield np.array([th1, th2, th3, th4, th5, th6]), set(farm) | {f45, f6}
-
-
-def _theta5(plan: Plan, k2, k5, k6, z):
-    """θ5 with k2ᵀ R(k5, θ5) k6 = k2ᵀ z (z = R_w k6, a unit vector).  With
-    k5 ⟂ k2 and k5 ⟂ k6 (UR) this is cos(θ5 − φ5) = k2ᵀz and the sine is
-    |k2 × z|, formed without cancellation: θ5 = φ5 ± atan2(|k2 × z|, k2ᵀz),
-    one root (singular) when |k2 × z| <= ZERO_TOL.  Otherwise SP4."""
-    if abs(k5 @ k2) > 1e-15 or abs(k5 @ k6) > 1e-15:
-        return spm.sp4(k2, k5, k6, float(k2 @ z))
-    A, B = float(k2 @ k6), float(k2 @ np.cross(k5, k6))
-    phi5 = math.atan2(B, A)
-    alpha = math.atan2(float(np.linalg.norm(np.cross(k2, z))), float(k2 @ z))
-    if float(np.linalg.norm(np.cross(k2, z))) <= spm.ZERO_TOL:
-        return [(wrap(phi5 + alpha), SINGULAR)]
-    return [(wrap(phi5 - alpha), EXACT), (wrap(phi5 + alpha), EXACT)]
-
-
-def _candidates_three_parallel(plan: Plan, T):
-    setup = plan.step("target").data
-    g1 = T @ np.array(setup["M_inv"])
-    Rg = g1[:3, :3]
-    p56 = np.array(setup["p_56"])
-    w = Rg @ p56 + g1[:3, 3]
-    s1 = plan.step("theta1").data
-    sphi, s3, s2 = plan.step("phi").data, plan.step("theta3").data, plan.step("theta2").data
-    k = [np.array(a) for a in plan.axes]
-    k2, e = np.array(sphi["k2"]), np.array(sphi["e"])
-    p1, p2, p3, p4 = (np.array(x) for x in (s1["p1"], s2["p2"], s2["p3"], s2["p4"]))
-    sig3, sig4 = sphi["sigma3"], sphi["sigma4"]
-    for th1, f1 in spm.sp4(s1["h"], s1["k"], w - p1, s1["d"]):
-        R1 = rot(k[0], th1)
-        Rw = R1.T @ Rg
-        a = p1 + R1.T @ (w - p1)
-        for th5, f5 in _theta5(plan, k2, k[4], k[5], Rw @ k[5]):
-            R5 = rot(k[4], th5)
-            (th6, f6), = spm.sp1(k[5], Rw.T @ k2, R5.T @ k2)
-            R234 = Rw @ rot(k[5], th6).T @ R5.T
-            (phi, fphi), = spm.sp1(k2, e, R234 @ e)
-            off = np.array(s3["p56_minus_p4"])
-            if f6 != EXACT:
-                # axis 6 ∥ 2, 3, 4 (R5 k6 = σ6 k2): only Φ = φ + σ6 θ6 is fixed by the
-                # rotation; φ is chosen so that e2 e3 p4 = a − R(k2, φ) off is at the
-                # distance d* from axis 2 nearest the middle of the reachable annulus
-                sig6 = float(np.sign(k2 @ R5 @ k[5]))
-                total = phi + sig6 * th6
-                h = a - p2
-                h = h - k2 * (k2 @ h)
-                nh, r = float(np.linalg.norm(h)), float(np.linalg.norm(off))
-                dstar = min(max(s3["d_mid"], abs(nh - r)), nh + r)
-                (phi, fphi), *_ = spm.sp4(h, k2, off, 0.5 * (nh * nh + r * r - dstar * dstar))
-                th6 = wrap(sig6 * (total - phi))
-            a4 = a - rot(k2, phi) @ off
-            ap = a4 - p2
-            ap = ap - k2 * (k2 @ ap)
-            for th3, f3 in spm.sp3(s3["k3"], s3["P_p4_minus_p3"], s3["P_p2_minus_p3"],
-                                   float(np.linalg.norm(ap))):
-                b = p3 + rot(k[2], th3) @ (p4 - p3)
-                (th2, f2), = spm.sp1(k2, b - p2, a4 - p2)
-                th4 = wrap(sig4 * (phi - th2 - sig3 * th3))
-                yield (np.array([th1, th2, th3, th4, th5, th6]), {f1, f5, f6, fphi, f3, f2})
-
-
-def _candidates_first_three_parallel(plan: Plan, T):
-    setup = plan.step("target").data
-    g1 = T @ np.array(setup["M_inv"])
-    Rg = g1[:3, :3]
-    p56 = np.array(setup["p_56"])
-    w = Rg @ p56 + g1[:3, 3]
-    s4, sphi, s2, s1 = (plan.step(n).data for n in ("theta4", "phi", "theta2", "theta1"))
-    k = [np.array(a) for a in plan.axes]
-    k1, e = np.array(sphi["k1"]), np.array(sphi["e"])
-    p1, p2, p3, p4 = (np.array(x) for x in (s1["p1"], s1["p2"], s2["p3"], s4["p4"]))
-    off56 = np.array(s4["p56_minus_p4"])
-    sig2, sig3 = sphi["sigma2"], sphi["sigma3"]
-    P = lambda v: v - k1 * (k1 @ v)  # noqa: E731
-    hg = Rg.T @ k1
-    free6 = float(np.linalg.norm(np.cross(hg, k[5]))) <= spm.ZERO_TOL
-    for th4, f4 in spm.sp4(k1, k[3], off56, float(k1 @ (w - p4))):
-        R4 = rot(k[3], th4)
-        a = R4.T @ k1
-        off = R4 @ off56 + p4 - p3
-        for th6, f6 in spm.sp4(hg, -k[5], k[4], float(a @ k[4])):
-            R6 = rot(k[5], th6)
-            (th5, f5), = spm.sp1(k[4], R6 @ hg, a)
-            R5 = rot(k[4], th5)
-            (phi, fphi), = spm.sp1(k1, e, Rg @ R6.T @ R5.T @ R4.T @ e)
-            if free6:
-                # axis 6 ∥ 1, 2, 3 in the target: only Φ = φ + σ6 θ6 is fixed by the rotation; φ
-                # puts the point e1 e2 p3 = w − R(k1, φ) off at the distance d* from axis 1 nearest
-                # the middle of the reachable annulus
-                sig6 = float(np.sign(k1 @ R4 @ R5 @ k[5]))
-                total = phi + sig6 * th6
-                h, po = P(w - p1), P(off)
-                nh, r = float(np.linalg.norm(h)), float(np.linalg.norm(po))
-                dstar = min(max(s2["d_mid"], abs(nh - r)), nh + r)
-                (phi, fphi), *_ = spm.sp4(h, k1, po, 0.5 * (nh * nh + r * r - dstar * dstar))
-                th6 = wrap(sig6 * (total - phi))
-            b3 = w - rot(k1, phi) @ off
-            for th2, f2 in spm.sp3(s2["k2"], s2["P_p3_minus_p2"], s2["P_p1_minus_p2"],
-                                   float(np.linalg.norm(P(b3 - p1)))):
-                b = p2 + rot(k[1], th2) @ (p3 - p2)
-                (th1, f1), = spm.sp1(k1, b - p1, b3 - p1)
-                th3 = wrap(sig3 * (phi - th1 - sig2 * th2))
-                yield (np.array([th1, th2, th3, th4, th5, th6]), {f4, f6, f5, fphi, f2, f1})
 
 
 def solve(plan: Plan, T) -> list:
@@ -925,10 +389,7 @@ def solve(plan: Plan, T) -> list:
             out.append((q, flag))
         return out
     sols = []
-    cands = (_candidates_three_parallel if plan.family == FAMILY_THREE_PARALLEL else
-             _candidates_first_three_parallel if plan.family == FAMILY_FIRST_THREE_PARALLEL else
-             _candidates_spherical)
-    for q, flags in cands(plan, T):
+    for q, flags in _FAMILY_MODULES[plan.family].candidates(plan, T):
         if pose_error(plan, q, T) > plan.pose_tol:
             flag = LEAST_SQUARES
         elif flags == {EXACT} and min(singularity(plan, q)) > SINGULAR_TOL:
