@@ -1,0 +1,134 @@
+"""The generated IK of the first_three_parallel_two_intersecting family
+(plan.py's families/first_three_parallel.py)."""
+from __future__ import annotations
+
+import sympy as sp
+
+from ...fk import _meet
+from ...robot import RobotError
+from ..symbolic_subproblems import _angle, _pair, _sp1, _sp4_const, _sp4_var, _unit_exact, add, cross, dot, ind, scale, \
+    sub
+from ..tolerances import FREE3_RESIDUAL_TOL, WRIST3_FREE_TOL
+
+
+def first_three_parallel(b, rot, robot, r, k, p, MRt, Mt, L4):
+    """Family first_three_parallel_two_intersecting (plan.py): every branch,
+    θ4 (2) × θ6 (2) × θ2 (2).  Rotations about 1 ∥ 2 ∥ 3 keep the k1
+    component of points and directions; R_gᵀ k1 = M_R R_Tᵀ k1 is formed from
+    three rotated constants.  Returns (q expressions, flags, valid indicators)."""
+    src = robot.origin or robot.name
+    Ls = robot.length_scale()
+    p56 = _meet(r, 4, 5, Ls)
+    if p56 is None:
+        raise RobotError(src, "axes 5, 6", "do not meet")
+    k1, k2, k3, k4, k5, k6 = k
+    p1, p2, p3 = p[0], p[1], p[2]
+    p4 = add(p[3], scale(sp.nsimplify(dot(k4, sub(p56, p[3]))), k4))  # foot of p_56 on axis 4
+    sig2 = 1 if float(dot(k1, k2)) > 0 else -1
+    sig3 = 1 if float(dot(k1, k3)) > 0 else -1
+    v6 = _unit_exact(cross(k6, k5))
+    u6 = tuple(sp.radsimp(x) for x in cross(k6, v6))
+    b.section(r"target: rotation of the pose and $w = T M^{-1} p_{56}$, where axes 5 and 6 meet")
+    v = tuple(sp.expand(x) for x in MRt * sp.Matrix(sub(p56, Mt)))
+    tool_lines = []
+    for jj in (4, 5):
+        d = tuple(sp.expand(x) for x in MRt * sp.Matrix(k[jj]))
+        tool_lines.append((d, cross(v, d)))
+    wt = rot.wrist_centre(v, tool_lines)
+    g6 = rot.target_rotate(tuple(MRt * sp.Matrix(k6)))
+    gv = rot.target_rotate(tuple(MRt * sp.Matrix(v6)))
+    # h = R_gᵀ k1: its components k1ᵀ R_g e_i
+    eye = ((1, 0, 0), (0, 1, 0), (0, 0, 1))
+    hg = b.vec(tuple(dot(k1, rot.target_rotate(tuple(MRt * sp.Matrix(e)))) for e in eye))
+    P = lambda vv: sub(vv, scale(dot(k1, vv), k1))  # noqa: E731
+    # θ4: k1ᵀ R(k4, θ4)(p_56 − p4) = k1ᵀ (w − p4)
+    v4 = sub(p56, p4)
+    A4 = sp.nsimplify(dot(k1, sub(v4, scale(dot(k4, v4), k4))))
+    B4 = sp.nsimplify(dot(k1, cross(k4, v4)))
+    C4 = sp.nsimplify(dot(k1, k4) * dot(k4, v4))
+    rho4 = sp.nsimplify(A4 * A4 + B4 * B4)
+    if rho4 == 0:
+        raise RobotError(src, "axes 4, 5, 6", "θ4 does not change the k1 component of p_56")
+    b.section(r"SP4 for $\theta_4$: $k_1^T R(k_4, \theta_4)(p_{56} - p_4) = k_1^T (w - p_4)$")
+    E4 = b.s(dot(k1, sub(wt, p4)) - C4)
+    roots4, ls4, near4, dup4 = _sp4_const(b, A4, B4, E4, rho4, "4")
+    # in the plane: distances from axis 1 (the point e2 p3)
+    u = P(sub(p3, p2))
+    a = P(sub(p2, p1))
+    A2 = sp.nsimplify(dot(a, sub(u, scale(dot(k2, u), k2))))
+    B2 = sp.nsimplify(dot(a, cross(k2, u)))
+    C2 = sp.nsimplify(dot(a, k2) * dot(k2, u))
+    rho2 = sp.nsimplify(A2 * A2 + B2 * B2)
+    if rho2 == 0:
+        raise RobotError(src, "axes 1, 2", "θ2 does not change the distance of axis 3 from axis 1")
+    dmid = sp.Max(sp.sqrt(sp.nsimplify(dot(u, u))), sp.sqrt(sp.nsimplify(dot(a, a))))
+    # θ6: hᵀ R(−k6, θ6) k5 = k1ᵀ R4 k5 = A6 cos θ6 + B6 sin θ6 + C6
+    m6 = scale(-1, k6)
+    k5p = sub(k5, scale(dot(m6, k5), m6))
+    qout, flags, valids = [], [], []
+    for i4, (c4, s4) in enumerate(roots4):
+        b.section(rf"SP4 for $\theta_6$, SP1 for $\theta_5$ and $\varphi = \theta_1 + \theta_2 + \theta_3$ "
+                  rf"(root {i4 + 1} of $\theta_4$)")
+        A6 = b.s(dot(hg, k5p))
+        B6 = b.s(dot(hg, cross(m6, k5)))
+        E6 = b.s(dot(k1, rot.rotate(k4, c4, s4, k5)) - dot(hg, m6) * dot(m6, k5))
+        roots6, ls6, near6, dup6, free6i = _sp4_var(b, A6, B6, E6, f"6_{i4}", 1)
+        # θ6 free (axis 6 ∥ 1, 2, 3 in the target, to ~1e-11 as in the UR family): then the
+        # equation must hold for every θ6 (E6 = 0), else this θ4 branch is least squares
+        free6 = sp.LessThan(b.s(A6 * A6 + B6 * B6), WRIST3_FREE_TOL ** 0.5)
+        ls6 = b.s(sp.Max(ls6, ind(sp.And(free6, sp.StrictGreaterThan(sp.Abs(E6), FREE3_RESIDUAL_TOL)))))
+        a1 = rot.rotate(k4, c4, -s4, k1)  # R4ᵀ k1
+        off = b.vec(add(rot.rotate(k4, c4, s4, v4), sub(p4, p3)))  # R4 (p_56 − p4) + p4 − p3
+        # φ* for the free θ6 (axis 6 ∥ 1, 2, 3 in the target): e1 e2 p3 = w − R(k1, φ*) off at
+        # the distance d* from axis 1 nearest the middle of the reachable annulus
+        hh = P(sub(wt, p1))
+        po = P(off)
+        nh2, r2 = b.s(dot(hh, hh)), b.s(dot(po, po))
+        nh, roff = b.s(sp.sqrt(nh2)), b.s(sp.sqrt(r2))
+        dstar = b.s(sp.Min(sp.Max(dmid, sp.Abs(nh - roff)), nh + roff))
+        rootsf, _, _, _, _ = _sp4_var(b, b.s(dot(hh, po)), b.s(dot(hh, cross(k1, po))),
+                                      b.s((nh2 + r2 - dstar * dstar) / 2), f"f_{i4}", L4 ** sp.Rational(1, 2))
+        cpf, spf = rootsf[0]
+        for i6, (c6, s6) in enumerate(roots6):
+            bb = rot.rotate(k6, c6, s6, hg)  # R6 R_gᵀ k1
+            c5, s5, sing5 = _sp1(b, k5, bb, a1, 1)
+            x1 = rot.rotate(k4, c4, s4, rot.rotate(k5, c5, s5, k6))  # R4 R5 k6
+            x2 = rot.rotate(k4, c4, s4, rot.rotate(k5, c5, s5, add(scale(c6, v6), scale(s6, u6))))
+            cpp, spp = 0, 0
+            for xx, zz in ((x1, g6), (x2, gv)):
+                cpp += dot(xx, zz) - dot(k1, xx) * dot(k1, zz)
+                spp += dot(k1, cross(xx, zz))
+            cph, sph, singph = _pair(b, cpp, spp, 1)
+            # where θ6 is free: φ = φ*, θ6 = σ6 (Φ − φ*), Φ = φ + σ6 θ6, σ6 = k1·R4 R5 k6
+            sig6 = b.s(dot(k1, x1))
+            cT, sT = b.s(cph * c6 - sph * sig6 * s6), b.s(sph * c6 + cph * sig6 * s6)
+            c6 = b.s(sp.Piecewise((cT * cpf + sT * spf, free6), (c6, True)))
+            s6 = b.s(sp.Piecewise((sig6 * (sT * cpf - cT * spf), free6), (s6, True)))
+            cph = b.s(sp.Piecewise((cpf, free6), (cph, True)))
+            sph = b.s(sp.Piecewise((spf, free6), (sph, True)))
+            b.section(rf"SP3 for $\theta_2$ and SP1 for $\theta_1$ in the plane of axes 1, 2, 3 "
+                      rf"(roots {i4 + 1}, {i6 + 1}): the point $e_1 e_2 p_3$")
+            b3 = b.vec(sub(wt, rot.rotate(k1, cph, sph, off)))
+            w1 = b.vec(sub(b3, p1))
+            w1p = P(w1)
+            d2 = b.s(dot(w1p, w1p))
+            E2 = b.s((d2 - dot(u, u) - dot(a, a)) / 2 - C2)
+            roots2, ls2, near2, dup2 = _sp4_const(b, A2, B2, E2, rho2, f"2_{i4}_{i6}")
+            t4, t5, t6 = _angle(b, c4, s4), _angle(b, c5, s5), _angle(b, c6, s6)
+            for i2, (c2, s2) in enumerate(roots2):
+                xfull = b.vec(sub(rot.rotate_point(k2, p2, c2, s2, p3), p1))
+                c1, s1, sing1 = _sp1(b, k1, xfull, w1, L4)
+                # θ3 = σ3 (φ − θ1 − σ2 θ2) on the (cos, sin) pairs
+                ca, sa = b.s(cph * c1 + sph * s1), b.s(sph * c1 - cph * s1)
+                c3 = b.s(ca * c2 + sig2 * sa * s2)
+                s3 = b.s(sig3 * (sa * c2 - sig2 * ca * s2))
+                t1, t2, t3 = _angle(b, c1, s1), _angle(b, c2, s2), _angle(b, c3, s3)
+                qout += [t1, t2, t3, t4, t5, t6]
+                flags.append(1 + b.s(sp.Max(ls4, ls6, ls2)) + 4 * b.s(sp.Max(near4, near6, free6i, sing5,
+                                                                             singph, near2, sing1)))
+                # a clamped (least-squares) double root is one solution too, whatever the
+                # round-off of ρ² − E² (which differs between the formulations)
+                d4, d6 = b.s(sp.Max(dup4, ls4)), b.s(sp.Max(dup6, ls6, ind(free6)))
+                d2 = b.s(sp.Max(dup2, ls2))
+                valids.append((1 - d4 if i4 else 1) * (1 - d6 if i6 else 1) * (1 - d2 if i2 else 1))
+    return qout, flags, valids
