@@ -21,6 +21,12 @@ With axes 4 ∥ 6 at q = 0 and 5 ⟂ 4, the second wrist solution is the flip
 (θ4 + π, −θ5, θ6 + π) and costs no trig call.
 
 Flags per solution: bit 0 exact, bit 1 least-squares, bit 2 singular.
+
+Layout: this module chains the pieces (derive_ik(), the forms that apply, the
+explain text and the constants emit.py reads); the formulations' algebras are
+in algebras.py, the symbolic subproblems in symbolic_subproblems.py, their
+tolerances in tolerances.py, and each family's program builder in
+programs/<family>.py.
 """
 from __future__ import annotations
 

@@ -43,6 +43,7 @@ def spherical_reasons(st: Structure) -> dict:
 
 
 def check_wrist(st: Structure, src: str):
+    """Raise RobotError naming the axes unless axes 4, 5, 6 meet in one point."""
     if st.spherical_wrist:
         return
     for i, j in ((4, 5), (5, 6)):

@@ -8,7 +8,7 @@ import sympy as sp
 from ...fk import _meet
 from ...robot import RobotError
 from ..algebras import _dh_wrist
-from ..plan import FAMILY_INTERSECTING
+from ..families.base import FAMILY_INTERSECTING
 from ..symbolic_subproblems import _angle, _euler_wrist, _sp1, _sp2, _sp4_const, _sp4_var, _unit_exact, _wrap_pi, \
     cross, dot, scale, sub
 
