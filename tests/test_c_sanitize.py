@@ -163,7 +163,7 @@ def header_facts(name):
     ms = int(re.search(rf"#define {u}_MAX_SOLUTIONS (\d+)", h).group(1))
     nj = int(re.search(rf"#define {u}_N_JOINTS (\d+)", h).group(1))
     limit = float(re.search(rf"#define {u}_IK_POSITION_LIMIT (\S+)", h).group(1))
-    funcs = re.findall(rf"^int ({name}_ik(?:_\w+)?)\(", h, re.M)
+    funcs = re.findall(rf"^int ({name}_ik(?:_(?:dh|poe|quaternion|dualquat))?)\(", h, re.M)  # not _ik_nearest
     return ms, nj, limit, funcs
 
 

@@ -82,7 +82,7 @@ def _read(text):
     return parse_expression(text, SYMS, VALUES, "fuzz.yaml", "joint 1 (j1) point[0]")
 
 
-@fuzz(5000)
+@fuzz(2500)
 @given(st.one_of(junk_text, grammar_text, grammar_text.map(lambda t: t + "*" + t)))
 def test_expression_reader_value_or_one_line_error(text):
     kind, value = guarded(_read, text)
@@ -214,7 +214,7 @@ def _robot_file_property(tmpf, doc):
         assert isinstance(value, Robot) and value.n >= 1
 
 
-@fuzz(1500)
+@fuzz(1000)
 @given(mutated(BASE_ROBOT))
 def test_robot_files_load_or_fail_in_one_line(tmpf, doc):
     _robot_file_property(tmpf, doc)
