@@ -220,7 +220,7 @@ def test_explain_lists_snaps(tmp_path):
     assert "joint 'j2': origin rpy[0] 1.57079632679 -> pi/2 (diff 4.9e-12)" in text
     assert "joint 'tool_joint': origin rpy[0] 0.523598775598 -> pi/6" in text
     robot = loaders.load(str(p), base="base", tip="tool")
-    assert len(robot.snaps) == len(re.findall(r"-> ", text.split("IK plan")[0]))
+    assert len(robot.snaps) == len(re.findall(r"^    .* -> .*\(diff ", text, re.M))
     assert all(s.diff <= geometry.ANGLE_TOL for s in robot.snaps)
     raw = _derive([str(p), "--base", "base", "--tip", "tool", "--explain", "--exact-geometry", "-q"])
     assert "geometry cleaner" not in raw

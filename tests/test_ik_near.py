@@ -115,7 +115,9 @@ def test_fk_ik_roundtrip_true_geometry(generated, name):
 def test_c_agrees_with_numpy(generated, name, tmp_path):
     f, d, _, _ = generated[name]
     mod = import_module(d / f"{name}.py")
-    so = cbuild.compile_shared(d / f"{name}.c", tmp_path)
+    # the polished IK is ~20000 operations of straight-line code: -O2 takes about a
+    # minute to compile it, -O0 seconds; the strict warnings are the same
+    so = cbuild.compile_shared(d / f"{name}.c", tmp_path, opt="-O0")
     c = cbuild.CIKSolver(so, name, 6, mod.MAX_SOLUTIONS)
     rng = np.random.default_rng(6)
     P = mod.fk(rng.uniform(-3, 3, (50, 6)))
