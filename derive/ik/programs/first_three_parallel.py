@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import sympy as sp
 
-from ...fk import _meet
 from ...robot import RobotError
-from ..symbolic_subproblems import _angle, _pair, _sp1, _sp4_const, _sp4_var, _unit_exact, add, cross, dot, ind, scale, \
+from ..symbolic_subproblems import _angle, _pair, _sp1, _sp4_const, _sp4_var, add, cross, dot, ind, scale, \
     sub
 from ..tolerances import FREE3_RESIDUAL_TOL, WRIST3_FREE_TOL
+from .three_parallel import target_56
 
 
 def first_three_parallel(b, rot, robot, r, k, p, MRt, Mt, L4):
@@ -17,26 +17,11 @@ def first_three_parallel(b, rot, robot, r, k, p, MRt, Mt, L4):
     component of points and directions; R_gᵀ k1 = M_R R_Tᵀ k1 is formed from
     three rotated constants.  Returns (q expressions, flags, valid indicators)."""
     src = robot.origin or robot.name
-    Ls = robot.length_scale()
-    p56 = _meet(r, 4, 5, Ls)
-    if p56 is None:
-        raise RobotError(src, "axes 5, 6", "do not meet")
     k1, k2, k3, k4, k5, k6 = k
     p1, p2, p3 = p[0], p[1], p[2]
-    p4 = add(p[3], scale(sp.nsimplify(dot(k4, sub(p56, p[3]))), k4))  # foot of p_56 on axis 4
+    p56, p4, v6, u6, wt, g6, gv = target_56(b, rot, robot, r, k, p, MRt, Mt)
     sig2 = 1 if float(dot(k1, k2)) > 0 else -1
     sig3 = 1 if float(dot(k1, k3)) > 0 else -1
-    v6 = _unit_exact(cross(k6, k5))
-    u6 = tuple(sp.radsimp(x) for x in cross(k6, v6))
-    b.section(r"target: rotation of the pose and $w = T M^{-1} p_{56}$, where axes 5 and 6 meet")
-    v = tuple(sp.expand(x) for x in MRt * sp.Matrix(sub(p56, Mt)))
-    tool_lines = []
-    for jj in (4, 5):
-        d = tuple(sp.expand(x) for x in MRt * sp.Matrix(k[jj]))
-        tool_lines.append((d, cross(v, d)))
-    wt = rot.wrist_centre(v, tool_lines)
-    g6 = rot.target_rotate(tuple(MRt * sp.Matrix(k6)))
-    gv = rot.target_rotate(tuple(MRt * sp.Matrix(v6)))
     # h = R_gᵀ k1: its components k1ᵀ R_g e_i
     eye = ((1, 0, 0), (0, 1, 0), (0, 0, 1))
     hg = b.vec(tuple(dot(k1, rot.target_rotate(tuple(MRt * sp.Matrix(e)))) for e in eye))

@@ -11,19 +11,16 @@ from ..symbolic_subproblems import _angle, _pair, _sp1, _sp4_const, _sp4_var, _u
 from ..tolerances import NEAR_TOL, WRIST3_FREE_TOL, WRIST_FREE_TOL
 
 
-def three_parallel(b, rot, dhw, robot, r, k, p, MRt, Mt, L4):
-    """Family three_parallel_two_intersecting (plan.py): every branch, θ1 (2)
-    × θ5 (2) × θ3 (2).  Returns (q expressions, flags, valid indicators)."""
+def target_56(b, rot, robot, r, k, p, MRt, Mt):
+    """The start of both three-parallel families' programs, where axes 5, 6
+    meet in p_56: (p56, p4 the foot of p_56 on axis 4, v6 = k6 x k5 unit,
+    u6 = k6 x v6, w the target's p_56, R_g k6, R_g v6)."""
     src = robot.origin or robot.name
-    Ls = robot.length_scale()
-    p56 = _meet(r, 4, 5, Ls)
+    p56 = _meet(r, 4, 5, robot.length_scale())
     if p56 is None:
         raise RobotError(src, "axes 5, 6", "do not meet")
-    k1, k2, k3, k4, k5, k6 = k
-    p1, p2, p3 = p[0], p[1], p[2]
+    k4, k5, k6 = k[3], k[4], k[5]
     p4 = add(p[3], scale(sp.nsimplify(dot(k4, sub(p56, p[3]))), k4))  # foot of p_56 on axis 4
-    sig3 = 1 if float(dot(k2, k3)) > 0 else -1
-    sig4 = 1 if float(dot(k2, k4)) > 0 else -1
     v6 = _unit_exact(cross(k6, k5))
     u6 = tuple(sp.radsimp(x) for x in cross(k6, v6))
     b.section(r"target: rotation of the pose and $w = T M^{-1} p_{56}$, where axes 5 and 6 meet")
@@ -35,6 +32,19 @@ def three_parallel(b, rot, dhw, robot, r, k, p, MRt, Mt, L4):
     wt = rot.wrist_centre(v, tool_lines)
     g6 = rot.target_rotate(tuple(MRt * sp.Matrix(k6)))
     gv = rot.target_rotate(tuple(MRt * sp.Matrix(v6)))
+    return p56, p4, v6, u6, wt, g6, gv
+
+
+def three_parallel(b, rot, dhw, robot, r, k, p, MRt, Mt, L4):
+    """Family three_parallel_two_intersecting (plan.py): every branch, θ1 (2)
+    × θ5 (2) × θ3 (2).  Returns (q expressions, flags, valid indicators)."""
+    src = robot.origin or robot.name
+    Ls = robot.length_scale()
+    k1, k2, k3, k4, k5, k6 = k
+    p1, p2, p3 = p[0], p[1], p[2]
+    p56, p4, v6, u6, wt, g6, gv = target_56(b, rot, robot, r, k, p, MRt, Mt)
+    sig3 = 1 if float(dot(k2, k3)) > 0 else -1
+    sig4 = 1 if float(dot(k2, k4)) > 0 else -1
     kap = sp.nsimplify(dot(k1, k2))
     y = b.vec(sub(wt, p1))
     dconst = sp.nsimplify(dot(k2, sub(p56, p1)))
