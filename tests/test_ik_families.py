@@ -22,17 +22,14 @@ file near a minute here: N_ROUNDTRIP per arm for NumPy and C in every form.
 """
 from __future__ import annotations
 
-import concurrent.futures as cf
 import math
-import multiprocessing
 
 import numpy as np
 import pytest
 
-import cbuild
 import reference as ref
 import test_ik as tk
-from test_ik_ur import _peer_exact_count, _rand_rot
+from test_ik_ur import _peer_exact_count, _rand_rot, build_arms
 from derive.ik.plan import REVERSED_PREFIX, FAMILY_FIRST_THREE_PARALLEL, FAMILY_INTERSECTING, \
     FAMILY_PARALLEL, FAMILY_THREE_PARALLEL, forward, plan, solve
 from derive.loaders import load
@@ -156,6 +153,10 @@ KEYS = tuple(ARMS)
 NO_DH = ("ur_reversed_603", "first3_604", "last3_605")
 
 
+def _derive_arm(key, robot: str, out: str):
+    return _derive_worker(robot, out, "poe,quaternion,dualquat" if key in NO_DH else None)
+
+
 def _derive_worker(robot: str, out: str, forms):
     """Run derive.commands.cli.main in a worker process; return (rc, stdout, stderr)."""
     import contextlib
@@ -185,34 +186,7 @@ class Gen:
             path = robot_dir / f"{name}.yaml"
             path.write_text(text)
             jobs[name] = (str(path), ref.load_robot(path))
-        out = {k: tmp / f"gen_{k}" for k in jobs}
-        for d in out.values():
-            d.mkdir()
-        ctx = multiprocessing.get_context("fork")
-        with cf.ProcessPoolExecutor(max_workers=2, mp_context=ctx) as ex:
-            futs = {k: ex.submit(_derive_worker, arg, str(out[k]), "poe,quaternion,dualquat" if k in NO_DH else None)
-                    for k, (arg, _) in jobs.items()}
-            results = {k: f.result() for k, f in futs.items()}
-        self.arms = {}
-        for k, (arg, r) in jobs.items():
-            rc, so, se = results[k]
-            arm = tk.Arm(k, arg, r, out[k] / r.name, rc, so, se)
-            self.arms[k] = arm
-            if rc != 0:
-                arm.error = f"derive {arg} returned {rc}:\n{se[-3000:]}"
-                continue
-            arm.mod = tk._load_module(arm.dir / f"{arm.name}.py", f"_test_ik_fam_{k}")
-        todo = [a for a in self.arms.values() if a.error is None]
-
-        def build(arm):
-            try:
-                arm.so = cbuild.compile_shared(arm.dir / f"{arm.name}.c", tmp / "build" / arm.key)
-                arm.c = cbuild.CIKSolver(arm.so, arm.cid, 6, tk.MAX_SOLUTIONS)
-            except Exception as exc:                        # noqa: BLE001
-                arm.error = f"C does not compile: {exc}"
-
-        with cf.ThreadPoolExecutor(max_workers=2) as ex:
-            list(ex.map(build, todo))
+        self.arms = build_arms(tmp, jobs, _derive_arm, "_test_ik_fam")
 
     def __getitem__(self, key):
         return self.arms[key].require()
