@@ -1,6 +1,7 @@
 """Render the templates with printed programs and write the generated files."""
 from __future__ import annotations
 
+import functools
 import json
 import math
 from pathlib import Path
@@ -327,3 +328,25 @@ def write_latex(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
         banner=tx.latex_comment(banner_lines(robot, "LaTeX of the derivation", command)[0]),
         version=__version__)
     return write_file(out / f"{robot.c_name}.tex", text)
+
+
+@functools.lru_cache(maxsize=None)
+def _ikfast_programs():
+    """The conversions between IKFast's (eetrans, eerot) and the pose vector
+    (the same for every robot)."""
+    from .ik.derive_ik import QUAT_NORM2_TOL
+    from .printers import ikfast
+    return (ikfast.pose_program(matrix_pose_program(), QUAT_NORM2_TOL),
+            ikfast.matrix_program(pose_matrix_program()))
+
+
+def write_ikfast(robot, out_dir, command=None):
+    """<out>/<name>/<name>_ikfast_solver.cpp: IKFast's interface for MoveIt's
+    IKFast plugin around the emitted C (printers/ikfast.py), which it includes:
+    write <name>.c and <name>.h with IK (numeric parameters) beside it."""
+    from .printers import ikfast
+    out = output_dir(robot, out_dir)
+    ctx = ikfast.context(robot, banner_lines(robot, "IKFast solver (C++) for MoveIt's IKFast plugin",
+                                             command), *_ikfast_programs())
+    text = _env().get_template("ikfast/solver.cpp.j2").render(**ctx)
+    return write_file(out / f"{robot.c_name}_ikfast_solver.cpp", text)

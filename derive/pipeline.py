@@ -45,7 +45,7 @@ __all__ = ["robot", "robot_from_axes", "fk", "ik", "generate", "explain", "avail
 
 #: What :func:`generate` can write: ``code`` (NumPy module, C header and source), ``latex``
 #: (the derivation as a document), ``listing`` (with it, the programs as an appendix).
-EMIT_KINDS = ("code", "latex", "listing")
+EMIT_KINDS = ("code", "latex", "listing", "ikfast")
 
 RobotLike = Union[Robot, str, Path]
 Progress = Optional[Callable[[str], None]]
@@ -343,7 +343,10 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
             one that applies).
         symbolic: keep the parameters as symbols: the generated functions take
             them as arguments (NumPy keywords, a C array ``p[]``).
-        emit: ``"code"`` and/or ``"latex"``.
+        emit: ``"code"``, ``"latex"`` (``"listing"`` adds the programs to
+            it), ``"ikfast"``: ``<name>_ikfast_solver.cpp`` for MoveIt's IKFast
+            plugin, with the code files it includes (an arm with IK, numeric
+            parameters; else a RobotError before anything is derived).
         progress: called with one line of text per stage (loading, each
             derivation, writing), or None for silence.  With a callable, a
             progress bar over the derivations is also shown on stderr when
@@ -362,14 +365,15 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
         RobotError: bad input or a formulation that does not apply, before
             anything is written; file-system problems while writing.
     """
-    from .emit import check_out, write_latex, write_robot
+    from .emit import check_out, write_ikfast, write_latex, write_robot
     from .fk import available_forms, derive_fk
     from .opcount import count_program
     from .progress import bar
     emit = tuple(e.strip() for e in emit if e.strip())
     unknown = sorted(set(emit) - set(EMIT_KINDS))
     if unknown:
-        raise RobotError("--emit", "", f"unknown value(s) {', '.join(unknown)} (expected code, latex, listing)")
+        raise RobotError("--emit", "", f"unknown value(s) {', '.join(unknown)} "
+                         f"(expected {', '.join(EMIT_KINDS)})")
     check_out(out)  # before the derivation, not after it
     r = _robot(robot)
     shown = printable(r.name, 80)
@@ -399,6 +403,11 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
                            "for this arm")
         if ik_note and progress is not None:
             progress(f"[derive] {ik_note}")
+    if "ikfast" in emit:
+        why = ("--no-ik" if not ik else "--symbolic (IKFast's interface takes no link lengths)"
+               if symbolic else ik_note[len("IK not generated: "):] if ik_note else "")
+        if why:
+            raise RobotError(shown, "--emit ikfast", f"needs the arm's IK; not written: {why}")
     stages = [("FK", f) for f in use] + [("IK", f) for f in ik_forms]
     programs, ik_programs = {}, {}
     from .ik.derive_ik import derive_ik
@@ -416,9 +425,11 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
         command = regenerate_command(r, forms=forms, symbolic=symbolic, angle_sums=angle_sums,
                                      ik=ik, emit=emit)
     paths = []
-    if "code" in emit:
+    if "code" in emit or "ikfast" in emit:  # the IKFast file includes <name>.c and .h
         paths += write_robot(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
                              command=list(command))
+    if "ikfast" in emit:
+        paths.append(write_ikfast(r, out, command=list(command)))
     if "latex" in emit or "listing" in emit:
         paths.append(write_latex(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
                                  command=list(command), listing="listing" in emit))

@@ -28,7 +28,8 @@ def _parser():
                    help="print the axis structure and the IK plan (subproblems, tolerances) and stop")
     p.add_argument("--emit", default="code",
                    help="comma-separated outputs: code (NumPy and C, the default), latex (the derivation "
-                        "as a document), listing (with latex: the programs as an appendix)")
+                        "as a document), listing (with latex: the programs as an appendix), ikfast "
+                        "(<name>_ikfast_solver.cpp for MoveIt's IKFast plugin, with the C it includes)")
     p.add_argument("--no-ik", action="store_true", help="generate forward kinematics only")
     add_quiet(p)
     return p
