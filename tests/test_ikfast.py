@@ -23,7 +23,7 @@ import reference as ref
 
 IK_ROBOTS = ("staubli_tx60", "thesis_arm", "staubli_tx60l", "ur5", "puma560")
 CXX = "g++"
-CXXFLAGS = ("-std=c++17", "-Wall", "-Wextra", "-Werror", "-O1")
+CXXFLAGS = ("-std=c++17", "-Wall", "-Wextra", "-Werror", "-O0")
 N_SAMPLES = 150
 
 #: What the plugin template has before its ``#include "..._ikfast_solver.cpp"``:
