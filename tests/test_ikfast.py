@@ -259,7 +259,11 @@ def test_emit_ikfast_from_the_command_line(tmp_path, capsys):
     assert sorted(p.name for p in d.iterdir()) == ["thesis_arm.c", "thesis_arm.h", "thesis_arm.py",
                                                    "thesis_arm_ikfast_solver.cpp"]
     text = (d / "thesis_arm_ikfast_solver.cpp").read_text()
-    assert '#include "thesis_arm.c"' in text and "--emit ikfast" in text.splitlines()[1]
+    assert '#include "thesis_arm.c"' in text and "--emit ikfast" in text.splitlines()[2]
+    # MoveIt's create_ikfast_moveit_plugin.py reads the first '/// ikfast version' line
+    # (regex 'ikfast version (.*) generated', int(..., 0) & ~0x10000000) and needs >= 56
+    first = next(ln for ln in text.splitlines() if ln.startswith("/// ikfast version"))
+    assert int(re.search("ikfast version (.*) generated", first).group(1), 0) & ~0x10000000 == 61
 
 
 @pytest.mark.parametrize("field", ["name", "source"])
