@@ -156,6 +156,14 @@ def test_bench_quick(tmp_path, capsys):
     # the ops column is the generated C's ops line
     line = next(l for l in text.splitlines() if l.startswith("| fk_dualquat |"))
     assert " mul " in line and " add " in line and " trig" in line
+    # opw_kinematics C++ (a peer): the same solution sets on the pool poses, or a note why not run
+    from derive.commands.bench.opw_cpp import find
+    if find(None)[0] is not None:
+        assert ("the same solution set for 1024 poses; the generating q among ours for 1024, "
+                "among opw's for 1024") in text
+        assert "| `opw_kinematics::inverse`, per call |" in text and "`staubli_tx60_ik` / opw_kinematics: **" in text
+    else:
+        assert find(None)[1] in text
 
 
 def test_bench_ops_lines(tmp_path):

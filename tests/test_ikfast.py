@@ -169,6 +169,31 @@ def solver(request, tmp_path_factory):
     return name, ref.load_robot(name), Driver(exe)
 
 
+def test_compiles_with_ikfast_h_options(tmp_path):
+    """ikfast.h's IKFAST_NAMESPACE (the functions in a namespace of their own),
+    IKFAST_REAL=float and IKFAST_CLIBRARY (extern "C"), C++14 (older plugin
+    CMakeLists): the file still compiles cleanly (syntax only, one arm)."""
+    inc = _ikfast_dir()
+    if inc is None or shutil.which(CXX) is None:
+        pytest.skip("shared/third_party/ikfast/ikfast.h or g++ not found")
+    import derive
+    from derive.emit import write_ikfast
+    cpp = write_ikfast(derive.robot("thesis_arm"), tmp_path)
+    for ext in (".c", ".h"):
+        shutil.copy(ref.REPO / "generated" / "thesis_arm" / f"thesis_arm{ext}", cpp.parent)
+    drv = tmp_path / "driver.cpp"
+    head = DRIVER[:DRIVER.index("using namespace plugin_namespace;")].replace("@SOLVER@", cpp.name)
+    drv.write_text(head + "int main()\n{\n    namespace k = plugin_namespace::ikns;\n"
+                   "    plugin_namespace::IkSolutionList<float> s;\n    float q[6] = {0}, t[3] = {0}, r[9] = {0};\n"
+                   "    k::ComputeFk(q, t, r);\n"
+                   "    return k::ComputeIk(t, r, nullptr, s) + k::GetNumJoints() + k::GetIkRealSize();\n}\n")
+    cmd = [CXX, "-std=c++14", *CXXFLAGS[1:], "-fsyntax-only", "-DIKFAST_NAMESPACE=ikns",
+           "-DIKFAST_REAL=float", "-DIKFAST_CLIBRARY", f"-I{cpp.parent}", f"-I{inc}", str(drv)]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode == 0 and not (proc.stdout + proc.stderr).strip(), \
+        f"$ {' '.join(cmd)}\n{proc.stdout}{proc.stderr}"
+
+
 def _wrap(a):
     return (np.asarray(a) + math.pi) % (2 * math.pi) - math.pi
 

@@ -27,19 +27,25 @@ from ... import genmod
 from ...progress import stderr_lines
 from .c_timing import run_c
 from .numpy_timing import run_numpy, run_opw
-from .report import charts, opw_lines, text_table, update_markdown
+from .opw_cpp import run_opw_cpp
+from .report import charts, opw_cpp_lines, opw_lines, text_table, update_markdown
 from .results import CC, CFLAGS, POOL, Results, machine_info, ops_lines, short_ops
 
 __all__ = ["run", "main", "ops_lines", "short_ops", "Results"]
 
 BATCH = 100_000
 QUICK_BATCH = 10_000
+#: (repetitions, ms each) of the opw_kinematics C++ comparison, full and --quick
+OPW_CPP_REPS = {False: (41, 10.0), True: (5, 2.0)}
 
 
-def run(robot="staubli_tx60", quick=False, log=None) -> Results:
+def run(robot="staubli_tx60", quick=False, log=None, opw_include=None) -> Results:
     """Generate ``robot`` (a Robot or a spec; once per process, into a
     temporary directory) and time its C and NumPy functions.  ``log``: the progress callable (as in
-    :func:`derive.generate`; with one, progress bars on a terminal)."""
+    :func:`derive.generate`; with one, progress bars on a terminal).  ``opw_include``:
+    the opw_kinematics C++ headers (None: the checkout's ``../shared/third_party/
+    opw_kinematics/include``), compared where the robot has an OPW model and they
+    and Eigen are found (else a note says why not)."""
     show = log is not None
     log = log or (lambda *a: None)
     reps_c, target_ms = (3, 5.0) if quick else (15, 50.0)
@@ -59,6 +65,11 @@ def run(robot="staubli_tx60", quick=False, log=None) -> Results:
         ops_py.update({("ik", f): op.get(f"_ik_{f}", "?") for f in ik_forms})
         log(f"[bench] C: {CC} {' '.join(CFLAGS)}, {reps_c} repetitions of ~{target_ms:g} ms")
         c, sols, _ = run_c(gen, fk_forms, ik_forms, nsol, work, reps_c, target_ms, show)
+        if ik_forms:
+            log("[bench] opw_kinematics C++ against the C IK, -O3, interleaved")
+            opw_cpp, opw_cpp_note = run_opw_cpp(gen, opw_include, work, *OPW_CPP_REPS[quick])
+        else:
+            opw_cpp, opw_cpp_note = None, ""
         log(f"[bench] NumPy: one call ({reps_single} repetitions), batch {batch} ({reps_batch})")
         single, bat, Qb, Pb = run_numpy(mod, fk_forms, ik_forms, reps_single, reps_batch,
                                         target_s, batch, show)
@@ -70,8 +81,10 @@ def run(robot="staubli_tx60", quick=False, log=None) -> Results:
                   date=_dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z"),
                   solutions_c=sols, reps_c=reps_c, reps_single=reps_single,
                   reps_batch=reps_batch, target_ms=target_ms)
-    if note:
-        res.notes.append(note)
+    res.opw_cpp, res.opw_cpp_ms = opw_cpp, OPW_CPP_REPS[quick][1]
+    for n in (note, opw_cpp_note):
+        if n:
+            res.notes.append(n)
     for f, n in np_found.items():
         if n < 0.5 * nsol * POOL:
             res.notes.append(f"WARNING: the NumPy ik(form={f!r}) returned only {int(n)} valid "
@@ -97,19 +110,27 @@ def main(argv=None) -> int:
     ap.add_argument("--markdown", default="BENCHMARKS.md",
                     help="Markdown file whose section for ROBOT is written or replaced "
                          "(default: BENCHMARKS.md)")
+    ap.add_argument("--opw-include", default=None, metavar="DIR",
+                    help="opw_kinematics C++ headers (DIR/opw_kinematics/opw_kinematics.h; needs "
+                         "Eigen, Debian libeigen3-dev): its IK is timed against the C IK where "
+                         "the robot has an OPW model (default: ../shared/third_party/"
+                         "opw_kinematics/include beside the checkout; skipped with a note "
+                         "when absent)")
     ap.add_argument("--quick", action="store_true",
                     help="fewer repetitions and a batch of 10^4 (for tests; numbers are noisier)")
     add_quiet(ap)
     args = ap.parse_args(argv)
     progress = stderr_lines(args.quiet)
     log = progress or (lambda *a: None)
-    res = run(load_robot(args), quick=args.quick, log=progress)
+    res = run(load_robot(args), quick=args.quick, log=progress, opw_include=args.opw_include)
     as_module = Path(sys.argv[0]).resolve() == Path(__file__).resolve().parents[2] / "__main__.py"
     res.command = shlex.join((["python", "-m"] if as_module else []) + ["derive", "bench", *argv])
     print(f"{res.robot}: medians ({'quick' if res.quick else 'full'} run)")
     print(text_table(res))
     for line in opw_lines(res):
         print(f"py_opw_kinematics (Rust behind Python) {line}")
+    for line in opw_cpp_lines(res):
+        print(line)
     for n in res.notes:
         print(n)
     pngs = charts(res, args.out)

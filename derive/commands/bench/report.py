@@ -61,6 +61,42 @@ def opw_lines(res: Results):
             for k, t in res.opw.items()]
 
 
+def opw_cpp_lines(res: Results) -> list:
+    """The opw_kinematics C++ comparison (opw_cpp.py) as Markdown lines, or []."""
+    o = res.opw_cpp
+    if o is None:
+        return []
+    c = o.check
+    t = {k: (o.median(k), min(v), max(v)) for k, v in o.times.items()}
+    w = {k: sorted(v)[len(v) // 2] for k, v in o.wall.items()}
+    name = res.robot
+    L = [f"opw_kinematics (C++, Eigen {o.eigen}; headers from `{o.include}`) against `{name}_ik` "
+         f"(the scalar C IK, `poe`), each call a real call: three translation units, "
+         f"`{' '.join(o.c_flags)}` for `{name}.c`, `{' '.join(o.cxx_flags)}` for the opw wrapper "
+         f"and the driver; {len(o.times['derive'])} repetitions of ~"
+         f"{res.opw_cpp_ms:g} ms each in turn in one process, the order swapped every repetition; "
+         "time is this thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`: the machine is shared), "
+         "wall-clock medians beside it.",
+         "",
+         f"Checked first on the {c['poses']} pool poses: opw's `forward` against the generated FK "
+         f"to {c['fk_err']:.2g}; {c['exact']} exact solutions of ours, {c['opw_finite']} finite of "
+         f"opw's ({c['opw_good']} meet their pose to 1e-9); {c['ours_in_opw']} of ours among opw's, "
+         f"{c['opw_in_ours']} of opw's among ours (modulo 2π, 1e-7 rad); the same solution set "
+         f"for {c['same_sets']} poses; the generating q among ours for {c['gen_ours']}, among "
+         f"opw's for {c['gen_opw']}." + ("" if o.correct() else
+                                         " **The sets differ: the times below compare unlike work.**"),
+         "",
+         "| IK, all solutions | median (CPU) | min – max (CPU) | median (wall) |",
+         "|---|---|---|---|"]
+    for k, label in (("derive", f"`{name}_ik`, per call"), ("opw", "`opw_kinematics::inverse`, per call"),
+                     ("batch", f"`{name}_ik_batch` on the {POOL} poses, per pose")):
+        if k in t:
+            L.append(f"| {label} | {_fmt(t[k][0])} | {_fmt(t[k][1])} – {_fmt(t[k][2])} | {_fmt(w[k])} |")
+    L += ["", f"- `{name}_ik` / opw_kinematics: **{o.ratio:.2f}** (median over the repetitions of the "
+          f"ratio within one; ratio of the medians {t['derive'][0] / t['opw'][0]:.2f})"]
+    return L
+
+
 def section(res: Results, png_names=()) -> str:
     m = res.machine
     L = [f"<!-- derive bench {res.robot}: begin -->",
@@ -103,6 +139,8 @@ def section(res: Results, png_names=()) -> str:
               ""]
         L += [f"- {x}" for x in opw_lines(res)]
         L.append("")
+    if res.opw_cpp is not None:
+        L += opw_cpp_lines(res) + [""]
     for n in res.notes:
         L += [f"- {n}", ""]
     if png_names:

@@ -52,6 +52,8 @@ class Results:
     reps_batch: int = 0
     target_ms: float = 0.0
     np_found: dict = field(default_factory=dict)   # form -> valid NumPy solutions on POOL poses
+    opw_cpp: object = None   # opw_cpp.OpwCpp: opw_kinematics C++ against the C IK, or None
+    opw_cpp_ms: float = 0.0  # ms per repetition of that comparison
 
 
 # ---------------------------------------------------------------------------
