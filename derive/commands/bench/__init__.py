@@ -10,7 +10,9 @@ many calls on a pool of 1024 seeded random joint vectors (for IK: their FK
 poses) and prints the median over repeated runs in ns per call.  The NumPy
 module is timed for one pose per call and for one batch of 10^5 poses.  If
 ``py_opw_kinematics`` (Rust behind a Python binding) is importable, its IK of
-the TX60 is timed beside ours as a reference.  Results: a table on stdout,
+the TX60 is timed beside ours as a reference, and where the opw_kinematics C++
+headers (``--opw-include``) and Eigen are found, the C IK against it at -O3
+(:mod:`.opw_cpp`: solution sets checked first, then interleaved).  Results: a table on stdout,
 two PNG bar charts, and a section in BENCHMARKS.md.
 """
 from __future__ import annotations
@@ -27,8 +29,9 @@ from ... import genmod
 from ...progress import stderr_lines
 from .c_timing import run_c
 from .numpy_timing import run_numpy, run_opw
-from .opw_cpp import run_opw_cpp
-from .report import charts, opw_cpp_lines, opw_lines, text_table, update_markdown
+from .opw_cpp import cxx_version, run_opw_cpp
+from .report import (charts, opw_cpp_lines, opw_cpp_section, opw_lines, replace_section, text_table,
+                     update_markdown)
 from .results import CC, CFLAGS, POOL, Results, machine_info, ops_lines, short_ops
 
 __all__ = ["run", "main", "ops_lines", "short_ops", "Results"]
@@ -65,11 +68,7 @@ def run(robot="staubli_tx60", quick=False, log=None, opw_include=None) -> Result
         ops_py.update({("ik", f): op.get(f"_ik_{f}", "?") for f in ik_forms})
         log(f"[bench] C: {CC} {' '.join(CFLAGS)}, {reps_c} repetitions of ~{target_ms:g} ms")
         c, sols, _ = run_c(gen, fk_forms, ik_forms, nsol, work, reps_c, target_ms, show)
-        if ik_forms:
-            log("[bench] opw_kinematics C++ against the C IK, -O3, interleaved")
-            opw_cpp, opw_cpp_note = run_opw_cpp(gen, opw_include, work, *OPW_CPP_REPS[quick])
-        else:
-            opw_cpp, opw_cpp_note = None, ""
+        opw_cpp, opw_cpp_note = _opw_cpp(gen, ik_forms, opw_include, work, quick, log)
         log(f"[bench] NumPy: one call ({reps_single} repetitions), batch {batch} ({reps_batch})")
         single, bat, Qb, Pb = run_numpy(mod, fk_forms, ik_forms, reps_single, reps_batch,
                                         target_s, batch, show)
@@ -81,10 +80,9 @@ def run(robot="staubli_tx60", quick=False, log=None, opw_include=None) -> Result
                   date=_dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z"),
                   solutions_c=sols, reps_c=reps_c, reps_single=reps_single,
                   reps_batch=reps_batch, target_ms=target_ms)
-    res.opw_cpp, res.opw_cpp_ms = opw_cpp, OPW_CPP_REPS[quick][1]
-    for n in (note, opw_cpp_note):
-        if n:
-            res.notes.append(n)
+    res.opw_cpp, res.opw_cpp_note = opw_cpp, opw_cpp_note
+    if note:
+        res.notes.append(note)
     for f, n in np_found.items():
         if n < 0.5 * nsol * POOL:
             res.notes.append(f"WARNING: the NumPy ik(form={f!r}) returned only {int(n)} valid "
@@ -95,11 +93,37 @@ def run(robot="staubli_tx60", quick=False, log=None, opw_include=None) -> Result
     return res
 
 
+def _opw_cpp(gen, ik_forms, opw_include, work, quick, log):
+    if not ik_forms:
+        return None, f"opw_kinematics C++: {gen.robot.c_name} has no IK: not compared"
+    log("[bench] opw_kinematics C++ against the C IK, -O3, interleaved")
+    return run_opw_cpp(gen, opw_include, work, *OPW_CPP_REPS[quick])
+
+
+def run_opw_only(robot, quick=False, log=None, opw_include=None):
+    """Only the opw_kinematics C++ comparison: (robot identifier, OpwCpp or
+    None, the note saying why not)."""
+    gen = genmod.cached(robot, progress=log)
+    log = log or (lambda *a: None)
+    mod = genmod.import_module(gen.py)
+    with tempfile.TemporaryDirectory(prefix="derive-bench-") as work:
+        o, note = _opw_cpp(gen, list(getattr(mod, "IK_FORMS", ())), opw_include, work, quick, log)
+    return gen.robot.c_name, o, note
+
+
 def _rel(p: Path, base: Path) -> str:
     try:
         return os.path.relpath(p.resolve(), base.resolve())
     except ValueError:
         return str(p)
+
+
+def _write_opw_section(md, name, o, note, date, command):
+    """Print the opw_kinematics comparison and write its section of ``md``."""
+    for line in (opw_cpp_lines(name, o) if o is not None else [note]):
+        print(line)
+    replace_section(md, f"opw_kinematics {name}",
+                    opw_cpp_section(name, o, note, machine_info(), date, command, cxx_version()))
 
 
 def main(argv=None) -> int:
@@ -116,26 +140,36 @@ def main(argv=None) -> int:
                          "the robot has an OPW model (default: ../shared/third_party/"
                          "opw_kinematics/include beside the checkout; skipped with a note "
                          "when absent)")
+    ap.add_argument("--opw-only", action="store_true",
+                    help="only the C IK against opw_kinematics C++ (its own section of the "
+                         "Markdown file; no charts)")
     ap.add_argument("--quick", action="store_true",
                     help="fewer repetitions and a batch of 10^4 (for tests; numbers are noisier)")
     add_quiet(ap)
     args = ap.parse_args(argv)
     progress = stderr_lines(args.quiet)
     log = progress or (lambda *a: None)
-    res = run(load_robot(args), quick=args.quick, log=progress, opw_include=args.opw_include)
     as_module = Path(sys.argv[0]).resolve() == Path(__file__).resolve().parents[2] / "__main__.py"
-    res.command = shlex.join((["python", "-m"] if as_module else []) + ["derive", "bench", *argv])
+    command = shlex.join((["python", "-m"] if as_module else []) + ["derive", "bench", *argv])
+    md = Path(args.markdown)
+    date = _dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
+    if args.opw_only:
+        name, o, note = run_opw_only(load_robot(args), quick=args.quick, log=progress,
+                                     opw_include=args.opw_include)
+        _write_opw_section(md, name, o, note, date, command)
+        log(f"[bench] wrote the opw_kinematics {name} section of {md}")
+        return 0
+    res = run(load_robot(args), quick=args.quick, log=progress, opw_include=args.opw_include)
+    res.command = command
     print(f"{res.robot}: medians ({'quick' if res.quick else 'full'} run)")
     print(text_table(res))
     for line in opw_lines(res):
         print(f"py_opw_kinematics (Rust behind Python) {line}")
-    for line in opw_cpp_lines(res):
-        print(line)
     for n in res.notes:
         print(n)
     pngs = charts(res, args.out)
-    md = Path(args.markdown)
     names = [_rel(p, md.parent) for p in pngs]
     update_markdown(md, res, names)
+    _write_opw_section(md, res.robot, res.opw_cpp, res.opw_cpp_note, res.date, command)
     log(f"[bench] wrote {', '.join(str(p) for p in pngs)} and the {res.robot} section of {md}")
     return 0

@@ -268,6 +268,7 @@ class OpwCpp:
     eigen: str = "?"
     c_flags: tuple = (CC, *C_FLAGS)
     cxx_flags: tuple = (CXX, *CXX_FLAGS)
+    target_ms: float = 0.0
 
     def median(self, k):
         return statistics.median(self.times[k])
@@ -361,7 +362,8 @@ def run_opw_cpp(gen, include, work, reps=21, target_ms=50.0) -> tuple:
         _run(c)
     out = subprocess.run([str(work / "opw_main"), str(reps), str(target_ms)], capture_output=True,
                          text=True, check=True).stdout
-    res = OpwCpp(commands=[shlex.join(c) for c in cmds], include=_shown(inc), eigen=eigen_version(eig))
+    res = OpwCpp(commands=[shlex.join(c) for c in cmds], include=_shown(inc), eigen=eigen_version(eig),
+                 target_ms=target_ms)
     for line in out.splitlines():
         parts = line.split()
         if parts[0] == "check":
@@ -372,3 +374,10 @@ def run_opw_cpp(gen, include, work, reps=21, target_ms=50.0) -> tuple:
             res.times.setdefault(parts[1], []).append(float(kv["ns"]))
             res.wall.setdefault(parts[1], []).append(float(kv["wall"]))
     return res, ""
+
+
+def cxx_version() -> str:
+    try:
+        return subprocess.run([CXX, "--version"], capture_output=True, text=True).stdout.splitlines()[0]
+    except (OSError, IndexError):
+        return CXX

@@ -61,20 +61,17 @@ def opw_lines(res: Results):
             for k, t in res.opw.items()]
 
 
-def opw_cpp_lines(res: Results) -> list:
-    """The opw_kinematics C++ comparison (opw_cpp.py) as Markdown lines, or []."""
-    o = res.opw_cpp
-    if o is None:
-        return []
+def opw_cpp_lines(name: str, o) -> list:
+    """The opw_kinematics C++ comparison (an opw_cpp.OpwCpp of robot ``name``) as
+    Markdown lines."""
     c = o.check
     t = {k: (o.median(k), min(v), max(v)) for k, v in o.times.items()}
     w = {k: sorted(v)[len(v) // 2] for k, v in o.wall.items()}
-    name = res.robot
     L = [f"opw_kinematics (C++, Eigen {o.eigen}; headers from `{o.include}`) against `{name}_ik` "
          f"(the scalar C IK, `poe`), each call a real call: three translation units, "
          f"`{' '.join(o.c_flags)}` for `{name}.c`, `{' '.join(o.cxx_flags)}` for the opw wrapper "
          f"and the driver; {len(o.times['derive'])} repetitions of ~"
-         f"{res.opw_cpp_ms:g} ms each in turn in one process, the order swapped every repetition; "
+         f"{o.target_ms:g} ms each in turn in one process, the order swapped every repetition; "
          "time is this thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`: the machine is shared), "
          "wall-clock medians beside it.",
          "",
@@ -95,6 +92,21 @@ def opw_cpp_lines(res: Results) -> list:
     L += ["", f"- `{name}_ik` / opw_kinematics: **{o.ratio:.2f}** (median over the repetitions of the "
           f"ratio within one; ratio of the medians {t['derive'][0] / t['opw'][0]:.2f})"]
     return L
+
+
+def opw_cpp_section(robot: str, o, note: str, machine: dict, date: str, command: str,
+                    cxx: str) -> str:
+    """The BENCHMARKS.md section of the opw_kinematics comparison (its own, so
+    that ``derive bench ROBOT --opw-only`` replaces it alone)."""
+    m = machine
+    L = [f"<!-- derive bench opw_kinematics {robot}: begin -->",
+         f"## {robot}: the C IK against opw_kinematics (C++)", "",
+         f"- date: {date}", f"- command: `{command}`", f"- machine: `{m['uname']}`",
+         f"- CPU: {m['cpu']} ({m['ncpu']} logical CPUs)", f"- compilers: {m['cc']}; {cxx}",
+         f"- load average at the end {m.get('load', '?')} (1, 5, 15 min)", ""]
+    L += opw_cpp_lines(robot, o) if o is not None else [f"- {note}"]
+    L += ["", f"<!-- derive bench opw_kinematics {robot}: end -->"]
+    return "\n".join(L) + "\n"
 
 
 def section(res: Results, png_names=()) -> str:
@@ -139,8 +151,9 @@ def section(res: Results, png_names=()) -> str:
               ""]
         L += [f"- {x}" for x in opw_lines(res)]
         L.append("")
-    if res.opw_cpp is not None:
-        L += opw_cpp_lines(res) + [""]
+    if res.opw_cpp is not None or res.opw_cpp_note:
+        L += [f"opw_kinematics (C++): the section `{res.robot}: the C IK against opw_kinematics "
+              "(C++)`, from the same run.", ""]
     for n in res.notes:
         L += [f"- {n}", ""]
     if png_names:
@@ -157,11 +170,16 @@ BENCH_HEADER = ("# Benchmarks\n\n"
 
 
 def update_markdown(path, res: Results, png_names=()) -> Path:
+    return replace_section(path, res.robot, section(res, png_names))
+
+
+def replace_section(path, key: str, new: str) -> Path:
+    """Write ``new`` in place of the section ``key`` of the Markdown file (appended
+    when it has none)."""
     path = Path(path)
     text = path.read_text() if path.exists() else BENCH_HEADER
-    new = section(res, png_names)
-    pat = re.compile(rf"<!-- derive bench {re.escape(res.robot)}: begin -->.*?"
-                     rf"<!-- derive bench {re.escape(res.robot)}: end -->\n?", re.DOTALL)
+    pat = re.compile(rf"<!-- derive bench {re.escape(key)}: begin -->.*?"
+                     rf"<!-- derive bench {re.escape(key)}: end -->\n?", re.DOTALL)
     if pat.search(text):
         text = pat.sub(lambda _m: new, text, count=1)
     else:

@@ -53,7 +53,7 @@ class Results:
     target_ms: float = 0.0
     np_found: dict = field(default_factory=dict)   # form -> valid NumPy solutions on POOL poses
     opw_cpp: object = None   # opw_cpp.OpwCpp: opw_kinematics C++ against the C IK, or None
-    opw_cpp_ms: float = 0.0  # ms per repetition of that comparison
+    opw_cpp_note: str = ""   # why it was not run
 
 
 # ---------------------------------------------------------------------------
