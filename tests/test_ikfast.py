@@ -241,6 +241,31 @@ def test_fk_ik_round_trip(solver):
     assert np.abs(F[:, :3, 3] - Ts[owner, :3, 3]).max() < 1e-9 * L
 
 
+def test_wrist_singular_poses(solver):
+    """q5 = 0 (a wrist singularity of every shipped arm with IK): ComputeIk keeps
+    exactly the solutions the generated NumPy module flags valid and exact
+    (singular ones included, least-squares ones left out), and ComputeFk of
+    each reproduces the pose."""
+    from derive.genmod import import_module
+    name, robot, drv = solver
+    mod = import_module(ref.REPO / "generated" / name / f"{name}.py")
+    Q = robot.sample(30, seed=14)
+    Q[:, 4] = 0.0
+    Ts = robot.fk_matrix(Q)
+    sol = mod.ik(Ts)
+    assert sol.singular.any(axis=-1).all(), f"{name}: q5 = 0 is not flagged singular"
+    results = drv.ik(Ts)
+    for k, (ok, qs) in enumerate(results):
+        want = sol.q[k][sol.valid[k] & sol.exact[k]]
+        assert ok and len(qs) == len(want) > 0, (name, k, len(qs), len(want))
+        # C and NumPy round differently; at the UR5's singular wrist that moves
+        # joints 2, 4 and 6 by up to 1.4e-8 rad (seed 14)
+        assert np.abs(_wrap(qs - want)).max() < 1e-6
+        F = drv.fk(qs)
+        assert np.abs(F[:, :3, :3] - Ts[k, :3, :3]).max() < 1e-9
+        assert np.abs(F[:, :3, 3] - Ts[k, :3, 3]).max() < 1e-9
+
+
 def test_no_solution_is_false(solver):
     """IKFast's convention: false and an empty list when nothing reaches the
     pose: out of reach (the C's least-squares solutions are left out), a
