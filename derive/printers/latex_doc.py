@@ -16,6 +16,7 @@ import sympy as sp
 
 from . import latex_fk as lf
 from . import latex_ik as li
+from . import latex_ik_formulas as lfm
 from . import text as tx
 
 #: widest equation line, in (roughly) characters of typeset math; the page's
@@ -58,6 +59,7 @@ def _round(e):
 
 def tex(e, names) -> str:
     s = sp.latex(_round(e), symbol_names=names, inv_trig_style="full")
+    s = s.replace(r"\operatorname{atan}_{2}", r"\operatorname{atan2}")
     return re.sub(r"(\d\.\d*?)0{3,}\d?(?=\D|$)", r"\1", s)
 
 
@@ -367,8 +369,15 @@ def ik_context(robot, symbolic):
     r = robot if symbolic else robot.numeric()
     values = robot.parameter_values if symbolic else {}
     names = dict(param_names(robot))
+    F = lfm.formulas(pl, r)
+    names.update(F.names)
+    closed = {fs.name: fs for fs in F.steps}
+    # a reversed plan's steps are the reversed chain's, a near-ideal plan's the ideal arm's
+    doc_plan, doc_robot = (pl.inner, _reversed(r)) if pl.inner is not None else (pl, r)
+    if pl.idealisation is not None:
+        doc_robot = pl.idealisation.robot
     steps = []
-    for d in li.step_docs(pl, r, values):
+    for d, st in zip(li.step_docs(doc_plan, doc_robot, values), doc_plan.steps):
         eq_rows = [x.strip() for x in re.split(r",\\ |;\\ ", d.equation) if x.strip()]
         eq_rows = [_fit_text_eq(x) for x in eq_rows]
         consts = []
@@ -396,13 +405,97 @@ def ik_context(robot, symbolic):
         reduced = []
         for lhs, v in d.reduced:
             reduced.append(f"{lhs} = {v if isinstance(v, str) else tex(v, names)}")
-        steps.append(dict(title=d.title, intro=li.INTRO.get(d.subproblem, ""), equation=eq_rows,
+        fs = closed.get(st.name)
+        intro = li.INTRO.get(d.subproblem, "")
+        if fs is not None and intro:  # the subproblem's name and equation, then the closed form's text
+            intro = re.match(r"Subproblem \d \([^)]*\), \$[^$]*\$", intro).group(0) + ", with"
+        steps.append(dict(title=d.title, intro=intro, equation=eq_rows,
                           constants=consts, reduced=pack(reduced), solution=d.solution,
-                          degenerate=d.degenerate, branches=d.branches))
-    heads, rows = li.branch_table(pl)
-    return dict(family=pl.family.replace("_", r"\_"), steps=steps, max_solutions=pl.max_solutions,
-                branch_heads=heads, branch_rows=rows, family_note=li.FAMILY_NOTES.get(pl.family, ""),
-                symbolic=symbolic)
+                          degenerate=d.degenerate, branches=d.branches,
+                          closed=formula_rows(fs, F, names) if fs is not None else None,
+                          closed_text=fs.text if fs is not None else ""))
+    heads, rows = li.branch_table(doc_plan)
+    if pl.inner is not None:
+        heads = [re.sub(r"\\theta_\{(\d)\}", r"\\theta_{\1'}", h) for h in heads]
+    return dict(family=pl.family.replace("_", r"\_\allowbreak{}"), steps=steps, max_solutions=pl.max_solutions,
+                branch_heads=heads, branch_rows=rows,
+                family_note=li.FAMILY_NOTES.get(doc_plan.family, ""),
+                reversed=pl.inner is not None, near=_near_note(pl), symbolic=symbolic)
+
+
+def _reversed(r):
+    from ..ik.reverse import reversed_robot
+    return reversed_robot(r)
+
+
+def _near_note(pl):
+    """The sentence on a near-ideal arm's polishing and its residual condition ('' otherwise)."""
+    if pl.idealisation is None:
+        return ""
+    from ..ik.near import NEWTON_STEPS
+    idl = pl.idealisation
+    changes = "; ".join(tx.latex_text(t) for t, _ in idl.changes)
+    return (rf"The arm is near-ideal: no family holds within the exact tolerances, family "
+            rf"\texttt{{{idl.family.replace('_', chr(92) + '_')}}} holds within {idl.angle_tol:g}~rad and "
+            rf"{idl.distance_tol:.3g}~m. The steps below solve the ideal arm ({changes}); each solution "
+            rf"$q$ is then polished by {NEWTON_STEPS} damped Newton steps "
+            r"$(J^T J + \lambda I)\,\Delta q = J^T e$ on the true arm (its forward kinematics and "
+            r"$6 \times 6$ Jacobian $J$, the pose error $e$) and flagged exact only when "
+            r"$\max_{ij} |R_{\mathrm{FK}}(q) - R|_{ij} \le 10^{-9}$ and "
+            r"$\|p_{\mathrm{FK}}(q) - p\|_\infty \le 10^{-9} L$ "
+            rf"($L = {li.fmt_number(pl.length_scale)}$~m, the arm's length scale).")
+
+
+def _pm(b, names):
+    """``± b`` (``∓ (−b)`` when b is negative)."""
+    if b.could_extract_minus_sign():
+        b, op = -b, r"\mp "
+    else:
+        op = r"\pm "
+    t = tex(b, names)
+    return op + (rf"\left({t}\right)" if b.is_Add else t)
+
+
+def formula_rows(fs, F, names):
+    """align* rows of one step's closed form (:mod:`.latex_ik_formulas`): its
+    definitions (short ones side by side), then the angles; ``±`` is the
+    step's branch sign."""
+    rows, items = [], []
+
+    def flush():
+        rows.extend("&" + r for r in pack(items))
+        items.clear()
+
+    def put(lhs, e):
+        e = sp.expand(e)
+        a, b = e, None
+        if fs.sign is not None and fs.sign in e.free_symbols:
+            a, b = e.subs(fs.sign, 0), e.coeff(fs.sign)
+        one = f"{lhs} = {tex(a, names)}" + ("" if b is None else " " + _pm(b, names))
+        if width(one) <= LINE // 2 - 4:
+            items.append(one)
+            return
+        flush()
+        rows.extend(eq_lines(lhs, a, names))
+        if b is not None:
+            rows.append(r"&\quad " + _pm(b, names))
+
+    for d in fs.defs:
+        put(names[d.symbol], d.expr)
+    flush()
+    for a in fs.angles:
+        lhs = names[F.angle_symbols[a.joint][0]]
+        if a.parts is not None:
+            base, dev = a.parts
+            head = "" if base == 0 else tex(base, names) + " "
+            rows.append(f"{lhs} &= {head}\\pm {tex(dev, names)}")
+        elif isinstance(a.expr, sp.atan2) and width(tex(a.expr, names)) > LINE - width(lhs) - 4:
+            rows.append(rf"{lhs} &= \operatorname{{atan2}}(S, C)")
+            rows.extend(eq_lines("S", a.expr.args[0], names))
+            rows.extend(eq_lines("C", a.expr.args[1], names))
+        else:
+            rows.extend(eq_lines(lhs, a.expr, names))
+    return rows
 
 
 def _fit_text_eq(s):
