@@ -536,41 +536,14 @@ def _counts(prog):
                 line=c.line())
 
 
-#: the seed's tables 6.2 and 6.3: (table, operation, storage, seed mul, seed add)
-SEED_TABLES = (("6.2", "rotation matrix product", 9, 27, 18), ("6.2", "quaternion product", 4, 16, 12),
-               ("6.3", "homogeneous matrix product", 16, 64, 48), ("6.3", "dual quaternion product", 8, 48, 34))
-
-
 @functools.lru_cache(maxsize=1)
 def seed_tables():
     """The seed's tables 6.2 and 6.3 beside the literal counts of the same
-    products over generic symbols (the counts ``derive tables`` prints, from
-    :func:`derive.opcount.count_literal`; computed here because the stages do
-    not import the commands)."""
-    from ..algebra import dualquat as dq
-    from ..algebra import quaternion as qa
-    from ..opcount import count_literal
-    g = iter(sp.symbols("g0:64"))
-
-    def take(k):
-        return tuple(next(g) for _ in range(k))
-
-    def mat(n):
-        return list(sp.Matrix(n, n, take(n * n)) * sp.Matrix(n, n, take(n * n)))
-
-    exprs = {"rotation matrix product": mat(3), "quaternion product": list(qa.qmul(take(4), take(4)))}
-    g = iter(sp.symbols("g0:64"))
-    exprs["homogeneous matrix product"] = mat(4)
-    g = iter(sp.symbols("g0:64"))
-    r, d = dq.dq_mul((take(4), take(4)), (take(4), take(4)))
-    exprs["dual quaternion product"] = list(r) + list(d)
-    out = []
-    for table, op, storage, sm, sa in SEED_TABLES:
-        c = count_literal(exprs[op])
-        note = "agrees" if (c.mul, c.add) == (sm, sa) else f"differs by {c.mul - sm:+d} mul, {c.add - sa:+d} add"
-        out.append(dict(table=table, operation=op, storage=storage, seed_mul=sm, seed_add=sa,
-                        seed_total=sm + sa, mul=c.mul, add=c.add, total=c.mul + c.add, note=note))
-    return tuple(out)
+    products: the rows ``derive tables`` prints (:func:`derive.seed_tables.product_rows`),
+    with the totals."""
+    from ..seed_tables import product_rows
+    return tuple(dict(r, seed_total=r["seed_mul"] + r["seed_add"], total=r["mul"] + r["add"])
+                 for r in product_rows())
 
 
 def listing(programs, ik_programs):

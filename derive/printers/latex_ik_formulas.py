@@ -241,8 +241,8 @@ class _Builder:
 
 
 def _vtex(v):
-    from .latex_doc import tex
-    return "(" + ", ".join(tex(x, {}) for x in v) + ")"
+    from .latex_ik import fmt_number
+    return "(" + ", ".join(sp.latex(x) if sp.sympify(x).free_symbols else fmt_number(x) for x in v) + ")"
 
 
 def _exact(robot):
