@@ -7,6 +7,13 @@ independent reference (tests/reference.py) at random joint values and, for the
 symbolic arm, random link lengths; the IK constants and formulas it prints,
 applied by hand to the seed's table 6.5 pose, give the table 6.5 angles; the
 op-count table equals the ops: lines of the emitted NumPy module.
+
+The IK closed form (derive/printers/latex_ik_formulas.py, the objects the
+document prints) is evaluated here at poses of random joint values: every
+real branch reproduces the pose by the reference FK, one of them is the
+generating q, and the set equals the exact solutions of the NumPy module
+(the generated one for the shipped arms, the plan's NumPy solver for the arms
+of tests/test_ik_families.py, one per family).
 """
 import math
 import re
@@ -14,6 +21,7 @@ import shutil
 import subprocess
 
 import numpy as np
+import sympy as sp
 import pytest
 
 import reference as ref
@@ -21,13 +29,17 @@ from derive import loaders
 from derive.commands.cli import main
 from derive.fk import available_forms
 from derive.ik.plan import plan
-from derive.printers import latex_doc, latex_fk, latex_ik
+from derive.printers import latex_doc, latex_fk, latex_ik, latex_ik_formulas
 
 TABLE_6_5 = (0.6283, 0.5236, 0.4488, 0.5236, 0.2856, 1.0472)
 #: the thesis_arm document's page budget (FK and IK, three formulations)
 PAGES_THESIS = 25
-#: numeric robots (four formulations; the 7-joint Panda has the longest wrist)
-PAGES_OTHER = 30
+#: the page budgets of the other documents (README "The derivation as a document"):
+#: numeric, every formulation of the robot's FK, the IK section
+PAGES = {"staubli_tx60": 30, "ur5": 30, "puma560": 30, "franka_panda": 30, "staubli_tx60l": 30,
+         "thesis_arm": 30}
+#: the IK section alone of one arm per family (tests/test_ik_families.py, test_ik_near.py)
+PAGES_FAMILY = 10
 HAVE_PDFLATEX = shutil.which("pdflatex") is not None
 TEMPORARY = re.compile(r"(?<![A-Za-z\\])[tuw]_\{\d+\}")
 
@@ -226,7 +238,7 @@ def test_every_robot_document_compiles(tmp_path, name):
     path.write_text(text)
     pages, log = compile_tex(path)
     assert "Overfull \\hbox" not in log, re.findall(r"Overfull \\hbox.*", log)[:5]
-    assert pages <= PAGES_OTHER
+    assert pages <= PAGES[name]
     if ik:
         assert r"\section{Inverse kinematics}" in text
 
@@ -261,3 +273,194 @@ def test_seed_tables_match_derive_tables():
         w = want[r["operation"]]
         assert (r["mul"], r["add"], r["seed_mul"], r["seed_add"]) == (w["mul"], w["add"], w["seed_mul"],
                                                                       w["seed_add"])
+
+
+# ---------------------------------------------------------------------------
+# the typeset IK closed form at poses of random joint values
+
+N_IK_POSES = 4
+
+
+def evaluate_formulas(F, T, values=None):
+    """Every real branch of the closed form ``F`` for the 4x4 target ``T``: the
+    definitions and angles evaluated in order, each ± step taken both ways (a
+    branch whose square root is of a negative number does not exist); the
+    angles in the arm's joint order."""
+    rs, ts = F.pose
+    env0 = {rs[i][j]: T[i, j] for i in range(3) for j in range(3)}
+    env0.update({ts[i]: T[i, 3] for i in range(3)})
+    env0.update(values or {})
+
+    def fn(e):
+        e = sp.sympify(e).subs(values or {})
+        free = sorted(e.free_symbols, key=str)
+        return sp.lambdify(free, e, "math"), free
+
+    steps = [(st.sign, [(d.symbol, *fn(d.expr)) for d in st.defs], [(a.joint, *fn(a.expr)) for a in st.angles])
+             for st in F.steps]
+    out = []
+
+    def walk(i, env):
+        if i == len(steps):
+            q = np.zeros(6)
+            for j in range(1, 7):
+                q[F.arm_joint(j) - 1] = env[F.angle_symbols[j][0]]
+            out.append(q)
+            return
+        sign, defs, angles = steps[i]
+        for sg in ((1.0, -1.0) if sign is not None else (None,)):
+            e = dict(env)
+            if sign is not None:
+                e[sign] = sg
+            try:
+                for s, f, free in defs:
+                    e[s] = f(*[e[x] for x in free])
+                for j, f, free in angles:
+                    th, c, s_ = F.angle_symbols[j]
+                    e[th] = f(*[e[x] for x in free])
+                    e[c], e[s_] = math.cos(e[th]), math.sin(e[th])
+            except ValueError:  # sqrt of a negative number: the branch does not exist
+                continue
+            walk(i + 1, e)
+    walk(0, env0)
+    return out
+
+
+def _angle_dist(a, b):
+    return float(np.abs((np.asarray(a) - np.asarray(b) + math.pi) % (2 * math.pi) - math.pi).max())
+
+
+def check_closed_form(robot, R, peer, rng, values=None, n=N_IK_POSES, tol=1e-9):
+    """At n poses of random q: every branch of the typeset closed form reproduces
+    the pose by the reference FK ``R``, one is q, and they are the exact
+    solutions ``peer(T)`` gives (a list of angle vectors)."""
+    F = latex_ik_formulas.formulas(plan(robot), robot)
+    worst = 0.0
+    for q in R.sample(n, int(rng.integers(1 << 30))):
+        T = R.fk_matrix(q)
+        sols = evaluate_formulas(F, T, values)
+        assert sols
+        for s in sols:
+            err = np.abs(R.fk_matrix(s) - T).max()
+            worst = max(worst, err)
+            assert err < tol, (s, err)
+        assert min(_angle_dist(s, q) for s in sols) < tol
+        want = peer(T)
+        assert len(want) == len(sols), (len(want), len(sols))
+        for w in want:
+            assert min(_angle_dist(s, w) for s in sols) < 1e-7
+    return worst
+
+
+def _module_peer(mod):
+    def peer(T):
+        r = mod.ik(ref.matrix_to_pose(T))
+        return [r.q[i] for i in range(r.q.shape[0]) if r.valid[i] and r.exact[i]]
+    return peer
+
+
+def test_typeset_ik_closed_form_reproduces_poses(thesis_out):
+    """thesis_arm (symbolic, at the file's and at random lengths), staubli_tx60 and ur5."""
+    from derive.genmod import import_module
+    rng = np.random.default_rng(65)
+    robot = loaders.load("thesis_arm")
+    vals = {s: float(v) for s, v in robot.parameter_values.items()}
+    mod = import_module(thesis_out / "thesis_arm.py")
+    check_closed_form(robot, ref.load_robot("thesis_arm"), _module_peer(mod), rng, vals)
+    # the seed's table 6.5: its pose gives its angles
+    F = latex_ik_formulas.formulas(plan(robot), robot)
+    sols = evaluate_formulas(F, ref.load_robot("thesis_arm").fk_matrix(np.array(TABLE_6_5)), vals)
+    assert len(sols) == 8 and min(_angle_dist(s, TABLE_6_5) for s in sols) < 1e-9
+    for name in ("staubli_tx60", "ur5"):
+        mod = import_module(ref.REPO / "generated" / name / f"{name}.py")
+        check_closed_form(loaders.load(name).numeric(), ref.load_robot(name), _module_peer(mod), rng)
+
+
+def _family_arms(tmp):
+    """One arm per family: tests/test_ik_families.py's arms and its shipped ones, the
+    near-ideal TX60 of tests/test_ik_near.py."""
+    import test_ik_families as tf
+    import test_ik_near as tn
+    from derive.ik.plan import FAMILY_PARALLEL
+    out = {}
+    for key, text in list(tf.ARMS.items()) + [("tx60_cal", tn.tx60_calibrated())]:
+        path = tmp / f"{key}.yaml"
+        path.write_text(text)
+        out[key] = (loaders.load(str(path)), ref.load_robot(path), None)
+    out["staubli_tx60_parallel"] = (loaders.load("staubli_tx60"), ref.load_robot("staubli_tx60"), FAMILY_PARALLEL)
+    return out
+
+
+@pytest.fixture(scope="module")
+def family_arms(tmp_path_factory):
+    return _family_arms(tmp_path_factory.mktemp("families"))
+
+
+def test_family_closed_form_reproduces_poses(family_arms):
+    from derive.ik.plan import solve
+    families = set()
+    rng = np.random.default_rng(66)
+    for key, (robot, R, family) in family_arms.items():
+        if family is not None or key == "tx60_cal":
+            continue
+        pl = plan(robot)
+        families.add(pl.family)
+        peer = lambda T, pl=pl: [q for q, f in solve(pl, T) if f == "exact"]  # noqa: E731
+        check_closed_form(robot.numeric(), R, peer, rng)
+    assert len(families) == 5
+
+
+def test_forced_parallel_family_closed_form():
+    """spherical_two_parallel (the TX60 planned with it, no shipped arm has it alone)."""
+    from derive.ik.plan import FAMILY_PARALLEL, solve
+    robot = loaders.load("staubli_tx60").numeric()
+    pl = plan(robot, family=FAMILY_PARALLEL)
+    F = latex_ik_formulas.formulas(pl, robot)
+    R = ref.load_robot("staubli_tx60")
+    for q in R.sample(N_IK_POSES, 67):
+        T = R.fk_matrix(q)
+        sols = evaluate_formulas(F, T)
+        assert all(np.abs(R.fk_matrix(s) - T).max() < 1e-9 for s in sols)
+        assert min(_angle_dist(s, q) for s in sols) < 1e-9
+        assert len(sols) == len([1 for _, f in solve(pl, T) if f == "exact"])
+
+
+def test_near_ideal_closed_form_starts_the_polish(family_arms):
+    """A near-ideal arm: the closed form is the ideal arm's; at poses of the true arm one
+    branch lies within the idealisation's size of q (the Newton steps take it from there)."""
+    robot, R, _ = family_arms["tx60_cal"]
+    pl = plan(robot)
+    assert pl.idealisation is not None
+    F = latex_ik_formulas.formulas(pl, robot.numeric())
+    for q in R.sample(N_IK_POSES, 68):
+        sols = evaluate_formulas(F, R.fk_matrix(q))
+        assert 1e-9 < min(_angle_dist(s, q) for s in sols) < 1e-2
+
+
+@pytest.mark.skipif(not HAVE_PDFLATEX, reason="pdflatex not installed (Debian texlive-latex-base)")
+def test_family_ik_sections_compile(tmp_path, family_arms):
+    """The IK sections of one arm per family (and the near-ideal arm) in one document:
+    no error, no overfull box, no temporary, each within PAGES_FAMILY pages."""
+    parts, keys = [], []
+    first = None
+    for key, (robot, _, family) in family_arms.items():
+        keys.append(key)
+        if first is None:
+            first = latex_doc.document(robot, {}, None, version="test")
+        body = latex_doc.ik_document(robot, "poe", family=family)
+        assert body and not TEMPORARY.search(body)
+        n = len(latex_ik_formulas.formulas(plan(robot, family), robot.numeric()).steps)
+        assert body.count(r"\operatorname{atan2}") >= n - 2  # the angle formulas are typeset
+        parts.append(rf"\clearpage\typeout{{ARM {key} \thepage}}" + "\n" + body)
+        if key == "tx60_cal":
+            assert "near-ideal" in body and r"\le 10^{-9} L" in body
+    text = first.replace(r"\end{document}", "\n".join(parts) + "\n\\clearpage\\typeout{ARM end \\thepage}\n"
+                         "\\end{document}")
+    path = tmp_path / "families.tex"
+    path.write_text(text)
+    pages, log = compile_tex(path)
+    assert "Overfull \\hbox" not in log, re.findall(r"Overfull \\hbox.*", log)[:5]
+    marks = [(k, int(p)) for k, p in re.findall(r"ARM (\w+) (\d+)", log)]
+    assert [k for k, _ in marks] == keys + ["end"]
+    for (k, a), (_, b) in zip(marks, marks[1:]):
+        assert b - a <= PAGES_FAMILY, (k, b - a)

@@ -358,12 +358,13 @@ IK_FORM_NOTES = {
 }
 
 
-def ik_context(robot, symbolic):
-    """The template context of the IK section (shared by every formulation), or None."""
+def ik_context(robot, symbolic, family=None):
+    """The template context of the IK section (shared by every formulation), or None;
+    ``family`` forces one (``derive.ik.plan.plan``)."""
     from ..ik.plan import plan as make_plan
     from ..robot import RobotError
     try:
-        pl = make_plan(robot)
+        pl = make_plan(robot, family)
     except RobotError:
         return None
     r = robot if symbolic else robot.numeric()
@@ -515,10 +516,11 @@ def _fit_text_eq(s):
     return s[:cut] + r"&= " + s[cut + 1:].replace(r"\ (", r" \\ &\quad (", 1)
 
 
-def ik_document(robot, form, symbolic=False, program=None) -> str:
+def ik_document(robot, form, symbolic=False, program=None, family=None) -> str:
     """LaTeX (sections, no preamble) of the IK of ``robot``: the plan's steps and
-    the note on formulation ``form``; '' when the arm has no IK plan."""
-    ctx = ik_context(robot, symbolic)
+    the note on formulation ``form``; '' when the arm has no IK plan.  ``family``
+    forces one of the families that apply (``derive.ik.plan.plan``)."""
+    ctx = ik_context(robot, symbolic, family)
     if ctx is None:
         return ""
     ops = _counts(program) if program is not None else None

@@ -351,12 +351,17 @@ def _spherical(b, family, k, p, G, w, pw, meet):
     _wrist(b, k, G, ((c1, s1), (c2, s2), (c3, s3)))
 
 
+def _parallel_start(k, p, p56, first):
+    """(p4 the foot of p_56 on axis 4, σ of the two parallel axes after ``first``
+    (0-based) relative to it) for the three-parallel families."""
+    p4 = add(p[3], scale(dot(k[3], sub(p56, p[3])), k[3]))
+    return p4, [1 if float(dot(k[first], k[j])) > 0 else -1 for j in (first + 1, first + 2)]
+
+
 def _three_parallel(b, k, p, G, w, p56):
     k1, k2, k3, k4, k5, k6 = k
     p1, p2, p3 = p[0], p[1], p[2]
-    p4 = add(p[3], scale(dot(k4, sub(p56, p[3])), k4))
-    s3g = 1 if float(dot(k2, k3)) > 0 else -1
-    s4g = 1 if float(dot(k2, k4)) > 0 else -1
+    p4, (s3g, s4g) = _parallel_start(k, p, p56, 1)
     b.step("theta1", r"$h = k_2$, $k = -k_1$, $p = w - p_1$, $d = k_2^T (p_{56} - p_1)$;")
     c1, s1 = b.sp4(1, k2, scale(-1, k1), sub(w, p1), dot(k2, sub(p56, p1)))
     b.step("theta5", r"$h = k_2$, $k = k_5$, $p = k_6$, $d = k_2^T y$, $y = R(k_1, -\theta_1) R(g_1) k_6$;")
@@ -387,9 +392,7 @@ def _three_parallel(b, k, p, G, w, p56):
 def _first_three_parallel(b, k, p, G, w, p56):
     k1, k2, k3, k4, k5, k6 = k
     p1, p2, p3 = p[0], p[1], p[2]
-    p4 = add(p[3], scale(dot(k4, sub(p56, p[3])), k4))
-    s2g = 1 if float(dot(k1, k2)) > 0 else -1
-    s3g = 1 if float(dot(k1, k3)) > 0 else -1
+    p4, (s2g, s3g) = _parallel_start(k, p, p56, 0)
     b.step("theta4", r"$h = k_1$, $k = k_4$, $p = p_{56} - p_4$, $d = k_1^T (w - p_4)$;")
     c4, s4 = b.sp4(4, k1, k4, sub(p56, p4), dot(k1, sub(w, p4)))
     b.step("theta6", r"$h = R(g_1)^T k_1$, $k = -k_6$, $p = k_5$, $d = (R(k_4, -\theta_4) k_1)^T k_5$;")
