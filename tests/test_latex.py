@@ -264,15 +264,23 @@ def test_library_fragments_per_formulation():
     assert latex_doc.ik_document(loaders.load("franka_panda"), "poe") == ""  # 7 joints: no IK plan
 
 
-def test_seed_tables_match_derive_tables():
-    from derive.commands.tables import rows
-    want = {r["operation"]: r for r in rows(robots=[], n_values=()) if r["table"] in ("6.2", "6.3")}
-    got = latex_doc.seed_tables()
-    assert len(got) == len(want) == 4
-    for r in got:
-        w = want[r["operation"]]
-        assert (r["mul"], r["add"], r["seed_mul"], r["seed_add"]) == (w["mul"], w["add"], w["seed_mul"],
-                                                                      w["seed_add"])
+def test_seed_tables_match_derive_tables(thesis_out):
+    """The document's tables 6.2 and 6.3 print the rows of ``derive tables --format latex``."""
+    from derive.commands.tables import render, rows
+    cli = {}
+    for line in render(rows(robots=[], n_values=()), "latex").splitlines():
+        cells = [c.strip() for c in line.rstrip("\\ ").split("&")]
+        if cells[0] in ("6.2", "6.3"):
+            # table operation formulation n mul add seed_mul seed_add note
+            cli[cells[1]] = tuple(int(x) for x in (cells[6], cells[7], cells[4], cells[5]))
+    doc = {}
+    for m in re.finditer(r"^(6\.[23]) & ([a-z ]+) & (\d+) & (\d+) & (\d+) & (\d+) & (\d+) & (\d+) & (\d+) &",
+                         (thesis_out / "thesis_arm.tex").read_text(), re.M):
+        seed_mul, seed_add, seed_total, mul, add, total = (int(x) for x in m.groups()[3:])
+        assert seed_total == seed_mul + seed_add and total == mul + add
+        doc[m.group(2)] = (seed_mul, seed_add, mul, add)
+    assert len(doc) == len(cli) == 4
+    assert doc == cli
 
 
 # ---------------------------------------------------------------------------
