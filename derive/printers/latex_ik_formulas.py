@@ -378,15 +378,27 @@ def _three_parallel(b, k, p, G, w, p56):
     cp, sp_ = b.sp1("phi", k2, e, rot(k1, c1, -s1, z))
     b.step("theta3", r"$a_4 = p_1 + R(k_1, -\theta_1)(w - p_1) - R(k_2, \varphi)(p_{56} - p_4)$, "
            r"$u = P(p_4 - p_3)$, $v = P(p_2 - p_3)$, $\delta^2 = \|P(a_4 - p_2)\|^2$;")
-    P = lambda v: sub(v, scale(dot(k2, v), k2))  # noqa: E731
     a4 = b.vector("a_4", sub(add(p1, rot(k1, c1, -s1, sub(w, p1))), rot(k2, cp, sp_, sub(p56, p4))))
-    ap = P(sub(a4, p2))
-    c3, s3 = b.sp3(3, k3, P(sub(p4, p3)), P(sub(p2, p3)), dot(ap, ap))
-    b.step("theta2", r"$x = b - p_2$, $z = a_4 - p_2$, $b = p_3 + R(k_3, \theta_3)(p_4 - p_3)$;")
-    bb = add(p3, rot(k3, c3, s3, sub(p4, p3)))
-    b.sp1(2, k2, sub(bb, p2), sub(a4, p2))
-    b.step("theta4", r"The angle sum gives the last angle:")
-    b.angle(4, s4g * (b.theta("phi") - b.theta(2) - s3g * b.theta(3)))
+    _plane(b, k2, k3, (p2, p3, p4), a4, "a_4", (2, 3, 4), s3g, s4g)
+
+
+def _plane(b, kp, ke, pts, target, tname, joints, sig_e, sig_l):
+    """The three-parallel families' plane: SP3 for the elbow joint ``je`` (axis
+    ``ke``), SP1 for ``ja`` about the parallel direction ``kp`` taking the point
+    ``pf`` to ``target``, the last joint ``jl`` from the angle sum
+    (θ_l = σ_l (φ − θ_a − σ_e θ_e)); ``pts`` = (p_a, p_e, p_f)."""
+    pa, pe, pf = pts
+    ja, je, jl = joints
+    P = lambda v: sub(v, scale(dot(kp, v), kp))  # noqa: E731
+    tp = P(sub(target, pa))
+    ce, se = b.sp3(je, ke, P(sub(pf, pe)), P(sub(pa, pe)), dot(tp, tp))
+    # p_f is the point of axis jl (p_4, p_3)
+    b.step(f"theta{ja}", rf"$x = b - p_{ja}$, $z = {tname} - p_{ja}$, $b = p_{je} + R(k_{je}, \theta_{je})"
+           rf"(p_{jl} - p_{je})$;")
+    bb = add(pe, rot(ke, ce, se, sub(pf, pe)))
+    b.sp1(ja, kp, sub(bb, pa), sub(target, pa))
+    b.step(f"theta{jl}", r"The angle sum gives the last angle:")
+    b.angle(jl, sig_l * (b.theta("phi") - b.theta(ja) - sig_e * b.theta(je)))
 
 
 def _first_three_parallel(b, k, p, G, w, p56):
@@ -408,13 +420,6 @@ def _first_three_parallel(b, k, p, G, w, p56):
     cp, sp_ = b.sp1("phi", k1, e, matvec(G, z))
     b.step("theta2", r"$b_3 = w - R(k_1, \varphi)(R(k_4, \theta_4)(p_{56} - p_4) + p_4 - p_3)$, "
            r"$u = P(p_3 - p_2)$, $v = P(p_1 - p_2)$, $\delta^2 = \|P(b_3 - p_1)\|^2$;")
-    P = lambda v: sub(v, scale(dot(k1, v), k1))  # noqa: E731
     off = add(rot(k4, c4, s4, sub(p56, p4)), sub(p4, p3))
     b3 = b.vector("b_3", sub(w, rot(k1, cp, sp_, off)))
-    bp = P(sub(b3, p1))
-    c2, s2 = b.sp3(2, k2, P(sub(p3, p2)), P(sub(p1, p2)), dot(bp, bp))
-    b.step("theta1", r"$x = b - p_1$, $z = b_3 - p_1$, $b = p_2 + R(k_2, \theta_2)(p_3 - p_2)$;")
-    bb = add(p2, rot(k2, c2, s2, sub(p3, p2)))
-    b.sp1(1, k1, sub(bb, p1), sub(b3, p1))
-    b.step("theta3", r"The angle sum gives the last angle:")
-    b.angle(3, s3g * (b.theta("phi") - b.theta(1) - s2g * b.theta(2)))
+    _plane(b, k1, k2, (p1, p2, p3), b3, "b_3", (1, 2, 3), s2g, s3g)
