@@ -24,9 +24,9 @@ for _stage in ("robot", "fk", "ik"):
     _importlib.import_module(f"{__name__}.{_stage}")
 from .robot import Robot, RobotError
 from .pipeline import (EMIT_KINDS, FK_FORMS, IK_FORMS, Derivation, GeneratedFiles, IKDerivation,
-                       explain, fk, generate, ik, robot, robot_from_axes)
+                       explain, fk, generate, ik, load, robot, robot_from_axes)
 
 del _importlib, _stage
 
-__all__ = ["__version__", "robot", "robot_from_axes", "fk", "ik", "generate", "explain", "Robot", "RobotError",
+__all__ = ["__version__", "robot", "robot_from_axes", "fk", "ik", "generate", "load", "explain", "Robot", "RobotError",
            "Derivation", "IKDerivation", "GeneratedFiles", "FK_FORMS", "IK_FORMS", "EMIT_KINDS"]

@@ -6,8 +6,8 @@ that uses a generated solver call them and add only argument parsing and
 printing.  Each stage is a module of its own (:mod:`derive.loaders`,
 :mod:`derive.fk`, :mod:`derive.ik`, :mod:`derive.program`,
 :mod:`derive.opcount`, :mod:`derive.printers`, :mod:`derive.emit`); this module
-only chains them.  (``derive.load``, importing a generated solver, is
-reserved for the module that will provide it.)
+only chains them; :func:`load` (the generated C as an extension module) is
+:mod:`derive.binding`'s.
 
 Naming: the attributes ``derive.robot``, ``derive.fk`` and ``derive.ik`` are
 these functions, although ``derive/robot.py`` (the model), ``derive/fk.py``
@@ -39,7 +39,7 @@ from .fk import FORMS as FK_FORMS
 from .ik.derive_ik import IK_FORMS
 from .robot import Robot, RobotError, printable
 
-__all__ = ["robot", "robot_from_axes", "fk", "ik", "generate", "explain", "available_fk_forms", "available_ik_forms",
+__all__ = ["robot", "robot_from_axes", "fk", "ik", "generate", "load", "explain", "available_fk_forms", "available_ik_forms",
            "regenerate_command", "Derivation", "IKDerivation", "GeneratedFiles", "inline",
            "FK_FORMS", "IK_FORMS", "EMIT_KINDS"]
 
@@ -427,3 +427,48 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
     counts.update({f"ik_{f}": count_program(p) for f, p in ik_programs.items()})
     return GeneratedFiles(paths, robot=r, directory=Path(out) / r.c_name, fk_forms=use,
                           ik_forms=ik_forms, ik_note=ik_note, counts=counts)
+
+
+# ---------------------------------------------------------------------------
+# the generated C from Python
+
+
+def load(robot: RobotLike, *, generated: Union[str, Path] = None, cache: Union[str, Path] = None,
+         cc: str = None, cflags: Union[str, Sequence[str]] = None):
+    """The robot's generated C, compiled on first use, as a module with the
+    interface of its generated NumPy module.
+
+    The module has ``fk(q, form=None)``, ``fk_matrix``, ``ik(pose, form=None, *,
+    within_limits=False, seed=None)`` (the NumPy module's ``IKSolutions``, the
+    solutions in the same slots), ``pose_to_matrix`` and the constants
+    (``N_JOINTS``, ``LIMITS``, ``FORMS``, ``IK_FORMS``, ``MAX_SOLUTIONS``, ...);
+    ``fk``, ``fk_matrix`` and ``ik`` also take ``threads=`` (1 to 64: a batch split
+    over that many threads).  ``NUMPY`` is the NumPy module, ``BUILD`` says where
+    the extension is and whether this call built it.  One pose goes to the
+    formulation's C function, an array of poses (..., 7) to the batch kernel in
+    one call, read in place when it is C-contiguous float64.
+
+    The extension is built with the system C compiler into the cache directory
+    (``cache``, else $DERIVE_CACHE, else ``~/.cache/derive``), keyed by a hash of
+    the C sources, the compiler and its version, the flags and the Python and
+    NumPy versions; a change to any of them builds again, and two processes
+    building at once both succeed.  Without a working compiler (or when the
+    build fails) a RuntimeWarning says why, once, and the NumPy module is
+    returned instead.
+
+    Args:
+        robot: a :class:`~derive.robot.Robot` or anything :func:`robot` accepts.
+        generated: a directory the robot's files were generated into
+            (``<generated>/<name>/<name>.c`` ...), used as they are; by default
+            they are generated into the cache (once per robot and derive version).
+        cache: the cache directory.
+        cc: the compiler command (default: $CC, else ``cc``).
+        cflags: the compiler flags (default ``-O2``); ``-fPIC -shared`` and the
+            include directories are added.
+
+    Raises:
+        RobotError: bad robot input.  FileNotFoundError: ``generated`` does not
+            hold the robot's files.
+    """
+    from .binding import load as _load
+    return _load(robot, generated=generated, cache=cache, cc=cc, cflags=cflags)

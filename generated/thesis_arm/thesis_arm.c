@@ -13,6 +13,17 @@ static inline double derive_max(double a, double b) { return a > b ? a : b; }
 // ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1
 static inline double derive_min(double a, double b) { return a < b ? a : b; }
 
+/* Where the IK functions store solution i of the plan when it exists, n solutions
+ * having been stored before it: slot n (packed first, as the header says), or,
+ * compiled with -DDERIVE_IK_BRANCH_SLOTS (derive.load's extension does), slot i,
+ * the slots of the missing solutions not written; thesis_arm_ik_nearest reads the
+ * packed layout and is left out then. */
+#ifdef DERIVE_IK_BRANCH_SLOTS
+#define DERIVE_IK_SLOT(n, i) (i)
+#else
+#define DERIVE_IK_SLOT(n, i) (n)
+#endif
+
 // ops: mul=68 add=52 neg=18 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
 void thesis_arm_fk_dh(const double q[], double pose[7])
 {
@@ -882,83 +893,83 @@ int thesis_arm_ik_dh(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int 
     }
     int n = 0;
     if (ok[0] == 1.0) {
-        q[n][0] = qs[0];
-        q[n][1] = qs[1];
-        q[n][2] = qs[2];
-        q[n][3] = qs[3];
-        q[n][4] = qs[4];
-        q[n][5] = qs[5];
-        flags[n] = (int)fl[0];
+        q[DERIVE_IK_SLOT(n, 0)][0] = qs[0];
+        q[DERIVE_IK_SLOT(n, 0)][1] = qs[1];
+        q[DERIVE_IK_SLOT(n, 0)][2] = qs[2];
+        q[DERIVE_IK_SLOT(n, 0)][3] = qs[3];
+        q[DERIVE_IK_SLOT(n, 0)][4] = qs[4];
+        q[DERIVE_IK_SLOT(n, 0)][5] = qs[5];
+        flags[DERIVE_IK_SLOT(n, 0)] = (int)fl[0];
         n++;
     }
     if (ok[1] == 1.0) {
-        q[n][0] = qs[6];
-        q[n][1] = qs[7];
-        q[n][2] = qs[8];
-        q[n][3] = qs[9];
-        q[n][4] = qs[10];
-        q[n][5] = qs[11];
-        flags[n] = (int)fl[1];
+        q[DERIVE_IK_SLOT(n, 1)][0] = qs[6];
+        q[DERIVE_IK_SLOT(n, 1)][1] = qs[7];
+        q[DERIVE_IK_SLOT(n, 1)][2] = qs[8];
+        q[DERIVE_IK_SLOT(n, 1)][3] = qs[9];
+        q[DERIVE_IK_SLOT(n, 1)][4] = qs[10];
+        q[DERIVE_IK_SLOT(n, 1)][5] = qs[11];
+        flags[DERIVE_IK_SLOT(n, 1)] = (int)fl[1];
         n++;
     }
     if (ok[2] == 1.0) {
-        q[n][0] = qs[12];
-        q[n][1] = qs[13];
-        q[n][2] = qs[14];
-        q[n][3] = qs[15];
-        q[n][4] = qs[16];
-        q[n][5] = qs[17];
-        flags[n] = (int)fl[2];
+        q[DERIVE_IK_SLOT(n, 2)][0] = qs[12];
+        q[DERIVE_IK_SLOT(n, 2)][1] = qs[13];
+        q[DERIVE_IK_SLOT(n, 2)][2] = qs[14];
+        q[DERIVE_IK_SLOT(n, 2)][3] = qs[15];
+        q[DERIVE_IK_SLOT(n, 2)][4] = qs[16];
+        q[DERIVE_IK_SLOT(n, 2)][5] = qs[17];
+        flags[DERIVE_IK_SLOT(n, 2)] = (int)fl[2];
         n++;
     }
     if (ok[3] == 1.0) {
-        q[n][0] = qs[18];
-        q[n][1] = qs[19];
-        q[n][2] = qs[20];
-        q[n][3] = qs[21];
-        q[n][4] = qs[22];
-        q[n][5] = qs[23];
-        flags[n] = (int)fl[3];
+        q[DERIVE_IK_SLOT(n, 3)][0] = qs[18];
+        q[DERIVE_IK_SLOT(n, 3)][1] = qs[19];
+        q[DERIVE_IK_SLOT(n, 3)][2] = qs[20];
+        q[DERIVE_IK_SLOT(n, 3)][3] = qs[21];
+        q[DERIVE_IK_SLOT(n, 3)][4] = qs[22];
+        q[DERIVE_IK_SLOT(n, 3)][5] = qs[23];
+        flags[DERIVE_IK_SLOT(n, 3)] = (int)fl[3];
         n++;
     }
     if (ok[4] == 1.0) {
-        q[n][0] = qs[24];
-        q[n][1] = qs[25];
-        q[n][2] = qs[26];
-        q[n][3] = qs[27];
-        q[n][4] = qs[28];
-        q[n][5] = qs[29];
-        flags[n] = (int)fl[4];
+        q[DERIVE_IK_SLOT(n, 4)][0] = qs[24];
+        q[DERIVE_IK_SLOT(n, 4)][1] = qs[25];
+        q[DERIVE_IK_SLOT(n, 4)][2] = qs[26];
+        q[DERIVE_IK_SLOT(n, 4)][3] = qs[27];
+        q[DERIVE_IK_SLOT(n, 4)][4] = qs[28];
+        q[DERIVE_IK_SLOT(n, 4)][5] = qs[29];
+        flags[DERIVE_IK_SLOT(n, 4)] = (int)fl[4];
         n++;
     }
     if (ok[5] == 1.0) {
-        q[n][0] = qs[30];
-        q[n][1] = qs[31];
-        q[n][2] = qs[32];
-        q[n][3] = qs[33];
-        q[n][4] = qs[34];
-        q[n][5] = qs[35];
-        flags[n] = (int)fl[5];
+        q[DERIVE_IK_SLOT(n, 5)][0] = qs[30];
+        q[DERIVE_IK_SLOT(n, 5)][1] = qs[31];
+        q[DERIVE_IK_SLOT(n, 5)][2] = qs[32];
+        q[DERIVE_IK_SLOT(n, 5)][3] = qs[33];
+        q[DERIVE_IK_SLOT(n, 5)][4] = qs[34];
+        q[DERIVE_IK_SLOT(n, 5)][5] = qs[35];
+        flags[DERIVE_IK_SLOT(n, 5)] = (int)fl[5];
         n++;
     }
     if (ok[6] == 1.0) {
-        q[n][0] = qs[36];
-        q[n][1] = qs[37];
-        q[n][2] = qs[38];
-        q[n][3] = qs[39];
-        q[n][4] = qs[40];
-        q[n][5] = qs[41];
-        flags[n] = (int)fl[6];
+        q[DERIVE_IK_SLOT(n, 6)][0] = qs[36];
+        q[DERIVE_IK_SLOT(n, 6)][1] = qs[37];
+        q[DERIVE_IK_SLOT(n, 6)][2] = qs[38];
+        q[DERIVE_IK_SLOT(n, 6)][3] = qs[39];
+        q[DERIVE_IK_SLOT(n, 6)][4] = qs[40];
+        q[DERIVE_IK_SLOT(n, 6)][5] = qs[41];
+        flags[DERIVE_IK_SLOT(n, 6)] = (int)fl[6];
         n++;
     }
     if (ok[7] == 1.0) {
-        q[n][0] = qs[42];
-        q[n][1] = qs[43];
-        q[n][2] = qs[44];
-        q[n][3] = qs[45];
-        q[n][4] = qs[46];
-        q[n][5] = qs[47];
-        flags[n] = (int)fl[7];
+        q[DERIVE_IK_SLOT(n, 7)][0] = qs[42];
+        q[DERIVE_IK_SLOT(n, 7)][1] = qs[43];
+        q[DERIVE_IK_SLOT(n, 7)][2] = qs[44];
+        q[DERIVE_IK_SLOT(n, 7)][3] = qs[45];
+        q[DERIVE_IK_SLOT(n, 7)][4] = qs[46];
+        q[DERIVE_IK_SLOT(n, 7)][5] = qs[47];
+        flags[DERIVE_IK_SLOT(n, 7)] = (int)fl[7];
         n++;
     }
     return n;
@@ -1452,83 +1463,83 @@ int thesis_arm_ik_poe(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int
     }
     int n = 0;
     if (ok[0] == 1.0) {
-        q[n][0] = qs[0];
-        q[n][1] = qs[1];
-        q[n][2] = qs[2];
-        q[n][3] = qs[3];
-        q[n][4] = qs[4];
-        q[n][5] = qs[5];
-        flags[n] = (int)fl[0];
+        q[DERIVE_IK_SLOT(n, 0)][0] = qs[0];
+        q[DERIVE_IK_SLOT(n, 0)][1] = qs[1];
+        q[DERIVE_IK_SLOT(n, 0)][2] = qs[2];
+        q[DERIVE_IK_SLOT(n, 0)][3] = qs[3];
+        q[DERIVE_IK_SLOT(n, 0)][4] = qs[4];
+        q[DERIVE_IK_SLOT(n, 0)][5] = qs[5];
+        flags[DERIVE_IK_SLOT(n, 0)] = (int)fl[0];
         n++;
     }
     if (ok[1] == 1.0) {
-        q[n][0] = qs[6];
-        q[n][1] = qs[7];
-        q[n][2] = qs[8];
-        q[n][3] = qs[9];
-        q[n][4] = qs[10];
-        q[n][5] = qs[11];
-        flags[n] = (int)fl[1];
+        q[DERIVE_IK_SLOT(n, 1)][0] = qs[6];
+        q[DERIVE_IK_SLOT(n, 1)][1] = qs[7];
+        q[DERIVE_IK_SLOT(n, 1)][2] = qs[8];
+        q[DERIVE_IK_SLOT(n, 1)][3] = qs[9];
+        q[DERIVE_IK_SLOT(n, 1)][4] = qs[10];
+        q[DERIVE_IK_SLOT(n, 1)][5] = qs[11];
+        flags[DERIVE_IK_SLOT(n, 1)] = (int)fl[1];
         n++;
     }
     if (ok[2] == 1.0) {
-        q[n][0] = qs[12];
-        q[n][1] = qs[13];
-        q[n][2] = qs[14];
-        q[n][3] = qs[15];
-        q[n][4] = qs[16];
-        q[n][5] = qs[17];
-        flags[n] = (int)fl[2];
+        q[DERIVE_IK_SLOT(n, 2)][0] = qs[12];
+        q[DERIVE_IK_SLOT(n, 2)][1] = qs[13];
+        q[DERIVE_IK_SLOT(n, 2)][2] = qs[14];
+        q[DERIVE_IK_SLOT(n, 2)][3] = qs[15];
+        q[DERIVE_IK_SLOT(n, 2)][4] = qs[16];
+        q[DERIVE_IK_SLOT(n, 2)][5] = qs[17];
+        flags[DERIVE_IK_SLOT(n, 2)] = (int)fl[2];
         n++;
     }
     if (ok[3] == 1.0) {
-        q[n][0] = qs[18];
-        q[n][1] = qs[19];
-        q[n][2] = qs[20];
-        q[n][3] = qs[21];
-        q[n][4] = qs[22];
-        q[n][5] = qs[23];
-        flags[n] = (int)fl[3];
+        q[DERIVE_IK_SLOT(n, 3)][0] = qs[18];
+        q[DERIVE_IK_SLOT(n, 3)][1] = qs[19];
+        q[DERIVE_IK_SLOT(n, 3)][2] = qs[20];
+        q[DERIVE_IK_SLOT(n, 3)][3] = qs[21];
+        q[DERIVE_IK_SLOT(n, 3)][4] = qs[22];
+        q[DERIVE_IK_SLOT(n, 3)][5] = qs[23];
+        flags[DERIVE_IK_SLOT(n, 3)] = (int)fl[3];
         n++;
     }
     if (ok[4] == 1.0) {
-        q[n][0] = qs[24];
-        q[n][1] = qs[25];
-        q[n][2] = qs[26];
-        q[n][3] = qs[27];
-        q[n][4] = qs[28];
-        q[n][5] = qs[29];
-        flags[n] = (int)fl[4];
+        q[DERIVE_IK_SLOT(n, 4)][0] = qs[24];
+        q[DERIVE_IK_SLOT(n, 4)][1] = qs[25];
+        q[DERIVE_IK_SLOT(n, 4)][2] = qs[26];
+        q[DERIVE_IK_SLOT(n, 4)][3] = qs[27];
+        q[DERIVE_IK_SLOT(n, 4)][4] = qs[28];
+        q[DERIVE_IK_SLOT(n, 4)][5] = qs[29];
+        flags[DERIVE_IK_SLOT(n, 4)] = (int)fl[4];
         n++;
     }
     if (ok[5] == 1.0) {
-        q[n][0] = qs[30];
-        q[n][1] = qs[31];
-        q[n][2] = qs[32];
-        q[n][3] = qs[33];
-        q[n][4] = qs[34];
-        q[n][5] = qs[35];
-        flags[n] = (int)fl[5];
+        q[DERIVE_IK_SLOT(n, 5)][0] = qs[30];
+        q[DERIVE_IK_SLOT(n, 5)][1] = qs[31];
+        q[DERIVE_IK_SLOT(n, 5)][2] = qs[32];
+        q[DERIVE_IK_SLOT(n, 5)][3] = qs[33];
+        q[DERIVE_IK_SLOT(n, 5)][4] = qs[34];
+        q[DERIVE_IK_SLOT(n, 5)][5] = qs[35];
+        flags[DERIVE_IK_SLOT(n, 5)] = (int)fl[5];
         n++;
     }
     if (ok[6] == 1.0) {
-        q[n][0] = qs[36];
-        q[n][1] = qs[37];
-        q[n][2] = qs[38];
-        q[n][3] = qs[39];
-        q[n][4] = qs[40];
-        q[n][5] = qs[41];
-        flags[n] = (int)fl[6];
+        q[DERIVE_IK_SLOT(n, 6)][0] = qs[36];
+        q[DERIVE_IK_SLOT(n, 6)][1] = qs[37];
+        q[DERIVE_IK_SLOT(n, 6)][2] = qs[38];
+        q[DERIVE_IK_SLOT(n, 6)][3] = qs[39];
+        q[DERIVE_IK_SLOT(n, 6)][4] = qs[40];
+        q[DERIVE_IK_SLOT(n, 6)][5] = qs[41];
+        flags[DERIVE_IK_SLOT(n, 6)] = (int)fl[6];
         n++;
     }
     if (ok[7] == 1.0) {
-        q[n][0] = qs[42];
-        q[n][1] = qs[43];
-        q[n][2] = qs[44];
-        q[n][3] = qs[45];
-        q[n][4] = qs[46];
-        q[n][5] = qs[47];
-        flags[n] = (int)fl[7];
+        q[DERIVE_IK_SLOT(n, 7)][0] = qs[42];
+        q[DERIVE_IK_SLOT(n, 7)][1] = qs[43];
+        q[DERIVE_IK_SLOT(n, 7)][2] = qs[44];
+        q[DERIVE_IK_SLOT(n, 7)][3] = qs[45];
+        q[DERIVE_IK_SLOT(n, 7)][4] = qs[46];
+        q[DERIVE_IK_SLOT(n, 7)][5] = qs[47];
+        flags[DERIVE_IK_SLOT(n, 7)] = (int)fl[7];
         n++;
     }
     return n;
@@ -2243,83 +2254,83 @@ int thesis_arm_ik_quaternion(const double pose[7], double q[][THESIS_ARM_N_JOINT
     }
     int n = 0;
     if (ok[0] == 1.0) {
-        q[n][0] = qs[0];
-        q[n][1] = qs[1];
-        q[n][2] = qs[2];
-        q[n][3] = qs[3];
-        q[n][4] = qs[4];
-        q[n][5] = qs[5];
-        flags[n] = (int)fl[0];
+        q[DERIVE_IK_SLOT(n, 0)][0] = qs[0];
+        q[DERIVE_IK_SLOT(n, 0)][1] = qs[1];
+        q[DERIVE_IK_SLOT(n, 0)][2] = qs[2];
+        q[DERIVE_IK_SLOT(n, 0)][3] = qs[3];
+        q[DERIVE_IK_SLOT(n, 0)][4] = qs[4];
+        q[DERIVE_IK_SLOT(n, 0)][5] = qs[5];
+        flags[DERIVE_IK_SLOT(n, 0)] = (int)fl[0];
         n++;
     }
     if (ok[1] == 1.0) {
-        q[n][0] = qs[6];
-        q[n][1] = qs[7];
-        q[n][2] = qs[8];
-        q[n][3] = qs[9];
-        q[n][4] = qs[10];
-        q[n][5] = qs[11];
-        flags[n] = (int)fl[1];
+        q[DERIVE_IK_SLOT(n, 1)][0] = qs[6];
+        q[DERIVE_IK_SLOT(n, 1)][1] = qs[7];
+        q[DERIVE_IK_SLOT(n, 1)][2] = qs[8];
+        q[DERIVE_IK_SLOT(n, 1)][3] = qs[9];
+        q[DERIVE_IK_SLOT(n, 1)][4] = qs[10];
+        q[DERIVE_IK_SLOT(n, 1)][5] = qs[11];
+        flags[DERIVE_IK_SLOT(n, 1)] = (int)fl[1];
         n++;
     }
     if (ok[2] == 1.0) {
-        q[n][0] = qs[12];
-        q[n][1] = qs[13];
-        q[n][2] = qs[14];
-        q[n][3] = qs[15];
-        q[n][4] = qs[16];
-        q[n][5] = qs[17];
-        flags[n] = (int)fl[2];
+        q[DERIVE_IK_SLOT(n, 2)][0] = qs[12];
+        q[DERIVE_IK_SLOT(n, 2)][1] = qs[13];
+        q[DERIVE_IK_SLOT(n, 2)][2] = qs[14];
+        q[DERIVE_IK_SLOT(n, 2)][3] = qs[15];
+        q[DERIVE_IK_SLOT(n, 2)][4] = qs[16];
+        q[DERIVE_IK_SLOT(n, 2)][5] = qs[17];
+        flags[DERIVE_IK_SLOT(n, 2)] = (int)fl[2];
         n++;
     }
     if (ok[3] == 1.0) {
-        q[n][0] = qs[18];
-        q[n][1] = qs[19];
-        q[n][2] = qs[20];
-        q[n][3] = qs[21];
-        q[n][4] = qs[22];
-        q[n][5] = qs[23];
-        flags[n] = (int)fl[3];
+        q[DERIVE_IK_SLOT(n, 3)][0] = qs[18];
+        q[DERIVE_IK_SLOT(n, 3)][1] = qs[19];
+        q[DERIVE_IK_SLOT(n, 3)][2] = qs[20];
+        q[DERIVE_IK_SLOT(n, 3)][3] = qs[21];
+        q[DERIVE_IK_SLOT(n, 3)][4] = qs[22];
+        q[DERIVE_IK_SLOT(n, 3)][5] = qs[23];
+        flags[DERIVE_IK_SLOT(n, 3)] = (int)fl[3];
         n++;
     }
     if (ok[4] == 1.0) {
-        q[n][0] = qs[24];
-        q[n][1] = qs[25];
-        q[n][2] = qs[26];
-        q[n][3] = qs[27];
-        q[n][4] = qs[28];
-        q[n][5] = qs[29];
-        flags[n] = (int)fl[4];
+        q[DERIVE_IK_SLOT(n, 4)][0] = qs[24];
+        q[DERIVE_IK_SLOT(n, 4)][1] = qs[25];
+        q[DERIVE_IK_SLOT(n, 4)][2] = qs[26];
+        q[DERIVE_IK_SLOT(n, 4)][3] = qs[27];
+        q[DERIVE_IK_SLOT(n, 4)][4] = qs[28];
+        q[DERIVE_IK_SLOT(n, 4)][5] = qs[29];
+        flags[DERIVE_IK_SLOT(n, 4)] = (int)fl[4];
         n++;
     }
     if (ok[5] == 1.0) {
-        q[n][0] = qs[30];
-        q[n][1] = qs[31];
-        q[n][2] = qs[32];
-        q[n][3] = qs[33];
-        q[n][4] = qs[34];
-        q[n][5] = qs[35];
-        flags[n] = (int)fl[5];
+        q[DERIVE_IK_SLOT(n, 5)][0] = qs[30];
+        q[DERIVE_IK_SLOT(n, 5)][1] = qs[31];
+        q[DERIVE_IK_SLOT(n, 5)][2] = qs[32];
+        q[DERIVE_IK_SLOT(n, 5)][3] = qs[33];
+        q[DERIVE_IK_SLOT(n, 5)][4] = qs[34];
+        q[DERIVE_IK_SLOT(n, 5)][5] = qs[35];
+        flags[DERIVE_IK_SLOT(n, 5)] = (int)fl[5];
         n++;
     }
     if (ok[6] == 1.0) {
-        q[n][0] = qs[36];
-        q[n][1] = qs[37];
-        q[n][2] = qs[38];
-        q[n][3] = qs[39];
-        q[n][4] = qs[40];
-        q[n][5] = qs[41];
-        flags[n] = (int)fl[6];
+        q[DERIVE_IK_SLOT(n, 6)][0] = qs[36];
+        q[DERIVE_IK_SLOT(n, 6)][1] = qs[37];
+        q[DERIVE_IK_SLOT(n, 6)][2] = qs[38];
+        q[DERIVE_IK_SLOT(n, 6)][3] = qs[39];
+        q[DERIVE_IK_SLOT(n, 6)][4] = qs[40];
+        q[DERIVE_IK_SLOT(n, 6)][5] = qs[41];
+        flags[DERIVE_IK_SLOT(n, 6)] = (int)fl[6];
         n++;
     }
     if (ok[7] == 1.0) {
-        q[n][0] = qs[42];
-        q[n][1] = qs[43];
-        q[n][2] = qs[44];
-        q[n][3] = qs[45];
-        q[n][4] = qs[46];
-        q[n][5] = qs[47];
-        flags[n] = (int)fl[7];
+        q[DERIVE_IK_SLOT(n, 7)][0] = qs[42];
+        q[DERIVE_IK_SLOT(n, 7)][1] = qs[43];
+        q[DERIVE_IK_SLOT(n, 7)][2] = qs[44];
+        q[DERIVE_IK_SLOT(n, 7)][3] = qs[45];
+        q[DERIVE_IK_SLOT(n, 7)][4] = qs[46];
+        q[DERIVE_IK_SLOT(n, 7)][5] = qs[47];
+        flags[DERIVE_IK_SLOT(n, 7)] = (int)fl[7];
         n++;
     }
     return n;
@@ -3074,83 +3085,83 @@ int thesis_arm_ik_dualquat(const double pose[7], double q[][THESIS_ARM_N_JOINTS]
     }
     int n = 0;
     if (ok[0] == 1.0) {
-        q[n][0] = qs[0];
-        q[n][1] = qs[1];
-        q[n][2] = qs[2];
-        q[n][3] = qs[3];
-        q[n][4] = qs[4];
-        q[n][5] = qs[5];
-        flags[n] = (int)fl[0];
+        q[DERIVE_IK_SLOT(n, 0)][0] = qs[0];
+        q[DERIVE_IK_SLOT(n, 0)][1] = qs[1];
+        q[DERIVE_IK_SLOT(n, 0)][2] = qs[2];
+        q[DERIVE_IK_SLOT(n, 0)][3] = qs[3];
+        q[DERIVE_IK_SLOT(n, 0)][4] = qs[4];
+        q[DERIVE_IK_SLOT(n, 0)][5] = qs[5];
+        flags[DERIVE_IK_SLOT(n, 0)] = (int)fl[0];
         n++;
     }
     if (ok[1] == 1.0) {
-        q[n][0] = qs[6];
-        q[n][1] = qs[7];
-        q[n][2] = qs[8];
-        q[n][3] = qs[9];
-        q[n][4] = qs[10];
-        q[n][5] = qs[11];
-        flags[n] = (int)fl[1];
+        q[DERIVE_IK_SLOT(n, 1)][0] = qs[6];
+        q[DERIVE_IK_SLOT(n, 1)][1] = qs[7];
+        q[DERIVE_IK_SLOT(n, 1)][2] = qs[8];
+        q[DERIVE_IK_SLOT(n, 1)][3] = qs[9];
+        q[DERIVE_IK_SLOT(n, 1)][4] = qs[10];
+        q[DERIVE_IK_SLOT(n, 1)][5] = qs[11];
+        flags[DERIVE_IK_SLOT(n, 1)] = (int)fl[1];
         n++;
     }
     if (ok[2] == 1.0) {
-        q[n][0] = qs[12];
-        q[n][1] = qs[13];
-        q[n][2] = qs[14];
-        q[n][3] = qs[15];
-        q[n][4] = qs[16];
-        q[n][5] = qs[17];
-        flags[n] = (int)fl[2];
+        q[DERIVE_IK_SLOT(n, 2)][0] = qs[12];
+        q[DERIVE_IK_SLOT(n, 2)][1] = qs[13];
+        q[DERIVE_IK_SLOT(n, 2)][2] = qs[14];
+        q[DERIVE_IK_SLOT(n, 2)][3] = qs[15];
+        q[DERIVE_IK_SLOT(n, 2)][4] = qs[16];
+        q[DERIVE_IK_SLOT(n, 2)][5] = qs[17];
+        flags[DERIVE_IK_SLOT(n, 2)] = (int)fl[2];
         n++;
     }
     if (ok[3] == 1.0) {
-        q[n][0] = qs[18];
-        q[n][1] = qs[19];
-        q[n][2] = qs[20];
-        q[n][3] = qs[21];
-        q[n][4] = qs[22];
-        q[n][5] = qs[23];
-        flags[n] = (int)fl[3];
+        q[DERIVE_IK_SLOT(n, 3)][0] = qs[18];
+        q[DERIVE_IK_SLOT(n, 3)][1] = qs[19];
+        q[DERIVE_IK_SLOT(n, 3)][2] = qs[20];
+        q[DERIVE_IK_SLOT(n, 3)][3] = qs[21];
+        q[DERIVE_IK_SLOT(n, 3)][4] = qs[22];
+        q[DERIVE_IK_SLOT(n, 3)][5] = qs[23];
+        flags[DERIVE_IK_SLOT(n, 3)] = (int)fl[3];
         n++;
     }
     if (ok[4] == 1.0) {
-        q[n][0] = qs[24];
-        q[n][1] = qs[25];
-        q[n][2] = qs[26];
-        q[n][3] = qs[27];
-        q[n][4] = qs[28];
-        q[n][5] = qs[29];
-        flags[n] = (int)fl[4];
+        q[DERIVE_IK_SLOT(n, 4)][0] = qs[24];
+        q[DERIVE_IK_SLOT(n, 4)][1] = qs[25];
+        q[DERIVE_IK_SLOT(n, 4)][2] = qs[26];
+        q[DERIVE_IK_SLOT(n, 4)][3] = qs[27];
+        q[DERIVE_IK_SLOT(n, 4)][4] = qs[28];
+        q[DERIVE_IK_SLOT(n, 4)][5] = qs[29];
+        flags[DERIVE_IK_SLOT(n, 4)] = (int)fl[4];
         n++;
     }
     if (ok[5] == 1.0) {
-        q[n][0] = qs[30];
-        q[n][1] = qs[31];
-        q[n][2] = qs[32];
-        q[n][3] = qs[33];
-        q[n][4] = qs[34];
-        q[n][5] = qs[35];
-        flags[n] = (int)fl[5];
+        q[DERIVE_IK_SLOT(n, 5)][0] = qs[30];
+        q[DERIVE_IK_SLOT(n, 5)][1] = qs[31];
+        q[DERIVE_IK_SLOT(n, 5)][2] = qs[32];
+        q[DERIVE_IK_SLOT(n, 5)][3] = qs[33];
+        q[DERIVE_IK_SLOT(n, 5)][4] = qs[34];
+        q[DERIVE_IK_SLOT(n, 5)][5] = qs[35];
+        flags[DERIVE_IK_SLOT(n, 5)] = (int)fl[5];
         n++;
     }
     if (ok[6] == 1.0) {
-        q[n][0] = qs[36];
-        q[n][1] = qs[37];
-        q[n][2] = qs[38];
-        q[n][3] = qs[39];
-        q[n][4] = qs[40];
-        q[n][5] = qs[41];
-        flags[n] = (int)fl[6];
+        q[DERIVE_IK_SLOT(n, 6)][0] = qs[36];
+        q[DERIVE_IK_SLOT(n, 6)][1] = qs[37];
+        q[DERIVE_IK_SLOT(n, 6)][2] = qs[38];
+        q[DERIVE_IK_SLOT(n, 6)][3] = qs[39];
+        q[DERIVE_IK_SLOT(n, 6)][4] = qs[40];
+        q[DERIVE_IK_SLOT(n, 6)][5] = qs[41];
+        flags[DERIVE_IK_SLOT(n, 6)] = (int)fl[6];
         n++;
     }
     if (ok[7] == 1.0) {
-        q[n][0] = qs[42];
-        q[n][1] = qs[43];
-        q[n][2] = qs[44];
-        q[n][3] = qs[45];
-        q[n][4] = qs[46];
-        q[n][5] = qs[47];
-        flags[n] = (int)fl[7];
+        q[DERIVE_IK_SLOT(n, 7)][0] = qs[42];
+        q[DERIVE_IK_SLOT(n, 7)][1] = qs[43];
+        q[DERIVE_IK_SLOT(n, 7)][2] = qs[44];
+        q[DERIVE_IK_SLOT(n, 7)][3] = qs[45];
+        q[DERIVE_IK_SLOT(n, 7)][4] = qs[46];
+        q[DERIVE_IK_SLOT(n, 7)][5] = qs[47];
+        flags[DERIVE_IK_SLOT(n, 7)] = (int)fl[7];
         n++;
     }
     return n;
@@ -3173,6 +3184,7 @@ int thesis_arm_ik(const double pose[7], double q[][THESIS_ARM_N_JOINTS], int fla
 {
     return thesis_arm_ik_poe(pose, q, flags);
 }
+#ifndef DERIVE_IK_BRANCH_SLOTS
 
 // ops: mul=6 add=9 neg=0 div=0 sqrt=0 trig=0 cmp=18 (the body as written, each loop body and both arms of a branch counted once: per call the inner loop runs 6 times for each of the up to THESIS_ARM_MAX_SOLUTIONS solutions; also 1 floor per revolute joint and solution, and 1 ceil or floor more where that copy lies outside the limits; calls thesis_arm_ik)
 int thesis_arm_ik_nearest(const double pose[7], const double seed[], double q[])
@@ -3233,3 +3245,4 @@ int thesis_arm_ik_nearest(const double pose[7], const double seed[], double q[])
     }
     return best_flags;
 }
+#endif /* DERIVE_IK_BRANCH_SLOTS */

@@ -1,0 +1,301 @@
+"""``derive.load``: a robot's generated C compiled into a CPython extension on
+first use, with the interface of its generated NumPy module.
+
+The C (``<name>.c``, ``<name>.h``) and the NumPy module come from a directory
+of generated files (``generated=``) or are generated into the cache.  The
+extension is the C file compiled together with ``templates/c/binding.c.j2``
+(the glue: arguments, arrays, threads; no kinematics) by the system C
+compiler, and is kept in the cache under a key that hashes the C sources, the
+glue, the compiler (its command and ``--version``), the flags, Python's and
+NumPy's versions and include directories: a change to any of them builds
+again.  A build happens in a temporary directory of the cache that is renamed
+into place, so two processes building at once both succeed (one of the two
+results is kept).  When there is no compiler or the build fails, ``load``
+warns once with the reason and returns the NumPy module.
+
+What the extension does itself: ``ik`` and ``fk`` of a C-contiguous native
+float64 array (read in place) or a list/tuple of floats, with ``form`` and
+``threads``; one pose (7,) goes to the per-formulation C function, a batch
+(..., 7) to the batch kernel ``<name>_ik_batch`` (the default formulation;
+the others pose by pose), in blocks written straight into the result arrays,
+without the GIL, split over ``threads`` POSIX threads when the extension was
+built with them.  Everything else (other dtypes and layouts, 4x4 matrices,
+``within_limits``, ``seed``, malformed input) goes through the Python
+functions below, which normalise the input, call the extension and apply the
+NumPy module's own ``within_limits``/``seed`` step, so the results and the
+errors are those of the NumPy module.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib.machinery
+import importlib.util
+import os
+import pickle
+import shlex
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import types
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from . import genmod
+from .robot import Robot, printable
+from .version import __version__
+
+#: The environment variable naming the cache directory (default: ``$XDG_CACHE_HOME/derive``
+#: or ``~/.cache/derive``).
+CACHE_ENV = "DERIVE_CACHE"
+#: The default compiler flags (``cflags=`` replaces them); -fPIC -shared and the
+#: include directories are always added.
+CFLAGS = ("-O2",)
+#: Seconds a build may take before it counts as failed.
+BUILD_TIMEOUT = 600
+
+_LOADED = {}      # build key -> module (this process)
+_WARNED = set()   # fallback reasons already warned about
+_IDENT = {}       # compiler command -> its --version text
+
+
+class BuildError(RuntimeError):
+    """The extension could not be built (no compiler, a failed compilation)."""
+
+
+def cache_dir(cache=None) -> Path:
+    """The cache directory: ``cache``, else $DERIVE_CACHE, else ``$XDG_CACHE_HOME/derive``
+    (``~/.cache/derive``)."""
+    if cache is not None:
+        return Path(cache)
+    if os.environ.get(CACHE_ENV):
+        return Path(os.environ[CACHE_ENV])
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "derive"
+
+
+def _sha(*parts) -> str:
+    h = hashlib.sha256()
+    for p in parts:
+        b = p if isinstance(p, bytes) else str(p).encode()
+        h.update(len(b).to_bytes(8, "little"))
+        h.update(b)
+    return h.hexdigest()
+
+
+_CODE_HASH = []
+
+
+def _code_hash() -> str:
+    """A hash of the package's sources and templates: generated files in the cache
+    are keyed by it, so that a changed generator generates again."""
+    if not _CODE_HASH:
+        from .emit import template_dir
+        files = sorted(Path(__file__).parent.rglob("*.py")) + sorted(template_dir().rglob("*.j2"))
+        _CODE_HASH.append(_sha(__version__, *(f.read_bytes() for f in files)))
+    return _CODE_HASH[0]
+
+
+def _move_into_place(tmp: Path, final: Path) -> None:
+    """Rename the finished directory tmp to final; when another process got there
+    first, keep its result and remove tmp."""
+    try:
+        os.rename(tmp, final)
+    except OSError:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if not final.is_dir():
+            raise
+
+
+def _sources(r: Robot, generated, cache: Path) -> genmod.Generated:
+    """The robot's generated files: in ``generated`` as they are, or generated into the cache."""
+    if generated is not None:
+        return genmod.existing(r, generated)
+    root = cache / "src"
+    d = root / f"{r.c_name[:64]}-{_sha(_code_hash(), pickle.dumps(r))[:16]}"
+    g = genmod.Generated(r, d / r.c_name, *(d / r.c_name / f"{r.c_name}{ext}" for ext in (".py", ".h", ".c")))
+    if not g.c.exists():
+        root.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=".gen-", dir=root))
+        try:
+            from .pipeline import generate
+            generate(r, tmp)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        _move_into_place(tmp, d)
+    return g
+
+
+def _compiler(cc) -> tuple:
+    """(argv, identification) of the compiler: ``cc``, else $CC, else ``cc``."""
+    argv = tuple(shlex.split(cc if cc is not None else os.environ.get("CC") or "cc"))
+    if not argv:
+        raise BuildError("the compiler command is empty")
+    if argv not in _IDENT:
+        try:
+            proc = subprocess.run([*argv, "--version"], capture_output=True, text=True, timeout=60)
+        except (OSError, subprocess.SubprocessError) as e:
+            raise BuildError(f"no C compiler: {printable(' '.join(argv))} cannot be run ({e.__class__.__name__}: "
+                             f"{printable(e)})") from None
+        if proc.returncode != 0:
+            raise BuildError(f"no C compiler: {printable(' '.join(argv))} --version exited with {proc.returncode}")
+        _IDENT[argv] = proc.stdout
+    return argv, _IDENT[argv]
+
+
+def _glue(r: Robot, mod, module: str) -> str:
+    from .emit import _env
+    forms = list(mod.FORMS)
+    ik_forms = list(getattr(mod, "IK_FORMS", ()))
+    for f in forms + ik_forms:
+        if not f.isidentifier():  # the generator's formulation names; checked as they become C
+            raise BuildError(f"unexpected formulation name {printable(f)!r}")
+    return _env().get_template("c/binding.c.j2").render(
+        module=module, name=r.c_name, NAME=r.c_name.upper(), version=__version__, n_joints=mod.N_JOINTS,
+        fk_forms=forms, fk_default=forms.index(mod.DEFAULT_FORM), ik=bool(ik_forms), ik_forms=ik_forms,
+        ik_default=ik_forms.index(mod.DEFAULT_IK_FORM) if ik_forms else -1)
+
+
+def _build_key(glue, c_text, h_text, argv, ident, flags) -> str:
+    return _sha(glue, c_text, h_text, "\0".join(argv), ident, "\0".join(flags), sys.version,
+                sysconfig.get_paths()["include"], sysconfig.get_config_var("EXT_SUFFIX"),
+                np.__version__, np.get_include())
+
+
+def _threads_flags() -> list:
+    return ["-DDERIVE_THREADS", "-pthread"] if os.name == "posix" else []
+
+
+def _compile(src_dir: Path, glue_name: str, so_name: str, argv, flags) -> None:
+    cmd = [*argv, *flags, "-fPIC", "-shared", *_threads_flags(),
+           f"-I{src_dir}", f"-I{sysconfig.get_paths()['include']}", f"-I{np.get_include()}",
+           str(src_dir / glue_name), "-o", str(src_dir / so_name), "-lm"]
+    if sys.platform == "darwin":
+        cmd[len(argv):len(argv)] = ["-undefined", "dynamic_lookup"]
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=BUILD_TIMEOUT)
+    except (OSError, subprocess.SubprocessError) as e:
+        raise BuildError(f"{printable(argv[0])} failed to run: {printable(e)}") from None
+    if proc.returncode != 0 or not (src_dir / so_name).exists():
+        first = printable(" ".join((proc.stderr or proc.stdout).strip().splitlines()[:3]), 300)
+        raise BuildError(f"compiling the extension failed (exit {proc.returncode}): {first}")
+
+
+def _extension(r: Robot, g: genmod.Generated, mod, cache: Path, cc, cflags):
+    c_text, h_text = g.c.read_bytes(), g.h.read_bytes()
+    if b"_N_PARAMETERS" in h_text:
+        raise BuildError("the generated C takes symbolic parameters (p[]); load needs numeric code")
+    argv, ident = _compiler(cc)
+    flags = tuple(CFLAGS if cflags is None else (shlex.split(cflags) if isinstance(cflags, str) else cflags))
+    stem = r.c_name[:64]
+    probe = _glue(r, mod, "_derive_" + stem)
+    key = _build_key(probe, c_text, h_text, argv, ident, flags)
+    if key in _LOADED:
+        return _LOADED[key]
+    module = f"_derive_{stem}_{key[:16]}"
+    suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
+    root = cache / "ext"
+    final = root / module
+    so = final / f"{module}{suffix}"
+    built = False
+    if not so.exists():
+        root.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=".build-", dir=root))
+        try:
+            (tmp / g.c.name).write_bytes(c_text)
+            (tmp / g.h.name).write_bytes(h_text)
+            (tmp / f"{module}.c").write_text(_glue(r, mod, module))
+            _compile(tmp, f"{module}.c", so.name, argv, flags)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        _move_into_place(tmp, final)
+        built = True
+    loader = importlib.machinery.ExtensionFileLoader(module, str(so))
+    spec = importlib.util.spec_from_file_location(module, str(so), loader=loader)
+    try:
+        ext = importlib.util.module_from_spec(spec)
+        loader.exec_module(ext)
+    except ImportError as e:
+        raise BuildError(f"the built extension {printable(so)} does not import: {printable(e)}") from None
+    _bind(ext, mod)
+    ext.BUILD = types.SimpleNamespace(path=so, key=key, built=built, compiler=argv, flags=flags)
+    _LOADED[key] = ext
+    return ext
+
+
+def _check_threads(threads):
+    if isinstance(threads, bool) or not isinstance(threads, (int, np.integer)) or not 1 <= threads <= 64:
+        raise ValueError(f"threads must be an integer from 1 to 64, got {threads!r}")
+    return int(threads)
+
+
+def _bind(ext, mod) -> None:
+    """The NumPy module's constants on the extension, and its slow paths."""
+    for k in dir(mod):
+        v = getattr(mod, k)
+        if not k.startswith("_") and k not in ("fk", "ik", "fk_matrix") and not isinstance(v, types.ModuleType):
+            setattr(ext, k, v)
+    ext.NUMPY = mod
+    c_fk = ext.fk
+
+    def slow_fk(q, form=None, *, threads=1):
+        threads = _check_threads(threads)
+        q = np.ascontiguousarray(mod._joints(q), dtype=float)
+        return c_fk(q, mod._form(form), threads=threads)
+
+    def fk_matrix(q, form=None, *, threads=1):
+        """Tool pose as (..., 4, 4) homogeneous matrices."""
+        return mod.pose_to_matrix(c_fk(q, form, threads=threads))
+
+    ext.fk_matrix = fk_matrix
+    if not hasattr(ext, "ik"):
+        ext._setup(slow_fk)
+        return
+    c_ik = ext.ik
+
+    def slow_ik(pose, form=None, *, within_limits=False, seed=None, threads=1):
+        threads = _check_threads(threads)
+        p = np.asarray(pose, dtype=float)
+        known = (form is None or form in mod.IK_FORMS)
+        matrix = p.ndim >= 2 and p.shape[-2:] == (4, 4)
+        if not known or not (matrix or (p.ndim >= 1 and p.shape[-1] == 7)):
+            return mod.ik(pose, form, within_limits=within_limits, seed=seed)  # raises its ValueError
+        with np.errstate(all="ignore"):
+            if matrix:
+                one = mod._rigid_matrix_pose_1(p) if p.ndim == 2 else None
+                p = one if one is not None else mod._rigid_matrix_pose(p)
+            res = c_ik(np.ascontiguousarray(p, dtype=float), form, threads=threads)
+            if within_limits or seed is not None:
+                res = mod._limits_and_seed(res, within_limits, seed)
+        return res
+
+    ext._setup(slow_fk, slow_ik, mod.IKSolutions)
+
+
+def _warn_once(text: str) -> None:
+    if text not in _WARNED:
+        _WARNED.add(text)
+        warnings.warn(text, RuntimeWarning, stacklevel=3)
+
+
+def load(robot, *, generated=None, cache=None, cc=None, cflags=None):
+    """A robot's solvers as a compiled extension module (see :func:`derive.load`)."""
+    from .pipeline import robot as load_robot
+    r = robot if isinstance(robot, Robot) else load_robot(robot)
+    root = cache_dir(cache)
+    g = _sources(r, generated, root)
+    mod = genmod.import_module(g.py)
+    try:
+        return _extension(r, g, mod, root, cc, cflags)
+    except (BuildError, OSError) as e:
+        _warn_once(f"derive.load({printable(r.name, 80)}): {printable(e, 400)}; using the NumPy module "
+                   f"{printable(g.py)} instead")
+        return mod
+
+
+__all__ = ["load", "cache_dir", "BuildError", "CACHE_ENV", "CFLAGS"]
