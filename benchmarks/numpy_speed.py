@@ -201,15 +201,21 @@ def main(argv=None):
     block = "\n".join(text) + "\n"
     print(block)
     if not args.no_write:
-        path = REPO / "BENCHMARKS.md"
-        old = path.read_text(encoding="utf-8") if path.exists() else "# Benchmarks\n"
-        b, e = f"<!-- numpy_speed {args.robot}: begin -->", f"<!-- numpy_speed {args.robot}: end -->\n"
-        if b in old and e in old:
-            new = old[:old.index(b)] + block + old[old.index(e) + len(e):]
-        else:
-            new = old.rstrip("\n") + "\n\n" + block
-        path.write_text(new, encoding="utf-8")
+        write_block(f"numpy_speed {args.robot}", block)
     return 0
+
+
+def write_block(marker, block):
+    """Put block (starting and ending with the ``<!-- MARKER: begin/end -->`` lines)
+    into BENCHMARKS.md in place of the block with the same markers, or at the end."""
+    path = REPO / "BENCHMARKS.md"
+    old = path.read_text(encoding="utf-8") if path.exists() else "# Benchmarks\n"
+    b, e = f"<!-- {marker}: begin -->", f"<!-- {marker}: end -->\n"
+    if b in old and e in old:
+        new = old[:old.index(b)] + block + old[old.index(e) + len(e):]
+    else:
+        new = old.rstrip("\n") + "\n\n" + block
+    path.write_text(new, encoding="utf-8")
 
 
 if __name__ == "__main__":

@@ -44,7 +44,6 @@ from pathlib import Path
 
 import numpy as np
 
-from . import genmod
 from .robot import Robot, printable
 from .version import __version__
 
@@ -57,7 +56,7 @@ CFLAGS = ("-O2",)
 #: Seconds a build may take before it counts as failed.
 BUILD_TIMEOUT = 600
 
-_LOADED = {}      # build key -> module (this process)
+_LOADED = {}      # path of the extension -> module (this process)
 _WARNED = set()   # fallback reasons already warned about
 _IDENT = {}       # compiler command -> its --version text
 
@@ -110,24 +109,27 @@ def _move_into_place(tmp: Path, final: Path) -> None:
             raise
 
 
-def _sources(r: Robot, generated, cache: Path) -> genmod.Generated:
-    """The robot's generated files: in ``generated`` as they are, or generated into the cache."""
+def _sources(r: Robot, generated, cache: Path, generate) -> Path:
+    """The directory of the robot's generated files: ``<generated>/<name>`` as it is,
+    or one in the cache that ``generate(robot, out)`` (:func:`derive.generate`) wrote."""
     if generated is not None:
-        return genmod.existing(r, generated)
+        d = Path(generated) / r.c_name
+        for ext in (".py", ".h", ".c"):
+            if not (d / f"{r.c_name}{ext}").exists():
+                raise FileNotFoundError(f"{d / r.c_name}{ext} does not exist (run `derive {r.name} --out {generated}`)")
+        return d
     root = cache / "src"
     d = root / f"{r.c_name[:64]}-{_sha(_code_hash(), pickle.dumps(r))[:16]}"
-    g = genmod.Generated(r, d / r.c_name, *(d / r.c_name / f"{r.c_name}{ext}" for ext in (".py", ".h", ".c")))
-    if not g.c.exists():
+    if not (d / r.c_name / f"{r.c_name}.c").exists():
         root.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=".gen-", dir=root))
         try:
-            from .pipeline import generate
             generate(r, tmp)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
             raise
         _move_into_place(tmp, d)
-    return g
+    return d / r.c_name
 
 
 def _compiler(cc) -> tuple:
@@ -185,8 +187,9 @@ def _compile(src_dir: Path, glue_name: str, so_name: str, argv, flags) -> None:
         raise BuildError(f"compiling the extension failed (exit {proc.returncode}): {first}")
 
 
-def _extension(r: Robot, g: genmod.Generated, mod, cache: Path, cc, cflags):
-    c_text, h_text = g.c.read_bytes(), g.h.read_bytes()
+def _extension(r: Robot, src: Path, mod, cache: Path, cc, cflags):
+    c_name, h_name = f"{r.c_name}.c", f"{r.c_name}.h"
+    c_text, h_text = (src / c_name).read_bytes(), (src / h_name).read_bytes()
     if b"_N_PARAMETERS" in h_text:
         raise BuildError("the generated C takes symbolic parameters (p[]); load needs numeric code")
     argv, ident = _compiler(cc)
@@ -194,20 +197,20 @@ def _extension(r: Robot, g: genmod.Generated, mod, cache: Path, cc, cflags):
     stem = r.c_name[:64]
     probe = _glue(r, mod, "_derive_" + stem)
     key = _build_key(probe, c_text, h_text, argv, ident, flags)
-    if key in _LOADED:
-        return _LOADED[key]
     module = f"_derive_{stem}_{key[:16]}"
     suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
     root = cache / "ext"
     final = root / module
     so = final / f"{module}{suffix}"
+    if so in _LOADED:
+        return _LOADED[so]
     built = False
     if not so.exists():
         root.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=".build-", dir=root))
         try:
-            (tmp / g.c.name).write_bytes(c_text)
-            (tmp / g.h.name).write_bytes(h_text)
+            (tmp / c_name).write_bytes(c_text)
+            (tmp / h_name).write_bytes(h_text)
             (tmp / f"{module}.c").write_text(_glue(r, mod, module))
             _compile(tmp, f"{module}.c", so.name, argv, flags)
         except BaseException:
@@ -224,7 +227,7 @@ def _extension(r: Robot, g: genmod.Generated, mod, cache: Path, cc, cflags):
         raise BuildError(f"the built extension {printable(so)} does not import: {printable(e)}") from None
     _bind(ext, mod)
     ext.BUILD = types.SimpleNamespace(path=so, key=key, built=built, compiler=argv, flags=flags)
-    _LOADED[key] = ext
+    _LOADED[so] = ext
     return ext
 
 
@@ -283,19 +286,41 @@ def _warn_once(text: str) -> None:
         warnings.warn(text, RuntimeWarning, stacklevel=3)
 
 
-def load(robot, *, generated=None, cache=None, cc=None, cflags=None):
-    """A robot's solvers as a compiled extension module (see :func:`derive.load`)."""
-    from .pipeline import robot as load_robot
-    r = robot if isinstance(robot, Robot) else load_robot(robot)
+def load(r: Robot, *, generate, generated=None, cache=None, cc=None, cflags=None):
+    """What :func:`derive.load` returns for the robot ``r``; ``generate`` is
+    :func:`derive.generate` (passed in: this module does not import the pipeline)."""
     root = cache_dir(cache)
-    g = _sources(r, generated, root)
-    mod = genmod.import_module(g.py)
+    src = _sources(r, generated, root, generate)
+    mod = import_module(src / f"{r.c_name}.py")
     try:
-        return _extension(r, g, mod, root, cc, cflags)
+        return _extension(r, src, mod, root, cc, cflags)
     except (BuildError, OSError) as e:
         _warn_once(f"derive.load({printable(r.name, 80)}): {printable(e, 400)}; using the NumPy module "
-                   f"{printable(g.py)} instead")
+                   f"{printable(src / r.c_name)}.py instead")
         return mod
 
 
-__all__ = ["load", "cache_dir", "BuildError", "CACHE_ENV", "CFLAGS"]
+_MODS = {}
+
+
+def import_module(py_path):
+    """Import a generated NumPy module from its file (no bytecode written); once per path."""
+    py_path = Path(py_path).resolve()
+    if py_path in _MODS:
+        return _MODS[py_path]
+    modname = f"_derive_generated_{len(_MODS)}_{py_path.stem}"
+    spec = importlib.util.spec_from_file_location(modname, py_path)
+    if spec is None or spec.loader is None:
+        raise ImportError(f"cannot import {py_path}")
+    mod = importlib.util.module_from_spec(spec)
+    old = sys.dont_write_bytecode
+    sys.dont_write_bytecode = True
+    try:
+        spec.loader.exec_module(mod)
+    finally:
+        sys.dont_write_bytecode = old
+    _MODS[py_path] = mod
+    return mod
+
+
+__all__ = ["load", "import_module", "cache_dir", "BuildError", "CACHE_ENV", "CFLAGS"]

@@ -8,13 +8,12 @@ emitted code.
 from __future__ import annotations
 
 import atexit
-import importlib.util
 import shutil
-import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from .binding import import_module  # noqa: F401  (imported from here by the commands and tests)
 from .pipeline import GeneratedFiles, generate as _generate, robot as _load
 
 
@@ -73,26 +72,3 @@ def cached(robot, generated_dir=None, progress=None) -> Generated:
     if key not in _CACHE:
         _CACHE[key] = existing(r, generated_dir) if generated_dir else generate(r, tmpdir(), progress)
     return _CACHE[key]
-
-
-_MODS = {}
-
-
-def import_module(py_path):
-    """Import a generated NumPy module from its file (no bytecode written)."""
-    py_path = Path(py_path).resolve()
-    if py_path in _MODS:
-        return _MODS[py_path]
-    modname = f"_derive_generated_{len(_MODS)}_{py_path.stem}"
-    spec = importlib.util.spec_from_file_location(modname, py_path)
-    if spec is None or spec.loader is None:
-        raise ImportError(f"cannot import {py_path}")
-    mod = importlib.util.module_from_spec(spec)
-    old = sys.dont_write_bytecode
-    sys.dont_write_bytecode = True
-    try:
-        spec.loader.exec_module(mod)
-    finally:
-        sys.dont_write_bytecode = old
-    _MODS[py_path] = mod
-    return mod

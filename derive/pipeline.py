@@ -470,5 +470,6 @@ def load(robot: RobotLike, *, generated: Union[str, Path] = None, cache: Union[s
         RobotError: bad robot input.  FileNotFoundError: ``generated`` does not
             hold the robot's files.
     """
-    from .binding import load as _load
-    return _load(robot, generated=generated, cache=cache, cc=cc, cflags=cflags)
+    from . import binding
+    return binding.load(_robot(robot), generate=generate, generated=generated, cache=cache, cc=cc,
+                        cflags=cflags)

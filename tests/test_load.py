@@ -19,7 +19,6 @@ import pytest
 
 import derive
 import reference as ref
-from derive import binding
 from derive.genmod import import_module
 
 GENERATED = ref.REPO / "generated"
@@ -138,15 +137,6 @@ def test_fk_equals_numpy_module(built, name):
         m.fk(Q, "nope")
 
 
-def test_strict_flags_compile(tmp_path):
-    """The glue and the C compile without a warning under -Wall -Wextra -Werror."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        m = derive.load("franka_panda", generated=GENERATED, cache=tmp_path,
-                        cflags=["-std=c99", "-O1", "-Wall", "-Wextra", "-Werror"])
-    assert m.BUILD.built and m.BUILD.flags[-1] == "-Werror"
-
-
 _CHILD = ("import sys, warnings; warnings.simplefilter('error', RuntimeWarning); import derive; "
           "m = derive.load('franka_panda', generated=sys.argv[1], cache=sys.argv[2]); "
           "print(m.BUILD.built, m.BUILD.path)")
@@ -158,6 +148,7 @@ def _child(gen, cache):
 
 
 def test_two_processes_build_at_once_then_reuse(tmp_path):
+    """Both succeed with one result in the cache (no temporary directory left); a later load reuses it."""
     cache = tmp_path / "cache"
     procs = [_child(GENERATED, cache) for _ in range(2)]
     outs = [p.communicate(timeout=300) for p in procs]
@@ -166,11 +157,12 @@ def test_two_processes_build_at_once_then_reuse(tmp_path):
     paths = {out.split()[1] for out, _ in outs}
     assert len(paths) == 1
     assert sorted(p.name for p in (cache / "ext").iterdir()) == [next(iter(paths)).split("/")[-2]]  # no leftovers
-    out, err = _child(GENERATED, cache).communicate(timeout=300)
-    assert out.split() == ["False", next(iter(paths))], err
+    m = derive.load("franka_panda", generated=GENERATED, cache=cache)  # a third load: no build
+    assert not m.BUILD.built and str(m.BUILD.path) == next(iter(paths))
 
 
 def test_rebuilt_when_source_or_flags_change(tmp_path):
+    """A second load in the process returns the module; a changed .c or other flags build again."""
     gen = tmp_path / "gen"
     shutil.copytree(GENERATED / "franka_panda", gen / "franka_panda")
     a = derive.load("franka_panda", generated=gen, cache=tmp_path / "cache")
@@ -180,7 +172,11 @@ def test_rebuilt_when_source_or_flags_change(tmp_path):
     c.write_text(c.read_text() + "/* changed */\n")
     b = derive.load("franka_panda", generated=gen, cache=tmp_path / "cache")
     assert b.BUILD.built and b.BUILD.path != a.BUILD.path
-    d = derive.load("franka_panda", generated=gen, cache=tmp_path / "cache", cflags=["-O1"])
+    # other flags: built again (these: the glue and the C compile without a warning)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        d = derive.load("franka_panda", generated=gen, cache=tmp_path / "cache",
+                        cflags=["-std=c99", "-O1", "-Wall", "-Wextra", "-Werror"])
     assert d.BUILD.built and d.BUILD.path not in (a.BUILD.path, b.BUILD.path)
     np.testing.assert_array_equal(d.fk(np.zeros(7)), a.fk(np.zeros(7)))
 
