@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from numpy_speed import REPO, fmt_t, per_call, per_item, write_block  # noqa: E402
+from numpy_speed import REPO, fmt_t, per_call, per_item, run_rounds, write_block  # noqa: E402
 
 sys.path.insert(0, str(REPO))
 import derive  # noqa: E402
@@ -117,12 +117,7 @@ def main(argv=None):
                 lambda t=t: per_item(lambda x: m.ik(x, threads=t), P, len(P), 0.5))
             tests[f"EAIK IK_batched(T, {t}), 10^5 poses, per pose"] = (
                 lambda t=t: per_item(lambda x: rb.IK_batched(x, t), G, len(G), 0.5))
-        res = {k: [] for k in tests}
-        for r in range(args.rounds):
-            for k, f in tests.items():
-                res[k].append(f())
-            print(f"round {r + 1}/{args.rounds} done", file=sys.stderr)
-    med = {k: statistics.median(v) for k, v in res.items()}
+        res, med = run_rounds(tests, args.rounds)
 
     def ratio(a, b):
         return statistics.median(x / y for x, y in zip(res[a], res[b]))

@@ -88,6 +88,17 @@ def peak_beyond_output(f, arg):
     return peak - sum(np.asarray(a).nbytes for a in outs)
 
 
+def run_rounds(tests, rounds):
+    """Every test once per round, round after round: ({name: [seconds per round]},
+    {name: median})."""
+    res = {k: [] for k in tests}
+    for r in range(rounds):
+        for k, f in tests.items():
+            res[k].append(f())
+        print(f"round {r + 1}/{rounds} done", file=sys.stderr)
+    return res, {k: statistics.median(v) for k, v in res.items()}
+
+
 def fmt_t(s):
     return f"{s * 1e6:.1f} µs" if s >= 1e-6 else f"{s * 1e9:.0f} ns"
 
@@ -156,12 +167,7 @@ def main(argv=None):
             lambda form=form: per_item(lambda q: m.fk(q, form), Q5, len(Q5), 0.3))
     if opw is not None:
         tests["py-opw batch_forward, batch 10^5, per pose"] = lambda: per_item(opw.batch_forward, Q5, len(Q5), 0.3)
-    res = {k: [] for k in tests}
-    for r in range(args.rounds):
-        for k, f in tests.items():
-            res[k].append(f())
-        print(f"round {r + 1}/{args.rounds} done", file=sys.stderr)
-    med = {k: statistics.median(v) for k, v in res.items()}
+    res, med = run_rounds(tests, args.rounds)
     mem_ik = peak_beyond_output(m.ik, P6)
     mem_fk = peak_beyond_output(m.fk, Q6)
     lines = [f"| {k} | {fmt_t(v)} | {fmt_t(min(res[k]))} – {fmt_t(max(res[k]))} |" for k, v in med.items()]

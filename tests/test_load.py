@@ -196,17 +196,20 @@ def test_no_compiler_falls_back_to_numpy_once(tmp_path, monkeypatch):
     assert not list((tmp_path / "ext").iterdir())  # the failed build left nothing
 
 
-def test_hostile_name_is_escaped(tmp_path):
+def test_hostile_name_is_escaped(tmp_path, monkeypatch):
     """A robot name with quotes, a path and C/Python syntax becomes a plain identifier in the
-    module and symbol names; generated into the cache and built from there."""
+    module and symbol names; generated into the cache ($DERIVE_CACHE) and built from there."""
+    monkeypatch.setenv("DERIVE_CACHE", str(tmp_path))
     name = 'x"); abort(); /* ../évil\n'
     arm = derive.robot_from_axes(name, axes=[(0, 0, 1), (0, 1, 0)], points=[(0, 0, 0.1), (0, 0, 0.3)],
                                  home_position=(0.2, 0, 0.3))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        m = derive.load(arm, cache=tmp_path)
+        m = derive.load(arm)
     assert m.__name__.isidentifier() and m.__name__.startswith("_derive_x_")
     assert m.BUILD.path.resolve().is_relative_to((tmp_path / "ext").resolve())
+    src = list((tmp_path / "src").iterdir())
+    assert len(src) == 1 and src[0].name.startswith(arm.c_name + "-") and arm.c_name.isidentifier()
     q = np.array([[0.3, -0.4], [1.0, 2.0]])
     np.testing.assert_allclose(m.fk(q), m.NUMPY.fk(q), atol=1e-12)
     assert np.allclose(m.fk(np.zeros(2))[:3], (0.2, 0, 0.3))
