@@ -132,7 +132,7 @@ def main(argv=None):
         ratios.append((f"batch 10^5, {t} thread{'s' if t > 1 else ''}: derive.load / EAIK IK_batched",
                        ratio(f"derive.load ik(P, threads={t}), 10^5 poses, per pose",
                              f"EAIK IK_batched(T, {t}), 10^5 poses, per pose")))
-    import eaik
+    from importlib.metadata import version
     load1 = " ".join(f"{x:.2f}" for x in os.getloadavg())
     cmd = "python benchmarks/load_speed.py" + (f" {args.robot}" if args.robot != "staubli_tx60" else "") \
         + (f" --rounds {args.rounds}" if args.rounds != 5 else "") \
@@ -143,7 +143,7 @@ def main(argv=None):
             f"- date: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC",
             f"- command: `{cmd}`",
             f"- machine: `{' '.join(platform.uname())}`, {os.cpu_count()} logical CPUs, "
-            f"Python {platform.python_version()}, NumPy {np.__version__}, EAIK {getattr(eaik, '__version__', '?')}; "
+            f"Python {platform.python_version()}, NumPy {np.__version__}, EAIK {version('eaik')}; "
             f"load average at the start {load0}, at the end {load1}",
             f"- extension: `{' '.join(m.BUILD.compiler)} {' '.join(m.BUILD.flags)}`, built in {t_build:.1f} s "
             "(first load, empty cache)",

@@ -117,8 +117,9 @@ def test_ik_options_and_inputs_equal_numpy_module(built):
         with pytest.raises(ValueError) as e2:
             m.ik(*bad)
         assert str(e1.value) == str(e2.value)
-    with pytest.raises(ValueError, match="threads"):
-        m.ik(P, threads=0)
+    for bad in (0, 65, 2 ** 70, True, 1.5):
+        with pytest.raises(ValueError, match="threads"):
+            m.ik(P, threads=bad)
 
 
 @pytest.mark.parametrize("name", ["staubli_tx60", "franka_panda"])
