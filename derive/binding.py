@@ -190,7 +190,7 @@ def _compile(src_dir: Path, glue_name: str, so_name: str, argv, flags) -> None:
 def _extension(r: Robot, src: Path, mod, cache: Path, cc, cflags):
     c_name, h_name = f"{r.c_name}.c", f"{r.c_name}.h"
     c_text, h_text = (src / c_name).read_bytes(), (src / h_name).read_bytes()
-    if b"_N_PARAMETERS" in h_text:
+    if f"#define {r.c_name.upper()}_N_PARAMETERS ".encode() in h_text:
         raise BuildError("the generated C takes symbolic parameters (p[]); load needs numeric code")
     argv, ident = _compiler(cc)
     flags = tuple(CFLAGS if cflags is None else (shlex.split(cflags) if isinstance(cflags, str) else cflags))
