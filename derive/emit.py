@@ -9,7 +9,7 @@ import jinja2
 import sympy as sp
 
 from .version import __version__
-from .opcount import count_program
+from .opcount import count_body, count_per_solution, count_program
 from .printers.c import CPrinter
 from .printers.numpy import NumpyPrinter
 from .printers.pyscalar import MathPrinter
@@ -117,6 +117,30 @@ def _ik_pack_cmp(n_slots):
     return 1 + n_slots
 
 
+#: the name of the per-solution function (near-ideal IK's polish) in the
+#: generated files: ``_polish`` / ``_polish_1`` in NumPy, ``<name>_polish`` in C
+PER_SOLUTION = "polish"
+
+
+def _ops(program: Program, callee: str, extra_cmp: int = 0) -> str:
+    """The ``ops:`` text of a function: its body's counts (plus ``extra_cmp``
+    comparisons the template adds) and, for a program with a per-solution
+    program, what the calls add per solution and in all (a remark without
+    nested parentheses, so that the leading counts stay the body's)."""
+    body = count_body(program)
+    body.cmp += extra_cmp
+    per = program.per_solution
+    if per is None:
+        return body.line()
+    one = count_body(per)
+    total = body + count_per_solution(program)
+    n = sum(len(o.exprs) for o in program.outputs if o.name == "fl")
+    flat = lambda c: (f"mul={c.mul} add={c.add} neg={c.neg} div={c.div} sqrt={c.sqrt} "  # noqa: E731
+                      f"trig={c.trig} cmp={c.cmp}")
+    return (f"{body.line()} (the closed form of the ideal arm; then {callee} once per solution, "
+            f"up to {n} x {flat(one)}; in all up to {flat(total)})")
+
+
 def _numpy_function(program: Program, batch_from: str, extra_args=()):
     pr = NumpyPrinter()
     unpack = []
@@ -130,12 +154,30 @@ def _numpy_function(program: Program, batch_from: str, extra_args=()):
         for e in o.exprs:
             stores.append(f"out[..., {k}] = {pr.expr(e)}")
             k += 1
-    counts = count_program(program)
+    post = []
+    if program.per_solution is not None:
+        # every slot at once: the pose broadcast against the (..., slots, joints) angles
+        (q0, q1), (f0, f1), n, nj = _slots(program)
+        post = [f"pol = _{PER_SOLUTION}(pose[..., None, :], out[..., {q0}:{q1}].reshape(out.shape[:-1] + ({n}, {nj})))",
+                f"out[..., {q0}:{q1}] = pol[..., 0:{nj}].reshape(out.shape[:-1] + ({q1 - q0},))",
+                f"out[..., {f0}:{f1}] = pol[..., {nj}]"]
     return dict(name=program.name, args=", ".join([arr for arr, _ in program.inputs if arr != "p"]
                                                   + list(extra_args)),
-                doc=program.doc, unpack=unpack, body=body, stores=stores,
+                doc=program.doc, unpack=unpack, body=body, stores=stores, post=post,
                 n_out=sum(len(o.exprs) for o in program.outputs),
-                batch_shape=f"{batch_from}.shape[:-1]", ops=counts.line())
+                batch_shape=f"{batch_from}.shape[:-1]", ops=_ops(program, f"_{PER_SOLUTION}"))
+
+
+def _slots(program: Program):
+    """((q start, end), (flags start, end), solution slots, joints) in the
+    flat output of an IK program; with the valid indicators and the rejected
+    flag after them (``ok``, ``bad``)."""
+    offs, k = {}, 0
+    for o in program.outputs:
+        offs[o.name] = (k, k + len(o.exprs))
+        k += len(o.exprs)
+    n = offs["fl"][1] - offs["fl"][0]
+    return offs["qs"], offs["fl"], n, (offs["qs"][1] - offs["qs"][0]) // n
 
 
 def _scalar_function(program: Program, extra_args=()):
@@ -145,8 +187,22 @@ def _scalar_function(program: Program, extra_args=()):
     args = [s.name for arr, syms in program.inputs if arr != "p" for s in syms] + list(extra_args)
     body = pr.lines(program)
     values = [pr.expr(e) for o in program.outputs for e in o.exprs]
+    post = []
+    if program.per_solution is not None:
+        (q0, _), (f0, _), n, nj = _slots(program)
+        offs = {o.name: sum(len(p.exprs) for p in program.outputs[:i]) for i, o in enumerate(program.outputs)}
+        pose = ", ".join(s.name for s in program.inputs[0][1])
+        slots = ", ".join(f"(slice({q0 + i * nj}, {q0 + (i + 1) * nj}), {f0 + i}, {offs['ok'] + i})"
+                          for i in range(n))
+        post = [f"if out[{offs['bad']}] == 0.0:",
+                f"    for qs, f, ok in ({slots}):",
+                "        if out[ok] == 1.0:",
+                f"            r = _{PER_SOLUTION}_1({pose}, *out[qs])",
+                f"            out[qs] = r[:{nj}]",
+                f"            out[f] = r[{nj}]"]
     return dict(name=program.name, args=", ".join(args), doc=program.doc, body=body,
-                returns=values, ops=count_program(program).line())
+                returns=values, post=post, head="out = " if post else "return ",
+                ops=_ops(program, f"_{PER_SOLUTION}_1", extra_cmp=2 if post else 0))  # the two tests in post
 
 
 def _c_body(program: Program):
@@ -166,11 +222,23 @@ def _c_function(program: Program, robot, symbolic_params):
 
 
 def _c_ik_function(program: Program, robot):
-    body, counts = _c_body(program)
-    counts.cmp += _ik_pack_cmp(len(program.outputs[1].exprs))
+    body, _ = _c_body(program)
+    polish = f"{robot.c_name}_{PER_SOLUTION}" if program.per_solution is not None else None
+    ops = _ops(program, polish, extra_cmp=_ik_pack_cmp(len(program.outputs[1].exprs)))
     local = ", ".join(f"{o.name}[{len(o.exprs)}]" for o in program.outputs)
     return dict(name=program.name, c_name=f"{robot.c_name}_{program.name}", body=body,
-                ops=counts.line(), locals=local)
+                ops=ops, locals=local, polish=polish)
+
+
+def _c_per_solution(ik_programs, robot):
+    """The C per-solution function (near-ideal IK's polish), or None: one for
+    every formulation (the polish depends on the true arm only)."""
+    pers = [p.per_solution for p in ik_programs.values() if p.per_solution is not None]
+    if not pers:
+        return None
+    body, counts = _c_body(pers[0])
+    return dict(c_name=f"{robot.c_name}_{PER_SOLUTION}", body=body, ops=counts.line(),
+                n_in=len(pers[0].inputs[1][1]), n_out=len(pers[0].outputs[0].exprs))
 
 
 def _c_double(x: float) -> str:
@@ -233,7 +301,8 @@ def _ik_context(robot, ik_programs):
                 position_limit=repr(position_limit(robot)),
                 position_factor=POSITION_LIMIT_TEXT,
                 norm2_tol=repr(QUAT_NORM2_TOL), q_slice=sl(0), flag_slice=sl(1), ok_slice=sl(2),
-                bad_slice=sl(3), q_start=offs[0], bad_start=offs[3], functions=[_c_ik_function(p, robot) for p in ik_programs.values()])
+                bad_slice=sl(3), q_start=offs[0], bad_start=offs[3], functions=[_c_ik_function(p, robot) for p in ik_programs.values()],
+                polish=_c_per_solution(ik_programs, robot))
 
 
 def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_programs=None,
@@ -276,6 +345,9 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
         ik_ctx["nearest_call"] = "pose, p, qs, fl" if symbolic else "pose, qs, fl"
     if ik_programs:
         extra_py.append(_numpy_function(matrix_pose_program(), "m"))
+        per = next((p.per_solution for p in ik_programs.values() if p.per_solution is not None), None)
+        if per is not None:
+            extra_py.append(_numpy_function(per, "q"))
         for p in ik_programs.values():
             f = _numpy_function(p, "pose", extra_args=[q["name"] for q in params])
             f["unpack"] = [u for u in f["unpack"] if not u.split(" = ")[1].startswith("p[")]
@@ -294,6 +366,8 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
     ctx["scalar_ik"] = [_scalar_function(p, pnames) for p in (ik_programs or {}).values()]
     if ik_programs:
         ctx["scalar_ik"].append(_scalar_function(matrix_pose_program()))
+        if per is not None:
+            ctx["scalar_ik"].append(_scalar_function(per))
     files = {}
     files[f"{robot.c_name}.py"] = env.get_template("numpy/module.py.j2").render(**ctx)
     c_funcs = [_c_function(programs[f], robot, symbolic) for f in forms]

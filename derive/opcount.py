@@ -17,13 +17,36 @@ from __future__ import annotations
 from .counts import TRIG, Counts
 from .printers.base import ExprPrinter
 
-__all__ = ["TRIG", "Counts", "count_program", "count_literal"]
+__all__ = ["TRIG", "Counts", "count_program", "count_body", "count_per_solution", "count_literal"]
 
 
 def count_program(program) -> Counts:
     """Derived counts: the operators of the program as the printers emit it
-    (every printer spells the same walk; the counts do not depend on the spelling)."""
+    (every printer spells the same walk; the counts do not depend on the spelling),
+    with its per-solution program (near-ideal IK) counted once per solution slot:
+    :func:`count_body` plus :func:`count_per_solution`."""
+    return count_body(program) + count_per_solution(program)
+
+
+def count_body(program) -> Counts:
+    """The operators of the program's own body (what its ``ops:`` line leads with)."""
     return ExprPrinter().count(program)
+
+
+def count_per_solution(program) -> Counts:
+    """The per-solution program's counts times the number of solution slots
+    (the length of the ``fl`` output): the most it adds per call; zero when
+    there is none."""
+    per = getattr(program, "per_solution", None)
+    out = Counts()
+    if per is None:
+        return out
+    one = ExprPrinter().count(per)
+    for o in program.outputs:
+        if o.name == "fl":
+            for _ in o.exprs:
+                out += one
+    return out
 
 
 def count_literal(exprs) -> Counts:

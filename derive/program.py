@@ -70,6 +70,11 @@ class Program:
     statements: List[Statement]
     outputs: List[Output]
     doc: str = ""
+    #: a program run once per solution after this one (near-ideal IK: the
+    #: polish on the true geometry, derive/ik/near.py): inputs the pose and one
+    #: solution's joints, output the joints and flags that replace the slot's;
+    #: the printers emit it as its own function
+    per_solution: Optional["Program"] = None
 
     def input_symbols(self):
         return [s for _, syms in self.inputs for s in syms]

@@ -17,10 +17,14 @@ relations are read again with looser tolerances (:data:`ANGLE_TOL` rad and
 the tool frame M unchanged.  The IK of the ideal arm is derived as usual
 (closed form, every branch), then every solution is polished by
 :data:`NEWTON_STEPS` damped Newton steps on the *true* geometry (FK of the
-true arm and its 6x6 geometric Jacobian, written out straight-line into the
-same program) and flagged exact only when FK of the true arm reproduces the
-pose to POSE_TOL (rotation entries; translation / L), checked in the
-generated code.  ``--explain`` reports the idealisation.
+true arm and its 6x6 geometric Jacobian): one straight-line program,
+:func:`polish_program`, attached to the IK program as its ``per_solution``
+program, which the printers emit as one function (``<name>_polish`` in C,
+``_polish`` / ``_polish_1`` in NumPy) called once per solution.  Its flags
+replace the closed form's: exact only when FK of the true arm reproduces the
+pose to :data:`EXACT_TOL` (m and rad), singular by the Jacobian's smallest
+LDLᵀ pivot.  :func:`polish_numeric` is the same polish in NumPy, for
+``plan.solve``.  ``--explain`` reports the idealisation.
 """
 from __future__ import annotations
 
@@ -42,6 +46,13 @@ NEWTON_STEPS = 4
 #: Damping of the Newton steps (dimensionless: J is scaled by 1/L in its
 #: translation rows): (JᵀJ + λ I) Δq = Jᵀ e never divides by zero.
 DAMPING = 1e-14
+#: A polished solution is exact when FK of the true arm reproduces the pose to
+#: this: |Δp| in m and the rotation angle in rad (|ΔR|_F <= √2 EXACT_TOL).
+EXACT_TOL = 1e-9
+#: ... and singular when the smallest pivot of the last Newton step's LDLᵀ of
+#: JᵀJ + λI (J scaled by 1/L in its translation rows) is at most this
+#: (σ_min(J) about 1e-6 or less; every pivot is at least DAMPING).
+SINGULAR_PIVOT_TOL = 1e-12
 
 
 @dataclass(frozen=True)
@@ -51,13 +62,17 @@ class Idealisation:
     changes: tuple      # (text, size) per change
     angle_tol: float
     distance_tol: float  # m
+    true: Robot = None  # the arm as given (the polish runs on it)
 
     def explain(self) -> str:
         lines = [f"near-ideal arm: no family within the exact tolerances; family {self.family} within "
                  f"angle {self.angle_tol:g} rad and distance {self.distance_tol:.3g} m: solved in closed "
-                 f"form for the ideal arm below, each solution polished by {NEWTON_STEPS} Newton steps on "
-                 "the true geometry (FK and 6x6 Jacobian, generated straight-line), flagged exact only when "
-                 "FK of the true arm reproduces the pose (checked in the generated code)"]
+                 f"form for the ideal arm below, each solution polished by {NEWTON_STEPS} damped Newton "
+                 f"steps on the true geometry (FK and 6x6 Jacobian; one straight-line function, polish, "
+                 f"called once per solution; the start kept where the steps do not lower the residual), "
+                 f"flagged exact only when FK of the true arm reproduces the pose to {EXACT_TOL:g} m and "
+                 f"{EXACT_TOL:g} rad, singular when the smallest LDLᵀ pivot of JᵀJ is <= "
+                 f"{SINGULAR_PIVOT_TOL:g} (checked in the generated code)"]
         lines += [f"  idealised: {text}" for text, _ in self.changes]
         return "\n".join(lines)
 
@@ -154,12 +169,12 @@ def idealisation(robot: Robot, plan_exact):
         except RobotError:
             continue
         from ..loaders import with_dh
-        return Idealisation(family, with_dh(ideal), changes, atol, dtol), pl
+        return Idealisation(family, with_dh(ideal), changes, atol, dtol, robot), pl
     return None
 
 
 # ---------------------------------------------------------------------------
-# the polish, generated into the IK program
+# the polish: one function per solution (generated), and its NumPy twin
 
 def _rot(b, k, c, s):
     """R(k, θ) from (c, s) = (cos θ, sin θ), k exact unit: I + s K + (1 − c) K²."""
@@ -198,8 +213,9 @@ def _fk(b, k, p, MR, Mt, q):
     return Rt, pos, cols
 
 
-def _solve_spd(b, A, y):
-    """x with A x = y, A symmetric positive definite (6x6), by LDLᵀ, no pivoting."""
+def _ldl_solve(b, A, y):
+    """(x with A x = y, the pivots D) for A symmetric positive definite (6x6),
+    by LDLᵀ without pivoting (A = JᵀJ + DAMPING I: every pivot >= DAMPING)."""
     n = len(y)
     L = [[None] * n for _ in range(n)]
     D, Dinv = [None] * n, [None] * n
@@ -214,36 +230,54 @@ def _solve_spd(b, A, y):
     x = [None] * n
     for i in reversed(range(n)):
         x[i] = b.s(z[i] * Dinv[i] - sum(L[m][i] * x[m] for m in range(i + 1, n)))
-    return x
+    return x, D
 
 
 def _residual(b, Rd, pd, R, pos, Linv):
-    """(error twist scaled: [Δp / L, ω], and the largest |ΔR entry| / |Δp|/L)."""
+    """(the error twist [Δp / L, ω] with ω from the skew part of Rd Rᵀ,
+    |Δp|² in m², |Rd − R|²_F)."""
     S = _mm(b, Rd, [[R[j][i] for j in range(3)] for i in range(3)])  # Rd Rᵀ
     om = [b.s((S[2][1] - S[1][2]) / 2), b.s((S[0][2] - S[2][0]) / 2), b.s((S[1][0] - S[0][1]) / 2)]
     dp = [b.s(pd[i] - pos[i]) for i in range(3)]
-    err = sp.Max(*[sp.Abs(Rd[i][j] - R[i][j]) for i in range(3) for j in range(3)],
-                 *[sp.Abs(d) * Linv for d in dp])
-    return [b.s(d * Linv) for d in dp] + om, b.s(err)
+    dR = [b.s(Rd[i][j] - R[i][j]) for i in range(3) for j in range(3)]
+    return ([b.s(d * Linv) for d in dp] + om, b.s(sum(d * d for d in dp)), b.s(sum(d * d for d in dR)))
 
 
-def polish(prog, robot: Robot, form: str, n_joints: int = 6):
-    """``prog`` (the IK program of the ideal arm) with every solution polished
-    on ``robot``'s true geometry and its exact bit set by FK of the true arm."""
-    from ..program import Builder, Output, Program, prune
-    from .families.base import POSE_TOL
+def _true_geometry(robot: Robot):
+    """(axes, points, R_M, t_M, L) of ``robot`` as floats."""
+    from ..algebra.quaternion import to_matrix
     r = robot.numeric()
     k = [tuple(j.axis) for j in r.joints]
     p = [tuple(j.point) for j in r.joints]
-    from ..algebra.quaternion import to_matrix
     MR = [[to_matrix(r.home_orientation)[i, j] for j in range(3)] for i in range(3)]
-    Mt = list(r.home_position)
-    L = robot.length_scale()
+    return k, p, MR, list(r.home_position), robot.length_scale()
+
+
+_PROGRAMS = {}
+
+
+def polish_program(robot: Robot):
+    """The per-solution polish of ``robot`` (the true arm) as a program:
+    inputs ``pose`` (x, y, z, qw, qx, qy, qz) and ``q`` (6, a solution of the
+    ideal arm); output ``out`` (7): the polished angles in (−π, π] and the
+    flags (1 exact or 2 least squares, + 4 singular).  Straight-line:
+    :data:`NEWTON_STEPS` damped Newton steps (FK of the true arm, its 6x6
+    Jacobian with the translation rows scaled by 1/L, (JᵀJ + λI) Δq = Jᵀe by
+    LDLᵀ), then FK once more.  The start is kept when the steps did not
+    lower |Δp|²/L² + |ΔR|²_F/2 or moved a joint by more than π (a
+    least-squares pose near a singularity).  Exact when |Δp| <= EXACT_TOL m
+    and |ΔR|_F <= √2 EXACT_TOL (the rotation angle to EXACT_TOL rad);
+    singular when the smallest pivot of the last step's LDLᵀ is at most
+    SINGULAR_PIVOT_TOL (σ_min(J) ≲ 1e-6)."""
+    from ..program import Builder, Names, Output, Program, cse
+    k, p, MR, Mt, L = _true_geometry(robot)
+    key = (robot.name, tuple(k), tuple(p), tuple(map(tuple, MR)), tuple(Mt), NEWTON_STEPS)
+    if key in _PROGRAMS:
+        return _PROGRAMS[key]
     Linv = sp.Float(1 / L, 17)
-    outs = {o.name: o.exprs for o in prog.outputs}
-    qs, fl = outs["qs"], outs["fl"]
-    b = Builder(prefix="nw")
-    pose = prog.inputs[0][1]
+    pose = [sp.Symbol(n, real=True) for n in ("px", "py", "pz", "qw", "qx", "qy", "qz")]
+    q0 = [sp.Symbol(f"pq{j}", real=True) for j in range(6)]
+    b = Builder(prefix="nw", rewrite=lambda e: e)  # (CSE below; expanding costs time and ops)
     px, py, pz, qw, qx, qy, qz = pose
     n2 = b.s(qw * qw + qx * qx + qy * qy + qz * qz)
     s2 = b.s(2 / n2)
@@ -251,39 +285,116 @@ def polish(prog, robot: Robot, form: str, n_joints: int = 6):
           [b.s(s2 * (qx * qy + qw * qz)), b.s(1 - s2 * (qx * qx + qz * qz)), b.s(s2 * (qy * qz - qw * qx))],
           [b.s(s2 * (qx * qz - qw * qy)), b.s(s2 * (qy * qz + qw * qx)), b.s(1 - s2 * (qx * qx + qy * qy))]]
     pd = [px, py, pz]
-    new_q, new_fl = [], []
-    tol = sp.Float(POSE_TOL, 17)
-    two_pi = 2 * sp.pi
-    for i in range(len(fl)):
-        q = [b.s(e) for e in qs[i * n_joints:(i + 1) * n_joints]]
-        for _ in range(NEWTON_STEPS):
-            R, pos, cols = _fk(b, k, p, MR, Mt, q)
-            e, _err = _residual(b, Rd, pd, R, pos, Linv)
-            Jc = []  # columns: [ω × (pos − r)] / L, ω
-            for w, rr in cols:
-                d = [b.s(pos[m] - rr[m]) for m in range(3)]
-                lin = [b.s((w[1] * d[2] - w[2] * d[1]) * Linv), b.s((w[2] * d[0] - w[0] * d[2]) * Linv),
-                       b.s((w[0] * d[1] - w[1] * d[0]) * Linv)]
-                Jc.append(lin + list(w))
-            A = [[b.s(sum(Jc[a][m] * Jc[c][m] for m in range(6)) + (DAMPING if a == c else 0))
-                  for c in range(6)] for a in range(6)]
-            y = [b.s(sum(Jc[a][m] * e[m] for m in range(6))) for a in range(6)]
-            dq = _solve_spd(b, A, y)
-            q = [b.s(q[j] + dq[j]) for j in range(6)]
-        R, pos, _ = _fk(b, k, p, MR, Mt, q)
-        _, err = _residual(b, Rd, pd, R, pos, Linv)
-        # wrap into (−π, π]
-        q = [b.s(sp.Piecewise((qj - two_pi, qj > sp.pi), (qj + two_pi, qj <= -sp.pi), (qj, True)))
-             for qj in q]
-        new_q += q
-        sing = b.s(sp.Piecewise((sp.Integer(4), fl[i] >= 4), (sp.Integer(0), True)))
-        new_fl.append(sp.Piecewise((1 + sing, err <= tol), (2 + sing, True)))
-    outputs = [Output("qs", new_q), Output("fl", new_fl)] + [o for o in prog.outputs
-                                                             if o.name not in ("qs", "fl")]
-    out = Program(name=prog.name, inputs=prog.inputs, statements=list(prog.statements) + b.stmts,
-                  outputs=outputs, doc=prog.doc + f"; polished by {NEWTON_STEPS} Newton steps on the "
-                  "true geometry (near-ideal arm)")
-    out = prune(out)  # the last FK's error twist is not used, only its residual
-    if hasattr(prog, "steps"):
-        out.steps = list(prog.steps) + [("Newton polish on the true geometry", b.stmts)]
+    q = list(q0)
+    L2inv = Linv * Linv
+    start = None
+    for _ in range(NEWTON_STEPS):
+        R, pos, cols = _fk(b, k, p, MR, Mt, q)
+        e, dp2, dR2 = _residual(b, Rd, pd, R, pos, Linv)
+        if start is None:
+            start = (dp2, dR2)
+        Jc = []  # columns: [ω × (pos − r)] / L, ω
+        for w, rr in cols:
+            d = [b.s(pos[m] - rr[m]) for m in range(3)]
+            lin = [b.s((w[1] * d[2] - w[2] * d[1]) * Linv), b.s((w[2] * d[0] - w[0] * d[2]) * Linv),
+                   b.s((w[0] * d[1] - w[1] * d[0]) * Linv)]
+            Jc.append(lin + list(w))
+        A = [[b.s(sum(Jc[a][m] * Jc[c][m] for m in range(6)) + (DAMPING if a == c else 0))
+              for c in range(6)] for a in range(6)]
+        y = [b.s(sum(Jc[a][m] * e[m] for m in range(6))) for a in range(6)]
+        dq, D = _ldl_solve(b, A, y)
+        q = [b.s(q[j] + dq[j]) for j in range(6)]
+    R, pos, _ = _fk(b, k, p, MR, Mt, q)
+    _, dp2, dR2 = _residual(b, Rd, pd, R, pos, Linv)
+    moved = sp.Max(*[sp.Abs(b.s(q[j] - q0[j])) for j in range(6)])
+    better = b.s(sp.Piecewise((1, sp.And(sp.LessThan(dp2 * L2inv + dR2 / 2, start[0] * L2inv + start[1] / 2),
+                                         sp.LessThan(moved, sp.pi))), (0, True)))
+    keep = sp.Eq(better, 1)
+    q = [b.s(sp.Piecewise((qj, keep), (q0j, True))) for qj, q0j in zip(q, q0)]
+    dp2 = b.s(sp.Piecewise((dp2, keep), (start[0], True)))
+    dR2 = b.s(sp.Piecewise((dR2, keep), (start[1], True)))
+    tol2 = sp.Float(EXACT_TOL ** 2, 17)
+    exact = sp.Piecewise((1, sp.And(sp.LessThan(dp2, tol2), sp.LessThan(dR2, 2 * tol2))), (2, True))
+    singular = sp.Piecewise((4, sp.LessThan(sp.Min(*D), sp.Float(SINGULAR_PIVOT_TOL, 17))), (0, True))
+    two_pi = 2 * sp.pi  # |q − q0| <= π with q0 in [−π, π]: one step of 2π wraps into (−π, π]
+    q = [sp.Piecewise((qj - two_pi, qj > sp.pi), (qj + two_pi, qj <= -sp.pi), (qj, True)) for qj in q]
+    prog = Program(name="polish", inputs=[("pose", pose), ("q", q0)], statements=b.stmts,
+                   outputs=[Output("out", q + [exact + singular])],
+                   doc=f"one IK solution of the ideal arm polished by {NEWTON_STEPS} Newton steps on the "
+                       "true geometry: out = (q, flags)")
+    steps = [("Newton polish on the true geometry (per solution)", b.stmts)]
+    prog = cse(prog, Names("t"))
+    prog.steps = steps
+    _PROGRAMS[key] = prog
+    return prog
+
+
+def polish(prog, robot: Robot, form: str, n_joints: int = 6):
+    """``prog`` (the IK program of the ideal arm) with the per-solution polish
+    of ``robot``'s true geometry attached (``Program.per_solution``): the
+    printers emit it as one function that the IK calls once per valid
+    solution; its flags replace the closed form's."""
+    from dataclasses import replace as dc_replace
+    from ..program import Output, prune
+    per = polish_program(robot)
+    # the closed form's flags are replaced by the polish's: not computed
+    outputs = [Output(o.name, [sp.Integer(0)] * len(o.exprs)) if o.name == "fl" else o for o in prog.outputs]
+    out = dc_replace(prune(dc_replace(prog, outputs=outputs)), per_solution=per,
+                     doc=prog.doc + f"; each solution then polished by {NEWTON_STEPS} Newton steps on the "
+                     "true geometry (near-ideal arm)")
+    out.steps = list(getattr(prog, "steps", [])) + list(per.steps)
     return out
+
+
+def _fk_numeric(K, P, M, q):
+    R, t = np.eye(3), np.zeros(3)
+    cols = []
+    from .subproblems import rot
+    for k, p, th in zip(K, P, q):
+        cols.append((R @ k, R @ p + t))
+        E = rot(k, float(th))
+        R = R @ E
+        t = cols[-1][1] - R @ p
+    return R @ M[:3, :3], R @ M[:3, 3] + t, cols
+
+
+def _residual_numeric(Rd, pd, R, pos, L):
+    S = Rd @ R.T
+    om = 0.5 * np.array([S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]])
+    dp = pd - pos
+    return np.r_[dp / L, om], float(dp @ dp), float(np.sum((Rd - R) ** 2))
+
+
+def polish_numeric(robot: Robot, q, T):
+    """The NumPy twin of :func:`polish_program` (same steps, damping, selection
+    and tests) for one solution ``q`` of the ideal arm and the 4x4 target
+    ``T``: (q in (−π, π], exact, singular)."""
+    K, P, M = robot.numeric_values()
+    L = robot.length_scale()
+    Rd, pd = np.asarray(T[:3, :3], float), np.asarray(T[:3, 3], float)
+    q0 = np.asarray(q, dtype=float)
+    q = q0.copy()
+    start = None
+    for _ in range(NEWTON_STEPS):
+        R, pos, cols = _fk_numeric(K, P, M, q)
+        e, dp2, dR2 = _residual_numeric(Rd, pd, R, pos, L)
+        if start is None:
+            start = (dp2, dR2)
+        J = np.array([np.r_[np.cross(w, pos - r) / L, w] for w, r in cols]).T
+        A = J.T @ J + DAMPING * np.eye(6)
+        D = np.empty(6)
+        Lm = np.eye(6)
+        for j in range(6):  # LDLᵀ, as generated (its pivots are the singularity measure)
+            D[j] = A[j, j] - np.sum(Lm[j, :j] ** 2 * D[:j])
+            for i in range(j + 1, 6):
+                Lm[i, j] = (A[i, j] - np.sum(Lm[i, :j] * Lm[j, :j] * D[:j])) / D[j]
+        z = np.linalg.solve(Lm, J.T @ e)
+        q = q + np.linalg.solve(Lm.T, z / D)
+    R, pos, _ = _fk_numeric(K, P, M, q)
+    _, dp2, dR2 = _residual_numeric(Rd, pd, R, pos, L)
+    if not (dp2 / L ** 2 + dR2 / 2 <= start[0] / L ** 2 + start[1] / 2
+            and np.max(np.abs(q - q0)) <= math.pi):
+        q, (dp2, dR2) = q0, start
+    q = np.where(q > math.pi, q - 2 * math.pi, np.where(q <= -math.pi, q + 2 * math.pi, q))
+    exact = dp2 <= EXACT_TOL ** 2 and dR2 <= 2 * EXACT_TOL ** 2
+    return q, bool(exact), bool(D.min() <= SINGULAR_PIVOT_TOL)

@@ -372,10 +372,14 @@ def solve(plan: Plan, T) -> list:
     ``T = exp(ξ1 q1) … exp(ξ6 q6) M``): a list of ``(q, flag)`` with ``q`` a
     float array of 6 angles in [-π, π] and ``flag`` one of "exact",
     "singular", "least_squares" (module doc), in branch order (θ3 or θ1
-    branch, then shoulder, then wrist), duplicates removed.  Up to 8."""
+    branch, then shoulder, then wrist), duplicates removed.  Up to 8.  A
+    near-ideal plan (``plan.idealisation``) polishes each solution of the
+    ideal arm on the true geometry, as the generated code does."""
     T = np.asarray(T, dtype=float)
     if T.shape != (4, 4) or not np.all(np.isfinite(T)):
         raise ValueError("solve: T must be a finite 4x4 matrix")
+    if plan.idealisation is not None:
+        return _solve_polished(plan, T)
     if plan.reversed:
         # the reversed chain's solutions for T⁻¹, read backwards; re-checked on the arm
         Ti = np.eye(4)
@@ -396,6 +400,23 @@ def solve(plan: Plan, T) -> list:
             flag = EXACT
         else:  # a continuum, a double root, a clamp at the workspace boundary,
             flag = SINGULAR  # or a configuration within SINGULAR_TOL of one
+        if not any(_angle_dist(q, q2) <= DUPLICATE_TOL for q2, _ in sols):
+            sols.append((q, flag))
+    return sols
+
+
+def _solve_polished(plan: Plan, T) -> list:
+    """A near-ideal arm (``plan.idealisation``): the ideal arm's solutions,
+    each polished on the true geometry as the generated code does
+    (near.polish_numeric) and flagged by it: exact when FK of the true arm
+    reproduces T to near.EXACT_TOL (m and rad), singular by the Jacobian's
+    smallest LDLᵀ pivot, least squares otherwise; duplicates removed."""
+    from .near import polish_numeric
+    true = plan.idealisation.true
+    sols = []
+    for q, _ in solve(replace(plan, idealisation=None), T):
+        q, exact, singular = polish_numeric(true, q, T)
+        flag = LEAST_SQUARES if not exact else SINGULAR if singular else EXACT
         if not any(_angle_dist(q, q2) <= DUPLICATE_TOL for q2, _ in sols):
             sols.append((q, flag))
     return sols
