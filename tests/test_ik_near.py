@@ -1,36 +1,48 @@
 """Near-ideal arms (derive/ik/near.py): calibrated geometry solved in closed
 form for the nearest ideal arm, each solution polished by Newton steps on the
-true geometry in the generated code, the exact flag set by FK of the true arm.
+true geometry in one generated function per solution (<name>_polish in C,
+_polish / _polish_1 in NumPy), the exact flag set by FK of the true arm.
 
 Arms written here: the shipped UR5 with axis 3 tilted by 0.006 rad and axis 6
 moved by 0.4 mm (so axes 2, 3 are not parallel and 5, 6 do not meet; the
 tilt is beyond the default 1e-3 rad, so ``--near-angle-tol 0.01``), and the
 shipped TX60 with axis 6 moved by 0.4 mm (no spherical wrist within 1e-9).
 Truth is the independent reference FK (tests/reference.py) of the robot file
-as written.
+as written; the ideal arms' op counts are those of the shipped robots in
+generated/.
 """
 from __future__ import annotations
 
 import contextlib
 import io
 import math
+import re
 
 import numpy as np
 import pytest
 
 import cbuild
 import reference as ref
+import test_fk
 from derive.commands.cli import main
 from derive.genmod import import_module
 from derive.loaders import SHIPPED_DIR
 
-N = 300
-#: the generated code flags a solution exact when FK of the true arm
-#: reproduces the pose to 1e-9 (rotation entries, translation / L)
-EXACT_DEF_TOL = 1e-9
-#: fraction of random joint vectors whose q must come back (the Newton steps
-#: are a fixed number: near singular configurations some do not converge)
-MIN_FOUND = 0.9
+#: random joint vectors per arm for the round trip (NumPy, vectorised)
+N = 10_000
+#: the generated code flags a polished solution exact when FK of the true arm
+#: reproduces the pose to 1e-10 m and 1e-10 rad (derive/ik/near.py EXACT_TOL)
+EXACT_DEF_TOL = 1e-10
+#: fraction of random joint vectors whose q must come back.  Not all: where a
+#: subproblem of the ideal arm has no real root (the pose is 1-2 mm beyond the
+#: ideal arm's shoulder offset cylinder or reach, the true arm reaches it),
+#: its two branches start the polish at one point and converge to one of the
+#: true arm's two solutions; near the wrist singularity the ideal solution can
+#: be too far for the fixed number of Newton steps.  Measured on these N:
+#: ur5_cal 0.974, tx60_cal 0.982 (derive/ik/near.py NEWTON_STEPS = 6).
+MIN_FOUND = {"ur5_cal": 0.97, "tx60_cal": 0.978}
+#: the ideal arm of each calibrated one (its closed form is the shipped robot's family)
+IDEAL = {"ur5_cal": "ur5", "tx60_cal": "staubli_tx60"}
 
 
 def ur5_calibrated() -> str:
@@ -65,21 +77,49 @@ def _run(args):
 
 @pytest.fixture(scope="module")
 def generated(tmp_path_factory):
+    """{name: (robot file, output dir, module, reference robot, explain text)}:
+    every IK formulation (one polish function serves them all)."""
     d = tmp_path_factory.mktemp("near")
     out = {}
     for name, (text, extra) in ARMS.items():
         f = d / f"{name}.yaml"
         f.write_text(text())
-        table = _run([str(f), "--out", str(d), "--forms", "poe", "-q", *extra])
+        _run([str(f), "--out", str(d), "-q", *extra])
         explain = _run([str(f), "--explain", "-q", *extra])
-        out[name] = (f, d / name, table, explain)
+        out[name] = (f, d / name, import_module(d / name / f"{name}.py"), ref.load_robot(f), explain)
+    return out
+
+
+def _pose_errors(r, q, T):
+    """(|Δp| in m, rotation angle in rad) of the reference FK at q against T."""
+    Tq = r.fk_matrix(np.nan_to_num(q))
+    dp = np.linalg.norm(Tq[..., :3, 3] - T[..., :3, 3], axis=-1)
+    fro = np.linalg.norm(Tq[..., :3, :3] - T[..., :3, :3], axis=(-1, -2))
+    return dp, 2 * np.arcsin(np.minimum(fro / (2 * math.sqrt(2)), 1.0))
+
+
+def _dist(a, b):
+    return np.abs((a - b + math.pi) % (2 * math.pi) - math.pi).max(-1)
+
+
+@pytest.fixture(scope="module")
+def roundtrip(generated):
+    """{name: (Q, T, poses, solutions)}: FK of N random joint vectors by the
+    reference, solved by the generated NumPy IK in one call."""
+    out = {}
+    for name, (_, _, mod, r, _) in generated.items():
+        Q = np.random.default_rng(5).uniform(-math.pi, math.pi, (N, 6))
+        T = r.fk_matrix(Q)
+        P = ref.matrix_to_pose(T)
+        out[name] = (Q, T, P, mod.ik(P))
     return out
 
 
 @pytest.mark.parametrize("name", sorted(ARMS))
 def test_explain_reports_idealisation(generated, name):
-    explain = generated[name][3]
+    explain = generated[name][4]
     assert "near-ideal arm" in explain and "idealised:" in explain
+    assert "called once per solution" in explain
     if name == "ur5_cal":
         assert "axis 3 direction made parallel to axis 2 (turned by 0.006 rad" in explain
     else:
@@ -87,40 +127,60 @@ def test_explain_reports_idealisation(generated, name):
 
 
 @pytest.mark.parametrize("name", sorted(ARMS))
-def test_fk_ik_roundtrip_true_geometry(generated, name):
-    f, d, _, _ = generated[name]
-    mod = import_module(d / f"{name}.py")
-    r = ref.load_robot(f)
-    rng = np.random.default_rng(5)
-    Q = rng.uniform(-math.pi, math.pi, (N, 6))
-    T = r.fk_matrix(Q)
-    sol = mod.ik(ref.matrix_to_pose(T))
+def test_roundtrip_true_geometry(generated, roundtrip, name):
+    """FK -> IK on the true arm: the generating q comes back (MIN_FOUND), no
+    NaN, and the exact flag is earned: every exact solution reproduces the pose
+    by the reference FK to 1e-10 m and rad, every other valid one misses it."""
+    r = generated[name][3]
+    Q, T, _, sol = roundtrip[name]
     assert not np.isnan(sol.q[sol.valid]).any()
-    d_q = np.abs((sol.q - Q[:, None, :] + math.pi) % (2 * math.pi) - math.pi).max(-1)
-    found = (np.where(sol.valid, d_q, np.inf).min(-1) < 1e-6).mean()
-    Tq = r.fk_matrix(np.nan_to_num(sol.q))
-    L = max(1e-3, max(np.linalg.norm(j.point) for j in r.joints), np.linalg.norm(r.M[:3, 3]))
-    err = np.maximum(np.abs(Tq[..., :3, :3] - T[:, None, :3, :3]).max((-1, -2)),
-                     np.abs(Tq[..., :3, 3] - T[:, None, :3, 3]).max(-1) / L)
+    found = (np.where(sol.valid, _dist(sol.q, Q[:, None, :]), np.inf).min(-1) < 1e-6).mean()
+    dp, ang = _pose_errors(r, sol.q, T[:, None])
     exact = sol.valid & sol.exact
-    assert exact.any(-1).mean() >= MIN_FOUND
-    # the flag is earned: every exact solution reproduces the pose on the true arm
-    assert np.where(exact, err, 0).max() <= EXACT_DEF_TOL
-    # and those that converged (nearly all) to far better
-    assert (err[exact] <= 1e-10).mean() >= 0.95
-    assert found >= MIN_FOUND, found
+    assert np.where(exact, dp, 0).max() <= 1e-10 and np.where(exact, ang, 0).max() <= 1e-10
+    # a valid solution that is not exact misses the pose by more than the flag's tolerance
+    ls = sol.valid & ~sol.exact
+    assert (np.maximum(dp, ang)[ls] > 0.5 * EXACT_DEF_TOL).all()
+    assert found >= MIN_FOUND[name], found
 
 
 @pytest.mark.parametrize("name", sorted(ARMS))
-def test_c_agrees_with_numpy(generated, name, tmp_path):
-    f, d, _, _ = generated[name]
-    mod = import_module(d / f"{name}.py")
-    # the polished IK is ~20000 operations of straight-line code: -O2 takes about a
-    # minute to compile it, -O0 seconds; the strict warnings are the same
+def test_formulations_agree(generated, roundtrip, name):
+    """Every IK formulation returns the same exact solutions (each closed form
+    of the ideal arm, then the same polish): per pose the same number, each
+    within 1e-8 of one of the default formulation's."""
+    mod = generated[name][2]
+    P = roundtrip[name][2][:1000]
+    want = mod.ik(P)
+    assert len(mod.IK_FORMS) >= 3
+    wq = np.where(want.exact[..., None], want.q, np.inf)
+    for form in mod.IK_FORMS:
+        got = mod.ik(P, form)
+        assert np.array_equal(got.exact.sum(-1), want.exact.sum(-1)), form
+        d = _dist(np.where(got.exact[..., None], got.q, 0)[:, :, None, :], wq[:, None, :, :])
+        assert (np.where(got.exact, np.nan_to_num(d, nan=np.inf).min(-1), 0) < 1e-8).all(), form
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_one_pose_path_agrees(generated, roundtrip, name):
+    """ik() of one pose (the Python-float path, _ik_*_1 calling _polish_1)
+    equals the same pose in a batch (the NumPy path, _polish over the slots)."""
+    mod = generated[name][2]
+    P, want = roundtrip[name][2], roundtrip[name][3]
+    for i in range(40):
+        one = mod.ik(P[i])
+        assert np.array_equal(one.valid, want.valid[i]) and np.array_equal(one.exact, want.exact[i])
+        assert np.array_equal(one.singular, want.singular[i])
+        assert np.allclose(np.nan_to_num(one.q), np.nan_to_num(want.q[i]), atol=1e-12, rtol=0)
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_c_agrees_with_numpy(generated, roundtrip, name, tmp_path):
+    _, d, mod, _, _ = generated[name]
+    # -O0: the strict warnings are the same, the compile takes seconds
     so = cbuild.compile_shared(d / f"{name}.c", tmp_path, opt="-O0")
     c = cbuild.CIKSolver(so, name, 6, mod.MAX_SOLUTIONS)
-    rng = np.random.default_rng(6)
-    P = mod.fk(rng.uniform(-3, 3, (50, 6)))
+    P = roundtrip[name][2][:200]
     want = mod.ik(P)
     for i in range(len(P)):
         n, qs, flags = c.solve(P[i])
@@ -128,3 +188,104 @@ def test_c_agrees_with_numpy(generated, name, tmp_path):
         assert n == v.sum()
         assert np.allclose(qs, want.q[i][v], atol=1e-9)
         assert np.array_equal(flags & 1, want.exact[i][v].astype(int))
+        assert np.array_equal((flags & 4) != 0, want.singular[i][v])
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_plan_solve_polishes(generated, roundtrip, name):
+    """plan.solve (the numeric plan, what the library and --explain use) polishes
+    like the generated code: the same exact solutions."""
+    import derive
+    from derive.ik.plan import plan, solve
+    f = generated[name][0]
+    extra = ARMS[name][1]
+    robot = derive.robot(str(f), near_angle_tol=float(extra[1]) if extra else None)
+    pl = plan(robot)
+    assert pl.idealisation is not None
+    _, T, _, sol = roundtrip[name]
+    for i in range(30):
+        got = [q for q, flag in solve(pl, T[i]) if flag != "least_squares"]
+        want = sol.q[i][sol.valid[i] & sol.exact[i]]
+        for q in got:
+            assert (_dist(want, q) < 1e-9).any(), i
+        for q in want:
+            assert any(_dist(q, g) < 1e-9 for g in got), i
+
+
+def _jacobian_det(r, q):
+    """det of the 6x6 space Jacobian of the reference arm at q."""
+    J = np.zeros((6, 6))
+    R, t = np.eye(3), np.zeros(3)
+    for i, j in enumerate(r.joints):
+        k, p = R @ j.axis, R @ j.point + t
+        J[:3, i], J[3:, i] = -np.cross(k, p), k
+        E = ref.rodrigues(j.axis, q[i])
+        t = p - R @ E @ j.point
+        R = R @ E
+    return np.linalg.det(J)
+
+
+#: fraction of the true arm's singular configurations (by joint: 5 wrist,
+#: 3 elbow) whose pose gets a solution flagged singular (exact) or least
+#: squares.  Measured on these 20: ur5_cal 0.95 / 0.95, tx60_cal 0.75 / 1.0;
+#: the misses: at the wrist the ideal arm's θ4, θ6 are too far off for the
+#: polish (the singular solution is missed, the others are exact and regular),
+#: at the elbow one exact solution 3e-5 rad from the fold is not flagged.
+MIN_SINGULAR_FLAGGED = {4: 0.7, 2: 0.9}
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_singular_poses(generated, name):
+    """Wrist (θ5 = 0) and elbow (θ3 = 0) poses of the ideal arm, and the true
+    arm's own singular configurations next to them (det J = 0, found by
+    bisection in θ5 or θ3 within 0.05 rad): never NaN, a solution every time;
+    at the true arm's singularities mostly a solution flagged singular (exact)
+    or least squares (MIN_SINGULAR_FLAGGED)."""
+    from scipy.optimize import brentq
+    mod, r = generated[name][2], generated[name][3]
+    Q = np.random.default_rng(3).uniform(-math.pi, math.pi, (20, 6))
+    for j in (4, 2):
+        Qs = Q.copy()
+        Qs[:, j] = 0.0
+        sing = []
+        for q in Q:
+            f = lambda x: _jacobian_det(r, np.r_[q[:j], x, q[j + 1:]])  # noqa: E731
+            if f(-0.05) * f(0.05) < 0:
+                sing.append(np.r_[q[:j], brentq(f, -0.05, 0.05, xtol=1e-15), q[j + 1:]])
+        assert len(sing) >= 10
+        for Qx, at_singularity in ((Qs, False), (np.array(sing), True)):
+            sol = mod.ik(ref.matrix_to_pose(r.fk_matrix(Qx)))
+            assert not np.isnan(sol.q[sol.valid]).any()
+            assert sol.valid.any(-1).all()
+            if at_singularity:
+                flagged = (sol.valid & ((sol.exact & sol.singular) | sol.least_squares)).any(-1)
+                assert flagged.mean() >= MIN_SINGULAR_FLAGGED[j], (j, np.where(~flagged))
+
+
+def _remark_total(comment):
+    m = re.search(r"in all up to ([^)]*)\)", comment)
+    return {k: int(v) for k, v in re.findall(r"(\w+)=(\d+)", m.group(1))}
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_ops_lines(generated, name):
+    """The C and NumPy ops: lines match their bodies (the polish has its own);
+    the IK's line adds up to 8 polish calls to its closed form and says so; the
+    closed form is within 10 % of the ideal arm's (the shipped robot's)."""
+    _, d, _, _, _ = generated[name]
+    funcs = {f.name: f for f in cbuild.c_functions((d / f"{name}.c").read_text())}
+    problems, msg = test_fk._ops_report(f"{name}.c", list(funcs.values()))
+    assert not problems, msg
+    problems, msg = test_fk._ops_report(f"{name}.py", test_fk.python_functions((d / f"{name}.py").read_text()))
+    assert not problems, msg
+    pol = funcs[f"{name}_polish"].counted
+    ideal = {f.name: f for f in cbuild.c_functions(
+        (ref.REPO / "generated" / IDEAL[name] / f"{IDEAL[name]}.c").read_text())}
+    for form in ("poe", "quaternion", "dualquat"):
+        ik = funcs[f"{name}_ik_{form}"]
+        total = _remark_total(ik.comment)
+        for k in ("mul", "add", "div", "sqrt", "trig"):
+            assert total[k] == ik.counted[k] + 8 * pol[k], (form, k)
+        base = ideal[f"{IDEAL[name]}_ik_{form}"].counted
+        assert ik.counted["mul"] <= 1.1 * base["mul"], (form, ik.counted["mul"], base["mul"])
+        assert ik.counted["add"] <= 1.1 * base["add"], (form, ik.counted["add"], base["add"])

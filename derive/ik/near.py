@@ -11,8 +11,9 @@ relations are read again with looser tolerances (:data:`ANGLE_TOL` rad and
 
 - parallel axes: the later axes take the first one's direction (sign kept),
   each turning about its own point;
-- intersecting axes (a spherical wrist, axes 1, 2, axes 5, 6): each line is
-  moved parallel to itself through the point nearest to all of them;
+- intersecting axes (a spherical wrist, axes 1, 2, axes 5, 6): the later
+  lines are moved parallel to themselves through the point of the first line
+  nearest the second (the first line stays, and the second where it meets it);
 
 the tool frame M unchanged.  The IK of the ideal arm is derived as usual
 (closed form, every branch), then every solution is polished by
@@ -23,7 +24,7 @@ program, which the printers emit as one function (``<name>_polish`` in C,
 ``_polish`` / ``_polish_1`` in NumPy) called once per solution.  Its flags
 replace the closed form's: exact only when FK of the true arm reproduces the
 pose to :data:`EXACT_TOL` (m and rad), singular by the Jacobian's smallest
-LDLᵀ pivot.  :func:`polish_numeric` is the same polish in NumPy, for
+singular value (:data:`SINGULAR_TOL`).  :func:`polish_numeric` is the same polish in NumPy, for
 ``plan.solve``.  ``--explain`` reports the idealisation.
 """
 from __future__ import annotations
@@ -35,24 +36,27 @@ import numpy as np
 import sympy as sp
 
 from ..robot import Robot, RobotError, exact_number
-from .structure import closest_point
 
 #: Default looser tolerances: directions within this angle (rad) are parallel ...
 ANGLE_TOL = 1e-3
 #: ... and lines within this distance (× the arm's length scale) intersect.
 DISTANCE_TOL_REL = 1e-3
 #: Newton steps on the true geometry per solution (fixed: straight-line code).
-NEWTON_STEPS = 4
+NEWTON_STEPS = 6
 #: Damping of the Newton steps (dimensionless: J is scaled by 1/L in its
 #: translation rows): (JᵀJ + λ I) Δq = Jᵀ e never divides by zero.
 DAMPING = 1e-14
 #: A polished solution is exact when FK of the true arm reproduces the pose to
 #: this: |Δp| in m and the rotation angle in rad (|ΔR|_F <= √2 EXACT_TOL).
-EXACT_TOL = 1e-9
-#: ... and singular when the smallest pivot of the last Newton step's LDLᵀ of
-#: JᵀJ + λI (J scaled by 1/L in its translation rows) is at most this
-#: (σ_min(J) about 1e-6 or less; every pivot is at least DAMPING).
-SINGULAR_PIVOT_TOL = 1e-12
+#: Tighter than the 1e-9 of the closed forms: a solution Newton has converged
+#: on is at round-off (1e-15); one between 1e-10 and 1e-9 is still converging
+#: (linearly, next to a fold of the true arm) and is flagged least squares.
+EXACT_TOL = 1e-10
+#: ... and singular when the smallest singular value of J (the last Newton
+#: step's, translation rows scaled by 1/L), estimated by inverse iteration, is
+#: at most this: an exact solution within about 1e-5 rad of a fold of the true
+#: arm, where Newton converges linearly (the pose is reproduced to 1e-10 there).
+SINGULAR_TOL = 1e-5
 
 
 @dataclass(frozen=True)
@@ -71,8 +75,8 @@ class Idealisation:
                  f"steps on the true geometry (FK and 6x6 Jacobian; one straight-line function, polish, "
                  f"called once per solution; the start kept where the steps do not lower the residual), "
                  f"flagged exact only when FK of the true arm reproduces the pose to {EXACT_TOL:g} m and "
-                 f"{EXACT_TOL:g} rad, singular when the smallest LDLᵀ pivot of JᵀJ is <= "
-                 f"{SINGULAR_PIVOT_TOL:g} (checked in the generated code)"]
+                 f"{EXACT_TOL:g} rad, singular when σ_min of the Jacobian (translation / L, by inverse "
+                 f"iteration) is <= {SINGULAR_TOL:g} (checked in the generated code)"]
         lines += [f"  idealised: {text}" for text, _ in self.changes]
         return "\n".join(lines)
 
@@ -114,9 +118,19 @@ def _parallel(robot, first, others, axes, changes, atol):
 
 
 def _meet(idx, axes, points, changes, dtol):
-    """Lines ``idx`` (0-based) moved through their nearest common point."""
-    c, res = closest_point([np.array(axes[i]) for i in idx], [np.array(points[i]) for i in idx])
-    if c is None or res > dtol:
+    """Lines ``idx`` (0-based) moved through one common point: the point of
+    the first line nearest the second, so that the first line stays, and so
+    does the second where it meets the first (a wrist whose axes 4, 5 meet and
+    whose axis 6 is off: only axis 6 moves, and the ideal arm is the design)."""
+    k0, k1 = np.array(axes[idx[0]]), np.array(axes[idx[1]])
+    p0, p1 = np.array(points[idx[0]]), np.array(points[idx[1]])
+    n = np.cross(k0, k1)
+    if n @ n <= ANGLE_TOL ** 2:
+        return None  # (nearly) parallel: no common point to speak of
+    c = p0 + k0 * float(np.cross(p1 - p0, k1) @ n / (n @ n))
+    res = max(float(np.linalg.norm((np.eye(3) - np.outer(k, k)) @ (c - p)))
+              for k, p in ((np.array(axes[i]), np.array(points[i])) for i in idx))
+    if res > dtol:
         return None
     out = {}
     for i in idx:
@@ -213,10 +227,10 @@ def _fk(b, k, p, MR, Mt, q):
     return Rt, pos, cols
 
 
-def _ldl_solve(b, A, y):
-    """(x with A x = y, the pivots D) for A symmetric positive definite (6x6),
-    by LDLᵀ without pivoting (A = JᵀJ + DAMPING I: every pivot >= DAMPING)."""
-    n = len(y)
+def _ldl(b, A):
+    """(L, 1/D) of A = L D Lᵀ, A symmetric positive definite (6x6), without
+    pivoting (A = JᵀJ + DAMPING I: every pivot >= DAMPING)."""
+    n = len(A)
     L = [[None] * n for _ in range(n)]
     D, Dinv = [None] * n, [None] * n
     for j in range(n):
@@ -224,13 +238,19 @@ def _ldl_solve(b, A, y):
         Dinv[j] = b.s(1 / D[j])
         for i in range(j + 1, n):
             L[i][j] = b.s((A[i][j] - sum(L[i][m] * L[j][m] * D[m] for m in range(j))) * Dinv[j])
+    return L, Dinv
+
+
+def _ldl_solve(b, L, Dinv, y):
+    """x with L D Lᵀ x = y."""
+    n = len(y)
     z = []
     for i in range(n):
         z.append(b.s(y[i] - sum(L[i][m] * z[m] for m in range(i))))
     x = [None] * n
     for i in reversed(range(n)):
         x[i] = b.s(z[i] * Dinv[i] - sum(L[m][i] * x[m] for m in range(i + 1, n)))
-    return x, D
+    return x
 
 
 def _residual(b, Rd, pd, R, pos, Linv):
@@ -267,8 +287,8 @@ def polish_program(robot: Robot):
     lower |Δp|²/L² + |ΔR|²_F/2 or moved a joint by more than π (a
     least-squares pose near a singularity).  Exact when |Δp| <= EXACT_TOL m
     and |ΔR|_F <= √2 EXACT_TOL (the rotation angle to EXACT_TOL rad);
-    singular when the smallest pivot of the last step's LDLᵀ is at most
-    SINGULAR_PIVOT_TOL (σ_min(J) ≲ 1e-6)."""
+    singular when σ_min(J) of the last step, by two steps of inverse
+    iteration on its LDLᵀ, is at most SINGULAR_TOL."""
     from ..program import Builder, Names, Output, Program, cse
     k, p, MR, Mt, L = _true_geometry(robot)
     key = (robot.name, tuple(k), tuple(p), tuple(map(tuple, MR)), tuple(Mt), NEWTON_STEPS)
@@ -302,8 +322,14 @@ def polish_program(robot: Robot):
         A = [[b.s(sum(Jc[a][m] * Jc[c][m] for m in range(6)) + (DAMPING if a == c else 0))
               for c in range(6)] for a in range(6)]
         y = [b.s(sum(Jc[a][m] * e[m] for m in range(6))) for a in range(6)]
-        dq, D = _ldl_solve(b, A, y)
+        Lf, Dinv = _ldl(b, A)
+        dq = _ldl_solve(b, Lf, Dinv, y)
         q = [b.s(q[j] + dq[j]) for j in range(6)]
+    # the smallest eigenvalue of the last A = JᵀJ + λI by two steps of inverse
+    # iteration from (1, …, 1): |x1| / |x2| >= σ_min(J)² + λ
+    x1 = _ldl_solve(b, Lf, Dinv, [sp.Integer(1)] * 6)
+    x2 = _ldl_solve(b, Lf, Dinv, x1)
+    n1, n2 = b.s(sum(x * x for x in x1)), b.s(sum(x * x for x in x2))
     R, pos, _ = _fk(b, k, p, MR, Mt, q)
     _, dp2, dR2 = _residual(b, Rd, pd, R, pos, Linv)
     moved = sp.Max(*[sp.Abs(b.s(q[j] - q0[j])) for j in range(6)])
@@ -315,7 +341,8 @@ def polish_program(robot: Robot):
     dR2 = b.s(sp.Piecewise((dR2, keep), (start[1], True)))
     tol2 = sp.Float(EXACT_TOL ** 2, 17)
     exact = sp.Piecewise((1, sp.And(sp.LessThan(dp2, tol2), sp.LessThan(dR2, 2 * tol2))), (2, True))
-    singular = sp.Piecewise((4, sp.LessThan(sp.Min(*D), sp.Float(SINGULAR_PIVOT_TOL, 17))), (0, True))
+    lam = sp.Float((SINGULAR_TOL ** 2 + DAMPING) ** 2, 17)
+    singular = sp.Piecewise((4, sp.LessThan(n1, lam * n2)), (0, True))  # |x1|/|x2| <= σ² + λ
     two_pi = 2 * sp.pi  # |q − q0| <= π with q0 in [−π, π]: one step of 2π wraps into (−π, π]
     q = [sp.Piecewise((qj - two_pi, qj > sp.pi), (qj + two_pi, qj <= -sp.pi), (qj, True)) for qj in q]
     prog = Program(name="polish", inputs=[("pose", pose), ("q", q0)], statements=b.stmts,
@@ -384,12 +411,14 @@ def polish_numeric(robot: Robot, q, T):
         A = J.T @ J + DAMPING * np.eye(6)
         D = np.empty(6)
         Lm = np.eye(6)
-        for j in range(6):  # LDLᵀ, as generated (its pivots are the singularity measure)
+        for j in range(6):  # LDLᵀ without pivoting, as generated
             D[j] = A[j, j] - np.sum(Lm[j, :j] ** 2 * D[:j])
             for i in range(j + 1, 6):
                 Lm[i, j] = (A[i, j] - np.sum(Lm[i, :j] * Lm[j, :j] * D[:j])) / D[j]
-        z = np.linalg.solve(Lm, J.T @ e)
-        q = q + np.linalg.solve(Lm.T, z / D)
+        solve = lambda y: np.linalg.solve(Lm.T, np.linalg.solve(Lm, y) / D)  # noqa: E731
+        q = q + solve(J.T @ e)
+    x1 = solve(np.ones(6))
+    x2 = solve(x1)
     R, pos, _ = _fk_numeric(K, P, M, q)
     _, dp2, dR2 = _residual_numeric(Rd, pd, R, pos, L)
     if not (dp2 / L ** 2 + dR2 / 2 <= start[0] / L ** 2 + start[1] / 2
@@ -397,4 +426,4 @@ def polish_numeric(robot: Robot, q, T):
         q, (dp2, dR2) = q0, start
     q = np.where(q > math.pi, q - 2 * math.pi, np.where(q <= -math.pi, q + 2 * math.pi, q))
     exact = dp2 <= EXACT_TOL ** 2 and dR2 <= 2 * EXACT_TOL ** 2
-    return q, bool(exact), bool(D.min() <= SINGULAR_PIVOT_TOL)
+    return q, bool(exact), bool(x1 @ x1 <= (SINGULAR_TOL ** 2 + DAMPING) ** 2 * (x2 @ x2))

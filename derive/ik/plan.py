@@ -410,7 +410,7 @@ def _solve_polished(plan: Plan, T) -> list:
     each polished on the true geometry as the generated code does
     (near.polish_numeric) and flagged by it: exact when FK of the true arm
     reproduces T to near.EXACT_TOL (m and rad), singular by the Jacobian's
-    smallest LDLᵀ pivot, least squares otherwise; duplicates removed."""
+    smallest singular value (near.SINGULAR_TOL), least squares otherwise; duplicates removed."""
     from .near import polish_numeric
     true = plan.idealisation.true
     sols = []
