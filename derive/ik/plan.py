@@ -61,7 +61,7 @@ import numpy as np
 
 from ..robot import RobotError
 from . import subproblems as spm
-from .families import first_three_parallel, spherical, three_parallel
+from .families import first_three_parallel, general_6r, spherical, three_parallel
 from .families.base import (  # re-exported: the names other modules and tests import from here
     DIRECT_FAMILIES, DUPLICATE_TOL, FAMILIES, FAMILY_FIRST_THREE_PARALLEL, FAMILY_INTERSECTING, FAMILY_PARALLEL,
     FAMILY_THREE_PARALLEL, PARALLEL_56_FAMILIES, POSE_TOL, REVERSED_FAMILIES, REVERSED_PREFIX, REVERSED_SHAPES,
@@ -74,7 +74,9 @@ from .subproblems import EXACT, LEAST_SQUARES, SINGULAR, rot
 
 #: the family registry: each direct family's module (planner, reasons, candidates, singularity, flags)
 _FAMILY_MODULES = {FAMILY_INTERSECTING: spherical, FAMILY_PARALLEL: spherical,
-                   FAMILY_THREE_PARALLEL: three_parallel, FAMILY_FIRST_THREE_PARALLEL: first_three_parallel}
+                   FAMILY_THREE_PARALLEL: three_parallel, FAMILY_FIRST_THREE_PARALLEL: first_three_parallel,
+                   general_6r.FAMILY_GENERAL: general_6r}
+FAMILY_GENERAL = general_6r.FAMILY_GENERAL
 
 
 @dataclass(frozen=True, eq=False)
@@ -97,6 +99,8 @@ class Plan:
     #: {family: None if it applies, else why not} over FAMILIES (None: the
     #: direct families only, from the structure)
     reasons: dict = None
+    #: for a general_6r plan: its elimination (families/general_6r.py)
+    general: object = None
 
     @property
     def reversed(self) -> bool:
@@ -124,6 +128,8 @@ class Plan:
         return self.explain()
 
     def explain(self) -> str:
+        if self.family == FAMILY_GENERAL:
+            return general_6r.explain(self)
         if self.reversed:
             return self._explain_reversed()
         return "\n".join(self._explain_head() + ["other families:"] + self._explain_others()
@@ -252,6 +258,24 @@ def plan(robot, family: str = None) -> Plan:
         return replace(pl, idealisation=idl)
 
 
+def plan_general(robot, progress=None) -> Plan:
+    """The general_6r plan of any 6R ``robot`` (families/general_6r.py): the
+    Raghavan–Roth elimination derived for this arm (seconds, with ``progress``
+    lines), solved by an eigenproblem at run time."""
+    src = robot.origin or robot.name
+    st = analyse(robot)
+    steps, el = general_6r.plan_steps(st, src, progress)
+    return replace(_make(robot, st, src, FAMILY_GENERAL, steps, st.points[5]), general=el)
+
+
+def plan_or_general(robot, progress=None) -> Plan:
+    """:func:`plan` if a closed-form family applies, else :func:`plan_general`."""
+    try:
+        return plan(robot)
+    except RobotError:
+        return plan_general(robot, progress)
+
+
 def plan_exact(robot, family: str = None) -> Plan:
     """The IK plan of a 6R ``robot``; ``family`` forces one of :data:`FAMILIES`
     (default: a spherical-wrist family if the arm has a spherical wrist — the
@@ -266,6 +290,8 @@ def plan_exact(robot, family: str = None) -> Plan:
     for i, rv in enumerate(st.revolute, 1):
         if not rv:
             raise RobotError(src, f"joint {i}", "prismatic: IK plans cover 6R arms only")
+    if family == FAMILY_GENERAL:
+        return plan_general(robot)
     if family is not None and family not in FAMILIES:
         raise ValueError(f"unknown IK family {family!r} (expected one of {', '.join(FAMILIES)})")
     if family in REVERSED_FAMILIES:
