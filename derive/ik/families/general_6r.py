@@ -65,7 +65,7 @@ MAX_SOLUTIONS = 16
 CANCEL_TOL = 1e-9
 #: eigenvalues with |Im x| <= REAL_TOL (1 + |x|) are taken as real
 REAL_TOL = 1e-5
-#: at most this many Newton steps on the true FK per candidate (fewer once a step is below 1e-15 rad)
+#: at most this many Newton steps on the true FK per candidate (fewer once a step is below 1e-13 rad)
 NEWTON_STEPS = 8
 #: the monomials X of (c, s) pairs, in this order, for X12 and X45: (sin, cos) exponents of the
 #: first and second joint
@@ -345,7 +345,12 @@ def eigen_candidates(P, Q8):
             best = (cond, delta, rev, lead, mid, tail)
     _, delta, rev, lead, mid, tail = best
     n = 12
-    Li = np.linalg.solve(lead, np.hstack([tail, mid]))
+    try:  # a leading matrix singular to round-off (a degenerate elimination): no candidates
+        Li = np.linalg.solve(lead, np.hstack([tail, mid]))
+    except np.linalg.LinAlgError:
+        return []
+    if not np.all(np.isfinite(Li)):
+        return []
     comp = np.zeros((2 * n, 2 * n))
     comp[:n, n:] = np.eye(n)
     comp[n:, :n] = -Li[:, :n]
@@ -462,15 +467,13 @@ def _polish(plan, q, T, steps=NEWTON_STEPS):
         er = 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
         # the frame g = T M⁻¹: rotation R, translation t; velocity of the point at the origin
         ep = tt - t
-        J = np.zeros((6, 6))
-        for i, (w, pt) in enumerate(zip(ws, ps)):
-            J[:3, i] = w
-            J[3:, i] = np.cross(w, t - pt)
+        W = np.array(ws)
+        J = np.vstack([W.T, np.cross(W, t - np.array(ps)).T])
         dq, *_ = np.linalg.lstsq(J, np.concatenate([er, ep]), rcond=None)
         if not np.all(np.isfinite(dq)):
             break
         q = q + dq
-        if np.max(np.abs(dq)) <= 1e-15:
+        if np.max(np.abs(dq)) <= 1e-13:
             break
     return np.array([wrap(x) for x in q])
 
@@ -504,9 +507,8 @@ def singularity(plan, q) -> tuple:
     """(arm, arm): ``|det J| / L³`` of the 6 × 6 space Jacobian, twice (no separate wrist measure)."""
     K, P, _ = plan.arrays
     R, t, ws, ps = _jacobian(K, P, q)
-    J = np.zeros((6, 6))
-    for i, (w, pt) in enumerate(zip(ws, ps)):
-        J[:3, i], J[3:, i] = w, -np.cross(w, pt)
+    W = np.array(ws)
+    J = np.vstack([W.T, -np.cross(W, np.array(ps)).T])
     d = abs(float(np.linalg.det(J))) / plan.length_scale ** 3
     return d, d
 
