@@ -4,10 +4,11 @@ Kinova's published D-H parameters (60° wrist) — checked against the
 independent numeric reference tests/ik6r_reference.py (many-start
 Levenberg–Marquardt on tests/reference.py's FK) and the reference FK.
 
-Each arm's elimination is derived once per module (about 15 s each here);
+Each arm's elimination is derived once per module (about 1–15 s each here);
 sample sizes are small (the issue's 10⁴ joint vectors per arm are not run).
-The Jaco-like arm is not solved yet (its elimination degenerates, see
-test_jaco_like_flags_are_honest); only its flags are checked.
+The Jaco-like arm's 12 × 12 lift is singular for every variable; it is solved
+by the projected Macaulay lift (families/general_6r.py, LIFTS).  UR5 with the
+general method forced is compared with its closed form.
 """
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ import yaml
 import ik6r_reference as r6
 import reference as ref
 import test_ik as tk
-from derive.ik.plan import FAMILY_GENERAL, plan, plan_or_general, solve
+from derive.ik.plan import FAMILY_GENERAL, forward, plan, plan_exact, plan_or_general, solve
 from derive.loaders import load
 from derive.robot import RobotError
 
@@ -84,11 +85,10 @@ def _valid(sols):
     return [q for q, f in sols if f != "least_squares"]
 
 
-def test_roundtrip_and_exact_by_reference_fk(arm):
-    pl, r, _ = arm
-    rng = np.random.default_rng(11)
+def _check_roundtrip(pl, r, n, seed):
+    """Generating q recovered on n random poses; no NaN; every exact solution confirmed by the reference FK."""
     missing = []
-    for q in rng.uniform(-math.pi, math.pi, (N_ROUNDTRIP, 6)):
+    for q in np.random.default_rng(seed).uniform(-math.pi, math.pi, (n, 6)):
         T = r.fk_matrix(q)
         sols = solve(pl, T)
         assert all(np.all(np.isfinite(x)) for x, _ in sols)
@@ -97,16 +97,14 @@ def test_roundtrip_and_exact_by_reference_fk(arm):
         for x, f in sols:
             if f == "exact":
                 F = r.fk_matrix(x)
-                assert np.max(np.abs(F[:3, :3] - T[:3, :3])) <= 1e-10
-                assert np.max(np.abs(F[:3, 3] - T[:3, 3])) <= 1e-10
-    assert not missing, f"generating q not recovered for {len(missing)}/{N_ROUNDTRIP}: {missing[:3]}"
+                assert max(np.max(np.abs(F[:3, :3] - T[:3, :3])), np.max(np.abs(F[:3, 3] - T[:3, 3]))) <= 1e-10
+    assert not missing, f"generating q not recovered for {len(missing)}/{n}: {missing[:3]}"
 
 
-def test_solution_set_equals_reference(arm):
-    pl, r, (K, P, M) = arm
-    rng = np.random.default_rng(5)
+def _check_sets(pl, r, K, P, M, n, seed):
+    """The valid solutions equal the reference's on n random poses (each reference set holds the generating q)."""
     counts = []
-    for i, q in enumerate(rng.uniform(-math.pi, math.pi, (N_COUNT, 6))):
+    for i, q in enumerate(np.random.default_rng(seed).uniform(-math.pi, math.pi, (n, 6))):
         T = r.fk_matrix(q)
         got = _valid(solve(pl, T))
         want = r6.solve_all(K, P, M, T, seed=i)
@@ -116,22 +114,35 @@ def test_solution_set_equals_reference(arm):
         for x in got:
             assert r6.contains(want, x), f"solution {x} not found by the reference"
         counts.append(len(got))
-    assert max(counts) <= 16
+    return counts
 
 
-def test_jaco_like_flags_are_honest(jaco):
-    """The Jaco-like arm (axes 2 ∥ 3) makes the elimination degenerate (Q's θ1, θ2
-    block has rank 7; the pencil is singular for every pose): most generating
-    q are not found yet, but no solution is NaN and every exact one is confirmed
-    by the reference FK."""
+def test_roundtrip_and_exact_by_reference_fk(arm):
+    pl, r, _ = arm
+    assert pl.general.lift == "x"  # a random arm: the 12 × 12 lift is regular
+    _check_roundtrip(pl, r, N_ROUNDTRIP, 11)
+
+
+def test_solution_set_equals_reference(arm):
+    pl, r, (K, P, M) = arm
+    assert max(_check_sets(pl, r, K, P, M, N_COUNT, 5)) <= 16
+
+
+def test_jaco_like_uses_the_macaulay_lift(jaco):
+    """Axes 2 ∥ 3 and a = 0 on joints 1, 3, 4, 5, 6: the 12 × 12 lift is singular for every
+    variable (normal rank 10), so the generation-time choice is the projected 24 × 16 lift."""
+    el = jaco[0].general
+    assert el.lift == "macaulay" and min(el.deficits) > 0
+
+
+def test_jaco_like_roundtrip(jaco):
     pl, r, _ = jaco
-    for q in np.random.default_rng(2).uniform(-math.pi, math.pi, (10, 6)):
-        T = r.fk_matrix(q)
-        for x, f in solve(pl, T):
-            assert np.all(np.isfinite(x))
-            if f != "least_squares":
-                F = r.fk_matrix(x)
-                assert max(np.max(np.abs(F[:3, :3] - T[:3, :3])), np.max(np.abs(F[:3, 3] - T[:3, 3]))) <= 1e-10
+    _check_roundtrip(pl, r, N_ROUNDTRIP, 2)
+
+
+def test_jaco_like_solution_set_equals_reference(jaco):
+    pl, r, (K, P, M) = jaco
+    assert max(_check_sets(pl, r, K, P, M, N_COUNT, 9)) <= 16
 
 
 def test_unreachable_pose_is_never_exact(arm):
@@ -140,3 +151,21 @@ def test_unreachable_pose_is_never_exact(arm):
     T[:3, 3] += 10.0  # far out of reach
     sols = solve(pl, T)
     assert all(f == "least_squares" and np.all(np.isfinite(x)) for x, f in sols)
+
+
+@pytest.fixture(scope="module")
+def ur5_both():
+    robot = load("ur5")
+    return plan(robot), plan_exact(robot, family=FAMILY_GENERAL)
+
+
+def test_forced_general_on_ur5_equals_closed_form(ur5_both):
+    """--method general on a closed-form arm: the same valid solution sets as the closed form."""
+    closed, general = ur5_both
+    assert general.family == FAMILY_GENERAL
+    for q in np.random.default_rng(4).uniform(-math.pi, math.pi, (N_COUNT, 6)):
+        T = forward(closed, q)
+        want, got = _valid(solve(closed, T)), _valid(solve(general, T))
+        assert r6.contains(want, q) and r6.contains(got, q)
+        assert len(got) == len(want)
+        assert all(r6.contains(got, x) for x in want)

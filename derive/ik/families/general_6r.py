@@ -56,7 +56,7 @@ import sympy as sp
 from ...robot import RobotError
 from ..structure import Structure
 from ..subproblems import EXACT, rot, wrap
-from .base import SINGULAR_TOL, Step, _t
+from .base import POSE_TOL, SINGULAR_TOL, Step, _t
 
 FAMILY_GENERAL = "general_6r"
 MAX_SOLUTIONS = 16
@@ -107,6 +107,12 @@ class Elimination:
     variable: int = 3
     #: median condition number of the leading matrix per variable (3, 4, 5) on sample poses
     conditions: tuple = ()
+    #: the lift (LIFTS) chosen with the variable: "x" (12 × 12) or "macaulay" (24 × 16, projected)
+    lift: str = "x"
+    #: the 16 × 24 projection of the "macaulay" lift (None for "x")
+    W: np.ndarray = None
+    #: normal-rank deficit of the "x" lift per variable (3, 4, 5) on the sample poses (largest)
+    deficits: tuple = ()
 
 
 def _rodrigues(k, c, s):
@@ -317,34 +323,84 @@ def arrange(P, var: int):
     return out
 
 
-def _pencil(P, Q8):
-    """The four candidate (lead, mid, tail, δ, reversed) of the 12 × 12 quadratic and the null space."""
+def _lift(S9):
+    """The 6 × 9 equations on x4^a x5^b (a, b <= 2) and the same times x4, as 12 × 12 on a <= 3."""
+    M = np.zeros((12, 12))
+    for a in range(3):
+        for b in range(3):
+            M[:6, 3 * a + b] = S9[:, 3 * a + b]
+            M[6:, 3 * (a + 1) + b] = S9[:, 3 * a + b]
+    return M
+
+
+def _macaulay(S9):
+    """The 6 × 9 equations on x_a^i x_b^j (i, j <= 2) times 1, x_a, x_b, x_a x_b: 24 × 16 on i, j <= 3."""
+    M = np.zeros((24, 16))
+    for r, (di, dj) in enumerate(((0, 0), (1, 0), (0, 1), (1, 1))):
+        for a in range(3):
+            for b in range(3):
+                M[6 * r:6 * r + 6, 4 * (a + di) + b + dj] = S9[:, 3 * a + b]
+    return M
+
+
+#: the lifts of the 6 equations N P X45 = 0 to a square (or, projected, square) quadratic M(x) z = 0:
+#: "x": times (1, x_a), 12 × 12 on x_a^i x_b^j (i <= 3, j <= 2); "macaulay": times (1, x_a, x_b, x_a x_b),
+#: 24 × 16 on i, j <= 3, projected by the fixed 16 × 24 matrix Elimination.projection (for arms whose
+#: 12 × 12 lift is singular for every x, as the Jaco-like arm with θ4 as the variable: rank 10)
+LIFTS = {"x": (_lift, 12, (4, 3)), "macaulay": (_macaulay, 16, (4, 4))}
+
+
+def projection(seed: int = 0) -> np.ndarray:
+    """The 16 × 24 projection of the Macaulay lift (orthonormal rows, a fixed seed)."""
+    return np.linalg.qr(np.random.default_rng(seed).normal(size=(24, 16)))[0].T
+
+
+def _pencil(P, Q8, lift="x", W=None):
+    """The four candidate (lead, mid, tail, δ, reversed, unprojected) of the quadratic
+    M(x) z = 0 (LIFTS) after the null space of Q8."""
     U, _, _ = np.linalg.svd(Q8)
     N = U[:, 8:].T
     A, B, C = (N @ P[:, :, j] @ _H for j in range(3))
+    fn = LIFTS[lift][0]
     for delta in (0.0, 0.5 * math.pi):
         cd, sd = math.cos(delta), math.sin(delta)
         Bd, Cd = B * cd + C * sd, C * cd - B * sd
-        M2, M1, M0 = _lift(A - Bd), _lift(2 * Cd), _lift(A + Bd)
-        yield M2, M1, M0, delta, False
-        yield M0, M1, M2, delta, True
+        big = (fn(A - Bd), fn(2 * Cd), fn(A + Bd))
+        M2, M1, M0 = big if W is None else tuple(W @ m for m in big)
+        yield M2, M1, M0, delta, False, big
+        yield M0, M1, M2, delta, True, big[::-1]
 
 
-def lead_condition(P, Q8) -> float:
+def lead_condition(P, Q8, lift="x", W=None) -> float:
     """The smallest condition number of the four leading matrices."""
-    return min(np.linalg.cond(lead) for lead, *_ in _pencil(P, Q8))
+    return min(np.linalg.cond(lead) for lead, *_ in _pencil(P, Q8, lift, W))
 
 
-def eigen_candidates(P, Q8):
-    """[(θv, θa, θb, imag)] from the 24 × 24 eigenproblem (module doc, step 3),
+def normal_rank_deficit(P, Q8, lift="x", x=0.6180339887) -> int:
+    """Columns minus the rank (relative 1e-10) of the unprojected lift at one value x of the
+    variable: 0 for a pencil whose determinant is not identically zero (in exact terms, at
+    almost every x)."""
+    *_, big = next(iter(_pencil(P, Q8, lift)))
+    Mx = big[0] * x * x + big[1] * x + big[2]
+    s = np.linalg.svd(Mx, compute_uv=False)
+    return int(Mx.shape[1] - np.sum(s > 1e-10 * s[0]))
+
+
+#: a real eigenvalue of the projected Macaulay pencil is kept where the 24 × 16 lift loses
+#: column rank: smallest singular value <= RANK_TOL × largest (the projection adds eigenvalues)
+RANK_TOL = 1e-6
+
+
+def eigen_candidates(P, Q8, lift="x", W=None):
+    """[(θv, θa, θb, imag)] from the companion eigenproblem (module doc, step 3),
     P arranged (:func:`arrange`) with the eigenvalue joint v last."""
     best = None
-    for lead, mid, tail, delta, rev in _pencil(P, Q8):
+    for lead, mid, tail, delta, rev, big in _pencil(P, Q8, lift, W):
         cond = np.linalg.cond(lead)
         if best is None or cond < best[0]:
-            best = (cond, delta, rev, lead, mid, tail)
-    _, delta, rev, lead, mid, tail = best
-    n = 12
+            best = (cond, delta, rev, lead, mid, tail, big)
+    _, delta, rev, lead, mid, tail, big = best
+    _, n, shape = LIFTS[lift]
     try:  # a leading matrix singular to round-off (a degenerate elimination): no candidates
         Li = np.linalg.solve(lead, np.hstack([tail, mid]))
     except np.linalg.LinAlgError:
@@ -360,25 +416,20 @@ def eigen_candidates(P, Q8):
     for x, vec in zip(vals, vecs.T):
         if abs(x.imag) > REAL_TOL * (1 + abs(x)):
             continue
+        if W is not None:  # an eigenvalue of the projection only: the lift keeps full column rank
+            xr = x.real
+            s = np.linalg.svd(big[0] * xr * xr + big[1] * xr + big[2], compute_uv=False)
+            if s[-1] > RANK_TOL * s[0]:
+                continue
         z = vec[:n] if abs(x) <= 1 else vec[n:]  # [z; x z]: the better scaled half
         z = z * np.conj(z[np.argmax(np.abs(z))])
-        z = (z / np.max(np.abs(z))).real.reshape(4, 3)
+        z = (z / np.max(np.abs(z))).real.reshape(shape)
         th = 2 * math.atan2(x.real, 1.0) if not rev else 2 * math.atan2(1.0, x.real)
         th3 = wrap(th + delta)  # (reversed: the same monomials z, the variable 1/x)
         th4 = 2 * math.atan2(float(np.sum(z[1:, :] * z[:-1, :])), float(np.sum(z[:-1, :] ** 2)))
         th5 = 2 * math.atan2(float(np.sum(z[:, 1:] * z[:, :-1])), float(np.sum(z[:, :-1] ** 2)))
         out.append((th3, wrap(th4), wrap(th5), abs(x.imag)))
     return out
-
-
-def _lift(S9):
-    """The 6 × 9 equations on x4^a x5^b (a, b <= 2) and the same times x4, as 12 × 12 on a <= 3."""
-    M = np.zeros((12, 12))
-    for a in range(3):
-        for b in range(3):
-            M[:6, 3 * a + b] = S9[:, 3 * a + b]
-            M[6:, 3 * (a + 1) + b] = S9[:, 3 * a + b]
-    return M
 
 
 def x45(th4, th5) -> np.ndarray:
@@ -403,15 +454,21 @@ def plan_steps(st: Structure, src: str, progress=None) -> tuple:
         raise RobotError(src, "joints", why)
     el = choose_variable(derive_elimination(st.axes, st.points, st.length_scale, progress), st)
     M = np.array(st.home)
+    v = el.variable
+    a, b = (j for j in (3, 4, 5) if j != v)
+    n = LIFTS[el.lift][1]
+    lift_text = (f"a 12 × 12 quadratic M(x{v}) z = 0 (the 6 equations and x{a} times them)" if el.lift == "x" else
+                 f"a 24 × 16 quadratic (the 6 equations times 1, x{a}, x{b}, x{a} x{b}; the 12 × 12 lift is "
+                 f"singular for every x{v}) projected to 16 × 16, eigenvalues kept where the 24 × 16 lift "
+                 f"loses rank")
     steps = (
         Step("target", "setup", (), "g = T · M⁻¹;  l = R(g) k6,  w = (g p6 − p1) / L  (the line of axis 6)",
              {"M_inv": tuple(_t(r) for r in np.linalg.inv(M))}),
-        Step("theta3", "eigen", (3,),
-             "N P(θ3) X45 = 0 (N: left null space of Q(l, w)'s θ1, θ2 block), in half-angle "
-             "tangents a 12 × 12 quadratic M(x3) z = 0: 24 × 24 companion eigenproblem, real "
-             "eigenvalues", {"equations": 14.0, "pose_monomials": float(len(el.exponents))},
-             MAX_SOLUTIONS),
-        Step("theta45", "eigenvector", (4, 5), "x4, x5 from ratios of z = (x4^a x5^b)", {}, 1),
+        Step(f"theta{v}", "eigen", (v,),
+             f"N P X45 = 0 (N: left null space of Q(l, w)'s θ1, θ2 block), in half-angle tangents "
+             f"{lift_text}: {2 * n} × {2 * n} companion eigenproblem, real eigenvalues",
+             {"equations": 14.0, "pose_monomials": float(len(el.exponents))}, MAX_SOLUTIONS),
+        Step(f"theta{a}{b}", "eigenvector", (a, b), f"x{a}, x{b} from ratios of z = (x{a}^i x{b}^j)", {}, 1),
         Step("theta12", "linear", (1, 2), "Q X12 = P(θ3) X45 (least squares, 14 × 8)", {}, 1),
         Step("theta6", "SP1", (6,), "R(k6, θ6) = (R1 … R5)ᵀ R(g)", {}, 1),
         Step("polish", "newton", (1, 2, 3, 4, 5, 6),
@@ -425,22 +482,26 @@ CHOICE_SAMPLES = 12
 
 
 def choose_variable(el: Elimination, st: Structure) -> Elimination:
-    """The elimination with the eigenvalue joint (3, 4 or 5) whose leading
-    matrix has the smallest median condition number on CHOICE_SAMPLES poses
-    (a fixed seed): a generation-time change of variable (Jaco-type arms with
-    parallel axes 2, 3 make θ3's pencil singular for every pose)."""
+    """The elimination with the eigenvalue joint (3, 4 or 5) and the lift (LIFTS)
+    chosen on CHOICE_SAMPLES poses (a fixed seed), a generation-time change of
+    variable: the "x" lift of the variable with the smallest median condition
+    number of its leading matrix if some variable's "x" lift is regular on every
+    sample pose, else the projected "macaulay" lift, chosen the same way (the
+    Jaco-like arm, axes 2 ∥ 3 and five pairs of intersecting axes: the 12 × 12
+    lift has rank 10 for every x and every variable)."""
     K, Pp, M = (np.array(x) for x in (st.axes, st.points, st.home))
     rng = np.random.default_rng(0)
-    conds = {3: [], 4: [], 5: []}
+    samples = []
     for q in rng.uniform(-math.pi, math.pi, (CHOICE_SAMPLES, 6)):
         R, t, _, _ = _jacobian(K, Pp, q)
-        l = R @ K[5]
-        w = (R @ Pp[5] + t - Pp[0]) / el.scale
-        P, Q8 = matrices(el, l, w)
-        for v in conds:
-            conds[v].append(lead_condition(arrange(P, v), Q8))
-    med = {v: float(np.median(c)) for v, c in conds.items()}
-    return replace(el, variable=min(med, key=med.get), conditions=tuple(med[v] for v in (3, 4, 5)))
+        samples.append(matrices(el, R @ K[5], (R @ Pp[5] + t - Pp[0]) / el.scale))
+    deficit = {v: max(normal_rank_deficit(arrange(P, v), Q8) for P, Q8 in samples) for v in (3, 4, 5)}
+    lift, W = ("x", None) if min(deficit.values()) == 0 else ("macaulay", projection())
+    med = {v: float(np.median([lead_condition(arrange(P, v), Q8, lift, W) for P, Q8 in samples]))
+           for v in (3, 4, 5)}
+    ok = [v for v in med if lift != "x" or deficit[v] == 0]
+    return replace(el, variable=min(ok, key=med.get), conditions=tuple(med[v] for v in (3, 4, 5)),
+                   lift=lift, W=W, deficits=tuple(deficit[v] for v in (3, 4, 5)))
 
 
 def _jacobian(K, P, q):
@@ -487,7 +548,8 @@ def candidates(plan, T):
     l = Rg @ K[5]
     w = (Rg @ p6 + tg - p1) / el.scale
     P, Q8 = matrices(el, l, w)
-    for tv, ta, tb, _ in eigen_candidates(arrange(P, el.variable), Q8):
+    found = []
+    for tv, ta, tb, _ in eigen_candidates(arrange(P, el.variable), Q8, el.lift, el.W):
         th3, th4, th5 = {3: (tv, ta, tb), 4: (ta, tv, tb), 5: (ta, tb, tv)}[el.variable]
         th1, th2 = theta12(P, Q8, th3, th4, th5)
         R5 = np.eye(3)
@@ -500,7 +562,17 @@ def candidates(plan, T):
         v /= np.linalg.norm(v)
         th6 = math.atan2(float(K[5] @ np.cross(v, R6 @ v)), float(v @ R6 @ v))
         q = _polish(plan, [th1, th2, th3, th4, th5, th6], T)
-        yield q, {EXACT}
+        R, t, _, _ = _jacobian(K, Pp, q)
+        err = max(float(np.max(np.abs(R @ M[:3, :3] - T[:3, :3]))),
+                  float(np.max(np.abs(R @ M[:3, 3] + t - T[:3, 3]))) / plan.length_scale)
+        found.append((err, q))
+    # where some candidate reproduces the pose, the others (eigenvalues of a spurious factor or of the
+    # Macaulay projection that survived the rank test, polished nowhere) are dropped, not returned as
+    # least squares; an unreachable pose keeps them all (least squares)
+    reached = any(err <= POSE_TOL for err, _ in found)
+    for err, q in found:
+        if err <= POSE_TOL or not reached:
+            yield q, {EXACT}
 
 
 def singularity(plan, q) -> tuple:
@@ -528,7 +600,9 @@ def explain(plan) -> str:
              f"{len(el.exponents)}, largest cancelled coefficient {el.dropped:.2g} relative), up to "
              f"{MAX_SOLUTIONS} solutions; eigenvalue variable tan(θ{el.variable}/2) (median condition "
              f"number of the leading matrix for θ3, θ4, θ5: "
-             f"{', '.join(f'{c:.3g}' for c in el.conditions)})", st.describe(), "steps:"]
+             f"{', '.join(f'{c:.3g}' for c in el.conditions)}; lift {el.lift}, normal-rank deficit of "
+             f"the 12 × 12 lift for θ3, θ4, θ5: {', '.join(str(d) for d in el.deficits)})",
+             st.describe(), "steps:"]
     for n, s in enumerate(plan.steps, 1):
         lines.append(f"  {n}. {s.name} [{s.subproblem}] solves "
                      f"{', '.join(f'θ{j}' for j in s.joints) or '-'} (x{s.branches}): {s.equation}")
