@@ -55,7 +55,10 @@ import sympy as sp
 
 from ...robot import RobotError
 from ..structure import Structure
-from ..subproblems import EXACT, rot, wrap
+from .. import general_runtime as rt
+from ..general_runtime import LIFTS, MONOS as _MONOS, NEWTON_STEPS, arrange, lead_condition, normal_rank_deficit, \
+    projection
+from ..subproblems import EXACT
 from .base import POSE_TOL, SINGULAR_TOL, Step, _t
 
 FAMILY_GENERAL = "general_6r"
@@ -63,14 +66,9 @@ MAX_SOLUTIONS = 16
 #: relative size (to the largest coefficient of the same equation) below which a
 #: coefficient that cancels in exact arithmetic is dropped; a larger one is an error
 CANCEL_TOL = 1e-9
-#: eigenvalues with |Im x| <= REAL_TOL (1 + |x|) are taken as real
-REAL_TOL = 1e-5
-#: at most this many Newton steps on the true FK per candidate (fewer once a step is below 1e-13 rad)
-NEWTON_STEPS = 8
-#: the monomials X of (c, s) pairs, in this order, for X12 and X45: (sin, cos) exponents of the
-#: first and second joint
-_MONOS = ((1, 0, 1, 0), (1, 0, 0, 1), (0, 1, 1, 0), (0, 1, 0, 1), (1, 0, 0, 0), (0, 1, 0, 0),
-          (0, 0, 1, 0), (0, 0, 0, 1), (0, 0, 0, 0))
+#: a coefficient of Q at or below ZERO_TOL times the largest of its equation is set to 0
+#: (round-off of terms that cancel; the generated fill program then has no term for it)
+ZERO_TOL = 1e-15
 _ROW_NAMES = ("p_x", "p_y", "p_z", "l_x", "l_y", "l_z", "p·p", "p·l", "(p×l)_x", "(p×l)_y", "(p×l)_z",
               "((p·p)l−2(p·l)p)_x", "((p·p)l−2(p·l)p)_y", "((p·p)l−2(p·l)p)_z")
 
@@ -260,6 +258,8 @@ def derive_elimination(k, p, scale: float, progress=None) -> Elimination:
     if dropped > CANCEL_TOL:
         raise RobotError("general_6r", "elimination",
                          f"terms that cancel in exact arithmetic are {dropped:.3g} relative (> {CANCEL_TOL:g})")
+    for r in range(14):
+        Qm[r][np.abs(Qm[r]) <= ZERO_TOL * np.max(np.abs(Qm[r]))] = 0.0
     return Elimination(P=Pm, Q=Qm, exponents=np.array(exps, dtype=int), k=k, p=p, scale=float(scale),
                        dropped=dropped, seconds=time.perf_counter() - t0)
 
@@ -274,174 +274,25 @@ def _exponents(n, d):
 # ---------------------------------------------------------------------------
 # run time (numeric)
 
-def _half_angle_matrix() -> np.ndarray:
-    """H (9 × 9): X45_m (1 + x4²)(1 + x5²) = Σ_n H[m, n] x4^a x5^b, n = 3a + b."""
-    f = {(1, 0): (0.0, 2.0, 0.0), (0, 1): (1.0, 0.0, -1.0), (0, 0): (1.0, 0.0, 1.0)}  # s, c, 1 in x
-    H = np.zeros((9, 9))
-    for m, (sa, ca, sb, cb) in enumerate(_MONOS):
-        fa, fb = f[(sa, ca)], f[(sb, cb)]
-        for a in range(3):
-            for b in range(3):
-                H[m, 3 * a + b] = fa[a] * fb[b]
-    return H
+# ---------------------------------------------------------------------------
+# run time: general_runtime.py (shared with the generated NumPy module)
 
-
-_H = _half_angle_matrix()
+def pose_values(el: Elimination, l, w) -> np.ndarray:
+    """Qv (14 × 9): the right side's coefficients for the target line (l, w) (w in units of L)."""
+    vals = np.concatenate([l, w])
+    return el.Q @ np.prod(vals[None, :] ** el.exponents, axis=1)
 
 
 def matrices(el: Elimination, l, w):
     """(P with its constant column from the pose (14 × 9 × 3), Q8 (14 × 8)) for the target line (l, w)."""
-    vals = np.concatenate([l, w])
-    mono = np.prod(vals[None, :] ** el.exponents, axis=1)
-    Qv = el.Q @ mono
-    P = el.P.copy()
-    P[:, 8, 0] -= Qv[:, 8]
-    return P, Qv[:, :8]
+    return rt.split_pose(el.P, pose_values(el, l, w))
 
 
-def _index(i_sin_cos) -> int:
-    """0, 1, 2 for the factor 1, c, s of one joint in a _MONOS key half (s, c)."""
-    sn, cs = i_sin_cos
-    return 2 if sn else 1 if cs else 0
-
-
-#: _MONOS index m -> (i_a, i_b) (0, 1, 2 for 1, c, s of each joint)
-_PAIRS = tuple((_index(m[:2]), _index(m[2:])) for m in _MONOS)
-
-
-def arrange(P, var: int):
-    """P (14 × 9 × 3, X45 monomials × (1, c3, s3)) rearranged with joint ``var``
-    (3, 4 or 5) as the last index and the other two (in order) as the monomials."""
-    T = np.zeros((14, 3, 3, 3))
-    for m, (i4, i5) in enumerate(_PAIRS):
-        T[:, :, i4, i5] = P[:, m, :]
-    axes = {3: (1, 2, 0), 4: (0, 2, 1), 5: (0, 1, 2)}[var]
-    T = np.transpose(T, (0,) + tuple(1 + a for a in axes))
-    out = np.zeros((14, 9, 3))
-    for m, (ia, ib) in enumerate(_PAIRS):
-        out[:, m, :] = T[:, ia, ib, :]
-    return out
-
-
-def _lift(S9):
-    """The 6 × 9 equations on x4^a x5^b (a, b <= 2) and the same times x4, as 12 × 12 on a <= 3."""
-    M = np.zeros((12, 12))
-    for a in range(3):
-        for b in range(3):
-            M[:6, 3 * a + b] = S9[:, 3 * a + b]
-            M[6:, 3 * (a + 1) + b] = S9[:, 3 * a + b]
-    return M
-
-
-def _macaulay(S9):
-    """The 6 × 9 equations on x_a^i x_b^j (i, j <= 2) times 1, x_a, x_b, x_a x_b: 24 × 16 on i, j <= 3."""
-    M = np.zeros((24, 16))
-    for r, (di, dj) in enumerate(((0, 0), (1, 0), (0, 1), (1, 1))):
-        for a in range(3):
-            for b in range(3):
-                M[6 * r:6 * r + 6, 4 * (a + di) + b + dj] = S9[:, 3 * a + b]
-    return M
-
-
-#: the lifts of the 6 equations N P X45 = 0 to a square (or, projected, square) quadratic M(x) z = 0:
-#: "x": times (1, x_a), 12 × 12 on x_a^i x_b^j (i <= 3, j <= 2); "macaulay": times (1, x_a, x_b, x_a x_b),
-#: 24 × 16 on i, j <= 3, projected by the fixed 16 × 24 matrix Elimination.projection (for arms whose
-#: 12 × 12 lift is singular for every x, as the Jaco-like arm with θ4 as the variable: rank 10)
-LIFTS = {"x": (_lift, 12, (4, 3)), "macaulay": (_macaulay, 16, (4, 4))}
-
-
-def projection(seed: int = 0) -> np.ndarray:
-    """The 16 × 24 projection of the Macaulay lift (orthonormal rows, a fixed seed)."""
-    return np.linalg.qr(np.random.default_rng(seed).normal(size=(24, 16)))[0].T
-
-
-def _pencil(P, Q8, lift="x", W=None):
-    """The four candidate (lead, mid, tail, δ, reversed, unprojected) of the quadratic
-    M(x) z = 0 (LIFTS) after the null space of Q8."""
-    U, _, _ = np.linalg.svd(Q8)
-    N = U[:, 8:].T
-    A, B, C = (N @ P[:, :, j] @ _H for j in range(3))
-    fn = LIFTS[lift][0]
-    for delta in (0.0, 0.5 * math.pi):
-        cd, sd = math.cos(delta), math.sin(delta)
-        Bd, Cd = B * cd + C * sd, C * cd - B * sd
-        big = (fn(A - Bd), fn(2 * Cd), fn(A + Bd))
-        M2, M1, M0 = big if W is None else tuple(W @ m for m in big)
-        yield M2, M1, M0, delta, False, big
-        yield M0, M1, M2, delta, True, big[::-1]
-
-
-def lead_condition(P, Q8, lift="x", W=None) -> float:
-    """The smallest condition number of the four leading matrices."""
-    return min(np.linalg.cond(lead) for lead, *_ in _pencil(P, Q8, lift, W))
-
-
-def normal_rank_deficit(P, Q8, lift="x", x=0.6180339887) -> int:
-    """Columns minus the rank (relative 1e-10) of the unprojected lift at one value x of the
-    variable: 0 for a pencil whose determinant is not identically zero (in exact terms, at
-    almost every x)."""
-    *_, big = next(iter(_pencil(P, Q8, lift)))
-    Mx = big[0] * x * x + big[1] * x + big[2]
-    s = np.linalg.svd(Mx, compute_uv=False)
-    return int(Mx.shape[1] - np.sum(s > 1e-10 * s[0]))
-
-
-#: a real eigenvalue of the projected Macaulay pencil is kept where the 24 × 16 lift loses
-#: column rank: smallest singular value <= RANK_TOL × largest (the projection adds eigenvalues)
-RANK_TOL = 1e-6
-
-
-def eigen_candidates(P, Q8, lift="x", W=None):
-    """[(θv, θa, θb, imag)] from the companion eigenproblem (module doc, step 3),
-    P arranged (:func:`arrange`) with the eigenvalue joint v last."""
-    best = None
-    for lead, mid, tail, delta, rev, big in _pencil(P, Q8, lift, W):
-        cond = np.linalg.cond(lead)
-        if best is None or cond < best[0]:
-            best = (cond, delta, rev, lead, mid, tail, big)
-    _, delta, rev, lead, mid, tail, big = best
-    _, n, shape = LIFTS[lift]
-    try:  # a leading matrix singular to round-off (a degenerate elimination): no candidates
-        Li = np.linalg.solve(lead, np.hstack([tail, mid]))
-    except np.linalg.LinAlgError:
-        return []
-    if not np.all(np.isfinite(Li)):
-        return []
-    comp = np.zeros((2 * n, 2 * n))
-    comp[:n, n:] = np.eye(n)
-    comp[n:, :n] = -Li[:, :n]
-    comp[n:, n:] = -Li[:, n:]
-    vals, vecs = np.linalg.eig(comp)
-    out = []
-    for x, vec in zip(vals, vecs.T):
-        if abs(x.imag) > REAL_TOL * (1 + abs(x)):
-            continue
-        if W is not None:  # an eigenvalue of the projection only: the lift keeps full column rank
-            xr = x.real
-            s = np.linalg.svd(big[0] * xr * xr + big[1] * xr + big[2], compute_uv=False)
-            if s[-1] > RANK_TOL * s[0]:
-                continue
-        z = vec[:n] if abs(x) <= 1 else vec[n:]  # [z; x z]: the better scaled half
-        z = z * np.conj(z[np.argmax(np.abs(z))])
-        z = (z / np.max(np.abs(z))).real.reshape(shape)
-        th = 2 * math.atan2(x.real, 1.0) if not rev else 2 * math.atan2(1.0, x.real)
-        th3 = wrap(th + delta)  # (reversed: the same monomials z, the variable 1/x)
-        th4 = 2 * math.atan2(float(np.sum(z[1:, :] * z[:-1, :])), float(np.sum(z[:-1, :] ** 2)))
-        th5 = 2 * math.atan2(float(np.sum(z[:, 1:] * z[:, :-1])), float(np.sum(z[:, :-1] ** 2)))
-        out.append((th3, wrap(th4), wrap(th5), abs(x.imag)))
-    return out
-
-
-def x45(th4, th5) -> np.ndarray:
-    s4, c4, s5, c5 = math.sin(th4), math.cos(th4), math.sin(th5), math.cos(th5)
-    return np.array([s4 * s5, s4 * c5, c4 * s5, c4 * c5, s4, c4, s5, c5, 1.0])
-
-
-def theta12(P, Q8, th3, th4, th5) -> tuple:
-    """(θ1, θ2) from the least-squares X12 of ``Q8 X12 = P(θ3) X45``."""
-    Pt = P[:, :, 0] + P[:, :, 1] * math.cos(th3) + P[:, :, 2] * math.sin(th3)
-    X, *_ = np.linalg.lstsq(Q8, Pt @ x45(th4, th5), rcond=None)
-    return math.atan2(X[4], X[5]), math.atan2(X[6], X[7])
+def constants(plan) -> dict:
+    """The arm's constants of general_runtime (its module doc)."""
+    el = plan.general
+    K, Pp, M = plan.arrays
+    return dict(P0=el.P, K=K, points=Pp, M=M, scale=el.scale, variable=el.variable, lift=el.lift, W=el.W)
 
 
 # ---------------------------------------------------------------------------
@@ -493,7 +344,7 @@ def choose_variable(el: Elimination, st: Structure) -> Elimination:
     rng = np.random.default_rng(0)
     samples = []
     for q in rng.uniform(-math.pi, math.pi, (CHOICE_SAMPLES, 6)):
-        R, t, _, _ = _jacobian(K, Pp, q)
+        R, t, _, _ = rt.frames(K, Pp, q)
         samples.append(matrices(el, R @ K[5], (R @ Pp[5] + t - Pp[0]) / el.scale))
     deficit = {v: max(normal_rank_deficit(arrange(P, v), Q8) for P, Q8 in samples) for v in (3, 4, 5)}
     lift, W = ("x", None) if min(deficit.values()) == 0 else ("macaulay", projection())
@@ -504,84 +355,19 @@ def choose_variable(el: Elimination, st: Structure) -> Elimination:
                    lift=lift, W=W, deficits=tuple(deficit[v] for v in (3, 4, 5)))
 
 
-def _jacobian(K, P, q):
-    """(T, J): FK and the 6 × 6 space Jacobian (ω; velocity of the tool origin)."""
-    R, t = np.eye(3), np.zeros(3)
-    ws, ps = [], []
-    for k, pt, th in zip(K, P, q):
-        ws.append(R @ k)
-        ps.append(R @ pt + t)
-        Ri = rot(k, float(th))
-        t = t + R @ (pt - Ri @ pt)
-        R = R @ Ri
-    return R, t, ws, ps
-
-
-def _polish(plan, q, T, steps=NEWTON_STEPS):
-    K, P, M = plan.arrays
-    Rt = T[:3, :3] @ M[:3, :3].T
-    tt = T[:3, 3] - Rt @ M[:3, 3]
-    q = np.array(q, float)
-    for _ in range(steps):
-        R, t, ws, ps = _jacobian(K, P, q)
-        E = Rt @ R.T
-        er = 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
-        # the frame g = T M⁻¹: rotation R, translation t; velocity of the point at the origin
-        ep = tt - t
-        W = np.array(ws)
-        J = np.vstack([W.T, np.cross(W, t - np.array(ps)).T])
-        dq, *_ = np.linalg.lstsq(J, np.concatenate([er, ep]), rcond=None)
-        if not np.all(np.isfinite(dq)):
-            break
-        q = q + dq
-        if np.max(np.abs(dq)) <= 1e-13:
-            break
-    return np.array([wrap(x) for x in q])
-
-
 def candidates(plan, T):
-    el = plan.general
     K, Pp, M = plan.arrays
-    g = T @ np.array(plan.step("target").data["M_inv"])
-    Rg, tg = g[:3, :3], g[:3, 3]
-    p1, p6 = Pp[0], Pp[5]
-    l = Rg @ K[5]
-    w = (Rg @ p6 + tg - p1) / el.scale
-    P, Q8 = matrices(el, l, w)
-    found = []
-    for tv, ta, tb, _ in eigen_candidates(arrange(P, el.variable), Q8, el.lift, el.W):
-        th3, th4, th5 = {3: (tv, ta, tb), 4: (ta, tv, tb), 5: (ta, tb, tv)}[el.variable]
-        th1, th2 = theta12(P, Q8, th3, th4, th5)
-        R5 = np.eye(3)
-        for kk, th in zip(K[:5], (th1, th2, th3, th4, th5)):
-            R5 = R5 @ rot(kk, th)
-        R6 = R5.T @ Rg
-        v = np.cross(K[5], [1.0, 0.0, 0.0])
-        if np.linalg.norm(v) < 0.5:
-            v = np.cross(K[5], [0.0, 1.0, 0.0])
-        v /= np.linalg.norm(v)
-        th6 = math.atan2(float(K[5] @ np.cross(v, R6 @ v)), float(v @ R6 @ v))
-        q = _polish(plan, [th1, th2, th3, th4, th5, th6], T)
-        R, t, _, _ = _jacobian(K, Pp, q)
-        err = max(float(np.max(np.abs(R @ M[:3, :3] - T[:3, :3]))),
-                  float(np.max(np.abs(R @ M[:3, 3] + t - T[:3, 3]))) / plan.length_scale)
-        found.append((err, q))
-    # where some candidate reproduces the pose, the others (eigenvalues of a spurious factor or of the
-    # Macaulay projection that survived the rank test, polished nowhere) are dropped, not returned as
-    # least squares; an unreachable pose keeps them all (least squares)
-    reached = any(err <= POSE_TOL for err, _ in found)
-    for err, q in found:
-        if err <= POSE_TOL or not reached:
-            yield q, {EXACT}
+    Rg = T[:3, :3] @ M[:3, :3].T
+    tg = T[:3, 3] - Rg @ M[:3, 3]
+    Qv = pose_values(plan.general, Rg @ K[5], (Rg @ Pp[5] + tg - Pp[0]) / plan.general.scale)
+    for q in rt.candidates(constants(plan), Qv, T, POSE_TOL):
+        yield q, {EXACT}
 
 
 def singularity(plan, q) -> tuple:
     """(arm, arm): ``|det J| / L³`` of the 6 × 6 space Jacobian, twice (no separate wrist measure)."""
     K, P, _ = plan.arrays
-    R, t, ws, ps = _jacobian(K, P, q)
-    W = np.array(ws)
-    J = np.vstack([W.T, -np.cross(W, np.array(ps)).T])
-    d = abs(float(np.linalg.det(J))) / plan.length_scale ** 3
+    d = rt.det_measure(K, P, plan.length_scale, q)
     return d, d
 
 
