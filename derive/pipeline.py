@@ -281,10 +281,12 @@ def ik(robot: RobotLike, form: str = "poe", *, symbolic: bool = False) -> IKDeri
     return IKDerivation(r, form, symbolic, pl, derive_ik(r, form, symbolic=symbolic))
 
 
-def explain(robot: RobotLike) -> tuple:
+def explain(robot: RobotLike, method: str = "auto") -> tuple:
     """``(text, has_ik)``: what ``derive ROBOT --explain`` prints, and whether
     the arm has an IK plan (an FK-only arm is explained too: its axis structure
-    and why there is no plan)."""
+    and why there is no plan).  A 6R arm without a closed-form family (or any
+    6R arm with ``method="general"``) is explained with its general_6r plan
+    (its elimination is derived for that: seconds)."""
     from .ik.derive_ik import explain_generated
     from .ik.plan import plan
     from .ik.structure import analyse
@@ -294,8 +296,16 @@ def explain(robot: RobotLike) -> tuple:
     geometry = ("geometry as written (--exact-geometry): no round-off snapped"
                 if "--exact-geometry" in r.load_args else explain_geometry(r))
     try:
+        if method == "general":
+            raise RobotError(r.name, "", "--method general")
         return plan(r).explain() + "\n" + geometry + "\n" + explain_generated(), True
     except RobotError as e:
+        from .ik.families.general_6r import general_reason
+        from .ik.plan import plan_general
+        if general_reason(analyse(r)) is None:
+            why = "forced by --method general" if method == "general" else f"no closed-form family: {e}"
+            return (plan_general(r).explain() + f"\nmethod: general_6r ({why}); generated: NumPy "
+                    f"{r.c_name}_ik_general.py, no C IK for this method\n" + geometry), True
         return analyse(r).describe() + f"\nno IK plan: {e}\n" + geometry, False
 
 
@@ -304,7 +314,7 @@ def explain(robot: RobotLike) -> tuple:
 
 
 def regenerate_command(r: Robot, *, forms=None, symbolic=False, angle_sums=False, ik=True,
-                       emit=("code",)) -> list:
+                       emit=("code",), method: str = "auto") -> list:
     """The argument vector (without ``--out``) of the ``derive`` command that
     writes these files again: the robot arguments as they were given, then
     the options."""
@@ -316,7 +326,35 @@ def regenerate_command(r: Robot, *, forms=None, symbolic=False, angle_sums=False
             cmd.append(flag)
     if tuple(emit) != ("code",):
         cmd += ["--emit", ",".join(emit)]
+    if method != "auto":
+        cmd += ["--method", method]
     return cmd
+
+
+#: IK methods of :func:`generate` (``derive ROBOT --method``)
+METHODS = ("auto", "general")
+
+
+def _general_or_note(r: Robot, why: RobotError, symbolic: bool, method: str, progress) -> tuple:
+    """``((plan, fill program) or None, note)``: the general 6R IK of ``r`` when no closed-form
+    family applies (``why``) or ``method`` is ``"general"``, else why IK is not generated."""
+    from .ik.families.general_6r import general_reason
+    from .ik.plan import plan_general
+    from .ik.programs.general_6r import general_fill
+    from .ik.structure import analyse
+    reason = general_reason(analyse(r))
+    closed = "" if method == "general" else f"no closed-form family ({why}); "
+    if reason is not None:
+        return None, f"IK not generated: {why}" if method != "general" else f"IK not generated: {reason}"
+    if symbolic:
+        return None, f"IK not generated: {closed}the general 6R method has no --symbolic form"
+    t = time.perf_counter()
+    pl = plan_general(r, progress)
+    fill = general_fill(pl)
+    _stage(progress, f"IK general_6r: elimination derived ({pl.general.seconds:.2f} s), fill program, CSE", t)
+    note = (f"IK: general_6r method ({closed}variable θ{pl.general.variable}, lift {pl.general.lift}): "
+            f"NumPy {r.c_name}_ik_general.py only; C IK is not generated for this method")
+    return (pl, fill), note
 
 
 def _stage(progress, text, t0):
@@ -327,8 +365,8 @@ def _stage(progress, text, t0):
 def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
              forms: Optional[Sequence[str]] = None, symbolic: bool = False,
              emit: Iterable[str] = ("code",), progress: Progress = None,
-             angle_sums: bool = False, ik: bool = True, command: Sequence[str] = None
-             ) -> GeneratedFiles:
+             angle_sums: bool = False, ik: bool = True, command: Sequence[str] = None,
+             method: str = "auto") -> GeneratedFiles:
     """Derive a robot's FK (and IK where it has a plan) and write the solvers.
 
     Writes ``<out>/<name>/<name>.py`` (NumPy), ``.h`` and ``.c`` (C99) for
@@ -353,6 +391,10 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
         command: the argument vector the banners quote as the way to
             regenerate the files (default: the ``derive`` command for these
             arguments, see :func:`regenerate_command`).
+        method: ``"auto"``: a closed-form IK family where one applies, else, for
+            a 6R arm, the general method (ik/families/general_6r.py: a NumPy
+            module ``<name>_ik_general.py``; no C for it yet); ``"general"``:
+            the general method on any 6R arm instead of the closed form.
 
     Returns:
         The written paths, a :class:`GeneratedFiles` (a list) that also holds
@@ -384,14 +426,18 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
     else:
         use = available
     _check_symbolic(r, symbolic)
-    ik_forms, ik_note = (), ""
+    if method not in METHODS:
+        raise RobotError("--method", "", f"unknown method {method!r} (expected {', '.join(METHODS)})")
+    ik_forms, ik_note, general = (), "", None
     if ik:
         from .ik.derive_ik import available_ik_forms as ik_available
         from .ik.plan import plan
         try:
+            if method == "general":
+                raise RobotError(shown, "", "--method general")
             plan(r)
         except RobotError as e:
-            ik_note = f"IK not generated: {e}"
+            general, ik_note = _general_or_note(r, e, symbolic, method, progress)
         else:
             ik_forms = tuple(f for f in ik_available(r, symbolic=symbolic) if f in use)
             if not ik_forms:
@@ -414,16 +460,21 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
     t = time.perf_counter()
     if command is None:
         command = regenerate_command(r, forms=forms, symbolic=symbolic, angle_sums=angle_sums,
-                                     ik=ik, emit=emit)
+                                     ik=ik, emit=emit, method=method)
     paths = []
     if "code" in emit:
         paths += write_robot(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
                              command=list(command))
+        if general is not None:
+            from .emit_general import write_general
+            paths.append(write_general(r, general[0], general[1], out, command=list(command)))
     if "latex" in emit or "listing" in emit:
         paths.append(write_latex(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
                                  command=list(command), listing="listing" in emit))
     _stage(progress, f"wrote {', '.join(printable(p) for p in paths)}", t)
     counts = {f"fk_{f}": count_program(p) for f, p in programs.items()}
     counts.update({f"ik_{f}": count_program(p) for f, p in ik_programs.items()})
+    if general is not None:
+        counts[general[1].name] = count_program(general[1])
     return GeneratedFiles(paths, robot=r, directory=Path(out) / r.c_name, fk_forms=use,
                           ik_forms=ik_forms, ik_note=ik_note, counts=counts)

@@ -169,3 +169,50 @@ def test_forced_general_on_ur5_equals_closed_form(ur5_both):
         assert r6.contains(want, q) and r6.contains(got, q)
         assert len(got) == len(want)
         assert all(r6.contains(got, x) for x in want)
+
+
+@pytest.fixture(scope="module")
+def jaco_generated(tmp_path_factory, jaco):
+    """derive.generate on the Jaco-like arm (FK poe only): the NumPy general IK module, imported."""
+    import importlib.util
+
+    import derive
+    name, text = _jaco_like()
+    path = tmp_path_factory.mktemp("jaco_src") / f"{name}.yaml"
+    path.write_text(text)
+    files = derive.generate(str(path), tmp_path_factory.mktemp("jaco_out"), forms=["poe"])
+    mods = {}
+    for p in files:
+        if p.suffix == ".py":
+            spec = importlib.util.spec_from_file_location(p.stem, p)
+            mods[p.stem] = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(mods[p.stem])
+    return files, mods[name], mods[f"{name}_ik_general"]
+
+
+def test_generated_general_ik_matches_plan_and_reference_fk(jaco, jaco_generated):
+    """The generated module's ik(): the generating q among its valid solutions, the same set as
+    plan.solve, every exact solution confirmed by the reference FK; its fill program op-counted."""
+    pl, r, _ = jaco
+    files, fkmod, ikmod = jaco_generated
+    assert files.counts["ik_general_fill"].mul > 0 and files.counts["ik_general_fill"].trig == 0
+    assert "C IK is not generated" in files.ik_note
+    qs = np.random.default_rng(21).uniform(-math.pi, math.pi, (N_ROUNDTRIP, 6))
+    res = ikmod.ik(fkmod.fk(qs, "poe"))
+    assert res.q.shape == (N_ROUNDTRIP, ikmod.MAX_SOLUTIONS, 6) and not res.rejected.any()
+    for i, q in enumerate(qs):
+        T = r.fk_matrix(q)
+        got = res.q[i][res.valid[i] & ~res.least_squares[i]]
+        assert np.all(np.isfinite(got)) and r6.contains(got, q)
+        want = _valid(solve(pl, T))
+        assert len(got) == len(want) and all(r6.contains(got, x) for x in want)
+        for x in res.q[i][res.exact[i]]:
+            F = r.fk_matrix(x)
+            assert max(np.max(np.abs(F[:3, :3] - T[:3, :3])), np.max(np.abs(F[:3, 3] - T[:3, 3]))) <= 1e-10
+
+
+def test_generated_general_ik_rejects_bad_poses(jaco_generated):
+    _, _, ikmod = jaco_generated
+    bad = np.array([[np.nan, 0, 0, 1, 0, 0, 0], [0.1, 0, 0.3, 2.0, 0, 0, 0], [1e9, 0, 0, 1, 0, 0, 0]])
+    res = ikmod.ik(bad)
+    assert res.rejected.all() and not res.valid.any()

@@ -30,6 +30,9 @@ def _parser():
                    help="comma-separated outputs: code (NumPy and C, the default), latex (the derivation "
                         "as a document), listing (with latex: the programs as an appendix)")
     p.add_argument("--no-ik", action="store_true", help="generate forward kinematics only")
+    p.add_argument("--method", default="auto", choices=("auto", "general"),
+                   help="IK method: auto (a closed-form family where one applies, else the general 6R "
+                        "method), general (the general 6R method on any 6R arm; NumPy only)")
     add_quiet(p)
     return p
 
@@ -72,12 +75,13 @@ def _derive(argv) -> int:
     log(f"[derive] {printable(robot.name, 80)}: {robot.n} joints from "
         f"{printable(robot.origin) or printable(robot.name, 80)} ({time.perf_counter() - t0:.2f} s)")
     if args.explain:
-        text, _has_ik = pipeline.explain(robot)
+        text, _has_ik = pipeline.explain(robot, method=args.method)
         print(text)
         return 0  # explained, with or without an IK plan
     files = pipeline.generate(robot, args.out, forms=split_list(args.forms), symbolic=args.symbolic,
                               emit=split_list(args.emit), progress=progress,
-                              angle_sums=args.angle_sums, ik=not args.no_ik)
+                              angle_sums=args.angle_sums, ik=not args.no_ik,
+                              method=args.method)
     sys.stdout.write(files.counts_table())
     log(f"[derive] total {time.perf_counter() - t0:.2f} s")
     return 0
