@@ -24,21 +24,6 @@ NEWTON_STEPS = 8
 _TWO_PI = 2.0 * math.pi
 
 
-def wrap(theta):
-    """θ mod 2π in [-π, π]."""
-    return math.remainder(float(theta), _TWO_PI)
-
-
-def rot(k, theta):
-    """R(k, θ) for a unit axis k (Rodrigues)."""
-    c, s = math.cos(theta), math.sin(theta)
-    x, y, z = float(k[0]), float(k[1]), float(k[2])
-    v = 1.0 - c
-    return np.array([[c + x * x * v, x * y * v - z * s, x * z * v + y * s],
-                     [x * y * v + z * s, c + y * y * v, y * z * v - x * s],
-                     [x * z * v - y * s, y * z * v + x * s, c + z * z * v]])
-
-
 def split_pose(P0, Qv):
     """(P with its constant column from the pose (14 × 9 × 3), Q8 (14 × 8)) from the pose's Qv (14 × 9)."""
     P = P0.copy()
@@ -87,21 +72,21 @@ def arrange(P, var: int):
 
 def _lift(S9):
     """The 6 × 9 equations on x4^a x5^b (a, b <= 2) and the same times x4, as 12 × 12 on a <= 3."""
-    M = np.zeros((12, 12))
+    M = np.zeros(S9.shape[:-2] + (12, 12))
     for a in range(3):
         for b in range(3):
-            M[:6, 3 * a + b] = S9[:, 3 * a + b]
-            M[6:, 3 * (a + 1) + b] = S9[:, 3 * a + b]
+            M[..., :6, 3 * a + b] = S9[..., :, 3 * a + b]
+            M[..., 6:, 3 * (a + 1) + b] = S9[..., :, 3 * a + b]
     return M
 
 
 def _macaulay(S9):
     """The 6 × 9 equations on x_a^i x_b^j (i, j <= 2) times 1, x_a, x_b, x_a x_b: 24 × 16 on i, j <= 3."""
-    M = np.zeros((24, 16))
+    M = np.zeros(S9.shape[:-2] + (24, 16))
     for r, (di, dj) in enumerate(((0, 0), (1, 0), (0, 1), (1, 1))):
         for a in range(3):
             for b in range(3):
-                M[6 * r:6 * r + 6, 4 * (a + di) + b + dj] = S9[:, 3 * a + b]
+                M[..., 6 * r:6 * r + 6, 4 * (a + di) + b + dj] = S9[..., :, 3 * a + b]
     return M
 
 
@@ -117,186 +102,208 @@ def projection(seed: int = 0) -> np.ndarray:
     return np.linalg.qr(np.random.default_rng(seed).normal(size=(24, 16)))[0].T
 
 
-def _pencil(P, Q8, lift="x", W=None):
-    """The four candidate (lead, mid, tail, δ, reversed, unprojected) of the quadratic
-    M(x) z = 0 (LIFTS) after the null space of Q8."""
-    U, _, _ = np.linalg.svd(Q8)
-    N = U[:, 8:].T
-    A, B, C = (N @ P[:, :, j] @ H for j in range(3))
-    fn = LIFTS[lift][0]
-    for delta in (0.0, 0.5 * math.pi):
-        cd, sd = math.cos(delta), math.sin(delta)
-        Bd, Cd = B * cd + C * sd, C * cd - B * sd
-        big = (fn(A - Bd), fn(2 * Cd), fn(A + Bd))
-        M2, M1, M0 = big if W is None else tuple(W @ m for m in big)
-        yield M2, M1, M0, delta, False, big
-        yield M0, M1, M2, delta, True, big[::-1]
-
-
-def lead_condition(P, Q8, lift="x", W=None) -> float:
-    """The smallest condition number of the four leading matrices."""
-    return min(np.linalg.cond(lead) for lead, *_ in _pencil(P, Q8, lift, W))
-
-
-def normal_rank_deficit(P, Q8, lift="x", x=0.6180339887) -> int:
-    """Columns minus the rank (relative 1e-10) of the unprojected lift at one value x of the
-    variable: 0 for a pencil whose determinant is not identically zero (in exact terms, at
-    almost every x)."""
-    *_, big = next(iter(_pencil(P, Q8, lift)))
-    Mx = big[0] * x * x + big[1] * x + big[2]
-    s = np.linalg.svd(Mx, compute_uv=False)
-    return int(Mx.shape[1] - np.sum(s > 1e-10 * s[0]))
-
-
 #: a real eigenvalue of the projected Macaulay pencil is kept where the 24 × 16 lift loses
 #: column rank: smallest singular value <= RANK_TOL × largest (the projection adds eigenvalues)
 RANK_TOL = 1e-6
 
 
-def eigen_candidates(P, Q8, lift="x", W=None):
-    """[(θv, θa, θb, imag)] from the companion eigenproblem (module doc, step 3),
-    P arranged (:func:`arrange`) with the eigenvalue joint v last."""
-    best = None
-    for lead, mid, tail, delta, rev, big in _pencil(P, Q8, lift, W):
-        cond = np.linalg.cond(lead)
-        if best is None or cond < best[0]:
-            best = (cond, delta, rev, lead, mid, tail, big)
-    _, delta, rev, lead, mid, tail, big = best
-    _, n, shape = LIFTS[lift]
-    try:  # a leading matrix singular to round-off (a degenerate elimination): no candidates
-        Li = np.linalg.solve(lead, np.hstack([tail, mid]))
-    except np.linalg.LinAlgError:
-        return []
-    if not np.all(np.isfinite(Li)):
-        return []
-    comp = np.zeros((2 * n, 2 * n))
-    comp[:n, n:] = np.eye(n)
-    comp[n:, :n] = -Li[:, :n]
-    comp[n:, n:] = -Li[:, n:]
-    vals, vecs = np.linalg.eig(comp)
+def pencils(A, Q8, lift):
+    """The four candidate quadratics of the poses (batch axis first): ``[(δ, reversed, (M2, M1,
+    M0))]``, unprojected, in the order of their variable (x, or 1/x when reversed, of the angle
+    θ − δ), from A (n, 14, 9, 3) arranged (:func:`arrange`) and Q8 (n, 14, 8): the 6 equations
+    N A X = 0 (N: the left null space of Q8) lifted by LIFTS[lift]."""
+    fn = LIFTS[lift][0]
+    U = np.linalg.svd(Q8)[0]
+    N = np.transpose(U[:, :, 8:], (0, 2, 1))
+    Ab, Bb, Cb = (N @ A[..., j] @ H for j in range(3))
     out = []
-    for x, vec in zip(vals, vecs.T):
-        if abs(x.imag) > REAL_TOL * (1 + abs(x)):
-            continue
-        if W is not None:  # an eigenvalue of the projection only: the lift keeps full column rank
-            xr = x.real
-            s = np.linalg.svd(big[0] * xr * xr + big[1] * xr + big[2], compute_uv=False)
-            if s[-1] > RANK_TOL * s[0]:
-                continue
-        z = vec[:n] if abs(x) <= 1 else vec[n:]  # [z; x z]: the better scaled half
-        z = z * np.conj(z[np.argmax(np.abs(z))])
-        z = (z / np.max(np.abs(z))).real.reshape(shape)
-        th = 2 * math.atan2(x.real, 1.0) if not rev else 2 * math.atan2(1.0, x.real)
-        th3 = wrap(th + delta)  # (reversed: the same monomials z, the variable 1/x)
-        th4 = 2 * math.atan2(float(np.sum(z[1:, :] * z[:-1, :])), float(np.sum(z[:-1, :] ** 2)))
-        th5 = 2 * math.atan2(float(np.sum(z[:, 1:] * z[:, :-1])), float(np.sum(z[:, :-1] ** 2)))
-        out.append((th3, wrap(th4), wrap(th5), abs(x.imag)))
+    for delta in (0.0, 0.5 * math.pi):
+        cd, sd = math.cos(delta), math.sin(delta)
+        Bd, Cd = Bb * cd + Cb * sd, Cb * cd - Bb * sd
+        big = (fn(Ab - Bd), fn(2 * Cd), fn(Ab + Bd))
+        out += [(delta, False, big), (delta, True, big[::-1])]
     return out
 
 
-def x45(th4, th5) -> np.ndarray:
-    s4, c4, s5, c5 = math.sin(th4), math.cos(th4), math.sin(th5), math.cos(th5)
-    return np.array([s4 * s5, s4 * c5, c4 * s5, c4 * c5, s4, c4, s5, c5, 1.0])
+def lead_condition(P, Q8, lift="x", W=None) -> float:
+    """The smallest condition number of the four leading matrices (one pose: P (14, 9, 3) arranged)."""
+    proj = (lambda X: X) if W is None else (lambda X: W @ X)
+    return min(float(np.linalg.cond(proj(big[0][0]))) for _, _, big in pencils(P[None], Q8[None], lift))
 
 
-def theta12(P, Q8, th3, th4, th5) -> tuple:
-    """(θ1, θ2) from the least-squares X12 of ``Q8 X12 = P(θ3) X45``."""
-    Pt = P[:, :, 0] + P[:, :, 1] * math.cos(th3) + P[:, :, 2] * math.sin(th3)
-    X, *_ = np.linalg.lstsq(Q8, Pt @ x45(th4, th5), rcond=None)
-    return math.atan2(X[4], X[5]), math.atan2(X[6], X[7])
+def normal_rank_deficit(P, Q8, lift="x", x=0.6180339887) -> int:
+    """Columns minus the rank (relative 1e-10) of the unprojected lift at one value x of the
+    variable (one pose): 0 for a pencil whose determinant is not identically zero (in exact
+    terms, at almost every x)."""
+    big = pencils(P[None], Q8[None], lift)[0][2]
+    Mx = big[0][0] * x * x + big[1][0] * x + big[2][0]
+    s = np.linalg.svd(Mx, compute_uv=False)
+    return int(Mx.shape[1] - np.sum(s > 1e-10 * s[0]))
 
 
-def frames(K, P, q):
-    """(R, t, axes, points): g = e1 … e6 (rotation, translation) and the current joint axes and points."""
-    R, t = np.eye(3), np.zeros(3)
+# ---------------------------------------------------------------------------
+# batched over poses (the generated module's ik and plan.solve)
+
+def _arrange_index(var):
+    """The permutation of the 14 · 9 · 3 entries of P that :func:`arrange` applies."""
+    return arrange(np.arange(14 * 27, dtype=float).reshape(14, 9, 3), var).astype(int).ravel()
+
+
+def _rot_batch(k, th):
+    """R(k, θ) for a unit axis k and angles th (...): (..., 3, 3)."""
+    c, s = np.cos(th)[..., None, None], np.sin(th)[..., None, None]
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return c * np.eye(3) + s * K + (1.0 - c) * np.outer(k, k)
+
+
+def frames_batch(K, Pp, q):
+    """:func:`frames` for joint vectors q (m, 6): R (m, 3, 3), t (m, 3), axes and points (m, 6, 3)."""
+    m = q.shape[0]
+    R = np.broadcast_to(np.eye(3), (m, 3, 3)).copy()
+    t = np.zeros((m, 3))
     ws, ps = [], []
-    for k, pt, th in zip(K, P, q):
-        ws.append(R @ k)
-        ps.append(R @ pt + t)
-        Ri = rot(k, float(th))
-        t = t + R @ (pt - Ri @ pt)
+    for j in range(6):
+        ws.append(R @ K[j])
+        ps.append(R @ Pp[j] + t)
+        Ri = _rot_batch(K[j], q[:, j])
+        t = t + np.einsum("mij,mj->mi", R, Pp[j] - Ri @ Pp[j])
         R = R @ Ri
-    return R, t, ws, ps
+    return R, t, np.stack(ws, 1), np.stack(ps, 1)
 
 
-def polish(K, Pp, M, q, T, steps=NEWTON_STEPS):
-    """Newton steps (least squares on the 6 × 6 space Jacobian) on FK(q) = T."""
-    Rt = T[:3, :3] @ M[:3, :3].T
-    tt = T[:3, 3] - Rt @ M[:3, 3]
+def _pose_errors(K, Pp, M, scale, q, T):
+    R, t, _, _ = frames_batch(K, Pp, q)
+    eR = np.max(np.abs(R @ M[:3, :3] - T[:, :3, :3]), axis=(1, 2))
+    et = np.max(np.abs(R @ M[:3, 3] + t - T[:, :3, 3]), axis=1) / scale
+    return np.maximum(eR, et)
+
+
+def det_measures(K, Pp, scale, q):
+    """|det J| / scale³ of the 6 × 6 space Jacobian for joint vectors q (m, 6)."""
+    _, _, ws, ps = frames_batch(K, Pp, q)
+    J = np.concatenate([np.transpose(ws, (0, 2, 1)), np.transpose(-np.cross(ws, ps), (0, 2, 1))], axis=1)
+    return np.abs(np.linalg.det(J)) / scale ** 3
+
+
+def polish_batch(K, Pp, M, q, T, steps=NEWTON_STEPS):
+    """:func:`polish` for joint vectors q (m, 6) and targets T (m, 4, 4)."""
+    Rt = T[:, :3, :3] @ M[:3, :3].T
+    tt = T[:, :3, 3] - Rt @ M[:3, 3]
     q = np.array(q, float)
+    live = np.ones(len(q), dtype=bool)
     for _ in range(steps):
-        R, t, ws, ps = frames(K, Pp, q)
-        E = Rt @ R.T
-        er = 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
-        # the frame g = T M⁻¹: rotation R, translation t; velocity of the point at the origin
-        ep = tt - t
-        Wm = np.array(ws)
-        J = np.vstack([Wm.T, np.cross(Wm, t - np.array(ps)).T])
-        dq, *_ = np.linalg.lstsq(J, np.concatenate([er, ep]), rcond=None)
-        if not np.all(np.isfinite(dq)):
+        R, t, ws, ps = frames_batch(K, Pp, q)
+        E = Rt @ np.transpose(R, (0, 2, 1))
+        er = 0.5 * np.stack([E[:, 2, 1] - E[:, 1, 2], E[:, 0, 2] - E[:, 2, 0], E[:, 1, 0] - E[:, 0, 1]], -1)
+        J = np.concatenate([np.transpose(ws, (0, 2, 1)),
+                            np.transpose(np.cross(ws, t[:, None, :] - ps), (0, 2, 1))], axis=1)
+        dq = (np.linalg.pinv(J) @ np.concatenate([er, tt - t], 1)[..., None])[..., 0]
+        live &= np.all(np.isfinite(dq), axis=1)
+        q = np.where(live[:, None], q + np.where(live[:, None], dq, 0.0), q)
+        live &= np.max(np.abs(np.where(live[:, None], dq, 0.0)), axis=1) > 1e-13
+        if not live.any():
             break
-        q = q + dq
-        if np.max(np.abs(dq)) <= 1e-13:
-            break
-    return np.array([wrap(x) for x in q])
+    return np.remainder(q + math.pi, _TWO_PI) - math.pi
 
 
-def pose_error(K, Pp, M, scale, q, T):
-    """max(max |ΔR|, max |Δp| / scale) between FK(q) and T."""
-    R, t, _, _ = frames(K, Pp, q)
-    return max(float(np.max(np.abs(R @ M[:3, :3] - T[:3, :3]))),
-               float(np.max(np.abs(R @ M[:3, 3] + t - T[:3, 3]))) / scale)
+def candidates_batch(C, Qv, T, pose_tol):
+    """:func:`candidates` for Qv (n, 14, 9) and targets T (n, 4, 4): (q (n, c, 6), errors (n, c),
+    kept (n, c) bool) over the c = 2 × (lift size) eigenvalues of each pose, kept where the
+    eigenvalue is real (and, for the Macaulay lift, the lift loses rank there) and the
+    polished q reproduces T, or where none of the pose's does and q is the best of them."""
+    K, Pp, M, var, lift, W = C["K"], C["points"], C["M"], C["variable"], C["lift"], C["W"]
+    n = Qv.shape[0]
+    _, size, shape = LIFTS[lift]
+    P = np.broadcast_to(C["P0"], (n, 14, 9, 3)).copy()
+    P[:, :, 8, 0] -= Qv[:, :, 8]
+    Q8 = Qv[:, :, :8]
+    A = P.reshape(n, -1)[:, _arrange_index(var)].reshape(n, 14, 9, 3)
+    opts = pencils(A, Q8, lift)
+    proj = (lambda X: X) if W is None else (lambda X: W @ X)
+    conds = np.stack([np.linalg.cond(proj(o[2][0])) for o in opts], 1)
+    conds = np.where(np.isfinite(conds), conds, np.inf)
+    pick = np.argmin(conds, axis=1)
+    sel = lambda i: np.stack([opts[pick[p]][2][i][p] for p in range(n)])  # noqa: E731
+    big = [sel(i) for i in range(3)]
+    delta = np.array([opts[i][0] for i in pick])
+    rev = np.array([opts[i][1] for i in pick])
+    lead, mid, tail = (proj(b) for b in big)
+    bad = ~(conds[np.arange(n), pick] < 1e15)
+    lead = np.where(bad[:, None, None], np.eye(size), lead)
+    Li = np.linalg.solve(lead, np.concatenate([tail, mid], axis=2))
+    comp = np.zeros((n, 2 * size, 2 * size))
+    comp[:, :size, size:] = np.eye(size)
+    comp[:, size:, :size] = -Li[:, :, :size]
+    comp[:, size:, size:] = -Li[:, :, size:]
+    vals, vecs = np.linalg.eig(comp)
+    x = vals.real
+    ok = (np.abs(vals.imag) <= REAL_TOL * (1 + np.abs(vals))) & ~bad[:, None]
+    if W is not None:  # eigenvalues of the projection only: the lift keeps full column rank there
+        xx = x[..., None, None]
+        Mx = big[0][:, None] * xx * xx + big[1][:, None] * xx + big[2][:, None]
+        s = np.linalg.svd(Mx, compute_uv=False)
+        ok &= s[..., -1] <= RANK_TOL * s[..., 0]
+    vecs = np.transpose(vecs, (0, 2, 1))  # (n, c, 2 size)
+    z = np.where((np.abs(vals) <= 1)[..., None], vecs[..., :size], vecs[..., size:])
+    big_i = np.argmax(np.abs(z), axis=-1)
+    z = z * np.conj(np.take_along_axis(z, big_i[..., None], -1))
+    z = (z / np.max(np.abs(z), axis=-1, keepdims=True)).real.reshape(z.shape[:2] + shape)
+    th = np.where(rev[:, None], 2 * np.arctan2(1.0, x), 2 * np.arctan2(x, 1.0)) + delta[:, None]
+    tha = 2 * np.arctan2(np.sum(z[..., 1:, :] * z[..., :-1, :], (-2, -1)), np.sum(z[..., :-1, :] ** 2, (-2, -1)))
+    thb = 2 * np.arctan2(np.sum(z[..., :, 1:] * z[..., :, :-1], (-2, -1)), np.sum(z[..., :, :-1] ** 2, (-2, -1)))
+    th3, th4, th5 = {3: (th, tha, thb), 4: (tha, th, thb), 5: (tha, thb, th)}[var]
+    # θ1, θ2: least squares Q8 X12 = P(θ3) X45
+    Pt = (P[:, None, :, :, 0] + P[:, None, :, :, 1] * np.cos(th3)[..., None, None]
+          + P[:, None, :, :, 2] * np.sin(th3)[..., None, None])
+    s4, c4, s5, c5 = np.sin(th4), np.cos(th4), np.sin(th5), np.cos(th5)
+    X45 = np.stack([s4 * s5, s4 * c5, c4 * s5, c4 * c5, s4, c4, s5, c5, np.ones_like(s4)], -1)
+    X = (np.linalg.pinv(Q8)[:, None] @ (Pt @ X45[..., None]))[..., 0]
+    th1, th2 = np.arctan2(X[..., 4], X[..., 5]), np.arctan2(X[..., 6], X[..., 7])
+    # θ6: R(k6, θ6) = (R1 … R5)ᵀ R(g)
+    R5 = np.broadcast_to(np.eye(3), th1.shape + (3, 3))
+    for kk, a in zip(K[:5], (th1, th2, th3, th4, th5)):
+        R5 = R5 @ _rot_batch(kk, a)
+    Rg = T[:, :3, :3] @ M[:3, :3].T
+    R6 = np.transpose(R5, (0, 1, 3, 2)) @ Rg[:, None]
+    v = np.cross(K[5], [1.0, 0.0, 0.0])
+    if np.linalg.norm(v) < 0.5:
+        v = np.cross(K[5], [0.0, 1.0, 0.0])
+    v /= np.linalg.norm(v)
+    R6v = R6 @ v
+    th6 = np.arctan2(np.cross(v, R6v) @ K[5], R6v @ v)
+    q0 = np.stack([th1, th2, th3, th4, th5, th6], -1)
+    c = q0.shape[1]
+    q = np.zeros((n * c, 6))
+    err = np.full(n * c, np.inf)
+    live = np.flatnonzero(ok.ravel() & np.all(np.isfinite(q0), -1).ravel())  # only these are polished
+    if len(live):
+        Tc = T[live // c]
+        q[live] = polish_batch(K, Pp, M, q0.reshape(-1, 6)[live], Tc)
+        err[live] = _pose_errors(K, Pp, M, C["scale"], q[live], Tc)
+    q, err = q.reshape(n, c, 6), np.where(np.isfinite(err), err, np.inf).reshape(n, c)
+    reached = np.any(err <= pose_tol, axis=1)
+    kept = np.where(reached[:, None], err <= pose_tol, np.isfinite(err))
+    return q, err, kept
 
 
-def det_measure(K, Pp, scale, q):
-    """|det J| / scale³ of the 6 × 6 space Jacobian."""
-    _, _, ws, ps = frames(K, Pp, q)
-    Wm = np.array(ws)
-    J = np.vstack([Wm.T, -np.cross(Wm, np.array(ps)).T])
-    return abs(float(np.linalg.det(J))) / scale ** 3
-
-
-def candidates(C, Qv, T, pose_tol):
-    """The polished candidates (joint vectors) for the target T (4 × 4) with the pose's Qv:
-    where some reproduces T to pose_tol, the others (eigenvalues of a spurious factor or of the
-    Macaulay projection that survived the rank test) are dropped, not returned as least
-    squares; an unreachable pose keeps them all."""
-    K, Pp, M = C["K"], C["points"], C["M"]
-    P, Q8 = split_pose(C["P0"], Qv)
-    Rg = T[:3, :3] @ M[:3, :3].T
-    var = C["variable"]
-    found = []
-    for tv, ta, tb, _ in eigen_candidates(arrange(P, var), Q8, C["lift"], C["W"]):
-        th3, th4, th5 = {3: (tv, ta, tb), 4: (ta, tv, tb), 5: (ta, tb, tv)}[var]
-        th1, th2 = theta12(P, Q8, th3, th4, th5)
-        R5 = np.eye(3)
-        for kk, th in zip(K[:5], (th1, th2, th3, th4, th5)):
-            R5 = R5 @ rot(kk, th)
-        R6 = R5.T @ Rg
-        v = np.cross(K[5], [1.0, 0.0, 0.0])
-        if np.linalg.norm(v) < 0.5:
-            v = np.cross(K[5], [0.0, 1.0, 0.0])
-        v /= np.linalg.norm(v)
-        th6 = math.atan2(float(K[5] @ np.cross(v, R6 @ v)), float(v @ R6 @ v))
-        q = polish(K, Pp, M, [th1, th2, th3, th4, th5, th6], T)
-        found.append((pose_error(K, Pp, M, C["scale"], q, T), q))
-    reached = any(err <= pose_tol for err, _ in found)
-    return [q for err, q in found if err <= pose_tol or not reached]
-
-
-def solve(C, Qv, T, pose_tol, singular_tol, duplicate_tol):
-    """[(q, flag)]: flag "exact" (FK reproduces T to pose_tol, |det J| / L³ > singular_tol),
-    "singular" (reproduces T at a smaller |det J|) or "least_squares"; duplicates (every joint
-    within duplicate_tol, mod 2π) removed."""
-    out = []
-    for q in candidates(C, Qv, T, pose_tol):
-        if pose_error(C["K"], C["points"], C["M"], C["scale"], q, T) > pose_tol:
-            flag = "least_squares"
-        elif det_measure(C["K"], C["points"], C["scale"], q) > singular_tol:
-            flag = "exact"
-        else:
-            flag = "singular"
-        if not any(np.max(np.abs(np.mod(q - q2 + math.pi, _TWO_PI) - math.pi)) <= duplicate_tol
-                   for q2, _ in out):
-            out.append((q, flag))
-    return out
+def solve_batch(C, Qv, T, pose_tol, singular_tol, duplicate_tol, slots):
+    """:func:`solve` for Qv (n, 14, 9) and T (n, 4, 4): q (n, slots, 6) (NaN in empty slots),
+    exact, least_squares, singular (n, slots) bool."""
+    n = Qv.shape[0]
+    q, err, kept = candidates_batch(C, Qv, T, pose_tol)
+    det = det_measures(C["K"], C["points"], C["scale"], q.reshape(-1, 6)).reshape(kept.shape)
+    out = np.full((n, slots, 6), math.nan)
+    flags = {k: np.zeros((n, slots), dtype=bool) for k in ("exact", "least_squares", "singular")}
+    for i in range(n):
+        m = 0
+        for j in np.flatnonzero(kept[i]):
+            if m == slots:
+                break
+            d = np.abs(np.remainder(out[i, :m] - q[i, j] + math.pi, _TWO_PI) - math.pi)
+            if m and np.any(np.max(d, axis=1) <= duplicate_tol):
+                continue
+            out[i, m] = q[i, j]
+            f = "least_squares" if err[i, j] > pose_tol else "exact" if det[i, j] > singular_tol else "singular"
+            flags[f][i, m] = True
+            m += 1
+    return out, flags["exact"], flags["least_squares"], flags["singular"]

@@ -344,7 +344,7 @@ def choose_variable(el: Elimination, st: Structure) -> Elimination:
     rng = np.random.default_rng(0)
     samples = []
     for q in rng.uniform(-math.pi, math.pi, (CHOICE_SAMPLES, 6)):
-        R, t, _, _ = rt.frames(K, Pp, q)
+        R, t = (a[0] for a in rt.frames_batch(K, Pp, q[None])[:2])
         samples.append(matrices(el, R @ K[5], (R @ Pp[5] + t - Pp[0]) / el.scale))
     deficit = {v: max(normal_rank_deficit(arrange(P, v), Q8) for P, Q8 in samples) for v in (3, 4, 5)}
     lift, W = ("x", None) if min(deficit.values()) == 0 else ("macaulay", projection())
@@ -360,14 +360,15 @@ def candidates(plan, T):
     Rg = T[:3, :3] @ M[:3, :3].T
     tg = T[:3, 3] - Rg @ M[:3, 3]
     Qv = pose_values(plan.general, Rg @ K[5], (Rg @ Pp[5] + tg - Pp[0]) / plan.general.scale)
-    for q in rt.candidates(constants(plan), Qv, T, POSE_TOL):
-        yield q, {EXACT}
+    q, _, kept = rt.candidates_batch(constants(plan), Qv[None], np.asarray(T, float)[None], POSE_TOL)
+    for x in q[0][kept[0]]:
+        yield x, {EXACT}
 
 
 def singularity(plan, q) -> tuple:
     """(arm, arm): ``|det J| / L³`` of the 6 × 6 space Jacobian, twice (no separate wrist measure)."""
     K, P, _ = plan.arrays
-    d = rt.det_measure(K, P, plan.length_scale, q)
+    d = float(rt.det_measures(K, P, plan.length_scale, np.asarray(q, float)[None])[0])
     return d, d
 
 
