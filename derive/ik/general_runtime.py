@@ -190,18 +190,18 @@ def polish_batch(K, Pp, M, q, T, steps=NEWTON_STEPS):
     Rt = T[:, :3, :3] @ M[:3, :3].T
     tt = T[:, :3, 3] - Rt @ M[:3, 3]
     q = np.array(q, float)
-    live = np.ones(len(q), dtype=bool)
+    live = np.arange(len(q))  # the rows still moving by more than 1e-13 rad
     for _ in range(steps):
-        R, t, ws, ps = frames_batch(K, Pp, q)
-        E = Rt @ np.transpose(R, (0, 2, 1))
+        R, t, ws, ps = frames_batch(K, Pp, q[live])
+        E = Rt[live] @ np.transpose(R, (0, 2, 1))
         er = 0.5 * np.stack([E[:, 2, 1] - E[:, 1, 2], E[:, 0, 2] - E[:, 2, 0], E[:, 1, 0] - E[:, 0, 1]], -1)
         J = np.concatenate([np.transpose(ws, (0, 2, 1)),
                             np.transpose(np.cross(ws, t[:, None, :] - ps), (0, 2, 1))], axis=1)
-        dq = (np.linalg.pinv(J) @ np.concatenate([er, tt - t], 1)[..., None])[..., 0]
-        live &= np.all(np.isfinite(dq), axis=1)
-        q = np.where(live[:, None], q + np.where(live[:, None], dq, 0.0), q)
-        live &= np.max(np.abs(np.where(live[:, None], dq, 0.0)), axis=1) > 1e-13
-        if not live.any():
+        dq = (np.linalg.pinv(J) @ np.concatenate([er, tt[live] - t], 1)[..., None])[..., 0]
+        fin = np.all(np.isfinite(dq), axis=1)
+        q[live[fin]] += dq[fin]
+        live = live[fin & (np.max(np.abs(np.where(fin[:, None], dq, 0.0)), axis=1) > 1e-13)]
+        if not len(live):
             break
     return np.remainder(q + math.pi, _TWO_PI) - math.pi
 
@@ -239,10 +239,10 @@ def candidates_batch(C, Qv, T, pose_tol):
     x = vals.real
     ok = (np.abs(vals.imag) <= REAL_TOL * (1 + np.abs(vals))) & ~bad[:, None]
     if W is not None:  # eigenvalues of the projection only: the lift keeps full column rank there
-        xx = x[..., None, None]
-        Mx = big[0][:, None] * xx * xx + big[1][:, None] * xx + big[2][:, None]
-        s = np.linalg.svd(Mx, compute_uv=False)
-        ok &= s[..., -1] <= RANK_TOL * s[..., 0]
+        pi, ci = np.nonzero(ok)
+        xx = x[pi, ci][:, None, None]
+        s = np.linalg.svd(big[0][pi] * xx * xx + big[1][pi] * xx + big[2][pi], compute_uv=False)
+        ok[pi, ci] = s[:, -1] <= RANK_TOL * s[:, 0]
     vecs = np.transpose(vecs, (0, 2, 1))  # (n, c, 2 size)
     z = np.where((np.abs(vals) <= 1)[..., None], vecs[..., :size], vecs[..., size:])
     big_i = np.argmax(np.abs(z), axis=-1)
