@@ -33,9 +33,18 @@ The elimination (Raghavan–Roth 1993, in the matrix form of Manocha–Canny
    numbers.  ``M(x3) z = 0`` is solved as a 24 × 24 companion eigenproblem
    on the better conditioned of four leading matrices (x3 or 1/x3, and θ3
    or θ3 − π/2 as the variable), so a vanishing leading matrix (a
-   solution at θ3 = π) is no failure.
-4. Each real eigenvalue gives θ3; its eigenvector gives x4, x5 (ratios of
-   the monomials), the least-squares solution of ``Q X12 = P(θ3) X45`` gives
+   solution at θ3 = π) is no failure.  The eigenvalue joint (θ3, θ4 or θ5:
+   the same equations rearranged) and the lift are chosen at generation
+   time (:func:`choose_variable`): where the 12 × 12 lift is singular for
+   every value of the variable (normal rank 10 on the Jaco-like arm, UR5,
+   TX60, PUMA 560), the 6 equations times 1, x_a, x_b, x_a x_b (24 × 16 on
+   x_a^i x_b^j, i, j <= 3) are projected by a fixed 16 × 24 matrix to a
+   32 × 32 companion problem whose real eigenvalues are kept where the
+   24 × 16 matrix loses rank (the projection adds eigenvalues of its own).
+   The run time is general_runtime.py (batched over poses), shared with the
+   generated NumPy module.
+4. Each real eigenvalue gives the variable's joint; its eigenvector gives the other two
+   (ratios of the monomials), the least-squares solution of ``Q X12 = P(θ3) X45`` gives
    (c1, s1, c2, s2), SP1 gives θ6 from ``R6 = (R1 … R5)ᵀ R(g)``, and
    NEWTON_STEPS Newton steps on the true FK polish the result.
 
