@@ -145,6 +145,28 @@ def test_jaco_like_solution_set_equals_reference(jaco):
     assert max(_check_sets(pl, r, K, P, M, N_COUNT, 9)) <= 16
 
 
+def test_jaco_like_special_poses(jaco):
+    """Joints at 0 or π (the home pose is within 1.4e-8 |det J| / L³ of a singularity, where two
+    eigenvalues polish to nearly one point): the generating q recovered, no NaN, every exact
+    solution confirmed by the reference FK; at home the set equals the reference's."""
+    pl, r, (K, P, M) = jaco
+    rng = np.random.default_rng(13)
+    for j, v in ((1, 0.0), (2, 0.0), (2, math.pi), (3, 0.0), (4, 0.0), (4, math.pi), (5, 0.0)):
+        for q in rng.uniform(-math.pi, math.pi, (2, 6)):
+            q[j] = v
+            T = r.fk_matrix(q)
+            sols = solve(pl, T)
+            assert r6.contains(_valid(sols), q)
+            for x, f in sols:
+                assert np.all(np.isfinite(x))
+                if f == "exact":
+                    F = r.fk_matrix(x)
+                    assert max(np.max(np.abs(F[:3, :3] - T[:3, :3])), np.max(np.abs(F[:3, 3] - T[:3, 3]))) <= 1e-10
+    T = r.fk_matrix(np.zeros(6))
+    got, want = _valid(solve(pl, T)), r6.solve_all(K, P, M, T)
+    assert len(got) == len(want) and all(r6.contains(got, x) for x in want)
+
+
 def test_unreachable_pose_is_never_exact(arm):
     pl, r, _ = arm
     T = r.fk_matrix(np.zeros(6))
@@ -153,15 +175,15 @@ def test_unreachable_pose_is_never_exact(arm):
     assert all(f == "least_squares" and np.all(np.isfinite(x)) for x, f in sols)
 
 
-@pytest.fixture(scope="module")
-def ur5_both():
-    robot = load("ur5")
+@pytest.fixture(scope="module", params=["ur5", "staubli_tx60"])
+def closed_and_general(request):
+    robot = load(request.param)
     return plan(robot), plan_exact(robot, family=FAMILY_GENERAL)
 
 
-def test_forced_general_on_ur5_equals_closed_form(ur5_both):
+def test_forced_general_equals_closed_form(closed_and_general):
     """--method general on a closed-form arm: the same valid solution sets as the closed form."""
-    closed, general = ur5_both
+    closed, general = closed_and_general
     assert general.family == FAMILY_GENERAL
     for q in np.random.default_rng(4).uniform(-math.pi, math.pi, (N_COUNT, 6)):
         T = forward(closed, q)

@@ -107,6 +107,11 @@ def projection(seed: int = 0) -> np.ndarray:
 RANK_TOL = 1e-6
 
 
+#: candidates of one pose with every joint within MERGE_TOL rad (mod 2π) are one solution (a
+#: double root, or a near-singular one, that two eigenvalues polished to nearly the same point)
+MERGE_TOL = 1e-6
+
+
 def pencils(A, Q8, lift):
     """The four candidate quadratics of the poses (batch axis first): ``[(δ, reversed, (M2, M1,
     M0))]``, unprojected, in the order of their variable (x, or 1/x when reversed, of the angle
@@ -283,6 +288,14 @@ def candidates_batch(C, Qv, T, pose_tol):
     q, err = q.reshape(n, c, 6), np.where(np.isfinite(err), err, np.inf).reshape(n, c)
     reached = np.any(err <= pose_tol, axis=1)
     kept = np.where(reached[:, None], err <= pose_tol, np.isfinite(err))
+    for i in range(n):  # a double root polished twice: the copy with the smaller error stays
+        stay = []
+        for j in (j for j in np.argsort(err[i]) if kept[i, j]):
+            d = np.abs(np.remainder(q[i, stay] - q[i, j] + math.pi, _TWO_PI) - math.pi)
+            if stay and np.any(np.max(d, axis=1) <= MERGE_TOL):
+                kept[i, j] = False
+            else:
+                stay.append(j)
     return q, err, kept
 
 
