@@ -349,7 +349,10 @@ def _general_or_note(r: Robot, why: RobotError, symbolic: bool, method: str, pro
     if symbolic:
         return None, f"IK not generated: {closed}the general 6R method has no --symbolic form"
     t = time.perf_counter()
-    pl = plan_general(r, progress)
+    try:
+        pl = plan_general(r, progress)
+    except RobotError as e:  # the elimination failed its generation-time checks: FK only
+        return None, f"IK not generated: {closed}general 6R method: {e}"
     fill = general_fill(pl)
     _stage(progress, f"IK general_6r: elimination derived ({pl.general.seconds:.2f} s), fill program, CSE", t)
     note = (f"IK: general_6r method ({closed}variable θ{pl.general.variable}, lift {pl.general.lift}): "
