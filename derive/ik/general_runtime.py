@@ -92,14 +92,9 @@ def _macaulay(S9):
 
 #: the lifts of the 6 equations N P X45 = 0 to a square (or, projected, square) quadratic M(x) z = 0:
 #: "x": times (1, x_a), 12 × 12 on x_a^i x_b^j (i <= 3, j <= 2); "macaulay": times (1, x_a, x_b, x_a x_b),
-#: 24 × 16 on i, j <= 3, projected by the fixed 16 × 24 matrix Elimination.projection (for arms whose
+#: 24 × 16 on i, j <= 3, projected by the fixed 16 × 24 matrix Elimination.W (for arms whose
 #: 12 × 12 lift is singular for every x, as the Jaco-like arm with θ4 as the variable: rank 10)
 LIFTS = {"x": (_lift, 12, (4, 3)), "macaulay": (_macaulay, 16, (4, 4))}
-
-
-def projection(seed: int = 0) -> np.ndarray:
-    """The 16 × 24 projection of the Macaulay lift (orthonormal rows, a fixed seed)."""
-    return np.linalg.qr(np.random.default_rng(seed).normal(size=(24, 16)))[0].T
 
 
 #: a real eigenvalue of the projected Macaulay pencil is kept where the 24 × 16 lift loses
@@ -128,22 +123,6 @@ def pencils(A, Q8, lift):
         big = (fn(Ab - Bd), fn(2 * Cd), fn(Ab + Bd))
         out += [(delta, False, big), (delta, True, big[::-1])]
     return out
-
-
-def lead_condition(P, Q8, lift="x", W=None) -> float:
-    """The smallest condition number of the four leading matrices (one pose: P (14, 9, 3) arranged)."""
-    proj = (lambda X: X) if W is None else (lambda X: W @ X)
-    return min(float(np.linalg.cond(proj(big[0][0]))) for _, _, big in pencils(P[None], Q8[None], lift))
-
-
-def normal_rank_deficit(P, Q8, lift="x", x=0.6180339887) -> int:
-    """Columns minus the rank (relative 1e-10) of the unprojected lift at one value x of the
-    variable (one pose): 0 for a pencil whose determinant is not identically zero (in exact
-    terms, at almost every x)."""
-    big = pencils(P[None], Q8[None], lift)[0][2]
-    Mx = big[0][0] * x * x + big[1][0] * x + big[2][0]
-    s = np.linalg.svd(Mx, compute_uv=False)
-    return int(Mx.shape[1] - np.sum(s > 1e-10 * s[0]))
 
 
 # ---------------------------------------------------------------------------

@@ -65,8 +65,7 @@ import sympy as sp
 from ...robot import RobotError
 from ..structure import Structure
 from .. import general_runtime as rt
-from ..general_runtime import LIFTS, MONOS as _MONOS, NEWTON_STEPS, arrange, lead_condition, normal_rank_deficit, \
-    projection
+from ..general_runtime import LIFTS, MONOS as _MONOS, NEWTON_STEPS, arrange
 from ..subproblems import EXACT
 from .base import POSE_TOL, SINGULAR_TOL, Step, _t
 
@@ -295,6 +294,27 @@ def pose_values(el: Elimination, l, w) -> np.ndarray:
 def matrices(el: Elimination, l, w):
     """(P with its constant column from the pose (14 × 9 × 3), Q8 (14 × 8)) for the target line (l, w)."""
     return rt.split_pose(el.P, pose_values(el, l, w))
+
+
+def projection(seed: int = 0) -> np.ndarray:
+    """The 16 × 24 projection of the Macaulay lift (orthonormal rows, a fixed seed)."""
+    return np.linalg.qr(np.random.default_rng(seed).normal(size=(24, 16)))[0].T
+
+
+def lead_condition(P, Q8, lift="x", W=None) -> float:
+    """The smallest condition number of the four leading matrices (one pose: P (14, 9, 3) arranged)."""
+    proj = (lambda X: X) if W is None else (lambda X: W @ X)
+    return min(float(np.linalg.cond(proj(big[0][0]))) for _, _, big in rt.pencils(P[None], Q8[None], lift))
+
+
+def normal_rank_deficit(P, Q8, lift="x", x=0.6180339887) -> int:
+    """Columns minus the rank (relative 1e-10) of the unprojected lift at one value x of the
+    variable (one pose): 0 for a pencil whose determinant is not identically zero (in exact
+    terms, at almost every x)."""
+    big = rt.pencils(P[None], Q8[None], lift)[0][2]
+    Mx = big[0][0] * x * x + big[1][0] * x + big[2][0]
+    s = np.linalg.svd(Mx, compute_uv=False)
+    return int(Mx.shape[1] - np.sum(s > 1e-10 * s[0]))
 
 
 def constants(plan) -> dict:
