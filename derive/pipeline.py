@@ -302,10 +302,13 @@ def explain(robot: RobotLike, method: str = "auto") -> tuple:
     except RobotError as e:
         from .ik.families.general_6r import general_reason
         from .ik.plan import plan_general
-        if general_reason(analyse(r)) is None:
+        reason = general_reason(analyse(r))
+        if reason is None:
             why = "forced by --method general" if method == "general" else f"no closed-form family: {e}"
             return (plan_general(r).explain() + f"\nmethod: general_6r ({why}); generated: NumPy "
                     f"{r.c_name}_ik_general.py, no C IK for this method\n" + geometry), True
+        if method == "general":
+            e = f"the general method does not apply: {reason}"
         return analyse(r).describe() + f"\nno IK plan: {e}\n" + geometry, False
 
 

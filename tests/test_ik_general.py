@@ -238,3 +238,13 @@ def test_generated_general_ik_rejects_bad_poses(jaco_generated):
     bad = np.array([[np.nan, 0, 0, 1, 0, 0, 0], [0.1, 0, 0.3, 2.0, 0, 0, 0], [1e9, 0, 0, 1, 0, 0, 0]])
     res = ikmod.ik(bad)
     assert res.rejected.all() and not res.valid.any()
+
+
+def test_method_general_explain(capsys):
+    """--method general --explain: the general plan on a 6R arm (forced), a reason on a 7-joint arm."""
+    from derive.commands.cli import main
+    assert main(["ur5", "--method", "general", "--explain", "-q"]) == 0
+    out = capsys.readouterr().out
+    assert "family: general_6r" in out and "forced by --method general" in out and "no C IK" in out
+    assert main(["franka_panda", "--method", "general", "--explain", "-q"]) == 0
+    assert "no IK plan: the general method does not apply: 7 joints" in capsys.readouterr().out
