@@ -65,3 +65,46 @@ def sp5(p0, p1, p2, p3, k1, k2, k3, grid=48, steps=40):
         if not any(max(abs(math.remainder(u - v, 2 * math.pi)) for u, v in zip(s, o)) < 1e-7 for o in out):
             out.append(s)
     return out
+
+
+def sp6(h, k, p, d, grid=48, steps=40):
+    """Subproblem 6 by Newton on the torus: (θ1, θ2) with
+    ``h1ᵀR(k1, θ1)p1 + h2ᵀR(k2, θ2)p2 = d1`` and ``h3ᵀR(k3, θ1)p3 + h4ᵀR(k4, θ2)p4 = d2``,
+    from every point of a G x G grid (vectorised), the converged points
+    deduplicated.  All (θ1, θ2) found, as a list of 2-tuples."""
+    h, k, p = ([np.asarray(v, dtype=float) for v in vs] for vs in (h, k, p))
+    d = np.asarray(d, dtype=float)
+    K = [np.array([[0, -x[2], x[1]], [x[2], 0, -x[0]], [-x[1], x[0], 0]]) for x in k]
+    # hᵀ R(k, θ) p = hᵀ p + sin θ hᵀ K p + (1 − cos θ) hᵀ K² p
+    c0 = [h[i] @ p[i] for i in range(4)]
+    c1 = [h[i] @ K[i] @ p[i] for i in range(4)]
+    c2 = [h[i] @ K[i] @ K[i] @ p[i] for i in range(4)]
+
+    def term(i, t):
+        return c0[i] + np.sin(t) * c1[i] + (1 - np.cos(t)) * c2[i], np.cos(t) * c1[i] + np.sin(t) * c2[i]
+
+    g = np.linspace(-math.pi, math.pi, grid, endpoint=False)
+    t1, t2 = (m.ravel() for m in np.meshgrid(g, g))
+    scale = max(max(abs(x) for x in c0 + c1 + c2), float(np.max(np.abs(d))), 1e-300)
+
+    def F(t1, t2):
+        (a, da), (b, db) = term(0, t1), term(1, t2)
+        (c, dc), (e, de) = term(2, t1), term(3, t2)
+        return np.stack([a + b - d[0], c + e - d[1]], -1), (da, db, dc, de)
+
+    for _ in range(steps):
+        f, (j11, j12, j21, j22) = F(t1, t2)
+        det = j11 * j22 - j12 * j21
+        ok = np.abs(det) > 1e-300
+        s = np.where(ok, det, 1.0)
+        d1 = np.where(ok, (j22 * f[:, 0] - j12 * f[:, 1]) / s, 0.0)
+        d2 = np.where(ok, (j11 * f[:, 1] - j21 * f[:, 0]) / s, 0.0)
+        t1, t2 = t1 - np.clip(d1, -0.5, 0.5), t2 - np.clip(d2, -0.5, 0.5)
+    f, _ = F(t1, t2)
+    good = np.max(np.abs(f), axis=1) <= 1e-12 * scale
+    out = []
+    for a, b in zip(t1[good], t2[good]):
+        s = (math.remainder(a, 2 * math.pi), math.remainder(b, 2 * math.pi))
+        if not any(max(abs(math.remainder(u - v, 2 * math.pi)) for u, v in zip(s, o)) < 1e-7 for o in out):
+            out.append(s)
+    return out

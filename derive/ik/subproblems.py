@@ -512,3 +512,144 @@ def sp5(p0, p1, p2, p3, k1, k2, k3) -> list:
             continue  # two roots polished onto one solution
         out.append((q, flag))
     return out
+
+
+# ---------------------------------------------------------------------------
+# SP6
+
+def _trig_terms(h, k, p):
+    """(a, c) with ``hᵀ R(k, θ) p = a · (cos θ, sin θ) + c``."""
+    kp = _dot(k, p)
+    return np.array([_dot(h, p - k * kp), _dot(h, _cross(k, p))]), _dot(h, k) * kp
+
+
+def _rot2(phi: float) -> np.ndarray:
+    c, s = math.cos(phi), math.sin(phi)
+    return np.array([[c, -s], [s, c]])
+
+
+#: SP6 substitutes t = tan((θ − φ0) / 2); φ0 is the one of these (fixed list) that
+#: keeps the quartic's leading coefficient largest (a root at θ = φ0 + π would
+#: be at t = ∞)
+_SP6_SHIFTS = (0.0, 0.5 * math.pi, 0.25 * math.pi, 0.75 * math.pi)
+
+
+def _sp6_quartic(G, f, g0, phi0):
+    """Coefficients (highest first) of (1 + t²)² q for ``q(x) = xᵀ G x − 2 fᵀx + g0``
+    with ``x = R(φ0) ((1 − t²), 2t) / (1 + t²)``."""
+    Rp = _rot2(phi0)
+    G = Rp.T @ G @ Rp
+    f = Rp.T @ f
+    g11, g12, g22 = float(G[0, 0]), float(G[0, 1]), float(G[1, 1])
+    f1, f2 = float(f[0]), float(f[1])
+    # (1−t²)² = 1 − 2t² + t⁴, (1−t²)2t = 2t − 2t³, (1−t²)(1+t²) = 1 − t⁴, 2t(1+t²) = 2t + 2t³
+    return np.array([g11 + 2 * f1 + g0,
+                     -4 * g12 - 4 * f2,
+                     -2 * g11 + 4 * g22 + 2 * g0,
+                     4 * g12 - 4 * f2,
+                     g11 - 2 * f1 + g0])
+
+
+def sp6(h, k, p, d) -> list:
+    """SP6: (θ1, θ2) with
+
+        ``h1ᵀ R(k1, θ1) p1 + h2ᵀ R(k2, θ2) p2 = d1``
+        ``h3ᵀ R(k3, θ1) p3 + h4ᵀ R(k4, θ2) p4 = d2``
+
+    (``h``, ``k``, ``p`` sequences of four 3-vectors, ``d`` of two numbers).
+    Returns ``[((θ1, θ2), flag), …]``, up to 4.
+
+    Each term is ``a · (cos θ, sin θ) + c``, so the two equations are linear
+    in ``x1 = (cos θ1, sin θ1)`` and ``x2 = (cos θ2, sin θ2)``:
+    ``A x1 + B x2 = e``.  The better conditioned of A, B is inverted (if it
+    is B: ``x2 = B⁻¹(e − A x1)``), and ``‖x2‖² = 1`` is a conic in x1 on the
+    unit circle: ``q(θ1) = x1ᵀ G x1 − 2 fᵀ x1 + g0 = 0``, with
+    ``t = tan((θ1 − φ0)/2)`` a quartic (:func:`quartic_real_roots`; φ0 from a
+    fixed list, the one with the largest leading coefficient).  Each real
+    root is polished by POLISH_STEPS Newton steps on q(θ1), θ2 is the angle
+    of ``B⁻¹(e − A x1)``.  A double root of the quartic (the two ellipses
+    touch) is returned once, flagged singular.  No real root (unreachable):
+    the θ1 that minimise |q| (the real roots of the quartic of q′, the
+    smallest |q| kept), θ2 from the normalised x2, flagged least squares.
+    Flags: exact when both equations hold to RESIDUAL_TOL (relative to the
+    problem's scale), singular for a double root, least squares otherwise.
+    Requires A or B invertible (ValueError when both are singular to
+    ZERO_TOL relative).
+    """
+    h, k, p = ([np.asarray(v, dtype=float) for v in vs] for vs in (h, k, p))
+    d = np.asarray(d, dtype=float)
+    t = [_trig_terms(h[i], k[i], p[i]) for i in range(4)]
+    A = np.array([t[0][0], t[2][0]])
+    B = np.array([t[1][0], t[3][0]])
+    e = d - np.array([t[0][1] + t[1][1], t[2][1] + t[3][1]])
+    scale = max(float(np.max(np.abs(A))), float(np.max(np.abs(B))), float(np.max(np.abs(e))), 1e-300)
+    dA, dB = abs(float(np.linalg.det(A))), abs(float(np.linalg.det(B)))
+    if max(dA, dB) <= ZERO_TOL * scale * scale:
+        raise ValueError("sp6: both 2x2 coefficient matrices are singular")
+    swap = dA > dB  # solve for x1 from x2: the roles of θ1, θ2 exchange
+    U, V = (B, A) if swap else (A, B)
+    Vi = np.linalg.inv(V)
+    F, g = Vi @ U, Vi @ e  # x_other = g − F x
+    G, f, g0 = F.T @ F, F.T @ g, float(g @ g) - 1.0
+
+    def q(th):
+        x = np.array([math.cos(th), math.sin(th)])
+        r = g - F @ x
+        return float(r @ r) - 1.0, r
+
+    def dq(th):
+        x = np.array([math.cos(th), math.sin(th)])
+        dx = np.array([-x[1], x[0]])
+        return 2.0 * float(x @ G @ dx) - 2.0 * float(f @ dx)
+
+    def d2q(th):
+        x = np.array([math.cos(th), math.sin(th)])
+        dx = np.array([-x[1], x[0]])
+        return 2.0 * float(dx @ G @ dx) - 2.0 * float(x @ G @ x) + 2.0 * float(f @ x)
+
+    def roots(coeff_fn):
+        best = max(_SP6_SHIFTS, key=lambda ph: abs(coeff_fn(ph)[0]) / max(float(np.max(np.abs(coeff_fn(ph)))), 1e-300))
+        c = coeff_fn(best)
+        if abs(c[0]) <= 1e-14 * float(np.max(np.abs(c))):
+            return []  # q vanishes identically in a direction: no isolated root
+        return [(wrap(best + 2.0 * math.atan(z)), dbl) for z, dbl in quartic_real_roots(c)]
+
+    def newton(th, fn, der):
+        for _ in range(POLISH_STEPS):
+            v, dv = fn(th), der(th)
+            if abs(dv) > 1e-300 and abs(v / dv) <= 1e-3:
+                th -= v / dv
+        return wrap(th)
+
+    def finish(th, flag):
+        _, r = q(th)
+        nr = math.hypot(r[0], r[1])
+        x2 = r / nr if nr > 0.0 else np.array([1.0, 0.0])
+        th2 = math.atan2(x2[1], x2[0])
+        t1, t2 = (th2, th) if swap else (th, th2)
+        res = max(abs(_dot(h[0], _rotate(k[0], t1, p[0])) + _dot(h[1], _rotate(k[1], t2, p[1])) - d[0]),
+                  abs(_dot(h[2], _rotate(k[2], t1, p[2])) + _dot(h[3], _rotate(k[3], t2, p[3])) - d[1]))
+        if res > RESIDUAL_TOL * scale:
+            flag = LEAST_SQUARES
+        return ((wrap(t1), wrap(t2)), flag)
+
+    out = []
+    for th, dbl in roots(lambda ph: _sp6_quartic(G, f, g0, ph)):
+        th = newton(th, dq, d2q) if dbl else newton(th, lambda x: q(x)[0], dq)
+        sol = finish(th, SINGULAR if dbl else EXACT)
+        if sol[1] == LEAST_SQUARES and dbl:
+            continue  # a near-real complex pair that is not a root
+        if any(max(abs(wrap(a - b)) for a, b in zip(sol[0], s2)) <= 1e-9 for s2, _ in out):
+            continue
+        out.append(sol)
+    if out:
+        return out
+    # no real root: the extremes of q (q′ = 0 is the quartic of the same form with
+    # G' = [[2 g12, g22 − g11], [g22 − g11, −2 g12]] / 2 … written via dq's trig form)
+    # dq(θ) = 2 xᵀ G Jx − 2 fᵀ Jx, J the quarter turn: xᵀ (G J + Jᵀ G)/2 x ·2 − 2 (Jᵀ f)ᵀ x
+    J = np.array([[0.0, -1.0], [1.0, 0.0]])
+    Gd = G @ J + J.T @ G  # dq = xᵀ Gd x − 2 (Jᵀ f)ᵀ x
+    fd = J.T @ f
+    cands = [th for th, _ in roots(lambda ph: _sp6_quartic(Gd, fd, 0.0, ph))] or [0.0]
+    th = min(cands, key=lambda x: abs(q(x)[0]))
+    return [finish(th, LEAST_SQUARES)]
