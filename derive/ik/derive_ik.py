@@ -71,6 +71,9 @@ def available_ik_forms(robot: Robot, symbolic: bool = False):
     """The IK formulations that apply: ``dh`` needs a D-H table whose wrist is in
     the Euler form (given, or derived from the axes; a derived one is numeric,
     so not with ``symbolic``)."""
+    if not has_program(make_plan(robot)):
+        return ()
+
     def dh_ok():
         pl = make_plan(robot)
         arm = robot if pl.idealisation is None else pl.idealisation.robot
@@ -85,6 +88,17 @@ def available_ik_forms(robot: Robot, symbolic: bool = False):
             return False
         return True
     return tuple(f for f in IK_FORMS if f != "dh" or dh_ok())
+
+
+#: the families whose plan has a generated program (programs/); the others are solved by
+#: the numeric reference (plan.solve) only
+PROGRAM_FAMILIES = ("spherical_two_intersecting", "spherical_two_parallel", FAMILY_THREE_PARALLEL,
+                    FAMILY_FIRST_THREE_PARALLEL)
+
+
+def has_program(pl) -> bool:
+    """Whether the plan's family (of the reversed chain for reversed_<family>) has a generated IK."""
+    return (pl.inner if pl.reversed else pl).family in PROGRAM_FAMILIES
 
 
 def explain_generated() -> str:
@@ -118,6 +132,9 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Progra
     ``reversed_<family>`` plan is derived for the reversed chain (reverse.py)
     on the target T⁻¹ = (−Rᵀ p, q*), its angles read backwards."""
     pl = make_plan(robot)
+    if not has_program(pl):
+        raise RobotError(robot.origin or robot.name, "IK", f"family {pl.family} has no generated IK yet "
+                         "(the numeric plan derive.ik.plan.solve solves it)")
     if pl.idealisation is not None:  # near-ideal: the ideal arm's IK, polished on this one
         if symbolic:
             raise RobotError(robot.origin or robot.name, "axes", "a near-ideal arm has no symbolic IK")

@@ -61,10 +61,10 @@ import numpy as np
 
 from ..robot import RobotError
 from . import subproblems as spm
-from .families import first_three_parallel, spherical, three_parallel
+from .families import first_three_parallel, spherical, spherical_general, three_parallel, three_parallel_general
 from .families.base import (  # re-exported: the names other modules and tests import from here
     DIRECT_FAMILIES, DUPLICATE_TOL, FAMILIES, FAMILY_FIRST_THREE_PARALLEL, FAMILY_INTERSECTING, FAMILY_PARALLEL,
-    FAMILY_THREE_PARALLEL, PARALLEL_56_FAMILIES, POSE_TOL, REVERSED_FAMILIES, REVERSED_PREFIX, REVERSED_SHAPES,
+    FAMILY_SPHERICAL, FAMILY_THREE_PARALLEL, FAMILY_THREE_PARALLEL_SKEW, PARALLEL_56_FAMILIES, POSE_TOL, REVERSED_FAMILIES, REVERSED_PREFIX, REVERSED_SHAPES,
     SINGULAR_TOL, SPHERICAL_FAMILIES, Step, _t)
 from .families.first_three_parallel import first_three_parallel_reason
 from .families.spherical import spherical_reasons
@@ -74,7 +74,8 @@ from .subproblems import EXACT, LEAST_SQUARES, SINGULAR, rot
 
 #: the family registry: each direct family's module (planner, reasons, candidates, singularity, flags)
 _FAMILY_MODULES = {FAMILY_INTERSECTING: spherical, FAMILY_PARALLEL: spherical,
-                   FAMILY_THREE_PARALLEL: three_parallel, FAMILY_FIRST_THREE_PARALLEL: first_three_parallel}
+                   FAMILY_THREE_PARALLEL: three_parallel, FAMILY_FIRST_THREE_PARALLEL: first_three_parallel,
+                   FAMILY_SPHERICAL: spherical_general, FAMILY_THREE_PARALLEL_SKEW: three_parallel_general}
 
 
 @dataclass(frozen=True, eq=False)
@@ -139,6 +140,7 @@ class Plan:
                 *([self.idealisation.explain()] if self.idealisation is not None else []),
                 f"family: {self.family} ("
                 + (f"axes 5, 6 meet at {_fmt(self.wrist_centre)}" if self.family in PARALLEL_56_FAMILIES
+                   else f"axes 5, 6 skew, p6 at {_fmt(self.wrist_centre)}" if self.family == FAMILY_THREE_PARALLEL_SKEW
                    else f"spherical wrist at {_fmt(self.wrist_centre)}")
                 + f"), up to {self.max_solutions} solutions; subproblem sequence " + self._sequence(),
                 self._explain_tolerances(), st.describe()]
@@ -218,6 +220,8 @@ def family_reasons(st: Structure) -> dict:
     out = spherical_reasons(st)
     out[FAMILY_THREE_PARALLEL] = three_parallel_reason(st)
     out[FAMILY_FIRST_THREE_PARALLEL] = first_three_parallel_reason(st)
+    out[FAMILY_SPHERICAL] = spherical_general.reason(st)
+    out[FAMILY_THREE_PARALLEL_SKEW] = three_parallel_general.reason(st)
     return out
 
 
@@ -310,13 +314,18 @@ def _plan_direct(robot, st: Structure, src: str, family) -> Plan:
             raise RobotError(src, "axes 1-6", f"{whyf}: family {FAMILY_FIRST_THREE_PARALLEL} does not apply")
         return _make(robot, st, src, FAMILY_FIRST_THREE_PARALLEL,
                      *first_three_parallel.plan_steps(st, src))
+    for fam, mod in ((FAMILY_SPHERICAL, spherical_general), (FAMILY_THREE_PARALLEL_SKEW, three_parallel_general)):
+        if family == fam or (family is None and mod.reason(st) is None
+                             and not (st.spherical_wrist and (st.axes_12_intersect or st.axes_23_parallel))):
+            return _make(robot, st, src, fam, *mod.plan_steps(st, src))
     try:
         spherical.check_wrist(st, src)
     except RobotError as e:
         if family is None:
             raise RobotError(src, e.where, f"{e.problem}; and family {FAMILY_THREE_PARALLEL} does not "
                              f"apply: {why3}; and family {FAMILY_FIRST_THREE_PARALLEL} does not apply: "
-                             f"{whyf}") from None
+                             f"{whyf}; and family {FAMILY_THREE_PARALLEL_SKEW} does not apply: "
+                             f"{three_parallel_general.reason(st)}") from None
         raise
     return _make(robot, st, src, *spherical.plan_steps(st, src, family))
 

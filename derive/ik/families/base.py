@@ -13,7 +13,12 @@ FAMILY_INTERSECTING = "spherical_two_intersecting"
 FAMILY_PARALLEL = "spherical_two_parallel"
 FAMILY_THREE_PARALLEL = "three_parallel_two_intersecting"
 FAMILY_FIRST_THREE_PARALLEL = "first_three_parallel_two_intersecting"
-DIRECT_FAMILIES = (FAMILY_INTERSECTING, FAMILY_PARALLEL, FAMILY_THREE_PARALLEL, FAMILY_FIRST_THREE_PARALLEL)
+#: IK-Geo's ``spherical``: a spherical wrist, axes 1, 2, 3 in general position (SP5)
+FAMILY_SPHERICAL = "spherical"
+#: IK-Geo's ``three_parallel``: axes 2 ∥ 3 ∥ 4, axes 5, 6 skew (SP6)
+FAMILY_THREE_PARALLEL_SKEW = "three_parallel"
+DIRECT_FAMILIES = (FAMILY_INTERSECTING, FAMILY_PARALLEL, FAMILY_THREE_PARALLEL, FAMILY_FIRST_THREE_PARALLEL,
+                   FAMILY_SPHERICAL, FAMILY_THREE_PARALLEL_SKEW)
 #: families whose plan starts from the point where axes 5, 6 meet (no spherical wrist)
 PARALLEL_56_FAMILIES = (FAMILY_THREE_PARALLEL, FAMILY_FIRST_THREE_PARALLEL)
 SPHERICAL_FAMILIES = (FAMILY_INTERSECTING, FAMILY_PARALLEL)
@@ -27,6 +32,8 @@ REVERSED_SHAPES = {
     FAMILY_PARALLEL: "spherical shoulder: axes 1, 2, 3 meet; axes 4 ∥ 5",
     FAMILY_THREE_PARALLEL: "axes 3 ∥ 4 ∥ 5; axes 1, 2 meet",
     FAMILY_FIRST_THREE_PARALLEL: "axes 4 ∥ 5 ∥ 6; axes 1, 2 meet",
+    FAMILY_SPHERICAL: "spherical shoulder: axes 1, 2, 3 meet; axes 4, 5, 6 in general position",
+    FAMILY_THREE_PARALLEL_SKEW: "axes 3 ∥ 4 ∥ 5; axes 1, 2 skew",
 }
 
 #: A solution is exact when FK reproduces the target to this: rotation entries
@@ -42,7 +49,7 @@ DUPLICATE_TOL = 1e-9
 @dataclass(frozen=True)
 class Step:
     name: str
-    subproblem: str  # "setup", "SP1", "SP2", "SP3", "SP4"
+    subproblem: str  # "setup", "SP1" … "SP6", "difference"
     joints: tuple  # 1-based joints this step determines
     equation: str
     data: dict = field(default_factory=dict)  # name -> float or tuple of floats

@@ -139,8 +139,14 @@ def plan_steps(st: Structure, src: str, family) -> tuple:
                  {"k2": _t(k[1]), "p2": _t(p[1]), "p3": _t(p[2]), "k3": _t(k[2]),
                   "p_w_minus_p3": _t(pw - p[2])}, 1),
         ]
+    steps += wrist_steps(k)
+    return family, tuple(steps), st.wrist_centre
+
+
+def wrist_steps(k) -> list:
+    """The steps theta4_theta5 (SP2) and theta6 (SP1) of a spherical wrist (axes ``k``)."""
     v6 = _unit(np.cross(k[5], k[4]))
-    steps += [
+    return [
         Step("theta4_theta5", "SP2", (4, 5),
              "R(k5, θ5) k6 = R(k4, −θ4) R_w k6,  R_w = (R(k1,θ1) R(k2,θ2) R(k3,θ3))ᵀ R(g1)",
              {"k4": _t(k[3]), "k5": _t(k[4]), "k6": _t(k[5])}, 2),
@@ -148,7 +154,6 @@ def plan_steps(st: Structure, src: str, family) -> tuple:
              "R(k6, θ6) v = (R(k4,θ4) R(k5,θ5))ᵀ R_w v,  v ⟂ k6",
              {"k6": _t(k[5]), "v": _t(v6)}, 1),
     ]
-    return family, tuple(steps), st.wrist_centre
 
 
 def _arm_intersecting(plan, w: np.ndarray):
@@ -190,6 +195,12 @@ def candidates(plan, T):
         arms = _arm_intersecting(plan, w)
     else:
         arms = _arm_parallel(plan, w)
+    return wrist_candidates(plan, Rg, arms)
+
+
+def wrist_candidates(plan, Rg, arms):
+    """The candidates of a spherical-wrist plan from its arm solutions ``arms``
+    [((θ1, θ2, θ3), flags)]: SP2 (θ4, θ5) and SP1 θ6 (steps theta4_theta5, theta6)."""
     s45, s6 = plan.step("theta4_theta5").data, plan.step("theta6").data
     k = [np.array(a) for a in plan.axes]
     k6, v6 = np.array(s45["k6"]), np.array(s6["v"])

@@ -123,11 +123,10 @@ def candidates(plan, T):
     p56 = np.array(setup["p_56"])
     w = Rg @ p56 + g1[:3, 3]
     s1 = plan.step("theta1").data
-    sphi, s3, s2 = plan.step("phi").data, plan.step("theta3").data, plan.step("theta2").data
+    sphi, s3 = plan.step("phi").data, plan.step("theta3").data
     k = [np.array(a) for a in plan.axes]
     k2, e = np.array(sphi["k2"]), np.array(sphi["e"])
-    p1, p2, p3, p4 = (np.array(x) for x in (s1["p1"], s2["p2"], s2["p3"], s2["p4"]))
-    sig3, sig4 = sphi["sigma3"], sphi["sigma4"]
+    p1 = np.array(s1["p1"])
     for th1, f1 in spm.sp4(s1["h"], s1["k"], w - p1, s1["d"]):
         R1 = rot(k[0], th1)
         Rw = R1.T @ Rg
@@ -137,28 +136,41 @@ def candidates(plan, T):
             (th6, f6), = spm.sp1(k[5], Rw.T @ k2, R5.T @ k2)
             R234 = Rw @ rot(k[5], th6).T @ R5.T
             (phi, fphi), = spm.sp1(k2, e, R234 @ e)
-            off = np.array(s3["p56_minus_p4"])
-            if f6 != EXACT:
-                # axis 6 ∥ 2, 3, 4 (R5 k6 = σ6 k2): only Φ = φ + σ6 θ6 is fixed by the
-                # rotation; φ is chosen so that e2 e3 p4 = a − R(k2, φ) off is at the
-                # distance d* from axis 2 nearest the middle of the reachable annulus
-                sig6 = float(np.sign(k2 @ R5 @ k[5]))
-                total = phi + sig6 * th6
-                h = a - p2
-                h = h - k2 * (k2 @ h)
-                nh, r = float(np.linalg.norm(h)), float(np.linalg.norm(off))
-                dstar = min(max(s3["d_mid"], abs(nh - r)), nh + r)
-                (phi, fphi), *_ = spm.sp4(h, k2, off, 0.5 * (nh * nh + r * r - dstar * dstar))
-                th6 = wrap(sig6 * (total - phi))
-            a4 = a - rot(k2, phi) @ off
-            ap = a4 - p2
-            ap = ap - k2 * (k2 @ ap)
-            for th3, f3 in spm.sp3(s3["k3"], s3["P_p4_minus_p3"], s3["P_p2_minus_p3"],
-                                   float(np.linalg.norm(ap))):
-                b = p3 + rot(k[2], th3) @ (p4 - p3)
-                (th2, f2), = spm.sp1(k2, b - p2, a4 - p2)
-                th4 = wrap(sig4 * (phi - th2 - sig3 * th3))
-                yield (np.array([th1, th2, th3, th4, th5, th6]), {f1, f5, f6, fphi, f3, f2})
+            for th2, th3, th4, th6b, fl in in_plane(plan, R5, phi, fphi, th6, f6, a,
+                                                    np.array(s3["p56_minus_p4"])):
+                yield (np.array([th1, th2, th3, th4, th5, th6b]), {f1, f5} | fl)
+
+
+def in_plane(plan, R5, phi, fphi, th6, f6, a, off):
+    """The end shared by the three-parallel families: the point e2 e3 p4 = a − R(k2, φ) off
+    of axis 4 (a = e1⁻¹ of the target's point, off its offset from p4 rotated by R5)
+    solved in the plane (SP3 θ3, SP1 θ2), θ4 the difference.  Where θ6 is free (f6 not
+    exact: axis 6 ∥ 2, 3, 4) φ is chosen first.  Yields (θ2, θ3, θ4, θ6, flags)."""
+    sphi, s3, s2 = plan.step("phi").data, plan.step("theta3").data, plan.step("theta2").data
+    k2 = np.array(sphi["k2"])
+    k3, k6 = np.array(plan.axes[2]), np.array(plan.axes[5])
+    p2, p3, p4 = (np.array(s2[n]) for n in ("p2", "p3", "p4"))
+    sig3, sig4 = sphi["sigma3"], sphi["sigma4"]
+    if f6 != EXACT:
+        # axis 6 ∥ 2, 3, 4 (R5 k6 = σ6 k2): only Φ = φ + σ6 θ6 is fixed by the
+        # rotation; φ is chosen so that e2 e3 p4 = a − R(k2, φ) off is at the
+        # distance d* from axis 2 nearest the middle of the reachable annulus
+        sig6 = float(np.sign(k2 @ R5 @ k6))
+        total = phi + sig6 * th6
+        h = a - p2
+        h = h - k2 * (k2 @ h)
+        nh, r = float(np.linalg.norm(h)), float(np.linalg.norm(off))
+        dstar = min(max(s3["d_mid"], abs(nh - r)), nh + r)
+        (phi, fphi), *_ = spm.sp4(h, k2, off, 0.5 * (nh * nh + r * r - dstar * dstar))
+        th6 = wrap(sig6 * (total - phi))
+    a4 = a - rot(k2, phi) @ off
+    ap = a4 - p2
+    ap = ap - k2 * (k2 @ ap)
+    for th3, f3 in spm.sp3(s3["k3"], s3["P_p4_minus_p3"], s3["P_p2_minus_p3"], float(np.linalg.norm(ap))):
+        b = p3 + rot(k3, th3) @ (p4 - p3)
+        (th2, f2), = spm.sp1(k2, b - p2, a4 - p2)
+        th4 = wrap(sig4 * (phi - th2 - sig3 * th3))
+        yield th2, th3, th4, th6, {f6, fphi, f3, f2}
 
 
 def singularity(plan, q) -> tuple:
