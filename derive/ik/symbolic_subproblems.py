@@ -206,3 +206,131 @@ def _matvec(R, v):
 def _unit_exact(v):
     n = sp.sqrt(sp.nsimplify(dot(v, v)))
     return tuple(sp.radsimp(x / n) for x in v)
+
+
+class Cbrt(sp.Function):
+    """cbrt(x): the real cube root (C99 cbrt, np.cbrt); counted with the square roots."""
+    nargs = 1
+
+
+def _newton(b, f, fp, x, steps):
+    """``steps`` guarded Newton steps on the polynomial ``f`` (highest degree first,
+    numbers or expressions) from x; a step is taken only where it is small
+    (|δ| <= 1e-3 (1 + |x|)) and the derivative is not 0."""
+    for _ in range(steps):
+        fx = b.s(sum(c * x ** (len(f) - 1 - i) for i, c in enumerate(f)))
+        dx = b.s(sum(c * x ** (len(fp) - 1 - i) for i, c in enumerate(fp)))
+        ok = sp.And(sp.StrictGreaterThan(sp.Abs(dx), 1e-300),
+                    sp.LessThan(sp.Abs(fx), 1e-3 * (1 + sp.Abs(x)) * sp.Abs(dx)))
+        x = b.s(sp.Piecewise((x - fx / sp.Piecewise((dx, sp.StrictGreaterThan(sp.Abs(dx), 1e-300)), (1, True)),
+                              ok), (x, True)))
+    return x
+
+
+#: quartic roots: Newton steps on the cubic resolvent's root and on each root
+QUARTIC_POLISH = 2
+#: a quadratic discriminant of Ferrari's factors below -QUARTIC_REAL_TOL (relative
+#: to B² + |C|) is a complex pair (the slot is not a root)
+QUARTIC_REAL_TOL = 1e-9
+#: a root where the quartic's derivative is below this (relative to its terms) is double
+QUARTIC_NEAR_TOL = 1e-6
+#: two real roots closer than this (relative to 1 + |t|) are one
+QUARTIC_DUP_TOL = 1e-7
+
+
+def _quartic(b, c):
+    """The real roots of ``c0 t⁴ + c1 t³ + c2 t² + c3 t + c4`` (c0 away from 0,
+    the caller's choice) by Ferrari's method, straight-line: the largest root
+    of the resolvent cubic (Cardano with cbrt where it has one real root,
+    the trigonometric form where three), QUARTIC_POLISH Newton steps on it,
+    the two quadratic factors solved without cancellation, each root
+    polished by QUARTIC_POLISH Newton steps on the quartic.  Returns four
+    slots ``(t, real, near, dup)``: ``real`` 1 where the slot is a root (its
+    factor's discriminant >= -QUARTIC_REAL_TOL, clamped), ``near`` 1 at a
+    double root (the quartic's derivative below QUARTIC_NEAR_TOL relative to
+    its terms), ``dup`` 1 where a real slot before it holds the same root
+    (to QUARTIC_DUP_TOL)."""
+    inv = b.s(1 / c[0])
+    B, C, D, E = (b.s(x * inv) for x in c[1:])
+    s = b.s(B / 4)
+    p = b.s(C - 6 * s * s)
+    q = b.s(D - 2 * C * s + 8 * s ** 3)
+    r = b.s(E - D * s + C * s * s - 3 * s ** 4)
+    # resolvent m³ + p m² + (p²/4 − r) m − q²/8 = 0, its largest root m >= 0
+    b2, c3 = b.s(p * p / 4 - r), b.s(-q * q / 8)
+    P = b.s(b2 - p * p / 3)
+    Q = b.s(2 * p ** 3 / 27 - p * b2 / 3 + c3)
+    disc = b.s(Q * Q / 4 + P ** 3 / 27)
+    sq = b.s(sp.sqrt(sp.Max(disc, 0)))
+    u = b.s(Cbrt(-Q / 2 - CopySign(sq, Q)))
+    ug = b.s(sp.Piecewise((u, sp.StrictGreaterThan(sp.Abs(u), 1e-300)), (1e-300, True)))
+    y1 = b.s(u - P / (3 * ug))
+    rr = b.s(sp.sqrt(sp.Max(-P / 3, 0)))
+    den = b.s(sp.Piecewise((P * rr, sp.StrictGreaterThan(sp.Abs(P * rr), 1e-300)), (-1e-300, True)))
+    arg = b.s(sp.Max(sp.Min(3 * Q / (2 * den), 1), -1))
+    y3 = b.s(2 * rr * sp.cos(sp.acos(arg) / 3))
+    m = b.s(sp.Piecewise((y1, sp.StrictGreaterThan(disc, 0)), (y3, True)) - p / 3)
+    m = _newton(b, (1, p, b2, c3), (3, 2 * p, b2), m, QUARTIC_POLISH)
+    m = b.s(sp.Max(m, 1e-300))
+    w = b.s(sp.sqrt(2 * m))
+    h = b.s(q / (2 * w))
+    quart, dquart = (1, B, C, D, E), (4, 3 * B, 2 * C, D)
+    out = []
+    for sg in (-1, 1):
+        Bq, Cq = sg * w, b.s(p / 2 + m - sg * h)  # y² + Bq y + Cq = 0
+        Dq = b.s(Bq * Bq - 4 * Cq)
+        real = b.s(ind(sp.GreaterThan(Dq, -QUARTIC_REAL_TOL * (Bq * Bq + sp.Abs(Cq)))))
+        sqd = b.s(sp.sqrt(sp.Max(Dq, 0)))
+        ya = b.s(-(Bq + CopySign(sqd, Bq)) / 2)
+        yb = b.s(sp.Piecewise((Cq / ya, sp.StrictGreaterThan(sp.Abs(ya), 1e-300)), (-Bq - ya, True)))
+        for y in (ya, yb):
+            t = _newton(b, quart, dquart, b.s(y - s), QUARTIC_POLISH)
+            fp = b.s(sum(cf * t ** (3 - i) for i, cf in enumerate(dquart)))
+            mag = b.s(sum(sp.Abs(cf) * sp.Abs(t) ** (3 - i) for i, cf in enumerate(dquart)))
+            near = b.s(ind(sp.LessThan(sp.Abs(fp), QUARTIC_NEAR_TOL * mag)))
+            dup = 0
+            for t0, real0, _, _ in out:
+                dup = sp.Max(dup, real0 * ind(sp.LessThan(sp.Abs(t - t0), QUARTIC_DUP_TOL * (1 + sp.Abs(t)))))
+            out.append((t, real, near, b.s(dup)))
+    return out
+
+
+def _sp6_quartic_coeffs(G, f, g0):
+    """(1 + t²)² (xᵀ G x − 2 fᵀx + g0) at x = ((1 − t²), 2t) / (1 + t²), highest first."""
+    (g11, g12), (_, g22) = G
+    f1, f2 = f
+    return (g11 + 2 * f1 + g0, -4 * g12 - 4 * f2, -2 * g11 + 4 * g22 + 2 * g0, 4 * g12 - 4 * f2,
+            g11 - 2 * f1 + g0)
+
+
+def _sp6(b, A, e, Binv):
+    """SP6 with the θ2 coefficients constant: ``A x1 + B x2 = e`` for unit
+    ``x1 = (cos θ1, sin θ1)``, ``x2 = (cos θ2, sin θ2)``, ``A`` (2x2, rows) and
+    ``e`` expressions, ``Binv`` = B⁻¹ numbers.  x2 = g − F x1 (F = B⁻¹A,
+    g = B⁻¹e) and ‖x2‖² = 1 is a conic on the unit circle: a quartic in
+    t = tan((θ1 − φ0)/2), with φ0 = 0 or π/2, the one whose leading
+    coefficient is the larger fraction of the coefficients' sum (a root at
+    θ1 = φ0 + π is at t = ∞).  Returns four slots (c1, s1, c2, s2, real,
+    near) (see :func:`_quartic`)."""
+    F = [[b.s(sum(Binv[i][j] * A[j][l] for j in range(2))) for l in range(2)] for i in range(2)]
+    g = [b.s(sum(Binv[i][j] * e[j] for j in range(2))) for i in range(2)]
+    G = [[b.s(F[0][i] * F[0][j] + F[1][i] * F[1][j]) for j in range(2)] for i in range(2)]
+    f = [b.s(F[0][i] * g[0] + F[1][i] * g[1]) for i in range(2)]
+    g0 = b.s(g[0] * g[0] + g[1] * g[1] - 1)
+    c0 = [b.s(x) for x in _sp6_quartic_coeffs(G, f, g0)]
+    # x = J x' (a quarter turn): G' = Jᵀ G J, f' = Jᵀ f
+    c1 = [b.s(x) for x in _sp6_quartic_coeffs(((G[1][1], -G[0][1]), (-G[0][1], G[0][0])), (f[1], -f[0]), g0)]
+    n0, n1 = b.s(sum(sp.Abs(x) for x in c0)), b.s(sum(sp.Abs(x) for x in c1))
+    turn = sp.StrictGreaterThan(sp.Abs(c1[0]) * n0, sp.Abs(c0[0]) * n1)
+    cs = [b.s(sp.Piecewise((y, turn), (x, True))) for x, y in zip(c0, c1)]
+    out = []
+    for t, real, near, dup in _quartic(b, cs):
+        d = b.s(1 / (1 + t * t))
+        xc, xs = b.s((1 - t * t) * d), b.s(2 * t * d)
+        cc = b.s(sp.Piecewise((-xs, turn), (xc, True)))
+        ss = b.s(sp.Piecewise((xc, turn), (xs, True)))
+        y0 = b.s(g[0] - F[0][0] * cc - F[0][1] * ss)
+        y1 = b.s(g[1] - F[1][0] * cc - F[1][1] * ss)
+        ny = b.s(1 / sp.sqrt(sp.Max(y0 * y0 + y1 * y1, 1e-300)))
+        out.append((cc, ss, b.s(y0 * ny), b.s(y1 * ny), real, near, dup))
+    return out

@@ -69,6 +69,9 @@ class ExprPrinter:
             for a in args[1:]:
                 text = self.call(name, [text, a])
             return text, ATOM
+        if type(e).__name__ == "Cbrt":
+            self.counts.sqrt += 1  # a root, counted with the square roots
+            return self.call("cbrt", [self._p(e.args[0])[0]]), ATOM
         if type(e).__name__ == "CopySign":
             self.counts.cmp += 1  # a sign test and a selection, no arithmetic
             return self.call("copysign", [self._p(a)[0] for a in e.args]), ATOM

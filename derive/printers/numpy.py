@@ -8,7 +8,7 @@ class NumpyPrinter(ExprPrinter):
     func_names = {"sin": "np.sin", "cos": "np.cos", "tan": "np.tan", "atan2": "np.arctan2",
                   "atan": "np.arctan", "acos": "np.arccos", "asin": "np.arcsin",
                   "sqrt": "np.sqrt", "fmax": "np.maximum", "fmin": "np.minimum", "fabs": "np.abs",
-                  "copysign": "np.copysign"}
+                  "copysign": "np.copysign", "cbrt": "np.cbrt"}
 
     def select(self, cond, a, b) -> str:
         return f"np.where({cond}, {a}, {b})"

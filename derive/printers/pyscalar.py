@@ -41,6 +41,8 @@ class MathPrinter(ExprPrinter):
                 t = f"_m{self._temps}"
                 self._temps += 1
                 return f"({c} if {c} {op} ({t} := {x}) else {t})"
+        if name == "cbrt":  # math.cbrt is Python 3.11+
+            return f"math.copysign(abs({args[0]}) ** (1.0 / 3.0), {args[0]})"
         return super().call(name, args)
 
     def select(self, cond, a, b) -> str:
