@@ -37,11 +37,11 @@ def _compile(prog: Program):
     return ns["f"], src
 
 
-def _sp6_program(Binv):
+def _sp6_program(B):
     b = Builder()
     a = [sp.Symbol(f"a{i}", real=True) for i in range(4)]
     e = [sp.Symbol(f"e{i}", real=True) for i in range(2)]
-    slots = _sp6(b, [[a[0], a[1]], [a[2], a[3]]], e, Binv)
+    slots = _sp6(b, [[a[0], a[1]], [a[2], a[3]]], e, np.linalg.inv(B).tolist(), B.tolist())
     outs = [x for sl in slots for x in sl]
     return Program("sp6", [("a", a), ("e", e)], b.stmts, [Output("out", outs)])
 
@@ -62,7 +62,7 @@ def test_symbolic_sp6_matches_numeric():
     generating angles among them, every slot finite."""
     rng = np.random.default_rng(8)
     B = rng.normal(size=(2, 2))
-    f, src = _compile(_sp6_program(np.linalg.inv(B).tolist()))
+    f, src = _compile(_sp6_program(B))
     assert "cbrt" not in src or "math.copysign" in src
     for i in range(N):
         A = rng.normal(size=(2, 2)) * 10.0 ** rng.uniform(-1, 1)

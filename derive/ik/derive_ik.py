@@ -36,10 +36,12 @@ from ..fk import _meet
 from ..program import Builder, Names, Output, Program, cse
 from ..robot import Robot, RobotError
 from .algebras import ALGEBRAS, DHWrist
-from .plan import FAMILY_FIRST_THREE_PARALLEL, FAMILY_THREE_PARALLEL, PARALLEL_56_FAMILIES, plan as make_plan
+from .plan import FAMILY_FIRST_THREE_PARALLEL, FAMILY_THREE_PARALLEL, FAMILY_THREE_PARALLEL_SKEW, \
+    PARALLEL_56_FAMILIES, plan as make_plan
 from .programs.first_three_parallel import first_three_parallel
 from .programs.spherical import spherical
 from .programs.three_parallel import three_parallel
+from .programs.three_parallel_general import three_parallel_skew
 from .tolerances import (CLAMP_TOL, DUP_TOL, FREE3_RESIDUAL_TOL, FREE_TOL, NEAR_TOL, SING_TOL,
                          WRIST3_FREE_TOL, WRIST_FREE_TOL, WRIST_SING_TOL)
 
@@ -80,8 +82,8 @@ def available_ik_forms(robot: Robot, symbolic: bool = False):
         if pl.reversed:  # the reversed chain's D-H table, derived from its axes
             from .reverse import with_reversed_dh
             arm, pl = with_reversed_dh(arm), pl.inner
-        if arm.dh is None or (symbolic and arm.dh.derived) or pl.family == FAMILY_FIRST_THREE_PARALLEL:
-            return False  # (no D-H form of the first-three-parallel family yet)
+        if arm.dh is None or (symbolic and arm.dh.derived) or pl.family in NO_DH_FAMILIES:
+            return False  # (no D-H form of these families yet)
         try:
             DHWrist(arm, three_parallel=pl.family == FAMILY_THREE_PARALLEL)
         except RobotError:
@@ -93,7 +95,9 @@ def available_ik_forms(robot: Robot, symbolic: bool = False):
 #: the families whose plan has a generated program (programs/); the others are solved by
 #: the numeric reference (plan.solve) only
 PROGRAM_FAMILIES = ("spherical_two_intersecting", "spherical_two_parallel", FAMILY_THREE_PARALLEL,
-                    FAMILY_FIRST_THREE_PARALLEL)
+                    FAMILY_FIRST_THREE_PARALLEL, FAMILY_THREE_PARALLEL_SKEW)
+#: families without a dh form (yet)
+NO_DH_FAMILIES = (FAMILY_FIRST_THREE_PARALLEL, FAMILY_THREE_PARALLEL_SKEW)
 
 
 def has_program(pl) -> bool:
@@ -122,6 +126,10 @@ def explain_generated() -> str:
             "(|R_gᵀ k1 × k6|² |k6 × k5|²) <= "
             f"{WRIST3_FREE_TOL ** 0.5:g} (φ from the position as in the UR family; the branch is "
             f"least squares if its θ6 equation is off by more than {FREE3_RESIDUAL_TOL:g}); "
+            "three_parallel (axes 5, 6 skew): SP6 for (θ1, θ5) as a quartic in tan((θ1 − φ0)/2) (φ0 = 0 or π/2, "
+            "the larger leading coefficient), Ferrari's method straight-line (cbrt or the trigonometric "
+            "form for the resolvent), 2 Newton steps per root, a slot whose factor's discriminant is below "
+            "-1e-9 (relative) is no root; none real: the first slot clamped, least squares; then as the UR family; "
             "reversed_<family>: the family's code for the reversed chain on T⁻¹ = (−Rᵀ p, q*), the "
             "angles read backwards")
 
@@ -170,7 +178,7 @@ def _derive_body(b, robot: Robot, pl, form: str, pose, symbolic: bool):
     p = [tuple(j.point) for j in r.joints]
     L = sp.nsimplify(robot.length_scale())
     L2, L4 = L * L, L ** 4
-    if pl.family not in PARALLEL_56_FAMILIES:
+    if pl.family not in PARALLEL_56_FAMILIES + (FAMILY_THREE_PARALLEL_SKEW,):
         pw = _meet(r, 3, 4, robot.length_scale())
         if pw is None:
             raise RobotError(robot.origin or robot.name, "axes 4, 5", "do not meet")
@@ -180,11 +188,16 @@ def _derive_body(b, robot: Robot, pl, form: str, pose, symbolic: bool):
     MRt = MR.T
     rot = ALGEBRAS[form](b, pose)
     dhw = (DHWrist(robot, three_parallel=pl.family == FAMILY_THREE_PARALLEL)
-           if form == "dh" and pl.family != FAMILY_FIRST_THREE_PARALLEL else None)
+           if form == "dh" and pl.family not in NO_DH_FAMILIES else None)
     b.section(r"target: rotation of the pose and the wrist centre $w = T M^{-1} p_w$")
     n2 = rot.n2
     if pl.family == FAMILY_THREE_PARALLEL:
         qout, flags, valids = three_parallel(b, rot, dhw, robot, r, k, p, MRt, Mt, L4)
+        return qout, flags, valids, n2
+    if pl.family == FAMILY_THREE_PARALLEL_SKEW:
+        if form == "dh":
+            raise RobotError(robot.origin or robot.name, "dh", f"no dh IK formulation for family {pl.family}")
+        qout, flags, valids = three_parallel_skew(b, rot, robot, r, k, p, MRt, Mt, L4)
         return qout, flags, valids, n2
     if pl.family == FAMILY_FIRST_THREE_PARALLEL:
         if form == "dh":

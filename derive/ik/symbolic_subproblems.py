@@ -303,15 +303,49 @@ def _sp6_quartic_coeffs(G, f, g0):
             g11 - 2 * f1 + g0)
 
 
-def _sp6(b, A, e, Binv):
+#: Newton steps on SP6's two equations in (θ1, θ2) after the quartic (fixed)
+SP6_POLISH = 2
+
+
+def _rot_small(b, c, s, d):
+    """(cos, sin) of θ − d from those of θ, for a small d (|d| <= 1e-3: the series to
+    d⁴ and a renormalisation)."""
+    cd, sd = 1 - d * d / 2 + d ** 4 / 24, d - d ** 3 / 6
+    c2, s2 = c * cd + s * sd, s * cd - c * sd
+    n = b.s(1 / sp.sqrt(c2 * c2 + s2 * s2))
+    return b.s(c2 * n), b.s(s2 * n)
+
+
+def _sp6_polish(b, A, Bm, e, c1, s1, c2, s2):
+    """SP6_POLISH Newton steps on ``A x1 + B x2 = e`` in (θ1, θ2) (the elimination
+    through B⁻¹ loses digits where B is ill-conditioned); a step is taken only
+    where the Jacobian is regular and the step small (<= 1e-3 rad)."""
+    for _ in range(SP6_POLISH):
+        f = [b.s(A[i][0] * c1 + A[i][1] * s1 + Bm[i][0] * c2 + Bm[i][1] * s2 - e[i]) for i in range(2)]
+        j = [[b.s(-A[i][0] * s1 + A[i][1] * c1), b.s(-Bm[i][0] * s2 + Bm[i][1] * c2)] for i in range(2)]
+        det = b.s(j[0][0] * j[1][1] - j[0][1] * j[1][0])
+        mag = b.s(sp.Abs(j[0][0] * j[1][1]) + sp.Abs(j[0][1] * j[1][0]))
+        regular = sp.StrictGreaterThan(sp.Abs(det), 1e-12 * mag)
+        inv = b.s(1 / sp.Piecewise((det, regular), (1, True)))
+        d1 = b.s((j[1][1] * f[0] - j[0][1] * f[1]) * inv)
+        d2 = b.s((j[0][0] * f[1] - j[1][0] * f[0]) * inv)
+        ok = sp.And(regular, sp.LessThan(sp.Abs(d1), 1e-3), sp.LessThan(sp.Abs(d2), 1e-3))
+        d1, d2 = b.s(sp.Piecewise((d1, ok), (0, True))), b.s(sp.Piecewise((d2, ok), (0, True)))
+        c1, s1 = _rot_small(b, c1, s1, d1)
+        c2, s2 = _rot_small(b, c2, s2, d2)
+    return c1, s1, c2, s2
+
+
+def _sp6(b, A, e, Binv, Bm):
     """SP6 with the θ2 coefficients constant: ``A x1 + B x2 = e`` for unit
     ``x1 = (cos θ1, sin θ1)``, ``x2 = (cos θ2, sin θ2)``, ``A`` (2x2, rows) and
     ``e`` expressions, ``Binv`` = B⁻¹ numbers.  x2 = g − F x1 (F = B⁻¹A,
     g = B⁻¹e) and ‖x2‖² = 1 is a conic on the unit circle: a quartic in
     t = tan((θ1 − φ0)/2), with φ0 = 0 or π/2, the one whose leading
     coefficient is the larger fraction of the coefficients' sum (a root at
-    θ1 = φ0 + π is at t = ∞).  Returns four slots (c1, s1, c2, s2, real,
-    near) (see :func:`_quartic`)."""
+    θ1 = φ0 + π is at t = ∞); each root polished by :func:`_sp6_polish`
+    (``Bm`` = B).  Returns four slots (c1, s1, c2, s2, real, near, dup)
+    (see :func:`_quartic`)."""
     F = [[b.s(sum(Binv[i][j] * A[j][l] for j in range(2))) for l in range(2)] for i in range(2)]
     g = [b.s(sum(Binv[i][j] * e[j] for j in range(2))) for i in range(2)]
     G = [[b.s(F[0][i] * F[0][j] + F[1][i] * F[1][j]) for j in range(2)] for i in range(2)]
@@ -332,5 +366,5 @@ def _sp6(b, A, e, Binv):
         y0 = b.s(g[0] - F[0][0] * cc - F[0][1] * ss)
         y1 = b.s(g[1] - F[1][0] * cc - F[1][1] * ss)
         ny = b.s(1 / sp.sqrt(sp.Max(y0 * y0 + y1 * y1, 1e-300)))
-        out.append((cc, ss, b.s(y0 * ny), b.s(y1 * ny), real, near, dup))
+        out.append(_sp6_polish(b, A, Bm, e, cc, ss, b.s(y0 * ny), b.s(y1 * ny)) + (real, near, dup))
     return out

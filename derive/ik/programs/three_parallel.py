@@ -63,14 +63,8 @@ def three_parallel(b, rot, dhw, robot, r, k, p, MRt, Mt, L4):
         raise RobotError(src, "axes 5, 6", "θ5 does not change the k2 component of axis 6")
     # in the plane: distances from axis 2
     P = lambda vv: sub(vv, scale(dot(k2, vv), k2))
-    u = P(sub(p4, p3))
-    a = P(sub(p3, p2))
-    A3 = sp.nsimplify(dot(a, sub(u, scale(dot(k3, u), k3))))
-    B3 = sp.nsimplify(dot(a, cross(k3, u)))
-    C3 = sp.nsimplify(dot(a, k3) * dot(k3, u))
-    rho3 = sp.nsimplify(A3 * A3 + B3 * B3)
-    if rho3 == 0:
-        raise RobotError(src, "axes 2, 3", "θ3 does not change the distance of axis 4 from axis 2")
+    plane = plane_constants(src, k2, k3, p2, p3, p4)
+    u, a = plane[:2]
     off = sub(p56, p4)
     roff = sp.sqrt(sp.nsimplify(dot(off, off)))
     dmid = sp.Max(sp.sqrt(sp.nsimplify(dot(u, u))), sp.sqrt(sp.nsimplify(dot(a, a))))
@@ -82,13 +76,7 @@ def three_parallel(b, rot, dhw, robot, r, k, p, MRt, Mt, L4):
         # for a wrist-singular branch (axis 6 ∥ 2, 3, 4, only φ + σ6 θ6 fixed): φ* puts the
         # point e2 e3 p4 = e1⁻¹w − R(k2, φ*) off at the distance d* from axis 2 nearest the
         # middle of the reachable annulus (SP4; it depends on θ1 only)
-        hh = P(sub(apt, p2))
-        nh2 = b.s(dot(hh, hh))
-        nh = b.s(sp.sqrt(nh2))
-        dstar = b.s(sp.Min(sp.Max(dmid, sp.Abs(nh - roff)), nh + roff))
-        rootsf, _, _, _, _ = _sp4_var(b, b.s(dot(hh, off)), b.s(dot(hh, cross(k2, off))),
-                                      b.s((nh2 + roff * roff - dstar * dstar) / 2), f"f_{i1}", L2)
-        cpf, spf = rootsf[0]
+        cpf, spf = phi_star(b, k2, P(sub(apt, p2)), off, roff, dmid, L2, f"f_{i1}")
         if dhw is None:
             wrists = _tp_wrist_subproblems(b, rot, k, c1, s1, g6, gv, (m5, A5, B5, rho5), v6, u6, cpf, spf)
         else:
@@ -96,27 +84,66 @@ def three_parallel(b, rot, dhw, robot, r, k, p, MRt, Mt, L4):
         for i5, (c5, s5, c6, s6, cph, sph, ls5, sing5, dup5) in enumerate(wrists):
             b.section(rf"SP3 for $\theta_3$ and SP1 for $\theta_2$ in the plane of axes 2, 3, 4 "
                       rf"(roots {i1 + 1}, {i5 + 1}): the point $e_2 e_3 p_4$")
-            a4 = b.vec(sub(apt, rot.rotate(k2, cph, sph, off)))
-            w1 = b.vec(sub(a4, p2))
-            w1p = P(w1)
-            d2 = b.s(dot(w1p, w1p))
-            E3 = b.s((d2 - dot(u, u) - dot(a, a)) / 2 - C3)
-            roots3, ls3, near3, dup3 = _sp4_const(b, A3, B3, E3, rho3, f"3_{i1}_{i5}")
+            w1, roots3, ls3, near3, dup3 = plane_roots(b, rot, k2, p2, plane, apt, off, cph, sph, f"3_{i1}_{i5}")
             t1, t5, t6 = _angle(b, c1, s1), _angle(b, c5, s5), _angle(b, c6, s6)
             for i3, (c3, s3) in enumerate(roots3):
-                xfull = b.vec(sub(rot.rotate_point(k3, p3, c3, s3, p4), p2))
-                c2, s2, sing2 = _sp1(b, k2, xfull, w1, L4)
-                # θ4 = σ4 (φ − θ2 − σ3 θ3) on the (cos, sin) pairs
-                ca, sa = b.s(cph * c2 + sph * s2), b.s(sph * c2 - cph * s2)
-                c4 = b.s(ca * c3 + sig3 * sa * s3)
-                s4 = b.s(sig4 * (sa * c3 - sig3 * ca * s3))
-                t2, t3, t4 = _angle(b, c2, s2), _angle(b, c3, s3), _angle(b, c4, s4)
+                t2, t3, t4, sing2 = plane_angles(b, rot, k2, k3, p2, p3, p4, w1, c3, s3, cph, sph, sig3, sig4, L4)
                 qout += [t1, t2, t3, t4, t5, t6]
                 ls = b.s(sp.Max(ls1, ls5, ls3))
                 sing = b.s(sp.Max(near1, free1, *sing5, near3, sing2))
                 flags.append(1 + ls + 4 * sing)
                 valids.append((1 - dup1 if i1 else 1) * (1 - dup5) * (1 - dup3 if i3 else 1))
     return qout, flags, valids
+
+
+def plane_constants(src, k2, k3, p2, p3, p4):
+    """The constants of the SP3 for θ3 in the plane of the three parallel axes
+    (the distance of the point of axis 4 from axis 2): (u, a, A3, B3, C3, ρ3²)."""
+    P = lambda vv: sub(vv, scale(dot(k2, vv), k2))  # noqa: E731
+    u = P(sub(p4, p3))
+    a = P(sub(p3, p2))
+    A3 = sp.nsimplify(dot(a, sub(u, scale(dot(k3, u), k3))))
+    B3 = sp.nsimplify(dot(a, cross(k3, u)))
+    C3 = sp.nsimplify(dot(a, k3) * dot(k3, u))
+    rho3 = sp.nsimplify(A3 * A3 + B3 * B3)
+    if rho3 == 0:
+        raise RobotError(src, "axes 2, 3", "θ3 does not change the distance of axis 4 from axis 2")
+    return u, a, A3, B3, C3, rho3
+
+
+def phi_star(b, k2, hh, off, roff, dmid, L2, tag):
+    """(cos φ*, sin φ*) for a wrist-singular branch (axis 6 ∥ 2, 3, 4, only φ + σ6 θ6
+    fixed): φ* puts the point e2 e3 p4 = e1⁻¹w − R(k2, φ*) off at the distance d* from
+    axis 2 nearest the middle of the reachable annulus (SP4; ``hh`` = P(e1⁻¹w − p2))."""
+    nh2 = b.s(dot(hh, hh))
+    nh = b.s(sp.sqrt(nh2))
+    dstar = b.s(sp.Min(sp.Max(dmid, sp.Abs(nh - roff)), nh + roff))
+    rootsf, _, _, _, _ = _sp4_var(b, b.s(dot(hh, off)), b.s(dot(hh, cross(k2, off))),
+                                  b.s((nh2 + roff * roff - dstar * dstar) / 2), tag, L2)
+    return rootsf[0]
+
+
+def plane_roots(b, rot, k2, p2, plane, apt, off, cph, sph, tag):
+    """SP3 for θ3: the point e2 e3 p4 = apt − R(k2, φ) off of axis 4 at its distance
+    from axis 2.  Returns (w1 = e2 e3 p4 − p2, roots, ls, near, dup)."""
+    u, a, A3, B3, C3, rho3 = plane
+    a4 = b.vec(sub(apt, rot.rotate(k2, cph, sph, off)))
+    w1 = b.vec(sub(a4, p2))
+    w1p = sub(w1, scale(dot(k2, w1), k2))
+    d2 = b.s(dot(w1p, w1p))
+    E3 = b.s((d2 - dot(u, u) - dot(a, a)) / 2 - C3)
+    return (w1,) + tuple(_sp4_const(b, A3, B3, E3, rho3, tag))
+
+
+def plane_angles(b, rot, k2, k3, p2, p3, p4, w1, c3, s3, cph, sph, sig3, sig4, L4):
+    """θ2 by SP1 for one θ3 root and θ4 = σ4 (φ − θ2 − σ3 θ3) on the (cos, sin)
+    pairs: (θ2, θ3, θ4, the singular indicator of θ2)."""
+    xfull = b.vec(sub(rot.rotate_point(k3, p3, c3, s3, p4), p2))
+    c2, s2, sing2 = _sp1(b, k2, xfull, w1, L4)
+    ca, sa = b.s(cph * c2 + sph * s2), b.s(sph * c2 - cph * s2)
+    c4 = b.s(ca * c3 + sig3 * sa * s3)
+    s4 = b.s(sig4 * (sa * c3 - sig3 * ca * s3))
+    return _angle(b, c2, s2), _angle(b, c3, s3), _angle(b, c4, s4), sing2
 
 
 def _tp_override(b, rot, k, c5, s5, c6, s6, cph, sph, free6, cpf, spf):
@@ -137,7 +164,7 @@ def _tp_wrist_subproblems(b, rot, k, c1, s1, g6, gv, consts, v6, u6, cpf, spf):
     """Three-parallel family, one θ1 root: the two (θ5, θ6, φ) branches by SP4
     (θ5) and SP1 pairs (θ6, φ), as (c5, s5, c6, s6, cφ, sφ, ls, [singular
     indicators], dup) in PoE angles."""
-    k1, k2, k5, k6 = k[0], k[1], k[4], k[5]
+    k1, k2 = k[0], k[1]
     m5, A5, B5, rho5 = consts
     z6 = rot.undo([(k1, c1, s1)], g6)  # R_w k6
     zv = rot.undo([(k1, c1, s1)], gv)  # R_w v6
@@ -162,24 +189,33 @@ def _tp_wrist_subproblems(b, rot, k, c1, s1, g6, gv, consts, v6, u6, cpf, spf):
     xv, xu = b.s(dot(k2, zv)), b.s(dot(k2, zu))  # R_wᵀ k2 in the frame (v6, u6)
     out = []
     for i5, (c5, s5) in enumerate(roots5):
-        r5v = rot.rotate(k5, c5, s5, v6)
-        r5u = rot.rotate(k5, c5, s5, u6)
-        zv5, zu5 = b.s(dot(k2, r5v)), b.s(dot(k2, r5u))  # R5ᵀ k2 in the frame (v6, u6)
-        c6p, s6p = xv * zv5 + xu * zu5, xv * zu5 - xu * zv5
-        c6, s6, sing6 = _pair(b, c6p, s6p, 1)
-        free6 = sp.LessThan(b.s(c6p * c6p + s6p * s6p), WRIST3_FREE_TOL)
-        # R(k2, φ) x = z for x = R5 R6 c, z = R_w c, c = k6 and v6: the sum of both
-        # pairs never vanishes (|pair| >= 1 where the pose is reachable)
-        x1 = rot.rotate(k5, c5, s5, k6)
-        x2 = b.vec(add(scale(c6, r5v), scale(s6, r5u)))
-        cpp, spp = 0, 0
-        for xx, zz in ((x1, z6), (x2, zv)):
-            cpp += dot(xx, zz) - dot(k2, xx) * dot(k2, zz)
-            spp += dot(k2, cross(xx, zz))
-        cph, sph, singph = _pair(b, cpp, spp, 1)
-        c6, s6, cph, sph = _tp_override(b, rot, k, c5, s5, c6, s6, cph, sph, free6, cpf, spf)
+        c6, s6, cph, sph, sing6, singph = theta6_phi(b, rot, k, c5, s5, v6, u6, xv, xu, z6, zv, cpf, spf)
         out.append((c5, s5, c6, s6, cph, sph, ls5, [near5, sing6, singph], dup5 if i5 else 0))
     return out
+
+
+def theta6_phi(b, rot, k, c5, s5, v6, u6, xv, xu, z6, zv, cpf, spf):
+    """θ6 (SP1 pair) and the angle sum φ (two SP1 pairs summed) for one (θ1, θ5)
+    of a three-parallel family, φ = φ* and θ6 the rest where θ6 is free:
+    (c6, s6, cφ, sφ, singular indicators of θ6 and φ)."""
+    k2, k5, k6 = k[1], k[4], k[5]
+    r5v = rot.rotate(k5, c5, s5, v6)
+    r5u = rot.rotate(k5, c5, s5, u6)
+    zv5, zu5 = b.s(dot(k2, r5v)), b.s(dot(k2, r5u))  # R5ᵀ k2 in the frame (v6, u6)
+    c6p, s6p = xv * zv5 + xu * zu5, xv * zu5 - xu * zv5
+    c6, s6, sing6 = _pair(b, c6p, s6p, 1)
+    free6 = sp.LessThan(b.s(c6p * c6p + s6p * s6p), WRIST3_FREE_TOL)
+    # R(k2, φ) x = z for x = R5 R6 c, z = R_w c, c = k6 and v6: the sum of both
+    # pairs never vanishes (|pair| >= 1 where the pose is reachable)
+    x1 = rot.rotate(k5, c5, s5, k6)
+    x2 = b.vec(add(scale(c6, r5v), scale(s6, r5u)))
+    cpp, spp = 0, 0
+    for xx, zz in ((x1, z6), (x2, zv)):
+        cpp += dot(xx, zz) - dot(k2, xx) * dot(k2, zz)
+        spp += dot(k2, cross(xx, zz))
+    cph, sph, singph = _pair(b, cpp, spp, 1)
+    c6, s6, cph, sph = _tp_override(b, rot, k, c5, s5, c6, s6, cph, sph, free6, cpf, spf)
+    return c6, s6, cph, sph, sing6, singph
 
 
 def _tp_wrist_dh(b, rot, wr, k, c1, s1, cpf, spf):
