@@ -5,8 +5,9 @@ every chain from the root link to a leaf with exactly six movable joints
 (revolute, continuous, prismatic; chains with the same movable joints counted
 once, the tip taken as the link of the sixth joint's child), planned with
 derive.ik.plan.plan (loaded as ``derive ARM.urdf --base ROOT --tip TIP``
-does).  Prints one line per chain: the family, or the reason no family
-applies (the first line of the planner's message).
+does).  Prints one line per chain: the family and the formulations with a
+generated IK (derive.ik.derive_ik.available_ik_forms; none: the numeric plan
+only), or the reason no family applies (the planner's message).
 
     python benchmarks/erd_chains.py [--verbose]
 """
@@ -59,6 +60,7 @@ def chains(urdf: Path):
 
 
 def main(argv=None) -> int:
+    from derive.ik.derive_ik import available_ik_forms
     from derive.ik.plan import plan
     from derive.loaders import load
     verbose = "--verbose" in (argv or sys.argv[1:])
@@ -66,7 +68,7 @@ def main(argv=None) -> int:
     if not base.is_dir():
         print(f"example-robot-data not installed ({base})")
         return 1
-    ok = total = 0
+    ok = total = gen = 0
     fails = []
     for urdf in sorted(base.rglob("*.urdf")):
         for root, tip in chains(urdf):
@@ -79,11 +81,14 @@ def main(argv=None) -> int:
                 fails.append((name, f"{type(exc).__name__}: {str(exc).splitlines()[0]}"))
                 continue
             ok += 1
+            forms = available_ik_forms(robot)
+            gen += bool(forms)
             if verbose:
-                print(f"IK  {name}: {pl.family}" + (" (near-ideal)" if pl.idealisation is not None else ""))
+                print(f"IK  {name}: {pl.family}" + (" (near-ideal)" if pl.idealisation is not None else "")
+                      + f"; generated: {', '.join(forms) or 'none (numeric plan only)'}")
     for name, why in fails:
         print(f"no IK  {name}: {why[:400]}")
-    print(f"{ok} of {total} six-joint chains get IK")
+    print(f"{ok} of {total} six-joint chains get an IK plan, {gen} of them generated IK code")
     return 0
 
 

@@ -3,10 +3,12 @@ spherical_general.py, three_parallel_general.py): IK-Geo's ``spherical`` (a
 spherical wrist, axes 1, 2, 3 in general position: SP5; axes 2, 3 meeting:
 SP3 and SP2) and ``three_parallel`` (axes 2 ∥ 3 ∥ 4, axes 5, 6 skew: SP6),
 and their reversed chains.  These families have a numeric plan
-(derive.ik.plan.solve) and no generated program yet: the tests check the
-plan against the independent reference FK (tests/reference.py), against
-EAIK and IK-Geo's solvers of the same families, and on example-robot-data's
-chains against pinocchio's FK.
+(derive.ik.plan.solve), checked against the independent reference FK
+(tests/reference.py), against EAIK and IK-Geo's solvers of the same
+families, and on example-robot-data's chains against pinocchio's FK;
+three_parallel also has generated NumPy and C code (poe, quaternion,
+dualquat; no dh form), checked against the same reference FK, the numeric
+plan and across implementations and formulations.
 
 The random arms are written as robot files from their defining geometry
 (test_ik_families._place: axis-aligned directions, millimetre lengths, a
@@ -21,8 +23,8 @@ import pytest
 
 import reference as ref
 import test_ik as tk
-from test_ik_families import _erd_robots, _mm, _place
-from test_ik_ur import _peer_exact_count
+from test_ik_families import _derive_worker, _erd_robots, _exact_only, _mm, _place, LS_FORM_TOL
+from test_ik_ur import _peer_exact_count, build_arms
 from derive.ik.plan import FAMILY_SPHERICAL, FAMILY_THREE_PARALLEL_SKEW, REVERSED_PREFIX, forward, plan, solve
 from derive.ik.derive_ik import available_ik_forms
 from derive.loaders import load
@@ -119,7 +121,7 @@ def test_plan_family_and_explain(arms, key):
         if fam != P.family:
             assert f"  {fam}: does not apply: " in text, fam
     assert "tolerances: axes parallel if angle <= 1e-09 rad, intersecting if distance <=" in text
-    assert available_ik_forms(robot) == ()
+    assert available_ik_forms(robot) == (() if FAMILY[key] == FAMILY_SPHERICAL else ("poe", "quaternion", "dualquat"))
 
 
 @pytest.mark.parametrize("key", KEYS)
@@ -297,3 +299,128 @@ def test_example_robot_data(urdf, base, tip, family):
                 worst = max(worst, float(np.max(np.abs(fk(s) - T))))
     assert worst < 1e-10, worst
     tk.report(f"{urdf} {base} -> {tip}: {family}, worst exact residual (pinocchio FK) {worst:.2e}")
+
+
+# ---------------------------------------------------------------------------
+# generated code (three_parallel)
+
+GEN_KEYS = ("three_parallel_703",)
+N_ROUNDTRIP = 300    # random joint vectors, NumPy and C, every form
+
+
+def _derive_gen(key, robot: str, out: str):
+    return _derive_worker(robot, out, "poe,quaternion,dualquat")  # no dh form for these families
+
+
+@pytest.fixture(scope="module")
+def gen(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("ik_sp56_gen")
+    (tmp / "robots").mkdir()
+    jobs = {}
+    for key in GEN_KEYS:
+        path = tmp / "robots" / f"{key}.yaml"
+        path.write_text(ARMS[key])
+        jobs[key] = (str(path), ref.load_robot(path))
+    arms = build_arms(tmp, jobs, _derive_gen, "_test_ik_sp56")
+    return {k: a.require() for k, a in arms.items()}
+
+
+def _data(arm):
+    def make():
+        q = arm.r.sample(N_ROUNDTRIP, tk.seed_of(arm.key))
+        T = arm.r.fk_matrix(q)
+        return q, T, ref.matrix_to_pose(T)
+    return tk.cached(arm, "samples", None, make)
+
+
+def _sols(arm, impl, form):
+    q, T, P = _data(arm)
+    fn = tk.c_sols if impl == "c" else tk.numpy_sols
+    return tk.cached(arm, impl, form, lambda: fn(arm, P, form))
+
+
+@pytest.mark.parametrize("impl", tk.IMPLS)
+@pytest.mark.parametrize("key", GEN_KEYS)
+def test_generated_roundtrip(gen, key, impl):
+    """Every form: the generating q among the valid solutions, every exact one
+    reproducing the pose by the reference FK to 1e-10, no NaN."""
+    arm = gen[key]
+    q, T, P = _data(arm)
+    assert set(arm.forms()) == {"poe", "quaternion", "dualquat"}
+    for form in (None,) + arm.forms():
+        s = _sols(arm, impl, form)
+        tk.check_no_nan(s)
+        dq = tk.check_generating_q(s, q)
+        de = tk.check_exact_reproduces(arm.r, s, T, tk.EXACT_TOL, q)
+        tk.report(f"{s.label}: {len(q)} poses, worst generating-q distance {dq:.2e}, worst exact residual "
+                  f"{de:.2e}, exact counts {np.bincount(s.exact.sum(axis=1), minlength=9).tolist()}")
+
+
+@pytest.mark.parametrize("key", GEN_KEYS)
+def test_generated_numpy_c_and_forms_agree(gen, key):
+    arm = gen[key]
+    q, T, P = _data(arm)
+    for form in (None,) + arm.forms():
+        tk.check_same_sets(_sols(arm, "c", form), _sols(arm, "numpy", form), tk.IMPL_TOL, P)
+    for impl in tk.IMPLS:
+        base = _sols(arm, impl, None)
+        for form in arm.forms():
+            other = _sols(arm, impl, form)
+            tk.check_same_sets(base, other, LS_FORM_TOL, P)
+            tk.check_same_sets(_exact_only(base), _exact_only(other), tk.FORM_TOL, P)
+
+
+@pytest.mark.parametrize("key", GEN_KEYS)
+def test_generated_matches_plan(gen, key, arms):
+    """Generic poses (|det J| / L³ > 1e-3): the generated exact solutions are the
+    numeric plan's, one to one (so their counts are EAIK's and IK-Geo's, above)."""
+    arm = gen[key]
+    q, T, P = _data(arm)
+    pl = arms[key][2]
+    det = np.abs(tk.spatial_jacobian_det(arm.r, q)) / tk.arm_length(arm.r) ** 3
+    s = _sols(arm, "numpy", None)
+    checked = 0
+    for i in np.flatnonzero(det > 1e-3)[:100]:
+        ex = [x for x, f in solve(pl, T[i]) if f == "exact"]
+        mine = s.q[i][s.exact[i]]
+        assert len(ex) == len(mine), f"{key}: pose {i}: plan {len(ex)} exact, generated {len(mine)}"
+        for x in ex:
+            assert tk.angdiff(mine, x).max(axis=1).min() < 1e-8
+        checked += 1
+    assert checked > 30
+
+
+@pytest.mark.parametrize("impl", tk.IMPLS)
+@pytest.mark.parametrize("key,joint,value,what", [c for c in SINGULAR if c[0] in GEN_KEYS])
+def test_generated_singular(gen, key, joint, value, what, impl):
+    """Singular configurations (θ0 and θ0 + π): an exact solution and one flagged
+    singular per pose, exact ones reproducing the pose to 1e-9, no NaN."""
+    arm = gen[key]
+    for theta in (0.0, math.pi):
+        q = arm.r.sample(N_SING, tk.seed_of(key) + 7)
+        q[:, joint] = value + theta
+        T = arm.r.fk_matrix(q)
+        P = ref.matrix_to_pose(T)
+        for form in (None,) + arm.forms():
+            s = tk.solve(arm, impl, P, form)
+            tk.check_no_nan(s)
+            assert s.exact.any(axis=1).all(), f"{s.label} ({what}): poses without an exact solution"
+            assert (s.singular & s.exact).any(axis=1).all(), f"{s.label} ({what}): none flagged singular"
+            tk.check_exact_reproduces(arm.r, s, T, tk.EXACT_DEF_TOL, q)
+
+
+@pytest.mark.parametrize("impl", tk.IMPLS)
+@pytest.mark.parametrize("key", GEN_KEYS)
+def test_generated_unreachable(gen, key, impl):
+    """Positions scaled beyond the reach bound: all least squares, no NaN."""
+    arm = gen[key]
+    r = arm.r
+    pts = [j.point for j in r.joints] + [r.M[:3, 3]]
+    bound = sum(float(np.linalg.norm(b - a)) for a, b in zip(pts, pts[1:]))
+    q = r.sample(200, tk.seed_of(key) + 5)
+    P = r.fk(q)
+    P[:, :3] = pts[0] + 4.0 * (P[:, :3] - pts[0])
+    far = np.linalg.norm(P[:, :3] - pts[0], axis=-1) > 1.05 * bound
+    assert far.sum() >= 30
+    for form in (None,) + arm.forms():
+        tk._check_all_ls(tk.solve(arm, impl, P[far][:60], form), "beyond reach")

@@ -248,7 +248,7 @@ def _quartic(b, c):
     slots ``(t, real, near, dup)``: ``real`` 1 where the slot is a root (its
     factor's discriminant >= -QUARTIC_REAL_TOL, clamped), ``near`` 1 at a
     double root (the quartic's derivative below QUARTIC_NEAR_TOL relative to
-    its terms), ``dup`` 1 where a real slot before it holds the same root
+    its terms; the root is then polished on the derivative), ``dup`` 1 where a real slot before it holds the same root
     (to QUARTIC_DUP_TOL)."""
     inv = b.s(1 / c[0])
     B, C, D, E = (b.s(x * inv) for x in c[1:])
@@ -288,6 +288,10 @@ def _quartic(b, c):
             fp = b.s(sum(cf * t ** (3 - i) for i, cf in enumerate(dquart)))
             mag = b.s(sum(sp.Abs(cf) * sp.Abs(t) ** (3 - i) for i, cf in enumerate(dquart)))
             near = b.s(ind(sp.LessThan(sp.Abs(fp), QUARTIC_NEAR_TOL * mag)))
+            # a double root is a simple root of the derivative: polished there (to round-off,
+            # where Newton on the quartic stops ~√ε away)
+            td = _newton(b, dquart, (12, 6 * B, 2 * C), t, QUARTIC_POLISH)
+            t = b.s(sp.Piecewise((td, sp.GreaterThan(near, 1)), (t, True)))
             dup = 0
             for t0, real0, _, _ in out:
                 dup = sp.Max(dup, real0 * ind(sp.LessThan(sp.Abs(t - t0), QUARTIC_DUP_TOL * (1 + sp.Abs(t)))))

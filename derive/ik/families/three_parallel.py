@@ -35,6 +35,19 @@ def three_parallel_reason(st: Structure):
     """None if axes 2 ∥ 3 ∥ 4 (none coincident), axis 1 ∦ 2, and axes 5, 6
     meet in a point not on axis 4, with axis 5 ∦ 4 (the family
     three_parallel_two_intersecting); otherwise why not (a sentence)."""
+    why = parallel_234_reason(st)
+    if why is not None:
+        return why
+    r56 = st.relation(5, 6)
+    if not r56.intersecting:
+        return (f"axes 5, 6 do not intersect (distance {r56.distance:.6g} m > {st.distance_tol:.3g} m): "
+                "θ1 would need SP6")
+    return None
+
+
+def parallel_234_reason(st: Structure):
+    """None if axes 2 ∥ 3 ∥ 4 (none coincident), axes 1 and 5 not parallel to them
+    and axes 5, 6 not parallel (what both three-parallel families need); else why not."""
     for i, j in ((2, 3), (3, 4)):
         r = st.relation(i, j)
         if r.coincident:
@@ -45,12 +58,8 @@ def three_parallel_reason(st: Structure):
         return "axes 1, 2 are parallel (four parallel axes: θ1 is not determined by the k2 components)"
     if st.relation(4, 5).parallel:
         return "axes 4, 5 are parallel (four parallel axes)"
-    r56 = st.relation(5, 6)
-    if r56.parallel:
+    if st.relation(5, 6).parallel:
         return "axes 5, 6 are parallel"
-    if not r56.intersecting:
-        return (f"axes 5, 6 do not intersect (distance {r56.distance:.6g} m > {st.distance_tol:.3g} m): "
-                "θ1 would need SP6")
     return None
 
 
@@ -62,16 +71,12 @@ def plan_steps(st: Structure, src: str) -> tuple:
     Minv = np.linalg.inv(M)
     p56 = np.array(st.relation(5, 6).point)
     k2 = k[1]
-    s3, s4 = float(np.sign(k2 @ k[2])), float(np.sign(k2 @ k[3]))
     # the point of axis 4 nearest p_56 (any point of axis 4 would do)
     p4 = p[3] + k[3] * float(k[3] @ (p56 - p[3]))
     proj = np.eye(3) - np.outer(k2, k2)
     tol = st.distance_tol
     if np.linalg.norm(proj @ (p4 - p[2])) <= tol or np.linalg.norm(proj @ (p[2] - p[1])) <= tol:
         raise RobotError(src, "axes 2, 3, 4", "two of the parallel axes coincide")
-    v6 = _unit(np.cross(k[5], k[4]))
-    u6 = np.cross(k[5], v6)
-    e2 = _unit(np.cross(k2, k[0]))  # ⟂ k2, for the angle sum φ
     steps = (
         Step("target", "setup", (), "g1 = T · M⁻¹;  w = g1 · p_56 (where axes 5, 6 meet, in the target)",
              {"M_inv": tuple(_t(r) for r in Minv), "p_56": _t(p56)}),
@@ -82,23 +87,38 @@ def plan_steps(st: Structure, src: str) -> tuple:
         Step("theta5", "SP4", (5,),
              "k2ᵀ R(k5, θ5) k6 = k2ᵀ R_w k6,  R_w = R(k1, θ1)ᵀ R(g1)",
              {"h": _t(k2), "k": _t(k[4]), "p": _t(k[5])}, 2),
-        Step("theta6", "SP1", (6,), "R(k6, θ6) R_wᵀ k2 = R(k5, θ5)ᵀ k2",
+    ) + end_steps(k, p, p4, "w", "p_56 − p4", "p56_minus_p4", p56 - p4)
+    return steps, _t(p56)
+
+
+def end_steps(k, p, p4, target, off_text, off_key, off) -> tuple:
+    """The steps from θ6 on shared by the three-parallel families (2 ∥ 3 ∥ 4): SP1 θ6,
+    SP1 φ, SP3 θ3 and SP1 θ2 for the point e2 e3 p4 = e1⁻¹ ``target`` − R(k2, φ) off
+    of axis 4 (``off`` the offset ``off_text`` from p4, under the data key ``off_key``),
+    θ4 the difference."""
+    k2 = k[1]
+    s3, s4 = float(np.sign(k2 @ k[2])), float(np.sign(k2 @ k[3]))
+    proj = np.eye(3) - np.outer(k2, k2)
+    v6 = _unit(np.cross(k[5], k[4]))
+    u6 = np.cross(k[5], v6)
+    e2 = _unit(np.cross(k2, k[0]))  # ⟂ k2, for the angle sum φ
+    return (
+        Step("theta6", "SP1", (6,), "R(k6, θ6) R_wᵀ k2 = R(k5, θ5)ᵀ k2,  R_w = R(k1, θ1)ᵀ R(g1)",
              {"k6": _t(k[5]), "v": _t(v6), "u": _t(u6)}, 1),
         Step("phi", "SP1", (),
              "R(k2, φ) e = R_w R(k6, θ6)ᵀ R(k5, θ5)ᵀ e,  φ = θ2 + σ3 θ3 + σ4 θ4,  e ⟂ k2",
              {"k2": _t(k2), "e": _t(e2), "sigma3": s3, "sigma4": s4}, 1),
         Step("theta3", "SP3", (3,),
-             "‖R(k3, θ3) P(p4 − p3) − P(p2 − p3)‖ = ‖P(a4 − p2)‖,  a4 = p1 + R(k1, −θ1)(w − p1) − "
-             "R(k2, φ)(p_56 − p4) (= e2 e3 p4),  P = I − k2 k2ᵀ",
+             f"‖R(k3, θ3) P(p4 − p3) − P(p2 − p3)‖ = ‖P(a4 − p2)‖,  a4 = p1 + R(k1, −θ1)({target} − p1) − "
+             f"R(k2, φ)({off_text}) (= e2 e3 p4),  P = I − k2 k2ᵀ",
              {"k3": _t(k[2]), "P_p4_minus_p3": _t(proj @ (p4 - p[2])),
-              "P_p2_minus_p3": _t(proj @ (p[1] - p[2])), "p56_minus_p4": _t(p56 - p4), "p2": _t(p[1]),
+              "P_p2_minus_p3": _t(proj @ (p[1] - p[2])), off_key: _t(off), "p2": _t(p[1]),
               "d_mid": float(max(np.linalg.norm(proj @ (p4 - p[2])), np.linalg.norm(proj @ (p[2] - p[1]))))},
              2),
         Step("theta2", "SP1", (2,), "R(k2, θ2) (b − p2) = a4 − p2,  b = p3 + R(k3, θ3)(p4 − p3)",
              {"k2": _t(k2), "p2": _t(p[1]), "p3": _t(p[2]), "p4": _t(p4)}, 1),
         Step("theta4", "difference", (4,), "θ4 = σ4 (φ − θ2 − σ3 θ3)", {}, 1),
     )
-    return steps, _t(p56)
 
 
 def _theta5(plan, k2, k5, k6, z):

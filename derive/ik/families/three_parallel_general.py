@@ -29,7 +29,7 @@ from ...robot import RobotError
 from .. import subproblems as spm
 from ..structure import Structure
 from ..subproblems import rot
-from .base import SINGULAR_TOL, Step, _t, _unit
+from .base import SINGULAR_TOL, Step, _t
 from . import three_parallel
 
 #: |det B| / (|B| max entry)² at or below this: the θ5 terms are dependent
@@ -58,20 +58,10 @@ def b_matrix(k2, k5, k6, v):
 
 def reason(st: Structure):
     """None if the family applies, else why not (a sentence)."""
-    for i, j in ((2, 3), (3, 4)):
-        r = st.relation(i, j)
-        if r.coincident:
-            return f"axes {i}, {j} coincide"
-        if not r.parallel:
-            return f"axes {i}, {j} are not parallel (angle {r.angle:.6g} rad > {st.angle_tol:g} rad)"
-    if st.relation(1, 2).parallel:
-        return "axes 1, 2 are parallel (four parallel axes)"
-    if st.relation(4, 5).parallel:
-        return "axes 4, 5 are parallel (four parallel axes)"
-    r56 = st.relation(5, 6)
-    if r56.parallel:
-        return "axes 5, 6 are parallel"
-    if r56.intersecting:
+    why = three_parallel.parallel_234_reason(st)
+    if why is not None:
+        return why
+    if st.relation(5, 6).intersecting:
         return "axes 5, 6 intersect (family three_parallel_two_intersecting)"
     k2, k5, k6 = (np.array(st.axes[i]) for i in (1, 4, 5))
     p5, p6 = _feet(st)
@@ -91,15 +81,11 @@ def plan_steps(st: Structure, src: str) -> tuple:
     Minv = np.linalg.inv(np.array(st.home))
     p5, p6 = _feet(st)
     k2 = k[1]
-    s3, s4 = float(np.sign(k2 @ k[2])), float(np.sign(k2 @ k[3]))
     p4 = p[3] + k[3] * float(k[3] @ (p5 - p[3]))  # the foot of p5 on axis 4
     proj = np.eye(3) - np.outer(k2, k2)
     tol = st.distance_tol
     if np.linalg.norm(proj @ (p4 - p[2])) <= tol or np.linalg.norm(proj @ (p[2] - p[1])) <= tol:
         raise RobotError(src, "axes 2, 3, 4", "two of the parallel axes coincide")
-    v6 = _unit(np.cross(k[5], k[4]))
-    u6 = np.cross(k[5], v6)
-    e2 = _unit(np.cross(k2, k[0]))
     steps = (
         Step("target", "setup", (), "g1 = T · M⁻¹;  w6 = g1 · p6 (p6 the foot on axis 6 of the common normal "
              "of axes 5, 6, in the target)", {"M_inv": tuple(_t(r) for r in Minv), "p6": _t(p6)}),
@@ -108,22 +94,7 @@ def plan_steps(st: Structure, src: str) -> tuple:
              "k2ᵀ R(−k1, θ1) R_g k6 − k2ᵀ R(k5, θ5) k6 = 0   (rotations about 2 ∥ 3 ∥ 4 keep k2 components)",
              {"k2": _t(k2), "k1": _t(k[0]), "k5": _t(k[4]), "k6": _t(k[5]), "p1": _t(p[0]),
               "p5": _t(p5), "p6_minus_p5": _t(p6 - p5), "d": float(k2 @ (p5 - p[0]))}, 4),
-        Step("theta6", "SP1", (6,), "R(k6, θ6) R_wᵀ k2 = R(k5, θ5)ᵀ k2,  R_w = R(k1, θ1)ᵀ R_g",
-             {"k6": _t(k[5]), "v": _t(v6), "u": _t(u6)}, 1),
-        Step("phi", "SP1", (),
-             "R(k2, φ) e = R_w R(k6, θ6)ᵀ R(k5, θ5)ᵀ e,  φ = θ2 + σ3 θ3 + σ4 θ4,  e ⟂ k2",
-             {"k2": _t(k2), "e": _t(e2), "sigma3": s3, "sigma4": s4}, 1),
-        Step("theta3", "SP3", (3,),
-             "‖R(k3, θ3) P(p4 − p3) − P(p2 − p3)‖ = ‖P(a4 − p2)‖,  a4 = p1 + R(k1, −θ1)(w6 − p1) − "
-             "R(k2, φ)(R(k5, θ5)(p6 − p5) + p5 − p4) (= e2 e3 p4),  P = I − k2 k2ᵀ",
-             {"k3": _t(k[2]), "P_p4_minus_p3": _t(proj @ (p4 - p[2])),
-              "P_p2_minus_p3": _t(proj @ (p[1] - p[2])), "p5_minus_p4": _t(p5 - p4), "p2": _t(p[1]),
-              "d_mid": float(max(np.linalg.norm(proj @ (p4 - p[2])), np.linalg.norm(proj @ (p[2] - p[1]))))},
-             2),
-        Step("theta2", "SP1", (2,), "R(k2, θ2) (b − p2) = a4 − p2,  b = p3 + R(k3, θ3)(p4 − p3)",
-             {"k2": _t(k2), "p2": _t(p[1]), "p3": _t(p[2]), "p4": _t(p4)}, 1),
-        Step("theta4", "difference", (4,), "θ4 = σ4 (φ − θ2 − σ3 θ3)", {}, 1),
-    )
+    ) + three_parallel.end_steps(k, p, p4, "w6", "R(k5, θ5)(p6 − p5) + p5 − p4", "p5_minus_p4", p5 - p4)
     return steps, _t(p6)
 
 

@@ -84,7 +84,8 @@ def three_parallel(b, rot, dhw, robot, r, k, p, MRt, Mt, L4):
         for i5, (c5, s5, c6, s6, cph, sph, ls5, sing5, dup5) in enumerate(wrists):
             b.section(rf"SP3 for $\theta_3$ and SP1 for $\theta_2$ in the plane of axes 2, 3, 4 "
                       rf"(roots {i1 + 1}, {i5 + 1}): the point $e_2 e_3 p_4$")
-            w1, roots3, ls3, near3, dup3 = plane_roots(b, rot, k2, p2, plane, apt, off, cph, sph, f"3_{i1}_{i5}")
+            w1, roots3, ls3, near3, dup3, _ = plane_roots(b, rot, k2, p2, plane, apt, off, cph, sph,
+                                                          f"3_{i1}_{i5}")
             t1, t5, t6 = _angle(b, c1, s1), _angle(b, c5, s5), _angle(b, c6, s6)
             for i3, (c3, s3) in enumerate(roots3):
                 t2, t3, t4, sing2 = plane_angles(b, rot, k2, k3, p2, p3, p4, w1, c3, s3, cph, sph, sig3, sig4, L4)
@@ -125,14 +126,15 @@ def phi_star(b, k2, hh, off, roff, dmid, L2, tag):
 
 def plane_roots(b, rot, k2, p2, plane, apt, off, cph, sph, tag):
     """SP3 for θ3: the point e2 e3 p4 = apt − R(k2, φ) off of axis 4 at its distance
-    from axis 2.  Returns (w1 = e2 e3 p4 − p2, roots, ls, near, dup)."""
+    from axis 2.  Returns (w1 = e2 e3 p4 − p2, roots, ls, near, dup, E3) (E3 = ρ3 cos of
+    the root's offset: the discriminant is ρ3² − E3²)."""
     u, a, A3, B3, C3, rho3 = plane
     a4 = b.vec(sub(apt, rot.rotate(k2, cph, sph, off)))
     w1 = b.vec(sub(a4, p2))
     w1p = sub(w1, scale(dot(k2, w1), k2))
     d2 = b.s(dot(w1p, w1p))
     E3 = b.s((d2 - dot(u, u) - dot(a, a)) / 2 - C3)
-    return (w1,) + tuple(_sp4_const(b, A3, B3, E3, rho3, tag))
+    return (w1,) + tuple(_sp4_const(b, A3, B3, E3, rho3, tag)) + (E3,)
 
 
 def plane_angles(b, rot, k2, k3, p2, p3, p4, w1, c3, s3, cph, sph, sig3, sig4, L4):

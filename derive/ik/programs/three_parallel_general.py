@@ -6,8 +6,11 @@ from __future__ import annotations
 import sympy as sp
 
 from ...robot import RobotError
-from ..symbolic_subproblems import _angle, _sp6, _unit_exact, add, cross, dot, scale, sub
+from ..symbolic_subproblems import _angle, _sp6, _unit_exact, add, cross, dot, ind, scale, sub
 from .three_parallel import phi_star, plane_angles, plane_constants, plane_roots, theta6_phi
+
+#: θ3's discriminant below NEAR3_TOL ρ3² (the two roots within ~2e-5 rad) flags singular
+NEAR3_TOL = 1e-10
 
 
 def _feet(k5, p5, k6, p6):
@@ -89,7 +92,11 @@ def three_parallel_skew(b, rot, robot, r, k, p, MRt, Mt, L4):
         roff = b.s(sp.sqrt(dot(off, off)))
         cpf, spf = phi_star(b, k2, P(sub(apt, p2)), off, roff, dmid, L2, f"f_{i}")
         c6, s6, cph, sph, sing6, singph = theta6_phi(b, rot, k, c5, s5, v6, u6, xv, xu, z6, zv, cpf, spf)
-        w1, roots3, ls3, near3, dup3 = plane_roots(b, rot, k2, p2, plane, apt, off, cph, sph, f"3_{i}")
+        w1, roots3, ls3, near3, dup3, E3 = plane_roots(b, rot, k2, p2, plane, apt, off, cph, sph, f"3_{i}")
+        # the SP6 roots carry ~1e-12 relative error, which splits a double root of θ3
+        # (stretched or folded elbow) by up to ~1e-6 rad: flagged singular within NEAR3_TOL
+        rho3 = plane[5]
+        near3 = b.s(sp.Max(near3, ind(sp.LessThan(rho3 - E3 * E3 / rho3, NEAR3_TOL * rho3))))
         t1, t5, t6 = _angle(b, c1, s1), _angle(b, c5, s5), _angle(b, c6, s6)
         # no real root at all (unreachable): the first slot, clamped, is the least-squares one
         ok = b.s(sp.Max(real, 1 - any_real)) if i == 0 else real
