@@ -440,12 +440,14 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
         raise RobotError("--method", "", f"unknown method {method!r} (expected {', '.join(METHODS)})")
     ik_forms, ik_note, general = (), "", None
     if ik:
-        from .ik.derive_ik import available_ik_forms as ik_available
+        from .ik.derive_ik import available_ik_forms as ik_available, has_program
         from .ik.plan import plan
         try:
             if method == "general":
                 raise RobotError(shown, "", "--method general")
-            plan(r)
+            pl = plan(r)
+            if not has_program(pl):  # a numeric plan only (e.g. SP5 families): the general method generates
+                raise RobotError(shown, "IK", f"family {pl.family} has no generated IK yet")
         except RobotError as e:
             general, ik_note = _general_or_note(r, e, symbolic, method, progress)
         else:
