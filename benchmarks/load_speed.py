@@ -27,7 +27,6 @@ import argparse
 import datetime
 import os
 import platform
-import statistics
 import sys
 import tempfile
 import time
@@ -37,22 +36,12 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from numpy_speed import REPO, fmt_t, per_call, per_item, run_rounds, write_block  # noqa: E402
+from numpy_speed import REPO, write_block  # noqa: E402
 
 sys.path.insert(0, str(REPO))
 import derive  # noqa: E402
-
-
-def eaik_robot(r):
-    """EAIK's HPRobot of the arm and the rotation R_M of its tool frame at q = 0."""
-    from eaik.IK_HP import HPRobot
-    axes, points, home = r.numeric_values()
-    P = np.vstack([points[0], np.diff(points, axis=0), home[:3, 3] - points[-1]])
-    return HPRobot(axes, P), home[:3, :3]
-
-
-def angdiff(a, b):
-    return np.abs((a - b + np.pi) % (2 * np.pi) - np.pi)
+from derive.commands.bench.peers import angdiff, eaik_robot  # noqa: E402
+from derive.commands.bench.timing import fmt_t, per_call, per_item, round_ratio, run_rounds  # noqa: E402
 
 
 def check(m, rb, P, G):
@@ -117,10 +106,10 @@ def main(argv=None):
                 lambda t=t: per_item(lambda x: m.ik(x, threads=t), P, len(P), 0.5))
             tests[f"EAIK IK_batched(T, {t}), 10^5 poses, per pose"] = (
                 lambda t=t: per_item(lambda x: rb.IK_batched(x, t), G, len(G), 0.5))
-        res, med = run_rounds(tests, args.rounds)
+        res, med = run_rounds(tests, args.rounds, lambda t: print(t, file=sys.stderr))
 
     def ratio(a, b):
-        return statistics.median(x / y for x, y in zip(res[a], res[b]))
+        return round_ratio(res, a, b)
 
     ratios = [("one pose: derive.load (7,) array / EAIK IK()",
                ratio("derive.load ik(pose), (7,) array", "EAIK IK(T), (4, 4) matrix")),

@@ -27,20 +27,17 @@ import datetime
 import importlib.util
 import os
 import platform
-import statistics
 import subprocess
 import sys
 import tempfile
-import time
-import tracemalloc
 from pathlib import Path
 
 import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
-#: py-opw-kinematics' model of the TX2-60: the same chain as staubli_tx60.yaml
-#: (as derive/bench.py's OPW_MODELS; q_opw = q, the same 4x4 poses).
-OPW_MODELS = {"staubli_tx60": dict(a1=0.0, a2=0.0, b=0.02, c1=0.375, c2=0.29, c3=0.31, c4=0.07)}
+sys.path.insert(0, str(REPO))
+from derive.commands.bench.results import OPW_MODELS  # noqa: E402
+from derive.commands.bench.timing import fmt_t, peak_beyond_output, per_call, per_item, run_rounds  # noqa: E402,F401
 
 
 def generate(robot, out):
@@ -51,56 +48,6 @@ def generate(robot, out):
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
-
-
-def per_call(f, items, min_s):
-    """Seconds per call of f(item), cycling over items for at least min_s."""
-    n, t0 = 0, time.perf_counter()
-    while True:
-        for it in items:
-            f(it)
-        n += len(items)
-        t = time.perf_counter() - t0
-        if t >= min_s:
-            return t / n
-
-
-def per_item(f, arg, n_items, min_s):
-    """Seconds per item of one call f(arg) over n_items items (repeated for min_s)."""
-    k, t0 = 0, time.perf_counter()
-    while True:
-        f(arg)
-        k += 1
-        t = time.perf_counter() - t0
-        if t >= min_s:
-            return t / (k * n_items)
-
-
-def peak_beyond_output(f, arg):
-    tracemalloc.start()
-    try:
-        tracemalloc.reset_peak()
-        out = f(arg)
-        _, peak = tracemalloc.get_traced_memory()
-    finally:
-        tracemalloc.stop()
-    outs = out if isinstance(out, tuple) else (out,)
-    return peak - sum(np.asarray(a).nbytes for a in outs)
-
-
-def run_rounds(tests, rounds):
-    """Every test once per round, round after round: ({name: [seconds per round]},
-    {name: median})."""
-    res = {k: [] for k in tests}
-    for r in range(rounds):
-        for k, f in tests.items():
-            res[k].append(f())
-        print(f"round {r + 1}/{rounds} done", file=sys.stderr)
-    return res, {k: statistics.median(v) for k, v in res.items()}
-
-
-def fmt_t(s):
-    return f"{s * 1e6:.1f} µs" if s >= 1e-6 else f"{s * 1e9:.0f} ns"
 
 
 def main(argv=None):
@@ -167,7 +114,7 @@ def main(argv=None):
             lambda form=form: per_item(lambda q: m.fk(q, form), Q5, len(Q5), 0.3))
     if opw is not None:
         tests["py-opw batch_forward, batch 10^5, per pose"] = lambda: per_item(opw.batch_forward, Q5, len(Q5), 0.3)
-    res, med = run_rounds(tests, args.rounds)
+    res, med = run_rounds(tests, args.rounds, lambda t: print(t, file=sys.stderr))
     mem_ik = peak_beyond_output(m.ik, P6)
     mem_fk = peak_beyond_output(m.fk, Q6)
     lines = [f"| {k} | {fmt_t(v)} | {fmt_t(min(res[k]))} – {fmt_t(max(res[k]))} |" for k, v in med.items()]

@@ -32,7 +32,7 @@ from .numpy_timing import run_numpy, run_opw
 from .opw_cpp import cxx_version, run_opw_cpp
 from .report import (charts, opw_cpp_lines, opw_cpp_section, opw_lines, replace_section, text_table,
                      update_markdown)
-from .results import CC, CFLAGS, POOL, Results, machine_info, ops_lines, short_ops
+from .results import CC, CFLAGS, POOL, Results, machine_info, ops_lines, short_ops  # noqa: F401
 
 __all__ = ["run", "main", "ops_lines", "short_ops", "Results"]
 
@@ -126,6 +126,19 @@ def _write_opw_section(md, name, o, note, date, command):
                     opw_cpp_section(name, o, note, machine_info(), date, command, cxx_version()))
 
 
+def _peers(args, argv, md, date, command, progress) -> int:
+    from .peers import robot_lines, run_peers, section
+    robots = [load_robot(args)] if args.robot in argv else ["staubli_tx60", "ur5"]
+    runs = []
+    for rb in robots:
+        runs.append(run_peers(rb, quick=args.quick, log=progress, opw_include=args.opw_include,
+                              n_check=args.poses))
+        print("\n".join(robot_lines(runs[-1])))
+    replace_section(md, "peers", section(runs, machine_info(), date, command, args.quick))
+    (progress or (lambda *a: None))(f"[bench] wrote the peers section of {md}")
+    return 0
+
+
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     ap = ArgumentParser(prog="derive bench", description=__doc__.split("\n\n")[0])
@@ -143,6 +156,13 @@ def main(argv=None) -> int:
     ap.add_argument("--opw-only", action="store_true",
                     help="only the C IK against opw_kinematics C++ (its own section of the "
                          "Markdown file; no charts)")
+    ap.add_argument("--peers", action="store_true",
+                    help="the same poses through derive.load, the NumPy module, the C IK and every "
+                         "installed peer (EAIK, IK-Geo, py-opw-kinematics, opw_kinematics C++): "
+                         "correctness, then interleaved timings, into the Markdown file's peers "
+                         "section (ROBOT left out: staubli_tx60 and ur5)")
+    ap.add_argument("--poses", type=int, default=None, metavar="N",
+                    help="with --peers: poses of the correctness check (default 1024, --quick 16)")
     ap.add_argument("--quick", action="store_true",
                     help="fewer repetitions and a batch of 10^4 (for tests; numbers are noisier)")
     add_quiet(ap)
@@ -153,6 +173,8 @@ def main(argv=None) -> int:
     command = shlex.join((["python", "-m"] if as_module else []) + ["derive", "bench", *argv])
     md = Path(args.markdown)
     date = _dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M %Z")
+    if args.peers:
+        return _peers(args, argv, md, date, command, progress)
     if args.opw_only:
         name, o, note = run_opw_only(load_robot(args), quick=args.quick, log=progress,
                                      opw_include=args.opw_include)
