@@ -8,6 +8,7 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -17,6 +18,7 @@ from derive.commands.bench.peers import c_pool
 from derive.commands.cli import main
 
 N = 4
+GENERATED = Path(__file__).resolve().parents[1] / "generated"
 PEER_MODULES = {"eaik": "eaik.IK_HP", "ik-geo": "ik_geo", "py-opw-kinematics": "py_opw_kinematics"}
 
 
@@ -47,16 +49,18 @@ def _rows(text):
 
 
 def _run(tmp_path, *extra):
+    tmp_path.mkdir()
     md = tmp_path / "B.md"
     md.write_text("# Benchmarks\n\nkept\n")
     assert main(["bench", "--peers", "--quick", "--poses", str(N), "staubli_tx60", "--markdown", str(md),
-                 "-q", *extra]) == 0
+                 "--generated", str(GENERATED), "-q", *extra]) == 0
     text = md.read_text()
     assert text.startswith("# Benchmarks\n\nkept\n") and text.count("<!-- derive bench peers: begin -->") == 1
     return text
 
 
 def test_peers_quick(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("DERIVE_CACHE", str(tmp_path / "cache"))  # one build for both runs
     text = _run(tmp_path / "with")
     rows = _rows(text)
     full = f"{N}/{N}"

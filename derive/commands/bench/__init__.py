@@ -132,7 +132,7 @@ def _peers(args, argv, md, date, command, progress) -> int:
     runs = []
     for rb in robots:
         runs.append(run_peers(rb, quick=args.quick, log=progress, opw_include=args.opw_include,
-                              n_check=args.poses))
+                              n_check=args.poses, generated=args.generated))
         print("\n".join(robot_lines(runs[-1])))
     replace_section(md, "peers", section(runs, machine_info(), date, command, args.quick))
     (progress or (lambda *a: None))(f"[bench] wrote the peers section of {md}")
@@ -161,6 +161,9 @@ def main(argv=None) -> int:
                          "installed peer (EAIK, IK-Geo, py-opw-kinematics, opw_kinematics C++): "
                          "correctness, then interleaved timings, into the Markdown file's peers "
                          "section (ROBOT left out: staubli_tx60 and ur5)")
+    ap.add_argument("--generated", default=None, metavar="DIR",
+                    help="with --peers: use the files already generated into DIR/<name>/ (default: "
+                         "generate the robot now)")
     ap.add_argument("--poses", type=int, default=None, metavar="N",
                     help="with --peers: poses of the correctness check (default 1024, --quick 16)")
     ap.add_argument("--quick", action="store_true",

@@ -139,6 +139,11 @@ def _eaik(r, T, G, sz, nb):
     s = Solver("EAIK", _version("eaik"),
                lambda i: np.asarray(rb.IK(G[i]).Q, dtype=float).reshape(-1, len(sg)) * sg)
     s.one["EAIK IK(T), (4, 4) matrix"] = lambda: per_call(rb.IK, one, sz["min_s"])
+    k = min(sz["check"], nb)
+    bq = [np.asarray(x.Q, dtype=float) for x in rb.IK_batched(np.ascontiguousarray(G[:k]), 2)]
+    s.extra = (f"EAIK IK_batched(T, 2) returned the same solutions as IK(T) on "
+               f"{sum(np.array_equal(b, np.asarray(rb.IK(g).Q, dtype=float), equal_nan=True) for b, g in zip(bq, G))}"
+               f"/{k} poses")
     for t in (1, 2):
         s.batch[f"EAIK IK_batched(T, {t})"] = (
             lambda t=t: per_item(lambda x: rb.IK_batched(x, t), Gb, nb, sz["min_s"]))
@@ -167,7 +172,7 @@ def _ikgeo(r, Q, G, sz, nb, spherical):
     return s
 
 
-def _pyopw(name, T, Q, sz, nb, fk_rows):
+def _pyopw(name, T, Q, sz, nb, fk_rows, fk_matrix):
     from py_opw_kinematics import KinematicModel, Robot as OPWRobot
     from scipy.spatial.transform import RigidTransform
     opw = OPWRobot(KinematicModel(**OPW_MODELS[name]), degrees=False)
@@ -181,7 +186,13 @@ def _pyopw(name, T, Q, sz, nb, fk_rows):
     s.batch["py-opw batch_inverse(T) (one solution per pose)"] = (
         lambda: per_item(opw.batch_inverse, Tb, nb, sz["min_s"]))
     fk_rows["py-opw batch_forward(Q)"] = lambda: per_item(opw.batch_forward, Qb, nb, sz["min_s"])
-    s.fk_err = float(np.abs(opw.batch_forward(Q[:100]).as_matrix() - T[:100]).max())
+    k = min(sz["check"], nb)
+    fk_err = float(np.abs(opw.batch_forward(Q[:100]).as_matrix() - T[:100]).max())
+    bi = np.asarray(opw.batch_inverse(RigidTransform.from_matrix(T[:k])), dtype=float)
+    fin = np.isfinite(bi).all(axis=1)
+    bi_err = float(np.abs(fk_matrix(bi[fin]) - T[:k][fin]).max()) if fin.any() else float("nan")
+    s.extra = (f"py-opw batch_forward(Q) against our FK on 100 q: {fk_err:.1e}; batch_inverse: a finite "
+               f"solution on {int(fin.sum())}/{k} poses, FK error up to {bi_err:.1e}")
     return s
 
 
@@ -267,8 +278,10 @@ def _loadavg():
         return "?"
 
 
-def run_peers(robot, quick=False, log=None, opw_include=None, n_check=None) -> PeerRun:
-    """Everything ``derive bench --peers`` measures for one robot."""
+def run_peers(robot, quick=False, log=None, opw_include=None, n_check=None, generated=None) -> PeerRun:
+    """Everything ``derive bench --peers`` measures for one robot.  ``generated``: a
+    directory the robot was generated into (used as it is; default: generate it
+    now); derive.load builds into its usual cache ($DERIVE_CACHE, ~/.cache/derive)."""
     import derive
     from ...ik.structure import analyse
     log = log or (lambda *a: None)
@@ -277,7 +290,7 @@ def run_peers(robot, quick=False, log=None, opw_include=None, n_check=None) -> P
         sz["check"] = min(n_check, POOL)
         sz["one"] = min(sz["one"], sz["check"])
     load0 = _loadavg()
-    gen = genmod.cached(robot)
+    gen = genmod.cached(robot, generated)
     r = gen.robot
     mod = genmod.import_module(gen.py)
     out = PeerRun(robot=r.c_name, sizes=sz)
@@ -292,10 +305,10 @@ def run_peers(robot, quick=False, log=None, opw_include=None, n_check=None) -> P
         t0 = time.perf_counter()
         with warnings.catch_warnings(record=True) as w:
             warnings.simplefilter("always", RuntimeWarning)
-            m = derive.load(r, generated=gen.directory.parent, cache=os.path.join(work, "cache"))
+            m = derive.load(r, generated=gen.directory.parent)
         compiled = hasattr(m, "BUILD")
         if compiled:
-            out.build = (f"`{' '.join(m.BUILD.compiler)} {' '.join(m.BUILD.flags)}`, built in "
+            out.build = (f"`{' '.join(m.BUILD.compiler)} {' '.join(m.BUILD.flags)}`, loaded in "
                          f"{time.perf_counter() - t0:.1f} s")
         else:
             out.notes.append("derive.load: no compiler, it returned the NumPy module ("
@@ -334,13 +347,15 @@ def run_peers(robot, quick=False, log=None, opw_include=None, n_check=None) -> P
                              "arms with a spherical wrist): skipped")
         else:
             try:
-                peers.append(_pyopw(r.name, T, Q, sz, nb, fk_rows))
+                peers.append(_pyopw(r.name, T, Q, sz, nb, fk_rows, mod.fk_matrix))
             except ImportError:
                 out.notes.append("py-opw-kinematics: not installed (pip install 'derive-kinematics[bench]' "
                                  "or py-opw-kinematics): skipped")
         for p in peers:
             out.versions[p.name] = p.version
             out.checks[p.name] = check_solver(p.solve, Q, T, mod.fk_matrix, ours, n)
+            if getattr(p, "extra", ""):
+                out.notes.append(p.extra)
             if out.checks[p.name]["finite"] == 0:
                 out.notes.append(f"{p.name} returned no finite solution on any of the {n} poses: its "
                                  "timings below are of a call that does not solve this arm")
