@@ -218,16 +218,15 @@ def check_solver(solve, Q, T, fk_matrix, ours_exact, n):
     return dict(gen=gen, fk_err=err, same=same, finite=n_fin, good=n_good, poses=n)
 
 
-def _memory(py_path, n, chunk):
-    """The 10^n-pose memory measurement in a fresh interpreter (json dict)."""
-    code = MEMORY_SCRIPT
-    out = subprocess.run([sys.executable, "-c", code, str(py_path), str(n)], capture_output=True,
+def _memory(py_path, n):
+    """The n-pose memory measurement in a fresh interpreter (json dict)."""
+    out = subprocess.run([sys.executable, "-c", MEMORY_SCRIPT, str(py_path), str(n)], capture_output=True,
                          text=True, check=True).stdout
     return json.loads(out.strip().splitlines()[-1])
 
 
 MEMORY_SCRIPT = r"""
-import importlib.util, json, resource, sys, tracemalloc
+import importlib.util, json, sys, tracemalloc
 import numpy as np
 spec = importlib.util.spec_from_file_location("m", sys.argv[1])
 m = importlib.util.module_from_spec(spec); spec.loader.exec_module(m)
@@ -236,7 +235,6 @@ Q = np.random.default_rng(2024).uniform(-3.0, 3.0, (n, m.N_JOINTS))
 P = m.fk(Q)
 m.ik(P[:4096]); m.fk(Q[:4096])
 out = {"poses": n, "input_ik_MB": P.nbytes / 1e6, "input_fk_MB": Q.nbytes / 1e6}
-rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 for name, f, x in (("ik", m.ik, P), ("fk", m.fk, Q)):
     tracemalloc.start()
     tracemalloc.reset_peak()
@@ -248,7 +246,6 @@ for name, f, x in (("ik", m.ik, P), ("fk", m.fk, Q)):
     out[name + "_output_MB"] = nb / 1e6
     out[name + "_beyond_MB"] = (peak - nb) / 1e6
     del r, outs
-out["maxrss_growth_MB"] = (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - rss0) / 1e3
 print(json.dumps(out))
 """
 
@@ -405,7 +402,7 @@ def run_peers(robot, quick=False, log=None, opw_include=None, n_check=None, gene
             out.c["opw_kinematics C++ inverse per call (-O3)"] = o.median("opw")
             out.c[f"C {r.c_name}_ik_batch, {POOL} poses, per pose (-O3)"] = o.median("batch")
             out.c_ratios.append(("C IK / opw_kinematics C++ (-O3, within a repetition)", o.ratio))
-    out.memory = _memory(gen.py, sz["big"], None)
+    out.memory = _memory(gen.py, sz["big"])
     out.load = (load0, _loadavg())
     _ratios(out, peers, sz)
     return out
@@ -416,7 +413,7 @@ def _ratios(out, peers, sz):
     one_d = "derive.load ik(pose), (7,) array"
     for p in peers:
         for k in p.one:
-            rt.append((f"one pose: derive.load / {k.split(', ')[0]}", round_ratio(res, one_d, k)))
+            rt.append((f"one pose: derive.load / {k}", round_ratio(res, one_d, k)))
     rt.append(("one pose: derive.load / NumPy module", round_ratio(res, one_d, "NumPy module ik(pose), (7,) array")))
     for t in (1, 2):
         k = f"EAIK IK_batched(T, {t})"
@@ -466,7 +463,8 @@ def robot_lines(o: PeerRun) -> list:
     for k, v in o.med.items():
         L.append(f"| {k} | {fmt_t(v)} | {fmt_t(min(o.res[k]))} – {fmt_t(max(o.res[k]))} |")
     L += ["", f"C, each in its own driver process ({sz['c_reps']} repetitions of ~{sz['c_ms']:g} ms, "
-          "medians, this thread's CPU time; the opw_kinematics rows interleaved with each other):", "",
+          "medians; the cc -O2 row: wall time; the -O3 rows: this thread's CPU time, interleaved with "
+          "each other):", "",
           "| call | median |", "|---|---|"]
     L += [f"| {k} | {v:.0f} ns |" for k, v in o.c.items()]
     L += ["", "Ratios (median over the rounds of the ratio within a round):", ""]
@@ -476,9 +474,7 @@ def robot_lines(o: PeerRun) -> list:
     L += [f"- {t}: {v} — {'met' if ok else 'NOT met'}" for t, v, ok in o.targets]
     L += [f"- memory, {m['poses']} poses in a fresh interpreter (tracemalloc peak minus the output's "
           f"bytes; input {m['input_ik_MB']:.0f} MB, output {m['ik_output_MB']:.0f} MB): ik "
-          f"{m['ik_beyond_MB']:.1f} MB, fk {m['fk_beyond_MB']:.1f} MB; ru_maxrss grew "
-          f"{m['maxrss_growth_MB']:.0f} MB over both calls (outputs and tracemalloc's own "
-          "bookkeeping included)"]
+          f"{m['ik_beyond_MB']:.1f} MB, fk {m['fk_beyond_MB']:.1f} MB"]
     if o.notes:
         L += ["", "Notes:", ""] + [f"- {n}" for n in o.notes]
     return L
