@@ -120,7 +120,7 @@ class Solver:
     solve: object
     one: dict = field(default_factory=dict)
     batch: dict = field(default_factory=dict)
-    note: str = ""
+    extra: str = ""   # a line for the notes (a check beyond the solution sets)
 
 
 def _version(dist):
@@ -130,7 +130,7 @@ def _version(dist):
         return "?"
 
 
-def _eaik(r, T, G, sz, nb):
+def _eaik(r, G, sz, nb):
     from eaik.IK_HP import HPRobot
     H, P, sg, _ = hp_model(r)
     rb = HPRobot(H, P)
@@ -333,7 +333,7 @@ def run_peers(robot, quick=False, log=None, opw_include=None, n_check=None, gene
         _, _, _, RM = hp_model(r)
         G[:, :3, :3] = T[:, :3, :3] @ RM.T
         peers, fk_rows = [], {}
-        for dist, make in (("eaik", lambda: _eaik(r, T, G, sz, nb)),
+        for dist, make in (("eaik", lambda: _eaik(r, G, sz, nb)),
                            ("ik-geo", lambda: _ikgeo(r, Q, G, sz, nb, spherical))):
             try:
                 peers.append(make())
@@ -351,7 +351,7 @@ def run_peers(robot, quick=False, log=None, opw_include=None, n_check=None, gene
         for p in peers:
             out.versions[p.name] = p.version
             out.checks[p.name] = check_solver(p.solve, Q, T, mod.fk_matrix, ours, n)
-            if getattr(p, "extra", ""):
+            if p.extra:
                 out.notes.append(p.extra)
             if out.checks[p.name]["finite"] == 0:
                 out.notes.append(f"{p.name} returned no finite solution on any of the {n} poses: its "
