@@ -11,7 +11,7 @@ import sympy as sp
 
 from .version import __version__
 from .opcount import count_program
-from .printers.c import CPrinter
+from .printers.c import CPrinter, atan2_source
 from .printers.numpy import NumpyPrinter
 from .printers.pyscalar import MathPrinter
 from .printers import text as tx
@@ -153,11 +153,16 @@ def _scalar_function(program: Program, extra_args=()):
 def _c_body(program: Program):
     """Body lines with inputs read from their arrays (q[i], pose[i], p[i]), and counts."""
     names = {s: f"{arr}[{i}]" for arr, syms in program.inputs for i, s in enumerate(syms)}
-    return CPrinter(names).lines(program), count_program(program)
+    pr = CPrinter(names)
+    body, counts = pr.lines(program), count_program(program)
+    if pr.atan2_batched:  # as written: one atan2 call in a loop, and its test
+        counts.trig_by_name["atan2"] -= pr.atan2_batched - 1
+        counts.cmp += 1
+    return body, counts, pr.atan2_batched
 
 
 def _c_function(program: Program, robot, symbolic_params):
-    body, counts = _c_body(program)
+    body, counts, _ = _c_body(program)
     args = ["const double q[]"]
     if symbolic_params:
         args.append("const double p[]")
@@ -167,11 +172,12 @@ def _c_function(program: Program, robot, symbolic_params):
 
 
 def _c_ik_function(program: Program, robot):
-    body, counts = _c_body(program)
+    body, counts, batched = _c_body(program)
     counts.cmp += _ik_pack_cmp(len(program.outputs[1].exprs))
     local = ", ".join(f"{o.name}[{len(o.exprs)}]" for o in program.outputs)
+    note = f" (the atan2 loop's body counted once: per call it runs {batched} times)" if batched else ""
     return dict(name=program.name, c_name=f"{robot.c_name}_{program.name}", body=body,
-                ops=counts.line(), locals=local)
+                ops=counts.line() + note, locals=local)
 
 
 def _c_double(x: float) -> str:
@@ -299,6 +305,7 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
     files[f"{robot.c_name}.py"] = env.get_template("numpy/module.py.j2").render(**ctx)
     c_funcs = [_c_function(programs[f], robot, symbolic) for f in forms]
     ctx["functions"] = c_funcs
+    ctx["c_helpers"] = atan2_source()
     ctx["banner_c"] = "/*\n" + "\n".join(" * " + tx.c_comment(line) for line in
                                            banner_lines(robot, f"C99 {what}", command)) + "\n */"
     dargs = ["const double q[]"] + (["const double p[]"] if symbolic else []) + ["double pose[7]"]

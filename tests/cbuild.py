@@ -125,8 +125,10 @@ switch typedef union unsigned void volatile while _Bool size_t
 """.split())
 
 SQRT_NAMES = frozenset({"sqrt"})
-TRIG_NAMES = frozenset({"sin", "cos", "tan", "atan2", "acos", "asin", "atan",
+TRIG_NAMES = frozenset({"sin", "cos", "tan", "atan2", "acos", "asin", "atan", "derive_atan2",
                         "sinh", "cosh", "tanh"})
+#: The generated file's own spelling of a libm function (counted as that function).
+ALIASES = {"derive_atan2": "atan2"}
 COMPARISONS = frozenset({"<", ">", "<=", ">=", "==", "!="})
 #: Calls that are a comparison and a selection (the generator counts them as cmp).
 SELECT_NAMES = frozenset({"derive_max", "derive_min", "fmax", "fmin", "fabs", "copysign"})
@@ -209,7 +211,8 @@ def count_ops_tokens(body: Sequence[Token]) -> dict:
                 c["sqrt"] += 1
             elif t.text in TRIG_NAMES:
                 c["trig"] += 1
-                c["by_name"][t.text] = c["by_name"].get(t.text, 0) + 1
+                name = ALIASES.get(t.text, t.text)
+                c["by_name"][name] = c["by_name"].get(name, 0) + 1
             else:
                 c["calls"][t.text] = c["calls"].get(t.text, 0) + 1
         prev = t

@@ -1,7 +1,7 @@
 """Symbolic subproblems for the generated IK: vector helpers on tuples of
 expressions, SP1/SP2/SP4 written into a Builder with (cos, sin) pairs and
 selection guards (derive_ik.py's docstring lists the guards), the final atan2
-(``_angle``, with the CopySign printed as copysign), and the Euler-form wrist."""
+(``_angle``, one atan2 node), and the Euler-form wrist."""
 from __future__ import annotations
 
 import sympy as sp
@@ -133,21 +133,11 @@ def _sp2(b, k1, k2, x, y, xx, tol_scale, xx_is_yy=False):
 
 
 def _angle(b, c, s):
-    """θ = atan2(s, c) in [-π, π] with one atan call, which is cheaper than
-    atan2: a = atan(s / c) where |s| <= |c| (plus ±π when c < 0), else
-    ±π/2 − atan(c / s); the quotient is at most 1 in magnitude and independent of
-    the pair's scale.  The selections are between computed values, so C
-    compilers emit them without branches.  (c, s) = (0, 0) is excluded by the
-    callers (singular cases give (1, 0))."""
-    swap = sp.StrictGreaterThan(sp.Abs(s), sp.Abs(c))
-    num = b.s(sp.Piecewise((c, swap), (s, True)))
-    den = b.s(sp.Piecewise((s, swap), (c, True)))
-    a = b.s(sp.atan(num / den))
-    half_pi = b.s(CopySign(sp.pi / 2, s))
-    pi_s = b.s(CopySign(sp.pi, s))
-    off = b.s(sp.Piecewise((half_pi, swap), (sp.Piecewise((0, sp.GreaterThan(c, 0)), (pi_s, True)), True)))
-    sa = b.s(sp.Piecewise((-a, swap), (a, True)))
-    return b.s(off + sa)
+    """θ = atan2(s, c) in [-π, π], one node: the C printer spells it as the
+    generated file's own branch-free atan2 (printers/c.py's ``atan2_source``),
+    NumPy as np.arctan2.  (c, s) = (0, 0) is excluded by the callers (singular
+    cases give (1, 0))."""
+    return b.s(sp.atan2(s, c))
 
 
 class CopySign(sp.Function):

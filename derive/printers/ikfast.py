@@ -53,7 +53,7 @@ def kinematics_hash(robot) -> str:
 
 
 def _function(program: Program, names: dict, c_name: str, args: str) -> dict:
-    pr = CPrinter(names)
+    pr = CPrinter(names, own_atan2=False)  # libm's atan2: the file holds no helpers
     return dict(c_name=c_name, args=args, doc=program.doc, body=pr.lines(program),
                 ops=count_program(program).line())
 

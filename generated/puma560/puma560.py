@@ -504,7 +504,7 @@ def _matrix_pose(m):
     out[..., 6] = w11
     return out
 
-# ops: mul=257 add=178 neg=45 div=35 sqrt=16 trig=20 (atan=20) cmp=194
+# ops: mul=257 add=158 neg=25 div=15 sqrt=16 trig=20 (atan2=20) cmp=74
 def _ik_dh(pose):
     """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -588,440 +588,279 @@ def _ik_dh(pose):
     v81 = t27 + t28
     v82 = v80*v80 + v81*v81
     t30 = v82 <= 2.0877608317218908e-60
-    v51 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v49))
-    v52 = np.where(t22, 1.0, v47*v51)
-    v53 = np.where(t22, 0.0, v48*v51)
-    t31 = np.abs(v52) < np.abs(v53)
-    t32 = 1.5707963267948966
-    v44 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v42))
-    v45 = np.where(t17, 1.0, v40*v44)
-    v46 = np.where(t17, 0.0, v41*v44)
-    t33 = np.abs(v45) < np.abs(v46)
-    t34 = np.abs(v26) < np.abs(v27)
     v6 = qz*t3
     v9 = qw*t4
     v11 = v6 + v9
     v7 = qz*t4
     v8 = qw*t3
     v12 = v7 - v8
-    v132 = v12*v52 - v11*v53
-    t35 = v132*v132
-    v111 = v45*v52
-    v112 = -(v46*v52)
-    v115 = v111*v26 + v112*v27
-    v113 = v45*v53
-    v114 = -(v46*v53)
-    v117 = v113*v26 + v114*v27
-    v119 = v26*v46 + v27*v45
+    v51 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v49))
+    v52 = np.where(t22, 1.0, v47*v51)
+    v53 = np.where(t22, 0.0, v48*v51)
+    v111 = v12*v52 - v11*v53
+    t31 = v111*v111
     v2 = t0*v1
     v13 = -t5 - v2
-    v126 = v11*v115 + v117*v12 + v119*v13
-    v133 = np.sqrt(t35 + v126*v126)
-    t36 = v133 <= 1e-13
-    v135 = 1.0/np.maximum(1e-13, v133)
-    v136 = np.where(t36, 1.0, -(v126*v135))
-    v137 = np.where(t36, 0.0, -(v132*v135))
-    t37 = np.abs(v136) < np.abs(v137)
-    v116 = v112*v26 - v111*v27
-    v118 = v114*v26 - v113*v27
-    v120 = v26*v45 - v27*v46
-    v129 = v11*v116 + v118*v12 + v120*v13
-    v138 = 1.0/np.sqrt(v129*v129 + v133*v133)
-    v139 = v129*v138
-    v140 = v133*v138
-    t38 = np.abs(v139) < np.abs(v140)
-    t39 = v136*v139
-    t40 = v137*v139
-    v4 = t2*v1
-    v14 = -t5 - v4
-    v10 = qw*qz*v1
-    v5 = qy*t3
-    v15 = v10 + v5
-    v16 = v6 - v9
-    v124 = v115*v14 + v117*v15 + v119*v16
-    v127 = v116*v14 + v118*v15 + v120*v16
-    v130 = v15*v52 - v14*v53
-    v157 = t39*v124 + t40*v130 + v127*v140
-    v160 = v130*v136 - v124*v137
-    t43 = np.abs(v157) < np.abs(v160)
-    t44 = -3.141592653589793
+    v44 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v42))
+    v45 = np.where(t17, 1.0, v40*v44)
+    v90 = v45*v52
+    v46 = np.where(t17, 0.0, v41*v44)
+    v91 = -(v46*v52)
+    v94 = v26*v90 + v27*v91
+    v92 = v45*v53
+    v93 = -(v46*v53)
+    v96 = v26*v92 + v27*v93
+    v98 = v26*v46 + v27*v45
+    v105 = v11*v94 + v12*v96 + v13*v98
+    v112 = np.sqrt(t31 + v105*v105)
+    t32 = v112 <= 1e-13
+    v114 = 1.0/np.maximum(1e-13, v112)
+    v115 = np.where(t32, 1.0, -(v105*v114))
+    v95 = v26*v91 - v27*v90
+    v97 = v26*v93 - v27*v92
+    v99 = v26*v45 - v27*v46
+    v108 = v11*v95 + v12*v97 + v13*v99
+    v117 = 1.0/np.sqrt(v108*v108 + v112*v112)
+    v118 = v108*v117
+    t33 = v115*v118
+    v116 = np.where(t32, 0.0, -(v111*v114))
+    t34 = v116*v118
+    v119 = v112*v117
+    t37 = -3.141592653589793
     v65 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v63))
     v66 = np.where(t24, 1.0, v61*v65)
     v67 = np.where(t24, 0.0, v62*v65)
-    t45 = np.abs(v66) < np.abs(v67)
+    v157 = v12*v66 - v11*v67
+    t38 = v157*v157
     v58 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v56))
     v59 = np.where(t23, 1.0, v54*v58)
+    v139 = v59*v66
     v60 = np.where(t23, 0.0, v55*v58)
-    t46 = np.abs(v59) < np.abs(v60)
-    v213 = v12*v66 - v11*v67
-    t47 = v213*v213
-    v195 = v59*v66
-    v196 = -(v60*v66)
-    v199 = v195*v26 + v196*v27
-    v197 = v59*v67
-    v198 = -(v60*v67)
-    v201 = v197*v26 + v198*v27
-    v203 = v26*v60 + v27*v59
-    v207 = v11*v199 + v12*v201 + v13*v203
-    v214 = np.sqrt(t47 + v207*v207)
-    t48 = v214 <= 1e-13
-    v216 = 1.0/np.maximum(1e-13, v214)
-    v217 = np.where(t48, 1.0, -(v207*v216))
-    v218 = np.where(t48, 0.0, -(v213*v216))
-    t49 = np.abs(v217) < np.abs(v218)
-    v200 = v196*v26 - v195*v27
-    v202 = v198*v26 - v197*v27
-    v204 = v26*v59 - v27*v60
-    v210 = v11*v200 + v12*v202 + v13*v204
-    v219 = 1.0/np.sqrt(v210*v210 + v214*v214)
-    v220 = v210*v219
-    v221 = v214*v219
-    t50 = np.abs(v220) < np.abs(v221)
-    t51 = v217*v220
-    t52 = v218*v220
-    v205 = v14*v199 + v15*v201 + v16*v203
-    v208 = v14*v200 + v15*v202 + v16*v204
-    v211 = v15*v66 - v14*v67
-    v238 = t51*v205 + t52*v211 + v208*v221
-    v241 = v211*v217 - v205*v218
-    t55 = np.abs(v238) < np.abs(v241)
+    v140 = -(v60*v66)
+    v143 = v139*v26 + v140*v27
+    v141 = v59*v67
+    v142 = -(v60*v67)
+    v145 = v141*v26 + v142*v27
+    v147 = v26*v60 + v27*v59
+    v151 = v11*v143 + v12*v145 + v13*v147
+    v158 = np.sqrt(t38 + v151*v151)
+    t39 = v158 <= 1e-13
+    v160 = 1.0/np.maximum(1e-13, v158)
+    v161 = np.where(t39, 1.0, -(v151*v160))
+    v144 = v140*v26 - v139*v27
+    v146 = v142*v26 - v141*v27
+    v148 = v26*v59 - v27*v60
+    v154 = v11*v144 + v12*v146 + v13*v148
+    v163 = 1.0/np.sqrt(v154*v154 + v158*v158)
+    v164 = v154*v163
+    t40 = v161*v164
+    v162 = np.where(t39, 0.0, -(v157*v160))
+    t41 = v162*v164
+    v165 = v158*v163
     v77 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v75))
     v78 = np.where(t29, 1.0, v73*v77)
+    v184 = v52*v78
     v79 = np.where(t29, 0.0, v74*v77)
-    t56 = np.abs(v78) < np.abs(v79)
-    t57 = np.abs(v28) < np.abs(v29)
-    v275 = v52*v78
-    v276 = -(v52*v79)
-    v279 = v275*v28 + v276*v29
-    v277 = v53*v78
-    v278 = -(v53*v79)
-    v281 = v277*v28 + v278*v29
-    v283 = v28*v79 + v29*v78
-    v287 = v11*v279 + v12*v281 + v13*v283
-    v291 = np.sqrt(t35 + v287*v287)
-    t58 = v291 <= 1e-13
-    v293 = 1.0/np.maximum(1e-13, v291)
-    v294 = np.where(t58, 1.0, -(v287*v293))
-    v295 = np.where(t58, 0.0, -(v132*v293))
-    t59 = np.abs(v294) < np.abs(v295)
-    v280 = v276*v28 - v275*v29
-    v282 = v278*v28 - v277*v29
-    v284 = v28*v78 - v29*v79
-    v290 = v11*v280 + v12*v282 + v13*v284
-    v296 = 1.0/np.sqrt(v290*v290 + v291*v291)
-    v297 = v290*v296
-    v298 = v291*v296
-    t60 = np.abs(v297) < np.abs(v298)
-    t61 = v295*v297
-    t62 = v294*v297
-    v285 = v14*v279 + v15*v281 + v16*v283
-    v288 = v14*v280 + v15*v282 + v16*v284
-    v315 = t61*v130 + t62*v285 + v288*v298
-    v318 = v130*v294 - v285*v295
-    t65 = np.abs(v315) < np.abs(v318)
+    v185 = -(v52*v79)
+    v188 = v184*v28 + v185*v29
+    v186 = v53*v78
+    v187 = -(v53*v79)
+    v190 = v186*v28 + v187*v29
+    v192 = v28*v79 + v29*v78
+    v196 = v11*v188 + v12*v190 + v13*v192
+    v200 = np.sqrt(t31 + v196*v196)
+    t44 = v200 <= 1e-13
+    v202 = 1.0/np.maximum(1e-13, v200)
+    v204 = np.where(t44, 0.0, -(v111*v202))
+    v189 = v185*v28 - v184*v29
+    v191 = v187*v28 - v186*v29
+    v193 = v28*v78 - v29*v79
+    v199 = v11*v189 + v12*v191 + v13*v193
+    v205 = 1.0/np.sqrt(v199*v199 + v200*v200)
+    v206 = v199*v205
+    t45 = v204*v206
+    v203 = np.where(t44, 1.0, -(v196*v202))
+    t46 = v203*v206
+    v207 = v200*v205
     v84 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v82))
     v85 = np.where(t30, 1.0, v80*v84)
+    v225 = v66*v85
     v86 = np.where(t30, 0.0, v81*v84)
-    t66 = np.abs(v85) < np.abs(v86)
-    v344 = v66*v85
-    v345 = -(v66*v86)
-    v348 = v28*v344 + v29*v345
-    v346 = v67*v85
-    v347 = -(v67*v86)
-    v350 = v28*v346 + v29*v347
-    v352 = v28*v86 + v29*v85
-    v356 = v11*v348 + v12*v350 + v13*v352
-    v360 = np.sqrt(t47 + v356*v356)
-    t67 = v360 <= 1e-13
-    v362 = 1.0/np.maximum(1e-13, v360)
-    v363 = np.where(t67, 1.0, -(v356*v362))
-    v364 = np.where(t67, 0.0, -(v213*v362))
-    t68 = np.abs(v363) < np.abs(v364)
-    v349 = v28*v345 - v29*v344
-    v351 = v28*v347 - v29*v346
-    v353 = v28*v85 - v29*v86
-    v359 = v11*v349 + v12*v351 + v13*v353
-    v365 = 1.0/np.sqrt(v359*v359 + v360*v360)
-    v366 = v359*v365
-    v367 = v360*v365
-    t69 = np.abs(v366) < np.abs(v367)
-    t70 = v364*v366
-    t71 = v363*v366
-    v354 = v14*v348 + v15*v350 + v16*v352
-    v357 = v14*v349 + v15*v351 + v16*v353
-    v384 = t70*v211 + t71*v354 + v357*v367
-    v387 = v211*v363 - v354*v364
-    t74 = np.abs(v384) < np.abs(v387)
+    v226 = -(v66*v86)
+    v229 = v225*v28 + v226*v29
+    v227 = v67*v85
+    v228 = -(v67*v86)
+    v231 = v227*v28 + v228*v29
+    v233 = v28*v86 + v29*v85
+    v237 = v11*v229 + v12*v231 + v13*v233
+    v241 = np.sqrt(t38 + v237*v237)
+    t49 = v241 <= 1e-13
+    v243 = 1.0/np.maximum(1e-13, v241)
+    v245 = np.where(t49, 0.0, -(v157*v243))
+    v230 = v226*v28 - v225*v29
+    v232 = v228*v28 - v227*v29
+    v234 = v28*v85 - v29*v86
+    v240 = v11*v230 + v12*v232 + v13*v234
+    v246 = 1.0/np.sqrt(v240*v240 + v241*v241)
+    v247 = v240*v246
+    t50 = v245*v247
+    v244 = np.where(t49, 1.0, -(v237*v243))
+    t51 = v244*v247
+    v248 = v241*v246
     v23 = np.where(np.abs(v19) > 4.3180000004318e-05*t7, 1.0, 0.0)
     v37 = np.where(v35 < -1.4449085893999975e-10, 1.0, 0.0)
-    v177 = np.maximum(np.maximum(0.0, v23), v37)
-    t75 = v177 + 1.0
-    v134 = np.where(v133 <= 1e-09, 1.0, 0.0)
+    v135 = np.maximum(np.maximum(0.0, v23), v37)
+    t54 = v135 + 1.0
+    v113 = np.where(v112 <= 1e-09, 1.0, 0.0)
     v24 = np.where(v21 <= 3.48408995890292e-14, 1.0, 0.0)
     v38 = np.where(v35 <= 1.4449085893999975e-12, 1.0, 0.0)
     v43 = np.where(v42 <= 2.0877608317218905e-36, 1.0, 0.0)
     v50 = np.where(v49 <= 2.0877608317218905e-36, 1.0, 0.0)
-    v178 = np.maximum(np.maximum(np.maximum(np.maximum(v134, v24), v38), v43), v50)
-    t76 = t75 + 4.0*v178
-    v215 = np.where(v214 <= 1e-09, 1.0, 0.0)
+    v136 = np.maximum(np.maximum(np.maximum(np.maximum(v113, v24), v38), v43), v50)
+    t55 = t54 + 4.0*v136
+    v159 = np.where(v158 <= 1e-09, 1.0, 0.0)
     v57 = np.where(v56 <= 2.0877608317218905e-36, 1.0, 0.0)
     v64 = np.where(v63 <= 2.0877608317218905e-36, 1.0, 0.0)
-    v258 = np.maximum(np.maximum(np.maximum(np.maximum(v215, v24), v38), v57), v64)
-    t77 = t75 + 4.0*v258
-    v292 = np.where(v291 <= 1e-09, 1.0, 0.0)
+    v181 = np.maximum(np.maximum(np.maximum(np.maximum(v159, v24), v38), v57), v64)
+    t56 = t54 + 4.0*v181
+    v201 = np.where(v200 <= 1e-09, 1.0, 0.0)
     v76 = np.where(v75 <= 2.0877608317218905e-36, 1.0, 0.0)
-    v335 = np.maximum(np.maximum(np.maximum(np.maximum(v24, v292), v38), v50), v76)
-    t78 = t75 + 4.0*v335
-    v361 = np.where(v360 <= 1e-09, 1.0, 0.0)
+    v223 = np.maximum(np.maximum(np.maximum(np.maximum(v201, v24), v38), v50), v76)
+    t57 = t54 + 4.0*v223
+    v242 = np.where(v241 <= 1e-09, 1.0, 0.0)
     v83 = np.where(v82 <= 2.0877608317218905e-36, 1.0, 0.0)
-    v404 = np.maximum(np.maximum(np.maximum(np.maximum(v24, v361), v38), v64), v83)
-    t79 = t75 + 4.0*v404
+    v264 = np.maximum(np.maximum(np.maximum(np.maximum(v24, v242), v38), v64), v83)
+    t58 = t54 + 4.0*v264
     v39 = np.where(v35 <= 1.4449085893999977e-18, 1.0, 0.0)
-    t80 = 1.0 - v39
+    t59 = 1.0 - v39
     v25 = np.where(v21 <= 3.484089958902921e-20, 1.0, 0.0)
-    t81 = 1.0 - v25
-    t82 = t80*t81
-    v87 = np.where(t31, v52, v53)
-    v88 = np.where(t31, v53, v52)
-    v89 = np.arctan(v87/v88)
-    v90 = np.copysign(t32, v53)
-    v91 = np.copysign(3.141592653589793, v53)
-    v92 = np.where(t31, v90, np.where(v52 >= 0.0, 0.0, v91))
-    v93 = np.where(t31, -v89, v89)
-    v94 = v92 + v93
-    v95 = np.where(t33, v45, v46)
-    v96 = np.where(t33, v46, v45)
-    v97 = np.arctan(v95/v96)
-    v98 = np.copysign(t32, v46)
-    v99 = np.copysign(3.141592653589793, v46)
-    v100 = np.where(t33, v98, np.where(v45 >= 0.0, 0.0, v99))
-    v101 = np.where(t33, -v97, v97)
-    v102 = v100 + v101
-    v103 = np.where(t34, v26, v27)
-    v104 = np.where(t34, v27, v26)
-    v105 = np.arctan(v103/v104)
-    v106 = np.copysign(t32, v27)
-    v107 = np.copysign(3.141592653589793, v27)
-    v108 = np.where(t34, v106, np.where(v26 >= 0.0, 0.0, v107))
-    v109 = np.where(t34, -v105, v105)
-    v110 = v108 + v109
-    v141 = np.where(t37, v136, v137)
-    v142 = np.where(t37, v137, v136)
-    v143 = np.arctan(v141/v142)
-    v144 = np.copysign(t32, v137)
-    v145 = np.copysign(3.141592653589793, v137)
-    v146 = np.where(t37, v144, np.where(v136 >= 0.0, 0.0, v145))
-    v147 = np.where(t37, -v143, v143)
-    v148 = v146 + v147
-    v149 = np.where(t38, v139, v140)
-    v150 = np.where(t38, v140, v139)
-    v151 = np.arctan(v149/v150)
-    v152 = np.copysign(t32, v140)
-    v153 = np.copysign(3.141592653589793, v140)
-    v154 = np.where(t38, v152, np.where(v139 >= 0.0, 0.0, v153))
-    v155 = np.where(t38, -v151, v151)
-    v156 = v154 + v155
-    v166 = np.where(t43, v157, v160)
-    v167 = np.where(t43, v160, v157)
-    v168 = np.arctan(v166/v167)
-    v169 = np.copysign(t32, v160)
-    v170 = np.copysign(3.141592653589793, v160)
-    v171 = np.where(t43, v169, np.where(v157 >= 0.0, 0.0, v170))
-    v172 = np.where(t43, -v168, v168)
-    v173 = v171 + v172
-    v174 = np.where(v148 > 0.0, t44 + v148, v148 + 3.141592653589793)
-    v175 = np.where(v173 > 0.0, t44 + v173, v173 + 3.141592653589793)
-    v176 = np.where(t36, 1.0, 0.0)
-    v179 = np.where(t45, v66, v67)
-    v180 = np.where(t45, v67, v66)
-    v181 = np.arctan(v179/v180)
-    v182 = np.copysign(t32, v67)
-    v183 = np.copysign(3.141592653589793, v67)
-    v184 = np.where(t45, v182, np.where(v66 >= 0.0, 0.0, v183))
-    v185 = np.where(t45, -v181, v181)
-    v186 = v184 + v185
-    v187 = np.where(t46, v59, v60)
-    v188 = np.where(t46, v60, v59)
-    v189 = np.arctan(v187/v188)
-    v190 = np.copysign(t32, v60)
-    v191 = np.copysign(3.141592653589793, v60)
-    v192 = np.where(t46, v190, np.where(v59 >= 0.0, 0.0, v191))
-    v193 = np.where(t46, -v189, v189)
-    v194 = v192 + v193
-    v222 = np.where(t49, v217, v218)
-    v223 = np.where(t49, v218, v217)
-    v224 = np.arctan(v222/v223)
-    v225 = np.copysign(t32, v218)
-    v226 = np.copysign(3.141592653589793, v218)
-    v227 = np.where(t49, v225, np.where(v217 >= 0.0, 0.0, v226))
-    v228 = np.where(t49, -v224, v224)
-    v229 = v227 + v228
-    v230 = np.where(t50, v220, v221)
-    v231 = np.where(t50, v221, v220)
-    v232 = np.arctan(v230/v231)
-    v233 = np.copysign(t32, v221)
-    v234 = np.copysign(3.141592653589793, v221)
-    v235 = np.where(t50, v233, np.where(v220 >= 0.0, 0.0, v234))
-    v236 = np.where(t50, -v232, v232)
-    v237 = v235 + v236
-    v247 = np.where(t55, v238, v241)
-    v248 = np.where(t55, v241, v238)
-    v249 = np.arctan(v247/v248)
-    v250 = np.copysign(t32, v241)
-    v251 = np.copysign(3.141592653589793, v241)
-    v252 = np.where(t55, v250, np.where(v238 >= 0.0, 0.0, v251))
-    v253 = np.where(t55, -v249, v249)
-    v254 = v252 + v253
-    v255 = np.where(v229 > 0.0, t44 + v229, v229 + 3.141592653589793)
-    v256 = np.where(v254 > 0.0, t44 + v254, v254 + 3.141592653589793)
-    v257 = np.where(t48, 1.0, 0.0)
-    v259 = np.where(t56, v78, v79)
-    v260 = np.where(t56, v79, v78)
-    v261 = np.arctan(v259/v260)
-    v262 = np.copysign(t32, v79)
-    v263 = np.copysign(3.141592653589793, v79)
-    v264 = np.where(t56, v262, np.where(v78 >= 0.0, 0.0, v263))
-    v265 = np.where(t56, -v261, v261)
-    v266 = v264 + v265
-    v267 = np.where(t57, v28, v29)
-    v268 = np.where(t57, v29, v28)
-    v269 = np.arctan(v267/v268)
-    v270 = np.copysign(t32, v29)
-    v271 = np.copysign(3.141592653589793, v29)
-    v272 = np.where(t57, v270, np.where(v28 >= 0.0, 0.0, v271))
-    v273 = np.where(t57, -v269, v269)
-    v274 = v272 + v273
-    v299 = np.where(t59, v294, v295)
-    v300 = np.where(t59, v295, v294)
-    v301 = np.arctan(v299/v300)
-    v302 = np.copysign(t32, v295)
-    v303 = np.copysign(3.141592653589793, v295)
-    v304 = np.where(t59, v302, np.where(v294 >= 0.0, 0.0, v303))
-    v305 = np.where(t59, -v301, v301)
-    v306 = v304 + v305
-    v307 = np.where(t60, v297, v298)
-    v308 = np.where(t60, v298, v297)
-    v309 = np.arctan(v307/v308)
-    v310 = np.copysign(t32, v298)
-    v311 = np.copysign(3.141592653589793, v298)
-    v312 = np.where(t60, v310, np.where(v297 >= 0.0, 0.0, v311))
-    v313 = np.where(t60, -v309, v309)
-    v314 = v312 + v313
-    v324 = np.where(t65, v315, v318)
-    v325 = np.where(t65, v318, v315)
-    v326 = np.arctan(v324/v325)
-    v327 = np.copysign(t32, v318)
-    v328 = np.copysign(3.141592653589793, v318)
-    v329 = np.where(t65, v327, np.where(v315 >= 0.0, 0.0, v328))
-    v330 = np.where(t65, -v326, v326)
-    v331 = v329 + v330
-    v332 = np.where(v306 > 0.0, t44 + v306, v306 + 3.141592653589793)
-    v333 = np.where(v331 > 0.0, t44 + v331, v331 + 3.141592653589793)
-    v334 = np.where(t58, 1.0, 0.0)
-    v336 = np.where(t66, v85, v86)
-    v337 = np.where(t66, v86, v85)
-    v338 = np.arctan(v336/v337)
-    v339 = np.copysign(t32, v86)
-    v340 = np.copysign(3.141592653589793, v86)
-    v341 = np.where(t66, v339, np.where(v85 >= 0.0, 0.0, v340))
-    v342 = np.where(t66, -v338, v338)
-    v343 = v341 + v342
-    v368 = np.where(t68, v363, v364)
-    v369 = np.where(t68, v364, v363)
-    v370 = np.arctan(v368/v369)
-    v371 = np.copysign(t32, v364)
-    v372 = np.copysign(3.141592653589793, v364)
-    v373 = np.where(t68, v371, np.where(v363 >= 0.0, 0.0, v372))
-    v374 = np.where(t68, -v370, v370)
-    v375 = v373 + v374
-    v376 = np.where(t69, v366, v367)
-    v377 = np.where(t69, v367, v366)
-    v378 = np.arctan(v376/v377)
-    v379 = np.copysign(t32, v367)
-    v380 = np.copysign(3.141592653589793, v367)
-    v381 = np.where(t69, v379, np.where(v366 >= 0.0, 0.0, v380))
-    v382 = np.where(t69, -v378, v378)
-    v383 = v381 + v382
-    v393 = np.where(t74, v384, v387)
-    v394 = np.where(t74, v387, v384)
-    v395 = np.arctan(v393/v394)
-    v396 = np.copysign(t32, v387)
-    v397 = np.copysign(3.141592653589793, v387)
-    v398 = np.where(t74, v396, np.where(v384 >= 0.0, 0.0, v397))
-    v399 = np.where(t74, -v395, v395)
-    v400 = v398 + v399
-    v401 = np.where(v375 > 0.0, t44 + v375, v375 + 3.141592653589793)
-    v402 = np.where(v400 > 0.0, t44 + v400, v400 + 3.141592653589793)
-    v403 = np.where(t67, 1.0, 0.0)
+    t60 = 1.0 - v25
+    t61 = t59*t60
+    v4 = t2*v1
+    v5 = qy*t3
+    v10 = qw*qz*v1
+    v14 = -t5 - v4
+    v15 = v10 + v5
+    v16 = v6 - v9
+    v87 = np.arctan2(v53, v52)
+    v88 = np.arctan2(v46, v45)
+    v89 = np.arctan2(v27, v26)
+    v103 = v14*v94 + v15*v96 + v16*v98
+    v106 = v14*v95 + v15*v97 + v16*v99
+    v109 = v15*v52 - v14*v53
+    v120 = np.arctan2(v116, v115)
+    v121 = np.arctan2(v119, v118)
+    v122 = t33*v103 + t34*v109 + v106*v119
+    v125 = v109*v115 - v103*v116
+    v131 = np.arctan2(v125, v122)
+    v132 = np.where(v120 > 0.0, t37 + v120, v120 + 3.141592653589793)
+    v133 = np.where(v131 > 0.0, t37 + v131, v131 + 3.141592653589793)
+    v134 = np.where(t32, 1.0, 0.0)
+    v137 = np.arctan2(v67, v66)
+    v138 = np.arctan2(v60, v59)
+    v149 = v14*v143 + v145*v15 + v147*v16
+    v152 = v14*v144 + v146*v15 + v148*v16
+    v155 = v15*v66 - v14*v67
+    v166 = np.arctan2(v162, v161)
+    v167 = np.arctan2(v165, v164)
+    v168 = t40*v149 + t41*v155 + v152*v165
+    v171 = v155*v161 - v149*v162
+    v177 = np.arctan2(v171, v168)
+    v178 = np.where(v166 > 0.0, t37 + v166, v166 + 3.141592653589793)
+    v179 = np.where(v177 > 0.0, t37 + v177, v177 + 3.141592653589793)
+    v180 = np.where(t39, 1.0, 0.0)
+    v182 = np.arctan2(v79, v78)
+    v183 = np.arctan2(v29, v28)
+    v194 = v14*v188 + v15*v190 + v16*v192
+    v197 = v14*v189 + v15*v191 + v16*v193
+    v208 = np.arctan2(v204, v203)
+    v209 = np.arctan2(v207, v206)
+    v210 = t45*v109 + t46*v194 + v197*v207
+    v213 = v109*v203 - v194*v204
+    v219 = np.arctan2(v213, v210)
+    v220 = np.where(v208 > 0.0, t37 + v208, v208 + 3.141592653589793)
+    v221 = np.where(v219 > 0.0, t37 + v219, v219 + 3.141592653589793)
+    v222 = np.where(t44, 1.0, 0.0)
+    v224 = np.arctan2(v86, v85)
+    v235 = v14*v229 + v15*v231 + v16*v233
+    v238 = v14*v230 + v15*v232 + v16*v234
+    v249 = np.arctan2(v245, v244)
+    v250 = np.arctan2(v248, v247)
+    v251 = t50*v155 + t51*v235 + v238*v248
+    v254 = v155*v244 - v235*v245
+    v260 = np.arctan2(v254, v251)
+    v261 = np.where(v249 > 0.0, t37 + v249, v249 + 3.141592653589793)
+    v262 = np.where(v260 > 0.0, t37 + v260, v260 + 3.141592653589793)
+    v263 = np.where(t49, 1.0, 0.0)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v94
-    out[..., 1] = v102
-    out[..., 2] = v110
-    out[..., 3] = v148
-    out[..., 4] = v156
-    out[..., 5] = v173
-    out[..., 6] = v94
-    out[..., 7] = v102
-    out[..., 8] = v110
-    out[..., 9] = v174
-    out[..., 10] = -v156
-    out[..., 11] = v175
-    out[..., 12] = v186
-    out[..., 13] = v194
-    out[..., 14] = v110
-    out[..., 15] = v229
-    out[..., 16] = v237
-    out[..., 17] = v254
-    out[..., 18] = v186
-    out[..., 19] = v194
-    out[..., 20] = v110
-    out[..., 21] = v255
-    out[..., 22] = -v237
-    out[..., 23] = v256
-    out[..., 24] = v94
-    out[..., 25] = v266
-    out[..., 26] = v274
-    out[..., 27] = v306
-    out[..., 28] = v314
-    out[..., 29] = v331
-    out[..., 30] = v94
-    out[..., 31] = v266
-    out[..., 32] = v274
-    out[..., 33] = v332
-    out[..., 34] = -v314
-    out[..., 35] = v333
-    out[..., 36] = v186
-    out[..., 37] = v343
-    out[..., 38] = v274
-    out[..., 39] = v375
-    out[..., 40] = v383
-    out[..., 41] = v400
-    out[..., 42] = v186
-    out[..., 43] = v343
-    out[..., 44] = v274
-    out[..., 45] = v401
-    out[..., 46] = -v383
-    out[..., 47] = v402
-    out[..., 48] = t76
-    out[..., 49] = t76
-    out[..., 50] = t77
-    out[..., 51] = t77
-    out[..., 52] = t78
-    out[..., 53] = t78
-    out[..., 54] = t79
-    out[..., 55] = t79
+    out[..., 0] = v87
+    out[..., 1] = v88
+    out[..., 2] = v89
+    out[..., 3] = v120
+    out[..., 4] = v121
+    out[..., 5] = v131
+    out[..., 6] = v87
+    out[..., 7] = v88
+    out[..., 8] = v89
+    out[..., 9] = v132
+    out[..., 10] = -v121
+    out[..., 11] = v133
+    out[..., 12] = v137
+    out[..., 13] = v138
+    out[..., 14] = v89
+    out[..., 15] = v166
+    out[..., 16] = v167
+    out[..., 17] = v177
+    out[..., 18] = v137
+    out[..., 19] = v138
+    out[..., 20] = v89
+    out[..., 21] = v178
+    out[..., 22] = -v167
+    out[..., 23] = v179
+    out[..., 24] = v87
+    out[..., 25] = v182
+    out[..., 26] = v183
+    out[..., 27] = v208
+    out[..., 28] = v209
+    out[..., 29] = v219
+    out[..., 30] = v87
+    out[..., 31] = v182
+    out[..., 32] = v183
+    out[..., 33] = v220
+    out[..., 34] = -v209
+    out[..., 35] = v221
+    out[..., 36] = v137
+    out[..., 37] = v224
+    out[..., 38] = v183
+    out[..., 39] = v249
+    out[..., 40] = v250
+    out[..., 41] = v260
+    out[..., 42] = v137
+    out[..., 43] = v224
+    out[..., 44] = v183
+    out[..., 45] = v261
+    out[..., 46] = -v250
+    out[..., 47] = v262
+    out[..., 48] = t55
+    out[..., 49] = t55
+    out[..., 50] = t56
+    out[..., 51] = t56
+    out[..., 52] = t57
+    out[..., 53] = t57
+    out[..., 54] = t58
+    out[..., 55] = t58
     out[..., 56] = 1.0
-    out[..., 57] = 1.0 - v176
-    out[..., 58] = t80
-    out[..., 59] = t80*(1.0 - v257)
-    out[..., 60] = t81
-    out[..., 61] = t81*(1.0 - v334)
-    out[..., 62] = t82
-    out[..., 63] = t82*(1.0 - v403)
+    out[..., 57] = 1.0 - v134
+    out[..., 58] = t59
+    out[..., 59] = t59*(1.0 - v180)
+    out[..., 60] = t60
+    out[..., 61] = t60*(1.0 - v222)
+    out[..., 62] = t61
+    out[..., 63] = t61*(1.0 - v263)
     out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1202043.5056186612), 0.0, 1.0)
     return out
 
-# ops: mul=221 add=162 neg=37 div=35 sqrt=16 trig=20 (atan=20) cmp=198
+# ops: mul=221 add=142 neg=17 div=15 sqrt=16 trig=20 (atan2=20) cmp=78
 def _ik_poe(pose):
     """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -1105,35 +944,31 @@ def _ik_poe(pose):
     v81 = t27 + t28
     v82 = v80*v80 + v81*v81
     t30 = v82 <= 2.0877608317218908e-60
-    v51 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v49))
-    v52 = np.where(t22, 1.0, v47*v51)
-    v53 = np.where(t22, 0.0, v48*v51)
-    t31 = np.abs(v52) < np.abs(v53)
-    t32 = 1.5707963267948966
-    v44 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v42))
-    v45 = np.where(t17, 1.0, v40*v44)
-    v46 = np.where(t17, 0.0, v41*v44)
-    t33 = np.abs(v45) < np.abs(v46)
-    t34 = np.abs(v26) < np.abs(v27)
     v6 = qz*t3
     v9 = qw*t4
     v11 = v6 + v9
     v7 = qz*t4
     v8 = qw*t3
     v12 = v7 - v8
+    v51 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v49))
+    v52 = np.where(t22, 1.0, v47*v51)
+    v53 = np.where(t22, 0.0, v48*v51)
     v88 = v12*v52 - v11*v53
-    t35 = v88*v88
+    t31 = v88*v88
     v2 = t0*v1
     v13 = -t5 - v2
+    v44 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v42))
+    v45 = np.where(t17, 1.0, v40*v44)
+    v46 = np.where(t17, 0.0, v41*v44)
     v87 = v11*v52 + v12*v53
     v89 = v13*v46 + v45*v87
     v90 = v13*v45 - v46*v87
     v91 = v26*v89 + v27*v90
-    v123 = np.sqrt(t35 + v91*v91)
-    t36 = v123 <= 1e-13
-    v127 = 1.0/np.maximum(1e-13, v123)
-    v128 = np.where(t36, 1.0, -(v127*v91))
-    v129 = np.where(t36, 0.0, -(v127*v88))
+    v102 = np.sqrt(t31 + v91*v91)
+    t32 = v102 <= 1e-13
+    v106 = 1.0/np.maximum(1e-13, v102)
+    v107 = np.where(t32, 1.0, -(v106*v91))
+    v108 = np.where(t32, 0.0, -(v106*v88))
     v4 = t2*v1
     v14 = -t5 - v4
     v10 = qw*qz*v1
@@ -1145,392 +980,235 @@ def _ik_poe(pose):
     v95 = v16*v46 + v45*v93
     v96 = v16*v45 - v46*v93
     v97 = v26*v95 + v27*v96
-    v133 = v128*v94 - v129*v97
+    v112 = v107*v94 - v108*v97
     v92 = v26*v90 - v27*v89
-    v124 = 1.0/np.sqrt(v123*v123 + v92*v92)
-    v125 = v124*v92
-    v126 = v123*v124
-    v132 = v128*v97 + v129*v94
+    v103 = 1.0/np.sqrt(v102*v102 + v92*v92)
+    v104 = v103*v92
+    v105 = v102*v103
+    v111 = v107*v97 + v108*v94
     v98 = v26*v96 - v27*v95
-    v134 = v125*v132 + v126*v98
-    v136 = v133*v133 + v134*v134
-    t37 = v136 <= 1e-60
-    t38 = np.abs(v128) < np.abs(v129)
-    t39 = np.abs(v125) < np.abs(v126)
-    v138 = np.where(t37, 1.0, v134)
-    v139 = np.where(t37, 0.0, v133)
-    t40 = np.abs(v138) < np.abs(v139)
-    t41 = -3.141592653589793
+    v113 = v104*v111 + v105*v98
+    v115 = v112*v112 + v113*v113
+    t33 = v115 <= 1e-60
+    t34 = -3.141592653589793
     v65 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v63))
     v66 = np.where(t24, 1.0, v61*v65)
     v67 = np.where(t24, 0.0, v62*v65)
-    t42 = np.abs(v66) < np.abs(v67)
+    v127 = v12*v66 - v11*v67
+    t35 = v127*v127
+    v126 = v11*v66 + v12*v67
     v58 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v56))
     v59 = np.where(t23, 1.0, v54*v58)
     v60 = np.where(t23, 0.0, v55*v58)
-    t43 = np.abs(v59) < np.abs(v60)
-    v169 = v12*v66 - v11*v67
-    t44 = v169*v169
-    v168 = v11*v66 + v12*v67
-    v170 = v13*v60 + v168*v59
-    v171 = v13*v59 - v168*v60
-    v172 = v170*v26 + v171*v27
-    v196 = np.sqrt(t44 + v172*v172)
-    t45 = v196 <= 1e-13
-    v175 = v15*v66 - v14*v67
-    v174 = v14*v66 + v15*v67
-    v176 = v16*v60 + v174*v59
-    v177 = v16*v59 - v174*v60
-    v178 = v176*v26 + v177*v27
-    v200 = 1.0/np.maximum(1e-13, v196)
-    v201 = np.where(t45, 1.0, -(v172*v200))
-    v202 = np.where(t45, 0.0, -(v169*v200))
-    v206 = v175*v201 - v178*v202
-    v179 = v177*v26 - v176*v27
-    v173 = v171*v26 - v170*v27
-    v197 = 1.0/np.sqrt(v173*v173 + v196*v196)
-    v198 = v173*v197
-    v199 = v196*v197
-    v205 = v175*v202 + v178*v201
-    v207 = v179*v199 + v198*v205
-    v209 = v206*v206 + v207*v207
-    t46 = v209 <= 1e-60
-    t47 = np.abs(v201) < np.abs(v202)
-    t48 = np.abs(v198) < np.abs(v199)
-    v211 = np.where(t46, 1.0, v207)
-    v212 = np.where(t46, 0.0, v206)
-    t49 = np.abs(v211) < np.abs(v212)
+    v128 = v126*v59 + v13*v60
+    v129 = v13*v59 - v126*v60
+    v130 = v128*v26 + v129*v27
+    v140 = np.sqrt(t35 + v130*v130)
+    t36 = v140 <= 1e-13
+    v133 = v15*v66 - v14*v67
+    v132 = v14*v66 + v15*v67
+    v134 = v132*v59 + v16*v60
+    v135 = v16*v59 - v132*v60
+    v136 = v134*v26 + v135*v27
+    v144 = 1.0/np.maximum(1e-13, v140)
+    v145 = np.where(t36, 1.0, -(v130*v144))
+    v146 = np.where(t36, 0.0, -(v127*v144))
+    v150 = v133*v145 - v136*v146
+    v137 = v135*v26 - v134*v27
+    v131 = v129*v26 - v128*v27
+    v141 = 1.0/np.sqrt(v131*v131 + v140*v140)
+    v142 = v131*v141
+    v143 = v140*v141
+    v149 = v133*v146 + v136*v145
+    v151 = v137*v143 + v142*v149
+    v153 = v150*v150 + v151*v151
+    t37 = v153 <= 1e-60
     v77 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v75))
     v78 = np.where(t29, 1.0, v73*v77)
     v79 = np.where(t29, 0.0, v74*v77)
-    t50 = np.abs(v78) < np.abs(v79)
-    t51 = np.abs(v28) < np.abs(v29)
-    v240 = v13*v79 + v78*v87
-    v241 = v13*v78 - v79*v87
-    v242 = v240*v28 + v241*v29
-    v264 = np.sqrt(t35 + v242*v242)
-    t52 = v264 <= 1e-13
-    v244 = v16*v79 + v78*v93
-    v245 = v16*v78 - v79*v93
-    v246 = v244*v28 + v245*v29
-    v268 = 1.0/np.maximum(1e-13, v264)
-    v269 = np.where(t52, 1.0, -(v242*v268))
-    v270 = np.where(t52, 0.0, -(v268*v88))
-    v274 = v269*v94 - v246*v270
-    v247 = v245*v28 - v244*v29
-    v243 = v241*v28 - v240*v29
-    v265 = 1.0/np.sqrt(v243*v243 + v264*v264)
-    v266 = v243*v265
-    v267 = v264*v265
-    v273 = v246*v269 + v270*v94
-    v275 = v247*v267 + v266*v273
-    v277 = v274*v274 + v275*v275
-    t53 = v277 <= 1e-60
-    t54 = np.abs(v269) < np.abs(v270)
-    t55 = np.abs(v266) < np.abs(v267)
-    v279 = np.where(t53, 1.0, v275)
-    v280 = np.where(t53, 0.0, v274)
-    t56 = np.abs(v279) < np.abs(v280)
+    v163 = v13*v79 + v78*v87
+    v164 = v13*v78 - v79*v87
+    v165 = v163*v28 + v164*v29
+    v173 = np.sqrt(t31 + v165*v165)
+    t38 = v173 <= 1e-13
+    v167 = v16*v79 + v78*v93
+    v168 = v16*v78 - v79*v93
+    v169 = v167*v28 + v168*v29
+    v177 = 1.0/np.maximum(1e-13, v173)
+    v178 = np.where(t38, 1.0, -(v165*v177))
+    v179 = np.where(t38, 0.0, -(v177*v88))
+    v183 = v178*v94 - v169*v179
+    v170 = v168*v28 - v167*v29
+    v166 = v164*v28 - v163*v29
+    v174 = 1.0/np.sqrt(v166*v166 + v173*v173)
+    v175 = v166*v174
+    v176 = v173*v174
+    v182 = v169*v178 + v179*v94
+    v184 = v170*v176 + v175*v182
+    v186 = v183*v183 + v184*v184
+    t39 = v186 <= 1e-60
     v84 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v82))
     v85 = np.where(t30, 1.0, v80*v84)
     v86 = np.where(t30, 0.0, v81*v84)
-    t57 = np.abs(v85) < np.abs(v86)
-    v308 = v13*v86 + v168*v85
-    v309 = v13*v85 - v168*v86
-    v310 = v28*v308 + v29*v309
-    v324 = np.sqrt(t44 + v310*v310)
-    t58 = v324 <= 1e-13
-    v312 = v16*v86 + v174*v85
-    v313 = v16*v85 - v174*v86
-    v314 = v28*v312 + v29*v313
-    v328 = 1.0/np.maximum(1e-13, v324)
-    v329 = np.where(t58, 1.0, -(v310*v328))
-    v330 = np.where(t58, 0.0, -(v169*v328))
-    v334 = v175*v329 - v314*v330
-    v315 = v28*v313 - v29*v312
-    v311 = v28*v309 - v29*v308
-    v325 = 1.0/np.sqrt(v311*v311 + v324*v324)
-    v326 = v311*v325
-    v327 = v324*v325
-    v333 = v175*v330 + v314*v329
-    v335 = v315*v327 + v326*v333
-    v337 = v334*v334 + v335*v335
-    t59 = v337 <= 1e-60
-    t60 = np.abs(v329) < np.abs(v330)
-    t61 = np.abs(v326) < np.abs(v327)
-    v339 = np.where(t59, 1.0, v335)
-    v340 = np.where(t59, 0.0, v334)
-    t62 = np.abs(v339) < np.abs(v340)
+    v196 = v126*v85 + v13*v86
+    v197 = v13*v85 - v126*v86
+    v198 = v196*v28 + v197*v29
+    v205 = np.sqrt(t35 + v198*v198)
+    t40 = v205 <= 1e-13
+    v200 = v132*v85 + v16*v86
+    v201 = v16*v85 - v132*v86
+    v202 = v200*v28 + v201*v29
+    v209 = 1.0/np.maximum(1e-13, v205)
+    v210 = np.where(t40, 1.0, -(v198*v209))
+    v211 = np.where(t40, 0.0, -(v127*v209))
+    v215 = v133*v210 - v202*v211
+    v203 = v201*v28 - v200*v29
+    v199 = v197*v28 - v196*v29
+    v206 = 1.0/np.sqrt(v199*v199 + v205*v205)
+    v207 = v199*v206
+    v208 = v205*v206
+    v214 = v133*v211 + v202*v210
+    v216 = v203*v208 + v207*v214
+    v218 = v215*v215 + v216*v216
+    t41 = v218 <= 1e-60
     v23 = np.where(np.abs(v19) > 4.3180000004318e-05*t7, 1.0, 0.0)
     v37 = np.where(v35 < -1.4449085893999975e-10, 1.0, 0.0)
-    v166 = np.maximum(np.maximum(0.0, v23), v37)
-    t63 = v166 + 1.0
-    v130 = np.where(v123 <= 1e-09, 1.0, 0.0)
+    v124 = np.maximum(np.maximum(0.0, v23), v37)
+    t42 = v124 + 1.0
+    v109 = np.where(v102 <= 1e-09, 1.0, 0.0)
     v24 = np.where(v21 <= 3.48408995890292e-14, 1.0, 0.0)
     v38 = np.where(v35 <= 1.4449085893999975e-12, 1.0, 0.0)
     v43 = np.where(v42 <= 2.0877608317218905e-36, 1.0, 0.0)
     v50 = np.where(v49 <= 2.0877608317218905e-36, 1.0, 0.0)
-    v167 = np.maximum(np.maximum(np.maximum(np.maximum(v130, v24), v38), v43), v50)
-    t64 = t63 + 4.0*v167
-    v203 = np.where(v196 <= 1e-09, 1.0, 0.0)
+    v125 = np.maximum(np.maximum(np.maximum(np.maximum(v109, v24), v38), v43), v50)
+    t43 = t42 + 4.0*v125
+    v147 = np.where(v140 <= 1e-09, 1.0, 0.0)
     v57 = np.where(v56 <= 2.0877608317218905e-36, 1.0, 0.0)
     v64 = np.where(v63 <= 2.0877608317218905e-36, 1.0, 0.0)
-    v239 = np.maximum(np.maximum(np.maximum(np.maximum(v203, v24), v38), v57), v64)
-    t65 = t63 + 4.0*v239
-    v271 = np.where(v264 <= 1e-09, 1.0, 0.0)
+    v162 = np.maximum(np.maximum(np.maximum(np.maximum(v147, v24), v38), v57), v64)
+    t44 = t42 + 4.0*v162
+    v180 = np.where(v173 <= 1e-09, 1.0, 0.0)
     v76 = np.where(v75 <= 2.0877608317218905e-36, 1.0, 0.0)
-    v307 = np.maximum(np.maximum(np.maximum(np.maximum(v24, v271), v38), v50), v76)
-    t66 = t63 + 4.0*v307
-    v331 = np.where(v324 <= 1e-09, 1.0, 0.0)
+    v195 = np.maximum(np.maximum(np.maximum(np.maximum(v180, v24), v38), v50), v76)
+    t45 = t42 + 4.0*v195
+    v212 = np.where(v205 <= 1e-09, 1.0, 0.0)
     v83 = np.where(v82 <= 2.0877608317218905e-36, 1.0, 0.0)
-    v367 = np.maximum(np.maximum(np.maximum(np.maximum(v24, v331), v38), v64), v83)
-    t67 = t63 + 4.0*v367
+    v227 = np.maximum(np.maximum(np.maximum(np.maximum(v212, v24), v38), v64), v83)
+    t46 = t42 + 4.0*v227
     v39 = np.where(v35 <= 1.4449085893999977e-18, 1.0, 0.0)
-    t68 = 1.0 - v39
+    t47 = 1.0 - v39
     v25 = np.where(v21 <= 3.484089958902921e-20, 1.0, 0.0)
-    t69 = 1.0 - v25
-    t70 = t68*t69
-    v99 = np.where(t31, v52, v53)
-    v100 = np.where(t31, v53, v52)
-    v101 = np.arctan(v99/v100)
-    v102 = np.copysign(t32, v53)
-    v103 = np.copysign(3.141592653589793, v53)
-    v104 = np.where(t31, v102, np.where(v52 >= 0.0, 0.0, v103))
-    v105 = np.where(t31, -v101, v101)
-    v106 = v104 + v105
-    v107 = np.where(t33, v45, v46)
-    v108 = np.where(t33, v46, v45)
-    v109 = np.arctan(v107/v108)
-    v110 = np.copysign(t32, v46)
-    v111 = np.copysign(3.141592653589793, v46)
-    v112 = np.where(t33, v110, np.where(v45 >= 0.0, 0.0, v111))
-    v113 = np.where(t33, -v109, v109)
-    v114 = v112 + v113
-    v115 = np.where(t34, v26, v27)
-    v116 = np.where(t34, v27, v26)
-    v117 = np.arctan(v115/v116)
-    v118 = np.copysign(t32, v27)
-    v119 = np.copysign(3.141592653589793, v27)
-    v120 = np.where(t34, v118, np.where(v26 >= 0.0, 0.0, v119))
-    v121 = np.where(t34, -v117, v117)
-    v122 = v120 + v121
-    v131 = np.where(t36, 1.0, 0.0)
-    v140 = np.where(t38, v128, v129)
-    v141 = np.where(t38, v129, v128)
-    v142 = np.arctan(v140/v141)
-    v143 = np.copysign(t32, v129)
-    v144 = np.copysign(3.141592653589793, v129)
-    v145 = np.where(t38, v143, np.where(v128 >= 0.0, 0.0, v144))
-    v146 = np.where(t38, -v142, v142)
-    v147 = v145 + v146
-    v148 = np.where(t39, v125, v126)
-    v149 = np.where(t39, v126, v125)
-    v150 = np.arctan(v148/v149)
-    v151 = np.copysign(t32, v126)
-    v152 = np.copysign(3.141592653589793, v126)
-    v153 = np.where(t39, v151, np.where(v125 >= 0.0, 0.0, v152))
-    v154 = np.where(t39, -v150, v150)
-    v155 = v153 + v154
-    v156 = np.where(t40, v138, v139)
-    v157 = np.where(t40, v139, v138)
-    v158 = np.arctan(v156/v157)
-    v159 = np.copysign(t32, v139)
-    v160 = np.copysign(3.141592653589793, v139)
-    v161 = np.where(t40, v159, np.where(v138 >= 0.0, 0.0, v160))
-    v162 = np.where(t40, -v158, v158)
-    v163 = v161 + v162
-    v164 = np.where(v147 > 0.0, t41 + v147, v147 + 3.141592653589793)
-    v165 = np.where(v163 > 0.0, t41 + v163, v163 + 3.141592653589793)
-    v180 = np.where(t42, v66, v67)
-    v181 = np.where(t42, v67, v66)
-    v182 = np.arctan(v180/v181)
-    v183 = np.copysign(t32, v67)
-    v184 = np.copysign(3.141592653589793, v67)
-    v185 = np.where(t42, v183, np.where(v66 >= 0.0, 0.0, v184))
-    v186 = np.where(t42, -v182, v182)
-    v187 = v185 + v186
-    v188 = np.where(t43, v59, v60)
-    v189 = np.where(t43, v60, v59)
-    v190 = np.arctan(v188/v189)
-    v191 = np.copysign(t32, v60)
-    v192 = np.copysign(3.141592653589793, v60)
-    v193 = np.where(t43, v191, np.where(v59 >= 0.0, 0.0, v192))
-    v194 = np.where(t43, -v190, v190)
-    v195 = v193 + v194
-    v204 = np.where(t45, 1.0, 0.0)
-    v213 = np.where(t47, v201, v202)
-    v214 = np.where(t47, v202, v201)
-    v215 = np.arctan(v213/v214)
-    v216 = np.copysign(t32, v202)
-    v217 = np.copysign(3.141592653589793, v202)
-    v218 = np.where(t47, v216, np.where(v201 >= 0.0, 0.0, v217))
-    v219 = np.where(t47, -v215, v215)
-    v220 = v218 + v219
-    v221 = np.where(t48, v198, v199)
-    v222 = np.where(t48, v199, v198)
-    v223 = np.arctan(v221/v222)
-    v224 = np.copysign(t32, v199)
-    v225 = np.copysign(3.141592653589793, v199)
-    v226 = np.where(t48, v224, np.where(v198 >= 0.0, 0.0, v225))
-    v227 = np.where(t48, -v223, v223)
-    v228 = v226 + v227
-    v229 = np.where(t49, v211, v212)
-    v230 = np.where(t49, v212, v211)
-    v231 = np.arctan(v229/v230)
-    v232 = np.copysign(t32, v212)
-    v233 = np.copysign(3.141592653589793, v212)
-    v234 = np.where(t49, v232, np.where(v211 >= 0.0, 0.0, v233))
-    v235 = np.where(t49, -v231, v231)
-    v236 = v234 + v235
-    v237 = np.where(v220 > 0.0, t41 + v220, v220 + 3.141592653589793)
-    v238 = np.where(v236 > 0.0, t41 + v236, v236 + 3.141592653589793)
-    v248 = np.where(t50, v78, v79)
-    v249 = np.where(t50, v79, v78)
-    v250 = np.arctan(v248/v249)
-    v251 = np.copysign(t32, v79)
-    v252 = np.copysign(3.141592653589793, v79)
-    v253 = np.where(t50, v251, np.where(v78 >= 0.0, 0.0, v252))
-    v254 = np.where(t50, -v250, v250)
-    v255 = v253 + v254
-    v256 = np.where(t51, v28, v29)
-    v257 = np.where(t51, v29, v28)
-    v258 = np.arctan(v256/v257)
-    v259 = np.copysign(t32, v29)
-    v260 = np.copysign(3.141592653589793, v29)
-    v261 = np.where(t51, v259, np.where(v28 >= 0.0, 0.0, v260))
-    v262 = np.where(t51, -v258, v258)
-    v263 = v261 + v262
-    v272 = np.where(t52, 1.0, 0.0)
-    v281 = np.where(t54, v269, v270)
-    v282 = np.where(t54, v270, v269)
-    v283 = np.arctan(v281/v282)
-    v284 = np.copysign(t32, v270)
-    v285 = np.copysign(3.141592653589793, v270)
-    v286 = np.where(t54, v284, np.where(v269 >= 0.0, 0.0, v285))
-    v287 = np.where(t54, -v283, v283)
-    v288 = v286 + v287
-    v289 = np.where(t55, v266, v267)
-    v290 = np.where(t55, v267, v266)
-    v291 = np.arctan(v289/v290)
-    v292 = np.copysign(t32, v267)
-    v293 = np.copysign(3.141592653589793, v267)
-    v294 = np.where(t55, v292, np.where(v266 >= 0.0, 0.0, v293))
-    v295 = np.where(t55, -v291, v291)
-    v296 = v294 + v295
-    v297 = np.where(t56, v279, v280)
-    v298 = np.where(t56, v280, v279)
-    v299 = np.arctan(v297/v298)
-    v300 = np.copysign(t32, v280)
-    v301 = np.copysign(3.141592653589793, v280)
-    v302 = np.where(t56, v300, np.where(v279 >= 0.0, 0.0, v301))
-    v303 = np.where(t56, -v299, v299)
-    v304 = v302 + v303
-    v305 = np.where(v288 > 0.0, t41 + v288, v288 + 3.141592653589793)
-    v306 = np.where(v304 > 0.0, t41 + v304, v304 + 3.141592653589793)
-    v316 = np.where(t57, v85, v86)
-    v317 = np.where(t57, v86, v85)
-    v318 = np.arctan(v316/v317)
-    v319 = np.copysign(t32, v86)
-    v320 = np.copysign(3.141592653589793, v86)
-    v321 = np.where(t57, v319, np.where(v85 >= 0.0, 0.0, v320))
-    v322 = np.where(t57, -v318, v318)
-    v323 = v321 + v322
-    v332 = np.where(t58, 1.0, 0.0)
-    v341 = np.where(t60, v329, v330)
-    v342 = np.where(t60, v330, v329)
-    v343 = np.arctan(v341/v342)
-    v344 = np.copysign(t32, v330)
-    v345 = np.copysign(3.141592653589793, v330)
-    v346 = np.where(t60, v344, np.where(v329 >= 0.0, 0.0, v345))
-    v347 = np.where(t60, -v343, v343)
-    v348 = v346 + v347
-    v349 = np.where(t61, v326, v327)
-    v350 = np.where(t61, v327, v326)
-    v351 = np.arctan(v349/v350)
-    v352 = np.copysign(t32, v327)
-    v353 = np.copysign(3.141592653589793, v327)
-    v354 = np.where(t61, v352, np.where(v326 >= 0.0, 0.0, v353))
-    v355 = np.where(t61, -v351, v351)
-    v356 = v354 + v355
-    v357 = np.where(t62, v339, v340)
-    v358 = np.where(t62, v340, v339)
-    v359 = np.arctan(v357/v358)
-    v360 = np.copysign(t32, v340)
-    v361 = np.copysign(3.141592653589793, v340)
-    v362 = np.where(t62, v360, np.where(v339 >= 0.0, 0.0, v361))
-    v363 = np.where(t62, -v359, v359)
-    v364 = v362 + v363
-    v365 = np.where(v348 > 0.0, t41 + v348, v348 + 3.141592653589793)
-    v366 = np.where(v364 > 0.0, t41 + v364, v364 + 3.141592653589793)
+    t48 = 1.0 - v25
+    t49 = t47*t48
+    v99 = np.arctan2(v53, v52)
+    v100 = np.arctan2(v46, v45)
+    v101 = np.arctan2(v27, v26)
+    v110 = np.where(t32, 1.0, 0.0)
+    v117 = np.where(t33, 1.0, v113)
+    v118 = np.where(t33, 0.0, v112)
+    v119 = np.arctan2(v108, v107)
+    v120 = np.arctan2(v105, v104)
+    v121 = np.arctan2(v118, v117)
+    v122 = np.where(v119 > 0.0, t34 + v119, v119 + 3.141592653589793)
+    v123 = np.where(v121 > 0.0, t34 + v121, v121 + 3.141592653589793)
+    v138 = np.arctan2(v67, v66)
+    v139 = np.arctan2(v60, v59)
+    v148 = np.where(t36, 1.0, 0.0)
+    v155 = np.where(t37, 1.0, v151)
+    v156 = np.where(t37, 0.0, v150)
+    v157 = np.arctan2(v146, v145)
+    v158 = np.arctan2(v143, v142)
+    v159 = np.arctan2(v156, v155)
+    v160 = np.where(v157 > 0.0, t34 + v157, v157 + 3.141592653589793)
+    v161 = np.where(v159 > 0.0, t34 + v159, v159 + 3.141592653589793)
+    v171 = np.arctan2(v79, v78)
+    v172 = np.arctan2(v29, v28)
+    v181 = np.where(t38, 1.0, 0.0)
+    v188 = np.where(t39, 1.0, v184)
+    v189 = np.where(t39, 0.0, v183)
+    v190 = np.arctan2(v179, v178)
+    v191 = np.arctan2(v176, v175)
+    v192 = np.arctan2(v189, v188)
+    v193 = np.where(v190 > 0.0, t34 + v190, v190 + 3.141592653589793)
+    v194 = np.where(v192 > 0.0, t34 + v192, v192 + 3.141592653589793)
+    v204 = np.arctan2(v86, v85)
+    v213 = np.where(t40, 1.0, 0.0)
+    v220 = np.where(t41, 1.0, v216)
+    v221 = np.where(t41, 0.0, v215)
+    v222 = np.arctan2(v211, v210)
+    v223 = np.arctan2(v208, v207)
+    v224 = np.arctan2(v221, v220)
+    v225 = np.where(v222 > 0.0, t34 + v222, v222 + 3.141592653589793)
+    v226 = np.where(v224 > 0.0, t34 + v224, v224 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v106
-    out[..., 1] = v114
-    out[..., 2] = v122
-    out[..., 3] = v147
-    out[..., 4] = v155
-    out[..., 5] = v163
-    out[..., 6] = v106
-    out[..., 7] = v114
-    out[..., 8] = v122
-    out[..., 9] = v164
-    out[..., 10] = -v155
-    out[..., 11] = v165
-    out[..., 12] = v187
-    out[..., 13] = v195
-    out[..., 14] = v122
-    out[..., 15] = v220
-    out[..., 16] = v228
-    out[..., 17] = v236
-    out[..., 18] = v187
-    out[..., 19] = v195
-    out[..., 20] = v122
-    out[..., 21] = v237
-    out[..., 22] = -v228
-    out[..., 23] = v238
-    out[..., 24] = v106
-    out[..., 25] = v255
-    out[..., 26] = v263
-    out[..., 27] = v288
-    out[..., 28] = v296
-    out[..., 29] = v304
-    out[..., 30] = v106
-    out[..., 31] = v255
-    out[..., 32] = v263
-    out[..., 33] = v305
-    out[..., 34] = -v296
-    out[..., 35] = v306
-    out[..., 36] = v187
-    out[..., 37] = v323
-    out[..., 38] = v263
-    out[..., 39] = v348
-    out[..., 40] = v356
-    out[..., 41] = v364
-    out[..., 42] = v187
-    out[..., 43] = v323
-    out[..., 44] = v263
-    out[..., 45] = v365
-    out[..., 46] = -v356
-    out[..., 47] = v366
-    out[..., 48] = t64
-    out[..., 49] = t64
-    out[..., 50] = t65
-    out[..., 51] = t65
-    out[..., 52] = t66
-    out[..., 53] = t66
-    out[..., 54] = t67
-    out[..., 55] = t67
+    out[..., 0] = v99
+    out[..., 1] = v100
+    out[..., 2] = v101
+    out[..., 3] = v119
+    out[..., 4] = v120
+    out[..., 5] = v121
+    out[..., 6] = v99
+    out[..., 7] = v100
+    out[..., 8] = v101
+    out[..., 9] = v122
+    out[..., 10] = -v120
+    out[..., 11] = v123
+    out[..., 12] = v138
+    out[..., 13] = v139
+    out[..., 14] = v101
+    out[..., 15] = v157
+    out[..., 16] = v158
+    out[..., 17] = v159
+    out[..., 18] = v138
+    out[..., 19] = v139
+    out[..., 20] = v101
+    out[..., 21] = v160
+    out[..., 22] = -v158
+    out[..., 23] = v161
+    out[..., 24] = v99
+    out[..., 25] = v171
+    out[..., 26] = v172
+    out[..., 27] = v190
+    out[..., 28] = v191
+    out[..., 29] = v192
+    out[..., 30] = v99
+    out[..., 31] = v171
+    out[..., 32] = v172
+    out[..., 33] = v193
+    out[..., 34] = -v191
+    out[..., 35] = v194
+    out[..., 36] = v138
+    out[..., 37] = v204
+    out[..., 38] = v172
+    out[..., 39] = v222
+    out[..., 40] = v223
+    out[..., 41] = v224
+    out[..., 42] = v138
+    out[..., 43] = v204
+    out[..., 44] = v172
+    out[..., 45] = v225
+    out[..., 46] = -v223
+    out[..., 47] = v226
+    out[..., 48] = t43
+    out[..., 49] = t43
+    out[..., 50] = t44
+    out[..., 51] = t44
+    out[..., 52] = t45
+    out[..., 53] = t45
+    out[..., 54] = t46
+    out[..., 55] = t46
     out[..., 56] = 1.0
-    out[..., 57] = 1.0 - v131
-    out[..., 58] = t68
-    out[..., 59] = t68*(1.0 - v204)
-    out[..., 60] = t69
-    out[..., 61] = t69*(1.0 - v272)
-    out[..., 62] = t70
-    out[..., 63] = t70*(1.0 - v332)
+    out[..., 57] = 1.0 - v110
+    out[..., 58] = t47
+    out[..., 59] = t47*(1.0 - v148)
+    out[..., 60] = t48
+    out[..., 61] = t48*(1.0 - v181)
+    out[..., 62] = t49
+    out[..., 63] = t49*(1.0 - v213)
     out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1202043.5056186612), 0.0, 1.0)
     return out
 
-# ops: mul=593 add=412 neg=48 div=57 sqrt=37 trig=22 (atan=22) cmp=222
+# ops: mul=593 add=390 neg=26 div=35 sqrt=37 trig=22 (atan2=22) cmp=126
 def _ik_quaternion(pose):
     """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -1566,762 +1244,567 @@ def _ik_quaternion(pose):
     t15 = 0.25158764852214427*v13
     t16 = 5.351504760190242*v11
     v17 = t13 + t14
-    t17 = np.abs(v17)
-    t18 = v17 >= 0.0
-    v21 = np.sqrt(0.5*t17 + 0.5)
+    t17 = v17 >= 0.0
+    v21 = np.sqrt(0.5*np.abs(v17) + 0.5)
     v18 = t15 - t16
     v22 = 0.5*v18/v21
-    v23 = np.where(t18, v21, v22)
-    t19 = v23*v23
-    v24 = np.where(t18, v22, v21)
-    t20 = v24*v24
-    t21 = v23*v24
-    v25 = 0.0203*t19 - 0.0203*t20 - 0.8636*t21
+    v23 = np.where(t17, v21, v22)
+    t18 = v23*v23
+    v24 = np.where(t17, v22, v21)
+    t19 = v24*v24
+    t20 = v23*v24
+    v25 = 0.0203*t18 - 0.0203*t19 - 0.8636*t20
     v28 = v25 + 0.4318
-    v26 = -(0.15005*t19) - 0.15005*t20
+    v26 = -(0.15005*t18) - 0.15005*t19
     v31 = t10 - v26*v26
     v32 = np.sqrt(np.maximum(0.0, v31))
-    t22 = v28*v32
-    t23 = v28*v8
-    v27 = 0.4318*t19 + 0.0406*t21 - 0.4318*t20
+    t21 = v28*v32
+    t22 = v28*v8
+    v27 = 0.4318*t18 + 0.0406*t20 - 0.4318*t19
     v29 = v27 + 0.67183
     v30 = v29 - 0.67183
-    t24 = v30*v32
-    v36 = t22 + v30*v8
-    v37 = t23 - t24
+    t23 = v30*v32
+    v36 = t21 + v30*v8
+    v37 = t22 - t23
     v38 = v36*v36 + v37*v37
-    t25 = v38 <= 2.0877608317218908e-60
-    t26 = px*v32
-    t27 = px*v26
-    t28 = py*v32
-    v43 = py*v26 + t26
-    v44 = t28 - t27
+    t24 = v38 <= 2.0877608317218908e-60
+    t25 = px*v32
+    t26 = px*v26
+    t27 = py*v32
+    v43 = py*v26 + t25
+    v44 = t27 - t26
     v45 = v43*v43 + v44*v44
-    t29 = v45 <= 2.0877608317218908e-60
-    v50 = v30*v8 - t22
-    v51 = t23 + t24
+    t28 = v45 <= 2.0877608317218908e-60
+    v50 = v30*v8 - t21
+    v51 = t22 + t23
     v52 = v50*v50 + v51*v51
-    t30 = v52 <= 2.0877608317218908e-60
-    v57 = py*v26 - t26
-    v58 = -t27 - t28
+    t29 = v52 <= 2.0877608317218908e-60
+    v57 = py*v26 - t25
+    v58 = -t26 - t27
     v59 = v57*v57 + v58*v58
-    t31 = v59 <= 2.0877608317218908e-60
+    t30 = v59 <= 2.0877608317218908e-60
     v19 = t14 - t13
-    t32 = np.abs(v19)
-    t33 = v19 >= 0.0
-    v64 = np.sqrt(0.5*t32 + 0.5)
+    t31 = v19 >= 0.0
+    v64 = np.sqrt(0.5*np.abs(v19) + 0.5)
     v20 = -t15 - t16
     v65 = 0.5*v20/v64
-    v66 = np.where(t33, v64, v65)
-    t34 = v66*v66
-    v67 = np.where(t33, v65, v64)
-    t35 = v67*v67
-    t36 = v66*v67
-    v68 = 0.0203*t34 - 0.0203*t35 - 0.8636*t36
+    v66 = np.where(t31, v64, v65)
+    t32 = v66*v66
+    v67 = np.where(t31, v65, v64)
+    t33 = v67*v67
+    t34 = v66*v67
+    v68 = 0.0203*t32 - 0.0203*t33 - 0.8636*t34
     v71 = v68 + 0.4318
-    v69 = -(0.15005*t34) - 0.15005*t35
+    v69 = -(0.15005*t32) - 0.15005*t33
     v74 = t10 - v69*v69
     v75 = np.sqrt(np.maximum(0.0, v74))
-    t37 = v71*v75
-    t38 = v71*v8
-    v70 = 0.4318*t34 + 0.0406*t36 - 0.4318*t35
+    t35 = v71*v75
+    t36 = v71*v8
+    v70 = 0.4318*t32 + 0.0406*t34 - 0.4318*t33
     v72 = v70 + 0.67183
     v73 = v72 - 0.67183
-    t39 = v73*v75
-    v79 = t37 + v73*v8
-    v80 = t38 - t39
+    t37 = v73*v75
+    v79 = t35 + v73*v8
+    v80 = t36 - t37
     v81 = v79*v79 + v80*v80
-    t40 = v81 <= 2.0877608317218908e-60
-    t41 = px*v75
-    t42 = px*v69
-    t43 = py*v75
-    v86 = py*v69 + t41
-    v87 = t43 - t42
+    t38 = v81 <= 2.0877608317218908e-60
+    t39 = px*v75
+    t40 = px*v69
+    t41 = py*v75
+    v86 = py*v69 + t39
+    v87 = t41 - t40
     v88 = v86*v86 + v87*v87
-    t44 = v88 <= 2.0877608317218908e-60
-    v93 = v73*v8 - t37
-    v94 = t38 + t39
+    t42 = v88 <= 2.0877608317218908e-60
+    v93 = v73*v8 - t35
+    v94 = t36 + t37
     v95 = v93*v93 + v94*v94
-    t45 = v95 <= 2.0877608317218908e-60
-    v100 = py*v69 - t41
-    v101 = -t42 - t43
+    t43 = v95 <= 2.0877608317218908e-60
+    v100 = py*v69 - t39
+    v101 = -t40 - t41
     v102 = v100*v100 + v101*v101
-    t46 = v102 <= 2.0877608317218908e-60
+    t44 = v102 <= 2.0877608317218908e-60
     v47 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v45))
-    v48 = np.where(t29, 1.0, v43*v47)
-    t47 = np.abs(v48)
-    t48 = v48 >= 0.0
+    v48 = np.where(t28, 1.0, v43*v47)
+    t45 = v48 >= 0.0
     v40 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v38))
-    v41 = np.where(t25, 1.0, v36*v40)
-    t49 = np.abs(v41)
-    t50 = v41 >= 0.0
-    v107 = np.sqrt(0.5*t47 + 0.5)
-    v49 = np.where(t29, 0.0, v44*v47)
+    v41 = np.where(t24, 1.0, v36*v40)
+    t46 = v41 >= 0.0
+    v107 = np.sqrt(0.5*np.abs(v48) + 0.5)
+    v49 = np.where(t28, 0.0, v44*v47)
     v108 = 0.5*v49/v107
-    v109 = np.where(t48, v107, v108)
-    v111 = np.sqrt(0.5*t49 + 0.5)
-    v42 = np.where(t25, 0.0, v37*v40)
+    v109 = np.where(t45, v107, v108)
+    v111 = np.sqrt(0.5*np.abs(v41) + 0.5)
+    v42 = np.where(t24, 0.0, v37*v40)
     v112 = 0.5*v42/v111
-    v113 = np.where(t50, v111, v112)
+    v113 = np.where(t46, v111, v112)
     v115 = v109*v113
-    v114 = np.where(t50, v112, v111)
+    v114 = np.where(t46, v112, v111)
     v117 = -(v109*v114)
     v119 = v115*v23 + v117*v24
-    t51 = v119*v119
-    v110 = np.where(t48, v108, v107)
+    t47 = v119*v119
+    v110 = np.where(t45, v108, v107)
     v116 = v110*v114
     v118 = v110*v113
     v120 = v116*v23 + v118*v24
-    t52 = v120*v120
+    t48 = v120*v120
     v121 = v117*v23 - v115*v24
-    t53 = v121*v121
+    t49 = v121*v121
     v122 = v118*v23 - v116*v24
-    t54 = v122*v122
-    t55 = v119 + v119
+    t50 = v122*v122
+    t51 = v119 + v119
     v4 = t7 + t9 - t8
-    t56 = t55*v4
-    t57 = t55*v122
-    t58 = v120 + v120
-    t59 = t58*v121
-    t60 = v122*v4
-    t61 = v121 + v121
-    t62 = t55*v120
-    t63 = t55*v121
-    t64 = t58*v122
-    t65 = t61*v122
-    t66 = t47 < np.abs(v49)
-    t67 = 1.5707963267948966
-    t68 = t49 < np.abs(v42)
-    t69 = t17 < np.abs(v18)
+    t52 = t51*v4
+    t53 = t51*v122
+    t54 = v120 + v120
+    t55 = t54*v121
+    t56 = v122*v4
+    t57 = v121 + v121
+    t58 = t51*v120
+    t59 = t51*v121
+    t60 = t54*v122
+    t61 = t57*v122
     v2 = qx*qz*t4 + t6
     v3 = 2.0*qy*qz*v1 - qx*t5
-    v123 = t51*v2 + t52*v2 + t57*v3 + t58*t60 + t59*v3 - t53*v2 - t54*v2 - t56*v121
-    v124 = t51*v3 + t53*v3 + t56*v120 + t59*v2 + t60*t61 - t52*v3 - t54*v3 - t57*v2
-    v153 = np.sqrt(v123*v123 + v124*v124)
-    t70 = v153 <= 1e-13
-    v157 = 1.0/np.maximum(1e-13, v153)
-    v158 = np.where(t70, 1.0, -(v123*v157))
-    t71 = np.abs(v158)
-    t72 = v158 >= 0.0
-    v125 = t51*v4 + t54*v4 + t63*v2 + t64*v2 + t65*v3 - t52*v4 - t53*v4 - t62*v3
-    v154 = 1.0/np.sqrt(v125*v125 + v153*v153)
-    v155 = v125*v154
-    t73 = np.abs(v155)
-    t74 = v155 >= 0.0
-    v162 = np.sqrt(0.5*t71 + 0.5)
-    v159 = np.where(t70, 0.0, -(v124*v157))
-    v163 = 0.5*v159/v162
-    v164 = np.where(t72, v162, v163)
-    v166 = np.sqrt(0.5*t73 + 0.5)
-    v156 = v153*v154
-    v167 = 0.5*v156/v166
-    v168 = np.where(t74, v166, v167)
-    v170 = v164*v168
-    t75 = v170*v170
-    v165 = np.where(t72, v163, v162)
-    v169 = np.where(t74, v167, v166)
-    v171 = v165*v169
-    t76 = v171*v171
-    v172 = -(v164*v169)
-    t77 = v172*v172
-    v173 = v165*v168
-    t78 = v173*v173
-    t79 = v170 + v170
+    v123 = t47*v2 + t48*v2 + t53*v3 + t54*t56 + t55*v3 - t49*v2 - t50*v2 - t52*v121
+    v124 = t47*v3 + t49*v3 + t52*v120 + t55*v2 + t56*t57 - t48*v3 - t50*v3 - t53*v2
+    v132 = np.sqrt(v123*v123 + v124*v124)
+    t62 = v132 <= 1e-13
+    v136 = 1.0/np.maximum(1e-13, v132)
+    v137 = np.where(t62, 1.0, -(v123*v136))
+    t63 = v137 >= 0.0
+    v125 = t47*v4 + t50*v4 + t59*v2 + t60*v2 + t61*v3 - t48*v4 - t49*v4 - t58*v3
+    v133 = 1.0/np.sqrt(v125*v125 + v132*v132)
+    v134 = v125*v133
+    t64 = v134 >= 0.0
+    v141 = np.sqrt(0.5*np.abs(v137) + 0.5)
+    v138 = np.where(t62, 0.0, -(v124*v136))
+    v142 = 0.5*v138/v141
+    v143 = np.where(t63, v141, v142)
+    v145 = np.sqrt(0.5*np.abs(v134) + 0.5)
+    v135 = v132*v133
+    v146 = 0.5*v135/v145
+    v147 = np.where(t64, v145, v146)
+    v149 = v143*v147
+    t65 = v149*v149
+    v144 = np.where(t63, v142, v141)
+    v148 = np.where(t64, v146, v145)
+    v150 = v144*v148
+    t66 = v150*v150
+    v151 = -(v143*v148)
+    t67 = v151*v151
+    v152 = v144*v147
+    t68 = v152*v152
+    t69 = v149 + v149
     v5 = t8 + t9 - t7
     v6 = qx*qy*t4 + qz*t5
     v7 = 2.0*qx*qz*v1 - t6
-    v128 = t51*v7 + t54*v7 + t63*v5 + t64*v5 + t65*v6 - t52*v7 - t53*v7 - t62*v6
-    t80 = t79*v128
-    t81 = t79*v173
-    t82 = v171 + v171
-    t83 = t82*v172
-    t84 = v128*v173
-    t85 = v172 + v172
-    v126 = t51*v5 + t52*v5 + t57*v6 + t59*v6 + t64*v7 - t53*v5 - t54*v5 - t63*v7
-    v127 = t51*v6 + t53*v6 + t59*v5 + t62*v7 + t65*v7 - t52*v6 - t54*v6 - t57*v5
-    v174 = t75*v126 + t76*v126 + t81*v127 + t82*t84 + t83*v127 - t77*v126 - t78*v126 - t80*v172
-    v175 = t75*v127 + t77*v127 + t80*v171 + t83*v126 + t84*t85 - t76*v127 - t78*v127 - t81*v126
-    v177 = v174*v174 + v175*v175
-    t86 = v177 <= 1e-60
-    t87 = t71 < np.abs(v159)
-    t88 = t73 < np.abs(v156)
-    v179 = np.where(t86, 1.0, v174)
-    v180 = np.where(t86, 0.0, v175)
-    t89 = np.abs(v179) < np.abs(v180)
-    t90 = -3.141592653589793
+    v128 = t47*v7 + t50*v7 + t59*v5 + t60*v5 + t61*v6 - t48*v7 - t49*v7 - t58*v6
+    t70 = t69*v128
+    t71 = t69*v152
+    t72 = v150 + v150
+    t73 = t72*v151
+    t74 = v128*v152
+    t75 = v151 + v151
+    v126 = t47*v5 + t48*v5 + t53*v6 + t55*v6 + t60*v7 - t49*v5 - t50*v5 - t59*v7
+    v127 = t47*v6 + t49*v6 + t55*v5 + t58*v7 + t61*v7 - t48*v6 - t50*v6 - t53*v5
+    v153 = t65*v126 + t66*v126 + t71*v127 + t72*t74 + t73*v127 - t67*v126 - t68*v126 - t70*v151
+    v154 = t65*v127 + t67*v127 + t70*v150 + t73*v126 + t74*t75 - t66*v127 - t68*v127 - t71*v126
+    v156 = v153*v153 + v154*v154
+    t76 = v156 <= 1e-60
+    t77 = -3.141592653589793
     v61 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v59))
-    v62 = np.where(t31, 1.0, v57*v61)
-    t91 = np.abs(v62)
-    t92 = v62 >= 0.0
+    v62 = np.where(t30, 1.0, v57*v61)
+    t78 = v62 >= 0.0
     v54 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v52))
-    v55 = np.where(t30, 1.0, v50*v54)
-    t93 = np.abs(v55)
-    t94 = v55 >= 0.0
-    v209 = np.sqrt(0.5*t91 + 0.5)
-    v63 = np.where(t31, 0.0, v58*v61)
-    v210 = 0.5*v63/v209
-    v211 = np.where(t92, v209, v210)
-    v213 = np.sqrt(0.5*t93 + 0.5)
-    v56 = np.where(t30, 0.0, v51*v54)
-    v214 = 0.5*v56/v213
-    v215 = np.where(t94, v213, v214)
-    v217 = v211*v215
-    v216 = np.where(t94, v214, v213)
-    v219 = -(v211*v216)
-    v221 = v217*v23 + v219*v24
-    t95 = v221*v221
-    v212 = np.where(t92, v210, v209)
-    v218 = v212*v216
-    v220 = v212*v215
-    v222 = v218*v23 + v220*v24
-    t96 = v222*v222
-    v223 = v219*v23 - v217*v24
-    t97 = v223*v223
-    v224 = v220*v23 - v218*v24
-    t98 = v224*v224
-    t99 = v221 + v221
-    t100 = t99*v4
-    t101 = t99*v224
-    t102 = v222 + v222
-    t103 = t102*v223
-    t104 = v224*v4
-    t105 = v223 + v223
-    t106 = t99*v222
-    t107 = t99*v223
-    t108 = t102*v224
-    t109 = t105*v224
-    t110 = t91 < np.abs(v63)
-    t111 = t93 < np.abs(v56)
-    v225 = t101*v3 + t102*t104 + t103*v3 + t95*v2 + t96*v2 - t100*v223 - t97*v2 - t98*v2
-    v226 = t100*v222 + t103*v2 + t104*t105 + t95*v3 + t97*v3 - t101*v2 - t96*v3 - t98*v3
-    v247 = np.sqrt(v225*v225 + v226*v226)
-    t112 = v247 <= 1e-13
-    v251 = 1.0/np.maximum(1e-13, v247)
-    v252 = np.where(t112, 1.0, -(v225*v251))
-    t113 = np.abs(v252)
-    t114 = v252 >= 0.0
-    v227 = t107*v2 + t108*v2 + t109*v3 + t95*v4 + t98*v4 - t106*v3 - t96*v4 - t97*v4
-    v248 = 1.0/np.sqrt(v227*v227 + v247*v247)
-    v249 = v227*v248
-    t115 = np.abs(v249)
-    t116 = v249 >= 0.0
-    v256 = np.sqrt(0.5*t113 + 0.5)
-    v253 = np.where(t112, 0.0, -(v226*v251))
-    v257 = 0.5*v253/v256
-    v258 = np.where(t114, v256, v257)
-    v260 = np.sqrt(0.5*t115 + 0.5)
-    v250 = v247*v248
-    v261 = 0.5*v250/v260
-    v262 = np.where(t116, v260, v261)
-    v264 = v258*v262
-    t117 = v264*v264
-    v259 = np.where(t114, v257, v256)
-    v263 = np.where(t116, v261, v260)
-    v265 = v259*v263
-    t118 = v265*v265
-    v266 = -(v258*v263)
-    t119 = v266*v266
-    v267 = v259*v262
-    t120 = v267*v267
-    t121 = v264 + v264
-    v230 = t107*v5 + t108*v5 + t109*v6 + t95*v7 + t98*v7 - t106*v6 - t96*v7 - t97*v7
-    t122 = t121*v230
-    t123 = t121*v267
-    t124 = v265 + v265
-    t125 = t124*v266
-    t126 = v230*v267
-    t127 = v266 + v266
-    v228 = t101*v6 + t103*v6 + t108*v7 + t95*v5 + t96*v5 - t107*v7 - t97*v5 - t98*v5
-    v229 = t103*v5 + t106*v7 + t109*v7 + t95*v6 + t97*v6 - t101*v5 - t96*v6 - t98*v6
-    v268 = t117*v228 + t118*v228 + t123*v229 + t124*t126 + t125*v229 - t119*v228 - t120*v228 - t122*v266
-    v269 = t117*v229 + t119*v229 + t122*v265 + t125*v228 + t126*t127 - t118*v229 - t120*v229 - t123*v228
-    v271 = v268*v268 + v269*v269
-    t128 = v271 <= 1e-60
-    t129 = t113 < np.abs(v253)
-    t130 = t115 < np.abs(v250)
-    v273 = np.where(t128, 1.0, v268)
-    v274 = np.where(t128, 0.0, v269)
-    t131 = np.abs(v273) < np.abs(v274)
+    v55 = np.where(t29, 1.0, v50*v54)
+    t79 = v55 >= 0.0
+    v167 = np.sqrt(0.5*np.abs(v62) + 0.5)
+    v63 = np.where(t30, 0.0, v58*v61)
+    v168 = 0.5*v63/v167
+    v169 = np.where(t78, v167, v168)
+    v171 = np.sqrt(0.5*np.abs(v55) + 0.5)
+    v56 = np.where(t29, 0.0, v51*v54)
+    v172 = 0.5*v56/v171
+    v173 = np.where(t79, v171, v172)
+    v175 = v169*v173
+    v174 = np.where(t79, v172, v171)
+    v177 = -(v169*v174)
+    v179 = v175*v23 + v177*v24
+    t80 = v179*v179
+    v170 = np.where(t78, v168, v167)
+    v176 = v170*v174
+    v178 = v170*v173
+    v180 = v176*v23 + v178*v24
+    t81 = v180*v180
+    v181 = v177*v23 - v175*v24
+    t82 = v181*v181
+    v182 = v178*v23 - v176*v24
+    t83 = v182*v182
+    t84 = v179 + v179
+    t85 = t84*v4
+    t86 = t84*v182
+    t87 = v180 + v180
+    t88 = t87*v181
+    t89 = v182*v4
+    t90 = v181 + v181
+    t91 = t84*v180
+    t92 = t84*v181
+    t93 = t87*v182
+    t94 = t90*v182
+    v183 = t80*v2 + t81*v2 + t86*v3 + t87*t89 + t88*v3 - t82*v2 - t83*v2 - t85*v181
+    v184 = t80*v3 + t82*v3 + t85*v180 + t88*v2 + t89*t90 - t81*v3 - t83*v3 - t86*v2
+    v191 = np.sqrt(v183*v183 + v184*v184)
+    t95 = v191 <= 1e-13
+    v195 = 1.0/np.maximum(1e-13, v191)
+    v196 = np.where(t95, 1.0, -(v183*v195))
+    t96 = v196 >= 0.0
+    v185 = t80*v4 + t83*v4 + t92*v2 + t93*v2 + t94*v3 - t81*v4 - t82*v4 - t91*v3
+    v192 = 1.0/np.sqrt(v185*v185 + v191*v191)
+    v193 = v185*v192
+    t97 = v193 >= 0.0
+    v200 = np.sqrt(0.5*np.abs(v196) + 0.5)
+    v197 = np.where(t95, 0.0, -(v184*v195))
+    v201 = 0.5*v197/v200
+    v202 = np.where(t96, v200, v201)
+    v204 = np.sqrt(0.5*np.abs(v193) + 0.5)
+    v194 = v191*v192
+    v205 = 0.5*v194/v204
+    v206 = np.where(t97, v204, v205)
+    v208 = v202*v206
+    t98 = v208*v208
+    v203 = np.where(t96, v201, v200)
+    v207 = np.where(t97, v205, v204)
+    v209 = v203*v207
+    t99 = v209*v209
+    v210 = -(v202*v207)
+    t100 = v210*v210
+    v211 = v203*v206
+    t101 = v211*v211
+    t102 = v208 + v208
+    v188 = t80*v7 + t83*v7 + t92*v5 + t93*v5 + t94*v6 - t81*v7 - t82*v7 - t91*v6
+    t103 = t102*v188
+    t104 = t102*v211
+    t105 = v209 + v209
+    t106 = t105*v210
+    t107 = v188*v211
+    t108 = v210 + v210
+    v186 = t80*v5 + t81*v5 + t86*v6 + t88*v6 + t93*v7 - t82*v5 - t83*v5 - t92*v7
+    v187 = t80*v6 + t82*v6 + t88*v5 + t91*v7 + t94*v7 - t81*v6 - t83*v6 - t86*v5
+    v212 = t104*v187 + t105*t107 + t106*v187 + t98*v186 + t99*v186 - t100*v186 - t101*v186 - t103*v210
+    v213 = t100*v187 + t103*v209 + t106*v186 + t107*t108 + t98*v187 - t101*v187 - t104*v186 - t99*v187
+    v215 = v212*v212 + v213*v213
+    t109 = v215 <= 1e-60
     v90 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v88))
-    v91 = np.where(t44, 1.0, v86*v90)
-    t132 = np.abs(v91)
-    t133 = v91 >= 0.0
+    v91 = np.where(t42, 1.0, v86*v90)
+    t110 = v91 >= 0.0
     v83 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v81))
-    v84 = np.where(t40, 1.0, v79*v83)
-    t134 = np.abs(v84)
-    t135 = v84 >= 0.0
-    v302 = np.sqrt(0.5*t132 + 0.5)
-    v92 = np.where(t44, 0.0, v87*v90)
-    v303 = 0.5*v92/v302
-    v304 = np.where(t133, v302, v303)
-    v306 = np.sqrt(0.5*t134 + 0.5)
-    v85 = np.where(t40, 0.0, v80*v83)
-    v307 = 0.5*v85/v306
-    v308 = np.where(t135, v306, v307)
-    v310 = v304*v308
-    v309 = np.where(t135, v307, v306)
-    v312 = -(v304*v309)
-    v314 = v310*v66 + v312*v67
-    t136 = v314*v314
-    v305 = np.where(t133, v303, v302)
-    v311 = v305*v309
-    v313 = v305*v308
-    v315 = v311*v66 + v313*v67
-    t137 = v315*v315
-    v316 = v312*v66 - v310*v67
-    t138 = v316*v316
-    v317 = v313*v66 - v311*v67
-    t139 = v317*v317
-    t140 = v314 + v314
-    t141 = t140*v4
-    t142 = t140*v317
-    t143 = v315 + v315
-    t144 = t143*v316
-    t145 = v317*v4
-    t146 = v316 + v316
-    t147 = t140*v315
-    t148 = t140*v316
-    t149 = t143*v317
-    t150 = t146*v317
-    t151 = t132 < np.abs(v92)
-    t152 = t134 < np.abs(v85)
-    t153 = t32 < np.abs(v20)
-    v318 = t136*v2 + t137*v2 + t142*v3 + t143*t145 + t144*v3 - t138*v2 - t139*v2 - t141*v316
-    v319 = t136*v3 + t138*v3 + t141*v315 + t144*v2 + t145*t146 - t137*v3 - t139*v3 - t142*v2
-    v348 = np.sqrt(v318*v318 + v319*v319)
-    t154 = v348 <= 1e-13
-    v352 = 1.0/np.maximum(1e-13, v348)
-    v353 = np.where(t154, 1.0, -(v318*v352))
-    t155 = np.abs(v353)
-    t156 = v353 >= 0.0
-    v320 = t136*v4 + t139*v4 + t148*v2 + t149*v2 + t150*v3 - t137*v4 - t138*v4 - t147*v3
-    v349 = 1.0/np.sqrt(v320*v320 + v348*v348)
-    v350 = v320*v349
-    t157 = np.abs(v350)
-    t158 = v350 >= 0.0
-    v357 = np.sqrt(0.5*t155 + 0.5)
-    v354 = np.where(t154, 0.0, -(v319*v352))
-    v358 = 0.5*v354/v357
-    v359 = np.where(t156, v357, v358)
-    v361 = np.sqrt(0.5*t157 + 0.5)
-    v351 = v348*v349
-    v362 = 0.5*v351/v361
-    v363 = np.where(t158, v361, v362)
-    v365 = v359*v363
-    t159 = v365*v365
-    v360 = np.where(t156, v358, v357)
-    v364 = np.where(t158, v362, v361)
-    v366 = v360*v364
-    t160 = v366*v366
-    v367 = -(v359*v364)
-    t161 = v367*v367
-    v368 = v360*v363
-    t162 = v368*v368
-    t163 = v365 + v365
-    v323 = t136*v7 + t139*v7 + t148*v5 + t149*v5 + t150*v6 - t137*v7 - t138*v7 - t147*v6
-    t164 = t163*v323
-    t165 = t163*v368
-    t166 = v366 + v366
-    t167 = t166*v367
-    t168 = v323*v368
-    t169 = v367 + v367
-    v321 = t136*v5 + t137*v5 + t142*v6 + t144*v6 + t149*v7 - t138*v5 - t139*v5 - t148*v7
-    v322 = t136*v6 + t138*v6 + t144*v5 + t147*v7 + t150*v7 - t137*v6 - t139*v6 - t142*v5
-    v369 = t159*v321 + t160*v321 + t165*v322 + t166*t168 + t167*v322 - t161*v321 - t162*v321 - t164*v367
-    v370 = t159*v322 + t161*v322 + t164*v366 + t167*v321 + t168*t169 - t160*v322 - t162*v322 - t165*v321
-    v372 = v369*v369 + v370*v370
-    t170 = v372 <= 1e-60
-    t171 = t155 < np.abs(v354)
-    t172 = t157 < np.abs(v351)
-    v374 = np.where(t170, 1.0, v369)
-    v375 = np.where(t170, 0.0, v370)
-    t173 = np.abs(v374) < np.abs(v375)
+    v84 = np.where(t38, 1.0, v79*v83)
+    t111 = v84 >= 0.0
+    v225 = np.sqrt(0.5*np.abs(v91) + 0.5)
+    v92 = np.where(t42, 0.0, v87*v90)
+    v226 = 0.5*v92/v225
+    v227 = np.where(t110, v225, v226)
+    v229 = np.sqrt(0.5*np.abs(v84) + 0.5)
+    v85 = np.where(t38, 0.0, v80*v83)
+    v230 = 0.5*v85/v229
+    v231 = np.where(t111, v229, v230)
+    v233 = v227*v231
+    v232 = np.where(t111, v230, v229)
+    v235 = -(v227*v232)
+    v237 = v233*v66 + v235*v67
+    t112 = v237*v237
+    v228 = np.where(t110, v226, v225)
+    v234 = v228*v232
+    v236 = v228*v231
+    v238 = v234*v66 + v236*v67
+    t113 = v238*v238
+    v239 = v235*v66 - v233*v67
+    t114 = v239*v239
+    v240 = v236*v66 - v234*v67
+    t115 = v240*v240
+    t116 = v237 + v237
+    t117 = t116*v4
+    t118 = t116*v240
+    t119 = v238 + v238
+    t120 = t119*v239
+    t121 = v240*v4
+    t122 = v239 + v239
+    t123 = t116*v238
+    t124 = t116*v239
+    t125 = t119*v240
+    t126 = t122*v240
+    v241 = t112*v2 + t113*v2 + t118*v3 + t119*t121 + t120*v3 - t114*v2 - t115*v2 - t117*v239
+    v242 = t112*v3 + t114*v3 + t117*v238 + t120*v2 + t121*t122 - t113*v3 - t115*v3 - t118*v2
+    v250 = np.sqrt(v241*v241 + v242*v242)
+    t127 = v250 <= 1e-13
+    v254 = 1.0/np.maximum(1e-13, v250)
+    v255 = np.where(t127, 1.0, -(v241*v254))
+    t128 = v255 >= 0.0
+    v243 = t112*v4 + t115*v4 + t124*v2 + t125*v2 + t126*v3 - t113*v4 - t114*v4 - t123*v3
+    v251 = 1.0/np.sqrt(v243*v243 + v250*v250)
+    v252 = v243*v251
+    t129 = v252 >= 0.0
+    v259 = np.sqrt(0.5*np.abs(v255) + 0.5)
+    v256 = np.where(t127, 0.0, -(v242*v254))
+    v260 = 0.5*v256/v259
+    v261 = np.where(t128, v259, v260)
+    v263 = np.sqrt(0.5*np.abs(v252) + 0.5)
+    v253 = v250*v251
+    v264 = 0.5*v253/v263
+    v265 = np.where(t129, v263, v264)
+    v267 = v261*v265
+    t130 = v267*v267
+    v262 = np.where(t128, v260, v259)
+    v266 = np.where(t129, v264, v263)
+    v268 = v262*v266
+    t131 = v268*v268
+    v269 = -(v261*v266)
+    t132 = v269*v269
+    v270 = v262*v265
+    t133 = v270*v270
+    t134 = v267 + v267
+    v246 = t112*v7 + t115*v7 + t124*v5 + t125*v5 + t126*v6 - t113*v7 - t114*v7 - t123*v6
+    t135 = t134*v246
+    t136 = t134*v270
+    t137 = v268 + v268
+    t138 = t137*v269
+    t139 = v246*v270
+    t140 = v269 + v269
+    v244 = t112*v5 + t113*v5 + t118*v6 + t120*v6 + t125*v7 - t114*v5 - t115*v5 - t124*v7
+    v245 = t112*v6 + t114*v6 + t120*v5 + t123*v7 + t126*v7 - t113*v6 - t115*v6 - t118*v5
+    v271 = t130*v244 + t131*v244 + t136*v245 + t137*t139 + t138*v245 - t132*v244 - t133*v244 - t135*v269
+    v272 = t130*v245 + t132*v245 + t135*v268 + t138*v244 + t139*t140 - t131*v245 - t133*v245 - t136*v244
+    v274 = v271*v271 + v272*v272
+    t141 = v274 <= 1e-60
     v104 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v102))
-    v105 = np.where(t46, 1.0, v100*v104)
-    t174 = np.abs(v105)
-    t175 = v105 >= 0.0
+    v105 = np.where(t44, 1.0, v100*v104)
+    t142 = v105 >= 0.0
     v97 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v95))
-    v98 = np.where(t45, 1.0, v93*v97)
-    t176 = np.abs(v98)
-    t177 = v98 >= 0.0
-    v404 = np.sqrt(0.5*t174 + 0.5)
-    v106 = np.where(t46, 0.0, v101*v104)
-    v405 = 0.5*v106/v404
-    v406 = np.where(t175, v404, v405)
-    v408 = np.sqrt(0.5*t176 + 0.5)
-    v99 = np.where(t45, 0.0, v94*v97)
-    v409 = 0.5*v99/v408
-    v410 = np.where(t177, v408, v409)
-    v412 = v406*v410
-    v411 = np.where(t177, v409, v408)
-    v414 = -(v406*v411)
-    v416 = v412*v66 + v414*v67
-    t178 = v416*v416
-    v407 = np.where(t175, v405, v404)
-    v413 = v407*v411
-    v415 = v407*v410
-    v417 = v413*v66 + v415*v67
-    t179 = v417*v417
-    v418 = v414*v66 - v412*v67
-    t180 = v418*v418
-    v419 = v415*v66 - v413*v67
-    t181 = v419*v419
-    t182 = v416 + v416
-    t183 = t182*v4
-    t184 = t182*v419
-    t185 = v417 + v417
-    t186 = t185*v418
-    t187 = v4*v419
-    t188 = v418 + v418
-    t189 = t182*v417
-    t190 = t182*v418
-    t191 = t185*v419
-    t192 = t188*v419
-    t193 = t174 < np.abs(v106)
-    t194 = t176 < np.abs(v99)
-    v420 = t178*v2 + t179*v2 + t184*v3 + t185*t187 + t186*v3 - t180*v2 - t181*v2 - t183*v418
-    v421 = t178*v3 + t180*v3 + t183*v417 + t186*v2 + t187*t188 - t179*v3 - t181*v3 - t184*v2
-    v442 = np.sqrt(v420*v420 + v421*v421)
-    t195 = v442 <= 1e-13
-    v446 = 1.0/np.maximum(1e-13, v442)
-    v447 = np.where(t195, 1.0, -(v420*v446))
-    t196 = np.abs(v447)
-    t197 = v447 >= 0.0
-    v422 = t178*v4 + t181*v4 + t190*v2 + t191*v2 + t192*v3 - t179*v4 - t180*v4 - t189*v3
-    v443 = 1.0/np.sqrt(v422*v422 + v442*v442)
-    v444 = v422*v443
-    t198 = np.abs(v444)
-    t199 = v444 >= 0.0
-    v451 = np.sqrt(0.5*t196 + 0.5)
-    v448 = np.where(t195, 0.0, -(v421*v446))
-    v452 = 0.5*v448/v451
-    v453 = np.where(t197, v451, v452)
-    v455 = np.sqrt(0.5*t198 + 0.5)
-    v445 = v442*v443
-    v456 = 0.5*v445/v455
-    v457 = np.where(t199, v455, v456)
-    v459 = v453*v457
-    t200 = v459*v459
-    v454 = np.where(t197, v452, v451)
-    v458 = np.where(t199, v456, v455)
-    v460 = v454*v458
-    t201 = v460*v460
-    v461 = -(v453*v458)
-    t202 = v461*v461
-    v462 = v454*v457
-    t203 = v462*v462
-    t204 = v459 + v459
-    v425 = t178*v7 + t181*v7 + t190*v5 + t191*v5 + t192*v6 - t179*v7 - t180*v7 - t189*v6
-    t205 = t204*v425
-    t206 = t204*v462
-    t207 = v460 + v460
-    t208 = t207*v461
-    t209 = v425*v462
-    t210 = v461 + v461
-    v423 = t178*v5 + t179*v5 + t184*v6 + t186*v6 + t191*v7 - t180*v5 - t181*v5 - t190*v7
-    v424 = t178*v6 + t180*v6 + t186*v5 + t189*v7 + t192*v7 - t179*v6 - t181*v6 - t184*v5
-    v463 = t200*v423 + t201*v423 + t206*v424 + t207*t209 + t208*v424 - t202*v423 - t203*v423 - t205*v461
-    v464 = t200*v424 + t202*v424 + t205*v460 + t208*v423 + t209*t210 - t201*v424 - t203*v424 - t206*v423
-    v466 = v463*v463 + v464*v464
-    t211 = v466 <= 1e-60
-    t212 = t196 < np.abs(v448)
-    t213 = t198 < np.abs(v445)
-    v468 = np.where(t211, 1.0, v463)
-    v469 = np.where(t211, 0.0, v464)
-    t214 = np.abs(v468) < np.abs(v469)
+    v98 = np.where(t43, 1.0, v93*v97)
+    t143 = v98 >= 0.0
+    v285 = np.sqrt(0.5*np.abs(v105) + 0.5)
+    v106 = np.where(t44, 0.0, v101*v104)
+    v286 = 0.5*v106/v285
+    v287 = np.where(t142, v285, v286)
+    v289 = np.sqrt(0.5*np.abs(v98) + 0.5)
+    v99 = np.where(t43, 0.0, v94*v97)
+    v290 = 0.5*v99/v289
+    v291 = np.where(t143, v289, v290)
+    v293 = v287*v291
+    v292 = np.where(t143, v290, v289)
+    v295 = -(v287*v292)
+    v297 = v293*v66 + v295*v67
+    t144 = v297*v297
+    v288 = np.where(t142, v286, v285)
+    v294 = v288*v292
+    v296 = v288*v291
+    v298 = v294*v66 + v296*v67
+    t145 = v298*v298
+    v299 = v295*v66 - v293*v67
+    t146 = v299*v299
+    v300 = v296*v66 - v294*v67
+    t147 = v300*v300
+    t148 = v297 + v297
+    t149 = t148*v4
+    t150 = t148*v300
+    t151 = v298 + v298
+    t152 = t151*v299
+    t153 = v300*v4
+    t154 = v299 + v299
+    t155 = t148*v298
+    t156 = t148*v299
+    t157 = t151*v300
+    t158 = t154*v300
+    v301 = t144*v2 + t145*v2 + t150*v3 + t151*t153 + t152*v3 - t146*v2 - t147*v2 - t149*v299
+    v302 = t144*v3 + t146*v3 + t149*v298 + t152*v2 + t153*t154 - t145*v3 - t147*v3 - t150*v2
+    v309 = np.sqrt(v301*v301 + v302*v302)
+    t159 = v309 <= 1e-13
+    v313 = 1.0/np.maximum(1e-13, v309)
+    v314 = np.where(t159, 1.0, -(v301*v313))
+    t160 = v314 >= 0.0
+    v303 = t144*v4 + t147*v4 + t156*v2 + t157*v2 + t158*v3 - t145*v4 - t146*v4 - t155*v3
+    v310 = 1.0/np.sqrt(v303*v303 + v309*v309)
+    v311 = v303*v310
+    t161 = v311 >= 0.0
+    v318 = np.sqrt(0.5*np.abs(v314) + 0.5)
+    v315 = np.where(t159, 0.0, -(v302*v313))
+    v319 = 0.5*v315/v318
+    v320 = np.where(t160, v318, v319)
+    v322 = np.sqrt(0.5*np.abs(v311) + 0.5)
+    v312 = v309*v310
+    v323 = 0.5*v312/v322
+    v324 = np.where(t161, v322, v323)
+    v326 = v320*v324
+    t162 = v326*v326
+    v321 = np.where(t160, v319, v318)
+    v325 = np.where(t161, v323, v322)
+    v327 = v321*v325
+    t163 = v327*v327
+    v328 = -(v320*v325)
+    t164 = v328*v328
+    v329 = v321*v324
+    t165 = v329*v329
+    t166 = v326 + v326
+    v306 = t144*v7 + t147*v7 + t156*v5 + t157*v5 + t158*v6 - t145*v7 - t146*v7 - t155*v6
+    t167 = t166*v306
+    t168 = t166*v329
+    t169 = v327 + v327
+    t170 = t169*v328
+    t171 = v306*v329
+    t172 = v328 + v328
+    v304 = t144*v5 + t145*v5 + t150*v6 + t152*v6 + t157*v7 - t146*v5 - t147*v5 - t156*v7
+    v305 = t144*v6 + t146*v6 + t152*v5 + t155*v7 + t158*v7 - t145*v6 - t147*v6 - t150*v5
+    v330 = t162*v304 + t163*v304 + t168*v305 + t169*t171 + t170*v305 - t164*v304 - t165*v304 - t167*v328
+    v331 = t162*v305 + t164*v305 + t167*v327 + t170*v304 + t171*t172 - t163*v305 - t165*v305 - t168*v304
+    v333 = v330*v330 + v331*v331
+    t173 = v333 <= 1e-60
     v14 = np.where(np.abs(v10) > 4.3180000004318e-05*t11, 1.0, 0.0)
     v33 = np.where(v31 < -1.4449085893999975e-10, 1.0, 0.0)
-    v207 = np.maximum(np.maximum(0.0, v14), v33)
-    t215 = v207 + 1.0
+    v165 = np.maximum(np.maximum(0.0, v14), v33)
+    t174 = v165 + 1.0
+    v139 = np.where(v132 <= 1e-09, 1.0, 0.0)
     v15 = np.where(v12 <= 3.48408995890292e-14, 1.0, 0.0)
-    v160 = np.where(v153 <= 1e-09, 1.0, 0.0)
     v34 = np.where(v31 <= 1.4449085893999975e-12, 1.0, 0.0)
     v39 = np.where(v38 <= 2.0877608317218905e-36, 1.0, 0.0)
     v46 = np.where(v45 <= 2.0877608317218905e-36, 1.0, 0.0)
-    v208 = np.maximum(np.maximum(np.maximum(np.maximum(v15, v160), v34), v39), v46)
-    t216 = t215 + 4.0*v208
-    v254 = np.where(v247 <= 1e-09, 1.0, 0.0)
+    v166 = np.maximum(np.maximum(np.maximum(np.maximum(v139, v15), v34), v39), v46)
+    t175 = t174 + 4.0*v166
+    v198 = np.where(v191 <= 1e-09, 1.0, 0.0)
     v53 = np.where(v52 <= 2.0877608317218905e-36, 1.0, 0.0)
     v60 = np.where(v59 <= 2.0877608317218905e-36, 1.0, 0.0)
-    v301 = np.maximum(np.maximum(np.maximum(np.maximum(v15, v254), v34), v53), v60)
-    t217 = t215 + 4.0*v301
+    v224 = np.maximum(np.maximum(np.maximum(np.maximum(v15, v198), v34), v53), v60)
+    t176 = t174 + 4.0*v224
     v76 = np.where(v74 < -1.4449085893999975e-10, 1.0, 0.0)
-    v402 = np.maximum(np.maximum(0.0, v14), v76)
-    t218 = v402 + 1.0
-    v355 = np.where(v348 <= 1e-09, 1.0, 0.0)
+    v283 = np.maximum(np.maximum(0.0, v14), v76)
+    t177 = v283 + 1.0
+    v257 = np.where(v250 <= 1e-09, 1.0, 0.0)
     v77 = np.where(v74 <= 1.4449085893999975e-12, 1.0, 0.0)
     v82 = np.where(v81 <= 2.0877608317218905e-36, 1.0, 0.0)
     v89 = np.where(v88 <= 2.0877608317218905e-36, 1.0, 0.0)
-    v403 = np.maximum(np.maximum(np.maximum(np.maximum(v15, v355), v77), v82), v89)
-    t219 = t218 + 4.0*v403
+    v284 = np.maximum(np.maximum(np.maximum(np.maximum(v15, v257), v77), v82), v89)
+    t178 = t177 + 4.0*v284
     v103 = np.where(v102 <= 2.0877608317218905e-36, 1.0, 0.0)
-    v449 = np.where(v442 <= 1e-09, 1.0, 0.0)
+    v316 = np.where(v309 <= 1e-09, 1.0, 0.0)
     v96 = np.where(v95 <= 2.0877608317218905e-36, 1.0, 0.0)
-    v496 = np.maximum(np.maximum(np.maximum(np.maximum(v103, v15), v449), v77), v96)
-    t220 = t218 + 4.0*v496
+    v342 = np.maximum(np.maximum(np.maximum(np.maximum(v103, v15), v316), v77), v96)
+    t179 = t177 + 4.0*v342
     v35 = np.where(v31 <= 1.4449085893999977e-18, 1.0, 0.0)
-    t221 = 1.0 - v35
+    t180 = 1.0 - v35
     v16 = np.where(v12 <= 3.484089958902921e-20, 1.0, 0.0)
-    t222 = 1.0 - v16
+    t181 = 1.0 - v16
     v78 = np.where(v74 <= 1.4449085893999977e-18, 1.0, 0.0)
-    t223 = t222*(1.0 - v78)
-    v129 = np.where(t66, v48, v49)
-    v130 = np.where(t66, v49, v48)
-    v131 = np.arctan(v129/v130)
-    v132 = np.copysign(t67, v49)
-    v133 = np.copysign(3.141592653589793, v49)
-    v134 = np.where(t66, v132, np.where(t48, 0.0, v133))
-    v135 = np.where(t66, -v131, v131)
-    v136 = v134 + v135
-    v137 = np.where(t68, v41, v42)
-    v138 = np.where(t68, v42, v41)
-    v139 = np.arctan(v137/v138)
-    v140 = np.copysign(t67, v42)
-    v141 = np.copysign(3.141592653589793, v42)
-    v142 = np.where(t68, v140, np.where(t50, 0.0, v141))
-    v143 = np.where(t68, -v139, v139)
-    v144 = v142 + v143
-    v145 = np.where(t69, v17, v18)
-    v146 = np.where(t69, v18, v17)
-    v147 = np.arctan(v145/v146)
-    v148 = np.copysign(t67, v18)
-    v149 = np.copysign(3.141592653589793, v18)
-    v150 = np.where(t69, v148, np.where(t18, 0.0, v149))
-    v151 = np.where(t69, -v147, v147)
-    v152 = v150 + v151
-    v161 = np.where(t70, 1.0, 0.0)
-    v181 = np.where(t87, v158, v159)
-    v182 = np.where(t87, v159, v158)
-    v183 = np.arctan(v181/v182)
-    v184 = np.copysign(t67, v159)
-    v185 = np.copysign(3.141592653589793, v159)
-    v186 = np.where(t87, v184, np.where(t72, 0.0, v185))
-    v187 = np.where(t87, -v183, v183)
-    v188 = v186 + v187
-    v189 = np.where(t88, v155, v156)
-    v190 = np.where(t88, v156, v155)
-    v191 = np.arctan(v189/v190)
-    v192 = np.copysign(t67, v156)
-    v193 = np.copysign(3.141592653589793, v156)
-    v194 = np.where(t88, v192, np.where(t74, 0.0, v193))
-    v195 = np.where(t88, -v191, v191)
-    v196 = v194 + v195
-    v197 = np.where(t89, v179, v180)
-    v198 = np.where(t89, v180, v179)
-    v199 = np.arctan(v197/v198)
-    v200 = np.copysign(t67, v180)
-    v201 = np.copysign(3.141592653589793, v180)
-    v202 = np.where(t89, v200, np.where(v179 >= 0.0, 0.0, v201))
-    v203 = np.where(t89, -v199, v199)
-    v204 = v202 + v203
-    v205 = np.where(v188 > 0.0, t90 + v188, v188 + 3.141592653589793)
-    v206 = np.where(v204 > 0.0, t90 + v204, v204 + 3.141592653589793)
-    v231 = np.where(t110, v62, v63)
-    v232 = np.where(t110, v63, v62)
-    v233 = np.arctan(v231/v232)
-    v234 = np.copysign(t67, v63)
-    v235 = np.copysign(3.141592653589793, v63)
-    v236 = np.where(t110, v234, np.where(t92, 0.0, v235))
-    v237 = np.where(t110, -v233, v233)
-    v238 = v236 + v237
-    v239 = np.where(t111, v55, v56)
-    v240 = np.where(t111, v56, v55)
-    v241 = np.arctan(v239/v240)
-    v242 = np.copysign(t67, v56)
-    v243 = np.copysign(3.141592653589793, v56)
-    v244 = np.where(t111, v242, np.where(t94, 0.0, v243))
-    v245 = np.where(t111, -v241, v241)
-    v246 = v244 + v245
-    v255 = np.where(t112, 1.0, 0.0)
-    v275 = np.where(t129, v252, v253)
-    v276 = np.where(t129, v253, v252)
-    v277 = np.arctan(v275/v276)
-    v278 = np.copysign(t67, v253)
-    v279 = np.copysign(3.141592653589793, v253)
-    v280 = np.where(t129, v278, np.where(t114, 0.0, v279))
-    v281 = np.where(t129, -v277, v277)
-    v282 = v280 + v281
-    v283 = np.where(t130, v249, v250)
-    v284 = np.where(t130, v250, v249)
-    v285 = np.arctan(v283/v284)
-    v286 = np.copysign(t67, v250)
-    v287 = np.copysign(3.141592653589793, v250)
-    v288 = np.where(t130, v286, np.where(t116, 0.0, v287))
-    v289 = np.where(t130, -v285, v285)
-    v290 = v288 + v289
-    v291 = np.where(t131, v273, v274)
-    v292 = np.where(t131, v274, v273)
-    v293 = np.arctan(v291/v292)
-    v294 = np.copysign(t67, v274)
-    v295 = np.copysign(3.141592653589793, v274)
-    v296 = np.where(t131, v294, np.where(v273 >= 0.0, 0.0, v295))
-    v297 = np.where(t131, -v293, v293)
-    v298 = v296 + v297
-    v299 = np.where(v282 > 0.0, t90 + v282, v282 + 3.141592653589793)
-    v300 = np.where(v298 > 0.0, t90 + v298, v298 + 3.141592653589793)
-    v324 = np.where(t151, v91, v92)
-    v325 = np.where(t151, v92, v91)
-    v326 = np.arctan(v324/v325)
-    v327 = np.copysign(t67, v92)
-    v328 = np.copysign(3.141592653589793, v92)
-    v329 = np.where(t151, v327, np.where(t133, 0.0, v328))
-    v330 = np.where(t151, -v326, v326)
-    v331 = v329 + v330
-    v332 = np.where(t152, v84, v85)
-    v333 = np.where(t152, v85, v84)
-    v334 = np.arctan(v332/v333)
-    v335 = np.copysign(t67, v85)
-    v336 = np.copysign(3.141592653589793, v85)
-    v337 = np.where(t152, v335, np.where(t135, 0.0, v336))
-    v338 = np.where(t152, -v334, v334)
-    v339 = v337 + v338
-    v340 = np.where(t153, v19, v20)
-    v341 = np.where(t153, v20, v19)
-    v342 = np.arctan(v340/v341)
-    v343 = np.copysign(t67, v20)
-    v344 = np.copysign(3.141592653589793, v20)
-    v345 = np.where(t153, v343, np.where(t33, 0.0, v344))
-    v346 = np.where(t153, -v342, v342)
-    v347 = v345 + v346
-    v356 = np.where(t154, 1.0, 0.0)
-    v376 = np.where(t171, v353, v354)
-    v377 = np.where(t171, v354, v353)
-    v378 = np.arctan(v376/v377)
-    v379 = np.copysign(t67, v354)
-    v380 = np.copysign(3.141592653589793, v354)
-    v381 = np.where(t171, v379, np.where(t156, 0.0, v380))
-    v382 = np.where(t171, -v378, v378)
-    v383 = v381 + v382
-    v384 = np.where(t172, v350, v351)
-    v385 = np.where(t172, v351, v350)
-    v386 = np.arctan(v384/v385)
-    v387 = np.copysign(t67, v351)
-    v388 = np.copysign(3.141592653589793, v351)
-    v389 = np.where(t172, v387, np.where(t158, 0.0, v388))
-    v390 = np.where(t172, -v386, v386)
-    v391 = v389 + v390
-    v392 = np.where(t173, v374, v375)
-    v393 = np.where(t173, v375, v374)
-    v394 = np.arctan(v392/v393)
-    v395 = np.copysign(t67, v375)
-    v396 = np.copysign(3.141592653589793, v375)
-    v397 = np.where(t173, v395, np.where(v374 >= 0.0, 0.0, v396))
-    v398 = np.where(t173, -v394, v394)
-    v399 = v397 + v398
-    v400 = np.where(v383 > 0.0, t90 + v383, v383 + 3.141592653589793)
-    v401 = np.where(v399 > 0.0, t90 + v399, v399 + 3.141592653589793)
-    v426 = np.where(t193, v105, v106)
-    v427 = np.where(t193, v106, v105)
-    v428 = np.arctan(v426/v427)
-    v429 = np.copysign(t67, v106)
-    v430 = np.copysign(3.141592653589793, v106)
-    v431 = np.where(t193, v429, np.where(t175, 0.0, v430))
-    v432 = np.where(t193, -v428, v428)
-    v433 = v431 + v432
-    v434 = np.where(t194, v98, v99)
-    v435 = np.where(t194, v99, v98)
-    v436 = np.arctan(v434/v435)
-    v437 = np.copysign(t67, v99)
-    v438 = np.copysign(3.141592653589793, v99)
-    v439 = np.where(t194, v437, np.where(t177, 0.0, v438))
-    v440 = np.where(t194, -v436, v436)
-    v441 = v439 + v440
-    v450 = np.where(t195, 1.0, 0.0)
-    v470 = np.where(t212, v447, v448)
-    v471 = np.where(t212, v448, v447)
-    v472 = np.arctan(v470/v471)
-    v473 = np.copysign(t67, v448)
-    v474 = np.copysign(3.141592653589793, v448)
-    v475 = np.where(t212, v473, np.where(t197, 0.0, v474))
-    v476 = np.where(t212, -v472, v472)
-    v477 = v475 + v476
-    v478 = np.where(t213, v444, v445)
-    v479 = np.where(t213, v445, v444)
-    v480 = np.arctan(v478/v479)
-    v481 = np.copysign(t67, v445)
-    v482 = np.copysign(3.141592653589793, v445)
-    v483 = np.where(t213, v481, np.where(t199, 0.0, v482))
-    v484 = np.where(t213, -v480, v480)
-    v485 = v483 + v484
-    v486 = np.where(t214, v468, v469)
-    v487 = np.where(t214, v469, v468)
-    v488 = np.arctan(v486/v487)
-    v489 = np.copysign(t67, v469)
-    v490 = np.copysign(3.141592653589793, v469)
-    v491 = np.where(t214, v489, np.where(v468 >= 0.0, 0.0, v490))
-    v492 = np.where(t214, -v488, v488)
-    v493 = v491 + v492
-    v494 = np.where(v477 > 0.0, t90 + v477, v477 + 3.141592653589793)
-    v495 = np.where(v493 > 0.0, t90 + v493, v493 + 3.141592653589793)
+    t182 = t181*(1.0 - v78)
+    v129 = np.arctan2(v49, v48)
+    v130 = np.arctan2(v42, v41)
+    v131 = np.arctan2(v18, v17)
+    v140 = np.where(t62, 1.0, 0.0)
+    v158 = np.where(t76, 1.0, v153)
+    v159 = np.where(t76, 0.0, v154)
+    v160 = np.arctan2(v138, v137)
+    v161 = np.arctan2(v135, v134)
+    v162 = np.arctan2(v159, v158)
+    v163 = np.where(v160 > 0.0, t77 + v160, v160 + 3.141592653589793)
+    v164 = np.where(v162 > 0.0, t77 + v162, v162 + 3.141592653589793)
+    v189 = np.arctan2(v63, v62)
+    v190 = np.arctan2(v56, v55)
+    v199 = np.where(t95, 1.0, 0.0)
+    v217 = np.where(t109, 1.0, v212)
+    v218 = np.where(t109, 0.0, v213)
+    v219 = np.arctan2(v197, v196)
+    v220 = np.arctan2(v194, v193)
+    v221 = np.arctan2(v218, v217)
+    v222 = np.where(v219 > 0.0, t77 + v219, v219 + 3.141592653589793)
+    v223 = np.where(v221 > 0.0, t77 + v221, v221 + 3.141592653589793)
+    v247 = np.arctan2(v92, v91)
+    v248 = np.arctan2(v85, v84)
+    v249 = np.arctan2(v20, v19)
+    v258 = np.where(t127, 1.0, 0.0)
+    v276 = np.where(t141, 1.0, v271)
+    v277 = np.where(t141, 0.0, v272)
+    v278 = np.arctan2(v256, v255)
+    v279 = np.arctan2(v253, v252)
+    v280 = np.arctan2(v277, v276)
+    v281 = np.where(v278 > 0.0, t77 + v278, v278 + 3.141592653589793)
+    v282 = np.where(v280 > 0.0, t77 + v280, v280 + 3.141592653589793)
+    v307 = np.arctan2(v106, v105)
+    v308 = np.arctan2(v99, v98)
+    v317 = np.where(t159, 1.0, 0.0)
+    v335 = np.where(t173, 1.0, v330)
+    v336 = np.where(t173, 0.0, v331)
+    v337 = np.arctan2(v315, v314)
+    v338 = np.arctan2(v312, v311)
+    v339 = np.arctan2(v336, v335)
+    v340 = np.where(v337 > 0.0, t77 + v337, v337 + 3.141592653589793)
+    v341 = np.where(v339 > 0.0, t77 + v339, v339 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v136
-    out[..., 1] = v144
-    out[..., 2] = v152
-    out[..., 3] = v188
-    out[..., 4] = v196
-    out[..., 5] = v204
-    out[..., 6] = v136
-    out[..., 7] = v144
-    out[..., 8] = v152
-    out[..., 9] = v205
-    out[..., 10] = -v196
-    out[..., 11] = v206
-    out[..., 12] = v238
-    out[..., 13] = v246
-    out[..., 14] = v152
-    out[..., 15] = v282
-    out[..., 16] = v290
-    out[..., 17] = v298
-    out[..., 18] = v238
-    out[..., 19] = v246
-    out[..., 20] = v152
-    out[..., 21] = v299
-    out[..., 22] = -v290
-    out[..., 23] = v300
-    out[..., 24] = v331
-    out[..., 25] = v339
-    out[..., 26] = v347
-    out[..., 27] = v383
-    out[..., 28] = v391
-    out[..., 29] = v399
-    out[..., 30] = v331
-    out[..., 31] = v339
-    out[..., 32] = v347
-    out[..., 33] = v400
-    out[..., 34] = -v391
-    out[..., 35] = v401
-    out[..., 36] = v433
-    out[..., 37] = v441
-    out[..., 38] = v347
-    out[..., 39] = v477
-    out[..., 40] = v485
-    out[..., 41] = v493
-    out[..., 42] = v433
-    out[..., 43] = v441
-    out[..., 44] = v347
-    out[..., 45] = v494
-    out[..., 46] = -v485
-    out[..., 47] = v495
-    out[..., 48] = t216
-    out[..., 49] = t216
-    out[..., 50] = t217
-    out[..., 51] = t217
-    out[..., 52] = t219
-    out[..., 53] = t219
-    out[..., 54] = t220
-    out[..., 55] = t220
+    out[..., 0] = v129
+    out[..., 1] = v130
+    out[..., 2] = v131
+    out[..., 3] = v160
+    out[..., 4] = v161
+    out[..., 5] = v162
+    out[..., 6] = v129
+    out[..., 7] = v130
+    out[..., 8] = v131
+    out[..., 9] = v163
+    out[..., 10] = -v161
+    out[..., 11] = v164
+    out[..., 12] = v189
+    out[..., 13] = v190
+    out[..., 14] = v131
+    out[..., 15] = v219
+    out[..., 16] = v220
+    out[..., 17] = v221
+    out[..., 18] = v189
+    out[..., 19] = v190
+    out[..., 20] = v131
+    out[..., 21] = v222
+    out[..., 22] = -v220
+    out[..., 23] = v223
+    out[..., 24] = v247
+    out[..., 25] = v248
+    out[..., 26] = v249
+    out[..., 27] = v278
+    out[..., 28] = v279
+    out[..., 29] = v280
+    out[..., 30] = v247
+    out[..., 31] = v248
+    out[..., 32] = v249
+    out[..., 33] = v281
+    out[..., 34] = -v279
+    out[..., 35] = v282
+    out[..., 36] = v307
+    out[..., 37] = v308
+    out[..., 38] = v249
+    out[..., 39] = v337
+    out[..., 40] = v338
+    out[..., 41] = v339
+    out[..., 42] = v307
+    out[..., 43] = v308
+    out[..., 44] = v249
+    out[..., 45] = v340
+    out[..., 46] = -v338
+    out[..., 47] = v341
+    out[..., 48] = t175
+    out[..., 49] = t175
+    out[..., 50] = t176
+    out[..., 51] = t176
+    out[..., 52] = t178
+    out[..., 53] = t178
+    out[..., 54] = t179
+    out[..., 55] = t179
     out[..., 56] = 1.0
-    out[..., 57] = 1.0 - v161
-    out[..., 58] = t221
-    out[..., 59] = t221*(1.0 - v255)
-    out[..., 60] = t222
-    out[..., 61] = t222*(1.0 - v356)
-    out[..., 62] = t223
-    out[..., 63] = t223*(1.0 - v450)
+    out[..., 57] = 1.0 - v140
+    out[..., 58] = t180
+    out[..., 59] = t180*(1.0 - v199)
+    out[..., 60] = t181
+    out[..., 61] = t181*(1.0 - v258)
+    out[..., 62] = t182
+    out[..., 63] = t182*(1.0 - v317)
     out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1202043.5056186612), 0.0, 1.0)
     return out
 
-# ops: mul=662 add=457 neg=52 div=58 sqrt=37 trig=22 (atan=22) cmp=222
+# ops: mul=662 add=435 neg=30 div=36 sqrt=37 trig=22 (atan2=22) cmp=126
 def _ik_dualquat(pose):
     """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -2397,753 +1880,558 @@ def _ik_dualquat(pose):
     t32 = 0.25158764852214427*v33
     t33 = 5.351504760190242*v31
     v37 = t30 + t31
-    t34 = np.abs(v37)
-    t35 = v37 >= 0.0
-    v41 = np.sqrt(0.5*t34 + 0.5)
+    t34 = v37 >= 0.0
+    v41 = np.sqrt(0.5*np.abs(v37) + 0.5)
     v38 = t32 - t33
     v42 = 0.5*v38/v41
-    v44 = np.where(t35, v42, v41)
-    t36 = v44*v44
-    v43 = np.where(t35, v41, v42)
-    t37 = v43*v43
-    t38 = v43*v44
-    v47 = 0.24003*t36 + 1.10363*t37 + 0.0406*t38
+    v44 = np.where(t34, v42, v41)
+    t35 = v44*v44
+    v43 = np.where(t34, v41, v42)
+    t36 = v43*v43
+    t37 = v43*v44
+    v47 = 0.24003*t35 + 1.10363*t36 + 0.0406*t37
     v48 = v47 - 0.67183
-    t39 = v28*v48
-    v45 = 0.4115*t36 + 0.4521*t37 - 0.8636*t38
-    v46 = -(0.15005*t36) - 0.15005*t37
+    t38 = v28*v48
+    v45 = 0.4115*t35 + 0.4521*t36 - 0.8636*t37
+    v46 = -(0.15005*t35) - 0.15005*t36
     v49 = t27 - v46*v46
     v50 = np.sqrt(np.maximum(0.0, v49))
-    t40 = v45*v50
-    t41 = v28*v45
-    t42 = v48*v50
-    v54 = t39 + t40
-    v55 = t41 - t42
+    t39 = v45*v50
+    t40 = v28*v45
+    t41 = v48*v50
+    v54 = t38 + t39
+    v55 = t40 - t41
     v56 = v54*v54 + v55*v55
-    t43 = v56 <= 2.0877608317218908e-60
-    t44 = v22*v50
-    t45 = v22*v46
-    t46 = v23*v50
-    v61 = t44 + v23*v46
-    v62 = t46 - t45
+    t42 = v56 <= 2.0877608317218908e-60
+    t43 = v22*v50
+    t44 = v22*v46
+    t45 = v23*v50
+    v61 = t43 + v23*v46
+    v62 = t45 - t44
     v63 = v61*v61 + v62*v62
-    t47 = v63 <= 2.0877608317218908e-60
-    v68 = t39 - t40
-    v69 = t41 + t42
+    t46 = v63 <= 2.0877608317218908e-60
+    v68 = t38 - t39
+    v69 = t40 + t41
     v70 = v68*v68 + v69*v69
-    t48 = v70 <= 2.0877608317218908e-60
-    v75 = v23*v46 - t44
-    v76 = -t45 - t46
+    t47 = v70 <= 2.0877608317218908e-60
+    v75 = v23*v46 - t43
+    v76 = -t44 - t45
     v77 = v75*v75 + v76*v76
-    t49 = v77 <= 2.0877608317218908e-60
+    t48 = v77 <= 2.0877608317218908e-60
     v39 = t31 - t30
-    t50 = np.abs(v39)
-    t51 = v39 >= 0.0
-    v82 = np.sqrt(0.5*t50 + 0.5)
+    t49 = v39 >= 0.0
+    v82 = np.sqrt(0.5*np.abs(v39) + 0.5)
     v40 = -t32 - t33
     v83 = 0.5*v40/v82
-    v85 = np.where(t51, v83, v82)
-    t52 = v85*v85
-    v84 = np.where(t51, v82, v83)
-    t53 = v84*v84
-    t54 = v84*v85
-    v88 = 0.24003*t52 + 1.10363*t53 + 0.0406*t54
+    v85 = np.where(t49, v83, v82)
+    t50 = v85*v85
+    v84 = np.where(t49, v82, v83)
+    t51 = v84*v84
+    t52 = v84*v85
+    v88 = 0.24003*t50 + 1.10363*t51 + 0.0406*t52
     v89 = v88 - 0.67183
-    t55 = v28*v89
-    v86 = 0.4115*t52 + 0.4521*t53 - 0.8636*t54
-    v87 = -(0.15005*t52) - 0.15005*t53
+    t53 = v28*v89
+    v86 = 0.4115*t50 + 0.4521*t51 - 0.8636*t52
+    v87 = -(0.15005*t50) - 0.15005*t51
     v90 = t27 - v87*v87
     v91 = np.sqrt(np.maximum(0.0, v90))
-    t56 = v86*v91
-    t57 = v28*v86
-    t58 = v89*v91
-    v95 = t55 + t56
-    v96 = t57 - t58
+    t54 = v86*v91
+    t55 = v28*v86
+    t56 = v89*v91
+    v95 = t53 + t54
+    v96 = t55 - t56
     v97 = v95*v95 + v96*v96
-    t59 = v97 <= 2.0877608317218908e-60
-    t60 = v22*v91
-    t61 = v22*v87
-    t62 = v23*v91
-    v102 = t60 + v23*v87
-    v103 = t62 - t61
+    t57 = v97 <= 2.0877608317218908e-60
+    t58 = v22*v91
+    t59 = v22*v87
+    t60 = v23*v91
+    v102 = t58 + v23*v87
+    v103 = t60 - t59
     v104 = v102*v102 + v103*v103
-    t63 = v104 <= 2.0877608317218908e-60
-    v109 = t55 - t56
-    v110 = t57 + t58
+    t61 = v104 <= 2.0877608317218908e-60
+    v109 = t53 - t54
+    v110 = t55 + t56
     v111 = v109*v109 + v110*v110
-    t64 = v111 <= 2.0877608317218908e-60
-    v116 = v23*v87 - t60
-    v117 = -t61 - t62
+    t62 = v111 <= 2.0877608317218908e-60
+    v116 = v23*v87 - t58
+    v117 = -t59 - t60
     v118 = v116*v116 + v117*v117
-    t65 = v118 <= 2.0877608317218908e-60
+    t63 = v118 <= 2.0877608317218908e-60
     v65 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v63))
-    v66 = np.where(t47, 1.0, v61*v65)
-    t66 = np.abs(v66)
-    t67 = v66 >= 0.0
+    v66 = np.where(t46, 1.0, v61*v65)
+    t64 = v66 >= 0.0
     v58 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v56))
-    v59 = np.where(t43, 1.0, v54*v58)
-    t68 = np.abs(v59)
-    t69 = v59 >= 0.0
-    v123 = np.sqrt(0.5*t66 + 0.5)
-    v67 = np.where(t47, 0.0, v62*v65)
+    v59 = np.where(t42, 1.0, v54*v58)
+    t65 = v59 >= 0.0
+    v123 = np.sqrt(0.5*np.abs(v66) + 0.5)
+    v67 = np.where(t46, 0.0, v62*v65)
     v124 = 0.5*v67/v123
-    v125 = np.where(t67, v123, v124)
-    v127 = np.sqrt(0.5*t68 + 0.5)
-    v60 = np.where(t43, 0.0, v55*v58)
+    v125 = np.where(t64, v123, v124)
+    v127 = np.sqrt(0.5*np.abs(v59) + 0.5)
+    v60 = np.where(t42, 0.0, v55*v58)
     v128 = 0.5*v60/v127
-    v129 = np.where(t69, v127, v128)
+    v129 = np.where(t65, v127, v128)
     v131 = v125*v129
-    v130 = np.where(t69, v128, v127)
+    v130 = np.where(t65, v128, v127)
     v133 = -(v125*v130)
     v135 = v131*v43 + v133*v44
-    t70 = v135*v135
-    v126 = np.where(t67, v124, v123)
+    t66 = v135*v135
+    v126 = np.where(t64, v124, v123)
     v132 = v126*v130
     v134 = v126*v129
     v136 = v132*v43 + v134*v44
-    t71 = v136*v136
+    t67 = v136*v136
     v137 = v133*v43 - v131*v44
-    t72 = v137*v137
+    t68 = v137*v137
     v138 = v134*v43 - v132*v44
-    t73 = v138*v138
-    t74 = v135 + v135
-    t75 = t74*v4
-    t76 = t74*v138
-    t77 = v136 + v136
-    t78 = t77*v137
-    t79 = v138*v4
-    t80 = v137 + v137
-    t81 = t74*v136
-    t82 = t74*v137
-    t83 = t77*v138
-    t84 = t80*v138
-    t85 = t66 < np.abs(v67)
-    t86 = 1.5707963267948966
-    t87 = t68 < np.abs(v60)
-    t88 = t34 < np.abs(v38)
-    v139 = t70*v2 + t71*v2 + t76*v3 + t77*t79 + t78*v3 - t72*v2 - t73*v2 - t75*v137
-    v140 = t70*v3 + t72*v3 + t75*v136 + t78*v2 + t79*t80 - t71*v3 - t73*v3 - t76*v2
-    v169 = np.sqrt(v139*v139 + v140*v140)
-    t89 = v169 <= 1e-13
-    v173 = 1.0/np.maximum(1e-13, v169)
-    v174 = np.where(t89, 1.0, -(v139*v173))
-    t90 = np.abs(v174)
-    t91 = v174 >= 0.0
-    v141 = t70*v4 + t73*v4 + t82*v2 + t83*v2 + t84*v3 - t71*v4 - t72*v4 - t81*v3
-    v170 = 1.0/np.sqrt(v141*v141 + v169*v169)
-    v171 = v141*v170
-    t92 = np.abs(v171)
-    t93 = v171 >= 0.0
-    v178 = np.sqrt(0.5*t90 + 0.5)
-    v175 = np.where(t89, 0.0, -(v140*v173))
-    v179 = 0.5*v175/v178
-    v180 = np.where(t91, v178, v179)
-    v182 = np.sqrt(0.5*t92 + 0.5)
-    v172 = v169*v170
-    v183 = 0.5*v172/v182
-    v184 = np.where(t93, v182, v183)
-    v186 = v180*v184
-    t94 = v186*v186
-    v181 = np.where(t91, v179, v178)
-    v185 = np.where(t93, v183, v182)
-    v187 = v181*v185
-    t95 = v187*v187
-    v188 = -(v180*v185)
-    t96 = v188*v188
-    v189 = v181*v184
-    t97 = v189*v189
-    t98 = v186 + v186
+    t69 = v138*v138
+    t70 = v135 + v135
+    t71 = t70*v4
+    t72 = t70*v138
+    t73 = v136 + v136
+    t74 = t73*v137
+    t75 = v138*v4
+    t76 = v137 + v137
+    t77 = t70*v136
+    t78 = t70*v137
+    t79 = t73*v138
+    t80 = t76*v138
+    v139 = t66*v2 + t67*v2 + t72*v3 + t73*t75 + t74*v3 - t68*v2 - t69*v2 - t71*v137
+    v140 = t66*v3 + t68*v3 + t71*v136 + t74*v2 + t75*t76 - t67*v3 - t69*v3 - t72*v2
+    v148 = np.sqrt(v139*v139 + v140*v140)
+    t81 = v148 <= 1e-13
+    v152 = 1.0/np.maximum(1e-13, v148)
+    v153 = np.where(t81, 1.0, -(v139*v152))
+    t82 = v153 >= 0.0
+    v141 = t66*v4 + t69*v4 + t78*v2 + t79*v2 + t80*v3 - t67*v4 - t68*v4 - t77*v3
+    v149 = 1.0/np.sqrt(v141*v141 + v148*v148)
+    v150 = v141*v149
+    t83 = v150 >= 0.0
+    v157 = np.sqrt(0.5*np.abs(v153) + 0.5)
+    v154 = np.where(t81, 0.0, -(v140*v152))
+    v158 = 0.5*v154/v157
+    v159 = np.where(t82, v157, v158)
+    v161 = np.sqrt(0.5*np.abs(v150) + 0.5)
+    v151 = v148*v149
+    v162 = 0.5*v151/v161
+    v163 = np.where(t83, v161, v162)
+    v165 = v159*v163
+    t84 = v165*v165
+    v160 = np.where(t82, v158, v157)
+    v164 = np.where(t83, v162, v161)
+    v166 = v160*v164
+    t85 = v166*v166
+    v167 = -(v159*v164)
+    t86 = v167*v167
+    v168 = v160*v163
+    t87 = v168*v168
+    t88 = v165 + v165
     v25 = t13 + t14 + t15 + t22
     v26 = t20 + t21
     v27 = 2.0*qx*qz*v1 - t6
-    v144 = t70*v27 + t73*v27 + t82*v25 + t83*v25 + t84*v26 - t71*v27 - t72*v27 - t81*v26
-    t99 = t98*v144
-    t100 = t98*v189
-    t101 = v187 + v187
-    t102 = t101*v188
-    t103 = v144*v189
-    t104 = v188 + v188
-    v142 = t70*v25 + t71*v25 + t76*v26 + t78*v26 + t83*v27 - t72*v25 - t73*v25 - t82*v27
-    v143 = t70*v26 + t72*v26 + t78*v25 + t81*v27 + t84*v27 - t71*v26 - t73*v26 - t76*v25
-    v190 = t100*v143 + t101*t103 + t102*v143 + t94*v142 + t95*v142 - t96*v142 - t97*v142 - t99*v188
-    v191 = t102*v142 + t103*t104 + t94*v143 + t96*v143 + t99*v187 - t100*v142 - t95*v143 - t97*v143
-    v193 = v190*v190 + v191*v191
-    t105 = v193 <= 1e-60
-    t106 = t90 < np.abs(v175)
-    t107 = t92 < np.abs(v172)
-    v195 = np.where(t105, 1.0, v190)
-    v196 = np.where(t105, 0.0, v191)
-    t108 = np.abs(v195) < np.abs(v196)
-    t109 = -3.141592653589793
+    v144 = t66*v27 + t69*v27 + t78*v25 + t79*v25 + t80*v26 - t67*v27 - t68*v27 - t77*v26
+    t89 = t88*v144
+    t90 = t88*v168
+    t91 = v166 + v166
+    t92 = t91*v167
+    t93 = v144*v168
+    t94 = v167 + v167
+    v142 = t66*v25 + t67*v25 + t72*v26 + t74*v26 + t79*v27 - t68*v25 - t69*v25 - t78*v27
+    v143 = t66*v26 + t68*v26 + t74*v25 + t77*v27 + t80*v27 - t67*v26 - t69*v26 - t72*v25
+    v169 = t84*v142 + t85*v142 + t90*v143 + t91*t93 + t92*v143 - t86*v142 - t87*v142 - t89*v167
+    v170 = t84*v143 + t86*v143 + t89*v166 + t92*v142 + t93*t94 - t85*v143 - t87*v143 - t90*v142
+    v172 = v169*v169 + v170*v170
+    t95 = v172 <= 1e-60
+    t96 = -3.141592653589793
     v79 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v77))
-    v80 = np.where(t49, 1.0, v75*v79)
-    t110 = np.abs(v80)
-    t111 = v80 >= 0.0
+    v80 = np.where(t48, 1.0, v75*v79)
+    t97 = v80 >= 0.0
     v72 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v70))
-    v73 = np.where(t48, 1.0, v68*v72)
-    t112 = np.abs(v73)
-    t113 = v73 >= 0.0
-    v225 = np.sqrt(0.5*t110 + 0.5)
-    v81 = np.where(t49, 0.0, v76*v79)
-    v226 = 0.5*v81/v225
-    v227 = np.where(t111, v225, v226)
-    v229 = np.sqrt(0.5*t112 + 0.5)
-    v74 = np.where(t48, 0.0, v69*v72)
-    v230 = 0.5*v74/v229
-    v231 = np.where(t113, v229, v230)
-    v233 = v227*v231
-    v232 = np.where(t113, v230, v229)
-    v235 = -(v227*v232)
-    v237 = v233*v43 + v235*v44
-    t114 = v237*v237
-    v228 = np.where(t111, v226, v225)
-    v234 = v228*v232
-    v236 = v228*v231
-    v238 = v234*v43 + v236*v44
-    t115 = v238*v238
-    v239 = v235*v43 - v233*v44
-    t116 = v239*v239
-    v240 = v236*v43 - v234*v44
-    t117 = v240*v240
-    t118 = v237 + v237
-    t119 = t118*v4
-    t120 = t118*v240
-    t121 = v238 + v238
-    t122 = t121*v239
-    t123 = v240*v4
-    t124 = v239 + v239
-    t125 = t118*v238
-    t126 = t118*v239
-    t127 = t121*v240
-    t128 = t124*v240
-    t129 = t110 < np.abs(v81)
-    t130 = t112 < np.abs(v74)
-    v241 = t114*v2 + t115*v2 + t120*v3 + t121*t123 + t122*v3 - t116*v2 - t117*v2 - t119*v239
-    v242 = t114*v3 + t116*v3 + t119*v238 + t122*v2 + t123*t124 - t115*v3 - t117*v3 - t120*v2
-    v263 = np.sqrt(v241*v241 + v242*v242)
-    t131 = v263 <= 1e-13
-    v267 = 1.0/np.maximum(1e-13, v263)
-    v268 = np.where(t131, 1.0, -(v241*v267))
-    t132 = np.abs(v268)
-    t133 = v268 >= 0.0
-    v243 = t114*v4 + t117*v4 + t126*v2 + t127*v2 + t128*v3 - t115*v4 - t116*v4 - t125*v3
-    v264 = 1.0/np.sqrt(v243*v243 + v263*v263)
-    v265 = v243*v264
-    t134 = np.abs(v265)
-    t135 = v265 >= 0.0
-    v272 = np.sqrt(0.5*t132 + 0.5)
-    v269 = np.where(t131, 0.0, -(v242*v267))
-    v273 = 0.5*v269/v272
-    v274 = np.where(t133, v272, v273)
-    v276 = np.sqrt(0.5*t134 + 0.5)
-    v266 = v263*v264
-    v277 = 0.5*v266/v276
-    v278 = np.where(t135, v276, v277)
-    v280 = v274*v278
-    t136 = v280*v280
-    v275 = np.where(t133, v273, v272)
-    v279 = np.where(t135, v277, v276)
-    v281 = v275*v279
-    t137 = v281*v281
-    v282 = -(v274*v279)
-    t138 = v282*v282
-    v283 = v275*v278
-    t139 = v283*v283
-    t140 = v280 + v280
-    v246 = t114*v27 + t117*v27 + t126*v25 + t127*v25 + t128*v26 - t115*v27 - t116*v27 - t125*v26
-    t141 = t140*v246
-    t142 = t140*v283
-    t143 = v281 + v281
-    t144 = t143*v282
-    t145 = v246*v283
-    t146 = v282 + v282
-    v244 = t114*v25 + t115*v25 + t120*v26 + t122*v26 + t127*v27 - t116*v25 - t117*v25 - t126*v27
-    v245 = t114*v26 + t116*v26 + t122*v25 + t125*v27 + t128*v27 - t115*v26 - t117*v26 - t120*v25
-    v284 = t136*v244 + t137*v244 + t142*v245 + t143*t145 + t144*v245 - t138*v244 - t139*v244 - t141*v282
-    v285 = t136*v245 + t138*v245 + t141*v281 + t144*v244 + t145*t146 - t137*v245 - t139*v245 - t142*v244
-    v287 = v284*v284 + v285*v285
-    t147 = v287 <= 1e-60
-    t148 = t132 < np.abs(v269)
-    t149 = t134 < np.abs(v266)
-    v289 = np.where(t147, 1.0, v284)
-    v290 = np.where(t147, 0.0, v285)
-    t150 = np.abs(v289) < np.abs(v290)
+    v73 = np.where(t47, 1.0, v68*v72)
+    t98 = v73 >= 0.0
+    v183 = np.sqrt(0.5*np.abs(v80) + 0.5)
+    v81 = np.where(t48, 0.0, v76*v79)
+    v184 = 0.5*v81/v183
+    v185 = np.where(t97, v183, v184)
+    v187 = np.sqrt(0.5*np.abs(v73) + 0.5)
+    v74 = np.where(t47, 0.0, v69*v72)
+    v188 = 0.5*v74/v187
+    v189 = np.where(t98, v187, v188)
+    v191 = v185*v189
+    v190 = np.where(t98, v188, v187)
+    v193 = -(v185*v190)
+    v195 = v191*v43 + v193*v44
+    t99 = v195*v195
+    v186 = np.where(t97, v184, v183)
+    v192 = v186*v190
+    v194 = v186*v189
+    v196 = v192*v43 + v194*v44
+    t100 = v196*v196
+    v197 = v193*v43 - v191*v44
+    t101 = v197*v197
+    v198 = v194*v43 - v192*v44
+    t102 = v198*v198
+    t103 = v195 + v195
+    t104 = t103*v4
+    t105 = t103*v198
+    t106 = v196 + v196
+    t107 = t106*v197
+    t108 = v198*v4
+    t109 = v197 + v197
+    t110 = t103*v196
+    t111 = t103*v197
+    t112 = t106*v198
+    t113 = t109*v198
+    v199 = t100*v2 + t105*v3 + t106*t108 + t107*v3 + t99*v2 - t101*v2 - t102*v2 - t104*v197
+    v200 = t101*v3 + t104*v196 + t107*v2 + t108*t109 + t99*v3 - t100*v3 - t102*v3 - t105*v2
+    v207 = np.sqrt(v199*v199 + v200*v200)
+    t114 = v207 <= 1e-13
+    v211 = 1.0/np.maximum(1e-13, v207)
+    v212 = np.where(t114, 1.0, -(v199*v211))
+    t115 = v212 >= 0.0
+    v201 = t102*v4 + t111*v2 + t112*v2 + t113*v3 + t99*v4 - t100*v4 - t101*v4 - t110*v3
+    v208 = 1.0/np.sqrt(v201*v201 + v207*v207)
+    v209 = v201*v208
+    t116 = v209 >= 0.0
+    v216 = np.sqrt(0.5*np.abs(v212) + 0.5)
+    v213 = np.where(t114, 0.0, -(v200*v211))
+    v217 = 0.5*v213/v216
+    v218 = np.where(t115, v216, v217)
+    v220 = np.sqrt(0.5*np.abs(v209) + 0.5)
+    v210 = v207*v208
+    v221 = 0.5*v210/v220
+    v222 = np.where(t116, v220, v221)
+    v224 = v218*v222
+    t117 = v224*v224
+    v219 = np.where(t115, v217, v216)
+    v223 = np.where(t116, v221, v220)
+    v225 = v219*v223
+    t118 = v225*v225
+    v226 = -(v218*v223)
+    t119 = v226*v226
+    v227 = v219*v222
+    t120 = v227*v227
+    t121 = v224 + v224
+    v204 = t102*v27 + t111*v25 + t112*v25 + t113*v26 + t99*v27 - t100*v27 - t101*v27 - t110*v26
+    t122 = t121*v204
+    t123 = t121*v227
+    t124 = v225 + v225
+    t125 = t124*v226
+    t126 = v204*v227
+    t127 = v226 + v226
+    v202 = t100*v25 + t105*v26 + t107*v26 + t112*v27 + t99*v25 - t101*v25 - t102*v25 - t111*v27
+    v203 = t101*v26 + t107*v25 + t110*v27 + t113*v27 + t99*v26 - t100*v26 - t102*v26 - t105*v25
+    v228 = t117*v202 + t118*v202 + t123*v203 + t124*t126 + t125*v203 - t119*v202 - t120*v202 - t122*v226
+    v229 = t117*v203 + t119*v203 + t122*v225 + t125*v202 + t126*t127 - t118*v203 - t120*v203 - t123*v202
+    v231 = v228*v228 + v229*v229
+    t128 = v231 <= 1e-60
     v106 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v104))
-    v107 = np.where(t63, 1.0, v102*v106)
-    t151 = np.abs(v107)
-    t152 = v107 >= 0.0
+    v107 = np.where(t61, 1.0, v102*v106)
+    t129 = v107 >= 0.0
     v99 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v97))
-    v100 = np.where(t59, 1.0, v95*v99)
-    t153 = np.abs(v100)
-    t154 = v100 >= 0.0
-    v318 = np.sqrt(0.5*t151 + 0.5)
-    v108 = np.where(t63, 0.0, v103*v106)
-    v319 = 0.5*v108/v318
-    v320 = np.where(t152, v318, v319)
-    v322 = np.sqrt(0.5*t153 + 0.5)
-    v101 = np.where(t59, 0.0, v96*v99)
-    v323 = 0.5*v101/v322
-    v324 = np.where(t154, v322, v323)
-    v326 = v320*v324
-    v325 = np.where(t154, v323, v322)
-    v328 = -(v320*v325)
-    v330 = v326*v84 + v328*v85
-    t155 = v330*v330
-    v321 = np.where(t152, v319, v318)
-    v327 = v321*v325
-    v329 = v321*v324
-    v331 = v327*v84 + v329*v85
-    t156 = v331*v331
-    v332 = v328*v84 - v326*v85
-    t157 = v332*v332
-    v333 = v329*v84 - v327*v85
-    t158 = v333*v333
-    t159 = v330 + v330
-    t160 = t159*v4
-    t161 = t159*v333
-    t162 = v331 + v331
-    t163 = t162*v332
-    t164 = v333*v4
-    t165 = v332 + v332
-    t166 = t159*v331
-    t167 = t159*v332
-    t168 = t162*v333
-    t169 = t165*v333
-    t170 = t151 < np.abs(v108)
-    t171 = t153 < np.abs(v101)
-    t172 = t50 < np.abs(v40)
-    v334 = t155*v2 + t156*v2 + t161*v3 + t162*t164 + t163*v3 - t157*v2 - t158*v2 - t160*v332
-    v335 = t155*v3 + t157*v3 + t160*v331 + t163*v2 + t164*t165 - t156*v3 - t158*v3 - t161*v2
-    v364 = np.sqrt(v334*v334 + v335*v335)
-    t173 = v364 <= 1e-13
-    v368 = 1.0/np.maximum(1e-13, v364)
-    v369 = np.where(t173, 1.0, -(v334*v368))
-    t174 = np.abs(v369)
-    t175 = v369 >= 0.0
-    v336 = t155*v4 + t158*v4 + t167*v2 + t168*v2 + t169*v3 - t156*v4 - t157*v4 - t166*v3
-    v365 = 1.0/np.sqrt(v336*v336 + v364*v364)
-    v366 = v336*v365
-    t176 = np.abs(v366)
-    t177 = v366 >= 0.0
-    v373 = np.sqrt(0.5*t174 + 0.5)
-    v370 = np.where(t173, 0.0, -(v335*v368))
-    v374 = 0.5*v370/v373
-    v375 = np.where(t175, v373, v374)
-    v377 = np.sqrt(0.5*t176 + 0.5)
-    v367 = v364*v365
-    v378 = 0.5*v367/v377
-    v379 = np.where(t177, v377, v378)
-    v381 = v375*v379
-    t178 = v381*v381
-    v376 = np.where(t175, v374, v373)
-    v380 = np.where(t177, v378, v377)
-    v382 = v376*v380
-    t179 = v382*v382
-    v383 = -(v375*v380)
-    t180 = v383*v383
-    v384 = v376*v379
-    t181 = v384*v384
-    t182 = v381 + v381
-    v339 = t155*v27 + t158*v27 + t167*v25 + t168*v25 + t169*v26 - t156*v27 - t157*v27 - t166*v26
-    t183 = t182*v339
-    t184 = t182*v384
-    t185 = v382 + v382
-    t186 = t185*v383
-    t187 = v339*v384
-    t188 = v383 + v383
-    v337 = t155*v25 + t156*v25 + t161*v26 + t163*v26 + t168*v27 - t157*v25 - t158*v25 - t167*v27
-    v338 = t155*v26 + t157*v26 + t163*v25 + t166*v27 + t169*v27 - t156*v26 - t158*v26 - t161*v25
-    v385 = t178*v337 + t179*v337 + t184*v338 + t185*t187 + t186*v338 - t180*v337 - t181*v337 - t183*v383
-    v386 = t178*v338 + t180*v338 + t183*v382 + t186*v337 + t187*t188 - t179*v338 - t181*v338 - t184*v337
-    v388 = v385*v385 + v386*v386
-    t189 = v388 <= 1e-60
-    t190 = t174 < np.abs(v370)
-    t191 = t176 < np.abs(v367)
-    v390 = np.where(t189, 1.0, v385)
-    v391 = np.where(t189, 0.0, v386)
-    t192 = np.abs(v390) < np.abs(v391)
+    v100 = np.where(t57, 1.0, v95*v99)
+    t130 = v100 >= 0.0
+    v241 = np.sqrt(0.5*np.abs(v107) + 0.5)
+    v108 = np.where(t61, 0.0, v103*v106)
+    v242 = 0.5*v108/v241
+    v243 = np.where(t129, v241, v242)
+    v245 = np.sqrt(0.5*np.abs(v100) + 0.5)
+    v101 = np.where(t57, 0.0, v96*v99)
+    v246 = 0.5*v101/v245
+    v247 = np.where(t130, v245, v246)
+    v249 = v243*v247
+    v248 = np.where(t130, v246, v245)
+    v251 = -(v243*v248)
+    v253 = v249*v84 + v251*v85
+    t131 = v253*v253
+    v244 = np.where(t129, v242, v241)
+    v250 = v244*v248
+    v252 = v244*v247
+    v254 = v250*v84 + v252*v85
+    t132 = v254*v254
+    v255 = v251*v84 - v249*v85
+    t133 = v255*v255
+    v256 = v252*v84 - v250*v85
+    t134 = v256*v256
+    t135 = v253 + v253
+    t136 = t135*v4
+    t137 = t135*v256
+    t138 = v254 + v254
+    t139 = t138*v255
+    t140 = v256*v4
+    t141 = v255 + v255
+    t142 = t135*v254
+    t143 = t135*v255
+    t144 = t138*v256
+    t145 = t141*v256
+    v257 = t131*v2 + t132*v2 + t137*v3 + t138*t140 + t139*v3 - t133*v2 - t134*v2 - t136*v255
+    v258 = t131*v3 + t133*v3 + t136*v254 + t139*v2 + t140*t141 - t132*v3 - t134*v3 - t137*v2
+    v266 = np.sqrt(v257*v257 + v258*v258)
+    t146 = v266 <= 1e-13
+    v270 = 1.0/np.maximum(1e-13, v266)
+    v271 = np.where(t146, 1.0, -(v257*v270))
+    t147 = v271 >= 0.0
+    v259 = t131*v4 + t134*v4 + t143*v2 + t144*v2 + t145*v3 - t132*v4 - t133*v4 - t142*v3
+    v267 = 1.0/np.sqrt(v259*v259 + v266*v266)
+    v268 = v259*v267
+    t148 = v268 >= 0.0
+    v275 = np.sqrt(0.5*np.abs(v271) + 0.5)
+    v272 = np.where(t146, 0.0, -(v258*v270))
+    v276 = 0.5*v272/v275
+    v277 = np.where(t147, v275, v276)
+    v279 = np.sqrt(0.5*np.abs(v268) + 0.5)
+    v269 = v266*v267
+    v280 = 0.5*v269/v279
+    v281 = np.where(t148, v279, v280)
+    v283 = v277*v281
+    t149 = v283*v283
+    v278 = np.where(t147, v276, v275)
+    v282 = np.where(t148, v280, v279)
+    v284 = v278*v282
+    t150 = v284*v284
+    v285 = -(v277*v282)
+    t151 = v285*v285
+    v286 = v278*v281
+    t152 = v286*v286
+    t153 = v283 + v283
+    v262 = t131*v27 + t134*v27 + t143*v25 + t144*v25 + t145*v26 - t132*v27 - t133*v27 - t142*v26
+    t154 = t153*v262
+    t155 = t153*v286
+    t156 = v284 + v284
+    t157 = t156*v285
+    t158 = v262*v286
+    t159 = v285 + v285
+    v260 = t131*v25 + t132*v25 + t137*v26 + t139*v26 + t144*v27 - t133*v25 - t134*v25 - t143*v27
+    v261 = t131*v26 + t133*v26 + t139*v25 + t142*v27 + t145*v27 - t132*v26 - t134*v26 - t137*v25
+    v287 = t149*v260 + t150*v260 + t155*v261 + t156*t158 + t157*v261 - t151*v260 - t152*v260 - t154*v285
+    v288 = t149*v261 + t151*v261 + t154*v284 + t157*v260 + t158*t159 - t150*v261 - t152*v261 - t155*v260
+    v290 = v287*v287 + v288*v288
+    t160 = v290 <= 1e-60
     v120 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v118))
-    v121 = np.where(t65, 1.0, v116*v120)
-    t193 = np.abs(v121)
-    t194 = v121 >= 0.0
+    v121 = np.where(t63, 1.0, v116*v120)
+    t161 = v121 >= 0.0
     v113 = 1.0/np.sqrt(np.maximum(2.0877608317218908e-60, v111))
-    v114 = np.where(t64, 1.0, v109*v113)
-    t195 = np.abs(v114)
-    t196 = v114 >= 0.0
-    v420 = np.sqrt(0.5*t193 + 0.5)
-    v122 = np.where(t65, 0.0, v117*v120)
-    v421 = 0.5*v122/v420
-    v422 = np.where(t194, v420, v421)
-    v424 = np.sqrt(0.5*t195 + 0.5)
-    v115 = np.where(t64, 0.0, v110*v113)
-    v425 = 0.5*v115/v424
-    v426 = np.where(t196, v424, v425)
-    v428 = v422*v426
-    v427 = np.where(t196, v425, v424)
-    v430 = -(v422*v427)
-    v432 = v428*v84 + v430*v85
-    t197 = v432*v432
-    v423 = np.where(t194, v421, v420)
-    v429 = v423*v427
-    v431 = v423*v426
-    v433 = v429*v84 + v431*v85
-    t198 = v433*v433
-    v434 = v430*v84 - v428*v85
-    t199 = v434*v434
-    v435 = v431*v84 - v429*v85
-    t200 = v435*v435
-    t201 = v432 + v432
-    t202 = t201*v4
-    t203 = t201*v435
-    t204 = v433 + v433
-    t205 = t204*v434
-    t206 = v4*v435
-    t207 = v434 + v434
-    t208 = t201*v433
-    t209 = t201*v434
-    t210 = t204*v435
-    t211 = t207*v435
-    t212 = t193 < np.abs(v122)
-    t213 = t195 < np.abs(v115)
-    v436 = t197*v2 + t198*v2 + t203*v3 + t204*t206 + t205*v3 - t199*v2 - t200*v2 - t202*v434
-    v437 = t197*v3 + t199*v3 + t202*v433 + t205*v2 + t206*t207 - t198*v3 - t200*v3 - t203*v2
-    v458 = np.sqrt(v436*v436 + v437*v437)
-    t214 = v458 <= 1e-13
-    v462 = 1.0/np.maximum(1e-13, v458)
-    v463 = np.where(t214, 1.0, -(v436*v462))
-    t215 = np.abs(v463)
-    t216 = v463 >= 0.0
-    v438 = t197*v4 + t200*v4 + t209*v2 + t210*v2 + t211*v3 - t198*v4 - t199*v4 - t208*v3
-    v459 = 1.0/np.sqrt(v438*v438 + v458*v458)
-    v460 = v438*v459
-    t217 = np.abs(v460)
-    t218 = v460 >= 0.0
-    v467 = np.sqrt(0.5*t215 + 0.5)
-    v464 = np.where(t214, 0.0, -(v437*v462))
-    v468 = 0.5*v464/v467
-    v469 = np.where(t216, v467, v468)
-    v471 = np.sqrt(0.5*t217 + 0.5)
-    v461 = v458*v459
-    v472 = 0.5*v461/v471
-    v473 = np.where(t218, v471, v472)
-    v475 = v469*v473
-    t219 = v475*v475
-    v470 = np.where(t216, v468, v467)
-    v474 = np.where(t218, v472, v471)
-    v476 = v470*v474
-    t220 = v476*v476
-    v477 = -(v469*v474)
-    t221 = v477*v477
-    v478 = v470*v473
-    t222 = v478*v478
-    t223 = v475 + v475
-    v441 = t197*v27 + t200*v27 + t209*v25 + t210*v25 + t211*v26 - t198*v27 - t199*v27 - t208*v26
-    t224 = t223*v441
-    t225 = t223*v478
-    t226 = v476 + v476
-    t227 = t226*v477
-    t228 = v441*v478
-    t229 = v477 + v477
-    v439 = t197*v25 + t198*v25 + t203*v26 + t205*v26 + t210*v27 - t199*v25 - t200*v25 - t209*v27
-    v440 = t197*v26 + t199*v26 + t205*v25 + t208*v27 + t211*v27 - t198*v26 - t200*v26 - t203*v25
-    v479 = t219*v439 + t220*v439 + t225*v440 + t226*t228 + t227*v440 - t221*v439 - t222*v439 - t224*v477
-    v480 = t219*v440 + t221*v440 + t224*v476 + t227*v439 + t228*t229 - t220*v440 - t222*v440 - t225*v439
-    v482 = v479*v479 + v480*v480
-    t230 = v482 <= 1e-60
-    t231 = t215 < np.abs(v464)
-    t232 = t217 < np.abs(v461)
-    v484 = np.where(t230, 1.0, v479)
-    v485 = np.where(t230, 0.0, v480)
-    t233 = np.abs(v484) < np.abs(v485)
+    v114 = np.where(t62, 1.0, v109*v113)
+    t162 = v114 >= 0.0
+    v301 = np.sqrt(0.5*np.abs(v121) + 0.5)
+    v122 = np.where(t63, 0.0, v117*v120)
+    v302 = 0.5*v122/v301
+    v303 = np.where(t161, v301, v302)
+    v305 = np.sqrt(0.5*np.abs(v114) + 0.5)
+    v115 = np.where(t62, 0.0, v110*v113)
+    v306 = 0.5*v115/v305
+    v307 = np.where(t162, v305, v306)
+    v309 = v303*v307
+    v308 = np.where(t162, v306, v305)
+    v311 = -(v303*v308)
+    v313 = v309*v84 + v311*v85
+    t163 = v313*v313
+    v304 = np.where(t161, v302, v301)
+    v310 = v304*v308
+    v312 = v304*v307
+    v314 = v310*v84 + v312*v85
+    t164 = v314*v314
+    v315 = v311*v84 - v309*v85
+    t165 = v315*v315
+    v316 = v312*v84 - v310*v85
+    t166 = v316*v316
+    t167 = v313 + v313
+    t168 = t167*v4
+    t169 = t167*v316
+    t170 = v314 + v314
+    t171 = t170*v315
+    t172 = v316*v4
+    t173 = v315 + v315
+    t174 = t167*v314
+    t175 = t167*v315
+    t176 = t170*v316
+    t177 = t173*v316
+    v317 = t163*v2 + t164*v2 + t169*v3 + t170*t172 + t171*v3 - t165*v2 - t166*v2 - t168*v315
+    v318 = t163*v3 + t165*v3 + t168*v314 + t171*v2 + t172*t173 - t164*v3 - t166*v3 - t169*v2
+    v325 = np.sqrt(v317*v317 + v318*v318)
+    t178 = v325 <= 1e-13
+    v329 = 1.0/np.maximum(1e-13, v325)
+    v330 = np.where(t178, 1.0, -(v317*v329))
+    t179 = v330 >= 0.0
+    v319 = t163*v4 + t166*v4 + t175*v2 + t176*v2 + t177*v3 - t164*v4 - t165*v4 - t174*v3
+    v326 = 1.0/np.sqrt(v319*v319 + v325*v325)
+    v327 = v319*v326
+    t180 = v327 >= 0.0
+    v334 = np.sqrt(0.5*np.abs(v330) + 0.5)
+    v331 = np.where(t178, 0.0, -(v318*v329))
+    v335 = 0.5*v331/v334
+    v336 = np.where(t179, v334, v335)
+    v338 = np.sqrt(0.5*np.abs(v327) + 0.5)
+    v328 = v325*v326
+    v339 = 0.5*v328/v338
+    v340 = np.where(t180, v338, v339)
+    v342 = v336*v340
+    t181 = v342*v342
+    v337 = np.where(t179, v335, v334)
+    v341 = np.where(t180, v339, v338)
+    v343 = v337*v341
+    t182 = v343*v343
+    v344 = -(v336*v341)
+    t183 = v344*v344
+    v345 = v337*v340
+    t184 = v345*v345
+    t185 = v342 + v342
+    v322 = t163*v27 + t166*v27 + t175*v25 + t176*v25 + t177*v26 - t164*v27 - t165*v27 - t174*v26
+    t186 = t185*v322
+    t187 = t185*v345
+    t188 = v343 + v343
+    t189 = t188*v344
+    t190 = v322*v345
+    t191 = v344 + v344
+    v320 = t163*v25 + t164*v25 + t169*v26 + t171*v26 + t176*v27 - t165*v25 - t166*v25 - t175*v27
+    v321 = t163*v26 + t165*v26 + t171*v25 + t174*v27 + t177*v27 - t164*v26 - t166*v26 - t169*v25
+    v346 = t181*v320 + t182*v320 + t187*v321 + t188*t190 + t189*v321 - t183*v320 - t184*v320 - t186*v344
+    v347 = t181*v321 + t183*v321 + t186*v343 + t189*v320 + t190*t191 - t182*v321 - t184*v321 - t187*v320
+    v349 = v346*v346 + v347*v347
+    t192 = v349 <= 1e-60
     v34 = np.where(np.abs(v30) > 4.3180000004318e-05*t28, 1.0, 0.0)
     v51 = np.where(v49 < -1.4449085893999975e-10, 1.0, 0.0)
-    v223 = np.maximum(np.maximum(0.0, v34), v51)
-    t234 = v223 + 1.0
-    v176 = np.where(v169 <= 1e-09, 1.0, 0.0)
+    v181 = np.maximum(np.maximum(0.0, v34), v51)
+    t193 = v181 + 1.0
+    v155 = np.where(v148 <= 1e-09, 1.0, 0.0)
     v35 = np.where(v32 <= 3.48408995890292e-14, 1.0, 0.0)
     v52 = np.where(v49 <= 1.4449085893999975e-12, 1.0, 0.0)
     v57 = np.where(v56 <= 2.0877608317218905e-36, 1.0, 0.0)
     v64 = np.where(v63 <= 2.0877608317218905e-36, 1.0, 0.0)
-    v224 = np.maximum(np.maximum(np.maximum(np.maximum(v176, v35), v52), v57), v64)
-    t235 = t234 + 4.0*v224
-    v270 = np.where(v263 <= 1e-09, 1.0, 0.0)
+    v182 = np.maximum(np.maximum(np.maximum(np.maximum(v155, v35), v52), v57), v64)
+    t194 = t193 + 4.0*v182
+    v214 = np.where(v207 <= 1e-09, 1.0, 0.0)
     v71 = np.where(v70 <= 2.0877608317218905e-36, 1.0, 0.0)
     v78 = np.where(v77 <= 2.0877608317218905e-36, 1.0, 0.0)
-    v317 = np.maximum(np.maximum(np.maximum(np.maximum(v270, v35), v52), v71), v78)
-    t236 = t234 + 4.0*v317
+    v240 = np.maximum(np.maximum(np.maximum(np.maximum(v214, v35), v52), v71), v78)
+    t195 = t193 + 4.0*v240
     v92 = np.where(v90 < -1.4449085893999975e-10, 1.0, 0.0)
-    v418 = np.maximum(np.maximum(0.0, v34), v92)
-    t237 = v418 + 1.0
+    v299 = np.maximum(np.maximum(0.0, v34), v92)
+    t196 = v299 + 1.0
     v105 = np.where(v104 <= 2.0877608317218905e-36, 1.0, 0.0)
-    v371 = np.where(v364 <= 1e-09, 1.0, 0.0)
+    v273 = np.where(v266 <= 1e-09, 1.0, 0.0)
     v93 = np.where(v90 <= 1.4449085893999975e-12, 1.0, 0.0)
     v98 = np.where(v97 <= 2.0877608317218905e-36, 1.0, 0.0)
-    v419 = np.maximum(np.maximum(np.maximum(np.maximum(v105, v35), v371), v93), v98)
-    t238 = t237 + 4.0*v419
+    v300 = np.maximum(np.maximum(np.maximum(np.maximum(v105, v273), v35), v93), v98)
+    t197 = t196 + 4.0*v300
     v112 = np.where(v111 <= 2.0877608317218905e-36, 1.0, 0.0)
     v119 = np.where(v118 <= 2.0877608317218905e-36, 1.0, 0.0)
-    v465 = np.where(v458 <= 1e-09, 1.0, 0.0)
-    v512 = np.maximum(np.maximum(np.maximum(np.maximum(v112, v119), v35), v465), v93)
-    t239 = t237 + 4.0*v512
+    v332 = np.where(v325 <= 1e-09, 1.0, 0.0)
+    v358 = np.maximum(np.maximum(np.maximum(np.maximum(v112, v119), v332), v35), v93)
+    t198 = t196 + 4.0*v358
     v53 = np.where(v49 <= 1.4449085893999977e-18, 1.0, 0.0)
-    t240 = 1.0 - v53
+    t199 = 1.0 - v53
     v36 = np.where(v32 <= 3.484089958902921e-20, 1.0, 0.0)
-    t241 = 1.0 - v36
+    t200 = 1.0 - v36
     v94 = np.where(v90 <= 1.4449085893999977e-18, 1.0, 0.0)
-    t242 = t241*(1.0 - v94)
-    v145 = np.where(t85, v66, v67)
-    v146 = np.where(t85, v67, v66)
-    v147 = np.arctan(v145/v146)
-    v148 = np.copysign(t86, v67)
-    v149 = np.copysign(3.141592653589793, v67)
-    v150 = np.where(t85, v148, np.where(t67, 0.0, v149))
-    v151 = np.where(t85, -v147, v147)
-    v152 = v150 + v151
-    v153 = np.where(t87, v59, v60)
-    v154 = np.where(t87, v60, v59)
-    v155 = np.arctan(v153/v154)
-    v156 = np.copysign(t86, v60)
-    v157 = np.copysign(3.141592653589793, v60)
-    v158 = np.where(t87, v156, np.where(t69, 0.0, v157))
-    v159 = np.where(t87, -v155, v155)
-    v160 = v158 + v159
-    v161 = np.where(t88, v37, v38)
-    v162 = np.where(t88, v38, v37)
-    v163 = np.arctan(v161/v162)
-    v164 = np.copysign(t86, v38)
-    v165 = np.copysign(3.141592653589793, v38)
-    v166 = np.where(t88, v164, np.where(t35, 0.0, v165))
-    v167 = np.where(t88, -v163, v163)
-    v168 = v166 + v167
-    v177 = np.where(t89, 1.0, 0.0)
-    v197 = np.where(t106, v174, v175)
-    v198 = np.where(t106, v175, v174)
-    v199 = np.arctan(v197/v198)
-    v200 = np.copysign(t86, v175)
-    v201 = np.copysign(3.141592653589793, v175)
-    v202 = np.where(t106, v200, np.where(t91, 0.0, v201))
-    v203 = np.where(t106, -v199, v199)
-    v204 = v202 + v203
-    v205 = np.where(t107, v171, v172)
-    v206 = np.where(t107, v172, v171)
-    v207 = np.arctan(v205/v206)
-    v208 = np.copysign(t86, v172)
-    v209 = np.copysign(3.141592653589793, v172)
-    v210 = np.where(t107, v208, np.where(t93, 0.0, v209))
-    v211 = np.where(t107, -v207, v207)
-    v212 = v210 + v211
-    v213 = np.where(t108, v195, v196)
-    v214 = np.where(t108, v196, v195)
-    v215 = np.arctan(v213/v214)
-    v216 = np.copysign(t86, v196)
-    v217 = np.copysign(3.141592653589793, v196)
-    v218 = np.where(t108, v216, np.where(v195 >= 0.0, 0.0, v217))
-    v219 = np.where(t108, -v215, v215)
-    v220 = v218 + v219
-    v221 = np.where(v204 > 0.0, t109 + v204, v204 + 3.141592653589793)
-    v222 = np.where(v220 > 0.0, t109 + v220, v220 + 3.141592653589793)
-    v247 = np.where(t129, v80, v81)
-    v248 = np.where(t129, v81, v80)
-    v249 = np.arctan(v247/v248)
-    v250 = np.copysign(t86, v81)
-    v251 = np.copysign(3.141592653589793, v81)
-    v252 = np.where(t129, v250, np.where(t111, 0.0, v251))
-    v253 = np.where(t129, -v249, v249)
-    v254 = v252 + v253
-    v255 = np.where(t130, v73, v74)
-    v256 = np.where(t130, v74, v73)
-    v257 = np.arctan(v255/v256)
-    v258 = np.copysign(t86, v74)
-    v259 = np.copysign(3.141592653589793, v74)
-    v260 = np.where(t130, v258, np.where(t113, 0.0, v259))
-    v261 = np.where(t130, -v257, v257)
-    v262 = v260 + v261
-    v271 = np.where(t131, 1.0, 0.0)
-    v291 = np.where(t148, v268, v269)
-    v292 = np.where(t148, v269, v268)
-    v293 = np.arctan(v291/v292)
-    v294 = np.copysign(t86, v269)
-    v295 = np.copysign(3.141592653589793, v269)
-    v296 = np.where(t148, v294, np.where(t133, 0.0, v295))
-    v297 = np.where(t148, -v293, v293)
-    v298 = v296 + v297
-    v299 = np.where(t149, v265, v266)
-    v300 = np.where(t149, v266, v265)
-    v301 = np.arctan(v299/v300)
-    v302 = np.copysign(t86, v266)
-    v303 = np.copysign(3.141592653589793, v266)
-    v304 = np.where(t149, v302, np.where(t135, 0.0, v303))
-    v305 = np.where(t149, -v301, v301)
-    v306 = v304 + v305
-    v307 = np.where(t150, v289, v290)
-    v308 = np.where(t150, v290, v289)
-    v309 = np.arctan(v307/v308)
-    v310 = np.copysign(t86, v290)
-    v311 = np.copysign(3.141592653589793, v290)
-    v312 = np.where(t150, v310, np.where(v289 >= 0.0, 0.0, v311))
-    v313 = np.where(t150, -v309, v309)
-    v314 = v312 + v313
-    v315 = np.where(v298 > 0.0, t109 + v298, v298 + 3.141592653589793)
-    v316 = np.where(v314 > 0.0, t109 + v314, v314 + 3.141592653589793)
-    v340 = np.where(t170, v107, v108)
-    v341 = np.where(t170, v108, v107)
-    v342 = np.arctan(v340/v341)
-    v343 = np.copysign(t86, v108)
-    v344 = np.copysign(3.141592653589793, v108)
-    v345 = np.where(t170, v343, np.where(t152, 0.0, v344))
-    v346 = np.where(t170, -v342, v342)
-    v347 = v345 + v346
-    v348 = np.where(t171, v100, v101)
-    v349 = np.where(t171, v101, v100)
-    v350 = np.arctan(v348/v349)
-    v351 = np.copysign(t86, v101)
-    v352 = np.copysign(3.141592653589793, v101)
-    v353 = np.where(t171, v351, np.where(t154, 0.0, v352))
-    v354 = np.where(t171, -v350, v350)
-    v355 = v353 + v354
-    v356 = np.where(t172, v39, v40)
-    v357 = np.where(t172, v40, v39)
-    v358 = np.arctan(v356/v357)
-    v359 = np.copysign(t86, v40)
-    v360 = np.copysign(3.141592653589793, v40)
-    v361 = np.where(t172, v359, np.where(t51, 0.0, v360))
-    v362 = np.where(t172, -v358, v358)
-    v363 = v361 + v362
-    v372 = np.where(t173, 1.0, 0.0)
-    v392 = np.where(t190, v369, v370)
-    v393 = np.where(t190, v370, v369)
-    v394 = np.arctan(v392/v393)
-    v395 = np.copysign(t86, v370)
-    v396 = np.copysign(3.141592653589793, v370)
-    v397 = np.where(t190, v395, np.where(t175, 0.0, v396))
-    v398 = np.where(t190, -v394, v394)
-    v399 = v397 + v398
-    v400 = np.where(t191, v366, v367)
-    v401 = np.where(t191, v367, v366)
-    v402 = np.arctan(v400/v401)
-    v403 = np.copysign(t86, v367)
-    v404 = np.copysign(3.141592653589793, v367)
-    v405 = np.where(t191, v403, np.where(t177, 0.0, v404))
-    v406 = np.where(t191, -v402, v402)
-    v407 = v405 + v406
-    v408 = np.where(t192, v390, v391)
-    v409 = np.where(t192, v391, v390)
-    v410 = np.arctan(v408/v409)
-    v411 = np.copysign(t86, v391)
-    v412 = np.copysign(3.141592653589793, v391)
-    v413 = np.where(t192, v411, np.where(v390 >= 0.0, 0.0, v412))
-    v414 = np.where(t192, -v410, v410)
-    v415 = v413 + v414
-    v416 = np.where(v399 > 0.0, t109 + v399, v399 + 3.141592653589793)
-    v417 = np.where(v415 > 0.0, t109 + v415, v415 + 3.141592653589793)
-    v442 = np.where(t212, v121, v122)
-    v443 = np.where(t212, v122, v121)
-    v444 = np.arctan(v442/v443)
-    v445 = np.copysign(t86, v122)
-    v446 = np.copysign(3.141592653589793, v122)
-    v447 = np.where(t212, v445, np.where(t194, 0.0, v446))
-    v448 = np.where(t212, -v444, v444)
-    v449 = v447 + v448
-    v450 = np.where(t213, v114, v115)
-    v451 = np.where(t213, v115, v114)
-    v452 = np.arctan(v450/v451)
-    v453 = np.copysign(t86, v115)
-    v454 = np.copysign(3.141592653589793, v115)
-    v455 = np.where(t213, v453, np.where(t196, 0.0, v454))
-    v456 = np.where(t213, -v452, v452)
-    v457 = v455 + v456
-    v466 = np.where(t214, 1.0, 0.0)
-    v486 = np.where(t231, v463, v464)
-    v487 = np.where(t231, v464, v463)
-    v488 = np.arctan(v486/v487)
-    v489 = np.copysign(t86, v464)
-    v490 = np.copysign(3.141592653589793, v464)
-    v491 = np.where(t231, v489, np.where(t216, 0.0, v490))
-    v492 = np.where(t231, -v488, v488)
-    v493 = v491 + v492
-    v494 = np.where(t232, v460, v461)
-    v495 = np.where(t232, v461, v460)
-    v496 = np.arctan(v494/v495)
-    v497 = np.copysign(t86, v461)
-    v498 = np.copysign(3.141592653589793, v461)
-    v499 = np.where(t232, v497, np.where(t218, 0.0, v498))
-    v500 = np.where(t232, -v496, v496)
-    v501 = v499 + v500
-    v502 = np.where(t233, v484, v485)
-    v503 = np.where(t233, v485, v484)
-    v504 = np.arctan(v502/v503)
-    v505 = np.copysign(t86, v485)
-    v506 = np.copysign(3.141592653589793, v485)
-    v507 = np.where(t233, v505, np.where(v484 >= 0.0, 0.0, v506))
-    v508 = np.where(t233, -v504, v504)
-    v509 = v507 + v508
-    v510 = np.where(v493 > 0.0, t109 + v493, v493 + 3.141592653589793)
-    v511 = np.where(v509 > 0.0, t109 + v509, v509 + 3.141592653589793)
+    t201 = t200*(1.0 - v94)
+    v145 = np.arctan2(v67, v66)
+    v146 = np.arctan2(v60, v59)
+    v147 = np.arctan2(v38, v37)
+    v156 = np.where(t81, 1.0, 0.0)
+    v174 = np.where(t95, 1.0, v169)
+    v175 = np.where(t95, 0.0, v170)
+    v176 = np.arctan2(v154, v153)
+    v177 = np.arctan2(v151, v150)
+    v178 = np.arctan2(v175, v174)
+    v179 = np.where(v176 > 0.0, t96 + v176, v176 + 3.141592653589793)
+    v180 = np.where(v178 > 0.0, t96 + v178, v178 + 3.141592653589793)
+    v205 = np.arctan2(v81, v80)
+    v206 = np.arctan2(v74, v73)
+    v215 = np.where(t114, 1.0, 0.0)
+    v233 = np.where(t128, 1.0, v228)
+    v234 = np.where(t128, 0.0, v229)
+    v235 = np.arctan2(v213, v212)
+    v236 = np.arctan2(v210, v209)
+    v237 = np.arctan2(v234, v233)
+    v238 = np.where(v235 > 0.0, t96 + v235, v235 + 3.141592653589793)
+    v239 = np.where(v237 > 0.0, t96 + v237, v237 + 3.141592653589793)
+    v263 = np.arctan2(v108, v107)
+    v264 = np.arctan2(v101, v100)
+    v265 = np.arctan2(v40, v39)
+    v274 = np.where(t146, 1.0, 0.0)
+    v292 = np.where(t160, 1.0, v287)
+    v293 = np.where(t160, 0.0, v288)
+    v294 = np.arctan2(v272, v271)
+    v295 = np.arctan2(v269, v268)
+    v296 = np.arctan2(v293, v292)
+    v297 = np.where(v294 > 0.0, t96 + v294, v294 + 3.141592653589793)
+    v298 = np.where(v296 > 0.0, t96 + v296, v296 + 3.141592653589793)
+    v323 = np.arctan2(v122, v121)
+    v324 = np.arctan2(v115, v114)
+    v333 = np.where(t178, 1.0, 0.0)
+    v351 = np.where(t192, 1.0, v346)
+    v352 = np.where(t192, 0.0, v347)
+    v353 = np.arctan2(v331, v330)
+    v354 = np.arctan2(v328, v327)
+    v355 = np.arctan2(v352, v351)
+    v356 = np.where(v353 > 0.0, t96 + v353, v353 + 3.141592653589793)
+    v357 = np.where(v355 > 0.0, t96 + v355, v355 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v152
-    out[..., 1] = v160
-    out[..., 2] = v168
-    out[..., 3] = v204
-    out[..., 4] = v212
-    out[..., 5] = v220
-    out[..., 6] = v152
-    out[..., 7] = v160
-    out[..., 8] = v168
-    out[..., 9] = v221
-    out[..., 10] = -v212
-    out[..., 11] = v222
-    out[..., 12] = v254
-    out[..., 13] = v262
-    out[..., 14] = v168
-    out[..., 15] = v298
-    out[..., 16] = v306
-    out[..., 17] = v314
-    out[..., 18] = v254
-    out[..., 19] = v262
-    out[..., 20] = v168
-    out[..., 21] = v315
-    out[..., 22] = -v306
-    out[..., 23] = v316
-    out[..., 24] = v347
-    out[..., 25] = v355
-    out[..., 26] = v363
-    out[..., 27] = v399
-    out[..., 28] = v407
-    out[..., 29] = v415
-    out[..., 30] = v347
-    out[..., 31] = v355
-    out[..., 32] = v363
-    out[..., 33] = v416
-    out[..., 34] = -v407
-    out[..., 35] = v417
-    out[..., 36] = v449
-    out[..., 37] = v457
-    out[..., 38] = v363
-    out[..., 39] = v493
-    out[..., 40] = v501
-    out[..., 41] = v509
-    out[..., 42] = v449
-    out[..., 43] = v457
-    out[..., 44] = v363
-    out[..., 45] = v510
-    out[..., 46] = -v501
-    out[..., 47] = v511
-    out[..., 48] = t235
-    out[..., 49] = t235
-    out[..., 50] = t236
-    out[..., 51] = t236
-    out[..., 52] = t238
-    out[..., 53] = t238
-    out[..., 54] = t239
-    out[..., 55] = t239
+    out[..., 0] = v145
+    out[..., 1] = v146
+    out[..., 2] = v147
+    out[..., 3] = v176
+    out[..., 4] = v177
+    out[..., 5] = v178
+    out[..., 6] = v145
+    out[..., 7] = v146
+    out[..., 8] = v147
+    out[..., 9] = v179
+    out[..., 10] = -v177
+    out[..., 11] = v180
+    out[..., 12] = v205
+    out[..., 13] = v206
+    out[..., 14] = v147
+    out[..., 15] = v235
+    out[..., 16] = v236
+    out[..., 17] = v237
+    out[..., 18] = v205
+    out[..., 19] = v206
+    out[..., 20] = v147
+    out[..., 21] = v238
+    out[..., 22] = -v236
+    out[..., 23] = v239
+    out[..., 24] = v263
+    out[..., 25] = v264
+    out[..., 26] = v265
+    out[..., 27] = v294
+    out[..., 28] = v295
+    out[..., 29] = v296
+    out[..., 30] = v263
+    out[..., 31] = v264
+    out[..., 32] = v265
+    out[..., 33] = v297
+    out[..., 34] = -v295
+    out[..., 35] = v298
+    out[..., 36] = v323
+    out[..., 37] = v324
+    out[..., 38] = v265
+    out[..., 39] = v353
+    out[..., 40] = v354
+    out[..., 41] = v355
+    out[..., 42] = v323
+    out[..., 43] = v324
+    out[..., 44] = v265
+    out[..., 45] = v356
+    out[..., 46] = -v354
+    out[..., 47] = v357
+    out[..., 48] = t194
+    out[..., 49] = t194
+    out[..., 50] = t195
+    out[..., 51] = t195
+    out[..., 52] = t197
+    out[..., 53] = t197
+    out[..., 54] = t198
+    out[..., 55] = t198
     out[..., 56] = 1.0
-    out[..., 57] = 1.0 - v177
-    out[..., 58] = t240
-    out[..., 59] = t240*(1.0 - v271)
-    out[..., 60] = t241
-    out[..., 61] = t241*(1.0 - v372)
-    out[..., 62] = t242
-    out[..., 63] = t242*(1.0 - v466)
+    out[..., 57] = 1.0 - v156
+    out[..., 58] = t199
+    out[..., 59] = t199*(1.0 - v215)
+    out[..., 60] = t200
+    out[..., 61] = t200*(1.0 - v274)
+    out[..., 62] = t201
+    out[..., 63] = t201*(1.0 - v333)
     out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1202043.5056186612), 0.0, 1.0)
     return out
 
@@ -3506,7 +2794,7 @@ def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
     ]
 
 
-# ops: mul=257 add=178 neg=45 div=35 sqrt=16 trig=20 (atan=20) cmp=194
+# ops: mul=257 add=158 neg=25 div=15 sqrt=16 trig=20 (atan2=20) cmp=74
 def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qx*qx
@@ -3583,441 +2871,280 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v81 = t27 + t28
     v82 = v80*v80 + v81*v81
     t30 = v82 <= 2.0877608317218908e-60
-    v51 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v49 else v49))
-    v52 = (1.0 if t22 else v47*v51)
-    v53 = (0.0 if t22 else v48*v51)
-    t31 = abs(v52) < abs(v53)
-    t32 = 1.5707963267948966
-    v44 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v42 else v42))
-    v45 = (1.0 if t17 else v40*v44)
-    v46 = (0.0 if t17 else v41*v44)
-    t33 = abs(v45) < abs(v46)
-    t34 = abs(v26) < abs(v27)
     v6 = qz*t3
     v9 = qw*t4
     v11 = v6 + v9
     v7 = qz*t4
     v8 = qw*t3
     v12 = v7 - v8
-    v132 = v12*v52 - v11*v53
-    t35 = v132*v132
-    v111 = v45*v52
-    v112 = -(v46*v52)
-    v115 = v111*v26 + v112*v27
-    v113 = v45*v53
-    v114 = -(v46*v53)
-    v117 = v113*v26 + v114*v27
-    v119 = v26*v46 + v27*v45
+    v51 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v49 else v49))
+    v52 = (1.0 if t22 else v47*v51)
+    v53 = (0.0 if t22 else v48*v51)
+    v111 = v12*v52 - v11*v53
+    t31 = v111*v111
     v2 = t0*v1
     v13 = -t5 - v2
-    v126 = v11*v115 + v117*v12 + v119*v13
-    v133 = math.sqrt(t35 + v126*v126)
-    t36 = v133 <= 1e-13
-    v135 = 1.0/(1e-13 if 1e-13 >= v133 else v133)
-    v136 = (1.0 if t36 else -(v126*v135))
-    v137 = (0.0 if t36 else -(v132*v135))
-    t37 = abs(v136) < abs(v137)
-    v116 = v112*v26 - v111*v27
-    v118 = v114*v26 - v113*v27
-    v120 = v26*v45 - v27*v46
-    v129 = v11*v116 + v118*v12 + v120*v13
-    v138 = 1.0/math.sqrt(v129*v129 + v133*v133)
-    v139 = v129*v138
-    v140 = v133*v138
-    t38 = abs(v139) < abs(v140)
-    t39 = v136*v139
-    t40 = v137*v139
-    v4 = t2*v1
-    v14 = -t5 - v4
-    v10 = qw*qz*v1
-    v5 = qy*t3
-    v15 = v10 + v5
-    v16 = v6 - v9
-    v124 = v115*v14 + v117*v15 + v119*v16
-    v127 = v116*v14 + v118*v15 + v120*v16
-    v130 = v15*v52 - v14*v53
-    v157 = t39*v124 + t40*v130 + v127*v140
-    v160 = v130*v136 - v124*v137
-    t43 = abs(v157) < abs(v160)
-    t44 = -3.141592653589793
+    v44 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v42 else v42))
+    v45 = (1.0 if t17 else v40*v44)
+    v90 = v45*v52
+    v46 = (0.0 if t17 else v41*v44)
+    v91 = -(v46*v52)
+    v94 = v26*v90 + v27*v91
+    v92 = v45*v53
+    v93 = -(v46*v53)
+    v96 = v26*v92 + v27*v93
+    v98 = v26*v46 + v27*v45
+    v105 = v11*v94 + v12*v96 + v13*v98
+    v112 = math.sqrt(t31 + v105*v105)
+    t32 = v112 <= 1e-13
+    v114 = 1.0/(1e-13 if 1e-13 >= v112 else v112)
+    v115 = (1.0 if t32 else -(v105*v114))
+    v95 = v26*v91 - v27*v90
+    v97 = v26*v93 - v27*v92
+    v99 = v26*v45 - v27*v46
+    v108 = v11*v95 + v12*v97 + v13*v99
+    v117 = 1.0/math.sqrt(v108*v108 + v112*v112)
+    v118 = v108*v117
+    t33 = v115*v118
+    v116 = (0.0 if t32 else -(v111*v114))
+    t34 = v116*v118
+    v119 = v112*v117
+    t37 = -3.141592653589793
     v65 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v63 else v63))
     v66 = (1.0 if t24 else v61*v65)
     v67 = (0.0 if t24 else v62*v65)
-    t45 = abs(v66) < abs(v67)
+    v157 = v12*v66 - v11*v67
+    t38 = v157*v157
     v58 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v56 else v56))
     v59 = (1.0 if t23 else v54*v58)
+    v139 = v59*v66
     v60 = (0.0 if t23 else v55*v58)
-    t46 = abs(v59) < abs(v60)
-    v213 = v12*v66 - v11*v67
-    t47 = v213*v213
-    v195 = v59*v66
-    v196 = -(v60*v66)
-    v199 = v195*v26 + v196*v27
-    v197 = v59*v67
-    v198 = -(v60*v67)
-    v201 = v197*v26 + v198*v27
-    v203 = v26*v60 + v27*v59
-    v207 = v11*v199 + v12*v201 + v13*v203
-    v214 = math.sqrt(t47 + v207*v207)
-    t48 = v214 <= 1e-13
-    v216 = 1.0/(1e-13 if 1e-13 >= v214 else v214)
-    v217 = (1.0 if t48 else -(v207*v216))
-    v218 = (0.0 if t48 else -(v213*v216))
-    t49 = abs(v217) < abs(v218)
-    v200 = v196*v26 - v195*v27
-    v202 = v198*v26 - v197*v27
-    v204 = v26*v59 - v27*v60
-    v210 = v11*v200 + v12*v202 + v13*v204
-    v219 = 1.0/math.sqrt(v210*v210 + v214*v214)
-    v220 = v210*v219
-    v221 = v214*v219
-    t50 = abs(v220) < abs(v221)
-    t51 = v217*v220
-    t52 = v218*v220
-    v205 = v14*v199 + v15*v201 + v16*v203
-    v208 = v14*v200 + v15*v202 + v16*v204
-    v211 = v15*v66 - v14*v67
-    v238 = t51*v205 + t52*v211 + v208*v221
-    v241 = v211*v217 - v205*v218
-    t55 = abs(v238) < abs(v241)
+    v140 = -(v60*v66)
+    v143 = v139*v26 + v140*v27
+    v141 = v59*v67
+    v142 = -(v60*v67)
+    v145 = v141*v26 + v142*v27
+    v147 = v26*v60 + v27*v59
+    v151 = v11*v143 + v12*v145 + v13*v147
+    v158 = math.sqrt(t38 + v151*v151)
+    t39 = v158 <= 1e-13
+    v160 = 1.0/(1e-13 if 1e-13 >= v158 else v158)
+    v161 = (1.0 if t39 else -(v151*v160))
+    v144 = v140*v26 - v139*v27
+    v146 = v142*v26 - v141*v27
+    v148 = v26*v59 - v27*v60
+    v154 = v11*v144 + v12*v146 + v13*v148
+    v163 = 1.0/math.sqrt(v154*v154 + v158*v158)
+    v164 = v154*v163
+    t40 = v161*v164
+    v162 = (0.0 if t39 else -(v157*v160))
+    t41 = v162*v164
+    v165 = v158*v163
     v77 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v75 else v75))
     v78 = (1.0 if t29 else v73*v77)
+    v184 = v52*v78
     v79 = (0.0 if t29 else v74*v77)
-    t56 = abs(v78) < abs(v79)
-    t57 = abs(v28) < abs(v29)
-    v275 = v52*v78
-    v276 = -(v52*v79)
-    v279 = v275*v28 + v276*v29
-    v277 = v53*v78
-    v278 = -(v53*v79)
-    v281 = v277*v28 + v278*v29
-    v283 = v28*v79 + v29*v78
-    v287 = v11*v279 + v12*v281 + v13*v283
-    v291 = math.sqrt(t35 + v287*v287)
-    t58 = v291 <= 1e-13
-    v293 = 1.0/(1e-13 if 1e-13 >= v291 else v291)
-    v294 = (1.0 if t58 else -(v287*v293))
-    v295 = (0.0 if t58 else -(v132*v293))
-    t59 = abs(v294) < abs(v295)
-    v280 = v276*v28 - v275*v29
-    v282 = v278*v28 - v277*v29
-    v284 = v28*v78 - v29*v79
-    v290 = v11*v280 + v12*v282 + v13*v284
-    v296 = 1.0/math.sqrt(v290*v290 + v291*v291)
-    v297 = v290*v296
-    v298 = v291*v296
-    t60 = abs(v297) < abs(v298)
-    t61 = v295*v297
-    t62 = v294*v297
-    v285 = v14*v279 + v15*v281 + v16*v283
-    v288 = v14*v280 + v15*v282 + v16*v284
-    v315 = t61*v130 + t62*v285 + v288*v298
-    v318 = v130*v294 - v285*v295
-    t65 = abs(v315) < abs(v318)
+    v185 = -(v52*v79)
+    v188 = v184*v28 + v185*v29
+    v186 = v53*v78
+    v187 = -(v53*v79)
+    v190 = v186*v28 + v187*v29
+    v192 = v28*v79 + v29*v78
+    v196 = v11*v188 + v12*v190 + v13*v192
+    v200 = math.sqrt(t31 + v196*v196)
+    t44 = v200 <= 1e-13
+    v202 = 1.0/(1e-13 if 1e-13 >= v200 else v200)
+    v204 = (0.0 if t44 else -(v111*v202))
+    v189 = v185*v28 - v184*v29
+    v191 = v187*v28 - v186*v29
+    v193 = v28*v78 - v29*v79
+    v199 = v11*v189 + v12*v191 + v13*v193
+    v205 = 1.0/math.sqrt(v199*v199 + v200*v200)
+    v206 = v199*v205
+    t45 = v204*v206
+    v203 = (1.0 if t44 else -(v196*v202))
+    t46 = v203*v206
+    v207 = v200*v205
     v84 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v82 else v82))
     v85 = (1.0 if t30 else v80*v84)
+    v225 = v66*v85
     v86 = (0.0 if t30 else v81*v84)
-    t66 = abs(v85) < abs(v86)
-    v344 = v66*v85
-    v345 = -(v66*v86)
-    v348 = v28*v344 + v29*v345
-    v346 = v67*v85
-    v347 = -(v67*v86)
-    v350 = v28*v346 + v29*v347
-    v352 = v28*v86 + v29*v85
-    v356 = v11*v348 + v12*v350 + v13*v352
-    v360 = math.sqrt(t47 + v356*v356)
-    t67 = v360 <= 1e-13
-    v362 = 1.0/(1e-13 if 1e-13 >= v360 else v360)
-    v363 = (1.0 if t67 else -(v356*v362))
-    v364 = (0.0 if t67 else -(v213*v362))
-    t68 = abs(v363) < abs(v364)
-    v349 = v28*v345 - v29*v344
-    v351 = v28*v347 - v29*v346
-    v353 = v28*v85 - v29*v86
-    v359 = v11*v349 + v12*v351 + v13*v353
-    v365 = 1.0/math.sqrt(v359*v359 + v360*v360)
-    v366 = v359*v365
-    v367 = v360*v365
-    t69 = abs(v366) < abs(v367)
-    t70 = v364*v366
-    t71 = v363*v366
-    v354 = v14*v348 + v15*v350 + v16*v352
-    v357 = v14*v349 + v15*v351 + v16*v353
-    v384 = t70*v211 + t71*v354 + v357*v367
-    v387 = v211*v363 - v354*v364
-    t74 = abs(v384) < abs(v387)
+    v226 = -(v66*v86)
+    v229 = v225*v28 + v226*v29
+    v227 = v67*v85
+    v228 = -(v67*v86)
+    v231 = v227*v28 + v228*v29
+    v233 = v28*v86 + v29*v85
+    v237 = v11*v229 + v12*v231 + v13*v233
+    v241 = math.sqrt(t38 + v237*v237)
+    t49 = v241 <= 1e-13
+    v243 = 1.0/(1e-13 if 1e-13 >= v241 else v241)
+    v245 = (0.0 if t49 else -(v157*v243))
+    v230 = v226*v28 - v225*v29
+    v232 = v228*v28 - v227*v29
+    v234 = v28*v85 - v29*v86
+    v240 = v11*v230 + v12*v232 + v13*v234
+    v246 = 1.0/math.sqrt(v240*v240 + v241*v241)
+    v247 = v240*v246
+    t50 = v245*v247
+    v244 = (1.0 if t49 else -(v237*v243))
+    t51 = v244*v247
+    v248 = v241*v246
     v23 = (1.0 if abs(v19) > 4.3180000004318e-05*t7 else 0.0)
     v37 = (1.0 if v35 < -1.4449085893999975e-10 else 0.0)
-    v177 = _maximum((0.0 if 0.0 >= v23 else v23), v37)
-    t75 = v177 + 1.0
-    v134 = (1.0 if v133 <= 1e-09 else 0.0)
+    v135 = _maximum((0.0 if 0.0 >= v23 else v23), v37)
+    t54 = v135 + 1.0
+    v113 = (1.0 if v112 <= 1e-09 else 0.0)
     v24 = (1.0 if v21 <= 3.48408995890292e-14 else 0.0)
     v38 = (1.0 if v35 <= 1.4449085893999975e-12 else 0.0)
     v43 = (1.0 if v42 <= 2.0877608317218905e-36 else 0.0)
     v50 = (1.0 if v49 <= 2.0877608317218905e-36 else 0.0)
-    v178 = _maximum(_maximum(_maximum(_maximum(v134, v24), v38), v43), v50)
-    t76 = t75 + 4.0*v178
-    v215 = (1.0 if v214 <= 1e-09 else 0.0)
+    v136 = _maximum(_maximum(_maximum(_maximum(v113, v24), v38), v43), v50)
+    t55 = t54 + 4.0*v136
+    v159 = (1.0 if v158 <= 1e-09 else 0.0)
     v57 = (1.0 if v56 <= 2.0877608317218905e-36 else 0.0)
     v64 = (1.0 if v63 <= 2.0877608317218905e-36 else 0.0)
-    v258 = _maximum(_maximum(_maximum(_maximum(v215, v24), v38), v57), v64)
-    t77 = t75 + 4.0*v258
-    v292 = (1.0 if v291 <= 1e-09 else 0.0)
+    v181 = _maximum(_maximum(_maximum(_maximum(v159, v24), v38), v57), v64)
+    t56 = t54 + 4.0*v181
+    v201 = (1.0 if v200 <= 1e-09 else 0.0)
     v76 = (1.0 if v75 <= 2.0877608317218905e-36 else 0.0)
-    v335 = _maximum(_maximum(_maximum(_maximum(v24, v292), v38), v50), v76)
-    t78 = t75 + 4.0*v335
-    v361 = (1.0 if v360 <= 1e-09 else 0.0)
+    v223 = _maximum(_maximum(_maximum(_maximum(v201, v24), v38), v50), v76)
+    t57 = t54 + 4.0*v223
+    v242 = (1.0 if v241 <= 1e-09 else 0.0)
     v83 = (1.0 if v82 <= 2.0877608317218905e-36 else 0.0)
-    v404 = _maximum(_maximum(_maximum(_maximum(v24, v361), v38), v64), v83)
-    t79 = t75 + 4.0*v404
+    v264 = _maximum(_maximum(_maximum(_maximum(v24, v242), v38), v64), v83)
+    t58 = t54 + 4.0*v264
     v39 = (1.0 if v35 <= 1.4449085893999977e-18 else 0.0)
-    t80 = 1.0 - v39
+    t59 = 1.0 - v39
     v25 = (1.0 if v21 <= 3.484089958902921e-20 else 0.0)
-    t81 = 1.0 - v25
-    t82 = t80*t81
-    v87 = (v52 if t31 else v53)
-    v88 = (v53 if t31 else v52)
-    v89 = math.atan(v87/v88)
-    v90 = math.copysign(t32, v53)
-    v91 = math.copysign(3.141592653589793, v53)
-    v92 = (v90 if t31 else (0.0 if v52 >= 0.0 else v91))
-    v93 = (-v89 if t31 else v89)
-    v94 = v92 + v93
-    v95 = (v45 if t33 else v46)
-    v96 = (v46 if t33 else v45)
-    v97 = math.atan(v95/v96)
-    v98 = math.copysign(t32, v46)
-    v99 = math.copysign(3.141592653589793, v46)
-    v100 = (v98 if t33 else (0.0 if v45 >= 0.0 else v99))
-    v101 = (-v97 if t33 else v97)
-    v102 = v100 + v101
-    v103 = (v26 if t34 else v27)
-    v104 = (v27 if t34 else v26)
-    v105 = math.atan(v103/v104)
-    v106 = math.copysign(t32, v27)
-    v107 = math.copysign(3.141592653589793, v27)
-    v108 = (v106 if t34 else (0.0 if v26 >= 0.0 else v107))
-    v109 = (-v105 if t34 else v105)
-    v110 = v108 + v109
-    v141 = (v136 if t37 else v137)
-    v142 = (v137 if t37 else v136)
-    v143 = math.atan(v141/v142)
-    v144 = math.copysign(t32, v137)
-    v145 = math.copysign(3.141592653589793, v137)
-    v146 = (v144 if t37 else (0.0 if v136 >= 0.0 else v145))
-    v147 = (-v143 if t37 else v143)
-    v148 = v146 + v147
-    v149 = (v139 if t38 else v140)
-    v150 = (v140 if t38 else v139)
-    v151 = math.atan(v149/v150)
-    v152 = math.copysign(t32, v140)
-    v153 = math.copysign(3.141592653589793, v140)
-    v154 = (v152 if t38 else (0.0 if v139 >= 0.0 else v153))
-    v155 = (-v151 if t38 else v151)
-    v156 = v154 + v155
-    v166 = (v157 if t43 else v160)
-    v167 = (v160 if t43 else v157)
-    v168 = math.atan(v166/v167)
-    v169 = math.copysign(t32, v160)
-    v170 = math.copysign(3.141592653589793, v160)
-    v171 = (v169 if t43 else (0.0 if v157 >= 0.0 else v170))
-    v172 = (-v168 if t43 else v168)
-    v173 = v171 + v172
-    v174 = (t44 + v148 if v148 > 0.0 else v148 + 3.141592653589793)
-    v175 = (t44 + v173 if v173 > 0.0 else v173 + 3.141592653589793)
-    v176 = (1.0 if t36 else 0.0)
-    v179 = (v66 if t45 else v67)
-    v180 = (v67 if t45 else v66)
-    v181 = math.atan(v179/v180)
-    v182 = math.copysign(t32, v67)
-    v183 = math.copysign(3.141592653589793, v67)
-    v184 = (v182 if t45 else (0.0 if v66 >= 0.0 else v183))
-    v185 = (-v181 if t45 else v181)
-    v186 = v184 + v185
-    v187 = (v59 if t46 else v60)
-    v188 = (v60 if t46 else v59)
-    v189 = math.atan(v187/v188)
-    v190 = math.copysign(t32, v60)
-    v191 = math.copysign(3.141592653589793, v60)
-    v192 = (v190 if t46 else (0.0 if v59 >= 0.0 else v191))
-    v193 = (-v189 if t46 else v189)
-    v194 = v192 + v193
-    v222 = (v217 if t49 else v218)
-    v223 = (v218 if t49 else v217)
-    v224 = math.atan(v222/v223)
-    v225 = math.copysign(t32, v218)
-    v226 = math.copysign(3.141592653589793, v218)
-    v227 = (v225 if t49 else (0.0 if v217 >= 0.0 else v226))
-    v228 = (-v224 if t49 else v224)
-    v229 = v227 + v228
-    v230 = (v220 if t50 else v221)
-    v231 = (v221 if t50 else v220)
-    v232 = math.atan(v230/v231)
-    v233 = math.copysign(t32, v221)
-    v234 = math.copysign(3.141592653589793, v221)
-    v235 = (v233 if t50 else (0.0 if v220 >= 0.0 else v234))
-    v236 = (-v232 if t50 else v232)
-    v237 = v235 + v236
-    v247 = (v238 if t55 else v241)
-    v248 = (v241 if t55 else v238)
-    v249 = math.atan(v247/v248)
-    v250 = math.copysign(t32, v241)
-    v251 = math.copysign(3.141592653589793, v241)
-    v252 = (v250 if t55 else (0.0 if v238 >= 0.0 else v251))
-    v253 = (-v249 if t55 else v249)
-    v254 = v252 + v253
-    v255 = (t44 + v229 if v229 > 0.0 else v229 + 3.141592653589793)
-    v256 = (t44 + v254 if v254 > 0.0 else v254 + 3.141592653589793)
-    v257 = (1.0 if t48 else 0.0)
-    v259 = (v78 if t56 else v79)
-    v260 = (v79 if t56 else v78)
-    v261 = math.atan(v259/v260)
-    v262 = math.copysign(t32, v79)
-    v263 = math.copysign(3.141592653589793, v79)
-    v264 = (v262 if t56 else (0.0 if v78 >= 0.0 else v263))
-    v265 = (-v261 if t56 else v261)
-    v266 = v264 + v265
-    v267 = (v28 if t57 else v29)
-    v268 = (v29 if t57 else v28)
-    v269 = math.atan(v267/v268)
-    v270 = math.copysign(t32, v29)
-    v271 = math.copysign(3.141592653589793, v29)
-    v272 = (v270 if t57 else (0.0 if v28 >= 0.0 else v271))
-    v273 = (-v269 if t57 else v269)
-    v274 = v272 + v273
-    v299 = (v294 if t59 else v295)
-    v300 = (v295 if t59 else v294)
-    v301 = math.atan(v299/v300)
-    v302 = math.copysign(t32, v295)
-    v303 = math.copysign(3.141592653589793, v295)
-    v304 = (v302 if t59 else (0.0 if v294 >= 0.0 else v303))
-    v305 = (-v301 if t59 else v301)
-    v306 = v304 + v305
-    v307 = (v297 if t60 else v298)
-    v308 = (v298 if t60 else v297)
-    v309 = math.atan(v307/v308)
-    v310 = math.copysign(t32, v298)
-    v311 = math.copysign(3.141592653589793, v298)
-    v312 = (v310 if t60 else (0.0 if v297 >= 0.0 else v311))
-    v313 = (-v309 if t60 else v309)
-    v314 = v312 + v313
-    v324 = (v315 if t65 else v318)
-    v325 = (v318 if t65 else v315)
-    v326 = math.atan(v324/v325)
-    v327 = math.copysign(t32, v318)
-    v328 = math.copysign(3.141592653589793, v318)
-    v329 = (v327 if t65 else (0.0 if v315 >= 0.0 else v328))
-    v330 = (-v326 if t65 else v326)
-    v331 = v329 + v330
-    v332 = (t44 + v306 if v306 > 0.0 else v306 + 3.141592653589793)
-    v333 = (t44 + v331 if v331 > 0.0 else v331 + 3.141592653589793)
-    v334 = (1.0 if t58 else 0.0)
-    v336 = (v85 if t66 else v86)
-    v337 = (v86 if t66 else v85)
-    v338 = math.atan(v336/v337)
-    v339 = math.copysign(t32, v86)
-    v340 = math.copysign(3.141592653589793, v86)
-    v341 = (v339 if t66 else (0.0 if v85 >= 0.0 else v340))
-    v342 = (-v338 if t66 else v338)
-    v343 = v341 + v342
-    v368 = (v363 if t68 else v364)
-    v369 = (v364 if t68 else v363)
-    v370 = math.atan(v368/v369)
-    v371 = math.copysign(t32, v364)
-    v372 = math.copysign(3.141592653589793, v364)
-    v373 = (v371 if t68 else (0.0 if v363 >= 0.0 else v372))
-    v374 = (-v370 if t68 else v370)
-    v375 = v373 + v374
-    v376 = (v366 if t69 else v367)
-    v377 = (v367 if t69 else v366)
-    v378 = math.atan(v376/v377)
-    v379 = math.copysign(t32, v367)
-    v380 = math.copysign(3.141592653589793, v367)
-    v381 = (v379 if t69 else (0.0 if v366 >= 0.0 else v380))
-    v382 = (-v378 if t69 else v378)
-    v383 = v381 + v382
-    v393 = (v384 if t74 else v387)
-    v394 = (v387 if t74 else v384)
-    v395 = math.atan(v393/v394)
-    v396 = math.copysign(t32, v387)
-    v397 = math.copysign(3.141592653589793, v387)
-    v398 = (v396 if t74 else (0.0 if v384 >= 0.0 else v397))
-    v399 = (-v395 if t74 else v395)
-    v400 = v398 + v399
-    v401 = (t44 + v375 if v375 > 0.0 else v375 + 3.141592653589793)
-    v402 = (t44 + v400 if v400 > 0.0 else v400 + 3.141592653589793)
-    v403 = (1.0 if t67 else 0.0)
+    t60 = 1.0 - v25
+    t61 = t59*t60
+    v4 = t2*v1
+    v5 = qy*t3
+    v10 = qw*qz*v1
+    v14 = -t5 - v4
+    v15 = v10 + v5
+    v16 = v6 - v9
+    v87 = math.atan2(v53, v52)
+    v88 = math.atan2(v46, v45)
+    v89 = math.atan2(v27, v26)
+    v103 = v14*v94 + v15*v96 + v16*v98
+    v106 = v14*v95 + v15*v97 + v16*v99
+    v109 = v15*v52 - v14*v53
+    v120 = math.atan2(v116, v115)
+    v121 = math.atan2(v119, v118)
+    v122 = t33*v103 + t34*v109 + v106*v119
+    v125 = v109*v115 - v103*v116
+    v131 = math.atan2(v125, v122)
+    v132 = (t37 + v120 if v120 > 0.0 else v120 + 3.141592653589793)
+    v133 = (t37 + v131 if v131 > 0.0 else v131 + 3.141592653589793)
+    v134 = (1.0 if t32 else 0.0)
+    v137 = math.atan2(v67, v66)
+    v138 = math.atan2(v60, v59)
+    v149 = v14*v143 + v145*v15 + v147*v16
+    v152 = v14*v144 + v146*v15 + v148*v16
+    v155 = v15*v66 - v14*v67
+    v166 = math.atan2(v162, v161)
+    v167 = math.atan2(v165, v164)
+    v168 = t40*v149 + t41*v155 + v152*v165
+    v171 = v155*v161 - v149*v162
+    v177 = math.atan2(v171, v168)
+    v178 = (t37 + v166 if v166 > 0.0 else v166 + 3.141592653589793)
+    v179 = (t37 + v177 if v177 > 0.0 else v177 + 3.141592653589793)
+    v180 = (1.0 if t39 else 0.0)
+    v182 = math.atan2(v79, v78)
+    v183 = math.atan2(v29, v28)
+    v194 = v14*v188 + v15*v190 + v16*v192
+    v197 = v14*v189 + v15*v191 + v16*v193
+    v208 = math.atan2(v204, v203)
+    v209 = math.atan2(v207, v206)
+    v210 = t45*v109 + t46*v194 + v197*v207
+    v213 = v109*v203 - v194*v204
+    v219 = math.atan2(v213, v210)
+    v220 = (t37 + v208 if v208 > 0.0 else v208 + 3.141592653589793)
+    v221 = (t37 + v219 if v219 > 0.0 else v219 + 3.141592653589793)
+    v222 = (1.0 if t44 else 0.0)
+    v224 = math.atan2(v86, v85)
+    v235 = v14*v229 + v15*v231 + v16*v233
+    v238 = v14*v230 + v15*v232 + v16*v234
+    v249 = math.atan2(v245, v244)
+    v250 = math.atan2(v248, v247)
+    v251 = t50*v155 + t51*v235 + v238*v248
+    v254 = v155*v244 - v235*v245
+    v260 = math.atan2(v254, v251)
+    v261 = (t37 + v249 if v249 > 0.0 else v249 + 3.141592653589793)
+    v262 = (t37 + v260 if v260 > 0.0 else v260 + 3.141592653589793)
+    v263 = (1.0 if t49 else 0.0)
     return [
-        v94,
-        v102,
-        v110,
-        v148,
-        v156,
-        v173,
-        v94,
-        v102,
-        v110,
-        v174,
-        -v156,
-        v175,
-        v186,
-        v194,
-        v110,
-        v229,
-        v237,
-        v254,
-        v186,
-        v194,
-        v110,
-        v255,
-        -v237,
-        v256,
-        v94,
-        v266,
-        v274,
-        v306,
-        v314,
-        v331,
-        v94,
-        v266,
-        v274,
-        v332,
-        -v314,
-        v333,
-        v186,
-        v343,
-        v274,
-        v375,
-        v383,
-        v400,
-        v186,
-        v343,
-        v274,
-        v401,
-        -v383,
-        v402,
-        t76,
-        t76,
-        t77,
-        t77,
-        t78,
-        t78,
-        t79,
-        t79,
+        v87,
+        v88,
+        v89,
+        v120,
+        v121,
+        v131,
+        v87,
+        v88,
+        v89,
+        v132,
+        -v121,
+        v133,
+        v137,
+        v138,
+        v89,
+        v166,
+        v167,
+        v177,
+        v137,
+        v138,
+        v89,
+        v178,
+        -v167,
+        v179,
+        v87,
+        v182,
+        v183,
+        v208,
+        v209,
+        v219,
+        v87,
+        v182,
+        v183,
+        v220,
+        -v209,
+        v221,
+        v137,
+        v224,
+        v183,
+        v249,
+        v250,
+        v260,
+        v137,
+        v224,
+        v183,
+        v261,
+        -v250,
+        v262,
+        t55,
+        t55,
+        t56,
+        t56,
+        t57,
+        t57,
+        t58,
+        t58,
         1.0,
-        1.0 - v176,
-        t80,
-        t80*(1.0 - v257),
-        t81,
-        t81*(1.0 - v334),
-        t82,
-        t82*(1.0 - v403),
+        1.0 - v134,
+        t59,
+        t59*(1.0 - v180),
+        t60,
+        t60*(1.0 - v222),
+        t61,
+        t61*(1.0 - v263),
         (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1202043.5056186612) else 1.0),
     ]
 
 
-# ops: mul=221 add=162 neg=37 div=35 sqrt=16 trig=20 (atan=20) cmp=198
+# ops: mul=221 add=142 neg=17 div=15 sqrt=16 trig=20 (atan2=20) cmp=78
 def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qx*qx
@@ -4094,35 +3221,31 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v81 = t27 + t28
     v82 = v80*v80 + v81*v81
     t30 = v82 <= 2.0877608317218908e-60
-    v51 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v49 else v49))
-    v52 = (1.0 if t22 else v47*v51)
-    v53 = (0.0 if t22 else v48*v51)
-    t31 = abs(v52) < abs(v53)
-    t32 = 1.5707963267948966
-    v44 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v42 else v42))
-    v45 = (1.0 if t17 else v40*v44)
-    v46 = (0.0 if t17 else v41*v44)
-    t33 = abs(v45) < abs(v46)
-    t34 = abs(v26) < abs(v27)
     v6 = qz*t3
     v9 = qw*t4
     v11 = v6 + v9
     v7 = qz*t4
     v8 = qw*t3
     v12 = v7 - v8
+    v51 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v49 else v49))
+    v52 = (1.0 if t22 else v47*v51)
+    v53 = (0.0 if t22 else v48*v51)
     v88 = v12*v52 - v11*v53
-    t35 = v88*v88
+    t31 = v88*v88
     v2 = t0*v1
     v13 = -t5 - v2
+    v44 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v42 else v42))
+    v45 = (1.0 if t17 else v40*v44)
+    v46 = (0.0 if t17 else v41*v44)
     v87 = v11*v52 + v12*v53
     v89 = v13*v46 + v45*v87
     v90 = v13*v45 - v46*v87
     v91 = v26*v89 + v27*v90
-    v123 = math.sqrt(t35 + v91*v91)
-    t36 = v123 <= 1e-13
-    v127 = 1.0/(1e-13 if 1e-13 >= v123 else v123)
-    v128 = (1.0 if t36 else -(v127*v91))
-    v129 = (0.0 if t36 else -(v127*v88))
+    v102 = math.sqrt(t31 + v91*v91)
+    t32 = v102 <= 1e-13
+    v106 = 1.0/(1e-13 if 1e-13 >= v102 else v102)
+    v107 = (1.0 if t32 else -(v106*v91))
+    v108 = (0.0 if t32 else -(v106*v88))
     v4 = t2*v1
     v14 = -t5 - v4
     v10 = qw*qz*v1
@@ -4134,393 +3257,236 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v95 = v16*v46 + v45*v93
     v96 = v16*v45 - v46*v93
     v97 = v26*v95 + v27*v96
-    v133 = v128*v94 - v129*v97
+    v112 = v107*v94 - v108*v97
     v92 = v26*v90 - v27*v89
-    v124 = 1.0/math.sqrt(v123*v123 + v92*v92)
-    v125 = v124*v92
-    v126 = v123*v124
-    v132 = v128*v97 + v129*v94
+    v103 = 1.0/math.sqrt(v102*v102 + v92*v92)
+    v104 = v103*v92
+    v105 = v102*v103
+    v111 = v107*v97 + v108*v94
     v98 = v26*v96 - v27*v95
-    v134 = v125*v132 + v126*v98
-    v136 = v133*v133 + v134*v134
-    t37 = v136 <= 1e-60
-    t38 = abs(v128) < abs(v129)
-    t39 = abs(v125) < abs(v126)
-    v138 = (1.0 if t37 else v134)
-    v139 = (0.0 if t37 else v133)
-    t40 = abs(v138) < abs(v139)
-    t41 = -3.141592653589793
+    v113 = v104*v111 + v105*v98
+    v115 = v112*v112 + v113*v113
+    t33 = v115 <= 1e-60
+    t34 = -3.141592653589793
     v65 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v63 else v63))
     v66 = (1.0 if t24 else v61*v65)
     v67 = (0.0 if t24 else v62*v65)
-    t42 = abs(v66) < abs(v67)
+    v127 = v12*v66 - v11*v67
+    t35 = v127*v127
+    v126 = v11*v66 + v12*v67
     v58 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v56 else v56))
     v59 = (1.0 if t23 else v54*v58)
     v60 = (0.0 if t23 else v55*v58)
-    t43 = abs(v59) < abs(v60)
-    v169 = v12*v66 - v11*v67
-    t44 = v169*v169
-    v168 = v11*v66 + v12*v67
-    v170 = v13*v60 + v168*v59
-    v171 = v13*v59 - v168*v60
-    v172 = v170*v26 + v171*v27
-    v196 = math.sqrt(t44 + v172*v172)
-    t45 = v196 <= 1e-13
-    v175 = v15*v66 - v14*v67
-    v174 = v14*v66 + v15*v67
-    v176 = v16*v60 + v174*v59
-    v177 = v16*v59 - v174*v60
-    v178 = v176*v26 + v177*v27
-    v200 = 1.0/(1e-13 if 1e-13 >= v196 else v196)
-    v201 = (1.0 if t45 else -(v172*v200))
-    v202 = (0.0 if t45 else -(v169*v200))
-    v206 = v175*v201 - v178*v202
-    v179 = v177*v26 - v176*v27
-    v173 = v171*v26 - v170*v27
-    v197 = 1.0/math.sqrt(v173*v173 + v196*v196)
-    v198 = v173*v197
-    v199 = v196*v197
-    v205 = v175*v202 + v178*v201
-    v207 = v179*v199 + v198*v205
-    v209 = v206*v206 + v207*v207
-    t46 = v209 <= 1e-60
-    t47 = abs(v201) < abs(v202)
-    t48 = abs(v198) < abs(v199)
-    v211 = (1.0 if t46 else v207)
-    v212 = (0.0 if t46 else v206)
-    t49 = abs(v211) < abs(v212)
+    v128 = v126*v59 + v13*v60
+    v129 = v13*v59 - v126*v60
+    v130 = v128*v26 + v129*v27
+    v140 = math.sqrt(t35 + v130*v130)
+    t36 = v140 <= 1e-13
+    v133 = v15*v66 - v14*v67
+    v132 = v14*v66 + v15*v67
+    v134 = v132*v59 + v16*v60
+    v135 = v16*v59 - v132*v60
+    v136 = v134*v26 + v135*v27
+    v144 = 1.0/(1e-13 if 1e-13 >= v140 else v140)
+    v145 = (1.0 if t36 else -(v130*v144))
+    v146 = (0.0 if t36 else -(v127*v144))
+    v150 = v133*v145 - v136*v146
+    v137 = v135*v26 - v134*v27
+    v131 = v129*v26 - v128*v27
+    v141 = 1.0/math.sqrt(v131*v131 + v140*v140)
+    v142 = v131*v141
+    v143 = v140*v141
+    v149 = v133*v146 + v136*v145
+    v151 = v137*v143 + v142*v149
+    v153 = v150*v150 + v151*v151
+    t37 = v153 <= 1e-60
     v77 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v75 else v75))
     v78 = (1.0 if t29 else v73*v77)
     v79 = (0.0 if t29 else v74*v77)
-    t50 = abs(v78) < abs(v79)
-    t51 = abs(v28) < abs(v29)
-    v240 = v13*v79 + v78*v87
-    v241 = v13*v78 - v79*v87
-    v242 = v240*v28 + v241*v29
-    v264 = math.sqrt(t35 + v242*v242)
-    t52 = v264 <= 1e-13
-    v244 = v16*v79 + v78*v93
-    v245 = v16*v78 - v79*v93
-    v246 = v244*v28 + v245*v29
-    v268 = 1.0/(1e-13 if 1e-13 >= v264 else v264)
-    v269 = (1.0 if t52 else -(v242*v268))
-    v270 = (0.0 if t52 else -(v268*v88))
-    v274 = v269*v94 - v246*v270
-    v247 = v245*v28 - v244*v29
-    v243 = v241*v28 - v240*v29
-    v265 = 1.0/math.sqrt(v243*v243 + v264*v264)
-    v266 = v243*v265
-    v267 = v264*v265
-    v273 = v246*v269 + v270*v94
-    v275 = v247*v267 + v266*v273
-    v277 = v274*v274 + v275*v275
-    t53 = v277 <= 1e-60
-    t54 = abs(v269) < abs(v270)
-    t55 = abs(v266) < abs(v267)
-    v279 = (1.0 if t53 else v275)
-    v280 = (0.0 if t53 else v274)
-    t56 = abs(v279) < abs(v280)
+    v163 = v13*v79 + v78*v87
+    v164 = v13*v78 - v79*v87
+    v165 = v163*v28 + v164*v29
+    v173 = math.sqrt(t31 + v165*v165)
+    t38 = v173 <= 1e-13
+    v167 = v16*v79 + v78*v93
+    v168 = v16*v78 - v79*v93
+    v169 = v167*v28 + v168*v29
+    v177 = 1.0/(1e-13 if 1e-13 >= v173 else v173)
+    v178 = (1.0 if t38 else -(v165*v177))
+    v179 = (0.0 if t38 else -(v177*v88))
+    v183 = v178*v94 - v169*v179
+    v170 = v168*v28 - v167*v29
+    v166 = v164*v28 - v163*v29
+    v174 = 1.0/math.sqrt(v166*v166 + v173*v173)
+    v175 = v166*v174
+    v176 = v173*v174
+    v182 = v169*v178 + v179*v94
+    v184 = v170*v176 + v175*v182
+    v186 = v183*v183 + v184*v184
+    t39 = v186 <= 1e-60
     v84 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v82 else v82))
     v85 = (1.0 if t30 else v80*v84)
     v86 = (0.0 if t30 else v81*v84)
-    t57 = abs(v85) < abs(v86)
-    v308 = v13*v86 + v168*v85
-    v309 = v13*v85 - v168*v86
-    v310 = v28*v308 + v29*v309
-    v324 = math.sqrt(t44 + v310*v310)
-    t58 = v324 <= 1e-13
-    v312 = v16*v86 + v174*v85
-    v313 = v16*v85 - v174*v86
-    v314 = v28*v312 + v29*v313
-    v328 = 1.0/(1e-13 if 1e-13 >= v324 else v324)
-    v329 = (1.0 if t58 else -(v310*v328))
-    v330 = (0.0 if t58 else -(v169*v328))
-    v334 = v175*v329 - v314*v330
-    v315 = v28*v313 - v29*v312
-    v311 = v28*v309 - v29*v308
-    v325 = 1.0/math.sqrt(v311*v311 + v324*v324)
-    v326 = v311*v325
-    v327 = v324*v325
-    v333 = v175*v330 + v314*v329
-    v335 = v315*v327 + v326*v333
-    v337 = v334*v334 + v335*v335
-    t59 = v337 <= 1e-60
-    t60 = abs(v329) < abs(v330)
-    t61 = abs(v326) < abs(v327)
-    v339 = (1.0 if t59 else v335)
-    v340 = (0.0 if t59 else v334)
-    t62 = abs(v339) < abs(v340)
+    v196 = v126*v85 + v13*v86
+    v197 = v13*v85 - v126*v86
+    v198 = v196*v28 + v197*v29
+    v205 = math.sqrt(t35 + v198*v198)
+    t40 = v205 <= 1e-13
+    v200 = v132*v85 + v16*v86
+    v201 = v16*v85 - v132*v86
+    v202 = v200*v28 + v201*v29
+    v209 = 1.0/(1e-13 if 1e-13 >= v205 else v205)
+    v210 = (1.0 if t40 else -(v198*v209))
+    v211 = (0.0 if t40 else -(v127*v209))
+    v215 = v133*v210 - v202*v211
+    v203 = v201*v28 - v200*v29
+    v199 = v197*v28 - v196*v29
+    v206 = 1.0/math.sqrt(v199*v199 + v205*v205)
+    v207 = v199*v206
+    v208 = v205*v206
+    v214 = v133*v211 + v202*v210
+    v216 = v203*v208 + v207*v214
+    v218 = v215*v215 + v216*v216
+    t41 = v218 <= 1e-60
     v23 = (1.0 if abs(v19) > 4.3180000004318e-05*t7 else 0.0)
     v37 = (1.0 if v35 < -1.4449085893999975e-10 else 0.0)
-    v166 = _maximum((0.0 if 0.0 >= v23 else v23), v37)
-    t63 = v166 + 1.0
-    v130 = (1.0 if v123 <= 1e-09 else 0.0)
+    v124 = _maximum((0.0 if 0.0 >= v23 else v23), v37)
+    t42 = v124 + 1.0
+    v109 = (1.0 if v102 <= 1e-09 else 0.0)
     v24 = (1.0 if v21 <= 3.48408995890292e-14 else 0.0)
     v38 = (1.0 if v35 <= 1.4449085893999975e-12 else 0.0)
     v43 = (1.0 if v42 <= 2.0877608317218905e-36 else 0.0)
     v50 = (1.0 if v49 <= 2.0877608317218905e-36 else 0.0)
-    v167 = _maximum(_maximum(_maximum(_maximum(v130, v24), v38), v43), v50)
-    t64 = t63 + 4.0*v167
-    v203 = (1.0 if v196 <= 1e-09 else 0.0)
+    v125 = _maximum(_maximum(_maximum(_maximum(v109, v24), v38), v43), v50)
+    t43 = t42 + 4.0*v125
+    v147 = (1.0 if v140 <= 1e-09 else 0.0)
     v57 = (1.0 if v56 <= 2.0877608317218905e-36 else 0.0)
     v64 = (1.0 if v63 <= 2.0877608317218905e-36 else 0.0)
-    v239 = _maximum(_maximum(_maximum(_maximum(v203, v24), v38), v57), v64)
-    t65 = t63 + 4.0*v239
-    v271 = (1.0 if v264 <= 1e-09 else 0.0)
+    v162 = _maximum(_maximum(_maximum(_maximum(v147, v24), v38), v57), v64)
+    t44 = t42 + 4.0*v162
+    v180 = (1.0 if v173 <= 1e-09 else 0.0)
     v76 = (1.0 if v75 <= 2.0877608317218905e-36 else 0.0)
-    v307 = _maximum(_maximum(_maximum(_maximum(v24, v271), v38), v50), v76)
-    t66 = t63 + 4.0*v307
-    v331 = (1.0 if v324 <= 1e-09 else 0.0)
+    v195 = _maximum(_maximum(_maximum(_maximum(v180, v24), v38), v50), v76)
+    t45 = t42 + 4.0*v195
+    v212 = (1.0 if v205 <= 1e-09 else 0.0)
     v83 = (1.0 if v82 <= 2.0877608317218905e-36 else 0.0)
-    v367 = _maximum(_maximum(_maximum(_maximum(v24, v331), v38), v64), v83)
-    t67 = t63 + 4.0*v367
+    v227 = _maximum(_maximum(_maximum(_maximum(v212, v24), v38), v64), v83)
+    t46 = t42 + 4.0*v227
     v39 = (1.0 if v35 <= 1.4449085893999977e-18 else 0.0)
-    t68 = 1.0 - v39
+    t47 = 1.0 - v39
     v25 = (1.0 if v21 <= 3.484089958902921e-20 else 0.0)
-    t69 = 1.0 - v25
-    t70 = t68*t69
-    v99 = (v52 if t31 else v53)
-    v100 = (v53 if t31 else v52)
-    v101 = math.atan(v99/v100)
-    v102 = math.copysign(t32, v53)
-    v103 = math.copysign(3.141592653589793, v53)
-    v104 = (v102 if t31 else (0.0 if v52 >= 0.0 else v103))
-    v105 = (-v101 if t31 else v101)
-    v106 = v104 + v105
-    v107 = (v45 if t33 else v46)
-    v108 = (v46 if t33 else v45)
-    v109 = math.atan(v107/v108)
-    v110 = math.copysign(t32, v46)
-    v111 = math.copysign(3.141592653589793, v46)
-    v112 = (v110 if t33 else (0.0 if v45 >= 0.0 else v111))
-    v113 = (-v109 if t33 else v109)
-    v114 = v112 + v113
-    v115 = (v26 if t34 else v27)
-    v116 = (v27 if t34 else v26)
-    v117 = math.atan(v115/v116)
-    v118 = math.copysign(t32, v27)
-    v119 = math.copysign(3.141592653589793, v27)
-    v120 = (v118 if t34 else (0.0 if v26 >= 0.0 else v119))
-    v121 = (-v117 if t34 else v117)
-    v122 = v120 + v121
-    v131 = (1.0 if t36 else 0.0)
-    v140 = (v128 if t38 else v129)
-    v141 = (v129 if t38 else v128)
-    v142 = math.atan(v140/v141)
-    v143 = math.copysign(t32, v129)
-    v144 = math.copysign(3.141592653589793, v129)
-    v145 = (v143 if t38 else (0.0 if v128 >= 0.0 else v144))
-    v146 = (-v142 if t38 else v142)
-    v147 = v145 + v146
-    v148 = (v125 if t39 else v126)
-    v149 = (v126 if t39 else v125)
-    v150 = math.atan(v148/v149)
-    v151 = math.copysign(t32, v126)
-    v152 = math.copysign(3.141592653589793, v126)
-    v153 = (v151 if t39 else (0.0 if v125 >= 0.0 else v152))
-    v154 = (-v150 if t39 else v150)
-    v155 = v153 + v154
-    v156 = (v138 if t40 else v139)
-    v157 = (v139 if t40 else v138)
-    v158 = math.atan(v156/v157)
-    v159 = math.copysign(t32, v139)
-    v160 = math.copysign(3.141592653589793, v139)
-    v161 = (v159 if t40 else (0.0 if v138 >= 0.0 else v160))
-    v162 = (-v158 if t40 else v158)
-    v163 = v161 + v162
-    v164 = (t41 + v147 if v147 > 0.0 else v147 + 3.141592653589793)
-    v165 = (t41 + v163 if v163 > 0.0 else v163 + 3.141592653589793)
-    v180 = (v66 if t42 else v67)
-    v181 = (v67 if t42 else v66)
-    v182 = math.atan(v180/v181)
-    v183 = math.copysign(t32, v67)
-    v184 = math.copysign(3.141592653589793, v67)
-    v185 = (v183 if t42 else (0.0 if v66 >= 0.0 else v184))
-    v186 = (-v182 if t42 else v182)
-    v187 = v185 + v186
-    v188 = (v59 if t43 else v60)
-    v189 = (v60 if t43 else v59)
-    v190 = math.atan(v188/v189)
-    v191 = math.copysign(t32, v60)
-    v192 = math.copysign(3.141592653589793, v60)
-    v193 = (v191 if t43 else (0.0 if v59 >= 0.0 else v192))
-    v194 = (-v190 if t43 else v190)
-    v195 = v193 + v194
-    v204 = (1.0 if t45 else 0.0)
-    v213 = (v201 if t47 else v202)
-    v214 = (v202 if t47 else v201)
-    v215 = math.atan(v213/v214)
-    v216 = math.copysign(t32, v202)
-    v217 = math.copysign(3.141592653589793, v202)
-    v218 = (v216 if t47 else (0.0 if v201 >= 0.0 else v217))
-    v219 = (-v215 if t47 else v215)
-    v220 = v218 + v219
-    v221 = (v198 if t48 else v199)
-    v222 = (v199 if t48 else v198)
-    v223 = math.atan(v221/v222)
-    v224 = math.copysign(t32, v199)
-    v225 = math.copysign(3.141592653589793, v199)
-    v226 = (v224 if t48 else (0.0 if v198 >= 0.0 else v225))
-    v227 = (-v223 if t48 else v223)
-    v228 = v226 + v227
-    v229 = (v211 if t49 else v212)
-    v230 = (v212 if t49 else v211)
-    v231 = math.atan(v229/v230)
-    v232 = math.copysign(t32, v212)
-    v233 = math.copysign(3.141592653589793, v212)
-    v234 = (v232 if t49 else (0.0 if v211 >= 0.0 else v233))
-    v235 = (-v231 if t49 else v231)
-    v236 = v234 + v235
-    v237 = (t41 + v220 if v220 > 0.0 else v220 + 3.141592653589793)
-    v238 = (t41 + v236 if v236 > 0.0 else v236 + 3.141592653589793)
-    v248 = (v78 if t50 else v79)
-    v249 = (v79 if t50 else v78)
-    v250 = math.atan(v248/v249)
-    v251 = math.copysign(t32, v79)
-    v252 = math.copysign(3.141592653589793, v79)
-    v253 = (v251 if t50 else (0.0 if v78 >= 0.0 else v252))
-    v254 = (-v250 if t50 else v250)
-    v255 = v253 + v254
-    v256 = (v28 if t51 else v29)
-    v257 = (v29 if t51 else v28)
-    v258 = math.atan(v256/v257)
-    v259 = math.copysign(t32, v29)
-    v260 = math.copysign(3.141592653589793, v29)
-    v261 = (v259 if t51 else (0.0 if v28 >= 0.0 else v260))
-    v262 = (-v258 if t51 else v258)
-    v263 = v261 + v262
-    v272 = (1.0 if t52 else 0.0)
-    v281 = (v269 if t54 else v270)
-    v282 = (v270 if t54 else v269)
-    v283 = math.atan(v281/v282)
-    v284 = math.copysign(t32, v270)
-    v285 = math.copysign(3.141592653589793, v270)
-    v286 = (v284 if t54 else (0.0 if v269 >= 0.0 else v285))
-    v287 = (-v283 if t54 else v283)
-    v288 = v286 + v287
-    v289 = (v266 if t55 else v267)
-    v290 = (v267 if t55 else v266)
-    v291 = math.atan(v289/v290)
-    v292 = math.copysign(t32, v267)
-    v293 = math.copysign(3.141592653589793, v267)
-    v294 = (v292 if t55 else (0.0 if v266 >= 0.0 else v293))
-    v295 = (-v291 if t55 else v291)
-    v296 = v294 + v295
-    v297 = (v279 if t56 else v280)
-    v298 = (v280 if t56 else v279)
-    v299 = math.atan(v297/v298)
-    v300 = math.copysign(t32, v280)
-    v301 = math.copysign(3.141592653589793, v280)
-    v302 = (v300 if t56 else (0.0 if v279 >= 0.0 else v301))
-    v303 = (-v299 if t56 else v299)
-    v304 = v302 + v303
-    v305 = (t41 + v288 if v288 > 0.0 else v288 + 3.141592653589793)
-    v306 = (t41 + v304 if v304 > 0.0 else v304 + 3.141592653589793)
-    v316 = (v85 if t57 else v86)
-    v317 = (v86 if t57 else v85)
-    v318 = math.atan(v316/v317)
-    v319 = math.copysign(t32, v86)
-    v320 = math.copysign(3.141592653589793, v86)
-    v321 = (v319 if t57 else (0.0 if v85 >= 0.0 else v320))
-    v322 = (-v318 if t57 else v318)
-    v323 = v321 + v322
-    v332 = (1.0 if t58 else 0.0)
-    v341 = (v329 if t60 else v330)
-    v342 = (v330 if t60 else v329)
-    v343 = math.atan(v341/v342)
-    v344 = math.copysign(t32, v330)
-    v345 = math.copysign(3.141592653589793, v330)
-    v346 = (v344 if t60 else (0.0 if v329 >= 0.0 else v345))
-    v347 = (-v343 if t60 else v343)
-    v348 = v346 + v347
-    v349 = (v326 if t61 else v327)
-    v350 = (v327 if t61 else v326)
-    v351 = math.atan(v349/v350)
-    v352 = math.copysign(t32, v327)
-    v353 = math.copysign(3.141592653589793, v327)
-    v354 = (v352 if t61 else (0.0 if v326 >= 0.0 else v353))
-    v355 = (-v351 if t61 else v351)
-    v356 = v354 + v355
-    v357 = (v339 if t62 else v340)
-    v358 = (v340 if t62 else v339)
-    v359 = math.atan(v357/v358)
-    v360 = math.copysign(t32, v340)
-    v361 = math.copysign(3.141592653589793, v340)
-    v362 = (v360 if t62 else (0.0 if v339 >= 0.0 else v361))
-    v363 = (-v359 if t62 else v359)
-    v364 = v362 + v363
-    v365 = (t41 + v348 if v348 > 0.0 else v348 + 3.141592653589793)
-    v366 = (t41 + v364 if v364 > 0.0 else v364 + 3.141592653589793)
+    t48 = 1.0 - v25
+    t49 = t47*t48
+    v99 = math.atan2(v53, v52)
+    v100 = math.atan2(v46, v45)
+    v101 = math.atan2(v27, v26)
+    v110 = (1.0 if t32 else 0.0)
+    v117 = (1.0 if t33 else v113)
+    v118 = (0.0 if t33 else v112)
+    v119 = math.atan2(v108, v107)
+    v120 = math.atan2(v105, v104)
+    v121 = math.atan2(v118, v117)
+    v122 = (t34 + v119 if v119 > 0.0 else v119 + 3.141592653589793)
+    v123 = (t34 + v121 if v121 > 0.0 else v121 + 3.141592653589793)
+    v138 = math.atan2(v67, v66)
+    v139 = math.atan2(v60, v59)
+    v148 = (1.0 if t36 else 0.0)
+    v155 = (1.0 if t37 else v151)
+    v156 = (0.0 if t37 else v150)
+    v157 = math.atan2(v146, v145)
+    v158 = math.atan2(v143, v142)
+    v159 = math.atan2(v156, v155)
+    v160 = (t34 + v157 if v157 > 0.0 else v157 + 3.141592653589793)
+    v161 = (t34 + v159 if v159 > 0.0 else v159 + 3.141592653589793)
+    v171 = math.atan2(v79, v78)
+    v172 = math.atan2(v29, v28)
+    v181 = (1.0 if t38 else 0.0)
+    v188 = (1.0 if t39 else v184)
+    v189 = (0.0 if t39 else v183)
+    v190 = math.atan2(v179, v178)
+    v191 = math.atan2(v176, v175)
+    v192 = math.atan2(v189, v188)
+    v193 = (t34 + v190 if v190 > 0.0 else v190 + 3.141592653589793)
+    v194 = (t34 + v192 if v192 > 0.0 else v192 + 3.141592653589793)
+    v204 = math.atan2(v86, v85)
+    v213 = (1.0 if t40 else 0.0)
+    v220 = (1.0 if t41 else v216)
+    v221 = (0.0 if t41 else v215)
+    v222 = math.atan2(v211, v210)
+    v223 = math.atan2(v208, v207)
+    v224 = math.atan2(v221, v220)
+    v225 = (t34 + v222 if v222 > 0.0 else v222 + 3.141592653589793)
+    v226 = (t34 + v224 if v224 > 0.0 else v224 + 3.141592653589793)
     return [
-        v106,
-        v114,
+        v99,
+        v100,
+        v101,
+        v119,
+        v120,
+        v121,
+        v99,
+        v100,
+        v101,
         v122,
-        v147,
-        v155,
-        v163,
-        v106,
-        v114,
-        v122,
-        v164,
-        -v155,
-        v165,
-        v187,
-        v195,
-        v122,
-        v220,
-        v228,
-        v236,
-        v187,
-        v195,
-        v122,
-        v237,
-        -v228,
-        v238,
-        v106,
-        v255,
-        v263,
-        v288,
-        v296,
-        v304,
-        v106,
-        v255,
-        v263,
-        v305,
-        -v296,
-        v306,
-        v187,
-        v323,
-        v263,
-        v348,
-        v356,
-        v364,
-        v187,
-        v323,
-        v263,
-        v365,
-        -v356,
-        v366,
-        t64,
-        t64,
-        t65,
-        t65,
-        t66,
-        t66,
-        t67,
-        t67,
+        -v120,
+        v123,
+        v138,
+        v139,
+        v101,
+        v157,
+        v158,
+        v159,
+        v138,
+        v139,
+        v101,
+        v160,
+        -v158,
+        v161,
+        v99,
+        v171,
+        v172,
+        v190,
+        v191,
+        v192,
+        v99,
+        v171,
+        v172,
+        v193,
+        -v191,
+        v194,
+        v138,
+        v204,
+        v172,
+        v222,
+        v223,
+        v224,
+        v138,
+        v204,
+        v172,
+        v225,
+        -v223,
+        v226,
+        t43,
+        t43,
+        t44,
+        t44,
+        t45,
+        t45,
+        t46,
+        t46,
         1.0,
-        1.0 - v131,
-        t68,
-        t68*(1.0 - v204),
-        t69,
-        t69*(1.0 - v272),
-        t70,
-        t70*(1.0 - v332),
+        1.0 - v110,
+        t47,
+        t47*(1.0 - v148),
+        t48,
+        t48*(1.0 - v181),
+        t49,
+        t49*(1.0 - v213),
         (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1202043.5056186612) else 1.0),
     ]
 
 
-# ops: mul=593 add=412 neg=48 div=57 sqrt=37 trig=22 (atan=22) cmp=222
+# ops: mul=593 add=390 neg=26 div=35 sqrt=37 trig=22 (atan2=22) cmp=126
 def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qw*qw
@@ -4549,763 +3515,568 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     t15 = 0.25158764852214427*v13
     t16 = 5.351504760190242*v11
     v17 = t13 + t14
-    t17 = abs(v17)
-    t18 = v17 >= 0.0
-    v21 = math.sqrt(0.5*t17 + 0.5)
+    t17 = v17 >= 0.0
+    v21 = math.sqrt(0.5*abs(v17) + 0.5)
     v18 = t15 - t16
     v22 = 0.5*v18/v21
-    v23 = (v21 if t18 else v22)
-    t19 = v23*v23
-    v24 = (v22 if t18 else v21)
-    t20 = v24*v24
-    t21 = v23*v24
-    v25 = 0.0203*t19 - 0.0203*t20 - 0.8636*t21
+    v23 = (v21 if t17 else v22)
+    t18 = v23*v23
+    v24 = (v22 if t17 else v21)
+    t19 = v24*v24
+    t20 = v23*v24
+    v25 = 0.0203*t18 - 0.0203*t19 - 0.8636*t20
     v28 = v25 + 0.4318
-    v26 = -(0.15005*t19) - 0.15005*t20
+    v26 = -(0.15005*t18) - 0.15005*t19
     v31 = t10 - v26*v26
     v32 = math.sqrt((0.0 if 0.0 >= v31 else v31))
-    t22 = v28*v32
-    t23 = v28*v8
-    v27 = 0.4318*t19 + 0.0406*t21 - 0.4318*t20
+    t21 = v28*v32
+    t22 = v28*v8
+    v27 = 0.4318*t18 + 0.0406*t20 - 0.4318*t19
     v29 = v27 + 0.67183
     v30 = v29 - 0.67183
-    t24 = v30*v32
-    v36 = t22 + v30*v8
-    v37 = t23 - t24
+    t23 = v30*v32
+    v36 = t21 + v30*v8
+    v37 = t22 - t23
     v38 = v36*v36 + v37*v37
-    t25 = v38 <= 2.0877608317218908e-60
-    t26 = px*v32
-    t27 = px*v26
-    t28 = py*v32
-    v43 = py*v26 + t26
-    v44 = t28 - t27
+    t24 = v38 <= 2.0877608317218908e-60
+    t25 = px*v32
+    t26 = px*v26
+    t27 = py*v32
+    v43 = py*v26 + t25
+    v44 = t27 - t26
     v45 = v43*v43 + v44*v44
-    t29 = v45 <= 2.0877608317218908e-60
-    v50 = v30*v8 - t22
-    v51 = t23 + t24
+    t28 = v45 <= 2.0877608317218908e-60
+    v50 = v30*v8 - t21
+    v51 = t22 + t23
     v52 = v50*v50 + v51*v51
-    t30 = v52 <= 2.0877608317218908e-60
-    v57 = py*v26 - t26
-    v58 = -t27 - t28
+    t29 = v52 <= 2.0877608317218908e-60
+    v57 = py*v26 - t25
+    v58 = -t26 - t27
     v59 = v57*v57 + v58*v58
-    t31 = v59 <= 2.0877608317218908e-60
+    t30 = v59 <= 2.0877608317218908e-60
     v19 = t14 - t13
-    t32 = abs(v19)
-    t33 = v19 >= 0.0
-    v64 = math.sqrt(0.5*t32 + 0.5)
+    t31 = v19 >= 0.0
+    v64 = math.sqrt(0.5*abs(v19) + 0.5)
     v20 = -t15 - t16
     v65 = 0.5*v20/v64
-    v66 = (v64 if t33 else v65)
-    t34 = v66*v66
-    v67 = (v65 if t33 else v64)
-    t35 = v67*v67
-    t36 = v66*v67
-    v68 = 0.0203*t34 - 0.0203*t35 - 0.8636*t36
+    v66 = (v64 if t31 else v65)
+    t32 = v66*v66
+    v67 = (v65 if t31 else v64)
+    t33 = v67*v67
+    t34 = v66*v67
+    v68 = 0.0203*t32 - 0.0203*t33 - 0.8636*t34
     v71 = v68 + 0.4318
-    v69 = -(0.15005*t34) - 0.15005*t35
+    v69 = -(0.15005*t32) - 0.15005*t33
     v74 = t10 - v69*v69
     v75 = math.sqrt((0.0 if 0.0 >= v74 else v74))
-    t37 = v71*v75
-    t38 = v71*v8
-    v70 = 0.4318*t34 + 0.0406*t36 - 0.4318*t35
+    t35 = v71*v75
+    t36 = v71*v8
+    v70 = 0.4318*t32 + 0.0406*t34 - 0.4318*t33
     v72 = v70 + 0.67183
     v73 = v72 - 0.67183
-    t39 = v73*v75
-    v79 = t37 + v73*v8
-    v80 = t38 - t39
+    t37 = v73*v75
+    v79 = t35 + v73*v8
+    v80 = t36 - t37
     v81 = v79*v79 + v80*v80
-    t40 = v81 <= 2.0877608317218908e-60
-    t41 = px*v75
-    t42 = px*v69
-    t43 = py*v75
-    v86 = py*v69 + t41
-    v87 = t43 - t42
+    t38 = v81 <= 2.0877608317218908e-60
+    t39 = px*v75
+    t40 = px*v69
+    t41 = py*v75
+    v86 = py*v69 + t39
+    v87 = t41 - t40
     v88 = v86*v86 + v87*v87
-    t44 = v88 <= 2.0877608317218908e-60
-    v93 = v73*v8 - t37
-    v94 = t38 + t39
+    t42 = v88 <= 2.0877608317218908e-60
+    v93 = v73*v8 - t35
+    v94 = t36 + t37
     v95 = v93*v93 + v94*v94
-    t45 = v95 <= 2.0877608317218908e-60
-    v100 = py*v69 - t41
-    v101 = -t42 - t43
+    t43 = v95 <= 2.0877608317218908e-60
+    v100 = py*v69 - t39
+    v101 = -t40 - t41
     v102 = v100*v100 + v101*v101
-    t46 = v102 <= 2.0877608317218908e-60
+    t44 = v102 <= 2.0877608317218908e-60
     v47 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v45 else v45))
-    v48 = (1.0 if t29 else v43*v47)
-    t47 = abs(v48)
-    t48 = v48 >= 0.0
+    v48 = (1.0 if t28 else v43*v47)
+    t45 = v48 >= 0.0
     v40 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v38 else v38))
-    v41 = (1.0 if t25 else v36*v40)
-    t49 = abs(v41)
-    t50 = v41 >= 0.0
-    v107 = math.sqrt(0.5*t47 + 0.5)
-    v49 = (0.0 if t29 else v44*v47)
+    v41 = (1.0 if t24 else v36*v40)
+    t46 = v41 >= 0.0
+    v107 = math.sqrt(0.5*abs(v48) + 0.5)
+    v49 = (0.0 if t28 else v44*v47)
     v108 = 0.5*v49/v107
-    v109 = (v107 if t48 else v108)
-    v111 = math.sqrt(0.5*t49 + 0.5)
-    v42 = (0.0 if t25 else v37*v40)
+    v109 = (v107 if t45 else v108)
+    v111 = math.sqrt(0.5*abs(v41) + 0.5)
+    v42 = (0.0 if t24 else v37*v40)
     v112 = 0.5*v42/v111
-    v113 = (v111 if t50 else v112)
+    v113 = (v111 if t46 else v112)
     v115 = v109*v113
-    v114 = (v112 if t50 else v111)
+    v114 = (v112 if t46 else v111)
     v117 = -(v109*v114)
     v119 = v115*v23 + v117*v24
-    t51 = v119*v119
-    v110 = (v108 if t48 else v107)
+    t47 = v119*v119
+    v110 = (v108 if t45 else v107)
     v116 = v110*v114
     v118 = v110*v113
     v120 = v116*v23 + v118*v24
-    t52 = v120*v120
+    t48 = v120*v120
     v121 = v117*v23 - v115*v24
-    t53 = v121*v121
+    t49 = v121*v121
     v122 = v118*v23 - v116*v24
-    t54 = v122*v122
-    t55 = v119 + v119
+    t50 = v122*v122
+    t51 = v119 + v119
     v4 = t7 + t9 - t8
-    t56 = t55*v4
-    t57 = t55*v122
-    t58 = v120 + v120
-    t59 = t58*v121
-    t60 = v122*v4
-    t61 = v121 + v121
-    t62 = t55*v120
-    t63 = t55*v121
-    t64 = t58*v122
-    t65 = t61*v122
-    t66 = t47 < abs(v49)
-    t67 = 1.5707963267948966
-    t68 = t49 < abs(v42)
-    t69 = t17 < abs(v18)
+    t52 = t51*v4
+    t53 = t51*v122
+    t54 = v120 + v120
+    t55 = t54*v121
+    t56 = v122*v4
+    t57 = v121 + v121
+    t58 = t51*v120
+    t59 = t51*v121
+    t60 = t54*v122
+    t61 = t57*v122
     v2 = qx*qz*t4 + t6
     v3 = 2.0*qy*qz*v1 - qx*t5
-    v123 = t51*v2 + t52*v2 + t57*v3 + t58*t60 + t59*v3 - t53*v2 - t54*v2 - t56*v121
-    v124 = t51*v3 + t53*v3 + t56*v120 + t59*v2 + t60*t61 - t52*v3 - t54*v3 - t57*v2
-    v153 = math.sqrt(v123*v123 + v124*v124)
-    t70 = v153 <= 1e-13
-    v157 = 1.0/(1e-13 if 1e-13 >= v153 else v153)
-    v158 = (1.0 if t70 else -(v123*v157))
-    t71 = abs(v158)
-    t72 = v158 >= 0.0
-    v125 = t51*v4 + t54*v4 + t63*v2 + t64*v2 + t65*v3 - t52*v4 - t53*v4 - t62*v3
-    v154 = 1.0/math.sqrt(v125*v125 + v153*v153)
-    v155 = v125*v154
-    t73 = abs(v155)
-    t74 = v155 >= 0.0
-    v162 = math.sqrt(0.5*t71 + 0.5)
-    v159 = (0.0 if t70 else -(v124*v157))
-    v163 = 0.5*v159/v162
-    v164 = (v162 if t72 else v163)
-    v166 = math.sqrt(0.5*t73 + 0.5)
-    v156 = v153*v154
-    v167 = 0.5*v156/v166
-    v168 = (v166 if t74 else v167)
-    v170 = v164*v168
-    t75 = v170*v170
-    v165 = (v163 if t72 else v162)
-    v169 = (v167 if t74 else v166)
-    v171 = v165*v169
-    t76 = v171*v171
-    v172 = -(v164*v169)
-    t77 = v172*v172
-    v173 = v165*v168
-    t78 = v173*v173
-    t79 = v170 + v170
+    v123 = t47*v2 + t48*v2 + t53*v3 + t54*t56 + t55*v3 - t49*v2 - t50*v2 - t52*v121
+    v124 = t47*v3 + t49*v3 + t52*v120 + t55*v2 + t56*t57 - t48*v3 - t50*v3 - t53*v2
+    v132 = math.sqrt(v123*v123 + v124*v124)
+    t62 = v132 <= 1e-13
+    v136 = 1.0/(1e-13 if 1e-13 >= v132 else v132)
+    v137 = (1.0 if t62 else -(v123*v136))
+    t63 = v137 >= 0.0
+    v125 = t47*v4 + t50*v4 + t59*v2 + t60*v2 + t61*v3 - t48*v4 - t49*v4 - t58*v3
+    v133 = 1.0/math.sqrt(v125*v125 + v132*v132)
+    v134 = v125*v133
+    t64 = v134 >= 0.0
+    v141 = math.sqrt(0.5*abs(v137) + 0.5)
+    v138 = (0.0 if t62 else -(v124*v136))
+    v142 = 0.5*v138/v141
+    v143 = (v141 if t63 else v142)
+    v145 = math.sqrt(0.5*abs(v134) + 0.5)
+    v135 = v132*v133
+    v146 = 0.5*v135/v145
+    v147 = (v145 if t64 else v146)
+    v149 = v143*v147
+    t65 = v149*v149
+    v144 = (v142 if t63 else v141)
+    v148 = (v146 if t64 else v145)
+    v150 = v144*v148
+    t66 = v150*v150
+    v151 = -(v143*v148)
+    t67 = v151*v151
+    v152 = v144*v147
+    t68 = v152*v152
+    t69 = v149 + v149
     v5 = t8 + t9 - t7
     v6 = qx*qy*t4 + qz*t5
     v7 = 2.0*qx*qz*v1 - t6
-    v128 = t51*v7 + t54*v7 + t63*v5 + t64*v5 + t65*v6 - t52*v7 - t53*v7 - t62*v6
-    t80 = t79*v128
-    t81 = t79*v173
-    t82 = v171 + v171
-    t83 = t82*v172
-    t84 = v128*v173
-    t85 = v172 + v172
-    v126 = t51*v5 + t52*v5 + t57*v6 + t59*v6 + t64*v7 - t53*v5 - t54*v5 - t63*v7
-    v127 = t51*v6 + t53*v6 + t59*v5 + t62*v7 + t65*v7 - t52*v6 - t54*v6 - t57*v5
-    v174 = t75*v126 + t76*v126 + t81*v127 + t82*t84 + t83*v127 - t77*v126 - t78*v126 - t80*v172
-    v175 = t75*v127 + t77*v127 + t80*v171 + t83*v126 + t84*t85 - t76*v127 - t78*v127 - t81*v126
-    v177 = v174*v174 + v175*v175
-    t86 = v177 <= 1e-60
-    t87 = t71 < abs(v159)
-    t88 = t73 < abs(v156)
-    v179 = (1.0 if t86 else v174)
-    v180 = (0.0 if t86 else v175)
-    t89 = abs(v179) < abs(v180)
-    t90 = -3.141592653589793
+    v128 = t47*v7 + t50*v7 + t59*v5 + t60*v5 + t61*v6 - t48*v7 - t49*v7 - t58*v6
+    t70 = t69*v128
+    t71 = t69*v152
+    t72 = v150 + v150
+    t73 = t72*v151
+    t74 = v128*v152
+    t75 = v151 + v151
+    v126 = t47*v5 + t48*v5 + t53*v6 + t55*v6 + t60*v7 - t49*v5 - t50*v5 - t59*v7
+    v127 = t47*v6 + t49*v6 + t55*v5 + t58*v7 + t61*v7 - t48*v6 - t50*v6 - t53*v5
+    v153 = t65*v126 + t66*v126 + t71*v127 + t72*t74 + t73*v127 - t67*v126 - t68*v126 - t70*v151
+    v154 = t65*v127 + t67*v127 + t70*v150 + t73*v126 + t74*t75 - t66*v127 - t68*v127 - t71*v126
+    v156 = v153*v153 + v154*v154
+    t76 = v156 <= 1e-60
+    t77 = -3.141592653589793
     v61 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v59 else v59))
-    v62 = (1.0 if t31 else v57*v61)
-    t91 = abs(v62)
-    t92 = v62 >= 0.0
+    v62 = (1.0 if t30 else v57*v61)
+    t78 = v62 >= 0.0
     v54 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v52 else v52))
-    v55 = (1.0 if t30 else v50*v54)
-    t93 = abs(v55)
-    t94 = v55 >= 0.0
-    v209 = math.sqrt(0.5*t91 + 0.5)
-    v63 = (0.0 if t31 else v58*v61)
-    v210 = 0.5*v63/v209
-    v211 = (v209 if t92 else v210)
-    v213 = math.sqrt(0.5*t93 + 0.5)
-    v56 = (0.0 if t30 else v51*v54)
-    v214 = 0.5*v56/v213
-    v215 = (v213 if t94 else v214)
-    v217 = v211*v215
-    v216 = (v214 if t94 else v213)
-    v219 = -(v211*v216)
-    v221 = v217*v23 + v219*v24
-    t95 = v221*v221
-    v212 = (v210 if t92 else v209)
-    v218 = v212*v216
-    v220 = v212*v215
-    v222 = v218*v23 + v220*v24
-    t96 = v222*v222
-    v223 = v219*v23 - v217*v24
-    t97 = v223*v223
-    v224 = v220*v23 - v218*v24
-    t98 = v224*v224
-    t99 = v221 + v221
-    t100 = t99*v4
-    t101 = t99*v224
-    t102 = v222 + v222
-    t103 = t102*v223
-    t104 = v224*v4
-    t105 = v223 + v223
-    t106 = t99*v222
-    t107 = t99*v223
-    t108 = t102*v224
-    t109 = t105*v224
-    t110 = t91 < abs(v63)
-    t111 = t93 < abs(v56)
-    v225 = t101*v3 + t102*t104 + t103*v3 + t95*v2 + t96*v2 - t100*v223 - t97*v2 - t98*v2
-    v226 = t100*v222 + t103*v2 + t104*t105 + t95*v3 + t97*v3 - t101*v2 - t96*v3 - t98*v3
-    v247 = math.sqrt(v225*v225 + v226*v226)
-    t112 = v247 <= 1e-13
-    v251 = 1.0/(1e-13 if 1e-13 >= v247 else v247)
-    v252 = (1.0 if t112 else -(v225*v251))
-    t113 = abs(v252)
-    t114 = v252 >= 0.0
-    v227 = t107*v2 + t108*v2 + t109*v3 + t95*v4 + t98*v4 - t106*v3 - t96*v4 - t97*v4
-    v248 = 1.0/math.sqrt(v227*v227 + v247*v247)
-    v249 = v227*v248
-    t115 = abs(v249)
-    t116 = v249 >= 0.0
-    v256 = math.sqrt(0.5*t113 + 0.5)
-    v253 = (0.0 if t112 else -(v226*v251))
-    v257 = 0.5*v253/v256
-    v258 = (v256 if t114 else v257)
-    v260 = math.sqrt(0.5*t115 + 0.5)
-    v250 = v247*v248
-    v261 = 0.5*v250/v260
-    v262 = (v260 if t116 else v261)
-    v264 = v258*v262
-    t117 = v264*v264
-    v259 = (v257 if t114 else v256)
-    v263 = (v261 if t116 else v260)
-    v265 = v259*v263
-    t118 = v265*v265
-    v266 = -(v258*v263)
-    t119 = v266*v266
-    v267 = v259*v262
-    t120 = v267*v267
-    t121 = v264 + v264
-    v230 = t107*v5 + t108*v5 + t109*v6 + t95*v7 + t98*v7 - t106*v6 - t96*v7 - t97*v7
-    t122 = t121*v230
-    t123 = t121*v267
-    t124 = v265 + v265
-    t125 = t124*v266
-    t126 = v230*v267
-    t127 = v266 + v266
-    v228 = t101*v6 + t103*v6 + t108*v7 + t95*v5 + t96*v5 - t107*v7 - t97*v5 - t98*v5
-    v229 = t103*v5 + t106*v7 + t109*v7 + t95*v6 + t97*v6 - t101*v5 - t96*v6 - t98*v6
-    v268 = t117*v228 + t118*v228 + t123*v229 + t124*t126 + t125*v229 - t119*v228 - t120*v228 - t122*v266
-    v269 = t117*v229 + t119*v229 + t122*v265 + t125*v228 + t126*t127 - t118*v229 - t120*v229 - t123*v228
-    v271 = v268*v268 + v269*v269
-    t128 = v271 <= 1e-60
-    t129 = t113 < abs(v253)
-    t130 = t115 < abs(v250)
-    v273 = (1.0 if t128 else v268)
-    v274 = (0.0 if t128 else v269)
-    t131 = abs(v273) < abs(v274)
+    v55 = (1.0 if t29 else v50*v54)
+    t79 = v55 >= 0.0
+    v167 = math.sqrt(0.5*abs(v62) + 0.5)
+    v63 = (0.0 if t30 else v58*v61)
+    v168 = 0.5*v63/v167
+    v169 = (v167 if t78 else v168)
+    v171 = math.sqrt(0.5*abs(v55) + 0.5)
+    v56 = (0.0 if t29 else v51*v54)
+    v172 = 0.5*v56/v171
+    v173 = (v171 if t79 else v172)
+    v175 = v169*v173
+    v174 = (v172 if t79 else v171)
+    v177 = -(v169*v174)
+    v179 = v175*v23 + v177*v24
+    t80 = v179*v179
+    v170 = (v168 if t78 else v167)
+    v176 = v170*v174
+    v178 = v170*v173
+    v180 = v176*v23 + v178*v24
+    t81 = v180*v180
+    v181 = v177*v23 - v175*v24
+    t82 = v181*v181
+    v182 = v178*v23 - v176*v24
+    t83 = v182*v182
+    t84 = v179 + v179
+    t85 = t84*v4
+    t86 = t84*v182
+    t87 = v180 + v180
+    t88 = t87*v181
+    t89 = v182*v4
+    t90 = v181 + v181
+    t91 = t84*v180
+    t92 = t84*v181
+    t93 = t87*v182
+    t94 = t90*v182
+    v183 = t80*v2 + t81*v2 + t86*v3 + t87*t89 + t88*v3 - t82*v2 - t83*v2 - t85*v181
+    v184 = t80*v3 + t82*v3 + t85*v180 + t88*v2 + t89*t90 - t81*v3 - t83*v3 - t86*v2
+    v191 = math.sqrt(v183*v183 + v184*v184)
+    t95 = v191 <= 1e-13
+    v195 = 1.0/(1e-13 if 1e-13 >= v191 else v191)
+    v196 = (1.0 if t95 else -(v183*v195))
+    t96 = v196 >= 0.0
+    v185 = t80*v4 + t83*v4 + t92*v2 + t93*v2 + t94*v3 - t81*v4 - t82*v4 - t91*v3
+    v192 = 1.0/math.sqrt(v185*v185 + v191*v191)
+    v193 = v185*v192
+    t97 = v193 >= 0.0
+    v200 = math.sqrt(0.5*abs(v196) + 0.5)
+    v197 = (0.0 if t95 else -(v184*v195))
+    v201 = 0.5*v197/v200
+    v202 = (v200 if t96 else v201)
+    v204 = math.sqrt(0.5*abs(v193) + 0.5)
+    v194 = v191*v192
+    v205 = 0.5*v194/v204
+    v206 = (v204 if t97 else v205)
+    v208 = v202*v206
+    t98 = v208*v208
+    v203 = (v201 if t96 else v200)
+    v207 = (v205 if t97 else v204)
+    v209 = v203*v207
+    t99 = v209*v209
+    v210 = -(v202*v207)
+    t100 = v210*v210
+    v211 = v203*v206
+    t101 = v211*v211
+    t102 = v208 + v208
+    v188 = t80*v7 + t83*v7 + t92*v5 + t93*v5 + t94*v6 - t81*v7 - t82*v7 - t91*v6
+    t103 = t102*v188
+    t104 = t102*v211
+    t105 = v209 + v209
+    t106 = t105*v210
+    t107 = v188*v211
+    t108 = v210 + v210
+    v186 = t80*v5 + t81*v5 + t86*v6 + t88*v6 + t93*v7 - t82*v5 - t83*v5 - t92*v7
+    v187 = t80*v6 + t82*v6 + t88*v5 + t91*v7 + t94*v7 - t81*v6 - t83*v6 - t86*v5
+    v212 = t104*v187 + t105*t107 + t106*v187 + t98*v186 + t99*v186 - t100*v186 - t101*v186 - t103*v210
+    v213 = t100*v187 + t103*v209 + t106*v186 + t107*t108 + t98*v187 - t101*v187 - t104*v186 - t99*v187
+    v215 = v212*v212 + v213*v213
+    t109 = v215 <= 1e-60
     v90 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v88 else v88))
-    v91 = (1.0 if t44 else v86*v90)
-    t132 = abs(v91)
-    t133 = v91 >= 0.0
+    v91 = (1.0 if t42 else v86*v90)
+    t110 = v91 >= 0.0
     v83 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v81 else v81))
-    v84 = (1.0 if t40 else v79*v83)
-    t134 = abs(v84)
-    t135 = v84 >= 0.0
-    v302 = math.sqrt(0.5*t132 + 0.5)
-    v92 = (0.0 if t44 else v87*v90)
-    v303 = 0.5*v92/v302
-    v304 = (v302 if t133 else v303)
-    v306 = math.sqrt(0.5*t134 + 0.5)
-    v85 = (0.0 if t40 else v80*v83)
-    v307 = 0.5*v85/v306
-    v308 = (v306 if t135 else v307)
-    v310 = v304*v308
-    v309 = (v307 if t135 else v306)
-    v312 = -(v304*v309)
-    v314 = v310*v66 + v312*v67
-    t136 = v314*v314
-    v305 = (v303 if t133 else v302)
-    v311 = v305*v309
-    v313 = v305*v308
-    v315 = v311*v66 + v313*v67
-    t137 = v315*v315
-    v316 = v312*v66 - v310*v67
-    t138 = v316*v316
-    v317 = v313*v66 - v311*v67
-    t139 = v317*v317
-    t140 = v314 + v314
-    t141 = t140*v4
-    t142 = t140*v317
-    t143 = v315 + v315
-    t144 = t143*v316
-    t145 = v317*v4
-    t146 = v316 + v316
-    t147 = t140*v315
-    t148 = t140*v316
-    t149 = t143*v317
-    t150 = t146*v317
-    t151 = t132 < abs(v92)
-    t152 = t134 < abs(v85)
-    t153 = t32 < abs(v20)
-    v318 = t136*v2 + t137*v2 + t142*v3 + t143*t145 + t144*v3 - t138*v2 - t139*v2 - t141*v316
-    v319 = t136*v3 + t138*v3 + t141*v315 + t144*v2 + t145*t146 - t137*v3 - t139*v3 - t142*v2
-    v348 = math.sqrt(v318*v318 + v319*v319)
-    t154 = v348 <= 1e-13
-    v352 = 1.0/(1e-13 if 1e-13 >= v348 else v348)
-    v353 = (1.0 if t154 else -(v318*v352))
-    t155 = abs(v353)
-    t156 = v353 >= 0.0
-    v320 = t136*v4 + t139*v4 + t148*v2 + t149*v2 + t150*v3 - t137*v4 - t138*v4 - t147*v3
-    v349 = 1.0/math.sqrt(v320*v320 + v348*v348)
-    v350 = v320*v349
-    t157 = abs(v350)
-    t158 = v350 >= 0.0
-    v357 = math.sqrt(0.5*t155 + 0.5)
-    v354 = (0.0 if t154 else -(v319*v352))
-    v358 = 0.5*v354/v357
-    v359 = (v357 if t156 else v358)
-    v361 = math.sqrt(0.5*t157 + 0.5)
-    v351 = v348*v349
-    v362 = 0.5*v351/v361
-    v363 = (v361 if t158 else v362)
-    v365 = v359*v363
-    t159 = v365*v365
-    v360 = (v358 if t156 else v357)
-    v364 = (v362 if t158 else v361)
-    v366 = v360*v364
-    t160 = v366*v366
-    v367 = -(v359*v364)
-    t161 = v367*v367
-    v368 = v360*v363
-    t162 = v368*v368
-    t163 = v365 + v365
-    v323 = t136*v7 + t139*v7 + t148*v5 + t149*v5 + t150*v6 - t137*v7 - t138*v7 - t147*v6
-    t164 = t163*v323
-    t165 = t163*v368
-    t166 = v366 + v366
-    t167 = t166*v367
-    t168 = v323*v368
-    t169 = v367 + v367
-    v321 = t136*v5 + t137*v5 + t142*v6 + t144*v6 + t149*v7 - t138*v5 - t139*v5 - t148*v7
-    v322 = t136*v6 + t138*v6 + t144*v5 + t147*v7 + t150*v7 - t137*v6 - t139*v6 - t142*v5
-    v369 = t159*v321 + t160*v321 + t165*v322 + t166*t168 + t167*v322 - t161*v321 - t162*v321 - t164*v367
-    v370 = t159*v322 + t161*v322 + t164*v366 + t167*v321 + t168*t169 - t160*v322 - t162*v322 - t165*v321
-    v372 = v369*v369 + v370*v370
-    t170 = v372 <= 1e-60
-    t171 = t155 < abs(v354)
-    t172 = t157 < abs(v351)
-    v374 = (1.0 if t170 else v369)
-    v375 = (0.0 if t170 else v370)
-    t173 = abs(v374) < abs(v375)
+    v84 = (1.0 if t38 else v79*v83)
+    t111 = v84 >= 0.0
+    v225 = math.sqrt(0.5*abs(v91) + 0.5)
+    v92 = (0.0 if t42 else v87*v90)
+    v226 = 0.5*v92/v225
+    v227 = (v225 if t110 else v226)
+    v229 = math.sqrt(0.5*abs(v84) + 0.5)
+    v85 = (0.0 if t38 else v80*v83)
+    v230 = 0.5*v85/v229
+    v231 = (v229 if t111 else v230)
+    v233 = v227*v231
+    v232 = (v230 if t111 else v229)
+    v235 = -(v227*v232)
+    v237 = v233*v66 + v235*v67
+    t112 = v237*v237
+    v228 = (v226 if t110 else v225)
+    v234 = v228*v232
+    v236 = v228*v231
+    v238 = v234*v66 + v236*v67
+    t113 = v238*v238
+    v239 = v235*v66 - v233*v67
+    t114 = v239*v239
+    v240 = v236*v66 - v234*v67
+    t115 = v240*v240
+    t116 = v237 + v237
+    t117 = t116*v4
+    t118 = t116*v240
+    t119 = v238 + v238
+    t120 = t119*v239
+    t121 = v240*v4
+    t122 = v239 + v239
+    t123 = t116*v238
+    t124 = t116*v239
+    t125 = t119*v240
+    t126 = t122*v240
+    v241 = t112*v2 + t113*v2 + t118*v3 + t119*t121 + t120*v3 - t114*v2 - t115*v2 - t117*v239
+    v242 = t112*v3 + t114*v3 + t117*v238 + t120*v2 + t121*t122 - t113*v3 - t115*v3 - t118*v2
+    v250 = math.sqrt(v241*v241 + v242*v242)
+    t127 = v250 <= 1e-13
+    v254 = 1.0/(1e-13 if 1e-13 >= v250 else v250)
+    v255 = (1.0 if t127 else -(v241*v254))
+    t128 = v255 >= 0.0
+    v243 = t112*v4 + t115*v4 + t124*v2 + t125*v2 + t126*v3 - t113*v4 - t114*v4 - t123*v3
+    v251 = 1.0/math.sqrt(v243*v243 + v250*v250)
+    v252 = v243*v251
+    t129 = v252 >= 0.0
+    v259 = math.sqrt(0.5*abs(v255) + 0.5)
+    v256 = (0.0 if t127 else -(v242*v254))
+    v260 = 0.5*v256/v259
+    v261 = (v259 if t128 else v260)
+    v263 = math.sqrt(0.5*abs(v252) + 0.5)
+    v253 = v250*v251
+    v264 = 0.5*v253/v263
+    v265 = (v263 if t129 else v264)
+    v267 = v261*v265
+    t130 = v267*v267
+    v262 = (v260 if t128 else v259)
+    v266 = (v264 if t129 else v263)
+    v268 = v262*v266
+    t131 = v268*v268
+    v269 = -(v261*v266)
+    t132 = v269*v269
+    v270 = v262*v265
+    t133 = v270*v270
+    t134 = v267 + v267
+    v246 = t112*v7 + t115*v7 + t124*v5 + t125*v5 + t126*v6 - t113*v7 - t114*v7 - t123*v6
+    t135 = t134*v246
+    t136 = t134*v270
+    t137 = v268 + v268
+    t138 = t137*v269
+    t139 = v246*v270
+    t140 = v269 + v269
+    v244 = t112*v5 + t113*v5 + t118*v6 + t120*v6 + t125*v7 - t114*v5 - t115*v5 - t124*v7
+    v245 = t112*v6 + t114*v6 + t120*v5 + t123*v7 + t126*v7 - t113*v6 - t115*v6 - t118*v5
+    v271 = t130*v244 + t131*v244 + t136*v245 + t137*t139 + t138*v245 - t132*v244 - t133*v244 - t135*v269
+    v272 = t130*v245 + t132*v245 + t135*v268 + t138*v244 + t139*t140 - t131*v245 - t133*v245 - t136*v244
+    v274 = v271*v271 + v272*v272
+    t141 = v274 <= 1e-60
     v104 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v102 else v102))
-    v105 = (1.0 if t46 else v100*v104)
-    t174 = abs(v105)
-    t175 = v105 >= 0.0
+    v105 = (1.0 if t44 else v100*v104)
+    t142 = v105 >= 0.0
     v97 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v95 else v95))
-    v98 = (1.0 if t45 else v93*v97)
-    t176 = abs(v98)
-    t177 = v98 >= 0.0
-    v404 = math.sqrt(0.5*t174 + 0.5)
-    v106 = (0.0 if t46 else v101*v104)
-    v405 = 0.5*v106/v404
-    v406 = (v404 if t175 else v405)
-    v408 = math.sqrt(0.5*t176 + 0.5)
-    v99 = (0.0 if t45 else v94*v97)
-    v409 = 0.5*v99/v408
-    v410 = (v408 if t177 else v409)
-    v412 = v406*v410
-    v411 = (v409 if t177 else v408)
-    v414 = -(v406*v411)
-    v416 = v412*v66 + v414*v67
-    t178 = v416*v416
-    v407 = (v405 if t175 else v404)
-    v413 = v407*v411
-    v415 = v407*v410
-    v417 = v413*v66 + v415*v67
-    t179 = v417*v417
-    v418 = v414*v66 - v412*v67
-    t180 = v418*v418
-    v419 = v415*v66 - v413*v67
-    t181 = v419*v419
-    t182 = v416 + v416
-    t183 = t182*v4
-    t184 = t182*v419
-    t185 = v417 + v417
-    t186 = t185*v418
-    t187 = v4*v419
-    t188 = v418 + v418
-    t189 = t182*v417
-    t190 = t182*v418
-    t191 = t185*v419
-    t192 = t188*v419
-    t193 = t174 < abs(v106)
-    t194 = t176 < abs(v99)
-    v420 = t178*v2 + t179*v2 + t184*v3 + t185*t187 + t186*v3 - t180*v2 - t181*v2 - t183*v418
-    v421 = t178*v3 + t180*v3 + t183*v417 + t186*v2 + t187*t188 - t179*v3 - t181*v3 - t184*v2
-    v442 = math.sqrt(v420*v420 + v421*v421)
-    t195 = v442 <= 1e-13
-    v446 = 1.0/(1e-13 if 1e-13 >= v442 else v442)
-    v447 = (1.0 if t195 else -(v420*v446))
-    t196 = abs(v447)
-    t197 = v447 >= 0.0
-    v422 = t178*v4 + t181*v4 + t190*v2 + t191*v2 + t192*v3 - t179*v4 - t180*v4 - t189*v3
-    v443 = 1.0/math.sqrt(v422*v422 + v442*v442)
-    v444 = v422*v443
-    t198 = abs(v444)
-    t199 = v444 >= 0.0
-    v451 = math.sqrt(0.5*t196 + 0.5)
-    v448 = (0.0 if t195 else -(v421*v446))
-    v452 = 0.5*v448/v451
-    v453 = (v451 if t197 else v452)
-    v455 = math.sqrt(0.5*t198 + 0.5)
-    v445 = v442*v443
-    v456 = 0.5*v445/v455
-    v457 = (v455 if t199 else v456)
-    v459 = v453*v457
-    t200 = v459*v459
-    v454 = (v452 if t197 else v451)
-    v458 = (v456 if t199 else v455)
-    v460 = v454*v458
-    t201 = v460*v460
-    v461 = -(v453*v458)
-    t202 = v461*v461
-    v462 = v454*v457
-    t203 = v462*v462
-    t204 = v459 + v459
-    v425 = t178*v7 + t181*v7 + t190*v5 + t191*v5 + t192*v6 - t179*v7 - t180*v7 - t189*v6
-    t205 = t204*v425
-    t206 = t204*v462
-    t207 = v460 + v460
-    t208 = t207*v461
-    t209 = v425*v462
-    t210 = v461 + v461
-    v423 = t178*v5 + t179*v5 + t184*v6 + t186*v6 + t191*v7 - t180*v5 - t181*v5 - t190*v7
-    v424 = t178*v6 + t180*v6 + t186*v5 + t189*v7 + t192*v7 - t179*v6 - t181*v6 - t184*v5
-    v463 = t200*v423 + t201*v423 + t206*v424 + t207*t209 + t208*v424 - t202*v423 - t203*v423 - t205*v461
-    v464 = t200*v424 + t202*v424 + t205*v460 + t208*v423 + t209*t210 - t201*v424 - t203*v424 - t206*v423
-    v466 = v463*v463 + v464*v464
-    t211 = v466 <= 1e-60
-    t212 = t196 < abs(v448)
-    t213 = t198 < abs(v445)
-    v468 = (1.0 if t211 else v463)
-    v469 = (0.0 if t211 else v464)
-    t214 = abs(v468) < abs(v469)
+    v98 = (1.0 if t43 else v93*v97)
+    t143 = v98 >= 0.0
+    v285 = math.sqrt(0.5*abs(v105) + 0.5)
+    v106 = (0.0 if t44 else v101*v104)
+    v286 = 0.5*v106/v285
+    v287 = (v285 if t142 else v286)
+    v289 = math.sqrt(0.5*abs(v98) + 0.5)
+    v99 = (0.0 if t43 else v94*v97)
+    v290 = 0.5*v99/v289
+    v291 = (v289 if t143 else v290)
+    v293 = v287*v291
+    v292 = (v290 if t143 else v289)
+    v295 = -(v287*v292)
+    v297 = v293*v66 + v295*v67
+    t144 = v297*v297
+    v288 = (v286 if t142 else v285)
+    v294 = v288*v292
+    v296 = v288*v291
+    v298 = v294*v66 + v296*v67
+    t145 = v298*v298
+    v299 = v295*v66 - v293*v67
+    t146 = v299*v299
+    v300 = v296*v66 - v294*v67
+    t147 = v300*v300
+    t148 = v297 + v297
+    t149 = t148*v4
+    t150 = t148*v300
+    t151 = v298 + v298
+    t152 = t151*v299
+    t153 = v300*v4
+    t154 = v299 + v299
+    t155 = t148*v298
+    t156 = t148*v299
+    t157 = t151*v300
+    t158 = t154*v300
+    v301 = t144*v2 + t145*v2 + t150*v3 + t151*t153 + t152*v3 - t146*v2 - t147*v2 - t149*v299
+    v302 = t144*v3 + t146*v3 + t149*v298 + t152*v2 + t153*t154 - t145*v3 - t147*v3 - t150*v2
+    v309 = math.sqrt(v301*v301 + v302*v302)
+    t159 = v309 <= 1e-13
+    v313 = 1.0/(1e-13 if 1e-13 >= v309 else v309)
+    v314 = (1.0 if t159 else -(v301*v313))
+    t160 = v314 >= 0.0
+    v303 = t144*v4 + t147*v4 + t156*v2 + t157*v2 + t158*v3 - t145*v4 - t146*v4 - t155*v3
+    v310 = 1.0/math.sqrt(v303*v303 + v309*v309)
+    v311 = v303*v310
+    t161 = v311 >= 0.0
+    v318 = math.sqrt(0.5*abs(v314) + 0.5)
+    v315 = (0.0 if t159 else -(v302*v313))
+    v319 = 0.5*v315/v318
+    v320 = (v318 if t160 else v319)
+    v322 = math.sqrt(0.5*abs(v311) + 0.5)
+    v312 = v309*v310
+    v323 = 0.5*v312/v322
+    v324 = (v322 if t161 else v323)
+    v326 = v320*v324
+    t162 = v326*v326
+    v321 = (v319 if t160 else v318)
+    v325 = (v323 if t161 else v322)
+    v327 = v321*v325
+    t163 = v327*v327
+    v328 = -(v320*v325)
+    t164 = v328*v328
+    v329 = v321*v324
+    t165 = v329*v329
+    t166 = v326 + v326
+    v306 = t144*v7 + t147*v7 + t156*v5 + t157*v5 + t158*v6 - t145*v7 - t146*v7 - t155*v6
+    t167 = t166*v306
+    t168 = t166*v329
+    t169 = v327 + v327
+    t170 = t169*v328
+    t171 = v306*v329
+    t172 = v328 + v328
+    v304 = t144*v5 + t145*v5 + t150*v6 + t152*v6 + t157*v7 - t146*v5 - t147*v5 - t156*v7
+    v305 = t144*v6 + t146*v6 + t152*v5 + t155*v7 + t158*v7 - t145*v6 - t147*v6 - t150*v5
+    v330 = t162*v304 + t163*v304 + t168*v305 + t169*t171 + t170*v305 - t164*v304 - t165*v304 - t167*v328
+    v331 = t162*v305 + t164*v305 + t167*v327 + t170*v304 + t171*t172 - t163*v305 - t165*v305 - t168*v304
+    v333 = v330*v330 + v331*v331
+    t173 = v333 <= 1e-60
     v14 = (1.0 if abs(v10) > 4.3180000004318e-05*t11 else 0.0)
     v33 = (1.0 if v31 < -1.4449085893999975e-10 else 0.0)
-    v207 = _maximum((0.0 if 0.0 >= v14 else v14), v33)
-    t215 = v207 + 1.0
+    v165 = _maximum((0.0 if 0.0 >= v14 else v14), v33)
+    t174 = v165 + 1.0
+    v139 = (1.0 if v132 <= 1e-09 else 0.0)
     v15 = (1.0 if v12 <= 3.48408995890292e-14 else 0.0)
-    v160 = (1.0 if v153 <= 1e-09 else 0.0)
     v34 = (1.0 if v31 <= 1.4449085893999975e-12 else 0.0)
     v39 = (1.0 if v38 <= 2.0877608317218905e-36 else 0.0)
     v46 = (1.0 if v45 <= 2.0877608317218905e-36 else 0.0)
-    v208 = _maximum(_maximum(_maximum(_maximum(v15, v160), v34), v39), v46)
-    t216 = t215 + 4.0*v208
-    v254 = (1.0 if v247 <= 1e-09 else 0.0)
+    v166 = _maximum(_maximum(_maximum(_maximum(v139, v15), v34), v39), v46)
+    t175 = t174 + 4.0*v166
+    v198 = (1.0 if v191 <= 1e-09 else 0.0)
     v53 = (1.0 if v52 <= 2.0877608317218905e-36 else 0.0)
     v60 = (1.0 if v59 <= 2.0877608317218905e-36 else 0.0)
-    v301 = _maximum(_maximum(_maximum(_maximum(v15, v254), v34), v53), v60)
-    t217 = t215 + 4.0*v301
+    v224 = _maximum(_maximum(_maximum(_maximum(v15, v198), v34), v53), v60)
+    t176 = t174 + 4.0*v224
     v76 = (1.0 if v74 < -1.4449085893999975e-10 else 0.0)
-    v402 = _maximum((0.0 if 0.0 >= v14 else v14), v76)
-    t218 = v402 + 1.0
-    v355 = (1.0 if v348 <= 1e-09 else 0.0)
+    v283 = _maximum((0.0 if 0.0 >= v14 else v14), v76)
+    t177 = v283 + 1.0
+    v257 = (1.0 if v250 <= 1e-09 else 0.0)
     v77 = (1.0 if v74 <= 1.4449085893999975e-12 else 0.0)
     v82 = (1.0 if v81 <= 2.0877608317218905e-36 else 0.0)
     v89 = (1.0 if v88 <= 2.0877608317218905e-36 else 0.0)
-    v403 = _maximum(_maximum(_maximum(_maximum(v15, v355), v77), v82), v89)
-    t219 = t218 + 4.0*v403
+    v284 = _maximum(_maximum(_maximum(_maximum(v15, v257), v77), v82), v89)
+    t178 = t177 + 4.0*v284
     v103 = (1.0 if v102 <= 2.0877608317218905e-36 else 0.0)
-    v449 = (1.0 if v442 <= 1e-09 else 0.0)
+    v316 = (1.0 if v309 <= 1e-09 else 0.0)
     v96 = (1.0 if v95 <= 2.0877608317218905e-36 else 0.0)
-    v496 = _maximum(_maximum(_maximum(_maximum(v103, v15), v449), v77), v96)
-    t220 = t218 + 4.0*v496
+    v342 = _maximum(_maximum(_maximum(_maximum(v103, v15), v316), v77), v96)
+    t179 = t177 + 4.0*v342
     v35 = (1.0 if v31 <= 1.4449085893999977e-18 else 0.0)
-    t221 = 1.0 - v35
+    t180 = 1.0 - v35
     v16 = (1.0 if v12 <= 3.484089958902921e-20 else 0.0)
-    t222 = 1.0 - v16
+    t181 = 1.0 - v16
     v78 = (1.0 if v74 <= 1.4449085893999977e-18 else 0.0)
-    t223 = t222*(1.0 - v78)
-    v129 = (v48 if t66 else v49)
-    v130 = (v49 if t66 else v48)
-    v131 = math.atan(v129/v130)
-    v132 = math.copysign(t67, v49)
-    v133 = math.copysign(3.141592653589793, v49)
-    v134 = (v132 if t66 else (0.0 if t48 else v133))
-    v135 = (-v131 if t66 else v131)
-    v136 = v134 + v135
-    v137 = (v41 if t68 else v42)
-    v138 = (v42 if t68 else v41)
-    v139 = math.atan(v137/v138)
-    v140 = math.copysign(t67, v42)
-    v141 = math.copysign(3.141592653589793, v42)
-    v142 = (v140 if t68 else (0.0 if t50 else v141))
-    v143 = (-v139 if t68 else v139)
-    v144 = v142 + v143
-    v145 = (v17 if t69 else v18)
-    v146 = (v18 if t69 else v17)
-    v147 = math.atan(v145/v146)
-    v148 = math.copysign(t67, v18)
-    v149 = math.copysign(3.141592653589793, v18)
-    v150 = (v148 if t69 else (0.0 if t18 else v149))
-    v151 = (-v147 if t69 else v147)
-    v152 = v150 + v151
-    v161 = (1.0 if t70 else 0.0)
-    v181 = (v158 if t87 else v159)
-    v182 = (v159 if t87 else v158)
-    v183 = math.atan(v181/v182)
-    v184 = math.copysign(t67, v159)
-    v185 = math.copysign(3.141592653589793, v159)
-    v186 = (v184 if t87 else (0.0 if t72 else v185))
-    v187 = (-v183 if t87 else v183)
-    v188 = v186 + v187
-    v189 = (v155 if t88 else v156)
-    v190 = (v156 if t88 else v155)
-    v191 = math.atan(v189/v190)
-    v192 = math.copysign(t67, v156)
-    v193 = math.copysign(3.141592653589793, v156)
-    v194 = (v192 if t88 else (0.0 if t74 else v193))
-    v195 = (-v191 if t88 else v191)
-    v196 = v194 + v195
-    v197 = (v179 if t89 else v180)
-    v198 = (v180 if t89 else v179)
-    v199 = math.atan(v197/v198)
-    v200 = math.copysign(t67, v180)
-    v201 = math.copysign(3.141592653589793, v180)
-    v202 = (v200 if t89 else (0.0 if v179 >= 0.0 else v201))
-    v203 = (-v199 if t89 else v199)
-    v204 = v202 + v203
-    v205 = (t90 + v188 if v188 > 0.0 else v188 + 3.141592653589793)
-    v206 = (t90 + v204 if v204 > 0.0 else v204 + 3.141592653589793)
-    v231 = (v62 if t110 else v63)
-    v232 = (v63 if t110 else v62)
-    v233 = math.atan(v231/v232)
-    v234 = math.copysign(t67, v63)
-    v235 = math.copysign(3.141592653589793, v63)
-    v236 = (v234 if t110 else (0.0 if t92 else v235))
-    v237 = (-v233 if t110 else v233)
-    v238 = v236 + v237
-    v239 = (v55 if t111 else v56)
-    v240 = (v56 if t111 else v55)
-    v241 = math.atan(v239/v240)
-    v242 = math.copysign(t67, v56)
-    v243 = math.copysign(3.141592653589793, v56)
-    v244 = (v242 if t111 else (0.0 if t94 else v243))
-    v245 = (-v241 if t111 else v241)
-    v246 = v244 + v245
-    v255 = (1.0 if t112 else 0.0)
-    v275 = (v252 if t129 else v253)
-    v276 = (v253 if t129 else v252)
-    v277 = math.atan(v275/v276)
-    v278 = math.copysign(t67, v253)
-    v279 = math.copysign(3.141592653589793, v253)
-    v280 = (v278 if t129 else (0.0 if t114 else v279))
-    v281 = (-v277 if t129 else v277)
-    v282 = v280 + v281
-    v283 = (v249 if t130 else v250)
-    v284 = (v250 if t130 else v249)
-    v285 = math.atan(v283/v284)
-    v286 = math.copysign(t67, v250)
-    v287 = math.copysign(3.141592653589793, v250)
-    v288 = (v286 if t130 else (0.0 if t116 else v287))
-    v289 = (-v285 if t130 else v285)
-    v290 = v288 + v289
-    v291 = (v273 if t131 else v274)
-    v292 = (v274 if t131 else v273)
-    v293 = math.atan(v291/v292)
-    v294 = math.copysign(t67, v274)
-    v295 = math.copysign(3.141592653589793, v274)
-    v296 = (v294 if t131 else (0.0 if v273 >= 0.0 else v295))
-    v297 = (-v293 if t131 else v293)
-    v298 = v296 + v297
-    v299 = (t90 + v282 if v282 > 0.0 else v282 + 3.141592653589793)
-    v300 = (t90 + v298 if v298 > 0.0 else v298 + 3.141592653589793)
-    v324 = (v91 if t151 else v92)
-    v325 = (v92 if t151 else v91)
-    v326 = math.atan(v324/v325)
-    v327 = math.copysign(t67, v92)
-    v328 = math.copysign(3.141592653589793, v92)
-    v329 = (v327 if t151 else (0.0 if t133 else v328))
-    v330 = (-v326 if t151 else v326)
-    v331 = v329 + v330
-    v332 = (v84 if t152 else v85)
-    v333 = (v85 if t152 else v84)
-    v334 = math.atan(v332/v333)
-    v335 = math.copysign(t67, v85)
-    v336 = math.copysign(3.141592653589793, v85)
-    v337 = (v335 if t152 else (0.0 if t135 else v336))
-    v338 = (-v334 if t152 else v334)
-    v339 = v337 + v338
-    v340 = (v19 if t153 else v20)
-    v341 = (v20 if t153 else v19)
-    v342 = math.atan(v340/v341)
-    v343 = math.copysign(t67, v20)
-    v344 = math.copysign(3.141592653589793, v20)
-    v345 = (v343 if t153 else (0.0 if t33 else v344))
-    v346 = (-v342 if t153 else v342)
-    v347 = v345 + v346
-    v356 = (1.0 if t154 else 0.0)
-    v376 = (v353 if t171 else v354)
-    v377 = (v354 if t171 else v353)
-    v378 = math.atan(v376/v377)
-    v379 = math.copysign(t67, v354)
-    v380 = math.copysign(3.141592653589793, v354)
-    v381 = (v379 if t171 else (0.0 if t156 else v380))
-    v382 = (-v378 if t171 else v378)
-    v383 = v381 + v382
-    v384 = (v350 if t172 else v351)
-    v385 = (v351 if t172 else v350)
-    v386 = math.atan(v384/v385)
-    v387 = math.copysign(t67, v351)
-    v388 = math.copysign(3.141592653589793, v351)
-    v389 = (v387 if t172 else (0.0 if t158 else v388))
-    v390 = (-v386 if t172 else v386)
-    v391 = v389 + v390
-    v392 = (v374 if t173 else v375)
-    v393 = (v375 if t173 else v374)
-    v394 = math.atan(v392/v393)
-    v395 = math.copysign(t67, v375)
-    v396 = math.copysign(3.141592653589793, v375)
-    v397 = (v395 if t173 else (0.0 if v374 >= 0.0 else v396))
-    v398 = (-v394 if t173 else v394)
-    v399 = v397 + v398
-    v400 = (t90 + v383 if v383 > 0.0 else v383 + 3.141592653589793)
-    v401 = (t90 + v399 if v399 > 0.0 else v399 + 3.141592653589793)
-    v426 = (v105 if t193 else v106)
-    v427 = (v106 if t193 else v105)
-    v428 = math.atan(v426/v427)
-    v429 = math.copysign(t67, v106)
-    v430 = math.copysign(3.141592653589793, v106)
-    v431 = (v429 if t193 else (0.0 if t175 else v430))
-    v432 = (-v428 if t193 else v428)
-    v433 = v431 + v432
-    v434 = (v98 if t194 else v99)
-    v435 = (v99 if t194 else v98)
-    v436 = math.atan(v434/v435)
-    v437 = math.copysign(t67, v99)
-    v438 = math.copysign(3.141592653589793, v99)
-    v439 = (v437 if t194 else (0.0 if t177 else v438))
-    v440 = (-v436 if t194 else v436)
-    v441 = v439 + v440
-    v450 = (1.0 if t195 else 0.0)
-    v470 = (v447 if t212 else v448)
-    v471 = (v448 if t212 else v447)
-    v472 = math.atan(v470/v471)
-    v473 = math.copysign(t67, v448)
-    v474 = math.copysign(3.141592653589793, v448)
-    v475 = (v473 if t212 else (0.0 if t197 else v474))
-    v476 = (-v472 if t212 else v472)
-    v477 = v475 + v476
-    v478 = (v444 if t213 else v445)
-    v479 = (v445 if t213 else v444)
-    v480 = math.atan(v478/v479)
-    v481 = math.copysign(t67, v445)
-    v482 = math.copysign(3.141592653589793, v445)
-    v483 = (v481 if t213 else (0.0 if t199 else v482))
-    v484 = (-v480 if t213 else v480)
-    v485 = v483 + v484
-    v486 = (v468 if t214 else v469)
-    v487 = (v469 if t214 else v468)
-    v488 = math.atan(v486/v487)
-    v489 = math.copysign(t67, v469)
-    v490 = math.copysign(3.141592653589793, v469)
-    v491 = (v489 if t214 else (0.0 if v468 >= 0.0 else v490))
-    v492 = (-v488 if t214 else v488)
-    v493 = v491 + v492
-    v494 = (t90 + v477 if v477 > 0.0 else v477 + 3.141592653589793)
-    v495 = (t90 + v493 if v493 > 0.0 else v493 + 3.141592653589793)
+    t182 = t181*(1.0 - v78)
+    v129 = math.atan2(v49, v48)
+    v130 = math.atan2(v42, v41)
+    v131 = math.atan2(v18, v17)
+    v140 = (1.0 if t62 else 0.0)
+    v158 = (1.0 if t76 else v153)
+    v159 = (0.0 if t76 else v154)
+    v160 = math.atan2(v138, v137)
+    v161 = math.atan2(v135, v134)
+    v162 = math.atan2(v159, v158)
+    v163 = (t77 + v160 if v160 > 0.0 else v160 + 3.141592653589793)
+    v164 = (t77 + v162 if v162 > 0.0 else v162 + 3.141592653589793)
+    v189 = math.atan2(v63, v62)
+    v190 = math.atan2(v56, v55)
+    v199 = (1.0 if t95 else 0.0)
+    v217 = (1.0 if t109 else v212)
+    v218 = (0.0 if t109 else v213)
+    v219 = math.atan2(v197, v196)
+    v220 = math.atan2(v194, v193)
+    v221 = math.atan2(v218, v217)
+    v222 = (t77 + v219 if v219 > 0.0 else v219 + 3.141592653589793)
+    v223 = (t77 + v221 if v221 > 0.0 else v221 + 3.141592653589793)
+    v247 = math.atan2(v92, v91)
+    v248 = math.atan2(v85, v84)
+    v249 = math.atan2(v20, v19)
+    v258 = (1.0 if t127 else 0.0)
+    v276 = (1.0 if t141 else v271)
+    v277 = (0.0 if t141 else v272)
+    v278 = math.atan2(v256, v255)
+    v279 = math.atan2(v253, v252)
+    v280 = math.atan2(v277, v276)
+    v281 = (t77 + v278 if v278 > 0.0 else v278 + 3.141592653589793)
+    v282 = (t77 + v280 if v280 > 0.0 else v280 + 3.141592653589793)
+    v307 = math.atan2(v106, v105)
+    v308 = math.atan2(v99, v98)
+    v317 = (1.0 if t159 else 0.0)
+    v335 = (1.0 if t173 else v330)
+    v336 = (0.0 if t173 else v331)
+    v337 = math.atan2(v315, v314)
+    v338 = math.atan2(v312, v311)
+    v339 = math.atan2(v336, v335)
+    v340 = (t77 + v337 if v337 > 0.0 else v337 + 3.141592653589793)
+    v341 = (t77 + v339 if v339 > 0.0 else v339 + 3.141592653589793)
     return [
-        v136,
-        v144,
-        v152,
-        v188,
-        v196,
-        v204,
-        v136,
-        v144,
-        v152,
-        v205,
-        -v196,
-        v206,
-        v238,
-        v246,
-        v152,
+        v129,
+        v130,
+        v131,
+        v160,
+        v161,
+        v162,
+        v129,
+        v130,
+        v131,
+        v163,
+        -v161,
+        v164,
+        v189,
+        v190,
+        v131,
+        v219,
+        v220,
+        v221,
+        v189,
+        v190,
+        v131,
+        v222,
+        -v220,
+        v223,
+        v247,
+        v248,
+        v249,
+        v278,
+        v279,
+        v280,
+        v247,
+        v248,
+        v249,
+        v281,
+        -v279,
         v282,
-        v290,
-        v298,
-        v238,
-        v246,
-        v152,
-        v299,
-        -v290,
-        v300,
-        v331,
+        v307,
+        v308,
+        v249,
+        v337,
+        v338,
         v339,
-        v347,
-        v383,
-        v391,
-        v399,
-        v331,
-        v339,
-        v347,
-        v400,
-        -v391,
-        v401,
-        v433,
-        v441,
-        v347,
-        v477,
-        v485,
-        v493,
-        v433,
-        v441,
-        v347,
-        v494,
-        -v485,
-        v495,
-        t216,
-        t216,
-        t217,
-        t217,
-        t219,
-        t219,
-        t220,
-        t220,
+        v307,
+        v308,
+        v249,
+        v340,
+        -v338,
+        v341,
+        t175,
+        t175,
+        t176,
+        t176,
+        t178,
+        t178,
+        t179,
+        t179,
         1.0,
-        1.0 - v161,
-        t221,
-        t221*(1.0 - v255),
-        t222,
-        t222*(1.0 - v356),
-        t223,
-        t223*(1.0 - v450),
+        1.0 - v140,
+        t180,
+        t180*(1.0 - v199),
+        t181,
+        t181*(1.0 - v258),
+        t182,
+        t182*(1.0 - v317),
         (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1202043.5056186612) else 1.0),
     ]
 
 
-# ops: mul=662 add=457 neg=52 div=58 sqrt=37 trig=22 (atan=22) cmp=222
+# ops: mul=662 add=435 neg=30 div=36 sqrt=37 trig=22 (atan2=22) cmp=126
 def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qw*qw
@@ -5374,753 +4145,558 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     t32 = 0.25158764852214427*v33
     t33 = 5.351504760190242*v31
     v37 = t30 + t31
-    t34 = abs(v37)
-    t35 = v37 >= 0.0
-    v41 = math.sqrt(0.5*t34 + 0.5)
+    t34 = v37 >= 0.0
+    v41 = math.sqrt(0.5*abs(v37) + 0.5)
     v38 = t32 - t33
     v42 = 0.5*v38/v41
-    v44 = (v42 if t35 else v41)
-    t36 = v44*v44
-    v43 = (v41 if t35 else v42)
-    t37 = v43*v43
-    t38 = v43*v44
-    v47 = 0.24003*t36 + 1.10363*t37 + 0.0406*t38
+    v44 = (v42 if t34 else v41)
+    t35 = v44*v44
+    v43 = (v41 if t34 else v42)
+    t36 = v43*v43
+    t37 = v43*v44
+    v47 = 0.24003*t35 + 1.10363*t36 + 0.0406*t37
     v48 = v47 - 0.67183
-    t39 = v28*v48
-    v45 = 0.4115*t36 + 0.4521*t37 - 0.8636*t38
-    v46 = -(0.15005*t36) - 0.15005*t37
+    t38 = v28*v48
+    v45 = 0.4115*t35 + 0.4521*t36 - 0.8636*t37
+    v46 = -(0.15005*t35) - 0.15005*t36
     v49 = t27 - v46*v46
     v50 = math.sqrt((0.0 if 0.0 >= v49 else v49))
-    t40 = v45*v50
-    t41 = v28*v45
-    t42 = v48*v50
-    v54 = t39 + t40
-    v55 = t41 - t42
+    t39 = v45*v50
+    t40 = v28*v45
+    t41 = v48*v50
+    v54 = t38 + t39
+    v55 = t40 - t41
     v56 = v54*v54 + v55*v55
-    t43 = v56 <= 2.0877608317218908e-60
-    t44 = v22*v50
-    t45 = v22*v46
-    t46 = v23*v50
-    v61 = t44 + v23*v46
-    v62 = t46 - t45
+    t42 = v56 <= 2.0877608317218908e-60
+    t43 = v22*v50
+    t44 = v22*v46
+    t45 = v23*v50
+    v61 = t43 + v23*v46
+    v62 = t45 - t44
     v63 = v61*v61 + v62*v62
-    t47 = v63 <= 2.0877608317218908e-60
-    v68 = t39 - t40
-    v69 = t41 + t42
+    t46 = v63 <= 2.0877608317218908e-60
+    v68 = t38 - t39
+    v69 = t40 + t41
     v70 = v68*v68 + v69*v69
-    t48 = v70 <= 2.0877608317218908e-60
-    v75 = v23*v46 - t44
-    v76 = -t45 - t46
+    t47 = v70 <= 2.0877608317218908e-60
+    v75 = v23*v46 - t43
+    v76 = -t44 - t45
     v77 = v75*v75 + v76*v76
-    t49 = v77 <= 2.0877608317218908e-60
+    t48 = v77 <= 2.0877608317218908e-60
     v39 = t31 - t30
-    t50 = abs(v39)
-    t51 = v39 >= 0.0
-    v82 = math.sqrt(0.5*t50 + 0.5)
+    t49 = v39 >= 0.0
+    v82 = math.sqrt(0.5*abs(v39) + 0.5)
     v40 = -t32 - t33
     v83 = 0.5*v40/v82
-    v85 = (v83 if t51 else v82)
-    t52 = v85*v85
-    v84 = (v82 if t51 else v83)
-    t53 = v84*v84
-    t54 = v84*v85
-    v88 = 0.24003*t52 + 1.10363*t53 + 0.0406*t54
+    v85 = (v83 if t49 else v82)
+    t50 = v85*v85
+    v84 = (v82 if t49 else v83)
+    t51 = v84*v84
+    t52 = v84*v85
+    v88 = 0.24003*t50 + 1.10363*t51 + 0.0406*t52
     v89 = v88 - 0.67183
-    t55 = v28*v89
-    v86 = 0.4115*t52 + 0.4521*t53 - 0.8636*t54
-    v87 = -(0.15005*t52) - 0.15005*t53
+    t53 = v28*v89
+    v86 = 0.4115*t50 + 0.4521*t51 - 0.8636*t52
+    v87 = -(0.15005*t50) - 0.15005*t51
     v90 = t27 - v87*v87
     v91 = math.sqrt((0.0 if 0.0 >= v90 else v90))
-    t56 = v86*v91
-    t57 = v28*v86
-    t58 = v89*v91
-    v95 = t55 + t56
-    v96 = t57 - t58
+    t54 = v86*v91
+    t55 = v28*v86
+    t56 = v89*v91
+    v95 = t53 + t54
+    v96 = t55 - t56
     v97 = v95*v95 + v96*v96
-    t59 = v97 <= 2.0877608317218908e-60
-    t60 = v22*v91
-    t61 = v22*v87
-    t62 = v23*v91
-    v102 = t60 + v23*v87
-    v103 = t62 - t61
+    t57 = v97 <= 2.0877608317218908e-60
+    t58 = v22*v91
+    t59 = v22*v87
+    t60 = v23*v91
+    v102 = t58 + v23*v87
+    v103 = t60 - t59
     v104 = v102*v102 + v103*v103
-    t63 = v104 <= 2.0877608317218908e-60
-    v109 = t55 - t56
-    v110 = t57 + t58
+    t61 = v104 <= 2.0877608317218908e-60
+    v109 = t53 - t54
+    v110 = t55 + t56
     v111 = v109*v109 + v110*v110
-    t64 = v111 <= 2.0877608317218908e-60
-    v116 = v23*v87 - t60
-    v117 = -t61 - t62
+    t62 = v111 <= 2.0877608317218908e-60
+    v116 = v23*v87 - t58
+    v117 = -t59 - t60
     v118 = v116*v116 + v117*v117
-    t65 = v118 <= 2.0877608317218908e-60
+    t63 = v118 <= 2.0877608317218908e-60
     v65 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v63 else v63))
-    v66 = (1.0 if t47 else v61*v65)
-    t66 = abs(v66)
-    t67 = v66 >= 0.0
+    v66 = (1.0 if t46 else v61*v65)
+    t64 = v66 >= 0.0
     v58 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v56 else v56))
-    v59 = (1.0 if t43 else v54*v58)
-    t68 = abs(v59)
-    t69 = v59 >= 0.0
-    v123 = math.sqrt(0.5*t66 + 0.5)
-    v67 = (0.0 if t47 else v62*v65)
+    v59 = (1.0 if t42 else v54*v58)
+    t65 = v59 >= 0.0
+    v123 = math.sqrt(0.5*abs(v66) + 0.5)
+    v67 = (0.0 if t46 else v62*v65)
     v124 = 0.5*v67/v123
-    v125 = (v123 if t67 else v124)
-    v127 = math.sqrt(0.5*t68 + 0.5)
-    v60 = (0.0 if t43 else v55*v58)
+    v125 = (v123 if t64 else v124)
+    v127 = math.sqrt(0.5*abs(v59) + 0.5)
+    v60 = (0.0 if t42 else v55*v58)
     v128 = 0.5*v60/v127
-    v129 = (v127 if t69 else v128)
+    v129 = (v127 if t65 else v128)
     v131 = v125*v129
-    v130 = (v128 if t69 else v127)
+    v130 = (v128 if t65 else v127)
     v133 = -(v125*v130)
     v135 = v131*v43 + v133*v44
-    t70 = v135*v135
-    v126 = (v124 if t67 else v123)
+    t66 = v135*v135
+    v126 = (v124 if t64 else v123)
     v132 = v126*v130
     v134 = v126*v129
     v136 = v132*v43 + v134*v44
-    t71 = v136*v136
+    t67 = v136*v136
     v137 = v133*v43 - v131*v44
-    t72 = v137*v137
+    t68 = v137*v137
     v138 = v134*v43 - v132*v44
-    t73 = v138*v138
-    t74 = v135 + v135
-    t75 = t74*v4
-    t76 = t74*v138
-    t77 = v136 + v136
-    t78 = t77*v137
-    t79 = v138*v4
-    t80 = v137 + v137
-    t81 = t74*v136
-    t82 = t74*v137
-    t83 = t77*v138
-    t84 = t80*v138
-    t85 = t66 < abs(v67)
-    t86 = 1.5707963267948966
-    t87 = t68 < abs(v60)
-    t88 = t34 < abs(v38)
-    v139 = t70*v2 + t71*v2 + t76*v3 + t77*t79 + t78*v3 - t72*v2 - t73*v2 - t75*v137
-    v140 = t70*v3 + t72*v3 + t75*v136 + t78*v2 + t79*t80 - t71*v3 - t73*v3 - t76*v2
-    v169 = math.sqrt(v139*v139 + v140*v140)
-    t89 = v169 <= 1e-13
-    v173 = 1.0/(1e-13 if 1e-13 >= v169 else v169)
-    v174 = (1.0 if t89 else -(v139*v173))
-    t90 = abs(v174)
-    t91 = v174 >= 0.0
-    v141 = t70*v4 + t73*v4 + t82*v2 + t83*v2 + t84*v3 - t71*v4 - t72*v4 - t81*v3
-    v170 = 1.0/math.sqrt(v141*v141 + v169*v169)
-    v171 = v141*v170
-    t92 = abs(v171)
-    t93 = v171 >= 0.0
-    v178 = math.sqrt(0.5*t90 + 0.5)
-    v175 = (0.0 if t89 else -(v140*v173))
-    v179 = 0.5*v175/v178
-    v180 = (v178 if t91 else v179)
-    v182 = math.sqrt(0.5*t92 + 0.5)
-    v172 = v169*v170
-    v183 = 0.5*v172/v182
-    v184 = (v182 if t93 else v183)
-    v186 = v180*v184
-    t94 = v186*v186
-    v181 = (v179 if t91 else v178)
-    v185 = (v183 if t93 else v182)
-    v187 = v181*v185
-    t95 = v187*v187
-    v188 = -(v180*v185)
-    t96 = v188*v188
-    v189 = v181*v184
-    t97 = v189*v189
-    t98 = v186 + v186
+    t69 = v138*v138
+    t70 = v135 + v135
+    t71 = t70*v4
+    t72 = t70*v138
+    t73 = v136 + v136
+    t74 = t73*v137
+    t75 = v138*v4
+    t76 = v137 + v137
+    t77 = t70*v136
+    t78 = t70*v137
+    t79 = t73*v138
+    t80 = t76*v138
+    v139 = t66*v2 + t67*v2 + t72*v3 + t73*t75 + t74*v3 - t68*v2 - t69*v2 - t71*v137
+    v140 = t66*v3 + t68*v3 + t71*v136 + t74*v2 + t75*t76 - t67*v3 - t69*v3 - t72*v2
+    v148 = math.sqrt(v139*v139 + v140*v140)
+    t81 = v148 <= 1e-13
+    v152 = 1.0/(1e-13 if 1e-13 >= v148 else v148)
+    v153 = (1.0 if t81 else -(v139*v152))
+    t82 = v153 >= 0.0
+    v141 = t66*v4 + t69*v4 + t78*v2 + t79*v2 + t80*v3 - t67*v4 - t68*v4 - t77*v3
+    v149 = 1.0/math.sqrt(v141*v141 + v148*v148)
+    v150 = v141*v149
+    t83 = v150 >= 0.0
+    v157 = math.sqrt(0.5*abs(v153) + 0.5)
+    v154 = (0.0 if t81 else -(v140*v152))
+    v158 = 0.5*v154/v157
+    v159 = (v157 if t82 else v158)
+    v161 = math.sqrt(0.5*abs(v150) + 0.5)
+    v151 = v148*v149
+    v162 = 0.5*v151/v161
+    v163 = (v161 if t83 else v162)
+    v165 = v159*v163
+    t84 = v165*v165
+    v160 = (v158 if t82 else v157)
+    v164 = (v162 if t83 else v161)
+    v166 = v160*v164
+    t85 = v166*v166
+    v167 = -(v159*v164)
+    t86 = v167*v167
+    v168 = v160*v163
+    t87 = v168*v168
+    t88 = v165 + v165
     v25 = t13 + t14 + t15 + t22
     v26 = t20 + t21
     v27 = 2.0*qx*qz*v1 - t6
-    v144 = t70*v27 + t73*v27 + t82*v25 + t83*v25 + t84*v26 - t71*v27 - t72*v27 - t81*v26
-    t99 = t98*v144
-    t100 = t98*v189
-    t101 = v187 + v187
-    t102 = t101*v188
-    t103 = v144*v189
-    t104 = v188 + v188
-    v142 = t70*v25 + t71*v25 + t76*v26 + t78*v26 + t83*v27 - t72*v25 - t73*v25 - t82*v27
-    v143 = t70*v26 + t72*v26 + t78*v25 + t81*v27 + t84*v27 - t71*v26 - t73*v26 - t76*v25
-    v190 = t100*v143 + t101*t103 + t102*v143 + t94*v142 + t95*v142 - t96*v142 - t97*v142 - t99*v188
-    v191 = t102*v142 + t103*t104 + t94*v143 + t96*v143 + t99*v187 - t100*v142 - t95*v143 - t97*v143
-    v193 = v190*v190 + v191*v191
-    t105 = v193 <= 1e-60
-    t106 = t90 < abs(v175)
-    t107 = t92 < abs(v172)
-    v195 = (1.0 if t105 else v190)
-    v196 = (0.0 if t105 else v191)
-    t108 = abs(v195) < abs(v196)
-    t109 = -3.141592653589793
+    v144 = t66*v27 + t69*v27 + t78*v25 + t79*v25 + t80*v26 - t67*v27 - t68*v27 - t77*v26
+    t89 = t88*v144
+    t90 = t88*v168
+    t91 = v166 + v166
+    t92 = t91*v167
+    t93 = v144*v168
+    t94 = v167 + v167
+    v142 = t66*v25 + t67*v25 + t72*v26 + t74*v26 + t79*v27 - t68*v25 - t69*v25 - t78*v27
+    v143 = t66*v26 + t68*v26 + t74*v25 + t77*v27 + t80*v27 - t67*v26 - t69*v26 - t72*v25
+    v169 = t84*v142 + t85*v142 + t90*v143 + t91*t93 + t92*v143 - t86*v142 - t87*v142 - t89*v167
+    v170 = t84*v143 + t86*v143 + t89*v166 + t92*v142 + t93*t94 - t85*v143 - t87*v143 - t90*v142
+    v172 = v169*v169 + v170*v170
+    t95 = v172 <= 1e-60
+    t96 = -3.141592653589793
     v79 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v77 else v77))
-    v80 = (1.0 if t49 else v75*v79)
-    t110 = abs(v80)
-    t111 = v80 >= 0.0
+    v80 = (1.0 if t48 else v75*v79)
+    t97 = v80 >= 0.0
     v72 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v70 else v70))
-    v73 = (1.0 if t48 else v68*v72)
-    t112 = abs(v73)
-    t113 = v73 >= 0.0
-    v225 = math.sqrt(0.5*t110 + 0.5)
-    v81 = (0.0 if t49 else v76*v79)
-    v226 = 0.5*v81/v225
-    v227 = (v225 if t111 else v226)
-    v229 = math.sqrt(0.5*t112 + 0.5)
-    v74 = (0.0 if t48 else v69*v72)
-    v230 = 0.5*v74/v229
-    v231 = (v229 if t113 else v230)
-    v233 = v227*v231
-    v232 = (v230 if t113 else v229)
-    v235 = -(v227*v232)
-    v237 = v233*v43 + v235*v44
-    t114 = v237*v237
-    v228 = (v226 if t111 else v225)
-    v234 = v228*v232
-    v236 = v228*v231
-    v238 = v234*v43 + v236*v44
-    t115 = v238*v238
-    v239 = v235*v43 - v233*v44
-    t116 = v239*v239
-    v240 = v236*v43 - v234*v44
-    t117 = v240*v240
-    t118 = v237 + v237
-    t119 = t118*v4
-    t120 = t118*v240
-    t121 = v238 + v238
-    t122 = t121*v239
-    t123 = v240*v4
-    t124 = v239 + v239
-    t125 = t118*v238
-    t126 = t118*v239
-    t127 = t121*v240
-    t128 = t124*v240
-    t129 = t110 < abs(v81)
-    t130 = t112 < abs(v74)
-    v241 = t114*v2 + t115*v2 + t120*v3 + t121*t123 + t122*v3 - t116*v2 - t117*v2 - t119*v239
-    v242 = t114*v3 + t116*v3 + t119*v238 + t122*v2 + t123*t124 - t115*v3 - t117*v3 - t120*v2
-    v263 = math.sqrt(v241*v241 + v242*v242)
-    t131 = v263 <= 1e-13
-    v267 = 1.0/(1e-13 if 1e-13 >= v263 else v263)
-    v268 = (1.0 if t131 else -(v241*v267))
-    t132 = abs(v268)
-    t133 = v268 >= 0.0
-    v243 = t114*v4 + t117*v4 + t126*v2 + t127*v2 + t128*v3 - t115*v4 - t116*v4 - t125*v3
-    v264 = 1.0/math.sqrt(v243*v243 + v263*v263)
-    v265 = v243*v264
-    t134 = abs(v265)
-    t135 = v265 >= 0.0
-    v272 = math.sqrt(0.5*t132 + 0.5)
-    v269 = (0.0 if t131 else -(v242*v267))
-    v273 = 0.5*v269/v272
-    v274 = (v272 if t133 else v273)
-    v276 = math.sqrt(0.5*t134 + 0.5)
-    v266 = v263*v264
-    v277 = 0.5*v266/v276
-    v278 = (v276 if t135 else v277)
-    v280 = v274*v278
-    t136 = v280*v280
-    v275 = (v273 if t133 else v272)
-    v279 = (v277 if t135 else v276)
-    v281 = v275*v279
-    t137 = v281*v281
-    v282 = -(v274*v279)
-    t138 = v282*v282
-    v283 = v275*v278
-    t139 = v283*v283
-    t140 = v280 + v280
-    v246 = t114*v27 + t117*v27 + t126*v25 + t127*v25 + t128*v26 - t115*v27 - t116*v27 - t125*v26
-    t141 = t140*v246
-    t142 = t140*v283
-    t143 = v281 + v281
-    t144 = t143*v282
-    t145 = v246*v283
-    t146 = v282 + v282
-    v244 = t114*v25 + t115*v25 + t120*v26 + t122*v26 + t127*v27 - t116*v25 - t117*v25 - t126*v27
-    v245 = t114*v26 + t116*v26 + t122*v25 + t125*v27 + t128*v27 - t115*v26 - t117*v26 - t120*v25
-    v284 = t136*v244 + t137*v244 + t142*v245 + t143*t145 + t144*v245 - t138*v244 - t139*v244 - t141*v282
-    v285 = t136*v245 + t138*v245 + t141*v281 + t144*v244 + t145*t146 - t137*v245 - t139*v245 - t142*v244
-    v287 = v284*v284 + v285*v285
-    t147 = v287 <= 1e-60
-    t148 = t132 < abs(v269)
-    t149 = t134 < abs(v266)
-    v289 = (1.0 if t147 else v284)
-    v290 = (0.0 if t147 else v285)
-    t150 = abs(v289) < abs(v290)
+    v73 = (1.0 if t47 else v68*v72)
+    t98 = v73 >= 0.0
+    v183 = math.sqrt(0.5*abs(v80) + 0.5)
+    v81 = (0.0 if t48 else v76*v79)
+    v184 = 0.5*v81/v183
+    v185 = (v183 if t97 else v184)
+    v187 = math.sqrt(0.5*abs(v73) + 0.5)
+    v74 = (0.0 if t47 else v69*v72)
+    v188 = 0.5*v74/v187
+    v189 = (v187 if t98 else v188)
+    v191 = v185*v189
+    v190 = (v188 if t98 else v187)
+    v193 = -(v185*v190)
+    v195 = v191*v43 + v193*v44
+    t99 = v195*v195
+    v186 = (v184 if t97 else v183)
+    v192 = v186*v190
+    v194 = v186*v189
+    v196 = v192*v43 + v194*v44
+    t100 = v196*v196
+    v197 = v193*v43 - v191*v44
+    t101 = v197*v197
+    v198 = v194*v43 - v192*v44
+    t102 = v198*v198
+    t103 = v195 + v195
+    t104 = t103*v4
+    t105 = t103*v198
+    t106 = v196 + v196
+    t107 = t106*v197
+    t108 = v198*v4
+    t109 = v197 + v197
+    t110 = t103*v196
+    t111 = t103*v197
+    t112 = t106*v198
+    t113 = t109*v198
+    v199 = t100*v2 + t105*v3 + t106*t108 + t107*v3 + t99*v2 - t101*v2 - t102*v2 - t104*v197
+    v200 = t101*v3 + t104*v196 + t107*v2 + t108*t109 + t99*v3 - t100*v3 - t102*v3 - t105*v2
+    v207 = math.sqrt(v199*v199 + v200*v200)
+    t114 = v207 <= 1e-13
+    v211 = 1.0/(1e-13 if 1e-13 >= v207 else v207)
+    v212 = (1.0 if t114 else -(v199*v211))
+    t115 = v212 >= 0.0
+    v201 = t102*v4 + t111*v2 + t112*v2 + t113*v3 + t99*v4 - t100*v4 - t101*v4 - t110*v3
+    v208 = 1.0/math.sqrt(v201*v201 + v207*v207)
+    v209 = v201*v208
+    t116 = v209 >= 0.0
+    v216 = math.sqrt(0.5*abs(v212) + 0.5)
+    v213 = (0.0 if t114 else -(v200*v211))
+    v217 = 0.5*v213/v216
+    v218 = (v216 if t115 else v217)
+    v220 = math.sqrt(0.5*abs(v209) + 0.5)
+    v210 = v207*v208
+    v221 = 0.5*v210/v220
+    v222 = (v220 if t116 else v221)
+    v224 = v218*v222
+    t117 = v224*v224
+    v219 = (v217 if t115 else v216)
+    v223 = (v221 if t116 else v220)
+    v225 = v219*v223
+    t118 = v225*v225
+    v226 = -(v218*v223)
+    t119 = v226*v226
+    v227 = v219*v222
+    t120 = v227*v227
+    t121 = v224 + v224
+    v204 = t102*v27 + t111*v25 + t112*v25 + t113*v26 + t99*v27 - t100*v27 - t101*v27 - t110*v26
+    t122 = t121*v204
+    t123 = t121*v227
+    t124 = v225 + v225
+    t125 = t124*v226
+    t126 = v204*v227
+    t127 = v226 + v226
+    v202 = t100*v25 + t105*v26 + t107*v26 + t112*v27 + t99*v25 - t101*v25 - t102*v25 - t111*v27
+    v203 = t101*v26 + t107*v25 + t110*v27 + t113*v27 + t99*v26 - t100*v26 - t102*v26 - t105*v25
+    v228 = t117*v202 + t118*v202 + t123*v203 + t124*t126 + t125*v203 - t119*v202 - t120*v202 - t122*v226
+    v229 = t117*v203 + t119*v203 + t122*v225 + t125*v202 + t126*t127 - t118*v203 - t120*v203 - t123*v202
+    v231 = v228*v228 + v229*v229
+    t128 = v231 <= 1e-60
     v106 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v104 else v104))
-    v107 = (1.0 if t63 else v102*v106)
-    t151 = abs(v107)
-    t152 = v107 >= 0.0
+    v107 = (1.0 if t61 else v102*v106)
+    t129 = v107 >= 0.0
     v99 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v97 else v97))
-    v100 = (1.0 if t59 else v95*v99)
-    t153 = abs(v100)
-    t154 = v100 >= 0.0
-    v318 = math.sqrt(0.5*t151 + 0.5)
-    v108 = (0.0 if t63 else v103*v106)
-    v319 = 0.5*v108/v318
-    v320 = (v318 if t152 else v319)
-    v322 = math.sqrt(0.5*t153 + 0.5)
-    v101 = (0.0 if t59 else v96*v99)
-    v323 = 0.5*v101/v322
-    v324 = (v322 if t154 else v323)
-    v326 = v320*v324
-    v325 = (v323 if t154 else v322)
-    v328 = -(v320*v325)
-    v330 = v326*v84 + v328*v85
-    t155 = v330*v330
-    v321 = (v319 if t152 else v318)
-    v327 = v321*v325
-    v329 = v321*v324
-    v331 = v327*v84 + v329*v85
-    t156 = v331*v331
-    v332 = v328*v84 - v326*v85
-    t157 = v332*v332
-    v333 = v329*v84 - v327*v85
-    t158 = v333*v333
-    t159 = v330 + v330
-    t160 = t159*v4
-    t161 = t159*v333
-    t162 = v331 + v331
-    t163 = t162*v332
-    t164 = v333*v4
-    t165 = v332 + v332
-    t166 = t159*v331
-    t167 = t159*v332
-    t168 = t162*v333
-    t169 = t165*v333
-    t170 = t151 < abs(v108)
-    t171 = t153 < abs(v101)
-    t172 = t50 < abs(v40)
-    v334 = t155*v2 + t156*v2 + t161*v3 + t162*t164 + t163*v3 - t157*v2 - t158*v2 - t160*v332
-    v335 = t155*v3 + t157*v3 + t160*v331 + t163*v2 + t164*t165 - t156*v3 - t158*v3 - t161*v2
-    v364 = math.sqrt(v334*v334 + v335*v335)
-    t173 = v364 <= 1e-13
-    v368 = 1.0/(1e-13 if 1e-13 >= v364 else v364)
-    v369 = (1.0 if t173 else -(v334*v368))
-    t174 = abs(v369)
-    t175 = v369 >= 0.0
-    v336 = t155*v4 + t158*v4 + t167*v2 + t168*v2 + t169*v3 - t156*v4 - t157*v4 - t166*v3
-    v365 = 1.0/math.sqrt(v336*v336 + v364*v364)
-    v366 = v336*v365
-    t176 = abs(v366)
-    t177 = v366 >= 0.0
-    v373 = math.sqrt(0.5*t174 + 0.5)
-    v370 = (0.0 if t173 else -(v335*v368))
-    v374 = 0.5*v370/v373
-    v375 = (v373 if t175 else v374)
-    v377 = math.sqrt(0.5*t176 + 0.5)
-    v367 = v364*v365
-    v378 = 0.5*v367/v377
-    v379 = (v377 if t177 else v378)
-    v381 = v375*v379
-    t178 = v381*v381
-    v376 = (v374 if t175 else v373)
-    v380 = (v378 if t177 else v377)
-    v382 = v376*v380
-    t179 = v382*v382
-    v383 = -(v375*v380)
-    t180 = v383*v383
-    v384 = v376*v379
-    t181 = v384*v384
-    t182 = v381 + v381
-    v339 = t155*v27 + t158*v27 + t167*v25 + t168*v25 + t169*v26 - t156*v27 - t157*v27 - t166*v26
-    t183 = t182*v339
-    t184 = t182*v384
-    t185 = v382 + v382
-    t186 = t185*v383
-    t187 = v339*v384
-    t188 = v383 + v383
-    v337 = t155*v25 + t156*v25 + t161*v26 + t163*v26 + t168*v27 - t157*v25 - t158*v25 - t167*v27
-    v338 = t155*v26 + t157*v26 + t163*v25 + t166*v27 + t169*v27 - t156*v26 - t158*v26 - t161*v25
-    v385 = t178*v337 + t179*v337 + t184*v338 + t185*t187 + t186*v338 - t180*v337 - t181*v337 - t183*v383
-    v386 = t178*v338 + t180*v338 + t183*v382 + t186*v337 + t187*t188 - t179*v338 - t181*v338 - t184*v337
-    v388 = v385*v385 + v386*v386
-    t189 = v388 <= 1e-60
-    t190 = t174 < abs(v370)
-    t191 = t176 < abs(v367)
-    v390 = (1.0 if t189 else v385)
-    v391 = (0.0 if t189 else v386)
-    t192 = abs(v390) < abs(v391)
+    v100 = (1.0 if t57 else v95*v99)
+    t130 = v100 >= 0.0
+    v241 = math.sqrt(0.5*abs(v107) + 0.5)
+    v108 = (0.0 if t61 else v103*v106)
+    v242 = 0.5*v108/v241
+    v243 = (v241 if t129 else v242)
+    v245 = math.sqrt(0.5*abs(v100) + 0.5)
+    v101 = (0.0 if t57 else v96*v99)
+    v246 = 0.5*v101/v245
+    v247 = (v245 if t130 else v246)
+    v249 = v243*v247
+    v248 = (v246 if t130 else v245)
+    v251 = -(v243*v248)
+    v253 = v249*v84 + v251*v85
+    t131 = v253*v253
+    v244 = (v242 if t129 else v241)
+    v250 = v244*v248
+    v252 = v244*v247
+    v254 = v250*v84 + v252*v85
+    t132 = v254*v254
+    v255 = v251*v84 - v249*v85
+    t133 = v255*v255
+    v256 = v252*v84 - v250*v85
+    t134 = v256*v256
+    t135 = v253 + v253
+    t136 = t135*v4
+    t137 = t135*v256
+    t138 = v254 + v254
+    t139 = t138*v255
+    t140 = v256*v4
+    t141 = v255 + v255
+    t142 = t135*v254
+    t143 = t135*v255
+    t144 = t138*v256
+    t145 = t141*v256
+    v257 = t131*v2 + t132*v2 + t137*v3 + t138*t140 + t139*v3 - t133*v2 - t134*v2 - t136*v255
+    v258 = t131*v3 + t133*v3 + t136*v254 + t139*v2 + t140*t141 - t132*v3 - t134*v3 - t137*v2
+    v266 = math.sqrt(v257*v257 + v258*v258)
+    t146 = v266 <= 1e-13
+    v270 = 1.0/(1e-13 if 1e-13 >= v266 else v266)
+    v271 = (1.0 if t146 else -(v257*v270))
+    t147 = v271 >= 0.0
+    v259 = t131*v4 + t134*v4 + t143*v2 + t144*v2 + t145*v3 - t132*v4 - t133*v4 - t142*v3
+    v267 = 1.0/math.sqrt(v259*v259 + v266*v266)
+    v268 = v259*v267
+    t148 = v268 >= 0.0
+    v275 = math.sqrt(0.5*abs(v271) + 0.5)
+    v272 = (0.0 if t146 else -(v258*v270))
+    v276 = 0.5*v272/v275
+    v277 = (v275 if t147 else v276)
+    v279 = math.sqrt(0.5*abs(v268) + 0.5)
+    v269 = v266*v267
+    v280 = 0.5*v269/v279
+    v281 = (v279 if t148 else v280)
+    v283 = v277*v281
+    t149 = v283*v283
+    v278 = (v276 if t147 else v275)
+    v282 = (v280 if t148 else v279)
+    v284 = v278*v282
+    t150 = v284*v284
+    v285 = -(v277*v282)
+    t151 = v285*v285
+    v286 = v278*v281
+    t152 = v286*v286
+    t153 = v283 + v283
+    v262 = t131*v27 + t134*v27 + t143*v25 + t144*v25 + t145*v26 - t132*v27 - t133*v27 - t142*v26
+    t154 = t153*v262
+    t155 = t153*v286
+    t156 = v284 + v284
+    t157 = t156*v285
+    t158 = v262*v286
+    t159 = v285 + v285
+    v260 = t131*v25 + t132*v25 + t137*v26 + t139*v26 + t144*v27 - t133*v25 - t134*v25 - t143*v27
+    v261 = t131*v26 + t133*v26 + t139*v25 + t142*v27 + t145*v27 - t132*v26 - t134*v26 - t137*v25
+    v287 = t149*v260 + t150*v260 + t155*v261 + t156*t158 + t157*v261 - t151*v260 - t152*v260 - t154*v285
+    v288 = t149*v261 + t151*v261 + t154*v284 + t157*v260 + t158*t159 - t150*v261 - t152*v261 - t155*v260
+    v290 = v287*v287 + v288*v288
+    t160 = v290 <= 1e-60
     v120 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v118 else v118))
-    v121 = (1.0 if t65 else v116*v120)
-    t193 = abs(v121)
-    t194 = v121 >= 0.0
+    v121 = (1.0 if t63 else v116*v120)
+    t161 = v121 >= 0.0
     v113 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v111 else v111))
-    v114 = (1.0 if t64 else v109*v113)
-    t195 = abs(v114)
-    t196 = v114 >= 0.0
-    v420 = math.sqrt(0.5*t193 + 0.5)
-    v122 = (0.0 if t65 else v117*v120)
-    v421 = 0.5*v122/v420
-    v422 = (v420 if t194 else v421)
-    v424 = math.sqrt(0.5*t195 + 0.5)
-    v115 = (0.0 if t64 else v110*v113)
-    v425 = 0.5*v115/v424
-    v426 = (v424 if t196 else v425)
-    v428 = v422*v426
-    v427 = (v425 if t196 else v424)
-    v430 = -(v422*v427)
-    v432 = v428*v84 + v430*v85
-    t197 = v432*v432
-    v423 = (v421 if t194 else v420)
-    v429 = v423*v427
-    v431 = v423*v426
-    v433 = v429*v84 + v431*v85
-    t198 = v433*v433
-    v434 = v430*v84 - v428*v85
-    t199 = v434*v434
-    v435 = v431*v84 - v429*v85
-    t200 = v435*v435
-    t201 = v432 + v432
-    t202 = t201*v4
-    t203 = t201*v435
-    t204 = v433 + v433
-    t205 = t204*v434
-    t206 = v4*v435
-    t207 = v434 + v434
-    t208 = t201*v433
-    t209 = t201*v434
-    t210 = t204*v435
-    t211 = t207*v435
-    t212 = t193 < abs(v122)
-    t213 = t195 < abs(v115)
-    v436 = t197*v2 + t198*v2 + t203*v3 + t204*t206 + t205*v3 - t199*v2 - t200*v2 - t202*v434
-    v437 = t197*v3 + t199*v3 + t202*v433 + t205*v2 + t206*t207 - t198*v3 - t200*v3 - t203*v2
-    v458 = math.sqrt(v436*v436 + v437*v437)
-    t214 = v458 <= 1e-13
-    v462 = 1.0/(1e-13 if 1e-13 >= v458 else v458)
-    v463 = (1.0 if t214 else -(v436*v462))
-    t215 = abs(v463)
-    t216 = v463 >= 0.0
-    v438 = t197*v4 + t200*v4 + t209*v2 + t210*v2 + t211*v3 - t198*v4 - t199*v4 - t208*v3
-    v459 = 1.0/math.sqrt(v438*v438 + v458*v458)
-    v460 = v438*v459
-    t217 = abs(v460)
-    t218 = v460 >= 0.0
-    v467 = math.sqrt(0.5*t215 + 0.5)
-    v464 = (0.0 if t214 else -(v437*v462))
-    v468 = 0.5*v464/v467
-    v469 = (v467 if t216 else v468)
-    v471 = math.sqrt(0.5*t217 + 0.5)
-    v461 = v458*v459
-    v472 = 0.5*v461/v471
-    v473 = (v471 if t218 else v472)
-    v475 = v469*v473
-    t219 = v475*v475
-    v470 = (v468 if t216 else v467)
-    v474 = (v472 if t218 else v471)
-    v476 = v470*v474
-    t220 = v476*v476
-    v477 = -(v469*v474)
-    t221 = v477*v477
-    v478 = v470*v473
-    t222 = v478*v478
-    t223 = v475 + v475
-    v441 = t197*v27 + t200*v27 + t209*v25 + t210*v25 + t211*v26 - t198*v27 - t199*v27 - t208*v26
-    t224 = t223*v441
-    t225 = t223*v478
-    t226 = v476 + v476
-    t227 = t226*v477
-    t228 = v441*v478
-    t229 = v477 + v477
-    v439 = t197*v25 + t198*v25 + t203*v26 + t205*v26 + t210*v27 - t199*v25 - t200*v25 - t209*v27
-    v440 = t197*v26 + t199*v26 + t205*v25 + t208*v27 + t211*v27 - t198*v26 - t200*v26 - t203*v25
-    v479 = t219*v439 + t220*v439 + t225*v440 + t226*t228 + t227*v440 - t221*v439 - t222*v439 - t224*v477
-    v480 = t219*v440 + t221*v440 + t224*v476 + t227*v439 + t228*t229 - t220*v440 - t222*v440 - t225*v439
-    v482 = v479*v479 + v480*v480
-    t230 = v482 <= 1e-60
-    t231 = t215 < abs(v464)
-    t232 = t217 < abs(v461)
-    v484 = (1.0 if t230 else v479)
-    v485 = (0.0 if t230 else v480)
-    t233 = abs(v484) < abs(v485)
+    v114 = (1.0 if t62 else v109*v113)
+    t162 = v114 >= 0.0
+    v301 = math.sqrt(0.5*abs(v121) + 0.5)
+    v122 = (0.0 if t63 else v117*v120)
+    v302 = 0.5*v122/v301
+    v303 = (v301 if t161 else v302)
+    v305 = math.sqrt(0.5*abs(v114) + 0.5)
+    v115 = (0.0 if t62 else v110*v113)
+    v306 = 0.5*v115/v305
+    v307 = (v305 if t162 else v306)
+    v309 = v303*v307
+    v308 = (v306 if t162 else v305)
+    v311 = -(v303*v308)
+    v313 = v309*v84 + v311*v85
+    t163 = v313*v313
+    v304 = (v302 if t161 else v301)
+    v310 = v304*v308
+    v312 = v304*v307
+    v314 = v310*v84 + v312*v85
+    t164 = v314*v314
+    v315 = v311*v84 - v309*v85
+    t165 = v315*v315
+    v316 = v312*v84 - v310*v85
+    t166 = v316*v316
+    t167 = v313 + v313
+    t168 = t167*v4
+    t169 = t167*v316
+    t170 = v314 + v314
+    t171 = t170*v315
+    t172 = v316*v4
+    t173 = v315 + v315
+    t174 = t167*v314
+    t175 = t167*v315
+    t176 = t170*v316
+    t177 = t173*v316
+    v317 = t163*v2 + t164*v2 + t169*v3 + t170*t172 + t171*v3 - t165*v2 - t166*v2 - t168*v315
+    v318 = t163*v3 + t165*v3 + t168*v314 + t171*v2 + t172*t173 - t164*v3 - t166*v3 - t169*v2
+    v325 = math.sqrt(v317*v317 + v318*v318)
+    t178 = v325 <= 1e-13
+    v329 = 1.0/(1e-13 if 1e-13 >= v325 else v325)
+    v330 = (1.0 if t178 else -(v317*v329))
+    t179 = v330 >= 0.0
+    v319 = t163*v4 + t166*v4 + t175*v2 + t176*v2 + t177*v3 - t164*v4 - t165*v4 - t174*v3
+    v326 = 1.0/math.sqrt(v319*v319 + v325*v325)
+    v327 = v319*v326
+    t180 = v327 >= 0.0
+    v334 = math.sqrt(0.5*abs(v330) + 0.5)
+    v331 = (0.0 if t178 else -(v318*v329))
+    v335 = 0.5*v331/v334
+    v336 = (v334 if t179 else v335)
+    v338 = math.sqrt(0.5*abs(v327) + 0.5)
+    v328 = v325*v326
+    v339 = 0.5*v328/v338
+    v340 = (v338 if t180 else v339)
+    v342 = v336*v340
+    t181 = v342*v342
+    v337 = (v335 if t179 else v334)
+    v341 = (v339 if t180 else v338)
+    v343 = v337*v341
+    t182 = v343*v343
+    v344 = -(v336*v341)
+    t183 = v344*v344
+    v345 = v337*v340
+    t184 = v345*v345
+    t185 = v342 + v342
+    v322 = t163*v27 + t166*v27 + t175*v25 + t176*v25 + t177*v26 - t164*v27 - t165*v27 - t174*v26
+    t186 = t185*v322
+    t187 = t185*v345
+    t188 = v343 + v343
+    t189 = t188*v344
+    t190 = v322*v345
+    t191 = v344 + v344
+    v320 = t163*v25 + t164*v25 + t169*v26 + t171*v26 + t176*v27 - t165*v25 - t166*v25 - t175*v27
+    v321 = t163*v26 + t165*v26 + t171*v25 + t174*v27 + t177*v27 - t164*v26 - t166*v26 - t169*v25
+    v346 = t181*v320 + t182*v320 + t187*v321 + t188*t190 + t189*v321 - t183*v320 - t184*v320 - t186*v344
+    v347 = t181*v321 + t183*v321 + t186*v343 + t189*v320 + t190*t191 - t182*v321 - t184*v321 - t187*v320
+    v349 = v346*v346 + v347*v347
+    t192 = v349 <= 1e-60
     v34 = (1.0 if abs(v30) > 4.3180000004318e-05*t28 else 0.0)
     v51 = (1.0 if v49 < -1.4449085893999975e-10 else 0.0)
-    v223 = _maximum((0.0 if 0.0 >= v34 else v34), v51)
-    t234 = v223 + 1.0
-    v176 = (1.0 if v169 <= 1e-09 else 0.0)
+    v181 = _maximum((0.0 if 0.0 >= v34 else v34), v51)
+    t193 = v181 + 1.0
+    v155 = (1.0 if v148 <= 1e-09 else 0.0)
     v35 = (1.0 if v32 <= 3.48408995890292e-14 else 0.0)
     v52 = (1.0 if v49 <= 1.4449085893999975e-12 else 0.0)
     v57 = (1.0 if v56 <= 2.0877608317218905e-36 else 0.0)
     v64 = (1.0 if v63 <= 2.0877608317218905e-36 else 0.0)
-    v224 = _maximum(_maximum(_maximum(_maximum(v176, v35), v52), v57), v64)
-    t235 = t234 + 4.0*v224
-    v270 = (1.0 if v263 <= 1e-09 else 0.0)
+    v182 = _maximum(_maximum(_maximum(_maximum(v155, v35), v52), v57), v64)
+    t194 = t193 + 4.0*v182
+    v214 = (1.0 if v207 <= 1e-09 else 0.0)
     v71 = (1.0 if v70 <= 2.0877608317218905e-36 else 0.0)
     v78 = (1.0 if v77 <= 2.0877608317218905e-36 else 0.0)
-    v317 = _maximum(_maximum(_maximum(_maximum(v270, v35), v52), v71), v78)
-    t236 = t234 + 4.0*v317
+    v240 = _maximum(_maximum(_maximum(_maximum(v214, v35), v52), v71), v78)
+    t195 = t193 + 4.0*v240
     v92 = (1.0 if v90 < -1.4449085893999975e-10 else 0.0)
-    v418 = _maximum((0.0 if 0.0 >= v34 else v34), v92)
-    t237 = v418 + 1.0
+    v299 = _maximum((0.0 if 0.0 >= v34 else v34), v92)
+    t196 = v299 + 1.0
     v105 = (1.0 if v104 <= 2.0877608317218905e-36 else 0.0)
-    v371 = (1.0 if v364 <= 1e-09 else 0.0)
+    v273 = (1.0 if v266 <= 1e-09 else 0.0)
     v93 = (1.0 if v90 <= 1.4449085893999975e-12 else 0.0)
     v98 = (1.0 if v97 <= 2.0877608317218905e-36 else 0.0)
-    v419 = _maximum(_maximum(_maximum(_maximum(v105, v35), v371), v93), v98)
-    t238 = t237 + 4.0*v419
+    v300 = _maximum(_maximum(_maximum(_maximum(v105, v273), v35), v93), v98)
+    t197 = t196 + 4.0*v300
     v112 = (1.0 if v111 <= 2.0877608317218905e-36 else 0.0)
     v119 = (1.0 if v118 <= 2.0877608317218905e-36 else 0.0)
-    v465 = (1.0 if v458 <= 1e-09 else 0.0)
-    v512 = _maximum(_maximum(_maximum(_maximum(v112, v119), v35), v465), v93)
-    t239 = t237 + 4.0*v512
+    v332 = (1.0 if v325 <= 1e-09 else 0.0)
+    v358 = _maximum(_maximum(_maximum(_maximum(v112, v119), v332), v35), v93)
+    t198 = t196 + 4.0*v358
     v53 = (1.0 if v49 <= 1.4449085893999977e-18 else 0.0)
-    t240 = 1.0 - v53
+    t199 = 1.0 - v53
     v36 = (1.0 if v32 <= 3.484089958902921e-20 else 0.0)
-    t241 = 1.0 - v36
+    t200 = 1.0 - v36
     v94 = (1.0 if v90 <= 1.4449085893999977e-18 else 0.0)
-    t242 = t241*(1.0 - v94)
-    v145 = (v66 if t85 else v67)
-    v146 = (v67 if t85 else v66)
-    v147 = math.atan(v145/v146)
-    v148 = math.copysign(t86, v67)
-    v149 = math.copysign(3.141592653589793, v67)
-    v150 = (v148 if t85 else (0.0 if t67 else v149))
-    v151 = (-v147 if t85 else v147)
-    v152 = v150 + v151
-    v153 = (v59 if t87 else v60)
-    v154 = (v60 if t87 else v59)
-    v155 = math.atan(v153/v154)
-    v156 = math.copysign(t86, v60)
-    v157 = math.copysign(3.141592653589793, v60)
-    v158 = (v156 if t87 else (0.0 if t69 else v157))
-    v159 = (-v155 if t87 else v155)
-    v160 = v158 + v159
-    v161 = (v37 if t88 else v38)
-    v162 = (v38 if t88 else v37)
-    v163 = math.atan(v161/v162)
-    v164 = math.copysign(t86, v38)
-    v165 = math.copysign(3.141592653589793, v38)
-    v166 = (v164 if t88 else (0.0 if t35 else v165))
-    v167 = (-v163 if t88 else v163)
-    v168 = v166 + v167
-    v177 = (1.0 if t89 else 0.0)
-    v197 = (v174 if t106 else v175)
-    v198 = (v175 if t106 else v174)
-    v199 = math.atan(v197/v198)
-    v200 = math.copysign(t86, v175)
-    v201 = math.copysign(3.141592653589793, v175)
-    v202 = (v200 if t106 else (0.0 if t91 else v201))
-    v203 = (-v199 if t106 else v199)
-    v204 = v202 + v203
-    v205 = (v171 if t107 else v172)
-    v206 = (v172 if t107 else v171)
-    v207 = math.atan(v205/v206)
-    v208 = math.copysign(t86, v172)
-    v209 = math.copysign(3.141592653589793, v172)
-    v210 = (v208 if t107 else (0.0 if t93 else v209))
-    v211 = (-v207 if t107 else v207)
-    v212 = v210 + v211
-    v213 = (v195 if t108 else v196)
-    v214 = (v196 if t108 else v195)
-    v215 = math.atan(v213/v214)
-    v216 = math.copysign(t86, v196)
-    v217 = math.copysign(3.141592653589793, v196)
-    v218 = (v216 if t108 else (0.0 if v195 >= 0.0 else v217))
-    v219 = (-v215 if t108 else v215)
-    v220 = v218 + v219
-    v221 = (t109 + v204 if v204 > 0.0 else v204 + 3.141592653589793)
-    v222 = (t109 + v220 if v220 > 0.0 else v220 + 3.141592653589793)
-    v247 = (v80 if t129 else v81)
-    v248 = (v81 if t129 else v80)
-    v249 = math.atan(v247/v248)
-    v250 = math.copysign(t86, v81)
-    v251 = math.copysign(3.141592653589793, v81)
-    v252 = (v250 if t129 else (0.0 if t111 else v251))
-    v253 = (-v249 if t129 else v249)
-    v254 = v252 + v253
-    v255 = (v73 if t130 else v74)
-    v256 = (v74 if t130 else v73)
-    v257 = math.atan(v255/v256)
-    v258 = math.copysign(t86, v74)
-    v259 = math.copysign(3.141592653589793, v74)
-    v260 = (v258 if t130 else (0.0 if t113 else v259))
-    v261 = (-v257 if t130 else v257)
-    v262 = v260 + v261
-    v271 = (1.0 if t131 else 0.0)
-    v291 = (v268 if t148 else v269)
-    v292 = (v269 if t148 else v268)
-    v293 = math.atan(v291/v292)
-    v294 = math.copysign(t86, v269)
-    v295 = math.copysign(3.141592653589793, v269)
-    v296 = (v294 if t148 else (0.0 if t133 else v295))
-    v297 = (-v293 if t148 else v293)
-    v298 = v296 + v297
-    v299 = (v265 if t149 else v266)
-    v300 = (v266 if t149 else v265)
-    v301 = math.atan(v299/v300)
-    v302 = math.copysign(t86, v266)
-    v303 = math.copysign(3.141592653589793, v266)
-    v304 = (v302 if t149 else (0.0 if t135 else v303))
-    v305 = (-v301 if t149 else v301)
-    v306 = v304 + v305
-    v307 = (v289 if t150 else v290)
-    v308 = (v290 if t150 else v289)
-    v309 = math.atan(v307/v308)
-    v310 = math.copysign(t86, v290)
-    v311 = math.copysign(3.141592653589793, v290)
-    v312 = (v310 if t150 else (0.0 if v289 >= 0.0 else v311))
-    v313 = (-v309 if t150 else v309)
-    v314 = v312 + v313
-    v315 = (t109 + v298 if v298 > 0.0 else v298 + 3.141592653589793)
-    v316 = (t109 + v314 if v314 > 0.0 else v314 + 3.141592653589793)
-    v340 = (v107 if t170 else v108)
-    v341 = (v108 if t170 else v107)
-    v342 = math.atan(v340/v341)
-    v343 = math.copysign(t86, v108)
-    v344 = math.copysign(3.141592653589793, v108)
-    v345 = (v343 if t170 else (0.0 if t152 else v344))
-    v346 = (-v342 if t170 else v342)
-    v347 = v345 + v346
-    v348 = (v100 if t171 else v101)
-    v349 = (v101 if t171 else v100)
-    v350 = math.atan(v348/v349)
-    v351 = math.copysign(t86, v101)
-    v352 = math.copysign(3.141592653589793, v101)
-    v353 = (v351 if t171 else (0.0 if t154 else v352))
-    v354 = (-v350 if t171 else v350)
-    v355 = v353 + v354
-    v356 = (v39 if t172 else v40)
-    v357 = (v40 if t172 else v39)
-    v358 = math.atan(v356/v357)
-    v359 = math.copysign(t86, v40)
-    v360 = math.copysign(3.141592653589793, v40)
-    v361 = (v359 if t172 else (0.0 if t51 else v360))
-    v362 = (-v358 if t172 else v358)
-    v363 = v361 + v362
-    v372 = (1.0 if t173 else 0.0)
-    v392 = (v369 if t190 else v370)
-    v393 = (v370 if t190 else v369)
-    v394 = math.atan(v392/v393)
-    v395 = math.copysign(t86, v370)
-    v396 = math.copysign(3.141592653589793, v370)
-    v397 = (v395 if t190 else (0.0 if t175 else v396))
-    v398 = (-v394 if t190 else v394)
-    v399 = v397 + v398
-    v400 = (v366 if t191 else v367)
-    v401 = (v367 if t191 else v366)
-    v402 = math.atan(v400/v401)
-    v403 = math.copysign(t86, v367)
-    v404 = math.copysign(3.141592653589793, v367)
-    v405 = (v403 if t191 else (0.0 if t177 else v404))
-    v406 = (-v402 if t191 else v402)
-    v407 = v405 + v406
-    v408 = (v390 if t192 else v391)
-    v409 = (v391 if t192 else v390)
-    v410 = math.atan(v408/v409)
-    v411 = math.copysign(t86, v391)
-    v412 = math.copysign(3.141592653589793, v391)
-    v413 = (v411 if t192 else (0.0 if v390 >= 0.0 else v412))
-    v414 = (-v410 if t192 else v410)
-    v415 = v413 + v414
-    v416 = (t109 + v399 if v399 > 0.0 else v399 + 3.141592653589793)
-    v417 = (t109 + v415 if v415 > 0.0 else v415 + 3.141592653589793)
-    v442 = (v121 if t212 else v122)
-    v443 = (v122 if t212 else v121)
-    v444 = math.atan(v442/v443)
-    v445 = math.copysign(t86, v122)
-    v446 = math.copysign(3.141592653589793, v122)
-    v447 = (v445 if t212 else (0.0 if t194 else v446))
-    v448 = (-v444 if t212 else v444)
-    v449 = v447 + v448
-    v450 = (v114 if t213 else v115)
-    v451 = (v115 if t213 else v114)
-    v452 = math.atan(v450/v451)
-    v453 = math.copysign(t86, v115)
-    v454 = math.copysign(3.141592653589793, v115)
-    v455 = (v453 if t213 else (0.0 if t196 else v454))
-    v456 = (-v452 if t213 else v452)
-    v457 = v455 + v456
-    v466 = (1.0 if t214 else 0.0)
-    v486 = (v463 if t231 else v464)
-    v487 = (v464 if t231 else v463)
-    v488 = math.atan(v486/v487)
-    v489 = math.copysign(t86, v464)
-    v490 = math.copysign(3.141592653589793, v464)
-    v491 = (v489 if t231 else (0.0 if t216 else v490))
-    v492 = (-v488 if t231 else v488)
-    v493 = v491 + v492
-    v494 = (v460 if t232 else v461)
-    v495 = (v461 if t232 else v460)
-    v496 = math.atan(v494/v495)
-    v497 = math.copysign(t86, v461)
-    v498 = math.copysign(3.141592653589793, v461)
-    v499 = (v497 if t232 else (0.0 if t218 else v498))
-    v500 = (-v496 if t232 else v496)
-    v501 = v499 + v500
-    v502 = (v484 if t233 else v485)
-    v503 = (v485 if t233 else v484)
-    v504 = math.atan(v502/v503)
-    v505 = math.copysign(t86, v485)
-    v506 = math.copysign(3.141592653589793, v485)
-    v507 = (v505 if t233 else (0.0 if v484 >= 0.0 else v506))
-    v508 = (-v504 if t233 else v504)
-    v509 = v507 + v508
-    v510 = (t109 + v493 if v493 > 0.0 else v493 + 3.141592653589793)
-    v511 = (t109 + v509 if v509 > 0.0 else v509 + 3.141592653589793)
+    t201 = t200*(1.0 - v94)
+    v145 = math.atan2(v67, v66)
+    v146 = math.atan2(v60, v59)
+    v147 = math.atan2(v38, v37)
+    v156 = (1.0 if t81 else 0.0)
+    v174 = (1.0 if t95 else v169)
+    v175 = (0.0 if t95 else v170)
+    v176 = math.atan2(v154, v153)
+    v177 = math.atan2(v151, v150)
+    v178 = math.atan2(v175, v174)
+    v179 = (t96 + v176 if v176 > 0.0 else v176 + 3.141592653589793)
+    v180 = (t96 + v178 if v178 > 0.0 else v178 + 3.141592653589793)
+    v205 = math.atan2(v81, v80)
+    v206 = math.atan2(v74, v73)
+    v215 = (1.0 if t114 else 0.0)
+    v233 = (1.0 if t128 else v228)
+    v234 = (0.0 if t128 else v229)
+    v235 = math.atan2(v213, v212)
+    v236 = math.atan2(v210, v209)
+    v237 = math.atan2(v234, v233)
+    v238 = (t96 + v235 if v235 > 0.0 else v235 + 3.141592653589793)
+    v239 = (t96 + v237 if v237 > 0.0 else v237 + 3.141592653589793)
+    v263 = math.atan2(v108, v107)
+    v264 = math.atan2(v101, v100)
+    v265 = math.atan2(v40, v39)
+    v274 = (1.0 if t146 else 0.0)
+    v292 = (1.0 if t160 else v287)
+    v293 = (0.0 if t160 else v288)
+    v294 = math.atan2(v272, v271)
+    v295 = math.atan2(v269, v268)
+    v296 = math.atan2(v293, v292)
+    v297 = (t96 + v294 if v294 > 0.0 else v294 + 3.141592653589793)
+    v298 = (t96 + v296 if v296 > 0.0 else v296 + 3.141592653589793)
+    v323 = math.atan2(v122, v121)
+    v324 = math.atan2(v115, v114)
+    v333 = (1.0 if t178 else 0.0)
+    v351 = (1.0 if t192 else v346)
+    v352 = (0.0 if t192 else v347)
+    v353 = math.atan2(v331, v330)
+    v354 = math.atan2(v328, v327)
+    v355 = math.atan2(v352, v351)
+    v356 = (t96 + v353 if v353 > 0.0 else v353 + 3.141592653589793)
+    v357 = (t96 + v355 if v355 > 0.0 else v355 + 3.141592653589793)
     return [
-        v152,
-        v160,
-        v168,
-        v204,
-        v212,
-        v220,
-        v152,
-        v160,
-        v168,
-        v221,
-        -v212,
-        v222,
-        v254,
-        v262,
-        v168,
+        v145,
+        v146,
+        v147,
+        v176,
+        v177,
+        v178,
+        v145,
+        v146,
+        v147,
+        v179,
+        -v177,
+        v180,
+        v205,
+        v206,
+        v147,
+        v235,
+        v236,
+        v237,
+        v205,
+        v206,
+        v147,
+        v238,
+        -v236,
+        v239,
+        v263,
+        v264,
+        v265,
+        v294,
+        v295,
+        v296,
+        v263,
+        v264,
+        v265,
+        v297,
+        -v295,
         v298,
-        v306,
-        v314,
-        v254,
-        v262,
-        v168,
-        v315,
-        -v306,
-        v316,
-        v347,
+        v323,
+        v324,
+        v265,
+        v353,
+        v354,
         v355,
-        v363,
-        v399,
-        v407,
-        v415,
-        v347,
-        v355,
-        v363,
-        v416,
-        -v407,
-        v417,
-        v449,
-        v457,
-        v363,
-        v493,
-        v501,
-        v509,
-        v449,
-        v457,
-        v363,
-        v510,
-        -v501,
-        v511,
-        t235,
-        t235,
-        t236,
-        t236,
-        t238,
-        t238,
-        t239,
-        t239,
+        v323,
+        v324,
+        v265,
+        v356,
+        -v354,
+        v357,
+        t194,
+        t194,
+        t195,
+        t195,
+        t197,
+        t197,
+        t198,
+        t198,
         1.0,
-        1.0 - v177,
-        t240,
-        t240*(1.0 - v271),
-        t241,
-        t241*(1.0 - v372),
-        t242,
-        t242*(1.0 - v466),
+        1.0 - v156,
+        t199,
+        t199*(1.0 - v215),
+        t200,
+        t200*(1.0 - v274),
+        t201,
+        t201*(1.0 - v333),
         (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1202043.5056186612) else 1.0),
     ]
 

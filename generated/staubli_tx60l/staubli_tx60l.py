@@ -525,7 +525,7 @@ def _matrix_pose(m):
     out[..., 6] = w11
     return out
 
-# ops: mul=254 add=181 neg=37 div=35 sqrt=16 trig=20 (atan=20) cmp=190
+# ops: mul=252 add=161 neg=17 div=15 sqrt=16 trig=20 (atan2=20) cmp=74
 def _ik_dh(pose):
     """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -604,449 +604,287 @@ def _ik_dh(pose):
     t26 = v68 <= 2.813754630624965e-60
     v74 = t15*t15 + t16
     t27 = v74 <= 2.813754630624965e-60
+    t28 = 5.555555555555555*v28
+    t29 = 5.555555555555555*v26
+    v17 = v6 + v9
+    v18 = v7 - v8
     v50 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v48))
     v51 = np.where(t21, 1.0, v46*v50)
     v52 = np.where(t21, 0.0, v47*v50)
-    t28 = np.abs(v51) < np.abs(v52)
-    t29 = 1.5707963267948966
-    v43 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v41))
-    v44 = np.where(t17, 1.0, v39*v43)
-    v45 = np.where(t17, 0.0, v40*v43)
-    t30 = np.abs(v44) < np.abs(v45)
-    t31 = 5.555555555555555*v26
-    t32 = np.abs(v26) < np.abs(v28)
-    t33 = 5.555555555555555*v28
-    t34 = v26 >= 0.0
-    v17 = v6 + v9
-    v18 = v7 - v8
-    v127 = v18*v51 - v17*v52
-    t35 = v127*v127
-    v103 = v45*v51
-    v104 = v44*v51
-    v107 = 5.555555555555555*v104*v26 - t33*v103
-    v105 = v45*v52
-    v106 = v44*v52
-    v109 = 5.555555555555555*v106*v26 - t33*v105
-    v111 = -(t31*v45) - t33*v44
+    v106 = v18*v51 - v17*v52
+    t30 = v106*v106
     v19 = -t5 - v2
-    v121 = v107*v17 + v109*v18 + v111*v19
-    v128 = np.sqrt(t35 + v121*v121)
-    t36 = v128 <= 1e-13
-    v130 = 1.0/np.maximum(1e-13, v128)
-    v131 = np.where(t36, 1.0, v121*v130)
-    v132 = np.where(t36, 0.0, v127*v130)
-    t37 = np.abs(v131) < np.abs(v132)
-    v108 = t31*v103 + t33*v104
-    v110 = t31*v105 + t33*v106
-    v112 = t31*v44 - t33*v45
-    v124 = v108*v17 + v110*v18 + v112*v19
-    v133 = 1.0/np.sqrt(v124*v124 + v128*v128)
-    v134 = -(v124*v133)
-    v135 = v128*v133
-    t38 = np.abs(v134) < np.abs(v135)
-    t39 = v131*v134
-    t40 = v132*v134
-    v113 = -t6
-    v119 = t7*v109 + t8*v111 + v107*v113
-    v122 = t7*v110 + t8*v112 + v108*v113
-    v125 = t7*v51 - v113*v52
-    v152 = t39*v119 + t40*v125 + v122*v135
-    v155 = v119*v132 - v125*v131
-    t43 = np.abs(v152) < np.abs(v155)
-    t44 = -3.141592653589793
-    v139 = np.copysign(t29, v132)
-    v140 = np.copysign(3.141592653589793, v132)
-    v141 = np.where(t37, v139, np.where(v131 >= 0.0, 0.0, v140))
-    v136 = np.where(t37, v131, v132)
-    v137 = np.where(t37, v132, v131)
-    v138 = np.arctan(v136/v137)
-    v142 = np.where(t37, -v138, v138)
-    v143 = v141 + v142
-    t45 = t44 + v143
+    v43 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v41))
+    v45 = np.where(t17, 0.0, v40*v43)
+    v82 = v45*v51
+    v44 = np.where(t17, 1.0, v39*v43)
+    v83 = v44*v51
+    v86 = t29*v83 - t28*v82
+    v84 = v45*v52
+    v85 = v44*v52
+    v88 = t29*v85 - t28*v84
+    v90 = -(t28*v44) - t29*v45
+    v100 = v17*v86 + v18*v88 + v19*v90
+    v107 = np.sqrt(t30 + v100*v100)
+    t31 = v107 <= 1e-13
+    v109 = 1.0/np.maximum(1e-13, v107)
+    v111 = np.where(t31, 0.0, v106*v109)
+    v87 = t28*v83 + t29*v82
+    v89 = t28*v85 + t29*v84
+    v91 = t29*v44 - t28*v45
+    v103 = v17*v87 + v18*v89 + v19*v91
+    v112 = 1.0/np.sqrt(v103*v103 + v107*v107)
+    v113 = -(v103*v112)
+    t32 = v111*v113
+    v110 = np.where(t31, 1.0, v100*v109)
+    t33 = v110*v113
+    v114 = v107*v112
+    t36 = -3.141592653589793
+    v115 = np.arctan2(v111, v110)
+    t37 = t36 + v115
     v64 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v62))
     v65 = np.where(t25, 1.0, v60*v64)
     v66 = np.where(t25, 0.0, v61*v64)
-    t46 = np.abs(v65) < np.abs(v66)
+    v156 = v18*v65 - v17*v66
+    t38 = v156*v156
     v57 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v55))
-    v58 = np.where(t24, 1.0, v53*v57)
     v59 = np.where(t24, 0.0, v54*v57)
-    t47 = np.abs(v58) < np.abs(v59)
-    v212 = v18*v65 - v17*v66
-    t48 = v212*v212
-    v194 = v59*v65
-    v195 = v58*v65
-    v198 = 5.555555555555555*v195*v26 - t33*v194
-    v196 = v59*v66
-    v197 = v58*v66
-    v200 = 5.555555555555555*v197*v26 - t33*v196
-    v202 = -(t31*v59) - t33*v58
-    v206 = v17*v198 + v18*v200 + v19*v202
-    v213 = np.sqrt(t48 + v206*v206)
-    t49 = v213 <= 1e-13
-    v215 = 1.0/np.maximum(1e-13, v213)
-    v216 = np.where(t49, 1.0, v206*v215)
-    v217 = np.where(t49, 0.0, v212*v215)
-    t50 = np.abs(v216) < np.abs(v217)
-    v199 = t31*v194 + t33*v195
-    v201 = t31*v196 + t33*v197
-    v203 = t31*v58 - t33*v59
-    v209 = v17*v199 + v18*v201 + v19*v203
-    v218 = 1.0/np.sqrt(v209*v209 + v213*v213)
-    v219 = -(v209*v218)
-    v220 = v213*v218
-    t51 = np.abs(v219) < np.abs(v220)
-    t52 = v216*v219
-    t53 = v217*v219
-    v204 = t7*v200 + t8*v202 + v113*v198
-    v207 = t7*v201 + t8*v203 + v113*v199
-    v210 = t7*v65 - v113*v66
-    v237 = t52*v204 + t53*v210 + v207*v220
-    v240 = v204*v217 - v210*v216
-    t56 = np.abs(v237) < np.abs(v240)
-    v224 = np.copysign(t29, v217)
-    v225 = np.copysign(3.141592653589793, v217)
-    v226 = np.where(t50, v224, np.where(v216 >= 0.0, 0.0, v225))
-    v221 = np.where(t50, v216, v217)
-    v222 = np.where(t50, v217, v216)
-    v223 = np.arctan(v221/v222)
-    v227 = np.where(t50, -v223, v223)
-    v228 = v226 + v227
-    t57 = t44 + v228
+    v138 = v59*v65
+    v58 = np.where(t24, 1.0, v53*v57)
+    v139 = v58*v65
+    v142 = 5.555555555555555*v139*v26 - t28*v138
+    v140 = v59*v66
+    v141 = v58*v66
+    v144 = 5.555555555555555*v141*v26 - t28*v140
+    v146 = -(t28*v58) - t29*v59
+    v150 = v142*v17 + v144*v18 + v146*v19
+    v157 = np.sqrt(t38 + v150*v150)
+    t39 = v157 <= 1e-13
+    v159 = 1.0/np.maximum(1e-13, v157)
+    v160 = np.where(t39, 1.0, v150*v159)
+    v143 = t28*v139 + t29*v138
+    v145 = t28*v141 + t29*v140
+    v147 = t29*v58 - t28*v59
+    v153 = v143*v17 + v145*v18 + v147*v19
+    v162 = 1.0/np.sqrt(v153*v153 + v157*v157)
+    v163 = -(v153*v162)
+    t40 = v160*v163
+    v161 = np.where(t39, 0.0, v156*v159)
+    t41 = v161*v163
+    v164 = v157*v162
+    v165 = np.arctan2(v161, v160)
+    t44 = t36 + v165
     v70 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v68))
-    v71 = np.where(t26, 1.0, v53*v70)
     v72 = np.where(t26, 0.0, t22*v70)
-    t58 = np.abs(v71) < np.abs(v72)
-    t59 = -t33
-    v278 = v51*v72
-    v279 = v51*v71
-    v282 = t31*v279 + t33*v278
-    v280 = v52*v72
-    v281 = v52*v71
-    v284 = t31*v281 + t33*v280
-    v286 = 5.555555555555555*v28*v71 - t31*v72
-    v290 = v17*v282 + v18*v284 + v19*v286
-    v294 = np.sqrt(t35 + v290*v290)
-    t60 = v294 <= 1e-13
-    v296 = 1.0/np.maximum(1e-13, v294)
-    v297 = np.where(t60, 1.0, v290*v296)
-    v298 = np.where(t60, 0.0, v127*v296)
-    t61 = np.abs(v297) < np.abs(v298)
-    v283 = t31*v278 - t33*v279
-    v285 = t31*v280 - t33*v281
-    v287 = t31*v71 + t33*v72
-    v293 = v17*v283 + v18*v285 + v19*v287
-    v299 = 1.0/np.sqrt(v293*v293 + v294*v294)
-    v300 = -(v293*v299)
-    v301 = v294*v299
-    t62 = np.abs(v300) < np.abs(v301)
-    t63 = v298*v300
-    t64 = v297*v300
-    v288 = t7*v284 + t8*v286 + v113*v282
-    v291 = t7*v285 + t8*v287 + v113*v283
-    v318 = t63*v125 + t64*v288 + v291*v301
-    v321 = v288*v298 - v125*v297
-    t67 = np.abs(v318) < np.abs(v321)
-    v305 = np.copysign(t29, v298)
-    v306 = np.copysign(3.141592653589793, v298)
-    v307 = np.where(t61, v305, np.where(v297 >= 0.0, 0.0, v306))
-    v302 = np.where(t61, v297, v298)
-    v303 = np.where(t61, v298, v297)
-    v304 = np.arctan(v302/v303)
-    v308 = np.where(t61, -v304, v304)
-    v309 = v307 + v308
-    t68 = t44 + v309
+    v187 = v51*v72
+    v71 = np.where(t26, 1.0, v53*v70)
+    v188 = v51*v71
+    v191 = t28*v187 + t29*v188
+    v189 = v52*v72
+    v190 = v52*v71
+    v193 = t28*v189 + t29*v190
+    v195 = 5.555555555555555*v28*v71 - t29*v72
+    v199 = v17*v191 + v18*v193 + v19*v195
+    v203 = np.sqrt(t30 + v199*v199)
+    t45 = v203 <= 1e-13
+    v205 = 1.0/np.maximum(1e-13, v203)
+    v207 = np.where(t45, 0.0, v106*v205)
+    v192 = t29*v187 - t28*v188
+    v194 = t29*v189 - t28*v190
+    v196 = t28*v72 + t29*v71
+    v202 = v17*v192 + v18*v194 + v19*v196
+    v208 = 1.0/np.sqrt(v202*v202 + v203*v203)
+    v209 = -(v202*v208)
+    t46 = v207*v209
+    v206 = np.where(t45, 1.0, v199*v205)
+    t47 = v206*v209
+    v210 = v203*v208
+    v211 = np.arctan2(v207, v206)
+    t50 = t36 + v211
     v76 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v74))
-    v77 = np.where(t27, 1.0, v39*v76)
     v78 = np.where(t27, 0.0, t15*v76)
-    t69 = np.abs(v77) < np.abs(v78)
-    v351 = v65*v78
-    v352 = v65*v77
-    v355 = t31*v352 + t33*v351
-    v353 = v66*v78
-    v354 = v66*v77
-    v357 = t31*v354 + t33*v353
-    v359 = 5.555555555555555*v28*v77 - t31*v78
-    v363 = v17*v355 + v18*v357 + v19*v359
-    v367 = np.sqrt(t48 + v363*v363)
-    t70 = v367 <= 1e-13
-    v369 = 1.0/np.maximum(1e-13, v367)
-    v370 = np.where(t70, 1.0, v363*v369)
-    v371 = np.where(t70, 0.0, v212*v369)
-    t71 = np.abs(v370) < np.abs(v371)
-    v356 = t31*v351 - t33*v352
-    v358 = t31*v353 - t33*v354
-    v360 = t31*v77 + t33*v78
-    v366 = v17*v356 + v18*v358 + v19*v360
-    v372 = 1.0/np.sqrt(v366*v366 + v367*v367)
-    v373 = -(v366*v372)
-    v374 = v367*v372
-    t72 = np.abs(v373) < np.abs(v374)
-    t73 = v371*v373
-    t74 = v370*v373
-    v361 = t7*v357 + t8*v359 + v113*v355
-    v364 = t7*v358 + t8*v360 + v113*v356
-    v391 = t73*v210 + t74*v361 + v364*v374
-    v394 = v361*v371 - v210*v370
-    t77 = np.abs(v391) < np.abs(v394)
-    v378 = np.copysign(t29, v371)
-    v379 = np.copysign(3.141592653589793, v371)
-    v380 = np.where(t71, v378, np.where(v370 >= 0.0, 0.0, v379))
-    v375 = np.where(t71, v370, v371)
-    v376 = np.where(t71, v371, v370)
-    v377 = np.arctan(v375/v376)
-    v381 = np.where(t71, -v377, v377)
-    v382 = v380 + v381
-    t78 = t44 + v382
+    v232 = v65*v78
+    v77 = np.where(t27, 1.0, v39*v76)
+    v233 = v65*v77
+    v236 = t28*v232 + t29*v233
+    v234 = v66*v78
+    v235 = v66*v77
+    v238 = t28*v234 + t29*v235
+    v240 = 5.555555555555555*v28*v77 - t29*v78
+    v244 = v17*v236 + v18*v238 + v19*v240
+    v248 = np.sqrt(t38 + v244*v244)
+    t51 = v248 <= 1e-13
+    v250 = 1.0/np.maximum(1e-13, v248)
+    v252 = np.where(t51, 0.0, v156*v250)
+    v237 = t29*v232 - t28*v233
+    v239 = t29*v234 - t28*v235
+    v241 = t28*v78 + t29*v77
+    v247 = v17*v237 + v18*v239 + v19*v241
+    v253 = 1.0/np.sqrt(v247*v247 + v248*v248)
+    v254 = -(v247*v253)
+    t52 = v252*v254
+    v251 = np.where(t51, 1.0, v244*v250)
+    t53 = v251*v254
+    v255 = v248*v253
+    v256 = np.arctan2(v252, v251)
+    t56 = t36 + v256
     v29 = np.where(np.abs(v25) > 0.18000000001799998, 1.0, 0.0)
     v36 = np.where(v34 < -1.6774249999999897e-10, 1.0, 0.0)
-    v176 = np.maximum(np.maximum(0.0, v29), v36)
-    t79 = v176 + 1.0
-    v129 = np.where(v128 <= 1e-09, 1.0, 0.0)
+    v134 = np.maximum(np.maximum(0.0, v29), v36)
+    t57 = v134 + 1.0
+    v108 = np.where(v107 <= 1e-09, 1.0, 0.0)
     v30 = np.where(v27 <= 3.24e-14, 1.0, 0.0)
     v37 = np.where(v34 <= 1.6774249999999895e-12, 1.0, 0.0)
     v42 = np.where(v41 <= 2.8137546306249647e-36, 1.0, 0.0)
     v49 = np.where(v48 <= 2.8137546306249647e-36, 1.0, 0.0)
-    v177 = np.maximum(np.maximum(np.maximum(np.maximum(v129, v30), v37), v42), v49)
-    t80 = t79 + 4.0*v177
-    v214 = np.where(v213 <= 1e-09, 1.0, 0.0)
+    v135 = np.maximum(np.maximum(np.maximum(np.maximum(v108, v30), v37), v42), v49)
+    t58 = t57 + 4.0*v135
+    v158 = np.where(v157 <= 1e-09, 1.0, 0.0)
     v56 = np.where(v55 <= 2.8137546306249647e-36, 1.0, 0.0)
     v63 = np.where(v62 <= 2.8137546306249647e-36, 1.0, 0.0)
-    v261 = np.maximum(np.maximum(np.maximum(np.maximum(v214, v30), v37), v56), v63)
-    t81 = t79 + 4.0*v261
-    v295 = np.where(v294 <= 1e-09, 1.0, 0.0)
+    v184 = np.maximum(np.maximum(np.maximum(np.maximum(v158, v30), v37), v56), v63)
+    t59 = t57 + 4.0*v184
+    v204 = np.where(v203 <= 1e-09, 1.0, 0.0)
     v69 = np.where(v68 <= 2.8137546306249647e-36, 1.0, 0.0)
-    v342 = np.maximum(np.maximum(np.maximum(np.maximum(v295, v30), v37), v49), v69)
-    t82 = t79 + 4.0*v342
-    v368 = np.where(v367 <= 1e-09, 1.0, 0.0)
+    v230 = np.maximum(np.maximum(np.maximum(np.maximum(v204, v30), v37), v49), v69)
+    t60 = t57 + 4.0*v230
+    v249 = np.where(v248 <= 1e-09, 1.0, 0.0)
     v75 = np.where(v74 <= 2.8137546306249647e-36, 1.0, 0.0)
-    v415 = np.maximum(np.maximum(np.maximum(np.maximum(v30, v368), v37), v63), v75)
-    t83 = t79 + 4.0*v415
+    v275 = np.maximum(np.maximum(np.maximum(np.maximum(v249, v30), v37), v63), v75)
+    t61 = t57 + 4.0*v275
     v38 = np.where(v34 <= 1.6774249999999896e-18, 1.0, 0.0)
-    t84 = 1.0 - v38
+    t62 = 1.0 - v38
     v31 = np.where(v27 <= 3.24e-20, 1.0, 0.0)
-    t85 = 1.0 - v31
-    t86 = t84*t85
-    v79 = np.where(t28, v51, v52)
-    v80 = np.where(t28, v52, v51)
-    v81 = np.arctan(v79/v80)
-    v82 = np.copysign(t29, v52)
-    v83 = np.copysign(3.141592653589793, v52)
-    v84 = np.where(t28, v82, np.where(v51 >= 0.0, 0.0, v83))
-    v85 = np.where(t28, -v81, v81)
-    v86 = v84 + v85
-    v87 = np.where(t30, v44, v45)
-    v88 = np.where(t30, v45, v44)
-    v89 = np.arctan(v87/v88)
-    v90 = np.copysign(t29, v45)
-    v91 = np.copysign(3.141592653589793, v45)
-    v92 = np.where(t30, v90, np.where(v44 >= 0.0, 0.0, v91))
-    v93 = np.where(t30, -v89, v89)
-    v94 = v92 + v93
-    v95 = np.where(t32, t31, t33)
-    v96 = np.where(t32, t33, t31)
-    v97 = np.arctan(v95/v96)
-    v98 = np.copysign(t29, t33)
-    v99 = np.copysign(3.141592653589793, t33)
-    v100 = np.where(t32, v98, np.where(t34, 0.0, v99))
-    v101 = np.where(t32, -v97, v97)
-    v102 = v100 + v101
-    v144 = np.where(t38, v134, v135)
-    v145 = np.where(t38, v135, v134)
-    v146 = np.arctan(v144/v145)
-    v147 = np.copysign(t29, v135)
-    v148 = np.copysign(3.141592653589793, v135)
-    v149 = np.where(t38, v147, np.where(v134 >= 0.0, 0.0, v148))
-    v150 = np.where(t38, -v146, v146)
-    v151 = v149 + v150
-    v161 = np.where(t43, v152, v155)
-    v162 = np.where(t43, v155, v152)
-    v163 = np.arctan(v161/v162)
-    v164 = np.copysign(t29, v155)
-    v165 = np.copysign(3.141592653589793, v155)
-    v166 = np.where(t43, v164, np.where(v152 >= 0.0, 0.0, v165))
-    v167 = np.where(t43, -v163, v163)
-    v168 = v166 + v167
-    v170 = t44 + v151
-    v171 = np.where(v143 > 0.0, t45, v143 + 3.141592653589793)
-    v172 = t44 + v171
-    v173 = -v151 - 3.141592653589793
-    v174 = np.where(v168 > 0.0, t44 + v168, v168 + 3.141592653589793)
-    v175 = np.where(t36, 1.0, 0.0)
-    v178 = np.where(t46, v65, v66)
-    v179 = np.where(t46, v66, v65)
-    v180 = np.arctan(v178/v179)
-    v181 = np.copysign(t29, v66)
-    v182 = np.copysign(3.141592653589793, v66)
-    v183 = np.where(t46, v181, np.where(v65 >= 0.0, 0.0, v182))
-    v184 = np.where(t46, -v180, v180)
-    v185 = v183 + v184
-    v186 = np.where(t47, v58, v59)
-    v187 = np.where(t47, v59, v58)
-    v188 = np.arctan(v186/v187)
-    v189 = np.copysign(t29, v59)
-    v190 = np.copysign(3.141592653589793, v59)
-    v191 = np.where(t47, v189, np.where(v58 >= 0.0, 0.0, v190))
-    v192 = np.where(t47, -v188, v188)
-    v193 = v191 + v192
-    v229 = np.where(t51, v219, v220)
-    v230 = np.where(t51, v220, v219)
-    v231 = np.arctan(v229/v230)
-    v232 = np.copysign(t29, v220)
-    v233 = np.copysign(3.141592653589793, v220)
-    v234 = np.where(t51, v232, np.where(v219 >= 0.0, 0.0, v233))
-    v235 = np.where(t51, -v231, v231)
-    v236 = v234 + v235
-    v246 = np.where(t56, v237, v240)
-    v247 = np.where(t56, v240, v237)
-    v248 = np.arctan(v246/v247)
-    v249 = np.copysign(t29, v240)
-    v250 = np.copysign(3.141592653589793, v240)
-    v251 = np.where(t56, v249, np.where(v237 >= 0.0, 0.0, v250))
-    v252 = np.where(t56, -v248, v248)
-    v253 = v251 + v252
-    v255 = t44 + v236
-    v256 = np.where(v228 > 0.0, t57, v228 + 3.141592653589793)
-    v257 = t44 + v256
-    v258 = -v236 - 3.141592653589793
-    v259 = np.where(v253 > 0.0, t44 + v253, v253 + 3.141592653589793)
-    v260 = np.where(t49, 1.0, 0.0)
-    v262 = np.where(t58, v71, v72)
-    v263 = np.where(t58, v72, v71)
-    v264 = np.arctan(v262/v263)
-    v265 = np.copysign(t29, v72)
-    v266 = np.copysign(3.141592653589793, v72)
-    v267 = np.where(t58, v265, np.where(v71 >= 0.0, 0.0, v266))
-    v268 = np.where(t58, -v264, v264)
-    v269 = v267 + v268
-    v270 = np.where(t32, t31, t59)
-    v271 = np.where(t32, t59, t31)
-    v272 = np.arctan(v270/v271)
-    v273 = np.copysign(t29, t59)
-    v274 = np.copysign(3.141592653589793, t59)
-    v275 = np.where(t32, v273, np.where(t34, 0.0, v274))
-    v276 = np.where(t32, -v272, v272)
-    v277 = v275 + v276
-    v310 = np.where(t62, v300, v301)
-    v311 = np.where(t62, v301, v300)
-    v312 = np.arctan(v310/v311)
-    v313 = np.copysign(t29, v301)
-    v314 = np.copysign(3.141592653589793, v301)
-    v315 = np.where(t62, v313, np.where(v300 >= 0.0, 0.0, v314))
-    v316 = np.where(t62, -v312, v312)
-    v317 = v315 + v316
-    v327 = np.where(t67, v318, v321)
-    v328 = np.where(t67, v321, v318)
-    v329 = np.arctan(v327/v328)
-    v330 = np.copysign(t29, v321)
-    v331 = np.copysign(3.141592653589793, v321)
-    v332 = np.where(t67, v330, np.where(v318 >= 0.0, 0.0, v331))
-    v333 = np.where(t67, -v329, v329)
-    v334 = v332 + v333
-    v336 = t44 + v317
-    v337 = np.where(v309 > 0.0, t68, v309 + 3.141592653589793)
-    v338 = t44 + v337
-    v339 = -v317 - 3.141592653589793
-    v340 = np.where(v334 > 0.0, t44 + v334, v334 + 3.141592653589793)
-    v341 = np.where(t60, 1.0, 0.0)
-    v343 = np.where(t69, v77, v78)
-    v344 = np.where(t69, v78, v77)
-    v345 = np.arctan(v343/v344)
-    v346 = np.copysign(t29, v78)
-    v347 = np.copysign(3.141592653589793, v78)
-    v348 = np.where(t69, v346, np.where(v77 >= 0.0, 0.0, v347))
-    v349 = np.where(t69, -v345, v345)
-    v350 = v348 + v349
-    v383 = np.where(t72, v373, v374)
-    v384 = np.where(t72, v374, v373)
-    v385 = np.arctan(v383/v384)
-    v386 = np.copysign(t29, v374)
-    v387 = np.copysign(3.141592653589793, v374)
-    v388 = np.where(t72, v386, np.where(v373 >= 0.0, 0.0, v387))
-    v389 = np.where(t72, -v385, v385)
-    v390 = v388 + v389
-    v400 = np.where(t77, v391, v394)
-    v401 = np.where(t77, v394, v391)
-    v402 = np.arctan(v400/v401)
-    v403 = np.copysign(t29, v394)
-    v404 = np.copysign(3.141592653589793, v394)
-    v405 = np.where(t77, v403, np.where(v391 >= 0.0, 0.0, v404))
-    v406 = np.where(t77, -v402, v402)
-    v407 = v405 + v406
-    v409 = t44 + v390
-    v410 = np.where(v382 > 0.0, t78, v382 + 3.141592653589793)
-    v411 = t44 + v410
-    v412 = -v390 - 3.141592653589793
-    v413 = np.where(v407 > 0.0, t44 + v407, v407 + 3.141592653589793)
-    v414 = np.where(t70, 1.0, 0.0)
+    t63 = 1.0 - v31
+    t64 = t62*t63
+    v79 = np.arctan2(v52, v51)
+    v80 = np.arctan2(v45, v44)
+    v81 = np.arctan2(t28, t29)
+    v92 = -t6
+    v98 = t7*v88 + t8*v90 + v86*v92
+    v101 = t7*v89 + t8*v91 + v87*v92
+    v104 = t7*v51 - v52*v92
+    v116 = np.arctan2(v114, v113)
+    v117 = t32*v104 + t33*v98 + v101*v114
+    v120 = v111*v98 - v104*v110
+    v126 = np.arctan2(v120, v117)
+    v128 = t36 + v116
+    v129 = np.where(v115 > 0.0, t37, v115 + 3.141592653589793)
+    v130 = t36 + v129
+    v131 = -v116 - 3.141592653589793
+    v132 = np.where(v126 > 0.0, t36 + v126, v126 + 3.141592653589793)
+    v133 = np.where(t31, 1.0, 0.0)
+    v136 = np.arctan2(v66, v65)
+    v137 = np.arctan2(v59, v58)
+    v148 = t7*v144 + t8*v146 + v142*v92
+    v151 = t7*v145 + t8*v147 + v143*v92
+    v154 = t7*v65 - v66*v92
+    v166 = np.arctan2(v164, v163)
+    v167 = t40*v148 + t41*v154 + v151*v164
+    v170 = v148*v161 - v154*v160
+    v176 = np.arctan2(v170, v167)
+    v178 = t36 + v166
+    v179 = np.where(v165 > 0.0, t44, v165 + 3.141592653589793)
+    v180 = t36 + v179
+    v181 = -v166 - 3.141592653589793
+    v182 = np.where(v176 > 0.0, t36 + v176, v176 + 3.141592653589793)
+    v183 = np.where(t39, 1.0, 0.0)
+    v185 = np.arctan2(v72, v71)
+    v186 = np.arctan2(-t28, t29)
+    v197 = t7*v193 + t8*v195 + v191*v92
+    v200 = t7*v194 + t8*v196 + v192*v92
+    v212 = np.arctan2(v210, v209)
+    v213 = t46*v104 + t47*v197 + v200*v210
+    v216 = v197*v207 - v104*v206
+    v222 = np.arctan2(v216, v213)
+    v224 = t36 + v212
+    v225 = np.where(v211 > 0.0, t50, v211 + 3.141592653589793)
+    v226 = t36 + v225
+    v227 = -v212 - 3.141592653589793
+    v228 = np.where(v222 > 0.0, t36 + v222, v222 + 3.141592653589793)
+    v229 = np.where(t45, 1.0, 0.0)
+    v231 = np.arctan2(v78, v77)
+    v242 = t7*v238 + t8*v240 + v236*v92
+    v245 = t7*v239 + t8*v241 + v237*v92
+    v257 = np.arctan2(v255, v254)
+    v258 = t52*v154 + t53*v242 + v245*v255
+    v261 = v242*v252 - v154*v251
+    v267 = np.arctan2(v261, v258)
+    v269 = t36 + v257
+    v270 = np.where(v256 > 0.0, t56, v256 + 3.141592653589793)
+    v271 = t36 + v270
+    v272 = -v257 - 3.141592653589793
+    v273 = np.where(v267 > 0.0, t36 + v267, v267 + 3.141592653589793)
+    v274 = np.where(t51, 1.0, 0.0)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v86
-    out[..., 1] = v94
-    out[..., 2] = v102
-    out[..., 3] = t45
-    out[..., 4] = v170
-    out[..., 5] = v168
-    out[..., 6] = v86
-    out[..., 7] = v94
-    out[..., 8] = v102
-    out[..., 9] = v172
-    out[..., 10] = v173
-    out[..., 11] = v174
-    out[..., 12] = v185
-    out[..., 13] = v193
-    out[..., 14] = v102
-    out[..., 15] = t57
-    out[..., 16] = v255
-    out[..., 17] = v253
-    out[..., 18] = v185
-    out[..., 19] = v193
-    out[..., 20] = v102
-    out[..., 21] = v257
-    out[..., 22] = v258
-    out[..., 23] = v259
-    out[..., 24] = v86
-    out[..., 25] = v269
-    out[..., 26] = v277
-    out[..., 27] = t68
-    out[..., 28] = v336
-    out[..., 29] = v334
-    out[..., 30] = v86
-    out[..., 31] = v269
-    out[..., 32] = v277
-    out[..., 33] = v338
-    out[..., 34] = v339
-    out[..., 35] = v340
-    out[..., 36] = v185
-    out[..., 37] = v350
-    out[..., 38] = v277
-    out[..., 39] = t78
-    out[..., 40] = v409
-    out[..., 41] = v407
-    out[..., 42] = v185
-    out[..., 43] = v350
-    out[..., 44] = v277
-    out[..., 45] = v411
-    out[..., 46] = v412
-    out[..., 47] = v413
-    out[..., 48] = t80
-    out[..., 49] = t80
-    out[..., 50] = t81
-    out[..., 51] = t81
-    out[..., 52] = t82
-    out[..., 53] = t82
-    out[..., 54] = t83
-    out[..., 55] = t83
+    out[..., 0] = v79
+    out[..., 1] = v80
+    out[..., 2] = v81
+    out[..., 3] = t37
+    out[..., 4] = v128
+    out[..., 5] = v126
+    out[..., 6] = v79
+    out[..., 7] = v80
+    out[..., 8] = v81
+    out[..., 9] = v130
+    out[..., 10] = v131
+    out[..., 11] = v132
+    out[..., 12] = v136
+    out[..., 13] = v137
+    out[..., 14] = v81
+    out[..., 15] = t44
+    out[..., 16] = v178
+    out[..., 17] = v176
+    out[..., 18] = v136
+    out[..., 19] = v137
+    out[..., 20] = v81
+    out[..., 21] = v180
+    out[..., 22] = v181
+    out[..., 23] = v182
+    out[..., 24] = v79
+    out[..., 25] = v185
+    out[..., 26] = v186
+    out[..., 27] = t50
+    out[..., 28] = v224
+    out[..., 29] = v222
+    out[..., 30] = v79
+    out[..., 31] = v185
+    out[..., 32] = v186
+    out[..., 33] = v226
+    out[..., 34] = v227
+    out[..., 35] = v228
+    out[..., 36] = v136
+    out[..., 37] = v231
+    out[..., 38] = v186
+    out[..., 39] = t56
+    out[..., 40] = v269
+    out[..., 41] = v267
+    out[..., 42] = v136
+    out[..., 43] = v231
+    out[..., 44] = v186
+    out[..., 45] = v271
+    out[..., 46] = v272
+    out[..., 47] = v273
+    out[..., 48] = t58
+    out[..., 49] = t58
+    out[..., 50] = t59
+    out[..., 51] = t59
+    out[..., 52] = t60
+    out[..., 53] = t60
+    out[..., 54] = t61
+    out[..., 55] = t61
     out[..., 56] = 1.0
-    out[..., 57] = 1.0 - v175
-    out[..., 58] = t84
-    out[..., 59] = t84*(1.0 - v260)
-    out[..., 60] = t85
-    out[..., 61] = t85*(1.0 - v341)
-    out[..., 62] = t86
-    out[..., 63] = t86*(1.0 - v414)
+    out[..., 57] = 1.0 - v133
+    out[..., 58] = t62
+    out[..., 59] = t62*(1.0 - v183)
+    out[..., 60] = t63
+    out[..., 61] = t63*(1.0 - v229)
+    out[..., 62] = t64
+    out[..., 63] = t64*(1.0 - v274)
     out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1295154.4309463638), 0.0, 1.0)
     return out
 
-# ops: mul=214 add=153 neg=39 div=35 sqrt=16 trig=20 (atan=20) cmp=194
+# ops: mul=216 add=133 neg=19 div=15 sqrt=16 trig=20 (atan2=20) cmp=78
 def _ik_poe(pose):
     """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -1121,31 +959,25 @@ def _ik_poe(pose):
     t24 = v74 <= 2.813754630624965e-60
     t25 = 5.555555555555555*v28
     t26 = 5.555555555555555*v26
+    v17 = v6 + v9
+    v18 = v7 - v8
     v50 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v48))
     v51 = np.where(t18, 1.0, v46*v50)
     v52 = np.where(t18, 0.0, v47*v50)
-    t27 = np.abs(v51) < np.abs(v52)
-    t28 = 1.5707963267948966
+    v80 = v18*v51 - v17*v52
+    t27 = v80*v80
+    v19 = -t5 - v2
     v43 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v41))
     v44 = np.where(t14, 1.0, v39*v43)
     v45 = np.where(t14, 0.0, v40*v43)
-    t29 = np.abs(v44) < np.abs(v45)
-    t30 = np.abs(v26) < np.abs(v28)
-    t31 = v26 >= 0.0
-    v17 = v6 + v9
-    v18 = v7 - v8
-    v80 = v18*v51 - v17*v52
-    t32 = v80*v80
-    v19 = -t5 - v2
     v79 = v17*v51 + v18*v52
     v81 = v44*v79 - v19*v45
     v82 = v19*v44 + v45*v79
     v83 = t26*v81 - t25*v82
-    v115 = np.sqrt(t32 + v83*v83)
-    t33 = v115 <= 1e-13
-    v119 = 1.0/np.maximum(1e-13, v115)
-    v120 = np.where(t33, 1.0, v119*v83)
-    v121 = np.where(t33, 0.0, v119*v80)
+    v94 = np.sqrt(t27 + v83*v83)
+    t28 = v94 <= 1e-13
+    v98 = 1.0/np.maximum(1e-13, v94)
+    v100 = np.where(t28, 0.0, v80*v98)
     v4 = t2*v1
     v20 = t5 + v4
     v10 = qw*qz*v1
@@ -1157,392 +989,236 @@ def _ik_poe(pose):
     v87 = v44*v85 - v22*v45
     v88 = v22*v44 + v45*v85
     v89 = t26*v87 - t25*v88
-    v125 = v120*v86 - v121*v89
-    v84 = t25*v81 + t26*v82
-    v116 = 1.0/np.sqrt(v115*v115 + v84*v84)
-    v117 = v116*v84
-    v118 = v115*v116
-    v124 = v120*v89 + v121*v86
+    v99 = np.where(t28, 1.0, v83*v98)
+    v104 = v86*v99 - v100*v89
+    v103 = v100*v86 + v89*v99
     v90 = t25*v87 + t26*v88
-    v126 = v117*v124 - v118*v90
-    v128 = v125*v125 + v126*v126
-    t34 = v128 <= 1e-60
-    t35 = np.abs(v120) < np.abs(v121)
-    t36 = np.abs(v117) < np.abs(v118)
-    v130 = np.where(t34, 1.0, -v126)
-    v131 = np.where(t34, 0.0, -v125)
-    t37 = np.abs(v130) < np.abs(v131)
-    t38 = -3.141592653589793
+    v84 = t25*v81 + t26*v82
+    v95 = 1.0/np.sqrt(v84*v84 + v94*v94)
+    v96 = v84*v95
+    v97 = v94*v95
+    v105 = v103*v96 - v90*v97
+    v107 = v104*v104 + v105*v105
+    t29 = v107 <= 1e-60
+    t30 = -3.141592653589793
     v64 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v62))
     v65 = np.where(t22, 1.0, v60*v64)
     v66 = np.where(t22, 0.0, v61*v64)
-    t39 = np.abs(v65) < np.abs(v66)
+    v119 = v18*v65 - v17*v66
+    t31 = v119*v119
+    v118 = v17*v65 + v18*v66
     v57 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v55))
     v58 = np.where(t21, 1.0, v53*v57)
     v59 = np.where(t21, 0.0, v54*v57)
-    t40 = np.abs(v58) < np.abs(v59)
-    v161 = v18*v65 - v17*v66
-    t41 = v161*v161
-    v160 = v17*v65 + v18*v66
-    v162 = v160*v58 - v19*v59
-    v163 = v160*v59 + v19*v58
-    v164 = t26*v162 - t25*v163
-    v188 = np.sqrt(t41 + v164*v164)
-    t42 = v188 <= 1e-13
-    v167 = v21*v65 - v20*v66
-    v166 = v20*v65 + v21*v66
-    v168 = v166*v58 - v22*v59
-    v169 = v166*v59 + v22*v58
-    v170 = t26*v168 - t25*v169
-    v192 = 1.0/np.maximum(1e-13, v188)
-    v193 = np.where(t42, 1.0, v164*v192)
-    v194 = np.where(t42, 0.0, v161*v192)
-    v198 = v167*v193 - v170*v194
-    v171 = t25*v168 + t26*v169
-    v165 = t25*v162 + t26*v163
-    v189 = 1.0/np.sqrt(v165*v165 + v188*v188)
-    v190 = v165*v189
-    v191 = v188*v189
-    v197 = v167*v194 + v170*v193
-    v199 = v190*v197 - v171*v191
-    v201 = v198*v198 + v199*v199
-    t43 = v201 <= 1e-60
-    t44 = np.abs(v193) < np.abs(v194)
-    t45 = np.abs(v190) < np.abs(v191)
-    v203 = np.where(t43, 1.0, -v199)
-    v204 = np.where(t43, 0.0, -v198)
-    t46 = np.abs(v203) < np.abs(v204)
+    v120 = v118*v58 - v19*v59
+    v121 = v118*v59 + v19*v58
+    v122 = t26*v120 - t25*v121
+    v132 = np.sqrt(t31 + v122*v122)
+    t32 = v132 <= 1e-13
+    v125 = v21*v65 - v20*v66
+    v124 = v20*v65 + v21*v66
+    v126 = v124*v58 - v22*v59
+    v127 = v124*v59 + v22*v58
+    v128 = t26*v126 - t25*v127
+    v136 = 1.0/np.maximum(1e-13, v132)
+    v137 = np.where(t32, 1.0, v122*v136)
+    v138 = np.where(t32, 0.0, v119*v136)
+    v142 = v125*v137 - v128*v138
+    v129 = t25*v126 + t26*v127
+    v123 = t25*v120 + t26*v121
+    v133 = 1.0/np.sqrt(v123*v123 + v132*v132)
+    v134 = v123*v133
+    v135 = v132*v133
+    v141 = v125*v138 + v128*v137
+    v143 = v134*v141 - v129*v135
+    v145 = v142*v142 + v143*v143
+    t33 = v145 <= 1e-60
     v70 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v68))
     v71 = np.where(t23, 1.0, v53*v70)
     v72 = np.where(t23, 0.0, t19*v70)
-    t47 = np.abs(v71) < np.abs(v72)
-    t48 = -t25
-    v232 = v71*v79 - v19*v72
-    v233 = v19*v71 + v72*v79
-    v234 = t25*v233 + t26*v232
-    v256 = np.sqrt(t32 + v234*v234)
-    t49 = v256 <= 1e-13
-    v236 = v71*v85 - v22*v72
-    v237 = v22*v71 + v72*v85
-    v238 = t25*v237 + t26*v236
-    v260 = 1.0/np.maximum(1e-13, v256)
-    v261 = np.where(t49, 1.0, v234*v260)
-    v262 = np.where(t49, 0.0, v260*v80)
-    v266 = v261*v86 - v238*v262
-    v239 = 5.555555555555555*v237*v26 - t25*v236
-    v235 = 5.555555555555555*v233*v26 - t25*v232
-    v257 = 1.0/np.sqrt(v235*v235 + v256*v256)
-    v258 = v235*v257
-    v259 = v256*v257
-    v265 = v238*v261 + v262*v86
-    v267 = v258*v265 - v239*v259
-    v269 = v266*v266 + v267*v267
-    t50 = v269 <= 1e-60
-    t51 = np.abs(v261) < np.abs(v262)
-    t52 = np.abs(v258) < np.abs(v259)
-    v271 = np.where(t50, 1.0, -v267)
-    v272 = np.where(t50, 0.0, -v266)
-    t53 = np.abs(v271) < np.abs(v272)
+    v155 = v71*v79 - v19*v72
+    v156 = v19*v71 + v72*v79
+    v157 = t25*v156 + t26*v155
+    v165 = np.sqrt(t27 + v157*v157)
+    t34 = v165 <= 1e-13
+    v159 = v71*v85 - v22*v72
+    v160 = v22*v71 + v72*v85
+    v161 = t25*v160 + t26*v159
+    v169 = 1.0/np.maximum(1e-13, v165)
+    v170 = np.where(t34, 1.0, v157*v169)
+    v171 = np.where(t34, 0.0, v169*v80)
+    v175 = v170*v86 - v161*v171
+    v162 = 5.555555555555555*v160*v26 - t25*v159
+    v158 = 5.555555555555555*v156*v26 - t25*v155
+    v166 = 1.0/np.sqrt(v158*v158 + v165*v165)
+    v167 = v158*v166
+    v168 = v165*v166
+    v174 = v161*v170 + v171*v86
+    v176 = v167*v174 - v162*v168
+    v178 = v175*v175 + v176*v176
+    t35 = v178 <= 1e-60
     v76 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v74))
     v77 = np.where(t24, 1.0, v39*v76)
     v78 = np.where(t24, 0.0, t12*v76)
-    t54 = np.abs(v77) < np.abs(v78)
-    v300 = v160*v77 - v19*v78
-    v301 = v160*v78 + v19*v77
-    v302 = t25*v301 + t26*v300
-    v316 = np.sqrt(t41 + v302*v302)
-    t55 = v316 <= 1e-13
-    v304 = v166*v77 - v22*v78
-    v305 = v166*v78 + v22*v77
-    v306 = t25*v305 + t26*v304
-    v320 = 1.0/np.maximum(1e-13, v316)
-    v321 = np.where(t55, 1.0, v302*v320)
-    v322 = np.where(t55, 0.0, v161*v320)
-    v326 = v167*v321 - v306*v322
-    v307 = t26*v305 - t25*v304
-    v303 = t26*v301 - t25*v300
-    v317 = 1.0/np.sqrt(v303*v303 + v316*v316)
-    v318 = v303*v317
-    v319 = v316*v317
-    v325 = v167*v322 + v306*v321
-    v327 = v318*v325 - v307*v319
-    v329 = v326*v326 + v327*v327
-    t56 = v329 <= 1e-60
-    t57 = np.abs(v321) < np.abs(v322)
-    t58 = np.abs(v318) < np.abs(v319)
-    v331 = np.where(t56, 1.0, -v327)
-    v332 = np.where(t56, 0.0, -v326)
-    t59 = np.abs(v331) < np.abs(v332)
+    v188 = v118*v77 - v19*v78
+    v189 = v118*v78 + v19*v77
+    v190 = t25*v189 + t26*v188
+    v197 = np.sqrt(t31 + v190*v190)
+    t36 = v197 <= 1e-13
+    v192 = v124*v77 - v22*v78
+    v193 = v124*v78 + v22*v77
+    v194 = t25*v193 + t26*v192
+    v201 = 1.0/np.maximum(1e-13, v197)
+    v202 = np.where(t36, 1.0, v190*v201)
+    v203 = np.where(t36, 0.0, v119*v201)
+    v207 = v125*v202 - v194*v203
+    v195 = 5.555555555555555*v193*v26 - t25*v192
+    v191 = 5.555555555555555*v189*v26 - t25*v188
+    v198 = 1.0/np.sqrt(v191*v191 + v197*v197)
+    v199 = v191*v198
+    v200 = v197*v198
+    v206 = v125*v203 + v194*v202
+    v208 = v199*v206 - v195*v200
+    v210 = v207*v207 + v208*v208
+    t37 = v210 <= 1e-60
     v29 = np.where(np.abs(v25) > 0.18000000001799998, 1.0, 0.0)
     v36 = np.where(v34 < -1.6774249999999897e-10, 1.0, 0.0)
-    v158 = np.maximum(np.maximum(0.0, v29), v36)
-    t60 = v158 + 1.0
-    v122 = np.where(v115 <= 1e-09, 1.0, 0.0)
+    v116 = np.maximum(np.maximum(0.0, v29), v36)
+    t38 = v116 + 1.0
+    v101 = np.where(v94 <= 1e-09, 1.0, 0.0)
     v30 = np.where(v27 <= 3.24e-14, 1.0, 0.0)
     v37 = np.where(v34 <= 1.6774249999999895e-12, 1.0, 0.0)
     v42 = np.where(v41 <= 2.8137546306249647e-36, 1.0, 0.0)
     v49 = np.where(v48 <= 2.8137546306249647e-36, 1.0, 0.0)
-    v159 = np.maximum(np.maximum(np.maximum(np.maximum(v122, v30), v37), v42), v49)
-    t61 = t60 + 4.0*v159
-    v195 = np.where(v188 <= 1e-09, 1.0, 0.0)
+    v117 = np.maximum(np.maximum(np.maximum(np.maximum(v101, v30), v37), v42), v49)
+    t39 = t38 + 4.0*v117
+    v139 = np.where(v132 <= 1e-09, 1.0, 0.0)
     v56 = np.where(v55 <= 2.8137546306249647e-36, 1.0, 0.0)
     v63 = np.where(v62 <= 2.8137546306249647e-36, 1.0, 0.0)
-    v231 = np.maximum(np.maximum(np.maximum(np.maximum(v195, v30), v37), v56), v63)
-    t62 = t60 + 4.0*v231
-    v263 = np.where(v256 <= 1e-09, 1.0, 0.0)
+    v154 = np.maximum(np.maximum(np.maximum(np.maximum(v139, v30), v37), v56), v63)
+    t40 = t38 + 4.0*v154
+    v172 = np.where(v165 <= 1e-09, 1.0, 0.0)
     v69 = np.where(v68 <= 2.8137546306249647e-36, 1.0, 0.0)
-    v299 = np.maximum(np.maximum(np.maximum(np.maximum(v263, v30), v37), v49), v69)
-    t63 = t60 + 4.0*v299
-    v323 = np.where(v316 <= 1e-09, 1.0, 0.0)
+    v187 = np.maximum(np.maximum(np.maximum(np.maximum(v172, v30), v37), v49), v69)
+    t41 = t38 + 4.0*v187
+    v204 = np.where(v197 <= 1e-09, 1.0, 0.0)
     v75 = np.where(v74 <= 2.8137546306249647e-36, 1.0, 0.0)
-    v359 = np.maximum(np.maximum(np.maximum(np.maximum(v30, v323), v37), v63), v75)
-    t64 = t60 + 4.0*v359
+    v219 = np.maximum(np.maximum(np.maximum(np.maximum(v204, v30), v37), v63), v75)
+    t42 = t38 + 4.0*v219
     v38 = np.where(v34 <= 1.6774249999999896e-18, 1.0, 0.0)
-    t65 = 1.0 - v38
+    t43 = 1.0 - v38
     v31 = np.where(v27 <= 3.24e-20, 1.0, 0.0)
-    t66 = 1.0 - v31
-    t67 = t65*t66
-    v91 = np.where(t27, v51, v52)
-    v92 = np.where(t27, v52, v51)
-    v93 = np.arctan(v91/v92)
-    v94 = np.copysign(t28, v52)
-    v95 = np.copysign(3.141592653589793, v52)
-    v96 = np.where(t27, v94, np.where(v51 >= 0.0, 0.0, v95))
-    v97 = np.where(t27, -v93, v93)
-    v98 = v96 + v97
-    v99 = np.where(t29, v44, v45)
-    v100 = np.where(t29, v45, v44)
-    v101 = np.arctan(v99/v100)
-    v102 = np.copysign(t28, v45)
-    v103 = np.copysign(3.141592653589793, v45)
-    v104 = np.where(t29, v102, np.where(v44 >= 0.0, 0.0, v103))
-    v105 = np.where(t29, -v101, v101)
-    v106 = v104 + v105
-    v107 = np.where(t30, t26, t25)
-    v108 = np.where(t30, t25, t26)
-    v109 = np.arctan(v107/v108)
-    v110 = np.copysign(t28, t25)
-    v111 = np.copysign(3.141592653589793, t25)
-    v112 = np.where(t30, v110, np.where(t31, 0.0, v111))
-    v113 = np.where(t30, -v109, v109)
-    v114 = v112 + v113
-    v123 = np.where(t33, 1.0, 0.0)
-    v132 = np.where(t35, v120, v121)
-    v133 = np.where(t35, v121, v120)
-    v134 = np.arctan(v132/v133)
-    v135 = np.copysign(t28, v121)
-    v136 = np.copysign(3.141592653589793, v121)
-    v137 = np.where(t35, v135, np.where(v120 >= 0.0, 0.0, v136))
-    v138 = np.where(t35, -v134, v134)
-    v139 = v137 + v138
-    v140 = np.where(t36, v117, v118)
-    v141 = np.where(t36, v118, v117)
-    v142 = np.arctan(v140/v141)
-    v143 = np.copysign(t28, v118)
-    v144 = np.copysign(3.141592653589793, v118)
-    v145 = np.where(t36, v143, np.where(v117 >= 0.0, 0.0, v144))
-    v146 = np.where(t36, -v142, v142)
-    v147 = v145 + v146
-    v148 = np.where(t37, v130, v131)
-    v149 = np.where(t37, v131, v130)
-    v150 = np.arctan(v148/v149)
-    v151 = np.copysign(t28, v131)
-    v152 = np.copysign(3.141592653589793, v131)
-    v153 = np.where(t37, v151, np.where(v130 >= 0.0, 0.0, v152))
-    v154 = np.where(t37, -v150, v150)
-    v155 = v153 + v154
-    v156 = np.where(v139 > 0.0, t38 + v139, v139 + 3.141592653589793)
-    v157 = np.where(v155 > 0.0, t38 + v155, v155 + 3.141592653589793)
-    v172 = np.where(t39, v65, v66)
-    v173 = np.where(t39, v66, v65)
-    v174 = np.arctan(v172/v173)
-    v175 = np.copysign(t28, v66)
-    v176 = np.copysign(3.141592653589793, v66)
-    v177 = np.where(t39, v175, np.where(v65 >= 0.0, 0.0, v176))
-    v178 = np.where(t39, -v174, v174)
-    v179 = v177 + v178
-    v180 = np.where(t40, v58, v59)
-    v181 = np.where(t40, v59, v58)
-    v182 = np.arctan(v180/v181)
-    v183 = np.copysign(t28, v59)
-    v184 = np.copysign(3.141592653589793, v59)
-    v185 = np.where(t40, v183, np.where(v58 >= 0.0, 0.0, v184))
-    v186 = np.where(t40, -v182, v182)
-    v187 = v185 + v186
-    v196 = np.where(t42, 1.0, 0.0)
-    v205 = np.where(t44, v193, v194)
-    v206 = np.where(t44, v194, v193)
-    v207 = np.arctan(v205/v206)
-    v208 = np.copysign(t28, v194)
-    v209 = np.copysign(3.141592653589793, v194)
-    v210 = np.where(t44, v208, np.where(v193 >= 0.0, 0.0, v209))
-    v211 = np.where(t44, -v207, v207)
-    v212 = v210 + v211
-    v213 = np.where(t45, v190, v191)
-    v214 = np.where(t45, v191, v190)
-    v215 = np.arctan(v213/v214)
-    v216 = np.copysign(t28, v191)
-    v217 = np.copysign(3.141592653589793, v191)
-    v218 = np.where(t45, v216, np.where(v190 >= 0.0, 0.0, v217))
-    v219 = np.where(t45, -v215, v215)
-    v220 = v218 + v219
-    v221 = np.where(t46, v203, v204)
-    v222 = np.where(t46, v204, v203)
-    v223 = np.arctan(v221/v222)
-    v224 = np.copysign(t28, v204)
-    v225 = np.copysign(3.141592653589793, v204)
-    v226 = np.where(t46, v224, np.where(v203 >= 0.0, 0.0, v225))
-    v227 = np.where(t46, -v223, v223)
-    v228 = v226 + v227
-    v229 = np.where(v212 > 0.0, t38 + v212, v212 + 3.141592653589793)
-    v230 = np.where(v228 > 0.0, t38 + v228, v228 + 3.141592653589793)
-    v240 = np.where(t47, v71, v72)
-    v241 = np.where(t47, v72, v71)
-    v242 = np.arctan(v240/v241)
-    v243 = np.copysign(t28, v72)
-    v244 = np.copysign(3.141592653589793, v72)
-    v245 = np.where(t47, v243, np.where(v71 >= 0.0, 0.0, v244))
-    v246 = np.where(t47, -v242, v242)
-    v247 = v245 + v246
-    v248 = np.where(t30, t26, t48)
-    v249 = np.where(t30, t48, t26)
-    v250 = np.arctan(v248/v249)
-    v251 = np.copysign(t28, t48)
-    v252 = np.copysign(3.141592653589793, t48)
-    v253 = np.where(t30, v251, np.where(t31, 0.0, v252))
-    v254 = np.where(t30, -v250, v250)
-    v255 = v253 + v254
-    v264 = np.where(t49, 1.0, 0.0)
-    v273 = np.where(t51, v261, v262)
-    v274 = np.where(t51, v262, v261)
-    v275 = np.arctan(v273/v274)
-    v276 = np.copysign(t28, v262)
-    v277 = np.copysign(3.141592653589793, v262)
-    v278 = np.where(t51, v276, np.where(v261 >= 0.0, 0.0, v277))
-    v279 = np.where(t51, -v275, v275)
-    v280 = v278 + v279
-    v281 = np.where(t52, v258, v259)
-    v282 = np.where(t52, v259, v258)
-    v283 = np.arctan(v281/v282)
-    v284 = np.copysign(t28, v259)
-    v285 = np.copysign(3.141592653589793, v259)
-    v286 = np.where(t52, v284, np.where(v258 >= 0.0, 0.0, v285))
-    v287 = np.where(t52, -v283, v283)
-    v288 = v286 + v287
-    v289 = np.where(t53, v271, v272)
-    v290 = np.where(t53, v272, v271)
-    v291 = np.arctan(v289/v290)
-    v292 = np.copysign(t28, v272)
-    v293 = np.copysign(3.141592653589793, v272)
-    v294 = np.where(t53, v292, np.where(v271 >= 0.0, 0.0, v293))
-    v295 = np.where(t53, -v291, v291)
-    v296 = v294 + v295
-    v297 = np.where(v280 > 0.0, t38 + v280, v280 + 3.141592653589793)
-    v298 = np.where(v296 > 0.0, t38 + v296, v296 + 3.141592653589793)
-    v308 = np.where(t54, v77, v78)
-    v309 = np.where(t54, v78, v77)
-    v310 = np.arctan(v308/v309)
-    v311 = np.copysign(t28, v78)
-    v312 = np.copysign(3.141592653589793, v78)
-    v313 = np.where(t54, v311, np.where(v77 >= 0.0, 0.0, v312))
-    v314 = np.where(t54, -v310, v310)
-    v315 = v313 + v314
-    v324 = np.where(t55, 1.0, 0.0)
-    v333 = np.where(t57, v321, v322)
-    v334 = np.where(t57, v322, v321)
-    v335 = np.arctan(v333/v334)
-    v336 = np.copysign(t28, v322)
-    v337 = np.copysign(3.141592653589793, v322)
-    v338 = np.where(t57, v336, np.where(v321 >= 0.0, 0.0, v337))
-    v339 = np.where(t57, -v335, v335)
-    v340 = v338 + v339
-    v341 = np.where(t58, v318, v319)
-    v342 = np.where(t58, v319, v318)
-    v343 = np.arctan(v341/v342)
-    v344 = np.copysign(t28, v319)
-    v345 = np.copysign(3.141592653589793, v319)
-    v346 = np.where(t58, v344, np.where(v318 >= 0.0, 0.0, v345))
-    v347 = np.where(t58, -v343, v343)
-    v348 = v346 + v347
-    v349 = np.where(t59, v331, v332)
-    v350 = np.where(t59, v332, v331)
-    v351 = np.arctan(v349/v350)
-    v352 = np.copysign(t28, v332)
-    v353 = np.copysign(3.141592653589793, v332)
-    v354 = np.where(t59, v352, np.where(v331 >= 0.0, 0.0, v353))
-    v355 = np.where(t59, -v351, v351)
-    v356 = v354 + v355
-    v357 = np.where(v340 > 0.0, t38 + v340, v340 + 3.141592653589793)
-    v358 = np.where(v356 > 0.0, t38 + v356, v356 + 3.141592653589793)
+    t44 = 1.0 - v31
+    t45 = t43*t44
+    v91 = np.arctan2(v52, v51)
+    v92 = np.arctan2(v45, v44)
+    v93 = np.arctan2(t25, t26)
+    v102 = np.where(t28, 1.0, 0.0)
+    v109 = np.where(t29, 1.0, -v105)
+    v110 = np.where(t29, 0.0, -v104)
+    v111 = np.arctan2(v100, v99)
+    v112 = np.arctan2(v97, v96)
+    v113 = np.arctan2(v110, v109)
+    v114 = np.where(v111 > 0.0, t30 + v111, v111 + 3.141592653589793)
+    v115 = np.where(v113 > 0.0, t30 + v113, v113 + 3.141592653589793)
+    v130 = np.arctan2(v66, v65)
+    v131 = np.arctan2(v59, v58)
+    v140 = np.where(t32, 1.0, 0.0)
+    v147 = np.where(t33, 1.0, -v143)
+    v148 = np.where(t33, 0.0, -v142)
+    v149 = np.arctan2(v138, v137)
+    v150 = np.arctan2(v135, v134)
+    v151 = np.arctan2(v148, v147)
+    v152 = np.where(v149 > 0.0, t30 + v149, v149 + 3.141592653589793)
+    v153 = np.where(v151 > 0.0, t30 + v151, v151 + 3.141592653589793)
+    v163 = np.arctan2(v72, v71)
+    v164 = np.arctan2(-t25, t26)
+    v173 = np.where(t34, 1.0, 0.0)
+    v180 = np.where(t35, 1.0, -v176)
+    v181 = np.where(t35, 0.0, -v175)
+    v182 = np.arctan2(v171, v170)
+    v183 = np.arctan2(v168, v167)
+    v184 = np.arctan2(v181, v180)
+    v185 = np.where(v182 > 0.0, t30 + v182, v182 + 3.141592653589793)
+    v186 = np.where(v184 > 0.0, t30 + v184, v184 + 3.141592653589793)
+    v196 = np.arctan2(v78, v77)
+    v205 = np.where(t36, 1.0, 0.0)
+    v212 = np.where(t37, 1.0, -v208)
+    v213 = np.where(t37, 0.0, -v207)
+    v214 = np.arctan2(v203, v202)
+    v215 = np.arctan2(v200, v199)
+    v216 = np.arctan2(v213, v212)
+    v217 = np.where(v214 > 0.0, t30 + v214, v214 + 3.141592653589793)
+    v218 = np.where(v216 > 0.0, t30 + v216, v216 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v98
-    out[..., 1] = v106
-    out[..., 2] = v114
-    out[..., 3] = v139
-    out[..., 4] = v147
-    out[..., 5] = v155
-    out[..., 6] = v98
-    out[..., 7] = v106
-    out[..., 8] = v114
-    out[..., 9] = v156
-    out[..., 10] = -v147
-    out[..., 11] = v157
-    out[..., 12] = v179
-    out[..., 13] = v187
-    out[..., 14] = v114
-    out[..., 15] = v212
-    out[..., 16] = v220
-    out[..., 17] = v228
-    out[..., 18] = v179
-    out[..., 19] = v187
-    out[..., 20] = v114
-    out[..., 21] = v229
-    out[..., 22] = -v220
-    out[..., 23] = v230
-    out[..., 24] = v98
-    out[..., 25] = v247
-    out[..., 26] = v255
-    out[..., 27] = v280
-    out[..., 28] = v288
-    out[..., 29] = v296
-    out[..., 30] = v98
-    out[..., 31] = v247
-    out[..., 32] = v255
-    out[..., 33] = v297
-    out[..., 34] = -v288
-    out[..., 35] = v298
-    out[..., 36] = v179
-    out[..., 37] = v315
-    out[..., 38] = v255
-    out[..., 39] = v340
-    out[..., 40] = v348
-    out[..., 41] = v356
-    out[..., 42] = v179
-    out[..., 43] = v315
-    out[..., 44] = v255
-    out[..., 45] = v357
-    out[..., 46] = -v348
-    out[..., 47] = v358
-    out[..., 48] = t61
-    out[..., 49] = t61
-    out[..., 50] = t62
-    out[..., 51] = t62
-    out[..., 52] = t63
-    out[..., 53] = t63
-    out[..., 54] = t64
-    out[..., 55] = t64
+    out[..., 0] = v91
+    out[..., 1] = v92
+    out[..., 2] = v93
+    out[..., 3] = v111
+    out[..., 4] = v112
+    out[..., 5] = v113
+    out[..., 6] = v91
+    out[..., 7] = v92
+    out[..., 8] = v93
+    out[..., 9] = v114
+    out[..., 10] = -v112
+    out[..., 11] = v115
+    out[..., 12] = v130
+    out[..., 13] = v131
+    out[..., 14] = v93
+    out[..., 15] = v149
+    out[..., 16] = v150
+    out[..., 17] = v151
+    out[..., 18] = v130
+    out[..., 19] = v131
+    out[..., 20] = v93
+    out[..., 21] = v152
+    out[..., 22] = -v150
+    out[..., 23] = v153
+    out[..., 24] = v91
+    out[..., 25] = v163
+    out[..., 26] = v164
+    out[..., 27] = v182
+    out[..., 28] = v183
+    out[..., 29] = v184
+    out[..., 30] = v91
+    out[..., 31] = v163
+    out[..., 32] = v164
+    out[..., 33] = v185
+    out[..., 34] = -v183
+    out[..., 35] = v186
+    out[..., 36] = v130
+    out[..., 37] = v196
+    out[..., 38] = v164
+    out[..., 39] = v214
+    out[..., 40] = v215
+    out[..., 41] = v216
+    out[..., 42] = v130
+    out[..., 43] = v196
+    out[..., 44] = v164
+    out[..., 45] = v217
+    out[..., 46] = -v215
+    out[..., 47] = v218
+    out[..., 48] = t39
+    out[..., 49] = t39
+    out[..., 50] = t40
+    out[..., 51] = t40
+    out[..., 52] = t41
+    out[..., 53] = t41
+    out[..., 54] = t42
+    out[..., 55] = t42
     out[..., 56] = 1.0
-    out[..., 57] = 1.0 - v123
-    out[..., 58] = t65
-    out[..., 59] = t65*(1.0 - v196)
-    out[..., 60] = t66
-    out[..., 61] = t66*(1.0 - v264)
-    out[..., 62] = t67
-    out[..., 63] = t67*(1.0 - v324)
+    out[..., 57] = 1.0 - v102
+    out[..., 58] = t43
+    out[..., 59] = t43*(1.0 - v140)
+    out[..., 60] = t44
+    out[..., 61] = t44*(1.0 - v173)
+    out[..., 62] = t45
+    out[..., 63] = t45*(1.0 - v205)
     out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1295154.4309463638), 0.0, 1.0)
     return out
 
-# ops: mul=567 add=386 neg=47 div=50 sqrt=31 trig=20 (atan=20) cmp=194
+# ops: mul=567 add=366 neg=27 div=30 sqrt=31 trig=20 (atan2=20) cmp=108
 def _ik_quaternion(pose):
     """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -1580,690 +1256,514 @@ def _ik_quaternion(pose):
     v15 = t15 + v14*v14
     v16 = 0.5*v15 - 0.18145
     v17 = np.maximum(-0.18, np.minimum(0.18, v16))
-    t16 = np.abs(v17)
     v18 = 0.0324 - v17*v17
     v19 = np.sqrt(np.maximum(0.0, v18))
-    v23 = np.sqrt(2.7777777777777777*t16 + 0.5)
-    t17 = 2.7777777777777777*v19/v23
-    t18 = v17 >= 0.0
-    v25 = np.where(t18, v23, t17)
-    v26 = np.where(t18, t17, v23)
+    v23 = np.sqrt(2.7777777777777777*np.abs(v17) + 0.5)
+    t16 = 2.7777777777777777*v19/v23
+    t17 = v17 >= 0.0
+    v25 = np.where(t17, v23, t16)
+    v26 = np.where(t17, t16, v23)
     v28 = 0.45*v25*v25 - 0.45*v26*v26
     v29 = v28 + 0.775
     v30 = v29 - 0.375
-    t19 = v14*v30
+    t18 = v14*v30
     v27 = 0.9*v25*v26
     v31 = t15 - 0.0004
     v32 = np.sqrt(np.maximum(0.0, v31))
-    t20 = v27*v32
-    t21 = v14*v27
-    t22 = v30*v32
-    v36 = t19 - t20
-    v37 = -t21 - t22
+    t19 = v27*v32
+    t20 = v14*v27
+    t21 = v30*v32
+    v36 = t18 - t19
+    v37 = -t20 - t21
     v38 = v36*v36 + v37*v37
-    t23 = v38 <= 2.813754630624965e-60
-    t24 = v32*v5
-    t25 = 0.02*v5
-    t26 = v32*v6
-    v43 = 0.02*v6 - t24
-    v44 = -t25 - t26
+    t22 = v38 <= 2.813754630624965e-60
+    t23 = v32*v5
+    t24 = 0.02*v5
+    t25 = v32*v6
+    v43 = 0.02*v6 - t23
+    v44 = -t24 - t25
     v45 = v43*v43 + v44*v44
-    t27 = v45 <= 2.813754630624965e-60
-    v50 = t19 + t20
-    v51 = t22 - t21
+    t26 = v45 <= 2.813754630624965e-60
+    v50 = t18 + t19
+    v51 = t21 - t20
     v52 = v50*v50 + v51*v51
-    t28 = v52 <= 2.813754630624965e-60
-    v57 = t24 + 0.02*v6
-    v58 = t26 - t25
+    t27 = v52 <= 2.813754630624965e-60
+    v57 = t23 + 0.02*v6
+    v58 = t25 - t24
     v59 = v57*v57 + v58*v58
-    t29 = v59 <= 2.813754630624965e-60
-    v64 = -t17
-    v65 = np.where(t18, v23, v64)
-    v66 = np.where(t18, v64, v23)
+    t28 = v59 <= 2.813754630624965e-60
+    v64 = -t16
+    v65 = np.where(t17, v23, v64)
+    v66 = np.where(t17, v64, v23)
     v68 = 0.45*v65*v65 - 0.45*v66*v66
     v69 = v68 + 0.775
     v70 = v69 - 0.375
-    t30 = v14*v70
+    t29 = v14*v70
     v67 = 0.9*v65*v66
-    t31 = v32*v67
-    t32 = v14*v67
-    t33 = v32*v70
-    v71 = t30 - t31
-    v72 = -t32 - t33
+    t30 = v32*v67
+    t31 = v14*v67
+    t32 = v32*v70
+    v71 = t29 - t30
+    v72 = -t31 - t32
     v73 = v71*v71 + v72*v72
-    t34 = v73 <= 2.813754630624965e-60
-    v78 = t30 + t31
-    v79 = t33 - t32
+    t33 = v73 <= 2.813754630624965e-60
+    v78 = t29 + t30
+    v79 = t32 - t31
     v80 = v78*v78 + v79*v79
-    t35 = v80 <= 2.813754630624965e-60
+    t34 = v80 <= 2.813754630624965e-60
     v47 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v45))
-    v48 = np.where(t27, 1.0, v43*v47)
-    t36 = np.abs(v48)
-    t37 = v48 >= 0.0
+    v48 = np.where(t26, 1.0, v43*v47)
+    t35 = v48 >= 0.0
     v40 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v38))
-    v41 = np.where(t23, 1.0, v36*v40)
-    t38 = np.abs(v41)
-    t39 = v41 >= 0.0
-    v85 = np.sqrt(0.5*t36 + 0.5)
-    v49 = np.where(t27, 0.0, v44*v47)
+    v41 = np.where(t22, 1.0, v36*v40)
+    t36 = v41 >= 0.0
+    v85 = np.sqrt(0.5*np.abs(v48) + 0.5)
+    v49 = np.where(t26, 0.0, v44*v47)
     v86 = 0.5*v49/v85
-    v87 = np.where(t37, v85, v86)
-    v89 = np.sqrt(0.5*t38 + 0.5)
-    v42 = np.where(t23, 0.0, v37*v40)
+    v87 = np.where(t35, v85, v86)
+    v89 = np.sqrt(0.5*np.abs(v41) + 0.5)
+    v42 = np.where(t22, 0.0, v37*v40)
     v90 = 0.5*v42/v89
-    v91 = np.where(t39, v89, v90)
+    v91 = np.where(t36, v89, v90)
     v93 = v87*v91
-    v92 = np.where(t39, v90, v89)
+    v92 = np.where(t36, v90, v89)
     v95 = v87*v92
     v97 = v25*v93 - v26*v95
-    t40 = v97*v97
-    v88 = np.where(t37, v86, v85)
+    t37 = v97*v97
+    v88 = np.where(t35, v86, v85)
     v94 = -(v88*v92)
     v96 = v88*v91
     v98 = v25*v94 - v26*v96
-    t41 = v98*v98
+    t38 = v98*v98
     v100 = v25*v96 + v26*v94
-    t42 = v100*v100
+    t39 = v100*v100
     v99 = v25*v95 + v26*v93
-    t43 = v99*v99
+    t40 = v99*v99
     v10 = t14 + t8 - t13
-    t44 = v10 + v10
-    t45 = t44*v99
-    t46 = t44*v98
+    t41 = v10 + v10
+    t42 = t41*v99
+    t43 = t41*v98
     v9 = 2.0*qy*qz*v1 - qx*t10
-    t47 = v9 + v9
-    t48 = v100*v97
-    t49 = v98*v99
+    t44 = v9 + v9
+    t45 = v100*v97
+    t46 = v98*v99
     v8 = t11 + t12
-    t50 = v8 + v8
-    t51 = v97*v98
-    t52 = v100*v98
-    t53 = v100*v99
-    t54 = v97*v99
+    t47 = v8 + v8
+    t48 = v97*v98
+    t49 = v100*v98
+    t50 = v100*v99
+    t51 = v97*v99
     v13 = t11 - t12
-    t55 = v13 + v13
+    t52 = v13 + v13
     v12 = -(qx*qy*t9) - qz*t10
-    t56 = v12 + v12
+    t53 = v12 + v12
     v11 = t3*v1 - t13 - t14
-    t57 = v11 + v11
-    t58 = t36 < np.abs(v49)
-    t59 = 1.5707963267948966
-    t60 = t38 < np.abs(v42)
-    t61 = 5.555555555555555*v17
-    t62 = t16 < np.abs(v19)
-    t63 = 5.555555555555555*v19
-    v101 = t40*v8 + t41*v8 + t46*v100 + t47*t48 + t47*t49 - t42*v8 - t43*v8 - t45*v97
-    v102 = t40*v9 + t43*v9 + t45*v100 + t46*v97 + t49*t50 - t41*v9 - t42*v9 - t48*t50
-    v131 = np.sqrt(v101*v101 + v102*v102)
-    t64 = v131 <= 1e-13
-    v135 = 1.0/np.maximum(1e-13, v131)
-    v136 = np.where(t64, 1.0, v101*v135)
-    t65 = np.abs(v136)
-    t66 = v136 >= 0.0
-    v103 = t40*v10 + t42*v10 + t47*t53 + t50*t52 + t50*t54 - t41*v10 - t43*v10 - t47*t51
-    v132 = 1.0/np.sqrt(v103*v103 + v131*v131)
-    v133 = v103*v132
-    t67 = np.abs(v133)
-    t68 = v133 >= 0.0
-    v140 = np.sqrt(0.5*t65 + 0.5)
-    v137 = np.where(t64, 0.0, v102*v135)
-    v141 = 0.5*v137/v140
-    v142 = np.where(t66, v140, v141)
-    v144 = np.sqrt(0.5*t67 + 0.5)
-    v134 = v131*v132
-    v145 = 0.5*v134/v144
-    v146 = np.where(t68, v144, v145)
-    v148 = v142*v146
-    t69 = v148*v148
-    v143 = np.where(t66, v141, v140)
-    v147 = np.where(t68, v145, v144)
-    v149 = -(v143*v147)
-    t70 = v149*v149
-    v150 = v142*v147
-    t71 = v150*v150
-    v151 = v143*v146
-    t72 = v151*v151
-    t73 = v148 + v148
-    v106 = t40*v13 + t42*v13 + t52*t57 + t53*t56 + t54*t57 - t41*v13 - t43*v13 - t51*t56
-    t74 = t73*v106
-    t75 = t73*v151
-    t76 = v149 + v149
-    t77 = t76*v150
-    t78 = v106*v151
-    t79 = v150 + v150
-    v104 = t40*v11 + t41*v11 + t48*t56 + t49*t56 + t52*t55 - t42*v11 - t43*v11 - t54*t55
-    v105 = t40*v12 + t43*v12 + t49*t57 + t51*t55 + t53*t55 - t41*v12 - t42*v12 - t48*t57
-    v152 = t69*v104 + t70*v104 + t75*v105 + t76*t78 + t77*v105 - t71*v104 - t72*v104 - t74*v150
-    v153 = t69*v105 + t71*v105 + t74*v149 + t77*v104 + t78*t79 - t70*v105 - t72*v105 - t75*v104
-    v155 = v152*v152 + v153*v153
-    t80 = v155 <= 1e-60
-    t81 = t65 < np.abs(v137)
-    t82 = t67 < np.abs(v134)
-    v157 = np.where(t80, 1.0, -v152)
-    v158 = np.where(t80, 0.0, -v153)
-    t83 = np.abs(v157) < np.abs(v158)
-    t84 = -3.141592653589793
+    t54 = v11 + v11
+    t55 = 5.555555555555555*v19
+    t56 = 5.555555555555555*v17
+    v101 = t37*v8 + t38*v8 + t43*v100 + t44*t45 + t44*t46 - t39*v8 - t40*v8 - t42*v97
+    v102 = t37*v9 + t40*v9 + t42*v100 + t43*v97 + t46*t47 - t38*v9 - t39*v9 - t45*t47
+    v110 = np.sqrt(v101*v101 + v102*v102)
+    t57 = v110 <= 1e-13
+    v114 = 1.0/np.maximum(1e-13, v110)
+    v115 = np.where(t57, 1.0, v101*v114)
+    t58 = v115 >= 0.0
+    v103 = t37*v10 + t39*v10 + t44*t50 + t47*t49 + t47*t51 - t38*v10 - t40*v10 - t44*t48
+    v111 = 1.0/np.sqrt(v103*v103 + v110*v110)
+    v112 = v103*v111
+    t59 = v112 >= 0.0
+    v119 = np.sqrt(0.5*np.abs(v115) + 0.5)
+    v116 = np.where(t57, 0.0, v102*v114)
+    v120 = 0.5*v116/v119
+    v121 = np.where(t58, v119, v120)
+    v123 = np.sqrt(0.5*np.abs(v112) + 0.5)
+    v113 = v110*v111
+    v124 = 0.5*v113/v123
+    v125 = np.where(t59, v123, v124)
+    v127 = v121*v125
+    t60 = v127*v127
+    v122 = np.where(t58, v120, v119)
+    v126 = np.where(t59, v124, v123)
+    v128 = -(v122*v126)
+    t61 = v128*v128
+    v129 = v121*v126
+    t62 = v129*v129
+    v130 = v122*v125
+    t63 = v130*v130
+    t64 = v127 + v127
+    v106 = t37*v13 + t39*v13 + t49*t54 + t50*t53 + t51*t54 - t38*v13 - t40*v13 - t48*t53
+    t65 = t64*v106
+    t66 = t64*v130
+    t67 = v128 + v128
+    t68 = t67*v129
+    t69 = v106*v130
+    t70 = v129 + v129
+    v104 = t37*v11 + t38*v11 + t45*t53 + t46*t53 + t49*t52 - t39*v11 - t40*v11 - t51*t52
+    v105 = t37*v12 + t40*v12 + t46*t54 + t48*t52 + t50*t52 - t38*v12 - t39*v12 - t45*t54
+    v131 = t60*v104 + t61*v104 + t66*v105 + t67*t69 + t68*v105 - t62*v104 - t63*v104 - t65*v129
+    v132 = t60*v105 + t62*v105 + t65*v128 + t68*v104 + t69*t70 - t61*v105 - t63*v105 - t66*v104
+    v134 = v131*v131 + v132*v132
+    t71 = v134 <= 1e-60
+    t72 = -3.141592653589793
     v61 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v59))
-    v62 = np.where(t29, 1.0, v57*v61)
-    t85 = np.abs(v62)
-    t86 = v62 >= 0.0
+    v62 = np.where(t28, 1.0, v57*v61)
+    t73 = v62 >= 0.0
     v54 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v52))
-    v55 = np.where(t28, 1.0, v50*v54)
-    t87 = np.abs(v55)
-    t88 = v55 >= 0.0
-    v187 = np.sqrt(0.5*t85 + 0.5)
-    v63 = np.where(t29, 0.0, v58*v61)
-    v188 = 0.5*v63/v187
-    v189 = np.where(t86, v187, v188)
-    v191 = np.sqrt(0.5*t87 + 0.5)
-    v56 = np.where(t28, 0.0, v51*v54)
-    v192 = 0.5*v56/v191
-    v193 = np.where(t88, v191, v192)
-    v195 = v189*v193
-    v194 = np.where(t88, v192, v191)
-    v197 = v189*v194
-    v199 = v195*v25 - v197*v26
-    t89 = v199*v199
-    v190 = np.where(t86, v188, v187)
-    v196 = -(v190*v194)
-    v198 = v190*v193
-    v200 = v196*v25 - v198*v26
-    t90 = v200*v200
-    v201 = v195*v26 + v197*v25
-    t91 = v201*v201
-    v202 = v196*v26 + v198*v25
-    t92 = v202*v202
-    t93 = t44*v199
-    t94 = t44*v202
-    t95 = v199*v202
-    t96 = v200*v201
-    t97 = v199*v200
-    t98 = v199*v201
-    t99 = v200*v202
-    t100 = v201*v202
-    t101 = t85 < np.abs(v63)
-    t102 = t87 < np.abs(v56)
-    v203 = t47*t95 + t47*t96 + t89*v8 + t90*v8 + t94*v200 - t91*v8 - t92*v8 - t93*v201
-    v204 = t50*t96 + t89*v9 + t91*v9 + t93*v200 + t94*v201 - t50*t95 - t90*v9 - t92*v9
-    v225 = np.sqrt(v203*v203 + v204*v204)
-    t103 = v225 <= 1e-13
-    v229 = 1.0/np.maximum(1e-13, v225)
-    v230 = np.where(t103, 1.0, v203*v229)
-    t104 = np.abs(v230)
-    t105 = v230 >= 0.0
-    v205 = t100*t47 + t50*t98 + t50*t99 + t89*v10 + t92*v10 - t47*t97 - t90*v10 - t91*v10
-    v226 = 1.0/np.sqrt(v205*v205 + v225*v225)
-    v227 = v205*v226
-    t106 = np.abs(v227)
-    t107 = v227 >= 0.0
-    v234 = np.sqrt(0.5*t104 + 0.5)
-    v231 = np.where(t103, 0.0, v204*v229)
-    v235 = 0.5*v231/v234
-    v236 = np.where(t105, v234, v235)
-    v238 = np.sqrt(0.5*t106 + 0.5)
-    v228 = v225*v226
-    v239 = 0.5*v228/v238
-    v240 = np.where(t107, v238, v239)
-    v242 = v236*v240
-    t108 = v242*v242
-    v237 = np.where(t105, v235, v234)
-    v241 = np.where(t107, v239, v238)
-    v243 = -(v237*v241)
-    t109 = v243*v243
-    v244 = v236*v241
-    t110 = v244*v244
-    v245 = v237*v240
-    t111 = v245*v245
-    t112 = v242 + v242
-    v208 = t100*t56 + t57*t98 + t57*t99 + t89*v13 + t92*v13 - t56*t97 - t90*v13 - t91*v13
-    t113 = t112*v208
-    t114 = t112*v245
-    t115 = v243 + v243
-    t116 = t115*v244
-    t117 = v208*v245
-    t118 = v244 + v244
-    v206 = t55*t99 + t56*t95 + t56*t96 + t89*v11 + t90*v11 - t55*t98 - t91*v11 - t92*v11
-    v207 = t100*t55 + t55*t97 + t57*t96 + t89*v12 + t91*v12 - t57*t95 - t90*v12 - t92*v12
-    v246 = t108*v206 + t109*v206 + t114*v207 + t115*t117 + t116*v207 - t110*v206 - t111*v206 - t113*v244
-    v247 = t108*v207 + t110*v207 + t113*v243 + t116*v206 + t117*t118 - t109*v207 - t111*v207 - t114*v206
-    v249 = v246*v246 + v247*v247
-    t119 = v249 <= 1e-60
-    t120 = t104 < np.abs(v231)
-    t121 = t106 < np.abs(v228)
-    v251 = np.where(t119, 1.0, -v246)
-    v252 = np.where(t119, 0.0, -v247)
-    t122 = np.abs(v251) < np.abs(v252)
+    v55 = np.where(t27, 1.0, v50*v54)
+    t74 = v55 >= 0.0
+    v145 = np.sqrt(0.5*np.abs(v62) + 0.5)
+    v63 = np.where(t28, 0.0, v58*v61)
+    v146 = 0.5*v63/v145
+    v147 = np.where(t73, v145, v146)
+    v149 = np.sqrt(0.5*np.abs(v55) + 0.5)
+    v56 = np.where(t27, 0.0, v51*v54)
+    v150 = 0.5*v56/v149
+    v151 = np.where(t74, v149, v150)
+    v153 = v147*v151
+    v152 = np.where(t74, v150, v149)
+    v155 = v147*v152
+    v157 = v153*v25 - v155*v26
+    t75 = v157*v157
+    v148 = np.where(t73, v146, v145)
+    v154 = -(v148*v152)
+    v156 = v148*v151
+    v158 = v154*v25 - v156*v26
+    t76 = v158*v158
+    v159 = v153*v26 + v155*v25
+    t77 = v159*v159
+    v160 = v154*v26 + v156*v25
+    t78 = v160*v160
+    t79 = t41*v157
+    t80 = t41*v160
+    t81 = v157*v160
+    t82 = v158*v159
+    t83 = v157*v158
+    t84 = v157*v159
+    t85 = v158*v160
+    t86 = v159*v160
+    v161 = t44*t81 + t44*t82 + t75*v8 + t76*v8 + t80*v158 - t77*v8 - t78*v8 - t79*v159
+    v162 = t47*t82 + t75*v9 + t77*v9 + t79*v158 + t80*v159 - t47*t81 - t76*v9 - t78*v9
+    v169 = np.sqrt(v161*v161 + v162*v162)
+    t87 = v169 <= 1e-13
+    v173 = 1.0/np.maximum(1e-13, v169)
+    v174 = np.where(t87, 1.0, v161*v173)
+    t88 = v174 >= 0.0
+    v163 = t44*t86 + t47*t84 + t47*t85 + t75*v10 + t78*v10 - t44*t83 - t76*v10 - t77*v10
+    v170 = 1.0/np.sqrt(v163*v163 + v169*v169)
+    v171 = v163*v170
+    t89 = v171 >= 0.0
+    v178 = np.sqrt(0.5*np.abs(v174) + 0.5)
+    v175 = np.where(t87, 0.0, v162*v173)
+    v179 = 0.5*v175/v178
+    v180 = np.where(t88, v178, v179)
+    v182 = np.sqrt(0.5*np.abs(v171) + 0.5)
+    v172 = v169*v170
+    v183 = 0.5*v172/v182
+    v184 = np.where(t89, v182, v183)
+    v186 = v180*v184
+    t90 = v186*v186
+    v181 = np.where(t88, v179, v178)
+    v185 = np.where(t89, v183, v182)
+    v187 = -(v181*v185)
+    t91 = v187*v187
+    v188 = v180*v185
+    t92 = v188*v188
+    v189 = v181*v184
+    t93 = v189*v189
+    t94 = v186 + v186
+    v166 = t53*t86 + t54*t84 + t54*t85 + t75*v13 + t78*v13 - t53*t83 - t76*v13 - t77*v13
+    t95 = t94*v166
+    t96 = t94*v189
+    t97 = v187 + v187
+    t98 = t97*v188
+    t99 = v166*v189
+    t100 = v188 + v188
+    v164 = t52*t85 + t53*t81 + t53*t82 + t75*v11 + t76*v11 - t52*t84 - t77*v11 - t78*v11
+    v165 = t52*t83 + t52*t86 + t54*t82 + t75*v12 + t77*v12 - t54*t81 - t76*v12 - t78*v12
+    v190 = t90*v164 + t91*v164 + t96*v165 + t97*t99 + t98*v165 - t92*v164 - t93*v164 - t95*v188
+    v191 = t100*t99 + t90*v165 + t92*v165 + t95*v187 + t98*v164 - t91*v165 - t93*v165 - t96*v164
+    v193 = v190*v190 + v191*v191
+    t101 = v193 <= 1e-60
     v75 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v73))
-    v76 = np.where(t34, 1.0, v71*v75)
-    t123 = np.abs(v76)
-    t124 = v76 >= 0.0
-    v280 = np.sqrt(0.5*t123 + 0.5)
-    v77 = np.where(t34, 0.0, v72*v75)
-    v281 = 0.5*v77/v280
-    v282 = np.where(t124, v280, v281)
-    v284 = v282*v87
-    v283 = np.where(t124, v281, v280)
-    v286 = v283*v87
-    v288 = v284*v65 - v286*v66
-    t125 = v288*v288
-    v285 = -(v283*v88)
-    v287 = v282*v88
-    v289 = v285*v65 - v287*v66
-    t126 = v289*v289
-    v290 = v284*v66 + v286*v65
-    t127 = v290*v290
-    v291 = v285*v66 + v287*v65
-    t128 = v291*v291
-    t129 = t44*v288
-    t130 = t44*v291
-    t131 = v288*v291
-    t132 = v289*v290
-    t133 = v288*v289
-    t134 = v288*v290
-    t135 = v289*v291
-    t136 = v290*v291
-    t137 = t123 < np.abs(v77)
-    t138 = -t63
-    v292 = t125*v8 + t126*v8 + t130*v289 + t131*t47 + t132*t47 - t127*v8 - t128*v8 - t129*v290
-    v293 = t125*v9 + t127*v9 + t129*v289 + t130*v290 + t132*t50 - t126*v9 - t128*v9 - t131*t50
-    v314 = np.sqrt(v292*v292 + v293*v293)
-    t139 = v314 <= 1e-13
-    v318 = 1.0/np.maximum(1e-13, v314)
-    v319 = np.where(t139, 1.0, v292*v318)
-    t140 = np.abs(v319)
-    t141 = v319 >= 0.0
-    v294 = t125*v10 + t128*v10 + t134*t50 + t135*t50 + t136*t47 - t126*v10 - t127*v10 - t133*t47
-    v315 = 1.0/np.sqrt(v294*v294 + v314*v314)
-    v316 = v294*v315
-    t142 = np.abs(v316)
-    t143 = v316 >= 0.0
-    v323 = np.sqrt(0.5*t140 + 0.5)
-    v320 = np.where(t139, 0.0, v293*v318)
-    v324 = 0.5*v320/v323
-    v325 = np.where(t141, v323, v324)
-    v327 = np.sqrt(0.5*t142 + 0.5)
-    v317 = v314*v315
-    v328 = 0.5*v317/v327
-    v329 = np.where(t143, v327, v328)
-    v331 = v325*v329
-    t144 = v331*v331
-    v326 = np.where(t141, v324, v323)
-    v330 = np.where(t143, v328, v327)
-    v332 = -(v326*v330)
-    t145 = v332*v332
-    v333 = v325*v330
-    t146 = v333*v333
-    v334 = v326*v329
-    t147 = v334*v334
-    t148 = v331 + v331
-    v297 = t125*v13 + t128*v13 + t134*t57 + t135*t57 + t136*t56 - t126*v13 - t127*v13 - t133*t56
-    t149 = t148*v297
-    t150 = t148*v334
-    t151 = v332 + v332
-    t152 = t151*v333
-    t153 = v297*v334
-    t154 = v333 + v333
-    v295 = t125*v11 + t126*v11 + t131*t56 + t132*t56 + t135*t55 - t127*v11 - t128*v11 - t134*t55
-    v296 = t125*v12 + t127*v12 + t132*t57 + t133*t55 + t136*t55 - t126*v12 - t128*v12 - t131*t57
-    v335 = t144*v295 + t145*v295 + t150*v296 + t151*t153 + t152*v296 - t146*v295 - t147*v295 - t149*v333
-    v336 = t144*v296 + t146*v296 + t149*v332 + t152*v295 + t153*t154 - t145*v296 - t147*v296 - t150*v295
-    v338 = v335*v335 + v336*v336
-    t155 = v338 <= 1e-60
-    t156 = t140 < np.abs(v320)
-    t157 = t142 < np.abs(v317)
-    v340 = np.where(t155, 1.0, -v335)
-    v341 = np.where(t155, 0.0, -v336)
-    t158 = np.abs(v340) < np.abs(v341)
+    v76 = np.where(t33, 1.0, v71*v75)
+    t102 = v76 >= 0.0
+    v203 = np.sqrt(0.5*np.abs(v76) + 0.5)
+    v77 = np.where(t33, 0.0, v72*v75)
+    v204 = 0.5*v77/v203
+    v205 = np.where(t102, v203, v204)
+    v207 = v205*v87
+    v206 = np.where(t102, v204, v203)
+    v209 = v206*v87
+    v211 = v207*v65 - v209*v66
+    t103 = v211*v211
+    v208 = -(v206*v88)
+    v210 = v205*v88
+    v212 = v208*v65 - v210*v66
+    t104 = v212*v212
+    v213 = v207*v66 + v209*v65
+    t105 = v213*v213
+    v214 = v208*v66 + v210*v65
+    t106 = v214*v214
+    t107 = t41*v211
+    t108 = t41*v214
+    t109 = v211*v214
+    t110 = v212*v213
+    t111 = v211*v212
+    t112 = v211*v213
+    t113 = v212*v214
+    t114 = v213*v214
+    v215 = t103*v8 + t104*v8 + t108*v212 + t109*t44 + t110*t44 - t105*v8 - t106*v8 - t107*v213
+    v216 = t103*v9 + t105*v9 + t107*v212 + t108*v213 + t110*t47 - t104*v9 - t106*v9 - t109*t47
+    v223 = np.sqrt(v215*v215 + v216*v216)
+    t115 = v223 <= 1e-13
+    v227 = 1.0/np.maximum(1e-13, v223)
+    v228 = np.where(t115, 1.0, v215*v227)
+    t116 = v228 >= 0.0
+    v217 = t103*v10 + t106*v10 + t112*t47 + t113*t47 + t114*t44 - t104*v10 - t105*v10 - t111*t44
+    v224 = 1.0/np.sqrt(v217*v217 + v223*v223)
+    v225 = v217*v224
+    t117 = v225 >= 0.0
+    v232 = np.sqrt(0.5*np.abs(v228) + 0.5)
+    v229 = np.where(t115, 0.0, v216*v227)
+    v233 = 0.5*v229/v232
+    v234 = np.where(t116, v232, v233)
+    v236 = np.sqrt(0.5*np.abs(v225) + 0.5)
+    v226 = v223*v224
+    v237 = 0.5*v226/v236
+    v238 = np.where(t117, v236, v237)
+    v240 = v234*v238
+    t118 = v240*v240
+    v235 = np.where(t116, v233, v232)
+    v239 = np.where(t117, v237, v236)
+    v241 = -(v235*v239)
+    t119 = v241*v241
+    v242 = v234*v239
+    t120 = v242*v242
+    v243 = v235*v238
+    t121 = v243*v243
+    t122 = v240 + v240
+    v220 = t103*v13 + t106*v13 + t112*t54 + t113*t54 + t114*t53 - t104*v13 - t105*v13 - t111*t53
+    t123 = t122*v220
+    t124 = t122*v243
+    t125 = v241 + v241
+    t126 = t125*v242
+    t127 = v220*v243
+    t128 = v242 + v242
+    v218 = t103*v11 + t104*v11 + t109*t53 + t110*t53 + t113*t52 - t105*v11 - t106*v11 - t112*t52
+    v219 = t103*v12 + t105*v12 + t110*t54 + t111*t52 + t114*t52 - t104*v12 - t106*v12 - t109*t54
+    v244 = t118*v218 + t119*v218 + t124*v219 + t125*t127 + t126*v219 - t120*v218 - t121*v218 - t123*v242
+    v245 = t118*v219 + t120*v219 + t123*v241 + t126*v218 + t127*t128 - t119*v219 - t121*v219 - t124*v218
+    v247 = v244*v244 + v245*v245
+    t129 = v247 <= 1e-60
     v82 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v80))
-    v83 = np.where(t35, 1.0, v78*v82)
-    t159 = np.abs(v83)
-    t160 = v83 >= 0.0
-    v369 = np.sqrt(0.5*t159 + 0.5)
-    v84 = np.where(t35, 0.0, v79*v82)
-    v370 = 0.5*v84/v369
-    v371 = np.where(t160, v369, v370)
-    v373 = v189*v371
-    v372 = np.where(t160, v370, v369)
-    v375 = v189*v372
-    v377 = v373*v65 - v375*v66
-    t161 = v377*v377
-    v374 = -(v190*v372)
-    v376 = v190*v371
-    v378 = v374*v65 - v376*v66
-    t162 = v378*v378
-    v379 = v373*v66 + v375*v65
-    t163 = v379*v379
-    v380 = v374*v66 + v376*v65
-    t164 = v380*v380
-    t165 = t44*v377
-    t166 = t44*v380
-    t167 = v377*v380
-    t168 = v378*v379
-    t169 = v377*v378
-    t170 = v377*v379
-    t171 = v378*v380
-    t172 = v379*v380
-    t173 = t159 < np.abs(v84)
-    v381 = t161*v8 + t162*v8 + t166*v378 + t167*t47 + t168*t47 - t163*v8 - t164*v8 - t165*v379
-    v382 = t161*v9 + t163*v9 + t165*v378 + t166*v379 + t168*t50 - t162*v9 - t164*v9 - t167*t50
-    v395 = np.sqrt(v381*v381 + v382*v382)
-    t174 = v395 <= 1e-13
-    v399 = 1.0/np.maximum(1e-13, v395)
-    v400 = np.where(t174, 1.0, v381*v399)
-    t175 = np.abs(v400)
-    t176 = v400 >= 0.0
-    v383 = t161*v10 + t164*v10 + t170*t50 + t171*t50 + t172*t47 - t162*v10 - t163*v10 - t169*t47
-    v396 = 1.0/np.sqrt(v383*v383 + v395*v395)
-    v397 = v383*v396
-    t177 = np.abs(v397)
-    t178 = v397 >= 0.0
-    v404 = np.sqrt(0.5*t175 + 0.5)
-    v401 = np.where(t174, 0.0, v382*v399)
-    v405 = 0.5*v401/v404
-    v406 = np.where(t176, v404, v405)
-    v408 = np.sqrt(0.5*t177 + 0.5)
-    v398 = v395*v396
-    v409 = 0.5*v398/v408
-    v410 = np.where(t178, v408, v409)
-    v412 = v406*v410
-    t179 = v412*v412
-    v407 = np.where(t176, v405, v404)
-    v411 = np.where(t178, v409, v408)
-    v413 = -(v407*v411)
-    t180 = v413*v413
-    v414 = v406*v411
-    t181 = v414*v414
-    v415 = v407*v410
-    t182 = v415*v415
-    t183 = v412 + v412
-    v386 = t161*v13 + t164*v13 + t170*t57 + t171*t57 + t172*t56 - t162*v13 - t163*v13 - t169*t56
-    t184 = t183*v386
-    t185 = t183*v415
-    t186 = v413 + v413
-    t187 = t186*v414
-    t188 = v386*v415
-    t189 = v414 + v414
-    v384 = t161*v11 + t162*v11 + t167*t56 + t168*t56 + t171*t55 - t163*v11 - t164*v11 - t170*t55
-    v385 = t161*v12 + t163*v12 + t168*t57 + t169*t55 + t172*t55 - t162*v12 - t164*v12 - t167*t57
-    v416 = t179*v384 + t180*v384 + t185*v385 + t186*t188 + t187*v385 - t181*v384 - t182*v384 - t184*v414
-    v417 = t179*v385 + t181*v385 + t184*v413 + t187*v384 + t188*t189 - t180*v385 - t182*v385 - t185*v384
-    v419 = v416*v416 + v417*v417
-    t190 = v419 <= 1e-60
-    t191 = t175 < np.abs(v401)
-    t192 = t177 < np.abs(v398)
-    v421 = np.where(t190, 1.0, -v416)
-    v422 = np.where(t190, 0.0, -v417)
-    t193 = np.abs(v421) < np.abs(v422)
+    v83 = np.where(t34, 1.0, v78*v82)
+    t130 = v83 >= 0.0
+    v257 = np.sqrt(0.5*np.abs(v83) + 0.5)
+    v84 = np.where(t34, 0.0, v79*v82)
+    v258 = 0.5*v84/v257
+    v259 = np.where(t130, v257, v258)
+    v261 = v147*v259
+    v260 = np.where(t130, v258, v257)
+    v263 = v147*v260
+    v265 = v261*v65 - v263*v66
+    t131 = v265*v265
+    v262 = -(v148*v260)
+    v264 = v148*v259
+    v266 = v262*v65 - v264*v66
+    t132 = v266*v266
+    v267 = v261*v66 + v263*v65
+    t133 = v267*v267
+    v268 = v262*v66 + v264*v65
+    t134 = v268*v268
+    t135 = t41*v265
+    t136 = t41*v268
+    t137 = v265*v268
+    t138 = v266*v267
+    t139 = v265*v266
+    t140 = v265*v267
+    t141 = v266*v268
+    t142 = v267*v268
+    v269 = t131*v8 + t132*v8 + t136*v266 + t137*t44 + t138*t44 - t133*v8 - t134*v8 - t135*v267
+    v270 = t131*v9 + t133*v9 + t135*v266 + t136*v267 + t138*t47 - t132*v9 - t134*v9 - t137*t47
+    v276 = np.sqrt(v269*v269 + v270*v270)
+    t143 = v276 <= 1e-13
+    v280 = 1.0/np.maximum(1e-13, v276)
+    v281 = np.where(t143, 1.0, v269*v280)
+    t144 = v281 >= 0.0
+    v271 = t131*v10 + t134*v10 + t140*t47 + t141*t47 + t142*t44 - t132*v10 - t133*v10 - t139*t44
+    v277 = 1.0/np.sqrt(v271*v271 + v276*v276)
+    v278 = v271*v277
+    t145 = v278 >= 0.0
+    v285 = np.sqrt(0.5*np.abs(v281) + 0.5)
+    v282 = np.where(t143, 0.0, v270*v280)
+    v286 = 0.5*v282/v285
+    v287 = np.where(t144, v285, v286)
+    v289 = np.sqrt(0.5*np.abs(v278) + 0.5)
+    v279 = v276*v277
+    v290 = 0.5*v279/v289
+    v291 = np.where(t145, v289, v290)
+    v293 = v287*v291
+    t146 = v293*v293
+    v288 = np.where(t144, v286, v285)
+    v292 = np.where(t145, v290, v289)
+    v294 = -(v288*v292)
+    t147 = v294*v294
+    v295 = v287*v292
+    t148 = v295*v295
+    v296 = v288*v291
+    t149 = v296*v296
+    t150 = v293 + v293
+    v274 = t131*v13 + t134*v13 + t140*t54 + t141*t54 + t142*t53 - t132*v13 - t133*v13 - t139*t53
+    t151 = t150*v274
+    t152 = t150*v296
+    t153 = v294 + v294
+    t154 = t153*v295
+    t155 = v274*v296
+    t156 = v295 + v295
+    v272 = t131*v11 + t132*v11 + t137*t53 + t138*t53 + t141*t52 - t133*v11 - t134*v11 - t140*t52
+    v273 = t131*v12 + t133*v12 + t138*t54 + t139*t52 + t142*t52 - t132*v12 - t134*v12 - t137*t54
+    v297 = t146*v272 + t147*v272 + t152*v273 + t153*t155 + t154*v273 - t148*v272 - t149*v272 - t151*v295
+    v298 = t146*v273 + t148*v273 + t151*v294 + t154*v272 + t155*t156 - t147*v273 - t149*v273 - t152*v272
+    v300 = v297*v297 + v298*v298
+    t157 = v300 <= 1e-60
     v20 = np.where(np.abs(v16) > 0.18000000001799998, 1.0, 0.0)
     v33 = np.where(v31 < -1.6774249999999897e-10, 1.0, 0.0)
-    v185 = np.maximum(np.maximum(0.0, v20), v33)
-    t194 = v185 + 1.0
-    v138 = np.where(v131 <= 1e-09, 1.0, 0.0)
+    v143 = np.maximum(np.maximum(0.0, v20), v33)
+    t158 = v143 + 1.0
+    v117 = np.where(v110 <= 1e-09, 1.0, 0.0)
     v21 = np.where(v18 <= 3.24e-14, 1.0, 0.0)
     v34 = np.where(v31 <= 1.6774249999999895e-12, 1.0, 0.0)
     v39 = np.where(v38 <= 2.8137546306249647e-36, 1.0, 0.0)
     v46 = np.where(v45 <= 2.8137546306249647e-36, 1.0, 0.0)
-    v186 = np.maximum(np.maximum(np.maximum(np.maximum(v138, v21), v34), v39), v46)
-    t195 = t194 + 4.0*v186
-    v232 = np.where(v225 <= 1e-09, 1.0, 0.0)
+    v144 = np.maximum(np.maximum(np.maximum(np.maximum(v117, v21), v34), v39), v46)
+    t159 = t158 + 4.0*v144
+    v176 = np.where(v169 <= 1e-09, 1.0, 0.0)
     v53 = np.where(v52 <= 2.8137546306249647e-36, 1.0, 0.0)
     v60 = np.where(v59 <= 2.8137546306249647e-36, 1.0, 0.0)
-    v279 = np.maximum(np.maximum(np.maximum(np.maximum(v21, v232), v34), v53), v60)
-    t196 = t194 + 4.0*v279
-    v321 = np.where(v314 <= 1e-09, 1.0, 0.0)
+    v202 = np.maximum(np.maximum(np.maximum(np.maximum(v176, v21), v34), v53), v60)
+    t160 = t158 + 4.0*v202
+    v230 = np.where(v223 <= 1e-09, 1.0, 0.0)
     v74 = np.where(v73 <= 2.8137546306249647e-36, 1.0, 0.0)
-    v368 = np.maximum(np.maximum(np.maximum(np.maximum(v21, v321), v34), v46), v74)
-    t197 = t194 + 4.0*v368
-    v402 = np.where(v395 <= 1e-09, 1.0, 0.0)
+    v256 = np.maximum(np.maximum(np.maximum(np.maximum(v21, v230), v34), v46), v74)
+    t161 = t158 + 4.0*v256
+    v283 = np.where(v276 <= 1e-09, 1.0, 0.0)
     v81 = np.where(v80 <= 2.8137546306249647e-36, 1.0, 0.0)
-    v449 = np.maximum(np.maximum(np.maximum(np.maximum(v21, v34), v402), v60), v81)
-    t198 = t194 + 4.0*v449
+    v309 = np.maximum(np.maximum(np.maximum(np.maximum(v21, v283), v34), v60), v81)
+    t162 = t158 + 4.0*v309
     v35 = np.where(v31 <= 1.6774249999999896e-18, 1.0, 0.0)
-    t199 = 1.0 - v35
+    t163 = 1.0 - v35
     v22 = np.where(v18 <= 3.24e-20, 1.0, 0.0)
-    t200 = 1.0 - v22
-    t201 = t199*t200
-    v107 = np.where(t58, v48, v49)
-    v108 = np.where(t58, v49, v48)
-    v109 = np.arctan(v107/v108)
-    v110 = np.copysign(t59, v49)
-    v111 = np.copysign(3.141592653589793, v49)
-    v112 = np.where(t58, v110, np.where(t37, 0.0, v111))
-    v113 = np.where(t58, -v109, v109)
-    v114 = v112 + v113
-    v115 = np.where(t60, v41, v42)
-    v116 = np.where(t60, v42, v41)
-    v117 = np.arctan(v115/v116)
-    v118 = np.copysign(t59, v42)
-    v119 = np.copysign(3.141592653589793, v42)
-    v120 = np.where(t60, v118, np.where(t39, 0.0, v119))
-    v121 = np.where(t60, -v117, v117)
-    v122 = v120 + v121
-    v123 = np.where(t62, t61, t63)
-    v124 = np.where(t62, t63, t61)
-    v125 = np.arctan(v123/v124)
-    v126 = np.copysign(t59, t63)
-    v127 = np.copysign(3.141592653589793, t63)
-    v128 = np.where(t62, v126, np.where(t18, 0.0, v127))
-    v129 = np.where(t62, -v125, v125)
-    v130 = v128 + v129
-    v139 = np.where(t64, 1.0, 0.0)
-    v159 = np.where(t81, v136, v137)
-    v160 = np.where(t81, v137, v136)
-    v161 = np.arctan(v159/v160)
-    v162 = np.copysign(t59, v137)
-    v163 = np.copysign(3.141592653589793, v137)
-    v164 = np.where(t81, v162, np.where(t66, 0.0, v163))
-    v165 = np.where(t81, -v161, v161)
-    v166 = v164 + v165
-    v167 = np.where(t82, v133, v134)
-    v168 = np.where(t82, v134, v133)
-    v169 = np.arctan(v167/v168)
-    v170 = np.copysign(t59, v134)
-    v171 = np.copysign(3.141592653589793, v134)
-    v172 = np.where(t82, v170, np.where(t68, 0.0, v171))
-    v173 = np.where(t82, -v169, v169)
-    v174 = v172 + v173
-    v175 = np.where(t83, v157, v158)
-    v176 = np.where(t83, v158, v157)
-    v177 = np.arctan(v175/v176)
-    v178 = np.copysign(t59, v158)
-    v179 = np.copysign(3.141592653589793, v158)
-    v180 = np.where(t83, v178, np.where(v157 >= 0.0, 0.0, v179))
-    v181 = np.where(t83, -v177, v177)
-    v182 = v180 + v181
-    v183 = np.where(v166 > 0.0, t84 + v166, v166 + 3.141592653589793)
-    v184 = np.where(v182 > 0.0, t84 + v182, v182 + 3.141592653589793)
-    v209 = np.where(t101, v62, v63)
-    v210 = np.where(t101, v63, v62)
-    v211 = np.arctan(v209/v210)
-    v212 = np.copysign(t59, v63)
-    v213 = np.copysign(3.141592653589793, v63)
-    v214 = np.where(t101, v212, np.where(t86, 0.0, v213))
-    v215 = np.where(t101, -v211, v211)
-    v216 = v214 + v215
-    v217 = np.where(t102, v55, v56)
-    v218 = np.where(t102, v56, v55)
-    v219 = np.arctan(v217/v218)
-    v220 = np.copysign(t59, v56)
-    v221 = np.copysign(3.141592653589793, v56)
-    v222 = np.where(t102, v220, np.where(t88, 0.0, v221))
-    v223 = np.where(t102, -v219, v219)
-    v224 = v222 + v223
-    v233 = np.where(t103, 1.0, 0.0)
-    v253 = np.where(t120, v230, v231)
-    v254 = np.where(t120, v231, v230)
-    v255 = np.arctan(v253/v254)
-    v256 = np.copysign(t59, v231)
-    v257 = np.copysign(3.141592653589793, v231)
-    v258 = np.where(t120, v256, np.where(t105, 0.0, v257))
-    v259 = np.where(t120, -v255, v255)
-    v260 = v258 + v259
-    v261 = np.where(t121, v227, v228)
-    v262 = np.where(t121, v228, v227)
-    v263 = np.arctan(v261/v262)
-    v264 = np.copysign(t59, v228)
-    v265 = np.copysign(3.141592653589793, v228)
-    v266 = np.where(t121, v264, np.where(t107, 0.0, v265))
-    v267 = np.where(t121, -v263, v263)
-    v268 = v266 + v267
-    v269 = np.where(t122, v251, v252)
-    v270 = np.where(t122, v252, v251)
-    v271 = np.arctan(v269/v270)
-    v272 = np.copysign(t59, v252)
-    v273 = np.copysign(3.141592653589793, v252)
-    v274 = np.where(t122, v272, np.where(v251 >= 0.0, 0.0, v273))
-    v275 = np.where(t122, -v271, v271)
-    v276 = v274 + v275
-    v277 = np.where(v260 > 0.0, t84 + v260, v260 + 3.141592653589793)
-    v278 = np.where(v276 > 0.0, t84 + v276, v276 + 3.141592653589793)
-    v298 = np.where(t137, v76, v77)
-    v299 = np.where(t137, v77, v76)
-    v300 = np.arctan(v298/v299)
-    v301 = np.copysign(t59, v77)
-    v302 = np.copysign(3.141592653589793, v77)
-    v303 = np.where(t137, v301, np.where(t124, 0.0, v302))
-    v304 = np.where(t137, -v300, v300)
-    v305 = v303 + v304
-    v306 = np.where(t62, t61, t138)
-    v307 = np.where(t62, t138, t61)
-    v308 = np.arctan(v306/v307)
-    v309 = np.copysign(t59, t138)
-    v310 = np.copysign(3.141592653589793, t138)
-    v311 = np.where(t62, v309, np.where(t18, 0.0, v310))
-    v312 = np.where(t62, -v308, v308)
-    v313 = v311 + v312
-    v322 = np.where(t139, 1.0, 0.0)
-    v342 = np.where(t156, v319, v320)
-    v343 = np.where(t156, v320, v319)
-    v344 = np.arctan(v342/v343)
-    v345 = np.copysign(t59, v320)
-    v346 = np.copysign(3.141592653589793, v320)
-    v347 = np.where(t156, v345, np.where(t141, 0.0, v346))
-    v348 = np.where(t156, -v344, v344)
-    v349 = v347 + v348
-    v350 = np.where(t157, v316, v317)
-    v351 = np.where(t157, v317, v316)
-    v352 = np.arctan(v350/v351)
-    v353 = np.copysign(t59, v317)
-    v354 = np.copysign(3.141592653589793, v317)
-    v355 = np.where(t157, v353, np.where(t143, 0.0, v354))
-    v356 = np.where(t157, -v352, v352)
-    v357 = v355 + v356
-    v358 = np.where(t158, v340, v341)
-    v359 = np.where(t158, v341, v340)
-    v360 = np.arctan(v358/v359)
-    v361 = np.copysign(t59, v341)
-    v362 = np.copysign(3.141592653589793, v341)
-    v363 = np.where(t158, v361, np.where(v340 >= 0.0, 0.0, v362))
-    v364 = np.where(t158, -v360, v360)
-    v365 = v363 + v364
-    v366 = np.where(v349 > 0.0, t84 + v349, v349 + 3.141592653589793)
-    v367 = np.where(v365 > 0.0, t84 + v365, v365 + 3.141592653589793)
-    v387 = np.where(t173, v83, v84)
-    v388 = np.where(t173, v84, v83)
-    v389 = np.arctan(v387/v388)
-    v390 = np.copysign(t59, v84)
-    v391 = np.copysign(3.141592653589793, v84)
-    v392 = np.where(t173, v390, np.where(t160, 0.0, v391))
-    v393 = np.where(t173, -v389, v389)
-    v394 = v392 + v393
-    v403 = np.where(t174, 1.0, 0.0)
-    v423 = np.where(t191, v400, v401)
-    v424 = np.where(t191, v401, v400)
-    v425 = np.arctan(v423/v424)
-    v426 = np.copysign(t59, v401)
-    v427 = np.copysign(3.141592653589793, v401)
-    v428 = np.where(t191, v426, np.where(t176, 0.0, v427))
-    v429 = np.where(t191, -v425, v425)
-    v430 = v428 + v429
-    v431 = np.where(t192, v397, v398)
-    v432 = np.where(t192, v398, v397)
-    v433 = np.arctan(v431/v432)
-    v434 = np.copysign(t59, v398)
-    v435 = np.copysign(3.141592653589793, v398)
-    v436 = np.where(t192, v434, np.where(t178, 0.0, v435))
-    v437 = np.where(t192, -v433, v433)
-    v438 = v436 + v437
-    v439 = np.where(t193, v421, v422)
-    v440 = np.where(t193, v422, v421)
-    v441 = np.arctan(v439/v440)
-    v442 = np.copysign(t59, v422)
-    v443 = np.copysign(3.141592653589793, v422)
-    v444 = np.where(t193, v442, np.where(v421 >= 0.0, 0.0, v443))
-    v445 = np.where(t193, -v441, v441)
-    v446 = v444 + v445
-    v447 = np.where(v430 > 0.0, t84 + v430, v430 + 3.141592653589793)
-    v448 = np.where(v446 > 0.0, t84 + v446, v446 + 3.141592653589793)
+    t164 = 1.0 - v22
+    t165 = t163*t164
+    v107 = np.arctan2(v49, v48)
+    v108 = np.arctan2(v42, v41)
+    v109 = np.arctan2(t55, t56)
+    v118 = np.where(t57, 1.0, 0.0)
+    v136 = np.where(t71, 1.0, -v131)
+    v137 = np.where(t71, 0.0, -v132)
+    v138 = np.arctan2(v116, v115)
+    v139 = np.arctan2(v113, v112)
+    v140 = np.arctan2(v137, v136)
+    v141 = np.where(v138 > 0.0, t72 + v138, v138 + 3.141592653589793)
+    v142 = np.where(v140 > 0.0, t72 + v140, v140 + 3.141592653589793)
+    v167 = np.arctan2(v63, v62)
+    v168 = np.arctan2(v56, v55)
+    v177 = np.where(t87, 1.0, 0.0)
+    v195 = np.where(t101, 1.0, -v190)
+    v196 = np.where(t101, 0.0, -v191)
+    v197 = np.arctan2(v175, v174)
+    v198 = np.arctan2(v172, v171)
+    v199 = np.arctan2(v196, v195)
+    v200 = np.where(v197 > 0.0, t72 + v197, v197 + 3.141592653589793)
+    v201 = np.where(v199 > 0.0, t72 + v199, v199 + 3.141592653589793)
+    v221 = np.arctan2(v77, v76)
+    v222 = np.arctan2(-t55, t56)
+    v231 = np.where(t115, 1.0, 0.0)
+    v249 = np.where(t129, 1.0, -v244)
+    v250 = np.where(t129, 0.0, -v245)
+    v251 = np.arctan2(v229, v228)
+    v252 = np.arctan2(v226, v225)
+    v253 = np.arctan2(v250, v249)
+    v254 = np.where(v251 > 0.0, t72 + v251, v251 + 3.141592653589793)
+    v255 = np.where(v253 > 0.0, t72 + v253, v253 + 3.141592653589793)
+    v275 = np.arctan2(v84, v83)
+    v284 = np.where(t143, 1.0, 0.0)
+    v302 = np.where(t157, 1.0, -v297)
+    v303 = np.where(t157, 0.0, -v298)
+    v304 = np.arctan2(v282, v281)
+    v305 = np.arctan2(v279, v278)
+    v306 = np.arctan2(v303, v302)
+    v307 = np.where(v304 > 0.0, t72 + v304, v304 + 3.141592653589793)
+    v308 = np.where(v306 > 0.0, t72 + v306, v306 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v114
-    out[..., 1] = v122
-    out[..., 2] = v130
-    out[..., 3] = v166
-    out[..., 4] = v174
-    out[..., 5] = v182
-    out[..., 6] = v114
-    out[..., 7] = v122
-    out[..., 8] = v130
-    out[..., 9] = v183
-    out[..., 10] = -v174
-    out[..., 11] = v184
-    out[..., 12] = v216
-    out[..., 13] = v224
-    out[..., 14] = v130
-    out[..., 15] = v260
-    out[..., 16] = v268
-    out[..., 17] = v276
-    out[..., 18] = v216
-    out[..., 19] = v224
-    out[..., 20] = v130
-    out[..., 21] = v277
-    out[..., 22] = -v268
-    out[..., 23] = v278
-    out[..., 24] = v114
-    out[..., 25] = v305
-    out[..., 26] = v313
-    out[..., 27] = v349
-    out[..., 28] = v357
-    out[..., 29] = v365
-    out[..., 30] = v114
-    out[..., 31] = v305
-    out[..., 32] = v313
-    out[..., 33] = v366
-    out[..., 34] = -v357
-    out[..., 35] = v367
-    out[..., 36] = v216
-    out[..., 37] = v394
-    out[..., 38] = v313
-    out[..., 39] = v430
-    out[..., 40] = v438
-    out[..., 41] = v446
-    out[..., 42] = v216
-    out[..., 43] = v394
-    out[..., 44] = v313
-    out[..., 45] = v447
-    out[..., 46] = -v438
-    out[..., 47] = v448
-    out[..., 48] = t195
-    out[..., 49] = t195
-    out[..., 50] = t196
-    out[..., 51] = t196
-    out[..., 52] = t197
-    out[..., 53] = t197
-    out[..., 54] = t198
-    out[..., 55] = t198
+    out[..., 0] = v107
+    out[..., 1] = v108
+    out[..., 2] = v109
+    out[..., 3] = v138
+    out[..., 4] = v139
+    out[..., 5] = v140
+    out[..., 6] = v107
+    out[..., 7] = v108
+    out[..., 8] = v109
+    out[..., 9] = v141
+    out[..., 10] = -v139
+    out[..., 11] = v142
+    out[..., 12] = v167
+    out[..., 13] = v168
+    out[..., 14] = v109
+    out[..., 15] = v197
+    out[..., 16] = v198
+    out[..., 17] = v199
+    out[..., 18] = v167
+    out[..., 19] = v168
+    out[..., 20] = v109
+    out[..., 21] = v200
+    out[..., 22] = -v198
+    out[..., 23] = v201
+    out[..., 24] = v107
+    out[..., 25] = v221
+    out[..., 26] = v222
+    out[..., 27] = v251
+    out[..., 28] = v252
+    out[..., 29] = v253
+    out[..., 30] = v107
+    out[..., 31] = v221
+    out[..., 32] = v222
+    out[..., 33] = v254
+    out[..., 34] = -v252
+    out[..., 35] = v255
+    out[..., 36] = v167
+    out[..., 37] = v275
+    out[..., 38] = v222
+    out[..., 39] = v304
+    out[..., 40] = v305
+    out[..., 41] = v306
+    out[..., 42] = v167
+    out[..., 43] = v275
+    out[..., 44] = v222
+    out[..., 45] = v307
+    out[..., 46] = -v305
+    out[..., 47] = v308
+    out[..., 48] = t159
+    out[..., 49] = t159
+    out[..., 50] = t160
+    out[..., 51] = t160
+    out[..., 52] = t161
+    out[..., 53] = t161
+    out[..., 54] = t162
+    out[..., 55] = t162
     out[..., 56] = 1.0
-    out[..., 57] = 1.0 - v139
-    out[..., 58] = t199
-    out[..., 59] = t199*(1.0 - v233)
-    out[..., 60] = t200
-    out[..., 61] = t200*(1.0 - v322)
-    out[..., 62] = t201
-    out[..., 63] = t201*(1.0 - v403)
+    out[..., 57] = 1.0 - v118
+    out[..., 58] = t163
+    out[..., 59] = t163*(1.0 - v177)
+    out[..., 60] = t164
+    out[..., 61] = t164*(1.0 - v231)
+    out[..., 62] = t165
+    out[..., 63] = t165*(1.0 - v284)
     out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1295154.4309463638), 0.0, 1.0)
     return out
 
-# ops: mul=657 add=454 neg=52 div=57 sqrt=36 trig=22 (atan=22) cmp=218
+# ops: mul=657 add=432 neg=30 div=35 sqrt=36 trig=22 (atan2=22) cmp=124
 def _ik_dualquat(pose):
     """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -2333,749 +1833,555 @@ def _ik_dualquat(pose):
     v29 = t30 + v28*v28
     v30 = 0.5*v29 - 0.18145
     v31 = np.maximum(-0.18, np.minimum(0.18, v30))
-    t31 = np.abs(v31)
     v32 = 0.0324 - v31*v31
     v33 = np.sqrt(np.maximum(0.0, v32))
-    v37 = np.sqrt(2.7777777777777777*t31 + 0.5)
-    t32 = 2.7777777777777777*v33/v37
-    t33 = v31 >= 0.0
-    v39 = np.where(t33, v37, t32)
-    t34 = v39*v39
-    v40 = np.where(t33, t32, v37)
-    t35 = v40*v40
-    v43 = 1.225*t34 + 0.325*t35
+    v37 = np.sqrt(2.7777777777777777*np.abs(v31) + 0.5)
+    t31 = 2.7777777777777777*v33/v37
+    t32 = v31 >= 0.0
+    v39 = np.where(t32, v37, t31)
+    t33 = v39*v39
+    v40 = np.where(t32, t31, v37)
+    t34 = v40*v40
+    v43 = 1.225*t33 + 0.325*t34
     v44 = v43 - 0.375
-    t36 = v28*v44
+    t35 = v28*v44
     v41 = 0.9*v39*v40
-    v42 = 0.02*t34 + 0.02*t35
+    v42 = 0.02*t33 + 0.02*t34
     v45 = t30 - v42*v42
     v46 = np.sqrt(np.maximum(0.0, v45))
-    t37 = v41*v46
-    t38 = v28*v41
-    t39 = v44*v46
-    v50 = t36 - t37
-    v51 = -t38 - t39
+    t36 = v41*v46
+    t37 = v28*v41
+    t38 = v44*v46
+    v50 = t35 - t36
+    v51 = -t37 - t38
     v52 = v50*v50 + v51*v51
-    t40 = v52 <= 2.813754630624965e-60
-    t41 = v22*v46
-    t42 = v22*v42
-    t43 = v23*v46
-    v57 = v23*v42 - t41
-    v58 = -t42 - t43
+    t39 = v52 <= 2.813754630624965e-60
+    t40 = v22*v46
+    t41 = v22*v42
+    t42 = v23*v46
+    v57 = v23*v42 - t40
+    v58 = -t41 - t42
     v59 = v57*v57 + v58*v58
-    t44 = v59 <= 2.813754630624965e-60
-    v64 = t36 + t37
-    v65 = t39 - t38
+    t43 = v59 <= 2.813754630624965e-60
+    v64 = t35 + t36
+    v65 = t38 - t37
     v66 = v64*v64 + v65*v65
-    t45 = v66 <= 2.813754630624965e-60
-    v71 = t41 + v23*v42
-    v72 = t43 - t42
+    t44 = v66 <= 2.813754630624965e-60
+    v71 = t40 + v23*v42
+    v72 = t42 - t41
     v73 = v71*v71 + v72*v72
-    t46 = v73 <= 2.813754630624965e-60
-    v78 = -t32
-    v79 = np.where(t33, v37, v78)
-    t47 = v79*v79
-    v80 = np.where(t33, v78, v37)
-    t48 = v80*v80
-    v83 = 1.225*t47 + 0.325*t48
+    t45 = v73 <= 2.813754630624965e-60
+    v78 = -t31
+    v79 = np.where(t32, v37, v78)
+    t46 = v79*v79
+    v80 = np.where(t32, v78, v37)
+    t47 = v80*v80
+    v83 = 1.225*t46 + 0.325*t47
     v84 = v83 - 0.375
-    t49 = v28*v84
+    t48 = v28*v84
     v81 = 0.9*v79*v80
-    v82 = 0.02*t47 + 0.02*t48
+    v82 = 0.02*t46 + 0.02*t47
     v85 = t30 - v82*v82
     v86 = np.sqrt(np.maximum(0.0, v85))
-    t50 = v81*v86
-    t51 = v28*v81
-    t52 = v84*v86
-    v90 = t49 - t50
-    v91 = -t51 - t52
+    t49 = v81*v86
+    t50 = v28*v81
+    t51 = v84*v86
+    v90 = t48 - t49
+    v91 = -t50 - t51
     v92 = v90*v90 + v91*v91
-    t53 = v92 <= 2.813754630624965e-60
-    t54 = v22*v86
-    t55 = v22*v82
-    t56 = v23*v86
-    v97 = v23*v82 - t54
-    v98 = -t55 - t56
+    t52 = v92 <= 2.813754630624965e-60
+    t53 = v22*v86
+    t54 = v22*v82
+    t55 = v23*v86
+    v97 = v23*v82 - t53
+    v98 = -t54 - t55
     v99 = v97*v97 + v98*v98
-    t57 = v99 <= 2.813754630624965e-60
-    v104 = t49 + t50
-    v105 = t52 - t51
+    t56 = v99 <= 2.813754630624965e-60
+    v104 = t48 + t49
+    v105 = t51 - t50
     v106 = v104*v104 + v105*v105
-    t58 = v106 <= 2.813754630624965e-60
-    v111 = t54 + v23*v82
-    v112 = t56 - t55
+    t57 = v106 <= 2.813754630624965e-60
+    v111 = t53 + v23*v82
+    v112 = t55 - t54
     v113 = v111*v111 + v112*v112
-    t59 = v113 <= 2.813754630624965e-60
+    t58 = v113 <= 2.813754630624965e-60
     v61 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v59))
-    v62 = np.where(t44, 1.0, v57*v61)
-    t60 = np.abs(v62)
-    t61 = v62 >= 0.0
+    v62 = np.where(t43, 1.0, v57*v61)
+    t59 = v62 >= 0.0
     v54 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v52))
-    v55 = np.where(t40, 1.0, v50*v54)
-    t62 = np.abs(v55)
-    t63 = v55 >= 0.0
-    v118 = np.sqrt(0.5*t60 + 0.5)
-    v63 = np.where(t44, 0.0, v58*v61)
+    v55 = np.where(t39, 1.0, v50*v54)
+    t60 = v55 >= 0.0
+    v118 = np.sqrt(0.5*np.abs(v62) + 0.5)
+    v63 = np.where(t43, 0.0, v58*v61)
     v119 = 0.5*v63/v118
-    v120 = np.where(t61, v118, v119)
-    v122 = np.sqrt(0.5*t62 + 0.5)
-    v56 = np.where(t40, 0.0, v51*v54)
+    v120 = np.where(t59, v118, v119)
+    v122 = np.sqrt(0.5*np.abs(v55) + 0.5)
+    v56 = np.where(t39, 0.0, v51*v54)
     v123 = 0.5*v56/v122
-    v124 = np.where(t63, v122, v123)
+    v124 = np.where(t60, v122, v123)
     v126 = v120*v124
-    v125 = np.where(t63, v123, v122)
+    v125 = np.where(t60, v123, v122)
     v128 = v120*v125
     v130 = v126*v39 - v128*v40
-    t64 = v130*v130
-    v121 = np.where(t61, v119, v118)
+    t61 = v130*v130
+    v121 = np.where(t59, v119, v118)
     v127 = -(v121*v125)
     v129 = v121*v124
     v131 = v127*v39 - v129*v40
-    t65 = v131*v131
+    t62 = v131*v131
     v132 = v126*v40 + v128*v39
-    t66 = v132*v132
+    t63 = v132*v132
     v133 = v127*v40 + v129*v39
-    t67 = v133*v133
-    t68 = v130 + v130
-    t69 = t68*v4
-    t70 = t68*v133
-    t71 = v131 + v131
-    t72 = t71*v132
-    t73 = v133*v4
-    t74 = v132 + v132
-    t75 = t68*v131
-    t76 = t68*v132
-    t77 = t71*v133
-    t78 = t74*v133
-    t79 = t60 < np.abs(v63)
-    t80 = 1.5707963267948966
-    t81 = t62 < np.abs(v56)
-    t82 = 5.555555555555555*v31
-    t83 = t31 < np.abs(v33)
-    t84 = 5.555555555555555*v33
-    v134 = t64*v2 + t65*v2 + t70*v3 + t71*t73 + t72*v3 - t66*v2 - t67*v2 - t69*v132
-    v135 = t64*v3 + t66*v3 + t69*v131 + t72*v2 + t73*t74 - t65*v3 - t67*v3 - t70*v2
-    v164 = np.sqrt(v134*v134 + v135*v135)
-    t85 = v164 <= 1e-13
-    v168 = 1.0/np.maximum(1e-13, v164)
-    v169 = np.where(t85, 1.0, v134*v168)
-    t86 = np.abs(v169)
-    t87 = v169 >= 0.0
-    v136 = t64*v4 + t67*v4 + t76*v2 + t77*v2 + t78*v3 - t65*v4 - t66*v4 - t75*v3
-    v165 = 1.0/np.sqrt(v136*v136 + v164*v164)
-    v166 = v136*v165
-    t88 = np.abs(v166)
-    t89 = v166 >= 0.0
-    v173 = np.sqrt(0.5*t86 + 0.5)
-    v170 = np.where(t85, 0.0, v135*v168)
-    v174 = 0.5*v170/v173
-    v175 = np.where(t87, v173, v174)
-    v177 = np.sqrt(0.5*t88 + 0.5)
-    v167 = v164*v165
-    v178 = 0.5*v167/v177
-    v179 = np.where(t89, v177, v178)
-    v181 = v175*v179
-    t90 = v181*v181
-    v176 = np.where(t87, v174, v173)
-    v180 = np.where(t89, v178, v177)
-    v182 = -(v176*v180)
-    t91 = v182*v182
-    v183 = v175*v180
-    t92 = v183*v183
-    v184 = v176*v179
-    t93 = v184*v184
-    t94 = v181 + v181
+    t64 = v133*v133
+    t65 = v130 + v130
+    t66 = t65*v4
+    t67 = t65*v133
+    t68 = v131 + v131
+    t69 = t68*v132
+    t70 = v133*v4
+    t71 = v132 + v132
+    t72 = t65*v131
+    t73 = t65*v132
+    t74 = t68*v133
+    t75 = t71*v133
+    t76 = 5.555555555555555*v33
+    t77 = 5.555555555555555*v31
+    v134 = t61*v2 + t62*v2 + t67*v3 + t68*t70 + t69*v3 - t63*v2 - t64*v2 - t66*v132
+    v135 = t61*v3 + t63*v3 + t66*v131 + t69*v2 + t70*t71 - t62*v3 - t64*v3 - t67*v2
+    v143 = np.sqrt(v134*v134 + v135*v135)
+    t78 = v143 <= 1e-13
+    v147 = 1.0/np.maximum(1e-13, v143)
+    v148 = np.where(t78, 1.0, v134*v147)
+    t79 = v148 >= 0.0
+    v136 = t61*v4 + t64*v4 + t73*v2 + t74*v2 + t75*v3 - t62*v4 - t63*v4 - t72*v3
+    v144 = 1.0/np.sqrt(v136*v136 + v143*v143)
+    v145 = v136*v144
+    t80 = v145 >= 0.0
+    v152 = np.sqrt(0.5*np.abs(v148) + 0.5)
+    v149 = np.where(t78, 0.0, v135*v147)
+    v153 = 0.5*v149/v152
+    v154 = np.where(t79, v152, v153)
+    v156 = np.sqrt(0.5*np.abs(v145) + 0.5)
+    v146 = v143*v144
+    v157 = 0.5*v146/v156
+    v158 = np.where(t80, v156, v157)
+    v160 = v154*v158
+    t81 = v160*v160
+    v155 = np.where(t79, v153, v152)
+    v159 = np.where(t80, v157, v156)
+    v161 = -(v155*v159)
+    t82 = v161*v161
+    v162 = v154*v159
+    t83 = v162*v162
+    v163 = v155*v158
+    t84 = v163*v163
+    t85 = v160 + v160
     v25 = -t12 - t13 - t14 - t24
     v26 = -t22 - t23
     v27 = t6 - t8
-    v139 = t64*v27 + t67*v27 + t76*v25 + t77*v25 + t78*v26 - t65*v27 - t66*v27 - t75*v26
-    t95 = t94*v139
-    t96 = t94*v184
-    t97 = v182 + v182
-    t98 = t97*v183
-    t99 = v139*v184
-    t100 = v183 + v183
-    v137 = t64*v25 + t65*v25 + t70*v26 + t72*v26 + t77*v27 - t66*v25 - t67*v25 - t76*v27
-    v138 = t64*v26 + t66*v26 + t72*v25 + t75*v27 + t78*v27 - t65*v26 - t67*v26 - t70*v25
-    v185 = t90*v137 + t91*v137 + t96*v138 + t97*t99 + t98*v138 - t92*v137 - t93*v137 - t95*v183
-    v186 = t100*t99 + t90*v138 + t92*v138 + t95*v182 + t98*v137 - t91*v138 - t93*v138 - t96*v137
-    v188 = v185*v185 + v186*v186
-    t101 = v188 <= 1e-60
-    t102 = t86 < np.abs(v170)
-    t103 = t88 < np.abs(v167)
-    v190 = np.where(t101, 1.0, -v185)
-    v191 = np.where(t101, 0.0, -v186)
-    t104 = np.abs(v190) < np.abs(v191)
-    t105 = -3.141592653589793
+    v139 = t61*v27 + t64*v27 + t73*v25 + t74*v25 + t75*v26 - t62*v27 - t63*v27 - t72*v26
+    t86 = t85*v139
+    t87 = t85*v163
+    t88 = v161 + v161
+    t89 = t88*v162
+    t90 = v139*v163
+    t91 = v162 + v162
+    v137 = t61*v25 + t62*v25 + t67*v26 + t69*v26 + t74*v27 - t63*v25 - t64*v25 - t73*v27
+    v138 = t61*v26 + t63*v26 + t69*v25 + t72*v27 + t75*v27 - t62*v26 - t64*v26 - t67*v25
+    v164 = t81*v137 + t82*v137 + t87*v138 + t88*t90 + t89*v138 - t83*v137 - t84*v137 - t86*v162
+    v165 = t81*v138 + t83*v138 + t86*v161 + t89*v137 + t90*t91 - t82*v138 - t84*v138 - t87*v137
+    v167 = v164*v164 + v165*v165
+    t92 = v167 <= 1e-60
+    t93 = -3.141592653589793
     v75 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v73))
-    v76 = np.where(t46, 1.0, v71*v75)
-    t106 = np.abs(v76)
-    t107 = v76 >= 0.0
+    v76 = np.where(t45, 1.0, v71*v75)
+    t94 = v76 >= 0.0
     v68 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v66))
-    v69 = np.where(t45, 1.0, v64*v68)
-    t108 = np.abs(v69)
-    t109 = v69 >= 0.0
-    v220 = np.sqrt(0.5*t106 + 0.5)
-    v77 = np.where(t46, 0.0, v72*v75)
-    v221 = 0.5*v77/v220
-    v222 = np.where(t107, v220, v221)
-    v224 = np.sqrt(0.5*t108 + 0.5)
-    v70 = np.where(t45, 0.0, v65*v68)
-    v225 = 0.5*v70/v224
-    v226 = np.where(t109, v224, v225)
-    v228 = v222*v226
-    v227 = np.where(t109, v225, v224)
-    v230 = v222*v227
-    v232 = v228*v39 - v230*v40
-    t110 = v232*v232
-    v223 = np.where(t107, v221, v220)
-    v229 = -(v223*v227)
-    v231 = v223*v226
-    v233 = v229*v39 - v231*v40
-    t111 = v233*v233
-    v234 = v228*v40 + v230*v39
-    t112 = v234*v234
-    v235 = v229*v40 + v231*v39
-    t113 = v235*v235
-    t114 = v232 + v232
-    t115 = t114*v4
-    t116 = t114*v235
-    t117 = v233 + v233
-    t118 = t117*v234
-    t119 = v235*v4
-    t120 = v234 + v234
-    t121 = t114*v233
-    t122 = t114*v234
-    t123 = t117*v235
-    t124 = t120*v235
-    t125 = t106 < np.abs(v77)
-    t126 = t108 < np.abs(v70)
-    v236 = t110*v2 + t111*v2 + t116*v3 + t117*t119 + t118*v3 - t112*v2 - t113*v2 - t115*v234
-    v237 = t110*v3 + t112*v3 + t115*v233 + t118*v2 + t119*t120 - t111*v3 - t113*v3 - t116*v2
-    v258 = np.sqrt(v236*v236 + v237*v237)
-    t127 = v258 <= 1e-13
-    v262 = 1.0/np.maximum(1e-13, v258)
-    v263 = np.where(t127, 1.0, v236*v262)
-    t128 = np.abs(v263)
-    t129 = v263 >= 0.0
-    v238 = t110*v4 + t113*v4 + t122*v2 + t123*v2 + t124*v3 - t111*v4 - t112*v4 - t121*v3
-    v259 = 1.0/np.sqrt(v238*v238 + v258*v258)
-    v260 = v238*v259
-    t130 = np.abs(v260)
-    t131 = v260 >= 0.0
-    v267 = np.sqrt(0.5*t128 + 0.5)
-    v264 = np.where(t127, 0.0, v237*v262)
-    v268 = 0.5*v264/v267
-    v269 = np.where(t129, v267, v268)
-    v271 = np.sqrt(0.5*t130 + 0.5)
-    v261 = v258*v259
-    v272 = 0.5*v261/v271
-    v273 = np.where(t131, v271, v272)
-    v275 = v269*v273
-    t132 = v275*v275
-    v270 = np.where(t129, v268, v267)
-    v274 = np.where(t131, v272, v271)
-    v276 = -(v270*v274)
-    t133 = v276*v276
-    v277 = v269*v274
-    t134 = v277*v277
-    v278 = v270*v273
-    t135 = v278*v278
-    t136 = v275 + v275
-    v241 = t110*v27 + t113*v27 + t122*v25 + t123*v25 + t124*v26 - t111*v27 - t112*v27 - t121*v26
-    t137 = t136*v241
-    t138 = t136*v278
-    t139 = v276 + v276
-    t140 = t139*v277
-    t141 = v241*v278
-    t142 = v277 + v277
-    v239 = t110*v25 + t111*v25 + t116*v26 + t118*v26 + t123*v27 - t112*v25 - t113*v25 - t122*v27
-    v240 = t110*v26 + t112*v26 + t118*v25 + t121*v27 + t124*v27 - t111*v26 - t113*v26 - t116*v25
-    v279 = t132*v239 + t133*v239 + t138*v240 + t139*t141 + t140*v240 - t134*v239 - t135*v239 - t137*v277
-    v280 = t132*v240 + t134*v240 + t137*v276 + t140*v239 + t141*t142 - t133*v240 - t135*v240 - t138*v239
-    v282 = v279*v279 + v280*v280
-    t143 = v282 <= 1e-60
-    t144 = t128 < np.abs(v264)
-    t145 = t130 < np.abs(v261)
-    v284 = np.where(t143, 1.0, -v279)
-    v285 = np.where(t143, 0.0, -v280)
-    t146 = np.abs(v284) < np.abs(v285)
+    v69 = np.where(t44, 1.0, v64*v68)
+    t95 = v69 >= 0.0
+    v178 = np.sqrt(0.5*np.abs(v76) + 0.5)
+    v77 = np.where(t45, 0.0, v72*v75)
+    v179 = 0.5*v77/v178
+    v180 = np.where(t94, v178, v179)
+    v182 = np.sqrt(0.5*np.abs(v69) + 0.5)
+    v70 = np.where(t44, 0.0, v65*v68)
+    v183 = 0.5*v70/v182
+    v184 = np.where(t95, v182, v183)
+    v186 = v180*v184
+    v185 = np.where(t95, v183, v182)
+    v188 = v180*v185
+    v190 = v186*v39 - v188*v40
+    t96 = v190*v190
+    v181 = np.where(t94, v179, v178)
+    v187 = -(v181*v185)
+    v189 = v181*v184
+    v191 = v187*v39 - v189*v40
+    t97 = v191*v191
+    v192 = v186*v40 + v188*v39
+    t98 = v192*v192
+    v193 = v187*v40 + v189*v39
+    t99 = v193*v193
+    t100 = v190 + v190
+    t101 = t100*v4
+    t102 = t100*v193
+    t103 = v191 + v191
+    t104 = t103*v192
+    t105 = v193*v4
+    t106 = v192 + v192
+    t107 = t100*v191
+    t108 = t100*v192
+    t109 = t103*v193
+    t110 = t106*v193
+    v194 = t102*v3 + t103*t105 + t104*v3 + t96*v2 + t97*v2 - t101*v192 - t98*v2 - t99*v2
+    v195 = t101*v191 + t104*v2 + t105*t106 + t96*v3 + t98*v3 - t102*v2 - t97*v3 - t99*v3
+    v202 = np.sqrt(v194*v194 + v195*v195)
+    t111 = v202 <= 1e-13
+    v206 = 1.0/np.maximum(1e-13, v202)
+    v207 = np.where(t111, 1.0, v194*v206)
+    t112 = v207 >= 0.0
+    v196 = t108*v2 + t109*v2 + t110*v3 + t96*v4 + t99*v4 - t107*v3 - t97*v4 - t98*v4
+    v203 = 1.0/np.sqrt(v196*v196 + v202*v202)
+    v204 = v196*v203
+    t113 = v204 >= 0.0
+    v211 = np.sqrt(0.5*np.abs(v207) + 0.5)
+    v208 = np.where(t111, 0.0, v195*v206)
+    v212 = 0.5*v208/v211
+    v213 = np.where(t112, v211, v212)
+    v215 = np.sqrt(0.5*np.abs(v204) + 0.5)
+    v205 = v202*v203
+    v216 = 0.5*v205/v215
+    v217 = np.where(t113, v215, v216)
+    v219 = v213*v217
+    t114 = v219*v219
+    v214 = np.where(t112, v212, v211)
+    v218 = np.where(t113, v216, v215)
+    v220 = -(v214*v218)
+    t115 = v220*v220
+    v221 = v213*v218
+    t116 = v221*v221
+    v222 = v214*v217
+    t117 = v222*v222
+    t118 = v219 + v219
+    v199 = t108*v25 + t109*v25 + t110*v26 + t96*v27 + t99*v27 - t107*v26 - t97*v27 - t98*v27
+    t119 = t118*v199
+    t120 = t118*v222
+    t121 = v220 + v220
+    t122 = t121*v221
+    t123 = v199*v222
+    t124 = v221 + v221
+    v197 = t102*v26 + t104*v26 + t109*v27 + t96*v25 + t97*v25 - t108*v27 - t98*v25 - t99*v25
+    v198 = t104*v25 + t107*v27 + t110*v27 + t96*v26 + t98*v26 - t102*v25 - t97*v26 - t99*v26
+    v223 = t114*v197 + t115*v197 + t120*v198 + t121*t123 + t122*v198 - t116*v197 - t117*v197 - t119*v221
+    v224 = t114*v198 + t116*v198 + t119*v220 + t122*v197 + t123*t124 - t115*v198 - t117*v198 - t120*v197
+    v226 = v223*v223 + v224*v224
+    t125 = v226 <= 1e-60
     v101 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v99))
-    v102 = np.where(t57, 1.0, v101*v97)
-    t147 = np.abs(v102)
-    t148 = v102 >= 0.0
+    v102 = np.where(t56, 1.0, v101*v97)
+    t126 = v102 >= 0.0
     v94 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v92))
-    v95 = np.where(t53, 1.0, v90*v94)
-    t149 = np.abs(v95)
-    t150 = v95 >= 0.0
-    v313 = np.sqrt(0.5*t147 + 0.5)
-    v103 = np.where(t57, 0.0, v101*v98)
-    v314 = 0.5*v103/v313
-    v315 = np.where(t148, v313, v314)
-    v317 = np.sqrt(0.5*t149 + 0.5)
-    v96 = np.where(t53, 0.0, v91*v94)
-    v318 = 0.5*v96/v317
-    v319 = np.where(t150, v317, v318)
-    v321 = v315*v319
-    v320 = np.where(t150, v318, v317)
-    v323 = v315*v320
-    v325 = v321*v79 - v323*v80
-    t151 = v325*v325
-    v316 = np.where(t148, v314, v313)
-    v322 = -(v316*v320)
-    v324 = v316*v319
-    v326 = v322*v79 - v324*v80
-    t152 = v326*v326
-    v327 = v321*v80 + v323*v79
-    t153 = v327*v327
-    v328 = v322*v80 + v324*v79
-    t154 = v328*v328
-    t155 = v325 + v325
-    t156 = t155*v4
-    t157 = t155*v328
-    t158 = v326 + v326
-    t159 = t158*v327
-    t160 = v328*v4
-    t161 = v327 + v327
-    t162 = t155*v326
-    t163 = t155*v327
-    t164 = t158*v328
-    t165 = t161*v328
-    t166 = t147 < np.abs(v103)
-    t167 = t149 < np.abs(v96)
-    t168 = -t84
-    v329 = t151*v2 + t152*v2 + t157*v3 + t158*t160 + t159*v3 - t153*v2 - t154*v2 - t156*v327
-    v330 = t151*v3 + t153*v3 + t156*v326 + t159*v2 + t160*t161 - t152*v3 - t154*v3 - t157*v2
-    v359 = np.sqrt(v329*v329 + v330*v330)
-    t169 = v359 <= 1e-13
-    v363 = 1.0/np.maximum(1e-13, v359)
-    v364 = np.where(t169, 1.0, v329*v363)
-    t170 = np.abs(v364)
-    t171 = v364 >= 0.0
-    v331 = t151*v4 + t154*v4 + t163*v2 + t164*v2 + t165*v3 - t152*v4 - t153*v4 - t162*v3
-    v360 = 1.0/np.sqrt(v331*v331 + v359*v359)
-    v361 = v331*v360
-    t172 = np.abs(v361)
-    t173 = v361 >= 0.0
-    v368 = np.sqrt(0.5*t170 + 0.5)
-    v365 = np.where(t169, 0.0, v330*v363)
-    v369 = 0.5*v365/v368
-    v370 = np.where(t171, v368, v369)
-    v372 = np.sqrt(0.5*t172 + 0.5)
-    v362 = v359*v360
-    v373 = 0.5*v362/v372
-    v374 = np.where(t173, v372, v373)
-    v376 = v370*v374
-    t174 = v376*v376
-    v371 = np.where(t171, v369, v368)
-    v375 = np.where(t173, v373, v372)
-    v377 = -(v371*v375)
-    t175 = v377*v377
-    v378 = v370*v375
-    t176 = v378*v378
-    v379 = v371*v374
-    t177 = v379*v379
-    t178 = v376 + v376
-    v334 = t151*v27 + t154*v27 + t163*v25 + t164*v25 + t165*v26 - t152*v27 - t153*v27 - t162*v26
-    t179 = t178*v334
-    t180 = t178*v379
-    t181 = v377 + v377
-    t182 = t181*v378
-    t183 = v334*v379
-    t184 = v378 + v378
-    v332 = t151*v25 + t152*v25 + t157*v26 + t159*v26 + t164*v27 - t153*v25 - t154*v25 - t163*v27
-    v333 = t151*v26 + t153*v26 + t159*v25 + t162*v27 + t165*v27 - t152*v26 - t154*v26 - t157*v25
-    v380 = t174*v332 + t175*v332 + t180*v333 + t181*t183 + t182*v333 - t176*v332 - t177*v332 - t179*v378
-    v381 = t174*v333 + t176*v333 + t179*v377 + t182*v332 + t183*t184 - t175*v333 - t177*v333 - t180*v332
-    v383 = v380*v380 + v381*v381
-    t185 = v383 <= 1e-60
-    t186 = t170 < np.abs(v365)
-    t187 = t172 < np.abs(v362)
-    v385 = np.where(t185, 1.0, -v380)
-    v386 = np.where(t185, 0.0, -v381)
-    t188 = np.abs(v385) < np.abs(v386)
+    v95 = np.where(t52, 1.0, v90*v94)
+    t127 = v95 >= 0.0
+    v236 = np.sqrt(0.5*np.abs(v102) + 0.5)
+    v103 = np.where(t56, 0.0, v101*v98)
+    v237 = 0.5*v103/v236
+    v238 = np.where(t126, v236, v237)
+    v240 = np.sqrt(0.5*np.abs(v95) + 0.5)
+    v96 = np.where(t52, 0.0, v91*v94)
+    v241 = 0.5*v96/v240
+    v242 = np.where(t127, v240, v241)
+    v244 = v238*v242
+    v243 = np.where(t127, v241, v240)
+    v246 = v238*v243
+    v248 = v244*v79 - v246*v80
+    t128 = v248*v248
+    v239 = np.where(t126, v237, v236)
+    v245 = -(v239*v243)
+    v247 = v239*v242
+    v249 = v245*v79 - v247*v80
+    t129 = v249*v249
+    v250 = v244*v80 + v246*v79
+    t130 = v250*v250
+    v251 = v245*v80 + v247*v79
+    t131 = v251*v251
+    t132 = v248 + v248
+    t133 = t132*v4
+    t134 = t132*v251
+    t135 = v249 + v249
+    t136 = t135*v250
+    t137 = v251*v4
+    t138 = v250 + v250
+    t139 = t132*v249
+    t140 = t132*v250
+    t141 = t135*v251
+    t142 = t138*v251
+    v252 = t128*v2 + t129*v2 + t134*v3 + t135*t137 + t136*v3 - t130*v2 - t131*v2 - t133*v250
+    v253 = t128*v3 + t130*v3 + t133*v249 + t136*v2 + t137*t138 - t129*v3 - t131*v3 - t134*v2
+    v261 = np.sqrt(v252*v252 + v253*v253)
+    t143 = v261 <= 1e-13
+    v265 = 1.0/np.maximum(1e-13, v261)
+    v266 = np.where(t143, 1.0, v252*v265)
+    t144 = v266 >= 0.0
+    v254 = t128*v4 + t131*v4 + t140*v2 + t141*v2 + t142*v3 - t129*v4 - t130*v4 - t139*v3
+    v262 = 1.0/np.sqrt(v254*v254 + v261*v261)
+    v263 = v254*v262
+    t145 = v263 >= 0.0
+    v270 = np.sqrt(0.5*np.abs(v266) + 0.5)
+    v267 = np.where(t143, 0.0, v253*v265)
+    v271 = 0.5*v267/v270
+    v272 = np.where(t144, v270, v271)
+    v274 = np.sqrt(0.5*np.abs(v263) + 0.5)
+    v264 = v261*v262
+    v275 = 0.5*v264/v274
+    v276 = np.where(t145, v274, v275)
+    v278 = v272*v276
+    t146 = v278*v278
+    v273 = np.where(t144, v271, v270)
+    v277 = np.where(t145, v275, v274)
+    v279 = -(v273*v277)
+    t147 = v279*v279
+    v280 = v272*v277
+    t148 = v280*v280
+    v281 = v273*v276
+    t149 = v281*v281
+    t150 = v278 + v278
+    v257 = t128*v27 + t131*v27 + t140*v25 + t141*v25 + t142*v26 - t129*v27 - t130*v27 - t139*v26
+    t151 = t150*v257
+    t152 = t150*v281
+    t153 = v279 + v279
+    t154 = t153*v280
+    t155 = v257*v281
+    t156 = v280 + v280
+    v255 = t128*v25 + t129*v25 + t134*v26 + t136*v26 + t141*v27 - t130*v25 - t131*v25 - t140*v27
+    v256 = t128*v26 + t130*v26 + t136*v25 + t139*v27 + t142*v27 - t129*v26 - t131*v26 - t134*v25
+    v282 = t146*v255 + t147*v255 + t152*v256 + t153*t155 + t154*v256 - t148*v255 - t149*v255 - t151*v280
+    v283 = t146*v256 + t148*v256 + t151*v279 + t154*v255 + t155*t156 - t147*v256 - t149*v256 - t152*v255
+    v285 = v282*v282 + v283*v283
+    t157 = v285 <= 1e-60
     v115 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v113))
-    v116 = np.where(t59, 1.0, v111*v115)
-    t189 = np.abs(v116)
-    t190 = v116 >= 0.0
+    v116 = np.where(t58, 1.0, v111*v115)
+    t158 = v116 >= 0.0
     v108 = 1.0/np.sqrt(np.maximum(2.813754630624965e-60, v106))
-    v109 = np.where(t58, 1.0, v104*v108)
-    t191 = np.abs(v109)
-    t192 = v109 >= 0.0
-    v415 = np.sqrt(0.5*t189 + 0.5)
-    v117 = np.where(t59, 0.0, v112*v115)
-    v416 = 0.5*v117/v415
-    v417 = np.where(t190, v415, v416)
-    v419 = np.sqrt(0.5*t191 + 0.5)
-    v110 = np.where(t58, 0.0, v105*v108)
-    v420 = 0.5*v110/v419
-    v421 = np.where(t192, v419, v420)
-    v423 = v417*v421
-    v422 = np.where(t192, v420, v419)
-    v425 = v417*v422
-    v427 = v423*v79 - v425*v80
-    t193 = v427*v427
-    v418 = np.where(t190, v416, v415)
-    v424 = -(v418*v422)
-    v426 = v418*v421
-    v428 = v424*v79 - v426*v80
-    t194 = v428*v428
-    v429 = v423*v80 + v425*v79
-    t195 = v429*v429
-    v430 = v424*v80 + v426*v79
-    t196 = v430*v430
-    t197 = v427 + v427
-    t198 = t197*v4
-    t199 = t197*v430
-    t200 = v428 + v428
-    t201 = t200*v429
-    t202 = v4*v430
-    t203 = v429 + v429
-    t204 = t197*v428
-    t205 = t197*v429
-    t206 = t200*v430
-    t207 = t203*v430
-    t208 = t189 < np.abs(v117)
-    t209 = t191 < np.abs(v110)
-    v431 = t193*v2 + t194*v2 + t199*v3 + t200*t202 + t201*v3 - t195*v2 - t196*v2 - t198*v429
-    v432 = t193*v3 + t195*v3 + t198*v428 + t201*v2 + t202*t203 - t194*v3 - t196*v3 - t199*v2
-    v453 = np.sqrt(v431*v431 + v432*v432)
-    t210 = v453 <= 1e-13
-    v457 = 1.0/np.maximum(1e-13, v453)
-    v458 = np.where(t210, 1.0, v431*v457)
-    t211 = np.abs(v458)
-    t212 = v458 >= 0.0
-    v433 = t193*v4 + t196*v4 + t205*v2 + t206*v2 + t207*v3 - t194*v4 - t195*v4 - t204*v3
-    v454 = 1.0/np.sqrt(v433*v433 + v453*v453)
-    v455 = v433*v454
-    t213 = np.abs(v455)
-    t214 = v455 >= 0.0
-    v462 = np.sqrt(0.5*t211 + 0.5)
-    v459 = np.where(t210, 0.0, v432*v457)
-    v463 = 0.5*v459/v462
-    v464 = np.where(t212, v462, v463)
-    v466 = np.sqrt(0.5*t213 + 0.5)
-    v456 = v453*v454
-    v467 = 0.5*v456/v466
-    v468 = np.where(t214, v466, v467)
-    v470 = v464*v468
-    t215 = v470*v470
-    v465 = np.where(t212, v463, v462)
-    v469 = np.where(t214, v467, v466)
-    v471 = -(v465*v469)
-    t216 = v471*v471
-    v472 = v464*v469
-    t217 = v472*v472
-    v473 = v465*v468
-    t218 = v473*v473
-    t219 = v470 + v470
-    v436 = t193*v27 + t196*v27 + t205*v25 + t206*v25 + t207*v26 - t194*v27 - t195*v27 - t204*v26
-    t220 = t219*v436
-    t221 = t219*v473
-    t222 = v471 + v471
-    t223 = t222*v472
-    t224 = v436*v473
-    t225 = v472 + v472
-    v434 = t193*v25 + t194*v25 + t199*v26 + t201*v26 + t206*v27 - t195*v25 - t196*v25 - t205*v27
-    v435 = t193*v26 + t195*v26 + t201*v25 + t204*v27 + t207*v27 - t194*v26 - t196*v26 - t199*v25
-    v474 = t215*v434 + t216*v434 + t221*v435 + t222*t224 + t223*v435 - t217*v434 - t218*v434 - t220*v472
-    v475 = t215*v435 + t217*v435 + t220*v471 + t223*v434 + t224*t225 - t216*v435 - t218*v435 - t221*v434
-    v477 = v474*v474 + v475*v475
-    t226 = v477 <= 1e-60
-    t227 = t211 < np.abs(v459)
-    t228 = t213 < np.abs(v456)
-    v479 = np.where(t226, 1.0, -v474)
-    v480 = np.where(t226, 0.0, -v475)
-    t229 = np.abs(v479) < np.abs(v480)
+    v109 = np.where(t57, 1.0, v104*v108)
+    t159 = v109 >= 0.0
+    v296 = np.sqrt(0.5*np.abs(v116) + 0.5)
+    v117 = np.where(t58, 0.0, v112*v115)
+    v297 = 0.5*v117/v296
+    v298 = np.where(t158, v296, v297)
+    v300 = np.sqrt(0.5*np.abs(v109) + 0.5)
+    v110 = np.where(t57, 0.0, v105*v108)
+    v301 = 0.5*v110/v300
+    v302 = np.where(t159, v300, v301)
+    v304 = v298*v302
+    v303 = np.where(t159, v301, v300)
+    v306 = v298*v303
+    v308 = v304*v79 - v306*v80
+    t160 = v308*v308
+    v299 = np.where(t158, v297, v296)
+    v305 = -(v299*v303)
+    v307 = v299*v302
+    v309 = v305*v79 - v307*v80
+    t161 = v309*v309
+    v310 = v304*v80 + v306*v79
+    t162 = v310*v310
+    v311 = v305*v80 + v307*v79
+    t163 = v311*v311
+    t164 = v308 + v308
+    t165 = t164*v4
+    t166 = t164*v311
+    t167 = v309 + v309
+    t168 = t167*v310
+    t169 = v311*v4
+    t170 = v310 + v310
+    t171 = t164*v309
+    t172 = t164*v310
+    t173 = t167*v311
+    t174 = t170*v311
+    v312 = t160*v2 + t161*v2 + t166*v3 + t167*t169 + t168*v3 - t162*v2 - t163*v2 - t165*v310
+    v313 = t160*v3 + t162*v3 + t165*v309 + t168*v2 + t169*t170 - t161*v3 - t163*v3 - t166*v2
+    v320 = np.sqrt(v312*v312 + v313*v313)
+    t175 = v320 <= 1e-13
+    v324 = 1.0/np.maximum(1e-13, v320)
+    v325 = np.where(t175, 1.0, v312*v324)
+    t176 = v325 >= 0.0
+    v314 = t160*v4 + t163*v4 + t172*v2 + t173*v2 + t174*v3 - t161*v4 - t162*v4 - t171*v3
+    v321 = 1.0/np.sqrt(v314*v314 + v320*v320)
+    v322 = v314*v321
+    t177 = v322 >= 0.0
+    v329 = np.sqrt(0.5*np.abs(v325) + 0.5)
+    v326 = np.where(t175, 0.0, v313*v324)
+    v330 = 0.5*v326/v329
+    v331 = np.where(t176, v329, v330)
+    v333 = np.sqrt(0.5*np.abs(v322) + 0.5)
+    v323 = v320*v321
+    v334 = 0.5*v323/v333
+    v335 = np.where(t177, v333, v334)
+    v337 = v331*v335
+    t178 = v337*v337
+    v332 = np.where(t176, v330, v329)
+    v336 = np.where(t177, v334, v333)
+    v338 = -(v332*v336)
+    t179 = v338*v338
+    v339 = v331*v336
+    t180 = v339*v339
+    v340 = v332*v335
+    t181 = v340*v340
+    t182 = v337 + v337
+    v317 = t160*v27 + t163*v27 + t172*v25 + t173*v25 + t174*v26 - t161*v27 - t162*v27 - t171*v26
+    t183 = t182*v317
+    t184 = t182*v340
+    t185 = v338 + v338
+    t186 = t185*v339
+    t187 = v317*v340
+    t188 = v339 + v339
+    v315 = t160*v25 + t161*v25 + t166*v26 + t168*v26 + t173*v27 - t162*v25 - t163*v25 - t172*v27
+    v316 = t160*v26 + t162*v26 + t168*v25 + t171*v27 + t174*v27 - t161*v26 - t163*v26 - t166*v25
+    v341 = t178*v315 + t179*v315 + t184*v316 + t185*t187 + t186*v316 - t180*v315 - t181*v315 - t183*v339
+    v342 = t178*v316 + t180*v316 + t183*v338 + t186*v315 + t187*t188 - t179*v316 - t181*v316 - t184*v315
+    v344 = v341*v341 + v342*v342
+    t189 = v344 <= 1e-60
     v34 = np.where(np.abs(v30) > 0.18000000001799998, 1.0, 0.0)
     v47 = np.where(v45 < -1.6774249999999897e-10, 1.0, 0.0)
-    v218 = np.maximum(np.maximum(0.0, v34), v47)
-    t230 = v218 + 1.0
-    v171 = np.where(v164 <= 1e-09, 1.0, 0.0)
+    v176 = np.maximum(np.maximum(0.0, v34), v47)
+    t190 = v176 + 1.0
+    v150 = np.where(v143 <= 1e-09, 1.0, 0.0)
     v35 = np.where(v32 <= 3.24e-14, 1.0, 0.0)
     v48 = np.where(v45 <= 1.6774249999999895e-12, 1.0, 0.0)
     v53 = np.where(v52 <= 2.8137546306249647e-36, 1.0, 0.0)
     v60 = np.where(v59 <= 2.8137546306249647e-36, 1.0, 0.0)
-    v219 = np.maximum(np.maximum(np.maximum(np.maximum(v171, v35), v48), v53), v60)
-    t231 = t230 + 4.0*v219
-    v265 = np.where(v258 <= 1e-09, 1.0, 0.0)
+    v177 = np.maximum(np.maximum(np.maximum(np.maximum(v150, v35), v48), v53), v60)
+    t191 = t190 + 4.0*v177
+    v209 = np.where(v202 <= 1e-09, 1.0, 0.0)
     v67 = np.where(v66 <= 2.8137546306249647e-36, 1.0, 0.0)
     v74 = np.where(v73 <= 2.8137546306249647e-36, 1.0, 0.0)
-    v312 = np.maximum(np.maximum(np.maximum(np.maximum(v265, v35), v48), v67), v74)
-    t232 = t230 + 4.0*v312
+    v235 = np.maximum(np.maximum(np.maximum(np.maximum(v209, v35), v48), v67), v74)
+    t192 = t190 + 4.0*v235
     v87 = np.where(v85 < -1.6774249999999897e-10, 1.0, 0.0)
-    v413 = np.maximum(np.maximum(0.0, v34), v87)
-    t233 = v413 + 1.0
+    v294 = np.maximum(np.maximum(0.0, v34), v87)
+    t193 = v294 + 1.0
     v100 = np.where(v99 <= 2.8137546306249647e-36, 1.0, 0.0)
-    v366 = np.where(v359 <= 1e-09, 1.0, 0.0)
+    v268 = np.where(v261 <= 1e-09, 1.0, 0.0)
     v88 = np.where(v85 <= 1.6774249999999895e-12, 1.0, 0.0)
     v93 = np.where(v92 <= 2.8137546306249647e-36, 1.0, 0.0)
-    v414 = np.maximum(np.maximum(np.maximum(np.maximum(v100, v35), v366), v88), v93)
-    t234 = t233 + 4.0*v414
+    v295 = np.maximum(np.maximum(np.maximum(np.maximum(v100, v268), v35), v88), v93)
+    t194 = t193 + 4.0*v295
     v107 = np.where(v106 <= 2.8137546306249647e-36, 1.0, 0.0)
     v114 = np.where(v113 <= 2.8137546306249647e-36, 1.0, 0.0)
-    v460 = np.where(v453 <= 1e-09, 1.0, 0.0)
-    v507 = np.maximum(np.maximum(np.maximum(np.maximum(v107, v114), v35), v460), v88)
-    t235 = t233 + 4.0*v507
+    v327 = np.where(v320 <= 1e-09, 1.0, 0.0)
+    v353 = np.maximum(np.maximum(np.maximum(np.maximum(v107, v114), v327), v35), v88)
+    t195 = t193 + 4.0*v353
     v49 = np.where(v45 <= 1.6774249999999896e-18, 1.0, 0.0)
-    t236 = 1.0 - v49
+    t196 = 1.0 - v49
     v36 = np.where(v32 <= 3.24e-20, 1.0, 0.0)
-    t237 = 1.0 - v36
+    t197 = 1.0 - v36
     v89 = np.where(v85 <= 1.6774249999999896e-18, 1.0, 0.0)
-    t238 = t237*(1.0 - v89)
-    v140 = np.where(t79, v62, v63)
-    v141 = np.where(t79, v63, v62)
-    v142 = np.arctan(v140/v141)
-    v143 = np.copysign(t80, v63)
-    v144 = np.copysign(3.141592653589793, v63)
-    v145 = np.where(t79, v143, np.where(t61, 0.0, v144))
-    v146 = np.where(t79, -v142, v142)
-    v147 = v145 + v146
-    v148 = np.where(t81, v55, v56)
-    v149 = np.where(t81, v56, v55)
-    v150 = np.arctan(v148/v149)
-    v151 = np.copysign(t80, v56)
-    v152 = np.copysign(3.141592653589793, v56)
-    v153 = np.where(t81, v151, np.where(t63, 0.0, v152))
-    v154 = np.where(t81, -v150, v150)
-    v155 = v153 + v154
-    v156 = np.where(t83, t82, t84)
-    v157 = np.where(t83, t84, t82)
-    v158 = np.arctan(v156/v157)
-    v159 = np.copysign(t80, t84)
-    v160 = np.copysign(3.141592653589793, t84)
-    v161 = np.where(t83, v159, np.where(t33, 0.0, v160))
-    v162 = np.where(t83, -v158, v158)
-    v163 = v161 + v162
-    v172 = np.where(t85, 1.0, 0.0)
-    v192 = np.where(t102, v169, v170)
-    v193 = np.where(t102, v170, v169)
-    v194 = np.arctan(v192/v193)
-    v195 = np.copysign(t80, v170)
-    v196 = np.copysign(3.141592653589793, v170)
-    v197 = np.where(t102, v195, np.where(t87, 0.0, v196))
-    v198 = np.where(t102, -v194, v194)
-    v199 = v197 + v198
-    v200 = np.where(t103, v166, v167)
-    v201 = np.where(t103, v167, v166)
-    v202 = np.arctan(v200/v201)
-    v203 = np.copysign(t80, v167)
-    v204 = np.copysign(3.141592653589793, v167)
-    v205 = np.where(t103, v203, np.where(t89, 0.0, v204))
-    v206 = np.where(t103, -v202, v202)
-    v207 = v205 + v206
-    v208 = np.where(t104, v190, v191)
-    v209 = np.where(t104, v191, v190)
-    v210 = np.arctan(v208/v209)
-    v211 = np.copysign(t80, v191)
-    v212 = np.copysign(3.141592653589793, v191)
-    v213 = np.where(t104, v211, np.where(v190 >= 0.0, 0.0, v212))
-    v214 = np.where(t104, -v210, v210)
-    v215 = v213 + v214
-    v216 = np.where(v199 > 0.0, t105 + v199, v199 + 3.141592653589793)
-    v217 = np.where(v215 > 0.0, t105 + v215, v215 + 3.141592653589793)
-    v242 = np.where(t125, v76, v77)
-    v243 = np.where(t125, v77, v76)
-    v244 = np.arctan(v242/v243)
-    v245 = np.copysign(t80, v77)
-    v246 = np.copysign(3.141592653589793, v77)
-    v247 = np.where(t125, v245, np.where(t107, 0.0, v246))
-    v248 = np.where(t125, -v244, v244)
-    v249 = v247 + v248
-    v250 = np.where(t126, v69, v70)
-    v251 = np.where(t126, v70, v69)
-    v252 = np.arctan(v250/v251)
-    v253 = np.copysign(t80, v70)
-    v254 = np.copysign(3.141592653589793, v70)
-    v255 = np.where(t126, v253, np.where(t109, 0.0, v254))
-    v256 = np.where(t126, -v252, v252)
-    v257 = v255 + v256
-    v266 = np.where(t127, 1.0, 0.0)
-    v286 = np.where(t144, v263, v264)
-    v287 = np.where(t144, v264, v263)
-    v288 = np.arctan(v286/v287)
-    v289 = np.copysign(t80, v264)
-    v290 = np.copysign(3.141592653589793, v264)
-    v291 = np.where(t144, v289, np.where(t129, 0.0, v290))
-    v292 = np.where(t144, -v288, v288)
-    v293 = v291 + v292
-    v294 = np.where(t145, v260, v261)
-    v295 = np.where(t145, v261, v260)
-    v296 = np.arctan(v294/v295)
-    v297 = np.copysign(t80, v261)
-    v298 = np.copysign(3.141592653589793, v261)
-    v299 = np.where(t145, v297, np.where(t131, 0.0, v298))
-    v300 = np.where(t145, -v296, v296)
-    v301 = v299 + v300
-    v302 = np.where(t146, v284, v285)
-    v303 = np.where(t146, v285, v284)
-    v304 = np.arctan(v302/v303)
-    v305 = np.copysign(t80, v285)
-    v306 = np.copysign(3.141592653589793, v285)
-    v307 = np.where(t146, v305, np.where(v284 >= 0.0, 0.0, v306))
-    v308 = np.where(t146, -v304, v304)
-    v309 = v307 + v308
-    v310 = np.where(v293 > 0.0, t105 + v293, v293 + 3.141592653589793)
-    v311 = np.where(v309 > 0.0, t105 + v309, v309 + 3.141592653589793)
-    v335 = np.where(t166, v102, v103)
-    v336 = np.where(t166, v103, v102)
-    v337 = np.arctan(v335/v336)
-    v338 = np.copysign(t80, v103)
-    v339 = np.copysign(3.141592653589793, v103)
-    v340 = np.where(t166, v338, np.where(t148, 0.0, v339))
-    v341 = np.where(t166, -v337, v337)
-    v342 = v340 + v341
-    v343 = np.where(t167, v95, v96)
-    v344 = np.where(t167, v96, v95)
-    v345 = np.arctan(v343/v344)
-    v346 = np.copysign(t80, v96)
-    v347 = np.copysign(3.141592653589793, v96)
-    v348 = np.where(t167, v346, np.where(t150, 0.0, v347))
-    v349 = np.where(t167, -v345, v345)
-    v350 = v348 + v349
-    v351 = np.where(t83, t82, t168)
-    v352 = np.where(t83, t168, t82)
-    v353 = np.arctan(v351/v352)
-    v354 = np.copysign(t80, t168)
-    v355 = np.copysign(3.141592653589793, t168)
-    v356 = np.where(t83, v354, np.where(t33, 0.0, v355))
-    v357 = np.where(t83, -v353, v353)
-    v358 = v356 + v357
-    v367 = np.where(t169, 1.0, 0.0)
-    v387 = np.where(t186, v364, v365)
-    v388 = np.where(t186, v365, v364)
-    v389 = np.arctan(v387/v388)
-    v390 = np.copysign(t80, v365)
-    v391 = np.copysign(3.141592653589793, v365)
-    v392 = np.where(t186, v390, np.where(t171, 0.0, v391))
-    v393 = np.where(t186, -v389, v389)
-    v394 = v392 + v393
-    v395 = np.where(t187, v361, v362)
-    v396 = np.where(t187, v362, v361)
-    v397 = np.arctan(v395/v396)
-    v398 = np.copysign(t80, v362)
-    v399 = np.copysign(3.141592653589793, v362)
-    v400 = np.where(t187, v398, np.where(t173, 0.0, v399))
-    v401 = np.where(t187, -v397, v397)
-    v402 = v400 + v401
-    v403 = np.where(t188, v385, v386)
-    v404 = np.where(t188, v386, v385)
-    v405 = np.arctan(v403/v404)
-    v406 = np.copysign(t80, v386)
-    v407 = np.copysign(3.141592653589793, v386)
-    v408 = np.where(t188, v406, np.where(v385 >= 0.0, 0.0, v407))
-    v409 = np.where(t188, -v405, v405)
-    v410 = v408 + v409
-    v411 = np.where(v394 > 0.0, t105 + v394, v394 + 3.141592653589793)
-    v412 = np.where(v410 > 0.0, t105 + v410, v410 + 3.141592653589793)
-    v437 = np.where(t208, v116, v117)
-    v438 = np.where(t208, v117, v116)
-    v439 = np.arctan(v437/v438)
-    v440 = np.copysign(t80, v117)
-    v441 = np.copysign(3.141592653589793, v117)
-    v442 = np.where(t208, v440, np.where(t190, 0.0, v441))
-    v443 = np.where(t208, -v439, v439)
-    v444 = v442 + v443
-    v445 = np.where(t209, v109, v110)
-    v446 = np.where(t209, v110, v109)
-    v447 = np.arctan(v445/v446)
-    v448 = np.copysign(t80, v110)
-    v449 = np.copysign(3.141592653589793, v110)
-    v450 = np.where(t209, v448, np.where(t192, 0.0, v449))
-    v451 = np.where(t209, -v447, v447)
-    v452 = v450 + v451
-    v461 = np.where(t210, 1.0, 0.0)
-    v481 = np.where(t227, v458, v459)
-    v482 = np.where(t227, v459, v458)
-    v483 = np.arctan(v481/v482)
-    v484 = np.copysign(t80, v459)
-    v485 = np.copysign(3.141592653589793, v459)
-    v486 = np.where(t227, v484, np.where(t212, 0.0, v485))
-    v487 = np.where(t227, -v483, v483)
-    v488 = v486 + v487
-    v489 = np.where(t228, v455, v456)
-    v490 = np.where(t228, v456, v455)
-    v491 = np.arctan(v489/v490)
-    v492 = np.copysign(t80, v456)
-    v493 = np.copysign(3.141592653589793, v456)
-    v494 = np.where(t228, v492, np.where(t214, 0.0, v493))
-    v495 = np.where(t228, -v491, v491)
-    v496 = v494 + v495
-    v497 = np.where(t229, v479, v480)
-    v498 = np.where(t229, v480, v479)
-    v499 = np.arctan(v497/v498)
-    v500 = np.copysign(t80, v480)
-    v501 = np.copysign(3.141592653589793, v480)
-    v502 = np.where(t229, v500, np.where(v479 >= 0.0, 0.0, v501))
-    v503 = np.where(t229, -v499, v499)
-    v504 = v502 + v503
-    v505 = np.where(v488 > 0.0, t105 + v488, v488 + 3.141592653589793)
-    v506 = np.where(v504 > 0.0, t105 + v504, v504 + 3.141592653589793)
+    t198 = t197*(1.0 - v89)
+    v140 = np.arctan2(v63, v62)
+    v141 = np.arctan2(v56, v55)
+    v142 = np.arctan2(t76, t77)
+    v151 = np.where(t78, 1.0, 0.0)
+    v169 = np.where(t92, 1.0, -v164)
+    v170 = np.where(t92, 0.0, -v165)
+    v171 = np.arctan2(v149, v148)
+    v172 = np.arctan2(v146, v145)
+    v173 = np.arctan2(v170, v169)
+    v174 = np.where(v171 > 0.0, t93 + v171, v171 + 3.141592653589793)
+    v175 = np.where(v173 > 0.0, t93 + v173, v173 + 3.141592653589793)
+    v200 = np.arctan2(v77, v76)
+    v201 = np.arctan2(v70, v69)
+    v210 = np.where(t111, 1.0, 0.0)
+    v228 = np.where(t125, 1.0, -v223)
+    v229 = np.where(t125, 0.0, -v224)
+    v230 = np.arctan2(v208, v207)
+    v231 = np.arctan2(v205, v204)
+    v232 = np.arctan2(v229, v228)
+    v233 = np.where(v230 > 0.0, t93 + v230, v230 + 3.141592653589793)
+    v234 = np.where(v232 > 0.0, t93 + v232, v232 + 3.141592653589793)
+    v258 = np.arctan2(v103, v102)
+    v259 = np.arctan2(v96, v95)
+    v260 = np.arctan2(-t76, t77)
+    v269 = np.where(t143, 1.0, 0.0)
+    v287 = np.where(t157, 1.0, -v282)
+    v288 = np.where(t157, 0.0, -v283)
+    v289 = np.arctan2(v267, v266)
+    v290 = np.arctan2(v264, v263)
+    v291 = np.arctan2(v288, v287)
+    v292 = np.where(v289 > 0.0, t93 + v289, v289 + 3.141592653589793)
+    v293 = np.where(v291 > 0.0, t93 + v291, v291 + 3.141592653589793)
+    v318 = np.arctan2(v117, v116)
+    v319 = np.arctan2(v110, v109)
+    v328 = np.where(t175, 1.0, 0.0)
+    v346 = np.where(t189, 1.0, -v341)
+    v347 = np.where(t189, 0.0, -v342)
+    v348 = np.arctan2(v326, v325)
+    v349 = np.arctan2(v323, v322)
+    v350 = np.arctan2(v347, v346)
+    v351 = np.where(v348 > 0.0, t93 + v348, v348 + 3.141592653589793)
+    v352 = np.where(v350 > 0.0, t93 + v350, v350 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v147
-    out[..., 1] = v155
-    out[..., 2] = v163
-    out[..., 3] = v199
-    out[..., 4] = v207
-    out[..., 5] = v215
-    out[..., 6] = v147
-    out[..., 7] = v155
-    out[..., 8] = v163
-    out[..., 9] = v216
-    out[..., 10] = -v207
-    out[..., 11] = v217
-    out[..., 12] = v249
-    out[..., 13] = v257
-    out[..., 14] = v163
-    out[..., 15] = v293
-    out[..., 16] = v301
-    out[..., 17] = v309
-    out[..., 18] = v249
-    out[..., 19] = v257
-    out[..., 20] = v163
-    out[..., 21] = v310
-    out[..., 22] = -v301
-    out[..., 23] = v311
-    out[..., 24] = v342
-    out[..., 25] = v350
-    out[..., 26] = v358
-    out[..., 27] = v394
-    out[..., 28] = v402
-    out[..., 29] = v410
-    out[..., 30] = v342
-    out[..., 31] = v350
-    out[..., 32] = v358
-    out[..., 33] = v411
-    out[..., 34] = -v402
-    out[..., 35] = v412
-    out[..., 36] = v444
-    out[..., 37] = v452
-    out[..., 38] = v358
-    out[..., 39] = v488
-    out[..., 40] = v496
-    out[..., 41] = v504
-    out[..., 42] = v444
-    out[..., 43] = v452
-    out[..., 44] = v358
-    out[..., 45] = v505
-    out[..., 46] = -v496
-    out[..., 47] = v506
-    out[..., 48] = t231
-    out[..., 49] = t231
-    out[..., 50] = t232
-    out[..., 51] = t232
-    out[..., 52] = t234
-    out[..., 53] = t234
-    out[..., 54] = t235
-    out[..., 55] = t235
+    out[..., 0] = v140
+    out[..., 1] = v141
+    out[..., 2] = v142
+    out[..., 3] = v171
+    out[..., 4] = v172
+    out[..., 5] = v173
+    out[..., 6] = v140
+    out[..., 7] = v141
+    out[..., 8] = v142
+    out[..., 9] = v174
+    out[..., 10] = -v172
+    out[..., 11] = v175
+    out[..., 12] = v200
+    out[..., 13] = v201
+    out[..., 14] = v142
+    out[..., 15] = v230
+    out[..., 16] = v231
+    out[..., 17] = v232
+    out[..., 18] = v200
+    out[..., 19] = v201
+    out[..., 20] = v142
+    out[..., 21] = v233
+    out[..., 22] = -v231
+    out[..., 23] = v234
+    out[..., 24] = v258
+    out[..., 25] = v259
+    out[..., 26] = v260
+    out[..., 27] = v289
+    out[..., 28] = v290
+    out[..., 29] = v291
+    out[..., 30] = v258
+    out[..., 31] = v259
+    out[..., 32] = v260
+    out[..., 33] = v292
+    out[..., 34] = -v290
+    out[..., 35] = v293
+    out[..., 36] = v318
+    out[..., 37] = v319
+    out[..., 38] = v260
+    out[..., 39] = v348
+    out[..., 40] = v349
+    out[..., 41] = v350
+    out[..., 42] = v318
+    out[..., 43] = v319
+    out[..., 44] = v260
+    out[..., 45] = v351
+    out[..., 46] = -v349
+    out[..., 47] = v352
+    out[..., 48] = t191
+    out[..., 49] = t191
+    out[..., 50] = t192
+    out[..., 51] = t192
+    out[..., 52] = t194
+    out[..., 53] = t194
+    out[..., 54] = t195
+    out[..., 55] = t195
     out[..., 56] = 1.0
-    out[..., 57] = 1.0 - v172
-    out[..., 58] = t236
-    out[..., 59] = t236*(1.0 - v266)
-    out[..., 60] = t237
-    out[..., 61] = t237*(1.0 - v367)
-    out[..., 62] = t238
-    out[..., 63] = t238*(1.0 - v461)
+    out[..., 57] = 1.0 - v151
+    out[..., 58] = t196
+    out[..., 59] = t196*(1.0 - v210)
+    out[..., 60] = t197
+    out[..., 61] = t197*(1.0 - v269)
+    out[..., 62] = t198
+    out[..., 63] = t198*(1.0 - v328)
     out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 1295154.4309463638), 0.0, 1.0)
     return out
 
@@ -3459,7 +2765,7 @@ def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
     ]
 
 
-# ops: mul=254 add=181 neg=37 div=35 sqrt=16 trig=20 (atan=20) cmp=190
+# ops: mul=252 add=161 neg=17 div=15 sqrt=16 trig=20 (atan2=20) cmp=74
 def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qx*qx
@@ -3531,450 +2837,288 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     t26 = v68 <= 2.813754630624965e-60
     v74 = t15*t15 + t16
     t27 = v74 <= 2.813754630624965e-60
+    t28 = 5.555555555555555*v28
+    t29 = 5.555555555555555*v26
+    v17 = v6 + v9
+    v18 = v7 - v8
     v50 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v48 else v48))
     v51 = (1.0 if t21 else v46*v50)
     v52 = (0.0 if t21 else v47*v50)
-    t28 = abs(v51) < abs(v52)
-    t29 = 1.5707963267948966
-    v43 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v41 else v41))
-    v44 = (1.0 if t17 else v39*v43)
-    v45 = (0.0 if t17 else v40*v43)
-    t30 = abs(v44) < abs(v45)
-    t31 = 5.555555555555555*v26
-    t32 = abs(v26) < abs(v28)
-    t33 = 5.555555555555555*v28
-    t34 = v26 >= 0.0
-    v17 = v6 + v9
-    v18 = v7 - v8
-    v127 = v18*v51 - v17*v52
-    t35 = v127*v127
-    v103 = v45*v51
-    v104 = v44*v51
-    v107 = 5.555555555555555*v104*v26 - t33*v103
-    v105 = v45*v52
-    v106 = v44*v52
-    v109 = 5.555555555555555*v106*v26 - t33*v105
-    v111 = -(t31*v45) - t33*v44
+    v106 = v18*v51 - v17*v52
+    t30 = v106*v106
     v19 = -t5 - v2
-    v121 = v107*v17 + v109*v18 + v111*v19
-    v128 = math.sqrt(t35 + v121*v121)
-    t36 = v128 <= 1e-13
-    v130 = 1.0/(1e-13 if 1e-13 >= v128 else v128)
-    v131 = (1.0 if t36 else v121*v130)
-    v132 = (0.0 if t36 else v127*v130)
-    t37 = abs(v131) < abs(v132)
-    v108 = t31*v103 + t33*v104
-    v110 = t31*v105 + t33*v106
-    v112 = t31*v44 - t33*v45
-    v124 = v108*v17 + v110*v18 + v112*v19
-    v133 = 1.0/math.sqrt(v124*v124 + v128*v128)
-    v134 = -(v124*v133)
-    v135 = v128*v133
-    t38 = abs(v134) < abs(v135)
-    t39 = v131*v134
-    t40 = v132*v134
-    v113 = -t6
-    v119 = t7*v109 + t8*v111 + v107*v113
-    v122 = t7*v110 + t8*v112 + v108*v113
-    v125 = t7*v51 - v113*v52
-    v152 = t39*v119 + t40*v125 + v122*v135
-    v155 = v119*v132 - v125*v131
-    t43 = abs(v152) < abs(v155)
-    t44 = -3.141592653589793
-    v139 = math.copysign(t29, v132)
-    v140 = math.copysign(3.141592653589793, v132)
-    v141 = (v139 if t37 else (0.0 if v131 >= 0.0 else v140))
-    v136 = (v131 if t37 else v132)
-    v137 = (v132 if t37 else v131)
-    v138 = math.atan(v136/v137)
-    v142 = (-v138 if t37 else v138)
-    v143 = v141 + v142
-    t45 = t44 + v143
+    v43 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v41 else v41))
+    v45 = (0.0 if t17 else v40*v43)
+    v82 = v45*v51
+    v44 = (1.0 if t17 else v39*v43)
+    v83 = v44*v51
+    v86 = t29*v83 - t28*v82
+    v84 = v45*v52
+    v85 = v44*v52
+    v88 = t29*v85 - t28*v84
+    v90 = -(t28*v44) - t29*v45
+    v100 = v17*v86 + v18*v88 + v19*v90
+    v107 = math.sqrt(t30 + v100*v100)
+    t31 = v107 <= 1e-13
+    v109 = 1.0/(1e-13 if 1e-13 >= v107 else v107)
+    v111 = (0.0 if t31 else v106*v109)
+    v87 = t28*v83 + t29*v82
+    v89 = t28*v85 + t29*v84
+    v91 = t29*v44 - t28*v45
+    v103 = v17*v87 + v18*v89 + v19*v91
+    v112 = 1.0/math.sqrt(v103*v103 + v107*v107)
+    v113 = -(v103*v112)
+    t32 = v111*v113
+    v110 = (1.0 if t31 else v100*v109)
+    t33 = v110*v113
+    v114 = v107*v112
+    t36 = -3.141592653589793
+    v115 = math.atan2(v111, v110)
+    t37 = t36 + v115
     v64 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v62 else v62))
     v65 = (1.0 if t25 else v60*v64)
     v66 = (0.0 if t25 else v61*v64)
-    t46 = abs(v65) < abs(v66)
+    v156 = v18*v65 - v17*v66
+    t38 = v156*v156
     v57 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v55 else v55))
-    v58 = (1.0 if t24 else v53*v57)
     v59 = (0.0 if t24 else v54*v57)
-    t47 = abs(v58) < abs(v59)
-    v212 = v18*v65 - v17*v66
-    t48 = v212*v212
-    v194 = v59*v65
-    v195 = v58*v65
-    v198 = 5.555555555555555*v195*v26 - t33*v194
-    v196 = v59*v66
-    v197 = v58*v66
-    v200 = 5.555555555555555*v197*v26 - t33*v196
-    v202 = -(t31*v59) - t33*v58
-    v206 = v17*v198 + v18*v200 + v19*v202
-    v213 = math.sqrt(t48 + v206*v206)
-    t49 = v213 <= 1e-13
-    v215 = 1.0/(1e-13 if 1e-13 >= v213 else v213)
-    v216 = (1.0 if t49 else v206*v215)
-    v217 = (0.0 if t49 else v212*v215)
-    t50 = abs(v216) < abs(v217)
-    v199 = t31*v194 + t33*v195
-    v201 = t31*v196 + t33*v197
-    v203 = t31*v58 - t33*v59
-    v209 = v17*v199 + v18*v201 + v19*v203
-    v218 = 1.0/math.sqrt(v209*v209 + v213*v213)
-    v219 = -(v209*v218)
-    v220 = v213*v218
-    t51 = abs(v219) < abs(v220)
-    t52 = v216*v219
-    t53 = v217*v219
-    v204 = t7*v200 + t8*v202 + v113*v198
-    v207 = t7*v201 + t8*v203 + v113*v199
-    v210 = t7*v65 - v113*v66
-    v237 = t52*v204 + t53*v210 + v207*v220
-    v240 = v204*v217 - v210*v216
-    t56 = abs(v237) < abs(v240)
-    v224 = math.copysign(t29, v217)
-    v225 = math.copysign(3.141592653589793, v217)
-    v226 = (v224 if t50 else (0.0 if v216 >= 0.0 else v225))
-    v221 = (v216 if t50 else v217)
-    v222 = (v217 if t50 else v216)
-    v223 = math.atan(v221/v222)
-    v227 = (-v223 if t50 else v223)
-    v228 = v226 + v227
-    t57 = t44 + v228
+    v138 = v59*v65
+    v58 = (1.0 if t24 else v53*v57)
+    v139 = v58*v65
+    v142 = 5.555555555555555*v139*v26 - t28*v138
+    v140 = v59*v66
+    v141 = v58*v66
+    v144 = 5.555555555555555*v141*v26 - t28*v140
+    v146 = -(t28*v58) - t29*v59
+    v150 = v142*v17 + v144*v18 + v146*v19
+    v157 = math.sqrt(t38 + v150*v150)
+    t39 = v157 <= 1e-13
+    v159 = 1.0/(1e-13 if 1e-13 >= v157 else v157)
+    v160 = (1.0 if t39 else v150*v159)
+    v143 = t28*v139 + t29*v138
+    v145 = t28*v141 + t29*v140
+    v147 = t29*v58 - t28*v59
+    v153 = v143*v17 + v145*v18 + v147*v19
+    v162 = 1.0/math.sqrt(v153*v153 + v157*v157)
+    v163 = -(v153*v162)
+    t40 = v160*v163
+    v161 = (0.0 if t39 else v156*v159)
+    t41 = v161*v163
+    v164 = v157*v162
+    v165 = math.atan2(v161, v160)
+    t44 = t36 + v165
     v70 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v68 else v68))
-    v71 = (1.0 if t26 else v53*v70)
     v72 = (0.0 if t26 else t22*v70)
-    t58 = abs(v71) < abs(v72)
-    t59 = -t33
-    v278 = v51*v72
-    v279 = v51*v71
-    v282 = t31*v279 + t33*v278
-    v280 = v52*v72
-    v281 = v52*v71
-    v284 = t31*v281 + t33*v280
-    v286 = 5.555555555555555*v28*v71 - t31*v72
-    v290 = v17*v282 + v18*v284 + v19*v286
-    v294 = math.sqrt(t35 + v290*v290)
-    t60 = v294 <= 1e-13
-    v296 = 1.0/(1e-13 if 1e-13 >= v294 else v294)
-    v297 = (1.0 if t60 else v290*v296)
-    v298 = (0.0 if t60 else v127*v296)
-    t61 = abs(v297) < abs(v298)
-    v283 = t31*v278 - t33*v279
-    v285 = t31*v280 - t33*v281
-    v287 = t31*v71 + t33*v72
-    v293 = v17*v283 + v18*v285 + v19*v287
-    v299 = 1.0/math.sqrt(v293*v293 + v294*v294)
-    v300 = -(v293*v299)
-    v301 = v294*v299
-    t62 = abs(v300) < abs(v301)
-    t63 = v298*v300
-    t64 = v297*v300
-    v288 = t7*v284 + t8*v286 + v113*v282
-    v291 = t7*v285 + t8*v287 + v113*v283
-    v318 = t63*v125 + t64*v288 + v291*v301
-    v321 = v288*v298 - v125*v297
-    t67 = abs(v318) < abs(v321)
-    v305 = math.copysign(t29, v298)
-    v306 = math.copysign(3.141592653589793, v298)
-    v307 = (v305 if t61 else (0.0 if v297 >= 0.0 else v306))
-    v302 = (v297 if t61 else v298)
-    v303 = (v298 if t61 else v297)
-    v304 = math.atan(v302/v303)
-    v308 = (-v304 if t61 else v304)
-    v309 = v307 + v308
-    t68 = t44 + v309
+    v187 = v51*v72
+    v71 = (1.0 if t26 else v53*v70)
+    v188 = v51*v71
+    v191 = t28*v187 + t29*v188
+    v189 = v52*v72
+    v190 = v52*v71
+    v193 = t28*v189 + t29*v190
+    v195 = 5.555555555555555*v28*v71 - t29*v72
+    v199 = v17*v191 + v18*v193 + v19*v195
+    v203 = math.sqrt(t30 + v199*v199)
+    t45 = v203 <= 1e-13
+    v205 = 1.0/(1e-13 if 1e-13 >= v203 else v203)
+    v207 = (0.0 if t45 else v106*v205)
+    v192 = t29*v187 - t28*v188
+    v194 = t29*v189 - t28*v190
+    v196 = t28*v72 + t29*v71
+    v202 = v17*v192 + v18*v194 + v19*v196
+    v208 = 1.0/math.sqrt(v202*v202 + v203*v203)
+    v209 = -(v202*v208)
+    t46 = v207*v209
+    v206 = (1.0 if t45 else v199*v205)
+    t47 = v206*v209
+    v210 = v203*v208
+    v211 = math.atan2(v207, v206)
+    t50 = t36 + v211
     v76 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v74 else v74))
-    v77 = (1.0 if t27 else v39*v76)
     v78 = (0.0 if t27 else t15*v76)
-    t69 = abs(v77) < abs(v78)
-    v351 = v65*v78
-    v352 = v65*v77
-    v355 = t31*v352 + t33*v351
-    v353 = v66*v78
-    v354 = v66*v77
-    v357 = t31*v354 + t33*v353
-    v359 = 5.555555555555555*v28*v77 - t31*v78
-    v363 = v17*v355 + v18*v357 + v19*v359
-    v367 = math.sqrt(t48 + v363*v363)
-    t70 = v367 <= 1e-13
-    v369 = 1.0/(1e-13 if 1e-13 >= v367 else v367)
-    v370 = (1.0 if t70 else v363*v369)
-    v371 = (0.0 if t70 else v212*v369)
-    t71 = abs(v370) < abs(v371)
-    v356 = t31*v351 - t33*v352
-    v358 = t31*v353 - t33*v354
-    v360 = t31*v77 + t33*v78
-    v366 = v17*v356 + v18*v358 + v19*v360
-    v372 = 1.0/math.sqrt(v366*v366 + v367*v367)
-    v373 = -(v366*v372)
-    v374 = v367*v372
-    t72 = abs(v373) < abs(v374)
-    t73 = v371*v373
-    t74 = v370*v373
-    v361 = t7*v357 + t8*v359 + v113*v355
-    v364 = t7*v358 + t8*v360 + v113*v356
-    v391 = t73*v210 + t74*v361 + v364*v374
-    v394 = v361*v371 - v210*v370
-    t77 = abs(v391) < abs(v394)
-    v378 = math.copysign(t29, v371)
-    v379 = math.copysign(3.141592653589793, v371)
-    v380 = (v378 if t71 else (0.0 if v370 >= 0.0 else v379))
-    v375 = (v370 if t71 else v371)
-    v376 = (v371 if t71 else v370)
-    v377 = math.atan(v375/v376)
-    v381 = (-v377 if t71 else v377)
-    v382 = v380 + v381
-    t78 = t44 + v382
+    v232 = v65*v78
+    v77 = (1.0 if t27 else v39*v76)
+    v233 = v65*v77
+    v236 = t28*v232 + t29*v233
+    v234 = v66*v78
+    v235 = v66*v77
+    v238 = t28*v234 + t29*v235
+    v240 = 5.555555555555555*v28*v77 - t29*v78
+    v244 = v17*v236 + v18*v238 + v19*v240
+    v248 = math.sqrt(t38 + v244*v244)
+    t51 = v248 <= 1e-13
+    v250 = 1.0/(1e-13 if 1e-13 >= v248 else v248)
+    v252 = (0.0 if t51 else v156*v250)
+    v237 = t29*v232 - t28*v233
+    v239 = t29*v234 - t28*v235
+    v241 = t28*v78 + t29*v77
+    v247 = v17*v237 + v18*v239 + v19*v241
+    v253 = 1.0/math.sqrt(v247*v247 + v248*v248)
+    v254 = -(v247*v253)
+    t52 = v252*v254
+    v251 = (1.0 if t51 else v244*v250)
+    t53 = v251*v254
+    v255 = v248*v253
+    v256 = math.atan2(v252, v251)
+    t56 = t36 + v256
     v29 = (1.0 if abs(v25) > 0.18000000001799998 else 0.0)
     v36 = (1.0 if v34 < -1.6774249999999897e-10 else 0.0)
-    v176 = _maximum((0.0 if 0.0 >= v29 else v29), v36)
-    t79 = v176 + 1.0
-    v129 = (1.0 if v128 <= 1e-09 else 0.0)
+    v134 = _maximum((0.0 if 0.0 >= v29 else v29), v36)
+    t57 = v134 + 1.0
+    v108 = (1.0 if v107 <= 1e-09 else 0.0)
     v30 = (1.0 if v27 <= 3.24e-14 else 0.0)
     v37 = (1.0 if v34 <= 1.6774249999999895e-12 else 0.0)
     v42 = (1.0 if v41 <= 2.8137546306249647e-36 else 0.0)
     v49 = (1.0 if v48 <= 2.8137546306249647e-36 else 0.0)
-    v177 = _maximum(_maximum(_maximum(_maximum(v129, v30), v37), v42), v49)
-    t80 = t79 + 4.0*v177
-    v214 = (1.0 if v213 <= 1e-09 else 0.0)
+    v135 = _maximum(_maximum(_maximum(_maximum(v108, v30), v37), v42), v49)
+    t58 = t57 + 4.0*v135
+    v158 = (1.0 if v157 <= 1e-09 else 0.0)
     v56 = (1.0 if v55 <= 2.8137546306249647e-36 else 0.0)
     v63 = (1.0 if v62 <= 2.8137546306249647e-36 else 0.0)
-    v261 = _maximum(_maximum(_maximum(_maximum(v214, v30), v37), v56), v63)
-    t81 = t79 + 4.0*v261
-    v295 = (1.0 if v294 <= 1e-09 else 0.0)
+    v184 = _maximum(_maximum(_maximum(_maximum(v158, v30), v37), v56), v63)
+    t59 = t57 + 4.0*v184
+    v204 = (1.0 if v203 <= 1e-09 else 0.0)
     v69 = (1.0 if v68 <= 2.8137546306249647e-36 else 0.0)
-    v342 = _maximum(_maximum(_maximum(_maximum(v295, v30), v37), v49), v69)
-    t82 = t79 + 4.0*v342
-    v368 = (1.0 if v367 <= 1e-09 else 0.0)
+    v230 = _maximum(_maximum(_maximum(_maximum(v204, v30), v37), v49), v69)
+    t60 = t57 + 4.0*v230
+    v249 = (1.0 if v248 <= 1e-09 else 0.0)
     v75 = (1.0 if v74 <= 2.8137546306249647e-36 else 0.0)
-    v415 = _maximum(_maximum(_maximum(_maximum(v30, v368), v37), v63), v75)
-    t83 = t79 + 4.0*v415
+    v275 = _maximum(_maximum(_maximum(_maximum(v249, v30), v37), v63), v75)
+    t61 = t57 + 4.0*v275
     v38 = (1.0 if v34 <= 1.6774249999999896e-18 else 0.0)
-    t84 = 1.0 - v38
+    t62 = 1.0 - v38
     v31 = (1.0 if v27 <= 3.24e-20 else 0.0)
-    t85 = 1.0 - v31
-    t86 = t84*t85
-    v79 = (v51 if t28 else v52)
-    v80 = (v52 if t28 else v51)
-    v81 = math.atan(v79/v80)
-    v82 = math.copysign(t29, v52)
-    v83 = math.copysign(3.141592653589793, v52)
-    v84 = (v82 if t28 else (0.0 if v51 >= 0.0 else v83))
-    v85 = (-v81 if t28 else v81)
-    v86 = v84 + v85
-    v87 = (v44 if t30 else v45)
-    v88 = (v45 if t30 else v44)
-    v89 = math.atan(v87/v88)
-    v90 = math.copysign(t29, v45)
-    v91 = math.copysign(3.141592653589793, v45)
-    v92 = (v90 if t30 else (0.0 if v44 >= 0.0 else v91))
-    v93 = (-v89 if t30 else v89)
-    v94 = v92 + v93
-    v95 = (t31 if t32 else t33)
-    v96 = (t33 if t32 else t31)
-    v97 = math.atan(v95/v96)
-    v98 = math.copysign(t29, t33)
-    v99 = math.copysign(3.141592653589793, t33)
-    v100 = (v98 if t32 else (0.0 if t34 else v99))
-    v101 = (-v97 if t32 else v97)
-    v102 = v100 + v101
-    v144 = (v134 if t38 else v135)
-    v145 = (v135 if t38 else v134)
-    v146 = math.atan(v144/v145)
-    v147 = math.copysign(t29, v135)
-    v148 = math.copysign(3.141592653589793, v135)
-    v149 = (v147 if t38 else (0.0 if v134 >= 0.0 else v148))
-    v150 = (-v146 if t38 else v146)
-    v151 = v149 + v150
-    v161 = (v152 if t43 else v155)
-    v162 = (v155 if t43 else v152)
-    v163 = math.atan(v161/v162)
-    v164 = math.copysign(t29, v155)
-    v165 = math.copysign(3.141592653589793, v155)
-    v166 = (v164 if t43 else (0.0 if v152 >= 0.0 else v165))
-    v167 = (-v163 if t43 else v163)
-    v168 = v166 + v167
-    v170 = t44 + v151
-    v171 = (t45 if v143 > 0.0 else v143 + 3.141592653589793)
-    v172 = t44 + v171
-    v173 = -v151 - 3.141592653589793
-    v174 = (t44 + v168 if v168 > 0.0 else v168 + 3.141592653589793)
-    v175 = (1.0 if t36 else 0.0)
-    v178 = (v65 if t46 else v66)
-    v179 = (v66 if t46 else v65)
-    v180 = math.atan(v178/v179)
-    v181 = math.copysign(t29, v66)
-    v182 = math.copysign(3.141592653589793, v66)
-    v183 = (v181 if t46 else (0.0 if v65 >= 0.0 else v182))
-    v184 = (-v180 if t46 else v180)
-    v185 = v183 + v184
-    v186 = (v58 if t47 else v59)
-    v187 = (v59 if t47 else v58)
-    v188 = math.atan(v186/v187)
-    v189 = math.copysign(t29, v59)
-    v190 = math.copysign(3.141592653589793, v59)
-    v191 = (v189 if t47 else (0.0 if v58 >= 0.0 else v190))
-    v192 = (-v188 if t47 else v188)
-    v193 = v191 + v192
-    v229 = (v219 if t51 else v220)
-    v230 = (v220 if t51 else v219)
-    v231 = math.atan(v229/v230)
-    v232 = math.copysign(t29, v220)
-    v233 = math.copysign(3.141592653589793, v220)
-    v234 = (v232 if t51 else (0.0 if v219 >= 0.0 else v233))
-    v235 = (-v231 if t51 else v231)
-    v236 = v234 + v235
-    v246 = (v237 if t56 else v240)
-    v247 = (v240 if t56 else v237)
-    v248 = math.atan(v246/v247)
-    v249 = math.copysign(t29, v240)
-    v250 = math.copysign(3.141592653589793, v240)
-    v251 = (v249 if t56 else (0.0 if v237 >= 0.0 else v250))
-    v252 = (-v248 if t56 else v248)
-    v253 = v251 + v252
-    v255 = t44 + v236
-    v256 = (t57 if v228 > 0.0 else v228 + 3.141592653589793)
-    v257 = t44 + v256
-    v258 = -v236 - 3.141592653589793
-    v259 = (t44 + v253 if v253 > 0.0 else v253 + 3.141592653589793)
-    v260 = (1.0 if t49 else 0.0)
-    v262 = (v71 if t58 else v72)
-    v263 = (v72 if t58 else v71)
-    v264 = math.atan(v262/v263)
-    v265 = math.copysign(t29, v72)
-    v266 = math.copysign(3.141592653589793, v72)
-    v267 = (v265 if t58 else (0.0 if v71 >= 0.0 else v266))
-    v268 = (-v264 if t58 else v264)
-    v269 = v267 + v268
-    v270 = (t31 if t32 else t59)
-    v271 = (t59 if t32 else t31)
-    v272 = math.atan(v270/v271)
-    v273 = math.copysign(t29, t59)
-    v274 = math.copysign(3.141592653589793, t59)
-    v275 = (v273 if t32 else (0.0 if t34 else v274))
-    v276 = (-v272 if t32 else v272)
-    v277 = v275 + v276
-    v310 = (v300 if t62 else v301)
-    v311 = (v301 if t62 else v300)
-    v312 = math.atan(v310/v311)
-    v313 = math.copysign(t29, v301)
-    v314 = math.copysign(3.141592653589793, v301)
-    v315 = (v313 if t62 else (0.0 if v300 >= 0.0 else v314))
-    v316 = (-v312 if t62 else v312)
-    v317 = v315 + v316
-    v327 = (v318 if t67 else v321)
-    v328 = (v321 if t67 else v318)
-    v329 = math.atan(v327/v328)
-    v330 = math.copysign(t29, v321)
-    v331 = math.copysign(3.141592653589793, v321)
-    v332 = (v330 if t67 else (0.0 if v318 >= 0.0 else v331))
-    v333 = (-v329 if t67 else v329)
-    v334 = v332 + v333
-    v336 = t44 + v317
-    v337 = (t68 if v309 > 0.0 else v309 + 3.141592653589793)
-    v338 = t44 + v337
-    v339 = -v317 - 3.141592653589793
-    v340 = (t44 + v334 if v334 > 0.0 else v334 + 3.141592653589793)
-    v341 = (1.0 if t60 else 0.0)
-    v343 = (v77 if t69 else v78)
-    v344 = (v78 if t69 else v77)
-    v345 = math.atan(v343/v344)
-    v346 = math.copysign(t29, v78)
-    v347 = math.copysign(3.141592653589793, v78)
-    v348 = (v346 if t69 else (0.0 if v77 >= 0.0 else v347))
-    v349 = (-v345 if t69 else v345)
-    v350 = v348 + v349
-    v383 = (v373 if t72 else v374)
-    v384 = (v374 if t72 else v373)
-    v385 = math.atan(v383/v384)
-    v386 = math.copysign(t29, v374)
-    v387 = math.copysign(3.141592653589793, v374)
-    v388 = (v386 if t72 else (0.0 if v373 >= 0.0 else v387))
-    v389 = (-v385 if t72 else v385)
-    v390 = v388 + v389
-    v400 = (v391 if t77 else v394)
-    v401 = (v394 if t77 else v391)
-    v402 = math.atan(v400/v401)
-    v403 = math.copysign(t29, v394)
-    v404 = math.copysign(3.141592653589793, v394)
-    v405 = (v403 if t77 else (0.0 if v391 >= 0.0 else v404))
-    v406 = (-v402 if t77 else v402)
-    v407 = v405 + v406
-    v409 = t44 + v390
-    v410 = (t78 if v382 > 0.0 else v382 + 3.141592653589793)
-    v411 = t44 + v410
-    v412 = -v390 - 3.141592653589793
-    v413 = (t44 + v407 if v407 > 0.0 else v407 + 3.141592653589793)
-    v414 = (1.0 if t70 else 0.0)
+    t63 = 1.0 - v31
+    t64 = t62*t63
+    v79 = math.atan2(v52, v51)
+    v80 = math.atan2(v45, v44)
+    v81 = math.atan2(t28, t29)
+    v92 = -t6
+    v98 = t7*v88 + t8*v90 + v86*v92
+    v101 = t7*v89 + t8*v91 + v87*v92
+    v104 = t7*v51 - v52*v92
+    v116 = math.atan2(v114, v113)
+    v117 = t32*v104 + t33*v98 + v101*v114
+    v120 = v111*v98 - v104*v110
+    v126 = math.atan2(v120, v117)
+    v128 = t36 + v116
+    v129 = (t37 if v115 > 0.0 else v115 + 3.141592653589793)
+    v130 = t36 + v129
+    v131 = -v116 - 3.141592653589793
+    v132 = (t36 + v126 if v126 > 0.0 else v126 + 3.141592653589793)
+    v133 = (1.0 if t31 else 0.0)
+    v136 = math.atan2(v66, v65)
+    v137 = math.atan2(v59, v58)
+    v148 = t7*v144 + t8*v146 + v142*v92
+    v151 = t7*v145 + t8*v147 + v143*v92
+    v154 = t7*v65 - v66*v92
+    v166 = math.atan2(v164, v163)
+    v167 = t40*v148 + t41*v154 + v151*v164
+    v170 = v148*v161 - v154*v160
+    v176 = math.atan2(v170, v167)
+    v178 = t36 + v166
+    v179 = (t44 if v165 > 0.0 else v165 + 3.141592653589793)
+    v180 = t36 + v179
+    v181 = -v166 - 3.141592653589793
+    v182 = (t36 + v176 if v176 > 0.0 else v176 + 3.141592653589793)
+    v183 = (1.0 if t39 else 0.0)
+    v185 = math.atan2(v72, v71)
+    v186 = math.atan2(-t28, t29)
+    v197 = t7*v193 + t8*v195 + v191*v92
+    v200 = t7*v194 + t8*v196 + v192*v92
+    v212 = math.atan2(v210, v209)
+    v213 = t46*v104 + t47*v197 + v200*v210
+    v216 = v197*v207 - v104*v206
+    v222 = math.atan2(v216, v213)
+    v224 = t36 + v212
+    v225 = (t50 if v211 > 0.0 else v211 + 3.141592653589793)
+    v226 = t36 + v225
+    v227 = -v212 - 3.141592653589793
+    v228 = (t36 + v222 if v222 > 0.0 else v222 + 3.141592653589793)
+    v229 = (1.0 if t45 else 0.0)
+    v231 = math.atan2(v78, v77)
+    v242 = t7*v238 + t8*v240 + v236*v92
+    v245 = t7*v239 + t8*v241 + v237*v92
+    v257 = math.atan2(v255, v254)
+    v258 = t52*v154 + t53*v242 + v245*v255
+    v261 = v242*v252 - v154*v251
+    v267 = math.atan2(v261, v258)
+    v269 = t36 + v257
+    v270 = (t56 if v256 > 0.0 else v256 + 3.141592653589793)
+    v271 = t36 + v270
+    v272 = -v257 - 3.141592653589793
+    v273 = (t36 + v267 if v267 > 0.0 else v267 + 3.141592653589793)
+    v274 = (1.0 if t51 else 0.0)
     return [
-        v86,
-        v94,
-        v102,
-        t45,
-        v170,
-        v168,
-        v86,
-        v94,
-        v102,
-        v172,
-        v173,
-        v174,
+        v79,
+        v80,
+        v81,
+        t37,
+        v128,
+        v126,
+        v79,
+        v80,
+        v81,
+        v130,
+        v131,
+        v132,
+        v136,
+        v137,
+        v81,
+        t44,
+        v178,
+        v176,
+        v136,
+        v137,
+        v81,
+        v180,
+        v181,
+        v182,
+        v79,
         v185,
-        v193,
-        v102,
-        t57,
-        v255,
-        v253,
+        v186,
+        t50,
+        v224,
+        v222,
+        v79,
         v185,
-        v193,
-        v102,
-        v257,
-        v258,
-        v259,
-        v86,
+        v186,
+        v226,
+        v227,
+        v228,
+        v136,
+        v231,
+        v186,
+        t56,
         v269,
-        v277,
-        t68,
-        v336,
-        v334,
-        v86,
-        v269,
-        v277,
-        v338,
-        v339,
-        v340,
-        v185,
-        v350,
-        v277,
-        t78,
-        v409,
-        v407,
-        v185,
-        v350,
-        v277,
-        v411,
-        v412,
-        v413,
-        t80,
-        t80,
-        t81,
-        t81,
-        t82,
-        t82,
-        t83,
-        t83,
+        v267,
+        v136,
+        v231,
+        v186,
+        v271,
+        v272,
+        v273,
+        t58,
+        t58,
+        t59,
+        t59,
+        t60,
+        t60,
+        t61,
+        t61,
         1.0,
-        1.0 - v175,
-        t84,
-        t84*(1.0 - v260),
-        t85,
-        t85*(1.0 - v341),
-        t86,
-        t86*(1.0 - v414),
+        1.0 - v133,
+        t62,
+        t62*(1.0 - v183),
+        t63,
+        t63*(1.0 - v229),
+        t64,
+        t64*(1.0 - v274),
         (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1295154.4309463638) else 1.0),
     ]
 
 
-# ops: mul=214 add=153 neg=39 div=35 sqrt=16 trig=20 (atan=20) cmp=194
+# ops: mul=216 add=133 neg=19 div=15 sqrt=16 trig=20 (atan2=20) cmp=78
 def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qx*qx
@@ -4042,31 +3186,25 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     t24 = v74 <= 2.813754630624965e-60
     t25 = 5.555555555555555*v28
     t26 = 5.555555555555555*v26
+    v17 = v6 + v9
+    v18 = v7 - v8
     v50 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v48 else v48))
     v51 = (1.0 if t18 else v46*v50)
     v52 = (0.0 if t18 else v47*v50)
-    t27 = abs(v51) < abs(v52)
-    t28 = 1.5707963267948966
+    v80 = v18*v51 - v17*v52
+    t27 = v80*v80
+    v19 = -t5 - v2
     v43 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v41 else v41))
     v44 = (1.0 if t14 else v39*v43)
     v45 = (0.0 if t14 else v40*v43)
-    t29 = abs(v44) < abs(v45)
-    t30 = abs(v26) < abs(v28)
-    t31 = v26 >= 0.0
-    v17 = v6 + v9
-    v18 = v7 - v8
-    v80 = v18*v51 - v17*v52
-    t32 = v80*v80
-    v19 = -t5 - v2
     v79 = v17*v51 + v18*v52
     v81 = v44*v79 - v19*v45
     v82 = v19*v44 + v45*v79
     v83 = t26*v81 - t25*v82
-    v115 = math.sqrt(t32 + v83*v83)
-    t33 = v115 <= 1e-13
-    v119 = 1.0/(1e-13 if 1e-13 >= v115 else v115)
-    v120 = (1.0 if t33 else v119*v83)
-    v121 = (0.0 if t33 else v119*v80)
+    v94 = math.sqrt(t27 + v83*v83)
+    t28 = v94 <= 1e-13
+    v98 = 1.0/(1e-13 if 1e-13 >= v94 else v94)
+    v100 = (0.0 if t28 else v80*v98)
     v4 = t2*v1
     v20 = t5 + v4
     v10 = qw*qz*v1
@@ -4078,393 +3216,237 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v87 = v44*v85 - v22*v45
     v88 = v22*v44 + v45*v85
     v89 = t26*v87 - t25*v88
-    v125 = v120*v86 - v121*v89
-    v84 = t25*v81 + t26*v82
-    v116 = 1.0/math.sqrt(v115*v115 + v84*v84)
-    v117 = v116*v84
-    v118 = v115*v116
-    v124 = v120*v89 + v121*v86
+    v99 = (1.0 if t28 else v83*v98)
+    v104 = v86*v99 - v100*v89
+    v103 = v100*v86 + v89*v99
     v90 = t25*v87 + t26*v88
-    v126 = v117*v124 - v118*v90
-    v128 = v125*v125 + v126*v126
-    t34 = v128 <= 1e-60
-    t35 = abs(v120) < abs(v121)
-    t36 = abs(v117) < abs(v118)
-    v130 = (1.0 if t34 else -v126)
-    v131 = (0.0 if t34 else -v125)
-    t37 = abs(v130) < abs(v131)
-    t38 = -3.141592653589793
+    v84 = t25*v81 + t26*v82
+    v95 = 1.0/math.sqrt(v84*v84 + v94*v94)
+    v96 = v84*v95
+    v97 = v94*v95
+    v105 = v103*v96 - v90*v97
+    v107 = v104*v104 + v105*v105
+    t29 = v107 <= 1e-60
+    t30 = -3.141592653589793
     v64 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v62 else v62))
     v65 = (1.0 if t22 else v60*v64)
     v66 = (0.0 if t22 else v61*v64)
-    t39 = abs(v65) < abs(v66)
+    v119 = v18*v65 - v17*v66
+    t31 = v119*v119
+    v118 = v17*v65 + v18*v66
     v57 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v55 else v55))
     v58 = (1.0 if t21 else v53*v57)
     v59 = (0.0 if t21 else v54*v57)
-    t40 = abs(v58) < abs(v59)
-    v161 = v18*v65 - v17*v66
-    t41 = v161*v161
-    v160 = v17*v65 + v18*v66
-    v162 = v160*v58 - v19*v59
-    v163 = v160*v59 + v19*v58
-    v164 = t26*v162 - t25*v163
-    v188 = math.sqrt(t41 + v164*v164)
-    t42 = v188 <= 1e-13
-    v167 = v21*v65 - v20*v66
-    v166 = v20*v65 + v21*v66
-    v168 = v166*v58 - v22*v59
-    v169 = v166*v59 + v22*v58
-    v170 = t26*v168 - t25*v169
-    v192 = 1.0/(1e-13 if 1e-13 >= v188 else v188)
-    v193 = (1.0 if t42 else v164*v192)
-    v194 = (0.0 if t42 else v161*v192)
-    v198 = v167*v193 - v170*v194
-    v171 = t25*v168 + t26*v169
-    v165 = t25*v162 + t26*v163
-    v189 = 1.0/math.sqrt(v165*v165 + v188*v188)
-    v190 = v165*v189
-    v191 = v188*v189
-    v197 = v167*v194 + v170*v193
-    v199 = v190*v197 - v171*v191
-    v201 = v198*v198 + v199*v199
-    t43 = v201 <= 1e-60
-    t44 = abs(v193) < abs(v194)
-    t45 = abs(v190) < abs(v191)
-    v203 = (1.0 if t43 else -v199)
-    v204 = (0.0 if t43 else -v198)
-    t46 = abs(v203) < abs(v204)
+    v120 = v118*v58 - v19*v59
+    v121 = v118*v59 + v19*v58
+    v122 = t26*v120 - t25*v121
+    v132 = math.sqrt(t31 + v122*v122)
+    t32 = v132 <= 1e-13
+    v125 = v21*v65 - v20*v66
+    v124 = v20*v65 + v21*v66
+    v126 = v124*v58 - v22*v59
+    v127 = v124*v59 + v22*v58
+    v128 = t26*v126 - t25*v127
+    v136 = 1.0/(1e-13 if 1e-13 >= v132 else v132)
+    v137 = (1.0 if t32 else v122*v136)
+    v138 = (0.0 if t32 else v119*v136)
+    v142 = v125*v137 - v128*v138
+    v129 = t25*v126 + t26*v127
+    v123 = t25*v120 + t26*v121
+    v133 = 1.0/math.sqrt(v123*v123 + v132*v132)
+    v134 = v123*v133
+    v135 = v132*v133
+    v141 = v125*v138 + v128*v137
+    v143 = v134*v141 - v129*v135
+    v145 = v142*v142 + v143*v143
+    t33 = v145 <= 1e-60
     v70 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v68 else v68))
     v71 = (1.0 if t23 else v53*v70)
     v72 = (0.0 if t23 else t19*v70)
-    t47 = abs(v71) < abs(v72)
-    t48 = -t25
-    v232 = v71*v79 - v19*v72
-    v233 = v19*v71 + v72*v79
-    v234 = t25*v233 + t26*v232
-    v256 = math.sqrt(t32 + v234*v234)
-    t49 = v256 <= 1e-13
-    v236 = v71*v85 - v22*v72
-    v237 = v22*v71 + v72*v85
-    v238 = t25*v237 + t26*v236
-    v260 = 1.0/(1e-13 if 1e-13 >= v256 else v256)
-    v261 = (1.0 if t49 else v234*v260)
-    v262 = (0.0 if t49 else v260*v80)
-    v266 = v261*v86 - v238*v262
-    v239 = 5.555555555555555*v237*v26 - t25*v236
-    v235 = 5.555555555555555*v233*v26 - t25*v232
-    v257 = 1.0/math.sqrt(v235*v235 + v256*v256)
-    v258 = v235*v257
-    v259 = v256*v257
-    v265 = v238*v261 + v262*v86
-    v267 = v258*v265 - v239*v259
-    v269 = v266*v266 + v267*v267
-    t50 = v269 <= 1e-60
-    t51 = abs(v261) < abs(v262)
-    t52 = abs(v258) < abs(v259)
-    v271 = (1.0 if t50 else -v267)
-    v272 = (0.0 if t50 else -v266)
-    t53 = abs(v271) < abs(v272)
+    v155 = v71*v79 - v19*v72
+    v156 = v19*v71 + v72*v79
+    v157 = t25*v156 + t26*v155
+    v165 = math.sqrt(t27 + v157*v157)
+    t34 = v165 <= 1e-13
+    v159 = v71*v85 - v22*v72
+    v160 = v22*v71 + v72*v85
+    v161 = t25*v160 + t26*v159
+    v169 = 1.0/(1e-13 if 1e-13 >= v165 else v165)
+    v170 = (1.0 if t34 else v157*v169)
+    v171 = (0.0 if t34 else v169*v80)
+    v175 = v170*v86 - v161*v171
+    v162 = 5.555555555555555*v160*v26 - t25*v159
+    v158 = 5.555555555555555*v156*v26 - t25*v155
+    v166 = 1.0/math.sqrt(v158*v158 + v165*v165)
+    v167 = v158*v166
+    v168 = v165*v166
+    v174 = v161*v170 + v171*v86
+    v176 = v167*v174 - v162*v168
+    v178 = v175*v175 + v176*v176
+    t35 = v178 <= 1e-60
     v76 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v74 else v74))
     v77 = (1.0 if t24 else v39*v76)
     v78 = (0.0 if t24 else t12*v76)
-    t54 = abs(v77) < abs(v78)
-    v300 = v160*v77 - v19*v78
-    v301 = v160*v78 + v19*v77
-    v302 = t25*v301 + t26*v300
-    v316 = math.sqrt(t41 + v302*v302)
-    t55 = v316 <= 1e-13
-    v304 = v166*v77 - v22*v78
-    v305 = v166*v78 + v22*v77
-    v306 = t25*v305 + t26*v304
-    v320 = 1.0/(1e-13 if 1e-13 >= v316 else v316)
-    v321 = (1.0 if t55 else v302*v320)
-    v322 = (0.0 if t55 else v161*v320)
-    v326 = v167*v321 - v306*v322
-    v307 = t26*v305 - t25*v304
-    v303 = t26*v301 - t25*v300
-    v317 = 1.0/math.sqrt(v303*v303 + v316*v316)
-    v318 = v303*v317
-    v319 = v316*v317
-    v325 = v167*v322 + v306*v321
-    v327 = v318*v325 - v307*v319
-    v329 = v326*v326 + v327*v327
-    t56 = v329 <= 1e-60
-    t57 = abs(v321) < abs(v322)
-    t58 = abs(v318) < abs(v319)
-    v331 = (1.0 if t56 else -v327)
-    v332 = (0.0 if t56 else -v326)
-    t59 = abs(v331) < abs(v332)
+    v188 = v118*v77 - v19*v78
+    v189 = v118*v78 + v19*v77
+    v190 = t25*v189 + t26*v188
+    v197 = math.sqrt(t31 + v190*v190)
+    t36 = v197 <= 1e-13
+    v192 = v124*v77 - v22*v78
+    v193 = v124*v78 + v22*v77
+    v194 = t25*v193 + t26*v192
+    v201 = 1.0/(1e-13 if 1e-13 >= v197 else v197)
+    v202 = (1.0 if t36 else v190*v201)
+    v203 = (0.0 if t36 else v119*v201)
+    v207 = v125*v202 - v194*v203
+    v195 = 5.555555555555555*v193*v26 - t25*v192
+    v191 = 5.555555555555555*v189*v26 - t25*v188
+    v198 = 1.0/math.sqrt(v191*v191 + v197*v197)
+    v199 = v191*v198
+    v200 = v197*v198
+    v206 = v125*v203 + v194*v202
+    v208 = v199*v206 - v195*v200
+    v210 = v207*v207 + v208*v208
+    t37 = v210 <= 1e-60
     v29 = (1.0 if abs(v25) > 0.18000000001799998 else 0.0)
     v36 = (1.0 if v34 < -1.6774249999999897e-10 else 0.0)
-    v158 = _maximum((0.0 if 0.0 >= v29 else v29), v36)
-    t60 = v158 + 1.0
-    v122 = (1.0 if v115 <= 1e-09 else 0.0)
+    v116 = _maximum((0.0 if 0.0 >= v29 else v29), v36)
+    t38 = v116 + 1.0
+    v101 = (1.0 if v94 <= 1e-09 else 0.0)
     v30 = (1.0 if v27 <= 3.24e-14 else 0.0)
     v37 = (1.0 if v34 <= 1.6774249999999895e-12 else 0.0)
     v42 = (1.0 if v41 <= 2.8137546306249647e-36 else 0.0)
     v49 = (1.0 if v48 <= 2.8137546306249647e-36 else 0.0)
-    v159 = _maximum(_maximum(_maximum(_maximum(v122, v30), v37), v42), v49)
-    t61 = t60 + 4.0*v159
-    v195 = (1.0 if v188 <= 1e-09 else 0.0)
+    v117 = _maximum(_maximum(_maximum(_maximum(v101, v30), v37), v42), v49)
+    t39 = t38 + 4.0*v117
+    v139 = (1.0 if v132 <= 1e-09 else 0.0)
     v56 = (1.0 if v55 <= 2.8137546306249647e-36 else 0.0)
     v63 = (1.0 if v62 <= 2.8137546306249647e-36 else 0.0)
-    v231 = _maximum(_maximum(_maximum(_maximum(v195, v30), v37), v56), v63)
-    t62 = t60 + 4.0*v231
-    v263 = (1.0 if v256 <= 1e-09 else 0.0)
+    v154 = _maximum(_maximum(_maximum(_maximum(v139, v30), v37), v56), v63)
+    t40 = t38 + 4.0*v154
+    v172 = (1.0 if v165 <= 1e-09 else 0.0)
     v69 = (1.0 if v68 <= 2.8137546306249647e-36 else 0.0)
-    v299 = _maximum(_maximum(_maximum(_maximum(v263, v30), v37), v49), v69)
-    t63 = t60 + 4.0*v299
-    v323 = (1.0 if v316 <= 1e-09 else 0.0)
+    v187 = _maximum(_maximum(_maximum(_maximum(v172, v30), v37), v49), v69)
+    t41 = t38 + 4.0*v187
+    v204 = (1.0 if v197 <= 1e-09 else 0.0)
     v75 = (1.0 if v74 <= 2.8137546306249647e-36 else 0.0)
-    v359 = _maximum(_maximum(_maximum(_maximum(v30, v323), v37), v63), v75)
-    t64 = t60 + 4.0*v359
+    v219 = _maximum(_maximum(_maximum(_maximum(v204, v30), v37), v63), v75)
+    t42 = t38 + 4.0*v219
     v38 = (1.0 if v34 <= 1.6774249999999896e-18 else 0.0)
-    t65 = 1.0 - v38
+    t43 = 1.0 - v38
     v31 = (1.0 if v27 <= 3.24e-20 else 0.0)
-    t66 = 1.0 - v31
-    t67 = t65*t66
-    v91 = (v51 if t27 else v52)
-    v92 = (v52 if t27 else v51)
-    v93 = math.atan(v91/v92)
-    v94 = math.copysign(t28, v52)
-    v95 = math.copysign(3.141592653589793, v52)
-    v96 = (v94 if t27 else (0.0 if v51 >= 0.0 else v95))
-    v97 = (-v93 if t27 else v93)
-    v98 = v96 + v97
-    v99 = (v44 if t29 else v45)
-    v100 = (v45 if t29 else v44)
-    v101 = math.atan(v99/v100)
-    v102 = math.copysign(t28, v45)
-    v103 = math.copysign(3.141592653589793, v45)
-    v104 = (v102 if t29 else (0.0 if v44 >= 0.0 else v103))
-    v105 = (-v101 if t29 else v101)
-    v106 = v104 + v105
-    v107 = (t26 if t30 else t25)
-    v108 = (t25 if t30 else t26)
-    v109 = math.atan(v107/v108)
-    v110 = math.copysign(t28, t25)
-    v111 = math.copysign(3.141592653589793, t25)
-    v112 = (v110 if t30 else (0.0 if t31 else v111))
-    v113 = (-v109 if t30 else v109)
-    v114 = v112 + v113
-    v123 = (1.0 if t33 else 0.0)
-    v132 = (v120 if t35 else v121)
-    v133 = (v121 if t35 else v120)
-    v134 = math.atan(v132/v133)
-    v135 = math.copysign(t28, v121)
-    v136 = math.copysign(3.141592653589793, v121)
-    v137 = (v135 if t35 else (0.0 if v120 >= 0.0 else v136))
-    v138 = (-v134 if t35 else v134)
-    v139 = v137 + v138
-    v140 = (v117 if t36 else v118)
-    v141 = (v118 if t36 else v117)
-    v142 = math.atan(v140/v141)
-    v143 = math.copysign(t28, v118)
-    v144 = math.copysign(3.141592653589793, v118)
-    v145 = (v143 if t36 else (0.0 if v117 >= 0.0 else v144))
-    v146 = (-v142 if t36 else v142)
-    v147 = v145 + v146
-    v148 = (v130 if t37 else v131)
-    v149 = (v131 if t37 else v130)
-    v150 = math.atan(v148/v149)
-    v151 = math.copysign(t28, v131)
-    v152 = math.copysign(3.141592653589793, v131)
-    v153 = (v151 if t37 else (0.0 if v130 >= 0.0 else v152))
-    v154 = (-v150 if t37 else v150)
-    v155 = v153 + v154
-    v156 = (t38 + v139 if v139 > 0.0 else v139 + 3.141592653589793)
-    v157 = (t38 + v155 if v155 > 0.0 else v155 + 3.141592653589793)
-    v172 = (v65 if t39 else v66)
-    v173 = (v66 if t39 else v65)
-    v174 = math.atan(v172/v173)
-    v175 = math.copysign(t28, v66)
-    v176 = math.copysign(3.141592653589793, v66)
-    v177 = (v175 if t39 else (0.0 if v65 >= 0.0 else v176))
-    v178 = (-v174 if t39 else v174)
-    v179 = v177 + v178
-    v180 = (v58 if t40 else v59)
-    v181 = (v59 if t40 else v58)
-    v182 = math.atan(v180/v181)
-    v183 = math.copysign(t28, v59)
-    v184 = math.copysign(3.141592653589793, v59)
-    v185 = (v183 if t40 else (0.0 if v58 >= 0.0 else v184))
-    v186 = (-v182 if t40 else v182)
-    v187 = v185 + v186
-    v196 = (1.0 if t42 else 0.0)
-    v205 = (v193 if t44 else v194)
-    v206 = (v194 if t44 else v193)
-    v207 = math.atan(v205/v206)
-    v208 = math.copysign(t28, v194)
-    v209 = math.copysign(3.141592653589793, v194)
-    v210 = (v208 if t44 else (0.0 if v193 >= 0.0 else v209))
-    v211 = (-v207 if t44 else v207)
-    v212 = v210 + v211
-    v213 = (v190 if t45 else v191)
-    v214 = (v191 if t45 else v190)
-    v215 = math.atan(v213/v214)
-    v216 = math.copysign(t28, v191)
-    v217 = math.copysign(3.141592653589793, v191)
-    v218 = (v216 if t45 else (0.0 if v190 >= 0.0 else v217))
-    v219 = (-v215 if t45 else v215)
-    v220 = v218 + v219
-    v221 = (v203 if t46 else v204)
-    v222 = (v204 if t46 else v203)
-    v223 = math.atan(v221/v222)
-    v224 = math.copysign(t28, v204)
-    v225 = math.copysign(3.141592653589793, v204)
-    v226 = (v224 if t46 else (0.0 if v203 >= 0.0 else v225))
-    v227 = (-v223 if t46 else v223)
-    v228 = v226 + v227
-    v229 = (t38 + v212 if v212 > 0.0 else v212 + 3.141592653589793)
-    v230 = (t38 + v228 if v228 > 0.0 else v228 + 3.141592653589793)
-    v240 = (v71 if t47 else v72)
-    v241 = (v72 if t47 else v71)
-    v242 = math.atan(v240/v241)
-    v243 = math.copysign(t28, v72)
-    v244 = math.copysign(3.141592653589793, v72)
-    v245 = (v243 if t47 else (0.0 if v71 >= 0.0 else v244))
-    v246 = (-v242 if t47 else v242)
-    v247 = v245 + v246
-    v248 = (t26 if t30 else t48)
-    v249 = (t48 if t30 else t26)
-    v250 = math.atan(v248/v249)
-    v251 = math.copysign(t28, t48)
-    v252 = math.copysign(3.141592653589793, t48)
-    v253 = (v251 if t30 else (0.0 if t31 else v252))
-    v254 = (-v250 if t30 else v250)
-    v255 = v253 + v254
-    v264 = (1.0 if t49 else 0.0)
-    v273 = (v261 if t51 else v262)
-    v274 = (v262 if t51 else v261)
-    v275 = math.atan(v273/v274)
-    v276 = math.copysign(t28, v262)
-    v277 = math.copysign(3.141592653589793, v262)
-    v278 = (v276 if t51 else (0.0 if v261 >= 0.0 else v277))
-    v279 = (-v275 if t51 else v275)
-    v280 = v278 + v279
-    v281 = (v258 if t52 else v259)
-    v282 = (v259 if t52 else v258)
-    v283 = math.atan(v281/v282)
-    v284 = math.copysign(t28, v259)
-    v285 = math.copysign(3.141592653589793, v259)
-    v286 = (v284 if t52 else (0.0 if v258 >= 0.0 else v285))
-    v287 = (-v283 if t52 else v283)
-    v288 = v286 + v287
-    v289 = (v271 if t53 else v272)
-    v290 = (v272 if t53 else v271)
-    v291 = math.atan(v289/v290)
-    v292 = math.copysign(t28, v272)
-    v293 = math.copysign(3.141592653589793, v272)
-    v294 = (v292 if t53 else (0.0 if v271 >= 0.0 else v293))
-    v295 = (-v291 if t53 else v291)
-    v296 = v294 + v295
-    v297 = (t38 + v280 if v280 > 0.0 else v280 + 3.141592653589793)
-    v298 = (t38 + v296 if v296 > 0.0 else v296 + 3.141592653589793)
-    v308 = (v77 if t54 else v78)
-    v309 = (v78 if t54 else v77)
-    v310 = math.atan(v308/v309)
-    v311 = math.copysign(t28, v78)
-    v312 = math.copysign(3.141592653589793, v78)
-    v313 = (v311 if t54 else (0.0 if v77 >= 0.0 else v312))
-    v314 = (-v310 if t54 else v310)
-    v315 = v313 + v314
-    v324 = (1.0 if t55 else 0.0)
-    v333 = (v321 if t57 else v322)
-    v334 = (v322 if t57 else v321)
-    v335 = math.atan(v333/v334)
-    v336 = math.copysign(t28, v322)
-    v337 = math.copysign(3.141592653589793, v322)
-    v338 = (v336 if t57 else (0.0 if v321 >= 0.0 else v337))
-    v339 = (-v335 if t57 else v335)
-    v340 = v338 + v339
-    v341 = (v318 if t58 else v319)
-    v342 = (v319 if t58 else v318)
-    v343 = math.atan(v341/v342)
-    v344 = math.copysign(t28, v319)
-    v345 = math.copysign(3.141592653589793, v319)
-    v346 = (v344 if t58 else (0.0 if v318 >= 0.0 else v345))
-    v347 = (-v343 if t58 else v343)
-    v348 = v346 + v347
-    v349 = (v331 if t59 else v332)
-    v350 = (v332 if t59 else v331)
-    v351 = math.atan(v349/v350)
-    v352 = math.copysign(t28, v332)
-    v353 = math.copysign(3.141592653589793, v332)
-    v354 = (v352 if t59 else (0.0 if v331 >= 0.0 else v353))
-    v355 = (-v351 if t59 else v351)
-    v356 = v354 + v355
-    v357 = (t38 + v340 if v340 > 0.0 else v340 + 3.141592653589793)
-    v358 = (t38 + v356 if v356 > 0.0 else v356 + 3.141592653589793)
+    t44 = 1.0 - v31
+    t45 = t43*t44
+    v91 = math.atan2(v52, v51)
+    v92 = math.atan2(v45, v44)
+    v93 = math.atan2(t25, t26)
+    v102 = (1.0 if t28 else 0.0)
+    v109 = (1.0 if t29 else -v105)
+    v110 = (0.0 if t29 else -v104)
+    v111 = math.atan2(v100, v99)
+    v112 = math.atan2(v97, v96)
+    v113 = math.atan2(v110, v109)
+    v114 = (t30 + v111 if v111 > 0.0 else v111 + 3.141592653589793)
+    v115 = (t30 + v113 if v113 > 0.0 else v113 + 3.141592653589793)
+    v130 = math.atan2(v66, v65)
+    v131 = math.atan2(v59, v58)
+    v140 = (1.0 if t32 else 0.0)
+    v147 = (1.0 if t33 else -v143)
+    v148 = (0.0 if t33 else -v142)
+    v149 = math.atan2(v138, v137)
+    v150 = math.atan2(v135, v134)
+    v151 = math.atan2(v148, v147)
+    v152 = (t30 + v149 if v149 > 0.0 else v149 + 3.141592653589793)
+    v153 = (t30 + v151 if v151 > 0.0 else v151 + 3.141592653589793)
+    v163 = math.atan2(v72, v71)
+    v164 = math.atan2(-t25, t26)
+    v173 = (1.0 if t34 else 0.0)
+    v180 = (1.0 if t35 else -v176)
+    v181 = (0.0 if t35 else -v175)
+    v182 = math.atan2(v171, v170)
+    v183 = math.atan2(v168, v167)
+    v184 = math.atan2(v181, v180)
+    v185 = (t30 + v182 if v182 > 0.0 else v182 + 3.141592653589793)
+    v186 = (t30 + v184 if v184 > 0.0 else v184 + 3.141592653589793)
+    v196 = math.atan2(v78, v77)
+    v205 = (1.0 if t36 else 0.0)
+    v212 = (1.0 if t37 else -v208)
+    v213 = (0.0 if t37 else -v207)
+    v214 = math.atan2(v203, v202)
+    v215 = math.atan2(v200, v199)
+    v216 = math.atan2(v213, v212)
+    v217 = (t30 + v214 if v214 > 0.0 else v214 + 3.141592653589793)
+    v218 = (t30 + v216 if v216 > 0.0 else v216 + 3.141592653589793)
     return [
-        v98,
-        v106,
+        v91,
+        v92,
+        v93,
+        v111,
+        v112,
+        v113,
+        v91,
+        v92,
+        v93,
         v114,
-        v139,
-        v147,
-        v155,
-        v98,
-        v106,
-        v114,
-        v156,
-        -v147,
-        v157,
-        v179,
-        v187,
-        v114,
-        v212,
-        v220,
-        v228,
-        v179,
-        v187,
-        v114,
-        v229,
-        -v220,
-        v230,
-        v98,
-        v247,
-        v255,
-        v280,
-        v288,
-        v296,
-        v98,
-        v247,
-        v255,
-        v297,
-        -v288,
-        v298,
-        v179,
-        v315,
-        v255,
-        v340,
-        v348,
-        v356,
-        v179,
-        v315,
-        v255,
-        v357,
-        -v348,
-        v358,
-        t61,
-        t61,
-        t62,
-        t62,
-        t63,
-        t63,
-        t64,
-        t64,
+        -v112,
+        v115,
+        v130,
+        v131,
+        v93,
+        v149,
+        v150,
+        v151,
+        v130,
+        v131,
+        v93,
+        v152,
+        -v150,
+        v153,
+        v91,
+        v163,
+        v164,
+        v182,
+        v183,
+        v184,
+        v91,
+        v163,
+        v164,
+        v185,
+        -v183,
+        v186,
+        v130,
+        v196,
+        v164,
+        v214,
+        v215,
+        v216,
+        v130,
+        v196,
+        v164,
+        v217,
+        -v215,
+        v218,
+        t39,
+        t39,
+        t40,
+        t40,
+        t41,
+        t41,
+        t42,
+        t42,
         1.0,
-        1.0 - v123,
-        t65,
-        t65*(1.0 - v196),
-        t66,
-        t66*(1.0 - v264),
-        t67,
-        t67*(1.0 - v324),
+        1.0 - v102,
+        t43,
+        t43*(1.0 - v140),
+        t44,
+        t44*(1.0 - v173),
+        t45,
+        t45*(1.0 - v205),
         (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1295154.4309463638) else 1.0),
     ]
 
 
-# ops: mul=567 add=386 neg=47 div=50 sqrt=31 trig=20 (atan=20) cmp=194
+# ops: mul=567 add=366 neg=27 div=30 sqrt=31 trig=20 (atan2=20) cmp=108
 def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qw*qw
@@ -4495,691 +3477,515 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     v15 = t15 + v14*v14
     v16 = 0.5*v15 - 0.18145
     v17 = (-0.18 if -0.18 >= (_m0 := (0.18 if 0.18 <= v16 else v16)) else _m0)
-    t16 = abs(v17)
     v18 = 0.0324 - v17*v17
     v19 = math.sqrt((0.0 if 0.0 >= v18 else v18))
-    v23 = math.sqrt(2.7777777777777777*t16 + 0.5)
-    t17 = 2.7777777777777777*v19/v23
-    t18 = v17 >= 0.0
-    v25 = (v23 if t18 else t17)
-    v26 = (t17 if t18 else v23)
+    v23 = math.sqrt(2.7777777777777777*abs(v17) + 0.5)
+    t16 = 2.7777777777777777*v19/v23
+    t17 = v17 >= 0.0
+    v25 = (v23 if t17 else t16)
+    v26 = (t16 if t17 else v23)
     v28 = 0.45*v25*v25 - 0.45*v26*v26
     v29 = v28 + 0.775
     v30 = v29 - 0.375
-    t19 = v14*v30
+    t18 = v14*v30
     v27 = 0.9*v25*v26
     v31 = t15 - 0.0004
     v32 = math.sqrt((0.0 if 0.0 >= v31 else v31))
-    t20 = v27*v32
-    t21 = v14*v27
-    t22 = v30*v32
-    v36 = t19 - t20
-    v37 = -t21 - t22
+    t19 = v27*v32
+    t20 = v14*v27
+    t21 = v30*v32
+    v36 = t18 - t19
+    v37 = -t20 - t21
     v38 = v36*v36 + v37*v37
-    t23 = v38 <= 2.813754630624965e-60
-    t24 = v32*v5
-    t25 = 0.02*v5
-    t26 = v32*v6
-    v43 = 0.02*v6 - t24
-    v44 = -t25 - t26
+    t22 = v38 <= 2.813754630624965e-60
+    t23 = v32*v5
+    t24 = 0.02*v5
+    t25 = v32*v6
+    v43 = 0.02*v6 - t23
+    v44 = -t24 - t25
     v45 = v43*v43 + v44*v44
-    t27 = v45 <= 2.813754630624965e-60
-    v50 = t19 + t20
-    v51 = t22 - t21
+    t26 = v45 <= 2.813754630624965e-60
+    v50 = t18 + t19
+    v51 = t21 - t20
     v52 = v50*v50 + v51*v51
-    t28 = v52 <= 2.813754630624965e-60
-    v57 = t24 + 0.02*v6
-    v58 = t26 - t25
+    t27 = v52 <= 2.813754630624965e-60
+    v57 = t23 + 0.02*v6
+    v58 = t25 - t24
     v59 = v57*v57 + v58*v58
-    t29 = v59 <= 2.813754630624965e-60
-    v64 = -t17
-    v65 = (v23 if t18 else v64)
-    v66 = (v64 if t18 else v23)
+    t28 = v59 <= 2.813754630624965e-60
+    v64 = -t16
+    v65 = (v23 if t17 else v64)
+    v66 = (v64 if t17 else v23)
     v68 = 0.45*v65*v65 - 0.45*v66*v66
     v69 = v68 + 0.775
     v70 = v69 - 0.375
-    t30 = v14*v70
+    t29 = v14*v70
     v67 = 0.9*v65*v66
-    t31 = v32*v67
-    t32 = v14*v67
-    t33 = v32*v70
-    v71 = t30 - t31
-    v72 = -t32 - t33
+    t30 = v32*v67
+    t31 = v14*v67
+    t32 = v32*v70
+    v71 = t29 - t30
+    v72 = -t31 - t32
     v73 = v71*v71 + v72*v72
-    t34 = v73 <= 2.813754630624965e-60
-    v78 = t30 + t31
-    v79 = t33 - t32
+    t33 = v73 <= 2.813754630624965e-60
+    v78 = t29 + t30
+    v79 = t32 - t31
     v80 = v78*v78 + v79*v79
-    t35 = v80 <= 2.813754630624965e-60
+    t34 = v80 <= 2.813754630624965e-60
     v47 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v45 else v45))
-    v48 = (1.0 if t27 else v43*v47)
-    t36 = abs(v48)
-    t37 = v48 >= 0.0
+    v48 = (1.0 if t26 else v43*v47)
+    t35 = v48 >= 0.0
     v40 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v38 else v38))
-    v41 = (1.0 if t23 else v36*v40)
-    t38 = abs(v41)
-    t39 = v41 >= 0.0
-    v85 = math.sqrt(0.5*t36 + 0.5)
-    v49 = (0.0 if t27 else v44*v47)
+    v41 = (1.0 if t22 else v36*v40)
+    t36 = v41 >= 0.0
+    v85 = math.sqrt(0.5*abs(v48) + 0.5)
+    v49 = (0.0 if t26 else v44*v47)
     v86 = 0.5*v49/v85
-    v87 = (v85 if t37 else v86)
-    v89 = math.sqrt(0.5*t38 + 0.5)
-    v42 = (0.0 if t23 else v37*v40)
+    v87 = (v85 if t35 else v86)
+    v89 = math.sqrt(0.5*abs(v41) + 0.5)
+    v42 = (0.0 if t22 else v37*v40)
     v90 = 0.5*v42/v89
-    v91 = (v89 if t39 else v90)
+    v91 = (v89 if t36 else v90)
     v93 = v87*v91
-    v92 = (v90 if t39 else v89)
+    v92 = (v90 if t36 else v89)
     v95 = v87*v92
     v97 = v25*v93 - v26*v95
-    t40 = v97*v97
-    v88 = (v86 if t37 else v85)
+    t37 = v97*v97
+    v88 = (v86 if t35 else v85)
     v94 = -(v88*v92)
     v96 = v88*v91
     v98 = v25*v94 - v26*v96
-    t41 = v98*v98
+    t38 = v98*v98
     v100 = v25*v96 + v26*v94
-    t42 = v100*v100
+    t39 = v100*v100
     v99 = v25*v95 + v26*v93
-    t43 = v99*v99
+    t40 = v99*v99
     v10 = t14 + t8 - t13
-    t44 = v10 + v10
-    t45 = t44*v99
-    t46 = t44*v98
+    t41 = v10 + v10
+    t42 = t41*v99
+    t43 = t41*v98
     v9 = 2.0*qy*qz*v1 - qx*t10
-    t47 = v9 + v9
-    t48 = v100*v97
-    t49 = v98*v99
+    t44 = v9 + v9
+    t45 = v100*v97
+    t46 = v98*v99
     v8 = t11 + t12
-    t50 = v8 + v8
-    t51 = v97*v98
-    t52 = v100*v98
-    t53 = v100*v99
-    t54 = v97*v99
+    t47 = v8 + v8
+    t48 = v97*v98
+    t49 = v100*v98
+    t50 = v100*v99
+    t51 = v97*v99
     v13 = t11 - t12
-    t55 = v13 + v13
+    t52 = v13 + v13
     v12 = -(qx*qy*t9) - qz*t10
-    t56 = v12 + v12
+    t53 = v12 + v12
     v11 = t3*v1 - t13 - t14
-    t57 = v11 + v11
-    t58 = t36 < abs(v49)
-    t59 = 1.5707963267948966
-    t60 = t38 < abs(v42)
-    t61 = 5.555555555555555*v17
-    t62 = t16 < abs(v19)
-    t63 = 5.555555555555555*v19
-    v101 = t40*v8 + t41*v8 + t46*v100 + t47*t48 + t47*t49 - t42*v8 - t43*v8 - t45*v97
-    v102 = t40*v9 + t43*v9 + t45*v100 + t46*v97 + t49*t50 - t41*v9 - t42*v9 - t48*t50
-    v131 = math.sqrt(v101*v101 + v102*v102)
-    t64 = v131 <= 1e-13
-    v135 = 1.0/(1e-13 if 1e-13 >= v131 else v131)
-    v136 = (1.0 if t64 else v101*v135)
-    t65 = abs(v136)
-    t66 = v136 >= 0.0
-    v103 = t40*v10 + t42*v10 + t47*t53 + t50*t52 + t50*t54 - t41*v10 - t43*v10 - t47*t51
-    v132 = 1.0/math.sqrt(v103*v103 + v131*v131)
-    v133 = v103*v132
-    t67 = abs(v133)
-    t68 = v133 >= 0.0
-    v140 = math.sqrt(0.5*t65 + 0.5)
-    v137 = (0.0 if t64 else v102*v135)
-    v141 = 0.5*v137/v140
-    v142 = (v140 if t66 else v141)
-    v144 = math.sqrt(0.5*t67 + 0.5)
-    v134 = v131*v132
-    v145 = 0.5*v134/v144
-    v146 = (v144 if t68 else v145)
-    v148 = v142*v146
-    t69 = v148*v148
-    v143 = (v141 if t66 else v140)
-    v147 = (v145 if t68 else v144)
-    v149 = -(v143*v147)
-    t70 = v149*v149
-    v150 = v142*v147
-    t71 = v150*v150
-    v151 = v143*v146
-    t72 = v151*v151
-    t73 = v148 + v148
-    v106 = t40*v13 + t42*v13 + t52*t57 + t53*t56 + t54*t57 - t41*v13 - t43*v13 - t51*t56
-    t74 = t73*v106
-    t75 = t73*v151
-    t76 = v149 + v149
-    t77 = t76*v150
-    t78 = v106*v151
-    t79 = v150 + v150
-    v104 = t40*v11 + t41*v11 + t48*t56 + t49*t56 + t52*t55 - t42*v11 - t43*v11 - t54*t55
-    v105 = t40*v12 + t43*v12 + t49*t57 + t51*t55 + t53*t55 - t41*v12 - t42*v12 - t48*t57
-    v152 = t69*v104 + t70*v104 + t75*v105 + t76*t78 + t77*v105 - t71*v104 - t72*v104 - t74*v150
-    v153 = t69*v105 + t71*v105 + t74*v149 + t77*v104 + t78*t79 - t70*v105 - t72*v105 - t75*v104
-    v155 = v152*v152 + v153*v153
-    t80 = v155 <= 1e-60
-    t81 = t65 < abs(v137)
-    t82 = t67 < abs(v134)
-    v157 = (1.0 if t80 else -v152)
-    v158 = (0.0 if t80 else -v153)
-    t83 = abs(v157) < abs(v158)
-    t84 = -3.141592653589793
+    t54 = v11 + v11
+    t55 = 5.555555555555555*v19
+    t56 = 5.555555555555555*v17
+    v101 = t37*v8 + t38*v8 + t43*v100 + t44*t45 + t44*t46 - t39*v8 - t40*v8 - t42*v97
+    v102 = t37*v9 + t40*v9 + t42*v100 + t43*v97 + t46*t47 - t38*v9 - t39*v9 - t45*t47
+    v110 = math.sqrt(v101*v101 + v102*v102)
+    t57 = v110 <= 1e-13
+    v114 = 1.0/(1e-13 if 1e-13 >= v110 else v110)
+    v115 = (1.0 if t57 else v101*v114)
+    t58 = v115 >= 0.0
+    v103 = t37*v10 + t39*v10 + t44*t50 + t47*t49 + t47*t51 - t38*v10 - t40*v10 - t44*t48
+    v111 = 1.0/math.sqrt(v103*v103 + v110*v110)
+    v112 = v103*v111
+    t59 = v112 >= 0.0
+    v119 = math.sqrt(0.5*abs(v115) + 0.5)
+    v116 = (0.0 if t57 else v102*v114)
+    v120 = 0.5*v116/v119
+    v121 = (v119 if t58 else v120)
+    v123 = math.sqrt(0.5*abs(v112) + 0.5)
+    v113 = v110*v111
+    v124 = 0.5*v113/v123
+    v125 = (v123 if t59 else v124)
+    v127 = v121*v125
+    t60 = v127*v127
+    v122 = (v120 if t58 else v119)
+    v126 = (v124 if t59 else v123)
+    v128 = -(v122*v126)
+    t61 = v128*v128
+    v129 = v121*v126
+    t62 = v129*v129
+    v130 = v122*v125
+    t63 = v130*v130
+    t64 = v127 + v127
+    v106 = t37*v13 + t39*v13 + t49*t54 + t50*t53 + t51*t54 - t38*v13 - t40*v13 - t48*t53
+    t65 = t64*v106
+    t66 = t64*v130
+    t67 = v128 + v128
+    t68 = t67*v129
+    t69 = v106*v130
+    t70 = v129 + v129
+    v104 = t37*v11 + t38*v11 + t45*t53 + t46*t53 + t49*t52 - t39*v11 - t40*v11 - t51*t52
+    v105 = t37*v12 + t40*v12 + t46*t54 + t48*t52 + t50*t52 - t38*v12 - t39*v12 - t45*t54
+    v131 = t60*v104 + t61*v104 + t66*v105 + t67*t69 + t68*v105 - t62*v104 - t63*v104 - t65*v129
+    v132 = t60*v105 + t62*v105 + t65*v128 + t68*v104 + t69*t70 - t61*v105 - t63*v105 - t66*v104
+    v134 = v131*v131 + v132*v132
+    t71 = v134 <= 1e-60
+    t72 = -3.141592653589793
     v61 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v59 else v59))
-    v62 = (1.0 if t29 else v57*v61)
-    t85 = abs(v62)
-    t86 = v62 >= 0.0
+    v62 = (1.0 if t28 else v57*v61)
+    t73 = v62 >= 0.0
     v54 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v52 else v52))
-    v55 = (1.0 if t28 else v50*v54)
-    t87 = abs(v55)
-    t88 = v55 >= 0.0
-    v187 = math.sqrt(0.5*t85 + 0.5)
-    v63 = (0.0 if t29 else v58*v61)
-    v188 = 0.5*v63/v187
-    v189 = (v187 if t86 else v188)
-    v191 = math.sqrt(0.5*t87 + 0.5)
-    v56 = (0.0 if t28 else v51*v54)
-    v192 = 0.5*v56/v191
-    v193 = (v191 if t88 else v192)
-    v195 = v189*v193
-    v194 = (v192 if t88 else v191)
-    v197 = v189*v194
-    v199 = v195*v25 - v197*v26
-    t89 = v199*v199
-    v190 = (v188 if t86 else v187)
-    v196 = -(v190*v194)
-    v198 = v190*v193
-    v200 = v196*v25 - v198*v26
-    t90 = v200*v200
-    v201 = v195*v26 + v197*v25
-    t91 = v201*v201
-    v202 = v196*v26 + v198*v25
-    t92 = v202*v202
-    t93 = t44*v199
-    t94 = t44*v202
-    t95 = v199*v202
-    t96 = v200*v201
-    t97 = v199*v200
-    t98 = v199*v201
-    t99 = v200*v202
-    t100 = v201*v202
-    t101 = t85 < abs(v63)
-    t102 = t87 < abs(v56)
-    v203 = t47*t95 + t47*t96 + t89*v8 + t90*v8 + t94*v200 - t91*v8 - t92*v8 - t93*v201
-    v204 = t50*t96 + t89*v9 + t91*v9 + t93*v200 + t94*v201 - t50*t95 - t90*v9 - t92*v9
-    v225 = math.sqrt(v203*v203 + v204*v204)
-    t103 = v225 <= 1e-13
-    v229 = 1.0/(1e-13 if 1e-13 >= v225 else v225)
-    v230 = (1.0 if t103 else v203*v229)
-    t104 = abs(v230)
-    t105 = v230 >= 0.0
-    v205 = t100*t47 + t50*t98 + t50*t99 + t89*v10 + t92*v10 - t47*t97 - t90*v10 - t91*v10
-    v226 = 1.0/math.sqrt(v205*v205 + v225*v225)
-    v227 = v205*v226
-    t106 = abs(v227)
-    t107 = v227 >= 0.0
-    v234 = math.sqrt(0.5*t104 + 0.5)
-    v231 = (0.0 if t103 else v204*v229)
-    v235 = 0.5*v231/v234
-    v236 = (v234 if t105 else v235)
-    v238 = math.sqrt(0.5*t106 + 0.5)
-    v228 = v225*v226
-    v239 = 0.5*v228/v238
-    v240 = (v238 if t107 else v239)
-    v242 = v236*v240
-    t108 = v242*v242
-    v237 = (v235 if t105 else v234)
-    v241 = (v239 if t107 else v238)
-    v243 = -(v237*v241)
-    t109 = v243*v243
-    v244 = v236*v241
-    t110 = v244*v244
-    v245 = v237*v240
-    t111 = v245*v245
-    t112 = v242 + v242
-    v208 = t100*t56 + t57*t98 + t57*t99 + t89*v13 + t92*v13 - t56*t97 - t90*v13 - t91*v13
-    t113 = t112*v208
-    t114 = t112*v245
-    t115 = v243 + v243
-    t116 = t115*v244
-    t117 = v208*v245
-    t118 = v244 + v244
-    v206 = t55*t99 + t56*t95 + t56*t96 + t89*v11 + t90*v11 - t55*t98 - t91*v11 - t92*v11
-    v207 = t100*t55 + t55*t97 + t57*t96 + t89*v12 + t91*v12 - t57*t95 - t90*v12 - t92*v12
-    v246 = t108*v206 + t109*v206 + t114*v207 + t115*t117 + t116*v207 - t110*v206 - t111*v206 - t113*v244
-    v247 = t108*v207 + t110*v207 + t113*v243 + t116*v206 + t117*t118 - t109*v207 - t111*v207 - t114*v206
-    v249 = v246*v246 + v247*v247
-    t119 = v249 <= 1e-60
-    t120 = t104 < abs(v231)
-    t121 = t106 < abs(v228)
-    v251 = (1.0 if t119 else -v246)
-    v252 = (0.0 if t119 else -v247)
-    t122 = abs(v251) < abs(v252)
+    v55 = (1.0 if t27 else v50*v54)
+    t74 = v55 >= 0.0
+    v145 = math.sqrt(0.5*abs(v62) + 0.5)
+    v63 = (0.0 if t28 else v58*v61)
+    v146 = 0.5*v63/v145
+    v147 = (v145 if t73 else v146)
+    v149 = math.sqrt(0.5*abs(v55) + 0.5)
+    v56 = (0.0 if t27 else v51*v54)
+    v150 = 0.5*v56/v149
+    v151 = (v149 if t74 else v150)
+    v153 = v147*v151
+    v152 = (v150 if t74 else v149)
+    v155 = v147*v152
+    v157 = v153*v25 - v155*v26
+    t75 = v157*v157
+    v148 = (v146 if t73 else v145)
+    v154 = -(v148*v152)
+    v156 = v148*v151
+    v158 = v154*v25 - v156*v26
+    t76 = v158*v158
+    v159 = v153*v26 + v155*v25
+    t77 = v159*v159
+    v160 = v154*v26 + v156*v25
+    t78 = v160*v160
+    t79 = t41*v157
+    t80 = t41*v160
+    t81 = v157*v160
+    t82 = v158*v159
+    t83 = v157*v158
+    t84 = v157*v159
+    t85 = v158*v160
+    t86 = v159*v160
+    v161 = t44*t81 + t44*t82 + t75*v8 + t76*v8 + t80*v158 - t77*v8 - t78*v8 - t79*v159
+    v162 = t47*t82 + t75*v9 + t77*v9 + t79*v158 + t80*v159 - t47*t81 - t76*v9 - t78*v9
+    v169 = math.sqrt(v161*v161 + v162*v162)
+    t87 = v169 <= 1e-13
+    v173 = 1.0/(1e-13 if 1e-13 >= v169 else v169)
+    v174 = (1.0 if t87 else v161*v173)
+    t88 = v174 >= 0.0
+    v163 = t44*t86 + t47*t84 + t47*t85 + t75*v10 + t78*v10 - t44*t83 - t76*v10 - t77*v10
+    v170 = 1.0/math.sqrt(v163*v163 + v169*v169)
+    v171 = v163*v170
+    t89 = v171 >= 0.0
+    v178 = math.sqrt(0.5*abs(v174) + 0.5)
+    v175 = (0.0 if t87 else v162*v173)
+    v179 = 0.5*v175/v178
+    v180 = (v178 if t88 else v179)
+    v182 = math.sqrt(0.5*abs(v171) + 0.5)
+    v172 = v169*v170
+    v183 = 0.5*v172/v182
+    v184 = (v182 if t89 else v183)
+    v186 = v180*v184
+    t90 = v186*v186
+    v181 = (v179 if t88 else v178)
+    v185 = (v183 if t89 else v182)
+    v187 = -(v181*v185)
+    t91 = v187*v187
+    v188 = v180*v185
+    t92 = v188*v188
+    v189 = v181*v184
+    t93 = v189*v189
+    t94 = v186 + v186
+    v166 = t53*t86 + t54*t84 + t54*t85 + t75*v13 + t78*v13 - t53*t83 - t76*v13 - t77*v13
+    t95 = t94*v166
+    t96 = t94*v189
+    t97 = v187 + v187
+    t98 = t97*v188
+    t99 = v166*v189
+    t100 = v188 + v188
+    v164 = t52*t85 + t53*t81 + t53*t82 + t75*v11 + t76*v11 - t52*t84 - t77*v11 - t78*v11
+    v165 = t52*t83 + t52*t86 + t54*t82 + t75*v12 + t77*v12 - t54*t81 - t76*v12 - t78*v12
+    v190 = t90*v164 + t91*v164 + t96*v165 + t97*t99 + t98*v165 - t92*v164 - t93*v164 - t95*v188
+    v191 = t100*t99 + t90*v165 + t92*v165 + t95*v187 + t98*v164 - t91*v165 - t93*v165 - t96*v164
+    v193 = v190*v190 + v191*v191
+    t101 = v193 <= 1e-60
     v75 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v73 else v73))
-    v76 = (1.0 if t34 else v71*v75)
-    t123 = abs(v76)
-    t124 = v76 >= 0.0
-    v280 = math.sqrt(0.5*t123 + 0.5)
-    v77 = (0.0 if t34 else v72*v75)
-    v281 = 0.5*v77/v280
-    v282 = (v280 if t124 else v281)
-    v284 = v282*v87
-    v283 = (v281 if t124 else v280)
-    v286 = v283*v87
-    v288 = v284*v65 - v286*v66
-    t125 = v288*v288
-    v285 = -(v283*v88)
-    v287 = v282*v88
-    v289 = v285*v65 - v287*v66
-    t126 = v289*v289
-    v290 = v284*v66 + v286*v65
-    t127 = v290*v290
-    v291 = v285*v66 + v287*v65
-    t128 = v291*v291
-    t129 = t44*v288
-    t130 = t44*v291
-    t131 = v288*v291
-    t132 = v289*v290
-    t133 = v288*v289
-    t134 = v288*v290
-    t135 = v289*v291
-    t136 = v290*v291
-    t137 = t123 < abs(v77)
-    t138 = -t63
-    v292 = t125*v8 + t126*v8 + t130*v289 + t131*t47 + t132*t47 - t127*v8 - t128*v8 - t129*v290
-    v293 = t125*v9 + t127*v9 + t129*v289 + t130*v290 + t132*t50 - t126*v9 - t128*v9 - t131*t50
-    v314 = math.sqrt(v292*v292 + v293*v293)
-    t139 = v314 <= 1e-13
-    v318 = 1.0/(1e-13 if 1e-13 >= v314 else v314)
-    v319 = (1.0 if t139 else v292*v318)
-    t140 = abs(v319)
-    t141 = v319 >= 0.0
-    v294 = t125*v10 + t128*v10 + t134*t50 + t135*t50 + t136*t47 - t126*v10 - t127*v10 - t133*t47
-    v315 = 1.0/math.sqrt(v294*v294 + v314*v314)
-    v316 = v294*v315
-    t142 = abs(v316)
-    t143 = v316 >= 0.0
-    v323 = math.sqrt(0.5*t140 + 0.5)
-    v320 = (0.0 if t139 else v293*v318)
-    v324 = 0.5*v320/v323
-    v325 = (v323 if t141 else v324)
-    v327 = math.sqrt(0.5*t142 + 0.5)
-    v317 = v314*v315
-    v328 = 0.5*v317/v327
-    v329 = (v327 if t143 else v328)
-    v331 = v325*v329
-    t144 = v331*v331
-    v326 = (v324 if t141 else v323)
-    v330 = (v328 if t143 else v327)
-    v332 = -(v326*v330)
-    t145 = v332*v332
-    v333 = v325*v330
-    t146 = v333*v333
-    v334 = v326*v329
-    t147 = v334*v334
-    t148 = v331 + v331
-    v297 = t125*v13 + t128*v13 + t134*t57 + t135*t57 + t136*t56 - t126*v13 - t127*v13 - t133*t56
-    t149 = t148*v297
-    t150 = t148*v334
-    t151 = v332 + v332
-    t152 = t151*v333
-    t153 = v297*v334
-    t154 = v333 + v333
-    v295 = t125*v11 + t126*v11 + t131*t56 + t132*t56 + t135*t55 - t127*v11 - t128*v11 - t134*t55
-    v296 = t125*v12 + t127*v12 + t132*t57 + t133*t55 + t136*t55 - t126*v12 - t128*v12 - t131*t57
-    v335 = t144*v295 + t145*v295 + t150*v296 + t151*t153 + t152*v296 - t146*v295 - t147*v295 - t149*v333
-    v336 = t144*v296 + t146*v296 + t149*v332 + t152*v295 + t153*t154 - t145*v296 - t147*v296 - t150*v295
-    v338 = v335*v335 + v336*v336
-    t155 = v338 <= 1e-60
-    t156 = t140 < abs(v320)
-    t157 = t142 < abs(v317)
-    v340 = (1.0 if t155 else -v335)
-    v341 = (0.0 if t155 else -v336)
-    t158 = abs(v340) < abs(v341)
+    v76 = (1.0 if t33 else v71*v75)
+    t102 = v76 >= 0.0
+    v203 = math.sqrt(0.5*abs(v76) + 0.5)
+    v77 = (0.0 if t33 else v72*v75)
+    v204 = 0.5*v77/v203
+    v205 = (v203 if t102 else v204)
+    v207 = v205*v87
+    v206 = (v204 if t102 else v203)
+    v209 = v206*v87
+    v211 = v207*v65 - v209*v66
+    t103 = v211*v211
+    v208 = -(v206*v88)
+    v210 = v205*v88
+    v212 = v208*v65 - v210*v66
+    t104 = v212*v212
+    v213 = v207*v66 + v209*v65
+    t105 = v213*v213
+    v214 = v208*v66 + v210*v65
+    t106 = v214*v214
+    t107 = t41*v211
+    t108 = t41*v214
+    t109 = v211*v214
+    t110 = v212*v213
+    t111 = v211*v212
+    t112 = v211*v213
+    t113 = v212*v214
+    t114 = v213*v214
+    v215 = t103*v8 + t104*v8 + t108*v212 + t109*t44 + t110*t44 - t105*v8 - t106*v8 - t107*v213
+    v216 = t103*v9 + t105*v9 + t107*v212 + t108*v213 + t110*t47 - t104*v9 - t106*v9 - t109*t47
+    v223 = math.sqrt(v215*v215 + v216*v216)
+    t115 = v223 <= 1e-13
+    v227 = 1.0/(1e-13 if 1e-13 >= v223 else v223)
+    v228 = (1.0 if t115 else v215*v227)
+    t116 = v228 >= 0.0
+    v217 = t103*v10 + t106*v10 + t112*t47 + t113*t47 + t114*t44 - t104*v10 - t105*v10 - t111*t44
+    v224 = 1.0/math.sqrt(v217*v217 + v223*v223)
+    v225 = v217*v224
+    t117 = v225 >= 0.0
+    v232 = math.sqrt(0.5*abs(v228) + 0.5)
+    v229 = (0.0 if t115 else v216*v227)
+    v233 = 0.5*v229/v232
+    v234 = (v232 if t116 else v233)
+    v236 = math.sqrt(0.5*abs(v225) + 0.5)
+    v226 = v223*v224
+    v237 = 0.5*v226/v236
+    v238 = (v236 if t117 else v237)
+    v240 = v234*v238
+    t118 = v240*v240
+    v235 = (v233 if t116 else v232)
+    v239 = (v237 if t117 else v236)
+    v241 = -(v235*v239)
+    t119 = v241*v241
+    v242 = v234*v239
+    t120 = v242*v242
+    v243 = v235*v238
+    t121 = v243*v243
+    t122 = v240 + v240
+    v220 = t103*v13 + t106*v13 + t112*t54 + t113*t54 + t114*t53 - t104*v13 - t105*v13 - t111*t53
+    t123 = t122*v220
+    t124 = t122*v243
+    t125 = v241 + v241
+    t126 = t125*v242
+    t127 = v220*v243
+    t128 = v242 + v242
+    v218 = t103*v11 + t104*v11 + t109*t53 + t110*t53 + t113*t52 - t105*v11 - t106*v11 - t112*t52
+    v219 = t103*v12 + t105*v12 + t110*t54 + t111*t52 + t114*t52 - t104*v12 - t106*v12 - t109*t54
+    v244 = t118*v218 + t119*v218 + t124*v219 + t125*t127 + t126*v219 - t120*v218 - t121*v218 - t123*v242
+    v245 = t118*v219 + t120*v219 + t123*v241 + t126*v218 + t127*t128 - t119*v219 - t121*v219 - t124*v218
+    v247 = v244*v244 + v245*v245
+    t129 = v247 <= 1e-60
     v82 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v80 else v80))
-    v83 = (1.0 if t35 else v78*v82)
-    t159 = abs(v83)
-    t160 = v83 >= 0.0
-    v369 = math.sqrt(0.5*t159 + 0.5)
-    v84 = (0.0 if t35 else v79*v82)
-    v370 = 0.5*v84/v369
-    v371 = (v369 if t160 else v370)
-    v373 = v189*v371
-    v372 = (v370 if t160 else v369)
-    v375 = v189*v372
-    v377 = v373*v65 - v375*v66
-    t161 = v377*v377
-    v374 = -(v190*v372)
-    v376 = v190*v371
-    v378 = v374*v65 - v376*v66
-    t162 = v378*v378
-    v379 = v373*v66 + v375*v65
-    t163 = v379*v379
-    v380 = v374*v66 + v376*v65
-    t164 = v380*v380
-    t165 = t44*v377
-    t166 = t44*v380
-    t167 = v377*v380
-    t168 = v378*v379
-    t169 = v377*v378
-    t170 = v377*v379
-    t171 = v378*v380
-    t172 = v379*v380
-    t173 = t159 < abs(v84)
-    v381 = t161*v8 + t162*v8 + t166*v378 + t167*t47 + t168*t47 - t163*v8 - t164*v8 - t165*v379
-    v382 = t161*v9 + t163*v9 + t165*v378 + t166*v379 + t168*t50 - t162*v9 - t164*v9 - t167*t50
-    v395 = math.sqrt(v381*v381 + v382*v382)
-    t174 = v395 <= 1e-13
-    v399 = 1.0/(1e-13 if 1e-13 >= v395 else v395)
-    v400 = (1.0 if t174 else v381*v399)
-    t175 = abs(v400)
-    t176 = v400 >= 0.0
-    v383 = t161*v10 + t164*v10 + t170*t50 + t171*t50 + t172*t47 - t162*v10 - t163*v10 - t169*t47
-    v396 = 1.0/math.sqrt(v383*v383 + v395*v395)
-    v397 = v383*v396
-    t177 = abs(v397)
-    t178 = v397 >= 0.0
-    v404 = math.sqrt(0.5*t175 + 0.5)
-    v401 = (0.0 if t174 else v382*v399)
-    v405 = 0.5*v401/v404
-    v406 = (v404 if t176 else v405)
-    v408 = math.sqrt(0.5*t177 + 0.5)
-    v398 = v395*v396
-    v409 = 0.5*v398/v408
-    v410 = (v408 if t178 else v409)
-    v412 = v406*v410
-    t179 = v412*v412
-    v407 = (v405 if t176 else v404)
-    v411 = (v409 if t178 else v408)
-    v413 = -(v407*v411)
-    t180 = v413*v413
-    v414 = v406*v411
-    t181 = v414*v414
-    v415 = v407*v410
-    t182 = v415*v415
-    t183 = v412 + v412
-    v386 = t161*v13 + t164*v13 + t170*t57 + t171*t57 + t172*t56 - t162*v13 - t163*v13 - t169*t56
-    t184 = t183*v386
-    t185 = t183*v415
-    t186 = v413 + v413
-    t187 = t186*v414
-    t188 = v386*v415
-    t189 = v414 + v414
-    v384 = t161*v11 + t162*v11 + t167*t56 + t168*t56 + t171*t55 - t163*v11 - t164*v11 - t170*t55
-    v385 = t161*v12 + t163*v12 + t168*t57 + t169*t55 + t172*t55 - t162*v12 - t164*v12 - t167*t57
-    v416 = t179*v384 + t180*v384 + t185*v385 + t186*t188 + t187*v385 - t181*v384 - t182*v384 - t184*v414
-    v417 = t179*v385 + t181*v385 + t184*v413 + t187*v384 + t188*t189 - t180*v385 - t182*v385 - t185*v384
-    v419 = v416*v416 + v417*v417
-    t190 = v419 <= 1e-60
-    t191 = t175 < abs(v401)
-    t192 = t177 < abs(v398)
-    v421 = (1.0 if t190 else -v416)
-    v422 = (0.0 if t190 else -v417)
-    t193 = abs(v421) < abs(v422)
+    v83 = (1.0 if t34 else v78*v82)
+    t130 = v83 >= 0.0
+    v257 = math.sqrt(0.5*abs(v83) + 0.5)
+    v84 = (0.0 if t34 else v79*v82)
+    v258 = 0.5*v84/v257
+    v259 = (v257 if t130 else v258)
+    v261 = v147*v259
+    v260 = (v258 if t130 else v257)
+    v263 = v147*v260
+    v265 = v261*v65 - v263*v66
+    t131 = v265*v265
+    v262 = -(v148*v260)
+    v264 = v148*v259
+    v266 = v262*v65 - v264*v66
+    t132 = v266*v266
+    v267 = v261*v66 + v263*v65
+    t133 = v267*v267
+    v268 = v262*v66 + v264*v65
+    t134 = v268*v268
+    t135 = t41*v265
+    t136 = t41*v268
+    t137 = v265*v268
+    t138 = v266*v267
+    t139 = v265*v266
+    t140 = v265*v267
+    t141 = v266*v268
+    t142 = v267*v268
+    v269 = t131*v8 + t132*v8 + t136*v266 + t137*t44 + t138*t44 - t133*v8 - t134*v8 - t135*v267
+    v270 = t131*v9 + t133*v9 + t135*v266 + t136*v267 + t138*t47 - t132*v9 - t134*v9 - t137*t47
+    v276 = math.sqrt(v269*v269 + v270*v270)
+    t143 = v276 <= 1e-13
+    v280 = 1.0/(1e-13 if 1e-13 >= v276 else v276)
+    v281 = (1.0 if t143 else v269*v280)
+    t144 = v281 >= 0.0
+    v271 = t131*v10 + t134*v10 + t140*t47 + t141*t47 + t142*t44 - t132*v10 - t133*v10 - t139*t44
+    v277 = 1.0/math.sqrt(v271*v271 + v276*v276)
+    v278 = v271*v277
+    t145 = v278 >= 0.0
+    v285 = math.sqrt(0.5*abs(v281) + 0.5)
+    v282 = (0.0 if t143 else v270*v280)
+    v286 = 0.5*v282/v285
+    v287 = (v285 if t144 else v286)
+    v289 = math.sqrt(0.5*abs(v278) + 0.5)
+    v279 = v276*v277
+    v290 = 0.5*v279/v289
+    v291 = (v289 if t145 else v290)
+    v293 = v287*v291
+    t146 = v293*v293
+    v288 = (v286 if t144 else v285)
+    v292 = (v290 if t145 else v289)
+    v294 = -(v288*v292)
+    t147 = v294*v294
+    v295 = v287*v292
+    t148 = v295*v295
+    v296 = v288*v291
+    t149 = v296*v296
+    t150 = v293 + v293
+    v274 = t131*v13 + t134*v13 + t140*t54 + t141*t54 + t142*t53 - t132*v13 - t133*v13 - t139*t53
+    t151 = t150*v274
+    t152 = t150*v296
+    t153 = v294 + v294
+    t154 = t153*v295
+    t155 = v274*v296
+    t156 = v295 + v295
+    v272 = t131*v11 + t132*v11 + t137*t53 + t138*t53 + t141*t52 - t133*v11 - t134*v11 - t140*t52
+    v273 = t131*v12 + t133*v12 + t138*t54 + t139*t52 + t142*t52 - t132*v12 - t134*v12 - t137*t54
+    v297 = t146*v272 + t147*v272 + t152*v273 + t153*t155 + t154*v273 - t148*v272 - t149*v272 - t151*v295
+    v298 = t146*v273 + t148*v273 + t151*v294 + t154*v272 + t155*t156 - t147*v273 - t149*v273 - t152*v272
+    v300 = v297*v297 + v298*v298
+    t157 = v300 <= 1e-60
     v20 = (1.0 if abs(v16) > 0.18000000001799998 else 0.0)
     v33 = (1.0 if v31 < -1.6774249999999897e-10 else 0.0)
-    v185 = _maximum((0.0 if 0.0 >= v20 else v20), v33)
-    t194 = v185 + 1.0
-    v138 = (1.0 if v131 <= 1e-09 else 0.0)
+    v143 = _maximum((0.0 if 0.0 >= v20 else v20), v33)
+    t158 = v143 + 1.0
+    v117 = (1.0 if v110 <= 1e-09 else 0.0)
     v21 = (1.0 if v18 <= 3.24e-14 else 0.0)
     v34 = (1.0 if v31 <= 1.6774249999999895e-12 else 0.0)
     v39 = (1.0 if v38 <= 2.8137546306249647e-36 else 0.0)
     v46 = (1.0 if v45 <= 2.8137546306249647e-36 else 0.0)
-    v186 = _maximum(_maximum(_maximum(_maximum(v138, v21), v34), v39), v46)
-    t195 = t194 + 4.0*v186
-    v232 = (1.0 if v225 <= 1e-09 else 0.0)
+    v144 = _maximum(_maximum(_maximum(_maximum(v117, v21), v34), v39), v46)
+    t159 = t158 + 4.0*v144
+    v176 = (1.0 if v169 <= 1e-09 else 0.0)
     v53 = (1.0 if v52 <= 2.8137546306249647e-36 else 0.0)
     v60 = (1.0 if v59 <= 2.8137546306249647e-36 else 0.0)
-    v279 = _maximum(_maximum(_maximum(_maximum(v21, v232), v34), v53), v60)
-    t196 = t194 + 4.0*v279
-    v321 = (1.0 if v314 <= 1e-09 else 0.0)
+    v202 = _maximum(_maximum(_maximum(_maximum(v176, v21), v34), v53), v60)
+    t160 = t158 + 4.0*v202
+    v230 = (1.0 if v223 <= 1e-09 else 0.0)
     v74 = (1.0 if v73 <= 2.8137546306249647e-36 else 0.0)
-    v368 = _maximum(_maximum(_maximum(_maximum(v21, v321), v34), v46), v74)
-    t197 = t194 + 4.0*v368
-    v402 = (1.0 if v395 <= 1e-09 else 0.0)
+    v256 = _maximum(_maximum(_maximum(_maximum(v21, v230), v34), v46), v74)
+    t161 = t158 + 4.0*v256
+    v283 = (1.0 if v276 <= 1e-09 else 0.0)
     v81 = (1.0 if v80 <= 2.8137546306249647e-36 else 0.0)
-    v449 = _maximum(_maximum(_maximum(_maximum(v21, v34), v402), v60), v81)
-    t198 = t194 + 4.0*v449
+    v309 = _maximum(_maximum(_maximum(_maximum(v21, v283), v34), v60), v81)
+    t162 = t158 + 4.0*v309
     v35 = (1.0 if v31 <= 1.6774249999999896e-18 else 0.0)
-    t199 = 1.0 - v35
+    t163 = 1.0 - v35
     v22 = (1.0 if v18 <= 3.24e-20 else 0.0)
-    t200 = 1.0 - v22
-    t201 = t199*t200
-    v107 = (v48 if t58 else v49)
-    v108 = (v49 if t58 else v48)
-    v109 = math.atan(v107/v108)
-    v110 = math.copysign(t59, v49)
-    v111 = math.copysign(3.141592653589793, v49)
-    v112 = (v110 if t58 else (0.0 if t37 else v111))
-    v113 = (-v109 if t58 else v109)
-    v114 = v112 + v113
-    v115 = (v41 if t60 else v42)
-    v116 = (v42 if t60 else v41)
-    v117 = math.atan(v115/v116)
-    v118 = math.copysign(t59, v42)
-    v119 = math.copysign(3.141592653589793, v42)
-    v120 = (v118 if t60 else (0.0 if t39 else v119))
-    v121 = (-v117 if t60 else v117)
-    v122 = v120 + v121
-    v123 = (t61 if t62 else t63)
-    v124 = (t63 if t62 else t61)
-    v125 = math.atan(v123/v124)
-    v126 = math.copysign(t59, t63)
-    v127 = math.copysign(3.141592653589793, t63)
-    v128 = (v126 if t62 else (0.0 if t18 else v127))
-    v129 = (-v125 if t62 else v125)
-    v130 = v128 + v129
-    v139 = (1.0 if t64 else 0.0)
-    v159 = (v136 if t81 else v137)
-    v160 = (v137 if t81 else v136)
-    v161 = math.atan(v159/v160)
-    v162 = math.copysign(t59, v137)
-    v163 = math.copysign(3.141592653589793, v137)
-    v164 = (v162 if t81 else (0.0 if t66 else v163))
-    v165 = (-v161 if t81 else v161)
-    v166 = v164 + v165
-    v167 = (v133 if t82 else v134)
-    v168 = (v134 if t82 else v133)
-    v169 = math.atan(v167/v168)
-    v170 = math.copysign(t59, v134)
-    v171 = math.copysign(3.141592653589793, v134)
-    v172 = (v170 if t82 else (0.0 if t68 else v171))
-    v173 = (-v169 if t82 else v169)
-    v174 = v172 + v173
-    v175 = (v157 if t83 else v158)
-    v176 = (v158 if t83 else v157)
-    v177 = math.atan(v175/v176)
-    v178 = math.copysign(t59, v158)
-    v179 = math.copysign(3.141592653589793, v158)
-    v180 = (v178 if t83 else (0.0 if v157 >= 0.0 else v179))
-    v181 = (-v177 if t83 else v177)
-    v182 = v180 + v181
-    v183 = (t84 + v166 if v166 > 0.0 else v166 + 3.141592653589793)
-    v184 = (t84 + v182 if v182 > 0.0 else v182 + 3.141592653589793)
-    v209 = (v62 if t101 else v63)
-    v210 = (v63 if t101 else v62)
-    v211 = math.atan(v209/v210)
-    v212 = math.copysign(t59, v63)
-    v213 = math.copysign(3.141592653589793, v63)
-    v214 = (v212 if t101 else (0.0 if t86 else v213))
-    v215 = (-v211 if t101 else v211)
-    v216 = v214 + v215
-    v217 = (v55 if t102 else v56)
-    v218 = (v56 if t102 else v55)
-    v219 = math.atan(v217/v218)
-    v220 = math.copysign(t59, v56)
-    v221 = math.copysign(3.141592653589793, v56)
-    v222 = (v220 if t102 else (0.0 if t88 else v221))
-    v223 = (-v219 if t102 else v219)
-    v224 = v222 + v223
-    v233 = (1.0 if t103 else 0.0)
-    v253 = (v230 if t120 else v231)
-    v254 = (v231 if t120 else v230)
-    v255 = math.atan(v253/v254)
-    v256 = math.copysign(t59, v231)
-    v257 = math.copysign(3.141592653589793, v231)
-    v258 = (v256 if t120 else (0.0 if t105 else v257))
-    v259 = (-v255 if t120 else v255)
-    v260 = v258 + v259
-    v261 = (v227 if t121 else v228)
-    v262 = (v228 if t121 else v227)
-    v263 = math.atan(v261/v262)
-    v264 = math.copysign(t59, v228)
-    v265 = math.copysign(3.141592653589793, v228)
-    v266 = (v264 if t121 else (0.0 if t107 else v265))
-    v267 = (-v263 if t121 else v263)
-    v268 = v266 + v267
-    v269 = (v251 if t122 else v252)
-    v270 = (v252 if t122 else v251)
-    v271 = math.atan(v269/v270)
-    v272 = math.copysign(t59, v252)
-    v273 = math.copysign(3.141592653589793, v252)
-    v274 = (v272 if t122 else (0.0 if v251 >= 0.0 else v273))
-    v275 = (-v271 if t122 else v271)
-    v276 = v274 + v275
-    v277 = (t84 + v260 if v260 > 0.0 else v260 + 3.141592653589793)
-    v278 = (t84 + v276 if v276 > 0.0 else v276 + 3.141592653589793)
-    v298 = (v76 if t137 else v77)
-    v299 = (v77 if t137 else v76)
-    v300 = math.atan(v298/v299)
-    v301 = math.copysign(t59, v77)
-    v302 = math.copysign(3.141592653589793, v77)
-    v303 = (v301 if t137 else (0.0 if t124 else v302))
-    v304 = (-v300 if t137 else v300)
-    v305 = v303 + v304
-    v306 = (t61 if t62 else t138)
-    v307 = (t138 if t62 else t61)
-    v308 = math.atan(v306/v307)
-    v309 = math.copysign(t59, t138)
-    v310 = math.copysign(3.141592653589793, t138)
-    v311 = (v309 if t62 else (0.0 if t18 else v310))
-    v312 = (-v308 if t62 else v308)
-    v313 = v311 + v312
-    v322 = (1.0 if t139 else 0.0)
-    v342 = (v319 if t156 else v320)
-    v343 = (v320 if t156 else v319)
-    v344 = math.atan(v342/v343)
-    v345 = math.copysign(t59, v320)
-    v346 = math.copysign(3.141592653589793, v320)
-    v347 = (v345 if t156 else (0.0 if t141 else v346))
-    v348 = (-v344 if t156 else v344)
-    v349 = v347 + v348
-    v350 = (v316 if t157 else v317)
-    v351 = (v317 if t157 else v316)
-    v352 = math.atan(v350/v351)
-    v353 = math.copysign(t59, v317)
-    v354 = math.copysign(3.141592653589793, v317)
-    v355 = (v353 if t157 else (0.0 if t143 else v354))
-    v356 = (-v352 if t157 else v352)
-    v357 = v355 + v356
-    v358 = (v340 if t158 else v341)
-    v359 = (v341 if t158 else v340)
-    v360 = math.atan(v358/v359)
-    v361 = math.copysign(t59, v341)
-    v362 = math.copysign(3.141592653589793, v341)
-    v363 = (v361 if t158 else (0.0 if v340 >= 0.0 else v362))
-    v364 = (-v360 if t158 else v360)
-    v365 = v363 + v364
-    v366 = (t84 + v349 if v349 > 0.0 else v349 + 3.141592653589793)
-    v367 = (t84 + v365 if v365 > 0.0 else v365 + 3.141592653589793)
-    v387 = (v83 if t173 else v84)
-    v388 = (v84 if t173 else v83)
-    v389 = math.atan(v387/v388)
-    v390 = math.copysign(t59, v84)
-    v391 = math.copysign(3.141592653589793, v84)
-    v392 = (v390 if t173 else (0.0 if t160 else v391))
-    v393 = (-v389 if t173 else v389)
-    v394 = v392 + v393
-    v403 = (1.0 if t174 else 0.0)
-    v423 = (v400 if t191 else v401)
-    v424 = (v401 if t191 else v400)
-    v425 = math.atan(v423/v424)
-    v426 = math.copysign(t59, v401)
-    v427 = math.copysign(3.141592653589793, v401)
-    v428 = (v426 if t191 else (0.0 if t176 else v427))
-    v429 = (-v425 if t191 else v425)
-    v430 = v428 + v429
-    v431 = (v397 if t192 else v398)
-    v432 = (v398 if t192 else v397)
-    v433 = math.atan(v431/v432)
-    v434 = math.copysign(t59, v398)
-    v435 = math.copysign(3.141592653589793, v398)
-    v436 = (v434 if t192 else (0.0 if t178 else v435))
-    v437 = (-v433 if t192 else v433)
-    v438 = v436 + v437
-    v439 = (v421 if t193 else v422)
-    v440 = (v422 if t193 else v421)
-    v441 = math.atan(v439/v440)
-    v442 = math.copysign(t59, v422)
-    v443 = math.copysign(3.141592653589793, v422)
-    v444 = (v442 if t193 else (0.0 if v421 >= 0.0 else v443))
-    v445 = (-v441 if t193 else v441)
-    v446 = v444 + v445
-    v447 = (t84 + v430 if v430 > 0.0 else v430 + 3.141592653589793)
-    v448 = (t84 + v446 if v446 > 0.0 else v446 + 3.141592653589793)
+    t164 = 1.0 - v22
+    t165 = t163*t164
+    v107 = math.atan2(v49, v48)
+    v108 = math.atan2(v42, v41)
+    v109 = math.atan2(t55, t56)
+    v118 = (1.0 if t57 else 0.0)
+    v136 = (1.0 if t71 else -v131)
+    v137 = (0.0 if t71 else -v132)
+    v138 = math.atan2(v116, v115)
+    v139 = math.atan2(v113, v112)
+    v140 = math.atan2(v137, v136)
+    v141 = (t72 + v138 if v138 > 0.0 else v138 + 3.141592653589793)
+    v142 = (t72 + v140 if v140 > 0.0 else v140 + 3.141592653589793)
+    v167 = math.atan2(v63, v62)
+    v168 = math.atan2(v56, v55)
+    v177 = (1.0 if t87 else 0.0)
+    v195 = (1.0 if t101 else -v190)
+    v196 = (0.0 if t101 else -v191)
+    v197 = math.atan2(v175, v174)
+    v198 = math.atan2(v172, v171)
+    v199 = math.atan2(v196, v195)
+    v200 = (t72 + v197 if v197 > 0.0 else v197 + 3.141592653589793)
+    v201 = (t72 + v199 if v199 > 0.0 else v199 + 3.141592653589793)
+    v221 = math.atan2(v77, v76)
+    v222 = math.atan2(-t55, t56)
+    v231 = (1.0 if t115 else 0.0)
+    v249 = (1.0 if t129 else -v244)
+    v250 = (0.0 if t129 else -v245)
+    v251 = math.atan2(v229, v228)
+    v252 = math.atan2(v226, v225)
+    v253 = math.atan2(v250, v249)
+    v254 = (t72 + v251 if v251 > 0.0 else v251 + 3.141592653589793)
+    v255 = (t72 + v253 if v253 > 0.0 else v253 + 3.141592653589793)
+    v275 = math.atan2(v84, v83)
+    v284 = (1.0 if t143 else 0.0)
+    v302 = (1.0 if t157 else -v297)
+    v303 = (0.0 if t157 else -v298)
+    v304 = math.atan2(v282, v281)
+    v305 = math.atan2(v279, v278)
+    v306 = math.atan2(v303, v302)
+    v307 = (t72 + v304 if v304 > 0.0 else v304 + 3.141592653589793)
+    v308 = (t72 + v306 if v306 > 0.0 else v306 + 3.141592653589793)
     return [
-        v114,
-        v122,
-        v130,
-        v166,
-        v174,
-        v182,
-        v114,
-        v122,
-        v130,
-        v183,
-        -v174,
-        v184,
-        v216,
-        v224,
-        v130,
-        v260,
-        v268,
-        v276,
-        v216,
-        v224,
-        v130,
-        v277,
-        -v268,
-        v278,
-        v114,
+        v107,
+        v108,
+        v109,
+        v138,
+        v139,
+        v140,
+        v107,
+        v108,
+        v109,
+        v141,
+        -v139,
+        v142,
+        v167,
+        v168,
+        v109,
+        v197,
+        v198,
+        v199,
+        v167,
+        v168,
+        v109,
+        v200,
+        -v198,
+        v201,
+        v107,
+        v221,
+        v222,
+        v251,
+        v252,
+        v253,
+        v107,
+        v221,
+        v222,
+        v254,
+        -v252,
+        v255,
+        v167,
+        v275,
+        v222,
+        v304,
         v305,
-        v313,
-        v349,
-        v357,
-        v365,
-        v114,
-        v305,
-        v313,
-        v366,
-        -v357,
-        v367,
-        v216,
-        v394,
-        v313,
-        v430,
-        v438,
-        v446,
-        v216,
-        v394,
-        v313,
-        v447,
-        -v438,
-        v448,
-        t195,
-        t195,
-        t196,
-        t196,
-        t197,
-        t197,
-        t198,
-        t198,
+        v306,
+        v167,
+        v275,
+        v222,
+        v307,
+        -v305,
+        v308,
+        t159,
+        t159,
+        t160,
+        t160,
+        t161,
+        t161,
+        t162,
+        t162,
         1.0,
-        1.0 - v139,
-        t199,
-        t199*(1.0 - v233),
-        t200,
-        t200*(1.0 - v322),
-        t201,
-        t201*(1.0 - v403),
+        1.0 - v118,
+        t163,
+        t163*(1.0 - v177),
+        t164,
+        t164*(1.0 - v231),
+        t165,
+        t165*(1.0 - v284),
         (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1295154.4309463638) else 1.0),
     ]
 
 
-# ops: mul=657 add=454 neg=52 div=57 sqrt=36 trig=22 (atan=22) cmp=218
+# ops: mul=657 add=432 neg=30 div=35 sqrt=36 trig=22 (atan2=22) cmp=124
 def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qw*qw
@@ -5242,749 +4048,555 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     v29 = t30 + v28*v28
     v30 = 0.5*v29 - 0.18145
     v31 = (-0.18 if -0.18 >= (_m0 := (0.18 if 0.18 <= v30 else v30)) else _m0)
-    t31 = abs(v31)
     v32 = 0.0324 - v31*v31
     v33 = math.sqrt((0.0 if 0.0 >= v32 else v32))
-    v37 = math.sqrt(2.7777777777777777*t31 + 0.5)
-    t32 = 2.7777777777777777*v33/v37
-    t33 = v31 >= 0.0
-    v39 = (v37 if t33 else t32)
-    t34 = v39*v39
-    v40 = (t32 if t33 else v37)
-    t35 = v40*v40
-    v43 = 1.225*t34 + 0.325*t35
+    v37 = math.sqrt(2.7777777777777777*abs(v31) + 0.5)
+    t31 = 2.7777777777777777*v33/v37
+    t32 = v31 >= 0.0
+    v39 = (v37 if t32 else t31)
+    t33 = v39*v39
+    v40 = (t31 if t32 else v37)
+    t34 = v40*v40
+    v43 = 1.225*t33 + 0.325*t34
     v44 = v43 - 0.375
-    t36 = v28*v44
+    t35 = v28*v44
     v41 = 0.9*v39*v40
-    v42 = 0.02*t34 + 0.02*t35
+    v42 = 0.02*t33 + 0.02*t34
     v45 = t30 - v42*v42
     v46 = math.sqrt((0.0 if 0.0 >= v45 else v45))
-    t37 = v41*v46
-    t38 = v28*v41
-    t39 = v44*v46
-    v50 = t36 - t37
-    v51 = -t38 - t39
+    t36 = v41*v46
+    t37 = v28*v41
+    t38 = v44*v46
+    v50 = t35 - t36
+    v51 = -t37 - t38
     v52 = v50*v50 + v51*v51
-    t40 = v52 <= 2.813754630624965e-60
-    t41 = v22*v46
-    t42 = v22*v42
-    t43 = v23*v46
-    v57 = v23*v42 - t41
-    v58 = -t42 - t43
+    t39 = v52 <= 2.813754630624965e-60
+    t40 = v22*v46
+    t41 = v22*v42
+    t42 = v23*v46
+    v57 = v23*v42 - t40
+    v58 = -t41 - t42
     v59 = v57*v57 + v58*v58
-    t44 = v59 <= 2.813754630624965e-60
-    v64 = t36 + t37
-    v65 = t39 - t38
+    t43 = v59 <= 2.813754630624965e-60
+    v64 = t35 + t36
+    v65 = t38 - t37
     v66 = v64*v64 + v65*v65
-    t45 = v66 <= 2.813754630624965e-60
-    v71 = t41 + v23*v42
-    v72 = t43 - t42
+    t44 = v66 <= 2.813754630624965e-60
+    v71 = t40 + v23*v42
+    v72 = t42 - t41
     v73 = v71*v71 + v72*v72
-    t46 = v73 <= 2.813754630624965e-60
-    v78 = -t32
-    v79 = (v37 if t33 else v78)
-    t47 = v79*v79
-    v80 = (v78 if t33 else v37)
-    t48 = v80*v80
-    v83 = 1.225*t47 + 0.325*t48
+    t45 = v73 <= 2.813754630624965e-60
+    v78 = -t31
+    v79 = (v37 if t32 else v78)
+    t46 = v79*v79
+    v80 = (v78 if t32 else v37)
+    t47 = v80*v80
+    v83 = 1.225*t46 + 0.325*t47
     v84 = v83 - 0.375
-    t49 = v28*v84
+    t48 = v28*v84
     v81 = 0.9*v79*v80
-    v82 = 0.02*t47 + 0.02*t48
+    v82 = 0.02*t46 + 0.02*t47
     v85 = t30 - v82*v82
     v86 = math.sqrt((0.0 if 0.0 >= v85 else v85))
-    t50 = v81*v86
-    t51 = v28*v81
-    t52 = v84*v86
-    v90 = t49 - t50
-    v91 = -t51 - t52
+    t49 = v81*v86
+    t50 = v28*v81
+    t51 = v84*v86
+    v90 = t48 - t49
+    v91 = -t50 - t51
     v92 = v90*v90 + v91*v91
-    t53 = v92 <= 2.813754630624965e-60
-    t54 = v22*v86
-    t55 = v22*v82
-    t56 = v23*v86
-    v97 = v23*v82 - t54
-    v98 = -t55 - t56
+    t52 = v92 <= 2.813754630624965e-60
+    t53 = v22*v86
+    t54 = v22*v82
+    t55 = v23*v86
+    v97 = v23*v82 - t53
+    v98 = -t54 - t55
     v99 = v97*v97 + v98*v98
-    t57 = v99 <= 2.813754630624965e-60
-    v104 = t49 + t50
-    v105 = t52 - t51
+    t56 = v99 <= 2.813754630624965e-60
+    v104 = t48 + t49
+    v105 = t51 - t50
     v106 = v104*v104 + v105*v105
-    t58 = v106 <= 2.813754630624965e-60
-    v111 = t54 + v23*v82
-    v112 = t56 - t55
+    t57 = v106 <= 2.813754630624965e-60
+    v111 = t53 + v23*v82
+    v112 = t55 - t54
     v113 = v111*v111 + v112*v112
-    t59 = v113 <= 2.813754630624965e-60
+    t58 = v113 <= 2.813754630624965e-60
     v61 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v59 else v59))
-    v62 = (1.0 if t44 else v57*v61)
-    t60 = abs(v62)
-    t61 = v62 >= 0.0
+    v62 = (1.0 if t43 else v57*v61)
+    t59 = v62 >= 0.0
     v54 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v52 else v52))
-    v55 = (1.0 if t40 else v50*v54)
-    t62 = abs(v55)
-    t63 = v55 >= 0.0
-    v118 = math.sqrt(0.5*t60 + 0.5)
-    v63 = (0.0 if t44 else v58*v61)
+    v55 = (1.0 if t39 else v50*v54)
+    t60 = v55 >= 0.0
+    v118 = math.sqrt(0.5*abs(v62) + 0.5)
+    v63 = (0.0 if t43 else v58*v61)
     v119 = 0.5*v63/v118
-    v120 = (v118 if t61 else v119)
-    v122 = math.sqrt(0.5*t62 + 0.5)
-    v56 = (0.0 if t40 else v51*v54)
+    v120 = (v118 if t59 else v119)
+    v122 = math.sqrt(0.5*abs(v55) + 0.5)
+    v56 = (0.0 if t39 else v51*v54)
     v123 = 0.5*v56/v122
-    v124 = (v122 if t63 else v123)
+    v124 = (v122 if t60 else v123)
     v126 = v120*v124
-    v125 = (v123 if t63 else v122)
+    v125 = (v123 if t60 else v122)
     v128 = v120*v125
     v130 = v126*v39 - v128*v40
-    t64 = v130*v130
-    v121 = (v119 if t61 else v118)
+    t61 = v130*v130
+    v121 = (v119 if t59 else v118)
     v127 = -(v121*v125)
     v129 = v121*v124
     v131 = v127*v39 - v129*v40
-    t65 = v131*v131
+    t62 = v131*v131
     v132 = v126*v40 + v128*v39
-    t66 = v132*v132
+    t63 = v132*v132
     v133 = v127*v40 + v129*v39
-    t67 = v133*v133
-    t68 = v130 + v130
-    t69 = t68*v4
-    t70 = t68*v133
-    t71 = v131 + v131
-    t72 = t71*v132
-    t73 = v133*v4
-    t74 = v132 + v132
-    t75 = t68*v131
-    t76 = t68*v132
-    t77 = t71*v133
-    t78 = t74*v133
-    t79 = t60 < abs(v63)
-    t80 = 1.5707963267948966
-    t81 = t62 < abs(v56)
-    t82 = 5.555555555555555*v31
-    t83 = t31 < abs(v33)
-    t84 = 5.555555555555555*v33
-    v134 = t64*v2 + t65*v2 + t70*v3 + t71*t73 + t72*v3 - t66*v2 - t67*v2 - t69*v132
-    v135 = t64*v3 + t66*v3 + t69*v131 + t72*v2 + t73*t74 - t65*v3 - t67*v3 - t70*v2
-    v164 = math.sqrt(v134*v134 + v135*v135)
-    t85 = v164 <= 1e-13
-    v168 = 1.0/(1e-13 if 1e-13 >= v164 else v164)
-    v169 = (1.0 if t85 else v134*v168)
-    t86 = abs(v169)
-    t87 = v169 >= 0.0
-    v136 = t64*v4 + t67*v4 + t76*v2 + t77*v2 + t78*v3 - t65*v4 - t66*v4 - t75*v3
-    v165 = 1.0/math.sqrt(v136*v136 + v164*v164)
-    v166 = v136*v165
-    t88 = abs(v166)
-    t89 = v166 >= 0.0
-    v173 = math.sqrt(0.5*t86 + 0.5)
-    v170 = (0.0 if t85 else v135*v168)
-    v174 = 0.5*v170/v173
-    v175 = (v173 if t87 else v174)
-    v177 = math.sqrt(0.5*t88 + 0.5)
-    v167 = v164*v165
-    v178 = 0.5*v167/v177
-    v179 = (v177 if t89 else v178)
-    v181 = v175*v179
-    t90 = v181*v181
-    v176 = (v174 if t87 else v173)
-    v180 = (v178 if t89 else v177)
-    v182 = -(v176*v180)
-    t91 = v182*v182
-    v183 = v175*v180
-    t92 = v183*v183
-    v184 = v176*v179
-    t93 = v184*v184
-    t94 = v181 + v181
+    t64 = v133*v133
+    t65 = v130 + v130
+    t66 = t65*v4
+    t67 = t65*v133
+    t68 = v131 + v131
+    t69 = t68*v132
+    t70 = v133*v4
+    t71 = v132 + v132
+    t72 = t65*v131
+    t73 = t65*v132
+    t74 = t68*v133
+    t75 = t71*v133
+    t76 = 5.555555555555555*v33
+    t77 = 5.555555555555555*v31
+    v134 = t61*v2 + t62*v2 + t67*v3 + t68*t70 + t69*v3 - t63*v2 - t64*v2 - t66*v132
+    v135 = t61*v3 + t63*v3 + t66*v131 + t69*v2 + t70*t71 - t62*v3 - t64*v3 - t67*v2
+    v143 = math.sqrt(v134*v134 + v135*v135)
+    t78 = v143 <= 1e-13
+    v147 = 1.0/(1e-13 if 1e-13 >= v143 else v143)
+    v148 = (1.0 if t78 else v134*v147)
+    t79 = v148 >= 0.0
+    v136 = t61*v4 + t64*v4 + t73*v2 + t74*v2 + t75*v3 - t62*v4 - t63*v4 - t72*v3
+    v144 = 1.0/math.sqrt(v136*v136 + v143*v143)
+    v145 = v136*v144
+    t80 = v145 >= 0.0
+    v152 = math.sqrt(0.5*abs(v148) + 0.5)
+    v149 = (0.0 if t78 else v135*v147)
+    v153 = 0.5*v149/v152
+    v154 = (v152 if t79 else v153)
+    v156 = math.sqrt(0.5*abs(v145) + 0.5)
+    v146 = v143*v144
+    v157 = 0.5*v146/v156
+    v158 = (v156 if t80 else v157)
+    v160 = v154*v158
+    t81 = v160*v160
+    v155 = (v153 if t79 else v152)
+    v159 = (v157 if t80 else v156)
+    v161 = -(v155*v159)
+    t82 = v161*v161
+    v162 = v154*v159
+    t83 = v162*v162
+    v163 = v155*v158
+    t84 = v163*v163
+    t85 = v160 + v160
     v25 = -t12 - t13 - t14 - t24
     v26 = -t22 - t23
     v27 = t6 - t8
-    v139 = t64*v27 + t67*v27 + t76*v25 + t77*v25 + t78*v26 - t65*v27 - t66*v27 - t75*v26
-    t95 = t94*v139
-    t96 = t94*v184
-    t97 = v182 + v182
-    t98 = t97*v183
-    t99 = v139*v184
-    t100 = v183 + v183
-    v137 = t64*v25 + t65*v25 + t70*v26 + t72*v26 + t77*v27 - t66*v25 - t67*v25 - t76*v27
-    v138 = t64*v26 + t66*v26 + t72*v25 + t75*v27 + t78*v27 - t65*v26 - t67*v26 - t70*v25
-    v185 = t90*v137 + t91*v137 + t96*v138 + t97*t99 + t98*v138 - t92*v137 - t93*v137 - t95*v183
-    v186 = t100*t99 + t90*v138 + t92*v138 + t95*v182 + t98*v137 - t91*v138 - t93*v138 - t96*v137
-    v188 = v185*v185 + v186*v186
-    t101 = v188 <= 1e-60
-    t102 = t86 < abs(v170)
-    t103 = t88 < abs(v167)
-    v190 = (1.0 if t101 else -v185)
-    v191 = (0.0 if t101 else -v186)
-    t104 = abs(v190) < abs(v191)
-    t105 = -3.141592653589793
+    v139 = t61*v27 + t64*v27 + t73*v25 + t74*v25 + t75*v26 - t62*v27 - t63*v27 - t72*v26
+    t86 = t85*v139
+    t87 = t85*v163
+    t88 = v161 + v161
+    t89 = t88*v162
+    t90 = v139*v163
+    t91 = v162 + v162
+    v137 = t61*v25 + t62*v25 + t67*v26 + t69*v26 + t74*v27 - t63*v25 - t64*v25 - t73*v27
+    v138 = t61*v26 + t63*v26 + t69*v25 + t72*v27 + t75*v27 - t62*v26 - t64*v26 - t67*v25
+    v164 = t81*v137 + t82*v137 + t87*v138 + t88*t90 + t89*v138 - t83*v137 - t84*v137 - t86*v162
+    v165 = t81*v138 + t83*v138 + t86*v161 + t89*v137 + t90*t91 - t82*v138 - t84*v138 - t87*v137
+    v167 = v164*v164 + v165*v165
+    t92 = v167 <= 1e-60
+    t93 = -3.141592653589793
     v75 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v73 else v73))
-    v76 = (1.0 if t46 else v71*v75)
-    t106 = abs(v76)
-    t107 = v76 >= 0.0
+    v76 = (1.0 if t45 else v71*v75)
+    t94 = v76 >= 0.0
     v68 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v66 else v66))
-    v69 = (1.0 if t45 else v64*v68)
-    t108 = abs(v69)
-    t109 = v69 >= 0.0
-    v220 = math.sqrt(0.5*t106 + 0.5)
-    v77 = (0.0 if t46 else v72*v75)
-    v221 = 0.5*v77/v220
-    v222 = (v220 if t107 else v221)
-    v224 = math.sqrt(0.5*t108 + 0.5)
-    v70 = (0.0 if t45 else v65*v68)
-    v225 = 0.5*v70/v224
-    v226 = (v224 if t109 else v225)
-    v228 = v222*v226
-    v227 = (v225 if t109 else v224)
-    v230 = v222*v227
-    v232 = v228*v39 - v230*v40
-    t110 = v232*v232
-    v223 = (v221 if t107 else v220)
-    v229 = -(v223*v227)
-    v231 = v223*v226
-    v233 = v229*v39 - v231*v40
-    t111 = v233*v233
-    v234 = v228*v40 + v230*v39
-    t112 = v234*v234
-    v235 = v229*v40 + v231*v39
-    t113 = v235*v235
-    t114 = v232 + v232
-    t115 = t114*v4
-    t116 = t114*v235
-    t117 = v233 + v233
-    t118 = t117*v234
-    t119 = v235*v4
-    t120 = v234 + v234
-    t121 = t114*v233
-    t122 = t114*v234
-    t123 = t117*v235
-    t124 = t120*v235
-    t125 = t106 < abs(v77)
-    t126 = t108 < abs(v70)
-    v236 = t110*v2 + t111*v2 + t116*v3 + t117*t119 + t118*v3 - t112*v2 - t113*v2 - t115*v234
-    v237 = t110*v3 + t112*v3 + t115*v233 + t118*v2 + t119*t120 - t111*v3 - t113*v3 - t116*v2
-    v258 = math.sqrt(v236*v236 + v237*v237)
-    t127 = v258 <= 1e-13
-    v262 = 1.0/(1e-13 if 1e-13 >= v258 else v258)
-    v263 = (1.0 if t127 else v236*v262)
-    t128 = abs(v263)
-    t129 = v263 >= 0.0
-    v238 = t110*v4 + t113*v4 + t122*v2 + t123*v2 + t124*v3 - t111*v4 - t112*v4 - t121*v3
-    v259 = 1.0/math.sqrt(v238*v238 + v258*v258)
-    v260 = v238*v259
-    t130 = abs(v260)
-    t131 = v260 >= 0.0
-    v267 = math.sqrt(0.5*t128 + 0.5)
-    v264 = (0.0 if t127 else v237*v262)
-    v268 = 0.5*v264/v267
-    v269 = (v267 if t129 else v268)
-    v271 = math.sqrt(0.5*t130 + 0.5)
-    v261 = v258*v259
-    v272 = 0.5*v261/v271
-    v273 = (v271 if t131 else v272)
-    v275 = v269*v273
-    t132 = v275*v275
-    v270 = (v268 if t129 else v267)
-    v274 = (v272 if t131 else v271)
-    v276 = -(v270*v274)
-    t133 = v276*v276
-    v277 = v269*v274
-    t134 = v277*v277
-    v278 = v270*v273
-    t135 = v278*v278
-    t136 = v275 + v275
-    v241 = t110*v27 + t113*v27 + t122*v25 + t123*v25 + t124*v26 - t111*v27 - t112*v27 - t121*v26
-    t137 = t136*v241
-    t138 = t136*v278
-    t139 = v276 + v276
-    t140 = t139*v277
-    t141 = v241*v278
-    t142 = v277 + v277
-    v239 = t110*v25 + t111*v25 + t116*v26 + t118*v26 + t123*v27 - t112*v25 - t113*v25 - t122*v27
-    v240 = t110*v26 + t112*v26 + t118*v25 + t121*v27 + t124*v27 - t111*v26 - t113*v26 - t116*v25
-    v279 = t132*v239 + t133*v239 + t138*v240 + t139*t141 + t140*v240 - t134*v239 - t135*v239 - t137*v277
-    v280 = t132*v240 + t134*v240 + t137*v276 + t140*v239 + t141*t142 - t133*v240 - t135*v240 - t138*v239
-    v282 = v279*v279 + v280*v280
-    t143 = v282 <= 1e-60
-    t144 = t128 < abs(v264)
-    t145 = t130 < abs(v261)
-    v284 = (1.0 if t143 else -v279)
-    v285 = (0.0 if t143 else -v280)
-    t146 = abs(v284) < abs(v285)
+    v69 = (1.0 if t44 else v64*v68)
+    t95 = v69 >= 0.0
+    v178 = math.sqrt(0.5*abs(v76) + 0.5)
+    v77 = (0.0 if t45 else v72*v75)
+    v179 = 0.5*v77/v178
+    v180 = (v178 if t94 else v179)
+    v182 = math.sqrt(0.5*abs(v69) + 0.5)
+    v70 = (0.0 if t44 else v65*v68)
+    v183 = 0.5*v70/v182
+    v184 = (v182 if t95 else v183)
+    v186 = v180*v184
+    v185 = (v183 if t95 else v182)
+    v188 = v180*v185
+    v190 = v186*v39 - v188*v40
+    t96 = v190*v190
+    v181 = (v179 if t94 else v178)
+    v187 = -(v181*v185)
+    v189 = v181*v184
+    v191 = v187*v39 - v189*v40
+    t97 = v191*v191
+    v192 = v186*v40 + v188*v39
+    t98 = v192*v192
+    v193 = v187*v40 + v189*v39
+    t99 = v193*v193
+    t100 = v190 + v190
+    t101 = t100*v4
+    t102 = t100*v193
+    t103 = v191 + v191
+    t104 = t103*v192
+    t105 = v193*v4
+    t106 = v192 + v192
+    t107 = t100*v191
+    t108 = t100*v192
+    t109 = t103*v193
+    t110 = t106*v193
+    v194 = t102*v3 + t103*t105 + t104*v3 + t96*v2 + t97*v2 - t101*v192 - t98*v2 - t99*v2
+    v195 = t101*v191 + t104*v2 + t105*t106 + t96*v3 + t98*v3 - t102*v2 - t97*v3 - t99*v3
+    v202 = math.sqrt(v194*v194 + v195*v195)
+    t111 = v202 <= 1e-13
+    v206 = 1.0/(1e-13 if 1e-13 >= v202 else v202)
+    v207 = (1.0 if t111 else v194*v206)
+    t112 = v207 >= 0.0
+    v196 = t108*v2 + t109*v2 + t110*v3 + t96*v4 + t99*v4 - t107*v3 - t97*v4 - t98*v4
+    v203 = 1.0/math.sqrt(v196*v196 + v202*v202)
+    v204 = v196*v203
+    t113 = v204 >= 0.0
+    v211 = math.sqrt(0.5*abs(v207) + 0.5)
+    v208 = (0.0 if t111 else v195*v206)
+    v212 = 0.5*v208/v211
+    v213 = (v211 if t112 else v212)
+    v215 = math.sqrt(0.5*abs(v204) + 0.5)
+    v205 = v202*v203
+    v216 = 0.5*v205/v215
+    v217 = (v215 if t113 else v216)
+    v219 = v213*v217
+    t114 = v219*v219
+    v214 = (v212 if t112 else v211)
+    v218 = (v216 if t113 else v215)
+    v220 = -(v214*v218)
+    t115 = v220*v220
+    v221 = v213*v218
+    t116 = v221*v221
+    v222 = v214*v217
+    t117 = v222*v222
+    t118 = v219 + v219
+    v199 = t108*v25 + t109*v25 + t110*v26 + t96*v27 + t99*v27 - t107*v26 - t97*v27 - t98*v27
+    t119 = t118*v199
+    t120 = t118*v222
+    t121 = v220 + v220
+    t122 = t121*v221
+    t123 = v199*v222
+    t124 = v221 + v221
+    v197 = t102*v26 + t104*v26 + t109*v27 + t96*v25 + t97*v25 - t108*v27 - t98*v25 - t99*v25
+    v198 = t104*v25 + t107*v27 + t110*v27 + t96*v26 + t98*v26 - t102*v25 - t97*v26 - t99*v26
+    v223 = t114*v197 + t115*v197 + t120*v198 + t121*t123 + t122*v198 - t116*v197 - t117*v197 - t119*v221
+    v224 = t114*v198 + t116*v198 + t119*v220 + t122*v197 + t123*t124 - t115*v198 - t117*v198 - t120*v197
+    v226 = v223*v223 + v224*v224
+    t125 = v226 <= 1e-60
     v101 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v99 else v99))
-    v102 = (1.0 if t57 else v101*v97)
-    t147 = abs(v102)
-    t148 = v102 >= 0.0
+    v102 = (1.0 if t56 else v101*v97)
+    t126 = v102 >= 0.0
     v94 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v92 else v92))
-    v95 = (1.0 if t53 else v90*v94)
-    t149 = abs(v95)
-    t150 = v95 >= 0.0
-    v313 = math.sqrt(0.5*t147 + 0.5)
-    v103 = (0.0 if t57 else v101*v98)
-    v314 = 0.5*v103/v313
-    v315 = (v313 if t148 else v314)
-    v317 = math.sqrt(0.5*t149 + 0.5)
-    v96 = (0.0 if t53 else v91*v94)
-    v318 = 0.5*v96/v317
-    v319 = (v317 if t150 else v318)
-    v321 = v315*v319
-    v320 = (v318 if t150 else v317)
-    v323 = v315*v320
-    v325 = v321*v79 - v323*v80
-    t151 = v325*v325
-    v316 = (v314 if t148 else v313)
-    v322 = -(v316*v320)
-    v324 = v316*v319
-    v326 = v322*v79 - v324*v80
-    t152 = v326*v326
-    v327 = v321*v80 + v323*v79
-    t153 = v327*v327
-    v328 = v322*v80 + v324*v79
-    t154 = v328*v328
-    t155 = v325 + v325
-    t156 = t155*v4
-    t157 = t155*v328
-    t158 = v326 + v326
-    t159 = t158*v327
-    t160 = v328*v4
-    t161 = v327 + v327
-    t162 = t155*v326
-    t163 = t155*v327
-    t164 = t158*v328
-    t165 = t161*v328
-    t166 = t147 < abs(v103)
-    t167 = t149 < abs(v96)
-    t168 = -t84
-    v329 = t151*v2 + t152*v2 + t157*v3 + t158*t160 + t159*v3 - t153*v2 - t154*v2 - t156*v327
-    v330 = t151*v3 + t153*v3 + t156*v326 + t159*v2 + t160*t161 - t152*v3 - t154*v3 - t157*v2
-    v359 = math.sqrt(v329*v329 + v330*v330)
-    t169 = v359 <= 1e-13
-    v363 = 1.0/(1e-13 if 1e-13 >= v359 else v359)
-    v364 = (1.0 if t169 else v329*v363)
-    t170 = abs(v364)
-    t171 = v364 >= 0.0
-    v331 = t151*v4 + t154*v4 + t163*v2 + t164*v2 + t165*v3 - t152*v4 - t153*v4 - t162*v3
-    v360 = 1.0/math.sqrt(v331*v331 + v359*v359)
-    v361 = v331*v360
-    t172 = abs(v361)
-    t173 = v361 >= 0.0
-    v368 = math.sqrt(0.5*t170 + 0.5)
-    v365 = (0.0 if t169 else v330*v363)
-    v369 = 0.5*v365/v368
-    v370 = (v368 if t171 else v369)
-    v372 = math.sqrt(0.5*t172 + 0.5)
-    v362 = v359*v360
-    v373 = 0.5*v362/v372
-    v374 = (v372 if t173 else v373)
-    v376 = v370*v374
-    t174 = v376*v376
-    v371 = (v369 if t171 else v368)
-    v375 = (v373 if t173 else v372)
-    v377 = -(v371*v375)
-    t175 = v377*v377
-    v378 = v370*v375
-    t176 = v378*v378
-    v379 = v371*v374
-    t177 = v379*v379
-    t178 = v376 + v376
-    v334 = t151*v27 + t154*v27 + t163*v25 + t164*v25 + t165*v26 - t152*v27 - t153*v27 - t162*v26
-    t179 = t178*v334
-    t180 = t178*v379
-    t181 = v377 + v377
-    t182 = t181*v378
-    t183 = v334*v379
-    t184 = v378 + v378
-    v332 = t151*v25 + t152*v25 + t157*v26 + t159*v26 + t164*v27 - t153*v25 - t154*v25 - t163*v27
-    v333 = t151*v26 + t153*v26 + t159*v25 + t162*v27 + t165*v27 - t152*v26 - t154*v26 - t157*v25
-    v380 = t174*v332 + t175*v332 + t180*v333 + t181*t183 + t182*v333 - t176*v332 - t177*v332 - t179*v378
-    v381 = t174*v333 + t176*v333 + t179*v377 + t182*v332 + t183*t184 - t175*v333 - t177*v333 - t180*v332
-    v383 = v380*v380 + v381*v381
-    t185 = v383 <= 1e-60
-    t186 = t170 < abs(v365)
-    t187 = t172 < abs(v362)
-    v385 = (1.0 if t185 else -v380)
-    v386 = (0.0 if t185 else -v381)
-    t188 = abs(v385) < abs(v386)
+    v95 = (1.0 if t52 else v90*v94)
+    t127 = v95 >= 0.0
+    v236 = math.sqrt(0.5*abs(v102) + 0.5)
+    v103 = (0.0 if t56 else v101*v98)
+    v237 = 0.5*v103/v236
+    v238 = (v236 if t126 else v237)
+    v240 = math.sqrt(0.5*abs(v95) + 0.5)
+    v96 = (0.0 if t52 else v91*v94)
+    v241 = 0.5*v96/v240
+    v242 = (v240 if t127 else v241)
+    v244 = v238*v242
+    v243 = (v241 if t127 else v240)
+    v246 = v238*v243
+    v248 = v244*v79 - v246*v80
+    t128 = v248*v248
+    v239 = (v237 if t126 else v236)
+    v245 = -(v239*v243)
+    v247 = v239*v242
+    v249 = v245*v79 - v247*v80
+    t129 = v249*v249
+    v250 = v244*v80 + v246*v79
+    t130 = v250*v250
+    v251 = v245*v80 + v247*v79
+    t131 = v251*v251
+    t132 = v248 + v248
+    t133 = t132*v4
+    t134 = t132*v251
+    t135 = v249 + v249
+    t136 = t135*v250
+    t137 = v251*v4
+    t138 = v250 + v250
+    t139 = t132*v249
+    t140 = t132*v250
+    t141 = t135*v251
+    t142 = t138*v251
+    v252 = t128*v2 + t129*v2 + t134*v3 + t135*t137 + t136*v3 - t130*v2 - t131*v2 - t133*v250
+    v253 = t128*v3 + t130*v3 + t133*v249 + t136*v2 + t137*t138 - t129*v3 - t131*v3 - t134*v2
+    v261 = math.sqrt(v252*v252 + v253*v253)
+    t143 = v261 <= 1e-13
+    v265 = 1.0/(1e-13 if 1e-13 >= v261 else v261)
+    v266 = (1.0 if t143 else v252*v265)
+    t144 = v266 >= 0.0
+    v254 = t128*v4 + t131*v4 + t140*v2 + t141*v2 + t142*v3 - t129*v4 - t130*v4 - t139*v3
+    v262 = 1.0/math.sqrt(v254*v254 + v261*v261)
+    v263 = v254*v262
+    t145 = v263 >= 0.0
+    v270 = math.sqrt(0.5*abs(v266) + 0.5)
+    v267 = (0.0 if t143 else v253*v265)
+    v271 = 0.5*v267/v270
+    v272 = (v270 if t144 else v271)
+    v274 = math.sqrt(0.5*abs(v263) + 0.5)
+    v264 = v261*v262
+    v275 = 0.5*v264/v274
+    v276 = (v274 if t145 else v275)
+    v278 = v272*v276
+    t146 = v278*v278
+    v273 = (v271 if t144 else v270)
+    v277 = (v275 if t145 else v274)
+    v279 = -(v273*v277)
+    t147 = v279*v279
+    v280 = v272*v277
+    t148 = v280*v280
+    v281 = v273*v276
+    t149 = v281*v281
+    t150 = v278 + v278
+    v257 = t128*v27 + t131*v27 + t140*v25 + t141*v25 + t142*v26 - t129*v27 - t130*v27 - t139*v26
+    t151 = t150*v257
+    t152 = t150*v281
+    t153 = v279 + v279
+    t154 = t153*v280
+    t155 = v257*v281
+    t156 = v280 + v280
+    v255 = t128*v25 + t129*v25 + t134*v26 + t136*v26 + t141*v27 - t130*v25 - t131*v25 - t140*v27
+    v256 = t128*v26 + t130*v26 + t136*v25 + t139*v27 + t142*v27 - t129*v26 - t131*v26 - t134*v25
+    v282 = t146*v255 + t147*v255 + t152*v256 + t153*t155 + t154*v256 - t148*v255 - t149*v255 - t151*v280
+    v283 = t146*v256 + t148*v256 + t151*v279 + t154*v255 + t155*t156 - t147*v256 - t149*v256 - t152*v255
+    v285 = v282*v282 + v283*v283
+    t157 = v285 <= 1e-60
     v115 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v113 else v113))
-    v116 = (1.0 if t59 else v111*v115)
-    t189 = abs(v116)
-    t190 = v116 >= 0.0
+    v116 = (1.0 if t58 else v111*v115)
+    t158 = v116 >= 0.0
     v108 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v106 else v106))
-    v109 = (1.0 if t58 else v104*v108)
-    t191 = abs(v109)
-    t192 = v109 >= 0.0
-    v415 = math.sqrt(0.5*t189 + 0.5)
-    v117 = (0.0 if t59 else v112*v115)
-    v416 = 0.5*v117/v415
-    v417 = (v415 if t190 else v416)
-    v419 = math.sqrt(0.5*t191 + 0.5)
-    v110 = (0.0 if t58 else v105*v108)
-    v420 = 0.5*v110/v419
-    v421 = (v419 if t192 else v420)
-    v423 = v417*v421
-    v422 = (v420 if t192 else v419)
-    v425 = v417*v422
-    v427 = v423*v79 - v425*v80
-    t193 = v427*v427
-    v418 = (v416 if t190 else v415)
-    v424 = -(v418*v422)
-    v426 = v418*v421
-    v428 = v424*v79 - v426*v80
-    t194 = v428*v428
-    v429 = v423*v80 + v425*v79
-    t195 = v429*v429
-    v430 = v424*v80 + v426*v79
-    t196 = v430*v430
-    t197 = v427 + v427
-    t198 = t197*v4
-    t199 = t197*v430
-    t200 = v428 + v428
-    t201 = t200*v429
-    t202 = v4*v430
-    t203 = v429 + v429
-    t204 = t197*v428
-    t205 = t197*v429
-    t206 = t200*v430
-    t207 = t203*v430
-    t208 = t189 < abs(v117)
-    t209 = t191 < abs(v110)
-    v431 = t193*v2 + t194*v2 + t199*v3 + t200*t202 + t201*v3 - t195*v2 - t196*v2 - t198*v429
-    v432 = t193*v3 + t195*v3 + t198*v428 + t201*v2 + t202*t203 - t194*v3 - t196*v3 - t199*v2
-    v453 = math.sqrt(v431*v431 + v432*v432)
-    t210 = v453 <= 1e-13
-    v457 = 1.0/(1e-13 if 1e-13 >= v453 else v453)
-    v458 = (1.0 if t210 else v431*v457)
-    t211 = abs(v458)
-    t212 = v458 >= 0.0
-    v433 = t193*v4 + t196*v4 + t205*v2 + t206*v2 + t207*v3 - t194*v4 - t195*v4 - t204*v3
-    v454 = 1.0/math.sqrt(v433*v433 + v453*v453)
-    v455 = v433*v454
-    t213 = abs(v455)
-    t214 = v455 >= 0.0
-    v462 = math.sqrt(0.5*t211 + 0.5)
-    v459 = (0.0 if t210 else v432*v457)
-    v463 = 0.5*v459/v462
-    v464 = (v462 if t212 else v463)
-    v466 = math.sqrt(0.5*t213 + 0.5)
-    v456 = v453*v454
-    v467 = 0.5*v456/v466
-    v468 = (v466 if t214 else v467)
-    v470 = v464*v468
-    t215 = v470*v470
-    v465 = (v463 if t212 else v462)
-    v469 = (v467 if t214 else v466)
-    v471 = -(v465*v469)
-    t216 = v471*v471
-    v472 = v464*v469
-    t217 = v472*v472
-    v473 = v465*v468
-    t218 = v473*v473
-    t219 = v470 + v470
-    v436 = t193*v27 + t196*v27 + t205*v25 + t206*v25 + t207*v26 - t194*v27 - t195*v27 - t204*v26
-    t220 = t219*v436
-    t221 = t219*v473
-    t222 = v471 + v471
-    t223 = t222*v472
-    t224 = v436*v473
-    t225 = v472 + v472
-    v434 = t193*v25 + t194*v25 + t199*v26 + t201*v26 + t206*v27 - t195*v25 - t196*v25 - t205*v27
-    v435 = t193*v26 + t195*v26 + t201*v25 + t204*v27 + t207*v27 - t194*v26 - t196*v26 - t199*v25
-    v474 = t215*v434 + t216*v434 + t221*v435 + t222*t224 + t223*v435 - t217*v434 - t218*v434 - t220*v472
-    v475 = t215*v435 + t217*v435 + t220*v471 + t223*v434 + t224*t225 - t216*v435 - t218*v435 - t221*v434
-    v477 = v474*v474 + v475*v475
-    t226 = v477 <= 1e-60
-    t227 = t211 < abs(v459)
-    t228 = t213 < abs(v456)
-    v479 = (1.0 if t226 else -v474)
-    v480 = (0.0 if t226 else -v475)
-    t229 = abs(v479) < abs(v480)
+    v109 = (1.0 if t57 else v104*v108)
+    t159 = v109 >= 0.0
+    v296 = math.sqrt(0.5*abs(v116) + 0.5)
+    v117 = (0.0 if t58 else v112*v115)
+    v297 = 0.5*v117/v296
+    v298 = (v296 if t158 else v297)
+    v300 = math.sqrt(0.5*abs(v109) + 0.5)
+    v110 = (0.0 if t57 else v105*v108)
+    v301 = 0.5*v110/v300
+    v302 = (v300 if t159 else v301)
+    v304 = v298*v302
+    v303 = (v301 if t159 else v300)
+    v306 = v298*v303
+    v308 = v304*v79 - v306*v80
+    t160 = v308*v308
+    v299 = (v297 if t158 else v296)
+    v305 = -(v299*v303)
+    v307 = v299*v302
+    v309 = v305*v79 - v307*v80
+    t161 = v309*v309
+    v310 = v304*v80 + v306*v79
+    t162 = v310*v310
+    v311 = v305*v80 + v307*v79
+    t163 = v311*v311
+    t164 = v308 + v308
+    t165 = t164*v4
+    t166 = t164*v311
+    t167 = v309 + v309
+    t168 = t167*v310
+    t169 = v311*v4
+    t170 = v310 + v310
+    t171 = t164*v309
+    t172 = t164*v310
+    t173 = t167*v311
+    t174 = t170*v311
+    v312 = t160*v2 + t161*v2 + t166*v3 + t167*t169 + t168*v3 - t162*v2 - t163*v2 - t165*v310
+    v313 = t160*v3 + t162*v3 + t165*v309 + t168*v2 + t169*t170 - t161*v3 - t163*v3 - t166*v2
+    v320 = math.sqrt(v312*v312 + v313*v313)
+    t175 = v320 <= 1e-13
+    v324 = 1.0/(1e-13 if 1e-13 >= v320 else v320)
+    v325 = (1.0 if t175 else v312*v324)
+    t176 = v325 >= 0.0
+    v314 = t160*v4 + t163*v4 + t172*v2 + t173*v2 + t174*v3 - t161*v4 - t162*v4 - t171*v3
+    v321 = 1.0/math.sqrt(v314*v314 + v320*v320)
+    v322 = v314*v321
+    t177 = v322 >= 0.0
+    v329 = math.sqrt(0.5*abs(v325) + 0.5)
+    v326 = (0.0 if t175 else v313*v324)
+    v330 = 0.5*v326/v329
+    v331 = (v329 if t176 else v330)
+    v333 = math.sqrt(0.5*abs(v322) + 0.5)
+    v323 = v320*v321
+    v334 = 0.5*v323/v333
+    v335 = (v333 if t177 else v334)
+    v337 = v331*v335
+    t178 = v337*v337
+    v332 = (v330 if t176 else v329)
+    v336 = (v334 if t177 else v333)
+    v338 = -(v332*v336)
+    t179 = v338*v338
+    v339 = v331*v336
+    t180 = v339*v339
+    v340 = v332*v335
+    t181 = v340*v340
+    t182 = v337 + v337
+    v317 = t160*v27 + t163*v27 + t172*v25 + t173*v25 + t174*v26 - t161*v27 - t162*v27 - t171*v26
+    t183 = t182*v317
+    t184 = t182*v340
+    t185 = v338 + v338
+    t186 = t185*v339
+    t187 = v317*v340
+    t188 = v339 + v339
+    v315 = t160*v25 + t161*v25 + t166*v26 + t168*v26 + t173*v27 - t162*v25 - t163*v25 - t172*v27
+    v316 = t160*v26 + t162*v26 + t168*v25 + t171*v27 + t174*v27 - t161*v26 - t163*v26 - t166*v25
+    v341 = t178*v315 + t179*v315 + t184*v316 + t185*t187 + t186*v316 - t180*v315 - t181*v315 - t183*v339
+    v342 = t178*v316 + t180*v316 + t183*v338 + t186*v315 + t187*t188 - t179*v316 - t181*v316 - t184*v315
+    v344 = v341*v341 + v342*v342
+    t189 = v344 <= 1e-60
     v34 = (1.0 if abs(v30) > 0.18000000001799998 else 0.0)
     v47 = (1.0 if v45 < -1.6774249999999897e-10 else 0.0)
-    v218 = _maximum((0.0 if 0.0 >= v34 else v34), v47)
-    t230 = v218 + 1.0
-    v171 = (1.0 if v164 <= 1e-09 else 0.0)
+    v176 = _maximum((0.0 if 0.0 >= v34 else v34), v47)
+    t190 = v176 + 1.0
+    v150 = (1.0 if v143 <= 1e-09 else 0.0)
     v35 = (1.0 if v32 <= 3.24e-14 else 0.0)
     v48 = (1.0 if v45 <= 1.6774249999999895e-12 else 0.0)
     v53 = (1.0 if v52 <= 2.8137546306249647e-36 else 0.0)
     v60 = (1.0 if v59 <= 2.8137546306249647e-36 else 0.0)
-    v219 = _maximum(_maximum(_maximum(_maximum(v171, v35), v48), v53), v60)
-    t231 = t230 + 4.0*v219
-    v265 = (1.0 if v258 <= 1e-09 else 0.0)
+    v177 = _maximum(_maximum(_maximum(_maximum(v150, v35), v48), v53), v60)
+    t191 = t190 + 4.0*v177
+    v209 = (1.0 if v202 <= 1e-09 else 0.0)
     v67 = (1.0 if v66 <= 2.8137546306249647e-36 else 0.0)
     v74 = (1.0 if v73 <= 2.8137546306249647e-36 else 0.0)
-    v312 = _maximum(_maximum(_maximum(_maximum(v265, v35), v48), v67), v74)
-    t232 = t230 + 4.0*v312
+    v235 = _maximum(_maximum(_maximum(_maximum(v209, v35), v48), v67), v74)
+    t192 = t190 + 4.0*v235
     v87 = (1.0 if v85 < -1.6774249999999897e-10 else 0.0)
-    v413 = _maximum((0.0 if 0.0 >= v34 else v34), v87)
-    t233 = v413 + 1.0
+    v294 = _maximum((0.0 if 0.0 >= v34 else v34), v87)
+    t193 = v294 + 1.0
     v100 = (1.0 if v99 <= 2.8137546306249647e-36 else 0.0)
-    v366 = (1.0 if v359 <= 1e-09 else 0.0)
+    v268 = (1.0 if v261 <= 1e-09 else 0.0)
     v88 = (1.0 if v85 <= 1.6774249999999895e-12 else 0.0)
     v93 = (1.0 if v92 <= 2.8137546306249647e-36 else 0.0)
-    v414 = _maximum(_maximum(_maximum(_maximum(v100, v35), v366), v88), v93)
-    t234 = t233 + 4.0*v414
+    v295 = _maximum(_maximum(_maximum(_maximum(v100, v268), v35), v88), v93)
+    t194 = t193 + 4.0*v295
     v107 = (1.0 if v106 <= 2.8137546306249647e-36 else 0.0)
     v114 = (1.0 if v113 <= 2.8137546306249647e-36 else 0.0)
-    v460 = (1.0 if v453 <= 1e-09 else 0.0)
-    v507 = _maximum(_maximum(_maximum(_maximum(v107, v114), v35), v460), v88)
-    t235 = t233 + 4.0*v507
+    v327 = (1.0 if v320 <= 1e-09 else 0.0)
+    v353 = _maximum(_maximum(_maximum(_maximum(v107, v114), v327), v35), v88)
+    t195 = t193 + 4.0*v353
     v49 = (1.0 if v45 <= 1.6774249999999896e-18 else 0.0)
-    t236 = 1.0 - v49
+    t196 = 1.0 - v49
     v36 = (1.0 if v32 <= 3.24e-20 else 0.0)
-    t237 = 1.0 - v36
+    t197 = 1.0 - v36
     v89 = (1.0 if v85 <= 1.6774249999999896e-18 else 0.0)
-    t238 = t237*(1.0 - v89)
-    v140 = (v62 if t79 else v63)
-    v141 = (v63 if t79 else v62)
-    v142 = math.atan(v140/v141)
-    v143 = math.copysign(t80, v63)
-    v144 = math.copysign(3.141592653589793, v63)
-    v145 = (v143 if t79 else (0.0 if t61 else v144))
-    v146 = (-v142 if t79 else v142)
-    v147 = v145 + v146
-    v148 = (v55 if t81 else v56)
-    v149 = (v56 if t81 else v55)
-    v150 = math.atan(v148/v149)
-    v151 = math.copysign(t80, v56)
-    v152 = math.copysign(3.141592653589793, v56)
-    v153 = (v151 if t81 else (0.0 if t63 else v152))
-    v154 = (-v150 if t81 else v150)
-    v155 = v153 + v154
-    v156 = (t82 if t83 else t84)
-    v157 = (t84 if t83 else t82)
-    v158 = math.atan(v156/v157)
-    v159 = math.copysign(t80, t84)
-    v160 = math.copysign(3.141592653589793, t84)
-    v161 = (v159 if t83 else (0.0 if t33 else v160))
-    v162 = (-v158 if t83 else v158)
-    v163 = v161 + v162
-    v172 = (1.0 if t85 else 0.0)
-    v192 = (v169 if t102 else v170)
-    v193 = (v170 if t102 else v169)
-    v194 = math.atan(v192/v193)
-    v195 = math.copysign(t80, v170)
-    v196 = math.copysign(3.141592653589793, v170)
-    v197 = (v195 if t102 else (0.0 if t87 else v196))
-    v198 = (-v194 if t102 else v194)
-    v199 = v197 + v198
-    v200 = (v166 if t103 else v167)
-    v201 = (v167 if t103 else v166)
-    v202 = math.atan(v200/v201)
-    v203 = math.copysign(t80, v167)
-    v204 = math.copysign(3.141592653589793, v167)
-    v205 = (v203 if t103 else (0.0 if t89 else v204))
-    v206 = (-v202 if t103 else v202)
-    v207 = v205 + v206
-    v208 = (v190 if t104 else v191)
-    v209 = (v191 if t104 else v190)
-    v210 = math.atan(v208/v209)
-    v211 = math.copysign(t80, v191)
-    v212 = math.copysign(3.141592653589793, v191)
-    v213 = (v211 if t104 else (0.0 if v190 >= 0.0 else v212))
-    v214 = (-v210 if t104 else v210)
-    v215 = v213 + v214
-    v216 = (t105 + v199 if v199 > 0.0 else v199 + 3.141592653589793)
-    v217 = (t105 + v215 if v215 > 0.0 else v215 + 3.141592653589793)
-    v242 = (v76 if t125 else v77)
-    v243 = (v77 if t125 else v76)
-    v244 = math.atan(v242/v243)
-    v245 = math.copysign(t80, v77)
-    v246 = math.copysign(3.141592653589793, v77)
-    v247 = (v245 if t125 else (0.0 if t107 else v246))
-    v248 = (-v244 if t125 else v244)
-    v249 = v247 + v248
-    v250 = (v69 if t126 else v70)
-    v251 = (v70 if t126 else v69)
-    v252 = math.atan(v250/v251)
-    v253 = math.copysign(t80, v70)
-    v254 = math.copysign(3.141592653589793, v70)
-    v255 = (v253 if t126 else (0.0 if t109 else v254))
-    v256 = (-v252 if t126 else v252)
-    v257 = v255 + v256
-    v266 = (1.0 if t127 else 0.0)
-    v286 = (v263 if t144 else v264)
-    v287 = (v264 if t144 else v263)
-    v288 = math.atan(v286/v287)
-    v289 = math.copysign(t80, v264)
-    v290 = math.copysign(3.141592653589793, v264)
-    v291 = (v289 if t144 else (0.0 if t129 else v290))
-    v292 = (-v288 if t144 else v288)
-    v293 = v291 + v292
-    v294 = (v260 if t145 else v261)
-    v295 = (v261 if t145 else v260)
-    v296 = math.atan(v294/v295)
-    v297 = math.copysign(t80, v261)
-    v298 = math.copysign(3.141592653589793, v261)
-    v299 = (v297 if t145 else (0.0 if t131 else v298))
-    v300 = (-v296 if t145 else v296)
-    v301 = v299 + v300
-    v302 = (v284 if t146 else v285)
-    v303 = (v285 if t146 else v284)
-    v304 = math.atan(v302/v303)
-    v305 = math.copysign(t80, v285)
-    v306 = math.copysign(3.141592653589793, v285)
-    v307 = (v305 if t146 else (0.0 if v284 >= 0.0 else v306))
-    v308 = (-v304 if t146 else v304)
-    v309 = v307 + v308
-    v310 = (t105 + v293 if v293 > 0.0 else v293 + 3.141592653589793)
-    v311 = (t105 + v309 if v309 > 0.0 else v309 + 3.141592653589793)
-    v335 = (v102 if t166 else v103)
-    v336 = (v103 if t166 else v102)
-    v337 = math.atan(v335/v336)
-    v338 = math.copysign(t80, v103)
-    v339 = math.copysign(3.141592653589793, v103)
-    v340 = (v338 if t166 else (0.0 if t148 else v339))
-    v341 = (-v337 if t166 else v337)
-    v342 = v340 + v341
-    v343 = (v95 if t167 else v96)
-    v344 = (v96 if t167 else v95)
-    v345 = math.atan(v343/v344)
-    v346 = math.copysign(t80, v96)
-    v347 = math.copysign(3.141592653589793, v96)
-    v348 = (v346 if t167 else (0.0 if t150 else v347))
-    v349 = (-v345 if t167 else v345)
-    v350 = v348 + v349
-    v351 = (t82 if t83 else t168)
-    v352 = (t168 if t83 else t82)
-    v353 = math.atan(v351/v352)
-    v354 = math.copysign(t80, t168)
-    v355 = math.copysign(3.141592653589793, t168)
-    v356 = (v354 if t83 else (0.0 if t33 else v355))
-    v357 = (-v353 if t83 else v353)
-    v358 = v356 + v357
-    v367 = (1.0 if t169 else 0.0)
-    v387 = (v364 if t186 else v365)
-    v388 = (v365 if t186 else v364)
-    v389 = math.atan(v387/v388)
-    v390 = math.copysign(t80, v365)
-    v391 = math.copysign(3.141592653589793, v365)
-    v392 = (v390 if t186 else (0.0 if t171 else v391))
-    v393 = (-v389 if t186 else v389)
-    v394 = v392 + v393
-    v395 = (v361 if t187 else v362)
-    v396 = (v362 if t187 else v361)
-    v397 = math.atan(v395/v396)
-    v398 = math.copysign(t80, v362)
-    v399 = math.copysign(3.141592653589793, v362)
-    v400 = (v398 if t187 else (0.0 if t173 else v399))
-    v401 = (-v397 if t187 else v397)
-    v402 = v400 + v401
-    v403 = (v385 if t188 else v386)
-    v404 = (v386 if t188 else v385)
-    v405 = math.atan(v403/v404)
-    v406 = math.copysign(t80, v386)
-    v407 = math.copysign(3.141592653589793, v386)
-    v408 = (v406 if t188 else (0.0 if v385 >= 0.0 else v407))
-    v409 = (-v405 if t188 else v405)
-    v410 = v408 + v409
-    v411 = (t105 + v394 if v394 > 0.0 else v394 + 3.141592653589793)
-    v412 = (t105 + v410 if v410 > 0.0 else v410 + 3.141592653589793)
-    v437 = (v116 if t208 else v117)
-    v438 = (v117 if t208 else v116)
-    v439 = math.atan(v437/v438)
-    v440 = math.copysign(t80, v117)
-    v441 = math.copysign(3.141592653589793, v117)
-    v442 = (v440 if t208 else (0.0 if t190 else v441))
-    v443 = (-v439 if t208 else v439)
-    v444 = v442 + v443
-    v445 = (v109 if t209 else v110)
-    v446 = (v110 if t209 else v109)
-    v447 = math.atan(v445/v446)
-    v448 = math.copysign(t80, v110)
-    v449 = math.copysign(3.141592653589793, v110)
-    v450 = (v448 if t209 else (0.0 if t192 else v449))
-    v451 = (-v447 if t209 else v447)
-    v452 = v450 + v451
-    v461 = (1.0 if t210 else 0.0)
-    v481 = (v458 if t227 else v459)
-    v482 = (v459 if t227 else v458)
-    v483 = math.atan(v481/v482)
-    v484 = math.copysign(t80, v459)
-    v485 = math.copysign(3.141592653589793, v459)
-    v486 = (v484 if t227 else (0.0 if t212 else v485))
-    v487 = (-v483 if t227 else v483)
-    v488 = v486 + v487
-    v489 = (v455 if t228 else v456)
-    v490 = (v456 if t228 else v455)
-    v491 = math.atan(v489/v490)
-    v492 = math.copysign(t80, v456)
-    v493 = math.copysign(3.141592653589793, v456)
-    v494 = (v492 if t228 else (0.0 if t214 else v493))
-    v495 = (-v491 if t228 else v491)
-    v496 = v494 + v495
-    v497 = (v479 if t229 else v480)
-    v498 = (v480 if t229 else v479)
-    v499 = math.atan(v497/v498)
-    v500 = math.copysign(t80, v480)
-    v501 = math.copysign(3.141592653589793, v480)
-    v502 = (v500 if t229 else (0.0 if v479 >= 0.0 else v501))
-    v503 = (-v499 if t229 else v499)
-    v504 = v502 + v503
-    v505 = (t105 + v488 if v488 > 0.0 else v488 + 3.141592653589793)
-    v506 = (t105 + v504 if v504 > 0.0 else v504 + 3.141592653589793)
+    t198 = t197*(1.0 - v89)
+    v140 = math.atan2(v63, v62)
+    v141 = math.atan2(v56, v55)
+    v142 = math.atan2(t76, t77)
+    v151 = (1.0 if t78 else 0.0)
+    v169 = (1.0 if t92 else -v164)
+    v170 = (0.0 if t92 else -v165)
+    v171 = math.atan2(v149, v148)
+    v172 = math.atan2(v146, v145)
+    v173 = math.atan2(v170, v169)
+    v174 = (t93 + v171 if v171 > 0.0 else v171 + 3.141592653589793)
+    v175 = (t93 + v173 if v173 > 0.0 else v173 + 3.141592653589793)
+    v200 = math.atan2(v77, v76)
+    v201 = math.atan2(v70, v69)
+    v210 = (1.0 if t111 else 0.0)
+    v228 = (1.0 if t125 else -v223)
+    v229 = (0.0 if t125 else -v224)
+    v230 = math.atan2(v208, v207)
+    v231 = math.atan2(v205, v204)
+    v232 = math.atan2(v229, v228)
+    v233 = (t93 + v230 if v230 > 0.0 else v230 + 3.141592653589793)
+    v234 = (t93 + v232 if v232 > 0.0 else v232 + 3.141592653589793)
+    v258 = math.atan2(v103, v102)
+    v259 = math.atan2(v96, v95)
+    v260 = math.atan2(-t76, t77)
+    v269 = (1.0 if t143 else 0.0)
+    v287 = (1.0 if t157 else -v282)
+    v288 = (0.0 if t157 else -v283)
+    v289 = math.atan2(v267, v266)
+    v290 = math.atan2(v264, v263)
+    v291 = math.atan2(v288, v287)
+    v292 = (t93 + v289 if v289 > 0.0 else v289 + 3.141592653589793)
+    v293 = (t93 + v291 if v291 > 0.0 else v291 + 3.141592653589793)
+    v318 = math.atan2(v117, v116)
+    v319 = math.atan2(v110, v109)
+    v328 = (1.0 if t175 else 0.0)
+    v346 = (1.0 if t189 else -v341)
+    v347 = (0.0 if t189 else -v342)
+    v348 = math.atan2(v326, v325)
+    v349 = math.atan2(v323, v322)
+    v350 = math.atan2(v347, v346)
+    v351 = (t93 + v348 if v348 > 0.0 else v348 + 3.141592653589793)
+    v352 = (t93 + v350 if v350 > 0.0 else v350 + 3.141592653589793)
     return [
-        v147,
-        v155,
-        v163,
-        v199,
-        v207,
-        v215,
-        v147,
-        v155,
-        v163,
-        v216,
-        -v207,
-        v217,
-        v249,
-        v257,
-        v163,
+        v140,
+        v141,
+        v142,
+        v171,
+        v172,
+        v173,
+        v140,
+        v141,
+        v142,
+        v174,
+        -v172,
+        v175,
+        v200,
+        v201,
+        v142,
+        v230,
+        v231,
+        v232,
+        v200,
+        v201,
+        v142,
+        v233,
+        -v231,
+        v234,
+        v258,
+        v259,
+        v260,
+        v289,
+        v290,
+        v291,
+        v258,
+        v259,
+        v260,
+        v292,
+        -v290,
         v293,
-        v301,
-        v309,
-        v249,
-        v257,
-        v163,
-        v310,
-        -v301,
-        v311,
-        v342,
+        v318,
+        v319,
+        v260,
+        v348,
+        v349,
         v350,
-        v358,
-        v394,
-        v402,
-        v410,
-        v342,
-        v350,
-        v358,
-        v411,
-        -v402,
-        v412,
-        v444,
-        v452,
-        v358,
-        v488,
-        v496,
-        v504,
-        v444,
-        v452,
-        v358,
-        v505,
-        -v496,
-        v506,
-        t231,
-        t231,
-        t232,
-        t232,
-        t234,
-        t234,
-        t235,
-        t235,
+        v318,
+        v319,
+        v260,
+        v351,
+        -v349,
+        v352,
+        t191,
+        t191,
+        t192,
+        t192,
+        t194,
+        t194,
+        t195,
+        t195,
         1.0,
-        1.0 - v172,
-        t236,
-        t236*(1.0 - v266),
-        t237,
-        t237*(1.0 - v367),
-        t238,
-        t238*(1.0 - v461),
+        1.0 - v151,
+        t196,
+        t196*(1.0 - v210),
+        t197,
+        t197*(1.0 - v269),
+        t198,
+        t198*(1.0 - v328),
         (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1295154.4309463638) else 1.0),
     ]
 

@@ -492,7 +492,7 @@ def _matrix_pose(m):
     out[..., 6] = w11
     return out
 
-# ops: mul=251 add=176 neg=49 div=35 sqrt=16 trig=20 (atan=20) cmp=190
+# ops: mul=249 add=156 neg=29 div=15 sqrt=16 trig=20 (atan2=20) cmp=74
 def _ik_dh(pose):
     """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -564,453 +564,291 @@ def _ik_dh(pose):
     v72 = t23 - t14
     v73 = v71*v71 + v72*v72
     t25 = v73 <= 2.506253906249996e-61
-    v45 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v43))
-    v46 = np.where(t19, 1.0, v41*v45)
-    v47 = np.where(t19, 0.0, v42*v45)
-    t26 = np.abs(v46) < np.abs(v47)
-    t27 = 1.5707963267948966
-    v38 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v36))
-    v39 = np.where(t16, 1.0, v34*v38)
-    v40 = np.where(t16, 0.0, v35*v38)
-    t28 = np.abs(v39) < np.abs(v40)
-    t29 = 11.123470522803114*v20
-    t30 = np.abs(v20) < np.abs(v22)
-    t31 = 11.123470522803114*v22
-    t32 = v20 >= 0.0
+    t26 = 11.123470522803114*v22
+    t27 = 11.123470522803114*v20
     v4 = t2*v1
     v11 = -t5 - v4
     v10 = qw*qz*v1
     v5 = qy*t3
     v12 = v10 + v5
-    v126 = v12*v46 - v11*v47
-    t33 = v126*v126
-    v102 = v39*v46
-    v103 = -(v40*v46)
-    v106 = 11.123470522803114*v103*v20 - t31*v102
-    v104 = v39*v47
-    v105 = -(v40*v47)
-    v108 = 11.123470522803114*v105*v20 - t31*v104
-    v110 = 11.123470522803114*v22*v40 - t29*v39
+    v45 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v43))
+    v46 = np.where(t19, 1.0, v41*v45)
+    v47 = np.where(t19, 0.0, v42*v45)
+    v105 = v12*v46 - v11*v47
+    t28 = v105*v105
     v13 = v6 - v9
-    v120 = v106*v11 + v108*v12 + v110*v13
-    v127 = np.sqrt(t33 + v120*v120)
-    t34 = v127 <= 1e-13
-    v129 = 1.0/np.maximum(1e-13, v127)
-    v130 = np.where(t34, 1.0, v120*v129)
-    v131 = np.where(t34, 0.0, v126*v129)
-    t35 = np.abs(v130) < np.abs(v131)
-    v107 = t29*v102 + t31*v103
-    v109 = t29*v104 + t31*v105
-    v111 = -(t29*v40) - t31*v39
-    v123 = v107*v11 + v109*v12 + v111*v13
-    v132 = 1.0/np.sqrt(v123*v123 + v127*v127)
-    v133 = -(v123*v132)
-    v134 = v127*v132
-    t36 = np.abs(v133) < np.abs(v134)
-    t37 = v130*v133
-    t38 = v131*v133
-    v112 = -t6
-    v114 = -t7
-    v118 = t8*v110 + v106*v112 + v108*v114
-    v121 = t8*v111 + v107*v112 + v109*v114
-    v124 = v114*v46 - v112*v47
-    v151 = t37*v118 + t38*v124 + v121*v134
-    v154 = v118*v131 - v124*v130
-    t41 = np.abs(v151) < np.abs(v154)
-    t42 = -3.141592653589793
-    v138 = np.copysign(t27, v131)
-    v139 = np.copysign(3.141592653589793, v131)
-    v140 = np.where(t35, v138, np.where(v130 >= 0.0, 0.0, v139))
-    v135 = np.where(t35, v130, v131)
-    v136 = np.where(t35, v131, v130)
-    v137 = np.arctan(v135/v136)
-    v141 = np.where(t35, -v137, v137)
-    v142 = v140 + v141
-    t43 = t42 + v142
+    v38 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v36))
+    v39 = np.where(t16, 1.0, v34*v38)
+    v81 = v39*v46
+    v40 = np.where(t16, 0.0, v35*v38)
+    v82 = -(v40*v46)
+    v85 = t27*v82 - t26*v81
+    v83 = v39*v47
+    v84 = -(v40*v47)
+    v87 = t27*v84 - t26*v83
+    v89 = 11.123470522803114*v22*v40 - t27*v39
+    v99 = v11*v85 + v12*v87 + v13*v89
+    v106 = np.sqrt(t28 + v99*v99)
+    t29 = v106 <= 1e-13
+    v108 = 1.0/np.maximum(1e-13, v106)
+    v110 = np.where(t29, 0.0, v105*v108)
+    v86 = t26*v82 + t27*v81
+    v88 = t26*v84 + t27*v83
+    v90 = -(t26*v39) - t27*v40
+    v102 = v11*v86 + v12*v88 + v13*v90
+    v111 = 1.0/np.sqrt(v102*v102 + v106*v106)
+    v112 = -(v102*v111)
+    t30 = v110*v112
+    v109 = np.where(t29, 1.0, v108*v99)
+    t31 = v109*v112
+    v113 = v106*v111
+    t34 = -3.141592653589793
+    v114 = np.arctan2(v110, v109)
+    t35 = t34 + v114
     v59 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v57))
     v60 = np.where(t21, 1.0, t17*v59)
     v61 = np.where(t21, 0.0, t18*v59)
-    t44 = np.abs(v60) < np.abs(v61)
+    v155 = v12*v60 - v11*v61
+    t36 = v155*v155
     v52 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v50))
     v53 = np.where(t20, 1.0, v48*v52)
+    v137 = v53*v60
     v54 = np.where(t20, 0.0, v49*v52)
-    t45 = np.abs(v53) < np.abs(v54)
-    v211 = v12*v60 - v11*v61
-    t46 = v211*v211
-    v193 = v53*v60
-    v194 = -(v54*v60)
-    v197 = 11.123470522803114*v194*v20 - t31*v193
-    v195 = v53*v61
-    v196 = -(v54*v61)
-    v199 = 11.123470522803114*v196*v20 - t31*v195
-    v201 = 11.123470522803114*v22*v54 - t29*v53
-    v205 = v11*v197 + v12*v199 + v13*v201
-    v212 = np.sqrt(t46 + v205*v205)
-    t47 = v212 <= 1e-13
-    v214 = 1.0/np.maximum(1e-13, v212)
-    v215 = np.where(t47, 1.0, v205*v214)
-    v216 = np.where(t47, 0.0, v211*v214)
-    t48 = np.abs(v215) < np.abs(v216)
-    v198 = t29*v193 + t31*v194
-    v200 = t29*v195 + t31*v196
-    v202 = -(t29*v54) - t31*v53
-    v208 = v11*v198 + v12*v200 + v13*v202
-    v217 = 1.0/np.sqrt(v208*v208 + v212*v212)
-    v218 = -(v208*v217)
-    v219 = v212*v217
-    t49 = np.abs(v218) < np.abs(v219)
-    t50 = v215*v218
-    t51 = v216*v218
-    v203 = t8*v201 + v112*v197 + v114*v199
-    v206 = t8*v202 + v112*v198 + v114*v200
-    v209 = v114*v60 - v112*v61
-    v236 = t50*v203 + t51*v209 + v206*v219
-    v239 = v203*v216 - v209*v215
-    t54 = np.abs(v236) < np.abs(v239)
-    v223 = np.copysign(t27, v216)
-    v224 = np.copysign(3.141592653589793, v216)
-    v225 = np.where(t48, v223, np.where(v215 >= 0.0, 0.0, v224))
-    v220 = np.where(t48, v215, v216)
-    v221 = np.where(t48, v216, v215)
-    v222 = np.arctan(v220/v221)
-    v226 = np.where(t48, -v222, v222)
-    v227 = v225 + v226
-    t55 = t42 + v227
+    v138 = -(v54*v60)
+    v141 = 11.123470522803114*v138*v20 - t26*v137
+    v139 = v53*v61
+    v140 = -(v54*v61)
+    v143 = 11.123470522803114*v140*v20 - t26*v139
+    v145 = 11.123470522803114*v22*v54 - t27*v53
+    v149 = v11*v141 + v12*v143 + v13*v145
+    v156 = np.sqrt(t36 + v149*v149)
+    t37 = v156 <= 1e-13
+    v158 = 1.0/np.maximum(1e-13, v156)
+    v159 = np.where(t37, 1.0, v149*v158)
+    v142 = t26*v138 + t27*v137
+    v144 = t26*v140 + t27*v139
+    v146 = -(t26*v53) - t27*v54
+    v152 = v11*v142 + v12*v144 + v13*v146
+    v161 = 1.0/np.sqrt(v152*v152 + v156*v156)
+    v162 = -(v152*v161)
+    t38 = v159*v162
+    v160 = np.where(t37, 0.0, v155*v158)
+    t39 = v160*v162
+    v163 = v156*v161
+    v164 = np.arctan2(v160, v159)
+    t42 = t34 + v164
     v68 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v66))
     v69 = np.where(t24, 1.0, v64*v68)
+    v186 = v46*v69
     v70 = np.where(t24, 0.0, v65*v68)
-    t56 = np.abs(v69) < np.abs(v70)
-    t57 = -t31
-    v277 = v46*v69
-    v278 = -(v46*v70)
-    v281 = t29*v278 + t31*v277
-    v279 = v47*v69
-    v280 = -(v47*v70)
-    v283 = t29*v280 + t31*v279
-    v285 = -(t29*v69) - t31*v70
-    v289 = v11*v281 + v12*v283 + v13*v285
-    v293 = np.sqrt(t33 + v289*v289)
-    t58 = v293 <= 1e-13
-    v295 = 1.0/np.maximum(1e-13, v293)
-    v296 = np.where(t58, 1.0, v289*v295)
-    v297 = np.where(t58, 0.0, v126*v295)
-    t59 = np.abs(v296) < np.abs(v297)
-    v282 = t29*v277 - t31*v278
-    v284 = t29*v279 - t31*v280
-    v286 = 11.123470522803114*v22*v69 - t29*v70
-    v292 = v11*v282 + v12*v284 + v13*v286
-    v298 = 1.0/np.sqrt(v292*v292 + v293*v293)
-    v299 = -(v292*v298)
-    v300 = v293*v298
-    t60 = np.abs(v299) < np.abs(v300)
-    t61 = v297*v299
-    t62 = v296*v299
-    v287 = t8*v285 + v112*v281 + v114*v283
-    v290 = t8*v286 + v112*v282 + v114*v284
-    v317 = t61*v124 + t62*v287 + v290*v300
-    v320 = v287*v297 - v124*v296
-    t65 = np.abs(v317) < np.abs(v320)
-    v304 = np.copysign(t27, v297)
-    v305 = np.copysign(3.141592653589793, v297)
-    v306 = np.where(t59, v304, np.where(v296 >= 0.0, 0.0, v305))
-    v301 = np.where(t59, v296, v297)
-    v302 = np.where(t59, v297, v296)
-    v303 = np.arctan(v301/v302)
-    v307 = np.where(t59, -v303, v303)
-    v308 = v306 + v307
-    t66 = t42 + v308
+    v187 = -(v46*v70)
+    v190 = t26*v186 + t27*v187
+    v188 = v47*v69
+    v189 = -(v47*v70)
+    v192 = t26*v188 + t27*v189
+    v194 = -(t26*v70) - t27*v69
+    v198 = v11*v190 + v12*v192 + v13*v194
+    v202 = np.sqrt(t28 + v198*v198)
+    t43 = v202 <= 1e-13
+    v204 = 1.0/np.maximum(1e-13, v202)
+    v206 = np.where(t43, 0.0, v105*v204)
+    v191 = t27*v186 - t26*v187
+    v193 = t27*v188 - t26*v189
+    v195 = 11.123470522803114*v22*v69 - t27*v70
+    v201 = v11*v191 + v12*v193 + v13*v195
+    v207 = 1.0/np.sqrt(v201*v201 + v202*v202)
+    v208 = -(v201*v207)
+    t44 = v206*v208
+    v205 = np.where(t43, 1.0, v198*v204)
+    t45 = v205*v208
+    v209 = v202*v207
+    v210 = np.arctan2(v206, v205)
+    t48 = t34 + v210
     v75 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v73))
     v76 = np.where(t25, 1.0, v71*v75)
+    v231 = v60*v76
     v77 = np.where(t25, 0.0, v72*v75)
-    t67 = np.abs(v76) < np.abs(v77)
-    v350 = v60*v76
-    v351 = -(v60*v77)
-    v354 = t29*v351 + t31*v350
-    v352 = v61*v76
-    v353 = -(v61*v77)
-    v356 = t29*v353 + t31*v352
-    v358 = -(t29*v76) - t31*v77
-    v362 = v11*v354 + v12*v356 + v13*v358
-    v366 = np.sqrt(t46 + v362*v362)
-    t68 = v366 <= 1e-13
-    v368 = 1.0/np.maximum(1e-13, v366)
-    v369 = np.where(t68, 1.0, v362*v368)
-    v370 = np.where(t68, 0.0, v211*v368)
-    t69 = np.abs(v369) < np.abs(v370)
-    v355 = t29*v350 - t31*v351
-    v357 = t29*v352 - t31*v353
-    v359 = 11.123470522803114*v22*v76 - t29*v77
-    v365 = v11*v355 + v12*v357 + v13*v359
-    v371 = 1.0/np.sqrt(v365*v365 + v366*v366)
-    v372 = -(v365*v371)
-    v373 = v366*v371
-    t70 = np.abs(v372) < np.abs(v373)
-    t71 = v370*v372
-    t72 = v369*v372
-    v360 = t8*v358 + v112*v354 + v114*v356
-    v363 = t8*v359 + v112*v355 + v114*v357
-    v390 = t71*v209 + t72*v360 + v363*v373
-    v393 = v360*v370 - v209*v369
-    t75 = np.abs(v390) < np.abs(v393)
-    v377 = np.copysign(t27, v370)
-    v378 = np.copysign(3.141592653589793, v370)
-    v379 = np.where(t69, v377, np.where(v369 >= 0.0, 0.0, v378))
-    v374 = np.where(t69, v369, v370)
-    v375 = np.where(t69, v370, v369)
-    v376 = np.arctan(v374/v375)
-    v380 = np.where(t69, -v376, v376)
-    v381 = v379 + v380
-    t76 = t42 + v381
+    v232 = -(v60*v77)
+    v235 = t26*v231 + t27*v232
+    v233 = v61*v76
+    v234 = -(v61*v77)
+    v237 = t26*v233 + t27*v234
+    v239 = -(t26*v77) - t27*v76
+    v243 = v11*v235 + v12*v237 + v13*v239
+    v247 = np.sqrt(t36 + v243*v243)
+    t49 = v247 <= 1e-13
+    v249 = 1.0/np.maximum(1e-13, v247)
+    v251 = np.where(t49, 0.0, v155*v249)
+    v236 = t27*v231 - t26*v232
+    v238 = t27*v233 - t26*v234
+    v240 = 11.123470522803114*v22*v76 - t27*v77
+    v246 = v11*v236 + v12*v238 + v13*v240
+    v252 = 1.0/np.sqrt(v246*v246 + v247*v247)
+    v253 = -(v246*v252)
+    t50 = v251*v253
+    v250 = np.where(t49, 1.0, v243*v249)
+    t51 = v250*v253
+    v254 = v247*v252
+    v255 = np.arctan2(v251, v250)
+    t54 = t34 + v255
     v23 = np.where(np.abs(v19) > 0.08990000000899, 1.0, 0.0)
     v31 = np.where(t9 < -5.0062499999999956e-11, 1.0, 0.0)
-    v175 = np.maximum(np.maximum(0.0, v23), v31)
-    t77 = v175 + 1.0
-    v128 = np.where(v127 <= 1e-09, 1.0, 0.0)
+    v133 = np.maximum(np.maximum(0.0, v23), v31)
+    t55 = v133 + 1.0
+    v107 = np.where(v106 <= 1e-09, 1.0, 0.0)
     v24 = np.where(v21 <= 8.08201e-15, 1.0, 0.0)
     v32 = np.where(t9 <= 5.006249999999995e-13, 1.0, 0.0)
     v37 = np.where(v36 <= 2.506253906249996e-37, 1.0, 0.0)
     v44 = np.where(v43 <= 2.506253906249996e-37, 1.0, 0.0)
-    v176 = np.maximum(np.maximum(np.maximum(np.maximum(v128, v24), v32), v37), v44)
-    t78 = t77 + 4.0*v176
-    v213 = np.where(v212 <= 1e-09, 1.0, 0.0)
+    v134 = np.maximum(np.maximum(np.maximum(np.maximum(v107, v24), v32), v37), v44)
+    t56 = t55 + 4.0*v134
+    v157 = np.where(v156 <= 1e-09, 1.0, 0.0)
     v51 = np.where(v50 <= 2.506253906249996e-37, 1.0, 0.0)
     v58 = np.where(v57 <= 2.506253906249996e-37, 1.0, 0.0)
-    v260 = np.maximum(np.maximum(np.maximum(np.maximum(v213, v24), v32), v51), v58)
-    t79 = t77 + 4.0*v260
-    v294 = np.where(v293 <= 1e-09, 1.0, 0.0)
+    v183 = np.maximum(np.maximum(np.maximum(np.maximum(v157, v24), v32), v51), v58)
+    t57 = t55 + 4.0*v183
+    v203 = np.where(v202 <= 1e-09, 1.0, 0.0)
     v67 = np.where(v66 <= 2.506253906249996e-37, 1.0, 0.0)
-    v341 = np.maximum(np.maximum(np.maximum(np.maximum(v24, v294), v32), v44), v67)
-    t80 = t77 + 4.0*v341
-    v367 = np.where(v366 <= 1e-09, 1.0, 0.0)
+    v229 = np.maximum(np.maximum(np.maximum(np.maximum(v203, v24), v32), v44), v67)
+    t58 = t55 + 4.0*v229
+    v248 = np.where(v247 <= 1e-09, 1.0, 0.0)
     v74 = np.where(v73 <= 2.506253906249996e-37, 1.0, 0.0)
-    v414 = np.maximum(np.maximum(np.maximum(np.maximum(v24, v32), v367), v58), v74)
-    t81 = t77 + 4.0*v414
+    v274 = np.maximum(np.maximum(np.maximum(np.maximum(v24, v248), v32), v58), v74)
+    t59 = t55 + 4.0*v274
     v33 = np.where(t9 <= 5.006249999999996e-19, 1.0, 0.0)
-    t82 = 1.0 - v33
+    t60 = 1.0 - v33
     v25 = np.where(v21 <= 8.082010000000002e-21, 1.0, 0.0)
-    t83 = 1.0 - v25
-    t84 = t82*t83
-    v78 = np.where(t26, v46, v47)
-    v79 = np.where(t26, v47, v46)
-    v80 = np.arctan(v78/v79)
-    v81 = np.copysign(t27, v47)
-    v82 = np.copysign(3.141592653589793, v47)
-    v83 = np.where(t26, v81, np.where(v46 >= 0.0, 0.0, v82))
-    v84 = np.where(t26, -v80, v80)
-    v85 = v83 + v84
-    v86 = np.where(t28, v39, v40)
-    v87 = np.where(t28, v40, v39)
-    v88 = np.arctan(v86/v87)
-    v89 = np.copysign(t27, v40)
-    v90 = np.copysign(3.141592653589793, v40)
-    v91 = np.where(t28, v89, np.where(v39 >= 0.0, 0.0, v90))
-    v92 = np.where(t28, -v88, v88)
-    v93 = v91 + v92
-    v94 = np.where(t30, t29, t31)
-    v95 = np.where(t30, t31, t29)
-    v96 = np.arctan(v94/v95)
-    v97 = np.copysign(t27, t31)
-    v98 = np.copysign(3.141592653589793, t31)
-    v99 = np.where(t30, v97, np.where(t32, 0.0, v98))
-    v100 = np.where(t30, -v96, v96)
-    v101 = v100 + v99
-    v143 = np.where(t36, v133, v134)
-    v144 = np.where(t36, v134, v133)
-    v145 = np.arctan(v143/v144)
-    v146 = np.copysign(t27, v134)
-    v147 = np.copysign(3.141592653589793, v134)
-    v148 = np.where(t36, v146, np.where(v133 >= 0.0, 0.0, v147))
-    v149 = np.where(t36, -v145, v145)
-    v150 = v148 + v149
-    v160 = np.where(t41, v151, v154)
-    v161 = np.where(t41, v154, v151)
-    v162 = np.arctan(v160/v161)
-    v163 = np.copysign(t27, v154)
-    v164 = np.copysign(3.141592653589793, v154)
-    v165 = np.where(t41, v163, np.where(v151 >= 0.0, 0.0, v164))
-    v166 = np.where(t41, -v162, v162)
-    v167 = v165 + v166
-    v169 = t42 + v150
-    v170 = np.where(v142 > 0.0, t43, v142 + 3.141592653589793)
-    v171 = t42 + v170
-    v172 = -v150 - 3.141592653589793
-    v173 = np.where(v167 > 0.0, t42 + v167, v167 + 3.141592653589793)
-    v174 = np.where(t34, 1.0, 0.0)
-    v177 = np.where(t44, v60, v61)
-    v178 = np.where(t44, v61, v60)
-    v179 = np.arctan(v177/v178)
-    v180 = np.copysign(t27, v61)
-    v181 = np.copysign(3.141592653589793, v61)
-    v182 = np.where(t44, v180, np.where(v60 >= 0.0, 0.0, v181))
-    v183 = np.where(t44, -v179, v179)
-    v184 = v182 + v183
-    v185 = np.where(t45, v53, v54)
-    v186 = np.where(t45, v54, v53)
-    v187 = np.arctan(v185/v186)
-    v188 = np.copysign(t27, v54)
-    v189 = np.copysign(3.141592653589793, v54)
-    v190 = np.where(t45, v188, np.where(v53 >= 0.0, 0.0, v189))
-    v191 = np.where(t45, -v187, v187)
-    v192 = v190 + v191
-    v228 = np.where(t49, v218, v219)
-    v229 = np.where(t49, v219, v218)
-    v230 = np.arctan(v228/v229)
-    v231 = np.copysign(t27, v219)
-    v232 = np.copysign(3.141592653589793, v219)
-    v233 = np.where(t49, v231, np.where(v218 >= 0.0, 0.0, v232))
-    v234 = np.where(t49, -v230, v230)
-    v235 = v233 + v234
-    v245 = np.where(t54, v236, v239)
-    v246 = np.where(t54, v239, v236)
-    v247 = np.arctan(v245/v246)
-    v248 = np.copysign(t27, v239)
-    v249 = np.copysign(3.141592653589793, v239)
-    v250 = np.where(t54, v248, np.where(v236 >= 0.0, 0.0, v249))
-    v251 = np.where(t54, -v247, v247)
-    v252 = v250 + v251
-    v254 = t42 + v235
-    v255 = np.where(v227 > 0.0, t55, v227 + 3.141592653589793)
-    v256 = t42 + v255
-    v257 = -v235 - 3.141592653589793
-    v258 = np.where(v252 > 0.0, t42 + v252, v252 + 3.141592653589793)
-    v259 = np.where(t47, 1.0, 0.0)
-    v261 = np.where(t56, v69, v70)
-    v262 = np.where(t56, v70, v69)
-    v263 = np.arctan(v261/v262)
-    v264 = np.copysign(t27, v70)
-    v265 = np.copysign(3.141592653589793, v70)
-    v266 = np.where(t56, v264, np.where(v69 >= 0.0, 0.0, v265))
-    v267 = np.where(t56, -v263, v263)
-    v268 = v266 + v267
-    v269 = np.where(t30, t29, t57)
-    v270 = np.where(t30, t57, t29)
-    v271 = np.arctan(v269/v270)
-    v272 = np.copysign(t27, t57)
-    v273 = np.copysign(3.141592653589793, t57)
-    v274 = np.where(t30, v272, np.where(t32, 0.0, v273))
-    v275 = np.where(t30, -v271, v271)
-    v276 = v274 + v275
-    v309 = np.where(t60, v299, v300)
-    v310 = np.where(t60, v300, v299)
-    v311 = np.arctan(v309/v310)
-    v312 = np.copysign(t27, v300)
-    v313 = np.copysign(3.141592653589793, v300)
-    v314 = np.where(t60, v312, np.where(v299 >= 0.0, 0.0, v313))
-    v315 = np.where(t60, -v311, v311)
-    v316 = v314 + v315
-    v326 = np.where(t65, v317, v320)
-    v327 = np.where(t65, v320, v317)
-    v328 = np.arctan(v326/v327)
-    v329 = np.copysign(t27, v320)
-    v330 = np.copysign(3.141592653589793, v320)
-    v331 = np.where(t65, v329, np.where(v317 >= 0.0, 0.0, v330))
-    v332 = np.where(t65, -v328, v328)
-    v333 = v331 + v332
-    v335 = t42 + v316
-    v336 = np.where(v308 > 0.0, t66, v308 + 3.141592653589793)
-    v337 = t42 + v336
-    v338 = -v316 - 3.141592653589793
-    v339 = np.where(v333 > 0.0, t42 + v333, v333 + 3.141592653589793)
-    v340 = np.where(t58, 1.0, 0.0)
-    v342 = np.where(t67, v76, v77)
-    v343 = np.where(t67, v77, v76)
-    v344 = np.arctan(v342/v343)
-    v345 = np.copysign(t27, v77)
-    v346 = np.copysign(3.141592653589793, v77)
-    v347 = np.where(t67, v345, np.where(v76 >= 0.0, 0.0, v346))
-    v348 = np.where(t67, -v344, v344)
-    v349 = v347 + v348
-    v382 = np.where(t70, v372, v373)
-    v383 = np.where(t70, v373, v372)
-    v384 = np.arctan(v382/v383)
-    v385 = np.copysign(t27, v373)
-    v386 = np.copysign(3.141592653589793, v373)
-    v387 = np.where(t70, v385, np.where(v372 >= 0.0, 0.0, v386))
-    v388 = np.where(t70, -v384, v384)
-    v389 = v387 + v388
-    v399 = np.where(t75, v390, v393)
-    v400 = np.where(t75, v393, v390)
-    v401 = np.arctan(v399/v400)
-    v402 = np.copysign(t27, v393)
-    v403 = np.copysign(3.141592653589793, v393)
-    v404 = np.where(t75, v402, np.where(v390 >= 0.0, 0.0, v403))
-    v405 = np.where(t75, -v401, v401)
-    v406 = v404 + v405
-    v408 = t42 + v389
-    v409 = np.where(v381 > 0.0, t76, v381 + 3.141592653589793)
-    v410 = t42 + v409
-    v411 = -v389 - 3.141592653589793
-    v412 = np.where(v406 > 0.0, t42 + v406, v406 + 3.141592653589793)
-    v413 = np.where(t68, 1.0, 0.0)
+    t61 = 1.0 - v25
+    t62 = t60*t61
+    v78 = np.arctan2(v47, v46)
+    v79 = np.arctan2(v40, v39)
+    v80 = np.arctan2(t26, t27)
+    v91 = -t6
+    v93 = -t7
+    v97 = t8*v89 + v85*v91 + v87*v93
+    v100 = t8*v90 + v86*v91 + v88*v93
+    v103 = v46*v93 - v47*v91
+    v115 = np.arctan2(v113, v112)
+    v116 = t30*v103 + t31*v97 + v100*v113
+    v119 = v110*v97 - v103*v109
+    v125 = np.arctan2(v119, v116)
+    v127 = t34 + v115
+    v128 = np.where(v114 > 0.0, t35, v114 + 3.141592653589793)
+    v129 = t34 + v128
+    v130 = -v115 - 3.141592653589793
+    v131 = np.where(v125 > 0.0, t34 + v125, v125 + 3.141592653589793)
+    v132 = np.where(t29, 1.0, 0.0)
+    v135 = np.arctan2(v61, v60)
+    v136 = np.arctan2(v54, v53)
+    v147 = t8*v145 + v141*v91 + v143*v93
+    v150 = t8*v146 + v142*v91 + v144*v93
+    v153 = v60*v93 - v61*v91
+    v165 = np.arctan2(v163, v162)
+    v166 = t38*v147 + t39*v153 + v150*v163
+    v169 = v147*v160 - v153*v159
+    v175 = np.arctan2(v169, v166)
+    v177 = t34 + v165
+    v178 = np.where(v164 > 0.0, t42, v164 + 3.141592653589793)
+    v179 = t34 + v178
+    v180 = -v165 - 3.141592653589793
+    v181 = np.where(v175 > 0.0, t34 + v175, v175 + 3.141592653589793)
+    v182 = np.where(t37, 1.0, 0.0)
+    v184 = np.arctan2(v70, v69)
+    v185 = np.arctan2(-t26, t27)
+    v196 = t8*v194 + v190*v91 + v192*v93
+    v199 = t8*v195 + v191*v91 + v193*v93
+    v211 = np.arctan2(v209, v208)
+    v212 = t44*v103 + t45*v196 + v199*v209
+    v215 = v196*v206 - v103*v205
+    v221 = np.arctan2(v215, v212)
+    v223 = t34 + v211
+    v224 = np.where(v210 > 0.0, t48, v210 + 3.141592653589793)
+    v225 = t34 + v224
+    v226 = -v211 - 3.141592653589793
+    v227 = np.where(v221 > 0.0, t34 + v221, v221 + 3.141592653589793)
+    v228 = np.where(t43, 1.0, 0.0)
+    v230 = np.arctan2(v77, v76)
+    v241 = t8*v239 + v235*v91 + v237*v93
+    v244 = t8*v240 + v236*v91 + v238*v93
+    v256 = np.arctan2(v254, v253)
+    v257 = t50*v153 + t51*v241 + v244*v254
+    v260 = v241*v251 - v153*v250
+    v266 = np.arctan2(v260, v257)
+    v268 = t34 + v256
+    v269 = np.where(v255 > 0.0, t54, v255 + 3.141592653589793)
+    v270 = t34 + v269
+    v271 = -v256 - 3.141592653589793
+    v272 = np.where(v266 > 0.0, t34 + v266, v266 + 3.141592653589793)
+    v273 = np.where(t49, 1.0, 0.0)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v85
-    out[..., 1] = v93
-    out[..., 2] = v101
-    out[..., 3] = t43
-    out[..., 4] = v169
-    out[..., 5] = v167
-    out[..., 6] = v85
-    out[..., 7] = v93
-    out[..., 8] = v101
-    out[..., 9] = v171
-    out[..., 10] = v172
-    out[..., 11] = v173
-    out[..., 12] = v184
-    out[..., 13] = v192
-    out[..., 14] = v101
-    out[..., 15] = t55
-    out[..., 16] = v254
-    out[..., 17] = v252
-    out[..., 18] = v184
-    out[..., 19] = v192
-    out[..., 20] = v101
-    out[..., 21] = v256
-    out[..., 22] = v257
-    out[..., 23] = v258
-    out[..., 24] = v85
-    out[..., 25] = v268
-    out[..., 26] = v276
-    out[..., 27] = t66
-    out[..., 28] = v335
-    out[..., 29] = v333
-    out[..., 30] = v85
-    out[..., 31] = v268
-    out[..., 32] = v276
-    out[..., 33] = v337
-    out[..., 34] = v338
-    out[..., 35] = v339
-    out[..., 36] = v184
-    out[..., 37] = v349
-    out[..., 38] = v276
-    out[..., 39] = t76
-    out[..., 40] = v408
-    out[..., 41] = v406
-    out[..., 42] = v184
-    out[..., 43] = v349
-    out[..., 44] = v276
-    out[..., 45] = v410
-    out[..., 46] = v411
-    out[..., 47] = v412
-    out[..., 48] = t78
-    out[..., 49] = t78
-    out[..., 50] = t79
-    out[..., 51] = t79
-    out[..., 52] = t80
-    out[..., 53] = t80
-    out[..., 54] = t81
-    out[..., 55] = t81
+    out[..., 0] = v78
+    out[..., 1] = v79
+    out[..., 2] = v80
+    out[..., 3] = t35
+    out[..., 4] = v127
+    out[..., 5] = v125
+    out[..., 6] = v78
+    out[..., 7] = v79
+    out[..., 8] = v80
+    out[..., 9] = v129
+    out[..., 10] = v130
+    out[..., 11] = v131
+    out[..., 12] = v135
+    out[..., 13] = v136
+    out[..., 14] = v80
+    out[..., 15] = t42
+    out[..., 16] = v177
+    out[..., 17] = v175
+    out[..., 18] = v135
+    out[..., 19] = v136
+    out[..., 20] = v80
+    out[..., 21] = v179
+    out[..., 22] = v180
+    out[..., 23] = v181
+    out[..., 24] = v78
+    out[..., 25] = v184
+    out[..., 26] = v185
+    out[..., 27] = t48
+    out[..., 28] = v223
+    out[..., 29] = v221
+    out[..., 30] = v78
+    out[..., 31] = v184
+    out[..., 32] = v185
+    out[..., 33] = v225
+    out[..., 34] = v226
+    out[..., 35] = v227
+    out[..., 36] = v135
+    out[..., 37] = v230
+    out[..., 38] = v185
+    out[..., 39] = t54
+    out[..., 40] = v268
+    out[..., 41] = v266
+    out[..., 42] = v135
+    out[..., 43] = v230
+    out[..., 44] = v185
+    out[..., 45] = v270
+    out[..., 46] = v271
+    out[..., 47] = v272
+    out[..., 48] = t56
+    out[..., 49] = t56
+    out[..., 50] = t57
+    out[..., 51] = t57
+    out[..., 52] = t58
+    out[..., 53] = t58
+    out[..., 54] = t59
+    out[..., 55] = t59
     out[..., 56] = 1.0
-    out[..., 57] = 1.0 - v174
-    out[..., 58] = t82
-    out[..., 59] = t82*(1.0 - v259)
-    out[..., 60] = t83
-    out[..., 61] = t83*(1.0 - v340)
-    out[..., 62] = t84
-    out[..., 63] = t84*(1.0 - v413)
+    out[..., 57] = 1.0 - v132
+    out[..., 58] = t60
+    out[..., 59] = t60*(1.0 - v182)
+    out[..., 60] = t61
+    out[..., 61] = t61*(1.0 - v228)
+    out[..., 62] = t62
+    out[..., 63] = t62*(1.0 - v273)
     out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 707548.5849042453), 0.0, 1.0)
     return out
 
-# ops: mul=207 add=148 neg=40 div=35 sqrt=16 trig=20 (atan=20) cmp=194
+# ops: mul=211 add=128 neg=20 div=15 sqrt=16 trig=20 (atan2=20) cmp=78
 def _ik_poe(pose):
     """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -1076,36 +914,28 @@ def _ik_poe(pose):
     t22 = v73 <= 2.506253906249996e-61
     t23 = 11.123470522803114*v22
     t24 = 11.123470522803114*v20
-    v45 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v43))
-    v46 = np.where(t16, 1.0, v41*v45)
-    v47 = np.where(t16, 0.0, v42*v45)
-    t25 = np.abs(v46) < np.abs(v47)
-    t26 = 1.5707963267948966
-    v38 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v36))
-    v39 = np.where(t13, 1.0, v34*v38)
-    v40 = np.where(t13, 0.0, v35*v38)
-    t27 = np.abs(v39) < np.abs(v40)
-    t28 = np.abs(v20) < np.abs(v22)
-    t29 = v20 >= 0.0
     v4 = t2*v1
     v11 = -t5 - v4
     v10 = qw*qz*v1
     v5 = qy*t3
     v12 = v10 + v5
+    v45 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v43))
+    v46 = np.where(t16, 1.0, v41*v45)
+    v47 = np.where(t16, 0.0, v42*v45)
     v79 = v12*v46 - v11*v47
-    t30 = v79*v79
+    t25 = v79*v79
     v6 = qz*t3
     v9 = qw*t4
     v13 = v6 - v9
+    v38 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v36))
+    v39 = np.where(t13, 1.0, v34*v38)
+    v40 = np.where(t13, 0.0, v35*v38)
     v78 = v11*v46 + v12*v47
     v80 = v39*v78 - v13*v40
     v81 = v13*v39 + v40*v78
     v83 = t23*v80 + t24*v81
-    v114 = np.sqrt(t30 + v83*v83)
-    t31 = v114 <= 1e-13
-    v118 = 1.0/np.maximum(1e-13, v114)
-    v119 = np.where(t31, 1.0, -(v118*v83))
-    v120 = np.where(t31, 0.0, v118*v79)
+    v93 = np.sqrt(t25 + v83*v83)
+    t26 = v93 <= 1e-13
     v14 = v6 + v9
     v7 = qz*t4
     v8 = qw*t3
@@ -1117,392 +947,238 @@ def _ik_poe(pose):
     v86 = v39*v84 - v16*v40
     v87 = v16*v39 + v40*v84
     v89 = t23*v86 + t24*v87
-    v123 = v119*v85 + v120*v89
-    v82 = t24*v80 - t23*v81
-    v115 = 1.0/np.sqrt(v114*v114 + v82*v82)
-    v116 = v115*v82
-    v117 = v114*v115
-    v124 = v119*v89 - v120*v85
+    v97 = 1.0/np.maximum(1e-13, v93)
+    v98 = np.where(t26, 1.0, -(v83*v97))
+    v99 = np.where(t26, 0.0, v79*v97)
+    v102 = v85*v98 + v89*v99
+    v103 = v89*v98 - v85*v99
     v88 = t24*v86 - t23*v87
-    v126 = v116*v124 + v117*v88
-    v127 = v123*v123 + v126*v126
-    t32 = v127 <= 1e-60
-    t33 = np.abs(v119) < np.abs(v120)
-    t34 = np.abs(v116) < np.abs(v117)
-    v129 = np.where(t32, 1.0, v126)
-    v130 = np.where(t32, 0.0, -v123)
-    t35 = np.abs(v129) < np.abs(v130)
-    t36 = -3.141592653589793
+    v82 = t24*v80 - t23*v81
+    v94 = 1.0/np.sqrt(v82*v82 + v93*v93)
+    v95 = v82*v94
+    v96 = v93*v94
+    v105 = v103*v95 + v88*v96
+    v106 = v102*v102 + v105*v105
+    t27 = v106 <= 1e-60
+    t28 = -3.141592653589793
     v59 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v57))
     v60 = np.where(t18, 1.0, t14*v59)
     v61 = np.where(t18, 0.0, t15*v59)
-    t37 = np.abs(v60) < np.abs(v61)
+    v118 = v12*v60 - v11*v61
+    t29 = v118*v118
+    v117 = v11*v60 + v12*v61
     v52 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v50))
     v53 = np.where(t17, 1.0, v48*v52)
     v54 = np.where(t17, 0.0, v49*v52)
-    t38 = np.abs(v53) < np.abs(v54)
-    v160 = v12*v60 - v11*v61
-    t39 = v160*v160
-    v159 = v11*v60 + v12*v61
-    v161 = v159*v53 - v13*v54
-    v162 = v13*v53 + v159*v54
-    v164 = t23*v161 + t24*v162
-    v187 = np.sqrt(t39 + v164*v164)
-    t40 = v187 <= 1e-13
-    v166 = v15*v60 - v14*v61
-    v165 = v14*v60 + v15*v61
-    v167 = v165*v53 - v16*v54
-    v168 = v16*v53 + v165*v54
-    v170 = t23*v167 + t24*v168
-    v191 = 1.0/np.maximum(1e-13, v187)
-    v192 = np.where(t40, 1.0, -(v164*v191))
-    v193 = np.where(t40, 0.0, v160*v191)
-    v196 = v166*v192 + v170*v193
-    v169 = t24*v167 - t23*v168
-    v163 = t24*v161 - t23*v162
-    v188 = 1.0/np.sqrt(v163*v163 + v187*v187)
-    v189 = v163*v188
-    v190 = v187*v188
-    v197 = v170*v192 - v166*v193
-    v199 = v169*v190 + v189*v197
-    v200 = v196*v196 + v199*v199
-    t41 = v200 <= 1e-60
-    t42 = np.abs(v192) < np.abs(v193)
-    t43 = np.abs(v189) < np.abs(v190)
-    v202 = np.where(t41, 1.0, v199)
-    v203 = np.where(t41, 0.0, -v196)
-    t44 = np.abs(v202) < np.abs(v203)
+    v119 = v117*v53 - v13*v54
+    v120 = v117*v54 + v13*v53
+    v122 = t23*v119 + t24*v120
+    v131 = np.sqrt(t29 + v122*v122)
+    t30 = v131 <= 1e-13
+    v124 = v15*v60 - v14*v61
+    v123 = v14*v60 + v15*v61
+    v125 = v123*v53 - v16*v54
+    v126 = v123*v54 + v16*v53
+    v128 = t23*v125 + t24*v126
+    v135 = 1.0/np.maximum(1e-13, v131)
+    v136 = np.where(t30, 1.0, -(v122*v135))
+    v137 = np.where(t30, 0.0, v118*v135)
+    v140 = v124*v136 + v128*v137
+    v127 = t24*v125 - t23*v126
+    v121 = t24*v119 - t23*v120
+    v132 = 1.0/np.sqrt(v121*v121 + v131*v131)
+    v133 = v121*v132
+    v134 = v131*v132
+    v141 = v128*v136 - v124*v137
+    v143 = v127*v134 + v133*v141
+    v144 = v140*v140 + v143*v143
+    t31 = v144 <= 1e-60
     v68 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v66))
     v69 = np.where(t21, 1.0, v64*v68)
     v70 = np.where(t21, 0.0, v65*v68)
-    t45 = np.abs(v69) < np.abs(v70)
-    t46 = -t23
-    v231 = v69*v78 - v13*v70
-    v232 = v13*v69 + v70*v78
-    v234 = t24*v232 - t23*v231
-    v255 = np.sqrt(t30 + v234*v234)
-    t47 = v255 <= 1e-13
-    v235 = v69*v84 - v16*v70
-    v236 = v16*v69 + v70*v84
-    v238 = t24*v236 - t23*v235
-    v259 = 1.0/np.maximum(1e-13, v255)
-    v260 = np.where(t47, 1.0, -(v234*v259))
-    v261 = np.where(t47, 0.0, v259*v79)
-    v264 = v238*v261 + v260*v85
-    v237 = t23*v236 + t24*v235
-    v233 = t23*v232 + t24*v231
-    v256 = 1.0/np.sqrt(v233*v233 + v255*v255)
-    v257 = v233*v256
-    v258 = v255*v256
-    v265 = v238*v260 - v261*v85
-    v267 = v237*v258 + v257*v265
-    v268 = v264*v264 + v267*v267
-    t48 = v268 <= 1e-60
-    t49 = np.abs(v260) < np.abs(v261)
-    t50 = np.abs(v257) < np.abs(v258)
-    v270 = np.where(t48, 1.0, v267)
-    v271 = np.where(t48, 0.0, -v264)
-    t51 = np.abs(v270) < np.abs(v271)
+    v154 = v69*v78 - v13*v70
+    v155 = v13*v69 + v70*v78
+    v157 = 11.123470522803114*v155*v20 - t23*v154
+    v164 = np.sqrt(t25 + v157*v157)
+    t32 = v164 <= 1e-13
+    v158 = v69*v84 - v16*v70
+    v159 = v16*v69 + v70*v84
+    v161 = 11.123470522803114*v159*v20 - t23*v158
+    v168 = 1.0/np.maximum(1e-13, v164)
+    v169 = np.where(t32, 1.0, -(v157*v168))
+    v170 = np.where(t32, 0.0, v168*v79)
+    v173 = v161*v170 + v169*v85
+    v160 = t23*v159 + t24*v158
+    v156 = t23*v155 + t24*v154
+    v165 = 1.0/np.sqrt(v156*v156 + v164*v164)
+    v166 = v156*v165
+    v167 = v164*v165
+    v174 = v161*v169 - v170*v85
+    v176 = v160*v167 + v166*v174
+    v177 = v173*v173 + v176*v176
+    t33 = v177 <= 1e-60
     v75 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v73))
     v76 = np.where(t22, 1.0, v71*v75)
     v77 = np.where(t22, 0.0, v72*v75)
-    t52 = np.abs(v76) < np.abs(v77)
-    v299 = v159*v76 - v13*v77
-    v300 = v13*v76 + v159*v77
-    v302 = t24*v300 - t23*v299
-    v315 = np.sqrt(t39 + v302*v302)
-    t53 = v315 <= 1e-13
-    v303 = v165*v76 - v16*v77
-    v304 = v16*v76 + v165*v77
-    v306 = t24*v304 - t23*v303
-    v319 = 1.0/np.maximum(1e-13, v315)
-    v320 = np.where(t53, 1.0, -(v302*v319))
-    v321 = np.where(t53, 0.0, v160*v319)
-    v324 = v166*v320 + v306*v321
-    v305 = t23*v304 + t24*v303
-    v301 = t23*v300 + t24*v299
-    v316 = 1.0/np.sqrt(v301*v301 + v315*v315)
-    v317 = v301*v316
-    v318 = v315*v316
-    v325 = v306*v320 - v166*v321
-    v327 = v305*v318 + v317*v325
-    v328 = v324*v324 + v327*v327
-    t54 = v328 <= 1e-60
-    t55 = np.abs(v320) < np.abs(v321)
-    t56 = np.abs(v317) < np.abs(v318)
-    v330 = np.where(t54, 1.0, v327)
-    v331 = np.where(t54, 0.0, -v324)
-    t57 = np.abs(v330) < np.abs(v331)
+    v187 = v117*v76 - v13*v77
+    v188 = v117*v77 + v13*v76
+    v190 = 11.123470522803114*v188*v20 - t23*v187
+    v196 = np.sqrt(t29 + v190*v190)
+    t34 = v196 <= 1e-13
+    v191 = v123*v76 - v16*v77
+    v192 = v123*v77 + v16*v76
+    v194 = 11.123470522803114*v192*v20 - t23*v191
+    v200 = 1.0/np.maximum(1e-13, v196)
+    v201 = np.where(t34, 1.0, -(v190*v200))
+    v202 = np.where(t34, 0.0, v118*v200)
+    v205 = v124*v201 + v194*v202
+    v193 = t23*v192 + t24*v191
+    v189 = t23*v188 + t24*v187
+    v197 = 1.0/np.sqrt(v189*v189 + v196*v196)
+    v198 = v189*v197
+    v199 = v196*v197
+    v206 = v194*v201 - v124*v202
+    v208 = v193*v199 + v198*v206
+    v209 = v205*v205 + v208*v208
+    t35 = v209 <= 1e-60
     v23 = np.where(np.abs(v19) > 0.08990000000899, 1.0, 0.0)
     v31 = np.where(t6 < -5.0062499999999956e-11, 1.0, 0.0)
-    v157 = np.maximum(np.maximum(0.0, v23), v31)
-    t58 = v157 + 1.0
-    v121 = np.where(v114 <= 1e-09, 1.0, 0.0)
+    v115 = np.maximum(np.maximum(0.0, v23), v31)
+    t36 = v115 + 1.0
+    v100 = np.where(v93 <= 1e-09, 1.0, 0.0)
     v24 = np.where(v21 <= 8.08201e-15, 1.0, 0.0)
     v32 = np.where(t6 <= 5.006249999999995e-13, 1.0, 0.0)
     v37 = np.where(v36 <= 2.506253906249996e-37, 1.0, 0.0)
     v44 = np.where(v43 <= 2.506253906249996e-37, 1.0, 0.0)
-    v158 = np.maximum(np.maximum(np.maximum(np.maximum(v121, v24), v32), v37), v44)
-    t59 = t58 + 4.0*v158
-    v194 = np.where(v187 <= 1e-09, 1.0, 0.0)
+    v116 = np.maximum(np.maximum(np.maximum(np.maximum(v100, v24), v32), v37), v44)
+    t37 = t36 + 4.0*v116
+    v138 = np.where(v131 <= 1e-09, 1.0, 0.0)
     v51 = np.where(v50 <= 2.506253906249996e-37, 1.0, 0.0)
     v58 = np.where(v57 <= 2.506253906249996e-37, 1.0, 0.0)
-    v230 = np.maximum(np.maximum(np.maximum(np.maximum(v194, v24), v32), v51), v58)
-    t60 = t58 + 4.0*v230
-    v262 = np.where(v255 <= 1e-09, 1.0, 0.0)
+    v153 = np.maximum(np.maximum(np.maximum(np.maximum(v138, v24), v32), v51), v58)
+    t38 = t36 + 4.0*v153
+    v171 = np.where(v164 <= 1e-09, 1.0, 0.0)
     v67 = np.where(v66 <= 2.506253906249996e-37, 1.0, 0.0)
-    v298 = np.maximum(np.maximum(np.maximum(np.maximum(v24, v262), v32), v44), v67)
-    t61 = t58 + 4.0*v298
-    v322 = np.where(v315 <= 1e-09, 1.0, 0.0)
+    v186 = np.maximum(np.maximum(np.maximum(np.maximum(v171, v24), v32), v44), v67)
+    t39 = t36 + 4.0*v186
+    v203 = np.where(v196 <= 1e-09, 1.0, 0.0)
     v74 = np.where(v73 <= 2.506253906249996e-37, 1.0, 0.0)
-    v358 = np.maximum(np.maximum(np.maximum(np.maximum(v24, v32), v322), v58), v74)
-    t62 = t58 + 4.0*v358
+    v218 = np.maximum(np.maximum(np.maximum(np.maximum(v203, v24), v32), v58), v74)
+    t40 = t36 + 4.0*v218
     v33 = np.where(t6 <= 5.006249999999996e-19, 1.0, 0.0)
-    t63 = 1.0 - v33
+    t41 = 1.0 - v33
     v25 = np.where(v21 <= 8.082010000000002e-21, 1.0, 0.0)
-    t64 = 1.0 - v25
-    t65 = t63*t64
-    v90 = np.where(t25, v46, v47)
-    v91 = np.where(t25, v47, v46)
-    v92 = np.arctan(v90/v91)
-    v93 = np.copysign(t26, v47)
-    v94 = np.copysign(3.141592653589793, v47)
-    v95 = np.where(t25, v93, np.where(v46 >= 0.0, 0.0, v94))
-    v96 = np.where(t25, -v92, v92)
-    v97 = v95 + v96
-    v98 = np.where(t27, v39, v40)
-    v99 = np.where(t27, v40, v39)
-    v100 = np.arctan(v98/v99)
-    v101 = np.copysign(t26, v40)
-    v102 = np.copysign(3.141592653589793, v40)
-    v103 = np.where(t27, v101, np.where(v39 >= 0.0, 0.0, v102))
-    v104 = np.where(t27, -v100, v100)
-    v105 = v103 + v104
-    v106 = np.where(t28, t24, t23)
-    v107 = np.where(t28, t23, t24)
-    v108 = np.arctan(v106/v107)
-    v109 = np.copysign(t26, t23)
-    v110 = np.copysign(3.141592653589793, t23)
-    v111 = np.where(t28, v109, np.where(t29, 0.0, v110))
-    v112 = np.where(t28, -v108, v108)
-    v113 = v111 + v112
-    v122 = np.where(t31, 1.0, 0.0)
-    v131 = np.where(t33, v119, v120)
-    v132 = np.where(t33, v120, v119)
-    v133 = np.arctan(v131/v132)
-    v134 = np.copysign(t26, v120)
-    v135 = np.copysign(3.141592653589793, v120)
-    v136 = np.where(t33, v134, np.where(v119 >= 0.0, 0.0, v135))
-    v137 = np.where(t33, -v133, v133)
-    v138 = v136 + v137
-    v139 = np.where(t34, v116, v117)
-    v140 = np.where(t34, v117, v116)
-    v141 = np.arctan(v139/v140)
-    v142 = np.copysign(t26, v117)
-    v143 = np.copysign(3.141592653589793, v117)
-    v144 = np.where(t34, v142, np.where(v116 >= 0.0, 0.0, v143))
-    v145 = np.where(t34, -v141, v141)
-    v146 = v144 + v145
-    v147 = np.where(t35, v129, v130)
-    v148 = np.where(t35, v130, v129)
-    v149 = np.arctan(v147/v148)
-    v150 = np.copysign(t26, v130)
-    v151 = np.copysign(3.141592653589793, v130)
-    v152 = np.where(t35, v150, np.where(v129 >= 0.0, 0.0, v151))
-    v153 = np.where(t35, -v149, v149)
-    v154 = v152 + v153
-    v155 = np.where(v138 > 0.0, t36 + v138, v138 + 3.141592653589793)
-    v156 = np.where(v154 > 0.0, t36 + v154, v154 + 3.141592653589793)
-    v171 = np.where(t37, v60, v61)
-    v172 = np.where(t37, v61, v60)
-    v173 = np.arctan(v171/v172)
-    v174 = np.copysign(t26, v61)
-    v175 = np.copysign(3.141592653589793, v61)
-    v176 = np.where(t37, v174, np.where(v60 >= 0.0, 0.0, v175))
-    v177 = np.where(t37, -v173, v173)
-    v178 = v176 + v177
-    v179 = np.where(t38, v53, v54)
-    v180 = np.where(t38, v54, v53)
-    v181 = np.arctan(v179/v180)
-    v182 = np.copysign(t26, v54)
-    v183 = np.copysign(3.141592653589793, v54)
-    v184 = np.where(t38, v182, np.where(v53 >= 0.0, 0.0, v183))
-    v185 = np.where(t38, -v181, v181)
-    v186 = v184 + v185
-    v195 = np.where(t40, 1.0, 0.0)
-    v204 = np.where(t42, v192, v193)
-    v205 = np.where(t42, v193, v192)
-    v206 = np.arctan(v204/v205)
-    v207 = np.copysign(t26, v193)
-    v208 = np.copysign(3.141592653589793, v193)
-    v209 = np.where(t42, v207, np.where(v192 >= 0.0, 0.0, v208))
-    v210 = np.where(t42, -v206, v206)
-    v211 = v209 + v210
-    v212 = np.where(t43, v189, v190)
-    v213 = np.where(t43, v190, v189)
-    v214 = np.arctan(v212/v213)
-    v215 = np.copysign(t26, v190)
-    v216 = np.copysign(3.141592653589793, v190)
-    v217 = np.where(t43, v215, np.where(v189 >= 0.0, 0.0, v216))
-    v218 = np.where(t43, -v214, v214)
-    v219 = v217 + v218
-    v220 = np.where(t44, v202, v203)
-    v221 = np.where(t44, v203, v202)
-    v222 = np.arctan(v220/v221)
-    v223 = np.copysign(t26, v203)
-    v224 = np.copysign(3.141592653589793, v203)
-    v225 = np.where(t44, v223, np.where(v202 >= 0.0, 0.0, v224))
-    v226 = np.where(t44, -v222, v222)
-    v227 = v225 + v226
-    v228 = np.where(v211 > 0.0, t36 + v211, v211 + 3.141592653589793)
-    v229 = np.where(v227 > 0.0, t36 + v227, v227 + 3.141592653589793)
-    v239 = np.where(t45, v69, v70)
-    v240 = np.where(t45, v70, v69)
-    v241 = np.arctan(v239/v240)
-    v242 = np.copysign(t26, v70)
-    v243 = np.copysign(3.141592653589793, v70)
-    v244 = np.where(t45, v242, np.where(v69 >= 0.0, 0.0, v243))
-    v245 = np.where(t45, -v241, v241)
-    v246 = v244 + v245
-    v247 = np.where(t28, t24, t46)
-    v248 = np.where(t28, t46, t24)
-    v249 = np.arctan(v247/v248)
-    v250 = np.copysign(t26, t46)
-    v251 = np.copysign(3.141592653589793, t46)
-    v252 = np.where(t28, v250, np.where(t29, 0.0, v251))
-    v253 = np.where(t28, -v249, v249)
-    v254 = v252 + v253
-    v263 = np.where(t47, 1.0, 0.0)
-    v272 = np.where(t49, v260, v261)
-    v273 = np.where(t49, v261, v260)
-    v274 = np.arctan(v272/v273)
-    v275 = np.copysign(t26, v261)
-    v276 = np.copysign(3.141592653589793, v261)
-    v277 = np.where(t49, v275, np.where(v260 >= 0.0, 0.0, v276))
-    v278 = np.where(t49, -v274, v274)
-    v279 = v277 + v278
-    v280 = np.where(t50, v257, v258)
-    v281 = np.where(t50, v258, v257)
-    v282 = np.arctan(v280/v281)
-    v283 = np.copysign(t26, v258)
-    v284 = np.copysign(3.141592653589793, v258)
-    v285 = np.where(t50, v283, np.where(v257 >= 0.0, 0.0, v284))
-    v286 = np.where(t50, -v282, v282)
-    v287 = v285 + v286
-    v288 = np.where(t51, v270, v271)
-    v289 = np.where(t51, v271, v270)
-    v290 = np.arctan(v288/v289)
-    v291 = np.copysign(t26, v271)
-    v292 = np.copysign(3.141592653589793, v271)
-    v293 = np.where(t51, v291, np.where(v270 >= 0.0, 0.0, v292))
-    v294 = np.where(t51, -v290, v290)
-    v295 = v293 + v294
-    v296 = np.where(v279 > 0.0, t36 + v279, v279 + 3.141592653589793)
-    v297 = np.where(v295 > 0.0, t36 + v295, v295 + 3.141592653589793)
-    v307 = np.where(t52, v76, v77)
-    v308 = np.where(t52, v77, v76)
-    v309 = np.arctan(v307/v308)
-    v310 = np.copysign(t26, v77)
-    v311 = np.copysign(3.141592653589793, v77)
-    v312 = np.where(t52, v310, np.where(v76 >= 0.0, 0.0, v311))
-    v313 = np.where(t52, -v309, v309)
-    v314 = v312 + v313
-    v323 = np.where(t53, 1.0, 0.0)
-    v332 = np.where(t55, v320, v321)
-    v333 = np.where(t55, v321, v320)
-    v334 = np.arctan(v332/v333)
-    v335 = np.copysign(t26, v321)
-    v336 = np.copysign(3.141592653589793, v321)
-    v337 = np.where(t55, v335, np.where(v320 >= 0.0, 0.0, v336))
-    v338 = np.where(t55, -v334, v334)
-    v339 = v337 + v338
-    v340 = np.where(t56, v317, v318)
-    v341 = np.where(t56, v318, v317)
-    v342 = np.arctan(v340/v341)
-    v343 = np.copysign(t26, v318)
-    v344 = np.copysign(3.141592653589793, v318)
-    v345 = np.where(t56, v343, np.where(v317 >= 0.0, 0.0, v344))
-    v346 = np.where(t56, -v342, v342)
-    v347 = v345 + v346
-    v348 = np.where(t57, v330, v331)
-    v349 = np.where(t57, v331, v330)
-    v350 = np.arctan(v348/v349)
-    v351 = np.copysign(t26, v331)
-    v352 = np.copysign(3.141592653589793, v331)
-    v353 = np.where(t57, v351, np.where(v330 >= 0.0, 0.0, v352))
-    v354 = np.where(t57, -v350, v350)
-    v355 = v353 + v354
-    v356 = np.where(v339 > 0.0, t36 + v339, v339 + 3.141592653589793)
-    v357 = np.where(v355 > 0.0, t36 + v355, v355 + 3.141592653589793)
+    t42 = 1.0 - v25
+    t43 = t41*t42
+    v90 = np.arctan2(v47, v46)
+    v91 = np.arctan2(v40, v39)
+    v92 = np.arctan2(t23, t24)
+    v101 = np.where(t26, 1.0, 0.0)
+    v108 = np.where(t27, 1.0, v105)
+    v109 = np.where(t27, 0.0, -v102)
+    v110 = np.arctan2(v99, v98)
+    v111 = np.arctan2(v96, v95)
+    v112 = np.arctan2(v109, v108)
+    v113 = np.where(v110 > 0.0, t28 + v110, v110 + 3.141592653589793)
+    v114 = np.where(v112 > 0.0, t28 + v112, v112 + 3.141592653589793)
+    v129 = np.arctan2(v61, v60)
+    v130 = np.arctan2(v54, v53)
+    v139 = np.where(t30, 1.0, 0.0)
+    v146 = np.where(t31, 1.0, v143)
+    v147 = np.where(t31, 0.0, -v140)
+    v148 = np.arctan2(v137, v136)
+    v149 = np.arctan2(v134, v133)
+    v150 = np.arctan2(v147, v146)
+    v151 = np.where(v148 > 0.0, t28 + v148, v148 + 3.141592653589793)
+    v152 = np.where(v150 > 0.0, t28 + v150, v150 + 3.141592653589793)
+    v162 = np.arctan2(v70, v69)
+    v163 = np.arctan2(-t23, t24)
+    v172 = np.where(t32, 1.0, 0.0)
+    v179 = np.where(t33, 1.0, v176)
+    v180 = np.where(t33, 0.0, -v173)
+    v181 = np.arctan2(v170, v169)
+    v182 = np.arctan2(v167, v166)
+    v183 = np.arctan2(v180, v179)
+    v184 = np.where(v181 > 0.0, t28 + v181, v181 + 3.141592653589793)
+    v185 = np.where(v183 > 0.0, t28 + v183, v183 + 3.141592653589793)
+    v195 = np.arctan2(v77, v76)
+    v204 = np.where(t34, 1.0, 0.0)
+    v211 = np.where(t35, 1.0, v208)
+    v212 = np.where(t35, 0.0, -v205)
+    v213 = np.arctan2(v202, v201)
+    v214 = np.arctan2(v199, v198)
+    v215 = np.arctan2(v212, v211)
+    v216 = np.where(v213 > 0.0, t28 + v213, v213 + 3.141592653589793)
+    v217 = np.where(v215 > 0.0, t28 + v215, v215 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v97
-    out[..., 1] = v105
-    out[..., 2] = v113
-    out[..., 3] = v138
-    out[..., 4] = v146
-    out[..., 5] = v154
-    out[..., 6] = v97
-    out[..., 7] = v105
-    out[..., 8] = v113
-    out[..., 9] = v155
-    out[..., 10] = -v146
-    out[..., 11] = v156
-    out[..., 12] = v178
-    out[..., 13] = v186
-    out[..., 14] = v113
-    out[..., 15] = v211
-    out[..., 16] = v219
-    out[..., 17] = v227
-    out[..., 18] = v178
-    out[..., 19] = v186
-    out[..., 20] = v113
-    out[..., 21] = v228
-    out[..., 22] = -v219
-    out[..., 23] = v229
-    out[..., 24] = v97
-    out[..., 25] = v246
-    out[..., 26] = v254
-    out[..., 27] = v279
-    out[..., 28] = v287
-    out[..., 29] = v295
-    out[..., 30] = v97
-    out[..., 31] = v246
-    out[..., 32] = v254
-    out[..., 33] = v296
-    out[..., 34] = -v287
-    out[..., 35] = v297
-    out[..., 36] = v178
-    out[..., 37] = v314
-    out[..., 38] = v254
-    out[..., 39] = v339
-    out[..., 40] = v347
-    out[..., 41] = v355
-    out[..., 42] = v178
-    out[..., 43] = v314
-    out[..., 44] = v254
-    out[..., 45] = v356
-    out[..., 46] = -v347
-    out[..., 47] = v357
-    out[..., 48] = t59
-    out[..., 49] = t59
-    out[..., 50] = t60
-    out[..., 51] = t60
-    out[..., 52] = t61
-    out[..., 53] = t61
-    out[..., 54] = t62
-    out[..., 55] = t62
+    out[..., 0] = v90
+    out[..., 1] = v91
+    out[..., 2] = v92
+    out[..., 3] = v110
+    out[..., 4] = v111
+    out[..., 5] = v112
+    out[..., 6] = v90
+    out[..., 7] = v91
+    out[..., 8] = v92
+    out[..., 9] = v113
+    out[..., 10] = -v111
+    out[..., 11] = v114
+    out[..., 12] = v129
+    out[..., 13] = v130
+    out[..., 14] = v92
+    out[..., 15] = v148
+    out[..., 16] = v149
+    out[..., 17] = v150
+    out[..., 18] = v129
+    out[..., 19] = v130
+    out[..., 20] = v92
+    out[..., 21] = v151
+    out[..., 22] = -v149
+    out[..., 23] = v152
+    out[..., 24] = v90
+    out[..., 25] = v162
+    out[..., 26] = v163
+    out[..., 27] = v181
+    out[..., 28] = v182
+    out[..., 29] = v183
+    out[..., 30] = v90
+    out[..., 31] = v162
+    out[..., 32] = v163
+    out[..., 33] = v184
+    out[..., 34] = -v182
+    out[..., 35] = v185
+    out[..., 36] = v129
+    out[..., 37] = v195
+    out[..., 38] = v163
+    out[..., 39] = v213
+    out[..., 40] = v214
+    out[..., 41] = v215
+    out[..., 42] = v129
+    out[..., 43] = v195
+    out[..., 44] = v163
+    out[..., 45] = v216
+    out[..., 46] = -v214
+    out[..., 47] = v217
+    out[..., 48] = t37
+    out[..., 49] = t37
+    out[..., 50] = t38
+    out[..., 51] = t38
+    out[..., 52] = t39
+    out[..., 53] = t39
+    out[..., 54] = t40
+    out[..., 55] = t40
     out[..., 56] = 1.0
-    out[..., 57] = 1.0 - v122
-    out[..., 58] = t63
-    out[..., 59] = t63*(1.0 - v195)
-    out[..., 60] = t64
-    out[..., 61] = t64*(1.0 - v263)
-    out[..., 62] = t65
-    out[..., 63] = t65*(1.0 - v323)
+    out[..., 57] = 1.0 - v101
+    out[..., 58] = t41
+    out[..., 59] = t41*(1.0 - v139)
+    out[..., 60] = t42
+    out[..., 61] = t42*(1.0 - v172)
+    out[..., 62] = t43
+    out[..., 63] = t43*(1.0 - v204)
     out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 707548.5849042453), 0.0, 1.0)
     return out
 
-# ops: mul=570 add=381 neg=42 div=50 sqrt=31 trig=20 (atan=20) cmp=194
+# ops: mul=570 add=361 neg=22 div=30 sqrt=31 trig=20 (atan2=20) cmp=108
 def _ik_quaternion(pose):
     """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -1530,692 +1206,516 @@ def _ik_quaternion(pose):
     v9 = t11 + v8*v8
     v10 = 0.5*v9 - 0.0901
     v11 = np.maximum(-0.0899, np.minimum(0.0899, v10))
-    t12 = np.abs(v11)
     v12 = 0.00808201 - v11*v11
     v13 = np.sqrt(np.maximum(0.0, v12))
-    v17 = np.sqrt(5.561735261401557*t12 + 0.5)
-    t13 = 5.561735261401557*v13/v17
-    t14 = v11 >= 0.0
-    v19 = np.where(t14, v17, t13)
-    v20 = np.where(t14, t13, v17)
+    v17 = np.sqrt(5.561735261401557*np.abs(v11) + 0.5)
+    t12 = 5.561735261401557*v13/v17
+    t13 = v11 >= 0.0
+    v19 = np.where(t13, v17, t12)
+    v20 = np.where(t13, t12, v17)
     v21 = 0.31*v19*v19 - 0.31*v20*v20
     v23 = v21 + 0.29
     v27 = np.sqrt(np.maximum(0.0, t11))
-    t15 = v23*v27
-    t16 = v23*v8
+    t14 = v23*v27
+    t15 = v23*v8
     v22 = -0.62*v19*v20
     v24 = v22 + 0.375
     v25 = v24 - 0.375
-    t17 = v25*v27
-    v31 = v25*v8 - t15
-    v32 = -t16 - t17
+    t16 = v25*v27
+    v31 = v25*v8 - t14
+    v32 = -t15 - t16
     v33 = v31*v31 + v32*v32
-    t18 = v33 <= 2.506253906249996e-61
-    t19 = px*v27
-    t20 = py*v27
-    v38 = -t19
-    v39 = -t20
+    t17 = v33 <= 2.506253906249996e-61
+    t18 = px*v27
+    t19 = py*v27
+    v38 = -t18
+    v39 = -t19
     v40 = v38*v38 + v39*v39
-    t21 = v40 <= 2.506253906249996e-61
-    v45 = t15 + v25*v8
-    v46 = t17 - t16
+    t20 = v40 <= 2.506253906249996e-61
+    v45 = t14 + v25*v8
+    v46 = t16 - t15
     v47 = v45*v45 + v46*v46
-    t22 = v47 <= 2.506253906249996e-61
-    v54 = t19*t19 + t20*t20
-    t23 = v54 <= 2.506253906249996e-61
-    v59 = -t13
-    v60 = np.where(t14, v17, v59)
-    v61 = np.where(t14, v59, v17)
+    t21 = v47 <= 2.506253906249996e-61
+    v54 = t18*t18 + t19*t19
+    t22 = v54 <= 2.506253906249996e-61
+    v59 = -t12
+    v60 = np.where(t13, v17, v59)
+    v61 = np.where(t13, v59, v17)
     v62 = 0.31*v60*v60 - 0.31*v61*v61
     v64 = v62 + 0.29
-    t24 = v27*v64
+    t23 = v27*v64
     v63 = -0.62*v60*v61
     v65 = v63 + 0.375
     v66 = v65 - 0.375
-    t25 = v27*v66
-    t26 = v64*v8
-    v67 = v66*v8 - t24
-    v68 = -t25 - t26
+    t24 = v27*v66
+    t25 = v64*v8
+    v67 = v66*v8 - t23
+    v68 = -t24 - t25
     v69 = v67*v67 + v68*v68
-    t27 = v69 <= 2.506253906249996e-61
-    v74 = t24 + v66*v8
-    v75 = t25 - t26
+    t26 = v69 <= 2.506253906249996e-61
+    v74 = t23 + v66*v8
+    v75 = t24 - t25
     v76 = v74*v74 + v75*v75
-    t28 = v76 <= 2.506253906249996e-61
+    t27 = v76 <= 2.506253906249996e-61
     v42 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v40))
-    v43 = np.where(t21, 1.0, v38*v42)
-    t29 = np.abs(v43)
-    t30 = v43 >= 0.0
+    v43 = np.where(t20, 1.0, v38*v42)
+    t28 = v43 >= 0.0
     v35 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v33))
-    v36 = np.where(t18, 1.0, v31*v35)
-    t31 = np.abs(v36)
-    t32 = v36 >= 0.0
-    v81 = np.sqrt(0.5*t29 + 0.5)
-    v44 = np.where(t21, 0.0, v39*v42)
+    v36 = np.where(t17, 1.0, v31*v35)
+    t29 = v36 >= 0.0
+    v81 = np.sqrt(0.5*np.abs(v43) + 0.5)
+    v44 = np.where(t20, 0.0, v39*v42)
     v82 = 0.5*v44/v81
-    v83 = np.where(t30, v81, v82)
-    v85 = np.sqrt(0.5*t31 + 0.5)
-    v37 = np.where(t18, 0.0, v32*v35)
+    v83 = np.where(t28, v81, v82)
+    v85 = np.sqrt(0.5*np.abs(v36) + 0.5)
+    v37 = np.where(t17, 0.0, v32*v35)
     v86 = 0.5*v37/v85
-    v87 = np.where(t32, v85, v86)
+    v87 = np.where(t29, v85, v86)
     v89 = v83*v87
-    v88 = np.where(t32, v86, v85)
+    v88 = np.where(t29, v86, v85)
     v91 = v83*v88
     v93 = v19*v89 - v20*v91
-    t33 = v93*v93
-    v84 = np.where(t30, v82, v81)
+    t30 = v93*v93
+    v84 = np.where(t28, v82, v81)
     v90 = -(v84*v88)
     v92 = v84*v87
     v94 = v19*v90 - v20*v92
-    t34 = v94*v94
+    t31 = v94*v94
     v95 = v19*v91 + v20*v89
-    t35 = v95*v95
+    t32 = v95*v95
     v96 = v19*v92 + v20*v90
-    t36 = v96*v96
-    t37 = v93 + v93
+    t33 = v96*v96
+    t34 = v93 + v93
     v4 = 2.0*qx*qz*v1 - t10
-    t38 = t37*v4
-    t39 = t37*v96
-    t40 = v94 + v94
-    t41 = t40*v95
-    t42 = v4*v96
-    t43 = v95 + v95
-    t44 = t37*v94
-    t45 = t37*v95
-    t46 = t40*v96
-    t47 = t43*v96
-    t48 = t29 < np.abs(v44)
-    t49 = 1.5707963267948966
-    t50 = t31 < np.abs(v37)
-    t51 = 11.123470522803114*v11
-    t52 = t12 < np.abs(v13)
-    t53 = 11.123470522803114*v13
+    t35 = t34*v4
+    t36 = t34*v96
+    t37 = v94 + v94
+    t38 = t37*v95
+    t39 = v4*v96
+    t40 = v95 + v95
+    t41 = t34*v94
+    t42 = t34*v95
+    t43 = t37*v96
+    t44 = t40*v96
+    t45 = 11.123470522803114*v13
+    t46 = 11.123470522803114*v11
     v2 = t4 + t6 - t5
     v3 = qy*t9 + qz*t8
-    v98 = t33*v3 + t35*v3 + t38*v94 + t41*v2 + t42*t43 - t34*v3 - t36*v3 - t39*v2
-    v99 = t33*v4 + t36*v4 + t45*v2 + t46*v2 + t47*v3 - t34*v4 - t35*v4 - t44*v3
-    v127 = np.sqrt(v98*v98 + v99*v99)
-    t54 = v127 <= 1e-13
-    v131 = 1.0/np.maximum(1e-13, v127)
-    v132 = np.where(t54, 1.0, -(v131*v99))
-    t55 = np.abs(v132)
-    t56 = v132 >= 0.0
-    v97 = t33*v2 + t34*v2 + t39*v3 + t40*t42 + t41*v3 - t35*v2 - t36*v2 - t38*v95
-    v128 = 1.0/np.sqrt(v127*v127 + v97*v97)
-    v129 = v128*v97
-    t57 = np.abs(v129)
-    t58 = v129 >= 0.0
-    v136 = np.sqrt(0.5*t55 + 0.5)
-    v133 = np.where(t54, 0.0, v131*v98)
-    v137 = 0.5*v133/v136
-    v138 = np.where(t56, v136, v137)
-    v140 = np.sqrt(0.5*t57 + 0.5)
-    v130 = v127*v128
-    v141 = 0.5*v130/v140
-    v142 = np.where(t58, v140, v141)
-    v144 = v138*v142
-    t59 = v144*v144
-    v139 = np.where(t56, v137, v136)
-    v145 = v139*v142
-    t60 = v145*v145
-    v143 = np.where(t58, v141, v140)
-    v146 = v138*v143
-    t61 = v146*v146
-    v147 = v139*v143
-    t62 = v147*v147
-    t63 = v144 + v144
+    v98 = t30*v3 + t32*v3 + t35*v94 + t38*v2 + t39*t40 - t31*v3 - t33*v3 - t36*v2
+    v99 = t30*v4 + t33*v4 + t42*v2 + t43*v2 + t44*v3 - t31*v4 - t32*v4 - t41*v3
+    v106 = np.sqrt(v98*v98 + v99*v99)
+    t47 = v106 <= 1e-13
+    v110 = 1.0/np.maximum(1e-13, v106)
+    v111 = np.where(t47, 1.0, -(v110*v99))
+    t48 = v111 >= 0.0
+    v97 = t30*v2 + t31*v2 + t36*v3 + t37*t39 + t38*v3 - t32*v2 - t33*v2 - t35*v95
+    v107 = 1.0/np.sqrt(v106*v106 + v97*v97)
+    v108 = v107*v97
+    t49 = v108 >= 0.0
+    v115 = np.sqrt(0.5*np.abs(v111) + 0.5)
+    v112 = np.where(t47, 0.0, v110*v98)
+    v116 = 0.5*v112/v115
+    v117 = np.where(t48, v115, v116)
+    v119 = np.sqrt(0.5*np.abs(v108) + 0.5)
+    v109 = v106*v107
+    v120 = 0.5*v109/v119
+    v121 = np.where(t49, v119, v120)
+    v123 = v117*v121
+    t50 = v123*v123
+    v118 = np.where(t48, v116, v115)
+    v124 = v118*v121
+    t51 = v124*v124
+    v122 = np.where(t49, v120, v119)
+    v125 = v117*v122
+    t52 = v125*v125
+    v126 = v118*v122
+    t53 = v126*v126
+    t54 = v123 + v123
     v5 = qz*t9 + t10
     v6 = 2.0*qy*qz*v1 - qx*t8
     v7 = t5 + t6 - t4
-    v102 = t33*v7 + t36*v7 + t45*v5 + t46*v5 + t47*v6 - t34*v7 - t35*v7 - t44*v6
-    t64 = t63*v102
-    t65 = t63*v147
-    t66 = v145 + v145
-    t67 = t66*v146
-    t68 = v102*v147
-    t69 = v146 + v146
-    v100 = t33*v5 + t34*v5 + t39*v6 + t41*v6 + t46*v7 - t35*v5 - t36*v5 - t45*v7
-    v101 = t33*v6 + t35*v6 + t41*v5 + t44*v7 + t47*v7 - t34*v6 - t36*v6 - t39*v5
-    v149 = t59*v101 + t61*v101 + t64*v145 + t67*v100 + t68*t69 - t60*v101 - t62*v101 - t65*v100
-    v150 = t59*v102 + t62*v102 + t63*v100*v146 + t66*v100*v147 + t69*v101*v147 - t60*v102 - t61*v102 - t63*v101*v145
-    v151 = v149*v149 + v150*v150
-    t70 = v151 <= 1e-60
-    t71 = t55 < np.abs(v133)
-    t72 = t57 < np.abs(v130)
-    v153 = np.where(t70, 1.0, v150)
-    v154 = np.where(t70, 0.0, -v149)
-    t73 = np.abs(v153) < np.abs(v154)
-    t74 = -3.141592653589793
+    v102 = t30*v7 + t33*v7 + t42*v5 + t43*v5 + t44*v6 - t31*v7 - t32*v7 - t41*v6
+    t55 = t54*v102
+    t56 = t54*v126
+    t57 = v124 + v124
+    t58 = t57*v125
+    t59 = v102*v126
+    t60 = v125 + v125
+    v100 = t30*v5 + t31*v5 + t36*v6 + t38*v6 + t43*v7 - t32*v5 - t33*v5 - t42*v7
+    v101 = t30*v6 + t32*v6 + t38*v5 + t41*v7 + t44*v7 - t31*v6 - t33*v6 - t36*v5
+    v128 = t50*v101 + t52*v101 + t55*v124 + t58*v100 + t59*t60 - t51*v101 - t53*v101 - t56*v100
+    v129 = t50*v102 + t53*v102 + t54*v100*v125 + t57*v100*v126 + t60*v101*v126 - t51*v102 - t52*v102 - t54*v101*v124
+    v130 = v128*v128 + v129*v129
+    t61 = v130 <= 1e-60
+    t62 = -3.141592653589793
     v56 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v54))
-    v57 = np.where(t23, 1.0, t19*v56)
-    t75 = np.abs(v57)
-    t76 = v57 >= 0.0
+    v57 = np.where(t22, 1.0, t18*v56)
+    t63 = v57 >= 0.0
     v49 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v47))
-    v50 = np.where(t22, 1.0, v45*v49)
-    t77 = np.abs(v50)
-    t78 = v50 >= 0.0
-    v183 = np.sqrt(0.5*t75 + 0.5)
-    v58 = np.where(t23, 0.0, t20*v56)
-    v184 = 0.5*v58/v183
-    v185 = np.where(t76, v183, v184)
-    v187 = np.sqrt(0.5*t77 + 0.5)
-    v51 = np.where(t22, 0.0, v46*v49)
-    v188 = 0.5*v51/v187
-    v189 = np.where(t78, v187, v188)
-    v191 = v185*v189
-    v190 = np.where(t78, v188, v187)
-    v193 = v185*v190
-    v195 = v19*v191 - v193*v20
-    t79 = v195*v195
-    v186 = np.where(t76, v184, v183)
-    v192 = -(v186*v190)
-    v194 = v186*v189
-    v196 = v19*v192 - v194*v20
-    t80 = v196*v196
-    v197 = v19*v193 + v191*v20
-    t81 = v197*v197
-    v198 = v19*v194 + v192*v20
-    t82 = v198*v198
-    t83 = v195 + v195
-    t84 = t83*v4
-    t85 = t83*v198
-    t86 = v196 + v196
-    t87 = t86*v197
-    t88 = v198*v4
-    t89 = v197 + v197
-    t90 = t83*v196
-    t91 = t83*v197
-    t92 = t86*v198
-    t93 = t89*v198
-    t94 = t75 < np.abs(v58)
-    t95 = t77 < np.abs(v51)
-    v200 = t79*v3 + t81*v3 + t84*v196 + t87*v2 + t88*t89 - t80*v3 - t82*v3 - t85*v2
-    v201 = t79*v4 + t82*v4 + t91*v2 + t92*v2 + t93*v3 - t80*v4 - t81*v4 - t90*v3
-    v221 = np.sqrt(v200*v200 + v201*v201)
-    t96 = v221 <= 1e-13
-    v225 = 1.0/np.maximum(1e-13, v221)
-    v226 = np.where(t96, 1.0, -(v201*v225))
-    t97 = np.abs(v226)
-    t98 = v226 >= 0.0
-    v199 = t79*v2 + t80*v2 + t85*v3 + t86*t88 + t87*v3 - t81*v2 - t82*v2 - t84*v197
-    v222 = 1.0/np.sqrt(v199*v199 + v221*v221)
-    v223 = v199*v222
-    t99 = np.abs(v223)
-    t100 = v223 >= 0.0
-    v230 = np.sqrt(0.5*t97 + 0.5)
-    v227 = np.where(t96, 0.0, v200*v225)
-    v231 = 0.5*v227/v230
-    v232 = np.where(t98, v230, v231)
-    v234 = np.sqrt(0.5*t99 + 0.5)
-    v224 = v221*v222
-    v235 = 0.5*v224/v234
-    v236 = np.where(t100, v234, v235)
-    v238 = v232*v236
-    t101 = v238*v238
-    v233 = np.where(t98, v231, v230)
-    v239 = v233*v236
-    t102 = v239*v239
-    v237 = np.where(t100, v235, v234)
-    v240 = v232*v237
-    t103 = v240*v240
-    v241 = v233*v237
-    t104 = v241*v241
-    t105 = v238 + v238
-    v204 = t79*v7 + t82*v7 + t91*v5 + t92*v5 + t93*v6 - t80*v7 - t81*v7 - t90*v6
-    t106 = t105*v204
-    t107 = t105*v241
-    t108 = v239 + v239
-    t109 = t108*v240
-    t110 = v204*v241
-    t111 = v240 + v240
-    v202 = t79*v5 + t80*v5 + t85*v6 + t87*v6 + t92*v7 - t81*v5 - t82*v5 - t91*v7
-    v203 = t79*v6 + t81*v6 + t87*v5 + t90*v7 + t93*v7 - t80*v6 - t82*v6 - t85*v5
-    v243 = t101*v203 + t103*v203 + t106*v239 + t109*v202 + t110*t111 - t102*v203 - t104*v203 - t107*v202
-    v244 = t101*v204 + t104*v204 + t105*v202*v240 + t108*v202*v241 + t111*v203*v241 - t102*v204 - t103*v204 - t105*v203*v239
-    v245 = v243*v243 + v244*v244
-    t112 = v245 <= 1e-60
-    t113 = t97 < np.abs(v227)
-    t114 = t99 < np.abs(v224)
-    v247 = np.where(t112, 1.0, v244)
-    v248 = np.where(t112, 0.0, -v243)
-    t115 = np.abs(v247) < np.abs(v248)
+    v50 = np.where(t21, 1.0, v45*v49)
+    t64 = v50 >= 0.0
+    v141 = np.sqrt(0.5*np.abs(v57) + 0.5)
+    v58 = np.where(t22, 0.0, t19*v56)
+    v142 = 0.5*v58/v141
+    v143 = np.where(t63, v141, v142)
+    v145 = np.sqrt(0.5*np.abs(v50) + 0.5)
+    v51 = np.where(t21, 0.0, v46*v49)
+    v146 = 0.5*v51/v145
+    v147 = np.where(t64, v145, v146)
+    v149 = v143*v147
+    v148 = np.where(t64, v146, v145)
+    v151 = v143*v148
+    v153 = v149*v19 - v151*v20
+    t65 = v153*v153
+    v144 = np.where(t63, v142, v141)
+    v150 = -(v144*v148)
+    v152 = v144*v147
+    v154 = v150*v19 - v152*v20
+    t66 = v154*v154
+    v155 = v149*v20 + v151*v19
+    t67 = v155*v155
+    v156 = v150*v20 + v152*v19
+    t68 = v156*v156
+    t69 = v153 + v153
+    t70 = t69*v4
+    t71 = t69*v156
+    t72 = v154 + v154
+    t73 = t72*v155
+    t74 = v156*v4
+    t75 = v155 + v155
+    t76 = t69*v154
+    t77 = t69*v155
+    t78 = t72*v156
+    t79 = t75*v156
+    v158 = t65*v3 + t67*v3 + t70*v154 + t73*v2 + t74*t75 - t66*v3 - t68*v3 - t71*v2
+    v159 = t65*v4 + t68*v4 + t77*v2 + t78*v2 + t79*v3 - t66*v4 - t67*v4 - t76*v3
+    v165 = np.sqrt(v158*v158 + v159*v159)
+    t80 = v165 <= 1e-13
+    v169 = 1.0/np.maximum(1e-13, v165)
+    v170 = np.where(t80, 1.0, -(v159*v169))
+    t81 = v170 >= 0.0
+    v157 = t65*v2 + t66*v2 + t71*v3 + t72*t74 + t73*v3 - t67*v2 - t68*v2 - t70*v155
+    v166 = 1.0/np.sqrt(v157*v157 + v165*v165)
+    v167 = v157*v166
+    t82 = v167 >= 0.0
+    v174 = np.sqrt(0.5*np.abs(v170) + 0.5)
+    v171 = np.where(t80, 0.0, v158*v169)
+    v175 = 0.5*v171/v174
+    v176 = np.where(t81, v174, v175)
+    v178 = np.sqrt(0.5*np.abs(v167) + 0.5)
+    v168 = v165*v166
+    v179 = 0.5*v168/v178
+    v180 = np.where(t82, v178, v179)
+    v182 = v176*v180
+    t83 = v182*v182
+    v177 = np.where(t81, v175, v174)
+    v183 = v177*v180
+    t84 = v183*v183
+    v181 = np.where(t82, v179, v178)
+    v184 = v176*v181
+    t85 = v184*v184
+    v185 = v177*v181
+    t86 = v185*v185
+    t87 = v182 + v182
+    v162 = t65*v7 + t68*v7 + t77*v5 + t78*v5 + t79*v6 - t66*v7 - t67*v7 - t76*v6
+    t88 = t87*v162
+    t89 = t87*v185
+    t90 = v183 + v183
+    t91 = t90*v184
+    t92 = v162*v185
+    t93 = v184 + v184
+    v160 = t65*v5 + t66*v5 + t71*v6 + t73*v6 + t78*v7 - t67*v5 - t68*v5 - t77*v7
+    v161 = t65*v6 + t67*v6 + t73*v5 + t76*v7 + t79*v7 - t66*v6 - t68*v6 - t71*v5
+    v187 = t83*v161 + t85*v161 + t88*v183 + t91*v160 + t92*t93 - t84*v161 - t86*v161 - t89*v160
+    v188 = t83*v162 + t86*v162 + t87*v160*v184 + t90*v160*v185 + t93*v161*v185 - t84*v162 - t85*v162 - t87*v161*v183
+    v189 = v187*v187 + v188*v188
+    t94 = v189 <= 1e-60
     v71 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v69))
-    v72 = np.where(t27, 1.0, v67*v71)
-    t116 = np.abs(v72)
-    t117 = v72 >= 0.0
-    v276 = np.sqrt(0.5*t116 + 0.5)
-    v73 = np.where(t27, 0.0, v68*v71)
-    v277 = 0.5*v73/v276
-    v278 = np.where(t117, v276, v277)
-    v280 = v278*v83
-    v279 = np.where(t117, v277, v276)
-    v282 = v279*v83
-    v284 = v280*v60 - v282*v61
-    t118 = v284*v284
-    v281 = -(v279*v84)
-    v283 = v278*v84
-    v285 = v281*v60 - v283*v61
-    t119 = v285*v285
-    v286 = v280*v61 + v282*v60
-    t120 = v286*v286
-    v287 = v281*v61 + v283*v60
-    t121 = v287*v287
-    t122 = v284 + v284
-    t123 = t122*v4
-    t124 = t122*v287
-    t125 = v285 + v285
-    t126 = t125*v286
-    t127 = v287*v4
-    t128 = v286 + v286
-    t129 = t122*v285
-    t130 = t122*v286
-    t131 = t125*v287
-    t132 = t128*v287
-    t133 = t116 < np.abs(v73)
-    t134 = -t53
-    v289 = t118*v3 + t120*v3 + t123*v285 + t126*v2 + t127*t128 - t119*v3 - t121*v3 - t124*v2
-    v290 = t118*v4 + t121*v4 + t130*v2 + t131*v2 + t132*v3 - t119*v4 - t120*v4 - t129*v3
-    v310 = np.sqrt(v289*v289 + v290*v290)
-    t135 = v310 <= 1e-13
-    v314 = 1.0/np.maximum(1e-13, v310)
-    v315 = np.where(t135, 1.0, -(v290*v314))
-    t136 = np.abs(v315)
-    t137 = v315 >= 0.0
-    v288 = t118*v2 + t119*v2 + t124*v3 + t125*t127 + t126*v3 - t120*v2 - t121*v2 - t123*v286
-    v311 = 1.0/np.sqrt(v288*v288 + v310*v310)
-    v312 = v288*v311
-    t138 = np.abs(v312)
-    t139 = v312 >= 0.0
-    v319 = np.sqrt(0.5*t136 + 0.5)
-    v316 = np.where(t135, 0.0, v289*v314)
-    v320 = 0.5*v316/v319
-    v321 = np.where(t137, v319, v320)
-    v323 = np.sqrt(0.5*t138 + 0.5)
-    v313 = v310*v311
-    v324 = 0.5*v313/v323
-    v325 = np.where(t139, v323, v324)
-    v327 = v321*v325
-    t140 = v327*v327
-    v322 = np.where(t137, v320, v319)
-    v328 = v322*v325
-    t141 = v328*v328
-    v326 = np.where(t139, v324, v323)
-    v329 = v321*v326
-    t142 = v329*v329
-    v330 = v322*v326
-    t143 = v330*v330
-    t144 = v327 + v327
-    v293 = t118*v7 + t121*v7 + t130*v5 + t131*v5 + t132*v6 - t119*v7 - t120*v7 - t129*v6
-    t145 = t144*v293
-    t146 = t144*v330
-    t147 = v328 + v328
-    t148 = t147*v329
-    t149 = v293*v330
-    t150 = v329 + v329
-    v291 = t118*v5 + t119*v5 + t124*v6 + t126*v6 + t131*v7 - t120*v5 - t121*v5 - t130*v7
-    v292 = t118*v6 + t120*v6 + t126*v5 + t129*v7 + t132*v7 - t119*v6 - t121*v6 - t124*v5
-    v332 = t140*v292 + t142*v292 + t145*v328 + t148*v291 + t149*t150 - t141*v292 - t143*v292 - t146*v291
-    v333 = t140*v293 + t143*v293 + t144*v291*v329 + t147*v291*v330 + t150*v292*v330 - t141*v293 - t142*v293 - t144*v292*v328
-    v334 = v332*v332 + v333*v333
-    t151 = v334 <= 1e-60
-    t152 = t136 < np.abs(v316)
-    t153 = t138 < np.abs(v313)
-    v336 = np.where(t151, 1.0, v333)
-    v337 = np.where(t151, 0.0, -v332)
-    t154 = np.abs(v336) < np.abs(v337)
+    v72 = np.where(t26, 1.0, v67*v71)
+    t95 = v72 >= 0.0
+    v199 = np.sqrt(0.5*np.abs(v72) + 0.5)
+    v73 = np.where(t26, 0.0, v68*v71)
+    v200 = 0.5*v73/v199
+    v201 = np.where(t95, v199, v200)
+    v203 = v201*v83
+    v202 = np.where(t95, v200, v199)
+    v205 = v202*v83
+    v207 = v203*v60 - v205*v61
+    t96 = v207*v207
+    v204 = -(v202*v84)
+    v206 = v201*v84
+    v208 = v204*v60 - v206*v61
+    t97 = v208*v208
+    v209 = v203*v61 + v205*v60
+    t98 = v209*v209
+    v210 = v204*v61 + v206*v60
+    t99 = v210*v210
+    t100 = v207 + v207
+    t101 = t100*v4
+    t102 = t100*v210
+    t103 = v208 + v208
+    t104 = t103*v209
+    t105 = v210*v4
+    t106 = v209 + v209
+    t107 = t100*v208
+    t108 = t100*v209
+    t109 = t103*v210
+    t110 = t106*v210
+    v212 = t101*v208 + t104*v2 + t105*t106 + t96*v3 + t98*v3 - t102*v2 - t97*v3 - t99*v3
+    v213 = t108*v2 + t109*v2 + t110*v3 + t96*v4 + t99*v4 - t107*v3 - t97*v4 - t98*v4
+    v219 = np.sqrt(v212*v212 + v213*v213)
+    t111 = v219 <= 1e-13
+    v223 = 1.0/np.maximum(1e-13, v219)
+    v224 = np.where(t111, 1.0, -(v213*v223))
+    t112 = v224 >= 0.0
+    v211 = t102*v3 + t103*t105 + t104*v3 + t96*v2 + t97*v2 - t101*v209 - t98*v2 - t99*v2
+    v220 = 1.0/np.sqrt(v211*v211 + v219*v219)
+    v221 = v211*v220
+    t113 = v221 >= 0.0
+    v228 = np.sqrt(0.5*np.abs(v224) + 0.5)
+    v225 = np.where(t111, 0.0, v212*v223)
+    v229 = 0.5*v225/v228
+    v230 = np.where(t112, v228, v229)
+    v232 = np.sqrt(0.5*np.abs(v221) + 0.5)
+    v222 = v219*v220
+    v233 = 0.5*v222/v232
+    v234 = np.where(t113, v232, v233)
+    v236 = v230*v234
+    t114 = v236*v236
+    v231 = np.where(t112, v229, v228)
+    v237 = v231*v234
+    t115 = v237*v237
+    v235 = np.where(t113, v233, v232)
+    v238 = v230*v235
+    t116 = v238*v238
+    v239 = v231*v235
+    t117 = v239*v239
+    t118 = v236 + v236
+    v216 = t108*v5 + t109*v5 + t110*v6 + t96*v7 + t99*v7 - t107*v6 - t97*v7 - t98*v7
+    t119 = t118*v216
+    t120 = t118*v239
+    t121 = v237 + v237
+    t122 = t121*v238
+    t123 = v216*v239
+    t124 = v238 + v238
+    v214 = t102*v6 + t104*v6 + t109*v7 + t96*v5 + t97*v5 - t108*v7 - t98*v5 - t99*v5
+    v215 = t104*v5 + t107*v7 + t110*v7 + t96*v6 + t98*v6 - t102*v5 - t97*v6 - t99*v6
+    v241 = t114*v215 + t116*v215 + t119*v237 + t122*v214 + t123*t124 - t115*v215 - t117*v215 - t120*v214
+    v242 = t114*v216 + t117*v216 + t118*v214*v238 + t121*v214*v239 + t124*v215*v239 - t115*v216 - t116*v216 - t118*v215*v237
+    v243 = v241*v241 + v242*v242
+    t125 = v243 <= 1e-60
     v78 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v76))
-    v79 = np.where(t28, 1.0, v74*v78)
-    t155 = np.abs(v79)
-    t156 = v79 >= 0.0
-    v365 = np.sqrt(0.5*t155 + 0.5)
-    v80 = np.where(t28, 0.0, v75*v78)
-    v366 = 0.5*v80/v365
-    v367 = np.where(t156, v365, v366)
-    v369 = v185*v367
-    v368 = np.where(t156, v366, v365)
-    v371 = v185*v368
-    v373 = v369*v60 - v371*v61
-    t157 = v373*v373
-    v370 = -(v186*v368)
-    v372 = v186*v367
-    v374 = v370*v60 - v372*v61
-    t158 = v374*v374
-    v375 = v369*v61 + v371*v60
-    t159 = v375*v375
-    v376 = v370*v61 + v372*v60
-    t160 = v376*v376
-    t161 = v373 + v373
-    t162 = t161*v4
-    t163 = t161*v376
-    t164 = v374 + v374
-    t165 = t164*v375
-    t166 = v376*v4
-    t167 = v375 + v375
-    t168 = t161*v374
-    t169 = t161*v375
-    t170 = t164*v376
-    t171 = t167*v376
-    t172 = t155 < np.abs(v80)
-    v378 = t157*v3 + t159*v3 + t162*v374 + t165*v2 + t166*t167 - t158*v3 - t160*v3 - t163*v2
-    v379 = t157*v4 + t160*v4 + t169*v2 + t170*v2 + t171*v3 - t158*v4 - t159*v4 - t168*v3
-    v391 = np.sqrt(v378*v378 + v379*v379)
-    t173 = v391 <= 1e-13
-    v395 = 1.0/np.maximum(1e-13, v391)
-    v396 = np.where(t173, 1.0, -(v379*v395))
-    t174 = np.abs(v396)
-    t175 = v396 >= 0.0
-    v377 = t157*v2 + t158*v2 + t163*v3 + t164*t166 + t165*v3 - t159*v2 - t160*v2 - t162*v375
-    v392 = 1.0/np.sqrt(v377*v377 + v391*v391)
-    v393 = v377*v392
-    t176 = np.abs(v393)
-    t177 = v393 >= 0.0
-    v400 = np.sqrt(0.5*t174 + 0.5)
-    v397 = np.where(t173, 0.0, v378*v395)
-    v401 = 0.5*v397/v400
-    v402 = np.where(t175, v400, v401)
-    v404 = np.sqrt(0.5*t176 + 0.5)
-    v394 = v391*v392
-    v405 = 0.5*v394/v404
-    v406 = np.where(t177, v404, v405)
-    v408 = v402*v406
-    t178 = v408*v408
-    v403 = np.where(t175, v401, v400)
-    v409 = v403*v406
-    t179 = v409*v409
-    v407 = np.where(t177, v405, v404)
-    v410 = v402*v407
-    t180 = v410*v410
-    v411 = v403*v407
-    t181 = v411*v411
-    t182 = v408 + v408
-    v382 = t157*v7 + t160*v7 + t169*v5 + t170*v5 + t171*v6 - t158*v7 - t159*v7 - t168*v6
-    t183 = t182*v382
-    t184 = t182*v411
-    t185 = v409 + v409
-    t186 = t185*v410
-    t187 = v382*v411
-    t188 = v410 + v410
-    v380 = t157*v5 + t158*v5 + t163*v6 + t165*v6 + t170*v7 - t159*v5 - t160*v5 - t169*v7
-    v381 = t157*v6 + t159*v6 + t165*v5 + t168*v7 + t171*v7 - t158*v6 - t160*v6 - t163*v5
-    v413 = t178*v381 + t180*v381 + t183*v409 + t186*v380 + t187*t188 - t179*v381 - t181*v381 - t184*v380
-    v414 = t178*v382 + t181*v382 + t182*v380*v410 + t185*v380*v411 + t188*v381*v411 - t179*v382 - t180*v382 - t182*v381*v409
-    v415 = v413*v413 + v414*v414
-    t189 = v415 <= 1e-60
-    t190 = t174 < np.abs(v397)
-    t191 = t176 < np.abs(v394)
-    v417 = np.where(t189, 1.0, v414)
-    v418 = np.where(t189, 0.0, -v413)
-    t192 = np.abs(v417) < np.abs(v418)
+    v79 = np.where(t27, 1.0, v74*v78)
+    t126 = v79 >= 0.0
+    v253 = np.sqrt(0.5*np.abs(v79) + 0.5)
+    v80 = np.where(t27, 0.0, v75*v78)
+    v254 = 0.5*v80/v253
+    v255 = np.where(t126, v253, v254)
+    v257 = v143*v255
+    v256 = np.where(t126, v254, v253)
+    v259 = v143*v256
+    v261 = v257*v60 - v259*v61
+    t127 = v261*v261
+    v258 = -(v144*v256)
+    v260 = v144*v255
+    v262 = v258*v60 - v260*v61
+    t128 = v262*v262
+    v263 = v257*v61 + v259*v60
+    t129 = v263*v263
+    v264 = v258*v61 + v260*v60
+    t130 = v264*v264
+    t131 = v261 + v261
+    t132 = t131*v4
+    t133 = t131*v264
+    t134 = v262 + v262
+    t135 = t134*v263
+    t136 = v264*v4
+    t137 = v263 + v263
+    t138 = t131*v262
+    t139 = t131*v263
+    t140 = t134*v264
+    t141 = t137*v264
+    v266 = t127*v3 + t129*v3 + t132*v262 + t135*v2 + t136*t137 - t128*v3 - t130*v3 - t133*v2
+    v267 = t127*v4 + t130*v4 + t139*v2 + t140*v2 + t141*v3 - t128*v4 - t129*v4 - t138*v3
+    v272 = np.sqrt(v266*v266 + v267*v267)
+    t142 = v272 <= 1e-13
+    v276 = 1.0/np.maximum(1e-13, v272)
+    v277 = np.where(t142, 1.0, -(v267*v276))
+    t143 = v277 >= 0.0
+    v265 = t127*v2 + t128*v2 + t133*v3 + t134*t136 + t135*v3 - t129*v2 - t130*v2 - t132*v263
+    v273 = 1.0/np.sqrt(v265*v265 + v272*v272)
+    v274 = v265*v273
+    t144 = v274 >= 0.0
+    v281 = np.sqrt(0.5*np.abs(v277) + 0.5)
+    v278 = np.where(t142, 0.0, v266*v276)
+    v282 = 0.5*v278/v281
+    v283 = np.where(t143, v281, v282)
+    v285 = np.sqrt(0.5*np.abs(v274) + 0.5)
+    v275 = v272*v273
+    v286 = 0.5*v275/v285
+    v287 = np.where(t144, v285, v286)
+    v289 = v283*v287
+    t145 = v289*v289
+    v284 = np.where(t143, v282, v281)
+    v290 = v284*v287
+    t146 = v290*v290
+    v288 = np.where(t144, v286, v285)
+    v291 = v283*v288
+    t147 = v291*v291
+    v292 = v284*v288
+    t148 = v292*v292
+    t149 = v289 + v289
+    v270 = t127*v7 + t130*v7 + t139*v5 + t140*v5 + t141*v6 - t128*v7 - t129*v7 - t138*v6
+    t150 = t149*v270
+    t151 = t149*v292
+    t152 = v290 + v290
+    t153 = t152*v291
+    t154 = v270*v292
+    t155 = v291 + v291
+    v268 = t127*v5 + t128*v5 + t133*v6 + t135*v6 + t140*v7 - t129*v5 - t130*v5 - t139*v7
+    v269 = t127*v6 + t129*v6 + t135*v5 + t138*v7 + t141*v7 - t128*v6 - t130*v6 - t133*v5
+    v294 = t145*v269 + t147*v269 + t150*v290 + t153*v268 + t154*t155 - t146*v269 - t148*v269 - t151*v268
+    v295 = t145*v270 + t148*v270 + t149*v268*v291 + t152*v268*v292 + t155*v269*v292 - t146*v270 - t147*v270 - t149*v269*v290
+    v296 = v294*v294 + v295*v295
+    t156 = v296 <= 1e-60
     v14 = np.where(np.abs(v10) > 0.08990000000899, 1.0, 0.0)
     v28 = np.where(t11 < -5.0062499999999956e-11, 1.0, 0.0)
-    v181 = np.maximum(np.maximum(0.0, v14), v28)
-    t193 = v181 + 1.0
-    v134 = np.where(v127 <= 1e-09, 1.0, 0.0)
+    v139 = np.maximum(np.maximum(0.0, v14), v28)
+    t157 = v139 + 1.0
+    v113 = np.where(v106 <= 1e-09, 1.0, 0.0)
     v15 = np.where(v12 <= 8.08201e-15, 1.0, 0.0)
     v29 = np.where(t11 <= 5.006249999999995e-13, 1.0, 0.0)
     v34 = np.where(v33 <= 2.506253906249996e-37, 1.0, 0.0)
     v41 = np.where(v40 <= 2.506253906249996e-37, 1.0, 0.0)
-    v182 = np.maximum(np.maximum(np.maximum(np.maximum(v134, v15), v29), v34), v41)
-    t194 = t193 + 4.0*v182
-    v228 = np.where(v221 <= 1e-09, 1.0, 0.0)
+    v140 = np.maximum(np.maximum(np.maximum(np.maximum(v113, v15), v29), v34), v41)
+    t158 = t157 + 4.0*v140
+    v172 = np.where(v165 <= 1e-09, 1.0, 0.0)
     v48 = np.where(v47 <= 2.506253906249996e-37, 1.0, 0.0)
     v55 = np.where(v54 <= 2.506253906249996e-37, 1.0, 0.0)
-    v275 = np.maximum(np.maximum(np.maximum(np.maximum(v15, v228), v29), v48), v55)
-    t195 = t193 + 4.0*v275
-    v317 = np.where(v310 <= 1e-09, 1.0, 0.0)
+    v198 = np.maximum(np.maximum(np.maximum(np.maximum(v15, v172), v29), v48), v55)
+    t159 = t157 + 4.0*v198
+    v226 = np.where(v219 <= 1e-09, 1.0, 0.0)
     v70 = np.where(v69 <= 2.506253906249996e-37, 1.0, 0.0)
-    v364 = np.maximum(np.maximum(np.maximum(np.maximum(v15, v29), v317), v41), v70)
-    t196 = t193 + 4.0*v364
-    v398 = np.where(v391 <= 1e-09, 1.0, 0.0)
+    v252 = np.maximum(np.maximum(np.maximum(np.maximum(v15, v226), v29), v41), v70)
+    t160 = t157 + 4.0*v252
+    v279 = np.where(v272 <= 1e-09, 1.0, 0.0)
     v77 = np.where(v76 <= 2.506253906249996e-37, 1.0, 0.0)
-    v445 = np.maximum(np.maximum(np.maximum(np.maximum(v15, v29), v398), v55), v77)
-    t197 = t193 + 4.0*v445
+    v305 = np.maximum(np.maximum(np.maximum(np.maximum(v15, v279), v29), v55), v77)
+    t161 = t157 + 4.0*v305
     v30 = np.where(t11 <= 5.006249999999996e-19, 1.0, 0.0)
-    t198 = 1.0 - v30
+    t162 = 1.0 - v30
     v16 = np.where(v12 <= 8.082010000000002e-21, 1.0, 0.0)
-    t199 = 1.0 - v16
-    t200 = t198*t199
-    v103 = np.where(t48, v43, v44)
-    v104 = np.where(t48, v44, v43)
-    v105 = np.arctan(v103/v104)
-    v106 = np.copysign(t49, v44)
-    v107 = np.copysign(3.141592653589793, v44)
-    v108 = np.where(t48, v106, np.where(t30, 0.0, v107))
-    v109 = np.where(t48, -v105, v105)
-    v110 = v108 + v109
-    v111 = np.where(t50, v36, v37)
-    v112 = np.where(t50, v37, v36)
-    v113 = np.arctan(v111/v112)
-    v114 = np.copysign(t49, v37)
-    v115 = np.copysign(3.141592653589793, v37)
-    v116 = np.where(t50, v114, np.where(t32, 0.0, v115))
-    v117 = np.where(t50, -v113, v113)
-    v118 = v116 + v117
-    v119 = np.where(t52, t51, t53)
-    v120 = np.where(t52, t53, t51)
-    v121 = np.arctan(v119/v120)
-    v122 = np.copysign(t49, t53)
-    v123 = np.copysign(3.141592653589793, t53)
-    v124 = np.where(t52, v122, np.where(t14, 0.0, v123))
-    v125 = np.where(t52, -v121, v121)
-    v126 = v124 + v125
-    v135 = np.where(t54, 1.0, 0.0)
-    v155 = np.where(t71, v132, v133)
-    v156 = np.where(t71, v133, v132)
-    v157 = np.arctan(v155/v156)
-    v158 = np.copysign(t49, v133)
-    v159 = np.copysign(3.141592653589793, v133)
-    v160 = np.where(t71, v158, np.where(t56, 0.0, v159))
-    v161 = np.where(t71, -v157, v157)
-    v162 = v160 + v161
-    v163 = np.where(t72, v129, v130)
-    v164 = np.where(t72, v130, v129)
-    v165 = np.arctan(v163/v164)
-    v166 = np.copysign(t49, v130)
-    v167 = np.copysign(3.141592653589793, v130)
-    v168 = np.where(t72, v166, np.where(t58, 0.0, v167))
-    v169 = np.where(t72, -v165, v165)
-    v170 = v168 + v169
-    v171 = np.where(t73, v153, v154)
-    v172 = np.where(t73, v154, v153)
-    v173 = np.arctan(v171/v172)
-    v174 = np.copysign(t49, v154)
-    v175 = np.copysign(3.141592653589793, v154)
-    v176 = np.where(t73, v174, np.where(v153 >= 0.0, 0.0, v175))
-    v177 = np.where(t73, -v173, v173)
-    v178 = v176 + v177
-    v179 = np.where(v162 > 0.0, t74 + v162, v162 + 3.141592653589793)
-    v180 = np.where(v178 > 0.0, t74 + v178, v178 + 3.141592653589793)
-    v205 = np.where(t94, v57, v58)
-    v206 = np.where(t94, v58, v57)
-    v207 = np.arctan(v205/v206)
-    v208 = np.copysign(t49, v58)
-    v209 = np.copysign(3.141592653589793, v58)
-    v210 = np.where(t94, v208, np.where(t76, 0.0, v209))
-    v211 = np.where(t94, -v207, v207)
-    v212 = v210 + v211
-    v213 = np.where(t95, v50, v51)
-    v214 = np.where(t95, v51, v50)
-    v215 = np.arctan(v213/v214)
-    v216 = np.copysign(t49, v51)
-    v217 = np.copysign(3.141592653589793, v51)
-    v218 = np.where(t95, v216, np.where(t78, 0.0, v217))
-    v219 = np.where(t95, -v215, v215)
-    v220 = v218 + v219
-    v229 = np.where(t96, 1.0, 0.0)
-    v249 = np.where(t113, v226, v227)
-    v250 = np.where(t113, v227, v226)
-    v251 = np.arctan(v249/v250)
-    v252 = np.copysign(t49, v227)
-    v253 = np.copysign(3.141592653589793, v227)
-    v254 = np.where(t113, v252, np.where(t98, 0.0, v253))
-    v255 = np.where(t113, -v251, v251)
-    v256 = v254 + v255
-    v257 = np.where(t114, v223, v224)
-    v258 = np.where(t114, v224, v223)
-    v259 = np.arctan(v257/v258)
-    v260 = np.copysign(t49, v224)
-    v261 = np.copysign(3.141592653589793, v224)
-    v262 = np.where(t114, v260, np.where(t100, 0.0, v261))
-    v263 = np.where(t114, -v259, v259)
-    v264 = v262 + v263
-    v265 = np.where(t115, v247, v248)
-    v266 = np.where(t115, v248, v247)
-    v267 = np.arctan(v265/v266)
-    v268 = np.copysign(t49, v248)
-    v269 = np.copysign(3.141592653589793, v248)
-    v270 = np.where(t115, v268, np.where(v247 >= 0.0, 0.0, v269))
-    v271 = np.where(t115, -v267, v267)
-    v272 = v270 + v271
-    v273 = np.where(v256 > 0.0, t74 + v256, v256 + 3.141592653589793)
-    v274 = np.where(v272 > 0.0, t74 + v272, v272 + 3.141592653589793)
-    v294 = np.where(t133, v72, v73)
-    v295 = np.where(t133, v73, v72)
-    v296 = np.arctan(v294/v295)
-    v297 = np.copysign(t49, v73)
-    v298 = np.copysign(3.141592653589793, v73)
-    v299 = np.where(t133, v297, np.where(t117, 0.0, v298))
-    v300 = np.where(t133, -v296, v296)
-    v301 = v299 + v300
-    v302 = np.where(t52, t51, t134)
-    v303 = np.where(t52, t134, t51)
-    v304 = np.arctan(v302/v303)
-    v305 = np.copysign(t49, t134)
-    v306 = np.copysign(3.141592653589793, t134)
-    v307 = np.where(t52, v305, np.where(t14, 0.0, v306))
-    v308 = np.where(t52, -v304, v304)
-    v309 = v307 + v308
-    v318 = np.where(t135, 1.0, 0.0)
-    v338 = np.where(t152, v315, v316)
-    v339 = np.where(t152, v316, v315)
-    v340 = np.arctan(v338/v339)
-    v341 = np.copysign(t49, v316)
-    v342 = np.copysign(3.141592653589793, v316)
-    v343 = np.where(t152, v341, np.where(t137, 0.0, v342))
-    v344 = np.where(t152, -v340, v340)
-    v345 = v343 + v344
-    v346 = np.where(t153, v312, v313)
-    v347 = np.where(t153, v313, v312)
-    v348 = np.arctan(v346/v347)
-    v349 = np.copysign(t49, v313)
-    v350 = np.copysign(3.141592653589793, v313)
-    v351 = np.where(t153, v349, np.where(t139, 0.0, v350))
-    v352 = np.where(t153, -v348, v348)
-    v353 = v351 + v352
-    v354 = np.where(t154, v336, v337)
-    v355 = np.where(t154, v337, v336)
-    v356 = np.arctan(v354/v355)
-    v357 = np.copysign(t49, v337)
-    v358 = np.copysign(3.141592653589793, v337)
-    v359 = np.where(t154, v357, np.where(v336 >= 0.0, 0.0, v358))
-    v360 = np.where(t154, -v356, v356)
-    v361 = v359 + v360
-    v362 = np.where(v345 > 0.0, t74 + v345, v345 + 3.141592653589793)
-    v363 = np.where(v361 > 0.0, t74 + v361, v361 + 3.141592653589793)
-    v383 = np.where(t172, v79, v80)
-    v384 = np.where(t172, v80, v79)
-    v385 = np.arctan(v383/v384)
-    v386 = np.copysign(t49, v80)
-    v387 = np.copysign(3.141592653589793, v80)
-    v388 = np.where(t172, v386, np.where(t156, 0.0, v387))
-    v389 = np.where(t172, -v385, v385)
-    v390 = v388 + v389
-    v399 = np.where(t173, 1.0, 0.0)
-    v419 = np.where(t190, v396, v397)
-    v420 = np.where(t190, v397, v396)
-    v421 = np.arctan(v419/v420)
-    v422 = np.copysign(t49, v397)
-    v423 = np.copysign(3.141592653589793, v397)
-    v424 = np.where(t190, v422, np.where(t175, 0.0, v423))
-    v425 = np.where(t190, -v421, v421)
-    v426 = v424 + v425
-    v427 = np.where(t191, v393, v394)
-    v428 = np.where(t191, v394, v393)
-    v429 = np.arctan(v427/v428)
-    v430 = np.copysign(t49, v394)
-    v431 = np.copysign(3.141592653589793, v394)
-    v432 = np.where(t191, v430, np.where(t177, 0.0, v431))
-    v433 = np.where(t191, -v429, v429)
-    v434 = v432 + v433
-    v435 = np.where(t192, v417, v418)
-    v436 = np.where(t192, v418, v417)
-    v437 = np.arctan(v435/v436)
-    v438 = np.copysign(t49, v418)
-    v439 = np.copysign(3.141592653589793, v418)
-    v440 = np.where(t192, v438, np.where(v417 >= 0.0, 0.0, v439))
-    v441 = np.where(t192, -v437, v437)
-    v442 = v440 + v441
-    v443 = np.where(v426 > 0.0, t74 + v426, v426 + 3.141592653589793)
-    v444 = np.where(v442 > 0.0, t74 + v442, v442 + 3.141592653589793)
+    t163 = 1.0 - v16
+    t164 = t162*t163
+    v103 = np.arctan2(v44, v43)
+    v104 = np.arctan2(v37, v36)
+    v105 = np.arctan2(t45, t46)
+    v114 = np.where(t47, 1.0, 0.0)
+    v132 = np.where(t61, 1.0, v129)
+    v133 = np.where(t61, 0.0, -v128)
+    v134 = np.arctan2(v112, v111)
+    v135 = np.arctan2(v109, v108)
+    v136 = np.arctan2(v133, v132)
+    v137 = np.where(v134 > 0.0, t62 + v134, v134 + 3.141592653589793)
+    v138 = np.where(v136 > 0.0, t62 + v136, v136 + 3.141592653589793)
+    v163 = np.arctan2(v58, v57)
+    v164 = np.arctan2(v51, v50)
+    v173 = np.where(t80, 1.0, 0.0)
+    v191 = np.where(t94, 1.0, v188)
+    v192 = np.where(t94, 0.0, -v187)
+    v193 = np.arctan2(v171, v170)
+    v194 = np.arctan2(v168, v167)
+    v195 = np.arctan2(v192, v191)
+    v196 = np.where(v193 > 0.0, t62 + v193, v193 + 3.141592653589793)
+    v197 = np.where(v195 > 0.0, t62 + v195, v195 + 3.141592653589793)
+    v217 = np.arctan2(v73, v72)
+    v218 = np.arctan2(-t45, t46)
+    v227 = np.where(t111, 1.0, 0.0)
+    v245 = np.where(t125, 1.0, v242)
+    v246 = np.where(t125, 0.0, -v241)
+    v247 = np.arctan2(v225, v224)
+    v248 = np.arctan2(v222, v221)
+    v249 = np.arctan2(v246, v245)
+    v250 = np.where(v247 > 0.0, t62 + v247, v247 + 3.141592653589793)
+    v251 = np.where(v249 > 0.0, t62 + v249, v249 + 3.141592653589793)
+    v271 = np.arctan2(v80, v79)
+    v280 = np.where(t142, 1.0, 0.0)
+    v298 = np.where(t156, 1.0, v295)
+    v299 = np.where(t156, 0.0, -v294)
+    v300 = np.arctan2(v278, v277)
+    v301 = np.arctan2(v275, v274)
+    v302 = np.arctan2(v299, v298)
+    v303 = np.where(v300 > 0.0, t62 + v300, v300 + 3.141592653589793)
+    v304 = np.where(v302 > 0.0, t62 + v302, v302 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v110
-    out[..., 1] = v118
-    out[..., 2] = v126
-    out[..., 3] = v162
-    out[..., 4] = v170
-    out[..., 5] = v178
-    out[..., 6] = v110
-    out[..., 7] = v118
-    out[..., 8] = v126
-    out[..., 9] = v179
-    out[..., 10] = -v170
-    out[..., 11] = v180
-    out[..., 12] = v212
-    out[..., 13] = v220
-    out[..., 14] = v126
-    out[..., 15] = v256
-    out[..., 16] = v264
-    out[..., 17] = v272
-    out[..., 18] = v212
-    out[..., 19] = v220
-    out[..., 20] = v126
-    out[..., 21] = v273
-    out[..., 22] = -v264
-    out[..., 23] = v274
-    out[..., 24] = v110
-    out[..., 25] = v301
-    out[..., 26] = v309
-    out[..., 27] = v345
-    out[..., 28] = v353
-    out[..., 29] = v361
-    out[..., 30] = v110
-    out[..., 31] = v301
-    out[..., 32] = v309
-    out[..., 33] = v362
-    out[..., 34] = -v353
-    out[..., 35] = v363
-    out[..., 36] = v212
-    out[..., 37] = v390
-    out[..., 38] = v309
-    out[..., 39] = v426
-    out[..., 40] = v434
-    out[..., 41] = v442
-    out[..., 42] = v212
-    out[..., 43] = v390
-    out[..., 44] = v309
-    out[..., 45] = v443
-    out[..., 46] = -v434
-    out[..., 47] = v444
-    out[..., 48] = t194
-    out[..., 49] = t194
-    out[..., 50] = t195
-    out[..., 51] = t195
-    out[..., 52] = t196
-    out[..., 53] = t196
-    out[..., 54] = t197
-    out[..., 55] = t197
+    out[..., 0] = v103
+    out[..., 1] = v104
+    out[..., 2] = v105
+    out[..., 3] = v134
+    out[..., 4] = v135
+    out[..., 5] = v136
+    out[..., 6] = v103
+    out[..., 7] = v104
+    out[..., 8] = v105
+    out[..., 9] = v137
+    out[..., 10] = -v135
+    out[..., 11] = v138
+    out[..., 12] = v163
+    out[..., 13] = v164
+    out[..., 14] = v105
+    out[..., 15] = v193
+    out[..., 16] = v194
+    out[..., 17] = v195
+    out[..., 18] = v163
+    out[..., 19] = v164
+    out[..., 20] = v105
+    out[..., 21] = v196
+    out[..., 22] = -v194
+    out[..., 23] = v197
+    out[..., 24] = v103
+    out[..., 25] = v217
+    out[..., 26] = v218
+    out[..., 27] = v247
+    out[..., 28] = v248
+    out[..., 29] = v249
+    out[..., 30] = v103
+    out[..., 31] = v217
+    out[..., 32] = v218
+    out[..., 33] = v250
+    out[..., 34] = -v248
+    out[..., 35] = v251
+    out[..., 36] = v163
+    out[..., 37] = v271
+    out[..., 38] = v218
+    out[..., 39] = v300
+    out[..., 40] = v301
+    out[..., 41] = v302
+    out[..., 42] = v163
+    out[..., 43] = v271
+    out[..., 44] = v218
+    out[..., 45] = v303
+    out[..., 46] = -v301
+    out[..., 47] = v304
+    out[..., 48] = t158
+    out[..., 49] = t158
+    out[..., 50] = t159
+    out[..., 51] = t159
+    out[..., 52] = t160
+    out[..., 53] = t160
+    out[..., 54] = t161
+    out[..., 55] = t161
     out[..., 56] = 1.0
-    out[..., 57] = 1.0 - v135
-    out[..., 58] = t198
-    out[..., 59] = t198*(1.0 - v229)
-    out[..., 60] = t199
-    out[..., 61] = t199*(1.0 - v318)
-    out[..., 62] = t200
-    out[..., 63] = t200*(1.0 - v399)
+    out[..., 57] = 1.0 - v114
+    out[..., 58] = t162
+    out[..., 59] = t162*(1.0 - v173)
+    out[..., 60] = t163
+    out[..., 61] = t163*(1.0 - v227)
+    out[..., 62] = t164
+    out[..., 63] = t164*(1.0 - v280)
     out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 707548.5849042453), 0.0, 1.0)
     return out
 
-# ops: mul=642 add=430 neg=44 div=51 sqrt=31 trig=20 (atan=20) cmp=194
+# ops: mul=642 add=410 neg=24 div=31 sqrt=31 trig=20 (atan2=20) cmp=108
 def _ik_dualquat(pose):
     """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -2284,687 +1784,511 @@ def _ik_dualquat(pose):
     v29 = t29 + v28*v28
     v30 = 0.5*v29 - 0.0901
     v31 = np.maximum(-0.0899, np.minimum(0.0899, v30))
-    t30 = np.abs(v31)
     v32 = 0.00808201 - v31*v31
     v33 = np.sqrt(np.maximum(0.0, v32))
-    v37 = np.sqrt(5.561735261401557*t30 + 0.5)
-    t31 = 5.561735261401557*v33/v37
-    t32 = v31 >= 0.0
-    v40 = np.where(t32, t31, v37)
-    t33 = v40*v40
-    v39 = np.where(t32, v37, t31)
-    t34 = v39*v39
-    v42 = 0.375*t33 + 0.375*t34 - 0.62*v39*v40
+    v37 = np.sqrt(5.561735261401557*np.abs(v31) + 0.5)
+    t30 = 5.561735261401557*v33/v37
+    t31 = v31 >= 0.0
+    v40 = np.where(t31, t30, v37)
+    t32 = v40*v40
+    v39 = np.where(t31, v37, t30)
+    t33 = v39*v39
+    v42 = 0.375*t32 + 0.375*t33 - 0.62*v39*v40
     v43 = v42 - 0.375
-    t35 = v28*v43
-    v41 = 0.6*t34 - 0.02*t33
+    t34 = v28*v43
+    v41 = 0.6*t33 - 0.02*t32
     v45 = np.sqrt(np.maximum(0.0, t29))
-    t36 = v41*v45
-    t37 = v28*v41
-    t38 = v43*v45
-    v49 = t35 - t36
-    v50 = -t37 - t38
+    t35 = v41*v45
+    t36 = v28*v41
+    t37 = v43*v45
+    v49 = t34 - t35
+    v50 = -t36 - t37
     v51 = v49*v49 + v50*v50
-    t39 = v51 <= 2.506253906249996e-61
-    t40 = v22*v45
-    t41 = v23*v45
-    v56 = -t40
-    v57 = -t41
+    t38 = v51 <= 2.506253906249996e-61
+    t39 = v22*v45
+    t40 = v23*v45
+    v56 = -t39
+    v57 = -t40
     v58 = v56*v56 + v57*v57
-    t42 = v58 <= 2.506253906249996e-61
-    v63 = t35 + t36
-    v64 = t38 - t37
+    t41 = v58 <= 2.506253906249996e-61
+    v63 = t34 + t35
+    v64 = t37 - t36
     v65 = v63*v63 + v64*v64
-    t43 = v65 <= 2.506253906249996e-61
-    v72 = t40*t40 + t41*t41
-    t44 = v72 <= 2.506253906249996e-61
-    v77 = -t31
-    v79 = np.where(t32, v77, v37)
-    t45 = v79*v79
-    v78 = np.where(t32, v37, v77)
-    t46 = v78*v78
-    v81 = 0.375*t45 + 0.375*t46 - 0.62*v78*v79
+    t42 = v65 <= 2.506253906249996e-61
+    v72 = t39*t39 + t40*t40
+    t43 = v72 <= 2.506253906249996e-61
+    v77 = -t30
+    v79 = np.where(t31, v77, v37)
+    t44 = v79*v79
+    v78 = np.where(t31, v37, v77)
+    t45 = v78*v78
+    v81 = 0.375*t44 + 0.375*t45 - 0.62*v78*v79
     v82 = v81 - 0.375
-    t47 = v28*v82
-    v80 = 0.6*t46 - 0.02*t45
-    t48 = v45*v80
-    t49 = v28*v80
-    t50 = v45*v82
-    v83 = t47 - t48
-    v84 = -t49 - t50
+    t46 = v28*v82
+    v80 = 0.6*t45 - 0.02*t44
+    t47 = v45*v80
+    t48 = v28*v80
+    t49 = v45*v82
+    v83 = t46 - t47
+    v84 = -t48 - t49
     v85 = v83*v83 + v84*v84
-    t51 = v85 <= 2.506253906249996e-61
-    v90 = t47 + t48
-    v91 = t50 - t49
+    t50 = v85 <= 2.506253906249996e-61
+    v90 = t46 + t47
+    v91 = t49 - t48
     v92 = v90*v90 + v91*v91
-    t52 = v92 <= 2.506253906249996e-61
+    t51 = v92 <= 2.506253906249996e-61
     v60 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v58))
-    v61 = np.where(t42, 1.0, v56*v60)
-    t53 = np.abs(v61)
-    t54 = v61 >= 0.0
+    v61 = np.where(t41, 1.0, v56*v60)
+    t52 = v61 >= 0.0
     v53 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v51))
-    v54 = np.where(t39, 1.0, v49*v53)
-    t55 = np.abs(v54)
-    t56 = v54 >= 0.0
-    v101 = np.sqrt(0.5*t55 + 0.5)
-    v55 = np.where(t39, 0.0, v50*v53)
+    v54 = np.where(t38, 1.0, v49*v53)
+    t53 = v54 >= 0.0
+    v101 = np.sqrt(0.5*np.abs(v54) + 0.5)
+    v55 = np.where(t38, 0.0, v50*v53)
     v102 = 0.5*v55/v101
-    v103 = np.where(t56, v101, v102)
-    v97 = np.sqrt(0.5*t53 + 0.5)
-    v62 = np.where(t42, 0.0, v57*v60)
+    v103 = np.where(t53, v101, v102)
+    v97 = np.sqrt(0.5*np.abs(v61) + 0.5)
+    v62 = np.where(t41, 0.0, v57*v60)
     v98 = 0.5*v62/v97
-    v99 = np.where(t54, v97, v98)
+    v99 = np.where(t52, v97, v98)
     v105 = v103*v99
-    v104 = np.where(t56, v102, v101)
+    v104 = np.where(t53, v102, v101)
     v107 = v104*v99
     v109 = v105*v39 - v107*v40
-    t57 = v109*v109
-    v100 = np.where(t54, v98, v97)
+    t54 = v109*v109
+    v100 = np.where(t52, v98, v97)
     v106 = -(v100*v104)
     v108 = v100*v103
     v110 = v106*v39 - v108*v40
-    t58 = v110*v110
+    t55 = v110*v110
     v111 = v105*v40 + v107*v39
-    t59 = v111*v111
+    t56 = v111*v111
     v112 = v106*v40 + v108*v39
-    t60 = v112*v112
-    t61 = v109 + v109
-    t62 = t61*v4
-    t63 = t61*v112
-    t64 = v110 + v110
-    t65 = t64*v111
-    t66 = v112*v4
-    t67 = v111 + v111
-    t68 = t61*v110
-    t69 = t61*v111
-    t70 = t64*v112
-    t71 = t67*v112
-    t72 = t53 < np.abs(v62)
-    t73 = 1.5707963267948966
-    t74 = t55 < np.abs(v55)
-    t75 = 11.123470522803114*v31
-    t76 = t30 < np.abs(v33)
-    t77 = 11.123470522803114*v33
-    v114 = t57*v3 + t59*v3 + t62*v110 + t65*v2 + t66*t67 - t58*v3 - t60*v3 - t63*v2
-    v115 = t57*v4 + t60*v4 + t69*v2 + t70*v2 + t71*v3 - t58*v4 - t59*v4 - t68*v3
-    v143 = np.sqrt(v114*v114 + v115*v115)
-    t78 = v143 <= 1e-13
-    v147 = 1.0/np.maximum(1e-13, v143)
-    v148 = np.where(t78, 1.0, -(v115*v147))
-    t79 = np.abs(v148)
-    t80 = v148 >= 0.0
-    v113 = t57*v2 + t58*v2 + t63*v3 + t64*t66 + t65*v3 - t59*v2 - t60*v2 - t62*v111
-    v144 = 1.0/np.sqrt(v113*v113 + v143*v143)
-    v145 = v113*v144
-    t81 = np.abs(v145)
-    t82 = v145 >= 0.0
-    v152 = np.sqrt(0.5*t79 + 0.5)
-    v149 = np.where(t78, 0.0, v114*v147)
-    v153 = 0.5*v149/v152
-    v154 = np.where(t80, v152, v153)
-    v156 = np.sqrt(0.5*t81 + 0.5)
-    v146 = v143*v144
-    v157 = 0.5*v146/v156
-    v158 = np.where(t82, v156, v157)
-    v160 = v154*v158
-    t83 = v160*v160
-    v155 = np.where(t80, v153, v152)
-    v161 = v155*v158
-    t84 = v161*v161
-    v159 = np.where(t82, v157, v156)
-    v162 = v154*v159
-    t85 = v162*v162
-    v163 = v155*v159
-    t86 = v163*v163
-    t87 = v160 + v160
+    t57 = v112*v112
+    t58 = v109 + v109
+    t59 = t58*v4
+    t60 = t58*v112
+    t61 = v110 + v110
+    t62 = t61*v111
+    t63 = v112*v4
+    t64 = v111 + v111
+    t65 = t58*v110
+    t66 = t58*v111
+    t67 = t61*v112
+    t68 = t64*v112
+    t69 = 11.123470522803114*v33
+    t70 = 11.123470522803114*v31
+    v114 = t54*v3 + t56*v3 + t59*v110 + t62*v2 + t63*t64 - t55*v3 - t57*v3 - t60*v2
+    v115 = t54*v4 + t57*v4 + t66*v2 + t67*v2 + t68*v3 - t55*v4 - t56*v4 - t65*v3
+    v122 = np.sqrt(v114*v114 + v115*v115)
+    t71 = v122 <= 1e-13
+    v126 = 1.0/np.maximum(1e-13, v122)
+    v127 = np.where(t71, 1.0, -(v115*v126))
+    t72 = v127 >= 0.0
+    v113 = t54*v2 + t55*v2 + t60*v3 + t61*t63 + t62*v3 - t56*v2 - t57*v2 - t59*v111
+    v123 = 1.0/np.sqrt(v113*v113 + v122*v122)
+    v124 = v113*v123
+    t73 = v124 >= 0.0
+    v131 = np.sqrt(0.5*np.abs(v127) + 0.5)
+    v128 = np.where(t71, 0.0, v114*v126)
+    v132 = 0.5*v128/v131
+    v133 = np.where(t72, v131, v132)
+    v135 = np.sqrt(0.5*np.abs(v124) + 0.5)
+    v125 = v122*v123
+    v136 = 0.5*v125/v135
+    v137 = np.where(t73, v135, v136)
+    v139 = v133*v137
+    t74 = v139*v139
+    v134 = np.where(t72, v132, v131)
+    v140 = v134*v137
+    t75 = v140*v140
+    v138 = np.where(t73, v136, v135)
+    v141 = v133*v138
+    t76 = v141*v141
+    v142 = v134*v138
+    t77 = v142*v142
+    t78 = v139 + v139
     v25 = t15 + t20
     v26 = 2.0*qy*qz*v1 - t23
     v27 = t22 + t6 + t7 + t8
-    v118 = t57*v27 + t60*v27 + t69*v25 + t70*v25 + t71*v26 - t58*v27 - t59*v27 - t68*v26
-    t88 = t87*v118
-    t89 = t87*v163
-    t90 = v161 + v161
-    t91 = t90*v162
-    t92 = v118*v163
-    t93 = v162 + v162
-    v116 = t57*v25 + t58*v25 + t63*v26 + t65*v26 + t70*v27 - t59*v25 - t60*v25 - t69*v27
-    v117 = t57*v26 + t59*v26 + t65*v25 + t68*v27 + t71*v27 - t58*v26 - t60*v26 - t63*v25
-    v165 = t83*v117 + t85*v117 + t88*v161 + t91*v116 + t92*t93 - t84*v117 - t86*v117 - t89*v116
-    v166 = t83*v118 + t86*v118 + t87*v116*v162 + t90*v116*v163 + t93*v117*v163 - t84*v118 - t85*v118 - t87*v117*v161
-    v167 = v165*v165 + v166*v166
-    t94 = v167 <= 1e-60
-    t95 = t79 < np.abs(v149)
-    t96 = t81 < np.abs(v146)
-    v169 = np.where(t94, 1.0, v166)
-    v170 = np.where(t94, 0.0, -v165)
-    t97 = np.abs(v169) < np.abs(v170)
-    t98 = -3.141592653589793
+    v118 = t54*v27 + t57*v27 + t66*v25 + t67*v25 + t68*v26 - t55*v27 - t56*v27 - t65*v26
+    t79 = t78*v118
+    t80 = t78*v142
+    t81 = v140 + v140
+    t82 = t81*v141
+    t83 = v118*v142
+    t84 = v141 + v141
+    v116 = t54*v25 + t55*v25 + t60*v26 + t62*v26 + t67*v27 - t56*v25 - t57*v25 - t66*v27
+    v117 = t54*v26 + t56*v26 + t62*v25 + t65*v27 + t68*v27 - t55*v26 - t57*v26 - t60*v25
+    v144 = t74*v117 + t76*v117 + t79*v140 + t82*v116 + t83*t84 - t75*v117 - t77*v117 - t80*v116
+    v145 = t74*v118 + t77*v118 + t78*v116*v141 + t81*v116*v142 + t84*v117*v142 - t75*v118 - t76*v118 - t78*v117*v140
+    v146 = v144*v144 + v145*v145
+    t85 = v146 <= 1e-60
+    t86 = -3.141592653589793
     v74 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v72))
-    v75 = np.where(t44, 1.0, t40*v74)
-    t99 = np.abs(v75)
-    t100 = v75 >= 0.0
+    v75 = np.where(t43, 1.0, t39*v74)
+    t87 = v75 >= 0.0
     v67 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v65))
-    v68 = np.where(t43, 1.0, v63*v67)
-    t101 = np.abs(v68)
-    t102 = v68 >= 0.0
-    v199 = np.sqrt(0.5*t99 + 0.5)
-    v76 = np.where(t44, 0.0, t41*v74)
-    v200 = 0.5*v76/v199
-    v201 = np.where(t100, v199, v200)
-    v203 = np.sqrt(0.5*t101 + 0.5)
-    v69 = np.where(t43, 0.0, v64*v67)
-    v204 = 0.5*v69/v203
-    v205 = np.where(t102, v203, v204)
-    v207 = v201*v205
-    v206 = np.where(t102, v204, v203)
-    v209 = v201*v206
-    v211 = v207*v39 - v209*v40
-    t103 = v211*v211
-    v202 = np.where(t100, v200, v199)
-    v208 = -(v202*v206)
-    v210 = v202*v205
-    v212 = v208*v39 - v210*v40
-    t104 = v212*v212
-    v213 = v207*v40 + v209*v39
-    t105 = v213*v213
-    v214 = v208*v40 + v210*v39
-    t106 = v214*v214
-    t107 = v211 + v211
-    t108 = t107*v4
-    t109 = t107*v214
-    t110 = v212 + v212
-    t111 = t110*v213
-    t112 = v214*v4
-    t113 = v213 + v213
-    t114 = t107*v212
-    t115 = t107*v213
-    t116 = t110*v214
-    t117 = t113*v214
-    t118 = t99 < np.abs(v76)
-    t119 = t101 < np.abs(v69)
-    v216 = t103*v3 + t105*v3 + t108*v212 + t111*v2 + t112*t113 - t104*v3 - t106*v3 - t109*v2
-    v217 = t103*v4 + t106*v4 + t115*v2 + t116*v2 + t117*v3 - t104*v4 - t105*v4 - t114*v3
-    v237 = np.sqrt(v216*v216 + v217*v217)
-    t120 = v237 <= 1e-13
-    v241 = 1.0/np.maximum(1e-13, v237)
-    v242 = np.where(t120, 1.0, -(v217*v241))
-    t121 = np.abs(v242)
-    t122 = v242 >= 0.0
-    v215 = t103*v2 + t104*v2 + t109*v3 + t110*t112 + t111*v3 - t105*v2 - t106*v2 - t108*v213
-    v238 = 1.0/np.sqrt(v215*v215 + v237*v237)
-    v239 = v215*v238
-    t123 = np.abs(v239)
-    t124 = v239 >= 0.0
-    v246 = np.sqrt(0.5*t121 + 0.5)
-    v243 = np.where(t120, 0.0, v216*v241)
-    v247 = 0.5*v243/v246
-    v248 = np.where(t122, v246, v247)
-    v250 = np.sqrt(0.5*t123 + 0.5)
-    v240 = v237*v238
-    v251 = 0.5*v240/v250
-    v252 = np.where(t124, v250, v251)
-    v254 = v248*v252
-    t125 = v254*v254
-    v249 = np.where(t122, v247, v246)
-    v255 = v249*v252
-    t126 = v255*v255
-    v253 = np.where(t124, v251, v250)
-    v256 = v248*v253
-    t127 = v256*v256
-    v257 = v249*v253
-    t128 = v257*v257
-    t129 = v254 + v254
-    v220 = t103*v27 + t106*v27 + t115*v25 + t116*v25 + t117*v26 - t104*v27 - t105*v27 - t114*v26
-    t130 = t129*v220
-    t131 = t129*v257
-    t132 = v255 + v255
-    t133 = t132*v256
-    t134 = v220*v257
-    t135 = v256 + v256
-    v218 = t103*v25 + t104*v25 + t109*v26 + t111*v26 + t116*v27 - t105*v25 - t106*v25 - t115*v27
-    v219 = t103*v26 + t105*v26 + t111*v25 + t114*v27 + t117*v27 - t104*v26 - t106*v26 - t109*v25
-    v259 = t125*v219 + t127*v219 + t130*v255 + t133*v218 + t134*t135 - t126*v219 - t128*v219 - t131*v218
-    v260 = t125*v220 + t128*v220 + t129*v218*v256 + t132*v218*v257 + t135*v219*v257 - t126*v220 - t127*v220 - t129*v219*v255
-    v261 = v259*v259 + v260*v260
-    t136 = v261 <= 1e-60
-    t137 = t121 < np.abs(v243)
-    t138 = t123 < np.abs(v240)
-    v263 = np.where(t136, 1.0, v260)
-    v264 = np.where(t136, 0.0, -v259)
-    t139 = np.abs(v263) < np.abs(v264)
+    v68 = np.where(t42, 1.0, v63*v67)
+    t88 = v68 >= 0.0
+    v157 = np.sqrt(0.5*np.abs(v75) + 0.5)
+    v76 = np.where(t43, 0.0, t40*v74)
+    v158 = 0.5*v76/v157
+    v159 = np.where(t87, v157, v158)
+    v161 = np.sqrt(0.5*np.abs(v68) + 0.5)
+    v69 = np.where(t42, 0.0, v64*v67)
+    v162 = 0.5*v69/v161
+    v163 = np.where(t88, v161, v162)
+    v165 = v159*v163
+    v164 = np.where(t88, v162, v161)
+    v167 = v159*v164
+    v169 = v165*v39 - v167*v40
+    t89 = v169*v169
+    v160 = np.where(t87, v158, v157)
+    v166 = -(v160*v164)
+    v168 = v160*v163
+    v170 = v166*v39 - v168*v40
+    t90 = v170*v170
+    v171 = v165*v40 + v167*v39
+    t91 = v171*v171
+    v172 = v166*v40 + v168*v39
+    t92 = v172*v172
+    t93 = v169 + v169
+    t94 = t93*v4
+    t95 = t93*v172
+    t96 = v170 + v170
+    t97 = t96*v171
+    t98 = v172*v4
+    t99 = v171 + v171
+    t100 = t93*v170
+    t101 = t93*v171
+    t102 = t96*v172
+    t103 = t99*v172
+    v174 = t89*v3 + t91*v3 + t94*v170 + t97*v2 + t98*t99 - t90*v3 - t92*v3 - t95*v2
+    v175 = t101*v2 + t102*v2 + t103*v3 + t89*v4 + t92*v4 - t100*v3 - t90*v4 - t91*v4
+    v181 = np.sqrt(v174*v174 + v175*v175)
+    t104 = v181 <= 1e-13
+    v185 = 1.0/np.maximum(1e-13, v181)
+    v186 = np.where(t104, 1.0, -(v175*v185))
+    t105 = v186 >= 0.0
+    v173 = t89*v2 + t90*v2 + t95*v3 + t96*t98 + t97*v3 - t91*v2 - t92*v2 - t94*v171
+    v182 = 1.0/np.sqrt(v173*v173 + v181*v181)
+    v183 = v173*v182
+    t106 = v183 >= 0.0
+    v190 = np.sqrt(0.5*np.abs(v186) + 0.5)
+    v187 = np.where(t104, 0.0, v174*v185)
+    v191 = 0.5*v187/v190
+    v192 = np.where(t105, v190, v191)
+    v194 = np.sqrt(0.5*np.abs(v183) + 0.5)
+    v184 = v181*v182
+    v195 = 0.5*v184/v194
+    v196 = np.where(t106, v194, v195)
+    v198 = v192*v196
+    t107 = v198*v198
+    v193 = np.where(t105, v191, v190)
+    v199 = v193*v196
+    t108 = v199*v199
+    v197 = np.where(t106, v195, v194)
+    v200 = v192*v197
+    t109 = v200*v200
+    v201 = v193*v197
+    t110 = v201*v201
+    t111 = v198 + v198
+    v178 = t101*v25 + t102*v25 + t103*v26 + t89*v27 + t92*v27 - t100*v26 - t90*v27 - t91*v27
+    t112 = t111*v178
+    t113 = t111*v201
+    t114 = v199 + v199
+    t115 = t114*v200
+    t116 = v178*v201
+    t117 = v200 + v200
+    v176 = t102*v27 + t89*v25 + t90*v25 + t95*v26 + t97*v26 - t101*v27 - t91*v25 - t92*v25
+    v177 = t100*v27 + t103*v27 + t89*v26 + t91*v26 + t97*v25 - t90*v26 - t92*v26 - t95*v25
+    v203 = t107*v177 + t109*v177 + t112*v199 + t115*v176 + t116*t117 - t108*v177 - t110*v177 - t113*v176
+    v204 = t107*v178 + t110*v178 + t111*v176*v200 + t114*v176*v201 + t117*v177*v201 - t108*v178 - t109*v178 - t111*v177*v199
+    v205 = v203*v203 + v204*v204
+    t118 = v205 <= 1e-60
     v87 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v85))
-    v88 = np.where(t51, 1.0, v83*v87)
-    t140 = np.abs(v88)
-    t141 = v88 >= 0.0
-    v292 = np.sqrt(0.5*t140 + 0.5)
-    v89 = np.where(t51, 0.0, v84*v87)
-    v293 = 0.5*v89/v292
-    v294 = np.where(t141, v292, v293)
-    v296 = v294*v99
-    v295 = np.where(t141, v293, v292)
-    v298 = v295*v99
-    v300 = v296*v78 - v298*v79
-    t142 = v300*v300
-    v297 = -(v100*v295)
-    v299 = v100*v294
-    v301 = v297*v78 - v299*v79
-    t143 = v301*v301
-    v302 = v296*v79 + v298*v78
-    t144 = v302*v302
-    v303 = v297*v79 + v299*v78
-    t145 = v303*v303
-    t146 = v300 + v300
-    t147 = t146*v4
-    t148 = t146*v303
-    t149 = v301 + v301
-    t150 = t149*v302
-    t151 = v303*v4
-    t152 = v302 + v302
-    t153 = t146*v301
-    t154 = t146*v302
-    t155 = t149*v303
-    t156 = t152*v303
-    t157 = t140 < np.abs(v89)
-    t158 = -t77
-    v305 = t142*v3 + t144*v3 + t147*v301 + t150*v2 + t151*t152 - t143*v3 - t145*v3 - t148*v2
-    v306 = t142*v4 + t145*v4 + t154*v2 + t155*v2 + t156*v3 - t143*v4 - t144*v4 - t153*v3
-    v326 = np.sqrt(v305*v305 + v306*v306)
-    t159 = v326 <= 1e-13
-    v330 = 1.0/np.maximum(1e-13, v326)
-    v331 = np.where(t159, 1.0, -(v306*v330))
-    t160 = np.abs(v331)
-    t161 = v331 >= 0.0
-    v304 = t142*v2 + t143*v2 + t148*v3 + t149*t151 + t150*v3 - t144*v2 - t145*v2 - t147*v302
-    v327 = 1.0/np.sqrt(v304*v304 + v326*v326)
-    v328 = v304*v327
-    t162 = np.abs(v328)
-    t163 = v328 >= 0.0
-    v335 = np.sqrt(0.5*t160 + 0.5)
-    v332 = np.where(t159, 0.0, v305*v330)
-    v336 = 0.5*v332/v335
-    v337 = np.where(t161, v335, v336)
-    v339 = np.sqrt(0.5*t162 + 0.5)
-    v329 = v326*v327
-    v340 = 0.5*v329/v339
-    v341 = np.where(t163, v339, v340)
-    v343 = v337*v341
-    t164 = v343*v343
-    v338 = np.where(t161, v336, v335)
-    v344 = v338*v341
-    t165 = v344*v344
-    v342 = np.where(t163, v340, v339)
-    v345 = v337*v342
-    t166 = v345*v345
-    v346 = v338*v342
-    t167 = v346*v346
-    t168 = v343 + v343
-    v309 = t142*v27 + t145*v27 + t154*v25 + t155*v25 + t156*v26 - t143*v27 - t144*v27 - t153*v26
-    t169 = t168*v309
-    t170 = t168*v346
-    t171 = v344 + v344
-    t172 = t171*v345
-    t173 = v309*v346
-    t174 = v345 + v345
-    v307 = t142*v25 + t143*v25 + t148*v26 + t150*v26 + t155*v27 - t144*v25 - t145*v25 - t154*v27
-    v308 = t142*v26 + t144*v26 + t150*v25 + t153*v27 + t156*v27 - t143*v26 - t145*v26 - t148*v25
-    v348 = t164*v308 + t166*v308 + t169*v344 + t172*v307 + t173*t174 - t165*v308 - t167*v308 - t170*v307
-    v349 = t164*v309 + t167*v309 + t168*v307*v345 + t171*v307*v346 + t174*v308*v346 - t165*v309 - t166*v309 - t168*v308*v344
-    v350 = v348*v348 + v349*v349
-    t175 = v350 <= 1e-60
-    t176 = t160 < np.abs(v332)
-    t177 = t162 < np.abs(v329)
-    v352 = np.where(t175, 1.0, v349)
-    v353 = np.where(t175, 0.0, -v348)
-    t178 = np.abs(v352) < np.abs(v353)
+    v88 = np.where(t50, 1.0, v83*v87)
+    t119 = v88 >= 0.0
+    v215 = np.sqrt(0.5*np.abs(v88) + 0.5)
+    v89 = np.where(t50, 0.0, v84*v87)
+    v216 = 0.5*v89/v215
+    v217 = np.where(t119, v215, v216)
+    v219 = v217*v99
+    v218 = np.where(t119, v216, v215)
+    v221 = v218*v99
+    v223 = v219*v78 - v221*v79
+    t120 = v223*v223
+    v220 = -(v100*v218)
+    v222 = v100*v217
+    v224 = v220*v78 - v222*v79
+    t121 = v224*v224
+    v225 = v219*v79 + v221*v78
+    t122 = v225*v225
+    v226 = v220*v79 + v222*v78
+    t123 = v226*v226
+    t124 = v223 + v223
+    t125 = t124*v4
+    t126 = t124*v226
+    t127 = v224 + v224
+    t128 = t127*v225
+    t129 = v226*v4
+    t130 = v225 + v225
+    t131 = t124*v224
+    t132 = t124*v225
+    t133 = t127*v226
+    t134 = t130*v226
+    v228 = t120*v3 + t122*v3 + t125*v224 + t128*v2 + t129*t130 - t121*v3 - t123*v3 - t126*v2
+    v229 = t120*v4 + t123*v4 + t132*v2 + t133*v2 + t134*v3 - t121*v4 - t122*v4 - t131*v3
+    v235 = np.sqrt(v228*v228 + v229*v229)
+    t135 = v235 <= 1e-13
+    v239 = 1.0/np.maximum(1e-13, v235)
+    v240 = np.where(t135, 1.0, -(v229*v239))
+    t136 = v240 >= 0.0
+    v227 = t120*v2 + t121*v2 + t126*v3 + t127*t129 + t128*v3 - t122*v2 - t123*v2 - t125*v225
+    v236 = 1.0/np.sqrt(v227*v227 + v235*v235)
+    v237 = v227*v236
+    t137 = v237 >= 0.0
+    v244 = np.sqrt(0.5*np.abs(v240) + 0.5)
+    v241 = np.where(t135, 0.0, v228*v239)
+    v245 = 0.5*v241/v244
+    v246 = np.where(t136, v244, v245)
+    v248 = np.sqrt(0.5*np.abs(v237) + 0.5)
+    v238 = v235*v236
+    v249 = 0.5*v238/v248
+    v250 = np.where(t137, v248, v249)
+    v252 = v246*v250
+    t138 = v252*v252
+    v247 = np.where(t136, v245, v244)
+    v253 = v247*v250
+    t139 = v253*v253
+    v251 = np.where(t137, v249, v248)
+    v254 = v246*v251
+    t140 = v254*v254
+    v255 = v247*v251
+    t141 = v255*v255
+    t142 = v252 + v252
+    v232 = t120*v27 + t123*v27 + t132*v25 + t133*v25 + t134*v26 - t121*v27 - t122*v27 - t131*v26
+    t143 = t142*v232
+    t144 = t142*v255
+    t145 = v253 + v253
+    t146 = t145*v254
+    t147 = v232*v255
+    t148 = v254 + v254
+    v230 = t120*v25 + t121*v25 + t126*v26 + t128*v26 + t133*v27 - t122*v25 - t123*v25 - t132*v27
+    v231 = t120*v26 + t122*v26 + t128*v25 + t131*v27 + t134*v27 - t121*v26 - t123*v26 - t126*v25
+    v257 = t138*v231 + t140*v231 + t143*v253 + t146*v230 + t147*t148 - t139*v231 - t141*v231 - t144*v230
+    v258 = t138*v232 + t141*v232 + t142*v230*v254 + t145*v230*v255 + t148*v231*v255 - t139*v232 - t140*v232 - t142*v231*v253
+    v259 = v257*v257 + v258*v258
+    t149 = v259 <= 1e-60
     v94 = 1.0/np.sqrt(np.maximum(2.506253906249996e-61, v92))
-    v95 = np.where(t52, 1.0, v90*v94)
-    t179 = np.abs(v95)
-    t180 = v95 >= 0.0
-    v381 = np.sqrt(0.5*t179 + 0.5)
-    v96 = np.where(t52, 0.0, v91*v94)
-    v382 = 0.5*v96/v381
-    v383 = np.where(t180, v381, v382)
-    v385 = v201*v383
-    v384 = np.where(t180, v382, v381)
-    v387 = v201*v384
-    v389 = v385*v78 - v387*v79
-    t181 = v389*v389
-    v386 = -(v202*v384)
-    v388 = v202*v383
-    v390 = v386*v78 - v388*v79
-    t182 = v390*v390
-    v391 = v385*v79 + v387*v78
-    t183 = v391*v391
-    v392 = v386*v79 + v388*v78
-    t184 = v392*v392
-    t185 = v389 + v389
-    t186 = t185*v4
-    t187 = t185*v392
-    t188 = v390 + v390
-    t189 = t188*v391
-    t190 = v392*v4
-    t191 = v391 + v391
-    t192 = t185*v390
-    t193 = t185*v391
-    t194 = t188*v392
-    t195 = t191*v392
-    t196 = t179 < np.abs(v96)
-    v394 = t181*v3 + t183*v3 + t186*v390 + t189*v2 + t190*t191 - t182*v3 - t184*v3 - t187*v2
-    v395 = t181*v4 + t184*v4 + t193*v2 + t194*v2 + t195*v3 - t182*v4 - t183*v4 - t192*v3
-    v407 = np.sqrt(v394*v394 + v395*v395)
-    t197 = v407 <= 1e-13
-    v411 = 1.0/np.maximum(1e-13, v407)
-    v412 = np.where(t197, 1.0, -(v395*v411))
-    t198 = np.abs(v412)
-    t199 = v412 >= 0.0
-    v393 = t181*v2 + t182*v2 + t187*v3 + t188*t190 + t189*v3 - t183*v2 - t184*v2 - t186*v391
-    v408 = 1.0/np.sqrt(v393*v393 + v407*v407)
-    v409 = v393*v408
-    t200 = np.abs(v409)
-    t201 = v409 >= 0.0
-    v416 = np.sqrt(0.5*t198 + 0.5)
-    v413 = np.where(t197, 0.0, v394*v411)
-    v417 = 0.5*v413/v416
-    v418 = np.where(t199, v416, v417)
-    v420 = np.sqrt(0.5*t200 + 0.5)
-    v410 = v407*v408
-    v421 = 0.5*v410/v420
-    v422 = np.where(t201, v420, v421)
-    v424 = v418*v422
-    t202 = v424*v424
-    v419 = np.where(t199, v417, v416)
-    v425 = v419*v422
-    t203 = v425*v425
-    v423 = np.where(t201, v421, v420)
-    v426 = v418*v423
-    t204 = v426*v426
-    v427 = v419*v423
-    t205 = v427*v427
-    t206 = v424 + v424
-    v398 = t181*v27 + t184*v27 + t193*v25 + t194*v25 + t195*v26 - t182*v27 - t183*v27 - t192*v26
-    t207 = t206*v398
-    t208 = t206*v427
-    t209 = v425 + v425
-    t210 = t209*v426
-    t211 = v398*v427
-    t212 = v426 + v426
-    v396 = t181*v25 + t182*v25 + t187*v26 + t189*v26 + t194*v27 - t183*v25 - t184*v25 - t193*v27
-    v397 = t181*v26 + t183*v26 + t189*v25 + t192*v27 + t195*v27 - t182*v26 - t184*v26 - t187*v25
-    v429 = t202*v397 + t204*v397 + t207*v425 + t210*v396 + t211*t212 - t203*v397 - t205*v397 - t208*v396
-    v430 = t202*v398 + t205*v398 + t206*v396*v426 + t209*v396*v427 + t212*v397*v427 - t203*v398 - t204*v398 - t206*v397*v425
-    v431 = v429*v429 + v430*v430
-    t213 = v431 <= 1e-60
-    t214 = t198 < np.abs(v413)
-    t215 = t200 < np.abs(v410)
-    v433 = np.where(t213, 1.0, v430)
-    v434 = np.where(t213, 0.0, -v429)
-    t216 = np.abs(v433) < np.abs(v434)
+    v95 = np.where(t51, 1.0, v90*v94)
+    t150 = v95 >= 0.0
+    v269 = np.sqrt(0.5*np.abs(v95) + 0.5)
+    v96 = np.where(t51, 0.0, v91*v94)
+    v270 = 0.5*v96/v269
+    v271 = np.where(t150, v269, v270)
+    v273 = v159*v271
+    v272 = np.where(t150, v270, v269)
+    v275 = v159*v272
+    v277 = v273*v78 - v275*v79
+    t151 = v277*v277
+    v274 = -(v160*v272)
+    v276 = v160*v271
+    v278 = v274*v78 - v276*v79
+    t152 = v278*v278
+    v279 = v273*v79 + v275*v78
+    t153 = v279*v279
+    v280 = v274*v79 + v276*v78
+    t154 = v280*v280
+    t155 = v277 + v277
+    t156 = t155*v4
+    t157 = t155*v280
+    t158 = v278 + v278
+    t159 = t158*v279
+    t160 = v280*v4
+    t161 = v279 + v279
+    t162 = t155*v278
+    t163 = t155*v279
+    t164 = t158*v280
+    t165 = t161*v280
+    v282 = t151*v3 + t153*v3 + t156*v278 + t159*v2 + t160*t161 - t152*v3 - t154*v3 - t157*v2
+    v283 = t151*v4 + t154*v4 + t163*v2 + t164*v2 + t165*v3 - t152*v4 - t153*v4 - t162*v3
+    v288 = np.sqrt(v282*v282 + v283*v283)
+    t166 = v288 <= 1e-13
+    v292 = 1.0/np.maximum(1e-13, v288)
+    v293 = np.where(t166, 1.0, -(v283*v292))
+    t167 = v293 >= 0.0
+    v281 = t151*v2 + t152*v2 + t157*v3 + t158*t160 + t159*v3 - t153*v2 - t154*v2 - t156*v279
+    v289 = 1.0/np.sqrt(v281*v281 + v288*v288)
+    v290 = v281*v289
+    t168 = v290 >= 0.0
+    v297 = np.sqrt(0.5*np.abs(v293) + 0.5)
+    v294 = np.where(t166, 0.0, v282*v292)
+    v298 = 0.5*v294/v297
+    v299 = np.where(t167, v297, v298)
+    v301 = np.sqrt(0.5*np.abs(v290) + 0.5)
+    v291 = v288*v289
+    v302 = 0.5*v291/v301
+    v303 = np.where(t168, v301, v302)
+    v305 = v299*v303
+    t169 = v305*v305
+    v300 = np.where(t167, v298, v297)
+    v306 = v300*v303
+    t170 = v306*v306
+    v304 = np.where(t168, v302, v301)
+    v307 = v299*v304
+    t171 = v307*v307
+    v308 = v300*v304
+    t172 = v308*v308
+    t173 = v305 + v305
+    v286 = t151*v27 + t154*v27 + t163*v25 + t164*v25 + t165*v26 - t152*v27 - t153*v27 - t162*v26
+    t174 = t173*v286
+    t175 = t173*v308
+    t176 = v306 + v306
+    t177 = t176*v307
+    t178 = v286*v308
+    t179 = v307 + v307
+    v284 = t151*v25 + t152*v25 + t157*v26 + t159*v26 + t164*v27 - t153*v25 - t154*v25 - t163*v27
+    v285 = t151*v26 + t153*v26 + t159*v25 + t162*v27 + t165*v27 - t152*v26 - t154*v26 - t157*v25
+    v310 = t169*v285 + t171*v285 + t174*v306 + t177*v284 + t178*t179 - t170*v285 - t172*v285 - t175*v284
+    v311 = t169*v286 + t172*v286 + t173*v284*v307 + t176*v284*v308 + t179*v285*v308 - t170*v286 - t171*v286 - t173*v285*v306
+    v312 = v310*v310 + v311*v311
+    t180 = v312 <= 1e-60
     v34 = np.where(np.abs(v30) > 0.08990000000899, 1.0, 0.0)
     v46 = np.where(t29 < -5.0062499999999956e-11, 1.0, 0.0)
-    v197 = np.maximum(np.maximum(0.0, v34), v46)
-    t217 = v197 + 1.0
-    v150 = np.where(v143 <= 1e-09, 1.0, 0.0)
+    v155 = np.maximum(np.maximum(0.0, v34), v46)
+    t181 = v155 + 1.0
+    v129 = np.where(v122 <= 1e-09, 1.0, 0.0)
     v35 = np.where(v32 <= 8.08201e-15, 1.0, 0.0)
     v47 = np.where(t29 <= 5.006249999999995e-13, 1.0, 0.0)
     v52 = np.where(v51 <= 2.506253906249996e-37, 1.0, 0.0)
     v59 = np.where(v58 <= 2.506253906249996e-37, 1.0, 0.0)
-    v198 = np.maximum(np.maximum(np.maximum(np.maximum(v150, v35), v47), v52), v59)
-    t218 = t217 + 4.0*v198
-    v244 = np.where(v237 <= 1e-09, 1.0, 0.0)
+    v156 = np.maximum(np.maximum(np.maximum(np.maximum(v129, v35), v47), v52), v59)
+    t182 = t181 + 4.0*v156
+    v188 = np.where(v181 <= 1e-09, 1.0, 0.0)
     v66 = np.where(v65 <= 2.506253906249996e-37, 1.0, 0.0)
     v73 = np.where(v72 <= 2.506253906249996e-37, 1.0, 0.0)
-    v291 = np.maximum(np.maximum(np.maximum(np.maximum(v244, v35), v47), v66), v73)
-    t219 = t217 + 4.0*v291
-    v333 = np.where(v326 <= 1e-09, 1.0, 0.0)
+    v214 = np.maximum(np.maximum(np.maximum(np.maximum(v188, v35), v47), v66), v73)
+    t183 = t181 + 4.0*v214
+    v242 = np.where(v235 <= 1e-09, 1.0, 0.0)
     v86 = np.where(v85 <= 2.506253906249996e-37, 1.0, 0.0)
-    v380 = np.maximum(np.maximum(np.maximum(np.maximum(v333, v35), v47), v59), v86)
-    t220 = t217 + 4.0*v380
-    v414 = np.where(v407 <= 1e-09, 1.0, 0.0)
+    v268 = np.maximum(np.maximum(np.maximum(np.maximum(v242, v35), v47), v59), v86)
+    t184 = t181 + 4.0*v268
+    v295 = np.where(v288 <= 1e-09, 1.0, 0.0)
     v93 = np.where(v92 <= 2.506253906249996e-37, 1.0, 0.0)
-    v461 = np.maximum(np.maximum(np.maximum(np.maximum(v35, v414), v47), v73), v93)
-    t221 = t217 + 4.0*v461
+    v321 = np.maximum(np.maximum(np.maximum(np.maximum(v295, v35), v47), v73), v93)
+    t185 = t181 + 4.0*v321
     v48 = np.where(t29 <= 5.006249999999996e-19, 1.0, 0.0)
-    t222 = 1.0 - v48
+    t186 = 1.0 - v48
     v36 = np.where(v32 <= 8.082010000000002e-21, 1.0, 0.0)
-    t223 = 1.0 - v36
-    t224 = t222*t223
-    v119 = np.where(t72, v61, v62)
-    v120 = np.where(t72, v62, v61)
-    v121 = np.arctan(v119/v120)
-    v122 = np.copysign(t73, v62)
-    v123 = np.copysign(3.141592653589793, v62)
-    v124 = np.where(t72, v122, np.where(t54, 0.0, v123))
-    v125 = np.where(t72, -v121, v121)
-    v126 = v124 + v125
-    v127 = np.where(t74, v54, v55)
-    v128 = np.where(t74, v55, v54)
-    v129 = np.arctan(v127/v128)
-    v130 = np.copysign(t73, v55)
-    v131 = np.copysign(3.141592653589793, v55)
-    v132 = np.where(t74, v130, np.where(t56, 0.0, v131))
-    v133 = np.where(t74, -v129, v129)
-    v134 = v132 + v133
-    v135 = np.where(t76, t75, t77)
-    v136 = np.where(t76, t77, t75)
-    v137 = np.arctan(v135/v136)
-    v138 = np.copysign(t73, t77)
-    v139 = np.copysign(3.141592653589793, t77)
-    v140 = np.where(t76, v138, np.where(t32, 0.0, v139))
-    v141 = np.where(t76, -v137, v137)
-    v142 = v140 + v141
-    v151 = np.where(t78, 1.0, 0.0)
-    v171 = np.where(t95, v148, v149)
-    v172 = np.where(t95, v149, v148)
-    v173 = np.arctan(v171/v172)
-    v174 = np.copysign(t73, v149)
-    v175 = np.copysign(3.141592653589793, v149)
-    v176 = np.where(t95, v174, np.where(t80, 0.0, v175))
-    v177 = np.where(t95, -v173, v173)
-    v178 = v176 + v177
-    v179 = np.where(t96, v145, v146)
-    v180 = np.where(t96, v146, v145)
-    v181 = np.arctan(v179/v180)
-    v182 = np.copysign(t73, v146)
-    v183 = np.copysign(3.141592653589793, v146)
-    v184 = np.where(t96, v182, np.where(t82, 0.0, v183))
-    v185 = np.where(t96, -v181, v181)
-    v186 = v184 + v185
-    v187 = np.where(t97, v169, v170)
-    v188 = np.where(t97, v170, v169)
-    v189 = np.arctan(v187/v188)
-    v190 = np.copysign(t73, v170)
-    v191 = np.copysign(3.141592653589793, v170)
-    v192 = np.where(t97, v190, np.where(v169 >= 0.0, 0.0, v191))
-    v193 = np.where(t97, -v189, v189)
-    v194 = v192 + v193
-    v195 = np.where(v178 > 0.0, t98 + v178, v178 + 3.141592653589793)
-    v196 = np.where(v194 > 0.0, t98 + v194, v194 + 3.141592653589793)
-    v221 = np.where(t118, v75, v76)
-    v222 = np.where(t118, v76, v75)
-    v223 = np.arctan(v221/v222)
-    v224 = np.copysign(t73, v76)
-    v225 = np.copysign(3.141592653589793, v76)
-    v226 = np.where(t118, v224, np.where(t100, 0.0, v225))
-    v227 = np.where(t118, -v223, v223)
-    v228 = v226 + v227
-    v229 = np.where(t119, v68, v69)
-    v230 = np.where(t119, v69, v68)
-    v231 = np.arctan(v229/v230)
-    v232 = np.copysign(t73, v69)
-    v233 = np.copysign(3.141592653589793, v69)
-    v234 = np.where(t119, v232, np.where(t102, 0.0, v233))
-    v235 = np.where(t119, -v231, v231)
-    v236 = v234 + v235
-    v245 = np.where(t120, 1.0, 0.0)
-    v265 = np.where(t137, v242, v243)
-    v266 = np.where(t137, v243, v242)
-    v267 = np.arctan(v265/v266)
-    v268 = np.copysign(t73, v243)
-    v269 = np.copysign(3.141592653589793, v243)
-    v270 = np.where(t137, v268, np.where(t122, 0.0, v269))
-    v271 = np.where(t137, -v267, v267)
-    v272 = v270 + v271
-    v273 = np.where(t138, v239, v240)
-    v274 = np.where(t138, v240, v239)
-    v275 = np.arctan(v273/v274)
-    v276 = np.copysign(t73, v240)
-    v277 = np.copysign(3.141592653589793, v240)
-    v278 = np.where(t138, v276, np.where(t124, 0.0, v277))
-    v279 = np.where(t138, -v275, v275)
-    v280 = v278 + v279
-    v281 = np.where(t139, v263, v264)
-    v282 = np.where(t139, v264, v263)
-    v283 = np.arctan(v281/v282)
-    v284 = np.copysign(t73, v264)
-    v285 = np.copysign(3.141592653589793, v264)
-    v286 = np.where(t139, v284, np.where(v263 >= 0.0, 0.0, v285))
-    v287 = np.where(t139, -v283, v283)
-    v288 = v286 + v287
-    v289 = np.where(v272 > 0.0, t98 + v272, v272 + 3.141592653589793)
-    v290 = np.where(v288 > 0.0, t98 + v288, v288 + 3.141592653589793)
-    v310 = np.where(t157, v88, v89)
-    v311 = np.where(t157, v89, v88)
-    v312 = np.arctan(v310/v311)
-    v313 = np.copysign(t73, v89)
-    v314 = np.copysign(3.141592653589793, v89)
-    v315 = np.where(t157, v313, np.where(t141, 0.0, v314))
-    v316 = np.where(t157, -v312, v312)
-    v317 = v315 + v316
-    v318 = np.where(t76, t75, t158)
-    v319 = np.where(t76, t158, t75)
-    v320 = np.arctan(v318/v319)
-    v321 = np.copysign(t73, t158)
-    v322 = np.copysign(3.141592653589793, t158)
-    v323 = np.where(t76, v321, np.where(t32, 0.0, v322))
-    v324 = np.where(t76, -v320, v320)
-    v325 = v323 + v324
-    v334 = np.where(t159, 1.0, 0.0)
-    v354 = np.where(t176, v331, v332)
-    v355 = np.where(t176, v332, v331)
-    v356 = np.arctan(v354/v355)
-    v357 = np.copysign(t73, v332)
-    v358 = np.copysign(3.141592653589793, v332)
-    v359 = np.where(t176, v357, np.where(t161, 0.0, v358))
-    v360 = np.where(t176, -v356, v356)
-    v361 = v359 + v360
-    v362 = np.where(t177, v328, v329)
-    v363 = np.where(t177, v329, v328)
-    v364 = np.arctan(v362/v363)
-    v365 = np.copysign(t73, v329)
-    v366 = np.copysign(3.141592653589793, v329)
-    v367 = np.where(t177, v365, np.where(t163, 0.0, v366))
-    v368 = np.where(t177, -v364, v364)
-    v369 = v367 + v368
-    v370 = np.where(t178, v352, v353)
-    v371 = np.where(t178, v353, v352)
-    v372 = np.arctan(v370/v371)
-    v373 = np.copysign(t73, v353)
-    v374 = np.copysign(3.141592653589793, v353)
-    v375 = np.where(t178, v373, np.where(v352 >= 0.0, 0.0, v374))
-    v376 = np.where(t178, -v372, v372)
-    v377 = v375 + v376
-    v378 = np.where(v361 > 0.0, t98 + v361, v361 + 3.141592653589793)
-    v379 = np.where(v377 > 0.0, t98 + v377, v377 + 3.141592653589793)
-    v399 = np.where(t196, v95, v96)
-    v400 = np.where(t196, v96, v95)
-    v401 = np.arctan(v399/v400)
-    v402 = np.copysign(t73, v96)
-    v403 = np.copysign(3.141592653589793, v96)
-    v404 = np.where(t196, v402, np.where(t180, 0.0, v403))
-    v405 = np.where(t196, -v401, v401)
-    v406 = v404 + v405
-    v415 = np.where(t197, 1.0, 0.0)
-    v435 = np.where(t214, v412, v413)
-    v436 = np.where(t214, v413, v412)
-    v437 = np.arctan(v435/v436)
-    v438 = np.copysign(t73, v413)
-    v439 = np.copysign(3.141592653589793, v413)
-    v440 = np.where(t214, v438, np.where(t199, 0.0, v439))
-    v441 = np.where(t214, -v437, v437)
-    v442 = v440 + v441
-    v443 = np.where(t215, v409, v410)
-    v444 = np.where(t215, v410, v409)
-    v445 = np.arctan(v443/v444)
-    v446 = np.copysign(t73, v410)
-    v447 = np.copysign(3.141592653589793, v410)
-    v448 = np.where(t215, v446, np.where(t201, 0.0, v447))
-    v449 = np.where(t215, -v445, v445)
-    v450 = v448 + v449
-    v451 = np.where(t216, v433, v434)
-    v452 = np.where(t216, v434, v433)
-    v453 = np.arctan(v451/v452)
-    v454 = np.copysign(t73, v434)
-    v455 = np.copysign(3.141592653589793, v434)
-    v456 = np.where(t216, v454, np.where(v433 >= 0.0, 0.0, v455))
-    v457 = np.where(t216, -v453, v453)
-    v458 = v456 + v457
-    v459 = np.where(v442 > 0.0, t98 + v442, v442 + 3.141592653589793)
-    v460 = np.where(v458 > 0.0, t98 + v458, v458 + 3.141592653589793)
+    t187 = 1.0 - v36
+    t188 = t186*t187
+    v119 = np.arctan2(v62, v61)
+    v120 = np.arctan2(v55, v54)
+    v121 = np.arctan2(t69, t70)
+    v130 = np.where(t71, 1.0, 0.0)
+    v148 = np.where(t85, 1.0, v145)
+    v149 = np.where(t85, 0.0, -v144)
+    v150 = np.arctan2(v128, v127)
+    v151 = np.arctan2(v125, v124)
+    v152 = np.arctan2(v149, v148)
+    v153 = np.where(v150 > 0.0, t86 + v150, v150 + 3.141592653589793)
+    v154 = np.where(v152 > 0.0, t86 + v152, v152 + 3.141592653589793)
+    v179 = np.arctan2(v76, v75)
+    v180 = np.arctan2(v69, v68)
+    v189 = np.where(t104, 1.0, 0.0)
+    v207 = np.where(t118, 1.0, v204)
+    v208 = np.where(t118, 0.0, -v203)
+    v209 = np.arctan2(v187, v186)
+    v210 = np.arctan2(v184, v183)
+    v211 = np.arctan2(v208, v207)
+    v212 = np.where(v209 > 0.0, t86 + v209, v209 + 3.141592653589793)
+    v213 = np.where(v211 > 0.0, t86 + v211, v211 + 3.141592653589793)
+    v233 = np.arctan2(v89, v88)
+    v234 = np.arctan2(-t69, t70)
+    v243 = np.where(t135, 1.0, 0.0)
+    v261 = np.where(t149, 1.0, v258)
+    v262 = np.where(t149, 0.0, -v257)
+    v263 = np.arctan2(v241, v240)
+    v264 = np.arctan2(v238, v237)
+    v265 = np.arctan2(v262, v261)
+    v266 = np.where(v263 > 0.0, t86 + v263, v263 + 3.141592653589793)
+    v267 = np.where(v265 > 0.0, t86 + v265, v265 + 3.141592653589793)
+    v287 = np.arctan2(v96, v95)
+    v296 = np.where(t166, 1.0, 0.0)
+    v314 = np.where(t180, 1.0, v311)
+    v315 = np.where(t180, 0.0, -v310)
+    v316 = np.arctan2(v294, v293)
+    v317 = np.arctan2(v291, v290)
+    v318 = np.arctan2(v315, v314)
+    v319 = np.where(v316 > 0.0, t86 + v316, v316 + 3.141592653589793)
+    v320 = np.where(v318 > 0.0, t86 + v318, v318 + 3.141592653589793)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v126
-    out[..., 1] = v134
-    out[..., 2] = v142
-    out[..., 3] = v178
-    out[..., 4] = v186
-    out[..., 5] = v194
-    out[..., 6] = v126
-    out[..., 7] = v134
-    out[..., 8] = v142
-    out[..., 9] = v195
-    out[..., 10] = -v186
-    out[..., 11] = v196
-    out[..., 12] = v228
-    out[..., 13] = v236
-    out[..., 14] = v142
-    out[..., 15] = v272
-    out[..., 16] = v280
-    out[..., 17] = v288
-    out[..., 18] = v228
-    out[..., 19] = v236
-    out[..., 20] = v142
-    out[..., 21] = v289
-    out[..., 22] = -v280
-    out[..., 23] = v290
-    out[..., 24] = v126
-    out[..., 25] = v317
-    out[..., 26] = v325
-    out[..., 27] = v361
-    out[..., 28] = v369
-    out[..., 29] = v377
-    out[..., 30] = v126
-    out[..., 31] = v317
-    out[..., 32] = v325
-    out[..., 33] = v378
-    out[..., 34] = -v369
-    out[..., 35] = v379
-    out[..., 36] = v228
-    out[..., 37] = v406
-    out[..., 38] = v325
-    out[..., 39] = v442
-    out[..., 40] = v450
-    out[..., 41] = v458
-    out[..., 42] = v228
-    out[..., 43] = v406
-    out[..., 44] = v325
-    out[..., 45] = v459
-    out[..., 46] = -v450
-    out[..., 47] = v460
-    out[..., 48] = t218
-    out[..., 49] = t218
-    out[..., 50] = t219
-    out[..., 51] = t219
-    out[..., 52] = t220
-    out[..., 53] = t220
-    out[..., 54] = t221
-    out[..., 55] = t221
+    out[..., 0] = v119
+    out[..., 1] = v120
+    out[..., 2] = v121
+    out[..., 3] = v150
+    out[..., 4] = v151
+    out[..., 5] = v152
+    out[..., 6] = v119
+    out[..., 7] = v120
+    out[..., 8] = v121
+    out[..., 9] = v153
+    out[..., 10] = -v151
+    out[..., 11] = v154
+    out[..., 12] = v179
+    out[..., 13] = v180
+    out[..., 14] = v121
+    out[..., 15] = v209
+    out[..., 16] = v210
+    out[..., 17] = v211
+    out[..., 18] = v179
+    out[..., 19] = v180
+    out[..., 20] = v121
+    out[..., 21] = v212
+    out[..., 22] = -v210
+    out[..., 23] = v213
+    out[..., 24] = v119
+    out[..., 25] = v233
+    out[..., 26] = v234
+    out[..., 27] = v263
+    out[..., 28] = v264
+    out[..., 29] = v265
+    out[..., 30] = v119
+    out[..., 31] = v233
+    out[..., 32] = v234
+    out[..., 33] = v266
+    out[..., 34] = -v264
+    out[..., 35] = v267
+    out[..., 36] = v179
+    out[..., 37] = v287
+    out[..., 38] = v234
+    out[..., 39] = v316
+    out[..., 40] = v317
+    out[..., 41] = v318
+    out[..., 42] = v179
+    out[..., 43] = v287
+    out[..., 44] = v234
+    out[..., 45] = v319
+    out[..., 46] = -v317
+    out[..., 47] = v320
+    out[..., 48] = t182
+    out[..., 49] = t182
+    out[..., 50] = t183
+    out[..., 51] = t183
+    out[..., 52] = t184
+    out[..., 53] = t184
+    out[..., 54] = t185
+    out[..., 55] = t185
     out[..., 56] = 1.0
-    out[..., 57] = 1.0 - v151
-    out[..., 58] = t222
-    out[..., 59] = t222*(1.0 - v245)
-    out[..., 60] = t223
-    out[..., 61] = t223*(1.0 - v334)
-    out[..., 62] = t224
-    out[..., 63] = t224*(1.0 - v415)
+    out[..., 57] = 1.0 - v130
+    out[..., 58] = t186
+    out[..., 59] = t186*(1.0 - v189)
+    out[..., 60] = t187
+    out[..., 61] = t187*(1.0 - v243)
+    out[..., 62] = t188
+    out[..., 63] = t188*(1.0 - v296)
     out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 707548.5849042453), 0.0, 1.0)
     return out
 
@@ -3315,7 +2639,7 @@ def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
     ]
 
 
-# ops: mul=251 add=176 neg=49 div=35 sqrt=16 trig=20 (atan=20) cmp=190
+# ops: mul=249 add=156 neg=29 div=15 sqrt=16 trig=20 (atan2=20) cmp=74
 def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qx*qx
@@ -3380,454 +2704,292 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v72 = t23 - t14
     v73 = v71*v71 + v72*v72
     t25 = v73 <= 2.506253906249996e-61
-    v45 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v43 else v43))
-    v46 = (1.0 if t19 else v41*v45)
-    v47 = (0.0 if t19 else v42*v45)
-    t26 = abs(v46) < abs(v47)
-    t27 = 1.5707963267948966
-    v38 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v36 else v36))
-    v39 = (1.0 if t16 else v34*v38)
-    v40 = (0.0 if t16 else v35*v38)
-    t28 = abs(v39) < abs(v40)
-    t29 = 11.123470522803114*v20
-    t30 = abs(v20) < abs(v22)
-    t31 = 11.123470522803114*v22
-    t32 = v20 >= 0.0
+    t26 = 11.123470522803114*v22
+    t27 = 11.123470522803114*v20
     v4 = t2*v1
     v11 = -t5 - v4
     v10 = qw*qz*v1
     v5 = qy*t3
     v12 = v10 + v5
-    v126 = v12*v46 - v11*v47
-    t33 = v126*v126
-    v102 = v39*v46
-    v103 = -(v40*v46)
-    v106 = 11.123470522803114*v103*v20 - t31*v102
-    v104 = v39*v47
-    v105 = -(v40*v47)
-    v108 = 11.123470522803114*v105*v20 - t31*v104
-    v110 = 11.123470522803114*v22*v40 - t29*v39
+    v45 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v43 else v43))
+    v46 = (1.0 if t19 else v41*v45)
+    v47 = (0.0 if t19 else v42*v45)
+    v105 = v12*v46 - v11*v47
+    t28 = v105*v105
     v13 = v6 - v9
-    v120 = v106*v11 + v108*v12 + v110*v13
-    v127 = math.sqrt(t33 + v120*v120)
-    t34 = v127 <= 1e-13
-    v129 = 1.0/(1e-13 if 1e-13 >= v127 else v127)
-    v130 = (1.0 if t34 else v120*v129)
-    v131 = (0.0 if t34 else v126*v129)
-    t35 = abs(v130) < abs(v131)
-    v107 = t29*v102 + t31*v103
-    v109 = t29*v104 + t31*v105
-    v111 = -(t29*v40) - t31*v39
-    v123 = v107*v11 + v109*v12 + v111*v13
-    v132 = 1.0/math.sqrt(v123*v123 + v127*v127)
-    v133 = -(v123*v132)
-    v134 = v127*v132
-    t36 = abs(v133) < abs(v134)
-    t37 = v130*v133
-    t38 = v131*v133
-    v112 = -t6
-    v114 = -t7
-    v118 = t8*v110 + v106*v112 + v108*v114
-    v121 = t8*v111 + v107*v112 + v109*v114
-    v124 = v114*v46 - v112*v47
-    v151 = t37*v118 + t38*v124 + v121*v134
-    v154 = v118*v131 - v124*v130
-    t41 = abs(v151) < abs(v154)
-    t42 = -3.141592653589793
-    v138 = math.copysign(t27, v131)
-    v139 = math.copysign(3.141592653589793, v131)
-    v140 = (v138 if t35 else (0.0 if v130 >= 0.0 else v139))
-    v135 = (v130 if t35 else v131)
-    v136 = (v131 if t35 else v130)
-    v137 = math.atan(v135/v136)
-    v141 = (-v137 if t35 else v137)
-    v142 = v140 + v141
-    t43 = t42 + v142
+    v38 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v36 else v36))
+    v39 = (1.0 if t16 else v34*v38)
+    v81 = v39*v46
+    v40 = (0.0 if t16 else v35*v38)
+    v82 = -(v40*v46)
+    v85 = t27*v82 - t26*v81
+    v83 = v39*v47
+    v84 = -(v40*v47)
+    v87 = t27*v84 - t26*v83
+    v89 = 11.123470522803114*v22*v40 - t27*v39
+    v99 = v11*v85 + v12*v87 + v13*v89
+    v106 = math.sqrt(t28 + v99*v99)
+    t29 = v106 <= 1e-13
+    v108 = 1.0/(1e-13 if 1e-13 >= v106 else v106)
+    v110 = (0.0 if t29 else v105*v108)
+    v86 = t26*v82 + t27*v81
+    v88 = t26*v84 + t27*v83
+    v90 = -(t26*v39) - t27*v40
+    v102 = v11*v86 + v12*v88 + v13*v90
+    v111 = 1.0/math.sqrt(v102*v102 + v106*v106)
+    v112 = -(v102*v111)
+    t30 = v110*v112
+    v109 = (1.0 if t29 else v108*v99)
+    t31 = v109*v112
+    v113 = v106*v111
+    t34 = -3.141592653589793
+    v114 = math.atan2(v110, v109)
+    t35 = t34 + v114
     v59 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v57 else v57))
     v60 = (1.0 if t21 else t17*v59)
     v61 = (0.0 if t21 else t18*v59)
-    t44 = abs(v60) < abs(v61)
+    v155 = v12*v60 - v11*v61
+    t36 = v155*v155
     v52 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v50 else v50))
     v53 = (1.0 if t20 else v48*v52)
+    v137 = v53*v60
     v54 = (0.0 if t20 else v49*v52)
-    t45 = abs(v53) < abs(v54)
-    v211 = v12*v60 - v11*v61
-    t46 = v211*v211
-    v193 = v53*v60
-    v194 = -(v54*v60)
-    v197 = 11.123470522803114*v194*v20 - t31*v193
-    v195 = v53*v61
-    v196 = -(v54*v61)
-    v199 = 11.123470522803114*v196*v20 - t31*v195
-    v201 = 11.123470522803114*v22*v54 - t29*v53
-    v205 = v11*v197 + v12*v199 + v13*v201
-    v212 = math.sqrt(t46 + v205*v205)
-    t47 = v212 <= 1e-13
-    v214 = 1.0/(1e-13 if 1e-13 >= v212 else v212)
-    v215 = (1.0 if t47 else v205*v214)
-    v216 = (0.0 if t47 else v211*v214)
-    t48 = abs(v215) < abs(v216)
-    v198 = t29*v193 + t31*v194
-    v200 = t29*v195 + t31*v196
-    v202 = -(t29*v54) - t31*v53
-    v208 = v11*v198 + v12*v200 + v13*v202
-    v217 = 1.0/math.sqrt(v208*v208 + v212*v212)
-    v218 = -(v208*v217)
-    v219 = v212*v217
-    t49 = abs(v218) < abs(v219)
-    t50 = v215*v218
-    t51 = v216*v218
-    v203 = t8*v201 + v112*v197 + v114*v199
-    v206 = t8*v202 + v112*v198 + v114*v200
-    v209 = v114*v60 - v112*v61
-    v236 = t50*v203 + t51*v209 + v206*v219
-    v239 = v203*v216 - v209*v215
-    t54 = abs(v236) < abs(v239)
-    v223 = math.copysign(t27, v216)
-    v224 = math.copysign(3.141592653589793, v216)
-    v225 = (v223 if t48 else (0.0 if v215 >= 0.0 else v224))
-    v220 = (v215 if t48 else v216)
-    v221 = (v216 if t48 else v215)
-    v222 = math.atan(v220/v221)
-    v226 = (-v222 if t48 else v222)
-    v227 = v225 + v226
-    t55 = t42 + v227
+    v138 = -(v54*v60)
+    v141 = 11.123470522803114*v138*v20 - t26*v137
+    v139 = v53*v61
+    v140 = -(v54*v61)
+    v143 = 11.123470522803114*v140*v20 - t26*v139
+    v145 = 11.123470522803114*v22*v54 - t27*v53
+    v149 = v11*v141 + v12*v143 + v13*v145
+    v156 = math.sqrt(t36 + v149*v149)
+    t37 = v156 <= 1e-13
+    v158 = 1.0/(1e-13 if 1e-13 >= v156 else v156)
+    v159 = (1.0 if t37 else v149*v158)
+    v142 = t26*v138 + t27*v137
+    v144 = t26*v140 + t27*v139
+    v146 = -(t26*v53) - t27*v54
+    v152 = v11*v142 + v12*v144 + v13*v146
+    v161 = 1.0/math.sqrt(v152*v152 + v156*v156)
+    v162 = -(v152*v161)
+    t38 = v159*v162
+    v160 = (0.0 if t37 else v155*v158)
+    t39 = v160*v162
+    v163 = v156*v161
+    v164 = math.atan2(v160, v159)
+    t42 = t34 + v164
     v68 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v66 else v66))
     v69 = (1.0 if t24 else v64*v68)
+    v186 = v46*v69
     v70 = (0.0 if t24 else v65*v68)
-    t56 = abs(v69) < abs(v70)
-    t57 = -t31
-    v277 = v46*v69
-    v278 = -(v46*v70)
-    v281 = t29*v278 + t31*v277
-    v279 = v47*v69
-    v280 = -(v47*v70)
-    v283 = t29*v280 + t31*v279
-    v285 = -(t29*v69) - t31*v70
-    v289 = v11*v281 + v12*v283 + v13*v285
-    v293 = math.sqrt(t33 + v289*v289)
-    t58 = v293 <= 1e-13
-    v295 = 1.0/(1e-13 if 1e-13 >= v293 else v293)
-    v296 = (1.0 if t58 else v289*v295)
-    v297 = (0.0 if t58 else v126*v295)
-    t59 = abs(v296) < abs(v297)
-    v282 = t29*v277 - t31*v278
-    v284 = t29*v279 - t31*v280
-    v286 = 11.123470522803114*v22*v69 - t29*v70
-    v292 = v11*v282 + v12*v284 + v13*v286
-    v298 = 1.0/math.sqrt(v292*v292 + v293*v293)
-    v299 = -(v292*v298)
-    v300 = v293*v298
-    t60 = abs(v299) < abs(v300)
-    t61 = v297*v299
-    t62 = v296*v299
-    v287 = t8*v285 + v112*v281 + v114*v283
-    v290 = t8*v286 + v112*v282 + v114*v284
-    v317 = t61*v124 + t62*v287 + v290*v300
-    v320 = v287*v297 - v124*v296
-    t65 = abs(v317) < abs(v320)
-    v304 = math.copysign(t27, v297)
-    v305 = math.copysign(3.141592653589793, v297)
-    v306 = (v304 if t59 else (0.0 if v296 >= 0.0 else v305))
-    v301 = (v296 if t59 else v297)
-    v302 = (v297 if t59 else v296)
-    v303 = math.atan(v301/v302)
-    v307 = (-v303 if t59 else v303)
-    v308 = v306 + v307
-    t66 = t42 + v308
+    v187 = -(v46*v70)
+    v190 = t26*v186 + t27*v187
+    v188 = v47*v69
+    v189 = -(v47*v70)
+    v192 = t26*v188 + t27*v189
+    v194 = -(t26*v70) - t27*v69
+    v198 = v11*v190 + v12*v192 + v13*v194
+    v202 = math.sqrt(t28 + v198*v198)
+    t43 = v202 <= 1e-13
+    v204 = 1.0/(1e-13 if 1e-13 >= v202 else v202)
+    v206 = (0.0 if t43 else v105*v204)
+    v191 = t27*v186 - t26*v187
+    v193 = t27*v188 - t26*v189
+    v195 = 11.123470522803114*v22*v69 - t27*v70
+    v201 = v11*v191 + v12*v193 + v13*v195
+    v207 = 1.0/math.sqrt(v201*v201 + v202*v202)
+    v208 = -(v201*v207)
+    t44 = v206*v208
+    v205 = (1.0 if t43 else v198*v204)
+    t45 = v205*v208
+    v209 = v202*v207
+    v210 = math.atan2(v206, v205)
+    t48 = t34 + v210
     v75 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v73 else v73))
     v76 = (1.0 if t25 else v71*v75)
+    v231 = v60*v76
     v77 = (0.0 if t25 else v72*v75)
-    t67 = abs(v76) < abs(v77)
-    v350 = v60*v76
-    v351 = -(v60*v77)
-    v354 = t29*v351 + t31*v350
-    v352 = v61*v76
-    v353 = -(v61*v77)
-    v356 = t29*v353 + t31*v352
-    v358 = -(t29*v76) - t31*v77
-    v362 = v11*v354 + v12*v356 + v13*v358
-    v366 = math.sqrt(t46 + v362*v362)
-    t68 = v366 <= 1e-13
-    v368 = 1.0/(1e-13 if 1e-13 >= v366 else v366)
-    v369 = (1.0 if t68 else v362*v368)
-    v370 = (0.0 if t68 else v211*v368)
-    t69 = abs(v369) < abs(v370)
-    v355 = t29*v350 - t31*v351
-    v357 = t29*v352 - t31*v353
-    v359 = 11.123470522803114*v22*v76 - t29*v77
-    v365 = v11*v355 + v12*v357 + v13*v359
-    v371 = 1.0/math.sqrt(v365*v365 + v366*v366)
-    v372 = -(v365*v371)
-    v373 = v366*v371
-    t70 = abs(v372) < abs(v373)
-    t71 = v370*v372
-    t72 = v369*v372
-    v360 = t8*v358 + v112*v354 + v114*v356
-    v363 = t8*v359 + v112*v355 + v114*v357
-    v390 = t71*v209 + t72*v360 + v363*v373
-    v393 = v360*v370 - v209*v369
-    t75 = abs(v390) < abs(v393)
-    v377 = math.copysign(t27, v370)
-    v378 = math.copysign(3.141592653589793, v370)
-    v379 = (v377 if t69 else (0.0 if v369 >= 0.0 else v378))
-    v374 = (v369 if t69 else v370)
-    v375 = (v370 if t69 else v369)
-    v376 = math.atan(v374/v375)
-    v380 = (-v376 if t69 else v376)
-    v381 = v379 + v380
-    t76 = t42 + v381
+    v232 = -(v60*v77)
+    v235 = t26*v231 + t27*v232
+    v233 = v61*v76
+    v234 = -(v61*v77)
+    v237 = t26*v233 + t27*v234
+    v239 = -(t26*v77) - t27*v76
+    v243 = v11*v235 + v12*v237 + v13*v239
+    v247 = math.sqrt(t36 + v243*v243)
+    t49 = v247 <= 1e-13
+    v249 = 1.0/(1e-13 if 1e-13 >= v247 else v247)
+    v251 = (0.0 if t49 else v155*v249)
+    v236 = t27*v231 - t26*v232
+    v238 = t27*v233 - t26*v234
+    v240 = 11.123470522803114*v22*v76 - t27*v77
+    v246 = v11*v236 + v12*v238 + v13*v240
+    v252 = 1.0/math.sqrt(v246*v246 + v247*v247)
+    v253 = -(v246*v252)
+    t50 = v251*v253
+    v250 = (1.0 if t49 else v243*v249)
+    t51 = v250*v253
+    v254 = v247*v252
+    v255 = math.atan2(v251, v250)
+    t54 = t34 + v255
     v23 = (1.0 if abs(v19) > 0.08990000000899 else 0.0)
     v31 = (1.0 if t9 < -5.0062499999999956e-11 else 0.0)
-    v175 = _maximum((0.0 if 0.0 >= v23 else v23), v31)
-    t77 = v175 + 1.0
-    v128 = (1.0 if v127 <= 1e-09 else 0.0)
+    v133 = _maximum((0.0 if 0.0 >= v23 else v23), v31)
+    t55 = v133 + 1.0
+    v107 = (1.0 if v106 <= 1e-09 else 0.0)
     v24 = (1.0 if v21 <= 8.08201e-15 else 0.0)
     v32 = (1.0 if t9 <= 5.006249999999995e-13 else 0.0)
     v37 = (1.0 if v36 <= 2.506253906249996e-37 else 0.0)
     v44 = (1.0 if v43 <= 2.506253906249996e-37 else 0.0)
-    v176 = _maximum(_maximum(_maximum(_maximum(v128, v24), v32), v37), v44)
-    t78 = t77 + 4.0*v176
-    v213 = (1.0 if v212 <= 1e-09 else 0.0)
+    v134 = _maximum(_maximum(_maximum(_maximum(v107, v24), v32), v37), v44)
+    t56 = t55 + 4.0*v134
+    v157 = (1.0 if v156 <= 1e-09 else 0.0)
     v51 = (1.0 if v50 <= 2.506253906249996e-37 else 0.0)
     v58 = (1.0 if v57 <= 2.506253906249996e-37 else 0.0)
-    v260 = _maximum(_maximum(_maximum(_maximum(v213, v24), v32), v51), v58)
-    t79 = t77 + 4.0*v260
-    v294 = (1.0 if v293 <= 1e-09 else 0.0)
+    v183 = _maximum(_maximum(_maximum(_maximum(v157, v24), v32), v51), v58)
+    t57 = t55 + 4.0*v183
+    v203 = (1.0 if v202 <= 1e-09 else 0.0)
     v67 = (1.0 if v66 <= 2.506253906249996e-37 else 0.0)
-    v341 = _maximum(_maximum(_maximum(_maximum(v24, v294), v32), v44), v67)
-    t80 = t77 + 4.0*v341
-    v367 = (1.0 if v366 <= 1e-09 else 0.0)
+    v229 = _maximum(_maximum(_maximum(_maximum(v203, v24), v32), v44), v67)
+    t58 = t55 + 4.0*v229
+    v248 = (1.0 if v247 <= 1e-09 else 0.0)
     v74 = (1.0 if v73 <= 2.506253906249996e-37 else 0.0)
-    v414 = _maximum(_maximum(_maximum(_maximum(v24, v32), v367), v58), v74)
-    t81 = t77 + 4.0*v414
+    v274 = _maximum(_maximum(_maximum(_maximum(v24, v248), v32), v58), v74)
+    t59 = t55 + 4.0*v274
     v33 = (1.0 if t9 <= 5.006249999999996e-19 else 0.0)
-    t82 = 1.0 - v33
+    t60 = 1.0 - v33
     v25 = (1.0 if v21 <= 8.082010000000002e-21 else 0.0)
-    t83 = 1.0 - v25
-    t84 = t82*t83
-    v78 = (v46 if t26 else v47)
-    v79 = (v47 if t26 else v46)
-    v80 = math.atan(v78/v79)
-    v81 = math.copysign(t27, v47)
-    v82 = math.copysign(3.141592653589793, v47)
-    v83 = (v81 if t26 else (0.0 if v46 >= 0.0 else v82))
-    v84 = (-v80 if t26 else v80)
-    v85 = v83 + v84
-    v86 = (v39 if t28 else v40)
-    v87 = (v40 if t28 else v39)
-    v88 = math.atan(v86/v87)
-    v89 = math.copysign(t27, v40)
-    v90 = math.copysign(3.141592653589793, v40)
-    v91 = (v89 if t28 else (0.0 if v39 >= 0.0 else v90))
-    v92 = (-v88 if t28 else v88)
-    v93 = v91 + v92
-    v94 = (t29 if t30 else t31)
-    v95 = (t31 if t30 else t29)
-    v96 = math.atan(v94/v95)
-    v97 = math.copysign(t27, t31)
-    v98 = math.copysign(3.141592653589793, t31)
-    v99 = (v97 if t30 else (0.0 if t32 else v98))
-    v100 = (-v96 if t30 else v96)
-    v101 = v100 + v99
-    v143 = (v133 if t36 else v134)
-    v144 = (v134 if t36 else v133)
-    v145 = math.atan(v143/v144)
-    v146 = math.copysign(t27, v134)
-    v147 = math.copysign(3.141592653589793, v134)
-    v148 = (v146 if t36 else (0.0 if v133 >= 0.0 else v147))
-    v149 = (-v145 if t36 else v145)
-    v150 = v148 + v149
-    v160 = (v151 if t41 else v154)
-    v161 = (v154 if t41 else v151)
-    v162 = math.atan(v160/v161)
-    v163 = math.copysign(t27, v154)
-    v164 = math.copysign(3.141592653589793, v154)
-    v165 = (v163 if t41 else (0.0 if v151 >= 0.0 else v164))
-    v166 = (-v162 if t41 else v162)
-    v167 = v165 + v166
-    v169 = t42 + v150
-    v170 = (t43 if v142 > 0.0 else v142 + 3.141592653589793)
-    v171 = t42 + v170
-    v172 = -v150 - 3.141592653589793
-    v173 = (t42 + v167 if v167 > 0.0 else v167 + 3.141592653589793)
-    v174 = (1.0 if t34 else 0.0)
-    v177 = (v60 if t44 else v61)
-    v178 = (v61 if t44 else v60)
-    v179 = math.atan(v177/v178)
-    v180 = math.copysign(t27, v61)
-    v181 = math.copysign(3.141592653589793, v61)
-    v182 = (v180 if t44 else (0.0 if v60 >= 0.0 else v181))
-    v183 = (-v179 if t44 else v179)
-    v184 = v182 + v183
-    v185 = (v53 if t45 else v54)
-    v186 = (v54 if t45 else v53)
-    v187 = math.atan(v185/v186)
-    v188 = math.copysign(t27, v54)
-    v189 = math.copysign(3.141592653589793, v54)
-    v190 = (v188 if t45 else (0.0 if v53 >= 0.0 else v189))
-    v191 = (-v187 if t45 else v187)
-    v192 = v190 + v191
-    v228 = (v218 if t49 else v219)
-    v229 = (v219 if t49 else v218)
-    v230 = math.atan(v228/v229)
-    v231 = math.copysign(t27, v219)
-    v232 = math.copysign(3.141592653589793, v219)
-    v233 = (v231 if t49 else (0.0 if v218 >= 0.0 else v232))
-    v234 = (-v230 if t49 else v230)
-    v235 = v233 + v234
-    v245 = (v236 if t54 else v239)
-    v246 = (v239 if t54 else v236)
-    v247 = math.atan(v245/v246)
-    v248 = math.copysign(t27, v239)
-    v249 = math.copysign(3.141592653589793, v239)
-    v250 = (v248 if t54 else (0.0 if v236 >= 0.0 else v249))
-    v251 = (-v247 if t54 else v247)
-    v252 = v250 + v251
-    v254 = t42 + v235
-    v255 = (t55 if v227 > 0.0 else v227 + 3.141592653589793)
-    v256 = t42 + v255
-    v257 = -v235 - 3.141592653589793
-    v258 = (t42 + v252 if v252 > 0.0 else v252 + 3.141592653589793)
-    v259 = (1.0 if t47 else 0.0)
-    v261 = (v69 if t56 else v70)
-    v262 = (v70 if t56 else v69)
-    v263 = math.atan(v261/v262)
-    v264 = math.copysign(t27, v70)
-    v265 = math.copysign(3.141592653589793, v70)
-    v266 = (v264 if t56 else (0.0 if v69 >= 0.0 else v265))
-    v267 = (-v263 if t56 else v263)
-    v268 = v266 + v267
-    v269 = (t29 if t30 else t57)
-    v270 = (t57 if t30 else t29)
-    v271 = math.atan(v269/v270)
-    v272 = math.copysign(t27, t57)
-    v273 = math.copysign(3.141592653589793, t57)
-    v274 = (v272 if t30 else (0.0 if t32 else v273))
-    v275 = (-v271 if t30 else v271)
-    v276 = v274 + v275
-    v309 = (v299 if t60 else v300)
-    v310 = (v300 if t60 else v299)
-    v311 = math.atan(v309/v310)
-    v312 = math.copysign(t27, v300)
-    v313 = math.copysign(3.141592653589793, v300)
-    v314 = (v312 if t60 else (0.0 if v299 >= 0.0 else v313))
-    v315 = (-v311 if t60 else v311)
-    v316 = v314 + v315
-    v326 = (v317 if t65 else v320)
-    v327 = (v320 if t65 else v317)
-    v328 = math.atan(v326/v327)
-    v329 = math.copysign(t27, v320)
-    v330 = math.copysign(3.141592653589793, v320)
-    v331 = (v329 if t65 else (0.0 if v317 >= 0.0 else v330))
-    v332 = (-v328 if t65 else v328)
-    v333 = v331 + v332
-    v335 = t42 + v316
-    v336 = (t66 if v308 > 0.0 else v308 + 3.141592653589793)
-    v337 = t42 + v336
-    v338 = -v316 - 3.141592653589793
-    v339 = (t42 + v333 if v333 > 0.0 else v333 + 3.141592653589793)
-    v340 = (1.0 if t58 else 0.0)
-    v342 = (v76 if t67 else v77)
-    v343 = (v77 if t67 else v76)
-    v344 = math.atan(v342/v343)
-    v345 = math.copysign(t27, v77)
-    v346 = math.copysign(3.141592653589793, v77)
-    v347 = (v345 if t67 else (0.0 if v76 >= 0.0 else v346))
-    v348 = (-v344 if t67 else v344)
-    v349 = v347 + v348
-    v382 = (v372 if t70 else v373)
-    v383 = (v373 if t70 else v372)
-    v384 = math.atan(v382/v383)
-    v385 = math.copysign(t27, v373)
-    v386 = math.copysign(3.141592653589793, v373)
-    v387 = (v385 if t70 else (0.0 if v372 >= 0.0 else v386))
-    v388 = (-v384 if t70 else v384)
-    v389 = v387 + v388
-    v399 = (v390 if t75 else v393)
-    v400 = (v393 if t75 else v390)
-    v401 = math.atan(v399/v400)
-    v402 = math.copysign(t27, v393)
-    v403 = math.copysign(3.141592653589793, v393)
-    v404 = (v402 if t75 else (0.0 if v390 >= 0.0 else v403))
-    v405 = (-v401 if t75 else v401)
-    v406 = v404 + v405
-    v408 = t42 + v389
-    v409 = (t76 if v381 > 0.0 else v381 + 3.141592653589793)
-    v410 = t42 + v409
-    v411 = -v389 - 3.141592653589793
-    v412 = (t42 + v406 if v406 > 0.0 else v406 + 3.141592653589793)
-    v413 = (1.0 if t68 else 0.0)
+    t61 = 1.0 - v25
+    t62 = t60*t61
+    v78 = math.atan2(v47, v46)
+    v79 = math.atan2(v40, v39)
+    v80 = math.atan2(t26, t27)
+    v91 = -t6
+    v93 = -t7
+    v97 = t8*v89 + v85*v91 + v87*v93
+    v100 = t8*v90 + v86*v91 + v88*v93
+    v103 = v46*v93 - v47*v91
+    v115 = math.atan2(v113, v112)
+    v116 = t30*v103 + t31*v97 + v100*v113
+    v119 = v110*v97 - v103*v109
+    v125 = math.atan2(v119, v116)
+    v127 = t34 + v115
+    v128 = (t35 if v114 > 0.0 else v114 + 3.141592653589793)
+    v129 = t34 + v128
+    v130 = -v115 - 3.141592653589793
+    v131 = (t34 + v125 if v125 > 0.0 else v125 + 3.141592653589793)
+    v132 = (1.0 if t29 else 0.0)
+    v135 = math.atan2(v61, v60)
+    v136 = math.atan2(v54, v53)
+    v147 = t8*v145 + v141*v91 + v143*v93
+    v150 = t8*v146 + v142*v91 + v144*v93
+    v153 = v60*v93 - v61*v91
+    v165 = math.atan2(v163, v162)
+    v166 = t38*v147 + t39*v153 + v150*v163
+    v169 = v147*v160 - v153*v159
+    v175 = math.atan2(v169, v166)
+    v177 = t34 + v165
+    v178 = (t42 if v164 > 0.0 else v164 + 3.141592653589793)
+    v179 = t34 + v178
+    v180 = -v165 - 3.141592653589793
+    v181 = (t34 + v175 if v175 > 0.0 else v175 + 3.141592653589793)
+    v182 = (1.0 if t37 else 0.0)
+    v184 = math.atan2(v70, v69)
+    v185 = math.atan2(-t26, t27)
+    v196 = t8*v194 + v190*v91 + v192*v93
+    v199 = t8*v195 + v191*v91 + v193*v93
+    v211 = math.atan2(v209, v208)
+    v212 = t44*v103 + t45*v196 + v199*v209
+    v215 = v196*v206 - v103*v205
+    v221 = math.atan2(v215, v212)
+    v223 = t34 + v211
+    v224 = (t48 if v210 > 0.0 else v210 + 3.141592653589793)
+    v225 = t34 + v224
+    v226 = -v211 - 3.141592653589793
+    v227 = (t34 + v221 if v221 > 0.0 else v221 + 3.141592653589793)
+    v228 = (1.0 if t43 else 0.0)
+    v230 = math.atan2(v77, v76)
+    v241 = t8*v239 + v235*v91 + v237*v93
+    v244 = t8*v240 + v236*v91 + v238*v93
+    v256 = math.atan2(v254, v253)
+    v257 = t50*v153 + t51*v241 + v244*v254
+    v260 = v241*v251 - v153*v250
+    v266 = math.atan2(v260, v257)
+    v268 = t34 + v256
+    v269 = (t54 if v255 > 0.0 else v255 + 3.141592653589793)
+    v270 = t34 + v269
+    v271 = -v256 - 3.141592653589793
+    v272 = (t34 + v266 if v266 > 0.0 else v266 + 3.141592653589793)
+    v273 = (1.0 if t49 else 0.0)
     return [
-        v85,
-        v93,
-        v101,
-        t43,
-        v169,
-        v167,
-        v85,
-        v93,
-        v101,
-        v171,
-        v172,
-        v173,
+        v78,
+        v79,
+        v80,
+        t35,
+        v127,
+        v125,
+        v78,
+        v79,
+        v80,
+        v129,
+        v130,
+        v131,
+        v135,
+        v136,
+        v80,
+        t42,
+        v177,
+        v175,
+        v135,
+        v136,
+        v80,
+        v179,
+        v180,
+        v181,
+        v78,
         v184,
-        v192,
-        v101,
-        t55,
-        v254,
-        v252,
+        v185,
+        t48,
+        v223,
+        v221,
+        v78,
         v184,
-        v192,
-        v101,
-        v256,
-        v257,
-        v258,
-        v85,
+        v185,
+        v225,
+        v226,
+        v227,
+        v135,
+        v230,
+        v185,
+        t54,
         v268,
-        v276,
-        t66,
-        v335,
-        v333,
-        v85,
-        v268,
-        v276,
-        v337,
-        v338,
-        v339,
-        v184,
-        v349,
-        v276,
-        t76,
-        v408,
-        v406,
-        v184,
-        v349,
-        v276,
-        v410,
-        v411,
-        v412,
-        t78,
-        t78,
-        t79,
-        t79,
-        t80,
-        t80,
-        t81,
-        t81,
+        v266,
+        v135,
+        v230,
+        v185,
+        v270,
+        v271,
+        v272,
+        t56,
+        t56,
+        t57,
+        t57,
+        t58,
+        t58,
+        t59,
+        t59,
         1.0,
-        1.0 - v174,
-        t82,
-        t82*(1.0 - v259),
-        t83,
-        t83*(1.0 - v340),
-        t84,
-        t84*(1.0 - v413),
+        1.0 - v132,
+        t60,
+        t60*(1.0 - v182),
+        t61,
+        t61*(1.0 - v228),
+        t62,
+        t62*(1.0 - v273),
         (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 707548.5849042453) else 1.0),
     ]
 
 
-# ops: mul=207 add=148 neg=40 div=35 sqrt=16 trig=20 (atan=20) cmp=194
+# ops: mul=211 add=128 neg=20 div=15 sqrt=16 trig=20 (atan2=20) cmp=78
 def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qx*qx
@@ -3886,36 +3048,28 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     t22 = v73 <= 2.506253906249996e-61
     t23 = 11.123470522803114*v22
     t24 = 11.123470522803114*v20
-    v45 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v43 else v43))
-    v46 = (1.0 if t16 else v41*v45)
-    v47 = (0.0 if t16 else v42*v45)
-    t25 = abs(v46) < abs(v47)
-    t26 = 1.5707963267948966
-    v38 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v36 else v36))
-    v39 = (1.0 if t13 else v34*v38)
-    v40 = (0.0 if t13 else v35*v38)
-    t27 = abs(v39) < abs(v40)
-    t28 = abs(v20) < abs(v22)
-    t29 = v20 >= 0.0
     v4 = t2*v1
     v11 = -t5 - v4
     v10 = qw*qz*v1
     v5 = qy*t3
     v12 = v10 + v5
+    v45 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v43 else v43))
+    v46 = (1.0 if t16 else v41*v45)
+    v47 = (0.0 if t16 else v42*v45)
     v79 = v12*v46 - v11*v47
-    t30 = v79*v79
+    t25 = v79*v79
     v6 = qz*t3
     v9 = qw*t4
     v13 = v6 - v9
+    v38 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v36 else v36))
+    v39 = (1.0 if t13 else v34*v38)
+    v40 = (0.0 if t13 else v35*v38)
     v78 = v11*v46 + v12*v47
     v80 = v39*v78 - v13*v40
     v81 = v13*v39 + v40*v78
     v83 = t23*v80 + t24*v81
-    v114 = math.sqrt(t30 + v83*v83)
-    t31 = v114 <= 1e-13
-    v118 = 1.0/(1e-13 if 1e-13 >= v114 else v114)
-    v119 = (1.0 if t31 else -(v118*v83))
-    v120 = (0.0 if t31 else v118*v79)
+    v93 = math.sqrt(t25 + v83*v83)
+    t26 = v93 <= 1e-13
     v14 = v6 + v9
     v7 = qz*t4
     v8 = qw*t3
@@ -3927,393 +3081,239 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v86 = v39*v84 - v16*v40
     v87 = v16*v39 + v40*v84
     v89 = t23*v86 + t24*v87
-    v123 = v119*v85 + v120*v89
-    v82 = t24*v80 - t23*v81
-    v115 = 1.0/math.sqrt(v114*v114 + v82*v82)
-    v116 = v115*v82
-    v117 = v114*v115
-    v124 = v119*v89 - v120*v85
+    v97 = 1.0/(1e-13 if 1e-13 >= v93 else v93)
+    v98 = (1.0 if t26 else -(v83*v97))
+    v99 = (0.0 if t26 else v79*v97)
+    v102 = v85*v98 + v89*v99
+    v103 = v89*v98 - v85*v99
     v88 = t24*v86 - t23*v87
-    v126 = v116*v124 + v117*v88
-    v127 = v123*v123 + v126*v126
-    t32 = v127 <= 1e-60
-    t33 = abs(v119) < abs(v120)
-    t34 = abs(v116) < abs(v117)
-    v129 = (1.0 if t32 else v126)
-    v130 = (0.0 if t32 else -v123)
-    t35 = abs(v129) < abs(v130)
-    t36 = -3.141592653589793
+    v82 = t24*v80 - t23*v81
+    v94 = 1.0/math.sqrt(v82*v82 + v93*v93)
+    v95 = v82*v94
+    v96 = v93*v94
+    v105 = v103*v95 + v88*v96
+    v106 = v102*v102 + v105*v105
+    t27 = v106 <= 1e-60
+    t28 = -3.141592653589793
     v59 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v57 else v57))
     v60 = (1.0 if t18 else t14*v59)
     v61 = (0.0 if t18 else t15*v59)
-    t37 = abs(v60) < abs(v61)
+    v118 = v12*v60 - v11*v61
+    t29 = v118*v118
+    v117 = v11*v60 + v12*v61
     v52 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v50 else v50))
     v53 = (1.0 if t17 else v48*v52)
     v54 = (0.0 if t17 else v49*v52)
-    t38 = abs(v53) < abs(v54)
-    v160 = v12*v60 - v11*v61
-    t39 = v160*v160
-    v159 = v11*v60 + v12*v61
-    v161 = v159*v53 - v13*v54
-    v162 = v13*v53 + v159*v54
-    v164 = t23*v161 + t24*v162
-    v187 = math.sqrt(t39 + v164*v164)
-    t40 = v187 <= 1e-13
-    v166 = v15*v60 - v14*v61
-    v165 = v14*v60 + v15*v61
-    v167 = v165*v53 - v16*v54
-    v168 = v16*v53 + v165*v54
-    v170 = t23*v167 + t24*v168
-    v191 = 1.0/(1e-13 if 1e-13 >= v187 else v187)
-    v192 = (1.0 if t40 else -(v164*v191))
-    v193 = (0.0 if t40 else v160*v191)
-    v196 = v166*v192 + v170*v193
-    v169 = t24*v167 - t23*v168
-    v163 = t24*v161 - t23*v162
-    v188 = 1.0/math.sqrt(v163*v163 + v187*v187)
-    v189 = v163*v188
-    v190 = v187*v188
-    v197 = v170*v192 - v166*v193
-    v199 = v169*v190 + v189*v197
-    v200 = v196*v196 + v199*v199
-    t41 = v200 <= 1e-60
-    t42 = abs(v192) < abs(v193)
-    t43 = abs(v189) < abs(v190)
-    v202 = (1.0 if t41 else v199)
-    v203 = (0.0 if t41 else -v196)
-    t44 = abs(v202) < abs(v203)
+    v119 = v117*v53 - v13*v54
+    v120 = v117*v54 + v13*v53
+    v122 = t23*v119 + t24*v120
+    v131 = math.sqrt(t29 + v122*v122)
+    t30 = v131 <= 1e-13
+    v124 = v15*v60 - v14*v61
+    v123 = v14*v60 + v15*v61
+    v125 = v123*v53 - v16*v54
+    v126 = v123*v54 + v16*v53
+    v128 = t23*v125 + t24*v126
+    v135 = 1.0/(1e-13 if 1e-13 >= v131 else v131)
+    v136 = (1.0 if t30 else -(v122*v135))
+    v137 = (0.0 if t30 else v118*v135)
+    v140 = v124*v136 + v128*v137
+    v127 = t24*v125 - t23*v126
+    v121 = t24*v119 - t23*v120
+    v132 = 1.0/math.sqrt(v121*v121 + v131*v131)
+    v133 = v121*v132
+    v134 = v131*v132
+    v141 = v128*v136 - v124*v137
+    v143 = v127*v134 + v133*v141
+    v144 = v140*v140 + v143*v143
+    t31 = v144 <= 1e-60
     v68 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v66 else v66))
     v69 = (1.0 if t21 else v64*v68)
     v70 = (0.0 if t21 else v65*v68)
-    t45 = abs(v69) < abs(v70)
-    t46 = -t23
-    v231 = v69*v78 - v13*v70
-    v232 = v13*v69 + v70*v78
-    v234 = t24*v232 - t23*v231
-    v255 = math.sqrt(t30 + v234*v234)
-    t47 = v255 <= 1e-13
-    v235 = v69*v84 - v16*v70
-    v236 = v16*v69 + v70*v84
-    v238 = t24*v236 - t23*v235
-    v259 = 1.0/(1e-13 if 1e-13 >= v255 else v255)
-    v260 = (1.0 if t47 else -(v234*v259))
-    v261 = (0.0 if t47 else v259*v79)
-    v264 = v238*v261 + v260*v85
-    v237 = t23*v236 + t24*v235
-    v233 = t23*v232 + t24*v231
-    v256 = 1.0/math.sqrt(v233*v233 + v255*v255)
-    v257 = v233*v256
-    v258 = v255*v256
-    v265 = v238*v260 - v261*v85
-    v267 = v237*v258 + v257*v265
-    v268 = v264*v264 + v267*v267
-    t48 = v268 <= 1e-60
-    t49 = abs(v260) < abs(v261)
-    t50 = abs(v257) < abs(v258)
-    v270 = (1.0 if t48 else v267)
-    v271 = (0.0 if t48 else -v264)
-    t51 = abs(v270) < abs(v271)
+    v154 = v69*v78 - v13*v70
+    v155 = v13*v69 + v70*v78
+    v157 = 11.123470522803114*v155*v20 - t23*v154
+    v164 = math.sqrt(t25 + v157*v157)
+    t32 = v164 <= 1e-13
+    v158 = v69*v84 - v16*v70
+    v159 = v16*v69 + v70*v84
+    v161 = 11.123470522803114*v159*v20 - t23*v158
+    v168 = 1.0/(1e-13 if 1e-13 >= v164 else v164)
+    v169 = (1.0 if t32 else -(v157*v168))
+    v170 = (0.0 if t32 else v168*v79)
+    v173 = v161*v170 + v169*v85
+    v160 = t23*v159 + t24*v158
+    v156 = t23*v155 + t24*v154
+    v165 = 1.0/math.sqrt(v156*v156 + v164*v164)
+    v166 = v156*v165
+    v167 = v164*v165
+    v174 = v161*v169 - v170*v85
+    v176 = v160*v167 + v166*v174
+    v177 = v173*v173 + v176*v176
+    t33 = v177 <= 1e-60
     v75 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v73 else v73))
     v76 = (1.0 if t22 else v71*v75)
     v77 = (0.0 if t22 else v72*v75)
-    t52 = abs(v76) < abs(v77)
-    v299 = v159*v76 - v13*v77
-    v300 = v13*v76 + v159*v77
-    v302 = t24*v300 - t23*v299
-    v315 = math.sqrt(t39 + v302*v302)
-    t53 = v315 <= 1e-13
-    v303 = v165*v76 - v16*v77
-    v304 = v16*v76 + v165*v77
-    v306 = t24*v304 - t23*v303
-    v319 = 1.0/(1e-13 if 1e-13 >= v315 else v315)
-    v320 = (1.0 if t53 else -(v302*v319))
-    v321 = (0.0 if t53 else v160*v319)
-    v324 = v166*v320 + v306*v321
-    v305 = t23*v304 + t24*v303
-    v301 = t23*v300 + t24*v299
-    v316 = 1.0/math.sqrt(v301*v301 + v315*v315)
-    v317 = v301*v316
-    v318 = v315*v316
-    v325 = v306*v320 - v166*v321
-    v327 = v305*v318 + v317*v325
-    v328 = v324*v324 + v327*v327
-    t54 = v328 <= 1e-60
-    t55 = abs(v320) < abs(v321)
-    t56 = abs(v317) < abs(v318)
-    v330 = (1.0 if t54 else v327)
-    v331 = (0.0 if t54 else -v324)
-    t57 = abs(v330) < abs(v331)
+    v187 = v117*v76 - v13*v77
+    v188 = v117*v77 + v13*v76
+    v190 = 11.123470522803114*v188*v20 - t23*v187
+    v196 = math.sqrt(t29 + v190*v190)
+    t34 = v196 <= 1e-13
+    v191 = v123*v76 - v16*v77
+    v192 = v123*v77 + v16*v76
+    v194 = 11.123470522803114*v192*v20 - t23*v191
+    v200 = 1.0/(1e-13 if 1e-13 >= v196 else v196)
+    v201 = (1.0 if t34 else -(v190*v200))
+    v202 = (0.0 if t34 else v118*v200)
+    v205 = v124*v201 + v194*v202
+    v193 = t23*v192 + t24*v191
+    v189 = t23*v188 + t24*v187
+    v197 = 1.0/math.sqrt(v189*v189 + v196*v196)
+    v198 = v189*v197
+    v199 = v196*v197
+    v206 = v194*v201 - v124*v202
+    v208 = v193*v199 + v198*v206
+    v209 = v205*v205 + v208*v208
+    t35 = v209 <= 1e-60
     v23 = (1.0 if abs(v19) > 0.08990000000899 else 0.0)
     v31 = (1.0 if t6 < -5.0062499999999956e-11 else 0.0)
-    v157 = _maximum((0.0 if 0.0 >= v23 else v23), v31)
-    t58 = v157 + 1.0
-    v121 = (1.0 if v114 <= 1e-09 else 0.0)
+    v115 = _maximum((0.0 if 0.0 >= v23 else v23), v31)
+    t36 = v115 + 1.0
+    v100 = (1.0 if v93 <= 1e-09 else 0.0)
     v24 = (1.0 if v21 <= 8.08201e-15 else 0.0)
     v32 = (1.0 if t6 <= 5.006249999999995e-13 else 0.0)
     v37 = (1.0 if v36 <= 2.506253906249996e-37 else 0.0)
     v44 = (1.0 if v43 <= 2.506253906249996e-37 else 0.0)
-    v158 = _maximum(_maximum(_maximum(_maximum(v121, v24), v32), v37), v44)
-    t59 = t58 + 4.0*v158
-    v194 = (1.0 if v187 <= 1e-09 else 0.0)
+    v116 = _maximum(_maximum(_maximum(_maximum(v100, v24), v32), v37), v44)
+    t37 = t36 + 4.0*v116
+    v138 = (1.0 if v131 <= 1e-09 else 0.0)
     v51 = (1.0 if v50 <= 2.506253906249996e-37 else 0.0)
     v58 = (1.0 if v57 <= 2.506253906249996e-37 else 0.0)
-    v230 = _maximum(_maximum(_maximum(_maximum(v194, v24), v32), v51), v58)
-    t60 = t58 + 4.0*v230
-    v262 = (1.0 if v255 <= 1e-09 else 0.0)
+    v153 = _maximum(_maximum(_maximum(_maximum(v138, v24), v32), v51), v58)
+    t38 = t36 + 4.0*v153
+    v171 = (1.0 if v164 <= 1e-09 else 0.0)
     v67 = (1.0 if v66 <= 2.506253906249996e-37 else 0.0)
-    v298 = _maximum(_maximum(_maximum(_maximum(v24, v262), v32), v44), v67)
-    t61 = t58 + 4.0*v298
-    v322 = (1.0 if v315 <= 1e-09 else 0.0)
+    v186 = _maximum(_maximum(_maximum(_maximum(v171, v24), v32), v44), v67)
+    t39 = t36 + 4.0*v186
+    v203 = (1.0 if v196 <= 1e-09 else 0.0)
     v74 = (1.0 if v73 <= 2.506253906249996e-37 else 0.0)
-    v358 = _maximum(_maximum(_maximum(_maximum(v24, v32), v322), v58), v74)
-    t62 = t58 + 4.0*v358
+    v218 = _maximum(_maximum(_maximum(_maximum(v203, v24), v32), v58), v74)
+    t40 = t36 + 4.0*v218
     v33 = (1.0 if t6 <= 5.006249999999996e-19 else 0.0)
-    t63 = 1.0 - v33
+    t41 = 1.0 - v33
     v25 = (1.0 if v21 <= 8.082010000000002e-21 else 0.0)
-    t64 = 1.0 - v25
-    t65 = t63*t64
-    v90 = (v46 if t25 else v47)
-    v91 = (v47 if t25 else v46)
-    v92 = math.atan(v90/v91)
-    v93 = math.copysign(t26, v47)
-    v94 = math.copysign(3.141592653589793, v47)
-    v95 = (v93 if t25 else (0.0 if v46 >= 0.0 else v94))
-    v96 = (-v92 if t25 else v92)
-    v97 = v95 + v96
-    v98 = (v39 if t27 else v40)
-    v99 = (v40 if t27 else v39)
-    v100 = math.atan(v98/v99)
-    v101 = math.copysign(t26, v40)
-    v102 = math.copysign(3.141592653589793, v40)
-    v103 = (v101 if t27 else (0.0 if v39 >= 0.0 else v102))
-    v104 = (-v100 if t27 else v100)
-    v105 = v103 + v104
-    v106 = (t24 if t28 else t23)
-    v107 = (t23 if t28 else t24)
-    v108 = math.atan(v106/v107)
-    v109 = math.copysign(t26, t23)
-    v110 = math.copysign(3.141592653589793, t23)
-    v111 = (v109 if t28 else (0.0 if t29 else v110))
-    v112 = (-v108 if t28 else v108)
-    v113 = v111 + v112
-    v122 = (1.0 if t31 else 0.0)
-    v131 = (v119 if t33 else v120)
-    v132 = (v120 if t33 else v119)
-    v133 = math.atan(v131/v132)
-    v134 = math.copysign(t26, v120)
-    v135 = math.copysign(3.141592653589793, v120)
-    v136 = (v134 if t33 else (0.0 if v119 >= 0.0 else v135))
-    v137 = (-v133 if t33 else v133)
-    v138 = v136 + v137
-    v139 = (v116 if t34 else v117)
-    v140 = (v117 if t34 else v116)
-    v141 = math.atan(v139/v140)
-    v142 = math.copysign(t26, v117)
-    v143 = math.copysign(3.141592653589793, v117)
-    v144 = (v142 if t34 else (0.0 if v116 >= 0.0 else v143))
-    v145 = (-v141 if t34 else v141)
-    v146 = v144 + v145
-    v147 = (v129 if t35 else v130)
-    v148 = (v130 if t35 else v129)
-    v149 = math.atan(v147/v148)
-    v150 = math.copysign(t26, v130)
-    v151 = math.copysign(3.141592653589793, v130)
-    v152 = (v150 if t35 else (0.0 if v129 >= 0.0 else v151))
-    v153 = (-v149 if t35 else v149)
-    v154 = v152 + v153
-    v155 = (t36 + v138 if v138 > 0.0 else v138 + 3.141592653589793)
-    v156 = (t36 + v154 if v154 > 0.0 else v154 + 3.141592653589793)
-    v171 = (v60 if t37 else v61)
-    v172 = (v61 if t37 else v60)
-    v173 = math.atan(v171/v172)
-    v174 = math.copysign(t26, v61)
-    v175 = math.copysign(3.141592653589793, v61)
-    v176 = (v174 if t37 else (0.0 if v60 >= 0.0 else v175))
-    v177 = (-v173 if t37 else v173)
-    v178 = v176 + v177
-    v179 = (v53 if t38 else v54)
-    v180 = (v54 if t38 else v53)
-    v181 = math.atan(v179/v180)
-    v182 = math.copysign(t26, v54)
-    v183 = math.copysign(3.141592653589793, v54)
-    v184 = (v182 if t38 else (0.0 if v53 >= 0.0 else v183))
-    v185 = (-v181 if t38 else v181)
-    v186 = v184 + v185
-    v195 = (1.0 if t40 else 0.0)
-    v204 = (v192 if t42 else v193)
-    v205 = (v193 if t42 else v192)
-    v206 = math.atan(v204/v205)
-    v207 = math.copysign(t26, v193)
-    v208 = math.copysign(3.141592653589793, v193)
-    v209 = (v207 if t42 else (0.0 if v192 >= 0.0 else v208))
-    v210 = (-v206 if t42 else v206)
-    v211 = v209 + v210
-    v212 = (v189 if t43 else v190)
-    v213 = (v190 if t43 else v189)
-    v214 = math.atan(v212/v213)
-    v215 = math.copysign(t26, v190)
-    v216 = math.copysign(3.141592653589793, v190)
-    v217 = (v215 if t43 else (0.0 if v189 >= 0.0 else v216))
-    v218 = (-v214 if t43 else v214)
-    v219 = v217 + v218
-    v220 = (v202 if t44 else v203)
-    v221 = (v203 if t44 else v202)
-    v222 = math.atan(v220/v221)
-    v223 = math.copysign(t26, v203)
-    v224 = math.copysign(3.141592653589793, v203)
-    v225 = (v223 if t44 else (0.0 if v202 >= 0.0 else v224))
-    v226 = (-v222 if t44 else v222)
-    v227 = v225 + v226
-    v228 = (t36 + v211 if v211 > 0.0 else v211 + 3.141592653589793)
-    v229 = (t36 + v227 if v227 > 0.0 else v227 + 3.141592653589793)
-    v239 = (v69 if t45 else v70)
-    v240 = (v70 if t45 else v69)
-    v241 = math.atan(v239/v240)
-    v242 = math.copysign(t26, v70)
-    v243 = math.copysign(3.141592653589793, v70)
-    v244 = (v242 if t45 else (0.0 if v69 >= 0.0 else v243))
-    v245 = (-v241 if t45 else v241)
-    v246 = v244 + v245
-    v247 = (t24 if t28 else t46)
-    v248 = (t46 if t28 else t24)
-    v249 = math.atan(v247/v248)
-    v250 = math.copysign(t26, t46)
-    v251 = math.copysign(3.141592653589793, t46)
-    v252 = (v250 if t28 else (0.0 if t29 else v251))
-    v253 = (-v249 if t28 else v249)
-    v254 = v252 + v253
-    v263 = (1.0 if t47 else 0.0)
-    v272 = (v260 if t49 else v261)
-    v273 = (v261 if t49 else v260)
-    v274 = math.atan(v272/v273)
-    v275 = math.copysign(t26, v261)
-    v276 = math.copysign(3.141592653589793, v261)
-    v277 = (v275 if t49 else (0.0 if v260 >= 0.0 else v276))
-    v278 = (-v274 if t49 else v274)
-    v279 = v277 + v278
-    v280 = (v257 if t50 else v258)
-    v281 = (v258 if t50 else v257)
-    v282 = math.atan(v280/v281)
-    v283 = math.copysign(t26, v258)
-    v284 = math.copysign(3.141592653589793, v258)
-    v285 = (v283 if t50 else (0.0 if v257 >= 0.0 else v284))
-    v286 = (-v282 if t50 else v282)
-    v287 = v285 + v286
-    v288 = (v270 if t51 else v271)
-    v289 = (v271 if t51 else v270)
-    v290 = math.atan(v288/v289)
-    v291 = math.copysign(t26, v271)
-    v292 = math.copysign(3.141592653589793, v271)
-    v293 = (v291 if t51 else (0.0 if v270 >= 0.0 else v292))
-    v294 = (-v290 if t51 else v290)
-    v295 = v293 + v294
-    v296 = (t36 + v279 if v279 > 0.0 else v279 + 3.141592653589793)
-    v297 = (t36 + v295 if v295 > 0.0 else v295 + 3.141592653589793)
-    v307 = (v76 if t52 else v77)
-    v308 = (v77 if t52 else v76)
-    v309 = math.atan(v307/v308)
-    v310 = math.copysign(t26, v77)
-    v311 = math.copysign(3.141592653589793, v77)
-    v312 = (v310 if t52 else (0.0 if v76 >= 0.0 else v311))
-    v313 = (-v309 if t52 else v309)
-    v314 = v312 + v313
-    v323 = (1.0 if t53 else 0.0)
-    v332 = (v320 if t55 else v321)
-    v333 = (v321 if t55 else v320)
-    v334 = math.atan(v332/v333)
-    v335 = math.copysign(t26, v321)
-    v336 = math.copysign(3.141592653589793, v321)
-    v337 = (v335 if t55 else (0.0 if v320 >= 0.0 else v336))
-    v338 = (-v334 if t55 else v334)
-    v339 = v337 + v338
-    v340 = (v317 if t56 else v318)
-    v341 = (v318 if t56 else v317)
-    v342 = math.atan(v340/v341)
-    v343 = math.copysign(t26, v318)
-    v344 = math.copysign(3.141592653589793, v318)
-    v345 = (v343 if t56 else (0.0 if v317 >= 0.0 else v344))
-    v346 = (-v342 if t56 else v342)
-    v347 = v345 + v346
-    v348 = (v330 if t57 else v331)
-    v349 = (v331 if t57 else v330)
-    v350 = math.atan(v348/v349)
-    v351 = math.copysign(t26, v331)
-    v352 = math.copysign(3.141592653589793, v331)
-    v353 = (v351 if t57 else (0.0 if v330 >= 0.0 else v352))
-    v354 = (-v350 if t57 else v350)
-    v355 = v353 + v354
-    v356 = (t36 + v339 if v339 > 0.0 else v339 + 3.141592653589793)
-    v357 = (t36 + v355 if v355 > 0.0 else v355 + 3.141592653589793)
+    t42 = 1.0 - v25
+    t43 = t41*t42
+    v90 = math.atan2(v47, v46)
+    v91 = math.atan2(v40, v39)
+    v92 = math.atan2(t23, t24)
+    v101 = (1.0 if t26 else 0.0)
+    v108 = (1.0 if t27 else v105)
+    v109 = (0.0 if t27 else -v102)
+    v110 = math.atan2(v99, v98)
+    v111 = math.atan2(v96, v95)
+    v112 = math.atan2(v109, v108)
+    v113 = (t28 + v110 if v110 > 0.0 else v110 + 3.141592653589793)
+    v114 = (t28 + v112 if v112 > 0.0 else v112 + 3.141592653589793)
+    v129 = math.atan2(v61, v60)
+    v130 = math.atan2(v54, v53)
+    v139 = (1.0 if t30 else 0.0)
+    v146 = (1.0 if t31 else v143)
+    v147 = (0.0 if t31 else -v140)
+    v148 = math.atan2(v137, v136)
+    v149 = math.atan2(v134, v133)
+    v150 = math.atan2(v147, v146)
+    v151 = (t28 + v148 if v148 > 0.0 else v148 + 3.141592653589793)
+    v152 = (t28 + v150 if v150 > 0.0 else v150 + 3.141592653589793)
+    v162 = math.atan2(v70, v69)
+    v163 = math.atan2(-t23, t24)
+    v172 = (1.0 if t32 else 0.0)
+    v179 = (1.0 if t33 else v176)
+    v180 = (0.0 if t33 else -v173)
+    v181 = math.atan2(v170, v169)
+    v182 = math.atan2(v167, v166)
+    v183 = math.atan2(v180, v179)
+    v184 = (t28 + v181 if v181 > 0.0 else v181 + 3.141592653589793)
+    v185 = (t28 + v183 if v183 > 0.0 else v183 + 3.141592653589793)
+    v195 = math.atan2(v77, v76)
+    v204 = (1.0 if t34 else 0.0)
+    v211 = (1.0 if t35 else v208)
+    v212 = (0.0 if t35 else -v205)
+    v213 = math.atan2(v202, v201)
+    v214 = math.atan2(v199, v198)
+    v215 = math.atan2(v212, v211)
+    v216 = (t28 + v213 if v213 > 0.0 else v213 + 3.141592653589793)
+    v217 = (t28 + v215 if v215 > 0.0 else v215 + 3.141592653589793)
     return [
-        v97,
-        v105,
+        v90,
+        v91,
+        v92,
+        v110,
+        v111,
+        v112,
+        v90,
+        v91,
+        v92,
         v113,
-        v138,
-        v146,
-        v154,
-        v97,
-        v105,
-        v113,
-        v155,
-        -v146,
-        v156,
-        v178,
-        v186,
-        v113,
-        v211,
-        v219,
-        v227,
-        v178,
-        v186,
-        v113,
-        v228,
-        -v219,
-        v229,
-        v97,
-        v246,
-        v254,
-        v279,
-        v287,
-        v295,
-        v97,
-        v246,
-        v254,
-        v296,
-        -v287,
-        v297,
-        v178,
-        v314,
-        v254,
-        v339,
-        v347,
-        v355,
-        v178,
-        v314,
-        v254,
-        v356,
-        -v347,
-        v357,
-        t59,
-        t59,
-        t60,
-        t60,
-        t61,
-        t61,
-        t62,
-        t62,
+        -v111,
+        v114,
+        v129,
+        v130,
+        v92,
+        v148,
+        v149,
+        v150,
+        v129,
+        v130,
+        v92,
+        v151,
+        -v149,
+        v152,
+        v90,
+        v162,
+        v163,
+        v181,
+        v182,
+        v183,
+        v90,
+        v162,
+        v163,
+        v184,
+        -v182,
+        v185,
+        v129,
+        v195,
+        v163,
+        v213,
+        v214,
+        v215,
+        v129,
+        v195,
+        v163,
+        v216,
+        -v214,
+        v217,
+        t37,
+        t37,
+        t38,
+        t38,
+        t39,
+        t39,
+        t40,
+        t40,
         1.0,
-        1.0 - v122,
-        t63,
-        t63*(1.0 - v195),
-        t64,
-        t64*(1.0 - v263),
-        t65,
-        t65*(1.0 - v323),
+        1.0 - v101,
+        t41,
+        t41*(1.0 - v139),
+        t42,
+        t42*(1.0 - v172),
+        t43,
+        t43*(1.0 - v204),
         (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 707548.5849042453) else 1.0),
     ]
 
 
-# ops: mul=570 add=381 neg=42 div=50 sqrt=31 trig=20 (atan=20) cmp=194
+# ops: mul=570 add=361 neg=22 div=30 sqrt=31 trig=20 (atan2=20) cmp=108
 def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qw*qw
@@ -4334,693 +3334,517 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     v9 = t11 + v8*v8
     v10 = 0.5*v9 - 0.0901
     v11 = (-0.0899 if -0.0899 >= (_m0 := (0.0899 if 0.0899 <= v10 else v10)) else _m0)
-    t12 = abs(v11)
     v12 = 0.00808201 - v11*v11
     v13 = math.sqrt((0.0 if 0.0 >= v12 else v12))
-    v17 = math.sqrt(5.561735261401557*t12 + 0.5)
-    t13 = 5.561735261401557*v13/v17
-    t14 = v11 >= 0.0
-    v19 = (v17 if t14 else t13)
-    v20 = (t13 if t14 else v17)
+    v17 = math.sqrt(5.561735261401557*abs(v11) + 0.5)
+    t12 = 5.561735261401557*v13/v17
+    t13 = v11 >= 0.0
+    v19 = (v17 if t13 else t12)
+    v20 = (t12 if t13 else v17)
     v21 = 0.31*v19*v19 - 0.31*v20*v20
     v23 = v21 + 0.29
     v27 = math.sqrt((0.0 if 0.0 >= t11 else t11))
-    t15 = v23*v27
-    t16 = v23*v8
+    t14 = v23*v27
+    t15 = v23*v8
     v22 = -0.62*v19*v20
     v24 = v22 + 0.375
     v25 = v24 - 0.375
-    t17 = v25*v27
-    v31 = v25*v8 - t15
-    v32 = -t16 - t17
+    t16 = v25*v27
+    v31 = v25*v8 - t14
+    v32 = -t15 - t16
     v33 = v31*v31 + v32*v32
-    t18 = v33 <= 2.506253906249996e-61
-    t19 = px*v27
-    t20 = py*v27
-    v38 = -t19
-    v39 = -t20
+    t17 = v33 <= 2.506253906249996e-61
+    t18 = px*v27
+    t19 = py*v27
+    v38 = -t18
+    v39 = -t19
     v40 = v38*v38 + v39*v39
-    t21 = v40 <= 2.506253906249996e-61
-    v45 = t15 + v25*v8
-    v46 = t17 - t16
+    t20 = v40 <= 2.506253906249996e-61
+    v45 = t14 + v25*v8
+    v46 = t16 - t15
     v47 = v45*v45 + v46*v46
-    t22 = v47 <= 2.506253906249996e-61
-    v54 = t19*t19 + t20*t20
-    t23 = v54 <= 2.506253906249996e-61
-    v59 = -t13
-    v60 = (v17 if t14 else v59)
-    v61 = (v59 if t14 else v17)
+    t21 = v47 <= 2.506253906249996e-61
+    v54 = t18*t18 + t19*t19
+    t22 = v54 <= 2.506253906249996e-61
+    v59 = -t12
+    v60 = (v17 if t13 else v59)
+    v61 = (v59 if t13 else v17)
     v62 = 0.31*v60*v60 - 0.31*v61*v61
     v64 = v62 + 0.29
-    t24 = v27*v64
+    t23 = v27*v64
     v63 = -0.62*v60*v61
     v65 = v63 + 0.375
     v66 = v65 - 0.375
-    t25 = v27*v66
-    t26 = v64*v8
-    v67 = v66*v8 - t24
-    v68 = -t25 - t26
+    t24 = v27*v66
+    t25 = v64*v8
+    v67 = v66*v8 - t23
+    v68 = -t24 - t25
     v69 = v67*v67 + v68*v68
-    t27 = v69 <= 2.506253906249996e-61
-    v74 = t24 + v66*v8
-    v75 = t25 - t26
+    t26 = v69 <= 2.506253906249996e-61
+    v74 = t23 + v66*v8
+    v75 = t24 - t25
     v76 = v74*v74 + v75*v75
-    t28 = v76 <= 2.506253906249996e-61
+    t27 = v76 <= 2.506253906249996e-61
     v42 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v40 else v40))
-    v43 = (1.0 if t21 else v38*v42)
-    t29 = abs(v43)
-    t30 = v43 >= 0.0
+    v43 = (1.0 if t20 else v38*v42)
+    t28 = v43 >= 0.0
     v35 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v33 else v33))
-    v36 = (1.0 if t18 else v31*v35)
-    t31 = abs(v36)
-    t32 = v36 >= 0.0
-    v81 = math.sqrt(0.5*t29 + 0.5)
-    v44 = (0.0 if t21 else v39*v42)
+    v36 = (1.0 if t17 else v31*v35)
+    t29 = v36 >= 0.0
+    v81 = math.sqrt(0.5*abs(v43) + 0.5)
+    v44 = (0.0 if t20 else v39*v42)
     v82 = 0.5*v44/v81
-    v83 = (v81 if t30 else v82)
-    v85 = math.sqrt(0.5*t31 + 0.5)
-    v37 = (0.0 if t18 else v32*v35)
+    v83 = (v81 if t28 else v82)
+    v85 = math.sqrt(0.5*abs(v36) + 0.5)
+    v37 = (0.0 if t17 else v32*v35)
     v86 = 0.5*v37/v85
-    v87 = (v85 if t32 else v86)
+    v87 = (v85 if t29 else v86)
     v89 = v83*v87
-    v88 = (v86 if t32 else v85)
+    v88 = (v86 if t29 else v85)
     v91 = v83*v88
     v93 = v19*v89 - v20*v91
-    t33 = v93*v93
-    v84 = (v82 if t30 else v81)
+    t30 = v93*v93
+    v84 = (v82 if t28 else v81)
     v90 = -(v84*v88)
     v92 = v84*v87
     v94 = v19*v90 - v20*v92
-    t34 = v94*v94
+    t31 = v94*v94
     v95 = v19*v91 + v20*v89
-    t35 = v95*v95
+    t32 = v95*v95
     v96 = v19*v92 + v20*v90
-    t36 = v96*v96
-    t37 = v93 + v93
+    t33 = v96*v96
+    t34 = v93 + v93
     v4 = 2.0*qx*qz*v1 - t10
-    t38 = t37*v4
-    t39 = t37*v96
-    t40 = v94 + v94
-    t41 = t40*v95
-    t42 = v4*v96
-    t43 = v95 + v95
-    t44 = t37*v94
-    t45 = t37*v95
-    t46 = t40*v96
-    t47 = t43*v96
-    t48 = t29 < abs(v44)
-    t49 = 1.5707963267948966
-    t50 = t31 < abs(v37)
-    t51 = 11.123470522803114*v11
-    t52 = t12 < abs(v13)
-    t53 = 11.123470522803114*v13
+    t35 = t34*v4
+    t36 = t34*v96
+    t37 = v94 + v94
+    t38 = t37*v95
+    t39 = v4*v96
+    t40 = v95 + v95
+    t41 = t34*v94
+    t42 = t34*v95
+    t43 = t37*v96
+    t44 = t40*v96
+    t45 = 11.123470522803114*v13
+    t46 = 11.123470522803114*v11
     v2 = t4 + t6 - t5
     v3 = qy*t9 + qz*t8
-    v98 = t33*v3 + t35*v3 + t38*v94 + t41*v2 + t42*t43 - t34*v3 - t36*v3 - t39*v2
-    v99 = t33*v4 + t36*v4 + t45*v2 + t46*v2 + t47*v3 - t34*v4 - t35*v4 - t44*v3
-    v127 = math.sqrt(v98*v98 + v99*v99)
-    t54 = v127 <= 1e-13
-    v131 = 1.0/(1e-13 if 1e-13 >= v127 else v127)
-    v132 = (1.0 if t54 else -(v131*v99))
-    t55 = abs(v132)
-    t56 = v132 >= 0.0
-    v97 = t33*v2 + t34*v2 + t39*v3 + t40*t42 + t41*v3 - t35*v2 - t36*v2 - t38*v95
-    v128 = 1.0/math.sqrt(v127*v127 + v97*v97)
-    v129 = v128*v97
-    t57 = abs(v129)
-    t58 = v129 >= 0.0
-    v136 = math.sqrt(0.5*t55 + 0.5)
-    v133 = (0.0 if t54 else v131*v98)
-    v137 = 0.5*v133/v136
-    v138 = (v136 if t56 else v137)
-    v140 = math.sqrt(0.5*t57 + 0.5)
-    v130 = v127*v128
-    v141 = 0.5*v130/v140
-    v142 = (v140 if t58 else v141)
-    v144 = v138*v142
-    t59 = v144*v144
-    v139 = (v137 if t56 else v136)
-    v145 = v139*v142
-    t60 = v145*v145
-    v143 = (v141 if t58 else v140)
-    v146 = v138*v143
-    t61 = v146*v146
-    v147 = v139*v143
-    t62 = v147*v147
-    t63 = v144 + v144
+    v98 = t30*v3 + t32*v3 + t35*v94 + t38*v2 + t39*t40 - t31*v3 - t33*v3 - t36*v2
+    v99 = t30*v4 + t33*v4 + t42*v2 + t43*v2 + t44*v3 - t31*v4 - t32*v4 - t41*v3
+    v106 = math.sqrt(v98*v98 + v99*v99)
+    t47 = v106 <= 1e-13
+    v110 = 1.0/(1e-13 if 1e-13 >= v106 else v106)
+    v111 = (1.0 if t47 else -(v110*v99))
+    t48 = v111 >= 0.0
+    v97 = t30*v2 + t31*v2 + t36*v3 + t37*t39 + t38*v3 - t32*v2 - t33*v2 - t35*v95
+    v107 = 1.0/math.sqrt(v106*v106 + v97*v97)
+    v108 = v107*v97
+    t49 = v108 >= 0.0
+    v115 = math.sqrt(0.5*abs(v111) + 0.5)
+    v112 = (0.0 if t47 else v110*v98)
+    v116 = 0.5*v112/v115
+    v117 = (v115 if t48 else v116)
+    v119 = math.sqrt(0.5*abs(v108) + 0.5)
+    v109 = v106*v107
+    v120 = 0.5*v109/v119
+    v121 = (v119 if t49 else v120)
+    v123 = v117*v121
+    t50 = v123*v123
+    v118 = (v116 if t48 else v115)
+    v124 = v118*v121
+    t51 = v124*v124
+    v122 = (v120 if t49 else v119)
+    v125 = v117*v122
+    t52 = v125*v125
+    v126 = v118*v122
+    t53 = v126*v126
+    t54 = v123 + v123
     v5 = qz*t9 + t10
     v6 = 2.0*qy*qz*v1 - qx*t8
     v7 = t5 + t6 - t4
-    v102 = t33*v7 + t36*v7 + t45*v5 + t46*v5 + t47*v6 - t34*v7 - t35*v7 - t44*v6
-    t64 = t63*v102
-    t65 = t63*v147
-    t66 = v145 + v145
-    t67 = t66*v146
-    t68 = v102*v147
-    t69 = v146 + v146
-    v100 = t33*v5 + t34*v5 + t39*v6 + t41*v6 + t46*v7 - t35*v5 - t36*v5 - t45*v7
-    v101 = t33*v6 + t35*v6 + t41*v5 + t44*v7 + t47*v7 - t34*v6 - t36*v6 - t39*v5
-    v149 = t59*v101 + t61*v101 + t64*v145 + t67*v100 + t68*t69 - t60*v101 - t62*v101 - t65*v100
-    v150 = t59*v102 + t62*v102 + t63*v100*v146 + t66*v100*v147 + t69*v101*v147 - t60*v102 - t61*v102 - t63*v101*v145
-    v151 = v149*v149 + v150*v150
-    t70 = v151 <= 1e-60
-    t71 = t55 < abs(v133)
-    t72 = t57 < abs(v130)
-    v153 = (1.0 if t70 else v150)
-    v154 = (0.0 if t70 else -v149)
-    t73 = abs(v153) < abs(v154)
-    t74 = -3.141592653589793
+    v102 = t30*v7 + t33*v7 + t42*v5 + t43*v5 + t44*v6 - t31*v7 - t32*v7 - t41*v6
+    t55 = t54*v102
+    t56 = t54*v126
+    t57 = v124 + v124
+    t58 = t57*v125
+    t59 = v102*v126
+    t60 = v125 + v125
+    v100 = t30*v5 + t31*v5 + t36*v6 + t38*v6 + t43*v7 - t32*v5 - t33*v5 - t42*v7
+    v101 = t30*v6 + t32*v6 + t38*v5 + t41*v7 + t44*v7 - t31*v6 - t33*v6 - t36*v5
+    v128 = t50*v101 + t52*v101 + t55*v124 + t58*v100 + t59*t60 - t51*v101 - t53*v101 - t56*v100
+    v129 = t50*v102 + t53*v102 + t54*v100*v125 + t57*v100*v126 + t60*v101*v126 - t51*v102 - t52*v102 - t54*v101*v124
+    v130 = v128*v128 + v129*v129
+    t61 = v130 <= 1e-60
+    t62 = -3.141592653589793
     v56 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v54 else v54))
-    v57 = (1.0 if t23 else t19*v56)
-    t75 = abs(v57)
-    t76 = v57 >= 0.0
+    v57 = (1.0 if t22 else t18*v56)
+    t63 = v57 >= 0.0
     v49 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v47 else v47))
-    v50 = (1.0 if t22 else v45*v49)
-    t77 = abs(v50)
-    t78 = v50 >= 0.0
-    v183 = math.sqrt(0.5*t75 + 0.5)
-    v58 = (0.0 if t23 else t20*v56)
-    v184 = 0.5*v58/v183
-    v185 = (v183 if t76 else v184)
-    v187 = math.sqrt(0.5*t77 + 0.5)
-    v51 = (0.0 if t22 else v46*v49)
-    v188 = 0.5*v51/v187
-    v189 = (v187 if t78 else v188)
-    v191 = v185*v189
-    v190 = (v188 if t78 else v187)
-    v193 = v185*v190
-    v195 = v19*v191 - v193*v20
-    t79 = v195*v195
-    v186 = (v184 if t76 else v183)
-    v192 = -(v186*v190)
-    v194 = v186*v189
-    v196 = v19*v192 - v194*v20
-    t80 = v196*v196
-    v197 = v19*v193 + v191*v20
-    t81 = v197*v197
-    v198 = v19*v194 + v192*v20
-    t82 = v198*v198
-    t83 = v195 + v195
-    t84 = t83*v4
-    t85 = t83*v198
-    t86 = v196 + v196
-    t87 = t86*v197
-    t88 = v198*v4
-    t89 = v197 + v197
-    t90 = t83*v196
-    t91 = t83*v197
-    t92 = t86*v198
-    t93 = t89*v198
-    t94 = t75 < abs(v58)
-    t95 = t77 < abs(v51)
-    v200 = t79*v3 + t81*v3 + t84*v196 + t87*v2 + t88*t89 - t80*v3 - t82*v3 - t85*v2
-    v201 = t79*v4 + t82*v4 + t91*v2 + t92*v2 + t93*v3 - t80*v4 - t81*v4 - t90*v3
-    v221 = math.sqrt(v200*v200 + v201*v201)
-    t96 = v221 <= 1e-13
-    v225 = 1.0/(1e-13 if 1e-13 >= v221 else v221)
-    v226 = (1.0 if t96 else -(v201*v225))
-    t97 = abs(v226)
-    t98 = v226 >= 0.0
-    v199 = t79*v2 + t80*v2 + t85*v3 + t86*t88 + t87*v3 - t81*v2 - t82*v2 - t84*v197
-    v222 = 1.0/math.sqrt(v199*v199 + v221*v221)
-    v223 = v199*v222
-    t99 = abs(v223)
-    t100 = v223 >= 0.0
-    v230 = math.sqrt(0.5*t97 + 0.5)
-    v227 = (0.0 if t96 else v200*v225)
-    v231 = 0.5*v227/v230
-    v232 = (v230 if t98 else v231)
-    v234 = math.sqrt(0.5*t99 + 0.5)
-    v224 = v221*v222
-    v235 = 0.5*v224/v234
-    v236 = (v234 if t100 else v235)
-    v238 = v232*v236
-    t101 = v238*v238
-    v233 = (v231 if t98 else v230)
-    v239 = v233*v236
-    t102 = v239*v239
-    v237 = (v235 if t100 else v234)
-    v240 = v232*v237
-    t103 = v240*v240
-    v241 = v233*v237
-    t104 = v241*v241
-    t105 = v238 + v238
-    v204 = t79*v7 + t82*v7 + t91*v5 + t92*v5 + t93*v6 - t80*v7 - t81*v7 - t90*v6
-    t106 = t105*v204
-    t107 = t105*v241
-    t108 = v239 + v239
-    t109 = t108*v240
-    t110 = v204*v241
-    t111 = v240 + v240
-    v202 = t79*v5 + t80*v5 + t85*v6 + t87*v6 + t92*v7 - t81*v5 - t82*v5 - t91*v7
-    v203 = t79*v6 + t81*v6 + t87*v5 + t90*v7 + t93*v7 - t80*v6 - t82*v6 - t85*v5
-    v243 = t101*v203 + t103*v203 + t106*v239 + t109*v202 + t110*t111 - t102*v203 - t104*v203 - t107*v202
-    v244 = t101*v204 + t104*v204 + t105*v202*v240 + t108*v202*v241 + t111*v203*v241 - t102*v204 - t103*v204 - t105*v203*v239
-    v245 = v243*v243 + v244*v244
-    t112 = v245 <= 1e-60
-    t113 = t97 < abs(v227)
-    t114 = t99 < abs(v224)
-    v247 = (1.0 if t112 else v244)
-    v248 = (0.0 if t112 else -v243)
-    t115 = abs(v247) < abs(v248)
+    v50 = (1.0 if t21 else v45*v49)
+    t64 = v50 >= 0.0
+    v141 = math.sqrt(0.5*abs(v57) + 0.5)
+    v58 = (0.0 if t22 else t19*v56)
+    v142 = 0.5*v58/v141
+    v143 = (v141 if t63 else v142)
+    v145 = math.sqrt(0.5*abs(v50) + 0.5)
+    v51 = (0.0 if t21 else v46*v49)
+    v146 = 0.5*v51/v145
+    v147 = (v145 if t64 else v146)
+    v149 = v143*v147
+    v148 = (v146 if t64 else v145)
+    v151 = v143*v148
+    v153 = v149*v19 - v151*v20
+    t65 = v153*v153
+    v144 = (v142 if t63 else v141)
+    v150 = -(v144*v148)
+    v152 = v144*v147
+    v154 = v150*v19 - v152*v20
+    t66 = v154*v154
+    v155 = v149*v20 + v151*v19
+    t67 = v155*v155
+    v156 = v150*v20 + v152*v19
+    t68 = v156*v156
+    t69 = v153 + v153
+    t70 = t69*v4
+    t71 = t69*v156
+    t72 = v154 + v154
+    t73 = t72*v155
+    t74 = v156*v4
+    t75 = v155 + v155
+    t76 = t69*v154
+    t77 = t69*v155
+    t78 = t72*v156
+    t79 = t75*v156
+    v158 = t65*v3 + t67*v3 + t70*v154 + t73*v2 + t74*t75 - t66*v3 - t68*v3 - t71*v2
+    v159 = t65*v4 + t68*v4 + t77*v2 + t78*v2 + t79*v3 - t66*v4 - t67*v4 - t76*v3
+    v165 = math.sqrt(v158*v158 + v159*v159)
+    t80 = v165 <= 1e-13
+    v169 = 1.0/(1e-13 if 1e-13 >= v165 else v165)
+    v170 = (1.0 if t80 else -(v159*v169))
+    t81 = v170 >= 0.0
+    v157 = t65*v2 + t66*v2 + t71*v3 + t72*t74 + t73*v3 - t67*v2 - t68*v2 - t70*v155
+    v166 = 1.0/math.sqrt(v157*v157 + v165*v165)
+    v167 = v157*v166
+    t82 = v167 >= 0.0
+    v174 = math.sqrt(0.5*abs(v170) + 0.5)
+    v171 = (0.0 if t80 else v158*v169)
+    v175 = 0.5*v171/v174
+    v176 = (v174 if t81 else v175)
+    v178 = math.sqrt(0.5*abs(v167) + 0.5)
+    v168 = v165*v166
+    v179 = 0.5*v168/v178
+    v180 = (v178 if t82 else v179)
+    v182 = v176*v180
+    t83 = v182*v182
+    v177 = (v175 if t81 else v174)
+    v183 = v177*v180
+    t84 = v183*v183
+    v181 = (v179 if t82 else v178)
+    v184 = v176*v181
+    t85 = v184*v184
+    v185 = v177*v181
+    t86 = v185*v185
+    t87 = v182 + v182
+    v162 = t65*v7 + t68*v7 + t77*v5 + t78*v5 + t79*v6 - t66*v7 - t67*v7 - t76*v6
+    t88 = t87*v162
+    t89 = t87*v185
+    t90 = v183 + v183
+    t91 = t90*v184
+    t92 = v162*v185
+    t93 = v184 + v184
+    v160 = t65*v5 + t66*v5 + t71*v6 + t73*v6 + t78*v7 - t67*v5 - t68*v5 - t77*v7
+    v161 = t65*v6 + t67*v6 + t73*v5 + t76*v7 + t79*v7 - t66*v6 - t68*v6 - t71*v5
+    v187 = t83*v161 + t85*v161 + t88*v183 + t91*v160 + t92*t93 - t84*v161 - t86*v161 - t89*v160
+    v188 = t83*v162 + t86*v162 + t87*v160*v184 + t90*v160*v185 + t93*v161*v185 - t84*v162 - t85*v162 - t87*v161*v183
+    v189 = v187*v187 + v188*v188
+    t94 = v189 <= 1e-60
     v71 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v69 else v69))
-    v72 = (1.0 if t27 else v67*v71)
-    t116 = abs(v72)
-    t117 = v72 >= 0.0
-    v276 = math.sqrt(0.5*t116 + 0.5)
-    v73 = (0.0 if t27 else v68*v71)
-    v277 = 0.5*v73/v276
-    v278 = (v276 if t117 else v277)
-    v280 = v278*v83
-    v279 = (v277 if t117 else v276)
-    v282 = v279*v83
-    v284 = v280*v60 - v282*v61
-    t118 = v284*v284
-    v281 = -(v279*v84)
-    v283 = v278*v84
-    v285 = v281*v60 - v283*v61
-    t119 = v285*v285
-    v286 = v280*v61 + v282*v60
-    t120 = v286*v286
-    v287 = v281*v61 + v283*v60
-    t121 = v287*v287
-    t122 = v284 + v284
-    t123 = t122*v4
-    t124 = t122*v287
-    t125 = v285 + v285
-    t126 = t125*v286
-    t127 = v287*v4
-    t128 = v286 + v286
-    t129 = t122*v285
-    t130 = t122*v286
-    t131 = t125*v287
-    t132 = t128*v287
-    t133 = t116 < abs(v73)
-    t134 = -t53
-    v289 = t118*v3 + t120*v3 + t123*v285 + t126*v2 + t127*t128 - t119*v3 - t121*v3 - t124*v2
-    v290 = t118*v4 + t121*v4 + t130*v2 + t131*v2 + t132*v3 - t119*v4 - t120*v4 - t129*v3
-    v310 = math.sqrt(v289*v289 + v290*v290)
-    t135 = v310 <= 1e-13
-    v314 = 1.0/(1e-13 if 1e-13 >= v310 else v310)
-    v315 = (1.0 if t135 else -(v290*v314))
-    t136 = abs(v315)
-    t137 = v315 >= 0.0
-    v288 = t118*v2 + t119*v2 + t124*v3 + t125*t127 + t126*v3 - t120*v2 - t121*v2 - t123*v286
-    v311 = 1.0/math.sqrt(v288*v288 + v310*v310)
-    v312 = v288*v311
-    t138 = abs(v312)
-    t139 = v312 >= 0.0
-    v319 = math.sqrt(0.5*t136 + 0.5)
-    v316 = (0.0 if t135 else v289*v314)
-    v320 = 0.5*v316/v319
-    v321 = (v319 if t137 else v320)
-    v323 = math.sqrt(0.5*t138 + 0.5)
-    v313 = v310*v311
-    v324 = 0.5*v313/v323
-    v325 = (v323 if t139 else v324)
-    v327 = v321*v325
-    t140 = v327*v327
-    v322 = (v320 if t137 else v319)
-    v328 = v322*v325
-    t141 = v328*v328
-    v326 = (v324 if t139 else v323)
-    v329 = v321*v326
-    t142 = v329*v329
-    v330 = v322*v326
-    t143 = v330*v330
-    t144 = v327 + v327
-    v293 = t118*v7 + t121*v7 + t130*v5 + t131*v5 + t132*v6 - t119*v7 - t120*v7 - t129*v6
-    t145 = t144*v293
-    t146 = t144*v330
-    t147 = v328 + v328
-    t148 = t147*v329
-    t149 = v293*v330
-    t150 = v329 + v329
-    v291 = t118*v5 + t119*v5 + t124*v6 + t126*v6 + t131*v7 - t120*v5 - t121*v5 - t130*v7
-    v292 = t118*v6 + t120*v6 + t126*v5 + t129*v7 + t132*v7 - t119*v6 - t121*v6 - t124*v5
-    v332 = t140*v292 + t142*v292 + t145*v328 + t148*v291 + t149*t150 - t141*v292 - t143*v292 - t146*v291
-    v333 = t140*v293 + t143*v293 + t144*v291*v329 + t147*v291*v330 + t150*v292*v330 - t141*v293 - t142*v293 - t144*v292*v328
-    v334 = v332*v332 + v333*v333
-    t151 = v334 <= 1e-60
-    t152 = t136 < abs(v316)
-    t153 = t138 < abs(v313)
-    v336 = (1.0 if t151 else v333)
-    v337 = (0.0 if t151 else -v332)
-    t154 = abs(v336) < abs(v337)
+    v72 = (1.0 if t26 else v67*v71)
+    t95 = v72 >= 0.0
+    v199 = math.sqrt(0.5*abs(v72) + 0.5)
+    v73 = (0.0 if t26 else v68*v71)
+    v200 = 0.5*v73/v199
+    v201 = (v199 if t95 else v200)
+    v203 = v201*v83
+    v202 = (v200 if t95 else v199)
+    v205 = v202*v83
+    v207 = v203*v60 - v205*v61
+    t96 = v207*v207
+    v204 = -(v202*v84)
+    v206 = v201*v84
+    v208 = v204*v60 - v206*v61
+    t97 = v208*v208
+    v209 = v203*v61 + v205*v60
+    t98 = v209*v209
+    v210 = v204*v61 + v206*v60
+    t99 = v210*v210
+    t100 = v207 + v207
+    t101 = t100*v4
+    t102 = t100*v210
+    t103 = v208 + v208
+    t104 = t103*v209
+    t105 = v210*v4
+    t106 = v209 + v209
+    t107 = t100*v208
+    t108 = t100*v209
+    t109 = t103*v210
+    t110 = t106*v210
+    v212 = t101*v208 + t104*v2 + t105*t106 + t96*v3 + t98*v3 - t102*v2 - t97*v3 - t99*v3
+    v213 = t108*v2 + t109*v2 + t110*v3 + t96*v4 + t99*v4 - t107*v3 - t97*v4 - t98*v4
+    v219 = math.sqrt(v212*v212 + v213*v213)
+    t111 = v219 <= 1e-13
+    v223 = 1.0/(1e-13 if 1e-13 >= v219 else v219)
+    v224 = (1.0 if t111 else -(v213*v223))
+    t112 = v224 >= 0.0
+    v211 = t102*v3 + t103*t105 + t104*v3 + t96*v2 + t97*v2 - t101*v209 - t98*v2 - t99*v2
+    v220 = 1.0/math.sqrt(v211*v211 + v219*v219)
+    v221 = v211*v220
+    t113 = v221 >= 0.0
+    v228 = math.sqrt(0.5*abs(v224) + 0.5)
+    v225 = (0.0 if t111 else v212*v223)
+    v229 = 0.5*v225/v228
+    v230 = (v228 if t112 else v229)
+    v232 = math.sqrt(0.5*abs(v221) + 0.5)
+    v222 = v219*v220
+    v233 = 0.5*v222/v232
+    v234 = (v232 if t113 else v233)
+    v236 = v230*v234
+    t114 = v236*v236
+    v231 = (v229 if t112 else v228)
+    v237 = v231*v234
+    t115 = v237*v237
+    v235 = (v233 if t113 else v232)
+    v238 = v230*v235
+    t116 = v238*v238
+    v239 = v231*v235
+    t117 = v239*v239
+    t118 = v236 + v236
+    v216 = t108*v5 + t109*v5 + t110*v6 + t96*v7 + t99*v7 - t107*v6 - t97*v7 - t98*v7
+    t119 = t118*v216
+    t120 = t118*v239
+    t121 = v237 + v237
+    t122 = t121*v238
+    t123 = v216*v239
+    t124 = v238 + v238
+    v214 = t102*v6 + t104*v6 + t109*v7 + t96*v5 + t97*v5 - t108*v7 - t98*v5 - t99*v5
+    v215 = t104*v5 + t107*v7 + t110*v7 + t96*v6 + t98*v6 - t102*v5 - t97*v6 - t99*v6
+    v241 = t114*v215 + t116*v215 + t119*v237 + t122*v214 + t123*t124 - t115*v215 - t117*v215 - t120*v214
+    v242 = t114*v216 + t117*v216 + t118*v214*v238 + t121*v214*v239 + t124*v215*v239 - t115*v216 - t116*v216 - t118*v215*v237
+    v243 = v241*v241 + v242*v242
+    t125 = v243 <= 1e-60
     v78 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v76 else v76))
-    v79 = (1.0 if t28 else v74*v78)
-    t155 = abs(v79)
-    t156 = v79 >= 0.0
-    v365 = math.sqrt(0.5*t155 + 0.5)
-    v80 = (0.0 if t28 else v75*v78)
-    v366 = 0.5*v80/v365
-    v367 = (v365 if t156 else v366)
-    v369 = v185*v367
-    v368 = (v366 if t156 else v365)
-    v371 = v185*v368
-    v373 = v369*v60 - v371*v61
-    t157 = v373*v373
-    v370 = -(v186*v368)
-    v372 = v186*v367
-    v374 = v370*v60 - v372*v61
-    t158 = v374*v374
-    v375 = v369*v61 + v371*v60
-    t159 = v375*v375
-    v376 = v370*v61 + v372*v60
-    t160 = v376*v376
-    t161 = v373 + v373
-    t162 = t161*v4
-    t163 = t161*v376
-    t164 = v374 + v374
-    t165 = t164*v375
-    t166 = v376*v4
-    t167 = v375 + v375
-    t168 = t161*v374
-    t169 = t161*v375
-    t170 = t164*v376
-    t171 = t167*v376
-    t172 = t155 < abs(v80)
-    v378 = t157*v3 + t159*v3 + t162*v374 + t165*v2 + t166*t167 - t158*v3 - t160*v3 - t163*v2
-    v379 = t157*v4 + t160*v4 + t169*v2 + t170*v2 + t171*v3 - t158*v4 - t159*v4 - t168*v3
-    v391 = math.sqrt(v378*v378 + v379*v379)
-    t173 = v391 <= 1e-13
-    v395 = 1.0/(1e-13 if 1e-13 >= v391 else v391)
-    v396 = (1.0 if t173 else -(v379*v395))
-    t174 = abs(v396)
-    t175 = v396 >= 0.0
-    v377 = t157*v2 + t158*v2 + t163*v3 + t164*t166 + t165*v3 - t159*v2 - t160*v2 - t162*v375
-    v392 = 1.0/math.sqrt(v377*v377 + v391*v391)
-    v393 = v377*v392
-    t176 = abs(v393)
-    t177 = v393 >= 0.0
-    v400 = math.sqrt(0.5*t174 + 0.5)
-    v397 = (0.0 if t173 else v378*v395)
-    v401 = 0.5*v397/v400
-    v402 = (v400 if t175 else v401)
-    v404 = math.sqrt(0.5*t176 + 0.5)
-    v394 = v391*v392
-    v405 = 0.5*v394/v404
-    v406 = (v404 if t177 else v405)
-    v408 = v402*v406
-    t178 = v408*v408
-    v403 = (v401 if t175 else v400)
-    v409 = v403*v406
-    t179 = v409*v409
-    v407 = (v405 if t177 else v404)
-    v410 = v402*v407
-    t180 = v410*v410
-    v411 = v403*v407
-    t181 = v411*v411
-    t182 = v408 + v408
-    v382 = t157*v7 + t160*v7 + t169*v5 + t170*v5 + t171*v6 - t158*v7 - t159*v7 - t168*v6
-    t183 = t182*v382
-    t184 = t182*v411
-    t185 = v409 + v409
-    t186 = t185*v410
-    t187 = v382*v411
-    t188 = v410 + v410
-    v380 = t157*v5 + t158*v5 + t163*v6 + t165*v6 + t170*v7 - t159*v5 - t160*v5 - t169*v7
-    v381 = t157*v6 + t159*v6 + t165*v5 + t168*v7 + t171*v7 - t158*v6 - t160*v6 - t163*v5
-    v413 = t178*v381 + t180*v381 + t183*v409 + t186*v380 + t187*t188 - t179*v381 - t181*v381 - t184*v380
-    v414 = t178*v382 + t181*v382 + t182*v380*v410 + t185*v380*v411 + t188*v381*v411 - t179*v382 - t180*v382 - t182*v381*v409
-    v415 = v413*v413 + v414*v414
-    t189 = v415 <= 1e-60
-    t190 = t174 < abs(v397)
-    t191 = t176 < abs(v394)
-    v417 = (1.0 if t189 else v414)
-    v418 = (0.0 if t189 else -v413)
-    t192 = abs(v417) < abs(v418)
+    v79 = (1.0 if t27 else v74*v78)
+    t126 = v79 >= 0.0
+    v253 = math.sqrt(0.5*abs(v79) + 0.5)
+    v80 = (0.0 if t27 else v75*v78)
+    v254 = 0.5*v80/v253
+    v255 = (v253 if t126 else v254)
+    v257 = v143*v255
+    v256 = (v254 if t126 else v253)
+    v259 = v143*v256
+    v261 = v257*v60 - v259*v61
+    t127 = v261*v261
+    v258 = -(v144*v256)
+    v260 = v144*v255
+    v262 = v258*v60 - v260*v61
+    t128 = v262*v262
+    v263 = v257*v61 + v259*v60
+    t129 = v263*v263
+    v264 = v258*v61 + v260*v60
+    t130 = v264*v264
+    t131 = v261 + v261
+    t132 = t131*v4
+    t133 = t131*v264
+    t134 = v262 + v262
+    t135 = t134*v263
+    t136 = v264*v4
+    t137 = v263 + v263
+    t138 = t131*v262
+    t139 = t131*v263
+    t140 = t134*v264
+    t141 = t137*v264
+    v266 = t127*v3 + t129*v3 + t132*v262 + t135*v2 + t136*t137 - t128*v3 - t130*v3 - t133*v2
+    v267 = t127*v4 + t130*v4 + t139*v2 + t140*v2 + t141*v3 - t128*v4 - t129*v4 - t138*v3
+    v272 = math.sqrt(v266*v266 + v267*v267)
+    t142 = v272 <= 1e-13
+    v276 = 1.0/(1e-13 if 1e-13 >= v272 else v272)
+    v277 = (1.0 if t142 else -(v267*v276))
+    t143 = v277 >= 0.0
+    v265 = t127*v2 + t128*v2 + t133*v3 + t134*t136 + t135*v3 - t129*v2 - t130*v2 - t132*v263
+    v273 = 1.0/math.sqrt(v265*v265 + v272*v272)
+    v274 = v265*v273
+    t144 = v274 >= 0.0
+    v281 = math.sqrt(0.5*abs(v277) + 0.5)
+    v278 = (0.0 if t142 else v266*v276)
+    v282 = 0.5*v278/v281
+    v283 = (v281 if t143 else v282)
+    v285 = math.sqrt(0.5*abs(v274) + 0.5)
+    v275 = v272*v273
+    v286 = 0.5*v275/v285
+    v287 = (v285 if t144 else v286)
+    v289 = v283*v287
+    t145 = v289*v289
+    v284 = (v282 if t143 else v281)
+    v290 = v284*v287
+    t146 = v290*v290
+    v288 = (v286 if t144 else v285)
+    v291 = v283*v288
+    t147 = v291*v291
+    v292 = v284*v288
+    t148 = v292*v292
+    t149 = v289 + v289
+    v270 = t127*v7 + t130*v7 + t139*v5 + t140*v5 + t141*v6 - t128*v7 - t129*v7 - t138*v6
+    t150 = t149*v270
+    t151 = t149*v292
+    t152 = v290 + v290
+    t153 = t152*v291
+    t154 = v270*v292
+    t155 = v291 + v291
+    v268 = t127*v5 + t128*v5 + t133*v6 + t135*v6 + t140*v7 - t129*v5 - t130*v5 - t139*v7
+    v269 = t127*v6 + t129*v6 + t135*v5 + t138*v7 + t141*v7 - t128*v6 - t130*v6 - t133*v5
+    v294 = t145*v269 + t147*v269 + t150*v290 + t153*v268 + t154*t155 - t146*v269 - t148*v269 - t151*v268
+    v295 = t145*v270 + t148*v270 + t149*v268*v291 + t152*v268*v292 + t155*v269*v292 - t146*v270 - t147*v270 - t149*v269*v290
+    v296 = v294*v294 + v295*v295
+    t156 = v296 <= 1e-60
     v14 = (1.0 if abs(v10) > 0.08990000000899 else 0.0)
     v28 = (1.0 if t11 < -5.0062499999999956e-11 else 0.0)
-    v181 = _maximum((0.0 if 0.0 >= v14 else v14), v28)
-    t193 = v181 + 1.0
-    v134 = (1.0 if v127 <= 1e-09 else 0.0)
+    v139 = _maximum((0.0 if 0.0 >= v14 else v14), v28)
+    t157 = v139 + 1.0
+    v113 = (1.0 if v106 <= 1e-09 else 0.0)
     v15 = (1.0 if v12 <= 8.08201e-15 else 0.0)
     v29 = (1.0 if t11 <= 5.006249999999995e-13 else 0.0)
     v34 = (1.0 if v33 <= 2.506253906249996e-37 else 0.0)
     v41 = (1.0 if v40 <= 2.506253906249996e-37 else 0.0)
-    v182 = _maximum(_maximum(_maximum(_maximum(v134, v15), v29), v34), v41)
-    t194 = t193 + 4.0*v182
-    v228 = (1.0 if v221 <= 1e-09 else 0.0)
+    v140 = _maximum(_maximum(_maximum(_maximum(v113, v15), v29), v34), v41)
+    t158 = t157 + 4.0*v140
+    v172 = (1.0 if v165 <= 1e-09 else 0.0)
     v48 = (1.0 if v47 <= 2.506253906249996e-37 else 0.0)
     v55 = (1.0 if v54 <= 2.506253906249996e-37 else 0.0)
-    v275 = _maximum(_maximum(_maximum(_maximum(v15, v228), v29), v48), v55)
-    t195 = t193 + 4.0*v275
-    v317 = (1.0 if v310 <= 1e-09 else 0.0)
+    v198 = _maximum(_maximum(_maximum(_maximum(v15, v172), v29), v48), v55)
+    t159 = t157 + 4.0*v198
+    v226 = (1.0 if v219 <= 1e-09 else 0.0)
     v70 = (1.0 if v69 <= 2.506253906249996e-37 else 0.0)
-    v364 = _maximum(_maximum(_maximum(_maximum(v15, v29), v317), v41), v70)
-    t196 = t193 + 4.0*v364
-    v398 = (1.0 if v391 <= 1e-09 else 0.0)
+    v252 = _maximum(_maximum(_maximum(_maximum(v15, v226), v29), v41), v70)
+    t160 = t157 + 4.0*v252
+    v279 = (1.0 if v272 <= 1e-09 else 0.0)
     v77 = (1.0 if v76 <= 2.506253906249996e-37 else 0.0)
-    v445 = _maximum(_maximum(_maximum(_maximum(v15, v29), v398), v55), v77)
-    t197 = t193 + 4.0*v445
+    v305 = _maximum(_maximum(_maximum(_maximum(v15, v279), v29), v55), v77)
+    t161 = t157 + 4.0*v305
     v30 = (1.0 if t11 <= 5.006249999999996e-19 else 0.0)
-    t198 = 1.0 - v30
+    t162 = 1.0 - v30
     v16 = (1.0 if v12 <= 8.082010000000002e-21 else 0.0)
-    t199 = 1.0 - v16
-    t200 = t198*t199
-    v103 = (v43 if t48 else v44)
-    v104 = (v44 if t48 else v43)
-    v105 = math.atan(v103/v104)
-    v106 = math.copysign(t49, v44)
-    v107 = math.copysign(3.141592653589793, v44)
-    v108 = (v106 if t48 else (0.0 if t30 else v107))
-    v109 = (-v105 if t48 else v105)
-    v110 = v108 + v109
-    v111 = (v36 if t50 else v37)
-    v112 = (v37 if t50 else v36)
-    v113 = math.atan(v111/v112)
-    v114 = math.copysign(t49, v37)
-    v115 = math.copysign(3.141592653589793, v37)
-    v116 = (v114 if t50 else (0.0 if t32 else v115))
-    v117 = (-v113 if t50 else v113)
-    v118 = v116 + v117
-    v119 = (t51 if t52 else t53)
-    v120 = (t53 if t52 else t51)
-    v121 = math.atan(v119/v120)
-    v122 = math.copysign(t49, t53)
-    v123 = math.copysign(3.141592653589793, t53)
-    v124 = (v122 if t52 else (0.0 if t14 else v123))
-    v125 = (-v121 if t52 else v121)
-    v126 = v124 + v125
-    v135 = (1.0 if t54 else 0.0)
-    v155 = (v132 if t71 else v133)
-    v156 = (v133 if t71 else v132)
-    v157 = math.atan(v155/v156)
-    v158 = math.copysign(t49, v133)
-    v159 = math.copysign(3.141592653589793, v133)
-    v160 = (v158 if t71 else (0.0 if t56 else v159))
-    v161 = (-v157 if t71 else v157)
-    v162 = v160 + v161
-    v163 = (v129 if t72 else v130)
-    v164 = (v130 if t72 else v129)
-    v165 = math.atan(v163/v164)
-    v166 = math.copysign(t49, v130)
-    v167 = math.copysign(3.141592653589793, v130)
-    v168 = (v166 if t72 else (0.0 if t58 else v167))
-    v169 = (-v165 if t72 else v165)
-    v170 = v168 + v169
-    v171 = (v153 if t73 else v154)
-    v172 = (v154 if t73 else v153)
-    v173 = math.atan(v171/v172)
-    v174 = math.copysign(t49, v154)
-    v175 = math.copysign(3.141592653589793, v154)
-    v176 = (v174 if t73 else (0.0 if v153 >= 0.0 else v175))
-    v177 = (-v173 if t73 else v173)
-    v178 = v176 + v177
-    v179 = (t74 + v162 if v162 > 0.0 else v162 + 3.141592653589793)
-    v180 = (t74 + v178 if v178 > 0.0 else v178 + 3.141592653589793)
-    v205 = (v57 if t94 else v58)
-    v206 = (v58 if t94 else v57)
-    v207 = math.atan(v205/v206)
-    v208 = math.copysign(t49, v58)
-    v209 = math.copysign(3.141592653589793, v58)
-    v210 = (v208 if t94 else (0.0 if t76 else v209))
-    v211 = (-v207 if t94 else v207)
-    v212 = v210 + v211
-    v213 = (v50 if t95 else v51)
-    v214 = (v51 if t95 else v50)
-    v215 = math.atan(v213/v214)
-    v216 = math.copysign(t49, v51)
-    v217 = math.copysign(3.141592653589793, v51)
-    v218 = (v216 if t95 else (0.0 if t78 else v217))
-    v219 = (-v215 if t95 else v215)
-    v220 = v218 + v219
-    v229 = (1.0 if t96 else 0.0)
-    v249 = (v226 if t113 else v227)
-    v250 = (v227 if t113 else v226)
-    v251 = math.atan(v249/v250)
-    v252 = math.copysign(t49, v227)
-    v253 = math.copysign(3.141592653589793, v227)
-    v254 = (v252 if t113 else (0.0 if t98 else v253))
-    v255 = (-v251 if t113 else v251)
-    v256 = v254 + v255
-    v257 = (v223 if t114 else v224)
-    v258 = (v224 if t114 else v223)
-    v259 = math.atan(v257/v258)
-    v260 = math.copysign(t49, v224)
-    v261 = math.copysign(3.141592653589793, v224)
-    v262 = (v260 if t114 else (0.0 if t100 else v261))
-    v263 = (-v259 if t114 else v259)
-    v264 = v262 + v263
-    v265 = (v247 if t115 else v248)
-    v266 = (v248 if t115 else v247)
-    v267 = math.atan(v265/v266)
-    v268 = math.copysign(t49, v248)
-    v269 = math.copysign(3.141592653589793, v248)
-    v270 = (v268 if t115 else (0.0 if v247 >= 0.0 else v269))
-    v271 = (-v267 if t115 else v267)
-    v272 = v270 + v271
-    v273 = (t74 + v256 if v256 > 0.0 else v256 + 3.141592653589793)
-    v274 = (t74 + v272 if v272 > 0.0 else v272 + 3.141592653589793)
-    v294 = (v72 if t133 else v73)
-    v295 = (v73 if t133 else v72)
-    v296 = math.atan(v294/v295)
-    v297 = math.copysign(t49, v73)
-    v298 = math.copysign(3.141592653589793, v73)
-    v299 = (v297 if t133 else (0.0 if t117 else v298))
-    v300 = (-v296 if t133 else v296)
-    v301 = v299 + v300
-    v302 = (t51 if t52 else t134)
-    v303 = (t134 if t52 else t51)
-    v304 = math.atan(v302/v303)
-    v305 = math.copysign(t49, t134)
-    v306 = math.copysign(3.141592653589793, t134)
-    v307 = (v305 if t52 else (0.0 if t14 else v306))
-    v308 = (-v304 if t52 else v304)
-    v309 = v307 + v308
-    v318 = (1.0 if t135 else 0.0)
-    v338 = (v315 if t152 else v316)
-    v339 = (v316 if t152 else v315)
-    v340 = math.atan(v338/v339)
-    v341 = math.copysign(t49, v316)
-    v342 = math.copysign(3.141592653589793, v316)
-    v343 = (v341 if t152 else (0.0 if t137 else v342))
-    v344 = (-v340 if t152 else v340)
-    v345 = v343 + v344
-    v346 = (v312 if t153 else v313)
-    v347 = (v313 if t153 else v312)
-    v348 = math.atan(v346/v347)
-    v349 = math.copysign(t49, v313)
-    v350 = math.copysign(3.141592653589793, v313)
-    v351 = (v349 if t153 else (0.0 if t139 else v350))
-    v352 = (-v348 if t153 else v348)
-    v353 = v351 + v352
-    v354 = (v336 if t154 else v337)
-    v355 = (v337 if t154 else v336)
-    v356 = math.atan(v354/v355)
-    v357 = math.copysign(t49, v337)
-    v358 = math.copysign(3.141592653589793, v337)
-    v359 = (v357 if t154 else (0.0 if v336 >= 0.0 else v358))
-    v360 = (-v356 if t154 else v356)
-    v361 = v359 + v360
-    v362 = (t74 + v345 if v345 > 0.0 else v345 + 3.141592653589793)
-    v363 = (t74 + v361 if v361 > 0.0 else v361 + 3.141592653589793)
-    v383 = (v79 if t172 else v80)
-    v384 = (v80 if t172 else v79)
-    v385 = math.atan(v383/v384)
-    v386 = math.copysign(t49, v80)
-    v387 = math.copysign(3.141592653589793, v80)
-    v388 = (v386 if t172 else (0.0 if t156 else v387))
-    v389 = (-v385 if t172 else v385)
-    v390 = v388 + v389
-    v399 = (1.0 if t173 else 0.0)
-    v419 = (v396 if t190 else v397)
-    v420 = (v397 if t190 else v396)
-    v421 = math.atan(v419/v420)
-    v422 = math.copysign(t49, v397)
-    v423 = math.copysign(3.141592653589793, v397)
-    v424 = (v422 if t190 else (0.0 if t175 else v423))
-    v425 = (-v421 if t190 else v421)
-    v426 = v424 + v425
-    v427 = (v393 if t191 else v394)
-    v428 = (v394 if t191 else v393)
-    v429 = math.atan(v427/v428)
-    v430 = math.copysign(t49, v394)
-    v431 = math.copysign(3.141592653589793, v394)
-    v432 = (v430 if t191 else (0.0 if t177 else v431))
-    v433 = (-v429 if t191 else v429)
-    v434 = v432 + v433
-    v435 = (v417 if t192 else v418)
-    v436 = (v418 if t192 else v417)
-    v437 = math.atan(v435/v436)
-    v438 = math.copysign(t49, v418)
-    v439 = math.copysign(3.141592653589793, v418)
-    v440 = (v438 if t192 else (0.0 if v417 >= 0.0 else v439))
-    v441 = (-v437 if t192 else v437)
-    v442 = v440 + v441
-    v443 = (t74 + v426 if v426 > 0.0 else v426 + 3.141592653589793)
-    v444 = (t74 + v442 if v442 > 0.0 else v442 + 3.141592653589793)
+    t163 = 1.0 - v16
+    t164 = t162*t163
+    v103 = math.atan2(v44, v43)
+    v104 = math.atan2(v37, v36)
+    v105 = math.atan2(t45, t46)
+    v114 = (1.0 if t47 else 0.0)
+    v132 = (1.0 if t61 else v129)
+    v133 = (0.0 if t61 else -v128)
+    v134 = math.atan2(v112, v111)
+    v135 = math.atan2(v109, v108)
+    v136 = math.atan2(v133, v132)
+    v137 = (t62 + v134 if v134 > 0.0 else v134 + 3.141592653589793)
+    v138 = (t62 + v136 if v136 > 0.0 else v136 + 3.141592653589793)
+    v163 = math.atan2(v58, v57)
+    v164 = math.atan2(v51, v50)
+    v173 = (1.0 if t80 else 0.0)
+    v191 = (1.0 if t94 else v188)
+    v192 = (0.0 if t94 else -v187)
+    v193 = math.atan2(v171, v170)
+    v194 = math.atan2(v168, v167)
+    v195 = math.atan2(v192, v191)
+    v196 = (t62 + v193 if v193 > 0.0 else v193 + 3.141592653589793)
+    v197 = (t62 + v195 if v195 > 0.0 else v195 + 3.141592653589793)
+    v217 = math.atan2(v73, v72)
+    v218 = math.atan2(-t45, t46)
+    v227 = (1.0 if t111 else 0.0)
+    v245 = (1.0 if t125 else v242)
+    v246 = (0.0 if t125 else -v241)
+    v247 = math.atan2(v225, v224)
+    v248 = math.atan2(v222, v221)
+    v249 = math.atan2(v246, v245)
+    v250 = (t62 + v247 if v247 > 0.0 else v247 + 3.141592653589793)
+    v251 = (t62 + v249 if v249 > 0.0 else v249 + 3.141592653589793)
+    v271 = math.atan2(v80, v79)
+    v280 = (1.0 if t142 else 0.0)
+    v298 = (1.0 if t156 else v295)
+    v299 = (0.0 if t156 else -v294)
+    v300 = math.atan2(v278, v277)
+    v301 = math.atan2(v275, v274)
+    v302 = math.atan2(v299, v298)
+    v303 = (t62 + v300 if v300 > 0.0 else v300 + 3.141592653589793)
+    v304 = (t62 + v302 if v302 > 0.0 else v302 + 3.141592653589793)
     return [
-        v110,
-        v118,
-        v126,
-        v162,
-        v170,
-        v178,
-        v110,
-        v118,
-        v126,
-        v179,
-        -v170,
-        v180,
-        v212,
-        v220,
-        v126,
-        v256,
-        v264,
-        v272,
-        v212,
-        v220,
-        v126,
-        v273,
-        -v264,
-        v274,
-        v110,
+        v103,
+        v104,
+        v105,
+        v134,
+        v135,
+        v136,
+        v103,
+        v104,
+        v105,
+        v137,
+        -v135,
+        v138,
+        v163,
+        v164,
+        v105,
+        v193,
+        v194,
+        v195,
+        v163,
+        v164,
+        v105,
+        v196,
+        -v194,
+        v197,
+        v103,
+        v217,
+        v218,
+        v247,
+        v248,
+        v249,
+        v103,
+        v217,
+        v218,
+        v250,
+        -v248,
+        v251,
+        v163,
+        v271,
+        v218,
+        v300,
         v301,
-        v309,
-        v345,
-        v353,
-        v361,
-        v110,
-        v301,
-        v309,
-        v362,
-        -v353,
-        v363,
-        v212,
-        v390,
-        v309,
-        v426,
-        v434,
-        v442,
-        v212,
-        v390,
-        v309,
-        v443,
-        -v434,
-        v444,
-        t194,
-        t194,
-        t195,
-        t195,
-        t196,
-        t196,
-        t197,
-        t197,
+        v302,
+        v163,
+        v271,
+        v218,
+        v303,
+        -v301,
+        v304,
+        t158,
+        t158,
+        t159,
+        t159,
+        t160,
+        t160,
+        t161,
+        t161,
         1.0,
-        1.0 - v135,
-        t198,
-        t198*(1.0 - v229),
-        t199,
-        t199*(1.0 - v318),
-        t200,
-        t200*(1.0 - v399),
+        1.0 - v114,
+        t162,
+        t162*(1.0 - v173),
+        t163,
+        t163*(1.0 - v227),
+        t164,
+        t164*(1.0 - v280),
         (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 707548.5849042453) else 1.0),
     ]
 
 
-# ops: mul=642 add=430 neg=44 div=51 sqrt=31 trig=20 (atan=20) cmp=194
+# ops: mul=642 add=410 neg=24 div=31 sqrt=31 trig=20 (atan2=20) cmp=108
 def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qw*qw
@@ -5082,687 +3906,511 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     v29 = t29 + v28*v28
     v30 = 0.5*v29 - 0.0901
     v31 = (-0.0899 if -0.0899 >= (_m0 := (0.0899 if 0.0899 <= v30 else v30)) else _m0)
-    t30 = abs(v31)
     v32 = 0.00808201 - v31*v31
     v33 = math.sqrt((0.0 if 0.0 >= v32 else v32))
-    v37 = math.sqrt(5.561735261401557*t30 + 0.5)
-    t31 = 5.561735261401557*v33/v37
-    t32 = v31 >= 0.0
-    v40 = (t31 if t32 else v37)
-    t33 = v40*v40
-    v39 = (v37 if t32 else t31)
-    t34 = v39*v39
-    v42 = 0.375*t33 + 0.375*t34 - 0.62*v39*v40
+    v37 = math.sqrt(5.561735261401557*abs(v31) + 0.5)
+    t30 = 5.561735261401557*v33/v37
+    t31 = v31 >= 0.0
+    v40 = (t30 if t31 else v37)
+    t32 = v40*v40
+    v39 = (v37 if t31 else t30)
+    t33 = v39*v39
+    v42 = 0.375*t32 + 0.375*t33 - 0.62*v39*v40
     v43 = v42 - 0.375
-    t35 = v28*v43
-    v41 = 0.6*t34 - 0.02*t33
+    t34 = v28*v43
+    v41 = 0.6*t33 - 0.02*t32
     v45 = math.sqrt((0.0 if 0.0 >= t29 else t29))
-    t36 = v41*v45
-    t37 = v28*v41
-    t38 = v43*v45
-    v49 = t35 - t36
-    v50 = -t37 - t38
+    t35 = v41*v45
+    t36 = v28*v41
+    t37 = v43*v45
+    v49 = t34 - t35
+    v50 = -t36 - t37
     v51 = v49*v49 + v50*v50
-    t39 = v51 <= 2.506253906249996e-61
-    t40 = v22*v45
-    t41 = v23*v45
-    v56 = -t40
-    v57 = -t41
+    t38 = v51 <= 2.506253906249996e-61
+    t39 = v22*v45
+    t40 = v23*v45
+    v56 = -t39
+    v57 = -t40
     v58 = v56*v56 + v57*v57
-    t42 = v58 <= 2.506253906249996e-61
-    v63 = t35 + t36
-    v64 = t38 - t37
+    t41 = v58 <= 2.506253906249996e-61
+    v63 = t34 + t35
+    v64 = t37 - t36
     v65 = v63*v63 + v64*v64
-    t43 = v65 <= 2.506253906249996e-61
-    v72 = t40*t40 + t41*t41
-    t44 = v72 <= 2.506253906249996e-61
-    v77 = -t31
-    v79 = (v77 if t32 else v37)
-    t45 = v79*v79
-    v78 = (v37 if t32 else v77)
-    t46 = v78*v78
-    v81 = 0.375*t45 + 0.375*t46 - 0.62*v78*v79
+    t42 = v65 <= 2.506253906249996e-61
+    v72 = t39*t39 + t40*t40
+    t43 = v72 <= 2.506253906249996e-61
+    v77 = -t30
+    v79 = (v77 if t31 else v37)
+    t44 = v79*v79
+    v78 = (v37 if t31 else v77)
+    t45 = v78*v78
+    v81 = 0.375*t44 + 0.375*t45 - 0.62*v78*v79
     v82 = v81 - 0.375
-    t47 = v28*v82
-    v80 = 0.6*t46 - 0.02*t45
-    t48 = v45*v80
-    t49 = v28*v80
-    t50 = v45*v82
-    v83 = t47 - t48
-    v84 = -t49 - t50
+    t46 = v28*v82
+    v80 = 0.6*t45 - 0.02*t44
+    t47 = v45*v80
+    t48 = v28*v80
+    t49 = v45*v82
+    v83 = t46 - t47
+    v84 = -t48 - t49
     v85 = v83*v83 + v84*v84
-    t51 = v85 <= 2.506253906249996e-61
-    v90 = t47 + t48
-    v91 = t50 - t49
+    t50 = v85 <= 2.506253906249996e-61
+    v90 = t46 + t47
+    v91 = t49 - t48
     v92 = v90*v90 + v91*v91
-    t52 = v92 <= 2.506253906249996e-61
+    t51 = v92 <= 2.506253906249996e-61
     v60 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v58 else v58))
-    v61 = (1.0 if t42 else v56*v60)
-    t53 = abs(v61)
-    t54 = v61 >= 0.0
+    v61 = (1.0 if t41 else v56*v60)
+    t52 = v61 >= 0.0
     v53 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v51 else v51))
-    v54 = (1.0 if t39 else v49*v53)
-    t55 = abs(v54)
-    t56 = v54 >= 0.0
-    v101 = math.sqrt(0.5*t55 + 0.5)
-    v55 = (0.0 if t39 else v50*v53)
+    v54 = (1.0 if t38 else v49*v53)
+    t53 = v54 >= 0.0
+    v101 = math.sqrt(0.5*abs(v54) + 0.5)
+    v55 = (0.0 if t38 else v50*v53)
     v102 = 0.5*v55/v101
-    v103 = (v101 if t56 else v102)
-    v97 = math.sqrt(0.5*t53 + 0.5)
-    v62 = (0.0 if t42 else v57*v60)
+    v103 = (v101 if t53 else v102)
+    v97 = math.sqrt(0.5*abs(v61) + 0.5)
+    v62 = (0.0 if t41 else v57*v60)
     v98 = 0.5*v62/v97
-    v99 = (v97 if t54 else v98)
+    v99 = (v97 if t52 else v98)
     v105 = v103*v99
-    v104 = (v102 if t56 else v101)
+    v104 = (v102 if t53 else v101)
     v107 = v104*v99
     v109 = v105*v39 - v107*v40
-    t57 = v109*v109
-    v100 = (v98 if t54 else v97)
+    t54 = v109*v109
+    v100 = (v98 if t52 else v97)
     v106 = -(v100*v104)
     v108 = v100*v103
     v110 = v106*v39 - v108*v40
-    t58 = v110*v110
+    t55 = v110*v110
     v111 = v105*v40 + v107*v39
-    t59 = v111*v111
+    t56 = v111*v111
     v112 = v106*v40 + v108*v39
-    t60 = v112*v112
-    t61 = v109 + v109
-    t62 = t61*v4
-    t63 = t61*v112
-    t64 = v110 + v110
-    t65 = t64*v111
-    t66 = v112*v4
-    t67 = v111 + v111
-    t68 = t61*v110
-    t69 = t61*v111
-    t70 = t64*v112
-    t71 = t67*v112
-    t72 = t53 < abs(v62)
-    t73 = 1.5707963267948966
-    t74 = t55 < abs(v55)
-    t75 = 11.123470522803114*v31
-    t76 = t30 < abs(v33)
-    t77 = 11.123470522803114*v33
-    v114 = t57*v3 + t59*v3 + t62*v110 + t65*v2 + t66*t67 - t58*v3 - t60*v3 - t63*v2
-    v115 = t57*v4 + t60*v4 + t69*v2 + t70*v2 + t71*v3 - t58*v4 - t59*v4 - t68*v3
-    v143 = math.sqrt(v114*v114 + v115*v115)
-    t78 = v143 <= 1e-13
-    v147 = 1.0/(1e-13 if 1e-13 >= v143 else v143)
-    v148 = (1.0 if t78 else -(v115*v147))
-    t79 = abs(v148)
-    t80 = v148 >= 0.0
-    v113 = t57*v2 + t58*v2 + t63*v3 + t64*t66 + t65*v3 - t59*v2 - t60*v2 - t62*v111
-    v144 = 1.0/math.sqrt(v113*v113 + v143*v143)
-    v145 = v113*v144
-    t81 = abs(v145)
-    t82 = v145 >= 0.0
-    v152 = math.sqrt(0.5*t79 + 0.5)
-    v149 = (0.0 if t78 else v114*v147)
-    v153 = 0.5*v149/v152
-    v154 = (v152 if t80 else v153)
-    v156 = math.sqrt(0.5*t81 + 0.5)
-    v146 = v143*v144
-    v157 = 0.5*v146/v156
-    v158 = (v156 if t82 else v157)
-    v160 = v154*v158
-    t83 = v160*v160
-    v155 = (v153 if t80 else v152)
-    v161 = v155*v158
-    t84 = v161*v161
-    v159 = (v157 if t82 else v156)
-    v162 = v154*v159
-    t85 = v162*v162
-    v163 = v155*v159
-    t86 = v163*v163
-    t87 = v160 + v160
+    t57 = v112*v112
+    t58 = v109 + v109
+    t59 = t58*v4
+    t60 = t58*v112
+    t61 = v110 + v110
+    t62 = t61*v111
+    t63 = v112*v4
+    t64 = v111 + v111
+    t65 = t58*v110
+    t66 = t58*v111
+    t67 = t61*v112
+    t68 = t64*v112
+    t69 = 11.123470522803114*v33
+    t70 = 11.123470522803114*v31
+    v114 = t54*v3 + t56*v3 + t59*v110 + t62*v2 + t63*t64 - t55*v3 - t57*v3 - t60*v2
+    v115 = t54*v4 + t57*v4 + t66*v2 + t67*v2 + t68*v3 - t55*v4 - t56*v4 - t65*v3
+    v122 = math.sqrt(v114*v114 + v115*v115)
+    t71 = v122 <= 1e-13
+    v126 = 1.0/(1e-13 if 1e-13 >= v122 else v122)
+    v127 = (1.0 if t71 else -(v115*v126))
+    t72 = v127 >= 0.0
+    v113 = t54*v2 + t55*v2 + t60*v3 + t61*t63 + t62*v3 - t56*v2 - t57*v2 - t59*v111
+    v123 = 1.0/math.sqrt(v113*v113 + v122*v122)
+    v124 = v113*v123
+    t73 = v124 >= 0.0
+    v131 = math.sqrt(0.5*abs(v127) + 0.5)
+    v128 = (0.0 if t71 else v114*v126)
+    v132 = 0.5*v128/v131
+    v133 = (v131 if t72 else v132)
+    v135 = math.sqrt(0.5*abs(v124) + 0.5)
+    v125 = v122*v123
+    v136 = 0.5*v125/v135
+    v137 = (v135 if t73 else v136)
+    v139 = v133*v137
+    t74 = v139*v139
+    v134 = (v132 if t72 else v131)
+    v140 = v134*v137
+    t75 = v140*v140
+    v138 = (v136 if t73 else v135)
+    v141 = v133*v138
+    t76 = v141*v141
+    v142 = v134*v138
+    t77 = v142*v142
+    t78 = v139 + v139
     v25 = t15 + t20
     v26 = 2.0*qy*qz*v1 - t23
     v27 = t22 + t6 + t7 + t8
-    v118 = t57*v27 + t60*v27 + t69*v25 + t70*v25 + t71*v26 - t58*v27 - t59*v27 - t68*v26
-    t88 = t87*v118
-    t89 = t87*v163
-    t90 = v161 + v161
-    t91 = t90*v162
-    t92 = v118*v163
-    t93 = v162 + v162
-    v116 = t57*v25 + t58*v25 + t63*v26 + t65*v26 + t70*v27 - t59*v25 - t60*v25 - t69*v27
-    v117 = t57*v26 + t59*v26 + t65*v25 + t68*v27 + t71*v27 - t58*v26 - t60*v26 - t63*v25
-    v165 = t83*v117 + t85*v117 + t88*v161 + t91*v116 + t92*t93 - t84*v117 - t86*v117 - t89*v116
-    v166 = t83*v118 + t86*v118 + t87*v116*v162 + t90*v116*v163 + t93*v117*v163 - t84*v118 - t85*v118 - t87*v117*v161
-    v167 = v165*v165 + v166*v166
-    t94 = v167 <= 1e-60
-    t95 = t79 < abs(v149)
-    t96 = t81 < abs(v146)
-    v169 = (1.0 if t94 else v166)
-    v170 = (0.0 if t94 else -v165)
-    t97 = abs(v169) < abs(v170)
-    t98 = -3.141592653589793
+    v118 = t54*v27 + t57*v27 + t66*v25 + t67*v25 + t68*v26 - t55*v27 - t56*v27 - t65*v26
+    t79 = t78*v118
+    t80 = t78*v142
+    t81 = v140 + v140
+    t82 = t81*v141
+    t83 = v118*v142
+    t84 = v141 + v141
+    v116 = t54*v25 + t55*v25 + t60*v26 + t62*v26 + t67*v27 - t56*v25 - t57*v25 - t66*v27
+    v117 = t54*v26 + t56*v26 + t62*v25 + t65*v27 + t68*v27 - t55*v26 - t57*v26 - t60*v25
+    v144 = t74*v117 + t76*v117 + t79*v140 + t82*v116 + t83*t84 - t75*v117 - t77*v117 - t80*v116
+    v145 = t74*v118 + t77*v118 + t78*v116*v141 + t81*v116*v142 + t84*v117*v142 - t75*v118 - t76*v118 - t78*v117*v140
+    v146 = v144*v144 + v145*v145
+    t85 = v146 <= 1e-60
+    t86 = -3.141592653589793
     v74 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v72 else v72))
-    v75 = (1.0 if t44 else t40*v74)
-    t99 = abs(v75)
-    t100 = v75 >= 0.0
+    v75 = (1.0 if t43 else t39*v74)
+    t87 = v75 >= 0.0
     v67 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v65 else v65))
-    v68 = (1.0 if t43 else v63*v67)
-    t101 = abs(v68)
-    t102 = v68 >= 0.0
-    v199 = math.sqrt(0.5*t99 + 0.5)
-    v76 = (0.0 if t44 else t41*v74)
-    v200 = 0.5*v76/v199
-    v201 = (v199 if t100 else v200)
-    v203 = math.sqrt(0.5*t101 + 0.5)
-    v69 = (0.0 if t43 else v64*v67)
-    v204 = 0.5*v69/v203
-    v205 = (v203 if t102 else v204)
-    v207 = v201*v205
-    v206 = (v204 if t102 else v203)
-    v209 = v201*v206
-    v211 = v207*v39 - v209*v40
-    t103 = v211*v211
-    v202 = (v200 if t100 else v199)
-    v208 = -(v202*v206)
-    v210 = v202*v205
-    v212 = v208*v39 - v210*v40
-    t104 = v212*v212
-    v213 = v207*v40 + v209*v39
-    t105 = v213*v213
-    v214 = v208*v40 + v210*v39
-    t106 = v214*v214
-    t107 = v211 + v211
-    t108 = t107*v4
-    t109 = t107*v214
-    t110 = v212 + v212
-    t111 = t110*v213
-    t112 = v214*v4
-    t113 = v213 + v213
-    t114 = t107*v212
-    t115 = t107*v213
-    t116 = t110*v214
-    t117 = t113*v214
-    t118 = t99 < abs(v76)
-    t119 = t101 < abs(v69)
-    v216 = t103*v3 + t105*v3 + t108*v212 + t111*v2 + t112*t113 - t104*v3 - t106*v3 - t109*v2
-    v217 = t103*v4 + t106*v4 + t115*v2 + t116*v2 + t117*v3 - t104*v4 - t105*v4 - t114*v3
-    v237 = math.sqrt(v216*v216 + v217*v217)
-    t120 = v237 <= 1e-13
-    v241 = 1.0/(1e-13 if 1e-13 >= v237 else v237)
-    v242 = (1.0 if t120 else -(v217*v241))
-    t121 = abs(v242)
-    t122 = v242 >= 0.0
-    v215 = t103*v2 + t104*v2 + t109*v3 + t110*t112 + t111*v3 - t105*v2 - t106*v2 - t108*v213
-    v238 = 1.0/math.sqrt(v215*v215 + v237*v237)
-    v239 = v215*v238
-    t123 = abs(v239)
-    t124 = v239 >= 0.0
-    v246 = math.sqrt(0.5*t121 + 0.5)
-    v243 = (0.0 if t120 else v216*v241)
-    v247 = 0.5*v243/v246
-    v248 = (v246 if t122 else v247)
-    v250 = math.sqrt(0.5*t123 + 0.5)
-    v240 = v237*v238
-    v251 = 0.5*v240/v250
-    v252 = (v250 if t124 else v251)
-    v254 = v248*v252
-    t125 = v254*v254
-    v249 = (v247 if t122 else v246)
-    v255 = v249*v252
-    t126 = v255*v255
-    v253 = (v251 if t124 else v250)
-    v256 = v248*v253
-    t127 = v256*v256
-    v257 = v249*v253
-    t128 = v257*v257
-    t129 = v254 + v254
-    v220 = t103*v27 + t106*v27 + t115*v25 + t116*v25 + t117*v26 - t104*v27 - t105*v27 - t114*v26
-    t130 = t129*v220
-    t131 = t129*v257
-    t132 = v255 + v255
-    t133 = t132*v256
-    t134 = v220*v257
-    t135 = v256 + v256
-    v218 = t103*v25 + t104*v25 + t109*v26 + t111*v26 + t116*v27 - t105*v25 - t106*v25 - t115*v27
-    v219 = t103*v26 + t105*v26 + t111*v25 + t114*v27 + t117*v27 - t104*v26 - t106*v26 - t109*v25
-    v259 = t125*v219 + t127*v219 + t130*v255 + t133*v218 + t134*t135 - t126*v219 - t128*v219 - t131*v218
-    v260 = t125*v220 + t128*v220 + t129*v218*v256 + t132*v218*v257 + t135*v219*v257 - t126*v220 - t127*v220 - t129*v219*v255
-    v261 = v259*v259 + v260*v260
-    t136 = v261 <= 1e-60
-    t137 = t121 < abs(v243)
-    t138 = t123 < abs(v240)
-    v263 = (1.0 if t136 else v260)
-    v264 = (0.0 if t136 else -v259)
-    t139 = abs(v263) < abs(v264)
+    v68 = (1.0 if t42 else v63*v67)
+    t88 = v68 >= 0.0
+    v157 = math.sqrt(0.5*abs(v75) + 0.5)
+    v76 = (0.0 if t43 else t40*v74)
+    v158 = 0.5*v76/v157
+    v159 = (v157 if t87 else v158)
+    v161 = math.sqrt(0.5*abs(v68) + 0.5)
+    v69 = (0.0 if t42 else v64*v67)
+    v162 = 0.5*v69/v161
+    v163 = (v161 if t88 else v162)
+    v165 = v159*v163
+    v164 = (v162 if t88 else v161)
+    v167 = v159*v164
+    v169 = v165*v39 - v167*v40
+    t89 = v169*v169
+    v160 = (v158 if t87 else v157)
+    v166 = -(v160*v164)
+    v168 = v160*v163
+    v170 = v166*v39 - v168*v40
+    t90 = v170*v170
+    v171 = v165*v40 + v167*v39
+    t91 = v171*v171
+    v172 = v166*v40 + v168*v39
+    t92 = v172*v172
+    t93 = v169 + v169
+    t94 = t93*v4
+    t95 = t93*v172
+    t96 = v170 + v170
+    t97 = t96*v171
+    t98 = v172*v4
+    t99 = v171 + v171
+    t100 = t93*v170
+    t101 = t93*v171
+    t102 = t96*v172
+    t103 = t99*v172
+    v174 = t89*v3 + t91*v3 + t94*v170 + t97*v2 + t98*t99 - t90*v3 - t92*v3 - t95*v2
+    v175 = t101*v2 + t102*v2 + t103*v3 + t89*v4 + t92*v4 - t100*v3 - t90*v4 - t91*v4
+    v181 = math.sqrt(v174*v174 + v175*v175)
+    t104 = v181 <= 1e-13
+    v185 = 1.0/(1e-13 if 1e-13 >= v181 else v181)
+    v186 = (1.0 if t104 else -(v175*v185))
+    t105 = v186 >= 0.0
+    v173 = t89*v2 + t90*v2 + t95*v3 + t96*t98 + t97*v3 - t91*v2 - t92*v2 - t94*v171
+    v182 = 1.0/math.sqrt(v173*v173 + v181*v181)
+    v183 = v173*v182
+    t106 = v183 >= 0.0
+    v190 = math.sqrt(0.5*abs(v186) + 0.5)
+    v187 = (0.0 if t104 else v174*v185)
+    v191 = 0.5*v187/v190
+    v192 = (v190 if t105 else v191)
+    v194 = math.sqrt(0.5*abs(v183) + 0.5)
+    v184 = v181*v182
+    v195 = 0.5*v184/v194
+    v196 = (v194 if t106 else v195)
+    v198 = v192*v196
+    t107 = v198*v198
+    v193 = (v191 if t105 else v190)
+    v199 = v193*v196
+    t108 = v199*v199
+    v197 = (v195 if t106 else v194)
+    v200 = v192*v197
+    t109 = v200*v200
+    v201 = v193*v197
+    t110 = v201*v201
+    t111 = v198 + v198
+    v178 = t101*v25 + t102*v25 + t103*v26 + t89*v27 + t92*v27 - t100*v26 - t90*v27 - t91*v27
+    t112 = t111*v178
+    t113 = t111*v201
+    t114 = v199 + v199
+    t115 = t114*v200
+    t116 = v178*v201
+    t117 = v200 + v200
+    v176 = t102*v27 + t89*v25 + t90*v25 + t95*v26 + t97*v26 - t101*v27 - t91*v25 - t92*v25
+    v177 = t100*v27 + t103*v27 + t89*v26 + t91*v26 + t97*v25 - t90*v26 - t92*v26 - t95*v25
+    v203 = t107*v177 + t109*v177 + t112*v199 + t115*v176 + t116*t117 - t108*v177 - t110*v177 - t113*v176
+    v204 = t107*v178 + t110*v178 + t111*v176*v200 + t114*v176*v201 + t117*v177*v201 - t108*v178 - t109*v178 - t111*v177*v199
+    v205 = v203*v203 + v204*v204
+    t118 = v205 <= 1e-60
     v87 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v85 else v85))
-    v88 = (1.0 if t51 else v83*v87)
-    t140 = abs(v88)
-    t141 = v88 >= 0.0
-    v292 = math.sqrt(0.5*t140 + 0.5)
-    v89 = (0.0 if t51 else v84*v87)
-    v293 = 0.5*v89/v292
-    v294 = (v292 if t141 else v293)
-    v296 = v294*v99
-    v295 = (v293 if t141 else v292)
-    v298 = v295*v99
-    v300 = v296*v78 - v298*v79
-    t142 = v300*v300
-    v297 = -(v100*v295)
-    v299 = v100*v294
-    v301 = v297*v78 - v299*v79
-    t143 = v301*v301
-    v302 = v296*v79 + v298*v78
-    t144 = v302*v302
-    v303 = v297*v79 + v299*v78
-    t145 = v303*v303
-    t146 = v300 + v300
-    t147 = t146*v4
-    t148 = t146*v303
-    t149 = v301 + v301
-    t150 = t149*v302
-    t151 = v303*v4
-    t152 = v302 + v302
-    t153 = t146*v301
-    t154 = t146*v302
-    t155 = t149*v303
-    t156 = t152*v303
-    t157 = t140 < abs(v89)
-    t158 = -t77
-    v305 = t142*v3 + t144*v3 + t147*v301 + t150*v2 + t151*t152 - t143*v3 - t145*v3 - t148*v2
-    v306 = t142*v4 + t145*v4 + t154*v2 + t155*v2 + t156*v3 - t143*v4 - t144*v4 - t153*v3
-    v326 = math.sqrt(v305*v305 + v306*v306)
-    t159 = v326 <= 1e-13
-    v330 = 1.0/(1e-13 if 1e-13 >= v326 else v326)
-    v331 = (1.0 if t159 else -(v306*v330))
-    t160 = abs(v331)
-    t161 = v331 >= 0.0
-    v304 = t142*v2 + t143*v2 + t148*v3 + t149*t151 + t150*v3 - t144*v2 - t145*v2 - t147*v302
-    v327 = 1.0/math.sqrt(v304*v304 + v326*v326)
-    v328 = v304*v327
-    t162 = abs(v328)
-    t163 = v328 >= 0.0
-    v335 = math.sqrt(0.5*t160 + 0.5)
-    v332 = (0.0 if t159 else v305*v330)
-    v336 = 0.5*v332/v335
-    v337 = (v335 if t161 else v336)
-    v339 = math.sqrt(0.5*t162 + 0.5)
-    v329 = v326*v327
-    v340 = 0.5*v329/v339
-    v341 = (v339 if t163 else v340)
-    v343 = v337*v341
-    t164 = v343*v343
-    v338 = (v336 if t161 else v335)
-    v344 = v338*v341
-    t165 = v344*v344
-    v342 = (v340 if t163 else v339)
-    v345 = v337*v342
-    t166 = v345*v345
-    v346 = v338*v342
-    t167 = v346*v346
-    t168 = v343 + v343
-    v309 = t142*v27 + t145*v27 + t154*v25 + t155*v25 + t156*v26 - t143*v27 - t144*v27 - t153*v26
-    t169 = t168*v309
-    t170 = t168*v346
-    t171 = v344 + v344
-    t172 = t171*v345
-    t173 = v309*v346
-    t174 = v345 + v345
-    v307 = t142*v25 + t143*v25 + t148*v26 + t150*v26 + t155*v27 - t144*v25 - t145*v25 - t154*v27
-    v308 = t142*v26 + t144*v26 + t150*v25 + t153*v27 + t156*v27 - t143*v26 - t145*v26 - t148*v25
-    v348 = t164*v308 + t166*v308 + t169*v344 + t172*v307 + t173*t174 - t165*v308 - t167*v308 - t170*v307
-    v349 = t164*v309 + t167*v309 + t168*v307*v345 + t171*v307*v346 + t174*v308*v346 - t165*v309 - t166*v309 - t168*v308*v344
-    v350 = v348*v348 + v349*v349
-    t175 = v350 <= 1e-60
-    t176 = t160 < abs(v332)
-    t177 = t162 < abs(v329)
-    v352 = (1.0 if t175 else v349)
-    v353 = (0.0 if t175 else -v348)
-    t178 = abs(v352) < abs(v353)
+    v88 = (1.0 if t50 else v83*v87)
+    t119 = v88 >= 0.0
+    v215 = math.sqrt(0.5*abs(v88) + 0.5)
+    v89 = (0.0 if t50 else v84*v87)
+    v216 = 0.5*v89/v215
+    v217 = (v215 if t119 else v216)
+    v219 = v217*v99
+    v218 = (v216 if t119 else v215)
+    v221 = v218*v99
+    v223 = v219*v78 - v221*v79
+    t120 = v223*v223
+    v220 = -(v100*v218)
+    v222 = v100*v217
+    v224 = v220*v78 - v222*v79
+    t121 = v224*v224
+    v225 = v219*v79 + v221*v78
+    t122 = v225*v225
+    v226 = v220*v79 + v222*v78
+    t123 = v226*v226
+    t124 = v223 + v223
+    t125 = t124*v4
+    t126 = t124*v226
+    t127 = v224 + v224
+    t128 = t127*v225
+    t129 = v226*v4
+    t130 = v225 + v225
+    t131 = t124*v224
+    t132 = t124*v225
+    t133 = t127*v226
+    t134 = t130*v226
+    v228 = t120*v3 + t122*v3 + t125*v224 + t128*v2 + t129*t130 - t121*v3 - t123*v3 - t126*v2
+    v229 = t120*v4 + t123*v4 + t132*v2 + t133*v2 + t134*v3 - t121*v4 - t122*v4 - t131*v3
+    v235 = math.sqrt(v228*v228 + v229*v229)
+    t135 = v235 <= 1e-13
+    v239 = 1.0/(1e-13 if 1e-13 >= v235 else v235)
+    v240 = (1.0 if t135 else -(v229*v239))
+    t136 = v240 >= 0.0
+    v227 = t120*v2 + t121*v2 + t126*v3 + t127*t129 + t128*v3 - t122*v2 - t123*v2 - t125*v225
+    v236 = 1.0/math.sqrt(v227*v227 + v235*v235)
+    v237 = v227*v236
+    t137 = v237 >= 0.0
+    v244 = math.sqrt(0.5*abs(v240) + 0.5)
+    v241 = (0.0 if t135 else v228*v239)
+    v245 = 0.5*v241/v244
+    v246 = (v244 if t136 else v245)
+    v248 = math.sqrt(0.5*abs(v237) + 0.5)
+    v238 = v235*v236
+    v249 = 0.5*v238/v248
+    v250 = (v248 if t137 else v249)
+    v252 = v246*v250
+    t138 = v252*v252
+    v247 = (v245 if t136 else v244)
+    v253 = v247*v250
+    t139 = v253*v253
+    v251 = (v249 if t137 else v248)
+    v254 = v246*v251
+    t140 = v254*v254
+    v255 = v247*v251
+    t141 = v255*v255
+    t142 = v252 + v252
+    v232 = t120*v27 + t123*v27 + t132*v25 + t133*v25 + t134*v26 - t121*v27 - t122*v27 - t131*v26
+    t143 = t142*v232
+    t144 = t142*v255
+    t145 = v253 + v253
+    t146 = t145*v254
+    t147 = v232*v255
+    t148 = v254 + v254
+    v230 = t120*v25 + t121*v25 + t126*v26 + t128*v26 + t133*v27 - t122*v25 - t123*v25 - t132*v27
+    v231 = t120*v26 + t122*v26 + t128*v25 + t131*v27 + t134*v27 - t121*v26 - t123*v26 - t126*v25
+    v257 = t138*v231 + t140*v231 + t143*v253 + t146*v230 + t147*t148 - t139*v231 - t141*v231 - t144*v230
+    v258 = t138*v232 + t141*v232 + t142*v230*v254 + t145*v230*v255 + t148*v231*v255 - t139*v232 - t140*v232 - t142*v231*v253
+    v259 = v257*v257 + v258*v258
+    t149 = v259 <= 1e-60
     v94 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v92 else v92))
-    v95 = (1.0 if t52 else v90*v94)
-    t179 = abs(v95)
-    t180 = v95 >= 0.0
-    v381 = math.sqrt(0.5*t179 + 0.5)
-    v96 = (0.0 if t52 else v91*v94)
-    v382 = 0.5*v96/v381
-    v383 = (v381 if t180 else v382)
-    v385 = v201*v383
-    v384 = (v382 if t180 else v381)
-    v387 = v201*v384
-    v389 = v385*v78 - v387*v79
-    t181 = v389*v389
-    v386 = -(v202*v384)
-    v388 = v202*v383
-    v390 = v386*v78 - v388*v79
-    t182 = v390*v390
-    v391 = v385*v79 + v387*v78
-    t183 = v391*v391
-    v392 = v386*v79 + v388*v78
-    t184 = v392*v392
-    t185 = v389 + v389
-    t186 = t185*v4
-    t187 = t185*v392
-    t188 = v390 + v390
-    t189 = t188*v391
-    t190 = v392*v4
-    t191 = v391 + v391
-    t192 = t185*v390
-    t193 = t185*v391
-    t194 = t188*v392
-    t195 = t191*v392
-    t196 = t179 < abs(v96)
-    v394 = t181*v3 + t183*v3 + t186*v390 + t189*v2 + t190*t191 - t182*v3 - t184*v3 - t187*v2
-    v395 = t181*v4 + t184*v4 + t193*v2 + t194*v2 + t195*v3 - t182*v4 - t183*v4 - t192*v3
-    v407 = math.sqrt(v394*v394 + v395*v395)
-    t197 = v407 <= 1e-13
-    v411 = 1.0/(1e-13 if 1e-13 >= v407 else v407)
-    v412 = (1.0 if t197 else -(v395*v411))
-    t198 = abs(v412)
-    t199 = v412 >= 0.0
-    v393 = t181*v2 + t182*v2 + t187*v3 + t188*t190 + t189*v3 - t183*v2 - t184*v2 - t186*v391
-    v408 = 1.0/math.sqrt(v393*v393 + v407*v407)
-    v409 = v393*v408
-    t200 = abs(v409)
-    t201 = v409 >= 0.0
-    v416 = math.sqrt(0.5*t198 + 0.5)
-    v413 = (0.0 if t197 else v394*v411)
-    v417 = 0.5*v413/v416
-    v418 = (v416 if t199 else v417)
-    v420 = math.sqrt(0.5*t200 + 0.5)
-    v410 = v407*v408
-    v421 = 0.5*v410/v420
-    v422 = (v420 if t201 else v421)
-    v424 = v418*v422
-    t202 = v424*v424
-    v419 = (v417 if t199 else v416)
-    v425 = v419*v422
-    t203 = v425*v425
-    v423 = (v421 if t201 else v420)
-    v426 = v418*v423
-    t204 = v426*v426
-    v427 = v419*v423
-    t205 = v427*v427
-    t206 = v424 + v424
-    v398 = t181*v27 + t184*v27 + t193*v25 + t194*v25 + t195*v26 - t182*v27 - t183*v27 - t192*v26
-    t207 = t206*v398
-    t208 = t206*v427
-    t209 = v425 + v425
-    t210 = t209*v426
-    t211 = v398*v427
-    t212 = v426 + v426
-    v396 = t181*v25 + t182*v25 + t187*v26 + t189*v26 + t194*v27 - t183*v25 - t184*v25 - t193*v27
-    v397 = t181*v26 + t183*v26 + t189*v25 + t192*v27 + t195*v27 - t182*v26 - t184*v26 - t187*v25
-    v429 = t202*v397 + t204*v397 + t207*v425 + t210*v396 + t211*t212 - t203*v397 - t205*v397 - t208*v396
-    v430 = t202*v398 + t205*v398 + t206*v396*v426 + t209*v396*v427 + t212*v397*v427 - t203*v398 - t204*v398 - t206*v397*v425
-    v431 = v429*v429 + v430*v430
-    t213 = v431 <= 1e-60
-    t214 = t198 < abs(v413)
-    t215 = t200 < abs(v410)
-    v433 = (1.0 if t213 else v430)
-    v434 = (0.0 if t213 else -v429)
-    t216 = abs(v433) < abs(v434)
+    v95 = (1.0 if t51 else v90*v94)
+    t150 = v95 >= 0.0
+    v269 = math.sqrt(0.5*abs(v95) + 0.5)
+    v96 = (0.0 if t51 else v91*v94)
+    v270 = 0.5*v96/v269
+    v271 = (v269 if t150 else v270)
+    v273 = v159*v271
+    v272 = (v270 if t150 else v269)
+    v275 = v159*v272
+    v277 = v273*v78 - v275*v79
+    t151 = v277*v277
+    v274 = -(v160*v272)
+    v276 = v160*v271
+    v278 = v274*v78 - v276*v79
+    t152 = v278*v278
+    v279 = v273*v79 + v275*v78
+    t153 = v279*v279
+    v280 = v274*v79 + v276*v78
+    t154 = v280*v280
+    t155 = v277 + v277
+    t156 = t155*v4
+    t157 = t155*v280
+    t158 = v278 + v278
+    t159 = t158*v279
+    t160 = v280*v4
+    t161 = v279 + v279
+    t162 = t155*v278
+    t163 = t155*v279
+    t164 = t158*v280
+    t165 = t161*v280
+    v282 = t151*v3 + t153*v3 + t156*v278 + t159*v2 + t160*t161 - t152*v3 - t154*v3 - t157*v2
+    v283 = t151*v4 + t154*v4 + t163*v2 + t164*v2 + t165*v3 - t152*v4 - t153*v4 - t162*v3
+    v288 = math.sqrt(v282*v282 + v283*v283)
+    t166 = v288 <= 1e-13
+    v292 = 1.0/(1e-13 if 1e-13 >= v288 else v288)
+    v293 = (1.0 if t166 else -(v283*v292))
+    t167 = v293 >= 0.0
+    v281 = t151*v2 + t152*v2 + t157*v3 + t158*t160 + t159*v3 - t153*v2 - t154*v2 - t156*v279
+    v289 = 1.0/math.sqrt(v281*v281 + v288*v288)
+    v290 = v281*v289
+    t168 = v290 >= 0.0
+    v297 = math.sqrt(0.5*abs(v293) + 0.5)
+    v294 = (0.0 if t166 else v282*v292)
+    v298 = 0.5*v294/v297
+    v299 = (v297 if t167 else v298)
+    v301 = math.sqrt(0.5*abs(v290) + 0.5)
+    v291 = v288*v289
+    v302 = 0.5*v291/v301
+    v303 = (v301 if t168 else v302)
+    v305 = v299*v303
+    t169 = v305*v305
+    v300 = (v298 if t167 else v297)
+    v306 = v300*v303
+    t170 = v306*v306
+    v304 = (v302 if t168 else v301)
+    v307 = v299*v304
+    t171 = v307*v307
+    v308 = v300*v304
+    t172 = v308*v308
+    t173 = v305 + v305
+    v286 = t151*v27 + t154*v27 + t163*v25 + t164*v25 + t165*v26 - t152*v27 - t153*v27 - t162*v26
+    t174 = t173*v286
+    t175 = t173*v308
+    t176 = v306 + v306
+    t177 = t176*v307
+    t178 = v286*v308
+    t179 = v307 + v307
+    v284 = t151*v25 + t152*v25 + t157*v26 + t159*v26 + t164*v27 - t153*v25 - t154*v25 - t163*v27
+    v285 = t151*v26 + t153*v26 + t159*v25 + t162*v27 + t165*v27 - t152*v26 - t154*v26 - t157*v25
+    v310 = t169*v285 + t171*v285 + t174*v306 + t177*v284 + t178*t179 - t170*v285 - t172*v285 - t175*v284
+    v311 = t169*v286 + t172*v286 + t173*v284*v307 + t176*v284*v308 + t179*v285*v308 - t170*v286 - t171*v286 - t173*v285*v306
+    v312 = v310*v310 + v311*v311
+    t180 = v312 <= 1e-60
     v34 = (1.0 if abs(v30) > 0.08990000000899 else 0.0)
     v46 = (1.0 if t29 < -5.0062499999999956e-11 else 0.0)
-    v197 = _maximum((0.0 if 0.0 >= v34 else v34), v46)
-    t217 = v197 + 1.0
-    v150 = (1.0 if v143 <= 1e-09 else 0.0)
+    v155 = _maximum((0.0 if 0.0 >= v34 else v34), v46)
+    t181 = v155 + 1.0
+    v129 = (1.0 if v122 <= 1e-09 else 0.0)
     v35 = (1.0 if v32 <= 8.08201e-15 else 0.0)
     v47 = (1.0 if t29 <= 5.006249999999995e-13 else 0.0)
     v52 = (1.0 if v51 <= 2.506253906249996e-37 else 0.0)
     v59 = (1.0 if v58 <= 2.506253906249996e-37 else 0.0)
-    v198 = _maximum(_maximum(_maximum(_maximum(v150, v35), v47), v52), v59)
-    t218 = t217 + 4.0*v198
-    v244 = (1.0 if v237 <= 1e-09 else 0.0)
+    v156 = _maximum(_maximum(_maximum(_maximum(v129, v35), v47), v52), v59)
+    t182 = t181 + 4.0*v156
+    v188 = (1.0 if v181 <= 1e-09 else 0.0)
     v66 = (1.0 if v65 <= 2.506253906249996e-37 else 0.0)
     v73 = (1.0 if v72 <= 2.506253906249996e-37 else 0.0)
-    v291 = _maximum(_maximum(_maximum(_maximum(v244, v35), v47), v66), v73)
-    t219 = t217 + 4.0*v291
-    v333 = (1.0 if v326 <= 1e-09 else 0.0)
+    v214 = _maximum(_maximum(_maximum(_maximum(v188, v35), v47), v66), v73)
+    t183 = t181 + 4.0*v214
+    v242 = (1.0 if v235 <= 1e-09 else 0.0)
     v86 = (1.0 if v85 <= 2.506253906249996e-37 else 0.0)
-    v380 = _maximum(_maximum(_maximum(_maximum(v333, v35), v47), v59), v86)
-    t220 = t217 + 4.0*v380
-    v414 = (1.0 if v407 <= 1e-09 else 0.0)
+    v268 = _maximum(_maximum(_maximum(_maximum(v242, v35), v47), v59), v86)
+    t184 = t181 + 4.0*v268
+    v295 = (1.0 if v288 <= 1e-09 else 0.0)
     v93 = (1.0 if v92 <= 2.506253906249996e-37 else 0.0)
-    v461 = _maximum(_maximum(_maximum(_maximum(v35, v414), v47), v73), v93)
-    t221 = t217 + 4.0*v461
+    v321 = _maximum(_maximum(_maximum(_maximum(v295, v35), v47), v73), v93)
+    t185 = t181 + 4.0*v321
     v48 = (1.0 if t29 <= 5.006249999999996e-19 else 0.0)
-    t222 = 1.0 - v48
+    t186 = 1.0 - v48
     v36 = (1.0 if v32 <= 8.082010000000002e-21 else 0.0)
-    t223 = 1.0 - v36
-    t224 = t222*t223
-    v119 = (v61 if t72 else v62)
-    v120 = (v62 if t72 else v61)
-    v121 = math.atan(v119/v120)
-    v122 = math.copysign(t73, v62)
-    v123 = math.copysign(3.141592653589793, v62)
-    v124 = (v122 if t72 else (0.0 if t54 else v123))
-    v125 = (-v121 if t72 else v121)
-    v126 = v124 + v125
-    v127 = (v54 if t74 else v55)
-    v128 = (v55 if t74 else v54)
-    v129 = math.atan(v127/v128)
-    v130 = math.copysign(t73, v55)
-    v131 = math.copysign(3.141592653589793, v55)
-    v132 = (v130 if t74 else (0.0 if t56 else v131))
-    v133 = (-v129 if t74 else v129)
-    v134 = v132 + v133
-    v135 = (t75 if t76 else t77)
-    v136 = (t77 if t76 else t75)
-    v137 = math.atan(v135/v136)
-    v138 = math.copysign(t73, t77)
-    v139 = math.copysign(3.141592653589793, t77)
-    v140 = (v138 if t76 else (0.0 if t32 else v139))
-    v141 = (-v137 if t76 else v137)
-    v142 = v140 + v141
-    v151 = (1.0 if t78 else 0.0)
-    v171 = (v148 if t95 else v149)
-    v172 = (v149 if t95 else v148)
-    v173 = math.atan(v171/v172)
-    v174 = math.copysign(t73, v149)
-    v175 = math.copysign(3.141592653589793, v149)
-    v176 = (v174 if t95 else (0.0 if t80 else v175))
-    v177 = (-v173 if t95 else v173)
-    v178 = v176 + v177
-    v179 = (v145 if t96 else v146)
-    v180 = (v146 if t96 else v145)
-    v181 = math.atan(v179/v180)
-    v182 = math.copysign(t73, v146)
-    v183 = math.copysign(3.141592653589793, v146)
-    v184 = (v182 if t96 else (0.0 if t82 else v183))
-    v185 = (-v181 if t96 else v181)
-    v186 = v184 + v185
-    v187 = (v169 if t97 else v170)
-    v188 = (v170 if t97 else v169)
-    v189 = math.atan(v187/v188)
-    v190 = math.copysign(t73, v170)
-    v191 = math.copysign(3.141592653589793, v170)
-    v192 = (v190 if t97 else (0.0 if v169 >= 0.0 else v191))
-    v193 = (-v189 if t97 else v189)
-    v194 = v192 + v193
-    v195 = (t98 + v178 if v178 > 0.0 else v178 + 3.141592653589793)
-    v196 = (t98 + v194 if v194 > 0.0 else v194 + 3.141592653589793)
-    v221 = (v75 if t118 else v76)
-    v222 = (v76 if t118 else v75)
-    v223 = math.atan(v221/v222)
-    v224 = math.copysign(t73, v76)
-    v225 = math.copysign(3.141592653589793, v76)
-    v226 = (v224 if t118 else (0.0 if t100 else v225))
-    v227 = (-v223 if t118 else v223)
-    v228 = v226 + v227
-    v229 = (v68 if t119 else v69)
-    v230 = (v69 if t119 else v68)
-    v231 = math.atan(v229/v230)
-    v232 = math.copysign(t73, v69)
-    v233 = math.copysign(3.141592653589793, v69)
-    v234 = (v232 if t119 else (0.0 if t102 else v233))
-    v235 = (-v231 if t119 else v231)
-    v236 = v234 + v235
-    v245 = (1.0 if t120 else 0.0)
-    v265 = (v242 if t137 else v243)
-    v266 = (v243 if t137 else v242)
-    v267 = math.atan(v265/v266)
-    v268 = math.copysign(t73, v243)
-    v269 = math.copysign(3.141592653589793, v243)
-    v270 = (v268 if t137 else (0.0 if t122 else v269))
-    v271 = (-v267 if t137 else v267)
-    v272 = v270 + v271
-    v273 = (v239 if t138 else v240)
-    v274 = (v240 if t138 else v239)
-    v275 = math.atan(v273/v274)
-    v276 = math.copysign(t73, v240)
-    v277 = math.copysign(3.141592653589793, v240)
-    v278 = (v276 if t138 else (0.0 if t124 else v277))
-    v279 = (-v275 if t138 else v275)
-    v280 = v278 + v279
-    v281 = (v263 if t139 else v264)
-    v282 = (v264 if t139 else v263)
-    v283 = math.atan(v281/v282)
-    v284 = math.copysign(t73, v264)
-    v285 = math.copysign(3.141592653589793, v264)
-    v286 = (v284 if t139 else (0.0 if v263 >= 0.0 else v285))
-    v287 = (-v283 if t139 else v283)
-    v288 = v286 + v287
-    v289 = (t98 + v272 if v272 > 0.0 else v272 + 3.141592653589793)
-    v290 = (t98 + v288 if v288 > 0.0 else v288 + 3.141592653589793)
-    v310 = (v88 if t157 else v89)
-    v311 = (v89 if t157 else v88)
-    v312 = math.atan(v310/v311)
-    v313 = math.copysign(t73, v89)
-    v314 = math.copysign(3.141592653589793, v89)
-    v315 = (v313 if t157 else (0.0 if t141 else v314))
-    v316 = (-v312 if t157 else v312)
-    v317 = v315 + v316
-    v318 = (t75 if t76 else t158)
-    v319 = (t158 if t76 else t75)
-    v320 = math.atan(v318/v319)
-    v321 = math.copysign(t73, t158)
-    v322 = math.copysign(3.141592653589793, t158)
-    v323 = (v321 if t76 else (0.0 if t32 else v322))
-    v324 = (-v320 if t76 else v320)
-    v325 = v323 + v324
-    v334 = (1.0 if t159 else 0.0)
-    v354 = (v331 if t176 else v332)
-    v355 = (v332 if t176 else v331)
-    v356 = math.atan(v354/v355)
-    v357 = math.copysign(t73, v332)
-    v358 = math.copysign(3.141592653589793, v332)
-    v359 = (v357 if t176 else (0.0 if t161 else v358))
-    v360 = (-v356 if t176 else v356)
-    v361 = v359 + v360
-    v362 = (v328 if t177 else v329)
-    v363 = (v329 if t177 else v328)
-    v364 = math.atan(v362/v363)
-    v365 = math.copysign(t73, v329)
-    v366 = math.copysign(3.141592653589793, v329)
-    v367 = (v365 if t177 else (0.0 if t163 else v366))
-    v368 = (-v364 if t177 else v364)
-    v369 = v367 + v368
-    v370 = (v352 if t178 else v353)
-    v371 = (v353 if t178 else v352)
-    v372 = math.atan(v370/v371)
-    v373 = math.copysign(t73, v353)
-    v374 = math.copysign(3.141592653589793, v353)
-    v375 = (v373 if t178 else (0.0 if v352 >= 0.0 else v374))
-    v376 = (-v372 if t178 else v372)
-    v377 = v375 + v376
-    v378 = (t98 + v361 if v361 > 0.0 else v361 + 3.141592653589793)
-    v379 = (t98 + v377 if v377 > 0.0 else v377 + 3.141592653589793)
-    v399 = (v95 if t196 else v96)
-    v400 = (v96 if t196 else v95)
-    v401 = math.atan(v399/v400)
-    v402 = math.copysign(t73, v96)
-    v403 = math.copysign(3.141592653589793, v96)
-    v404 = (v402 if t196 else (0.0 if t180 else v403))
-    v405 = (-v401 if t196 else v401)
-    v406 = v404 + v405
-    v415 = (1.0 if t197 else 0.0)
-    v435 = (v412 if t214 else v413)
-    v436 = (v413 if t214 else v412)
-    v437 = math.atan(v435/v436)
-    v438 = math.copysign(t73, v413)
-    v439 = math.copysign(3.141592653589793, v413)
-    v440 = (v438 if t214 else (0.0 if t199 else v439))
-    v441 = (-v437 if t214 else v437)
-    v442 = v440 + v441
-    v443 = (v409 if t215 else v410)
-    v444 = (v410 if t215 else v409)
-    v445 = math.atan(v443/v444)
-    v446 = math.copysign(t73, v410)
-    v447 = math.copysign(3.141592653589793, v410)
-    v448 = (v446 if t215 else (0.0 if t201 else v447))
-    v449 = (-v445 if t215 else v445)
-    v450 = v448 + v449
-    v451 = (v433 if t216 else v434)
-    v452 = (v434 if t216 else v433)
-    v453 = math.atan(v451/v452)
-    v454 = math.copysign(t73, v434)
-    v455 = math.copysign(3.141592653589793, v434)
-    v456 = (v454 if t216 else (0.0 if v433 >= 0.0 else v455))
-    v457 = (-v453 if t216 else v453)
-    v458 = v456 + v457
-    v459 = (t98 + v442 if v442 > 0.0 else v442 + 3.141592653589793)
-    v460 = (t98 + v458 if v458 > 0.0 else v458 + 3.141592653589793)
+    t187 = 1.0 - v36
+    t188 = t186*t187
+    v119 = math.atan2(v62, v61)
+    v120 = math.atan2(v55, v54)
+    v121 = math.atan2(t69, t70)
+    v130 = (1.0 if t71 else 0.0)
+    v148 = (1.0 if t85 else v145)
+    v149 = (0.0 if t85 else -v144)
+    v150 = math.atan2(v128, v127)
+    v151 = math.atan2(v125, v124)
+    v152 = math.atan2(v149, v148)
+    v153 = (t86 + v150 if v150 > 0.0 else v150 + 3.141592653589793)
+    v154 = (t86 + v152 if v152 > 0.0 else v152 + 3.141592653589793)
+    v179 = math.atan2(v76, v75)
+    v180 = math.atan2(v69, v68)
+    v189 = (1.0 if t104 else 0.0)
+    v207 = (1.0 if t118 else v204)
+    v208 = (0.0 if t118 else -v203)
+    v209 = math.atan2(v187, v186)
+    v210 = math.atan2(v184, v183)
+    v211 = math.atan2(v208, v207)
+    v212 = (t86 + v209 if v209 > 0.0 else v209 + 3.141592653589793)
+    v213 = (t86 + v211 if v211 > 0.0 else v211 + 3.141592653589793)
+    v233 = math.atan2(v89, v88)
+    v234 = math.atan2(-t69, t70)
+    v243 = (1.0 if t135 else 0.0)
+    v261 = (1.0 if t149 else v258)
+    v262 = (0.0 if t149 else -v257)
+    v263 = math.atan2(v241, v240)
+    v264 = math.atan2(v238, v237)
+    v265 = math.atan2(v262, v261)
+    v266 = (t86 + v263 if v263 > 0.0 else v263 + 3.141592653589793)
+    v267 = (t86 + v265 if v265 > 0.0 else v265 + 3.141592653589793)
+    v287 = math.atan2(v96, v95)
+    v296 = (1.0 if t166 else 0.0)
+    v314 = (1.0 if t180 else v311)
+    v315 = (0.0 if t180 else -v310)
+    v316 = math.atan2(v294, v293)
+    v317 = math.atan2(v291, v290)
+    v318 = math.atan2(v315, v314)
+    v319 = (t86 + v316 if v316 > 0.0 else v316 + 3.141592653589793)
+    v320 = (t86 + v318 if v318 > 0.0 else v318 + 3.141592653589793)
     return [
-        v126,
-        v134,
-        v142,
-        v178,
-        v186,
-        v194,
-        v126,
-        v134,
-        v142,
-        v195,
-        -v186,
-        v196,
-        v228,
-        v236,
-        v142,
-        v272,
-        v280,
-        v288,
-        v228,
-        v236,
-        v142,
-        v289,
-        -v280,
-        v290,
-        v126,
+        v119,
+        v120,
+        v121,
+        v150,
+        v151,
+        v152,
+        v119,
+        v120,
+        v121,
+        v153,
+        -v151,
+        v154,
+        v179,
+        v180,
+        v121,
+        v209,
+        v210,
+        v211,
+        v179,
+        v180,
+        v121,
+        v212,
+        -v210,
+        v213,
+        v119,
+        v233,
+        v234,
+        v263,
+        v264,
+        v265,
+        v119,
+        v233,
+        v234,
+        v266,
+        -v264,
+        v267,
+        v179,
+        v287,
+        v234,
+        v316,
         v317,
-        v325,
-        v361,
-        v369,
-        v377,
-        v126,
-        v317,
-        v325,
-        v378,
-        -v369,
-        v379,
-        v228,
-        v406,
-        v325,
-        v442,
-        v450,
-        v458,
-        v228,
-        v406,
-        v325,
-        v459,
-        -v450,
-        v460,
-        t218,
-        t218,
-        t219,
-        t219,
-        t220,
-        t220,
-        t221,
-        t221,
+        v318,
+        v179,
+        v287,
+        v234,
+        v319,
+        -v317,
+        v320,
+        t182,
+        t182,
+        t183,
+        t183,
+        t184,
+        t184,
+        t185,
+        t185,
         1.0,
-        1.0 - v151,
-        t222,
-        t222*(1.0 - v245),
-        t223,
-        t223*(1.0 - v334),
-        t224,
-        t224*(1.0 - v415),
+        1.0 - v130,
+        t186,
+        t186*(1.0 - v189),
+        t187,
+        t187*(1.0 - v243),
+        t188,
+        t188*(1.0 - v296),
         (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 707548.5849042453) else 1.0),
     ]
 

@@ -558,7 +558,7 @@ def _matrix_pose(m):
     out[..., 6] = w11
     return out
 
-# ops: mul=313 add=230 neg=68 div=50 sqrt=24 trig=34 (atan=34) cmp=315
+# ops: mul=313 add=196 neg=34 div=16 sqrt=24 trig=34 (atan2=34) cmp=135
 def _ik_dh(pose):
     """inverse kinematics, dh formulation, family three_parallel_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -663,15 +663,7 @@ def _ik_dh(pose):
     t31 = v58*v92 + v59*v93
     t32 = v74*v74*v74*v74 <= 1e-44
     t33 = v59*v79*v92 - v58*v79*v93
-    t34 = np.abs(v35) < np.abs(v36)
-    t35 = 1.5707963267948966
-    t36 = -v79
-    t37 = np.abs(v79) < np.abs(v80)
-    t38 = -v80
-    t39 = v79 <= 0.0
-    v94 = np.where(t32, t31, v81)
-    v95 = np.where(t32, t33, v84)
-    t40 = np.abs(v94) < np.abs(v95)
+    t34 = -v79
     v97 = np.where(t32, v59, v77)
     v102 = v39 + 0.09465*v97
     v96 = np.where(t32, v58, v76)
@@ -682,639 +674,368 @@ def _ik_dh(pose):
     v108 = np.maximum(-0.16670625, np.minimum(0.16670625, v107))
     v109 = 0.0277909737890625 - v108*v108
     v110 = np.sqrt(np.maximum(0.0, v109))
-    t41 = 2.3529411764705883*v110
-    v138 = 2.3529411764705883*v108 + 0.425
-    t42 = v102*v138
-    t43 = -(v105*v138)
-    v139 = 0.089159 - t41
-    v140 = v139 - 0.089159
-    v141 = t42 + v105*v140
-    v142 = t43 + v102*v140
-    v143 = v141*v141 + v142*v142
-    t44 = v143 <= 4.964341263893691e-61
-    t45 = 5.99857533835714*v108
-    t46 = 5.99857533835714*v110
-    v145 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v143))
-    v146 = np.where(t44, 1.0, v141*v145)
-    v147 = np.where(t44, 0.0, v142*v145)
-    t47 = np.abs(v146) < np.abs(v147)
-    t48 = np.abs(v108) < np.abs(v110)
-    t49 = v108 >= 0.0
-    v148 = v146*v96 + v147*v97
-    v149 = v146*v97 - v147*v96
-    v150 = t45*v148 + t46*v149
-    v151 = t45*v149 - t46*v148
-    t50 = np.abs(v150) < np.abs(v151)
-    v178 = t41 + 0.089159
-    v179 = v178 - 0.089159
-    v180 = t42 + v105*v179
-    v181 = t43 + v102*v179
-    v182 = v180*v180 + v181*v181
-    t51 = v182 <= 4.964341263893691e-61
-    v184 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v182))
-    v185 = np.where(t51, 1.0, v180*v184)
-    v186 = np.where(t51, 0.0, v181*v184)
-    t52 = np.abs(v185) < np.abs(v186)
-    t53 = -t46
-    v187 = v185*v96 + v186*v97
-    v188 = v185*v97 - v186*v96
-    v189 = t45*v187 - t46*v188
-    v190 = t45*v188 + t46*v187
-    t54 = np.abs(v189) < np.abs(v190)
-    v98 = np.where(t32, t31, -v81)
-    v99 = np.where(t32, t33, -v84)
-    t55 = np.abs(v98) < np.abs(v99)
+    t35 = 2.3529411764705883*v110
+    v117 = 2.3529411764705883*v108 + 0.425
+    t36 = v102*v117
+    t37 = -(v105*v117)
+    v118 = 0.089159 - t35
+    v119 = v118 - 0.089159
+    v120 = t36 + v105*v119
+    v121 = t37 + v102*v119
+    v122 = v120*v120 + v121*v121
+    t38 = v122 <= 4.964341263893691e-61
+    t39 = 5.99857533835714*v108
+    t40 = 5.99857533835714*v110
+    v136 = t35 + 0.089159
+    v137 = v136 - 0.089159
+    v138 = t36 + v105*v137
+    v139 = t37 + v102*v137
+    v140 = v138*v138 + v139*v139
+    t41 = v140 <= 4.964341263893691e-61
     v101 = np.where(t32, v59, -v77)
-    v216 = 0.09465*v101 + v39
+    v153 = 0.09465*v101 + v39
     v100 = np.where(t32, v58, -v76)
-    v217 = 0.09465*v100 + v41
-    v218 = v217 - 0.089159
-    v219 = v216*v216 + v218*v218
-    v220 = 0.5*v219 - 0.16724253125
-    v221 = np.maximum(-0.16670625, np.minimum(0.16670625, v220))
-    v222 = 0.0277909737890625 - v221*v221
-    v223 = np.sqrt(np.maximum(0.0, v222))
-    t56 = 2.3529411764705883*v223
-    v243 = 2.3529411764705883*v221 + 0.425
-    t57 = v216*v243
-    t58 = -(v218*v243)
-    v244 = 0.089159 - t56
-    v245 = v244 - 0.089159
-    v246 = t57 + v218*v245
-    v247 = t58 + v216*v245
-    v248 = v246*v246 + v247*v247
-    t59 = v248 <= 4.964341263893691e-61
-    t60 = 5.99857533835714*v221
-    t61 = 5.99857533835714*v223
-    v250 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v248))
-    v251 = np.where(t59, 1.0, v246*v250)
-    v252 = np.where(t59, 0.0, v247*v250)
-    t62 = np.abs(v251) < np.abs(v252)
-    t63 = np.abs(v221) < np.abs(v223)
-    t64 = v221 >= 0.0
-    v253 = v100*v251 + v101*v252
-    v254 = v101*v251 - v100*v252
-    v255 = t60*v253 + t61*v254
-    v256 = t60*v254 - t61*v253
-    t65 = np.abs(v255) < np.abs(v256)
-    v283 = t56 + 0.089159
-    v284 = v283 - 0.089159
-    v285 = t57 + v218*v284
-    v286 = t58 + v216*v284
-    v287 = v285*v285 + v286*v286
-    t66 = v287 <= 4.964341263893691e-61
-    v289 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v287))
-    v290 = np.where(t66, 1.0, v285*v289)
-    v291 = np.where(t66, 0.0, v286*v289)
-    t67 = np.abs(v290) < np.abs(v291)
-    t68 = -t61
-    v292 = v100*v290 + v101*v291
-    v293 = v101*v290 - v100*v291
-    v294 = t60*v292 - t61*v293
-    v295 = t60*v293 + t61*v292
-    t69 = np.abs(v294) < np.abs(v295)
+    v154 = 0.09465*v100 + v41
+    v155 = v154 - 0.089159
+    v156 = v153*v153 + v155*v155
+    v157 = 0.5*v156 - 0.16724253125
+    v158 = np.maximum(-0.16670625, np.minimum(0.16670625, v157))
+    v159 = 0.0277909737890625 - v158*v158
+    v160 = np.sqrt(np.maximum(0.0, v159))
+    t42 = 2.3529411764705883*v160
+    v166 = 2.3529411764705883*v158 + 0.425
+    t43 = v153*v166
+    t44 = -(v155*v166)
+    v167 = 0.089159 - t42
+    v168 = v167 - 0.089159
+    v169 = t43 + v155*v168
+    v170 = t44 + v153*v168
+    v171 = v169*v169 + v170*v170
+    t45 = v171 <= 4.964341263893691e-61
+    t46 = 5.99857533835714*v158
+    t47 = 5.99857533835714*v160
+    v185 = t42 + 0.089159
+    v186 = v185 - 0.089159
+    v187 = t43 + v155*v186
+    v188 = t44 + v153*v186
+    v189 = v187*v187 + v188*v188
+    t48 = v189 <= 4.964341263893691e-61
     v37 = np.where(t9, 1.0, v15*v28*v34 - t11)
     v38 = np.where(t9, 0.0, -t13 - t14)
-    v321 = v14*v37 + v15*v38
-    t70 = v321*v321
-    v327 = t17 + 0.0089586225*t70
-    t71 = v327 <= 7.045808160810008e-31
-    v329 = np.maximum(7.045808160810008e-31, v327)
-    v337 = 1.0/v329
-    t72 = v337*v45
-    t73 = 0.09465*v321*v337
-    v323 = t16 + t70
-    v324 = np.sqrt(v323)
-    v325 = np.minimum(v324 + 0.09465, np.maximum(0.425, np.abs(v324 - 0.09465)))
-    v326 = 0.5*v323 + 0.00447931125 - 0.5*v325*v325
-    v330 = np.sqrt(v329)
-    v331 = np.maximum(-v330, np.minimum(v326, v330))
-    v332 = v329 - v331*v331
-    v333 = np.sqrt(np.maximum(0.0, v332))
-    t74 = t73*v333
-    t75 = t72*v333
-    t76 = t73*v331
-    v344 = -(v17*v37) - v18*v38
-    v348 = np.sqrt(t24 + v344*v344)
-    t77 = v348 <= 1e-13
-    t78 = v348*v348
-    v349 = 1.0/np.maximum(1e-13, v348)
-    v350 = np.where(t77, 1.0, v344*v349)
-    v347 = v18*v37 - v17*v38
-    v352 = 1.0/np.sqrt(t78 + v347*v347)
-    v353 = -(v347*v352)
-    t79 = v350*v353
-    v351 = np.where(t77, 0.0, v19*v349)
-    t80 = v351*v353
-    v354 = v348*v352
-    v338 = np.where(t71, 1.0, t72*v331 + t74)
-    v339 = np.where(t71, 0.0, t75 - t76)
-    v342 = -(t6*v37) - v38*v64
-    v345 = v37*v64 - t6*v38
-    v355 = t79*v342 + t80*v66 + v345*v354
-    v358 = v342*v351 - v350*v66
-    v366 = t80*v358 + v350*v355
-    v367 = v351*v355 - t79*v358
-    t83 = v338*v366 + v339*v367
-    t84 = v348*v348*v348*v348 <= 1e-44
-    t85 = v339*v353*v366 - v338*v353*v367
-    t86 = np.abs(v37) < np.abs(v38)
-    t87 = -v353
-    t88 = np.abs(v353) < np.abs(v354)
-    t89 = -v354
-    t90 = v353 <= 0.0
-    v368 = np.where(t84, t83, v355)
-    v369 = np.where(t84, t85, v358)
-    t91 = np.abs(v368) < np.abs(v369)
-    v371 = np.where(t84, v339, v351)
-    v376 = v321 + 0.09465*v371
-    v370 = np.where(t84, v338, v350)
-    v377 = 0.09465*v370 + v41
-    v379 = v377 - 0.089159
-    v380 = v376*v376 + v379*v379
-    v381 = 0.5*v380 - 0.16724253125
-    v382 = np.maximum(-0.16670625, np.minimum(0.16670625, v381))
-    v383 = 0.0277909737890625 - v382*v382
-    v384 = np.sqrt(np.maximum(0.0, v383))
-    t92 = 2.3529411764705883*v384
-    v412 = 2.3529411764705883*v382 + 0.425
-    t93 = v376*v412
-    t94 = -(v379*v412)
-    v413 = 0.089159 - t92
-    v414 = v413 - 0.089159
-    v415 = t93 + v379*v414
-    v416 = t94 + v376*v414
-    v417 = v415*v415 + v416*v416
-    t95 = v417 <= 4.964341263893691e-61
-    t96 = 5.99857533835714*v382
-    t97 = 5.99857533835714*v384
-    v419 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v417))
-    v420 = np.where(t95, 1.0, v415*v419)
-    v421 = np.where(t95, 0.0, v416*v419)
-    t98 = np.abs(v420) < np.abs(v421)
-    t99 = np.abs(v382) < np.abs(v384)
-    t100 = v382 >= 0.0
-    v422 = v370*v420 + v371*v421
-    v423 = v371*v420 - v370*v421
-    v424 = t96*v422 + t97*v423
-    v425 = t96*v423 - t97*v422
-    t101 = np.abs(v424) < np.abs(v425)
-    v452 = t92 + 0.089159
-    v453 = v452 - 0.089159
-    v454 = t93 + v379*v453
-    v455 = t94 + v376*v453
-    v456 = v454*v454 + v455*v455
-    t102 = v456 <= 4.964341263893691e-61
-    v458 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v456))
-    v459 = np.where(t102, 1.0, v454*v458)
-    v460 = np.where(t102, 0.0, v455*v458)
-    t103 = np.abs(v459) < np.abs(v460)
-    t104 = -t97
-    v461 = v370*v459 + v371*v460
-    v462 = v371*v459 - v370*v460
-    v463 = t96*v461 - t97*v462
-    v464 = t96*v462 + t97*v461
-    t105 = np.abs(v463) < np.abs(v464)
-    v372 = np.where(t84, t83, -v355)
-    v373 = np.where(t84, t85, -v358)
-    t106 = np.abs(v372) < np.abs(v373)
-    v375 = np.where(t84, v339, -v351)
-    v490 = v321 + 0.09465*v375
-    v374 = np.where(t84, v338, -v350)
-    v491 = 0.09465*v374 + v41
-    v492 = v491 - 0.089159
-    v493 = v490*v490 + v492*v492
-    v494 = 0.5*v493 - 0.16724253125
-    v495 = np.maximum(-0.16670625, np.minimum(0.16670625, v494))
-    v496 = 0.0277909737890625 - v495*v495
-    v497 = np.sqrt(np.maximum(0.0, v496))
-    t107 = 2.3529411764705883*v497
-    v517 = 2.3529411764705883*v495 + 0.425
-    t108 = v490*v517
-    t109 = -(v492*v517)
-    v518 = 0.089159 - t107
-    v519 = v518 - 0.089159
-    v520 = t108 + v492*v519
-    v521 = t109 + v490*v519
-    v522 = v520*v520 + v521*v521
-    t110 = v522 <= 4.964341263893691e-61
-    t111 = 5.99857533835714*v495
-    t112 = 5.99857533835714*v497
-    v524 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v522))
-    v525 = np.where(t110, 1.0, v520*v524)
-    v526 = np.where(t110, 0.0, v521*v524)
-    t113 = np.abs(v525) < np.abs(v526)
-    t114 = np.abs(v495) < np.abs(v497)
-    t115 = v495 >= 0.0
-    v527 = v374*v525 + v375*v526
-    v528 = v375*v525 - v374*v526
-    v529 = t111*v527 + t112*v528
-    v530 = t111*v528 - t112*v527
-    t116 = np.abs(v529) < np.abs(v530)
-    v557 = t107 + 0.089159
-    v558 = v557 - 0.089159
-    v559 = t108 + v492*v558
-    v560 = t109 + v490*v558
-    v561 = v559*v559 + v560*v560
-    t117 = v561 <= 4.964341263893691e-61
-    v563 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v561))
-    v564 = np.where(t117, 1.0, v559*v563)
-    v565 = np.where(t117, 0.0, v560*v563)
-    t118 = np.abs(v564) < np.abs(v565)
-    t119 = -t112
-    v566 = v374*v564 + v375*v565
-    v567 = v375*v564 - v374*v565
-    v568 = t111*v566 - t112*v567
-    v569 = t111*v567 + t112*v566
-    t120 = np.abs(v568) < np.abs(v569)
+    v202 = v14*v37 + v15*v38
+    t49 = v202*v202
+    v208 = t17 + 0.0089586225*t49
+    t50 = v208 <= 7.045808160810008e-31
+    v210 = np.maximum(7.045808160810008e-31, v208)
+    v218 = 1.0/v210
+    t51 = v218*v45
+    t52 = 0.09465*v202*v218
+    v204 = t16 + t49
+    v205 = np.sqrt(v204)
+    v206 = np.minimum(v205 + 0.09465, np.maximum(0.425, np.abs(v205 - 0.09465)))
+    v207 = 0.5*v204 + 0.00447931125 - 0.5*v206*v206
+    v211 = np.sqrt(v210)
+    v212 = np.maximum(-v211, np.minimum(v207, v211))
+    v213 = v210 - v212*v212
+    v214 = np.sqrt(np.maximum(0.0, v213))
+    t53 = t52*v214
+    t54 = t51*v214
+    t55 = t52*v212
+    v225 = -(v17*v37) - v18*v38
+    v229 = np.sqrt(t24 + v225*v225)
+    t56 = v229 <= 1e-13
+    t57 = v229*v229
+    v230 = 1.0/np.maximum(1e-13, v229)
+    v231 = np.where(t56, 1.0, v225*v230)
+    v228 = v18*v37 - v17*v38
+    v233 = 1.0/np.sqrt(t57 + v228*v228)
+    v234 = -(v228*v233)
+    t58 = v231*v234
+    v232 = np.where(t56, 0.0, v19*v230)
+    t59 = v232*v234
+    v235 = v229*v233
+    v219 = np.where(t50, 1.0, t51*v212 + t53)
+    v220 = np.where(t50, 0.0, t54 - t55)
+    v223 = -(t6*v37) - v38*v64
+    v226 = v37*v64 - t6*v38
+    v236 = t58*v223 + t59*v66 + v226*v235
+    v239 = v223*v232 - v231*v66
+    v247 = t59*v239 + v231*v236
+    v248 = v232*v236 - t58*v239
+    t62 = v219*v247 + v220*v248
+    t63 = v229*v229*v229*v229 <= 1e-44
+    t64 = v220*v234*v247 - v219*v234*v248
+    t65 = -v234
+    v252 = np.where(t63, v220, v232)
+    v257 = v202 + 0.09465*v252
+    v251 = np.where(t63, v219, v231)
+    v258 = 0.09465*v251 + v41
+    v260 = v258 - 0.089159
+    v261 = v257*v257 + v260*v260
+    v262 = 0.5*v261 - 0.16724253125
+    v263 = np.maximum(-0.16670625, np.minimum(0.16670625, v262))
+    v264 = 0.0277909737890625 - v263*v263
+    v265 = np.sqrt(np.maximum(0.0, v264))
+    t66 = 2.3529411764705883*v265
+    v272 = 2.3529411764705883*v263 + 0.425
+    t67 = v257*v272
+    t68 = -(v260*v272)
+    v273 = 0.089159 - t66
+    v274 = v273 - 0.089159
+    v275 = t67 + v260*v274
+    v276 = t68 + v257*v274
+    v277 = v275*v275 + v276*v276
+    t69 = v277 <= 4.964341263893691e-61
+    t70 = 5.99857533835714*v263
+    t71 = 5.99857533835714*v265
+    v291 = t66 + 0.089159
+    v292 = v291 - 0.089159
+    v293 = t67 + v260*v292
+    v294 = t68 + v257*v292
+    v295 = v293*v293 + v294*v294
+    t72 = v295 <= 4.964341263893691e-61
+    v256 = np.where(t63, v220, -v232)
+    v308 = v202 + 0.09465*v256
+    v255 = np.where(t63, v219, -v231)
+    v309 = 0.09465*v255 + v41
+    v310 = v309 - 0.089159
+    v311 = v308*v308 + v310*v310
+    v312 = 0.5*v311 - 0.16724253125
+    v313 = np.maximum(-0.16670625, np.minimum(0.16670625, v312))
+    v314 = 0.0277909737890625 - v313*v313
+    v315 = np.sqrt(np.maximum(0.0, v314))
+    t73 = 2.3529411764705883*v315
+    v321 = 2.3529411764705883*v313 + 0.425
+    t74 = v308*v321
+    t75 = -(v310*v321)
+    v322 = 0.089159 - t73
+    v323 = v322 - 0.089159
+    v324 = t74 + v310*v323
+    v325 = t75 + v308*v323
+    v326 = v324*v324 + v325*v325
+    t76 = v326 <= 4.964341263893691e-61
+    t77 = 5.99857533835714*v313
+    t78 = 5.99857533835714*v315
+    v340 = t73 + 0.089159
+    v341 = v340 - 0.089159
+    v342 = t74 + v310*v341
+    v343 = t75 + v308*v341
+    v344 = v342*v342 + v343*v343
+    t79 = v344 <= 4.964341263893691e-61
     v111 = np.where(np.abs(v107) > 0.16670625001667064, 1.0, 0.0)
     v31 = np.where((v24 > 7.045808160810008e-31) & (1.0000000001*v27 < 0.10915), 1.0, 0.0)
-    v176 = np.maximum(np.maximum(0.0, v111), v31)
-    t121 = v176 + 1.0
-    v224 = np.where(np.abs(v220) > 0.16670625001667064, 1.0, 0.0)
-    v281 = np.maximum(np.maximum(0.0, v224), v31)
-    t122 = v281 + 1.0
-    v385 = np.where(np.abs(v381) > 0.16670625001667064, 1.0, 0.0)
-    v450 = np.maximum(np.maximum(0.0, v31), v385)
-    t123 = v450 + 1.0
-    v498 = np.where(np.abs(v494) > 0.16670625001667064, 1.0, 0.0)
-    v555 = np.maximum(np.maximum(0.0, v31), v498)
-    t124 = v555 + 1.0
+    v134 = np.maximum(np.maximum(0.0, v111), v31)
+    t80 = v134 + 1.0
+    v161 = np.where(np.abs(v157) > 0.16670625001667064, 1.0, 0.0)
+    v183 = np.maximum(np.maximum(0.0, v161), v31)
+    t81 = v183 + 1.0
+    v266 = np.where(np.abs(v262) > 0.16670625001667064, 1.0, 0.0)
+    v289 = np.maximum(np.maximum(0.0, v266), v31)
+    t82 = v289 + 1.0
+    v316 = np.where(np.abs(v312) > 0.16670625001667064, 1.0, 0.0)
+    v338 = np.maximum(np.maximum(0.0, v31), v316)
+    t83 = v338 + 1.0
     v91 = np.where(t26 <= 9.999999999999999e-23, 1.0, 0.0)
-    t125 = 1.0 - v91
+    t84 = 1.0 - v91
     v33 = np.where(v29 <= 1e-18*v26, 1.0, 0.0)
-    t126 = 1.0 - v33
-    v365 = np.where(t78 <= 9.999999999999999e-23, 1.0, 0.0)
-    t127 = t126*(1.0 - v365)
+    t85 = 1.0 - v33
+    v246 = np.where(t57 <= 9.999999999999999e-23, 1.0, 0.0)
+    t86 = t85*(1.0 - v246)
     v25 = np.where(v24 <= 7.045808160810008e-19, 1.0, 0.0)
     v32 = np.where(v29 <= 1e-12*v26, 1.0, 0.0)
     v90 = np.where(t26 <= 1e-12, 1.0, 0.0)
+    v94 = np.where(t32, t31, v81)
+    v95 = np.where(t32, t33, v84)
+    v98 = np.where(t32, t31, -v81)
+    v99 = np.where(t32, t33, -v84)
     v112 = np.where(v109 <= 2.77909737890625e-14, 1.0, 0.0)
     v113 = np.where(v109 <= 2.77909737890625e-20, 1.0, 0.0)
-    v114 = np.where(t34, v35, v36)
-    v115 = np.where(t34, v36, v35)
-    v116 = np.arctan(v114/v115)
-    v117 = np.copysign(t35, v36)
-    v118 = np.copysign(3.141592653589793, v36)
-    v119 = np.where(t34, v117, np.where(v35 >= 0.0, 0.0, v118))
-    v120 = np.where(t34, -v116, v116)
-    v121 = v119 + v120
-    v122 = np.where(t37, t36, t38)
-    v123 = np.where(t37, t38, t36)
-    v124 = np.arctan(v122/v123)
-    v125 = np.copysign(t35, t38)
-    v126 = np.copysign(3.141592653589793, t38)
-    v127 = np.where(t37, v125, np.where(t39, 0.0, v126))
-    v128 = np.where(t37, -v124, v124)
-    v129 = v127 + v128
-    v130 = np.where(t40, v94, v95)
-    v131 = np.where(t40, v95, v94)
-    v132 = np.arctan(v130/v131)
-    v133 = np.copysign(t35, v95)
-    v134 = np.copysign(3.141592653589793, v95)
-    v135 = np.where(t40, v133, np.where(v94 >= 0.0, 0.0, v134))
-    v136 = np.where(t40, -v132, v132)
-    v137 = v135 + v136
-    v144 = np.where(v143 <= 4.964341263893691e-37, 1.0, 0.0)
-    v152 = np.where(t47, v146, v147)
-    v153 = np.where(t47, v147, v146)
-    v154 = np.arctan(v152/v153)
-    v155 = np.copysign(t35, v147)
-    v156 = np.copysign(3.141592653589793, v147)
-    v157 = np.where(t47, v155, np.where(v146 >= 0.0, 0.0, v156))
-    v158 = np.where(t47, -v154, v154)
-    v159 = v157 + v158
-    v160 = np.where(t48, t45, t46)
-    v161 = np.where(t48, t46, t45)
-    v162 = np.arctan(v160/v161)
-    v163 = np.copysign(t35, t46)
-    v164 = np.copysign(3.141592653589793, t46)
-    v165 = np.where(t48, v163, np.where(t49, 0.0, v164))
-    v166 = np.where(t48, -v162, v162)
-    v167 = v165 + v166
-    v168 = np.where(t50, v150, v151)
-    v169 = np.where(t50, v151, v150)
-    v170 = np.arctan(v168/v169)
-    v171 = np.copysign(t35, v151)
-    v172 = np.copysign(3.141592653589793, v151)
-    v173 = np.where(t50, v171, np.where(v150 >= 0.0, 0.0, v172))
-    v174 = np.where(t50, -v170, v170)
-    v175 = v173 + v174
-    v177 = np.maximum(np.maximum(np.maximum(np.maximum(v112, v144), v25), v32), v90)
-    v183 = np.where(v182 <= 4.964341263893691e-37, 1.0, 0.0)
-    v191 = np.where(t52, v185, v186)
-    v192 = np.where(t52, v186, v185)
-    v193 = np.arctan(v191/v192)
-    v194 = np.copysign(t35, v186)
-    v195 = np.copysign(3.141592653589793, v186)
-    v196 = np.where(t52, v194, np.where(v185 >= 0.0, 0.0, v195))
-    v197 = np.where(t52, -v193, v193)
-    v198 = v196 + v197
-    v199 = np.where(t48, t45, t53)
-    v200 = np.where(t48, t53, t45)
-    v201 = np.arctan(v199/v200)
-    v202 = np.copysign(t35, t53)
-    v203 = np.copysign(3.141592653589793, t53)
-    v204 = np.where(t48, v202, np.where(t49, 0.0, v203))
-    v205 = np.where(t48, -v201, v201)
-    v206 = v204 + v205
-    v207 = np.where(t54, v189, v190)
-    v208 = np.where(t54, v190, v189)
-    v209 = np.arctan(v207/v208)
-    v210 = np.copysign(t35, v190)
-    v211 = np.copysign(3.141592653589793, v190)
-    v212 = np.where(t54, v210, np.where(v189 >= 0.0, 0.0, v211))
-    v213 = np.where(t54, -v209, v209)
-    v214 = v212 + v213
-    v215 = np.maximum(np.maximum(np.maximum(np.maximum(v112, v183), v25), v32), v90)
-    v225 = np.where(v222 <= 2.77909737890625e-14, 1.0, 0.0)
-    v226 = np.where(v222 <= 2.77909737890625e-20, 1.0, 0.0)
-    v227 = np.where(t37, t36, v80)
-    v228 = np.where(t37, v80, t36)
-    v229 = np.arctan(v227/v228)
-    v230 = np.copysign(t35, v80)
-    v231 = np.copysign(3.141592653589793, v80)
-    v232 = np.where(t37, v230, np.where(t39, 0.0, v231))
-    v233 = np.where(t37, -v229, v229)
-    v234 = v232 + v233
-    v235 = np.where(t55, v98, v99)
-    v236 = np.where(t55, v99, v98)
-    v237 = np.arctan(v235/v236)
-    v238 = np.copysign(t35, v99)
-    v239 = np.copysign(3.141592653589793, v99)
-    v240 = np.where(t55, v238, np.where(v98 >= 0.0, 0.0, v239))
-    v241 = np.where(t55, -v237, v237)
-    v242 = v240 + v241
-    v249 = np.where(v248 <= 4.964341263893691e-37, 1.0, 0.0)
-    v257 = np.where(t62, v251, v252)
-    v258 = np.where(t62, v252, v251)
-    v259 = np.arctan(v257/v258)
-    v260 = np.copysign(t35, v252)
-    v261 = np.copysign(3.141592653589793, v252)
-    v262 = np.where(t62, v260, np.where(v251 >= 0.0, 0.0, v261))
-    v263 = np.where(t62, -v259, v259)
-    v264 = v262 + v263
-    v265 = np.where(t63, t60, t61)
-    v266 = np.where(t63, t61, t60)
-    v267 = np.arctan(v265/v266)
-    v268 = np.copysign(t35, t61)
-    v269 = np.copysign(3.141592653589793, t61)
-    v270 = np.where(t63, v268, np.where(t64, 0.0, v269))
-    v271 = np.where(t63, -v267, v267)
-    v272 = v270 + v271
-    v273 = np.where(t65, v255, v256)
-    v274 = np.where(t65, v256, v255)
-    v275 = np.arctan(v273/v274)
-    v276 = np.copysign(t35, v256)
-    v277 = np.copysign(3.141592653589793, v256)
-    v278 = np.where(t65, v276, np.where(v255 >= 0.0, 0.0, v277))
-    v279 = np.where(t65, -v275, v275)
-    v280 = v278 + v279
-    v282 = np.maximum(np.maximum(np.maximum(np.maximum(v225, v249), v25), v32), v90)
-    v288 = np.where(v287 <= 4.964341263893691e-37, 1.0, 0.0)
-    v296 = np.where(t67, v290, v291)
-    v297 = np.where(t67, v291, v290)
-    v298 = np.arctan(v296/v297)
-    v299 = np.copysign(t35, v291)
-    v300 = np.copysign(3.141592653589793, v291)
-    v301 = np.where(t67, v299, np.where(v290 >= 0.0, 0.0, v300))
-    v302 = np.where(t67, -v298, v298)
-    v303 = v301 + v302
-    v304 = np.where(t63, t60, t68)
-    v305 = np.where(t63, t68, t60)
-    v306 = np.arctan(v304/v305)
-    v307 = np.copysign(t35, t68)
-    v308 = np.copysign(3.141592653589793, t68)
-    v309 = np.where(t63, v307, np.where(t64, 0.0, v308))
-    v310 = np.where(t63, -v306, v306)
-    v311 = v309 + v310
-    v312 = np.where(t69, v294, v295)
-    v313 = np.where(t69, v295, v294)
-    v314 = np.arctan(v312/v313)
-    v315 = np.copysign(t35, v295)
-    v316 = np.copysign(3.141592653589793, v295)
-    v317 = np.where(t69, v315, np.where(v294 >= 0.0, 0.0, v316))
-    v318 = np.where(t69, -v314, v314)
-    v319 = v317 + v318
-    v320 = np.maximum(np.maximum(np.maximum(np.maximum(v225, v25), v288), v32), v90)
-    v364 = np.where(t78 <= 1e-12, 1.0, 0.0)
-    v386 = np.where(v383 <= 2.77909737890625e-14, 1.0, 0.0)
-    v387 = np.where(v383 <= 2.77909737890625e-20, 1.0, 0.0)
-    v388 = np.where(t86, v37, v38)
-    v389 = np.where(t86, v38, v37)
-    v390 = np.arctan(v388/v389)
-    v391 = np.copysign(t35, v38)
-    v392 = np.copysign(3.141592653589793, v38)
-    v393 = np.where(t86, v391, np.where(v37 >= 0.0, 0.0, v392))
-    v394 = np.where(t86, -v390, v390)
-    v395 = v393 + v394
-    v396 = np.where(t88, t87, t89)
-    v397 = np.where(t88, t89, t87)
-    v398 = np.arctan(v396/v397)
-    v399 = np.copysign(t35, t89)
-    v400 = np.copysign(3.141592653589793, t89)
-    v401 = np.where(t88, v399, np.where(t90, 0.0, v400))
-    v402 = np.where(t88, -v398, v398)
-    v403 = v401 + v402
-    v404 = np.where(t91, v368, v369)
-    v405 = np.where(t91, v369, v368)
-    v406 = np.arctan(v404/v405)
-    v407 = np.copysign(t35, v369)
-    v408 = np.copysign(3.141592653589793, v369)
-    v409 = np.where(t91, v407, np.where(v368 >= 0.0, 0.0, v408))
-    v410 = np.where(t91, -v406, v406)
-    v411 = v409 + v410
-    v418 = np.where(v417 <= 4.964341263893691e-37, 1.0, 0.0)
-    v426 = np.where(t98, v420, v421)
-    v427 = np.where(t98, v421, v420)
-    v428 = np.arctan(v426/v427)
-    v429 = np.copysign(t35, v421)
-    v430 = np.copysign(3.141592653589793, v421)
-    v431 = np.where(t98, v429, np.where(v420 >= 0.0, 0.0, v430))
-    v432 = np.where(t98, -v428, v428)
-    v433 = v431 + v432
-    v434 = np.where(t99, t96, t97)
-    v435 = np.where(t99, t97, t96)
-    v436 = np.arctan(v434/v435)
-    v437 = np.copysign(t35, t97)
-    v438 = np.copysign(3.141592653589793, t97)
-    v439 = np.where(t99, v437, np.where(t100, 0.0, v438))
-    v440 = np.where(t99, -v436, v436)
-    v441 = v439 + v440
-    v442 = np.where(t101, v424, v425)
-    v443 = np.where(t101, v425, v424)
-    v444 = np.arctan(v442/v443)
-    v445 = np.copysign(t35, v425)
-    v446 = np.copysign(3.141592653589793, v425)
-    v447 = np.where(t101, v445, np.where(v424 >= 0.0, 0.0, v446))
-    v448 = np.where(t101, -v444, v444)
-    v449 = v447 + v448
-    v451 = np.maximum(np.maximum(np.maximum(np.maximum(v25, v32), v364), v386), v418)
-    v457 = np.where(v456 <= 4.964341263893691e-37, 1.0, 0.0)
-    v465 = np.where(t103, v459, v460)
-    v466 = np.where(t103, v460, v459)
-    v467 = np.arctan(v465/v466)
-    v468 = np.copysign(t35, v460)
-    v469 = np.copysign(3.141592653589793, v460)
-    v470 = np.where(t103, v468, np.where(v459 >= 0.0, 0.0, v469))
-    v471 = np.where(t103, -v467, v467)
-    v472 = v470 + v471
-    v473 = np.where(t99, t96, t104)
-    v474 = np.where(t99, t104, t96)
-    v475 = np.arctan(v473/v474)
-    v476 = np.copysign(t35, t104)
-    v477 = np.copysign(3.141592653589793, t104)
-    v478 = np.where(t99, v476, np.where(t100, 0.0, v477))
-    v479 = np.where(t99, -v475, v475)
-    v480 = v478 + v479
-    v481 = np.where(t105, v463, v464)
-    v482 = np.where(t105, v464, v463)
-    v483 = np.arctan(v481/v482)
-    v484 = np.copysign(t35, v464)
-    v485 = np.copysign(3.141592653589793, v464)
-    v486 = np.where(t105, v484, np.where(v463 >= 0.0, 0.0, v485))
-    v487 = np.where(t105, -v483, v483)
-    v488 = v486 + v487
-    v489 = np.maximum(np.maximum(np.maximum(np.maximum(v25, v32), v364), v386), v457)
-    v499 = np.where(v496 <= 2.77909737890625e-14, 1.0, 0.0)
-    v500 = np.where(v496 <= 2.77909737890625e-20, 1.0, 0.0)
-    v501 = np.where(t88, t87, v354)
-    v502 = np.where(t88, v354, t87)
-    v503 = np.arctan(v501/v502)
-    v504 = np.copysign(t35, v354)
-    v505 = np.copysign(3.141592653589793, v354)
-    v506 = np.where(t88, v504, np.where(t90, 0.0, v505))
-    v507 = np.where(t88, -v503, v503)
-    v508 = v506 + v507
-    v509 = np.where(t106, v372, v373)
-    v510 = np.where(t106, v373, v372)
-    v511 = np.arctan(v509/v510)
-    v512 = np.copysign(t35, v373)
-    v513 = np.copysign(3.141592653589793, v373)
-    v514 = np.where(t106, v512, np.where(v372 >= 0.0, 0.0, v513))
-    v515 = np.where(t106, -v511, v511)
-    v516 = v514 + v515
-    v523 = np.where(v522 <= 4.964341263893691e-37, 1.0, 0.0)
-    v531 = np.where(t113, v525, v526)
-    v532 = np.where(t113, v526, v525)
-    v533 = np.arctan(v531/v532)
-    v534 = np.copysign(t35, v526)
-    v535 = np.copysign(3.141592653589793, v526)
-    v536 = np.where(t113, v534, np.where(v525 >= 0.0, 0.0, v535))
-    v537 = np.where(t113, -v533, v533)
-    v538 = v536 + v537
-    v539 = np.where(t114, t111, t112)
-    v540 = np.where(t114, t112, t111)
-    v541 = np.arctan(v539/v540)
-    v542 = np.copysign(t35, t112)
-    v543 = np.copysign(3.141592653589793, t112)
-    v544 = np.where(t114, v542, np.where(t115, 0.0, v543))
-    v545 = np.where(t114, -v541, v541)
-    v546 = v544 + v545
-    v547 = np.where(t116, v529, v530)
-    v548 = np.where(t116, v530, v529)
-    v549 = np.arctan(v547/v548)
-    v550 = np.copysign(t35, v530)
-    v551 = np.copysign(3.141592653589793, v530)
-    v552 = np.where(t116, v550, np.where(v529 >= 0.0, 0.0, v551))
-    v553 = np.where(t116, -v549, v549)
-    v554 = v552 + v553
-    v556 = np.maximum(np.maximum(np.maximum(np.maximum(v25, v32), v364), v499), v523)
-    v562 = np.where(v561 <= 4.964341263893691e-37, 1.0, 0.0)
-    v570 = np.where(t118, v564, v565)
-    v571 = np.where(t118, v565, v564)
-    v572 = np.arctan(v570/v571)
-    v573 = np.copysign(t35, v565)
-    v574 = np.copysign(3.141592653589793, v565)
-    v575 = np.where(t118, v573, np.where(v564 >= 0.0, 0.0, v574))
-    v576 = np.where(t118, -v572, v572)
-    v577 = v575 + v576
-    v578 = np.where(t114, t111, t119)
-    v579 = np.where(t114, t119, t111)
-    v580 = np.arctan(v578/v579)
-    v581 = np.copysign(t35, t119)
-    v582 = np.copysign(3.141592653589793, t119)
-    v583 = np.where(t114, v581, np.where(t115, 0.0, v582))
-    v584 = np.where(t114, -v580, v580)
-    v585 = v583 + v584
-    v586 = np.where(t120, v568, v569)
-    v587 = np.where(t120, v569, v568)
-    v588 = np.arctan(v586/v587)
-    v589 = np.copysign(t35, v569)
-    v590 = np.copysign(3.141592653589793, v569)
-    v591 = np.where(t120, v589, np.where(v568 >= 0.0, 0.0, v590))
-    v592 = np.where(t120, -v588, v588)
-    v593 = v591 + v592
-    v594 = np.maximum(np.maximum(np.maximum(np.maximum(v25, v32), v364), v499), v562)
+    v114 = np.arctan2(v36, v35)
+    v115 = np.arctan2(-v80, t34)
+    v116 = np.arctan2(v95, v94)
+    v123 = np.where(v122 <= 4.964341263893691e-37, 1.0, 0.0)
+    v124 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v122))
+    v125 = np.where(t38, 1.0, v120*v124)
+    v126 = np.where(t38, 0.0, v121*v124)
+    v127 = v125*v96 + v126*v97
+    v128 = v125*v97 - v126*v96
+    v129 = t39*v127 + t40*v128
+    v130 = t39*v128 - t40*v127
+    v131 = np.arctan2(v126, v125)
+    v132 = np.arctan2(t40, t39)
+    v133 = np.arctan2(v130, v129)
+    v135 = np.maximum(np.maximum(np.maximum(np.maximum(v112, v123), v25), v32), v90)
+    v141 = np.where(v140 <= 4.964341263893691e-37, 1.0, 0.0)
+    v142 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v140))
+    v143 = np.where(t41, 1.0, v138*v142)
+    v144 = np.where(t41, 0.0, v139*v142)
+    v145 = v143*v96 + v144*v97
+    v146 = v143*v97 - v144*v96
+    v147 = t39*v145 - t40*v146
+    v148 = t39*v146 + t40*v145
+    v149 = np.arctan2(v144, v143)
+    v150 = np.arctan2(-t40, t39)
+    v151 = np.arctan2(v148, v147)
+    v152 = np.maximum(np.maximum(np.maximum(np.maximum(v112, v141), v25), v32), v90)
+    v162 = np.where(v159 <= 2.77909737890625e-14, 1.0, 0.0)
+    v163 = np.where(v159 <= 2.77909737890625e-20, 1.0, 0.0)
+    v164 = np.arctan2(v80, t34)
+    v165 = np.arctan2(v99, v98)
+    v172 = np.where(v171 <= 4.964341263893691e-37, 1.0, 0.0)
+    v173 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v171))
+    v174 = np.where(t45, 1.0, v169*v173)
+    v175 = np.where(t45, 0.0, v170*v173)
+    v176 = v100*v174 + v101*v175
+    v177 = v101*v174 - v100*v175
+    v178 = t46*v176 + t47*v177
+    v179 = t46*v177 - t47*v176
+    v180 = np.arctan2(v175, v174)
+    v181 = np.arctan2(t47, t46)
+    v182 = np.arctan2(v179, v178)
+    v184 = np.maximum(np.maximum(np.maximum(np.maximum(v162, v172), v25), v32), v90)
+    v190 = np.where(v189 <= 4.964341263893691e-37, 1.0, 0.0)
+    v191 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v189))
+    v192 = np.where(t48, 1.0, v187*v191)
+    v193 = np.where(t48, 0.0, v188*v191)
+    v194 = v100*v192 + v101*v193
+    v195 = v101*v192 - v100*v193
+    v196 = t46*v194 - t47*v195
+    v197 = t46*v195 + t47*v194
+    v198 = np.arctan2(v193, v192)
+    v199 = np.arctan2(-t47, t46)
+    v200 = np.arctan2(v197, v196)
+    v201 = np.maximum(np.maximum(np.maximum(np.maximum(v162, v190), v25), v32), v90)
+    v245 = np.where(t57 <= 1e-12, 1.0, 0.0)
+    v249 = np.where(t63, t62, v236)
+    v250 = np.where(t63, t64, v239)
+    v253 = np.where(t63, t62, -v236)
+    v254 = np.where(t63, t64, -v239)
+    v267 = np.where(v264 <= 2.77909737890625e-14, 1.0, 0.0)
+    v268 = np.where(v264 <= 2.77909737890625e-20, 1.0, 0.0)
+    v269 = np.arctan2(v38, v37)
+    v270 = np.arctan2(-v235, t65)
+    v271 = np.arctan2(v250, v249)
+    v278 = np.where(v277 <= 4.964341263893691e-37, 1.0, 0.0)
+    v279 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v277))
+    v280 = np.where(t69, 1.0, v275*v279)
+    v281 = np.where(t69, 0.0, v276*v279)
+    v282 = v251*v280 + v252*v281
+    v283 = v252*v280 - v251*v281
+    v284 = t70*v282 + t71*v283
+    v285 = t70*v283 - t71*v282
+    v286 = np.arctan2(v281, v280)
+    v287 = np.arctan2(t71, t70)
+    v288 = np.arctan2(v285, v284)
+    v290 = np.maximum(np.maximum(np.maximum(np.maximum(v245, v25), v267), v278), v32)
+    v296 = np.where(v295 <= 4.964341263893691e-37, 1.0, 0.0)
+    v297 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v295))
+    v298 = np.where(t72, 1.0, v293*v297)
+    v299 = np.where(t72, 0.0, v294*v297)
+    v300 = v251*v298 + v252*v299
+    v301 = v252*v298 - v251*v299
+    v302 = t70*v300 - t71*v301
+    v303 = t70*v301 + t71*v300
+    v304 = np.arctan2(v299, v298)
+    v305 = np.arctan2(-t71, t70)
+    v306 = np.arctan2(v303, v302)
+    v307 = np.maximum(np.maximum(np.maximum(np.maximum(v245, v25), v267), v296), v32)
+    v317 = np.where(v314 <= 2.77909737890625e-14, 1.0, 0.0)
+    v318 = np.where(v314 <= 2.77909737890625e-20, 1.0, 0.0)
+    v319 = np.arctan2(v235, t65)
+    v320 = np.arctan2(v254, v253)
+    v327 = np.where(v326 <= 4.964341263893691e-37, 1.0, 0.0)
+    v328 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v326))
+    v329 = np.where(t76, 1.0, v324*v328)
+    v330 = np.where(t76, 0.0, v325*v328)
+    v331 = v255*v329 + v256*v330
+    v332 = v256*v329 - v255*v330
+    v333 = t77*v331 + t78*v332
+    v334 = t77*v332 - t78*v331
+    v335 = np.arctan2(v330, v329)
+    v336 = np.arctan2(t78, t77)
+    v337 = np.arctan2(v334, v333)
+    v339 = np.maximum(np.maximum(np.maximum(np.maximum(v245, v25), v317), v32), v327)
+    v345 = np.where(v344 <= 4.964341263893691e-37, 1.0, 0.0)
+    v346 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v344))
+    v347 = np.where(t79, 1.0, v342*v346)
+    v348 = np.where(t79, 0.0, v343*v346)
+    v349 = v255*v347 + v256*v348
+    v350 = v256*v347 - v255*v348
+    v351 = t77*v349 - t78*v350
+    v352 = t77*v350 + t78*v349
+    v353 = np.arctan2(v348, v347)
+    v354 = np.arctan2(-t78, t77)
+    v355 = np.arctan2(v352, v351)
+    v356 = np.maximum(np.maximum(np.maximum(np.maximum(v245, v25), v317), v32), v345)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v121
-    out[..., 1] = v159
-    out[..., 2] = v167
-    out[..., 3] = v175
-    out[..., 4] = v129
-    out[..., 5] = v137
-    out[..., 6] = v121
-    out[..., 7] = v198
-    out[..., 8] = v206
-    out[..., 9] = v214
-    out[..., 10] = v129
-    out[..., 11] = v137
-    out[..., 12] = v121
-    out[..., 13] = v264
-    out[..., 14] = v272
-    out[..., 15] = v280
-    out[..., 16] = v234
-    out[..., 17] = v242
-    out[..., 18] = v121
-    out[..., 19] = v303
-    out[..., 20] = v311
-    out[..., 21] = v319
-    out[..., 22] = v234
-    out[..., 23] = v242
-    out[..., 24] = v395
-    out[..., 25] = v433
-    out[..., 26] = v441
-    out[..., 27] = v449
-    out[..., 28] = v403
-    out[..., 29] = v411
-    out[..., 30] = v395
-    out[..., 31] = v472
-    out[..., 32] = v480
-    out[..., 33] = v488
-    out[..., 34] = v403
-    out[..., 35] = v411
-    out[..., 36] = v395
-    out[..., 37] = v538
-    out[..., 38] = v546
-    out[..., 39] = v554
-    out[..., 40] = v508
-    out[..., 41] = v516
-    out[..., 42] = v395
-    out[..., 43] = v577
-    out[..., 44] = v585
-    out[..., 45] = v593
-    out[..., 46] = v508
-    out[..., 47] = v516
-    out[..., 48] = t121 + 4.0*v177
-    out[..., 49] = t121 + 4.0*v215
-    out[..., 50] = t122 + 4.0*v282
-    out[..., 51] = t122 + 4.0*v320
-    out[..., 52] = t123 + 4.0*v451
-    out[..., 53] = t123 + 4.0*v489
-    out[..., 54] = t124 + 4.0*v556
-    out[..., 55] = t124 + 4.0*v594
+    out[..., 0] = v114
+    out[..., 1] = v131
+    out[..., 2] = v132
+    out[..., 3] = v133
+    out[..., 4] = v115
+    out[..., 5] = v116
+    out[..., 6] = v114
+    out[..., 7] = v149
+    out[..., 8] = v150
+    out[..., 9] = v151
+    out[..., 10] = v115
+    out[..., 11] = v116
+    out[..., 12] = v114
+    out[..., 13] = v180
+    out[..., 14] = v181
+    out[..., 15] = v182
+    out[..., 16] = v164
+    out[..., 17] = v165
+    out[..., 18] = v114
+    out[..., 19] = v198
+    out[..., 20] = v199
+    out[..., 21] = v200
+    out[..., 22] = v164
+    out[..., 23] = v165
+    out[..., 24] = v269
+    out[..., 25] = v286
+    out[..., 26] = v287
+    out[..., 27] = v288
+    out[..., 28] = v270
+    out[..., 29] = v271
+    out[..., 30] = v269
+    out[..., 31] = v304
+    out[..., 32] = v305
+    out[..., 33] = v306
+    out[..., 34] = v270
+    out[..., 35] = v271
+    out[..., 36] = v269
+    out[..., 37] = v335
+    out[..., 38] = v336
+    out[..., 39] = v337
+    out[..., 40] = v319
+    out[..., 41] = v320
+    out[..., 42] = v269
+    out[..., 43] = v353
+    out[..., 44] = v354
+    out[..., 45] = v355
+    out[..., 46] = v319
+    out[..., 47] = v320
+    out[..., 48] = t80 + 4.0*v135
+    out[..., 49] = t80 + 4.0*v152
+    out[..., 50] = t81 + 4.0*v184
+    out[..., 51] = t81 + 4.0*v201
+    out[..., 52] = t82 + 4.0*v290
+    out[..., 53] = t82 + 4.0*v307
+    out[..., 54] = t83 + 4.0*v339
+    out[..., 55] = t83 + 4.0*v356
     out[..., 56] = 1.0
     out[..., 57] = 1.0 - v113
-    out[..., 58] = t125
-    out[..., 59] = t125*(1.0 - v226)
-    out[..., 60] = t126
-    out[..., 61] = t126*(1.0 - v387)
-    out[..., 62] = t127
-    out[..., 63] = t127*(1.0 - v500)
+    out[..., 58] = t84
+    out[..., 59] = t84*(1.0 - v163)
+    out[..., 60] = t85
+    out[..., 61] = t85*(1.0 - v268)
+    out[..., 62] = t86
+    out[..., 63] = t86*(1.0 - v318)
     out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 839393.1236798406), 0.0, 1.0)
     return out
 
-# ops: mul=432 add=290 neg=59 div=54 sqrt=30 trig=34 (atan=34) cmp=355
+# ops: mul=432 add=256 neg=25 div=20 sqrt=30 trig=34 (atan2=34) cmp=175
 def _ik_poe(pose):
     """inverse kinematics, poe formulation, family three_parallel_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -1450,20 +1171,11 @@ def _ik_poe(pose):
     t53 = v102*v98
     t54 = v102*v73
     t55 = v71*v97
-    t56 = np.abs(v35) < np.abs(v36)
-    t57 = 1.5707963267948966
-    t58 = np.abs(v71) < np.abs(v73)
-    t59 = v71 >= 0.0
-    v58 = np.where(t15, 1.0, t16*v51 + t18)
-    v88 = np.where(t41, 1.0, t42*v62 + t43*v64 + v22*v82*v87)
     v89 = np.where(t41, 0.0, v64*v82*v87 - t42*v19 - t43*v22)
-    v90 = v81*v88 - t44*v89
-    v91 = t44*v88 + v81*v89
-    v92 = np.where(t45, v58*v90 + v59*v91, v81)
-    v93 = np.where(t45, v58*v71*v91 - t46*v90, v82)
-    t60 = np.abs(v92) < np.abs(v93)
     v95 = np.where(t45, v59, v89)
     v111 = v39 + 0.09465*v95
+    v58 = np.where(t15, 1.0, t16*v51 + t18)
+    v88 = np.where(t41, 1.0, t42*v62 + t43*v64 + v22*v82*v87)
     v94 = np.where(t45, v58, v88)
     v112 = v41 + 0.09465*v94
     v114 = v112 - 0.089159
@@ -1472,692 +1184,422 @@ def _ik_poe(pose):
     v117 = np.maximum(-0.16670625, np.minimum(0.16670625, v116))
     v118 = 0.0277909737890625 - v117*v117
     v119 = np.sqrt(np.maximum(0.0, v118))
-    t61 = 2.3529411764705883*v119
-    v147 = 2.3529411764705883*v117 + 0.425
-    t62 = v111*v147
-    t63 = -(v114*v147)
-    v148 = 0.089159 - t61
-    v149 = v148 - 0.089159
-    v150 = t62 + v114*v149
-    v151 = t63 + v111*v149
-    v152 = v150*v150 + v151*v151
-    t64 = v152 <= 4.964341263893691e-61
-    t65 = 5.99857533835714*v117
-    t66 = 5.99857533835714*v119
-    v154 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v152))
-    v155 = np.where(t64, 1.0, v150*v154)
-    v156 = np.where(t64, 0.0, v151*v154)
-    t67 = np.abs(v155) < np.abs(v156)
-    t68 = np.abs(v117) < np.abs(v119)
-    t69 = v117 >= 0.0
-    v157 = v155*v94 + v156*v95
-    v158 = v155*v95 - v156*v94
-    v159 = t65*v157 + t66*v158
-    v160 = t65*v158 - t66*v157
-    t70 = np.abs(v159) < np.abs(v160)
-    v187 = t61 + 0.089159
-    v188 = v187 - 0.089159
-    v189 = t62 + v114*v188
-    v190 = t63 + v111*v188
-    v191 = v189*v189 + v190*v190
-    t71 = v191 <= 4.964341263893691e-61
-    v193 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v191))
-    v194 = np.where(t71, 1.0, v189*v193)
-    v195 = np.where(t71, 0.0, v190*v193)
-    t72 = np.abs(v194) < np.abs(v195)
-    t73 = -t66
-    v196 = v194*v94 + v195*v95
-    v197 = v194*v95 - v195*v94
-    v198 = t65*v196 - t66*v197
-    v199 = t65*v197 + t66*v196
-    t74 = np.abs(v198) < np.abs(v199)
-    t75 = -v73
-    v103 = np.where(t51, 1.0, t52*v22 + t53*v64 - t54*v62)
+    t56 = 2.3529411764705883*v119
+    v126 = 2.3529411764705883*v117 + 0.425
+    t57 = v111*v126
+    t58 = -(v114*v126)
+    v127 = 0.089159 - t56
+    v128 = v127 - 0.089159
+    v129 = t57 + v114*v128
+    v130 = t58 + v111*v128
+    v131 = v129*v129 + v130*v130
+    t59 = v131 <= 4.964341263893691e-61
+    t60 = 5.99857533835714*v117
+    t61 = 5.99857533835714*v119
+    v145 = t56 + 0.089159
+    v146 = v145 - 0.089159
+    v147 = t57 + v114*v146
+    v148 = t58 + v111*v146
+    v149 = v147*v147 + v148*v148
+    t62 = v149 <= 4.964341263893691e-61
     v104 = np.where(t51, 0.0, t52*v64 + t54*v19 - t53*v22)
-    v105 = v103*v96 - t55*v104
-    v106 = t55*v103 + v104*v96
-    v107 = np.where(t45, v105*v58 + v106*v59, v96)
-    v108 = np.where(t45, v106*v58*v71 - t46*v105, v97)
-    t76 = np.abs(v107) < np.abs(v108)
     v110 = np.where(t45, v59, v104)
-    v225 = 0.09465*v110 + v39
+    v162 = 0.09465*v110 + v39
+    v103 = np.where(t51, 1.0, t52*v22 + t53*v64 - t54*v62)
     v109 = np.where(t45, v58, v103)
-    v226 = 0.09465*v109 + v41
-    v227 = v226 - 0.089159
-    v228 = v225*v225 + v227*v227
-    v229 = 0.5*v228 - 0.16724253125
-    v230 = np.maximum(-0.16670625, np.minimum(0.16670625, v229))
-    v231 = 0.0277909737890625 - v230*v230
-    v232 = np.sqrt(np.maximum(0.0, v231))
-    t77 = 2.3529411764705883*v232
-    v252 = 2.3529411764705883*v230 + 0.425
-    t78 = v225*v252
-    t79 = -(v227*v252)
-    v253 = 0.089159 - t77
-    v254 = v253 - 0.089159
-    v255 = t78 + v227*v254
-    v256 = t79 + v225*v254
-    v257 = v255*v255 + v256*v256
-    t80 = v257 <= 4.964341263893691e-61
-    t81 = 5.99857533835714*v230
-    t82 = 5.99857533835714*v232
-    v259 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v257))
-    v260 = np.where(t80, 1.0, v255*v259)
-    v261 = np.where(t80, 0.0, v256*v259)
-    t83 = np.abs(v260) < np.abs(v261)
-    t84 = np.abs(v230) < np.abs(v232)
-    t85 = v230 >= 0.0
-    v262 = v109*v260 + v110*v261
-    v263 = v110*v260 - v109*v261
-    v264 = t81*v262 + t82*v263
-    v265 = t81*v263 - t82*v262
-    t86 = np.abs(v264) < np.abs(v265)
-    v292 = t77 + 0.089159
-    v293 = v292 - 0.089159
-    v294 = t78 + v227*v293
-    v295 = t79 + v225*v293
-    v296 = v294*v294 + v295*v295
-    t87 = v296 <= 4.964341263893691e-61
-    v298 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v296))
-    v299 = np.where(t87, 1.0, v294*v298)
-    v300 = np.where(t87, 0.0, v295*v298)
-    t88 = np.abs(v299) < np.abs(v300)
-    t89 = -t82
-    v301 = v109*v299 + v110*v300
-    v302 = v110*v299 - v109*v300
-    v303 = t81*v301 - t82*v302
-    v304 = t81*v302 + t82*v301
-    t90 = np.abs(v303) < np.abs(v304)
+    v163 = 0.09465*v109 + v41
+    v164 = v163 - 0.089159
+    v165 = v162*v162 + v164*v164
+    v166 = 0.5*v165 - 0.16724253125
+    v167 = np.maximum(-0.16670625, np.minimum(0.16670625, v166))
+    v168 = 0.0277909737890625 - v167*v167
+    v169 = np.sqrt(np.maximum(0.0, v168))
+    t63 = 2.3529411764705883*v169
+    v175 = 2.3529411764705883*v167 + 0.425
+    t64 = v162*v175
+    t65 = -(v164*v175)
+    v176 = 0.089159 - t63
+    v177 = v176 - 0.089159
+    v178 = t64 + v164*v177
+    v179 = t65 + v162*v177
+    v180 = v178*v178 + v179*v179
+    t66 = v180 <= 4.964341263893691e-61
+    t67 = 5.99857533835714*v167
+    t68 = 5.99857533835714*v169
+    v194 = t63 + 0.089159
+    v195 = v194 - 0.089159
+    v196 = t64 + v164*v195
+    v197 = t65 + v162*v195
+    v198 = v196*v196 + v197*v197
+    t69 = v198 <= 4.964341263893691e-61
     v37 = np.where(t6, 1.0, v15*v28*v34 - t8)
     v38 = np.where(t6, 0.0, -t10 - t11)
-    v330 = v14*v37 + v15*v38
-    t91 = v330*v330
-    v336 = t14 + 0.0089586225*t91
-    t92 = v336 <= 7.045808160810008e-31
-    v338 = np.maximum(7.045808160810008e-31, v336)
-    v346 = 1.0/v338
-    t93 = v346*v45
-    t94 = 0.09465*v330*v346
-    v332 = t13 + t91
-    v333 = np.sqrt(v332)
-    v334 = np.minimum(v333 + 0.09465, np.maximum(0.425, np.abs(v333 - 0.09465)))
-    v335 = 0.5*v332 + 0.00447931125 - 0.5*v334*v334
-    v339 = np.sqrt(v338)
-    v340 = np.maximum(-v339, np.minimum(v335, v339))
-    v341 = v338 - v340*v340
-    v342 = np.sqrt(np.maximum(0.0, v341))
-    t95 = t94*v342
-    t96 = t93*v342
-    t97 = t94*v340
-    v353 = v20*v37 + v21*v38
-    t98 = v19*v353
-    v351 = v17*v37 + v18*v38
-    t99 = v22*v351
-    t100 = v351*v351
-    v352 = v18*v37 - v17*v38
-    v358 = 1.0/np.sqrt(t100 + t23 + v352*v352)
-    t101 = v358*v358
-    v361 = t100*t101 + t101*t23
-    v362 = np.sqrt(np.maximum(0.0, v361))
-    t102 = v362*v362
-    v354 = v21*v37 - v20*v38
-    v356 = t98 - t99
-    v367 = t102*v354*v354 + t102*v356*v356
-    t103 = v367 <= 1e-60
-    v369 = 1.0/np.sqrt(np.maximum(1e-60, v367))
-    t104 = v362*v369
-    t105 = t104*v354
-    t106 = t104*v356
-    v371 = np.where(t103, 0.0, -t106)
-    t107 = v371*v371
-    v359 = v352*v358
-    v360 = np.maximum(-1.0, np.minimum(1.0, v359))
-    v370 = np.where(t103, 1.0, t105)
-    v372 = -(v360*v370)
-    t108 = v372*v372
-    t109 = v353*v353
-    t110 = v362 + v362
-    t111 = t110*v371
-    t112 = t110*v372
-    t113 = v351*v353
-    t114 = t100*t102 + t102*t23
-    v374 = t107*t109 + t107*t31 + t108*t109 + t108*t31 + t111*t99 + t112*t113 + t112*t38 + t114 - t111*t98
-    t115 = v374 <= 1e-60
-    v376 = 1.0/np.sqrt(np.maximum(1e-60, v374))
-    t116 = v362*v376
-    t117 = v372*v376
-    t118 = v360*v371
-    t119 = v367 <= 1e-44
-    v347 = np.where(t92, 1.0, t93*v340 + t95)
-    t120 = v347*v360
-    v348 = np.where(t92, 0.0, t96 - t97)
-    t121 = v348*v360
-    v386 = np.where(t103, 0.0, t106)
-    t122 = v386*v386
-    v385 = np.where(t103, 1.0, -t105)
-    v387 = -(v360*v385)
-    t123 = v387*v387
-    t124 = t110*v387
-    t125 = t110*v386
-    v389 = t109*t122 + t109*t123 + t114 + t122*t31 + t123*t31 + t125*t98 - t113*t124 - t124*t38 - t125*t99
-    t126 = v389 <= 1e-60
-    v391 = 1.0/np.sqrt(np.maximum(1e-60, v389))
-    t127 = v386*v391
-    t128 = v387*v391
-    t129 = v362*v391
-    t130 = v360*v386
-    t131 = np.abs(v37) < np.abs(v38)
-    t132 = np.abs(v360) < np.abs(v362)
-    t133 = v360 >= 0.0
-    v377 = np.where(t115, 1.0, t116*v351 + t117*v353 + v22*v371*v376)
-    v378 = np.where(t115, 0.0, v353*v371*v376 - t116*v19 - t117*v22)
-    v379 = v370*v377 - t118*v378
-    v380 = t118*v377 + v370*v378
-    v381 = np.where(t119, v347*v379 + v348*v380, v370)
-    v382 = np.where(t119, t120*v380 - t121*v379, v371)
-    t134 = np.abs(v381) < np.abs(v382)
-    v384 = np.where(t119, v348, v378)
-    v400 = v330 + 0.09465*v384
-    v383 = np.where(t119, v347, v377)
-    v401 = 0.09465*v383 + v41
-    v403 = v401 - 0.089159
-    v404 = v400*v400 + v403*v403
-    v405 = 0.5*v404 - 0.16724253125
-    v406 = np.maximum(-0.16670625, np.minimum(0.16670625, v405))
-    v407 = 0.0277909737890625 - v406*v406
-    v408 = np.sqrt(np.maximum(0.0, v407))
-    t135 = 2.3529411764705883*v408
-    v436 = 2.3529411764705883*v406 + 0.425
-    t136 = v400*v436
-    t137 = -(v403*v436)
-    v437 = 0.089159 - t135
-    v438 = v437 - 0.089159
-    v439 = t136 + v403*v438
-    v440 = t137 + v400*v438
-    v441 = v439*v439 + v440*v440
-    t138 = v441 <= 4.964341263893691e-61
-    t139 = 5.99857533835714*v406
-    t140 = 5.99857533835714*v408
-    v443 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v441))
-    v444 = np.where(t138, 1.0, v439*v443)
-    v445 = np.where(t138, 0.0, v440*v443)
-    t141 = np.abs(v444) < np.abs(v445)
-    t142 = np.abs(v406) < np.abs(v408)
-    t143 = v406 >= 0.0
-    v446 = v383*v444 + v384*v445
-    v447 = v384*v444 - v383*v445
-    v448 = t139*v446 + t140*v447
-    v449 = t139*v447 - t140*v446
-    t144 = np.abs(v448) < np.abs(v449)
-    v476 = t135 + 0.089159
-    v477 = v476 - 0.089159
-    v478 = t136 + v403*v477
-    v479 = t137 + v400*v477
-    v480 = v478*v478 + v479*v479
-    t145 = v480 <= 4.964341263893691e-61
-    v482 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v480))
-    v483 = np.where(t145, 1.0, v478*v482)
-    v484 = np.where(t145, 0.0, v479*v482)
-    t146 = np.abs(v483) < np.abs(v484)
-    t147 = -t140
-    v485 = v383*v483 + v384*v484
-    v486 = v384*v483 - v383*v484
-    v487 = t139*v485 - t140*v486
-    v488 = t139*v486 + t140*v485
-    t148 = np.abs(v487) < np.abs(v488)
-    t149 = -v362
-    v392 = np.where(t126, 1.0, t127*v22 + t128*v353 - t129*v351)
-    v393 = np.where(t126, 0.0, t127*v353 + t129*v19 - t128*v22)
-    v394 = v385*v392 - t130*v393
-    v395 = t130*v392 + v385*v393
-    v396 = np.where(t119, v347*v394 + v348*v395, v385)
-    v397 = np.where(t119, t120*v395 - t121*v394, v386)
-    t150 = np.abs(v396) < np.abs(v397)
-    v399 = np.where(t119, v348, v393)
-    v514 = v330 + 0.09465*v399
-    v398 = np.where(t119, v347, v392)
-    v515 = 0.09465*v398 + v41
-    v516 = v515 - 0.089159
-    v517 = v514*v514 + v516*v516
-    v518 = 0.5*v517 - 0.16724253125
-    v519 = np.maximum(-0.16670625, np.minimum(0.16670625, v518))
-    v520 = 0.0277909737890625 - v519*v519
-    v521 = np.sqrt(np.maximum(0.0, v520))
-    t151 = 2.3529411764705883*v521
-    v541 = 2.3529411764705883*v519 + 0.425
-    t152 = v514*v541
-    t153 = -(v516*v541)
-    v542 = 0.089159 - t151
-    v543 = v542 - 0.089159
-    v544 = t152 + v516*v543
-    v545 = t153 + v514*v543
-    v546 = v544*v544 + v545*v545
-    t154 = v546 <= 4.964341263893691e-61
-    t155 = 5.99857533835714*v519
-    t156 = 5.99857533835714*v521
-    v548 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v546))
-    v549 = np.where(t154, 1.0, v544*v548)
-    v550 = np.where(t154, 0.0, v545*v548)
-    t157 = np.abs(v549) < np.abs(v550)
-    t158 = np.abs(v519) < np.abs(v521)
-    t159 = v519 >= 0.0
-    v551 = v398*v549 + v399*v550
-    v552 = v399*v549 - v398*v550
-    v553 = t155*v551 + t156*v552
-    v554 = t155*v552 - t156*v551
-    t160 = np.abs(v553) < np.abs(v554)
-    v581 = t151 + 0.089159
-    v582 = v581 - 0.089159
-    v583 = t152 + v516*v582
-    v584 = t153 + v514*v582
-    v585 = v583*v583 + v584*v584
-    t161 = v585 <= 4.964341263893691e-61
-    v587 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v585))
-    v588 = np.where(t161, 1.0, v583*v587)
-    v589 = np.where(t161, 0.0, v584*v587)
-    t162 = np.abs(v588) < np.abs(v589)
-    t163 = -t156
-    v590 = v398*v588 + v399*v589
-    v591 = v399*v588 - v398*v589
-    v592 = t155*v590 - t156*v591
-    v593 = t155*v591 + t156*v590
-    t164 = np.abs(v592) < np.abs(v593)
+    v211 = v14*v37 + v15*v38
+    t70 = v211*v211
+    v217 = t14 + 0.0089586225*t70
+    t71 = v217 <= 7.045808160810008e-31
+    v219 = np.maximum(7.045808160810008e-31, v217)
+    v227 = 1.0/v219
+    t72 = v227*v45
+    t73 = 0.09465*v211*v227
+    v213 = t13 + t70
+    v214 = np.sqrt(v213)
+    v215 = np.minimum(v214 + 0.09465, np.maximum(0.425, np.abs(v214 - 0.09465)))
+    v216 = 0.5*v213 + 0.00447931125 - 0.5*v215*v215
+    v220 = np.sqrt(v219)
+    v221 = np.maximum(-v220, np.minimum(v216, v220))
+    v222 = v219 - v221*v221
+    v223 = np.sqrt(np.maximum(0.0, v222))
+    t74 = t73*v223
+    t75 = t72*v223
+    t76 = t73*v221
+    v234 = v20*v37 + v21*v38
+    t77 = v19*v234
+    v232 = v17*v37 + v18*v38
+    t78 = v22*v232
+    t79 = v232*v232
+    v233 = v18*v37 - v17*v38
+    v239 = 1.0/np.sqrt(t23 + t79 + v233*v233)
+    t80 = v239*v239
+    v242 = t23*t80 + t79*t80
+    v243 = np.sqrt(np.maximum(0.0, v242))
+    t81 = v243*v243
+    v235 = v21*v37 - v20*v38
+    v237 = t77 - t78
+    v248 = t81*v235*v235 + t81*v237*v237
+    t82 = v248 <= 1e-60
+    v250 = 1.0/np.sqrt(np.maximum(1e-60, v248))
+    t83 = v243*v250
+    t84 = t83*v235
+    t85 = t83*v237
+    v252 = np.where(t82, 0.0, -t85)
+    t86 = v252*v252
+    v240 = v233*v239
+    v241 = np.maximum(-1.0, np.minimum(1.0, v240))
+    v251 = np.where(t82, 1.0, t84)
+    v253 = -(v241*v251)
+    t87 = v253*v253
+    t88 = v234*v234
+    t89 = v243 + v243
+    t90 = t89*v252
+    t91 = t89*v253
+    t92 = v232*v234
+    t93 = t23*t81 + t79*t81
+    v255 = t31*t86 + t31*t87 + t38*t91 + t78*t90 + t86*t88 + t87*t88 + t91*t92 + t93 - t77*t90
+    t94 = v255 <= 1e-60
+    v257 = 1.0/np.sqrt(np.maximum(1e-60, v255))
+    t95 = v243*v257
+    t96 = v253*v257
+    t97 = v241*v252
+    t98 = v248 <= 1e-44
+    v228 = np.where(t71, 1.0, t72*v221 + t74)
+    t99 = v228*v241
+    v229 = np.where(t71, 0.0, t75 - t76)
+    t100 = v229*v241
+    v267 = np.where(t82, 0.0, t85)
+    t101 = v267*v267
+    v266 = np.where(t82, 1.0, -t84)
+    v268 = -(v241*v266)
+    t102 = v268*v268
+    t103 = t89*v268
+    t104 = t89*v267
+    v270 = t101*t31 + t101*t88 + t102*t31 + t102*t88 + t104*t77 + t93 - t103*t38 - t103*t92 - t104*t78
+    t105 = v270 <= 1e-60
+    v272 = 1.0/np.sqrt(np.maximum(1e-60, v270))
+    t106 = v267*v272
+    t107 = v268*v272
+    t108 = v243*v272
+    t109 = v241*v267
+    v259 = np.where(t94, 0.0, v234*v252*v257 - t95*v19 - t96*v22)
+    v265 = np.where(t98, v229, v259)
+    v281 = v211 + 0.09465*v265
+    v258 = np.where(t94, 1.0, t95*v232 + t96*v234 + v22*v252*v257)
+    v264 = np.where(t98, v228, v258)
+    v282 = 0.09465*v264 + v41
+    v284 = v282 - 0.089159
+    v285 = v281*v281 + v284*v284
+    v286 = 0.5*v285 - 0.16724253125
+    v287 = np.maximum(-0.16670625, np.minimum(0.16670625, v286))
+    v288 = 0.0277909737890625 - v287*v287
+    v289 = np.sqrt(np.maximum(0.0, v288))
+    t110 = 2.3529411764705883*v289
+    v296 = 2.3529411764705883*v287 + 0.425
+    t111 = v281*v296
+    t112 = -(v284*v296)
+    v297 = 0.089159 - t110
+    v298 = v297 - 0.089159
+    v299 = t111 + v284*v298
+    v300 = t112 + v281*v298
+    v301 = v299*v299 + v300*v300
+    t113 = v301 <= 4.964341263893691e-61
+    t114 = 5.99857533835714*v287
+    t115 = 5.99857533835714*v289
+    v315 = t110 + 0.089159
+    v316 = v315 - 0.089159
+    v317 = t111 + v284*v316
+    v318 = t112 + v281*v316
+    v319 = v317*v317 + v318*v318
+    t116 = v319 <= 4.964341263893691e-61
+    v274 = np.where(t105, 0.0, t106*v234 + t108*v19 - t107*v22)
+    v280 = np.where(t98, v229, v274)
+    v332 = v211 + 0.09465*v280
+    v273 = np.where(t105, 1.0, t106*v22 + t107*v234 - t108*v232)
+    v279 = np.where(t98, v228, v273)
+    v333 = 0.09465*v279 + v41
+    v334 = v333 - 0.089159
+    v335 = v332*v332 + v334*v334
+    v336 = 0.5*v335 - 0.16724253125
+    v337 = np.maximum(-0.16670625, np.minimum(0.16670625, v336))
+    v338 = 0.0277909737890625 - v337*v337
+    v339 = np.sqrt(np.maximum(0.0, v338))
+    t117 = 2.3529411764705883*v339
+    v345 = 2.3529411764705883*v337 + 0.425
+    t118 = v332*v345
+    t119 = -(v334*v345)
+    v346 = 0.089159 - t117
+    v347 = v346 - 0.089159
+    v348 = t118 + v334*v347
+    v349 = t119 + v332*v347
+    v350 = v348*v348 + v349*v349
+    t120 = v350 <= 4.964341263893691e-61
+    t121 = 5.99857533835714*v337
+    t122 = 5.99857533835714*v339
+    v364 = t117 + 0.089159
+    v365 = v364 - 0.089159
+    v366 = t118 + v334*v365
+    v367 = t119 + v332*v365
+    v368 = v366*v366 + v367*v367
+    t123 = v368 <= 4.964341263893691e-61
     v120 = np.where(np.abs(v116) > 0.16670625001667064, 1.0, 0.0)
     v31 = np.where((v24 > 7.045808160810008e-31) & (1.0000000001*v27 < 0.10915), 1.0, 0.0)
     v74 = np.where(np.abs(v70) > 1.0000000001, 1.0, 0.0)
-    v185 = np.maximum(np.maximum(v120, v31), v74)
-    t165 = v185 + 1.0
-    v233 = np.where(np.abs(v229) > 0.16670625001667064, 1.0, 0.0)
-    v290 = np.maximum(np.maximum(v233, v31), v74)
-    t166 = v290 + 1.0
-    v363 = np.where(np.abs(v359) > 1.0000000001, 1.0, 0.0)
-    v409 = np.where(np.abs(v405) > 0.16670625001667064, 1.0, 0.0)
-    v474 = np.maximum(np.maximum(v31, v363), v409)
-    t167 = v474 + 1.0
-    v522 = np.where(np.abs(v518) > 0.16670625001667064, 1.0, 0.0)
-    v579 = np.maximum(np.maximum(v31, v363), v522)
-    t168 = v579 + 1.0
+    v143 = np.maximum(np.maximum(v120, v31), v74)
+    t124 = v143 + 1.0
+    v170 = np.where(np.abs(v166) > 0.16670625001667064, 1.0, 0.0)
+    v192 = np.maximum(np.maximum(v170, v31), v74)
+    t125 = v192 + 1.0
+    v244 = np.where(np.abs(v240) > 1.0000000001, 1.0, 0.0)
+    v290 = np.where(np.abs(v286) > 0.16670625001667064, 1.0, 0.0)
+    v313 = np.maximum(np.maximum(v244, v290), v31)
+    t126 = v313 + 1.0
+    v340 = np.where(np.abs(v336) > 0.16670625001667064, 1.0, 0.0)
+    v362 = np.maximum(np.maximum(v244, v31), v340)
+    t127 = v362 + 1.0
     v77 = np.where(v72 <= 9.999999999999999e-23, 1.0, 0.0)
-    t169 = 1.0 - v77
+    t128 = 1.0 - v77
     v33 = np.where(v29 <= 1e-18*v26, 1.0, 0.0)
-    t170 = 1.0 - v33
-    v366 = np.where(v361 <= 9.999999999999999e-23, 1.0, 0.0)
-    t171 = t170*(1.0 - v366)
+    t129 = 1.0 - v33
+    v247 = np.where(v242 <= 9.999999999999999e-23, 1.0, 0.0)
+    t130 = t129*(1.0 - v247)
     v25 = np.where(v24 <= 7.045808160810008e-19, 1.0, 0.0)
     v32 = np.where(v29 <= 1e-12*v26, 1.0, 0.0)
     v75 = np.where(v72 <= 1e-12, 1.0, 0.0)
     v79 = np.where(v78 <= 1e-36, 1.0, 0.0)
     v86 = np.where(v85 <= 1e-36, 1.0, 0.0)
+    v90 = v81*v88 - t44*v89
+    v91 = t44*v88 + v81*v89
+    v92 = np.where(t45, v58*v90 + v59*v91, v81)
+    v93 = np.where(t45, v58*v71*v91 - t46*v90, v82)
     v101 = np.where(v100 <= 1e-36, 1.0, 0.0)
+    v105 = v103*v96 - t55*v104
+    v106 = t55*v103 + v104*v96
+    v107 = np.where(t45, v105*v58 + v106*v59, v96)
+    v108 = np.where(t45, v106*v58*v71 - t46*v105, v97)
     v121 = np.where(v118 <= 2.77909737890625e-14, 1.0, 0.0)
     v122 = np.where(v118 <= 2.77909737890625e-20, 1.0, 0.0)
-    v123 = np.where(t56, v35, v36)
-    v124 = np.where(t56, v36, v35)
-    v125 = np.arctan(v123/v124)
-    v126 = np.copysign(t57, v36)
-    v127 = np.copysign(3.141592653589793, v36)
-    v128 = np.where(t56, v126, np.where(v35 >= 0.0, 0.0, v127))
-    v129 = np.where(t56, -v125, v125)
-    v130 = v128 + v129
-    v131 = np.where(t58, v71, v73)
-    v132 = np.where(t58, v73, v71)
-    v133 = np.arctan(v131/v132)
-    v134 = np.copysign(t57, v73)
-    v135 = np.copysign(3.141592653589793, v73)
-    v136 = np.where(t58, v134, np.where(t59, 0.0, v135))
-    v137 = np.where(t58, -v133, v133)
-    v138 = v136 + v137
-    v139 = np.where(t60, v92, v93)
-    v140 = np.where(t60, v93, v92)
-    v141 = np.arctan(v139/v140)
-    v142 = np.copysign(t57, v93)
-    v143 = np.copysign(3.141592653589793, v93)
-    v144 = np.where(t60, v142, np.where(v92 >= 0.0, 0.0, v143))
-    v145 = np.where(t60, -v141, v141)
-    v146 = v144 + v145
-    v153 = np.where(v152 <= 4.964341263893691e-37, 1.0, 0.0)
-    v161 = np.where(t67, v155, v156)
-    v162 = np.where(t67, v156, v155)
-    v163 = np.arctan(v161/v162)
-    v164 = np.copysign(t57, v156)
-    v165 = np.copysign(3.141592653589793, v156)
-    v166 = np.where(t67, v164, np.where(v155 >= 0.0, 0.0, v165))
-    v167 = np.where(t67, -v163, v163)
-    v168 = v166 + v167
-    v169 = np.where(t68, t65, t66)
-    v170 = np.where(t68, t66, t65)
-    v171 = np.arctan(v169/v170)
-    v172 = np.copysign(t57, t66)
-    v173 = np.copysign(3.141592653589793, t66)
-    v174 = np.where(t68, v172, np.where(t69, 0.0, v173))
-    v175 = np.where(t68, -v171, v171)
-    v176 = v174 + v175
-    v177 = np.where(t70, v159, v160)
-    v178 = np.where(t70, v160, v159)
-    v179 = np.arctan(v177/v178)
-    v180 = np.copysign(t57, v160)
-    v181 = np.copysign(3.141592653589793, v160)
-    v182 = np.where(t70, v180, np.where(v159 >= 0.0, 0.0, v181))
-    v183 = np.where(t70, -v179, v179)
-    v184 = v182 + v183
-    v186 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v121, v153), v25), v32), v75), v79), v86)
-    v192 = np.where(v191 <= 4.964341263893691e-37, 1.0, 0.0)
-    v200 = np.where(t72, v194, v195)
-    v201 = np.where(t72, v195, v194)
-    v202 = np.arctan(v200/v201)
-    v203 = np.copysign(t57, v195)
-    v204 = np.copysign(3.141592653589793, v195)
-    v205 = np.where(t72, v203, np.where(v194 >= 0.0, 0.0, v204))
-    v206 = np.where(t72, -v202, v202)
-    v207 = v205 + v206
-    v208 = np.where(t68, t65, t73)
-    v209 = np.where(t68, t73, t65)
-    v210 = np.arctan(v208/v209)
-    v211 = np.copysign(t57, t73)
-    v212 = np.copysign(3.141592653589793, t73)
-    v213 = np.where(t68, v211, np.where(t69, 0.0, v212))
-    v214 = np.where(t68, -v210, v210)
-    v215 = v213 + v214
-    v216 = np.where(t74, v198, v199)
-    v217 = np.where(t74, v199, v198)
-    v218 = np.arctan(v216/v217)
-    v219 = np.copysign(t57, v199)
-    v220 = np.copysign(3.141592653589793, v199)
-    v221 = np.where(t74, v219, np.where(v198 >= 0.0, 0.0, v220))
-    v222 = np.where(t74, -v218, v218)
-    v223 = v221 + v222
-    v224 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v121, v192), v25), v32), v75), v79), v86)
-    v234 = np.where(v231 <= 2.77909737890625e-14, 1.0, 0.0)
-    v235 = np.where(v231 <= 2.77909737890625e-20, 1.0, 0.0)
-    v236 = np.where(t58, v71, t75)
-    v237 = np.where(t58, t75, v71)
-    v238 = np.arctan(v236/v237)
-    v239 = np.copysign(t57, t75)
-    v240 = np.copysign(3.141592653589793, t75)
-    v241 = np.where(t58, v239, np.where(t59, 0.0, v240))
-    v242 = np.where(t58, -v238, v238)
-    v243 = v241 + v242
-    v244 = np.where(t76, v107, v108)
-    v245 = np.where(t76, v108, v107)
-    v246 = np.arctan(v244/v245)
-    v247 = np.copysign(t57, v108)
-    v248 = np.copysign(3.141592653589793, v108)
-    v249 = np.where(t76, v247, np.where(v107 >= 0.0, 0.0, v248))
-    v250 = np.where(t76, -v246, v246)
-    v251 = v249 + v250
-    v258 = np.where(v257 <= 4.964341263893691e-37, 1.0, 0.0)
-    v266 = np.where(t83, v260, v261)
-    v267 = np.where(t83, v261, v260)
-    v268 = np.arctan(v266/v267)
-    v269 = np.copysign(t57, v261)
-    v270 = np.copysign(3.141592653589793, v261)
-    v271 = np.where(t83, v269, np.where(v260 >= 0.0, 0.0, v270))
-    v272 = np.where(t83, -v268, v268)
-    v273 = v271 + v272
-    v274 = np.where(t84, t81, t82)
-    v275 = np.where(t84, t82, t81)
-    v276 = np.arctan(v274/v275)
-    v277 = np.copysign(t57, t82)
-    v278 = np.copysign(3.141592653589793, t82)
-    v279 = np.where(t84, v277, np.where(t85, 0.0, v278))
-    v280 = np.where(t84, -v276, v276)
-    v281 = v279 + v280
-    v282 = np.where(t86, v264, v265)
-    v283 = np.where(t86, v265, v264)
-    v284 = np.arctan(v282/v283)
-    v285 = np.copysign(t57, v265)
-    v286 = np.copysign(3.141592653589793, v265)
-    v287 = np.where(t86, v285, np.where(v264 >= 0.0, 0.0, v286))
-    v288 = np.where(t86, -v284, v284)
-    v289 = v287 + v288
-    v291 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v101, v234), v25), v258), v32), v75), v79)
-    v297 = np.where(v296 <= 4.964341263893691e-37, 1.0, 0.0)
-    v305 = np.where(t88, v299, v300)
-    v306 = np.where(t88, v300, v299)
-    v307 = np.arctan(v305/v306)
-    v308 = np.copysign(t57, v300)
-    v309 = np.copysign(3.141592653589793, v300)
-    v310 = np.where(t88, v308, np.where(v299 >= 0.0, 0.0, v309))
-    v311 = np.where(t88, -v307, v307)
-    v312 = v310 + v311
-    v313 = np.where(t84, t81, t89)
-    v314 = np.where(t84, t89, t81)
-    v315 = np.arctan(v313/v314)
-    v316 = np.copysign(t57, t89)
-    v317 = np.copysign(3.141592653589793, t89)
-    v318 = np.where(t84, v316, np.where(t85, 0.0, v317))
-    v319 = np.where(t84, -v315, v315)
-    v320 = v318 + v319
-    v321 = np.where(t90, v303, v304)
-    v322 = np.where(t90, v304, v303)
-    v323 = np.arctan(v321/v322)
-    v324 = np.copysign(t57, v304)
-    v325 = np.copysign(3.141592653589793, v304)
-    v326 = np.where(t90, v324, np.where(v303 >= 0.0, 0.0, v325))
-    v327 = np.where(t90, -v323, v323)
-    v328 = v326 + v327
-    v329 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v101, v234), v25), v297), v32), v75), v79)
-    v364 = np.where(v361 <= 1e-12, 1.0, 0.0)
-    v368 = np.where(v367 <= 1e-36, 1.0, 0.0)
-    v375 = np.where(v374 <= 1e-36, 1.0, 0.0)
-    v390 = np.where(v389 <= 1e-36, 1.0, 0.0)
-    v410 = np.where(v407 <= 2.77909737890625e-14, 1.0, 0.0)
-    v411 = np.where(v407 <= 2.77909737890625e-20, 1.0, 0.0)
-    v412 = np.where(t131, v37, v38)
-    v413 = np.where(t131, v38, v37)
-    v414 = np.arctan(v412/v413)
-    v415 = np.copysign(t57, v38)
-    v416 = np.copysign(3.141592653589793, v38)
-    v417 = np.where(t131, v415, np.where(v37 >= 0.0, 0.0, v416))
-    v418 = np.where(t131, -v414, v414)
-    v419 = v417 + v418
-    v420 = np.where(t132, v360, v362)
-    v421 = np.where(t132, v362, v360)
-    v422 = np.arctan(v420/v421)
-    v423 = np.copysign(t57, v362)
-    v424 = np.copysign(3.141592653589793, v362)
-    v425 = np.where(t132, v423, np.where(t133, 0.0, v424))
-    v426 = np.where(t132, -v422, v422)
-    v427 = v425 + v426
-    v428 = np.where(t134, v381, v382)
-    v429 = np.where(t134, v382, v381)
-    v430 = np.arctan(v428/v429)
-    v431 = np.copysign(t57, v382)
-    v432 = np.copysign(3.141592653589793, v382)
-    v433 = np.where(t134, v431, np.where(v381 >= 0.0, 0.0, v432))
-    v434 = np.where(t134, -v430, v430)
-    v435 = v433 + v434
-    v442 = np.where(v441 <= 4.964341263893691e-37, 1.0, 0.0)
-    v450 = np.where(t141, v444, v445)
-    v451 = np.where(t141, v445, v444)
-    v452 = np.arctan(v450/v451)
-    v453 = np.copysign(t57, v445)
-    v454 = np.copysign(3.141592653589793, v445)
-    v455 = np.where(t141, v453, np.where(v444 >= 0.0, 0.0, v454))
-    v456 = np.where(t141, -v452, v452)
-    v457 = v455 + v456
-    v458 = np.where(t142, t139, t140)
-    v459 = np.where(t142, t140, t139)
-    v460 = np.arctan(v458/v459)
-    v461 = np.copysign(t57, t140)
-    v462 = np.copysign(3.141592653589793, t140)
-    v463 = np.where(t142, v461, np.where(t143, 0.0, v462))
-    v464 = np.where(t142, -v460, v460)
-    v465 = v463 + v464
-    v466 = np.where(t144, v448, v449)
-    v467 = np.where(t144, v449, v448)
-    v468 = np.arctan(v466/v467)
-    v469 = np.copysign(t57, v449)
-    v470 = np.copysign(3.141592653589793, v449)
-    v471 = np.where(t144, v469, np.where(v448 >= 0.0, 0.0, v470))
-    v472 = np.where(t144, -v468, v468)
-    v473 = v471 + v472
-    v475 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v25, v32), v364), v368), v375), v410), v442)
-    v481 = np.where(v480 <= 4.964341263893691e-37, 1.0, 0.0)
-    v489 = np.where(t146, v483, v484)
-    v490 = np.where(t146, v484, v483)
-    v491 = np.arctan(v489/v490)
-    v492 = np.copysign(t57, v484)
-    v493 = np.copysign(3.141592653589793, v484)
-    v494 = np.where(t146, v492, np.where(v483 >= 0.0, 0.0, v493))
-    v495 = np.where(t146, -v491, v491)
-    v496 = v494 + v495
-    v497 = np.where(t142, t139, t147)
-    v498 = np.where(t142, t147, t139)
-    v499 = np.arctan(v497/v498)
-    v500 = np.copysign(t57, t147)
-    v501 = np.copysign(3.141592653589793, t147)
-    v502 = np.where(t142, v500, np.where(t143, 0.0, v501))
-    v503 = np.where(t142, -v499, v499)
-    v504 = v502 + v503
-    v505 = np.where(t148, v487, v488)
-    v506 = np.where(t148, v488, v487)
-    v507 = np.arctan(v505/v506)
-    v508 = np.copysign(t57, v488)
-    v509 = np.copysign(3.141592653589793, v488)
-    v510 = np.where(t148, v508, np.where(v487 >= 0.0, 0.0, v509))
-    v511 = np.where(t148, -v507, v507)
-    v512 = v510 + v511
-    v513 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v25, v32), v364), v368), v375), v410), v481)
-    v523 = np.where(v520 <= 2.77909737890625e-14, 1.0, 0.0)
-    v524 = np.where(v520 <= 2.77909737890625e-20, 1.0, 0.0)
-    v525 = np.where(t132, v360, t149)
-    v526 = np.where(t132, t149, v360)
-    v527 = np.arctan(v525/v526)
-    v528 = np.copysign(t57, t149)
-    v529 = np.copysign(3.141592653589793, t149)
-    v530 = np.where(t132, v528, np.where(t133, 0.0, v529))
-    v531 = np.where(t132, -v527, v527)
-    v532 = v530 + v531
-    v533 = np.where(t150, v396, v397)
-    v534 = np.where(t150, v397, v396)
-    v535 = np.arctan(v533/v534)
-    v536 = np.copysign(t57, v397)
-    v537 = np.copysign(3.141592653589793, v397)
-    v538 = np.where(t150, v536, np.where(v396 >= 0.0, 0.0, v537))
-    v539 = np.where(t150, -v535, v535)
-    v540 = v538 + v539
-    v547 = np.where(v546 <= 4.964341263893691e-37, 1.0, 0.0)
-    v555 = np.where(t157, v549, v550)
-    v556 = np.where(t157, v550, v549)
-    v557 = np.arctan(v555/v556)
-    v558 = np.copysign(t57, v550)
-    v559 = np.copysign(3.141592653589793, v550)
-    v560 = np.where(t157, v558, np.where(v549 >= 0.0, 0.0, v559))
-    v561 = np.where(t157, -v557, v557)
-    v562 = v560 + v561
-    v563 = np.where(t158, t155, t156)
-    v564 = np.where(t158, t156, t155)
-    v565 = np.arctan(v563/v564)
-    v566 = np.copysign(t57, t156)
-    v567 = np.copysign(3.141592653589793, t156)
-    v568 = np.where(t158, v566, np.where(t159, 0.0, v567))
-    v569 = np.where(t158, -v565, v565)
-    v570 = v568 + v569
-    v571 = np.where(t160, v553, v554)
-    v572 = np.where(t160, v554, v553)
-    v573 = np.arctan(v571/v572)
-    v574 = np.copysign(t57, v554)
-    v575 = np.copysign(3.141592653589793, v554)
-    v576 = np.where(t160, v574, np.where(v553 >= 0.0, 0.0, v575))
-    v577 = np.where(t160, -v573, v573)
-    v578 = v576 + v577
-    v580 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v25, v32), v364), v368), v390), v523), v547)
-    v586 = np.where(v585 <= 4.964341263893691e-37, 1.0, 0.0)
-    v594 = np.where(t162, v588, v589)
-    v595 = np.where(t162, v589, v588)
-    v596 = np.arctan(v594/v595)
-    v597 = np.copysign(t57, v589)
-    v598 = np.copysign(3.141592653589793, v589)
-    v599 = np.where(t162, v597, np.where(v588 >= 0.0, 0.0, v598))
-    v600 = np.where(t162, -v596, v596)
-    v601 = v599 + v600
-    v602 = np.where(t158, t155, t163)
-    v603 = np.where(t158, t163, t155)
-    v604 = np.arctan(v602/v603)
-    v605 = np.copysign(t57, t163)
-    v606 = np.copysign(3.141592653589793, t163)
-    v607 = np.where(t158, v605, np.where(t159, 0.0, v606))
-    v608 = np.where(t158, -v604, v604)
-    v609 = v607 + v608
-    v610 = np.where(t164, v592, v593)
-    v611 = np.where(t164, v593, v592)
-    v612 = np.arctan(v610/v611)
-    v613 = np.copysign(t57, v593)
-    v614 = np.copysign(3.141592653589793, v593)
-    v615 = np.where(t164, v613, np.where(v592 >= 0.0, 0.0, v614))
-    v616 = np.where(t164, -v612, v612)
-    v617 = v615 + v616
-    v618 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v25, v32), v364), v368), v390), v523), v586)
+    v123 = np.arctan2(v36, v35)
+    v124 = np.arctan2(v73, v71)
+    v125 = np.arctan2(v93, v92)
+    v132 = np.where(v131 <= 4.964341263893691e-37, 1.0, 0.0)
+    v133 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v131))
+    v134 = np.where(t59, 1.0, v129*v133)
+    v135 = np.where(t59, 0.0, v130*v133)
+    v136 = v134*v94 + v135*v95
+    v137 = v134*v95 - v135*v94
+    v138 = t60*v136 + t61*v137
+    v139 = t60*v137 - t61*v136
+    v140 = np.arctan2(v135, v134)
+    v141 = np.arctan2(t61, t60)
+    v142 = np.arctan2(v139, v138)
+    v144 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v121, v132), v25), v32), v75), v79), v86)
+    v150 = np.where(v149 <= 4.964341263893691e-37, 1.0, 0.0)
+    v151 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v149))
+    v152 = np.where(t62, 1.0, v147*v151)
+    v153 = np.where(t62, 0.0, v148*v151)
+    v154 = v152*v94 + v153*v95
+    v155 = v152*v95 - v153*v94
+    v156 = t60*v154 - t61*v155
+    v157 = t60*v155 + t61*v154
+    v158 = np.arctan2(v153, v152)
+    v159 = np.arctan2(-t61, t60)
+    v160 = np.arctan2(v157, v156)
+    v161 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v121, v150), v25), v32), v75), v79), v86)
+    v171 = np.where(v168 <= 2.77909737890625e-14, 1.0, 0.0)
+    v172 = np.where(v168 <= 2.77909737890625e-20, 1.0, 0.0)
+    v173 = np.arctan2(-v73, v71)
+    v174 = np.arctan2(v108, v107)
+    v181 = np.where(v180 <= 4.964341263893691e-37, 1.0, 0.0)
+    v182 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v180))
+    v183 = np.where(t66, 1.0, v178*v182)
+    v184 = np.where(t66, 0.0, v179*v182)
+    v185 = v109*v183 + v110*v184
+    v186 = v110*v183 - v109*v184
+    v187 = t67*v185 + t68*v186
+    v188 = t67*v186 - t68*v185
+    v189 = np.arctan2(v184, v183)
+    v190 = np.arctan2(t68, t67)
+    v191 = np.arctan2(v188, v187)
+    v193 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v101, v171), v181), v25), v32), v75), v79)
+    v199 = np.where(v198 <= 4.964341263893691e-37, 1.0, 0.0)
+    v200 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v198))
+    v201 = np.where(t69, 1.0, v196*v200)
+    v202 = np.where(t69, 0.0, v197*v200)
+    v203 = v109*v201 + v110*v202
+    v204 = v110*v201 - v109*v202
+    v205 = t67*v203 - t68*v204
+    v206 = t67*v204 + t68*v203
+    v207 = np.arctan2(v202, v201)
+    v208 = np.arctan2(-t68, t67)
+    v209 = np.arctan2(v206, v205)
+    v210 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v101, v171), v199), v25), v32), v75), v79)
+    v245 = np.where(v242 <= 1e-12, 1.0, 0.0)
+    v249 = np.where(v248 <= 1e-36, 1.0, 0.0)
+    v256 = np.where(v255 <= 1e-36, 1.0, 0.0)
+    v260 = v251*v258 - t97*v259
+    v261 = t97*v258 + v251*v259
+    v262 = np.where(t98, v228*v260 + v229*v261, v251)
+    v263 = np.where(t98, t99*v261 - t100*v260, v252)
+    v271 = np.where(v270 <= 1e-36, 1.0, 0.0)
+    v275 = v266*v273 - t109*v274
+    v276 = t109*v273 + v266*v274
+    v277 = np.where(t98, v228*v275 + v229*v276, v266)
+    v278 = np.where(t98, t99*v276 - t100*v275, v267)
+    v291 = np.where(v288 <= 2.77909737890625e-14, 1.0, 0.0)
+    v292 = np.where(v288 <= 2.77909737890625e-20, 1.0, 0.0)
+    v293 = np.arctan2(v38, v37)
+    v294 = np.arctan2(v243, v241)
+    v295 = np.arctan2(v263, v262)
+    v302 = np.where(v301 <= 4.964341263893691e-37, 1.0, 0.0)
+    v303 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v301))
+    v304 = np.where(t113, 1.0, v299*v303)
+    v305 = np.where(t113, 0.0, v300*v303)
+    v306 = v264*v304 + v265*v305
+    v307 = v265*v304 - v264*v305
+    v308 = t114*v306 + t115*v307
+    v309 = t114*v307 - t115*v306
+    v310 = np.arctan2(v305, v304)
+    v311 = np.arctan2(t115, t114)
+    v312 = np.arctan2(v309, v308)
+    v314 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v245, v249), v25), v256), v291), v302), v32)
+    v320 = np.where(v319 <= 4.964341263893691e-37, 1.0, 0.0)
+    v321 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v319))
+    v322 = np.where(t116, 1.0, v317*v321)
+    v323 = np.where(t116, 0.0, v318*v321)
+    v324 = v264*v322 + v265*v323
+    v325 = v265*v322 - v264*v323
+    v326 = t114*v324 - t115*v325
+    v327 = t114*v325 + t115*v324
+    v328 = np.arctan2(v323, v322)
+    v329 = np.arctan2(-t115, t114)
+    v330 = np.arctan2(v327, v326)
+    v331 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v245, v249), v25), v256), v291), v32), v320)
+    v341 = np.where(v338 <= 2.77909737890625e-14, 1.0, 0.0)
+    v342 = np.where(v338 <= 2.77909737890625e-20, 1.0, 0.0)
+    v343 = np.arctan2(-v243, v241)
+    v344 = np.arctan2(v278, v277)
+    v351 = np.where(v350 <= 4.964341263893691e-37, 1.0, 0.0)
+    v352 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v350))
+    v353 = np.where(t120, 1.0, v348*v352)
+    v354 = np.where(t120, 0.0, v349*v352)
+    v355 = v279*v353 + v280*v354
+    v356 = v280*v353 - v279*v354
+    v357 = t121*v355 + t122*v356
+    v358 = t121*v356 - t122*v355
+    v359 = np.arctan2(v354, v353)
+    v360 = np.arctan2(t122, t121)
+    v361 = np.arctan2(v358, v357)
+    v363 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v245, v249), v25), v271), v32), v341), v351)
+    v369 = np.where(v368 <= 4.964341263893691e-37, 1.0, 0.0)
+    v370 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v368))
+    v371 = np.where(t123, 1.0, v366*v370)
+    v372 = np.where(t123, 0.0, v367*v370)
+    v373 = v279*v371 + v280*v372
+    v374 = v280*v371 - v279*v372
+    v375 = t121*v373 - t122*v374
+    v376 = t121*v374 + t122*v373
+    v377 = np.arctan2(v372, v371)
+    v378 = np.arctan2(-t122, t121)
+    v379 = np.arctan2(v376, v375)
+    v380 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v245, v249), v25), v271), v32), v341), v369)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v130
-    out[..., 1] = v168
-    out[..., 2] = v176
-    out[..., 3] = v184
-    out[..., 4] = v138
-    out[..., 5] = v146
-    out[..., 6] = v130
-    out[..., 7] = v207
-    out[..., 8] = v215
-    out[..., 9] = v223
-    out[..., 10] = v138
-    out[..., 11] = v146
-    out[..., 12] = v130
-    out[..., 13] = v273
-    out[..., 14] = v281
-    out[..., 15] = v289
-    out[..., 16] = v243
-    out[..., 17] = v251
-    out[..., 18] = v130
-    out[..., 19] = v312
-    out[..., 20] = v320
-    out[..., 21] = v328
-    out[..., 22] = v243
-    out[..., 23] = v251
-    out[..., 24] = v419
-    out[..., 25] = v457
-    out[..., 26] = v465
-    out[..., 27] = v473
-    out[..., 28] = v427
-    out[..., 29] = v435
-    out[..., 30] = v419
-    out[..., 31] = v496
-    out[..., 32] = v504
-    out[..., 33] = v512
-    out[..., 34] = v427
-    out[..., 35] = v435
-    out[..., 36] = v419
-    out[..., 37] = v562
-    out[..., 38] = v570
-    out[..., 39] = v578
-    out[..., 40] = v532
-    out[..., 41] = v540
-    out[..., 42] = v419
-    out[..., 43] = v601
-    out[..., 44] = v609
-    out[..., 45] = v617
-    out[..., 46] = v532
-    out[..., 47] = v540
-    out[..., 48] = t165 + 4.0*v186
-    out[..., 49] = t165 + 4.0*v224
-    out[..., 50] = t166 + 4.0*v291
-    out[..., 51] = t166 + 4.0*v329
-    out[..., 52] = t167 + 4.0*v475
-    out[..., 53] = t167 + 4.0*v513
-    out[..., 54] = t168 + 4.0*v580
-    out[..., 55] = t168 + 4.0*v618
+    out[..., 0] = v123
+    out[..., 1] = v140
+    out[..., 2] = v141
+    out[..., 3] = v142
+    out[..., 4] = v124
+    out[..., 5] = v125
+    out[..., 6] = v123
+    out[..., 7] = v158
+    out[..., 8] = v159
+    out[..., 9] = v160
+    out[..., 10] = v124
+    out[..., 11] = v125
+    out[..., 12] = v123
+    out[..., 13] = v189
+    out[..., 14] = v190
+    out[..., 15] = v191
+    out[..., 16] = v173
+    out[..., 17] = v174
+    out[..., 18] = v123
+    out[..., 19] = v207
+    out[..., 20] = v208
+    out[..., 21] = v209
+    out[..., 22] = v173
+    out[..., 23] = v174
+    out[..., 24] = v293
+    out[..., 25] = v310
+    out[..., 26] = v311
+    out[..., 27] = v312
+    out[..., 28] = v294
+    out[..., 29] = v295
+    out[..., 30] = v293
+    out[..., 31] = v328
+    out[..., 32] = v329
+    out[..., 33] = v330
+    out[..., 34] = v294
+    out[..., 35] = v295
+    out[..., 36] = v293
+    out[..., 37] = v359
+    out[..., 38] = v360
+    out[..., 39] = v361
+    out[..., 40] = v343
+    out[..., 41] = v344
+    out[..., 42] = v293
+    out[..., 43] = v377
+    out[..., 44] = v378
+    out[..., 45] = v379
+    out[..., 46] = v343
+    out[..., 47] = v344
+    out[..., 48] = t124 + 4.0*v144
+    out[..., 49] = t124 + 4.0*v161
+    out[..., 50] = t125 + 4.0*v193
+    out[..., 51] = t125 + 4.0*v210
+    out[..., 52] = t126 + 4.0*v314
+    out[..., 53] = t126 + 4.0*v331
+    out[..., 54] = t127 + 4.0*v363
+    out[..., 55] = t127 + 4.0*v380
     out[..., 56] = 1.0
     out[..., 57] = 1.0 - v122
-    out[..., 58] = t169
-    out[..., 59] = t169*(1.0 - v235)
-    out[..., 60] = t170
-    out[..., 61] = t170*(1.0 - v411)
-    out[..., 62] = t171
-    out[..., 63] = t171*(1.0 - v524)
+    out[..., 58] = t128
+    out[..., 59] = t128*(1.0 - v172)
+    out[..., 60] = t129
+    out[..., 61] = t129*(1.0 - v292)
+    out[..., 62] = t130
+    out[..., 63] = t130*(1.0 - v342)
     out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 839393.1236798406), 0.0, 1.0)
     return out
 
-# ops: mul=619 add=363 neg=67 div=68 sqrt=44 trig=34 (atan=34) cmp=371
+# ops: mul=619 add=329 neg=33 div=34 sqrt=44 trig=34 (atan2=34) cmp=207
 def _ik_quaternion(pose):
     """inverse kinematics, quaternion formulation, family three_parallel_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -2201,33 +1643,32 @@ def _ik_quaternion(pose):
     t18 = t17*v21
     t19 = t17*v19
     t20 = t15*v21
-    v26 = np.where(t14, 1.0, t16 + t18)
-    t21 = np.abs(v26)
     v27 = np.where(t14, 0.0, t20 - t19)
-    v30 = np.sqrt(0.5*t21 + 0.5)
-    t22 = 0.5*v27/v30
-    t23 = v26 >= 0.0
-    v31 = -t22
-    v33 = np.where(t23, v31, v30)
-    t24 = v33*v33
-    v32 = np.where(t23, v30, v31)
-    t25 = v32*v32
-    t26 = v6 + v6
-    t27 = v32*v33
-    v34 = t25*v5 - t24*v5 - t26*t27
-    t29 = v34*v34
+    v26 = np.where(t14, 1.0, t16 + t18)
+    v30 = np.sqrt(0.5*np.abs(v26) + 0.5)
+    t21 = 0.5*v27/v30
+    t22 = v26 >= 0.0
+    v31 = -t21
+    v33 = np.where(t22, v31, v30)
+    t23 = v33*v33
+    v32 = np.where(t22, v30, v31)
+    t24 = v32*v32
+    t25 = v6 + v6
+    t26 = v32*v33
+    v34 = t24*v5 - t23*v5 - t25*t26
+    t28 = v34*v34
     v4 = 0.0823*t1*v1 + 0.0823*t2*v1 - 0.0823*t7 - 0.0823*t8
     v7 = pz + v4
-    v36 = t24*v7 + t25*v7 - 0.089159*t24 - 0.089159*t25
+    v36 = t23*v7 + t24*v7 - 0.089159*t23 - 0.089159*t24
     v37 = v36 + 0.089159
     v41 = 0.00843889935 - 0.09465*v37
-    v43 = 0.0089586225*t29 + v41*v41
-    t30 = v43 <= 7.045808160810008e-31
+    v43 = 0.0089586225*t28 + v41*v41
+    t29 = v43 <= 7.045808160810008e-31
     v45 = np.maximum(7.045808160810008e-31, v43)
     v53 = 1.0/v45
-    t31 = v41*v53
-    t32 = 0.09465*v34*v53
-    v38 = t29 + v37*v37 + 0.007949327281 - 0.178318*v37
+    t30 = v41*v53
+    t31 = 0.09465*v34*v53
+    v38 = t28 + v37*v37 + 0.007949327281 - 0.178318*v37
     v39 = np.sqrt(v38)
     v40 = np.minimum(v39 + 0.09465, np.maximum(0.425, np.abs(v39 - 0.09465)))
     v42 = 0.5*v38 + 0.00447931125 - 0.5*v40*v40
@@ -2235,953 +1676,673 @@ def _ik_quaternion(pose):
     v47 = np.maximum(-v46, np.minimum(v42, v46))
     v48 = v45 - v47*v47
     v49 = np.sqrt(np.maximum(0.0, v48))
-    t33 = t32*v49
-    t34 = t31*v49
-    t35 = t32*v47
-    v59 = np.where(t23, v30, t22)
-    t36 = v59*v59
-    v60 = np.where(t23, t22, v30)
-    t37 = v60*v60
+    t32 = t31*v49
+    t33 = t30*v49
+    t34 = t31*v47
+    v59 = np.where(t22, v30, t21)
+    t35 = v59*v59
+    v60 = np.where(t22, t21, v30)
+    t36 = v60*v60
     v9 = 2.0*qy*qz*v1 - qx*t10
-    t38 = v9 + v9
-    t39 = v59*v60
-    t40 = t39 + t39
+    t37 = v9 + v9
+    t38 = v59*v60
+    t39 = t38 + t38
     v8 = qx*qz*t9 + t11
-    v61 = t36*v8 + t38*t39 - t37*v8
+    v61 = t35*v8 + t37*t38 - t36*v8
     v13 = 2.0*qx*qz*v1 - t11
-    v66 = t36*v13 + t37*v13
-    t41 = v61*v66
-    t42 = v61*v61
+    v66 = t35*v13 + t36*v13
+    t40 = v61*v66
+    t41 = v61*v61
     v10 = t13 + t8 - t12
-    v63 = t36*v10 + t37*v10
-    t43 = v63*v63
-    v62 = t36*v9 - t37*v9 - t40*v8
-    v70 = 1.0/np.sqrt(t42 + t43 + v62*v62)
-    t44 = v70*v70
+    v63 = t35*v10 + t36*v10
+    t42 = v63*v63
+    v62 = t35*v9 - t36*v9 - t39*v8
+    v70 = 1.0/np.sqrt(t41 + t42 + v62*v62)
+    t43 = v70*v70
+    v73 = t41*t43 + t42*t43
+    v74 = np.sqrt(np.maximum(0.0, v73))
     v71 = v62*v70
     v72 = np.maximum(-1.0, np.minimum(1.0, v71))
-    t45 = np.abs(v72)
-    v73 = t42*t44 + t43*t44
-    v74 = np.sqrt(np.maximum(0.0, v73))
-    v79 = np.sqrt(0.5*t45 + 0.5)
-    t46 = 0.5*v74/v79
-    t47 = v72 >= 0.0
-    v81 = np.where(t47, v79, t46)
-    t48 = v81*v81
-    v82 = np.where(t47, t46, v79)
-    t49 = v82*v82
-    t50 = t48 - t49
+    v79 = np.sqrt(0.5*np.abs(v72) + 0.5)
+    t44 = 0.5*v74/v79
+    t45 = v72 >= 0.0
+    v81 = np.where(t45, v79, t44)
+    t46 = v81*v81
+    v82 = np.where(t45, t44, v79)
+    t47 = v82*v82
+    t48 = t46 - t47
     v11 = t12 + t13 - t8
     v12 = qx*qy*t9 + qz*t10
-    v65 = t36*v12 - t37*v12 - t40*v11
-    t51 = v65*v65
+    v65 = t35*v12 - t36*v12 - t39*v11
+    t49 = v65*v65
     v84 = 2.0*v81*v82
-    t52 = v84*v84
-    v64 = t36*v11 + t40*v12 - t37*v11
-    v68 = v63*v64 - t41
-    t53 = v68*v68
-    v86 = t51*t52 + t52*t53
-    t54 = v86 <= 1e-60
+    t50 = v84*v84
+    v64 = t35*v11 + t39*v12 - t36*v11
+    v68 = v63*v64 - t40
+    t51 = v68*v68
+    v86 = t49*t50 + t50*t51
+    t52 = v86 <= 1e-60
     v88 = 1.0/np.sqrt(np.maximum(1e-60, v86))
-    t55 = v84*v88
-    t56 = v64*v64
-    v83 = -t50
-    v89 = np.where(t54, 1.0, t55*v65)
+    t53 = v84*v88
+    t54 = v64*v64
+    v83 = -t48
+    v89 = np.where(t52, 1.0, t53*v65)
     v92 = v83*v89
-    t57 = v92*v92
-    v85 = t48 + t49
-    v90 = np.where(t54, 0.0, -(t55*v68))
+    t55 = v92*v92
+    v85 = t46 + t47
+    v90 = np.where(t52, 0.0, -(t53*v68))
     v94 = v85*v90
-    t58 = v94*v94
-    t59 = v66*v66
-    t60 = v63*v64
-    t61 = v84 + v84
-    t62 = t61*v94
-    t63 = t61*v92
-    t64 = v61*v64
-    t65 = v63*v66
-    v95 = t41*t62 + t42*t52 + t43*t52 + t56*t57 + t56*t58 + t57*t59 + t58*t59 + t63*t64 + t63*t65 - t60*t62
-    t66 = v95 <= 1e-60
+    t56 = v94*v94
+    t57 = v66*v66
+    t58 = v63*v64
+    t59 = v84 + v84
+    t60 = t59*v94
+    t61 = t59*v92
+    t62 = v61*v64
+    t63 = v63*v66
+    v95 = t40*t60 + t41*t50 + t42*t50 + t54*t55 + t54*t56 + t55*t57 + t56*t57 + t61*t62 + t61*t63 - t58*t60
+    t64 = v95 <= 1e-60
     v97 = 1.0/np.sqrt(np.maximum(1e-60, v95))
-    t67 = v84*v97
-    t68 = v66*v97
-    t69 = t50*v90
-    t70 = v86 <= 1e-44
-    v106 = -t46
-    v107 = np.where(t47, v79, v106)
-    t71 = v107*v107
-    v108 = np.where(t47, v106, v79)
-    t72 = v108*v108
-    t73 = t71 - t72
+    t65 = v84*v97
+    t66 = v66*v97
+    t67 = t48*v90
+    t68 = v86 <= 1e-44
+    v106 = -t44
+    v107 = np.where(t45, v79, v106)
+    t69 = v107*v107
+    v108 = np.where(t45, v106, v79)
+    t70 = v108*v108
+    t71 = t69 - t70
     v110 = 2.0*v107*v108
-    t74 = v110*v110
-    v112 = t51*t74 + t53*t74
-    t75 = v112 <= 1e-60
+    t72 = v110*v110
+    v112 = t49*t72 + t51*t72
+    t73 = v112 <= 1e-60
     v114 = 1.0/np.sqrt(np.maximum(1e-60, v112))
-    t76 = v110*v114
-    v109 = -t73
-    v115 = np.where(t75, 1.0, t76*v65)
+    t74 = v110*v114
+    v109 = -t71
+    v115 = np.where(t73, 1.0, t74*v65)
     v118 = v109*v115
-    t77 = v118*v118
-    v111 = t71 + t72
-    v116 = np.where(t75, 0.0, -(t76*v68))
+    t75 = v118*v118
+    v111 = t69 + t70
+    v116 = np.where(t73, 0.0, -(t74*v68))
     v120 = v111*v116
-    t78 = v120*v120
-    t79 = v110 + v110
-    t80 = t79*v120
-    t81 = t79*v118
-    v121 = t41*t80 + t42*t74 + t43*t74 + t56*t77 + t56*t78 + t59*t77 + t59*t78 + t64*t81 + t65*t81 - t60*t80
-    t82 = v121 <= 1e-60
+    t76 = v120*v120
+    t77 = v110 + v110
+    t78 = t77*v120
+    t79 = t77*v118
+    v121 = t40*t78 + t41*t72 + t42*t72 + t54*t75 + t54*t76 + t57*t75 + t57*t76 + t62*t79 + t63*t79 - t58*t78
+    t80 = v121 <= 1e-60
     v123 = 1.0/np.sqrt(np.maximum(1e-60, v121))
-    t83 = v110*v123
-    t84 = v123*v66
-    t85 = t73*v116
-    t86 = v112 <= 1e-44
-    v54 = np.where(t30, 1.0, t31*v47 + t33)
-    v98 = np.where(t66, 1.0, t67*v61 + t68*v94 + v64*v92*v97)
-    v104 = np.where(t70, v54, v98)
-    t87 = v104 >= 0.0
-    t88 = -v34
-    t89 = -v37
-    t90 = t21 < np.abs(v27)
-    t91 = 1.5707963267948966
-    t92 = t45 < np.abs(v74)
-    v99 = np.where(t66, 0.0, v64*v94*v97 - t67*v63 - t68*v92)
-    v100 = v89*v98 - t69*v99
-    v101 = t69*v98 + v89*v99
-    v55 = np.where(t30, 0.0, t34 - t35)
-    v102 = np.where(t70, v100*v54 + v101*v55, v89)
-    v103 = np.where(t70, t50*v101*v54 - t50*v100*v55, v90)
-    t93 = np.abs(v102) < np.abs(v103)
+    t81 = v110*v123
+    t82 = v123*v66
+    t83 = t71*v116
+    t84 = v112 <= 1e-44
+    v54 = np.where(t29, 1.0, t30*v47 + t32)
+    v98 = np.where(t64, 1.0, t65*v61 + t66*v94 + v64*v92*v97)
+    v104 = np.where(t68, v54, v98)
+    t85 = v104 >= 0.0
+    t86 = -v34
+    t87 = -v37
     v132 = np.sqrt(0.5*np.abs(v104) + 0.5)
-    v105 = np.where(t70, v55, v99)
+    v55 = np.where(t29, 0.0, t33 - t34)
+    v99 = np.where(t64, 0.0, v64*v94*v97 - t65*v63 - t66*v92)
+    v105 = np.where(t68, v55, v99)
     v133 = 0.5*v105/v132
-    v134 = np.where(t87, v132, v133)
-    v135 = np.where(t87, v133, v132)
+    v134 = np.where(t85, v132, v133)
+    v135 = np.where(t85, v133, v132)
     v136 = -0.1893*v134*v135
-    v138 = -t88 - v136
+    v138 = -t86 - v136
     v137 = 0.09465*v135*v135 - 0.09465*v134*v134
-    v139 = -t89 - v137
+    v139 = -t87 - v137
     v141 = v139 - 0.089159
     v142 = v138*v138 + v141*v141
     v143 = 0.5*v142 - 0.16724253125
     v144 = np.maximum(-0.16670625, np.minimum(0.16670625, v143))
-    t94 = np.abs(v144)
     v145 = 0.0277909737890625 - v144*v144
     v146 = np.sqrt(np.maximum(0.0, v145))
-    v174 = np.sqrt(2.99928766917857*t94 + 0.5)
-    t95 = 2.99928766917857*v146/v174
-    t96 = v144 >= 0.0
-    v177 = np.where(t96, t95, v174)
-    t97 = v177*v177
-    v176 = np.where(t96, v174, t95)
-    t98 = v176*v176
-    v178 = 0.39225*t98 - 0.39225*t97
-    v181 = v178 + 0.425
-    v180 = -0.7845*v176*v177
-    v183 = v180 + 0.089159
-    v185 = v183 - 0.089159
-    v186 = v138*v181 + v141*v185
-    v187 = v138*v185 - v141*v181
-    v188 = v186*v186 + v187*v187
-    t99 = v188 <= 4.964341263893691e-61
-    t100 = 5.99857533835714*v144
-    t101 = 5.99857533835714*v146
-    v190 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v188))
-    v191 = np.where(t99, 1.0, v186*v190)
-    v192 = np.where(t99, 0.0, v187*v190)
-    t102 = np.abs(v191) < np.abs(v192)
-    t103 = t94 < np.abs(v146)
-    v193 = v104*v191 + v105*v192
-    v194 = v105*v191 - v104*v192
-    v195 = t100*v193 + t101*v194
-    v196 = t100*v194 - t101*v193
-    t104 = np.abs(v195) < np.abs(v196)
-    v223 = -t95
-    v225 = np.where(t96, v223, v174)
-    t105 = v225*v225
-    v224 = np.where(t96, v174, v223)
-    t106 = v224*v224
-    v226 = 0.39225*t106 - 0.39225*t105
-    v229 = v226 + 0.425
-    v228 = -0.7845*v224*v225
-    v231 = v228 + 0.089159
-    v233 = v231 - 0.089159
-    v234 = v138*v229 + v141*v233
-    v235 = v138*v233 - v141*v229
-    v236 = v234*v234 + v235*v235
-    t107 = v236 <= 4.964341263893691e-61
-    v238 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v236))
-    v239 = np.where(t107, 1.0, v234*v238)
-    v240 = np.where(t107, 0.0, v235*v238)
-    t108 = np.abs(v239) < np.abs(v240)
-    t109 = -t101
-    v241 = v104*v239 + v105*v240
-    v242 = v105*v239 - v104*v240
-    v243 = t100*v241 - t101*v242
-    v244 = t100*v242 + t101*v241
-    t110 = np.abs(v243) < np.abs(v244)
-    v124 = np.where(t82, 1.0, t83*v61 + t84*v120 + v118*v123*v64)
-    v130 = np.where(t86, v54, v124)
-    t111 = v130 >= 0.0
-    t112 = -v74
-    v125 = np.where(t82, 0.0, v120*v123*v64 - t83*v63 - t84*v118)
-    v126 = v115*v124 - t85*v125
-    v127 = t85*v124 + v115*v125
-    v128 = np.where(t86, v126*v54 + v127*v55, v115)
-    v129 = np.where(t86, t73*v127*v54 - t73*v126*v55, v116)
-    t113 = np.abs(v128) < np.abs(v129)
-    v270 = np.sqrt(0.5*np.abs(v130) + 0.5)
-    v131 = np.where(t86, v55, v125)
-    v271 = 0.5*v131/v270
-    v272 = np.where(t111, v270, v271)
-    v273 = np.where(t111, v271, v270)
-    v274 = -0.1893*v272*v273
-    v276 = -t88 - v274
-    v275 = 0.09465*v273*v273 - 0.09465*v272*v272
-    v277 = -t89 - v275
-    v278 = v277 - 0.089159
-    v279 = v276*v276 + v278*v278
-    v280 = 0.5*v279 - 0.16724253125
-    v281 = np.maximum(-0.16670625, np.minimum(0.16670625, v280))
-    t114 = np.abs(v281)
-    v282 = 0.0277909737890625 - v281*v281
-    v283 = np.sqrt(np.maximum(0.0, v282))
-    v303 = np.sqrt(2.99928766917857*t114 + 0.5)
-    t115 = 2.99928766917857*v283/v303
-    t116 = v281 >= 0.0
-    v306 = np.where(t116, t115, v303)
-    t117 = v306*v306
-    v305 = np.where(t116, v303, t115)
-    t118 = v305*v305
-    v307 = 0.39225*t118 - 0.39225*t117
-    v310 = v307 + 0.425
-    v309 = -0.7845*v305*v306
-    v312 = v309 + 0.089159
-    v314 = v312 - 0.089159
-    v315 = v276*v310 + v278*v314
-    v316 = v276*v314 - v278*v310
-    v317 = v315*v315 + v316*v316
-    t119 = v317 <= 4.964341263893691e-61
-    t120 = 5.99857533835714*v281
-    t121 = 5.99857533835714*v283
-    v319 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v317))
-    v320 = np.where(t119, 1.0, v315*v319)
-    v321 = np.where(t119, 0.0, v316*v319)
-    t122 = np.abs(v320) < np.abs(v321)
-    t123 = t114 < np.abs(v283)
-    v322 = v130*v320 + v131*v321
-    v323 = v131*v320 - v130*v321
-    v324 = t120*v322 + t121*v323
-    v325 = t120*v323 - t121*v322
-    t124 = np.abs(v324) < np.abs(v325)
-    v352 = -t115
-    v354 = np.where(t116, v352, v303)
-    t125 = v354*v354
-    v353 = np.where(t116, v303, v352)
-    t126 = v353*v353
-    v355 = 0.39225*t126 - 0.39225*t125
-    v358 = v355 + 0.425
-    v357 = -0.7845*v353*v354
-    v360 = v357 + 0.089159
-    v362 = v360 - 0.089159
-    v363 = v276*v358 + v278*v362
-    v364 = v276*v362 - v278*v358
-    v365 = v363*v363 + v364*v364
-    t127 = v365 <= 4.964341263893691e-61
-    v367 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v365))
-    v368 = np.where(t127, 1.0, v363*v367)
-    v369 = np.where(t127, 0.0, v364*v367)
-    t128 = np.abs(v368) < np.abs(v369)
-    t129 = -t121
-    v370 = v130*v368 + v131*v369
-    v371 = v131*v368 - v130*v369
-    v372 = t120*v370 - t121*v371
-    v373 = t120*v371 + t121*v370
-    t130 = np.abs(v372) < np.abs(v373)
+    v153 = np.sqrt(2.99928766917857*np.abs(v144) + 0.5)
+    t88 = 2.99928766917857*v146/v153
+    t89 = v144 >= 0.0
+    v156 = np.where(t89, t88, v153)
+    t90 = v156*v156
+    v155 = np.where(t89, v153, t88)
+    t91 = v155*v155
+    v157 = 0.39225*t91 - 0.39225*t90
+    v160 = v157 + 0.425
+    v159 = -0.7845*v155*v156
+    v162 = v159 + 0.089159
+    v164 = v162 - 0.089159
+    v165 = v138*v160 + v141*v164
+    v166 = v138*v164 - v141*v160
+    v167 = v165*v165 + v166*v166
+    t92 = v167 <= 4.964341263893691e-61
+    t93 = 5.99857533835714*v144
+    t94 = 5.99857533835714*v146
+    v181 = -t88
+    v183 = np.where(t89, v181, v153)
+    t95 = v183*v183
+    v182 = np.where(t89, v153, v181)
+    t96 = v182*v182
+    v184 = 0.39225*t96 - 0.39225*t95
+    v187 = v184 + 0.425
+    v186 = -0.7845*v182*v183
+    v189 = v186 + 0.089159
+    v191 = v189 - 0.089159
+    v192 = v138*v187 + v141*v191
+    v193 = v138*v191 - v141*v187
+    v194 = v192*v192 + v193*v193
+    t97 = v194 <= 4.964341263893691e-61
+    v124 = np.where(t80, 1.0, t81*v61 + t82*v120 + v118*v123*v64)
+    v130 = np.where(t84, v54, v124)
+    t98 = v130 >= 0.0
+    v207 = np.sqrt(0.5*np.abs(v130) + 0.5)
+    v125 = np.where(t80, 0.0, v120*v123*v64 - t81*v63 - t82*v118)
+    v131 = np.where(t84, v55, v125)
+    v208 = 0.5*v131/v207
+    v209 = np.where(t98, v207, v208)
+    v210 = np.where(t98, v208, v207)
+    v211 = -0.1893*v209*v210
+    v213 = -t86 - v211
+    v212 = 0.09465*v210*v210 - 0.09465*v209*v209
+    v214 = -t87 - v212
+    v215 = v214 - 0.089159
+    v216 = v213*v213 + v215*v215
+    v217 = 0.5*v216 - 0.16724253125
+    v218 = np.maximum(-0.16670625, np.minimum(0.16670625, v217))
+    v219 = 0.0277909737890625 - v218*v218
+    v220 = np.sqrt(np.maximum(0.0, v219))
+    v226 = np.sqrt(2.99928766917857*np.abs(v218) + 0.5)
+    t99 = 2.99928766917857*v220/v226
+    t100 = v218 >= 0.0
+    v229 = np.where(t100, t99, v226)
+    t101 = v229*v229
+    v228 = np.where(t100, v226, t99)
+    t102 = v228*v228
+    v230 = 0.39225*t102 - 0.39225*t101
+    v233 = v230 + 0.425
+    v232 = -0.7845*v228*v229
+    v235 = v232 + 0.089159
+    v237 = v235 - 0.089159
+    v238 = v213*v233 + v215*v237
+    v239 = v213*v237 - v215*v233
+    v240 = v238*v238 + v239*v239
+    t103 = v240 <= 4.964341263893691e-61
+    t104 = 5.99857533835714*v218
+    t105 = 5.99857533835714*v220
+    v254 = -t99
+    v256 = np.where(t100, v254, v226)
+    t106 = v256*v256
+    v255 = np.where(t100, v226, v254)
+    t107 = v255*v255
+    v257 = 0.39225*t107 - 0.39225*t106
+    v260 = v257 + 0.425
+    v259 = -0.7845*v255*v256
+    v262 = v259 + 0.089159
+    v264 = v262 - 0.089159
+    v265 = v213*v260 + v215*v264
+    v266 = v213*v264 - v215*v260
+    v267 = v265*v265 + v266*v266
+    t108 = v267 <= 4.964341263893691e-61
     v28 = np.where(t14, 1.0, t16 - t18)
-    t131 = np.abs(v28)
+    v280 = np.sqrt(0.5*np.abs(v28) + 0.5)
     v29 = np.where(t14, 0.0, -t19 - t20)
-    v399 = np.sqrt(0.5*t131 + 0.5)
-    t132 = 0.5*v29/v399
-    t133 = v28 >= 0.0
-    v400 = -t132
-    v402 = np.where(t133, v400, v399)
-    t134 = v402*v402
-    v401 = np.where(t133, v399, v400)
-    t135 = v401*v401
-    t136 = v401*v402
-    v403 = t135*v5 - t134*v5 - t136*t26
-    t137 = v403*v403
-    v405 = t134*v7 + t135*v7 - 0.089159*t134 - 0.089159*t135
-    v406 = v405 + 0.089159
-    v410 = 0.00843889935 - 0.09465*v406
-    v412 = 0.0089586225*t137 + v410*v410
-    t138 = v412 <= 7.045808160810008e-31
-    v414 = np.maximum(7.045808160810008e-31, v412)
-    v422 = 1.0/v414
-    t139 = v410*v422
-    t140 = 0.09465*v403*v422
-    v407 = t137 + v406*v406 + 0.007949327281 - 0.178318*v406
-    v408 = np.sqrt(v407)
-    v409 = np.minimum(v408 + 0.09465, np.maximum(0.425, np.abs(v408 - 0.09465)))
-    v411 = 0.5*v407 + 0.00447931125 - 0.5*v409*v409
-    v415 = np.sqrt(v414)
-    v416 = np.maximum(-v415, np.minimum(v411, v415))
-    v417 = v414 - v416*v416
-    v418 = np.sqrt(np.maximum(0.0, v417))
-    t141 = t140*v418
-    t142 = t139*v418
-    t143 = t140*v416
-    v428 = np.where(t133, v399, t132)
-    t144 = v428*v428
-    v429 = np.where(t133, t132, v399)
-    t145 = v429*v429
-    t146 = v428*v429
-    t147 = t146 + t146
-    v430 = t144*v8 + t146*t38 - t145*v8
-    v435 = t144*v13 + t145*v13
-    t148 = v430*v435
-    t149 = v430*v430
-    v432 = t144*v10 + t145*v10
-    t150 = v432*v432
-    v431 = t144*v9 - t145*v9 - t147*v8
-    v439 = 1.0/np.sqrt(t149 + t150 + v431*v431)
-    t151 = v439*v439
-    v440 = v431*v439
-    v441 = np.maximum(-1.0, np.minimum(1.0, v440))
-    t152 = np.abs(v441)
-    v442 = t149*t151 + t150*t151
-    v443 = np.sqrt(np.maximum(0.0, v442))
-    v448 = np.sqrt(0.5*t152 + 0.5)
-    t153 = 0.5*v443/v448
-    t154 = v441 >= 0.0
-    v450 = np.where(t154, v448, t153)
-    t155 = v450*v450
-    v451 = np.where(t154, t153, v448)
-    t156 = v451*v451
-    t157 = t155 - t156
-    v434 = t144*v12 - t145*v12 - t147*v11
-    t158 = v434*v434
-    v453 = 2.0*v450*v451
-    t159 = v453*v453
-    v433 = t144*v11 + t147*v12 - t145*v11
-    v437 = v432*v433 - t148
-    t160 = v437*v437
-    v455 = t158*t159 + t159*t160
-    t161 = v455 <= 1e-60
-    v457 = 1.0/np.sqrt(np.maximum(1e-60, v455))
-    t162 = v453*v457
-    t163 = v433*v433
-    v452 = -t157
-    v458 = np.where(t161, 1.0, t162*v434)
-    v461 = v452*v458
-    t164 = v461*v461
-    v454 = t155 + t156
-    v459 = np.where(t161, 0.0, -(t162*v437))
-    v463 = v454*v459
-    t165 = v463*v463
-    t166 = v435*v435
-    t167 = v432*v433
-    t168 = v453 + v453
-    t169 = t168*v463
-    t170 = t168*v461
-    t171 = v430*v433
-    t172 = v432*v435
-    v464 = t148*t169 + t149*t159 + t150*t159 + t163*t164 + t163*t165 + t164*t166 + t165*t166 + t170*t171 + t170*t172 - t167*t169
-    t173 = v464 <= 1e-60
-    v466 = 1.0/np.sqrt(np.maximum(1e-60, v464))
-    t174 = v453*v466
-    t175 = v435*v466
-    t176 = t157*v459
-    t177 = v455 <= 1e-44
-    v475 = -t153
-    v476 = np.where(t154, v448, v475)
-    t178 = v476*v476
-    v477 = np.where(t154, v475, v448)
-    t179 = v477*v477
-    t180 = t178 - t179
-    v479 = 2.0*v476*v477
-    t181 = v479*v479
-    v481 = t158*t181 + t160*t181
-    t182 = v481 <= 1e-60
-    v483 = 1.0/np.sqrt(np.maximum(1e-60, v481))
-    t183 = v479*v483
-    v478 = -t180
-    v484 = np.where(t182, 1.0, t183*v434)
-    v487 = v478*v484
-    t184 = v487*v487
-    v480 = t178 + t179
-    v485 = np.where(t182, 0.0, -(t183*v437))
-    v489 = v480*v485
-    t185 = v489*v489
-    t186 = v479 + v479
-    t187 = t186*v489
-    t188 = t186*v487
-    v490 = t148*t187 + t149*t181 + t150*t181 + t163*t184 + t163*t185 + t166*t184 + t166*t185 + t171*t188 + t172*t188 - t167*t187
-    t189 = v490 <= 1e-60
-    v492 = 1.0/np.sqrt(np.maximum(1e-60, v490))
-    t190 = v479*v492
-    t191 = v435*v492
-    t192 = t180*v485
-    t193 = v481 <= 1e-44
-    v423 = np.where(t138, 1.0, t139*v416 + t141)
-    v467 = np.where(t173, 1.0, t174*v430 + t175*v463 + v433*v461*v466)
-    v473 = np.where(t177, v423, v467)
-    t194 = v473 >= 0.0
-    t195 = t131 < np.abs(v29)
-    t196 = t152 < np.abs(v443)
-    v424 = np.where(t138, 0.0, t142 - t143)
-    v468 = np.where(t173, 0.0, v433*v463*v466 - t174*v432 - t175*v461)
-    v469 = v458*v467 - t176*v468
-    v470 = t176*v467 + v458*v468
-    v471 = np.where(t177, v423*v469 + v424*v470, v458)
-    v472 = np.where(t177, t157*v423*v470 - t157*v424*v469, v459)
-    t197 = np.abs(v471) < np.abs(v472)
-    v501 = np.sqrt(0.5*np.abs(v473) + 0.5)
-    v474 = np.where(t177, v424, v468)
-    v502 = 0.5*v474/v501
-    v503 = np.where(t194, v501, v502)
-    v504 = np.where(t194, v502, v501)
-    v505 = -0.1893*v503*v504
-    v507 = v403 - v505
-    v506 = 0.09465*v504*v504 - 0.09465*v503*v503
-    v508 = v406 - v506
-    v510 = v508 - 0.089159
-    v511 = v507*v507 + v510*v510
-    v512 = 0.5*v511 - 0.16724253125
-    v513 = np.maximum(-0.16670625, np.minimum(0.16670625, v512))
-    t198 = np.abs(v513)
-    v514 = 0.0277909737890625 - v513*v513
-    v515 = np.sqrt(np.maximum(0.0, v514))
-    v543 = np.sqrt(2.99928766917857*t198 + 0.5)
-    t199 = 2.99928766917857*v515/v543
-    t200 = v513 >= 0.0
-    v546 = np.where(t200, t199, v543)
-    t201 = v546*v546
-    v545 = np.where(t200, v543, t199)
-    t202 = v545*v545
-    v547 = 0.39225*t202 - 0.39225*t201
-    v550 = v547 + 0.425
-    v549 = -0.7845*v545*v546
-    v552 = v549 + 0.089159
-    v554 = v552 - 0.089159
-    v555 = v507*v550 + v510*v554
-    v556 = v507*v554 - v510*v550
-    v557 = v555*v555 + v556*v556
-    t203 = v557 <= 4.964341263893691e-61
-    t204 = 5.99857533835714*v513
-    t205 = 5.99857533835714*v515
-    v559 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v557))
-    v560 = np.where(t203, 1.0, v555*v559)
-    v561 = np.where(t203, 0.0, v556*v559)
-    t206 = np.abs(v560) < np.abs(v561)
-    t207 = t198 < np.abs(v515)
-    v562 = v473*v560 + v474*v561
-    v563 = v474*v560 - v473*v561
-    v564 = t204*v562 + t205*v563
-    v565 = t204*v563 - t205*v562
-    t208 = np.abs(v564) < np.abs(v565)
-    v592 = -t199
-    v594 = np.where(t200, v592, v543)
-    t209 = v594*v594
-    v593 = np.where(t200, v543, v592)
-    t210 = v593*v593
-    v595 = 0.39225*t210 - 0.39225*t209
-    v598 = v595 + 0.425
-    v597 = -0.7845*v593*v594
-    v600 = v597 + 0.089159
-    v602 = v600 - 0.089159
-    v603 = v507*v598 + v510*v602
-    v604 = v507*v602 - v510*v598
-    v605 = v603*v603 + v604*v604
-    t211 = v605 <= 4.964341263893691e-61
-    v607 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v605))
-    v608 = np.where(t211, 1.0, v603*v607)
-    v609 = np.where(t211, 0.0, v604*v607)
-    t212 = np.abs(v608) < np.abs(v609)
-    t213 = -t205
-    v610 = v473*v608 + v474*v609
-    v611 = v474*v608 - v473*v609
-    v612 = t204*v610 - t205*v611
-    v613 = t204*v611 + t205*v610
-    t214 = np.abs(v612) < np.abs(v613)
-    v493 = np.where(t189, 1.0, t190*v430 + t191*v489 + v433*v487*v492)
-    v499 = np.where(t193, v423, v493)
-    t215 = v499 >= 0.0
-    t216 = -v443
-    v494 = np.where(t189, 0.0, v433*v489*v492 - t190*v432 - t191*v487)
-    v495 = v484*v493 - t192*v494
-    v496 = t192*v493 + v484*v494
-    v497 = np.where(t193, v423*v495 + v424*v496, v484)
-    v498 = np.where(t193, t180*v423*v496 - t180*v424*v495, v485)
-    t217 = np.abs(v497) < np.abs(v498)
-    v639 = np.sqrt(0.5*np.abs(v499) + 0.5)
-    v500 = np.where(t193, v424, v494)
-    v640 = 0.5*v500/v639
-    v641 = np.where(t215, v639, v640)
-    v642 = np.where(t215, v640, v639)
-    v643 = -0.1893*v641*v642
-    v645 = v403 - v643
-    v644 = 0.09465*v642*v642 - 0.09465*v641*v641
-    v646 = v406 - v644
-    v647 = v646 - 0.089159
-    v648 = v645*v645 + v647*v647
-    v649 = 0.5*v648 - 0.16724253125
-    v650 = np.maximum(-0.16670625, np.minimum(0.16670625, v649))
-    t218 = np.abs(v650)
-    v651 = 0.0277909737890625 - v650*v650
-    v652 = np.sqrt(np.maximum(0.0, v651))
-    v672 = np.sqrt(2.99928766917857*t218 + 0.5)
-    t219 = 2.99928766917857*v652/v672
-    t220 = v650 >= 0.0
-    v675 = np.where(t220, t219, v672)
-    t221 = v675*v675
-    v674 = np.where(t220, v672, t219)
-    t222 = v674*v674
-    v676 = 0.39225*t222 - 0.39225*t221
-    v679 = v676 + 0.425
-    v678 = -0.7845*v674*v675
-    v681 = v678 + 0.089159
-    v683 = v681 - 0.089159
-    v684 = v645*v679 + v647*v683
-    v685 = v645*v683 - v647*v679
-    v686 = v684*v684 + v685*v685
-    t223 = v686 <= 4.964341263893691e-61
-    t224 = 5.99857533835714*v650
-    t225 = 5.99857533835714*v652
-    v688 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v686))
-    v689 = np.where(t223, 1.0, v684*v688)
-    v690 = np.where(t223, 0.0, v685*v688)
-    t226 = np.abs(v689) < np.abs(v690)
-    t227 = t218 < np.abs(v652)
-    v691 = v499*v689 + v500*v690
-    v692 = v500*v689 - v499*v690
-    v693 = t224*v691 + t225*v692
-    v694 = t224*v692 - t225*v691
-    t228 = np.abs(v693) < np.abs(v694)
-    v721 = -t219
-    v723 = np.where(t220, v721, v672)
-    t229 = v723*v723
-    v722 = np.where(t220, v672, v721)
-    t230 = v722*v722
-    v724 = 0.39225*t230 - 0.39225*t229
-    v727 = v724 + 0.425
-    v726 = -0.7845*v722*v723
-    v729 = v726 + 0.089159
-    v731 = v729 - 0.089159
-    v732 = v645*v727 + v647*v731
-    v733 = v645*v731 - v647*v727
-    v734 = v732*v732 + v733*v733
-    t231 = v734 <= 4.964341263893691e-61
-    v736 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v734))
-    v737 = np.where(t231, 1.0, v732*v736)
-    v738 = np.where(t231, 0.0, v733*v736)
-    t232 = np.abs(v737) < np.abs(v738)
-    t233 = -t225
-    v739 = v499*v737 + v500*v738
-    v740 = v500*v737 - v499*v738
-    v741 = t224*v739 - t225*v740
-    v742 = t224*v740 + t225*v739
-    t234 = np.abs(v741) < np.abs(v742)
+    t109 = 0.5*v29/v280
+    t110 = v28 >= 0.0
+    v281 = -t109
+    v283 = np.where(t110, v281, v280)
+    t111 = v283*v283
+    v282 = np.where(t110, v280, v281)
+    t112 = v282*v282
+    t113 = v282*v283
+    v284 = t112*v5 - t111*v5 - t113*t25
+    t114 = v284*v284
+    v286 = t111*v7 + t112*v7 - 0.089159*t111 - 0.089159*t112
+    v287 = v286 + 0.089159
+    v291 = 0.00843889935 - 0.09465*v287
+    v293 = 0.0089586225*t114 + v291*v291
+    t115 = v293 <= 7.045808160810008e-31
+    v295 = np.maximum(7.045808160810008e-31, v293)
+    v303 = 1.0/v295
+    t116 = v291*v303
+    t117 = 0.09465*v284*v303
+    v288 = t114 + v287*v287 + 0.007949327281 - 0.178318*v287
+    v289 = np.sqrt(v288)
+    v290 = np.minimum(v289 + 0.09465, np.maximum(0.425, np.abs(v289 - 0.09465)))
+    v292 = 0.5*v288 + 0.00447931125 - 0.5*v290*v290
+    v296 = np.sqrt(v295)
+    v297 = np.maximum(-v296, np.minimum(v292, v296))
+    v298 = v295 - v297*v297
+    v299 = np.sqrt(np.maximum(0.0, v298))
+    t118 = t117*v299
+    t119 = t116*v299
+    t120 = t117*v297
+    v309 = np.where(t110, v280, t109)
+    t121 = v309*v309
+    v310 = np.where(t110, t109, v280)
+    t122 = v310*v310
+    t123 = v309*v310
+    t124 = t123 + t123
+    v311 = t121*v8 + t123*t37 - t122*v8
+    v316 = t121*v13 + t122*v13
+    t125 = v311*v316
+    t126 = v311*v311
+    v313 = t121*v10 + t122*v10
+    t127 = v313*v313
+    v312 = t121*v9 - t122*v9 - t124*v8
+    v320 = 1.0/np.sqrt(t126 + t127 + v312*v312)
+    t128 = v320*v320
+    v323 = t126*t128 + t127*t128
+    v324 = np.sqrt(np.maximum(0.0, v323))
+    v321 = v312*v320
+    v322 = np.maximum(-1.0, np.minimum(1.0, v321))
+    v329 = np.sqrt(0.5*np.abs(v322) + 0.5)
+    t129 = 0.5*v324/v329
+    t130 = v322 >= 0.0
+    v331 = np.where(t130, v329, t129)
+    t131 = v331*v331
+    v332 = np.where(t130, t129, v329)
+    t132 = v332*v332
+    t133 = t131 - t132
+    v315 = t121*v12 - t122*v12 - t124*v11
+    t134 = v315*v315
+    v334 = 2.0*v331*v332
+    t135 = v334*v334
+    v314 = t121*v11 + t124*v12 - t122*v11
+    v318 = v313*v314 - t125
+    t136 = v318*v318
+    v336 = t134*t135 + t135*t136
+    t137 = v336 <= 1e-60
+    v338 = 1.0/np.sqrt(np.maximum(1e-60, v336))
+    t138 = v334*v338
+    t139 = v314*v314
+    v333 = -t133
+    v339 = np.where(t137, 1.0, t138*v315)
+    v342 = v333*v339
+    t140 = v342*v342
+    v335 = t131 + t132
+    v340 = np.where(t137, 0.0, -(t138*v318))
+    v344 = v335*v340
+    t141 = v344*v344
+    t142 = v316*v316
+    t143 = v313*v314
+    t144 = v334 + v334
+    t145 = t144*v344
+    t146 = t144*v342
+    t147 = v311*v314
+    t148 = v313*v316
+    v345 = t125*t145 + t126*t135 + t127*t135 + t139*t140 + t139*t141 + t140*t142 + t141*t142 + t146*t147 + t146*t148 - t143*t145
+    t149 = v345 <= 1e-60
+    v347 = 1.0/np.sqrt(np.maximum(1e-60, v345))
+    t150 = v334*v347
+    t151 = v316*v347
+    t152 = t133*v340
+    t153 = v336 <= 1e-44
+    v356 = -t129
+    v357 = np.where(t130, v329, v356)
+    t154 = v357*v357
+    v358 = np.where(t130, v356, v329)
+    t155 = v358*v358
+    t156 = t154 - t155
+    v360 = 2.0*v357*v358
+    t157 = v360*v360
+    v362 = t134*t157 + t136*t157
+    t158 = v362 <= 1e-60
+    v364 = 1.0/np.sqrt(np.maximum(1e-60, v362))
+    t159 = v360*v364
+    v359 = -t156
+    v365 = np.where(t158, 1.0, t159*v315)
+    v368 = v359*v365
+    t160 = v368*v368
+    v361 = t154 + t155
+    v366 = np.where(t158, 0.0, -(t159*v318))
+    v370 = v361*v366
+    t161 = v370*v370
+    t162 = v360 + v360
+    t163 = t162*v370
+    t164 = t162*v368
+    v371 = t125*t163 + t126*t157 + t127*t157 + t139*t160 + t139*t161 + t142*t160 + t142*t161 + t147*t164 + t148*t164 - t143*t163
+    t165 = v371 <= 1e-60
+    v373 = 1.0/np.sqrt(np.maximum(1e-60, v371))
+    t166 = v360*v373
+    t167 = v316*v373
+    t168 = t156*v366
+    t169 = v362 <= 1e-44
+    v304 = np.where(t115, 1.0, t116*v297 + t118)
+    v348 = np.where(t149, 1.0, t150*v311 + t151*v344 + v314*v342*v347)
+    v354 = np.where(t153, v304, v348)
+    t170 = v354 >= 0.0
+    v382 = np.sqrt(0.5*np.abs(v354) + 0.5)
+    v305 = np.where(t115, 0.0, t119 - t120)
+    v349 = np.where(t149, 0.0, v314*v344*v347 - t150*v313 - t151*v342)
+    v355 = np.where(t153, v305, v349)
+    v383 = 0.5*v355/v382
+    v384 = np.where(t170, v382, v383)
+    v385 = np.where(t170, v383, v382)
+    v386 = -0.1893*v384*v385
+    v388 = v284 - v386
+    v387 = 0.09465*v385*v385 - 0.09465*v384*v384
+    v389 = v287 - v387
+    v391 = v389 - 0.089159
+    v392 = v388*v388 + v391*v391
+    v393 = 0.5*v392 - 0.16724253125
+    v394 = np.maximum(-0.16670625, np.minimum(0.16670625, v393))
+    v395 = 0.0277909737890625 - v394*v394
+    v396 = np.sqrt(np.maximum(0.0, v395))
+    v403 = np.sqrt(2.99928766917857*np.abs(v394) + 0.5)
+    t171 = 2.99928766917857*v396/v403
+    t172 = v394 >= 0.0
+    v406 = np.where(t172, t171, v403)
+    t173 = v406*v406
+    v405 = np.where(t172, v403, t171)
+    t174 = v405*v405
+    v407 = 0.39225*t174 - 0.39225*t173
+    v410 = v407 + 0.425
+    v409 = -0.7845*v405*v406
+    v412 = v409 + 0.089159
+    v414 = v412 - 0.089159
+    v415 = v388*v410 + v391*v414
+    v416 = v388*v414 - v391*v410
+    v417 = v415*v415 + v416*v416
+    t175 = v417 <= 4.964341263893691e-61
+    t176 = 5.99857533835714*v394
+    t177 = 5.99857533835714*v396
+    v431 = -t171
+    v433 = np.where(t172, v431, v403)
+    t178 = v433*v433
+    v432 = np.where(t172, v403, v431)
+    t179 = v432*v432
+    v434 = 0.39225*t179 - 0.39225*t178
+    v437 = v434 + 0.425
+    v436 = -0.7845*v432*v433
+    v439 = v436 + 0.089159
+    v441 = v439 - 0.089159
+    v442 = v388*v437 + v391*v441
+    v443 = v388*v441 - v391*v437
+    v444 = v442*v442 + v443*v443
+    t180 = v444 <= 4.964341263893691e-61
+    v374 = np.where(t165, 1.0, t166*v311 + t167*v370 + v314*v368*v373)
+    v380 = np.where(t169, v304, v374)
+    t181 = v380 >= 0.0
+    v457 = np.sqrt(0.5*np.abs(v380) + 0.5)
+    v375 = np.where(t165, 0.0, v314*v370*v373 - t166*v313 - t167*v368)
+    v381 = np.where(t169, v305, v375)
+    v458 = 0.5*v381/v457
+    v459 = np.where(t181, v457, v458)
+    v460 = np.where(t181, v458, v457)
+    v461 = -0.1893*v459*v460
+    v463 = v284 - v461
+    v462 = 0.09465*v460*v460 - 0.09465*v459*v459
+    v464 = v287 - v462
+    v465 = v464 - 0.089159
+    v466 = v463*v463 + v465*v465
+    v467 = 0.5*v466 - 0.16724253125
+    v468 = np.maximum(-0.16670625, np.minimum(0.16670625, v467))
+    v469 = 0.0277909737890625 - v468*v468
+    v470 = np.sqrt(np.maximum(0.0, v469))
+    v476 = np.sqrt(2.99928766917857*np.abs(v468) + 0.5)
+    t182 = 2.99928766917857*v470/v476
+    t183 = v468 >= 0.0
+    v479 = np.where(t183, t182, v476)
+    t184 = v479*v479
+    v478 = np.where(t183, v476, t182)
+    t185 = v478*v478
+    v480 = 0.39225*t185 - 0.39225*t184
+    v483 = v480 + 0.425
+    v482 = -0.7845*v478*v479
+    v485 = v482 + 0.089159
+    v487 = v485 - 0.089159
+    v488 = v463*v483 + v465*v487
+    v489 = v463*v487 - v465*v483
+    v490 = v488*v488 + v489*v489
+    t186 = v490 <= 4.964341263893691e-61
+    t187 = 5.99857533835714*v468
+    t188 = 5.99857533835714*v470
+    v504 = -t182
+    v506 = np.where(t183, v504, v476)
+    t189 = v506*v506
+    v505 = np.where(t183, v476, v504)
+    t190 = v505*v505
+    v507 = 0.39225*t190 - 0.39225*t189
+    v510 = v507 + 0.425
+    v509 = -0.7845*v505*v506
+    v512 = v509 + 0.089159
+    v514 = v512 - 0.089159
+    v515 = v463*v510 + v465*v514
+    v516 = v463*v514 - v465*v510
+    v517 = v515*v515 + v516*v516
+    t191 = v517 <= 4.964341263893691e-61
     v147 = np.where(np.abs(v143) > 0.16670625001667064, 1.0, 0.0)
     v22 = np.where((v15 > 7.045808160810008e-31) & (1.0000000001*v18 < 0.10915), 1.0, 0.0)
     v75 = np.where(np.abs(v71) > 1.0000000001, 1.0, 0.0)
-    v221 = np.maximum(np.maximum(v147, v22), v75)
-    t235 = v221 + 1.0
-    v284 = np.where(np.abs(v280) > 0.16670625001667064, 1.0, 0.0)
-    v350 = np.maximum(np.maximum(v22, v284), v75)
-    t236 = v350 + 1.0
-    v444 = np.where(np.abs(v440) > 1.0000000001, 1.0, 0.0)
-    v516 = np.where(np.abs(v512) > 0.16670625001667064, 1.0, 0.0)
-    v590 = np.maximum(np.maximum(v22, v444), v516)
-    t237 = v590 + 1.0
-    v653 = np.where(np.abs(v649) > 0.16670625001667064, 1.0, 0.0)
-    v719 = np.maximum(np.maximum(v22, v444), v653)
-    t238 = v719 + 1.0
+    v179 = np.maximum(np.maximum(v147, v22), v75)
+    t192 = v179 + 1.0
+    v221 = np.where(np.abs(v217) > 0.16670625001667064, 1.0, 0.0)
+    v252 = np.maximum(np.maximum(v22, v221), v75)
+    t193 = v252 + 1.0
+    v325 = np.where(np.abs(v321) > 1.0000000001, 1.0, 0.0)
+    v397 = np.where(np.abs(v393) > 0.16670625001667064, 1.0, 0.0)
+    v429 = np.maximum(np.maximum(v22, v325), v397)
+    t194 = v429 + 1.0
+    v471 = np.where(np.abs(v467) > 0.16670625001667064, 1.0, 0.0)
+    v502 = np.maximum(np.maximum(v22, v325), v471)
+    t195 = v502 + 1.0
     v78 = np.where(v73 <= 9.999999999999999e-23, 1.0, 0.0)
-    t239 = 1.0 - v78
+    t196 = 1.0 - v78
     v24 = np.where(v20 <= 1e-18*v17, 1.0, 0.0)
-    t240 = 1.0 - v24
-    v447 = np.where(v442 <= 9.999999999999999e-23, 1.0, 0.0)
-    t241 = t240*(1.0 - v447)
+    t197 = 1.0 - v24
+    v328 = np.where(v323 <= 9.999999999999999e-23, 1.0, 0.0)
+    t198 = t197*(1.0 - v328)
     v16 = np.where(v15 <= 7.045808160810008e-19, 1.0, 0.0)
     v23 = np.where(v20 <= 1e-12*v17, 1.0, 0.0)
     v76 = np.where(v73 <= 1e-12, 1.0, 0.0)
     v87 = np.where(v86 <= 1e-36, 1.0, 0.0)
     v96 = np.where(v95 <= 1e-36, 1.0, 0.0)
+    v100 = v89*v98 - t67*v99
+    v101 = t67*v98 + v89*v99
+    v102 = np.where(t68, v100*v54 + v101*v55, v89)
+    v103 = np.where(t68, t48*v101*v54 - t48*v100*v55, v90)
     v113 = np.where(v112 <= 1e-36, 1.0, 0.0)
     v122 = np.where(v121 <= 1e-36, 1.0, 0.0)
+    v126 = v115*v124 - t83*v125
+    v127 = t83*v124 + v115*v125
+    v128 = np.where(t84, v126*v54 + v127*v55, v115)
+    v129 = np.where(t84, t71*v127*v54 - t71*v126*v55, v116)
     v148 = np.where(v145 <= 2.77909737890625e-14, 1.0, 0.0)
     v149 = np.where(v145 <= 2.77909737890625e-20, 1.0, 0.0)
-    v150 = np.where(t90, v26, v27)
-    v151 = np.where(t90, v27, v26)
-    v152 = np.arctan(v150/v151)
-    v153 = np.copysign(t91, v27)
-    v154 = np.copysign(3.141592653589793, v27)
-    v155 = np.where(t90, v153, np.where(t23, 0.0, v154))
-    v156 = np.where(t90, -v152, v152)
-    v157 = v155 + v156
-    v158 = np.where(t92, v72, v74)
-    v159 = np.where(t92, v74, v72)
-    v160 = np.arctan(v158/v159)
-    v161 = np.copysign(t91, v74)
-    v162 = np.copysign(3.141592653589793, v74)
-    v163 = np.where(t92, v161, np.where(t47, 0.0, v162))
-    v164 = np.where(t92, -v160, v160)
-    v165 = v163 + v164
-    v166 = np.where(t93, v102, v103)
-    v167 = np.where(t93, v103, v102)
-    v168 = np.arctan(v166/v167)
-    v169 = np.copysign(t91, v103)
-    v170 = np.copysign(3.141592653589793, v103)
-    v171 = np.where(t93, v169, np.where(v102 >= 0.0, 0.0, v170))
-    v172 = np.where(t93, -v168, v168)
-    v173 = v171 + v172
-    v189 = np.where(v188 <= 4.964341263893691e-37, 1.0, 0.0)
-    v197 = np.where(t102, v191, v192)
-    v198 = np.where(t102, v192, v191)
-    v199 = np.arctan(v197/v198)
-    v200 = np.copysign(t91, v192)
-    v201 = np.copysign(3.141592653589793, v192)
-    v202 = np.where(t102, v200, np.where(v191 >= 0.0, 0.0, v201))
-    v203 = np.where(t102, -v199, v199)
-    v204 = v202 + v203
-    v205 = np.where(t103, t100, t101)
-    v206 = np.where(t103, t101, t100)
-    v207 = np.arctan(v205/v206)
-    v208 = np.copysign(t91, t101)
-    v209 = np.copysign(3.141592653589793, t101)
-    v210 = np.where(t103, v208, np.where(t96, 0.0, v209))
-    v211 = np.where(t103, -v207, v207)
-    v212 = v210 + v211
-    v213 = np.where(t104, v195, v196)
-    v214 = np.where(t104, v196, v195)
-    v215 = np.arctan(v213/v214)
-    v216 = np.copysign(t91, v196)
-    v217 = np.copysign(3.141592653589793, v196)
-    v218 = np.where(t104, v216, np.where(v195 >= 0.0, 0.0, v217))
-    v219 = np.where(t104, -v215, v215)
-    v220 = v218 + v219
-    v222 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v148, v16), v189), v23), v76), v87), v96)
-    v237 = np.where(v236 <= 4.964341263893691e-37, 1.0, 0.0)
-    v245 = np.where(t108, v239, v240)
-    v246 = np.where(t108, v240, v239)
-    v247 = np.arctan(v245/v246)
-    v248 = np.copysign(t91, v240)
-    v249 = np.copysign(3.141592653589793, v240)
-    v250 = np.where(t108, v248, np.where(v239 >= 0.0, 0.0, v249))
-    v251 = np.where(t108, -v247, v247)
-    v252 = v250 + v251
-    v253 = np.where(t103, t100, t109)
-    v254 = np.where(t103, t109, t100)
-    v255 = np.arctan(v253/v254)
-    v256 = np.copysign(t91, t109)
-    v257 = np.copysign(3.141592653589793, t109)
-    v258 = np.where(t103, v256, np.where(t96, 0.0, v257))
-    v259 = np.where(t103, -v255, v255)
-    v260 = v258 + v259
-    v261 = np.where(t110, v243, v244)
-    v262 = np.where(t110, v244, v243)
-    v263 = np.arctan(v261/v262)
-    v264 = np.copysign(t91, v244)
-    v265 = np.copysign(3.141592653589793, v244)
-    v266 = np.where(t110, v264, np.where(v243 >= 0.0, 0.0, v265))
-    v267 = np.where(t110, -v263, v263)
-    v268 = v266 + v267
-    v269 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v148, v16), v23), v237), v76), v87), v96)
-    v285 = np.where(v282 <= 2.77909737890625e-14, 1.0, 0.0)
-    v286 = np.where(v282 <= 2.77909737890625e-20, 1.0, 0.0)
-    v287 = np.where(t92, v72, t112)
-    v288 = np.where(t92, t112, v72)
-    v289 = np.arctan(v287/v288)
-    v290 = np.copysign(t91, t112)
-    v291 = np.copysign(3.141592653589793, t112)
-    v292 = np.where(t92, v290, np.where(t47, 0.0, v291))
-    v293 = np.where(t92, -v289, v289)
-    v294 = v292 + v293
-    v295 = np.where(t113, v128, v129)
-    v296 = np.where(t113, v129, v128)
-    v297 = np.arctan(v295/v296)
-    v298 = np.copysign(t91, v129)
-    v299 = np.copysign(3.141592653589793, v129)
-    v300 = np.where(t113, v298, np.where(v128 >= 0.0, 0.0, v299))
-    v301 = np.where(t113, -v297, v297)
-    v302 = v300 + v301
-    v318 = np.where(v317 <= 4.964341263893691e-37, 1.0, 0.0)
-    v326 = np.where(t122, v320, v321)
-    v327 = np.where(t122, v321, v320)
-    v328 = np.arctan(v326/v327)
-    v329 = np.copysign(t91, v321)
-    v330 = np.copysign(3.141592653589793, v321)
-    v331 = np.where(t122, v329, np.where(v320 >= 0.0, 0.0, v330))
-    v332 = np.where(t122, -v328, v328)
-    v333 = v331 + v332
-    v334 = np.where(t123, t120, t121)
-    v335 = np.where(t123, t121, t120)
-    v336 = np.arctan(v334/v335)
-    v337 = np.copysign(t91, t121)
-    v338 = np.copysign(3.141592653589793, t121)
-    v339 = np.where(t123, v337, np.where(t116, 0.0, v338))
-    v340 = np.where(t123, -v336, v336)
-    v341 = v339 + v340
-    v342 = np.where(t124, v324, v325)
-    v343 = np.where(t124, v325, v324)
-    v344 = np.arctan(v342/v343)
-    v345 = np.copysign(t91, v325)
-    v346 = np.copysign(3.141592653589793, v325)
-    v347 = np.where(t124, v345, np.where(v324 >= 0.0, 0.0, v346))
-    v348 = np.where(t124, -v344, v344)
-    v349 = v347 + v348
-    v351 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v113, v122), v16), v23), v285), v318), v76)
-    v366 = np.where(v365 <= 4.964341263893691e-37, 1.0, 0.0)
-    v374 = np.where(t128, v368, v369)
-    v375 = np.where(t128, v369, v368)
-    v376 = np.arctan(v374/v375)
-    v377 = np.copysign(t91, v369)
-    v378 = np.copysign(3.141592653589793, v369)
-    v379 = np.where(t128, v377, np.where(v368 >= 0.0, 0.0, v378))
-    v380 = np.where(t128, -v376, v376)
-    v381 = v379 + v380
-    v382 = np.where(t123, t120, t129)
-    v383 = np.where(t123, t129, t120)
-    v384 = np.arctan(v382/v383)
-    v385 = np.copysign(t91, t129)
-    v386 = np.copysign(3.141592653589793, t129)
-    v387 = np.where(t123, v385, np.where(t116, 0.0, v386))
-    v388 = np.where(t123, -v384, v384)
-    v389 = v387 + v388
-    v390 = np.where(t130, v372, v373)
-    v391 = np.where(t130, v373, v372)
-    v392 = np.arctan(v390/v391)
-    v393 = np.copysign(t91, v373)
-    v394 = np.copysign(3.141592653589793, v373)
-    v395 = np.where(t130, v393, np.where(v372 >= 0.0, 0.0, v394))
-    v396 = np.where(t130, -v392, v392)
-    v397 = v395 + v396
-    v398 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v113, v122), v16), v23), v285), v366), v76)
-    v445 = np.where(v442 <= 1e-12, 1.0, 0.0)
-    v456 = np.where(v455 <= 1e-36, 1.0, 0.0)
-    v465 = np.where(v464 <= 1e-36, 1.0, 0.0)
-    v482 = np.where(v481 <= 1e-36, 1.0, 0.0)
-    v491 = np.where(v490 <= 1e-36, 1.0, 0.0)
-    v517 = np.where(v514 <= 2.77909737890625e-14, 1.0, 0.0)
-    v518 = np.where(v514 <= 2.77909737890625e-20, 1.0, 0.0)
-    v519 = np.where(t195, v28, v29)
-    v520 = np.where(t195, v29, v28)
-    v521 = np.arctan(v519/v520)
-    v522 = np.copysign(t91, v29)
-    v523 = np.copysign(3.141592653589793, v29)
-    v524 = np.where(t195, v522, np.where(t133, 0.0, v523))
-    v525 = np.where(t195, -v521, v521)
-    v526 = v524 + v525
-    v527 = np.where(t196, v441, v443)
-    v528 = np.where(t196, v443, v441)
-    v529 = np.arctan(v527/v528)
-    v530 = np.copysign(t91, v443)
-    v531 = np.copysign(3.141592653589793, v443)
-    v532 = np.where(t196, v530, np.where(t154, 0.0, v531))
-    v533 = np.where(t196, -v529, v529)
-    v534 = v532 + v533
-    v535 = np.where(t197, v471, v472)
-    v536 = np.where(t197, v472, v471)
-    v537 = np.arctan(v535/v536)
-    v538 = np.copysign(t91, v472)
-    v539 = np.copysign(3.141592653589793, v472)
-    v540 = np.where(t197, v538, np.where(v471 >= 0.0, 0.0, v539))
-    v541 = np.where(t197, -v537, v537)
-    v542 = v540 + v541
-    v558 = np.where(v557 <= 4.964341263893691e-37, 1.0, 0.0)
-    v566 = np.where(t206, v560, v561)
-    v567 = np.where(t206, v561, v560)
-    v568 = np.arctan(v566/v567)
-    v569 = np.copysign(t91, v561)
-    v570 = np.copysign(3.141592653589793, v561)
-    v571 = np.where(t206, v569, np.where(v560 >= 0.0, 0.0, v570))
-    v572 = np.where(t206, -v568, v568)
-    v573 = v571 + v572
-    v574 = np.where(t207, t204, t205)
-    v575 = np.where(t207, t205, t204)
-    v576 = np.arctan(v574/v575)
-    v577 = np.copysign(t91, t205)
-    v578 = np.copysign(3.141592653589793, t205)
-    v579 = np.where(t207, v577, np.where(t200, 0.0, v578))
-    v580 = np.where(t207, -v576, v576)
-    v581 = v579 + v580
-    v582 = np.where(t208, v564, v565)
-    v583 = np.where(t208, v565, v564)
-    v584 = np.arctan(v582/v583)
-    v585 = np.copysign(t91, v565)
-    v586 = np.copysign(3.141592653589793, v565)
-    v587 = np.where(t208, v585, np.where(v564 >= 0.0, 0.0, v586))
-    v588 = np.where(t208, -v584, v584)
-    v589 = v587 + v588
-    v591 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v16, v23), v445), v456), v465), v517), v558)
-    v606 = np.where(v605 <= 4.964341263893691e-37, 1.0, 0.0)
-    v614 = np.where(t212, v608, v609)
-    v615 = np.where(t212, v609, v608)
-    v616 = np.arctan(v614/v615)
-    v617 = np.copysign(t91, v609)
-    v618 = np.copysign(3.141592653589793, v609)
-    v619 = np.where(t212, v617, np.where(v608 >= 0.0, 0.0, v618))
-    v620 = np.where(t212, -v616, v616)
-    v621 = v619 + v620
-    v622 = np.where(t207, t204, t213)
-    v623 = np.where(t207, t213, t204)
-    v624 = np.arctan(v622/v623)
-    v625 = np.copysign(t91, t213)
-    v626 = np.copysign(3.141592653589793, t213)
-    v627 = np.where(t207, v625, np.where(t200, 0.0, v626))
-    v628 = np.where(t207, -v624, v624)
-    v629 = v627 + v628
-    v630 = np.where(t214, v612, v613)
-    v631 = np.where(t214, v613, v612)
-    v632 = np.arctan(v630/v631)
-    v633 = np.copysign(t91, v613)
-    v634 = np.copysign(3.141592653589793, v613)
-    v635 = np.where(t214, v633, np.where(v612 >= 0.0, 0.0, v634))
-    v636 = np.where(t214, -v632, v632)
-    v637 = v635 + v636
-    v638 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v16, v23), v445), v456), v465), v517), v606)
-    v654 = np.where(v651 <= 2.77909737890625e-14, 1.0, 0.0)
-    v655 = np.where(v651 <= 2.77909737890625e-20, 1.0, 0.0)
-    v656 = np.where(t196, v441, t216)
-    v657 = np.where(t196, t216, v441)
-    v658 = np.arctan(v656/v657)
-    v659 = np.copysign(t91, t216)
-    v660 = np.copysign(3.141592653589793, t216)
-    v661 = np.where(t196, v659, np.where(t154, 0.0, v660))
-    v662 = np.where(t196, -v658, v658)
-    v663 = v661 + v662
-    v664 = np.where(t217, v497, v498)
-    v665 = np.where(t217, v498, v497)
-    v666 = np.arctan(v664/v665)
-    v667 = np.copysign(t91, v498)
-    v668 = np.copysign(3.141592653589793, v498)
-    v669 = np.where(t217, v667, np.where(v497 >= 0.0, 0.0, v668))
-    v670 = np.where(t217, -v666, v666)
-    v671 = v669 + v670
-    v687 = np.where(v686 <= 4.964341263893691e-37, 1.0, 0.0)
-    v695 = np.where(t226, v689, v690)
-    v696 = np.where(t226, v690, v689)
-    v697 = np.arctan(v695/v696)
-    v698 = np.copysign(t91, v690)
-    v699 = np.copysign(3.141592653589793, v690)
-    v700 = np.where(t226, v698, np.where(v689 >= 0.0, 0.0, v699))
-    v701 = np.where(t226, -v697, v697)
-    v702 = v700 + v701
-    v703 = np.where(t227, t224, t225)
-    v704 = np.where(t227, t225, t224)
-    v705 = np.arctan(v703/v704)
-    v706 = np.copysign(t91, t225)
-    v707 = np.copysign(3.141592653589793, t225)
-    v708 = np.where(t227, v706, np.where(t220, 0.0, v707))
-    v709 = np.where(t227, -v705, v705)
-    v710 = v708 + v709
-    v711 = np.where(t228, v693, v694)
-    v712 = np.where(t228, v694, v693)
-    v713 = np.arctan(v711/v712)
-    v714 = np.copysign(t91, v694)
-    v715 = np.copysign(3.141592653589793, v694)
-    v716 = np.where(t228, v714, np.where(v693 >= 0.0, 0.0, v715))
-    v717 = np.where(t228, -v713, v713)
-    v718 = v716 + v717
-    v720 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v16, v23), v445), v482), v491), v654), v687)
-    v735 = np.where(v734 <= 4.964341263893691e-37, 1.0, 0.0)
-    v743 = np.where(t232, v737, v738)
-    v744 = np.where(t232, v738, v737)
-    v745 = np.arctan(v743/v744)
-    v746 = np.copysign(t91, v738)
-    v747 = np.copysign(3.141592653589793, v738)
-    v748 = np.where(t232, v746, np.where(v737 >= 0.0, 0.0, v747))
-    v749 = np.where(t232, -v745, v745)
-    v750 = v748 + v749
-    v751 = np.where(t227, t224, t233)
-    v752 = np.where(t227, t233, t224)
-    v753 = np.arctan(v751/v752)
-    v754 = np.copysign(t91, t233)
-    v755 = np.copysign(3.141592653589793, t233)
-    v756 = np.where(t227, v754, np.where(t220, 0.0, v755))
-    v757 = np.where(t227, -v753, v753)
-    v758 = v756 + v757
-    v759 = np.where(t234, v741, v742)
-    v760 = np.where(t234, v742, v741)
-    v761 = np.arctan(v759/v760)
-    v762 = np.copysign(t91, v742)
-    v763 = np.copysign(3.141592653589793, v742)
-    v764 = np.where(t234, v762, np.where(v741 >= 0.0, 0.0, v763))
-    v765 = np.where(t234, -v761, v761)
-    v766 = v764 + v765
-    v767 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v16, v23), v445), v482), v491), v654), v735)
+    v150 = np.arctan2(v27, v26)
+    v151 = np.arctan2(v74, v72)
+    v152 = np.arctan2(v103, v102)
+    v168 = np.where(v167 <= 4.964341263893691e-37, 1.0, 0.0)
+    v169 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v167))
+    v170 = np.where(t92, 1.0, v165*v169)
+    v171 = np.where(t92, 0.0, v166*v169)
+    v172 = v104*v170 + v105*v171
+    v173 = v105*v170 - v104*v171
+    v174 = t93*v172 + t94*v173
+    v175 = t93*v173 - t94*v172
+    v176 = np.arctan2(v171, v170)
+    v177 = np.arctan2(t94, t93)
+    v178 = np.arctan2(v175, v174)
+    v180 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v148, v16), v168), v23), v76), v87), v96)
+    v195 = np.where(v194 <= 4.964341263893691e-37, 1.0, 0.0)
+    v196 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v194))
+    v197 = np.where(t97, 1.0, v192*v196)
+    v198 = np.where(t97, 0.0, v193*v196)
+    v199 = v104*v197 + v105*v198
+    v200 = v105*v197 - v104*v198
+    v201 = t93*v199 - t94*v200
+    v202 = t93*v200 + t94*v199
+    v203 = np.arctan2(v198, v197)
+    v204 = np.arctan2(-t94, t93)
+    v205 = np.arctan2(v202, v201)
+    v206 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v148, v16), v195), v23), v76), v87), v96)
+    v222 = np.where(v219 <= 2.77909737890625e-14, 1.0, 0.0)
+    v223 = np.where(v219 <= 2.77909737890625e-20, 1.0, 0.0)
+    v224 = np.arctan2(-v74, v72)
+    v225 = np.arctan2(v129, v128)
+    v241 = np.where(v240 <= 4.964341263893691e-37, 1.0, 0.0)
+    v242 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v240))
+    v243 = np.where(t103, 1.0, v238*v242)
+    v244 = np.where(t103, 0.0, v239*v242)
+    v245 = v130*v243 + v131*v244
+    v246 = v131*v243 - v130*v244
+    v247 = t104*v245 + t105*v246
+    v248 = t104*v246 - t105*v245
+    v249 = np.arctan2(v244, v243)
+    v250 = np.arctan2(t105, t104)
+    v251 = np.arctan2(v248, v247)
+    v253 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v113, v122), v16), v222), v23), v241), v76)
+    v268 = np.where(v267 <= 4.964341263893691e-37, 1.0, 0.0)
+    v269 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v267))
+    v270 = np.where(t108, 1.0, v265*v269)
+    v271 = np.where(t108, 0.0, v266*v269)
+    v272 = v130*v270 + v131*v271
+    v273 = v131*v270 - v130*v271
+    v274 = t104*v272 - t105*v273
+    v275 = t104*v273 + t105*v272
+    v276 = np.arctan2(v271, v270)
+    v277 = np.arctan2(-t105, t104)
+    v278 = np.arctan2(v275, v274)
+    v279 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v113, v122), v16), v222), v23), v268), v76)
+    v326 = np.where(v323 <= 1e-12, 1.0, 0.0)
+    v337 = np.where(v336 <= 1e-36, 1.0, 0.0)
+    v346 = np.where(v345 <= 1e-36, 1.0, 0.0)
+    v350 = v339*v348 - t152*v349
+    v351 = t152*v348 + v339*v349
+    v352 = np.where(t153, v304*v350 + v305*v351, v339)
+    v353 = np.where(t153, t133*v304*v351 - t133*v305*v350, v340)
+    v363 = np.where(v362 <= 1e-36, 1.0, 0.0)
+    v372 = np.where(v371 <= 1e-36, 1.0, 0.0)
+    v376 = v365*v374 - t168*v375
+    v377 = t168*v374 + v365*v375
+    v378 = np.where(t169, v304*v376 + v305*v377, v365)
+    v379 = np.where(t169, t156*v304*v377 - t156*v305*v376, v366)
+    v398 = np.where(v395 <= 2.77909737890625e-14, 1.0, 0.0)
+    v399 = np.where(v395 <= 2.77909737890625e-20, 1.0, 0.0)
+    v400 = np.arctan2(v29, v28)
+    v401 = np.arctan2(v324, v322)
+    v402 = np.arctan2(v353, v352)
+    v418 = np.where(v417 <= 4.964341263893691e-37, 1.0, 0.0)
+    v419 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v417))
+    v420 = np.where(t175, 1.0, v415*v419)
+    v421 = np.where(t175, 0.0, v416*v419)
+    v422 = v354*v420 + v355*v421
+    v423 = v355*v420 - v354*v421
+    v424 = t176*v422 + t177*v423
+    v425 = t176*v423 - t177*v422
+    v426 = np.arctan2(v421, v420)
+    v427 = np.arctan2(t177, t176)
+    v428 = np.arctan2(v425, v424)
+    v430 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v16, v23), v326), v337), v346), v398), v418)
+    v445 = np.where(v444 <= 4.964341263893691e-37, 1.0, 0.0)
+    v446 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v444))
+    v447 = np.where(t180, 1.0, v442*v446)
+    v448 = np.where(t180, 0.0, v443*v446)
+    v449 = v354*v447 + v355*v448
+    v450 = v355*v447 - v354*v448
+    v451 = t176*v449 - t177*v450
+    v452 = t176*v450 + t177*v449
+    v453 = np.arctan2(v448, v447)
+    v454 = np.arctan2(-t177, t176)
+    v455 = np.arctan2(v452, v451)
+    v456 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v16, v23), v326), v337), v346), v398), v445)
+    v472 = np.where(v469 <= 2.77909737890625e-14, 1.0, 0.0)
+    v473 = np.where(v469 <= 2.77909737890625e-20, 1.0, 0.0)
+    v474 = np.arctan2(-v324, v322)
+    v475 = np.arctan2(v379, v378)
+    v491 = np.where(v490 <= 4.964341263893691e-37, 1.0, 0.0)
+    v492 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v490))
+    v493 = np.where(t186, 1.0, v488*v492)
+    v494 = np.where(t186, 0.0, v489*v492)
+    v495 = v380*v493 + v381*v494
+    v496 = v381*v493 - v380*v494
+    v497 = t187*v495 + t188*v496
+    v498 = t187*v496 - t188*v495
+    v499 = np.arctan2(v494, v493)
+    v500 = np.arctan2(t188, t187)
+    v501 = np.arctan2(v498, v497)
+    v503 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v16, v23), v326), v363), v372), v472), v491)
+    v518 = np.where(v517 <= 4.964341263893691e-37, 1.0, 0.0)
+    v519 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v517))
+    v520 = np.where(t191, 1.0, v515*v519)
+    v521 = np.where(t191, 0.0, v516*v519)
+    v522 = v380*v520 + v381*v521
+    v523 = v381*v520 - v380*v521
+    v524 = t187*v522 - t188*v523
+    v525 = t187*v523 + t188*v522
+    v526 = np.arctan2(v521, v520)
+    v527 = np.arctan2(-t188, t187)
+    v528 = np.arctan2(v525, v524)
+    v529 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v16, v23), v326), v363), v372), v472), v518)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v157
-    out[..., 1] = v204
-    out[..., 2] = v212
-    out[..., 3] = v220
-    out[..., 4] = v165
-    out[..., 5] = v173
-    out[..., 6] = v157
-    out[..., 7] = v252
-    out[..., 8] = v260
-    out[..., 9] = v268
-    out[..., 10] = v165
-    out[..., 11] = v173
-    out[..., 12] = v157
-    out[..., 13] = v333
-    out[..., 14] = v341
-    out[..., 15] = v349
-    out[..., 16] = v294
-    out[..., 17] = v302
-    out[..., 18] = v157
-    out[..., 19] = v381
-    out[..., 20] = v389
-    out[..., 21] = v397
-    out[..., 22] = v294
-    out[..., 23] = v302
-    out[..., 24] = v526
-    out[..., 25] = v573
-    out[..., 26] = v581
-    out[..., 27] = v589
-    out[..., 28] = v534
-    out[..., 29] = v542
-    out[..., 30] = v526
-    out[..., 31] = v621
-    out[..., 32] = v629
-    out[..., 33] = v637
-    out[..., 34] = v534
-    out[..., 35] = v542
-    out[..., 36] = v526
-    out[..., 37] = v702
-    out[..., 38] = v710
-    out[..., 39] = v718
-    out[..., 40] = v663
-    out[..., 41] = v671
-    out[..., 42] = v526
-    out[..., 43] = v750
-    out[..., 44] = v758
-    out[..., 45] = v766
-    out[..., 46] = v663
-    out[..., 47] = v671
-    out[..., 48] = t235 + 4.0*v222
-    out[..., 49] = t235 + 4.0*v269
-    out[..., 50] = t236 + 4.0*v351
-    out[..., 51] = t236 + 4.0*v398
-    out[..., 52] = t237 + 4.0*v591
-    out[..., 53] = t237 + 4.0*v638
-    out[..., 54] = t238 + 4.0*v720
-    out[..., 55] = t238 + 4.0*v767
+    out[..., 0] = v150
+    out[..., 1] = v176
+    out[..., 2] = v177
+    out[..., 3] = v178
+    out[..., 4] = v151
+    out[..., 5] = v152
+    out[..., 6] = v150
+    out[..., 7] = v203
+    out[..., 8] = v204
+    out[..., 9] = v205
+    out[..., 10] = v151
+    out[..., 11] = v152
+    out[..., 12] = v150
+    out[..., 13] = v249
+    out[..., 14] = v250
+    out[..., 15] = v251
+    out[..., 16] = v224
+    out[..., 17] = v225
+    out[..., 18] = v150
+    out[..., 19] = v276
+    out[..., 20] = v277
+    out[..., 21] = v278
+    out[..., 22] = v224
+    out[..., 23] = v225
+    out[..., 24] = v400
+    out[..., 25] = v426
+    out[..., 26] = v427
+    out[..., 27] = v428
+    out[..., 28] = v401
+    out[..., 29] = v402
+    out[..., 30] = v400
+    out[..., 31] = v453
+    out[..., 32] = v454
+    out[..., 33] = v455
+    out[..., 34] = v401
+    out[..., 35] = v402
+    out[..., 36] = v400
+    out[..., 37] = v499
+    out[..., 38] = v500
+    out[..., 39] = v501
+    out[..., 40] = v474
+    out[..., 41] = v475
+    out[..., 42] = v400
+    out[..., 43] = v526
+    out[..., 44] = v527
+    out[..., 45] = v528
+    out[..., 46] = v474
+    out[..., 47] = v475
+    out[..., 48] = t192 + 4.0*v180
+    out[..., 49] = t192 + 4.0*v206
+    out[..., 50] = t193 + 4.0*v253
+    out[..., 51] = t193 + 4.0*v279
+    out[..., 52] = t194 + 4.0*v430
+    out[..., 53] = t194 + 4.0*v456
+    out[..., 54] = t195 + 4.0*v503
+    out[..., 55] = t195 + 4.0*v529
     out[..., 56] = 1.0
     out[..., 57] = 1.0 - v149
-    out[..., 58] = t239
-    out[..., 59] = t239*(1.0 - v286)
-    out[..., 60] = t240
-    out[..., 61] = t240*(1.0 - v518)
-    out[..., 62] = t241
-    out[..., 63] = t241*(1.0 - v655)
+    out[..., 58] = t196
+    out[..., 59] = t196*(1.0 - v223)
+    out[..., 60] = t197
+    out[..., 61] = t197*(1.0 - v399)
+    out[..., 62] = t198
+    out[..., 63] = t198*(1.0 - v473)
     out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 839393.1236798406), 0.0, 1.0)
     return out
 
-# ops: mul=706 add=406 neg=70 div=69 sqrt=44 trig=34 (atan=34) cmp=371
+# ops: mul=706 add=372 neg=36 div=35 sqrt=44 trig=34 (atan2=34) cmp=207
 def _ik_dualquat(pose):
     """inverse kinematics, dualquat formulation, family three_parallel_two_intersecting: every branch"""
     px = pose[..., 0]
@@ -3257,31 +2418,30 @@ def _ik_dualquat(pose):
     t32 = v33*v39
     t33 = t32*v22
     t34 = t30*v23
-    v40 = np.where(t29, 1.0, t31 + t32*v23)
-    t35 = np.abs(v40)
     v41 = np.where(t29, 0.0, t34 - t33)
-    v44 = np.sqrt(0.5*t35 + 0.5)
-    t36 = 0.5*v41/v44
-    t37 = v40 >= 0.0
-    v45 = -t36
-    v47 = np.where(t37, v45, v44)
-    t38 = v47*v47
-    v46 = np.where(t37, v44, v45)
-    t39 = v46*v46
-    t40 = v23 + v23
-    t41 = v46*v47
-    v48 = t39*v22 - t38*v22 - t40*t41
-    t43 = v48*v48
+    v40 = np.where(t29, 1.0, t31 + t32*v23)
+    v44 = np.sqrt(0.5*np.abs(v40) + 0.5)
+    t35 = 0.5*v41/v44
+    t36 = v40 >= 0.0
+    v45 = -t35
+    v47 = np.where(t36, v45, v44)
+    t37 = v47*v47
+    v46 = np.where(t36, v44, v45)
+    t38 = v46*v46
+    t39 = v23 + v23
+    t40 = v46*v47
+    v48 = t38*v22 - t37*v22 - t39*t40
+    t42 = v48*v48
     v24 = v16 + v21*v4
-    v50 = t38*v24 + t39*v24
+    v50 = t37*v24 + t38*v24
     v54 = 0.00843889935 - 0.09465*v50
-    v56 = 0.0089586225*t43 + v54*v54
-    t44 = v56 <= 7.045808160810008e-31
+    v56 = 0.0089586225*t42 + v54*v54
+    t43 = v56 <= 7.045808160810008e-31
     v58 = np.maximum(7.045808160810008e-31, v56)
     v66 = 1.0/v58
-    t45 = v54*v66
-    t46 = 0.09465*v48*v66
-    v51 = t43 + v50*v50 + 0.007949327281 - 0.178318*v50
+    t44 = v54*v66
+    t45 = 0.09465*v48*v66
+    v51 = t42 + v50*v50 + 0.007949327281 - 0.178318*v50
     v52 = np.sqrt(v51)
     v53 = np.minimum(v52 + 0.09465, np.maximum(0.425, np.abs(v52 - 0.09465)))
     v55 = 0.5*v51 + 0.00447931125 - 0.5*v53*v53
@@ -3289,929 +2449,649 @@ def _ik_dualquat(pose):
     v60 = np.maximum(-v59, np.minimum(v55, v59))
     v61 = v58 - v60*v60
     v62 = np.sqrt(np.maximum(0.0, v61))
-    t47 = t46*v62
-    t48 = t45*v62
-    t49 = t46*v60
-    v72 = np.where(t37, v44, t36)
-    t50 = v72*v72
-    v73 = np.where(t37, t36, v44)
-    t51 = v73*v73
-    t52 = v9 + v9
-    t53 = v72*v73
-    t54 = t53 + t53
-    v74 = t50*v8 + t52*t53 - t51*v8
+    t46 = t45*v62
+    t47 = t44*v62
+    t48 = t45*v60
+    v72 = np.where(t36, v44, t35)
+    t49 = v72*v72
+    v73 = np.where(t36, t35, v44)
+    t50 = v73*v73
+    t51 = v9 + v9
+    t52 = v72*v73
+    t53 = t52 + t52
+    v74 = t49*v8 + t51*t52 - t50*v8
     v27 = 2.0*qx*qz*v1 - t22
-    v79 = t50*v27 + t51*v27
-    t55 = v74*v79
-    t56 = v74*v74
-    v76 = t50*v10 + t51*v10
-    t57 = v76*v76
-    v75 = t50*v9 - t51*v9 - t54*v8
-    v83 = 1.0/np.sqrt(t56 + t57 + v75*v75)
-    t58 = v83*v83
+    v79 = t49*v27 + t50*v27
+    t54 = v74*v79
+    t55 = v74*v74
+    v76 = t49*v10 + t50*v10
+    t56 = v76*v76
+    v75 = t49*v9 - t50*v9 - t53*v8
+    v83 = 1.0/np.sqrt(t55 + t56 + v75*v75)
+    t57 = v83*v83
+    v86 = t55*t57 + t56*t57
+    v87 = np.sqrt(np.maximum(0.0, v86))
     v84 = v75*v83
     v85 = np.maximum(-1.0, np.minimum(1.0, v84))
-    t59 = np.abs(v85)
-    v86 = t56*t58 + t57*t58
-    v87 = np.sqrt(np.maximum(0.0, v86))
-    v92 = np.sqrt(0.5*t59 + 0.5)
-    t60 = 0.5*v87/v92
-    t61 = v85 >= 0.0
-    v94 = np.where(t61, v92, t60)
-    t62 = v94*v94
-    v95 = np.where(t61, t60, v92)
-    t63 = v95*v95
-    t64 = t62 - t63
+    v92 = np.sqrt(0.5*np.abs(v85) + 0.5)
+    t58 = 0.5*v87/v92
+    t59 = v85 >= 0.0
+    v94 = np.where(t59, v92, t58)
+    t60 = v94*v94
+    v95 = np.where(t59, t58, v92)
+    t61 = v95*v95
+    t62 = t60 - t61
     v25 = t11 + t12 + t13 + t24
     v26 = t6 + t8
-    v78 = t50*v26 - t51*v26 - t54*v25
-    t65 = v78*v78
+    v78 = t49*v26 - t50*v26 - t53*v25
+    t63 = v78*v78
     v97 = 2.0*v94*v95
-    t66 = v97*v97
-    v77 = t50*v25 + t54*v26 - t51*v25
-    v81 = v76*v77 - t55
-    t67 = v81*v81
-    v99 = t65*t66 + t66*t67
-    t68 = v99 <= 1e-60
+    t64 = v97*v97
+    v77 = t49*v25 + t53*v26 - t50*v25
+    v81 = v76*v77 - t54
+    t65 = v81*v81
+    v99 = t63*t64 + t64*t65
+    t66 = v99 <= 1e-60
     v101 = 1.0/np.sqrt(np.maximum(1e-60, v99))
-    t69 = v101*v97
-    v102 = np.where(t68, 1.0, t69*v78)
-    v96 = -t64
+    t67 = v101*v97
+    v102 = np.where(t66, 1.0, t67*v78)
+    v96 = -t62
     v105 = v102*v96
-    t70 = v105*v105
-    t71 = v77*v77
-    t72 = v79*v79
-    v103 = np.where(t68, 0.0, -(t69*v81))
-    v98 = t62 + t63
+    t68 = v105*v105
+    t69 = v77*v77
+    t70 = v79*v79
+    v103 = np.where(t66, 0.0, -(t67*v81))
+    v98 = t60 + t61
     v107 = v103*v98
-    t73 = v107*v107
-    t74 = v76*v77
-    t75 = v97 + v97
-    t76 = t75*v107
-    t77 = t75*v105
-    t78 = v74*v77
-    t79 = v76*v79
-    v108 = t55*t76 + t56*t66 + t57*t66 + t70*t71 + t70*t72 + t71*t73 + t72*t73 + t77*t78 + t77*t79 - t74*t76
-    t80 = v108 <= 1e-60
+    t71 = v107*v107
+    t72 = v76*v77
+    t73 = v97 + v97
+    t74 = t73*v107
+    t75 = t73*v105
+    t76 = v74*v77
+    t77 = v76*v79
+    v108 = t54*t74 + t55*t64 + t56*t64 + t68*t69 + t68*t70 + t69*t71 + t70*t71 + t75*t76 + t75*t77 - t72*t74
+    t78 = v108 <= 1e-60
     v110 = 1.0/np.sqrt(np.maximum(1e-60, v108))
-    t81 = v110*v79
-    t82 = v110*v97
-    t83 = t64*v103
-    t84 = v99 <= 1e-44
-    v119 = -t60
-    v120 = np.where(t61, v92, v119)
-    t85 = v120*v120
-    v121 = np.where(t61, v119, v92)
-    t86 = v121*v121
-    t87 = t85 - t86
+    t79 = v110*v79
+    t80 = v110*v97
+    t81 = t62*v103
+    t82 = v99 <= 1e-44
+    v119 = -t58
+    v120 = np.where(t59, v92, v119)
+    t83 = v120*v120
+    v121 = np.where(t59, v119, v92)
+    t84 = v121*v121
+    t85 = t83 - t84
     v123 = 2.0*v120*v121
-    t88 = v123*v123
-    v125 = t65*t88 + t67*t88
-    t89 = v125 <= 1e-60
+    t86 = v123*v123
+    v125 = t63*t86 + t65*t86
+    t87 = v125 <= 1e-60
     v127 = 1.0/np.sqrt(np.maximum(1e-60, v125))
-    t90 = v123*v127
-    v122 = -t87
-    v128 = np.where(t89, 1.0, t90*v78)
+    t88 = v123*v127
+    v122 = -t85
+    v128 = np.where(t87, 1.0, t88*v78)
     v131 = v122*v128
-    t91 = v131*v131
-    v124 = t85 + t86
-    v129 = np.where(t89, 0.0, -(t90*v81))
+    t89 = v131*v131
+    v124 = t83 + t84
+    v129 = np.where(t87, 0.0, -(t88*v81))
     v133 = v124*v129
-    t92 = v133*v133
-    t93 = v123 + v123
-    t94 = t93*v133
-    t95 = t93*v131
-    v134 = t55*t94 + t56*t88 + t57*t88 + t71*t91 + t71*t92 + t72*t91 + t72*t92 + t78*t95 + t79*t95 - t74*t94
-    t96 = v134 <= 1e-60
+    t90 = v133*v133
+    t91 = v123 + v123
+    t92 = t91*v133
+    t93 = t91*v131
+    v134 = t54*t92 + t55*t86 + t56*t86 + t69*t89 + t69*t90 + t70*t89 + t70*t90 + t76*t93 + t77*t93 - t72*t92
+    t94 = v134 <= 1e-60
     v136 = 1.0/np.sqrt(np.maximum(1e-60, v134))
-    t97 = v123*v136
-    t98 = v136*v79
-    t99 = t87*v129
-    t100 = v125 <= 1e-44
-    v111 = np.where(t80, 1.0, t81*v107 + t82*v74 + v105*v110*v77)
-    v67 = np.where(t44, 1.0, t45*v60 + t47)
-    v117 = np.where(t84, v67, v111)
-    t101 = v117 >= 0.0
-    t102 = -v48
-    t103 = -v50
-    t104 = t35 < np.abs(v41)
-    t105 = 1.5707963267948966
-    t106 = t59 < np.abs(v87)
-    v112 = np.where(t80, 0.0, v107*v110*v77 - t81*v105 - t82*v76)
-    v113 = v102*v111 - t83*v112
-    v114 = t83*v111 + v102*v112
-    v68 = np.where(t44, 0.0, t48 - t49)
-    v115 = np.where(t84, v113*v67 + v114*v68, v102)
-    v116 = np.where(t84, t64*v114*v67 - t64*v113*v68, v103)
-    t107 = np.abs(v115) < np.abs(v116)
+    t95 = v123*v136
+    t96 = v136*v79
+    t97 = t85*v129
+    t98 = v125 <= 1e-44
+    v111 = np.where(t78, 1.0, t79*v107 + t80*v74 + v105*v110*v77)
+    v67 = np.where(t43, 1.0, t44*v60 + t46)
+    v117 = np.where(t82, v67, v111)
+    t99 = v117 >= 0.0
+    t100 = -v48
+    t101 = -v50
     v145 = np.sqrt(0.5*np.abs(v117) + 0.5)
-    v118 = np.where(t84, v68, v112)
+    v112 = np.where(t78, 0.0, v107*v110*v77 - t79*v105 - t80*v76)
+    v68 = np.where(t43, 0.0, t47 - t48)
+    v118 = np.where(t82, v68, v112)
     v146 = 0.5*v118/v145
-    v147 = np.where(t101, v145, v146)
-    v148 = np.where(t101, v146, v145)
+    v147 = np.where(t99, v145, v146)
+    v148 = np.where(t99, v146, v145)
     v149 = -0.1893*v147*v148
-    v151 = -t102 - v149
+    v151 = -t100 - v149
     v150 = 0.09465*v148*v148 - 0.09465*v147*v147
-    v152 = -t103 - v150
+    v152 = -t101 - v150
     v154 = v152 - 0.089159
     v155 = v151*v151 + v154*v154
     v156 = 0.5*v155 - 0.16724253125
     v157 = np.maximum(-0.16670625, np.minimum(0.16670625, v156))
-    t108 = np.abs(v157)
     v158 = 0.0277909737890625 - v157*v157
     v159 = np.sqrt(np.maximum(0.0, v158))
-    v187 = np.sqrt(2.99928766917857*t108 + 0.5)
-    t109 = 2.99928766917857*v159/v187
-    t110 = v157 >= 0.0
-    v190 = np.where(t110, t109, v187)
-    t111 = v190*v190
-    v189 = np.where(t110, v187, t109)
-    t112 = v189*v189
-    v191 = 0.03275*t111 + 0.81725*t112
-    v193 = 0.089159*t111 + 0.089159*t112 - 0.7845*v189*v190
-    v195 = v193 - 0.089159
-    v196 = v151*v191 + v154*v195
-    v197 = v151*v195 - v154*v191
-    v198 = v196*v196 + v197*v197
-    t113 = v198 <= 4.964341263893691e-61
-    t114 = 5.99857533835714*v157
-    t115 = 5.99857533835714*v159
-    v200 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v198))
-    v201 = np.where(t113, 1.0, v196*v200)
-    v202 = np.where(t113, 0.0, v197*v200)
-    t116 = np.abs(v201) < np.abs(v202)
-    t117 = t108 < np.abs(v159)
-    v203 = v117*v201 + v118*v202
-    v204 = v118*v201 - v117*v202
-    v205 = t114*v203 + t115*v204
-    v206 = t114*v204 - t115*v203
-    t118 = np.abs(v205) < np.abs(v206)
-    v233 = -t109
-    v235 = np.where(t110, v233, v187)
-    t119 = v235*v235
-    v234 = np.where(t110, v187, v233)
-    t120 = v234*v234
-    v236 = 0.03275*t119 + 0.81725*t120
-    v238 = 0.089159*t119 + 0.089159*t120 - 0.7845*v234*v235
-    v240 = v238 - 0.089159
-    v241 = v151*v236 + v154*v240
-    v242 = v151*v240 - v154*v236
-    v243 = v241*v241 + v242*v242
-    t121 = v243 <= 4.964341263893691e-61
-    v245 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v243))
-    v246 = np.where(t121, 1.0, v241*v245)
-    v247 = np.where(t121, 0.0, v242*v245)
-    t122 = np.abs(v246) < np.abs(v247)
-    t123 = -t115
-    v248 = v117*v246 + v118*v247
-    v249 = v118*v246 - v117*v247
-    v250 = t114*v248 - t115*v249
-    v251 = t114*v249 + t115*v248
-    t124 = np.abs(v250) < np.abs(v251)
-    v137 = np.where(t96, 1.0, t97*v74 + t98*v133 + v131*v136*v77)
-    v143 = np.where(t100, v67, v137)
-    t125 = v143 >= 0.0
-    t126 = -v87
-    v138 = np.where(t96, 0.0, v133*v136*v77 - t97*v76 - t98*v131)
-    v139 = v128*v137 - t99*v138
-    v140 = t99*v137 + v128*v138
-    v141 = np.where(t100, v139*v67 + v140*v68, v128)
-    v142 = np.where(t100, t87*v140*v67 - t87*v139*v68, v129)
-    t127 = np.abs(v141) < np.abs(v142)
-    v277 = np.sqrt(0.5*np.abs(v143) + 0.5)
-    v144 = np.where(t100, v68, v138)
-    v278 = 0.5*v144/v277
-    v279 = np.where(t125, v277, v278)
-    v280 = np.where(t125, v278, v277)
-    v281 = -0.1893*v279*v280
-    v283 = -t102 - v281
-    v282 = 0.09465*v280*v280 - 0.09465*v279*v279
-    v284 = -t103 - v282
-    v285 = v284 - 0.089159
-    v286 = v283*v283 + v285*v285
-    v287 = 0.5*v286 - 0.16724253125
-    v288 = np.maximum(-0.16670625, np.minimum(0.16670625, v287))
-    t128 = np.abs(v288)
-    v289 = 0.0277909737890625 - v288*v288
-    v290 = np.sqrt(np.maximum(0.0, v289))
-    v310 = np.sqrt(2.99928766917857*t128 + 0.5)
-    t129 = 2.99928766917857*v290/v310
-    t130 = v288 >= 0.0
-    v313 = np.where(t130, t129, v310)
-    t131 = v313*v313
-    v312 = np.where(t130, v310, t129)
-    t132 = v312*v312
-    v314 = 0.03275*t131 + 0.81725*t132
-    v316 = 0.089159*t131 + 0.089159*t132 - 0.7845*v312*v313
-    v318 = v316 - 0.089159
-    v319 = v283*v314 + v285*v318
-    v320 = v283*v318 - v285*v314
-    v321 = v319*v319 + v320*v320
-    t133 = v321 <= 4.964341263893691e-61
-    t134 = 5.99857533835714*v288
-    t135 = 5.99857533835714*v290
-    v323 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v321))
-    v324 = np.where(t133, 1.0, v319*v323)
-    v325 = np.where(t133, 0.0, v320*v323)
-    t136 = np.abs(v324) < np.abs(v325)
-    t137 = t128 < np.abs(v290)
-    v326 = v143*v324 + v144*v325
-    v327 = v144*v324 - v143*v325
-    v328 = t134*v326 + t135*v327
-    v329 = t134*v327 - t135*v326
-    t138 = np.abs(v328) < np.abs(v329)
-    v356 = -t129
-    v358 = np.where(t130, v356, v310)
-    t139 = v358*v358
-    v357 = np.where(t130, v310, v356)
-    t140 = v357*v357
-    v359 = 0.03275*t139 + 0.81725*t140
-    v361 = 0.089159*t139 + 0.089159*t140 - 0.7845*v357*v358
-    v363 = v361 - 0.089159
-    v364 = v283*v359 + v285*v363
-    v365 = v283*v363 - v285*v359
-    v366 = v364*v364 + v365*v365
-    t141 = v366 <= 4.964341263893691e-61
-    v368 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v366))
-    v369 = np.where(t141, 1.0, v364*v368)
-    v370 = np.where(t141, 0.0, v365*v368)
-    t142 = np.abs(v369) < np.abs(v370)
-    t143 = -t135
-    v371 = v143*v369 + v144*v370
-    v372 = v144*v369 - v143*v370
-    v373 = t134*v371 - t135*v372
-    v374 = t134*v372 + t135*v371
-    t144 = np.abs(v373) < np.abs(v374)
+    v166 = np.sqrt(2.99928766917857*np.abs(v157) + 0.5)
+    t102 = 2.99928766917857*v159/v166
+    t103 = v157 >= 0.0
+    v169 = np.where(t103, t102, v166)
+    t104 = v169*v169
+    v168 = np.where(t103, v166, t102)
+    t105 = v168*v168
+    v170 = 0.03275*t104 + 0.81725*t105
+    v172 = 0.089159*t104 + 0.089159*t105 - 0.7845*v168*v169
+    v174 = v172 - 0.089159
+    v175 = v151*v170 + v154*v174
+    v176 = v151*v174 - v154*v170
+    v177 = v175*v175 + v176*v176
+    t106 = v177 <= 4.964341263893691e-61
+    t107 = 5.99857533835714*v157
+    t108 = 5.99857533835714*v159
+    v191 = -t102
+    v193 = np.where(t103, v191, v166)
+    t109 = v193*v193
+    v192 = np.where(t103, v166, v191)
+    t110 = v192*v192
+    v194 = 0.03275*t109 + 0.81725*t110
+    v196 = 0.089159*t109 + 0.089159*t110 - 0.7845*v192*v193
+    v198 = v196 - 0.089159
+    v199 = v151*v194 + v154*v198
+    v200 = v151*v198 - v154*v194
+    v201 = v199*v199 + v200*v200
+    t111 = v201 <= 4.964341263893691e-61
+    v137 = np.where(t94, 1.0, t95*v74 + t96*v133 + v131*v136*v77)
+    v143 = np.where(t98, v67, v137)
+    t112 = v143 >= 0.0
+    v214 = np.sqrt(0.5*np.abs(v143) + 0.5)
+    v138 = np.where(t94, 0.0, v133*v136*v77 - t95*v76 - t96*v131)
+    v144 = np.where(t98, v68, v138)
+    v215 = 0.5*v144/v214
+    v216 = np.where(t112, v214, v215)
+    v217 = np.where(t112, v215, v214)
+    v218 = -0.1893*v216*v217
+    v220 = -t100 - v218
+    v219 = 0.09465*v217*v217 - 0.09465*v216*v216
+    v221 = -t101 - v219
+    v222 = v221 - 0.089159
+    v223 = v220*v220 + v222*v222
+    v224 = 0.5*v223 - 0.16724253125
+    v225 = np.maximum(-0.16670625, np.minimum(0.16670625, v224))
+    v226 = 0.0277909737890625 - v225*v225
+    v227 = np.sqrt(np.maximum(0.0, v226))
+    v233 = np.sqrt(2.99928766917857*np.abs(v225) + 0.5)
+    t113 = 2.99928766917857*v227/v233
+    t114 = v225 >= 0.0
+    v236 = np.where(t114, t113, v233)
+    t115 = v236*v236
+    v235 = np.where(t114, v233, t113)
+    t116 = v235*v235
+    v237 = 0.03275*t115 + 0.81725*t116
+    v239 = 0.089159*t115 + 0.089159*t116 - 0.7845*v235*v236
+    v241 = v239 - 0.089159
+    v242 = v220*v237 + v222*v241
+    v243 = v220*v241 - v222*v237
+    v244 = v242*v242 + v243*v243
+    t117 = v244 <= 4.964341263893691e-61
+    t118 = 5.99857533835714*v225
+    t119 = 5.99857533835714*v227
+    v258 = -t113
+    v260 = np.where(t114, v258, v233)
+    t120 = v260*v260
+    v259 = np.where(t114, v233, v258)
+    t121 = v259*v259
+    v261 = 0.03275*t120 + 0.81725*t121
+    v263 = 0.089159*t120 + 0.089159*t121 - 0.7845*v259*v260
+    v265 = v263 - 0.089159
+    v266 = v220*v261 + v222*v265
+    v267 = v220*v265 - v222*v261
+    v268 = v266*v266 + v267*v267
+    t122 = v268 <= 4.964341263893691e-61
     v42 = np.where(t29, 1.0, v23*v33*v39 - t31)
-    t145 = np.abs(v42)
-    v400 = np.sqrt(0.5*t145 + 0.5)
+    v281 = np.sqrt(0.5*np.abs(v42) + 0.5)
     v43 = np.where(t29, 0.0, -t33 - t34)
-    t146 = 0.5*v43/v400
-    t147 = v42 >= 0.0
-    v401 = -t146
-    v403 = np.where(t147, v401, v400)
-    t148 = v403*v403
-    v402 = np.where(t147, v400, v401)
-    t149 = v402*v402
-    t150 = v402*v403
-    v404 = t149*v22 - t148*v22 - t150*t40
-    t151 = v404*v404
-    v406 = t148*v24 + t149*v24
-    v410 = 0.00843889935 - 0.09465*v406
-    v412 = 0.0089586225*t151 + v410*v410
-    t152 = v412 <= 7.045808160810008e-31
-    v414 = np.maximum(7.045808160810008e-31, v412)
-    v422 = 1.0/v414
-    t153 = v410*v422
-    t154 = 0.09465*v404*v422
-    v407 = t151 + v406*v406 + 0.007949327281 - 0.178318*v406
-    v408 = np.sqrt(v407)
-    v409 = np.minimum(v408 + 0.09465, np.maximum(0.425, np.abs(v408 - 0.09465)))
-    v411 = 0.5*v407 + 0.00447931125 - 0.5*v409*v409
-    v415 = np.sqrt(v414)
-    v416 = np.maximum(-v415, np.minimum(v411, v415))
-    v417 = v414 - v416*v416
-    v418 = np.sqrt(np.maximum(0.0, v417))
-    t155 = t154*v418
-    t156 = t153*v418
-    t157 = t154*v416
-    v428 = np.where(t147, v400, t146)
-    t158 = v428*v428
-    v429 = np.where(t147, t146, v400)
-    t159 = v429*v429
-    t160 = v428*v429
-    t161 = t160 + t160
-    v430 = t158*v8 + t160*t52 - t159*v8
-    v435 = t158*v27 + t159*v27
-    t162 = v430*v435
-    t163 = v430*v430
-    v432 = t158*v10 + t159*v10
-    t164 = v432*v432
-    v431 = t158*v9 - t159*v9 - t161*v8
-    v439 = 1.0/np.sqrt(t163 + t164 + v431*v431)
-    t165 = v439*v439
-    v440 = v431*v439
-    v441 = np.maximum(-1.0, np.minimum(1.0, v440))
-    t166 = np.abs(v441)
-    v442 = t163*t165 + t164*t165
-    v443 = np.sqrt(np.maximum(0.0, v442))
-    v448 = np.sqrt(0.5*t166 + 0.5)
-    t167 = 0.5*v443/v448
-    t168 = v441 >= 0.0
-    v450 = np.where(t168, v448, t167)
-    t169 = v450*v450
-    v451 = np.where(t168, t167, v448)
-    t170 = v451*v451
-    t171 = t169 - t170
-    v434 = t158*v26 - t159*v26 - t161*v25
-    t172 = v434*v434
-    v453 = 2.0*v450*v451
-    t173 = v453*v453
-    v433 = t158*v25 + t161*v26 - t159*v25
-    v437 = v432*v433 - t162
-    t174 = v437*v437
-    v455 = t172*t173 + t173*t174
-    t175 = v455 <= 1e-60
-    v457 = 1.0/np.sqrt(np.maximum(1e-60, v455))
-    t176 = v453*v457
-    t177 = v433*v433
-    v452 = -t171
-    v458 = np.where(t175, 1.0, t176*v434)
-    v461 = v452*v458
-    t178 = v461*v461
-    v454 = t169 + t170
-    v459 = np.where(t175, 0.0, -(t176*v437))
-    v463 = v454*v459
-    t179 = v463*v463
-    t180 = v435*v435
-    t181 = v432*v433
-    t182 = v453 + v453
-    t183 = t182*v463
-    t184 = t182*v461
-    t185 = v430*v433
-    t186 = v432*v435
-    v464 = t162*t183 + t163*t173 + t164*t173 + t177*t178 + t177*t179 + t178*t180 + t179*t180 + t184*t185 + t184*t186 - t181*t183
-    t187 = v464 <= 1e-60
-    v466 = 1.0/np.sqrt(np.maximum(1e-60, v464))
-    t188 = v453*v466
-    t189 = v435*v466
-    t190 = t171*v459
-    t191 = v455 <= 1e-44
-    v475 = -t167
-    v476 = np.where(t168, v448, v475)
-    t192 = v476*v476
-    v477 = np.where(t168, v475, v448)
-    t193 = v477*v477
-    t194 = t192 - t193
-    v479 = 2.0*v476*v477
-    t195 = v479*v479
-    v481 = t172*t195 + t174*t195
-    t196 = v481 <= 1e-60
-    v483 = 1.0/np.sqrt(np.maximum(1e-60, v481))
-    t197 = v479*v483
-    v478 = -t194
-    v484 = np.where(t196, 1.0, t197*v434)
-    v487 = v478*v484
-    t198 = v487*v487
-    v480 = t192 + t193
-    v485 = np.where(t196, 0.0, -(t197*v437))
-    v489 = v480*v485
-    t199 = v489*v489
-    t200 = v479 + v479
-    t201 = t200*v489
-    t202 = t200*v487
-    v490 = t162*t201 + t163*t195 + t164*t195 + t177*t198 + t177*t199 + t180*t198 + t180*t199 + t185*t202 + t186*t202 - t181*t201
-    t203 = v490 <= 1e-60
-    v492 = 1.0/np.sqrt(np.maximum(1e-60, v490))
-    t204 = v479*v492
-    t205 = v435*v492
-    t206 = t194*v485
-    t207 = v481 <= 1e-44
-    v423 = np.where(t152, 1.0, t153*v416 + t155)
-    v467 = np.where(t187, 1.0, t188*v430 + t189*v463 + v433*v461*v466)
-    v473 = np.where(t191, v423, v467)
-    t208 = v473 >= 0.0
-    t209 = t145 < np.abs(v43)
-    t210 = t166 < np.abs(v443)
-    v424 = np.where(t152, 0.0, t156 - t157)
-    v468 = np.where(t187, 0.0, v433*v463*v466 - t188*v432 - t189*v461)
-    v469 = v458*v467 - t190*v468
-    v470 = t190*v467 + v458*v468
-    v471 = np.where(t191, v423*v469 + v424*v470, v458)
-    v472 = np.where(t191, t171*v423*v470 - t171*v424*v469, v459)
-    t211 = np.abs(v471) < np.abs(v472)
-    v501 = np.sqrt(0.5*np.abs(v473) + 0.5)
-    v474 = np.where(t191, v424, v468)
-    v502 = 0.5*v474/v501
-    v503 = np.where(t208, v501, v502)
-    v504 = np.where(t208, v502, v501)
-    v505 = -0.1893*v503*v504
-    v507 = v404 - v505
-    v506 = 0.09465*v504*v504 - 0.09465*v503*v503
-    v508 = v406 - v506
-    v510 = v508 - 0.089159
-    v511 = v507*v507 + v510*v510
-    v512 = 0.5*v511 - 0.16724253125
-    v513 = np.maximum(-0.16670625, np.minimum(0.16670625, v512))
-    t212 = np.abs(v513)
-    v514 = 0.0277909737890625 - v513*v513
-    v515 = np.sqrt(np.maximum(0.0, v514))
-    v543 = np.sqrt(2.99928766917857*t212 + 0.5)
-    t213 = 2.99928766917857*v515/v543
-    t214 = v513 >= 0.0
-    v546 = np.where(t214, t213, v543)
-    t215 = v546*v546
-    v545 = np.where(t214, v543, t213)
-    t216 = v545*v545
-    v547 = 0.03275*t215 + 0.81725*t216
-    v549 = 0.089159*t215 + 0.089159*t216 - 0.7845*v545*v546
-    v551 = v549 - 0.089159
-    v552 = v507*v547 + v510*v551
-    v553 = v507*v551 - v510*v547
-    v554 = v552*v552 + v553*v553
-    t217 = v554 <= 4.964341263893691e-61
-    t218 = 5.99857533835714*v513
-    t219 = 5.99857533835714*v515
-    v556 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v554))
-    v557 = np.where(t217, 1.0, v552*v556)
-    v558 = np.where(t217, 0.0, v553*v556)
-    t220 = np.abs(v557) < np.abs(v558)
-    t221 = t212 < np.abs(v515)
-    v559 = v473*v557 + v474*v558
-    v560 = v474*v557 - v473*v558
-    v561 = t218*v559 + t219*v560
-    v562 = t218*v560 - t219*v559
-    t222 = np.abs(v561) < np.abs(v562)
-    v589 = -t213
-    v591 = np.where(t214, v589, v543)
-    t223 = v591*v591
-    v590 = np.where(t214, v543, v589)
-    t224 = v590*v590
-    v592 = 0.03275*t223 + 0.81725*t224
-    v594 = 0.089159*t223 + 0.089159*t224 - 0.7845*v590*v591
-    v596 = v594 - 0.089159
-    v597 = v507*v592 + v510*v596
-    v598 = v507*v596 - v510*v592
-    v599 = v597*v597 + v598*v598
-    t225 = v599 <= 4.964341263893691e-61
-    v601 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v599))
-    v602 = np.where(t225, 1.0, v597*v601)
-    v603 = np.where(t225, 0.0, v598*v601)
-    t226 = np.abs(v602) < np.abs(v603)
-    t227 = -t219
-    v604 = v473*v602 + v474*v603
-    v605 = v474*v602 - v473*v603
-    v606 = t218*v604 - t219*v605
-    v607 = t218*v605 + t219*v604
-    t228 = np.abs(v606) < np.abs(v607)
-    v493 = np.where(t203, 1.0, t204*v430 + t205*v489 + v433*v487*v492)
-    v499 = np.where(t207, v423, v493)
-    t229 = v499 >= 0.0
-    t230 = -v443
-    v494 = np.where(t203, 0.0, v433*v489*v492 - t204*v432 - t205*v487)
-    v495 = v484*v493 - t206*v494
-    v496 = t206*v493 + v484*v494
-    v497 = np.where(t207, v423*v495 + v424*v496, v484)
-    v498 = np.where(t207, t194*v423*v496 - t194*v424*v495, v485)
-    t231 = np.abs(v497) < np.abs(v498)
-    v633 = np.sqrt(0.5*np.abs(v499) + 0.5)
-    v500 = np.where(t207, v424, v494)
-    v634 = 0.5*v500/v633
-    v635 = np.where(t229, v633, v634)
-    v636 = np.where(t229, v634, v633)
-    v637 = -0.1893*v635*v636
-    v639 = v404 - v637
-    v638 = 0.09465*v636*v636 - 0.09465*v635*v635
-    v640 = v406 - v638
-    v641 = v640 - 0.089159
-    v642 = v639*v639 + v641*v641
-    v643 = 0.5*v642 - 0.16724253125
-    v644 = np.maximum(-0.16670625, np.minimum(0.16670625, v643))
-    t232 = np.abs(v644)
-    v645 = 0.0277909737890625 - v644*v644
-    v646 = np.sqrt(np.maximum(0.0, v645))
-    v666 = np.sqrt(2.99928766917857*t232 + 0.5)
-    t233 = 2.99928766917857*v646/v666
-    t234 = v644 >= 0.0
-    v669 = np.where(t234, t233, v666)
-    t235 = v669*v669
-    v668 = np.where(t234, v666, t233)
-    t236 = v668*v668
-    v670 = 0.03275*t235 + 0.81725*t236
-    v672 = 0.089159*t235 + 0.089159*t236 - 0.7845*v668*v669
-    v674 = v672 - 0.089159
-    v675 = v639*v670 + v641*v674
-    v676 = v639*v674 - v641*v670
-    v677 = v675*v675 + v676*v676
-    t237 = v677 <= 4.964341263893691e-61
-    t238 = 5.99857533835714*v644
-    t239 = 5.99857533835714*v646
-    v679 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v677))
-    v680 = np.where(t237, 1.0, v675*v679)
-    v681 = np.where(t237, 0.0, v676*v679)
-    t240 = np.abs(v680) < np.abs(v681)
-    t241 = t232 < np.abs(v646)
-    v682 = v499*v680 + v500*v681
-    v683 = v500*v680 - v499*v681
-    v684 = t238*v682 + t239*v683
-    v685 = t238*v683 - t239*v682
-    t242 = np.abs(v684) < np.abs(v685)
-    v712 = -t233
-    v714 = np.where(t234, v712, v666)
-    t243 = v714*v714
-    v713 = np.where(t234, v666, v712)
-    t244 = v713*v713
-    v715 = 0.03275*t243 + 0.81725*t244
-    v717 = 0.089159*t243 + 0.089159*t244 - 0.7845*v713*v714
-    v719 = v717 - 0.089159
-    v720 = v639*v715 + v641*v719
-    v721 = v639*v719 - v641*v715
-    v722 = v720*v720 + v721*v721
-    t245 = v722 <= 4.964341263893691e-61
-    v724 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v722))
-    v725 = np.where(t245, 1.0, v720*v724)
-    v726 = np.where(t245, 0.0, v721*v724)
-    t246 = np.abs(v725) < np.abs(v726)
-    t247 = -t239
-    v727 = v499*v725 + v500*v726
-    v728 = v500*v725 - v499*v726
-    v729 = t238*v727 - t239*v728
-    v730 = t238*v728 + t239*v727
-    t248 = np.abs(v729) < np.abs(v730)
+    t123 = 0.5*v43/v281
+    t124 = v42 >= 0.0
+    v282 = -t123
+    v284 = np.where(t124, v282, v281)
+    t125 = v284*v284
+    v283 = np.where(t124, v281, v282)
+    t126 = v283*v283
+    t127 = v283*v284
+    v285 = t126*v22 - t125*v22 - t127*t39
+    t128 = v285*v285
+    v287 = t125*v24 + t126*v24
+    v291 = 0.00843889935 - 0.09465*v287
+    v293 = 0.0089586225*t128 + v291*v291
+    t129 = v293 <= 7.045808160810008e-31
+    v295 = np.maximum(7.045808160810008e-31, v293)
+    v303 = 1.0/v295
+    t130 = v291*v303
+    t131 = 0.09465*v285*v303
+    v288 = t128 + v287*v287 + 0.007949327281 - 0.178318*v287
+    v289 = np.sqrt(v288)
+    v290 = np.minimum(v289 + 0.09465, np.maximum(0.425, np.abs(v289 - 0.09465)))
+    v292 = 0.5*v288 + 0.00447931125 - 0.5*v290*v290
+    v296 = np.sqrt(v295)
+    v297 = np.maximum(-v296, np.minimum(v292, v296))
+    v298 = v295 - v297*v297
+    v299 = np.sqrt(np.maximum(0.0, v298))
+    t132 = t131*v299
+    t133 = t130*v299
+    t134 = t131*v297
+    v309 = np.where(t124, v281, t123)
+    t135 = v309*v309
+    v310 = np.where(t124, t123, v281)
+    t136 = v310*v310
+    t137 = v309*v310
+    t138 = t137 + t137
+    v311 = t135*v8 + t137*t51 - t136*v8
+    v316 = t135*v27 + t136*v27
+    t139 = v311*v316
+    t140 = v311*v311
+    v313 = t135*v10 + t136*v10
+    t141 = v313*v313
+    v312 = t135*v9 - t136*v9 - t138*v8
+    v320 = 1.0/np.sqrt(t140 + t141 + v312*v312)
+    t142 = v320*v320
+    v323 = t140*t142 + t141*t142
+    v324 = np.sqrt(np.maximum(0.0, v323))
+    v321 = v312*v320
+    v322 = np.maximum(-1.0, np.minimum(1.0, v321))
+    v329 = np.sqrt(0.5*np.abs(v322) + 0.5)
+    t143 = 0.5*v324/v329
+    t144 = v322 >= 0.0
+    v331 = np.where(t144, v329, t143)
+    t145 = v331*v331
+    v332 = np.where(t144, t143, v329)
+    t146 = v332*v332
+    t147 = t145 - t146
+    v315 = t135*v26 - t136*v26 - t138*v25
+    t148 = v315*v315
+    v334 = 2.0*v331*v332
+    t149 = v334*v334
+    v314 = t135*v25 + t138*v26 - t136*v25
+    v318 = v313*v314 - t139
+    t150 = v318*v318
+    v336 = t148*t149 + t149*t150
+    t151 = v336 <= 1e-60
+    v338 = 1.0/np.sqrt(np.maximum(1e-60, v336))
+    t152 = v334*v338
+    t153 = v314*v314
+    v333 = -t147
+    v339 = np.where(t151, 1.0, t152*v315)
+    v342 = v333*v339
+    t154 = v342*v342
+    v335 = t145 + t146
+    v340 = np.where(t151, 0.0, -(t152*v318))
+    v344 = v335*v340
+    t155 = v344*v344
+    t156 = v316*v316
+    t157 = v313*v314
+    t158 = v334 + v334
+    t159 = t158*v344
+    t160 = t158*v342
+    t161 = v311*v314
+    t162 = v313*v316
+    v345 = t139*t159 + t140*t149 + t141*t149 + t153*t154 + t153*t155 + t154*t156 + t155*t156 + t160*t161 + t160*t162 - t157*t159
+    t163 = v345 <= 1e-60
+    v347 = 1.0/np.sqrt(np.maximum(1e-60, v345))
+    t164 = v334*v347
+    t165 = v316*v347
+    t166 = t147*v340
+    t167 = v336 <= 1e-44
+    v356 = -t143
+    v357 = np.where(t144, v329, v356)
+    t168 = v357*v357
+    v358 = np.where(t144, v356, v329)
+    t169 = v358*v358
+    t170 = t168 - t169
+    v360 = 2.0*v357*v358
+    t171 = v360*v360
+    v362 = t148*t171 + t150*t171
+    t172 = v362 <= 1e-60
+    v364 = 1.0/np.sqrt(np.maximum(1e-60, v362))
+    t173 = v360*v364
+    v359 = -t170
+    v365 = np.where(t172, 1.0, t173*v315)
+    v368 = v359*v365
+    t174 = v368*v368
+    v361 = t168 + t169
+    v366 = np.where(t172, 0.0, -(t173*v318))
+    v370 = v361*v366
+    t175 = v370*v370
+    t176 = v360 + v360
+    t177 = t176*v370
+    t178 = t176*v368
+    v371 = t139*t177 + t140*t171 + t141*t171 + t153*t174 + t153*t175 + t156*t174 + t156*t175 + t161*t178 + t162*t178 - t157*t177
+    t179 = v371 <= 1e-60
+    v373 = 1.0/np.sqrt(np.maximum(1e-60, v371))
+    t180 = v360*v373
+    t181 = v316*v373
+    t182 = t170*v366
+    t183 = v362 <= 1e-44
+    v304 = np.where(t129, 1.0, t130*v297 + t132)
+    v348 = np.where(t163, 1.0, t164*v311 + t165*v344 + v314*v342*v347)
+    v354 = np.where(t167, v304, v348)
+    t184 = v354 >= 0.0
+    v382 = np.sqrt(0.5*np.abs(v354) + 0.5)
+    v305 = np.where(t129, 0.0, t133 - t134)
+    v349 = np.where(t163, 0.0, v314*v344*v347 - t164*v313 - t165*v342)
+    v355 = np.where(t167, v305, v349)
+    v383 = 0.5*v355/v382
+    v384 = np.where(t184, v382, v383)
+    v385 = np.where(t184, v383, v382)
+    v386 = -0.1893*v384*v385
+    v388 = v285 - v386
+    v387 = 0.09465*v385*v385 - 0.09465*v384*v384
+    v389 = v287 - v387
+    v391 = v389 - 0.089159
+    v392 = v388*v388 + v391*v391
+    v393 = 0.5*v392 - 0.16724253125
+    v394 = np.maximum(-0.16670625, np.minimum(0.16670625, v393))
+    v395 = 0.0277909737890625 - v394*v394
+    v396 = np.sqrt(np.maximum(0.0, v395))
+    v403 = np.sqrt(2.99928766917857*np.abs(v394) + 0.5)
+    t185 = 2.99928766917857*v396/v403
+    t186 = v394 >= 0.0
+    v406 = np.where(t186, t185, v403)
+    t187 = v406*v406
+    v405 = np.where(t186, v403, t185)
+    t188 = v405*v405
+    v407 = 0.03275*t187 + 0.81725*t188
+    v409 = 0.089159*t187 + 0.089159*t188 - 0.7845*v405*v406
+    v411 = v409 - 0.089159
+    v412 = v388*v407 + v391*v411
+    v413 = v388*v411 - v391*v407
+    v414 = v412*v412 + v413*v413
+    t189 = v414 <= 4.964341263893691e-61
+    t190 = 5.99857533835714*v394
+    t191 = 5.99857533835714*v396
+    v428 = -t185
+    v430 = np.where(t186, v428, v403)
+    t192 = v430*v430
+    v429 = np.where(t186, v403, v428)
+    t193 = v429*v429
+    v431 = 0.03275*t192 + 0.81725*t193
+    v433 = 0.089159*t192 + 0.089159*t193 - 0.7845*v429*v430
+    v435 = v433 - 0.089159
+    v436 = v388*v431 + v391*v435
+    v437 = v388*v435 - v391*v431
+    v438 = v436*v436 + v437*v437
+    t194 = v438 <= 4.964341263893691e-61
+    v374 = np.where(t179, 1.0, t180*v311 + t181*v370 + v314*v368*v373)
+    v380 = np.where(t183, v304, v374)
+    t195 = v380 >= 0.0
+    v451 = np.sqrt(0.5*np.abs(v380) + 0.5)
+    v375 = np.where(t179, 0.0, v314*v370*v373 - t180*v313 - t181*v368)
+    v381 = np.where(t183, v305, v375)
+    v452 = 0.5*v381/v451
+    v453 = np.where(t195, v451, v452)
+    v454 = np.where(t195, v452, v451)
+    v455 = -0.1893*v453*v454
+    v457 = v285 - v455
+    v456 = 0.09465*v454*v454 - 0.09465*v453*v453
+    v458 = v287 - v456
+    v459 = v458 - 0.089159
+    v460 = v457*v457 + v459*v459
+    v461 = 0.5*v460 - 0.16724253125
+    v462 = np.maximum(-0.16670625, np.minimum(0.16670625, v461))
+    v463 = 0.0277909737890625 - v462*v462
+    v464 = np.sqrt(np.maximum(0.0, v463))
+    v470 = np.sqrt(2.99928766917857*np.abs(v462) + 0.5)
+    t196 = 2.99928766917857*v464/v470
+    t197 = v462 >= 0.0
+    v473 = np.where(t197, t196, v470)
+    t198 = v473*v473
+    v472 = np.where(t197, v470, t196)
+    t199 = v472*v472
+    v474 = 0.03275*t198 + 0.81725*t199
+    v476 = 0.089159*t198 + 0.089159*t199 - 0.7845*v472*v473
+    v478 = v476 - 0.089159
+    v479 = v457*v474 + v459*v478
+    v480 = v457*v478 - v459*v474
+    v481 = v479*v479 + v480*v480
+    t200 = v481 <= 4.964341263893691e-61
+    t201 = 5.99857533835714*v462
+    t202 = 5.99857533835714*v464
+    v495 = -t196
+    v497 = np.where(t197, v495, v470)
+    t203 = v497*v497
+    v496 = np.where(t197, v470, v495)
+    t204 = v496*v496
+    v498 = 0.03275*t203 + 0.81725*t204
+    v500 = 0.089159*t203 + 0.089159*t204 - 0.7845*v496*v497
+    v502 = v500 - 0.089159
+    v503 = v457*v498 + v459*v502
+    v504 = v457*v502 - v459*v498
+    v505 = v503*v503 + v504*v504
+    t205 = v505 <= 4.964341263893691e-61
     v160 = np.where(np.abs(v156) > 0.16670625001667064, 1.0, 0.0)
     v36 = np.where((v29 > 7.045808160810008e-31) & (1.0000000001*v32 < 0.10915), 1.0, 0.0)
     v88 = np.where(np.abs(v84) > 1.0000000001, 1.0, 0.0)
-    v231 = np.maximum(np.maximum(v160, v36), v88)
-    t249 = v231 + 1.0
-    v291 = np.where(np.abs(v287) > 0.16670625001667064, 1.0, 0.0)
-    v354 = np.maximum(np.maximum(v291, v36), v88)
-    t250 = v354 + 1.0
-    v444 = np.where(np.abs(v440) > 1.0000000001, 1.0, 0.0)
-    v516 = np.where(np.abs(v512) > 0.16670625001667064, 1.0, 0.0)
-    v587 = np.maximum(np.maximum(v36, v444), v516)
-    t251 = v587 + 1.0
-    v647 = np.where(np.abs(v643) > 0.16670625001667064, 1.0, 0.0)
-    v710 = np.maximum(np.maximum(v36, v444), v647)
-    t252 = v710 + 1.0
+    v189 = np.maximum(np.maximum(v160, v36), v88)
+    t206 = v189 + 1.0
+    v228 = np.where(np.abs(v224) > 0.16670625001667064, 1.0, 0.0)
+    v256 = np.maximum(np.maximum(v228, v36), v88)
+    t207 = v256 + 1.0
+    v325 = np.where(np.abs(v321) > 1.0000000001, 1.0, 0.0)
+    v397 = np.where(np.abs(v393) > 0.16670625001667064, 1.0, 0.0)
+    v426 = np.maximum(np.maximum(v325, v36), v397)
+    t208 = v426 + 1.0
+    v465 = np.where(np.abs(v461) > 0.16670625001667064, 1.0, 0.0)
+    v493 = np.maximum(np.maximum(v325, v36), v465)
+    t209 = v493 + 1.0
     v91 = np.where(v86 <= 9.999999999999999e-23, 1.0, 0.0)
-    t253 = 1.0 - v91
+    t210 = 1.0 - v91
     v38 = np.where(v34 <= 1e-18*v31, 1.0, 0.0)
-    t254 = 1.0 - v38
-    v447 = np.where(v442 <= 9.999999999999999e-23, 1.0, 0.0)
-    t255 = t254*(1.0 - v447)
+    t211 = 1.0 - v38
+    v328 = np.where(v323 <= 9.999999999999999e-23, 1.0, 0.0)
+    t212 = t211*(1.0 - v328)
     v30 = np.where(v29 <= 7.045808160810008e-19, 1.0, 0.0)
     v37 = np.where(v34 <= 1e-12*v31, 1.0, 0.0)
     v89 = np.where(v86 <= 1e-12, 1.0, 0.0)
     v100 = np.where(v99 <= 1e-36, 1.0, 0.0)
     v109 = np.where(v108 <= 1e-36, 1.0, 0.0)
+    v113 = v102*v111 - t81*v112
+    v114 = t81*v111 + v102*v112
+    v115 = np.where(t82, v113*v67 + v114*v68, v102)
+    v116 = np.where(t82, t62*v114*v67 - t62*v113*v68, v103)
     v126 = np.where(v125 <= 1e-36, 1.0, 0.0)
     v135 = np.where(v134 <= 1e-36, 1.0, 0.0)
+    v139 = v128*v137 - t97*v138
+    v140 = t97*v137 + v128*v138
+    v141 = np.where(t98, v139*v67 + v140*v68, v128)
+    v142 = np.where(t98, t85*v140*v67 - t85*v139*v68, v129)
     v161 = np.where(v158 <= 2.77909737890625e-14, 1.0, 0.0)
     v162 = np.where(v158 <= 2.77909737890625e-20, 1.0, 0.0)
-    v163 = np.where(t104, v40, v41)
-    v164 = np.where(t104, v41, v40)
-    v165 = np.arctan(v163/v164)
-    v166 = np.copysign(t105, v41)
-    v167 = np.copysign(3.141592653589793, v41)
-    v168 = np.where(t104, v166, np.where(t37, 0.0, v167))
-    v169 = np.where(t104, -v165, v165)
-    v170 = v168 + v169
-    v171 = np.where(t106, v85, v87)
-    v172 = np.where(t106, v87, v85)
-    v173 = np.arctan(v171/v172)
-    v174 = np.copysign(t105, v87)
-    v175 = np.copysign(3.141592653589793, v87)
-    v176 = np.where(t106, v174, np.where(t61, 0.0, v175))
-    v177 = np.where(t106, -v173, v173)
-    v178 = v176 + v177
-    v179 = np.where(t107, v115, v116)
-    v180 = np.where(t107, v116, v115)
-    v181 = np.arctan(v179/v180)
-    v182 = np.copysign(t105, v116)
-    v183 = np.copysign(3.141592653589793, v116)
-    v184 = np.where(t107, v182, np.where(v115 >= 0.0, 0.0, v183))
-    v185 = np.where(t107, -v181, v181)
-    v186 = v184 + v185
-    v199 = np.where(v198 <= 4.964341263893691e-37, 1.0, 0.0)
-    v207 = np.where(t116, v201, v202)
-    v208 = np.where(t116, v202, v201)
-    v209 = np.arctan(v207/v208)
-    v210 = np.copysign(t105, v202)
-    v211 = np.copysign(3.141592653589793, v202)
-    v212 = np.where(t116, v210, np.where(v201 >= 0.0, 0.0, v211))
-    v213 = np.where(t116, -v209, v209)
-    v214 = v212 + v213
-    v215 = np.where(t117, t114, t115)
-    v216 = np.where(t117, t115, t114)
-    v217 = np.arctan(v215/v216)
-    v218 = np.copysign(t105, t115)
-    v219 = np.copysign(3.141592653589793, t115)
-    v220 = np.where(t117, v218, np.where(t110, 0.0, v219))
-    v221 = np.where(t117, -v217, v217)
-    v222 = v220 + v221
-    v223 = np.where(t118, v205, v206)
-    v224 = np.where(t118, v206, v205)
-    v225 = np.arctan(v223/v224)
-    v226 = np.copysign(t105, v206)
-    v227 = np.copysign(3.141592653589793, v206)
-    v228 = np.where(t118, v226, np.where(v205 >= 0.0, 0.0, v227))
-    v229 = np.where(t118, -v225, v225)
-    v230 = v228 + v229
-    v232 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v100, v109), v161), v199), v30), v37), v89)
-    v244 = np.where(v243 <= 4.964341263893691e-37, 1.0, 0.0)
-    v252 = np.where(t122, v246, v247)
-    v253 = np.where(t122, v247, v246)
-    v254 = np.arctan(v252/v253)
-    v255 = np.copysign(t105, v247)
-    v256 = np.copysign(3.141592653589793, v247)
-    v257 = np.where(t122, v255, np.where(v246 >= 0.0, 0.0, v256))
-    v258 = np.where(t122, -v254, v254)
-    v259 = v257 + v258
-    v260 = np.where(t117, t114, t123)
-    v261 = np.where(t117, t123, t114)
-    v262 = np.arctan(v260/v261)
-    v263 = np.copysign(t105, t123)
-    v264 = np.copysign(3.141592653589793, t123)
-    v265 = np.where(t117, v263, np.where(t110, 0.0, v264))
-    v266 = np.where(t117, -v262, v262)
-    v267 = v265 + v266
-    v268 = np.where(t124, v250, v251)
-    v269 = np.where(t124, v251, v250)
-    v270 = np.arctan(v268/v269)
-    v271 = np.copysign(t105, v251)
-    v272 = np.copysign(3.141592653589793, v251)
-    v273 = np.where(t124, v271, np.where(v250 >= 0.0, 0.0, v272))
-    v274 = np.where(t124, -v270, v270)
-    v275 = v273 + v274
-    v276 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v100, v109), v161), v244), v30), v37), v89)
-    v292 = np.where(v289 <= 2.77909737890625e-14, 1.0, 0.0)
-    v293 = np.where(v289 <= 2.77909737890625e-20, 1.0, 0.0)
-    v294 = np.where(t106, v85, t126)
-    v295 = np.where(t106, t126, v85)
-    v296 = np.arctan(v294/v295)
-    v297 = np.copysign(t105, t126)
-    v298 = np.copysign(3.141592653589793, t126)
-    v299 = np.where(t106, v297, np.where(t61, 0.0, v298))
-    v300 = np.where(t106, -v296, v296)
-    v301 = v299 + v300
-    v302 = np.where(t127, v141, v142)
-    v303 = np.where(t127, v142, v141)
-    v304 = np.arctan(v302/v303)
-    v305 = np.copysign(t105, v142)
-    v306 = np.copysign(3.141592653589793, v142)
-    v307 = np.where(t127, v305, np.where(v141 >= 0.0, 0.0, v306))
-    v308 = np.where(t127, -v304, v304)
-    v309 = v307 + v308
-    v322 = np.where(v321 <= 4.964341263893691e-37, 1.0, 0.0)
-    v330 = np.where(t136, v324, v325)
-    v331 = np.where(t136, v325, v324)
-    v332 = np.arctan(v330/v331)
-    v333 = np.copysign(t105, v325)
-    v334 = np.copysign(3.141592653589793, v325)
-    v335 = np.where(t136, v333, np.where(v324 >= 0.0, 0.0, v334))
-    v336 = np.where(t136, -v332, v332)
-    v337 = v335 + v336
-    v338 = np.where(t137, t134, t135)
-    v339 = np.where(t137, t135, t134)
-    v340 = np.arctan(v338/v339)
-    v341 = np.copysign(t105, t135)
-    v342 = np.copysign(3.141592653589793, t135)
-    v343 = np.where(t137, v341, np.where(t130, 0.0, v342))
-    v344 = np.where(t137, -v340, v340)
-    v345 = v343 + v344
-    v346 = np.where(t138, v328, v329)
-    v347 = np.where(t138, v329, v328)
-    v348 = np.arctan(v346/v347)
-    v349 = np.copysign(t105, v329)
-    v350 = np.copysign(3.141592653589793, v329)
-    v351 = np.where(t138, v349, np.where(v328 >= 0.0, 0.0, v350))
-    v352 = np.where(t138, -v348, v348)
-    v353 = v351 + v352
-    v355 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v126, v135), v292), v30), v322), v37), v89)
-    v367 = np.where(v366 <= 4.964341263893691e-37, 1.0, 0.0)
-    v375 = np.where(t142, v369, v370)
-    v376 = np.where(t142, v370, v369)
-    v377 = np.arctan(v375/v376)
-    v378 = np.copysign(t105, v370)
-    v379 = np.copysign(3.141592653589793, v370)
-    v380 = np.where(t142, v378, np.where(v369 >= 0.0, 0.0, v379))
-    v381 = np.where(t142, -v377, v377)
-    v382 = v380 + v381
-    v383 = np.where(t137, t134, t143)
-    v384 = np.where(t137, t143, t134)
-    v385 = np.arctan(v383/v384)
-    v386 = np.copysign(t105, t143)
-    v387 = np.copysign(3.141592653589793, t143)
-    v388 = np.where(t137, v386, np.where(t130, 0.0, v387))
-    v389 = np.where(t137, -v385, v385)
-    v390 = v388 + v389
-    v391 = np.where(t144, v373, v374)
-    v392 = np.where(t144, v374, v373)
-    v393 = np.arctan(v391/v392)
-    v394 = np.copysign(t105, v374)
-    v395 = np.copysign(3.141592653589793, v374)
-    v396 = np.where(t144, v394, np.where(v373 >= 0.0, 0.0, v395))
-    v397 = np.where(t144, -v393, v393)
-    v398 = v396 + v397
-    v399 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v126, v135), v292), v30), v367), v37), v89)
-    v445 = np.where(v442 <= 1e-12, 1.0, 0.0)
-    v456 = np.where(v455 <= 1e-36, 1.0, 0.0)
-    v465 = np.where(v464 <= 1e-36, 1.0, 0.0)
-    v482 = np.where(v481 <= 1e-36, 1.0, 0.0)
-    v491 = np.where(v490 <= 1e-36, 1.0, 0.0)
-    v517 = np.where(v514 <= 2.77909737890625e-14, 1.0, 0.0)
-    v518 = np.where(v514 <= 2.77909737890625e-20, 1.0, 0.0)
-    v519 = np.where(t209, v42, v43)
-    v520 = np.where(t209, v43, v42)
-    v521 = np.arctan(v519/v520)
-    v522 = np.copysign(t105, v43)
-    v523 = np.copysign(3.141592653589793, v43)
-    v524 = np.where(t209, v522, np.where(t147, 0.0, v523))
-    v525 = np.where(t209, -v521, v521)
-    v526 = v524 + v525
-    v527 = np.where(t210, v441, v443)
-    v528 = np.where(t210, v443, v441)
-    v529 = np.arctan(v527/v528)
-    v530 = np.copysign(t105, v443)
-    v531 = np.copysign(3.141592653589793, v443)
-    v532 = np.where(t210, v530, np.where(t168, 0.0, v531))
-    v533 = np.where(t210, -v529, v529)
-    v534 = v532 + v533
-    v535 = np.where(t211, v471, v472)
-    v536 = np.where(t211, v472, v471)
-    v537 = np.arctan(v535/v536)
-    v538 = np.copysign(t105, v472)
-    v539 = np.copysign(3.141592653589793, v472)
-    v540 = np.where(t211, v538, np.where(v471 >= 0.0, 0.0, v539))
-    v541 = np.where(t211, -v537, v537)
-    v542 = v540 + v541
-    v555 = np.where(v554 <= 4.964341263893691e-37, 1.0, 0.0)
-    v563 = np.where(t220, v557, v558)
-    v564 = np.where(t220, v558, v557)
-    v565 = np.arctan(v563/v564)
-    v566 = np.copysign(t105, v558)
-    v567 = np.copysign(3.141592653589793, v558)
-    v568 = np.where(t220, v566, np.where(v557 >= 0.0, 0.0, v567))
-    v569 = np.where(t220, -v565, v565)
-    v570 = v568 + v569
-    v571 = np.where(t221, t218, t219)
-    v572 = np.where(t221, t219, t218)
-    v573 = np.arctan(v571/v572)
-    v574 = np.copysign(t105, t219)
-    v575 = np.copysign(3.141592653589793, t219)
-    v576 = np.where(t221, v574, np.where(t214, 0.0, v575))
-    v577 = np.where(t221, -v573, v573)
-    v578 = v576 + v577
-    v579 = np.where(t222, v561, v562)
-    v580 = np.where(t222, v562, v561)
-    v581 = np.arctan(v579/v580)
-    v582 = np.copysign(t105, v562)
-    v583 = np.copysign(3.141592653589793, v562)
-    v584 = np.where(t222, v582, np.where(v561 >= 0.0, 0.0, v583))
-    v585 = np.where(t222, -v581, v581)
-    v586 = v584 + v585
-    v588 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v30, v37), v445), v456), v465), v517), v555)
-    v600 = np.where(v599 <= 4.964341263893691e-37, 1.0, 0.0)
-    v608 = np.where(t226, v602, v603)
-    v609 = np.where(t226, v603, v602)
-    v610 = np.arctan(v608/v609)
-    v611 = np.copysign(t105, v603)
-    v612 = np.copysign(3.141592653589793, v603)
-    v613 = np.where(t226, v611, np.where(v602 >= 0.0, 0.0, v612))
-    v614 = np.where(t226, -v610, v610)
-    v615 = v613 + v614
-    v616 = np.where(t221, t218, t227)
-    v617 = np.where(t221, t227, t218)
-    v618 = np.arctan(v616/v617)
-    v619 = np.copysign(t105, t227)
-    v620 = np.copysign(3.141592653589793, t227)
-    v621 = np.where(t221, v619, np.where(t214, 0.0, v620))
-    v622 = np.where(t221, -v618, v618)
-    v623 = v621 + v622
-    v624 = np.where(t228, v606, v607)
-    v625 = np.where(t228, v607, v606)
-    v626 = np.arctan(v624/v625)
-    v627 = np.copysign(t105, v607)
-    v628 = np.copysign(3.141592653589793, v607)
-    v629 = np.where(t228, v627, np.where(v606 >= 0.0, 0.0, v628))
-    v630 = np.where(t228, -v626, v626)
-    v631 = v629 + v630
-    v632 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v30, v37), v445), v456), v465), v517), v600)
-    v648 = np.where(v645 <= 2.77909737890625e-14, 1.0, 0.0)
-    v649 = np.where(v645 <= 2.77909737890625e-20, 1.0, 0.0)
-    v650 = np.where(t210, v441, t230)
-    v651 = np.where(t210, t230, v441)
-    v652 = np.arctan(v650/v651)
-    v653 = np.copysign(t105, t230)
-    v654 = np.copysign(3.141592653589793, t230)
-    v655 = np.where(t210, v653, np.where(t168, 0.0, v654))
-    v656 = np.where(t210, -v652, v652)
-    v657 = v655 + v656
-    v658 = np.where(t231, v497, v498)
-    v659 = np.where(t231, v498, v497)
-    v660 = np.arctan(v658/v659)
-    v661 = np.copysign(t105, v498)
-    v662 = np.copysign(3.141592653589793, v498)
-    v663 = np.where(t231, v661, np.where(v497 >= 0.0, 0.0, v662))
-    v664 = np.where(t231, -v660, v660)
-    v665 = v663 + v664
-    v678 = np.where(v677 <= 4.964341263893691e-37, 1.0, 0.0)
-    v686 = np.where(t240, v680, v681)
-    v687 = np.where(t240, v681, v680)
-    v688 = np.arctan(v686/v687)
-    v689 = np.copysign(t105, v681)
-    v690 = np.copysign(3.141592653589793, v681)
-    v691 = np.where(t240, v689, np.where(v680 >= 0.0, 0.0, v690))
-    v692 = np.where(t240, -v688, v688)
-    v693 = v691 + v692
-    v694 = np.where(t241, t238, t239)
-    v695 = np.where(t241, t239, t238)
-    v696 = np.arctan(v694/v695)
-    v697 = np.copysign(t105, t239)
-    v698 = np.copysign(3.141592653589793, t239)
-    v699 = np.where(t241, v697, np.where(t234, 0.0, v698))
-    v700 = np.where(t241, -v696, v696)
-    v701 = v699 + v700
-    v702 = np.where(t242, v684, v685)
-    v703 = np.where(t242, v685, v684)
-    v704 = np.arctan(v702/v703)
-    v705 = np.copysign(t105, v685)
-    v706 = np.copysign(3.141592653589793, v685)
-    v707 = np.where(t242, v705, np.where(v684 >= 0.0, 0.0, v706))
-    v708 = np.where(t242, -v704, v704)
-    v709 = v707 + v708
-    v711 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v30, v37), v445), v482), v491), v648), v678)
-    v723 = np.where(v722 <= 4.964341263893691e-37, 1.0, 0.0)
-    v731 = np.where(t246, v725, v726)
-    v732 = np.where(t246, v726, v725)
-    v733 = np.arctan(v731/v732)
-    v734 = np.copysign(t105, v726)
-    v735 = np.copysign(3.141592653589793, v726)
-    v736 = np.where(t246, v734, np.where(v725 >= 0.0, 0.0, v735))
-    v737 = np.where(t246, -v733, v733)
-    v738 = v736 + v737
-    v739 = np.where(t241, t238, t247)
-    v740 = np.where(t241, t247, t238)
-    v741 = np.arctan(v739/v740)
-    v742 = np.copysign(t105, t247)
-    v743 = np.copysign(3.141592653589793, t247)
-    v744 = np.where(t241, v742, np.where(t234, 0.0, v743))
-    v745 = np.where(t241, -v741, v741)
-    v746 = v744 + v745
-    v747 = np.where(t248, v729, v730)
-    v748 = np.where(t248, v730, v729)
-    v749 = np.arctan(v747/v748)
-    v750 = np.copysign(t105, v730)
-    v751 = np.copysign(3.141592653589793, v730)
-    v752 = np.where(t248, v750, np.where(v729 >= 0.0, 0.0, v751))
-    v753 = np.where(t248, -v749, v749)
-    v754 = v752 + v753
-    v755 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v30, v37), v445), v482), v491), v648), v723)
+    v163 = np.arctan2(v41, v40)
+    v164 = np.arctan2(v87, v85)
+    v165 = np.arctan2(v116, v115)
+    v178 = np.where(v177 <= 4.964341263893691e-37, 1.0, 0.0)
+    v179 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v177))
+    v180 = np.where(t106, 1.0, v175*v179)
+    v181 = np.where(t106, 0.0, v176*v179)
+    v182 = v117*v180 + v118*v181
+    v183 = v118*v180 - v117*v181
+    v184 = t107*v182 + t108*v183
+    v185 = t107*v183 - t108*v182
+    v186 = np.arctan2(v181, v180)
+    v187 = np.arctan2(t108, t107)
+    v188 = np.arctan2(v185, v184)
+    v190 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v100, v109), v161), v178), v30), v37), v89)
+    v202 = np.where(v201 <= 4.964341263893691e-37, 1.0, 0.0)
+    v203 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v201))
+    v204 = np.where(t111, 1.0, v199*v203)
+    v205 = np.where(t111, 0.0, v200*v203)
+    v206 = v117*v204 + v118*v205
+    v207 = v118*v204 - v117*v205
+    v208 = t107*v206 - t108*v207
+    v209 = t107*v207 + t108*v206
+    v210 = np.arctan2(v205, v204)
+    v211 = np.arctan2(-t108, t107)
+    v212 = np.arctan2(v209, v208)
+    v213 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v100, v109), v161), v202), v30), v37), v89)
+    v229 = np.where(v226 <= 2.77909737890625e-14, 1.0, 0.0)
+    v230 = np.where(v226 <= 2.77909737890625e-20, 1.0, 0.0)
+    v231 = np.arctan2(-v87, v85)
+    v232 = np.arctan2(v142, v141)
+    v245 = np.where(v244 <= 4.964341263893691e-37, 1.0, 0.0)
+    v246 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v244))
+    v247 = np.where(t117, 1.0, v242*v246)
+    v248 = np.where(t117, 0.0, v243*v246)
+    v249 = v143*v247 + v144*v248
+    v250 = v144*v247 - v143*v248
+    v251 = t118*v249 + t119*v250
+    v252 = t118*v250 - t119*v249
+    v253 = np.arctan2(v248, v247)
+    v254 = np.arctan2(t119, t118)
+    v255 = np.arctan2(v252, v251)
+    v257 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v126, v135), v229), v245), v30), v37), v89)
+    v269 = np.where(v268 <= 4.964341263893691e-37, 1.0, 0.0)
+    v270 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v268))
+    v271 = np.where(t122, 1.0, v266*v270)
+    v272 = np.where(t122, 0.0, v267*v270)
+    v273 = v143*v271 + v144*v272
+    v274 = v144*v271 - v143*v272
+    v275 = t118*v273 - t119*v274
+    v276 = t118*v274 + t119*v273
+    v277 = np.arctan2(v272, v271)
+    v278 = np.arctan2(-t119, t118)
+    v279 = np.arctan2(v276, v275)
+    v280 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v126, v135), v229), v269), v30), v37), v89)
+    v326 = np.where(v323 <= 1e-12, 1.0, 0.0)
+    v337 = np.where(v336 <= 1e-36, 1.0, 0.0)
+    v346 = np.where(v345 <= 1e-36, 1.0, 0.0)
+    v350 = v339*v348 - t166*v349
+    v351 = t166*v348 + v339*v349
+    v352 = np.where(t167, v304*v350 + v305*v351, v339)
+    v353 = np.where(t167, t147*v304*v351 - t147*v305*v350, v340)
+    v363 = np.where(v362 <= 1e-36, 1.0, 0.0)
+    v372 = np.where(v371 <= 1e-36, 1.0, 0.0)
+    v376 = v365*v374 - t182*v375
+    v377 = t182*v374 + v365*v375
+    v378 = np.where(t183, v304*v376 + v305*v377, v365)
+    v379 = np.where(t183, t170*v304*v377 - t170*v305*v376, v366)
+    v398 = np.where(v395 <= 2.77909737890625e-14, 1.0, 0.0)
+    v399 = np.where(v395 <= 2.77909737890625e-20, 1.0, 0.0)
+    v400 = np.arctan2(v43, v42)
+    v401 = np.arctan2(v324, v322)
+    v402 = np.arctan2(v353, v352)
+    v415 = np.where(v414 <= 4.964341263893691e-37, 1.0, 0.0)
+    v416 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v414))
+    v417 = np.where(t189, 1.0, v412*v416)
+    v418 = np.where(t189, 0.0, v413*v416)
+    v419 = v354*v417 + v355*v418
+    v420 = v355*v417 - v354*v418
+    v421 = t190*v419 + t191*v420
+    v422 = t190*v420 - t191*v419
+    v423 = np.arctan2(v418, v417)
+    v424 = np.arctan2(t191, t190)
+    v425 = np.arctan2(v422, v421)
+    v427 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v30, v326), v337), v346), v37), v398), v415)
+    v439 = np.where(v438 <= 4.964341263893691e-37, 1.0, 0.0)
+    v440 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v438))
+    v441 = np.where(t194, 1.0, v436*v440)
+    v442 = np.where(t194, 0.0, v437*v440)
+    v443 = v354*v441 + v355*v442
+    v444 = v355*v441 - v354*v442
+    v445 = t190*v443 - t191*v444
+    v446 = t190*v444 + t191*v443
+    v447 = np.arctan2(v442, v441)
+    v448 = np.arctan2(-t191, t190)
+    v449 = np.arctan2(v446, v445)
+    v450 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v30, v326), v337), v346), v37), v398), v439)
+    v466 = np.where(v463 <= 2.77909737890625e-14, 1.0, 0.0)
+    v467 = np.where(v463 <= 2.77909737890625e-20, 1.0, 0.0)
+    v468 = np.arctan2(-v324, v322)
+    v469 = np.arctan2(v379, v378)
+    v482 = np.where(v481 <= 4.964341263893691e-37, 1.0, 0.0)
+    v483 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v481))
+    v484 = np.where(t200, 1.0, v479*v483)
+    v485 = np.where(t200, 0.0, v480*v483)
+    v486 = v380*v484 + v381*v485
+    v487 = v381*v484 - v380*v485
+    v488 = t201*v486 + t202*v487
+    v489 = t201*v487 - t202*v486
+    v490 = np.arctan2(v485, v484)
+    v491 = np.arctan2(t202, t201)
+    v492 = np.arctan2(v489, v488)
+    v494 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v30, v326), v363), v37), v372), v466), v482)
+    v506 = np.where(v505 <= 4.964341263893691e-37, 1.0, 0.0)
+    v507 = 1.0/np.sqrt(np.maximum(4.964341263893691e-61, v505))
+    v508 = np.where(t205, 1.0, v503*v507)
+    v509 = np.where(t205, 0.0, v504*v507)
+    v510 = v380*v508 + v381*v509
+    v511 = v381*v508 - v380*v509
+    v512 = t201*v510 - t202*v511
+    v513 = t201*v511 + t202*v510
+    v514 = np.arctan2(v509, v508)
+    v515 = np.arctan2(-t202, t201)
+    v516 = np.arctan2(v513, v512)
+    v517 = np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(np.maximum(v30, v326), v363), v37), v372), v466), v506)
     out = np.empty(pose.shape[:-1] + (65,))
-    out[..., 0] = v170
-    out[..., 1] = v214
-    out[..., 2] = v222
-    out[..., 3] = v230
-    out[..., 4] = v178
-    out[..., 5] = v186
-    out[..., 6] = v170
-    out[..., 7] = v259
-    out[..., 8] = v267
-    out[..., 9] = v275
-    out[..., 10] = v178
-    out[..., 11] = v186
-    out[..., 12] = v170
-    out[..., 13] = v337
-    out[..., 14] = v345
-    out[..., 15] = v353
-    out[..., 16] = v301
-    out[..., 17] = v309
-    out[..., 18] = v170
-    out[..., 19] = v382
-    out[..., 20] = v390
-    out[..., 21] = v398
-    out[..., 22] = v301
-    out[..., 23] = v309
-    out[..., 24] = v526
-    out[..., 25] = v570
-    out[..., 26] = v578
-    out[..., 27] = v586
-    out[..., 28] = v534
-    out[..., 29] = v542
-    out[..., 30] = v526
-    out[..., 31] = v615
-    out[..., 32] = v623
-    out[..., 33] = v631
-    out[..., 34] = v534
-    out[..., 35] = v542
-    out[..., 36] = v526
-    out[..., 37] = v693
-    out[..., 38] = v701
-    out[..., 39] = v709
-    out[..., 40] = v657
-    out[..., 41] = v665
-    out[..., 42] = v526
-    out[..., 43] = v738
-    out[..., 44] = v746
-    out[..., 45] = v754
-    out[..., 46] = v657
-    out[..., 47] = v665
-    out[..., 48] = t249 + 4.0*v232
-    out[..., 49] = t249 + 4.0*v276
-    out[..., 50] = t250 + 4.0*v355
-    out[..., 51] = t250 + 4.0*v399
-    out[..., 52] = t251 + 4.0*v588
-    out[..., 53] = t251 + 4.0*v632
-    out[..., 54] = t252 + 4.0*v711
-    out[..., 55] = t252 + 4.0*v755
+    out[..., 0] = v163
+    out[..., 1] = v186
+    out[..., 2] = v187
+    out[..., 3] = v188
+    out[..., 4] = v164
+    out[..., 5] = v165
+    out[..., 6] = v163
+    out[..., 7] = v210
+    out[..., 8] = v211
+    out[..., 9] = v212
+    out[..., 10] = v164
+    out[..., 11] = v165
+    out[..., 12] = v163
+    out[..., 13] = v253
+    out[..., 14] = v254
+    out[..., 15] = v255
+    out[..., 16] = v231
+    out[..., 17] = v232
+    out[..., 18] = v163
+    out[..., 19] = v277
+    out[..., 20] = v278
+    out[..., 21] = v279
+    out[..., 22] = v231
+    out[..., 23] = v232
+    out[..., 24] = v400
+    out[..., 25] = v423
+    out[..., 26] = v424
+    out[..., 27] = v425
+    out[..., 28] = v401
+    out[..., 29] = v402
+    out[..., 30] = v400
+    out[..., 31] = v447
+    out[..., 32] = v448
+    out[..., 33] = v449
+    out[..., 34] = v401
+    out[..., 35] = v402
+    out[..., 36] = v400
+    out[..., 37] = v490
+    out[..., 38] = v491
+    out[..., 39] = v492
+    out[..., 40] = v468
+    out[..., 41] = v469
+    out[..., 42] = v400
+    out[..., 43] = v514
+    out[..., 44] = v515
+    out[..., 45] = v516
+    out[..., 46] = v468
+    out[..., 47] = v469
+    out[..., 48] = t206 + 4.0*v190
+    out[..., 49] = t206 + 4.0*v213
+    out[..., 50] = t207 + 4.0*v257
+    out[..., 51] = t207 + 4.0*v280
+    out[..., 52] = t208 + 4.0*v427
+    out[..., 53] = t208 + 4.0*v450
+    out[..., 54] = t209 + 4.0*v494
+    out[..., 55] = t209 + 4.0*v517
     out[..., 56] = 1.0
     out[..., 57] = 1.0 - v162
-    out[..., 58] = t253
-    out[..., 59] = t253*(1.0 - v293)
-    out[..., 60] = t254
-    out[..., 61] = t254*(1.0 - v518)
-    out[..., 62] = t255
-    out[..., 63] = t255*(1.0 - v649)
+    out[..., 58] = t210
+    out[..., 59] = t210*(1.0 - v230)
+    out[..., 60] = t211
+    out[..., 61] = t211*(1.0 - v399)
+    out[..., 62] = t212
+    out[..., 63] = t212*(1.0 - v467)
     out[..., 64] = np.where((np.abs(v0 - 1.0) <= 2e-06) & (np.abs(px) + np.abs(py) + np.abs(pz) < 839393.1236798406), 0.0, 1.0)
     return out
 
@@ -4628,7 +3508,7 @@ def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
     ]
 
 
-# ops: mul=313 add=230 neg=68 div=50 sqrt=24 trig=34 (atan=34) cmp=315
+# ops: mul=313 add=196 neg=34 div=16 sqrt=24 trig=34 (atan2=34) cmp=135
 def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, dh formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qx*qx
@@ -4726,15 +3606,7 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     t31 = v58*v92 + v59*v93
     t32 = v74*v74*v74*v74 <= 1e-44
     t33 = v59*v79*v92 - v58*v79*v93
-    t34 = abs(v35) < abs(v36)
-    t35 = 1.5707963267948966
-    t36 = -v79
-    t37 = abs(v79) < abs(v80)
-    t38 = -v80
-    t39 = v79 <= 0.0
-    v94 = (t31 if t32 else v81)
-    v95 = (t33 if t32 else v84)
-    t40 = abs(v94) < abs(v95)
+    t34 = -v79
     v97 = (v59 if t32 else v77)
     v102 = v39 + 0.09465*v97
     v96 = (v58 if t32 else v76)
@@ -4745,640 +3617,369 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v108 = (-0.16670625 if -0.16670625 >= (_m1 := (0.16670625 if 0.16670625 <= v107 else v107)) else _m1)
     v109 = 0.0277909737890625 - v108*v108
     v110 = math.sqrt((0.0 if 0.0 >= v109 else v109))
-    t41 = 2.3529411764705883*v110
-    v138 = 2.3529411764705883*v108 + 0.425
-    t42 = v102*v138
-    t43 = -(v105*v138)
-    v139 = 0.089159 - t41
-    v140 = v139 - 0.089159
-    v141 = t42 + v105*v140
-    v142 = t43 + v102*v140
-    v143 = v141*v141 + v142*v142
-    t44 = v143 <= 4.964341263893691e-61
-    t45 = 5.99857533835714*v108
-    t46 = 5.99857533835714*v110
-    v145 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v143 else v143))
-    v146 = (1.0 if t44 else v141*v145)
-    v147 = (0.0 if t44 else v142*v145)
-    t47 = abs(v146) < abs(v147)
-    t48 = abs(v108) < abs(v110)
-    t49 = v108 >= 0.0
-    v148 = v146*v96 + v147*v97
-    v149 = v146*v97 - v147*v96
-    v150 = t45*v148 + t46*v149
-    v151 = t45*v149 - t46*v148
-    t50 = abs(v150) < abs(v151)
-    v178 = t41 + 0.089159
-    v179 = v178 - 0.089159
-    v180 = t42 + v105*v179
-    v181 = t43 + v102*v179
-    v182 = v180*v180 + v181*v181
-    t51 = v182 <= 4.964341263893691e-61
-    v184 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v182 else v182))
-    v185 = (1.0 if t51 else v180*v184)
-    v186 = (0.0 if t51 else v181*v184)
-    t52 = abs(v185) < abs(v186)
-    t53 = -t46
-    v187 = v185*v96 + v186*v97
-    v188 = v185*v97 - v186*v96
-    v189 = t45*v187 - t46*v188
-    v190 = t45*v188 + t46*v187
-    t54 = abs(v189) < abs(v190)
-    v98 = (t31 if t32 else -v81)
-    v99 = (t33 if t32 else -v84)
-    t55 = abs(v98) < abs(v99)
+    t35 = 2.3529411764705883*v110
+    v117 = 2.3529411764705883*v108 + 0.425
+    t36 = v102*v117
+    t37 = -(v105*v117)
+    v118 = 0.089159 - t35
+    v119 = v118 - 0.089159
+    v120 = t36 + v105*v119
+    v121 = t37 + v102*v119
+    v122 = v120*v120 + v121*v121
+    t38 = v122 <= 4.964341263893691e-61
+    t39 = 5.99857533835714*v108
+    t40 = 5.99857533835714*v110
+    v136 = t35 + 0.089159
+    v137 = v136 - 0.089159
+    v138 = t36 + v105*v137
+    v139 = t37 + v102*v137
+    v140 = v138*v138 + v139*v139
+    t41 = v140 <= 4.964341263893691e-61
     v101 = (v59 if t32 else -v77)
-    v216 = 0.09465*v101 + v39
+    v153 = 0.09465*v101 + v39
     v100 = (v58 if t32 else -v76)
-    v217 = 0.09465*v100 + v41
-    v218 = v217 - 0.089159
-    v219 = v216*v216 + v218*v218
-    v220 = 0.5*v219 - 0.16724253125
-    v221 = (-0.16670625 if -0.16670625 >= (_m2 := (0.16670625 if 0.16670625 <= v220 else v220)) else _m2)
-    v222 = 0.0277909737890625 - v221*v221
-    v223 = math.sqrt((0.0 if 0.0 >= v222 else v222))
-    t56 = 2.3529411764705883*v223
-    v243 = 2.3529411764705883*v221 + 0.425
-    t57 = v216*v243
-    t58 = -(v218*v243)
-    v244 = 0.089159 - t56
-    v245 = v244 - 0.089159
-    v246 = t57 + v218*v245
-    v247 = t58 + v216*v245
-    v248 = v246*v246 + v247*v247
-    t59 = v248 <= 4.964341263893691e-61
-    t60 = 5.99857533835714*v221
-    t61 = 5.99857533835714*v223
-    v250 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v248 else v248))
-    v251 = (1.0 if t59 else v246*v250)
-    v252 = (0.0 if t59 else v247*v250)
-    t62 = abs(v251) < abs(v252)
-    t63 = abs(v221) < abs(v223)
-    t64 = v221 >= 0.0
-    v253 = v100*v251 + v101*v252
-    v254 = v101*v251 - v100*v252
-    v255 = t60*v253 + t61*v254
-    v256 = t60*v254 - t61*v253
-    t65 = abs(v255) < abs(v256)
-    v283 = t56 + 0.089159
-    v284 = v283 - 0.089159
-    v285 = t57 + v218*v284
-    v286 = t58 + v216*v284
-    v287 = v285*v285 + v286*v286
-    t66 = v287 <= 4.964341263893691e-61
-    v289 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v287 else v287))
-    v290 = (1.0 if t66 else v285*v289)
-    v291 = (0.0 if t66 else v286*v289)
-    t67 = abs(v290) < abs(v291)
-    t68 = -t61
-    v292 = v100*v290 + v101*v291
-    v293 = v101*v290 - v100*v291
-    v294 = t60*v292 - t61*v293
-    v295 = t60*v293 + t61*v292
-    t69 = abs(v294) < abs(v295)
+    v154 = 0.09465*v100 + v41
+    v155 = v154 - 0.089159
+    v156 = v153*v153 + v155*v155
+    v157 = 0.5*v156 - 0.16724253125
+    v158 = (-0.16670625 if -0.16670625 >= (_m2 := (0.16670625 if 0.16670625 <= v157 else v157)) else _m2)
+    v159 = 0.0277909737890625 - v158*v158
+    v160 = math.sqrt((0.0 if 0.0 >= v159 else v159))
+    t42 = 2.3529411764705883*v160
+    v166 = 2.3529411764705883*v158 + 0.425
+    t43 = v153*v166
+    t44 = -(v155*v166)
+    v167 = 0.089159 - t42
+    v168 = v167 - 0.089159
+    v169 = t43 + v155*v168
+    v170 = t44 + v153*v168
+    v171 = v169*v169 + v170*v170
+    t45 = v171 <= 4.964341263893691e-61
+    t46 = 5.99857533835714*v158
+    t47 = 5.99857533835714*v160
+    v185 = t42 + 0.089159
+    v186 = v185 - 0.089159
+    v187 = t43 + v155*v186
+    v188 = t44 + v153*v186
+    v189 = v187*v187 + v188*v188
+    t48 = v189 <= 4.964341263893691e-61
     v37 = (1.0 if t9 else v15*v28*v34 - t11)
     v38 = (0.0 if t9 else -t13 - t14)
-    v321 = v14*v37 + v15*v38
-    t70 = v321*v321
-    v327 = t17 + 0.0089586225*t70
-    t71 = v327 <= 7.045808160810008e-31
-    v329 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v327 else v327)
-    v337 = 1.0/v329
-    t72 = v337*v45
-    t73 = 0.09465*v321*v337
-    v323 = t16 + t70
-    v324 = math.sqrt(v323)
-    v325 = _minimum(v324 + 0.09465, (0.425 if 0.425 >= (_m3 := abs(v324 - 0.09465)) else _m3))
-    v326 = 0.5*v323 + 0.00447931125 - 0.5*v325*v325
-    v330 = math.sqrt(v329)
-    v331 = _maximum(-v330, _minimum(v326, v330))
-    v332 = v329 - v331*v331
-    v333 = math.sqrt((0.0 if 0.0 >= v332 else v332))
-    t74 = t73*v333
-    t75 = t72*v333
-    t76 = t73*v331
-    v344 = -(v17*v37) - v18*v38
-    v348 = math.sqrt(t24 + v344*v344)
-    t77 = v348 <= 1e-13
-    t78 = v348*v348
-    v349 = 1.0/(1e-13 if 1e-13 >= v348 else v348)
-    v350 = (1.0 if t77 else v344*v349)
-    v347 = v18*v37 - v17*v38
-    v352 = 1.0/math.sqrt(t78 + v347*v347)
-    v353 = -(v347*v352)
-    t79 = v350*v353
-    v351 = (0.0 if t77 else v19*v349)
-    t80 = v351*v353
-    v354 = v348*v352
-    v338 = (1.0 if t71 else t72*v331 + t74)
-    v339 = (0.0 if t71 else t75 - t76)
-    v342 = -(t6*v37) - v38*v64
-    v345 = v37*v64 - t6*v38
-    v355 = t79*v342 + t80*v66 + v345*v354
-    v358 = v342*v351 - v350*v66
-    v366 = t80*v358 + v350*v355
-    v367 = v351*v355 - t79*v358
-    t83 = v338*v366 + v339*v367
-    t84 = v348*v348*v348*v348 <= 1e-44
-    t85 = v339*v353*v366 - v338*v353*v367
-    t86 = abs(v37) < abs(v38)
-    t87 = -v353
-    t88 = abs(v353) < abs(v354)
-    t89 = -v354
-    t90 = v353 <= 0.0
-    v368 = (t83 if t84 else v355)
-    v369 = (t85 if t84 else v358)
-    t91 = abs(v368) < abs(v369)
-    v371 = (v339 if t84 else v351)
-    v376 = v321 + 0.09465*v371
-    v370 = (v338 if t84 else v350)
-    v377 = 0.09465*v370 + v41
-    v379 = v377 - 0.089159
-    v380 = v376*v376 + v379*v379
-    v381 = 0.5*v380 - 0.16724253125
-    v382 = (-0.16670625 if -0.16670625 >= (_m4 := (0.16670625 if 0.16670625 <= v381 else v381)) else _m4)
-    v383 = 0.0277909737890625 - v382*v382
-    v384 = math.sqrt((0.0 if 0.0 >= v383 else v383))
-    t92 = 2.3529411764705883*v384
-    v412 = 2.3529411764705883*v382 + 0.425
-    t93 = v376*v412
-    t94 = -(v379*v412)
-    v413 = 0.089159 - t92
-    v414 = v413 - 0.089159
-    v415 = t93 + v379*v414
-    v416 = t94 + v376*v414
-    v417 = v415*v415 + v416*v416
-    t95 = v417 <= 4.964341263893691e-61
-    t96 = 5.99857533835714*v382
-    t97 = 5.99857533835714*v384
-    v419 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v417 else v417))
-    v420 = (1.0 if t95 else v415*v419)
-    v421 = (0.0 if t95 else v416*v419)
-    t98 = abs(v420) < abs(v421)
-    t99 = abs(v382) < abs(v384)
-    t100 = v382 >= 0.0
-    v422 = v370*v420 + v371*v421
-    v423 = v371*v420 - v370*v421
-    v424 = t96*v422 + t97*v423
-    v425 = t96*v423 - t97*v422
-    t101 = abs(v424) < abs(v425)
-    v452 = t92 + 0.089159
-    v453 = v452 - 0.089159
-    v454 = t93 + v379*v453
-    v455 = t94 + v376*v453
-    v456 = v454*v454 + v455*v455
-    t102 = v456 <= 4.964341263893691e-61
-    v458 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v456 else v456))
-    v459 = (1.0 if t102 else v454*v458)
-    v460 = (0.0 if t102 else v455*v458)
-    t103 = abs(v459) < abs(v460)
-    t104 = -t97
-    v461 = v370*v459 + v371*v460
-    v462 = v371*v459 - v370*v460
-    v463 = t96*v461 - t97*v462
-    v464 = t96*v462 + t97*v461
-    t105 = abs(v463) < abs(v464)
-    v372 = (t83 if t84 else -v355)
-    v373 = (t85 if t84 else -v358)
-    t106 = abs(v372) < abs(v373)
-    v375 = (v339 if t84 else -v351)
-    v490 = v321 + 0.09465*v375
-    v374 = (v338 if t84 else -v350)
-    v491 = 0.09465*v374 + v41
-    v492 = v491 - 0.089159
-    v493 = v490*v490 + v492*v492
-    v494 = 0.5*v493 - 0.16724253125
-    v495 = (-0.16670625 if -0.16670625 >= (_m5 := (0.16670625 if 0.16670625 <= v494 else v494)) else _m5)
-    v496 = 0.0277909737890625 - v495*v495
-    v497 = math.sqrt((0.0 if 0.0 >= v496 else v496))
-    t107 = 2.3529411764705883*v497
-    v517 = 2.3529411764705883*v495 + 0.425
-    t108 = v490*v517
-    t109 = -(v492*v517)
-    v518 = 0.089159 - t107
-    v519 = v518 - 0.089159
-    v520 = t108 + v492*v519
-    v521 = t109 + v490*v519
-    v522 = v520*v520 + v521*v521
-    t110 = v522 <= 4.964341263893691e-61
-    t111 = 5.99857533835714*v495
-    t112 = 5.99857533835714*v497
-    v524 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v522 else v522))
-    v525 = (1.0 if t110 else v520*v524)
-    v526 = (0.0 if t110 else v521*v524)
-    t113 = abs(v525) < abs(v526)
-    t114 = abs(v495) < abs(v497)
-    t115 = v495 >= 0.0
-    v527 = v374*v525 + v375*v526
-    v528 = v375*v525 - v374*v526
-    v529 = t111*v527 + t112*v528
-    v530 = t111*v528 - t112*v527
-    t116 = abs(v529) < abs(v530)
-    v557 = t107 + 0.089159
-    v558 = v557 - 0.089159
-    v559 = t108 + v492*v558
-    v560 = t109 + v490*v558
-    v561 = v559*v559 + v560*v560
-    t117 = v561 <= 4.964341263893691e-61
-    v563 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v561 else v561))
-    v564 = (1.0 if t117 else v559*v563)
-    v565 = (0.0 if t117 else v560*v563)
-    t118 = abs(v564) < abs(v565)
-    t119 = -t112
-    v566 = v374*v564 + v375*v565
-    v567 = v375*v564 - v374*v565
-    v568 = t111*v566 - t112*v567
-    v569 = t111*v567 + t112*v566
-    t120 = abs(v568) < abs(v569)
+    v202 = v14*v37 + v15*v38
+    t49 = v202*v202
+    v208 = t17 + 0.0089586225*t49
+    t50 = v208 <= 7.045808160810008e-31
+    v210 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v208 else v208)
+    v218 = 1.0/v210
+    t51 = v218*v45
+    t52 = 0.09465*v202*v218
+    v204 = t16 + t49
+    v205 = math.sqrt(v204)
+    v206 = _minimum(v205 + 0.09465, (0.425 if 0.425 >= (_m3 := abs(v205 - 0.09465)) else _m3))
+    v207 = 0.5*v204 + 0.00447931125 - 0.5*v206*v206
+    v211 = math.sqrt(v210)
+    v212 = _maximum(-v211, _minimum(v207, v211))
+    v213 = v210 - v212*v212
+    v214 = math.sqrt((0.0 if 0.0 >= v213 else v213))
+    t53 = t52*v214
+    t54 = t51*v214
+    t55 = t52*v212
+    v225 = -(v17*v37) - v18*v38
+    v229 = math.sqrt(t24 + v225*v225)
+    t56 = v229 <= 1e-13
+    t57 = v229*v229
+    v230 = 1.0/(1e-13 if 1e-13 >= v229 else v229)
+    v231 = (1.0 if t56 else v225*v230)
+    v228 = v18*v37 - v17*v38
+    v233 = 1.0/math.sqrt(t57 + v228*v228)
+    v234 = -(v228*v233)
+    t58 = v231*v234
+    v232 = (0.0 if t56 else v19*v230)
+    t59 = v232*v234
+    v235 = v229*v233
+    v219 = (1.0 if t50 else t51*v212 + t53)
+    v220 = (0.0 if t50 else t54 - t55)
+    v223 = -(t6*v37) - v38*v64
+    v226 = v37*v64 - t6*v38
+    v236 = t58*v223 + t59*v66 + v226*v235
+    v239 = v223*v232 - v231*v66
+    v247 = t59*v239 + v231*v236
+    v248 = v232*v236 - t58*v239
+    t62 = v219*v247 + v220*v248
+    t63 = v229*v229*v229*v229 <= 1e-44
+    t64 = v220*v234*v247 - v219*v234*v248
+    t65 = -v234
+    v252 = (v220 if t63 else v232)
+    v257 = v202 + 0.09465*v252
+    v251 = (v219 if t63 else v231)
+    v258 = 0.09465*v251 + v41
+    v260 = v258 - 0.089159
+    v261 = v257*v257 + v260*v260
+    v262 = 0.5*v261 - 0.16724253125
+    v263 = (-0.16670625 if -0.16670625 >= (_m4 := (0.16670625 if 0.16670625 <= v262 else v262)) else _m4)
+    v264 = 0.0277909737890625 - v263*v263
+    v265 = math.sqrt((0.0 if 0.0 >= v264 else v264))
+    t66 = 2.3529411764705883*v265
+    v272 = 2.3529411764705883*v263 + 0.425
+    t67 = v257*v272
+    t68 = -(v260*v272)
+    v273 = 0.089159 - t66
+    v274 = v273 - 0.089159
+    v275 = t67 + v260*v274
+    v276 = t68 + v257*v274
+    v277 = v275*v275 + v276*v276
+    t69 = v277 <= 4.964341263893691e-61
+    t70 = 5.99857533835714*v263
+    t71 = 5.99857533835714*v265
+    v291 = t66 + 0.089159
+    v292 = v291 - 0.089159
+    v293 = t67 + v260*v292
+    v294 = t68 + v257*v292
+    v295 = v293*v293 + v294*v294
+    t72 = v295 <= 4.964341263893691e-61
+    v256 = (v220 if t63 else -v232)
+    v308 = v202 + 0.09465*v256
+    v255 = (v219 if t63 else -v231)
+    v309 = 0.09465*v255 + v41
+    v310 = v309 - 0.089159
+    v311 = v308*v308 + v310*v310
+    v312 = 0.5*v311 - 0.16724253125
+    v313 = (-0.16670625 if -0.16670625 >= (_m5 := (0.16670625 if 0.16670625 <= v312 else v312)) else _m5)
+    v314 = 0.0277909737890625 - v313*v313
+    v315 = math.sqrt((0.0 if 0.0 >= v314 else v314))
+    t73 = 2.3529411764705883*v315
+    v321 = 2.3529411764705883*v313 + 0.425
+    t74 = v308*v321
+    t75 = -(v310*v321)
+    v322 = 0.089159 - t73
+    v323 = v322 - 0.089159
+    v324 = t74 + v310*v323
+    v325 = t75 + v308*v323
+    v326 = v324*v324 + v325*v325
+    t76 = v326 <= 4.964341263893691e-61
+    t77 = 5.99857533835714*v313
+    t78 = 5.99857533835714*v315
+    v340 = t73 + 0.089159
+    v341 = v340 - 0.089159
+    v342 = t74 + v310*v341
+    v343 = t75 + v308*v341
+    v344 = v342*v342 + v343*v343
+    t79 = v344 <= 4.964341263893691e-61
     v111 = (1.0 if abs(v107) > 0.16670625001667064 else 0.0)
     v31 = (1.0 if (v24 > 7.045808160810008e-31) and (1.0000000001*v27 < 0.10915) else 0.0)
-    v176 = _maximum((0.0 if 0.0 >= v111 else v111), v31)
-    t121 = v176 + 1.0
-    v224 = (1.0 if abs(v220) > 0.16670625001667064 else 0.0)
-    v281 = _maximum((0.0 if 0.0 >= v224 else v224), v31)
-    t122 = v281 + 1.0
-    v385 = (1.0 if abs(v381) > 0.16670625001667064 else 0.0)
-    v450 = _maximum((0.0 if 0.0 >= v31 else v31), v385)
-    t123 = v450 + 1.0
-    v498 = (1.0 if abs(v494) > 0.16670625001667064 else 0.0)
-    v555 = _maximum((0.0 if 0.0 >= v31 else v31), v498)
-    t124 = v555 + 1.0
+    v134 = _maximum((0.0 if 0.0 >= v111 else v111), v31)
+    t80 = v134 + 1.0
+    v161 = (1.0 if abs(v157) > 0.16670625001667064 else 0.0)
+    v183 = _maximum((0.0 if 0.0 >= v161 else v161), v31)
+    t81 = v183 + 1.0
+    v266 = (1.0 if abs(v262) > 0.16670625001667064 else 0.0)
+    v289 = _maximum((0.0 if 0.0 >= v266 else v266), v31)
+    t82 = v289 + 1.0
+    v316 = (1.0 if abs(v312) > 0.16670625001667064 else 0.0)
+    v338 = _maximum((0.0 if 0.0 >= v31 else v31), v316)
+    t83 = v338 + 1.0
     v91 = (1.0 if t26 <= 9.999999999999999e-23 else 0.0)
-    t125 = 1.0 - v91
+    t84 = 1.0 - v91
     v33 = (1.0 if v29 <= 1e-18*v26 else 0.0)
-    t126 = 1.0 - v33
-    v365 = (1.0 if t78 <= 9.999999999999999e-23 else 0.0)
-    t127 = t126*(1.0 - v365)
+    t85 = 1.0 - v33
+    v246 = (1.0 if t57 <= 9.999999999999999e-23 else 0.0)
+    t86 = t85*(1.0 - v246)
     v25 = (1.0 if v24 <= 7.045808160810008e-19 else 0.0)
     v32 = (1.0 if v29 <= 1e-12*v26 else 0.0)
     v90 = (1.0 if t26 <= 1e-12 else 0.0)
+    v94 = (t31 if t32 else v81)
+    v95 = (t33 if t32 else v84)
+    v98 = (t31 if t32 else -v81)
+    v99 = (t33 if t32 else -v84)
     v112 = (1.0 if v109 <= 2.77909737890625e-14 else 0.0)
     v113 = (1.0 if v109 <= 2.77909737890625e-20 else 0.0)
-    v114 = (v35 if t34 else v36)
-    v115 = (v36 if t34 else v35)
-    v116 = math.atan(v114/v115)
-    v117 = math.copysign(t35, v36)
-    v118 = math.copysign(3.141592653589793, v36)
-    v119 = (v117 if t34 else (0.0 if v35 >= 0.0 else v118))
-    v120 = (-v116 if t34 else v116)
-    v121 = v119 + v120
-    v122 = (t36 if t37 else t38)
-    v123 = (t38 if t37 else t36)
-    v124 = math.atan(v122/v123)
-    v125 = math.copysign(t35, t38)
-    v126 = math.copysign(3.141592653589793, t38)
-    v127 = (v125 if t37 else (0.0 if t39 else v126))
-    v128 = (-v124 if t37 else v124)
-    v129 = v127 + v128
-    v130 = (v94 if t40 else v95)
-    v131 = (v95 if t40 else v94)
-    v132 = math.atan(v130/v131)
-    v133 = math.copysign(t35, v95)
-    v134 = math.copysign(3.141592653589793, v95)
-    v135 = (v133 if t40 else (0.0 if v94 >= 0.0 else v134))
-    v136 = (-v132 if t40 else v132)
-    v137 = v135 + v136
-    v144 = (1.0 if v143 <= 4.964341263893691e-37 else 0.0)
-    v152 = (v146 if t47 else v147)
-    v153 = (v147 if t47 else v146)
-    v154 = math.atan(v152/v153)
-    v155 = math.copysign(t35, v147)
-    v156 = math.copysign(3.141592653589793, v147)
-    v157 = (v155 if t47 else (0.0 if v146 >= 0.0 else v156))
-    v158 = (-v154 if t47 else v154)
-    v159 = v157 + v158
-    v160 = (t45 if t48 else t46)
-    v161 = (t46 if t48 else t45)
-    v162 = math.atan(v160/v161)
-    v163 = math.copysign(t35, t46)
-    v164 = math.copysign(3.141592653589793, t46)
-    v165 = (v163 if t48 else (0.0 if t49 else v164))
-    v166 = (-v162 if t48 else v162)
-    v167 = v165 + v166
-    v168 = (v150 if t50 else v151)
-    v169 = (v151 if t50 else v150)
-    v170 = math.atan(v168/v169)
-    v171 = math.copysign(t35, v151)
-    v172 = math.copysign(3.141592653589793, v151)
-    v173 = (v171 if t50 else (0.0 if v150 >= 0.0 else v172))
-    v174 = (-v170 if t50 else v170)
-    v175 = v173 + v174
-    v177 = _maximum(_maximum(_maximum(_maximum(v112, v144), v25), v32), v90)
-    v183 = (1.0 if v182 <= 4.964341263893691e-37 else 0.0)
-    v191 = (v185 if t52 else v186)
-    v192 = (v186 if t52 else v185)
-    v193 = math.atan(v191/v192)
-    v194 = math.copysign(t35, v186)
-    v195 = math.copysign(3.141592653589793, v186)
-    v196 = (v194 if t52 else (0.0 if v185 >= 0.0 else v195))
-    v197 = (-v193 if t52 else v193)
-    v198 = v196 + v197
-    v199 = (t45 if t48 else t53)
-    v200 = (t53 if t48 else t45)
-    v201 = math.atan(v199/v200)
-    v202 = math.copysign(t35, t53)
-    v203 = math.copysign(3.141592653589793, t53)
-    v204 = (v202 if t48 else (0.0 if t49 else v203))
-    v205 = (-v201 if t48 else v201)
-    v206 = v204 + v205
-    v207 = (v189 if t54 else v190)
-    v208 = (v190 if t54 else v189)
-    v209 = math.atan(v207/v208)
-    v210 = math.copysign(t35, v190)
-    v211 = math.copysign(3.141592653589793, v190)
-    v212 = (v210 if t54 else (0.0 if v189 >= 0.0 else v211))
-    v213 = (-v209 if t54 else v209)
-    v214 = v212 + v213
-    v215 = _maximum(_maximum(_maximum(_maximum(v112, v183), v25), v32), v90)
-    v225 = (1.0 if v222 <= 2.77909737890625e-14 else 0.0)
-    v226 = (1.0 if v222 <= 2.77909737890625e-20 else 0.0)
-    v227 = (t36 if t37 else v80)
-    v228 = (v80 if t37 else t36)
-    v229 = math.atan(v227/v228)
-    v230 = math.copysign(t35, v80)
-    v231 = math.copysign(3.141592653589793, v80)
-    v232 = (v230 if t37 else (0.0 if t39 else v231))
-    v233 = (-v229 if t37 else v229)
-    v234 = v232 + v233
-    v235 = (v98 if t55 else v99)
-    v236 = (v99 if t55 else v98)
-    v237 = math.atan(v235/v236)
-    v238 = math.copysign(t35, v99)
-    v239 = math.copysign(3.141592653589793, v99)
-    v240 = (v238 if t55 else (0.0 if v98 >= 0.0 else v239))
-    v241 = (-v237 if t55 else v237)
-    v242 = v240 + v241
-    v249 = (1.0 if v248 <= 4.964341263893691e-37 else 0.0)
-    v257 = (v251 if t62 else v252)
-    v258 = (v252 if t62 else v251)
-    v259 = math.atan(v257/v258)
-    v260 = math.copysign(t35, v252)
-    v261 = math.copysign(3.141592653589793, v252)
-    v262 = (v260 if t62 else (0.0 if v251 >= 0.0 else v261))
-    v263 = (-v259 if t62 else v259)
-    v264 = v262 + v263
-    v265 = (t60 if t63 else t61)
-    v266 = (t61 if t63 else t60)
-    v267 = math.atan(v265/v266)
-    v268 = math.copysign(t35, t61)
-    v269 = math.copysign(3.141592653589793, t61)
-    v270 = (v268 if t63 else (0.0 if t64 else v269))
-    v271 = (-v267 if t63 else v267)
-    v272 = v270 + v271
-    v273 = (v255 if t65 else v256)
-    v274 = (v256 if t65 else v255)
-    v275 = math.atan(v273/v274)
-    v276 = math.copysign(t35, v256)
-    v277 = math.copysign(3.141592653589793, v256)
-    v278 = (v276 if t65 else (0.0 if v255 >= 0.0 else v277))
-    v279 = (-v275 if t65 else v275)
-    v280 = v278 + v279
-    v282 = _maximum(_maximum(_maximum(_maximum(v225, v249), v25), v32), v90)
-    v288 = (1.0 if v287 <= 4.964341263893691e-37 else 0.0)
-    v296 = (v290 if t67 else v291)
-    v297 = (v291 if t67 else v290)
-    v298 = math.atan(v296/v297)
-    v299 = math.copysign(t35, v291)
-    v300 = math.copysign(3.141592653589793, v291)
-    v301 = (v299 if t67 else (0.0 if v290 >= 0.0 else v300))
-    v302 = (-v298 if t67 else v298)
-    v303 = v301 + v302
-    v304 = (t60 if t63 else t68)
-    v305 = (t68 if t63 else t60)
-    v306 = math.atan(v304/v305)
-    v307 = math.copysign(t35, t68)
-    v308 = math.copysign(3.141592653589793, t68)
-    v309 = (v307 if t63 else (0.0 if t64 else v308))
-    v310 = (-v306 if t63 else v306)
-    v311 = v309 + v310
-    v312 = (v294 if t69 else v295)
-    v313 = (v295 if t69 else v294)
-    v314 = math.atan(v312/v313)
-    v315 = math.copysign(t35, v295)
-    v316 = math.copysign(3.141592653589793, v295)
-    v317 = (v315 if t69 else (0.0 if v294 >= 0.0 else v316))
-    v318 = (-v314 if t69 else v314)
-    v319 = v317 + v318
-    v320 = _maximum(_maximum(_maximum(_maximum(v225, v25), v288), v32), v90)
-    v364 = (1.0 if t78 <= 1e-12 else 0.0)
-    v386 = (1.0 if v383 <= 2.77909737890625e-14 else 0.0)
-    v387 = (1.0 if v383 <= 2.77909737890625e-20 else 0.0)
-    v388 = (v37 if t86 else v38)
-    v389 = (v38 if t86 else v37)
-    v390 = math.atan(v388/v389)
-    v391 = math.copysign(t35, v38)
-    v392 = math.copysign(3.141592653589793, v38)
-    v393 = (v391 if t86 else (0.0 if v37 >= 0.0 else v392))
-    v394 = (-v390 if t86 else v390)
-    v395 = v393 + v394
-    v396 = (t87 if t88 else t89)
-    v397 = (t89 if t88 else t87)
-    v398 = math.atan(v396/v397)
-    v399 = math.copysign(t35, t89)
-    v400 = math.copysign(3.141592653589793, t89)
-    v401 = (v399 if t88 else (0.0 if t90 else v400))
-    v402 = (-v398 if t88 else v398)
-    v403 = v401 + v402
-    v404 = (v368 if t91 else v369)
-    v405 = (v369 if t91 else v368)
-    v406 = math.atan(v404/v405)
-    v407 = math.copysign(t35, v369)
-    v408 = math.copysign(3.141592653589793, v369)
-    v409 = (v407 if t91 else (0.0 if v368 >= 0.0 else v408))
-    v410 = (-v406 if t91 else v406)
-    v411 = v409 + v410
-    v418 = (1.0 if v417 <= 4.964341263893691e-37 else 0.0)
-    v426 = (v420 if t98 else v421)
-    v427 = (v421 if t98 else v420)
-    v428 = math.atan(v426/v427)
-    v429 = math.copysign(t35, v421)
-    v430 = math.copysign(3.141592653589793, v421)
-    v431 = (v429 if t98 else (0.0 if v420 >= 0.0 else v430))
-    v432 = (-v428 if t98 else v428)
-    v433 = v431 + v432
-    v434 = (t96 if t99 else t97)
-    v435 = (t97 if t99 else t96)
-    v436 = math.atan(v434/v435)
-    v437 = math.copysign(t35, t97)
-    v438 = math.copysign(3.141592653589793, t97)
-    v439 = (v437 if t99 else (0.0 if t100 else v438))
-    v440 = (-v436 if t99 else v436)
-    v441 = v439 + v440
-    v442 = (v424 if t101 else v425)
-    v443 = (v425 if t101 else v424)
-    v444 = math.atan(v442/v443)
-    v445 = math.copysign(t35, v425)
-    v446 = math.copysign(3.141592653589793, v425)
-    v447 = (v445 if t101 else (0.0 if v424 >= 0.0 else v446))
-    v448 = (-v444 if t101 else v444)
-    v449 = v447 + v448
-    v451 = _maximum(_maximum(_maximum(_maximum(v25, v32), v364), v386), v418)
-    v457 = (1.0 if v456 <= 4.964341263893691e-37 else 0.0)
-    v465 = (v459 if t103 else v460)
-    v466 = (v460 if t103 else v459)
-    v467 = math.atan(v465/v466)
-    v468 = math.copysign(t35, v460)
-    v469 = math.copysign(3.141592653589793, v460)
-    v470 = (v468 if t103 else (0.0 if v459 >= 0.0 else v469))
-    v471 = (-v467 if t103 else v467)
-    v472 = v470 + v471
-    v473 = (t96 if t99 else t104)
-    v474 = (t104 if t99 else t96)
-    v475 = math.atan(v473/v474)
-    v476 = math.copysign(t35, t104)
-    v477 = math.copysign(3.141592653589793, t104)
-    v478 = (v476 if t99 else (0.0 if t100 else v477))
-    v479 = (-v475 if t99 else v475)
-    v480 = v478 + v479
-    v481 = (v463 if t105 else v464)
-    v482 = (v464 if t105 else v463)
-    v483 = math.atan(v481/v482)
-    v484 = math.copysign(t35, v464)
-    v485 = math.copysign(3.141592653589793, v464)
-    v486 = (v484 if t105 else (0.0 if v463 >= 0.0 else v485))
-    v487 = (-v483 if t105 else v483)
-    v488 = v486 + v487
-    v489 = _maximum(_maximum(_maximum(_maximum(v25, v32), v364), v386), v457)
-    v499 = (1.0 if v496 <= 2.77909737890625e-14 else 0.0)
-    v500 = (1.0 if v496 <= 2.77909737890625e-20 else 0.0)
-    v501 = (t87 if t88 else v354)
-    v502 = (v354 if t88 else t87)
-    v503 = math.atan(v501/v502)
-    v504 = math.copysign(t35, v354)
-    v505 = math.copysign(3.141592653589793, v354)
-    v506 = (v504 if t88 else (0.0 if t90 else v505))
-    v507 = (-v503 if t88 else v503)
-    v508 = v506 + v507
-    v509 = (v372 if t106 else v373)
-    v510 = (v373 if t106 else v372)
-    v511 = math.atan(v509/v510)
-    v512 = math.copysign(t35, v373)
-    v513 = math.copysign(3.141592653589793, v373)
-    v514 = (v512 if t106 else (0.0 if v372 >= 0.0 else v513))
-    v515 = (-v511 if t106 else v511)
-    v516 = v514 + v515
-    v523 = (1.0 if v522 <= 4.964341263893691e-37 else 0.0)
-    v531 = (v525 if t113 else v526)
-    v532 = (v526 if t113 else v525)
-    v533 = math.atan(v531/v532)
-    v534 = math.copysign(t35, v526)
-    v535 = math.copysign(3.141592653589793, v526)
-    v536 = (v534 if t113 else (0.0 if v525 >= 0.0 else v535))
-    v537 = (-v533 if t113 else v533)
-    v538 = v536 + v537
-    v539 = (t111 if t114 else t112)
-    v540 = (t112 if t114 else t111)
-    v541 = math.atan(v539/v540)
-    v542 = math.copysign(t35, t112)
-    v543 = math.copysign(3.141592653589793, t112)
-    v544 = (v542 if t114 else (0.0 if t115 else v543))
-    v545 = (-v541 if t114 else v541)
-    v546 = v544 + v545
-    v547 = (v529 if t116 else v530)
-    v548 = (v530 if t116 else v529)
-    v549 = math.atan(v547/v548)
-    v550 = math.copysign(t35, v530)
-    v551 = math.copysign(3.141592653589793, v530)
-    v552 = (v550 if t116 else (0.0 if v529 >= 0.0 else v551))
-    v553 = (-v549 if t116 else v549)
-    v554 = v552 + v553
-    v556 = _maximum(_maximum(_maximum(_maximum(v25, v32), v364), v499), v523)
-    v562 = (1.0 if v561 <= 4.964341263893691e-37 else 0.0)
-    v570 = (v564 if t118 else v565)
-    v571 = (v565 if t118 else v564)
-    v572 = math.atan(v570/v571)
-    v573 = math.copysign(t35, v565)
-    v574 = math.copysign(3.141592653589793, v565)
-    v575 = (v573 if t118 else (0.0 if v564 >= 0.0 else v574))
-    v576 = (-v572 if t118 else v572)
-    v577 = v575 + v576
-    v578 = (t111 if t114 else t119)
-    v579 = (t119 if t114 else t111)
-    v580 = math.atan(v578/v579)
-    v581 = math.copysign(t35, t119)
-    v582 = math.copysign(3.141592653589793, t119)
-    v583 = (v581 if t114 else (0.0 if t115 else v582))
-    v584 = (-v580 if t114 else v580)
-    v585 = v583 + v584
-    v586 = (v568 if t120 else v569)
-    v587 = (v569 if t120 else v568)
-    v588 = math.atan(v586/v587)
-    v589 = math.copysign(t35, v569)
-    v590 = math.copysign(3.141592653589793, v569)
-    v591 = (v589 if t120 else (0.0 if v568 >= 0.0 else v590))
-    v592 = (-v588 if t120 else v588)
-    v593 = v591 + v592
-    v594 = _maximum(_maximum(_maximum(_maximum(v25, v32), v364), v499), v562)
+    v114 = math.atan2(v36, v35)
+    v115 = math.atan2(-v80, t34)
+    v116 = math.atan2(v95, v94)
+    v123 = (1.0 if v122 <= 4.964341263893691e-37 else 0.0)
+    v124 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v122 else v122))
+    v125 = (1.0 if t38 else v120*v124)
+    v126 = (0.0 if t38 else v121*v124)
+    v127 = v125*v96 + v126*v97
+    v128 = v125*v97 - v126*v96
+    v129 = t39*v127 + t40*v128
+    v130 = t39*v128 - t40*v127
+    v131 = math.atan2(v126, v125)
+    v132 = math.atan2(t40, t39)
+    v133 = math.atan2(v130, v129)
+    v135 = _maximum(_maximum(_maximum(_maximum(v112, v123), v25), v32), v90)
+    v141 = (1.0 if v140 <= 4.964341263893691e-37 else 0.0)
+    v142 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v140 else v140))
+    v143 = (1.0 if t41 else v138*v142)
+    v144 = (0.0 if t41 else v139*v142)
+    v145 = v143*v96 + v144*v97
+    v146 = v143*v97 - v144*v96
+    v147 = t39*v145 - t40*v146
+    v148 = t39*v146 + t40*v145
+    v149 = math.atan2(v144, v143)
+    v150 = math.atan2(-t40, t39)
+    v151 = math.atan2(v148, v147)
+    v152 = _maximum(_maximum(_maximum(_maximum(v112, v141), v25), v32), v90)
+    v162 = (1.0 if v159 <= 2.77909737890625e-14 else 0.0)
+    v163 = (1.0 if v159 <= 2.77909737890625e-20 else 0.0)
+    v164 = math.atan2(v80, t34)
+    v165 = math.atan2(v99, v98)
+    v172 = (1.0 if v171 <= 4.964341263893691e-37 else 0.0)
+    v173 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v171 else v171))
+    v174 = (1.0 if t45 else v169*v173)
+    v175 = (0.0 if t45 else v170*v173)
+    v176 = v100*v174 + v101*v175
+    v177 = v101*v174 - v100*v175
+    v178 = t46*v176 + t47*v177
+    v179 = t46*v177 - t47*v176
+    v180 = math.atan2(v175, v174)
+    v181 = math.atan2(t47, t46)
+    v182 = math.atan2(v179, v178)
+    v184 = _maximum(_maximum(_maximum(_maximum(v162, v172), v25), v32), v90)
+    v190 = (1.0 if v189 <= 4.964341263893691e-37 else 0.0)
+    v191 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v189 else v189))
+    v192 = (1.0 if t48 else v187*v191)
+    v193 = (0.0 if t48 else v188*v191)
+    v194 = v100*v192 + v101*v193
+    v195 = v101*v192 - v100*v193
+    v196 = t46*v194 - t47*v195
+    v197 = t46*v195 + t47*v194
+    v198 = math.atan2(v193, v192)
+    v199 = math.atan2(-t47, t46)
+    v200 = math.atan2(v197, v196)
+    v201 = _maximum(_maximum(_maximum(_maximum(v162, v190), v25), v32), v90)
+    v245 = (1.0 if t57 <= 1e-12 else 0.0)
+    v249 = (t62 if t63 else v236)
+    v250 = (t64 if t63 else v239)
+    v253 = (t62 if t63 else -v236)
+    v254 = (t64 if t63 else -v239)
+    v267 = (1.0 if v264 <= 2.77909737890625e-14 else 0.0)
+    v268 = (1.0 if v264 <= 2.77909737890625e-20 else 0.0)
+    v269 = math.atan2(v38, v37)
+    v270 = math.atan2(-v235, t65)
+    v271 = math.atan2(v250, v249)
+    v278 = (1.0 if v277 <= 4.964341263893691e-37 else 0.0)
+    v279 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v277 else v277))
+    v280 = (1.0 if t69 else v275*v279)
+    v281 = (0.0 if t69 else v276*v279)
+    v282 = v251*v280 + v252*v281
+    v283 = v252*v280 - v251*v281
+    v284 = t70*v282 + t71*v283
+    v285 = t70*v283 - t71*v282
+    v286 = math.atan2(v281, v280)
+    v287 = math.atan2(t71, t70)
+    v288 = math.atan2(v285, v284)
+    v290 = _maximum(_maximum(_maximum(_maximum(v245, v25), v267), v278), v32)
+    v296 = (1.0 if v295 <= 4.964341263893691e-37 else 0.0)
+    v297 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v295 else v295))
+    v298 = (1.0 if t72 else v293*v297)
+    v299 = (0.0 if t72 else v294*v297)
+    v300 = v251*v298 + v252*v299
+    v301 = v252*v298 - v251*v299
+    v302 = t70*v300 - t71*v301
+    v303 = t70*v301 + t71*v300
+    v304 = math.atan2(v299, v298)
+    v305 = math.atan2(-t71, t70)
+    v306 = math.atan2(v303, v302)
+    v307 = _maximum(_maximum(_maximum(_maximum(v245, v25), v267), v296), v32)
+    v317 = (1.0 if v314 <= 2.77909737890625e-14 else 0.0)
+    v318 = (1.0 if v314 <= 2.77909737890625e-20 else 0.0)
+    v319 = math.atan2(v235, t65)
+    v320 = math.atan2(v254, v253)
+    v327 = (1.0 if v326 <= 4.964341263893691e-37 else 0.0)
+    v328 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v326 else v326))
+    v329 = (1.0 if t76 else v324*v328)
+    v330 = (0.0 if t76 else v325*v328)
+    v331 = v255*v329 + v256*v330
+    v332 = v256*v329 - v255*v330
+    v333 = t77*v331 + t78*v332
+    v334 = t77*v332 - t78*v331
+    v335 = math.atan2(v330, v329)
+    v336 = math.atan2(t78, t77)
+    v337 = math.atan2(v334, v333)
+    v339 = _maximum(_maximum(_maximum(_maximum(v245, v25), v317), v32), v327)
+    v345 = (1.0 if v344 <= 4.964341263893691e-37 else 0.0)
+    v346 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v344 else v344))
+    v347 = (1.0 if t79 else v342*v346)
+    v348 = (0.0 if t79 else v343*v346)
+    v349 = v255*v347 + v256*v348
+    v350 = v256*v347 - v255*v348
+    v351 = t77*v349 - t78*v350
+    v352 = t77*v350 + t78*v349
+    v353 = math.atan2(v348, v347)
+    v354 = math.atan2(-t78, t77)
+    v355 = math.atan2(v352, v351)
+    v356 = _maximum(_maximum(_maximum(_maximum(v245, v25), v317), v32), v345)
     return [
-        v121,
-        v159,
-        v167,
-        v175,
-        v129,
-        v137,
-        v121,
+        v114,
+        v131,
+        v132,
+        v133,
+        v115,
+        v116,
+        v114,
+        v149,
+        v150,
+        v151,
+        v115,
+        v116,
+        v114,
+        v180,
+        v181,
+        v182,
+        v164,
+        v165,
+        v114,
         v198,
-        v206,
-        v214,
-        v129,
-        v137,
-        v121,
-        v264,
-        v272,
-        v280,
-        v234,
-        v242,
-        v121,
-        v303,
-        v311,
+        v199,
+        v200,
+        v164,
+        v165,
+        v269,
+        v286,
+        v287,
+        v288,
+        v270,
+        v271,
+        v269,
+        v304,
+        v305,
+        v306,
+        v270,
+        v271,
+        v269,
+        v335,
+        v336,
+        v337,
         v319,
-        v234,
-        v242,
-        v395,
-        v433,
-        v441,
-        v449,
-        v403,
-        v411,
-        v395,
-        v472,
-        v480,
-        v488,
-        v403,
-        v411,
-        v395,
-        v538,
-        v546,
-        v554,
-        v508,
-        v516,
-        v395,
-        v577,
-        v585,
-        v593,
-        v508,
-        v516,
-        t121 + 4.0*v177,
-        t121 + 4.0*v215,
-        t122 + 4.0*v282,
-        t122 + 4.0*v320,
-        t123 + 4.0*v451,
-        t123 + 4.0*v489,
-        t124 + 4.0*v556,
-        t124 + 4.0*v594,
+        v320,
+        v269,
+        v353,
+        v354,
+        v355,
+        v319,
+        v320,
+        t80 + 4.0*v135,
+        t80 + 4.0*v152,
+        t81 + 4.0*v184,
+        t81 + 4.0*v201,
+        t82 + 4.0*v290,
+        t82 + 4.0*v307,
+        t83 + 4.0*v339,
+        t83 + 4.0*v356,
         1.0,
         1.0 - v113,
-        t125,
-        t125*(1.0 - v226),
-        t126,
-        t126*(1.0 - v387),
-        t127,
-        t127*(1.0 - v500),
+        t84,
+        t84*(1.0 - v163),
+        t85,
+        t85*(1.0 - v268),
+        t86,
+        t86*(1.0 - v318),
         (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
     ]
 
 
-# ops: mul=432 add=290 neg=59 div=54 sqrt=30 trig=34 (atan=34) cmp=355
+# ops: mul=432 add=256 neg=25 div=20 sqrt=30 trig=34 (atan2=34) cmp=175
 def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, poe formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qx*qx
@@ -5507,20 +4108,11 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     t53 = v102*v98
     t54 = v102*v73
     t55 = v71*v97
-    t56 = abs(v35) < abs(v36)
-    t57 = 1.5707963267948966
-    t58 = abs(v71) < abs(v73)
-    t59 = v71 >= 0.0
-    v58 = (1.0 if t15 else t16*v51 + t18)
-    v88 = (1.0 if t41 else t42*v62 + t43*v64 + v22*v82*v87)
     v89 = (0.0 if t41 else v64*v82*v87 - t42*v19 - t43*v22)
-    v90 = v81*v88 - t44*v89
-    v91 = t44*v88 + v81*v89
-    v92 = (v58*v90 + v59*v91 if t45 else v81)
-    v93 = (v58*v71*v91 - t46*v90 if t45 else v82)
-    t60 = abs(v92) < abs(v93)
     v95 = (v59 if t45 else v89)
     v111 = v39 + 0.09465*v95
+    v58 = (1.0 if t15 else t16*v51 + t18)
+    v88 = (1.0 if t41 else t42*v62 + t43*v64 + v22*v82*v87)
     v94 = (v58 if t45 else v88)
     v112 = v41 + 0.09465*v94
     v114 = v112 - 0.089159
@@ -5529,693 +4121,423 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v117 = (-0.16670625 if -0.16670625 >= (_m2 := (0.16670625 if 0.16670625 <= v116 else v116)) else _m2)
     v118 = 0.0277909737890625 - v117*v117
     v119 = math.sqrt((0.0 if 0.0 >= v118 else v118))
-    t61 = 2.3529411764705883*v119
-    v147 = 2.3529411764705883*v117 + 0.425
-    t62 = v111*v147
-    t63 = -(v114*v147)
-    v148 = 0.089159 - t61
-    v149 = v148 - 0.089159
-    v150 = t62 + v114*v149
-    v151 = t63 + v111*v149
-    v152 = v150*v150 + v151*v151
-    t64 = v152 <= 4.964341263893691e-61
-    t65 = 5.99857533835714*v117
-    t66 = 5.99857533835714*v119
-    v154 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v152 else v152))
-    v155 = (1.0 if t64 else v150*v154)
-    v156 = (0.0 if t64 else v151*v154)
-    t67 = abs(v155) < abs(v156)
-    t68 = abs(v117) < abs(v119)
-    t69 = v117 >= 0.0
-    v157 = v155*v94 + v156*v95
-    v158 = v155*v95 - v156*v94
-    v159 = t65*v157 + t66*v158
-    v160 = t65*v158 - t66*v157
-    t70 = abs(v159) < abs(v160)
-    v187 = t61 + 0.089159
-    v188 = v187 - 0.089159
-    v189 = t62 + v114*v188
-    v190 = t63 + v111*v188
-    v191 = v189*v189 + v190*v190
-    t71 = v191 <= 4.964341263893691e-61
-    v193 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v191 else v191))
-    v194 = (1.0 if t71 else v189*v193)
-    v195 = (0.0 if t71 else v190*v193)
-    t72 = abs(v194) < abs(v195)
-    t73 = -t66
-    v196 = v194*v94 + v195*v95
-    v197 = v194*v95 - v195*v94
-    v198 = t65*v196 - t66*v197
-    v199 = t65*v197 + t66*v196
-    t74 = abs(v198) < abs(v199)
-    t75 = -v73
-    v103 = (1.0 if t51 else t52*v22 + t53*v64 - t54*v62)
+    t56 = 2.3529411764705883*v119
+    v126 = 2.3529411764705883*v117 + 0.425
+    t57 = v111*v126
+    t58 = -(v114*v126)
+    v127 = 0.089159 - t56
+    v128 = v127 - 0.089159
+    v129 = t57 + v114*v128
+    v130 = t58 + v111*v128
+    v131 = v129*v129 + v130*v130
+    t59 = v131 <= 4.964341263893691e-61
+    t60 = 5.99857533835714*v117
+    t61 = 5.99857533835714*v119
+    v145 = t56 + 0.089159
+    v146 = v145 - 0.089159
+    v147 = t57 + v114*v146
+    v148 = t58 + v111*v146
+    v149 = v147*v147 + v148*v148
+    t62 = v149 <= 4.964341263893691e-61
     v104 = (0.0 if t51 else t52*v64 + t54*v19 - t53*v22)
-    v105 = v103*v96 - t55*v104
-    v106 = t55*v103 + v104*v96
-    v107 = (v105*v58 + v106*v59 if t45 else v96)
-    v108 = (v106*v58*v71 - t46*v105 if t45 else v97)
-    t76 = abs(v107) < abs(v108)
     v110 = (v59 if t45 else v104)
-    v225 = 0.09465*v110 + v39
+    v162 = 0.09465*v110 + v39
+    v103 = (1.0 if t51 else t52*v22 + t53*v64 - t54*v62)
     v109 = (v58 if t45 else v103)
-    v226 = 0.09465*v109 + v41
-    v227 = v226 - 0.089159
-    v228 = v225*v225 + v227*v227
-    v229 = 0.5*v228 - 0.16724253125
-    v230 = (-0.16670625 if -0.16670625 >= (_m3 := (0.16670625 if 0.16670625 <= v229 else v229)) else _m3)
-    v231 = 0.0277909737890625 - v230*v230
-    v232 = math.sqrt((0.0 if 0.0 >= v231 else v231))
-    t77 = 2.3529411764705883*v232
-    v252 = 2.3529411764705883*v230 + 0.425
-    t78 = v225*v252
-    t79 = -(v227*v252)
-    v253 = 0.089159 - t77
-    v254 = v253 - 0.089159
-    v255 = t78 + v227*v254
-    v256 = t79 + v225*v254
-    v257 = v255*v255 + v256*v256
-    t80 = v257 <= 4.964341263893691e-61
-    t81 = 5.99857533835714*v230
-    t82 = 5.99857533835714*v232
-    v259 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v257 else v257))
-    v260 = (1.0 if t80 else v255*v259)
-    v261 = (0.0 if t80 else v256*v259)
-    t83 = abs(v260) < abs(v261)
-    t84 = abs(v230) < abs(v232)
-    t85 = v230 >= 0.0
-    v262 = v109*v260 + v110*v261
-    v263 = v110*v260 - v109*v261
-    v264 = t81*v262 + t82*v263
-    v265 = t81*v263 - t82*v262
-    t86 = abs(v264) < abs(v265)
-    v292 = t77 + 0.089159
-    v293 = v292 - 0.089159
-    v294 = t78 + v227*v293
-    v295 = t79 + v225*v293
-    v296 = v294*v294 + v295*v295
-    t87 = v296 <= 4.964341263893691e-61
-    v298 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v296 else v296))
-    v299 = (1.0 if t87 else v294*v298)
-    v300 = (0.0 if t87 else v295*v298)
-    t88 = abs(v299) < abs(v300)
-    t89 = -t82
-    v301 = v109*v299 + v110*v300
-    v302 = v110*v299 - v109*v300
-    v303 = t81*v301 - t82*v302
-    v304 = t81*v302 + t82*v301
-    t90 = abs(v303) < abs(v304)
+    v163 = 0.09465*v109 + v41
+    v164 = v163 - 0.089159
+    v165 = v162*v162 + v164*v164
+    v166 = 0.5*v165 - 0.16724253125
+    v167 = (-0.16670625 if -0.16670625 >= (_m3 := (0.16670625 if 0.16670625 <= v166 else v166)) else _m3)
+    v168 = 0.0277909737890625 - v167*v167
+    v169 = math.sqrt((0.0 if 0.0 >= v168 else v168))
+    t63 = 2.3529411764705883*v169
+    v175 = 2.3529411764705883*v167 + 0.425
+    t64 = v162*v175
+    t65 = -(v164*v175)
+    v176 = 0.089159 - t63
+    v177 = v176 - 0.089159
+    v178 = t64 + v164*v177
+    v179 = t65 + v162*v177
+    v180 = v178*v178 + v179*v179
+    t66 = v180 <= 4.964341263893691e-61
+    t67 = 5.99857533835714*v167
+    t68 = 5.99857533835714*v169
+    v194 = t63 + 0.089159
+    v195 = v194 - 0.089159
+    v196 = t64 + v164*v195
+    v197 = t65 + v162*v195
+    v198 = v196*v196 + v197*v197
+    t69 = v198 <= 4.964341263893691e-61
     v37 = (1.0 if t6 else v15*v28*v34 - t8)
     v38 = (0.0 if t6 else -t10 - t11)
-    v330 = v14*v37 + v15*v38
-    t91 = v330*v330
-    v336 = t14 + 0.0089586225*t91
-    t92 = v336 <= 7.045808160810008e-31
-    v338 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v336 else v336)
-    v346 = 1.0/v338
-    t93 = v346*v45
-    t94 = 0.09465*v330*v346
-    v332 = t13 + t91
-    v333 = math.sqrt(v332)
-    v334 = _minimum(v333 + 0.09465, (0.425 if 0.425 >= (_m4 := abs(v333 - 0.09465)) else _m4))
-    v335 = 0.5*v332 + 0.00447931125 - 0.5*v334*v334
-    v339 = math.sqrt(v338)
-    v340 = _maximum(-v339, _minimum(v335, v339))
-    v341 = v338 - v340*v340
-    v342 = math.sqrt((0.0 if 0.0 >= v341 else v341))
-    t95 = t94*v342
-    t96 = t93*v342
-    t97 = t94*v340
-    v353 = v20*v37 + v21*v38
-    t98 = v19*v353
-    v351 = v17*v37 + v18*v38
-    t99 = v22*v351
-    t100 = v351*v351
-    v352 = v18*v37 - v17*v38
-    v358 = 1.0/math.sqrt(t100 + t23 + v352*v352)
-    t101 = v358*v358
-    v361 = t100*t101 + t101*t23
-    v362 = math.sqrt((0.0 if 0.0 >= v361 else v361))
-    t102 = v362*v362
-    v354 = v21*v37 - v20*v38
-    v356 = t98 - t99
-    v367 = t102*v354*v354 + t102*v356*v356
-    t103 = v367 <= 1e-60
-    v369 = 1.0/math.sqrt((1e-60 if 1e-60 >= v367 else v367))
-    t104 = v362*v369
-    t105 = t104*v354
-    t106 = t104*v356
-    v371 = (0.0 if t103 else -t106)
-    t107 = v371*v371
-    v359 = v352*v358
-    v360 = (-1.0 if -1.0 >= (_m5 := (1.0 if 1.0 <= v359 else v359)) else _m5)
-    v370 = (1.0 if t103 else t105)
-    v372 = -(v360*v370)
-    t108 = v372*v372
-    t109 = v353*v353
-    t110 = v362 + v362
-    t111 = t110*v371
-    t112 = t110*v372
-    t113 = v351*v353
-    t114 = t100*t102 + t102*t23
-    v374 = t107*t109 + t107*t31 + t108*t109 + t108*t31 + t111*t99 + t112*t113 + t112*t38 + t114 - t111*t98
-    t115 = v374 <= 1e-60
-    v376 = 1.0/math.sqrt((1e-60 if 1e-60 >= v374 else v374))
-    t116 = v362*v376
-    t117 = v372*v376
-    t118 = v360*v371
-    t119 = v367 <= 1e-44
-    v347 = (1.0 if t92 else t93*v340 + t95)
-    t120 = v347*v360
-    v348 = (0.0 if t92 else t96 - t97)
-    t121 = v348*v360
-    v386 = (0.0 if t103 else t106)
-    t122 = v386*v386
-    v385 = (1.0 if t103 else -t105)
-    v387 = -(v360*v385)
-    t123 = v387*v387
-    t124 = t110*v387
-    t125 = t110*v386
-    v389 = t109*t122 + t109*t123 + t114 + t122*t31 + t123*t31 + t125*t98 - t113*t124 - t124*t38 - t125*t99
-    t126 = v389 <= 1e-60
-    v391 = 1.0/math.sqrt((1e-60 if 1e-60 >= v389 else v389))
-    t127 = v386*v391
-    t128 = v387*v391
-    t129 = v362*v391
-    t130 = v360*v386
-    t131 = abs(v37) < abs(v38)
-    t132 = abs(v360) < abs(v362)
-    t133 = v360 >= 0.0
-    v377 = (1.0 if t115 else t116*v351 + t117*v353 + v22*v371*v376)
-    v378 = (0.0 if t115 else v353*v371*v376 - t116*v19 - t117*v22)
-    v379 = v370*v377 - t118*v378
-    v380 = t118*v377 + v370*v378
-    v381 = (v347*v379 + v348*v380 if t119 else v370)
-    v382 = (t120*v380 - t121*v379 if t119 else v371)
-    t134 = abs(v381) < abs(v382)
-    v384 = (v348 if t119 else v378)
-    v400 = v330 + 0.09465*v384
-    v383 = (v347 if t119 else v377)
-    v401 = 0.09465*v383 + v41
-    v403 = v401 - 0.089159
-    v404 = v400*v400 + v403*v403
-    v405 = 0.5*v404 - 0.16724253125
-    v406 = (-0.16670625 if -0.16670625 >= (_m6 := (0.16670625 if 0.16670625 <= v405 else v405)) else _m6)
-    v407 = 0.0277909737890625 - v406*v406
-    v408 = math.sqrt((0.0 if 0.0 >= v407 else v407))
-    t135 = 2.3529411764705883*v408
-    v436 = 2.3529411764705883*v406 + 0.425
-    t136 = v400*v436
-    t137 = -(v403*v436)
-    v437 = 0.089159 - t135
-    v438 = v437 - 0.089159
-    v439 = t136 + v403*v438
-    v440 = t137 + v400*v438
-    v441 = v439*v439 + v440*v440
-    t138 = v441 <= 4.964341263893691e-61
-    t139 = 5.99857533835714*v406
-    t140 = 5.99857533835714*v408
-    v443 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v441 else v441))
-    v444 = (1.0 if t138 else v439*v443)
-    v445 = (0.0 if t138 else v440*v443)
-    t141 = abs(v444) < abs(v445)
-    t142 = abs(v406) < abs(v408)
-    t143 = v406 >= 0.0
-    v446 = v383*v444 + v384*v445
-    v447 = v384*v444 - v383*v445
-    v448 = t139*v446 + t140*v447
-    v449 = t139*v447 - t140*v446
-    t144 = abs(v448) < abs(v449)
-    v476 = t135 + 0.089159
-    v477 = v476 - 0.089159
-    v478 = t136 + v403*v477
-    v479 = t137 + v400*v477
-    v480 = v478*v478 + v479*v479
-    t145 = v480 <= 4.964341263893691e-61
-    v482 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v480 else v480))
-    v483 = (1.0 if t145 else v478*v482)
-    v484 = (0.0 if t145 else v479*v482)
-    t146 = abs(v483) < abs(v484)
-    t147 = -t140
-    v485 = v383*v483 + v384*v484
-    v486 = v384*v483 - v383*v484
-    v487 = t139*v485 - t140*v486
-    v488 = t139*v486 + t140*v485
-    t148 = abs(v487) < abs(v488)
-    t149 = -v362
-    v392 = (1.0 if t126 else t127*v22 + t128*v353 - t129*v351)
-    v393 = (0.0 if t126 else t127*v353 + t129*v19 - t128*v22)
-    v394 = v385*v392 - t130*v393
-    v395 = t130*v392 + v385*v393
-    v396 = (v347*v394 + v348*v395 if t119 else v385)
-    v397 = (t120*v395 - t121*v394 if t119 else v386)
-    t150 = abs(v396) < abs(v397)
-    v399 = (v348 if t119 else v393)
-    v514 = v330 + 0.09465*v399
-    v398 = (v347 if t119 else v392)
-    v515 = 0.09465*v398 + v41
-    v516 = v515 - 0.089159
-    v517 = v514*v514 + v516*v516
-    v518 = 0.5*v517 - 0.16724253125
-    v519 = (-0.16670625 if -0.16670625 >= (_m7 := (0.16670625 if 0.16670625 <= v518 else v518)) else _m7)
-    v520 = 0.0277909737890625 - v519*v519
-    v521 = math.sqrt((0.0 if 0.0 >= v520 else v520))
-    t151 = 2.3529411764705883*v521
-    v541 = 2.3529411764705883*v519 + 0.425
-    t152 = v514*v541
-    t153 = -(v516*v541)
-    v542 = 0.089159 - t151
-    v543 = v542 - 0.089159
-    v544 = t152 + v516*v543
-    v545 = t153 + v514*v543
-    v546 = v544*v544 + v545*v545
-    t154 = v546 <= 4.964341263893691e-61
-    t155 = 5.99857533835714*v519
-    t156 = 5.99857533835714*v521
-    v548 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v546 else v546))
-    v549 = (1.0 if t154 else v544*v548)
-    v550 = (0.0 if t154 else v545*v548)
-    t157 = abs(v549) < abs(v550)
-    t158 = abs(v519) < abs(v521)
-    t159 = v519 >= 0.0
-    v551 = v398*v549 + v399*v550
-    v552 = v399*v549 - v398*v550
-    v553 = t155*v551 + t156*v552
-    v554 = t155*v552 - t156*v551
-    t160 = abs(v553) < abs(v554)
-    v581 = t151 + 0.089159
-    v582 = v581 - 0.089159
-    v583 = t152 + v516*v582
-    v584 = t153 + v514*v582
-    v585 = v583*v583 + v584*v584
-    t161 = v585 <= 4.964341263893691e-61
-    v587 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v585 else v585))
-    v588 = (1.0 if t161 else v583*v587)
-    v589 = (0.0 if t161 else v584*v587)
-    t162 = abs(v588) < abs(v589)
-    t163 = -t156
-    v590 = v398*v588 + v399*v589
-    v591 = v399*v588 - v398*v589
-    v592 = t155*v590 - t156*v591
-    v593 = t155*v591 + t156*v590
-    t164 = abs(v592) < abs(v593)
+    v211 = v14*v37 + v15*v38
+    t70 = v211*v211
+    v217 = t14 + 0.0089586225*t70
+    t71 = v217 <= 7.045808160810008e-31
+    v219 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v217 else v217)
+    v227 = 1.0/v219
+    t72 = v227*v45
+    t73 = 0.09465*v211*v227
+    v213 = t13 + t70
+    v214 = math.sqrt(v213)
+    v215 = _minimum(v214 + 0.09465, (0.425 if 0.425 >= (_m4 := abs(v214 - 0.09465)) else _m4))
+    v216 = 0.5*v213 + 0.00447931125 - 0.5*v215*v215
+    v220 = math.sqrt(v219)
+    v221 = _maximum(-v220, _minimum(v216, v220))
+    v222 = v219 - v221*v221
+    v223 = math.sqrt((0.0 if 0.0 >= v222 else v222))
+    t74 = t73*v223
+    t75 = t72*v223
+    t76 = t73*v221
+    v234 = v20*v37 + v21*v38
+    t77 = v19*v234
+    v232 = v17*v37 + v18*v38
+    t78 = v22*v232
+    t79 = v232*v232
+    v233 = v18*v37 - v17*v38
+    v239 = 1.0/math.sqrt(t23 + t79 + v233*v233)
+    t80 = v239*v239
+    v242 = t23*t80 + t79*t80
+    v243 = math.sqrt((0.0 if 0.0 >= v242 else v242))
+    t81 = v243*v243
+    v235 = v21*v37 - v20*v38
+    v237 = t77 - t78
+    v248 = t81*v235*v235 + t81*v237*v237
+    t82 = v248 <= 1e-60
+    v250 = 1.0/math.sqrt((1e-60 if 1e-60 >= v248 else v248))
+    t83 = v243*v250
+    t84 = t83*v235
+    t85 = t83*v237
+    v252 = (0.0 if t82 else -t85)
+    t86 = v252*v252
+    v240 = v233*v239
+    v241 = (-1.0 if -1.0 >= (_m5 := (1.0 if 1.0 <= v240 else v240)) else _m5)
+    v251 = (1.0 if t82 else t84)
+    v253 = -(v241*v251)
+    t87 = v253*v253
+    t88 = v234*v234
+    t89 = v243 + v243
+    t90 = t89*v252
+    t91 = t89*v253
+    t92 = v232*v234
+    t93 = t23*t81 + t79*t81
+    v255 = t31*t86 + t31*t87 + t38*t91 + t78*t90 + t86*t88 + t87*t88 + t91*t92 + t93 - t77*t90
+    t94 = v255 <= 1e-60
+    v257 = 1.0/math.sqrt((1e-60 if 1e-60 >= v255 else v255))
+    t95 = v243*v257
+    t96 = v253*v257
+    t97 = v241*v252
+    t98 = v248 <= 1e-44
+    v228 = (1.0 if t71 else t72*v221 + t74)
+    t99 = v228*v241
+    v229 = (0.0 if t71 else t75 - t76)
+    t100 = v229*v241
+    v267 = (0.0 if t82 else t85)
+    t101 = v267*v267
+    v266 = (1.0 if t82 else -t84)
+    v268 = -(v241*v266)
+    t102 = v268*v268
+    t103 = t89*v268
+    t104 = t89*v267
+    v270 = t101*t31 + t101*t88 + t102*t31 + t102*t88 + t104*t77 + t93 - t103*t38 - t103*t92 - t104*t78
+    t105 = v270 <= 1e-60
+    v272 = 1.0/math.sqrt((1e-60 if 1e-60 >= v270 else v270))
+    t106 = v267*v272
+    t107 = v268*v272
+    t108 = v243*v272
+    t109 = v241*v267
+    v259 = (0.0 if t94 else v234*v252*v257 - t95*v19 - t96*v22)
+    v265 = (v229 if t98 else v259)
+    v281 = v211 + 0.09465*v265
+    v258 = (1.0 if t94 else t95*v232 + t96*v234 + v22*v252*v257)
+    v264 = (v228 if t98 else v258)
+    v282 = 0.09465*v264 + v41
+    v284 = v282 - 0.089159
+    v285 = v281*v281 + v284*v284
+    v286 = 0.5*v285 - 0.16724253125
+    v287 = (-0.16670625 if -0.16670625 >= (_m6 := (0.16670625 if 0.16670625 <= v286 else v286)) else _m6)
+    v288 = 0.0277909737890625 - v287*v287
+    v289 = math.sqrt((0.0 if 0.0 >= v288 else v288))
+    t110 = 2.3529411764705883*v289
+    v296 = 2.3529411764705883*v287 + 0.425
+    t111 = v281*v296
+    t112 = -(v284*v296)
+    v297 = 0.089159 - t110
+    v298 = v297 - 0.089159
+    v299 = t111 + v284*v298
+    v300 = t112 + v281*v298
+    v301 = v299*v299 + v300*v300
+    t113 = v301 <= 4.964341263893691e-61
+    t114 = 5.99857533835714*v287
+    t115 = 5.99857533835714*v289
+    v315 = t110 + 0.089159
+    v316 = v315 - 0.089159
+    v317 = t111 + v284*v316
+    v318 = t112 + v281*v316
+    v319 = v317*v317 + v318*v318
+    t116 = v319 <= 4.964341263893691e-61
+    v274 = (0.0 if t105 else t106*v234 + t108*v19 - t107*v22)
+    v280 = (v229 if t98 else v274)
+    v332 = v211 + 0.09465*v280
+    v273 = (1.0 if t105 else t106*v22 + t107*v234 - t108*v232)
+    v279 = (v228 if t98 else v273)
+    v333 = 0.09465*v279 + v41
+    v334 = v333 - 0.089159
+    v335 = v332*v332 + v334*v334
+    v336 = 0.5*v335 - 0.16724253125
+    v337 = (-0.16670625 if -0.16670625 >= (_m7 := (0.16670625 if 0.16670625 <= v336 else v336)) else _m7)
+    v338 = 0.0277909737890625 - v337*v337
+    v339 = math.sqrt((0.0 if 0.0 >= v338 else v338))
+    t117 = 2.3529411764705883*v339
+    v345 = 2.3529411764705883*v337 + 0.425
+    t118 = v332*v345
+    t119 = -(v334*v345)
+    v346 = 0.089159 - t117
+    v347 = v346 - 0.089159
+    v348 = t118 + v334*v347
+    v349 = t119 + v332*v347
+    v350 = v348*v348 + v349*v349
+    t120 = v350 <= 4.964341263893691e-61
+    t121 = 5.99857533835714*v337
+    t122 = 5.99857533835714*v339
+    v364 = t117 + 0.089159
+    v365 = v364 - 0.089159
+    v366 = t118 + v334*v365
+    v367 = t119 + v332*v365
+    v368 = v366*v366 + v367*v367
+    t123 = v368 <= 4.964341263893691e-61
     v120 = (1.0 if abs(v116) > 0.16670625001667064 else 0.0)
     v31 = (1.0 if (v24 > 7.045808160810008e-31) and (1.0000000001*v27 < 0.10915) else 0.0)
     v74 = (1.0 if abs(v70) > 1.0000000001 else 0.0)
-    v185 = _maximum(_maximum(v120, v31), v74)
-    t165 = v185 + 1.0
-    v233 = (1.0 if abs(v229) > 0.16670625001667064 else 0.0)
-    v290 = _maximum(_maximum(v233, v31), v74)
-    t166 = v290 + 1.0
-    v363 = (1.0 if abs(v359) > 1.0000000001 else 0.0)
-    v409 = (1.0 if abs(v405) > 0.16670625001667064 else 0.0)
-    v474 = _maximum(_maximum(v31, v363), v409)
-    t167 = v474 + 1.0
-    v522 = (1.0 if abs(v518) > 0.16670625001667064 else 0.0)
-    v579 = _maximum(_maximum(v31, v363), v522)
-    t168 = v579 + 1.0
+    v143 = _maximum(_maximum(v120, v31), v74)
+    t124 = v143 + 1.0
+    v170 = (1.0 if abs(v166) > 0.16670625001667064 else 0.0)
+    v192 = _maximum(_maximum(v170, v31), v74)
+    t125 = v192 + 1.0
+    v244 = (1.0 if abs(v240) > 1.0000000001 else 0.0)
+    v290 = (1.0 if abs(v286) > 0.16670625001667064 else 0.0)
+    v313 = _maximum(_maximum(v244, v290), v31)
+    t126 = v313 + 1.0
+    v340 = (1.0 if abs(v336) > 0.16670625001667064 else 0.0)
+    v362 = _maximum(_maximum(v244, v31), v340)
+    t127 = v362 + 1.0
     v77 = (1.0 if v72 <= 9.999999999999999e-23 else 0.0)
-    t169 = 1.0 - v77
+    t128 = 1.0 - v77
     v33 = (1.0 if v29 <= 1e-18*v26 else 0.0)
-    t170 = 1.0 - v33
-    v366 = (1.0 if v361 <= 9.999999999999999e-23 else 0.0)
-    t171 = t170*(1.0 - v366)
+    t129 = 1.0 - v33
+    v247 = (1.0 if v242 <= 9.999999999999999e-23 else 0.0)
+    t130 = t129*(1.0 - v247)
     v25 = (1.0 if v24 <= 7.045808160810008e-19 else 0.0)
     v32 = (1.0 if v29 <= 1e-12*v26 else 0.0)
     v75 = (1.0 if v72 <= 1e-12 else 0.0)
     v79 = (1.0 if v78 <= 1e-36 else 0.0)
     v86 = (1.0 if v85 <= 1e-36 else 0.0)
+    v90 = v81*v88 - t44*v89
+    v91 = t44*v88 + v81*v89
+    v92 = (v58*v90 + v59*v91 if t45 else v81)
+    v93 = (v58*v71*v91 - t46*v90 if t45 else v82)
     v101 = (1.0 if v100 <= 1e-36 else 0.0)
+    v105 = v103*v96 - t55*v104
+    v106 = t55*v103 + v104*v96
+    v107 = (v105*v58 + v106*v59 if t45 else v96)
+    v108 = (v106*v58*v71 - t46*v105 if t45 else v97)
     v121 = (1.0 if v118 <= 2.77909737890625e-14 else 0.0)
     v122 = (1.0 if v118 <= 2.77909737890625e-20 else 0.0)
-    v123 = (v35 if t56 else v36)
-    v124 = (v36 if t56 else v35)
-    v125 = math.atan(v123/v124)
-    v126 = math.copysign(t57, v36)
-    v127 = math.copysign(3.141592653589793, v36)
-    v128 = (v126 if t56 else (0.0 if v35 >= 0.0 else v127))
-    v129 = (-v125 if t56 else v125)
-    v130 = v128 + v129
-    v131 = (v71 if t58 else v73)
-    v132 = (v73 if t58 else v71)
-    v133 = math.atan(v131/v132)
-    v134 = math.copysign(t57, v73)
-    v135 = math.copysign(3.141592653589793, v73)
-    v136 = (v134 if t58 else (0.0 if t59 else v135))
-    v137 = (-v133 if t58 else v133)
-    v138 = v136 + v137
-    v139 = (v92 if t60 else v93)
-    v140 = (v93 if t60 else v92)
-    v141 = math.atan(v139/v140)
-    v142 = math.copysign(t57, v93)
-    v143 = math.copysign(3.141592653589793, v93)
-    v144 = (v142 if t60 else (0.0 if v92 >= 0.0 else v143))
-    v145 = (-v141 if t60 else v141)
-    v146 = v144 + v145
-    v153 = (1.0 if v152 <= 4.964341263893691e-37 else 0.0)
-    v161 = (v155 if t67 else v156)
-    v162 = (v156 if t67 else v155)
-    v163 = math.atan(v161/v162)
-    v164 = math.copysign(t57, v156)
-    v165 = math.copysign(3.141592653589793, v156)
-    v166 = (v164 if t67 else (0.0 if v155 >= 0.0 else v165))
-    v167 = (-v163 if t67 else v163)
-    v168 = v166 + v167
-    v169 = (t65 if t68 else t66)
-    v170 = (t66 if t68 else t65)
-    v171 = math.atan(v169/v170)
-    v172 = math.copysign(t57, t66)
-    v173 = math.copysign(3.141592653589793, t66)
-    v174 = (v172 if t68 else (0.0 if t69 else v173))
-    v175 = (-v171 if t68 else v171)
-    v176 = v174 + v175
-    v177 = (v159 if t70 else v160)
-    v178 = (v160 if t70 else v159)
-    v179 = math.atan(v177/v178)
-    v180 = math.copysign(t57, v160)
-    v181 = math.copysign(3.141592653589793, v160)
-    v182 = (v180 if t70 else (0.0 if v159 >= 0.0 else v181))
-    v183 = (-v179 if t70 else v179)
-    v184 = v182 + v183
-    v186 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v121, v153), v25), v32), v75), v79), v86)
-    v192 = (1.0 if v191 <= 4.964341263893691e-37 else 0.0)
-    v200 = (v194 if t72 else v195)
-    v201 = (v195 if t72 else v194)
-    v202 = math.atan(v200/v201)
-    v203 = math.copysign(t57, v195)
-    v204 = math.copysign(3.141592653589793, v195)
-    v205 = (v203 if t72 else (0.0 if v194 >= 0.0 else v204))
-    v206 = (-v202 if t72 else v202)
-    v207 = v205 + v206
-    v208 = (t65 if t68 else t73)
-    v209 = (t73 if t68 else t65)
-    v210 = math.atan(v208/v209)
-    v211 = math.copysign(t57, t73)
-    v212 = math.copysign(3.141592653589793, t73)
-    v213 = (v211 if t68 else (0.0 if t69 else v212))
-    v214 = (-v210 if t68 else v210)
-    v215 = v213 + v214
-    v216 = (v198 if t74 else v199)
-    v217 = (v199 if t74 else v198)
-    v218 = math.atan(v216/v217)
-    v219 = math.copysign(t57, v199)
-    v220 = math.copysign(3.141592653589793, v199)
-    v221 = (v219 if t74 else (0.0 if v198 >= 0.0 else v220))
-    v222 = (-v218 if t74 else v218)
-    v223 = v221 + v222
-    v224 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v121, v192), v25), v32), v75), v79), v86)
-    v234 = (1.0 if v231 <= 2.77909737890625e-14 else 0.0)
-    v235 = (1.0 if v231 <= 2.77909737890625e-20 else 0.0)
-    v236 = (v71 if t58 else t75)
-    v237 = (t75 if t58 else v71)
-    v238 = math.atan(v236/v237)
-    v239 = math.copysign(t57, t75)
-    v240 = math.copysign(3.141592653589793, t75)
-    v241 = (v239 if t58 else (0.0 if t59 else v240))
-    v242 = (-v238 if t58 else v238)
-    v243 = v241 + v242
-    v244 = (v107 if t76 else v108)
-    v245 = (v108 if t76 else v107)
-    v246 = math.atan(v244/v245)
-    v247 = math.copysign(t57, v108)
-    v248 = math.copysign(3.141592653589793, v108)
-    v249 = (v247 if t76 else (0.0 if v107 >= 0.0 else v248))
-    v250 = (-v246 if t76 else v246)
-    v251 = v249 + v250
-    v258 = (1.0 if v257 <= 4.964341263893691e-37 else 0.0)
-    v266 = (v260 if t83 else v261)
-    v267 = (v261 if t83 else v260)
-    v268 = math.atan(v266/v267)
-    v269 = math.copysign(t57, v261)
-    v270 = math.copysign(3.141592653589793, v261)
-    v271 = (v269 if t83 else (0.0 if v260 >= 0.0 else v270))
-    v272 = (-v268 if t83 else v268)
-    v273 = v271 + v272
-    v274 = (t81 if t84 else t82)
-    v275 = (t82 if t84 else t81)
-    v276 = math.atan(v274/v275)
-    v277 = math.copysign(t57, t82)
-    v278 = math.copysign(3.141592653589793, t82)
-    v279 = (v277 if t84 else (0.0 if t85 else v278))
-    v280 = (-v276 if t84 else v276)
-    v281 = v279 + v280
-    v282 = (v264 if t86 else v265)
-    v283 = (v265 if t86 else v264)
-    v284 = math.atan(v282/v283)
-    v285 = math.copysign(t57, v265)
-    v286 = math.copysign(3.141592653589793, v265)
-    v287 = (v285 if t86 else (0.0 if v264 >= 0.0 else v286))
-    v288 = (-v284 if t86 else v284)
-    v289 = v287 + v288
-    v291 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v101, v234), v25), v258), v32), v75), v79)
-    v297 = (1.0 if v296 <= 4.964341263893691e-37 else 0.0)
-    v305 = (v299 if t88 else v300)
-    v306 = (v300 if t88 else v299)
-    v307 = math.atan(v305/v306)
-    v308 = math.copysign(t57, v300)
-    v309 = math.copysign(3.141592653589793, v300)
-    v310 = (v308 if t88 else (0.0 if v299 >= 0.0 else v309))
-    v311 = (-v307 if t88 else v307)
-    v312 = v310 + v311
-    v313 = (t81 if t84 else t89)
-    v314 = (t89 if t84 else t81)
-    v315 = math.atan(v313/v314)
-    v316 = math.copysign(t57, t89)
-    v317 = math.copysign(3.141592653589793, t89)
-    v318 = (v316 if t84 else (0.0 if t85 else v317))
-    v319 = (-v315 if t84 else v315)
-    v320 = v318 + v319
-    v321 = (v303 if t90 else v304)
-    v322 = (v304 if t90 else v303)
-    v323 = math.atan(v321/v322)
-    v324 = math.copysign(t57, v304)
-    v325 = math.copysign(3.141592653589793, v304)
-    v326 = (v324 if t90 else (0.0 if v303 >= 0.0 else v325))
-    v327 = (-v323 if t90 else v323)
-    v328 = v326 + v327
-    v329 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v101, v234), v25), v297), v32), v75), v79)
-    v364 = (1.0 if v361 <= 1e-12 else 0.0)
-    v368 = (1.0 if v367 <= 1e-36 else 0.0)
-    v375 = (1.0 if v374 <= 1e-36 else 0.0)
-    v390 = (1.0 if v389 <= 1e-36 else 0.0)
-    v410 = (1.0 if v407 <= 2.77909737890625e-14 else 0.0)
-    v411 = (1.0 if v407 <= 2.77909737890625e-20 else 0.0)
-    v412 = (v37 if t131 else v38)
-    v413 = (v38 if t131 else v37)
-    v414 = math.atan(v412/v413)
-    v415 = math.copysign(t57, v38)
-    v416 = math.copysign(3.141592653589793, v38)
-    v417 = (v415 if t131 else (0.0 if v37 >= 0.0 else v416))
-    v418 = (-v414 if t131 else v414)
-    v419 = v417 + v418
-    v420 = (v360 if t132 else v362)
-    v421 = (v362 if t132 else v360)
-    v422 = math.atan(v420/v421)
-    v423 = math.copysign(t57, v362)
-    v424 = math.copysign(3.141592653589793, v362)
-    v425 = (v423 if t132 else (0.0 if t133 else v424))
-    v426 = (-v422 if t132 else v422)
-    v427 = v425 + v426
-    v428 = (v381 if t134 else v382)
-    v429 = (v382 if t134 else v381)
-    v430 = math.atan(v428/v429)
-    v431 = math.copysign(t57, v382)
-    v432 = math.copysign(3.141592653589793, v382)
-    v433 = (v431 if t134 else (0.0 if v381 >= 0.0 else v432))
-    v434 = (-v430 if t134 else v430)
-    v435 = v433 + v434
-    v442 = (1.0 if v441 <= 4.964341263893691e-37 else 0.0)
-    v450 = (v444 if t141 else v445)
-    v451 = (v445 if t141 else v444)
-    v452 = math.atan(v450/v451)
-    v453 = math.copysign(t57, v445)
-    v454 = math.copysign(3.141592653589793, v445)
-    v455 = (v453 if t141 else (0.0 if v444 >= 0.0 else v454))
-    v456 = (-v452 if t141 else v452)
-    v457 = v455 + v456
-    v458 = (t139 if t142 else t140)
-    v459 = (t140 if t142 else t139)
-    v460 = math.atan(v458/v459)
-    v461 = math.copysign(t57, t140)
-    v462 = math.copysign(3.141592653589793, t140)
-    v463 = (v461 if t142 else (0.0 if t143 else v462))
-    v464 = (-v460 if t142 else v460)
-    v465 = v463 + v464
-    v466 = (v448 if t144 else v449)
-    v467 = (v449 if t144 else v448)
-    v468 = math.atan(v466/v467)
-    v469 = math.copysign(t57, v449)
-    v470 = math.copysign(3.141592653589793, v449)
-    v471 = (v469 if t144 else (0.0 if v448 >= 0.0 else v470))
-    v472 = (-v468 if t144 else v468)
-    v473 = v471 + v472
-    v475 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v25, v32), v364), v368), v375), v410), v442)
-    v481 = (1.0 if v480 <= 4.964341263893691e-37 else 0.0)
-    v489 = (v483 if t146 else v484)
-    v490 = (v484 if t146 else v483)
-    v491 = math.atan(v489/v490)
-    v492 = math.copysign(t57, v484)
-    v493 = math.copysign(3.141592653589793, v484)
-    v494 = (v492 if t146 else (0.0 if v483 >= 0.0 else v493))
-    v495 = (-v491 if t146 else v491)
-    v496 = v494 + v495
-    v497 = (t139 if t142 else t147)
-    v498 = (t147 if t142 else t139)
-    v499 = math.atan(v497/v498)
-    v500 = math.copysign(t57, t147)
-    v501 = math.copysign(3.141592653589793, t147)
-    v502 = (v500 if t142 else (0.0 if t143 else v501))
-    v503 = (-v499 if t142 else v499)
-    v504 = v502 + v503
-    v505 = (v487 if t148 else v488)
-    v506 = (v488 if t148 else v487)
-    v507 = math.atan(v505/v506)
-    v508 = math.copysign(t57, v488)
-    v509 = math.copysign(3.141592653589793, v488)
-    v510 = (v508 if t148 else (0.0 if v487 >= 0.0 else v509))
-    v511 = (-v507 if t148 else v507)
-    v512 = v510 + v511
-    v513 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v25, v32), v364), v368), v375), v410), v481)
-    v523 = (1.0 if v520 <= 2.77909737890625e-14 else 0.0)
-    v524 = (1.0 if v520 <= 2.77909737890625e-20 else 0.0)
-    v525 = (v360 if t132 else t149)
-    v526 = (t149 if t132 else v360)
-    v527 = math.atan(v525/v526)
-    v528 = math.copysign(t57, t149)
-    v529 = math.copysign(3.141592653589793, t149)
-    v530 = (v528 if t132 else (0.0 if t133 else v529))
-    v531 = (-v527 if t132 else v527)
-    v532 = v530 + v531
-    v533 = (v396 if t150 else v397)
-    v534 = (v397 if t150 else v396)
-    v535 = math.atan(v533/v534)
-    v536 = math.copysign(t57, v397)
-    v537 = math.copysign(3.141592653589793, v397)
-    v538 = (v536 if t150 else (0.0 if v396 >= 0.0 else v537))
-    v539 = (-v535 if t150 else v535)
-    v540 = v538 + v539
-    v547 = (1.0 if v546 <= 4.964341263893691e-37 else 0.0)
-    v555 = (v549 if t157 else v550)
-    v556 = (v550 if t157 else v549)
-    v557 = math.atan(v555/v556)
-    v558 = math.copysign(t57, v550)
-    v559 = math.copysign(3.141592653589793, v550)
-    v560 = (v558 if t157 else (0.0 if v549 >= 0.0 else v559))
-    v561 = (-v557 if t157 else v557)
-    v562 = v560 + v561
-    v563 = (t155 if t158 else t156)
-    v564 = (t156 if t158 else t155)
-    v565 = math.atan(v563/v564)
-    v566 = math.copysign(t57, t156)
-    v567 = math.copysign(3.141592653589793, t156)
-    v568 = (v566 if t158 else (0.0 if t159 else v567))
-    v569 = (-v565 if t158 else v565)
-    v570 = v568 + v569
-    v571 = (v553 if t160 else v554)
-    v572 = (v554 if t160 else v553)
-    v573 = math.atan(v571/v572)
-    v574 = math.copysign(t57, v554)
-    v575 = math.copysign(3.141592653589793, v554)
-    v576 = (v574 if t160 else (0.0 if v553 >= 0.0 else v575))
-    v577 = (-v573 if t160 else v573)
-    v578 = v576 + v577
-    v580 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v25, v32), v364), v368), v390), v523), v547)
-    v586 = (1.0 if v585 <= 4.964341263893691e-37 else 0.0)
-    v594 = (v588 if t162 else v589)
-    v595 = (v589 if t162 else v588)
-    v596 = math.atan(v594/v595)
-    v597 = math.copysign(t57, v589)
-    v598 = math.copysign(3.141592653589793, v589)
-    v599 = (v597 if t162 else (0.0 if v588 >= 0.0 else v598))
-    v600 = (-v596 if t162 else v596)
-    v601 = v599 + v600
-    v602 = (t155 if t158 else t163)
-    v603 = (t163 if t158 else t155)
-    v604 = math.atan(v602/v603)
-    v605 = math.copysign(t57, t163)
-    v606 = math.copysign(3.141592653589793, t163)
-    v607 = (v605 if t158 else (0.0 if t159 else v606))
-    v608 = (-v604 if t158 else v604)
-    v609 = v607 + v608
-    v610 = (v592 if t164 else v593)
-    v611 = (v593 if t164 else v592)
-    v612 = math.atan(v610/v611)
-    v613 = math.copysign(t57, v593)
-    v614 = math.copysign(3.141592653589793, v593)
-    v615 = (v613 if t164 else (0.0 if v592 >= 0.0 else v614))
-    v616 = (-v612 if t164 else v612)
-    v617 = v615 + v616
-    v618 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v25, v32), v364), v368), v390), v523), v586)
+    v123 = math.atan2(v36, v35)
+    v124 = math.atan2(v73, v71)
+    v125 = math.atan2(v93, v92)
+    v132 = (1.0 if v131 <= 4.964341263893691e-37 else 0.0)
+    v133 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v131 else v131))
+    v134 = (1.0 if t59 else v129*v133)
+    v135 = (0.0 if t59 else v130*v133)
+    v136 = v134*v94 + v135*v95
+    v137 = v134*v95 - v135*v94
+    v138 = t60*v136 + t61*v137
+    v139 = t60*v137 - t61*v136
+    v140 = math.atan2(v135, v134)
+    v141 = math.atan2(t61, t60)
+    v142 = math.atan2(v139, v138)
+    v144 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v121, v132), v25), v32), v75), v79), v86)
+    v150 = (1.0 if v149 <= 4.964341263893691e-37 else 0.0)
+    v151 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v149 else v149))
+    v152 = (1.0 if t62 else v147*v151)
+    v153 = (0.0 if t62 else v148*v151)
+    v154 = v152*v94 + v153*v95
+    v155 = v152*v95 - v153*v94
+    v156 = t60*v154 - t61*v155
+    v157 = t60*v155 + t61*v154
+    v158 = math.atan2(v153, v152)
+    v159 = math.atan2(-t61, t60)
+    v160 = math.atan2(v157, v156)
+    v161 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v121, v150), v25), v32), v75), v79), v86)
+    v171 = (1.0 if v168 <= 2.77909737890625e-14 else 0.0)
+    v172 = (1.0 if v168 <= 2.77909737890625e-20 else 0.0)
+    v173 = math.atan2(-v73, v71)
+    v174 = math.atan2(v108, v107)
+    v181 = (1.0 if v180 <= 4.964341263893691e-37 else 0.0)
+    v182 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v180 else v180))
+    v183 = (1.0 if t66 else v178*v182)
+    v184 = (0.0 if t66 else v179*v182)
+    v185 = v109*v183 + v110*v184
+    v186 = v110*v183 - v109*v184
+    v187 = t67*v185 + t68*v186
+    v188 = t67*v186 - t68*v185
+    v189 = math.atan2(v184, v183)
+    v190 = math.atan2(t68, t67)
+    v191 = math.atan2(v188, v187)
+    v193 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v101, v171), v181), v25), v32), v75), v79)
+    v199 = (1.0 if v198 <= 4.964341263893691e-37 else 0.0)
+    v200 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v198 else v198))
+    v201 = (1.0 if t69 else v196*v200)
+    v202 = (0.0 if t69 else v197*v200)
+    v203 = v109*v201 + v110*v202
+    v204 = v110*v201 - v109*v202
+    v205 = t67*v203 - t68*v204
+    v206 = t67*v204 + t68*v203
+    v207 = math.atan2(v202, v201)
+    v208 = math.atan2(-t68, t67)
+    v209 = math.atan2(v206, v205)
+    v210 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v101, v171), v199), v25), v32), v75), v79)
+    v245 = (1.0 if v242 <= 1e-12 else 0.0)
+    v249 = (1.0 if v248 <= 1e-36 else 0.0)
+    v256 = (1.0 if v255 <= 1e-36 else 0.0)
+    v260 = v251*v258 - t97*v259
+    v261 = t97*v258 + v251*v259
+    v262 = (v228*v260 + v229*v261 if t98 else v251)
+    v263 = (t99*v261 - t100*v260 if t98 else v252)
+    v271 = (1.0 if v270 <= 1e-36 else 0.0)
+    v275 = v266*v273 - t109*v274
+    v276 = t109*v273 + v266*v274
+    v277 = (v228*v275 + v229*v276 if t98 else v266)
+    v278 = (t99*v276 - t100*v275 if t98 else v267)
+    v291 = (1.0 if v288 <= 2.77909737890625e-14 else 0.0)
+    v292 = (1.0 if v288 <= 2.77909737890625e-20 else 0.0)
+    v293 = math.atan2(v38, v37)
+    v294 = math.atan2(v243, v241)
+    v295 = math.atan2(v263, v262)
+    v302 = (1.0 if v301 <= 4.964341263893691e-37 else 0.0)
+    v303 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v301 else v301))
+    v304 = (1.0 if t113 else v299*v303)
+    v305 = (0.0 if t113 else v300*v303)
+    v306 = v264*v304 + v265*v305
+    v307 = v265*v304 - v264*v305
+    v308 = t114*v306 + t115*v307
+    v309 = t114*v307 - t115*v306
+    v310 = math.atan2(v305, v304)
+    v311 = math.atan2(t115, t114)
+    v312 = math.atan2(v309, v308)
+    v314 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v245, v249), v25), v256), v291), v302), v32)
+    v320 = (1.0 if v319 <= 4.964341263893691e-37 else 0.0)
+    v321 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v319 else v319))
+    v322 = (1.0 if t116 else v317*v321)
+    v323 = (0.0 if t116 else v318*v321)
+    v324 = v264*v322 + v265*v323
+    v325 = v265*v322 - v264*v323
+    v326 = t114*v324 - t115*v325
+    v327 = t114*v325 + t115*v324
+    v328 = math.atan2(v323, v322)
+    v329 = math.atan2(-t115, t114)
+    v330 = math.atan2(v327, v326)
+    v331 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v245, v249), v25), v256), v291), v32), v320)
+    v341 = (1.0 if v338 <= 2.77909737890625e-14 else 0.0)
+    v342 = (1.0 if v338 <= 2.77909737890625e-20 else 0.0)
+    v343 = math.atan2(-v243, v241)
+    v344 = math.atan2(v278, v277)
+    v351 = (1.0 if v350 <= 4.964341263893691e-37 else 0.0)
+    v352 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v350 else v350))
+    v353 = (1.0 if t120 else v348*v352)
+    v354 = (0.0 if t120 else v349*v352)
+    v355 = v279*v353 + v280*v354
+    v356 = v280*v353 - v279*v354
+    v357 = t121*v355 + t122*v356
+    v358 = t121*v356 - t122*v355
+    v359 = math.atan2(v354, v353)
+    v360 = math.atan2(t122, t121)
+    v361 = math.atan2(v358, v357)
+    v363 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v245, v249), v25), v271), v32), v341), v351)
+    v369 = (1.0 if v368 <= 4.964341263893691e-37 else 0.0)
+    v370 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v368 else v368))
+    v371 = (1.0 if t123 else v366*v370)
+    v372 = (0.0 if t123 else v367*v370)
+    v373 = v279*v371 + v280*v372
+    v374 = v280*v371 - v279*v372
+    v375 = t121*v373 - t122*v374
+    v376 = t121*v374 + t122*v373
+    v377 = math.atan2(v372, v371)
+    v378 = math.atan2(-t122, t121)
+    v379 = math.atan2(v376, v375)
+    v380 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v245, v249), v25), v271), v32), v341), v369)
     return [
-        v130,
-        v168,
-        v176,
-        v184,
-        v138,
-        v146,
-        v130,
+        v123,
+        v140,
+        v141,
+        v142,
+        v124,
+        v125,
+        v123,
+        v158,
+        v159,
+        v160,
+        v124,
+        v125,
+        v123,
+        v189,
+        v190,
+        v191,
+        v173,
+        v174,
+        v123,
         v207,
-        v215,
-        v223,
-        v138,
-        v146,
-        v130,
-        v273,
-        v281,
-        v289,
-        v243,
-        v251,
-        v130,
+        v208,
+        v209,
+        v173,
+        v174,
+        v293,
+        v310,
+        v311,
         v312,
-        v320,
+        v294,
+        v295,
+        v293,
         v328,
-        v243,
-        v251,
-        v419,
-        v457,
-        v465,
-        v473,
-        v427,
-        v435,
-        v419,
-        v496,
-        v504,
-        v512,
-        v427,
-        v435,
-        v419,
-        v562,
-        v570,
-        v578,
-        v532,
-        v540,
-        v419,
-        v601,
-        v609,
-        v617,
-        v532,
-        v540,
-        t165 + 4.0*v186,
-        t165 + 4.0*v224,
-        t166 + 4.0*v291,
-        t166 + 4.0*v329,
-        t167 + 4.0*v475,
-        t167 + 4.0*v513,
-        t168 + 4.0*v580,
-        t168 + 4.0*v618,
+        v329,
+        v330,
+        v294,
+        v295,
+        v293,
+        v359,
+        v360,
+        v361,
+        v343,
+        v344,
+        v293,
+        v377,
+        v378,
+        v379,
+        v343,
+        v344,
+        t124 + 4.0*v144,
+        t124 + 4.0*v161,
+        t125 + 4.0*v193,
+        t125 + 4.0*v210,
+        t126 + 4.0*v314,
+        t126 + 4.0*v331,
+        t127 + 4.0*v363,
+        t127 + 4.0*v380,
         1.0,
         1.0 - v122,
-        t169,
-        t169*(1.0 - v235),
-        t170,
-        t170*(1.0 - v411),
-        t171,
-        t171*(1.0 - v524),
+        t128,
+        t128*(1.0 - v172),
+        t129,
+        t129*(1.0 - v292),
+        t130,
+        t130*(1.0 - v342),
         (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
     ]
 
 
-# ops: mul=619 add=363 neg=67 div=68 sqrt=44 trig=34 (atan=34) cmp=371
+# ops: mul=619 add=329 neg=33 div=34 sqrt=44 trig=34 (atan2=34) cmp=207
 def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, quaternion formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qw*qw
@@ -6252,33 +4574,32 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     t18 = t17*v21
     t19 = t17*v19
     t20 = t15*v21
-    v26 = (1.0 if t14 else t16 + t18)
-    t21 = abs(v26)
     v27 = (0.0 if t14 else t20 - t19)
-    v30 = math.sqrt(0.5*t21 + 0.5)
-    t22 = 0.5*v27/v30
-    t23 = v26 >= 0.0
-    v31 = -t22
-    v33 = (v31 if t23 else v30)
-    t24 = v33*v33
-    v32 = (v30 if t23 else v31)
-    t25 = v32*v32
-    t26 = v6 + v6
-    t27 = v32*v33
-    v34 = t25*v5 - t24*v5 - t26*t27
-    t29 = v34*v34
+    v26 = (1.0 if t14 else t16 + t18)
+    v30 = math.sqrt(0.5*abs(v26) + 0.5)
+    t21 = 0.5*v27/v30
+    t22 = v26 >= 0.0
+    v31 = -t21
+    v33 = (v31 if t22 else v30)
+    t23 = v33*v33
+    v32 = (v30 if t22 else v31)
+    t24 = v32*v32
+    t25 = v6 + v6
+    t26 = v32*v33
+    v34 = t24*v5 - t23*v5 - t25*t26
+    t28 = v34*v34
     v4 = 0.0823*t1*v1 + 0.0823*t2*v1 - 0.0823*t7 - 0.0823*t8
     v7 = pz + v4
-    v36 = t24*v7 + t25*v7 - 0.089159*t24 - 0.089159*t25
+    v36 = t23*v7 + t24*v7 - 0.089159*t23 - 0.089159*t24
     v37 = v36 + 0.089159
     v41 = 0.00843889935 - 0.09465*v37
-    v43 = 0.0089586225*t29 + v41*v41
-    t30 = v43 <= 7.045808160810008e-31
+    v43 = 0.0089586225*t28 + v41*v41
+    t29 = v43 <= 7.045808160810008e-31
     v45 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v43 else v43)
     v53 = 1.0/v45
-    t31 = v41*v53
-    t32 = 0.09465*v34*v53
-    v38 = t29 + v37*v37 + 0.007949327281 - 0.178318*v37
+    t30 = v41*v53
+    t31 = 0.09465*v34*v53
+    v38 = t28 + v37*v37 + 0.007949327281 - 0.178318*v37
     v39 = math.sqrt(v38)
     v40 = _minimum(v39 + 0.09465, (0.425 if 0.425 >= (_m0 := abs(v39 - 0.09465)) else _m0))
     v42 = 0.5*v38 + 0.00447931125 - 0.5*v40*v40
@@ -6286,954 +4607,674 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     v47 = _maximum(-v46, _minimum(v42, v46))
     v48 = v45 - v47*v47
     v49 = math.sqrt((0.0 if 0.0 >= v48 else v48))
-    t33 = t32*v49
-    t34 = t31*v49
-    t35 = t32*v47
-    v59 = (v30 if t23 else t22)
-    t36 = v59*v59
-    v60 = (t22 if t23 else v30)
-    t37 = v60*v60
+    t32 = t31*v49
+    t33 = t30*v49
+    t34 = t31*v47
+    v59 = (v30 if t22 else t21)
+    t35 = v59*v59
+    v60 = (t21 if t22 else v30)
+    t36 = v60*v60
     v9 = 2.0*qy*qz*v1 - qx*t10
-    t38 = v9 + v9
-    t39 = v59*v60
-    t40 = t39 + t39
+    t37 = v9 + v9
+    t38 = v59*v60
+    t39 = t38 + t38
     v8 = qx*qz*t9 + t11
-    v61 = t36*v8 + t38*t39 - t37*v8
+    v61 = t35*v8 + t37*t38 - t36*v8
     v13 = 2.0*qx*qz*v1 - t11
-    v66 = t36*v13 + t37*v13
-    t41 = v61*v66
-    t42 = v61*v61
+    v66 = t35*v13 + t36*v13
+    t40 = v61*v66
+    t41 = v61*v61
     v10 = t13 + t8 - t12
-    v63 = t36*v10 + t37*v10
-    t43 = v63*v63
-    v62 = t36*v9 - t37*v9 - t40*v8
-    v70 = 1.0/math.sqrt(t42 + t43 + v62*v62)
-    t44 = v70*v70
+    v63 = t35*v10 + t36*v10
+    t42 = v63*v63
+    v62 = t35*v9 - t36*v9 - t39*v8
+    v70 = 1.0/math.sqrt(t41 + t42 + v62*v62)
+    t43 = v70*v70
+    v73 = t41*t43 + t42*t43
+    v74 = math.sqrt((0.0 if 0.0 >= v73 else v73))
     v71 = v62*v70
     v72 = (-1.0 if -1.0 >= (_m1 := (1.0 if 1.0 <= v71 else v71)) else _m1)
-    t45 = abs(v72)
-    v73 = t42*t44 + t43*t44
-    v74 = math.sqrt((0.0 if 0.0 >= v73 else v73))
-    v79 = math.sqrt(0.5*t45 + 0.5)
-    t46 = 0.5*v74/v79
-    t47 = v72 >= 0.0
-    v81 = (v79 if t47 else t46)
-    t48 = v81*v81
-    v82 = (t46 if t47 else v79)
-    t49 = v82*v82
-    t50 = t48 - t49
+    v79 = math.sqrt(0.5*abs(v72) + 0.5)
+    t44 = 0.5*v74/v79
+    t45 = v72 >= 0.0
+    v81 = (v79 if t45 else t44)
+    t46 = v81*v81
+    v82 = (t44 if t45 else v79)
+    t47 = v82*v82
+    t48 = t46 - t47
     v11 = t12 + t13 - t8
     v12 = qx*qy*t9 + qz*t10
-    v65 = t36*v12 - t37*v12 - t40*v11
-    t51 = v65*v65
+    v65 = t35*v12 - t36*v12 - t39*v11
+    t49 = v65*v65
     v84 = 2.0*v81*v82
-    t52 = v84*v84
-    v64 = t36*v11 + t40*v12 - t37*v11
-    v68 = v63*v64 - t41
-    t53 = v68*v68
-    v86 = t51*t52 + t52*t53
-    t54 = v86 <= 1e-60
+    t50 = v84*v84
+    v64 = t35*v11 + t39*v12 - t36*v11
+    v68 = v63*v64 - t40
+    t51 = v68*v68
+    v86 = t49*t50 + t50*t51
+    t52 = v86 <= 1e-60
     v88 = 1.0/math.sqrt((1e-60 if 1e-60 >= v86 else v86))
-    t55 = v84*v88
-    t56 = v64*v64
-    v83 = -t50
-    v89 = (1.0 if t54 else t55*v65)
+    t53 = v84*v88
+    t54 = v64*v64
+    v83 = -t48
+    v89 = (1.0 if t52 else t53*v65)
     v92 = v83*v89
-    t57 = v92*v92
-    v85 = t48 + t49
-    v90 = (0.0 if t54 else -(t55*v68))
+    t55 = v92*v92
+    v85 = t46 + t47
+    v90 = (0.0 if t52 else -(t53*v68))
     v94 = v85*v90
-    t58 = v94*v94
-    t59 = v66*v66
-    t60 = v63*v64
-    t61 = v84 + v84
-    t62 = t61*v94
-    t63 = t61*v92
-    t64 = v61*v64
-    t65 = v63*v66
-    v95 = t41*t62 + t42*t52 + t43*t52 + t56*t57 + t56*t58 + t57*t59 + t58*t59 + t63*t64 + t63*t65 - t60*t62
-    t66 = v95 <= 1e-60
+    t56 = v94*v94
+    t57 = v66*v66
+    t58 = v63*v64
+    t59 = v84 + v84
+    t60 = t59*v94
+    t61 = t59*v92
+    t62 = v61*v64
+    t63 = v63*v66
+    v95 = t40*t60 + t41*t50 + t42*t50 + t54*t55 + t54*t56 + t55*t57 + t56*t57 + t61*t62 + t61*t63 - t58*t60
+    t64 = v95 <= 1e-60
     v97 = 1.0/math.sqrt((1e-60 if 1e-60 >= v95 else v95))
-    t67 = v84*v97
-    t68 = v66*v97
-    t69 = t50*v90
-    t70 = v86 <= 1e-44
-    v106 = -t46
-    v107 = (v79 if t47 else v106)
-    t71 = v107*v107
-    v108 = (v106 if t47 else v79)
-    t72 = v108*v108
-    t73 = t71 - t72
+    t65 = v84*v97
+    t66 = v66*v97
+    t67 = t48*v90
+    t68 = v86 <= 1e-44
+    v106 = -t44
+    v107 = (v79 if t45 else v106)
+    t69 = v107*v107
+    v108 = (v106 if t45 else v79)
+    t70 = v108*v108
+    t71 = t69 - t70
     v110 = 2.0*v107*v108
-    t74 = v110*v110
-    v112 = t51*t74 + t53*t74
-    t75 = v112 <= 1e-60
+    t72 = v110*v110
+    v112 = t49*t72 + t51*t72
+    t73 = v112 <= 1e-60
     v114 = 1.0/math.sqrt((1e-60 if 1e-60 >= v112 else v112))
-    t76 = v110*v114
-    v109 = -t73
-    v115 = (1.0 if t75 else t76*v65)
+    t74 = v110*v114
+    v109 = -t71
+    v115 = (1.0 if t73 else t74*v65)
     v118 = v109*v115
-    t77 = v118*v118
-    v111 = t71 + t72
-    v116 = (0.0 if t75 else -(t76*v68))
+    t75 = v118*v118
+    v111 = t69 + t70
+    v116 = (0.0 if t73 else -(t74*v68))
     v120 = v111*v116
-    t78 = v120*v120
-    t79 = v110 + v110
-    t80 = t79*v120
-    t81 = t79*v118
-    v121 = t41*t80 + t42*t74 + t43*t74 + t56*t77 + t56*t78 + t59*t77 + t59*t78 + t64*t81 + t65*t81 - t60*t80
-    t82 = v121 <= 1e-60
+    t76 = v120*v120
+    t77 = v110 + v110
+    t78 = t77*v120
+    t79 = t77*v118
+    v121 = t40*t78 + t41*t72 + t42*t72 + t54*t75 + t54*t76 + t57*t75 + t57*t76 + t62*t79 + t63*t79 - t58*t78
+    t80 = v121 <= 1e-60
     v123 = 1.0/math.sqrt((1e-60 if 1e-60 >= v121 else v121))
-    t83 = v110*v123
-    t84 = v123*v66
-    t85 = t73*v116
-    t86 = v112 <= 1e-44
-    v54 = (1.0 if t30 else t31*v47 + t33)
-    v98 = (1.0 if t66 else t67*v61 + t68*v94 + v64*v92*v97)
-    v104 = (v54 if t70 else v98)
-    t87 = v104 >= 0.0
-    t88 = -v34
-    t89 = -v37
-    t90 = t21 < abs(v27)
-    t91 = 1.5707963267948966
-    t92 = t45 < abs(v74)
-    v99 = (0.0 if t66 else v64*v94*v97 - t67*v63 - t68*v92)
-    v100 = v89*v98 - t69*v99
-    v101 = t69*v98 + v89*v99
-    v55 = (0.0 if t30 else t34 - t35)
-    v102 = (v100*v54 + v101*v55 if t70 else v89)
-    v103 = (t50*v101*v54 - t50*v100*v55 if t70 else v90)
-    t93 = abs(v102) < abs(v103)
+    t81 = v110*v123
+    t82 = v123*v66
+    t83 = t71*v116
+    t84 = v112 <= 1e-44
+    v54 = (1.0 if t29 else t30*v47 + t32)
+    v98 = (1.0 if t64 else t65*v61 + t66*v94 + v64*v92*v97)
+    v104 = (v54 if t68 else v98)
+    t85 = v104 >= 0.0
+    t86 = -v34
+    t87 = -v37
     v132 = math.sqrt(0.5*abs(v104) + 0.5)
-    v105 = (v55 if t70 else v99)
+    v55 = (0.0 if t29 else t33 - t34)
+    v99 = (0.0 if t64 else v64*v94*v97 - t65*v63 - t66*v92)
+    v105 = (v55 if t68 else v99)
     v133 = 0.5*v105/v132
-    v134 = (v132 if t87 else v133)
-    v135 = (v133 if t87 else v132)
+    v134 = (v132 if t85 else v133)
+    v135 = (v133 if t85 else v132)
     v136 = -0.1893*v134*v135
-    v138 = -t88 - v136
+    v138 = -t86 - v136
     v137 = 0.09465*v135*v135 - 0.09465*v134*v134
-    v139 = -t89 - v137
+    v139 = -t87 - v137
     v141 = v139 - 0.089159
     v142 = v138*v138 + v141*v141
     v143 = 0.5*v142 - 0.16724253125
     v144 = (-0.16670625 if -0.16670625 >= (_m2 := (0.16670625 if 0.16670625 <= v143 else v143)) else _m2)
-    t94 = abs(v144)
     v145 = 0.0277909737890625 - v144*v144
     v146 = math.sqrt((0.0 if 0.0 >= v145 else v145))
-    v174 = math.sqrt(2.99928766917857*t94 + 0.5)
-    t95 = 2.99928766917857*v146/v174
-    t96 = v144 >= 0.0
-    v177 = (t95 if t96 else v174)
-    t97 = v177*v177
-    v176 = (v174 if t96 else t95)
-    t98 = v176*v176
-    v178 = 0.39225*t98 - 0.39225*t97
-    v181 = v178 + 0.425
-    v180 = -0.7845*v176*v177
-    v183 = v180 + 0.089159
-    v185 = v183 - 0.089159
-    v186 = v138*v181 + v141*v185
-    v187 = v138*v185 - v141*v181
-    v188 = v186*v186 + v187*v187
-    t99 = v188 <= 4.964341263893691e-61
-    t100 = 5.99857533835714*v144
-    t101 = 5.99857533835714*v146
-    v190 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v188 else v188))
-    v191 = (1.0 if t99 else v186*v190)
-    v192 = (0.0 if t99 else v187*v190)
-    t102 = abs(v191) < abs(v192)
-    t103 = t94 < abs(v146)
-    v193 = v104*v191 + v105*v192
-    v194 = v105*v191 - v104*v192
-    v195 = t100*v193 + t101*v194
-    v196 = t100*v194 - t101*v193
-    t104 = abs(v195) < abs(v196)
-    v223 = -t95
-    v225 = (v223 if t96 else v174)
-    t105 = v225*v225
-    v224 = (v174 if t96 else v223)
-    t106 = v224*v224
-    v226 = 0.39225*t106 - 0.39225*t105
-    v229 = v226 + 0.425
-    v228 = -0.7845*v224*v225
-    v231 = v228 + 0.089159
-    v233 = v231 - 0.089159
-    v234 = v138*v229 + v141*v233
-    v235 = v138*v233 - v141*v229
-    v236 = v234*v234 + v235*v235
-    t107 = v236 <= 4.964341263893691e-61
-    v238 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v236 else v236))
-    v239 = (1.0 if t107 else v234*v238)
-    v240 = (0.0 if t107 else v235*v238)
-    t108 = abs(v239) < abs(v240)
-    t109 = -t101
-    v241 = v104*v239 + v105*v240
-    v242 = v105*v239 - v104*v240
-    v243 = t100*v241 - t101*v242
-    v244 = t100*v242 + t101*v241
-    t110 = abs(v243) < abs(v244)
-    v124 = (1.0 if t82 else t83*v61 + t84*v120 + v118*v123*v64)
-    v130 = (v54 if t86 else v124)
-    t111 = v130 >= 0.0
-    t112 = -v74
-    v125 = (0.0 if t82 else v120*v123*v64 - t83*v63 - t84*v118)
-    v126 = v115*v124 - t85*v125
-    v127 = t85*v124 + v115*v125
-    v128 = (v126*v54 + v127*v55 if t86 else v115)
-    v129 = (t73*v127*v54 - t73*v126*v55 if t86 else v116)
-    t113 = abs(v128) < abs(v129)
-    v270 = math.sqrt(0.5*abs(v130) + 0.5)
-    v131 = (v55 if t86 else v125)
-    v271 = 0.5*v131/v270
-    v272 = (v270 if t111 else v271)
-    v273 = (v271 if t111 else v270)
-    v274 = -0.1893*v272*v273
-    v276 = -t88 - v274
-    v275 = 0.09465*v273*v273 - 0.09465*v272*v272
-    v277 = -t89 - v275
-    v278 = v277 - 0.089159
-    v279 = v276*v276 + v278*v278
-    v280 = 0.5*v279 - 0.16724253125
-    v281 = (-0.16670625 if -0.16670625 >= (_m3 := (0.16670625 if 0.16670625 <= v280 else v280)) else _m3)
-    t114 = abs(v281)
-    v282 = 0.0277909737890625 - v281*v281
-    v283 = math.sqrt((0.0 if 0.0 >= v282 else v282))
-    v303 = math.sqrt(2.99928766917857*t114 + 0.5)
-    t115 = 2.99928766917857*v283/v303
-    t116 = v281 >= 0.0
-    v306 = (t115 if t116 else v303)
-    t117 = v306*v306
-    v305 = (v303 if t116 else t115)
-    t118 = v305*v305
-    v307 = 0.39225*t118 - 0.39225*t117
-    v310 = v307 + 0.425
-    v309 = -0.7845*v305*v306
-    v312 = v309 + 0.089159
-    v314 = v312 - 0.089159
-    v315 = v276*v310 + v278*v314
-    v316 = v276*v314 - v278*v310
-    v317 = v315*v315 + v316*v316
-    t119 = v317 <= 4.964341263893691e-61
-    t120 = 5.99857533835714*v281
-    t121 = 5.99857533835714*v283
-    v319 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v317 else v317))
-    v320 = (1.0 if t119 else v315*v319)
-    v321 = (0.0 if t119 else v316*v319)
-    t122 = abs(v320) < abs(v321)
-    t123 = t114 < abs(v283)
-    v322 = v130*v320 + v131*v321
-    v323 = v131*v320 - v130*v321
-    v324 = t120*v322 + t121*v323
-    v325 = t120*v323 - t121*v322
-    t124 = abs(v324) < abs(v325)
-    v352 = -t115
-    v354 = (v352 if t116 else v303)
-    t125 = v354*v354
-    v353 = (v303 if t116 else v352)
-    t126 = v353*v353
-    v355 = 0.39225*t126 - 0.39225*t125
-    v358 = v355 + 0.425
-    v357 = -0.7845*v353*v354
-    v360 = v357 + 0.089159
-    v362 = v360 - 0.089159
-    v363 = v276*v358 + v278*v362
-    v364 = v276*v362 - v278*v358
-    v365 = v363*v363 + v364*v364
-    t127 = v365 <= 4.964341263893691e-61
-    v367 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v365 else v365))
-    v368 = (1.0 if t127 else v363*v367)
-    v369 = (0.0 if t127 else v364*v367)
-    t128 = abs(v368) < abs(v369)
-    t129 = -t121
-    v370 = v130*v368 + v131*v369
-    v371 = v131*v368 - v130*v369
-    v372 = t120*v370 - t121*v371
-    v373 = t120*v371 + t121*v370
-    t130 = abs(v372) < abs(v373)
+    v153 = math.sqrt(2.99928766917857*abs(v144) + 0.5)
+    t88 = 2.99928766917857*v146/v153
+    t89 = v144 >= 0.0
+    v156 = (t88 if t89 else v153)
+    t90 = v156*v156
+    v155 = (v153 if t89 else t88)
+    t91 = v155*v155
+    v157 = 0.39225*t91 - 0.39225*t90
+    v160 = v157 + 0.425
+    v159 = -0.7845*v155*v156
+    v162 = v159 + 0.089159
+    v164 = v162 - 0.089159
+    v165 = v138*v160 + v141*v164
+    v166 = v138*v164 - v141*v160
+    v167 = v165*v165 + v166*v166
+    t92 = v167 <= 4.964341263893691e-61
+    t93 = 5.99857533835714*v144
+    t94 = 5.99857533835714*v146
+    v181 = -t88
+    v183 = (v181 if t89 else v153)
+    t95 = v183*v183
+    v182 = (v153 if t89 else v181)
+    t96 = v182*v182
+    v184 = 0.39225*t96 - 0.39225*t95
+    v187 = v184 + 0.425
+    v186 = -0.7845*v182*v183
+    v189 = v186 + 0.089159
+    v191 = v189 - 0.089159
+    v192 = v138*v187 + v141*v191
+    v193 = v138*v191 - v141*v187
+    v194 = v192*v192 + v193*v193
+    t97 = v194 <= 4.964341263893691e-61
+    v124 = (1.0 if t80 else t81*v61 + t82*v120 + v118*v123*v64)
+    v130 = (v54 if t84 else v124)
+    t98 = v130 >= 0.0
+    v207 = math.sqrt(0.5*abs(v130) + 0.5)
+    v125 = (0.0 if t80 else v120*v123*v64 - t81*v63 - t82*v118)
+    v131 = (v55 if t84 else v125)
+    v208 = 0.5*v131/v207
+    v209 = (v207 if t98 else v208)
+    v210 = (v208 if t98 else v207)
+    v211 = -0.1893*v209*v210
+    v213 = -t86 - v211
+    v212 = 0.09465*v210*v210 - 0.09465*v209*v209
+    v214 = -t87 - v212
+    v215 = v214 - 0.089159
+    v216 = v213*v213 + v215*v215
+    v217 = 0.5*v216 - 0.16724253125
+    v218 = (-0.16670625 if -0.16670625 >= (_m3 := (0.16670625 if 0.16670625 <= v217 else v217)) else _m3)
+    v219 = 0.0277909737890625 - v218*v218
+    v220 = math.sqrt((0.0 if 0.0 >= v219 else v219))
+    v226 = math.sqrt(2.99928766917857*abs(v218) + 0.5)
+    t99 = 2.99928766917857*v220/v226
+    t100 = v218 >= 0.0
+    v229 = (t99 if t100 else v226)
+    t101 = v229*v229
+    v228 = (v226 if t100 else t99)
+    t102 = v228*v228
+    v230 = 0.39225*t102 - 0.39225*t101
+    v233 = v230 + 0.425
+    v232 = -0.7845*v228*v229
+    v235 = v232 + 0.089159
+    v237 = v235 - 0.089159
+    v238 = v213*v233 + v215*v237
+    v239 = v213*v237 - v215*v233
+    v240 = v238*v238 + v239*v239
+    t103 = v240 <= 4.964341263893691e-61
+    t104 = 5.99857533835714*v218
+    t105 = 5.99857533835714*v220
+    v254 = -t99
+    v256 = (v254 if t100 else v226)
+    t106 = v256*v256
+    v255 = (v226 if t100 else v254)
+    t107 = v255*v255
+    v257 = 0.39225*t107 - 0.39225*t106
+    v260 = v257 + 0.425
+    v259 = -0.7845*v255*v256
+    v262 = v259 + 0.089159
+    v264 = v262 - 0.089159
+    v265 = v213*v260 + v215*v264
+    v266 = v213*v264 - v215*v260
+    v267 = v265*v265 + v266*v266
+    t108 = v267 <= 4.964341263893691e-61
     v28 = (1.0 if t14 else t16 - t18)
-    t131 = abs(v28)
+    v280 = math.sqrt(0.5*abs(v28) + 0.5)
     v29 = (0.0 if t14 else -t19 - t20)
-    v399 = math.sqrt(0.5*t131 + 0.5)
-    t132 = 0.5*v29/v399
-    t133 = v28 >= 0.0
-    v400 = -t132
-    v402 = (v400 if t133 else v399)
-    t134 = v402*v402
-    v401 = (v399 if t133 else v400)
-    t135 = v401*v401
-    t136 = v401*v402
-    v403 = t135*v5 - t134*v5 - t136*t26
-    t137 = v403*v403
-    v405 = t134*v7 + t135*v7 - 0.089159*t134 - 0.089159*t135
-    v406 = v405 + 0.089159
-    v410 = 0.00843889935 - 0.09465*v406
-    v412 = 0.0089586225*t137 + v410*v410
-    t138 = v412 <= 7.045808160810008e-31
-    v414 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v412 else v412)
-    v422 = 1.0/v414
-    t139 = v410*v422
-    t140 = 0.09465*v403*v422
-    v407 = t137 + v406*v406 + 0.007949327281 - 0.178318*v406
-    v408 = math.sqrt(v407)
-    v409 = _minimum(v408 + 0.09465, (0.425 if 0.425 >= (_m4 := abs(v408 - 0.09465)) else _m4))
-    v411 = 0.5*v407 + 0.00447931125 - 0.5*v409*v409
-    v415 = math.sqrt(v414)
-    v416 = _maximum(-v415, _minimum(v411, v415))
-    v417 = v414 - v416*v416
-    v418 = math.sqrt((0.0 if 0.0 >= v417 else v417))
-    t141 = t140*v418
-    t142 = t139*v418
-    t143 = t140*v416
-    v428 = (v399 if t133 else t132)
-    t144 = v428*v428
-    v429 = (t132 if t133 else v399)
-    t145 = v429*v429
-    t146 = v428*v429
-    t147 = t146 + t146
-    v430 = t144*v8 + t146*t38 - t145*v8
-    v435 = t144*v13 + t145*v13
-    t148 = v430*v435
-    t149 = v430*v430
-    v432 = t144*v10 + t145*v10
-    t150 = v432*v432
-    v431 = t144*v9 - t145*v9 - t147*v8
-    v439 = 1.0/math.sqrt(t149 + t150 + v431*v431)
-    t151 = v439*v439
-    v440 = v431*v439
-    v441 = (-1.0 if -1.0 >= (_m5 := (1.0 if 1.0 <= v440 else v440)) else _m5)
-    t152 = abs(v441)
-    v442 = t149*t151 + t150*t151
-    v443 = math.sqrt((0.0 if 0.0 >= v442 else v442))
-    v448 = math.sqrt(0.5*t152 + 0.5)
-    t153 = 0.5*v443/v448
-    t154 = v441 >= 0.0
-    v450 = (v448 if t154 else t153)
-    t155 = v450*v450
-    v451 = (t153 if t154 else v448)
-    t156 = v451*v451
-    t157 = t155 - t156
-    v434 = t144*v12 - t145*v12 - t147*v11
-    t158 = v434*v434
-    v453 = 2.0*v450*v451
-    t159 = v453*v453
-    v433 = t144*v11 + t147*v12 - t145*v11
-    v437 = v432*v433 - t148
-    t160 = v437*v437
-    v455 = t158*t159 + t159*t160
-    t161 = v455 <= 1e-60
-    v457 = 1.0/math.sqrt((1e-60 if 1e-60 >= v455 else v455))
-    t162 = v453*v457
-    t163 = v433*v433
-    v452 = -t157
-    v458 = (1.0 if t161 else t162*v434)
-    v461 = v452*v458
-    t164 = v461*v461
-    v454 = t155 + t156
-    v459 = (0.0 if t161 else -(t162*v437))
-    v463 = v454*v459
-    t165 = v463*v463
-    t166 = v435*v435
-    t167 = v432*v433
-    t168 = v453 + v453
-    t169 = t168*v463
-    t170 = t168*v461
-    t171 = v430*v433
-    t172 = v432*v435
-    v464 = t148*t169 + t149*t159 + t150*t159 + t163*t164 + t163*t165 + t164*t166 + t165*t166 + t170*t171 + t170*t172 - t167*t169
-    t173 = v464 <= 1e-60
-    v466 = 1.0/math.sqrt((1e-60 if 1e-60 >= v464 else v464))
-    t174 = v453*v466
-    t175 = v435*v466
-    t176 = t157*v459
-    t177 = v455 <= 1e-44
-    v475 = -t153
-    v476 = (v448 if t154 else v475)
-    t178 = v476*v476
-    v477 = (v475 if t154 else v448)
-    t179 = v477*v477
-    t180 = t178 - t179
-    v479 = 2.0*v476*v477
-    t181 = v479*v479
-    v481 = t158*t181 + t160*t181
-    t182 = v481 <= 1e-60
-    v483 = 1.0/math.sqrt((1e-60 if 1e-60 >= v481 else v481))
-    t183 = v479*v483
-    v478 = -t180
-    v484 = (1.0 if t182 else t183*v434)
-    v487 = v478*v484
-    t184 = v487*v487
-    v480 = t178 + t179
-    v485 = (0.0 if t182 else -(t183*v437))
-    v489 = v480*v485
-    t185 = v489*v489
-    t186 = v479 + v479
-    t187 = t186*v489
-    t188 = t186*v487
-    v490 = t148*t187 + t149*t181 + t150*t181 + t163*t184 + t163*t185 + t166*t184 + t166*t185 + t171*t188 + t172*t188 - t167*t187
-    t189 = v490 <= 1e-60
-    v492 = 1.0/math.sqrt((1e-60 if 1e-60 >= v490 else v490))
-    t190 = v479*v492
-    t191 = v435*v492
-    t192 = t180*v485
-    t193 = v481 <= 1e-44
-    v423 = (1.0 if t138 else t139*v416 + t141)
-    v467 = (1.0 if t173 else t174*v430 + t175*v463 + v433*v461*v466)
-    v473 = (v423 if t177 else v467)
-    t194 = v473 >= 0.0
-    t195 = t131 < abs(v29)
-    t196 = t152 < abs(v443)
-    v424 = (0.0 if t138 else t142 - t143)
-    v468 = (0.0 if t173 else v433*v463*v466 - t174*v432 - t175*v461)
-    v469 = v458*v467 - t176*v468
-    v470 = t176*v467 + v458*v468
-    v471 = (v423*v469 + v424*v470 if t177 else v458)
-    v472 = (t157*v423*v470 - t157*v424*v469 if t177 else v459)
-    t197 = abs(v471) < abs(v472)
-    v501 = math.sqrt(0.5*abs(v473) + 0.5)
-    v474 = (v424 if t177 else v468)
-    v502 = 0.5*v474/v501
-    v503 = (v501 if t194 else v502)
-    v504 = (v502 if t194 else v501)
-    v505 = -0.1893*v503*v504
-    v507 = v403 - v505
-    v506 = 0.09465*v504*v504 - 0.09465*v503*v503
-    v508 = v406 - v506
-    v510 = v508 - 0.089159
-    v511 = v507*v507 + v510*v510
-    v512 = 0.5*v511 - 0.16724253125
-    v513 = (-0.16670625 if -0.16670625 >= (_m6 := (0.16670625 if 0.16670625 <= v512 else v512)) else _m6)
-    t198 = abs(v513)
-    v514 = 0.0277909737890625 - v513*v513
-    v515 = math.sqrt((0.0 if 0.0 >= v514 else v514))
-    v543 = math.sqrt(2.99928766917857*t198 + 0.5)
-    t199 = 2.99928766917857*v515/v543
-    t200 = v513 >= 0.0
-    v546 = (t199 if t200 else v543)
-    t201 = v546*v546
-    v545 = (v543 if t200 else t199)
-    t202 = v545*v545
-    v547 = 0.39225*t202 - 0.39225*t201
-    v550 = v547 + 0.425
-    v549 = -0.7845*v545*v546
-    v552 = v549 + 0.089159
-    v554 = v552 - 0.089159
-    v555 = v507*v550 + v510*v554
-    v556 = v507*v554 - v510*v550
-    v557 = v555*v555 + v556*v556
-    t203 = v557 <= 4.964341263893691e-61
-    t204 = 5.99857533835714*v513
-    t205 = 5.99857533835714*v515
-    v559 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v557 else v557))
-    v560 = (1.0 if t203 else v555*v559)
-    v561 = (0.0 if t203 else v556*v559)
-    t206 = abs(v560) < abs(v561)
-    t207 = t198 < abs(v515)
-    v562 = v473*v560 + v474*v561
-    v563 = v474*v560 - v473*v561
-    v564 = t204*v562 + t205*v563
-    v565 = t204*v563 - t205*v562
-    t208 = abs(v564) < abs(v565)
-    v592 = -t199
-    v594 = (v592 if t200 else v543)
-    t209 = v594*v594
-    v593 = (v543 if t200 else v592)
-    t210 = v593*v593
-    v595 = 0.39225*t210 - 0.39225*t209
-    v598 = v595 + 0.425
-    v597 = -0.7845*v593*v594
-    v600 = v597 + 0.089159
-    v602 = v600 - 0.089159
-    v603 = v507*v598 + v510*v602
-    v604 = v507*v602 - v510*v598
-    v605 = v603*v603 + v604*v604
-    t211 = v605 <= 4.964341263893691e-61
-    v607 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v605 else v605))
-    v608 = (1.0 if t211 else v603*v607)
-    v609 = (0.0 if t211 else v604*v607)
-    t212 = abs(v608) < abs(v609)
-    t213 = -t205
-    v610 = v473*v608 + v474*v609
-    v611 = v474*v608 - v473*v609
-    v612 = t204*v610 - t205*v611
-    v613 = t204*v611 + t205*v610
-    t214 = abs(v612) < abs(v613)
-    v493 = (1.0 if t189 else t190*v430 + t191*v489 + v433*v487*v492)
-    v499 = (v423 if t193 else v493)
-    t215 = v499 >= 0.0
-    t216 = -v443
-    v494 = (0.0 if t189 else v433*v489*v492 - t190*v432 - t191*v487)
-    v495 = v484*v493 - t192*v494
-    v496 = t192*v493 + v484*v494
-    v497 = (v423*v495 + v424*v496 if t193 else v484)
-    v498 = (t180*v423*v496 - t180*v424*v495 if t193 else v485)
-    t217 = abs(v497) < abs(v498)
-    v639 = math.sqrt(0.5*abs(v499) + 0.5)
-    v500 = (v424 if t193 else v494)
-    v640 = 0.5*v500/v639
-    v641 = (v639 if t215 else v640)
-    v642 = (v640 if t215 else v639)
-    v643 = -0.1893*v641*v642
-    v645 = v403 - v643
-    v644 = 0.09465*v642*v642 - 0.09465*v641*v641
-    v646 = v406 - v644
-    v647 = v646 - 0.089159
-    v648 = v645*v645 + v647*v647
-    v649 = 0.5*v648 - 0.16724253125
-    v650 = (-0.16670625 if -0.16670625 >= (_m7 := (0.16670625 if 0.16670625 <= v649 else v649)) else _m7)
-    t218 = abs(v650)
-    v651 = 0.0277909737890625 - v650*v650
-    v652 = math.sqrt((0.0 if 0.0 >= v651 else v651))
-    v672 = math.sqrt(2.99928766917857*t218 + 0.5)
-    t219 = 2.99928766917857*v652/v672
-    t220 = v650 >= 0.0
-    v675 = (t219 if t220 else v672)
-    t221 = v675*v675
-    v674 = (v672 if t220 else t219)
-    t222 = v674*v674
-    v676 = 0.39225*t222 - 0.39225*t221
-    v679 = v676 + 0.425
-    v678 = -0.7845*v674*v675
-    v681 = v678 + 0.089159
-    v683 = v681 - 0.089159
-    v684 = v645*v679 + v647*v683
-    v685 = v645*v683 - v647*v679
-    v686 = v684*v684 + v685*v685
-    t223 = v686 <= 4.964341263893691e-61
-    t224 = 5.99857533835714*v650
-    t225 = 5.99857533835714*v652
-    v688 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v686 else v686))
-    v689 = (1.0 if t223 else v684*v688)
-    v690 = (0.0 if t223 else v685*v688)
-    t226 = abs(v689) < abs(v690)
-    t227 = t218 < abs(v652)
-    v691 = v499*v689 + v500*v690
-    v692 = v500*v689 - v499*v690
-    v693 = t224*v691 + t225*v692
-    v694 = t224*v692 - t225*v691
-    t228 = abs(v693) < abs(v694)
-    v721 = -t219
-    v723 = (v721 if t220 else v672)
-    t229 = v723*v723
-    v722 = (v672 if t220 else v721)
-    t230 = v722*v722
-    v724 = 0.39225*t230 - 0.39225*t229
-    v727 = v724 + 0.425
-    v726 = -0.7845*v722*v723
-    v729 = v726 + 0.089159
-    v731 = v729 - 0.089159
-    v732 = v645*v727 + v647*v731
-    v733 = v645*v731 - v647*v727
-    v734 = v732*v732 + v733*v733
-    t231 = v734 <= 4.964341263893691e-61
-    v736 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v734 else v734))
-    v737 = (1.0 if t231 else v732*v736)
-    v738 = (0.0 if t231 else v733*v736)
-    t232 = abs(v737) < abs(v738)
-    t233 = -t225
-    v739 = v499*v737 + v500*v738
-    v740 = v500*v737 - v499*v738
-    v741 = t224*v739 - t225*v740
-    v742 = t224*v740 + t225*v739
-    t234 = abs(v741) < abs(v742)
+    t109 = 0.5*v29/v280
+    t110 = v28 >= 0.0
+    v281 = -t109
+    v283 = (v281 if t110 else v280)
+    t111 = v283*v283
+    v282 = (v280 if t110 else v281)
+    t112 = v282*v282
+    t113 = v282*v283
+    v284 = t112*v5 - t111*v5 - t113*t25
+    t114 = v284*v284
+    v286 = t111*v7 + t112*v7 - 0.089159*t111 - 0.089159*t112
+    v287 = v286 + 0.089159
+    v291 = 0.00843889935 - 0.09465*v287
+    v293 = 0.0089586225*t114 + v291*v291
+    t115 = v293 <= 7.045808160810008e-31
+    v295 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v293 else v293)
+    v303 = 1.0/v295
+    t116 = v291*v303
+    t117 = 0.09465*v284*v303
+    v288 = t114 + v287*v287 + 0.007949327281 - 0.178318*v287
+    v289 = math.sqrt(v288)
+    v290 = _minimum(v289 + 0.09465, (0.425 if 0.425 >= (_m4 := abs(v289 - 0.09465)) else _m4))
+    v292 = 0.5*v288 + 0.00447931125 - 0.5*v290*v290
+    v296 = math.sqrt(v295)
+    v297 = _maximum(-v296, _minimum(v292, v296))
+    v298 = v295 - v297*v297
+    v299 = math.sqrt((0.0 if 0.0 >= v298 else v298))
+    t118 = t117*v299
+    t119 = t116*v299
+    t120 = t117*v297
+    v309 = (v280 if t110 else t109)
+    t121 = v309*v309
+    v310 = (t109 if t110 else v280)
+    t122 = v310*v310
+    t123 = v309*v310
+    t124 = t123 + t123
+    v311 = t121*v8 + t123*t37 - t122*v8
+    v316 = t121*v13 + t122*v13
+    t125 = v311*v316
+    t126 = v311*v311
+    v313 = t121*v10 + t122*v10
+    t127 = v313*v313
+    v312 = t121*v9 - t122*v9 - t124*v8
+    v320 = 1.0/math.sqrt(t126 + t127 + v312*v312)
+    t128 = v320*v320
+    v323 = t126*t128 + t127*t128
+    v324 = math.sqrt((0.0 if 0.0 >= v323 else v323))
+    v321 = v312*v320
+    v322 = (-1.0 if -1.0 >= (_m5 := (1.0 if 1.0 <= v321 else v321)) else _m5)
+    v329 = math.sqrt(0.5*abs(v322) + 0.5)
+    t129 = 0.5*v324/v329
+    t130 = v322 >= 0.0
+    v331 = (v329 if t130 else t129)
+    t131 = v331*v331
+    v332 = (t129 if t130 else v329)
+    t132 = v332*v332
+    t133 = t131 - t132
+    v315 = t121*v12 - t122*v12 - t124*v11
+    t134 = v315*v315
+    v334 = 2.0*v331*v332
+    t135 = v334*v334
+    v314 = t121*v11 + t124*v12 - t122*v11
+    v318 = v313*v314 - t125
+    t136 = v318*v318
+    v336 = t134*t135 + t135*t136
+    t137 = v336 <= 1e-60
+    v338 = 1.0/math.sqrt((1e-60 if 1e-60 >= v336 else v336))
+    t138 = v334*v338
+    t139 = v314*v314
+    v333 = -t133
+    v339 = (1.0 if t137 else t138*v315)
+    v342 = v333*v339
+    t140 = v342*v342
+    v335 = t131 + t132
+    v340 = (0.0 if t137 else -(t138*v318))
+    v344 = v335*v340
+    t141 = v344*v344
+    t142 = v316*v316
+    t143 = v313*v314
+    t144 = v334 + v334
+    t145 = t144*v344
+    t146 = t144*v342
+    t147 = v311*v314
+    t148 = v313*v316
+    v345 = t125*t145 + t126*t135 + t127*t135 + t139*t140 + t139*t141 + t140*t142 + t141*t142 + t146*t147 + t146*t148 - t143*t145
+    t149 = v345 <= 1e-60
+    v347 = 1.0/math.sqrt((1e-60 if 1e-60 >= v345 else v345))
+    t150 = v334*v347
+    t151 = v316*v347
+    t152 = t133*v340
+    t153 = v336 <= 1e-44
+    v356 = -t129
+    v357 = (v329 if t130 else v356)
+    t154 = v357*v357
+    v358 = (v356 if t130 else v329)
+    t155 = v358*v358
+    t156 = t154 - t155
+    v360 = 2.0*v357*v358
+    t157 = v360*v360
+    v362 = t134*t157 + t136*t157
+    t158 = v362 <= 1e-60
+    v364 = 1.0/math.sqrt((1e-60 if 1e-60 >= v362 else v362))
+    t159 = v360*v364
+    v359 = -t156
+    v365 = (1.0 if t158 else t159*v315)
+    v368 = v359*v365
+    t160 = v368*v368
+    v361 = t154 + t155
+    v366 = (0.0 if t158 else -(t159*v318))
+    v370 = v361*v366
+    t161 = v370*v370
+    t162 = v360 + v360
+    t163 = t162*v370
+    t164 = t162*v368
+    v371 = t125*t163 + t126*t157 + t127*t157 + t139*t160 + t139*t161 + t142*t160 + t142*t161 + t147*t164 + t148*t164 - t143*t163
+    t165 = v371 <= 1e-60
+    v373 = 1.0/math.sqrt((1e-60 if 1e-60 >= v371 else v371))
+    t166 = v360*v373
+    t167 = v316*v373
+    t168 = t156*v366
+    t169 = v362 <= 1e-44
+    v304 = (1.0 if t115 else t116*v297 + t118)
+    v348 = (1.0 if t149 else t150*v311 + t151*v344 + v314*v342*v347)
+    v354 = (v304 if t153 else v348)
+    t170 = v354 >= 0.0
+    v382 = math.sqrt(0.5*abs(v354) + 0.5)
+    v305 = (0.0 if t115 else t119 - t120)
+    v349 = (0.0 if t149 else v314*v344*v347 - t150*v313 - t151*v342)
+    v355 = (v305 if t153 else v349)
+    v383 = 0.5*v355/v382
+    v384 = (v382 if t170 else v383)
+    v385 = (v383 if t170 else v382)
+    v386 = -0.1893*v384*v385
+    v388 = v284 - v386
+    v387 = 0.09465*v385*v385 - 0.09465*v384*v384
+    v389 = v287 - v387
+    v391 = v389 - 0.089159
+    v392 = v388*v388 + v391*v391
+    v393 = 0.5*v392 - 0.16724253125
+    v394 = (-0.16670625 if -0.16670625 >= (_m6 := (0.16670625 if 0.16670625 <= v393 else v393)) else _m6)
+    v395 = 0.0277909737890625 - v394*v394
+    v396 = math.sqrt((0.0 if 0.0 >= v395 else v395))
+    v403 = math.sqrt(2.99928766917857*abs(v394) + 0.5)
+    t171 = 2.99928766917857*v396/v403
+    t172 = v394 >= 0.0
+    v406 = (t171 if t172 else v403)
+    t173 = v406*v406
+    v405 = (v403 if t172 else t171)
+    t174 = v405*v405
+    v407 = 0.39225*t174 - 0.39225*t173
+    v410 = v407 + 0.425
+    v409 = -0.7845*v405*v406
+    v412 = v409 + 0.089159
+    v414 = v412 - 0.089159
+    v415 = v388*v410 + v391*v414
+    v416 = v388*v414 - v391*v410
+    v417 = v415*v415 + v416*v416
+    t175 = v417 <= 4.964341263893691e-61
+    t176 = 5.99857533835714*v394
+    t177 = 5.99857533835714*v396
+    v431 = -t171
+    v433 = (v431 if t172 else v403)
+    t178 = v433*v433
+    v432 = (v403 if t172 else v431)
+    t179 = v432*v432
+    v434 = 0.39225*t179 - 0.39225*t178
+    v437 = v434 + 0.425
+    v436 = -0.7845*v432*v433
+    v439 = v436 + 0.089159
+    v441 = v439 - 0.089159
+    v442 = v388*v437 + v391*v441
+    v443 = v388*v441 - v391*v437
+    v444 = v442*v442 + v443*v443
+    t180 = v444 <= 4.964341263893691e-61
+    v374 = (1.0 if t165 else t166*v311 + t167*v370 + v314*v368*v373)
+    v380 = (v304 if t169 else v374)
+    t181 = v380 >= 0.0
+    v457 = math.sqrt(0.5*abs(v380) + 0.5)
+    v375 = (0.0 if t165 else v314*v370*v373 - t166*v313 - t167*v368)
+    v381 = (v305 if t169 else v375)
+    v458 = 0.5*v381/v457
+    v459 = (v457 if t181 else v458)
+    v460 = (v458 if t181 else v457)
+    v461 = -0.1893*v459*v460
+    v463 = v284 - v461
+    v462 = 0.09465*v460*v460 - 0.09465*v459*v459
+    v464 = v287 - v462
+    v465 = v464 - 0.089159
+    v466 = v463*v463 + v465*v465
+    v467 = 0.5*v466 - 0.16724253125
+    v468 = (-0.16670625 if -0.16670625 >= (_m7 := (0.16670625 if 0.16670625 <= v467 else v467)) else _m7)
+    v469 = 0.0277909737890625 - v468*v468
+    v470 = math.sqrt((0.0 if 0.0 >= v469 else v469))
+    v476 = math.sqrt(2.99928766917857*abs(v468) + 0.5)
+    t182 = 2.99928766917857*v470/v476
+    t183 = v468 >= 0.0
+    v479 = (t182 if t183 else v476)
+    t184 = v479*v479
+    v478 = (v476 if t183 else t182)
+    t185 = v478*v478
+    v480 = 0.39225*t185 - 0.39225*t184
+    v483 = v480 + 0.425
+    v482 = -0.7845*v478*v479
+    v485 = v482 + 0.089159
+    v487 = v485 - 0.089159
+    v488 = v463*v483 + v465*v487
+    v489 = v463*v487 - v465*v483
+    v490 = v488*v488 + v489*v489
+    t186 = v490 <= 4.964341263893691e-61
+    t187 = 5.99857533835714*v468
+    t188 = 5.99857533835714*v470
+    v504 = -t182
+    v506 = (v504 if t183 else v476)
+    t189 = v506*v506
+    v505 = (v476 if t183 else v504)
+    t190 = v505*v505
+    v507 = 0.39225*t190 - 0.39225*t189
+    v510 = v507 + 0.425
+    v509 = -0.7845*v505*v506
+    v512 = v509 + 0.089159
+    v514 = v512 - 0.089159
+    v515 = v463*v510 + v465*v514
+    v516 = v463*v514 - v465*v510
+    v517 = v515*v515 + v516*v516
+    t191 = v517 <= 4.964341263893691e-61
     v147 = (1.0 if abs(v143) > 0.16670625001667064 else 0.0)
     v22 = (1.0 if (v15 > 7.045808160810008e-31) and (1.0000000001*v18 < 0.10915) else 0.0)
     v75 = (1.0 if abs(v71) > 1.0000000001 else 0.0)
-    v221 = _maximum(_maximum(v147, v22), v75)
-    t235 = v221 + 1.0
-    v284 = (1.0 if abs(v280) > 0.16670625001667064 else 0.0)
-    v350 = _maximum(_maximum(v22, v284), v75)
-    t236 = v350 + 1.0
-    v444 = (1.0 if abs(v440) > 1.0000000001 else 0.0)
-    v516 = (1.0 if abs(v512) > 0.16670625001667064 else 0.0)
-    v590 = _maximum(_maximum(v22, v444), v516)
-    t237 = v590 + 1.0
-    v653 = (1.0 if abs(v649) > 0.16670625001667064 else 0.0)
-    v719 = _maximum(_maximum(v22, v444), v653)
-    t238 = v719 + 1.0
+    v179 = _maximum(_maximum(v147, v22), v75)
+    t192 = v179 + 1.0
+    v221 = (1.0 if abs(v217) > 0.16670625001667064 else 0.0)
+    v252 = _maximum(_maximum(v22, v221), v75)
+    t193 = v252 + 1.0
+    v325 = (1.0 if abs(v321) > 1.0000000001 else 0.0)
+    v397 = (1.0 if abs(v393) > 0.16670625001667064 else 0.0)
+    v429 = _maximum(_maximum(v22, v325), v397)
+    t194 = v429 + 1.0
+    v471 = (1.0 if abs(v467) > 0.16670625001667064 else 0.0)
+    v502 = _maximum(_maximum(v22, v325), v471)
+    t195 = v502 + 1.0
     v78 = (1.0 if v73 <= 9.999999999999999e-23 else 0.0)
-    t239 = 1.0 - v78
+    t196 = 1.0 - v78
     v24 = (1.0 if v20 <= 1e-18*v17 else 0.0)
-    t240 = 1.0 - v24
-    v447 = (1.0 if v442 <= 9.999999999999999e-23 else 0.0)
-    t241 = t240*(1.0 - v447)
+    t197 = 1.0 - v24
+    v328 = (1.0 if v323 <= 9.999999999999999e-23 else 0.0)
+    t198 = t197*(1.0 - v328)
     v16 = (1.0 if v15 <= 7.045808160810008e-19 else 0.0)
     v23 = (1.0 if v20 <= 1e-12*v17 else 0.0)
     v76 = (1.0 if v73 <= 1e-12 else 0.0)
     v87 = (1.0 if v86 <= 1e-36 else 0.0)
     v96 = (1.0 if v95 <= 1e-36 else 0.0)
+    v100 = v89*v98 - t67*v99
+    v101 = t67*v98 + v89*v99
+    v102 = (v100*v54 + v101*v55 if t68 else v89)
+    v103 = (t48*v101*v54 - t48*v100*v55 if t68 else v90)
     v113 = (1.0 if v112 <= 1e-36 else 0.0)
     v122 = (1.0 if v121 <= 1e-36 else 0.0)
+    v126 = v115*v124 - t83*v125
+    v127 = t83*v124 + v115*v125
+    v128 = (v126*v54 + v127*v55 if t84 else v115)
+    v129 = (t71*v127*v54 - t71*v126*v55 if t84 else v116)
     v148 = (1.0 if v145 <= 2.77909737890625e-14 else 0.0)
     v149 = (1.0 if v145 <= 2.77909737890625e-20 else 0.0)
-    v150 = (v26 if t90 else v27)
-    v151 = (v27 if t90 else v26)
-    v152 = math.atan(v150/v151)
-    v153 = math.copysign(t91, v27)
-    v154 = math.copysign(3.141592653589793, v27)
-    v155 = (v153 if t90 else (0.0 if t23 else v154))
-    v156 = (-v152 if t90 else v152)
-    v157 = v155 + v156
-    v158 = (v72 if t92 else v74)
-    v159 = (v74 if t92 else v72)
-    v160 = math.atan(v158/v159)
-    v161 = math.copysign(t91, v74)
-    v162 = math.copysign(3.141592653589793, v74)
-    v163 = (v161 if t92 else (0.0 if t47 else v162))
-    v164 = (-v160 if t92 else v160)
-    v165 = v163 + v164
-    v166 = (v102 if t93 else v103)
-    v167 = (v103 if t93 else v102)
-    v168 = math.atan(v166/v167)
-    v169 = math.copysign(t91, v103)
-    v170 = math.copysign(3.141592653589793, v103)
-    v171 = (v169 if t93 else (0.0 if v102 >= 0.0 else v170))
-    v172 = (-v168 if t93 else v168)
-    v173 = v171 + v172
-    v189 = (1.0 if v188 <= 4.964341263893691e-37 else 0.0)
-    v197 = (v191 if t102 else v192)
-    v198 = (v192 if t102 else v191)
-    v199 = math.atan(v197/v198)
-    v200 = math.copysign(t91, v192)
-    v201 = math.copysign(3.141592653589793, v192)
-    v202 = (v200 if t102 else (0.0 if v191 >= 0.0 else v201))
-    v203 = (-v199 if t102 else v199)
-    v204 = v202 + v203
-    v205 = (t100 if t103 else t101)
-    v206 = (t101 if t103 else t100)
-    v207 = math.atan(v205/v206)
-    v208 = math.copysign(t91, t101)
-    v209 = math.copysign(3.141592653589793, t101)
-    v210 = (v208 if t103 else (0.0 if t96 else v209))
-    v211 = (-v207 if t103 else v207)
-    v212 = v210 + v211
-    v213 = (v195 if t104 else v196)
-    v214 = (v196 if t104 else v195)
-    v215 = math.atan(v213/v214)
-    v216 = math.copysign(t91, v196)
-    v217 = math.copysign(3.141592653589793, v196)
-    v218 = (v216 if t104 else (0.0 if v195 >= 0.0 else v217))
-    v219 = (-v215 if t104 else v215)
-    v220 = v218 + v219
-    v222 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v148, v16), v189), v23), v76), v87), v96)
-    v237 = (1.0 if v236 <= 4.964341263893691e-37 else 0.0)
-    v245 = (v239 if t108 else v240)
-    v246 = (v240 if t108 else v239)
-    v247 = math.atan(v245/v246)
-    v248 = math.copysign(t91, v240)
-    v249 = math.copysign(3.141592653589793, v240)
-    v250 = (v248 if t108 else (0.0 if v239 >= 0.0 else v249))
-    v251 = (-v247 if t108 else v247)
-    v252 = v250 + v251
-    v253 = (t100 if t103 else t109)
-    v254 = (t109 if t103 else t100)
-    v255 = math.atan(v253/v254)
-    v256 = math.copysign(t91, t109)
-    v257 = math.copysign(3.141592653589793, t109)
-    v258 = (v256 if t103 else (0.0 if t96 else v257))
-    v259 = (-v255 if t103 else v255)
-    v260 = v258 + v259
-    v261 = (v243 if t110 else v244)
-    v262 = (v244 if t110 else v243)
-    v263 = math.atan(v261/v262)
-    v264 = math.copysign(t91, v244)
-    v265 = math.copysign(3.141592653589793, v244)
-    v266 = (v264 if t110 else (0.0 if v243 >= 0.0 else v265))
-    v267 = (-v263 if t110 else v263)
-    v268 = v266 + v267
-    v269 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v148, v16), v23), v237), v76), v87), v96)
-    v285 = (1.0 if v282 <= 2.77909737890625e-14 else 0.0)
-    v286 = (1.0 if v282 <= 2.77909737890625e-20 else 0.0)
-    v287 = (v72 if t92 else t112)
-    v288 = (t112 if t92 else v72)
-    v289 = math.atan(v287/v288)
-    v290 = math.copysign(t91, t112)
-    v291 = math.copysign(3.141592653589793, t112)
-    v292 = (v290 if t92 else (0.0 if t47 else v291))
-    v293 = (-v289 if t92 else v289)
-    v294 = v292 + v293
-    v295 = (v128 if t113 else v129)
-    v296 = (v129 if t113 else v128)
-    v297 = math.atan(v295/v296)
-    v298 = math.copysign(t91, v129)
-    v299 = math.copysign(3.141592653589793, v129)
-    v300 = (v298 if t113 else (0.0 if v128 >= 0.0 else v299))
-    v301 = (-v297 if t113 else v297)
-    v302 = v300 + v301
-    v318 = (1.0 if v317 <= 4.964341263893691e-37 else 0.0)
-    v326 = (v320 if t122 else v321)
-    v327 = (v321 if t122 else v320)
-    v328 = math.atan(v326/v327)
-    v329 = math.copysign(t91, v321)
-    v330 = math.copysign(3.141592653589793, v321)
-    v331 = (v329 if t122 else (0.0 if v320 >= 0.0 else v330))
-    v332 = (-v328 if t122 else v328)
-    v333 = v331 + v332
-    v334 = (t120 if t123 else t121)
-    v335 = (t121 if t123 else t120)
-    v336 = math.atan(v334/v335)
-    v337 = math.copysign(t91, t121)
-    v338 = math.copysign(3.141592653589793, t121)
-    v339 = (v337 if t123 else (0.0 if t116 else v338))
-    v340 = (-v336 if t123 else v336)
-    v341 = v339 + v340
-    v342 = (v324 if t124 else v325)
-    v343 = (v325 if t124 else v324)
-    v344 = math.atan(v342/v343)
-    v345 = math.copysign(t91, v325)
-    v346 = math.copysign(3.141592653589793, v325)
-    v347 = (v345 if t124 else (0.0 if v324 >= 0.0 else v346))
-    v348 = (-v344 if t124 else v344)
-    v349 = v347 + v348
-    v351 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v113, v122), v16), v23), v285), v318), v76)
-    v366 = (1.0 if v365 <= 4.964341263893691e-37 else 0.0)
-    v374 = (v368 if t128 else v369)
-    v375 = (v369 if t128 else v368)
-    v376 = math.atan(v374/v375)
-    v377 = math.copysign(t91, v369)
-    v378 = math.copysign(3.141592653589793, v369)
-    v379 = (v377 if t128 else (0.0 if v368 >= 0.0 else v378))
-    v380 = (-v376 if t128 else v376)
-    v381 = v379 + v380
-    v382 = (t120 if t123 else t129)
-    v383 = (t129 if t123 else t120)
-    v384 = math.atan(v382/v383)
-    v385 = math.copysign(t91, t129)
-    v386 = math.copysign(3.141592653589793, t129)
-    v387 = (v385 if t123 else (0.0 if t116 else v386))
-    v388 = (-v384 if t123 else v384)
-    v389 = v387 + v388
-    v390 = (v372 if t130 else v373)
-    v391 = (v373 if t130 else v372)
-    v392 = math.atan(v390/v391)
-    v393 = math.copysign(t91, v373)
-    v394 = math.copysign(3.141592653589793, v373)
-    v395 = (v393 if t130 else (0.0 if v372 >= 0.0 else v394))
-    v396 = (-v392 if t130 else v392)
-    v397 = v395 + v396
-    v398 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v113, v122), v16), v23), v285), v366), v76)
-    v445 = (1.0 if v442 <= 1e-12 else 0.0)
-    v456 = (1.0 if v455 <= 1e-36 else 0.0)
-    v465 = (1.0 if v464 <= 1e-36 else 0.0)
-    v482 = (1.0 if v481 <= 1e-36 else 0.0)
-    v491 = (1.0 if v490 <= 1e-36 else 0.0)
-    v517 = (1.0 if v514 <= 2.77909737890625e-14 else 0.0)
-    v518 = (1.0 if v514 <= 2.77909737890625e-20 else 0.0)
-    v519 = (v28 if t195 else v29)
-    v520 = (v29 if t195 else v28)
-    v521 = math.atan(v519/v520)
-    v522 = math.copysign(t91, v29)
-    v523 = math.copysign(3.141592653589793, v29)
-    v524 = (v522 if t195 else (0.0 if t133 else v523))
-    v525 = (-v521 if t195 else v521)
-    v526 = v524 + v525
-    v527 = (v441 if t196 else v443)
-    v528 = (v443 if t196 else v441)
-    v529 = math.atan(v527/v528)
-    v530 = math.copysign(t91, v443)
-    v531 = math.copysign(3.141592653589793, v443)
-    v532 = (v530 if t196 else (0.0 if t154 else v531))
-    v533 = (-v529 if t196 else v529)
-    v534 = v532 + v533
-    v535 = (v471 if t197 else v472)
-    v536 = (v472 if t197 else v471)
-    v537 = math.atan(v535/v536)
-    v538 = math.copysign(t91, v472)
-    v539 = math.copysign(3.141592653589793, v472)
-    v540 = (v538 if t197 else (0.0 if v471 >= 0.0 else v539))
-    v541 = (-v537 if t197 else v537)
-    v542 = v540 + v541
-    v558 = (1.0 if v557 <= 4.964341263893691e-37 else 0.0)
-    v566 = (v560 if t206 else v561)
-    v567 = (v561 if t206 else v560)
-    v568 = math.atan(v566/v567)
-    v569 = math.copysign(t91, v561)
-    v570 = math.copysign(3.141592653589793, v561)
-    v571 = (v569 if t206 else (0.0 if v560 >= 0.0 else v570))
-    v572 = (-v568 if t206 else v568)
-    v573 = v571 + v572
-    v574 = (t204 if t207 else t205)
-    v575 = (t205 if t207 else t204)
-    v576 = math.atan(v574/v575)
-    v577 = math.copysign(t91, t205)
-    v578 = math.copysign(3.141592653589793, t205)
-    v579 = (v577 if t207 else (0.0 if t200 else v578))
-    v580 = (-v576 if t207 else v576)
-    v581 = v579 + v580
-    v582 = (v564 if t208 else v565)
-    v583 = (v565 if t208 else v564)
-    v584 = math.atan(v582/v583)
-    v585 = math.copysign(t91, v565)
-    v586 = math.copysign(3.141592653589793, v565)
-    v587 = (v585 if t208 else (0.0 if v564 >= 0.0 else v586))
-    v588 = (-v584 if t208 else v584)
-    v589 = v587 + v588
-    v591 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v445), v456), v465), v517), v558)
-    v606 = (1.0 if v605 <= 4.964341263893691e-37 else 0.0)
-    v614 = (v608 if t212 else v609)
-    v615 = (v609 if t212 else v608)
-    v616 = math.atan(v614/v615)
-    v617 = math.copysign(t91, v609)
-    v618 = math.copysign(3.141592653589793, v609)
-    v619 = (v617 if t212 else (0.0 if v608 >= 0.0 else v618))
-    v620 = (-v616 if t212 else v616)
-    v621 = v619 + v620
-    v622 = (t204 if t207 else t213)
-    v623 = (t213 if t207 else t204)
-    v624 = math.atan(v622/v623)
-    v625 = math.copysign(t91, t213)
-    v626 = math.copysign(3.141592653589793, t213)
-    v627 = (v625 if t207 else (0.0 if t200 else v626))
-    v628 = (-v624 if t207 else v624)
-    v629 = v627 + v628
-    v630 = (v612 if t214 else v613)
-    v631 = (v613 if t214 else v612)
-    v632 = math.atan(v630/v631)
-    v633 = math.copysign(t91, v613)
-    v634 = math.copysign(3.141592653589793, v613)
-    v635 = (v633 if t214 else (0.0 if v612 >= 0.0 else v634))
-    v636 = (-v632 if t214 else v632)
-    v637 = v635 + v636
-    v638 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v445), v456), v465), v517), v606)
-    v654 = (1.0 if v651 <= 2.77909737890625e-14 else 0.0)
-    v655 = (1.0 if v651 <= 2.77909737890625e-20 else 0.0)
-    v656 = (v441 if t196 else t216)
-    v657 = (t216 if t196 else v441)
-    v658 = math.atan(v656/v657)
-    v659 = math.copysign(t91, t216)
-    v660 = math.copysign(3.141592653589793, t216)
-    v661 = (v659 if t196 else (0.0 if t154 else v660))
-    v662 = (-v658 if t196 else v658)
-    v663 = v661 + v662
-    v664 = (v497 if t217 else v498)
-    v665 = (v498 if t217 else v497)
-    v666 = math.atan(v664/v665)
-    v667 = math.copysign(t91, v498)
-    v668 = math.copysign(3.141592653589793, v498)
-    v669 = (v667 if t217 else (0.0 if v497 >= 0.0 else v668))
-    v670 = (-v666 if t217 else v666)
-    v671 = v669 + v670
-    v687 = (1.0 if v686 <= 4.964341263893691e-37 else 0.0)
-    v695 = (v689 if t226 else v690)
-    v696 = (v690 if t226 else v689)
-    v697 = math.atan(v695/v696)
-    v698 = math.copysign(t91, v690)
-    v699 = math.copysign(3.141592653589793, v690)
-    v700 = (v698 if t226 else (0.0 if v689 >= 0.0 else v699))
-    v701 = (-v697 if t226 else v697)
-    v702 = v700 + v701
-    v703 = (t224 if t227 else t225)
-    v704 = (t225 if t227 else t224)
-    v705 = math.atan(v703/v704)
-    v706 = math.copysign(t91, t225)
-    v707 = math.copysign(3.141592653589793, t225)
-    v708 = (v706 if t227 else (0.0 if t220 else v707))
-    v709 = (-v705 if t227 else v705)
-    v710 = v708 + v709
-    v711 = (v693 if t228 else v694)
-    v712 = (v694 if t228 else v693)
-    v713 = math.atan(v711/v712)
-    v714 = math.copysign(t91, v694)
-    v715 = math.copysign(3.141592653589793, v694)
-    v716 = (v714 if t228 else (0.0 if v693 >= 0.0 else v715))
-    v717 = (-v713 if t228 else v713)
-    v718 = v716 + v717
-    v720 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v445), v482), v491), v654), v687)
-    v735 = (1.0 if v734 <= 4.964341263893691e-37 else 0.0)
-    v743 = (v737 if t232 else v738)
-    v744 = (v738 if t232 else v737)
-    v745 = math.atan(v743/v744)
-    v746 = math.copysign(t91, v738)
-    v747 = math.copysign(3.141592653589793, v738)
-    v748 = (v746 if t232 else (0.0 if v737 >= 0.0 else v747))
-    v749 = (-v745 if t232 else v745)
-    v750 = v748 + v749
-    v751 = (t224 if t227 else t233)
-    v752 = (t233 if t227 else t224)
-    v753 = math.atan(v751/v752)
-    v754 = math.copysign(t91, t233)
-    v755 = math.copysign(3.141592653589793, t233)
-    v756 = (v754 if t227 else (0.0 if t220 else v755))
-    v757 = (-v753 if t227 else v753)
-    v758 = v756 + v757
-    v759 = (v741 if t234 else v742)
-    v760 = (v742 if t234 else v741)
-    v761 = math.atan(v759/v760)
-    v762 = math.copysign(t91, v742)
-    v763 = math.copysign(3.141592653589793, v742)
-    v764 = (v762 if t234 else (0.0 if v741 >= 0.0 else v763))
-    v765 = (-v761 if t234 else v761)
-    v766 = v764 + v765
-    v767 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v445), v482), v491), v654), v735)
+    v150 = math.atan2(v27, v26)
+    v151 = math.atan2(v74, v72)
+    v152 = math.atan2(v103, v102)
+    v168 = (1.0 if v167 <= 4.964341263893691e-37 else 0.0)
+    v169 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v167 else v167))
+    v170 = (1.0 if t92 else v165*v169)
+    v171 = (0.0 if t92 else v166*v169)
+    v172 = v104*v170 + v105*v171
+    v173 = v105*v170 - v104*v171
+    v174 = t93*v172 + t94*v173
+    v175 = t93*v173 - t94*v172
+    v176 = math.atan2(v171, v170)
+    v177 = math.atan2(t94, t93)
+    v178 = math.atan2(v175, v174)
+    v180 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v148, v16), v168), v23), v76), v87), v96)
+    v195 = (1.0 if v194 <= 4.964341263893691e-37 else 0.0)
+    v196 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v194 else v194))
+    v197 = (1.0 if t97 else v192*v196)
+    v198 = (0.0 if t97 else v193*v196)
+    v199 = v104*v197 + v105*v198
+    v200 = v105*v197 - v104*v198
+    v201 = t93*v199 - t94*v200
+    v202 = t93*v200 + t94*v199
+    v203 = math.atan2(v198, v197)
+    v204 = math.atan2(-t94, t93)
+    v205 = math.atan2(v202, v201)
+    v206 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v148, v16), v195), v23), v76), v87), v96)
+    v222 = (1.0 if v219 <= 2.77909737890625e-14 else 0.0)
+    v223 = (1.0 if v219 <= 2.77909737890625e-20 else 0.0)
+    v224 = math.atan2(-v74, v72)
+    v225 = math.atan2(v129, v128)
+    v241 = (1.0 if v240 <= 4.964341263893691e-37 else 0.0)
+    v242 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v240 else v240))
+    v243 = (1.0 if t103 else v238*v242)
+    v244 = (0.0 if t103 else v239*v242)
+    v245 = v130*v243 + v131*v244
+    v246 = v131*v243 - v130*v244
+    v247 = t104*v245 + t105*v246
+    v248 = t104*v246 - t105*v245
+    v249 = math.atan2(v244, v243)
+    v250 = math.atan2(t105, t104)
+    v251 = math.atan2(v248, v247)
+    v253 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v113, v122), v16), v222), v23), v241), v76)
+    v268 = (1.0 if v267 <= 4.964341263893691e-37 else 0.0)
+    v269 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v267 else v267))
+    v270 = (1.0 if t108 else v265*v269)
+    v271 = (0.0 if t108 else v266*v269)
+    v272 = v130*v270 + v131*v271
+    v273 = v131*v270 - v130*v271
+    v274 = t104*v272 - t105*v273
+    v275 = t104*v273 + t105*v272
+    v276 = math.atan2(v271, v270)
+    v277 = math.atan2(-t105, t104)
+    v278 = math.atan2(v275, v274)
+    v279 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v113, v122), v16), v222), v23), v268), v76)
+    v326 = (1.0 if v323 <= 1e-12 else 0.0)
+    v337 = (1.0 if v336 <= 1e-36 else 0.0)
+    v346 = (1.0 if v345 <= 1e-36 else 0.0)
+    v350 = v339*v348 - t152*v349
+    v351 = t152*v348 + v339*v349
+    v352 = (v304*v350 + v305*v351 if t153 else v339)
+    v353 = (t133*v304*v351 - t133*v305*v350 if t153 else v340)
+    v363 = (1.0 if v362 <= 1e-36 else 0.0)
+    v372 = (1.0 if v371 <= 1e-36 else 0.0)
+    v376 = v365*v374 - t168*v375
+    v377 = t168*v374 + v365*v375
+    v378 = (v304*v376 + v305*v377 if t169 else v365)
+    v379 = (t156*v304*v377 - t156*v305*v376 if t169 else v366)
+    v398 = (1.0 if v395 <= 2.77909737890625e-14 else 0.0)
+    v399 = (1.0 if v395 <= 2.77909737890625e-20 else 0.0)
+    v400 = math.atan2(v29, v28)
+    v401 = math.atan2(v324, v322)
+    v402 = math.atan2(v353, v352)
+    v418 = (1.0 if v417 <= 4.964341263893691e-37 else 0.0)
+    v419 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v417 else v417))
+    v420 = (1.0 if t175 else v415*v419)
+    v421 = (0.0 if t175 else v416*v419)
+    v422 = v354*v420 + v355*v421
+    v423 = v355*v420 - v354*v421
+    v424 = t176*v422 + t177*v423
+    v425 = t176*v423 - t177*v422
+    v426 = math.atan2(v421, v420)
+    v427 = math.atan2(t177, t176)
+    v428 = math.atan2(v425, v424)
+    v430 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v326), v337), v346), v398), v418)
+    v445 = (1.0 if v444 <= 4.964341263893691e-37 else 0.0)
+    v446 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v444 else v444))
+    v447 = (1.0 if t180 else v442*v446)
+    v448 = (0.0 if t180 else v443*v446)
+    v449 = v354*v447 + v355*v448
+    v450 = v355*v447 - v354*v448
+    v451 = t176*v449 - t177*v450
+    v452 = t176*v450 + t177*v449
+    v453 = math.atan2(v448, v447)
+    v454 = math.atan2(-t177, t176)
+    v455 = math.atan2(v452, v451)
+    v456 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v326), v337), v346), v398), v445)
+    v472 = (1.0 if v469 <= 2.77909737890625e-14 else 0.0)
+    v473 = (1.0 if v469 <= 2.77909737890625e-20 else 0.0)
+    v474 = math.atan2(-v324, v322)
+    v475 = math.atan2(v379, v378)
+    v491 = (1.0 if v490 <= 4.964341263893691e-37 else 0.0)
+    v492 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v490 else v490))
+    v493 = (1.0 if t186 else v488*v492)
+    v494 = (0.0 if t186 else v489*v492)
+    v495 = v380*v493 + v381*v494
+    v496 = v381*v493 - v380*v494
+    v497 = t187*v495 + t188*v496
+    v498 = t187*v496 - t188*v495
+    v499 = math.atan2(v494, v493)
+    v500 = math.atan2(t188, t187)
+    v501 = math.atan2(v498, v497)
+    v503 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v326), v363), v372), v472), v491)
+    v518 = (1.0 if v517 <= 4.964341263893691e-37 else 0.0)
+    v519 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v517 else v517))
+    v520 = (1.0 if t191 else v515*v519)
+    v521 = (0.0 if t191 else v516*v519)
+    v522 = v380*v520 + v381*v521
+    v523 = v381*v520 - v380*v521
+    v524 = t187*v522 - t188*v523
+    v525 = t187*v523 + t188*v522
+    v526 = math.atan2(v521, v520)
+    v527 = math.atan2(-t188, t187)
+    v528 = math.atan2(v525, v524)
+    v529 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v326), v363), v372), v472), v518)
     return [
-        v157,
+        v150,
+        v176,
+        v177,
+        v178,
+        v151,
+        v152,
+        v150,
+        v203,
         v204,
-        v212,
-        v220,
-        v165,
-        v173,
-        v157,
-        v252,
-        v260,
-        v268,
-        v165,
-        v173,
-        v157,
-        v333,
-        v341,
-        v349,
-        v294,
-        v302,
-        v157,
-        v381,
-        v389,
-        v397,
-        v294,
-        v302,
+        v205,
+        v151,
+        v152,
+        v150,
+        v249,
+        v250,
+        v251,
+        v224,
+        v225,
+        v150,
+        v276,
+        v277,
+        v278,
+        v224,
+        v225,
+        v400,
+        v426,
+        v427,
+        v428,
+        v401,
+        v402,
+        v400,
+        v453,
+        v454,
+        v455,
+        v401,
+        v402,
+        v400,
+        v499,
+        v500,
+        v501,
+        v474,
+        v475,
+        v400,
         v526,
-        v573,
-        v581,
-        v589,
-        v534,
-        v542,
-        v526,
-        v621,
-        v629,
-        v637,
-        v534,
-        v542,
-        v526,
-        v702,
-        v710,
-        v718,
-        v663,
-        v671,
-        v526,
-        v750,
-        v758,
-        v766,
-        v663,
-        v671,
-        t235 + 4.0*v222,
-        t235 + 4.0*v269,
-        t236 + 4.0*v351,
-        t236 + 4.0*v398,
-        t237 + 4.0*v591,
-        t237 + 4.0*v638,
-        t238 + 4.0*v720,
-        t238 + 4.0*v767,
+        v527,
+        v528,
+        v474,
+        v475,
+        t192 + 4.0*v180,
+        t192 + 4.0*v206,
+        t193 + 4.0*v253,
+        t193 + 4.0*v279,
+        t194 + 4.0*v430,
+        t194 + 4.0*v456,
+        t195 + 4.0*v503,
+        t195 + 4.0*v529,
         1.0,
         1.0 - v149,
-        t239,
-        t239*(1.0 - v286),
-        t240,
-        t240*(1.0 - v518),
-        t241,
-        t241*(1.0 - v655),
+        t196,
+        t196*(1.0 - v223),
+        t197,
+        t197*(1.0 - v399),
+        t198,
+        t198*(1.0 - v473),
         (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
     ]
 
 
-# ops: mul=706 add=406 neg=70 div=69 sqrt=44 trig=34 (atan=34) cmp=371
+# ops: mul=706 add=372 neg=36 div=35 sqrt=44 trig=34 (atan2=34) cmp=207
 def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, dualquat formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qw*qw
@@ -7302,31 +5343,30 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     t32 = v33*v39
     t33 = t32*v22
     t34 = t30*v23
-    v40 = (1.0 if t29 else t31 + t32*v23)
-    t35 = abs(v40)
     v41 = (0.0 if t29 else t34 - t33)
-    v44 = math.sqrt(0.5*t35 + 0.5)
-    t36 = 0.5*v41/v44
-    t37 = v40 >= 0.0
-    v45 = -t36
-    v47 = (v45 if t37 else v44)
-    t38 = v47*v47
-    v46 = (v44 if t37 else v45)
-    t39 = v46*v46
-    t40 = v23 + v23
-    t41 = v46*v47
-    v48 = t39*v22 - t38*v22 - t40*t41
-    t43 = v48*v48
+    v40 = (1.0 if t29 else t31 + t32*v23)
+    v44 = math.sqrt(0.5*abs(v40) + 0.5)
+    t35 = 0.5*v41/v44
+    t36 = v40 >= 0.0
+    v45 = -t35
+    v47 = (v45 if t36 else v44)
+    t37 = v47*v47
+    v46 = (v44 if t36 else v45)
+    t38 = v46*v46
+    t39 = v23 + v23
+    t40 = v46*v47
+    v48 = t38*v22 - t37*v22 - t39*t40
+    t42 = v48*v48
     v24 = v16 + v21*v4
-    v50 = t38*v24 + t39*v24
+    v50 = t37*v24 + t38*v24
     v54 = 0.00843889935 - 0.09465*v50
-    v56 = 0.0089586225*t43 + v54*v54
-    t44 = v56 <= 7.045808160810008e-31
+    v56 = 0.0089586225*t42 + v54*v54
+    t43 = v56 <= 7.045808160810008e-31
     v58 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v56 else v56)
     v66 = 1.0/v58
-    t45 = v54*v66
-    t46 = 0.09465*v48*v66
-    v51 = t43 + v50*v50 + 0.007949327281 - 0.178318*v50
+    t44 = v54*v66
+    t45 = 0.09465*v48*v66
+    v51 = t42 + v50*v50 + 0.007949327281 - 0.178318*v50
     v52 = math.sqrt(v51)
     v53 = _minimum(v52 + 0.09465, (0.425 if 0.425 >= (_m0 := abs(v52 - 0.09465)) else _m0))
     v55 = 0.5*v51 + 0.00447931125 - 0.5*v53*v53
@@ -7334,929 +5374,649 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     v60 = _maximum(-v59, _minimum(v55, v59))
     v61 = v58 - v60*v60
     v62 = math.sqrt((0.0 if 0.0 >= v61 else v61))
-    t47 = t46*v62
-    t48 = t45*v62
-    t49 = t46*v60
-    v72 = (v44 if t37 else t36)
-    t50 = v72*v72
-    v73 = (t36 if t37 else v44)
-    t51 = v73*v73
-    t52 = v9 + v9
-    t53 = v72*v73
-    t54 = t53 + t53
-    v74 = t50*v8 + t52*t53 - t51*v8
+    t46 = t45*v62
+    t47 = t44*v62
+    t48 = t45*v60
+    v72 = (v44 if t36 else t35)
+    t49 = v72*v72
+    v73 = (t35 if t36 else v44)
+    t50 = v73*v73
+    t51 = v9 + v9
+    t52 = v72*v73
+    t53 = t52 + t52
+    v74 = t49*v8 + t51*t52 - t50*v8
     v27 = 2.0*qx*qz*v1 - t22
-    v79 = t50*v27 + t51*v27
-    t55 = v74*v79
-    t56 = v74*v74
-    v76 = t50*v10 + t51*v10
-    t57 = v76*v76
-    v75 = t50*v9 - t51*v9 - t54*v8
-    v83 = 1.0/math.sqrt(t56 + t57 + v75*v75)
-    t58 = v83*v83
+    v79 = t49*v27 + t50*v27
+    t54 = v74*v79
+    t55 = v74*v74
+    v76 = t49*v10 + t50*v10
+    t56 = v76*v76
+    v75 = t49*v9 - t50*v9 - t53*v8
+    v83 = 1.0/math.sqrt(t55 + t56 + v75*v75)
+    t57 = v83*v83
+    v86 = t55*t57 + t56*t57
+    v87 = math.sqrt((0.0 if 0.0 >= v86 else v86))
     v84 = v75*v83
     v85 = (-1.0 if -1.0 >= (_m1 := (1.0 if 1.0 <= v84 else v84)) else _m1)
-    t59 = abs(v85)
-    v86 = t56*t58 + t57*t58
-    v87 = math.sqrt((0.0 if 0.0 >= v86 else v86))
-    v92 = math.sqrt(0.5*t59 + 0.5)
-    t60 = 0.5*v87/v92
-    t61 = v85 >= 0.0
-    v94 = (v92 if t61 else t60)
-    t62 = v94*v94
-    v95 = (t60 if t61 else v92)
-    t63 = v95*v95
-    t64 = t62 - t63
+    v92 = math.sqrt(0.5*abs(v85) + 0.5)
+    t58 = 0.5*v87/v92
+    t59 = v85 >= 0.0
+    v94 = (v92 if t59 else t58)
+    t60 = v94*v94
+    v95 = (t58 if t59 else v92)
+    t61 = v95*v95
+    t62 = t60 - t61
     v25 = t11 + t12 + t13 + t24
     v26 = t6 + t8
-    v78 = t50*v26 - t51*v26 - t54*v25
-    t65 = v78*v78
+    v78 = t49*v26 - t50*v26 - t53*v25
+    t63 = v78*v78
     v97 = 2.0*v94*v95
-    t66 = v97*v97
-    v77 = t50*v25 + t54*v26 - t51*v25
-    v81 = v76*v77 - t55
-    t67 = v81*v81
-    v99 = t65*t66 + t66*t67
-    t68 = v99 <= 1e-60
+    t64 = v97*v97
+    v77 = t49*v25 + t53*v26 - t50*v25
+    v81 = v76*v77 - t54
+    t65 = v81*v81
+    v99 = t63*t64 + t64*t65
+    t66 = v99 <= 1e-60
     v101 = 1.0/math.sqrt((1e-60 if 1e-60 >= v99 else v99))
-    t69 = v101*v97
-    v102 = (1.0 if t68 else t69*v78)
-    v96 = -t64
+    t67 = v101*v97
+    v102 = (1.0 if t66 else t67*v78)
+    v96 = -t62
     v105 = v102*v96
-    t70 = v105*v105
-    t71 = v77*v77
-    t72 = v79*v79
-    v103 = (0.0 if t68 else -(t69*v81))
-    v98 = t62 + t63
+    t68 = v105*v105
+    t69 = v77*v77
+    t70 = v79*v79
+    v103 = (0.0 if t66 else -(t67*v81))
+    v98 = t60 + t61
     v107 = v103*v98
-    t73 = v107*v107
-    t74 = v76*v77
-    t75 = v97 + v97
-    t76 = t75*v107
-    t77 = t75*v105
-    t78 = v74*v77
-    t79 = v76*v79
-    v108 = t55*t76 + t56*t66 + t57*t66 + t70*t71 + t70*t72 + t71*t73 + t72*t73 + t77*t78 + t77*t79 - t74*t76
-    t80 = v108 <= 1e-60
+    t71 = v107*v107
+    t72 = v76*v77
+    t73 = v97 + v97
+    t74 = t73*v107
+    t75 = t73*v105
+    t76 = v74*v77
+    t77 = v76*v79
+    v108 = t54*t74 + t55*t64 + t56*t64 + t68*t69 + t68*t70 + t69*t71 + t70*t71 + t75*t76 + t75*t77 - t72*t74
+    t78 = v108 <= 1e-60
     v110 = 1.0/math.sqrt((1e-60 if 1e-60 >= v108 else v108))
-    t81 = v110*v79
-    t82 = v110*v97
-    t83 = t64*v103
-    t84 = v99 <= 1e-44
-    v119 = -t60
-    v120 = (v92 if t61 else v119)
-    t85 = v120*v120
-    v121 = (v119 if t61 else v92)
-    t86 = v121*v121
-    t87 = t85 - t86
+    t79 = v110*v79
+    t80 = v110*v97
+    t81 = t62*v103
+    t82 = v99 <= 1e-44
+    v119 = -t58
+    v120 = (v92 if t59 else v119)
+    t83 = v120*v120
+    v121 = (v119 if t59 else v92)
+    t84 = v121*v121
+    t85 = t83 - t84
     v123 = 2.0*v120*v121
-    t88 = v123*v123
-    v125 = t65*t88 + t67*t88
-    t89 = v125 <= 1e-60
+    t86 = v123*v123
+    v125 = t63*t86 + t65*t86
+    t87 = v125 <= 1e-60
     v127 = 1.0/math.sqrt((1e-60 if 1e-60 >= v125 else v125))
-    t90 = v123*v127
-    v122 = -t87
-    v128 = (1.0 if t89 else t90*v78)
+    t88 = v123*v127
+    v122 = -t85
+    v128 = (1.0 if t87 else t88*v78)
     v131 = v122*v128
-    t91 = v131*v131
-    v124 = t85 + t86
-    v129 = (0.0 if t89 else -(t90*v81))
+    t89 = v131*v131
+    v124 = t83 + t84
+    v129 = (0.0 if t87 else -(t88*v81))
     v133 = v124*v129
-    t92 = v133*v133
-    t93 = v123 + v123
-    t94 = t93*v133
-    t95 = t93*v131
-    v134 = t55*t94 + t56*t88 + t57*t88 + t71*t91 + t71*t92 + t72*t91 + t72*t92 + t78*t95 + t79*t95 - t74*t94
-    t96 = v134 <= 1e-60
+    t90 = v133*v133
+    t91 = v123 + v123
+    t92 = t91*v133
+    t93 = t91*v131
+    v134 = t54*t92 + t55*t86 + t56*t86 + t69*t89 + t69*t90 + t70*t89 + t70*t90 + t76*t93 + t77*t93 - t72*t92
+    t94 = v134 <= 1e-60
     v136 = 1.0/math.sqrt((1e-60 if 1e-60 >= v134 else v134))
-    t97 = v123*v136
-    t98 = v136*v79
-    t99 = t87*v129
-    t100 = v125 <= 1e-44
-    v111 = (1.0 if t80 else t81*v107 + t82*v74 + v105*v110*v77)
-    v67 = (1.0 if t44 else t45*v60 + t47)
-    v117 = (v67 if t84 else v111)
-    t101 = v117 >= 0.0
-    t102 = -v48
-    t103 = -v50
-    t104 = t35 < abs(v41)
-    t105 = 1.5707963267948966
-    t106 = t59 < abs(v87)
-    v112 = (0.0 if t80 else v107*v110*v77 - t81*v105 - t82*v76)
-    v113 = v102*v111 - t83*v112
-    v114 = t83*v111 + v102*v112
-    v68 = (0.0 if t44 else t48 - t49)
-    v115 = (v113*v67 + v114*v68 if t84 else v102)
-    v116 = (t64*v114*v67 - t64*v113*v68 if t84 else v103)
-    t107 = abs(v115) < abs(v116)
+    t95 = v123*v136
+    t96 = v136*v79
+    t97 = t85*v129
+    t98 = v125 <= 1e-44
+    v111 = (1.0 if t78 else t79*v107 + t80*v74 + v105*v110*v77)
+    v67 = (1.0 if t43 else t44*v60 + t46)
+    v117 = (v67 if t82 else v111)
+    t99 = v117 >= 0.0
+    t100 = -v48
+    t101 = -v50
     v145 = math.sqrt(0.5*abs(v117) + 0.5)
-    v118 = (v68 if t84 else v112)
+    v112 = (0.0 if t78 else v107*v110*v77 - t79*v105 - t80*v76)
+    v68 = (0.0 if t43 else t47 - t48)
+    v118 = (v68 if t82 else v112)
     v146 = 0.5*v118/v145
-    v147 = (v145 if t101 else v146)
-    v148 = (v146 if t101 else v145)
+    v147 = (v145 if t99 else v146)
+    v148 = (v146 if t99 else v145)
     v149 = -0.1893*v147*v148
-    v151 = -t102 - v149
+    v151 = -t100 - v149
     v150 = 0.09465*v148*v148 - 0.09465*v147*v147
-    v152 = -t103 - v150
+    v152 = -t101 - v150
     v154 = v152 - 0.089159
     v155 = v151*v151 + v154*v154
     v156 = 0.5*v155 - 0.16724253125
     v157 = (-0.16670625 if -0.16670625 >= (_m2 := (0.16670625 if 0.16670625 <= v156 else v156)) else _m2)
-    t108 = abs(v157)
     v158 = 0.0277909737890625 - v157*v157
     v159 = math.sqrt((0.0 if 0.0 >= v158 else v158))
-    v187 = math.sqrt(2.99928766917857*t108 + 0.5)
-    t109 = 2.99928766917857*v159/v187
-    t110 = v157 >= 0.0
-    v190 = (t109 if t110 else v187)
-    t111 = v190*v190
-    v189 = (v187 if t110 else t109)
-    t112 = v189*v189
-    v191 = 0.03275*t111 + 0.81725*t112
-    v193 = 0.089159*t111 + 0.089159*t112 - 0.7845*v189*v190
-    v195 = v193 - 0.089159
-    v196 = v151*v191 + v154*v195
-    v197 = v151*v195 - v154*v191
-    v198 = v196*v196 + v197*v197
-    t113 = v198 <= 4.964341263893691e-61
-    t114 = 5.99857533835714*v157
-    t115 = 5.99857533835714*v159
-    v200 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v198 else v198))
-    v201 = (1.0 if t113 else v196*v200)
-    v202 = (0.0 if t113 else v197*v200)
-    t116 = abs(v201) < abs(v202)
-    t117 = t108 < abs(v159)
-    v203 = v117*v201 + v118*v202
-    v204 = v118*v201 - v117*v202
-    v205 = t114*v203 + t115*v204
-    v206 = t114*v204 - t115*v203
-    t118 = abs(v205) < abs(v206)
-    v233 = -t109
-    v235 = (v233 if t110 else v187)
-    t119 = v235*v235
-    v234 = (v187 if t110 else v233)
-    t120 = v234*v234
-    v236 = 0.03275*t119 + 0.81725*t120
-    v238 = 0.089159*t119 + 0.089159*t120 - 0.7845*v234*v235
-    v240 = v238 - 0.089159
-    v241 = v151*v236 + v154*v240
-    v242 = v151*v240 - v154*v236
-    v243 = v241*v241 + v242*v242
-    t121 = v243 <= 4.964341263893691e-61
-    v245 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v243 else v243))
-    v246 = (1.0 if t121 else v241*v245)
-    v247 = (0.0 if t121 else v242*v245)
-    t122 = abs(v246) < abs(v247)
-    t123 = -t115
-    v248 = v117*v246 + v118*v247
-    v249 = v118*v246 - v117*v247
-    v250 = t114*v248 - t115*v249
-    v251 = t114*v249 + t115*v248
-    t124 = abs(v250) < abs(v251)
-    v137 = (1.0 if t96 else t97*v74 + t98*v133 + v131*v136*v77)
-    v143 = (v67 if t100 else v137)
-    t125 = v143 >= 0.0
-    t126 = -v87
-    v138 = (0.0 if t96 else v133*v136*v77 - t97*v76 - t98*v131)
-    v139 = v128*v137 - t99*v138
-    v140 = t99*v137 + v128*v138
-    v141 = (v139*v67 + v140*v68 if t100 else v128)
-    v142 = (t87*v140*v67 - t87*v139*v68 if t100 else v129)
-    t127 = abs(v141) < abs(v142)
-    v277 = math.sqrt(0.5*abs(v143) + 0.5)
-    v144 = (v68 if t100 else v138)
-    v278 = 0.5*v144/v277
-    v279 = (v277 if t125 else v278)
-    v280 = (v278 if t125 else v277)
-    v281 = -0.1893*v279*v280
-    v283 = -t102 - v281
-    v282 = 0.09465*v280*v280 - 0.09465*v279*v279
-    v284 = -t103 - v282
-    v285 = v284 - 0.089159
-    v286 = v283*v283 + v285*v285
-    v287 = 0.5*v286 - 0.16724253125
-    v288 = (-0.16670625 if -0.16670625 >= (_m3 := (0.16670625 if 0.16670625 <= v287 else v287)) else _m3)
-    t128 = abs(v288)
-    v289 = 0.0277909737890625 - v288*v288
-    v290 = math.sqrt((0.0 if 0.0 >= v289 else v289))
-    v310 = math.sqrt(2.99928766917857*t128 + 0.5)
-    t129 = 2.99928766917857*v290/v310
-    t130 = v288 >= 0.0
-    v313 = (t129 if t130 else v310)
-    t131 = v313*v313
-    v312 = (v310 if t130 else t129)
-    t132 = v312*v312
-    v314 = 0.03275*t131 + 0.81725*t132
-    v316 = 0.089159*t131 + 0.089159*t132 - 0.7845*v312*v313
-    v318 = v316 - 0.089159
-    v319 = v283*v314 + v285*v318
-    v320 = v283*v318 - v285*v314
-    v321 = v319*v319 + v320*v320
-    t133 = v321 <= 4.964341263893691e-61
-    t134 = 5.99857533835714*v288
-    t135 = 5.99857533835714*v290
-    v323 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v321 else v321))
-    v324 = (1.0 if t133 else v319*v323)
-    v325 = (0.0 if t133 else v320*v323)
-    t136 = abs(v324) < abs(v325)
-    t137 = t128 < abs(v290)
-    v326 = v143*v324 + v144*v325
-    v327 = v144*v324 - v143*v325
-    v328 = t134*v326 + t135*v327
-    v329 = t134*v327 - t135*v326
-    t138 = abs(v328) < abs(v329)
-    v356 = -t129
-    v358 = (v356 if t130 else v310)
-    t139 = v358*v358
-    v357 = (v310 if t130 else v356)
-    t140 = v357*v357
-    v359 = 0.03275*t139 + 0.81725*t140
-    v361 = 0.089159*t139 + 0.089159*t140 - 0.7845*v357*v358
-    v363 = v361 - 0.089159
-    v364 = v283*v359 + v285*v363
-    v365 = v283*v363 - v285*v359
-    v366 = v364*v364 + v365*v365
-    t141 = v366 <= 4.964341263893691e-61
-    v368 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v366 else v366))
-    v369 = (1.0 if t141 else v364*v368)
-    v370 = (0.0 if t141 else v365*v368)
-    t142 = abs(v369) < abs(v370)
-    t143 = -t135
-    v371 = v143*v369 + v144*v370
-    v372 = v144*v369 - v143*v370
-    v373 = t134*v371 - t135*v372
-    v374 = t134*v372 + t135*v371
-    t144 = abs(v373) < abs(v374)
+    v166 = math.sqrt(2.99928766917857*abs(v157) + 0.5)
+    t102 = 2.99928766917857*v159/v166
+    t103 = v157 >= 0.0
+    v169 = (t102 if t103 else v166)
+    t104 = v169*v169
+    v168 = (v166 if t103 else t102)
+    t105 = v168*v168
+    v170 = 0.03275*t104 + 0.81725*t105
+    v172 = 0.089159*t104 + 0.089159*t105 - 0.7845*v168*v169
+    v174 = v172 - 0.089159
+    v175 = v151*v170 + v154*v174
+    v176 = v151*v174 - v154*v170
+    v177 = v175*v175 + v176*v176
+    t106 = v177 <= 4.964341263893691e-61
+    t107 = 5.99857533835714*v157
+    t108 = 5.99857533835714*v159
+    v191 = -t102
+    v193 = (v191 if t103 else v166)
+    t109 = v193*v193
+    v192 = (v166 if t103 else v191)
+    t110 = v192*v192
+    v194 = 0.03275*t109 + 0.81725*t110
+    v196 = 0.089159*t109 + 0.089159*t110 - 0.7845*v192*v193
+    v198 = v196 - 0.089159
+    v199 = v151*v194 + v154*v198
+    v200 = v151*v198 - v154*v194
+    v201 = v199*v199 + v200*v200
+    t111 = v201 <= 4.964341263893691e-61
+    v137 = (1.0 if t94 else t95*v74 + t96*v133 + v131*v136*v77)
+    v143 = (v67 if t98 else v137)
+    t112 = v143 >= 0.0
+    v214 = math.sqrt(0.5*abs(v143) + 0.5)
+    v138 = (0.0 if t94 else v133*v136*v77 - t95*v76 - t96*v131)
+    v144 = (v68 if t98 else v138)
+    v215 = 0.5*v144/v214
+    v216 = (v214 if t112 else v215)
+    v217 = (v215 if t112 else v214)
+    v218 = -0.1893*v216*v217
+    v220 = -t100 - v218
+    v219 = 0.09465*v217*v217 - 0.09465*v216*v216
+    v221 = -t101 - v219
+    v222 = v221 - 0.089159
+    v223 = v220*v220 + v222*v222
+    v224 = 0.5*v223 - 0.16724253125
+    v225 = (-0.16670625 if -0.16670625 >= (_m3 := (0.16670625 if 0.16670625 <= v224 else v224)) else _m3)
+    v226 = 0.0277909737890625 - v225*v225
+    v227 = math.sqrt((0.0 if 0.0 >= v226 else v226))
+    v233 = math.sqrt(2.99928766917857*abs(v225) + 0.5)
+    t113 = 2.99928766917857*v227/v233
+    t114 = v225 >= 0.0
+    v236 = (t113 if t114 else v233)
+    t115 = v236*v236
+    v235 = (v233 if t114 else t113)
+    t116 = v235*v235
+    v237 = 0.03275*t115 + 0.81725*t116
+    v239 = 0.089159*t115 + 0.089159*t116 - 0.7845*v235*v236
+    v241 = v239 - 0.089159
+    v242 = v220*v237 + v222*v241
+    v243 = v220*v241 - v222*v237
+    v244 = v242*v242 + v243*v243
+    t117 = v244 <= 4.964341263893691e-61
+    t118 = 5.99857533835714*v225
+    t119 = 5.99857533835714*v227
+    v258 = -t113
+    v260 = (v258 if t114 else v233)
+    t120 = v260*v260
+    v259 = (v233 if t114 else v258)
+    t121 = v259*v259
+    v261 = 0.03275*t120 + 0.81725*t121
+    v263 = 0.089159*t120 + 0.089159*t121 - 0.7845*v259*v260
+    v265 = v263 - 0.089159
+    v266 = v220*v261 + v222*v265
+    v267 = v220*v265 - v222*v261
+    v268 = v266*v266 + v267*v267
+    t122 = v268 <= 4.964341263893691e-61
     v42 = (1.0 if t29 else v23*v33*v39 - t31)
-    t145 = abs(v42)
-    v400 = math.sqrt(0.5*t145 + 0.5)
+    v281 = math.sqrt(0.5*abs(v42) + 0.5)
     v43 = (0.0 if t29 else -t33 - t34)
-    t146 = 0.5*v43/v400
-    t147 = v42 >= 0.0
-    v401 = -t146
-    v403 = (v401 if t147 else v400)
-    t148 = v403*v403
-    v402 = (v400 if t147 else v401)
-    t149 = v402*v402
-    t150 = v402*v403
-    v404 = t149*v22 - t148*v22 - t150*t40
-    t151 = v404*v404
-    v406 = t148*v24 + t149*v24
-    v410 = 0.00843889935 - 0.09465*v406
-    v412 = 0.0089586225*t151 + v410*v410
-    t152 = v412 <= 7.045808160810008e-31
-    v414 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v412 else v412)
-    v422 = 1.0/v414
-    t153 = v410*v422
-    t154 = 0.09465*v404*v422
-    v407 = t151 + v406*v406 + 0.007949327281 - 0.178318*v406
-    v408 = math.sqrt(v407)
-    v409 = _minimum(v408 + 0.09465, (0.425 if 0.425 >= (_m4 := abs(v408 - 0.09465)) else _m4))
-    v411 = 0.5*v407 + 0.00447931125 - 0.5*v409*v409
-    v415 = math.sqrt(v414)
-    v416 = _maximum(-v415, _minimum(v411, v415))
-    v417 = v414 - v416*v416
-    v418 = math.sqrt((0.0 if 0.0 >= v417 else v417))
-    t155 = t154*v418
-    t156 = t153*v418
-    t157 = t154*v416
-    v428 = (v400 if t147 else t146)
-    t158 = v428*v428
-    v429 = (t146 if t147 else v400)
-    t159 = v429*v429
-    t160 = v428*v429
-    t161 = t160 + t160
-    v430 = t158*v8 + t160*t52 - t159*v8
-    v435 = t158*v27 + t159*v27
-    t162 = v430*v435
-    t163 = v430*v430
-    v432 = t158*v10 + t159*v10
-    t164 = v432*v432
-    v431 = t158*v9 - t159*v9 - t161*v8
-    v439 = 1.0/math.sqrt(t163 + t164 + v431*v431)
-    t165 = v439*v439
-    v440 = v431*v439
-    v441 = (-1.0 if -1.0 >= (_m5 := (1.0 if 1.0 <= v440 else v440)) else _m5)
-    t166 = abs(v441)
-    v442 = t163*t165 + t164*t165
-    v443 = math.sqrt((0.0 if 0.0 >= v442 else v442))
-    v448 = math.sqrt(0.5*t166 + 0.5)
-    t167 = 0.5*v443/v448
-    t168 = v441 >= 0.0
-    v450 = (v448 if t168 else t167)
-    t169 = v450*v450
-    v451 = (t167 if t168 else v448)
-    t170 = v451*v451
-    t171 = t169 - t170
-    v434 = t158*v26 - t159*v26 - t161*v25
-    t172 = v434*v434
-    v453 = 2.0*v450*v451
-    t173 = v453*v453
-    v433 = t158*v25 + t161*v26 - t159*v25
-    v437 = v432*v433 - t162
-    t174 = v437*v437
-    v455 = t172*t173 + t173*t174
-    t175 = v455 <= 1e-60
-    v457 = 1.0/math.sqrt((1e-60 if 1e-60 >= v455 else v455))
-    t176 = v453*v457
-    t177 = v433*v433
-    v452 = -t171
-    v458 = (1.0 if t175 else t176*v434)
-    v461 = v452*v458
-    t178 = v461*v461
-    v454 = t169 + t170
-    v459 = (0.0 if t175 else -(t176*v437))
-    v463 = v454*v459
-    t179 = v463*v463
-    t180 = v435*v435
-    t181 = v432*v433
-    t182 = v453 + v453
-    t183 = t182*v463
-    t184 = t182*v461
-    t185 = v430*v433
-    t186 = v432*v435
-    v464 = t162*t183 + t163*t173 + t164*t173 + t177*t178 + t177*t179 + t178*t180 + t179*t180 + t184*t185 + t184*t186 - t181*t183
-    t187 = v464 <= 1e-60
-    v466 = 1.0/math.sqrt((1e-60 if 1e-60 >= v464 else v464))
-    t188 = v453*v466
-    t189 = v435*v466
-    t190 = t171*v459
-    t191 = v455 <= 1e-44
-    v475 = -t167
-    v476 = (v448 if t168 else v475)
-    t192 = v476*v476
-    v477 = (v475 if t168 else v448)
-    t193 = v477*v477
-    t194 = t192 - t193
-    v479 = 2.0*v476*v477
-    t195 = v479*v479
-    v481 = t172*t195 + t174*t195
-    t196 = v481 <= 1e-60
-    v483 = 1.0/math.sqrt((1e-60 if 1e-60 >= v481 else v481))
-    t197 = v479*v483
-    v478 = -t194
-    v484 = (1.0 if t196 else t197*v434)
-    v487 = v478*v484
-    t198 = v487*v487
-    v480 = t192 + t193
-    v485 = (0.0 if t196 else -(t197*v437))
-    v489 = v480*v485
-    t199 = v489*v489
-    t200 = v479 + v479
-    t201 = t200*v489
-    t202 = t200*v487
-    v490 = t162*t201 + t163*t195 + t164*t195 + t177*t198 + t177*t199 + t180*t198 + t180*t199 + t185*t202 + t186*t202 - t181*t201
-    t203 = v490 <= 1e-60
-    v492 = 1.0/math.sqrt((1e-60 if 1e-60 >= v490 else v490))
-    t204 = v479*v492
-    t205 = v435*v492
-    t206 = t194*v485
-    t207 = v481 <= 1e-44
-    v423 = (1.0 if t152 else t153*v416 + t155)
-    v467 = (1.0 if t187 else t188*v430 + t189*v463 + v433*v461*v466)
-    v473 = (v423 if t191 else v467)
-    t208 = v473 >= 0.0
-    t209 = t145 < abs(v43)
-    t210 = t166 < abs(v443)
-    v424 = (0.0 if t152 else t156 - t157)
-    v468 = (0.0 if t187 else v433*v463*v466 - t188*v432 - t189*v461)
-    v469 = v458*v467 - t190*v468
-    v470 = t190*v467 + v458*v468
-    v471 = (v423*v469 + v424*v470 if t191 else v458)
-    v472 = (t171*v423*v470 - t171*v424*v469 if t191 else v459)
-    t211 = abs(v471) < abs(v472)
-    v501 = math.sqrt(0.5*abs(v473) + 0.5)
-    v474 = (v424 if t191 else v468)
-    v502 = 0.5*v474/v501
-    v503 = (v501 if t208 else v502)
-    v504 = (v502 if t208 else v501)
-    v505 = -0.1893*v503*v504
-    v507 = v404 - v505
-    v506 = 0.09465*v504*v504 - 0.09465*v503*v503
-    v508 = v406 - v506
-    v510 = v508 - 0.089159
-    v511 = v507*v507 + v510*v510
-    v512 = 0.5*v511 - 0.16724253125
-    v513 = (-0.16670625 if -0.16670625 >= (_m6 := (0.16670625 if 0.16670625 <= v512 else v512)) else _m6)
-    t212 = abs(v513)
-    v514 = 0.0277909737890625 - v513*v513
-    v515 = math.sqrt((0.0 if 0.0 >= v514 else v514))
-    v543 = math.sqrt(2.99928766917857*t212 + 0.5)
-    t213 = 2.99928766917857*v515/v543
-    t214 = v513 >= 0.0
-    v546 = (t213 if t214 else v543)
-    t215 = v546*v546
-    v545 = (v543 if t214 else t213)
-    t216 = v545*v545
-    v547 = 0.03275*t215 + 0.81725*t216
-    v549 = 0.089159*t215 + 0.089159*t216 - 0.7845*v545*v546
-    v551 = v549 - 0.089159
-    v552 = v507*v547 + v510*v551
-    v553 = v507*v551 - v510*v547
-    v554 = v552*v552 + v553*v553
-    t217 = v554 <= 4.964341263893691e-61
-    t218 = 5.99857533835714*v513
-    t219 = 5.99857533835714*v515
-    v556 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v554 else v554))
-    v557 = (1.0 if t217 else v552*v556)
-    v558 = (0.0 if t217 else v553*v556)
-    t220 = abs(v557) < abs(v558)
-    t221 = t212 < abs(v515)
-    v559 = v473*v557 + v474*v558
-    v560 = v474*v557 - v473*v558
-    v561 = t218*v559 + t219*v560
-    v562 = t218*v560 - t219*v559
-    t222 = abs(v561) < abs(v562)
-    v589 = -t213
-    v591 = (v589 if t214 else v543)
-    t223 = v591*v591
-    v590 = (v543 if t214 else v589)
-    t224 = v590*v590
-    v592 = 0.03275*t223 + 0.81725*t224
-    v594 = 0.089159*t223 + 0.089159*t224 - 0.7845*v590*v591
-    v596 = v594 - 0.089159
-    v597 = v507*v592 + v510*v596
-    v598 = v507*v596 - v510*v592
-    v599 = v597*v597 + v598*v598
-    t225 = v599 <= 4.964341263893691e-61
-    v601 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v599 else v599))
-    v602 = (1.0 if t225 else v597*v601)
-    v603 = (0.0 if t225 else v598*v601)
-    t226 = abs(v602) < abs(v603)
-    t227 = -t219
-    v604 = v473*v602 + v474*v603
-    v605 = v474*v602 - v473*v603
-    v606 = t218*v604 - t219*v605
-    v607 = t218*v605 + t219*v604
-    t228 = abs(v606) < abs(v607)
-    v493 = (1.0 if t203 else t204*v430 + t205*v489 + v433*v487*v492)
-    v499 = (v423 if t207 else v493)
-    t229 = v499 >= 0.0
-    t230 = -v443
-    v494 = (0.0 if t203 else v433*v489*v492 - t204*v432 - t205*v487)
-    v495 = v484*v493 - t206*v494
-    v496 = t206*v493 + v484*v494
-    v497 = (v423*v495 + v424*v496 if t207 else v484)
-    v498 = (t194*v423*v496 - t194*v424*v495 if t207 else v485)
-    t231 = abs(v497) < abs(v498)
-    v633 = math.sqrt(0.5*abs(v499) + 0.5)
-    v500 = (v424 if t207 else v494)
-    v634 = 0.5*v500/v633
-    v635 = (v633 if t229 else v634)
-    v636 = (v634 if t229 else v633)
-    v637 = -0.1893*v635*v636
-    v639 = v404 - v637
-    v638 = 0.09465*v636*v636 - 0.09465*v635*v635
-    v640 = v406 - v638
-    v641 = v640 - 0.089159
-    v642 = v639*v639 + v641*v641
-    v643 = 0.5*v642 - 0.16724253125
-    v644 = (-0.16670625 if -0.16670625 >= (_m7 := (0.16670625 if 0.16670625 <= v643 else v643)) else _m7)
-    t232 = abs(v644)
-    v645 = 0.0277909737890625 - v644*v644
-    v646 = math.sqrt((0.0 if 0.0 >= v645 else v645))
-    v666 = math.sqrt(2.99928766917857*t232 + 0.5)
-    t233 = 2.99928766917857*v646/v666
-    t234 = v644 >= 0.0
-    v669 = (t233 if t234 else v666)
-    t235 = v669*v669
-    v668 = (v666 if t234 else t233)
-    t236 = v668*v668
-    v670 = 0.03275*t235 + 0.81725*t236
-    v672 = 0.089159*t235 + 0.089159*t236 - 0.7845*v668*v669
-    v674 = v672 - 0.089159
-    v675 = v639*v670 + v641*v674
-    v676 = v639*v674 - v641*v670
-    v677 = v675*v675 + v676*v676
-    t237 = v677 <= 4.964341263893691e-61
-    t238 = 5.99857533835714*v644
-    t239 = 5.99857533835714*v646
-    v679 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v677 else v677))
-    v680 = (1.0 if t237 else v675*v679)
-    v681 = (0.0 if t237 else v676*v679)
-    t240 = abs(v680) < abs(v681)
-    t241 = t232 < abs(v646)
-    v682 = v499*v680 + v500*v681
-    v683 = v500*v680 - v499*v681
-    v684 = t238*v682 + t239*v683
-    v685 = t238*v683 - t239*v682
-    t242 = abs(v684) < abs(v685)
-    v712 = -t233
-    v714 = (v712 if t234 else v666)
-    t243 = v714*v714
-    v713 = (v666 if t234 else v712)
-    t244 = v713*v713
-    v715 = 0.03275*t243 + 0.81725*t244
-    v717 = 0.089159*t243 + 0.089159*t244 - 0.7845*v713*v714
-    v719 = v717 - 0.089159
-    v720 = v639*v715 + v641*v719
-    v721 = v639*v719 - v641*v715
-    v722 = v720*v720 + v721*v721
-    t245 = v722 <= 4.964341263893691e-61
-    v724 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v722 else v722))
-    v725 = (1.0 if t245 else v720*v724)
-    v726 = (0.0 if t245 else v721*v724)
-    t246 = abs(v725) < abs(v726)
-    t247 = -t239
-    v727 = v499*v725 + v500*v726
-    v728 = v500*v725 - v499*v726
-    v729 = t238*v727 - t239*v728
-    v730 = t238*v728 + t239*v727
-    t248 = abs(v729) < abs(v730)
+    t123 = 0.5*v43/v281
+    t124 = v42 >= 0.0
+    v282 = -t123
+    v284 = (v282 if t124 else v281)
+    t125 = v284*v284
+    v283 = (v281 if t124 else v282)
+    t126 = v283*v283
+    t127 = v283*v284
+    v285 = t126*v22 - t125*v22 - t127*t39
+    t128 = v285*v285
+    v287 = t125*v24 + t126*v24
+    v291 = 0.00843889935 - 0.09465*v287
+    v293 = 0.0089586225*t128 + v291*v291
+    t129 = v293 <= 7.045808160810008e-31
+    v295 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v293 else v293)
+    v303 = 1.0/v295
+    t130 = v291*v303
+    t131 = 0.09465*v285*v303
+    v288 = t128 + v287*v287 + 0.007949327281 - 0.178318*v287
+    v289 = math.sqrt(v288)
+    v290 = _minimum(v289 + 0.09465, (0.425 if 0.425 >= (_m4 := abs(v289 - 0.09465)) else _m4))
+    v292 = 0.5*v288 + 0.00447931125 - 0.5*v290*v290
+    v296 = math.sqrt(v295)
+    v297 = _maximum(-v296, _minimum(v292, v296))
+    v298 = v295 - v297*v297
+    v299 = math.sqrt((0.0 if 0.0 >= v298 else v298))
+    t132 = t131*v299
+    t133 = t130*v299
+    t134 = t131*v297
+    v309 = (v281 if t124 else t123)
+    t135 = v309*v309
+    v310 = (t123 if t124 else v281)
+    t136 = v310*v310
+    t137 = v309*v310
+    t138 = t137 + t137
+    v311 = t135*v8 + t137*t51 - t136*v8
+    v316 = t135*v27 + t136*v27
+    t139 = v311*v316
+    t140 = v311*v311
+    v313 = t135*v10 + t136*v10
+    t141 = v313*v313
+    v312 = t135*v9 - t136*v9 - t138*v8
+    v320 = 1.0/math.sqrt(t140 + t141 + v312*v312)
+    t142 = v320*v320
+    v323 = t140*t142 + t141*t142
+    v324 = math.sqrt((0.0 if 0.0 >= v323 else v323))
+    v321 = v312*v320
+    v322 = (-1.0 if -1.0 >= (_m5 := (1.0 if 1.0 <= v321 else v321)) else _m5)
+    v329 = math.sqrt(0.5*abs(v322) + 0.5)
+    t143 = 0.5*v324/v329
+    t144 = v322 >= 0.0
+    v331 = (v329 if t144 else t143)
+    t145 = v331*v331
+    v332 = (t143 if t144 else v329)
+    t146 = v332*v332
+    t147 = t145 - t146
+    v315 = t135*v26 - t136*v26 - t138*v25
+    t148 = v315*v315
+    v334 = 2.0*v331*v332
+    t149 = v334*v334
+    v314 = t135*v25 + t138*v26 - t136*v25
+    v318 = v313*v314 - t139
+    t150 = v318*v318
+    v336 = t148*t149 + t149*t150
+    t151 = v336 <= 1e-60
+    v338 = 1.0/math.sqrt((1e-60 if 1e-60 >= v336 else v336))
+    t152 = v334*v338
+    t153 = v314*v314
+    v333 = -t147
+    v339 = (1.0 if t151 else t152*v315)
+    v342 = v333*v339
+    t154 = v342*v342
+    v335 = t145 + t146
+    v340 = (0.0 if t151 else -(t152*v318))
+    v344 = v335*v340
+    t155 = v344*v344
+    t156 = v316*v316
+    t157 = v313*v314
+    t158 = v334 + v334
+    t159 = t158*v344
+    t160 = t158*v342
+    t161 = v311*v314
+    t162 = v313*v316
+    v345 = t139*t159 + t140*t149 + t141*t149 + t153*t154 + t153*t155 + t154*t156 + t155*t156 + t160*t161 + t160*t162 - t157*t159
+    t163 = v345 <= 1e-60
+    v347 = 1.0/math.sqrt((1e-60 if 1e-60 >= v345 else v345))
+    t164 = v334*v347
+    t165 = v316*v347
+    t166 = t147*v340
+    t167 = v336 <= 1e-44
+    v356 = -t143
+    v357 = (v329 if t144 else v356)
+    t168 = v357*v357
+    v358 = (v356 if t144 else v329)
+    t169 = v358*v358
+    t170 = t168 - t169
+    v360 = 2.0*v357*v358
+    t171 = v360*v360
+    v362 = t148*t171 + t150*t171
+    t172 = v362 <= 1e-60
+    v364 = 1.0/math.sqrt((1e-60 if 1e-60 >= v362 else v362))
+    t173 = v360*v364
+    v359 = -t170
+    v365 = (1.0 if t172 else t173*v315)
+    v368 = v359*v365
+    t174 = v368*v368
+    v361 = t168 + t169
+    v366 = (0.0 if t172 else -(t173*v318))
+    v370 = v361*v366
+    t175 = v370*v370
+    t176 = v360 + v360
+    t177 = t176*v370
+    t178 = t176*v368
+    v371 = t139*t177 + t140*t171 + t141*t171 + t153*t174 + t153*t175 + t156*t174 + t156*t175 + t161*t178 + t162*t178 - t157*t177
+    t179 = v371 <= 1e-60
+    v373 = 1.0/math.sqrt((1e-60 if 1e-60 >= v371 else v371))
+    t180 = v360*v373
+    t181 = v316*v373
+    t182 = t170*v366
+    t183 = v362 <= 1e-44
+    v304 = (1.0 if t129 else t130*v297 + t132)
+    v348 = (1.0 if t163 else t164*v311 + t165*v344 + v314*v342*v347)
+    v354 = (v304 if t167 else v348)
+    t184 = v354 >= 0.0
+    v382 = math.sqrt(0.5*abs(v354) + 0.5)
+    v305 = (0.0 if t129 else t133 - t134)
+    v349 = (0.0 if t163 else v314*v344*v347 - t164*v313 - t165*v342)
+    v355 = (v305 if t167 else v349)
+    v383 = 0.5*v355/v382
+    v384 = (v382 if t184 else v383)
+    v385 = (v383 if t184 else v382)
+    v386 = -0.1893*v384*v385
+    v388 = v285 - v386
+    v387 = 0.09465*v385*v385 - 0.09465*v384*v384
+    v389 = v287 - v387
+    v391 = v389 - 0.089159
+    v392 = v388*v388 + v391*v391
+    v393 = 0.5*v392 - 0.16724253125
+    v394 = (-0.16670625 if -0.16670625 >= (_m6 := (0.16670625 if 0.16670625 <= v393 else v393)) else _m6)
+    v395 = 0.0277909737890625 - v394*v394
+    v396 = math.sqrt((0.0 if 0.0 >= v395 else v395))
+    v403 = math.sqrt(2.99928766917857*abs(v394) + 0.5)
+    t185 = 2.99928766917857*v396/v403
+    t186 = v394 >= 0.0
+    v406 = (t185 if t186 else v403)
+    t187 = v406*v406
+    v405 = (v403 if t186 else t185)
+    t188 = v405*v405
+    v407 = 0.03275*t187 + 0.81725*t188
+    v409 = 0.089159*t187 + 0.089159*t188 - 0.7845*v405*v406
+    v411 = v409 - 0.089159
+    v412 = v388*v407 + v391*v411
+    v413 = v388*v411 - v391*v407
+    v414 = v412*v412 + v413*v413
+    t189 = v414 <= 4.964341263893691e-61
+    t190 = 5.99857533835714*v394
+    t191 = 5.99857533835714*v396
+    v428 = -t185
+    v430 = (v428 if t186 else v403)
+    t192 = v430*v430
+    v429 = (v403 if t186 else v428)
+    t193 = v429*v429
+    v431 = 0.03275*t192 + 0.81725*t193
+    v433 = 0.089159*t192 + 0.089159*t193 - 0.7845*v429*v430
+    v435 = v433 - 0.089159
+    v436 = v388*v431 + v391*v435
+    v437 = v388*v435 - v391*v431
+    v438 = v436*v436 + v437*v437
+    t194 = v438 <= 4.964341263893691e-61
+    v374 = (1.0 if t179 else t180*v311 + t181*v370 + v314*v368*v373)
+    v380 = (v304 if t183 else v374)
+    t195 = v380 >= 0.0
+    v451 = math.sqrt(0.5*abs(v380) + 0.5)
+    v375 = (0.0 if t179 else v314*v370*v373 - t180*v313 - t181*v368)
+    v381 = (v305 if t183 else v375)
+    v452 = 0.5*v381/v451
+    v453 = (v451 if t195 else v452)
+    v454 = (v452 if t195 else v451)
+    v455 = -0.1893*v453*v454
+    v457 = v285 - v455
+    v456 = 0.09465*v454*v454 - 0.09465*v453*v453
+    v458 = v287 - v456
+    v459 = v458 - 0.089159
+    v460 = v457*v457 + v459*v459
+    v461 = 0.5*v460 - 0.16724253125
+    v462 = (-0.16670625 if -0.16670625 >= (_m7 := (0.16670625 if 0.16670625 <= v461 else v461)) else _m7)
+    v463 = 0.0277909737890625 - v462*v462
+    v464 = math.sqrt((0.0 if 0.0 >= v463 else v463))
+    v470 = math.sqrt(2.99928766917857*abs(v462) + 0.5)
+    t196 = 2.99928766917857*v464/v470
+    t197 = v462 >= 0.0
+    v473 = (t196 if t197 else v470)
+    t198 = v473*v473
+    v472 = (v470 if t197 else t196)
+    t199 = v472*v472
+    v474 = 0.03275*t198 + 0.81725*t199
+    v476 = 0.089159*t198 + 0.089159*t199 - 0.7845*v472*v473
+    v478 = v476 - 0.089159
+    v479 = v457*v474 + v459*v478
+    v480 = v457*v478 - v459*v474
+    v481 = v479*v479 + v480*v480
+    t200 = v481 <= 4.964341263893691e-61
+    t201 = 5.99857533835714*v462
+    t202 = 5.99857533835714*v464
+    v495 = -t196
+    v497 = (v495 if t197 else v470)
+    t203 = v497*v497
+    v496 = (v470 if t197 else v495)
+    t204 = v496*v496
+    v498 = 0.03275*t203 + 0.81725*t204
+    v500 = 0.089159*t203 + 0.089159*t204 - 0.7845*v496*v497
+    v502 = v500 - 0.089159
+    v503 = v457*v498 + v459*v502
+    v504 = v457*v502 - v459*v498
+    v505 = v503*v503 + v504*v504
+    t205 = v505 <= 4.964341263893691e-61
     v160 = (1.0 if abs(v156) > 0.16670625001667064 else 0.0)
     v36 = (1.0 if (v29 > 7.045808160810008e-31) and (1.0000000001*v32 < 0.10915) else 0.0)
     v88 = (1.0 if abs(v84) > 1.0000000001 else 0.0)
-    v231 = _maximum(_maximum(v160, v36), v88)
-    t249 = v231 + 1.0
-    v291 = (1.0 if abs(v287) > 0.16670625001667064 else 0.0)
-    v354 = _maximum(_maximum(v291, v36), v88)
-    t250 = v354 + 1.0
-    v444 = (1.0 if abs(v440) > 1.0000000001 else 0.0)
-    v516 = (1.0 if abs(v512) > 0.16670625001667064 else 0.0)
-    v587 = _maximum(_maximum(v36, v444), v516)
-    t251 = v587 + 1.0
-    v647 = (1.0 if abs(v643) > 0.16670625001667064 else 0.0)
-    v710 = _maximum(_maximum(v36, v444), v647)
-    t252 = v710 + 1.0
+    v189 = _maximum(_maximum(v160, v36), v88)
+    t206 = v189 + 1.0
+    v228 = (1.0 if abs(v224) > 0.16670625001667064 else 0.0)
+    v256 = _maximum(_maximum(v228, v36), v88)
+    t207 = v256 + 1.0
+    v325 = (1.0 if abs(v321) > 1.0000000001 else 0.0)
+    v397 = (1.0 if abs(v393) > 0.16670625001667064 else 0.0)
+    v426 = _maximum(_maximum(v325, v36), v397)
+    t208 = v426 + 1.0
+    v465 = (1.0 if abs(v461) > 0.16670625001667064 else 0.0)
+    v493 = _maximum(_maximum(v325, v36), v465)
+    t209 = v493 + 1.0
     v91 = (1.0 if v86 <= 9.999999999999999e-23 else 0.0)
-    t253 = 1.0 - v91
+    t210 = 1.0 - v91
     v38 = (1.0 if v34 <= 1e-18*v31 else 0.0)
-    t254 = 1.0 - v38
-    v447 = (1.0 if v442 <= 9.999999999999999e-23 else 0.0)
-    t255 = t254*(1.0 - v447)
+    t211 = 1.0 - v38
+    v328 = (1.0 if v323 <= 9.999999999999999e-23 else 0.0)
+    t212 = t211*(1.0 - v328)
     v30 = (1.0 if v29 <= 7.045808160810008e-19 else 0.0)
     v37 = (1.0 if v34 <= 1e-12*v31 else 0.0)
     v89 = (1.0 if v86 <= 1e-12 else 0.0)
     v100 = (1.0 if v99 <= 1e-36 else 0.0)
     v109 = (1.0 if v108 <= 1e-36 else 0.0)
+    v113 = v102*v111 - t81*v112
+    v114 = t81*v111 + v102*v112
+    v115 = (v113*v67 + v114*v68 if t82 else v102)
+    v116 = (t62*v114*v67 - t62*v113*v68 if t82 else v103)
     v126 = (1.0 if v125 <= 1e-36 else 0.0)
     v135 = (1.0 if v134 <= 1e-36 else 0.0)
+    v139 = v128*v137 - t97*v138
+    v140 = t97*v137 + v128*v138
+    v141 = (v139*v67 + v140*v68 if t98 else v128)
+    v142 = (t85*v140*v67 - t85*v139*v68 if t98 else v129)
     v161 = (1.0 if v158 <= 2.77909737890625e-14 else 0.0)
     v162 = (1.0 if v158 <= 2.77909737890625e-20 else 0.0)
-    v163 = (v40 if t104 else v41)
-    v164 = (v41 if t104 else v40)
-    v165 = math.atan(v163/v164)
-    v166 = math.copysign(t105, v41)
-    v167 = math.copysign(3.141592653589793, v41)
-    v168 = (v166 if t104 else (0.0 if t37 else v167))
-    v169 = (-v165 if t104 else v165)
-    v170 = v168 + v169
-    v171 = (v85 if t106 else v87)
-    v172 = (v87 if t106 else v85)
-    v173 = math.atan(v171/v172)
-    v174 = math.copysign(t105, v87)
-    v175 = math.copysign(3.141592653589793, v87)
-    v176 = (v174 if t106 else (0.0 if t61 else v175))
-    v177 = (-v173 if t106 else v173)
-    v178 = v176 + v177
-    v179 = (v115 if t107 else v116)
-    v180 = (v116 if t107 else v115)
-    v181 = math.atan(v179/v180)
-    v182 = math.copysign(t105, v116)
-    v183 = math.copysign(3.141592653589793, v116)
-    v184 = (v182 if t107 else (0.0 if v115 >= 0.0 else v183))
-    v185 = (-v181 if t107 else v181)
-    v186 = v184 + v185
-    v199 = (1.0 if v198 <= 4.964341263893691e-37 else 0.0)
-    v207 = (v201 if t116 else v202)
-    v208 = (v202 if t116 else v201)
-    v209 = math.atan(v207/v208)
-    v210 = math.copysign(t105, v202)
-    v211 = math.copysign(3.141592653589793, v202)
-    v212 = (v210 if t116 else (0.0 if v201 >= 0.0 else v211))
-    v213 = (-v209 if t116 else v209)
-    v214 = v212 + v213
-    v215 = (t114 if t117 else t115)
-    v216 = (t115 if t117 else t114)
-    v217 = math.atan(v215/v216)
-    v218 = math.copysign(t105, t115)
-    v219 = math.copysign(3.141592653589793, t115)
-    v220 = (v218 if t117 else (0.0 if t110 else v219))
-    v221 = (-v217 if t117 else v217)
-    v222 = v220 + v221
-    v223 = (v205 if t118 else v206)
-    v224 = (v206 if t118 else v205)
-    v225 = math.atan(v223/v224)
-    v226 = math.copysign(t105, v206)
-    v227 = math.copysign(3.141592653589793, v206)
-    v228 = (v226 if t118 else (0.0 if v205 >= 0.0 else v227))
-    v229 = (-v225 if t118 else v225)
-    v230 = v228 + v229
-    v232 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v100, v109), v161), v199), v30), v37), v89)
-    v244 = (1.0 if v243 <= 4.964341263893691e-37 else 0.0)
-    v252 = (v246 if t122 else v247)
-    v253 = (v247 if t122 else v246)
-    v254 = math.atan(v252/v253)
-    v255 = math.copysign(t105, v247)
-    v256 = math.copysign(3.141592653589793, v247)
-    v257 = (v255 if t122 else (0.0 if v246 >= 0.0 else v256))
-    v258 = (-v254 if t122 else v254)
-    v259 = v257 + v258
-    v260 = (t114 if t117 else t123)
-    v261 = (t123 if t117 else t114)
-    v262 = math.atan(v260/v261)
-    v263 = math.copysign(t105, t123)
-    v264 = math.copysign(3.141592653589793, t123)
-    v265 = (v263 if t117 else (0.0 if t110 else v264))
-    v266 = (-v262 if t117 else v262)
-    v267 = v265 + v266
-    v268 = (v250 if t124 else v251)
-    v269 = (v251 if t124 else v250)
-    v270 = math.atan(v268/v269)
-    v271 = math.copysign(t105, v251)
-    v272 = math.copysign(3.141592653589793, v251)
-    v273 = (v271 if t124 else (0.0 if v250 >= 0.0 else v272))
-    v274 = (-v270 if t124 else v270)
-    v275 = v273 + v274
-    v276 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v100, v109), v161), v244), v30), v37), v89)
-    v292 = (1.0 if v289 <= 2.77909737890625e-14 else 0.0)
-    v293 = (1.0 if v289 <= 2.77909737890625e-20 else 0.0)
-    v294 = (v85 if t106 else t126)
-    v295 = (t126 if t106 else v85)
-    v296 = math.atan(v294/v295)
-    v297 = math.copysign(t105, t126)
-    v298 = math.copysign(3.141592653589793, t126)
-    v299 = (v297 if t106 else (0.0 if t61 else v298))
-    v300 = (-v296 if t106 else v296)
-    v301 = v299 + v300
-    v302 = (v141 if t127 else v142)
-    v303 = (v142 if t127 else v141)
-    v304 = math.atan(v302/v303)
-    v305 = math.copysign(t105, v142)
-    v306 = math.copysign(3.141592653589793, v142)
-    v307 = (v305 if t127 else (0.0 if v141 >= 0.0 else v306))
-    v308 = (-v304 if t127 else v304)
-    v309 = v307 + v308
-    v322 = (1.0 if v321 <= 4.964341263893691e-37 else 0.0)
-    v330 = (v324 if t136 else v325)
-    v331 = (v325 if t136 else v324)
-    v332 = math.atan(v330/v331)
-    v333 = math.copysign(t105, v325)
-    v334 = math.copysign(3.141592653589793, v325)
-    v335 = (v333 if t136 else (0.0 if v324 >= 0.0 else v334))
-    v336 = (-v332 if t136 else v332)
-    v337 = v335 + v336
-    v338 = (t134 if t137 else t135)
-    v339 = (t135 if t137 else t134)
-    v340 = math.atan(v338/v339)
-    v341 = math.copysign(t105, t135)
-    v342 = math.copysign(3.141592653589793, t135)
-    v343 = (v341 if t137 else (0.0 if t130 else v342))
-    v344 = (-v340 if t137 else v340)
-    v345 = v343 + v344
-    v346 = (v328 if t138 else v329)
-    v347 = (v329 if t138 else v328)
-    v348 = math.atan(v346/v347)
-    v349 = math.copysign(t105, v329)
-    v350 = math.copysign(3.141592653589793, v329)
-    v351 = (v349 if t138 else (0.0 if v328 >= 0.0 else v350))
-    v352 = (-v348 if t138 else v348)
-    v353 = v351 + v352
-    v355 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v126, v135), v292), v30), v322), v37), v89)
-    v367 = (1.0 if v366 <= 4.964341263893691e-37 else 0.0)
-    v375 = (v369 if t142 else v370)
-    v376 = (v370 if t142 else v369)
-    v377 = math.atan(v375/v376)
-    v378 = math.copysign(t105, v370)
-    v379 = math.copysign(3.141592653589793, v370)
-    v380 = (v378 if t142 else (0.0 if v369 >= 0.0 else v379))
-    v381 = (-v377 if t142 else v377)
-    v382 = v380 + v381
-    v383 = (t134 if t137 else t143)
-    v384 = (t143 if t137 else t134)
-    v385 = math.atan(v383/v384)
-    v386 = math.copysign(t105, t143)
-    v387 = math.copysign(3.141592653589793, t143)
-    v388 = (v386 if t137 else (0.0 if t130 else v387))
-    v389 = (-v385 if t137 else v385)
-    v390 = v388 + v389
-    v391 = (v373 if t144 else v374)
-    v392 = (v374 if t144 else v373)
-    v393 = math.atan(v391/v392)
-    v394 = math.copysign(t105, v374)
-    v395 = math.copysign(3.141592653589793, v374)
-    v396 = (v394 if t144 else (0.0 if v373 >= 0.0 else v395))
-    v397 = (-v393 if t144 else v393)
-    v398 = v396 + v397
-    v399 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v126, v135), v292), v30), v367), v37), v89)
-    v445 = (1.0 if v442 <= 1e-12 else 0.0)
-    v456 = (1.0 if v455 <= 1e-36 else 0.0)
-    v465 = (1.0 if v464 <= 1e-36 else 0.0)
-    v482 = (1.0 if v481 <= 1e-36 else 0.0)
-    v491 = (1.0 if v490 <= 1e-36 else 0.0)
-    v517 = (1.0 if v514 <= 2.77909737890625e-14 else 0.0)
-    v518 = (1.0 if v514 <= 2.77909737890625e-20 else 0.0)
-    v519 = (v42 if t209 else v43)
-    v520 = (v43 if t209 else v42)
-    v521 = math.atan(v519/v520)
-    v522 = math.copysign(t105, v43)
-    v523 = math.copysign(3.141592653589793, v43)
-    v524 = (v522 if t209 else (0.0 if t147 else v523))
-    v525 = (-v521 if t209 else v521)
-    v526 = v524 + v525
-    v527 = (v441 if t210 else v443)
-    v528 = (v443 if t210 else v441)
-    v529 = math.atan(v527/v528)
-    v530 = math.copysign(t105, v443)
-    v531 = math.copysign(3.141592653589793, v443)
-    v532 = (v530 if t210 else (0.0 if t168 else v531))
-    v533 = (-v529 if t210 else v529)
-    v534 = v532 + v533
-    v535 = (v471 if t211 else v472)
-    v536 = (v472 if t211 else v471)
-    v537 = math.atan(v535/v536)
-    v538 = math.copysign(t105, v472)
-    v539 = math.copysign(3.141592653589793, v472)
-    v540 = (v538 if t211 else (0.0 if v471 >= 0.0 else v539))
-    v541 = (-v537 if t211 else v537)
-    v542 = v540 + v541
-    v555 = (1.0 if v554 <= 4.964341263893691e-37 else 0.0)
-    v563 = (v557 if t220 else v558)
-    v564 = (v558 if t220 else v557)
-    v565 = math.atan(v563/v564)
-    v566 = math.copysign(t105, v558)
-    v567 = math.copysign(3.141592653589793, v558)
-    v568 = (v566 if t220 else (0.0 if v557 >= 0.0 else v567))
-    v569 = (-v565 if t220 else v565)
-    v570 = v568 + v569
-    v571 = (t218 if t221 else t219)
-    v572 = (t219 if t221 else t218)
-    v573 = math.atan(v571/v572)
-    v574 = math.copysign(t105, t219)
-    v575 = math.copysign(3.141592653589793, t219)
-    v576 = (v574 if t221 else (0.0 if t214 else v575))
-    v577 = (-v573 if t221 else v573)
-    v578 = v576 + v577
-    v579 = (v561 if t222 else v562)
-    v580 = (v562 if t222 else v561)
-    v581 = math.atan(v579/v580)
-    v582 = math.copysign(t105, v562)
-    v583 = math.copysign(3.141592653589793, v562)
-    v584 = (v582 if t222 else (0.0 if v561 >= 0.0 else v583))
-    v585 = (-v581 if t222 else v581)
-    v586 = v584 + v585
-    v588 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v37), v445), v456), v465), v517), v555)
-    v600 = (1.0 if v599 <= 4.964341263893691e-37 else 0.0)
-    v608 = (v602 if t226 else v603)
-    v609 = (v603 if t226 else v602)
-    v610 = math.atan(v608/v609)
-    v611 = math.copysign(t105, v603)
-    v612 = math.copysign(3.141592653589793, v603)
-    v613 = (v611 if t226 else (0.0 if v602 >= 0.0 else v612))
-    v614 = (-v610 if t226 else v610)
-    v615 = v613 + v614
-    v616 = (t218 if t221 else t227)
-    v617 = (t227 if t221 else t218)
-    v618 = math.atan(v616/v617)
-    v619 = math.copysign(t105, t227)
-    v620 = math.copysign(3.141592653589793, t227)
-    v621 = (v619 if t221 else (0.0 if t214 else v620))
-    v622 = (-v618 if t221 else v618)
-    v623 = v621 + v622
-    v624 = (v606 if t228 else v607)
-    v625 = (v607 if t228 else v606)
-    v626 = math.atan(v624/v625)
-    v627 = math.copysign(t105, v607)
-    v628 = math.copysign(3.141592653589793, v607)
-    v629 = (v627 if t228 else (0.0 if v606 >= 0.0 else v628))
-    v630 = (-v626 if t228 else v626)
-    v631 = v629 + v630
-    v632 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v37), v445), v456), v465), v517), v600)
-    v648 = (1.0 if v645 <= 2.77909737890625e-14 else 0.0)
-    v649 = (1.0 if v645 <= 2.77909737890625e-20 else 0.0)
-    v650 = (v441 if t210 else t230)
-    v651 = (t230 if t210 else v441)
-    v652 = math.atan(v650/v651)
-    v653 = math.copysign(t105, t230)
-    v654 = math.copysign(3.141592653589793, t230)
-    v655 = (v653 if t210 else (0.0 if t168 else v654))
-    v656 = (-v652 if t210 else v652)
-    v657 = v655 + v656
-    v658 = (v497 if t231 else v498)
-    v659 = (v498 if t231 else v497)
-    v660 = math.atan(v658/v659)
-    v661 = math.copysign(t105, v498)
-    v662 = math.copysign(3.141592653589793, v498)
-    v663 = (v661 if t231 else (0.0 if v497 >= 0.0 else v662))
-    v664 = (-v660 if t231 else v660)
-    v665 = v663 + v664
-    v678 = (1.0 if v677 <= 4.964341263893691e-37 else 0.0)
-    v686 = (v680 if t240 else v681)
-    v687 = (v681 if t240 else v680)
-    v688 = math.atan(v686/v687)
-    v689 = math.copysign(t105, v681)
-    v690 = math.copysign(3.141592653589793, v681)
-    v691 = (v689 if t240 else (0.0 if v680 >= 0.0 else v690))
-    v692 = (-v688 if t240 else v688)
-    v693 = v691 + v692
-    v694 = (t238 if t241 else t239)
-    v695 = (t239 if t241 else t238)
-    v696 = math.atan(v694/v695)
-    v697 = math.copysign(t105, t239)
-    v698 = math.copysign(3.141592653589793, t239)
-    v699 = (v697 if t241 else (0.0 if t234 else v698))
-    v700 = (-v696 if t241 else v696)
-    v701 = v699 + v700
-    v702 = (v684 if t242 else v685)
-    v703 = (v685 if t242 else v684)
-    v704 = math.atan(v702/v703)
-    v705 = math.copysign(t105, v685)
-    v706 = math.copysign(3.141592653589793, v685)
-    v707 = (v705 if t242 else (0.0 if v684 >= 0.0 else v706))
-    v708 = (-v704 if t242 else v704)
-    v709 = v707 + v708
-    v711 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v37), v445), v482), v491), v648), v678)
-    v723 = (1.0 if v722 <= 4.964341263893691e-37 else 0.0)
-    v731 = (v725 if t246 else v726)
-    v732 = (v726 if t246 else v725)
-    v733 = math.atan(v731/v732)
-    v734 = math.copysign(t105, v726)
-    v735 = math.copysign(3.141592653589793, v726)
-    v736 = (v734 if t246 else (0.0 if v725 >= 0.0 else v735))
-    v737 = (-v733 if t246 else v733)
-    v738 = v736 + v737
-    v739 = (t238 if t241 else t247)
-    v740 = (t247 if t241 else t238)
-    v741 = math.atan(v739/v740)
-    v742 = math.copysign(t105, t247)
-    v743 = math.copysign(3.141592653589793, t247)
-    v744 = (v742 if t241 else (0.0 if t234 else v743))
-    v745 = (-v741 if t241 else v741)
-    v746 = v744 + v745
-    v747 = (v729 if t248 else v730)
-    v748 = (v730 if t248 else v729)
-    v749 = math.atan(v747/v748)
-    v750 = math.copysign(t105, v730)
-    v751 = math.copysign(3.141592653589793, v730)
-    v752 = (v750 if t248 else (0.0 if v729 >= 0.0 else v751))
-    v753 = (-v749 if t248 else v749)
-    v754 = v752 + v753
-    v755 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v37), v445), v482), v491), v648), v723)
+    v163 = math.atan2(v41, v40)
+    v164 = math.atan2(v87, v85)
+    v165 = math.atan2(v116, v115)
+    v178 = (1.0 if v177 <= 4.964341263893691e-37 else 0.0)
+    v179 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v177 else v177))
+    v180 = (1.0 if t106 else v175*v179)
+    v181 = (0.0 if t106 else v176*v179)
+    v182 = v117*v180 + v118*v181
+    v183 = v118*v180 - v117*v181
+    v184 = t107*v182 + t108*v183
+    v185 = t107*v183 - t108*v182
+    v186 = math.atan2(v181, v180)
+    v187 = math.atan2(t108, t107)
+    v188 = math.atan2(v185, v184)
+    v190 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v100, v109), v161), v178), v30), v37), v89)
+    v202 = (1.0 if v201 <= 4.964341263893691e-37 else 0.0)
+    v203 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v201 else v201))
+    v204 = (1.0 if t111 else v199*v203)
+    v205 = (0.0 if t111 else v200*v203)
+    v206 = v117*v204 + v118*v205
+    v207 = v118*v204 - v117*v205
+    v208 = t107*v206 - t108*v207
+    v209 = t107*v207 + t108*v206
+    v210 = math.atan2(v205, v204)
+    v211 = math.atan2(-t108, t107)
+    v212 = math.atan2(v209, v208)
+    v213 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v100, v109), v161), v202), v30), v37), v89)
+    v229 = (1.0 if v226 <= 2.77909737890625e-14 else 0.0)
+    v230 = (1.0 if v226 <= 2.77909737890625e-20 else 0.0)
+    v231 = math.atan2(-v87, v85)
+    v232 = math.atan2(v142, v141)
+    v245 = (1.0 if v244 <= 4.964341263893691e-37 else 0.0)
+    v246 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v244 else v244))
+    v247 = (1.0 if t117 else v242*v246)
+    v248 = (0.0 if t117 else v243*v246)
+    v249 = v143*v247 + v144*v248
+    v250 = v144*v247 - v143*v248
+    v251 = t118*v249 + t119*v250
+    v252 = t118*v250 - t119*v249
+    v253 = math.atan2(v248, v247)
+    v254 = math.atan2(t119, t118)
+    v255 = math.atan2(v252, v251)
+    v257 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v126, v135), v229), v245), v30), v37), v89)
+    v269 = (1.0 if v268 <= 4.964341263893691e-37 else 0.0)
+    v270 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v268 else v268))
+    v271 = (1.0 if t122 else v266*v270)
+    v272 = (0.0 if t122 else v267*v270)
+    v273 = v143*v271 + v144*v272
+    v274 = v144*v271 - v143*v272
+    v275 = t118*v273 - t119*v274
+    v276 = t118*v274 + t119*v273
+    v277 = math.atan2(v272, v271)
+    v278 = math.atan2(-t119, t118)
+    v279 = math.atan2(v276, v275)
+    v280 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v126, v135), v229), v269), v30), v37), v89)
+    v326 = (1.0 if v323 <= 1e-12 else 0.0)
+    v337 = (1.0 if v336 <= 1e-36 else 0.0)
+    v346 = (1.0 if v345 <= 1e-36 else 0.0)
+    v350 = v339*v348 - t166*v349
+    v351 = t166*v348 + v339*v349
+    v352 = (v304*v350 + v305*v351 if t167 else v339)
+    v353 = (t147*v304*v351 - t147*v305*v350 if t167 else v340)
+    v363 = (1.0 if v362 <= 1e-36 else 0.0)
+    v372 = (1.0 if v371 <= 1e-36 else 0.0)
+    v376 = v365*v374 - t182*v375
+    v377 = t182*v374 + v365*v375
+    v378 = (v304*v376 + v305*v377 if t183 else v365)
+    v379 = (t170*v304*v377 - t170*v305*v376 if t183 else v366)
+    v398 = (1.0 if v395 <= 2.77909737890625e-14 else 0.0)
+    v399 = (1.0 if v395 <= 2.77909737890625e-20 else 0.0)
+    v400 = math.atan2(v43, v42)
+    v401 = math.atan2(v324, v322)
+    v402 = math.atan2(v353, v352)
+    v415 = (1.0 if v414 <= 4.964341263893691e-37 else 0.0)
+    v416 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v414 else v414))
+    v417 = (1.0 if t189 else v412*v416)
+    v418 = (0.0 if t189 else v413*v416)
+    v419 = v354*v417 + v355*v418
+    v420 = v355*v417 - v354*v418
+    v421 = t190*v419 + t191*v420
+    v422 = t190*v420 - t191*v419
+    v423 = math.atan2(v418, v417)
+    v424 = math.atan2(t191, t190)
+    v425 = math.atan2(v422, v421)
+    v427 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v326), v337), v346), v37), v398), v415)
+    v439 = (1.0 if v438 <= 4.964341263893691e-37 else 0.0)
+    v440 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v438 else v438))
+    v441 = (1.0 if t194 else v436*v440)
+    v442 = (0.0 if t194 else v437*v440)
+    v443 = v354*v441 + v355*v442
+    v444 = v355*v441 - v354*v442
+    v445 = t190*v443 - t191*v444
+    v446 = t190*v444 + t191*v443
+    v447 = math.atan2(v442, v441)
+    v448 = math.atan2(-t191, t190)
+    v449 = math.atan2(v446, v445)
+    v450 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v326), v337), v346), v37), v398), v439)
+    v466 = (1.0 if v463 <= 2.77909737890625e-14 else 0.0)
+    v467 = (1.0 if v463 <= 2.77909737890625e-20 else 0.0)
+    v468 = math.atan2(-v324, v322)
+    v469 = math.atan2(v379, v378)
+    v482 = (1.0 if v481 <= 4.964341263893691e-37 else 0.0)
+    v483 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v481 else v481))
+    v484 = (1.0 if t200 else v479*v483)
+    v485 = (0.0 if t200 else v480*v483)
+    v486 = v380*v484 + v381*v485
+    v487 = v381*v484 - v380*v485
+    v488 = t201*v486 + t202*v487
+    v489 = t201*v487 - t202*v486
+    v490 = math.atan2(v485, v484)
+    v491 = math.atan2(t202, t201)
+    v492 = math.atan2(v489, v488)
+    v494 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v326), v363), v37), v372), v466), v482)
+    v506 = (1.0 if v505 <= 4.964341263893691e-37 else 0.0)
+    v507 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v505 else v505))
+    v508 = (1.0 if t205 else v503*v507)
+    v509 = (0.0 if t205 else v504*v507)
+    v510 = v380*v508 + v381*v509
+    v511 = v381*v508 - v380*v509
+    v512 = t201*v510 - t202*v511
+    v513 = t201*v511 + t202*v510
+    v514 = math.atan2(v509, v508)
+    v515 = math.atan2(-t202, t201)
+    v516 = math.atan2(v513, v512)
+    v517 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v326), v363), v37), v372), v466), v506)
     return [
-        v170,
-        v214,
-        v222,
-        v230,
-        v178,
+        v163,
         v186,
-        v170,
-        v259,
-        v267,
-        v275,
-        v178,
-        v186,
-        v170,
-        v337,
-        v345,
-        v353,
-        v301,
-        v309,
-        v170,
-        v382,
-        v390,
-        v398,
-        v301,
-        v309,
-        v526,
-        v570,
-        v578,
-        v586,
-        v534,
-        v542,
-        v526,
-        v615,
-        v623,
-        v631,
-        v534,
-        v542,
-        v526,
-        v693,
-        v701,
-        v709,
-        v657,
-        v665,
-        v526,
-        v738,
-        v746,
-        v754,
-        v657,
-        v665,
-        t249 + 4.0*v232,
-        t249 + 4.0*v276,
-        t250 + 4.0*v355,
-        t250 + 4.0*v399,
-        t251 + 4.0*v588,
-        t251 + 4.0*v632,
-        t252 + 4.0*v711,
-        t252 + 4.0*v755,
+        v187,
+        v188,
+        v164,
+        v165,
+        v163,
+        v210,
+        v211,
+        v212,
+        v164,
+        v165,
+        v163,
+        v253,
+        v254,
+        v255,
+        v231,
+        v232,
+        v163,
+        v277,
+        v278,
+        v279,
+        v231,
+        v232,
+        v400,
+        v423,
+        v424,
+        v425,
+        v401,
+        v402,
+        v400,
+        v447,
+        v448,
+        v449,
+        v401,
+        v402,
+        v400,
+        v490,
+        v491,
+        v492,
+        v468,
+        v469,
+        v400,
+        v514,
+        v515,
+        v516,
+        v468,
+        v469,
+        t206 + 4.0*v190,
+        t206 + 4.0*v213,
+        t207 + 4.0*v257,
+        t207 + 4.0*v280,
+        t208 + 4.0*v427,
+        t208 + 4.0*v450,
+        t209 + 4.0*v494,
+        t209 + 4.0*v517,
         1.0,
         1.0 - v162,
-        t253,
-        t253*(1.0 - v293),
-        t254,
-        t254*(1.0 - v518),
-        t255,
-        t255*(1.0 - v649),
+        t210,
+        t210*(1.0 - v230),
+        t211,
+        t211*(1.0 - v399),
+        t212,
+        t212*(1.0 - v467),
         (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
     ]
 
