@@ -10,8 +10,8 @@ import jinja2
 import sympy as sp
 
 from .version import __version__
-from .opcount import count_body, count_per_solution, count_program
-from .printers.c import CPrinter
+from .opcount import count_body, count_per_solution
+from .printers.c import CPrinter, atan2_source
 from .printers.numpy import NumpyPrinter
 from .printers.pyscalar import MathPrinter
 from .printers import text as tx
@@ -123,22 +123,23 @@ def _ik_pack_cmp(n_slots):
 PER_SOLUTION = "polish"
 
 
-def _ops(program: Program, callee: str, extra_cmp: int = 0) -> str:
-    """The ``ops:`` text of a function: its body's counts (plus ``extra_cmp``
-    comparisons the template adds) and, for a program with a per-solution
-    program, what the calls add per solution and in all (a remark without
-    nested parentheses, so that the leading counts stay the body's)."""
-    body = count_body(program)
+def _ops(program: Program, callee: str, extra_cmp: int = 0, body=None, note: str = "") -> str:
+    """The ``ops:`` text of a function: its body's counts (``body``, default
+    :func:`count_body`, plus ``extra_cmp`` comparisons the template adds; then
+    ``note``) and, for a program with a per-solution program, what the calls
+    add per solution and in all (a remark without nested parentheses, so that
+    the leading counts stay the body's)."""
+    body = count_body(program) if body is None else body
     body.cmp += extra_cmp
     per = program.per_solution
     if per is None:
-        return body.line()
+        return body.line() + note
     one = count_body(per)
     total = body + count_per_solution(program)
     n = sum(len(o.exprs) for o in program.outputs if o.name == "fl")
     flat = lambda c: (f"mul={c.mul} add={c.add} neg={c.neg} div={c.div} sqrt={c.sqrt} "  # noqa: E731
                       f"trig={c.trig} cmp={c.cmp}")
-    return (f"{body.line()} (the closed form of the ideal arm; then {callee} once per solution, "
+    return (f"{body.line()}{note} (the closed form of the ideal arm; then {callee} once per solution, "
             f"up to {n} x {flat(one)}; in all up to {flat(total)})")
 
 
@@ -209,11 +210,16 @@ def _scalar_function(program: Program, extra_args=()):
 def _c_body(program: Program):
     """Body lines with inputs read from their arrays (q[i], pose[i], p[i]), and counts."""
     names = {s: f"{arr}[{i}]" for arr, syms in program.inputs for i, s in enumerate(syms)}
-    return CPrinter(names).lines(program), count_program(program)
+    pr = CPrinter(names)
+    body, counts = pr.lines(program), count_body(program)
+    if pr.atan2_batched:  # as written: one atan2 call in a loop, and its test
+        counts.trig_by_name["atan2"] -= pr.atan2_batched - 1
+        counts.cmp += 1
+    return body, counts, pr.atan2_batched
 
 
 def _c_function(program: Program, robot, symbolic_params):
-    body, counts = _c_body(program)
+    body, counts, _ = _c_body(program)
     args = ["const double q[]"]
     if symbolic_params:
         args.append("const double p[]")
@@ -223,10 +229,11 @@ def _c_function(program: Program, robot, symbolic_params):
 
 
 def _c_ik_function(program: Program, robot):
-    body, _ = _c_body(program)
+    body, counts, batched = _c_body(program)
     polish = f"{robot.c_name}_{PER_SOLUTION}" if program.per_solution is not None else None
-    ops = _ops(program, polish, extra_cmp=_ik_pack_cmp(len(program.outputs[1].exprs)))
     local = ", ".join(f"{o.name}[{len(o.exprs)}]" for o in program.outputs)
+    note = f" (the atan2 loop's body counted once: per call it runs {batched} times)" if batched else ""
+    ops = _ops(program, polish, extra_cmp=_ik_pack_cmp(len(program.outputs[1].exprs)), body=counts, note=note)
     return dict(name=program.name, c_name=f"{robot.c_name}_{program.name}", body=body,
                 ops=ops, locals=local, polish=polish)
 
@@ -237,8 +244,9 @@ def _c_per_solution(ik_programs, robot):
     pers = [p.per_solution for p in ik_programs.values() if p.per_solution is not None]
     if not pers:
         return None
-    body, counts = _c_body(pers[0])
-    return dict(c_name=f"{robot.c_name}_{PER_SOLUTION}", body=body, ops=counts.line(),
+    body, counts, batched = _c_body(pers[0])
+    note = f" (the atan2 loop's body counted once: per call it runs {batched} times)" if batched else ""
+    return dict(c_name=f"{robot.c_name}_{PER_SOLUTION}", body=body, ops=counts.line() + note,
                 n_in=len(pers[0].inputs[1][1]), n_out=len(pers[0].outputs[0].exprs))
 
 
@@ -373,6 +381,7 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
     files[f"{robot.c_name}.py"] = env.get_template("numpy/module.py.j2").render(**ctx)
     c_funcs = [_c_function(programs[f], robot, symbolic) for f in forms]
     ctx["functions"] = c_funcs
+    ctx["c_helpers"] = atan2_source()
     ctx["banner_c"] = "/*\n" + "\n".join(" * " + tx.c_comment(line) for line in
                                            banner_lines(robot, f"C99 {what}", command)) + "\n */"
     dargs = ["const double q[]"] + (["const double p[]"] if symbolic else []) + ["double pose[7]"]
