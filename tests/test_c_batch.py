@@ -12,17 +12,16 @@ import ctypes
 import numpy as np
 import pytest
 
-import cbuild
-import reference as ref
+import shipped
 
-GENERATED = ref.REPO / "generated"
+GENERATED = shipped.GENERATED
 D = ctypes.POINTER(ctypes.c_double)
 I = ctypes.POINTER(ctypes.c_int)
 FILL = 12345.678901
 
 
-def _lib(name, tmp_path):
-    lib = ctypes.CDLL(str(cbuild.compile_shared(GENERATED / name / f"{name}.c", tmp_path)))
+def _lib(name):
+    lib = ctypes.CDLL(str(shipped.library(name)))
     for fn, args in ((f"{name}_fk", [D, D]), (f"{name}_fk_batch", [ctypes.c_size_t, D, D, ctypes.c_int])):
         getattr(lib, fn).argtypes, getattr(lib, fn).restype = args, None
     if hasattr(lib, f"{name}_ik_batch"):
@@ -37,8 +36,8 @@ def _p(a, t=D):
 
 
 @pytest.mark.parametrize("name", ["staubli_tx60", "ur5", "puma560", "franka_panda"])
-def test_batch_kernels_equal_single_calls(name, tmp_path):
-    lib = _lib(name, tmp_path)
+def test_batch_kernels_equal_single_calls(name):
+    lib = _lib(name)
     nj = int(open(GENERATED / name / f"{name}.h").read().split(f"{name.upper()}_N_JOINTS ")[1].split()[0])
     rng = np.random.default_rng(7)
     Q = np.ascontiguousarray(rng.uniform(-3, 3, (200, nj)))

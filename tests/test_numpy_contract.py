@@ -20,16 +20,15 @@ import warnings
 import numpy as np
 import pytest
 
-import cbuild
 import reference as ref
-from derive.genmod import import_module
-from test_c_sanitize import GENERATED, expected_rejected, length_scale
+import shipped
+from test_c_sanitize import expected_rejected, length_scale
 
 ROBOTS = ("staubli_tx60", "puma560", "thesis_arm")
 
 
 def _load(name):
-    return import_module(GENERATED / name / f"{name}.py")
+    return shipped.module(name)
 
 
 @pytest.fixture(scope="module", params=ROBOTS)
@@ -174,10 +173,8 @@ def test_wrong_joint_shapes(arm, shape):
 
 
 @pytest.fixture(scope="module")
-def c_solver(arm, tmp_path_factory):
-    name = arm[0]
-    so = cbuild.compile_shared(GENERATED / name / f"{name}.c", tmp_path_factory.mktemp(f"c_{name}"))
-    return cbuild.CIKSolver(so, name, 6, 8)
+def c_solver(arm):
+    return shipped.ik_solver(arm[0])
 
 
 def test_numpy_and_c_reject_the_same_poses(arm, c_solver):

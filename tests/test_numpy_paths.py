@@ -13,15 +13,13 @@ generated/ (kept equal to a fresh run by test_golden.py).
 """
 from __future__ import annotations
 
-import importlib.util
 import tracemalloc
 
 import numpy as np
 import pytest
 
-import reference as ref
+import shipped
 
-GENERATED = ref.REPO / "generated"
 IK_ROBOTS = ("staubli_tx60", "ur5", "puma560", "thesis_arm")
 #: the one-point and array functions differ only in libm vs NumPy's sin/cos/atan2
 #: (an ulp of the angle); absolute tolerance on angles and flags equal
@@ -29,10 +27,7 @@ TOL = 1e-15
 
 
 def _load(name):
-    spec = importlib.util.spec_from_file_location(f"paths_{name}", GENERATED / name / f"{name}.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return shipped.module(name)
 
 
 @pytest.fixture(scope="module", params=IK_ROBOTS)
