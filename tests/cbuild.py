@@ -64,12 +64,13 @@ class CSolver:
         self.n = n_joints
         self._funcs = {}
 
-    def symbol(self, form: Optional[str] = None, with_params: bool = False):
+    def symbol(self, form: Optional[str] = None, with_params: bool = False, addresses: bool = False):
         fname = f"{self.name}_fk" if form is None else f"{self.name}_fk_{form}"
-        key = (fname, with_params)
+        key = (fname, with_params, addresses)
         if key not in self._funcs:
             f = self.lib[fname]     # a fresh function object; AttributeError if not exported
-            f.argtypes = [_DPTR, _DPTR, _DPTR] if with_params else [_DPTR, _DPTR]
+            arg = ctypes.c_void_p if addresses else _DPTR
+            f.argtypes = [arg] * (3 if with_params else 2)
             f.restype = None
             self._funcs[key] = f
         return self._funcs[key]
@@ -82,7 +83,6 @@ class CSolver:
         Every output row has an eighth slot holding a canary: writing past
         pose[6] is reported as an error.
         """
-        f = self.symbol(form, with_params=params is not None)
         if params is not None:
             pbuf = np.ascontiguousarray(params, dtype=float)
         q = np.ascontiguousarray(q, dtype=float)
@@ -91,12 +91,16 @@ class CSolver:
         flat = np.ascontiguousarray(q.reshape(-1, self.n))
         out = np.full((flat.shape[0], 8), np.nan)
         out[:, 7] = _CANARY
-        for i in range(flat.shape[0]):
-            if params is None:
-                f(flat[i].ctypes.data_as(_DPTR), out[i].ctypes.data_as(_DPTR))
-            else:
-                f(flat[i].ctypes.data_as(_DPTR), pbuf.ctypes.data_as(_DPTR),
-                  out[i].ctypes.data_as(_DPTR))
+        # one call per row, by address (ctypes' data_as per call costs ten times the call)
+        f = self.symbol(form, with_params=params is not None, addresses=True)
+        qa, oa, qs, os_ = flat.ctypes.data, out.ctypes.data, flat.strides[0], out.strides[0]
+        if params is None:
+            for i in range(flat.shape[0]):
+                f(qa + i * qs, oa + i * os_)
+        else:
+            pa = pbuf.ctypes.data
+            for i in range(flat.shape[0]):
+                f(qa + i * qs, pa, oa + i * os_)
         if not np.all(out[:, 7] == _CANARY):
             raise AssertionError(f"{f.__name__} wrote past pose[6]")
         return out[:, :7].reshape(q.shape[:-1] + (7,))
@@ -417,3 +421,40 @@ class CIKSolver:
         """Poses (N, 7) -> list of (count, q, flags)."""
         poses = np.asarray(poses, dtype=float).reshape(-1, 7)
         return [self.solve(p, form) for p in poses]
+
+    def solve_many(self, poses, form: Optional[str] = None):
+        """Poses (N, 7) -> (counts (N,), q (N, max_solutions, n), flags (N, max_solutions)),
+        one call per pose as :meth:`solve` makes it and with its checks: each
+        pose gets rows of its own, one more than ``max_solutions``, filled with
+        canaries; a count outside -1 … max_solutions or a row written past the
+        count raises AssertionError.  Rows past a pose's count are NaN / -1 in
+        the result.  (The buffers are allocated and checked once for all poses,
+        the calls take addresses: about 3 µs a pose instead of :meth:`solve`'s 60.)"""
+        fname = f"{self.name}_ik" if form is None else f"{self.name}_ik_{form}"
+        key = (fname, "addresses")
+        if key not in self._funcs:
+            f = self.lib[fname]     # a function object of its own: argtypes are addresses
+            f.argtypes = [ctypes.c_void_p] * 3
+            f.restype = ctypes.c_int
+            self._funcs[key] = f
+        f = self._funcs[key]
+        P = np.ascontiguousarray(np.asarray(poses, dtype=float).reshape(-1, 7))
+        N, m = len(P), self.max_solutions + 1
+        qbuf = np.full((N, m, self.n), _CANARY)
+        fbuf = np.full((N, m), _IK_CANARY_INT, dtype=np.intc)
+        pa, qa, fa = P.ctypes.data, qbuf.ctypes.data, fbuf.ctypes.data
+        ps, qs, fs = P.strides[0], qbuf.strides[0], fbuf.strides[0]
+        ret = np.fromiter((f(pa + i * ps, qa + i * qs, fa + i * fs) for i in range(N)), dtype=int, count=N)
+        bad = np.flatnonzero((ret < -1) | (ret > self.max_solutions))
+        if bad.size:
+            raise AssertionError(f"{fname} returned {ret[bad[0]]} (max {self.max_solutions})")
+        beyond = np.arange(m)[None, :] >= np.maximum(ret, 0)[:, None]
+        untouched = np.all(qbuf == _CANARY, axis=-1) & (fbuf == _IK_CANARY_INT)
+        wrote = np.flatnonzero((beyond & ~untouched).any(axis=1))
+        if wrote.size:
+            i = wrote[0]
+            raise AssertionError(f"{fname} returned {ret[i]} but wrote beyond row {max(ret[i], 0)} "
+                                 f"for pose {np.array2string(P[i], precision=17)}")
+        q = np.where(beyond[..., None], np.nan, qbuf)[:, :-1]
+        flags = np.where(beyond, -1, fbuf)[:, :-1].astype(int)
+        return ret, q, flags
