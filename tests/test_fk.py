@@ -1,10 +1,13 @@
 """Generated forward-kinematics solvers (NumPy module and C99) against the
 independent reference in tests/reference.py.
 
-Every shipped robot is generated once per session with ``derive.commands.cli.main``
-into a temporary directory; the tests then import the NumPy module, compile
-the C file with ``cc -std=c99 -Wall -Wextra -Werror -O2 -shared -fPIC`` and
-compare both with the reference at 1000 seeded random joint vectors.
+The shipped robots' solvers are the checked-in generated/<name>/ files
+(tests/shipped.py; tests/test_golden.py holds them equal to a fresh run);
+variants (--forms, --symbolic, a robot given by path) are generated once per
+session with ``derive.commands.cli.main`` into a temporary directory.  The
+tests import the NumPy module, compile the C file with ``cc -std=c99 -Wall
+-Wextra -Werror -O2 -shared -fPIC`` and compare both with the reference at
+1000 seeded random joint vectors.
 """
 from __future__ import annotations
 
@@ -23,6 +26,7 @@ import pytest
 
 import cbuild
 import reference as ref
+import shipped
 
 TOL = 1e-12
 N_SAMPLES = 1000
@@ -66,7 +70,9 @@ def load_module(py_path: Path, modname: str):
 
 
 class Generated:
-    """Generate, import and compile lazily, once per (robot, flags)."""
+    """Generate, import and compile lazily, once per (robot, flags); a shipped
+    robot without flags is its checked-in generated/<name>/ (tests/shipped.py:
+    test_golden holds it equal to a fresh run)."""
 
     def __init__(self, tmp_path_factory):
         self.factory = tmp_path_factory
@@ -85,6 +91,9 @@ class Generated:
         return cache[key]
 
     def dir(self, robot: str, *flags: str) -> Path:
+        if robot in SHIPPED and not flags:
+            return shipped.directory(robot)
+
         def make():
             from derive.commands.cli import main
             out = self.factory.mktemp("gen")
@@ -99,6 +108,9 @@ class Generated:
         return self._once(self._dirs, ("dir", str(robot), flags), make)
 
     def module(self, robot: str, *flags: str):
+        if robot in SHIPPED and not flags:
+            return shipped.module(robot)
+
         def make():
             d = self.dir(robot, *flags)
             name = d.name
@@ -107,6 +119,9 @@ class Generated:
         return self._once(self._mods, ("mod", str(robot), flags), make)
 
     def csolver(self, robot: str, *flags: str) -> cbuild.CSolver:
+        if robot in SHIPPED and not flags:
+            return shipped.fk_solver(robot)
+
         def make():
             d = self.dir(robot, *flags)
             name = d.name
@@ -308,7 +323,7 @@ def test_robot_given_by_path(gen):
     if shared is None:
         pytest.skip("shared/ (beside the repository) is not present")
     path = shared / "robots" / "puma560.yaml"
-    mod = gen.module(str(path))
+    mod = gen.module(str(path), "--no-ik")   # FK is what this test checks
     assert set(mod.FORMS) == {"dh", "poe", "quaternion", "dualquat"}, mod.FORMS
     r = ref.load_robot(path)
     q = samples("puma560")
@@ -317,17 +332,21 @@ def test_robot_given_by_path(gen):
                                f"{path} numpy {form}", q)
 
 
+FORMS_FLAGS = ("--forms", "poe,dualquat", "--no-ik")
+
+
 def test_forms_option(gen):
-    """--forms poe,dualquat generates those two formulations only."""
-    mod = gen.module("ur5", "--forms", "poe,dualquat")
+    """--forms poe,dualquat generates those two FK formulations only (with
+    --no-ik: that --forms restricts the IK too is tests/test_cli.py's)."""
+    mod = gen.module("ur5", *FORMS_FLAGS)
     assert set(mod.FORMS) == {"poe", "dualquat"}, f"FORMS = {mod.FORMS}"
     q = samples("ur5")
     for form in ("poe", "dualquat"):
         ref.assert_poses_close(np.asarray(mod.fk(q, form=form)), reference_pose("ur5", q),
                                TOL, f"ur5 --forms poe,dualquat: {form}", q)
-    h = (gen.dir("ur5", "--forms", "poe,dualquat") / "ur5.h").read_text()
+    h = (gen.dir("ur5", *FORMS_FLAGS) / "ur5.h").read_text()
     assert "ur5_fk_quaternion" not in h
-    c = gen.csolver("ur5", "--forms", "poe,dualquat")
+    c = gen.csolver("ur5", *FORMS_FLAGS)
     ref.assert_poses_close(c.fk(q, "poe"), reference_pose("ur5", q), TOL, "ur5 C poe", q)
 
 
