@@ -28,10 +28,11 @@ import pytest
 
 import cbuild
 import reference as ref
+import shipped
 from derive import genmod
 
 TWO_PI = 2.0 * math.pi
-GENERATED = ref.REPO / "generated"
+GENERATED = shipped.GENERATED
 #: multiples of 2 pi tried per joint by the independent enumerations (angles
 #: within +-pi, limits and seeds within +-10 rad: |k| <= 3 is enough; 5 is slack)
 K_RANGE = range(-5, 6)
@@ -69,16 +70,15 @@ URDF = """<?xml version="1.0"?>
 # arms
 
 class Arm:
-    def __init__(self, name, py, c, robot_file, tmp):
+    def __init__(self, name, mod, so, robot_file):
         self.name = name
-        self.mod = genmod.import_module(py)
+        self.mod = mod
         self.ref = ref.load_robot(robot_file)
         lim = [j.limits for j in self.ref.joints]
         self.lo = np.array([l[0] if l else -np.inf for l in lim])
         self.hi = np.array([l[1] if l else np.inf for l in lim])
         self.revolute = np.array([j.type == "revolute" for j in self.ref.joints])
         self.limited = np.array([l is not None for l in lim])
-        so = cbuild.compile_shared(c, tmp)
         self.lib = ctypes.CDLL(str(so))
         f = self.lib[f"{name}_ik_nearest"]
         f.argtypes = [ctypes.POINTER(ctypes.c_double)] * 3
@@ -108,10 +108,9 @@ def arm(request, tmp_path_factory):
         path = tmp / "tx60_limits_variant.yaml"
         path.write_text(VARIANT)
         gen = genmod.generate(str(path), tmp / "out", forms=["poe"])
-        return Arm(gen.robot.c_name, gen.py, gen.c, path, tmp)
+        return Arm(gen.robot.c_name, genmod.import_module(gen.py), cbuild.compile_shared(gen.c, tmp), path)
     name = request.param
-    d = GENERATED / name
-    return Arm(name, d / f"{name}.py", d / f"{name}.c", ref.resolve_robot_path(name), tmp)
+    return Arm(name, shipped.module(name), shipped.library(name), ref.resolve_robot_path(name))
 
 
 def poses_of(arm, q):
