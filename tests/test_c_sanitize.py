@@ -37,15 +37,14 @@ import math
 import os
 import re
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 import reference as ref
+import shipped
 
-ROOT = Path(__file__).resolve().parents[1]
-GENERATED = ROOT / "generated"
+GENERATED = shipped.GENERATED
 ROBOTS = ("staubli_tx60", "puma560")
 N_POSES = 100_000
 CC = "cc"
@@ -493,8 +492,7 @@ def test_exact_solutions_reproduce_the_pose(results, name):
 
 
 def _load_module(name):
-    from derive.genmod import import_module
-    return import_module(GENERATED / name / f"{name}.py")
+    return shipped.module(name)
 
 
 @pytest.mark.parametrize("name", ROBOTS)
