@@ -5,9 +5,13 @@ Robots: the shipped 6R spherical-wrist arms (staubli_tx60, staubli_tx60l,
 thesis_arm, puma560), random arms of both closed-form families written as
 robot files by this module (axes 1, 2 intersecting; axes 2 ∥ 3 with a
 shoulder offset so that axes 1, 2 are skew), and franka_panda, for which no
-IK may be generated (the UR family, ur5 included, is in test_ik_ur.py).  Every robot is generated once per session with
-``derive.commands.cli.main([robot, '--out', dir, '-q'])`` (two worker processes), the
-NumPy module imported and the C file compiled with the strict flags.
+IK may be generated (the UR family, ur5 included, is in test_ik_ur.py).  The
+shipped arms' solvers are the checked-in generated/<name>/ files (tests/shipped.py;
+tests/test_golden.py holds them equal to a fresh run); the other arms are
+generated once per session with ``derive.commands.cli.main([robot, '--out',
+dir, '-q'])`` (two worker processes), two of them with the default IK
+formulation only (ONE_FORM_ARMS).  Every NumPy module is imported and every C
+file compiled with the strict flags.
 
 Truth is always the reference FK: a solution is checked by computing its pose
 with ``reference.Robot.fk_matrix`` and comparing rotation entries and
@@ -32,11 +36,15 @@ import yaml
 
 import cbuild
 import reference as ref
+import shipped
 
 TWO_PI = 2.0 * math.pi
 
 SHIPPED_IK = ("staubli_tx60", "staubli_tx60l", "thesis_arm", "puma560")
 NO_IK = ("franka_panda",)  # ur5: tests/test_ik_ur.py
+#: franka_panda is generated for derive's stderr only (the module and C checked are
+#: generated/franka_panda's): one formulation is enough for the message
+NO_IK_FORMS = "dualquat"
 MAX_SOLUTIONS = 8
 
 N_SHIPPED = 10_000          # random joint vectors per shipped robot
@@ -146,19 +154,25 @@ def kuka_like_arm(seed: int):
 
 RANDOM_ARMS = (("intersecting", 101), ("intersecting", 102), ("parallel", 201))
 KUKA_SEEDS = (301,)
+#: arms generated with the default IK formulation only (``--forms poe``): every
+#: formulation is checked on the first arm of each family (random_intersecting_101,
+#: random_parallel_201) and on the shipped arms; these add a geometry of the same
+#: family, and all formulations of one arm cost 2.5 times its poe alone (measured)
+ONE_FORM = "poe"
+ONE_FORM_ARMS = ("random_intersecting_102", "kuka_like_301")
 
 
 # ---------------------------------------------------------------------------
 # generation, once per session
 # ---------------------------------------------------------------------------
 
-def _derive_worker(robot: str, out: str, quiet: bool):
+def _derive_worker(robot: str, out: str, quiet: bool, forms: str = None):
     """Run derive.commands.cli.main in a worker process; return (rc, stdout, stderr)."""
     from derive.commands.cli import main
     so, se = io.StringIO(), io.StringIO()
     try:
         with contextlib.redirect_stdout(so), contextlib.redirect_stderr(se):
-            rc = main([robot, "--out", out] + (["-q"] if quiet else []))
+            rc = main([robot, "--out", out] + (["-q"] if quiet else []) + (["--forms", forms] if forms else []))
     except BaseException as exc:                        # noqa: BLE001
         return -1, so.getvalue(), se.getvalue() + f"\n{type(exc).__name__}: {exc}"
     return rc, so.getvalue(), se.getvalue()
@@ -214,13 +228,30 @@ class Arm:
         return getattr(self.mod, "DEFAULT_IK_FORM", None)
 
 
+def shipped_arm(name):
+    """A shipped robot as an Arm, from its checked-in solver (tests/shipped.py)."""
+    arm = Arm(name, name, ref.load_robot(name), shipped.directory(name), 0, "", "")
+    try:
+        arm.mod = shipped.module(name)
+        arm.so = shipped.library(name)
+        arm.c = cbuild.CIKSolver(arm.so, arm.cid, arm.r.n, MAX_SOLUTIONS)
+    except Exception as exc:                        # noqa: BLE001
+        arm.error = f"generated/{name}: {type(exc).__name__}: {exc}"
+    return arm
+
+
 class IKGen:
+    """The shipped arms from their checked-in solvers (tests/shipped.py;
+    test_golden holds them equal to a fresh generation), the random arms
+    generated here, franka_panda generated (FK only, one formulation) for the
+    message derive prints when it generates no IK."""
+
     def __init__(self, tmp_path_factory):
         base = tmp_path_factory.mktemp("ik")
         self.robot_dir = base / "robots"
         self.robot_dir.mkdir()
         jobs = {}
-        for name in SHIPPED_IK + NO_IK:
+        for name in NO_IK:
             jobs[name] = (name, ref.load_robot(name))
         for family, seed in RANDOM_ARMS:
             name, text = random_arm(family, seed)
@@ -228,11 +259,12 @@ class IKGen:
         for seed in KUKA_SEEDS:
             name, text = kuka_like_arm(seed)
             jobs[name] = self._write(name, text)
-        self.keys = tuple(jobs)
+        self.keys = SHIPPED_IK + tuple(jobs)
         out = {k: base / f"gen_{i}" for i, k in enumerate(jobs)}
         for d in out.values():
             d.mkdir()
-        args = {k: (arg, str(out[k]), k not in NO_IK) for k, (arg, _) in jobs.items()}
+        forms = {**{k: NO_IK_FORMS for k in NO_IK}, **{k: ONE_FORM for k in ONE_FORM_ARMS}}
+        args = {k: (arg, str(out[k]), k not in NO_IK, forms.get(k)) for k, (arg, _) in jobs.items()}
         results = {}
         try:
             ctx = multiprocessing.get_context("fork")
@@ -242,12 +274,15 @@ class IKGen:
         except Exception:                                   # noqa: BLE001
             results = {k: _derive_worker(*a) for k, a in args.items()}
         self.arms = {}
+        for name in SHIPPED_IK:
+            self.arms[name] = shipped_arm(name)
         for k, (arg, r) in jobs.items():
             rc, so, se = results[k]
             self.arms[k] = Arm(k, arg, r, out[k] / r.name, rc, so, se)
         build = base / "build"
         to_compile = []
-        for k, arm in self.arms.items():
+        for k in jobs:
+            arm = self.arms[k]
             if arm.rc != 0:
                 arm.error = f"derive {arm.robot_arg} returned {arm.rc}:\n{arm.stderr[-3000:]}"
                 continue
@@ -454,17 +489,7 @@ def numpy_sols(arm, P, form=None) -> Sols:
 
 
 def c_sols(arm, P, form=None) -> Sols:
-    P = np.asarray(P, dtype=float).reshape(-1, 7)
-    N, n = len(P), arm.r.n
-    q = np.full((N, MAX_SOLUTIONS, n), np.nan)
-    flags = np.full((N, MAX_SOLUTIONS), -1)
-    ret = np.empty(N, dtype=int)
-    for i, p in enumerate(P):
-        k, qi, fi = arm.c.solve(p, form)
-        ret[i] = k
-        if k > 0:
-            q[i, :k] = qi
-            flags[i, :k] = fi
+    ret, q, flags = arm.c.solve_many(P, form)   # one call per pose, canaries checked
     s = Sols(q, flags >= 0, flags, f"{arm.key} C {arm.cid}_ik{'' if form is None else '_' + form}")
     s.ret = ret
     return s
@@ -651,15 +676,17 @@ def test_c_interface(ikgen, key):
 
 @pytest.mark.parametrize("key", NO_IK)
 def test_no_ik_for_unsupported_arms(ikgen, key):
+    """derive says it generates no IK (a fresh run, --forms NO_IK_FORMS), and
+    neither that run nor generated/<name> (every formulation) has any."""
     arm = ikgen[key]
-    mod = arm.mod
-    assert not hasattr(mod, "ik") and not hasattr(mod, "IK_FORMS"), \
-        f"{key}: the module has ik/IK_FORMS: {getattr(mod, 'IK_FORMS', None)}"
     assert "IK not generated" in arm.stderr, f"{key}: derive's stderr lacks 'IK not generated':\n{arm.stderr}"
-    h = (arm.dir / f"{arm.name}.h").read_text()
-    c = (arm.dir / f"{arm.name}.c").read_text()
-    assert not re.search(rf"\b{arm.cid}_ik\w*\s*\(", h + c), f"{key}: C declares or defines an IK function"
-    assert "MAX_SOLUTIONS" not in h
+    for d, mod in ((arm.dir, arm.mod), (shipped.directory(key), shipped.module(key))):
+        assert not hasattr(mod, "ik") and not hasattr(mod, "IK_FORMS"), \
+            f"{d}: the module has ik/IK_FORMS: {getattr(mod, 'IK_FORMS', None)}"
+        h = (d / f"{arm.name}.h").read_text()
+        c = (d / f"{arm.name}.c").read_text()
+        assert not re.search(rf"\b{arm.cid}_ik\w*\s*\(", h + c), f"{d}: C declares or defines an IK function"
+        assert "MAX_SOLUTIONS" not in h
 
 
 # ---------------------------------------------------------------------------

@@ -120,8 +120,15 @@ ARMS = UR_LIKE + ("general_3p_501",)
 # ---------------------------------------------------------------------------
 # generation once per module: derive, import, compile
 
+#: generated with the default IK formulation only (``--forms poe``): every formulation
+#: of the family is checked on ur5 (generated/ur5) and on general_3p_501; these add
+#: geometries (random lengths and signs, no shoulder offset), and all formulations of
+#: one arm cost 2.5 times its poe alone (measured)
+ONE_FORM_ARMS = ("ur_like_401", "ur_like_402_d0")
+
+
 def _derive_arm(key, robot: str, out: str):
-    return tk._derive_worker(robot, out, False)
+    return tk._derive_worker(robot, out, False, tk.ONE_FORM if key in ONE_FORM_ARMS else None)
 
 
 def build_arms(tmp, jobs, derive, module_prefix):
@@ -160,15 +167,17 @@ def build_arms(tmp, jobs, derive, module_prefix):
 
 
 class Gen:
+    """ur5 from generated/ur5 (tests/shipped.py), the random arms generated."""
+
     def __init__(self, tmp):
         robot_dir = tmp / "robots"
         robot_dir.mkdir()
-        jobs = {"ur5": ("ur5", ref.load_robot("ur5"))}
+        jobs = {}
         for name, text in RANDOM_ARMS.items():
             path = robot_dir / f"{name}.yaml"
             path.write_text(text)
             jobs[name] = (str(path), ref.load_robot(path))
-        self.arms = build_arms(tmp, jobs, _derive_arm, "_test_ik_ur")
+        self.arms = {"ur5": tk.shipped_arm("ur5"), **build_arms(tmp, jobs, _derive_arm, "_test_ik_ur")}
 
     def __getitem__(self, key):
         return self.arms[key].require()
@@ -391,7 +400,8 @@ def test_numpy_and_c_agree(gen, key):
 def test_forms_agree(gen, key):
     arm = gen[key]
     q, T, P = data(arm)
-    assert set(arm.forms()) >= {"poe", "quaternion", "dualquat"}, arm.forms()
+    want = {tk.ONE_FORM} if key in ONE_FORM_ARMS else {"poe", "quaternion", "dualquat"}
+    assert set(arm.forms()) >= want, arm.forms()
     for impl in tk.IMPLS:
         base = sols(arm, impl, None)
         for form in arm.forms():
