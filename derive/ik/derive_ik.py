@@ -112,18 +112,22 @@ def explain_generated() -> str:
             "angles read backwards")
 
 
-def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False) -> Program:
+def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False, keep_branches: bool = False) -> Program:
     """The IK program: input pose (x, y, z, qw, qx, qy, qz); outputs q (8 x 6,
     row major), flags (8), valid (8), bad (1: the pose was rejected).  A
     ``reversed_<family>`` plan is derived for the reversed chain (reverse.py)
-    on the target T⁻¹ = (−Rᵀ p, q*), its angles read backwards."""
+    on the target T⁻¹ = (−Rᵀ p, q*), its angles read backwards.  With
+    ``keep_branches`` (the ideal arm of a near-ideal one, whose solutions start
+    the polish) no branch is dropped and a clamped root's sibling starts
+    beyond the fold (symbolic_subproblems.keeps_branches)."""
     pl = make_plan(robot)
     if pl.idealisation is not None:  # near-ideal: the ideal arm's IK, polished on this one
         if symbolic:
             raise RobotError(robot.origin or robot.name, "axes", "a near-ideal arm has no symbolic IK")
         from .near import polish
-        return polish(derive_ik(pl.idealisation.robot, form), robot, form)
+        return polish(derive_ik(pl.idealisation.robot, form, keep_branches=True), robot, form)
     b = Builder()
+    b.keep_branches = keep_branches
     pose = [sp.Symbol(n, real=True) for n in ("px", "py", "pz", "qw", "qx", "qy", "qz")]
     px, py, pz, qw, qx, qy, qz = pose
     if pl.reversed:

@@ -34,12 +34,36 @@ def ind(cond):
     return sp.Piecewise((sp.Integer(1), cond), (sp.Integer(0), True))
 
 
+def keeps_branches(b) -> bool:
+    """Whether the program being built starts a polish (near.py: the ideal arm
+    of a near-ideal one, ``b.keep_branches``): then every branch is kept (no
+    double root or clamp drops one; the polish merges what converges to one
+    solution), a clamped root's sibling starts on the other side of the fold
+    (:func:`_branch_root`), and the least-squares indicators are 0 (the polish
+    sets the flags)."""
+    return getattr(b, "keep_branches", False)
+
+
+def _branch_root(b, E, rho, disc_raw):
+    """(root, 1 / (ρ |(Ec, root)|)) of a clamped-aware SP4 where the branches
+    are kept: root = sqrt|ρ² − E²|, so beyond the fold (|E| > ρ) the two
+    starts are θ0 ± δ with cos δ = ρ / |E| (the mirror of the reachable side's
+    cos δ = |E| / ρ), and |(Ec, root)| = max(ρ, |E|) normalises the pair."""
+    root = b.s(sp.sqrt(sp.Abs(disc_raw)))
+    return root, b.s(1 / (rho * sp.Max(rho, sp.Abs(E))))
+
+
 def _sp4_const(b, A, B, E, rho2, tag, disc=None):
     """A cos θ + B sin θ = E with constant A, B (ρ² = A² + B² > 0): both roots
     as (c, s) pairs, least-squares and double-root indicators.  ``disc``, if
     given, is ρ² − E² computed by the caller without cancellation."""
     rho = sp.sqrt(rho2)
     Ec = b.s(sp.Max(sp.Min(E, rho), -rho))
+    if keeps_branches(b):
+        root, inv = (_branch_root(b, E, rho, rho2 - E * E) if disc is None
+                     else (b.s(sp.sqrt(sp.Max(disc, 0))), 1 / rho2))
+        roots = [(b.s((A * Ec - sg * B * root) * inv), b.s((B * Ec + sg * A * root) * inv)) for sg in (1, -1)]
+        return roots, 0, 0, 0
     disc = b.s(rho2 - Ec * Ec) if disc is None else b.s(disc)
     root = b.s(sp.sqrt(sp.Max(disc, 0)))
     ls = b.s(ind(sp.StrictGreaterThan(sp.Abs(E), rho * (1 + CLAMP_TOL))))
@@ -63,6 +87,11 @@ def _sp4_var(b, A, B, E, tag, L2):
     rho2g = b.s(sp.Max(rho2, FREE_TOL ** 0.5 * L2))
     rho = b.s(sp.sqrt(rho2g))
     Ec = b.s(sp.Max(sp.Min(E, rho), -rho))
+    if keeps_branches(b):
+        root, inv = _branch_root(b, E, rho, rho2g - E * E)
+        roots = [(b.s(sp.Piecewise((1, free_cond), ((A * Ec - sg * B * root) * inv, True))),
+                  b.s(sp.Piecewise((0, free_cond), ((B * Ec + sg * A * root) * inv, True)))) for sg in (1, -1)]
+        return roots, 0, 0, 0, free
     disc = b.s(rho2g - Ec * Ec)
     root = b.s(sp.sqrt(sp.Max(disc, 0)))
     ls = b.s(ind(sp.And(sp.StrictGreaterThan(sp.Abs(E), rho * (1 + CLAMP_TOL)),
@@ -122,6 +151,10 @@ def _sp2(b, k1, k2, x, y, xx, tol_scale, xx_is_yy=False):
         g2 = b.s((dot(yp, yp) - beta * beta) / nn)
     else:
         g2 = b.s((xx - alpha * alpha - beta * beta - 2 * kap * alpha * beta) / nn)
+    if keeps_branches(b):  # beyond the fold: γ = ±sqrt|γ²|, the two starts on both sides
+        gam = b.s(sp.sqrt(sp.Abs(g2)))
+        zs = [b.vec(add(add(scale(alpha, k1), scale(beta, k2)), scale(sg * gam, n))) for sg in (1, -1)]
+        return zs, 0, 0, 0
     gam = b.s(sp.sqrt(sp.Max(g2, 0)))
     ls = b.s(ind(sp.StrictLessThan(g2, -CLAMP_TOL * tol_scale)))
     near = b.s(ind(sp.LessThan(g2, NEAR_TOL * tol_scale)))
@@ -175,7 +208,7 @@ def _euler_wrist(b, rot, k, y6, yv, v6):
     c4 = b.s(sp.Piecewise((1, free), (a * inv, True)))
     s4 = b.s(sp.Piecewise((0, free), (bb * inv, True)))
     sing = b.s(ind(sp.LessThan(s5r, WRIST_SING_TOL)))
-    dup = b.s(ind(free))
+    dup = 0 if keeps_branches(b) else b.s(ind(free))
     t = rot.undo([(k[3], c4, s4), (k[4], c5, s5)], yv)
     c6, s6, _ = _sp1(b, k[5], v6, t, 1, normalise=False)
     t4, t5, t6 = _angle(b, c4, s4), _angle(b, c5, s5), _angle(b, c6, s6)
