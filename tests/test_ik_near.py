@@ -33,14 +33,16 @@ N = 10_000
 #: the generated code flags a polished solution exact when FK of the true arm
 #: reproduces the pose to 1e-10 m and 1e-10 rad (derive/ik/near.py EXACT_TOL)
 EXACT_DEF_TOL = 1e-10
-#: fraction of random joint vectors whose q must come back.  Not all: where a
-#: subproblem of the ideal arm has no real root (the pose is 1-2 mm beyond the
-#: ideal arm's shoulder offset cylinder or reach, the true arm reaches it),
-#: its two branches start the polish at one point and converge to one of the
-#: true arm's two solutions; near the wrist singularity the ideal solution can
-#: be too far for the fixed number of Newton steps.  Measured on these N:
-#: ur5_cal 0.974, tx60_cal 0.982 (derive/ik/near.py NEWTON_STEPS = 6).
-MIN_FOUND = {"ur5_cal": 0.97, "tx60_cal": 0.978}
+#: fraction of random joint vectors whose q must come back.  Not all: the ideal
+#: arm's closed form keeps both branches of a clamped subproblem (the pose 1-2
+#: mm beyond the ideal arm's shoulder-offset cylinder or reach, the true arm
+#: reaches it), its sibling started beyond the fold, but where the ideal
+#: solution is far from the true one (0.03-1.2 rad for the UR5's misses that
+#: are not at the wrist) or near the wrist singularity (θ4, θ6 off), the fixed
+#: number of Newton steps does not get there.  Measured on these N:
+#: ur5_cal 0.9938, tx60_cal 0.9970 (derive/ik/near.py NEWTON_STEPS = 8; with 6
+#: steps and the branch dropped, as before: 0.972, 0.982).
+MIN_FOUND = {"ur5_cal": 0.993, "tx60_cal": 0.996}
 #: the ideal arm of each calibrated one (its closed form is the shipped robot's family)
 IDEAL = {"ur5_cal": "ur5", "tx60_cal": "staubli_tx60"}
 
@@ -176,7 +178,12 @@ def test_one_pose_path_agrees(generated, roundtrip, name):
         one = mod.ik(P[i])
         assert np.array_equal(one.valid, want.valid[i]) and np.array_equal(one.exact, want.exact[i])
         assert np.array_equal(one.singular, want.singular[i])
-        assert np.allclose(np.nan_to_num(one.q), np.nan_to_num(want.q[i]), atol=1e-12, rtol=0)
+        d = np.abs(np.nan_to_num(one.q) - np.nan_to_num(want.q[i])).max(-1)
+        # an exact solution has converged: the two paths agree to round-off; a
+        # least-squares one (a branch that the true arm does not reach either)
+        # is an iterate still moving, where round-off of the two paths grows
+        # (measured up to 4e-10 rad on these 40 poses)
+        assert (d[want.exact[i]] <= 1e-12).all() and (d <= 1e-8).all(), d
 
 
 @pytest.mark.parametrize("name", sorted(ARMS))

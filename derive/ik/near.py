@@ -16,7 +16,13 @@ relations are read again with looser tolerances (:data:`ANGLE_TOL` rad and
   nearest the second (the first line stays, and the second where it meets it);
 
 the tool frame M unchanged.  The IK of the ideal arm is derived as usual
-(closed form, every branch), then every solution is polished by
+(closed form, every branch) except that no branch is dropped: where a
+subproblem of the ideal arm has no real root (a pose just beyond its reach
+that the true arm reaches), both branches start from the two sides of the
+fold (``derive_ik(..., keep_branches=True)``, symbolic_subproblems.
+keeps_branches; ``plan.solve`` likewise, subproblems.keeping_branches), so
+that the polish can reach both of the true arm's solutions; a pair started at
+one point can converge to one solution (not merged yet).  Then every solution is polished by
 :data:`NEWTON_STEPS` damped Newton steps on the *true* geometry (FK of the
 true arm and its 6x6 geometric Jacobian): one straight-line program,
 :func:`polish_program`, attached to the IK program as its ``per_solution``
@@ -42,7 +48,10 @@ ANGLE_TOL = 1e-3
 #: ... and lines within this distance (× the arm's length scale) intersect.
 DISTANCE_TOL_REL = 1e-3
 #: Newton steps on the true geometry per solution (fixed: straight-line code).
-NEWTON_STEPS = 6
+#: 8, not 6: the 2 more steps bring back the generating q of 40 of the 102
+#: random joint vectors of the UR5 of tests/test_ik_near.py that 6 missed
+#: (21 of 51 for its TX60), at 920 mul per solution.
+NEWTON_STEPS = 8
 #: Damping of the Newton steps (dimensionless: J is scaled by 1/L in its
 #: translation rows): (JᵀJ + λ I) Δq = Jᵀ e never divides by zero.
 DAMPING = 1e-14

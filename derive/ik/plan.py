@@ -412,9 +412,12 @@ def _solve_polished(plan: Plan, T) -> list:
     reproduces T to near.EXACT_TOL (m and rad), singular by the Jacobian's
     smallest singular value (near.SINGULAR_TOL), least squares otherwise; duplicates removed."""
     from .near import polish_numeric
+    from .subproblems import keeping_branches
     true = plan.idealisation.true
     sols = []
-    for q, _ in solve(replace(plan, idealisation=None), T):
+    with keeping_branches():  # every branch starts a polish, as in the generated code
+        starts = solve(replace(plan, idealisation=None), T)
+    for q, _ in starts:
         q, exact, singular = polish_numeric(true, q, T)
         flag = LEAST_SQUARES if not exact else SINGULAR if singular else EXACT
         if not any(_angle_dist(q, q2) <= DUPLICATE_TOL for q2, _ in sols):

@@ -30,6 +30,8 @@ and a clamp by more than :data:`CLAMP_TOL` is reported as least squares.
 """
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
 
 import numpy as np
@@ -131,6 +133,26 @@ def sp1(k, p1, p2) -> list:
 
 
 # ---------------------------------------------------------------------------
+# keeping both branches (near-ideal arms: the ideal arm's roots start a polish)
+
+_KEEP = contextvars.ContextVar("keep_branches", default=False)
+
+
+@contextlib.contextmanager
+def keeping_branches():
+    """Within it, a clamped SP4/SP3/SP2 returns both branches (least squares)
+    as the generated code of a near-ideal arm's ideal arm starts them
+    (symbolic_subproblems.keeps_branches): SP4 θ0 ± acos(1 / |x|), SP2
+    v0 ± sqrt|γ²| (k1 × k2), so that the polish on the true arm can reach
+    both of its solutions."""
+    token = _KEEP.set(True)
+    try:
+        yield
+    finally:
+        _KEEP.reset(token)
+
+
+# ---------------------------------------------------------------------------
 # SP4 (SP3 reduces to it)
 
 def _sp4(h, k, p, d: float, residual=None) -> list:
@@ -156,6 +178,9 @@ def _sp4(h, k, p, d: float, residual=None) -> list:
         r = abs(ax - 1.0) if residual is None else residual(theta)
         if r <= CLAMP_TOL:
             return [(theta, SINGULAR)]  # a double root (or a clamp within round-off)
+        if ax >= 1.0 and _KEEP.get():
+            delta = math.acos(1.0 / ax)
+            return [(wrap(theta - delta), LEAST_SQUARES), (wrap(theta + delta), LEAST_SQUARES)]
         if ax >= 1.0:
             return [(theta, LEAST_SQUARES)]  # clamped beyond round-off
     alpha = math.acos(x)
@@ -277,8 +302,8 @@ def sp2(k1, k2, p1, p2) -> list:
         t1, t2, r0 = pair(v0)
         if r0 <= CLAMP_TOL:  # they do: a double root
             return [finish(t1, t2, SINGULAR if norms_match else LEAST_SQUARES)]
-    if N > 0.0:
-        g = math.sqrt(N) / s2
+    if N > 0.0 or _KEEP.get():
+        g = math.sqrt(abs(N)) / s2
         out = []
         for sign in (-1.0, 1.0):
             t1, t2, _ = pair(v0 + n * (sign * g))
