@@ -438,7 +438,9 @@ def _near_note(pl):
     changes = "; ".join(tx.latex_text(t) for t, _ in idl.changes)
     return (rf"The arm is near-ideal: no family holds within the exact tolerances, family "
             rf"\texttt{{{idl.family.replace('_', chr(92) + '_')}}} holds within {idl.angle_tol:g}~rad and "
-            rf"{idl.distance_tol:.3g}~m. The steps below solve the ideal arm ({changes}); each solution "
+            rf"{idl.distance_tol:.3g}~m. The steps below solve the ideal arm ({changes}), no branch "
+            r"dropped: where $A \cos\theta + B \sin\theta = E$ has no real root ($|E| > \rho$), its two "
+            r"branches start at $\theta_0 \pm \delta$, $\cos\delta = \rho / |E|$; each solution "
             rf"$q$ is then polished by {NEWTON_STEPS} damped Newton steps "
             r"$(J^T J + \lambda I)\,\Delta q = J^T e$ on the true arm (its forward kinematics and "
             r"$6 \times 6$ Jacobian $J$, the pose error $e$) and flagged exact only when "
