@@ -433,7 +433,7 @@ def _near_note(pl):
     """The sentence on a near-ideal arm's polishing and its residual condition ('' otherwise)."""
     if pl.idealisation is None:
         return ""
-    from ..ik.near import NEWTON_STEPS
+    from ..ik.near import EXACT_TOL, NEWTON_STEPS
     idl = pl.idealisation
     changes = "; ".join(tx.latex_text(t) for t, _ in idl.changes)
     return (rf"The arm is near-ideal: no family holds within the exact tolerances, family "
@@ -444,9 +444,8 @@ def _near_note(pl):
             rf"$q$ is then polished by {NEWTON_STEPS} damped Newton steps "
             r"$(J^T J + \lambda I)\,\Delta q = J^T e$ on the true arm (its forward kinematics and "
             r"$6 \times 6$ Jacobian $J$, the pose error $e$) and flagged exact only when "
-            r"$\max_{ij} |R_{\mathrm{FK}}(q) - R|_{ij} \le 10^{-9}$ and "
-            r"$\|p_{\mathrm{FK}}(q) - p\|_\infty \le 10^{-9} L$ "
-            rf"($L = {li.fmt_number(pl.length_scale)}$~m, the arm's length scale).")
+            rf"$\|p_{{\mathrm{{FK}}}}(q) - p\| \le {li.fmt_number(EXACT_TOL)}$~m and the rotation "
+            rf"from $R_{{\mathrm{{FK}}}}(q)$ to $R$ is at most ${li.fmt_number(EXACT_TOL)}$~rad.")
 
 
 def _pm(b, names):
