@@ -64,6 +64,10 @@ def test_peers_quick(tmp_path, monkeypatch, capsys):
     text = _run(tmp_path / "with")
     rows = _rows(text)
     full = f"{N}/{N}"
+    from derive.commands.bench.opw_cpp import find
+    if find(None)[0] is not None:  # opw_kinematics C++: same solution sets on its driver's 1024 poses
+        assert "| opw_kinematics C++ (its own run, the C pool) | 1024/1024 |" in text
+        assert "| 8192 | 8192 |" in text.split("opw_kinematics C++ (its own run, the C pool)")[1].splitlines()[0]
     for k in ("derive NumPy module ik(P)", "derive.load ik(pose)", "derive.load ik(P)"):
         assert rows[k] == (full, full), (k, rows)
     installed = []

@@ -139,8 +139,9 @@ def test_bench_quick(tmp_path, capsys):
                   "OLD SECTION\n<!-- derive bench staubli_tx60: end -->\n\n"
                   "<!-- derive bench other: begin -->\nother robot\n<!-- derive bench other: end -->\n")
     out = tmp_path / "bench"
+    # opw_kinematics C++ is compiled and checked by tests/test_bench_peers.py; here only its skip note
     assert main(["bench", "staubli_tx60", "--quick", "--out", str(out), "--markdown", str(md),
-                 "-q"]) == 0
+                 "--opw-include", str(tmp_path / "no-opw"), "-q"]) == 0
     printed = capsys.readouterr().out
     pngs = sorted(out.glob("*.png"))
     assert [p.name for p in pngs] == ["staubli_tx60_fk_times.png", "staubli_tx60_ik_times.png"]
@@ -156,14 +157,7 @@ def test_bench_quick(tmp_path, capsys):
     # the ops column is the generated C's ops line
     line = next(l for l in text.splitlines() if l.startswith("| fk_dualquat |"))
     assert " mul " in line and " add " in line and " trig" in line
-    # opw_kinematics C++ (a peer): the same solution sets on the pool poses, or a note why not run
-    from derive.commands.bench.opw_cpp import find
-    if find(None)[0] is not None:
-        assert ("the same solution set for 1024 poses; the generating q among ours for 1024, "
-                "among opw's for 1024") in text
-        assert "| `opw_kinematics::inverse`, per call |" in text and "`staubli_tx60_ik` / opw_kinematics: **" in text
-    else:
-        assert find(None)[1] in text
+    assert "opw_kinematics C++ headers not found" in text
 
 
 def test_bench_ops_lines(tmp_path):

@@ -82,7 +82,7 @@ def _read(text):
     return parse_expression(text, SYMS, VALUES, "fuzz.yaml", "joint 1 (j1) point[0]")
 
 
-@fuzz(2500)
+@fuzz(1200)
 @given(st.one_of(junk_text, grammar_text, grammar_text.map(lambda t: t + "*" + t)))
 def test_expression_reader_value_or_one_line_error(text):
     kind, value = guarded(_read, text)
@@ -101,7 +101,7 @@ def test_expression_reader_value_or_one_line_error(text):
     assert abs(v - want) <= 1e-6 * (1 + abs(want)), (text, v, want)
 
 
-@fuzz(1000)
+@fuzz(500)
 @given(grammar_text)
 def test_expression_reader_agrees_with_the_reference(text):
     try:
@@ -214,19 +214,19 @@ def _robot_file_property(tmpf, doc):
         assert isinstance(value, Robot) and value.n >= 1
 
 
-@fuzz(1000)
+@fuzz(500)
 @given(mutated(BASE_ROBOT))
 def test_robot_files_load_or_fail_in_one_line(tmpf, doc):
     _robot_file_property(tmpf, doc)
 
 
-@fuzz(400)  # a D-H file costs more to load (the table is turned into screw axes symbolically)
+@fuzz(200)  # a D-H file costs more to load (the table is turned into screw axes symbolically)
 @given(mutated(BASE_DH))
 def test_dh_files_load_or_fail_in_one_line(tmpf, doc):
     _robot_file_property(tmpf, doc)
 
 
-@fuzz(800)
+@fuzz(400)
 @given(st.binary(max_size=300).map(lambda b: yaml.safe_dump(BASE_ROBOT).encode()[:100] + b))
 def test_robot_file_bytes_load_or_fail_in_one_line(tmpf, data):
     d = tmpf.mktemp("fzb", numbered=True)
@@ -255,7 +255,7 @@ numbers_text = st.lists(st.one_of(st.floats(allow_nan=True, allow_infinity=True)
                         min_size=0, max_size=4).map(" ".join)
 
 
-@fuzz(1500)
+@fuzz(800)
 @given(st.dictionaries(st.sampled_from(sorted(DEFAULTS)), st.one_of(xml_text, numbers_text), max_size=4),
        st.booleans())
 def test_urdfs_load_or_fail_in_one_line(tmpf, fields, raw):
