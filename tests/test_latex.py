@@ -461,7 +461,9 @@ def test_family_ik_sections_compile(tmp_path, family_arms):
         assert body.count(r"\operatorname{atan2}") >= n - 2  # the angle formulas are typeset
         parts.append(rf"\clearpage\typeout{{ARM {key} \thepage}}" + "\n" + body)
         if key == "tx60_cal":
-            assert "near-ideal" in body and r"\le 10^{-9} L" in body
+            from derive.ik.near import EXACT_TOL  # the note states the tolerance the generated code checks
+            from derive.printers.latex_ik import fmt_number
+            assert "near-ideal" in body and rf"\le {fmt_number(EXACT_TOL)}$~m" in body
     text = first.replace(r"\end{document}", "\n".join(parts) + "\n\\clearpage\\typeout{ARM end \\thepage}\n"
                          "\\end{document}")
     path = tmp_path / "families.tex"
