@@ -472,3 +472,58 @@ def test_family_ik_sections_compile(tmp_path, family_arms):
     assert [k for k, _ in marks] == keys + ["end"]
     for (k, a), (_, b) in zip(marks, marks[1:]):
         assert b - a <= PAGES_FAMILY, (k, b - a)
+
+
+# ---------------------------------------------------------------------------
+# a general 6R arm (derive/printers/latex_general.py): the Jaco-like arm of tests/test_ik_general.py
+
+#: the Jaco-like arm's document (numeric, every FK formulation, the general_6r IK section)
+PAGES_GENERAL = 12
+
+
+@pytest.fixture(scope="module")
+def jaco_doc(tmp_path_factory):
+    import test_ik_general as tg
+    name, text = tg._jaco_like()
+    out = tmp_path_factory.mktemp("jaco")
+    path = out / f"{name}.yaml"
+    path.write_text(text)
+    assert main([str(path), "--emit", "latex", "--out", str(out / "gen"), "-q"]) == 0
+    from derive.ik.plan import plan_general
+    return out / "gen" / name / f"{name}.tex", plan_general(loaders.load(str(path))), ref.load_robot(path)
+
+
+@pytest.mark.skipif(not HAVE_PDFLATEX, reason="pdflatex not installed (Debian texlive-latex-base)")
+def test_general_6r_document_compiles_with_ik_section(jaco_doc):
+    tex_path, pl, _ = jaco_doc
+    text = tex_path.read_text()
+    assert r"\section{Inverse kinematics}" in text and r"\subsection*{The 14 equations}" in text
+    assert pl.general.lift == "macaulay" and r"$24 \times 16$ Macaulay lift" in text
+    assert rf"x_{{{pl.general.variable}}} = \tan" in text
+    # the rows printed are those latex_general builds from equations(pl), the objects checked below
+    from derive.printers import latex_general
+    for e in latex_general.general_context(pl)["shown"]:
+        for row in e["lhs"] + e["rhs"]:
+            assert row in text
+    pages, log = compile_tex(tex_path)
+    assert "Overfull \\hbox" not in log, re.findall(r"Overfull \\hbox.*", log)[:5]
+    assert pages <= PAGES_GENERAL
+
+
+def test_general_6r_equations_vanish_at_generating_q(jaco_doc):
+    """The 14 typeset equations P(θ3) X45 = Q(l, w) X12 (the sympy objects, full precision), at
+    random q with the line of axis 6 from the reference FK's pose."""
+    from derive.printers import latex_general as lg
+    _, pl, r = jaco_doc
+    P, Q, X45, X12 = lg.equations(pl)
+    f = sp.lambdify(lg.C + lg.S + lg.POSE, P * X45 - Q * X12, "numpy")
+    worst = 0.0
+    for q in np.random.default_rng(3).uniform(-math.pi, math.pi, (5, 6)):
+        l, w = lg.pose_line(pl, r.fk_matrix(q))
+        res = np.asarray(f(*np.cos(q), *np.sin(q), *l, *w), float)
+        worst = max(worst, float(np.max(np.abs(res))))
+    assert worst <= 1e-9, worst
+    # and they are not identities: a wrong θ3 breaks them
+    q[2] += 0.3
+    l, w = lg.pose_line(pl, r.fk_matrix(q - np.array([0, 0, 0.3, 0, 0, 0])))
+    assert np.max(np.abs(np.asarray(f(*np.cos(q), *np.sin(q), *l, *w), float))) > 1e-3
