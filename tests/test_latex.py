@@ -523,7 +523,7 @@ def test_general_6r_equations_vanish_at_generating_q(jaco_doc):
         res = np.asarray(f(*np.cos(q), *np.sin(q), *l, *w), float)
         worst = max(worst, float(np.max(np.abs(res))))
     assert worst <= 1e-9, worst
-    # and they are not identities: a wrong θ3 breaks them
-    q[2] += 0.3
-    l, w = lg.pose_line(pl, r.fk_matrix(q - np.array([0, 0, 0.3, 0, 0, 0])))
-    assert np.max(np.abs(np.asarray(f(*np.cos(q), *np.sin(q), *l, *w), float))) > 1e-3
+    # and they are not identities: θ3 off by 0.3 rad breaks them
+    wrong = q + np.array([0, 0, 0.3, 0, 0, 0])
+    l, w = lg.pose_line(pl, r.fk_matrix(q))
+    assert np.max(np.abs(np.asarray(f(*np.cos(wrong), *np.sin(wrong), *l, *w), float))) > 1e-3
