@@ -109,7 +109,7 @@ def general_context(pl):
         rhs = sp.expand((Q[r, :] * X12)[0])
         shown.append(dict(name=ROWS[r], lhs=ld.eq_lines(r"\text{left}", _rounded(lhs), _NAMES),
                           rhs=ld.eq_lines(r"\text{right}", _rounded(rhs), _NAMES)))
-    nz_p = int(np.count_nonzero(np.any(el.P != 0, axis=2)))
+    nz_p = int(np.count_nonzero(np.any(np.abs(el.P) >= PRINT_ZERO, axis=2)))
     nz_q = int(np.count_nonzero(el.Q))
     sample = [rf"P_{{1,{m + 1}}} = {_tex(P[0, m])}" for m in range(9) if _rounded(P[0, m]) != 0][:3]
     deg = {int(s) for s in el.exponents.sum(axis=1)}
