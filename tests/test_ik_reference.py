@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from derive.ik.plan import FAMILY_INTERSECTING, FAMILY_PARALLEL, FAMILY_THREE_PARALLEL, Plan, plan, solve
+from derive.ik.plan import (FAMILY_INTERSECTING, FAMILY_PARALLEL, FAMILY_SPHERICAL, FAMILY_THREE_PARALLEL, Plan, plan,
+                            solve)
 from derive.ik.structure import ANGLE_TOL, DISTANCE_TOL_REL, analyse
 from derive.ik.subproblems import EXACT, FLAGS, LEAST_SQUARES, SINGULAR, sp1, sp2, sp3, sp4
 from derive.loaders import load
@@ -409,13 +410,21 @@ def test_plan_errors(robots):
     with pytest.raises(RobotError) as e:
         plan(random_arm(3, FAMILY_INTERSECTING), FAMILY_PARALLEL)
     assert e.value.where == "axes 2, 3"
-    # axes 1, 2 skew and 2, 3 not parallel: outside both families
+    # axes 1, 2 skew and 2, 3 not parallel: outside both SP1-SP4 spherical-wrist
+    # families, inside IK-Geo's spherical one (SP5)
     arm = random_arm(3, FAMILY_PARALLEL)
     j = list(arm.joints)
     j[2] = Joint("joint_3", "revolute", _axis((0.3, 0.4, 0.5)), j[2].point)
+    skew = Robot(arm.name, "", tuple(j), arm.home_position, arm.home_orientation, origin="skew.yaml")
+    assert plan(skew).family == FAMILY_SPHERICAL
+    with pytest.raises(RobotError) as e:
+        plan(skew, FAMILY_PARALLEL)
+    assert e.value.where == "axes 2, 3" and e.value.source == "skew.yaml"
+    # and axis 4 moved off the wrist point: no family at all, the first reason named
+    j[3] = Joint("joint_4", "revolute", j[3].axis, tuple(x + 0.05 for x in j[3].point))
     with pytest.raises(RobotError) as e:
         plan(Robot(arm.name, "", tuple(j), arm.home_position, arm.home_orientation, origin="skew.yaml"))
-    assert e.value.where == "axes 1, 2, 3" and e.value.source == "skew.yaml"
+    assert e.value.where == "axes 4, 5" and e.value.source == "skew.yaml" and "no spherical wrist" in str(e.value)
     # a prismatic joint
     j = list(robots["thesis_arm"].numeric().joints)
     j[0] = Joint("joint_1", "prismatic", j[0].axis, j[0].point)

@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 import sympy as sp
 
-from . import latex_doc as ld
+from . import latex_eq as ld
+from . import latex_ik as li
 
 C = sp.symbols("c1:7", real=True)
 S = sp.symbols("s1:7", real=True)
@@ -86,7 +87,7 @@ def _vec(lhs, X):
 
 
 def _num(x):
-    return ld.li.fmt_number(float(f"{float(x):.{DIGITS}g}") + 0.0)
+    return li.fmt_number(float(f"{float(x):.{DIGITS}g}") + 0.0)
 
 
 def _triple(v):
@@ -122,14 +123,14 @@ def general_context(pl):
         x45=_vec("X_{45}", X45), x12=_vec("X_{12}", X12),
         shown=shown, nz_p=nz_p, nz_q=nz_q, pose_monomials=len(el.exponents),
         degrees=", ".join(str(d) for d in sorted(deg)), p_sample=ld.pack(sample),
-        dropped=ld.li.fmt_number(float(f"{el.dropped:.2g}")), seconds=f"{el.seconds:.2f}",
+        dropped=li.fmt_number(float(f"{el.dropped:.2g}")), seconds=f"{el.seconds:.2f}",
         variable=v, others=(a, b), lift=el.lift, lift_rows=lift_rows, size=size, comp=2 * size,
         lift_cols=("x_{%d}^i x_{%d}^j,\\ i \\le 3,\\ j \\le 2" % (a, b) if el.lift == "x" else
                    "x_{%d}^i x_{%d}^j,\\ i, j \\le 3" % (a, b)),
         lift_shape="12 \\times 12" if el.lift == "x" else "24 \\times 16",
         deficits=", ".join(str(d) for d in el.deficits),
-        conditions=", ".join(ld.li.fmt_number(float(f"{c:.3g}")) for c in el.conditions),
-        real_tol=ld.li.fmt_number(rt.REAL_TOL), rank_tol=ld.li.fmt_number(rt.RANK_TOL),
-        merge_tol=ld.li.fmt_number(rt.MERGE_TOL), newton=rt.NEWTON_STEPS,
-        pose_tol=ld.li.fmt_number(POSE_TOL), singular_tol=ld.li.fmt_number(SINGULAR_TOL),
-        duplicate_tol=ld.li.fmt_number(DUPLICATE_TOL))
+        conditions=", ".join(li.fmt_number(float(f"{c:.3g}")) for c in el.conditions),
+        real_tol=li.fmt_number(rt.REAL_TOL), rank_tol=li.fmt_number(rt.RANK_TOL),
+        merge_tol=li.fmt_number(rt.MERGE_TOL), newton=rt.NEWTON_STEPS,
+        pose_tol=li.fmt_number(POSE_TOL), singular_tol=li.fmt_number(SINGULAR_TOL),
+        duplicate_tol=li.fmt_number(DUPLICATE_TOL))

@@ -21,7 +21,7 @@ _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
 
 class MathPrinter(ExprPrinter):
-    func_names = {"sin": "math.sin", "cos": "math.cos", "tan": "math.tan", "atan2": "math.atan2",
+    func_names = {"sin": "math.sin", "cos": "math.cos", "tan": "math.tan", "atan2": "_atan2",
                   "atan": "math.atan", "acos": "math.acos", "asin": "math.asin",
                   "sqrt": "math.sqrt", "fmax": "_maximum", "fmin": "_minimum", "fabs": "abs",
                   "copysign": "math.copysign"}

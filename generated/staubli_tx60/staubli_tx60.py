@@ -2873,7 +2873,7 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     t33 = v110*v113
     v114 = v107*v112
     t36 = -3.141592653589793
-    v115 = math.atan2(v111, v110)
+    v115 = _atan2(v111, v110)
     t37 = t36 + v115
     v64 = 1.0/math.sqrt((1.1933923806250202e-60 if 1.1933923806250202e-60 >= v62 else v62))
     v65 = (1.0 if t25 else v60*v64)
@@ -2905,7 +2905,7 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v161 = (0.0 if t39 else v156*v159)
     t41 = v161*v163
     v164 = v157*v162
-    v165 = math.atan2(v161, v160)
+    v165 = _atan2(v161, v160)
     t44 = t36 + v165
     v70 = 1.0/math.sqrt((1.1933923806250202e-60 if 1.1933923806250202e-60 >= v68 else v68))
     v72 = (0.0 if t26 else t22*v70)
@@ -2932,7 +2932,7 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v206 = (1.0 if t45 else v199*v205)
     t47 = v206*v209
     v210 = v203*v208
-    v211 = math.atan2(v207, v206)
+    v211 = _atan2(v207, v206)
     t50 = t36 + v211
     v76 = 1.0/math.sqrt((1.1933923806250202e-60 if 1.1933923806250202e-60 >= v74 else v74))
     v78 = (0.0 if t27 else t15*v76)
@@ -2959,7 +2959,7 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v251 = (1.0 if t51 else v244*v250)
     t53 = v251*v254
     v255 = v248*v253
-    v256 = math.atan2(v252, v251)
+    v256 = _atan2(v252, v251)
     t56 = t36 + v256
     v29 = (1.0 if abs(v25) > 0.08990000000899 else 0.0)
     v36 = (1.0 if v34 < -1.0924250000000093e-10 else 0.0)
@@ -2990,59 +2990,59 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v31 = (1.0 if v27 <= 8.082010000000002e-21 else 0.0)
     t63 = 1.0 - v31
     t64 = t62*t63
-    v79 = math.atan2(v52, v51)
-    v80 = math.atan2(v45, v44)
-    v81 = math.atan2(t28, t29)
+    v79 = _atan2(v52, v51)
+    v80 = _atan2(v45, v44)
+    v81 = _atan2(t28, t29)
     v92 = -t6
     v98 = t7*v88 + t8*v90 + v86*v92
     v101 = t7*v89 + t8*v91 + v87*v92
     v104 = t7*v51 - v52*v92
-    v116 = math.atan2(v114, v113)
+    v116 = _atan2(v114, v113)
     v117 = t32*v104 + t33*v98 + v101*v114
     v120 = v111*v98 - v104*v110
-    v126 = math.atan2(v120, v117)
+    v126 = _atan2(v120, v117)
     v128 = t36 + v116
     v129 = (t37 if v115 > 0.0 else v115 + 3.141592653589793)
     v130 = t36 + v129
     v131 = -v116 - 3.141592653589793
     v132 = (t36 + v126 if v126 > 0.0 else v126 + 3.141592653589793)
     v133 = (1.0 if t31 else 0.0)
-    v136 = math.atan2(v66, v65)
-    v137 = math.atan2(v59, v58)
+    v136 = _atan2(v66, v65)
+    v137 = _atan2(v59, v58)
     v148 = t7*v144 + t8*v146 + v142*v92
     v151 = t7*v145 + t8*v147 + v143*v92
     v154 = t7*v65 - v66*v92
-    v166 = math.atan2(v164, v163)
+    v166 = _atan2(v164, v163)
     v167 = t40*v148 + t41*v154 + v151*v164
     v170 = v148*v161 - v154*v160
-    v176 = math.atan2(v170, v167)
+    v176 = _atan2(v170, v167)
     v178 = t36 + v166
     v179 = (t44 if v165 > 0.0 else v165 + 3.141592653589793)
     v180 = t36 + v179
     v181 = -v166 - 3.141592653589793
     v182 = (t36 + v176 if v176 > 0.0 else v176 + 3.141592653589793)
     v183 = (1.0 if t39 else 0.0)
-    v185 = math.atan2(v72, v71)
-    v186 = math.atan2(-t28, t29)
+    v185 = _atan2(v72, v71)
+    v186 = _atan2(-t28, t29)
     v197 = t7*v193 + t8*v195 + v191*v92
     v200 = t7*v194 + t8*v196 + v192*v92
-    v212 = math.atan2(v210, v209)
+    v212 = _atan2(v210, v209)
     v213 = t46*v104 + t47*v197 + v200*v210
     v216 = v197*v207 - v104*v206
-    v222 = math.atan2(v216, v213)
+    v222 = _atan2(v216, v213)
     v224 = t36 + v212
     v225 = (t50 if v211 > 0.0 else v211 + 3.141592653589793)
     v226 = t36 + v225
     v227 = -v212 - 3.141592653589793
     v228 = (t36 + v222 if v222 > 0.0 else v222 + 3.141592653589793)
     v229 = (1.0 if t45 else 0.0)
-    v231 = math.atan2(v78, v77)
+    v231 = _atan2(v78, v77)
     v242 = t7*v238 + t8*v240 + v236*v92
     v245 = t7*v239 + t8*v241 + v237*v92
-    v257 = math.atan2(v255, v254)
+    v257 = _atan2(v255, v254)
     v258 = t52*v154 + t53*v242 + v245*v255
     v261 = v242*v252 - v154*v251
-    v267 = math.atan2(v261, v258)
+    v267 = _atan2(v261, v258)
     v269 = t36 + v257
     v270 = (t56 if v256 > 0.0 else v256 + 3.141592653589793)
     v271 = t36 + v270
@@ -3337,44 +3337,44 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v31 = (1.0 if v27 <= 8.082010000000002e-21 else 0.0)
     t44 = 1.0 - v31
     t45 = t43*t44
-    v91 = math.atan2(v52, v51)
-    v92 = math.atan2(v45, v44)
-    v93 = math.atan2(t25, t26)
+    v91 = _atan2(v52, v51)
+    v92 = _atan2(v45, v44)
+    v93 = _atan2(t25, t26)
     v102 = (1.0 if t28 else 0.0)
     v109 = (1.0 if t29 else -v105)
     v110 = (0.0 if t29 else -v104)
-    v111 = math.atan2(v100, v99)
-    v112 = math.atan2(v97, v96)
-    v113 = math.atan2(v110, v109)
+    v111 = _atan2(v100, v99)
+    v112 = _atan2(v97, v96)
+    v113 = _atan2(v110, v109)
     v114 = (t30 + v111 if v111 > 0.0 else v111 + 3.141592653589793)
     v115 = (t30 + v113 if v113 > 0.0 else v113 + 3.141592653589793)
-    v130 = math.atan2(v66, v65)
-    v131 = math.atan2(v59, v58)
+    v130 = _atan2(v66, v65)
+    v131 = _atan2(v59, v58)
     v140 = (1.0 if t32 else 0.0)
     v147 = (1.0 if t33 else -v143)
     v148 = (0.0 if t33 else -v142)
-    v149 = math.atan2(v138, v137)
-    v150 = math.atan2(v135, v134)
-    v151 = math.atan2(v148, v147)
+    v149 = _atan2(v138, v137)
+    v150 = _atan2(v135, v134)
+    v151 = _atan2(v148, v147)
     v152 = (t30 + v149 if v149 > 0.0 else v149 + 3.141592653589793)
     v153 = (t30 + v151 if v151 > 0.0 else v151 + 3.141592653589793)
-    v163 = math.atan2(v72, v71)
-    v164 = math.atan2(-t25, t26)
+    v163 = _atan2(v72, v71)
+    v164 = _atan2(-t25, t26)
     v173 = (1.0 if t34 else 0.0)
     v180 = (1.0 if t35 else -v176)
     v181 = (0.0 if t35 else -v175)
-    v182 = math.atan2(v171, v170)
-    v183 = math.atan2(v168, v167)
-    v184 = math.atan2(v181, v180)
+    v182 = _atan2(v171, v170)
+    v183 = _atan2(v168, v167)
+    v184 = _atan2(v181, v180)
     v185 = (t30 + v182 if v182 > 0.0 else v182 + 3.141592653589793)
     v186 = (t30 + v184 if v184 > 0.0 else v184 + 3.141592653589793)
-    v196 = math.atan2(v78, v77)
+    v196 = _atan2(v78, v77)
     v205 = (1.0 if t36 else 0.0)
     v212 = (1.0 if t37 else -v208)
     v213 = (0.0 if t37 else -v207)
-    v214 = math.atan2(v203, v202)
-    v215 = math.atan2(v200, v199)
-    v216 = math.atan2(v213, v212)
+    v214 = _atan2(v203, v202)
+    v215 = _atan2(v200, v199)
+    v216 = _atan2(v213, v212)
     v217 = (t30 + v214 if v214 > 0.0 else v214 + 3.141592653589793)
     v218 = (t30 + v216 if v216 > 0.0 else v216 + 3.141592653589793)
     return [
@@ -3876,44 +3876,44 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     v22 = (1.0 if v18 <= 8.082010000000002e-21 else 0.0)
     t164 = 1.0 - v22
     t165 = t163*t164
-    v107 = math.atan2(v49, v48)
-    v108 = math.atan2(v42, v41)
-    v109 = math.atan2(t55, t56)
+    v107 = _atan2(v49, v48)
+    v108 = _atan2(v42, v41)
+    v109 = _atan2(t55, t56)
     v118 = (1.0 if t57 else 0.0)
     v136 = (1.0 if t71 else -v131)
     v137 = (0.0 if t71 else -v132)
-    v138 = math.atan2(v116, v115)
-    v139 = math.atan2(v113, v112)
-    v140 = math.atan2(v137, v136)
+    v138 = _atan2(v116, v115)
+    v139 = _atan2(v113, v112)
+    v140 = _atan2(v137, v136)
     v141 = (t72 + v138 if v138 > 0.0 else v138 + 3.141592653589793)
     v142 = (t72 + v140 if v140 > 0.0 else v140 + 3.141592653589793)
-    v167 = math.atan2(v63, v62)
-    v168 = math.atan2(v56, v55)
+    v167 = _atan2(v63, v62)
+    v168 = _atan2(v56, v55)
     v177 = (1.0 if t87 else 0.0)
     v195 = (1.0 if t101 else -v190)
     v196 = (0.0 if t101 else -v191)
-    v197 = math.atan2(v175, v174)
-    v198 = math.atan2(v172, v171)
-    v199 = math.atan2(v196, v195)
+    v197 = _atan2(v175, v174)
+    v198 = _atan2(v172, v171)
+    v199 = _atan2(v196, v195)
     v200 = (t72 + v197 if v197 > 0.0 else v197 + 3.141592653589793)
     v201 = (t72 + v199 if v199 > 0.0 else v199 + 3.141592653589793)
-    v221 = math.atan2(v77, v76)
-    v222 = math.atan2(-t55, t56)
+    v221 = _atan2(v77, v76)
+    v222 = _atan2(-t55, t56)
     v231 = (1.0 if t115 else 0.0)
     v249 = (1.0 if t129 else -v244)
     v250 = (0.0 if t129 else -v245)
-    v251 = math.atan2(v229, v228)
-    v252 = math.atan2(v226, v225)
-    v253 = math.atan2(v250, v249)
+    v251 = _atan2(v229, v228)
+    v252 = _atan2(v226, v225)
+    v253 = _atan2(v250, v249)
     v254 = (t72 + v251 if v251 > 0.0 else v251 + 3.141592653589793)
     v255 = (t72 + v253 if v253 > 0.0 else v253 + 3.141592653589793)
-    v275 = math.atan2(v84, v83)
+    v275 = _atan2(v84, v83)
     v284 = (1.0 if t143 else 0.0)
     v302 = (1.0 if t157 else -v297)
     v303 = (0.0 if t157 else -v298)
-    v304 = math.atan2(v282, v281)
-    v305 = math.atan2(v279, v278)
-    v306 = math.atan2(v303, v302)
+    v304 = _atan2(v282, v281)
+    v305 = _atan2(v279, v278)
+    v306 = _atan2(v303, v302)
     v307 = (t72 + v304 if v304 > 0.0 else v304 + 3.141592653589793)
     v308 = (t72 + v306 if v306 > 0.0 else v306 + 3.141592653589793)
     return [
@@ -4490,46 +4490,46 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     t197 = 1.0 - v36
     v89 = (1.0 if v85 <= 1.0924250000000094e-18 else 0.0)
     t198 = t197*(1.0 - v89)
-    v140 = math.atan2(v63, v62)
-    v141 = math.atan2(v56, v55)
-    v142 = math.atan2(t76, t77)
+    v140 = _atan2(v63, v62)
+    v141 = _atan2(v56, v55)
+    v142 = _atan2(t76, t77)
     v151 = (1.0 if t78 else 0.0)
     v169 = (1.0 if t92 else -v164)
     v170 = (0.0 if t92 else -v165)
-    v171 = math.atan2(v149, v148)
-    v172 = math.atan2(v146, v145)
-    v173 = math.atan2(v170, v169)
+    v171 = _atan2(v149, v148)
+    v172 = _atan2(v146, v145)
+    v173 = _atan2(v170, v169)
     v174 = (t93 + v171 if v171 > 0.0 else v171 + 3.141592653589793)
     v175 = (t93 + v173 if v173 > 0.0 else v173 + 3.141592653589793)
-    v200 = math.atan2(v77, v76)
-    v201 = math.atan2(v70, v69)
+    v200 = _atan2(v77, v76)
+    v201 = _atan2(v70, v69)
     v210 = (1.0 if t111 else 0.0)
     v228 = (1.0 if t125 else -v223)
     v229 = (0.0 if t125 else -v224)
-    v230 = math.atan2(v208, v207)
-    v231 = math.atan2(v205, v204)
-    v232 = math.atan2(v229, v228)
+    v230 = _atan2(v208, v207)
+    v231 = _atan2(v205, v204)
+    v232 = _atan2(v229, v228)
     v233 = (t93 + v230 if v230 > 0.0 else v230 + 3.141592653589793)
     v234 = (t93 + v232 if v232 > 0.0 else v232 + 3.141592653589793)
-    v258 = math.atan2(v103, v102)
-    v259 = math.atan2(v96, v95)
-    v260 = math.atan2(-t76, t77)
+    v258 = _atan2(v103, v102)
+    v259 = _atan2(v96, v95)
+    v260 = _atan2(-t76, t77)
     v269 = (1.0 if t143 else 0.0)
     v287 = (1.0 if t157 else -v282)
     v288 = (0.0 if t157 else -v283)
-    v289 = math.atan2(v267, v266)
-    v290 = math.atan2(v264, v263)
-    v291 = math.atan2(v288, v287)
+    v289 = _atan2(v267, v266)
+    v290 = _atan2(v264, v263)
+    v291 = _atan2(v288, v287)
     v292 = (t93 + v289 if v289 > 0.0 else v289 + 3.141592653589793)
     v293 = (t93 + v291 if v291 > 0.0 else v291 + 3.141592653589793)
-    v318 = math.atan2(v117, v116)
-    v319 = math.atan2(v110, v109)
+    v318 = _atan2(v117, v116)
+    v319 = _atan2(v110, v109)
     v328 = (1.0 if t175 else 0.0)
     v346 = (1.0 if t189 else -v341)
     v347 = (0.0 if t189 else -v342)
-    v348 = math.atan2(v326, v325)
-    v349 = math.atan2(v323, v322)
-    v350 = math.atan2(v347, v346)
+    v348 = _atan2(v326, v325)
+    v349 = _atan2(v323, v322)
+    v350 = _atan2(v347, v346)
     v351 = (t93 + v348 if v348 > 0.0 else v348 + 3.141592653589793)
     v352 = (t93 + v350 if v350 > 0.0 else v350 + 3.141592653589793)
     return [
@@ -4774,13 +4774,23 @@ def _limited_copies(q, valid):
     return v.reshape(q.shape[:-2] + (MAX_LIMITED_SOLUTIONS, N_JOINTS)), ok.reshape(q.shape[:-2] + (MAX_LIMITED_SOLUTIONS,))
 
 
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls np.arctan2)
+def _atan2(y, x):
+    """atan2 of two floats for the one-pose path, rounded as the array path's
+    np.arctan2 rounds (NumPy's vectorised arctan2 and math.atan2 can differ in
+    the last bit, which would reorder tied solutions between the two paths)."""
+    return float(np.arctan2(y, x))
+
+
 # ops: mul=0 add=1 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls np.max, np.sum over the joints and np.lexsort)
 def _by_move(q, valid, seed):
     """Slot order (..., slots): the valid solutions first, by their largest
-    single-joint move max |q - seed|, then by the sum of the moves, then by slot."""
+    single-joint move max |q - seed| (to 1e-9 rad), then by the sum of the moves, then by slot."""
     s = seed[..., None, :]
     d = np.abs(q - s)
-    move = np.where(valid, d.max(axis=-1), np.inf)
+    # moves equal to 1e-9 rad are a tie (a joint shared by two branches comes out of
+    # their two expressions a few ulp apart): the same key as the C's _ik_nearest
+    move = np.where(valid, np.floor(d.max(axis=-1) * 1e9 + 0.5), np.inf)
     total = np.where(valid, d.sum(axis=-1), np.inf)
     return np.lexsort((total, move), axis=-1)
 
@@ -4902,7 +4912,7 @@ def ik(pose, form=None, *, within_limits=False, seed=None):
     copy nearest the seed).  seed (..., N_JOINTS), broadcast against the poses:
     revolute angles are taken as their copy nearest the seed (within_limits: for
     the joints without limits) and the valid solutions are packed first, nearest
-    first by their largest single-joint move max |q - seed| (ties: the smaller sum
+    first by their largest single-joint move max |q - seed| (to 1e-9 rad; ties: the smaller sum
     of the moves, then the slot order); a seed with NaN/inf leaves no valid
     solution for its pose (the C ik_nearest returns -1).  exact, least_squares,
     singular are those of the branch a solution comes from."""

@@ -2743,7 +2743,7 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     t31 = v109*v112
     v113 = v106*v111
     t34 = -3.141592653589793
-    v114 = math.atan2(v110, v109)
+    v114 = _atan2(v110, v109)
     t35 = t34 + v114
     v59 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v57 else v57))
     v60 = (1.0 if t21 else t17*v59)
@@ -2775,7 +2775,7 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v160 = (0.0 if t37 else v155*v158)
     t39 = v160*v162
     v163 = v156*v161
-    v164 = math.atan2(v160, v159)
+    v164 = _atan2(v160, v159)
     t42 = t34 + v164
     v68 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v66 else v66))
     v69 = (1.0 if t24 else v64*v68)
@@ -2802,7 +2802,7 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v205 = (1.0 if t43 else v198*v204)
     t45 = v205*v208
     v209 = v202*v207
-    v210 = math.atan2(v206, v205)
+    v210 = _atan2(v206, v205)
     t48 = t34 + v210
     v75 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v73 else v73))
     v76 = (1.0 if t25 else v71*v75)
@@ -2829,7 +2829,7 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v250 = (1.0 if t49 else v243*v249)
     t51 = v250*v253
     v254 = v247*v252
-    v255 = math.atan2(v251, v250)
+    v255 = _atan2(v251, v250)
     t54 = t34 + v255
     v23 = (1.0 if abs(v19) > 0.08990000000899 else 0.0)
     v31 = (1.0 if t9 < -5.0062499999999956e-11 else 0.0)
@@ -2860,60 +2860,60 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v25 = (1.0 if v21 <= 8.082010000000002e-21 else 0.0)
     t61 = 1.0 - v25
     t62 = t60*t61
-    v78 = math.atan2(v47, v46)
-    v79 = math.atan2(v40, v39)
-    v80 = math.atan2(t26, t27)
+    v78 = _atan2(v47, v46)
+    v79 = _atan2(v40, v39)
+    v80 = _atan2(t26, t27)
     v91 = -t6
     v93 = -t7
     v97 = t8*v89 + v85*v91 + v87*v93
     v100 = t8*v90 + v86*v91 + v88*v93
     v103 = v46*v93 - v47*v91
-    v115 = math.atan2(v113, v112)
+    v115 = _atan2(v113, v112)
     v116 = t30*v103 + t31*v97 + v100*v113
     v119 = v110*v97 - v103*v109
-    v125 = math.atan2(v119, v116)
+    v125 = _atan2(v119, v116)
     v127 = t34 + v115
     v128 = (t35 if v114 > 0.0 else v114 + 3.141592653589793)
     v129 = t34 + v128
     v130 = -v115 - 3.141592653589793
     v131 = (t34 + v125 if v125 > 0.0 else v125 + 3.141592653589793)
     v132 = (1.0 if t29 else 0.0)
-    v135 = math.atan2(v61, v60)
-    v136 = math.atan2(v54, v53)
+    v135 = _atan2(v61, v60)
+    v136 = _atan2(v54, v53)
     v147 = t8*v145 + v141*v91 + v143*v93
     v150 = t8*v146 + v142*v91 + v144*v93
     v153 = v60*v93 - v61*v91
-    v165 = math.atan2(v163, v162)
+    v165 = _atan2(v163, v162)
     v166 = t38*v147 + t39*v153 + v150*v163
     v169 = v147*v160 - v153*v159
-    v175 = math.atan2(v169, v166)
+    v175 = _atan2(v169, v166)
     v177 = t34 + v165
     v178 = (t42 if v164 > 0.0 else v164 + 3.141592653589793)
     v179 = t34 + v178
     v180 = -v165 - 3.141592653589793
     v181 = (t34 + v175 if v175 > 0.0 else v175 + 3.141592653589793)
     v182 = (1.0 if t37 else 0.0)
-    v184 = math.atan2(v70, v69)
-    v185 = math.atan2(-t26, t27)
+    v184 = _atan2(v70, v69)
+    v185 = _atan2(-t26, t27)
     v196 = t8*v194 + v190*v91 + v192*v93
     v199 = t8*v195 + v191*v91 + v193*v93
-    v211 = math.atan2(v209, v208)
+    v211 = _atan2(v209, v208)
     v212 = t44*v103 + t45*v196 + v199*v209
     v215 = v196*v206 - v103*v205
-    v221 = math.atan2(v215, v212)
+    v221 = _atan2(v215, v212)
     v223 = t34 + v211
     v224 = (t48 if v210 > 0.0 else v210 + 3.141592653589793)
     v225 = t34 + v224
     v226 = -v211 - 3.141592653589793
     v227 = (t34 + v221 if v221 > 0.0 else v221 + 3.141592653589793)
     v228 = (1.0 if t43 else 0.0)
-    v230 = math.atan2(v77, v76)
+    v230 = _atan2(v77, v76)
     v241 = t8*v239 + v235*v91 + v237*v93
     v244 = t8*v240 + v236*v91 + v238*v93
-    v256 = math.atan2(v254, v253)
+    v256 = _atan2(v254, v253)
     v257 = t50*v153 + t51*v241 + v244*v254
     v260 = v241*v251 - v153*v250
-    v266 = math.atan2(v260, v257)
+    v266 = _atan2(v260, v257)
     v268 = t34 + v256
     v269 = (t54 if v255 > 0.0 else v255 + 3.141592653589793)
     v270 = t34 + v269
@@ -3204,44 +3204,44 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v25 = (1.0 if v21 <= 8.082010000000002e-21 else 0.0)
     t42 = 1.0 - v25
     t43 = t41*t42
-    v90 = math.atan2(v47, v46)
-    v91 = math.atan2(v40, v39)
-    v92 = math.atan2(t23, t24)
+    v90 = _atan2(v47, v46)
+    v91 = _atan2(v40, v39)
+    v92 = _atan2(t23, t24)
     v101 = (1.0 if t26 else 0.0)
     v108 = (1.0 if t27 else v105)
     v109 = (0.0 if t27 else -v102)
-    v110 = math.atan2(v99, v98)
-    v111 = math.atan2(v96, v95)
-    v112 = math.atan2(v109, v108)
+    v110 = _atan2(v99, v98)
+    v111 = _atan2(v96, v95)
+    v112 = _atan2(v109, v108)
     v113 = (t28 + v110 if v110 > 0.0 else v110 + 3.141592653589793)
     v114 = (t28 + v112 if v112 > 0.0 else v112 + 3.141592653589793)
-    v129 = math.atan2(v61, v60)
-    v130 = math.atan2(v54, v53)
+    v129 = _atan2(v61, v60)
+    v130 = _atan2(v54, v53)
     v139 = (1.0 if t30 else 0.0)
     v146 = (1.0 if t31 else v143)
     v147 = (0.0 if t31 else -v140)
-    v148 = math.atan2(v137, v136)
-    v149 = math.atan2(v134, v133)
-    v150 = math.atan2(v147, v146)
+    v148 = _atan2(v137, v136)
+    v149 = _atan2(v134, v133)
+    v150 = _atan2(v147, v146)
     v151 = (t28 + v148 if v148 > 0.0 else v148 + 3.141592653589793)
     v152 = (t28 + v150 if v150 > 0.0 else v150 + 3.141592653589793)
-    v162 = math.atan2(v70, v69)
-    v163 = math.atan2(-t23, t24)
+    v162 = _atan2(v70, v69)
+    v163 = _atan2(-t23, t24)
     v172 = (1.0 if t32 else 0.0)
     v179 = (1.0 if t33 else v176)
     v180 = (0.0 if t33 else -v173)
-    v181 = math.atan2(v170, v169)
-    v182 = math.atan2(v167, v166)
-    v183 = math.atan2(v180, v179)
+    v181 = _atan2(v170, v169)
+    v182 = _atan2(v167, v166)
+    v183 = _atan2(v180, v179)
     v184 = (t28 + v181 if v181 > 0.0 else v181 + 3.141592653589793)
     v185 = (t28 + v183 if v183 > 0.0 else v183 + 3.141592653589793)
-    v195 = math.atan2(v77, v76)
+    v195 = _atan2(v77, v76)
     v204 = (1.0 if t34 else 0.0)
     v211 = (1.0 if t35 else v208)
     v212 = (0.0 if t35 else -v205)
-    v213 = math.atan2(v202, v201)
-    v214 = math.atan2(v199, v198)
-    v215 = math.atan2(v212, v211)
+    v213 = _atan2(v202, v201)
+    v214 = _atan2(v199, v198)
+    v215 = _atan2(v212, v211)
     v216 = (t28 + v213 if v213 > 0.0 else v213 + 3.141592653589793)
     v217 = (t28 + v215 if v215 > 0.0 else v215 + 3.141592653589793)
     return [
@@ -3735,44 +3735,44 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     v16 = (1.0 if v12 <= 8.082010000000002e-21 else 0.0)
     t163 = 1.0 - v16
     t164 = t162*t163
-    v103 = math.atan2(v44, v43)
-    v104 = math.atan2(v37, v36)
-    v105 = math.atan2(t45, t46)
+    v103 = _atan2(v44, v43)
+    v104 = _atan2(v37, v36)
+    v105 = _atan2(t45, t46)
     v114 = (1.0 if t47 else 0.0)
     v132 = (1.0 if t61 else v129)
     v133 = (0.0 if t61 else -v128)
-    v134 = math.atan2(v112, v111)
-    v135 = math.atan2(v109, v108)
-    v136 = math.atan2(v133, v132)
+    v134 = _atan2(v112, v111)
+    v135 = _atan2(v109, v108)
+    v136 = _atan2(v133, v132)
     v137 = (t62 + v134 if v134 > 0.0 else v134 + 3.141592653589793)
     v138 = (t62 + v136 if v136 > 0.0 else v136 + 3.141592653589793)
-    v163 = math.atan2(v58, v57)
-    v164 = math.atan2(v51, v50)
+    v163 = _atan2(v58, v57)
+    v164 = _atan2(v51, v50)
     v173 = (1.0 if t80 else 0.0)
     v191 = (1.0 if t94 else v188)
     v192 = (0.0 if t94 else -v187)
-    v193 = math.atan2(v171, v170)
-    v194 = math.atan2(v168, v167)
-    v195 = math.atan2(v192, v191)
+    v193 = _atan2(v171, v170)
+    v194 = _atan2(v168, v167)
+    v195 = _atan2(v192, v191)
     v196 = (t62 + v193 if v193 > 0.0 else v193 + 3.141592653589793)
     v197 = (t62 + v195 if v195 > 0.0 else v195 + 3.141592653589793)
-    v217 = math.atan2(v73, v72)
-    v218 = math.atan2(-t45, t46)
+    v217 = _atan2(v73, v72)
+    v218 = _atan2(-t45, t46)
     v227 = (1.0 if t111 else 0.0)
     v245 = (1.0 if t125 else v242)
     v246 = (0.0 if t125 else -v241)
-    v247 = math.atan2(v225, v224)
-    v248 = math.atan2(v222, v221)
-    v249 = math.atan2(v246, v245)
+    v247 = _atan2(v225, v224)
+    v248 = _atan2(v222, v221)
+    v249 = _atan2(v246, v245)
     v250 = (t62 + v247 if v247 > 0.0 else v247 + 3.141592653589793)
     v251 = (t62 + v249 if v249 > 0.0 else v249 + 3.141592653589793)
-    v271 = math.atan2(v80, v79)
+    v271 = _atan2(v80, v79)
     v280 = (1.0 if t142 else 0.0)
     v298 = (1.0 if t156 else v295)
     v299 = (0.0 if t156 else -v294)
-    v300 = math.atan2(v278, v277)
-    v301 = math.atan2(v275, v274)
-    v302 = math.atan2(v299, v298)
+    v300 = _atan2(v278, v277)
+    v301 = _atan2(v275, v274)
+    v302 = _atan2(v299, v298)
     v303 = (t62 + v300 if v300 > 0.0 else v300 + 3.141592653589793)
     v304 = (t62 + v302 if v302 > 0.0 else v302 + 3.141592653589793)
     return [
@@ -4306,44 +4306,44 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     v36 = (1.0 if v32 <= 8.082010000000002e-21 else 0.0)
     t187 = 1.0 - v36
     t188 = t186*t187
-    v119 = math.atan2(v62, v61)
-    v120 = math.atan2(v55, v54)
-    v121 = math.atan2(t69, t70)
+    v119 = _atan2(v62, v61)
+    v120 = _atan2(v55, v54)
+    v121 = _atan2(t69, t70)
     v130 = (1.0 if t71 else 0.0)
     v148 = (1.0 if t85 else v145)
     v149 = (0.0 if t85 else -v144)
-    v150 = math.atan2(v128, v127)
-    v151 = math.atan2(v125, v124)
-    v152 = math.atan2(v149, v148)
+    v150 = _atan2(v128, v127)
+    v151 = _atan2(v125, v124)
+    v152 = _atan2(v149, v148)
     v153 = (t86 + v150 if v150 > 0.0 else v150 + 3.141592653589793)
     v154 = (t86 + v152 if v152 > 0.0 else v152 + 3.141592653589793)
-    v179 = math.atan2(v76, v75)
-    v180 = math.atan2(v69, v68)
+    v179 = _atan2(v76, v75)
+    v180 = _atan2(v69, v68)
     v189 = (1.0 if t104 else 0.0)
     v207 = (1.0 if t118 else v204)
     v208 = (0.0 if t118 else -v203)
-    v209 = math.atan2(v187, v186)
-    v210 = math.atan2(v184, v183)
-    v211 = math.atan2(v208, v207)
+    v209 = _atan2(v187, v186)
+    v210 = _atan2(v184, v183)
+    v211 = _atan2(v208, v207)
     v212 = (t86 + v209 if v209 > 0.0 else v209 + 3.141592653589793)
     v213 = (t86 + v211 if v211 > 0.0 else v211 + 3.141592653589793)
-    v233 = math.atan2(v89, v88)
-    v234 = math.atan2(-t69, t70)
+    v233 = _atan2(v89, v88)
+    v234 = _atan2(-t69, t70)
     v243 = (1.0 if t135 else 0.0)
     v261 = (1.0 if t149 else v258)
     v262 = (0.0 if t149 else -v257)
-    v263 = math.atan2(v241, v240)
-    v264 = math.atan2(v238, v237)
-    v265 = math.atan2(v262, v261)
+    v263 = _atan2(v241, v240)
+    v264 = _atan2(v238, v237)
+    v265 = _atan2(v262, v261)
     v266 = (t86 + v263 if v263 > 0.0 else v263 + 3.141592653589793)
     v267 = (t86 + v265 if v265 > 0.0 else v265 + 3.141592653589793)
-    v287 = math.atan2(v96, v95)
+    v287 = _atan2(v96, v95)
     v296 = (1.0 if t166 else 0.0)
     v314 = (1.0 if t180 else v311)
     v315 = (0.0 if t180 else -v310)
-    v316 = math.atan2(v294, v293)
-    v317 = math.atan2(v291, v290)
-    v318 = math.atan2(v315, v314)
+    v316 = _atan2(v294, v293)
+    v317 = _atan2(v291, v290)
+    v318 = _atan2(v315, v314)
     v319 = (t86 + v316 if v316 > 0.0 else v316 + 3.141592653589793)
     v320 = (t86 + v318 if v318 > 0.0 else v318 + 3.141592653589793)
     return [
@@ -4588,13 +4588,23 @@ def _limited_copies(q, valid):
     return v.reshape(q.shape[:-2] + (MAX_LIMITED_SOLUTIONS, N_JOINTS)), ok.reshape(q.shape[:-2] + (MAX_LIMITED_SOLUTIONS,))
 
 
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls np.arctan2)
+def _atan2(y, x):
+    """atan2 of two floats for the one-pose path, rounded as the array path's
+    np.arctan2 rounds (NumPy's vectorised arctan2 and math.atan2 can differ in
+    the last bit, which would reorder tied solutions between the two paths)."""
+    return float(np.arctan2(y, x))
+
+
 # ops: mul=0 add=1 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls np.max, np.sum over the joints and np.lexsort)
 def _by_move(q, valid, seed):
     """Slot order (..., slots): the valid solutions first, by their largest
-    single-joint move max |q - seed|, then by the sum of the moves, then by slot."""
+    single-joint move max |q - seed| (to 1e-9 rad), then by the sum of the moves, then by slot."""
     s = seed[..., None, :]
     d = np.abs(q - s)
-    move = np.where(valid, d.max(axis=-1), np.inf)
+    # moves equal to 1e-9 rad are a tie (a joint shared by two branches comes out of
+    # their two expressions a few ulp apart): the same key as the C's _ik_nearest
+    move = np.where(valid, np.floor(d.max(axis=-1) * 1e9 + 0.5), np.inf)
     total = np.where(valid, d.sum(axis=-1), np.inf)
     return np.lexsort((total, move), axis=-1)
 
@@ -4716,7 +4726,7 @@ def ik(pose, form=None, *, within_limits=False, seed=None):
     copy nearest the seed).  seed (..., N_JOINTS), broadcast against the poses:
     revolute angles are taken as their copy nearest the seed (within_limits: for
     the joints without limits) and the valid solutions are packed first, nearest
-    first by their largest single-joint move max |q - seed| (ties: the smaller sum
+    first by their largest single-joint move max |q - seed| (to 1e-9 rad; ties: the smaller sum
     of the moves, then the slot order); a seed with NaN/inf leaves no valid
     solution for its pose (the C ik_nearest returns -1).  exact, least_squares,
     singular are those of the branch a solution comes from."""
