@@ -4874,7 +4874,7 @@ def _limited_copies(q, valid):
     return v.reshape(q.shape[:-2] + (MAX_LIMITED_SOLUTIONS, N_JOINTS)), ok.reshape(q.shape[:-2] + (MAX_LIMITED_SOLUTIONS,))
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls np.arctan2)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=1 (atan2=1)
 def _atan2(y, x):
     """atan2 of two floats for the one-pose path, rounded as the array path's
     np.arctan2 rounds (NumPy's vectorised arctan2 and math.atan2 can differ in
@@ -4882,7 +4882,7 @@ def _atan2(y, x):
     return float(np.arctan2(y, x))
 
 
-# ops: mul=0 add=1 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls np.max, np.sum over the joints and np.lexsort)
+# ops: mul=1 add=2 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls np.max, np.floor, np.sum over the joints and np.lexsort)
 def _by_move(q, valid, seed):
     """Slot order (..., slots): the valid solutions first, by their largest
     single-joint move max |q - seed| (to 1e-9 rad), then by the sum of the moves, then by slot."""
