@@ -208,31 +208,33 @@ def _scalar_function(program: Program, extra_args=()):
 
 
 def _c_body(program: Program):
-    """Body lines with inputs read from their arrays (q[i], pose[i], p[i]), and counts."""
+    """Body lines with inputs read from their arrays (q[i], pose[i], p[i]), counts, and
+    the note the ``ops:`` line carries when the atan2 calls are one loop ("" if not)."""
     names = {s: f"{arr}[{i}]" for arr, syms in program.inputs for i, s in enumerate(syms)}
     pr = CPrinter(names)
     body, counts = pr.lines(program), count_body(program)
     if pr.atan2_batched:  # as written: one atan2 call in a loop, and its test
         counts.trig_by_name["atan2"] -= pr.atan2_batched - 1
         counts.cmp += 1
-    return body, counts, pr.atan2_batched
+    note = (f" (the atan2 loop's body counted once: per call it runs {pr.atan2_batched} times)"
+            if pr.atan2_batched else "")
+    return body, counts, note
 
 
 def _c_function(program: Program, robot, symbolic_params):
-    body, counts, _ = _c_body(program)
+    body, counts, note = _c_body(program)
     args = ["const double q[]"]
     if symbolic_params:
         args.append("const double p[]")
     args.append("double pose[7]")
     return dict(name=program.name, c_name=f"{robot.c_name}_{program.name}", c_args=", ".join(args),
-                doc=program.doc, body=body, ops=counts.line())
+                doc=program.doc, body=body, ops=counts.line() + note)
 
 
 def _c_ik_function(program: Program, robot):
-    body, counts, batched = _c_body(program)
+    body, counts, note = _c_body(program)
     polish = f"{robot.c_name}_{PER_SOLUTION}" if program.per_solution is not None else None
     local = ", ".join(f"{o.name}[{len(o.exprs)}]" for o in program.outputs)
-    note = f" (the atan2 loop's body counted once: per call it runs {batched} times)" if batched else ""
     ops = _ops(program, polish, extra_cmp=_ik_pack_cmp(len(program.outputs[1].exprs)), body=counts, note=note)
     return dict(name=program.name, c_name=f"{robot.c_name}_{program.name}", body=body,
                 ops=ops, locals=local, polish=polish)
@@ -244,8 +246,7 @@ def _c_per_solution(ik_programs, robot):
     pers = [p.per_solution for p in ik_programs.values() if p.per_solution is not None]
     if not pers:
         return None
-    body, counts, batched = _c_body(pers[0])
-    note = f" (the atan2 loop's body counted once: per call it runs {batched} times)" if batched else ""
+    body, counts, note = _c_body(pers[0])
     return dict(c_name=f"{robot.c_name}_{PER_SOLUTION}", body=body, ops=counts.line() + note,
                 n_in=len(pers[0].inputs[1][1]), n_out=len(pers[0].outputs[0].exprs))
 
