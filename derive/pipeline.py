@@ -485,6 +485,8 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
         if general is not None:
             from .emit_general import write_general
             paths.append(write_general(r, general[0], general[1], out, command=list(command)))
+            from .emit_general_c import write_general_c
+            paths += write_general_c(r, general[0], general[1], out, command=list(command))
     if "ikfast" in emit:
         paths.append(write_ikfast(r, out, command=list(command)))
     if "latex" in emit or "listing" in emit:
