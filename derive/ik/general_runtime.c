@@ -169,20 +169,98 @@ static int dgr_svd(int m, int n, double *A, double *s, double *V)
     return 0;
 }
 
-/* largest / smallest singular value of A (m x n, destroyed); HUGE_VAL for a
- * singular or non-finite A (np.linalg.cond with its inf/nan as inf).  ops: not counted */
+/* Estimates of the smallest and largest singular value of A (m x n row major,
+ * m >= n, destroyed): Householder QR, then on R (the same singular values) 8
+ * steps of inverse iteration on R^T R (lo; 0 for a zero diagonal entry of R)
+ * and 8 of power iteration (hi).  Returns 0, or -1 for a non-finite A.
+ * ops: not counted */
+static int dgr_extremes(int m, int n, double *A, double *lo, double *hi)
+{
+    double beta[DGR_MAX_COLS], x[DGR_MAX_COLS], y[DGR_MAX_COLS];
+    for (int i = 0; i < m * n; i++) {
+        if (!(fabs(A[i]) < HUGE_VAL)) {
+            return -1;
+        }
+    }
+    dgr_qr(m, n, A, beta);
+    int zero = 0;
+    for (int i = 0; i < n; i++) {
+        zero = zero || A[i * n + i] == 0.0;
+        x[i] = 1.0 + 0.1 * i;
+    }
+    double h = 0.0, l = 0.0;
+    for (int it = 0; it < 8; it++) {  /* power: x <- R^T R x */
+        double nx = 0.0, ny = 0.0;
+        for (int i = 0; i < n; i++) {
+            double v = 0.0;
+            for (int j = i; j < n; j++) {
+                v += A[i * n + j] * x[j];
+            }
+            y[i] = v;
+        }
+        for (int j = 0; j < n; j++) {
+            double v = 0.0;
+            for (int i = 0; i <= j; i++) {
+                v += A[i * n + j] * y[i];
+            }
+            nx += x[j] * x[j];
+            ny += v * v;
+            x[j] = v;
+        }
+        h = sqrt(sqrt(ny / nx));
+        double sc = 1.0 / sqrt(ny);
+        for (int j = 0; j < n; j++) {
+            x[j] *= sc;
+        }
+    }
+    if (!zero) {
+        for (int i = 0; i < n; i++) {
+            x[i] = 1.0 + 0.1 * i;
+        }
+        for (int it = 0; it < 8; it++) {  /* inverse: x <- R^-1 R^-T x */
+            double nx = 0.0, ny = 0.0;
+            for (int j = 0; j < n; j++) {
+                nx += x[j] * x[j];
+                double v = x[j];
+                for (int i = 0; i < j; i++) {
+                    v -= A[i * n + j] * x[i];
+                }
+                x[j] = v / A[j * n + j];
+            }
+            for (int i = n - 1; i >= 0; i--) {
+                double v = x[i];
+                for (int j = i + 1; j < n; j++) {
+                    v -= A[i * n + j] * x[j];
+                }
+                x[i] = v / A[i * n + i];
+                ny += x[i] * x[i];
+            }
+            if (!(ny < HUGE_VAL)) {
+                l = HUGE_VAL;
+                break;
+            }
+            l = sqrt(sqrt(nx / ny));
+            double sc = 1.0 / sqrt(ny);
+            for (int j = 0; j < n; j++) {
+                x[j] *= sc;
+            }
+        }
+        if (!(l < HUGE_VAL)) {
+            l = 0.0;
+        }
+    }
+    *lo = l;
+    *hi = h;
+    return 0;
+}
+
+/* largest / smallest singular value of A (m x n, destroyed), as dgr_extremes
+ * estimates them; HUGE_VAL for a singular or non-finite A (np.linalg.cond with
+ * its inf/nan as inf).  ops: not counted */
 static double dgr_cond(int m, int n, double *A)
 {
-    double s[DGR_MAX_COLS];
-    if (dgr_svd(m, n, A, s, 0) != 0) {
-        return HUGE_VAL;
-    }
-    double hi = 0.0, lo = HUGE_VAL;
-    for (int j = 0; j < n; j++) {
-        hi = s[j] > hi ? s[j] : hi;
-        lo = s[j] < lo ? s[j] : lo;
-    }
-    if (!(lo > 0.0)) {
+    double lo, hi;
+    if (dgr_extremes(m, n, A, &lo, &hi) != 0 || !(lo > 0.0)) {
         return HUGE_VAL;
     }
     double c = hi / lo;
@@ -628,32 +706,48 @@ static void dgr_polish(const struct dgr_arm *arm, double *q, const double *TR, c
             e[3 + i] = tt[i] - t[i];
         }
         dgr_jacobian(ws, ps, t, J);
-        if (dgr_svd(6, 6, J, s, V) != 0) {
-            return;
+        double LU[36], lo = HUGE_VAL, hi = 0.0, big = 0.0;
+        int piv[6], finite = 1;
+        for (int i = 0; i < 36; i++) {
+            LU[i] = J[i];
         }
-        double smax = 0.0;
-        for (int j = 0; j < 6; j++) {
-            smax = s[j] > smax ? s[j] : smax;
-        }
-        /* J = U S V^T with A = U S in J: pinv(J) e = V S^-2 (U S)^T e, s_j > 1e-15 smax */
-        double c[6];
-        for (int j = 0; j < 6; j++) {
-            double v = 0.0;
+        if (dgr_lu(6, LU, piv, 0.0) != 0) {
             for (int i = 0; i < 6; i++) {
-                v += J[6 * i + j] * e[i];
+                lo = fabs(LU[7 * i]) < lo ? fabs(LU[7 * i]) : lo;
+                hi = fabs(LU[7 * i]) > hi ? fabs(LU[7 * i]) : hi;
             }
-            c[j] = s[j] > 1e-15 * smax ? v / (s[j] * s[j]) : 0.0;
         }
-        double big = 0.0;
-        int finite = 1;
-        for (int i = 0; i < 6; i++) {
-            double v = 0.0;
-            for (int j = 0; j < 6; j++) {
-                v += V[6 * i + j] * c[j];
+        if (lo > 1e-10 * hi) {  /* well conditioned: pinv(J) e = J^-1 e */
+            for (int i = 0; i < 6; i++) {
+                dq[i] = e[i];
             }
-            dq[i] = v;
-            finite = finite && fabs(v) < HUGE_VAL;
-            big = fabs(v) > big ? fabs(v) : big;
+            dgr_lu_solve(6, LU, piv, dq);
+        } else {  /* pinv(J) e = V S^-2 (U S)^T e (dgr_svd leaves U S in J), s_j > 1e-15 max s */
+            double c[6], smax = 0.0;
+            if (dgr_svd(6, 6, J, s, V) != 0) {
+                return;
+            }
+            for (int j = 0; j < 6; j++) {
+                smax = s[j] > smax ? s[j] : smax;
+            }
+            for (int j = 0; j < 6; j++) {
+                double v = 0.0;
+                for (int i = 0; i < 6; i++) {
+                    v += J[6 * i + j] * e[i];
+                }
+                c[j] = s[j] > 1e-15 * smax ? v / (s[j] * s[j]) : 0.0;
+            }
+            for (int i = 0; i < 6; i++) {
+                double v = 0.0;
+                for (int j = 0; j < 6; j++) {
+                    v += V[6 * i + j] * c[j];
+                }
+                dq[i] = v;
+            }
+        }
+        for (int i = 0; i < 6; i++) {
+            finite = finite && fabs(dq[i]) < HUGE_VAL;
+            big = fabs(dq[i]) > big ? fabs(dq[i]) : big;
         }
         if (!finite) {
             break;
@@ -747,7 +841,7 @@ static int dgr_solve(const struct dgr_arm *arm, const double *qv, const double *
     const int size = arm->macaulay ? 16 : 12, rows = arm->macaulay ? 24 : 12, nz1 = 4, nz2 = arm->macaulay ? 4 : 3;
     const int n2 = 2 * size;
     double P[378], A[378], Q8[112], beta[8], N[6 * 14], H[81];
-    double AB[3][54];
+    double AB[3][54];  /* N A_j H: Ab, Bb, Cb */
     /* P, Q8 and the arrangement */
     for (int i = 0; i < 378; i++) {
         P[i] = arm->P0[i];
@@ -808,18 +902,25 @@ static int dgr_solve(const struct dgr_arm *arm, const double *qv, const double *
             }
         }
     }
-    /* the four pencils (delta 0, pi/2; reversed or not): the one with the best-conditioned lead */
-    double S[3][54], big[3][DGR_MAX_ROWS * DGR_MAX_COLS], lead[DGR_MAX_COLS * DGR_MAX_COLS];
-    double best = HUGE_VAL, delta = 0.0;
+    /* the four pencils (delta 0, pi/2; reversed or not): the one with the best-conditioned
+     * lead; the lifts and the projection are linear: W lift(Ab), W lift(Bb), W lift(Cb) once */
+    double big[3][DGR_MAX_ROWS * DGR_MAX_COLS], pr[3][DGR_MAX_COLS * DGR_MAX_COLS];
+    double lead[DGR_MAX_COLS * DGR_MAX_COLS], tail[DGR_MAX_COLS * DGR_MAX_COLS], mid[DGR_MAX_COLS * DGR_MAX_COLS];
+    double best = HUGE_VAL, cs[2][2];
     int pick = 0;
+    for (int j = 0; j < 3; j++) {
+        dgr_lift(arm->macaulay, AB[j], big[j]);
+        dgr_project(arm, big[j], pr[j]);
+    }
+    for (int d = 0; d < 2; d++) {
+        cs[d][0] = cos(d ? 0.5 * DGR_PI : 0.0);
+        cs[d][1] = sin(d ? 0.5 * DGR_PI : 0.0);
+    }
     for (int o = 0; o < 4; o++) {
-        double dl = o < 2 ? 0.0 : 0.5 * DGR_PI, cd = cos(dl), sd = sin(dl);
-        for (int i = 0; i < 54; i++) {
-            double Bd = AB[1][i] * cd + AB[2][i] * sd;
-            S[0][i] = (o % 2) ? AB[0][i] + Bd : AB[0][i] - Bd;
+        double cd = cs[o / 2][0], sd = cs[o / 2][1], sg = (o % 2) ? 1.0 : -1.0;
+        for (int i = 0; i < size * size; i++) {
+            lead[i] = pr[0][i] + sg * (pr[1][i] * cd + pr[2][i] * sd);
         }
-        dgr_lift(arm->macaulay, S[0], big[0]);
-        dgr_project(arm, big[0], lead);
         double c = dgr_cond(size, size, lead);
         if (c < best) {
             best = c;
@@ -830,39 +931,44 @@ static int dgr_solve(const struct dgr_arm *arm, const double *qv, const double *
         return 0;
     }
     int rev = pick % 2;
-    delta = pick < 2 ? 0.0 : 0.5 * DGR_PI;
-    {
-        double cd = cos(delta), sd = sin(delta);
-        for (int i = 0; i < 54; i++) {
-            double Bd = AB[1][i] * cd + AB[2][i] * sd, Cd = AB[2][i] * cd - AB[1][i] * sd;
-            S[rev ? 2 : 0][i] = AB[0][i] - Bd;
-            S[1][i] = 2.0 * Cd;
-            S[rev ? 0 : 2][i] = AB[0][i] + Bd;
+    double delta = pick < 2 ? 0.0 : 0.5 * DGR_PI, cd = cs[pick / 2][0], sd = cs[pick / 2][1];
+    {  /* lead, mid, tail: lift(Ab -+ Bd), lift(2 Cd), lift(Ab +- Bd), projected and not */
+        double sg = rev ? 1.0 : -1.0;
+        double Mb[3][DGR_MAX_ROWS * DGR_MAX_COLS];
+        for (int i = 0; i < rows * size; i++) {
+            double Bd = big[1][i] * cd + big[2][i] * sd, Cd = big[2][i] * cd - big[1][i] * sd;
+            Mb[0][i] = big[0][i] + sg * Bd;
+            Mb[1][i] = 2.0 * Cd;
+            Mb[2][i] = big[0][i] - sg * Bd;
         }
-        for (int i = 0; i < 3; i++) {
-            dgr_lift(arm->macaulay, S[i], big[i]);
+        for (int i = 0; i < size * size; i++) {
+            double Bd = pr[1][i] * cd + pr[2][i] * sd, Cd = pr[2][i] * cd - pr[1][i] * sd;
+            lead[i] = pr[0][i] + sg * Bd;
+            mid[i] = 2.0 * Cd;
+            tail[i] = pr[0][i] - sg * Bd;
+        }
+        for (int j = 0; j < 3; j++) {
+            for (int i = 0; i < rows * size; i++) {
+                big[j][i] = Mb[j][i];
+            }
         }
     }
     /* companion [[0, I], [-lead^-1 tail, -lead^-1 mid]] */
     double comp[DGR_MAX_N * DGR_MAX_N], Li[2][DGR_MAX_COLS * DGR_MAX_COLS], wr[DGR_MAX_N], wi[DGR_MAX_N];
     int piv[DGR_MAX_N];
-    {
-        double proj[DGR_MAX_COLS * DGR_MAX_COLS];
-        dgr_project(arm, big[0], lead);
-        if (dgr_lu(size, lead, piv, 0.0) == 0) {
-            return 0;
-        }
-        for (int w = 0; w < 2; w++) {
-            dgr_project(arm, big[w == 0 ? 2 : 1], proj);
-            for (int j = 0; j < size; j++) {
-                double x[DGR_MAX_COLS];
-                for (int i = 0; i < size; i++) {
-                    x[i] = proj[size * i + j];
-                }
-                dgr_lu_solve(size, lead, piv, x);
-                for (int i = 0; i < size; i++) {
-                    Li[w][size * i + j] = x[i];
-                }
+    if (dgr_lu(size, lead, piv, 0.0) == 0) {
+        return 0;
+    }
+    for (int w = 0; w < 2; w++) {
+        const double *src = w == 0 ? tail : mid;
+        for (int j = 0; j < size; j++) {
+            double x[DGR_MAX_COLS];
+            for (int i = 0; i < size; i++) {
+                x[i] = src[size * i + j];
+            }
+            dgr_lu_solve(size, lead, piv, x);
+            for (int i = 0; i < size; i++) {
+                Li[w][size * i + j] = x[i];
             }
         }
     }
@@ -886,17 +992,12 @@ static int dgr_solve(const struct dgr_arm *arm, const double *qv, const double *
             continue;
         }
         if (arm->macaulay) {  /* eigenvalues of the projection only: the lift keeps full column rank there */
-            double Mx[DGR_MAX_ROWS * DGR_MAX_COLS], s[DGR_MAX_COLS];
+            double Mx[DGR_MAX_ROWS * DGR_MAX_COLS], lo, hi;
             for (int i = 0; i < rows * size; i++) {
                 Mx[i] = big[0][i] * x * x + big[1][i] * x + big[2][i];
             }
-            if (dgr_svd(rows, size, Mx, s, 0) != 0) {
+            if (dgr_extremes(rows, size, Mx, &lo, &hi) != 0) {
                 continue;
-            }
-            double hi = 0.0, lo = HUGE_VAL;
-            for (int j = 0; j < size; j++) {
-                hi = s[j] > hi ? s[j] : hi;
-                lo = s[j] < lo ? s[j] : lo;
             }
             if (!(lo <= DGR_RANK_TOL * hi)) {
                 continue;
