@@ -306,7 +306,7 @@ def explain(robot: RobotLike, method: str = "auto") -> tuple:
         if reason is None:
             why = "forced by --method general" if method == "general" else f"no closed-form family: {e}"
             return (plan_general(r).explain() + f"\nmethod: general_6r ({why}); generated: NumPy "
-                    f"{r.c_name}_ik_general.py, no C IK for this method\n" + geometry), True
+                    f"{r.c_name}_ik_general.py, C {r.c_name}_ik_general.c and .h\n" + geometry), True
         if method == "general":
             e = f"the general method does not apply: {reason}"
         return analyse(r).describe() + f"\nno IK plan: {e}\n" + geometry, False
@@ -359,7 +359,7 @@ def _general_or_note(r: Robot, why: RobotError, symbolic: bool, method: str, pro
     fill = general_fill(pl)
     _stage(progress, f"IK general_6r: elimination derived ({pl.general.seconds:.2f} s), fill program, CSE", t)
     note = (f"IK: general_6r method ({closed}variable θ{pl.general.variable}, lift {pl.general.lift}): "
-            f"NumPy {r.c_name}_ik_general.py only; C IK is not generated for this method")
+            f"NumPy {r.c_name}_ik_general.py, C {r.c_name}_ik_general.c and .h")
     return (pl, fill), note
 
 
@@ -402,7 +402,7 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
             arguments, see :func:`regenerate_command`).
         method: ``"auto"``: a closed-form IK family where one applies, else, for
             a 6R arm, the general method (ik/families/general_6r.py: a NumPy
-            module ``<name>_ik_general.py``; no C for it yet); ``"general"``:
+            module ``<name>_ik_general.py`` and C ``<name>_ik_general.c``, ``.h``); ``"general"``:
             the general method on any 6R arm instead of the closed form.
 
     Returns:

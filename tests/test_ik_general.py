@@ -218,7 +218,7 @@ def test_generated_general_ik_matches_plan_and_reference_fk(jaco, jaco_generated
     pl, r, _ = jaco
     files, fkmod, ikmod = jaco_generated
     assert files.counts["ik_general_fill"].mul > 0 and files.counts["ik_general_fill"].trig == 0
-    assert "C IK is not generated" in files.ik_note
+    assert "C jaco2_like_ik_general.c" in files.ik_note
     qs = np.random.default_rng(21).uniform(-math.pi, math.pi, (N_ROUNDTRIP, 6))
     res = ikmod.ik(fkmod.fk(qs, "poe"))
     assert res.q.shape == (N_ROUNDTRIP, ikmod.MAX_SOLUTIONS, 6) and not res.rejected.any()
@@ -245,6 +245,6 @@ def test_method_general_explain(capsys):
     from derive.commands.cli import main
     assert main(["ur5", "--method", "general", "--explain", "-q"]) == 0
     out = capsys.readouterr().out
-    assert "family: general_6r" in out and "forced by --method general" in out and "no C IK" in out
+    assert "family: general_6r" in out and "forced by --method general" in out and "C ur5_ik_general.c and .h" in out
     assert main(["franka_panda", "--method", "general", "--explain", "-q"]) == 0
     assert "no IK plan: the general method does not apply: 7 joints" in capsys.readouterr().out

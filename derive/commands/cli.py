@@ -33,7 +33,7 @@ def _parser():
     p.add_argument("--no-ik", action="store_true", help="generate forward kinematics only")
     p.add_argument("--method", default="auto", choices=("auto", "general"),
                    help="IK method: auto (a closed-form family where one applies, else the general 6R "
-                        "method), general (the general 6R method on any 6R arm; NumPy only)")
+                        "method), general (the general 6R method on any 6R arm)")
     add_quiet(p)
     return p
 
