@@ -38,7 +38,7 @@ HARNESS = r"""
 #include "general_runtime.c"
 int h_eig(int n, double *A, double *wr, double *wi) { return dgr_eig(n, A, wr, wi); }
 int h_svd(int m, int n, double *A, double *s, double *V) { return dgr_svd(m, n, A, s, V); }
-int h_extremes(int m, int n, double *A, double *lo, double *hi) { return dgr_extremes(m, n, A, lo, hi); }
+int h_extremes(int m, int n, double *A, double *lo, double *hi) { return dgr_extremes(m, n, A, 8, lo, hi); }
 double h_cond(int m, int n, double *A) { return dgr_cond(m, n, A); }
 void h_lu_solve(int n, double *A, double *x) { int piv[32]; dgr_lu(n, A, piv, 0.0); dgr_lu_solve(n, A, piv, x); }
 /* the last m - n columns of Q of A's QR (m x n): an orthonormal basis of A's left null space */

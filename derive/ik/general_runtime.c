@@ -1,17 +1,25 @@
 /* Run time of the general 6R IK in C99 (families/general_6r.py), the C twin of
  * general_runtime.py: the emitter (emit_general_c.py) carries this file verbatim
- * into the generated <name>_ik_general.c after the arm's constants and before the
+ * into the generated <name>_ik_general.c before the arm's constants and the
  * generated fill program; every function is static, nothing is allocated, no
  * variable outlives a call (fixed sizes: the largest lift, 24 x 16, projected to
  * 16 x 16, companion 32 x 32).  Dependency-free numerics: Householder QR (the left
- * null space of Q8 and the least squares for theta1, theta2), one-sided Jacobi SVD
- * (condition numbers, the Macaulay rank test, pinv of the Newton Jacobian), LU with
- * partial pivoting, balancing + Hessenberg reduction + Francis double-shift QR
- * (eigenvalues), inverse iteration (eigenvectors of the kept real eigenvalues).
+ * null space of Q8, the least squares for theta1, theta2, condition estimates),
+ * LU with partial pivoting, balancing + Hessenberg reduction + Francis
+ * double-shift QR (eigenvalues), inverse iteration (the eigenvectors of the real
+ * eigenvalues), one-sided Jacobi SVD (pinv of an ill-conditioned Newton Jacobian).
  * The steps, tolerances and rules are general_runtime.py's (candidates_batch,
- * solve_batch); the null-space basis is another orthonormal basis of the same
- * space (a different projected pencil for the Macaulay lift, the same true
- * eigenvalues), the eigenvalue order that of the QR iteration. */
+ * solve_batch), with these differences, all of them numerical:
+ * - the null-space basis is another orthonormal basis of the same space (for the
+ *   Macaulay lift another projected pencil: the same true eigenvalues, other
+ *   spurious ones, which the rank test drops);
+ * - the condition numbers that pick the pencil are estimates (dgr_extremes);
+ * - the rank test of the Macaulay lift at a real eigenvalue x is the residual
+ *   |M(x) z| <= RANK_TOL |M(x)|_F |z| of the eigenvector z instead of the ratio
+ *   of the extreme singular values of M(x);
+ * - the eigenvalues come in the QR iteration's order, so the solutions do too;
+ * - the Newton step solves J dq = e by LU, by pinv (SVD) only when a pivot is
+ *   below 1e-10 times the largest. */
 
 #define DGR_MAX_N 32   /* companion size (2 x 16) */
 #define DGR_MAX_ROWS 24
@@ -65,8 +73,9 @@ static void dgr_qr(int m, int n, double *A, double *beta)
     for (int k = 0; k < n; k++) {
         double norm = 0.0;
         for (int i = k; i < m; i++) {
-            norm = hypot(norm, A[i * n + k]);
+            norm += A[i * n + k] * A[i * n + k];
         }
+        norm = sqrt(norm);
         if (norm == 0.0) {
             beta[k] = 0.0;
             continue;
@@ -162,19 +171,19 @@ static int dgr_svd(int m, int n, double *A, double *s, double *V)
     for (int j = 0; j < n; j++) {
         double a = 0.0;
         for (int i = 0; i < m; i++) {
-            a = hypot(a, A[i * n + j]);
+            a += A[i * n + j] * A[i * n + j];
         }
-        s[j] = a;
+        s[j] = sqrt(a);
     }
     return 0;
 }
 
 /* Estimates of the smallest and largest singular value of A (m x n row major,
- * m >= n, destroyed): Householder QR, then on R (the same singular values) 8
+ * m >= n, destroyed): Householder QR, then on R (the same singular values)
  * steps of inverse iteration on R^T R (lo; 0 for a zero diagonal entry of R)
- * and 8 of power iteration (hi).  Returns 0, or -1 for a non-finite A.
+ * and as many of power iteration (hi).  Returns 0, or -1 for a non-finite A.
  * ops: not counted */
-static int dgr_extremes(int m, int n, double *A, double *lo, double *hi)
+static int dgr_extremes(int m, int n, double *A, int steps, double *lo, double *hi)
 {
     double beta[DGR_MAX_COLS], x[DGR_MAX_COLS], y[DGR_MAX_COLS];
     for (int i = 0; i < m * n; i++) {
@@ -189,7 +198,7 @@ static int dgr_extremes(int m, int n, double *A, double *lo, double *hi)
         x[i] = 1.0 + 0.1 * i;
     }
     double h = 0.0, l = 0.0;
-    for (int it = 0; it < 8; it++) {  /* power: x <- R^T R x */
+    for (int it = 0; it < steps; it++) {  /* power: x <- R^T R x */
         double nx = 0.0, ny = 0.0;
         for (int i = 0; i < n; i++) {
             double v = 0.0;
@@ -217,7 +226,7 @@ static int dgr_extremes(int m, int n, double *A, double *lo, double *hi)
         for (int i = 0; i < n; i++) {
             x[i] = 1.0 + 0.1 * i;
         }
-        for (int it = 0; it < 8; it++) {  /* inverse: x <- R^-1 R^-T x */
+        for (int it = 0; it < steps; it++) {  /* inverse: x <- R^-1 R^-T x */
             double nx = 0.0, ny = 0.0;
             for (int j = 0; j < n; j++) {
                 nx += x[j] * x[j];
@@ -255,12 +264,12 @@ static int dgr_extremes(int m, int n, double *A, double *lo, double *hi)
 }
 
 /* largest / smallest singular value of A (m x n, destroyed), as dgr_extremes
- * estimates them; HUGE_VAL for a singular or non-finite A (np.linalg.cond with
+ * estimates them in 8 steps; HUGE_VAL for a singular or non-finite A (np.linalg.cond with
  * its inf/nan as inf).  ops: not counted */
 static double dgr_cond(int m, int n, double *A)
 {
     double lo, hi;
-    if (dgr_extremes(m, n, A, &lo, &hi) != 0 || !(lo > 0.0)) {
+    if (dgr_extremes(m, n, A, 8, &lo, &hi) != 0 || !(lo > 0.0)) {
         return HUGE_VAL;
     }
     double c = hi / lo;
@@ -800,13 +809,17 @@ static void dgr_project(const struct dgr_arm *arm, const double *X, double *out)
         }
         return;
     }
-    for (int i = 0; i < 16; i++) {
+    for (int i = 0; i < 16; i++) {  /* row i of out: sum over k of W[i][k] X[k] (row by row: contiguous) */
+        double *o = out + 16 * i;
         for (int j = 0; j < 16; j++) {
-            double v = 0.0;
-            for (int k = 0; k < 24; k++) {
-                v += arm->W[24 * i + k] * X[16 * k + j];
+            o[j] = 0.0;
+        }
+        for (int k = 0; k < 24; k++) {
+            double w = arm->W[24 * i + k];
+            const double *x = X + 16 * k;
+            for (int j = 0; j < 16; j++) {
+                o[j] += w * x[j];
             }
-            out[16 * i + j] = v;
         }
     }
 }
@@ -991,18 +1004,6 @@ static int dgr_solve(const struct dgr_arm *arm, const double *qv, const double *
         if (!(fabs(wi[e]) <= DGR_REAL_TOL * (1.0 + hypot(wr[e], wi[e])))) {
             continue;
         }
-        if (arm->macaulay) {  /* eigenvalues of the projection only: the lift keeps full column rank there */
-            double Mx[DGR_MAX_ROWS * DGR_MAX_COLS], lo, hi;
-            for (int i = 0; i < rows * size; i++) {
-                Mx[i] = big[0][i] * x * x + big[1][i] * x + big[2][i];
-            }
-            if (dgr_extremes(rows, size, Mx, &lo, &hi) != 0) {
-                continue;
-            }
-            if (!(lo <= DGR_RANK_TOL * hi)) {
-                continue;
-            }
-        }
         /* z: the null vector of x^2 I + x Li_mid + Li_tail, by inverse iteration */
         double Qm[DGR_MAX_COLS * DGR_MAX_COLS], z[DGR_MAX_COLS], norm = 0.0;
         for (int i = 0; i < size * size; i++) {
@@ -1027,6 +1028,26 @@ static int dgr_solve(const struct dgr_arm *arm, const double *qv, const double *
             }
             for (int i = 0; i < size; i++) {
                 z[i] /= mx;
+            }
+        }
+        if (arm->macaulay) {  /* eigenvalues of the projection only: the lift keeps full column rank there */
+            /* the lift M(x) (24 x 16) loses rank: |M(x) z| <= RANK_TOL |M(x)|_F |z| (|M z| / |z| bounds
+             * its smallest singular value from above, |M|_F its largest, within sqrt(16)) */
+            double r2 = 0.0, m2 = 0.0, z2 = 0.0;
+            for (int i = 0; i < rows; i++) {
+                double v = 0.0;
+                for (int j = 0; j < size; j++) {
+                    double mij = big[0][size * i + j] * x * x + big[1][size * i + j] * x + big[2][size * i + j];
+                    v += mij * z[j];
+                    m2 += mij * mij;
+                }
+                r2 += v * v;
+            }
+            for (int j = 0; j < size; j++) {
+                z2 += z[j] * z[j];
+            }
+            if (!(r2 <= DGR_RANK_TOL * DGR_RANK_TOL * m2 * z2)) {
+                continue;
             }
         }
         double th = (rev ? 2.0 * atan2(1.0, x) : 2.0 * atan2(x, 1.0)) + delta;
