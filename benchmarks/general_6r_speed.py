@@ -15,6 +15,9 @@ time of ``derive ROBOT``; wall and process CPU time).  Then:
   and CLOCK_PROCESS_CPUTIME_ID (this process's CPU time: less sensitive to the
   other jobs on a shared machine); medians and minima over the repetitions.
 - NumPy: ``ik(poses)`` on the same pool in one call, per pose (median of 3).
+- where valgrind is installed: the instructions per call counted by callgrind
+  (the driver on 100 poses minus the driver on none, divided by 100), a count
+  that does not depend on the load of the machine.
 
 The result goes into BENCHMARKS.md between ``<!-- derive bench general_6r
 NAME: begin/end -->`` markers, with the command, the machine and the load.
@@ -24,6 +27,8 @@ from __future__ import annotations
 import argparse
 import datetime
 import importlib.util
+import re
+import shutil
 import statistics
 import subprocess
 import sys
@@ -123,6 +128,14 @@ def main(argv=None):
                              capture_output=True, text=True).stdout.split("\n")
         rows = [tuple(float(x) for x in line.split()) for line in out if line.strip()]
         wall, cpu, sols = [r[0] for r in rows], [r[1] for r in rows], int(rows[0][2])
+        instr = None
+        if shutil.which("valgrind"):
+            ir = []
+            for k in (0, 100):
+                p = subprocess.run(["valgrind", "--tool=callgrind", "--callgrind-out-file=/dev/null", "./bench",
+                                    "poses.bin", str(k), "1"], cwd=tmp, capture_output=True, text=True, check=True)
+                ir.append(int(re.search(r"refs:\s*([\d,]+)", p.stderr).group(1).replace(",", "")))
+            instr = (ir[1] - ir[0]) / 100
         nt = []
         for _ in range(3):
             t = time.perf_counter()
@@ -157,6 +170,8 @@ def main(argv=None):
          f"{_us(statistics.median(wall))} / {_us(min(wall))} |",
          f"| C `{name}_ik`, process CPU time (median / min) | {_us(statistics.median(cpu))} / {_us(min(cpu))} |",
          f"| NumPy `ik(poses)`, one call on the pool (median of 3) | {_us(statistics.median(nt))} |",
+         *([f"| C `{name}_ik`, instructions per call (callgrind, the first 100 poses) | {instr / 1e6:.2f} million |"]
+           if instr is not None else []),
          "",
          f"Generation (`derive` on the arm, all FK formulations and the general IK, NumPy and C): "
          f"{gen_wall:.1f} s wall, {gen_cpu:.1f} s CPU.",
