@@ -247,7 +247,10 @@ def _compare_with_numpy(arm, Q):
 
 
 def test_jaco_like_c_matches_numpy(jaco):
-    assert "lift macaulay" in (jaco["dir"] / "jaco2_like_ik_general.c").read_text()
+    src = (jaco["dir"] / "jaco2_like_ik_general.c").read_text()
+    assert "lift macaulay" in src
+    fill = {f.name: f for f in cbuild.c_functions(src)}["jaco2_like_ik_general_fill"]
+    assert not fill.mismatches() and fill.counted["mul"] > 100  # its ops: line is its body's count
     counts = _compare_with_numpy(jaco, np.random.default_rng(4).uniform(-math.pi, math.pi, (N_POSES, 6)))
     assert counts.max() <= 16
 
