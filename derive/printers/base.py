@@ -7,6 +7,8 @@ literals, array access) but not the structure.
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import sympy as sp
 
 from ..counts import Counts
@@ -104,22 +106,16 @@ class ExprPrinter:
         return f"({text})" if p < prec else text
 
     def _add(self, e):
-        terms = list(e.as_ordered_terms())
-        # positive terms first: a - b rather than -b + a
-        pos = [t for t in terms if not _negative(t)]
-        neg = [t for t in terms if _negative(t)]
-        ordered = pos + neg
         parts = []
-        for i, t in enumerate(ordered):
-            if _negative(t):
-                mag = -t
+        for i, (neg, t) in enumerate(_signed_terms(e)):
+            if neg:
                 if i == 0:
-                    if not mag.is_Number:
+                    if not t.is_Number:
                         self.counts.neg += 1  # a negative literal is folded
-                    parts.append("-" + self._wrap(mag, UNARY))
+                    parts.append("-" + self._wrap(t, UNARY))
                 else:
                     self.counts.add += 1
-                    parts.append(" - " + self._wrap(mag, MUL))
+                    parts.append(" - " + self._wrap(t, MUL))
             else:
                 if i:
                     self.counts.add += 1
@@ -129,23 +125,14 @@ class ExprPrinter:
         return "".join(parts), ADD
 
     def _mul(self, e):
-        coeff, rest = e.as_coeff_Mul()
-        factors = sp.Mul.make_args(rest)
+        coeff, factors, num, den = _mul_parts(e)
         if coeff == -1:
             self.counts.neg += 1
-            return "-" + self._wrap(-e, UNARY), UNARY
+            return "-" + self._wrap(factors, UNARY), UNARY
         if coeff == 2 and len(factors) == 1 and factors[0].is_Symbol:
             self.counts.add += 1  # 2 x is printed x + x
             t = self.symbol(factors[0])
             return f"{t} + {t}", ADD
-        num, den = [], []
-        if coeff != 1:  # a constant factor (its sign folded into the literal)
-            num.append(("const", coeff))
-        for f in factors:
-            if f.is_Pow and f.exp.is_Number and f.exp < 0:
-                den.append(sp.Pow(f.base, -f.exp))
-            else:
-                num.append(("f", f))
         num_texts = []
         for kind, f in num:
             if kind == "const":
@@ -226,6 +213,39 @@ class ExprPrinter:
                 emit("end", depth)
             else:
                 raise TypeError(st)
+
+
+@lru_cache(maxsize=1 << 16)
+def _signed_terms(e) -> tuple:
+    """The terms of a sum as printed: ``(negative, magnitude or term)``, the
+    positive terms first (a - b rather than -b + a), each group in sympy's
+    order.  Cached: every printer (op counter, NumPy, scalar Python, C) walks
+    the same expressions, and sympy's term ordering is the costly part."""
+    terms = e.as_ordered_terms()
+    pos = tuple((False, t) for t in terms if not _negative(t))
+    return pos + tuple((True, -t) for t in terms if _negative(t))
+
+
+@lru_cache(maxsize=1 << 16)
+def _mul_parts(e) -> tuple:
+    """A product as printed: ``(-1, -e, None, None)`` for a negation, else
+    ``(coeff, factors, numerator, denominator)``, the numerator as ``("const",
+    coeff)`` (when not 1) and ``("f", factor)`` entries, the denominator as the
+    positive powers of the factors with negative exponents.  Cached as
+    :func:`_signed_terms` is."""
+    coeff, rest = e.as_coeff_Mul()
+    if coeff == -1:
+        return coeff, -e, None, None
+    factors = sp.Mul.make_args(rest)
+    num, den = [], []
+    if coeff != 1:  # a constant factor (its sign folded into the literal)
+        num.append(("const", coeff))
+    for f in factors:
+        if f.is_Pow and f.exp.is_Number and f.exp < 0:
+            den.append(sp.Pow(f.base, -f.exp))
+        else:
+            num.append(("f", f))
+    return coeff, factors, tuple(num), tuple(den)
 
 
 def _negative(t) -> bool:
