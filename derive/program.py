@@ -159,7 +159,7 @@ def cse(program: Program, names: Optional[Names] = None, keep=frozenset()) -> Pr
         exprs = [a.expr for a in run] + list(extra_exprs)
         if not exprs:
             return []
-        repl, reduced = sp.cse(exprs, symbols=names, order="none")
+        repl, reduced = _cse(exprs, names)
         block = [Assign(s, e) for s, e in repl] + [Assign(s, e) for s, e in zip(syms, reduced[:len(syms)])]
         new_statements.extend(_dependency_order(block))
         run.clear()
@@ -183,6 +183,34 @@ def cse(program: Program, names: Optional[Names] = None, keep=frozenset()) -> Pr
         outputs.append(Output(o.name, list(reduced[k:k + len(o.exprs)])))
         k += len(o.exprs)
     return propagate(Program(program.name, program.inputs, new_statements, outputs, program.doc), keep)
+
+
+#: stand-ins for Max / Min while sp.cse runs (see _cse)
+_LATTICE = ((sp.Max, sp.Function("_cse_max")), (sp.Min, sp.Function("_cse_min")))
+
+
+def _cse(exprs, names):
+    """sp.cse of ``exprs``, Max and Min kept as they are.  sp.cse rebuilds every
+    node it visits, and a Max or Min rebuilt with evaluation compares its
+    arguments pairwise (assumption queries on whole sums: a fifth of a large
+    arm's generation time); so they go through as plain functions and come back
+    unevaluated (ordered and deduplicated as sympy stores them)."""
+    def hide(e):
+        for lattice, stand_in in _LATTICE:
+            if e.has(lattice):
+                e = e.replace(lambda x, lattice=lattice: isinstance(x, lattice),
+                              lambda x, stand_in=stand_in: stand_in(*x.args))
+        return e
+
+    def back(e):
+        for lattice, stand_in in _LATTICE:
+            if e.has(stand_in):
+                e = e.replace(lambda x, stand_in=stand_in: isinstance(x, sp.Function) and x.func == stand_in,
+                              lambda x, lattice=lattice: lattice(*x.args, evaluate=False))
+        return e
+
+    repl, reduced = sp.cse([hide(e) for e in exprs], symbols=names, order="none")
+    return [(s, back(e)) for s, e in repl], [back(e) for e in reduced]
 
 
 def _dependency_order(block):
