@@ -293,33 +293,75 @@ def _limit_copies(limits):
             for (lo, hi), rev, lim in zip(limits["bounds"], limits["revolute"], limits["limited"])]
 
 
-def _ik_context(robot, ik_programs):
-    from .ik.derive_ik import DEFAULT_IK_FORM, MAX_SOLUTIONS, POSITION_LIMIT_TEXT, QUAT_NORM2_TOL, position_limit
-    forms = list(ik_programs)
-    first = next(iter(ik_programs.values()))
-    sizes = [len(o.exprs) for o in first.outputs]
-    offs = [sum(sizes[:i]) for i in range(len(sizes) + 1)]
-    sl = lambda i: f"{offs[i]}:{offs[i + 1]}"
+def _ik_common(robot, forms, max_solutions):
+    """The NumPy module's IK context that closed-form and general arms share: the
+    formulations, MAX_SOLUTIONS, the rejected-pose rule, the 2 pi copies within the limits."""
+    from .ik.derive_ik import DEFAULT_IK_FORM, POSITION_LIMIT_TEXT, QUAT_NORM2_TOL, position_limit
     copies = _limit_copies(_limits_context(robot))
     n_copies = 1
     for c in copies:
         n_copies *= c
     return dict(forms=forms, forms_tuple="(" + "".join(f"{json.dumps(f)}, " for f in forms) + ")",
                 default=DEFAULT_IK_FORM if DEFAULT_IK_FORM in forms else forms[0],
-                max_solutions=MAX_SOLUTIONS, copies=copies, n_copies=n_copies,
-                max_limited=MAX_SOLUTIONS * n_copies, two_pi=repr(TWO_PI), inv_two_pi=repr(1.0 / TWO_PI),
+                max_solutions=max_solutions, copies=copies, n_copies=n_copies,
+                max_limited=max_solutions * n_copies, two_pi=repr(TWO_PI), inv_two_pi=repr(1.0 / TWO_PI),
                 position_limit=repr(position_limit(robot)),
                 position_factor=POSITION_LIMIT_TEXT,
-                norm2_tol=repr(QUAT_NORM2_TOL), q_slice=sl(0), flag_slice=sl(1), ok_slice=sl(2),
+                norm2_tol=repr(QUAT_NORM2_TOL), general=None)
+
+
+def _ik_context(robot, ik_programs):
+    from .ik.derive_ik import MAX_SOLUTIONS
+    first = next(iter(ik_programs.values()))
+    sizes = [len(o.exprs) for o in first.outputs]
+    offs = [sum(sizes[:i]) for i in range(len(sizes) + 1)]
+    sl = lambda i: f"{offs[i]}:{offs[i + 1]}"
+    return dict(_ik_common(robot, list(ik_programs), MAX_SOLUTIONS),
+                q_slice=sl(0), flag_slice=sl(1), ok_slice=sl(2),
                 bad_slice=sl(3), q_start=offs[0], bad_start=offs[3], functions=[_c_ik_function(p, robot) for p in ik_programs.values()],
                 polish=_c_per_solution(ik_programs, robot))
 
 
+def _numbers(a) -> str:
+    return "[" + ", ".join(_py_double(float(x)) for x in a.ravel()) + "]"
+
+
+def general_runtime_source() -> str:
+    """derive/ik/general_runtime.py without its module docstring and imports (the
+    generated module has its own), as the NumPy module of a general 6R arm carries it."""
+    import ast
+    from .ik import general_runtime
+    src = Path(general_runtime.__file__).read_text(encoding="utf-8")
+    body = ast.parse(src).body
+    start = next(n for n in body if not isinstance(n, (ast.Import, ast.ImportFrom))
+                 and not (isinstance(n, ast.Expr) and isinstance(n.value, ast.Constant)))
+    return "\n".join(src.splitlines()[start.lineno - 1:]).rstrip() + "\n"
+
+
+def _general_context(robot, pl, fill):
+    """The NumPy module's IK context of a general 6R arm (plan ``pl``, fill Program
+    ``fill``): the shared part, the arm's elimination constants and the run time."""
+    from .ik.families.base import DUPLICATE_TOL, POSE_TOL, SINGULAR_TOL
+    from .ik.families.general_6r import GENERAL_FORM, MAX_SOLUTIONS, constants
+    C = constants(pl)
+    el = pl.general
+    ctx = _ik_common(robot, [GENERAL_FORM], MAX_SOLUTIONS)
+    ctx["general"] = dict(
+        fill=fill.name, runtime=general_runtime_source(), method=f"eigenvalue variable θ{el.variable}, lift {el.lift}",
+        pose_tol=repr(POSE_TOL), singular_tol=repr(SINGULAR_TOL), duplicate_tol=repr(DUPLICATE_TOL),
+        P0=_numbers(C["P0"]), K=_numbers(C["K"]), points=_numbers(C["points"]), M=_numbers(C["M"]),
+        scale=repr(float(C["scale"])), variable=int(C["variable"]), lift=C["lift"],
+        W=_numbers(C["W"]) if C["W"] is not None else "")
+    return ctx
+
+
 def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_programs=None,
-                command=None):
+                command=None, general=None):
     """Write <out>/<name>/<name>.py, .h, .c for the FK programs {form: Program}
-    and, when given, the IK programs {form: Program}.  ``command``: the
-    argument vector quoted in the banners as the way to regenerate them."""
+    and, when given, the IK programs {form: Program}, or ``general``: (plan,
+    fill Program) of the general 6R method, whose IK is in the NumPy module only
+    (the C has FK only).  ``command``: the argument vector quoted in the banners
+    as the way to regenerate them."""
     from .fk import DEFAULT_FORM
     out = output_dir(robot, out_dir)
     env = _env()
@@ -344,7 +386,8 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
     py_funcs = [py_function(programs[f]) for f in forms]
     pm = _numpy_function(pose_matrix_program(), "pose")
     extra_py = [pm]
-    ik_ctx = _ik_context(robot, ik_programs) if ik_programs else None
+    ik_ctx = (_ik_context(robot, ik_programs) if ik_programs else
+              _general_context(robot, *general) if general is not None else None)
     if ik_ctx:
         name_upper = robot.c_name.upper()
         ik_ctx["c_args"] = ", ".join(["const double pose[7]"] + (["const double p[]"] if symbolic else [])
@@ -353,8 +396,11 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
         ik_ctx["nearest_args"] = ", ".join(["const double pose[7]"] + (["const double p[]"] if symbolic else [])
                                            + ["const double seed[]", "double q[]"])
         ik_ctx["nearest_call"] = "pose, p, qs, fl" if symbolic else "pose, qs, fl"
-    if ik_programs:
+    if ik_programs or general is not None:
         extra_py.append(_numpy_function(matrix_pose_program(), "m"))
+    if general is not None:
+        extra_py.append(_numpy_function(general[1], "pose"))
+    if ik_programs:
         per = next((p.per_solution for p in ik_programs.values() if p.per_solution is not None), None)
         if per is not None:
             extra_py.append(_numpy_function(per, "q"))
@@ -368,8 +414,10 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
                param_pass_kw=ppass_kw, guard=f"DERIVE_{robot.c_name.upper()}_H", ik=ik_ctx,
                limits=_limits_context(robot))
     what = "forward and inverse kinematics" if ik_programs else "forward kinematics"
+    py_what = ("forward and inverse kinematics (general 6R IK)" if general is not None and not ik_programs
+               else what)
     ctx["banner_py"] = '"""' + "\n".join(tx.py_docstring(line) for line in
-                                          banner_lines(robot, f"NumPy {what}", command)) + '\n"""'
+                                          banner_lines(robot, f"NumPy {py_what}", command)) + '\n"""'
     ctx["functions"] = py_funcs + extra_py
     pnames = [p["name"] for p in params]
     ctx["scalar_fk"] = [_scalar_function(programs[f], pnames) for f in forms]
@@ -380,6 +428,8 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
             ctx["scalar_ik"].append(_scalar_function(per))
     files = {}
     files[f"{robot.c_name}.py"] = env.get_template("numpy/module.py.j2").render(**ctx)
+    if not ik_programs:
+        ctx["ik"] = None  # the general method's IK is NumPy only: the C has FK only
     c_funcs = [_c_function(programs[f], robot, symbolic) for f in forms]
     ctx["functions"] = c_funcs
     ctx["c_helpers"] = atan2_source()
@@ -402,13 +452,14 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
 
 
 def write_latex(robot, programs: dict, out_dir, symbolic: bool = False, ik_programs=None,
-                command=None, listing: bool = False):
+                command=None, listing: bool = False, general=None):
     """<out>/<name>/<name>.tex: the derivation as a document (printers/latex_doc.py);
-    ``listing`` adds the generated programs as an appendix."""
+    ``listing`` adds the generated programs as an appendix; ``general``: the
+    general_6r plan whose IK section it shows (the arm's IK is the general method)."""
     from .printers import latex_doc
     out = output_dir(robot, out_dir)
     text = latex_doc.document(
-        robot, programs, ik_programs, symbolic=symbolic, listing_appendix=listing,
+        robot, programs, ik_programs, symbolic=symbolic, listing_appendix=listing, general=general,
         banner=tx.latex_comment(banner_lines(robot, "LaTeX of the derivation", command)[0]),
         version=__version__)
     return write_file(out / f"{robot.c_name}.tex", text)

@@ -300,13 +300,14 @@ def explain(robot: RobotLike, method: str = "auto") -> tuple:
             raise RobotError(r.name, "", "--method general")
         return plan(r).explain() + "\n" + geometry + "\n" + explain_generated(), True
     except RobotError as e:
-        from .ik.families.general_6r import general_reason
+        from .ik.families.general_6r import GENERAL_FORM, general_reason
         from .ik.plan import plan_general
         reason = general_reason(analyse(r))
         if reason is None:
             why = "forced by --method general" if method == "general" else f"no closed-form family: {e}"
-            return (plan_general(r).explain() + f"\nmethod: general_6r ({why}); generated: NumPy "
-                    f"{r.c_name}_ik_general.py, no C IK for this method\n" + geometry), True
+            return (plan_general(r).explain() + f"\nmethod: general_6r ({why}); generated: ik() in the "
+                    f"NumPy module {r.c_name}.py (IK formulation {GENERAL_FORM!r}), FK only in the C: "
+                    "no C IK for this method\n" + geometry), True
         if method == "general":
             e = f"the general method does not apply: {reason}"
         return analyse(r).describe() + f"\nno IK plan: {e}\n" + geometry, False
@@ -359,7 +360,7 @@ def _general_or_note(r: Robot, why: RobotError, symbolic: bool, method: str, pro
     fill = general_fill(pl)
     _stage(progress, f"IK general_6r: elimination derived ({pl.general.seconds:.2f} s), fill program, CSE", t)
     note = (f"IK: general_6r method ({closed}variable θ{pl.general.variable}, lift {pl.general.lift}): "
-            f"NumPy {r.c_name}_ik_general.py only; C IK is not generated for this method")
+            f"ik() in the NumPy module {r.c_name}.py only; C IK is not generated for this method")
     return (pl, fill), note
 
 
@@ -401,9 +402,10 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
             regenerate the files (default: the ``derive`` command for these
             arguments, see :func:`regenerate_command`).
         method: ``"auto"``: a closed-form IK family where one applies, else, for
-            a 6R arm, the general method (ik/families/general_6r.py: a NumPy
-            module ``<name>_ik_general.py``; no C for it yet); ``"general"``:
-            the general method on any 6R arm instead of the closed form.
+            a 6R arm, the general method (ik/families/general_6r.py: ``ik()``
+            in the NumPy module, IK formulation ``"general"``; the C has FK
+            only for it yet); ``"general"``: the general method on any 6R arm
+            instead of the closed form.
 
     Returns:
         The written paths, a :class:`GeneratedFiles` (a list) that also holds
@@ -459,7 +461,8 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
             progress(f"[derive] {ik_note}")
     if "ikfast" in emit:
         why = ("--no-ik" if not ik else "--symbolic (IKFast's interface takes no link lengths)"
-               if symbolic else ik_note[len("IK not generated: "):] if ik_note else "")
+               if symbolic else "the general 6R method has no C IK yet" if general is not None
+               else ik_note[len("IK not generated: "):] if ik_note else "")
         if why:
             raise RobotError(shown, "--emit ikfast", f"needs the arm's IK; not written: {why}")
     stages = [("FK", f) for f in use] + [("IK", f) for f in ik_forms]
@@ -481,15 +484,13 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
     paths = []
     if "code" in emit or "ikfast" in emit:  # the IKFast file includes <name>.c and .h
         paths += write_robot(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
-                             command=list(command))
-        if general is not None:
-            from .emit_general import write_general
-            paths.append(write_general(r, general[0], general[1], out, command=list(command)))
+                             command=list(command), general=general)
     if "ikfast" in emit:
         paths.append(write_ikfast(r, out, command=list(command)))
     if "latex" in emit or "listing" in emit:
         paths.append(write_latex(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
-                                 command=list(command), listing="listing" in emit))
+                                 command=list(command), listing="listing" in emit,
+                                 general=None if general is None else general[0]))
     _stage(progress, f"wrote {', '.join(printable(p) for p in paths)}", t)
     counts = {f"fk_{f}": count_program(p) for f, p in programs.items()}
     counts.update({f"ik_{f}": count_program(p) for f, p in ik_programs.items()})

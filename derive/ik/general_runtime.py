@@ -21,7 +21,6 @@ MONOS = ((1, 0, 1, 0), (1, 0, 0, 1), (0, 1, 1, 0), (0, 1, 0, 1), (1, 0, 0, 0), (
 REAL_TOL = 1e-5
 #: at most this many Newton steps on the true FK per candidate (fewer once a step is below 1e-13 rad)
 NEWTON_STEPS = 8
-_TWO_PI = 2.0 * math.pi
 
 
 def split_pose(P0, Qv):
@@ -187,7 +186,7 @@ def polish_batch(K, Pp, M, q, T, steps=NEWTON_STEPS):
         live = live[fin & (np.max(np.abs(np.where(fin[:, None], dq, 0.0)), axis=1) > 1e-13)]
         if not len(live):
             break
-    return np.remainder(q + math.pi, _TWO_PI) - math.pi
+    return np.remainder(q + math.pi, math.tau) - math.pi
 
 
 def candidates_batch(C, Qv, T, pose_tol):
@@ -270,7 +269,7 @@ def candidates_batch(C, Qv, T, pose_tol):
     for i in range(n):  # a double root polished twice: the copy with the smaller error stays
         stay = []
         for j in (j for j in np.argsort(err[i]) if kept[i, j]):
-            d = np.abs(np.remainder(q[i, stay] - q[i, j] + math.pi, _TWO_PI) - math.pi)
+            d = np.abs(np.remainder(q[i, stay] - q[i, j] + math.pi, math.tau) - math.pi)
             if stay and np.any(np.max(d, axis=1) <= MERGE_TOL):
                 kept[i, j] = False
             else:
@@ -291,7 +290,7 @@ def solve_batch(C, Qv, T, pose_tol, singular_tol, duplicate_tol, slots):
         for j in np.flatnonzero(kept[i]):
             if m == slots:
                 break
-            d = np.abs(np.remainder(out[i, :m] - q[i, j] + math.pi, _TWO_PI) - math.pi)
+            d = np.abs(np.remainder(out[i, :m] - q[i, j] + math.pi, math.tau) - math.pi)
             if m and np.any(np.max(d, axis=1) <= duplicate_tol):
                 continue
             out[i, m] = q[i, j]

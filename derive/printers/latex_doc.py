@@ -341,28 +341,6 @@ def ik_context(robot, symbolic, family=None):
                 reversed=pl.inner is not None, near=_near_note(pl), symbolic=symbolic)
 
 
-def general_context(robot, symbolic):
-    """The IK context of a numeric 6R arm that no closed-form family with a generated
-    program solves (its general_6r plan, :mod:`.latex_general`), else None."""
-    from ..ik.derive_ik import has_program
-    from ..ik.families.general_6r import general_reason
-    from ..ik.plan import plan as make_plan, plan_general
-    from ..ik.structure import analyse
-    from ..robot import RobotError
-    if symbolic or general_reason(analyse(robot)) is not None:
-        return None
-    try:
-        if has_program(make_plan(robot)):
-            return None
-    except RobotError:
-        pass
-    from . import latex_general
-    try:
-        return latex_general.general_context(plan_general(robot))
-    except RobotError:
-        return None
-
-
 def _reversed(r):
     from ..ik.reverse import reversed_robot
     return reversed_robot(r)
@@ -540,8 +518,10 @@ def _breakable(text):
 
 
 def document(robot, programs: dict, ik_programs=None, symbolic=False, listing_appendix=False,
-             banner="", version="") -> str:
-    """The whole LaTeX file."""
+             banner="", version="", general=None) -> str:
+    """The whole LaTeX file; its IK section is that of ``ik_programs`` (a closed-form
+    family) or of ``general`` (a general_6r plan: the arm's IK is the general
+    method), none without either (--no-ik, an arm without IK)."""
     from ..fk import FORMS
     r = robot if symbolic else robot.numeric()
     names = dict(param_names(robot))
@@ -549,7 +529,13 @@ def document(robot, programs: dict, ik_programs=None, symbolic=False, listing_ap
     forms = [f for f in FORMS if f in programs]
     fk_sections = [_env().get_template("latex/fk.tex.j2").render(f=fk_context(robot, f, symbolic))
                    for f in forms]
-    ik = ik_context(robot, symbolic) if ik_programs else general_context(robot, symbolic)
+    if ik_programs:
+        ik = ik_context(robot, symbolic)
+    elif general is not None:
+        from . import latex_general
+        ik = latex_general.general_context(general)
+    else:
+        ik = None
     ik_forms = [dict(form=f, note=IK_FORM_NOTES.get(f, ""), ops=_counts(p) if p is not None else None)
                 for f, p in ik_programs.items()] if ik_programs else []
     ik_section = (_env().get_template("latex/ik.tex.j2").render(ik=ik, forms=ik_forms)

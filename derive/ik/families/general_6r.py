@@ -71,6 +71,9 @@ from .base import POSE_TOL, SINGULAR_TOL, Step, _t
 
 FAMILY_GENERAL = "general_6r"
 MAX_SOLUTIONS = 16
+#: the IK formulation name of the general method in the generated NumPy module (IK_FORMS):
+#: its one fill program, pose (quaternion) -> the elimination's right side
+GENERAL_FORM = "general"
 #: relative size (to the largest coefficient of the same equation) below which a
 #: coefficient that cancels in exact arithmetic is dropped; a larger one is an error
 CANCEL_TOL = 1e-9
