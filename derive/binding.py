@@ -24,6 +24,11 @@ built with them.  Everything else (other dtypes and layouts, 4x4 matrices,
 functions below, which normalise the input, call the extension and apply the
 NumPy module's own ``within_limits``/``seed`` step, so the results and the
 errors are those of the NumPy module.
+
+An arm whose IK is the general 6R method has no C IK yet (its C is FK only):
+the extension's ``fk`` is the C's and its ``ik`` is the NumPy module's
+(``threads`` checked, not used); ``BUILD.ik`` says where ``ik`` runs: ``"c"``,
+``"numpy"`` or None (an FK-only arm).
 """
 from __future__ import annotations
 
@@ -149,10 +154,16 @@ def _compiler(cc) -> tuple:
     return argv, _IDENT[argv]
 
 
-def _glue(r: Robot, mod, module: str) -> str:
+def _c_has_ik(r: Robot, h_text: bytes) -> bool:
+    """Whether the generated C declares the IK (``int <name>_ik(``): an arm whose IK is
+    the general 6R method has it in the NumPy module only."""
+    return f"int {r.c_name}_ik(".encode() in h_text
+
+
+def _glue(r: Robot, mod, module: str, c_ik: bool) -> str:
     from .emit import _env
     forms = list(mod.FORMS)
-    ik_forms = list(getattr(mod, "IK_FORMS", ()))
+    ik_forms = list(getattr(mod, "IK_FORMS", ())) if c_ik else []
     for f in forms + ik_forms:
         if not f.isidentifier():  # the generator's formulation names; checked as they become C
             raise BuildError(f"unexpected formulation name {printable(f)!r}")
@@ -195,7 +206,8 @@ def _extension(r: Robot, src: Path, mod, cache: Path, cc, cflags):
     argv, ident = _compiler(cc)
     flags = tuple(CFLAGS if cflags is None else (shlex.split(cflags) if isinstance(cflags, str) else cflags))
     stem = r.c_name[:64]
-    probe = _glue(r, mod, "_derive_" + stem)
+    c_ik = _c_has_ik(r, h_text)
+    probe = _glue(r, mod, "_derive_" + stem, c_ik)
     key = _build_key(probe, c_text, h_text, argv, ident, flags)
     module = f"_derive_{stem}_{key[:16]}"
     suffix = importlib.machinery.EXTENSION_SUFFIXES[0]
@@ -211,7 +223,7 @@ def _extension(r: Robot, src: Path, mod, cache: Path, cc, cflags):
         try:
             (tmp / c_name).write_bytes(c_text)
             (tmp / h_name).write_bytes(h_text)
-            (tmp / f"{module}.c").write_text(_glue(r, mod, module))
+            (tmp / f"{module}.c").write_text(_glue(r, mod, module, c_ik))
             _compile(tmp, f"{module}.c", so.name, argv, flags)
         except BaseException:
             shutil.rmtree(tmp, ignore_errors=True)
@@ -226,7 +238,8 @@ def _extension(r: Robot, src: Path, mod, cache: Path, cc, cflags):
     except ImportError as e:
         raise BuildError(f"the built extension {printable(so)} does not import: {printable(e)}") from None
     _bind(ext, mod)
-    ext.BUILD = types.SimpleNamespace(path=so, key=key, built=built, compiler=argv, flags=flags)
+    ext.BUILD = types.SimpleNamespace(path=so, key=key, built=built, compiler=argv, flags=flags,
+                                      ik="c" if c_ik else "numpy" if hasattr(mod, "ik") else None)
     _LOADED[so] = ext
     return ext
 
@@ -258,6 +271,13 @@ def _bind(ext, mod) -> None:
     ext.fk_matrix = fk_matrix
     if not hasattr(ext, "ik"):
         ext._setup(slow_fk)
+        if hasattr(mod, "ik"):  # the general 6R method: IK in the NumPy module only
+            def numpy_ik(pose, form=None, *, within_limits=False, seed=None, threads=1):
+                """The NumPy module's ik(): this arm's IK (the general 6R method) has no C yet,
+                so ``threads`` is checked and the poses are solved in this thread."""
+                _check_threads(threads)
+                return mod.ik(pose, form, within_limits=within_limits, seed=seed)
+            ext.ik = numpy_ik
         return
     c_ik = ext.ik
 

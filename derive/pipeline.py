@@ -525,7 +525,8 @@ def load(robot: RobotLike, *, generated: Union[str, Path] = None, cache: Union[s
     NumPy versions; a change to any of them builds again, and two processes
     building at once both succeed.  Without a working compiler (or when the
     build fails) a RuntimeWarning says why, once, and the NumPy module is
-    returned instead.
+    returned instead.  An arm whose IK is the general 6R method (no C IK yet):
+    the C FK and the NumPy module's ``ik`` (``BUILD.ik`` is ``"numpy"``).
 
     Args:
         robot: a :class:`~derive.robot.Robot` or anything :func:`robot` accepts.

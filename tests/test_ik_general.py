@@ -9,6 +9,12 @@ sample sizes are small (the issue's 10⁴ joint vectors per arm are not run).
 The Jaco-like arm's 12 × 12 lift is singular for every variable; it is solved
 by the projected Macaulay lift (families/general_6r.py, LIFTS).  UR5 with the
 general method forced is compared with its closed form.
+
+The generated Jaco-like arm (with joint limits) has its IK in its one NumPy
+module <name>.py: the same solution sets as plan.solve, and the interface
+checks the closed-form modules pass (tests/test_numpy_contract.py,
+tests/test_ik_limits.py, run here on fewer poses); derive.load gives the C FK
+and the NumPy ik (no C IK for this method).
 """
 from __future__ import annotations
 
@@ -20,6 +26,7 @@ import yaml
 
 import ik6r_reference as r6
 import reference as ref
+import shipped
 import test_ik as tk
 from derive.ik.plan import FAMILY_GENERAL, forward, plan, plan_exact, plan_or_general, solve
 from derive.loaders import load
@@ -42,9 +49,10 @@ def _random_arm(seed):
     return "general_random", tk._robot_yaml("general_random", axes, pts, tool, quat, "random 6R (test)")
 
 
-def _jaco_like():
+def _jaco_like(limits=None):
     """Kinova Jaco 2 (6-DOF, curved 60° wrist) from Kinova's D-H parameters:
-    D1 0.2755, D2 0.41, D3 0.2073, D4 = D5 0.0741, D6 0.16, e2 0.0098, aa = 30°."""
+    D1 0.2755, D2 0.41, D3 0.2073, D4 = D5 0.0741, D6 0.16, e2 0.0098, aa = 30°;
+    ``limits``: (lower, upper) or None per joint (default: none)."""
     aa = math.pi / 6
     k = math.sin(aa) / math.sin(2 * aa)
     D1, D2, D3, D4, D5, D6, e2 = 0.2755, 0.41, 0.2073, 0.0741, 0.0741, 0.16, 0.0098
@@ -54,8 +62,9 @@ def _jaco_like():
     return "jaco2_like", yaml.safe_dump(dict(
         name="jaco2_like", source="Kinova Jaco 2 6-DOF D-H (test)",
         dh=dict(convention="standard", joints=[
-            dict(name=f"joint_{i + 1}", type="revolute", d=float(d), a=float(a), alpha=al)
-            for i, (d, a, al) in enumerate(rows)])), sort_keys=False)
+            dict(name=f"joint_{i + 1}", type="revolute", d=float(d), a=float(a), alpha=al,
+                 **({"limits": list(lim)} if lim else {}))
+            for i, ((d, a, al), lim) in enumerate(zip(rows, limits or [None] * 6))])), sort_keys=False)
 
 
 def _load(tmp_path_factory, name, text):
@@ -193,35 +202,55 @@ def test_forced_general_equals_closed_form(closed_and_general):
         assert all(r6.contains(got, x) for x in want)
 
 
-@pytest.fixture(scope="module")
-def jaco_generated(tmp_path_factory, jaco):
-    """derive.generate on the Jaco-like arm (FK poe only): the NumPy general IK module, imported."""
-    import importlib.util
+#: joint limits of the generated Jaco-like arm (the geometry of _jaco_like): joint 1 four
+#: 2 pi copies wide, joints 2 and 4 narrower than 2 pi (solutions filtered out), joint 5 two
+#: copies, joints 3 and 6 without limits
+JACO_LIMITS = ((-10.0, 10.0), (0.8, 5.4), None, (-2.0, 2.0), (-4.0, 4.0), None)
+#: poses of the interface checks of tests/test_numpy_contract.py run on the generated arm
+N_CONTRACT = 20
 
+
+@pytest.fixture(scope="module")
+def jaco_generated(tmp_path_factory):
+    """derive.generate on the Jaco-like arm with JACO_LIMITS (FK poe only): (files, the imported
+    NumPy module, the robot file)."""
     import derive
-    name, text = _jaco_like()
+    from derive.genmod import import_module
+    name, text = _jaco_like(JACO_LIMITS)
     path = tmp_path_factory.mktemp("jaco_src") / f"{name}.yaml"
     path.write_text(text)
     files = derive.generate(str(path), tmp_path_factory.mktemp("jaco_out"), forms=["poe"])
-    mods = {}
-    for p in files:
-        if p.suffix == ".py":
-            spec = importlib.util.spec_from_file_location(p.stem, p)
-            mods[p.stem] = importlib.util.module_from_spec(spec)
-            spec.loader.exec_module(mods[p.stem])
-    return files, mods[name], mods[f"{name}_ik_general"]
+    return files, import_module(files.directory / f"{name}.py"), path
+
+
+def test_general_ik_is_in_the_arm_module(jaco_generated):
+    """One module: <name>.py has fk and ik with the closed-form modules' constants and
+    IKSolutions; no second IK file; the C is FK only (no C IK for this method)."""
+    files, mod, path = jaco_generated
+    assert sorted(p.name for p in files) == sorted(f"jaco2_like{e}" for e in (".py", ".h", ".c"))
+    assert not list(files.directory.glob("*_ik_general*"))
+    assert "_ik(" not in (files.directory / "jaco2_like.h").read_text()
+    closed = shipped.module("ur5")
+    assert mod.IKSolutions._fields == closed.IKSolutions._fields
+    assert mod.MAX_SOLUTIONS == 16 and mod.IK_FORMS == ("general",) and mod.DEFAULT_IK_FORM == "general"
+    assert {n for n in dir(closed) if not n.startswith("_")} <= set(dir(mod))
+    want = np.array([lim if lim else (-np.inf, np.inf) for lim in JACO_LIMITS])
+    np.testing.assert_array_equal(mod.LIMITS, want)
+    assert files.counts["ik_general_fill"].mul > 0 and files.counts["ik_general_fill"].trig == 0
+    assert "C IK is not generated" in files.ik_note and "jaco2_like.py" in files.ik_note
+    with pytest.raises(ValueError, match="general"):
+        mod.ik(mod.fk(np.zeros(6)), form="poe")
 
 
 def test_generated_general_ik_matches_plan_and_reference_fk(jaco, jaco_generated):
     """The generated module's ik(): the generating q among its valid solutions, the same set as
-    plan.solve, every exact solution confirmed by the reference FK; its fill program op-counted."""
+    plan.solve (the arm without limits: the same geometry), every exact solution confirmed by
+    the reference FK."""
     pl, r, _ = jaco
-    files, fkmod, ikmod = jaco_generated
-    assert files.counts["ik_general_fill"].mul > 0 and files.counts["ik_general_fill"].trig == 0
-    assert "C IK is not generated" in files.ik_note
+    _, mod, _ = jaco_generated
     qs = np.random.default_rng(21).uniform(-math.pi, math.pi, (N_ROUNDTRIP, 6))
-    res = ikmod.ik(fkmod.fk(qs, "poe"))
-    assert res.q.shape == (N_ROUNDTRIP, ikmod.MAX_SOLUTIONS, 6) and not res.rejected.any()
+    res = mod.ik(mod.fk(qs))
+    assert res.q.shape == (N_ROUNDTRIP, mod.MAX_SOLUTIONS, 6) and not res.rejected.any()
     for i, q in enumerate(qs):
         T = r.fk_matrix(q)
         got = res.q[i][res.valid[i] & ~res.least_squares[i]]
@@ -231,13 +260,124 @@ def test_generated_general_ik_matches_plan_and_reference_fk(jaco, jaco_generated
         for x in res.q[i][res.exact[i]]:
             F = r.fk_matrix(x)
             assert max(np.max(np.abs(F[:3, :3] - T[:3, :3])), np.max(np.abs(F[:3, 3] - T[:3, 3]))) <= 1e-10
+        assert np.isnan(res.q[i][~res.valid[i]]).all()
 
 
-def test_generated_general_ik_rejects_bad_poses(jaco_generated):
-    _, _, ikmod = jaco_generated
-    bad = np.array([[np.nan, 0, 0, 1, 0, 0, 0], [0.1, 0, 0.3, 2.0, 0, 0, 0], [1e9, 0, 0, 1, 0, 0, 0]])
-    res = ikmod.ik(bad)
-    assert res.rejected.all() and not res.valid.any()
+@pytest.fixture(scope="module")
+def contract(jaco_generated):
+    """The (name, mod, r, q, T, P) tuple of tests/test_numpy_contract.py's arm fixture, for the
+    generated Jaco-like arm (N_CONTRACT poses from the reference FK)."""
+    _, mod, path = jaco_generated
+    r = ref.load_robot(path)
+    q = r.sample(N_CONTRACT, 17)
+    T = r.fk_matrix(q)
+    return "jaco2_like", mod, r, q, T, ref.matrix_to_pose(T)
+
+
+def test_general_module_passes_the_numpy_contract(contract):
+    """tests/test_numpy_contract.py's input checks on the general module: the position limit,
+    non-rigid matrices (ValueError), matrices within tolerance (the same solutions as the pose:
+    as sets, since the general method's slots are in eigenvalue order, not branches that keep
+    their slot when the pose moves), NaN/inf matrices (rejected), no RuntimeWarning on hostile
+    input, wrong shapes (ValueError)."""
+    import test_numpy_contract as tn
+    tn.test_limit_constant_is_the_rule(contract)
+    for what, change in (("last row", lambda T: T.__setitem__((3, 0), 1e-5)),
+                         ("orthonormal", lambda T: T[:3, :3].__imul__(1 + 1e-5)),
+                         ("reflection", lambda T: T[:3, 2].__imul__(-1.0))):
+        tn.test_matrix_that_is_not_rigid_is_a_value_error(contract, what, change)
+    _, mod, _, _, T, P = contract
+    Tm = T.copy()
+    Tm[:, :3, :3] *= 1 + 4e-7                  # R^T R - I = 8e-7: accepted
+    Tm[:, 3, :3] = 5e-7
+    a, b = mod.ik(Tm), mod.ik(P)
+    assert not a.rejected.any()
+    np.testing.assert_array_equal(a.valid.sum(axis=1), b.valid.sum(axis=1))
+    for i in range(len(P)):
+        assert all(r6.contains(a.q[i][a.valid[i]], x, tol=1e-5) for x in b.q[i][b.valid[i]])
+    tn.test_nonfinite_matrix_is_a_rejected_pose(contract)
+    tn.test_no_runtime_warning_escapes(contract)
+    for shape in ((), (6,), (8,), (2, 6), (4, 3), (3, 4), (4, 4, 3)):
+        tn.test_wrong_pose_shapes(contract, shape)
+
+
+def test_general_module_rejects_as_the_closed_form(contract):
+    """rejected is the README's rule (tests/test_c_sanitize.py's expected_rejected, which the
+    closed-form C and NumPy follow) on tests/test_numpy_contract.py's hostile poses; nothing is
+    valid there and every accepted pose of the reference FK has a solution."""
+    import test_numpy_contract as tn
+    from test_c_sanitize import expected_rejected
+    _, mod, r, _, _, P = contract
+    X = tn._hostile_poses(r, P[:8], mod.IK_POSITION_LIMIT, np.random.default_rng(11))
+    rule = expected_rejected(X, mod.IK_POSITION_LIMIT)
+    assert rule.any() and not rule.all()
+    res = mod.ik(X)
+    np.testing.assert_array_equal(res.rejected, rule)
+    assert not res.valid[res.rejected].any() and np.isnan(res.q[res.rejected]).all()
+    assert np.isfinite(res.q[res.valid]).all()
+    one = mod.ik(X[np.flatnonzero(rule)[0]])
+    assert one.rejected.shape == () and one.rejected and not one.valid.any()
+
+
+@pytest.fixture(scope="module")
+def limits_arm(jaco_generated):
+    import test_ik_limits as tl
+    _, mod, path = jaco_generated
+    return tl.Arm("jaco2_like", mod, None, path)  # no C ik_nearest: NumPy only
+
+
+def test_general_module_limits_and_seed(limits_arm):
+    """tests/test_ik_limits.py's checks of LIMITS, MAX_LIMITED_SOLUTIONS, within_limits (the
+    copies inside, enumerated independently), seed order (brute force over copies, the largest
+    move first), seed broadcasting, on the general module."""
+    import test_ik_limits as tl
+    tl.test_slot_count(limits_arm)
+    assert limits_arm.mod.MAX_LIMITED_SOLUTIONS == 16 * 4 * 2
+    tl.test_within_limits_keeps_exactly_the_copies_inside(limits_arm)
+    tl.test_seed_orders_by_largest_move(limits_arm)
+    tl.test_seed_with_limits_brute_force(limits_arm)
+    tl.test_seed_broadcasts_and_checks_its_shape(limits_arm)
+
+
+def test_general_module_chunks_batches(contract, monkeypatch):
+    """A batch longer than _CHUNK is solved _CHUNK poses at a time: the same result as in one
+    block, with and without a seed, for poses and matrices."""
+    _, mod, r, q, T, P = contract
+    whole = mod.ik(P[:7].reshape(7, 1, 7))
+    seed = q[:7] + 0.1
+    near = mod.ik(P[:7], seed=seed)
+    mats = mod.ik(T[:7])
+    monkeypatch.setattr(mod, "_CHUNK", 3)
+    for a, b in ((whole, mod.ik(P[:7].reshape(7, 1, 7))), (near, mod.ik(P[:7], seed=seed)),
+                 (mats, mod.ik(T[:7]))):
+        for x, y in zip(a, b):
+            np.testing.assert_array_equal(x, y)
+
+
+def test_load_gives_c_fk_and_numpy_ik(jaco_generated, tmp_path):
+    """derive.load of a general arm: the C FK (compiled, no fallback warning) and the NumPy
+    module's ik (BUILD.ik == "numpy": no C IK for this method), threads checked."""
+    import warnings
+
+    import derive
+    files, mod, path = jaco_generated
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        ext = derive.load(str(path), generated=files.directory.parent, cache=tmp_path)
+    assert ext is not mod and ext.BUILD.ik == "numpy" and ext.BUILD.path.exists()
+    assert ext.IK_FORMS == mod.IK_FORMS and ext.MAX_SOLUTIONS == 16 and ext.IKSolutions is mod.IKSolutions
+    q = np.random.default_rng(31).uniform(-math.pi, math.pi, (4, 6))
+    P = ext.fk(q)
+    r = ref.load_robot(path)
+    np.testing.assert_allclose(P, ref.matrix_to_pose(r.fk_matrix(q)), rtol=0, atol=1e-12)
+    got, want = ext.ik(P, seed=q, threads=2), mod.ik(P, seed=q)
+    for x, y in zip(got, want):
+        np.testing.assert_array_equal(x, y)
+    assert np.allclose(got.q[:, 0], q, atol=1e-9)
+    with pytest.raises(ValueError, match="threads"):
+        ext.ik(P, threads=0)
+    from derive import binding
+    assert binding._c_has_ik(load("ur5"), (shipped.directory("ur5") / "ur5.h").read_bytes())
 
 
 def test_method_general_explain(capsys):
@@ -246,5 +386,6 @@ def test_method_general_explain(capsys):
     assert main(["ur5", "--method", "general", "--explain", "-q"]) == 0
     out = capsys.readouterr().out
     assert "family: general_6r" in out and "forced by --method general" in out and "no C IK" in out
+    assert "ik() in the NumPy module ur5.py (IK formulation 'general')" in out
     assert main(["franka_panda", "--method", "general", "--explain", "-q"]) == 0
     assert "no IK plan: the general method does not apply: 7 joints" in capsys.readouterr().out

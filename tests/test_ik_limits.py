@@ -70,6 +70,8 @@ URDF = """<?xml version="1.0"?>
 # arms
 
 class Arm:
+    """A generated arm: its NumPy module, its robot file read by the reference and,
+    given ``so`` (the compiled C), the C ``<name>_ik_nearest`` (None: NumPy only)."""
     def __init__(self, name, mod, so, robot_file):
         self.name = name
         self.mod = mod
@@ -79,6 +81,8 @@ class Arm:
         self.hi = np.array([l[1] if l else np.inf for l in lim])
         self.revolute = np.array([j.type == "revolute" for j in self.ref.joints])
         self.limited = np.array([l is not None for l in lim])
+        if so is None:
+            return
         self.lib = ctypes.CDLL(str(so))
         f = self.lib[f"{name}_ik_nearest"]
         f.argtypes = [ctypes.POINTER(ctypes.c_double)] * 3
