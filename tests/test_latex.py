@@ -529,3 +529,19 @@ def test_general_6r_equations_vanish_at_generating_q(jaco_doc):
     wrong = q + np.array([0, 0, 0.3, 0, 0, 0])
     l, w = lg.pose_line(pl, r.fk_matrix(q))
     assert np.max(np.abs(np.asarray(f(*np.cos(wrong), *np.sin(wrong), *l, *w), float))) > 1e-3
+
+
+def test_general_ik_section_follows_the_method(tmp_path):
+    """The document's IK section is that of the IK generated: the general one for --method
+    general forced on an arm with a closed form (UR5), none with --no-ik on a general arm."""
+    import test_ik_general as tg
+    assert main(["ur5", "--method", "general", "--forms", "poe", "--emit", "latex", "--out",
+                 str(tmp_path / "forced"), "-q"]) == 0
+    text = (tmp_path / "forced" / "ur5" / "ur5.tex").read_text()
+    assert r"\section{Inverse kinematics}" in text and r"\subsection*{The 14 equations}" in text
+    name, yaml_text = tg._jaco_like()
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml_text)
+    assert main([str(path), "--no-ik", "--forms", "poe", "--emit", "latex", "--out", str(tmp_path / "noik"), "-q"]) == 0
+    text = (tmp_path / "noik" / name / f"{name}.tex").read_text()
+    assert r"\section{Inverse kinematics}" not in text and "14 equations" not in text
