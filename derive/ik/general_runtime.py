@@ -1,9 +1,10 @@
 """Run time of the general 6R IK (families/general_6r.py), NumPy only.
 
 Self-contained (math and numpy, no derive import): ``derive`` solves with it
-(plan.solve) and the generated NumPy module of a general_6r arm carries this
-file's text verbatim after its straight-line fill program (emit_general.py),
-so both run the same code.  ``C`` below is the constants mapping of one arm:
+(plan.solve) and the generated NumPy module of a general_6r arm (<name>.py,
+templates/numpy/module.py.j2) carries this file's text verbatim with its
+straight-line fill program (emit.general_runtime_source), so both run the same
+code.  ``C`` below is the constants mapping of one arm:
 P0 (14 × 9 × 3, the pose-free left side), K, points (6 × 3), M (4 × 4),
 scale, variable (3, 4 or 5), lift ("x" or "macaulay"), W (the Macaulay
 projection or None); ``Qv`` (14 × 9) is the pose's right side, the fill
