@@ -154,10 +154,11 @@ def _compiler(cc) -> tuple:
     return argv, _IDENT[argv]
 
 
-def _c_has_ik(r: Robot, h_text: bytes) -> bool:
-    """Whether the generated C declares the IK (``int <name>_ik(``): an arm whose IK is
-    the general 6R method has it in the NumPy module only."""
-    return f"int {r.c_name}_ik(".encode() in h_text
+def c_has_ik(c_name: str, h_text: bytes) -> bool:
+    """Whether the generated header ``h_text`` of the robot ``c_name`` declares the IK
+    (``int <name>_ik(``): an arm whose IK is the general 6R method has it in the NumPy
+    module only."""
+    return f"int {c_name}_ik(".encode() in h_text
 
 
 def _glue(r: Robot, mod, module: str, c_ik: bool) -> str:
@@ -206,7 +207,7 @@ def _extension(r: Robot, src: Path, mod, cache: Path, cc, cflags):
     argv, ident = _compiler(cc)
     flags = tuple(CFLAGS if cflags is None else (shlex.split(cflags) if isinstance(cflags, str) else cflags))
     stem = r.c_name[:64]
-    c_ik = _c_has_ik(r, h_text)
+    c_ik = c_has_ik(r.c_name, h_text)
     probe = _glue(r, mod, "_derive_" + stem, c_ik)
     key = _build_key(probe, c_text, h_text, argv, ident, flags)
     module = f"_derive_{stem}_{key[:16]}"
@@ -343,4 +344,4 @@ def import_module(py_path):
     return mod
 
 
-__all__ = ["load", "import_module", "cache_dir", "BuildError", "CACHE_ENV", "CFLAGS"]
+__all__ = ["load", "import_module", "cache_dir", "c_has_ik", "BuildError", "CACHE_ENV", "CFLAGS"]

@@ -377,7 +377,7 @@ def test_load_gives_c_fk_and_numpy_ik(jaco_generated, tmp_path):
     with pytest.raises(ValueError, match="threads"):
         ext.ik(P, threads=0)
     from derive import binding
-    assert binding._c_has_ik(load("ur5"), (shipped.directory("ur5") / "ur5.h").read_bytes())
+    assert binding.c_has_ik("ur5", (shipped.directory("ur5") / "ur5.h").read_bytes())
 
 
 def test_method_general_explain(capsys):

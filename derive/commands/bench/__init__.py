@@ -27,6 +27,7 @@ from pathlib import Path
 from ..args import ArgumentParser, add_quiet, add_robot_arguments, load_robot
 from ... import genmod
 from ...progress import stderr_lines
+from ...binding import c_has_ik
 from .c_timing import run_c
 from .numpy_timing import run_numpy, run_opw
 from .opw_cpp import cxx_version, run_opw_cpp
@@ -62,6 +63,11 @@ def run(robot="staubli_tx60", quick=False, log=None, opw_include=None) -> Result
         nsol = int(getattr(mod, "MAX_SOLUTIONS", 1))
         oc, op = ops_lines(gen.c), ops_lines(gen.py)
         name = gen.robot.c_name
+        no_c_ik = None
+        if ik_forms and not c_has_ik(name, gen.h.read_bytes()):
+            no_c_ik = (f"IK not timed: the IK of {name} is the general 6R method, in the NumPy "
+                       "module only (no C IK for this method yet)")
+            ik_forms = []
         ops_c = {("fk", f): oc.get(f"{name}_fk_{f}", "?") for f in fk_forms}
         ops_c.update({("ik", f): oc.get(f"{name}_ik_{f}", "?") for f in ik_forms})
         ops_py = {("fk", f): op.get(f"_fk_{f}", "?") for f in fk_forms}
@@ -81,6 +87,8 @@ def run(robot="staubli_tx60", quick=False, log=None, opw_include=None) -> Result
                   solutions_c=sols, reps_c=reps_c, reps_single=reps_single,
                   reps_batch=reps_batch, target_ms=target_ms)
     res.opw_cpp, res.opw_cpp_note = opw_cpp, opw_cpp_note
+    if no_c_ik:
+        res.notes.append(no_c_ik)
     if note:
         res.notes.append(note)
     for f, n in np_found.items():
