@@ -19,6 +19,7 @@ and the NumPy ik (no C IK for this method).
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -242,6 +243,36 @@ def test_general_ik_is_in_the_arm_module(jaco_generated):
         mod.ik(mod.fk(np.zeros(6)), form="poe")
 
 
+def test_general_module_ops_comments(jaco_generated):
+    """Every function of the general module but the run time it carries (general_runtime.py,
+    NumPy linear algebra, said so in the module) has an '# ops:' line equal to the operators of
+    its body (tests/test_fk.py's counter)."""
+    import ast
+
+    import test_fk as tf
+    from derive.ik import general_runtime
+    _, mod, _ = jaco_generated
+    runtime = {n.name for n in ast.parse(Path(general_runtime.__file__).read_text()).body
+               if isinstance(n, ast.FunctionDef)}
+    funcs = tf.python_functions(Path(mod.__file__).read_text())
+    assert runtime <= {f.name for f in funcs} and {"ik", "_ik_arrays", "_ik_general_fill"} <= {f.name for f in funcs}
+    own = [f for f in funcs if f.name not in runtime]
+    assert all(f.declared is not None for f in own), [f.name for f in own if f.declared is None]
+    problems, msg = tf._ops_report("jaco2_like.py", own)
+    assert not problems, msg
+
+
+def test_emit_ikfast_needs_c_ik(tmp_path, capsys):
+    """--emit ikfast on an arm whose IK is the general method: refused, saying why."""
+    from derive.commands.cli import main
+    name, text = _jaco_like()
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(text)
+    assert main([str(path), "--forms", "poe", "--emit", "ikfast", "--out", str(tmp_path / "out"), "-q"]) != 0
+    assert "needs the arm's IK; not written: the general 6R method has no C IK yet" in capsys.readouterr().err
+    assert not (tmp_path / "out" / name).exists()
+
+
 def test_generated_general_ik_matches_plan_and_reference_fk(jaco, jaco_generated):
     """The generated module's ik(): the generating q among its valid solutions, the same set as
     plan.solve (the arm without limits: the same geometry), every exact solution confirmed by
@@ -328,13 +359,13 @@ def limits_arm(jaco_generated):
 
 def test_general_module_limits_and_seed(limits_arm):
     """tests/test_ik_limits.py's checks of LIMITS, MAX_LIMITED_SOLUTIONS, within_limits (the
-    copies inside, enumerated independently), seed order (brute force over copies, the largest
-    move first), seed broadcasting, on the general module."""
+    copies inside, enumerated independently), seed order with limits (brute force over the
+    copies, the largest move first; joints without limits: the copy nearest the seed), seed
+    broadcasting, on the general module."""
     import test_ik_limits as tl
     tl.test_slot_count(limits_arm)
     assert limits_arm.mod.MAX_LIMITED_SOLUTIONS == 16 * 4 * 2
     tl.test_within_limits_keeps_exactly_the_copies_inside(limits_arm)
-    tl.test_seed_orders_by_largest_move(limits_arm)
     tl.test_seed_with_limits_brute_force(limits_arm)
     tl.test_seed_broadcasts_and_checks_its_shape(limits_arm)
 
