@@ -100,6 +100,7 @@ def test_ik_options_and_inputs_equal_numpy_module(built):
     """within_limits, seed, matrices, strided and float32 input, threads: the results of the NumPy module."""
     m = built("staubli_tx60")
     mod = m.NUMPY
+    assert m.BUILD.ik == "c"  # a closed-form arm: ik runs in the C
     P = _poses(mod, 60, 8)
     T = mod.pose_to_matrix(P[:-3])
     seed = np.random.default_rng(3).uniform(-3, 3, (len(P), mod.N_JOINTS))
@@ -160,6 +161,7 @@ def test_two_processes_build_at_once_then_reuse(tmp_path):
     assert sorted(p.name for p in (cache / "ext").iterdir()) == [next(iter(paths)).split("/")[-2]]  # no leftovers
     m = derive.load("franka_panda", generated=GENERATED, cache=cache)  # a third load: no build
     assert not m.BUILD.built and str(m.BUILD.path) == next(iter(paths))
+    assert m.BUILD.ik is None and not hasattr(m, "ik")  # FK only
 
 
 def test_rebuilt_when_source_or_flags_change(tmp_path):
