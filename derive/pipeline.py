@@ -496,6 +496,9 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
     counts.update({f"ik_{f}": count_program(p) for f, p in ik_programs.items()})
     if general is not None:
         counts[general[1].name] = count_program(general[1])
+    if general is not None:
+        from .ik.families.general_6r import GENERAL_FORM
+        ik_forms = (GENERAL_FORM,)  # the NumPy module's IK_FORMS
     return GeneratedFiles(paths, robot=r, directory=Path(out) / r.c_name, fk_forms=use,
                           ik_forms=ik_forms, ik_note=ik_note, counts=counts)
 

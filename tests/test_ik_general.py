@@ -239,6 +239,7 @@ def test_general_ik_is_in_the_arm_module(jaco_generated):
     np.testing.assert_array_equal(mod.LIMITS, want)
     assert files.counts["ik_general_fill"].mul > 0 and files.counts["ik_general_fill"].trig == 0
     assert "C IK is not generated" in files.ik_note and "jaco2_like.py" in files.ik_note
+    assert files.ik_forms == mod.IK_FORMS
     with pytest.raises(ValueError, match="general"):
         mod.ik(mod.fk(np.zeros(6)), form="poe")
 
