@@ -300,13 +300,14 @@ def explain(robot: RobotLike, method: str = "auto") -> tuple:
             raise RobotError(r.name, "", "--method general")
         return plan(r).explain() + "\n" + geometry + "\n" + explain_generated(), True
     except RobotError as e:
-        from .ik.families.general_6r import general_reason
+        from .ik.families.general_6r import GENERAL_FORM, general_reason
         from .ik.plan import plan_general
         reason = general_reason(analyse(r))
         if reason is None:
             why = "forced by --method general" if method == "general" else f"no closed-form family: {e}"
-            return (plan_general(r).explain() + f"\nmethod: general_6r ({why}); generated: NumPy "
-                    f"{r.c_name}_ik_general.py, C {r.c_name}_ik_general.c and .h\n" + geometry), True
+            return (plan_general(r).explain() + f"\nmethod: general_6r ({why}); generated: ik() in the "
+                    f"NumPy module {r.c_name}.py (IK formulation {GENERAL_FORM!r}) and {r.c_name}_ik() in the C "
+                    f"{r.c_name}_ik_general.c and .h\n" + geometry), True
         if method == "general":
             e = f"the general method does not apply: {reason}"
         return analyse(r).describe() + f"\nno IK plan: {e}\n" + geometry, False
@@ -359,7 +360,7 @@ def _general_or_note(r: Robot, why: RobotError, symbolic: bool, method: str, pro
     fill = general_fill(pl)
     _stage(progress, f"IK general_6r: elimination derived ({pl.general.seconds:.2f} s), fill program, CSE", t)
     note = (f"IK: general_6r method ({closed}variable θ{pl.general.variable}, lift {pl.general.lift}): "
-            f"NumPy {r.c_name}_ik_general.py, C {r.c_name}_ik_general.c and .h")
+            f"ik() in the NumPy module {r.c_name}.py; C {r.c_name}_ik_general.c and .h")
     return (pl, fill), note
 
 
@@ -401,9 +402,10 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
             regenerate the files (default: the ``derive`` command for these
             arguments, see :func:`regenerate_command`).
         method: ``"auto"``: a closed-form IK family where one applies, else, for
-            a 6R arm, the general method (ik/families/general_6r.py: a NumPy
-            module ``<name>_ik_general.py`` and C ``<name>_ik_general.c``, ``.h``); ``"general"``:
-            the general method on any 6R arm instead of the closed form.
+            a 6R arm, the general method (ik/families/general_6r.py: ``ik()``
+            in the NumPy module, IK formulation ``"general"``, and C
+            ``<name>_ik_general.c``, ``.h``); ``"general"``: the general method
+            on any 6R arm instead of the closed form.
 
     Returns:
         The written paths, a :class:`GeneratedFiles` (a list) that also holds
@@ -459,7 +461,8 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
             progress(f"[derive] {ik_note}")
     if "ikfast" in emit:
         why = ("--no-ik" if not ik else "--symbolic (IKFast's interface takes no link lengths)"
-               if symbolic else ik_note[len("IK not generated: "):] if ik_note else "")
+               if symbolic else "the general 6R method's C IK (<name>_ik_general.c) has no IKFast wrapper" if general is not None
+               else ik_note[len("IK not generated: "):] if ik_note else "")
         if why:
             raise RobotError(shown, "--emit ikfast", f"needs the arm's IK; not written: {why}")
     stages = [("FK", f) for f in use] + [("IK", f) for f in ik_forms]
@@ -481,22 +484,24 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
     paths = []
     if "code" in emit or "ikfast" in emit:  # the IKFast file includes <name>.c and .h
         paths += write_robot(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
-                             command=list(command))
+                             command=list(command), general=general)
         if general is not None:
-            from .emit_general import write_general
-            paths.append(write_general(r, general[0], general[1], out, command=list(command)))
             from .emit_general_c import write_general_c
             paths += write_general_c(r, general[0], general[1], out, command=list(command))
     if "ikfast" in emit:
         paths.append(write_ikfast(r, out, command=list(command)))
     if "latex" in emit or "listing" in emit:
         paths.append(write_latex(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
-                                 command=list(command), listing="listing" in emit))
+                                 command=list(command), listing="listing" in emit,
+                                 general=None if general is None else general[0]))
     _stage(progress, f"wrote {', '.join(printable(p) for p in paths)}", t)
     counts = {f"fk_{f}": count_program(p) for f, p in programs.items()}
     counts.update({f"ik_{f}": count_program(p) for f, p in ik_programs.items()})
     if general is not None:
         counts[general[1].name] = count_program(general[1])
+    if general is not None:
+        from .ik.families.general_6r import GENERAL_FORM
+        ik_forms = (GENERAL_FORM,)  # the NumPy module's IK_FORMS
     return GeneratedFiles(paths, robot=r, directory=Path(out) / r.c_name, fk_forms=use,
                           ik_forms=ik_forms, ik_note=ik_note, counts=counts)
 
@@ -526,7 +531,9 @@ def load(robot: RobotLike, *, generated: Union[str, Path] = None, cache: Union[s
     NumPy versions; a change to any of them builds again, and two processes
     building at once both succeed.  Without a working compiler (or when the
     build fails) a RuntimeWarning says why, once, and the NumPy module is
-    returned instead.
+    returned instead.  An arm whose IK is the general 6R method (its C IK,
+    ``<name>_ik_general.c``, is not built here yet): the C FK and the NumPy
+    module's ``ik`` (``BUILD.ik`` is ``"numpy"``).
 
     Args:
         robot: a :class:`~derive.robot.Robot` or anything :func:`robot` accepts.
