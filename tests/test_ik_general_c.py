@@ -231,7 +231,7 @@ def _compare_with_numpy(arm, Q):
     mismatched = []
     for i in range(len(Q)):
         want = res.q[i][res.valid[i]]
-        wf = (res.exact[i] * 1 + res.least_squares[i] * 2 + res.singular[i] * 5)[res.valid[i]]
+        wf = (res.exact[i] * 1 + res.least_squares[i] * 2 + res.singular[i] * 4)[res.valid[i]]
         got, gf = q[i, :counts[i]], flags[i, :counts[i]]
         same = len(want) == len(got) and all(
             len(got) and _wrapped(got, x).min() <= 1e-6 and gf[np.argmin(_wrapped(got, x))] == f

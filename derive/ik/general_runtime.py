@@ -295,7 +295,12 @@ def solve_batch(C, Qv, T, pose_tol, singular_tol, duplicate_tol, slots):
             if m and np.any(np.max(d, axis=1) <= duplicate_tol):
                 continue
             out[i, m] = q[i, j]
-            f = "least_squares" if err[i, j] > pose_tol else "exact" if det[i, j] > singular_tol else "singular"
-            flags[f][i, m] = True
+            # as in the closed form: a solution FK confirms is exact, and singular too
+            # where |det J| / L^3 <= singular_tol; one it does not is least-squares
+            if err[i, j] > pose_tol:
+                flags["least_squares"][i, m] = True
+            else:
+                flags["exact"][i, m] = True
+                flags["singular"][i, m] = det[i, j] <= singular_tol
             m += 1
     return out, flags["exact"], flags["least_squares"], flags["singular"]
