@@ -240,6 +240,35 @@ def _c_ik_function(program: Program, robot):
                 ops=ops, locals=local, polish=polish)
 
 
+#: Poses per block of the C batch kernel <name>_ik_batch (its lane loop).
+IK_LANES = 8
+#: The template's own operators in <name>_ik_lanes around the program's lane
+#: loops (block loop, gathering the poses, packing the solutions), as written;
+#: with a per-solution program (polish) one more multiply-add and loop test.
+_IK_LANES_OPS = dict(mul=5, add=9, cmp=10)
+
+
+def _c_ik_batch(program: Program, robot):
+    """<name>_ik_lanes's context (the vector batch kernel, for the default
+    formulation only): the program's lane loops (CPrinter.lane_lines; inputs
+    pose[i][lane], outputs name[i][lane]), its local arrays, its ``ops:`` text."""
+    names = {s: f"{arr}[{i}][lane]" if arr == "pose" else f"{arr}[{i}]"
+             for arr, syms in program.inputs for i, s in enumerate(syms)}
+    pr = CPrinter(names)
+    body, counts = pr.lane_lines(program, IK_LANES, indent=" " * 8), count_body(program)
+    if pr.atan2_batched:  # as written: one atan2 call in a loop
+        counts.trig_by_name["atan2"] -= pr.atan2_batched - 1
+    counts.cmp += pr.loop_cmp
+    polish = f"{robot.c_name}_{PER_SOLUTION}" if program.per_solution is not None else None
+    for k, v in _IK_LANES_OPS.items():
+        setattr(counts, k, getattr(counts, k) + v + (1 if polish else 0))
+    local = ", ".join([f"pose[7][{IK_LANES}]"] + [f"{o.name}[{len(o.exprs)}][{IK_LANES}]" for o in program.outputs])
+    note = (" (each loop body counted once: per call the lane loops run n rounded up to a multiple of "
+            f"{IK_LANES} times, {f'the atan2 loop {pr.atan2_batched} times as often, ' if pr.atan2_batched else ''}"
+            f"the packing loop n times{f', calls {polish}' if polish else ''})")
+    return dict(body=body, ops=counts.line() + note, locals=local, lanes=IK_LANES, polish=polish)
+
+
 def _c_per_solution(ik_programs, robot):
     """The C per-solution function (near-ideal IK's polish), or None: one for
     every formulation (the polish depends on the true arm only)."""
@@ -304,7 +333,7 @@ def _ik_context(robot, ik_programs):
     n_copies = 1
     for c in copies:
         n_copies *= c
-    return dict(forms=forms, forms_tuple="(" + "".join(f"{json.dumps(f)}, " for f in forms) + ")",
+    ctx = dict(forms=forms, forms_tuple="(" + "".join(f"{json.dumps(f)}, " for f in forms) + ")",
                 default=DEFAULT_IK_FORM if DEFAULT_IK_FORM in forms else forms[0],
                 max_solutions=MAX_SOLUTIONS, copies=copies, n_copies=n_copies,
                 max_limited=MAX_SOLUTIONS * n_copies, two_pi=repr(TWO_PI), inv_two_pi=repr(1.0 / TWO_PI),
@@ -313,6 +342,8 @@ def _ik_context(robot, ik_programs):
                 norm2_tol=repr(QUAT_NORM2_TOL), q_slice=sl(0), flag_slice=sl(1), ok_slice=sl(2),
                 bad_slice=sl(3), q_start=offs[0], bad_start=offs[3], functions=[_c_ik_function(p, robot) for p in ik_programs.values()],
                 polish=_c_per_solution(ik_programs, robot))
+    ctx["kernel"] = _c_ik_batch(ik_programs[ctx["default"]], robot)
+    return ctx
 
 
 def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_programs=None,
@@ -395,7 +426,9 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
         + "double *poses, int threads", fk_call=f"q{sym}, poses",
         ik_args="size_t n, const double *poses, " + ("const double *p, " if symbolic else "")
         + "double *q, int *flags, int *counts, int threads",
-        ik_call=f"poses{sym}, (double (*)[{robot.c_name.upper()}_N_JOINTS])q, flags")
+        ik_call=f"poses{sym}, (double (*)[{robot.c_name.upper()}_N_JOINTS])q, flags",
+        lanes_args="size_t n, const double *poses, " + ("const double *p, " if symbolic else "")
+        + "double *q, int *flags, int *counts", lanes_call=f"n, poses{sym}, q, flags, counts")
     files[f"{robot.c_name}.h"] = env.get_template("c/header.h.j2").render(**ctx)
     files[f"{robot.c_name}.c"] = env.get_template("c/source.c.j2").render(**ctx)
     return [write_file(out / fname, text) for fname, text in files.items()]

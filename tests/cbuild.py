@@ -29,16 +29,18 @@ def _run_cc(args: Sequence[str], what: str) -> None:
             f"compiling {what} failed (rc={proc.returncode}):\n$ {CC} {' '.join(args)}\n{out}")
 
 
-def compile_shared(c_file, out_dir, include_dirs: Sequence = (), opt: str = "-O2") -> Path:
+def compile_shared(c_file, out_dir, include_dirs: Sequence = (), opt: str = "-O2",
+                   extra: Sequence[str] = ()) -> Path:
     """``cc -std=c99 -Wall -Wextra -Werror -O2 -shared -fPIC`` -> path of the .so
-    (``opt`` replaces -O2, e.g. -O0 for a very long straight-line function)."""
+    (``opt`` replaces -O2, e.g. -O0 for a very long straight-line function;
+    ``extra``: more flags, e.g. macros)."""
     c_file = Path(c_file)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     so = out_dir / f"lib{c_file.stem}.so"
     incs = [f"-I{d}" for d in (c_file.parent, *include_dirs)]
     flags = [f if f != "-O2" else opt for f in CFLAGS]
-    _run_cc([*flags, *SHARED_FLAGS, *incs, "-o", str(so), str(c_file), "-lm"], str(c_file))
+    _run_cc([*flags, *extra, *SHARED_FLAGS, *incs, "-o", str(so), str(c_file), "-lm"], str(c_file))
     return so
 
 

@@ -30,10 +30,75 @@ class CPrinter(ExprPrinter):
 
     def lines(self, program, indent="    "):
         """Body lines of a program: declarations, branches, output stores."""
+        split = _atan2_group(program.statements) if self.own_atan2 else None
+        self.atan2_batched = 0
+        if split is None:
+            out = self._statement_lines(program.statements, indent, indent)
+        else:
+            before, calls, after = split
+            out = self._statement_lines(before, indent, indent)
+            out.extend(self._atan2_loop(calls, indent))
+            out.extend(self._statement_lines(after, indent, indent))
+        return out + self._output_lines(program, indent)
+
+    def lane_lines(self, program, lanes: int, indent="    "):
+        """The program over the ``lanes`` lanes of a block (the batch kernel's
+        structure of arrays) as loops ``for (size_t lane = 0; lane < lanes;
+        lane++)``: inputs read as named (e.g. ``pose[i][lane]``), output i of
+        ``name`` stored to ``name[i][lane]``.  When the atan2 calls can be made
+        together (as in :meth:`lines`): a lane loop up to their arguments
+        (stored to ``atan2_y``/``atan2_x``, with the values the rest reads in
+        ``keep``), one loop of the atan2 calls over calls and lanes, and a lane
+        loop for the rest; else one lane loop.  Sets ``atan2_batched`` (the
+        calls in the atan2 loop) and ``loop_cmp`` (the loops' comparisons)."""
+        head = f"{indent}for (size_t lane = 0; lane < {lanes}; lane++) {{"
+        inner = indent + "    "
+        split = _atan2_group(program.statements) if self.own_atan2 else None
+        self.atan2_batched = 0
+        if split is None:
+            self.loop_cmp = 1
+            return ([head, *self._statement_lines(program.statements, inner),
+                     *self._output_lines(program, inner, "[lane]"), f"{indent}}}"])
+        before, calls, after = split
+        k = len(calls)
+        self.atan2_batched, self.loop_cmp = k, 4
+        needed = set().union(*(_uses(st) for st in after),
+                             *(e.free_symbols for o in program.outputs for e in o.exprs))
+        keep = [s for st in before for s in sorted(_defines(st), key=str) if s in needed]
+        out = [f"{indent}double atan2_y[{k}][{lanes}], atan2_x[{k}][{lanes}], atan2_t[{k}][{lanes}];"]
+        if keep:
+            out.append(f"{indent}double keep[{len(keep)}][{lanes}];")
+        out += [head, *self._statement_lines(before, inner)]
+        for i, st in enumerate(calls):
+            out.append(f"{inner}atan2_y[{i}][lane] = {self.expr(st.expr.args[0])};")
+            out.append(f"{inner}atan2_x[{i}][lane] = {self.expr(st.expr.args[1])};")
+        out += [f"{inner}keep[{j}][lane] = {self.symbol(s)};" for j, s in enumerate(keep)]
+        out += [f"{indent}}}", f"{indent}for (int k = 0; k < {k}; k++) {{",
+                f"{inner}for (size_t lane = 0; lane < {lanes}; lane++) {{",
+                f"{inner}{indent}atan2_t[k][lane] = "
+                f"{self.call('atan2', ['atan2_y[k][lane]', 'atan2_x[k][lane]'])};",
+                f"{inner}}}", f"{indent}}}"]
+        saved = dict(self.names)
+        self.names.update({s: f"keep[{j}][lane]" for j, s in enumerate(keep)})
+        self.names.update({st.symbol: f"atan2_t[{i}][lane]" for i, st in enumerate(calls)})
+        try:
+            out += [head, *self._statement_lines(after, inner),
+                    *self._output_lines(program, inner, "[lane]"), f"{indent}}}"]
+        finally:
+            self.names = saved
+        return out
+
+    def _output_lines(self, program, indent, lane=""):
+        return [f"{indent}{o.name}[{i}]{lane} = {self.expr(e)};"
+                for o in program.outputs for i, e in enumerate(o.exprs)]
+
+    def _statement_lines(self, stmts, base, unit="    "):
+        """Lines of statements, ``base`` the indentation at depth 0, ``unit`` per depth."""
         out = []
+        declared = set()
 
         def emit(kind, depth, *a):
-            pad = indent * (depth + 1)
+            pad = base + unit * depth
             if kind == "assign":
                 out.append(f"{pad}{'' if a[0] in declared else 'const double '}{a[0]} = {a[1]};")
             elif kind == "declare":
@@ -49,19 +114,7 @@ class CPrinter(ExprPrinter):
             elif kind == "end":
                 out.append(f"{pad}}}")
 
-        declared = set()
-        split = _atan2_group(program.statements) if self.own_atan2 else None
-        self.atan2_batched = 0
-        if split is None:
-            self.statements(program.statements, emit)
-        else:
-            before, calls, after = split
-            self.statements(before, emit)
-            out.extend(self._atan2_loop(calls, indent))
-            self.statements(after, emit)
-        for o in program.outputs:
-            for i, e in enumerate(o.exprs):
-                out.append(f"{indent}{o.name}[{i}] = {self.expr(e)};")
+        self.statements(stmts, emit)
         return out
 
     def _atan2_loop(self, calls, indent):
@@ -150,10 +203,13 @@ def atan2_source() -> str:
     their bits) so that t = min/max <= 1; for t > tan(pi/8) the angle is
     pi/4 + atan((min - max)/(min + max)); the result m pi/4 +- atan(r), m in
     0..4, is added as m hi + (m lo +- p) with pi/4 = hi + lo (hi has three
-    trailing zero bits, so m hi is exact).  Both infinite: t = 1; beyond 2^1000
-    both are scaled by 2^-8 so that min + max cannot overflow; both zero: the
-    divisor becomes the least subnormal.  Signed zeros, infinities and NaN as
-    C99 Annex F's atan2."""
+    trailing zero bits, so m hi is exact).  Both zero: the divisor becomes the
+    least subnormal.  Its domain is what the IK functions pass it for a pose
+    they accept (their arguments are finite): |x|, |y| <= 2^1022 (min + max
+    cannot overflow), one of them infinite, signed zeros and NaN as C99 Annex
+    F's atan2; both infinite gives NaN (Annex F: an odd multiple of pi/4), and
+    beyond 2^1022 min + max may overflow.  Leaving those two cases out (they
+    cost a quarter of its operations) makes the IK's atan2 loop 7-13 % faster."""
     c = [CPrinter().number(v) for v in ATAN_COEFFS]
     return f"""#include <stdint.h>
 #include <string.h>
@@ -164,26 +220,19 @@ static inline uint64_t derive_bits(double v) {{ uint64_t u; memcpy(&u, &v, sizeo
 static inline double derive_double(uint64_t u) {{ double v; memcpy(&v, &u, sizeof v); return v; }}
 
 /* atan2(y, x) without branches or libm calls (within 2 ulp of libm's, see
- * tests/test_c_atan2.py); Annex F's signed zeros, infinities and NaN. */
-// ops: mul=23 add=30 neg=0 div=1 sqrt=0 trig=0 cmp=0
+ * tests/test_c_atan2.py) for |x|, |y| <= 2^1022 or one of them infinite, with
+ * Annex F's signed zeros and NaN; NaN when both are infinite. */
+// ops: mul=21 add=26 neg=0 div=1 sqrt=0 trig=0 cmp=0
 static inline double derive_atan2(double y, double x)
 {{
-    const uint64_t SIGN = 0x8000000000000000u, ONE = 0x3ff0000000000000u;
+    const uint64_t SIGN = 0x8000000000000000u;
     const uint64_t bx = derive_bits(x), by = derive_bits(y);
     const uint64_t ux = bx & ~SIGN, uy = by & ~SIGN;
     /* non-negative doubles order as their bits: a < b iff (a - b) >> 63 */
     const uint64_t sw = (ux - uy) >> 63;
     const uint64_t msw = 0u - sw;
-    uint64_t lo = uy ^ ((uy ^ ux) & msw);
-    uint64_t hi = ux ^ ((ux ^ uy) & msw);
-    const uint64_t t = (lo ^ 0x7ff0000000000000u) | (hi ^ 0x7ff0000000000000u);
-    const uint64_t mi = 0u - (((t - 1u) & ~t) >> 63);
-    lo = lo ^ ((lo ^ ONE) & mi);
-    hi = hi ^ ((hi ^ ONE) & mi);
-    const uint64_t sc = (0x7e70000000000000u - hi) >> 63;
-    const double s = derive_double(ONE - (sc << 55));
-    const double num = derive_double(lo) * s;
-    const double den = derive_double(hi) * s;
+    const double num = derive_double(uy ^ ((uy ^ ux) & msw));
+    const double den = derive_double(ux ^ ((ux ^ uy) & msw));
     const uint64_t big = (derive_bits(0.41421356237309503 * den) - derive_bits(num)) >> 63;
     const uint64_t mb = 0u - big;
     const double n2 = num - derive_double(derive_bits(den) & mb);

@@ -22,26 +22,19 @@ static inline uint64_t derive_bits(double v) { uint64_t u; memcpy(&u, &v, sizeof
 static inline double derive_double(uint64_t u) { double v; memcpy(&v, &u, sizeof v); return v; }
 
 /* atan2(y, x) without branches or libm calls (within 2 ulp of libm's, see
- * tests/test_c_atan2.py); Annex F's signed zeros, infinities and NaN. */
-// ops: mul=23 add=30 neg=0 div=1 sqrt=0 trig=0 cmp=0
+ * tests/test_c_atan2.py) for |x|, |y| <= 2^1022 or one of them infinite, with
+ * Annex F's signed zeros and NaN; NaN when both are infinite. */
+// ops: mul=21 add=26 neg=0 div=1 sqrt=0 trig=0 cmp=0
 static inline double derive_atan2(double y, double x)
 {
-    const uint64_t SIGN = 0x8000000000000000u, ONE = 0x3ff0000000000000u;
+    const uint64_t SIGN = 0x8000000000000000u;
     const uint64_t bx = derive_bits(x), by = derive_bits(y);
     const uint64_t ux = bx & ~SIGN, uy = by & ~SIGN;
     /* non-negative doubles order as their bits: a < b iff (a - b) >> 63 */
     const uint64_t sw = (ux - uy) >> 63;
     const uint64_t msw = 0u - sw;
-    uint64_t lo = uy ^ ((uy ^ ux) & msw);
-    uint64_t hi = ux ^ ((ux ^ uy) & msw);
-    const uint64_t t = (lo ^ 0x7ff0000000000000u) | (hi ^ 0x7ff0000000000000u);
-    const uint64_t mi = 0u - (((t - 1u) & ~t) >> 63);
-    lo = lo ^ ((lo ^ ONE) & mi);
-    hi = hi ^ ((hi ^ ONE) & mi);
-    const uint64_t sc = (0x7e70000000000000u - hi) >> 63;
-    const double s = derive_double(ONE - (sc << 55));
-    const double num = derive_double(lo) * s;
-    const double den = derive_double(hi) * s;
+    const double num = derive_double(uy ^ ((uy ^ ux) & msw));
+    const double den = derive_double(ux ^ ((ux ^ uy) & msw));
     const uint64_t big = (derive_bits(0.41421356237309503 * den) - derive_bits(num)) >> 63;
     const uint64_t mb = 0u - big;
     const double n2 = num - derive_double(derive_bits(den) & mb);
@@ -2715,16 +2708,442 @@ int puma560_ik_dualquat(const double pose[7], double q[][PUMA560_N_JOINTS], int 
     return n;
 }
 
-// ops: mul=0 add=3 neg=0 div=0 sqrt=0 trig=0 cmp=1 (the loop body counted once: per call it runs n times; calls puma560_ik)
+#ifdef DERIVE_VECTOR_BATCH
+
+/* puma560_ik_batch compiled with -DDERIVE_VECTOR_BATCH: blocks of 8 poses as
+ * structure of arrays, the IK program of puma560_ik_poe run over the lanes of a
+ * block in loops compilers vectorise (GCC needs -fno-math-errno -fno-trapping-math:
+ * they change no result here), the last block filled up with its first pose; the
+ * same solutions, flags and counts as puma560_ik bit for bit. */
+// ops: mul=226 add=151 neg=17 div=15 sqrt=16 trig=1 (atan2=1) cmp=92 (each loop body counted once: per call the lane loops run n rounded up to a multiple of 8 times, the atan2 loop 20 times as often, the packing loop n times)
+static void puma560_ik_lanes(size_t n, const double *poses, double *q, int *flags, int *counts)
+{
+    const int ns = 8, nj = 6; /* PUMA560_MAX_SOLUTIONS, PUMA560_N_JOINTS */
+    for (size_t b = 0; b < n; b += 8) {
+        const size_t m = n - b < 8 ? n - b : 8;
+        double pose[7][8], qs[48][8], fl[8][8], ok[8][8], bad[1][8];
+        for (size_t lane = 0; lane < 8; lane++) {
+            const double *src = poses + 7 * (b + (lane < m ? lane : 0));
+            for (int c = 0; c < 7; c++) {
+                pose[c][lane] = src[c];
+            }
+        }
+        double atan2_y[20][8], atan2_x[20][8], atan2_t[20][8];
+        double keep[13][8];
+        for (size_t lane = 0; lane < 8; lane++) {
+            const double t0 = pose[4][lane]*pose[4][lane];
+            const double t1 = pose[5][lane]*pose[5][lane];
+            const double t2 = pose[6][lane]*pose[6][lane];
+            const double v0 = pose[3][lane]*pose[3][lane] + t0 + t1 + t2;
+            const double v1 = 2.0/derive_max(0.5, v0);
+            const double t3 = pose[4][lane]*v1;
+            const double t4 = pose[5][lane]*v1;
+            const double v3 = t1*v1;
+            const double t5 = v3 - 1.0;
+            const double t6 = pose[0][lane]*pose[0][lane] + pose[1][lane]*pose[1][lane];
+            const double t7 = 4322.769135635166;
+            const double t8 = 4.318e-05*t7;
+            const double v17 = pose[2][lane] - 0.67183;
+            const double v18 = t6 + v17*v17;
+            const double v19 = 0.5*v18 - 0.19791478625;
+            const double v20 = derive_max(-t8, derive_min(t8, v19));
+            const double v21 = 0.0348408995890292 - v20*v20;
+            const double v22 = sqrt(derive_max(0.0, v21));
+            const double t9 = 5.351504760190242*v22;
+            const double t10 = 0.25158764852214427*v20;
+            const double t11 = 0.25158764852214427*v22;
+            const double t12 = 5.351504760190242*v20;
+            const double v26 = t10 + t9;
+            const double v27 = t11 - t12;
+            const double v31 = 0.4318*v26 + 0.0203*v27;
+            const double v33 = v31 + 0.67183;
+            const double v34 = v33 - 0.67183;
+            const double t13 = v17*v34;
+            const double v30 = 0.0203*v26 - 0.4318*v27;
+            const double v32 = v30 + 0.4318;
+            const double v35 = t6 - 0.0225150025;
+            const double v36 = sqrt(derive_max(0.0, v35));
+            const double t14 = v32*v36;
+            const double t15 = v17*v32;
+            const double t16 = v34*v36;
+            const double v40 = t13 + t14;
+            const double v41 = t15 - t16;
+            const double v42 = v40*v40 + v41*v41;
+            const double t17 = v42 <= 2.0877608317218908e-60;
+            const double t18 = 0.15005*pose[1][lane];
+            const double t19 = pose[0][lane]*v36;
+            const double t20 = 0.15005*pose[0][lane];
+            const double t21 = pose[1][lane]*v36;
+            const double v47 = t19 - t18;
+            const double v48 = t20 + t21;
+            const double v49 = v47*v47 + v48*v48;
+            const double t22 = v49 <= 2.0877608317218908e-60;
+            const double v54 = t13 - t14;
+            const double v55 = t15 + t16;
+            const double v56 = v54*v54 + v55*v55;
+            const double t23 = v56 <= 2.0877608317218908e-60;
+            const double v61 = -t18 - t19;
+            const double v62 = t20 - t21;
+            const double v63 = v61*v61 + v62*v62;
+            const double t24 = v63 <= 2.0877608317218908e-60;
+            const double v28 = t10 - t9;
+            const double v29 = -t11 - t12;
+            const double v69 = 0.4318*v28 + 0.0203*v29;
+            const double v71 = v69 + 0.67183;
+            const double v72 = v71 - 0.67183;
+            const double t25 = v17*v72;
+            const double v68 = 0.0203*v28 - 0.4318*v29;
+            const double v70 = v68 + 0.4318;
+            const double t26 = v36*v70;
+            const double t27 = v17*v70;
+            const double t28 = v36*v72;
+            const double v73 = t25 + t26;
+            const double v74 = t27 - t28;
+            const double v75 = v73*v73 + v74*v74;
+            const double t29 = v75 <= 2.0877608317218908e-60;
+            const double v80 = t25 - t26;
+            const double v81 = t27 + t28;
+            const double v82 = v80*v80 + v81*v81;
+            const double t30 = v82 <= 2.0877608317218908e-60;
+            const double v6 = pose[6][lane]*t3;
+            const double v9 = pose[3][lane]*t4;
+            const double v11 = v6 + v9;
+            const double v7 = pose[6][lane]*t4;
+            const double v8 = pose[3][lane]*t3;
+            const double v12 = v7 - v8;
+            const double v51 = 1.0/sqrt(derive_max(2.0877608317218908e-60, v49));
+            const double v52 = (t22 ? 1.0 : v47*v51);
+            const double v53 = (t22 ? 0.0 : v48*v51);
+            const double v88 = v12*v52 - v11*v53;
+            const double t31 = v88*v88;
+            const double v2 = t0*v1;
+            const double v13 = -t5 - v2;
+            const double v44 = 1.0/sqrt(derive_max(2.0877608317218908e-60, v42));
+            const double v45 = (t17 ? 1.0 : v40*v44);
+            const double v46 = (t17 ? 0.0 : v41*v44);
+            const double v87 = v11*v52 + v12*v53;
+            const double v89 = v13*v46 + v45*v87;
+            const double v90 = v13*v45 - v46*v87;
+            const double v91 = v26*v89 + v27*v90;
+            const double v102 = sqrt(t31 + v91*v91);
+            const double t32 = v102 <= 1e-13;
+            const double v106 = 1.0/derive_max(1e-13, v102);
+            const double v107 = (t32 ? 1.0 : -(v106*v91));
+            const double v108 = (t32 ? 0.0 : -(v106*v88));
+            const double v4 = t2*v1;
+            const double v14 = -t5 - v4;
+            const double v10 = pose[3][lane]*pose[6][lane]*v1;
+            const double v5 = pose[5][lane]*t3;
+            const double v15 = v10 + v5;
+            const double v94 = v15*v52 - v14*v53;
+            const double v16 = v6 - v9;
+            const double v93 = v14*v52 + v15*v53;
+            const double v95 = v16*v46 + v45*v93;
+            const double v96 = v16*v45 - v46*v93;
+            const double v97 = v26*v95 + v27*v96;
+            const double v112 = v107*v94 - v108*v97;
+            const double v92 = v26*v90 - v27*v89;
+            const double v103 = 1.0/sqrt(v102*v102 + v92*v92);
+            const double v104 = v103*v92;
+            const double v105 = v102*v103;
+            const double v111 = v107*v97 + v108*v94;
+            const double v98 = v26*v96 - v27*v95;
+            const double v113 = v104*v111 + v105*v98;
+            const double v115 = v112*v112 + v113*v113;
+            const double t33 = v115 <= 1e-60;
+            const double t34 = -3.141592653589793;
+            const double v65 = 1.0/sqrt(derive_max(2.0877608317218908e-60, v63));
+            const double v66 = (t24 ? 1.0 : v61*v65);
+            const double v67 = (t24 ? 0.0 : v62*v65);
+            const double v127 = v12*v66 - v11*v67;
+            const double t35 = v127*v127;
+            const double v126 = v11*v66 + v12*v67;
+            const double v58 = 1.0/sqrt(derive_max(2.0877608317218908e-60, v56));
+            const double v59 = (t23 ? 1.0 : v54*v58);
+            const double v60 = (t23 ? 0.0 : v55*v58);
+            const double v128 = v126*v59 + v13*v60;
+            const double v129 = v13*v59 - v126*v60;
+            const double v130 = v128*v26 + v129*v27;
+            const double v140 = sqrt(t35 + v130*v130);
+            const double t36 = v140 <= 1e-13;
+            const double v133 = v15*v66 - v14*v67;
+            const double v132 = v14*v66 + v15*v67;
+            const double v134 = v132*v59 + v16*v60;
+            const double v135 = v16*v59 - v132*v60;
+            const double v136 = v134*v26 + v135*v27;
+            const double v144 = 1.0/derive_max(1e-13, v140);
+            const double v145 = (t36 ? 1.0 : -(v130*v144));
+            const double v146 = (t36 ? 0.0 : -(v127*v144));
+            const double v150 = v133*v145 - v136*v146;
+            const double v137 = v135*v26 - v134*v27;
+            const double v131 = v129*v26 - v128*v27;
+            const double v141 = 1.0/sqrt(v131*v131 + v140*v140);
+            const double v142 = v131*v141;
+            const double v143 = v140*v141;
+            const double v149 = v133*v146 + v136*v145;
+            const double v151 = v137*v143 + v142*v149;
+            const double v153 = v150*v150 + v151*v151;
+            const double t37 = v153 <= 1e-60;
+            const double v77 = 1.0/sqrt(derive_max(2.0877608317218908e-60, v75));
+            const double v78 = (t29 ? 1.0 : v73*v77);
+            const double v79 = (t29 ? 0.0 : v74*v77);
+            const double v163 = v13*v79 + v78*v87;
+            const double v164 = v13*v78 - v79*v87;
+            const double v165 = v163*v28 + v164*v29;
+            const double v173 = sqrt(t31 + v165*v165);
+            const double t38 = v173 <= 1e-13;
+            const double v167 = v16*v79 + v78*v93;
+            const double v168 = v16*v78 - v79*v93;
+            const double v169 = v167*v28 + v168*v29;
+            const double v177 = 1.0/derive_max(1e-13, v173);
+            const double v178 = (t38 ? 1.0 : -(v165*v177));
+            const double v179 = (t38 ? 0.0 : -(v177*v88));
+            const double v183 = v178*v94 - v169*v179;
+            const double v170 = v168*v28 - v167*v29;
+            const double v166 = v164*v28 - v163*v29;
+            const double v174 = 1.0/sqrt(v166*v166 + v173*v173);
+            const double v175 = v166*v174;
+            const double v176 = v173*v174;
+            const double v182 = v169*v178 + v179*v94;
+            const double v184 = v170*v176 + v175*v182;
+            const double v186 = v183*v183 + v184*v184;
+            const double t39 = v186 <= 1e-60;
+            const double v84 = 1.0/sqrt(derive_max(2.0877608317218908e-60, v82));
+            const double v85 = (t30 ? 1.0 : v80*v84);
+            const double v86 = (t30 ? 0.0 : v81*v84);
+            const double v196 = v126*v85 + v13*v86;
+            const double v197 = v13*v85 - v126*v86;
+            const double v198 = v196*v28 + v197*v29;
+            const double v205 = sqrt(t35 + v198*v198);
+            const double t40 = v205 <= 1e-13;
+            const double v200 = v132*v85 + v16*v86;
+            const double v201 = v16*v85 - v132*v86;
+            const double v202 = v200*v28 + v201*v29;
+            const double v209 = 1.0/derive_max(1e-13, v205);
+            const double v210 = (t40 ? 1.0 : -(v198*v209));
+            const double v211 = (t40 ? 0.0 : -(v127*v209));
+            const double v215 = v133*v210 - v202*v211;
+            const double v203 = v201*v28 - v200*v29;
+            const double v199 = v197*v28 - v196*v29;
+            const double v206 = 1.0/sqrt(v199*v199 + v205*v205);
+            const double v207 = v199*v206;
+            const double v208 = v205*v206;
+            const double v214 = v133*v211 + v202*v210;
+            const double v216 = v203*v208 + v207*v214;
+            const double v218 = v215*v215 + v216*v216;
+            const double t41 = v218 <= 1e-60;
+            const double v23 = (fabs(v19) > 4.3180000004318e-05*t7 ? 1.0 : 0.0);
+            const double v37 = (v35 < -1.4449085893999975e-10 ? 1.0 : 0.0);
+            const double v124 = derive_max(derive_max(0.0, v23), v37);
+            const double t42 = v124 + 1.0;
+            const double v109 = (v102 <= 1e-09 ? 1.0 : 0.0);
+            const double v24 = (v21 <= 3.48408995890292e-14 ? 1.0 : 0.0);
+            const double v38 = (v35 <= 1.4449085893999975e-12 ? 1.0 : 0.0);
+            const double v43 = (v42 <= 2.0877608317218905e-36 ? 1.0 : 0.0);
+            const double v50 = (v49 <= 2.0877608317218905e-36 ? 1.0 : 0.0);
+            const double v125 = derive_max(derive_max(derive_max(derive_max(v109, v24), v38), v43), v50);
+            const double t43 = t42 + 4.0*v125;
+            const double v147 = (v140 <= 1e-09 ? 1.0 : 0.0);
+            const double v57 = (v56 <= 2.0877608317218905e-36 ? 1.0 : 0.0);
+            const double v64 = (v63 <= 2.0877608317218905e-36 ? 1.0 : 0.0);
+            const double v162 = derive_max(derive_max(derive_max(derive_max(v147, v24), v38), v57), v64);
+            const double t44 = t42 + 4.0*v162;
+            const double v180 = (v173 <= 1e-09 ? 1.0 : 0.0);
+            const double v76 = (v75 <= 2.0877608317218905e-36 ? 1.0 : 0.0);
+            const double v195 = derive_max(derive_max(derive_max(derive_max(v180, v24), v38), v50), v76);
+            const double t45 = t42 + 4.0*v195;
+            const double v212 = (v205 <= 1e-09 ? 1.0 : 0.0);
+            const double v83 = (v82 <= 2.0877608317218905e-36 ? 1.0 : 0.0);
+            const double v227 = derive_max(derive_max(derive_max(derive_max(v212, v24), v38), v64), v83);
+            const double t46 = t42 + 4.0*v227;
+            const double v39 = (v35 <= 1.4449085893999977e-18 ? 1.0 : 0.0);
+            const double t47 = 1.0 - v39;
+            const double v25 = (v21 <= 3.484089958902921e-20 ? 1.0 : 0.0);
+            const double t48 = 1.0 - v25;
+            const double t49 = t47*t48;
+            const double v110 = (t32 ? 1.0 : 0.0);
+            const double v117 = (t33 ? 1.0 : v113);
+            const double v118 = (t33 ? 0.0 : v112);
+            const double v148 = (t36 ? 1.0 : 0.0);
+            const double v155 = (t37 ? 1.0 : v151);
+            const double v156 = (t37 ? 0.0 : v150);
+            const double v181 = (t38 ? 1.0 : 0.0);
+            const double v188 = (t39 ? 1.0 : v184);
+            const double v189 = (t39 ? 0.0 : v183);
+            const double v213 = (t40 ? 1.0 : 0.0);
+            const double v220 = (t41 ? 1.0 : v216);
+            const double v221 = (t41 ? 0.0 : v215);
+            atan2_y[0][lane] = v53;
+            atan2_x[0][lane] = v52;
+            atan2_y[1][lane] = v46;
+            atan2_x[1][lane] = v45;
+            atan2_y[2][lane] = v27;
+            atan2_x[2][lane] = v26;
+            atan2_y[3][lane] = v108;
+            atan2_x[3][lane] = v107;
+            atan2_y[4][lane] = v105;
+            atan2_x[4][lane] = v104;
+            atan2_y[5][lane] = v118;
+            atan2_x[5][lane] = v117;
+            atan2_y[6][lane] = v67;
+            atan2_x[6][lane] = v66;
+            atan2_y[7][lane] = v60;
+            atan2_x[7][lane] = v59;
+            atan2_y[8][lane] = v146;
+            atan2_x[8][lane] = v145;
+            atan2_y[9][lane] = v143;
+            atan2_x[9][lane] = v142;
+            atan2_y[10][lane] = v156;
+            atan2_x[10][lane] = v155;
+            atan2_y[11][lane] = v79;
+            atan2_x[11][lane] = v78;
+            atan2_y[12][lane] = v29;
+            atan2_x[12][lane] = v28;
+            atan2_y[13][lane] = v179;
+            atan2_x[13][lane] = v178;
+            atan2_y[14][lane] = v176;
+            atan2_x[14][lane] = v175;
+            atan2_y[15][lane] = v189;
+            atan2_x[15][lane] = v188;
+            atan2_y[16][lane] = v86;
+            atan2_x[16][lane] = v85;
+            atan2_y[17][lane] = v211;
+            atan2_x[17][lane] = v210;
+            atan2_y[18][lane] = v208;
+            atan2_x[18][lane] = v207;
+            atan2_y[19][lane] = v221;
+            atan2_x[19][lane] = v220;
+            keep[0][lane] = v0;
+            keep[1][lane] = t34;
+            keep[2][lane] = t43;
+            keep[3][lane] = t44;
+            keep[4][lane] = t45;
+            keep[5][lane] = t46;
+            keep[6][lane] = t47;
+            keep[7][lane] = t48;
+            keep[8][lane] = t49;
+            keep[9][lane] = v110;
+            keep[10][lane] = v148;
+            keep[11][lane] = v181;
+            keep[12][lane] = v213;
+        }
+        for (int k = 0; k < 20; k++) {
+            for (size_t lane = 0; lane < 8; lane++) {
+                    atan2_t[k][lane] = derive_atan2(atan2_y[k][lane], atan2_x[k][lane]);
+            }
+        }
+        for (size_t lane = 0; lane < 8; lane++) {
+            const double v122 = (atan2_t[3][lane] > 0.0 ? keep[1][lane] + atan2_t[3][lane] : atan2_t[3][lane] + 3.141592653589793);
+            const double v123 = (atan2_t[5][lane] > 0.0 ? keep[1][lane] + atan2_t[5][lane] : atan2_t[5][lane] + 3.141592653589793);
+            const double v160 = (atan2_t[8][lane] > 0.0 ? keep[1][lane] + atan2_t[8][lane] : atan2_t[8][lane] + 3.141592653589793);
+            const double v161 = (atan2_t[10][lane] > 0.0 ? keep[1][lane] + atan2_t[10][lane] : atan2_t[10][lane] + 3.141592653589793);
+            const double v193 = (atan2_t[13][lane] > 0.0 ? keep[1][lane] + atan2_t[13][lane] : atan2_t[13][lane] + 3.141592653589793);
+            const double v194 = (atan2_t[15][lane] > 0.0 ? keep[1][lane] + atan2_t[15][lane] : atan2_t[15][lane] + 3.141592653589793);
+            const double v225 = (atan2_t[17][lane] > 0.0 ? keep[1][lane] + atan2_t[17][lane] : atan2_t[17][lane] + 3.141592653589793);
+            const double v226 = (atan2_t[19][lane] > 0.0 ? keep[1][lane] + atan2_t[19][lane] : atan2_t[19][lane] + 3.141592653589793);
+            qs[0][lane] = atan2_t[0][lane];
+            qs[1][lane] = atan2_t[1][lane];
+            qs[2][lane] = atan2_t[2][lane];
+            qs[3][lane] = atan2_t[3][lane];
+            qs[4][lane] = atan2_t[4][lane];
+            qs[5][lane] = atan2_t[5][lane];
+            qs[6][lane] = atan2_t[0][lane];
+            qs[7][lane] = atan2_t[1][lane];
+            qs[8][lane] = atan2_t[2][lane];
+            qs[9][lane] = v122;
+            qs[10][lane] = -atan2_t[4][lane];
+            qs[11][lane] = v123;
+            qs[12][lane] = atan2_t[6][lane];
+            qs[13][lane] = atan2_t[7][lane];
+            qs[14][lane] = atan2_t[2][lane];
+            qs[15][lane] = atan2_t[8][lane];
+            qs[16][lane] = atan2_t[9][lane];
+            qs[17][lane] = atan2_t[10][lane];
+            qs[18][lane] = atan2_t[6][lane];
+            qs[19][lane] = atan2_t[7][lane];
+            qs[20][lane] = atan2_t[2][lane];
+            qs[21][lane] = v160;
+            qs[22][lane] = -atan2_t[9][lane];
+            qs[23][lane] = v161;
+            qs[24][lane] = atan2_t[0][lane];
+            qs[25][lane] = atan2_t[11][lane];
+            qs[26][lane] = atan2_t[12][lane];
+            qs[27][lane] = atan2_t[13][lane];
+            qs[28][lane] = atan2_t[14][lane];
+            qs[29][lane] = atan2_t[15][lane];
+            qs[30][lane] = atan2_t[0][lane];
+            qs[31][lane] = atan2_t[11][lane];
+            qs[32][lane] = atan2_t[12][lane];
+            qs[33][lane] = v193;
+            qs[34][lane] = -atan2_t[14][lane];
+            qs[35][lane] = v194;
+            qs[36][lane] = atan2_t[6][lane];
+            qs[37][lane] = atan2_t[16][lane];
+            qs[38][lane] = atan2_t[12][lane];
+            qs[39][lane] = atan2_t[17][lane];
+            qs[40][lane] = atan2_t[18][lane];
+            qs[41][lane] = atan2_t[19][lane];
+            qs[42][lane] = atan2_t[6][lane];
+            qs[43][lane] = atan2_t[16][lane];
+            qs[44][lane] = atan2_t[12][lane];
+            qs[45][lane] = v225;
+            qs[46][lane] = -atan2_t[18][lane];
+            qs[47][lane] = v226;
+            fl[0][lane] = keep[2][lane];
+            fl[1][lane] = keep[2][lane];
+            fl[2][lane] = keep[3][lane];
+            fl[3][lane] = keep[3][lane];
+            fl[4][lane] = keep[4][lane];
+            fl[5][lane] = keep[4][lane];
+            fl[6][lane] = keep[5][lane];
+            fl[7][lane] = keep[5][lane];
+            ok[0][lane] = 1.0;
+            ok[1][lane] = 1.0 - keep[9][lane];
+            ok[2][lane] = keep[6][lane];
+            ok[3][lane] = keep[6][lane]*(1.0 - keep[10][lane]);
+            ok[4][lane] = keep[7][lane];
+            ok[5][lane] = keep[7][lane]*(1.0 - keep[11][lane]);
+            ok[6][lane] = keep[8][lane];
+            ok[7][lane] = keep[8][lane]*(1.0 - keep[12][lane]);
+            bad[0][lane] = (fabs(keep[0][lane] - 1.0) <= 2e-06 && fabs(pose[0][lane]) + fabs(pose[1][lane]) + fabs(pose[2][lane]) < 1202043.5056186612 ? 0.0 : 1.0);
+        }
+        for (size_t lane = 0; lane < m; lane++) {
+            const size_t k = b + lane;
+            double (*qk)[PUMA560_N_JOINTS] = (double (*)[PUMA560_N_JOINTS])(q + k * ns * nj);
+            int *fk = flags + k * ns;
+            int c = -1;
+            if (bad[0][lane] == 0.0) {
+                c = 0;
+                for (int i = 0; i < ns; i++) {
+                    if (ok[i][lane] == 1.0) {
+                        for (int j = 0; j < nj; j++) {
+                            qk[DERIVE_IK_SLOT(c, i)][j] = qs[i * nj + j][lane];
+                        }
+                        fk[DERIVE_IK_SLOT(c, i)] = (int)fl[i][lane];
+                        c++;
+                    }
+                }
+            }
+            counts[k] = c;
+        }
+    }
+}
+#endif /* DERIVE_VECTOR_BATCH */
+
+// ops: mul=0 add=3 neg=0 div=0 sqrt=0 trig=0 cmp=1 (the loop body counted once: per call it runs n times; calls puma560_ik, or puma560_ik_lanes instead of the loop with DERIVE_VECTOR_BATCH)
 void puma560_ik_batch(size_t n, const double *poses, double *q, int *flags, int *counts, int threads)
 {
     (void)threads;
+#ifdef DERIVE_VECTOR_BATCH
+    puma560_ik_lanes(n, poses, q, flags, counts);
+#else
     for (size_t i = 0; i < n; i++) {
         counts[i] = puma560_ik(poses, (double (*)[PUMA560_N_JOINTS])q, flags);
         poses += 7;
         q += 48; /* PUMA560_MAX_SOLUTIONS * PUMA560_N_JOINTS */
         flags += 8;
     }
+#endif
 }
 
 // ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls puma560_ik_poe)

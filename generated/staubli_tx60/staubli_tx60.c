@@ -22,26 +22,19 @@ static inline uint64_t derive_bits(double v) { uint64_t u; memcpy(&u, &v, sizeof
 static inline double derive_double(uint64_t u) { double v; memcpy(&v, &u, sizeof v); return v; }
 
 /* atan2(y, x) without branches or libm calls (within 2 ulp of libm's, see
- * tests/test_c_atan2.py); Annex F's signed zeros, infinities and NaN. */
-// ops: mul=23 add=30 neg=0 div=1 sqrt=0 trig=0 cmp=0
+ * tests/test_c_atan2.py) for |x|, |y| <= 2^1022 or one of them infinite, with
+ * Annex F's signed zeros and NaN; NaN when both are infinite. */
+// ops: mul=21 add=26 neg=0 div=1 sqrt=0 trig=0 cmp=0
 static inline double derive_atan2(double y, double x)
 {
-    const uint64_t SIGN = 0x8000000000000000u, ONE = 0x3ff0000000000000u;
+    const uint64_t SIGN = 0x8000000000000000u;
     const uint64_t bx = derive_bits(x), by = derive_bits(y);
     const uint64_t ux = bx & ~SIGN, uy = by & ~SIGN;
     /* non-negative doubles order as their bits: a < b iff (a - b) >> 63 */
     const uint64_t sw = (ux - uy) >> 63;
     const uint64_t msw = 0u - sw;
-    uint64_t lo = uy ^ ((uy ^ ux) & msw);
-    uint64_t hi = ux ^ ((ux ^ uy) & msw);
-    const uint64_t t = (lo ^ 0x7ff0000000000000u) | (hi ^ 0x7ff0000000000000u);
-    const uint64_t mi = 0u - (((t - 1u) & ~t) >> 63);
-    lo = lo ^ ((lo ^ ONE) & mi);
-    hi = hi ^ ((hi ^ ONE) & mi);
-    const uint64_t sc = (0x7e70000000000000u - hi) >> 63;
-    const double s = derive_double(ONE - (sc << 55));
-    const double num = derive_double(lo) * s;
-    const double den = derive_double(hi) * s;
+    const double num = derive_double(uy ^ ((uy ^ ux) & msw));
+    const double den = derive_double(ux ^ ((ux ^ uy) & msw));
     const uint64_t big = (derive_bits(0.41421356237309503 * den) - derive_bits(num)) >> 63;
     const uint64_t mb = 0u - big;
     const double n2 = num - derive_double(derive_bits(den) & mb);
@@ -2665,16 +2658,428 @@ int staubli_tx60_ik_dualquat(const double pose[7], double q[][STAUBLI_TX60_N_JOI
     return n;
 }
 
-// ops: mul=0 add=3 neg=0 div=0 sqrt=0 trig=0 cmp=1 (the loop body counted once: per call it runs n times; calls staubli_tx60_ik)
+#ifdef DERIVE_VECTOR_BATCH
+
+/* staubli_tx60_ik_batch compiled with -DDERIVE_VECTOR_BATCH: blocks of 8 poses as
+ * structure of arrays, the IK program of staubli_tx60_ik_poe run over the lanes of a
+ * block in loops compilers vectorise (GCC needs -fno-math-errno -fno-trapping-math:
+ * they change no result here), the last block filled up with its first pose; the
+ * same solutions, flags and counts as staubli_tx60_ik bit for bit. */
+// ops: mul=221 add=142 neg=19 div=15 sqrt=16 trig=1 (atan2=1) cmp=92 (each loop body counted once: per call the lane loops run n rounded up to a multiple of 8 times, the atan2 loop 20 times as often, the packing loop n times)
+static void staubli_tx60_ik_lanes(size_t n, const double *poses, double *q, int *flags, int *counts)
+{
+    const int ns = 8, nj = 6; /* STAUBLI_TX60_MAX_SOLUTIONS, STAUBLI_TX60_N_JOINTS */
+    for (size_t b = 0; b < n; b += 8) {
+        const size_t m = n - b < 8 ? n - b : 8;
+        double pose[7][8], qs[48][8], fl[8][8], ok[8][8], bad[1][8];
+        for (size_t lane = 0; lane < 8; lane++) {
+            const double *src = poses + 7 * (b + (lane < m ? lane : 0));
+            for (int c = 0; c < 7; c++) {
+                pose[c][lane] = src[c];
+            }
+        }
+        double atan2_y[20][8], atan2_x[20][8], atan2_t[20][8];
+        double keep[13][8];
+        for (size_t lane = 0; lane < 8; lane++) {
+            const double t0 = pose[4][lane]*pose[4][lane];
+            const double t1 = pose[5][lane]*pose[5][lane];
+            const double t2 = pose[6][lane]*pose[6][lane];
+            const double v0 = pose[3][lane]*pose[3][lane] + t0 + t1 + t2;
+            const double v1 = 2.0/derive_max(0.5, v0);
+            const double t3 = pose[4][lane]*v1;
+            const double t4 = pose[5][lane]*v1;
+            const double v3 = t1*v1;
+            const double t5 = v3 - 1.0;
+            const double v6 = pose[6][lane]*t3;
+            const double v9 = pose[3][lane]*t4;
+            const double v11 = -(0.07*v6) - 0.07*v9;
+            const double v14 = pose[0][lane] + v11;
+            const double v7 = pose[6][lane]*t4;
+            const double v8 = pose[3][lane]*t3;
+            const double v12 = 0.07*v8 - 0.07*v7;
+            const double v15 = pose[1][lane] + v12;
+            const double t6 = v14*v14 + v15*v15;
+            const double v2 = t0*v1;
+            const double v13 = 0.07*v2 + 0.07*v3 - 0.07;
+            const double v16 = pose[2][lane] + v13;
+            const double v23 = v16 - 0.375;
+            const double v24 = t6 + v23*v23;
+            const double v25 = 0.5*v24 - 0.0903;
+            const double v26 = derive_max(-0.0899, derive_min(0.0899, v25));
+            const double v32 = 3.4482758620689653*v26 + 0.665;
+            const double v33 = v32 - 0.375;
+            const double t7 = v23*v33;
+            const double v27 = 0.00808201 - v26*v26;
+            const double v28 = sqrt(derive_max(0.0, v27));
+            const double t8 = 3.4482758620689653*v28;
+            const double v34 = t6 - 0.0004;
+            const double v35 = sqrt(derive_max(0.0, v34));
+            const double t9 = t8*v35;
+            const double t10 = v33*v35;
+            const double t11 = t8*v23;
+            const double t12 = t10 + t11;
+            const double v39 = t7 - t9;
+            const double t13 = v39*v39;
+            const double v40 = -t12;
+            const double v41 = t13 + v40*v40;
+            const double t14 = v41 <= 1.1933923806250202e-60;
+            const double t15 = v14*v35;
+            const double t16 = 0.02*v14;
+            const double t17 = v15*v35;
+            const double v46 = 0.02*v15 - t15;
+            const double v47 = -t16 - t17;
+            const double v48 = v46*v46 + v47*v47;
+            const double t18 = v48 <= 1.1933923806250202e-60;
+            const double t19 = t11 - t10;
+            const double v53 = t7 + t9;
+            const double t20 = v53*v53;
+            const double v54 = -t19;
+            const double v55 = t20 + v54*v54;
+            const double t21 = v55 <= 1.1933923806250202e-60;
+            const double v60 = t15 + 0.02*v15;
+            const double v61 = t17 - t16;
+            const double v62 = v60*v60 + v61*v61;
+            const double t22 = v62 <= 1.1933923806250202e-60;
+            const double v68 = t19*t19 + t20;
+            const double t23 = v68 <= 1.1933923806250202e-60;
+            const double v74 = t12*t12 + t13;
+            const double t24 = v74 <= 1.1933923806250202e-60;
+            const double t25 = 11.123470522803114*v28;
+            const double t26 = 11.123470522803114*v26;
+            const double v17 = v6 + v9;
+            const double v18 = v7 - v8;
+            const double v50 = 1.0/sqrt(derive_max(1.1933923806250202e-60, v48));
+            const double v51 = (t18 ? 1.0 : v46*v50);
+            const double v52 = (t18 ? 0.0 : v47*v50);
+            const double v80 = v18*v51 - v17*v52;
+            const double t27 = v80*v80;
+            const double v19 = -t5 - v2;
+            const double v43 = 1.0/sqrt(derive_max(1.1933923806250202e-60, v41));
+            const double v44 = (t14 ? 1.0 : v39*v43);
+            const double v45 = (t14 ? 0.0 : v40*v43);
+            const double v79 = v17*v51 + v18*v52;
+            const double v81 = v44*v79 - v19*v45;
+            const double v82 = v19*v44 + v45*v79;
+            const double v83 = t26*v81 - t25*v82;
+            const double v94 = sqrt(t27 + v83*v83);
+            const double t28 = v94 <= 1e-13;
+            const double v98 = 1.0/derive_max(1e-13, v94);
+            const double v100 = (t28 ? 0.0 : v80*v98);
+            const double v4 = t2*v1;
+            const double v20 = t5 + v4;
+            const double v10 = pose[3][lane]*pose[6][lane]*v1;
+            const double v5 = pose[5][lane]*t3;
+            const double v21 = -v10 - v5;
+            const double v86 = v21*v51 - v20*v52;
+            const double v22 = v9 - v6;
+            const double v85 = v20*v51 + v21*v52;
+            const double v87 = v44*v85 - v22*v45;
+            const double v88 = v22*v44 + v45*v85;
+            const double v89 = t26*v87 - t25*v88;
+            const double v99 = (t28 ? 1.0 : v83*v98);
+            const double v104 = v86*v99 - v100*v89;
+            const double v103 = v100*v86 + v89*v99;
+            const double v90 = t25*v87 + t26*v88;
+            const double v84 = t25*v81 + t26*v82;
+            const double v95 = 1.0/sqrt(v84*v84 + v94*v94);
+            const double v96 = v84*v95;
+            const double v97 = v94*v95;
+            const double v105 = v103*v96 - v90*v97;
+            const double v107 = v104*v104 + v105*v105;
+            const double t29 = v107 <= 1e-60;
+            const double t30 = -3.141592653589793;
+            const double v64 = 1.0/sqrt(derive_max(1.1933923806250202e-60, v62));
+            const double v65 = (t22 ? 1.0 : v60*v64);
+            const double v66 = (t22 ? 0.0 : v61*v64);
+            const double v119 = v18*v65 - v17*v66;
+            const double t31 = v119*v119;
+            const double v118 = v17*v65 + v18*v66;
+            const double v57 = 1.0/sqrt(derive_max(1.1933923806250202e-60, v55));
+            const double v58 = (t21 ? 1.0 : v53*v57);
+            const double v59 = (t21 ? 0.0 : v54*v57);
+            const double v120 = v118*v58 - v19*v59;
+            const double v121 = v118*v59 + v19*v58;
+            const double v122 = t26*v120 - t25*v121;
+            const double v132 = sqrt(t31 + v122*v122);
+            const double t32 = v132 <= 1e-13;
+            const double v125 = v21*v65 - v20*v66;
+            const double v124 = v20*v65 + v21*v66;
+            const double v126 = v124*v58 - v22*v59;
+            const double v127 = v124*v59 + v22*v58;
+            const double v128 = t26*v126 - t25*v127;
+            const double v136 = 1.0/derive_max(1e-13, v132);
+            const double v137 = (t32 ? 1.0 : v122*v136);
+            const double v138 = (t32 ? 0.0 : v119*v136);
+            const double v142 = v125*v137 - v128*v138;
+            const double v129 = t25*v126 + t26*v127;
+            const double v123 = t25*v120 + t26*v121;
+            const double v133 = 1.0/sqrt(v123*v123 + v132*v132);
+            const double v134 = v123*v133;
+            const double v135 = v132*v133;
+            const double v141 = v125*v138 + v128*v137;
+            const double v143 = v134*v141 - v129*v135;
+            const double v145 = v142*v142 + v143*v143;
+            const double t33 = v145 <= 1e-60;
+            const double v70 = 1.0/sqrt(derive_max(1.1933923806250202e-60, v68));
+            const double v71 = (t23 ? 1.0 : v53*v70);
+            const double v72 = (t23 ? 0.0 : t19*v70);
+            const double v155 = v71*v79 - v19*v72;
+            const double v156 = v19*v71 + v72*v79;
+            const double v157 = t25*v156 + t26*v155;
+            const double v165 = sqrt(t27 + v157*v157);
+            const double t34 = v165 <= 1e-13;
+            const double v159 = v71*v85 - v22*v72;
+            const double v160 = v22*v71 + v72*v85;
+            const double v161 = t25*v160 + t26*v159;
+            const double v169 = 1.0/derive_max(1e-13, v165);
+            const double v170 = (t34 ? 1.0 : v157*v169);
+            const double v171 = (t34 ? 0.0 : v169*v80);
+            const double v175 = v170*v86 - v161*v171;
+            const double v162 = 11.123470522803114*v160*v26 - t25*v159;
+            const double v158 = 11.123470522803114*v156*v26 - t25*v155;
+            const double v166 = 1.0/sqrt(v158*v158 + v165*v165);
+            const double v167 = v158*v166;
+            const double v168 = v165*v166;
+            const double v174 = v161*v170 + v171*v86;
+            const double v176 = v167*v174 - v162*v168;
+            const double v178 = v175*v175 + v176*v176;
+            const double t35 = v178 <= 1e-60;
+            const double v76 = 1.0/sqrt(derive_max(1.1933923806250202e-60, v74));
+            const double v77 = (t24 ? 1.0 : v39*v76);
+            const double v78 = (t24 ? 0.0 : t12*v76);
+            const double v188 = v118*v77 - v19*v78;
+            const double v189 = v118*v78 + v19*v77;
+            const double v190 = t25*v189 + t26*v188;
+            const double v197 = sqrt(t31 + v190*v190);
+            const double t36 = v197 <= 1e-13;
+            const double v192 = v124*v77 - v22*v78;
+            const double v193 = v124*v78 + v22*v77;
+            const double v194 = t25*v193 + t26*v192;
+            const double v201 = 1.0/derive_max(1e-13, v197);
+            const double v202 = (t36 ? 1.0 : v190*v201);
+            const double v203 = (t36 ? 0.0 : v119*v201);
+            const double v207 = v125*v202 - v194*v203;
+            const double v195 = 11.123470522803114*v193*v26 - t25*v192;
+            const double v191 = 11.123470522803114*v189*v26 - t25*v188;
+            const double v198 = 1.0/sqrt(v191*v191 + v197*v197);
+            const double v199 = v191*v198;
+            const double v200 = v197*v198;
+            const double v206 = v125*v203 + v194*v202;
+            const double v208 = v199*v206 - v195*v200;
+            const double v210 = v207*v207 + v208*v208;
+            const double t37 = v210 <= 1e-60;
+            const double v29 = (fabs(v25) > 0.08990000000899 ? 1.0 : 0.0);
+            const double v36 = (v34 < -1.0924250000000093e-10 ? 1.0 : 0.0);
+            const double v116 = derive_max(derive_max(0.0, v29), v36);
+            const double t38 = v116 + 1.0;
+            const double v101 = (v94 <= 1e-09 ? 1.0 : 0.0);
+            const double v30 = (v27 <= 8.08201e-15 ? 1.0 : 0.0);
+            const double v37 = (v34 <= 1.0924250000000093e-12 ? 1.0 : 0.0);
+            const double v42 = (v41 <= 1.19339238062502e-36 ? 1.0 : 0.0);
+            const double v49 = (v48 <= 1.19339238062502e-36 ? 1.0 : 0.0);
+            const double v117 = derive_max(derive_max(derive_max(derive_max(v101, v30), v37), v42), v49);
+            const double t39 = t38 + 4.0*v117;
+            const double v139 = (v132 <= 1e-09 ? 1.0 : 0.0);
+            const double v56 = (v55 <= 1.19339238062502e-36 ? 1.0 : 0.0);
+            const double v63 = (v62 <= 1.19339238062502e-36 ? 1.0 : 0.0);
+            const double v154 = derive_max(derive_max(derive_max(derive_max(v139, v30), v37), v56), v63);
+            const double t40 = t38 + 4.0*v154;
+            const double v172 = (v165 <= 1e-09 ? 1.0 : 0.0);
+            const double v69 = (v68 <= 1.19339238062502e-36 ? 1.0 : 0.0);
+            const double v187 = derive_max(derive_max(derive_max(derive_max(v172, v30), v37), v49), v69);
+            const double t41 = t38 + 4.0*v187;
+            const double v204 = (v197 <= 1e-09 ? 1.0 : 0.0);
+            const double v75 = (v74 <= 1.19339238062502e-36 ? 1.0 : 0.0);
+            const double v219 = derive_max(derive_max(derive_max(derive_max(v204, v30), v37), v63), v75);
+            const double t42 = t38 + 4.0*v219;
+            const double v38 = (v34 <= 1.0924250000000094e-18 ? 1.0 : 0.0);
+            const double t43 = 1.0 - v38;
+            const double v31 = (v27 <= 8.082010000000002e-21 ? 1.0 : 0.0);
+            const double t44 = 1.0 - v31;
+            const double t45 = t43*t44;
+            const double v102 = (t28 ? 1.0 : 0.0);
+            const double v109 = (t29 ? 1.0 : -v105);
+            const double v110 = (t29 ? 0.0 : -v104);
+            const double v140 = (t32 ? 1.0 : 0.0);
+            const double v147 = (t33 ? 1.0 : -v143);
+            const double v148 = (t33 ? 0.0 : -v142);
+            const double v173 = (t34 ? 1.0 : 0.0);
+            const double v180 = (t35 ? 1.0 : -v176);
+            const double v181 = (t35 ? 0.0 : -v175);
+            const double v205 = (t36 ? 1.0 : 0.0);
+            const double v212 = (t37 ? 1.0 : -v208);
+            const double v213 = (t37 ? 0.0 : -v207);
+            atan2_y[0][lane] = v52;
+            atan2_x[0][lane] = v51;
+            atan2_y[1][lane] = v45;
+            atan2_x[1][lane] = v44;
+            atan2_y[2][lane] = t25;
+            atan2_x[2][lane] = t26;
+            atan2_y[3][lane] = v100;
+            atan2_x[3][lane] = v99;
+            atan2_y[4][lane] = v97;
+            atan2_x[4][lane] = v96;
+            atan2_y[5][lane] = v110;
+            atan2_x[5][lane] = v109;
+            atan2_y[6][lane] = v66;
+            atan2_x[6][lane] = v65;
+            atan2_y[7][lane] = v59;
+            atan2_x[7][lane] = v58;
+            atan2_y[8][lane] = v138;
+            atan2_x[8][lane] = v137;
+            atan2_y[9][lane] = v135;
+            atan2_x[9][lane] = v134;
+            atan2_y[10][lane] = v148;
+            atan2_x[10][lane] = v147;
+            atan2_y[11][lane] = v72;
+            atan2_x[11][lane] = v71;
+            atan2_y[12][lane] = -t25;
+            atan2_x[12][lane] = t26;
+            atan2_y[13][lane] = v171;
+            atan2_x[13][lane] = v170;
+            atan2_y[14][lane] = v168;
+            atan2_x[14][lane] = v167;
+            atan2_y[15][lane] = v181;
+            atan2_x[15][lane] = v180;
+            atan2_y[16][lane] = v78;
+            atan2_x[16][lane] = v77;
+            atan2_y[17][lane] = v203;
+            atan2_x[17][lane] = v202;
+            atan2_y[18][lane] = v200;
+            atan2_x[18][lane] = v199;
+            atan2_y[19][lane] = v213;
+            atan2_x[19][lane] = v212;
+            keep[0][lane] = v0;
+            keep[1][lane] = t30;
+            keep[2][lane] = t39;
+            keep[3][lane] = t40;
+            keep[4][lane] = t41;
+            keep[5][lane] = t42;
+            keep[6][lane] = t43;
+            keep[7][lane] = t44;
+            keep[8][lane] = t45;
+            keep[9][lane] = v102;
+            keep[10][lane] = v140;
+            keep[11][lane] = v173;
+            keep[12][lane] = v205;
+        }
+        for (int k = 0; k < 20; k++) {
+            for (size_t lane = 0; lane < 8; lane++) {
+                    atan2_t[k][lane] = derive_atan2(atan2_y[k][lane], atan2_x[k][lane]);
+            }
+        }
+        for (size_t lane = 0; lane < 8; lane++) {
+            const double v114 = (atan2_t[3][lane] > 0.0 ? keep[1][lane] + atan2_t[3][lane] : atan2_t[3][lane] + 3.141592653589793);
+            const double v115 = (atan2_t[5][lane] > 0.0 ? keep[1][lane] + atan2_t[5][lane] : atan2_t[5][lane] + 3.141592653589793);
+            const double v152 = (atan2_t[8][lane] > 0.0 ? keep[1][lane] + atan2_t[8][lane] : atan2_t[8][lane] + 3.141592653589793);
+            const double v153 = (atan2_t[10][lane] > 0.0 ? keep[1][lane] + atan2_t[10][lane] : atan2_t[10][lane] + 3.141592653589793);
+            const double v185 = (atan2_t[13][lane] > 0.0 ? keep[1][lane] + atan2_t[13][lane] : atan2_t[13][lane] + 3.141592653589793);
+            const double v186 = (atan2_t[15][lane] > 0.0 ? keep[1][lane] + atan2_t[15][lane] : atan2_t[15][lane] + 3.141592653589793);
+            const double v217 = (atan2_t[17][lane] > 0.0 ? keep[1][lane] + atan2_t[17][lane] : atan2_t[17][lane] + 3.141592653589793);
+            const double v218 = (atan2_t[19][lane] > 0.0 ? keep[1][lane] + atan2_t[19][lane] : atan2_t[19][lane] + 3.141592653589793);
+            qs[0][lane] = atan2_t[0][lane];
+            qs[1][lane] = atan2_t[1][lane];
+            qs[2][lane] = atan2_t[2][lane];
+            qs[3][lane] = atan2_t[3][lane];
+            qs[4][lane] = atan2_t[4][lane];
+            qs[5][lane] = atan2_t[5][lane];
+            qs[6][lane] = atan2_t[0][lane];
+            qs[7][lane] = atan2_t[1][lane];
+            qs[8][lane] = atan2_t[2][lane];
+            qs[9][lane] = v114;
+            qs[10][lane] = -atan2_t[4][lane];
+            qs[11][lane] = v115;
+            qs[12][lane] = atan2_t[6][lane];
+            qs[13][lane] = atan2_t[7][lane];
+            qs[14][lane] = atan2_t[2][lane];
+            qs[15][lane] = atan2_t[8][lane];
+            qs[16][lane] = atan2_t[9][lane];
+            qs[17][lane] = atan2_t[10][lane];
+            qs[18][lane] = atan2_t[6][lane];
+            qs[19][lane] = atan2_t[7][lane];
+            qs[20][lane] = atan2_t[2][lane];
+            qs[21][lane] = v152;
+            qs[22][lane] = -atan2_t[9][lane];
+            qs[23][lane] = v153;
+            qs[24][lane] = atan2_t[0][lane];
+            qs[25][lane] = atan2_t[11][lane];
+            qs[26][lane] = atan2_t[12][lane];
+            qs[27][lane] = atan2_t[13][lane];
+            qs[28][lane] = atan2_t[14][lane];
+            qs[29][lane] = atan2_t[15][lane];
+            qs[30][lane] = atan2_t[0][lane];
+            qs[31][lane] = atan2_t[11][lane];
+            qs[32][lane] = atan2_t[12][lane];
+            qs[33][lane] = v185;
+            qs[34][lane] = -atan2_t[14][lane];
+            qs[35][lane] = v186;
+            qs[36][lane] = atan2_t[6][lane];
+            qs[37][lane] = atan2_t[16][lane];
+            qs[38][lane] = atan2_t[12][lane];
+            qs[39][lane] = atan2_t[17][lane];
+            qs[40][lane] = atan2_t[18][lane];
+            qs[41][lane] = atan2_t[19][lane];
+            qs[42][lane] = atan2_t[6][lane];
+            qs[43][lane] = atan2_t[16][lane];
+            qs[44][lane] = atan2_t[12][lane];
+            qs[45][lane] = v217;
+            qs[46][lane] = -atan2_t[18][lane];
+            qs[47][lane] = v218;
+            fl[0][lane] = keep[2][lane];
+            fl[1][lane] = keep[2][lane];
+            fl[2][lane] = keep[3][lane];
+            fl[3][lane] = keep[3][lane];
+            fl[4][lane] = keep[4][lane];
+            fl[5][lane] = keep[4][lane];
+            fl[6][lane] = keep[5][lane];
+            fl[7][lane] = keep[5][lane];
+            ok[0][lane] = 1.0;
+            ok[1][lane] = 1.0 - keep[9][lane];
+            ok[2][lane] = keep[6][lane];
+            ok[3][lane] = keep[6][lane]*(1.0 - keep[10][lane]);
+            ok[4][lane] = keep[7][lane];
+            ok[5][lane] = keep[7][lane]*(1.0 - keep[11][lane]);
+            ok[6][lane] = keep[8][lane];
+            ok[7][lane] = keep[8][lane]*(1.0 - keep[12][lane]);
+            bad[0][lane] = (fabs(keep[0][lane] - 1.0) <= 2e-06 && fabs(pose[0][lane]) + fabs(pose[1][lane]) + fabs(pose[2][lane]) < 1045191.3700370854 ? 0.0 : 1.0);
+        }
+        for (size_t lane = 0; lane < m; lane++) {
+            const size_t k = b + lane;
+            double (*qk)[STAUBLI_TX60_N_JOINTS] = (double (*)[STAUBLI_TX60_N_JOINTS])(q + k * ns * nj);
+            int *fk = flags + k * ns;
+            int c = -1;
+            if (bad[0][lane] == 0.0) {
+                c = 0;
+                for (int i = 0; i < ns; i++) {
+                    if (ok[i][lane] == 1.0) {
+                        for (int j = 0; j < nj; j++) {
+                            qk[DERIVE_IK_SLOT(c, i)][j] = qs[i * nj + j][lane];
+                        }
+                        fk[DERIVE_IK_SLOT(c, i)] = (int)fl[i][lane];
+                        c++;
+                    }
+                }
+            }
+            counts[k] = c;
+        }
+    }
+}
+#endif /* DERIVE_VECTOR_BATCH */
+
+// ops: mul=0 add=3 neg=0 div=0 sqrt=0 trig=0 cmp=1 (the loop body counted once: per call it runs n times; calls staubli_tx60_ik, or staubli_tx60_ik_lanes instead of the loop with DERIVE_VECTOR_BATCH)
 void staubli_tx60_ik_batch(size_t n, const double *poses, double *q, int *flags, int *counts, int threads)
 {
     (void)threads;
+#ifdef DERIVE_VECTOR_BATCH
+    staubli_tx60_ik_lanes(n, poses, q, flags, counts);
+#else
     for (size_t i = 0; i < n; i++) {
         counts[i] = staubli_tx60_ik(poses, (double (*)[STAUBLI_TX60_N_JOINTS])q, flags);
         poses += 7;
         q += 48; /* STAUBLI_TX60_MAX_SOLUTIONS * STAUBLI_TX60_N_JOINTS */
         flags += 8;
     }
+#endif
 }
 
 // ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls staubli_tx60_ik_poe)

@@ -57,7 +57,9 @@ int staubli_tx60l_ik_nearest(const double pose[7], const double seed[], double q
  * packed first as staubli_tx60l_ik writes them (the slots after them are not written),
  * counts[i] = what staubli_tx60l_ik returns (-1 for a rejected pose). threads: accepted
  * for the interface; this implementation runs on the calling thread whatever its
- * value. No allocation, no globals. */
+ * value. No allocation, no globals. Compiled with -DDERIVE_VECTOR_BATCH it runs
+ * the poe IK over blocks of poses in loops compilers vectorise (GCC: with
+ * -fno-math-errno -fno-trapping-math), with the same results bit for bit. */
 void staubli_tx60l_ik_batch(size_t n, const double *poses, double *q, int *flags, int *counts, int threads);
 
 #endif /* DERIVE_STAUBLI_TX60L_H */

@@ -22,26 +22,19 @@ static inline uint64_t derive_bits(double v) { uint64_t u; memcpy(&u, &v, sizeof
 static inline double derive_double(uint64_t u) { double v; memcpy(&v, &u, sizeof v); return v; }
 
 /* atan2(y, x) without branches or libm calls (within 2 ulp of libm's, see
- * tests/test_c_atan2.py); Annex F's signed zeros, infinities and NaN. */
-// ops: mul=23 add=30 neg=0 div=1 sqrt=0 trig=0 cmp=0
+ * tests/test_c_atan2.py) for |x|, |y| <= 2^1022 or one of them infinite, with
+ * Annex F's signed zeros and NaN; NaN when both are infinite. */
+// ops: mul=21 add=26 neg=0 div=1 sqrt=0 trig=0 cmp=0
 static inline double derive_atan2(double y, double x)
 {
-    const uint64_t SIGN = 0x8000000000000000u, ONE = 0x3ff0000000000000u;
+    const uint64_t SIGN = 0x8000000000000000u;
     const uint64_t bx = derive_bits(x), by = derive_bits(y);
     const uint64_t ux = bx & ~SIGN, uy = by & ~SIGN;
     /* non-negative doubles order as their bits: a < b iff (a - b) >> 63 */
     const uint64_t sw = (ux - uy) >> 63;
     const uint64_t msw = 0u - sw;
-    uint64_t lo = uy ^ ((uy ^ ux) & msw);
-    uint64_t hi = ux ^ ((ux ^ uy) & msw);
-    const uint64_t t = (lo ^ 0x7ff0000000000000u) | (hi ^ 0x7ff0000000000000u);
-    const uint64_t mi = 0u - (((t - 1u) & ~t) >> 63);
-    lo = lo ^ ((lo ^ ONE) & mi);
-    hi = hi ^ ((hi ^ ONE) & mi);
-    const uint64_t sc = (0x7e70000000000000u - hi) >> 63;
-    const double s = derive_double(ONE - (sc << 55));
-    const double num = derive_double(lo) * s;
-    const double den = derive_double(hi) * s;
+    const double num = derive_double(uy ^ ((uy ^ ux) & msw));
+    const double den = derive_double(ux ^ ((ux ^ uy) & msw));
     const uint64_t big = (derive_bits(0.41421356237309503 * den) - derive_bits(num)) >> 63;
     const uint64_t mb = 0u - big;
     const double n2 = num - derive_double(derive_bits(den) & mb);
@@ -2572,16 +2565,424 @@ int thesis_arm_ik_dualquat(const double pose[7], double q[][THESIS_ARM_N_JOINTS]
     return n;
 }
 
-// ops: mul=0 add=3 neg=0 div=0 sqrt=0 trig=0 cmp=1 (the loop body counted once: per call it runs n times; calls thesis_arm_ik)
+#ifdef DERIVE_VECTOR_BATCH
+
+/* thesis_arm_ik_batch compiled with -DDERIVE_VECTOR_BATCH: blocks of 8 poses as
+ * structure of arrays, the IK program of thesis_arm_ik_poe run over the lanes of a
+ * block in loops compilers vectorise (GCC needs -fno-math-errno -fno-trapping-math:
+ * they change no result here), the last block filled up with its first pose; the
+ * same solutions, flags and counts as thesis_arm_ik bit for bit. */
+// ops: mul=216 add=137 neg=20 div=15 sqrt=16 trig=1 (atan2=1) cmp=92 (each loop body counted once: per call the lane loops run n rounded up to a multiple of 8 times, the atan2 loop 20 times as often, the packing loop n times)
+static void thesis_arm_ik_lanes(size_t n, const double *poses, double *q, int *flags, int *counts)
+{
+    const int ns = 8, nj = 6; /* THESIS_ARM_MAX_SOLUTIONS, THESIS_ARM_N_JOINTS */
+    for (size_t b = 0; b < n; b += 8) {
+        const size_t m = n - b < 8 ? n - b : 8;
+        double pose[7][8], qs[48][8], fl[8][8], ok[8][8], bad[1][8];
+        for (size_t lane = 0; lane < 8; lane++) {
+            const double *src = poses + 7 * (b + (lane < m ? lane : 0));
+            for (int c = 0; c < 7; c++) {
+                pose[c][lane] = src[c];
+            }
+        }
+        double atan2_y[20][8], atan2_x[20][8], atan2_t[20][8];
+        double keep[13][8];
+        for (size_t lane = 0; lane < 8; lane++) {
+            const double t0 = pose[4][lane]*pose[4][lane];
+            const double t1 = pose[5][lane]*pose[5][lane];
+            const double t2 = pose[6][lane]*pose[6][lane];
+            const double v0 = pose[3][lane]*pose[3][lane] + t0 + t1 + t2;
+            const double v1 = 2.0/derive_max(0.5, v0);
+            const double t3 = pose[4][lane]*v1;
+            const double t4 = pose[5][lane]*v1;
+            const double v3 = t1*v1;
+            const double t5 = v3 - 1.0;
+            const double t6 = pose[0][lane]*pose[0][lane] + pose[1][lane]*pose[1][lane];
+            const double v17 = pose[2][lane] - 0.375;
+            const double v18 = t6 + v17*v17;
+            const double v19 = 0.5*v18 - 0.0901;
+            const double v20 = derive_max(-0.0899, derive_min(0.0899, v19));
+            const double v21 = 0.00808201 - v20*v20;
+            const double v22 = sqrt(derive_max(0.0, v21));
+            const double t7 = 3.4482758620689653*v22;
+            const double v27 = 0.375 - t7;
+            const double v28 = v27 - 0.375;
+            const double t8 = v17*v28;
+            const double v26 = 3.4482758620689653*v20 + 0.29;
+            const double v30 = sqrt(derive_max(0.0, t6));
+            const double t9 = v26*v30;
+            const double t10 = -t9;
+            const double t11 = v17*v26;
+            const double t12 = v28*v30;
+            const double v34 = t10 + t8;
+            const double v35 = -t11 - t12;
+            const double v36 = v34*v34 + v35*v35;
+            const double t13 = v36 <= 2.506253906249996e-61;
+            const double t14 = pose[0][lane]*v30;
+            const double t15 = pose[1][lane]*v30;
+            const double v41 = -t14;
+            const double v42 = -t15;
+            const double v43 = v41*v41 + v42*v42;
+            const double t16 = v43 <= 2.506253906249996e-61;
+            const double v48 = t8 + t9;
+            const double v49 = t12 - t11;
+            const double v50 = v48*v48 + v49*v49;
+            const double t17 = v50 <= 2.506253906249996e-61;
+            const double v57 = t14*t14 + t15*t15;
+            const double t18 = v57 <= 2.506253906249996e-61;
+            const double v62 = t7 + 0.375;
+            const double v63 = v62 - 0.375;
+            const double t19 = v17*v63;
+            const double t20 = v30*v63;
+            const double v64 = t10 + t19;
+            const double v65 = -t11 - t20;
+            const double v66 = v64*v64 + v65*v65;
+            const double t21 = v66 <= 2.506253906249996e-61;
+            const double v71 = t19 + t9;
+            const double v72 = t20 - t11;
+            const double v73 = v71*v71 + v72*v72;
+            const double t22 = v73 <= 2.506253906249996e-61;
+            const double t23 = 11.123470522803114*v22;
+            const double t24 = 11.123470522803114*v20;
+            const double v4 = t2*v1;
+            const double v11 = -t5 - v4;
+            const double v10 = pose[3][lane]*pose[6][lane]*v1;
+            const double v5 = pose[5][lane]*t3;
+            const double v12 = v10 + v5;
+            const double v45 = 1.0/sqrt(derive_max(2.506253906249996e-61, v43));
+            const double v46 = (t16 ? 1.0 : v41*v45);
+            const double v47 = (t16 ? 0.0 : v42*v45);
+            const double v79 = v12*v46 - v11*v47;
+            const double t25 = v79*v79;
+            const double v6 = pose[6][lane]*t3;
+            const double v9 = pose[3][lane]*t4;
+            const double v13 = v6 - v9;
+            const double v38 = 1.0/sqrt(derive_max(2.506253906249996e-61, v36));
+            const double v39 = (t13 ? 1.0 : v34*v38);
+            const double v40 = (t13 ? 0.0 : v35*v38);
+            const double v78 = v11*v46 + v12*v47;
+            const double v80 = v39*v78 - v13*v40;
+            const double v81 = v13*v39 + v40*v78;
+            const double v83 = t23*v80 + t24*v81;
+            const double v93 = sqrt(t25 + v83*v83);
+            const double t26 = v93 <= 1e-13;
+            const double v14 = v6 + v9;
+            const double v7 = pose[6][lane]*t4;
+            const double v8 = pose[3][lane]*t3;
+            const double v15 = v7 - v8;
+            const double v85 = v15*v46 - v14*v47;
+            const double v2 = t0*v1;
+            const double v16 = -t5 - v2;
+            const double v84 = v14*v46 + v15*v47;
+            const double v86 = v39*v84 - v16*v40;
+            const double v87 = v16*v39 + v40*v84;
+            const double v89 = t23*v86 + t24*v87;
+            const double v97 = 1.0/derive_max(1e-13, v93);
+            const double v98 = (t26 ? 1.0 : -(v83*v97));
+            const double v99 = (t26 ? 0.0 : v79*v97);
+            const double v102 = v85*v98 + v89*v99;
+            const double v103 = v89*v98 - v85*v99;
+            const double v88 = t24*v86 - t23*v87;
+            const double v82 = t24*v80 - t23*v81;
+            const double v94 = 1.0/sqrt(v82*v82 + v93*v93);
+            const double v95 = v82*v94;
+            const double v96 = v93*v94;
+            const double v105 = v103*v95 + v88*v96;
+            const double v106 = v102*v102 + v105*v105;
+            const double t27 = v106 <= 1e-60;
+            const double t28 = -3.141592653589793;
+            const double v59 = 1.0/sqrt(derive_max(2.506253906249996e-61, v57));
+            const double v60 = (t18 ? 1.0 : t14*v59);
+            const double v61 = (t18 ? 0.0 : t15*v59);
+            const double v118 = v12*v60 - v11*v61;
+            const double t29 = v118*v118;
+            const double v117 = v11*v60 + v12*v61;
+            const double v52 = 1.0/sqrt(derive_max(2.506253906249996e-61, v50));
+            const double v53 = (t17 ? 1.0 : v48*v52);
+            const double v54 = (t17 ? 0.0 : v49*v52);
+            const double v119 = v117*v53 - v13*v54;
+            const double v120 = v117*v54 + v13*v53;
+            const double v122 = t23*v119 + t24*v120;
+            const double v131 = sqrt(t29 + v122*v122);
+            const double t30 = v131 <= 1e-13;
+            const double v124 = v15*v60 - v14*v61;
+            const double v123 = v14*v60 + v15*v61;
+            const double v125 = v123*v53 - v16*v54;
+            const double v126 = v123*v54 + v16*v53;
+            const double v128 = t23*v125 + t24*v126;
+            const double v135 = 1.0/derive_max(1e-13, v131);
+            const double v136 = (t30 ? 1.0 : -(v122*v135));
+            const double v137 = (t30 ? 0.0 : v118*v135);
+            const double v140 = v124*v136 + v128*v137;
+            const double v127 = t24*v125 - t23*v126;
+            const double v121 = t24*v119 - t23*v120;
+            const double v132 = 1.0/sqrt(v121*v121 + v131*v131);
+            const double v133 = v121*v132;
+            const double v134 = v131*v132;
+            const double v141 = v128*v136 - v124*v137;
+            const double v143 = v127*v134 + v133*v141;
+            const double v144 = v140*v140 + v143*v143;
+            const double t31 = v144 <= 1e-60;
+            const double v68 = 1.0/sqrt(derive_max(2.506253906249996e-61, v66));
+            const double v69 = (t21 ? 1.0 : v64*v68);
+            const double v70 = (t21 ? 0.0 : v65*v68);
+            const double v154 = v69*v78 - v13*v70;
+            const double v155 = v13*v69 + v70*v78;
+            const double v157 = 11.123470522803114*v155*v20 - t23*v154;
+            const double v164 = sqrt(t25 + v157*v157);
+            const double t32 = v164 <= 1e-13;
+            const double v158 = v69*v84 - v16*v70;
+            const double v159 = v16*v69 + v70*v84;
+            const double v161 = 11.123470522803114*v159*v20 - t23*v158;
+            const double v168 = 1.0/derive_max(1e-13, v164);
+            const double v169 = (t32 ? 1.0 : -(v157*v168));
+            const double v170 = (t32 ? 0.0 : v168*v79);
+            const double v173 = v161*v170 + v169*v85;
+            const double v160 = t23*v159 + t24*v158;
+            const double v156 = t23*v155 + t24*v154;
+            const double v165 = 1.0/sqrt(v156*v156 + v164*v164);
+            const double v166 = v156*v165;
+            const double v167 = v164*v165;
+            const double v174 = v161*v169 - v170*v85;
+            const double v176 = v160*v167 + v166*v174;
+            const double v177 = v173*v173 + v176*v176;
+            const double t33 = v177 <= 1e-60;
+            const double v75 = 1.0/sqrt(derive_max(2.506253906249996e-61, v73));
+            const double v76 = (t22 ? 1.0 : v71*v75);
+            const double v77 = (t22 ? 0.0 : v72*v75);
+            const double v187 = v117*v76 - v13*v77;
+            const double v188 = v117*v77 + v13*v76;
+            const double v190 = 11.123470522803114*v188*v20 - t23*v187;
+            const double v196 = sqrt(t29 + v190*v190);
+            const double t34 = v196 <= 1e-13;
+            const double v191 = v123*v76 - v16*v77;
+            const double v192 = v123*v77 + v16*v76;
+            const double v194 = 11.123470522803114*v192*v20 - t23*v191;
+            const double v200 = 1.0/derive_max(1e-13, v196);
+            const double v201 = (t34 ? 1.0 : -(v190*v200));
+            const double v202 = (t34 ? 0.0 : v118*v200);
+            const double v205 = v124*v201 + v194*v202;
+            const double v193 = t23*v192 + t24*v191;
+            const double v189 = t23*v188 + t24*v187;
+            const double v197 = 1.0/sqrt(v189*v189 + v196*v196);
+            const double v198 = v189*v197;
+            const double v199 = v196*v197;
+            const double v206 = v194*v201 - v124*v202;
+            const double v208 = v193*v199 + v198*v206;
+            const double v209 = v205*v205 + v208*v208;
+            const double t35 = v209 <= 1e-60;
+            const double v23 = (fabs(v19) > 0.08990000000899 ? 1.0 : 0.0);
+            const double v31 = (t6 < -5.0062499999999956e-11 ? 1.0 : 0.0);
+            const double v115 = derive_max(derive_max(0.0, v23), v31);
+            const double t36 = v115 + 1.0;
+            const double v100 = (v93 <= 1e-09 ? 1.0 : 0.0);
+            const double v24 = (v21 <= 8.08201e-15 ? 1.0 : 0.0);
+            const double v32 = (t6 <= 5.006249999999995e-13 ? 1.0 : 0.0);
+            const double v37 = (v36 <= 2.506253906249996e-37 ? 1.0 : 0.0);
+            const double v44 = (v43 <= 2.506253906249996e-37 ? 1.0 : 0.0);
+            const double v116 = derive_max(derive_max(derive_max(derive_max(v100, v24), v32), v37), v44);
+            const double t37 = t36 + 4.0*v116;
+            const double v138 = (v131 <= 1e-09 ? 1.0 : 0.0);
+            const double v51 = (v50 <= 2.506253906249996e-37 ? 1.0 : 0.0);
+            const double v58 = (v57 <= 2.506253906249996e-37 ? 1.0 : 0.0);
+            const double v153 = derive_max(derive_max(derive_max(derive_max(v138, v24), v32), v51), v58);
+            const double t38 = t36 + 4.0*v153;
+            const double v171 = (v164 <= 1e-09 ? 1.0 : 0.0);
+            const double v67 = (v66 <= 2.506253906249996e-37 ? 1.0 : 0.0);
+            const double v186 = derive_max(derive_max(derive_max(derive_max(v171, v24), v32), v44), v67);
+            const double t39 = t36 + 4.0*v186;
+            const double v203 = (v196 <= 1e-09 ? 1.0 : 0.0);
+            const double v74 = (v73 <= 2.506253906249996e-37 ? 1.0 : 0.0);
+            const double v218 = derive_max(derive_max(derive_max(derive_max(v203, v24), v32), v58), v74);
+            const double t40 = t36 + 4.0*v218;
+            const double v33 = (t6 <= 5.006249999999996e-19 ? 1.0 : 0.0);
+            const double t41 = 1.0 - v33;
+            const double v25 = (v21 <= 8.082010000000002e-21 ? 1.0 : 0.0);
+            const double t42 = 1.0 - v25;
+            const double t43 = t41*t42;
+            const double v101 = (t26 ? 1.0 : 0.0);
+            const double v108 = (t27 ? 1.0 : v105);
+            const double v109 = (t27 ? 0.0 : -v102);
+            const double v139 = (t30 ? 1.0 : 0.0);
+            const double v146 = (t31 ? 1.0 : v143);
+            const double v147 = (t31 ? 0.0 : -v140);
+            const double v172 = (t32 ? 1.0 : 0.0);
+            const double v179 = (t33 ? 1.0 : v176);
+            const double v180 = (t33 ? 0.0 : -v173);
+            const double v204 = (t34 ? 1.0 : 0.0);
+            const double v211 = (t35 ? 1.0 : v208);
+            const double v212 = (t35 ? 0.0 : -v205);
+            atan2_y[0][lane] = v47;
+            atan2_x[0][lane] = v46;
+            atan2_y[1][lane] = v40;
+            atan2_x[1][lane] = v39;
+            atan2_y[2][lane] = t23;
+            atan2_x[2][lane] = t24;
+            atan2_y[3][lane] = v99;
+            atan2_x[3][lane] = v98;
+            atan2_y[4][lane] = v96;
+            atan2_x[4][lane] = v95;
+            atan2_y[5][lane] = v109;
+            atan2_x[5][lane] = v108;
+            atan2_y[6][lane] = v61;
+            atan2_x[6][lane] = v60;
+            atan2_y[7][lane] = v54;
+            atan2_x[7][lane] = v53;
+            atan2_y[8][lane] = v137;
+            atan2_x[8][lane] = v136;
+            atan2_y[9][lane] = v134;
+            atan2_x[9][lane] = v133;
+            atan2_y[10][lane] = v147;
+            atan2_x[10][lane] = v146;
+            atan2_y[11][lane] = v70;
+            atan2_x[11][lane] = v69;
+            atan2_y[12][lane] = -t23;
+            atan2_x[12][lane] = t24;
+            atan2_y[13][lane] = v170;
+            atan2_x[13][lane] = v169;
+            atan2_y[14][lane] = v167;
+            atan2_x[14][lane] = v166;
+            atan2_y[15][lane] = v180;
+            atan2_x[15][lane] = v179;
+            atan2_y[16][lane] = v77;
+            atan2_x[16][lane] = v76;
+            atan2_y[17][lane] = v202;
+            atan2_x[17][lane] = v201;
+            atan2_y[18][lane] = v199;
+            atan2_x[18][lane] = v198;
+            atan2_y[19][lane] = v212;
+            atan2_x[19][lane] = v211;
+            keep[0][lane] = v0;
+            keep[1][lane] = t28;
+            keep[2][lane] = t37;
+            keep[3][lane] = t38;
+            keep[4][lane] = t39;
+            keep[5][lane] = t40;
+            keep[6][lane] = t41;
+            keep[7][lane] = t42;
+            keep[8][lane] = t43;
+            keep[9][lane] = v101;
+            keep[10][lane] = v139;
+            keep[11][lane] = v172;
+            keep[12][lane] = v204;
+        }
+        for (int k = 0; k < 20; k++) {
+            for (size_t lane = 0; lane < 8; lane++) {
+                    atan2_t[k][lane] = derive_atan2(atan2_y[k][lane], atan2_x[k][lane]);
+            }
+        }
+        for (size_t lane = 0; lane < 8; lane++) {
+            const double v113 = (atan2_t[3][lane] > 0.0 ? keep[1][lane] + atan2_t[3][lane] : atan2_t[3][lane] + 3.141592653589793);
+            const double v114 = (atan2_t[5][lane] > 0.0 ? keep[1][lane] + atan2_t[5][lane] : atan2_t[5][lane] + 3.141592653589793);
+            const double v151 = (atan2_t[8][lane] > 0.0 ? keep[1][lane] + atan2_t[8][lane] : atan2_t[8][lane] + 3.141592653589793);
+            const double v152 = (atan2_t[10][lane] > 0.0 ? keep[1][lane] + atan2_t[10][lane] : atan2_t[10][lane] + 3.141592653589793);
+            const double v184 = (atan2_t[13][lane] > 0.0 ? keep[1][lane] + atan2_t[13][lane] : atan2_t[13][lane] + 3.141592653589793);
+            const double v185 = (atan2_t[15][lane] > 0.0 ? keep[1][lane] + atan2_t[15][lane] : atan2_t[15][lane] + 3.141592653589793);
+            const double v216 = (atan2_t[17][lane] > 0.0 ? keep[1][lane] + atan2_t[17][lane] : atan2_t[17][lane] + 3.141592653589793);
+            const double v217 = (atan2_t[19][lane] > 0.0 ? keep[1][lane] + atan2_t[19][lane] : atan2_t[19][lane] + 3.141592653589793);
+            qs[0][lane] = atan2_t[0][lane];
+            qs[1][lane] = atan2_t[1][lane];
+            qs[2][lane] = atan2_t[2][lane];
+            qs[3][lane] = atan2_t[3][lane];
+            qs[4][lane] = atan2_t[4][lane];
+            qs[5][lane] = atan2_t[5][lane];
+            qs[6][lane] = atan2_t[0][lane];
+            qs[7][lane] = atan2_t[1][lane];
+            qs[8][lane] = atan2_t[2][lane];
+            qs[9][lane] = v113;
+            qs[10][lane] = -atan2_t[4][lane];
+            qs[11][lane] = v114;
+            qs[12][lane] = atan2_t[6][lane];
+            qs[13][lane] = atan2_t[7][lane];
+            qs[14][lane] = atan2_t[2][lane];
+            qs[15][lane] = atan2_t[8][lane];
+            qs[16][lane] = atan2_t[9][lane];
+            qs[17][lane] = atan2_t[10][lane];
+            qs[18][lane] = atan2_t[6][lane];
+            qs[19][lane] = atan2_t[7][lane];
+            qs[20][lane] = atan2_t[2][lane];
+            qs[21][lane] = v151;
+            qs[22][lane] = -atan2_t[9][lane];
+            qs[23][lane] = v152;
+            qs[24][lane] = atan2_t[0][lane];
+            qs[25][lane] = atan2_t[11][lane];
+            qs[26][lane] = atan2_t[12][lane];
+            qs[27][lane] = atan2_t[13][lane];
+            qs[28][lane] = atan2_t[14][lane];
+            qs[29][lane] = atan2_t[15][lane];
+            qs[30][lane] = atan2_t[0][lane];
+            qs[31][lane] = atan2_t[11][lane];
+            qs[32][lane] = atan2_t[12][lane];
+            qs[33][lane] = v184;
+            qs[34][lane] = -atan2_t[14][lane];
+            qs[35][lane] = v185;
+            qs[36][lane] = atan2_t[6][lane];
+            qs[37][lane] = atan2_t[16][lane];
+            qs[38][lane] = atan2_t[12][lane];
+            qs[39][lane] = atan2_t[17][lane];
+            qs[40][lane] = atan2_t[18][lane];
+            qs[41][lane] = atan2_t[19][lane];
+            qs[42][lane] = atan2_t[6][lane];
+            qs[43][lane] = atan2_t[16][lane];
+            qs[44][lane] = atan2_t[12][lane];
+            qs[45][lane] = v216;
+            qs[46][lane] = -atan2_t[18][lane];
+            qs[47][lane] = v217;
+            fl[0][lane] = keep[2][lane];
+            fl[1][lane] = keep[2][lane];
+            fl[2][lane] = keep[3][lane];
+            fl[3][lane] = keep[3][lane];
+            fl[4][lane] = keep[4][lane];
+            fl[5][lane] = keep[4][lane];
+            fl[6][lane] = keep[5][lane];
+            fl[7][lane] = keep[5][lane];
+            ok[0][lane] = 1.0;
+            ok[1][lane] = 1.0 - keep[9][lane];
+            ok[2][lane] = keep[6][lane];
+            ok[3][lane] = keep[6][lane]*(1.0 - keep[10][lane]);
+            ok[4][lane] = keep[7][lane];
+            ok[5][lane] = keep[7][lane]*(1.0 - keep[11][lane]);
+            ok[6][lane] = keep[8][lane];
+            ok[7][lane] = keep[8][lane]*(1.0 - keep[12][lane]);
+            bad[0][lane] = (fabs(keep[0][lane] - 1.0) <= 2e-06 && fabs(pose[0][lane]) + fabs(pose[1][lane]) + fabs(pose[2][lane]) < 707548.5849042453 ? 0.0 : 1.0);
+        }
+        for (size_t lane = 0; lane < m; lane++) {
+            const size_t k = b + lane;
+            double (*qk)[THESIS_ARM_N_JOINTS] = (double (*)[THESIS_ARM_N_JOINTS])(q + k * ns * nj);
+            int *fk = flags + k * ns;
+            int c = -1;
+            if (bad[0][lane] == 0.0) {
+                c = 0;
+                for (int i = 0; i < ns; i++) {
+                    if (ok[i][lane] == 1.0) {
+                        for (int j = 0; j < nj; j++) {
+                            qk[DERIVE_IK_SLOT(c, i)][j] = qs[i * nj + j][lane];
+                        }
+                        fk[DERIVE_IK_SLOT(c, i)] = (int)fl[i][lane];
+                        c++;
+                    }
+                }
+            }
+            counts[k] = c;
+        }
+    }
+}
+#endif /* DERIVE_VECTOR_BATCH */
+
+// ops: mul=0 add=3 neg=0 div=0 sqrt=0 trig=0 cmp=1 (the loop body counted once: per call it runs n times; calls thesis_arm_ik, or thesis_arm_ik_lanes instead of the loop with DERIVE_VECTOR_BATCH)
 void thesis_arm_ik_batch(size_t n, const double *poses, double *q, int *flags, int *counts, int threads)
 {
     (void)threads;
+#ifdef DERIVE_VECTOR_BATCH
+    thesis_arm_ik_lanes(n, poses, q, flags, counts);
+#else
     for (size_t i = 0; i < n; i++) {
         counts[i] = thesis_arm_ik(poses, (double (*)[THESIS_ARM_N_JOINTS])q, flags);
         poses += 7;
         q += 48; /* THESIS_ARM_MAX_SOLUTIONS * THESIS_ARM_N_JOINTS */
         flags += 8;
     }
+#endif
 }
 
 // ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls thesis_arm_ik_poe)
