@@ -3,17 +3,21 @@ closed form of OPW arms, Eigen-based; its headers are not part of derive and
 are found with ``--opw-include DIR``), per call at -O3, interleaved in one
 process.
 
-Three translation units, so that every call is a real call: the generated
-``<name>.c`` (``cc -O3 -std=c99``), a wrapper that calls
+Four translation units, so that every call is a real call: the generated
+``<name>.c`` (``cc -O3 -std=c99``), the same file built again as the vector
+batch kernel (``-DDERIVE_VECTOR_BATCH -fno-math-errno -fno-trapping-math``, its
+functions renamed ``<name>_vec_*`` by macros), a wrapper that calls
 ``opw_kinematics::inverse<double>`` (``g++ -O3 -std=c++17``) and the driver.
 Before timing, on the pool of 1024 seeded random joint vectors (in [-3, 3]
 rad) and their FK poses: opw's ``forward`` against the generated FK, and the
 solution sets: every exact solution of ``<name>_ik`` among opw's finite ones
 and every finite opw solution that meets its pose (to 1e-9 by the generated
 FK) among ours, angles compared modulo 2 pi to 1e-7 rad.  Then repetitions of
-~``target_ms`` each, the two solvers (and ``<name>_ik_batch`` on the whole
-pool, per pose) in turn, the order swapped every repetition; medians and
-min-max over the repetitions.
+~``target_ms`` each, the two solvers and ``<name>_ik_batch`` of both builds
+(one call on BIG seeded random FK poses each, per pose; the vector build's
+solutions, flags and counts compared with the scalar ``<name>_ik`` first) in
+turn, the order reversed every repetition; medians and min-max over the
+repetitions.
 """
 from __future__ import annotations
 
@@ -30,6 +34,9 @@ from .results import CC, OPW_MODELS, POOL
 
 CXX = os.environ.get("CXX", "g++")
 C_FLAGS = ("-O3", "-std=c99")
+VECTOR_FLAGS = ("-DDERIVE_VECTOR_BATCH", "-fno-math-errno", "-fno-trapping-math")
+#: Poses of the batch timings.
+BIG = 100000
 CXX_FLAGS = ("-O3", "-DNDEBUG", "-std=c++17")
 EIGEN_DIRS = (Path("/usr/include/eigen3"), Path("/usr/local/include/eigen3"))
 
@@ -65,6 +72,7 @@ DRIVER_CPP = r"""
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <ctime>
 #include <algorithm>
 #include <array>
@@ -72,6 +80,7 @@ DRIVER_CPP = r"""
 #include <opw_kinematics/opw_kinematics.h>
 extern "C" {
 #include "@HEADER@"
+void @NAME@_vec_ik_batch(size_t n, const double *poses, double *q, int *flags, int *counts, int threads);
 }
 
 #define NJ 6
@@ -84,9 +93,11 @@ Eigen::Isometry3d opw_fk(const std::array<double, 6> &q);
 static double Q[POOL][NJ];
 static double P[POOL][7];
 static Eigen::Isometry3d T[POOL];
-static double BQ[POOL * NSOL * NJ];
-static int BF[POOL * NSOL];
-static int BC[POOL];
+#define BIG @BIG@
+static double BP[BIG][7];
+static double BQ[BIG * NSOL * NJ];
+static int BF[BIG * NSOL];
+static int BC[BIG];
 static volatile double sink;
 
 static double clock_ns(clockid_t c)
@@ -153,14 +164,39 @@ static double opw_loop(long calls)
     return acc;
 }
 
-static double batch_loop(long calls)
+typedef void (*batch_fn)(size_t, const double *, double *, int *, int *, int);
+
+static double batch_calls(batch_fn f, long calls)
 {
     double acc = 0.0;
     for (long i = 0; i < calls; i++) {
-        @NAME@_ik_batch(POOL, &P[0][0], BQ, BF, BC, 1);
+        f(BIG, &BP[0][0], BQ, BF, BC, 1);
         acc += BQ[0];
     }
     return acc;
+}
+
+static double batch_loop(long calls) { return batch_calls(@NAME@_ik_batch, calls); }
+static double lanes_loop(long calls) { return batch_calls(@NAME@_vec_ik_batch, calls); }
+
+/* poses of BIG whose vector-batch solutions, flags or count differ from @NAME@_ik's */
+static long lanes_differ()
+{
+    @NAME@_vec_ik_batch(BIG, &BP[0][0], BQ, BF, BC, 1);
+    long bad = 0;
+    for (long k = 0; k < BIG; k++) {
+        double qs[NSOL][NJ];
+        int fl[NSOL];
+        int n = @NAME@_ik(BP[k], qs, fl);
+        bool same = n == BC[k];
+        for (int i = 0; same && i < n; i++) {
+            same = fl[i] == BF[k * NSOL + i];
+            for (int j = 0; same && j < NJ; j++)
+                same = std::memcmp(&qs[i][j], &BQ[(k * NSOL + i) * NJ + j], sizeof(double)) == 0;
+        }
+        bad += !same;
+    }
+    return bad;
 }
 
 typedef double (*loop_fn)(long);
@@ -188,6 +224,11 @@ int main(int argc, char **argv)
         for (int j = 0; j < NJ; j++) Q[k][j] = (2.0 * urand() - 1.0) * 3.0;
         @NAME@_fk(Q[k], P[k]);
         T[k] = to_iso(P[k]);
+    }
+    for (long k = 0; k < BIG; k++) {
+        double q[NJ];
+        for (int j = 0; j < NJ; j++) q[j] = (2.0 * urand() - 1.0) * 3.0;
+        @NAME@_fk(q, BP[k]);
     }
     /* correctness first */
     double fk_err = 0.0;
@@ -232,18 +273,19 @@ int main(int argc, char **argv)
         same_sets += (found == exact && matched_o == good);
     }
     std::printf("check poses=%d fk_err=%.3g exact=%ld opw_finite=%ld opw_good=%ld "
-                "ours_in_opw=%ld opw_in_ours=%ld gen_ours=%ld gen_opw=%ld same_sets=%ld\n",
+                "ours_in_opw=%ld opw_in_ours=%ld gen_ours=%ld gen_opw=%ld same_sets=%ld "
+                "big=%d lanes_differ=%ld\n",
                 POOL, fk_err, n_exact, n_opw, n_opw_good, ours_in_opw, opw_in_ours, gen_ours,
-                gen_opw, same_sets);
+                gen_opw, same_sets, BIG, lanes_differ());
     /* timing: the solvers in turn, the order swapped every repetition */
-    loop_fn fns[3] = {derive_loop, opw_loop, batch_loop};
-    const char *names[3] = {"derive", "opw", "batch"};
-    long per[3] = {1, 1, POOL};
-    long calls[3];
-    for (int f = 0; f < 3; f++) calls[f] = calibrate(fns[f], target_ns);
+    loop_fn fns[4] = {derive_loop, opw_loop, batch_loop, lanes_loop};
+    const char *names[4] = {"derive", "opw", "batch", "lanes"};
+    long per[4] = {1, 1, BIG, BIG};
+    long calls[4] = {0, 0, 1, 1};
+    for (int f = 0; f < 2; f++) calls[f] = calibrate(fns[f], target_ns);
     for (int r = 0; r < reps; r++) {
-        for (int m = 0; m < 3; m++) {
-            int f = (r % 2 == 0) ? m : 2 - m;
+        for (int m = 0; m < 4; m++) {
+            int f = (r % 2 == 0) ? m : 3 - m;
             double w0 = wall_ns(), t0 = now_ns();
             sink = fns[f](calls[f]);
             double ns = (now_ns() - t0) / (double)(calls[f] * per[f]);
@@ -267,6 +309,7 @@ class OpwCpp:
     include: str = ""
     eigen: str = "?"
     c_flags: tuple = (CC, *C_FLAGS)
+    vector_flags: tuple = VECTOR_FLAGS
     cxx_flags: tuple = (CXX, *CXX_FLAGS)
     target_ms: float = 0.0
 
@@ -277,12 +320,17 @@ class OpwCpp:
     def ratio(self):
         """derive / opw: the median over the repetitions of the ratio within one
         repetition (the two ran back to back)."""
-        return statistics.median(d / o for d, o in zip(self.times["derive"], self.times["opw"]))
+        return self.ratio_of("derive", "opw")
+
+    def ratio_of(self, a, b):
+        """a / b: the median over the repetitions of the ratio within one."""
+        return statistics.median(x / y for x, y in zip(self.times[a], self.times[b]))
 
     def correct(self) -> bool:
         c = self.check
         return (c["fk_err"] < 1e-9 and c["same_sets"] == c["poses"] and c["gen_ours"] == c["poses"]
-                and c["ours_in_opw"] == c["exact"] and c["opw_in_ours"] == c["opw_good"])
+                and c["ours_in_opw"] == c["exact"] and c["opw_in_ours"] == c["opw_good"]
+                and c.get("lanes_differ", 0) == 0)
 
 
 def eigen_dir() -> Optional[Path]:
@@ -351,10 +399,13 @@ def run_opw_cpp(gen, include, work, reps=21, target_ms=50.0) -> tuple:
     wrap.write_text(src)
     drv = work / "opw_main.cpp"
     drv.write_text(DRIVER_CPP.replace("@HEADER@", gen.h.name).replace("@NAME@", name)
-                   .replace("@NSOL@", "8").replace("@POOL@", str(POOL)))
+                   .replace("@NSOL@", "8").replace("@POOL@", str(POOL)).replace("@BIG@", str(BIG)))
+    vec = work / "solver_vec.c"
+    vec.write_text(vector_unit(gen))
     incs = [f"-I{inc}", f"-I{eig}", f"-I{gen.directory}"]
-    objs = [work / "solver.o", work / "opw_wrap.o", work / "opw_main.o"]
+    objs = [work / "solver.o", work / "opw_wrap.o", work / "opw_main.o", work / "solver_vec.o"]
     cmds = [[CC, *C_FLAGS, f"-I{gen.directory}", "-c", str(gen.c), "-o", str(objs[0])],
+            [CC, *C_FLAGS, *VECTOR_FLAGS, f"-I{gen.directory}", "-c", str(vec), "-o", str(objs[3])],
             [CXX, *CXX_FLAGS, *incs, "-c", str(wrap), "-o", str(objs[1])],
             [CXX, *CXX_FLAGS, *incs, "-c", str(drv), "-o", str(objs[2])],
             [CXX, *map(str, objs), "-o", str(work / "opw_main"), "-lm"]]
@@ -374,6 +425,16 @@ def run_opw_cpp(gen, include, work, reps=21, target_ms=50.0) -> tuple:
             res.times.setdefault(parts[1], []).append(float(kv["ns"]))
             res.wall.setdefault(parts[1], []).append(float(kv["wall"]))
     return res, ""
+
+
+def vector_unit(gen) -> str:
+    """A C file that is ``<name>.c`` with every function the header declares
+    renamed ``<name>_vec_*`` (macros before the #include), so that a second
+    build of it links beside the first."""
+    name = gen.robot.c_name
+    funcs = sorted(set(re.findall(rf"\b{name}_(\w+)\s*\(", gen.h.read_text())))
+    lines = [f"#define {name}_{f} {name}_vec_{f}" for f in funcs]
+    return "\n".join(lines + [f'#include "{gen.c.name}"', ""])
 
 
 def cxx_version() -> str:

@@ -37,7 +37,7 @@ import numpy as np
 
 from ... import genmod
 from .c_timing import run_c
-from .opw_cpp import run_opw_cpp
+from .opw_cpp import BIG, VECTOR_FLAGS, run_opw_cpp
 from .results import OPW_MODELS, POOL
 from .timing import fmt_t, per_call, per_item, round_ratio, run_rounds
 
@@ -400,7 +400,9 @@ def run_peers(robot, quick=False, log=None, opw_include=None, n_check=None, gene
                 good=c["opw_good"], poses=c["poses"])
             out.c[f"C {r.c_name}_ik per call (-O3, against opw)"] = o.median("derive")
             out.c["opw_kinematics C++ inverse per call (-O3)"] = o.median("opw")
-            out.c[f"C {r.c_name}_ik_batch, {POOL} poses, per pose (-O3)"] = o.median("batch")
+            out.c[f"C {r.c_name}_ik_batch, {BIG} poses, per pose (-O3)"] = o.median("batch")
+            out.c[f"C {r.c_name}_ik_batch, {BIG} poses, per pose (-O3 {' '.join(VECTOR_FLAGS)})"] = \
+                o.median("lanes")
             out.c_ratios.append(("C IK / opw_kinematics C++ (-O3, within a repetition)", o.ratio))
     out.memory = _memory(gen.py, sz["big"])
     out.load = (load0, _loadavg())

@@ -68,8 +68,9 @@ def opw_cpp_lines(name: str, o) -> list:
     t = {k: (o.median(k), min(v), max(v)) for k, v in o.times.items()}
     w = {k: sorted(v)[len(v) // 2] for k, v in o.wall.items()}
     L = [f"opw_kinematics (C++, Eigen {o.eigen}; headers from `{o.include}`) against `{name}_ik` "
-         f"(the scalar C IK, `poe`), each call a real call: three translation units, "
-         f"`{' '.join(o.c_flags)}` for `{name}.c`, `{' '.join(o.cxx_flags)}` for the opw wrapper "
+         f"(the scalar C IK, `poe`), each call a real call: four translation units, "
+         f"`{' '.join(o.c_flags)}` for `{name}.c` (and again with `{' '.join(o.vector_flags)}`, "
+         f"its functions renamed, for the lane kernel), `{' '.join(o.cxx_flags)}` for the opw wrapper "
          f"and the driver; {len(o.times['derive'])} repetitions of ~"
          f"{o.target_ms:g} ms each in turn in one process, the order swapped every repetition; "
          "time is this thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`: the machine is shared), "
@@ -85,12 +86,19 @@ def opw_cpp_lines(name: str, o) -> list:
          "",
          "| IK, all solutions | median (CPU) | min – max (CPU) | median (wall) |",
          "|---|---|---|---|"]
+    big = c.get("big", POOL)
     for k, label in (("derive", f"`{name}_ik`, per call"), ("opw", "`opw_kinematics::inverse`, per call"),
-                     ("batch", f"`{name}_ik_batch` on the {POOL} poses, per pose")):
+                     ("batch", f"`{name}_ik_batch` on {big} poses, per pose (the loop over `{name}_ik`)"),
+                     ("lanes", f"`{name}_ik_batch` built with `{' '.join(o.vector_flags)}`, on the same "
+                               f"{big} poses, per pose (the lane kernel)")):
         if k in t:
             L.append(f"| {label} | {_fmt(t[k][0])} | {_fmt(t[k][1])} – {_fmt(t[k][2])} | {_fmt(w[k])} |")
     L += ["", f"- `{name}_ik` / opw_kinematics: **{o.ratio:.2f}** (median over the repetitions of the "
           f"ratio within one; ratio of the medians {t['derive'][0] / t['opw'][0]:.2f})"]
+    if "lanes" in t:
+        L.append(f"- the lane kernel / the loop over `{name}_ik`: {o.ratio_of('lanes', 'batch'):.2f} "
+                 f"(median of the ratio within one repetition); its solutions, flags and counts "
+                 f"differ from `{name}_ik`'s for {c['lanes_differ']} of the {big} poses (bit for bit)")
     return L
 
 
