@@ -203,6 +203,34 @@ def test_c_agrees_with_numpy(generated, roundtrip, name, tmp_path):
         assert np.array_equal((flags & 4) != 0, want.singular[i][v])
 
 
+@pytest.mark.parametrize("name", ["tx60_cal"])
+def test_c_lane_kernel_polishes_as_ik(generated, roundtrip, name, tmp_path):
+    """<name>_ik_batch built with -DDERIVE_VECTOR_BATCH (the lane kernel, which
+    calls the polish per solution) against <name>_ik of the same build, bit for
+    bit, on 203 poses (not a multiple of its 8 lanes; the last 3 unreachable)."""
+    import ctypes
+    _, d, mod, _, _ = generated[name]
+    so = cbuild.compile_shared(d / f"{name}.c", tmp_path, opt="-O0", extra=("-DDERIVE_VECTOR_BATCH",))
+    lib = ctypes.CDLL(str(so))
+    D, I = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int)
+    lib[f"{name}_ik_batch"].argtypes = [ctypes.c_size_t, D, D, I, I, ctypes.c_int]
+    lib[f"{name}_ik"].argtypes, lib[f"{name}_ik"].restype = [D, D, I], ctypes.c_int
+    P = np.ascontiguousarray(np.concatenate([roundtrip[name][2][:200], [[3.0, 0, 0, 1, 0, 0, 0]] * 3]))
+    ns = mod.MAX_SOLUTIONS
+    q = np.full((len(P), ns, 6), 7.5)
+    fl = np.full((len(P), ns), -7, dtype=np.intc)
+    cnt = np.zeros(len(P), dtype=np.intc)
+    lib[f"{name}_ik_batch"](len(P), P.ctypes.data_as(D), q.ctypes.data_as(D), fl.ctypes.data_as(I),
+                            cnt.ctypes.data_as(I), 1)
+    assert (cnt > 0).sum() >= 190
+    for i in range(len(P)):
+        q1 = np.full((ns, 6), 7.5)
+        f1 = np.full(ns, -7, dtype=np.intc)
+        n = lib[f"{name}_ik"](np.ascontiguousarray(P[i]).ctypes.data_as(D), q1.ctypes.data_as(D),
+                              f1.ctypes.data_as(I))
+        assert n == cnt[i] and np.array_equal(q1, q[i]) and np.array_equal(f1, fl[i]), i
+
+
 @pytest.mark.parametrize("name", sorted(ARMS))
 def test_plan_solve_polishes(generated, roundtrip, name):
     """plan.solve (the numeric plan, what the library and --explain use) polishes
