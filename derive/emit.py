@@ -337,6 +337,7 @@ def _ik_common(robot, forms, max_solutions):
                 position_limit=repr(position_limit(robot)),
                 position_factor=POSITION_LIMIT_TEXT,
                 norm2_tol=repr(QUAT_NORM2_TOL), general=None)
+    return ctx
 
 
 def _ik_context(robot, ik_programs):
@@ -345,7 +346,7 @@ def _ik_context(robot, ik_programs):
     sizes = [len(o.exprs) for o in first.outputs]
     offs = [sum(sizes[:i]) for i in range(len(sizes) + 1)]
     sl = lambda i: f"{offs[i]}:{offs[i + 1]}"
-    return dict(_ik_common(robot, list(ik_programs), MAX_SOLUTIONS),
+    ctx = dict(_ik_common(robot, list(ik_programs), MAX_SOLUTIONS),
                 q_slice=sl(0), flag_slice=sl(1), ok_slice=sl(2),
                 bad_slice=sl(3), q_start=offs[0], bad_start=offs[3], functions=[_c_ik_function(p, robot) for p in ik_programs.values()],
                 polish=_c_per_solution(ik_programs, robot))
