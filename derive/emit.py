@@ -315,11 +315,33 @@ def _ik_context(robot, ik_programs):
                 polish=_c_per_solution(ik_programs, robot))
 
 
+def _free_context(robot, free, ctx):
+    """The IK context's free-joint entries: the free joint (``free``, its
+    0-based index, or None) as an input of every IK function."""
+    n = robot.c_name.upper()
+    if free is None:
+        ctx.update(free=None, free_pass="", free_unpack="", free_chunk="", free_signature="")
+        return
+    j = robot.joints[free]
+    lo, hi = j.limits if j.limits is not None else (-math.pi, math.pi)
+    ctx.update(free=dict(index=free, number=free + 1, name=j.name, name_doc=tx.py_docstring(repr(j.name)),
+                         name_c=tx.c_comment(repr(j.name)),
+                         lower=repr(float(lo)), upper=repr(float(hi))),
+               free_pass=", free", free_unpack=", *free.tolist()", free_chunk=", free[s]",
+               free_signature="free, ")
+    ctx["c_args"] = f"const double pose[7], const double free[], double q[][{n}_N_JOINTS], int flags[]"
+    ctx["c_call"] = "pose, free, q, flags"
+    ctx["nearest_args"] = "const double pose[7], const double free[], const double seed[], double q[]"
+    ctx["nearest_call"] = "pose, free, qs, fl"
+
+
 def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_programs=None,
-                command=None):
+                command=None, free=None):
     """Write <out>/<name>/<name>.py, .h, .c for the FK programs {form: Program}
     and, when given, the IK programs {form: Program}.  ``command``: the
-    argument vector quoted in the banners as the way to regenerate them."""
+    argument vector quoted in the banners as the way to regenerate them.
+    ``free``: the 0-based index of the free joint of a 7-joint arm whose IK
+    programs take it as a second input (``free``)."""
     from .fk import DEFAULT_FORM
     out = output_dir(robot, out_dir)
     env = _env()
@@ -353,6 +375,7 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
         ik_ctx["nearest_args"] = ", ".join(["const double pose[7]"] + (["const double p[]"] if symbolic else [])
                                            + ["const double seed[]", "double q[]"])
         ik_ctx["nearest_call"] = "pose, p, qs, fl" if symbolic else "pose, qs, fl"
+        _free_context(robot, free, ik_ctx)
     if ik_programs:
         extra_py.append(_numpy_function(matrix_pose_program(), "m"))
         per = next((p.per_solution for p in ik_programs.values() if p.per_solution is not None), None)
@@ -396,6 +419,10 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
         ik_args="size_t n, const double *poses, " + ("const double *p, " if symbolic else "")
         + "double *q, int *flags, int *counts, int threads",
         ik_call=f"poses{sym}, (double (*)[{robot.c_name.upper()}_N_JOINTS])q, flags")
+    if ik_ctx and free is not None:
+        ctx["batch"]["ik_args"] = ("size_t n, const double *poses, const double *free, double *q, int *flags, "
+                                   "int *counts, int threads")
+        ctx["batch"]["ik_call"] = f"poses, free, (double (*)[{robot.c_name.upper()}_N_JOINTS])q, flags"
     files[f"{robot.c_name}.h"] = env.get_template("c/header.h.j2").render(**ctx)
     files[f"{robot.c_name}.c"] = env.get_template("c/source.c.j2").render(**ctx)
     return [write_file(out / fname, text) for fname, text in files.items()]

@@ -317,7 +317,7 @@ def explain(robot: RobotLike, method: str = "auto") -> tuple:
 
 
 def regenerate_command(r: Robot, *, forms=None, symbolic=False, angle_sums=False, ik=True,
-                       emit=("code",), method: str = "auto") -> list:
+                       emit=("code",), method: str = "auto", free: str = None) -> list:
     """The argument vector (without ``--out``) of the ``derive`` command that
     writes these files again: the robot arguments as they were given, then
     the options."""
@@ -331,6 +331,8 @@ def regenerate_command(r: Robot, *, forms=None, symbolic=False, angle_sums=False
         cmd += ["--emit", ",".join(emit)]
     if method != "auto":
         cmd += ["--method", method]
+    if free is not None:
+        cmd += ["--free", free]
     return cmd
 
 
@@ -372,7 +374,7 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
              forms: Optional[Sequence[str]] = None, symbolic: bool = False,
              emit: Iterable[str] = ("code",), progress: Progress = None,
              angle_sums: bool = False, ik: bool = True, command: Sequence[str] = None,
-             method: str = "auto") -> GeneratedFiles:
+             method: str = "auto", free: str = None) -> GeneratedFiles:
     """Derive a robot's FK (and IK where it has a plan) and write the solvers.
 
     Writes ``<out>/<name>/<name>.py`` (NumPy), ``.h`` and ``.c`` (C99) for
@@ -404,6 +406,12 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
             a 6R arm, the general method (ik/families/general_6r.py: a NumPy
             module ``<name>_ik_general.py``; no C for it yet); ``"general"``:
             the general method on any 6R arm instead of the closed form.
+        free: the name of a joint of a 7-joint arm whose angle becomes a
+            run-time input (ik/free.py): the IK of the other joints' 6R chain
+            for every value, with one closed-form family checked at sampled
+            values (a RobotError naming the joint when none holds).  NumPy
+            ``ik(pose, free, ...)`` and ``ik_sweep``, C ``<name>_ik(pose, free, q,
+            flags)``.
 
     Returns:
         The written paths, a :class:`GeneratedFiles` (a list) that also holds
@@ -438,8 +446,21 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
     _check_symbolic(r, symbolic)
     if method not in METHODS:
         raise RobotError("--method", "", f"unknown method {method!r} (expected {', '.join(METHODS)})")
-    ik_forms, ik_note, general = (), "", None
-    if ik:
+    ik_forms, ik_note, general, free_chain = (), "", None, None
+    if free is not None:
+        from .ik.free import free_chain as make_free_chain
+        why = ("--no-ik" if not ik else "--symbolic" if symbolic else
+               f"--method {method}" if method != "auto" else "--emit ikfast" if "ikfast" in emit else "")
+        if why:
+            raise RobotError(shown, "--free", f"not with {why}")
+        t = time.perf_counter()
+        free_chain = make_free_chain(r, free)
+        _stage(progress, f"free joint {printable(free, 60)}: family {free_chain.family} at every sample", t)
+        from .ik.derive_ik import IK_FORMS as all_ik
+        ik_forms = tuple(f for f in all_ik if f != "dh" and f in use)
+        if not ik_forms:
+            raise RobotError(shown, "--free", f"none of the formulations {', '.join(use)} has IK for it")
+    if ik and free is None:
         from .ik.derive_ik import available_ik_forms as ik_available, has_program
         from .ik.plan import plan
         try:
@@ -472,16 +493,16 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
             programs[form] = derive_fk(r, form, symbolic=symbolic, angle_sums=angle_sums)
             _stage(progress, f"FK {form}: derived, simplified, CSE", t)
         else:
-            ik_programs[form] = derive_ik(r, form, symbolic=symbolic)
+            ik_programs[form] = derive_ik(r, form, symbolic=symbolic, free=free_chain)
             _stage(progress, f"IK {form}: derived, CSE", t)
     t = time.perf_counter()
     if command is None:
         command = regenerate_command(r, forms=forms, symbolic=symbolic, angle_sums=angle_sums,
-                                     ik=ik, emit=emit, method=method)
+                                     ik=ik, emit=emit, method=method, free=free)
     paths = []
     if "code" in emit or "ikfast" in emit:  # the IKFast file includes <name>.c and .h
         paths += write_robot(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
-                             command=list(command))
+                             command=list(command), free=None if free_chain is None else free_chain.index)
         if general is not None:
             from .emit_general import write_general
             paths.append(write_general(r, general[0], general[1], out, command=list(command)))

@@ -134,14 +134,22 @@ def explain_generated() -> str:
             "angles read backwards")
 
 
-def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False, keep_branches: bool = False) -> Program:
+def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False, keep_branches: bool = False,
+              free=None) -> Program:
     """The IK program: input pose (x, y, z, qw, qx, qy, qz); outputs q (8 x 6,
     row major), flags (8), valid (8), bad (1: the pose was rejected).  A
     ``reversed_<family>`` plan is derived for the reversed chain (reverse.py)
     on the target T⁻¹ = (−Rᵀ p, q*), its angles read backwards.  With
     ``keep_branches`` (the ideal arm of a near-ideal one, whose solutions start
     the polish) no branch is dropped and a clamped root's sibling starts
-    beyond the fold (symbolic_subproblems.keeps_branches)."""
+    beyond the fold (symbolic_subproblems.keeps_branches).
+
+    ``free`` (a :class:`~derive.ik.free.FreeChain` of a 7-joint ``robot``):
+    the IK of the 6R chain that remains with that joint free, with a second
+    input ``free`` (its angle θ) and 7 angles per solution (θ in the free
+    joint's column); see :func:`derive_free_ik`."""
+    if free is not None:
+        return derive_free_ik(free, form)
     pl = make_plan(robot)
     if not has_program(pl):
         raise RobotError(robot.origin or robot.name, "IK", f"family {pl.family} has no generated IK yet "
@@ -154,7 +162,24 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False, keep_bran
     b = Builder()
     b.keep_branches = keep_branches
     pose = [sp.Symbol(n, real=True) for n in ("px", "py", "pz", "qw", "qx", "qy", "qz")]
-    px, py, pz, qw, qx, qy, qz = pose
+    qout, flags, valids, n2 = _derive_target(b, robot, pl, form, pose, symbolic)
+    bad = _rejected(robot, pose, n2)
+    return _program(b, form, pl, pose, qout, flags, valids, bad)
+
+
+def _rejected(robot, pose, n2):
+    px, py, pz = pose[:3]
+    return sp.Piecewise((0, sp.And(sp.LessThan(sp.Abs(n2 - 1), QUAT_NORM2_TOL),
+                                   sp.StrictLessThan(sp.Abs(px) + sp.Abs(py) + sp.Abs(pz),
+                                                     sp.Float(position_limit(robot), 17)))),
+                        (1, True))
+
+
+def _derive_target(b, robot: Robot, pl, form: str, target, symbolic: bool):
+    """Every branch of plan ``pl`` of the 6R ``robot`` for ``target`` (7
+    expressions x, y, z, qw, qx, qy, qz): (q expressions, flags, valid
+    indicators, the target quaternion's norm²)."""
+    px, py, pz, qw, qx, qy, qz = target
     if pl.reversed:
         from ..algebra.quaternion import qrotate
         from .reverse import reversed_robot, with_reversed_dh
@@ -165,13 +190,67 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False, keep_bran
         pr = b.vec(tuple(-inv_n2 * x for x in qrotate(conj, (px, py, pz))))
         qout, flags, valids, n2 = _derive_body(b, inner, pl.inner, form, list(pr) + list(conj), symbolic)
         qout = [x for i in range(0, len(qout), 6) for x in reversed(qout[i:i + 6])]
+        return qout, flags, valids, n2
+    return _derive_body(b, robot, pl, form, list(target), symbolic)
+
+
+def _compose(a, b):
+    """Rigid transforms as (quaternion, translation): a · b (a's quaternion unit)."""
+    from ..algebra.quaternion import qmul, qrotate
+    (qa, ta), (qb, tb) = a, b
+    return qmul(qa, qb), tuple(x + y for x, y in zip(ta, qrotate(qa, tb)))
+
+
+def derive_free_ik(fc, form: str = "poe") -> Program:
+    """The IK program of a 7-joint arm with joint ``fc.index`` free (free.py).
+
+    Inputs ``pose`` and ``free`` = (θ,); ĉ, ŝ = cos(θ/2), sin(θ/2) are its first
+    statements.  The free joint at either end leaves the chain's axes fixed
+    and moves the target: tool side, ``T' = T M⁻¹ e^{−ξθ} M`` for the chain of
+    joints 1–6 with home M; base side, ``T' = e^{−ξθ} T`` for joints 2–7.
+    Inside the chain the axes after it move with θ: the chain is derived with
+    ĉ, ŝ as symbols (as link lengths with ``--symbolic``).  Outputs as
+    :func:`derive_ik`'s, with 7 angles per solution."""
+    from ..algebra.quaternion import qconj, qrotate
+    from ..program import Assign
+    from .free import FREE_SYMBOLS
+    robot, i = fc.robot, fc.index
+    theta = sp.Symbol(f"theta{i + 1}", real=True)
+    ch, sh = FREE_SYMBOLS
+    b = Builder()
+    b.stmts += [Assign(ch, sp.cos(theta / 2)), Assign(sh, sp.sin(theta / 2))]
+    pose = [sp.Symbol(n, real=True) for n in ("px", "py", "pz", "qw", "qx", "qy", "qz")]
+    T = (tuple(pose[3:]), tuple(pose[:3]))
+    r = robot.numeric()
+    k, pf = tuple(r.joints[i].axis), tuple(r.joints[i].point)
+    q_minus = (ch, -sh * k[0], -sh * k[1], -sh * k[2])
+    e_minus = (q_minus, tuple(a - c for a, c in zip(pf, qrotate(q_minus, pf))))  # e^{−ξθ}
+    end = i in (0, robot.n - 1)
+    chain = fc.at(0.0) if end else fc.chain
+    b.section(r"the free joint's half angle $\hat c, \hat s$ and the 6R chain's target")
+    if i == robot.n - 1:
+        qM, tM = tuple(r.home_orientation), tuple(r.home_position)
+        Minv = (qconj(qM), tuple(-x for x in qrotate(qconj(qM), tM)))
+        H = _compose(_compose(Minv, e_minus), (qM, tM))  # constant but for ĉ, ŝ
+        n2 = sum(x * x for x in T[0])
+        inv_n2 = b.s(1 / sp.Max(n2, sp.Rational(1, 2)))
+        qT = b.vec(sp.expand(x) for x in _compose((T[0], (0, 0, 0)), (H[0], (0, 0, 0)))[0])
+        tT = b.vec(sp.expand(a + inv_n2 * c) for a, c in zip(T[1], qrotate(T[0], H[1])))
+        target = list(tT) + list(qT)
+    elif i == 0:
+        qT, tT = _compose(e_minus, T)
+        target = list(b.vec(sp.expand(x) for x in tT)) + list(b.vec(sp.expand(x) for x in qT))
     else:
-        qout, flags, valids, n2 = _derive_body(b, robot, pl, form, pose, symbolic)
-    bad = sp.Piecewise((0, sp.And(sp.LessThan(sp.Abs(n2 - 1), QUAT_NORM2_TOL),
-                                  sp.StrictLessThan(sp.Abs(px) + sp.Abs(py) + sp.Abs(pz),
-                                                    sp.Float(position_limit(robot), 17)))),
-                       (1, True))
-    return _program(b, form, pl, pose, qout, flags, valids, bad)
+        target = pose
+    pl = make_plan(fc.at(0.0) if end else fc.at(fc.samples[1][0]))
+    qout, flags, valids, n2 = _derive_target(b, chain, pl, form, target, not end)
+    rows = [qout[j:j + 6] for j in range(0, len(qout), 6)]
+    qout = [x for row in rows for x in (list(row[:i]) + [theta] + list(row[i:]))]
+    bad = _rejected(robot, pose, n2)
+    prog = _program(b, form, pl, pose, qout, flags, valids, bad, extra_inputs=[("free", [theta])])
+    prog.doc = (f"inverse kinematics with joint {i + 1} free (free[0] = its angle), {form} formulation, "
+                f"family {pl.family} of the 6R chain of the other joints: every branch")
+    return prog
 
 
 def _derive_body(b, robot: Robot, pl, form: str, pose, symbolic: bool):
@@ -212,10 +291,10 @@ def _derive_body(b, robot: Robot, pl, form: str, pose, symbolic: bool):
     return qout, flags, valids, n2
 
 
-def _program(b, form, pl, pose, qout, flags, valids, bad):
+def _program(b, form, pl, pose, qout, flags, valids, bad, extra_inputs=()):
     outs = [Output(n, [sp.sympify(e) for e in es])
             for n, es in (("qs", qout), ("fl", flags), ("ok", valids), ("bad", [bad]))]
-    prog = Program(name=f"ik_{form}", inputs=[("pose", pose)], statements=b.stmts, outputs=outs,
+    prog = Program(name=f"ik_{form}", inputs=[("pose", pose), *extra_inputs], statements=b.stmts, outputs=outs,
                    doc=f"inverse kinematics, {form} formulation, family {pl.family}: every branch")
     steps = b.steps()
     out = cse(prog, Names("t"))
