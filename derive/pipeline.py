@@ -281,7 +281,44 @@ def ik(robot: RobotLike, form: str = "poe", *, symbolic: bool = False) -> IKDeri
     return IKDerivation(r, form, symbolic, pl, derive_ik(r, form, symbolic=symbolic))
 
 
-def explain(robot: RobotLike, method: str = "auto") -> tuple:
+def _explain_free(r: Robot, free: str, geometry: str) -> str:
+    """--explain with --free: the free joint, the family check, the chain's plan."""
+    from .ik.free import free_chain
+    fc = free_chain(r, free)
+    theta = 0.0 if fc.index in (0, r.n - 1) else fc.samples[1][0]
+    from .ik.derive_ik import explain_generated
+    from .ik.plan import plan
+    return "\n".join([fc.explain(), f"the 6R chain's plan at θ{fc.index + 1} = {theta:.4g}:",
+                      plan(fc.at(theta)).explain(), geometry, explain_generated()])
+
+
+def _suggest_free(r: Robot) -> str:
+    """For a 7-joint arm: each joint as the free one, its chain's family (or
+    why none holds), and the suggested joint."""
+    from .ik.free import free_chain
+    lines, ends, inner = [], [], []
+    for i, j in enumerate(r.joints):
+        try:
+            fc = free_chain(r, j.name)
+        except RobotError as e:
+            lines.append(f"  --free {printable(j.name, 40)}: {e.problem}")
+            continue
+        (ends if i in (0, r.n - 1) else inner).append(j.name)
+        lines.append(f"  --free {printable(j.name, 40)}: family {fc.family} of the other joints' 6R chain "
+                     "at every sampled value")
+    if ends or inner:
+        best = (ends or inner)[0]
+        why = ("a joint at an end of the chain: the other joints' axes do not move with it, the chain's IK is "
+               "its family's with the target moved" if ends else
+               "no end joint has a family; inside the chain the axes move with it (cos, sin of its half "
+               "angle kept as symbols)")
+        head = f"7 joints: IK needs a free joint; suggested: --free {printable(best, 40)} ({why})"
+    else:
+        head = "7 joints: no joint, held free, leaves a 6R chain of one closed-form family with a generated IK"
+    return "\n".join([head] + lines)
+
+
+def explain(robot: RobotLike, method: str = "auto", free: str = None) -> tuple:
     """``(text, has_ik)``: what ``derive ROBOT --explain`` prints, and whether
     the arm has an IK plan (an FK-only arm is explained too: its axis structure
     and why there is no plan).  A 6R arm without a closed-form family (or any
@@ -295,6 +332,10 @@ def explain(robot: RobotLike, method: str = "auto") -> tuple:
     r = replace(r, name=printable(r.name, 80), origin=printable(r.origin))  # printed, one line each
     geometry = ("geometry as written (--exact-geometry): no round-off snapped"
                 if "--exact-geometry" in r.load_args else explain_geometry(r))
+    if free is not None:
+        return _explain_free(r, free, geometry), True
+    if r.n == 7:
+        return analyse(r).describe() + "\n" + _suggest_free(r) + "\n" + geometry, False
     try:
         if method == "general":
             raise RobotError(r.name, "", "--method general")

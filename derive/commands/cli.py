@@ -34,6 +34,10 @@ def _parser():
     p.add_argument("--method", default="auto", choices=("auto", "general"),
                    help="IK method: auto (a closed-form family where one applies, else the general 6R "
                         "method), general (the general 6R method on any 6R arm; NumPy only)")
+    p.add_argument("--free", default=None, metavar="JOINT",
+                   help="7-joint arms: the joint whose angle becomes a run-time input; the IK of the other "
+                        "joints' 6R chain for every value (NumPy ik(pose, free, ...), ik_sweep; C "
+                        "<name>_ik(pose, free, q, flags)); --explain without it suggests one")
     add_quiet(p)
     return p
 
@@ -76,13 +80,13 @@ def _derive(argv) -> int:
     log(f"[derive] {printable(robot.name, 80)}: {robot.n} joints from "
         f"{printable(robot.origin) or printable(robot.name, 80)} ({time.perf_counter() - t0:.2f} s)")
     if args.explain:
-        text, _has_ik = pipeline.explain(robot, method=args.method)
+        text, _has_ik = pipeline.explain(robot, method=args.method, free=args.free)
         print(text)
         return 0  # explained, with or without an IK plan
     files = pipeline.generate(robot, args.out, forms=split_list(args.forms), symbolic=args.symbolic,
                               emit=split_list(args.emit), progress=progress,
                               angle_sums=args.angle_sums, ik=not args.no_ik,
-                              method=args.method)
+                              method=args.method, free=args.free)
     sys.stdout.write(files.counts_table())
     log(f"[derive] total {time.perf_counter() - t0:.2f} s")
     return 0

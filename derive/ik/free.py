@@ -135,12 +135,16 @@ def free_chain(robot: Robot, name: str) -> FreeChain:
             fam = pl.family if has_program(pl) and pl.idealisation is None else (
                 f"{pl.family} (no generated IK)" if pl.idealisation is None else f"{pl.family} (near-ideal only)")
         except RobotError as e:
-            fam = f"no family ({e.problem})"
+            why = f"{e.where}: {e.problem}" if e.where else e.problem
+            fam = f"no family ({why.split('; ')[0]}, ...)"
         seen.append((theta, fam))
     fams = {f for _, f in seen}
     src = robot.origin or robot.name
     if len(fams) != 1 or any(" " in f for f in fams):
-        detail = "; ".join(f"θ = {t:.4g}: {f}" for t, f in seen)
+        groups = {}
+        for t, f in seen:
+            groups.setdefault(f, []).append(f"{t:.4g}")
+        detail = "; ".join(f"θ = {', '.join(ts)}: {f}" for f, ts in groups.items())
         raise RobotError(src, f"--free {printable(name, 60)}",
                          "no closed-form family with a generated IK holds for every value of the free "
                          f"joint (the 6R chain of the other joints, sampled: {detail})")
