@@ -192,6 +192,8 @@ def _extension(r: Robot, src: Path, mod, cache: Path, cc, cflags):
     c_text, h_text = (src / c_name).read_bytes(), (src / h_name).read_bytes()
     if f"#define {r.c_name.upper()}_N_PARAMETERS ".encode() in h_text:
         raise BuildError("the generated C takes symbolic parameters (p[]); load needs numeric code")
+    if f"#define {r.c_name.upper()}_FREE_JOINT ".encode() in h_text:
+        raise BuildError("the generated IK takes a free joint (free[], --free); load does not bind it")
     argv, ident = _compiler(cc)
     flags = tuple(CFLAGS if cflags is None else (shlex.split(cflags) if isinstance(cflags, str) else cflags))
     stem = r.c_name[:64]
