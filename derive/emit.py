@@ -451,13 +451,14 @@ def _ikfast_programs():
             ikfast.matrix_program(pose_matrix_program()))
 
 
-def write_ikfast(robot, out_dir, command=None):
+def write_ikfast(robot, out_dir, command=None, free=None):
     """<out>/<name>/<name>_ikfast_solver.cpp: IKFast's interface for MoveIt's
     IKFast plugin around the emitted C (printers/ikfast.py), which it includes:
-    write <name>.c and <name>.h with IK (numeric parameters) beside it."""
+    write <name>.c and <name>.h with IK (numeric parameters) beside it; ``free``:
+    the 0-based index of their free joint (``--free``), IKFast's free parameter."""
     from .printers import ikfast
     out = output_dir(robot, out_dir)
     ctx = ikfast.context(robot, banner_lines(robot, "IKFast solver (C++) for MoveIt's IKFast plugin",
-                                             command), *_ikfast_programs())
+                                             command), *_ikfast_programs(), free=free)
     text = _env().get_template("ikfast/solver.cpp.j2").render(**ctx)
     return write_file(out / f"{robot.c_name}_ikfast_solver.cpp", text)

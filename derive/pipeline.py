@@ -491,7 +491,8 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
     if free is not None:
         from .ik.free import free_chain as make_free_chain
         why = ("--no-ik" if not ik else "--symbolic" if symbolic else
-               f"--method {method}" if method != "auto" else "--emit ikfast" if "ikfast" in emit else "")
+               f"--method {method}" if method != "auto" else
+               "--emit latex (the document has no free-joint IK yet)" if {"latex", "listing"} & set(emit) else "")
         if why:
             raise RobotError(shown, "--free", f"not with {why}")
         t = time.perf_counter()
@@ -548,7 +549,8 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
             from .emit_general import write_general
             paths.append(write_general(r, general[0], general[1], out, command=list(command)))
     if "ikfast" in emit:
-        paths.append(write_ikfast(r, out, command=list(command)))
+        paths.append(write_ikfast(r, out, command=list(command),
+                                  free=None if free_chain is None else free_chain.index))
     if "latex" in emit or "listing" in emit:
         paths.append(write_latex(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
                                  command=list(command), listing="listing" in emit))

@@ -40,7 +40,7 @@ def arm(request, tmp_path_factory):
     import derive
     spec, free, index = ARMS[request.param]
     out = tmp_path_factory.mktemp(f"free_{request.param}")
-    files = derive.generate(spec, out, forms=["poe"], free=free)
+    files = derive.generate(spec, out, forms=["poe"], free=free, emit=("code", "ikfast"))
     mod = import_module(files.file(".py"))
     lib = cbuild.compile_shared(files.file(".c"), out / "build")
     r = ref.load_robot(spec)
@@ -48,7 +48,7 @@ def arm(request, tmp_path_factory):
     rng = np.random.default_rng(7)
     q = rng.uniform(lim[:, 0], lim[:, 1], size=(N_ROUNDTRIP, 7))
     P = ref.matrix_to_pose(ref.fk_poe(r.joints, r.M, q))
-    return dict(mod=mod, lib=ctypes.CDLL(str(lib)), name=files.robot.c_name, ref=r, free=free,
+    return dict(mod=mod, lib=ctypes.CDLL(str(lib)), name=files.robot.c_name, ref=r, free=free, files=files,
                 index=index, q=q, P=P, res=mod.ik(P, free=q[:, index]), spec=spec, lim=lim)
 
 
@@ -176,3 +176,81 @@ def test_no_family_for_every_value_is_a_clear_error():
         derive.generate("franka_panda", "/nonexistent-never-written", free="elbow")
     with pytest.raises(RobotError, match="7-joint arm"):
         derive.generate("ur5", "/nonexistent-never-written", free="elbow_joint")
+
+
+IKFAST_DRIVER = r"""
+#include <cmath>
+#include <list>
+#include <vector>
+#include <limits>
+#include <complex>
+#include <stdexcept>
+#include <cstdio>
+
+namespace plugin_namespace
+{
+#define IKFAST_NO_MAIN
+enum IkParameterizationType
+{
+  IKP_None = 0,
+  IKP_Transform6D = 0x67000001,
+};
+#include "@SOLVER@"
+}  // namespace plugin_namespace
+
+using namespace plugin_namespace;
+
+int main()
+{
+    std::printf("free %d index %d\n", GetNumFreeParameters(), GetFreeParameters()[0]);
+    IkReal t[3], r[9], f[1];
+    IkSolutionList<IkReal> none;
+    while (std::scanf("%lf", &f[0]) == 1) {
+        for (int k = 0; k < 3; k++) if (std::scanf("%lf", &t[k]) != 1) return 2;
+        for (int k = 0; k < 9; k++) if (std::scanf("%lf", &r[k]) != 1) return 2;
+        IkSolutionList<IkReal> solutions;
+        bool ok = ComputeIk(t, r, f, solutions);
+        std::printf("%d %d", ok ? 1 : 0, ComputeIk(t, r, nullptr, none) ? 1 : 0);
+        for (size_t s = 0; s < solutions.GetNumSolutions(); s++) {
+            const IkSolutionBase<IkReal>& sol = solutions.GetSolution(s);
+            std::vector<IkReal> q(GetNumJoints());
+            sol.GetSolution(q.data(), nullptr);
+            std::printf(" |");
+            for (IkReal v : q) std::printf(" %.17g", v);
+        }
+        std::printf("\n");
+    }
+    return 0;
+}
+"""
+
+
+def test_ikfast_free_parameter_round_trip(arm, tmp_path):
+    """--emit ikfast: the free joint is IKFast's free parameter (pfree[0]); compiled with g++
+    against MoveIt's ikfast.h as the plugin includes it, the generating q is among ComputeIk's
+    solutions for its free value (ComputeIk is false without pfree)."""
+    import shutil
+    import subprocess
+    inc = ref.shared_dir()
+    if inc is None or not (inc / "third_party" / "ikfast" / "ikfast.h").is_file() or not shutil.which("g++"):
+        pytest.skip("ikfast.h or g++ not found")
+    cpp = arm["files"].file("_ikfast_solver.cpp")
+    drv = tmp_path / "driver.cpp"
+    drv.write_text(IKFAST_DRIVER.replace("@SOLVER@", cpp.name))
+    exe = tmp_path / "driver"
+    cmd = ["g++", "-std=c++17", "-Wall", "-Wextra", "-Werror", "-O0", f"-I{cpp.parent}",
+           f"-I{inc / 'third_party' / 'ikfast'}", "-o", str(exe), str(drv)]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode == 0 and not (proc.stdout + proc.stderr).strip(), proc.stdout + proc.stderr
+    q = arm["q"][:50]
+    T = ref.fk_poe(arm["ref"].joints, arm["ref"].M, q)
+    lines = [" ".join(repr(float(v)) for v in [qk[arm["index"]], *Tk[:3, 3], *Tk[:3, :3].ravel()])
+             for qk, Tk in zip(q, T)]
+    out = subprocess.run([str(exe)], input="\n".join(lines) + "\n", capture_output=True, text=True,
+                         timeout=120).stdout.splitlines()
+    assert out[0] == f"free 1 index {arm['index']}"
+    for qk, row in zip(q, out[1:]):
+        head, *sols = row.split(" | ")
+        assert head == "1 0"
+        qs = np.array([[float(v) for v in s.split()] for s in sols])
+        assert np.abs(_wrap(qs - qk)).max(axis=-1).min() <= 1e-8

@@ -21,7 +21,8 @@ Which solutions reach IKFast: those the C flags exact (bit 0; singular ones
 included, as the one representative the C returns); least-squares solutions
 (an unreachable pose) are dropped, so ``ComputeIk`` returns false for a pose
 with no exact solution, for a rejected pose and for an ``eerot`` that is not a
-rotation.  Every solution is fully determined (no free parameters).
+rotation.  Every solution is fully determined: a 7-joint arm's free joint
+(``--free``) is IKFast's one free parameter, its value read from ``pfree[0]``.
 """
 from __future__ import annotations
 
@@ -99,11 +100,12 @@ def matrix_program(pose_matrix: Program) -> Program:
                    doc="pose (x, y, z, qw, qx, qy, qz) -> IKFast's eetrans and row-major eerot")
 
 
-def context(robot, banner_lines, to_pose: Program, to_matrix: Program) -> dict:
+def context(robot, banner_lines, to_pose: Program, to_matrix: Program, free: int = None) -> dict:
     """The template context of ``<name>_ikfast_solver.cpp`` for a robot whose
     emitted C has IK (numeric parameters).  ``banner_lines``: the banner as
     plain text (escaped here for a C comment); ``to_pose``, ``to_matrix``: the
-    programs of :func:`pose_program` and :func:`matrix_program`."""
+    programs of :func:`pose_program` and :func:`matrix_program`; ``free``:
+    the 0-based index of the free joint (``--free``), or None."""
     name = robot.c_name
     (_, p), = to_matrix.inputs
     return dict(
@@ -112,6 +114,7 @@ def context(robot, banner_lines, to_pose: Program, to_matrix: Program) -> dict:
         joint_types=[JOINT_TYPE[bool(j.revolute)] for j in robot.joints],
         ik_type=IKP_TRANSFORM6D, ikfast_version=IKFAST_VERSION,
         kinematics_hash=kinematics_hash(robot),
+        free=None if free is None else dict(index=free, name=tx.c_comment(repr(robot.joints[free].name))),
         to_pose=_function(to_pose, _matrix_input_names(to_pose), f"{name}_ikfast_pose",
                           "const IkReal eetrans[3], const IkReal eerot[9], double pose[7], "
                           "double rigid[1]"),
