@@ -213,10 +213,9 @@ def derive_free_ik(fc, form: str = "poe") -> Program:
     :func:`derive_ik`'s, with 7 angles per solution."""
     from ..algebra.quaternion import qconj, qrotate
     from ..program import Assign
-    from .free import FREE_SYMBOLS
     robot, i = fc.robot, fc.index
     theta = sp.Symbol(f"theta{i + 1}", real=True)
-    ch, sh = FREE_SYMBOLS
+    ch, sh = fc.symbols
     b = Builder()
     b.stmts += [Assign(ch, sp.cos(theta / 2)), Assign(sh, sp.sin(theta / 2))]
     pose = [sp.Symbol(n, real=True) for n in ("px", "py", "pz", "qw", "qx", "qy", "qz")]

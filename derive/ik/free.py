@@ -40,6 +40,11 @@ class FreeChain:
     samples: tuple  # ((θ, family), ...) the samples the family was checked at
 
     @property
+    def symbols(self) -> tuple:
+        """(ĉ, ŝ): the symbols of cos(θ/2), sin(θ/2) in ``chain``."""
+        return FREE_SYMBOLS
+
+    @property
     def name(self) -> str:
         return self.robot.joints[self.index].name
 
