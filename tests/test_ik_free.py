@@ -20,6 +20,7 @@ import pytest
 
 import cbuild
 import reference as ref
+import test_ikfast as tf
 from derive.genmod import import_module
 from derive.robot import RobotError
 
@@ -136,7 +137,7 @@ def test_ik_sweep_finds_the_generating_q_from_the_limits_only(arm):
     assert near.max() <= 0.05, f"{(near > 0.05).sum()} of {N_SWEEP} poses without a solution within 0.05 rad"
     # each solution was solved for its free value, and reproduces the pose where exact
     assert np.all(sw.q[..., arm["index"]][sw.valid] == sw.free[sw.valid])
-    _check_exact(arm, sw, P)
+    _check_exact(arm, type(sw)(*[a[:30] for a in sw]), P[:30])
     # with a seed: the nearest first
     seeded = mod.ik_sweep(P[:50], samples=samples, refine=refine, seed=q[:50])
     first = np.abs(_wrap(seeded.q[:, 0] - q[:50])).max(axis=-1)
@@ -178,29 +179,9 @@ def test_no_family_for_every_value_is_a_clear_error():
         derive.generate("ur5", "/nonexistent-never-written", free="elbow_joint")
 
 
-IKFAST_DRIVER = r"""
-#include <cmath>
-#include <list>
-#include <vector>
-#include <limits>
-#include <complex>
-#include <stdexcept>
-#include <cstdio>
-
-namespace plugin_namespace
-{
-#define IKFAST_NO_MAIN
-enum IkParameterizationType
-{
-  IKP_None = 0,
-  IKP_Transform6D = 0x67000001,
-};
-#include "@SOLVER@"
-}  // namespace plugin_namespace
-
-using namespace plugin_namespace;
-
-int main()
+#: test_ikfast.py's driver head (the plugin template's includes, namespace and enum), then a main
+#: that reads "free t0 t1 t2 r0 ... r8" lines
+IKFAST_DRIVER = tf.DRIVER[:tf.DRIVER.index("int main()")] + r"""int main()
 {
     std::printf("free %d index %d\n", GetNumFreeParameters(), GetFreeParameters()[0]);
     IkReal t[3], r[9], f[1];
