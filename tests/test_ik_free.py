@@ -154,6 +154,15 @@ def test_singular_and_unreachable_poses_have_no_nan(arm):
         qs[:, j] = np.clip(0.0, arm["lim"][j, 0], arm["lim"][j, 1])
         P = ref.matrix_to_pose(ref.fk_poe(r.joints, r.M, qs))
         _check_exact(arm, mod.ik(P, free=qs[:, i]), P)
+    # the free joint at 0 and at its limits (the iiwa-like arm: axis 4 then parallel to axis 2)
+    for v in (0.0, *arm["lim"][i]):
+        qs = q.copy()
+        qs[:, i] = v
+        P = ref.matrix_to_pose(ref.fk_poe(r.joints, r.M, qs))
+        res = mod.ik(P, free=v)
+        _check_exact(arm, res, P)
+        d = np.abs(_wrap(res.q - qs[:, None, :])).max(axis=-1)
+        assert (np.where(res.exact, d, np.inf).min(axis=-1) <= 1e-8).all()
     far = arm["P"][:200].copy()
     reach = sum(np.linalg.norm(a.point - b.point) for a, b in zip(r.joints[1:], r.joints)) + np.linalg.norm(r.M[:3, 3])
     far[:, :3] *= rng.uniform(2.0, 10.0, size=(200, 1)) * reach / np.linalg.norm(far[:, :3], axis=-1, keepdims=True)
@@ -235,3 +244,12 @@ def test_ikfast_free_parameter_round_trip(arm, tmp_path):
         assert head == "1 0"
         qs = np.array([[float(v) for v in s.split()] for s in sols])
         assert np.abs(_wrap(qs - qk)).max(axis=-1).min() <= 1e-8
+
+
+def test_banner_and_command_line(arm, tmp_path, capsys):
+    from derive.commands.cli import main
+    text = arm["files"].file(".py").read_text()
+    assert f"--free {arm['free']}`." in text.split("\n", 1)[0]  # the regenerate command
+    assert main(["franka_panda", "--free", "no_such_joint", "--out", str(tmp_path), "-q"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no joint named 'no_such_joint'" in err[0] and not any(tmp_path.iterdir())
