@@ -253,3 +253,18 @@ def test_banner_and_command_line(arm, tmp_path, capsys):
     assert main(["franka_panda", "--free", "no_such_joint", "--out", str(tmp_path), "-q"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no joint named 'no_such_joint'" in err[0] and not any(tmp_path.iterdir())
+
+
+def test_panda_poses_from_pinocchio(arm):
+    """A second, independent FK: pinocchio on example-robot-data's panda.urdf (panda_link0 ->
+    panda_link8, the shipped robot file's tool frame); ik recovers q given q7."""
+    if arm["name"] != "franka_panda":
+        pytest.skip("the iiwa-like arm has no URDF")
+    import test_geometry as tg
+    path = tg._erd_robots() / "panda_description" / "urdf" / "panda.urdf"
+    q = arm["q"][:300]
+    T = tg._pin_fk(path, "panda_link0", "panda_link8", [f"panda_joint{k}" for k in range(1, 8)], q)
+    P = ref.matrix_to_pose(T)
+    res = arm["mod"].ik(P, free=q[:, 6])
+    d = np.abs(_wrap(res.q - q[:, None, :])).max(axis=-1)
+    assert (np.where(res.exact, d, np.inf).min(axis=-1) <= 1e-8).all()
