@@ -288,7 +288,9 @@ def _explain_free(r: Robot, free: str, geometry: str) -> str:
     theta = 0.0 if fc.index in (0, r.n - 1) else fc.samples[1][0]
     from .ik.derive_ik import explain_generated
     from .ik.plan import plan
-    return "\n".join([fc.explain(), f"the 6R chain's plan at θ{fc.index + 1} = {theta:.4g}:",
+    arm = ", ".join(str(k + 1) for k in range(r.n) if k != fc.index)
+    return "\n".join([fc.explain(), f"the 6R chain's plan at θ{fc.index + 1} = {theta:.4g} (in the chain's "
+                      f"joint numbers 1-6: the arm's joints {arm}):",
                       plan(fc.at(theta)).explain(), geometry, explain_generated()])
 
 
