@@ -314,9 +314,11 @@ def _suggest_free(r: Robot) -> str:
                "its family's with the target moved" if ends else
                "no end joint has a family; inside the chain the axes move with it (cos, sin of its half "
                "angle kept as symbols)")
-        head = f"7 joints: IK needs a free joint; suggested: --free {printable(best, 40)} ({why})"
+        head = (f"no IK plan without a free joint (7 joints); suggested: --free {printable(best, 40)} "
+                f"({why})")
     else:
-        head = "7 joints: no joint, held free, leaves a 6R chain of one closed-form family with a generated IK"
+        head = ("no IK plan (7 joints): no joint, held free, leaves a 6R chain of one closed-form family "
+                "with a generated IK")
     return "\n".join([head] + lines)
 
 
@@ -336,7 +338,7 @@ def explain(robot: RobotLike, method: str = "auto", free: str = None) -> tuple:
                 if "--exact-geometry" in r.load_args else explain_geometry(r))
     if free is not None:
         return _explain_free(r, free, geometry), True
-    if r.n == 7:
+    if r.n == 7 and method == "auto":
         return analyse(r).describe() + "\n" + _suggest_free(r) + "\n" + geometry, False
     try:
         if method == "general":

@@ -268,3 +268,15 @@ def test_panda_poses_from_pinocchio(arm):
     res = arm["mod"].ik(P, free=q[:, 6])
     d = np.abs(_wrap(res.q - q[:, None, :])).max(axis=-1)
     assert (np.where(res.exact, d, np.inf).min(axis=-1) <= 1e-8).all()
+
+
+def test_seven_joint_explain_suggests_a_free_joint():
+    """Without --free, franka_panda's --explain tries every joint: 6 and 7 leave a chain of one
+    family for every value (5: a numeric-only family except at 0), joint 7 (an end) is suggested."""
+    import derive
+    text, has_ik = derive.explain("franka_panda")
+    assert not has_ik
+    assert "no IK plan without a free joint (7 joints); suggested: --free panda_joint7" in text
+    for j in (6, 7):
+        assert f"--free panda_joint{j}: family reversed_spherical_two_intersecting" in text
+    assert "--free panda_joint5: no closed-form family" in text

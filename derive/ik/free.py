@@ -135,8 +135,11 @@ def free_chain(robot: Robot, name: str) -> FreeChain:
     chain = reduce_chain(robot, i)
     seen = []
     for theta in sample_values(robot.joints[i]):
+        # the family depends on the axes only: the home pose is left at the identity here, which
+        # spares the reversed chain the snapping of a home rotation of rational entries (seconds)
+        at = replace(chain_at(chain, theta), home_position=(0, 0, 0), home_orientation=(1, 0, 0, 0))
         try:
-            pl = plan(chain_at(chain, theta))
+            pl = plan(at)
             fam = pl.family if has_program(pl) and pl.idealisation is None else (
                 f"{pl.family} (no generated IK)" if pl.idealisation is None else f"{pl.family} (near-ideal only)")
         except RobotError as e:
