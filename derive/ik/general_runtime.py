@@ -1,9 +1,10 @@
 """Run time of the general 6R IK (families/general_6r.py), NumPy only.
 
 Self-contained (math and numpy, no derive import): ``derive`` solves with it
-(plan.solve) and the generated NumPy module of a general_6r arm carries this
-file's text verbatim after its straight-line fill program (emit_general.py),
-so both run the same code.  ``C`` below is the constants mapping of one arm:
+(plan.solve) and the generated NumPy module of a general_6r arm (<name>.py,
+templates/numpy/module.py.j2) carries this file's text verbatim with its
+straight-line fill program (emit.general_runtime_source), so both run the same
+code.  ``C`` below is the constants mapping of one arm:
 P0 (14 × 9 × 3, the pose-free left side), K, points (6 × 3), M (4 × 4),
 scale, variable (3, 4 or 5), lift ("x" or "macaulay"), W (the Macaulay
 projection or None); ``Qv`` (14 × 9) is the pose's right side, the fill
@@ -21,7 +22,6 @@ MONOS = ((1, 0, 1, 0), (1, 0, 0, 1), (0, 1, 1, 0), (0, 1, 0, 1), (1, 0, 0, 0), (
 REAL_TOL = 1e-5
 #: at most this many Newton steps on the true FK per candidate (fewer once a step is below 1e-13 rad)
 NEWTON_STEPS = 8
-_TWO_PI = 2.0 * math.pi
 
 
 def split_pose(P0, Qv):
@@ -187,7 +187,7 @@ def polish_batch(K, Pp, M, q, T, steps=NEWTON_STEPS):
         live = live[fin & (np.max(np.abs(np.where(fin[:, None], dq, 0.0)), axis=1) > 1e-13)]
         if not len(live):
             break
-    return np.remainder(q + math.pi, _TWO_PI) - math.pi
+    return np.remainder(q + math.pi, math.tau) - math.pi
 
 
 def candidates_batch(C, Qv, T, pose_tol):
@@ -270,7 +270,7 @@ def candidates_batch(C, Qv, T, pose_tol):
     for i in range(n):  # a double root polished twice: the copy with the smaller error stays
         stay = []
         for j in (j for j in np.argsort(err[i]) if kept[i, j]):
-            d = np.abs(np.remainder(q[i, stay] - q[i, j] + math.pi, _TWO_PI) - math.pi)
+            d = np.abs(np.remainder(q[i, stay] - q[i, j] + math.pi, math.tau) - math.pi)
             if stay and np.any(np.max(d, axis=1) <= MERGE_TOL):
                 kept[i, j] = False
             else:
@@ -291,7 +291,7 @@ def solve_batch(C, Qv, T, pose_tol, singular_tol, duplicate_tol, slots):
         for j in np.flatnonzero(kept[i]):
             if m == slots:
                 break
-            d = np.abs(np.remainder(out[i, :m] - q[i, j] + math.pi, _TWO_PI) - math.pi)
+            d = np.abs(np.remainder(out[i, :m] - q[i, j] + math.pi, math.tau) - math.pi)
             if m and np.any(np.max(d, axis=1) <= duplicate_tol):
                 continue
             out[i, m] = q[i, j]
