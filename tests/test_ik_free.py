@@ -280,3 +280,19 @@ def test_seven_joint_explain_suggests_a_free_joint():
     for j in (6, 7):
         assert f"--free panda_joint{j}: family reversed_spherical_two_intersecting" in text
     assert "--free panda_joint5: no closed-form family" in text
+
+
+def test_base_side_free_joint(tmp_path):
+    """The free joint at the base end (the iiwa-like arm's a1): the chain of joints 2-7 with the
+    target moved by e^(-xi1 theta); the generating q recovered, exact solutions confirmed."""
+    import derive
+    files = derive.generate(IIWA, tmp_path, forms=["poe"], free="a1")
+    mod = import_module(files.file(".py"))
+    r = ref.load_robot(IIWA)
+    lim = np.array([j.limits for j in r.joints])
+    q = np.random.default_rng(11).uniform(lim[:, 0], lim[:, 1], size=(2000, 7))
+    P = ref.matrix_to_pose(ref.fk_poe(r.joints, r.M, q))
+    res = mod.ik(P, free=q[:, 0])
+    d = np.abs(_wrap(res.q - q[:, None, :])).max(axis=-1)
+    assert (np.where(res.exact, d, np.inf).min(axis=-1) <= 1e-8).all()
+    _check_exact(dict(ref=r), res, P)
