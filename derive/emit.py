@@ -350,8 +350,30 @@ def _ik_context(robot, ik_programs):
                 q_slice=sl(0), flag_slice=sl(1), ok_slice=sl(2),
                 bad_slice=sl(3), q_start=offs[0], bad_start=offs[3], functions=[_c_ik_function(p, robot) for p in ik_programs.values()],
                 polish=_c_per_solution(ik_programs, robot))
-    ctx["kernel"] = _c_ik_batch(ik_programs[ctx["default"]], robot)
+    default = ik_programs[ctx["default"]]
+    # the lane kernel reads poses only: an IK with a free joint's value as a second input has none
+    ctx["kernel"] = None if any(a == "free" for a, _ in default.inputs) else _c_ik_batch(default, robot)
     return ctx
+
+
+def _free_context(robot, free, ctx):
+    """The IK context's free-joint entries: the free joint (``free``, its
+    0-based index, or None) as an input of every IK function."""
+    n = robot.c_name.upper()
+    if free is None:
+        ctx.update(free=None, free_pass="", free_unpack="", free_chunk="", free_signature="")
+        return
+    j = robot.joints[free]
+    lo, hi = j.limits if j.limits is not None else (-math.pi, math.pi)
+    ctx.update(free=dict(index=free, number=free + 1, name=j.name, name_doc=tx.py_docstring(repr(j.name)),
+                         name_c=tx.c_comment(repr(j.name)),
+                         lower=repr(float(lo)), upper=repr(float(hi))),
+               free_pass=", free", free_unpack=", *free.tolist()", free_chunk=", free[s]",
+               free_signature="free, ")
+    ctx["c_args"] = f"const double pose[7], const double free[], double q[][{n}_N_JOINTS], int flags[]"
+    ctx["c_call"] = "pose, free, q, flags"
+    ctx["nearest_args"] = "const double pose[7], const double free[], const double seed[], double q[]"
+    ctx["nearest_call"] = "pose, free, qs, fl"
 
 
 def _numbers(a) -> str:
@@ -388,12 +410,14 @@ def _general_context(robot, pl, fill):
 
 
 def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_programs=None,
-                command=None, general=None):
+                command=None, general=None, free=None):
     """Write <out>/<name>/<name>.py, .h, .c for the FK programs {form: Program}
     and, when given, the IK programs {form: Program}, or ``general``: (plan,
     fill Program) of the general 6R method, whose IK is in the NumPy module only
     (the C has FK only).  ``command``: the argument vector quoted in the banners
-    as the way to regenerate them."""
+    as the way to regenerate them.  ``free``: the 0-based index of the free
+    joint of a 7-joint arm whose IK programs take it as a second input
+    (``free``)."""
     from .fk import DEFAULT_FORM
     out = output_dir(robot, out_dir)
     env = _env()
@@ -428,6 +452,7 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
         ik_ctx["nearest_args"] = ", ".join(["const double pose[7]"] + (["const double p[]"] if symbolic else [])
                                            + ["const double seed[]", "double q[]"])
         ik_ctx["nearest_call"] = "pose, p, qs, fl" if symbolic else "pose, qs, fl"
+        _free_context(robot, free, ik_ctx)
     if ik_programs or general is not None:
         extra_py.append(_numpy_function(matrix_pose_program(), "m"))
     if general is not None:
@@ -480,6 +505,10 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
         ik_call=f"poses{sym}, (double (*)[{robot.c_name.upper()}_N_JOINTS])q, flags",
         lanes_args="size_t n, const double *poses, " + ("const double *p, " if symbolic else "")
         + "double *q, int *flags, int *counts", lanes_call=f"n, poses{sym}, q, flags, counts")
+    if ik_ctx and free is not None:
+        ctx["batch"]["ik_args"] = ("size_t n, const double *poses, const double *free, double *q, int *flags, "
+                                   "int *counts, int threads")
+        ctx["batch"]["ik_call"] = f"poses, free, (double (*)[{robot.c_name.upper()}_N_JOINTS])q, flags"
     files[f"{robot.c_name}.h"] = env.get_template("c/header.h.j2").render(**ctx)
     files[f"{robot.c_name}.c"] = env.get_template("c/source.c.j2").render(**ctx)
     return [write_file(out / fname, text) for fname, text in files.items()]
@@ -509,13 +538,14 @@ def _ikfast_programs():
             ikfast.matrix_program(pose_matrix_program()))
 
 
-def write_ikfast(robot, out_dir, command=None):
+def write_ikfast(robot, out_dir, command=None, free=None):
     """<out>/<name>/<name>_ikfast_solver.cpp: IKFast's interface for MoveIt's
     IKFast plugin around the emitted C (printers/ikfast.py), which it includes:
-    write <name>.c and <name>.h with IK (numeric parameters) beside it."""
+    write <name>.c and <name>.h with IK (numeric parameters) beside it; ``free``:
+    the 0-based index of their free joint (``--free``), IKFast's free parameter."""
     from .printers import ikfast
     out = output_dir(robot, out_dir)
     ctx = ikfast.context(robot, banner_lines(robot, "IKFast solver (C++) for MoveIt's IKFast plugin",
-                                             command), *_ikfast_programs())
+                                             command), *_ikfast_programs(), free=free)
     text = _env().get_template("ikfast/solver.cpp.j2").render(**ctx)
     return write_file(out / f"{robot.c_name}_ikfast_solver.cpp", text)
