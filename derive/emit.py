@@ -188,6 +188,7 @@ def _scalar_function(program: Program, extra_args=()):
     pr = MathPrinter()
     args = [s.name for arr, syms in program.inputs if arr != "p" for s in syms] + list(extra_args)
     body = pr.lines(program)
+    counts, note = _scalar_counts(program, pr)
     values = [pr.expr(e) for o in program.outputs for e in o.exprs]
     post = []
     if program.per_solution is not None:
@@ -204,7 +205,8 @@ def _scalar_function(program: Program, extra_args=()):
                 f"            out[f] = r[{nj}]"]
     return dict(name=program.name, args=", ".join(args), doc=program.doc, body=body,
                 returns=values, post=post, head="out = " if post else "return ",
-                ops=_ops(program, f"_{PER_SOLUTION}_1", extra_cmp=2 if post else 0))  # the two tests in post
+                ops=_ops(program, f"_{PER_SOLUTION}_1", extra_cmp=2 if post else 0,  # the two tests in post
+                         body=counts, note=note))
 
 
 def _c_body(program: Program):
@@ -219,6 +221,16 @@ def _c_body(program: Program):
     note = (f" (the atan2 loop's body counted once: per call it runs {pr.atan2_batched} times)"
             if pr.atan2_batched else "")
     return body, counts, note
+
+
+def _scalar_counts(program: Program, pr: MathPrinter):
+    """The one-pose function's body counts as written (its atan2 calls one
+    np.arctan2 when pr batched them) and the note saying so ("" if not)."""
+    counts = count_body(program)
+    if pr.atan2_batched:
+        counts.trig_by_name["atan2"] -= pr.atan2_batched - 1
+    note = (f" (one np.arctan2 of {pr.atan2_batched} angles)" if pr.atan2_batched else "")
+    return counts, note
 
 
 def _c_function(program: Program, robot, symbolic_params):

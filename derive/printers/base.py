@@ -233,3 +233,50 @@ def _negative(t) -> bool:
         return t < 0
     c, _ = t.as_coeff_Mul()
     return c.is_Number and c < 0
+
+
+def atan2_group(stmts):
+    """(before, calls, after): the top-level atan2 assignments (calls), the
+    statements that do not depend on them (before, in order) and those that do
+    (after, in order), so that the calls can be made together (the C's one
+    vectorisable loop, the one-pose Python's one np.arctan2); None for fewer
+    than two calls or when a call's arguments depend on another call."""
+    calls = [st for st in stmts if isinstance(st, Assign) and isinstance(st.expr, sp.atan2)]
+    if len(calls) < 2:
+        return None
+    ids = {id(st) for st in calls}
+    tainted = {st.symbol for st in calls}
+    before, after = [], []
+    for st in stmts:
+        if id(st) in ids:
+            continue
+        if _uses(st) & tainted:
+            after.append(st)
+            tainted |= _defines(st)
+        else:
+            before.append(st)
+    if any(st.expr.free_symbols & tainted for st in calls):
+        return None
+    return before, calls, after
+
+
+def _uses(st) -> set:
+    if isinstance(st, Assign):
+        return set(st.expr.free_symbols)
+    out = set()
+    for cond, body in st.cases:
+        if cond is not None:
+            out |= cond.free_symbols
+        for b in body:
+            out |= _uses(b)
+    return out
+
+
+def _defines(st) -> set:
+    if isinstance(st, Assign):
+        return {st.symbol}
+    out = set(st.phis)
+    for _, body in st.cases:
+        for b in body:
+            out |= _defines(b)
+    return out

@@ -3,10 +3,7 @@ from __future__ import annotations
 
 import math
 
-import sympy as sp
-
-from ..program import Assign
-from .base import ExprPrinter
+from .base import ExprPrinter, atan2_group
 
 
 class CPrinter(ExprPrinter):
@@ -50,7 +47,7 @@ class CPrinter(ExprPrinter):
                 out.append(f"{pad}}}")
 
         declared = set()
-        split = _atan2_group(program.statements) if self.own_atan2 else None
+        split = atan2_group(program.statements) if self.own_atan2 else None
         self.atan2_batched = 0
         if split is None:
             self.statements(program.statements, emit)
@@ -80,52 +77,6 @@ class CPrinter(ExprPrinter):
         out += [f"{indent}const double {self.symbol(st.symbol)} = atan2_t[{i}];"
                 for i, st in enumerate(calls)]
         return out
-
-
-def _atan2_group(stmts):
-    """(before, calls, after): the top-level atan2 assignments (calls), the
-    statements that do not depend on them (before, in order) and those that do
-    (after, in order), so that the calls can be made together; None for fewer
-    than two calls or when a call's arguments depend on another call."""
-    calls = [st for st in stmts if isinstance(st, Assign) and isinstance(st.expr, sp.atan2)]
-    if len(calls) < 2:
-        return None
-    ids = {id(st) for st in calls}
-    tainted = {st.symbol for st in calls}
-    before, after = [], []
-    for st in stmts:
-        if id(st) in ids:
-            continue
-        if _uses(st) & tainted:
-            after.append(st)
-            tainted |= _defines(st)
-        else:
-            before.append(st)
-    if any(st.expr.free_symbols & tainted for st in calls):
-        return None
-    return before, calls, after
-
-
-def _uses(st) -> set:
-    if isinstance(st, Assign):
-        return set(st.expr.free_symbols)
-    out = set()
-    for cond, body in st.cases:
-        if cond is not None:
-            out |= cond.free_symbols
-        for b in body:
-            out |= _uses(b)
-    return out
-
-
-def _defines(st) -> set:
-    if isinstance(st, Assign):
-        return {st.symbol}
-    out = set(st.phis)
-    for _, body in st.cases:
-        for b in body:
-            out |= _defines(b)
-    return out
 
 
 #: Coefficients c0..c10 of atan(r) = r + r z (c0 + c1 z + ... + c10 z^10), z = r^2,
