@@ -21,8 +21,9 @@ import pytest
 import shipped
 
 IK_ROBOTS = ("staubli_tx60", "ur5", "puma560", "thesis_arm")
-#: the one-point and array functions differ only in libm vs NumPy's sin/cos/atan2
-#: (an ulp of the angle); absolute tolerance on angles and flags equal
+#: the one-point and array functions differ only where math's sin/cos/sqrt and
+#: NumPy's loops round differently (atan2 is np.arctan2 on both paths: one call
+#: on two lists for one pose); absolute tolerance on angles and flags equal
 TOL = 1e-15
 
 
@@ -51,14 +52,16 @@ def _poses(m, n=120, seed=1):
     return Q, np.concatenate([P, U, bad])
 
 
-def _same(a, b, what):
+def _same(a, b, what, tol=TOL):
     """IKSolutions / arrays equal field by field: types, shapes, dtypes, booleans
-    exactly, NaN where NaN, numbers to TOL."""
+    exactly, NaN where NaN, numbers to tol (0: bitwise)."""
     assert type(a) is type(b), what
     for i, (x, y) in enumerate(zip(a, b)):
         assert type(x) is type(y) and np.shape(x) == np.shape(y) and x.dtype == y.dtype, (what, i)
         if x.dtype == bool:
             assert np.array_equal(x, y), (what, i, x, y)
+        elif tol == 0:
+            assert np.array_equal(x, y, equal_nan=True), (what, i, np.nanmax(np.abs(x - y)))
         else:
             assert np.array_equal(np.isnan(x), np.isnan(y)), (what, i, x, y)
             assert np.allclose(x, y, rtol=0, atol=TOL, equal_nan=True), (what, i, np.nanmax(np.abs(x - y)))
@@ -79,14 +82,16 @@ def _array_path(m, p, form=None, **kw):
 
 def test_one_pose_matches_array_path(mod):
     """Each pose alone (the one-point path) against the array function on all the
-    poses at once (element-wise: row k is pose k's array-path result)."""
+    poses at once (element-wise: row k is pose k's array-path result), bitwise:
+    these IK programs use no transcendental function but atan2, the rest is
+    arithmetic and sqrt, rounded alike by math and NumPy."""
     Q, P = _poses(mod)
     for form in mod.IK_FORMS:
         batch = _array_path(mod, P, form)
         scalar = 0
         for k, p in enumerate(P):
             scalar += mod._ik_one(p, form) is not None
-            _same(mod.ik(p, form), type(batch)(*[a[k] for a in batch]), (form, k))
+            _same(mod.ik(p, form), type(batch)(*[a[k] for a in batch]), (form, k), tol=0)
         # the one-point function itself evaluated (did not fall back) on the FK poses at least
         assert scalar >= len(Q), (form, scalar, len(P))
 

@@ -2794,7 +2794,7 @@ def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
     ]
 
 
-# ops: mul=257 add=158 neg=25 div=15 sqrt=16 trig=20 (atan2=20) cmp=74
+# ops: mul=257 add=158 neg=25 div=15 sqrt=16 trig=1 (atan2=1) cmp=74 (one np.arctan2 of 20 angles)
 def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qx*qx
@@ -3025,56 +3025,37 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v14 = -t5 - v4
     v15 = v10 + v5
     v16 = v6 - v9
-    v87 = _atan2(v53, v52)
-    v88 = _atan2(v46, v45)
-    v89 = _atan2(v27, v26)
     v103 = v14*v94 + v15*v96 + v16*v98
     v106 = v14*v95 + v15*v97 + v16*v99
     v109 = v15*v52 - v14*v53
-    v120 = _atan2(v116, v115)
-    v121 = _atan2(v119, v118)
     v122 = t33*v103 + t34*v109 + v106*v119
     v125 = v109*v115 - v103*v116
-    v131 = _atan2(v125, v122)
-    v132 = (t37 + v120 if v120 > 0.0 else v120 + 3.141592653589793)
-    v133 = (t37 + v131 if v131 > 0.0 else v131 + 3.141592653589793)
     v134 = (1.0 if t32 else 0.0)
-    v137 = _atan2(v67, v66)
-    v138 = _atan2(v60, v59)
     v149 = v14*v143 + v145*v15 + v147*v16
     v152 = v14*v144 + v146*v15 + v148*v16
     v155 = v15*v66 - v14*v67
-    v166 = _atan2(v162, v161)
-    v167 = _atan2(v165, v164)
     v168 = t40*v149 + t41*v155 + v152*v165
     v171 = v155*v161 - v149*v162
-    v177 = _atan2(v171, v168)
-    v178 = (t37 + v166 if v166 > 0.0 else v166 + 3.141592653589793)
-    v179 = (t37 + v177 if v177 > 0.0 else v177 + 3.141592653589793)
     v180 = (1.0 if t39 else 0.0)
-    v182 = _atan2(v79, v78)
-    v183 = _atan2(v29, v28)
     v194 = v14*v188 + v15*v190 + v16*v192
     v197 = v14*v189 + v15*v191 + v16*v193
-    v208 = _atan2(v204, v203)
-    v209 = _atan2(v207, v206)
     v210 = t45*v109 + t46*v194 + v197*v207
     v213 = v109*v203 - v194*v204
-    v219 = _atan2(v213, v210)
-    v220 = (t37 + v208 if v208 > 0.0 else v208 + 3.141592653589793)
-    v221 = (t37 + v219 if v219 > 0.0 else v219 + 3.141592653589793)
     v222 = (1.0 if t44 else 0.0)
-    v224 = _atan2(v86, v85)
     v235 = v14*v229 + v15*v231 + v16*v233
     v238 = v14*v230 + v15*v232 + v16*v234
-    v249 = _atan2(v245, v244)
-    v250 = _atan2(v248, v247)
     v251 = t50*v155 + t51*v235 + v238*v248
     v254 = v155*v244 - v235*v245
-    v260 = _atan2(v254, v251)
+    v263 = (1.0 if t49 else 0.0)
+    v87, v88, v89, v120, v121, v131, v137, v138, v166, v167, v177, v182, v183, v208, v209, v219, v224, v249, v250, v260 = np.arctan2([v53, v46, v27, v116, v119, v125, v67, v60, v162, v165, v171, v79, v29, v204, v207, v213, v86, v245, v248, v254], [v52, v45, v26, v115, v118, v122, v66, v59, v161, v164, v168, v78, v28, v203, v206, v210, v85, v244, v247, v251]).tolist()
+    v132 = (t37 + v120 if v120 > 0.0 else v120 + 3.141592653589793)
+    v133 = (t37 + v131 if v131 > 0.0 else v131 + 3.141592653589793)
+    v178 = (t37 + v166 if v166 > 0.0 else v166 + 3.141592653589793)
+    v179 = (t37 + v177 if v177 > 0.0 else v177 + 3.141592653589793)
+    v220 = (t37 + v208 if v208 > 0.0 else v208 + 3.141592653589793)
+    v221 = (t37 + v219 if v219 > 0.0 else v219 + 3.141592653589793)
     v261 = (t37 + v249 if v249 > 0.0 else v249 + 3.141592653589793)
     v262 = (t37 + v260 if v260 > 0.0 else v260 + 3.141592653589793)
-    v263 = (1.0 if t49 else 0.0)
     return [
         v87,
         v88,
@@ -3144,7 +3125,7 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     ]
 
 
-# ops: mul=221 add=142 neg=17 div=15 sqrt=16 trig=20 (atan2=20) cmp=78
+# ops: mul=221 add=142 neg=17 div=15 sqrt=16 trig=1 (atan2=1) cmp=78 (one np.arctan2 of 20 angles)
 def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qx*qx
@@ -3377,44 +3358,25 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v25 = (1.0 if v21 <= 3.484089958902921e-20 else 0.0)
     t48 = 1.0 - v25
     t49 = t47*t48
-    v99 = _atan2(v53, v52)
-    v100 = _atan2(v46, v45)
-    v101 = _atan2(v27, v26)
     v110 = (1.0 if t32 else 0.0)
     v117 = (1.0 if t33 else v113)
     v118 = (0.0 if t33 else v112)
-    v119 = _atan2(v108, v107)
-    v120 = _atan2(v105, v104)
-    v121 = _atan2(v118, v117)
-    v122 = (t34 + v119 if v119 > 0.0 else v119 + 3.141592653589793)
-    v123 = (t34 + v121 if v121 > 0.0 else v121 + 3.141592653589793)
-    v138 = _atan2(v67, v66)
-    v139 = _atan2(v60, v59)
     v148 = (1.0 if t36 else 0.0)
     v155 = (1.0 if t37 else v151)
     v156 = (0.0 if t37 else v150)
-    v157 = _atan2(v146, v145)
-    v158 = _atan2(v143, v142)
-    v159 = _atan2(v156, v155)
-    v160 = (t34 + v157 if v157 > 0.0 else v157 + 3.141592653589793)
-    v161 = (t34 + v159 if v159 > 0.0 else v159 + 3.141592653589793)
-    v171 = _atan2(v79, v78)
-    v172 = _atan2(v29, v28)
     v181 = (1.0 if t38 else 0.0)
     v188 = (1.0 if t39 else v184)
     v189 = (0.0 if t39 else v183)
-    v190 = _atan2(v179, v178)
-    v191 = _atan2(v176, v175)
-    v192 = _atan2(v189, v188)
-    v193 = (t34 + v190 if v190 > 0.0 else v190 + 3.141592653589793)
-    v194 = (t34 + v192 if v192 > 0.0 else v192 + 3.141592653589793)
-    v204 = _atan2(v86, v85)
     v213 = (1.0 if t40 else 0.0)
     v220 = (1.0 if t41 else v216)
     v221 = (0.0 if t41 else v215)
-    v222 = _atan2(v211, v210)
-    v223 = _atan2(v208, v207)
-    v224 = _atan2(v221, v220)
+    v99, v100, v101, v119, v120, v121, v138, v139, v157, v158, v159, v171, v172, v190, v191, v192, v204, v222, v223, v224 = np.arctan2([v53, v46, v27, v108, v105, v118, v67, v60, v146, v143, v156, v79, v29, v179, v176, v189, v86, v211, v208, v221], [v52, v45, v26, v107, v104, v117, v66, v59, v145, v142, v155, v78, v28, v178, v175, v188, v85, v210, v207, v220]).tolist()
+    v122 = (t34 + v119 if v119 > 0.0 else v119 + 3.141592653589793)
+    v123 = (t34 + v121 if v121 > 0.0 else v121 + 3.141592653589793)
+    v160 = (t34 + v157 if v157 > 0.0 else v157 + 3.141592653589793)
+    v161 = (t34 + v159 if v159 > 0.0 else v159 + 3.141592653589793)
+    v193 = (t34 + v190 if v190 > 0.0 else v190 + 3.141592653589793)
+    v194 = (t34 + v192 if v192 > 0.0 else v192 + 3.141592653589793)
     v225 = (t34 + v222 if v222 > 0.0 else v222 + 3.141592653589793)
     v226 = (t34 + v224 if v224 > 0.0 else v224 + 3.141592653589793)
     return [
@@ -3486,7 +3448,7 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     ]
 
 
-# ops: mul=593 add=390 neg=26 div=35 sqrt=37 trig=22 (atan2=22) cmp=126
+# ops: mul=593 add=390 neg=26 div=35 sqrt=37 trig=1 (atan2=1) cmp=126 (one np.arctan2 of 22 angles)
 def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qw*qw
@@ -3965,46 +3927,25 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     t181 = 1.0 - v16
     v78 = (1.0 if v74 <= 1.4449085893999977e-18 else 0.0)
     t182 = t181*(1.0 - v78)
-    v129 = _atan2(v49, v48)
-    v130 = _atan2(v42, v41)
-    v131 = _atan2(v18, v17)
     v140 = (1.0 if t62 else 0.0)
     v158 = (1.0 if t76 else v153)
     v159 = (0.0 if t76 else v154)
-    v160 = _atan2(v138, v137)
-    v161 = _atan2(v135, v134)
-    v162 = _atan2(v159, v158)
-    v163 = (t77 + v160 if v160 > 0.0 else v160 + 3.141592653589793)
-    v164 = (t77 + v162 if v162 > 0.0 else v162 + 3.141592653589793)
-    v189 = _atan2(v63, v62)
-    v190 = _atan2(v56, v55)
     v199 = (1.0 if t95 else 0.0)
     v217 = (1.0 if t109 else v212)
     v218 = (0.0 if t109 else v213)
-    v219 = _atan2(v197, v196)
-    v220 = _atan2(v194, v193)
-    v221 = _atan2(v218, v217)
-    v222 = (t77 + v219 if v219 > 0.0 else v219 + 3.141592653589793)
-    v223 = (t77 + v221 if v221 > 0.0 else v221 + 3.141592653589793)
-    v247 = _atan2(v92, v91)
-    v248 = _atan2(v85, v84)
-    v249 = _atan2(v20, v19)
     v258 = (1.0 if t127 else 0.0)
     v276 = (1.0 if t141 else v271)
     v277 = (0.0 if t141 else v272)
-    v278 = _atan2(v256, v255)
-    v279 = _atan2(v253, v252)
-    v280 = _atan2(v277, v276)
-    v281 = (t77 + v278 if v278 > 0.0 else v278 + 3.141592653589793)
-    v282 = (t77 + v280 if v280 > 0.0 else v280 + 3.141592653589793)
-    v307 = _atan2(v106, v105)
-    v308 = _atan2(v99, v98)
     v317 = (1.0 if t159 else 0.0)
     v335 = (1.0 if t173 else v330)
     v336 = (0.0 if t173 else v331)
-    v337 = _atan2(v315, v314)
-    v338 = _atan2(v312, v311)
-    v339 = _atan2(v336, v335)
+    v129, v130, v131, v160, v161, v162, v189, v190, v219, v220, v221, v247, v248, v249, v278, v279, v280, v307, v308, v337, v338, v339 = np.arctan2([v49, v42, v18, v138, v135, v159, v63, v56, v197, v194, v218, v92, v85, v20, v256, v253, v277, v106, v99, v315, v312, v336], [v48, v41, v17, v137, v134, v158, v62, v55, v196, v193, v217, v91, v84, v19, v255, v252, v276, v105, v98, v314, v311, v335]).tolist()
+    v163 = (t77 + v160 if v160 > 0.0 else v160 + 3.141592653589793)
+    v164 = (t77 + v162 if v162 > 0.0 else v162 + 3.141592653589793)
+    v222 = (t77 + v219 if v219 > 0.0 else v219 + 3.141592653589793)
+    v223 = (t77 + v221 if v221 > 0.0 else v221 + 3.141592653589793)
+    v281 = (t77 + v278 if v278 > 0.0 else v278 + 3.141592653589793)
+    v282 = (t77 + v280 if v280 > 0.0 else v280 + 3.141592653589793)
     v340 = (t77 + v337 if v337 > 0.0 else v337 + 3.141592653589793)
     v341 = (t77 + v339 if v339 > 0.0 else v339 + 3.141592653589793)
     return [
@@ -4076,7 +4017,7 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     ]
 
 
-# ops: mul=662 add=435 neg=30 div=36 sqrt=37 trig=22 (atan2=22) cmp=126
+# ops: mul=662 add=435 neg=30 div=36 sqrt=37 trig=1 (atan2=1) cmp=126 (one np.arctan2 of 22 angles)
 def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qw*qw
@@ -4590,46 +4531,25 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     t200 = 1.0 - v36
     v94 = (1.0 if v90 <= 1.4449085893999977e-18 else 0.0)
     t201 = t200*(1.0 - v94)
-    v145 = _atan2(v67, v66)
-    v146 = _atan2(v60, v59)
-    v147 = _atan2(v38, v37)
     v156 = (1.0 if t81 else 0.0)
     v174 = (1.0 if t95 else v169)
     v175 = (0.0 if t95 else v170)
-    v176 = _atan2(v154, v153)
-    v177 = _atan2(v151, v150)
-    v178 = _atan2(v175, v174)
-    v179 = (t96 + v176 if v176 > 0.0 else v176 + 3.141592653589793)
-    v180 = (t96 + v178 if v178 > 0.0 else v178 + 3.141592653589793)
-    v205 = _atan2(v81, v80)
-    v206 = _atan2(v74, v73)
     v215 = (1.0 if t114 else 0.0)
     v233 = (1.0 if t128 else v228)
     v234 = (0.0 if t128 else v229)
-    v235 = _atan2(v213, v212)
-    v236 = _atan2(v210, v209)
-    v237 = _atan2(v234, v233)
-    v238 = (t96 + v235 if v235 > 0.0 else v235 + 3.141592653589793)
-    v239 = (t96 + v237 if v237 > 0.0 else v237 + 3.141592653589793)
-    v263 = _atan2(v108, v107)
-    v264 = _atan2(v101, v100)
-    v265 = _atan2(v40, v39)
     v274 = (1.0 if t146 else 0.0)
     v292 = (1.0 if t160 else v287)
     v293 = (0.0 if t160 else v288)
-    v294 = _atan2(v272, v271)
-    v295 = _atan2(v269, v268)
-    v296 = _atan2(v293, v292)
-    v297 = (t96 + v294 if v294 > 0.0 else v294 + 3.141592653589793)
-    v298 = (t96 + v296 if v296 > 0.0 else v296 + 3.141592653589793)
-    v323 = _atan2(v122, v121)
-    v324 = _atan2(v115, v114)
     v333 = (1.0 if t178 else 0.0)
     v351 = (1.0 if t192 else v346)
     v352 = (0.0 if t192 else v347)
-    v353 = _atan2(v331, v330)
-    v354 = _atan2(v328, v327)
-    v355 = _atan2(v352, v351)
+    v145, v146, v147, v176, v177, v178, v205, v206, v235, v236, v237, v263, v264, v265, v294, v295, v296, v323, v324, v353, v354, v355 = np.arctan2([v67, v60, v38, v154, v151, v175, v81, v74, v213, v210, v234, v108, v101, v40, v272, v269, v293, v122, v115, v331, v328, v352], [v66, v59, v37, v153, v150, v174, v80, v73, v212, v209, v233, v107, v100, v39, v271, v268, v292, v121, v114, v330, v327, v351]).tolist()
+    v179 = (t96 + v176 if v176 > 0.0 else v176 + 3.141592653589793)
+    v180 = (t96 + v178 if v178 > 0.0 else v178 + 3.141592653589793)
+    v238 = (t96 + v235 if v235 > 0.0 else v235 + 3.141592653589793)
+    v239 = (t96 + v237 if v237 > 0.0 else v237 + 3.141592653589793)
+    v297 = (t96 + v294 if v294 > 0.0 else v294 + 3.141592653589793)
+    v298 = (t96 + v296 if v296 > 0.0 else v296 + 3.141592653589793)
     v356 = (t96 + v353 if v353 > 0.0 else v353 + 3.141592653589793)
     v357 = (t96 + v355 if v355 > 0.0 else v355 + 3.141592653589793)
     return [
@@ -4878,7 +4798,9 @@ def _limited_copies(q, valid):
 def _atan2(y, x):
     """atan2 of two floats for the one-pose path, rounded as the array path's
     np.arctan2 rounds (NumPy's vectorised arctan2 and math.atan2 can differ in
-    the last bit, which would reorder tied solutions between the two paths)."""
+    the last bit, which would reorder tied solutions between the two paths);
+    a one-point function whose atan2 calls do not depend on one another makes
+    them in one np.arctan2 of two lists instead."""
     return float(np.arctan2(y, x))
 
 
@@ -4930,25 +4852,53 @@ def _limits_and_seed(res, within_limits, seed):
     return IKSolutions(q, valid, valid & exact, valid & least_squares, valid & singular, rejected.copy())
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=5 (calls the formulation's _ik_*_1)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=3 (builds the four rows of booleans)
+def _slot_pattern(v):
+    """What ik() makes of a one-point output's flags, valid indicators and
+    rejected flag: ((4, MAX_SOLUTIONS) valid, exact, least_squares, singular
+    rows, read-only; the q rows of the slots that are not valid; rejected), kept
+    for reuse by v[_TAIL] (at most 512 patterns); None when a valid slot's flag
+    is not a number (the array path decides)."""
+    rejected = v[_BAD] != 0.0
+    valid = [o == 1.0 and not rejected for o in v[_OK]]
+    try:
+        flags = [int(f) if g else 0 for f, g in zip(v[_FLAGS], valid)]
+    except _MATH_ERRORS:
+        return None
+    b = np.array([valid] + [[f & k != 0 for f in flags] for k in (1, 2, 4)])
+    b.flags.writeable = False
+    out = b, [r for r, g in zip(_Q_ROWS, valid) if not g], np.True_ if rejected else np.False_
+    if len(_SLOT_PATTERNS) < 512:
+        _SLOT_PATTERNS[tuple(v[_TAIL])] = out
+    return out
+
+
+#: _slot_pattern's results by the one-point output's v[_TAIL] (flags, valid
+#: indicators, rejected flag)
+_SLOT_PATTERNS = {}
+_TAIL = slice(min(_FLAGS.start, _OK.start, _BAD), None)
+_SHAPE = (MAX_SOLUTIONS, N_JOINTS)
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls the formulation's _ik_*_1, _slot_pattern for a new pattern)
 def _ik_one(pose, form):
     """One pose (7,) through the one-point function, as ik() returns it; None
     when math raised (the pose then goes through the array function)."""
     try:
         v = _IK1[form](*pose.tolist())
-        rejected = v[_BAD] != 0.0
-        valid = [o == 1.0 and not rejected for o in v[_OK]]
-        flags = [int(f) if g else 0 for f, g in zip(v[_FLAGS], valid)]
     except _MATH_ERRORS:
         return None
+    pat = _SLOT_PATTERNS.get(tuple(v[_TAIL]))
+    if pat is None:
+        pat = _slot_pattern(v)
+        if pat is None:
+            return None
+    b, nan_rows, rejected = pat
     q = v[_Q]
-    for r, g in zip(_Q_ROWS, valid):
-        if not g:
-            q[r] = _NAN_ROW
-    b = np.array([valid, [f & 1 != 0 for f in flags], [f & 2 != 0 for f in flags],
-                  [f & 4 != 0 for f in flags]])
-    return IKSolutions(np.array(q).reshape(MAX_SOLUTIONS, N_JOINTS), b[0], b[1], b[2], b[3],
-                       np.bool_(rejected))
+    for r in nan_rows:
+        q[r] = _NAN_ROW
+    b = b.copy()
+    return IKSolutions(np.array(q).reshape(_SHAPE), b[0], b[1], b[2], b[3], rejected)
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, _ik_one or the formulation's _ik_*, _limits_and_seed)
@@ -4997,7 +4947,7 @@ def _widens(batch, other):
         return True
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls _ik_block per _CHUNK poses)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls _ik_one for one (7,) pose, else _ik_block per _CHUNK poses)
 def ik(pose, form=None, *, within_limits=False, seed=None):
     """Every IK solution of poses (..., 7) = (x, y, z, qw, qx, qy, qz) or
     matrices (..., 4, 4).  A pose with NaN/inf, a quaternion norm off 1 by more
@@ -5020,6 +4970,10 @@ def ik(pose, form=None, *, within_limits=False, seed=None):
     form = DEFAULT_IK_FORM if form is None else form
     if form not in _IK:
         raise ValueError(f"unknown IK formulation {form!r}; this robot has {', '.join(IK_FORMS)}")
+    if pose.shape == (7,) and seed is None and not within_limits:
+        out = _ik_one(pose, form)  # None: math raised, _ik_block decides
+        if out is not None:
+            return out
     if pose.ndim >= 2 and pose.shape[-2:] == (4, 4):
         tail = (4, 4)
     elif pose.ndim == 0 or pose.shape[-1] != 7:

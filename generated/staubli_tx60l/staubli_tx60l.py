@@ -2765,7 +2765,7 @@ def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
     ]
 
 
-# ops: mul=252 add=161 neg=17 div=15 sqrt=16 trig=20 (atan2=20) cmp=74
+# ops: mul=252 add=161 neg=17 div=15 sqrt=16 trig=1 (atan2=1) cmp=74 (one np.arctan2 of 20 angles)
 def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qx*qx
@@ -2873,8 +2873,6 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     t33 = v110*v113
     v114 = v107*v112
     t36 = -3.141592653589793
-    v115 = _atan2(v111, v110)
-    t37 = t36 + v115
     v64 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v62 else v62))
     v65 = (1.0 if t25 else v60*v64)
     v66 = (0.0 if t25 else v61*v64)
@@ -2905,8 +2903,6 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v161 = (0.0 if t39 else v156*v159)
     t41 = v161*v163
     v164 = v157*v162
-    v165 = _atan2(v161, v160)
-    t44 = t36 + v165
     v70 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v68 else v68))
     v72 = (0.0 if t26 else t22*v70)
     v187 = v51*v72
@@ -2932,8 +2928,6 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v206 = (1.0 if t45 else v199*v205)
     t47 = v206*v209
     v210 = v203*v208
-    v211 = _atan2(v207, v206)
-    t50 = t36 + v211
     v76 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v74 else v74))
     v78 = (0.0 if t27 else t15*v76)
     v232 = v65*v78
@@ -2959,8 +2953,6 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v251 = (1.0 if t51 else v244*v250)
     t53 = v251*v254
     v255 = v248*v253
-    v256 = _atan2(v252, v251)
-    t56 = t36 + v256
     v29 = (1.0 if abs(v25) > 0.18000000001799998 else 0.0)
     v36 = (1.0 if v34 < -1.6774249999999897e-10 else 0.0)
     v134 = _maximum((0.0 if 0.0 >= v29 else v29), v36)
@@ -2990,65 +2982,54 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v31 = (1.0 if v27 <= 3.24e-20 else 0.0)
     t63 = 1.0 - v31
     t64 = t62*t63
-    v79 = _atan2(v52, v51)
-    v80 = _atan2(v45, v44)
-    v81 = _atan2(t28, t29)
     v92 = -t6
     v98 = t7*v88 + t8*v90 + v86*v92
     v101 = t7*v89 + t8*v91 + v87*v92
     v104 = t7*v51 - v52*v92
-    v116 = _atan2(v114, v113)
     v117 = t32*v104 + t33*v98 + v101*v114
     v120 = v111*v98 - v104*v110
-    v126 = _atan2(v120, v117)
+    v133 = (1.0 if t31 else 0.0)
+    v148 = t7*v144 + t8*v146 + v142*v92
+    v151 = t7*v145 + t8*v147 + v143*v92
+    v154 = t7*v65 - v66*v92
+    v167 = t40*v148 + t41*v154 + v151*v164
+    v170 = v148*v161 - v154*v160
+    v183 = (1.0 if t39 else 0.0)
+    v197 = t7*v193 + t8*v195 + v191*v92
+    v200 = t7*v194 + t8*v196 + v192*v92
+    v213 = t46*v104 + t47*v197 + v200*v210
+    v216 = v197*v207 - v104*v206
+    v229 = (1.0 if t45 else 0.0)
+    v242 = t7*v238 + t8*v240 + v236*v92
+    v245 = t7*v239 + t8*v241 + v237*v92
+    v258 = t52*v154 + t53*v242 + v245*v255
+    v261 = v242*v252 - v154*v251
+    v274 = (1.0 if t51 else 0.0)
+    v115, v165, v211, v256, v79, v80, v81, v116, v126, v136, v137, v166, v176, v185, v186, v212, v222, v231, v257, v267 = np.arctan2([v111, v161, v207, v252, v52, v45, t28, v114, v120, v66, v59, v164, v170, v72, -t28, v210, v216, v78, v255, v261], [v110, v160, v206, v251, v51, v44, t29, v113, v117, v65, v58, v163, v167, v71, t29, v209, v213, v77, v254, v258]).tolist()
+    t37 = t36 + v115
+    t44 = t36 + v165
+    t50 = t36 + v211
+    t56 = t36 + v256
     v128 = t36 + v116
     v129 = (t37 if v115 > 0.0 else v115 + 3.141592653589793)
     v130 = t36 + v129
     v131 = -v116 - 3.141592653589793
     v132 = (t36 + v126 if v126 > 0.0 else v126 + 3.141592653589793)
-    v133 = (1.0 if t31 else 0.0)
-    v136 = _atan2(v66, v65)
-    v137 = _atan2(v59, v58)
-    v148 = t7*v144 + t8*v146 + v142*v92
-    v151 = t7*v145 + t8*v147 + v143*v92
-    v154 = t7*v65 - v66*v92
-    v166 = _atan2(v164, v163)
-    v167 = t40*v148 + t41*v154 + v151*v164
-    v170 = v148*v161 - v154*v160
-    v176 = _atan2(v170, v167)
     v178 = t36 + v166
     v179 = (t44 if v165 > 0.0 else v165 + 3.141592653589793)
     v180 = t36 + v179
     v181 = -v166 - 3.141592653589793
     v182 = (t36 + v176 if v176 > 0.0 else v176 + 3.141592653589793)
-    v183 = (1.0 if t39 else 0.0)
-    v185 = _atan2(v72, v71)
-    v186 = _atan2(-t28, t29)
-    v197 = t7*v193 + t8*v195 + v191*v92
-    v200 = t7*v194 + t8*v196 + v192*v92
-    v212 = _atan2(v210, v209)
-    v213 = t46*v104 + t47*v197 + v200*v210
-    v216 = v197*v207 - v104*v206
-    v222 = _atan2(v216, v213)
     v224 = t36 + v212
     v225 = (t50 if v211 > 0.0 else v211 + 3.141592653589793)
     v226 = t36 + v225
     v227 = -v212 - 3.141592653589793
     v228 = (t36 + v222 if v222 > 0.0 else v222 + 3.141592653589793)
-    v229 = (1.0 if t45 else 0.0)
-    v231 = _atan2(v78, v77)
-    v242 = t7*v238 + t8*v240 + v236*v92
-    v245 = t7*v239 + t8*v241 + v237*v92
-    v257 = _atan2(v255, v254)
-    v258 = t52*v154 + t53*v242 + v245*v255
-    v261 = v242*v252 - v154*v251
-    v267 = _atan2(v261, v258)
     v269 = t36 + v257
     v270 = (t56 if v256 > 0.0 else v256 + 3.141592653589793)
     v271 = t36 + v270
     v272 = -v257 - 3.141592653589793
     v273 = (t36 + v267 if v267 > 0.0 else v267 + 3.141592653589793)
-    v274 = (1.0 if t51 else 0.0)
     return [
         v79,
         v80,
@@ -3118,7 +3099,7 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     ]
 
 
-# ops: mul=216 add=133 neg=19 div=15 sqrt=16 trig=20 (atan2=20) cmp=78
+# ops: mul=216 add=133 neg=19 div=15 sqrt=16 trig=1 (atan2=1) cmp=78 (one np.arctan2 of 20 angles)
 def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qx*qx
@@ -3337,44 +3318,25 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v31 = (1.0 if v27 <= 3.24e-20 else 0.0)
     t44 = 1.0 - v31
     t45 = t43*t44
-    v91 = _atan2(v52, v51)
-    v92 = _atan2(v45, v44)
-    v93 = _atan2(t25, t26)
     v102 = (1.0 if t28 else 0.0)
     v109 = (1.0 if t29 else -v105)
     v110 = (0.0 if t29 else -v104)
-    v111 = _atan2(v100, v99)
-    v112 = _atan2(v97, v96)
-    v113 = _atan2(v110, v109)
-    v114 = (t30 + v111 if v111 > 0.0 else v111 + 3.141592653589793)
-    v115 = (t30 + v113 if v113 > 0.0 else v113 + 3.141592653589793)
-    v130 = _atan2(v66, v65)
-    v131 = _atan2(v59, v58)
     v140 = (1.0 if t32 else 0.0)
     v147 = (1.0 if t33 else -v143)
     v148 = (0.0 if t33 else -v142)
-    v149 = _atan2(v138, v137)
-    v150 = _atan2(v135, v134)
-    v151 = _atan2(v148, v147)
-    v152 = (t30 + v149 if v149 > 0.0 else v149 + 3.141592653589793)
-    v153 = (t30 + v151 if v151 > 0.0 else v151 + 3.141592653589793)
-    v163 = _atan2(v72, v71)
-    v164 = _atan2(-t25, t26)
     v173 = (1.0 if t34 else 0.0)
     v180 = (1.0 if t35 else -v176)
     v181 = (0.0 if t35 else -v175)
-    v182 = _atan2(v171, v170)
-    v183 = _atan2(v168, v167)
-    v184 = _atan2(v181, v180)
-    v185 = (t30 + v182 if v182 > 0.0 else v182 + 3.141592653589793)
-    v186 = (t30 + v184 if v184 > 0.0 else v184 + 3.141592653589793)
-    v196 = _atan2(v78, v77)
     v205 = (1.0 if t36 else 0.0)
     v212 = (1.0 if t37 else -v208)
     v213 = (0.0 if t37 else -v207)
-    v214 = _atan2(v203, v202)
-    v215 = _atan2(v200, v199)
-    v216 = _atan2(v213, v212)
+    v91, v92, v93, v111, v112, v113, v130, v131, v149, v150, v151, v163, v164, v182, v183, v184, v196, v214, v215, v216 = np.arctan2([v52, v45, t25, v100, v97, v110, v66, v59, v138, v135, v148, v72, -t25, v171, v168, v181, v78, v203, v200, v213], [v51, v44, t26, v99, v96, v109, v65, v58, v137, v134, v147, v71, t26, v170, v167, v180, v77, v202, v199, v212]).tolist()
+    v114 = (t30 + v111 if v111 > 0.0 else v111 + 3.141592653589793)
+    v115 = (t30 + v113 if v113 > 0.0 else v113 + 3.141592653589793)
+    v152 = (t30 + v149 if v149 > 0.0 else v149 + 3.141592653589793)
+    v153 = (t30 + v151 if v151 > 0.0 else v151 + 3.141592653589793)
+    v185 = (t30 + v182 if v182 > 0.0 else v182 + 3.141592653589793)
+    v186 = (t30 + v184 if v184 > 0.0 else v184 + 3.141592653589793)
     v217 = (t30 + v214 if v214 > 0.0 else v214 + 3.141592653589793)
     v218 = (t30 + v216 if v216 > 0.0 else v216 + 3.141592653589793)
     return [
@@ -3446,7 +3408,7 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     ]
 
 
-# ops: mul=567 add=366 neg=27 div=30 sqrt=31 trig=20 (atan2=20) cmp=108
+# ops: mul=567 add=366 neg=27 div=30 sqrt=31 trig=1 (atan2=1) cmp=108 (one np.arctan2 of 20 angles)
 def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qw*qw
@@ -3876,44 +3838,25 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     v22 = (1.0 if v18 <= 3.24e-20 else 0.0)
     t164 = 1.0 - v22
     t165 = t163*t164
-    v107 = _atan2(v49, v48)
-    v108 = _atan2(v42, v41)
-    v109 = _atan2(t55, t56)
     v118 = (1.0 if t57 else 0.0)
     v136 = (1.0 if t71 else -v131)
     v137 = (0.0 if t71 else -v132)
-    v138 = _atan2(v116, v115)
-    v139 = _atan2(v113, v112)
-    v140 = _atan2(v137, v136)
-    v141 = (t72 + v138 if v138 > 0.0 else v138 + 3.141592653589793)
-    v142 = (t72 + v140 if v140 > 0.0 else v140 + 3.141592653589793)
-    v167 = _atan2(v63, v62)
-    v168 = _atan2(v56, v55)
     v177 = (1.0 if t87 else 0.0)
     v195 = (1.0 if t101 else -v190)
     v196 = (0.0 if t101 else -v191)
-    v197 = _atan2(v175, v174)
-    v198 = _atan2(v172, v171)
-    v199 = _atan2(v196, v195)
-    v200 = (t72 + v197 if v197 > 0.0 else v197 + 3.141592653589793)
-    v201 = (t72 + v199 if v199 > 0.0 else v199 + 3.141592653589793)
-    v221 = _atan2(v77, v76)
-    v222 = _atan2(-t55, t56)
     v231 = (1.0 if t115 else 0.0)
     v249 = (1.0 if t129 else -v244)
     v250 = (0.0 if t129 else -v245)
-    v251 = _atan2(v229, v228)
-    v252 = _atan2(v226, v225)
-    v253 = _atan2(v250, v249)
-    v254 = (t72 + v251 if v251 > 0.0 else v251 + 3.141592653589793)
-    v255 = (t72 + v253 if v253 > 0.0 else v253 + 3.141592653589793)
-    v275 = _atan2(v84, v83)
     v284 = (1.0 if t143 else 0.0)
     v302 = (1.0 if t157 else -v297)
     v303 = (0.0 if t157 else -v298)
-    v304 = _atan2(v282, v281)
-    v305 = _atan2(v279, v278)
-    v306 = _atan2(v303, v302)
+    v107, v108, v109, v138, v139, v140, v167, v168, v197, v198, v199, v221, v222, v251, v252, v253, v275, v304, v305, v306 = np.arctan2([v49, v42, t55, v116, v113, v137, v63, v56, v175, v172, v196, v77, -t55, v229, v226, v250, v84, v282, v279, v303], [v48, v41, t56, v115, v112, v136, v62, v55, v174, v171, v195, v76, t56, v228, v225, v249, v83, v281, v278, v302]).tolist()
+    v141 = (t72 + v138 if v138 > 0.0 else v138 + 3.141592653589793)
+    v142 = (t72 + v140 if v140 > 0.0 else v140 + 3.141592653589793)
+    v200 = (t72 + v197 if v197 > 0.0 else v197 + 3.141592653589793)
+    v201 = (t72 + v199 if v199 > 0.0 else v199 + 3.141592653589793)
+    v254 = (t72 + v251 if v251 > 0.0 else v251 + 3.141592653589793)
+    v255 = (t72 + v253 if v253 > 0.0 else v253 + 3.141592653589793)
     v307 = (t72 + v304 if v304 > 0.0 else v304 + 3.141592653589793)
     v308 = (t72 + v306 if v306 > 0.0 else v306 + 3.141592653589793)
     return [
@@ -3985,7 +3928,7 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     ]
 
 
-# ops: mul=657 add=432 neg=30 div=35 sqrt=36 trig=22 (atan2=22) cmp=124
+# ops: mul=657 add=432 neg=30 div=35 sqrt=36 trig=1 (atan2=1) cmp=124 (one np.arctan2 of 22 angles)
 def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qw*qw
@@ -4490,46 +4433,25 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     t197 = 1.0 - v36
     v89 = (1.0 if v85 <= 1.6774249999999896e-18 else 0.0)
     t198 = t197*(1.0 - v89)
-    v140 = _atan2(v63, v62)
-    v141 = _atan2(v56, v55)
-    v142 = _atan2(t76, t77)
     v151 = (1.0 if t78 else 0.0)
     v169 = (1.0 if t92 else -v164)
     v170 = (0.0 if t92 else -v165)
-    v171 = _atan2(v149, v148)
-    v172 = _atan2(v146, v145)
-    v173 = _atan2(v170, v169)
-    v174 = (t93 + v171 if v171 > 0.0 else v171 + 3.141592653589793)
-    v175 = (t93 + v173 if v173 > 0.0 else v173 + 3.141592653589793)
-    v200 = _atan2(v77, v76)
-    v201 = _atan2(v70, v69)
     v210 = (1.0 if t111 else 0.0)
     v228 = (1.0 if t125 else -v223)
     v229 = (0.0 if t125 else -v224)
-    v230 = _atan2(v208, v207)
-    v231 = _atan2(v205, v204)
-    v232 = _atan2(v229, v228)
-    v233 = (t93 + v230 if v230 > 0.0 else v230 + 3.141592653589793)
-    v234 = (t93 + v232 if v232 > 0.0 else v232 + 3.141592653589793)
-    v258 = _atan2(v103, v102)
-    v259 = _atan2(v96, v95)
-    v260 = _atan2(-t76, t77)
     v269 = (1.0 if t143 else 0.0)
     v287 = (1.0 if t157 else -v282)
     v288 = (0.0 if t157 else -v283)
-    v289 = _atan2(v267, v266)
-    v290 = _atan2(v264, v263)
-    v291 = _atan2(v288, v287)
-    v292 = (t93 + v289 if v289 > 0.0 else v289 + 3.141592653589793)
-    v293 = (t93 + v291 if v291 > 0.0 else v291 + 3.141592653589793)
-    v318 = _atan2(v117, v116)
-    v319 = _atan2(v110, v109)
     v328 = (1.0 if t175 else 0.0)
     v346 = (1.0 if t189 else -v341)
     v347 = (0.0 if t189 else -v342)
-    v348 = _atan2(v326, v325)
-    v349 = _atan2(v323, v322)
-    v350 = _atan2(v347, v346)
+    v140, v141, v142, v171, v172, v173, v200, v201, v230, v231, v232, v258, v259, v260, v289, v290, v291, v318, v319, v348, v349, v350 = np.arctan2([v63, v56, t76, v149, v146, v170, v77, v70, v208, v205, v229, v103, v96, -t76, v267, v264, v288, v117, v110, v326, v323, v347], [v62, v55, t77, v148, v145, v169, v76, v69, v207, v204, v228, v102, v95, t77, v266, v263, v287, v116, v109, v325, v322, v346]).tolist()
+    v174 = (t93 + v171 if v171 > 0.0 else v171 + 3.141592653589793)
+    v175 = (t93 + v173 if v173 > 0.0 else v173 + 3.141592653589793)
+    v233 = (t93 + v230 if v230 > 0.0 else v230 + 3.141592653589793)
+    v234 = (t93 + v232 if v232 > 0.0 else v232 + 3.141592653589793)
+    v292 = (t93 + v289 if v289 > 0.0 else v289 + 3.141592653589793)
+    v293 = (t93 + v291 if v291 > 0.0 else v291 + 3.141592653589793)
     v351 = (t93 + v348 if v348 > 0.0 else v348 + 3.141592653589793)
     v352 = (t93 + v350 if v350 > 0.0 else v350 + 3.141592653589793)
     return [
@@ -4778,7 +4700,9 @@ def _limited_copies(q, valid):
 def _atan2(y, x):
     """atan2 of two floats for the one-pose path, rounded as the array path's
     np.arctan2 rounds (NumPy's vectorised arctan2 and math.atan2 can differ in
-    the last bit, which would reorder tied solutions between the two paths)."""
+    the last bit, which would reorder tied solutions between the two paths);
+    a one-point function whose atan2 calls do not depend on one another makes
+    them in one np.arctan2 of two lists instead."""
     return float(np.arctan2(y, x))
 
 
@@ -4830,25 +4754,53 @@ def _limits_and_seed(res, within_limits, seed):
     return IKSolutions(q, valid, valid & exact, valid & least_squares, valid & singular, rejected.copy())
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=5 (calls the formulation's _ik_*_1)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=3 (builds the four rows of booleans)
+def _slot_pattern(v):
+    """What ik() makes of a one-point output's flags, valid indicators and
+    rejected flag: ((4, MAX_SOLUTIONS) valid, exact, least_squares, singular
+    rows, read-only; the q rows of the slots that are not valid; rejected), kept
+    for reuse by v[_TAIL] (at most 512 patterns); None when a valid slot's flag
+    is not a number (the array path decides)."""
+    rejected = v[_BAD] != 0.0
+    valid = [o == 1.0 and not rejected for o in v[_OK]]
+    try:
+        flags = [int(f) if g else 0 for f, g in zip(v[_FLAGS], valid)]
+    except _MATH_ERRORS:
+        return None
+    b = np.array([valid] + [[f & k != 0 for f in flags] for k in (1, 2, 4)])
+    b.flags.writeable = False
+    out = b, [r for r, g in zip(_Q_ROWS, valid) if not g], np.True_ if rejected else np.False_
+    if len(_SLOT_PATTERNS) < 512:
+        _SLOT_PATTERNS[tuple(v[_TAIL])] = out
+    return out
+
+
+#: _slot_pattern's results by the one-point output's v[_TAIL] (flags, valid
+#: indicators, rejected flag)
+_SLOT_PATTERNS = {}
+_TAIL = slice(min(_FLAGS.start, _OK.start, _BAD), None)
+_SHAPE = (MAX_SOLUTIONS, N_JOINTS)
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls the formulation's _ik_*_1, _slot_pattern for a new pattern)
 def _ik_one(pose, form):
     """One pose (7,) through the one-point function, as ik() returns it; None
     when math raised (the pose then goes through the array function)."""
     try:
         v = _IK1[form](*pose.tolist())
-        rejected = v[_BAD] != 0.0
-        valid = [o == 1.0 and not rejected for o in v[_OK]]
-        flags = [int(f) if g else 0 for f, g in zip(v[_FLAGS], valid)]
     except _MATH_ERRORS:
         return None
+    pat = _SLOT_PATTERNS.get(tuple(v[_TAIL]))
+    if pat is None:
+        pat = _slot_pattern(v)
+        if pat is None:
+            return None
+    b, nan_rows, rejected = pat
     q = v[_Q]
-    for r, g in zip(_Q_ROWS, valid):
-        if not g:
-            q[r] = _NAN_ROW
-    b = np.array([valid, [f & 1 != 0 for f in flags], [f & 2 != 0 for f in flags],
-                  [f & 4 != 0 for f in flags]])
-    return IKSolutions(np.array(q).reshape(MAX_SOLUTIONS, N_JOINTS), b[0], b[1], b[2], b[3],
-                       np.bool_(rejected))
+    for r in nan_rows:
+        q[r] = _NAN_ROW
+    b = b.copy()
+    return IKSolutions(np.array(q).reshape(_SHAPE), b[0], b[1], b[2], b[3], rejected)
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, _ik_one or the formulation's _ik_*, _limits_and_seed)
@@ -4897,7 +4849,7 @@ def _widens(batch, other):
         return True
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls _ik_block per _CHUNK poses)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls _ik_one for one (7,) pose, else _ik_block per _CHUNK poses)
 def ik(pose, form=None, *, within_limits=False, seed=None):
     """Every IK solution of poses (..., 7) = (x, y, z, qw, qx, qy, qz) or
     matrices (..., 4, 4).  A pose with NaN/inf, a quaternion norm off 1 by more
@@ -4920,6 +4872,10 @@ def ik(pose, form=None, *, within_limits=False, seed=None):
     form = DEFAULT_IK_FORM if form is None else form
     if form not in _IK:
         raise ValueError(f"unknown IK formulation {form!r}; this robot has {', '.join(IK_FORMS)}")
+    if pose.shape == (7,) and seed is None and not within_limits:
+        out = _ik_one(pose, form)  # None: math raised, _ik_block decides
+        if out is not None:
+            return out
     if pose.ndim >= 2 and pose.shape[-2:] == (4, 4):
         tail = (4, 4)
     elif pose.ndim == 0 or pose.shape[-1] != 7:

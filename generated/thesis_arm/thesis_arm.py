@@ -2639,7 +2639,7 @@ def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
     ]
 
 
-# ops: mul=249 add=156 neg=29 div=15 sqrt=16 trig=20 (atan2=20) cmp=74
+# ops: mul=249 add=156 neg=29 div=15 sqrt=16 trig=1 (atan2=1) cmp=74 (one np.arctan2 of 20 angles)
 def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qx*qx
@@ -2743,8 +2743,6 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     t31 = v109*v112
     v113 = v106*v111
     t34 = -3.141592653589793
-    v114 = _atan2(v110, v109)
-    t35 = t34 + v114
     v59 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v57 else v57))
     v60 = (1.0 if t21 else t17*v59)
     v61 = (0.0 if t21 else t18*v59)
@@ -2775,8 +2773,6 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v160 = (0.0 if t37 else v155*v158)
     t39 = v160*v162
     v163 = v156*v161
-    v164 = _atan2(v160, v159)
-    t42 = t34 + v164
     v68 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v66 else v66))
     v69 = (1.0 if t24 else v64*v68)
     v186 = v46*v69
@@ -2802,8 +2798,6 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v205 = (1.0 if t43 else v198*v204)
     t45 = v205*v208
     v209 = v202*v207
-    v210 = _atan2(v206, v205)
-    t48 = t34 + v210
     v75 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v73 else v73))
     v76 = (1.0 if t25 else v71*v75)
     v231 = v60*v76
@@ -2829,8 +2823,6 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v250 = (1.0 if t49 else v243*v249)
     t51 = v250*v253
     v254 = v247*v252
-    v255 = _atan2(v251, v250)
-    t54 = t34 + v255
     v23 = (1.0 if abs(v19) > 0.08990000000899 else 0.0)
     v31 = (1.0 if t9 < -5.0062499999999956e-11 else 0.0)
     v133 = _maximum((0.0 if 0.0 >= v23 else v23), v31)
@@ -2860,66 +2852,55 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v25 = (1.0 if v21 <= 8.082010000000002e-21 else 0.0)
     t61 = 1.0 - v25
     t62 = t60*t61
-    v78 = _atan2(v47, v46)
-    v79 = _atan2(v40, v39)
-    v80 = _atan2(t26, t27)
     v91 = -t6
     v93 = -t7
     v97 = t8*v89 + v85*v91 + v87*v93
     v100 = t8*v90 + v86*v91 + v88*v93
     v103 = v46*v93 - v47*v91
-    v115 = _atan2(v113, v112)
     v116 = t30*v103 + t31*v97 + v100*v113
     v119 = v110*v97 - v103*v109
-    v125 = _atan2(v119, v116)
+    v132 = (1.0 if t29 else 0.0)
+    v147 = t8*v145 + v141*v91 + v143*v93
+    v150 = t8*v146 + v142*v91 + v144*v93
+    v153 = v60*v93 - v61*v91
+    v166 = t38*v147 + t39*v153 + v150*v163
+    v169 = v147*v160 - v153*v159
+    v182 = (1.0 if t37 else 0.0)
+    v196 = t8*v194 + v190*v91 + v192*v93
+    v199 = t8*v195 + v191*v91 + v193*v93
+    v212 = t44*v103 + t45*v196 + v199*v209
+    v215 = v196*v206 - v103*v205
+    v228 = (1.0 if t43 else 0.0)
+    v241 = t8*v239 + v235*v91 + v237*v93
+    v244 = t8*v240 + v236*v91 + v238*v93
+    v257 = t50*v153 + t51*v241 + v244*v254
+    v260 = v241*v251 - v153*v250
+    v273 = (1.0 if t49 else 0.0)
+    v114, v164, v210, v255, v78, v79, v80, v115, v125, v135, v136, v165, v175, v184, v185, v211, v221, v230, v256, v266 = np.arctan2([v110, v160, v206, v251, v47, v40, t26, v113, v119, v61, v54, v163, v169, v70, -t26, v209, v215, v77, v254, v260], [v109, v159, v205, v250, v46, v39, t27, v112, v116, v60, v53, v162, v166, v69, t27, v208, v212, v76, v253, v257]).tolist()
+    t35 = t34 + v114
+    t42 = t34 + v164
+    t48 = t34 + v210
+    t54 = t34 + v255
     v127 = t34 + v115
     v128 = (t35 if v114 > 0.0 else v114 + 3.141592653589793)
     v129 = t34 + v128
     v130 = -v115 - 3.141592653589793
     v131 = (t34 + v125 if v125 > 0.0 else v125 + 3.141592653589793)
-    v132 = (1.0 if t29 else 0.0)
-    v135 = _atan2(v61, v60)
-    v136 = _atan2(v54, v53)
-    v147 = t8*v145 + v141*v91 + v143*v93
-    v150 = t8*v146 + v142*v91 + v144*v93
-    v153 = v60*v93 - v61*v91
-    v165 = _atan2(v163, v162)
-    v166 = t38*v147 + t39*v153 + v150*v163
-    v169 = v147*v160 - v153*v159
-    v175 = _atan2(v169, v166)
     v177 = t34 + v165
     v178 = (t42 if v164 > 0.0 else v164 + 3.141592653589793)
     v179 = t34 + v178
     v180 = -v165 - 3.141592653589793
     v181 = (t34 + v175 if v175 > 0.0 else v175 + 3.141592653589793)
-    v182 = (1.0 if t37 else 0.0)
-    v184 = _atan2(v70, v69)
-    v185 = _atan2(-t26, t27)
-    v196 = t8*v194 + v190*v91 + v192*v93
-    v199 = t8*v195 + v191*v91 + v193*v93
-    v211 = _atan2(v209, v208)
-    v212 = t44*v103 + t45*v196 + v199*v209
-    v215 = v196*v206 - v103*v205
-    v221 = _atan2(v215, v212)
     v223 = t34 + v211
     v224 = (t48 if v210 > 0.0 else v210 + 3.141592653589793)
     v225 = t34 + v224
     v226 = -v211 - 3.141592653589793
     v227 = (t34 + v221 if v221 > 0.0 else v221 + 3.141592653589793)
-    v228 = (1.0 if t43 else 0.0)
-    v230 = _atan2(v77, v76)
-    v241 = t8*v239 + v235*v91 + v237*v93
-    v244 = t8*v240 + v236*v91 + v238*v93
-    v256 = _atan2(v254, v253)
-    v257 = t50*v153 + t51*v241 + v244*v254
-    v260 = v241*v251 - v153*v250
-    v266 = _atan2(v260, v257)
     v268 = t34 + v256
     v269 = (t54 if v255 > 0.0 else v255 + 3.141592653589793)
     v270 = t34 + v269
     v271 = -v256 - 3.141592653589793
     v272 = (t34 + v266 if v266 > 0.0 else v266 + 3.141592653589793)
-    v273 = (1.0 if t49 else 0.0)
     return [
         v78,
         v79,
@@ -2989,7 +2970,7 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     ]
 
 
-# ops: mul=211 add=128 neg=20 div=15 sqrt=16 trig=20 (atan2=20) cmp=78
+# ops: mul=211 add=128 neg=20 div=15 sqrt=16 trig=1 (atan2=1) cmp=78 (one np.arctan2 of 20 angles)
 def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qx*qx
@@ -3204,44 +3185,25 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v25 = (1.0 if v21 <= 8.082010000000002e-21 else 0.0)
     t42 = 1.0 - v25
     t43 = t41*t42
-    v90 = _atan2(v47, v46)
-    v91 = _atan2(v40, v39)
-    v92 = _atan2(t23, t24)
     v101 = (1.0 if t26 else 0.0)
     v108 = (1.0 if t27 else v105)
     v109 = (0.0 if t27 else -v102)
-    v110 = _atan2(v99, v98)
-    v111 = _atan2(v96, v95)
-    v112 = _atan2(v109, v108)
-    v113 = (t28 + v110 if v110 > 0.0 else v110 + 3.141592653589793)
-    v114 = (t28 + v112 if v112 > 0.0 else v112 + 3.141592653589793)
-    v129 = _atan2(v61, v60)
-    v130 = _atan2(v54, v53)
     v139 = (1.0 if t30 else 0.0)
     v146 = (1.0 if t31 else v143)
     v147 = (0.0 if t31 else -v140)
-    v148 = _atan2(v137, v136)
-    v149 = _atan2(v134, v133)
-    v150 = _atan2(v147, v146)
-    v151 = (t28 + v148 if v148 > 0.0 else v148 + 3.141592653589793)
-    v152 = (t28 + v150 if v150 > 0.0 else v150 + 3.141592653589793)
-    v162 = _atan2(v70, v69)
-    v163 = _atan2(-t23, t24)
     v172 = (1.0 if t32 else 0.0)
     v179 = (1.0 if t33 else v176)
     v180 = (0.0 if t33 else -v173)
-    v181 = _atan2(v170, v169)
-    v182 = _atan2(v167, v166)
-    v183 = _atan2(v180, v179)
-    v184 = (t28 + v181 if v181 > 0.0 else v181 + 3.141592653589793)
-    v185 = (t28 + v183 if v183 > 0.0 else v183 + 3.141592653589793)
-    v195 = _atan2(v77, v76)
     v204 = (1.0 if t34 else 0.0)
     v211 = (1.0 if t35 else v208)
     v212 = (0.0 if t35 else -v205)
-    v213 = _atan2(v202, v201)
-    v214 = _atan2(v199, v198)
-    v215 = _atan2(v212, v211)
+    v90, v91, v92, v110, v111, v112, v129, v130, v148, v149, v150, v162, v163, v181, v182, v183, v195, v213, v214, v215 = np.arctan2([v47, v40, t23, v99, v96, v109, v61, v54, v137, v134, v147, v70, -t23, v170, v167, v180, v77, v202, v199, v212], [v46, v39, t24, v98, v95, v108, v60, v53, v136, v133, v146, v69, t24, v169, v166, v179, v76, v201, v198, v211]).tolist()
+    v113 = (t28 + v110 if v110 > 0.0 else v110 + 3.141592653589793)
+    v114 = (t28 + v112 if v112 > 0.0 else v112 + 3.141592653589793)
+    v151 = (t28 + v148 if v148 > 0.0 else v148 + 3.141592653589793)
+    v152 = (t28 + v150 if v150 > 0.0 else v150 + 3.141592653589793)
+    v184 = (t28 + v181 if v181 > 0.0 else v181 + 3.141592653589793)
+    v185 = (t28 + v183 if v183 > 0.0 else v183 + 3.141592653589793)
     v216 = (t28 + v213 if v213 > 0.0 else v213 + 3.141592653589793)
     v217 = (t28 + v215 if v215 > 0.0 else v215 + 3.141592653589793)
     return [
@@ -3313,7 +3275,7 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     ]
 
 
-# ops: mul=570 add=361 neg=22 div=30 sqrt=31 trig=20 (atan2=20) cmp=108
+# ops: mul=570 add=361 neg=22 div=30 sqrt=31 trig=1 (atan2=1) cmp=108 (one np.arctan2 of 20 angles)
 def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qw*qw
@@ -3735,44 +3697,25 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     v16 = (1.0 if v12 <= 8.082010000000002e-21 else 0.0)
     t163 = 1.0 - v16
     t164 = t162*t163
-    v103 = _atan2(v44, v43)
-    v104 = _atan2(v37, v36)
-    v105 = _atan2(t45, t46)
     v114 = (1.0 if t47 else 0.0)
     v132 = (1.0 if t61 else v129)
     v133 = (0.0 if t61 else -v128)
-    v134 = _atan2(v112, v111)
-    v135 = _atan2(v109, v108)
-    v136 = _atan2(v133, v132)
-    v137 = (t62 + v134 if v134 > 0.0 else v134 + 3.141592653589793)
-    v138 = (t62 + v136 if v136 > 0.0 else v136 + 3.141592653589793)
-    v163 = _atan2(v58, v57)
-    v164 = _atan2(v51, v50)
     v173 = (1.0 if t80 else 0.0)
     v191 = (1.0 if t94 else v188)
     v192 = (0.0 if t94 else -v187)
-    v193 = _atan2(v171, v170)
-    v194 = _atan2(v168, v167)
-    v195 = _atan2(v192, v191)
-    v196 = (t62 + v193 if v193 > 0.0 else v193 + 3.141592653589793)
-    v197 = (t62 + v195 if v195 > 0.0 else v195 + 3.141592653589793)
-    v217 = _atan2(v73, v72)
-    v218 = _atan2(-t45, t46)
     v227 = (1.0 if t111 else 0.0)
     v245 = (1.0 if t125 else v242)
     v246 = (0.0 if t125 else -v241)
-    v247 = _atan2(v225, v224)
-    v248 = _atan2(v222, v221)
-    v249 = _atan2(v246, v245)
-    v250 = (t62 + v247 if v247 > 0.0 else v247 + 3.141592653589793)
-    v251 = (t62 + v249 if v249 > 0.0 else v249 + 3.141592653589793)
-    v271 = _atan2(v80, v79)
     v280 = (1.0 if t142 else 0.0)
     v298 = (1.0 if t156 else v295)
     v299 = (0.0 if t156 else -v294)
-    v300 = _atan2(v278, v277)
-    v301 = _atan2(v275, v274)
-    v302 = _atan2(v299, v298)
+    v103, v104, v105, v134, v135, v136, v163, v164, v193, v194, v195, v217, v218, v247, v248, v249, v271, v300, v301, v302 = np.arctan2([v44, v37, t45, v112, v109, v133, v58, v51, v171, v168, v192, v73, -t45, v225, v222, v246, v80, v278, v275, v299], [v43, v36, t46, v111, v108, v132, v57, v50, v170, v167, v191, v72, t46, v224, v221, v245, v79, v277, v274, v298]).tolist()
+    v137 = (t62 + v134 if v134 > 0.0 else v134 + 3.141592653589793)
+    v138 = (t62 + v136 if v136 > 0.0 else v136 + 3.141592653589793)
+    v196 = (t62 + v193 if v193 > 0.0 else v193 + 3.141592653589793)
+    v197 = (t62 + v195 if v195 > 0.0 else v195 + 3.141592653589793)
+    v250 = (t62 + v247 if v247 > 0.0 else v247 + 3.141592653589793)
+    v251 = (t62 + v249 if v249 > 0.0 else v249 + 3.141592653589793)
     v303 = (t62 + v300 if v300 > 0.0 else v300 + 3.141592653589793)
     v304 = (t62 + v302 if v302 > 0.0 else v302 + 3.141592653589793)
     return [
@@ -3844,7 +3787,7 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     ]
 
 
-# ops: mul=642 add=410 neg=24 div=31 sqrt=31 trig=20 (atan2=20) cmp=108
+# ops: mul=642 add=410 neg=24 div=31 sqrt=31 trig=1 (atan2=1) cmp=108 (one np.arctan2 of 20 angles)
 def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qw*qw
@@ -4306,44 +4249,25 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     v36 = (1.0 if v32 <= 8.082010000000002e-21 else 0.0)
     t187 = 1.0 - v36
     t188 = t186*t187
-    v119 = _atan2(v62, v61)
-    v120 = _atan2(v55, v54)
-    v121 = _atan2(t69, t70)
     v130 = (1.0 if t71 else 0.0)
     v148 = (1.0 if t85 else v145)
     v149 = (0.0 if t85 else -v144)
-    v150 = _atan2(v128, v127)
-    v151 = _atan2(v125, v124)
-    v152 = _atan2(v149, v148)
-    v153 = (t86 + v150 if v150 > 0.0 else v150 + 3.141592653589793)
-    v154 = (t86 + v152 if v152 > 0.0 else v152 + 3.141592653589793)
-    v179 = _atan2(v76, v75)
-    v180 = _atan2(v69, v68)
     v189 = (1.0 if t104 else 0.0)
     v207 = (1.0 if t118 else v204)
     v208 = (0.0 if t118 else -v203)
-    v209 = _atan2(v187, v186)
-    v210 = _atan2(v184, v183)
-    v211 = _atan2(v208, v207)
-    v212 = (t86 + v209 if v209 > 0.0 else v209 + 3.141592653589793)
-    v213 = (t86 + v211 if v211 > 0.0 else v211 + 3.141592653589793)
-    v233 = _atan2(v89, v88)
-    v234 = _atan2(-t69, t70)
     v243 = (1.0 if t135 else 0.0)
     v261 = (1.0 if t149 else v258)
     v262 = (0.0 if t149 else -v257)
-    v263 = _atan2(v241, v240)
-    v264 = _atan2(v238, v237)
-    v265 = _atan2(v262, v261)
-    v266 = (t86 + v263 if v263 > 0.0 else v263 + 3.141592653589793)
-    v267 = (t86 + v265 if v265 > 0.0 else v265 + 3.141592653589793)
-    v287 = _atan2(v96, v95)
     v296 = (1.0 if t166 else 0.0)
     v314 = (1.0 if t180 else v311)
     v315 = (0.0 if t180 else -v310)
-    v316 = _atan2(v294, v293)
-    v317 = _atan2(v291, v290)
-    v318 = _atan2(v315, v314)
+    v119, v120, v121, v150, v151, v152, v179, v180, v209, v210, v211, v233, v234, v263, v264, v265, v287, v316, v317, v318 = np.arctan2([v62, v55, t69, v128, v125, v149, v76, v69, v187, v184, v208, v89, -t69, v241, v238, v262, v96, v294, v291, v315], [v61, v54, t70, v127, v124, v148, v75, v68, v186, v183, v207, v88, t70, v240, v237, v261, v95, v293, v290, v314]).tolist()
+    v153 = (t86 + v150 if v150 > 0.0 else v150 + 3.141592653589793)
+    v154 = (t86 + v152 if v152 > 0.0 else v152 + 3.141592653589793)
+    v212 = (t86 + v209 if v209 > 0.0 else v209 + 3.141592653589793)
+    v213 = (t86 + v211 if v211 > 0.0 else v211 + 3.141592653589793)
+    v266 = (t86 + v263 if v263 > 0.0 else v263 + 3.141592653589793)
+    v267 = (t86 + v265 if v265 > 0.0 else v265 + 3.141592653589793)
     v319 = (t86 + v316 if v316 > 0.0 else v316 + 3.141592653589793)
     v320 = (t86 + v318 if v318 > 0.0 else v318 + 3.141592653589793)
     return [
@@ -4592,7 +4516,9 @@ def _limited_copies(q, valid):
 def _atan2(y, x):
     """atan2 of two floats for the one-pose path, rounded as the array path's
     np.arctan2 rounds (NumPy's vectorised arctan2 and math.atan2 can differ in
-    the last bit, which would reorder tied solutions between the two paths)."""
+    the last bit, which would reorder tied solutions between the two paths);
+    a one-point function whose atan2 calls do not depend on one another makes
+    them in one np.arctan2 of two lists instead."""
     return float(np.arctan2(y, x))
 
 
@@ -4644,25 +4570,53 @@ def _limits_and_seed(res, within_limits, seed):
     return IKSolutions(q, valid, valid & exact, valid & least_squares, valid & singular, rejected.copy())
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=5 (calls the formulation's _ik_*_1)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=3 (builds the four rows of booleans)
+def _slot_pattern(v):
+    """What ik() makes of a one-point output's flags, valid indicators and
+    rejected flag: ((4, MAX_SOLUTIONS) valid, exact, least_squares, singular
+    rows, read-only; the q rows of the slots that are not valid; rejected), kept
+    for reuse by v[_TAIL] (at most 512 patterns); None when a valid slot's flag
+    is not a number (the array path decides)."""
+    rejected = v[_BAD] != 0.0
+    valid = [o == 1.0 and not rejected for o in v[_OK]]
+    try:
+        flags = [int(f) if g else 0 for f, g in zip(v[_FLAGS], valid)]
+    except _MATH_ERRORS:
+        return None
+    b = np.array([valid] + [[f & k != 0 for f in flags] for k in (1, 2, 4)])
+    b.flags.writeable = False
+    out = b, [r for r, g in zip(_Q_ROWS, valid) if not g], np.True_ if rejected else np.False_
+    if len(_SLOT_PATTERNS) < 512:
+        _SLOT_PATTERNS[tuple(v[_TAIL])] = out
+    return out
+
+
+#: _slot_pattern's results by the one-point output's v[_TAIL] (flags, valid
+#: indicators, rejected flag)
+_SLOT_PATTERNS = {}
+_TAIL = slice(min(_FLAGS.start, _OK.start, _BAD), None)
+_SHAPE = (MAX_SOLUTIONS, N_JOINTS)
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls the formulation's _ik_*_1, _slot_pattern for a new pattern)
 def _ik_one(pose, form):
     """One pose (7,) through the one-point function, as ik() returns it; None
     when math raised (the pose then goes through the array function)."""
     try:
         v = _IK1[form](*pose.tolist())
-        rejected = v[_BAD] != 0.0
-        valid = [o == 1.0 and not rejected for o in v[_OK]]
-        flags = [int(f) if g else 0 for f, g in zip(v[_FLAGS], valid)]
     except _MATH_ERRORS:
         return None
+    pat = _SLOT_PATTERNS.get(tuple(v[_TAIL]))
+    if pat is None:
+        pat = _slot_pattern(v)
+        if pat is None:
+            return None
+    b, nan_rows, rejected = pat
     q = v[_Q]
-    for r, g in zip(_Q_ROWS, valid):
-        if not g:
-            q[r] = _NAN_ROW
-    b = np.array([valid, [f & 1 != 0 for f in flags], [f & 2 != 0 for f in flags],
-                  [f & 4 != 0 for f in flags]])
-    return IKSolutions(np.array(q).reshape(MAX_SOLUTIONS, N_JOINTS), b[0], b[1], b[2], b[3],
-                       np.bool_(rejected))
+    for r in nan_rows:
+        q[r] = _NAN_ROW
+    b = b.copy()
+    return IKSolutions(np.array(q).reshape(_SHAPE), b[0], b[1], b[2], b[3], rejected)
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, _ik_one or the formulation's _ik_*, _limits_and_seed)
@@ -4711,7 +4665,7 @@ def _widens(batch, other):
         return True
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls _ik_block per _CHUNK poses)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls _ik_one for one (7,) pose, else _ik_block per _CHUNK poses)
 def ik(pose, form=None, *, within_limits=False, seed=None):
     """Every IK solution of poses (..., 7) = (x, y, z, qw, qx, qy, qz) or
     matrices (..., 4, 4).  A pose with NaN/inf, a quaternion norm off 1 by more
@@ -4734,6 +4688,10 @@ def ik(pose, form=None, *, within_limits=False, seed=None):
     form = DEFAULT_IK_FORM if form is None else form
     if form not in _IK:
         raise ValueError(f"unknown IK formulation {form!r}; this robot has {', '.join(IK_FORMS)}")
+    if pose.shape == (7,) and seed is None and not within_limits:
+        out = _ik_one(pose, form)  # None: math raised, _ik_block decides
+        if out is not None:
+            return out
     if pose.ndim >= 2 and pose.shape[-2:] == (4, 4):
         tail = (4, 4)
     elif pose.ndim == 0 or pose.shape[-1] != 7:

@@ -3508,7 +3508,7 @@ def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
     ]
 
 
-# ops: mul=313 add=196 neg=34 div=16 sqrt=24 trig=34 (atan2=34) cmp=135
+# ops: mul=313 add=196 neg=34 div=16 sqrt=24 trig=1 (atan2=1) cmp=135 (one np.arctan2 of 34 angles)
 def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, dh formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qx*qx
@@ -3793,9 +3793,6 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v99 = (t33 if t32 else -v84)
     v112 = (1.0 if v109 <= 2.77909737890625e-14 else 0.0)
     v113 = (1.0 if v109 <= 2.77909737890625e-20 else 0.0)
-    v114 = _atan2(v36, v35)
-    v115 = _atan2(-v80, t34)
-    v116 = _atan2(v95, v94)
     v123 = (1.0 if v122 <= 4.964341263893691e-37 else 0.0)
     v124 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v122 else v122))
     v125 = (1.0 if t38 else v120*v124)
@@ -3804,9 +3801,6 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v128 = v125*v97 - v126*v96
     v129 = t39*v127 + t40*v128
     v130 = t39*v128 - t40*v127
-    v131 = _atan2(v126, v125)
-    v132 = _atan2(t40, t39)
-    v133 = _atan2(v130, v129)
     v135 = _maximum(_maximum(_maximum(_maximum(v112, v123), v25), v32), v90)
     v141 = (1.0 if v140 <= 4.964341263893691e-37 else 0.0)
     v142 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v140 else v140))
@@ -3816,14 +3810,9 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v146 = v143*v97 - v144*v96
     v147 = t39*v145 - t40*v146
     v148 = t39*v146 + t40*v145
-    v149 = _atan2(v144, v143)
-    v150 = _atan2(-t40, t39)
-    v151 = _atan2(v148, v147)
     v152 = _maximum(_maximum(_maximum(_maximum(v112, v141), v25), v32), v90)
     v162 = (1.0 if v159 <= 2.77909737890625e-14 else 0.0)
     v163 = (1.0 if v159 <= 2.77909737890625e-20 else 0.0)
-    v164 = _atan2(v80, t34)
-    v165 = _atan2(v99, v98)
     v172 = (1.0 if v171 <= 4.964341263893691e-37 else 0.0)
     v173 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v171 else v171))
     v174 = (1.0 if t45 else v169*v173)
@@ -3832,9 +3821,6 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v177 = v101*v174 - v100*v175
     v178 = t46*v176 + t47*v177
     v179 = t46*v177 - t47*v176
-    v180 = _atan2(v175, v174)
-    v181 = _atan2(t47, t46)
-    v182 = _atan2(v179, v178)
     v184 = _maximum(_maximum(_maximum(_maximum(v162, v172), v25), v32), v90)
     v190 = (1.0 if v189 <= 4.964341263893691e-37 else 0.0)
     v191 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v189 else v189))
@@ -3844,9 +3830,6 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v195 = v101*v192 - v100*v193
     v196 = t46*v194 - t47*v195
     v197 = t46*v195 + t47*v194
-    v198 = _atan2(v193, v192)
-    v199 = _atan2(-t47, t46)
-    v200 = _atan2(v197, v196)
     v201 = _maximum(_maximum(_maximum(_maximum(v162, v190), v25), v32), v90)
     v245 = (1.0 if t57 <= 1e-12 else 0.0)
     v249 = (t62 if t63 else v236)
@@ -3855,9 +3838,6 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v254 = (t64 if t63 else -v239)
     v267 = (1.0 if v264 <= 2.77909737890625e-14 else 0.0)
     v268 = (1.0 if v264 <= 2.77909737890625e-20 else 0.0)
-    v269 = _atan2(v38, v37)
-    v270 = _atan2(-v235, t65)
-    v271 = _atan2(v250, v249)
     v278 = (1.0 if v277 <= 4.964341263893691e-37 else 0.0)
     v279 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v277 else v277))
     v280 = (1.0 if t69 else v275*v279)
@@ -3866,9 +3846,6 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v283 = v252*v280 - v251*v281
     v284 = t70*v282 + t71*v283
     v285 = t70*v283 - t71*v282
-    v286 = _atan2(v281, v280)
-    v287 = _atan2(t71, t70)
-    v288 = _atan2(v285, v284)
     v290 = _maximum(_maximum(_maximum(_maximum(v245, v25), v267), v278), v32)
     v296 = (1.0 if v295 <= 4.964341263893691e-37 else 0.0)
     v297 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v295 else v295))
@@ -3878,14 +3855,9 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v301 = v252*v298 - v251*v299
     v302 = t70*v300 - t71*v301
     v303 = t70*v301 + t71*v300
-    v304 = _atan2(v299, v298)
-    v305 = _atan2(-t71, t70)
-    v306 = _atan2(v303, v302)
     v307 = _maximum(_maximum(_maximum(_maximum(v245, v25), v267), v296), v32)
     v317 = (1.0 if v314 <= 2.77909737890625e-14 else 0.0)
     v318 = (1.0 if v314 <= 2.77909737890625e-20 else 0.0)
-    v319 = _atan2(v235, t65)
-    v320 = _atan2(v254, v253)
     v327 = (1.0 if v326 <= 4.964341263893691e-37 else 0.0)
     v328 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v326 else v326))
     v329 = (1.0 if t76 else v324*v328)
@@ -3894,9 +3866,6 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v332 = v256*v329 - v255*v330
     v333 = t77*v331 + t78*v332
     v334 = t77*v332 - t78*v331
-    v335 = _atan2(v330, v329)
-    v336 = _atan2(t78, t77)
-    v337 = _atan2(v334, v333)
     v339 = _maximum(_maximum(_maximum(_maximum(v245, v25), v317), v32), v327)
     v345 = (1.0 if v344 <= 4.964341263893691e-37 else 0.0)
     v346 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v344 else v344))
@@ -3906,10 +3875,8 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     v350 = v256*v347 - v255*v348
     v351 = t77*v349 - t78*v350
     v352 = t77*v350 + t78*v349
-    v353 = _atan2(v348, v347)
-    v354 = _atan2(-t78, t77)
-    v355 = _atan2(v352, v351)
     v356 = _maximum(_maximum(_maximum(_maximum(v245, v25), v317), v32), v345)
+    v114, v115, v116, v131, v132, v133, v149, v150, v151, v164, v165, v180, v181, v182, v198, v199, v200, v269, v270, v271, v286, v287, v288, v304, v305, v306, v319, v320, v335, v336, v337, v353, v354, v355 = np.arctan2([v36, -v80, v95, v126, t40, v130, v144, -t40, v148, v80, v99, v175, t47, v179, v193, -t47, v197, v38, -v235, v250, v281, t71, v285, v299, -t71, v303, v235, v254, v330, t78, v334, v348, -t78, v352], [v35, t34, v94, v125, t39, v129, v143, t39, v147, t34, v98, v174, t46, v178, v192, t46, v196, v37, t65, v249, v280, t70, v284, v298, t70, v302, t65, v253, v329, t77, v333, v347, t77, v351]).tolist()
     return [
         v114,
         v131,
@@ -3979,7 +3946,7 @@ def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
     ]
 
 
-# ops: mul=432 add=256 neg=25 div=20 sqrt=30 trig=34 (atan2=34) cmp=175
+# ops: mul=432 add=256 neg=25 div=20 sqrt=30 trig=1 (atan2=1) cmp=175 (one np.arctan2 of 34 angles)
 def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, poe formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qx*qx
@@ -4344,9 +4311,6 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v108 = (v106*v58*v71 - t46*v105 if t45 else v97)
     v121 = (1.0 if v118 <= 2.77909737890625e-14 else 0.0)
     v122 = (1.0 if v118 <= 2.77909737890625e-20 else 0.0)
-    v123 = _atan2(v36, v35)
-    v124 = _atan2(v73, v71)
-    v125 = _atan2(v93, v92)
     v132 = (1.0 if v131 <= 4.964341263893691e-37 else 0.0)
     v133 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v131 else v131))
     v134 = (1.0 if t59 else v129*v133)
@@ -4355,9 +4319,6 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v137 = v134*v95 - v135*v94
     v138 = t60*v136 + t61*v137
     v139 = t60*v137 - t61*v136
-    v140 = _atan2(v135, v134)
-    v141 = _atan2(t61, t60)
-    v142 = _atan2(v139, v138)
     v144 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v121, v132), v25), v32), v75), v79), v86)
     v150 = (1.0 if v149 <= 4.964341263893691e-37 else 0.0)
     v151 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v149 else v149))
@@ -4367,14 +4328,9 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v155 = v152*v95 - v153*v94
     v156 = t60*v154 - t61*v155
     v157 = t60*v155 + t61*v154
-    v158 = _atan2(v153, v152)
-    v159 = _atan2(-t61, t60)
-    v160 = _atan2(v157, v156)
     v161 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v121, v150), v25), v32), v75), v79), v86)
     v171 = (1.0 if v168 <= 2.77909737890625e-14 else 0.0)
     v172 = (1.0 if v168 <= 2.77909737890625e-20 else 0.0)
-    v173 = _atan2(-v73, v71)
-    v174 = _atan2(v108, v107)
     v181 = (1.0 if v180 <= 4.964341263893691e-37 else 0.0)
     v182 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v180 else v180))
     v183 = (1.0 if t66 else v178*v182)
@@ -4383,9 +4339,6 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v186 = v110*v183 - v109*v184
     v187 = t67*v185 + t68*v186
     v188 = t67*v186 - t68*v185
-    v189 = _atan2(v184, v183)
-    v190 = _atan2(t68, t67)
-    v191 = _atan2(v188, v187)
     v193 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v101, v171), v181), v25), v32), v75), v79)
     v199 = (1.0 if v198 <= 4.964341263893691e-37 else 0.0)
     v200 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v198 else v198))
@@ -4395,9 +4348,6 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v204 = v110*v201 - v109*v202
     v205 = t67*v203 - t68*v204
     v206 = t67*v204 + t68*v203
-    v207 = _atan2(v202, v201)
-    v208 = _atan2(-t68, t67)
-    v209 = _atan2(v206, v205)
     v210 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v101, v171), v199), v25), v32), v75), v79)
     v245 = (1.0 if v242 <= 1e-12 else 0.0)
     v249 = (1.0 if v248 <= 1e-36 else 0.0)
@@ -4413,9 +4363,6 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v278 = (t99*v276 - t100*v275 if t98 else v267)
     v291 = (1.0 if v288 <= 2.77909737890625e-14 else 0.0)
     v292 = (1.0 if v288 <= 2.77909737890625e-20 else 0.0)
-    v293 = _atan2(v38, v37)
-    v294 = _atan2(v243, v241)
-    v295 = _atan2(v263, v262)
     v302 = (1.0 if v301 <= 4.964341263893691e-37 else 0.0)
     v303 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v301 else v301))
     v304 = (1.0 if t113 else v299*v303)
@@ -4424,9 +4371,6 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v307 = v265*v304 - v264*v305
     v308 = t114*v306 + t115*v307
     v309 = t114*v307 - t115*v306
-    v310 = _atan2(v305, v304)
-    v311 = _atan2(t115, t114)
-    v312 = _atan2(v309, v308)
     v314 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v245, v249), v25), v256), v291), v302), v32)
     v320 = (1.0 if v319 <= 4.964341263893691e-37 else 0.0)
     v321 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v319 else v319))
@@ -4436,14 +4380,9 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v325 = v265*v322 - v264*v323
     v326 = t114*v324 - t115*v325
     v327 = t114*v325 + t115*v324
-    v328 = _atan2(v323, v322)
-    v329 = _atan2(-t115, t114)
-    v330 = _atan2(v327, v326)
     v331 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v245, v249), v25), v256), v291), v32), v320)
     v341 = (1.0 if v338 <= 2.77909737890625e-14 else 0.0)
     v342 = (1.0 if v338 <= 2.77909737890625e-20 else 0.0)
-    v343 = _atan2(-v243, v241)
-    v344 = _atan2(v278, v277)
     v351 = (1.0 if v350 <= 4.964341263893691e-37 else 0.0)
     v352 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v350 else v350))
     v353 = (1.0 if t120 else v348*v352)
@@ -4452,9 +4391,6 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v356 = v280*v353 - v279*v354
     v357 = t121*v355 + t122*v356
     v358 = t121*v356 - t122*v355
-    v359 = _atan2(v354, v353)
-    v360 = _atan2(t122, t121)
-    v361 = _atan2(v358, v357)
     v363 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v245, v249), v25), v271), v32), v341), v351)
     v369 = (1.0 if v368 <= 4.964341263893691e-37 else 0.0)
     v370 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v368 else v368))
@@ -4464,10 +4400,8 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     v374 = v280*v371 - v279*v372
     v375 = t121*v373 - t122*v374
     v376 = t121*v374 + t122*v373
-    v377 = _atan2(v372, v371)
-    v378 = _atan2(-t122, t121)
-    v379 = _atan2(v376, v375)
     v380 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v245, v249), v25), v271), v32), v341), v369)
+    v123, v124, v125, v140, v141, v142, v158, v159, v160, v173, v174, v189, v190, v191, v207, v208, v209, v293, v294, v295, v310, v311, v312, v328, v329, v330, v343, v344, v359, v360, v361, v377, v378, v379 = np.arctan2([v36, v73, v93, v135, t61, v139, v153, -t61, v157, -v73, v108, v184, t68, v188, v202, -t68, v206, v38, v243, v263, v305, t115, v309, v323, -t115, v327, -v243, v278, v354, t122, v358, v372, -t122, v376], [v35, v71, v92, v134, t60, v138, v152, t60, v156, v71, v107, v183, t67, v187, v201, t67, v205, v37, v241, v262, v304, t114, v308, v322, t114, v326, v241, v277, v353, t121, v357, v371, t121, v375]).tolist()
     return [
         v123,
         v140,
@@ -4537,7 +4471,7 @@ def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
     ]
 
 
-# ops: mul=619 add=329 neg=33 div=34 sqrt=44 trig=34 (atan2=34) cmp=207
+# ops: mul=619 add=329 neg=33 div=34 sqrt=44 trig=1 (atan2=1) cmp=207 (one np.arctan2 of 34 angles)
 def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, quaternion formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qw*qw
@@ -5080,9 +5014,6 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     v129 = (t71*v127*v54 - t71*v126*v55 if t84 else v116)
     v148 = (1.0 if v145 <= 2.77909737890625e-14 else 0.0)
     v149 = (1.0 if v145 <= 2.77909737890625e-20 else 0.0)
-    v150 = _atan2(v27, v26)
-    v151 = _atan2(v74, v72)
-    v152 = _atan2(v103, v102)
     v168 = (1.0 if v167 <= 4.964341263893691e-37 else 0.0)
     v169 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v167 else v167))
     v170 = (1.0 if t92 else v165*v169)
@@ -5091,9 +5022,6 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     v173 = v105*v170 - v104*v171
     v174 = t93*v172 + t94*v173
     v175 = t93*v173 - t94*v172
-    v176 = _atan2(v171, v170)
-    v177 = _atan2(t94, t93)
-    v178 = _atan2(v175, v174)
     v180 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v148, v16), v168), v23), v76), v87), v96)
     v195 = (1.0 if v194 <= 4.964341263893691e-37 else 0.0)
     v196 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v194 else v194))
@@ -5103,14 +5031,9 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     v200 = v105*v197 - v104*v198
     v201 = t93*v199 - t94*v200
     v202 = t93*v200 + t94*v199
-    v203 = _atan2(v198, v197)
-    v204 = _atan2(-t94, t93)
-    v205 = _atan2(v202, v201)
     v206 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v148, v16), v195), v23), v76), v87), v96)
     v222 = (1.0 if v219 <= 2.77909737890625e-14 else 0.0)
     v223 = (1.0 if v219 <= 2.77909737890625e-20 else 0.0)
-    v224 = _atan2(-v74, v72)
-    v225 = _atan2(v129, v128)
     v241 = (1.0 if v240 <= 4.964341263893691e-37 else 0.0)
     v242 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v240 else v240))
     v243 = (1.0 if t103 else v238*v242)
@@ -5119,9 +5042,6 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     v246 = v131*v243 - v130*v244
     v247 = t104*v245 + t105*v246
     v248 = t104*v246 - t105*v245
-    v249 = _atan2(v244, v243)
-    v250 = _atan2(t105, t104)
-    v251 = _atan2(v248, v247)
     v253 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v113, v122), v16), v222), v23), v241), v76)
     v268 = (1.0 if v267 <= 4.964341263893691e-37 else 0.0)
     v269 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v267 else v267))
@@ -5131,9 +5051,6 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     v273 = v131*v270 - v130*v271
     v274 = t104*v272 - t105*v273
     v275 = t104*v273 + t105*v272
-    v276 = _atan2(v271, v270)
-    v277 = _atan2(-t105, t104)
-    v278 = _atan2(v275, v274)
     v279 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v113, v122), v16), v222), v23), v268), v76)
     v326 = (1.0 if v323 <= 1e-12 else 0.0)
     v337 = (1.0 if v336 <= 1e-36 else 0.0)
@@ -5150,9 +5067,6 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     v379 = (t156*v304*v377 - t156*v305*v376 if t169 else v366)
     v398 = (1.0 if v395 <= 2.77909737890625e-14 else 0.0)
     v399 = (1.0 if v395 <= 2.77909737890625e-20 else 0.0)
-    v400 = _atan2(v29, v28)
-    v401 = _atan2(v324, v322)
-    v402 = _atan2(v353, v352)
     v418 = (1.0 if v417 <= 4.964341263893691e-37 else 0.0)
     v419 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v417 else v417))
     v420 = (1.0 if t175 else v415*v419)
@@ -5161,9 +5075,6 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     v423 = v355*v420 - v354*v421
     v424 = t176*v422 + t177*v423
     v425 = t176*v423 - t177*v422
-    v426 = _atan2(v421, v420)
-    v427 = _atan2(t177, t176)
-    v428 = _atan2(v425, v424)
     v430 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v326), v337), v346), v398), v418)
     v445 = (1.0 if v444 <= 4.964341263893691e-37 else 0.0)
     v446 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v444 else v444))
@@ -5173,14 +5084,9 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     v450 = v355*v447 - v354*v448
     v451 = t176*v449 - t177*v450
     v452 = t176*v450 + t177*v449
-    v453 = _atan2(v448, v447)
-    v454 = _atan2(-t177, t176)
-    v455 = _atan2(v452, v451)
     v456 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v326), v337), v346), v398), v445)
     v472 = (1.0 if v469 <= 2.77909737890625e-14 else 0.0)
     v473 = (1.0 if v469 <= 2.77909737890625e-20 else 0.0)
-    v474 = _atan2(-v324, v322)
-    v475 = _atan2(v379, v378)
     v491 = (1.0 if v490 <= 4.964341263893691e-37 else 0.0)
     v492 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v490 else v490))
     v493 = (1.0 if t186 else v488*v492)
@@ -5189,9 +5095,6 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     v496 = v381*v493 - v380*v494
     v497 = t187*v495 + t188*v496
     v498 = t187*v496 - t188*v495
-    v499 = _atan2(v494, v493)
-    v500 = _atan2(t188, t187)
-    v501 = _atan2(v498, v497)
     v503 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v326), v363), v372), v472), v491)
     v518 = (1.0 if v517 <= 4.964341263893691e-37 else 0.0)
     v519 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v517 else v517))
@@ -5201,10 +5104,8 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     v523 = v381*v520 - v380*v521
     v524 = t187*v522 - t188*v523
     v525 = t187*v523 + t188*v522
-    v526 = _atan2(v521, v520)
-    v527 = _atan2(-t188, t187)
-    v528 = _atan2(v525, v524)
     v529 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v326), v363), v372), v472), v518)
+    v150, v151, v152, v176, v177, v178, v203, v204, v205, v224, v225, v249, v250, v251, v276, v277, v278, v400, v401, v402, v426, v427, v428, v453, v454, v455, v474, v475, v499, v500, v501, v526, v527, v528 = np.arctan2([v27, v74, v103, v171, t94, v175, v198, -t94, v202, -v74, v129, v244, t105, v248, v271, -t105, v275, v29, v324, v353, v421, t177, v425, v448, -t177, v452, -v324, v379, v494, t188, v498, v521, -t188, v525], [v26, v72, v102, v170, t93, v174, v197, t93, v201, v72, v128, v243, t104, v247, v270, t104, v274, v28, v322, v352, v420, t176, v424, v447, t176, v451, v322, v378, v493, t187, v497, v520, t187, v524]).tolist()
     return [
         v150,
         v176,
@@ -5274,7 +5175,7 @@ def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
     ]
 
 
-# ops: mul=706 add=372 neg=36 div=35 sqrt=44 trig=34 (atan2=34) cmp=207
+# ops: mul=706 add=372 neg=36 div=35 sqrt=44 trig=1 (atan2=1) cmp=207 (one np.arctan2 of 34 angles)
 def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     """inverse kinematics, dualquat formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
     t0 = qw*qw
@@ -5827,9 +5728,6 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     v142 = (t85*v140*v67 - t85*v139*v68 if t98 else v129)
     v161 = (1.0 if v158 <= 2.77909737890625e-14 else 0.0)
     v162 = (1.0 if v158 <= 2.77909737890625e-20 else 0.0)
-    v163 = _atan2(v41, v40)
-    v164 = _atan2(v87, v85)
-    v165 = _atan2(v116, v115)
     v178 = (1.0 if v177 <= 4.964341263893691e-37 else 0.0)
     v179 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v177 else v177))
     v180 = (1.0 if t106 else v175*v179)
@@ -5838,9 +5736,6 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     v183 = v118*v180 - v117*v181
     v184 = t107*v182 + t108*v183
     v185 = t107*v183 - t108*v182
-    v186 = _atan2(v181, v180)
-    v187 = _atan2(t108, t107)
-    v188 = _atan2(v185, v184)
     v190 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v100, v109), v161), v178), v30), v37), v89)
     v202 = (1.0 if v201 <= 4.964341263893691e-37 else 0.0)
     v203 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v201 else v201))
@@ -5850,14 +5745,9 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     v207 = v118*v204 - v117*v205
     v208 = t107*v206 - t108*v207
     v209 = t107*v207 + t108*v206
-    v210 = _atan2(v205, v204)
-    v211 = _atan2(-t108, t107)
-    v212 = _atan2(v209, v208)
     v213 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v100, v109), v161), v202), v30), v37), v89)
     v229 = (1.0 if v226 <= 2.77909737890625e-14 else 0.0)
     v230 = (1.0 if v226 <= 2.77909737890625e-20 else 0.0)
-    v231 = _atan2(-v87, v85)
-    v232 = _atan2(v142, v141)
     v245 = (1.0 if v244 <= 4.964341263893691e-37 else 0.0)
     v246 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v244 else v244))
     v247 = (1.0 if t117 else v242*v246)
@@ -5866,9 +5756,6 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     v250 = v144*v247 - v143*v248
     v251 = t118*v249 + t119*v250
     v252 = t118*v250 - t119*v249
-    v253 = _atan2(v248, v247)
-    v254 = _atan2(t119, t118)
-    v255 = _atan2(v252, v251)
     v257 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v126, v135), v229), v245), v30), v37), v89)
     v269 = (1.0 if v268 <= 4.964341263893691e-37 else 0.0)
     v270 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v268 else v268))
@@ -5878,9 +5765,6 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     v274 = v144*v271 - v143*v272
     v275 = t118*v273 - t119*v274
     v276 = t118*v274 + t119*v273
-    v277 = _atan2(v272, v271)
-    v278 = _atan2(-t119, t118)
-    v279 = _atan2(v276, v275)
     v280 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v126, v135), v229), v269), v30), v37), v89)
     v326 = (1.0 if v323 <= 1e-12 else 0.0)
     v337 = (1.0 if v336 <= 1e-36 else 0.0)
@@ -5897,9 +5781,6 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     v379 = (t170*v304*v377 - t170*v305*v376 if t183 else v366)
     v398 = (1.0 if v395 <= 2.77909737890625e-14 else 0.0)
     v399 = (1.0 if v395 <= 2.77909737890625e-20 else 0.0)
-    v400 = _atan2(v43, v42)
-    v401 = _atan2(v324, v322)
-    v402 = _atan2(v353, v352)
     v415 = (1.0 if v414 <= 4.964341263893691e-37 else 0.0)
     v416 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v414 else v414))
     v417 = (1.0 if t189 else v412*v416)
@@ -5908,9 +5789,6 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     v420 = v355*v417 - v354*v418
     v421 = t190*v419 + t191*v420
     v422 = t190*v420 - t191*v419
-    v423 = _atan2(v418, v417)
-    v424 = _atan2(t191, t190)
-    v425 = _atan2(v422, v421)
     v427 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v326), v337), v346), v37), v398), v415)
     v439 = (1.0 if v438 <= 4.964341263893691e-37 else 0.0)
     v440 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v438 else v438))
@@ -5920,14 +5798,9 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     v444 = v355*v441 - v354*v442
     v445 = t190*v443 - t191*v444
     v446 = t190*v444 + t191*v443
-    v447 = _atan2(v442, v441)
-    v448 = _atan2(-t191, t190)
-    v449 = _atan2(v446, v445)
     v450 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v326), v337), v346), v37), v398), v439)
     v466 = (1.0 if v463 <= 2.77909737890625e-14 else 0.0)
     v467 = (1.0 if v463 <= 2.77909737890625e-20 else 0.0)
-    v468 = _atan2(-v324, v322)
-    v469 = _atan2(v379, v378)
     v482 = (1.0 if v481 <= 4.964341263893691e-37 else 0.0)
     v483 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v481 else v481))
     v484 = (1.0 if t200 else v479*v483)
@@ -5936,9 +5809,6 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     v487 = v381*v484 - v380*v485
     v488 = t201*v486 + t202*v487
     v489 = t201*v487 - t202*v486
-    v490 = _atan2(v485, v484)
-    v491 = _atan2(t202, t201)
-    v492 = _atan2(v489, v488)
     v494 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v326), v363), v37), v372), v466), v482)
     v506 = (1.0 if v505 <= 4.964341263893691e-37 else 0.0)
     v507 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v505 else v505))
@@ -5948,10 +5818,8 @@ def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
     v511 = v381*v508 - v380*v509
     v512 = t201*v510 - t202*v511
     v513 = t201*v511 + t202*v510
-    v514 = _atan2(v509, v508)
-    v515 = _atan2(-t202, t201)
-    v516 = _atan2(v513, v512)
     v517 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v326), v363), v37), v372), v466), v506)
+    v163, v164, v165, v186, v187, v188, v210, v211, v212, v231, v232, v253, v254, v255, v277, v278, v279, v400, v401, v402, v423, v424, v425, v447, v448, v449, v468, v469, v490, v491, v492, v514, v515, v516 = np.arctan2([v41, v87, v116, v181, t108, v185, v205, -t108, v209, -v87, v142, v248, t119, v252, v272, -t119, v276, v43, v324, v353, v418, t191, v422, v442, -t191, v446, -v324, v379, v485, t202, v489, v509, -t202, v513], [v40, v85, v115, v180, t107, v184, v204, t107, v208, v85, v141, v247, t118, v251, v271, t118, v275, v42, v322, v352, v417, t190, v421, v441, t190, v445, v322, v378, v484, t201, v488, v508, t201, v512]).tolist()
     return [
         v163,
         v186,
@@ -6198,7 +6066,9 @@ def _limited_copies(q, valid):
 def _atan2(y, x):
     """atan2 of two floats for the one-pose path, rounded as the array path's
     np.arctan2 rounds (NumPy's vectorised arctan2 and math.atan2 can differ in
-    the last bit, which would reorder tied solutions between the two paths)."""
+    the last bit, which would reorder tied solutions between the two paths);
+    a one-point function whose atan2 calls do not depend on one another makes
+    them in one np.arctan2 of two lists instead."""
     return float(np.arctan2(y, x))
 
 
@@ -6250,25 +6120,53 @@ def _limits_and_seed(res, within_limits, seed):
     return IKSolutions(q, valid, valid & exact, valid & least_squares, valid & singular, rejected.copy())
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=5 (calls the formulation's _ik_*_1)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=3 (builds the four rows of booleans)
+def _slot_pattern(v):
+    """What ik() makes of a one-point output's flags, valid indicators and
+    rejected flag: ((4, MAX_SOLUTIONS) valid, exact, least_squares, singular
+    rows, read-only; the q rows of the slots that are not valid; rejected), kept
+    for reuse by v[_TAIL] (at most 512 patterns); None when a valid slot's flag
+    is not a number (the array path decides)."""
+    rejected = v[_BAD] != 0.0
+    valid = [o == 1.0 and not rejected for o in v[_OK]]
+    try:
+        flags = [int(f) if g else 0 for f, g in zip(v[_FLAGS], valid)]
+    except _MATH_ERRORS:
+        return None
+    b = np.array([valid] + [[f & k != 0 for f in flags] for k in (1, 2, 4)])
+    b.flags.writeable = False
+    out = b, [r for r, g in zip(_Q_ROWS, valid) if not g], np.True_ if rejected else np.False_
+    if len(_SLOT_PATTERNS) < 512:
+        _SLOT_PATTERNS[tuple(v[_TAIL])] = out
+    return out
+
+
+#: _slot_pattern's results by the one-point output's v[_TAIL] (flags, valid
+#: indicators, rejected flag)
+_SLOT_PATTERNS = {}
+_TAIL = slice(min(_FLAGS.start, _OK.start, _BAD), None)
+_SHAPE = (MAX_SOLUTIONS, N_JOINTS)
+
+
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls the formulation's _ik_*_1, _slot_pattern for a new pattern)
 def _ik_one(pose, form):
     """One pose (7,) through the one-point function, as ik() returns it; None
     when math raised (the pose then goes through the array function)."""
     try:
         v = _IK1[form](*pose.tolist())
-        rejected = v[_BAD] != 0.0
-        valid = [o == 1.0 and not rejected for o in v[_OK]]
-        flags = [int(f) if g else 0 for f, g in zip(v[_FLAGS], valid)]
     except _MATH_ERRORS:
         return None
+    pat = _SLOT_PATTERNS.get(tuple(v[_TAIL]))
+    if pat is None:
+        pat = _slot_pattern(v)
+        if pat is None:
+            return None
+    b, nan_rows, rejected = pat
     q = v[_Q]
-    for r, g in zip(_Q_ROWS, valid):
-        if not g:
-            q[r] = _NAN_ROW
-    b = np.array([valid, [f & 1 != 0 for f in flags], [f & 2 != 0 for f in flags],
-                  [f & 4 != 0 for f in flags]])
-    return IKSolutions(np.array(q).reshape(MAX_SOLUTIONS, N_JOINTS), b[0], b[1], b[2], b[3],
-                       np.bool_(rejected))
+    for r in nan_rows:
+        q[r] = _NAN_ROW
+    b = b.copy()
+    return IKSolutions(np.array(q).reshape(_SHAPE), b[0], b[1], b[2], b[3], rejected)
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, _ik_one or the formulation's _ik_*, _limits_and_seed)
@@ -6317,7 +6215,7 @@ def _widens(batch, other):
         return True
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls _ik_block per _CHUNK poses)
+# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls _ik_one for one (7,) pose, else _ik_block per _CHUNK poses)
 def ik(pose, form=None, *, within_limits=False, seed=None):
     """Every IK solution of poses (..., 7) = (x, y, z, qw, qx, qy, qz) or
     matrices (..., 4, 4).  A pose with NaN/inf, a quaternion norm off 1 by more
@@ -6340,6 +6238,10 @@ def ik(pose, form=None, *, within_limits=False, seed=None):
     form = DEFAULT_IK_FORM if form is None else form
     if form not in _IK:
         raise ValueError(f"unknown IK formulation {form!r}; this robot has {', '.join(IK_FORMS)}")
+    if pose.shape == (7,) and seed is None and not within_limits:
+        out = _ik_one(pose, form)  # None: math raised, _ik_block decides
+        if out is not None:
+            return out
     if pose.ndim >= 2 and pose.shape[-2:] == (4, 4):
         tail = (4, 4)
     elif pose.ndim == 0 or pose.shape[-1] != 7:

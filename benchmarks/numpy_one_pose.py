@@ -1,0 +1,159 @@
+"""One pose through the generated NumPy module (no compiler), now and at a git
+revision, side by side.
+
+    python benchmarks/numpy_one_pose.py [ROBOT ...] [--before REF] [--rounds N] [--no-write]
+
+Loads generated/<robot>/<robot>.py of this checkout (tests/test_golden.py keeps
+it equal to a fresh run) and, with ``--before REF``, the same file as it was
+at REF (``git show``), for ROBOT (default: staubli_tx60 ur5 puma560
+thesis_arm).  Correctness first, on 64 poses (FK of seeded joint vectors
+uniform within LIMITS, -pi..pi for a joint without limits): ``ik(pose)`` of
+each pose alone against the batch ``ik(P)`` row (bitwise: q with its NaN, the
+flags), and against REF's module (the same flags, q to the printed
+difference).  Then ``ik(pose, form)`` per call, for every IK formulation,
+cycling over the 64 poses for at least 0.2 s, every row once per round, round
+after round (the machine is shared and noisy): medians, min – max over the
+rounds, and the median of the within-round ratio now / REF.
+
+Results go into BENCHMARKS.md between ``<!-- numpy_one_pose: begin/end -->``.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import importlib.util
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+from derive.commands.bench.timing import fmt_t, per_call, round_ratio, run_rounds  # noqa: E402
+
+ROBOTS = ("staubli_tx60", "ur5", "puma560", "thesis_arm")
+TARGET = 50e-6  # issue 10 item 4: one pose in at most 50 µs
+
+
+def _import(path: Path, name: str):
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _poses(m, n=64):
+    rng = np.random.default_rng(10)
+    lo = np.where(np.isfinite(m.LIMITS[:, 0]), m.LIMITS[:, 0], -np.pi)
+    hi = np.where(np.isfinite(m.LIMITS[:, 1]), m.LIMITS[:, 1], np.pi)
+    return m.fk(rng.uniform(lo, hi, (n, m.N_JOINTS)))
+
+
+def _bitwise(a, b) -> bool:
+    return all(np.array_equal(x, y, equal_nan=True) and x.dtype == y.dtype for x, y in zip(a, b))
+
+
+def _check(m, old, P):
+    """Notes on the one-pose path against the batch and against REF's module."""
+    notes = []
+    for form in m.IK_FORMS:
+        batch = m.ik(P, form)
+        same = sum(_bitwise(m.ik(p, form), [a[k] for a in batch]) for k, p in enumerate(P))
+        text = f"{form}: ik(pose) bitwise equal to the ik(P) row on {same}/{len(P)} poses"
+        if old is not None:
+            dq = 0.0
+            for p in P:
+                a, b = m.ik(p, form), old.ik(p, form)
+                assert all(np.array_equal(x, y) for x, y in zip(a[1:], b[1:])), form
+                assert np.array_equal(np.isnan(a.q), np.isnan(b.q)), form
+                dq = max(dq, float(np.nanmax(np.abs(a.q - b.q), initial=0.0)))
+            text += f"; flags equal to REF's, q within {dq:.1e}"
+        notes.append(text)
+    return notes
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("robots", nargs="*", default=list(ROBOTS))
+    ap.add_argument("--before", metavar="REF", help="git revision to time side by side")
+    ap.add_argument("--rounds", type=int, default=7)
+    ap.add_argument("--no-write", action="store_true", help="print only, leave BENCHMARKS.md alone")
+    args = ap.parse_args(argv)
+    tests, checks, pairs = {}, [], []
+    with tempfile.TemporaryDirectory(prefix="numpy-one-pose-") as work:
+        for robot in args.robots:
+            m = _import(REPO / "generated" / robot / f"{robot}.py", f"now_{robot}")
+            old = None
+            if args.before:
+                src = subprocess.run(["git", "show", f"{args.before}:generated/{robot}/{robot}.py"], cwd=REPO,
+                                     check=True, capture_output=True, text=True).stdout
+                path = Path(work) / f"{robot}_before.py"
+                path.write_text(src, encoding="utf-8")
+                old = _import(path, f"before_{robot}")
+            P = list(_poses(m))
+            checks += [f"{robot} {n}" for n in _check(m, old, np.array(P))]
+            for form in m.IK_FORMS:
+                now = f"{robot} ik(pose, {form!r})"
+                if old is not None:
+                    tests[f"{now}, {args.before}"] = lambda f=form, o=old, P=P: per_call(lambda p: o.ik(p, f), P, 0.2)
+                tests[f"{now}, now"] = lambda f=form, m=m, P=P: per_call(lambda p: m.ik(p, f), P, 0.2)
+                pairs.append((robot, form, now))
+    res, med = run_rounds(tests, args.rounds, lambda t: print(t, file=sys.stderr))
+    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    cmd = "python benchmarks/numpy_one_pose.py" + \
+        (f" {' '.join(args.robots)}" if tuple(args.robots) != ROBOTS else "") + \
+        (f" --before {args.before}" if args.before else "") + \
+        (f" --rounds {args.rounds}" if args.rounds != 7 else "")
+    head = ["| robot | form | " + (f"{args.before} | " if args.before else "") + "now | range now | "
+            + ("now / before |" if args.before else ""),
+            "|---|---|" + ("---|" if args.before else "") + "---|---|" + ("---|" if args.before else "")]
+    rows, met = [], []
+    for robot, form, now in pairs:
+        a = f"{now}, now"
+        cells = [robot, form]
+        if args.before:
+            cells.append(fmt_t(med[f"{now}, {args.before}"]))
+        cells += [fmt_t(med[a]), f"{fmt_t(min(res[a]))} – {fmt_t(max(res[a]))}"]
+        if args.before:
+            cells.append(f"{round_ratio(res, a, f'{now}, {args.before}'):.2f}")
+        rows.append("| " + " | ".join(cells) + " |")
+        met.append((robot, form, med[a]))
+    text = ["<!-- numpy_one_pose: begin -->",
+            "## NumPy module, one pose: ik(pose) per formulation",
+            "",
+            f"- date: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC",
+            f"- command: `{cmd}`",
+            f"- machine: `{' '.join(platform.uname())}`, {os.cpu_count()} logical CPUs, "
+            f"Python {platform.python_version()}, NumPy {np.__version__}; load average at the end {load}",
+            "",
+            f"Medians of {args.rounds} interleaved rounds (every row once per round, ≥ 0.2 s each, "
+            "cycling over 64 poses: FK of seeded joint vectors within LIMITS); `ik(pose, form)` with a "
+            "(7,) array, the Python call and the IKSolutions construction included. "
+            + (f"`{args.before}`: generated/ at that revision, timed in the same rounds. " if args.before else "")
+            + "Ratio: the median over the rounds of the within-round ratio.",
+            "",
+            *head,
+            *rows,
+            "",
+            "Checked before timing:",
+            "",
+            *[f"- {c}" for c in checks],
+            "",
+            f"Issue 10 item 4, one pose ≤ {fmt_t(TARGET)} (medians above):",
+            "",
+            *[f"- {r} {f}: {fmt_t(t)} — {'met' if t <= TARGET else 'NOT met'}" for r, f, t in met],
+            "<!-- numpy_one_pose: end -->"]
+    block = "\n".join(text) + "\n"
+    print(block)
+    if not args.no_write:
+        from numpy_speed import write_block
+        write_block("numpy_one_pose", block)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
