@@ -10,7 +10,8 @@ thesis_arm).  Correctness first, on 64 poses (FK of seeded joint vectors
 uniform within LIMITS, -pi..pi for a joint without limits): ``ik(pose)`` of
 each pose alone against the batch ``ik(P)`` row (bitwise: q with its NaN, the
 flags), and against REF's module (the same flags, q to the printed
-difference).  Then ``ik(pose, form)`` per call, for every IK formulation,
+difference).  Then ``ik(pose, form)`` per call (wall and this process's CPU
+time), for every IK formulation,
 cycling over the 64 poses for at least 0.2 s, every row once per round, round
 after round (the machine is shared and noisy): medians, min – max over the
 rounds, and the median of the within-round ratio now / REF.
@@ -20,23 +21,37 @@ Results go into BENCHMARKS.md between ``<!-- numpy_one_pose: begin/end -->``.
 from __future__ import annotations
 
 import argparse
-import datetime
 import importlib.util
-import os
-import platform
+import statistics
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
-from derive.commands.bench.timing import fmt_t, per_call, round_ratio, run_rounds  # noqa: E402
+from derive.commands.bench.timing import fmt_t, round_ratio, run_rounds  # noqa: E402
+from numpy_speed import header_lines, write_block  # noqa: E402  (benchmarks/ is on sys.path as the script's directory)
 
 ROBOTS = ("staubli_tx60", "ur5", "puma560", "thesis_arm")
 TARGET = 50e-6  # issue 10 item 4: one pose in at most 50 µs
+
+
+def _per_call(f, items, min_s, cpu):
+    """Wall seconds per call of f(item), cycling over items for at least min_s;
+    this process's CPU seconds per call appended to cpu."""
+    n, t0, c0 = 0, time.perf_counter(), time.process_time()
+    while True:
+        for it in items:
+            f(it)
+        n += len(items)
+        t = time.perf_counter() - t0
+        if t >= min_s:
+            cpu.append((time.process_time() - c0) / n)
+            return t / n
 
 
 def _import(path: Path, name: str):
@@ -83,7 +98,7 @@ def main(argv=None):
     ap.add_argument("--rounds", type=int, default=7)
     ap.add_argument("--no-write", action="store_true", help="print only, leave BENCHMARKS.md alone")
     args = ap.parse_args(argv)
-    tests, checks, pairs = {}, [], []
+    tests, cpu, checks, pairs = {}, {}, [], []
     with tempfile.TemporaryDirectory(prefix="numpy-one-pose-") as work:
         for robot in args.robots:
             m = _import(REPO / "generated" / robot / f"{robot}.py", f"now_{robot}")
@@ -98,43 +113,45 @@ def main(argv=None):
             checks += [f"{robot} {n}" for n in _check(m, old, np.array(P))]
             for form in m.IK_FORMS:
                 now = f"{robot} ik(pose, {form!r})"
-                if old is not None:
-                    tests[f"{now}, {args.before}"] = lambda f=form, o=old, P=P: per_call(lambda p: o.ik(p, f), P, 0.2)
-                tests[f"{now}, now"] = lambda f=form, m=m, P=P: per_call(lambda p: m.ik(p, f), P, 0.2)
+                for key, mod in ((f"{now}, {args.before}", old), (f"{now}, now", m)):
+                    if mod is not None:
+                        cpu[key] = []
+                        tests[key] = lambda f=form, o=mod, P=P, c=cpu[key]: _per_call(lambda p: o.ik(p, f), P, 0.2, c)
                 pairs.append((robot, form, now))
     res, med = run_rounds(tests, args.rounds, lambda t: print(t, file=sys.stderr))
-    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     cmd = "python benchmarks/numpy_one_pose.py" + \
         (f" {' '.join(args.robots)}" if tuple(args.robots) != ROBOTS else "") + \
         (f" --before {args.before}" if args.before else "") + \
         (f" --rounds {args.rounds}" if args.rounds != 7 else "")
-    head = ["| robot | form | " + (f"{args.before} | " if args.before else "") + "now | range now | "
-            + ("now / before |" if args.before else ""),
-            "|---|---|" + ("---|" if args.before else "") + "---|---|" + ("---|" if args.before else "")]
+    cols = ["robot", "form"] + ([f"{args.before}, wall", "now, wall", "now / before, wall",
+                                 f"{args.before}, CPU", "now, CPU", "now / before, CPU"]
+                                if args.before else ["now, wall", "range", "now, CPU"])
+    head = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     rows, met = [], []
     for robot, form, now in pairs:
-        a = f"{now}, now"
+        a, b = f"{now}, now", f"{now}, {args.before}"
         cells = [robot, form]
         if args.before:
-            cells.append(fmt_t(med[f"{now}, {args.before}"]))
-        cells += [fmt_t(med[a]), f"{fmt_t(min(res[a]))} – {fmt_t(max(res[a]))}"]
-        if args.before:
-            cells.append(f"{round_ratio(res, a, f'{now}, {args.before}'):.2f}")
+            cells += [fmt_t(med[b]), fmt_t(med[a]), f"{round_ratio(res, a, b):.2f}",
+                      fmt_t(statistics.median(cpu[b])), fmt_t(statistics.median(cpu[a])),
+                      f"{round_ratio(cpu, a, b):.2f}"]
+        else:
+            cells += [fmt_t(med[a]), f"{fmt_t(min(res[a]))} – {fmt_t(max(res[a]))}",
+                      fmt_t(statistics.median(cpu[a]))]
         rows.append("| " + " | ".join(cells) + " |")
-        met.append((robot, form, med[a]))
+        met.append((robot, form, med[a], statistics.median(cpu[a])))
     text = ["<!-- numpy_one_pose: begin -->",
             "## NumPy module, one pose: ik(pose) per formulation",
             "",
-            f"- date: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC",
-            f"- command: `{cmd}`",
-            f"- machine: `{' '.join(platform.uname())}`, {os.cpu_count()} logical CPUs, "
-            f"Python {platform.python_version()}, NumPy {np.__version__}; load average at the end {load}",
+            *header_lines(cmd),
             "",
             f"Medians of {args.rounds} interleaved rounds (every row once per round, ≥ 0.2 s each, "
             "cycling over 64 poses: FK of seeded joint vectors within LIMITS); `ik(pose, form)` with a "
             "(7,) array, the Python call and the IKSolutions construction included. "
             + (f"`{args.before}`: generated/ at that revision, timed in the same rounds. " if args.before else "")
-            + "Ratio: the median over the rounds of the within-round ratio.",
+            + "Wall: perf_counter; CPU: this process's CPU time over the same calls (less affected "
+            "by the other processes on the machine, not by their use of the shared caches). "
+            "Ratio: the median over the rounds of the within-round ratio.",
             "",
             *head,
             *rows,
@@ -143,14 +160,14 @@ def main(argv=None):
             "",
             *[f"- {c}" for c in checks],
             "",
-            f"Issue 10 item 4, one pose ≤ {fmt_t(TARGET)} (medians above):",
+            f"Issue 10 item 4, one pose ≤ {fmt_t(TARGET)} (medians above, wall / CPU):",
             "",
-            *[f"- {r} {f}: {fmt_t(t)} — {'met' if t <= TARGET else 'NOT met'}" for r, f, t in met],
+            *[f"- {r} {f}: {fmt_t(t)} / {fmt_t(c)} — {'met' if t <= TARGET else 'NOT met'} on wall time, "
+              f"{'met' if c <= TARGET else 'NOT met'} on CPU time" for r, f, t, c in met],
             "<!-- numpy_one_pose: end -->"]
     block = "\n".join(text) + "\n"
     print(block)
     if not args.no_write:
-        from numpy_speed import write_block
         write_block("numpy_one_pose", block)
     return 0
 

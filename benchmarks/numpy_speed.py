@@ -121,16 +121,12 @@ def main(argv=None):
     ratio_one = med["ik(pose), one (7,) pose"] / med["ik(pose[None]), batch of one (array path)"]
     ratio_batch = med["ik, batch 10^6, per pose"] / med["ik, batch 10^3, per pose"]
     best_fk = min((k for k in med if k.startswith("fk form=")), key=med.get)
-    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     cmd = "python benchmarks/numpy_speed.py" + (f" {args.robot}" if args.robot != "staubli_tx60" else "") \
         + (f" --rounds {args.rounds}" if args.rounds != 5 else "")
     text = [f"<!-- numpy_speed {args.robot}: begin -->",
             f"## NumPy module without a compiler: {args.robot}",
             "",
-            f"- date: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC",
-            f"- command: `{cmd}`",
-            f"- machine: `{' '.join(platform.uname())}`, {os.cpu_count()} logical CPUs, "
-            f"Python {platform.python_version()}, NumPy {np.__version__}; load average at the end {load}",
+            *header_lines(cmd),
             "",
             f"Medians of {args.rounds} interleaved rounds (each round runs every row once, ≥ 0.1–0.5 s "
             "per row); the range is min – max over the rounds. Joint vectors uniform within LIMITS "
@@ -156,6 +152,15 @@ def main(argv=None):
     if not args.no_write:
         write_block(f"numpy_speed {args.robot}", block)
     return 0
+
+
+def header_lines(cmd):
+    """The date, command and machine lines of a BENCHMARKS.md block (the load average now)."""
+    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    return [f"- date: {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC",
+            f"- command: `{cmd}`",
+            f"- machine: `{' '.join(platform.uname())}`, {os.cpu_count()} logical CPUs, "
+            f"Python {platform.python_version()}, NumPy {np.__version__}; load average at the end {load}"]
 
 
 def write_block(marker, block):

@@ -210,6 +210,21 @@ class ExprPrinter:
                 self.expr(e)
         return self.counts
 
+    def grouped_statements(self, stmts, emit, write_group):
+        """statements() of a top-level list, its atan2 assignments made together
+        by write_group(calls) where :func:`atan2_group` finds such a group
+        (``atan2_batched``: how many, 0 if none)."""
+        split = atan2_group(stmts)
+        self.atan2_batched = 0
+        if split is None:
+            self.statements(stmts, emit)
+            return
+        before, calls, after = split
+        self.statements(before, emit)
+        self.atan2_batched = len(calls)
+        write_group(calls)
+        self.statements(after, emit)
+
     def statements(self, stmts, emit, depth=0):
         """Walk statements, calling emit(kind, depth, *texts) for each line."""
         for st in stmts:

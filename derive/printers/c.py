@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from .base import ExprPrinter, atan2_group
+from .base import ExprPrinter
 
 
 class CPrinter(ExprPrinter):
@@ -47,15 +47,11 @@ class CPrinter(ExprPrinter):
                 out.append(f"{pad}}}")
 
         declared = set()
-        split = atan2_group(program.statements) if self.own_atan2 else None
-        self.atan2_batched = 0
-        if split is None:
-            self.statements(program.statements, emit)
+        if self.own_atan2:
+            self.grouped_statements(program.statements, emit, lambda calls: out.extend(self._atan2_loop(calls, indent)))
         else:
-            before, calls, after = split
-            self.statements(before, emit)
-            out.extend(self._atan2_loop(calls, indent))
-            self.statements(after, emit)
+            self.atan2_batched = 0
+            self.statements(program.statements, emit)
         for o in program.outputs:
             for i, e in enumerate(o.exprs):
                 out.append(f"{indent}{o.name}[{i}] = {self.expr(e)};")
@@ -65,7 +61,6 @@ class CPrinter(ExprPrinter):
         """The atan2 assignments of a program as one loop over arrays of their
         arguments, which compilers vectorise (its own atan2 has no branches)."""
         k = len(calls)
-        self.atan2_batched = k
         ys = ", ".join(self.expr(st.expr.args[0]) for st in calls)
         xs = ", ".join(self.expr(st.expr.args[1]) for st in calls)
         out = [f"{indent}const double atan2_y[{k}] = {{{ys}}};",

@@ -13,7 +13,7 @@ Max/Min call ``_maximum``/``_minimum``, which propagate NaN the same way.
 atan2 is NumPy's: math.atan2 and NumPy's vectorised arctan2 differ in the last
 bit on some inputs, which would reorder tied solutions and move copies at a
 joint limit between the two paths.  When a program's top-level atan2 calls do
-not depend on one another (:func:`~.base.atan2_group`, as the C's one loop)
+not depend on one another (:func:`~.base.atan2_group`, as in the C's one loop)
 they are one ``np.arctan2`` on two lists; otherwise each call is
 ``_atan2(y, x)``, the module's ``float(np.arctan2(y, x))``.
 """
@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import re
 
-from .base import ExprPrinter, atan2_group
+from .base import ExprPrinter
 
 _LITERAL = re.compile(r"-?[0-9][0-9.e+-]*\Z")
 _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
@@ -91,21 +91,12 @@ class MathPrinter(ExprPrinter):
                 if empty:
                     empty[-1] = False
 
-        split = atan2_group(program.statements)
-        self.atan2_batched = 0
-        if split is None:
-            self.statements(program.statements, emit)
-        else:
-            before, calls, after = split
-            self.statements(before, emit)
-            out.append(self._atan2_call(calls, indent))
-            self.statements(after, emit)
+        self.grouped_statements(program.statements, emit, lambda calls: out.append(self._atan2_call(calls, indent)))
         return out
 
     def _atan2_call(self, calls, indent):
         """The atan2 assignments of a program as one np.arctan2 of two lists
         (one NumPy call instead of one per angle, rounded as the array path)."""
-        self.atan2_batched = len(calls)
         ys = ", ".join(self.expr(st.expr.args[0]) for st in calls)
         xs = ", ".join(self.expr(st.expr.args[1]) for st in calls)
         names = ", ".join(self.symbol(st.symbol) for st in calls)
