@@ -26,32 +26,17 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
-from derive.commands.bench.timing import fmt_t, round_ratio, run_rounds  # noqa: E402
+from derive.commands.bench.timing import fmt_t, per_call, round_ratio, run_rounds  # noqa: E402
 from numpy_speed import header_lines, write_block  # noqa: E402  (benchmarks/ is on sys.path as the script's directory)
 
 ROBOTS = ("staubli_tx60", "ur5", "puma560", "thesis_arm")
 TARGET = 50e-6  # issue 10 item 4: one pose in at most 50 µs
-
-
-def _per_call(f, items, min_s, cpu):
-    """Wall seconds per call of f(item), cycling over items for at least min_s;
-    this process's CPU seconds per call appended to cpu."""
-    n, t0, c0 = 0, time.perf_counter(), time.process_time()
-    while True:
-        for it in items:
-            f(it)
-        n += len(items)
-        t = time.perf_counter() - t0
-        if t >= min_s:
-            cpu.append((time.process_time() - c0) / n)
-            return t / n
 
 
 def _import(path: Path, name: str):
@@ -116,7 +101,7 @@ def main(argv=None):
                 for key, mod in ((f"{now}, {args.before}", old), (f"{now}, now", m)):
                     if mod is not None:
                         cpu[key] = []
-                        tests[key] = lambda f=form, o=mod, P=P, c=cpu[key]: _per_call(lambda p: o.ik(p, f), P, 0.2, c)
+                        tests[key] = lambda f=form, o=mod, P=P, c=cpu[key]: per_call(lambda p: o.ik(p, f), P, 0.2, c)
                 pairs.append((robot, form, now))
     res, med = run_rounds(tests, args.rounds, lambda t: print(t, file=sys.stderr))
     cmd = "python benchmarks/numpy_one_pose.py" + \

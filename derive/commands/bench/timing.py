@@ -10,15 +10,18 @@ import tracemalloc
 import numpy as np
 
 
-def per_call(f, items, min_s):
-    """Seconds per call of f(item), cycling over items for at least min_s."""
-    n, t0 = 0, time.perf_counter()
+def per_call(f, items, min_s, cpu=None):
+    """Seconds per call of f(item), cycling over items for at least min_s; with
+    a list ``cpu``, this process's CPU seconds per call appended to it."""
+    n, t0, c0 = 0, time.perf_counter(), time.process_time()
     while True:
         for it in items:
             f(it)
         n += len(items)
         t = time.perf_counter() - t0
         if t >= min_s:
+            if cpu is not None:
+                cpu.append((time.process_time() - c0) / n)
             return t / n
 
 
