@@ -34,6 +34,7 @@ class CPrinter(ExprPrinter):
             out = self._statement_lines(program.statements, indent, indent)
         else:
             before, calls, after = split
+            self.atan2_batched = len(calls)
             out = self._statement_lines(before, indent, indent)
             out.extend(self._atan2_loop(calls, indent))
             out.extend(self._statement_lines(after, indent, indent))
