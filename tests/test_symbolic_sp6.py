@@ -10,7 +10,7 @@ import math
 import numpy as np
 import sympy as sp
 
-from derive.ik.subproblems import EXACT, sp6
+from derive.ik.subproblems import EXACT, sp5, sp6
 from derive.ik.symbolic_subproblems import _quartic, _sp6
 from derive.printers.pyscalar import MathPrinter
 from derive.program import Builder, Output, Program
@@ -103,3 +103,50 @@ def test_symbolic_quartic_roots():
     out = np.array(f(*np.polymul([1.0, 0.0, 1.0], np.poly([2.0, -5.0])))).reshape(4, 4)
     assert sorted(np.round(out[out[:, 1] == 1, 0], 9).tolist()) == [-5.0, 2.0]
     assert np.all(np.isfinite(out))
+
+
+def _unit(v):
+    return v / np.linalg.norm(v)
+
+
+def test_symbolic_sp5_matches_numeric():
+    """The symbolic SP5 (constant right-hand circle, _sp5) against the numeric
+    sp5 on instances built from known angles: its real slots are the numeric
+    exact solutions (to 1e-9 rad) one to one, the generating angles among them,
+    every slot finite; p1 on axis 1 gives θ1 = 0 flagged singular, solving."""
+    from derive.ik.subproblems import rot
+    from derive.ik.symbolic_subproblems import _sp5
+    rng = np.random.default_rng(5)
+    k1, k2, k3 = (_unit(rng.normal(size=3)) for _ in range(3))
+    p2, p3 = rng.normal(size=3) * 0.3, rng.normal(size=3) * 0.3
+    b = Builder()
+    p0s = [sp.Symbol(f"p0{i}", real=True) for i in range(3)]
+    p1s = [sp.Symbol(f"p1{i}", real=True) for i in range(3)]
+    num = lambda v: tuple(sp.Float(float(x), 17) for x in v)  # noqa: E731
+    slots = _sp5(b, p0s, p1s, num(p2), num(p3), num(k1), num(k2), num(k3), 1, 1)
+    outs = [x for (c1, s1), (c2, s2), (c3, s3), *fl in slots for x in (c1, s1, c2, s2, c3, s3, *fl)]
+    f, _ = _compile(Program("sp5", [("p0", p0s), ("p1", p1s)], b.stmts, [Output("out", outs)]))
+    for i in range(N):
+        t = rng.uniform(-math.pi, math.pi, 3)
+        p1 = rng.normal(size=3) * 0.3
+        p0 = rot(k2, t[1]) @ (p2 + rot(k3, t[2]) @ p3) - rot(k1, t[0]) @ p1
+        out = np.array(f(*p0, *p1)).reshape(4, 10)
+        assert np.all(np.isfinite(out))
+        got = [tuple(math.atan2(o[j + 1], o[j]) for j in (0, 2, 4)) for o in out if o[6] and not o[8]]
+        ref = [s for s, fl in sp5(p0, p1, p2, p3, k1, k2, k3) if fl == EXACT]
+        assert any(_adist(g, t) < 1e-9 for g in got), (i, t, got)
+        for r in ref:
+            assert min(_adist(r, g) for g in got) < 1e-9, (i, r, got)
+        assert len(got) == len(ref), (i, got, ref)
+    # p1 on axis 1: θ1 free, the representative 0 (flagged singular) solves the equation
+    for _ in range(5):
+        t = rng.uniform(-math.pi, math.pi, 3)
+        p1 = k1 * rng.uniform(0.1, 0.5)
+        p0 = rot(k2, t[1]) @ (p2 + rot(k3, t[2]) @ p3) - p1
+        out = np.array(f(*p0, *p1)).reshape(4, 10)
+        assert np.all(np.isfinite(out))
+        assert out[0, 6] == 1 and out[0, 9] == 1 and not out[1:, 6].any()
+        th = [math.atan2(out[0, j + 1], out[0, j]) for j in (0, 2, 4)]
+        assert abs(th[0]) < 1e-15
+        lhs = p0 + rot(k1, th[0]) @ p1
+        assert np.linalg.norm(lhs - rot(k2, th[1]) @ (p2 + rot(k3, th[2]) @ p3)) < 1e-12

@@ -363,7 +363,7 @@ def _sp6_polish(b, A, Bm, e, c1, s1, c2, s2):
     return c1, s1, c2, s2
 
 
-def _sp6(b, A, e, Binv, Bm):
+def _sp6(b, A, e, Binv, Bm, free=None):
     """SP6 with the θ2 coefficients constant: ``A x1 + B x2 = e`` for unit
     ``x1 = (cos θ1, sin θ1)``, ``x2 = (cos θ2, sin θ2)``, ``A`` (2x2, rows) and
     ``e`` expressions, ``Binv`` = B⁻¹ numbers.  x2 = g − F x1 (F = B⁻¹A,
@@ -372,7 +372,10 @@ def _sp6(b, A, e, Binv, Bm):
     coefficient is the larger fraction of the coefficients' sum (a root at
     θ1 = φ0 + π is at t = ∞); each root polished by :func:`_sp6_polish`
     (``Bm`` = B).  Returns four slots (c1, s1, c2, s2, real, near, dup)
-    (see :func:`_quartic`)."""
+    (see :func:`_quartic`).  ``free`` (a condition, optional): θ1 does not enter
+    the equations (A = 0): the quartic is replaced by one with the fixed roots
+    ±1, ±2 (finite slots), slot 1 is θ1 = 0 (real, the representative), the others
+    not real."""
     F = [[b.s(sum(Binv[i][j] * A[j][l] for j in range(2))) for l in range(2)] for i in range(2)]
     g = [b.s(sum(Binv[i][j] * e[j] for j in range(2))) for i in range(2)]
     G = [[b.s(F[0][i] * F[0][j] + F[1][i] * F[1][j]) for j in range(2)] for i in range(2)]
@@ -384,14 +387,77 @@ def _sp6(b, A, e, Binv, Bm):
     n0, n1 = b.s(sum(sp.Abs(x) for x in c0)), b.s(sum(sp.Abs(x) for x in c1))
     turn = sp.StrictGreaterThan(sp.Abs(c1[0]) * n0, sp.Abs(c0[0]) * n1)
     cs = [b.s(sp.Piecewise((y, turn), (x, True))) for x, y in zip(c0, c1)]
+    if free is not None:  # (t² − 1)(t² − 4): finite roots where the quartic vanishes
+        cs = [b.s(sp.Piecewise((y, free), (x, True))) for x, y in zip(cs, (1, 0, -5, 0, 4))]
     out = []
-    for t, real, near, dup in _quartic(b, cs):
+    for i, (t, real, near, dup) in enumerate(_quartic(b, cs)):
         d = b.s(1 / (1 + t * t))
         xc, xs = b.s((1 - t * t) * d), b.s(2 * t * d)
         cc = b.s(sp.Piecewise((-xs, turn), (xc, True)))
         ss = b.s(sp.Piecewise((xc, turn), (xs, True)))
+        if free is not None:
+            cc, ss = b.s(sp.Piecewise((1, free), (cc, True))), b.s(sp.Piecewise((0, free), (ss, True)))
+            real = b.s(sp.Piecewise((1 if i == 0 else 0, free), (real, True)))
+            near, dup = b.s(sp.Piecewise((0, free), (near, True))), b.s(sp.Piecewise((0, free), (dup, True)))
         y0 = b.s(g[0] - F[0][0] * cc - F[0][1] * ss)
         y1 = b.s(g[1] - F[1][0] * cc - F[1][1] * ss)
         ny = b.s(1 / sp.sqrt(sp.Max(y0 * y0 + y1 * y1, 1e-300)))
         out.append(_sp6_polish(b, A, Bm, e, cc, ss, b.s(y0 * ny), b.s(y1 * ny)) + (real, near, dup))
+    return out
+
+
+#: SP5: θ1 is free where p1's distance from axis 1 is below SP5_FREE_TOL · L
+#: (the representative θ1 = 0), flagged singular below SP5_SING_TOL · L
+SP5_FREE_TOL = 1e-12
+SP5_SING_TOL = 1e-9
+
+
+def _circle(c0, k, p):
+    """(c, a, b) with c0 + R(k, θ) p = c + a cos θ + b sin θ."""
+    kp = dot(k, p)
+    return add(c0, scale(kp, k)), sub(p, scale(kp, k)), cross(k, p)
+
+
+def _sp5(b, p0, p1, p2, p3, k1, k2, k3, L, L4):
+    """SP5 ``p0 + R(k1, θ1) p1 = R(k2, θ2)(p2 + R(k3, θ3) p3)`` with the right-hand
+    circle constant (p2, p3, k1, k2, k3 numbers; p0, p1 expressions: the
+    spherical family's case).  The common point has the same height along k2
+    and the same norm on both sides (R(k2, θ2) keeps both), two equations
+    linear in u = (cos θ1, sin θ1) and v = (cos θ3, sin θ3): with the circles
+    c + a cos θ + b sin θ (|a| = |b|, a ⟂ b)
+
+        ``A u + B v = e``,  A = [[k2·a1, k2·b1], [2 c1·a1, 2 c1·b1]],
+        B = −[[k2·a3, k2·b3], [2 c3·a3, 2 c3·b3]],
+        e = (k2·c3 − k2·c1, |c3|² + |a3|² − |c1|² − |a1|²),
+
+    SP6 with constant B (:func:`_sp6`: a quartic in the half-angle tangent of
+    θ1, Ferrari straight-line, each root polished by Newton steps on these two
+    equations), then θ2 by SP1 (R(k2, θ2) y = x).  B must be invertible (the
+    caller checks: circle 3's height and norm independent).  Where |a1| <=
+    SP5_FREE_TOL L (p1 on axis 1) θ1 is free: θ1 = 0, flagged singular (below
+    SP5_SING_TOL L).  Returns four slots ``((c1, s1), (c2, s2), (c3, s3), real,
+    near, dup, sing)`` (see :func:`_quartic`; sing: θ1 or θ2 singular)."""
+    c1v, a1, b1 = _circle(p0, k1, b.vec(p1))
+    c1v = b.vec(c1v)
+    a1, b1 = b.vec(a1), b.vec(b1)
+    c3v, a3, b3 = (tuple(sp.nsimplify(x) for x in v) for v in _circle(p2, k3, p3))
+    Bm = sp.Matrix([[dot(k2, a3), dot(k2, b3)], [2 * dot(c3v, a3), 2 * dot(c3v, b3)]]).applyfunc(
+        lambda x: -sp.nsimplify(x))
+    if abs(float(Bm.det())) <= 1e-12 * float(max(abs(x) for x in Bm)) ** 2:
+        raise ValueError("sp5: the height and norm of the constant circle are dependent (B singular)")
+    Binv = Bm.inv().applyfunc(sp.nsimplify)
+    A = [[b.s(dot(k2, a1)), b.s(dot(k2, b1))], [b.s(2 * dot(c1v, a1)), b.s(2 * dot(c1v, b1))]]
+    aa1 = b.s(dot(a1, a1))
+    e = [b.s(sp.nsimplify(dot(k2, c3v)) - dot(k2, c1v)),
+         b.s(sp.nsimplify(dot(c3v, c3v) + dot(a3, a3)) - dot(c1v, c1v) - aa1)]
+    free = sp.LessThan(aa1, SP5_FREE_TOL ** 2 * L * L)
+    sing1 = b.s(ind(sp.LessThan(aa1, SP5_SING_TOL ** 2 * L * L)))
+    slots = _sp6(b, A, e, [[Binv[0, 0], Binv[0, 1]], [Binv[1, 0], Binv[1, 1]]],
+                 [[Bm[0, 0], Bm[0, 1]], [Bm[1, 0], Bm[1, 1]]], free)
+    out = []
+    for c1, s1, c3, s3, real, near, dup in slots:
+        x = b.vec(add(add(c1v, scale(c1, a1)), scale(s1, b1)))
+        y = tuple(c3v[i] + a3[i] * c3 + b3[i] * s3 for i in range(3))
+        c2, s2, sing2 = _sp1(b, k2, y, x, L4)
+        out.append(((c1, s1), (c2, s2), (c3, s3), real, near, dup, b.s(sp.Max(sing1, sing2))))
     return out
