@@ -36,8 +36,8 @@ from ..fk import _meet
 from ..program import Builder, Names, Output, Program, cse
 from ..robot import Robot, RobotError
 from .algebras import ALGEBRAS, DHWrist
-from .plan import FAMILY_FIRST_THREE_PARALLEL, FAMILY_THREE_PARALLEL, FAMILY_THREE_PARALLEL_SKEW, \
-    PARALLEL_56_FAMILIES, plan as make_plan
+from .plan import FAMILY_FIRST_THREE_PARALLEL, FAMILY_SPHERICAL, FAMILY_THREE_PARALLEL, \
+    FAMILY_THREE_PARALLEL_SKEW, PARALLEL_56_FAMILIES, plan as make_plan
 from .programs.first_three_parallel import first_three_parallel
 from .programs.spherical import spherical
 from .programs.three_parallel import three_parallel
@@ -95,7 +95,7 @@ def available_ik_forms(robot: Robot, symbolic: bool = False):
 #: the families whose plan has a generated program (programs/); the others are solved by
 #: the numeric reference (plan.solve) only
 PROGRAM_FAMILIES = ("spherical_two_intersecting", "spherical_two_parallel", FAMILY_THREE_PARALLEL,
-                    FAMILY_FIRST_THREE_PARALLEL, FAMILY_THREE_PARALLEL_SKEW)
+                    FAMILY_FIRST_THREE_PARALLEL, FAMILY_THREE_PARALLEL_SKEW, FAMILY_SPHERICAL)
 #: families without a dh form (yet)
 NO_DH_FAMILIES = (FAMILY_FIRST_THREE_PARALLEL, FAMILY_THREE_PARALLEL_SKEW)
 

@@ -8,9 +8,9 @@ import sympy as sp
 from ...fk import _meet
 from ...robot import RobotError
 from ..algebras import _dh_wrist
-from ..families.base import FAMILY_INTERSECTING
-from ..symbolic_subproblems import _angle, _euler_wrist, _sp1, _sp2, _sp4_const, _sp4_var, _unit_exact, _wrap_pi, \
-    cross, dot, scale, sub
+from ..families.base import FAMILY_INTERSECTING, FAMILY_SPHERICAL
+from ..symbolic_subproblems import _angle, _euler_wrist, _sp1, _sp2, _sp4_const, _sp4_var, _sp5, _unit_exact, \
+    _wrap_pi, cross, dot, scale, sub
 
 
 def spherical(b, rot, dhw, robot, r, form, family, k, p, pw, MRt, Mt, L2, L4):
@@ -32,7 +32,9 @@ def spherical(b, rot, dhw, robot, r, form, family, k, p, pw, MRt, Mt, L2, L4):
     gv = rot.target_rotate(tuple(MRt * sp.Matrix(v6)))
 
     arms = []  # (c1, s1, c2, s2, c3, s3, ls, sing, valid)
-    if family == FAMILY_INTERSECTING:
+    if family == FAMILY_SPHERICAL:
+        arms = _general_arm(b, rot, robot, r, k, p, pw, wt, L4)
+    elif family == FAMILY_INTERSECTING:
         o = _meet(r, 0, 1, robot.length_scale())
         u = sub(pw, p[2])
         a = sub(p[2], o)
@@ -99,6 +101,66 @@ def spherical(b, rot, dhw, robot, r, form, family, k, p, pw, MRt, Mt, L2, L4):
                 valid = (1 - dup1 if i1 else 1) * (1 - dup3 if i3 else 1)
                 arms.append(((c1, s1), (c2, s2), (c3, s3), [ls1, ls3], [near1, free1, near3, sing2], valid))
 
+    return _wrist(b, rot, dhw, form, k, arms, g6, gv, v6)
+
+
+def _general_arm(b, rot, robot, r, k, p, pw, wt, L4):
+    """The arm of family spherical (axes 1, 2, 3 in general position): SP5 for
+    (θ1, θ2, θ3) (4 slots), or where axes 2, 3 meet in p23 SP3 θ1 on
+    ‖e1⁻¹ w − p23‖ = ‖p_w − p23‖ (2) and SP2 (θ2, θ3) (2).  Returns the arm
+    tuples of :func:`spherical`."""
+    src = robot.origin or robot.name
+    L = sp.nsimplify(robot.length_scale())
+    k1, k2, k3 = k[0], k[1], k[2]
+    mk1 = scale(-1, k1)
+    y1 = b.vec(sub(wt, p[0]))
+    p23 = _meet(r, 1, 2, robot.length_scale())
+    arms = []
+    if p23 is not None:
+        p23 = tuple(sp.nsimplify(x) for x in p23)
+        q = sub(p23, p[0])
+        x = tuple(sp.nsimplify(v) for v in sub(pw, p23))
+        xx = sp.nsimplify(dot(x, x))
+        if xx == 0:
+            raise RobotError(src, "axes 2, 3", "meet at the wrist centre: θ1 does not change its distance")
+        b.section(r"SP3 for $\theta_1$: $\|R(k_1, -\theta_1)(w - p_1) - (p_{23} - p_1)\| = \|p_w - p_{23}\|$ "
+                  r"(axes 2, 3 meet in $p_{23}$)")
+        kq, ky = sp.nsimplify(dot(mk1, q)), b.s(dot(mk1, y1))
+        A = b.s(dot(q, y1) - kq * ky)
+        Bv = b.s(dot(q, cross(mk1, y1)))
+        E = b.s((dot(y1, y1) + sp.nsimplify(dot(q, q)) - xx) / 2 - kq * ky)
+        roots1, ls1, near1, dup1, free1 = _sp4_var(b, A, Bv, E, "1", L4)
+        for i1, (c1, s1) in enumerate(roots1):
+            b.section(rf"SP2 for $\theta_2, \theta_3$ (root {i1 + 1} of $\theta_1$): "
+                      r"$R(k_2,\theta_2) R(k_3,\theta_3) (p_w - p_{23}) = e_1^{-1} w - p_{23}$, then SP1 for each")
+            t = b.vec(sub(rot.rotate_point(k1, p[0], c1, -s1, wt), p23))
+            zs, ls23, near23, dup23 = _sp2(b, k2, k3, x, t, xx, L * L)
+            for i23, z in enumerate(zs):
+                c3, s3, sing3 = _sp1(b, k3, x, z, L4)
+                c2, s2, sing2 = _sp1(b, k2, z, t, L4)
+                valid = (1 - dup1 if i1 else 1) * (1 - dup23 if i23 else 1)
+                arms.append(((c1, s1), (c2, s2), (c3, s3), [ls1, ls23], [near1, free1, near23, sing2, sing3], valid))
+        return arms
+    b.section(r"SP5 for $(\theta_1, \theta_2, \theta_3)$: $(p_1 - p_2) + R(-k_1, \theta_1)(w - p_1) = "
+              r"R(k_2, \theta_2)((p_3 - p_2) + R(k_3, \theta_3)(p_w - p_3))$, the height along $k_2$ and the norm "
+              r"as SP6 in $(\theta_1, \theta_3)$, SP1 $\theta_2$")
+    cst = lambda v: tuple(sp.nsimplify(x) for x in v)  # noqa: E731
+    try:
+        slots = _sp5(b, cst(sub(p[0], p[1])), y1, cst(sub(p[2], p[1])), cst(sub(pw, p[2])), mk1, k2, k3, L, L4)
+    except ValueError as e:
+        raise RobotError(src, "axes 1, 2, 3", str(e)) from None
+    any_real = b.s(sp.Max(*[sl[3] for sl in slots]))
+    for i, ((c1, s1), (c2, s2), (c3, s3), real, near, dup, sing) in enumerate(slots):
+        # no real root at all (unreachable): the first slot, clamped, is the least-squares one
+        ok = b.s(sp.Max(real, 1 - any_real)) if i == 0 else real
+        arms.append(((c1, s1), (c2, s2), (c3, s3), [b.s(1 - real)], [near, sing], b.s(ok * (1 - dup))))
+    return arms
+
+
+def _wrist(b, rot, dhw, form, k, arms, g6, gv, v6):
+    """Every wrist solution (SP2 θ4, θ5 and SP1 θ6, the Euler form or the D-H form)
+    of each arm solution: (q expressions, flags, valid indicators)."""
+    k6 = k[5]
     flip = (all(x == y for x, y in zip(k[3], k[5])) or all(x == -y for x, y in zip(k[3], k[5]))) \
         and dot(k[3], k[4]) == 0
     qout, flags, valids = [], [], []
