@@ -121,7 +121,7 @@ def test_plan_family_and_explain(arms, key):
         if fam != P.family:
             assert f"  {fam}: does not apply: " in text, fam
     assert "tolerances: axes parallel if angle <= 1e-09 rad, intersecting if distance <=" in text
-    assert available_ik_forms(robot) == (() if FAMILY[key] == FAMILY_SPHERICAL else ("poe", "quaternion", "dualquat"))
+    assert available_ik_forms(robot) == GEN_FORMS[key]
 
 
 @pytest.mark.parametrize("key", KEYS)
@@ -302,14 +302,20 @@ def test_example_robot_data(urdf, base, tip, family):
 
 
 # ---------------------------------------------------------------------------
-# generated code (three_parallel)
+# generated code (three_parallel, spherical)
 
-GEN_KEYS = ("three_parallel_703",)
+GEN_KEYS = ("three_parallel_703", "spherical_701", "spherical23_702")
+#: the generated formulations (three_parallel has no dh form; the spherical arms' D-H
+#: tables are derived from their axes)
+GEN_FORMS = {"three_parallel_703": ("poe", "quaternion", "dualquat"),
+             "spherical_701": ("dh", "poe", "quaternion", "dualquat"),
+             "spherical23_702": ("dh", "poe", "quaternion", "dualquat")}
 N_ROUNDTRIP = 300    # random joint vectors, NumPy and C, every form
+N_BATCH = 10_000     # random joint vectors through the NumPy batch, every form
 
 
 def _derive_gen(key, robot: str, out: str):
-    return _derive_worker(robot, out, "poe,quaternion,dualquat")  # no dh form for these families
+    return _derive_worker(robot, out, ",".join(GEN_FORMS[key]))
 
 
 @pytest.fixture(scope="module")
@@ -346,13 +352,31 @@ def test_generated_roundtrip(gen, key, impl):
     reproducing the pose by the reference FK to 1e-10, no NaN."""
     arm = gen[key]
     q, T, P = _data(arm)
-    assert set(arm.forms()) == {"poe", "quaternion", "dualquat"}
+    assert set(arm.forms()) == set(GEN_FORMS[key])
     for form in (None,) + arm.forms():
         s = _sols(arm, impl, form)
         tk.check_no_nan(s)
         dq = tk.check_generating_q(s, q)
         de = tk.check_exact_reproduces(arm.r, s, T, tk.EXACT_TOL, q)
         tk.report(f"{s.label}: {len(q)} poses, worst generating-q distance {dq:.2e}, worst exact residual "
+                  f"{de:.2e}, exact counts {np.bincount(s.exact.sum(axis=1), minlength=9).tolist()}")
+
+
+@pytest.mark.parametrize("key", GEN_KEYS)
+def test_generated_numpy_batch(gen, key):
+    """N_BATCH random joint vectors through the NumPy batch, every form: the
+    generating q among the valid solutions, every exact one reproducing the pose
+    by the reference FK to 1e-10, no NaN."""
+    arm = gen[key]
+    q = arm.r.sample(N_BATCH, tk.seed_of(key) + 21)
+    T = arm.r.fk_matrix(q)
+    P = ref.matrix_to_pose(T)
+    for form in arm.forms():
+        s = tk.numpy_sols(arm, P, form)
+        tk.check_no_nan(s)
+        dq = tk.check_generating_q(s, q)
+        de = tk.check_exact_reproduces(arm.r, s, T, tk.EXACT_TOL, q)
+        tk.report(f"{s.label}: {N_BATCH} poses, worst generating-q distance {dq:.2e}, worst exact residual "
                   f"{de:.2e}, exact counts {np.bincount(s.exact.sum(axis=1), minlength=9).tolist()}")
 
 

@@ -147,7 +147,8 @@ def _sp2(b, k1, k2, x, y, xx, tol_scale, xx_is_yy=False):
     alpha = b.s((kap * a2 - a1) / den)
     beta = b.s((kap * a1 - a2) / den)
     if xx_is_yy and kap == 0:
-        yp = sub(y, scale(a1, k1))
+        # y⊥ as statements: the Builder expands values, and |y⊥|² expanded is |y|² − (k1·y)²
+        yp = b.vec(sub(y, scale(b.s(a1), k1)))
         g2 = b.s((dot(yp, yp) - beta * beta) / nn)
     else:
         g2 = b.s((xx - alpha * alpha - beta * beta - 2 * kap * alpha * beta) / nn)
