@@ -136,9 +136,9 @@ def _pair(b, cp, spp, L4, normalise=True):
 def _sp2(b, k1, k2, x, y, xx, tol_scale, xx_is_yy=False):
     """R(k1, θ1) R(k2, θ2) x = y: z = R2 x = R1ᵀ y = α k1 + β k2 ± γ (k1 × k2)
     with k1·z = k1·y, k2·z = k2·x, |z|² = xx.  Returns the two z, LS and
-    double-root indicators.  With ``xx_is_yy`` (|z|² = |y|²) and k1 ⟂ k2,
-    γ² = |y − (k1·y) k1|² − β² is formed from the components of y across k1,
-    without the cancellation of |y|² − (k1·y)² near axis 1."""
+    double-root indicators.  With ``xx_is_yy`` (|z|² = |y|²),
+    γ² = |y − (k1·y) k1|² / |k1 × k2|² − β² is formed from the components of y
+    across k1, without the cancellation of |y|² − (k1·y)² near axis 1."""
     kap = dot(k1, k2)
     n = cross(k1, k2)
     nn = sp.nsimplify(dot(n, n))
@@ -146,10 +146,12 @@ def _sp2(b, k1, k2, x, y, xx, tol_scale, xx_is_yy=False):
     den = kap * kap - 1
     alpha = b.s((kap * a2 - a1) / den)
     beta = b.s((kap * a1 - a2) / den)
-    if xx_is_yy and kap == 0:
-        # y⊥ as statements: the Builder expands values, and |y⊥|² expanded is |y|² − (k1·y)²
+    if xx_is_yy:
+        # |y|² = α² + β² + 2κ αβ + γ² nn and k1·y = α + κ β give γ² = |y⊥|² / nn − β²
+        # (nn = 1 − κ²); y⊥ as statements: the Builder expands values, and |y⊥|²
+        # expanded cancels to |y|² − (k1·y)²
         yp = b.vec(sub(y, scale(b.s(a1), k1)))
-        g2 = b.s((dot(yp, yp) - beta * beta) / nn)
+        g2 = b.s(dot(yp, yp) / nn - beta * beta) if kap != 0 else b.s((dot(yp, yp) - beta * beta) / nn)
     else:
         g2 = b.s((xx - alpha * alpha - beta * beta - 2 * kap * alpha * beta) / nn)
     if keeps_branches(b):  # beyond the fold: γ = ±sqrt|γ²|, the two starts on both sides
