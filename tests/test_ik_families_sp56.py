@@ -121,7 +121,7 @@ def test_plan_family_and_explain(arms, key):
         if fam != P.family:
             assert f"  {fam}: does not apply: " in text, fam
     assert "tolerances: axes parallel if angle <= 1e-09 rad, intersecting if distance <=" in text
-    assert available_ik_forms(robot) == GEN_FORMS[key]
+    assert available_ik_forms(robot) == FORMS[key]
 
 
 @pytest.mark.parametrize("key", KEYS)
@@ -305,11 +305,15 @@ def test_example_robot_data(urdf, base, tip, family):
 # generated code (three_parallel, spherical)
 
 GEN_KEYS = ("three_parallel_703", "spherical_701", "spherical23_702")
-#: the generated formulations (three_parallel has no dh form; the spherical arms' D-H
-#: tables are derived from their axes)
-GEN_FORMS = {"three_parallel_703": ("poe", "quaternion", "dualquat"),
-             "spherical_701": ("dh", "poe", "quaternion", "dualquat"),
-             "spherical23_702": ("dh", "poe", "quaternion", "dualquat")}
+#: the formulations with generated IK (three_parallel has no dh form; the spherical
+#: arms' D-H tables are derived from their axes)
+FORMS = {"three_parallel_703": ("poe", "quaternion", "dualquat"),
+         "spherical_701": ("dh", "poe", "quaternion", "dualquat"),
+         "spherical23_702": ("dh", "poe", "quaternion", "dualquat")}
+#: the formulations generated here: all for the SP5 arm; for the arm with axes 2, 3
+#: meeting (its own arm steps, the wrist shared) poe and dualquat (its Plücker-line
+#: wrist centre), to keep the module's generation time down
+GEN_FORMS = dict(FORMS, spherical23_702=("poe", "dualquat"))
 N_ROUNDTRIP = 300    # random joint vectors, NumPy and C, every form
 N_BATCH = 10_000     # random joint vectors through the NumPy batch, every form
 
@@ -431,6 +435,32 @@ def test_generated_singular(gen, key, joint, value, what, impl):
             assert s.exact.any(axis=1).all(), f"{s.label} ({what}): poses without an exact solution"
             assert (s.singular & s.exact).any(axis=1).all(), f"{s.label} ({what}): none flagged singular"
             tk.check_exact_reproduces(arm.r, s, T, tk.EXACT_DEF_TOL, q)
+
+
+@pytest.mark.parametrize("impl", tk.IMPLS)
+def test_generated_wrist_centre_on_axis1(gen, arms, impl):
+    """SP5 arm, targets whose wrist centre is on axis 1 (θ1 free: poses moved so,
+    kept where the numeric plan finds an exact solution): every form returns an
+    exact solution flagged singular, exact ones reproducing the pose to 1e-9."""
+    key = "spherical_701"
+    arm, (_, r, pl) = gen[key], arms[key]
+    k1, p1 = r.joints[0].axis, r.joints[0].point
+    pw = np.array(pl.wrist_centre)
+    q = r.sample(40, tk.seed_of(key) + 31)
+    T = r.fk_matrix(q)
+    keep = []
+    for i in range(len(q)):
+        w = T[i][:3, :3] @ (np.linalg.inv(r.M)[:3, :3] @ pw + np.linalg.inv(r.M)[:3, 3]) + T[i][:3, 3]
+        T[i][:3, 3] += p1 + k1 * float(k1 @ (w - p1)) - w  # the wrist centre's foot on axis 1
+        if any(f != "least_squares" for _, f in solve(pl, T[i])):
+            keep.append(i)
+    assert len(keep) >= 10
+    T = T[keep]
+    for form in (None,) + arm.forms():
+        s = tk.solve(arm, impl, ref.matrix_to_pose(T), form)
+        tk.check_no_nan(s)
+        assert (s.singular & s.exact).any(axis=1).all(), f"{s.label}: poses without an exact singular solution"
+        tk.check_exact_reproduces(arm.r, s, T, tk.EXACT_DEF_TOL)
 
 
 @pytest.mark.parametrize("impl", tk.IMPLS)

@@ -130,6 +130,9 @@ def explain_generated() -> str:
             "the larger leading coefficient), Ferrari's method straight-line (cbrt or the trigonometric "
             "form for the resolvent), 2 Newton steps per root, a slot whose factor's discriminant is below "
             "-1e-9 (relative) is no root; none real: the first slot clamped, least squares; then as the UR family; "
+            "spherical (axes 1, 2, 3 general): SP5 as SP6 in (θ1, θ3) on the height along k2 and the norm of "
+            "the common point (circle 3 constant), SP1 θ2; θ1 = 0 (singular) where the wrist centre is within "
+            "1e-12 L of axis 1; axes 2, 3 meeting: SP3 θ1, SP2 (θ2, θ3); "
             "reversed_<family>: the family's code for the reversed chain on T⁻¹ = (−Rᵀ p, q*), the "
             "angles read backwards")
 
