@@ -287,7 +287,7 @@ def explain(robot: RobotLike, method: str = "auto") -> tuple:
     and why there is no plan).  A 6R arm without a closed-form family (or any
     6R arm with ``method="general"``) is explained with its general_6r plan
     (its elimination is derived for that: seconds)."""
-    from .ik.derive_ik import explain_generated
+    from .ik.derive_ik import explain_forms, explain_generated
     from .ik.plan import plan
     from .ik.structure import analyse
     r = _robot(robot)
@@ -298,7 +298,7 @@ def explain(robot: RobotLike, method: str = "auto") -> tuple:
     try:
         if method == "general":
             raise RobotError(r.name, "", "--method general")
-        return plan(r).explain() + "\n" + geometry + "\n" + explain_generated(), True
+        return plan(r).explain() + "\n" + geometry + "\n" + explain_forms(r) + "\n" + explain_generated(), True
     except RobotError as e:
         from .ik.families.general_6r import general_reason
         from .ik.plan import plan_general

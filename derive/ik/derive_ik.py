@@ -75,21 +75,36 @@ def available_ik_forms(robot: Robot, symbolic: bool = False):
     so not with ``symbolic``)."""
     if not has_program(make_plan(robot)):
         return ()
+    return tuple(f for f in IK_FORMS if f != "dh" or dh_reason(robot, symbolic) is None)
 
-    def dh_ok():
-        pl = make_plan(robot)
-        arm = robot if pl.idealisation is None else pl.idealisation.robot
-        if pl.reversed:  # the reversed chain's D-H table, derived from its axes
-            from .reverse import with_reversed_dh
-            arm, pl = with_reversed_dh(arm), pl.inner
-        if arm.dh is None or (symbolic and arm.dh.derived) or pl.family in NO_DH_FAMILIES:
-            return False  # (no D-H form of these families yet)
-        try:
-            DHWrist(arm, three_parallel=pl.family == FAMILY_THREE_PARALLEL)
-        except RobotError:
-            return False
-        return True
-    return tuple(f for f in IK_FORMS if f != "dh" or dh_ok())
+
+def dh_reason(robot: Robot, symbolic: bool = False):
+    """None if the generated IK has a ``dh`` formulation, else why not (a sentence)."""
+    pl = make_plan(robot)
+    arm = robot if pl.idealisation is None else pl.idealisation.robot
+    if pl.reversed:  # the reversed chain's D-H table, derived from its axes
+        from .reverse import with_reversed_dh
+        arm, pl = with_reversed_dh(arm), pl.inner
+    if pl.family in NO_DH_FAMILIES:
+        return f"no dh formulation of family {pl.family} is written yet"
+    if arm.dh is None:
+        return "the arm has no D-H table"
+    if symbolic and arm.dh.derived:
+        return "the D-H table is derived from the axes (numeric), not with --symbolic"
+    try:
+        DHWrist(arm, three_parallel=pl.family == FAMILY_THREE_PARALLEL)
+    except RobotError as e:
+        return f"the D-H wrist is not in Euler form ({e.where}: {e.problem})"
+    return None
+
+
+def explain_forms(robot: Robot) -> str:
+    """The generated IK's formulations and, where ``dh`` is not one, why (for --explain)."""
+    forms = available_ik_forms(robot)
+    if not forms:
+        return "generated IK formulations: none"
+    why = None if "dh" in forms else dh_reason(robot)
+    return f"generated IK formulations: {', '.join(forms)}" + (f"; no dh: {why}" if why else "")
 
 
 #: the families whose plan has a generated program (programs/); the others are solved by
