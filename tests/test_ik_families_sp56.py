@@ -437,30 +437,55 @@ def test_generated_singular(gen, key, joint, value, what, impl):
             tk.check_exact_reproduces(arm.r, s, T, tk.EXACT_DEF_TOL, q)
 
 
+def _rodrigues(k, t):
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(t) * K + (1 - math.cos(t)) * K @ K
+
+
+def _wrist_centre_on_axis1(r, rng, n):
+    """Joint vectors whose wrist centre (axes 4, 5 of the reference robot meet in
+    p_w at q = 0) lies on axis 1: (θ2, θ3) by Newton steps on the wrist centre's
+    offset from axis 1 from random starts (converged to 1e-13 m), θ1 and the wrist random."""
+    j = r.joints
+    k1, p1, k2, p2, k3, p3 = j[0].axis, j[0].point, j[1].axis, j[1].point, j[2].axis, j[2].point
+    pw = tk.line_meet(j[3].axis, j[3].point, j[4].axis, j[4].point)[0]
+    e = np.linalg.svd(k1[None])[2][1:]  # two directions across axis 1
+    out = []
+    for _ in range(50 * n):
+        if len(out) == n:
+            break
+        t = rng.uniform(-math.pi, math.pi, 2)
+        for _ in range(30):
+            R2, R3 = _rodrigues(k2, t[0]), _rodrigues(k3, t[1])
+            c = p3 - p2 + R3 @ (pw - p3)
+            x = p2 + R2 @ c
+            J = np.stack([np.cross(k2, R2 @ c), R2 @ np.cross(k3, R3 @ (pw - p3))], axis=1)
+            try:
+                t = t - np.linalg.solve(e @ J, e @ (x - p1))
+            except np.linalg.LinAlgError:
+                break
+        R2, R3 = _rodrigues(k2, t[0]), _rodrigues(k3, t[1])
+        x = p2 + R2 @ (p3 - p2 + R3 @ (pw - p3))
+        if np.linalg.norm(e @ (x - p1)) < 1e-13:
+            q = rng.uniform(-math.pi, math.pi, 6)
+            q[1:3] = t
+            out.append(q)
+    return np.array(out)
+
+
 @pytest.mark.parametrize("impl", tk.IMPLS)
-def test_generated_wrist_centre_on_axis1(gen, arms, impl):
-    """SP5 arm, targets whose wrist centre is on axis 1 (θ1 free: poses moved so,
-    kept where the numeric plan finds an exact solution): every form returns an
-    exact solution flagged singular, exact ones reproducing the pose to 1e-9."""
-    key = "spherical_701"
-    arm, (_, r, pl) = gen[key], arms[key]
-    k1, p1 = r.joints[0].axis, r.joints[0].point
-    pw = np.array(pl.wrist_centre)
-    q = r.sample(40, tk.seed_of(key) + 31)
-    T = r.fk_matrix(q)
-    keep = []
-    for i in range(len(q)):
-        w = T[i][:3, :3] @ (np.linalg.inv(r.M)[:3, :3] @ pw + np.linalg.inv(r.M)[:3, 3]) + T[i][:3, 3]
-        T[i][:3, 3] += p1 + k1 * float(k1 @ (w - p1)) - w  # the wrist centre's foot on axis 1
-        if any(f != "least_squares" for _, f in solve(pl, T[i])):
-            keep.append(i)
-    assert len(keep) >= 10
-    T = T[keep]
+def test_generated_wrist_centre_on_axis1(gen, impl):
+    """SP5 arm, configurations with the wrist centre on axis 1 (θ1 free): every
+    form returns an exact solution flagged singular, exact ones reproducing
+    the pose to 1e-9, no NaN."""
+    arm = gen["spherical_701"]
+    q = _wrist_centre_on_axis1(arm.r, np.random.default_rng(tk.seed_of("spherical_701") + 31), N_SING)
+    T = arm.r.fk_matrix(q)
     for form in (None,) + arm.forms():
         s = tk.solve(arm, impl, ref.matrix_to_pose(T), form)
         tk.check_no_nan(s)
         assert (s.singular & s.exact).any(axis=1).all(), f"{s.label}: poses without an exact singular solution"
-        tk.check_exact_reproduces(arm.r, s, T, tk.EXACT_DEF_TOL)
+        tk.check_exact_reproduces(arm.r, s, T, tk.EXACT_DEF_TOL, q)
 
 
 @pytest.mark.parametrize("impl", tk.IMPLS)
