@@ -150,3 +150,27 @@ def test_symbolic_sp5_matches_numeric():
         assert abs(th[0]) < 1e-15
         lhs = p0 + rot(k1, th[0]) @ p1
         assert np.linalg.norm(lhs - rot(k2, th[1]) @ (p2 + rot(k3, th[2]) @ p3)) < 1e-12
+
+
+def test_sp5_constant_circle_regularity():
+    """The generated SP5 needs circle 3's 2x2 (height along k2, norm) regular:
+    sp5_constant_circle_regular agrees with the determinant formed here from
+    points of the circle, and is False where the circle's centre is the origin
+    on axis 2 (its norm constant: the second row vanishes)."""
+    from derive.ik.derive_ik import sp5_constant_circle_regular
+    from derive.ik.subproblems import rot
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        k2, k3 = _unit(rng.normal(size=3)), _unit(rng.normal(size=3))
+        c0, p = rng.normal(size=3), rng.normal(size=3)
+        # height and norm² of c0 + R(k3, θ) p are h0 + (cos, sin)·h and n0 + (cos, sin)·n: fit from 3 points
+        th = np.array([0.3, 1.7, 4.0])
+        pts = np.array([c0 + rot(k3, t) @ p for t in th])
+        X = np.stack([np.ones(3), np.cos(th), np.sin(th)], axis=1)
+        h = np.linalg.solve(X, pts @ k2)[1:]
+        n = np.linalg.solve(X, np.sum(pts * pts, axis=1))[1:]
+        det = h[0] * n[1] - h[1] * n[0]
+        d = {"k2": k2, "k3": k3, "p3_minus_p2": c0, "p_w_minus_p3": p}
+        assert sp5_constant_circle_regular(d) == (abs(det) > 1e-6)
+        centred = dict(d, p3_minus_p2=-k3 * (k3 @ p))
+        assert not sp5_constant_circle_regular(centred)

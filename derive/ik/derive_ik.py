@@ -116,8 +116,22 @@ NO_DH_FAMILIES = (FAMILY_FIRST_THREE_PARALLEL, FAMILY_THREE_PARALLEL_SKEW)
 
 
 def has_program(pl) -> bool:
-    """Whether the plan's family (of the reversed chain for reversed_<family>) has a generated IK."""
-    return (pl.inner if pl.reversed else pl).family in PROGRAM_FAMILIES
+    """Whether the plan's family (of the reversed chain for reversed_<family>) has a generated IK
+    (family spherical's SP5: where circle 3's height and norm terms are independent)."""
+    pl = pl.inner if pl.reversed else pl
+    if pl.family == FAMILY_SPHERICAL and pl.steps[1].subproblem == "SP5":
+        return sp5_constant_circle_regular(pl.steps[1].data)
+    return pl.family in PROGRAM_FAMILIES
+
+
+def sp5_constant_circle_regular(d) -> bool:
+    """Whether the generated SP5 (symbolic_subproblems._sp5) applies to the plan step's data:
+    the 2x2 of circle 3 (its height along k2 and its norm, in (cos θ3, sin θ3)) is regular."""
+    import numpy as np
+    k2, k3, c0, p = (np.array(d[n]) for n in ("k2", "k3", "p3_minus_p2", "p_w_minus_p3"))
+    c, a, b = c0 + k3 * (k3 @ p), p - k3 * (k3 @ p), np.cross(k3, p)
+    B = np.array([[k2 @ a, k2 @ b], [2 * c @ a, 2 * c @ b]])
+    return abs(float(np.linalg.det(B))) > 1e-12 * float(np.max(np.abs(B))) ** 2
 
 
 def explain_generated() -> str:
