@@ -1,6 +1,7 @@
 """The generated IK of the spherical-wrist families (plan.py's
-spherical_two_intersecting and spherical_two_parallel): SP3/SP2 or SP4/SP3/SP1
-for the arm, then the wrist (SP2 and SP1, the Euler form, or the D-H form)."""
+spherical_two_intersecting, spherical_two_parallel and spherical): SP3/SP2,
+SP4/SP3/SP1, or SP5 (axes 2, 3 meeting: SP3/SP2) for the arm, then the wrist
+(SP2 and SP1, the Euler form, or the D-H form)."""
 from __future__ import annotations
 
 import sympy as sp
