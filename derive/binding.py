@@ -25,11 +25,9 @@ functions below, which normalise the input, call the extension and apply the
 NumPy module's own ``within_limits``/``seed`` step, so the results and the
 errors are those of the NumPy module.
 
-An arm whose IK is the general 6R method has its C IK in <name>_ik_general.c,
-which is not built here yet (<name>.c is FK only):
-the extension's ``fk`` is the C's and its ``ik`` is the NumPy module's
-(``threads`` checked, not used); ``BUILD.ik`` says where ``ik`` runs: ``"c"``,
-``"numpy"`` or None (an FK-only arm).
+An arm whose IK is the general 6R method has it in <name>.c as a closed-form
+arm does (formulation ``general``, its solutions packed first in eigenvalue
+order); ``BUILD.ik`` is ``"c"`` for an arm with IK, None for an FK-only arm.
 """
 from __future__ import annotations
 
@@ -157,8 +155,8 @@ def _compiler(cc) -> tuple:
 
 def c_has_ik(c_name: str, h_text: bytes) -> bool:
     """Whether the generated header ``h_text`` of the robot ``c_name`` declares the IK
-    (``int <name>_ik(``): an arm whose IK is the general 6R method has it in the NumPy
-    module only."""
+    (``int <name>_ik(``): every arm with IK (closed form or general 6R) but one generated
+    with ``--no-ik``."""
     return f"int {c_name}_ik(".encode() in h_text
 
 
@@ -241,7 +239,7 @@ def _extension(r: Robot, src: Path, mod, cache: Path, cc, cflags):
         raise BuildError(f"the built extension {printable(so)} does not import: {printable(e)}") from None
     _bind(ext, mod)
     ext.BUILD = types.SimpleNamespace(path=so, key=key, built=built, compiler=argv, flags=flags,
-                                      ik="c" if c_ik else "numpy" if hasattr(mod, "ik") else None)
+                                      ik="c" if c_ik else None)
     _LOADED[so] = ext
     return ext
 
@@ -273,13 +271,6 @@ def _bind(ext, mod) -> None:
     ext.fk_matrix = fk_matrix
     if not hasattr(ext, "ik"):
         ext._setup(slow_fk)
-        if hasattr(mod, "ik"):  # the general 6R method: IK in the NumPy module only
-            def numpy_ik(pose, form=None, *, within_limits=False, seed=None, threads=1):
-                """The NumPy module's ik(): this arm's IK (the general 6R method) has no C yet,
-                so ``threads`` is checked and the poses are solved in this thread."""
-                _check_threads(threads)
-                return mod.ik(pose, form, within_limits=within_limits, seed=seed)
-            ext.ik = numpy_ik
         return
     c_ik = ext.ik
 

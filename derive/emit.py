@@ -355,12 +355,43 @@ def _general_context(robot, pl, fill):
     return ctx
 
 
+#: The C run time of the general 6R IK, carried verbatim by the arm's C file.
+RUNTIME_C = Path(__file__).resolve().parent / "ik" / "general_runtime.c"
+
+
+def _c_array(a, fmt=_c_double) -> str:
+    return "{" + ", ".join(fmt(x) for x in a.ravel().tolist()) + "}"
+
+
+def _general_c_context(robot, pl, fill):
+    """The C IK context of a general 6R arm (plan ``pl``, fill Program ``fill``): the
+    formulation function ``<name>_ik_general``, the fill program printed by the C printer
+    (op-counted), the arm's elimination constants and the run time (ik/general_runtime.c:
+    QR, Jacobi SVD, LU, the Hessenberg/Francis QR eigen solver, back-substitution, Newton
+    polish, flags) carried verbatim as static functions."""
+    from .ik.families.base import DUPLICATE_TOL, POSE_TOL, SINGULAR_TOL
+    from .ik.families.general_6r import GENERAL_FORM, constants
+    from .ik.general_runtime import _arrange_index
+    C = constants(pl)
+    body, counts, note = _c_body(fill)
+    name = robot.c_name
+    return dict(
+        functions=[dict(c_name=f"{name}_ik_{GENERAL_FORM}")], polish=None,
+        general_c=dict(
+            runtime=RUNTIME_C.read_text(encoding="utf-8"), method=f"variable θ{C['variable']}, lift {C['lift']}",
+            pose_tol=repr(POSE_TOL), singular_tol=repr(SINGULAR_TOL), duplicate_tol=repr(DUPLICATE_TOL),
+            P0=_c_array(C["P0"]), perm=_c_array(_arrange_index(C["variable"]), str), K=_c_array(C["K"]),
+            points=_c_array(C["points"]), M=_c_array(C["M"]),
+            W=_c_array(C["W"]) if C["W"] is not None else "", scale=repr(float(C["scale"])),
+            variable=int(C["variable"]), macaulay=int(C["lift"] == "macaulay"),
+            fill=dict(name=fill.name, body=body, ops=counts.line() + note)))
+
+
 def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_programs=None,
                 command=None, general=None):
     """Write <out>/<name>/<name>.py, .h, .c for the FK programs {form: Program}
     and, when given, the IK programs {form: Program}, or ``general``: (plan,
-    fill Program) of the general 6R method, whose IK is in the NumPy module only
-    (the C has FK only).  ``command``: the argument vector quoted in the banners
+    fill Program) of the general 6R method (its IK in the NumPy module and in the C).  ``command``: the argument vector quoted in the banners
     as the way to regenerate them."""
     from .fk import DEFAULT_FORM
     out = output_dir(robot, out_dir)
@@ -413,11 +444,10 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
                default_form=default, parameters=params, param_kwargs=kw, param_pass=ppass,
                param_pass_kw=ppass_kw, guard=f"DERIVE_{robot.c_name.upper()}_H", ik=ik_ctx,
                limits=_limits_context(robot))
-    what = "forward and inverse kinematics" if ik_programs else "forward kinematics"
-    py_what = ("forward and inverse kinematics (general 6R IK)" if general is not None and not ik_programs
-               else what)
+    what = ("forward and inverse kinematics" if ik_programs else
+            "forward and inverse kinematics (general 6R IK)" if general is not None else "forward kinematics")
     ctx["banner_py"] = '"""' + "\n".join(tx.py_docstring(line) for line in
-                                          banner_lines(robot, f"NumPy {py_what}", command)) + '\n"""'
+                                          banner_lines(robot, f"NumPy {what}", command)) + '\n"""'
     ctx["functions"] = py_funcs + extra_py
     pnames = [p["name"] for p in params]
     ctx["scalar_fk"] = [_scalar_function(programs[f], pnames) for f in forms]
@@ -428,8 +458,8 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
             ctx["scalar_ik"].append(_scalar_function(per))
     files = {}
     files[f"{robot.c_name}.py"] = env.get_template("numpy/module.py.j2").render(**ctx)
-    if not ik_programs:
-        ctx["ik"] = None  # the general method's IK is NumPy only: the C has FK only
+    if general is not None:
+        ctx["ik"] = dict(ik_ctx, **_general_c_context(robot, *general))
     c_funcs = [_c_function(programs[f], robot, symbolic) for f in forms]
     ctx["functions"] = c_funcs
     ctx["c_helpers"] = atan2_source()

@@ -306,8 +306,8 @@ def explain(robot: RobotLike, method: str = "auto") -> tuple:
         if reason is None:
             why = "forced by --method general" if method == "general" else f"no closed-form family: {e}"
             return (plan_general(r).explain() + f"\nmethod: general_6r ({why}); generated: ik() in the "
-                    f"NumPy module {r.c_name}.py (IK formulation {GENERAL_FORM!r}) and {r.c_name}_ik() in the C "
-                    f"{r.c_name}_ik_general.c and .h\n" + geometry), True
+                    f"NumPy module {r.c_name}.py (IK formulation {GENERAL_FORM!r}) and {r.c_name}_ik() (with _ik_batch, "
+                    f"_ik_nearest) in the C {r.c_name}.c and .h\n" + geometry), True
         if method == "general":
             e = f"the general method does not apply: {reason}"
         return analyse(r).describe() + f"\nno IK plan: {e}\n" + geometry, False
@@ -360,7 +360,7 @@ def _general_or_note(r: Robot, why: RobotError, symbolic: bool, method: str, pro
     fill = general_fill(pl)
     _stage(progress, f"IK general_6r: elimination derived ({pl.general.seconds:.2f} s), fill program, CSE", t)
     note = (f"IK: general_6r method ({closed}variable θ{pl.general.variable}, lift {pl.general.lift}): "
-            f"ik() in the NumPy module {r.c_name}.py; C {r.c_name}_ik_general.c and .h")
+            f"ik() in the NumPy module {r.c_name}.py and {r.c_name}_ik() in the C {r.c_name}.c")
     return (pl, fill), note
 
 
@@ -403,8 +403,9 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
             arguments, see :func:`regenerate_command`).
         method: ``"auto"``: a closed-form IK family where one applies, else, for
             a 6R arm, the general method (ik/families/general_6r.py: ``ik()``
-            in the NumPy module, IK formulation ``"general"``, and C
-            ``<name>_ik_general.c``, ``.h``); ``"general"``: the general method
+            in the NumPy module, IK formulation ``"general"``, and ``<name>_ik``,
+            ``<name>_ik_general``, ``_ik_batch``, ``_ik_nearest`` in the C
+            ``<name>.c``, ``.h``); ``"general"``: the general method
             on any 6R arm instead of the closed form.
 
     Returns:
@@ -461,7 +462,7 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
             progress(f"[derive] {ik_note}")
     if "ikfast" in emit:
         why = ("--no-ik" if not ik else "--symbolic (IKFast's interface takes no link lengths)"
-               if symbolic else "the general 6R method's C IK (<name>_ik_general.c) has no IKFast wrapper" if general is not None
+               if symbolic else "the general 6R method has no IKFast wrapper" if general is not None
                else ik_note[len("IK not generated: "):] if ik_note else "")
         if why:
             raise RobotError(shown, "--emit ikfast", f"needs the arm's IK; not written: {why}")
@@ -485,9 +486,6 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
     if "code" in emit or "ikfast" in emit:  # the IKFast file includes <name>.c and .h
         paths += write_robot(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
                              command=list(command), general=general)
-        if general is not None:
-            from .emit_general_c import write_general_c
-            paths += write_general_c(r, general[0], general[1], out, command=list(command))
     if "ikfast" in emit:
         paths.append(write_ikfast(r, out, command=list(command)))
     if "latex" in emit or "listing" in emit:
@@ -531,9 +529,8 @@ def load(robot: RobotLike, *, generated: Union[str, Path] = None, cache: Union[s
     NumPy versions; a change to any of them builds again, and two processes
     building at once both succeed.  Without a working compiler (or when the
     build fails) a RuntimeWarning says why, once, and the NumPy module is
-    returned instead.  An arm whose IK is the general 6R method (its C IK,
-    ``<name>_ik_general.c``, is not built here yet): the C FK and the NumPy
-    module's ``ik`` (``BUILD.ik`` is ``"numpy"``).
+    returned instead.  ``BUILD.ik`` is ``"c"`` for an arm with IK (a closed-form
+    family or the general 6R method), None for an FK-only arm.
 
     Args:
         robot: a :class:`~derive.robot.Robot` or anything :func:`robot` accepts.

@@ -1,7 +1,7 @@
 /* Run time of the general 6R IK in C99 (families/general_6r.py), the C twin of
- * general_runtime.py: the emitter (emit_general_c.py) carries this file verbatim
- * into the generated <name>_ik_general.c before the arm's constants and the
- * generated fill program; every function is static, nothing is allocated, no
+ * general_runtime.py: the emitter (emit.py, templates/c/source.c.j2) carries this
+ * file verbatim into the arm's generated <name>.c before the arm's constants and
+ * the generated fill program; every function is static, nothing is allocated, no
  * variable outlives a call (fixed sizes: the largest lift, 24 x 16, projected to
  * 16 x 16, companion 32 x 32).  Dependency-free numerics: Householder QR (the left
  * null space of Q8, the least squares for theta1, theta2, condition estimates),
