@@ -13,9 +13,9 @@ general method forced is compared with its closed form.
 The generated Jaco-like arm (with joint limits) has its IK in its one NumPy
 module <name>.py: the same solution sets as plan.solve, and the interface
 checks the closed-form modules pass (tests/test_numpy_contract.py,
-tests/test_ik_limits.py, run here on fewer poses); derive.load gives the C FK
-and the NumPy ik (it does not build the C IK <name>_ik_general.c, which
-tests/test_ik_general_c.py checks).
+tests/test_ik_limits.py, run here on fewer poses, with the C <name>_ik_nearest
+of its <name>.c); derive.load builds its C FK and IK (tests/test_ik_general_c.py
+checks the C IK itself).
 """
 from __future__ import annotations
 
@@ -227,14 +227,19 @@ def jaco_generated(tmp_path_factory):
 
 def test_general_ik_is_in_the_arm_module(jaco_generated):
     """One module: <name>.py has fk and ik with the closed-form modules' constants and
-    IKSolutions; no second NumPy IK file; <name>.c is FK only, the C IK is <name>_ik_general.c
-    (tests/test_ik_general_c.py)."""
+    IKSolutions; no second NumPy IK file; one C file: <name>.h declares the IK as a closed-form
+    arm's header does (tests/test_ik_general_c.py checks what it computes)."""
     files, mod, path = jaco_generated
-    assert sorted(p.name for p in files) == sorted(f"jaco2_like{e}" for e in (".py", ".h", ".c", "_ik_general.h",
-                                                                              "_ik_general.c"))
-    assert not list(files.directory.glob("*_ik_general.py"))
-    assert "_ik(" not in (files.directory / "jaco2_like.h").read_text()
-    assert "int jaco2_like_ik(" in (files.directory / "jaco2_like_ik_general.h").read_text()
+    assert sorted(p.name for p in files) == sorted(f"jaco2_like{e}" for e in (".py", ".h", ".c"))
+    assert sorted(p.name for p in files.directory.iterdir()) == sorted(p.name for p in files)
+    h = (files.directory / "jaco2_like.h").read_text()
+    args = "(const double pose[7], double q[][JACO2_LIKE_N_JOINTS], int flags[]);"
+    for decl in ("#define JACO2_LIKE_MAX_SOLUTIONS 16", "#define JACO2_LIKE_IK_POSITION_LIMIT ",
+                 "int jaco2_like_ik" + args, "int jaco2_like_ik_general" + args,
+                 "int jaco2_like_ik_nearest(const double pose[7], const double seed[], double q[]);",
+                 "void jaco2_like_ik_batch(size_t n, const double *poses, double *q, int *flags, int *counts, "
+                 "int threads);"):
+        assert decl in h, decl
     closed = shipped.module("ur5")
     assert mod.IKSolutions._fields == closed.IKSolutions._fields
     assert mod.MAX_SOLUTIONS == 16 and mod.IK_FORMS == ("general",) and mod.DEFAULT_IK_FORM == "general"
@@ -242,7 +247,7 @@ def test_general_ik_is_in_the_arm_module(jaco_generated):
     want = np.array([lim if lim else (-np.inf, np.inf) for lim in JACO_LIMITS])
     np.testing.assert_array_equal(mod.LIMITS, want)
     assert files.counts["ik_general_fill"].mul > 0 and files.counts["ik_general_fill"].trig == 0
-    assert "C jaco2_like_ik_general.c" in files.ik_note and "jaco2_like.py" in files.ik_note
+    assert "jaco2_like_ik() in the C jaco2_like.c" in files.ik_note and "jaco2_like.py" in files.ik_note
     assert files.ik_forms == mod.IK_FORMS
     with pytest.raises(ValueError, match="general"):
         mod.ik(mod.fk(np.zeros(6)), form="poe")
@@ -274,7 +279,7 @@ def test_emit_ikfast_needs_c_ik(tmp_path, capsys):
     path = tmp_path / f"{name}.yaml"
     path.write_text(text)
     assert main([str(path), "--forms", "poe", "--emit", "ikfast", "--out", str(tmp_path / "out"), "-q"]) != 0
-    assert "needs the arm's IK; not written: the general 6R method's C IK (<name>_ik_general.c) has no IKFast wrapper" in capsys.readouterr().err
+    assert "needs the arm's IK; not written: the general 6R method has no IKFast wrapper" in capsys.readouterr().err
     assert not (tmp_path / "out" / name).exists()
 
 
@@ -356,10 +361,12 @@ def test_general_module_rejects_as_the_closed_form(contract):
 
 
 @pytest.fixture(scope="module")
-def limits_arm(jaco_generated):
+def limits_arm(jaco_generated, tmp_path_factory):
+    import cbuild
     import test_ik_limits as tl
-    _, mod, path = jaco_generated
-    return tl.Arm("jaco2_like", mod, None, path)  # no C ik_nearest: NumPy only
+    files, mod, path = jaco_generated
+    so = cbuild.compile_shared(files.directory / "jaco2_like.c", tmp_path_factory.mktemp("jaco_c"))
+    return tl.Arm("jaco2_like", mod, so, path)
 
 
 def test_general_module_limits_and_seed(limits_arm):
@@ -373,6 +380,16 @@ def test_general_module_limits_and_seed(limits_arm):
     tl.test_within_limits_keeps_exactly_the_copies_inside(limits_arm)
     tl.test_seed_with_limits_brute_force(limits_arm)
     tl.test_seed_broadcasts_and_checks_its_shape(limits_arm)
+
+
+def test_general_c_nearest(limits_arm):
+    """tests/test_ik_limits.py's checks of the C <name>_ik_nearest on the general arm: the
+    NumPy module's first solution of ik(within_limits=True, seed=...) (same joints, same
+    flags, -1 exactly where NumPy has none), and -1 with q untouched for rejected poses
+    and non-finite seeds."""
+    import test_ik_limits as tl
+    tl.test_c_nearest_agrees_with_numpy(limits_arm)
+    tl.test_c_nearest_rejects(limits_arm)
 
 
 def test_general_module_chunks_batches(contract, monkeypatch):
@@ -390,9 +407,29 @@ def test_general_module_chunks_batches(contract, monkeypatch):
             np.testing.assert_array_equal(x, y)
 
 
-def test_load_gives_c_fk_and_numpy_ik(jaco_generated, tmp_path):
-    """derive.load of a general arm: the C FK (compiled, no fallback warning) and the NumPy
-    module's ik (BUILD.ik == "numpy": the C IK is not built by load), threads checked."""
+def _same_sets(a, b, tol=1e-6):
+    """Per pose, the valid solutions of IKSolutions a and b: the same count, each of b's
+    within tol (rad, wrapped) of one of a's with the same flags."""
+    fa = a.exact * 1 + a.least_squares * 2 + a.singular * 4
+    fb = b.exact * 1 + b.least_squares * 2 + b.singular * 4
+    bad = []
+    for i in range(len(a.q)):
+        qa, qb = a.q[i][a.valid[i]], b.q[i][b.valid[i]]
+        ok = len(qa) == len(qb)
+        for x, f in zip(qb, fb[i][b.valid[i]]):
+            if not ok:
+                break
+            d = np.abs(np.remainder(qa - x + math.pi, 2 * math.pi) - math.pi).max(axis=-1)
+            ok = d.min() <= tol and fa[i][a.valid[i]][np.argmin(d)] == f
+        if not ok:
+            bad.append(i)
+    assert not bad, f"{len(bad)}/{len(a.q)} poses differ, e.g. {bad[0]}"
+
+
+def test_load_gives_c_fk_and_c_ik(jaco_generated, tmp_path):
+    """derive.load of a general arm: the C FK and the C IK (compiled, no fallback warning,
+    BUILD.ik == "c"): the NumPy module's solution sets and flags, one pose and a batch split
+    over threads, the seed step applied; threads checked."""
     import warnings
 
     import derive
@@ -400,16 +437,22 @@ def test_load_gives_c_fk_and_numpy_ik(jaco_generated, tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         ext = derive.load(str(path), generated=files.directory.parent, cache=tmp_path)
-    assert ext is not mod and ext.BUILD.ik == "numpy" and ext.BUILD.path.exists()
+    assert ext is not mod and ext.BUILD.ik == "c" and ext.BUILD.path.exists()
     assert ext.IK_FORMS == mod.IK_FORMS and ext.MAX_SOLUTIONS == 16 and ext.IKSolutions is mod.IKSolutions
     q = np.random.default_rng(31).uniform(-math.pi, math.pi, (4, 6))
     P = ext.fk(q)
     r = ref.load_robot(path)
     np.testing.assert_allclose(P, ref.matrix_to_pose(r.fk_matrix(q)), rtol=0, atol=1e-12)
-    got, want = ext.ik(P, seed=q, threads=2), mod.ik(P, seed=q)
-    for x, y in zip(got, want):
-        np.testing.assert_array_equal(x, y)
-    assert np.allclose(got.q[:, 0], q, atol=1e-9)
+    q = np.concatenate([q, np.random.default_rng(32).uniform(-math.pi, math.pi, (28, 6))])
+    P = ext.fk(q)
+    want = mod.ik(P)
+    _same_sets(ext.ik(P, threads=2), want)
+    _same_sets(ext.ik(P), want)
+    one = ext.ik(P[0])
+    _same_sets(type(one)(*[x[None] for x in one]), type(want)(*[x[:1] for x in want]))
+    got = ext.ik(P, seed=q, threads=2)
+    _same_sets(got, want)
+    np.testing.assert_allclose(got.q[:, 0], q, rtol=0, atol=1e-9)  # the generating q comes first
     with pytest.raises(ValueError, match="threads"):
         ext.ik(P, threads=0)
     from derive import binding
@@ -422,6 +465,6 @@ def test_method_general_explain(capsys):
     assert main(["ur5", "--method", "general", "--explain", "-q"]) == 0
     out = capsys.readouterr().out
     assert "family: general_6r" in out and "forced by --method general" in out
-    assert "ik() in the NumPy module ur5.py (IK formulation 'general') and ur5_ik() in the C ur5_ik_general.c" in out
+    assert "ik() in the NumPy module ur5.py (IK formulation 'general') and ur5_ik() (with _ik_batch, _ik_nearest) in the C ur5.c and .h" in out
     assert main(["franka_panda", "--method", "general", "--explain", "-q"]) == 0
     assert "no IK plan: the general method does not apply: 7 joints" in capsys.readouterr().out

@@ -1,10 +1,10 @@
-"""The C general 6R IK (derive/emit_general_c.py, derive/ik/general_runtime.c).
+"""The C general 6R IK (the arm's <name>.c: templates/c/source.c.j2, derive/ik/general_runtime.c).
 
 - The hand-written numerics of general_runtime.c on their own, against
   numpy.linalg on random matrices: eigenvalues (random, with repeated and with
   complex eigenvalues, companion matrices of polynomials with known roots),
   singular values, condition estimates, the QR null space.
-- The generated ``<name>_ik_general.c`` of the Jaco-2-like arm (Macaulay lift,
+- The generated ``<name>.c`` (FK and the general IK) of the Jaco-2-like arm (Macaulay lift,
   32 × 32 companion) and of a random 6R arm ("x" lift, 24 × 24), both from
   tests/test_ik_general.py, compiled with ``cc -std=c99 -Wall -Wextra -Werror``
   (tests/cbuild.py): the same solution sets and flags as the generated NumPy
@@ -29,7 +29,7 @@ import pytest
 import cbuild
 import reference as ref
 import test_ik_general as tg
-from derive.emit_general_c import RUNTIME_C
+from derive.emit import RUNTIME_C
 from derive.pipeline import generate
 
 N_POSES = 200   # poses per arm compared with the NumPy general IK
@@ -191,11 +191,11 @@ def _generate(tmp_path_factory, name, text):
     path.write_text(text)
     generate(str(path), out=d / "out", forms=["dualquat"])
     g = d / "out" / name
-    so = cbuild.compile_shared(g / f"{name}_ik_general.c", d / "build")
+    assert sorted(p.name for p in g.iterdir()) == [f"{name}.c", f"{name}.h", f"{name}.py"]
+    so = cbuild.compile_shared(g / f"{name}.c", d / "build")
     c = cbuild.CIKSolver(so, name, 6, 16)
-    numpy_file = g / f"{name}_ik_general.py"
-    ik = _module(numpy_file if numpy_file.exists() else g / f"{name}.py").ik
-    return dict(name=name, dir=g, c=c, ik=ik, ref=ref.load_robot(path))
+    return dict(name=name, dir=g, c=c, so=so, ik=_module(g / f"{name}.py").ik, ref=ref.load_robot(path),
+                robot_file=path)
 
 
 @pytest.fixture(scope="module")
@@ -247,7 +247,7 @@ def _compare_with_numpy(arm, Q):
 
 
 def test_jaco_like_c_matches_numpy(jaco):
-    src = (jaco["dir"] / "jaco2_like_ik_general.c").read_text()
+    src = (jaco["dir"] / "jaco2_like.c").read_text()
     assert "lift macaulay" in src
     fill = {f.name: f for f in cbuild.c_functions(src)}["jaco2_like_ik_general_fill"]
     assert not fill.mismatches() and fill.counted["mul"] > 100  # its ops: line is its body's count
@@ -256,7 +256,7 @@ def test_jaco_like_c_matches_numpy(jaco):
 
 
 def test_random_arm_c_matches_numpy(random_arm):
-    assert "lift x" in (random_arm["dir"] / "general_random_ik_general.c").read_text()
+    assert "lift x" in (random_arm["dir"] / "general_random.c").read_text()
     _compare_with_numpy(random_arm, np.random.default_rng(6).uniform(-math.pi, math.pi, (N_POSES, 6)))
 
 
@@ -275,7 +275,7 @@ def _special_poses(arm):
     reach = ref.matrix_to_pose(r.fk_matrix(Q))
     far = reach.copy()
     far[:, :3] *= 5.0
-    limit = float(next(line.split()[-1] for line in (arm["dir"] / f"{arm['name']}_ik_general.h").read_text().splitlines()
+    limit = float(next(line.split()[-1] for line in (arm["dir"] / f"{arm['name']}.h").read_text().splitlines()
                        if line.startswith(f"#define {arm['name'].upper()}_IK_POSITION_LIMIT")))
     rejected = np.array([reach[0]] * 4)
     rejected[0, 1] = math.nan
@@ -303,7 +303,7 @@ SAN_FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-fsanitize=address,unde
 SAN_DRIVER = r"""
 #include <stdio.h>
 #include <stdlib.h>
-#include "@NAME@_ik_general.h"
+#include "@NAME@.h"
 int main(int argc, char **argv)
 {
     (void)argc;
@@ -329,7 +329,7 @@ def test_jaco_like_c_under_sanitizers(jaco, tmp_path):
     name = jaco["name"]
     (tmp_path / "drv.c").write_text(SAN_DRIVER.replace("@NAME@", name).replace("@UNAME@", name.upper()))
     p = subprocess.run(["cc", *SAN_FLAGS, f"-I{jaco['dir']}", "-o", str(tmp_path / "drv"), str(tmp_path / "drv.c"),
-                        str(jaco["dir"] / f"{name}_ik_general.c"), "-lm"], capture_output=True, text=True)
+                        str(jaco["dir"] / f"{name}.c"), "-lm"], capture_output=True, text=True)
     if p.returncode != 0 and "sanitize" in p.stderr and "unrecognized" in p.stderr:
         pytest.skip(f"cc cannot build with the sanitizers: {p.stderr[:200]}")
     assert p.returncode == 0 and not p.stderr, p.stderr
