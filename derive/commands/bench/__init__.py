@@ -27,7 +27,7 @@ from pathlib import Path
 from ..args import ArgumentParser, add_quiet, add_robot_arguments, load_robot
 from ... import genmod
 from ...progress import stderr_lines
-from ...binding import c_has_ik
+from ...ik.families.general_6r import GENERAL_FORM
 from .c_timing import run_c
 from .numpy_timing import run_numpy, run_opw
 from .opw_cpp import cxx_version, run_opw_cpp
@@ -39,6 +39,9 @@ __all__ = ["run", "main", "ops_lines", "short_ops", "Results"]
 
 BATCH = 100_000
 QUICK_BATCH = 10_000
+#: the NumPy batch of an arm whose IK is the general 6R method (milliseconds per pose)
+GENERAL_BATCH = 2_000
+QUICK_GENERAL_BATCH = 200
 #: (repetitions, ms each) of the opw_kinematics C++ comparison, full and --quick
 OPW_CPP_REPS = {False: (41, 10.0), True: (5, 2.0)}
 
@@ -63,11 +66,8 @@ def run(robot="staubli_tx60", quick=False, log=None, opw_include=None) -> Result
         nsol = int(getattr(mod, "MAX_SOLUTIONS", 1))
         oc, op = ops_lines(gen.c), ops_lines(gen.py)
         name = gen.robot.c_name
-        no_c_ik = None
-        if ik_forms and not c_has_ik(name, gen.h.read_bytes()):
-            no_c_ik = (f"IK not timed: the IK of {name} is the general 6R method, timed by "
-                       "benchmarks/general_6r_speed.py (its C IK is in a file of its own)")
-            ik_forms = []
+        if GENERAL_FORM in ik_forms:
+            batch = min(batch, QUICK_GENERAL_BATCH if quick else GENERAL_BATCH)
         ops_c = {("fk", f): oc.get(f"{name}_fk_{f}", "?") for f in fk_forms}
         ops_c.update({("ik", f): oc.get(f"{name}_ik_{f}", "?") for f in ik_forms})
         ops_py = {("fk", f): op.get(f"_fk_{f}", "?") for f in fk_forms}
@@ -87,12 +87,11 @@ def run(robot="staubli_tx60", quick=False, log=None, opw_include=None) -> Result
                   solutions_c=sols, reps_c=reps_c, reps_single=reps_single,
                   reps_batch=reps_batch, target_ms=target_ms)
     res.opw_cpp, res.opw_cpp_note = opw_cpp, opw_cpp_note
-    if no_c_ik:
-        res.notes.append(no_c_ik)
     if note:
         res.notes.append(note)
     for f, n in np_found.items():
-        if n < 0.5 * nsol * POOL:
+        # half of what the C found (a general 6R arm has fewer real solutions than MAX_SOLUTIONS)
+        if n < 0.5 * min(nsol * POOL, sols.get(f, (nsol * POOL,))[0]):
             res.notes.append(f"WARNING: the NumPy ik(form={f!r}) returned only {int(n)} valid "
                              f"solutions for {POOL} reachable poses (C: "
                              f"{sols.get(f, ('?',))[0]}): its time is that of the computation, "
