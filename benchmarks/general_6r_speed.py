@@ -1,5 +1,5 @@
 """Speed of the general 6R IK (families/general_6r.py): generation time, the
-generated C (``<name>_ik_general.c``) and the generated NumPy ``ik``.
+generated C (``<name>_ik`` in ``<name>.c``) and the generated NumPy ``ik``.
 
     python benchmarks/general_6r_speed.py [ROBOT_FILE] [--pool N] [--reps N] [--no-write]
 
@@ -49,7 +49,7 @@ DRIVER = r"""
 #include <stdio.h>
 #include <stdlib.h>
 #include <time.h>
-#include "@NAME@_ik_general.h"
+#include "@NAME@.h"
 
 static double now(clockid_t c)
 {
@@ -112,18 +112,17 @@ def main(argv=None):
         gen_wall, gen_cpu = time.perf_counter() - w0, time.process_time() - c0
         name = files.robot.c_name
         d = tmp / "out" / name
-        numpy_file = d / f"{name}_ik_general.py"
-        ik = _module(numpy_file if numpy_file.exists() else d / f"{name}.py").ik
-        fk = _module(d / f"{name}.py").fk
+        mod = _module(d / f"{name}.py")
+        ik, fk = mod.ik, mod.fk
         q = np.random.default_rng(0).uniform(-np.pi, np.pi, (a.pool, 6))
         poses = np.ascontiguousarray(fk(q))
         poses.tofile(tmp / "poses.bin")
         (tmp / "driver.c").write_text(DRIVER.replace("@NAME@", name).replace("@UNAME@", name.upper()))
         cflags = ["-O2", "-std=c99"]
-        for src in ("driver.c", str(d / f"{name}_ik_general.c")):
+        for src in ("driver.c", str(d / f"{name}.c")):
             subprocess.run(["cc", *cflags, f"-I{d}", "-c", src, "-o", str(tmp / (Path(src).stem + ".o"))],
                            check=True, cwd=tmp)
-        subprocess.run(["cc", "-o", "bench", "driver.o", f"{name}_ik_general.o", "-lm"], check=True, cwd=tmp)
+        subprocess.run(["cc", "-o", "bench", "driver.o", f"{name}.o", "-lm"], check=True, cwd=tmp)
         out = subprocess.run([str(tmp / "bench"), "poses.bin", str(a.pool), str(a.reps)], check=True, cwd=tmp,
                              capture_output=True, text=True).stdout.split("\n")
         rows = [tuple(float(x) for x in line.split()) for line in out if line.strip()]
@@ -142,7 +141,7 @@ def main(argv=None):
             res = ik(poses)
             nt.append((time.perf_counter() - t) / a.pool * 1e9)
         numpy_sols = int(res.valid.sum())
-        method = next(line for line in (d / f"{name}_ik_general.h").read_text().splitlines()
+        method = next(line for line in (d / f"{name}.h").read_text().splitlines()
                       if "general 6R IK (" in line).strip("/* ").strip()
     m = machine_info()
     rel = Path(a.robot).resolve()

@@ -89,6 +89,11 @@ def run(robot="staubli_tx60", quick=False, log=None, opw_include=None) -> Result
     res.opw_cpp, res.opw_cpp_note = opw_cpp, opw_cpp_note
     if note:
         res.notes.append(note)
+    fill = oc.get(f"{name}_ik_{GENERAL_FORM}_fill")
+    if GENERAL_FORM in ik_forms and fill is not None:
+        res.notes.append(f"{name}_ik_{GENERAL_FORM}: ops not counted (loops and an eigen solver, "
+                         f"derive/ik/general_runtime.c); its generated fill program "
+                         f"{name}_ik_{GENERAL_FORM}_fill: {short_ops(fill)}")
     for f, n in np_found.items():
         # half of what the C found (a general 6R arm has fewer real solutions than MAX_SOLUTIONS)
         if n < 0.5 * min(nsol * POOL, sols.get(f, (nsol * POOL,))[0]):

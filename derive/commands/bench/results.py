@@ -60,7 +60,7 @@ class Results:
 # operation counts from the emitted files
 
 _OPS = re.compile(r"^\s*(?://|#)\s*ops:\s*(.*?)\s*(?:\*/)?\s*$")
-_C_DEF = re.compile(r"^(?:void|int)\s+(\w+)\s*\(")
+_C_DEF = re.compile(r"^(?:static\s+)?(?:void|int)\s+(\w+)\s*\(")
 _PY_DEF = re.compile(r"^def\s+(\w+)\s*\(")
 
 
@@ -83,7 +83,10 @@ def ops_lines(path) -> dict:
 
 def short_ops(text: str, keys=None) -> str:
     """'mul=64 add=39 neg=4 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1' ->
-    '64 mul 39 add 4 neg 12 trig 1 cmp' (zeros dropped; only ``keys`` if given)."""
+    '64 mul 39 add 4 neg 12 trig 1 cmp' (zeros dropped; only ``keys`` if given);
+    'not counted (...)' -> 'not counted'."""
+    if text.startswith("not counted"):
+        return "not counted"
     main = re.sub(r"\([^)]*\)", " ", text)
     parts = [f"{v} {k}" for k, v in re.findall(r"(\w+)=(\d+)", main)
              if v != "0" and (keys is None or k in keys)]
