@@ -166,6 +166,17 @@ def test_bench_ops_lines(tmp_path):
                  "void r_fk_poe(const double q[], double pose[7])\n{\n}\n")
     assert bench.ops_lines(c) == {"r_fk_poe": "mul=3 add=2 neg=0 div=0 sqrt=0 trig=2 (sin=1 cos=1) cmp=1"}
     assert bench.short_ops(bench.ops_lines(c)["r_fk_poe"]) == "3 mul 2 add 2 trig 1 cmp"
+    # a static function (the general IK's fill program), one whose ops are not counted, a
+    # static function without an ops line (the general run time's)
+    c.write_text("// ops: mul=5 add=1 neg=0 div=0 sqrt=0 trig=0\n"
+                 "static void r_ik_general_fill(const double pose[7], double qv[126], double T[12])\n{\n}\n"
+                 "static int dgr_solve(int n)\n{\n}\n"
+                 "// ops: not counted (calls r_ik_general_fill and dgr_solve)\n"
+                 "int r_ik_general(const double pose[7], double q[][6], int flags[])\n{\n}\n")
+    ops = bench.ops_lines(c)
+    assert ops == {"r_ik_general_fill": "mul=5 add=1 neg=0 div=0 sqrt=0 trig=0",
+                   "r_ik_general": "not counted (calls r_ik_general_fill and dgr_solve)"}
+    assert [bench.short_ops(ops[k]) for k in ops] == ["5 mul 1 add", "not counted"]
 
 
 def test_draw(tmp_path, capsys):
