@@ -240,6 +240,35 @@ def _c_ik_function(program: Program, robot):
                 ops=ops, locals=local, polish=polish)
 
 
+#: Poses per block of the C batch kernel <name>_ik_batch (its lane loop).
+IK_LANES = 8
+#: The template's own operators in <name>_ik_lanes around the program's lane
+#: loops (block loop, gathering the poses, packing the solutions), as written;
+#: with a per-solution program (polish) one more multiply-add and loop test.
+_IK_LANES_OPS = dict(mul=5, add=9, cmp=10)
+
+
+def _c_ik_batch(program: Program, robot):
+    """<name>_ik_lanes's context (the vector batch kernel, for the default
+    formulation only): the program's lane loops (CPrinter.lane_lines; inputs
+    pose[i][lane], outputs name[i][lane]), its local arrays, its ``ops:`` text."""
+    names = {s: f"{arr}[{i}][lane]" if arr == "pose" else f"{arr}[{i}]"
+             for arr, syms in program.inputs for i, s in enumerate(syms)}
+    pr = CPrinter(names)
+    body, counts = pr.lane_lines(program, IK_LANES, indent=" " * 8), count_body(program)
+    if pr.atan2_batched:  # as written: one atan2 call in a loop
+        counts.trig_by_name["atan2"] -= pr.atan2_batched - 1
+    counts.cmp += pr.loop_cmp
+    polish = f"{robot.c_name}_{PER_SOLUTION}" if program.per_solution is not None else None
+    for k, v in _IK_LANES_OPS.items():
+        setattr(counts, k, getattr(counts, k) + v + (1 if polish else 0))
+    local = ", ".join([f"pose[7][{IK_LANES}]"] + [f"{o.name}[{len(o.exprs)}][{IK_LANES}]" for o in program.outputs])
+    note = (" (each loop body counted once: per call the lane loops run n rounded up to a multiple of "
+            f"{IK_LANES} times, {f'the atan2 loop {pr.atan2_batched} times as often, ' if pr.atan2_batched else ''}"
+            f"the packing loop n times{f', calls {polish}' if polish else ''})")
+    return dict(body=body, ops=counts.line() + note, locals=local, lanes=IK_LANES, polish=polish)
+
+
 def _c_per_solution(ik_programs, robot):
     """The C per-solution function (near-ideal IK's polish), or None: one for
     every formulation (the polish depends on the true arm only)."""
@@ -301,13 +330,14 @@ def _ik_common(robot, forms, max_solutions):
     n_copies = 1
     for c in copies:
         n_copies *= c
-    return dict(forms=forms, forms_tuple="(" + "".join(f"{json.dumps(f)}, " for f in forms) + ")",
+    ctx = dict(forms=forms, forms_tuple="(" + "".join(f"{json.dumps(f)}, " for f in forms) + ")",
                 default=DEFAULT_IK_FORM if DEFAULT_IK_FORM in forms else forms[0],
                 max_solutions=max_solutions, copies=copies, n_copies=n_copies,
                 max_limited=max_solutions * n_copies, two_pi=repr(TWO_PI), inv_two_pi=repr(1.0 / TWO_PI),
                 position_limit=repr(position_limit(robot)),
                 position_factor=POSITION_LIMIT_TEXT,
                 norm2_tol=repr(QUAT_NORM2_TOL), general=None)
+    return ctx
 
 
 def _ik_context(robot, ik_programs):
@@ -316,10 +346,34 @@ def _ik_context(robot, ik_programs):
     sizes = [len(o.exprs) for o in first.outputs]
     offs = [sum(sizes[:i]) for i in range(len(sizes) + 1)]
     sl = lambda i: f"{offs[i]}:{offs[i + 1]}"
-    return dict(_ik_common(robot, list(ik_programs), MAX_SOLUTIONS),
+    ctx = dict(_ik_common(robot, list(ik_programs), MAX_SOLUTIONS),
                 q_slice=sl(0), flag_slice=sl(1), ok_slice=sl(2),
                 bad_slice=sl(3), q_start=offs[0], bad_start=offs[3], functions=[_c_ik_function(p, robot) for p in ik_programs.values()],
                 polish=_c_per_solution(ik_programs, robot))
+    default = ik_programs[ctx["default"]]
+    # the lane kernel reads poses only: an IK with a free joint's value as a second input has none
+    ctx["kernel"] = None if any(a == "free" for a, _ in default.inputs) else _c_ik_batch(default, robot)
+    return ctx
+
+
+def _free_context(robot, free, ctx):
+    """The IK context's free-joint entries: the free joint (``free``, its
+    0-based index, or None) as an input of every IK function."""
+    n = robot.c_name.upper()
+    if free is None:
+        ctx.update(free=None, free_pass="", free_unpack="", free_chunk="", free_signature="")
+        return
+    j = robot.joints[free]
+    lo, hi = j.limits if j.limits is not None else (-math.pi, math.pi)
+    ctx.update(free=dict(index=free, number=free + 1, name=j.name, name_doc=tx.py_docstring(repr(j.name)),
+                         name_c=tx.c_comment(repr(j.name)),
+                         lower=repr(float(lo)), upper=repr(float(hi))),
+               free_pass=", free", free_unpack=", *free.tolist()", free_chunk=", free[s]",
+               free_signature="free, ")
+    ctx["c_args"] = f"const double pose[7], const double free[], double q[][{n}_N_JOINTS], int flags[]"
+    ctx["c_call"] = "pose, free, q, flags"
+    ctx["nearest_args"] = "const double pose[7], const double free[], const double seed[], double q[]"
+    ctx["nearest_call"] = "pose, free, qs, fl"
 
 
 def _numbers(a) -> str:
@@ -376,7 +430,7 @@ def _general_c_context(robot, pl, fill):
     body, counts, note = _c_body(fill)
     name = robot.c_name
     return dict(
-        functions=[dict(c_name=f"{name}_ik_{GENERAL_FORM}")], polish=None,
+        functions=[dict(c_name=f"{name}_ik_{GENERAL_FORM}")], polish=None, kernel=None,
         general_c=dict(
             runtime=RUNTIME_C.read_text(encoding="utf-8"), method=f"variable θ{C['variable']}, lift {C['lift']}",
             pose_tol=repr(POSE_TOL), singular_tol=repr(SINGULAR_TOL), duplicate_tol=repr(DUPLICATE_TOL),
@@ -388,11 +442,13 @@ def _general_c_context(robot, pl, fill):
 
 
 def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_programs=None,
-                command=None, general=None):
+                command=None, general=None, free=None):
     """Write <out>/<name>/<name>.py, .h, .c for the FK programs {form: Program}
     and, when given, the IK programs {form: Program}, or ``general``: (plan,
-    fill Program) of the general 6R method (its IK in the NumPy module and in the C).  ``command``: the argument vector quoted in the banners
-    as the way to regenerate them."""
+    fill Program) of the general 6R method (its IK in the NumPy module and in the C).
+    ``command``: the argument vector quoted in the banners as the way to
+    regenerate them.  ``free``: the 0-based index of the free joint of a 7-joint
+    arm whose IK programs take it as a second input (``free``)."""
     from .fk import DEFAULT_FORM
     out = output_dir(robot, out_dir)
     env = _env()
@@ -427,6 +483,7 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
         ik_ctx["nearest_args"] = ", ".join(["const double pose[7]"] + (["const double p[]"] if symbolic else [])
                                            + ["const double seed[]", "double q[]"])
         ik_ctx["nearest_call"] = "pose, p, qs, fl" if symbolic else "pose, qs, fl"
+        _free_context(robot, free, ik_ctx)
     if ik_programs or general is not None:
         extra_py.append(_numpy_function(matrix_pose_program(), "m"))
     if general is not None:
@@ -475,7 +532,13 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
         + "double *poses, int threads", fk_call=f"q{sym}, poses",
         ik_args="size_t n, const double *poses, " + ("const double *p, " if symbolic else "")
         + "double *q, int *flags, int *counts, int threads",
-        ik_call=f"poses{sym}, (double (*)[{robot.c_name.upper()}_N_JOINTS])q, flags")
+        ik_call=f"poses{sym}, (double (*)[{robot.c_name.upper()}_N_JOINTS])q, flags",
+        lanes_args="size_t n, const double *poses, " + ("const double *p, " if symbolic else "")
+        + "double *q, int *flags, int *counts", lanes_call=f"n, poses{sym}, q, flags, counts")
+    if ik_ctx and free is not None:
+        ctx["batch"]["ik_args"] = ("size_t n, const double *poses, const double *free, double *q, int *flags, "
+                                   "int *counts, int threads")
+        ctx["batch"]["ik_call"] = f"poses, free, (double (*)[{robot.c_name.upper()}_N_JOINTS])q, flags"
     files[f"{robot.c_name}.h"] = env.get_template("c/header.h.j2").render(**ctx)
     files[f"{robot.c_name}.c"] = env.get_template("c/source.c.j2").render(**ctx)
     return [write_file(out / fname, text) for fname, text in files.items()]
@@ -505,13 +568,14 @@ def _ikfast_programs():
             ikfast.matrix_program(pose_matrix_program()))
 
 
-def write_ikfast(robot, out_dir, command=None):
+def write_ikfast(robot, out_dir, command=None, free=None):
     """<out>/<name>/<name>_ikfast_solver.cpp: IKFast's interface for MoveIt's
     IKFast plugin around the emitted C (printers/ikfast.py), which it includes:
-    write <name>.c and <name>.h with IK (numeric parameters) beside it."""
+    write <name>.c and <name>.h with IK (numeric parameters) beside it; ``free``:
+    the 0-based index of their free joint (``--free``), IKFast's free parameter."""
     from .printers import ikfast
     out = output_dir(robot, out_dir)
     ctx = ikfast.context(robot, banner_lines(robot, "IKFast solver (C++) for MoveIt's IKFast plugin",
-                                             command), *_ikfast_programs())
+                                             command), *_ikfast_programs(), free=free)
     text = _env().get_template("ikfast/solver.cpp.j2").render(**ctx)
     return write_file(out / f"{robot.c_name}_ikfast_solver.cpp", text)

@@ -281,7 +281,48 @@ def ik(robot: RobotLike, form: str = "poe", *, symbolic: bool = False) -> IKDeri
     return IKDerivation(r, form, symbolic, pl, derive_ik(r, form, symbolic=symbolic))
 
 
-def explain(robot: RobotLike, method: str = "auto") -> tuple:
+def _explain_free(r: Robot, free: str, geometry: str) -> str:
+    """--explain with --free: the free joint, the family check, the chain's plan."""
+    from .ik.free import free_chain
+    fc = free_chain(r, free)
+    theta = 0.0 if fc.index in (0, r.n - 1) else fc.samples[1][0]
+    from .ik.derive_ik import explain_generated
+    from .ik.plan import plan
+    arm = ", ".join(str(k + 1) for k in range(r.n) if k != fc.index)
+    return "\n".join([fc.explain(), f"the 6R chain's plan at θ{fc.index + 1} = {theta:.4g} (in the chain's "
+                      f"joint numbers 1-6: the arm's joints {arm}):",
+                      plan(fc.at(theta)).explain(), geometry, explain_generated()])
+
+
+def _suggest_free(r: Robot) -> str:
+    """For a 7-joint arm: each joint as the free one, its chain's family (or
+    why none holds), and the suggested joint."""
+    from .ik.free import free_chain
+    lines, ends, inner = [], [], []
+    for i, j in enumerate(r.joints):
+        try:
+            fc = free_chain(r, j.name)
+        except RobotError as e:
+            lines.append(f"  --free {printable(j.name, 40)}: {e.problem}")
+            continue
+        (ends if i in (0, r.n - 1) else inner).append(j.name)
+        lines.append(f"  --free {printable(j.name, 40)}: family {fc.family} of the other joints' 6R chain "
+                     "at every sampled value")
+    if ends or inner:
+        best = (ends or inner)[0]
+        why = ("a joint at an end of the chain: the other joints' axes do not move with it, the chain's IK is "
+               "its family's with the target moved" if ends else
+               "no end joint has a family; inside the chain the axes move with it (cos, sin of its half "
+               "angle kept as symbols)")
+        head = (f"no IK plan without a free joint (7 joints); suggested: --free {printable(best, 40)} "
+                f"({why})")
+    else:
+        head = ("no IK plan (7 joints): no joint, held free, leaves a 6R chain of one closed-form family "
+                "with a generated IK")
+    return "\n".join([head] + lines)
+
+
+def explain(robot: RobotLike, method: str = "auto", free: str = None) -> tuple:
     """``(text, has_ik)``: what ``derive ROBOT --explain`` prints, and whether
     the arm has an IK plan (an FK-only arm is explained too: its axis structure
     and why there is no plan).  A 6R arm without a closed-form family (or any
@@ -295,6 +336,10 @@ def explain(robot: RobotLike, method: str = "auto") -> tuple:
     r = replace(r, name=printable(r.name, 80), origin=printable(r.origin))  # printed, one line each
     geometry = ("geometry as written (--exact-geometry): no round-off snapped"
                 if "--exact-geometry" in r.load_args else explain_geometry(r))
+    if free is not None:
+        return _explain_free(r, free, geometry), True
+    if r.n == 7 and method == "auto":
+        return analyse(r).describe() + "\n" + _suggest_free(r) + "\n" + geometry, False
     try:
         if method == "general":
             raise RobotError(r.name, "", "--method general")
@@ -318,7 +363,7 @@ def explain(robot: RobotLike, method: str = "auto") -> tuple:
 
 
 def regenerate_command(r: Robot, *, forms=None, symbolic=False, angle_sums=False, ik=True,
-                       emit=("code",), method: str = "auto") -> list:
+                       emit=("code",), method: str = "auto", free: str = None) -> list:
     """The argument vector (without ``--out``) of the ``derive`` command that
     writes these files again: the robot arguments as they were given, then
     the options."""
@@ -332,6 +377,8 @@ def regenerate_command(r: Robot, *, forms=None, symbolic=False, angle_sums=False
         cmd += ["--emit", ",".join(emit)]
     if method != "auto":
         cmd += ["--method", method]
+    if free is not None:
+        cmd += ["--free", free]
     return cmd
 
 
@@ -373,7 +420,7 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
              forms: Optional[Sequence[str]] = None, symbolic: bool = False,
              emit: Iterable[str] = ("code",), progress: Progress = None,
              angle_sums: bool = False, ik: bool = True, command: Sequence[str] = None,
-             method: str = "auto") -> GeneratedFiles:
+             method: str = "auto", free: str = None) -> GeneratedFiles:
     """Derive a robot's FK (and IK where it has a plan) and write the solvers.
 
     Writes ``<out>/<name>/<name>.py`` (NumPy), ``.h`` and ``.c`` (C99) for
@@ -407,6 +454,12 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
             ``<name>_ik_general``, ``_ik_batch``, ``_ik_nearest`` in the C
             ``<name>.c``, ``.h``); ``"general"``: the general method
             on any 6R arm instead of the closed form.
+        free: the name of a joint of a 7-joint arm whose angle becomes a
+            run-time input (ik/free.py): the IK of the other joints' 6R chain
+            for every value, with one closed-form family checked at sampled
+            values (a RobotError naming the joint when none holds).  NumPy
+            ``ik(pose, free, ...)`` and ``ik_sweep``, C ``<name>_ik(pose, free, q,
+            flags)``.
 
     Returns:
         The written paths, a :class:`GeneratedFiles` (a list) that also holds
@@ -441,8 +494,22 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
     _check_symbolic(r, symbolic)
     if method not in METHODS:
         raise RobotError("--method", "", f"unknown method {method!r} (expected {', '.join(METHODS)})")
-    ik_forms, ik_note, general = (), "", None
-    if ik:
+    ik_forms, ik_note, general, free_chain = (), "", None, None
+    if free is not None:
+        from .ik.free import free_chain as make_free_chain
+        why = ("--no-ik" if not ik else "--symbolic" if symbolic else
+               f"--method {method}" if method != "auto" else
+               "--emit latex (the document has no free-joint IK yet)" if {"latex", "listing"} & set(emit) else "")
+        if why:
+            raise RobotError(shown, "--free", f"not with {why}")
+        t = time.perf_counter()
+        free_chain = make_free_chain(r, free)
+        _stage(progress, f"free joint {printable(free, 60)}: family {free_chain.family} at every sample", t)
+        from .ik.derive_ik import IK_FORMS as all_ik
+        ik_forms = tuple(f for f in all_ik if f != "dh" and f in use)
+        if not ik_forms:
+            raise RobotError(shown, "--free", f"none of the formulations {', '.join(use)} has IK for it")
+    if ik and free is None:
         from .ik.derive_ik import available_ik_forms as ik_available, has_program
         from .ik.plan import plan
         try:
@@ -476,18 +543,20 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
             programs[form] = derive_fk(r, form, symbolic=symbolic, angle_sums=angle_sums)
             _stage(progress, f"FK {form}: derived, simplified, CSE", t)
         else:
-            ik_programs[form] = derive_ik(r, form, symbolic=symbolic)
+            ik_programs[form] = derive_ik(r, form, symbolic=symbolic, free=free_chain)
             _stage(progress, f"IK {form}: derived, CSE", t)
     t = time.perf_counter()
     if command is None:
         command = regenerate_command(r, forms=forms, symbolic=symbolic, angle_sums=angle_sums,
-                                     ik=ik, emit=emit, method=method)
+                                     ik=ik, emit=emit, method=method, free=free)
     paths = []
     if "code" in emit or "ikfast" in emit:  # the IKFast file includes <name>.c and .h
         paths += write_robot(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
-                             command=list(command), general=general)
+                             command=list(command), general=general,
+                             free=None if free_chain is None else free_chain.index)
     if "ikfast" in emit:
-        paths.append(write_ikfast(r, out, command=list(command)))
+        paths.append(write_ikfast(r, out, command=list(command),
+                                  free=None if free_chain is None else free_chain.index))
     if "latex" in emit or "listing" in emit:
         paths.append(write_latex(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
                                  command=list(command), listing="listing" in emit,
