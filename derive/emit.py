@@ -336,7 +336,7 @@ def _ik_common(robot, forms, max_solutions):
                 max_limited=max_solutions * n_copies, two_pi=repr(TWO_PI), inv_two_pi=repr(1.0 / TWO_PI),
                 position_limit=repr(position_limit(robot)),
                 position_factor=POSITION_LIMIT_TEXT,
-                norm2_tol=repr(QUAT_NORM2_TOL), general=None)
+                norm2_tol=repr(QUAT_NORM2_TOL), general=None, general_c=None)
     return ctx
 
 
