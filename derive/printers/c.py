@@ -3,10 +3,8 @@ from __future__ import annotations
 
 import math
 
-import sympy as sp
-
-from ..program import Assign
-from .base import ExprPrinter
+from .base import ExprPrinter, _defines, _uses
+from .base import atan2_group as _atan2_group
 
 
 class CPrinter(ExprPrinter):
@@ -36,6 +34,7 @@ class CPrinter(ExprPrinter):
             out = self._statement_lines(program.statements, indent, indent)
         else:
             before, calls, after = split
+            self.atan2_batched = len(calls)
             out = self._statement_lines(before, indent, indent)
             out.extend(self._atan2_loop(calls, indent))
             out.extend(self._statement_lines(after, indent, indent))
@@ -121,7 +120,6 @@ class CPrinter(ExprPrinter):
         """The atan2 assignments of a program as one loop over arrays of their
         arguments, which compilers vectorise (its own atan2 has no branches)."""
         k = len(calls)
-        self.atan2_batched = k
         ys = ", ".join(self.expr(st.expr.args[0]) for st in calls)
         xs = ", ".join(self.expr(st.expr.args[1]) for st in calls)
         out = [f"{indent}const double atan2_y[{k}] = {{{ys}}};",
@@ -133,52 +131,6 @@ class CPrinter(ExprPrinter):
         out += [f"{indent}const double {self.symbol(st.symbol)} = atan2_t[{i}];"
                 for i, st in enumerate(calls)]
         return out
-
-
-def _atan2_group(stmts):
-    """(before, calls, after): the top-level atan2 assignments (calls), the
-    statements that do not depend on them (before, in order) and those that do
-    (after, in order), so that the calls can be made together; None for fewer
-    than two calls or when a call's arguments depend on another call."""
-    calls = [st for st in stmts if isinstance(st, Assign) and isinstance(st.expr, sp.atan2)]
-    if len(calls) < 2:
-        return None
-    ids = {id(st) for st in calls}
-    tainted = {st.symbol for st in calls}
-    before, after = [], []
-    for st in stmts:
-        if id(st) in ids:
-            continue
-        if _uses(st) & tainted:
-            after.append(st)
-            tainted |= _defines(st)
-        else:
-            before.append(st)
-    if any(st.expr.free_symbols & tainted for st in calls):
-        return None
-    return before, calls, after
-
-
-def _uses(st) -> set:
-    if isinstance(st, Assign):
-        return set(st.expr.free_symbols)
-    out = set()
-    for cond, body in st.cases:
-        if cond is not None:
-            out |= cond.free_symbols
-        for b in body:
-            out |= _uses(b)
-    return out
-
-
-def _defines(st) -> set:
-    if isinstance(st, Assign):
-        return {st.symbol}
-    out = set(st.phis)
-    for _, body in st.cases:
-        for b in body:
-            out |= _defines(b)
-    return out
 
 
 #: Coefficients c0..c10 of atan(r) = r + r z (c0 + c1 z + ... + c10 z^10), z = r^2,
