@@ -121,7 +121,7 @@ def test_plan_family_and_explain(arms, key):
         if fam != P.family:
             assert f"  {fam}: does not apply: " in text, fam
     assert "tolerances: axes parallel if angle <= 1e-09 rad, intersecting if distance <=" in text
-    assert available_ik_forms(robot) == (() if FAMILY[key] == FAMILY_SPHERICAL else ("poe", "quaternion", "dualquat"))
+    assert available_ik_forms(robot) == FORMS[key]
 
 
 @pytest.mark.parametrize("key", KEYS)
@@ -302,14 +302,24 @@ def test_example_robot_data(urdf, base, tip, family):
 
 
 # ---------------------------------------------------------------------------
-# generated code (three_parallel)
+# generated code (three_parallel, spherical)
 
-GEN_KEYS = ("three_parallel_703",)
+GEN_KEYS = ("three_parallel_703", "spherical_701", "spherical23_702")
+#: the formulations with generated IK (three_parallel has no dh form; the spherical
+#: arms' D-H tables are derived from their axes)
+FORMS = {"three_parallel_703": ("poe", "quaternion", "dualquat"),
+         "spherical_701": ("dh", "poe", "quaternion", "dualquat"),
+         "spherical23_702": ("dh", "poe", "quaternion", "dualquat")}
+#: the formulations generated here: all for the SP5 arm; for the arm with axes 2, 3
+#: meeting (its own arm steps, the wrist shared) poe and dualquat (its Plücker-line
+#: wrist centre), to keep the module's generation time down
+GEN_FORMS = dict(FORMS, spherical23_702=("poe", "dualquat"))
 N_ROUNDTRIP = 300    # random joint vectors, NumPy and C, every form
+N_BATCH = 10_000     # random joint vectors through the NumPy batch, every form
 
 
 def _derive_gen(key, robot: str, out: str):
-    return _derive_worker(robot, out, "poe,quaternion,dualquat")  # no dh form for these families
+    return _derive_worker(robot, out, ",".join(GEN_FORMS[key]))
 
 
 @pytest.fixture(scope="module")
@@ -346,13 +356,31 @@ def test_generated_roundtrip(gen, key, impl):
     reproducing the pose by the reference FK to 1e-10, no NaN."""
     arm = gen[key]
     q, T, P = _data(arm)
-    assert set(arm.forms()) == {"poe", "quaternion", "dualquat"}
+    assert set(arm.forms()) == set(GEN_FORMS[key])
     for form in (None,) + arm.forms():
         s = _sols(arm, impl, form)
         tk.check_no_nan(s)
         dq = tk.check_generating_q(s, q)
         de = tk.check_exact_reproduces(arm.r, s, T, tk.EXACT_TOL, q)
         tk.report(f"{s.label}: {len(q)} poses, worst generating-q distance {dq:.2e}, worst exact residual "
+                  f"{de:.2e}, exact counts {np.bincount(s.exact.sum(axis=1), minlength=9).tolist()}")
+
+
+@pytest.mark.parametrize("key", GEN_KEYS)
+def test_generated_numpy_batch(gen, key):
+    """N_BATCH random joint vectors through the NumPy batch, every form: the
+    generating q among the valid solutions, every exact one reproducing the pose
+    by the reference FK to 1e-10, no NaN."""
+    arm = gen[key]
+    q = arm.r.sample(N_BATCH, tk.seed_of(key) + 21)
+    T = arm.r.fk_matrix(q)
+    P = ref.matrix_to_pose(T)
+    for form in arm.forms():
+        s = tk.numpy_sols(arm, P, form)
+        tk.check_no_nan(s)
+        dq = tk.check_generating_q(s, q)
+        de = tk.check_exact_reproduces(arm.r, s, T, tk.EXACT_TOL, q)
+        tk.report(f"{s.label}: {N_BATCH} poses, worst generating-q distance {dq:.2e}, worst exact residual "
                   f"{de:.2e}, exact counts {np.bincount(s.exact.sum(axis=1), minlength=9).tolist()}")
 
 
@@ -407,6 +435,57 @@ def test_generated_singular(gen, key, joint, value, what, impl):
             assert s.exact.any(axis=1).all(), f"{s.label} ({what}): poses without an exact solution"
             assert (s.singular & s.exact).any(axis=1).all(), f"{s.label} ({what}): none flagged singular"
             tk.check_exact_reproduces(arm.r, s, T, tk.EXACT_DEF_TOL, q)
+
+
+def _rodrigues(k, t):
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(t) * K + (1 - math.cos(t)) * K @ K
+
+
+def _wrist_centre_on_axis1(r, rng, n):
+    """Joint vectors whose wrist centre (axes 4, 5 of the reference robot meet in
+    p_w at q = 0) lies on axis 1: (θ2, θ3) by Newton steps on the wrist centre's
+    offset from axis 1 from random starts (converged to 1e-13 m), θ1 and the wrist random."""
+    j = r.joints
+    k1, p1, k2, p2, k3, p3 = j[0].axis, j[0].point, j[1].axis, j[1].point, j[2].axis, j[2].point
+    pw = tk.line_meet(j[3].axis, j[3].point, j[4].axis, j[4].point)[0]
+    e = np.linalg.svd(k1[None])[2][1:]  # two directions across axis 1
+    out = []
+    for _ in range(50 * n):
+        if len(out) == n:
+            break
+        t = rng.uniform(-math.pi, math.pi, 2)
+        for _ in range(30):
+            R2, R3 = _rodrigues(k2, t[0]), _rodrigues(k3, t[1])
+            c = p3 - p2 + R3 @ (pw - p3)
+            x = p2 + R2 @ c
+            J = np.stack([np.cross(k2, R2 @ c), R2 @ np.cross(k3, R3 @ (pw - p3))], axis=1)
+            try:
+                t = t - np.linalg.solve(e @ J, e @ (x - p1))
+            except np.linalg.LinAlgError:
+                break
+        R2, R3 = _rodrigues(k2, t[0]), _rodrigues(k3, t[1])
+        x = p2 + R2 @ (p3 - p2 + R3 @ (pw - p3))
+        if np.linalg.norm(e @ (x - p1)) < 1e-13:
+            q = rng.uniform(-math.pi, math.pi, 6)
+            q[1:3] = t
+            out.append(q)
+    return np.array(out)
+
+
+@pytest.mark.parametrize("impl", tk.IMPLS)
+def test_generated_wrist_centre_on_axis1(gen, impl):
+    """SP5 arm, configurations with the wrist centre on axis 1 (θ1 free): every
+    form returns an exact solution flagged singular, exact ones reproducing
+    the pose to 1e-9, no NaN."""
+    arm = gen["spherical_701"]
+    q = _wrist_centre_on_axis1(arm.r, np.random.default_rng(tk.seed_of("spherical_701") + 31), N_SING)
+    T = arm.r.fk_matrix(q)
+    for form in (None,) + arm.forms():
+        s = tk.solve(arm, impl, ref.matrix_to_pose(T), form)
+        tk.check_no_nan(s)
+        assert (s.singular & s.exact).any(axis=1).all(), f"{s.label}: poses without an exact singular solution"
+        tk.check_exact_reproduces(arm.r, s, T, tk.EXACT_DEF_TOL, q)
 
 
 @pytest.mark.parametrize("impl", tk.IMPLS)

@@ -36,8 +36,8 @@ from ..fk import _meet
 from ..program import Builder, Names, Output, Program, cse
 from ..robot import Robot, RobotError
 from .algebras import ALGEBRAS, DHWrist
-from .plan import FAMILY_FIRST_THREE_PARALLEL, FAMILY_THREE_PARALLEL, FAMILY_THREE_PARALLEL_SKEW, \
-    PARALLEL_56_FAMILIES, plan as make_plan
+from .plan import FAMILY_FIRST_THREE_PARALLEL, FAMILY_SPHERICAL, FAMILY_THREE_PARALLEL, \
+    FAMILY_THREE_PARALLEL_SKEW, PARALLEL_56_FAMILIES, plan as make_plan
 from .programs.first_three_parallel import first_three_parallel
 from .programs.spherical import spherical
 from .programs.three_parallel import three_parallel
@@ -75,34 +75,63 @@ def available_ik_forms(robot: Robot, symbolic: bool = False):
     so not with ``symbolic``)."""
     if not has_program(make_plan(robot)):
         return ()
+    return tuple(f for f in IK_FORMS if f != "dh" or dh_reason(robot, symbolic) is None)
 
-    def dh_ok():
-        pl = make_plan(robot)
-        arm = robot if pl.idealisation is None else pl.idealisation.robot
-        if pl.reversed:  # the reversed chain's D-H table, derived from its axes
-            from .reverse import with_reversed_dh
-            arm, pl = with_reversed_dh(arm), pl.inner
-        if arm.dh is None or (symbolic and arm.dh.derived) or pl.family in NO_DH_FAMILIES:
-            return False  # (no D-H form of these families yet)
-        try:
-            DHWrist(arm, three_parallel=pl.family == FAMILY_THREE_PARALLEL)
-        except RobotError:
-            return False
-        return True
-    return tuple(f for f in IK_FORMS if f != "dh" or dh_ok())
+
+def dh_reason(robot: Robot, symbolic: bool = False):
+    """None if the generated IK has a ``dh`` formulation, else why not (a sentence)."""
+    pl = make_plan(robot)
+    arm = robot if pl.idealisation is None else pl.idealisation.robot
+    if pl.reversed:  # the reversed chain's D-H table, derived from its axes
+        from .reverse import with_reversed_dh
+        arm, pl = with_reversed_dh(arm), pl.inner
+    if pl.family in NO_DH_FAMILIES:
+        return f"no dh formulation of family {pl.family} is written yet"
+    if arm.dh is None:
+        return "the arm has no D-H table"
+    if symbolic and arm.dh.derived:
+        return "the D-H table is derived from the axes (numeric), not with --symbolic"
+    try:
+        DHWrist(arm, three_parallel=pl.family == FAMILY_THREE_PARALLEL)
+    except RobotError as e:
+        return f"the D-H wrist is not in Euler form ({e.where}: {e.problem})"
+    return None
+
+
+def explain_forms(robot: Robot) -> str:
+    """The generated IK's formulations and, where ``dh`` is not one, why (for --explain)."""
+    forms = available_ik_forms(robot)
+    if not forms:
+        return "generated IK formulations: none"
+    why = None if "dh" in forms else dh_reason(robot)
+    return f"generated IK formulations: {', '.join(forms)}" + (f"; no dh: {why}" if why else "")
 
 
 #: the families whose plan has a generated program (programs/); the others are solved by
 #: the numeric reference (plan.solve) only
 PROGRAM_FAMILIES = ("spherical_two_intersecting", "spherical_two_parallel", FAMILY_THREE_PARALLEL,
-                    FAMILY_FIRST_THREE_PARALLEL, FAMILY_THREE_PARALLEL_SKEW)
+                    FAMILY_FIRST_THREE_PARALLEL, FAMILY_THREE_PARALLEL_SKEW, FAMILY_SPHERICAL)
 #: families without a dh form (yet)
 NO_DH_FAMILIES = (FAMILY_FIRST_THREE_PARALLEL, FAMILY_THREE_PARALLEL_SKEW)
 
 
 def has_program(pl) -> bool:
-    """Whether the plan's family (of the reversed chain for reversed_<family>) has a generated IK."""
-    return (pl.inner if pl.reversed else pl).family in PROGRAM_FAMILIES
+    """Whether the plan's family (of the reversed chain for reversed_<family>) has a generated IK
+    (family spherical's SP5: where circle 3's height and norm terms are independent)."""
+    pl = pl.inner if pl.reversed else pl
+    if pl.family == FAMILY_SPHERICAL and pl.steps[1].subproblem == "SP5":
+        return sp5_constant_circle_regular(pl.steps[1].data)
+    return pl.family in PROGRAM_FAMILIES
+
+
+def sp5_constant_circle_regular(d) -> bool:
+    """Whether the generated SP5 (symbolic_subproblems._sp5) applies to the plan step's data:
+    the 2x2 of circle 3 (its height along k2 and its norm, in (cos θ3, sin θ3)) is regular."""
+    import numpy as np
+    k2, k3, c0, p = (np.array(d[n]) for n in ("k2", "k3", "p3_minus_p2", "p_w_minus_p3"))
+    c, a, b = c0 + k3 * (k3 @ p), p - k3 * (k3 @ p), np.cross(k3, p)
+    B = np.array([[k2 @ a, k2 @ b], [2 * c @ a, 2 * c @ b]])
+    return abs(float(np.linalg.det(B))) > 1e-12 * float(np.max(np.abs(B))) ** 2
 
 
 def explain_generated() -> str:
@@ -130,6 +159,9 @@ def explain_generated() -> str:
             "the larger leading coefficient), Ferrari's method straight-line (cbrt or the trigonometric "
             "form for the resolvent), 2 Newton steps per root, a slot whose factor's discriminant is below "
             "-1e-9 (relative) is no root; none real: the first slot clamped, least squares; then as the UR family; "
+            "spherical (axes 1, 2, 3 general): SP5 as SP6 in (θ1, θ3) on the height along k2 and the norm of "
+            "the common point (circle 3 constant), SP1 θ2; θ1 = 0 (singular) where the wrist centre is within "
+            "1e-12 L of axis 1; axes 2, 3 meeting: SP3 θ1, SP2 (θ2, θ3); "
             "reversed_<family>: the family's code for the reversed chain on T⁻¹ = (−Rᵀ p, q*), the "
             "angles read backwards")
 
