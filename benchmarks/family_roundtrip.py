@@ -9,9 +9,15 @@ every formulation.  Prints one markdown row per arm and form: the family, the
 poses whose generating q is among the valid solutions (to 1e-6 rad), the
 worst such distance, the exact solutions, the worst residual of an exact one
 by the reference FK (max entry of the 4x4 difference) and how many exceed
-1e-10, and the histogram of exact counts per pose.
+1e-10, and the histogram of exact counts per pose.  A 6R arm with no
+closed-form family is the general 6R method's (family ``general_6r``).
 
-    python benchmarks/family_roundtrip.py OUT ROBOT [ROBOT ...] [--n N]
+``--reference K``: also the first K poses of each 6R arm against the
+independent many-start numeric solve of tests/ik6r_reference.py: the poses
+where the module's valid, not least-squares solutions (default formulation)
+and the reference's are the same set (each within 1e-6 rad, mod 2π).
+
+    python benchmarks/family_roundtrip.py OUT ROBOT [ROBOT ...] [--n N] [--reference K]
 """
 from __future__ import annotations
 
@@ -43,12 +49,27 @@ def module_of(robot: str, out: Path):
     return name, mod
 
 
-def roundtrip(robot: str, out: Path, n: int) -> list:
+def same_sets(r, mod, T, k: int) -> int:
+    """How many of the first k poses T have the module's valid, not
+    least-squares solutions equal to ik6r_reference.solve_all's set."""
+    import ik6r_reference as r6
+    axes = np.array([j.axis for j in r.joints])
+    points = np.array([j.point for j in r.joints])
+    s = mod.ik(__import__("reference").matrix_to_pose(T[:k]))
+    same = 0
+    for i in range(k):
+        got = s.q[i][s.valid[i] & ~s.least_squares[i]]
+        want = r6.solve_all(axes, points, r.M, T[i], seed=i)
+        same += (all(r6.contains(got, x) for x in want) and all(r6.contains(want, x) for x in got))
+    return same
+
+
+def roundtrip(robot: str, out: Path, n: int, k: int = 0) -> list:
     import reference as ref
-    from derive.ik.plan import plan
+    from derive.ik.plan import plan_or_general
     from derive.loaders import load
     name, mod = module_of(robot, out)
-    family = plan(load(robot)).family
+    family = plan_or_general(load(robot)).family
     r = ref.load_robot(robot)
     q = r.sample(n, 1)
     T = r.fk_matrix(q)
@@ -61,9 +82,12 @@ def roundtrip(robot: str, out: Path, n: int) -> list:
         ex = s.valid & s.exact
         idx = np.argwhere(ex)
         err = np.abs(r.fk_matrix(s.q[idx[:, 0], idx[:, 1]]) - T[idx[:, 0]]).max(axis=(1, 2))
-        hist = np.bincount(ex.sum(axis=-1), minlength=9).tolist()
+        hist = np.bincount(ex.sum(axis=-1), minlength=mod.MAX_SOLUTIONS + 1).tolist()
         rows.append(f"| {name} | {family} | {form} | {int((d <= Q_TOL).sum())}/{n} | {d.max():.1e} | "
                     f"{len(err)} | {err.max():.1e} | {int((err > EXACT_TOL).sum())} | {hist} |")
+    if k and len(r.joints) == 6:
+        rows.append(f"| {name} | {family} | {mod.DEFAULT_IK_FORM} | solution sets equal to "
+                    f"tests/ik6r_reference.py on {same_sets(r, mod, T, k)}/{k} poses | | | | | |")
     return rows
 
 
@@ -74,15 +98,20 @@ def main(argv=None) -> int:
         i = args.index("--n")
         n = int(args[i + 1])
         del args[i:i + 2]
+    k = 0
+    if "--reference" in args:
+        i = args.index("--reference")
+        k = int(args[i + 1])
+        del args[i:i + 2]
     if len(args) < 2:
         print(__doc__)
         return 2
     out = Path(args[0]).resolve()
     print("| arm | family | form | generating q found | worst distance (rad) | exact solutions | "
-          "worst exact residual | > 1e-10 | exact solutions per pose (0..8) |")
+          "worst exact residual | > 1e-10 | exact solutions per pose (0..MAX_SOLUTIONS) |")
     print("|---|---|---|---|---|---|---|---|---|")
     for robot in args[1:]:
-        for row in roundtrip(robot, out, n):
+        for row in roundtrip(robot, out, n, k):
             print(row, flush=True)
     return 0
 

@@ -180,8 +180,9 @@ def test_explain_with_free_says_the_family_holds_at_sampled_values(arm):
 
 def test_no_family_for_every_value_is_a_clear_error():
     import derive
-    with pytest.raises(RobotError, match=r"--free panda_joint4: no closed-form family .* every value"):
-        derive.generate("franka_panda", "/nonexistent-never-written", free="panda_joint4")
+    # joint 1 held: axes 5, 6 of the other joints' chain never meet (no spherical wrist or shoulder)
+    with pytest.raises(RobotError, match=r"--free panda_joint1: no closed-form family .* every value"):
+        derive.generate("franka_panda", "/nonexistent-never-written", free="panda_joint1")
     with pytest.raises(RobotError, match="no joint named"):
         derive.generate("franka_panda", "/nonexistent-never-written", free="elbow")
     with pytest.raises(RobotError, match="7-joint arm"):
