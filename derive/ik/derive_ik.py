@@ -311,7 +311,7 @@ def _derive_body(b, robot: Robot, pl, form: str, pose, symbolic: bool):
     if pl.family == FAMILY_THREE_PARALLEL_SKEW:
         if form == "dh":
             raise RobotError(robot.origin or robot.name, "dh", f"no dh IK formulation for family {pl.family}")
-        qout, flags, valids = three_parallel_skew(b, rot, robot, r, k, p, MRt, Mt, L4)
+        qout, flags, valids = three_parallel_skew(b, rot, robot, r, k, p, MRt, Mt, L4, pose)
         return qout, flags, valids, n2
     if pl.family == FAMILY_FIRST_THREE_PARALLEL:
         if form == "dh":

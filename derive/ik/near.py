@@ -216,16 +216,16 @@ def _mv(b, A, v):
     return [b.s(sum(A[i][m] * v[m] for m in range(3))) for i in range(3)]
 
 
-def _fk(b, k, p, MR, Mt, q):
+def _fk(b, k, p, MR, Mt, q, jacobian=True):
     """FK of the true arm at q (expressions): R, t, and per joint the current
-    direction and point (for the Jacobian)."""
+    direction and point (for the Jacobian; empty without ``jacobian``)."""
     R = [[sp.Integer(int(i == j)) for j in range(3)] for i in range(3)]
     t = [sp.Integer(0)] * 3
     cols = []
     for kj, pj, qj in zip(k, p, q):
-        w = _mv(b, R, kj)
         r = [b.s(x + y) for x, y in zip(_mv(b, R, pj), t)]
-        cols.append((w, r))
+        if jacobian:
+            cols.append((_mv(b, R, kj), r))
         E = _rot(b, kj, b.s(sp.cos(qj)), b.s(sp.sin(qj)))
         # exp(ξ q) = (E, (I − E) p): t ← R (I − E) p + t = r − (R E) p
         R = _mm(b, R, E)
@@ -282,6 +282,35 @@ def _true_geometry(robot: Robot):
     return k, p, MR, list(r.home_position), robot.length_scale()
 
 
+def target_frame(b, pose):
+    """(R_d, p_d) of a pose (x, y, z, qw, qx, qy, qz), the quaternion normalised."""
+    px, py, pz, qw, qx, qy, qz = pose
+    n2 = b.s(qw * qw + qx * qx + qy * qy + qz * qz)
+    s2 = b.s(2 / n2)
+    Rd = [[b.s(1 - s2 * (qy * qy + qz * qz)), b.s(s2 * (qx * qy - qw * qz)), b.s(s2 * (qx * qz + qw * qy))],
+          [b.s(s2 * (qx * qy + qw * qz)), b.s(1 - s2 * (qx * qx + qz * qz)), b.s(s2 * (qy * qz - qw * qx))],
+          [b.s(s2 * (qx * qz - qw * qy)), b.s(s2 * (qy * qz + qw * qx)), b.s(1 - s2 * (qx * qx + qy * qy))]]
+    return Rd, [px, py, pz]
+
+
+def _within(dp2, dR2):
+    """|Δp| <= EXACT_TOL m and |ΔR|_F <= √2 EXACT_TOL (the rotation angle to EXACT_TOL rad)."""
+    tol2 = sp.Float(EXACT_TOL ** 2, 17)
+    return sp.And(sp.LessThan(dp2, tol2), sp.LessThan(dR2, 2 * tol2))
+
+
+def reproduces(b, robot: Robot, target, q):
+    """1 when FK of ``robot``'s true geometry at ``q`` (6 angle expressions)
+    reproduces ``target`` (:func:`target_frame` of the pose) to the polish's exactness test (:data:`EXACT_TOL`), else
+    0: the residual check of a closed form whose exactness is not guaranteed by
+    construction (the same FK and residual as :func:`polish_program`)."""
+    k, p, MR, Mt, L = _true_geometry(robot)
+    Rd, pd = target
+    R, pos, _ = _fk(b, k, p, MR, Mt, q, jacobian=False)
+    _, dp2, dR2 = _residual(b, Rd, pd, R, pos, sp.Float(1 / L, 17))
+    return b.s(sp.Piecewise((1, _within(dp2, dR2)), (0, True)))
+
+
 _PROGRAMS = {}
 
 
@@ -307,13 +336,7 @@ def polish_program(robot: Robot):
     pose = [sp.Symbol(n, real=True) for n in ("px", "py", "pz", "qw", "qx", "qy", "qz")]
     q0 = [sp.Symbol(f"pq{j}", real=True) for j in range(6)]
     b = Builder(prefix="nw", rewrite=lambda e: e)  # (CSE below; expanding costs time and ops)
-    px, py, pz, qw, qx, qy, qz = pose
-    n2 = b.s(qw * qw + qx * qx + qy * qy + qz * qz)
-    s2 = b.s(2 / n2)
-    Rd = [[b.s(1 - s2 * (qy * qy + qz * qz)), b.s(s2 * (qx * qy - qw * qz)), b.s(s2 * (qx * qz + qw * qy))],
-          [b.s(s2 * (qx * qy + qw * qz)), b.s(1 - s2 * (qx * qx + qz * qz)), b.s(s2 * (qy * qz - qw * qx))],
-          [b.s(s2 * (qx * qz - qw * qy)), b.s(s2 * (qy * qz + qw * qx)), b.s(1 - s2 * (qx * qx + qy * qy))]]
-    pd = [px, py, pz]
+    Rd, pd = target_frame(b, pose)
     q = list(q0)
     L2inv = Linv * Linv
     start = None
@@ -348,8 +371,7 @@ def polish_program(robot: Robot):
     q = [b.s(sp.Piecewise((qj, keep), (q0j, True))) for qj, q0j in zip(q, q0)]
     dp2 = b.s(sp.Piecewise((dp2, keep), (start[0], True)))
     dR2 = b.s(sp.Piecewise((dR2, keep), (start[1], True)))
-    tol2 = sp.Float(EXACT_TOL ** 2, 17)
-    exact = sp.Piecewise((1, sp.And(sp.LessThan(dp2, tol2), sp.LessThan(dR2, 2 * tol2))), (2, True))
+    exact = sp.Piecewise((1, _within(dp2, dR2)), (2, True))
     lam = sp.Float((SINGULAR_TOL ** 2 + DAMPING) ** 2, 17)
     singular = sp.Piecewise((4, sp.LessThan(n1, lam * n2)), (0, True))  # |x1|/|x2| <= σ² + λ
     two_pi = 2 * sp.pi  # |q − q0| <= π with q0 in [−π, π]: one step of 2π wraps into (−π, π]

@@ -6,6 +6,7 @@ from __future__ import annotations
 import sympy as sp
 
 from ...robot import RobotError
+from ..near import reproduces, target_frame
 from ..symbolic_subproblems import _angle, _sp6, _unit_exact, add, cross, dot, ind, scale, sub
 from .three_parallel import phi_star, plane_angles, plane_constants, plane_roots, theta6_phi
 
@@ -29,9 +30,12 @@ def _trig_row(h, k, y):
     return (dot(sub(h, scale(kh, k)), y), dot(cross(h, k), y)), kh * dot(k, y)
 
 
-def three_parallel_skew(b, rot, robot, r, k, p, MRt, Mt, L4):
+def three_parallel_skew(b, rot, robot, r, k, p, MRt, Mt, L4, pose):
     """Family three_parallel: every branch, (θ1, θ5) (4, SP6) × θ3 (2).
-    Returns (q expressions, flags, valid indicators)."""
+    Returns (q expressions, flags, valid indicators).  Each solution is
+    checked by FK of the arm against ``pose`` (near θ5 = 0 or π, where axis 6
+    is nearly ∥ 2, 3, 4, SP6's roots can miss the pose by ~1e-5): flagged
+    least squares when it does not reproduce it."""
     src = robot.origin or robot.name
     k1, k2, k3, k4, k5, k6 = k
     p1, p2, p3 = p[0], p[1], p[2]
@@ -79,6 +83,7 @@ def three_parallel_skew(b, rot, robot, r, k, p, MRt, Mt, L4):
     P = lambda vv: sub(vv, scale(dot(k2, vv), k2))  # noqa: E731
     dmid = sp.Max(sp.sqrt(sp.nsimplify(dot(u, u))), sp.sqrt(sp.nsimplify(dot(a, a))))
     L2 = sp.nsimplify(robot.length_scale()) ** 2
+    target = target_frame(b, pose)
     qout, flags, valids = [], [], []
     for i, (c1, s1, c5, s5, real, near, dup) in enumerate(slots):
         b.section(rf"root {i + 1} of SP6: $\theta_6$, $\varphi = \theta_2 + \theta_3 + \theta_4$, "
@@ -104,7 +109,8 @@ def three_parallel_skew(b, rot, robot, r, k, p, MRt, Mt, L4):
         for i3, (c3, s3) in enumerate(roots3):
             t2, t3, t4, sing2 = plane_angles(b, rot, k2, k3, p2, p3, p4, w1, c3, s3, cph, sph, sig3, sig4, L4)
             qout += [t1, t2, t3, t4, t5, t6]
-            flags.append(1 + ls + 4 * b.s(sp.Max(near, sing6, singph, near3, sing2)))
+            fits = reproduces(b, robot, target, (t1, t2, t3, t4, t5, t6))
+            flags.append(1 + b.s(sp.Max(ls, 1 - fits)) + 4 * b.s(sp.Max(near, sing6, singph, near3, sing2)))
             valids.append(ok * (1 - dup) * (1 - b.s(sp.Max(dup3, ls3)) if i3 else ok * (1 - dup)))
     return qout, flags, valids
 
