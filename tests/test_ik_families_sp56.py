@@ -503,3 +503,32 @@ def test_generated_unreachable(gen, key, impl):
     assert far.sum() >= 30
     for form in (None,) + arm.forms():
         tk._check_all_ls(tk.solve(arm, impl, P[far][:60], form), "beyond reach")
+
+
+#: two poses of the 10⁴-sample round trip (benchmarks/family_roundtrip.py, seed 1,
+#: samples 958 and 2231) within 1e-4 rad of θ5 = 0 or π: SP6's roots there miss
+#: the pose by 9.7e-6 and 6.5e-6 m/rad (each giving 2 solutions), which the
+#: program flagged exact before its per-solution residual check
+SP6_NEAR_THETA5 = np.array([
+    [-2.9990693597623244, 2.8510836385343632, -0.29333575390656552, -1.4712548427920535,
+     -1.4235464095513350e-05, 2.8023057158851117],
+    [-1.0953590410789737, 0.7941338634221395, 2.611189500176791, 2.478495195030855,
+     -3.1415214075057163, 1.2369948202316294]])
+
+
+def test_generated_sp6_near_theta5_degenerate(gen):
+    """θ5 within 1e-4 rad of 0 or π: every solution flagged exact reproduces the
+    pose by the reference FK to 1e-10 (the others are flagged least squares),
+    the second pose keeps exact solutions, NumPy and C agree (count, angles, flags)."""
+    arm = gen["three_parallel_703"]
+    q = SP6_NEAR_THETA5
+    T = arm.r.fk_matrix(q)
+    P = ref.matrix_to_pose(T)
+    for form in (None,) + arm.forms():
+        sols = {impl: tk.solve(arm, impl, P, form) for impl in tk.IMPLS}
+        for s in sols.values():
+            tk.check_no_nan(s)
+            tk.check_exact_reproduces(arm.r, s, T, tk.EXACT_TOL, q)
+            assert s.exact[1].sum() >= 4, f"{s.label}: pose 1: {int(s.exact[1].sum())} exact solutions"
+            assert (s.present & ~s.exact).any(axis=1).all(), f"{s.label}: the SP6 solutions off the pose dropped"
+        tk.check_same_sets(sols["c"], sols["numpy"], tk.IMPL_TOL, P)
