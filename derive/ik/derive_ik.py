@@ -36,6 +36,7 @@ from ..fk import _meet
 from ..program import Builder, Names, Output, Program, cse
 from ..robot import Robot, RobotError
 from .algebras import ALGEBRAS, DHWrist
+from .near import EXACT_TOL
 from .plan import FAMILY_FIRST_THREE_PARALLEL, FAMILY_SPHERICAL, FAMILY_THREE_PARALLEL, \
     FAMILY_THREE_PARALLEL_SKEW, PARALLEL_56_FAMILIES, plan as make_plan
 from .programs.first_three_parallel import first_three_parallel
@@ -159,6 +160,8 @@ def explain_generated() -> str:
             "the larger leading coefficient), Ferrari's method straight-line (cbrt or the trigonometric "
             "form for the resolvent), 2 Newton steps per root, a slot whose factor's discriminant is below "
             "-1e-9 (relative) is no root; none real: the first slot clamped, least squares; then as the UR family; "
+            f"each solution checked by FK of the arm: least squares unless it reproduces the pose to {EXACT_TOL:g} "
+            "m and rad (near θ5 = 0 or π SP6's roots can miss it); "
             "spherical (axes 1, 2, 3 general): SP5 as SP6 in (θ1, θ3) on the height along k2 and the norm of "
             "the common point (circle 3 constant), SP1 θ2; θ1 = 0 (singular) where the wrist centre is within "
             "1e-12 L of axis 1; axes 2, 3 meeting: SP3 θ1, SP2 (θ2, θ3); "
