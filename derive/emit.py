@@ -371,7 +371,6 @@ def _ik_context(robot, ik_programs):
 def _free_context(robot, free, ctx):
     """The IK context's free-joint entries: the free joint (``free``, its
     0-based index, or None) as an input of every IK function."""
-    n = robot.c_name.upper()
     if free is None:
         ctx.update(free=None, free_pass="", free_unpack="", free_chunk="", free_signature="")
         return
@@ -382,10 +381,6 @@ def _free_context(robot, free, ctx):
                          lower=repr(float(lo)), upper=repr(float(hi))),
                free_pass=", free", free_unpack=", *free.tolist()", free_chunk=", free[s]",
                free_signature="free, ")
-    ctx["c_args"] = f"const double pose[7], const double free[], double q[][{n}_N_JOINTS], int flags[]"
-    ctx["c_call"] = "pose, free, q, flags"
-    ctx["nearest_args"] = "const double pose[7], const double free[], const double seed[], double q[]"
-    ctx["nearest_call"] = "pose, free, qs, fl"
 
 
 def _numbers(a) -> str:
@@ -489,12 +484,15 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
               _general_context(robot, *general) if general is not None else None)
     if ik_ctx:
         name_upper = robot.c_name.upper()
-        ik_ctx["c_args"] = ", ".join(["const double pose[7]"] + (["const double p[]"] if symbolic else [])
+        # the IK's inputs after the pose: the lengths (--symbolic) or the free joint's value (--free)
+        names = (["p"] if symbolic else []) + (["free"] if free is not None else [])
+        extra = [f"const double {a}[]" for a in names]
+        passed = "".join(f"{a}, " for a in names)
+        ik_ctx["c_args"] = ", ".join(["const double pose[7]"] + extra
                                      + [f"double q[][{name_upper}_N_JOINTS]", "int flags[]"])
-        ik_ctx["c_call"] = "pose, p, q, flags" if symbolic else "pose, q, flags"
-        ik_ctx["nearest_args"] = ", ".join(["const double pose[7]"] + (["const double p[]"] if symbolic else [])
-                                           + ["const double seed[]", "double q[]"])
-        ik_ctx["nearest_call"] = "pose, p, qs, fl" if symbolic else "pose, qs, fl"
+        ik_ctx["c_call"] = f"pose, {passed}q, flags"
+        ik_ctx["nearest_args"] = ", ".join(["const double pose[7]"] + extra + ["const double seed[]", "double q[]"])
+        ik_ctx["nearest_call"] = f"pose, {passed}qs, fl"
         _free_context(robot, free, ik_ctx)
     if ik_programs or general is not None:
         extra_py.append(_numpy_function(matrix_pose_program(), "m"))
