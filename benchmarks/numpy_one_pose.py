@@ -8,8 +8,9 @@ it equal to a fresh run) and, with ``--before REF``, the same file as it was
 at REF (``git show``), for ROBOT (default: staubli_tx60 ur5 puma560
 thesis_arm).  Correctness first, on 64 poses (FK of seeded joint vectors
 uniform within LIMITS, -pi..pi for a joint without limits): ``ik(pose)`` of
-each pose alone against the batch ``ik(P)`` row (bitwise: q with its NaN, the
-flags), and against REF's module (the same flags, q to the printed
+each pose alone against the batch ``ik(P)`` row (flags and NaN equal, q to the
+printed difference: the one-pose path's math.atan2 may differ from NumPy's
+arctan2 in the last bit), and against REF's module (the same flags, q to the printed
 difference).  Then ``ik(pose, form)`` per call (wall and this process's CPU
 time), for every IK formulation,
 cycling over the 64 poses for at least 0.2 s, every row once per round, round
@@ -62,8 +63,16 @@ def _check(m, old, P):
     notes = []
     for form in m.IK_FORMS:
         batch = m.ik(P, form)
-        same = sum(_bitwise(m.ik(p, form), [a[k] for a in batch]) for k, p in enumerate(P))
-        text = f"{form}: ik(pose) bitwise equal to the ik(P) row on {same}/{len(P)} poses"
+        same, dq = 0, 0.0
+        for k, p in enumerate(P):
+            one, row = m.ik(p, form), [a[k] for a in batch]
+            same += _bitwise(one, row)
+            assert all(np.array_equal(x, y) for x, y in zip(one[1:], row[1:])), (form, k)
+            assert np.array_equal(np.isnan(one.q), np.isnan(row.q)), (form, k)
+            dq = max(dq, float(np.nanmax(np.abs(one.q - row.q), initial=0.0)))
+        text = (f"{form}: ik(pose) against the ik(P) row: flags and NaN equal on {len(P)}/{len(P)} poses, "
+                f"q within {dq:.1e} (bitwise equal on {same}; math.atan2 and NumPy's SIMD arctan2 "
+                f"can differ in the last bit)")
         if old is not None:
             dq = 0.0
             for p in P:

@@ -188,8 +188,8 @@ def _scalar_function(program: Program, extra_args=()):
     pr = MathPrinter()
     args = [s.name for arr, syms in program.inputs if arr != "p" for s in syms] + list(extra_args)
     body = pr.lines(program)
-    counts, note = _scalar_counts(program, pr)
     values = [pr.expr(e) for o in program.outputs for e in o.exprs]
+    counts = pr.counts  # what the lines and values printed, as written
     post = []
     if program.per_solution is not None:
         (q0, _), (f0, _), n, nj = _slots(program)
@@ -203,10 +203,10 @@ def _scalar_function(program: Program, extra_args=()):
                 f"            r = _{PER_SOLUTION}_1({pose}, *out[qs])",
                 f"            out[qs] = r[:{nj}]",
                 f"            out[f] = r[{nj}]"]
-    return dict(name=program.name, args=", ".join(args), doc=program.doc, body=body,
+    return dict(name=program.name, args=", ".join(args), doc=program.doc, body=body, packed=False,
                 returns=values, post=post, head="out = " if post else "return ",
                 ops=_ops(program, f"_{PER_SOLUTION}_1", extra_cmp=2 if post else 0,  # the two tests in post
-                         body=counts, note=note))
+                         body=counts))
 
 
 def _c_body(program: Program):
@@ -221,16 +221,6 @@ def _c_body(program: Program):
     note = (f" (the atan2 loop's body counted once: per call it runs {pr.atan2_batched} times)"
             if pr.atan2_batched else "")
     return body, counts, note
-
-
-def _scalar_counts(program: Program, pr: MathPrinter):
-    """The one-pose function's body counts as written (its atan2 calls one
-    np.arctan2 when pr batched them) and the note saying so ("" if not)."""
-    counts = count_body(program)
-    if pr.atan2_batched:
-        counts.trig_by_name["atan2"] -= pr.atan2_batched - 1
-    note = (f" (one np.arctan2 of {pr.atan2_batched} angles)" if pr.atan2_batched else "")
-    return counts, note
 
 
 def _c_function(program: Program, robot, symbolic_params):
@@ -518,7 +508,7 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
     ctx["functions"] = py_funcs + extra_py
     pnames = [p["name"] for p in params]
     ctx["scalar_fk"] = [_scalar_function(programs[f], pnames) for f in forms]
-    ctx["scalar_ik"] = [_scalar_function(p, pnames) for p in (ik_programs or {}).values()]
+    ctx["scalar_ik"] = [dict(_scalar_function(p, pnames), packed=True) for p in (ik_programs or {}).values()]
     if ik_programs:
         ctx["scalar_ik"].append(_scalar_function(matrix_pose_program()))
         if per is not None:

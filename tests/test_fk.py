@@ -538,8 +538,7 @@ def test_c_ops_comments(gen, name, flags):
 
 # --- the same rules for the Python module (static count of the body) -------
 
-# _atan2: the module's own wrapper of np.arctan2 on the one-pose path (a call of it is one atan2)
-PY_TRIG = {"sin": "sin", "cos": "cos", "tan": "tan", "arctan2": "atan2", "atan2": "atan2", "_atan2": "atan2",
+PY_TRIG = {"sin": "sin", "cos": "cos", "tan": "tan", "arctan2": "atan2", "atan2": "atan2",
            "arccos": "acos", "acos": "acos", "arcsin": "asin", "asin": "asin",
            "arctan": "atan", "atan": "atan"}
 

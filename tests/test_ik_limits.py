@@ -347,7 +347,9 @@ def test_seed_broadcasts_and_checks_its_shape(arm):
     res = mod.ik(P, seed=seeds)
     assert res.q.shape == (3, 5, mod.MAX_SOLUTIONS, arm.ref.n) and res.rejected.shape == (3, 5)
     one = mod.ik(P[2], seed=seeds[1, 0])
-    np.testing.assert_array_equal(res.q[1, 2], one.q)
+    # the one-pose path (math.atan2) and the batch (NumPy's arctan2) may differ by an ulp
+    np.testing.assert_allclose(res.q[1, 2], one.q, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(res.valid[1, 2], one.valid)
     lim = mod.ik(P[0], within_limits=True, seed=seeds)
     assert lim.q.shape == (3, 1, mod.MAX_LIMITED_SOLUTIONS, arm.ref.n)
     with pytest.raises(ValueError, match="shape"):

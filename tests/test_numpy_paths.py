@@ -21,9 +21,9 @@ import pytest
 import shipped
 
 IK_ROBOTS = ("staubli_tx60", "ur5", "puma560", "thesis_arm")
-#: the one-point and array functions differ only where math's sin/cos/sqrt and
-#: NumPy's loops round differently (atan2 is np.arctan2 on both paths: one call
-#: on two lists for one pose); absolute tolerance on angles and flags equal
+#: the one-point and array functions differ only where math's sin/cos/atan2 and
+#: NumPy's (SIMD) loops round differently, by an ulp or so of an angle; absolute
+#: tolerance on angles, flags equal
 TOL = 1e-15
 
 
@@ -82,16 +82,18 @@ def _array_path(m, p, form=None, **kw):
 
 def test_one_pose_matches_array_path(mod):
     """Each pose alone (the one-point path) against the array function on all the
-    poses at once (element-wise: row k is pose k's array-path result), bitwise:
-    these IK programs use no transcendental function but atan2, the rest is
-    arithmetic and sqrt, rounded alike by math and NumPy."""
+    poses at once (element-wise: row k is pose k's array-path result): flags,
+    validity and NaN exactly, angles to TOL (these IK programs use no
+    transcendental function but atan2, where math.atan2 and NumPy's vectorised
+    arctan2 can differ in the last bit; the rest is arithmetic and sqrt,
+    rounded alike)."""
     Q, P = _poses(mod)
     for form in mod.IK_FORMS:
         batch = _array_path(mod, P, form)
         scalar = 0
         for k, p in enumerate(P):
             scalar += mod._ik_one(p, form) is not None
-            _same(mod.ik(p, form), type(batch)(*[a[k] for a in batch]), (form, k), tol=0)
+            _same(mod.ik(p, form), type(batch)(*[a[k] for a in batch]), (form, k))
         # the one-point function itself evaluated (did not fall back) on the FK poses at least
         assert scalar >= len(Q), (form, scalar, len(P))
 

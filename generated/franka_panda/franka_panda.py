@@ -541,92 +541,92 @@ def _minimum(a, b):
 # ops: mul=100 add=71 neg=30 div=8 sqrt=4 trig=14 (sin=7 cos=7) cmp=5
 def _fk_dh_1(q1, q2, q3, q4, q5, q6, q7):
     """forward kinematics, dh formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    c1 = math.cos(q1)
-    s1 = math.sin(q1)
-    c2 = math.cos(q2)
-    s2 = math.sin(q2)
-    c3 = math.cos(q3)
-    s3 = math.sin(q3)
-    c4 = math.cos(q4)
-    s4 = math.sin(q4)
-    c5 = math.cos(q5)
-    s5 = math.sin(q5)
-    c6 = math.cos(q6)
-    s6 = math.sin(q6)
-    c7 = math.cos(q7)
-    s7 = math.sin(q7)
-    u0 = c6*c7
-    u1 = -(c6*s7)
-    u2 = 0.088*c6 + 0.107*s6
-    u3 = c7*s6
-    u4 = -(s6*s7)
-    u5 = 0.088*s6 - 0.107*c6
-    u6 = -(c5*u0) - s5*s7
-    u7 = -(c5*u1) - c7*s5
-    u8 = -(c5*s6)
-    u9 = -(c5*u2)
-    u10 = c5*s7 - s5*u0
-    u11 = c5*c7 - s5*u1
-    u12 = -(s5*s6)
-    u13 = -(s5*u2)
-    u14 = u5 + 0.384
-    u15 = -(c4*u6) - s4*u3
-    u16 = -(c4*u7) - s4*u4
-    u17 = c6*s4 - c4*u8
-    u18 = -(c4*u9) - 0.0825*c4 - s4*u14
-    u19 = c4*u3 - s4*u6
-    u20 = c4*u4 - s4*u7
-    u21 = -(c4*c6) - s4*u8
-    u22 = c4*u14 - s4*u9 - 0.0825*s4
-    u23 = c3*u15 + s3*u10
-    u24 = c3*u16 + s3*u11
-    u25 = c3*u17 + s3*u12
-    u26 = c3*u18 + 0.0825*c3 + s3*u13
-    u27 = s3*u15 - c3*u10
-    u28 = s3*u16 - c3*u11
-    u29 = s3*u17 - c3*u12
-    u30 = s3*u18 + 0.0825*s3 - c3*u13
-    u31 = u22 + 0.316
-    u32 = -(c2*u23) - s2*u19
-    u33 = -(c2*u24) - s2*u20
-    u34 = -(c2*u25) - s2*u21
-    u35 = -(c2*u26) - s2*u31
-    u36 = c2*u19 - s2*u23
-    u37 = c2*u20 - s2*u24
-    u38 = c2*u21 - s2*u25
-    u39 = c2*u31 - s2*u26
-    u40 = c1*u32 + s1*u27
-    u41 = c1*u33 + s1*u28
-    u42 = c1*u34 + s1*u29
-    u43 = c1*u35 + s1*u30
-    u44 = s1*u32 - c1*u27
-    u45 = s1*u33 - c1*u28
-    u46 = s1*u34 - c1*u29
-    u47 = s1*u35 - c1*u30
-    u48 = u39 + 0.333
-    if u38 - u40 - u45 > 0.0:
-        w4 = 0.5/math.sqrt(u38 + 1.0 - u40 - u45)
+    r0 = math.cos(q1)
+    r1 = math.sin(q1)
+    r2 = math.cos(q2)
+    r3 = math.sin(q2)
+    r4 = math.cos(q3)
+    r5 = math.sin(q3)
+    r6 = math.cos(q4)
+    r7 = math.sin(q4)
+    r8 = math.cos(q5)
+    r9 = math.sin(q5)
+    r10 = math.cos(q6)
+    r11 = math.sin(q6)
+    r12 = math.cos(q7)
+    r13 = math.sin(q7)
+    r14 = r10*r12
+    r15 = -(r10*r13)
+    r16 = 0.088*r10 + 0.107*r11
+    r17 = r12*r11
+    r18 = -(r11*r13)
+    r19 = 0.088*r11 - 0.107*r10
+    r20 = -(r8*r14) - r9*r13
+    r21 = -(r8*r15) - r12*r9
+    r22 = -(r8*r11)
+    r23 = -(r8*r16)
+    r14 = r8*r13 - r9*r14
+    r15 = r8*r12 - r9*r15
+    r11 = -(r9*r11)
+    r16 = -(r9*r16)
+    r19 = r19 + 0.384
+    r9 = -(r6*r20) - r7*r17
+    r12 = -(r6*r21) - r7*r18
+    r8 = r10*r7 - r6*r22
+    r13 = -(r6*r23) - 0.0825*r6 - r7*r19
+    r20 = r6*r17 - r7*r20
+    r21 = r6*r18 - r7*r21
+    r22 = -(r6*r10) - r7*r22
+    r19 = r6*r19 - r7*r23 - 0.0825*r7
+    r23 = r4*r9 + r5*r14
+    r7 = r4*r12 + r5*r15
+    r6 = r4*r8 + r5*r11
+    r10 = r4*r13 + 0.0825*r4 + r5*r16
+    r9 = r5*r9 - r4*r14
+    r12 = r5*r12 - r4*r15
+    r8 = r5*r8 - r4*r11
+    r13 = r5*r13 + 0.0825*r5 - r4*r16
+    r19 = r19 + 0.316
+    r16 = -(r2*r23) - r3*r20
+    r5 = -(r2*r7) - r3*r21
+    r4 = -(r2*r6) - r3*r22
+    r11 = -(r2*r10) - r3*r19
+    r23 = r2*r20 - r3*r23
+    r7 = r2*r21 - r3*r7
+    r6 = r2*r22 - r3*r6
+    r19 = r2*r19 - r3*r10
+    r10 = r0*r16 + r1*r9
+    r3 = r0*r5 + r1*r12
+    r2 = r0*r4 + r1*r8
+    r22 = r0*r11 + r1*r13
+    r16 = r1*r16 - r0*r9
+    r5 = r1*r5 - r0*r12
+    r4 = r1*r4 - r0*r8
+    r11 = r1*r11 - r0*r13
+    r19 = r19 + 0.333
+    if r6 - r10 - r5 > 0.0:
+        w4 = 0.5/math.sqrt(r6 + 1.0 - r10 - r5)
         w0 = 0.25/w4
-        w1 = w4*(u37 + u46)
-        w2 = w4*(-u36 - u42)
-        w3 = w4*(u41 - u44)
-    elif (-u40 > u38) and (-u40 > -u45):
-        w5 = 0.5/math.sqrt(u45 + 1.0 - u38 - u40)
-        w0 = w5*(u37 + u46)
+        w1 = w4*(r7 + r4)
+        w2 = w4*(-r23 - r2)
+        w3 = w4*(r3 - r16)
+    elif (-r10 > r6) and (-r10 > -r5):
+        w5 = 0.5/math.sqrt(r5 + 1.0 - r6 - r10)
+        w0 = w5*(r7 + r4)
         w1 = 0.25/w5
-        w2 = w5*(-u41 - u44)
-        w3 = w5*(u36 - u42)
-    elif -u45 > u38:
-        w6 = 0.5/math.sqrt(u40 + 1.0 - u38 - u45)
-        w0 = w6*(-u36 - u42)
-        w1 = w6*(-u41 - u44)
+        w2 = w5*(-r3 - r16)
+        w3 = w5*(r23 - r2)
+    elif -r5 > r6:
+        w6 = 0.5/math.sqrt(r10 + 1.0 - r6 - r5)
+        w0 = w6*(-r23 - r2)
+        w1 = w6*(-r3 - r16)
         w2 = 0.25/w6
-        w3 = w6*(u37 - u46)
+        w3 = w6*(r7 - r4)
     else:
-        w7 = 0.5/math.sqrt(u38 + u40 + u45 + 1.0)
-        w0 = w7*(u41 - u44)
-        w1 = w7*(u36 - u42)
-        w2 = w7*(u37 - u46)
+        w7 = 0.5/math.sqrt(r6 + r10 + r5 + 1.0)
+        w0 = w7*(r3 - r16)
+        w1 = w7*(r23 - r2)
+        w2 = w7*(r7 - r4)
         w3 = 0.25/w7
     if w0 < 0.0:
         w8 = -w0
@@ -639,9 +639,9 @@ def _fk_dh_1(q1, q2, q3, q4, q5, q6, q7):
         w10 = w2
         w11 = w3
     return [
-        -u43,
-        -u47,
-        u48,
+        -r22,
+        -r11,
+        r19,
         w8,
         w9,
         w10,
@@ -652,89 +652,89 @@ def _fk_dh_1(q1, q2, q3, q4, q5, q6, q7):
 # ops: mul=92 add=70 neg=14 div=8 sqrt=4 trig=14 (sin=7 cos=7) cmp=5
 def _fk_poe_1(q1, q2, q3, q4, q5, q6, q7):
     """forward kinematics, poe formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    c1 = math.cos(q1)
-    s1 = math.sin(q1)
-    c2 = math.cos(q2)
-    s2 = math.sin(q2)
-    c3 = math.cos(q3)
-    s3 = math.sin(q3)
-    c4 = math.cos(q4)
-    s4 = math.sin(q4)
-    c5 = math.cos(q5)
-    s5 = math.sin(q5)
-    c6 = math.cos(q6)
-    s6 = math.sin(q6)
-    c7 = math.cos(q7)
-    s7 = math.sin(q7)
-    u0 = c1*c2
-    u1 = c1*s2
-    u2 = c2*s1
-    u3 = s1*s2
-    u4 = c3*u0 - s1*s3
-    u5 = -(c3*s1) - s3*u0
-    u6 = c1*s3 + c3*u2
-    u7 = c1*c3 - s3*u2
-    u8 = -(c3*s2)
-    u9 = s2*s3
-    u10 = 0.316*u1 + 0.0825*u4
-    u11 = 0.316*u3 + 0.0825*u6
-    u12 = 0.316*c2 + 0.0825*u8 + 0.333
-    u13 = c4*u4 + s4*u1
-    u14 = c4*u1 - s4*u4
-    u15 = c4*u6 + s4*u3
-    u16 = c4*u3 - s4*u6
-    u17 = c2*s4 + c4*u8
-    u18 = c2*c4 - s4*u8
-    u19 = u10 + 0.384*u14 - 0.0825*u13
-    u20 = u11 + 0.384*u16 - 0.0825*u15
-    u21 = u12 + 0.384*u18 - 0.0825*u17
-    u22 = c5*u13 + s5*u5
-    u23 = c5*u5 - s5*u13
-    u24 = c5*u15 + s5*u7
-    u25 = c5*u7 - s5*u15
-    u26 = c5*u17 + s5*u9
-    u27 = c5*u9 - s5*u17
-    u28 = c6*u22 + s6*u14
-    u29 = c6*u14 - s6*u22
-    u30 = c6*u24 + s6*u16
-    u31 = c6*u16 - s6*u24
-    u32 = c6*u26 + s6*u18
-    u33 = c6*u18 - s6*u26
-    u34 = u19 + 0.088*u28
-    u35 = u20 + 0.088*u30
-    u36 = u21 + 0.088*u32
-    u37 = c7*u28 - s7*u23
-    u38 = c7*u23 + s7*u28
-    u39 = c7*u30 - s7*u25
-    u40 = c7*u25 + s7*u30
-    u41 = c7*u32 - s7*u27
-    u42 = c7*u27 + s7*u32
-    u43 = u34 - 0.107*u29
-    u44 = u35 - 0.107*u31
-    u45 = u36 - 0.107*u33
-    if u37 - u33 - u40 > 0.0:
-        w4 = 0.5/math.sqrt(u37 + 1.0 - u33 - u40)
+    r0 = math.cos(q1)
+    r1 = math.sin(q1)
+    r2 = math.cos(q2)
+    r3 = math.sin(q2)
+    r4 = math.cos(q3)
+    r5 = math.sin(q3)
+    r6 = math.cos(q4)
+    r7 = math.sin(q4)
+    r8 = math.cos(q5)
+    r9 = math.sin(q5)
+    r10 = math.cos(q6)
+    r11 = math.sin(q6)
+    r12 = math.cos(q7)
+    r13 = math.sin(q7)
+    r14 = r0*r2
+    r15 = r0*r3
+    r16 = r2*r1
+    r17 = r1*r3
+    r18 = r4*r14 - r1*r5
+    r14 = -(r4*r1) - r5*r14
+    r1 = r0*r5 + r4*r16
+    r16 = r0*r4 - r5*r16
+    r4 = -(r4*r3)
+    r5 = r3*r5
+    r3 = 0.316*r15 + 0.0825*r18
+    r0 = 0.316*r17 + 0.0825*r1
+    r19 = 0.316*r2 + 0.0825*r4 + 0.333
+    r20 = r6*r18 + r7*r15
+    r18 = r6*r15 - r7*r18
+    r15 = r6*r1 + r7*r17
+    r1 = r6*r17 - r7*r1
+    r17 = r2*r7 + r6*r4
+    r4 = r2*r6 - r7*r4
+    r3 = r3 + 0.384*r18 - 0.0825*r20
+    r0 = r0 + 0.384*r1 - 0.0825*r15
+    r19 = r19 + 0.384*r4 - 0.0825*r17
+    r7 = r8*r20 + r9*r14
+    r20 = r8*r14 - r9*r20
+    r14 = r8*r15 + r9*r16
+    r15 = r8*r16 - r9*r15
+    r16 = r8*r17 + r9*r5
+    r17 = r8*r5 - r9*r17
+    r5 = r10*r7 + r11*r18
+    r7 = r10*r18 - r11*r7
+    r18 = r10*r14 + r11*r1
+    r14 = r10*r1 - r11*r14
+    r1 = r10*r16 + r11*r4
+    r16 = r10*r4 - r11*r16
+    r3 = r3 + 0.088*r5
+    r0 = r0 + 0.088*r18
+    r19 = r19 + 0.088*r1
+    r4 = r12*r5 - r13*r20
+    r5 = r12*r20 + r13*r5
+    r20 = r12*r18 - r13*r15
+    r18 = r12*r15 + r13*r18
+    r15 = r12*r1 - r13*r17
+    r1 = r12*r17 + r13*r1
+    r3 = r3 - 0.107*r7
+    r0 = r0 - 0.107*r14
+    r19 = r19 - 0.107*r16
+    if r4 - r16 - r18 > 0.0:
+        w4 = 0.5/math.sqrt(r4 + 1.0 - r16 - r18)
         w0 = 0.25/w4
-        w1 = w4*(u31 - u42)
-        w2 = w4*(-u29 - u41)
-        w3 = w4*(u38 + u39)
-    elif (u37 > -u33) and (u37 > -u40):
-        w5 = 0.5/math.sqrt(u33 + u37 + u40 + 1.0)
-        w0 = w5*(u31 - u42)
+        w1 = w4*(r14 - r1)
+        w2 = w4*(-r7 - r15)
+        w3 = w4*(r5 + r20)
+    elif (r4 > -r16) and (r4 > -r18):
+        w5 = 0.5/math.sqrt(r16 + r4 + r18 + 1.0)
+        w0 = w5*(r14 - r1)
         w1 = 0.25/w5
-        w2 = w5*(u39 - u38)
-        w3 = w5*(u41 - u29)
-    elif -u40 > -u33:
-        w6 = 0.5/math.sqrt(u33 + 1.0 - u37 - u40)
-        w0 = w6*(-u29 - u41)
-        w1 = w6*(u39 - u38)
+        w2 = w5*(r20 - r5)
+        w3 = w5*(r15 - r7)
+    elif -r18 > -r16:
+        w6 = 0.5/math.sqrt(r16 + 1.0 - r4 - r18)
+        w0 = w6*(-r7 - r15)
+        w1 = w6*(r20 - r5)
         w2 = 0.25/w6
-        w3 = w6*(-u31 - u42)
+        w3 = w6*(-r14 - r1)
     else:
-        w7 = 0.5/math.sqrt(u40 + 1.0 - u33 - u37)
-        w0 = w7*(u38 + u39)
-        w1 = w7*(u41 - u29)
-        w2 = w7*(-u31 - u42)
+        w7 = 0.5/math.sqrt(r18 + 1.0 - r16 - r4)
+        w0 = w7*(r5 + r20)
+        w1 = w7*(r15 - r7)
+        w2 = w7*(-r14 - r1)
         w3 = 0.25/w7
     if w0 < 0.0:
         w8 = -w0
@@ -747,9 +747,9 @@ def _fk_poe_1(q1, q2, q3, q4, q5, q6, q7):
         w10 = w2
         w11 = w3
     return [
-        u43,
-        u44,
-        u45,
+        r3,
+        r0,
+        r19,
         w8,
         w9,
         w10,
@@ -760,105 +760,105 @@ def _fk_poe_1(q1, q2, q3, q4, q5, q6, q7):
 # ops: mul=122 add=52 neg=7 div=0 sqrt=0 trig=14 (sin=7 cos=7) cmp=1
 def _fk_quaternion_1(q1, q2, q3, q4, q5, q6, q7):
     """forward kinematics, quaternion formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    hq6 = 0.5*q6
-    ch6 = math.cos(hq6)
-    t0 = ch6*ch6
-    sh6 = math.sin(hq6)
-    t1 = sh6*sh6
-    t2 = ch6*sh6
-    hq5 = 0.5*q5
-    ch5 = math.cos(hq5)
-    t3 = ch5*ch5
-    sh5 = math.sin(hq5)
-    t4 = sh5*sh5
-    hq4 = 0.5*q4
-    sh4 = math.sin(hq4)
-    t5 = sh4*sh4
-    ch4 = math.cos(hq4)
-    t6 = ch4*ch4
-    t7 = 2.0*ch4*sh4
-    hq3 = 0.5*q3
-    sh3 = math.sin(hq3)
-    t8 = sh3*sh3
-    ch3 = math.cos(hq3)
-    t9 = ch3*ch3
-    t10 = 2.0*ch3*sh3
-    hq2 = 0.5*q2
-    ch2 = math.cos(hq2)
-    t11 = ch2*ch2
-    sh2 = math.sin(hq2)
-    t12 = sh2*sh2
-    t13 = 2.0*ch2*sh2
-    hq1 = 0.5*q1
-    sh1 = math.sin(hq1)
-    t14 = sh1*sh1
-    ch1 = math.cos(hq1)
-    t15 = ch1*ch1
-    t16 = 2.0*ch1*sh1
-    hq7 = 0.5*q7
-    ch7 = math.cos(hq7)
-    sh7 = math.sin(hq7)
-    u0 = -(0.107*ch7*ch7) - 0.107*sh7*sh7
-    u1 = -(sh6*sh7)
-    u2 = ch6*ch7
-    u3 = -(ch6*sh7)
-    u4 = ch7*sh6
-    u5 = 0.088*t0 - 0.088*t1 - 2.0*t2*u0
-    u6 = t0*u0 + 0.176*t2 - t1*u0
-    u7 = ch5*u1 - sh5*u4
-    u8 = ch5*u2 - sh5*u3
-    u9 = ch5*u3 + sh5*u2
-    u10 = ch5*u4 + sh5*u1
-    u11 = t3*u5 - t4*u5
-    u12 = 2.0*ch5*sh5*u5
-    u13 = t3*u6 + t4*u6
-    u14 = u11 - 0.0825
-    u15 = u13 + 0.384
-    u16 = ch4*u7 + sh4*u9
-    u17 = ch4*u8 - sh4*u10
-    u18 = ch4*u9 - sh4*u7
-    u19 = ch4*u10 + sh4*u8
-    u20 = t6*u14 - t5*u14 - t7*u15
-    u21 = t5*u12 + t6*u12
-    u22 = t6*u15 + t7*u14 - t5*u15
-    u23 = u20 + 0.0825
-    u24 = u22 + 0.316
-    u25 = ch3*u16 - sh3*u19
-    u26 = ch3*u17 - sh3*u18
-    u27 = ch3*u18 + sh3*u17
-    u28 = ch3*u19 + sh3*u16
-    u29 = t9*u23 - t10*u21 - t8*u23
-    u30 = t10*u23 + t9*u21 - t8*u21
-    u31 = t8*u24 + t9*u24
-    u32 = ch2*u25 - sh2*u27
-    u33 = ch2*u26 + sh2*u28
-    u34 = ch2*u27 + sh2*u25
-    u35 = ch2*u28 - sh2*u26
-    u36 = t11*u29 + t13*u31 - t12*u29
-    u37 = t11*u30 + t12*u30
-    u38 = t11*u31 - t12*u31 - t13*u29
-    u39 = ch1*u32 - sh1*u35
-    u40 = ch1*u33 - sh1*u34
-    u41 = ch1*u34 + sh1*u33
-    u42 = ch1*u35 + sh1*u32
-    u43 = t15*u36 - t14*u36 - t16*u37
-    u44 = t15*u37 + t16*u36 - t14*u37
-    u45 = t14*u38 + t15*u38
-    u46 = u45 + 0.333
-    if u39 < 0.0:
-        w0 = -u39
-        w1 = -u40
-        w2 = -u41
-        w3 = -u42
+    r0 = 0.5*q6
+    r1 = math.cos(r0)
+    r2 = r1*r1
+    r0 = math.sin(r0)
+    r3 = r0*r0
+    r4 = r1*r0
+    r5 = 0.5*q5
+    r6 = math.cos(r5)
+    r7 = r6*r6
+    r5 = math.sin(r5)
+    r8 = r5*r5
+    r9 = 0.5*q4
+    r10 = math.sin(r9)
+    r11 = r10*r10
+    r9 = math.cos(r9)
+    r12 = r9*r9
+    r13 = 2.0*r9*r10
+    r14 = 0.5*q3
+    r15 = math.sin(r14)
+    r16 = r15*r15
+    r14 = math.cos(r14)
+    r17 = r14*r14
+    r18 = 2.0*r14*r15
+    r19 = 0.5*q2
+    r20 = math.cos(r19)
+    r21 = r20*r20
+    r19 = math.sin(r19)
+    r22 = r19*r19
+    r23 = 2.0*r20*r19
+    r24 = 0.5*q1
+    r25 = math.sin(r24)
+    r26 = r25*r25
+    r24 = math.cos(r24)
+    r27 = r24*r24
+    r28 = 2.0*r24*r25
+    r29 = 0.5*q7
+    r30 = math.cos(r29)
+    r29 = math.sin(r29)
+    r31 = -(0.107*r30*r30) - 0.107*r29*r29
+    r32 = -(r0*r29)
+    r33 = r1*r30
+    r29 = -(r1*r29)
+    r30 = r30*r0
+    r0 = 0.088*r2 - 0.088*r3 - 2.0*r4*r31
+    r31 = r2*r31 + 0.176*r4 - r3*r31
+    r4 = r6*r32 - r5*r30
+    r3 = r6*r33 - r5*r29
+    r29 = r6*r29 + r5*r33
+    r30 = r6*r30 + r5*r32
+    r32 = r7*r0 - r8*r0
+    r0 = 2.0*r6*r5*r0
+    r31 = r7*r31 + r8*r31
+    r32 = r32 - 0.0825
+    r31 = r31 + 0.384
+    r8 = r9*r4 + r10*r29
+    r7 = r9*r3 - r10*r30
+    r29 = r9*r29 - r10*r4
+    r30 = r9*r30 + r10*r3
+    r3 = r12*r32 - r11*r32 - r13*r31
+    r0 = r11*r0 + r12*r0
+    r31 = r12*r31 + r13*r32 - r11*r31
+    r3 = r3 + 0.0825
+    r31 = r31 + 0.316
+    r32 = r14*r8 - r15*r30
+    r13 = r14*r7 - r15*r29
+    r29 = r14*r29 + r15*r7
+    r30 = r14*r30 + r15*r8
+    r8 = r17*r3 - r18*r0 - r16*r3
+    r3 = r18*r3 + r17*r0 - r16*r0
+    r31 = r16*r31 + r17*r31
+    r17 = r20*r32 - r19*r29
+    r16 = r20*r13 + r19*r30
+    r29 = r20*r29 + r19*r32
+    r30 = r20*r30 - r19*r13
+    r13 = r21*r8 + r23*r31 - r22*r8
+    r3 = r21*r3 + r22*r3
+    r31 = r21*r31 - r22*r31 - r23*r8
+    r8 = r24*r17 - r25*r30
+    r23 = r24*r16 - r25*r29
+    r29 = r24*r29 + r25*r16
+    r30 = r24*r30 + r25*r17
+    r17 = r27*r13 - r26*r13 - r28*r3
+    r3 = r27*r3 + r28*r13 - r26*r3
+    r31 = r26*r31 + r27*r31
+    r31 = r31 + 0.333
+    if r8 < 0.0:
+        w0 = -r8
+        w1 = -r23
+        w2 = -r29
+        w3 = -r30
     else:
-        w0 = u39
-        w1 = u40
-        w2 = u41
-        w3 = u42
+        w0 = r8
+        w1 = r23
+        w2 = r29
+        w3 = r30
     return [
-        u43,
-        u44,
-        u46,
+        r17,
+        r3,
+        r31,
         w0,
         w1,
         w2,
@@ -869,100 +869,100 @@ def _fk_quaternion_1(q1, q2, q3, q4, q5, q6, q7):
 # ops: mul=85 add=53 neg=6 div=0 sqrt=0 trig=14 (sin=7 cos=7) cmp=1
 def _fk_dualquat_1(q1, q2, q3, q4, q5, q6, q7):
     """forward kinematics, dualquat formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    hq1 = 0.5*q1
-    ch1 = math.cos(hq1)
-    sh1 = math.sin(hq1)
-    hq2 = 0.5*q2
-    ch2 = math.cos(hq2)
-    sh2 = math.sin(hq2)
-    hq3 = 0.5*q3
-    ch3 = math.cos(hq3)
-    sh3 = math.sin(hq3)
-    hq4 = 0.5*q4
-    ch4 = math.cos(hq4)
-    sh4 = math.sin(hq4)
-    hq5 = 0.5*q5
-    ch5 = math.cos(hq5)
-    sh5 = math.sin(hq5)
-    hq6 = 0.5*q6
-    ch6 = math.cos(hq6)
-    sh6 = math.sin(hq6)
-    hq7 = 0.5*q7
-    ch7 = math.cos(hq7)
-    sh7 = math.sin(hq7)
-    c6 = (ch6 + sh6)*(ch6 - sh6)
-    cs6 = ch6*sh6
-    s6 = cs6 + cs6
-    c5 = (ch5 + sh5)*(ch5 - sh5)
-    cs5 = ch5*sh5
-    s5 = cs5 + cs5
-    c4 = (ch4 + sh4)*(ch4 - sh4)
-    cs4 = ch4*sh4
-    s4 = cs4 + cs4
-    c3 = (ch3 + sh3)*(ch3 - sh3)
-    cs3 = ch3*sh3
-    s3 = cs3 + cs3
-    c2 = (ch2 + sh2)*(ch2 - sh2)
-    cs2 = ch2*sh2
-    s2 = cs2 + cs2
-    c1 = (ch1 + sh1)*(ch1 - sh1)
-    cs1 = ch1*sh1
-    s1 = cs1 + cs1
-    u0 = -(sh6*sh7)
-    u1 = ch6*ch7
-    u2 = -(ch6*sh7)
-    u3 = ch7*sh6
-    u4 = ch5*u0 - sh5*u3
-    u5 = ch5*u1 - sh5*u2
-    u6 = ch5*u2 + sh5*u1
-    u7 = ch5*u3 + sh5*u0
-    u8 = ch4*u4 + sh4*u6
-    u9 = ch4*u5 - sh4*u7
-    u10 = ch4*u6 - sh4*u4
-    u11 = ch4*u7 + sh4*u5
-    u12 = ch3*u8 - sh3*u11
-    u13 = ch3*u9 - sh3*u10
-    u14 = ch3*u10 + sh3*u9
-    u15 = ch3*u11 + sh3*u8
-    u16 = ch2*u12 - sh2*u14
-    u17 = ch2*u13 + sh2*u15
-    u18 = ch2*u14 + sh2*u12
-    u19 = ch2*u15 - sh2*u13
-    u20 = ch1*u16 - sh1*u19
-    u21 = ch1*u17 - sh1*u18
-    u22 = ch1*u18 + sh1*u17
-    u23 = ch1*u19 + sh1*u16
-    u24 = 0.088*c6 + 0.107*s6
-    u25 = 0.088*s6 - 0.107*c6
-    u26 = c5*u24
-    u27 = s5*u24
-    u28 = u26 - 0.0825
-    u29 = u25 + 0.384
-    u30 = c4*u28 - s4*u29
-    u31 = c4*u29 + s4*u28
-    u32 = u30 + 0.0825
-    u33 = u31 + 0.316
-    u34 = c3*u32 - s3*u27
-    u35 = c3*u27 + s3*u32
-    u36 = c2*u34 + s2*u33
-    u37 = c2*u33 - s2*u34
-    u38 = c1*u36 - s1*u35
-    u39 = c1*u35 + s1*u36
-    u40 = u37 + 0.333
-    if u20 < 0.0:
-        w0 = -u20
-        w1 = -u21
-        w2 = -u22
-        w3 = -u23
+    r0 = 0.5*q1
+    r1 = math.cos(r0)
+    r0 = math.sin(r0)
+    r2 = 0.5*q2
+    r3 = math.cos(r2)
+    r2 = math.sin(r2)
+    r4 = 0.5*q3
+    r5 = math.cos(r4)
+    r4 = math.sin(r4)
+    r6 = 0.5*q4
+    r7 = math.cos(r6)
+    r6 = math.sin(r6)
+    r8 = 0.5*q5
+    r9 = math.cos(r8)
+    r8 = math.sin(r8)
+    r10 = 0.5*q6
+    r11 = math.cos(r10)
+    r10 = math.sin(r10)
+    r12 = 0.5*q7
+    r13 = math.cos(r12)
+    r12 = math.sin(r12)
+    r14 = (r11 + r10)*(r11 - r10)
+    r15 = r11*r10
+    r15 = r15 + r15
+    r16 = (r9 + r8)*(r9 - r8)
+    r17 = r9*r8
+    r17 = r17 + r17
+    r18 = (r7 + r6)*(r7 - r6)
+    r19 = r7*r6
+    r19 = r19 + r19
+    r20 = (r5 + r4)*(r5 - r4)
+    r21 = r5*r4
+    r21 = r21 + r21
+    r22 = (r3 + r2)*(r3 - r2)
+    r23 = r3*r2
+    r23 = r23 + r23
+    r24 = (r1 + r0)*(r1 - r0)
+    r25 = r1*r0
+    r25 = r25 + r25
+    r26 = -(r10*r12)
+    r27 = r11*r13
+    r12 = -(r11*r12)
+    r13 = r13*r10
+    r10 = r9*r26 - r8*r13
+    r11 = r9*r27 - r8*r12
+    r12 = r9*r12 + r8*r27
+    r13 = r9*r13 + r8*r26
+    r26 = r7*r10 + r6*r12
+    r8 = r7*r11 - r6*r13
+    r12 = r7*r12 - r6*r10
+    r13 = r7*r13 + r6*r11
+    r11 = r5*r26 - r4*r13
+    r6 = r5*r8 - r4*r12
+    r12 = r5*r12 + r4*r8
+    r13 = r5*r13 + r4*r26
+    r26 = r3*r11 - r2*r12
+    r4 = r3*r6 + r2*r13
+    r12 = r3*r12 + r2*r11
+    r13 = r3*r13 - r2*r6
+    r6 = r1*r26 - r0*r13
+    r2 = r1*r4 - r0*r12
+    r12 = r1*r12 + r0*r4
+    r13 = r1*r13 + r0*r26
+    r26 = 0.088*r14 + 0.107*r15
+    r15 = 0.088*r15 - 0.107*r14
+    r16 = r16*r26
+    r26 = r17*r26
+    r16 = r16 - 0.0825
+    r15 = r15 + 0.384
+    r17 = r18*r16 - r19*r15
+    r15 = r18*r15 + r19*r16
+    r17 = r17 + 0.0825
+    r15 = r15 + 0.316
+    r16 = r20*r17 - r21*r26
+    r17 = r20*r26 + r21*r17
+    r26 = r22*r16 + r23*r15
+    r16 = r22*r15 - r23*r16
+    r15 = r24*r26 - r25*r17
+    r26 = r24*r17 + r25*r26
+    r16 = r16 + 0.333
+    if r6 < 0.0:
+        w0 = -r6
+        w1 = -r2
+        w2 = -r12
+        w3 = -r13
     else:
-        w0 = u20
-        w1 = u21
-        w2 = u22
-        w3 = u23
+        w0 = r6
+        w1 = r2
+        w2 = r12
+        w3 = r13
     return [
-        u38,
-        u39,
-        u40,
+        r15,
+        r26,
+        r16,
         w0,
         w1,
         w2,

@@ -3153,7 +3153,7 @@ int puma560_ik(const double pose[7], double q[][PUMA560_N_JOINTS], int flags[])
 }
 #ifndef DERIVE_IK_BRANCH_SLOTS
 
-// ops: mul=7 add=10 neg=0 div=0 sqrt=0 trig=0 cmp=18 (the body as written, each loop body and both arms of a branch counted once: per call the inner loop runs 6 times for each of the up to PUMA560_MAX_SOLUTIONS solutions; also 1 floor per revolute joint and solution, 1 floor per solution (its move to 1e-9 rad), and 1 ceil or floor more where that copy lies outside the limits; calls puma560_ik)
+// ops: mul=8 add=11 neg=0 div=0 sqrt=0 trig=0 cmp=18 (the body as written, each loop body and both arms of a branch counted once: per call the inner loop runs 6 times for each of the up to PUMA560_MAX_SOLUTIONS solutions; also 1 floor per revolute joint and solution, 2 floors per solution (its move and its sum of moves to 1e-9 rad), and 1 ceil or floor more where that copy lies outside the limits; calls puma560_ik)
 int puma560_ik_nearest(const double pose[7], const double seed[], double q[])
 {
     const double lim[PUMA560_N_JOINTS][2] = PUMA560_LIMITS;
@@ -3197,6 +3197,7 @@ int puma560_ik_nearest(const double pose[7], const double seed[], double q[])
             cand[j] = v;
         }
         move = floor(move * 1e9 + 0.5); /* to 1e-9 rad: a joint shared by two branches ties */
+        sum = floor(sum * 1e9 + 0.5);   /* so do two copies whose moves differ by 2 pi in two joints */
         if (inside && (best_flags < 0 || move < best_move || (move == best_move && sum < best_sum))) {
             for (int j = 0; j < PUMA560_N_JOINTS; j++) {
                 best[j] = cand[j];

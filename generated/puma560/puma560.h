@@ -47,7 +47,7 @@ int puma560_ik(const double pose[7], double q[][PUMA560_N_JOINTS], int flags[]);
  * seed that keeps it within its limits (for a joint without limits, the copy nearest
  * the seed); a solution with a joint outside its limits is skipped; of the rest, the
  * one whose largest single-joint move |q[j] - seed[j]| is smallest is written to q[]
- * (ties: the smaller sum of the moves, then the first solution) and its flags (as
+ * (to 1e-9 rad; ties: the smaller sum of the moves to 1e-9 rad, then the first solution) and its flags (as
  * puma560_ik: bit 0 exact, bit 1 least-squares, bit 2 singular) are returned.
  * Returns -1 (nothing written) for a rejected pose, when no solution lies within the
  * limits, or when seed[] holds NaN/inf. No allocation. */

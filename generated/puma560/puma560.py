@@ -5,6 +5,7 @@ each function is preceded by its exact operation counts (the operators in its bo
 """
 import collections
 import math
+import struct
 
 import numpy as np
 
@@ -2451,76 +2452,76 @@ def _minimum(a, b):
 # ops: mul=76 add=57 neg=8 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
 def _fk_dh_1(q1, q2, q3, q4, q5, q6):
     """forward kinematics, dh formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    c1 = math.cos(q1)
-    s1 = math.sin(q1)
-    c2 = math.cos(q2)
-    s2 = math.sin(q2)
-    c3 = math.cos(q3)
-    s3 = math.sin(q3)
-    c4 = math.cos(q4)
-    s4 = math.sin(q4)
-    c5 = math.cos(q5)
-    s5 = math.sin(q5)
-    c6 = math.cos(q6)
-    s6 = math.sin(q6)
-    u0 = c5*c6
-    u1 = -(c5*s6)
-    u2 = c6*s5
-    u3 = -(s5*s6)
-    u4 = c4*u0 - s4*s6
-    u5 = c4*u1 - c6*s4
-    u6 = -(c4*s5)
-    u7 = c4*s6 + s4*u0
-    u8 = c4*c6 + s4*u1
-    u9 = -(s4*s5)
-    u10 = c3*u4 - s3*u2
-    u11 = c3*u5 - s3*u3
-    u12 = c3*u6 - c5*s3
-    u13 = 0.0203*c3 - 0.4318*s3
-    u14 = c3*u2 + s3*u4
-    u15 = c3*u3 + s3*u5
-    u16 = c3*c5 + s3*u6
-    u17 = 0.4318*c3 + 0.0203*s3
-    u18 = c2*u10 - s2*u14
-    u19 = c2*u11 - s2*u15
-    u20 = c2*u12 - s2*u16
-    u21 = c2*u13 + 0.4318*c2 - s2*u17
-    u22 = c2*u14 + s2*u10
-    u23 = c2*u15 + s2*u11
-    u24 = c2*u16 + s2*u12
-    u25 = c2*u17 + s2*u13 + 0.4318*s2
-    u26 = c1*u18 - s1*u7
-    u27 = c1*u19 - s1*u8
-    u28 = c1*u20 - s1*u9
-    u29 = c1*u21 + 0.15005*s1
-    u30 = c1*u7 + s1*u18
-    u31 = c1*u8 + s1*u19
-    u32 = c1*u9 + s1*u20
-    u33 = s1*u21 - 0.15005*c1
-    u34 = u25 + 0.67183
-    if u24 + u26 + u31 > 0.0:
-        w4 = 0.5/math.sqrt(u24 + u26 + u31 + 1.0)
+    r0 = math.cos(q1)
+    r1 = math.sin(q1)
+    r2 = math.cos(q2)
+    r3 = math.sin(q2)
+    r4 = math.cos(q3)
+    r5 = math.sin(q3)
+    r6 = math.cos(q4)
+    r7 = math.sin(q4)
+    r8 = math.cos(q5)
+    r9 = math.sin(q5)
+    r10 = math.cos(q6)
+    r11 = math.sin(q6)
+    r12 = r8*r10
+    r13 = -(r8*r11)
+    r14 = r10*r9
+    r15 = -(r9*r11)
+    r16 = r6*r12 - r7*r11
+    r17 = r6*r13 - r10*r7
+    r18 = -(r6*r9)
+    r12 = r6*r11 + r7*r12
+    r13 = r6*r10 + r7*r13
+    r9 = -(r7*r9)
+    r7 = r4*r16 - r5*r14
+    r10 = r4*r17 - r5*r15
+    r6 = r4*r18 - r8*r5
+    r11 = 0.0203*r4 - 0.4318*r5
+    r16 = r4*r14 + r5*r16
+    r17 = r4*r15 + r5*r17
+    r18 = r4*r8 + r5*r18
+    r5 = 0.4318*r4 + 0.0203*r5
+    r4 = r2*r7 - r3*r16
+    r8 = r2*r10 - r3*r17
+    r15 = r2*r6 - r3*r18
+    r14 = r2*r11 + 0.4318*r2 - r3*r5
+    r16 = r2*r16 + r3*r7
+    r17 = r2*r17 + r3*r10
+    r18 = r2*r18 + r3*r6
+    r5 = r2*r5 + r3*r11 + 0.4318*r3
+    r11 = r0*r4 - r1*r12
+    r3 = r0*r8 - r1*r13
+    r2 = r0*r15 - r1*r9
+    r6 = r0*r14 + 0.15005*r1
+    r4 = r0*r12 + r1*r4
+    r8 = r0*r13 + r1*r8
+    r15 = r0*r9 + r1*r15
+    r14 = r1*r14 - 0.15005*r0
+    r5 = r5 + 0.67183
+    if r18 + r11 + r8 > 0.0:
+        w4 = 0.5/math.sqrt(r18 + r11 + r8 + 1.0)
         w0 = 0.25/w4
-        w1 = w4*(u23 - u32)
-        w2 = w4*(u28 - u22)
-        w3 = w4*(u30 - u27)
-    elif (u26 > u24) and (u26 > u31):
-        w5 = 0.5/math.sqrt(u26 + 1.0 - u24 - u31)
-        w0 = w5*(u23 - u32)
+        w1 = w4*(r17 - r15)
+        w2 = w4*(r2 - r16)
+        w3 = w4*(r4 - r3)
+    elif (r11 > r18) and (r11 > r8):
+        w5 = 0.5/math.sqrt(r11 + 1.0 - r18 - r8)
+        w0 = w5*(r17 - r15)
         w1 = 0.25/w5
-        w2 = w5*(u27 + u30)
-        w3 = w5*(u22 + u28)
-    elif u31 > u24:
-        w6 = 0.5/math.sqrt(u31 + 1.0 - u24 - u26)
-        w0 = w6*(u28 - u22)
-        w1 = w6*(u27 + u30)
+        w2 = w5*(r3 + r4)
+        w3 = w5*(r16 + r2)
+    elif r8 > r18:
+        w6 = 0.5/math.sqrt(r8 + 1.0 - r18 - r11)
+        w0 = w6*(r2 - r16)
+        w1 = w6*(r3 + r4)
         w2 = 0.25/w6
-        w3 = w6*(u23 + u32)
+        w3 = w6*(r17 + r15)
     else:
-        w7 = 0.5/math.sqrt(u24 + 1.0 - u26 - u31)
-        w0 = w7*(u30 - u27)
-        w1 = w7*(u22 + u28)
-        w2 = w7*(u23 + u32)
+        w7 = 0.5/math.sqrt(r18 + 1.0 - r11 - r8)
+        w0 = w7*(r4 - r3)
+        w1 = w7*(r16 + r2)
+        w2 = w7*(r17 + r15)
         w3 = 0.25/w7
     if w0 < 0.0:
         w8 = -w0
@@ -2533,9 +2534,9 @@ def _fk_dh_1(q1, q2, q3, q4, q5, q6):
         w10 = w2
         w11 = w3
     return [
-        u29,
-        u33,
-        u34,
+        r6,
+        r14,
+        r5,
         w8,
         w9,
         w10,
@@ -2546,73 +2547,73 @@ def _fk_dh_1(q1, q2, q3, q4, q5, q6):
 # ops: mul=73 add=57 neg=8 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
 def _fk_poe_1(q1, q2, q3, q4, q5, q6):
     """forward kinematics, poe formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    c1 = math.cos(q1)
-    s1 = math.sin(q1)
-    c2 = math.cos(q2)
-    s2 = math.sin(q2)
-    c3 = math.cos(q3)
-    s3 = math.sin(q3)
-    c4 = math.cos(q4)
-    s4 = math.sin(q4)
-    c5 = math.cos(q5)
-    s5 = math.sin(q5)
-    c6 = math.cos(q6)
-    s6 = math.sin(q6)
-    u0 = c1*c2
-    u1 = -(c1*s2)
-    u2 = c2*s1
-    u3 = -(s1*s2)
-    u4 = 0.4318*s2 + 0.67183
-    u5 = c3*u0 + s3*u1
-    u6 = c3*u1 - s3*u0
-    u7 = c3*u2 + s3*u3
-    u8 = c3*u3 - s3*u2
-    u9 = c2*s3 + c3*s2
-    u10 = c2*c3 - s2*s3
-    u11 = 0.15005*s1 + 0.4318*u0 + 0.0203*u5 + 0.4318*u6
-    u12 = 0.4318*u2 + 0.0203*u7 + 0.4318*u8 - 0.15005*c1
-    u13 = 0.4318*u10 + u4 + 0.0203*u9
-    u14 = c4*u5 - s1*s4
-    u15 = -(c4*s1) - s4*u5
-    u16 = c1*s4 + c4*u7
-    u17 = c1*c4 - s4*u7
-    u18 = c4*u9
-    u19 = -(s4*u9)
-    u20 = c5*u14 + s5*u6
-    u21 = c5*u6 - s5*u14
-    u22 = c5*u16 + s5*u8
-    u23 = c5*u8 - s5*u16
-    u24 = c5*u18 + s5*u10
-    u25 = c5*u10 - s5*u18
-    u26 = c6*u20 + s6*u15
-    u27 = c6*u15 - s6*u20
-    u28 = c6*u22 + s6*u17
-    u29 = c6*u17 - s6*u22
-    u30 = c6*u24 + s6*u19
-    u31 = c6*u19 - s6*u24
-    if u25 + u26 + u29 > 0.0:
-        w4 = 0.5/math.sqrt(u25 + u26 + u29 + 1.0)
+    r0 = math.cos(q1)
+    r1 = math.sin(q1)
+    r2 = math.cos(q2)
+    r3 = math.sin(q2)
+    r4 = math.cos(q3)
+    r5 = math.sin(q3)
+    r6 = math.cos(q4)
+    r7 = math.sin(q4)
+    r8 = math.cos(q5)
+    r9 = math.sin(q5)
+    r10 = math.cos(q6)
+    r11 = math.sin(q6)
+    r12 = r0*r2
+    r13 = -(r0*r3)
+    r14 = r2*r1
+    r15 = -(r1*r3)
+    r16 = 0.4318*r3 + 0.67183
+    r17 = r4*r12 + r5*r13
+    r13 = r4*r13 - r5*r12
+    r18 = r4*r14 + r5*r15
+    r15 = r4*r15 - r5*r14
+    r19 = r2*r5 + r4*r3
+    r5 = r2*r4 - r3*r5
+    r12 = 0.15005*r1 + 0.4318*r12 + 0.0203*r17 + 0.4318*r13
+    r14 = 0.4318*r14 + 0.0203*r18 + 0.4318*r15 - 0.15005*r0
+    r16 = 0.4318*r5 + r16 + 0.0203*r19
+    r4 = r6*r17 - r1*r7
+    r17 = -(r6*r1) - r7*r17
+    r1 = r0*r7 + r6*r18
+    r18 = r0*r6 - r7*r18
+    r6 = r6*r19
+    r19 = -(r7*r19)
+    r7 = r8*r4 + r9*r13
+    r4 = r8*r13 - r9*r4
+    r13 = r8*r1 + r9*r15
+    r1 = r8*r15 - r9*r1
+    r15 = r8*r6 + r9*r5
+    r6 = r8*r5 - r9*r6
+    r5 = r10*r7 + r11*r17
+    r7 = r10*r17 - r11*r7
+    r17 = r10*r13 + r11*r18
+    r13 = r10*r18 - r11*r13
+    r18 = r10*r15 + r11*r19
+    r15 = r10*r19 - r11*r15
+    if r6 + r5 + r13 > 0.0:
+        w4 = 0.5/math.sqrt(r6 + r5 + r13 + 1.0)
         w0 = 0.25/w4
-        w1 = w4*(u31 - u23)
-        w2 = w4*(u21 - u30)
-        w3 = w4*(u28 - u27)
-    elif (u26 > u25) and (u26 > u29):
-        w5 = 0.5/math.sqrt(u26 + 1.0 - u25 - u29)
-        w0 = w5*(u31 - u23)
+        w1 = w4*(r15 - r1)
+        w2 = w4*(r4 - r18)
+        w3 = w4*(r17 - r7)
+    elif (r5 > r6) and (r5 > r13):
+        w5 = 0.5/math.sqrt(r5 + 1.0 - r6 - r13)
+        w0 = w5*(r15 - r1)
         w1 = 0.25/w5
-        w2 = w5*(u27 + u28)
-        w3 = w5*(u21 + u30)
-    elif u29 > u25:
-        w6 = 0.5/math.sqrt(u29 + 1.0 - u25 - u26)
-        w0 = w6*(u21 - u30)
-        w1 = w6*(u27 + u28)
+        w2 = w5*(r7 + r17)
+        w3 = w5*(r4 + r18)
+    elif r13 > r6:
+        w6 = 0.5/math.sqrt(r13 + 1.0 - r6 - r5)
+        w0 = w6*(r4 - r18)
+        w1 = w6*(r7 + r17)
         w2 = 0.25/w6
-        w3 = w6*(u23 + u31)
+        w3 = w6*(r1 + r15)
     else:
-        w7 = 0.5/math.sqrt(u25 + 1.0 - u26 - u29)
-        w0 = w7*(u28 - u27)
-        w1 = w7*(u21 + u30)
-        w2 = w7*(u23 + u31)
+        w7 = 0.5/math.sqrt(r6 + 1.0 - r5 - r13)
+        w0 = w7*(r17 - r7)
+        w1 = w7*(r4 + r18)
+        w2 = w7*(r1 + r15)
         w3 = 0.25/w7
     if w0 < 0.0:
         w8 = -w0
@@ -2625,9 +2626,9 @@ def _fk_poe_1(q1, q2, q3, q4, q5, q6):
         w10 = w2
         w11 = w3
     return [
-        u11,
-        u12,
-        u13,
+        r12,
+        r14,
+        r16,
         w8,
         w9,
         w10,
@@ -2638,78 +2639,78 @@ def _fk_poe_1(q1, q2, q3, q4, q5, q6):
 # ops: mul=77 add=33 neg=7 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
 def _fk_quaternion_1(q1, q2, q3, q4, q5, q6):
     """forward kinematics, quaternion formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    hq3 = 0.5*q3
-    ch3 = math.cos(hq3)
-    t0 = ch3*ch3
-    sh3 = math.sin(hq3)
-    t1 = sh3*sh3
-    t2 = ch3*sh3
-    hq2 = 0.5*q2
-    sh2 = math.sin(hq2)
-    t3 = sh2*sh2
-    ch2 = math.cos(hq2)
-    t4 = ch2*ch2
-    t5 = 2.0*ch2*sh2
-    hq1 = 0.5*q1
-    sh1 = math.sin(hq1)
-    t6 = sh1*sh1
-    ch1 = math.cos(hq1)
-    t7 = ch1*ch1
-    t8 = 2.0*ch1*sh1
-    hq4 = 0.5*q4
-    ch4 = math.cos(hq4)
-    sh4 = math.sin(hq4)
-    hq5 = 0.5*q5
-    ch5 = math.cos(hq5)
-    sh5 = math.sin(hq5)
-    hq6 = 0.5*q6
-    ch6 = math.cos(hq6)
-    sh6 = math.sin(hq6)
-    u0 = ch5*ch6
-    u1 = -(sh5*sh6)
-    u2 = -(ch6*sh5)
-    u3 = ch5*sh6
-    u4 = ch4*u0 - sh4*u3
-    u5 = ch4*u1 - sh4*u2
-    u6 = ch4*u2 + sh4*u1
-    u7 = ch4*u3 + sh4*u0
-    u8 = ch3*u4 + sh3*u6
-    u9 = ch3*u5 - sh3*u7
-    u10 = ch3*u6 - sh3*u4
-    u11 = ch3*u7 + sh3*u5
-    u12 = 0.0203*t0 - 0.0203*t1 - 0.8636*t2
-    u13 = -(0.15005*t0) - 0.15005*t1
-    u14 = 0.4318*t0 + 0.0406*t2 - 0.4318*t1
-    u15 = u12 + 0.4318
-    u16 = ch2*u8 + sh2*u10
-    u17 = ch2*u9 - sh2*u11
-    u18 = ch2*u10 - sh2*u8
-    u19 = ch2*u11 + sh2*u9
-    u20 = t4*u15 - t3*u15 - t5*u14
-    u21 = t3*u13 + t4*u13
-    u22 = t4*u14 + t5*u15 - t3*u14
-    u23 = ch1*u16 - sh1*u19
-    u24 = ch1*u17 - sh1*u18
-    u25 = ch1*u18 + sh1*u17
-    u26 = ch1*u19 + sh1*u16
-    u27 = t7*u20 - t6*u20 - t8*u21
-    u28 = t7*u21 + t8*u20 - t6*u21
-    u29 = t6*u22 + t7*u22
-    u30 = u29 + 0.67183
-    if u23 < 0.0:
-        w0 = -u23
-        w1 = -u24
-        w2 = -u25
-        w3 = -u26
+    r0 = 0.5*q3
+    r1 = math.cos(r0)
+    r2 = r1*r1
+    r0 = math.sin(r0)
+    r3 = r0*r0
+    r4 = r1*r0
+    r5 = 0.5*q2
+    r6 = math.sin(r5)
+    r7 = r6*r6
+    r5 = math.cos(r5)
+    r8 = r5*r5
+    r9 = 2.0*r5*r6
+    r10 = 0.5*q1
+    r11 = math.sin(r10)
+    r12 = r11*r11
+    r10 = math.cos(r10)
+    r13 = r10*r10
+    r14 = 2.0*r10*r11
+    r15 = 0.5*q4
+    r16 = math.cos(r15)
+    r15 = math.sin(r15)
+    r17 = 0.5*q5
+    r18 = math.cos(r17)
+    r17 = math.sin(r17)
+    r19 = 0.5*q6
+    r20 = math.cos(r19)
+    r19 = math.sin(r19)
+    r21 = r18*r20
+    r22 = -(r17*r19)
+    r20 = -(r20*r17)
+    r19 = r18*r19
+    r18 = r16*r21 - r15*r19
+    r17 = r16*r22 - r15*r20
+    r20 = r16*r20 + r15*r22
+    r19 = r16*r19 + r15*r21
+    r21 = r1*r18 + r0*r20
+    r15 = r1*r17 - r0*r19
+    r20 = r1*r20 - r0*r18
+    r19 = r1*r19 + r0*r17
+    r17 = 0.0203*r2 - 0.0203*r3 - 0.8636*r4
+    r0 = -(0.15005*r2) - 0.15005*r3
+    r4 = 0.4318*r2 + 0.0406*r4 - 0.4318*r3
+    r17 = r17 + 0.4318
+    r3 = r5*r21 + r6*r20
+    r2 = r5*r15 - r6*r19
+    r20 = r5*r20 - r6*r21
+    r19 = r5*r19 + r6*r15
+    r15 = r8*r17 - r7*r17 - r9*r4
+    r0 = r7*r0 + r8*r0
+    r17 = r8*r4 + r9*r17 - r7*r4
+    r4 = r10*r3 - r11*r19
+    r9 = r10*r2 - r11*r20
+    r20 = r10*r20 + r11*r2
+    r19 = r10*r19 + r11*r3
+    r3 = r13*r15 - r12*r15 - r14*r0
+    r0 = r13*r0 + r14*r15 - r12*r0
+    r17 = r12*r17 + r13*r17
+    r17 = r17 + 0.67183
+    if r4 < 0.0:
+        w0 = -r4
+        w1 = -r9
+        w2 = -r20
+        w3 = -r19
     else:
-        w0 = u23
-        w1 = u24
-        w2 = u25
-        w3 = u26
+        w0 = r4
+        w1 = r9
+        w2 = r20
+        w3 = r19
     return [
-        u27,
-        u28,
-        u30,
+        r3,
+        r0,
+        r17,
         w0,
         w1,
         w2,
@@ -2720,73 +2721,73 @@ def _fk_quaternion_1(q1, q2, q3, q4, q5, q6):
 # ops: mul=56 add=31 neg=7 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
 def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
     """forward kinematics, dualquat formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    hq1 = 0.5*q1
-    ch1 = math.cos(hq1)
-    sh1 = math.sin(hq1)
-    hq2 = 0.5*q2
-    ch2 = math.cos(hq2)
-    sh2 = math.sin(hq2)
-    hq3 = 0.5*q3
-    ch3 = math.cos(hq3)
-    sh3 = math.sin(hq3)
-    hq4 = 0.5*q4
-    ch4 = math.cos(hq4)
-    sh4 = math.sin(hq4)
-    hq5 = 0.5*q5
-    ch5 = math.cos(hq5)
-    sh5 = math.sin(hq5)
-    hq6 = 0.5*q6
-    ch6 = math.cos(hq6)
-    sh6 = math.sin(hq6)
-    c3 = (ch3 + sh3)*(ch3 - sh3)
-    cs3 = ch3*sh3
-    s3 = cs3 + cs3
-    c2 = (ch2 + sh2)*(ch2 - sh2)
-    cs2 = ch2*sh2
-    s2 = cs2 + cs2
-    c1 = (ch1 + sh1)*(ch1 - sh1)
-    cs1 = ch1*sh1
-    s1 = cs1 + cs1
-    u0 = ch2*ch3 - sh2*sh3
-    u1 = -(ch2*sh3) - ch3*sh2
-    u2 = ch5*ch6
-    u3 = -(sh5*sh6)
-    u4 = -(ch6*sh5)
-    u5 = ch5*sh6
-    u6 = ch4*u2 - sh4*u5
-    u7 = ch4*u3 - sh4*u4
-    u8 = ch4*u4 + sh4*u3
-    u9 = ch4*u5 + sh4*u2
-    u10 = u0*u6 - u1*u8
-    u11 = u0*u7 + u1*u9
-    u12 = u0*u8 + u1*u6
-    u13 = u0*u9 - u1*u7
-    u14 = ch1*u10 - sh1*u13
-    u15 = ch1*u11 - sh1*u12
-    u16 = ch1*u12 + sh1*u11
-    u17 = ch1*u13 + sh1*u10
-    u18 = 0.0203*c3 - 0.4318*s3
-    u19 = 0.4318*c3 + 0.0203*s3
-    u20 = u18 + 0.4318
-    u21 = c2*u20 - s2*u19
-    u22 = c2*u19 + s2*u20
-    u23 = c1*u21 + 0.15005*s1
-    u24 = s1*u21 - 0.15005*c1
-    u25 = u22 + 0.67183
-    if u14 < 0.0:
-        w0 = -u14
-        w1 = -u15
-        w2 = -u16
-        w3 = -u17
+    r0 = 0.5*q1
+    r1 = math.cos(r0)
+    r0 = math.sin(r0)
+    r2 = 0.5*q2
+    r3 = math.cos(r2)
+    r2 = math.sin(r2)
+    r4 = 0.5*q3
+    r5 = math.cos(r4)
+    r4 = math.sin(r4)
+    r6 = 0.5*q4
+    r7 = math.cos(r6)
+    r6 = math.sin(r6)
+    r8 = 0.5*q5
+    r9 = math.cos(r8)
+    r8 = math.sin(r8)
+    r10 = 0.5*q6
+    r11 = math.cos(r10)
+    r10 = math.sin(r10)
+    r12 = (r5 + r4)*(r5 - r4)
+    r13 = r5*r4
+    r13 = r13 + r13
+    r14 = (r3 + r2)*(r3 - r2)
+    r15 = r3*r2
+    r15 = r15 + r15
+    r16 = (r1 + r0)*(r1 - r0)
+    r17 = r1*r0
+    r17 = r17 + r17
+    r18 = r3*r5 - r2*r4
+    r4 = -(r3*r4) - r5*r2
+    r5 = r9*r11
+    r2 = -(r8*r10)
+    r11 = -(r11*r8)
+    r10 = r9*r10
+    r9 = r7*r5 - r6*r10
+    r8 = r7*r2 - r6*r11
+    r11 = r7*r11 + r6*r2
+    r10 = r7*r10 + r6*r5
+    r5 = r18*r9 - r4*r11
+    r6 = r18*r8 + r4*r10
+    r11 = r18*r11 + r4*r9
+    r10 = r18*r10 - r4*r8
+    r8 = r1*r5 - r0*r10
+    r4 = r1*r6 - r0*r11
+    r11 = r1*r11 + r0*r6
+    r10 = r1*r10 + r0*r5
+    r5 = 0.0203*r12 - 0.4318*r13
+    r13 = 0.4318*r12 + 0.0203*r13
+    r5 = r5 + 0.4318
+    r12 = r14*r5 - r15*r13
+    r5 = r14*r13 + r15*r5
+    r13 = r16*r12 + 0.15005*r17
+    r12 = r17*r12 - 0.15005*r16
+    r5 = r5 + 0.67183
+    if r8 < 0.0:
+        w0 = -r8
+        w1 = -r4
+        w2 = -r11
+        w3 = -r10
     else:
-        w0 = u14
-        w1 = u15
-        w2 = u16
-        w3 = u17
+        w0 = r8
+        w1 = r4
+        w2 = r11
+        w3 = r10
     return [
-        u23,
-        u24,
-        u25,
+        r13,
+        r12,
+        r5,
         w0,
         w1,
         w2,
@@ -2794,1831 +2795,1911 @@ def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
     ]
 
 
-# ops: mul=257 add=158 neg=25 div=15 sqrt=16 trig=1 (atan2=1) cmp=74 (one np.arctan2 of 20 angles)
+# ops: mul=257 add=158 neg=25 div=15 sqrt=16 trig=20 (atan2=20) cmp=93
 def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
-    """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    t0 = qx*qx
-    t1 = qy*qy
-    t2 = qz*qz
-    v0 = qw*qw + t0 + t1 + t2
-    v1 = 2.0/(0.5 if 0.5 >= v0 else v0)
-    t3 = qx*v1
-    t4 = qy*v1
-    v3 = t1*v1
-    t5 = v3 - 1.0
-    t6 = px*px + py*py
-    t7 = 4322.769135635166
-    t8 = 4.318e-05*t7
-    v17 = pz - 0.67183
-    v18 = t6 + v17*v17
-    v19 = 0.5*v18 - 0.19791478625
-    v20 = _maximum(-t8, _minimum(t8, v19))
-    v21 = 0.0348408995890292 - v20*v20
-    v22 = math.sqrt((0.0 if 0.0 >= v21 else v21))
-    t9 = 5.351504760190242*v22
-    t10 = 0.25158764852214427*v20
-    t11 = 0.25158764852214427*v22
-    t12 = 5.351504760190242*v20
-    v26 = t10 + t9
-    v27 = t11 - t12
-    v31 = 0.4318*v26 + 0.0203*v27
-    v33 = v31 + 0.67183
-    v34 = v33 - 0.67183
-    t13 = v17*v34
-    v30 = 0.0203*v26 - 0.4318*v27
-    v32 = v30 + 0.4318
-    v35 = t6 - 0.0225150025
-    v36 = math.sqrt((0.0 if 0.0 >= v35 else v35))
-    t14 = v32*v36
-    t15 = v17*v32
-    t16 = v34*v36
-    v40 = t13 + t14
-    v41 = t15 - t16
-    v42 = v40*v40 + v41*v41
-    t17 = v42 <= 2.0877608317218908e-60
-    t18 = 0.15005*py
-    t19 = px*v36
-    t20 = 0.15005*px
-    t21 = py*v36
-    v47 = t19 - t18
-    v48 = t20 + t21
-    v49 = v47*v47 + v48*v48
-    t22 = v49 <= 2.0877608317218908e-60
-    v54 = t13 - t14
-    v55 = t15 + t16
-    v56 = v54*v54 + v55*v55
-    t23 = v56 <= 2.0877608317218908e-60
-    v61 = -t18 - t19
-    v62 = t20 - t21
-    v63 = v61*v61 + v62*v62
-    t24 = v63 <= 2.0877608317218908e-60
-    v28 = t10 - t9
-    v29 = -t11 - t12
-    v69 = 0.4318*v28 + 0.0203*v29
-    v71 = v69 + 0.67183
-    v72 = v71 - 0.67183
-    t25 = v17*v72
-    v68 = 0.0203*v28 - 0.4318*v29
-    v70 = v68 + 0.4318
-    t26 = v36*v70
-    t27 = v17*v70
-    t28 = v36*v72
-    v73 = t25 + t26
-    v74 = t27 - t28
-    v75 = v73*v73 + v74*v74
-    t29 = v75 <= 2.0877608317218908e-60
-    v80 = t25 - t26
-    v81 = t27 + t28
-    v82 = v80*v80 + v81*v81
-    t30 = v82 <= 2.0877608317218908e-60
-    v6 = qz*t3
-    v9 = qw*t4
-    v11 = v6 + v9
-    v7 = qz*t4
-    v8 = qw*t3
-    v12 = v7 - v8
-    v51 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v49 else v49))
-    v52 = (1.0 if t22 else v47*v51)
-    v53 = (0.0 if t22 else v48*v51)
-    v111 = v12*v52 - v11*v53
-    t31 = v111*v111
-    v2 = t0*v1
-    v13 = -t5 - v2
-    v44 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v42 else v42))
-    v45 = (1.0 if t17 else v40*v44)
-    v90 = v45*v52
-    v46 = (0.0 if t17 else v41*v44)
-    v91 = -(v46*v52)
-    v94 = v26*v90 + v27*v91
-    v92 = v45*v53
-    v93 = -(v46*v53)
-    v96 = v26*v92 + v27*v93
-    v98 = v26*v46 + v27*v45
-    v105 = v11*v94 + v12*v96 + v13*v98
-    v112 = math.sqrt(t31 + v105*v105)
-    t32 = v112 <= 1e-13
-    v114 = 1.0/(1e-13 if 1e-13 >= v112 else v112)
-    v115 = (1.0 if t32 else -(v105*v114))
-    v95 = v26*v91 - v27*v90
-    v97 = v26*v93 - v27*v92
-    v99 = v26*v45 - v27*v46
-    v108 = v11*v95 + v12*v97 + v13*v99
-    v117 = 1.0/math.sqrt(v108*v108 + v112*v112)
-    v118 = v108*v117
-    t33 = v115*v118
-    v116 = (0.0 if t32 else -(v111*v114))
-    t34 = v116*v118
-    v119 = v112*v117
-    t37 = -3.141592653589793
-    v65 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v63 else v63))
-    v66 = (1.0 if t24 else v61*v65)
-    v67 = (0.0 if t24 else v62*v65)
-    v157 = v12*v66 - v11*v67
-    t38 = v157*v157
-    v58 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v56 else v56))
-    v59 = (1.0 if t23 else v54*v58)
-    v139 = v59*v66
-    v60 = (0.0 if t23 else v55*v58)
-    v140 = -(v60*v66)
-    v143 = v139*v26 + v140*v27
-    v141 = v59*v67
-    v142 = -(v60*v67)
-    v145 = v141*v26 + v142*v27
-    v147 = v26*v60 + v27*v59
-    v151 = v11*v143 + v12*v145 + v13*v147
-    v158 = math.sqrt(t38 + v151*v151)
-    t39 = v158 <= 1e-13
-    v160 = 1.0/(1e-13 if 1e-13 >= v158 else v158)
-    v161 = (1.0 if t39 else -(v151*v160))
-    v144 = v140*v26 - v139*v27
-    v146 = v142*v26 - v141*v27
-    v148 = v26*v59 - v27*v60
-    v154 = v11*v144 + v12*v146 + v13*v148
-    v163 = 1.0/math.sqrt(v154*v154 + v158*v158)
-    v164 = v154*v163
-    t40 = v161*v164
-    v162 = (0.0 if t39 else -(v157*v160))
-    t41 = v162*v164
-    v165 = v158*v163
-    v77 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v75 else v75))
-    v78 = (1.0 if t29 else v73*v77)
-    v184 = v52*v78
-    v79 = (0.0 if t29 else v74*v77)
-    v185 = -(v52*v79)
-    v188 = v184*v28 + v185*v29
-    v186 = v53*v78
-    v187 = -(v53*v79)
-    v190 = v186*v28 + v187*v29
-    v192 = v28*v79 + v29*v78
-    v196 = v11*v188 + v12*v190 + v13*v192
-    v200 = math.sqrt(t31 + v196*v196)
-    t44 = v200 <= 1e-13
-    v202 = 1.0/(1e-13 if 1e-13 >= v200 else v200)
-    v204 = (0.0 if t44 else -(v111*v202))
-    v189 = v185*v28 - v184*v29
-    v191 = v187*v28 - v186*v29
-    v193 = v28*v78 - v29*v79
-    v199 = v11*v189 + v12*v191 + v13*v193
-    v205 = 1.0/math.sqrt(v199*v199 + v200*v200)
-    v206 = v199*v205
-    t45 = v204*v206
-    v203 = (1.0 if t44 else -(v196*v202))
-    t46 = v203*v206
-    v207 = v200*v205
-    v84 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v82 else v82))
-    v85 = (1.0 if t30 else v80*v84)
-    v225 = v66*v85
-    v86 = (0.0 if t30 else v81*v84)
-    v226 = -(v66*v86)
-    v229 = v225*v28 + v226*v29
-    v227 = v67*v85
-    v228 = -(v67*v86)
-    v231 = v227*v28 + v228*v29
-    v233 = v28*v86 + v29*v85
-    v237 = v11*v229 + v12*v231 + v13*v233
-    v241 = math.sqrt(t38 + v237*v237)
-    t49 = v241 <= 1e-13
-    v243 = 1.0/(1e-13 if 1e-13 >= v241 else v241)
-    v245 = (0.0 if t49 else -(v157*v243))
-    v230 = v226*v28 - v225*v29
-    v232 = v228*v28 - v227*v29
-    v234 = v28*v85 - v29*v86
-    v240 = v11*v230 + v12*v232 + v13*v234
-    v246 = 1.0/math.sqrt(v240*v240 + v241*v241)
-    v247 = v240*v246
-    t50 = v245*v247
-    v244 = (1.0 if t49 else -(v237*v243))
-    t51 = v244*v247
-    v248 = v241*v246
-    v23 = (1.0 if abs(v19) > 4.3180000004318e-05*t7 else 0.0)
-    v37 = (1.0 if v35 < -1.4449085893999975e-10 else 0.0)
-    v135 = _maximum((0.0 if 0.0 >= v23 else v23), v37)
-    t54 = v135 + 1.0
-    v113 = (1.0 if v112 <= 1e-09 else 0.0)
-    v24 = (1.0 if v21 <= 3.48408995890292e-14 else 0.0)
-    v38 = (1.0 if v35 <= 1.4449085893999975e-12 else 0.0)
-    v43 = (1.0 if v42 <= 2.0877608317218905e-36 else 0.0)
-    v50 = (1.0 if v49 <= 2.0877608317218905e-36 else 0.0)
-    v136 = _maximum(_maximum(_maximum(_maximum(v113, v24), v38), v43), v50)
-    t55 = t54 + 4.0*v136
-    v159 = (1.0 if v158 <= 1e-09 else 0.0)
-    v57 = (1.0 if v56 <= 2.0877608317218905e-36 else 0.0)
-    v64 = (1.0 if v63 <= 2.0877608317218905e-36 else 0.0)
-    v181 = _maximum(_maximum(_maximum(_maximum(v159, v24), v38), v57), v64)
-    t56 = t54 + 4.0*v181
-    v201 = (1.0 if v200 <= 1e-09 else 0.0)
-    v76 = (1.0 if v75 <= 2.0877608317218905e-36 else 0.0)
-    v223 = _maximum(_maximum(_maximum(_maximum(v201, v24), v38), v50), v76)
-    t57 = t54 + 4.0*v223
-    v242 = (1.0 if v241 <= 1e-09 else 0.0)
-    v83 = (1.0 if v82 <= 2.0877608317218905e-36 else 0.0)
-    v264 = _maximum(_maximum(_maximum(_maximum(v24, v242), v38), v64), v83)
-    t58 = t54 + 4.0*v264
-    v39 = (1.0 if v35 <= 1.4449085893999977e-18 else 0.0)
-    t59 = 1.0 - v39
-    v25 = (1.0 if v21 <= 3.484089958902921e-20 else 0.0)
-    t60 = 1.0 - v25
-    t61 = t59*t60
-    v4 = t2*v1
-    v5 = qy*t3
-    v10 = qw*qz*v1
-    v14 = -t5 - v4
-    v15 = v10 + v5
-    v16 = v6 - v9
-    v103 = v14*v94 + v15*v96 + v16*v98
-    v106 = v14*v95 + v15*v97 + v16*v99
-    v109 = v15*v52 - v14*v53
-    v122 = t33*v103 + t34*v109 + v106*v119
-    v125 = v109*v115 - v103*v116
-    v134 = (1.0 if t32 else 0.0)
-    v149 = v14*v143 + v145*v15 + v147*v16
-    v152 = v14*v144 + v146*v15 + v148*v16
-    v155 = v15*v66 - v14*v67
-    v168 = t40*v149 + t41*v155 + v152*v165
-    v171 = v155*v161 - v149*v162
-    v180 = (1.0 if t39 else 0.0)
-    v194 = v14*v188 + v15*v190 + v16*v192
-    v197 = v14*v189 + v15*v191 + v16*v193
-    v210 = t45*v109 + t46*v194 + v197*v207
-    v213 = v109*v203 - v194*v204
-    v222 = (1.0 if t44 else 0.0)
-    v235 = v14*v229 + v15*v231 + v16*v233
-    v238 = v14*v230 + v15*v232 + v16*v234
-    v251 = t50*v155 + t51*v235 + v238*v248
-    v254 = v155*v244 - v235*v245
-    v263 = (1.0 if t49 else 0.0)
-    v87, v88, v89, v120, v121, v131, v137, v138, v166, v167, v177, v182, v183, v208, v209, v219, v224, v249, v250, v260 = np.arctan2([v53, v46, v27, v116, v119, v125, v67, v60, v162, v165, v171, v79, v29, v204, v207, v213, v86, v245, v248, v254], [v52, v45, v26, v115, v118, v122, v66, v59, v161, v164, v168, v78, v28, v203, v206, v210, v85, v244, v247, v251]).tolist()
-    v132 = (t37 + v120 if v120 > 0.0 else v120 + 3.141592653589793)
-    v133 = (t37 + v131 if v131 > 0.0 else v131 + 3.141592653589793)
-    v178 = (t37 + v166 if v166 > 0.0 else v166 + 3.141592653589793)
-    v179 = (t37 + v177 if v177 > 0.0 else v177 + 3.141592653589793)
-    v220 = (t37 + v208 if v208 > 0.0 else v208 + 3.141592653589793)
-    v221 = (t37 + v219 if v219 > 0.0 else v219 + 3.141592653589793)
-    v261 = (t37 + v249 if v249 > 0.0 else v249 + 3.141592653589793)
-    v262 = (t37 + v260 if v260 > 0.0 else v260 + 3.141592653589793)
-    return [
-        v87,
-        v88,
-        v89,
-        v120,
-        v121,
-        v131,
-        v87,
-        v88,
-        v89,
-        v132,
-        -v121,
-        v133,
-        v137,
-        v138,
-        v89,
-        v166,
-        v167,
-        v177,
-        v137,
-        v138,
-        v89,
-        v178,
-        -v167,
-        v179,
-        v87,
-        v182,
-        v183,
-        v208,
-        v209,
-        v219,
-        v87,
-        v182,
-        v183,
-        v220,
-        -v209,
-        v221,
-        v137,
-        v224,
-        v183,
-        v249,
-        v250,
-        v260,
-        v137,
-        v224,
-        v183,
-        v261,
-        -v250,
-        v262,
-        t55,
-        t55,
-        t56,
-        t56,
-        t57,
-        t57,
-        t58,
-        t58,
+    """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch; one point as Python floats, its list as float64 bytes out (raises where NumPy gives NaN/inf)"""
+    r0 = qx*qx
+    r1 = qy*qy
+    r2 = qz*qz
+    r3 = qw*qw + r0 + r1 + r2
+    r4 = 2.0/(0.5 if 0.5 >= r3 else r3)
+    r5 = qx*r4
+    r6 = qy*r4
+    r1 = r1*r4
+    r1 = r1 - 1.0
+    r7 = px*px + py*py
+    r8 = 4322.769135635166
+    r9 = 4.318e-05*r8
+    r10 = pz - 0.67183
+    r11 = r7 + r10*r10
+    r11 = 0.5*r11 - 0.19791478625
+    r9 = (_m0 if (_m0 := -r9) >= (_m1 := (r9 if r9 <= r11 else r11 if r11 <= r9 else math.nan)) else _m1 if _m1 >= _m0 else math.nan)
+    r12 = 0.0348408995890292 - r9*r9
+    r13 = math.sqrt((0.0 if 0.0 >= r12 else r12))
+    r14 = 5.351504760190242*r13
+    r15 = 0.25158764852214427*r9
+    r13 = 0.25158764852214427*r13
+    r9 = 5.351504760190242*r9
+    r16 = r15 + r14
+    r17 = r13 - r9
+    r18 = 0.4318*r16 + 0.0203*r17
+    r18 = r18 + 0.67183
+    r18 = r18 - 0.67183
+    r19 = r10*r18
+    r20 = 0.0203*r16 - 0.4318*r17
+    r20 = r20 + 0.4318
+    r7 = r7 - 0.0225150025
+    r21 = math.sqrt((0.0 if 0.0 >= r7 else r7))
+    r22 = r20*r21
+    r20 = r10*r20
+    r18 = r18*r21
+    r23 = r19 + r22
+    r24 = r20 - r18
+    r25 = r23*r23 + r24*r24
+    r26 = r25 <= 2.0877608317218908e-60
+    r27 = 0.15005*py
+    r28 = px*r21
+    r29 = 0.15005*px
+    r30 = py*r21
+    r31 = r28 - r27
+    r32 = r29 + r30
+    r33 = r31*r31 + r32*r32
+    r34 = r33 <= 2.0877608317218908e-60
+    r22 = r19 - r22
+    r18 = r20 + r18
+    r20 = r22*r22 + r18*r18
+    r19 = r20 <= 2.0877608317218908e-60
+    r28 = -r27 - r28
+    r30 = r29 - r30
+    r29 = r28*r28 + r30*r30
+    r27 = r29 <= 2.0877608317218908e-60
+    r15 = r15 - r14
+    r9 = -r13 - r9
+    r13 = 0.4318*r15 + 0.0203*r9
+    r13 = r13 + 0.67183
+    r13 = r13 - 0.67183
+    r14 = r10*r13
+    r35 = 0.0203*r15 - 0.4318*r9
+    r35 = r35 + 0.4318
+    r36 = r21*r35
+    r35 = r10*r35
+    r13 = r21*r13
+    r21 = r14 + r36
+    r10 = r35 - r13
+    r37 = r21*r21 + r10*r10
+    r38 = r37 <= 2.0877608317218908e-60
+    r36 = r14 - r36
+    r13 = r35 + r13
+    r35 = r36*r36 + r13*r13
+    r14 = r35 <= 2.0877608317218908e-60
+    r39 = qz*r5
+    r40 = qw*r6
+    r41 = r39 + r40
+    r6 = qz*r6
+    r42 = qw*r5
+    r42 = r6 - r42
+    r6 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r33 else r33))
+    r31 = (1.0 if r34 else r31*r6)
+    r6 = (0.0 if r34 else r32*r6)
+    r34 = r42*r31 - r41*r6
+    r32 = r34*r34
+    r0 = r0*r4
+    r0 = -r1 - r0
+    r43 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r25 else r25))
+    r23 = (1.0 if r26 else r23*r43)
+    r44 = r23*r31
+    r43 = (0.0 if r26 else r24*r43)
+    r26 = -(r43*r31)
+    r24 = r16*r44 + r17*r26
+    r45 = r23*r6
+    r46 = -(r43*r6)
+    r47 = r16*r45 + r17*r46
+    r48 = r16*r43 + r17*r23
+    r49 = r41*r24 + r42*r47 + r0*r48
+    r50 = math.sqrt(r32 + r49*r49)
+    r51 = r50 <= 1e-13
+    r52 = 1.0/(1e-13 if 1e-13 >= r50 else r50)
+    r49 = (1.0 if r51 else -(r49*r52))
+    r26 = r16*r26 - r17*r44
+    r46 = r16*r46 - r17*r45
+    r45 = r16*r23 - r17*r43
+    r44 = r41*r26 + r42*r46 + r0*r45
+    r53 = 1.0/math.sqrt(r44*r44 + r50*r50)
+    r44 = r44*r53
+    r54 = r49*r44
+    r52 = (0.0 if r51 else -(r34*r52))
+    r55 = r52*r44
+    r53 = r50*r53
+    r56 = -3.141592653589793
+    r57 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r29 else r29))
+    r28 = (1.0 if r27 else r28*r57)
+    r57 = (0.0 if r27 else r30*r57)
+    r27 = r42*r28 - r41*r57
+    r30 = r27*r27
+    r58 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r20 else r20))
+    r22 = (1.0 if r19 else r22*r58)
+    r59 = r22*r28
+    r58 = (0.0 if r19 else r18*r58)
+    r19 = -(r58*r28)
+    r18 = r59*r16 + r19*r17
+    r60 = r22*r57
+    r61 = -(r58*r57)
+    r62 = r60*r16 + r61*r17
+    r63 = r16*r58 + r17*r22
+    r64 = r41*r18 + r42*r62 + r0*r63
+    r65 = math.sqrt(r30 + r64*r64)
+    r66 = r65 <= 1e-13
+    r67 = 1.0/(1e-13 if 1e-13 >= r65 else r65)
+    r64 = (1.0 if r66 else -(r64*r67))
+    r19 = r19*r16 - r59*r17
+    r61 = r61*r16 - r60*r17
+    r60 = r16*r22 - r17*r58
+    r59 = r41*r19 + r42*r61 + r0*r60
+    r68 = 1.0/math.sqrt(r59*r59 + r65*r65)
+    r59 = r59*r68
+    r69 = r64*r59
+    r67 = (0.0 if r66 else -(r27*r67))
+    r70 = r67*r59
+    r68 = r65*r68
+    r71 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r37 else r37))
+    r21 = (1.0 if r38 else r21*r71)
+    r72 = r31*r21
+    r71 = (0.0 if r38 else r10*r71)
+    r38 = -(r31*r71)
+    r10 = r72*r15 + r38*r9
+    r73 = r6*r21
+    r74 = -(r6*r71)
+    r75 = r73*r15 + r74*r9
+    r76 = r15*r71 + r9*r21
+    r77 = r41*r10 + r42*r75 + r0*r76
+    r32 = math.sqrt(r32 + r77*r77)
+    r78 = r32 <= 1e-13
+    r79 = 1.0/(1e-13 if 1e-13 >= r32 else r32)
+    r34 = (0.0 if r78 else -(r34*r79))
+    r38 = r38*r15 - r72*r9
+    r74 = r74*r15 - r73*r9
+    r73 = r15*r21 - r9*r71
+    r72 = r41*r38 + r42*r74 + r0*r73
+    r80 = 1.0/math.sqrt(r72*r72 + r32*r32)
+    r72 = r72*r80
+    r81 = r34*r72
+    r79 = (1.0 if r78 else -(r77*r79))
+    r77 = r79*r72
+    r80 = r32*r80
+    r82 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r35 else r35))
+    r36 = (1.0 if r14 else r36*r82)
+    r83 = r28*r36
+    r82 = (0.0 if r14 else r13*r82)
+    r14 = -(r28*r82)
+    r13 = r83*r15 + r14*r9
+    r84 = r57*r36
+    r85 = -(r57*r82)
+    r86 = r84*r15 + r85*r9
+    r87 = r15*r82 + r9*r36
+    r88 = r41*r13 + r42*r86 + r0*r87
+    r30 = math.sqrt(r30 + r88*r88)
+    r89 = r30 <= 1e-13
+    r90 = 1.0/(1e-13 if 1e-13 >= r30 else r30)
+    r27 = (0.0 if r89 else -(r27*r90))
+    r14 = r14*r15 - r83*r9
+    r85 = r85*r15 - r84*r9
+    r84 = r15*r36 - r9*r82
+    r0 = r41*r14 + r42*r85 + r0*r84
+    r42 = 1.0/math.sqrt(r0*r0 + r30*r30)
+    r0 = r0*r42
+    r41 = r27*r0
+    r90 = (1.0 if r89 else -(r88*r90))
+    r88 = r90*r0
+    r42 = r30*r42
+    r11 = (1.0 if abs(r11) > 4.3180000004318e-05*r8 else 0.0)
+    r8 = (1.0 if r7 < -1.4449085893999975e-10 else 0.0)
+    r8 = (_m2 if (_m2 := (0.0 if 0.0 >= r11 else r11)) >= r8 else r8 if r8 >= _m2 else math.nan)
+    r8 = r8 + 1.0
+    r50 = (1.0 if r50 <= 1e-09 else 0.0)
+    r11 = (1.0 if r12 <= 3.48408995890292e-14 else 0.0)
+    r83 = (1.0 if r7 <= 1.4449085893999975e-12 else 0.0)
+    r25 = (1.0 if r25 <= 2.0877608317218905e-36 else 0.0)
+    r33 = (1.0 if r33 <= 2.0877608317218905e-36 else 0.0)
+    r25 = (_m5 if (_m5 := (_m4 if (_m4 := (_m3 if (_m3 := (r50 if r50 >= r11 else r11 if r11 >= r50 else math.nan)) >= r83 else r83 if r83 >= _m3 else math.nan)) >= r25 else r25 if r25 >= _m4 else math.nan)) >= r33 else r33 if r33 >= _m5 else math.nan)
+    r25 = r8 + 4.0*r25
+    r65 = (1.0 if r65 <= 1e-09 else 0.0)
+    r20 = (1.0 if r20 <= 2.0877608317218905e-36 else 0.0)
+    r29 = (1.0 if r29 <= 2.0877608317218905e-36 else 0.0)
+    r20 = (_m8 if (_m8 := (_m7 if (_m7 := (_m6 if (_m6 := (r65 if r65 >= r11 else r11 if r11 >= r65 else math.nan)) >= r83 else r83 if r83 >= _m6 else math.nan)) >= r20 else r20 if r20 >= _m7 else math.nan)) >= r29 else r29 if r29 >= _m8 else math.nan)
+    r20 = r8 + 4.0*r20
+    r32 = (1.0 if r32 <= 1e-09 else 0.0)
+    r37 = (1.0 if r37 <= 2.0877608317218905e-36 else 0.0)
+    r37 = (_m11 if (_m11 := (_m10 if (_m10 := (_m9 if (_m9 := (r32 if r32 >= r11 else r11 if r11 >= r32 else math.nan)) >= r83 else r83 if r83 >= _m9 else math.nan)) >= r33 else r33 if r33 >= _m10 else math.nan)) >= r37 else r37 if r37 >= _m11 else math.nan)
+    r37 = r8 + 4.0*r37
+    r30 = (1.0 if r30 <= 1e-09 else 0.0)
+    r35 = (1.0 if r35 <= 2.0877608317218905e-36 else 0.0)
+    r35 = (_m14 if (_m14 := (_m13 if (_m13 := (_m12 if (_m12 := (r11 if r11 >= r30 else r30 if r30 >= r11 else math.nan)) >= r83 else r83 if r83 >= _m12 else math.nan)) >= r29 else r29 if r29 >= _m13 else math.nan)) >= r35 else r35 if r35 >= _m14 else math.nan)
+    r35 = r8 + 4.0*r35
+    r7 = (1.0 if r7 <= 1.4449085893999977e-18 else 0.0)
+    r7 = 1.0 - r7
+    r12 = (1.0 if r12 <= 3.484089958902921e-20 else 0.0)
+    r12 = 1.0 - r12
+    r8 = r7*r12
+    r2 = r2*r4
+    r5 = qy*r5
+    r4 = qw*qz*r4
+    r2 = -r1 - r2
+    r4 = r4 + r5
+    r40 = r39 - r40
+    r39 = math.atan2(r6, r31)
+    r43 = math.atan2(r43, r23)
+    r17 = math.atan2(r17, r16)
+    r48 = r2*r24 + r4*r47 + r40*r48
+    r45 = r2*r26 + r4*r46 + r40*r45
+    r6 = r4*r31 - r2*r6
+    r31 = math.atan2(r52, r49)
+    r44 = math.atan2(r53, r44)
+    r45 = r54*r48 + r55*r6 + r45*r53
+    r48 = r6*r49 - r48*r52
+    r48 = math.atan2(r48, r45)
+    r45 = (r56 + r31 if r31 > 0.0 else r31 + 3.141592653589793)
+    r52 = (r56 + r48 if r48 > 0.0 else r48 + 3.141592653589793)
+    r51 = (1.0 if r51 else 0.0)
+    r49 = math.atan2(r57, r28)
+    r58 = math.atan2(r58, r22)
+    r63 = r2*r18 + r62*r4 + r63*r40
+    r60 = r2*r19 + r61*r4 + r60*r40
+    r57 = r4*r28 - r2*r57
+    r28 = math.atan2(r67, r64)
+    r59 = math.atan2(r68, r59)
+    r60 = r69*r63 + r70*r57 + r60*r68
+    r63 = r57*r64 - r63*r67
+    r63 = math.atan2(r63, r60)
+    r60 = (r56 + r28 if r28 > 0.0 else r28 + 3.141592653589793)
+    r67 = (r56 + r63 if r63 > 0.0 else r63 + 3.141592653589793)
+    r66 = (1.0 if r66 else 0.0)
+    r71 = math.atan2(r71, r21)
+    r9 = math.atan2(r9, r15)
+    r76 = r2*r10 + r4*r75 + r40*r76
+    r73 = r2*r38 + r4*r74 + r40*r73
+    r74 = math.atan2(r34, r79)
+    r72 = math.atan2(r80, r72)
+    r73 = r81*r6 + r77*r76 + r73*r80
+    r76 = r6*r79 - r76*r34
+    r76 = math.atan2(r76, r73)
+    r73 = (r56 + r74 if r74 > 0.0 else r74 + 3.141592653589793)
+    r6 = (r56 + r76 if r76 > 0.0 else r76 + 3.141592653589793)
+    r78 = (1.0 if r78 else 0.0)
+    r82 = math.atan2(r82, r36)
+    r87 = r2*r13 + r4*r86 + r40*r87
+    r40 = r2*r14 + r4*r85 + r40*r84
+    r4 = math.atan2(r27, r90)
+    r0 = math.atan2(r42, r0)
+    r40 = r41*r57 + r88*r87 + r40*r42
+    r87 = r57*r90 - r87*r27
+    r87 = math.atan2(r87, r40)
+    r40 = (r56 + r4 if r4 > 0.0 else r4 + 3.141592653589793)
+    r56 = (r56 + r87 if r87 > 0.0 else r87 + 3.141592653589793)
+    r89 = (1.0 if r89 else 0.0)
+    return _PACK_IK(
+        r39,
+        r43,
+        r17,
+        r31,
+        r44,
+        r48,
+        r39,
+        r43,
+        r17,
+        r45,
+        -r44,
+        r52,
+        r49,
+        r58,
+        r17,
+        r28,
+        r59,
+        r63,
+        r49,
+        r58,
+        r17,
+        r60,
+        -r59,
+        r67,
+        r39,
+        r71,
+        r9,
+        r74,
+        r72,
+        r76,
+        r39,
+        r71,
+        r9,
+        r73,
+        -r72,
+        r6,
+        r49,
+        r82,
+        r9,
+        r4,
+        r0,
+        r87,
+        r49,
+        r82,
+        r9,
+        r40,
+        -r0,
+        r56,
+        r25,
+        r25,
+        r20,
+        r20,
+        r37,
+        r37,
+        r35,
+        r35,
         1.0,
-        1.0 - v134,
-        t59,
-        t59*(1.0 - v180),
-        t60,
-        t60*(1.0 - v222),
-        t61,
-        t61*(1.0 - v263),
-        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1202043.5056186612) else 1.0),
-    ]
+        1.0 - r51,
+        r7,
+        r7*(1.0 - r66),
+        r12,
+        r12*(1.0 - r78),
+        r8,
+        r8*(1.0 - r89),
+        (0.0 if (abs(r3 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1202043.5056186612) else 1.0),
+    )
 
 
-# ops: mul=221 add=142 neg=17 div=15 sqrt=16 trig=1 (atan2=1) cmp=78 (one np.arctan2 of 20 angles)
+# ops: mul=221 add=142 neg=17 div=15 sqrt=16 trig=20 (atan2=20) cmp=97
 def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
-    """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    t0 = qx*qx
-    t1 = qy*qy
-    t2 = qz*qz
-    v0 = qw*qw + t0 + t1 + t2
-    v1 = 2.0/(0.5 if 0.5 >= v0 else v0)
-    t3 = qx*v1
-    t4 = qy*v1
-    v3 = t1*v1
-    t5 = v3 - 1.0
-    t6 = px*px + py*py
-    t7 = 4322.769135635166
-    t8 = 4.318e-05*t7
-    v17 = pz - 0.67183
-    v18 = t6 + v17*v17
-    v19 = 0.5*v18 - 0.19791478625
-    v20 = _maximum(-t8, _minimum(t8, v19))
-    v21 = 0.0348408995890292 - v20*v20
-    v22 = math.sqrt((0.0 if 0.0 >= v21 else v21))
-    t9 = 5.351504760190242*v22
-    t10 = 0.25158764852214427*v20
-    t11 = 0.25158764852214427*v22
-    t12 = 5.351504760190242*v20
-    v26 = t10 + t9
-    v27 = t11 - t12
-    v31 = 0.4318*v26 + 0.0203*v27
-    v33 = v31 + 0.67183
-    v34 = v33 - 0.67183
-    t13 = v17*v34
-    v30 = 0.0203*v26 - 0.4318*v27
-    v32 = v30 + 0.4318
-    v35 = t6 - 0.0225150025
-    v36 = math.sqrt((0.0 if 0.0 >= v35 else v35))
-    t14 = v32*v36
-    t15 = v17*v32
-    t16 = v34*v36
-    v40 = t13 + t14
-    v41 = t15 - t16
-    v42 = v40*v40 + v41*v41
-    t17 = v42 <= 2.0877608317218908e-60
-    t18 = 0.15005*py
-    t19 = px*v36
-    t20 = 0.15005*px
-    t21 = py*v36
-    v47 = t19 - t18
-    v48 = t20 + t21
-    v49 = v47*v47 + v48*v48
-    t22 = v49 <= 2.0877608317218908e-60
-    v54 = t13 - t14
-    v55 = t15 + t16
-    v56 = v54*v54 + v55*v55
-    t23 = v56 <= 2.0877608317218908e-60
-    v61 = -t18 - t19
-    v62 = t20 - t21
-    v63 = v61*v61 + v62*v62
-    t24 = v63 <= 2.0877608317218908e-60
-    v28 = t10 - t9
-    v29 = -t11 - t12
-    v69 = 0.4318*v28 + 0.0203*v29
-    v71 = v69 + 0.67183
-    v72 = v71 - 0.67183
-    t25 = v17*v72
-    v68 = 0.0203*v28 - 0.4318*v29
-    v70 = v68 + 0.4318
-    t26 = v36*v70
-    t27 = v17*v70
-    t28 = v36*v72
-    v73 = t25 + t26
-    v74 = t27 - t28
-    v75 = v73*v73 + v74*v74
-    t29 = v75 <= 2.0877608317218908e-60
-    v80 = t25 - t26
-    v81 = t27 + t28
-    v82 = v80*v80 + v81*v81
-    t30 = v82 <= 2.0877608317218908e-60
-    v6 = qz*t3
-    v9 = qw*t4
-    v11 = v6 + v9
-    v7 = qz*t4
-    v8 = qw*t3
-    v12 = v7 - v8
-    v51 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v49 else v49))
-    v52 = (1.0 if t22 else v47*v51)
-    v53 = (0.0 if t22 else v48*v51)
-    v88 = v12*v52 - v11*v53
-    t31 = v88*v88
-    v2 = t0*v1
-    v13 = -t5 - v2
-    v44 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v42 else v42))
-    v45 = (1.0 if t17 else v40*v44)
-    v46 = (0.0 if t17 else v41*v44)
-    v87 = v11*v52 + v12*v53
-    v89 = v13*v46 + v45*v87
-    v90 = v13*v45 - v46*v87
-    v91 = v26*v89 + v27*v90
-    v102 = math.sqrt(t31 + v91*v91)
-    t32 = v102 <= 1e-13
-    v106 = 1.0/(1e-13 if 1e-13 >= v102 else v102)
-    v107 = (1.0 if t32 else -(v106*v91))
-    v108 = (0.0 if t32 else -(v106*v88))
-    v4 = t2*v1
-    v14 = -t5 - v4
-    v10 = qw*qz*v1
-    v5 = qy*t3
-    v15 = v10 + v5
-    v94 = v15*v52 - v14*v53
-    v16 = v6 - v9
-    v93 = v14*v52 + v15*v53
-    v95 = v16*v46 + v45*v93
-    v96 = v16*v45 - v46*v93
-    v97 = v26*v95 + v27*v96
-    v112 = v107*v94 - v108*v97
-    v92 = v26*v90 - v27*v89
-    v103 = 1.0/math.sqrt(v102*v102 + v92*v92)
-    v104 = v103*v92
-    v105 = v102*v103
-    v111 = v107*v97 + v108*v94
-    v98 = v26*v96 - v27*v95
-    v113 = v104*v111 + v105*v98
-    v115 = v112*v112 + v113*v113
-    t33 = v115 <= 1e-60
-    t34 = -3.141592653589793
-    v65 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v63 else v63))
-    v66 = (1.0 if t24 else v61*v65)
-    v67 = (0.0 if t24 else v62*v65)
-    v127 = v12*v66 - v11*v67
-    t35 = v127*v127
-    v126 = v11*v66 + v12*v67
-    v58 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v56 else v56))
-    v59 = (1.0 if t23 else v54*v58)
-    v60 = (0.0 if t23 else v55*v58)
-    v128 = v126*v59 + v13*v60
-    v129 = v13*v59 - v126*v60
-    v130 = v128*v26 + v129*v27
-    v140 = math.sqrt(t35 + v130*v130)
-    t36 = v140 <= 1e-13
-    v133 = v15*v66 - v14*v67
-    v132 = v14*v66 + v15*v67
-    v134 = v132*v59 + v16*v60
-    v135 = v16*v59 - v132*v60
-    v136 = v134*v26 + v135*v27
-    v144 = 1.0/(1e-13 if 1e-13 >= v140 else v140)
-    v145 = (1.0 if t36 else -(v130*v144))
-    v146 = (0.0 if t36 else -(v127*v144))
-    v150 = v133*v145 - v136*v146
-    v137 = v135*v26 - v134*v27
-    v131 = v129*v26 - v128*v27
-    v141 = 1.0/math.sqrt(v131*v131 + v140*v140)
-    v142 = v131*v141
-    v143 = v140*v141
-    v149 = v133*v146 + v136*v145
-    v151 = v137*v143 + v142*v149
-    v153 = v150*v150 + v151*v151
-    t37 = v153 <= 1e-60
-    v77 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v75 else v75))
-    v78 = (1.0 if t29 else v73*v77)
-    v79 = (0.0 if t29 else v74*v77)
-    v163 = v13*v79 + v78*v87
-    v164 = v13*v78 - v79*v87
-    v165 = v163*v28 + v164*v29
-    v173 = math.sqrt(t31 + v165*v165)
-    t38 = v173 <= 1e-13
-    v167 = v16*v79 + v78*v93
-    v168 = v16*v78 - v79*v93
-    v169 = v167*v28 + v168*v29
-    v177 = 1.0/(1e-13 if 1e-13 >= v173 else v173)
-    v178 = (1.0 if t38 else -(v165*v177))
-    v179 = (0.0 if t38 else -(v177*v88))
-    v183 = v178*v94 - v169*v179
-    v170 = v168*v28 - v167*v29
-    v166 = v164*v28 - v163*v29
-    v174 = 1.0/math.sqrt(v166*v166 + v173*v173)
-    v175 = v166*v174
-    v176 = v173*v174
-    v182 = v169*v178 + v179*v94
-    v184 = v170*v176 + v175*v182
-    v186 = v183*v183 + v184*v184
-    t39 = v186 <= 1e-60
-    v84 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v82 else v82))
-    v85 = (1.0 if t30 else v80*v84)
-    v86 = (0.0 if t30 else v81*v84)
-    v196 = v126*v85 + v13*v86
-    v197 = v13*v85 - v126*v86
-    v198 = v196*v28 + v197*v29
-    v205 = math.sqrt(t35 + v198*v198)
-    t40 = v205 <= 1e-13
-    v200 = v132*v85 + v16*v86
-    v201 = v16*v85 - v132*v86
-    v202 = v200*v28 + v201*v29
-    v209 = 1.0/(1e-13 if 1e-13 >= v205 else v205)
-    v210 = (1.0 if t40 else -(v198*v209))
-    v211 = (0.0 if t40 else -(v127*v209))
-    v215 = v133*v210 - v202*v211
-    v203 = v201*v28 - v200*v29
-    v199 = v197*v28 - v196*v29
-    v206 = 1.0/math.sqrt(v199*v199 + v205*v205)
-    v207 = v199*v206
-    v208 = v205*v206
-    v214 = v133*v211 + v202*v210
-    v216 = v203*v208 + v207*v214
-    v218 = v215*v215 + v216*v216
-    t41 = v218 <= 1e-60
-    v23 = (1.0 if abs(v19) > 4.3180000004318e-05*t7 else 0.0)
-    v37 = (1.0 if v35 < -1.4449085893999975e-10 else 0.0)
-    v124 = _maximum((0.0 if 0.0 >= v23 else v23), v37)
-    t42 = v124 + 1.0
-    v109 = (1.0 if v102 <= 1e-09 else 0.0)
-    v24 = (1.0 if v21 <= 3.48408995890292e-14 else 0.0)
-    v38 = (1.0 if v35 <= 1.4449085893999975e-12 else 0.0)
-    v43 = (1.0 if v42 <= 2.0877608317218905e-36 else 0.0)
-    v50 = (1.0 if v49 <= 2.0877608317218905e-36 else 0.0)
-    v125 = _maximum(_maximum(_maximum(_maximum(v109, v24), v38), v43), v50)
-    t43 = t42 + 4.0*v125
-    v147 = (1.0 if v140 <= 1e-09 else 0.0)
-    v57 = (1.0 if v56 <= 2.0877608317218905e-36 else 0.0)
-    v64 = (1.0 if v63 <= 2.0877608317218905e-36 else 0.0)
-    v162 = _maximum(_maximum(_maximum(_maximum(v147, v24), v38), v57), v64)
-    t44 = t42 + 4.0*v162
-    v180 = (1.0 if v173 <= 1e-09 else 0.0)
-    v76 = (1.0 if v75 <= 2.0877608317218905e-36 else 0.0)
-    v195 = _maximum(_maximum(_maximum(_maximum(v180, v24), v38), v50), v76)
-    t45 = t42 + 4.0*v195
-    v212 = (1.0 if v205 <= 1e-09 else 0.0)
-    v83 = (1.0 if v82 <= 2.0877608317218905e-36 else 0.0)
-    v227 = _maximum(_maximum(_maximum(_maximum(v212, v24), v38), v64), v83)
-    t46 = t42 + 4.0*v227
-    v39 = (1.0 if v35 <= 1.4449085893999977e-18 else 0.0)
-    t47 = 1.0 - v39
-    v25 = (1.0 if v21 <= 3.484089958902921e-20 else 0.0)
-    t48 = 1.0 - v25
-    t49 = t47*t48
-    v110 = (1.0 if t32 else 0.0)
-    v117 = (1.0 if t33 else v113)
-    v118 = (0.0 if t33 else v112)
-    v148 = (1.0 if t36 else 0.0)
-    v155 = (1.0 if t37 else v151)
-    v156 = (0.0 if t37 else v150)
-    v181 = (1.0 if t38 else 0.0)
-    v188 = (1.0 if t39 else v184)
-    v189 = (0.0 if t39 else v183)
-    v213 = (1.0 if t40 else 0.0)
-    v220 = (1.0 if t41 else v216)
-    v221 = (0.0 if t41 else v215)
-    v99, v100, v101, v119, v120, v121, v138, v139, v157, v158, v159, v171, v172, v190, v191, v192, v204, v222, v223, v224 = np.arctan2([v53, v46, v27, v108, v105, v118, v67, v60, v146, v143, v156, v79, v29, v179, v176, v189, v86, v211, v208, v221], [v52, v45, v26, v107, v104, v117, v66, v59, v145, v142, v155, v78, v28, v178, v175, v188, v85, v210, v207, v220]).tolist()
-    v122 = (t34 + v119 if v119 > 0.0 else v119 + 3.141592653589793)
-    v123 = (t34 + v121 if v121 > 0.0 else v121 + 3.141592653589793)
-    v160 = (t34 + v157 if v157 > 0.0 else v157 + 3.141592653589793)
-    v161 = (t34 + v159 if v159 > 0.0 else v159 + 3.141592653589793)
-    v193 = (t34 + v190 if v190 > 0.0 else v190 + 3.141592653589793)
-    v194 = (t34 + v192 if v192 > 0.0 else v192 + 3.141592653589793)
-    v225 = (t34 + v222 if v222 > 0.0 else v222 + 3.141592653589793)
-    v226 = (t34 + v224 if v224 > 0.0 else v224 + 3.141592653589793)
-    return [
-        v99,
-        v100,
-        v101,
-        v119,
-        v120,
-        v121,
-        v99,
-        v100,
-        v101,
-        v122,
-        -v120,
-        v123,
-        v138,
-        v139,
-        v101,
-        v157,
-        v158,
-        v159,
-        v138,
-        v139,
-        v101,
-        v160,
-        -v158,
-        v161,
-        v99,
-        v171,
-        v172,
-        v190,
-        v191,
-        v192,
-        v99,
-        v171,
-        v172,
-        v193,
-        -v191,
-        v194,
-        v138,
-        v204,
-        v172,
-        v222,
-        v223,
-        v224,
-        v138,
-        v204,
-        v172,
-        v225,
-        -v223,
-        v226,
-        t43,
-        t43,
-        t44,
-        t44,
-        t45,
-        t45,
-        t46,
-        t46,
+    """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch; one point as Python floats, its list as float64 bytes out (raises where NumPy gives NaN/inf)"""
+    r0 = qx*qx
+    r1 = qy*qy
+    r2 = qz*qz
+    r3 = qw*qw + r0 + r1 + r2
+    r4 = 2.0/(0.5 if 0.5 >= r3 else r3)
+    r5 = qx*r4
+    r6 = qy*r4
+    r1 = r1*r4
+    r1 = r1 - 1.0
+    r7 = px*px + py*py
+    r8 = 4322.769135635166
+    r9 = 4.318e-05*r8
+    r10 = pz - 0.67183
+    r11 = r7 + r10*r10
+    r11 = 0.5*r11 - 0.19791478625
+    r9 = (_m0 if (_m0 := -r9) >= (_m1 := (r9 if r9 <= r11 else r11 if r11 <= r9 else math.nan)) else _m1 if _m1 >= _m0 else math.nan)
+    r12 = 0.0348408995890292 - r9*r9
+    r13 = math.sqrt((0.0 if 0.0 >= r12 else r12))
+    r14 = 5.351504760190242*r13
+    r15 = 0.25158764852214427*r9
+    r13 = 0.25158764852214427*r13
+    r9 = 5.351504760190242*r9
+    r16 = r15 + r14
+    r17 = r13 - r9
+    r18 = 0.4318*r16 + 0.0203*r17
+    r18 = r18 + 0.67183
+    r18 = r18 - 0.67183
+    r19 = r10*r18
+    r20 = 0.0203*r16 - 0.4318*r17
+    r20 = r20 + 0.4318
+    r7 = r7 - 0.0225150025
+    r21 = math.sqrt((0.0 if 0.0 >= r7 else r7))
+    r22 = r20*r21
+    r20 = r10*r20
+    r18 = r18*r21
+    r23 = r19 + r22
+    r24 = r20 - r18
+    r25 = r23*r23 + r24*r24
+    r26 = r25 <= 2.0877608317218908e-60
+    r27 = 0.15005*py
+    r28 = px*r21
+    r29 = 0.15005*px
+    r30 = py*r21
+    r31 = r28 - r27
+    r32 = r29 + r30
+    r33 = r31*r31 + r32*r32
+    r34 = r33 <= 2.0877608317218908e-60
+    r22 = r19 - r22
+    r18 = r20 + r18
+    r20 = r22*r22 + r18*r18
+    r19 = r20 <= 2.0877608317218908e-60
+    r28 = -r27 - r28
+    r30 = r29 - r30
+    r29 = r28*r28 + r30*r30
+    r27 = r29 <= 2.0877608317218908e-60
+    r15 = r15 - r14
+    r9 = -r13 - r9
+    r13 = 0.4318*r15 + 0.0203*r9
+    r13 = r13 + 0.67183
+    r13 = r13 - 0.67183
+    r14 = r10*r13
+    r35 = 0.0203*r15 - 0.4318*r9
+    r35 = r35 + 0.4318
+    r36 = r21*r35
+    r35 = r10*r35
+    r13 = r21*r13
+    r21 = r14 + r36
+    r10 = r35 - r13
+    r37 = r21*r21 + r10*r10
+    r38 = r37 <= 2.0877608317218908e-60
+    r36 = r14 - r36
+    r13 = r35 + r13
+    r35 = r36*r36 + r13*r13
+    r14 = r35 <= 2.0877608317218908e-60
+    r39 = qz*r5
+    r40 = qw*r6
+    r41 = r39 + r40
+    r6 = qz*r6
+    r42 = qw*r5
+    r42 = r6 - r42
+    r6 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r33 else r33))
+    r31 = (1.0 if r34 else r31*r6)
+    r6 = (0.0 if r34 else r32*r6)
+    r34 = r42*r31 - r41*r6
+    r32 = r34*r34
+    r0 = r0*r4
+    r0 = -r1 - r0
+    r43 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r25 else r25))
+    r23 = (1.0 if r26 else r23*r43)
+    r43 = (0.0 if r26 else r24*r43)
+    r26 = r41*r31 + r42*r6
+    r24 = r0*r43 + r23*r26
+    r44 = r0*r23 - r43*r26
+    r45 = r16*r24 + r17*r44
+    r46 = math.sqrt(r32 + r45*r45)
+    r47 = r46 <= 1e-13
+    r48 = 1.0/(1e-13 if 1e-13 >= r46 else r46)
+    r45 = (1.0 if r47 else -(r48*r45))
+    r48 = (0.0 if r47 else -(r48*r34))
+    r2 = r2*r4
+    r2 = -r1 - r2
+    r4 = qw*qz*r4
+    r5 = qy*r5
+    r5 = r4 + r5
+    r4 = r5*r31 - r2*r6
+    r40 = r39 - r40
+    r39 = r2*r31 + r5*r6
+    r1 = r40*r43 + r23*r39
+    r49 = r40*r23 - r43*r39
+    r50 = r16*r1 + r17*r49
+    r51 = r45*r4 - r48*r50
+    r44 = r16*r44 - r17*r24
+    r24 = 1.0/math.sqrt(r46*r46 + r44*r44)
+    r44 = r24*r44
+    r24 = r46*r24
+    r50 = r45*r50 + r48*r4
+    r49 = r16*r49 - r17*r1
+    r49 = r44*r50 + r24*r49
+    r50 = r51*r51 + r49*r49
+    r50 = r50 <= 1e-60
+    r1 = -3.141592653589793
+    r52 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r29 else r29))
+    r28 = (1.0 if r27 else r28*r52)
+    r52 = (0.0 if r27 else r30*r52)
+    r27 = r42*r28 - r41*r52
+    r30 = r27*r27
+    r42 = r41*r28 + r42*r52
+    r41 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r20 else r20))
+    r22 = (1.0 if r19 else r22*r41)
+    r41 = (0.0 if r19 else r18*r41)
+    r19 = r42*r22 + r0*r41
+    r18 = r0*r22 - r42*r41
+    r53 = r19*r16 + r18*r17
+    r54 = math.sqrt(r30 + r53*r53)
+    r55 = r54 <= 1e-13
+    r56 = r5*r28 - r2*r52
+    r5 = r2*r28 + r5*r52
+    r2 = r5*r22 + r40*r41
+    r57 = r40*r22 - r5*r41
+    r58 = r2*r16 + r57*r17
+    r59 = 1.0/(1e-13 if 1e-13 >= r54 else r54)
+    r53 = (1.0 if r55 else -(r53*r59))
+    r59 = (0.0 if r55 else -(r27*r59))
+    r60 = r56*r53 - r58*r59
+    r57 = r57*r16 - r2*r17
+    r18 = r18*r16 - r19*r17
+    r19 = 1.0/math.sqrt(r18*r18 + r54*r54)
+    r18 = r18*r19
+    r19 = r54*r19
+    r58 = r56*r59 + r58*r53
+    r58 = r57*r19 + r18*r58
+    r57 = r60*r60 + r58*r58
+    r57 = r57 <= 1e-60
+    r2 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r37 else r37))
+    r21 = (1.0 if r38 else r21*r2)
+    r2 = (0.0 if r38 else r10*r2)
+    r38 = r0*r2 + r21*r26
+    r26 = r0*r21 - r2*r26
+    r10 = r38*r15 + r26*r9
+    r32 = math.sqrt(r32 + r10*r10)
+    r61 = r32 <= 1e-13
+    r62 = r40*r2 + r21*r39
+    r39 = r40*r21 - r2*r39
+    r63 = r62*r15 + r39*r9
+    r64 = 1.0/(1e-13 if 1e-13 >= r32 else r32)
+    r10 = (1.0 if r61 else -(r10*r64))
+    r64 = (0.0 if r61 else -(r64*r34))
+    r34 = r10*r4 - r63*r64
+    r39 = r39*r15 - r62*r9
+    r26 = r26*r15 - r38*r9
+    r38 = 1.0/math.sqrt(r26*r26 + r32*r32)
+    r26 = r26*r38
+    r38 = r32*r38
+    r63 = r63*r10 + r64*r4
+    r63 = r39*r38 + r26*r63
+    r39 = r34*r34 + r63*r63
+    r39 = r39 <= 1e-60
+    r4 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r35 else r35))
+    r36 = (1.0 if r14 else r36*r4)
+    r4 = (0.0 if r14 else r13*r4)
+    r14 = r42*r36 + r0*r4
+    r42 = r0*r36 - r42*r4
+    r0 = r14*r15 + r42*r9
+    r30 = math.sqrt(r30 + r0*r0)
+    r13 = r30 <= 1e-13
+    r62 = r5*r36 + r40*r4
+    r5 = r40*r36 - r5*r4
+    r40 = r62*r15 + r5*r9
+    r65 = 1.0/(1e-13 if 1e-13 >= r30 else r30)
+    r0 = (1.0 if r13 else -(r0*r65))
+    r65 = (0.0 if r13 else -(r27*r65))
+    r27 = r56*r0 - r40*r65
+    r5 = r5*r15 - r62*r9
+    r42 = r42*r15 - r14*r9
+    r14 = 1.0/math.sqrt(r42*r42 + r30*r30)
+    r42 = r42*r14
+    r14 = r30*r14
+    r40 = r56*r65 + r40*r0
+    r40 = r5*r14 + r42*r40
+    r5 = r27*r27 + r40*r40
+    r5 = r5 <= 1e-60
+    r11 = (1.0 if abs(r11) > 4.3180000004318e-05*r8 else 0.0)
+    r8 = (1.0 if r7 < -1.4449085893999975e-10 else 0.0)
+    r8 = (_m2 if (_m2 := (0.0 if 0.0 >= r11 else r11)) >= r8 else r8 if r8 >= _m2 else math.nan)
+    r8 = r8 + 1.0
+    r46 = (1.0 if r46 <= 1e-09 else 0.0)
+    r11 = (1.0 if r12 <= 3.48408995890292e-14 else 0.0)
+    r56 = (1.0 if r7 <= 1.4449085893999975e-12 else 0.0)
+    r25 = (1.0 if r25 <= 2.0877608317218905e-36 else 0.0)
+    r33 = (1.0 if r33 <= 2.0877608317218905e-36 else 0.0)
+    r25 = (_m5 if (_m5 := (_m4 if (_m4 := (_m3 if (_m3 := (r46 if r46 >= r11 else r11 if r11 >= r46 else math.nan)) >= r56 else r56 if r56 >= _m3 else math.nan)) >= r25 else r25 if r25 >= _m4 else math.nan)) >= r33 else r33 if r33 >= _m5 else math.nan)
+    r25 = r8 + 4.0*r25
+    r54 = (1.0 if r54 <= 1e-09 else 0.0)
+    r20 = (1.0 if r20 <= 2.0877608317218905e-36 else 0.0)
+    r29 = (1.0 if r29 <= 2.0877608317218905e-36 else 0.0)
+    r20 = (_m8 if (_m8 := (_m7 if (_m7 := (_m6 if (_m6 := (r54 if r54 >= r11 else r11 if r11 >= r54 else math.nan)) >= r56 else r56 if r56 >= _m6 else math.nan)) >= r20 else r20 if r20 >= _m7 else math.nan)) >= r29 else r29 if r29 >= _m8 else math.nan)
+    r20 = r8 + 4.0*r20
+    r32 = (1.0 if r32 <= 1e-09 else 0.0)
+    r37 = (1.0 if r37 <= 2.0877608317218905e-36 else 0.0)
+    r37 = (_m11 if (_m11 := (_m10 if (_m10 := (_m9 if (_m9 := (r32 if r32 >= r11 else r11 if r11 >= r32 else math.nan)) >= r56 else r56 if r56 >= _m9 else math.nan)) >= r33 else r33 if r33 >= _m10 else math.nan)) >= r37 else r37 if r37 >= _m11 else math.nan)
+    r37 = r8 + 4.0*r37
+    r30 = (1.0 if r30 <= 1e-09 else 0.0)
+    r35 = (1.0 if r35 <= 2.0877608317218905e-36 else 0.0)
+    r35 = (_m14 if (_m14 := (_m13 if (_m13 := (_m12 if (_m12 := (r30 if r30 >= r11 else r11 if r11 >= r30 else math.nan)) >= r56 else r56 if r56 >= _m12 else math.nan)) >= r29 else r29 if r29 >= _m13 else math.nan)) >= r35 else r35 if r35 >= _m14 else math.nan)
+    r35 = r8 + 4.0*r35
+    r7 = (1.0 if r7 <= 1.4449085893999977e-18 else 0.0)
+    r7 = 1.0 - r7
+    r12 = (1.0 if r12 <= 3.484089958902921e-20 else 0.0)
+    r12 = 1.0 - r12
+    r8 = r7*r12
+    r6 = math.atan2(r6, r31)
+    r43 = math.atan2(r43, r23)
+    r17 = math.atan2(r17, r16)
+    r47 = (1.0 if r47 else 0.0)
+    r49 = (1.0 if r50 else r49)
+    r50 = (0.0 if r50 else r51)
+    r48 = math.atan2(r48, r45)
+    r24 = math.atan2(r24, r44)
+    r50 = math.atan2(r50, r49)
+    r49 = (r1 + r48 if r48 > 0.0 else r48 + 3.141592653589793)
+    r44 = (r1 + r50 if r50 > 0.0 else r50 + 3.141592653589793)
+    r52 = math.atan2(r52, r28)
+    r41 = math.atan2(r41, r22)
+    r55 = (1.0 if r55 else 0.0)
+    r58 = (1.0 if r57 else r58)
+    r57 = (0.0 if r57 else r60)
+    r59 = math.atan2(r59, r53)
+    r19 = math.atan2(r19, r18)
+    r57 = math.atan2(r57, r58)
+    r58 = (r1 + r59 if r59 > 0.0 else r59 + 3.141592653589793)
+    r18 = (r1 + r57 if r57 > 0.0 else r57 + 3.141592653589793)
+    r2 = math.atan2(r2, r21)
+    r9 = math.atan2(r9, r15)
+    r61 = (1.0 if r61 else 0.0)
+    r63 = (1.0 if r39 else r63)
+    r39 = (0.0 if r39 else r34)
+    r64 = math.atan2(r64, r10)
+    r38 = math.atan2(r38, r26)
+    r39 = math.atan2(r39, r63)
+    r63 = (r1 + r64 if r64 > 0.0 else r64 + 3.141592653589793)
+    r26 = (r1 + r39 if r39 > 0.0 else r39 + 3.141592653589793)
+    r4 = math.atan2(r4, r36)
+    r13 = (1.0 if r13 else 0.0)
+    r40 = (1.0 if r5 else r40)
+    r5 = (0.0 if r5 else r27)
+    r65 = math.atan2(r65, r0)
+    r14 = math.atan2(r14, r42)
+    r5 = math.atan2(r5, r40)
+    r40 = (r1 + r65 if r65 > 0.0 else r65 + 3.141592653589793)
+    r1 = (r1 + r5 if r5 > 0.0 else r5 + 3.141592653589793)
+    return _PACK_IK(
+        r6,
+        r43,
+        r17,
+        r48,
+        r24,
+        r50,
+        r6,
+        r43,
+        r17,
+        r49,
+        -r24,
+        r44,
+        r52,
+        r41,
+        r17,
+        r59,
+        r19,
+        r57,
+        r52,
+        r41,
+        r17,
+        r58,
+        -r19,
+        r18,
+        r6,
+        r2,
+        r9,
+        r64,
+        r38,
+        r39,
+        r6,
+        r2,
+        r9,
+        r63,
+        -r38,
+        r26,
+        r52,
+        r4,
+        r9,
+        r65,
+        r14,
+        r5,
+        r52,
+        r4,
+        r9,
+        r40,
+        -r14,
+        r1,
+        r25,
+        r25,
+        r20,
+        r20,
+        r37,
+        r37,
+        r35,
+        r35,
         1.0,
-        1.0 - v110,
-        t47,
-        t47*(1.0 - v148),
-        t48,
-        t48*(1.0 - v181),
-        t49,
-        t49*(1.0 - v213),
-        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1202043.5056186612) else 1.0),
-    ]
+        1.0 - r47,
+        r7,
+        r7*(1.0 - r55),
+        r12,
+        r12*(1.0 - r61),
+        r8,
+        r8*(1.0 - r13),
+        (0.0 if (abs(r3 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1202043.5056186612) else 1.0),
+    )
 
 
-# ops: mul=593 add=390 neg=26 div=35 sqrt=37 trig=1 (atan2=1) cmp=126 (one np.arctan2 of 22 angles)
+# ops: mul=593 add=390 neg=26 div=35 sqrt=37 trig=22 (atan2=22) cmp=146
 def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
-    """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    t0 = qw*qw
-    t1 = qx*qx
-    t2 = qy*qy
-    t3 = qz*qz
-    v0 = t0 + t1 + t2 + t3
-    v1 = 1.0/(0.5 if 0.5 >= v0 else v0)
-    t4 = v1 + v1
-    t5 = qw*t4
-    t6 = qy*t5
-    t7 = t3*v1
-    t8 = t1*v1
-    t9 = t0*v1 - t2*v1
-    t10 = px*px + py*py
-    t11 = 4322.769135635166
-    t12 = 4.318e-05*t11
-    v8 = pz - 0.67183
-    v9 = t10 + v8*v8
-    v10 = 0.5*v9 - 0.19791478625
-    v11 = _maximum(-t12, _minimum(t12, v10))
-    v12 = 0.0348408995890292 - v11*v11
-    v13 = math.sqrt((0.0 if 0.0 >= v12 else v12))
-    t13 = 5.351504760190242*v13
-    t14 = 0.25158764852214427*v11
-    t15 = 0.25158764852214427*v13
-    t16 = 5.351504760190242*v11
-    v17 = t13 + t14
-    t17 = v17 >= 0.0
-    v21 = math.sqrt(0.5*abs(v17) + 0.5)
-    v18 = t15 - t16
-    v22 = 0.5*v18/v21
-    v23 = (v21 if t17 else v22)
-    t18 = v23*v23
-    v24 = (v22 if t17 else v21)
-    t19 = v24*v24
-    t20 = v23*v24
-    v25 = 0.0203*t18 - 0.0203*t19 - 0.8636*t20
-    v28 = v25 + 0.4318
-    v26 = -(0.15005*t18) - 0.15005*t19
-    v31 = t10 - v26*v26
-    v32 = math.sqrt((0.0 if 0.0 >= v31 else v31))
-    t21 = v28*v32
-    t22 = v28*v8
-    v27 = 0.4318*t18 + 0.0406*t20 - 0.4318*t19
-    v29 = v27 + 0.67183
-    v30 = v29 - 0.67183
-    t23 = v30*v32
-    v36 = t21 + v30*v8
-    v37 = t22 - t23
-    v38 = v36*v36 + v37*v37
-    t24 = v38 <= 2.0877608317218908e-60
-    t25 = px*v32
-    t26 = px*v26
-    t27 = py*v32
-    v43 = py*v26 + t25
-    v44 = t27 - t26
-    v45 = v43*v43 + v44*v44
-    t28 = v45 <= 2.0877608317218908e-60
-    v50 = v30*v8 - t21
-    v51 = t22 + t23
-    v52 = v50*v50 + v51*v51
-    t29 = v52 <= 2.0877608317218908e-60
-    v57 = py*v26 - t25
-    v58 = -t26 - t27
-    v59 = v57*v57 + v58*v58
-    t30 = v59 <= 2.0877608317218908e-60
-    v19 = t14 - t13
-    t31 = v19 >= 0.0
-    v64 = math.sqrt(0.5*abs(v19) + 0.5)
-    v20 = -t15 - t16
-    v65 = 0.5*v20/v64
-    v66 = (v64 if t31 else v65)
-    t32 = v66*v66
-    v67 = (v65 if t31 else v64)
-    t33 = v67*v67
-    t34 = v66*v67
-    v68 = 0.0203*t32 - 0.0203*t33 - 0.8636*t34
-    v71 = v68 + 0.4318
-    v69 = -(0.15005*t32) - 0.15005*t33
-    v74 = t10 - v69*v69
-    v75 = math.sqrt((0.0 if 0.0 >= v74 else v74))
-    t35 = v71*v75
-    t36 = v71*v8
-    v70 = 0.4318*t32 + 0.0406*t34 - 0.4318*t33
-    v72 = v70 + 0.67183
-    v73 = v72 - 0.67183
-    t37 = v73*v75
-    v79 = t35 + v73*v8
-    v80 = t36 - t37
-    v81 = v79*v79 + v80*v80
-    t38 = v81 <= 2.0877608317218908e-60
-    t39 = px*v75
-    t40 = px*v69
-    t41 = py*v75
-    v86 = py*v69 + t39
-    v87 = t41 - t40
-    v88 = v86*v86 + v87*v87
-    t42 = v88 <= 2.0877608317218908e-60
-    v93 = v73*v8 - t35
-    v94 = t36 + t37
-    v95 = v93*v93 + v94*v94
-    t43 = v95 <= 2.0877608317218908e-60
-    v100 = py*v69 - t39
-    v101 = -t40 - t41
-    v102 = v100*v100 + v101*v101
-    t44 = v102 <= 2.0877608317218908e-60
-    v47 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v45 else v45))
-    v48 = (1.0 if t28 else v43*v47)
-    t45 = v48 >= 0.0
-    v40 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v38 else v38))
-    v41 = (1.0 if t24 else v36*v40)
-    t46 = v41 >= 0.0
-    v107 = math.sqrt(0.5*abs(v48) + 0.5)
-    v49 = (0.0 if t28 else v44*v47)
-    v108 = 0.5*v49/v107
-    v109 = (v107 if t45 else v108)
-    v111 = math.sqrt(0.5*abs(v41) + 0.5)
-    v42 = (0.0 if t24 else v37*v40)
-    v112 = 0.5*v42/v111
-    v113 = (v111 if t46 else v112)
-    v115 = v109*v113
-    v114 = (v112 if t46 else v111)
-    v117 = -(v109*v114)
-    v119 = v115*v23 + v117*v24
-    t47 = v119*v119
-    v110 = (v108 if t45 else v107)
-    v116 = v110*v114
-    v118 = v110*v113
-    v120 = v116*v23 + v118*v24
-    t48 = v120*v120
-    v121 = v117*v23 - v115*v24
-    t49 = v121*v121
-    v122 = v118*v23 - v116*v24
-    t50 = v122*v122
-    t51 = v119 + v119
-    v4 = t7 + t9 - t8
-    t52 = t51*v4
-    t53 = t51*v122
-    t54 = v120 + v120
-    t55 = t54*v121
-    t56 = v122*v4
-    t57 = v121 + v121
-    t58 = t51*v120
-    t59 = t51*v121
-    t60 = t54*v122
-    t61 = t57*v122
-    v2 = qx*qz*t4 + t6
-    v3 = 2.0*qy*qz*v1 - qx*t5
-    v123 = t47*v2 + t48*v2 + t53*v3 + t54*t56 + t55*v3 - t49*v2 - t50*v2 - t52*v121
-    v124 = t47*v3 + t49*v3 + t52*v120 + t55*v2 + t56*t57 - t48*v3 - t50*v3 - t53*v2
-    v132 = math.sqrt(v123*v123 + v124*v124)
-    t62 = v132 <= 1e-13
-    v136 = 1.0/(1e-13 if 1e-13 >= v132 else v132)
-    v137 = (1.0 if t62 else -(v123*v136))
-    t63 = v137 >= 0.0
-    v125 = t47*v4 + t50*v4 + t59*v2 + t60*v2 + t61*v3 - t48*v4 - t49*v4 - t58*v3
-    v133 = 1.0/math.sqrt(v125*v125 + v132*v132)
-    v134 = v125*v133
-    t64 = v134 >= 0.0
-    v141 = math.sqrt(0.5*abs(v137) + 0.5)
-    v138 = (0.0 if t62 else -(v124*v136))
-    v142 = 0.5*v138/v141
-    v143 = (v141 if t63 else v142)
-    v145 = math.sqrt(0.5*abs(v134) + 0.5)
-    v135 = v132*v133
-    v146 = 0.5*v135/v145
-    v147 = (v145 if t64 else v146)
-    v149 = v143*v147
-    t65 = v149*v149
-    v144 = (v142 if t63 else v141)
-    v148 = (v146 if t64 else v145)
-    v150 = v144*v148
-    t66 = v150*v150
-    v151 = -(v143*v148)
-    t67 = v151*v151
-    v152 = v144*v147
-    t68 = v152*v152
-    t69 = v149 + v149
-    v5 = t8 + t9 - t7
-    v6 = qx*qy*t4 + qz*t5
-    v7 = 2.0*qx*qz*v1 - t6
-    v128 = t47*v7 + t50*v7 + t59*v5 + t60*v5 + t61*v6 - t48*v7 - t49*v7 - t58*v6
-    t70 = t69*v128
-    t71 = t69*v152
-    t72 = v150 + v150
-    t73 = t72*v151
-    t74 = v128*v152
-    t75 = v151 + v151
-    v126 = t47*v5 + t48*v5 + t53*v6 + t55*v6 + t60*v7 - t49*v5 - t50*v5 - t59*v7
-    v127 = t47*v6 + t49*v6 + t55*v5 + t58*v7 + t61*v7 - t48*v6 - t50*v6 - t53*v5
-    v153 = t65*v126 + t66*v126 + t71*v127 + t72*t74 + t73*v127 - t67*v126 - t68*v126 - t70*v151
-    v154 = t65*v127 + t67*v127 + t70*v150 + t73*v126 + t74*t75 - t66*v127 - t68*v127 - t71*v126
-    v156 = v153*v153 + v154*v154
-    t76 = v156 <= 1e-60
-    t77 = -3.141592653589793
-    v61 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v59 else v59))
-    v62 = (1.0 if t30 else v57*v61)
-    t78 = v62 >= 0.0
-    v54 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v52 else v52))
-    v55 = (1.0 if t29 else v50*v54)
-    t79 = v55 >= 0.0
-    v167 = math.sqrt(0.5*abs(v62) + 0.5)
-    v63 = (0.0 if t30 else v58*v61)
-    v168 = 0.5*v63/v167
-    v169 = (v167 if t78 else v168)
-    v171 = math.sqrt(0.5*abs(v55) + 0.5)
-    v56 = (0.0 if t29 else v51*v54)
-    v172 = 0.5*v56/v171
-    v173 = (v171 if t79 else v172)
-    v175 = v169*v173
-    v174 = (v172 if t79 else v171)
-    v177 = -(v169*v174)
-    v179 = v175*v23 + v177*v24
-    t80 = v179*v179
-    v170 = (v168 if t78 else v167)
-    v176 = v170*v174
-    v178 = v170*v173
-    v180 = v176*v23 + v178*v24
-    t81 = v180*v180
-    v181 = v177*v23 - v175*v24
-    t82 = v181*v181
-    v182 = v178*v23 - v176*v24
-    t83 = v182*v182
-    t84 = v179 + v179
-    t85 = t84*v4
-    t86 = t84*v182
-    t87 = v180 + v180
-    t88 = t87*v181
-    t89 = v182*v4
-    t90 = v181 + v181
-    t91 = t84*v180
-    t92 = t84*v181
-    t93 = t87*v182
-    t94 = t90*v182
-    v183 = t80*v2 + t81*v2 + t86*v3 + t87*t89 + t88*v3 - t82*v2 - t83*v2 - t85*v181
-    v184 = t80*v3 + t82*v3 + t85*v180 + t88*v2 + t89*t90 - t81*v3 - t83*v3 - t86*v2
-    v191 = math.sqrt(v183*v183 + v184*v184)
-    t95 = v191 <= 1e-13
-    v195 = 1.0/(1e-13 if 1e-13 >= v191 else v191)
-    v196 = (1.0 if t95 else -(v183*v195))
-    t96 = v196 >= 0.0
-    v185 = t80*v4 + t83*v4 + t92*v2 + t93*v2 + t94*v3 - t81*v4 - t82*v4 - t91*v3
-    v192 = 1.0/math.sqrt(v185*v185 + v191*v191)
-    v193 = v185*v192
-    t97 = v193 >= 0.0
-    v200 = math.sqrt(0.5*abs(v196) + 0.5)
-    v197 = (0.0 if t95 else -(v184*v195))
-    v201 = 0.5*v197/v200
-    v202 = (v200 if t96 else v201)
-    v204 = math.sqrt(0.5*abs(v193) + 0.5)
-    v194 = v191*v192
-    v205 = 0.5*v194/v204
-    v206 = (v204 if t97 else v205)
-    v208 = v202*v206
-    t98 = v208*v208
-    v203 = (v201 if t96 else v200)
-    v207 = (v205 if t97 else v204)
-    v209 = v203*v207
-    t99 = v209*v209
-    v210 = -(v202*v207)
-    t100 = v210*v210
-    v211 = v203*v206
-    t101 = v211*v211
-    t102 = v208 + v208
-    v188 = t80*v7 + t83*v7 + t92*v5 + t93*v5 + t94*v6 - t81*v7 - t82*v7 - t91*v6
-    t103 = t102*v188
-    t104 = t102*v211
-    t105 = v209 + v209
-    t106 = t105*v210
-    t107 = v188*v211
-    t108 = v210 + v210
-    v186 = t80*v5 + t81*v5 + t86*v6 + t88*v6 + t93*v7 - t82*v5 - t83*v5 - t92*v7
-    v187 = t80*v6 + t82*v6 + t88*v5 + t91*v7 + t94*v7 - t81*v6 - t83*v6 - t86*v5
-    v212 = t104*v187 + t105*t107 + t106*v187 + t98*v186 + t99*v186 - t100*v186 - t101*v186 - t103*v210
-    v213 = t100*v187 + t103*v209 + t106*v186 + t107*t108 + t98*v187 - t101*v187 - t104*v186 - t99*v187
-    v215 = v212*v212 + v213*v213
-    t109 = v215 <= 1e-60
-    v90 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v88 else v88))
-    v91 = (1.0 if t42 else v86*v90)
-    t110 = v91 >= 0.0
-    v83 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v81 else v81))
-    v84 = (1.0 if t38 else v79*v83)
-    t111 = v84 >= 0.0
-    v225 = math.sqrt(0.5*abs(v91) + 0.5)
-    v92 = (0.0 if t42 else v87*v90)
-    v226 = 0.5*v92/v225
-    v227 = (v225 if t110 else v226)
-    v229 = math.sqrt(0.5*abs(v84) + 0.5)
-    v85 = (0.0 if t38 else v80*v83)
-    v230 = 0.5*v85/v229
-    v231 = (v229 if t111 else v230)
-    v233 = v227*v231
-    v232 = (v230 if t111 else v229)
-    v235 = -(v227*v232)
-    v237 = v233*v66 + v235*v67
-    t112 = v237*v237
-    v228 = (v226 if t110 else v225)
-    v234 = v228*v232
-    v236 = v228*v231
-    v238 = v234*v66 + v236*v67
-    t113 = v238*v238
-    v239 = v235*v66 - v233*v67
-    t114 = v239*v239
-    v240 = v236*v66 - v234*v67
-    t115 = v240*v240
-    t116 = v237 + v237
-    t117 = t116*v4
-    t118 = t116*v240
-    t119 = v238 + v238
-    t120 = t119*v239
-    t121 = v240*v4
-    t122 = v239 + v239
-    t123 = t116*v238
-    t124 = t116*v239
-    t125 = t119*v240
-    t126 = t122*v240
-    v241 = t112*v2 + t113*v2 + t118*v3 + t119*t121 + t120*v3 - t114*v2 - t115*v2 - t117*v239
-    v242 = t112*v3 + t114*v3 + t117*v238 + t120*v2 + t121*t122 - t113*v3 - t115*v3 - t118*v2
-    v250 = math.sqrt(v241*v241 + v242*v242)
-    t127 = v250 <= 1e-13
-    v254 = 1.0/(1e-13 if 1e-13 >= v250 else v250)
-    v255 = (1.0 if t127 else -(v241*v254))
-    t128 = v255 >= 0.0
-    v243 = t112*v4 + t115*v4 + t124*v2 + t125*v2 + t126*v3 - t113*v4 - t114*v4 - t123*v3
-    v251 = 1.0/math.sqrt(v243*v243 + v250*v250)
-    v252 = v243*v251
-    t129 = v252 >= 0.0
-    v259 = math.sqrt(0.5*abs(v255) + 0.5)
-    v256 = (0.0 if t127 else -(v242*v254))
-    v260 = 0.5*v256/v259
-    v261 = (v259 if t128 else v260)
-    v263 = math.sqrt(0.5*abs(v252) + 0.5)
-    v253 = v250*v251
-    v264 = 0.5*v253/v263
-    v265 = (v263 if t129 else v264)
-    v267 = v261*v265
-    t130 = v267*v267
-    v262 = (v260 if t128 else v259)
-    v266 = (v264 if t129 else v263)
-    v268 = v262*v266
-    t131 = v268*v268
-    v269 = -(v261*v266)
-    t132 = v269*v269
-    v270 = v262*v265
-    t133 = v270*v270
-    t134 = v267 + v267
-    v246 = t112*v7 + t115*v7 + t124*v5 + t125*v5 + t126*v6 - t113*v7 - t114*v7 - t123*v6
-    t135 = t134*v246
-    t136 = t134*v270
-    t137 = v268 + v268
-    t138 = t137*v269
-    t139 = v246*v270
-    t140 = v269 + v269
-    v244 = t112*v5 + t113*v5 + t118*v6 + t120*v6 + t125*v7 - t114*v5 - t115*v5 - t124*v7
-    v245 = t112*v6 + t114*v6 + t120*v5 + t123*v7 + t126*v7 - t113*v6 - t115*v6 - t118*v5
-    v271 = t130*v244 + t131*v244 + t136*v245 + t137*t139 + t138*v245 - t132*v244 - t133*v244 - t135*v269
-    v272 = t130*v245 + t132*v245 + t135*v268 + t138*v244 + t139*t140 - t131*v245 - t133*v245 - t136*v244
-    v274 = v271*v271 + v272*v272
-    t141 = v274 <= 1e-60
-    v104 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v102 else v102))
-    v105 = (1.0 if t44 else v100*v104)
-    t142 = v105 >= 0.0
-    v97 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v95 else v95))
-    v98 = (1.0 if t43 else v93*v97)
-    t143 = v98 >= 0.0
-    v285 = math.sqrt(0.5*abs(v105) + 0.5)
-    v106 = (0.0 if t44 else v101*v104)
-    v286 = 0.5*v106/v285
-    v287 = (v285 if t142 else v286)
-    v289 = math.sqrt(0.5*abs(v98) + 0.5)
-    v99 = (0.0 if t43 else v94*v97)
-    v290 = 0.5*v99/v289
-    v291 = (v289 if t143 else v290)
-    v293 = v287*v291
-    v292 = (v290 if t143 else v289)
-    v295 = -(v287*v292)
-    v297 = v293*v66 + v295*v67
-    t144 = v297*v297
-    v288 = (v286 if t142 else v285)
-    v294 = v288*v292
-    v296 = v288*v291
-    v298 = v294*v66 + v296*v67
-    t145 = v298*v298
-    v299 = v295*v66 - v293*v67
-    t146 = v299*v299
-    v300 = v296*v66 - v294*v67
-    t147 = v300*v300
-    t148 = v297 + v297
-    t149 = t148*v4
-    t150 = t148*v300
-    t151 = v298 + v298
-    t152 = t151*v299
-    t153 = v300*v4
-    t154 = v299 + v299
-    t155 = t148*v298
-    t156 = t148*v299
-    t157 = t151*v300
-    t158 = t154*v300
-    v301 = t144*v2 + t145*v2 + t150*v3 + t151*t153 + t152*v3 - t146*v2 - t147*v2 - t149*v299
-    v302 = t144*v3 + t146*v3 + t149*v298 + t152*v2 + t153*t154 - t145*v3 - t147*v3 - t150*v2
-    v309 = math.sqrt(v301*v301 + v302*v302)
-    t159 = v309 <= 1e-13
-    v313 = 1.0/(1e-13 if 1e-13 >= v309 else v309)
-    v314 = (1.0 if t159 else -(v301*v313))
-    t160 = v314 >= 0.0
-    v303 = t144*v4 + t147*v4 + t156*v2 + t157*v2 + t158*v3 - t145*v4 - t146*v4 - t155*v3
-    v310 = 1.0/math.sqrt(v303*v303 + v309*v309)
-    v311 = v303*v310
-    t161 = v311 >= 0.0
-    v318 = math.sqrt(0.5*abs(v314) + 0.5)
-    v315 = (0.0 if t159 else -(v302*v313))
-    v319 = 0.5*v315/v318
-    v320 = (v318 if t160 else v319)
-    v322 = math.sqrt(0.5*abs(v311) + 0.5)
-    v312 = v309*v310
-    v323 = 0.5*v312/v322
-    v324 = (v322 if t161 else v323)
-    v326 = v320*v324
-    t162 = v326*v326
-    v321 = (v319 if t160 else v318)
-    v325 = (v323 if t161 else v322)
-    v327 = v321*v325
-    t163 = v327*v327
-    v328 = -(v320*v325)
-    t164 = v328*v328
-    v329 = v321*v324
-    t165 = v329*v329
-    t166 = v326 + v326
-    v306 = t144*v7 + t147*v7 + t156*v5 + t157*v5 + t158*v6 - t145*v7 - t146*v7 - t155*v6
-    t167 = t166*v306
-    t168 = t166*v329
-    t169 = v327 + v327
-    t170 = t169*v328
-    t171 = v306*v329
-    t172 = v328 + v328
-    v304 = t144*v5 + t145*v5 + t150*v6 + t152*v6 + t157*v7 - t146*v5 - t147*v5 - t156*v7
-    v305 = t144*v6 + t146*v6 + t152*v5 + t155*v7 + t158*v7 - t145*v6 - t147*v6 - t150*v5
-    v330 = t162*v304 + t163*v304 + t168*v305 + t169*t171 + t170*v305 - t164*v304 - t165*v304 - t167*v328
-    v331 = t162*v305 + t164*v305 + t167*v327 + t170*v304 + t171*t172 - t163*v305 - t165*v305 - t168*v304
-    v333 = v330*v330 + v331*v331
-    t173 = v333 <= 1e-60
-    v14 = (1.0 if abs(v10) > 4.3180000004318e-05*t11 else 0.0)
-    v33 = (1.0 if v31 < -1.4449085893999975e-10 else 0.0)
-    v165 = _maximum((0.0 if 0.0 >= v14 else v14), v33)
-    t174 = v165 + 1.0
-    v139 = (1.0 if v132 <= 1e-09 else 0.0)
-    v15 = (1.0 if v12 <= 3.48408995890292e-14 else 0.0)
-    v34 = (1.0 if v31 <= 1.4449085893999975e-12 else 0.0)
-    v39 = (1.0 if v38 <= 2.0877608317218905e-36 else 0.0)
-    v46 = (1.0 if v45 <= 2.0877608317218905e-36 else 0.0)
-    v166 = _maximum(_maximum(_maximum(_maximum(v139, v15), v34), v39), v46)
-    t175 = t174 + 4.0*v166
-    v198 = (1.0 if v191 <= 1e-09 else 0.0)
-    v53 = (1.0 if v52 <= 2.0877608317218905e-36 else 0.0)
-    v60 = (1.0 if v59 <= 2.0877608317218905e-36 else 0.0)
-    v224 = _maximum(_maximum(_maximum(_maximum(v15, v198), v34), v53), v60)
-    t176 = t174 + 4.0*v224
-    v76 = (1.0 if v74 < -1.4449085893999975e-10 else 0.0)
-    v283 = _maximum((0.0 if 0.0 >= v14 else v14), v76)
-    t177 = v283 + 1.0
-    v257 = (1.0 if v250 <= 1e-09 else 0.0)
-    v77 = (1.0 if v74 <= 1.4449085893999975e-12 else 0.0)
-    v82 = (1.0 if v81 <= 2.0877608317218905e-36 else 0.0)
-    v89 = (1.0 if v88 <= 2.0877608317218905e-36 else 0.0)
-    v284 = _maximum(_maximum(_maximum(_maximum(v15, v257), v77), v82), v89)
-    t178 = t177 + 4.0*v284
-    v103 = (1.0 if v102 <= 2.0877608317218905e-36 else 0.0)
-    v316 = (1.0 if v309 <= 1e-09 else 0.0)
-    v96 = (1.0 if v95 <= 2.0877608317218905e-36 else 0.0)
-    v342 = _maximum(_maximum(_maximum(_maximum(v103, v15), v316), v77), v96)
-    t179 = t177 + 4.0*v342
-    v35 = (1.0 if v31 <= 1.4449085893999977e-18 else 0.0)
-    t180 = 1.0 - v35
-    v16 = (1.0 if v12 <= 3.484089958902921e-20 else 0.0)
-    t181 = 1.0 - v16
-    v78 = (1.0 if v74 <= 1.4449085893999977e-18 else 0.0)
-    t182 = t181*(1.0 - v78)
-    v140 = (1.0 if t62 else 0.0)
-    v158 = (1.0 if t76 else v153)
-    v159 = (0.0 if t76 else v154)
-    v199 = (1.0 if t95 else 0.0)
-    v217 = (1.0 if t109 else v212)
-    v218 = (0.0 if t109 else v213)
-    v258 = (1.0 if t127 else 0.0)
-    v276 = (1.0 if t141 else v271)
-    v277 = (0.0 if t141 else v272)
-    v317 = (1.0 if t159 else 0.0)
-    v335 = (1.0 if t173 else v330)
-    v336 = (0.0 if t173 else v331)
-    v129, v130, v131, v160, v161, v162, v189, v190, v219, v220, v221, v247, v248, v249, v278, v279, v280, v307, v308, v337, v338, v339 = np.arctan2([v49, v42, v18, v138, v135, v159, v63, v56, v197, v194, v218, v92, v85, v20, v256, v253, v277, v106, v99, v315, v312, v336], [v48, v41, v17, v137, v134, v158, v62, v55, v196, v193, v217, v91, v84, v19, v255, v252, v276, v105, v98, v314, v311, v335]).tolist()
-    v163 = (t77 + v160 if v160 > 0.0 else v160 + 3.141592653589793)
-    v164 = (t77 + v162 if v162 > 0.0 else v162 + 3.141592653589793)
-    v222 = (t77 + v219 if v219 > 0.0 else v219 + 3.141592653589793)
-    v223 = (t77 + v221 if v221 > 0.0 else v221 + 3.141592653589793)
-    v281 = (t77 + v278 if v278 > 0.0 else v278 + 3.141592653589793)
-    v282 = (t77 + v280 if v280 > 0.0 else v280 + 3.141592653589793)
-    v340 = (t77 + v337 if v337 > 0.0 else v337 + 3.141592653589793)
-    v341 = (t77 + v339 if v339 > 0.0 else v339 + 3.141592653589793)
-    return [
-        v129,
-        v130,
-        v131,
-        v160,
-        v161,
-        v162,
-        v129,
-        v130,
-        v131,
-        v163,
-        -v161,
-        v164,
-        v189,
-        v190,
-        v131,
-        v219,
-        v220,
-        v221,
-        v189,
-        v190,
-        v131,
-        v222,
-        -v220,
-        v223,
-        v247,
-        v248,
-        v249,
-        v278,
-        v279,
-        v280,
-        v247,
-        v248,
-        v249,
-        v281,
-        -v279,
-        v282,
-        v307,
-        v308,
-        v249,
-        v337,
-        v338,
-        v339,
-        v307,
-        v308,
-        v249,
-        v340,
-        -v338,
-        v341,
-        t175,
-        t175,
-        t176,
-        t176,
-        t178,
-        t178,
-        t179,
-        t179,
+    """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch; one point as Python floats, its list as float64 bytes out (raises where NumPy gives NaN/inf)"""
+    r0 = qw*qw
+    r1 = qx*qx
+    r2 = qy*qy
+    r3 = qz*qz
+    r4 = r0 + r1 + r2 + r3
+    r5 = 1.0/(0.5 if 0.5 >= r4 else r4)
+    r6 = r5 + r5
+    r7 = qw*r6
+    r8 = qy*r7
+    r3 = r3*r5
+    r1 = r1*r5
+    r2 = r0*r5 - r2*r5
+    r0 = px*px + py*py
+    r9 = 4322.769135635166
+    r10 = 4.318e-05*r9
+    r11 = pz - 0.67183
+    r12 = r0 + r11*r11
+    r12 = 0.5*r12 - 0.19791478625
+    r10 = (_m0 if (_m0 := -r10) >= (_m1 := (r10 if r10 <= r12 else r12 if r12 <= r10 else math.nan)) else _m1 if _m1 >= _m0 else math.nan)
+    r13 = 0.0348408995890292 - r10*r10
+    r14 = math.sqrt((0.0 if 0.0 >= r13 else r13))
+    r15 = 5.351504760190242*r14
+    r16 = 0.25158764852214427*r10
+    r14 = 0.25158764852214427*r14
+    r10 = 5.351504760190242*r10
+    r17 = r15 + r16
+    r18 = r17 >= 0.0
+    r19 = math.sqrt(0.5*abs(r17) + 0.5)
+    r20 = r14 - r10
+    r21 = 0.5*r20/r19
+    r22 = (r19 if r18 else r21)
+    r23 = r22*r22
+    r21 = (r21 if r18 else r19)
+    r19 = r21*r21
+    r18 = r22*r21
+    r24 = 0.0203*r23 - 0.0203*r19 - 0.8636*r18
+    r24 = r24 + 0.4318
+    r25 = -(0.15005*r23) - 0.15005*r19
+    r26 = r0 - r25*r25
+    r27 = math.sqrt((0.0 if 0.0 >= r26 else r26))
+    r28 = r24*r27
+    r24 = r24*r11
+    r18 = 0.4318*r23 + 0.0406*r18 - 0.4318*r19
+    r18 = r18 + 0.67183
+    r18 = r18 - 0.67183
+    r19 = r18*r27
+    r23 = r28 + r18*r11
+    r29 = r24 - r19
+    r30 = r23*r23 + r29*r29
+    r31 = r30 <= 2.0877608317218908e-60
+    r32 = px*r27
+    r33 = px*r25
+    r27 = py*r27
+    r34 = py*r25 + r32
+    r35 = r27 - r33
+    r36 = r34*r34 + r35*r35
+    r37 = r36 <= 2.0877608317218908e-60
+    r18 = r18*r11 - r28
+    r19 = r24 + r19
+    r24 = r18*r18 + r19*r19
+    r28 = r24 <= 2.0877608317218908e-60
+    r32 = py*r25 - r32
+    r27 = -r33 - r27
+    r33 = r32*r32 + r27*r27
+    r25 = r33 <= 2.0877608317218908e-60
+    r16 = r16 - r15
+    r15 = r16 >= 0.0
+    r38 = math.sqrt(0.5*abs(r16) + 0.5)
+    r10 = -r14 - r10
+    r14 = 0.5*r10/r38
+    r39 = (r38 if r15 else r14)
+    r40 = r39*r39
+    r14 = (r14 if r15 else r38)
+    r38 = r14*r14
+    r15 = r39*r14
+    r41 = 0.0203*r40 - 0.0203*r38 - 0.8636*r15
+    r41 = r41 + 0.4318
+    r42 = -(0.15005*r40) - 0.15005*r38
+    r0 = r0 - r42*r42
+    r43 = math.sqrt((0.0 if 0.0 >= r0 else r0))
+    r44 = r41*r43
+    r41 = r41*r11
+    r15 = 0.4318*r40 + 0.0406*r15 - 0.4318*r38
+    r15 = r15 + 0.67183
+    r15 = r15 - 0.67183
+    r38 = r15*r43
+    r40 = r44 + r15*r11
+    r45 = r41 - r38
+    r46 = r40*r40 + r45*r45
+    r47 = r46 <= 2.0877608317218908e-60
+    r48 = px*r43
+    r49 = px*r42
+    r43 = py*r43
+    r50 = py*r42 + r48
+    r51 = r43 - r49
+    r52 = r50*r50 + r51*r51
+    r53 = r52 <= 2.0877608317218908e-60
+    r15 = r15*r11 - r44
+    r38 = r41 + r38
+    r41 = r15*r15 + r38*r38
+    r44 = r41 <= 2.0877608317218908e-60
+    r48 = py*r42 - r48
+    r43 = -r49 - r43
+    r49 = r48*r48 + r43*r43
+    r42 = r49 <= 2.0877608317218908e-60
+    r11 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r36 else r36))
+    r34 = (1.0 if r37 else r34*r11)
+    r54 = r34 >= 0.0
+    r55 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r30 else r30))
+    r23 = (1.0 if r31 else r23*r55)
+    r56 = r23 >= 0.0
+    r57 = math.sqrt(0.5*abs(r34) + 0.5)
+    r11 = (0.0 if r37 else r35*r11)
+    r37 = 0.5*r11/r57
+    r35 = (r57 if r54 else r37)
+    r58 = math.sqrt(0.5*abs(r23) + 0.5)
+    r55 = (0.0 if r31 else r29*r55)
+    r31 = 0.5*r55/r58
+    r29 = (r58 if r56 else r31)
+    r59 = r35*r29
+    r31 = (r31 if r56 else r58)
+    r35 = -(r35*r31)
+    r58 = r59*r22 + r35*r21
+    r56 = r58*r58
+    r37 = (r37 if r54 else r57)
+    r31 = r37*r31
+    r37 = r37*r29
+    r29 = r31*r22 + r37*r21
+    r57 = r29*r29
+    r35 = r35*r22 - r59*r21
+    r59 = r35*r35
+    r37 = r37*r22 - r31*r21
+    r31 = r37*r37
+    r58 = r58 + r58
+    r54 = r3 + r2 - r1
+    r60 = r58*r54
+    r61 = r58*r37
+    r62 = r29 + r29
+    r63 = r62*r35
+    r64 = r37*r54
+    r65 = r35 + r35
+    r66 = r58*r29
+    r58 = r58*r35
+    r67 = r62*r37
+    r37 = r65*r37
+    r68 = qx*qz*r6 + r8
+    r69 = 2.0*qy*qz*r5 - qx*r7
+    r62 = r56*r68 + r57*r68 + r61*r69 + r62*r64 + r63*r69 - r59*r68 - r31*r68 - r60*r35
+    r65 = r56*r69 + r59*r69 + r60*r29 + r63*r68 + r64*r65 - r57*r69 - r31*r69 - r61*r68
+    r64 = math.sqrt(r62*r62 + r65*r65)
+    r60 = r64 <= 1e-13
+    r29 = 1.0/(1e-13 if 1e-13 >= r64 else r64)
+    r62 = (1.0 if r60 else -(r62*r29))
+    r35 = r62 >= 0.0
+    r70 = r56*r54 + r31*r54 + r58*r68 + r67*r68 + r37*r69 - r57*r54 - r59*r54 - r66*r69
+    r71 = 1.0/math.sqrt(r70*r70 + r64*r64)
+    r70 = r70*r71
+    r72 = r70 >= 0.0
+    r73 = math.sqrt(0.5*abs(r62) + 0.5)
+    r29 = (0.0 if r60 else -(r65*r29))
+    r65 = 0.5*r29/r73
+    r74 = (r73 if r35 else r65)
+    r75 = math.sqrt(0.5*abs(r70) + 0.5)
+    r71 = r64*r71
+    r76 = 0.5*r71/r75
+    r77 = (r75 if r72 else r76)
+    r78 = r74*r77
+    r79 = r78*r78
+    r65 = (r65 if r35 else r73)
+    r76 = (r76 if r72 else r75)
+    r75 = r65*r76
+    r72 = r75*r75
+    r76 = -(r74*r76)
+    r74 = r76*r76
+    r65 = r65*r77
+    r77 = r65*r65
+    r78 = r78 + r78
+    r2 = r1 + r2 - r3
+    r7 = qx*qy*r6 + qz*r7
+    r8 = 2.0*qx*qz*r5 - r8
+    r5 = r56*r8 + r31*r8 + r58*r2 + r67*r2 + r37*r7 - r57*r8 - r59*r8 - r66*r7
+    r6 = r78*r5
+    r78 = r78*r65
+    r1 = r75 + r75
+    r3 = r1*r76
+    r5 = r5*r65
+    r65 = r76 + r76
+    r67 = r56*r2 + r57*r2 + r61*r7 + r63*r7 + r67*r8 - r59*r2 - r31*r2 - r58*r8
+    r37 = r56*r7 + r59*r7 + r63*r2 + r66*r8 + r37*r8 - r57*r7 - r31*r7 - r61*r2
+    r1 = r79*r67 + r72*r67 + r78*r37 + r1*r5 + r3*r37 - r74*r67 - r77*r67 - r6*r76
+    r37 = r79*r37 + r74*r37 + r6*r75 + r3*r67 + r5*r65 - r72*r37 - r77*r37 - r78*r67
+    r67 = r1*r1 + r37*r37
+    r67 = r67 <= 1e-60
+    r65 = -3.141592653589793
+    r5 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r33 else r33))
+    r32 = (1.0 if r25 else r32*r5)
+    r3 = r32 >= 0.0
+    r78 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r24 else r24))
+    r18 = (1.0 if r28 else r18*r78)
+    r6 = r18 >= 0.0
+    r77 = math.sqrt(0.5*abs(r32) + 0.5)
+    r5 = (0.0 if r25 else r27*r5)
+    r25 = 0.5*r5/r77
+    r27 = (r77 if r3 else r25)
+    r74 = math.sqrt(0.5*abs(r18) + 0.5)
+    r78 = (0.0 if r28 else r19*r78)
+    r28 = 0.5*r78/r74
+    r19 = (r74 if r6 else r28)
+    r72 = r27*r19
+    r28 = (r28 if r6 else r74)
+    r27 = -(r27*r28)
+    r74 = r72*r22 + r27*r21
+    r6 = r74*r74
+    r25 = (r25 if r3 else r77)
+    r28 = r25*r28
+    r25 = r25*r19
+    r19 = r28*r22 + r25*r21
+    r77 = r19*r19
+    r27 = r27*r22 - r72*r21
+    r72 = r27*r27
+    r25 = r25*r22 - r28*r21
+    r28 = r25*r25
+    r74 = r74 + r74
+    r21 = r74*r54
+    r22 = r74*r25
+    r3 = r19 + r19
+    r75 = r3*r27
+    r79 = r25*r54
+    r76 = r27 + r27
+    r66 = r74*r19
+    r74 = r74*r27
+    r63 = r3*r25
+    r25 = r76*r25
+    r3 = r6*r68 + r77*r68 + r22*r69 + r3*r79 + r75*r69 - r72*r68 - r28*r68 - r21*r27
+    r76 = r6*r69 + r72*r69 + r21*r19 + r75*r68 + r79*r76 - r77*r69 - r28*r69 - r22*r68
+    r79 = math.sqrt(r3*r3 + r76*r76)
+    r21 = r79 <= 1e-13
+    r19 = 1.0/(1e-13 if 1e-13 >= r79 else r79)
+    r3 = (1.0 if r21 else -(r3*r19))
+    r27 = r3 >= 0.0
+    r61 = r6*r54 + r28*r54 + r74*r68 + r63*r68 + r25*r69 - r77*r54 - r72*r54 - r66*r69
+    r31 = 1.0/math.sqrt(r61*r61 + r79*r79)
+    r61 = r61*r31
+    r59 = r61 >= 0.0
+    r57 = math.sqrt(0.5*abs(r3) + 0.5)
+    r19 = (0.0 if r21 else -(r76*r19))
+    r76 = 0.5*r19/r57
+    r56 = (r57 if r27 else r76)
+    r58 = math.sqrt(0.5*abs(r61) + 0.5)
+    r31 = r79*r31
+    r73 = 0.5*r31/r58
+    r35 = (r58 if r59 else r73)
+    r80 = r56*r35
+    r81 = r80*r80
+    r76 = (r76 if r27 else r57)
+    r73 = (r73 if r59 else r58)
+    r58 = r76*r73
+    r59 = r58*r58
+    r73 = -(r56*r73)
+    r56 = r73*r73
+    r76 = r76*r35
+    r35 = r76*r76
+    r80 = r80 + r80
+    r57 = r6*r8 + r28*r8 + r74*r2 + r63*r2 + r25*r7 - r77*r8 - r72*r8 - r66*r7
+    r27 = r80*r57
+    r80 = r80*r76
+    r82 = r58 + r58
+    r83 = r82*r73
+    r57 = r57*r76
+    r76 = r73 + r73
+    r63 = r6*r2 + r77*r2 + r22*r7 + r75*r7 + r63*r8 - r72*r2 - r28*r2 - r74*r8
+    r25 = r6*r7 + r72*r7 + r75*r2 + r66*r8 + r25*r8 - r77*r7 - r28*r7 - r22*r2
+    r82 = r80*r25 + r82*r57 + r83*r25 + r81*r63 + r59*r63 - r56*r63 - r35*r63 - r27*r73
+    r25 = r56*r25 + r27*r58 + r83*r63 + r57*r76 + r81*r25 - r35*r25 - r80*r63 - r59*r25
+    r63 = r82*r82 + r25*r25
+    r63 = r63 <= 1e-60
+    r76 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r52 else r52))
+    r50 = (1.0 if r53 else r50*r76)
+    r57 = r50 >= 0.0
+    r83 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r46 else r46))
+    r40 = (1.0 if r47 else r40*r83)
+    r80 = r40 >= 0.0
+    r27 = math.sqrt(0.5*abs(r50) + 0.5)
+    r76 = (0.0 if r53 else r51*r76)
+    r53 = 0.5*r76/r27
+    r51 = (r27 if r57 else r53)
+    r35 = math.sqrt(0.5*abs(r40) + 0.5)
+    r83 = (0.0 if r47 else r45*r83)
+    r47 = 0.5*r83/r35
+    r45 = (r35 if r80 else r47)
+    r56 = r51*r45
+    r47 = (r47 if r80 else r35)
+    r51 = -(r51*r47)
+    r35 = r56*r39 + r51*r14
+    r80 = r35*r35
+    r53 = (r53 if r57 else r27)
+    r47 = r53*r47
+    r53 = r53*r45
+    r45 = r47*r39 + r53*r14
+    r27 = r45*r45
+    r51 = r51*r39 - r56*r14
+    r56 = r51*r51
+    r53 = r53*r39 - r47*r14
+    r47 = r53*r53
+    r35 = r35 + r35
+    r57 = r35*r54
+    r59 = r35*r53
+    r58 = r45 + r45
+    r81 = r58*r51
+    r73 = r53*r54
+    r66 = r51 + r51
+    r75 = r35*r45
+    r35 = r35*r51
+    r22 = r58*r53
+    r53 = r66*r53
+    r58 = r80*r68 + r27*r68 + r59*r69 + r58*r73 + r81*r69 - r56*r68 - r47*r68 - r57*r51
+    r66 = r80*r69 + r56*r69 + r57*r45 + r81*r68 + r73*r66 - r27*r69 - r47*r69 - r59*r68
+    r73 = math.sqrt(r58*r58 + r66*r66)
+    r57 = r73 <= 1e-13
+    r45 = 1.0/(1e-13 if 1e-13 >= r73 else r73)
+    r58 = (1.0 if r57 else -(r58*r45))
+    r51 = r58 >= 0.0
+    r28 = r80*r54 + r47*r54 + r35*r68 + r22*r68 + r53*r69 - r27*r54 - r56*r54 - r75*r69
+    r72 = 1.0/math.sqrt(r28*r28 + r73*r73)
+    r28 = r28*r72
+    r77 = r28 >= 0.0
+    r6 = math.sqrt(0.5*abs(r58) + 0.5)
+    r45 = (0.0 if r57 else -(r66*r45))
+    r66 = 0.5*r45/r6
+    r74 = (r6 if r51 else r66)
+    r84 = math.sqrt(0.5*abs(r28) + 0.5)
+    r72 = r73*r72
+    r85 = 0.5*r72/r84
+    r86 = (r84 if r77 else r85)
+    r87 = r74*r86
+    r88 = r87*r87
+    r66 = (r66 if r51 else r6)
+    r85 = (r85 if r77 else r84)
+    r84 = r66*r85
+    r77 = r84*r84
+    r85 = -(r74*r85)
+    r74 = r85*r85
+    r66 = r66*r86
+    r86 = r66*r66
+    r87 = r87 + r87
+    r6 = r80*r8 + r47*r8 + r35*r2 + r22*r2 + r53*r7 - r27*r8 - r56*r8 - r75*r7
+    r51 = r87*r6
+    r87 = r87*r66
+    r89 = r84 + r84
+    r90 = r89*r85
+    r6 = r6*r66
+    r66 = r85 + r85
+    r22 = r80*r2 + r27*r2 + r59*r7 + r81*r7 + r22*r8 - r56*r2 - r47*r2 - r35*r8
+    r53 = r80*r7 + r56*r7 + r81*r2 + r75*r8 + r53*r8 - r27*r7 - r47*r7 - r59*r2
+    r89 = r88*r22 + r77*r22 + r87*r53 + r89*r6 + r90*r53 - r74*r22 - r86*r22 - r51*r85
+    r53 = r88*r53 + r74*r53 + r51*r84 + r90*r22 + r6*r66 - r77*r53 - r86*r53 - r87*r22
+    r22 = r89*r89 + r53*r53
+    r22 = r22 <= 1e-60
+    r66 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r49 else r49))
+    r48 = (1.0 if r42 else r48*r66)
+    r6 = r48 >= 0.0
+    r90 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r41 else r41))
+    r15 = (1.0 if r44 else r15*r90)
+    r87 = r15 >= 0.0
+    r51 = math.sqrt(0.5*abs(r48) + 0.5)
+    r66 = (0.0 if r42 else r43*r66)
+    r42 = 0.5*r66/r51
+    r43 = (r51 if r6 else r42)
+    r86 = math.sqrt(0.5*abs(r15) + 0.5)
+    r90 = (0.0 if r44 else r38*r90)
+    r44 = 0.5*r90/r86
+    r38 = (r86 if r87 else r44)
+    r74 = r43*r38
+    r44 = (r44 if r87 else r86)
+    r43 = -(r43*r44)
+    r86 = r74*r39 + r43*r14
+    r87 = r86*r86
+    r42 = (r42 if r6 else r51)
+    r44 = r42*r44
+    r42 = r42*r38
+    r38 = r44*r39 + r42*r14
+    r51 = r38*r38
+    r43 = r43*r39 - r74*r14
+    r74 = r43*r43
+    r42 = r42*r39 - r44*r14
+    r44 = r42*r42
+    r86 = r86 + r86
+    r14 = r86*r54
+    r39 = r86*r42
+    r6 = r38 + r38
+    r77 = r6*r43
+    r84 = r42*r54
+    r88 = r43 + r43
+    r85 = r86*r38
+    r86 = r86*r43
+    r75 = r6*r42
+    r42 = r88*r42
+    r6 = r87*r68 + r51*r68 + r39*r69 + r6*r84 + r77*r69 - r74*r68 - r44*r68 - r14*r43
+    r88 = r87*r69 + r74*r69 + r14*r38 + r77*r68 + r84*r88 - r51*r69 - r44*r69 - r39*r68
+    r84 = math.sqrt(r6*r6 + r88*r88)
+    r14 = r84 <= 1e-13
+    r38 = 1.0/(1e-13 if 1e-13 >= r84 else r84)
+    r6 = (1.0 if r14 else -(r6*r38))
+    r43 = r6 >= 0.0
+    r69 = r87*r54 + r44*r54 + r86*r68 + r75*r68 + r42*r69 - r51*r54 - r74*r54 - r85*r69
+    r68 = 1.0/math.sqrt(r69*r69 + r84*r84)
+    r69 = r69*r68
+    r54 = r69 >= 0.0
+    r81 = math.sqrt(0.5*abs(r6) + 0.5)
+    r38 = (0.0 if r14 else -(r88*r38))
+    r88 = 0.5*r38/r81
+    r59 = (r81 if r43 else r88)
+    r47 = math.sqrt(0.5*abs(r69) + 0.5)
+    r68 = r84*r68
+    r56 = 0.5*r68/r47
+    r27 = (r47 if r54 else r56)
+    r80 = r59*r27
+    r35 = r80*r80
+    r88 = (r88 if r43 else r81)
+    r56 = (r56 if r54 else r47)
+    r47 = r88*r56
+    r54 = r47*r47
+    r56 = -(r59*r56)
+    r59 = r56*r56
+    r88 = r88*r27
+    r27 = r88*r88
+    r80 = r80 + r80
+    r81 = r87*r8 + r44*r8 + r86*r2 + r75*r2 + r42*r7 - r51*r8 - r74*r8 - r85*r7
+    r43 = r80*r81
+    r80 = r80*r88
+    r91 = r47 + r47
+    r92 = r91*r56
+    r81 = r81*r88
+    r88 = r56 + r56
+    r75 = r87*r2 + r51*r2 + r39*r7 + r77*r7 + r75*r8 - r74*r2 - r44*r2 - r86*r8
+    r42 = r87*r7 + r74*r7 + r77*r2 + r85*r8 + r42*r8 - r51*r7 - r44*r7 - r39*r2
+    r91 = r35*r75 + r54*r75 + r80*r42 + r91*r81 + r92*r42 - r59*r75 - r27*r75 - r43*r56
+    r42 = r35*r42 + r59*r42 + r43*r47 + r92*r75 + r81*r88 - r54*r42 - r27*r42 - r80*r75
+    r75 = r91*r91 + r42*r42
+    r75 = r75 <= 1e-60
+    r12 = (1.0 if abs(r12) > 4.3180000004318e-05*r9 else 0.0)
+    r9 = (1.0 if r26 < -1.4449085893999975e-10 else 0.0)
+    r9 = (_m2 if (_m2 := (0.0 if 0.0 >= r12 else r12)) >= r9 else r9 if r9 >= _m2 else math.nan)
+    r9 = r9 + 1.0
+    r64 = (1.0 if r64 <= 1e-09 else 0.0)
+    r88 = (1.0 if r13 <= 3.48408995890292e-14 else 0.0)
+    r81 = (1.0 if r26 <= 1.4449085893999975e-12 else 0.0)
+    r30 = (1.0 if r30 <= 2.0877608317218905e-36 else 0.0)
+    r36 = (1.0 if r36 <= 2.0877608317218905e-36 else 0.0)
+    r36 = (_m5 if (_m5 := (_m4 if (_m4 := (_m3 if (_m3 := (r64 if r64 >= r88 else r88 if r88 >= r64 else math.nan)) >= r81 else r81 if r81 >= _m3 else math.nan)) >= r30 else r30 if r30 >= _m4 else math.nan)) >= r36 else r36 if r36 >= _m5 else math.nan)
+    r36 = r9 + 4.0*r36
+    r79 = (1.0 if r79 <= 1e-09 else 0.0)
+    r24 = (1.0 if r24 <= 2.0877608317218905e-36 else 0.0)
+    r33 = (1.0 if r33 <= 2.0877608317218905e-36 else 0.0)
+    r33 = (_m8 if (_m8 := (_m7 if (_m7 := (_m6 if (_m6 := (r88 if r88 >= r79 else r79 if r79 >= r88 else math.nan)) >= r81 else r81 if r81 >= _m6 else math.nan)) >= r24 else r24 if r24 >= _m7 else math.nan)) >= r33 else r33 if r33 >= _m8 else math.nan)
+    r33 = r9 + 4.0*r33
+    r9 = (1.0 if r0 < -1.4449085893999975e-10 else 0.0)
+    r9 = (_m9 if (_m9 := (0.0 if 0.0 >= r12 else r12)) >= r9 else r9 if r9 >= _m9 else math.nan)
+    r9 = r9 + 1.0
+    r73 = (1.0 if r73 <= 1e-09 else 0.0)
+    r12 = (1.0 if r0 <= 1.4449085893999975e-12 else 0.0)
+    r46 = (1.0 if r46 <= 2.0877608317218905e-36 else 0.0)
+    r52 = (1.0 if r52 <= 2.0877608317218905e-36 else 0.0)
+    r52 = (_m12 if (_m12 := (_m11 if (_m11 := (_m10 if (_m10 := (r88 if r88 >= r73 else r73 if r73 >= r88 else math.nan)) >= r12 else r12 if r12 >= _m10 else math.nan)) >= r46 else r46 if r46 >= _m11 else math.nan)) >= r52 else r52 if r52 >= _m12 else math.nan)
+    r52 = r9 + 4.0*r52
+    r49 = (1.0 if r49 <= 2.0877608317218905e-36 else 0.0)
+    r84 = (1.0 if r84 <= 1e-09 else 0.0)
+    r41 = (1.0 if r41 <= 2.0877608317218905e-36 else 0.0)
+    r41 = (_m15 if (_m15 := (_m14 if (_m14 := (_m13 if (_m13 := (r49 if r49 >= r88 else r88 if r88 >= r49 else math.nan)) >= r84 else r84 if r84 >= _m13 else math.nan)) >= r12 else r12 if r12 >= _m14 else math.nan)) >= r41 else r41 if r41 >= _m15 else math.nan)
+    r41 = r9 + 4.0*r41
+    r26 = (1.0 if r26 <= 1.4449085893999977e-18 else 0.0)
+    r26 = 1.0 - r26
+    r13 = (1.0 if r13 <= 3.484089958902921e-20 else 0.0)
+    r13 = 1.0 - r13
+    r0 = (1.0 if r0 <= 1.4449085893999977e-18 else 0.0)
+    r0 = r13*(1.0 - r0)
+    r11 = math.atan2(r11, r34)
+    r55 = math.atan2(r55, r23)
+    r20 = math.atan2(r20, r17)
+    r60 = (1.0 if r60 else 0.0)
+    r1 = (1.0 if r67 else r1)
+    r67 = (0.0 if r67 else r37)
+    r29 = math.atan2(r29, r62)
+    r71 = math.atan2(r71, r70)
+    r67 = math.atan2(r67, r1)
+    r1 = (r65 + r29 if r29 > 0.0 else r29 + 3.141592653589793)
+    r70 = (r65 + r67 if r67 > 0.0 else r67 + 3.141592653589793)
+    r5 = math.atan2(r5, r32)
+    r78 = math.atan2(r78, r18)
+    r21 = (1.0 if r21 else 0.0)
+    r82 = (1.0 if r63 else r82)
+    r63 = (0.0 if r63 else r25)
+    r19 = math.atan2(r19, r3)
+    r31 = math.atan2(r31, r61)
+    r63 = math.atan2(r63, r82)
+    r82 = (r65 + r19 if r19 > 0.0 else r19 + 3.141592653589793)
+    r61 = (r65 + r63 if r63 > 0.0 else r63 + 3.141592653589793)
+    r76 = math.atan2(r76, r50)
+    r83 = math.atan2(r83, r40)
+    r10 = math.atan2(r10, r16)
+    r57 = (1.0 if r57 else 0.0)
+    r89 = (1.0 if r22 else r89)
+    r22 = (0.0 if r22 else r53)
+    r45 = math.atan2(r45, r58)
+    r72 = math.atan2(r72, r28)
+    r22 = math.atan2(r22, r89)
+    r89 = (r65 + r45 if r45 > 0.0 else r45 + 3.141592653589793)
+    r28 = (r65 + r22 if r22 > 0.0 else r22 + 3.141592653589793)
+    r66 = math.atan2(r66, r48)
+    r90 = math.atan2(r90, r15)
+    r14 = (1.0 if r14 else 0.0)
+    r91 = (1.0 if r75 else r91)
+    r75 = (0.0 if r75 else r42)
+    r38 = math.atan2(r38, r6)
+    r68 = math.atan2(r68, r69)
+    r75 = math.atan2(r75, r91)
+    r91 = (r65 + r38 if r38 > 0.0 else r38 + 3.141592653589793)
+    r65 = (r65 + r75 if r75 > 0.0 else r75 + 3.141592653589793)
+    return _PACK_IK(
+        r11,
+        r55,
+        r20,
+        r29,
+        r71,
+        r67,
+        r11,
+        r55,
+        r20,
+        r1,
+        -r71,
+        r70,
+        r5,
+        r78,
+        r20,
+        r19,
+        r31,
+        r63,
+        r5,
+        r78,
+        r20,
+        r82,
+        -r31,
+        r61,
+        r76,
+        r83,
+        r10,
+        r45,
+        r72,
+        r22,
+        r76,
+        r83,
+        r10,
+        r89,
+        -r72,
+        r28,
+        r66,
+        r90,
+        r10,
+        r38,
+        r68,
+        r75,
+        r66,
+        r90,
+        r10,
+        r91,
+        -r68,
+        r65,
+        r36,
+        r36,
+        r33,
+        r33,
+        r52,
+        r52,
+        r41,
+        r41,
         1.0,
-        1.0 - v140,
-        t180,
-        t180*(1.0 - v199),
-        t181,
-        t181*(1.0 - v258),
-        t182,
-        t182*(1.0 - v317),
-        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1202043.5056186612) else 1.0),
-    ]
+        1.0 - r60,
+        r26,
+        r26*(1.0 - r21),
+        r13,
+        r13*(1.0 - r57),
+        r0,
+        r0*(1.0 - r14),
+        (0.0 if (abs(r4 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1202043.5056186612) else 1.0),
+    )
 
 
-# ops: mul=662 add=435 neg=30 div=36 sqrt=37 trig=1 (atan2=1) cmp=126 (one np.arctan2 of 22 angles)
+# ops: mul=662 add=435 neg=30 div=36 sqrt=37 trig=22 (atan2=22) cmp=146
 def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
-    """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    t0 = qw*qw
-    t1 = qx*qx
-    t2 = qy*qy
-    t3 = qz*qz
-    v0 = t0 + t1 + t2 + t3
-    v1 = 1.0/(0.5 if 0.5 >= v0 else v0)
-    t4 = v1 + v1
-    t5 = qw*t4
-    t6 = qy*t5
-    t7 = qz*t4
-    t8 = qx*t7
-    t9 = qy*t7
-    t10 = qx*t5
-    t11 = t3*v1
-    t12 = t2*v1
-    t13 = -t12
-    t14 = t0*v1
-    t15 = t1*v1
-    t16 = t14 - t15
-    t17 = px*t14
-    t18 = px*t12 - px*t11
-    t19 = px*t10
-    t20 = qx*qy*t4
-    t21 = qz*t5
-    t22 = -t11
-    v10 = -t10 - t9
-    v3 = t9 - t10
-    v4 = t11 + t13 + t16
-    v9 = -t12 - t16 - t22
-    v17 = v10*v3 - v4*v9
-    v2 = t6 + t8
-    v8 = t21 - t20
-    v18 = v4*v8 - v10*v2
-    v19 = v2*v9 - v3*v8
-    v20 = v17*v17 + v18*v18 + v19*v19
-    t23 = 1.0/v20
-    t24 = t23*v17
-    t25 = t23*v18
-    t26 = t23*v19
-    v6 = px*t15 + pz*t6 + pz*t8 + t18 - t17
-    v7 = 2.0*px*qy*qz*v1 - py*t6 - py*t8 - t19
-    v14 = v3*v7 - v4*v6
-    v11 = pz*t0*v1 + pz*t2*v1 - py*t10 - py*t9 - pz*t11 - pz*t15
-    v12 = px*t9 + pz*t21 + t19 - pz*t20
-    v13 = px*t1*v1 + 2.0*py*qx*qy*v1 - py*t21 - t17 - t18
-    v5 = py*t11 + py*t14 + pz*t10 - py*t12 - py*t15 - pz*t9
-    v15 = v4*v5 - v2*v7
-    v16 = v2*v6 - v3*v5
-    v21 = t24*v11 + t24*v16*v9 + t25*v10*v14 + t25*v12 + t26*v13 + t26*v15*v8 - t24*v10*v15 - t25*v16*v8 - t26*v14*v9
-    v22 = v14 + v2*v21
-    v23 = v15 + v21*v3
-    t27 = v22*v22 + v23*v23
-    t28 = 4322.769135635166
-    t29 = 4.318e-05*t28
-    v24 = v16 + v21*v4
-    v28 = v24 - 0.67183
-    v29 = t27 + v28*v28
-    v30 = 0.5*v29 - 0.19791478625
-    v31 = _maximum(-t29, _minimum(t29, v30))
-    v32 = 0.0348408995890292 - v31*v31
-    v33 = math.sqrt((0.0 if 0.0 >= v32 else v32))
-    t30 = 5.351504760190242*v33
-    t31 = 0.25158764852214427*v31
-    t32 = 0.25158764852214427*v33
-    t33 = 5.351504760190242*v31
-    v37 = t30 + t31
-    t34 = v37 >= 0.0
-    v41 = math.sqrt(0.5*abs(v37) + 0.5)
-    v38 = t32 - t33
-    v42 = 0.5*v38/v41
-    v44 = (v42 if t34 else v41)
-    t35 = v44*v44
-    v43 = (v41 if t34 else v42)
-    t36 = v43*v43
-    t37 = v43*v44
-    v47 = 0.24003*t35 + 1.10363*t36 + 0.0406*t37
-    v48 = v47 - 0.67183
-    t38 = v28*v48
-    v45 = 0.4115*t35 + 0.4521*t36 - 0.8636*t37
-    v46 = -(0.15005*t35) - 0.15005*t36
-    v49 = t27 - v46*v46
-    v50 = math.sqrt((0.0 if 0.0 >= v49 else v49))
-    t39 = v45*v50
-    t40 = v28*v45
-    t41 = v48*v50
-    v54 = t38 + t39
-    v55 = t40 - t41
-    v56 = v54*v54 + v55*v55
-    t42 = v56 <= 2.0877608317218908e-60
-    t43 = v22*v50
-    t44 = v22*v46
-    t45 = v23*v50
-    v61 = t43 + v23*v46
-    v62 = t45 - t44
-    v63 = v61*v61 + v62*v62
-    t46 = v63 <= 2.0877608317218908e-60
-    v68 = t38 - t39
-    v69 = t40 + t41
-    v70 = v68*v68 + v69*v69
-    t47 = v70 <= 2.0877608317218908e-60
-    v75 = v23*v46 - t43
-    v76 = -t44 - t45
-    v77 = v75*v75 + v76*v76
-    t48 = v77 <= 2.0877608317218908e-60
-    v39 = t31 - t30
-    t49 = v39 >= 0.0
-    v82 = math.sqrt(0.5*abs(v39) + 0.5)
-    v40 = -t32 - t33
-    v83 = 0.5*v40/v82
-    v85 = (v83 if t49 else v82)
-    t50 = v85*v85
-    v84 = (v82 if t49 else v83)
-    t51 = v84*v84
-    t52 = v84*v85
-    v88 = 0.24003*t50 + 1.10363*t51 + 0.0406*t52
-    v89 = v88 - 0.67183
-    t53 = v28*v89
-    v86 = 0.4115*t50 + 0.4521*t51 - 0.8636*t52
-    v87 = -(0.15005*t50) - 0.15005*t51
-    v90 = t27 - v87*v87
-    v91 = math.sqrt((0.0 if 0.0 >= v90 else v90))
-    t54 = v86*v91
-    t55 = v28*v86
-    t56 = v89*v91
-    v95 = t53 + t54
-    v96 = t55 - t56
-    v97 = v95*v95 + v96*v96
-    t57 = v97 <= 2.0877608317218908e-60
-    t58 = v22*v91
-    t59 = v22*v87
-    t60 = v23*v91
-    v102 = t58 + v23*v87
-    v103 = t60 - t59
-    v104 = v102*v102 + v103*v103
-    t61 = v104 <= 2.0877608317218908e-60
-    v109 = t53 - t54
-    v110 = t55 + t56
-    v111 = v109*v109 + v110*v110
-    t62 = v111 <= 2.0877608317218908e-60
-    v116 = v23*v87 - t58
-    v117 = -t59 - t60
-    v118 = v116*v116 + v117*v117
-    t63 = v118 <= 2.0877608317218908e-60
-    v65 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v63 else v63))
-    v66 = (1.0 if t46 else v61*v65)
-    t64 = v66 >= 0.0
-    v58 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v56 else v56))
-    v59 = (1.0 if t42 else v54*v58)
-    t65 = v59 >= 0.0
-    v123 = math.sqrt(0.5*abs(v66) + 0.5)
-    v67 = (0.0 if t46 else v62*v65)
-    v124 = 0.5*v67/v123
-    v125 = (v123 if t64 else v124)
-    v127 = math.sqrt(0.5*abs(v59) + 0.5)
-    v60 = (0.0 if t42 else v55*v58)
-    v128 = 0.5*v60/v127
-    v129 = (v127 if t65 else v128)
-    v131 = v125*v129
-    v130 = (v128 if t65 else v127)
-    v133 = -(v125*v130)
-    v135 = v131*v43 + v133*v44
-    t66 = v135*v135
-    v126 = (v124 if t64 else v123)
-    v132 = v126*v130
-    v134 = v126*v129
-    v136 = v132*v43 + v134*v44
-    t67 = v136*v136
-    v137 = v133*v43 - v131*v44
-    t68 = v137*v137
-    v138 = v134*v43 - v132*v44
-    t69 = v138*v138
-    t70 = v135 + v135
-    t71 = t70*v4
-    t72 = t70*v138
-    t73 = v136 + v136
-    t74 = t73*v137
-    t75 = v138*v4
-    t76 = v137 + v137
-    t77 = t70*v136
-    t78 = t70*v137
-    t79 = t73*v138
-    t80 = t76*v138
-    v139 = t66*v2 + t67*v2 + t72*v3 + t73*t75 + t74*v3 - t68*v2 - t69*v2 - t71*v137
-    v140 = t66*v3 + t68*v3 + t71*v136 + t74*v2 + t75*t76 - t67*v3 - t69*v3 - t72*v2
-    v148 = math.sqrt(v139*v139 + v140*v140)
-    t81 = v148 <= 1e-13
-    v152 = 1.0/(1e-13 if 1e-13 >= v148 else v148)
-    v153 = (1.0 if t81 else -(v139*v152))
-    t82 = v153 >= 0.0
-    v141 = t66*v4 + t69*v4 + t78*v2 + t79*v2 + t80*v3 - t67*v4 - t68*v4 - t77*v3
-    v149 = 1.0/math.sqrt(v141*v141 + v148*v148)
-    v150 = v141*v149
-    t83 = v150 >= 0.0
-    v157 = math.sqrt(0.5*abs(v153) + 0.5)
-    v154 = (0.0 if t81 else -(v140*v152))
-    v158 = 0.5*v154/v157
-    v159 = (v157 if t82 else v158)
-    v161 = math.sqrt(0.5*abs(v150) + 0.5)
-    v151 = v148*v149
-    v162 = 0.5*v151/v161
-    v163 = (v161 if t83 else v162)
-    v165 = v159*v163
-    t84 = v165*v165
-    v160 = (v158 if t82 else v157)
-    v164 = (v162 if t83 else v161)
-    v166 = v160*v164
-    t85 = v166*v166
-    v167 = -(v159*v164)
-    t86 = v167*v167
-    v168 = v160*v163
-    t87 = v168*v168
-    t88 = v165 + v165
-    v25 = t13 + t14 + t15 + t22
-    v26 = t20 + t21
-    v27 = 2.0*qx*qz*v1 - t6
-    v144 = t66*v27 + t69*v27 + t78*v25 + t79*v25 + t80*v26 - t67*v27 - t68*v27 - t77*v26
-    t89 = t88*v144
-    t90 = t88*v168
-    t91 = v166 + v166
-    t92 = t91*v167
-    t93 = v144*v168
-    t94 = v167 + v167
-    v142 = t66*v25 + t67*v25 + t72*v26 + t74*v26 + t79*v27 - t68*v25 - t69*v25 - t78*v27
-    v143 = t66*v26 + t68*v26 + t74*v25 + t77*v27 + t80*v27 - t67*v26 - t69*v26 - t72*v25
-    v169 = t84*v142 + t85*v142 + t90*v143 + t91*t93 + t92*v143 - t86*v142 - t87*v142 - t89*v167
-    v170 = t84*v143 + t86*v143 + t89*v166 + t92*v142 + t93*t94 - t85*v143 - t87*v143 - t90*v142
-    v172 = v169*v169 + v170*v170
-    t95 = v172 <= 1e-60
-    t96 = -3.141592653589793
-    v79 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v77 else v77))
-    v80 = (1.0 if t48 else v75*v79)
-    t97 = v80 >= 0.0
-    v72 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v70 else v70))
-    v73 = (1.0 if t47 else v68*v72)
-    t98 = v73 >= 0.0
-    v183 = math.sqrt(0.5*abs(v80) + 0.5)
-    v81 = (0.0 if t48 else v76*v79)
-    v184 = 0.5*v81/v183
-    v185 = (v183 if t97 else v184)
-    v187 = math.sqrt(0.5*abs(v73) + 0.5)
-    v74 = (0.0 if t47 else v69*v72)
-    v188 = 0.5*v74/v187
-    v189 = (v187 if t98 else v188)
-    v191 = v185*v189
-    v190 = (v188 if t98 else v187)
-    v193 = -(v185*v190)
-    v195 = v191*v43 + v193*v44
-    t99 = v195*v195
-    v186 = (v184 if t97 else v183)
-    v192 = v186*v190
-    v194 = v186*v189
-    v196 = v192*v43 + v194*v44
-    t100 = v196*v196
-    v197 = v193*v43 - v191*v44
-    t101 = v197*v197
-    v198 = v194*v43 - v192*v44
-    t102 = v198*v198
-    t103 = v195 + v195
-    t104 = t103*v4
-    t105 = t103*v198
-    t106 = v196 + v196
-    t107 = t106*v197
-    t108 = v198*v4
-    t109 = v197 + v197
-    t110 = t103*v196
-    t111 = t103*v197
-    t112 = t106*v198
-    t113 = t109*v198
-    v199 = t100*v2 + t105*v3 + t106*t108 + t107*v3 + t99*v2 - t101*v2 - t102*v2 - t104*v197
-    v200 = t101*v3 + t104*v196 + t107*v2 + t108*t109 + t99*v3 - t100*v3 - t102*v3 - t105*v2
-    v207 = math.sqrt(v199*v199 + v200*v200)
-    t114 = v207 <= 1e-13
-    v211 = 1.0/(1e-13 if 1e-13 >= v207 else v207)
-    v212 = (1.0 if t114 else -(v199*v211))
-    t115 = v212 >= 0.0
-    v201 = t102*v4 + t111*v2 + t112*v2 + t113*v3 + t99*v4 - t100*v4 - t101*v4 - t110*v3
-    v208 = 1.0/math.sqrt(v201*v201 + v207*v207)
-    v209 = v201*v208
-    t116 = v209 >= 0.0
-    v216 = math.sqrt(0.5*abs(v212) + 0.5)
-    v213 = (0.0 if t114 else -(v200*v211))
-    v217 = 0.5*v213/v216
-    v218 = (v216 if t115 else v217)
-    v220 = math.sqrt(0.5*abs(v209) + 0.5)
-    v210 = v207*v208
-    v221 = 0.5*v210/v220
-    v222 = (v220 if t116 else v221)
-    v224 = v218*v222
-    t117 = v224*v224
-    v219 = (v217 if t115 else v216)
-    v223 = (v221 if t116 else v220)
-    v225 = v219*v223
-    t118 = v225*v225
-    v226 = -(v218*v223)
-    t119 = v226*v226
-    v227 = v219*v222
-    t120 = v227*v227
-    t121 = v224 + v224
-    v204 = t102*v27 + t111*v25 + t112*v25 + t113*v26 + t99*v27 - t100*v27 - t101*v27 - t110*v26
-    t122 = t121*v204
-    t123 = t121*v227
-    t124 = v225 + v225
-    t125 = t124*v226
-    t126 = v204*v227
-    t127 = v226 + v226
-    v202 = t100*v25 + t105*v26 + t107*v26 + t112*v27 + t99*v25 - t101*v25 - t102*v25 - t111*v27
-    v203 = t101*v26 + t107*v25 + t110*v27 + t113*v27 + t99*v26 - t100*v26 - t102*v26 - t105*v25
-    v228 = t117*v202 + t118*v202 + t123*v203 + t124*t126 + t125*v203 - t119*v202 - t120*v202 - t122*v226
-    v229 = t117*v203 + t119*v203 + t122*v225 + t125*v202 + t126*t127 - t118*v203 - t120*v203 - t123*v202
-    v231 = v228*v228 + v229*v229
-    t128 = v231 <= 1e-60
-    v106 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v104 else v104))
-    v107 = (1.0 if t61 else v102*v106)
-    t129 = v107 >= 0.0
-    v99 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v97 else v97))
-    v100 = (1.0 if t57 else v95*v99)
-    t130 = v100 >= 0.0
-    v241 = math.sqrt(0.5*abs(v107) + 0.5)
-    v108 = (0.0 if t61 else v103*v106)
-    v242 = 0.5*v108/v241
-    v243 = (v241 if t129 else v242)
-    v245 = math.sqrt(0.5*abs(v100) + 0.5)
-    v101 = (0.0 if t57 else v96*v99)
-    v246 = 0.5*v101/v245
-    v247 = (v245 if t130 else v246)
-    v249 = v243*v247
-    v248 = (v246 if t130 else v245)
-    v251 = -(v243*v248)
-    v253 = v249*v84 + v251*v85
-    t131 = v253*v253
-    v244 = (v242 if t129 else v241)
-    v250 = v244*v248
-    v252 = v244*v247
-    v254 = v250*v84 + v252*v85
-    t132 = v254*v254
-    v255 = v251*v84 - v249*v85
-    t133 = v255*v255
-    v256 = v252*v84 - v250*v85
-    t134 = v256*v256
-    t135 = v253 + v253
-    t136 = t135*v4
-    t137 = t135*v256
-    t138 = v254 + v254
-    t139 = t138*v255
-    t140 = v256*v4
-    t141 = v255 + v255
-    t142 = t135*v254
-    t143 = t135*v255
-    t144 = t138*v256
-    t145 = t141*v256
-    v257 = t131*v2 + t132*v2 + t137*v3 + t138*t140 + t139*v3 - t133*v2 - t134*v2 - t136*v255
-    v258 = t131*v3 + t133*v3 + t136*v254 + t139*v2 + t140*t141 - t132*v3 - t134*v3 - t137*v2
-    v266 = math.sqrt(v257*v257 + v258*v258)
-    t146 = v266 <= 1e-13
-    v270 = 1.0/(1e-13 if 1e-13 >= v266 else v266)
-    v271 = (1.0 if t146 else -(v257*v270))
-    t147 = v271 >= 0.0
-    v259 = t131*v4 + t134*v4 + t143*v2 + t144*v2 + t145*v3 - t132*v4 - t133*v4 - t142*v3
-    v267 = 1.0/math.sqrt(v259*v259 + v266*v266)
-    v268 = v259*v267
-    t148 = v268 >= 0.0
-    v275 = math.sqrt(0.5*abs(v271) + 0.5)
-    v272 = (0.0 if t146 else -(v258*v270))
-    v276 = 0.5*v272/v275
-    v277 = (v275 if t147 else v276)
-    v279 = math.sqrt(0.5*abs(v268) + 0.5)
-    v269 = v266*v267
-    v280 = 0.5*v269/v279
-    v281 = (v279 if t148 else v280)
-    v283 = v277*v281
-    t149 = v283*v283
-    v278 = (v276 if t147 else v275)
-    v282 = (v280 if t148 else v279)
-    v284 = v278*v282
-    t150 = v284*v284
-    v285 = -(v277*v282)
-    t151 = v285*v285
-    v286 = v278*v281
-    t152 = v286*v286
-    t153 = v283 + v283
-    v262 = t131*v27 + t134*v27 + t143*v25 + t144*v25 + t145*v26 - t132*v27 - t133*v27 - t142*v26
-    t154 = t153*v262
-    t155 = t153*v286
-    t156 = v284 + v284
-    t157 = t156*v285
-    t158 = v262*v286
-    t159 = v285 + v285
-    v260 = t131*v25 + t132*v25 + t137*v26 + t139*v26 + t144*v27 - t133*v25 - t134*v25 - t143*v27
-    v261 = t131*v26 + t133*v26 + t139*v25 + t142*v27 + t145*v27 - t132*v26 - t134*v26 - t137*v25
-    v287 = t149*v260 + t150*v260 + t155*v261 + t156*t158 + t157*v261 - t151*v260 - t152*v260 - t154*v285
-    v288 = t149*v261 + t151*v261 + t154*v284 + t157*v260 + t158*t159 - t150*v261 - t152*v261 - t155*v260
-    v290 = v287*v287 + v288*v288
-    t160 = v290 <= 1e-60
-    v120 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v118 else v118))
-    v121 = (1.0 if t63 else v116*v120)
-    t161 = v121 >= 0.0
-    v113 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= v111 else v111))
-    v114 = (1.0 if t62 else v109*v113)
-    t162 = v114 >= 0.0
-    v301 = math.sqrt(0.5*abs(v121) + 0.5)
-    v122 = (0.0 if t63 else v117*v120)
-    v302 = 0.5*v122/v301
-    v303 = (v301 if t161 else v302)
-    v305 = math.sqrt(0.5*abs(v114) + 0.5)
-    v115 = (0.0 if t62 else v110*v113)
-    v306 = 0.5*v115/v305
-    v307 = (v305 if t162 else v306)
-    v309 = v303*v307
-    v308 = (v306 if t162 else v305)
-    v311 = -(v303*v308)
-    v313 = v309*v84 + v311*v85
-    t163 = v313*v313
-    v304 = (v302 if t161 else v301)
-    v310 = v304*v308
-    v312 = v304*v307
-    v314 = v310*v84 + v312*v85
-    t164 = v314*v314
-    v315 = v311*v84 - v309*v85
-    t165 = v315*v315
-    v316 = v312*v84 - v310*v85
-    t166 = v316*v316
-    t167 = v313 + v313
-    t168 = t167*v4
-    t169 = t167*v316
-    t170 = v314 + v314
-    t171 = t170*v315
-    t172 = v316*v4
-    t173 = v315 + v315
-    t174 = t167*v314
-    t175 = t167*v315
-    t176 = t170*v316
-    t177 = t173*v316
-    v317 = t163*v2 + t164*v2 + t169*v3 + t170*t172 + t171*v3 - t165*v2 - t166*v2 - t168*v315
-    v318 = t163*v3 + t165*v3 + t168*v314 + t171*v2 + t172*t173 - t164*v3 - t166*v3 - t169*v2
-    v325 = math.sqrt(v317*v317 + v318*v318)
-    t178 = v325 <= 1e-13
-    v329 = 1.0/(1e-13 if 1e-13 >= v325 else v325)
-    v330 = (1.0 if t178 else -(v317*v329))
-    t179 = v330 >= 0.0
-    v319 = t163*v4 + t166*v4 + t175*v2 + t176*v2 + t177*v3 - t164*v4 - t165*v4 - t174*v3
-    v326 = 1.0/math.sqrt(v319*v319 + v325*v325)
-    v327 = v319*v326
-    t180 = v327 >= 0.0
-    v334 = math.sqrt(0.5*abs(v330) + 0.5)
-    v331 = (0.0 if t178 else -(v318*v329))
-    v335 = 0.5*v331/v334
-    v336 = (v334 if t179 else v335)
-    v338 = math.sqrt(0.5*abs(v327) + 0.5)
-    v328 = v325*v326
-    v339 = 0.5*v328/v338
-    v340 = (v338 if t180 else v339)
-    v342 = v336*v340
-    t181 = v342*v342
-    v337 = (v335 if t179 else v334)
-    v341 = (v339 if t180 else v338)
-    v343 = v337*v341
-    t182 = v343*v343
-    v344 = -(v336*v341)
-    t183 = v344*v344
-    v345 = v337*v340
-    t184 = v345*v345
-    t185 = v342 + v342
-    v322 = t163*v27 + t166*v27 + t175*v25 + t176*v25 + t177*v26 - t164*v27 - t165*v27 - t174*v26
-    t186 = t185*v322
-    t187 = t185*v345
-    t188 = v343 + v343
-    t189 = t188*v344
-    t190 = v322*v345
-    t191 = v344 + v344
-    v320 = t163*v25 + t164*v25 + t169*v26 + t171*v26 + t176*v27 - t165*v25 - t166*v25 - t175*v27
-    v321 = t163*v26 + t165*v26 + t171*v25 + t174*v27 + t177*v27 - t164*v26 - t166*v26 - t169*v25
-    v346 = t181*v320 + t182*v320 + t187*v321 + t188*t190 + t189*v321 - t183*v320 - t184*v320 - t186*v344
-    v347 = t181*v321 + t183*v321 + t186*v343 + t189*v320 + t190*t191 - t182*v321 - t184*v321 - t187*v320
-    v349 = v346*v346 + v347*v347
-    t192 = v349 <= 1e-60
-    v34 = (1.0 if abs(v30) > 4.3180000004318e-05*t28 else 0.0)
-    v51 = (1.0 if v49 < -1.4449085893999975e-10 else 0.0)
-    v181 = _maximum((0.0 if 0.0 >= v34 else v34), v51)
-    t193 = v181 + 1.0
-    v155 = (1.0 if v148 <= 1e-09 else 0.0)
-    v35 = (1.0 if v32 <= 3.48408995890292e-14 else 0.0)
-    v52 = (1.0 if v49 <= 1.4449085893999975e-12 else 0.0)
-    v57 = (1.0 if v56 <= 2.0877608317218905e-36 else 0.0)
-    v64 = (1.0 if v63 <= 2.0877608317218905e-36 else 0.0)
-    v182 = _maximum(_maximum(_maximum(_maximum(v155, v35), v52), v57), v64)
-    t194 = t193 + 4.0*v182
-    v214 = (1.0 if v207 <= 1e-09 else 0.0)
-    v71 = (1.0 if v70 <= 2.0877608317218905e-36 else 0.0)
-    v78 = (1.0 if v77 <= 2.0877608317218905e-36 else 0.0)
-    v240 = _maximum(_maximum(_maximum(_maximum(v214, v35), v52), v71), v78)
-    t195 = t193 + 4.0*v240
-    v92 = (1.0 if v90 < -1.4449085893999975e-10 else 0.0)
-    v299 = _maximum((0.0 if 0.0 >= v34 else v34), v92)
-    t196 = v299 + 1.0
-    v105 = (1.0 if v104 <= 2.0877608317218905e-36 else 0.0)
-    v273 = (1.0 if v266 <= 1e-09 else 0.0)
-    v93 = (1.0 if v90 <= 1.4449085893999975e-12 else 0.0)
-    v98 = (1.0 if v97 <= 2.0877608317218905e-36 else 0.0)
-    v300 = _maximum(_maximum(_maximum(_maximum(v105, v273), v35), v93), v98)
-    t197 = t196 + 4.0*v300
-    v112 = (1.0 if v111 <= 2.0877608317218905e-36 else 0.0)
-    v119 = (1.0 if v118 <= 2.0877608317218905e-36 else 0.0)
-    v332 = (1.0 if v325 <= 1e-09 else 0.0)
-    v358 = _maximum(_maximum(_maximum(_maximum(v112, v119), v332), v35), v93)
-    t198 = t196 + 4.0*v358
-    v53 = (1.0 if v49 <= 1.4449085893999977e-18 else 0.0)
-    t199 = 1.0 - v53
-    v36 = (1.0 if v32 <= 3.484089958902921e-20 else 0.0)
-    t200 = 1.0 - v36
-    v94 = (1.0 if v90 <= 1.4449085893999977e-18 else 0.0)
-    t201 = t200*(1.0 - v94)
-    v156 = (1.0 if t81 else 0.0)
-    v174 = (1.0 if t95 else v169)
-    v175 = (0.0 if t95 else v170)
-    v215 = (1.0 if t114 else 0.0)
-    v233 = (1.0 if t128 else v228)
-    v234 = (0.0 if t128 else v229)
-    v274 = (1.0 if t146 else 0.0)
-    v292 = (1.0 if t160 else v287)
-    v293 = (0.0 if t160 else v288)
-    v333 = (1.0 if t178 else 0.0)
-    v351 = (1.0 if t192 else v346)
-    v352 = (0.0 if t192 else v347)
-    v145, v146, v147, v176, v177, v178, v205, v206, v235, v236, v237, v263, v264, v265, v294, v295, v296, v323, v324, v353, v354, v355 = np.arctan2([v67, v60, v38, v154, v151, v175, v81, v74, v213, v210, v234, v108, v101, v40, v272, v269, v293, v122, v115, v331, v328, v352], [v66, v59, v37, v153, v150, v174, v80, v73, v212, v209, v233, v107, v100, v39, v271, v268, v292, v121, v114, v330, v327, v351]).tolist()
-    v179 = (t96 + v176 if v176 > 0.0 else v176 + 3.141592653589793)
-    v180 = (t96 + v178 if v178 > 0.0 else v178 + 3.141592653589793)
-    v238 = (t96 + v235 if v235 > 0.0 else v235 + 3.141592653589793)
-    v239 = (t96 + v237 if v237 > 0.0 else v237 + 3.141592653589793)
-    v297 = (t96 + v294 if v294 > 0.0 else v294 + 3.141592653589793)
-    v298 = (t96 + v296 if v296 > 0.0 else v296 + 3.141592653589793)
-    v356 = (t96 + v353 if v353 > 0.0 else v353 + 3.141592653589793)
-    v357 = (t96 + v355 if v355 > 0.0 else v355 + 3.141592653589793)
-    return [
-        v145,
-        v146,
-        v147,
-        v176,
-        v177,
-        v178,
-        v145,
-        v146,
-        v147,
-        v179,
-        -v177,
-        v180,
-        v205,
-        v206,
-        v147,
-        v235,
-        v236,
-        v237,
-        v205,
-        v206,
-        v147,
-        v238,
-        -v236,
-        v239,
-        v263,
-        v264,
-        v265,
-        v294,
-        v295,
-        v296,
-        v263,
-        v264,
-        v265,
-        v297,
-        -v295,
-        v298,
-        v323,
-        v324,
-        v265,
-        v353,
-        v354,
-        v355,
-        v323,
-        v324,
-        v265,
-        v356,
-        -v354,
-        v357,
-        t194,
-        t194,
-        t195,
-        t195,
-        t197,
-        t197,
-        t198,
-        t198,
+    """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch; one point as Python floats, its list as float64 bytes out (raises where NumPy gives NaN/inf)"""
+    r0 = qw*qw
+    r1 = qx*qx
+    r2 = qy*qy
+    r3 = qz*qz
+    r4 = r0 + r1 + r2 + r3
+    r5 = 1.0/(0.5 if 0.5 >= r4 else r4)
+    r6 = r5 + r5
+    r7 = qw*r6
+    r8 = qy*r7
+    r9 = qz*r6
+    r10 = qx*r9
+    r9 = qy*r9
+    r11 = qx*r7
+    r3 = r3*r5
+    r12 = r2*r5
+    r13 = -r12
+    r14 = r0*r5
+    r15 = r1*r5
+    r16 = r14 - r15
+    r17 = px*r14
+    r18 = px*r12 - px*r3
+    r19 = px*r11
+    r6 = qx*qy*r6
+    r7 = qz*r7
+    r20 = -r3
+    r21 = -r11 - r9
+    r22 = r9 - r11
+    r23 = r3 + r13 + r16
+    r16 = -r12 - r16 - r20
+    r24 = r21*r22 - r23*r16
+    r25 = r8 + r10
+    r26 = r7 - r6
+    r27 = r23*r26 - r21*r25
+    r28 = r25*r16 - r22*r26
+    r29 = r24*r24 + r27*r27 + r28*r28
+    r29 = 1.0/r29
+    r24 = r29*r24
+    r27 = r29*r27
+    r29 = r29*r28
+    r28 = px*r15 + pz*r8 + pz*r10 + r18 - r17
+    r10 = 2.0*px*qy*qz*r5 - py*r8 - py*r10 - r19
+    r30 = r22*r10 - r23*r28
+    r2 = pz*r0*r5 + pz*r2*r5 - py*r11 - py*r9 - pz*r3 - pz*r15
+    r19 = px*r9 + pz*r7 + r19 - pz*r6
+    r18 = px*r1*r5 + 2.0*py*qx*qy*r5 - py*r7 - r17 - r18
+    r12 = py*r3 + py*r14 + pz*r11 - py*r12 - py*r15 - pz*r9
+    r10 = r23*r12 - r25*r10
+    r12 = r25*r28 - r22*r12
+    r18 = r24*r2 + r24*r12*r16 + r27*r21*r30 + r27*r19 + r29*r18 + r29*r10*r26 - r24*r21*r10 - r27*r12*r26 - r29*r30*r16
+    r30 = r30 + r25*r18
+    r10 = r10 + r18*r22
+    r19 = r30*r30 + r10*r10
+    r2 = 4322.769135635166
+    r29 = 4.318e-05*r2
+    r18 = r12 + r18*r23
+    r18 = r18 - 0.67183
+    r12 = r19 + r18*r18
+    r12 = 0.5*r12 - 0.19791478625
+    r29 = (_m0 if (_m0 := -r29) >= (_m1 := (r29 if r29 <= r12 else r12 if r12 <= r29 else math.nan)) else _m1 if _m1 >= _m0 else math.nan)
+    r27 = 0.0348408995890292 - r29*r29
+    r24 = math.sqrt((0.0 if 0.0 >= r27 else r27))
+    r26 = 5.351504760190242*r24
+    r16 = 0.25158764852214427*r29
+    r24 = 0.25158764852214427*r24
+    r29 = 5.351504760190242*r29
+    r21 = r26 + r16
+    r28 = r21 >= 0.0
+    r3 = math.sqrt(0.5*abs(r21) + 0.5)
+    r11 = r24 - r29
+    r9 = 0.5*r11/r3
+    r17 = (r9 if r28 else r3)
+    r1 = r17*r17
+    r9 = (r3 if r28 else r9)
+    r3 = r9*r9
+    r28 = r9*r17
+    r0 = 0.24003*r1 + 1.10363*r3 + 0.0406*r28
+    r0 = r0 - 0.67183
+    r31 = r18*r0
+    r28 = 0.4115*r1 + 0.4521*r3 - 0.8636*r28
+    r3 = -(0.15005*r1) - 0.15005*r3
+    r1 = r19 - r3*r3
+    r32 = math.sqrt((0.0 if 0.0 >= r1 else r1))
+    r33 = r28*r32
+    r28 = r18*r28
+    r0 = r0*r32
+    r34 = r31 + r33
+    r35 = r28 - r0
+    r36 = r34*r34 + r35*r35
+    r37 = r36 <= 2.0877608317218908e-60
+    r38 = r30*r32
+    r39 = r30*r3
+    r32 = r10*r32
+    r40 = r38 + r10*r3
+    r41 = r32 - r39
+    r42 = r40*r40 + r41*r41
+    r43 = r42 <= 2.0877608317218908e-60
+    r33 = r31 - r33
+    r0 = r28 + r0
+    r28 = r33*r33 + r0*r0
+    r31 = r28 <= 2.0877608317218908e-60
+    r38 = r10*r3 - r38
+    r32 = -r39 - r32
+    r39 = r38*r38 + r32*r32
+    r3 = r39 <= 2.0877608317218908e-60
+    r16 = r16 - r26
+    r26 = r16 >= 0.0
+    r44 = math.sqrt(0.5*abs(r16) + 0.5)
+    r29 = -r24 - r29
+    r24 = 0.5*r29/r44
+    r45 = (r24 if r26 else r44)
+    r46 = r45*r45
+    r24 = (r44 if r26 else r24)
+    r44 = r24*r24
+    r26 = r24*r45
+    r47 = 0.24003*r46 + 1.10363*r44 + 0.0406*r26
+    r47 = r47 - 0.67183
+    r48 = r18*r47
+    r26 = 0.4115*r46 + 0.4521*r44 - 0.8636*r26
+    r44 = -(0.15005*r46) - 0.15005*r44
+    r19 = r19 - r44*r44
+    r46 = math.sqrt((0.0 if 0.0 >= r19 else r19))
+    r49 = r26*r46
+    r26 = r18*r26
+    r47 = r47*r46
+    r18 = r48 + r49
+    r50 = r26 - r47
+    r51 = r18*r18 + r50*r50
+    r52 = r51 <= 2.0877608317218908e-60
+    r53 = r30*r46
+    r30 = r30*r44
+    r46 = r10*r46
+    r54 = r53 + r10*r44
+    r55 = r46 - r30
+    r56 = r54*r54 + r55*r55
+    r57 = r56 <= 2.0877608317218908e-60
+    r49 = r48 - r49
+    r47 = r26 + r47
+    r26 = r49*r49 + r47*r47
+    r48 = r26 <= 2.0877608317218908e-60
+    r53 = r10*r44 - r53
+    r46 = -r30 - r46
+    r30 = r53*r53 + r46*r46
+    r44 = r30 <= 2.0877608317218908e-60
+    r10 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r42 else r42))
+    r40 = (1.0 if r43 else r40*r10)
+    r58 = r40 >= 0.0
+    r59 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r36 else r36))
+    r34 = (1.0 if r37 else r34*r59)
+    r60 = r34 >= 0.0
+    r61 = math.sqrt(0.5*abs(r40) + 0.5)
+    r10 = (0.0 if r43 else r41*r10)
+    r43 = 0.5*r10/r61
+    r41 = (r61 if r58 else r43)
+    r62 = math.sqrt(0.5*abs(r34) + 0.5)
+    r59 = (0.0 if r37 else r35*r59)
+    r37 = 0.5*r59/r62
+    r35 = (r62 if r60 else r37)
+    r63 = r41*r35
+    r37 = (r37 if r60 else r62)
+    r41 = -(r41*r37)
+    r62 = r63*r9 + r41*r17
+    r60 = r62*r62
+    r43 = (r43 if r58 else r61)
+    r37 = r43*r37
+    r43 = r43*r35
+    r35 = r37*r9 + r43*r17
+    r61 = r35*r35
+    r41 = r41*r9 - r63*r17
+    r63 = r41*r41
+    r43 = r43*r9 - r37*r17
+    r37 = r43*r43
+    r62 = r62 + r62
+    r58 = r62*r23
+    r64 = r62*r43
+    r65 = r35 + r35
+    r66 = r65*r41
+    r67 = r43*r23
+    r68 = r41 + r41
+    r69 = r62*r35
+    r62 = r62*r41
+    r70 = r65*r43
+    r43 = r68*r43
+    r65 = r60*r25 + r61*r25 + r64*r22 + r65*r67 + r66*r22 - r63*r25 - r37*r25 - r58*r41
+    r68 = r60*r22 + r63*r22 + r58*r35 + r66*r25 + r67*r68 - r61*r22 - r37*r22 - r64*r25
+    r67 = math.sqrt(r65*r65 + r68*r68)
+    r58 = r67 <= 1e-13
+    r35 = 1.0/(1e-13 if 1e-13 >= r67 else r67)
+    r65 = (1.0 if r58 else -(r65*r35))
+    r41 = r65 >= 0.0
+    r71 = r60*r23 + r37*r23 + r62*r25 + r70*r25 + r43*r22 - r61*r23 - r63*r23 - r69*r22
+    r72 = 1.0/math.sqrt(r71*r71 + r67*r67)
+    r71 = r71*r72
+    r73 = r71 >= 0.0
+    r74 = math.sqrt(0.5*abs(r65) + 0.5)
+    r35 = (0.0 if r58 else -(r68*r35))
+    r68 = 0.5*r35/r74
+    r75 = (r74 if r41 else r68)
+    r76 = math.sqrt(0.5*abs(r71) + 0.5)
+    r72 = r67*r72
+    r77 = 0.5*r72/r76
+    r78 = (r76 if r73 else r77)
+    r79 = r75*r78
+    r80 = r79*r79
+    r68 = (r68 if r41 else r74)
+    r77 = (r77 if r73 else r76)
+    r76 = r68*r77
+    r73 = r76*r76
+    r77 = -(r75*r77)
+    r75 = r77*r77
+    r68 = r68*r78
+    r78 = r68*r68
+    r79 = r79 + r79
+    r20 = r13 + r14 + r15 + r20
+    r7 = r6 + r7
+    r8 = 2.0*qx*qz*r5 - r8
+    r5 = r60*r8 + r37*r8 + r62*r20 + r70*r20 + r43*r7 - r61*r8 - r63*r8 - r69*r7
+    r6 = r79*r5
+    r79 = r79*r68
+    r15 = r76 + r76
+    r14 = r15*r77
+    r5 = r5*r68
+    r68 = r77 + r77
+    r70 = r60*r20 + r61*r20 + r64*r7 + r66*r7 + r70*r8 - r63*r20 - r37*r20 - r62*r8
+    r43 = r60*r7 + r63*r7 + r66*r20 + r69*r8 + r43*r8 - r61*r7 - r37*r7 - r64*r20
+    r15 = r80*r70 + r73*r70 + r79*r43 + r15*r5 + r14*r43 - r75*r70 - r78*r70 - r6*r77
+    r43 = r80*r43 + r75*r43 + r6*r76 + r14*r70 + r5*r68 - r73*r43 - r78*r43 - r79*r70
+    r70 = r15*r15 + r43*r43
+    r70 = r70 <= 1e-60
+    r68 = -3.141592653589793
+    r5 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r39 else r39))
+    r38 = (1.0 if r3 else r38*r5)
+    r14 = r38 >= 0.0
+    r79 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r28 else r28))
+    r33 = (1.0 if r31 else r33*r79)
+    r6 = r33 >= 0.0
+    r78 = math.sqrt(0.5*abs(r38) + 0.5)
+    r5 = (0.0 if r3 else r32*r5)
+    r3 = 0.5*r5/r78
+    r32 = (r78 if r14 else r3)
+    r75 = math.sqrt(0.5*abs(r33) + 0.5)
+    r79 = (0.0 if r31 else r0*r79)
+    r31 = 0.5*r79/r75
+    r0 = (r75 if r6 else r31)
+    r73 = r32*r0
+    r31 = (r31 if r6 else r75)
+    r32 = -(r32*r31)
+    r75 = r73*r9 + r32*r17
+    r6 = r75*r75
+    r3 = (r3 if r14 else r78)
+    r31 = r3*r31
+    r3 = r3*r0
+    r0 = r31*r9 + r3*r17
+    r78 = r0*r0
+    r32 = r32*r9 - r73*r17
+    r73 = r32*r32
+    r3 = r3*r9 - r31*r17
+    r31 = r3*r3
+    r75 = r75 + r75
+    r9 = r75*r23
+    r17 = r75*r3
+    r14 = r0 + r0
+    r76 = r14*r32
+    r80 = r3*r23
+    r77 = r32 + r32
+    r69 = r75*r0
+    r75 = r75*r32
+    r66 = r14*r3
+    r3 = r77*r3
+    r14 = r78*r25 + r17*r22 + r14*r80 + r76*r22 + r6*r25 - r73*r25 - r31*r25 - r9*r32
+    r77 = r73*r22 + r9*r0 + r76*r25 + r80*r77 + r6*r22 - r78*r22 - r31*r22 - r17*r25
+    r80 = math.sqrt(r14*r14 + r77*r77)
+    r9 = r80 <= 1e-13
+    r0 = 1.0/(1e-13 if 1e-13 >= r80 else r80)
+    r14 = (1.0 if r9 else -(r14*r0))
+    r32 = r14 >= 0.0
+    r64 = r31*r23 + r75*r25 + r66*r25 + r3*r22 + r6*r23 - r78*r23 - r73*r23 - r69*r22
+    r37 = 1.0/math.sqrt(r64*r64 + r80*r80)
+    r64 = r64*r37
+    r63 = r64 >= 0.0
+    r61 = math.sqrt(0.5*abs(r14) + 0.5)
+    r0 = (0.0 if r9 else -(r77*r0))
+    r77 = 0.5*r0/r61
+    r60 = (r61 if r32 else r77)
+    r62 = math.sqrt(0.5*abs(r64) + 0.5)
+    r37 = r80*r37
+    r13 = 0.5*r37/r62
+    r74 = (r62 if r63 else r13)
+    r41 = r60*r74
+    r81 = r41*r41
+    r77 = (r77 if r32 else r61)
+    r13 = (r13 if r63 else r62)
+    r62 = r77*r13
+    r63 = r62*r62
+    r13 = -(r60*r13)
+    r60 = r13*r13
+    r77 = r77*r74
+    r74 = r77*r77
+    r41 = r41 + r41
+    r61 = r31*r8 + r75*r20 + r66*r20 + r3*r7 + r6*r8 - r78*r8 - r73*r8 - r69*r7
+    r32 = r41*r61
+    r41 = r41*r77
+    r82 = r62 + r62
+    r83 = r82*r13
+    r61 = r61*r77
+    r77 = r13 + r13
+    r66 = r78*r20 + r17*r7 + r76*r7 + r66*r8 + r6*r20 - r73*r20 - r31*r20 - r75*r8
+    r3 = r73*r7 + r76*r20 + r69*r8 + r3*r8 + r6*r7 - r78*r7 - r31*r7 - r17*r20
+    r82 = r81*r66 + r63*r66 + r41*r3 + r82*r61 + r83*r3 - r60*r66 - r74*r66 - r32*r13
+    r3 = r81*r3 + r60*r3 + r32*r62 + r83*r66 + r61*r77 - r63*r3 - r74*r3 - r41*r66
+    r66 = r82*r82 + r3*r3
+    r66 = r66 <= 1e-60
+    r77 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r56 else r56))
+    r54 = (1.0 if r57 else r54*r77)
+    r61 = r54 >= 0.0
+    r83 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r51 else r51))
+    r18 = (1.0 if r52 else r18*r83)
+    r41 = r18 >= 0.0
+    r32 = math.sqrt(0.5*abs(r54) + 0.5)
+    r77 = (0.0 if r57 else r55*r77)
+    r57 = 0.5*r77/r32
+    r55 = (r32 if r61 else r57)
+    r74 = math.sqrt(0.5*abs(r18) + 0.5)
+    r83 = (0.0 if r52 else r50*r83)
+    r52 = 0.5*r83/r74
+    r50 = (r74 if r41 else r52)
+    r60 = r55*r50
+    r52 = (r52 if r41 else r74)
+    r55 = -(r55*r52)
+    r74 = r60*r24 + r55*r45
+    r41 = r74*r74
+    r57 = (r57 if r61 else r32)
+    r52 = r57*r52
+    r57 = r57*r50
+    r50 = r52*r24 + r57*r45
+    r32 = r50*r50
+    r55 = r55*r24 - r60*r45
+    r60 = r55*r55
+    r57 = r57*r24 - r52*r45
+    r52 = r57*r57
+    r74 = r74 + r74
+    r61 = r74*r23
+    r63 = r74*r57
+    r62 = r50 + r50
+    r81 = r62*r55
+    r13 = r57*r23
+    r69 = r55 + r55
+    r76 = r74*r50
+    r74 = r74*r55
+    r17 = r62*r57
+    r57 = r69*r57
+    r62 = r41*r25 + r32*r25 + r63*r22 + r62*r13 + r81*r22 - r60*r25 - r52*r25 - r61*r55
+    r69 = r41*r22 + r60*r22 + r61*r50 + r81*r25 + r13*r69 - r32*r22 - r52*r22 - r63*r25
+    r13 = math.sqrt(r62*r62 + r69*r69)
+    r61 = r13 <= 1e-13
+    r50 = 1.0/(1e-13 if 1e-13 >= r13 else r13)
+    r62 = (1.0 if r61 else -(r62*r50))
+    r55 = r62 >= 0.0
+    r31 = r41*r23 + r52*r23 + r74*r25 + r17*r25 + r57*r22 - r32*r23 - r60*r23 - r76*r22
+    r73 = 1.0/math.sqrt(r31*r31 + r13*r13)
+    r31 = r31*r73
+    r78 = r31 >= 0.0
+    r6 = math.sqrt(0.5*abs(r62) + 0.5)
+    r50 = (0.0 if r61 else -(r69*r50))
+    r69 = 0.5*r50/r6
+    r75 = (r6 if r55 else r69)
+    r84 = math.sqrt(0.5*abs(r31) + 0.5)
+    r73 = r13*r73
+    r85 = 0.5*r73/r84
+    r86 = (r84 if r78 else r85)
+    r87 = r75*r86
+    r88 = r87*r87
+    r69 = (r69 if r55 else r6)
+    r85 = (r85 if r78 else r84)
+    r84 = r69*r85
+    r78 = r84*r84
+    r85 = -(r75*r85)
+    r75 = r85*r85
+    r69 = r69*r86
+    r86 = r69*r69
+    r87 = r87 + r87
+    r6 = r41*r8 + r52*r8 + r74*r20 + r17*r20 + r57*r7 - r32*r8 - r60*r8 - r76*r7
+    r55 = r87*r6
+    r87 = r87*r69
+    r89 = r84 + r84
+    r90 = r89*r85
+    r6 = r6*r69
+    r69 = r85 + r85
+    r17 = r41*r20 + r32*r20 + r63*r7 + r81*r7 + r17*r8 - r60*r20 - r52*r20 - r74*r8
+    r57 = r41*r7 + r60*r7 + r81*r20 + r76*r8 + r57*r8 - r32*r7 - r52*r7 - r63*r20
+    r89 = r88*r17 + r78*r17 + r87*r57 + r89*r6 + r90*r57 - r75*r17 - r86*r17 - r55*r85
+    r57 = r88*r57 + r75*r57 + r55*r84 + r90*r17 + r6*r69 - r78*r57 - r86*r57 - r87*r17
+    r17 = r89*r89 + r57*r57
+    r17 = r17 <= 1e-60
+    r69 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r30 else r30))
+    r53 = (1.0 if r44 else r53*r69)
+    r6 = r53 >= 0.0
+    r90 = 1.0/math.sqrt((2.0877608317218908e-60 if 2.0877608317218908e-60 >= r26 else r26))
+    r49 = (1.0 if r48 else r49*r90)
+    r87 = r49 >= 0.0
+    r55 = math.sqrt(0.5*abs(r53) + 0.5)
+    r69 = (0.0 if r44 else r46*r69)
+    r44 = 0.5*r69/r55
+    r46 = (r55 if r6 else r44)
+    r86 = math.sqrt(0.5*abs(r49) + 0.5)
+    r90 = (0.0 if r48 else r47*r90)
+    r48 = 0.5*r90/r86
+    r47 = (r86 if r87 else r48)
+    r75 = r46*r47
+    r48 = (r48 if r87 else r86)
+    r46 = -(r46*r48)
+    r86 = r75*r24 + r46*r45
+    r87 = r86*r86
+    r44 = (r44 if r6 else r55)
+    r48 = r44*r48
+    r44 = r44*r47
+    r47 = r48*r24 + r44*r45
+    r55 = r47*r47
+    r46 = r46*r24 - r75*r45
+    r75 = r46*r46
+    r44 = r44*r24 - r48*r45
+    r48 = r44*r44
+    r86 = r86 + r86
+    r24 = r86*r23
+    r45 = r86*r44
+    r6 = r47 + r47
+    r78 = r6*r46
+    r84 = r44*r23
+    r88 = r46 + r46
+    r85 = r86*r47
+    r86 = r86*r46
+    r76 = r6*r44
+    r44 = r88*r44
+    r6 = r87*r25 + r55*r25 + r45*r22 + r6*r84 + r78*r22 - r75*r25 - r48*r25 - r24*r46
+    r88 = r87*r22 + r75*r22 + r24*r47 + r78*r25 + r84*r88 - r55*r22 - r48*r22 - r45*r25
+    r84 = math.sqrt(r6*r6 + r88*r88)
+    r24 = r84 <= 1e-13
+    r47 = 1.0/(1e-13 if 1e-13 >= r84 else r84)
+    r6 = (1.0 if r24 else -(r6*r47))
+    r46 = r6 >= 0.0
+    r25 = r87*r23 + r48*r23 + r86*r25 + r76*r25 + r44*r22 - r55*r23 - r75*r23 - r85*r22
+    r23 = 1.0/math.sqrt(r25*r25 + r84*r84)
+    r25 = r25*r23
+    r22 = r25 >= 0.0
+    r81 = math.sqrt(0.5*abs(r6) + 0.5)
+    r47 = (0.0 if r24 else -(r88*r47))
+    r88 = 0.5*r47/r81
+    r63 = (r81 if r46 else r88)
+    r52 = math.sqrt(0.5*abs(r25) + 0.5)
+    r23 = r84*r23
+    r60 = 0.5*r23/r52
+    r32 = (r52 if r22 else r60)
+    r41 = r63*r32
+    r74 = r41*r41
+    r88 = (r88 if r46 else r81)
+    r60 = (r60 if r22 else r52)
+    r52 = r88*r60
+    r22 = r52*r52
+    r60 = -(r63*r60)
+    r63 = r60*r60
+    r88 = r88*r32
+    r32 = r88*r88
+    r41 = r41 + r41
+    r81 = r87*r8 + r48*r8 + r86*r20 + r76*r20 + r44*r7 - r55*r8 - r75*r8 - r85*r7
+    r46 = r41*r81
+    r41 = r41*r88
+    r91 = r52 + r52
+    r92 = r91*r60
+    r81 = r81*r88
+    r88 = r60 + r60
+    r76 = r87*r20 + r55*r20 + r45*r7 + r78*r7 + r76*r8 - r75*r20 - r48*r20 - r86*r8
+    r44 = r87*r7 + r75*r7 + r78*r20 + r85*r8 + r44*r8 - r55*r7 - r48*r7 - r45*r20
+    r91 = r74*r76 + r22*r76 + r41*r44 + r91*r81 + r92*r44 - r63*r76 - r32*r76 - r46*r60
+    r44 = r74*r44 + r63*r44 + r46*r52 + r92*r76 + r81*r88 - r22*r44 - r32*r44 - r41*r76
+    r76 = r91*r91 + r44*r44
+    r76 = r76 <= 1e-60
+    r12 = (1.0 if abs(r12) > 4.3180000004318e-05*r2 else 0.0)
+    r2 = (1.0 if r1 < -1.4449085893999975e-10 else 0.0)
+    r2 = (_m2 if (_m2 := (0.0 if 0.0 >= r12 else r12)) >= r2 else r2 if r2 >= _m2 else math.nan)
+    r2 = r2 + 1.0
+    r67 = (1.0 if r67 <= 1e-09 else 0.0)
+    r88 = (1.0 if r27 <= 3.48408995890292e-14 else 0.0)
+    r81 = (1.0 if r1 <= 1.4449085893999975e-12 else 0.0)
+    r36 = (1.0 if r36 <= 2.0877608317218905e-36 else 0.0)
+    r42 = (1.0 if r42 <= 2.0877608317218905e-36 else 0.0)
+    r42 = (_m5 if (_m5 := (_m4 if (_m4 := (_m3 if (_m3 := (r67 if r67 >= r88 else r88 if r88 >= r67 else math.nan)) >= r81 else r81 if r81 >= _m3 else math.nan)) >= r36 else r36 if r36 >= _m4 else math.nan)) >= r42 else r42 if r42 >= _m5 else math.nan)
+    r42 = r2 + 4.0*r42
+    r80 = (1.0 if r80 <= 1e-09 else 0.0)
+    r28 = (1.0 if r28 <= 2.0877608317218905e-36 else 0.0)
+    r39 = (1.0 if r39 <= 2.0877608317218905e-36 else 0.0)
+    r39 = (_m8 if (_m8 := (_m7 if (_m7 := (_m6 if (_m6 := (r80 if r80 >= r88 else r88 if r88 >= r80 else math.nan)) >= r81 else r81 if r81 >= _m6 else math.nan)) >= r28 else r28 if r28 >= _m7 else math.nan)) >= r39 else r39 if r39 >= _m8 else math.nan)
+    r39 = r2 + 4.0*r39
+    r2 = (1.0 if r19 < -1.4449085893999975e-10 else 0.0)
+    r2 = (_m9 if (_m9 := (0.0 if 0.0 >= r12 else r12)) >= r2 else r2 if r2 >= _m9 else math.nan)
+    r2 = r2 + 1.0
+    r56 = (1.0 if r56 <= 2.0877608317218905e-36 else 0.0)
+    r13 = (1.0 if r13 <= 1e-09 else 0.0)
+    r12 = (1.0 if r19 <= 1.4449085893999975e-12 else 0.0)
+    r51 = (1.0 if r51 <= 2.0877608317218905e-36 else 0.0)
+    r51 = (_m12 if (_m12 := (_m11 if (_m11 := (_m10 if (_m10 := (r56 if r56 >= r13 else r13 if r13 >= r56 else math.nan)) >= r88 else r88 if r88 >= _m10 else math.nan)) >= r12 else r12 if r12 >= _m11 else math.nan)) >= r51 else r51 if r51 >= _m12 else math.nan)
+    r51 = r2 + 4.0*r51
+    r26 = (1.0 if r26 <= 2.0877608317218905e-36 else 0.0)
+    r30 = (1.0 if r30 <= 2.0877608317218905e-36 else 0.0)
+    r84 = (1.0 if r84 <= 1e-09 else 0.0)
+    r84 = (_m15 if (_m15 := (_m14 if (_m14 := (_m13 if (_m13 := (r26 if r26 >= r30 else r30 if r30 >= r26 else math.nan)) >= r84 else r84 if r84 >= _m13 else math.nan)) >= r88 else r88 if r88 >= _m14 else math.nan)) >= r12 else r12 if r12 >= _m15 else math.nan)
+    r84 = r2 + 4.0*r84
+    r1 = (1.0 if r1 <= 1.4449085893999977e-18 else 0.0)
+    r1 = 1.0 - r1
+    r27 = (1.0 if r27 <= 3.484089958902921e-20 else 0.0)
+    r27 = 1.0 - r27
+    r19 = (1.0 if r19 <= 1.4449085893999977e-18 else 0.0)
+    r19 = r27*(1.0 - r19)
+    r10 = math.atan2(r10, r40)
+    r59 = math.atan2(r59, r34)
+    r11 = math.atan2(r11, r21)
+    r58 = (1.0 if r58 else 0.0)
+    r15 = (1.0 if r70 else r15)
+    r70 = (0.0 if r70 else r43)
+    r35 = math.atan2(r35, r65)
+    r72 = math.atan2(r72, r71)
+    r70 = math.atan2(r70, r15)
+    r15 = (r68 + r35 if r35 > 0.0 else r35 + 3.141592653589793)
+    r71 = (r68 + r70 if r70 > 0.0 else r70 + 3.141592653589793)
+    r5 = math.atan2(r5, r38)
+    r79 = math.atan2(r79, r33)
+    r9 = (1.0 if r9 else 0.0)
+    r82 = (1.0 if r66 else r82)
+    r66 = (0.0 if r66 else r3)
+    r0 = math.atan2(r0, r14)
+    r37 = math.atan2(r37, r64)
+    r66 = math.atan2(r66, r82)
+    r82 = (r68 + r0 if r0 > 0.0 else r0 + 3.141592653589793)
+    r64 = (r68 + r66 if r66 > 0.0 else r66 + 3.141592653589793)
+    r77 = math.atan2(r77, r54)
+    r83 = math.atan2(r83, r18)
+    r29 = math.atan2(r29, r16)
+    r61 = (1.0 if r61 else 0.0)
+    r89 = (1.0 if r17 else r89)
+    r17 = (0.0 if r17 else r57)
+    r50 = math.atan2(r50, r62)
+    r73 = math.atan2(r73, r31)
+    r17 = math.atan2(r17, r89)
+    r89 = (r68 + r50 if r50 > 0.0 else r50 + 3.141592653589793)
+    r31 = (r68 + r17 if r17 > 0.0 else r17 + 3.141592653589793)
+    r69 = math.atan2(r69, r53)
+    r90 = math.atan2(r90, r49)
+    r24 = (1.0 if r24 else 0.0)
+    r91 = (1.0 if r76 else r91)
+    r76 = (0.0 if r76 else r44)
+    r47 = math.atan2(r47, r6)
+    r23 = math.atan2(r23, r25)
+    r76 = math.atan2(r76, r91)
+    r91 = (r68 + r47 if r47 > 0.0 else r47 + 3.141592653589793)
+    r68 = (r68 + r76 if r76 > 0.0 else r76 + 3.141592653589793)
+    return _PACK_IK(
+        r10,
+        r59,
+        r11,
+        r35,
+        r72,
+        r70,
+        r10,
+        r59,
+        r11,
+        r15,
+        -r72,
+        r71,
+        r5,
+        r79,
+        r11,
+        r0,
+        r37,
+        r66,
+        r5,
+        r79,
+        r11,
+        r82,
+        -r37,
+        r64,
+        r77,
+        r83,
+        r29,
+        r50,
+        r73,
+        r17,
+        r77,
+        r83,
+        r29,
+        r89,
+        -r73,
+        r31,
+        r69,
+        r90,
+        r29,
+        r47,
+        r23,
+        r76,
+        r69,
+        r90,
+        r29,
+        r91,
+        -r23,
+        r68,
+        r42,
+        r42,
+        r39,
+        r39,
+        r51,
+        r51,
+        r84,
+        r84,
         1.0,
-        1.0 - v156,
-        t199,
-        t199*(1.0 - v215),
-        t200,
-        t200*(1.0 - v274),
-        t201,
-        t201*(1.0 - v333),
-        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1202043.5056186612) else 1.0),
-    ]
+        1.0 - r58,
+        r1,
+        r1*(1.0 - r9),
+        r27,
+        r27*(1.0 - r61),
+        r19,
+        r19*(1.0 - r24),
+        (0.0 if (abs(r4 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1202043.5056186612) else 1.0),
+    )
 
 
 # ops: mul=12 add=26 neg=4 div=8 sqrt=4 trig=0 cmp=5
@@ -4712,11 +4793,13 @@ _IK = {"dh": _ik_dh, "poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _
 _IK1 = {"dh": _ik_dh_1, "poe": _ik_poe_1, "quaternion": _ik_quaternion_1, "dualquat": _ik_dualquat_1}
 #: where the IK functions' outputs lie: q, flags, ok, rejected
 _Q = slice(0, 48)
-_Q_ROWS = [slice(k * N_JOINTS, (k + 1) * N_JOINTS) for k in range(MAX_SOLUTIONS)]
-_NAN_ROW = [math.nan] * N_JOINTS
 _FLAGS = slice(48, 56)
 _OK = slice(56, 64)
 _BAD = 64
+#: a one-point IK function's output list as float64 bytes (np.frombuffer of them
+#: takes a third of np.array's time on the list)
+_IK_STRUCT = struct.Struct(f"{_BAD + 1}d")
+_PACK_IK = _IK_STRUCT.pack
 
 
 #: q (..., MAX_SOLUTIONS, N_JOINTS), NaN where a branch does not exist;
@@ -4794,26 +4877,18 @@ def _limited_copies(q, valid):
     return v.reshape(q.shape[:-2] + (MAX_LIMITED_SOLUTIONS, N_JOINTS)), ok.reshape(q.shape[:-2] + (MAX_LIMITED_SOLUTIONS,))
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=1 (atan2=1)
-def _atan2(y, x):
-    """atan2 of two floats for the one-pose path, rounded as the array path's
-    np.arctan2 rounds (NumPy's vectorised arctan2 and math.atan2 can differ in
-    the last bit, which would reorder tied solutions between the two paths);
-    a one-point function whose atan2 calls do not depend on one another makes
-    them in one np.arctan2 of two lists instead."""
-    return float(np.arctan2(y, x))
-
-
-# ops: mul=1 add=2 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls np.max, np.floor, np.sum over the joints and np.lexsort)
+# ops: mul=2 add=3 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls np.max, np.floor, np.sum over the joints and np.lexsort)
 def _by_move(q, valid, seed):
     """Slot order (..., slots): the valid solutions first, by their largest
-    single-joint move max |q - seed| (to 1e-9 rad), then by the sum of the moves, then by slot."""
+    single-joint move max |q - seed|, then by the sum of the moves (both to
+    1e-9 rad), then by slot."""
     s = seed[..., None, :]
     d = np.abs(q - s)
     # moves equal to 1e-9 rad are a tie (a joint shared by two branches comes out of
-    # their two expressions a few ulp apart): the same key as the C's _ik_nearest
+    # their two expressions a few ulp apart; two copies of a solution 2 pi apart in
+    # two joints, in opposite directions, have the same sum): the C's _ik_nearest's key
     move = np.where(valid, np.floor(d.max(axis=-1) * 1e9 + 0.5), np.inf)
-    total = np.where(valid, d.sum(axis=-1), np.inf)
+    total = np.where(valid, np.floor(d.sum(axis=-1) * 1e9 + 0.5), np.inf)
     return np.lexsort((total, move), axis=-1)
 
 
@@ -4853,12 +4928,14 @@ def _limits_and_seed(res, within_limits, seed):
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=3 (builds the four rows of booleans)
-def _slot_pattern(v):
+def _slot_pattern(out):
     """What ik() makes of a one-point output's flags, valid indicators and
     rejected flag: ((4, MAX_SOLUTIONS) valid, exact, least_squares, singular
-    rows, read-only; the q rows of the slots that are not valid; rejected), kept
-    for reuse by v[_TAIL] (at most 512 patterns); None when a valid slot's flag
-    is not a number (the array path decides)."""
+    rows, read-only; a (MAX_SOLUTIONS,) mask of the slots that are not valid, or
+    None when all are; rejected), kept for reuse by out[_TAIL_BYTES] (at most
+    512 patterns); None when a valid slot's flag is not a number (the array path
+    decides)."""
+    v = _IK_STRUCT.unpack(out)
     rejected = v[_BAD] != 0.0
     valid = [o == 1.0 and not rejected for o in v[_OK]]
     try:
@@ -4867,16 +4944,16 @@ def _slot_pattern(v):
         return None
     b = np.array([valid] + [[f & k != 0 for f in flags] for k in (1, 2, 4)])
     b.flags.writeable = False
-    out = b, [r for r, g in zip(_Q_ROWS, valid) if not g], np.True_ if rejected else np.False_
+    pat = b, None if all(valid) else ~b[0], np.True_ if rejected else np.False_
     if len(_SLOT_PATTERNS) < 512:
-        _SLOT_PATTERNS[tuple(v[_TAIL])] = out
-    return out
+        _SLOT_PATTERNS[out[_TAIL_BYTES]] = pat
+    return pat
 
 
-#: _slot_pattern's results by the one-point output's v[_TAIL] (flags, valid
-#: indicators, rejected flag)
+#: _slot_pattern's results by the bytes of the one-point output's flags, valid
+#: indicators and rejected flag
 _SLOT_PATTERNS = {}
-_TAIL = slice(min(_FLAGS.start, _OK.start, _BAD), None)
+_TAIL_BYTES = slice(8 * min(_FLAGS.start, _OK.start, _BAD), None)
 _SHAPE = (MAX_SOLUTIONS, N_JOINTS)
 
 
@@ -4885,20 +4962,20 @@ def _ik_one(pose, form):
     """One pose (7,) through the one-point function, as ik() returns it; None
     when math raised (the pose then goes through the array function)."""
     try:
-        v = _IK1[form](*pose.tolist())
+        out = _IK1[form](*pose.tolist())
     except _MATH_ERRORS:
         return None
-    pat = _SLOT_PATTERNS.get(tuple(v[_TAIL]))
+    pat = _SLOT_PATTERNS.get(out[_TAIL_BYTES])
     if pat is None:
-        pat = _slot_pattern(v)
+        pat = _slot_pattern(out)
         if pat is None:
             return None
-    b, nan_rows, rejected = pat
-    q = v[_Q]
-    for r in nan_rows:
-        q[r] = _NAN_ROW
+    b, invalid, rejected = pat
+    q = np.frombuffer(bytearray(out))[_Q].reshape(_SHAPE)
+    if invalid is not None:
+        q[invalid] = math.nan
     b = b.copy()
-    return IKSolutions(np.array(q).reshape(_SHAPE), b[0], b[1], b[2], b[3], rejected)
+    return IKSolutions(q, b[0], b[1], b[2], b[3], rejected)
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, _ik_one or the formulation's _ik_*, _limits_and_seed)
@@ -4963,7 +5040,7 @@ def ik(pose, form=None, *, within_limits=False, seed=None):
     revolute angles are taken as their copy nearest the seed (within_limits: for
     the joints without limits) and the valid solutions are packed first, nearest
     first by their largest single-joint move max |q - seed| (to 1e-9 rad; ties: the smaller sum
-    of the moves, then the slot order); a seed with NaN/inf leaves no valid
+    of the moves to 1e-9 rad, then the slot order); a seed with NaN/inf leaves no valid
     solution for its pose (the C ik_nearest returns -1).  exact, least_squares,
     singular are those of the branch a solution comes from."""
     pose = np.asarray(pose, dtype=float)

@@ -5,6 +5,7 @@ each function is preceded by its exact operation counts (the operators in its bo
 """
 import collections
 import math
+import struct
 
 import numpy as np
 
@@ -2401,80 +2402,80 @@ def _minimum(a, b):
 # ops: mul=73 add=57 neg=12 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
 def _fk_dh_1(q1, q2, q3, q4, q5, q6):
     """forward kinematics, dh formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    c1 = math.cos(q1)
-    s2 = math.sin(q2)
-    t0 = c1*s2
-    s1 = math.sin(q1)
-    t1 = s1*s2
-    c2 = math.cos(q2)
-    c3 = math.cos(q3)
-    s3 = math.sin(q3)
-    c4 = math.cos(q4)
-    s4 = math.sin(q4)
-    c5 = math.cos(q5)
-    s5 = math.sin(q5)
-    c6 = math.cos(q6)
-    s6 = math.sin(q6)
-    u1 = c1*c2
-    u2 = 0.4*t0
-    u4 = c2*s1
-    u5 = 0.4*t1
-    u6 = 0.4*c2 + 0.375
-    u7 = c3*u1 - s3*t0
-    u8 = c3*t0 + s3*u1
-    u9 = u2 - 0.02*s1
-    u10 = c3*u4 - s3*t1
-    u11 = c3*t1 + s3*u4
-    u12 = 0.02*c1 + u5
-    u13 = -(c2*s3) - c3*s2
-    u14 = c2*c3 - s2*s3
-    u15 = s1*s4 - c4*u7
-    u16 = -(c4*s1) - s4*u7
-    u17 = 0.45*u8 + u9
-    u18 = -(c1*s4) - c4*u10
-    u19 = c1*c4 - s4*u10
-    u20 = 0.45*u11 + u12
-    u21 = -(c4*u13)
-    u22 = -(s4*u13)
-    u23 = 0.45*u14 + u6
-    u24 = -(c5*u15) - s5*u8
-    u25 = c5*u8 - s5*u15
-    u26 = -(c5*u18) - s5*u11
-    u27 = c5*u11 - s5*u18
-    u28 = -(c5*u21) - s5*u14
-    u29 = c5*u14 - s5*u21
-    u30 = c6*u24 + s6*u16
-    u31 = c6*u16 - s6*u24
-    u32 = c6*u26 + s6*u19
-    u33 = c6*u19 - s6*u26
-    u34 = c6*u28 + s6*u22
-    u35 = c6*u22 - s6*u28
-    u36 = u17 + 0.07*u25
-    u37 = u20 + 0.07*u27
-    u38 = u23 + 0.07*u29
-    if u29 + u30 + u33 > 0.0:
-        w4 = 0.5/math.sqrt(u29 + u30 + u33 + 1.0)
+    r0 = math.cos(q1)
+    r1 = math.sin(q2)
+    r2 = r0*r1
+    r3 = math.sin(q1)
+    r4 = r3*r1
+    r5 = math.cos(q2)
+    r6 = math.cos(q3)
+    r7 = math.sin(q3)
+    r8 = math.cos(q4)
+    r9 = math.sin(q4)
+    r10 = math.cos(q5)
+    r11 = math.sin(q5)
+    r12 = math.cos(q6)
+    r13 = math.sin(q6)
+    r14 = r0*r5
+    r15 = 0.4*r2
+    r16 = r5*r3
+    r17 = 0.4*r4
+    r18 = 0.4*r5 + 0.375
+    r19 = r6*r14 - r7*r2
+    r14 = r6*r2 + r7*r14
+    r15 = r15 - 0.02*r3
+    r2 = r6*r16 - r7*r4
+    r16 = r6*r4 + r7*r16
+    r17 = 0.02*r0 + r17
+    r4 = -(r5*r7) - r6*r1
+    r7 = r5*r6 - r1*r7
+    r6 = r3*r9 - r8*r19
+    r19 = -(r8*r3) - r9*r19
+    r15 = 0.45*r14 + r15
+    r3 = -(r0*r9) - r8*r2
+    r2 = r0*r8 - r9*r2
+    r17 = 0.45*r16 + r17
+    r8 = -(r8*r4)
+    r4 = -(r9*r4)
+    r18 = 0.45*r7 + r18
+    r9 = -(r10*r6) - r11*r14
+    r6 = r10*r14 - r11*r6
+    r14 = -(r10*r3) - r11*r16
+    r3 = r10*r16 - r11*r3
+    r16 = -(r10*r8) - r11*r7
+    r8 = r10*r7 - r11*r8
+    r7 = r12*r9 + r13*r19
+    r9 = r12*r19 - r13*r9
+    r19 = r12*r14 + r13*r2
+    r14 = r12*r2 - r13*r14
+    r2 = r12*r16 + r13*r4
+    r16 = r12*r4 - r13*r16
+    r15 = r15 + 0.07*r6
+    r17 = r17 + 0.07*r3
+    r18 = r18 + 0.07*r8
+    if r8 + r7 + r14 > 0.0:
+        w4 = 0.5/math.sqrt(r8 + r7 + r14 + 1.0)
         w0 = 0.25/w4
-        w1 = w4*(u35 - u27)
-        w2 = w4*(u25 - u34)
-        w3 = w4*(u32 - u31)
-    elif (u30 > u29) and (u30 > u33):
-        w5 = 0.5/math.sqrt(u30 + 1.0 - u29 - u33)
-        w0 = w5*(u35 - u27)
+        w1 = w4*(r16 - r3)
+        w2 = w4*(r6 - r2)
+        w3 = w4*(r19 - r9)
+    elif (r7 > r8) and (r7 > r14):
+        w5 = 0.5/math.sqrt(r7 + 1.0 - r8 - r14)
+        w0 = w5*(r16 - r3)
         w1 = 0.25/w5
-        w2 = w5*(u31 + u32)
-        w3 = w5*(u25 + u34)
-    elif u33 > u29:
-        w6 = 0.5/math.sqrt(u33 + 1.0 - u29 - u30)
-        w0 = w6*(u25 - u34)
-        w1 = w6*(u31 + u32)
+        w2 = w5*(r9 + r19)
+        w3 = w5*(r6 + r2)
+    elif r14 > r8:
+        w6 = 0.5/math.sqrt(r14 + 1.0 - r8 - r7)
+        w0 = w6*(r6 - r2)
+        w1 = w6*(r9 + r19)
         w2 = 0.25/w6
-        w3 = w6*(u27 + u35)
+        w3 = w6*(r3 + r16)
     else:
-        w7 = 0.5/math.sqrt(u29 + 1.0 - u30 - u33)
-        w0 = w7*(u32 - u31)
-        w1 = w7*(u25 + u34)
-        w2 = w7*(u27 + u35)
+        w7 = 0.5/math.sqrt(r8 + 1.0 - r7 - r14)
+        w0 = w7*(r19 - r9)
+        w1 = w7*(r6 + r2)
+        w2 = w7*(r3 + r16)
         w3 = 0.25/w7
     if w0 < 0.0:
         w8 = -w0
@@ -2487,9 +2488,9 @@ def _fk_dh_1(q1, q2, q3, q4, q5, q6):
         w10 = w2
         w11 = w3
     return [
-        u36,
-        u37,
-        u38,
+        r15,
+        r17,
+        r18,
         w8,
         w9,
         w10,
@@ -2500,78 +2501,78 @@ def _fk_dh_1(q1, q2, q3, q4, q5, q6):
 # ops: mul=73 add=57 neg=7 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
 def _fk_poe_1(q1, q2, q3, q4, q5, q6):
     """forward kinematics, poe formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    c1 = math.cos(q1)
-    s1 = math.sin(q1)
-    c2 = math.cos(q2)
-    s2 = math.sin(q2)
-    c3 = math.cos(q3)
-    s3 = math.sin(q3)
-    c4 = math.cos(q4)
-    s4 = math.sin(q4)
-    c5 = math.cos(q5)
-    s5 = math.sin(q5)
-    c6 = math.cos(q6)
-    s6 = math.sin(q6)
-    u0 = c1*c2
-    u1 = c1*s2
-    u2 = c2*s1
-    u3 = s1*s2
-    u4 = 0.4*u1 - 0.02*s1
-    u5 = 0.02*c1 + 0.4*u3
-    u6 = 0.4*c2 + 0.375
-    u7 = c3*u0 - s3*u1
-    u8 = c3*u1 + s3*u0
-    u9 = c3*u2 - s3*u3
-    u10 = c3*u3 + s3*u2
-    u11 = -(c2*s3) - c3*s2
-    u12 = c2*c3 - s2*s3
-    u13 = c4*u7 - s1*s4
-    u14 = -(c4*s1) - s4*u7
-    u15 = c1*s4 + c4*u9
-    u16 = c1*c4 - s4*u9
-    u17 = c4*u11
-    u18 = -(s4*u11)
-    u19 = u4 + 0.45*u8
-    u20 = 0.45*u10 + u5
-    u21 = 0.45*u12 + u6
-    u22 = c5*u13 - s5*u8
-    u23 = c5*u8 + s5*u13
-    u24 = c5*u15 - s5*u10
-    u25 = c5*u10 + s5*u15
-    u26 = c5*u17 - s5*u12
-    u27 = c5*u12 + s5*u17
-    u28 = c6*u22 + s6*u14
-    u29 = c6*u14 - s6*u22
-    u30 = c6*u24 + s6*u16
-    u31 = c6*u16 - s6*u24
-    u32 = c6*u26 + s6*u18
-    u33 = c6*u18 - s6*u26
-    u34 = u19 + 0.07*u23
-    u35 = u20 + 0.07*u25
-    u36 = u21 + 0.07*u27
-    if u27 + u28 + u31 > 0.0:
-        w4 = 0.5/math.sqrt(u27 + u28 + u31 + 1.0)
+    r0 = math.cos(q1)
+    r1 = math.sin(q1)
+    r2 = math.cos(q2)
+    r3 = math.sin(q2)
+    r4 = math.cos(q3)
+    r5 = math.sin(q3)
+    r6 = math.cos(q4)
+    r7 = math.sin(q4)
+    r8 = math.cos(q5)
+    r9 = math.sin(q5)
+    r10 = math.cos(q6)
+    r11 = math.sin(q6)
+    r12 = r0*r2
+    r13 = r0*r3
+    r14 = r2*r1
+    r15 = r1*r3
+    r16 = 0.4*r13 - 0.02*r1
+    r17 = 0.02*r0 + 0.4*r15
+    r18 = 0.4*r2 + 0.375
+    r19 = r4*r12 - r5*r13
+    r13 = r4*r13 + r5*r12
+    r12 = r4*r14 - r5*r15
+    r15 = r4*r15 + r5*r14
+    r14 = -(r2*r5) - r4*r3
+    r5 = r2*r4 - r3*r5
+    r4 = r6*r19 - r1*r7
+    r19 = -(r6*r1) - r7*r19
+    r1 = r0*r7 + r6*r12
+    r12 = r0*r6 - r7*r12
+    r6 = r6*r14
+    r14 = -(r7*r14)
+    r16 = r16 + 0.45*r13
+    r17 = 0.45*r15 + r17
+    r18 = 0.45*r5 + r18
+    r7 = r8*r4 - r9*r13
+    r4 = r8*r13 + r9*r4
+    r13 = r8*r1 - r9*r15
+    r1 = r8*r15 + r9*r1
+    r15 = r8*r6 - r9*r5
+    r6 = r8*r5 + r9*r6
+    r5 = r10*r7 + r11*r19
+    r7 = r10*r19 - r11*r7
+    r19 = r10*r13 + r11*r12
+    r13 = r10*r12 - r11*r13
+    r12 = r10*r15 + r11*r14
+    r15 = r10*r14 - r11*r15
+    r16 = r16 + 0.07*r4
+    r17 = r17 + 0.07*r1
+    r18 = r18 + 0.07*r6
+    if r6 + r5 + r13 > 0.0:
+        w4 = 0.5/math.sqrt(r6 + r5 + r13 + 1.0)
         w0 = 0.25/w4
-        w1 = w4*(u33 - u25)
-        w2 = w4*(u23 - u32)
-        w3 = w4*(u30 - u29)
-    elif (u28 > u27) and (u28 > u31):
-        w5 = 0.5/math.sqrt(u28 + 1.0 - u27 - u31)
-        w0 = w5*(u33 - u25)
+        w1 = w4*(r15 - r1)
+        w2 = w4*(r4 - r12)
+        w3 = w4*(r19 - r7)
+    elif (r5 > r6) and (r5 > r13):
+        w5 = 0.5/math.sqrt(r5 + 1.0 - r6 - r13)
+        w0 = w5*(r15 - r1)
         w1 = 0.25/w5
-        w2 = w5*(u29 + u30)
-        w3 = w5*(u23 + u32)
-    elif u31 > u27:
-        w6 = 0.5/math.sqrt(u31 + 1.0 - u27 - u28)
-        w0 = w6*(u23 - u32)
-        w1 = w6*(u29 + u30)
+        w2 = w5*(r7 + r19)
+        w3 = w5*(r4 + r12)
+    elif r13 > r6:
+        w6 = 0.5/math.sqrt(r13 + 1.0 - r6 - r5)
+        w0 = w6*(r4 - r12)
+        w1 = w6*(r7 + r19)
         w2 = 0.25/w6
-        w3 = w6*(u25 + u33)
+        w3 = w6*(r1 + r15)
     else:
-        w7 = 0.5/math.sqrt(u27 + 1.0 - u28 - u31)
-        w0 = w7*(u30 - u29)
-        w1 = w7*(u23 + u32)
-        w2 = w7*(u25 + u33)
+        w7 = 0.5/math.sqrt(r6 + 1.0 - r5 - r13)
+        w0 = w7*(r19 - r7)
+        w1 = w7*(r4 + r12)
+        w2 = w7*(r1 + r15)
         w3 = 0.25/w7
     if w0 < 0.0:
         w8 = -w0
@@ -2584,9 +2585,9 @@ def _fk_poe_1(q1, q2, q3, q4, q5, q6):
         w10 = w2
         w11 = w3
     return [
-        u34,
-        u35,
-        u36,
+        r16,
+        r17,
+        r18,
         w8,
         w9,
         w10,
@@ -2597,79 +2598,79 @@ def _fk_poe_1(q1, q2, q3, q4, q5, q6):
 # ops: mul=94 add=46 neg=5 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
 def _fk_quaternion_1(q1, q2, q3, q4, q5, q6):
     """forward kinematics, quaternion formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    hq1 = 0.5*q1
-    ch1 = math.cos(hq1)
-    hq2 = 0.5*q2
-    ch2 = math.cos(hq2)
-    u0 = ch1*ch2
-    t0 = 0.04*u0
-    sh2 = math.sin(hq2)
-    u2 = ch1*sh2
-    t1 = 0.04*u2
-    t2 = 0.8*u0
-    sh1 = math.sin(hq1)
-    u3 = ch2*sh1
-    t3 = 0.8*u3
-    u1 = -(sh1*sh2)
-    t4 = u1*u1
-    t5 = u3*u3
-    t6 = u0*u0
-    t7 = u2*u2
-    hq4 = 0.5*q4
-    ch4 = math.cos(hq4)
-    sh4 = math.sin(hq4)
-    hq3 = 0.5*q3
-    ch3 = math.cos(hq3)
-    sh3 = math.sin(hq3)
-    u10 = ch3*u3 + sh3*u1
-    u7 = ch3*u0 - sh3*u2
-    u11 = ch4*u7 - sh4*u10
-    t8 = 0.9*u11
-    u14 = ch4*u10 + sh4*u7
-    t9 = 0.9*u14
-    hq6 = 0.5*q6
-    ch6 = math.cos(hq6)
-    sh6 = math.sin(hq6)
-    hq5 = 0.5*q5
-    ch5 = math.cos(hq5)
-    sh5 = math.sin(hq5)
-    u8 = ch3*u1 - sh3*u3
-    u9 = ch3*u2 + sh3*u0
-    u13 = ch4*u9 - sh4*u8
-    u18 = ch5*u11 - sh5*u13
-    u12 = ch4*u8 + sh4*u9
-    u21 = ch5*u14 + sh5*u12
-    u22 = ch6*u18 - sh6*u21
-    t10 = 0.14*u22
-    u25 = ch6*u21 + sh6*u18
-    t11 = 0.14*u25
-    u4 = t1*u1 + t2*u2 + t3*u1 - t0*u3
-    u5 = t3*u2 + 0.02*t6 + 0.02*t7 - t2*u1 - 0.02*t4 - 0.02*t5
-    u6 = t0*u1 + t1*u3 + 0.4*t5 + 0.4*t6 + 0.375 - 0.4*t4 - 0.4*t7
-    u15 = t8*u13 + t9*u12 + u4
-    u16 = t9*u13 + u5 - t8*u12
-    u17 = 0.45*u11*u11 + 0.45*u14*u14 + u6 - 0.45*u12*u12 - 0.45*u13*u13
-    u19 = ch5*u12 - sh5*u14
-    u20 = ch5*u13 + sh5*u11
-    u23 = ch6*u19 + sh6*u20
-    u24 = ch6*u20 - sh6*u19
-    u26 = t10*u24 + t11*u23 + u15
-    u27 = t11*u24 + u16 - t10*u23
-    u28 = u17 + 0.07*u22*u22 + 0.07*u25*u25 - 0.07*u23*u23 - 0.07*u24*u24
-    if u22 < 0.0:
-        w0 = -u22
-        w1 = -u23
-        w2 = -u24
-        w3 = -u25
+    r0 = 0.5*q1
+    r1 = math.cos(r0)
+    r2 = 0.5*q2
+    r3 = math.cos(r2)
+    r4 = r1*r3
+    r5 = 0.04*r4
+    r2 = math.sin(r2)
+    r1 = r1*r2
+    r6 = 0.04*r1
+    r7 = 0.8*r4
+    r0 = math.sin(r0)
+    r3 = r3*r0
+    r8 = 0.8*r3
+    r0 = -(r0*r2)
+    r2 = r0*r0
+    r9 = r3*r3
+    r10 = r4*r4
+    r11 = r1*r1
+    r12 = 0.5*q4
+    r13 = math.cos(r12)
+    r12 = math.sin(r12)
+    r14 = 0.5*q3
+    r15 = math.cos(r14)
+    r14 = math.sin(r14)
+    r16 = r15*r3 + r14*r0
+    r17 = r15*r4 - r14*r1
+    r18 = r13*r17 - r12*r16
+    r19 = 0.9*r18
+    r17 = r13*r16 + r12*r17
+    r16 = 0.9*r17
+    r20 = 0.5*q6
+    r21 = math.cos(r20)
+    r20 = math.sin(r20)
+    r22 = 0.5*q5
+    r23 = math.cos(r22)
+    r22 = math.sin(r22)
+    r24 = r15*r0 - r14*r3
+    r14 = r15*r1 + r14*r4
+    r15 = r13*r14 - r12*r24
+    r4 = r23*r18 - r22*r15
+    r14 = r13*r24 + r12*r14
+    r24 = r23*r17 + r22*r14
+    r12 = r21*r4 - r20*r24
+    r13 = 0.14*r12
+    r24 = r21*r24 + r20*r4
+    r4 = 0.14*r24
+    r25 = r6*r0 + r7*r1 + r8*r0 - r5*r3
+    r8 = r8*r1 + 0.02*r10 + 0.02*r11 - r7*r0 - 0.02*r2 - 0.02*r9
+    r11 = r5*r0 + r6*r3 + 0.4*r9 + 0.4*r10 + 0.375 - 0.4*r2 - 0.4*r11
+    r25 = r19*r15 + r16*r14 + r25
+    r8 = r16*r15 + r8 - r19*r14
+    r11 = 0.45*r18*r18 + 0.45*r17*r17 + r11 - 0.45*r14*r14 - 0.45*r15*r15
+    r14 = r23*r14 - r22*r17
+    r15 = r23*r15 + r22*r18
+    r22 = r21*r14 + r20*r15
+    r15 = r21*r15 - r20*r14
+    r25 = r13*r15 + r4*r22 + r25
+    r8 = r4*r15 + r8 - r13*r22
+    r11 = r11 + 0.07*r12*r12 + 0.07*r24*r24 - 0.07*r22*r22 - 0.07*r15*r15
+    if r12 < 0.0:
+        w0 = -r12
+        w1 = -r22
+        w2 = -r15
+        w3 = -r24
     else:
-        w0 = u22
-        w1 = u23
-        w2 = u24
-        w3 = u25
+        w0 = r12
+        w1 = r22
+        w2 = r15
+        w3 = r24
     return [
-        u26,
-        u27,
-        u28,
+        r25,
+        r8,
+        r11,
         w0,
         w1,
         w2,
@@ -2680,84 +2681,84 @@ def _fk_quaternion_1(q1, q2, q3, q4, q5, q6):
 # ops: mul=64 add=39 neg=4 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
 def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
     """forward kinematics, dualquat formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    hq5 = 0.5*q5
-    ch5 = math.cos(hq5)
-    sh5 = math.sin(hq5)
-    cs5 = ch5*sh5
-    s5 = cs5 + cs5
-    t0 = 0.07*s5
-    hq1 = 0.5*q1
-    ch1 = math.cos(hq1)
-    sh1 = math.sin(hq1)
-    hq2 = 0.5*q2
-    ch2 = math.cos(hq2)
-    sh2 = math.sin(hq2)
-    hq3 = 0.5*q3
-    ch3 = math.cos(hq3)
-    sh3 = math.sin(hq3)
-    hq4 = 0.5*q4
-    ch4 = math.cos(hq4)
-    sh4 = math.sin(hq4)
-    hq6 = 0.5*q6
-    ch6 = math.cos(hq6)
-    sh6 = math.sin(hq6)
-    c5 = (ch5 + sh5)*(ch5 - sh5)
-    c4 = (ch4 + sh4)*(ch4 - sh4)
-    cs4 = ch4*sh4
-    s4 = cs4 + cs4
-    c3 = (ch3 + sh3)*(ch3 - sh3)
-    cs3 = ch3*sh3
-    s3 = cs3 + cs3
-    c2 = (ch2 + sh2)*(ch2 - sh2)
-    cs2 = ch2*sh2
-    s2 = cs2 + cs2
-    c1 = (ch1 + sh1)*(ch1 - sh1)
-    cs1 = ch1*sh1
-    s1 = cs1 + cs1
-    u0 = ch2*ch3 - sh2*sh3
-    u1 = ch2*sh3 + ch3*sh2
-    u2 = ch5*ch6
-    u3 = sh5*sh6
-    u4 = ch6*sh5
-    u5 = ch5*sh6
-    u6 = ch4*u2 - sh4*u5
-    u7 = ch4*u3 - sh4*u4
-    u8 = ch4*u4 + sh4*u3
-    u9 = ch4*u5 + sh4*u2
-    u10 = u0*u6 - u1*u8
-    u11 = u0*u7 + u1*u9
-    u12 = u0*u8 + u1*u6
-    u13 = u0*u9 - u1*u7
-    u14 = ch1*u10 - sh1*u13
-    u15 = ch1*u11 - sh1*u12
-    u16 = ch1*u12 + sh1*u11
-    u17 = ch1*u13 + sh1*u10
-    u18 = 0.07*c5 + 0.45
-    u19 = c4*t0
-    u20 = s4*t0
-    u21 = c3*u19 + s3*u18
-    u22 = c3*u18 - s3*u19
-    u23 = u20 + 0.02
-    u24 = u22 + 0.4
-    u25 = c2*u21 + s2*u24
-    u26 = c2*u24 - s2*u21
-    u27 = c1*u25 - s1*u23
-    u28 = c1*u23 + s1*u25
-    u29 = u26 + 0.375
-    if u14 < 0.0:
-        w0 = -u14
-        w1 = -u15
-        w2 = -u16
-        w3 = -u17
+    r0 = 0.5*q5
+    r1 = math.cos(r0)
+    r0 = math.sin(r0)
+    r2 = r1*r0
+    r2 = r2 + r2
+    r2 = 0.07*r2
+    r3 = 0.5*q1
+    r4 = math.cos(r3)
+    r3 = math.sin(r3)
+    r5 = 0.5*q2
+    r6 = math.cos(r5)
+    r5 = math.sin(r5)
+    r7 = 0.5*q3
+    r8 = math.cos(r7)
+    r7 = math.sin(r7)
+    r9 = 0.5*q4
+    r10 = math.cos(r9)
+    r9 = math.sin(r9)
+    r11 = 0.5*q6
+    r12 = math.cos(r11)
+    r11 = math.sin(r11)
+    r13 = (r1 + r0)*(r1 - r0)
+    r14 = (r10 + r9)*(r10 - r9)
+    r15 = r10*r9
+    r15 = r15 + r15
+    r16 = (r8 + r7)*(r8 - r7)
+    r17 = r8*r7
+    r17 = r17 + r17
+    r18 = (r6 + r5)*(r6 - r5)
+    r19 = r6*r5
+    r19 = r19 + r19
+    r20 = (r4 + r3)*(r4 - r3)
+    r21 = r4*r3
+    r21 = r21 + r21
+    r22 = r6*r8 - r5*r7
+    r7 = r6*r7 + r8*r5
+    r8 = r1*r12
+    r5 = r0*r11
+    r12 = r12*r0
+    r11 = r1*r11
+    r1 = r10*r8 - r9*r11
+    r0 = r10*r5 - r9*r12
+    r12 = r10*r12 + r9*r5
+    r11 = r10*r11 + r9*r8
+    r8 = r22*r1 - r7*r12
+    r9 = r22*r0 + r7*r11
+    r12 = r22*r12 + r7*r1
+    r11 = r22*r11 - r7*r0
+    r0 = r4*r8 - r3*r11
+    r7 = r4*r9 - r3*r12
+    r12 = r4*r12 + r3*r9
+    r11 = r4*r11 + r3*r8
+    r13 = 0.07*r13 + 0.45
+    r14 = r14*r2
+    r15 = r15*r2
+    r2 = r16*r14 + r17*r13
+    r14 = r16*r13 - r17*r14
+    r15 = r15 + 0.02
+    r14 = r14 + 0.4
+    r13 = r18*r2 + r19*r14
+    r14 = r18*r14 - r19*r2
+    r2 = r20*r13 - r21*r15
+    r13 = r20*r15 + r21*r13
+    r14 = r14 + 0.375
+    if r0 < 0.0:
+        w0 = -r0
+        w1 = -r7
+        w2 = -r12
+        w3 = -r11
     else:
-        w0 = u14
-        w1 = u15
-        w2 = u16
-        w3 = u17
+        w0 = r0
+        w1 = r7
+        w2 = r12
+        w3 = r11
     return [
-        u27,
-        u28,
-        u29,
+        r2,
+        r13,
+        r14,
         w0,
         w1,
         w2,
@@ -2765,1762 +2766,1840 @@ def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
     ]
 
 
-# ops: mul=252 add=161 neg=17 div=15 sqrt=16 trig=1 (atan2=1) cmp=74 (one np.arctan2 of 20 angles)
+# ops: mul=252 add=161 neg=17 div=15 sqrt=16 trig=20 (atan2=20) cmp=91
 def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
-    """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    t0 = qx*qx
-    t1 = qy*qy
-    t2 = qz*qz
-    v0 = qw*qw + t0 + t1 + t2
-    v1 = 2.0/(0.5 if 0.5 >= v0 else v0)
-    t3 = qx*v1
-    t4 = qy*v1
-    v3 = t1*v1
-    t5 = v3 - 1.0
-    v4 = t2*v1
-    t6 = t5 + v4
-    v10 = qw*qz*v1
-    v5 = qy*t3
-    t7 = v10 + v5
-    v6 = qz*t3
-    v9 = qw*t4
-    t8 = v6 - v9
-    v11 = -(0.07*v6) - 0.07*v9
-    v14 = px + v11
-    v7 = qz*t4
-    v8 = qw*t3
-    v12 = 0.07*v8 - 0.07*v7
-    v15 = py + v12
-    t9 = v14*v14 + v15*v15
-    v2 = t0*v1
-    v13 = 0.07*v2 + 0.07*v3 - 0.07
-    v16 = pz + v13
-    v23 = v16 - 0.375
-    v24 = t9 + v23*v23
-    v25 = 0.5*v24 - 0.18145
-    v26 = (-0.18 if -0.18 >= (_m0 := (0.18 if 0.18 <= v25 else v25)) else _m0)
-    v32 = 2.5*v26 + 0.775
-    v33 = v32 - 0.375
-    t10 = v23*v33
-    v27 = 0.0324 - v26*v26
-    v28 = math.sqrt((0.0 if 0.0 >= v27 else v27))
-    t11 = 2.5*v28
-    v34 = t9 - 0.0004
-    v35 = math.sqrt((0.0 if 0.0 >= v34 else v34))
-    t12 = t11*v35
-    t13 = v33*v35
-    t14 = t11*v23
-    t15 = t13 + t14
-    v39 = t10 - t12
-    t16 = v39*v39
-    v40 = -t15
-    v41 = t16 + v40*v40
-    t17 = v41 <= 2.813754630624965e-60
-    t18 = v14*v35
-    t19 = 0.02*v14
-    t20 = v15*v35
-    v46 = 0.02*v15 - t18
-    v47 = -t19 - t20
-    v48 = v46*v46 + v47*v47
-    t21 = v48 <= 2.813754630624965e-60
-    t22 = t14 - t13
-    v53 = t10 + t12
-    t23 = v53*v53
-    v54 = -t22
-    v55 = t23 + v54*v54
-    t24 = v55 <= 2.813754630624965e-60
-    v60 = t18 + 0.02*v15
-    v61 = t20 - t19
-    v62 = v60*v60 + v61*v61
-    t25 = v62 <= 2.813754630624965e-60
-    v68 = t22*t22 + t23
-    t26 = v68 <= 2.813754630624965e-60
-    v74 = t15*t15 + t16
-    t27 = v74 <= 2.813754630624965e-60
-    t28 = 5.555555555555555*v28
-    t29 = 5.555555555555555*v26
-    v17 = v6 + v9
-    v18 = v7 - v8
-    v50 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v48 else v48))
-    v51 = (1.0 if t21 else v46*v50)
-    v52 = (0.0 if t21 else v47*v50)
-    v106 = v18*v51 - v17*v52
-    t30 = v106*v106
-    v19 = -t5 - v2
-    v43 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v41 else v41))
-    v45 = (0.0 if t17 else v40*v43)
-    v82 = v45*v51
-    v44 = (1.0 if t17 else v39*v43)
-    v83 = v44*v51
-    v86 = t29*v83 - t28*v82
-    v84 = v45*v52
-    v85 = v44*v52
-    v88 = t29*v85 - t28*v84
-    v90 = -(t28*v44) - t29*v45
-    v100 = v17*v86 + v18*v88 + v19*v90
-    v107 = math.sqrt(t30 + v100*v100)
-    t31 = v107 <= 1e-13
-    v109 = 1.0/(1e-13 if 1e-13 >= v107 else v107)
-    v111 = (0.0 if t31 else v106*v109)
-    v87 = t28*v83 + t29*v82
-    v89 = t28*v85 + t29*v84
-    v91 = t29*v44 - t28*v45
-    v103 = v17*v87 + v18*v89 + v19*v91
-    v112 = 1.0/math.sqrt(v103*v103 + v107*v107)
-    v113 = -(v103*v112)
-    t32 = v111*v113
-    v110 = (1.0 if t31 else v100*v109)
-    t33 = v110*v113
-    v114 = v107*v112
-    t36 = -3.141592653589793
-    v64 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v62 else v62))
-    v65 = (1.0 if t25 else v60*v64)
-    v66 = (0.0 if t25 else v61*v64)
-    v156 = v18*v65 - v17*v66
-    t38 = v156*v156
-    v57 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v55 else v55))
-    v59 = (0.0 if t24 else v54*v57)
-    v138 = v59*v65
-    v58 = (1.0 if t24 else v53*v57)
-    v139 = v58*v65
-    v142 = 5.555555555555555*v139*v26 - t28*v138
-    v140 = v59*v66
-    v141 = v58*v66
-    v144 = 5.555555555555555*v141*v26 - t28*v140
-    v146 = -(t28*v58) - t29*v59
-    v150 = v142*v17 + v144*v18 + v146*v19
-    v157 = math.sqrt(t38 + v150*v150)
-    t39 = v157 <= 1e-13
-    v159 = 1.0/(1e-13 if 1e-13 >= v157 else v157)
-    v160 = (1.0 if t39 else v150*v159)
-    v143 = t28*v139 + t29*v138
-    v145 = t28*v141 + t29*v140
-    v147 = t29*v58 - t28*v59
-    v153 = v143*v17 + v145*v18 + v147*v19
-    v162 = 1.0/math.sqrt(v153*v153 + v157*v157)
-    v163 = -(v153*v162)
-    t40 = v160*v163
-    v161 = (0.0 if t39 else v156*v159)
-    t41 = v161*v163
-    v164 = v157*v162
-    v70 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v68 else v68))
-    v72 = (0.0 if t26 else t22*v70)
-    v187 = v51*v72
-    v71 = (1.0 if t26 else v53*v70)
-    v188 = v51*v71
-    v191 = t28*v187 + t29*v188
-    v189 = v52*v72
-    v190 = v52*v71
-    v193 = t28*v189 + t29*v190
-    v195 = 5.555555555555555*v28*v71 - t29*v72
-    v199 = v17*v191 + v18*v193 + v19*v195
-    v203 = math.sqrt(t30 + v199*v199)
-    t45 = v203 <= 1e-13
-    v205 = 1.0/(1e-13 if 1e-13 >= v203 else v203)
-    v207 = (0.0 if t45 else v106*v205)
-    v192 = t29*v187 - t28*v188
-    v194 = t29*v189 - t28*v190
-    v196 = t28*v72 + t29*v71
-    v202 = v17*v192 + v18*v194 + v19*v196
-    v208 = 1.0/math.sqrt(v202*v202 + v203*v203)
-    v209 = -(v202*v208)
-    t46 = v207*v209
-    v206 = (1.0 if t45 else v199*v205)
-    t47 = v206*v209
-    v210 = v203*v208
-    v76 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v74 else v74))
-    v78 = (0.0 if t27 else t15*v76)
-    v232 = v65*v78
-    v77 = (1.0 if t27 else v39*v76)
-    v233 = v65*v77
-    v236 = t28*v232 + t29*v233
-    v234 = v66*v78
-    v235 = v66*v77
-    v238 = t28*v234 + t29*v235
-    v240 = 5.555555555555555*v28*v77 - t29*v78
-    v244 = v17*v236 + v18*v238 + v19*v240
-    v248 = math.sqrt(t38 + v244*v244)
-    t51 = v248 <= 1e-13
-    v250 = 1.0/(1e-13 if 1e-13 >= v248 else v248)
-    v252 = (0.0 if t51 else v156*v250)
-    v237 = t29*v232 - t28*v233
-    v239 = t29*v234 - t28*v235
-    v241 = t28*v78 + t29*v77
-    v247 = v17*v237 + v18*v239 + v19*v241
-    v253 = 1.0/math.sqrt(v247*v247 + v248*v248)
-    v254 = -(v247*v253)
-    t52 = v252*v254
-    v251 = (1.0 if t51 else v244*v250)
-    t53 = v251*v254
-    v255 = v248*v253
-    v29 = (1.0 if abs(v25) > 0.18000000001799998 else 0.0)
-    v36 = (1.0 if v34 < -1.6774249999999897e-10 else 0.0)
-    v134 = _maximum((0.0 if 0.0 >= v29 else v29), v36)
-    t57 = v134 + 1.0
-    v108 = (1.0 if v107 <= 1e-09 else 0.0)
-    v30 = (1.0 if v27 <= 3.24e-14 else 0.0)
-    v37 = (1.0 if v34 <= 1.6774249999999895e-12 else 0.0)
-    v42 = (1.0 if v41 <= 2.8137546306249647e-36 else 0.0)
-    v49 = (1.0 if v48 <= 2.8137546306249647e-36 else 0.0)
-    v135 = _maximum(_maximum(_maximum(_maximum(v108, v30), v37), v42), v49)
-    t58 = t57 + 4.0*v135
-    v158 = (1.0 if v157 <= 1e-09 else 0.0)
-    v56 = (1.0 if v55 <= 2.8137546306249647e-36 else 0.0)
-    v63 = (1.0 if v62 <= 2.8137546306249647e-36 else 0.0)
-    v184 = _maximum(_maximum(_maximum(_maximum(v158, v30), v37), v56), v63)
-    t59 = t57 + 4.0*v184
-    v204 = (1.0 if v203 <= 1e-09 else 0.0)
-    v69 = (1.0 if v68 <= 2.8137546306249647e-36 else 0.0)
-    v230 = _maximum(_maximum(_maximum(_maximum(v204, v30), v37), v49), v69)
-    t60 = t57 + 4.0*v230
-    v249 = (1.0 if v248 <= 1e-09 else 0.0)
-    v75 = (1.0 if v74 <= 2.8137546306249647e-36 else 0.0)
-    v275 = _maximum(_maximum(_maximum(_maximum(v249, v30), v37), v63), v75)
-    t61 = t57 + 4.0*v275
-    v38 = (1.0 if v34 <= 1.6774249999999896e-18 else 0.0)
-    t62 = 1.0 - v38
-    v31 = (1.0 if v27 <= 3.24e-20 else 0.0)
-    t63 = 1.0 - v31
-    t64 = t62*t63
-    v92 = -t6
-    v98 = t7*v88 + t8*v90 + v86*v92
-    v101 = t7*v89 + t8*v91 + v87*v92
-    v104 = t7*v51 - v52*v92
-    v117 = t32*v104 + t33*v98 + v101*v114
-    v120 = v111*v98 - v104*v110
-    v133 = (1.0 if t31 else 0.0)
-    v148 = t7*v144 + t8*v146 + v142*v92
-    v151 = t7*v145 + t8*v147 + v143*v92
-    v154 = t7*v65 - v66*v92
-    v167 = t40*v148 + t41*v154 + v151*v164
-    v170 = v148*v161 - v154*v160
-    v183 = (1.0 if t39 else 0.0)
-    v197 = t7*v193 + t8*v195 + v191*v92
-    v200 = t7*v194 + t8*v196 + v192*v92
-    v213 = t46*v104 + t47*v197 + v200*v210
-    v216 = v197*v207 - v104*v206
-    v229 = (1.0 if t45 else 0.0)
-    v242 = t7*v238 + t8*v240 + v236*v92
-    v245 = t7*v239 + t8*v241 + v237*v92
-    v258 = t52*v154 + t53*v242 + v245*v255
-    v261 = v242*v252 - v154*v251
-    v274 = (1.0 if t51 else 0.0)
-    v115, v165, v211, v256, v79, v80, v81, v116, v126, v136, v137, v166, v176, v185, v186, v212, v222, v231, v257, v267 = np.arctan2([v111, v161, v207, v252, v52, v45, t28, v114, v120, v66, v59, v164, v170, v72, -t28, v210, v216, v78, v255, v261], [v110, v160, v206, v251, v51, v44, t29, v113, v117, v65, v58, v163, v167, v71, t29, v209, v213, v77, v254, v258]).tolist()
-    t37 = t36 + v115
-    t44 = t36 + v165
-    t50 = t36 + v211
-    t56 = t36 + v256
-    v128 = t36 + v116
-    v129 = (t37 if v115 > 0.0 else v115 + 3.141592653589793)
-    v130 = t36 + v129
-    v131 = -v116 - 3.141592653589793
-    v132 = (t36 + v126 if v126 > 0.0 else v126 + 3.141592653589793)
-    v178 = t36 + v166
-    v179 = (t44 if v165 > 0.0 else v165 + 3.141592653589793)
-    v180 = t36 + v179
-    v181 = -v166 - 3.141592653589793
-    v182 = (t36 + v176 if v176 > 0.0 else v176 + 3.141592653589793)
-    v224 = t36 + v212
-    v225 = (t50 if v211 > 0.0 else v211 + 3.141592653589793)
-    v226 = t36 + v225
-    v227 = -v212 - 3.141592653589793
-    v228 = (t36 + v222 if v222 > 0.0 else v222 + 3.141592653589793)
-    v269 = t36 + v257
-    v270 = (t56 if v256 > 0.0 else v256 + 3.141592653589793)
-    v271 = t36 + v270
-    v272 = -v257 - 3.141592653589793
-    v273 = (t36 + v267 if v267 > 0.0 else v267 + 3.141592653589793)
-    return [
-        v79,
-        v80,
-        v81,
-        t37,
-        v128,
-        v126,
-        v79,
-        v80,
-        v81,
-        v130,
-        v131,
-        v132,
-        v136,
-        v137,
-        v81,
-        t44,
-        v178,
-        v176,
-        v136,
-        v137,
-        v81,
-        v180,
-        v181,
-        v182,
-        v79,
-        v185,
-        v186,
-        t50,
-        v224,
-        v222,
-        v79,
-        v185,
-        v186,
-        v226,
-        v227,
-        v228,
-        v136,
-        v231,
-        v186,
-        t56,
-        v269,
-        v267,
-        v136,
-        v231,
-        v186,
-        v271,
-        v272,
-        v273,
-        t58,
-        t58,
-        t59,
-        t59,
-        t60,
-        t60,
-        t61,
-        t61,
+    """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch; one point as Python floats, its list as float64 bytes out (raises where NumPy gives NaN/inf)"""
+    r0 = qx*qx
+    r1 = qy*qy
+    r2 = qz*qz
+    r3 = qw*qw + r0 + r1 + r2
+    r4 = 2.0/(0.5 if 0.5 >= r3 else r3)
+    r5 = qx*r4
+    r6 = qy*r4
+    r1 = r1*r4
+    r7 = r1 - 1.0
+    r2 = r2*r4
+    r2 = r7 + r2
+    r8 = qw*qz*r4
+    r9 = qy*r5
+    r9 = r8 + r9
+    r8 = qz*r5
+    r10 = qw*r6
+    r11 = r8 - r10
+    r12 = -(0.07*r8) - 0.07*r10
+    r12 = px + r12
+    r6 = qz*r6
+    r5 = qw*r5
+    r13 = 0.07*r5 - 0.07*r6
+    r13 = py + r13
+    r14 = r12*r12 + r13*r13
+    r4 = r0*r4
+    r1 = 0.07*r4 + 0.07*r1 - 0.07
+    r1 = pz + r1
+    r1 = r1 - 0.375
+    r0 = r14 + r1*r1
+    r0 = 0.5*r0 - 0.18145
+    r15 = (-0.18 if -0.18 >= (_m0 := (0.18 if 0.18 <= r0 else r0)) else _m0)
+    r16 = 2.5*r15 + 0.775
+    r16 = r16 - 0.375
+    r17 = r1*r16
+    r18 = 0.0324 - r15*r15
+    r19 = math.sqrt((0.0 if 0.0 >= r18 else r18))
+    r20 = 2.5*r19
+    r14 = r14 - 0.0004
+    r21 = math.sqrt((0.0 if 0.0 >= r14 else r14))
+    r22 = r20*r21
+    r16 = r16*r21
+    r20 = r20*r1
+    r1 = r16 + r20
+    r23 = r17 - r22
+    r24 = r23*r23
+    r25 = -r1
+    r26 = r24 + r25*r25
+    r27 = r26 <= 2.813754630624965e-60
+    r28 = r12*r21
+    r12 = 0.02*r12
+    r21 = r13*r21
+    r29 = 0.02*r13 - r28
+    r30 = -r12 - r21
+    r31 = r29*r29 + r30*r30
+    r32 = r31 <= 2.813754630624965e-60
+    r20 = r20 - r16
+    r22 = r17 + r22
+    r17 = r22*r22
+    r16 = -r20
+    r33 = r17 + r16*r16
+    r34 = r33 <= 2.813754630624965e-60
+    r28 = r28 + 0.02*r13
+    r21 = r21 - r12
+    r12 = r28*r28 + r21*r21
+    r13 = r12 <= 2.813754630624965e-60
+    r17 = r20*r20 + r17
+    r35 = r17 <= 2.813754630624965e-60
+    r24 = r1*r1 + r24
+    r36 = r24 <= 2.813754630624965e-60
+    r37 = 5.555555555555555*r19
+    r38 = 5.555555555555555*r15
+    r10 = r8 + r10
+    r5 = r6 - r5
+    r6 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r31 else r31))
+    r29 = (1.0 if r32 else r29*r6)
+    r6 = (0.0 if r32 else r30*r6)
+    r32 = r5*r29 - r10*r6
+    r30 = r32*r32
+    r4 = -r7 - r4
+    r7 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r26 else r26))
+    r25 = (0.0 if r27 else r25*r7)
+    r8 = r25*r29
+    r7 = (1.0 if r27 else r23*r7)
+    r27 = r7*r29
+    r39 = r38*r27 - r37*r8
+    r40 = r25*r6
+    r41 = r7*r6
+    r42 = r38*r41 - r37*r40
+    r43 = -(r37*r7) - r38*r25
+    r44 = r10*r39 + r5*r42 + r4*r43
+    r45 = math.sqrt(r30 + r44*r44)
+    r46 = r45 <= 1e-13
+    r47 = 1.0/(1e-13 if 1e-13 >= r45 else r45)
+    r48 = (0.0 if r46 else r32*r47)
+    r27 = r37*r27 + r38*r8
+    r41 = r37*r41 + r38*r40
+    r40 = r38*r7 - r37*r25
+    r8 = r10*r27 + r5*r41 + r4*r40
+    r49 = 1.0/math.sqrt(r8*r8 + r45*r45)
+    r8 = -(r8*r49)
+    r50 = r48*r8
+    r47 = (1.0 if r46 else r44*r47)
+    r44 = r47*r8
+    r49 = r45*r49
+    r51 = -3.141592653589793
+    r52 = math.atan2(r48, r47)
+    r53 = r51 + r52
+    r54 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r12 else r12))
+    r28 = (1.0 if r13 else r28*r54)
+    r54 = (0.0 if r13 else r21*r54)
+    r13 = r5*r28 - r10*r54
+    r21 = r13*r13
+    r55 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r33 else r33))
+    r16 = (0.0 if r34 else r16*r55)
+    r56 = r16*r28
+    r55 = (1.0 if r34 else r22*r55)
+    r34 = r55*r28
+    r57 = 5.555555555555555*r34*r15 - r37*r56
+    r58 = r16*r54
+    r59 = r55*r54
+    r15 = 5.555555555555555*r59*r15 - r37*r58
+    r60 = -(r37*r55) - r38*r16
+    r61 = r57*r10 + r15*r5 + r60*r4
+    r62 = math.sqrt(r21 + r61*r61)
+    r63 = r62 <= 1e-13
+    r64 = 1.0/(1e-13 if 1e-13 >= r62 else r62)
+    r61 = (1.0 if r63 else r61*r64)
+    r34 = r37*r34 + r38*r56
+    r59 = r37*r59 + r38*r58
+    r58 = r38*r55 - r37*r16
+    r56 = r34*r10 + r59*r5 + r58*r4
+    r65 = 1.0/math.sqrt(r56*r56 + r62*r62)
+    r56 = -(r56*r65)
+    r66 = r61*r56
+    r64 = (0.0 if r63 else r13*r64)
+    r67 = r64*r56
+    r65 = r62*r65
+    r68 = math.atan2(r64, r61)
+    r69 = r51 + r68
+    r70 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r17 else r17))
+    r20 = (0.0 if r35 else r20*r70)
+    r71 = r29*r20
+    r70 = (1.0 if r35 else r22*r70)
+    r35 = r29*r70
+    r22 = r37*r71 + r38*r35
+    r72 = r6*r20
+    r73 = r6*r70
+    r74 = r37*r72 + r38*r73
+    r75 = 5.555555555555555*r19*r70 - r38*r20
+    r76 = r10*r22 + r5*r74 + r4*r75
+    r30 = math.sqrt(r30 + r76*r76)
+    r77 = r30 <= 1e-13
+    r78 = 1.0/(1e-13 if 1e-13 >= r30 else r30)
+    r32 = (0.0 if r77 else r32*r78)
+    r35 = r38*r71 - r37*r35
+    r73 = r38*r72 - r37*r73
+    r72 = r37*r20 + r38*r70
+    r71 = r10*r35 + r5*r73 + r4*r72
+    r79 = 1.0/math.sqrt(r71*r71 + r30*r30)
+    r71 = -(r71*r79)
+    r80 = r32*r71
+    r78 = (1.0 if r77 else r76*r78)
+    r76 = r78*r71
+    r79 = r30*r79
+    r81 = math.atan2(r32, r78)
+    r82 = r51 + r81
+    r83 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r24 else r24))
+    r1 = (0.0 if r36 else r1*r83)
+    r84 = r28*r1
+    r83 = (1.0 if r36 else r23*r83)
+    r36 = r28*r83
+    r23 = r37*r84 + r38*r36
+    r85 = r54*r1
+    r86 = r54*r83
+    r87 = r37*r85 + r38*r86
+    r19 = 5.555555555555555*r19*r83 - r38*r1
+    r88 = r10*r23 + r5*r87 + r4*r19
+    r21 = math.sqrt(r21 + r88*r88)
+    r89 = r21 <= 1e-13
+    r90 = 1.0/(1e-13 if 1e-13 >= r21 else r21)
+    r13 = (0.0 if r89 else r13*r90)
+    r36 = r38*r84 - r37*r36
+    r86 = r38*r85 - r37*r86
+    r85 = r37*r1 + r38*r83
+    r4 = r10*r36 + r5*r86 + r4*r85
+    r5 = 1.0/math.sqrt(r4*r4 + r21*r21)
+    r4 = -(r4*r5)
+    r10 = r13*r4
+    r90 = (1.0 if r89 else r88*r90)
+    r88 = r90*r4
+    r5 = r21*r5
+    r84 = math.atan2(r13, r90)
+    r91 = r51 + r84
+    r0 = (1.0 if abs(r0) > 0.18000000001799998 else 0.0)
+    r92 = (1.0 if r14 < -1.6774249999999897e-10 else 0.0)
+    r92 = (_m1 if (_m1 := (0.0 if 0.0 >= r0 else r0)) >= r92 else r92 if r92 >= _m1 else math.nan)
+    r92 = r92 + 1.0
+    r45 = (1.0 if r45 <= 1e-09 else 0.0)
+    r0 = (1.0 if r18 <= 3.24e-14 else 0.0)
+    r93 = (1.0 if r14 <= 1.6774249999999895e-12 else 0.0)
+    r26 = (1.0 if r26 <= 2.8137546306249647e-36 else 0.0)
+    r31 = (1.0 if r31 <= 2.8137546306249647e-36 else 0.0)
+    r26 = (_m4 if (_m4 := (_m3 if (_m3 := (_m2 if (_m2 := (r45 if r45 >= r0 else r0 if r0 >= r45 else math.nan)) >= r93 else r93 if r93 >= _m2 else math.nan)) >= r26 else r26 if r26 >= _m3 else math.nan)) >= r31 else r31 if r31 >= _m4 else math.nan)
+    r26 = r92 + 4.0*r26
+    r62 = (1.0 if r62 <= 1e-09 else 0.0)
+    r33 = (1.0 if r33 <= 2.8137546306249647e-36 else 0.0)
+    r12 = (1.0 if r12 <= 2.8137546306249647e-36 else 0.0)
+    r33 = (_m7 if (_m7 := (_m6 if (_m6 := (_m5 if (_m5 := (r62 if r62 >= r0 else r0 if r0 >= r62 else math.nan)) >= r93 else r93 if r93 >= _m5 else math.nan)) >= r33 else r33 if r33 >= _m6 else math.nan)) >= r12 else r12 if r12 >= _m7 else math.nan)
+    r33 = r92 + 4.0*r33
+    r30 = (1.0 if r30 <= 1e-09 else 0.0)
+    r17 = (1.0 if r17 <= 2.8137546306249647e-36 else 0.0)
+    r17 = (_m10 if (_m10 := (_m9 if (_m9 := (_m8 if (_m8 := (r30 if r30 >= r0 else r0 if r0 >= r30 else math.nan)) >= r93 else r93 if r93 >= _m8 else math.nan)) >= r31 else r31 if r31 >= _m9 else math.nan)) >= r17 else r17 if r17 >= _m10 else math.nan)
+    r17 = r92 + 4.0*r17
+    r21 = (1.0 if r21 <= 1e-09 else 0.0)
+    r24 = (1.0 if r24 <= 2.8137546306249647e-36 else 0.0)
+    r24 = (_m13 if (_m13 := (_m12 if (_m12 := (_m11 if (_m11 := (r21 if r21 >= r0 else r0 if r0 >= r21 else math.nan)) >= r93 else r93 if r93 >= _m11 else math.nan)) >= r12 else r12 if r12 >= _m12 else math.nan)) >= r24 else r24 if r24 >= _m13 else math.nan)
+    r24 = r92 + 4.0*r24
+    r14 = (1.0 if r14 <= 1.6774249999999896e-18 else 0.0)
+    r14 = 1.0 - r14
+    r18 = (1.0 if r18 <= 3.24e-20 else 0.0)
+    r18 = 1.0 - r18
+    r92 = r14*r18
+    r21 = math.atan2(r6, r29)
+    r7 = math.atan2(r25, r7)
+    r25 = math.atan2(r37, r38)
+    r2 = -r2
+    r43 = r9*r42 + r11*r43 + r39*r2
+    r40 = r9*r41 + r11*r40 + r27*r2
+    r6 = r9*r29 - r6*r2
+    r8 = math.atan2(r49, r8)
+    r40 = r50*r6 + r44*r43 + r40*r49
+    r43 = r48*r43 - r6*r47
+    r43 = math.atan2(r43, r40)
+    r40 = r51 + r8
+    r52 = (r53 if r52 > 0.0 else r52 + 3.141592653589793)
+    r52 = r51 + r52
+    r8 = -r8 - 3.141592653589793
+    r47 = (r51 + r43 if r43 > 0.0 else r43 + 3.141592653589793)
+    r46 = (1.0 if r46 else 0.0)
+    r48 = math.atan2(r54, r28)
+    r55 = math.atan2(r16, r55)
+    r60 = r9*r15 + r11*r60 + r57*r2
+    r58 = r9*r59 + r11*r58 + r34*r2
+    r54 = r9*r28 - r54*r2
+    r56 = math.atan2(r65, r56)
+    r58 = r66*r60 + r67*r54 + r58*r65
+    r60 = r60*r64 - r54*r61
+    r60 = math.atan2(r60, r58)
+    r58 = r51 + r56
+    r68 = (r69 if r68 > 0.0 else r68 + 3.141592653589793)
+    r68 = r51 + r68
+    r56 = -r56 - 3.141592653589793
+    r64 = (r51 + r60 if r60 > 0.0 else r60 + 3.141592653589793)
+    r63 = (1.0 if r63 else 0.0)
+    r70 = math.atan2(r20, r70)
+    r38 = math.atan2(-r37, r38)
+    r75 = r9*r74 + r11*r75 + r22*r2
+    r72 = r9*r73 + r11*r72 + r35*r2
+    r71 = math.atan2(r79, r71)
+    r72 = r80*r6 + r76*r75 + r72*r79
+    r75 = r75*r32 - r6*r78
+    r75 = math.atan2(r75, r72)
+    r72 = r51 + r71
+    r81 = (r82 if r81 > 0.0 else r81 + 3.141592653589793)
+    r81 = r51 + r81
+    r71 = -r71 - 3.141592653589793
+    r6 = (r51 + r75 if r75 > 0.0 else r75 + 3.141592653589793)
+    r77 = (1.0 if r77 else 0.0)
+    r83 = math.atan2(r1, r83)
+    r19 = r9*r87 + r11*r19 + r23*r2
+    r2 = r9*r86 + r11*r85 + r36*r2
+    r4 = math.atan2(r5, r4)
+    r2 = r10*r54 + r88*r19 + r2*r5
+    r19 = r19*r13 - r54*r90
+    r19 = math.atan2(r19, r2)
+    r2 = r51 + r4
+    r84 = (r91 if r84 > 0.0 else r84 + 3.141592653589793)
+    r84 = r51 + r84
+    r4 = -r4 - 3.141592653589793
+    r51 = (r51 + r19 if r19 > 0.0 else r19 + 3.141592653589793)
+    r89 = (1.0 if r89 else 0.0)
+    return _PACK_IK(
+        r21,
+        r7,
+        r25,
+        r53,
+        r40,
+        r43,
+        r21,
+        r7,
+        r25,
+        r52,
+        r8,
+        r47,
+        r48,
+        r55,
+        r25,
+        r69,
+        r58,
+        r60,
+        r48,
+        r55,
+        r25,
+        r68,
+        r56,
+        r64,
+        r21,
+        r70,
+        r38,
+        r82,
+        r72,
+        r75,
+        r21,
+        r70,
+        r38,
+        r81,
+        r71,
+        r6,
+        r48,
+        r83,
+        r38,
+        r91,
+        r2,
+        r19,
+        r48,
+        r83,
+        r38,
+        r84,
+        r4,
+        r51,
+        r26,
+        r26,
+        r33,
+        r33,
+        r17,
+        r17,
+        r24,
+        r24,
         1.0,
-        1.0 - v133,
-        t62,
-        t62*(1.0 - v183),
-        t63,
-        t63*(1.0 - v229),
-        t64,
-        t64*(1.0 - v274),
-        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1295154.4309463638) else 1.0),
-    ]
+        1.0 - r46,
+        r14,
+        r14*(1.0 - r63),
+        r18,
+        r18*(1.0 - r77),
+        r92,
+        r92*(1.0 - r89),
+        (0.0 if (abs(r3 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1295154.4309463638) else 1.0),
+    )
 
 
-# ops: mul=216 add=133 neg=19 div=15 sqrt=16 trig=1 (atan2=1) cmp=78 (one np.arctan2 of 20 angles)
+# ops: mul=216 add=133 neg=19 div=15 sqrt=16 trig=20 (atan2=20) cmp=95
 def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
-    """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    t0 = qx*qx
-    t1 = qy*qy
-    t2 = qz*qz
-    v0 = qw*qw + t0 + t1 + t2
-    v1 = 2.0/(0.5 if 0.5 >= v0 else v0)
-    t3 = qx*v1
-    t4 = qy*v1
-    v3 = t1*v1
-    t5 = v3 - 1.0
-    v6 = qz*t3
-    v9 = qw*t4
-    v11 = -(0.07*v6) - 0.07*v9
-    v14 = px + v11
-    v7 = qz*t4
-    v8 = qw*t3
-    v12 = 0.07*v8 - 0.07*v7
-    v15 = py + v12
-    t6 = v14*v14 + v15*v15
-    v2 = t0*v1
-    v13 = 0.07*v2 + 0.07*v3 - 0.07
-    v16 = pz + v13
-    v23 = v16 - 0.375
-    v24 = t6 + v23*v23
-    v25 = 0.5*v24 - 0.18145
-    v26 = (-0.18 if -0.18 >= (_m0 := (0.18 if 0.18 <= v25 else v25)) else _m0)
-    v32 = 2.5*v26 + 0.775
-    v33 = v32 - 0.375
-    t7 = v23*v33
-    v27 = 0.0324 - v26*v26
-    v28 = math.sqrt((0.0 if 0.0 >= v27 else v27))
-    t8 = 2.5*v28
-    v34 = t6 - 0.0004
-    v35 = math.sqrt((0.0 if 0.0 >= v34 else v34))
-    t9 = t8*v35
-    t10 = v33*v35
-    t11 = t8*v23
-    t12 = t10 + t11
-    v39 = t7 - t9
-    t13 = v39*v39
-    v40 = -t12
-    v41 = t13 + v40*v40
-    t14 = v41 <= 2.813754630624965e-60
-    t15 = v14*v35
-    t16 = 0.02*v14
-    t17 = v15*v35
-    v46 = 0.02*v15 - t15
-    v47 = -t16 - t17
-    v48 = v46*v46 + v47*v47
-    t18 = v48 <= 2.813754630624965e-60
-    t19 = t11 - t10
-    v53 = t7 + t9
-    t20 = v53*v53
-    v54 = -t19
-    v55 = t20 + v54*v54
-    t21 = v55 <= 2.813754630624965e-60
-    v60 = t15 + 0.02*v15
-    v61 = t17 - t16
-    v62 = v60*v60 + v61*v61
-    t22 = v62 <= 2.813754630624965e-60
-    v68 = t19*t19 + t20
-    t23 = v68 <= 2.813754630624965e-60
-    v74 = t12*t12 + t13
-    t24 = v74 <= 2.813754630624965e-60
-    t25 = 5.555555555555555*v28
-    t26 = 5.555555555555555*v26
-    v17 = v6 + v9
-    v18 = v7 - v8
-    v50 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v48 else v48))
-    v51 = (1.0 if t18 else v46*v50)
-    v52 = (0.0 if t18 else v47*v50)
-    v80 = v18*v51 - v17*v52
-    t27 = v80*v80
-    v19 = -t5 - v2
-    v43 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v41 else v41))
-    v44 = (1.0 if t14 else v39*v43)
-    v45 = (0.0 if t14 else v40*v43)
-    v79 = v17*v51 + v18*v52
-    v81 = v44*v79 - v19*v45
-    v82 = v19*v44 + v45*v79
-    v83 = t26*v81 - t25*v82
-    v94 = math.sqrt(t27 + v83*v83)
-    t28 = v94 <= 1e-13
-    v98 = 1.0/(1e-13 if 1e-13 >= v94 else v94)
-    v100 = (0.0 if t28 else v80*v98)
-    v4 = t2*v1
-    v20 = t5 + v4
-    v10 = qw*qz*v1
-    v5 = qy*t3
-    v21 = -v10 - v5
-    v86 = v21*v51 - v20*v52
-    v22 = v9 - v6
-    v85 = v20*v51 + v21*v52
-    v87 = v44*v85 - v22*v45
-    v88 = v22*v44 + v45*v85
-    v89 = t26*v87 - t25*v88
-    v99 = (1.0 if t28 else v83*v98)
-    v104 = v86*v99 - v100*v89
-    v103 = v100*v86 + v89*v99
-    v90 = t25*v87 + t26*v88
-    v84 = t25*v81 + t26*v82
-    v95 = 1.0/math.sqrt(v84*v84 + v94*v94)
-    v96 = v84*v95
-    v97 = v94*v95
-    v105 = v103*v96 - v90*v97
-    v107 = v104*v104 + v105*v105
-    t29 = v107 <= 1e-60
-    t30 = -3.141592653589793
-    v64 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v62 else v62))
-    v65 = (1.0 if t22 else v60*v64)
-    v66 = (0.0 if t22 else v61*v64)
-    v119 = v18*v65 - v17*v66
-    t31 = v119*v119
-    v118 = v17*v65 + v18*v66
-    v57 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v55 else v55))
-    v58 = (1.0 if t21 else v53*v57)
-    v59 = (0.0 if t21 else v54*v57)
-    v120 = v118*v58 - v19*v59
-    v121 = v118*v59 + v19*v58
-    v122 = t26*v120 - t25*v121
-    v132 = math.sqrt(t31 + v122*v122)
-    t32 = v132 <= 1e-13
-    v125 = v21*v65 - v20*v66
-    v124 = v20*v65 + v21*v66
-    v126 = v124*v58 - v22*v59
-    v127 = v124*v59 + v22*v58
-    v128 = t26*v126 - t25*v127
-    v136 = 1.0/(1e-13 if 1e-13 >= v132 else v132)
-    v137 = (1.0 if t32 else v122*v136)
-    v138 = (0.0 if t32 else v119*v136)
-    v142 = v125*v137 - v128*v138
-    v129 = t25*v126 + t26*v127
-    v123 = t25*v120 + t26*v121
-    v133 = 1.0/math.sqrt(v123*v123 + v132*v132)
-    v134 = v123*v133
-    v135 = v132*v133
-    v141 = v125*v138 + v128*v137
-    v143 = v134*v141 - v129*v135
-    v145 = v142*v142 + v143*v143
-    t33 = v145 <= 1e-60
-    v70 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v68 else v68))
-    v71 = (1.0 if t23 else v53*v70)
-    v72 = (0.0 if t23 else t19*v70)
-    v155 = v71*v79 - v19*v72
-    v156 = v19*v71 + v72*v79
-    v157 = t25*v156 + t26*v155
-    v165 = math.sqrt(t27 + v157*v157)
-    t34 = v165 <= 1e-13
-    v159 = v71*v85 - v22*v72
-    v160 = v22*v71 + v72*v85
-    v161 = t25*v160 + t26*v159
-    v169 = 1.0/(1e-13 if 1e-13 >= v165 else v165)
-    v170 = (1.0 if t34 else v157*v169)
-    v171 = (0.0 if t34 else v169*v80)
-    v175 = v170*v86 - v161*v171
-    v162 = 5.555555555555555*v160*v26 - t25*v159
-    v158 = 5.555555555555555*v156*v26 - t25*v155
-    v166 = 1.0/math.sqrt(v158*v158 + v165*v165)
-    v167 = v158*v166
-    v168 = v165*v166
-    v174 = v161*v170 + v171*v86
-    v176 = v167*v174 - v162*v168
-    v178 = v175*v175 + v176*v176
-    t35 = v178 <= 1e-60
-    v76 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v74 else v74))
-    v77 = (1.0 if t24 else v39*v76)
-    v78 = (0.0 if t24 else t12*v76)
-    v188 = v118*v77 - v19*v78
-    v189 = v118*v78 + v19*v77
-    v190 = t25*v189 + t26*v188
-    v197 = math.sqrt(t31 + v190*v190)
-    t36 = v197 <= 1e-13
-    v192 = v124*v77 - v22*v78
-    v193 = v124*v78 + v22*v77
-    v194 = t25*v193 + t26*v192
-    v201 = 1.0/(1e-13 if 1e-13 >= v197 else v197)
-    v202 = (1.0 if t36 else v190*v201)
-    v203 = (0.0 if t36 else v119*v201)
-    v207 = v125*v202 - v194*v203
-    v195 = 5.555555555555555*v193*v26 - t25*v192
-    v191 = 5.555555555555555*v189*v26 - t25*v188
-    v198 = 1.0/math.sqrt(v191*v191 + v197*v197)
-    v199 = v191*v198
-    v200 = v197*v198
-    v206 = v125*v203 + v194*v202
-    v208 = v199*v206 - v195*v200
-    v210 = v207*v207 + v208*v208
-    t37 = v210 <= 1e-60
-    v29 = (1.0 if abs(v25) > 0.18000000001799998 else 0.0)
-    v36 = (1.0 if v34 < -1.6774249999999897e-10 else 0.0)
-    v116 = _maximum((0.0 if 0.0 >= v29 else v29), v36)
-    t38 = v116 + 1.0
-    v101 = (1.0 if v94 <= 1e-09 else 0.0)
-    v30 = (1.0 if v27 <= 3.24e-14 else 0.0)
-    v37 = (1.0 if v34 <= 1.6774249999999895e-12 else 0.0)
-    v42 = (1.0 if v41 <= 2.8137546306249647e-36 else 0.0)
-    v49 = (1.0 if v48 <= 2.8137546306249647e-36 else 0.0)
-    v117 = _maximum(_maximum(_maximum(_maximum(v101, v30), v37), v42), v49)
-    t39 = t38 + 4.0*v117
-    v139 = (1.0 if v132 <= 1e-09 else 0.0)
-    v56 = (1.0 if v55 <= 2.8137546306249647e-36 else 0.0)
-    v63 = (1.0 if v62 <= 2.8137546306249647e-36 else 0.0)
-    v154 = _maximum(_maximum(_maximum(_maximum(v139, v30), v37), v56), v63)
-    t40 = t38 + 4.0*v154
-    v172 = (1.0 if v165 <= 1e-09 else 0.0)
-    v69 = (1.0 if v68 <= 2.8137546306249647e-36 else 0.0)
-    v187 = _maximum(_maximum(_maximum(_maximum(v172, v30), v37), v49), v69)
-    t41 = t38 + 4.0*v187
-    v204 = (1.0 if v197 <= 1e-09 else 0.0)
-    v75 = (1.0 if v74 <= 2.8137546306249647e-36 else 0.0)
-    v219 = _maximum(_maximum(_maximum(_maximum(v204, v30), v37), v63), v75)
-    t42 = t38 + 4.0*v219
-    v38 = (1.0 if v34 <= 1.6774249999999896e-18 else 0.0)
-    t43 = 1.0 - v38
-    v31 = (1.0 if v27 <= 3.24e-20 else 0.0)
-    t44 = 1.0 - v31
-    t45 = t43*t44
-    v102 = (1.0 if t28 else 0.0)
-    v109 = (1.0 if t29 else -v105)
-    v110 = (0.0 if t29 else -v104)
-    v140 = (1.0 if t32 else 0.0)
-    v147 = (1.0 if t33 else -v143)
-    v148 = (0.0 if t33 else -v142)
-    v173 = (1.0 if t34 else 0.0)
-    v180 = (1.0 if t35 else -v176)
-    v181 = (0.0 if t35 else -v175)
-    v205 = (1.0 if t36 else 0.0)
-    v212 = (1.0 if t37 else -v208)
-    v213 = (0.0 if t37 else -v207)
-    v91, v92, v93, v111, v112, v113, v130, v131, v149, v150, v151, v163, v164, v182, v183, v184, v196, v214, v215, v216 = np.arctan2([v52, v45, t25, v100, v97, v110, v66, v59, v138, v135, v148, v72, -t25, v171, v168, v181, v78, v203, v200, v213], [v51, v44, t26, v99, v96, v109, v65, v58, v137, v134, v147, v71, t26, v170, v167, v180, v77, v202, v199, v212]).tolist()
-    v114 = (t30 + v111 if v111 > 0.0 else v111 + 3.141592653589793)
-    v115 = (t30 + v113 if v113 > 0.0 else v113 + 3.141592653589793)
-    v152 = (t30 + v149 if v149 > 0.0 else v149 + 3.141592653589793)
-    v153 = (t30 + v151 if v151 > 0.0 else v151 + 3.141592653589793)
-    v185 = (t30 + v182 if v182 > 0.0 else v182 + 3.141592653589793)
-    v186 = (t30 + v184 if v184 > 0.0 else v184 + 3.141592653589793)
-    v217 = (t30 + v214 if v214 > 0.0 else v214 + 3.141592653589793)
-    v218 = (t30 + v216 if v216 > 0.0 else v216 + 3.141592653589793)
-    return [
-        v91,
-        v92,
-        v93,
-        v111,
-        v112,
-        v113,
-        v91,
-        v92,
-        v93,
-        v114,
-        -v112,
-        v115,
-        v130,
-        v131,
-        v93,
-        v149,
-        v150,
-        v151,
-        v130,
-        v131,
-        v93,
-        v152,
-        -v150,
-        v153,
-        v91,
-        v163,
-        v164,
-        v182,
-        v183,
-        v184,
-        v91,
-        v163,
-        v164,
-        v185,
-        -v183,
-        v186,
-        v130,
-        v196,
-        v164,
-        v214,
-        v215,
-        v216,
-        v130,
-        v196,
-        v164,
-        v217,
-        -v215,
-        v218,
-        t39,
-        t39,
-        t40,
-        t40,
-        t41,
-        t41,
-        t42,
-        t42,
+    """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch; one point as Python floats, its list as float64 bytes out (raises where NumPy gives NaN/inf)"""
+    r0 = qx*qx
+    r1 = qy*qy
+    r2 = qz*qz
+    r3 = qw*qw + r0 + r1 + r2
+    r4 = 2.0/(0.5 if 0.5 >= r3 else r3)
+    r5 = qx*r4
+    r6 = qy*r4
+    r1 = r1*r4
+    r7 = r1 - 1.0
+    r8 = qz*r5
+    r9 = qw*r6
+    r10 = -(0.07*r8) - 0.07*r9
+    r10 = px + r10
+    r6 = qz*r6
+    r11 = qw*r5
+    r12 = 0.07*r11 - 0.07*r6
+    r12 = py + r12
+    r13 = r10*r10 + r12*r12
+    r0 = r0*r4
+    r1 = 0.07*r0 + 0.07*r1 - 0.07
+    r1 = pz + r1
+    r1 = r1 - 0.375
+    r14 = r13 + r1*r1
+    r14 = 0.5*r14 - 0.18145
+    r15 = (-0.18 if -0.18 >= (_m0 := (0.18 if 0.18 <= r14 else r14)) else _m0)
+    r16 = 2.5*r15 + 0.775
+    r16 = r16 - 0.375
+    r17 = r1*r16
+    r18 = 0.0324 - r15*r15
+    r19 = math.sqrt((0.0 if 0.0 >= r18 else r18))
+    r20 = 2.5*r19
+    r13 = r13 - 0.0004
+    r21 = math.sqrt((0.0 if 0.0 >= r13 else r13))
+    r22 = r20*r21
+    r16 = r16*r21
+    r20 = r20*r1
+    r1 = r16 + r20
+    r23 = r17 - r22
+    r24 = r23*r23
+    r25 = -r1
+    r26 = r24 + r25*r25
+    r27 = r26 <= 2.813754630624965e-60
+    r28 = r10*r21
+    r10 = 0.02*r10
+    r21 = r12*r21
+    r29 = 0.02*r12 - r28
+    r30 = -r10 - r21
+    r31 = r29*r29 + r30*r30
+    r32 = r31 <= 2.813754630624965e-60
+    r20 = r20 - r16
+    r22 = r17 + r22
+    r17 = r22*r22
+    r16 = -r20
+    r33 = r17 + r16*r16
+    r34 = r33 <= 2.813754630624965e-60
+    r28 = r28 + 0.02*r12
+    r21 = r21 - r10
+    r10 = r28*r28 + r21*r21
+    r12 = r10 <= 2.813754630624965e-60
+    r17 = r20*r20 + r17
+    r35 = r17 <= 2.813754630624965e-60
+    r24 = r1*r1 + r24
+    r36 = r24 <= 2.813754630624965e-60
+    r19 = 5.555555555555555*r19
+    r37 = 5.555555555555555*r15
+    r38 = r8 + r9
+    r11 = r6 - r11
+    r6 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r31 else r31))
+    r29 = (1.0 if r32 else r29*r6)
+    r6 = (0.0 if r32 else r30*r6)
+    r32 = r11*r29 - r38*r6
+    r30 = r32*r32
+    r0 = -r7 - r0
+    r39 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r26 else r26))
+    r40 = (1.0 if r27 else r23*r39)
+    r39 = (0.0 if r27 else r25*r39)
+    r27 = r38*r29 + r11*r6
+    r25 = r40*r27 - r0*r39
+    r41 = r0*r40 + r39*r27
+    r42 = r37*r25 - r19*r41
+    r43 = math.sqrt(r30 + r42*r42)
+    r44 = r43 <= 1e-13
+    r45 = 1.0/(1e-13 if 1e-13 >= r43 else r43)
+    r46 = (0.0 if r44 else r32*r45)
+    r2 = r2*r4
+    r2 = r7 + r2
+    r4 = qw*qz*r4
+    r5 = qy*r5
+    r5 = -r4 - r5
+    r4 = r5*r29 - r2*r6
+    r9 = r9 - r8
+    r8 = r2*r29 + r5*r6
+    r7 = r40*r8 - r9*r39
+    r47 = r9*r40 + r39*r8
+    r48 = r37*r7 - r19*r47
+    r45 = (1.0 if r44 else r42*r45)
+    r42 = r4*r45 - r46*r48
+    r48 = r46*r4 + r48*r45
+    r47 = r19*r7 + r37*r47
+    r41 = r19*r25 + r37*r41
+    r25 = 1.0/math.sqrt(r41*r41 + r43*r43)
+    r41 = r41*r25
+    r25 = r43*r25
+    r47 = r48*r41 - r47*r25
+    r48 = r42*r42 + r47*r47
+    r48 = r48 <= 1e-60
+    r7 = -3.141592653589793
+    r49 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r10 else r10))
+    r28 = (1.0 if r12 else r28*r49)
+    r49 = (0.0 if r12 else r21*r49)
+    r12 = r11*r28 - r38*r49
+    r21 = r12*r12
+    r11 = r38*r28 + r11*r49
+    r38 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r33 else r33))
+    r50 = (1.0 if r34 else r22*r38)
+    r38 = (0.0 if r34 else r16*r38)
+    r34 = r11*r50 - r0*r38
+    r16 = r11*r38 + r0*r50
+    r51 = r37*r34 - r19*r16
+    r52 = math.sqrt(r21 + r51*r51)
+    r53 = r52 <= 1e-13
+    r54 = r5*r28 - r2*r49
+    r5 = r2*r28 + r5*r49
+    r2 = r5*r50 - r9*r38
+    r55 = r5*r38 + r9*r50
+    r56 = r37*r2 - r19*r55
+    r57 = 1.0/(1e-13 if 1e-13 >= r52 else r52)
+    r51 = (1.0 if r53 else r51*r57)
+    r57 = (0.0 if r53 else r12*r57)
+    r58 = r54*r51 - r56*r57
+    r55 = r19*r2 + r37*r55
+    r16 = r19*r34 + r37*r16
+    r34 = 1.0/math.sqrt(r16*r16 + r52*r52)
+    r16 = r16*r34
+    r34 = r52*r34
+    r56 = r54*r57 + r56*r51
+    r56 = r16*r56 - r55*r34
+    r55 = r58*r58 + r56*r56
+    r55 = r55 <= 1e-60
+    r2 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r17 else r17))
+    r22 = (1.0 if r35 else r22*r2)
+    r2 = (0.0 if r35 else r20*r2)
+    r35 = r22*r27 - r0*r2
+    r27 = r0*r22 + r2*r27
+    r20 = r19*r27 + r37*r35
+    r30 = math.sqrt(r30 + r20*r20)
+    r59 = r30 <= 1e-13
+    r60 = r22*r8 - r9*r2
+    r8 = r9*r22 + r2*r8
+    r61 = r19*r8 + r37*r60
+    r62 = 1.0/(1e-13 if 1e-13 >= r30 else r30)
+    r20 = (1.0 if r59 else r20*r62)
+    r62 = (0.0 if r59 else r62*r32)
+    r32 = r20*r4 - r61*r62
+    r8 = 5.555555555555555*r8*r15 - r19*r60
+    r27 = 5.555555555555555*r27*r15 - r19*r35
+    r35 = 1.0/math.sqrt(r27*r27 + r30*r30)
+    r27 = r27*r35
+    r35 = r30*r35
+    r61 = r61*r20 + r62*r4
+    r61 = r27*r61 - r8*r35
+    r8 = r32*r32 + r61*r61
+    r8 = r8 <= 1e-60
+    r4 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r24 else r24))
+    r23 = (1.0 if r36 else r23*r4)
+    r4 = (0.0 if r36 else r1*r4)
+    r36 = r11*r23 - r0*r4
+    r11 = r11*r4 + r0*r23
+    r0 = r19*r11 + r37*r36
+    r21 = math.sqrt(r21 + r0*r0)
+    r1 = r21 <= 1e-13
+    r60 = r5*r23 - r9*r4
+    r5 = r5*r4 + r9*r23
+    r9 = r19*r5 + r37*r60
+    r63 = 1.0/(1e-13 if 1e-13 >= r21 else r21)
+    r0 = (1.0 if r1 else r0*r63)
+    r63 = (0.0 if r1 else r12*r63)
+    r12 = r54*r0 - r9*r63
+    r5 = 5.555555555555555*r5*r15 - r19*r60
+    r11 = 5.555555555555555*r11*r15 - r19*r36
+    r36 = 1.0/math.sqrt(r11*r11 + r21*r21)
+    r11 = r11*r36
+    r36 = r21*r36
+    r9 = r54*r63 + r9*r0
+    r9 = r11*r9 - r5*r36
+    r5 = r12*r12 + r9*r9
+    r5 = r5 <= 1e-60
+    r14 = (1.0 if abs(r14) > 0.18000000001799998 else 0.0)
+    r54 = (1.0 if r13 < -1.6774249999999897e-10 else 0.0)
+    r54 = (_m1 if (_m1 := (0.0 if 0.0 >= r14 else r14)) >= r54 else r54 if r54 >= _m1 else math.nan)
+    r54 = r54 + 1.0
+    r43 = (1.0 if r43 <= 1e-09 else 0.0)
+    r14 = (1.0 if r18 <= 3.24e-14 else 0.0)
+    r15 = (1.0 if r13 <= 1.6774249999999895e-12 else 0.0)
+    r26 = (1.0 if r26 <= 2.8137546306249647e-36 else 0.0)
+    r31 = (1.0 if r31 <= 2.8137546306249647e-36 else 0.0)
+    r26 = (_m4 if (_m4 := (_m3 if (_m3 := (_m2 if (_m2 := (r43 if r43 >= r14 else r14 if r14 >= r43 else math.nan)) >= r15 else r15 if r15 >= _m2 else math.nan)) >= r26 else r26 if r26 >= _m3 else math.nan)) >= r31 else r31 if r31 >= _m4 else math.nan)
+    r26 = r54 + 4.0*r26
+    r52 = (1.0 if r52 <= 1e-09 else 0.0)
+    r33 = (1.0 if r33 <= 2.8137546306249647e-36 else 0.0)
+    r10 = (1.0 if r10 <= 2.8137546306249647e-36 else 0.0)
+    r33 = (_m7 if (_m7 := (_m6 if (_m6 := (_m5 if (_m5 := (r52 if r52 >= r14 else r14 if r14 >= r52 else math.nan)) >= r15 else r15 if r15 >= _m5 else math.nan)) >= r33 else r33 if r33 >= _m6 else math.nan)) >= r10 else r10 if r10 >= _m7 else math.nan)
+    r33 = r54 + 4.0*r33
+    r30 = (1.0 if r30 <= 1e-09 else 0.0)
+    r17 = (1.0 if r17 <= 2.8137546306249647e-36 else 0.0)
+    r17 = (_m10 if (_m10 := (_m9 if (_m9 := (_m8 if (_m8 := (r30 if r30 >= r14 else r14 if r14 >= r30 else math.nan)) >= r15 else r15 if r15 >= _m8 else math.nan)) >= r31 else r31 if r31 >= _m9 else math.nan)) >= r17 else r17 if r17 >= _m10 else math.nan)
+    r17 = r54 + 4.0*r17
+    r21 = (1.0 if r21 <= 1e-09 else 0.0)
+    r24 = (1.0 if r24 <= 2.8137546306249647e-36 else 0.0)
+    r24 = (_m13 if (_m13 := (_m12 if (_m12 := (_m11 if (_m11 := (r21 if r21 >= r14 else r14 if r14 >= r21 else math.nan)) >= r15 else r15 if r15 >= _m11 else math.nan)) >= r10 else r10 if r10 >= _m12 else math.nan)) >= r24 else r24 if r24 >= _m13 else math.nan)
+    r24 = r54 + 4.0*r24
+    r13 = (1.0 if r13 <= 1.6774249999999896e-18 else 0.0)
+    r13 = 1.0 - r13
+    r18 = (1.0 if r18 <= 3.24e-20 else 0.0)
+    r18 = 1.0 - r18
+    r54 = r13*r18
+    r6 = math.atan2(r6, r29)
+    r39 = math.atan2(r39, r40)
+    r40 = math.atan2(r19, r37)
+    r44 = (1.0 if r44 else 0.0)
+    r47 = (1.0 if r48 else -r47)
+    r48 = (0.0 if r48 else -r42)
+    r45 = math.atan2(r46, r45)
+    r25 = math.atan2(r25, r41)
+    r48 = math.atan2(r48, r47)
+    r47 = (r7 + r45 if r45 > 0.0 else r45 + 3.141592653589793)
+    r41 = (r7 + r48 if r48 > 0.0 else r48 + 3.141592653589793)
+    r49 = math.atan2(r49, r28)
+    r38 = math.atan2(r38, r50)
+    r53 = (1.0 if r53 else 0.0)
+    r56 = (1.0 if r55 else -r56)
+    r55 = (0.0 if r55 else -r58)
+    r57 = math.atan2(r57, r51)
+    r34 = math.atan2(r34, r16)
+    r55 = math.atan2(r55, r56)
+    r56 = (r7 + r57 if r57 > 0.0 else r57 + 3.141592653589793)
+    r16 = (r7 + r55 if r55 > 0.0 else r55 + 3.141592653589793)
+    r2 = math.atan2(r2, r22)
+    r37 = math.atan2(-r19, r37)
+    r59 = (1.0 if r59 else 0.0)
+    r61 = (1.0 if r8 else -r61)
+    r8 = (0.0 if r8 else -r32)
+    r62 = math.atan2(r62, r20)
+    r35 = math.atan2(r35, r27)
+    r8 = math.atan2(r8, r61)
+    r61 = (r7 + r62 if r62 > 0.0 else r62 + 3.141592653589793)
+    r27 = (r7 + r8 if r8 > 0.0 else r8 + 3.141592653589793)
+    r4 = math.atan2(r4, r23)
+    r1 = (1.0 if r1 else 0.0)
+    r9 = (1.0 if r5 else -r9)
+    r5 = (0.0 if r5 else -r12)
+    r63 = math.atan2(r63, r0)
+    r36 = math.atan2(r36, r11)
+    r5 = math.atan2(r5, r9)
+    r9 = (r7 + r63 if r63 > 0.0 else r63 + 3.141592653589793)
+    r7 = (r7 + r5 if r5 > 0.0 else r5 + 3.141592653589793)
+    return _PACK_IK(
+        r6,
+        r39,
+        r40,
+        r45,
+        r25,
+        r48,
+        r6,
+        r39,
+        r40,
+        r47,
+        -r25,
+        r41,
+        r49,
+        r38,
+        r40,
+        r57,
+        r34,
+        r55,
+        r49,
+        r38,
+        r40,
+        r56,
+        -r34,
+        r16,
+        r6,
+        r2,
+        r37,
+        r62,
+        r35,
+        r8,
+        r6,
+        r2,
+        r37,
+        r61,
+        -r35,
+        r27,
+        r49,
+        r4,
+        r37,
+        r63,
+        r36,
+        r5,
+        r49,
+        r4,
+        r37,
+        r9,
+        -r36,
+        r7,
+        r26,
+        r26,
+        r33,
+        r33,
+        r17,
+        r17,
+        r24,
+        r24,
         1.0,
-        1.0 - v102,
-        t43,
-        t43*(1.0 - v140),
-        t44,
-        t44*(1.0 - v173),
-        t45,
-        t45*(1.0 - v205),
-        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1295154.4309463638) else 1.0),
-    ]
+        1.0 - r44,
+        r13,
+        r13*(1.0 - r53),
+        r18,
+        r18*(1.0 - r59),
+        r54,
+        r54*(1.0 - r1),
+        (0.0 if (abs(r3 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1295154.4309463638) else 1.0),
+    )
 
 
-# ops: mul=567 add=366 neg=27 div=30 sqrt=31 trig=1 (atan2=1) cmp=108 (one np.arctan2 of 20 angles)
+# ops: mul=567 add=366 neg=27 div=30 sqrt=31 trig=20 (atan2=20) cmp=125
 def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
-    """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    t0 = qw*qw
-    t1 = qx*qx
-    t2 = qy*qy
-    t3 = qz*qz
-    v0 = t0 + t1 + t2 + t3
-    v1 = 1.0/(0.5 if 0.5 >= v0 else v0)
-    t4 = 0.14*v1
-    t5 = qy*t4
-    t6 = qx*t4
-    t7 = t0*v1
-    t8 = t3*v1
-    t9 = v1 + v1
-    t10 = qw*t9
-    t11 = qy*t10
-    t12 = qx*qz*t9
-    t13 = t1*v1
-    t14 = t7 - t2*v1
-    v2 = -(qw*t5) - qz*t6
-    v5 = px + v2
-    v3 = qw*t6 - qz*t5
-    v6 = py + v3
-    t15 = v5*v5 + v6*v6
-    v4 = 0.07*t1*v1 + 0.07*t2*v1 - 0.07*t7 - 0.07*t8
-    v7 = pz + v4
-    v14 = v7 - 0.375
-    v15 = t15 + v14*v14
-    v16 = 0.5*v15 - 0.18145
-    v17 = (-0.18 if -0.18 >= (_m0 := (0.18 if 0.18 <= v16 else v16)) else _m0)
-    v18 = 0.0324 - v17*v17
-    v19 = math.sqrt((0.0 if 0.0 >= v18 else v18))
-    v23 = math.sqrt(2.7777777777777777*abs(v17) + 0.5)
-    t16 = 2.7777777777777777*v19/v23
-    t17 = v17 >= 0.0
-    v25 = (v23 if t17 else t16)
-    v26 = (t16 if t17 else v23)
-    v28 = 0.45*v25*v25 - 0.45*v26*v26
-    v29 = v28 + 0.775
-    v30 = v29 - 0.375
-    t18 = v14*v30
-    v27 = 0.9*v25*v26
-    v31 = t15 - 0.0004
-    v32 = math.sqrt((0.0 if 0.0 >= v31 else v31))
-    t19 = v27*v32
-    t20 = v14*v27
-    t21 = v30*v32
-    v36 = t18 - t19
-    v37 = -t20 - t21
-    v38 = v36*v36 + v37*v37
-    t22 = v38 <= 2.813754630624965e-60
-    t23 = v32*v5
-    t24 = 0.02*v5
-    t25 = v32*v6
-    v43 = 0.02*v6 - t23
-    v44 = -t24 - t25
-    v45 = v43*v43 + v44*v44
-    t26 = v45 <= 2.813754630624965e-60
-    v50 = t18 + t19
-    v51 = t21 - t20
-    v52 = v50*v50 + v51*v51
-    t27 = v52 <= 2.813754630624965e-60
-    v57 = t23 + 0.02*v6
-    v58 = t25 - t24
-    v59 = v57*v57 + v58*v58
-    t28 = v59 <= 2.813754630624965e-60
-    v64 = -t16
-    v65 = (v23 if t17 else v64)
-    v66 = (v64 if t17 else v23)
-    v68 = 0.45*v65*v65 - 0.45*v66*v66
-    v69 = v68 + 0.775
-    v70 = v69 - 0.375
-    t29 = v14*v70
-    v67 = 0.9*v65*v66
-    t30 = v32*v67
-    t31 = v14*v67
-    t32 = v32*v70
-    v71 = t29 - t30
-    v72 = -t31 - t32
-    v73 = v71*v71 + v72*v72
-    t33 = v73 <= 2.813754630624965e-60
-    v78 = t29 + t30
-    v79 = t32 - t31
-    v80 = v78*v78 + v79*v79
-    t34 = v80 <= 2.813754630624965e-60
-    v47 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v45 else v45))
-    v48 = (1.0 if t26 else v43*v47)
-    t35 = v48 >= 0.0
-    v40 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v38 else v38))
-    v41 = (1.0 if t22 else v36*v40)
-    t36 = v41 >= 0.0
-    v85 = math.sqrt(0.5*abs(v48) + 0.5)
-    v49 = (0.0 if t26 else v44*v47)
-    v86 = 0.5*v49/v85
-    v87 = (v85 if t35 else v86)
-    v89 = math.sqrt(0.5*abs(v41) + 0.5)
-    v42 = (0.0 if t22 else v37*v40)
-    v90 = 0.5*v42/v89
-    v91 = (v89 if t36 else v90)
-    v93 = v87*v91
-    v92 = (v90 if t36 else v89)
-    v95 = v87*v92
-    v97 = v25*v93 - v26*v95
-    t37 = v97*v97
-    v88 = (v86 if t35 else v85)
-    v94 = -(v88*v92)
-    v96 = v88*v91
-    v98 = v25*v94 - v26*v96
-    t38 = v98*v98
-    v100 = v25*v96 + v26*v94
-    t39 = v100*v100
-    v99 = v25*v95 + v26*v93
-    t40 = v99*v99
-    v10 = t14 + t8 - t13
-    t41 = v10 + v10
-    t42 = t41*v99
-    t43 = t41*v98
-    v9 = 2.0*qy*qz*v1 - qx*t10
-    t44 = v9 + v9
-    t45 = v100*v97
-    t46 = v98*v99
-    v8 = t11 + t12
-    t47 = v8 + v8
-    t48 = v97*v98
-    t49 = v100*v98
-    t50 = v100*v99
-    t51 = v97*v99
-    v13 = t11 - t12
-    t52 = v13 + v13
-    v12 = -(qx*qy*t9) - qz*t10
-    t53 = v12 + v12
-    v11 = t3*v1 - t13 - t14
-    t54 = v11 + v11
-    t55 = 5.555555555555555*v19
-    t56 = 5.555555555555555*v17
-    v101 = t37*v8 + t38*v8 + t43*v100 + t44*t45 + t44*t46 - t39*v8 - t40*v8 - t42*v97
-    v102 = t37*v9 + t40*v9 + t42*v100 + t43*v97 + t46*t47 - t38*v9 - t39*v9 - t45*t47
-    v110 = math.sqrt(v101*v101 + v102*v102)
-    t57 = v110 <= 1e-13
-    v114 = 1.0/(1e-13 if 1e-13 >= v110 else v110)
-    v115 = (1.0 if t57 else v101*v114)
-    t58 = v115 >= 0.0
-    v103 = t37*v10 + t39*v10 + t44*t50 + t47*t49 + t47*t51 - t38*v10 - t40*v10 - t44*t48
-    v111 = 1.0/math.sqrt(v103*v103 + v110*v110)
-    v112 = v103*v111
-    t59 = v112 >= 0.0
-    v119 = math.sqrt(0.5*abs(v115) + 0.5)
-    v116 = (0.0 if t57 else v102*v114)
-    v120 = 0.5*v116/v119
-    v121 = (v119 if t58 else v120)
-    v123 = math.sqrt(0.5*abs(v112) + 0.5)
-    v113 = v110*v111
-    v124 = 0.5*v113/v123
-    v125 = (v123 if t59 else v124)
-    v127 = v121*v125
-    t60 = v127*v127
-    v122 = (v120 if t58 else v119)
-    v126 = (v124 if t59 else v123)
-    v128 = -(v122*v126)
-    t61 = v128*v128
-    v129 = v121*v126
-    t62 = v129*v129
-    v130 = v122*v125
-    t63 = v130*v130
-    t64 = v127 + v127
-    v106 = t37*v13 + t39*v13 + t49*t54 + t50*t53 + t51*t54 - t38*v13 - t40*v13 - t48*t53
-    t65 = t64*v106
-    t66 = t64*v130
-    t67 = v128 + v128
-    t68 = t67*v129
-    t69 = v106*v130
-    t70 = v129 + v129
-    v104 = t37*v11 + t38*v11 + t45*t53 + t46*t53 + t49*t52 - t39*v11 - t40*v11 - t51*t52
-    v105 = t37*v12 + t40*v12 + t46*t54 + t48*t52 + t50*t52 - t38*v12 - t39*v12 - t45*t54
-    v131 = t60*v104 + t61*v104 + t66*v105 + t67*t69 + t68*v105 - t62*v104 - t63*v104 - t65*v129
-    v132 = t60*v105 + t62*v105 + t65*v128 + t68*v104 + t69*t70 - t61*v105 - t63*v105 - t66*v104
-    v134 = v131*v131 + v132*v132
-    t71 = v134 <= 1e-60
-    t72 = -3.141592653589793
-    v61 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v59 else v59))
-    v62 = (1.0 if t28 else v57*v61)
-    t73 = v62 >= 0.0
-    v54 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v52 else v52))
-    v55 = (1.0 if t27 else v50*v54)
-    t74 = v55 >= 0.0
-    v145 = math.sqrt(0.5*abs(v62) + 0.5)
-    v63 = (0.0 if t28 else v58*v61)
-    v146 = 0.5*v63/v145
-    v147 = (v145 if t73 else v146)
-    v149 = math.sqrt(0.5*abs(v55) + 0.5)
-    v56 = (0.0 if t27 else v51*v54)
-    v150 = 0.5*v56/v149
-    v151 = (v149 if t74 else v150)
-    v153 = v147*v151
-    v152 = (v150 if t74 else v149)
-    v155 = v147*v152
-    v157 = v153*v25 - v155*v26
-    t75 = v157*v157
-    v148 = (v146 if t73 else v145)
-    v154 = -(v148*v152)
-    v156 = v148*v151
-    v158 = v154*v25 - v156*v26
-    t76 = v158*v158
-    v159 = v153*v26 + v155*v25
-    t77 = v159*v159
-    v160 = v154*v26 + v156*v25
-    t78 = v160*v160
-    t79 = t41*v157
-    t80 = t41*v160
-    t81 = v157*v160
-    t82 = v158*v159
-    t83 = v157*v158
-    t84 = v157*v159
-    t85 = v158*v160
-    t86 = v159*v160
-    v161 = t44*t81 + t44*t82 + t75*v8 + t76*v8 + t80*v158 - t77*v8 - t78*v8 - t79*v159
-    v162 = t47*t82 + t75*v9 + t77*v9 + t79*v158 + t80*v159 - t47*t81 - t76*v9 - t78*v9
-    v169 = math.sqrt(v161*v161 + v162*v162)
-    t87 = v169 <= 1e-13
-    v173 = 1.0/(1e-13 if 1e-13 >= v169 else v169)
-    v174 = (1.0 if t87 else v161*v173)
-    t88 = v174 >= 0.0
-    v163 = t44*t86 + t47*t84 + t47*t85 + t75*v10 + t78*v10 - t44*t83 - t76*v10 - t77*v10
-    v170 = 1.0/math.sqrt(v163*v163 + v169*v169)
-    v171 = v163*v170
-    t89 = v171 >= 0.0
-    v178 = math.sqrt(0.5*abs(v174) + 0.5)
-    v175 = (0.0 if t87 else v162*v173)
-    v179 = 0.5*v175/v178
-    v180 = (v178 if t88 else v179)
-    v182 = math.sqrt(0.5*abs(v171) + 0.5)
-    v172 = v169*v170
-    v183 = 0.5*v172/v182
-    v184 = (v182 if t89 else v183)
-    v186 = v180*v184
-    t90 = v186*v186
-    v181 = (v179 if t88 else v178)
-    v185 = (v183 if t89 else v182)
-    v187 = -(v181*v185)
-    t91 = v187*v187
-    v188 = v180*v185
-    t92 = v188*v188
-    v189 = v181*v184
-    t93 = v189*v189
-    t94 = v186 + v186
-    v166 = t53*t86 + t54*t84 + t54*t85 + t75*v13 + t78*v13 - t53*t83 - t76*v13 - t77*v13
-    t95 = t94*v166
-    t96 = t94*v189
-    t97 = v187 + v187
-    t98 = t97*v188
-    t99 = v166*v189
-    t100 = v188 + v188
-    v164 = t52*t85 + t53*t81 + t53*t82 + t75*v11 + t76*v11 - t52*t84 - t77*v11 - t78*v11
-    v165 = t52*t83 + t52*t86 + t54*t82 + t75*v12 + t77*v12 - t54*t81 - t76*v12 - t78*v12
-    v190 = t90*v164 + t91*v164 + t96*v165 + t97*t99 + t98*v165 - t92*v164 - t93*v164 - t95*v188
-    v191 = t100*t99 + t90*v165 + t92*v165 + t95*v187 + t98*v164 - t91*v165 - t93*v165 - t96*v164
-    v193 = v190*v190 + v191*v191
-    t101 = v193 <= 1e-60
-    v75 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v73 else v73))
-    v76 = (1.0 if t33 else v71*v75)
-    t102 = v76 >= 0.0
-    v203 = math.sqrt(0.5*abs(v76) + 0.5)
-    v77 = (0.0 if t33 else v72*v75)
-    v204 = 0.5*v77/v203
-    v205 = (v203 if t102 else v204)
-    v207 = v205*v87
-    v206 = (v204 if t102 else v203)
-    v209 = v206*v87
-    v211 = v207*v65 - v209*v66
-    t103 = v211*v211
-    v208 = -(v206*v88)
-    v210 = v205*v88
-    v212 = v208*v65 - v210*v66
-    t104 = v212*v212
-    v213 = v207*v66 + v209*v65
-    t105 = v213*v213
-    v214 = v208*v66 + v210*v65
-    t106 = v214*v214
-    t107 = t41*v211
-    t108 = t41*v214
-    t109 = v211*v214
-    t110 = v212*v213
-    t111 = v211*v212
-    t112 = v211*v213
-    t113 = v212*v214
-    t114 = v213*v214
-    v215 = t103*v8 + t104*v8 + t108*v212 + t109*t44 + t110*t44 - t105*v8 - t106*v8 - t107*v213
-    v216 = t103*v9 + t105*v9 + t107*v212 + t108*v213 + t110*t47 - t104*v9 - t106*v9 - t109*t47
-    v223 = math.sqrt(v215*v215 + v216*v216)
-    t115 = v223 <= 1e-13
-    v227 = 1.0/(1e-13 if 1e-13 >= v223 else v223)
-    v228 = (1.0 if t115 else v215*v227)
-    t116 = v228 >= 0.0
-    v217 = t103*v10 + t106*v10 + t112*t47 + t113*t47 + t114*t44 - t104*v10 - t105*v10 - t111*t44
-    v224 = 1.0/math.sqrt(v217*v217 + v223*v223)
-    v225 = v217*v224
-    t117 = v225 >= 0.0
-    v232 = math.sqrt(0.5*abs(v228) + 0.5)
-    v229 = (0.0 if t115 else v216*v227)
-    v233 = 0.5*v229/v232
-    v234 = (v232 if t116 else v233)
-    v236 = math.sqrt(0.5*abs(v225) + 0.5)
-    v226 = v223*v224
-    v237 = 0.5*v226/v236
-    v238 = (v236 if t117 else v237)
-    v240 = v234*v238
-    t118 = v240*v240
-    v235 = (v233 if t116 else v232)
-    v239 = (v237 if t117 else v236)
-    v241 = -(v235*v239)
-    t119 = v241*v241
-    v242 = v234*v239
-    t120 = v242*v242
-    v243 = v235*v238
-    t121 = v243*v243
-    t122 = v240 + v240
-    v220 = t103*v13 + t106*v13 + t112*t54 + t113*t54 + t114*t53 - t104*v13 - t105*v13 - t111*t53
-    t123 = t122*v220
-    t124 = t122*v243
-    t125 = v241 + v241
-    t126 = t125*v242
-    t127 = v220*v243
-    t128 = v242 + v242
-    v218 = t103*v11 + t104*v11 + t109*t53 + t110*t53 + t113*t52 - t105*v11 - t106*v11 - t112*t52
-    v219 = t103*v12 + t105*v12 + t110*t54 + t111*t52 + t114*t52 - t104*v12 - t106*v12 - t109*t54
-    v244 = t118*v218 + t119*v218 + t124*v219 + t125*t127 + t126*v219 - t120*v218 - t121*v218 - t123*v242
-    v245 = t118*v219 + t120*v219 + t123*v241 + t126*v218 + t127*t128 - t119*v219 - t121*v219 - t124*v218
-    v247 = v244*v244 + v245*v245
-    t129 = v247 <= 1e-60
-    v82 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v80 else v80))
-    v83 = (1.0 if t34 else v78*v82)
-    t130 = v83 >= 0.0
-    v257 = math.sqrt(0.5*abs(v83) + 0.5)
-    v84 = (0.0 if t34 else v79*v82)
-    v258 = 0.5*v84/v257
-    v259 = (v257 if t130 else v258)
-    v261 = v147*v259
-    v260 = (v258 if t130 else v257)
-    v263 = v147*v260
-    v265 = v261*v65 - v263*v66
-    t131 = v265*v265
-    v262 = -(v148*v260)
-    v264 = v148*v259
-    v266 = v262*v65 - v264*v66
-    t132 = v266*v266
-    v267 = v261*v66 + v263*v65
-    t133 = v267*v267
-    v268 = v262*v66 + v264*v65
-    t134 = v268*v268
-    t135 = t41*v265
-    t136 = t41*v268
-    t137 = v265*v268
-    t138 = v266*v267
-    t139 = v265*v266
-    t140 = v265*v267
-    t141 = v266*v268
-    t142 = v267*v268
-    v269 = t131*v8 + t132*v8 + t136*v266 + t137*t44 + t138*t44 - t133*v8 - t134*v8 - t135*v267
-    v270 = t131*v9 + t133*v9 + t135*v266 + t136*v267 + t138*t47 - t132*v9 - t134*v9 - t137*t47
-    v276 = math.sqrt(v269*v269 + v270*v270)
-    t143 = v276 <= 1e-13
-    v280 = 1.0/(1e-13 if 1e-13 >= v276 else v276)
-    v281 = (1.0 if t143 else v269*v280)
-    t144 = v281 >= 0.0
-    v271 = t131*v10 + t134*v10 + t140*t47 + t141*t47 + t142*t44 - t132*v10 - t133*v10 - t139*t44
-    v277 = 1.0/math.sqrt(v271*v271 + v276*v276)
-    v278 = v271*v277
-    t145 = v278 >= 0.0
-    v285 = math.sqrt(0.5*abs(v281) + 0.5)
-    v282 = (0.0 if t143 else v270*v280)
-    v286 = 0.5*v282/v285
-    v287 = (v285 if t144 else v286)
-    v289 = math.sqrt(0.5*abs(v278) + 0.5)
-    v279 = v276*v277
-    v290 = 0.5*v279/v289
-    v291 = (v289 if t145 else v290)
-    v293 = v287*v291
-    t146 = v293*v293
-    v288 = (v286 if t144 else v285)
-    v292 = (v290 if t145 else v289)
-    v294 = -(v288*v292)
-    t147 = v294*v294
-    v295 = v287*v292
-    t148 = v295*v295
-    v296 = v288*v291
-    t149 = v296*v296
-    t150 = v293 + v293
-    v274 = t131*v13 + t134*v13 + t140*t54 + t141*t54 + t142*t53 - t132*v13 - t133*v13 - t139*t53
-    t151 = t150*v274
-    t152 = t150*v296
-    t153 = v294 + v294
-    t154 = t153*v295
-    t155 = v274*v296
-    t156 = v295 + v295
-    v272 = t131*v11 + t132*v11 + t137*t53 + t138*t53 + t141*t52 - t133*v11 - t134*v11 - t140*t52
-    v273 = t131*v12 + t133*v12 + t138*t54 + t139*t52 + t142*t52 - t132*v12 - t134*v12 - t137*t54
-    v297 = t146*v272 + t147*v272 + t152*v273 + t153*t155 + t154*v273 - t148*v272 - t149*v272 - t151*v295
-    v298 = t146*v273 + t148*v273 + t151*v294 + t154*v272 + t155*t156 - t147*v273 - t149*v273 - t152*v272
-    v300 = v297*v297 + v298*v298
-    t157 = v300 <= 1e-60
-    v20 = (1.0 if abs(v16) > 0.18000000001799998 else 0.0)
-    v33 = (1.0 if v31 < -1.6774249999999897e-10 else 0.0)
-    v143 = _maximum((0.0 if 0.0 >= v20 else v20), v33)
-    t158 = v143 + 1.0
-    v117 = (1.0 if v110 <= 1e-09 else 0.0)
-    v21 = (1.0 if v18 <= 3.24e-14 else 0.0)
-    v34 = (1.0 if v31 <= 1.6774249999999895e-12 else 0.0)
-    v39 = (1.0 if v38 <= 2.8137546306249647e-36 else 0.0)
-    v46 = (1.0 if v45 <= 2.8137546306249647e-36 else 0.0)
-    v144 = _maximum(_maximum(_maximum(_maximum(v117, v21), v34), v39), v46)
-    t159 = t158 + 4.0*v144
-    v176 = (1.0 if v169 <= 1e-09 else 0.0)
-    v53 = (1.0 if v52 <= 2.8137546306249647e-36 else 0.0)
-    v60 = (1.0 if v59 <= 2.8137546306249647e-36 else 0.0)
-    v202 = _maximum(_maximum(_maximum(_maximum(v176, v21), v34), v53), v60)
-    t160 = t158 + 4.0*v202
-    v230 = (1.0 if v223 <= 1e-09 else 0.0)
-    v74 = (1.0 if v73 <= 2.8137546306249647e-36 else 0.0)
-    v256 = _maximum(_maximum(_maximum(_maximum(v21, v230), v34), v46), v74)
-    t161 = t158 + 4.0*v256
-    v283 = (1.0 if v276 <= 1e-09 else 0.0)
-    v81 = (1.0 if v80 <= 2.8137546306249647e-36 else 0.0)
-    v309 = _maximum(_maximum(_maximum(_maximum(v21, v283), v34), v60), v81)
-    t162 = t158 + 4.0*v309
-    v35 = (1.0 if v31 <= 1.6774249999999896e-18 else 0.0)
-    t163 = 1.0 - v35
-    v22 = (1.0 if v18 <= 3.24e-20 else 0.0)
-    t164 = 1.0 - v22
-    t165 = t163*t164
-    v118 = (1.0 if t57 else 0.0)
-    v136 = (1.0 if t71 else -v131)
-    v137 = (0.0 if t71 else -v132)
-    v177 = (1.0 if t87 else 0.0)
-    v195 = (1.0 if t101 else -v190)
-    v196 = (0.0 if t101 else -v191)
-    v231 = (1.0 if t115 else 0.0)
-    v249 = (1.0 if t129 else -v244)
-    v250 = (0.0 if t129 else -v245)
-    v284 = (1.0 if t143 else 0.0)
-    v302 = (1.0 if t157 else -v297)
-    v303 = (0.0 if t157 else -v298)
-    v107, v108, v109, v138, v139, v140, v167, v168, v197, v198, v199, v221, v222, v251, v252, v253, v275, v304, v305, v306 = np.arctan2([v49, v42, t55, v116, v113, v137, v63, v56, v175, v172, v196, v77, -t55, v229, v226, v250, v84, v282, v279, v303], [v48, v41, t56, v115, v112, v136, v62, v55, v174, v171, v195, v76, t56, v228, v225, v249, v83, v281, v278, v302]).tolist()
-    v141 = (t72 + v138 if v138 > 0.0 else v138 + 3.141592653589793)
-    v142 = (t72 + v140 if v140 > 0.0 else v140 + 3.141592653589793)
-    v200 = (t72 + v197 if v197 > 0.0 else v197 + 3.141592653589793)
-    v201 = (t72 + v199 if v199 > 0.0 else v199 + 3.141592653589793)
-    v254 = (t72 + v251 if v251 > 0.0 else v251 + 3.141592653589793)
-    v255 = (t72 + v253 if v253 > 0.0 else v253 + 3.141592653589793)
-    v307 = (t72 + v304 if v304 > 0.0 else v304 + 3.141592653589793)
-    v308 = (t72 + v306 if v306 > 0.0 else v306 + 3.141592653589793)
-    return [
-        v107,
-        v108,
-        v109,
-        v138,
-        v139,
-        v140,
-        v107,
-        v108,
-        v109,
-        v141,
-        -v139,
-        v142,
-        v167,
-        v168,
-        v109,
-        v197,
-        v198,
-        v199,
-        v167,
-        v168,
-        v109,
-        v200,
-        -v198,
-        v201,
-        v107,
-        v221,
-        v222,
-        v251,
-        v252,
-        v253,
-        v107,
-        v221,
-        v222,
-        v254,
-        -v252,
-        v255,
-        v167,
-        v275,
-        v222,
-        v304,
-        v305,
-        v306,
-        v167,
-        v275,
-        v222,
-        v307,
-        -v305,
-        v308,
-        t159,
-        t159,
-        t160,
-        t160,
-        t161,
-        t161,
-        t162,
-        t162,
+    """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch; one point as Python floats, its list as float64 bytes out (raises where NumPy gives NaN/inf)"""
+    r0 = qw*qw
+    r1 = qx*qx
+    r2 = qy*qy
+    r3 = qz*qz
+    r4 = r0 + r1 + r2 + r3
+    r5 = 1.0/(0.5 if 0.5 >= r4 else r4)
+    r6 = 0.14*r5
+    r7 = qy*r6
+    r6 = qx*r6
+    r0 = r0*r5
+    r8 = r3*r5
+    r9 = r5 + r5
+    r10 = qw*r9
+    r11 = qy*r10
+    r12 = qx*qz*r9
+    r13 = r1*r5
+    r14 = r0 - r2*r5
+    r15 = -(qw*r7) - qz*r6
+    r15 = px + r15
+    r6 = qw*r6 - qz*r7
+    r6 = py + r6
+    r7 = r15*r15 + r6*r6
+    r0 = 0.07*r1*r5 + 0.07*r2*r5 - 0.07*r0 - 0.07*r8
+    r0 = pz + r0
+    r0 = r0 - 0.375
+    r2 = r7 + r0*r0
+    r2 = 0.5*r2 - 0.18145
+    r1 = (-0.18 if -0.18 >= (_m0 := (0.18 if 0.18 <= r2 else r2)) else _m0)
+    r16 = 0.0324 - r1*r1
+    r17 = math.sqrt((0.0 if 0.0 >= r16 else r16))
+    r18 = math.sqrt(2.7777777777777777*abs(r1) + 0.5)
+    r19 = 2.7777777777777777*r17/r18
+    r20 = r1 >= 0.0
+    r21 = (r18 if r20 else r19)
+    r22 = (r19 if r20 else r18)
+    r23 = 0.45*r21*r21 - 0.45*r22*r22
+    r23 = r23 + 0.775
+    r23 = r23 - 0.375
+    r24 = r0*r23
+    r25 = 0.9*r21*r22
+    r7 = r7 - 0.0004
+    r26 = math.sqrt((0.0 if 0.0 >= r7 else r7))
+    r27 = r25*r26
+    r25 = r0*r25
+    r23 = r23*r26
+    r28 = r24 - r27
+    r29 = -r25 - r23
+    r30 = r28*r28 + r29*r29
+    r31 = r30 <= 2.813754630624965e-60
+    r32 = r26*r15
+    r15 = 0.02*r15
+    r33 = r26*r6
+    r34 = 0.02*r6 - r32
+    r35 = -r15 - r33
+    r36 = r34*r34 + r35*r35
+    r37 = r36 <= 2.813754630624965e-60
+    r27 = r24 + r27
+    r23 = r23 - r25
+    r25 = r27*r27 + r23*r23
+    r24 = r25 <= 2.813754630624965e-60
+    r32 = r32 + 0.02*r6
+    r33 = r33 - r15
+    r15 = r32*r32 + r33*r33
+    r6 = r15 <= 2.813754630624965e-60
+    r19 = -r19
+    r38 = (r18 if r20 else r19)
+    r19 = (r19 if r20 else r18)
+    r20 = 0.45*r38*r38 - 0.45*r19*r19
+    r20 = r20 + 0.775
+    r20 = r20 - 0.375
+    r18 = r0*r20
+    r39 = 0.9*r38*r19
+    r40 = r26*r39
+    r39 = r0*r39
+    r20 = r26*r20
+    r26 = r18 - r40
+    r0 = -r39 - r20
+    r41 = r26*r26 + r0*r0
+    r42 = r41 <= 2.813754630624965e-60
+    r40 = r18 + r40
+    r20 = r20 - r39
+    r39 = r40*r40 + r20*r20
+    r18 = r39 <= 2.813754630624965e-60
+    r43 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r36 else r36))
+    r34 = (1.0 if r37 else r34*r43)
+    r44 = r34 >= 0.0
+    r45 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r30 else r30))
+    r28 = (1.0 if r31 else r28*r45)
+    r46 = r28 >= 0.0
+    r47 = math.sqrt(0.5*abs(r34) + 0.5)
+    r43 = (0.0 if r37 else r35*r43)
+    r37 = 0.5*r43/r47
+    r35 = (r47 if r44 else r37)
+    r48 = math.sqrt(0.5*abs(r28) + 0.5)
+    r45 = (0.0 if r31 else r29*r45)
+    r31 = 0.5*r45/r48
+    r29 = (r48 if r46 else r31)
+    r49 = r35*r29
+    r31 = (r31 if r46 else r48)
+    r48 = r35*r31
+    r46 = r21*r49 - r22*r48
+    r50 = r46*r46
+    r37 = (r37 if r44 else r47)
+    r31 = -(r37*r31)
+    r29 = r37*r29
+    r47 = r21*r31 - r22*r29
+    r44 = r47*r47
+    r29 = r21*r29 + r22*r31
+    r31 = r29*r29
+    r48 = r21*r48 + r22*r49
+    r49 = r48*r48
+    r8 = r14 + r8 - r13
+    r51 = r8 + r8
+    r52 = r51*r48
+    r53 = r51*r47
+    r54 = 2.0*qy*qz*r5 - qx*r10
+    r55 = r54 + r54
+    r56 = r29*r46
+    r57 = r47*r48
+    r58 = r11 + r12
+    r59 = r58 + r58
+    r60 = r46*r47
+    r47 = r29*r47
+    r61 = r29*r48
+    r48 = r46*r48
+    r12 = r11 - r12
+    r11 = r12 + r12
+    r10 = -(qx*qy*r9) - qz*r10
+    r9 = r10 + r10
+    r14 = r3*r5 - r13 - r14
+    r13 = r14 + r14
+    r17 = 5.555555555555555*r17
+    r1 = 5.555555555555555*r1
+    r5 = r50*r58 + r44*r58 + r53*r29 + r55*r56 + r55*r57 - r31*r58 - r49*r58 - r52*r46
+    r53 = r50*r54 + r49*r54 + r52*r29 + r53*r46 + r57*r59 - r44*r54 - r31*r54 - r56*r59
+    r52 = math.sqrt(r5*r5 + r53*r53)
+    r29 = r52 <= 1e-13
+    r46 = 1.0/(1e-13 if 1e-13 >= r52 else r52)
+    r5 = (1.0 if r29 else r5*r46)
+    r3 = r5 >= 0.0
+    r62 = r50*r8 + r31*r8 + r55*r61 + r59*r47 + r59*r48 - r44*r8 - r49*r8 - r55*r60
+    r63 = 1.0/math.sqrt(r62*r62 + r52*r52)
+    r62 = r62*r63
+    r64 = r62 >= 0.0
+    r65 = math.sqrt(0.5*abs(r5) + 0.5)
+    r46 = (0.0 if r29 else r53*r46)
+    r53 = 0.5*r46/r65
+    r66 = (r65 if r3 else r53)
+    r67 = math.sqrt(0.5*abs(r62) + 0.5)
+    r63 = r52*r63
+    r68 = 0.5*r63/r67
+    r69 = (r67 if r64 else r68)
+    r70 = r66*r69
+    r71 = r70*r70
+    r53 = (r53 if r3 else r65)
+    r68 = (r68 if r64 else r67)
+    r67 = -(r53*r68)
+    r64 = r67*r67
+    r68 = r66*r68
+    r66 = r68*r68
+    r53 = r53*r69
+    r69 = r53*r53
+    r70 = r70 + r70
+    r65 = r50*r12 + r31*r12 + r47*r13 + r61*r9 + r48*r13 - r44*r12 - r49*r12 - r60*r9
+    r3 = r70*r65
+    r70 = r70*r53
+    r72 = r67 + r67
+    r73 = r72*r68
+    r65 = r65*r53
+    r53 = r68 + r68
+    r48 = r50*r14 + r44*r14 + r56*r9 + r57*r9 + r47*r11 - r31*r14 - r49*r14 - r48*r11
+    r61 = r50*r10 + r49*r10 + r57*r13 + r60*r11 + r61*r11 - r44*r10 - r31*r10 - r56*r13
+    r72 = r71*r48 + r64*r48 + r70*r61 + r72*r65 + r73*r61 - r66*r48 - r69*r48 - r3*r68
+    r61 = r71*r61 + r66*r61 + r3*r67 + r73*r48 + r65*r53 - r64*r61 - r69*r61 - r70*r48
+    r48 = r72*r72 + r61*r61
+    r48 = r48 <= 1e-60
+    r53 = -3.141592653589793
+    r65 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r15 else r15))
+    r32 = (1.0 if r6 else r32*r65)
+    r73 = r32 >= 0.0
+    r70 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r25 else r25))
+    r27 = (1.0 if r24 else r27*r70)
+    r3 = r27 >= 0.0
+    r69 = math.sqrt(0.5*abs(r32) + 0.5)
+    r65 = (0.0 if r6 else r33*r65)
+    r6 = 0.5*r65/r69
+    r33 = (r69 if r73 else r6)
+    r66 = math.sqrt(0.5*abs(r27) + 0.5)
+    r70 = (0.0 if r24 else r23*r70)
+    r24 = 0.5*r70/r66
+    r23 = (r66 if r3 else r24)
+    r64 = r33*r23
+    r24 = (r24 if r3 else r66)
+    r66 = r33*r24
+    r3 = r64*r21 - r66*r22
+    r67 = r3*r3
+    r6 = (r6 if r73 else r69)
+    r24 = -(r6*r24)
+    r23 = r6*r23
+    r69 = r24*r21 - r23*r22
+    r73 = r69*r69
+    r66 = r64*r22 + r66*r21
+    r64 = r66*r66
+    r23 = r24*r22 + r23*r21
+    r24 = r23*r23
+    r22 = r51*r3
+    r21 = r51*r23
+    r71 = r3*r23
+    r68 = r69*r66
+    r60 = r3*r69
+    r3 = r3*r66
+    r57 = r69*r23
+    r23 = r66*r23
+    r56 = r55*r71 + r55*r68 + r67*r58 + r73*r58 + r21*r69 - r64*r58 - r24*r58 - r22*r66
+    r21 = r59*r68 + r67*r54 + r64*r54 + r22*r69 + r21*r66 - r59*r71 - r73*r54 - r24*r54
+    r22 = math.sqrt(r56*r56 + r21*r21)
+    r66 = r22 <= 1e-13
+    r69 = 1.0/(1e-13 if 1e-13 >= r22 else r22)
+    r56 = (1.0 if r66 else r56*r69)
+    r49 = r56 >= 0.0
+    r31 = r55*r23 + r59*r3 + r59*r57 + r67*r8 + r24*r8 - r55*r60 - r73*r8 - r64*r8
+    r44 = 1.0/math.sqrt(r31*r31 + r22*r22)
+    r31 = r31*r44
+    r50 = r31 >= 0.0
+    r47 = math.sqrt(0.5*abs(r56) + 0.5)
+    r69 = (0.0 if r66 else r21*r69)
+    r21 = 0.5*r69/r47
+    r74 = (r47 if r49 else r21)
+    r75 = math.sqrt(0.5*abs(r31) + 0.5)
+    r44 = r22*r44
+    r76 = 0.5*r44/r75
+    r77 = (r75 if r50 else r76)
+    r78 = r74*r77
+    r79 = r78*r78
+    r21 = (r21 if r49 else r47)
+    r76 = (r76 if r50 else r75)
+    r75 = -(r21*r76)
+    r50 = r75*r75
+    r76 = r74*r76
+    r74 = r76*r76
+    r21 = r21*r77
+    r77 = r21*r21
+    r78 = r78 + r78
+    r47 = r9*r23 + r13*r3 + r13*r57 + r67*r12 + r24*r12 - r9*r60 - r73*r12 - r64*r12
+    r49 = r78*r47
+    r78 = r78*r21
+    r80 = r75 + r75
+    r81 = r80*r76
+    r47 = r47*r21
+    r21 = r76 + r76
+    r57 = r11*r57 + r9*r71 + r9*r68 + r67*r14 + r73*r14 - r11*r3 - r64*r14 - r24*r14
+    r23 = r11*r60 + r11*r23 + r13*r68 + r67*r10 + r64*r10 - r13*r71 - r73*r10 - r24*r10
+    r80 = r79*r57 + r50*r57 + r78*r23 + r80*r47 + r81*r23 - r74*r57 - r77*r57 - r49*r76
+    r23 = r21*r47 + r79*r23 + r74*r23 + r49*r75 + r81*r57 - r50*r23 - r77*r23 - r78*r57
+    r57 = r80*r80 + r23*r23
+    r57 = r57 <= 1e-60
+    r21 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r41 else r41))
+    r26 = (1.0 if r42 else r26*r21)
+    r47 = r26 >= 0.0
+    r81 = math.sqrt(0.5*abs(r26) + 0.5)
+    r21 = (0.0 if r42 else r0*r21)
+    r42 = 0.5*r21/r81
+    r0 = (r81 if r47 else r42)
+    r78 = r0*r35
+    r42 = (r42 if r47 else r81)
+    r35 = r42*r35
+    r81 = r78*r38 - r35*r19
+    r47 = r81*r81
+    r42 = -(r42*r37)
+    r0 = r0*r37
+    r37 = r42*r38 - r0*r19
+    r49 = r37*r37
+    r35 = r78*r19 + r35*r38
+    r78 = r35*r35
+    r0 = r42*r19 + r0*r38
+    r42 = r0*r0
+    r77 = r51*r81
+    r74 = r51*r0
+    r50 = r81*r0
+    r75 = r37*r35
+    r79 = r81*r37
+    r81 = r81*r35
+    r76 = r37*r0
+    r0 = r35*r0
+    r60 = r47*r58 + r49*r58 + r74*r37 + r50*r55 + r75*r55 - r78*r58 - r42*r58 - r77*r35
+    r74 = r47*r54 + r78*r54 + r77*r37 + r74*r35 + r75*r59 - r49*r54 - r42*r54 - r50*r59
+    r77 = math.sqrt(r60*r60 + r74*r74)
+    r35 = r77 <= 1e-13
+    r37 = 1.0/(1e-13 if 1e-13 >= r77 else r77)
+    r60 = (1.0 if r35 else r60*r37)
+    r68 = r60 >= 0.0
+    r71 = r47*r8 + r42*r8 + r81*r59 + r76*r59 + r0*r55 - r49*r8 - r78*r8 - r79*r55
+    r24 = 1.0/math.sqrt(r71*r71 + r77*r77)
+    r71 = r71*r24
+    r64 = r71 >= 0.0
+    r73 = math.sqrt(0.5*abs(r60) + 0.5)
+    r37 = (0.0 if r35 else r74*r37)
+    r74 = 0.5*r37/r73
+    r67 = (r73 if r68 else r74)
+    r3 = math.sqrt(0.5*abs(r71) + 0.5)
+    r24 = r77*r24
+    r82 = 0.5*r24/r3
+    r83 = (r3 if r64 else r82)
+    r84 = r67*r83
+    r85 = r84*r84
+    r74 = (r74 if r68 else r73)
+    r82 = (r82 if r64 else r3)
+    r3 = -(r74*r82)
+    r64 = r3*r3
+    r82 = r67*r82
+    r67 = r82*r82
+    r74 = r74*r83
+    r83 = r74*r74
+    r84 = r84 + r84
+    r73 = r47*r12 + r42*r12 + r81*r13 + r76*r13 + r0*r9 - r49*r12 - r78*r12 - r79*r9
+    r68 = r84*r73
+    r84 = r84*r74
+    r86 = r3 + r3
+    r87 = r86*r82
+    r73 = r73*r74
+    r74 = r82 + r82
+    r76 = r47*r14 + r49*r14 + r50*r9 + r75*r9 + r76*r11 - r78*r14 - r42*r14 - r81*r11
+    r0 = r47*r10 + r78*r10 + r75*r13 + r79*r11 + r0*r11 - r49*r10 - r42*r10 - r50*r13
+    r86 = r85*r76 + r64*r76 + r84*r0 + r86*r73 + r87*r0 - r67*r76 - r83*r76 - r68*r82
+    r0 = r85*r0 + r67*r0 + r68*r3 + r87*r76 + r73*r74 - r64*r0 - r83*r0 - r84*r76
+    r76 = r86*r86 + r0*r0
+    r76 = r76 <= 1e-60
+    r74 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r39 else r39))
+    r40 = (1.0 if r18 else r40*r74)
+    r73 = r40 >= 0.0
+    r87 = math.sqrt(0.5*abs(r40) + 0.5)
+    r74 = (0.0 if r18 else r20*r74)
+    r18 = 0.5*r74/r87
+    r20 = (r87 if r73 else r18)
+    r84 = r33*r20
+    r18 = (r18 if r73 else r87)
+    r33 = r33*r18
+    r87 = r84*r38 - r33*r19
+    r73 = r87*r87
+    r18 = -(r6*r18)
+    r20 = r6*r20
+    r6 = r18*r38 - r20*r19
+    r68 = r6*r6
+    r33 = r84*r19 + r33*r38
+    r84 = r33*r33
+    r20 = r18*r19 + r20*r38
+    r18 = r20*r20
+    r19 = r51*r87
+    r51 = r51*r20
+    r38 = r87*r20
+    r83 = r6*r33
+    r67 = r87*r6
+    r87 = r87*r33
+    r64 = r6*r20
+    r20 = r33*r20
+    r58 = r73*r58 + r68*r58 + r51*r6 + r38*r55 + r83*r55 - r84*r58 - r18*r58 - r19*r33
+    r51 = r73*r54 + r84*r54 + r19*r6 + r51*r33 + r83*r59 - r68*r54 - r18*r54 - r38*r59
+    r19 = math.sqrt(r58*r58 + r51*r51)
+    r33 = r19 <= 1e-13
+    r6 = 1.0/(1e-13 if 1e-13 >= r19 else r19)
+    r58 = (1.0 if r33 else r58*r6)
+    r54 = r58 >= 0.0
+    r59 = r73*r8 + r18*r8 + r87*r59 + r64*r59 + r20*r55 - r68*r8 - r84*r8 - r67*r55
+    r55 = 1.0/math.sqrt(r59*r59 + r19*r19)
+    r59 = r59*r55
+    r8 = r59 >= 0.0
+    r3 = math.sqrt(0.5*abs(r58) + 0.5)
+    r6 = (0.0 if r33 else r51*r6)
+    r51 = 0.5*r6/r3
+    r85 = (r3 if r54 else r51)
+    r82 = math.sqrt(0.5*abs(r59) + 0.5)
+    r55 = r19*r55
+    r79 = 0.5*r55/r82
+    r75 = (r82 if r8 else r79)
+    r50 = r85*r75
+    r42 = r50*r50
+    r51 = (r51 if r54 else r3)
+    r79 = (r79 if r8 else r82)
+    r82 = -(r51*r79)
+    r8 = r82*r82
+    r79 = r85*r79
+    r85 = r79*r79
+    r51 = r51*r75
+    r75 = r51*r51
+    r50 = r50 + r50
+    r12 = r73*r12 + r18*r12 + r87*r13 + r64*r13 + r20*r9 - r68*r12 - r84*r12 - r67*r9
+    r3 = r50*r12
+    r50 = r50*r51
+    r54 = r82 + r82
+    r78 = r54*r79
+    r12 = r12*r51
+    r51 = r79 + r79
+    r64 = r73*r14 + r68*r14 + r38*r9 + r83*r9 + r64*r11 - r84*r14 - r18*r14 - r87*r11
+    r20 = r73*r10 + r84*r10 + r83*r13 + r67*r11 + r20*r11 - r68*r10 - r18*r10 - r38*r13
+    r54 = r42*r64 + r8*r64 + r50*r20 + r54*r12 + r78*r20 - r85*r64 - r75*r64 - r3*r79
+    r20 = r42*r20 + r85*r20 + r3*r82 + r78*r64 + r12*r51 - r8*r20 - r75*r20 - r50*r64
+    r64 = r54*r54 + r20*r20
+    r64 = r64 <= 1e-60
+    r2 = (1.0 if abs(r2) > 0.18000000001799998 else 0.0)
+    r51 = (1.0 if r7 < -1.6774249999999897e-10 else 0.0)
+    r51 = (_m1 if (_m1 := (0.0 if 0.0 >= r2 else r2)) >= r51 else r51 if r51 >= _m1 else math.nan)
+    r51 = r51 + 1.0
+    r52 = (1.0 if r52 <= 1e-09 else 0.0)
+    r2 = (1.0 if r16 <= 3.24e-14 else 0.0)
+    r12 = (1.0 if r7 <= 1.6774249999999895e-12 else 0.0)
+    r30 = (1.0 if r30 <= 2.8137546306249647e-36 else 0.0)
+    r36 = (1.0 if r36 <= 2.8137546306249647e-36 else 0.0)
+    r30 = (_m4 if (_m4 := (_m3 if (_m3 := (_m2 if (_m2 := (r52 if r52 >= r2 else r2 if r2 >= r52 else math.nan)) >= r12 else r12 if r12 >= _m2 else math.nan)) >= r30 else r30 if r30 >= _m3 else math.nan)) >= r36 else r36 if r36 >= _m4 else math.nan)
+    r30 = r51 + 4.0*r30
+    r22 = (1.0 if r22 <= 1e-09 else 0.0)
+    r25 = (1.0 if r25 <= 2.8137546306249647e-36 else 0.0)
+    r15 = (1.0 if r15 <= 2.8137546306249647e-36 else 0.0)
+    r25 = (_m7 if (_m7 := (_m6 if (_m6 := (_m5 if (_m5 := (r22 if r22 >= r2 else r2 if r2 >= r22 else math.nan)) >= r12 else r12 if r12 >= _m5 else math.nan)) >= r25 else r25 if r25 >= _m6 else math.nan)) >= r15 else r15 if r15 >= _m7 else math.nan)
+    r25 = r51 + 4.0*r25
+    r77 = (1.0 if r77 <= 1e-09 else 0.0)
+    r41 = (1.0 if r41 <= 2.8137546306249647e-36 else 0.0)
+    r41 = (_m10 if (_m10 := (_m9 if (_m9 := (_m8 if (_m8 := (r2 if r2 >= r77 else r77 if r77 >= r2 else math.nan)) >= r12 else r12 if r12 >= _m8 else math.nan)) >= r36 else r36 if r36 >= _m9 else math.nan)) >= r41 else r41 if r41 >= _m10 else math.nan)
+    r41 = r51 + 4.0*r41
+    r19 = (1.0 if r19 <= 1e-09 else 0.0)
+    r39 = (1.0 if r39 <= 2.8137546306249647e-36 else 0.0)
+    r39 = (_m13 if (_m13 := (_m12 if (_m12 := (_m11 if (_m11 := (r2 if r2 >= r19 else r19 if r19 >= r2 else math.nan)) >= r12 else r12 if r12 >= _m11 else math.nan)) >= r15 else r15 if r15 >= _m12 else math.nan)) >= r39 else r39 if r39 >= _m13 else math.nan)
+    r39 = r51 + 4.0*r39
+    r7 = (1.0 if r7 <= 1.6774249999999896e-18 else 0.0)
+    r7 = 1.0 - r7
+    r16 = (1.0 if r16 <= 3.24e-20 else 0.0)
+    r16 = 1.0 - r16
+    r51 = r7*r16
+    r43 = math.atan2(r43, r34)
+    r45 = math.atan2(r45, r28)
+    r28 = math.atan2(r17, r1)
+    r29 = (1.0 if r29 else 0.0)
+    r72 = (1.0 if r48 else -r72)
+    r48 = (0.0 if r48 else -r61)
+    r46 = math.atan2(r46, r5)
+    r63 = math.atan2(r63, r62)
+    r48 = math.atan2(r48, r72)
+    r72 = (r53 + r46 if r46 > 0.0 else r46 + 3.141592653589793)
+    r62 = (r53 + r48 if r48 > 0.0 else r48 + 3.141592653589793)
+    r65 = math.atan2(r65, r32)
+    r70 = math.atan2(r70, r27)
+    r66 = (1.0 if r66 else 0.0)
+    r80 = (1.0 if r57 else -r80)
+    r57 = (0.0 if r57 else -r23)
+    r69 = math.atan2(r69, r56)
+    r44 = math.atan2(r44, r31)
+    r57 = math.atan2(r57, r80)
+    r80 = (r53 + r69 if r69 > 0.0 else r69 + 3.141592653589793)
+    r31 = (r53 + r57 if r57 > 0.0 else r57 + 3.141592653589793)
+    r21 = math.atan2(r21, r26)
+    r1 = math.atan2(-r17, r1)
+    r35 = (1.0 if r35 else 0.0)
+    r86 = (1.0 if r76 else -r86)
+    r76 = (0.0 if r76 else -r0)
+    r37 = math.atan2(r37, r60)
+    r24 = math.atan2(r24, r71)
+    r76 = math.atan2(r76, r86)
+    r86 = (r53 + r37 if r37 > 0.0 else r37 + 3.141592653589793)
+    r71 = (r53 + r76 if r76 > 0.0 else r76 + 3.141592653589793)
+    r74 = math.atan2(r74, r40)
+    r33 = (1.0 if r33 else 0.0)
+    r54 = (1.0 if r64 else -r54)
+    r64 = (0.0 if r64 else -r20)
+    r6 = math.atan2(r6, r58)
+    r55 = math.atan2(r55, r59)
+    r64 = math.atan2(r64, r54)
+    r54 = (r53 + r6 if r6 > 0.0 else r6 + 3.141592653589793)
+    r53 = (r53 + r64 if r64 > 0.0 else r64 + 3.141592653589793)
+    return _PACK_IK(
+        r43,
+        r45,
+        r28,
+        r46,
+        r63,
+        r48,
+        r43,
+        r45,
+        r28,
+        r72,
+        -r63,
+        r62,
+        r65,
+        r70,
+        r28,
+        r69,
+        r44,
+        r57,
+        r65,
+        r70,
+        r28,
+        r80,
+        -r44,
+        r31,
+        r43,
+        r21,
+        r1,
+        r37,
+        r24,
+        r76,
+        r43,
+        r21,
+        r1,
+        r86,
+        -r24,
+        r71,
+        r65,
+        r74,
+        r1,
+        r6,
+        r55,
+        r64,
+        r65,
+        r74,
+        r1,
+        r54,
+        -r55,
+        r53,
+        r30,
+        r30,
+        r25,
+        r25,
+        r41,
+        r41,
+        r39,
+        r39,
         1.0,
-        1.0 - v118,
-        t163,
-        t163*(1.0 - v177),
-        t164,
-        t164*(1.0 - v231),
-        t165,
-        t165*(1.0 - v284),
-        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1295154.4309463638) else 1.0),
-    ]
+        1.0 - r29,
+        r7,
+        r7*(1.0 - r66),
+        r16,
+        r16*(1.0 - r35),
+        r51,
+        r51*(1.0 - r33),
+        (0.0 if (abs(r4 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1295154.4309463638) else 1.0),
+    )
 
 
-# ops: mul=657 add=432 neg=30 div=35 sqrt=36 trig=1 (atan2=1) cmp=124 (one np.arctan2 of 22 angles)
+# ops: mul=657 add=432 neg=30 div=35 sqrt=36 trig=22 (atan2=22) cmp=142
 def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
-    """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    t0 = qw*qw
-    t1 = qx*qx
-    t2 = qy*qy
-    t3 = qz*qz
-    v0 = t0 + t1 + t2 + t3
-    v1 = 1.0/(0.5 if 0.5 >= v0 else v0)
-    t4 = v1 + v1
-    t5 = qw*t4
-    t6 = qy*t5
-    t7 = qz*t4
-    t8 = qx*t7
-    t9 = qx*t5
-    t10 = t3*v1
-    t11 = t2*v1
-    t12 = -t11
-    t13 = t0*v1
-    t14 = t1*v1
-    t15 = t13 - t14
-    t16 = qy*t7
-    t17 = px*t14
-    t18 = px*t13
-    t19 = px*t11 - px*t10
-    t20 = px*t16
-    t21 = px*t9
-    t22 = qx*qy*t4
-    t23 = qz*t5
-    t24 = -t10
-    t25 = 0.14*v1
-    v10 = t16 + t9
-    v3 = 2.0*qy*qz*v1 - t9
-    v4 = t10 + t12 + t15
-    v9 = t11 + t15 + t24
-    v17 = v10*v3 - v4*v9
-    v2 = t6 + t8
-    v8 = t22 - t23
-    v18 = v4*v8 - v10*v2
-    v19 = v2*v9 - v3*v8
-    v20 = v17*v17 + v18*v18 + v19*v19
-    t26 = 1.0/v20
-    t27 = t26*v17
-    t28 = t26*v18
-    t29 = t26*v19
-    v6 = pz*t6 + pz*t8 + t17 + t19 - t18
-    v7 = t20 - py*t6 - py*t8 - t21
-    v14 = v3*v7 - v4*v6
-    v11 = py*t16 + py*t9 + pz*t10 + pz*t14 + 0.07*t13 + 0.07*t14 - pz*t11 - pz*t13 - 0.07*t10 - 0.07*t11
-    v12 = 2.0*pz*qx*qy*v1 + 0.14*qw*qz*v1 + 0.14*qx*qy*v1 - pz*t23 - t20 - t21
-    v13 = py*t23 + qx*qz*t25 + t18 + t19 - py*t22 - qw*qy*t25 - t17
-    v5 = py*t10 + py*t13 + pz*t9 - py*t11 - py*t14 - pz*t16
-    v15 = v4*v5 - v2*v7
-    v16 = v2*v6 - v3*v5
-    v21 = t27*v11 + t27*v16*v9 + t28*v10*v14 + t28*v12 + t29*v13 + t29*v15*v8 - t27*v10*v15 - t28*v16*v8 - t29*v14*v9
-    v22 = v14 + v2*v21
-    v23 = v15 + v21*v3
-    t30 = v22*v22 + v23*v23
-    v24 = v16 + v21*v4
-    v28 = v24 - 0.375
-    v29 = t30 + v28*v28
-    v30 = 0.5*v29 - 0.18145
-    v31 = (-0.18 if -0.18 >= (_m0 := (0.18 if 0.18 <= v30 else v30)) else _m0)
-    v32 = 0.0324 - v31*v31
-    v33 = math.sqrt((0.0 if 0.0 >= v32 else v32))
-    v37 = math.sqrt(2.7777777777777777*abs(v31) + 0.5)
-    t31 = 2.7777777777777777*v33/v37
-    t32 = v31 >= 0.0
-    v39 = (v37 if t32 else t31)
-    t33 = v39*v39
-    v40 = (t31 if t32 else v37)
-    t34 = v40*v40
-    v43 = 1.225*t33 + 0.325*t34
-    v44 = v43 - 0.375
-    t35 = v28*v44
-    v41 = 0.9*v39*v40
-    v42 = 0.02*t33 + 0.02*t34
-    v45 = t30 - v42*v42
-    v46 = math.sqrt((0.0 if 0.0 >= v45 else v45))
-    t36 = v41*v46
-    t37 = v28*v41
-    t38 = v44*v46
-    v50 = t35 - t36
-    v51 = -t37 - t38
-    v52 = v50*v50 + v51*v51
-    t39 = v52 <= 2.813754630624965e-60
-    t40 = v22*v46
-    t41 = v22*v42
-    t42 = v23*v46
-    v57 = v23*v42 - t40
-    v58 = -t41 - t42
-    v59 = v57*v57 + v58*v58
-    t43 = v59 <= 2.813754630624965e-60
-    v64 = t35 + t36
-    v65 = t38 - t37
-    v66 = v64*v64 + v65*v65
-    t44 = v66 <= 2.813754630624965e-60
-    v71 = t40 + v23*v42
-    v72 = t42 - t41
-    v73 = v71*v71 + v72*v72
-    t45 = v73 <= 2.813754630624965e-60
-    v78 = -t31
-    v79 = (v37 if t32 else v78)
-    t46 = v79*v79
-    v80 = (v78 if t32 else v37)
-    t47 = v80*v80
-    v83 = 1.225*t46 + 0.325*t47
-    v84 = v83 - 0.375
-    t48 = v28*v84
-    v81 = 0.9*v79*v80
-    v82 = 0.02*t46 + 0.02*t47
-    v85 = t30 - v82*v82
-    v86 = math.sqrt((0.0 if 0.0 >= v85 else v85))
-    t49 = v81*v86
-    t50 = v28*v81
-    t51 = v84*v86
-    v90 = t48 - t49
-    v91 = -t50 - t51
-    v92 = v90*v90 + v91*v91
-    t52 = v92 <= 2.813754630624965e-60
-    t53 = v22*v86
-    t54 = v22*v82
-    t55 = v23*v86
-    v97 = v23*v82 - t53
-    v98 = -t54 - t55
-    v99 = v97*v97 + v98*v98
-    t56 = v99 <= 2.813754630624965e-60
-    v104 = t48 + t49
-    v105 = t51 - t50
-    v106 = v104*v104 + v105*v105
-    t57 = v106 <= 2.813754630624965e-60
-    v111 = t53 + v23*v82
-    v112 = t55 - t54
-    v113 = v111*v111 + v112*v112
-    t58 = v113 <= 2.813754630624965e-60
-    v61 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v59 else v59))
-    v62 = (1.0 if t43 else v57*v61)
-    t59 = v62 >= 0.0
-    v54 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v52 else v52))
-    v55 = (1.0 if t39 else v50*v54)
-    t60 = v55 >= 0.0
-    v118 = math.sqrt(0.5*abs(v62) + 0.5)
-    v63 = (0.0 if t43 else v58*v61)
-    v119 = 0.5*v63/v118
-    v120 = (v118 if t59 else v119)
-    v122 = math.sqrt(0.5*abs(v55) + 0.5)
-    v56 = (0.0 if t39 else v51*v54)
-    v123 = 0.5*v56/v122
-    v124 = (v122 if t60 else v123)
-    v126 = v120*v124
-    v125 = (v123 if t60 else v122)
-    v128 = v120*v125
-    v130 = v126*v39 - v128*v40
-    t61 = v130*v130
-    v121 = (v119 if t59 else v118)
-    v127 = -(v121*v125)
-    v129 = v121*v124
-    v131 = v127*v39 - v129*v40
-    t62 = v131*v131
-    v132 = v126*v40 + v128*v39
-    t63 = v132*v132
-    v133 = v127*v40 + v129*v39
-    t64 = v133*v133
-    t65 = v130 + v130
-    t66 = t65*v4
-    t67 = t65*v133
-    t68 = v131 + v131
-    t69 = t68*v132
-    t70 = v133*v4
-    t71 = v132 + v132
-    t72 = t65*v131
-    t73 = t65*v132
-    t74 = t68*v133
-    t75 = t71*v133
-    t76 = 5.555555555555555*v33
-    t77 = 5.555555555555555*v31
-    v134 = t61*v2 + t62*v2 + t67*v3 + t68*t70 + t69*v3 - t63*v2 - t64*v2 - t66*v132
-    v135 = t61*v3 + t63*v3 + t66*v131 + t69*v2 + t70*t71 - t62*v3 - t64*v3 - t67*v2
-    v143 = math.sqrt(v134*v134 + v135*v135)
-    t78 = v143 <= 1e-13
-    v147 = 1.0/(1e-13 if 1e-13 >= v143 else v143)
-    v148 = (1.0 if t78 else v134*v147)
-    t79 = v148 >= 0.0
-    v136 = t61*v4 + t64*v4 + t73*v2 + t74*v2 + t75*v3 - t62*v4 - t63*v4 - t72*v3
-    v144 = 1.0/math.sqrt(v136*v136 + v143*v143)
-    v145 = v136*v144
-    t80 = v145 >= 0.0
-    v152 = math.sqrt(0.5*abs(v148) + 0.5)
-    v149 = (0.0 if t78 else v135*v147)
-    v153 = 0.5*v149/v152
-    v154 = (v152 if t79 else v153)
-    v156 = math.sqrt(0.5*abs(v145) + 0.5)
-    v146 = v143*v144
-    v157 = 0.5*v146/v156
-    v158 = (v156 if t80 else v157)
-    v160 = v154*v158
-    t81 = v160*v160
-    v155 = (v153 if t79 else v152)
-    v159 = (v157 if t80 else v156)
-    v161 = -(v155*v159)
-    t82 = v161*v161
-    v162 = v154*v159
-    t83 = v162*v162
-    v163 = v155*v158
-    t84 = v163*v163
-    t85 = v160 + v160
-    v25 = -t12 - t13 - t14 - t24
-    v26 = -t22 - t23
-    v27 = t6 - t8
-    v139 = t61*v27 + t64*v27 + t73*v25 + t74*v25 + t75*v26 - t62*v27 - t63*v27 - t72*v26
-    t86 = t85*v139
-    t87 = t85*v163
-    t88 = v161 + v161
-    t89 = t88*v162
-    t90 = v139*v163
-    t91 = v162 + v162
-    v137 = t61*v25 + t62*v25 + t67*v26 + t69*v26 + t74*v27 - t63*v25 - t64*v25 - t73*v27
-    v138 = t61*v26 + t63*v26 + t69*v25 + t72*v27 + t75*v27 - t62*v26 - t64*v26 - t67*v25
-    v164 = t81*v137 + t82*v137 + t87*v138 + t88*t90 + t89*v138 - t83*v137 - t84*v137 - t86*v162
-    v165 = t81*v138 + t83*v138 + t86*v161 + t89*v137 + t90*t91 - t82*v138 - t84*v138 - t87*v137
-    v167 = v164*v164 + v165*v165
-    t92 = v167 <= 1e-60
-    t93 = -3.141592653589793
-    v75 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v73 else v73))
-    v76 = (1.0 if t45 else v71*v75)
-    t94 = v76 >= 0.0
-    v68 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v66 else v66))
-    v69 = (1.0 if t44 else v64*v68)
-    t95 = v69 >= 0.0
-    v178 = math.sqrt(0.5*abs(v76) + 0.5)
-    v77 = (0.0 if t45 else v72*v75)
-    v179 = 0.5*v77/v178
-    v180 = (v178 if t94 else v179)
-    v182 = math.sqrt(0.5*abs(v69) + 0.5)
-    v70 = (0.0 if t44 else v65*v68)
-    v183 = 0.5*v70/v182
-    v184 = (v182 if t95 else v183)
-    v186 = v180*v184
-    v185 = (v183 if t95 else v182)
-    v188 = v180*v185
-    v190 = v186*v39 - v188*v40
-    t96 = v190*v190
-    v181 = (v179 if t94 else v178)
-    v187 = -(v181*v185)
-    v189 = v181*v184
-    v191 = v187*v39 - v189*v40
-    t97 = v191*v191
-    v192 = v186*v40 + v188*v39
-    t98 = v192*v192
-    v193 = v187*v40 + v189*v39
-    t99 = v193*v193
-    t100 = v190 + v190
-    t101 = t100*v4
-    t102 = t100*v193
-    t103 = v191 + v191
-    t104 = t103*v192
-    t105 = v193*v4
-    t106 = v192 + v192
-    t107 = t100*v191
-    t108 = t100*v192
-    t109 = t103*v193
-    t110 = t106*v193
-    v194 = t102*v3 + t103*t105 + t104*v3 + t96*v2 + t97*v2 - t101*v192 - t98*v2 - t99*v2
-    v195 = t101*v191 + t104*v2 + t105*t106 + t96*v3 + t98*v3 - t102*v2 - t97*v3 - t99*v3
-    v202 = math.sqrt(v194*v194 + v195*v195)
-    t111 = v202 <= 1e-13
-    v206 = 1.0/(1e-13 if 1e-13 >= v202 else v202)
-    v207 = (1.0 if t111 else v194*v206)
-    t112 = v207 >= 0.0
-    v196 = t108*v2 + t109*v2 + t110*v3 + t96*v4 + t99*v4 - t107*v3 - t97*v4 - t98*v4
-    v203 = 1.0/math.sqrt(v196*v196 + v202*v202)
-    v204 = v196*v203
-    t113 = v204 >= 0.0
-    v211 = math.sqrt(0.5*abs(v207) + 0.5)
-    v208 = (0.0 if t111 else v195*v206)
-    v212 = 0.5*v208/v211
-    v213 = (v211 if t112 else v212)
-    v215 = math.sqrt(0.5*abs(v204) + 0.5)
-    v205 = v202*v203
-    v216 = 0.5*v205/v215
-    v217 = (v215 if t113 else v216)
-    v219 = v213*v217
-    t114 = v219*v219
-    v214 = (v212 if t112 else v211)
-    v218 = (v216 if t113 else v215)
-    v220 = -(v214*v218)
-    t115 = v220*v220
-    v221 = v213*v218
-    t116 = v221*v221
-    v222 = v214*v217
-    t117 = v222*v222
-    t118 = v219 + v219
-    v199 = t108*v25 + t109*v25 + t110*v26 + t96*v27 + t99*v27 - t107*v26 - t97*v27 - t98*v27
-    t119 = t118*v199
-    t120 = t118*v222
-    t121 = v220 + v220
-    t122 = t121*v221
-    t123 = v199*v222
-    t124 = v221 + v221
-    v197 = t102*v26 + t104*v26 + t109*v27 + t96*v25 + t97*v25 - t108*v27 - t98*v25 - t99*v25
-    v198 = t104*v25 + t107*v27 + t110*v27 + t96*v26 + t98*v26 - t102*v25 - t97*v26 - t99*v26
-    v223 = t114*v197 + t115*v197 + t120*v198 + t121*t123 + t122*v198 - t116*v197 - t117*v197 - t119*v221
-    v224 = t114*v198 + t116*v198 + t119*v220 + t122*v197 + t123*t124 - t115*v198 - t117*v198 - t120*v197
-    v226 = v223*v223 + v224*v224
-    t125 = v226 <= 1e-60
-    v101 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v99 else v99))
-    v102 = (1.0 if t56 else v101*v97)
-    t126 = v102 >= 0.0
-    v94 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v92 else v92))
-    v95 = (1.0 if t52 else v90*v94)
-    t127 = v95 >= 0.0
-    v236 = math.sqrt(0.5*abs(v102) + 0.5)
-    v103 = (0.0 if t56 else v101*v98)
-    v237 = 0.5*v103/v236
-    v238 = (v236 if t126 else v237)
-    v240 = math.sqrt(0.5*abs(v95) + 0.5)
-    v96 = (0.0 if t52 else v91*v94)
-    v241 = 0.5*v96/v240
-    v242 = (v240 if t127 else v241)
-    v244 = v238*v242
-    v243 = (v241 if t127 else v240)
-    v246 = v238*v243
-    v248 = v244*v79 - v246*v80
-    t128 = v248*v248
-    v239 = (v237 if t126 else v236)
-    v245 = -(v239*v243)
-    v247 = v239*v242
-    v249 = v245*v79 - v247*v80
-    t129 = v249*v249
-    v250 = v244*v80 + v246*v79
-    t130 = v250*v250
-    v251 = v245*v80 + v247*v79
-    t131 = v251*v251
-    t132 = v248 + v248
-    t133 = t132*v4
-    t134 = t132*v251
-    t135 = v249 + v249
-    t136 = t135*v250
-    t137 = v251*v4
-    t138 = v250 + v250
-    t139 = t132*v249
-    t140 = t132*v250
-    t141 = t135*v251
-    t142 = t138*v251
-    v252 = t128*v2 + t129*v2 + t134*v3 + t135*t137 + t136*v3 - t130*v2 - t131*v2 - t133*v250
-    v253 = t128*v3 + t130*v3 + t133*v249 + t136*v2 + t137*t138 - t129*v3 - t131*v3 - t134*v2
-    v261 = math.sqrt(v252*v252 + v253*v253)
-    t143 = v261 <= 1e-13
-    v265 = 1.0/(1e-13 if 1e-13 >= v261 else v261)
-    v266 = (1.0 if t143 else v252*v265)
-    t144 = v266 >= 0.0
-    v254 = t128*v4 + t131*v4 + t140*v2 + t141*v2 + t142*v3 - t129*v4 - t130*v4 - t139*v3
-    v262 = 1.0/math.sqrt(v254*v254 + v261*v261)
-    v263 = v254*v262
-    t145 = v263 >= 0.0
-    v270 = math.sqrt(0.5*abs(v266) + 0.5)
-    v267 = (0.0 if t143 else v253*v265)
-    v271 = 0.5*v267/v270
-    v272 = (v270 if t144 else v271)
-    v274 = math.sqrt(0.5*abs(v263) + 0.5)
-    v264 = v261*v262
-    v275 = 0.5*v264/v274
-    v276 = (v274 if t145 else v275)
-    v278 = v272*v276
-    t146 = v278*v278
-    v273 = (v271 if t144 else v270)
-    v277 = (v275 if t145 else v274)
-    v279 = -(v273*v277)
-    t147 = v279*v279
-    v280 = v272*v277
-    t148 = v280*v280
-    v281 = v273*v276
-    t149 = v281*v281
-    t150 = v278 + v278
-    v257 = t128*v27 + t131*v27 + t140*v25 + t141*v25 + t142*v26 - t129*v27 - t130*v27 - t139*v26
-    t151 = t150*v257
-    t152 = t150*v281
-    t153 = v279 + v279
-    t154 = t153*v280
-    t155 = v257*v281
-    t156 = v280 + v280
-    v255 = t128*v25 + t129*v25 + t134*v26 + t136*v26 + t141*v27 - t130*v25 - t131*v25 - t140*v27
-    v256 = t128*v26 + t130*v26 + t136*v25 + t139*v27 + t142*v27 - t129*v26 - t131*v26 - t134*v25
-    v282 = t146*v255 + t147*v255 + t152*v256 + t153*t155 + t154*v256 - t148*v255 - t149*v255 - t151*v280
-    v283 = t146*v256 + t148*v256 + t151*v279 + t154*v255 + t155*t156 - t147*v256 - t149*v256 - t152*v255
-    v285 = v282*v282 + v283*v283
-    t157 = v285 <= 1e-60
-    v115 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v113 else v113))
-    v116 = (1.0 if t58 else v111*v115)
-    t158 = v116 >= 0.0
-    v108 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= v106 else v106))
-    v109 = (1.0 if t57 else v104*v108)
-    t159 = v109 >= 0.0
-    v296 = math.sqrt(0.5*abs(v116) + 0.5)
-    v117 = (0.0 if t58 else v112*v115)
-    v297 = 0.5*v117/v296
-    v298 = (v296 if t158 else v297)
-    v300 = math.sqrt(0.5*abs(v109) + 0.5)
-    v110 = (0.0 if t57 else v105*v108)
-    v301 = 0.5*v110/v300
-    v302 = (v300 if t159 else v301)
-    v304 = v298*v302
-    v303 = (v301 if t159 else v300)
-    v306 = v298*v303
-    v308 = v304*v79 - v306*v80
-    t160 = v308*v308
-    v299 = (v297 if t158 else v296)
-    v305 = -(v299*v303)
-    v307 = v299*v302
-    v309 = v305*v79 - v307*v80
-    t161 = v309*v309
-    v310 = v304*v80 + v306*v79
-    t162 = v310*v310
-    v311 = v305*v80 + v307*v79
-    t163 = v311*v311
-    t164 = v308 + v308
-    t165 = t164*v4
-    t166 = t164*v311
-    t167 = v309 + v309
-    t168 = t167*v310
-    t169 = v311*v4
-    t170 = v310 + v310
-    t171 = t164*v309
-    t172 = t164*v310
-    t173 = t167*v311
-    t174 = t170*v311
-    v312 = t160*v2 + t161*v2 + t166*v3 + t167*t169 + t168*v3 - t162*v2 - t163*v2 - t165*v310
-    v313 = t160*v3 + t162*v3 + t165*v309 + t168*v2 + t169*t170 - t161*v3 - t163*v3 - t166*v2
-    v320 = math.sqrt(v312*v312 + v313*v313)
-    t175 = v320 <= 1e-13
-    v324 = 1.0/(1e-13 if 1e-13 >= v320 else v320)
-    v325 = (1.0 if t175 else v312*v324)
-    t176 = v325 >= 0.0
-    v314 = t160*v4 + t163*v4 + t172*v2 + t173*v2 + t174*v3 - t161*v4 - t162*v4 - t171*v3
-    v321 = 1.0/math.sqrt(v314*v314 + v320*v320)
-    v322 = v314*v321
-    t177 = v322 >= 0.0
-    v329 = math.sqrt(0.5*abs(v325) + 0.5)
-    v326 = (0.0 if t175 else v313*v324)
-    v330 = 0.5*v326/v329
-    v331 = (v329 if t176 else v330)
-    v333 = math.sqrt(0.5*abs(v322) + 0.5)
-    v323 = v320*v321
-    v334 = 0.5*v323/v333
-    v335 = (v333 if t177 else v334)
-    v337 = v331*v335
-    t178 = v337*v337
-    v332 = (v330 if t176 else v329)
-    v336 = (v334 if t177 else v333)
-    v338 = -(v332*v336)
-    t179 = v338*v338
-    v339 = v331*v336
-    t180 = v339*v339
-    v340 = v332*v335
-    t181 = v340*v340
-    t182 = v337 + v337
-    v317 = t160*v27 + t163*v27 + t172*v25 + t173*v25 + t174*v26 - t161*v27 - t162*v27 - t171*v26
-    t183 = t182*v317
-    t184 = t182*v340
-    t185 = v338 + v338
-    t186 = t185*v339
-    t187 = v317*v340
-    t188 = v339 + v339
-    v315 = t160*v25 + t161*v25 + t166*v26 + t168*v26 + t173*v27 - t162*v25 - t163*v25 - t172*v27
-    v316 = t160*v26 + t162*v26 + t168*v25 + t171*v27 + t174*v27 - t161*v26 - t163*v26 - t166*v25
-    v341 = t178*v315 + t179*v315 + t184*v316 + t185*t187 + t186*v316 - t180*v315 - t181*v315 - t183*v339
-    v342 = t178*v316 + t180*v316 + t183*v338 + t186*v315 + t187*t188 - t179*v316 - t181*v316 - t184*v315
-    v344 = v341*v341 + v342*v342
-    t189 = v344 <= 1e-60
-    v34 = (1.0 if abs(v30) > 0.18000000001799998 else 0.0)
-    v47 = (1.0 if v45 < -1.6774249999999897e-10 else 0.0)
-    v176 = _maximum((0.0 if 0.0 >= v34 else v34), v47)
-    t190 = v176 + 1.0
-    v150 = (1.0 if v143 <= 1e-09 else 0.0)
-    v35 = (1.0 if v32 <= 3.24e-14 else 0.0)
-    v48 = (1.0 if v45 <= 1.6774249999999895e-12 else 0.0)
-    v53 = (1.0 if v52 <= 2.8137546306249647e-36 else 0.0)
-    v60 = (1.0 if v59 <= 2.8137546306249647e-36 else 0.0)
-    v177 = _maximum(_maximum(_maximum(_maximum(v150, v35), v48), v53), v60)
-    t191 = t190 + 4.0*v177
-    v209 = (1.0 if v202 <= 1e-09 else 0.0)
-    v67 = (1.0 if v66 <= 2.8137546306249647e-36 else 0.0)
-    v74 = (1.0 if v73 <= 2.8137546306249647e-36 else 0.0)
-    v235 = _maximum(_maximum(_maximum(_maximum(v209, v35), v48), v67), v74)
-    t192 = t190 + 4.0*v235
-    v87 = (1.0 if v85 < -1.6774249999999897e-10 else 0.0)
-    v294 = _maximum((0.0 if 0.0 >= v34 else v34), v87)
-    t193 = v294 + 1.0
-    v100 = (1.0 if v99 <= 2.8137546306249647e-36 else 0.0)
-    v268 = (1.0 if v261 <= 1e-09 else 0.0)
-    v88 = (1.0 if v85 <= 1.6774249999999895e-12 else 0.0)
-    v93 = (1.0 if v92 <= 2.8137546306249647e-36 else 0.0)
-    v295 = _maximum(_maximum(_maximum(_maximum(v100, v268), v35), v88), v93)
-    t194 = t193 + 4.0*v295
-    v107 = (1.0 if v106 <= 2.8137546306249647e-36 else 0.0)
-    v114 = (1.0 if v113 <= 2.8137546306249647e-36 else 0.0)
-    v327 = (1.0 if v320 <= 1e-09 else 0.0)
-    v353 = _maximum(_maximum(_maximum(_maximum(v107, v114), v327), v35), v88)
-    t195 = t193 + 4.0*v353
-    v49 = (1.0 if v45 <= 1.6774249999999896e-18 else 0.0)
-    t196 = 1.0 - v49
-    v36 = (1.0 if v32 <= 3.24e-20 else 0.0)
-    t197 = 1.0 - v36
-    v89 = (1.0 if v85 <= 1.6774249999999896e-18 else 0.0)
-    t198 = t197*(1.0 - v89)
-    v151 = (1.0 if t78 else 0.0)
-    v169 = (1.0 if t92 else -v164)
-    v170 = (0.0 if t92 else -v165)
-    v210 = (1.0 if t111 else 0.0)
-    v228 = (1.0 if t125 else -v223)
-    v229 = (0.0 if t125 else -v224)
-    v269 = (1.0 if t143 else 0.0)
-    v287 = (1.0 if t157 else -v282)
-    v288 = (0.0 if t157 else -v283)
-    v328 = (1.0 if t175 else 0.0)
-    v346 = (1.0 if t189 else -v341)
-    v347 = (0.0 if t189 else -v342)
-    v140, v141, v142, v171, v172, v173, v200, v201, v230, v231, v232, v258, v259, v260, v289, v290, v291, v318, v319, v348, v349, v350 = np.arctan2([v63, v56, t76, v149, v146, v170, v77, v70, v208, v205, v229, v103, v96, -t76, v267, v264, v288, v117, v110, v326, v323, v347], [v62, v55, t77, v148, v145, v169, v76, v69, v207, v204, v228, v102, v95, t77, v266, v263, v287, v116, v109, v325, v322, v346]).tolist()
-    v174 = (t93 + v171 if v171 > 0.0 else v171 + 3.141592653589793)
-    v175 = (t93 + v173 if v173 > 0.0 else v173 + 3.141592653589793)
-    v233 = (t93 + v230 if v230 > 0.0 else v230 + 3.141592653589793)
-    v234 = (t93 + v232 if v232 > 0.0 else v232 + 3.141592653589793)
-    v292 = (t93 + v289 if v289 > 0.0 else v289 + 3.141592653589793)
-    v293 = (t93 + v291 if v291 > 0.0 else v291 + 3.141592653589793)
-    v351 = (t93 + v348 if v348 > 0.0 else v348 + 3.141592653589793)
-    v352 = (t93 + v350 if v350 > 0.0 else v350 + 3.141592653589793)
-    return [
-        v140,
-        v141,
-        v142,
-        v171,
-        v172,
-        v173,
-        v140,
-        v141,
-        v142,
-        v174,
-        -v172,
-        v175,
-        v200,
-        v201,
-        v142,
-        v230,
-        v231,
-        v232,
-        v200,
-        v201,
-        v142,
-        v233,
-        -v231,
-        v234,
-        v258,
-        v259,
-        v260,
-        v289,
-        v290,
-        v291,
-        v258,
-        v259,
-        v260,
-        v292,
-        -v290,
-        v293,
-        v318,
-        v319,
-        v260,
-        v348,
-        v349,
-        v350,
-        v318,
-        v319,
-        v260,
-        v351,
-        -v349,
-        v352,
-        t191,
-        t191,
-        t192,
-        t192,
-        t194,
-        t194,
-        t195,
-        t195,
+    """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch; one point as Python floats, its list as float64 bytes out (raises where NumPy gives NaN/inf)"""
+    r0 = qw*qw
+    r1 = qx*qx
+    r2 = qy*qy
+    r3 = qz*qz
+    r4 = r0 + r1 + r2 + r3
+    r5 = 1.0/(0.5 if 0.5 >= r4 else r4)
+    r6 = r5 + r5
+    r7 = qw*r6
+    r8 = qy*r7
+    r9 = qz*r6
+    r10 = qx*r9
+    r11 = qx*r7
+    r3 = r3*r5
+    r2 = r2*r5
+    r12 = -r2
+    r0 = r0*r5
+    r1 = r1*r5
+    r13 = r0 - r1
+    r9 = qy*r9
+    r14 = px*r1
+    r15 = px*r0
+    r16 = px*r2 - px*r3
+    r17 = px*r9
+    r18 = px*r11
+    r6 = qx*qy*r6
+    r7 = qz*r7
+    r19 = -r3
+    r20 = 0.14*r5
+    r21 = r9 + r11
+    r22 = 2.0*qy*qz*r5 - r11
+    r23 = r3 + r12 + r13
+    r13 = r2 + r13 + r19
+    r24 = r21*r22 - r23*r13
+    r25 = r8 + r10
+    r26 = r6 - r7
+    r27 = r23*r26 - r21*r25
+    r28 = r25*r13 - r22*r26
+    r29 = r24*r24 + r27*r27 + r28*r28
+    r29 = 1.0/r29
+    r24 = r29*r24
+    r27 = r29*r27
+    r29 = r29*r28
+    r28 = pz*r8 + pz*r10 + r14 + r16 - r15
+    r30 = r17 - py*r8 - py*r10 - r18
+    r31 = r22*r30 - r23*r28
+    r32 = py*r9 + py*r11 + pz*r3 + pz*r1 + 0.07*r0 + 0.07*r1 - pz*r2 - pz*r0 - 0.07*r3 - 0.07*r2
+    r18 = 2.0*pz*qx*qy*r5 + 0.14*qw*qz*r5 + 0.14*qx*qy*r5 - pz*r7 - r17 - r18
+    r20 = py*r7 + qx*qz*r20 + r15 + r16 - py*r6 - qw*qy*r20 - r14
+    r9 = py*r3 + py*r0 + pz*r11 - py*r2 - py*r1 - pz*r9
+    r30 = r23*r9 - r25*r30
+    r9 = r25*r28 - r22*r9
+    r20 = r24*r32 + r24*r9*r13 + r27*r21*r31 + r27*r18 + r29*r20 + r29*r30*r26 - r24*r21*r30 - r27*r9*r26 - r29*r31*r13
+    r31 = r31 + r25*r20
+    r30 = r30 + r20*r22
+    r18 = r31*r31 + r30*r30
+    r20 = r9 + r20*r23
+    r20 = r20 - 0.375
+    r9 = r18 + r20*r20
+    r9 = 0.5*r9 - 0.18145
+    r32 = (-0.18 if -0.18 >= (_m0 := (0.18 if 0.18 <= r9 else r9)) else _m0)
+    r29 = 0.0324 - r32*r32
+    r27 = math.sqrt((0.0 if 0.0 >= r29 else r29))
+    r24 = math.sqrt(2.7777777777777777*abs(r32) + 0.5)
+    r26 = 2.7777777777777777*r27/r24
+    r13 = r32 >= 0.0
+    r21 = (r24 if r13 else r26)
+    r28 = r21*r21
+    r2 = (r26 if r13 else r24)
+    r3 = r2*r2
+    r11 = 1.225*r28 + 0.325*r3
+    r11 = r11 - 0.375
+    r16 = r20*r11
+    r15 = 0.9*r21*r2
+    r3 = 0.02*r28 + 0.02*r3
+    r28 = r18 - r3*r3
+    r14 = math.sqrt((0.0 if 0.0 >= r28 else r28))
+    r17 = r15*r14
+    r15 = r20*r15
+    r11 = r11*r14
+    r5 = r16 - r17
+    r33 = -r15 - r11
+    r34 = r5*r5 + r33*r33
+    r35 = r34 <= 2.813754630624965e-60
+    r36 = r31*r14
+    r37 = r31*r3
+    r14 = r30*r14
+    r38 = r30*r3 - r36
+    r39 = -r37 - r14
+    r40 = r38*r38 + r39*r39
+    r41 = r40 <= 2.813754630624965e-60
+    r17 = r16 + r17
+    r11 = r11 - r15
+    r15 = r17*r17 + r11*r11
+    r16 = r15 <= 2.813754630624965e-60
+    r36 = r36 + r30*r3
+    r14 = r14 - r37
+    r37 = r36*r36 + r14*r14
+    r3 = r37 <= 2.813754630624965e-60
+    r26 = -r26
+    r42 = (r24 if r13 else r26)
+    r43 = r42*r42
+    r26 = (r26 if r13 else r24)
+    r13 = r26*r26
+    r24 = 1.225*r43 + 0.325*r13
+    r24 = r24 - 0.375
+    r44 = r20*r24
+    r45 = 0.9*r42*r26
+    r13 = 0.02*r43 + 0.02*r13
+    r18 = r18 - r13*r13
+    r43 = math.sqrt((0.0 if 0.0 >= r18 else r18))
+    r46 = r45*r43
+    r45 = r20*r45
+    r24 = r24*r43
+    r20 = r44 - r46
+    r47 = -r45 - r24
+    r48 = r20*r20 + r47*r47
+    r49 = r48 <= 2.813754630624965e-60
+    r50 = r31*r43
+    r31 = r31*r13
+    r43 = r30*r43
+    r51 = r30*r13 - r50
+    r52 = -r31 - r43
+    r53 = r51*r51 + r52*r52
+    r54 = r53 <= 2.813754630624965e-60
+    r46 = r44 + r46
+    r24 = r24 - r45
+    r45 = r46*r46 + r24*r24
+    r44 = r45 <= 2.813754630624965e-60
+    r50 = r50 + r30*r13
+    r43 = r43 - r31
+    r31 = r50*r50 + r43*r43
+    r13 = r31 <= 2.813754630624965e-60
+    r30 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r40 else r40))
+    r38 = (1.0 if r41 else r38*r30)
+    r55 = r38 >= 0.0
+    r56 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r34 else r34))
+    r5 = (1.0 if r35 else r5*r56)
+    r57 = r5 >= 0.0
+    r58 = math.sqrt(0.5*abs(r38) + 0.5)
+    r30 = (0.0 if r41 else r39*r30)
+    r41 = 0.5*r30/r58
+    r39 = (r58 if r55 else r41)
+    r59 = math.sqrt(0.5*abs(r5) + 0.5)
+    r56 = (0.0 if r35 else r33*r56)
+    r35 = 0.5*r56/r59
+    r33 = (r59 if r57 else r35)
+    r60 = r39*r33
+    r35 = (r35 if r57 else r59)
+    r39 = r39*r35
+    r59 = r60*r21 - r39*r2
+    r57 = r59*r59
+    r41 = (r41 if r55 else r58)
+    r35 = -(r41*r35)
+    r41 = r41*r33
+    r33 = r35*r21 - r41*r2
+    r58 = r33*r33
+    r39 = r60*r2 + r39*r21
+    r60 = r39*r39
+    r41 = r35*r2 + r41*r21
+    r35 = r41*r41
+    r59 = r59 + r59
+    r55 = r59*r23
+    r61 = r59*r41
+    r62 = r33 + r33
+    r63 = r62*r39
+    r64 = r41*r23
+    r65 = r39 + r39
+    r66 = r59*r33
+    r59 = r59*r39
+    r67 = r62*r41
+    r41 = r65*r41
+    r27 = 5.555555555555555*r27
+    r32 = 5.555555555555555*r32
+    r62 = r57*r25 + r58*r25 + r61*r22 + r62*r64 + r63*r22 - r60*r25 - r35*r25 - r55*r39
+    r65 = r57*r22 + r60*r22 + r55*r33 + r63*r25 + r64*r65 - r58*r22 - r35*r22 - r61*r25
+    r64 = math.sqrt(r62*r62 + r65*r65)
+    r55 = r64 <= 1e-13
+    r33 = 1.0/(1e-13 if 1e-13 >= r64 else r64)
+    r62 = (1.0 if r55 else r62*r33)
+    r39 = r62 >= 0.0
+    r68 = r57*r23 + r35*r23 + r59*r25 + r67*r25 + r41*r22 - r58*r23 - r60*r23 - r66*r22
+    r69 = 1.0/math.sqrt(r68*r68 + r64*r64)
+    r68 = r68*r69
+    r70 = r68 >= 0.0
+    r71 = math.sqrt(0.5*abs(r62) + 0.5)
+    r33 = (0.0 if r55 else r65*r33)
+    r65 = 0.5*r33/r71
+    r72 = (r71 if r39 else r65)
+    r73 = math.sqrt(0.5*abs(r68) + 0.5)
+    r69 = r64*r69
+    r74 = 0.5*r69/r73
+    r75 = (r73 if r70 else r74)
+    r76 = r72*r75
+    r77 = r76*r76
+    r65 = (r65 if r39 else r71)
+    r74 = (r74 if r70 else r73)
+    r73 = -(r65*r74)
+    r70 = r73*r73
+    r74 = r72*r74
+    r72 = r74*r74
+    r65 = r65*r75
+    r75 = r65*r65
+    r76 = r76 + r76
+    r19 = -r12 - r0 - r1 - r19
+    r7 = -r6 - r7
+    r10 = r8 - r10
+    r8 = r57*r10 + r35*r10 + r59*r19 + r67*r19 + r41*r7 - r58*r10 - r60*r10 - r66*r7
+    r6 = r76*r8
+    r76 = r76*r65
+    r1 = r73 + r73
+    r0 = r1*r74
+    r8 = r8*r65
+    r65 = r74 + r74
+    r67 = r57*r19 + r58*r19 + r61*r7 + r63*r7 + r67*r10 - r60*r19 - r35*r19 - r59*r10
+    r41 = r57*r7 + r60*r7 + r63*r19 + r66*r10 + r41*r10 - r58*r7 - r35*r7 - r61*r19
+    r1 = r77*r67 + r70*r67 + r76*r41 + r1*r8 + r0*r41 - r72*r67 - r75*r67 - r6*r74
+    r41 = r77*r41 + r72*r41 + r6*r73 + r0*r67 + r8*r65 - r70*r41 - r75*r41 - r76*r67
+    r67 = r1*r1 + r41*r41
+    r67 = r67 <= 1e-60
+    r65 = -3.141592653589793
+    r8 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r37 else r37))
+    r36 = (1.0 if r3 else r36*r8)
+    r0 = r36 >= 0.0
+    r76 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r15 else r15))
+    r17 = (1.0 if r16 else r17*r76)
+    r6 = r17 >= 0.0
+    r75 = math.sqrt(0.5*abs(r36) + 0.5)
+    r8 = (0.0 if r3 else r14*r8)
+    r3 = 0.5*r8/r75
+    r14 = (r75 if r0 else r3)
+    r72 = math.sqrt(0.5*abs(r17) + 0.5)
+    r76 = (0.0 if r16 else r11*r76)
+    r16 = 0.5*r76/r72
+    r11 = (r72 if r6 else r16)
+    r70 = r14*r11
+    r16 = (r16 if r6 else r72)
+    r14 = r14*r16
+    r72 = r70*r21 - r14*r2
+    r6 = r72*r72
+    r3 = (r3 if r0 else r75)
+    r16 = -(r3*r16)
+    r3 = r3*r11
+    r11 = r16*r21 - r3*r2
+    r75 = r11*r11
+    r14 = r70*r2 + r14*r21
+    r70 = r14*r14
+    r3 = r16*r2 + r3*r21
+    r16 = r3*r3
+    r72 = r72 + r72
+    r2 = r72*r23
+    r21 = r72*r3
+    r0 = r11 + r11
+    r73 = r0*r14
+    r77 = r3*r23
+    r74 = r14 + r14
+    r66 = r72*r11
+    r72 = r72*r14
+    r63 = r0*r3
+    r3 = r74*r3
+    r0 = r21*r22 + r0*r77 + r73*r22 + r6*r25 + r75*r25 - r2*r14 - r70*r25 - r16*r25
+    r74 = r2*r11 + r73*r25 + r77*r74 + r6*r22 + r70*r22 - r21*r25 - r75*r22 - r16*r22
+    r77 = math.sqrt(r0*r0 + r74*r74)
+    r2 = r77 <= 1e-13
+    r11 = 1.0/(1e-13 if 1e-13 >= r77 else r77)
+    r0 = (1.0 if r2 else r0*r11)
+    r14 = r0 >= 0.0
+    r61 = r72*r25 + r63*r25 + r3*r22 + r6*r23 + r16*r23 - r66*r22 - r75*r23 - r70*r23
+    r35 = 1.0/math.sqrt(r61*r61 + r77*r77)
+    r61 = r61*r35
+    r60 = r61 >= 0.0
+    r58 = math.sqrt(0.5*abs(r0) + 0.5)
+    r11 = (0.0 if r2 else r74*r11)
+    r74 = 0.5*r11/r58
+    r57 = (r58 if r14 else r74)
+    r59 = math.sqrt(0.5*abs(r61) + 0.5)
+    r35 = r77*r35
+    r12 = 0.5*r35/r59
+    r71 = (r59 if r60 else r12)
+    r39 = r57*r71
+    r78 = r39*r39
+    r74 = (r74 if r14 else r58)
+    r12 = (r12 if r60 else r59)
+    r59 = -(r74*r12)
+    r60 = r59*r59
+    r12 = r57*r12
+    r57 = r12*r12
+    r74 = r74*r71
+    r71 = r74*r74
+    r39 = r39 + r39
+    r58 = r72*r19 + r63*r19 + r3*r7 + r6*r10 + r16*r10 - r66*r7 - r75*r10 - r70*r10
+    r14 = r39*r58
+    r39 = r39*r74
+    r79 = r59 + r59
+    r80 = r79*r12
+    r58 = r58*r74
+    r74 = r12 + r12
+    r63 = r21*r7 + r73*r7 + r63*r10 + r6*r19 + r75*r19 - r72*r10 - r70*r19 - r16*r19
+    r3 = r73*r19 + r66*r10 + r3*r10 + r6*r7 + r70*r7 - r21*r19 - r75*r7 - r16*r7
+    r79 = r78*r63 + r60*r63 + r39*r3 + r79*r58 + r80*r3 - r57*r63 - r71*r63 - r14*r12
+    r3 = r78*r3 + r57*r3 + r14*r59 + r80*r63 + r58*r74 - r60*r3 - r71*r3 - r39*r63
+    r63 = r79*r79 + r3*r3
+    r63 = r63 <= 1e-60
+    r74 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r53 else r53))
+    r51 = (1.0 if r54 else r74*r51)
+    r58 = r51 >= 0.0
+    r80 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r48 else r48))
+    r20 = (1.0 if r49 else r20*r80)
+    r39 = r20 >= 0.0
+    r14 = math.sqrt(0.5*abs(r51) + 0.5)
+    r74 = (0.0 if r54 else r74*r52)
+    r54 = 0.5*r74/r14
+    r52 = (r14 if r58 else r54)
+    r71 = math.sqrt(0.5*abs(r20) + 0.5)
+    r80 = (0.0 if r49 else r47*r80)
+    r49 = 0.5*r80/r71
+    r47 = (r71 if r39 else r49)
+    r57 = r52*r47
+    r49 = (r49 if r39 else r71)
+    r52 = r52*r49
+    r71 = r57*r42 - r52*r26
+    r39 = r71*r71
+    r54 = (r54 if r58 else r14)
+    r49 = -(r54*r49)
+    r54 = r54*r47
+    r47 = r49*r42 - r54*r26
+    r14 = r47*r47
+    r52 = r57*r26 + r52*r42
+    r57 = r52*r52
+    r54 = r49*r26 + r54*r42
+    r49 = r54*r54
+    r71 = r71 + r71
+    r58 = r71*r23
+    r60 = r71*r54
+    r59 = r47 + r47
+    r78 = r59*r52
+    r12 = r54*r23
+    r66 = r52 + r52
+    r73 = r71*r47
+    r71 = r71*r52
+    r21 = r59*r54
+    r54 = r66*r54
+    r59 = r39*r25 + r14*r25 + r60*r22 + r59*r12 + r78*r22 - r57*r25 - r49*r25 - r58*r52
+    r66 = r39*r22 + r57*r22 + r58*r47 + r78*r25 + r12*r66 - r14*r22 - r49*r22 - r60*r25
+    r12 = math.sqrt(r59*r59 + r66*r66)
+    r58 = r12 <= 1e-13
+    r47 = 1.0/(1e-13 if 1e-13 >= r12 else r12)
+    r59 = (1.0 if r58 else r59*r47)
+    r52 = r59 >= 0.0
+    r16 = r39*r23 + r49*r23 + r71*r25 + r21*r25 + r54*r22 - r14*r23 - r57*r23 - r73*r22
+    r70 = 1.0/math.sqrt(r16*r16 + r12*r12)
+    r16 = r16*r70
+    r75 = r16 >= 0.0
+    r6 = math.sqrt(0.5*abs(r59) + 0.5)
+    r47 = (0.0 if r58 else r66*r47)
+    r66 = 0.5*r47/r6
+    r72 = (r6 if r52 else r66)
+    r81 = math.sqrt(0.5*abs(r16) + 0.5)
+    r70 = r12*r70
+    r82 = 0.5*r70/r81
+    r83 = (r81 if r75 else r82)
+    r84 = r72*r83
+    r85 = r84*r84
+    r66 = (r66 if r52 else r6)
+    r82 = (r82 if r75 else r81)
+    r81 = -(r66*r82)
+    r75 = r81*r81
+    r82 = r72*r82
+    r72 = r82*r82
+    r66 = r66*r83
+    r83 = r66*r66
+    r84 = r84 + r84
+    r6 = r39*r10 + r49*r10 + r71*r19 + r21*r19 + r54*r7 - r14*r10 - r57*r10 - r73*r7
+    r52 = r84*r6
+    r84 = r84*r66
+    r86 = r81 + r81
+    r87 = r86*r82
+    r6 = r6*r66
+    r66 = r82 + r82
+    r21 = r39*r19 + r14*r19 + r60*r7 + r78*r7 + r21*r10 - r57*r19 - r49*r19 - r71*r10
+    r54 = r39*r7 + r57*r7 + r78*r19 + r73*r10 + r54*r10 - r14*r7 - r49*r7 - r60*r19
+    r86 = r85*r21 + r75*r21 + r84*r54 + r86*r6 + r87*r54 - r72*r21 - r83*r21 - r52*r82
+    r54 = r85*r54 + r72*r54 + r52*r81 + r87*r21 + r6*r66 - r75*r54 - r83*r54 - r84*r21
+    r21 = r86*r86 + r54*r54
+    r21 = r21 <= 1e-60
+    r66 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r31 else r31))
+    r50 = (1.0 if r13 else r50*r66)
+    r6 = r50 >= 0.0
+    r87 = 1.0/math.sqrt((2.813754630624965e-60 if 2.813754630624965e-60 >= r45 else r45))
+    r46 = (1.0 if r44 else r46*r87)
+    r84 = r46 >= 0.0
+    r52 = math.sqrt(0.5*abs(r50) + 0.5)
+    r66 = (0.0 if r13 else r43*r66)
+    r13 = 0.5*r66/r52
+    r43 = (r52 if r6 else r13)
+    r83 = math.sqrt(0.5*abs(r46) + 0.5)
+    r87 = (0.0 if r44 else r24*r87)
+    r44 = 0.5*r87/r83
+    r24 = (r83 if r84 else r44)
+    r72 = r43*r24
+    r44 = (r44 if r84 else r83)
+    r43 = r43*r44
+    r83 = r72*r42 - r43*r26
+    r84 = r83*r83
+    r13 = (r13 if r6 else r52)
+    r44 = -(r13*r44)
+    r13 = r13*r24
+    r24 = r44*r42 - r13*r26
+    r52 = r24*r24
+    r43 = r72*r26 + r43*r42
+    r72 = r43*r43
+    r13 = r44*r26 + r13*r42
+    r44 = r13*r13
+    r83 = r83 + r83
+    r26 = r83*r23
+    r42 = r83*r13
+    r6 = r24 + r24
+    r75 = r6*r43
+    r81 = r13*r23
+    r85 = r43 + r43
+    r82 = r83*r24
+    r83 = r83*r43
+    r73 = r6*r13
+    r13 = r85*r13
+    r6 = r84*r25 + r52*r25 + r42*r22 + r6*r81 + r75*r22 - r72*r25 - r44*r25 - r26*r43
+    r85 = r84*r22 + r72*r22 + r26*r24 + r75*r25 + r81*r85 - r52*r22 - r44*r22 - r42*r25
+    r81 = math.sqrt(r6*r6 + r85*r85)
+    r26 = r81 <= 1e-13
+    r24 = 1.0/(1e-13 if 1e-13 >= r81 else r81)
+    r6 = (1.0 if r26 else r6*r24)
+    r43 = r6 >= 0.0
+    r25 = r84*r23 + r44*r23 + r83*r25 + r73*r25 + r13*r22 - r52*r23 - r72*r23 - r82*r22
+    r23 = 1.0/math.sqrt(r25*r25 + r81*r81)
+    r25 = r25*r23
+    r22 = r25 >= 0.0
+    r78 = math.sqrt(0.5*abs(r6) + 0.5)
+    r24 = (0.0 if r26 else r85*r24)
+    r85 = 0.5*r24/r78
+    r60 = (r78 if r43 else r85)
+    r49 = math.sqrt(0.5*abs(r25) + 0.5)
+    r23 = r81*r23
+    r57 = 0.5*r23/r49
+    r14 = (r49 if r22 else r57)
+    r39 = r60*r14
+    r71 = r39*r39
+    r85 = (r85 if r43 else r78)
+    r57 = (r57 if r22 else r49)
+    r49 = -(r85*r57)
+    r22 = r49*r49
+    r57 = r60*r57
+    r60 = r57*r57
+    r85 = r85*r14
+    r14 = r85*r85
+    r39 = r39 + r39
+    r78 = r84*r10 + r44*r10 + r83*r19 + r73*r19 + r13*r7 - r52*r10 - r72*r10 - r82*r7
+    r43 = r39*r78
+    r39 = r39*r85
+    r88 = r49 + r49
+    r89 = r88*r57
+    r78 = r78*r85
+    r85 = r57 + r57
+    r73 = r84*r19 + r52*r19 + r42*r7 + r75*r7 + r73*r10 - r72*r19 - r44*r19 - r83*r10
+    r13 = r84*r7 + r72*r7 + r75*r19 + r82*r10 + r13*r10 - r52*r7 - r44*r7 - r42*r19
+    r88 = r71*r73 + r22*r73 + r39*r13 + r88*r78 + r89*r13 - r60*r73 - r14*r73 - r43*r57
+    r13 = r71*r13 + r60*r13 + r43*r49 + r89*r73 + r78*r85 - r22*r13 - r14*r13 - r39*r73
+    r73 = r88*r88 + r13*r13
+    r73 = r73 <= 1e-60
+    r9 = (1.0 if abs(r9) > 0.18000000001799998 else 0.0)
+    r85 = (1.0 if r28 < -1.6774249999999897e-10 else 0.0)
+    r85 = (_m1 if (_m1 := (0.0 if 0.0 >= r9 else r9)) >= r85 else r85 if r85 >= _m1 else math.nan)
+    r85 = r85 + 1.0
+    r64 = (1.0 if r64 <= 1e-09 else 0.0)
+    r78 = (1.0 if r29 <= 3.24e-14 else 0.0)
+    r89 = (1.0 if r28 <= 1.6774249999999895e-12 else 0.0)
+    r34 = (1.0 if r34 <= 2.8137546306249647e-36 else 0.0)
+    r40 = (1.0 if r40 <= 2.8137546306249647e-36 else 0.0)
+    r40 = (_m4 if (_m4 := (_m3 if (_m3 := (_m2 if (_m2 := (r64 if r64 >= r78 else r78 if r78 >= r64 else math.nan)) >= r89 else r89 if r89 >= _m2 else math.nan)) >= r34 else r34 if r34 >= _m3 else math.nan)) >= r40 else r40 if r40 >= _m4 else math.nan)
+    r40 = r85 + 4.0*r40
+    r77 = (1.0 if r77 <= 1e-09 else 0.0)
+    r15 = (1.0 if r15 <= 2.8137546306249647e-36 else 0.0)
+    r37 = (1.0 if r37 <= 2.8137546306249647e-36 else 0.0)
+    r37 = (_m7 if (_m7 := (_m6 if (_m6 := (_m5 if (_m5 := (r77 if r77 >= r78 else r78 if r78 >= r77 else math.nan)) >= r89 else r89 if r89 >= _m5 else math.nan)) >= r15 else r15 if r15 >= _m6 else math.nan)) >= r37 else r37 if r37 >= _m7 else math.nan)
+    r37 = r85 + 4.0*r37
+    r85 = (1.0 if r18 < -1.6774249999999897e-10 else 0.0)
+    r85 = (_m8 if (_m8 := (0.0 if 0.0 >= r9 else r9)) >= r85 else r85 if r85 >= _m8 else math.nan)
+    r85 = r85 + 1.0
+    r53 = (1.0 if r53 <= 2.8137546306249647e-36 else 0.0)
+    r12 = (1.0 if r12 <= 1e-09 else 0.0)
+    r9 = (1.0 if r18 <= 1.6774249999999895e-12 else 0.0)
+    r48 = (1.0 if r48 <= 2.8137546306249647e-36 else 0.0)
+    r48 = (_m11 if (_m11 := (_m10 if (_m10 := (_m9 if (_m9 := (r53 if r53 >= r12 else r12 if r12 >= r53 else math.nan)) >= r78 else r78 if r78 >= _m9 else math.nan)) >= r9 else r9 if r9 >= _m10 else math.nan)) >= r48 else r48 if r48 >= _m11 else math.nan)
+    r48 = r85 + 4.0*r48
+    r45 = (1.0 if r45 <= 2.8137546306249647e-36 else 0.0)
+    r31 = (1.0 if r31 <= 2.8137546306249647e-36 else 0.0)
+    r81 = (1.0 if r81 <= 1e-09 else 0.0)
+    r81 = (_m14 if (_m14 := (_m13 if (_m13 := (_m12 if (_m12 := (r45 if r45 >= r31 else r31 if r31 >= r45 else math.nan)) >= r81 else r81 if r81 >= _m12 else math.nan)) >= r78 else r78 if r78 >= _m13 else math.nan)) >= r9 else r9 if r9 >= _m14 else math.nan)
+    r81 = r85 + 4.0*r81
+    r28 = (1.0 if r28 <= 1.6774249999999896e-18 else 0.0)
+    r28 = 1.0 - r28
+    r29 = (1.0 if r29 <= 3.24e-20 else 0.0)
+    r29 = 1.0 - r29
+    r18 = (1.0 if r18 <= 1.6774249999999896e-18 else 0.0)
+    r18 = r29*(1.0 - r18)
+    r30 = math.atan2(r30, r38)
+    r56 = math.atan2(r56, r5)
+    r5 = math.atan2(r27, r32)
+    r55 = (1.0 if r55 else 0.0)
+    r1 = (1.0 if r67 else -r1)
+    r67 = (0.0 if r67 else -r41)
+    r33 = math.atan2(r33, r62)
+    r69 = math.atan2(r69, r68)
+    r67 = math.atan2(r67, r1)
+    r1 = (r65 + r33 if r33 > 0.0 else r33 + 3.141592653589793)
+    r68 = (r65 + r67 if r67 > 0.0 else r67 + 3.141592653589793)
+    r8 = math.atan2(r8, r36)
+    r76 = math.atan2(r76, r17)
+    r2 = (1.0 if r2 else 0.0)
+    r79 = (1.0 if r63 else -r79)
+    r63 = (0.0 if r63 else -r3)
+    r11 = math.atan2(r11, r0)
+    r35 = math.atan2(r35, r61)
+    r63 = math.atan2(r63, r79)
+    r79 = (r65 + r11 if r11 > 0.0 else r11 + 3.141592653589793)
+    r61 = (r65 + r63 if r63 > 0.0 else r63 + 3.141592653589793)
+    r74 = math.atan2(r74, r51)
+    r80 = math.atan2(r80, r20)
+    r32 = math.atan2(-r27, r32)
+    r58 = (1.0 if r58 else 0.0)
+    r86 = (1.0 if r21 else -r86)
+    r21 = (0.0 if r21 else -r54)
+    r47 = math.atan2(r47, r59)
+    r70 = math.atan2(r70, r16)
+    r21 = math.atan2(r21, r86)
+    r86 = (r65 + r47 if r47 > 0.0 else r47 + 3.141592653589793)
+    r16 = (r65 + r21 if r21 > 0.0 else r21 + 3.141592653589793)
+    r66 = math.atan2(r66, r50)
+    r87 = math.atan2(r87, r46)
+    r26 = (1.0 if r26 else 0.0)
+    r88 = (1.0 if r73 else -r88)
+    r73 = (0.0 if r73 else -r13)
+    r24 = math.atan2(r24, r6)
+    r23 = math.atan2(r23, r25)
+    r73 = math.atan2(r73, r88)
+    r88 = (r65 + r24 if r24 > 0.0 else r24 + 3.141592653589793)
+    r65 = (r65 + r73 if r73 > 0.0 else r73 + 3.141592653589793)
+    return _PACK_IK(
+        r30,
+        r56,
+        r5,
+        r33,
+        r69,
+        r67,
+        r30,
+        r56,
+        r5,
+        r1,
+        -r69,
+        r68,
+        r8,
+        r76,
+        r5,
+        r11,
+        r35,
+        r63,
+        r8,
+        r76,
+        r5,
+        r79,
+        -r35,
+        r61,
+        r74,
+        r80,
+        r32,
+        r47,
+        r70,
+        r21,
+        r74,
+        r80,
+        r32,
+        r86,
+        -r70,
+        r16,
+        r66,
+        r87,
+        r32,
+        r24,
+        r23,
+        r73,
+        r66,
+        r87,
+        r32,
+        r88,
+        -r23,
+        r65,
+        r40,
+        r40,
+        r37,
+        r37,
+        r48,
+        r48,
+        r81,
+        r81,
         1.0,
-        1.0 - v151,
-        t196,
-        t196*(1.0 - v210),
-        t197,
-        t197*(1.0 - v269),
-        t198,
-        t198*(1.0 - v328),
-        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1295154.4309463638) else 1.0),
-    ]
+        1.0 - r55,
+        r28,
+        r28*(1.0 - r2),
+        r29,
+        r29*(1.0 - r58),
+        r18,
+        r18*(1.0 - r26),
+        (0.0 if (abs(r4 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 1295154.4309463638) else 1.0),
+    )
 
 
 # ops: mul=12 add=26 neg=4 div=8 sqrt=4 trig=0 cmp=5
@@ -4614,11 +4693,13 @@ _IK = {"dh": _ik_dh, "poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _
 _IK1 = {"dh": _ik_dh_1, "poe": _ik_poe_1, "quaternion": _ik_quaternion_1, "dualquat": _ik_dualquat_1}
 #: where the IK functions' outputs lie: q, flags, ok, rejected
 _Q = slice(0, 48)
-_Q_ROWS = [slice(k * N_JOINTS, (k + 1) * N_JOINTS) for k in range(MAX_SOLUTIONS)]
-_NAN_ROW = [math.nan] * N_JOINTS
 _FLAGS = slice(48, 56)
 _OK = slice(56, 64)
 _BAD = 64
+#: a one-point IK function's output list as float64 bytes (np.frombuffer of them
+#: takes a third of np.array's time on the list)
+_IK_STRUCT = struct.Struct(f"{_BAD + 1}d")
+_PACK_IK = _IK_STRUCT.pack
 
 
 #: q (..., MAX_SOLUTIONS, N_JOINTS), NaN where a branch does not exist;
@@ -4696,26 +4777,18 @@ def _limited_copies(q, valid):
     return v.reshape(q.shape[:-2] + (MAX_LIMITED_SOLUTIONS, N_JOINTS)), ok.reshape(q.shape[:-2] + (MAX_LIMITED_SOLUTIONS,))
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=1 (atan2=1)
-def _atan2(y, x):
-    """atan2 of two floats for the one-pose path, rounded as the array path's
-    np.arctan2 rounds (NumPy's vectorised arctan2 and math.atan2 can differ in
-    the last bit, which would reorder tied solutions between the two paths);
-    a one-point function whose atan2 calls do not depend on one another makes
-    them in one np.arctan2 of two lists instead."""
-    return float(np.arctan2(y, x))
-
-
-# ops: mul=1 add=2 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls np.max, np.floor, np.sum over the joints and np.lexsort)
+# ops: mul=2 add=3 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls np.max, np.floor, np.sum over the joints and np.lexsort)
 def _by_move(q, valid, seed):
     """Slot order (..., slots): the valid solutions first, by their largest
-    single-joint move max |q - seed| (to 1e-9 rad), then by the sum of the moves, then by slot."""
+    single-joint move max |q - seed|, then by the sum of the moves (both to
+    1e-9 rad), then by slot."""
     s = seed[..., None, :]
     d = np.abs(q - s)
     # moves equal to 1e-9 rad are a tie (a joint shared by two branches comes out of
-    # their two expressions a few ulp apart): the same key as the C's _ik_nearest
+    # their two expressions a few ulp apart; two copies of a solution 2 pi apart in
+    # two joints, in opposite directions, have the same sum): the C's _ik_nearest's key
     move = np.where(valid, np.floor(d.max(axis=-1) * 1e9 + 0.5), np.inf)
-    total = np.where(valid, d.sum(axis=-1), np.inf)
+    total = np.where(valid, np.floor(d.sum(axis=-1) * 1e9 + 0.5), np.inf)
     return np.lexsort((total, move), axis=-1)
 
 
@@ -4755,12 +4828,14 @@ def _limits_and_seed(res, within_limits, seed):
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=3 (builds the four rows of booleans)
-def _slot_pattern(v):
+def _slot_pattern(out):
     """What ik() makes of a one-point output's flags, valid indicators and
     rejected flag: ((4, MAX_SOLUTIONS) valid, exact, least_squares, singular
-    rows, read-only; the q rows of the slots that are not valid; rejected), kept
-    for reuse by v[_TAIL] (at most 512 patterns); None when a valid slot's flag
-    is not a number (the array path decides)."""
+    rows, read-only; a (MAX_SOLUTIONS,) mask of the slots that are not valid, or
+    None when all are; rejected), kept for reuse by out[_TAIL_BYTES] (at most
+    512 patterns); None when a valid slot's flag is not a number (the array path
+    decides)."""
+    v = _IK_STRUCT.unpack(out)
     rejected = v[_BAD] != 0.0
     valid = [o == 1.0 and not rejected for o in v[_OK]]
     try:
@@ -4769,16 +4844,16 @@ def _slot_pattern(v):
         return None
     b = np.array([valid] + [[f & k != 0 for f in flags] for k in (1, 2, 4)])
     b.flags.writeable = False
-    out = b, [r for r, g in zip(_Q_ROWS, valid) if not g], np.True_ if rejected else np.False_
+    pat = b, None if all(valid) else ~b[0], np.True_ if rejected else np.False_
     if len(_SLOT_PATTERNS) < 512:
-        _SLOT_PATTERNS[tuple(v[_TAIL])] = out
-    return out
+        _SLOT_PATTERNS[out[_TAIL_BYTES]] = pat
+    return pat
 
 
-#: _slot_pattern's results by the one-point output's v[_TAIL] (flags, valid
-#: indicators, rejected flag)
+#: _slot_pattern's results by the bytes of the one-point output's flags, valid
+#: indicators and rejected flag
 _SLOT_PATTERNS = {}
-_TAIL = slice(min(_FLAGS.start, _OK.start, _BAD), None)
+_TAIL_BYTES = slice(8 * min(_FLAGS.start, _OK.start, _BAD), None)
 _SHAPE = (MAX_SOLUTIONS, N_JOINTS)
 
 
@@ -4787,20 +4862,20 @@ def _ik_one(pose, form):
     """One pose (7,) through the one-point function, as ik() returns it; None
     when math raised (the pose then goes through the array function)."""
     try:
-        v = _IK1[form](*pose.tolist())
+        out = _IK1[form](*pose.tolist())
     except _MATH_ERRORS:
         return None
-    pat = _SLOT_PATTERNS.get(tuple(v[_TAIL]))
+    pat = _SLOT_PATTERNS.get(out[_TAIL_BYTES])
     if pat is None:
-        pat = _slot_pattern(v)
+        pat = _slot_pattern(out)
         if pat is None:
             return None
-    b, nan_rows, rejected = pat
-    q = v[_Q]
-    for r in nan_rows:
-        q[r] = _NAN_ROW
+    b, invalid, rejected = pat
+    q = np.frombuffer(bytearray(out))[_Q].reshape(_SHAPE)
+    if invalid is not None:
+        q[invalid] = math.nan
     b = b.copy()
-    return IKSolutions(np.array(q).reshape(_SHAPE), b[0], b[1], b[2], b[3], rejected)
+    return IKSolutions(q, b[0], b[1], b[2], b[3], rejected)
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, _ik_one or the formulation's _ik_*, _limits_and_seed)
@@ -4865,7 +4940,7 @@ def ik(pose, form=None, *, within_limits=False, seed=None):
     revolute angles are taken as their copy nearest the seed (within_limits: for
     the joints without limits) and the valid solutions are packed first, nearest
     first by their largest single-joint move max |q - seed| (to 1e-9 rad; ties: the smaller sum
-    of the moves, then the slot order); a seed with NaN/inf leaves no valid
+    of the moves to 1e-9 rad, then the slot order); a seed with NaN/inf leaves no valid
     solution for its pose (the C ik_nearest returns -1).  exact, least_squares,
     singular are those of the branch a solution comes from."""
     pose = np.asarray(pose, dtype=float)

@@ -5,6 +5,7 @@ each function is preceded by its exact operation counts (the operators in its bo
 """
 import collections
 import math
+import struct
 
 import numpy as np
 
@@ -2308,75 +2309,75 @@ def _minimum(a, b):
 # ops: mul=68 add=52 neg=18 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
 def _fk_dh_1(q1, q2, q3, q4, q5, q6):
     """forward kinematics, dh formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    c1 = math.cos(q1)
-    c2 = math.cos(q2)
-    t0 = c1*c2
-    s1 = math.sin(q1)
-    t1 = c2*s1
-    s2 = math.sin(q2)
-    c3 = math.cos(q3)
-    s3 = math.sin(q3)
-    c4 = math.cos(q4)
-    s4 = math.sin(q4)
-    c5 = math.cos(q5)
-    s5 = math.sin(q5)
-    c6 = math.cos(q6)
-    s6 = math.sin(q6)
-    u1 = -(c1*s2)
-    u2 = 0.29*t0
-    u4 = -(s1*s2)
-    u5 = 0.29*t1
-    u6 = 0.375 - 0.29*s2
-    u7 = c3*u1 - s3*t0
-    u8 = c3*t0 + s3*u1
-    u9 = c3*u4 - s3*t1
-    u10 = c3*t1 + s3*u4
-    u11 = s2*s3 - c2*c3
-    u12 = -(c2*s3) - c3*s2
-    u13 = s1*s4 - c4*u7
-    u14 = -(c4*s1) - s4*u7
-    u15 = u2 + 0.31*u8
-    u16 = -(c1*s4) - c4*u9
-    u17 = c1*c4 - s4*u9
-    u18 = 0.31*u10 + u5
-    u19 = -(c4*u11)
-    u20 = -(s4*u11)
-    u21 = 0.31*u12 + u6
-    u22 = -(c5*u13) - s5*u8
-    u23 = c5*u8 - s5*u13
-    u24 = -(c5*u16) - s5*u10
-    u25 = c5*u10 - s5*u16
-    u26 = -(c5*u19) - s5*u12
-    u27 = c5*u12 - s5*u19
-    u28 = c6*u22 + s6*u14
-    u29 = c6*u14 - s6*u22
-    u30 = c6*u24 + s6*u17
-    u31 = c6*u17 - s6*u24
-    u32 = c6*u26 + s6*u20
-    u33 = c6*u20 - s6*u26
-    if u23 + u31 - u32 > 0.0:
-        w4 = 0.5/math.sqrt(u23 + u31 + 1.0 - u32)
+    r0 = math.cos(q1)
+    r1 = math.cos(q2)
+    r2 = r0*r1
+    r3 = math.sin(q1)
+    r4 = r1*r3
+    r5 = math.sin(q2)
+    r6 = math.cos(q3)
+    r7 = math.sin(q3)
+    r8 = math.cos(q4)
+    r9 = math.sin(q4)
+    r10 = math.cos(q5)
+    r11 = math.sin(q5)
+    r12 = math.cos(q6)
+    r13 = math.sin(q6)
+    r14 = -(r0*r5)
+    r15 = 0.29*r2
+    r16 = -(r3*r5)
+    r17 = 0.29*r4
+    r18 = 0.375 - 0.29*r5
+    r19 = r6*r14 - r7*r2
+    r14 = r6*r2 + r7*r14
+    r2 = r6*r16 - r7*r4
+    r16 = r6*r4 + r7*r16
+    r4 = r5*r7 - r1*r6
+    r7 = -(r1*r7) - r6*r5
+    r6 = r3*r9 - r8*r19
+    r19 = -(r8*r3) - r9*r19
+    r15 = r15 + 0.31*r14
+    r3 = -(r0*r9) - r8*r2
+    r2 = r0*r8 - r9*r2
+    r17 = 0.31*r16 + r17
+    r8 = -(r8*r4)
+    r4 = -(r9*r4)
+    r18 = 0.31*r7 + r18
+    r9 = -(r10*r6) - r11*r14
+    r6 = r10*r14 - r11*r6
+    r14 = -(r10*r3) - r11*r16
+    r3 = r10*r16 - r11*r3
+    r16 = -(r10*r8) - r11*r7
+    r8 = r10*r7 - r11*r8
+    r7 = r12*r9 + r13*r19
+    r9 = r12*r19 - r13*r9
+    r19 = r12*r14 + r13*r2
+    r14 = r12*r2 - r13*r14
+    r2 = r12*r16 + r13*r4
+    r16 = r12*r4 - r13*r16
+    if r6 + r14 - r2 > 0.0:
+        w4 = 0.5/math.sqrt(r6 + r14 + 1.0 - r2)
         w0 = 0.25/w4
-        w1 = w4*(u30 + u33)
-        w2 = w4*(-u27 - u28)
-        w3 = w4*(u25 - u29)
-    elif (u23 > u31) and (u23 > -u32):
-        w5 = 0.5/math.sqrt(u23 + u32 + 1.0 - u31)
-        w0 = w5*(u30 + u33)
+        w1 = w4*(r19 + r16)
+        w2 = w4*(-r8 - r7)
+        w3 = w4*(r3 - r9)
+    elif (r6 > r14) and (r6 > -r2):
+        w5 = 0.5/math.sqrt(r6 + r2 + 1.0 - r14)
+        w0 = w5*(r19 + r16)
         w1 = 0.25/w5
-        w2 = w5*(u25 + u29)
-        w3 = w5*(u27 - u28)
-    elif u31 > -u32:
-        w6 = 0.5/math.sqrt(u31 + u32 + 1.0 - u23)
-        w0 = w6*(-u27 - u28)
-        w1 = w6*(u25 + u29)
+        w2 = w5*(r3 + r9)
+        w3 = w5*(r8 - r7)
+    elif r14 > -r2:
+        w6 = 0.5/math.sqrt(r14 + r2 + 1.0 - r6)
+        w0 = w6*(-r8 - r7)
+        w1 = w6*(r3 + r9)
         w2 = 0.25/w6
-        w3 = w6*(u33 - u30)
+        w3 = w6*(r16 - r19)
     else:
-        w7 = 0.5/math.sqrt(1.0 - u23 - u31 - u32)
-        w0 = w7*(u25 - u29)
-        w1 = w7*(u27 - u28)
-        w2 = w7*(u33 - u30)
+        w7 = 0.5/math.sqrt(1.0 - r6 - r14 - r2)
+        w0 = w7*(r3 - r9)
+        w1 = w7*(r8 - r7)
+        w2 = w7*(r16 - r19)
         w3 = 0.25/w7
     if w0 < 0.0:
         w8 = -w0
@@ -2389,9 +2390,9 @@ def _fk_dh_1(q1, q2, q3, q4, q5, q6):
         w10 = w2
         w11 = w3
     return [
-        u15,
-        u18,
-        u21,
+        r15,
+        r17,
+        r18,
         w8,
         w9,
         w10,
@@ -2402,73 +2403,73 @@ def _fk_dh_1(q1, q2, q3, q4, q5, q6):
 # ops: mul=68 add=52 neg=5 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
 def _fk_poe_1(q1, q2, q3, q4, q5, q6):
     """forward kinematics, poe formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    c1 = math.cos(q1)
-    s1 = math.sin(q1)
-    c2 = math.cos(q2)
-    s2 = math.sin(q2)
-    c3 = math.cos(q3)
-    s3 = math.sin(q3)
-    c4 = math.cos(q4)
-    s4 = math.sin(q4)
-    c5 = math.cos(q5)
-    s5 = math.sin(q5)
-    c6 = math.cos(q6)
-    s6 = math.sin(q6)
-    u0 = c1*c2
-    u1 = c1*s2
-    u2 = c2*s1
-    u3 = s1*s2
-    u4 = 0.375 - 0.29*s2
-    u5 = c3*u0 - s3*u1
-    u6 = c3*u1 + s3*u0
-    u7 = c3*u2 - s3*u3
-    u8 = c3*u3 + s3*u2
-    u9 = -(c2*s3) - c3*s2
-    u10 = c2*c3 - s2*s3
-    u11 = s4*u6 - c4*s1
-    u12 = c4*u6 + s1*s4
-    u13 = c1*c4 + s4*u8
-    u14 = c4*u8 - c1*s4
-    u15 = c4*u10
-    u16 = s4*u10
-    u17 = 0.29*u0 + 0.31*u5
-    u18 = 0.29*u2 + 0.31*u7
-    u19 = u4 + 0.31*u9
-    u20 = c5*u5 - s5*u12
-    u21 = c5*u12 + s5*u5
-    u22 = c5*u7 - s5*u14
-    u23 = c5*u14 + s5*u7
-    u24 = c5*u9 - s5*u15
-    u25 = c5*u15 + s5*u9
-    u26 = c6*u11 + s6*u21
-    u27 = c6*u21 - s6*u11
-    u28 = c6*u13 + s6*u23
-    u29 = c6*u23 - s6*u13
-    u30 = c6*u16 + s6*u25
-    u31 = c6*u25 - s6*u16
-    if u20 + u28 + u31 > 0.0:
-        w4 = 0.5/math.sqrt(u20 + u28 + u31 + 1.0)
+    r0 = math.cos(q1)
+    r1 = math.sin(q1)
+    r2 = math.cos(q2)
+    r3 = math.sin(q2)
+    r4 = math.cos(q3)
+    r5 = math.sin(q3)
+    r6 = math.cos(q4)
+    r7 = math.sin(q4)
+    r8 = math.cos(q5)
+    r9 = math.sin(q5)
+    r10 = math.cos(q6)
+    r11 = math.sin(q6)
+    r12 = r0*r2
+    r13 = r0*r3
+    r14 = r2*r1
+    r15 = r1*r3
+    r16 = 0.375 - 0.29*r3
+    r17 = r4*r12 - r5*r13
+    r13 = r4*r13 + r5*r12
+    r18 = r4*r14 - r5*r15
+    r15 = r4*r15 + r5*r14
+    r19 = -(r2*r5) - r4*r3
+    r5 = r2*r4 - r3*r5
+    r4 = r7*r13 - r6*r1
+    r13 = r6*r13 + r1*r7
+    r1 = r0*r6 + r7*r15
+    r15 = r6*r15 - r0*r7
+    r6 = r6*r5
+    r5 = r7*r5
+    r12 = 0.29*r12 + 0.31*r17
+    r14 = 0.29*r14 + 0.31*r18
+    r16 = r16 + 0.31*r19
+    r7 = r8*r17 - r9*r13
+    r13 = r8*r13 + r9*r17
+    r17 = r8*r18 - r9*r15
+    r15 = r8*r15 + r9*r18
+    r18 = r8*r19 - r9*r6
+    r6 = r8*r6 + r9*r19
+    r19 = r10*r4 + r11*r13
+    r13 = r10*r13 - r11*r4
+    r4 = r10*r1 + r11*r15
+    r15 = r10*r15 - r11*r1
+    r1 = r10*r5 + r11*r6
+    r6 = r10*r6 - r11*r5
+    if r7 + r4 + r6 > 0.0:
+        w4 = 0.5/math.sqrt(r7 + r4 + r6 + 1.0)
         w0 = 0.25/w4
-        w1 = w4*(u30 - u29)
-        w2 = w4*(u27 - u24)
-        w3 = w4*(u22 - u26)
-    elif (u20 > u28) and (u20 > u31):
-        w5 = 0.5/math.sqrt(u20 + 1.0 - u28 - u31)
-        w0 = w5*(u30 - u29)
+        w1 = w4*(r1 - r15)
+        w2 = w4*(r13 - r18)
+        w3 = w4*(r17 - r19)
+    elif (r7 > r4) and (r7 > r6):
+        w5 = 0.5/math.sqrt(r7 + 1.0 - r4 - r6)
+        w0 = w5*(r1 - r15)
         w1 = 0.25/w5
-        w2 = w5*(u22 + u26)
-        w3 = w5*(u24 + u27)
-    elif u28 > u31:
-        w6 = 0.5/math.sqrt(u28 + 1.0 - u20 - u31)
-        w0 = w6*(u27 - u24)
-        w1 = w6*(u22 + u26)
+        w2 = w5*(r17 + r19)
+        w3 = w5*(r18 + r13)
+    elif r4 > r6:
+        w6 = 0.5/math.sqrt(r4 + 1.0 - r7 - r6)
+        w0 = w6*(r13 - r18)
+        w1 = w6*(r17 + r19)
         w2 = 0.25/w6
-        w3 = w6*(u29 + u30)
+        w3 = w6*(r15 + r1)
     else:
-        w7 = 0.5/math.sqrt(u31 + 1.0 - u20 - u28)
-        w0 = w7*(u22 - u26)
-        w1 = w7*(u24 + u27)
-        w2 = w7*(u29 + u30)
+        w7 = 0.5/math.sqrt(r6 + 1.0 - r7 - r4)
+        w0 = w7*(r17 - r19)
+        w1 = w7*(r18 + r13)
+        w2 = w7*(r15 + r1)
         w3 = 0.25/w7
     if w0 < 0.0:
         w8 = -w0
@@ -2481,9 +2482,9 @@ def _fk_poe_1(q1, q2, q3, q4, q5, q6):
         w10 = w2
         w11 = w3
     return [
-        u17,
-        u18,
-        u19,
+        r12,
+        r14,
+        r16,
         w8,
         w9,
         w10,
@@ -2494,68 +2495,68 @@ def _fk_poe_1(q1, q2, q3, q4, q5, q6):
 # ops: mul=70 add=30 neg=5 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
 def _fk_quaternion_1(q1, q2, q3, q4, q5, q6):
     """forward kinematics, quaternion formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    hq1 = 0.5*q1
-    ch1 = math.cos(hq1)
-    hq2 = 0.5*q2
-    ch2 = math.cos(hq2)
-    u0 = ch1*ch2
-    t0 = 0.58*u0
-    sh1 = math.sin(hq1)
-    sh2 = math.sin(hq2)
-    u1 = -(sh1*sh2)
-    t1 = 0.58*u1
-    hq4 = 0.5*q4
-    ch4 = math.cos(hq4)
-    sh4 = math.sin(hq4)
-    hq3 = 0.5*q3
-    ch3 = math.cos(hq3)
-    sh3 = math.sin(hq3)
-    u2 = ch1*sh2
-    u7 = ch3*u0 - sh3*u2
-    u3 = ch2*sh1
-    u8 = ch3*u1 - sh3*u3
-    u11 = ch4*u7 - sh4*u8
-    t2 = 0.62*u11
-    u12 = ch4*u8 + sh4*u7
-    t3 = 0.62*u12
-    hq5 = 0.5*q5
-    ch5 = math.cos(hq5)
-    sh5 = math.sin(hq5)
-    hq6 = 0.5*q6
-    ch6 = math.cos(hq6)
-    sh6 = math.sin(hq6)
-    u4 = 0.29*u0*u0 + 0.29*u1*u1 - 0.29*u2*u2 - 0.29*u3*u3
-    u5 = t0*u3 + t1*u2
-    u6 = t1*u3 + 0.375 - t0*u2
-    u9 = ch3*u2 + sh3*u0
-    u10 = ch3*u3 + sh3*u1
-    u13 = ch4*u9 + sh4*u10
-    u14 = ch4*u10 - sh4*u9
-    u15 = 0.31*u11*u11 + 0.31*u12*u12 + u4 - 0.31*u13*u13 - 0.31*u14*u14
-    u16 = t2*u14 + t3*u13 + u5
-    u17 = t3*u14 + u6 - t2*u13
-    u18 = ch5*u11 - sh5*u13
-    u19 = ch5*u12 - sh5*u14
-    u20 = ch5*u13 + sh5*u11
-    u21 = ch5*u14 + sh5*u12
-    u22 = ch6*u18 - sh6*u19
-    u23 = ch6*u19 + sh6*u18
-    u24 = ch6*u20 + sh6*u21
-    u25 = ch6*u21 - sh6*u20
-    if u22 < 0.0:
-        w0 = -u22
-        w1 = -u23
-        w2 = -u24
-        w3 = -u25
+    r0 = 0.5*q1
+    r1 = math.cos(r0)
+    r2 = 0.5*q2
+    r3 = math.cos(r2)
+    r4 = r1*r3
+    r5 = 0.58*r4
+    r0 = math.sin(r0)
+    r2 = math.sin(r2)
+    r6 = -(r0*r2)
+    r7 = 0.58*r6
+    r8 = 0.5*q4
+    r9 = math.cos(r8)
+    r8 = math.sin(r8)
+    r10 = 0.5*q3
+    r11 = math.cos(r10)
+    r10 = math.sin(r10)
+    r2 = r1*r2
+    r1 = r11*r4 - r10*r2
+    r0 = r3*r0
+    r3 = r11*r6 - r10*r0
+    r12 = r9*r1 - r8*r3
+    r13 = 0.62*r12
+    r3 = r9*r3 + r8*r1
+    r1 = 0.62*r3
+    r14 = 0.5*q5
+    r15 = math.cos(r14)
+    r14 = math.sin(r14)
+    r16 = 0.5*q6
+    r17 = math.cos(r16)
+    r16 = math.sin(r16)
+    r18 = 0.29*r4*r4 + 0.29*r6*r6 - 0.29*r2*r2 - 0.29*r0*r0
+    r19 = r5*r0 + r7*r2
+    r7 = r7*r0 + 0.375 - r5*r2
+    r2 = r11*r2 + r10*r4
+    r0 = r11*r0 + r10*r6
+    r10 = r9*r2 + r8*r0
+    r0 = r9*r0 - r8*r2
+    r18 = 0.31*r12*r12 + 0.31*r3*r3 + r18 - 0.31*r10*r10 - 0.31*r0*r0
+    r19 = r13*r0 + r1*r10 + r19
+    r7 = r1*r0 + r7 - r13*r10
+    r1 = r15*r12 - r14*r10
+    r13 = r15*r3 - r14*r0
+    r10 = r15*r10 + r14*r12
+    r0 = r15*r0 + r14*r3
+    r14 = r17*r1 - r16*r13
+    r13 = r17*r13 + r16*r1
+    r1 = r17*r10 + r16*r0
+    r0 = r17*r0 - r16*r10
+    if r14 < 0.0:
+        w0 = -r14
+        w1 = -r13
+        w2 = -r1
+        w3 = -r0
     else:
-        w0 = u22
-        w1 = u23
-        w2 = u24
-        w3 = u25
+        w0 = r14
+        w1 = r13
+        w2 = r1
+        w3 = r0
     return [
-        u15,
-        u16,
-        u17,
+        r18,
+        r19,
+        r7,
         w0,
         w1,
         w2,
@@ -2566,72 +2567,72 @@ def _fk_quaternion_1(q1, q2, q3, q4, q5, q6):
 # ops: mul=52 add=27 neg=6 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
 def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
     """forward kinematics, dualquat formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    hq3 = 0.5*q3
-    ch3 = math.cos(hq3)
-    sh3 = math.sin(hq3)
-    cs3 = ch3*sh3
-    s3 = cs3 + cs3
-    t0 = 0.31*s3
-    hq1 = 0.5*q1
-    ch1 = math.cos(hq1)
-    sh1 = math.sin(hq1)
-    hq2 = 0.5*q2
-    ch2 = math.cos(hq2)
-    sh2 = math.sin(hq2)
-    hq4 = 0.5*q4
-    ch4 = math.cos(hq4)
-    sh4 = math.sin(hq4)
-    hq5 = 0.5*q5
-    ch5 = math.cos(hq5)
-    sh5 = math.sin(hq5)
-    hq6 = 0.5*q6
-    ch6 = math.cos(hq6)
-    sh6 = math.sin(hq6)
-    c3 = (ch3 + sh3)*(ch3 - sh3)
-    c2 = (ch2 + sh2)*(ch2 - sh2)
-    cs2 = ch2*sh2
-    s2 = cs2 + cs2
-    c1 = (ch1 + sh1)*(ch1 - sh1)
-    cs1 = ch1*sh1
-    s1 = cs1 + cs1
-    u0 = ch2*ch3 - sh2*sh3
-    u1 = ch2*sh3 + ch3*sh2
-    u2 = ch5*ch6
-    u3 = ch5*sh6
-    u4 = ch6*sh5
-    u5 = -(sh5*sh6)
-    u6 = ch4*u2 - sh4*u3
-    u7 = ch4*u3 + sh4*u2
-    u8 = ch4*u4 - sh4*u5
-    u9 = ch4*u5 + sh4*u4
-    u10 = u0*u6 - u1*u8
-    u11 = u0*u7 + u1*u9
-    u12 = u0*u8 + u1*u6
-    u13 = u0*u9 - u1*u7
-    u14 = ch1*u10 - sh1*u13
-    u15 = ch1*u11 - sh1*u12
-    u16 = ch1*u12 + sh1*u11
-    u17 = ch1*u13 + sh1*u10
-    u18 = 0.31*c3 + 0.29
-    u19 = c2*u18 - s2*t0
-    u20 = -(c2*t0) - s2*u18
-    u21 = c1*u19
-    u22 = s1*u19
-    u23 = u20 + 0.375
-    if u14 < 0.0:
-        w0 = -u14
-        w1 = -u15
-        w2 = -u16
-        w3 = -u17
+    r0 = 0.5*q3
+    r1 = math.cos(r0)
+    r0 = math.sin(r0)
+    r2 = r1*r0
+    r2 = r2 + r2
+    r2 = 0.31*r2
+    r3 = 0.5*q1
+    r4 = math.cos(r3)
+    r3 = math.sin(r3)
+    r5 = 0.5*q2
+    r6 = math.cos(r5)
+    r5 = math.sin(r5)
+    r7 = 0.5*q4
+    r8 = math.cos(r7)
+    r7 = math.sin(r7)
+    r9 = 0.5*q5
+    r10 = math.cos(r9)
+    r9 = math.sin(r9)
+    r11 = 0.5*q6
+    r12 = math.cos(r11)
+    r11 = math.sin(r11)
+    r13 = (r1 + r0)*(r1 - r0)
+    r14 = (r6 + r5)*(r6 - r5)
+    r15 = r6*r5
+    r15 = r15 + r15
+    r16 = (r4 + r3)*(r4 - r3)
+    r17 = r4*r3
+    r17 = r17 + r17
+    r18 = r6*r1 - r5*r0
+    r5 = r6*r0 + r1*r5
+    r6 = r10*r12
+    r10 = r10*r11
+    r12 = r12*r9
+    r11 = -(r9*r11)
+    r9 = r8*r6 - r7*r10
+    r10 = r8*r10 + r7*r6
+    r6 = r8*r12 - r7*r11
+    r11 = r8*r11 + r7*r12
+    r12 = r18*r9 - r5*r6
+    r7 = r18*r10 + r5*r11
+    r6 = r18*r6 + r5*r9
+    r11 = r18*r11 - r5*r10
+    r10 = r4*r12 - r3*r11
+    r5 = r4*r7 - r3*r6
+    r6 = r4*r6 + r3*r7
+    r11 = r4*r11 + r3*r12
+    r13 = 0.31*r13 + 0.29
+    r12 = r14*r13 - r15*r2
+    r13 = -(r14*r2) - r15*r13
+    r16 = r16*r12
+    r12 = r17*r12
+    r13 = r13 + 0.375
+    if r10 < 0.0:
+        w0 = -r10
+        w1 = -r5
+        w2 = -r6
+        w3 = -r11
     else:
-        w0 = u14
-        w1 = u15
-        w2 = u16
-        w3 = u17
+        w0 = r10
+        w1 = r5
+        w2 = r6
+        w3 = r11
     return [
-        u21,
-        u22,
-        u23,
+        r16,
+        r12,
+        r13,
         w0,
         w1,
         w2,
@@ -2639,1704 +2640,1780 @@ def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
     ]
 
 
-# ops: mul=249 add=156 neg=29 div=15 sqrt=16 trig=1 (atan2=1) cmp=74 (one np.arctan2 of 20 angles)
+# ops: mul=249 add=156 neg=29 div=15 sqrt=16 trig=20 (atan2=20) cmp=91
 def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
-    """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    t0 = qx*qx
-    t1 = qy*qy
-    t2 = qz*qz
-    v0 = qw*qw + t0 + t1 + t2
-    v1 = 2.0/(0.5 if 0.5 >= v0 else v0)
-    t3 = qx*v1
-    t4 = qy*v1
-    v3 = t1*v1
-    t5 = v3 - 1.0
-    v6 = qz*t3
-    v9 = qw*t4
-    t6 = v6 + v9
-    v7 = qz*t4
-    v8 = qw*t3
-    t7 = v7 - v8
-    v2 = t0*v1
-    t8 = t5 + v2
-    t9 = px*px + py*py
-    v17 = pz - 0.375
-    v18 = t9 + v17*v17
-    v19 = 0.5*v18 - 0.0901
-    v20 = (-0.0899 if -0.0899 >= (_m0 := (0.0899 if 0.0899 <= v19 else v19)) else _m0)
-    v21 = 0.00808201 - v20*v20
-    v22 = math.sqrt((0.0 if 0.0 >= v21 else v21))
-    t10 = 3.4482758620689653*v22
-    v27 = 0.375 - t10
-    v28 = v27 - 0.375
-    t11 = v17*v28
-    v26 = 3.4482758620689653*v20 + 0.29
-    v30 = math.sqrt((0.0 if 0.0 >= t9 else t9))
-    t12 = v26*v30
-    t13 = -t12
-    t14 = v17*v26
-    t15 = v28*v30
-    v34 = t11 + t13
-    v35 = -t14 - t15
-    v36 = v34*v34 + v35*v35
-    t16 = v36 <= 2.506253906249996e-61
-    t17 = px*v30
-    t18 = py*v30
-    v41 = -t17
-    v42 = -t18
-    v43 = v41*v41 + v42*v42
-    t19 = v43 <= 2.506253906249996e-61
-    v48 = t11 + t12
-    v49 = t15 - t14
-    v50 = v48*v48 + v49*v49
-    t20 = v50 <= 2.506253906249996e-61
-    v57 = t17*t17 + t18*t18
-    t21 = v57 <= 2.506253906249996e-61
-    v62 = t10 + 0.375
-    v63 = v62 - 0.375
-    t22 = v17*v63
-    t23 = v30*v63
-    v64 = t13 + t22
-    v65 = -t14 - t23
-    v66 = v64*v64 + v65*v65
-    t24 = v66 <= 2.506253906249996e-61
-    v71 = t12 + t22
-    v72 = t23 - t14
-    v73 = v71*v71 + v72*v72
-    t25 = v73 <= 2.506253906249996e-61
-    t26 = 11.123470522803114*v22
-    t27 = 11.123470522803114*v20
-    v4 = t2*v1
-    v11 = -t5 - v4
-    v10 = qw*qz*v1
-    v5 = qy*t3
-    v12 = v10 + v5
-    v45 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v43 else v43))
-    v46 = (1.0 if t19 else v41*v45)
-    v47 = (0.0 if t19 else v42*v45)
-    v105 = v12*v46 - v11*v47
-    t28 = v105*v105
-    v13 = v6 - v9
-    v38 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v36 else v36))
-    v39 = (1.0 if t16 else v34*v38)
-    v81 = v39*v46
-    v40 = (0.0 if t16 else v35*v38)
-    v82 = -(v40*v46)
-    v85 = t27*v82 - t26*v81
-    v83 = v39*v47
-    v84 = -(v40*v47)
-    v87 = t27*v84 - t26*v83
-    v89 = 11.123470522803114*v22*v40 - t27*v39
-    v99 = v11*v85 + v12*v87 + v13*v89
-    v106 = math.sqrt(t28 + v99*v99)
-    t29 = v106 <= 1e-13
-    v108 = 1.0/(1e-13 if 1e-13 >= v106 else v106)
-    v110 = (0.0 if t29 else v105*v108)
-    v86 = t26*v82 + t27*v81
-    v88 = t26*v84 + t27*v83
-    v90 = -(t26*v39) - t27*v40
-    v102 = v11*v86 + v12*v88 + v13*v90
-    v111 = 1.0/math.sqrt(v102*v102 + v106*v106)
-    v112 = -(v102*v111)
-    t30 = v110*v112
-    v109 = (1.0 if t29 else v108*v99)
-    t31 = v109*v112
-    v113 = v106*v111
-    t34 = -3.141592653589793
-    v59 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v57 else v57))
-    v60 = (1.0 if t21 else t17*v59)
-    v61 = (0.0 if t21 else t18*v59)
-    v155 = v12*v60 - v11*v61
-    t36 = v155*v155
-    v52 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v50 else v50))
-    v53 = (1.0 if t20 else v48*v52)
-    v137 = v53*v60
-    v54 = (0.0 if t20 else v49*v52)
-    v138 = -(v54*v60)
-    v141 = 11.123470522803114*v138*v20 - t26*v137
-    v139 = v53*v61
-    v140 = -(v54*v61)
-    v143 = 11.123470522803114*v140*v20 - t26*v139
-    v145 = 11.123470522803114*v22*v54 - t27*v53
-    v149 = v11*v141 + v12*v143 + v13*v145
-    v156 = math.sqrt(t36 + v149*v149)
-    t37 = v156 <= 1e-13
-    v158 = 1.0/(1e-13 if 1e-13 >= v156 else v156)
-    v159 = (1.0 if t37 else v149*v158)
-    v142 = t26*v138 + t27*v137
-    v144 = t26*v140 + t27*v139
-    v146 = -(t26*v53) - t27*v54
-    v152 = v11*v142 + v12*v144 + v13*v146
-    v161 = 1.0/math.sqrt(v152*v152 + v156*v156)
-    v162 = -(v152*v161)
-    t38 = v159*v162
-    v160 = (0.0 if t37 else v155*v158)
-    t39 = v160*v162
-    v163 = v156*v161
-    v68 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v66 else v66))
-    v69 = (1.0 if t24 else v64*v68)
-    v186 = v46*v69
-    v70 = (0.0 if t24 else v65*v68)
-    v187 = -(v46*v70)
-    v190 = t26*v186 + t27*v187
-    v188 = v47*v69
-    v189 = -(v47*v70)
-    v192 = t26*v188 + t27*v189
-    v194 = -(t26*v70) - t27*v69
-    v198 = v11*v190 + v12*v192 + v13*v194
-    v202 = math.sqrt(t28 + v198*v198)
-    t43 = v202 <= 1e-13
-    v204 = 1.0/(1e-13 if 1e-13 >= v202 else v202)
-    v206 = (0.0 if t43 else v105*v204)
-    v191 = t27*v186 - t26*v187
-    v193 = t27*v188 - t26*v189
-    v195 = 11.123470522803114*v22*v69 - t27*v70
-    v201 = v11*v191 + v12*v193 + v13*v195
-    v207 = 1.0/math.sqrt(v201*v201 + v202*v202)
-    v208 = -(v201*v207)
-    t44 = v206*v208
-    v205 = (1.0 if t43 else v198*v204)
-    t45 = v205*v208
-    v209 = v202*v207
-    v75 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v73 else v73))
-    v76 = (1.0 if t25 else v71*v75)
-    v231 = v60*v76
-    v77 = (0.0 if t25 else v72*v75)
-    v232 = -(v60*v77)
-    v235 = t26*v231 + t27*v232
-    v233 = v61*v76
-    v234 = -(v61*v77)
-    v237 = t26*v233 + t27*v234
-    v239 = -(t26*v77) - t27*v76
-    v243 = v11*v235 + v12*v237 + v13*v239
-    v247 = math.sqrt(t36 + v243*v243)
-    t49 = v247 <= 1e-13
-    v249 = 1.0/(1e-13 if 1e-13 >= v247 else v247)
-    v251 = (0.0 if t49 else v155*v249)
-    v236 = t27*v231 - t26*v232
-    v238 = t27*v233 - t26*v234
-    v240 = 11.123470522803114*v22*v76 - t27*v77
-    v246 = v11*v236 + v12*v238 + v13*v240
-    v252 = 1.0/math.sqrt(v246*v246 + v247*v247)
-    v253 = -(v246*v252)
-    t50 = v251*v253
-    v250 = (1.0 if t49 else v243*v249)
-    t51 = v250*v253
-    v254 = v247*v252
-    v23 = (1.0 if abs(v19) > 0.08990000000899 else 0.0)
-    v31 = (1.0 if t9 < -5.0062499999999956e-11 else 0.0)
-    v133 = _maximum((0.0 if 0.0 >= v23 else v23), v31)
-    t55 = v133 + 1.0
-    v107 = (1.0 if v106 <= 1e-09 else 0.0)
-    v24 = (1.0 if v21 <= 8.08201e-15 else 0.0)
-    v32 = (1.0 if t9 <= 5.006249999999995e-13 else 0.0)
-    v37 = (1.0 if v36 <= 2.506253906249996e-37 else 0.0)
-    v44 = (1.0 if v43 <= 2.506253906249996e-37 else 0.0)
-    v134 = _maximum(_maximum(_maximum(_maximum(v107, v24), v32), v37), v44)
-    t56 = t55 + 4.0*v134
-    v157 = (1.0 if v156 <= 1e-09 else 0.0)
-    v51 = (1.0 if v50 <= 2.506253906249996e-37 else 0.0)
-    v58 = (1.0 if v57 <= 2.506253906249996e-37 else 0.0)
-    v183 = _maximum(_maximum(_maximum(_maximum(v157, v24), v32), v51), v58)
-    t57 = t55 + 4.0*v183
-    v203 = (1.0 if v202 <= 1e-09 else 0.0)
-    v67 = (1.0 if v66 <= 2.506253906249996e-37 else 0.0)
-    v229 = _maximum(_maximum(_maximum(_maximum(v203, v24), v32), v44), v67)
-    t58 = t55 + 4.0*v229
-    v248 = (1.0 if v247 <= 1e-09 else 0.0)
-    v74 = (1.0 if v73 <= 2.506253906249996e-37 else 0.0)
-    v274 = _maximum(_maximum(_maximum(_maximum(v24, v248), v32), v58), v74)
-    t59 = t55 + 4.0*v274
-    v33 = (1.0 if t9 <= 5.006249999999996e-19 else 0.0)
-    t60 = 1.0 - v33
-    v25 = (1.0 if v21 <= 8.082010000000002e-21 else 0.0)
-    t61 = 1.0 - v25
-    t62 = t60*t61
-    v91 = -t6
-    v93 = -t7
-    v97 = t8*v89 + v85*v91 + v87*v93
-    v100 = t8*v90 + v86*v91 + v88*v93
-    v103 = v46*v93 - v47*v91
-    v116 = t30*v103 + t31*v97 + v100*v113
-    v119 = v110*v97 - v103*v109
-    v132 = (1.0 if t29 else 0.0)
-    v147 = t8*v145 + v141*v91 + v143*v93
-    v150 = t8*v146 + v142*v91 + v144*v93
-    v153 = v60*v93 - v61*v91
-    v166 = t38*v147 + t39*v153 + v150*v163
-    v169 = v147*v160 - v153*v159
-    v182 = (1.0 if t37 else 0.0)
-    v196 = t8*v194 + v190*v91 + v192*v93
-    v199 = t8*v195 + v191*v91 + v193*v93
-    v212 = t44*v103 + t45*v196 + v199*v209
-    v215 = v196*v206 - v103*v205
-    v228 = (1.0 if t43 else 0.0)
-    v241 = t8*v239 + v235*v91 + v237*v93
-    v244 = t8*v240 + v236*v91 + v238*v93
-    v257 = t50*v153 + t51*v241 + v244*v254
-    v260 = v241*v251 - v153*v250
-    v273 = (1.0 if t49 else 0.0)
-    v114, v164, v210, v255, v78, v79, v80, v115, v125, v135, v136, v165, v175, v184, v185, v211, v221, v230, v256, v266 = np.arctan2([v110, v160, v206, v251, v47, v40, t26, v113, v119, v61, v54, v163, v169, v70, -t26, v209, v215, v77, v254, v260], [v109, v159, v205, v250, v46, v39, t27, v112, v116, v60, v53, v162, v166, v69, t27, v208, v212, v76, v253, v257]).tolist()
-    t35 = t34 + v114
-    t42 = t34 + v164
-    t48 = t34 + v210
-    t54 = t34 + v255
-    v127 = t34 + v115
-    v128 = (t35 if v114 > 0.0 else v114 + 3.141592653589793)
-    v129 = t34 + v128
-    v130 = -v115 - 3.141592653589793
-    v131 = (t34 + v125 if v125 > 0.0 else v125 + 3.141592653589793)
-    v177 = t34 + v165
-    v178 = (t42 if v164 > 0.0 else v164 + 3.141592653589793)
-    v179 = t34 + v178
-    v180 = -v165 - 3.141592653589793
-    v181 = (t34 + v175 if v175 > 0.0 else v175 + 3.141592653589793)
-    v223 = t34 + v211
-    v224 = (t48 if v210 > 0.0 else v210 + 3.141592653589793)
-    v225 = t34 + v224
-    v226 = -v211 - 3.141592653589793
-    v227 = (t34 + v221 if v221 > 0.0 else v221 + 3.141592653589793)
-    v268 = t34 + v256
-    v269 = (t54 if v255 > 0.0 else v255 + 3.141592653589793)
-    v270 = t34 + v269
-    v271 = -v256 - 3.141592653589793
-    v272 = (t34 + v266 if v266 > 0.0 else v266 + 3.141592653589793)
-    return [
-        v78,
-        v79,
-        v80,
-        t35,
-        v127,
-        v125,
-        v78,
-        v79,
-        v80,
-        v129,
-        v130,
-        v131,
-        v135,
-        v136,
-        v80,
-        t42,
-        v177,
-        v175,
-        v135,
-        v136,
-        v80,
-        v179,
-        v180,
-        v181,
-        v78,
-        v184,
-        v185,
-        t48,
-        v223,
-        v221,
-        v78,
-        v184,
-        v185,
-        v225,
-        v226,
-        v227,
-        v135,
-        v230,
-        v185,
-        t54,
-        v268,
-        v266,
-        v135,
-        v230,
-        v185,
-        v270,
-        v271,
-        v272,
-        t56,
-        t56,
-        t57,
-        t57,
-        t58,
-        t58,
-        t59,
-        t59,
+    """inverse kinematics, dh formulation, family spherical_two_intersecting: every branch; one point as Python floats, its list as float64 bytes out (raises where NumPy gives NaN/inf)"""
+    r0 = qx*qx
+    r1 = qy*qy
+    r2 = qz*qz
+    r3 = qw*qw + r0 + r1 + r2
+    r4 = 2.0/(0.5 if 0.5 >= r3 else r3)
+    r5 = qx*r4
+    r6 = qy*r4
+    r1 = r1*r4
+    r1 = r1 - 1.0
+    r7 = qz*r5
+    r8 = qw*r6
+    r9 = r7 + r8
+    r6 = qz*r6
+    r10 = qw*r5
+    r10 = r6 - r10
+    r0 = r0*r4
+    r0 = r1 + r0
+    r6 = px*px + py*py
+    r11 = pz - 0.375
+    r12 = r6 + r11*r11
+    r12 = 0.5*r12 - 0.0901
+    r13 = (-0.0899 if -0.0899 >= (_m0 := (0.0899 if 0.0899 <= r12 else r12)) else _m0)
+    r14 = 0.00808201 - r13*r13
+    r15 = math.sqrt((0.0 if 0.0 >= r14 else r14))
+    r16 = 3.4482758620689653*r15
+    r17 = 0.375 - r16
+    r17 = r17 - 0.375
+    r18 = r11*r17
+    r19 = 3.4482758620689653*r13 + 0.29
+    r20 = math.sqrt((0.0 if 0.0 >= r6 else r6))
+    r21 = r19*r20
+    r22 = -r21
+    r19 = r11*r19
+    r17 = r17*r20
+    r23 = r18 + r22
+    r24 = -r19 - r17
+    r25 = r23*r23 + r24*r24
+    r26 = r25 <= 2.506253906249996e-61
+    r27 = px*r20
+    r28 = py*r20
+    r29 = -r27
+    r30 = -r28
+    r31 = r29*r29 + r30*r30
+    r32 = r31 <= 2.506253906249996e-61
+    r18 = r18 + r21
+    r17 = r17 - r19
+    r33 = r18*r18 + r17*r17
+    r34 = r33 <= 2.506253906249996e-61
+    r35 = r27*r27 + r28*r28
+    r36 = r35 <= 2.506253906249996e-61
+    r16 = r16 + 0.375
+    r16 = r16 - 0.375
+    r11 = r11*r16
+    r16 = r20*r16
+    r22 = r22 + r11
+    r20 = -r19 - r16
+    r37 = r22*r22 + r20*r20
+    r38 = r37 <= 2.506253906249996e-61
+    r11 = r21 + r11
+    r16 = r16 - r19
+    r19 = r11*r11 + r16*r16
+    r21 = r19 <= 2.506253906249996e-61
+    r39 = 11.123470522803114*r15
+    r40 = 11.123470522803114*r13
+    r2 = r2*r4
+    r2 = -r1 - r2
+    r4 = qw*qz*r4
+    r5 = qy*r5
+    r5 = r4 + r5
+    r4 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r31 else r31))
+    r29 = (1.0 if r32 else r29*r4)
+    r4 = (0.0 if r32 else r30*r4)
+    r32 = r5*r29 - r2*r4
+    r30 = r32*r32
+    r8 = r7 - r8
+    r7 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r25 else r25))
+    r23 = (1.0 if r26 else r23*r7)
+    r1 = r23*r29
+    r7 = (0.0 if r26 else r24*r7)
+    r26 = -(r7*r29)
+    r24 = r40*r26 - r39*r1
+    r41 = r23*r4
+    r42 = -(r7*r4)
+    r43 = r40*r42 - r39*r41
+    r44 = 11.123470522803114*r15*r7 - r40*r23
+    r45 = r2*r24 + r5*r43 + r8*r44
+    r46 = math.sqrt(r30 + r45*r45)
+    r47 = r46 <= 1e-13
+    r48 = 1.0/(1e-13 if 1e-13 >= r46 else r46)
+    r49 = (0.0 if r47 else r32*r48)
+    r26 = r39*r26 + r40*r1
+    r42 = r39*r42 + r40*r41
+    r41 = -(r39*r23) - r40*r7
+    r1 = r2*r26 + r5*r42 + r8*r41
+    r50 = 1.0/math.sqrt(r1*r1 + r46*r46)
+    r1 = -(r1*r50)
+    r51 = r49*r1
+    r48 = (1.0 if r47 else r48*r45)
+    r45 = r48*r1
+    r50 = r46*r50
+    r52 = -3.141592653589793
+    r53 = math.atan2(r49, r48)
+    r54 = r52 + r53
+    r55 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r35 else r35))
+    r27 = (1.0 if r36 else r27*r55)
+    r55 = (0.0 if r36 else r28*r55)
+    r36 = r5*r27 - r2*r55
+    r28 = r36*r36
+    r56 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r33 else r33))
+    r18 = (1.0 if r34 else r18*r56)
+    r57 = r18*r27
+    r56 = (0.0 if r34 else r17*r56)
+    r34 = -(r56*r27)
+    r17 = 11.123470522803114*r34*r13 - r39*r57
+    r58 = r18*r55
+    r59 = -(r56*r55)
+    r13 = 11.123470522803114*r59*r13 - r39*r58
+    r60 = 11.123470522803114*r15*r56 - r40*r18
+    r61 = r2*r17 + r5*r13 + r8*r60
+    r62 = math.sqrt(r28 + r61*r61)
+    r63 = r62 <= 1e-13
+    r64 = 1.0/(1e-13 if 1e-13 >= r62 else r62)
+    r61 = (1.0 if r63 else r61*r64)
+    r34 = r39*r34 + r40*r57
+    r59 = r39*r59 + r40*r58
+    r58 = -(r39*r18) - r40*r56
+    r57 = r2*r34 + r5*r59 + r8*r58
+    r65 = 1.0/math.sqrt(r57*r57 + r62*r62)
+    r57 = -(r57*r65)
+    r66 = r61*r57
+    r64 = (0.0 if r63 else r36*r64)
+    r67 = r64*r57
+    r65 = r62*r65
+    r68 = math.atan2(r64, r61)
+    r69 = r52 + r68
+    r70 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r37 else r37))
+    r22 = (1.0 if r38 else r22*r70)
+    r71 = r29*r22
+    r70 = (0.0 if r38 else r20*r70)
+    r38 = -(r29*r70)
+    r20 = r39*r71 + r40*r38
+    r72 = r4*r22
+    r73 = -(r4*r70)
+    r74 = r39*r72 + r40*r73
+    r75 = -(r39*r70) - r40*r22
+    r76 = r2*r20 + r5*r74 + r8*r75
+    r30 = math.sqrt(r30 + r76*r76)
+    r77 = r30 <= 1e-13
+    r78 = 1.0/(1e-13 if 1e-13 >= r30 else r30)
+    r32 = (0.0 if r77 else r32*r78)
+    r38 = r40*r71 - r39*r38
+    r73 = r40*r72 - r39*r73
+    r72 = 11.123470522803114*r15*r22 - r40*r70
+    r71 = r2*r38 + r5*r73 + r8*r72
+    r79 = 1.0/math.sqrt(r71*r71 + r30*r30)
+    r71 = -(r71*r79)
+    r80 = r32*r71
+    r78 = (1.0 if r77 else r76*r78)
+    r76 = r78*r71
+    r79 = r30*r79
+    r81 = math.atan2(r32, r78)
+    r82 = r52 + r81
+    r83 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r19 else r19))
+    r11 = (1.0 if r21 else r11*r83)
+    r84 = r27*r11
+    r83 = (0.0 if r21 else r16*r83)
+    r21 = -(r27*r83)
+    r16 = r39*r84 + r40*r21
+    r85 = r55*r11
+    r86 = -(r55*r83)
+    r87 = r39*r85 + r40*r86
+    r88 = -(r39*r83) - r40*r11
+    r89 = r2*r16 + r5*r87 + r8*r88
+    r28 = math.sqrt(r28 + r89*r89)
+    r90 = r28 <= 1e-13
+    r91 = 1.0/(1e-13 if 1e-13 >= r28 else r28)
+    r36 = (0.0 if r90 else r36*r91)
+    r21 = r40*r84 - r39*r21
+    r86 = r40*r85 - r39*r86
+    r15 = 11.123470522803114*r15*r11 - r40*r83
+    r8 = r2*r21 + r5*r86 + r8*r15
+    r5 = 1.0/math.sqrt(r8*r8 + r28*r28)
+    r8 = -(r8*r5)
+    r2 = r36*r8
+    r91 = (1.0 if r90 else r89*r91)
+    r89 = r91*r8
+    r5 = r28*r5
+    r85 = math.atan2(r36, r91)
+    r84 = r52 + r85
+    r12 = (1.0 if abs(r12) > 0.08990000000899 else 0.0)
+    r92 = (1.0 if r6 < -5.0062499999999956e-11 else 0.0)
+    r92 = (_m1 if (_m1 := (0.0 if 0.0 >= r12 else r12)) >= r92 else r92 if r92 >= _m1 else math.nan)
+    r92 = r92 + 1.0
+    r46 = (1.0 if r46 <= 1e-09 else 0.0)
+    r12 = (1.0 if r14 <= 8.08201e-15 else 0.0)
+    r93 = (1.0 if r6 <= 5.006249999999995e-13 else 0.0)
+    r25 = (1.0 if r25 <= 2.506253906249996e-37 else 0.0)
+    r31 = (1.0 if r31 <= 2.506253906249996e-37 else 0.0)
+    r25 = (_m4 if (_m4 := (_m3 if (_m3 := (_m2 if (_m2 := (r46 if r46 >= r12 else r12 if r12 >= r46 else math.nan)) >= r93 else r93 if r93 >= _m2 else math.nan)) >= r25 else r25 if r25 >= _m3 else math.nan)) >= r31 else r31 if r31 >= _m4 else math.nan)
+    r25 = r92 + 4.0*r25
+    r62 = (1.0 if r62 <= 1e-09 else 0.0)
+    r33 = (1.0 if r33 <= 2.506253906249996e-37 else 0.0)
+    r35 = (1.0 if r35 <= 2.506253906249996e-37 else 0.0)
+    r33 = (_m7 if (_m7 := (_m6 if (_m6 := (_m5 if (_m5 := (r62 if r62 >= r12 else r12 if r12 >= r62 else math.nan)) >= r93 else r93 if r93 >= _m5 else math.nan)) >= r33 else r33 if r33 >= _m6 else math.nan)) >= r35 else r35 if r35 >= _m7 else math.nan)
+    r33 = r92 + 4.0*r33
+    r30 = (1.0 if r30 <= 1e-09 else 0.0)
+    r37 = (1.0 if r37 <= 2.506253906249996e-37 else 0.0)
+    r37 = (_m10 if (_m10 := (_m9 if (_m9 := (_m8 if (_m8 := (r30 if r30 >= r12 else r12 if r12 >= r30 else math.nan)) >= r93 else r93 if r93 >= _m8 else math.nan)) >= r31 else r31 if r31 >= _m9 else math.nan)) >= r37 else r37 if r37 >= _m10 else math.nan)
+    r37 = r92 + 4.0*r37
+    r28 = (1.0 if r28 <= 1e-09 else 0.0)
+    r19 = (1.0 if r19 <= 2.506253906249996e-37 else 0.0)
+    r19 = (_m13 if (_m13 := (_m12 if (_m12 := (_m11 if (_m11 := (r12 if r12 >= r28 else r28 if r28 >= r12 else math.nan)) >= r93 else r93 if r93 >= _m11 else math.nan)) >= r35 else r35 if r35 >= _m12 else math.nan)) >= r19 else r19 if r19 >= _m13 else math.nan)
+    r19 = r92 + 4.0*r19
+    r6 = (1.0 if r6 <= 5.006249999999996e-19 else 0.0)
+    r6 = 1.0 - r6
+    r14 = (1.0 if r14 <= 8.082010000000002e-21 else 0.0)
+    r14 = 1.0 - r14
+    r92 = r6*r14
+    r28 = math.atan2(r4, r29)
+    r7 = math.atan2(r7, r23)
+    r23 = math.atan2(r39, r40)
+    r9 = -r9
+    r10 = -r10
+    r44 = r0*r44 + r24*r9 + r43*r10
+    r41 = r0*r41 + r26*r9 + r42*r10
+    r4 = r29*r10 - r4*r9
+    r1 = math.atan2(r50, r1)
+    r41 = r51*r4 + r45*r44 + r41*r50
+    r44 = r49*r44 - r4*r48
+    r44 = math.atan2(r44, r41)
+    r41 = r52 + r1
+    r53 = (r54 if r53 > 0.0 else r53 + 3.141592653589793)
+    r53 = r52 + r53
+    r1 = -r1 - 3.141592653589793
+    r48 = (r52 + r44 if r44 > 0.0 else r44 + 3.141592653589793)
+    r47 = (1.0 if r47 else 0.0)
+    r49 = math.atan2(r55, r27)
+    r56 = math.atan2(r56, r18)
+    r60 = r0*r60 + r17*r9 + r13*r10
+    r58 = r0*r58 + r34*r9 + r59*r10
+    r55 = r27*r10 - r55*r9
+    r57 = math.atan2(r65, r57)
+    r58 = r66*r60 + r67*r55 + r58*r65
+    r60 = r60*r64 - r55*r61
+    r60 = math.atan2(r60, r58)
+    r58 = r52 + r57
+    r68 = (r69 if r68 > 0.0 else r68 + 3.141592653589793)
+    r68 = r52 + r68
+    r57 = -r57 - 3.141592653589793
+    r64 = (r52 + r60 if r60 > 0.0 else r60 + 3.141592653589793)
+    r63 = (1.0 if r63 else 0.0)
+    r70 = math.atan2(r70, r22)
+    r40 = math.atan2(-r39, r40)
+    r75 = r0*r75 + r20*r9 + r74*r10
+    r72 = r0*r72 + r38*r9 + r73*r10
+    r71 = math.atan2(r79, r71)
+    r72 = r80*r4 + r76*r75 + r72*r79
+    r75 = r75*r32 - r4*r78
+    r75 = math.atan2(r75, r72)
+    r72 = r52 + r71
+    r81 = (r82 if r81 > 0.0 else r81 + 3.141592653589793)
+    r81 = r52 + r81
+    r71 = -r71 - 3.141592653589793
+    r4 = (r52 + r75 if r75 > 0.0 else r75 + 3.141592653589793)
+    r77 = (1.0 if r77 else 0.0)
+    r83 = math.atan2(r83, r11)
+    r88 = r0*r88 + r16*r9 + r87*r10
+    r10 = r0*r15 + r21*r9 + r86*r10
+    r8 = math.atan2(r5, r8)
+    r10 = r2*r55 + r89*r88 + r10*r5
+    r88 = r88*r36 - r55*r91
+    r88 = math.atan2(r88, r10)
+    r10 = r52 + r8
+    r85 = (r84 if r85 > 0.0 else r85 + 3.141592653589793)
+    r85 = r52 + r85
+    r8 = -r8 - 3.141592653589793
+    r52 = (r52 + r88 if r88 > 0.0 else r88 + 3.141592653589793)
+    r90 = (1.0 if r90 else 0.0)
+    return _PACK_IK(
+        r28,
+        r7,
+        r23,
+        r54,
+        r41,
+        r44,
+        r28,
+        r7,
+        r23,
+        r53,
+        r1,
+        r48,
+        r49,
+        r56,
+        r23,
+        r69,
+        r58,
+        r60,
+        r49,
+        r56,
+        r23,
+        r68,
+        r57,
+        r64,
+        r28,
+        r70,
+        r40,
+        r82,
+        r72,
+        r75,
+        r28,
+        r70,
+        r40,
+        r81,
+        r71,
+        r4,
+        r49,
+        r83,
+        r40,
+        r84,
+        r10,
+        r88,
+        r49,
+        r83,
+        r40,
+        r85,
+        r8,
+        r52,
+        r25,
+        r25,
+        r33,
+        r33,
+        r37,
+        r37,
+        r19,
+        r19,
         1.0,
-        1.0 - v132,
-        t60,
-        t60*(1.0 - v182),
-        t61,
-        t61*(1.0 - v228),
-        t62,
-        t62*(1.0 - v273),
-        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 707548.5849042453) else 1.0),
-    ]
+        1.0 - r47,
+        r6,
+        r6*(1.0 - r63),
+        r14,
+        r14*(1.0 - r77),
+        r92,
+        r92*(1.0 - r90),
+        (0.0 if (abs(r3 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 707548.5849042453) else 1.0),
+    )
 
 
-# ops: mul=211 add=128 neg=20 div=15 sqrt=16 trig=1 (atan2=1) cmp=78 (one np.arctan2 of 20 angles)
+# ops: mul=211 add=128 neg=20 div=15 sqrt=16 trig=20 (atan2=20) cmp=95
 def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
-    """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    t0 = qx*qx
-    t1 = qy*qy
-    t2 = qz*qz
-    v0 = qw*qw + t0 + t1 + t2
-    v1 = 2.0/(0.5 if 0.5 >= v0 else v0)
-    t3 = qx*v1
-    t4 = qy*v1
-    v3 = t1*v1
-    t5 = v3 - 1.0
-    t6 = px*px + py*py
-    v17 = pz - 0.375
-    v18 = t6 + v17*v17
-    v19 = 0.5*v18 - 0.0901
-    v20 = (-0.0899 if -0.0899 >= (_m0 := (0.0899 if 0.0899 <= v19 else v19)) else _m0)
-    v21 = 0.00808201 - v20*v20
-    v22 = math.sqrt((0.0 if 0.0 >= v21 else v21))
-    t7 = 3.4482758620689653*v22
-    v27 = 0.375 - t7
-    v28 = v27 - 0.375
-    t8 = v17*v28
-    v26 = 3.4482758620689653*v20 + 0.29
-    v30 = math.sqrt((0.0 if 0.0 >= t6 else t6))
-    t9 = v26*v30
-    t10 = -t9
-    t11 = v17*v26
-    t12 = v28*v30
-    v34 = t10 + t8
-    v35 = -t11 - t12
-    v36 = v34*v34 + v35*v35
-    t13 = v36 <= 2.506253906249996e-61
-    t14 = px*v30
-    t15 = py*v30
-    v41 = -t14
-    v42 = -t15
-    v43 = v41*v41 + v42*v42
-    t16 = v43 <= 2.506253906249996e-61
-    v48 = t8 + t9
-    v49 = t12 - t11
-    v50 = v48*v48 + v49*v49
-    t17 = v50 <= 2.506253906249996e-61
-    v57 = t14*t14 + t15*t15
-    t18 = v57 <= 2.506253906249996e-61
-    v62 = t7 + 0.375
-    v63 = v62 - 0.375
-    t19 = v17*v63
-    t20 = v30*v63
-    v64 = t10 + t19
-    v65 = -t11 - t20
-    v66 = v64*v64 + v65*v65
-    t21 = v66 <= 2.506253906249996e-61
-    v71 = t19 + t9
-    v72 = t20 - t11
-    v73 = v71*v71 + v72*v72
-    t22 = v73 <= 2.506253906249996e-61
-    t23 = 11.123470522803114*v22
-    t24 = 11.123470522803114*v20
-    v4 = t2*v1
-    v11 = -t5 - v4
-    v10 = qw*qz*v1
-    v5 = qy*t3
-    v12 = v10 + v5
-    v45 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v43 else v43))
-    v46 = (1.0 if t16 else v41*v45)
-    v47 = (0.0 if t16 else v42*v45)
-    v79 = v12*v46 - v11*v47
-    t25 = v79*v79
-    v6 = qz*t3
-    v9 = qw*t4
-    v13 = v6 - v9
-    v38 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v36 else v36))
-    v39 = (1.0 if t13 else v34*v38)
-    v40 = (0.0 if t13 else v35*v38)
-    v78 = v11*v46 + v12*v47
-    v80 = v39*v78 - v13*v40
-    v81 = v13*v39 + v40*v78
-    v83 = t23*v80 + t24*v81
-    v93 = math.sqrt(t25 + v83*v83)
-    t26 = v93 <= 1e-13
-    v14 = v6 + v9
-    v7 = qz*t4
-    v8 = qw*t3
-    v15 = v7 - v8
-    v85 = v15*v46 - v14*v47
-    v2 = t0*v1
-    v16 = -t5 - v2
-    v84 = v14*v46 + v15*v47
-    v86 = v39*v84 - v16*v40
-    v87 = v16*v39 + v40*v84
-    v89 = t23*v86 + t24*v87
-    v97 = 1.0/(1e-13 if 1e-13 >= v93 else v93)
-    v98 = (1.0 if t26 else -(v83*v97))
-    v99 = (0.0 if t26 else v79*v97)
-    v102 = v85*v98 + v89*v99
-    v103 = v89*v98 - v85*v99
-    v88 = t24*v86 - t23*v87
-    v82 = t24*v80 - t23*v81
-    v94 = 1.0/math.sqrt(v82*v82 + v93*v93)
-    v95 = v82*v94
-    v96 = v93*v94
-    v105 = v103*v95 + v88*v96
-    v106 = v102*v102 + v105*v105
-    t27 = v106 <= 1e-60
-    t28 = -3.141592653589793
-    v59 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v57 else v57))
-    v60 = (1.0 if t18 else t14*v59)
-    v61 = (0.0 if t18 else t15*v59)
-    v118 = v12*v60 - v11*v61
-    t29 = v118*v118
-    v117 = v11*v60 + v12*v61
-    v52 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v50 else v50))
-    v53 = (1.0 if t17 else v48*v52)
-    v54 = (0.0 if t17 else v49*v52)
-    v119 = v117*v53 - v13*v54
-    v120 = v117*v54 + v13*v53
-    v122 = t23*v119 + t24*v120
-    v131 = math.sqrt(t29 + v122*v122)
-    t30 = v131 <= 1e-13
-    v124 = v15*v60 - v14*v61
-    v123 = v14*v60 + v15*v61
-    v125 = v123*v53 - v16*v54
-    v126 = v123*v54 + v16*v53
-    v128 = t23*v125 + t24*v126
-    v135 = 1.0/(1e-13 if 1e-13 >= v131 else v131)
-    v136 = (1.0 if t30 else -(v122*v135))
-    v137 = (0.0 if t30 else v118*v135)
-    v140 = v124*v136 + v128*v137
-    v127 = t24*v125 - t23*v126
-    v121 = t24*v119 - t23*v120
-    v132 = 1.0/math.sqrt(v121*v121 + v131*v131)
-    v133 = v121*v132
-    v134 = v131*v132
-    v141 = v128*v136 - v124*v137
-    v143 = v127*v134 + v133*v141
-    v144 = v140*v140 + v143*v143
-    t31 = v144 <= 1e-60
-    v68 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v66 else v66))
-    v69 = (1.0 if t21 else v64*v68)
-    v70 = (0.0 if t21 else v65*v68)
-    v154 = v69*v78 - v13*v70
-    v155 = v13*v69 + v70*v78
-    v157 = 11.123470522803114*v155*v20 - t23*v154
-    v164 = math.sqrt(t25 + v157*v157)
-    t32 = v164 <= 1e-13
-    v158 = v69*v84 - v16*v70
-    v159 = v16*v69 + v70*v84
-    v161 = 11.123470522803114*v159*v20 - t23*v158
-    v168 = 1.0/(1e-13 if 1e-13 >= v164 else v164)
-    v169 = (1.0 if t32 else -(v157*v168))
-    v170 = (0.0 if t32 else v168*v79)
-    v173 = v161*v170 + v169*v85
-    v160 = t23*v159 + t24*v158
-    v156 = t23*v155 + t24*v154
-    v165 = 1.0/math.sqrt(v156*v156 + v164*v164)
-    v166 = v156*v165
-    v167 = v164*v165
-    v174 = v161*v169 - v170*v85
-    v176 = v160*v167 + v166*v174
-    v177 = v173*v173 + v176*v176
-    t33 = v177 <= 1e-60
-    v75 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v73 else v73))
-    v76 = (1.0 if t22 else v71*v75)
-    v77 = (0.0 if t22 else v72*v75)
-    v187 = v117*v76 - v13*v77
-    v188 = v117*v77 + v13*v76
-    v190 = 11.123470522803114*v188*v20 - t23*v187
-    v196 = math.sqrt(t29 + v190*v190)
-    t34 = v196 <= 1e-13
-    v191 = v123*v76 - v16*v77
-    v192 = v123*v77 + v16*v76
-    v194 = 11.123470522803114*v192*v20 - t23*v191
-    v200 = 1.0/(1e-13 if 1e-13 >= v196 else v196)
-    v201 = (1.0 if t34 else -(v190*v200))
-    v202 = (0.0 if t34 else v118*v200)
-    v205 = v124*v201 + v194*v202
-    v193 = t23*v192 + t24*v191
-    v189 = t23*v188 + t24*v187
-    v197 = 1.0/math.sqrt(v189*v189 + v196*v196)
-    v198 = v189*v197
-    v199 = v196*v197
-    v206 = v194*v201 - v124*v202
-    v208 = v193*v199 + v198*v206
-    v209 = v205*v205 + v208*v208
-    t35 = v209 <= 1e-60
-    v23 = (1.0 if abs(v19) > 0.08990000000899 else 0.0)
-    v31 = (1.0 if t6 < -5.0062499999999956e-11 else 0.0)
-    v115 = _maximum((0.0 if 0.0 >= v23 else v23), v31)
-    t36 = v115 + 1.0
-    v100 = (1.0 if v93 <= 1e-09 else 0.0)
-    v24 = (1.0 if v21 <= 8.08201e-15 else 0.0)
-    v32 = (1.0 if t6 <= 5.006249999999995e-13 else 0.0)
-    v37 = (1.0 if v36 <= 2.506253906249996e-37 else 0.0)
-    v44 = (1.0 if v43 <= 2.506253906249996e-37 else 0.0)
-    v116 = _maximum(_maximum(_maximum(_maximum(v100, v24), v32), v37), v44)
-    t37 = t36 + 4.0*v116
-    v138 = (1.0 if v131 <= 1e-09 else 0.0)
-    v51 = (1.0 if v50 <= 2.506253906249996e-37 else 0.0)
-    v58 = (1.0 if v57 <= 2.506253906249996e-37 else 0.0)
-    v153 = _maximum(_maximum(_maximum(_maximum(v138, v24), v32), v51), v58)
-    t38 = t36 + 4.0*v153
-    v171 = (1.0 if v164 <= 1e-09 else 0.0)
-    v67 = (1.0 if v66 <= 2.506253906249996e-37 else 0.0)
-    v186 = _maximum(_maximum(_maximum(_maximum(v171, v24), v32), v44), v67)
-    t39 = t36 + 4.0*v186
-    v203 = (1.0 if v196 <= 1e-09 else 0.0)
-    v74 = (1.0 if v73 <= 2.506253906249996e-37 else 0.0)
-    v218 = _maximum(_maximum(_maximum(_maximum(v203, v24), v32), v58), v74)
-    t40 = t36 + 4.0*v218
-    v33 = (1.0 if t6 <= 5.006249999999996e-19 else 0.0)
-    t41 = 1.0 - v33
-    v25 = (1.0 if v21 <= 8.082010000000002e-21 else 0.0)
-    t42 = 1.0 - v25
-    t43 = t41*t42
-    v101 = (1.0 if t26 else 0.0)
-    v108 = (1.0 if t27 else v105)
-    v109 = (0.0 if t27 else -v102)
-    v139 = (1.0 if t30 else 0.0)
-    v146 = (1.0 if t31 else v143)
-    v147 = (0.0 if t31 else -v140)
-    v172 = (1.0 if t32 else 0.0)
-    v179 = (1.0 if t33 else v176)
-    v180 = (0.0 if t33 else -v173)
-    v204 = (1.0 if t34 else 0.0)
-    v211 = (1.0 if t35 else v208)
-    v212 = (0.0 if t35 else -v205)
-    v90, v91, v92, v110, v111, v112, v129, v130, v148, v149, v150, v162, v163, v181, v182, v183, v195, v213, v214, v215 = np.arctan2([v47, v40, t23, v99, v96, v109, v61, v54, v137, v134, v147, v70, -t23, v170, v167, v180, v77, v202, v199, v212], [v46, v39, t24, v98, v95, v108, v60, v53, v136, v133, v146, v69, t24, v169, v166, v179, v76, v201, v198, v211]).tolist()
-    v113 = (t28 + v110 if v110 > 0.0 else v110 + 3.141592653589793)
-    v114 = (t28 + v112 if v112 > 0.0 else v112 + 3.141592653589793)
-    v151 = (t28 + v148 if v148 > 0.0 else v148 + 3.141592653589793)
-    v152 = (t28 + v150 if v150 > 0.0 else v150 + 3.141592653589793)
-    v184 = (t28 + v181 if v181 > 0.0 else v181 + 3.141592653589793)
-    v185 = (t28 + v183 if v183 > 0.0 else v183 + 3.141592653589793)
-    v216 = (t28 + v213 if v213 > 0.0 else v213 + 3.141592653589793)
-    v217 = (t28 + v215 if v215 > 0.0 else v215 + 3.141592653589793)
-    return [
-        v90,
-        v91,
-        v92,
-        v110,
-        v111,
-        v112,
-        v90,
-        v91,
-        v92,
-        v113,
-        -v111,
-        v114,
-        v129,
-        v130,
-        v92,
-        v148,
-        v149,
-        v150,
-        v129,
-        v130,
-        v92,
-        v151,
-        -v149,
-        v152,
-        v90,
-        v162,
-        v163,
-        v181,
-        v182,
-        v183,
-        v90,
-        v162,
-        v163,
-        v184,
-        -v182,
-        v185,
-        v129,
-        v195,
-        v163,
-        v213,
-        v214,
-        v215,
-        v129,
-        v195,
-        v163,
-        v216,
-        -v214,
-        v217,
-        t37,
-        t37,
-        t38,
-        t38,
-        t39,
-        t39,
-        t40,
-        t40,
+    """inverse kinematics, poe formulation, family spherical_two_intersecting: every branch; one point as Python floats, its list as float64 bytes out (raises where NumPy gives NaN/inf)"""
+    r0 = qx*qx
+    r1 = qy*qy
+    r2 = qz*qz
+    r3 = qw*qw + r0 + r1 + r2
+    r4 = 2.0/(0.5 if 0.5 >= r3 else r3)
+    r5 = qx*r4
+    r6 = qy*r4
+    r1 = r1*r4
+    r1 = r1 - 1.0
+    r7 = px*px + py*py
+    r8 = pz - 0.375
+    r9 = r7 + r8*r8
+    r9 = 0.5*r9 - 0.0901
+    r10 = (-0.0899 if -0.0899 >= (_m0 := (0.0899 if 0.0899 <= r9 else r9)) else _m0)
+    r11 = 0.00808201 - r10*r10
+    r12 = math.sqrt((0.0 if 0.0 >= r11 else r11))
+    r13 = 3.4482758620689653*r12
+    r14 = 0.375 - r13
+    r14 = r14 - 0.375
+    r15 = r8*r14
+    r16 = 3.4482758620689653*r10 + 0.29
+    r17 = math.sqrt((0.0 if 0.0 >= r7 else r7))
+    r18 = r16*r17
+    r19 = -r18
+    r16 = r8*r16
+    r14 = r14*r17
+    r20 = r19 + r15
+    r21 = -r16 - r14
+    r22 = r20*r20 + r21*r21
+    r23 = r22 <= 2.506253906249996e-61
+    r24 = px*r17
+    r25 = py*r17
+    r26 = -r24
+    r27 = -r25
+    r28 = r26*r26 + r27*r27
+    r29 = r28 <= 2.506253906249996e-61
+    r15 = r15 + r18
+    r14 = r14 - r16
+    r30 = r15*r15 + r14*r14
+    r31 = r30 <= 2.506253906249996e-61
+    r32 = r24*r24 + r25*r25
+    r33 = r32 <= 2.506253906249996e-61
+    r13 = r13 + 0.375
+    r13 = r13 - 0.375
+    r8 = r8*r13
+    r13 = r17*r13
+    r19 = r19 + r8
+    r17 = -r16 - r13
+    r34 = r19*r19 + r17*r17
+    r35 = r34 <= 2.506253906249996e-61
+    r8 = r8 + r18
+    r13 = r13 - r16
+    r16 = r8*r8 + r13*r13
+    r18 = r16 <= 2.506253906249996e-61
+    r12 = 11.123470522803114*r12
+    r36 = 11.123470522803114*r10
+    r2 = r2*r4
+    r2 = -r1 - r2
+    r37 = qw*qz*r4
+    r38 = qy*r5
+    r38 = r37 + r38
+    r37 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r28 else r28))
+    r26 = (1.0 if r29 else r26*r37)
+    r37 = (0.0 if r29 else r27*r37)
+    r29 = r38*r26 - r2*r37
+    r27 = r29*r29
+    r39 = qz*r5
+    r40 = qw*r6
+    r41 = r39 - r40
+    r42 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r22 else r22))
+    r20 = (1.0 if r23 else r20*r42)
+    r42 = (0.0 if r23 else r21*r42)
+    r23 = r2*r26 + r38*r37
+    r21 = r20*r23 - r41*r42
+    r43 = r41*r20 + r42*r23
+    r44 = r12*r21 + r36*r43
+    r45 = math.sqrt(r27 + r44*r44)
+    r46 = r45 <= 1e-13
+    r40 = r39 + r40
+    r6 = qz*r6
+    r5 = qw*r5
+    r5 = r6 - r5
+    r6 = r5*r26 - r40*r37
+    r4 = r0*r4
+    r4 = -r1 - r4
+    r1 = r40*r26 + r5*r37
+    r0 = r20*r1 - r4*r42
+    r39 = r4*r20 + r42*r1
+    r47 = r12*r0 + r36*r39
+    r48 = 1.0/(1e-13 if 1e-13 >= r45 else r45)
+    r44 = (1.0 if r46 else -(r44*r48))
+    r48 = (0.0 if r46 else r29*r48)
+    r49 = r6*r44 + r47*r48
+    r47 = r47*r44 - r6*r48
+    r39 = r36*r0 - r12*r39
+    r43 = r36*r21 - r12*r43
+    r21 = 1.0/math.sqrt(r43*r43 + r45*r45)
+    r43 = r43*r21
+    r21 = r45*r21
+    r39 = r47*r43 + r39*r21
+    r47 = r49*r49 + r39*r39
+    r47 = r47 <= 1e-60
+    r0 = -3.141592653589793
+    r50 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r32 else r32))
+    r24 = (1.0 if r33 else r24*r50)
+    r50 = (0.0 if r33 else r25*r50)
+    r33 = r38*r24 - r2*r50
+    r25 = r33*r33
+    r38 = r2*r24 + r38*r50
+    r2 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r30 else r30))
+    r15 = (1.0 if r31 else r15*r2)
+    r2 = (0.0 if r31 else r14*r2)
+    r31 = r38*r15 - r41*r2
+    r14 = r38*r2 + r41*r15
+    r51 = r12*r31 + r36*r14
+    r52 = math.sqrt(r25 + r51*r51)
+    r53 = r52 <= 1e-13
+    r54 = r5*r24 - r40*r50
+    r5 = r40*r24 + r5*r50
+    r40 = r5*r15 - r4*r2
+    r55 = r5*r2 + r4*r15
+    r56 = r12*r40 + r36*r55
+    r57 = 1.0/(1e-13 if 1e-13 >= r52 else r52)
+    r51 = (1.0 if r53 else -(r51*r57))
+    r57 = (0.0 if r53 else r33*r57)
+    r58 = r54*r51 + r56*r57
+    r55 = r36*r40 - r12*r55
+    r14 = r36*r31 - r12*r14
+    r31 = 1.0/math.sqrt(r14*r14 + r52*r52)
+    r14 = r14*r31
+    r31 = r52*r31
+    r56 = r56*r51 - r54*r57
+    r56 = r55*r31 + r14*r56
+    r55 = r58*r58 + r56*r56
+    r55 = r55 <= 1e-60
+    r40 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r34 else r34))
+    r19 = (1.0 if r35 else r19*r40)
+    r40 = (0.0 if r35 else r17*r40)
+    r35 = r19*r23 - r41*r40
+    r23 = r41*r19 + r40*r23
+    r17 = 11.123470522803114*r23*r10 - r12*r35
+    r27 = math.sqrt(r27 + r17*r17)
+    r59 = r27 <= 1e-13
+    r60 = r19*r1 - r4*r40
+    r1 = r4*r19 + r40*r1
+    r61 = 11.123470522803114*r1*r10 - r12*r60
+    r62 = 1.0/(1e-13 if 1e-13 >= r27 else r27)
+    r17 = (1.0 if r59 else -(r17*r62))
+    r62 = (0.0 if r59 else r62*r29)
+    r29 = r61*r62 + r17*r6
+    r1 = r12*r1 + r36*r60
+    r23 = r12*r23 + r36*r35
+    r35 = 1.0/math.sqrt(r23*r23 + r27*r27)
+    r23 = r23*r35
+    r35 = r27*r35
+    r61 = r61*r17 - r62*r6
+    r61 = r1*r35 + r23*r61
+    r1 = r29*r29 + r61*r61
+    r1 = r1 <= 1e-60
+    r6 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r16 else r16))
+    r8 = (1.0 if r18 else r8*r6)
+    r6 = (0.0 if r18 else r13*r6)
+    r18 = r38*r8 - r41*r6
+    r38 = r38*r6 + r41*r8
+    r41 = 11.123470522803114*r38*r10 - r12*r18
+    r25 = math.sqrt(r25 + r41*r41)
+    r13 = r25 <= 1e-13
+    r60 = r5*r8 - r4*r6
+    r5 = r5*r6 + r4*r8
+    r10 = 11.123470522803114*r5*r10 - r12*r60
+    r4 = 1.0/(1e-13 if 1e-13 >= r25 else r25)
+    r41 = (1.0 if r13 else -(r41*r4))
+    r4 = (0.0 if r13 else r33*r4)
+    r33 = r54*r41 + r10*r4
+    r5 = r12*r5 + r36*r60
+    r38 = r12*r38 + r36*r18
+    r18 = 1.0/math.sqrt(r38*r38 + r25*r25)
+    r38 = r38*r18
+    r18 = r25*r18
+    r10 = r10*r41 - r54*r4
+    r10 = r5*r18 + r38*r10
+    r5 = r33*r33 + r10*r10
+    r5 = r5 <= 1e-60
+    r9 = (1.0 if abs(r9) > 0.08990000000899 else 0.0)
+    r54 = (1.0 if r7 < -5.0062499999999956e-11 else 0.0)
+    r54 = (_m1 if (_m1 := (0.0 if 0.0 >= r9 else r9)) >= r54 else r54 if r54 >= _m1 else math.nan)
+    r54 = r54 + 1.0
+    r45 = (1.0 if r45 <= 1e-09 else 0.0)
+    r9 = (1.0 if r11 <= 8.08201e-15 else 0.0)
+    r60 = (1.0 if r7 <= 5.006249999999995e-13 else 0.0)
+    r22 = (1.0 if r22 <= 2.506253906249996e-37 else 0.0)
+    r28 = (1.0 if r28 <= 2.506253906249996e-37 else 0.0)
+    r22 = (_m4 if (_m4 := (_m3 if (_m3 := (_m2 if (_m2 := (r45 if r45 >= r9 else r9 if r9 >= r45 else math.nan)) >= r60 else r60 if r60 >= _m2 else math.nan)) >= r22 else r22 if r22 >= _m3 else math.nan)) >= r28 else r28 if r28 >= _m4 else math.nan)
+    r22 = r54 + 4.0*r22
+    r52 = (1.0 if r52 <= 1e-09 else 0.0)
+    r30 = (1.0 if r30 <= 2.506253906249996e-37 else 0.0)
+    r32 = (1.0 if r32 <= 2.506253906249996e-37 else 0.0)
+    r30 = (_m7 if (_m7 := (_m6 if (_m6 := (_m5 if (_m5 := (r52 if r52 >= r9 else r9 if r9 >= r52 else math.nan)) >= r60 else r60 if r60 >= _m5 else math.nan)) >= r30 else r30 if r30 >= _m6 else math.nan)) >= r32 else r32 if r32 >= _m7 else math.nan)
+    r30 = r54 + 4.0*r30
+    r27 = (1.0 if r27 <= 1e-09 else 0.0)
+    r34 = (1.0 if r34 <= 2.506253906249996e-37 else 0.0)
+    r34 = (_m10 if (_m10 := (_m9 if (_m9 := (_m8 if (_m8 := (r27 if r27 >= r9 else r9 if r9 >= r27 else math.nan)) >= r60 else r60 if r60 >= _m8 else math.nan)) >= r28 else r28 if r28 >= _m9 else math.nan)) >= r34 else r34 if r34 >= _m10 else math.nan)
+    r34 = r54 + 4.0*r34
+    r25 = (1.0 if r25 <= 1e-09 else 0.0)
+    r16 = (1.0 if r16 <= 2.506253906249996e-37 else 0.0)
+    r16 = (_m13 if (_m13 := (_m12 if (_m12 := (_m11 if (_m11 := (r25 if r25 >= r9 else r9 if r9 >= r25 else math.nan)) >= r60 else r60 if r60 >= _m11 else math.nan)) >= r32 else r32 if r32 >= _m12 else math.nan)) >= r16 else r16 if r16 >= _m13 else math.nan)
+    r16 = r54 + 4.0*r16
+    r7 = (1.0 if r7 <= 5.006249999999996e-19 else 0.0)
+    r7 = 1.0 - r7
+    r11 = (1.0 if r11 <= 8.082010000000002e-21 else 0.0)
+    r11 = 1.0 - r11
+    r54 = r7*r11
+    r37 = math.atan2(r37, r26)
+    r42 = math.atan2(r42, r20)
+    r20 = math.atan2(r12, r36)
+    r46 = (1.0 if r46 else 0.0)
+    r39 = (1.0 if r47 else r39)
+    r47 = (0.0 if r47 else -r49)
+    r48 = math.atan2(r48, r44)
+    r21 = math.atan2(r21, r43)
+    r47 = math.atan2(r47, r39)
+    r39 = (r0 + r48 if r48 > 0.0 else r48 + 3.141592653589793)
+    r43 = (r0 + r47 if r47 > 0.0 else r47 + 3.141592653589793)
+    r50 = math.atan2(r50, r24)
+    r2 = math.atan2(r2, r15)
+    r53 = (1.0 if r53 else 0.0)
+    r56 = (1.0 if r55 else r56)
+    r55 = (0.0 if r55 else -r58)
+    r57 = math.atan2(r57, r51)
+    r31 = math.atan2(r31, r14)
+    r55 = math.atan2(r55, r56)
+    r56 = (r0 + r57 if r57 > 0.0 else r57 + 3.141592653589793)
+    r14 = (r0 + r55 if r55 > 0.0 else r55 + 3.141592653589793)
+    r40 = math.atan2(r40, r19)
+    r36 = math.atan2(-r12, r36)
+    r59 = (1.0 if r59 else 0.0)
+    r61 = (1.0 if r1 else r61)
+    r1 = (0.0 if r1 else -r29)
+    r62 = math.atan2(r62, r17)
+    r35 = math.atan2(r35, r23)
+    r1 = math.atan2(r1, r61)
+    r61 = (r0 + r62 if r62 > 0.0 else r62 + 3.141592653589793)
+    r23 = (r0 + r1 if r1 > 0.0 else r1 + 3.141592653589793)
+    r6 = math.atan2(r6, r8)
+    r13 = (1.0 if r13 else 0.0)
+    r10 = (1.0 if r5 else r10)
+    r5 = (0.0 if r5 else -r33)
+    r4 = math.atan2(r4, r41)
+    r18 = math.atan2(r18, r38)
+    r5 = math.atan2(r5, r10)
+    r10 = (r0 + r4 if r4 > 0.0 else r4 + 3.141592653589793)
+    r0 = (r0 + r5 if r5 > 0.0 else r5 + 3.141592653589793)
+    return _PACK_IK(
+        r37,
+        r42,
+        r20,
+        r48,
+        r21,
+        r47,
+        r37,
+        r42,
+        r20,
+        r39,
+        -r21,
+        r43,
+        r50,
+        r2,
+        r20,
+        r57,
+        r31,
+        r55,
+        r50,
+        r2,
+        r20,
+        r56,
+        -r31,
+        r14,
+        r37,
+        r40,
+        r36,
+        r62,
+        r35,
+        r1,
+        r37,
+        r40,
+        r36,
+        r61,
+        -r35,
+        r23,
+        r50,
+        r6,
+        r36,
+        r4,
+        r18,
+        r5,
+        r50,
+        r6,
+        r36,
+        r10,
+        -r18,
+        r0,
+        r22,
+        r22,
+        r30,
+        r30,
+        r34,
+        r34,
+        r16,
+        r16,
         1.0,
-        1.0 - v101,
-        t41,
-        t41*(1.0 - v139),
-        t42,
-        t42*(1.0 - v172),
-        t43,
-        t43*(1.0 - v204),
-        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 707548.5849042453) else 1.0),
-    ]
+        1.0 - r46,
+        r7,
+        r7*(1.0 - r53),
+        r11,
+        r11*(1.0 - r59),
+        r54,
+        r54*(1.0 - r13),
+        (0.0 if (abs(r3 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 707548.5849042453) else 1.0),
+    )
 
 
-# ops: mul=570 add=361 neg=22 div=30 sqrt=31 trig=1 (atan2=1) cmp=108 (one np.arctan2 of 20 angles)
+# ops: mul=570 add=361 neg=22 div=30 sqrt=31 trig=20 (atan2=20) cmp=125
 def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
-    """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    t0 = qw*qw
-    t1 = qx*qx
-    t2 = qy*qy
-    t3 = qz*qz
-    v0 = t0 + t1 + t2 + t3
-    v1 = 1.0/(0.5 if 0.5 >= v0 else v0)
-    t4 = t1*v1
-    t5 = t3*v1
-    t6 = t0*v1 - t2*v1
-    t7 = v1 + v1
-    t8 = qw*t7
-    t9 = qx*t7
-    t10 = qy*t8
-    t11 = px*px + py*py
-    v8 = pz - 0.375
-    v9 = t11 + v8*v8
-    v10 = 0.5*v9 - 0.0901
-    v11 = (-0.0899 if -0.0899 >= (_m0 := (0.0899 if 0.0899 <= v10 else v10)) else _m0)
-    v12 = 0.00808201 - v11*v11
-    v13 = math.sqrt((0.0 if 0.0 >= v12 else v12))
-    v17 = math.sqrt(5.561735261401557*abs(v11) + 0.5)
-    t12 = 5.561735261401557*v13/v17
-    t13 = v11 >= 0.0
-    v19 = (v17 if t13 else t12)
-    v20 = (t12 if t13 else v17)
-    v21 = 0.31*v19*v19 - 0.31*v20*v20
-    v23 = v21 + 0.29
-    v27 = math.sqrt((0.0 if 0.0 >= t11 else t11))
-    t14 = v23*v27
-    t15 = v23*v8
-    v22 = -0.62*v19*v20
-    v24 = v22 + 0.375
-    v25 = v24 - 0.375
-    t16 = v25*v27
-    v31 = v25*v8 - t14
-    v32 = -t15 - t16
-    v33 = v31*v31 + v32*v32
-    t17 = v33 <= 2.506253906249996e-61
-    t18 = px*v27
-    t19 = py*v27
-    v38 = -t18
-    v39 = -t19
-    v40 = v38*v38 + v39*v39
-    t20 = v40 <= 2.506253906249996e-61
-    v45 = t14 + v25*v8
-    v46 = t16 - t15
-    v47 = v45*v45 + v46*v46
-    t21 = v47 <= 2.506253906249996e-61
-    v54 = t18*t18 + t19*t19
-    t22 = v54 <= 2.506253906249996e-61
-    v59 = -t12
-    v60 = (v17 if t13 else v59)
-    v61 = (v59 if t13 else v17)
-    v62 = 0.31*v60*v60 - 0.31*v61*v61
-    v64 = v62 + 0.29
-    t23 = v27*v64
-    v63 = -0.62*v60*v61
-    v65 = v63 + 0.375
-    v66 = v65 - 0.375
-    t24 = v27*v66
-    t25 = v64*v8
-    v67 = v66*v8 - t23
-    v68 = -t24 - t25
-    v69 = v67*v67 + v68*v68
-    t26 = v69 <= 2.506253906249996e-61
-    v74 = t23 + v66*v8
-    v75 = t24 - t25
-    v76 = v74*v74 + v75*v75
-    t27 = v76 <= 2.506253906249996e-61
-    v42 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v40 else v40))
-    v43 = (1.0 if t20 else v38*v42)
-    t28 = v43 >= 0.0
-    v35 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v33 else v33))
-    v36 = (1.0 if t17 else v31*v35)
-    t29 = v36 >= 0.0
-    v81 = math.sqrt(0.5*abs(v43) + 0.5)
-    v44 = (0.0 if t20 else v39*v42)
-    v82 = 0.5*v44/v81
-    v83 = (v81 if t28 else v82)
-    v85 = math.sqrt(0.5*abs(v36) + 0.5)
-    v37 = (0.0 if t17 else v32*v35)
-    v86 = 0.5*v37/v85
-    v87 = (v85 if t29 else v86)
-    v89 = v83*v87
-    v88 = (v86 if t29 else v85)
-    v91 = v83*v88
-    v93 = v19*v89 - v20*v91
-    t30 = v93*v93
-    v84 = (v82 if t28 else v81)
-    v90 = -(v84*v88)
-    v92 = v84*v87
-    v94 = v19*v90 - v20*v92
-    t31 = v94*v94
-    v95 = v19*v91 + v20*v89
-    t32 = v95*v95
-    v96 = v19*v92 + v20*v90
-    t33 = v96*v96
-    t34 = v93 + v93
-    v4 = 2.0*qx*qz*v1 - t10
-    t35 = t34*v4
-    t36 = t34*v96
-    t37 = v94 + v94
-    t38 = t37*v95
-    t39 = v4*v96
-    t40 = v95 + v95
-    t41 = t34*v94
-    t42 = t34*v95
-    t43 = t37*v96
-    t44 = t40*v96
-    t45 = 11.123470522803114*v13
-    t46 = 11.123470522803114*v11
-    v2 = t4 + t6 - t5
-    v3 = qy*t9 + qz*t8
-    v98 = t30*v3 + t32*v3 + t35*v94 + t38*v2 + t39*t40 - t31*v3 - t33*v3 - t36*v2
-    v99 = t30*v4 + t33*v4 + t42*v2 + t43*v2 + t44*v3 - t31*v4 - t32*v4 - t41*v3
-    v106 = math.sqrt(v98*v98 + v99*v99)
-    t47 = v106 <= 1e-13
-    v110 = 1.0/(1e-13 if 1e-13 >= v106 else v106)
-    v111 = (1.0 if t47 else -(v110*v99))
-    t48 = v111 >= 0.0
-    v97 = t30*v2 + t31*v2 + t36*v3 + t37*t39 + t38*v3 - t32*v2 - t33*v2 - t35*v95
-    v107 = 1.0/math.sqrt(v106*v106 + v97*v97)
-    v108 = v107*v97
-    t49 = v108 >= 0.0
-    v115 = math.sqrt(0.5*abs(v111) + 0.5)
-    v112 = (0.0 if t47 else v110*v98)
-    v116 = 0.5*v112/v115
-    v117 = (v115 if t48 else v116)
-    v119 = math.sqrt(0.5*abs(v108) + 0.5)
-    v109 = v106*v107
-    v120 = 0.5*v109/v119
-    v121 = (v119 if t49 else v120)
-    v123 = v117*v121
-    t50 = v123*v123
-    v118 = (v116 if t48 else v115)
-    v124 = v118*v121
-    t51 = v124*v124
-    v122 = (v120 if t49 else v119)
-    v125 = v117*v122
-    t52 = v125*v125
-    v126 = v118*v122
-    t53 = v126*v126
-    t54 = v123 + v123
-    v5 = qz*t9 + t10
-    v6 = 2.0*qy*qz*v1 - qx*t8
-    v7 = t5 + t6 - t4
-    v102 = t30*v7 + t33*v7 + t42*v5 + t43*v5 + t44*v6 - t31*v7 - t32*v7 - t41*v6
-    t55 = t54*v102
-    t56 = t54*v126
-    t57 = v124 + v124
-    t58 = t57*v125
-    t59 = v102*v126
-    t60 = v125 + v125
-    v100 = t30*v5 + t31*v5 + t36*v6 + t38*v6 + t43*v7 - t32*v5 - t33*v5 - t42*v7
-    v101 = t30*v6 + t32*v6 + t38*v5 + t41*v7 + t44*v7 - t31*v6 - t33*v6 - t36*v5
-    v128 = t50*v101 + t52*v101 + t55*v124 + t58*v100 + t59*t60 - t51*v101 - t53*v101 - t56*v100
-    v129 = t50*v102 + t53*v102 + t54*v100*v125 + t57*v100*v126 + t60*v101*v126 - t51*v102 - t52*v102 - t54*v101*v124
-    v130 = v128*v128 + v129*v129
-    t61 = v130 <= 1e-60
-    t62 = -3.141592653589793
-    v56 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v54 else v54))
-    v57 = (1.0 if t22 else t18*v56)
-    t63 = v57 >= 0.0
-    v49 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v47 else v47))
-    v50 = (1.0 if t21 else v45*v49)
-    t64 = v50 >= 0.0
-    v141 = math.sqrt(0.5*abs(v57) + 0.5)
-    v58 = (0.0 if t22 else t19*v56)
-    v142 = 0.5*v58/v141
-    v143 = (v141 if t63 else v142)
-    v145 = math.sqrt(0.5*abs(v50) + 0.5)
-    v51 = (0.0 if t21 else v46*v49)
-    v146 = 0.5*v51/v145
-    v147 = (v145 if t64 else v146)
-    v149 = v143*v147
-    v148 = (v146 if t64 else v145)
-    v151 = v143*v148
-    v153 = v149*v19 - v151*v20
-    t65 = v153*v153
-    v144 = (v142 if t63 else v141)
-    v150 = -(v144*v148)
-    v152 = v144*v147
-    v154 = v150*v19 - v152*v20
-    t66 = v154*v154
-    v155 = v149*v20 + v151*v19
-    t67 = v155*v155
-    v156 = v150*v20 + v152*v19
-    t68 = v156*v156
-    t69 = v153 + v153
-    t70 = t69*v4
-    t71 = t69*v156
-    t72 = v154 + v154
-    t73 = t72*v155
-    t74 = v156*v4
-    t75 = v155 + v155
-    t76 = t69*v154
-    t77 = t69*v155
-    t78 = t72*v156
-    t79 = t75*v156
-    v158 = t65*v3 + t67*v3 + t70*v154 + t73*v2 + t74*t75 - t66*v3 - t68*v3 - t71*v2
-    v159 = t65*v4 + t68*v4 + t77*v2 + t78*v2 + t79*v3 - t66*v4 - t67*v4 - t76*v3
-    v165 = math.sqrt(v158*v158 + v159*v159)
-    t80 = v165 <= 1e-13
-    v169 = 1.0/(1e-13 if 1e-13 >= v165 else v165)
-    v170 = (1.0 if t80 else -(v159*v169))
-    t81 = v170 >= 0.0
-    v157 = t65*v2 + t66*v2 + t71*v3 + t72*t74 + t73*v3 - t67*v2 - t68*v2 - t70*v155
-    v166 = 1.0/math.sqrt(v157*v157 + v165*v165)
-    v167 = v157*v166
-    t82 = v167 >= 0.0
-    v174 = math.sqrt(0.5*abs(v170) + 0.5)
-    v171 = (0.0 if t80 else v158*v169)
-    v175 = 0.5*v171/v174
-    v176 = (v174 if t81 else v175)
-    v178 = math.sqrt(0.5*abs(v167) + 0.5)
-    v168 = v165*v166
-    v179 = 0.5*v168/v178
-    v180 = (v178 if t82 else v179)
-    v182 = v176*v180
-    t83 = v182*v182
-    v177 = (v175 if t81 else v174)
-    v183 = v177*v180
-    t84 = v183*v183
-    v181 = (v179 if t82 else v178)
-    v184 = v176*v181
-    t85 = v184*v184
-    v185 = v177*v181
-    t86 = v185*v185
-    t87 = v182 + v182
-    v162 = t65*v7 + t68*v7 + t77*v5 + t78*v5 + t79*v6 - t66*v7 - t67*v7 - t76*v6
-    t88 = t87*v162
-    t89 = t87*v185
-    t90 = v183 + v183
-    t91 = t90*v184
-    t92 = v162*v185
-    t93 = v184 + v184
-    v160 = t65*v5 + t66*v5 + t71*v6 + t73*v6 + t78*v7 - t67*v5 - t68*v5 - t77*v7
-    v161 = t65*v6 + t67*v6 + t73*v5 + t76*v7 + t79*v7 - t66*v6 - t68*v6 - t71*v5
-    v187 = t83*v161 + t85*v161 + t88*v183 + t91*v160 + t92*t93 - t84*v161 - t86*v161 - t89*v160
-    v188 = t83*v162 + t86*v162 + t87*v160*v184 + t90*v160*v185 + t93*v161*v185 - t84*v162 - t85*v162 - t87*v161*v183
-    v189 = v187*v187 + v188*v188
-    t94 = v189 <= 1e-60
-    v71 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v69 else v69))
-    v72 = (1.0 if t26 else v67*v71)
-    t95 = v72 >= 0.0
-    v199 = math.sqrt(0.5*abs(v72) + 0.5)
-    v73 = (0.0 if t26 else v68*v71)
-    v200 = 0.5*v73/v199
-    v201 = (v199 if t95 else v200)
-    v203 = v201*v83
-    v202 = (v200 if t95 else v199)
-    v205 = v202*v83
-    v207 = v203*v60 - v205*v61
-    t96 = v207*v207
-    v204 = -(v202*v84)
-    v206 = v201*v84
-    v208 = v204*v60 - v206*v61
-    t97 = v208*v208
-    v209 = v203*v61 + v205*v60
-    t98 = v209*v209
-    v210 = v204*v61 + v206*v60
-    t99 = v210*v210
-    t100 = v207 + v207
-    t101 = t100*v4
-    t102 = t100*v210
-    t103 = v208 + v208
-    t104 = t103*v209
-    t105 = v210*v4
-    t106 = v209 + v209
-    t107 = t100*v208
-    t108 = t100*v209
-    t109 = t103*v210
-    t110 = t106*v210
-    v212 = t101*v208 + t104*v2 + t105*t106 + t96*v3 + t98*v3 - t102*v2 - t97*v3 - t99*v3
-    v213 = t108*v2 + t109*v2 + t110*v3 + t96*v4 + t99*v4 - t107*v3 - t97*v4 - t98*v4
-    v219 = math.sqrt(v212*v212 + v213*v213)
-    t111 = v219 <= 1e-13
-    v223 = 1.0/(1e-13 if 1e-13 >= v219 else v219)
-    v224 = (1.0 if t111 else -(v213*v223))
-    t112 = v224 >= 0.0
-    v211 = t102*v3 + t103*t105 + t104*v3 + t96*v2 + t97*v2 - t101*v209 - t98*v2 - t99*v2
-    v220 = 1.0/math.sqrt(v211*v211 + v219*v219)
-    v221 = v211*v220
-    t113 = v221 >= 0.0
-    v228 = math.sqrt(0.5*abs(v224) + 0.5)
-    v225 = (0.0 if t111 else v212*v223)
-    v229 = 0.5*v225/v228
-    v230 = (v228 if t112 else v229)
-    v232 = math.sqrt(0.5*abs(v221) + 0.5)
-    v222 = v219*v220
-    v233 = 0.5*v222/v232
-    v234 = (v232 if t113 else v233)
-    v236 = v230*v234
-    t114 = v236*v236
-    v231 = (v229 if t112 else v228)
-    v237 = v231*v234
-    t115 = v237*v237
-    v235 = (v233 if t113 else v232)
-    v238 = v230*v235
-    t116 = v238*v238
-    v239 = v231*v235
-    t117 = v239*v239
-    t118 = v236 + v236
-    v216 = t108*v5 + t109*v5 + t110*v6 + t96*v7 + t99*v7 - t107*v6 - t97*v7 - t98*v7
-    t119 = t118*v216
-    t120 = t118*v239
-    t121 = v237 + v237
-    t122 = t121*v238
-    t123 = v216*v239
-    t124 = v238 + v238
-    v214 = t102*v6 + t104*v6 + t109*v7 + t96*v5 + t97*v5 - t108*v7 - t98*v5 - t99*v5
-    v215 = t104*v5 + t107*v7 + t110*v7 + t96*v6 + t98*v6 - t102*v5 - t97*v6 - t99*v6
-    v241 = t114*v215 + t116*v215 + t119*v237 + t122*v214 + t123*t124 - t115*v215 - t117*v215 - t120*v214
-    v242 = t114*v216 + t117*v216 + t118*v214*v238 + t121*v214*v239 + t124*v215*v239 - t115*v216 - t116*v216 - t118*v215*v237
-    v243 = v241*v241 + v242*v242
-    t125 = v243 <= 1e-60
-    v78 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v76 else v76))
-    v79 = (1.0 if t27 else v74*v78)
-    t126 = v79 >= 0.0
-    v253 = math.sqrt(0.5*abs(v79) + 0.5)
-    v80 = (0.0 if t27 else v75*v78)
-    v254 = 0.5*v80/v253
-    v255 = (v253 if t126 else v254)
-    v257 = v143*v255
-    v256 = (v254 if t126 else v253)
-    v259 = v143*v256
-    v261 = v257*v60 - v259*v61
-    t127 = v261*v261
-    v258 = -(v144*v256)
-    v260 = v144*v255
-    v262 = v258*v60 - v260*v61
-    t128 = v262*v262
-    v263 = v257*v61 + v259*v60
-    t129 = v263*v263
-    v264 = v258*v61 + v260*v60
-    t130 = v264*v264
-    t131 = v261 + v261
-    t132 = t131*v4
-    t133 = t131*v264
-    t134 = v262 + v262
-    t135 = t134*v263
-    t136 = v264*v4
-    t137 = v263 + v263
-    t138 = t131*v262
-    t139 = t131*v263
-    t140 = t134*v264
-    t141 = t137*v264
-    v266 = t127*v3 + t129*v3 + t132*v262 + t135*v2 + t136*t137 - t128*v3 - t130*v3 - t133*v2
-    v267 = t127*v4 + t130*v4 + t139*v2 + t140*v2 + t141*v3 - t128*v4 - t129*v4 - t138*v3
-    v272 = math.sqrt(v266*v266 + v267*v267)
-    t142 = v272 <= 1e-13
-    v276 = 1.0/(1e-13 if 1e-13 >= v272 else v272)
-    v277 = (1.0 if t142 else -(v267*v276))
-    t143 = v277 >= 0.0
-    v265 = t127*v2 + t128*v2 + t133*v3 + t134*t136 + t135*v3 - t129*v2 - t130*v2 - t132*v263
-    v273 = 1.0/math.sqrt(v265*v265 + v272*v272)
-    v274 = v265*v273
-    t144 = v274 >= 0.0
-    v281 = math.sqrt(0.5*abs(v277) + 0.5)
-    v278 = (0.0 if t142 else v266*v276)
-    v282 = 0.5*v278/v281
-    v283 = (v281 if t143 else v282)
-    v285 = math.sqrt(0.5*abs(v274) + 0.5)
-    v275 = v272*v273
-    v286 = 0.5*v275/v285
-    v287 = (v285 if t144 else v286)
-    v289 = v283*v287
-    t145 = v289*v289
-    v284 = (v282 if t143 else v281)
-    v290 = v284*v287
-    t146 = v290*v290
-    v288 = (v286 if t144 else v285)
-    v291 = v283*v288
-    t147 = v291*v291
-    v292 = v284*v288
-    t148 = v292*v292
-    t149 = v289 + v289
-    v270 = t127*v7 + t130*v7 + t139*v5 + t140*v5 + t141*v6 - t128*v7 - t129*v7 - t138*v6
-    t150 = t149*v270
-    t151 = t149*v292
-    t152 = v290 + v290
-    t153 = t152*v291
-    t154 = v270*v292
-    t155 = v291 + v291
-    v268 = t127*v5 + t128*v5 + t133*v6 + t135*v6 + t140*v7 - t129*v5 - t130*v5 - t139*v7
-    v269 = t127*v6 + t129*v6 + t135*v5 + t138*v7 + t141*v7 - t128*v6 - t130*v6 - t133*v5
-    v294 = t145*v269 + t147*v269 + t150*v290 + t153*v268 + t154*t155 - t146*v269 - t148*v269 - t151*v268
-    v295 = t145*v270 + t148*v270 + t149*v268*v291 + t152*v268*v292 + t155*v269*v292 - t146*v270 - t147*v270 - t149*v269*v290
-    v296 = v294*v294 + v295*v295
-    t156 = v296 <= 1e-60
-    v14 = (1.0 if abs(v10) > 0.08990000000899 else 0.0)
-    v28 = (1.0 if t11 < -5.0062499999999956e-11 else 0.0)
-    v139 = _maximum((0.0 if 0.0 >= v14 else v14), v28)
-    t157 = v139 + 1.0
-    v113 = (1.0 if v106 <= 1e-09 else 0.0)
-    v15 = (1.0 if v12 <= 8.08201e-15 else 0.0)
-    v29 = (1.0 if t11 <= 5.006249999999995e-13 else 0.0)
-    v34 = (1.0 if v33 <= 2.506253906249996e-37 else 0.0)
-    v41 = (1.0 if v40 <= 2.506253906249996e-37 else 0.0)
-    v140 = _maximum(_maximum(_maximum(_maximum(v113, v15), v29), v34), v41)
-    t158 = t157 + 4.0*v140
-    v172 = (1.0 if v165 <= 1e-09 else 0.0)
-    v48 = (1.0 if v47 <= 2.506253906249996e-37 else 0.0)
-    v55 = (1.0 if v54 <= 2.506253906249996e-37 else 0.0)
-    v198 = _maximum(_maximum(_maximum(_maximum(v15, v172), v29), v48), v55)
-    t159 = t157 + 4.0*v198
-    v226 = (1.0 if v219 <= 1e-09 else 0.0)
-    v70 = (1.0 if v69 <= 2.506253906249996e-37 else 0.0)
-    v252 = _maximum(_maximum(_maximum(_maximum(v15, v226), v29), v41), v70)
-    t160 = t157 + 4.0*v252
-    v279 = (1.0 if v272 <= 1e-09 else 0.0)
-    v77 = (1.0 if v76 <= 2.506253906249996e-37 else 0.0)
-    v305 = _maximum(_maximum(_maximum(_maximum(v15, v279), v29), v55), v77)
-    t161 = t157 + 4.0*v305
-    v30 = (1.0 if t11 <= 5.006249999999996e-19 else 0.0)
-    t162 = 1.0 - v30
-    v16 = (1.0 if v12 <= 8.082010000000002e-21 else 0.0)
-    t163 = 1.0 - v16
-    t164 = t162*t163
-    v114 = (1.0 if t47 else 0.0)
-    v132 = (1.0 if t61 else v129)
-    v133 = (0.0 if t61 else -v128)
-    v173 = (1.0 if t80 else 0.0)
-    v191 = (1.0 if t94 else v188)
-    v192 = (0.0 if t94 else -v187)
-    v227 = (1.0 if t111 else 0.0)
-    v245 = (1.0 if t125 else v242)
-    v246 = (0.0 if t125 else -v241)
-    v280 = (1.0 if t142 else 0.0)
-    v298 = (1.0 if t156 else v295)
-    v299 = (0.0 if t156 else -v294)
-    v103, v104, v105, v134, v135, v136, v163, v164, v193, v194, v195, v217, v218, v247, v248, v249, v271, v300, v301, v302 = np.arctan2([v44, v37, t45, v112, v109, v133, v58, v51, v171, v168, v192, v73, -t45, v225, v222, v246, v80, v278, v275, v299], [v43, v36, t46, v111, v108, v132, v57, v50, v170, v167, v191, v72, t46, v224, v221, v245, v79, v277, v274, v298]).tolist()
-    v137 = (t62 + v134 if v134 > 0.0 else v134 + 3.141592653589793)
-    v138 = (t62 + v136 if v136 > 0.0 else v136 + 3.141592653589793)
-    v196 = (t62 + v193 if v193 > 0.0 else v193 + 3.141592653589793)
-    v197 = (t62 + v195 if v195 > 0.0 else v195 + 3.141592653589793)
-    v250 = (t62 + v247 if v247 > 0.0 else v247 + 3.141592653589793)
-    v251 = (t62 + v249 if v249 > 0.0 else v249 + 3.141592653589793)
-    v303 = (t62 + v300 if v300 > 0.0 else v300 + 3.141592653589793)
-    v304 = (t62 + v302 if v302 > 0.0 else v302 + 3.141592653589793)
-    return [
-        v103,
-        v104,
-        v105,
-        v134,
-        v135,
-        v136,
-        v103,
-        v104,
-        v105,
-        v137,
-        -v135,
-        v138,
-        v163,
-        v164,
-        v105,
-        v193,
-        v194,
-        v195,
-        v163,
-        v164,
-        v105,
-        v196,
-        -v194,
-        v197,
-        v103,
-        v217,
-        v218,
-        v247,
-        v248,
-        v249,
-        v103,
-        v217,
-        v218,
-        v250,
-        -v248,
-        v251,
-        v163,
-        v271,
-        v218,
-        v300,
-        v301,
-        v302,
-        v163,
-        v271,
-        v218,
-        v303,
-        -v301,
-        v304,
-        t158,
-        t158,
-        t159,
-        t159,
-        t160,
-        t160,
-        t161,
-        t161,
+    """inverse kinematics, quaternion formulation, family spherical_two_intersecting: every branch; one point as Python floats, its list as float64 bytes out (raises where NumPy gives NaN/inf)"""
+    r0 = qw*qw
+    r1 = qx*qx
+    r2 = qy*qy
+    r3 = qz*qz
+    r4 = r0 + r1 + r2 + r3
+    r5 = 1.0/(0.5 if 0.5 >= r4 else r4)
+    r1 = r1*r5
+    r3 = r3*r5
+    r2 = r0*r5 - r2*r5
+    r0 = r5 + r5
+    r6 = qw*r0
+    r0 = qx*r0
+    r7 = qy*r6
+    r8 = px*px + py*py
+    r9 = pz - 0.375
+    r10 = r8 + r9*r9
+    r10 = 0.5*r10 - 0.0901
+    r11 = (-0.0899 if -0.0899 >= (_m0 := (0.0899 if 0.0899 <= r10 else r10)) else _m0)
+    r12 = 0.00808201 - r11*r11
+    r13 = math.sqrt((0.0 if 0.0 >= r12 else r12))
+    r14 = math.sqrt(5.561735261401557*abs(r11) + 0.5)
+    r15 = 5.561735261401557*r13/r14
+    r16 = r11 >= 0.0
+    r17 = (r14 if r16 else r15)
+    r18 = (r15 if r16 else r14)
+    r19 = 0.31*r17*r17 - 0.31*r18*r18
+    r19 = r19 + 0.29
+    r20 = math.sqrt((0.0 if 0.0 >= r8 else r8))
+    r21 = r19*r20
+    r19 = r19*r9
+    r22 = -0.62*r17*r18
+    r22 = r22 + 0.375
+    r22 = r22 - 0.375
+    r23 = r22*r20
+    r24 = r22*r9 - r21
+    r25 = -r19 - r23
+    r26 = r24*r24 + r25*r25
+    r27 = r26 <= 2.506253906249996e-61
+    r28 = px*r20
+    r29 = py*r20
+    r30 = -r28
+    r31 = -r29
+    r32 = r30*r30 + r31*r31
+    r33 = r32 <= 2.506253906249996e-61
+    r22 = r21 + r22*r9
+    r23 = r23 - r19
+    r19 = r22*r22 + r23*r23
+    r21 = r19 <= 2.506253906249996e-61
+    r34 = r28*r28 + r29*r29
+    r35 = r34 <= 2.506253906249996e-61
+    r15 = -r15
+    r36 = (r14 if r16 else r15)
+    r15 = (r15 if r16 else r14)
+    r16 = 0.31*r36*r36 - 0.31*r15*r15
+    r16 = r16 + 0.29
+    r14 = r20*r16
+    r37 = -0.62*r36*r15
+    r37 = r37 + 0.375
+    r37 = r37 - 0.375
+    r20 = r20*r37
+    r16 = r16*r9
+    r38 = r37*r9 - r14
+    r39 = -r20 - r16
+    r40 = r38*r38 + r39*r39
+    r41 = r40 <= 2.506253906249996e-61
+    r37 = r14 + r37*r9
+    r16 = r20 - r16
+    r20 = r37*r37 + r16*r16
+    r14 = r20 <= 2.506253906249996e-61
+    r9 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r32 else r32))
+    r30 = (1.0 if r33 else r30*r9)
+    r42 = r30 >= 0.0
+    r43 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r26 else r26))
+    r24 = (1.0 if r27 else r24*r43)
+    r44 = r24 >= 0.0
+    r45 = math.sqrt(0.5*abs(r30) + 0.5)
+    r9 = (0.0 if r33 else r31*r9)
+    r33 = 0.5*r9/r45
+    r31 = (r45 if r42 else r33)
+    r46 = math.sqrt(0.5*abs(r24) + 0.5)
+    r43 = (0.0 if r27 else r25*r43)
+    r27 = 0.5*r43/r46
+    r25 = (r46 if r44 else r27)
+    r47 = r31*r25
+    r27 = (r27 if r44 else r46)
+    r46 = r31*r27
+    r44 = r17*r47 - r18*r46
+    r48 = r44*r44
+    r33 = (r33 if r42 else r45)
+    r27 = -(r33*r27)
+    r25 = r33*r25
+    r45 = r17*r27 - r18*r25
+    r42 = r45*r45
+    r46 = r17*r46 + r18*r47
+    r47 = r46*r46
+    r25 = r17*r25 + r18*r27
+    r27 = r25*r25
+    r44 = r44 + r44
+    r49 = 2.0*qx*qz*r5 - r7
+    r50 = r44*r49
+    r51 = r44*r25
+    r52 = r45 + r45
+    r53 = r52*r46
+    r54 = r49*r25
+    r55 = r46 + r46
+    r56 = r44*r45
+    r44 = r44*r46
+    r57 = r52*r25
+    r25 = r55*r25
+    r13 = 11.123470522803114*r13
+    r11 = 11.123470522803114*r11
+    r58 = r1 + r2 - r3
+    r59 = qy*r0 + qz*r6
+    r55 = r48*r59 + r47*r59 + r50*r45 + r53*r58 + r54*r55 - r42*r59 - r27*r59 - r51*r58
+    r45 = r48*r49 + r27*r49 + r44*r58 + r57*r58 + r25*r59 - r42*r49 - r47*r49 - r56*r59
+    r60 = math.sqrt(r55*r55 + r45*r45)
+    r61 = r60 <= 1e-13
+    r62 = 1.0/(1e-13 if 1e-13 >= r60 else r60)
+    r45 = (1.0 if r61 else -(r62*r45))
+    r63 = r45 >= 0.0
+    r54 = r48*r58 + r42*r58 + r51*r59 + r52*r54 + r53*r59 - r47*r58 - r27*r58 - r50*r46
+    r52 = 1.0/math.sqrt(r60*r60 + r54*r54)
+    r54 = r52*r54
+    r50 = r54 >= 0.0
+    r46 = math.sqrt(0.5*abs(r45) + 0.5)
+    r62 = (0.0 if r61 else r62*r55)
+    r55 = 0.5*r62/r46
+    r64 = (r46 if r63 else r55)
+    r65 = math.sqrt(0.5*abs(r54) + 0.5)
+    r52 = r60*r52
+    r66 = 0.5*r52/r65
+    r67 = (r65 if r50 else r66)
+    r68 = r64*r67
+    r69 = r68*r68
+    r55 = (r55 if r63 else r46)
+    r67 = r55*r67
+    r46 = r67*r67
+    r66 = (r66 if r50 else r65)
+    r64 = r64*r66
+    r65 = r64*r64
+    r66 = r55*r66
+    r55 = r66*r66
+    r68 = r68 + r68
+    r7 = qz*r0 + r7
+    r6 = 2.0*qy*qz*r5 - qx*r6
+    r2 = r3 + r2 - r1
+    r3 = r48*r2 + r27*r2 + r44*r7 + r57*r7 + r25*r6 - r42*r2 - r47*r2 - r56*r6
+    r1 = r68*r3
+    r5 = r68*r66
+    r0 = r67 + r67
+    r50 = r0*r64
+    r63 = r3*r66
+    r70 = r64 + r64
+    r57 = r48*r7 + r42*r7 + r51*r6 + r53*r6 + r57*r2 - r47*r7 - r27*r7 - r44*r2
+    r25 = r48*r6 + r47*r6 + r53*r7 + r56*r2 + r25*r2 - r42*r6 - r27*r6 - r51*r7
+    r63 = r69*r25 + r65*r25 + r1*r67 + r50*r57 + r63*r70 - r46*r25 - r55*r25 - r5*r57
+    r25 = r69*r3 + r55*r3 + r68*r57*r64 + r0*r57*r66 + r70*r25*r66 - r46*r3 - r65*r3 - r68*r25*r67
+    r57 = r63*r63 + r25*r25
+    r57 = r57 <= 1e-60
+    r70 = -3.141592653589793
+    r0 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r34 else r34))
+    r28 = (1.0 if r35 else r28*r0)
+    r3 = r28 >= 0.0
+    r68 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r19 else r19))
+    r22 = (1.0 if r21 else r22*r68)
+    r55 = r22 >= 0.0
+    r66 = math.sqrt(0.5*abs(r28) + 0.5)
+    r0 = (0.0 if r35 else r29*r0)
+    r35 = 0.5*r0/r66
+    r29 = (r66 if r3 else r35)
+    r65 = math.sqrt(0.5*abs(r22) + 0.5)
+    r68 = (0.0 if r21 else r23*r68)
+    r21 = 0.5*r68/r65
+    r23 = (r65 if r55 else r21)
+    r64 = r29*r23
+    r21 = (r21 if r55 else r65)
+    r65 = r29*r21
+    r55 = r64*r17 - r65*r18
+    r46 = r55*r55
+    r35 = (r35 if r3 else r66)
+    r21 = -(r35*r21)
+    r23 = r35*r23
+    r66 = r21*r17 - r23*r18
+    r3 = r66*r66
+    r65 = r64*r18 + r65*r17
+    r64 = r65*r65
+    r23 = r21*r18 + r23*r17
+    r21 = r23*r23
+    r55 = r55 + r55
+    r18 = r55*r49
+    r17 = r55*r23
+    r67 = r66 + r66
+    r69 = r67*r65
+    r50 = r23*r49
+    r5 = r65 + r65
+    r1 = r55*r66
+    r55 = r55*r65
+    r56 = r67*r23
+    r23 = r5*r23
+    r5 = r46*r59 + r64*r59 + r18*r66 + r69*r58 + r50*r5 - r3*r59 - r21*r59 - r17*r58
+    r66 = r46*r49 + r21*r49 + r55*r58 + r56*r58 + r23*r59 - r3*r49 - r64*r49 - r1*r59
+    r53 = math.sqrt(r5*r5 + r66*r66)
+    r51 = r53 <= 1e-13
+    r27 = 1.0/(1e-13 if 1e-13 >= r53 else r53)
+    r66 = (1.0 if r51 else -(r66*r27))
+    r47 = r66 >= 0.0
+    r50 = r46*r58 + r3*r58 + r17*r59 + r67*r50 + r69*r59 - r64*r58 - r21*r58 - r18*r65
+    r67 = 1.0/math.sqrt(r50*r50 + r53*r53)
+    r50 = r50*r67
+    r18 = r50 >= 0.0
+    r65 = math.sqrt(0.5*abs(r66) + 0.5)
+    r27 = (0.0 if r51 else r5*r27)
+    r5 = 0.5*r27/r65
+    r42 = (r65 if r47 else r5)
+    r48 = math.sqrt(0.5*abs(r50) + 0.5)
+    r67 = r53*r67
+    r44 = 0.5*r67/r48
+    r71 = (r48 if r18 else r44)
+    r72 = r42*r71
+    r73 = r72*r72
+    r5 = (r5 if r47 else r65)
+    r71 = r5*r71
+    r65 = r71*r71
+    r44 = (r44 if r18 else r48)
+    r42 = r42*r44
+    r48 = r42*r42
+    r44 = r5*r44
+    r5 = r44*r44
+    r72 = r72 + r72
+    r18 = r46*r2 + r21*r2 + r55*r7 + r56*r7 + r23*r6 - r3*r2 - r64*r2 - r1*r6
+    r47 = r72*r18
+    r74 = r72*r44
+    r75 = r71 + r71
+    r76 = r75*r42
+    r77 = r18*r44
+    r78 = r42 + r42
+    r56 = r46*r7 + r3*r7 + r17*r6 + r69*r6 + r56*r2 - r64*r7 - r21*r7 - r55*r2
+    r23 = r46*r6 + r64*r6 + r69*r7 + r1*r2 + r23*r2 - r3*r6 - r21*r6 - r17*r7
+    r77 = r73*r23 + r48*r23 + r47*r71 + r76*r56 + r77*r78 - r65*r23 - r5*r23 - r74*r56
+    r23 = r73*r18 + r5*r18 + r72*r56*r42 + r75*r56*r44 + r78*r23*r44 - r65*r18 - r48*r18 - r72*r23*r71
+    r56 = r77*r77 + r23*r23
+    r56 = r56 <= 1e-60
+    r78 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r40 else r40))
+    r38 = (1.0 if r41 else r38*r78)
+    r75 = r38 >= 0.0
+    r18 = math.sqrt(0.5*abs(r38) + 0.5)
+    r78 = (0.0 if r41 else r39*r78)
+    r41 = 0.5*r78/r18
+    r39 = (r18 if r75 else r41)
+    r72 = r39*r31
+    r41 = (r41 if r75 else r18)
+    r31 = r41*r31
+    r18 = r72*r36 - r31*r15
+    r75 = r18*r18
+    r41 = -(r41*r33)
+    r39 = r39*r33
+    r33 = r41*r36 - r39*r15
+    r5 = r33*r33
+    r31 = r72*r15 + r31*r36
+    r72 = r31*r31
+    r39 = r41*r15 + r39*r36
+    r41 = r39*r39
+    r18 = r18 + r18
+    r44 = r18*r49
+    r48 = r18*r39
+    r42 = r33 + r33
+    r65 = r42*r31
+    r71 = r39*r49
+    r73 = r31 + r31
+    r76 = r18*r33
+    r18 = r18*r31
+    r74 = r42*r39
+    r39 = r73*r39
+    r73 = r44*r33 + r65*r58 + r71*r73 + r75*r59 + r72*r59 - r48*r58 - r5*r59 - r41*r59
+    r33 = r18*r58 + r74*r58 + r39*r59 + r75*r49 + r41*r49 - r76*r59 - r5*r49 - r72*r49
+    r47 = math.sqrt(r73*r73 + r33*r33)
+    r1 = r47 <= 1e-13
+    r69 = 1.0/(1e-13 if 1e-13 >= r47 else r47)
+    r33 = (1.0 if r1 else -(r33*r69))
+    r17 = r33 >= 0.0
+    r71 = r48*r59 + r42*r71 + r65*r59 + r75*r58 + r5*r58 - r44*r31 - r72*r58 - r41*r58
+    r42 = 1.0/math.sqrt(r71*r71 + r47*r47)
+    r71 = r71*r42
+    r44 = r71 >= 0.0
+    r31 = math.sqrt(0.5*abs(r33) + 0.5)
+    r69 = (0.0 if r1 else r73*r69)
+    r73 = 0.5*r69/r31
+    r21 = (r31 if r17 else r73)
+    r64 = math.sqrt(0.5*abs(r71) + 0.5)
+    r42 = r47*r42
+    r3 = 0.5*r42/r64
+    r46 = (r64 if r44 else r3)
+    r55 = r21*r46
+    r79 = r55*r55
+    r73 = (r73 if r17 else r31)
+    r46 = r73*r46
+    r31 = r46*r46
+    r3 = (r3 if r44 else r64)
+    r21 = r21*r3
+    r64 = r21*r21
+    r3 = r73*r3
+    r73 = r3*r3
+    r55 = r55 + r55
+    r44 = r18*r7 + r74*r7 + r39*r6 + r75*r2 + r41*r2 - r76*r6 - r5*r2 - r72*r2
+    r17 = r55*r44
+    r80 = r55*r3
+    r81 = r46 + r46
+    r82 = r81*r21
+    r83 = r44*r3
+    r84 = r21 + r21
+    r74 = r48*r6 + r65*r6 + r74*r2 + r75*r7 + r5*r7 - r18*r2 - r72*r7 - r41*r7
+    r39 = r65*r7 + r76*r2 + r39*r2 + r75*r6 + r72*r6 - r48*r7 - r5*r6 - r41*r6
+    r83 = r79*r39 + r64*r39 + r17*r46 + r82*r74 + r83*r84 - r31*r39 - r73*r39 - r80*r74
+    r39 = r79*r44 + r73*r44 + r55*r74*r21 + r81*r74*r3 + r84*r39*r3 - r31*r44 - r64*r44 - r55*r39*r46
+    r74 = r83*r83 + r39*r39
+    r74 = r74 <= 1e-60
+    r84 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r20 else r20))
+    r37 = (1.0 if r14 else r37*r84)
+    r81 = r37 >= 0.0
+    r44 = math.sqrt(0.5*abs(r37) + 0.5)
+    r84 = (0.0 if r14 else r16*r84)
+    r14 = 0.5*r84/r44
+    r16 = (r44 if r81 else r14)
+    r55 = r29*r16
+    r14 = (r14 if r81 else r44)
+    r29 = r29*r14
+    r44 = r55*r36 - r29*r15
+    r81 = r44*r44
+    r14 = -(r35*r14)
+    r16 = r35*r16
+    r35 = r14*r36 - r16*r15
+    r73 = r35*r35
+    r29 = r55*r15 + r29*r36
+    r55 = r29*r29
+    r16 = r14*r15 + r16*r36
+    r14 = r16*r16
+    r44 = r44 + r44
+    r15 = r44*r49
+    r36 = r44*r16
+    r3 = r35 + r35
+    r64 = r3*r29
+    r21 = r16*r49
+    r31 = r29 + r29
+    r46 = r44*r35
+    r44 = r44*r29
+    r79 = r3*r16
+    r16 = r31*r16
+    r31 = r81*r59 + r55*r59 + r15*r35 + r64*r58 + r21*r31 - r73*r59 - r14*r59 - r36*r58
+    r49 = r81*r49 + r14*r49 + r44*r58 + r79*r58 + r16*r59 - r73*r49 - r55*r49 - r46*r59
+    r35 = math.sqrt(r31*r31 + r49*r49)
+    r82 = r35 <= 1e-13
+    r80 = 1.0/(1e-13 if 1e-13 >= r35 else r35)
+    r49 = (1.0 if r82 else -(r49*r80))
+    r17 = r49 >= 0.0
+    r21 = r81*r58 + r73*r58 + r36*r59 + r3*r21 + r64*r59 - r55*r58 - r14*r58 - r15*r29
+    r3 = 1.0/math.sqrt(r21*r21 + r35*r35)
+    r21 = r21*r3
+    r15 = r21 >= 0.0
+    r29 = math.sqrt(0.5*abs(r49) + 0.5)
+    r80 = (0.0 if r82 else r31*r80)
+    r31 = 0.5*r80/r29
+    r59 = (r29 if r17 else r31)
+    r58 = math.sqrt(0.5*abs(r21) + 0.5)
+    r3 = r35*r3
+    r76 = 0.5*r3/r58
+    r65 = (r58 if r15 else r76)
+    r48 = r59*r65
+    r41 = r48*r48
+    r31 = (r31 if r17 else r29)
+    r65 = r31*r65
+    r29 = r65*r65
+    r76 = (r76 if r15 else r58)
+    r59 = r59*r76
+    r58 = r59*r59
+    r76 = r31*r76
+    r31 = r76*r76
+    r48 = r48 + r48
+    r15 = r81*r2 + r14*r2 + r44*r7 + r79*r7 + r16*r6 - r73*r2 - r55*r2 - r46*r6
+    r17 = r48*r15
+    r72 = r48*r76
+    r5 = r65 + r65
+    r75 = r5*r59
+    r18 = r15*r76
+    r85 = r59 + r59
+    r79 = r81*r7 + r73*r7 + r36*r6 + r64*r6 + r79*r2 - r55*r7 - r14*r7 - r44*r2
+    r16 = r81*r6 + r55*r6 + r64*r7 + r46*r2 + r16*r2 - r73*r6 - r14*r6 - r36*r7
+    r18 = r41*r16 + r58*r16 + r17*r65 + r75*r79 + r18*r85 - r29*r16 - r31*r16 - r72*r79
+    r16 = r41*r15 + r31*r15 + r48*r79*r59 + r5*r79*r76 + r85*r16*r76 - r29*r15 - r58*r15 - r48*r16*r65
+    r79 = r18*r18 + r16*r16
+    r79 = r79 <= 1e-60
+    r10 = (1.0 if abs(r10) > 0.08990000000899 else 0.0)
+    r85 = (1.0 if r8 < -5.0062499999999956e-11 else 0.0)
+    r85 = (_m1 if (_m1 := (0.0 if 0.0 >= r10 else r10)) >= r85 else r85 if r85 >= _m1 else math.nan)
+    r85 = r85 + 1.0
+    r60 = (1.0 if r60 <= 1e-09 else 0.0)
+    r10 = (1.0 if r12 <= 8.08201e-15 else 0.0)
+    r5 = (1.0 if r8 <= 5.006249999999995e-13 else 0.0)
+    r26 = (1.0 if r26 <= 2.506253906249996e-37 else 0.0)
+    r32 = (1.0 if r32 <= 2.506253906249996e-37 else 0.0)
+    r26 = (_m4 if (_m4 := (_m3 if (_m3 := (_m2 if (_m2 := (r60 if r60 >= r10 else r10 if r10 >= r60 else math.nan)) >= r5 else r5 if r5 >= _m2 else math.nan)) >= r26 else r26 if r26 >= _m3 else math.nan)) >= r32 else r32 if r32 >= _m4 else math.nan)
+    r26 = r85 + 4.0*r26
+    r53 = (1.0 if r53 <= 1e-09 else 0.0)
+    r19 = (1.0 if r19 <= 2.506253906249996e-37 else 0.0)
+    r34 = (1.0 if r34 <= 2.506253906249996e-37 else 0.0)
+    r19 = (_m7 if (_m7 := (_m6 if (_m6 := (_m5 if (_m5 := (r10 if r10 >= r53 else r53 if r53 >= r10 else math.nan)) >= r5 else r5 if r5 >= _m5 else math.nan)) >= r19 else r19 if r19 >= _m6 else math.nan)) >= r34 else r34 if r34 >= _m7 else math.nan)
+    r19 = r85 + 4.0*r19
+    r47 = (1.0 if r47 <= 1e-09 else 0.0)
+    r40 = (1.0 if r40 <= 2.506253906249996e-37 else 0.0)
+    r40 = (_m10 if (_m10 := (_m9 if (_m9 := (_m8 if (_m8 := (r10 if r10 >= r47 else r47 if r47 >= r10 else math.nan)) >= r5 else r5 if r5 >= _m8 else math.nan)) >= r32 else r32 if r32 >= _m9 else math.nan)) >= r40 else r40 if r40 >= _m10 else math.nan)
+    r40 = r85 + 4.0*r40
+    r35 = (1.0 if r35 <= 1e-09 else 0.0)
+    r20 = (1.0 if r20 <= 2.506253906249996e-37 else 0.0)
+    r20 = (_m13 if (_m13 := (_m12 if (_m12 := (_m11 if (_m11 := (r10 if r10 >= r35 else r35 if r35 >= r10 else math.nan)) >= r5 else r5 if r5 >= _m11 else math.nan)) >= r34 else r34 if r34 >= _m12 else math.nan)) >= r20 else r20 if r20 >= _m13 else math.nan)
+    r20 = r85 + 4.0*r20
+    r8 = (1.0 if r8 <= 5.006249999999996e-19 else 0.0)
+    r8 = 1.0 - r8
+    r12 = (1.0 if r12 <= 8.082010000000002e-21 else 0.0)
+    r12 = 1.0 - r12
+    r85 = r8*r12
+    r9 = math.atan2(r9, r30)
+    r43 = math.atan2(r43, r24)
+    r24 = math.atan2(r13, r11)
+    r61 = (1.0 if r61 else 0.0)
+    r25 = (1.0 if r57 else r25)
+    r57 = (0.0 if r57 else -r63)
+    r62 = math.atan2(r62, r45)
+    r52 = math.atan2(r52, r54)
+    r57 = math.atan2(r57, r25)
+    r25 = (r70 + r62 if r62 > 0.0 else r62 + 3.141592653589793)
+    r54 = (r70 + r57 if r57 > 0.0 else r57 + 3.141592653589793)
+    r0 = math.atan2(r0, r28)
+    r68 = math.atan2(r68, r22)
+    r51 = (1.0 if r51 else 0.0)
+    r23 = (1.0 if r56 else r23)
+    r56 = (0.0 if r56 else -r77)
+    r27 = math.atan2(r27, r66)
+    r67 = math.atan2(r67, r50)
+    r56 = math.atan2(r56, r23)
+    r23 = (r70 + r27 if r27 > 0.0 else r27 + 3.141592653589793)
+    r50 = (r70 + r56 if r56 > 0.0 else r56 + 3.141592653589793)
+    r78 = math.atan2(r78, r38)
+    r11 = math.atan2(-r13, r11)
+    r1 = (1.0 if r1 else 0.0)
+    r39 = (1.0 if r74 else r39)
+    r74 = (0.0 if r74 else -r83)
+    r69 = math.atan2(r69, r33)
+    r42 = math.atan2(r42, r71)
+    r74 = math.atan2(r74, r39)
+    r39 = (r70 + r69 if r69 > 0.0 else r69 + 3.141592653589793)
+    r71 = (r70 + r74 if r74 > 0.0 else r74 + 3.141592653589793)
+    r84 = math.atan2(r84, r37)
+    r82 = (1.0 if r82 else 0.0)
+    r16 = (1.0 if r79 else r16)
+    r79 = (0.0 if r79 else -r18)
+    r80 = math.atan2(r80, r49)
+    r3 = math.atan2(r3, r21)
+    r79 = math.atan2(r79, r16)
+    r16 = (r70 + r80 if r80 > 0.0 else r80 + 3.141592653589793)
+    r70 = (r70 + r79 if r79 > 0.0 else r79 + 3.141592653589793)
+    return _PACK_IK(
+        r9,
+        r43,
+        r24,
+        r62,
+        r52,
+        r57,
+        r9,
+        r43,
+        r24,
+        r25,
+        -r52,
+        r54,
+        r0,
+        r68,
+        r24,
+        r27,
+        r67,
+        r56,
+        r0,
+        r68,
+        r24,
+        r23,
+        -r67,
+        r50,
+        r9,
+        r78,
+        r11,
+        r69,
+        r42,
+        r74,
+        r9,
+        r78,
+        r11,
+        r39,
+        -r42,
+        r71,
+        r0,
+        r84,
+        r11,
+        r80,
+        r3,
+        r79,
+        r0,
+        r84,
+        r11,
+        r16,
+        -r3,
+        r70,
+        r26,
+        r26,
+        r19,
+        r19,
+        r40,
+        r40,
+        r20,
+        r20,
         1.0,
-        1.0 - v114,
-        t162,
-        t162*(1.0 - v173),
-        t163,
-        t163*(1.0 - v227),
-        t164,
-        t164*(1.0 - v280),
-        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 707548.5849042453) else 1.0),
-    ]
+        1.0 - r61,
+        r8,
+        r8*(1.0 - r51),
+        r12,
+        r12*(1.0 - r1),
+        r85,
+        r85*(1.0 - r82),
+        (0.0 if (abs(r4 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 707548.5849042453) else 1.0),
+    )
 
 
-# ops: mul=642 add=410 neg=24 div=31 sqrt=31 trig=1 (atan2=1) cmp=108 (one np.arctan2 of 20 angles)
+# ops: mul=642 add=410 neg=24 div=31 sqrt=31 trig=20 (atan2=20) cmp=125
 def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
-    """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    t0 = qw*qw
-    t1 = qx*qx
-    t2 = qy*qy
-    t3 = qz*qz
-    v0 = t0 + t1 + t2 + t3
-    v1 = 1.0/(0.5 if 0.5 >= v0 else v0)
-    t4 = t1*v1
-    t5 = t2*v1
-    t6 = -t5
-    t7 = t0*v1
-    t8 = t3*v1
-    t9 = t7 - t8
-    t10 = v1 + v1
-    t11 = qw*t10
-    t12 = qz*t11
-    t13 = qx*t10
-    t14 = qy*t13
-    t15 = qy*t11
-    t16 = pz*t12
-    t17 = pz*t14
-    t18 = pz*t7
-    t19 = pz*t8
-    t20 = qz*t13
-    t21 = pz*t4 - pz*t5
-    t22 = -t4
-    t23 = qx*t11
-    t24 = qy*qz*t10
-    v10 = t23 + t24
-    v3 = t12 + t14
-    v4 = 2.0*qx*qz*v1 - t15
-    v9 = t22 + t5 + t9
-    v17 = v10*v3 - v4*v9
-    v2 = t4 + t6 + t9
-    v8 = 2.0*qx*qy*v1 - t12
-    v18 = v4*v8 - v10*v2
-    v19 = v2*v9 - v3*v8
-    v20 = v17*v17 + v18*v18 + v19*v19
-    t25 = 1.0/v20
-    t26 = t25*v17
-    t27 = t25*v18
-    t28 = t25*v19
-    v6 = px*t15 + t18 + t21 - px*t20 - t19
-    v7 = px*t12 + px*t14 + py*t5 + py*t8 - py*t4 - py*t7
-    v14 = v3*v7 - v4*v6
-    v11 = py*t23 + py*t24 + t19 + t21 - t18
-    v12 = t17 - px*t23 - px*t24 - t16
-    v13 = px*t5 + px*t7 + py*t12 - px*t4 - px*t8 - py*t14
-    v5 = 2.0*py*qx*qz*v1 - py*t15 - t16 - t17
-    v15 = v4*v5 - v2*v7
-    v16 = v2*v6 - v3*v5
-    v21 = t26*v11 + t26*v16*v9 + t27*v10*v14 + t27*v12 + t28*v13 + t28*v15*v8 - t26*v10*v15 - t27*v16*v8 - t28*v14*v9
-    v22 = v14 + v2*v21
-    v23 = v15 + v21*v3
-    t29 = v22*v22 + v23*v23
-    v24 = v16 + v21*v4
-    v28 = v24 - 0.375
-    v29 = t29 + v28*v28
-    v30 = 0.5*v29 - 0.0901
-    v31 = (-0.0899 if -0.0899 >= (_m0 := (0.0899 if 0.0899 <= v30 else v30)) else _m0)
-    v32 = 0.00808201 - v31*v31
-    v33 = math.sqrt((0.0 if 0.0 >= v32 else v32))
-    v37 = math.sqrt(5.561735261401557*abs(v31) + 0.5)
-    t30 = 5.561735261401557*v33/v37
-    t31 = v31 >= 0.0
-    v40 = (t30 if t31 else v37)
-    t32 = v40*v40
-    v39 = (v37 if t31 else t30)
-    t33 = v39*v39
-    v42 = 0.375*t32 + 0.375*t33 - 0.62*v39*v40
-    v43 = v42 - 0.375
-    t34 = v28*v43
-    v41 = 0.6*t33 - 0.02*t32
-    v45 = math.sqrt((0.0 if 0.0 >= t29 else t29))
-    t35 = v41*v45
-    t36 = v28*v41
-    t37 = v43*v45
-    v49 = t34 - t35
-    v50 = -t36 - t37
-    v51 = v49*v49 + v50*v50
-    t38 = v51 <= 2.506253906249996e-61
-    t39 = v22*v45
-    t40 = v23*v45
-    v56 = -t39
-    v57 = -t40
-    v58 = v56*v56 + v57*v57
-    t41 = v58 <= 2.506253906249996e-61
-    v63 = t34 + t35
-    v64 = t37 - t36
-    v65 = v63*v63 + v64*v64
-    t42 = v65 <= 2.506253906249996e-61
-    v72 = t39*t39 + t40*t40
-    t43 = v72 <= 2.506253906249996e-61
-    v77 = -t30
-    v79 = (v77 if t31 else v37)
-    t44 = v79*v79
-    v78 = (v37 if t31 else v77)
-    t45 = v78*v78
-    v81 = 0.375*t44 + 0.375*t45 - 0.62*v78*v79
-    v82 = v81 - 0.375
-    t46 = v28*v82
-    v80 = 0.6*t45 - 0.02*t44
-    t47 = v45*v80
-    t48 = v28*v80
-    t49 = v45*v82
-    v83 = t46 - t47
-    v84 = -t48 - t49
-    v85 = v83*v83 + v84*v84
-    t50 = v85 <= 2.506253906249996e-61
-    v90 = t46 + t47
-    v91 = t49 - t48
-    v92 = v90*v90 + v91*v91
-    t51 = v92 <= 2.506253906249996e-61
-    v60 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v58 else v58))
-    v61 = (1.0 if t41 else v56*v60)
-    t52 = v61 >= 0.0
-    v53 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v51 else v51))
-    v54 = (1.0 if t38 else v49*v53)
-    t53 = v54 >= 0.0
-    v101 = math.sqrt(0.5*abs(v54) + 0.5)
-    v55 = (0.0 if t38 else v50*v53)
-    v102 = 0.5*v55/v101
-    v103 = (v101 if t53 else v102)
-    v97 = math.sqrt(0.5*abs(v61) + 0.5)
-    v62 = (0.0 if t41 else v57*v60)
-    v98 = 0.5*v62/v97
-    v99 = (v97 if t52 else v98)
-    v105 = v103*v99
-    v104 = (v102 if t53 else v101)
-    v107 = v104*v99
-    v109 = v105*v39 - v107*v40
-    t54 = v109*v109
-    v100 = (v98 if t52 else v97)
-    v106 = -(v100*v104)
-    v108 = v100*v103
-    v110 = v106*v39 - v108*v40
-    t55 = v110*v110
-    v111 = v105*v40 + v107*v39
-    t56 = v111*v111
-    v112 = v106*v40 + v108*v39
-    t57 = v112*v112
-    t58 = v109 + v109
-    t59 = t58*v4
-    t60 = t58*v112
-    t61 = v110 + v110
-    t62 = t61*v111
-    t63 = v112*v4
-    t64 = v111 + v111
-    t65 = t58*v110
-    t66 = t58*v111
-    t67 = t61*v112
-    t68 = t64*v112
-    t69 = 11.123470522803114*v33
-    t70 = 11.123470522803114*v31
-    v114 = t54*v3 + t56*v3 + t59*v110 + t62*v2 + t63*t64 - t55*v3 - t57*v3 - t60*v2
-    v115 = t54*v4 + t57*v4 + t66*v2 + t67*v2 + t68*v3 - t55*v4 - t56*v4 - t65*v3
-    v122 = math.sqrt(v114*v114 + v115*v115)
-    t71 = v122 <= 1e-13
-    v126 = 1.0/(1e-13 if 1e-13 >= v122 else v122)
-    v127 = (1.0 if t71 else -(v115*v126))
-    t72 = v127 >= 0.0
-    v113 = t54*v2 + t55*v2 + t60*v3 + t61*t63 + t62*v3 - t56*v2 - t57*v2 - t59*v111
-    v123 = 1.0/math.sqrt(v113*v113 + v122*v122)
-    v124 = v113*v123
-    t73 = v124 >= 0.0
-    v131 = math.sqrt(0.5*abs(v127) + 0.5)
-    v128 = (0.0 if t71 else v114*v126)
-    v132 = 0.5*v128/v131
-    v133 = (v131 if t72 else v132)
-    v135 = math.sqrt(0.5*abs(v124) + 0.5)
-    v125 = v122*v123
-    v136 = 0.5*v125/v135
-    v137 = (v135 if t73 else v136)
-    v139 = v133*v137
-    t74 = v139*v139
-    v134 = (v132 if t72 else v131)
-    v140 = v134*v137
-    t75 = v140*v140
-    v138 = (v136 if t73 else v135)
-    v141 = v133*v138
-    t76 = v141*v141
-    v142 = v134*v138
-    t77 = v142*v142
-    t78 = v139 + v139
-    v25 = t15 + t20
-    v26 = 2.0*qy*qz*v1 - t23
-    v27 = t22 + t6 + t7 + t8
-    v118 = t54*v27 + t57*v27 + t66*v25 + t67*v25 + t68*v26 - t55*v27 - t56*v27 - t65*v26
-    t79 = t78*v118
-    t80 = t78*v142
-    t81 = v140 + v140
-    t82 = t81*v141
-    t83 = v118*v142
-    t84 = v141 + v141
-    v116 = t54*v25 + t55*v25 + t60*v26 + t62*v26 + t67*v27 - t56*v25 - t57*v25 - t66*v27
-    v117 = t54*v26 + t56*v26 + t62*v25 + t65*v27 + t68*v27 - t55*v26 - t57*v26 - t60*v25
-    v144 = t74*v117 + t76*v117 + t79*v140 + t82*v116 + t83*t84 - t75*v117 - t77*v117 - t80*v116
-    v145 = t74*v118 + t77*v118 + t78*v116*v141 + t81*v116*v142 + t84*v117*v142 - t75*v118 - t76*v118 - t78*v117*v140
-    v146 = v144*v144 + v145*v145
-    t85 = v146 <= 1e-60
-    t86 = -3.141592653589793
-    v74 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v72 else v72))
-    v75 = (1.0 if t43 else t39*v74)
-    t87 = v75 >= 0.0
-    v67 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v65 else v65))
-    v68 = (1.0 if t42 else v63*v67)
-    t88 = v68 >= 0.0
-    v157 = math.sqrt(0.5*abs(v75) + 0.5)
-    v76 = (0.0 if t43 else t40*v74)
-    v158 = 0.5*v76/v157
-    v159 = (v157 if t87 else v158)
-    v161 = math.sqrt(0.5*abs(v68) + 0.5)
-    v69 = (0.0 if t42 else v64*v67)
-    v162 = 0.5*v69/v161
-    v163 = (v161 if t88 else v162)
-    v165 = v159*v163
-    v164 = (v162 if t88 else v161)
-    v167 = v159*v164
-    v169 = v165*v39 - v167*v40
-    t89 = v169*v169
-    v160 = (v158 if t87 else v157)
-    v166 = -(v160*v164)
-    v168 = v160*v163
-    v170 = v166*v39 - v168*v40
-    t90 = v170*v170
-    v171 = v165*v40 + v167*v39
-    t91 = v171*v171
-    v172 = v166*v40 + v168*v39
-    t92 = v172*v172
-    t93 = v169 + v169
-    t94 = t93*v4
-    t95 = t93*v172
-    t96 = v170 + v170
-    t97 = t96*v171
-    t98 = v172*v4
-    t99 = v171 + v171
-    t100 = t93*v170
-    t101 = t93*v171
-    t102 = t96*v172
-    t103 = t99*v172
-    v174 = t89*v3 + t91*v3 + t94*v170 + t97*v2 + t98*t99 - t90*v3 - t92*v3 - t95*v2
-    v175 = t101*v2 + t102*v2 + t103*v3 + t89*v4 + t92*v4 - t100*v3 - t90*v4 - t91*v4
-    v181 = math.sqrt(v174*v174 + v175*v175)
-    t104 = v181 <= 1e-13
-    v185 = 1.0/(1e-13 if 1e-13 >= v181 else v181)
-    v186 = (1.0 if t104 else -(v175*v185))
-    t105 = v186 >= 0.0
-    v173 = t89*v2 + t90*v2 + t95*v3 + t96*t98 + t97*v3 - t91*v2 - t92*v2 - t94*v171
-    v182 = 1.0/math.sqrt(v173*v173 + v181*v181)
-    v183 = v173*v182
-    t106 = v183 >= 0.0
-    v190 = math.sqrt(0.5*abs(v186) + 0.5)
-    v187 = (0.0 if t104 else v174*v185)
-    v191 = 0.5*v187/v190
-    v192 = (v190 if t105 else v191)
-    v194 = math.sqrt(0.5*abs(v183) + 0.5)
-    v184 = v181*v182
-    v195 = 0.5*v184/v194
-    v196 = (v194 if t106 else v195)
-    v198 = v192*v196
-    t107 = v198*v198
-    v193 = (v191 if t105 else v190)
-    v199 = v193*v196
-    t108 = v199*v199
-    v197 = (v195 if t106 else v194)
-    v200 = v192*v197
-    t109 = v200*v200
-    v201 = v193*v197
-    t110 = v201*v201
-    t111 = v198 + v198
-    v178 = t101*v25 + t102*v25 + t103*v26 + t89*v27 + t92*v27 - t100*v26 - t90*v27 - t91*v27
-    t112 = t111*v178
-    t113 = t111*v201
-    t114 = v199 + v199
-    t115 = t114*v200
-    t116 = v178*v201
-    t117 = v200 + v200
-    v176 = t102*v27 + t89*v25 + t90*v25 + t95*v26 + t97*v26 - t101*v27 - t91*v25 - t92*v25
-    v177 = t100*v27 + t103*v27 + t89*v26 + t91*v26 + t97*v25 - t90*v26 - t92*v26 - t95*v25
-    v203 = t107*v177 + t109*v177 + t112*v199 + t115*v176 + t116*t117 - t108*v177 - t110*v177 - t113*v176
-    v204 = t107*v178 + t110*v178 + t111*v176*v200 + t114*v176*v201 + t117*v177*v201 - t108*v178 - t109*v178 - t111*v177*v199
-    v205 = v203*v203 + v204*v204
-    t118 = v205 <= 1e-60
-    v87 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v85 else v85))
-    v88 = (1.0 if t50 else v83*v87)
-    t119 = v88 >= 0.0
-    v215 = math.sqrt(0.5*abs(v88) + 0.5)
-    v89 = (0.0 if t50 else v84*v87)
-    v216 = 0.5*v89/v215
-    v217 = (v215 if t119 else v216)
-    v219 = v217*v99
-    v218 = (v216 if t119 else v215)
-    v221 = v218*v99
-    v223 = v219*v78 - v221*v79
-    t120 = v223*v223
-    v220 = -(v100*v218)
-    v222 = v100*v217
-    v224 = v220*v78 - v222*v79
-    t121 = v224*v224
-    v225 = v219*v79 + v221*v78
-    t122 = v225*v225
-    v226 = v220*v79 + v222*v78
-    t123 = v226*v226
-    t124 = v223 + v223
-    t125 = t124*v4
-    t126 = t124*v226
-    t127 = v224 + v224
-    t128 = t127*v225
-    t129 = v226*v4
-    t130 = v225 + v225
-    t131 = t124*v224
-    t132 = t124*v225
-    t133 = t127*v226
-    t134 = t130*v226
-    v228 = t120*v3 + t122*v3 + t125*v224 + t128*v2 + t129*t130 - t121*v3 - t123*v3 - t126*v2
-    v229 = t120*v4 + t123*v4 + t132*v2 + t133*v2 + t134*v3 - t121*v4 - t122*v4 - t131*v3
-    v235 = math.sqrt(v228*v228 + v229*v229)
-    t135 = v235 <= 1e-13
-    v239 = 1.0/(1e-13 if 1e-13 >= v235 else v235)
-    v240 = (1.0 if t135 else -(v229*v239))
-    t136 = v240 >= 0.0
-    v227 = t120*v2 + t121*v2 + t126*v3 + t127*t129 + t128*v3 - t122*v2 - t123*v2 - t125*v225
-    v236 = 1.0/math.sqrt(v227*v227 + v235*v235)
-    v237 = v227*v236
-    t137 = v237 >= 0.0
-    v244 = math.sqrt(0.5*abs(v240) + 0.5)
-    v241 = (0.0 if t135 else v228*v239)
-    v245 = 0.5*v241/v244
-    v246 = (v244 if t136 else v245)
-    v248 = math.sqrt(0.5*abs(v237) + 0.5)
-    v238 = v235*v236
-    v249 = 0.5*v238/v248
-    v250 = (v248 if t137 else v249)
-    v252 = v246*v250
-    t138 = v252*v252
-    v247 = (v245 if t136 else v244)
-    v253 = v247*v250
-    t139 = v253*v253
-    v251 = (v249 if t137 else v248)
-    v254 = v246*v251
-    t140 = v254*v254
-    v255 = v247*v251
-    t141 = v255*v255
-    t142 = v252 + v252
-    v232 = t120*v27 + t123*v27 + t132*v25 + t133*v25 + t134*v26 - t121*v27 - t122*v27 - t131*v26
-    t143 = t142*v232
-    t144 = t142*v255
-    t145 = v253 + v253
-    t146 = t145*v254
-    t147 = v232*v255
-    t148 = v254 + v254
-    v230 = t120*v25 + t121*v25 + t126*v26 + t128*v26 + t133*v27 - t122*v25 - t123*v25 - t132*v27
-    v231 = t120*v26 + t122*v26 + t128*v25 + t131*v27 + t134*v27 - t121*v26 - t123*v26 - t126*v25
-    v257 = t138*v231 + t140*v231 + t143*v253 + t146*v230 + t147*t148 - t139*v231 - t141*v231 - t144*v230
-    v258 = t138*v232 + t141*v232 + t142*v230*v254 + t145*v230*v255 + t148*v231*v255 - t139*v232 - t140*v232 - t142*v231*v253
-    v259 = v257*v257 + v258*v258
-    t149 = v259 <= 1e-60
-    v94 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= v92 else v92))
-    v95 = (1.0 if t51 else v90*v94)
-    t150 = v95 >= 0.0
-    v269 = math.sqrt(0.5*abs(v95) + 0.5)
-    v96 = (0.0 if t51 else v91*v94)
-    v270 = 0.5*v96/v269
-    v271 = (v269 if t150 else v270)
-    v273 = v159*v271
-    v272 = (v270 if t150 else v269)
-    v275 = v159*v272
-    v277 = v273*v78 - v275*v79
-    t151 = v277*v277
-    v274 = -(v160*v272)
-    v276 = v160*v271
-    v278 = v274*v78 - v276*v79
-    t152 = v278*v278
-    v279 = v273*v79 + v275*v78
-    t153 = v279*v279
-    v280 = v274*v79 + v276*v78
-    t154 = v280*v280
-    t155 = v277 + v277
-    t156 = t155*v4
-    t157 = t155*v280
-    t158 = v278 + v278
-    t159 = t158*v279
-    t160 = v280*v4
-    t161 = v279 + v279
-    t162 = t155*v278
-    t163 = t155*v279
-    t164 = t158*v280
-    t165 = t161*v280
-    v282 = t151*v3 + t153*v3 + t156*v278 + t159*v2 + t160*t161 - t152*v3 - t154*v3 - t157*v2
-    v283 = t151*v4 + t154*v4 + t163*v2 + t164*v2 + t165*v3 - t152*v4 - t153*v4 - t162*v3
-    v288 = math.sqrt(v282*v282 + v283*v283)
-    t166 = v288 <= 1e-13
-    v292 = 1.0/(1e-13 if 1e-13 >= v288 else v288)
-    v293 = (1.0 if t166 else -(v283*v292))
-    t167 = v293 >= 0.0
-    v281 = t151*v2 + t152*v2 + t157*v3 + t158*t160 + t159*v3 - t153*v2 - t154*v2 - t156*v279
-    v289 = 1.0/math.sqrt(v281*v281 + v288*v288)
-    v290 = v281*v289
-    t168 = v290 >= 0.0
-    v297 = math.sqrt(0.5*abs(v293) + 0.5)
-    v294 = (0.0 if t166 else v282*v292)
-    v298 = 0.5*v294/v297
-    v299 = (v297 if t167 else v298)
-    v301 = math.sqrt(0.5*abs(v290) + 0.5)
-    v291 = v288*v289
-    v302 = 0.5*v291/v301
-    v303 = (v301 if t168 else v302)
-    v305 = v299*v303
-    t169 = v305*v305
-    v300 = (v298 if t167 else v297)
-    v306 = v300*v303
-    t170 = v306*v306
-    v304 = (v302 if t168 else v301)
-    v307 = v299*v304
-    t171 = v307*v307
-    v308 = v300*v304
-    t172 = v308*v308
-    t173 = v305 + v305
-    v286 = t151*v27 + t154*v27 + t163*v25 + t164*v25 + t165*v26 - t152*v27 - t153*v27 - t162*v26
-    t174 = t173*v286
-    t175 = t173*v308
-    t176 = v306 + v306
-    t177 = t176*v307
-    t178 = v286*v308
-    t179 = v307 + v307
-    v284 = t151*v25 + t152*v25 + t157*v26 + t159*v26 + t164*v27 - t153*v25 - t154*v25 - t163*v27
-    v285 = t151*v26 + t153*v26 + t159*v25 + t162*v27 + t165*v27 - t152*v26 - t154*v26 - t157*v25
-    v310 = t169*v285 + t171*v285 + t174*v306 + t177*v284 + t178*t179 - t170*v285 - t172*v285 - t175*v284
-    v311 = t169*v286 + t172*v286 + t173*v284*v307 + t176*v284*v308 + t179*v285*v308 - t170*v286 - t171*v286 - t173*v285*v306
-    v312 = v310*v310 + v311*v311
-    t180 = v312 <= 1e-60
-    v34 = (1.0 if abs(v30) > 0.08990000000899 else 0.0)
-    v46 = (1.0 if t29 < -5.0062499999999956e-11 else 0.0)
-    v155 = _maximum((0.0 if 0.0 >= v34 else v34), v46)
-    t181 = v155 + 1.0
-    v129 = (1.0 if v122 <= 1e-09 else 0.0)
-    v35 = (1.0 if v32 <= 8.08201e-15 else 0.0)
-    v47 = (1.0 if t29 <= 5.006249999999995e-13 else 0.0)
-    v52 = (1.0 if v51 <= 2.506253906249996e-37 else 0.0)
-    v59 = (1.0 if v58 <= 2.506253906249996e-37 else 0.0)
-    v156 = _maximum(_maximum(_maximum(_maximum(v129, v35), v47), v52), v59)
-    t182 = t181 + 4.0*v156
-    v188 = (1.0 if v181 <= 1e-09 else 0.0)
-    v66 = (1.0 if v65 <= 2.506253906249996e-37 else 0.0)
-    v73 = (1.0 if v72 <= 2.506253906249996e-37 else 0.0)
-    v214 = _maximum(_maximum(_maximum(_maximum(v188, v35), v47), v66), v73)
-    t183 = t181 + 4.0*v214
-    v242 = (1.0 if v235 <= 1e-09 else 0.0)
-    v86 = (1.0 if v85 <= 2.506253906249996e-37 else 0.0)
-    v268 = _maximum(_maximum(_maximum(_maximum(v242, v35), v47), v59), v86)
-    t184 = t181 + 4.0*v268
-    v295 = (1.0 if v288 <= 1e-09 else 0.0)
-    v93 = (1.0 if v92 <= 2.506253906249996e-37 else 0.0)
-    v321 = _maximum(_maximum(_maximum(_maximum(v295, v35), v47), v73), v93)
-    t185 = t181 + 4.0*v321
-    v48 = (1.0 if t29 <= 5.006249999999996e-19 else 0.0)
-    t186 = 1.0 - v48
-    v36 = (1.0 if v32 <= 8.082010000000002e-21 else 0.0)
-    t187 = 1.0 - v36
-    t188 = t186*t187
-    v130 = (1.0 if t71 else 0.0)
-    v148 = (1.0 if t85 else v145)
-    v149 = (0.0 if t85 else -v144)
-    v189 = (1.0 if t104 else 0.0)
-    v207 = (1.0 if t118 else v204)
-    v208 = (0.0 if t118 else -v203)
-    v243 = (1.0 if t135 else 0.0)
-    v261 = (1.0 if t149 else v258)
-    v262 = (0.0 if t149 else -v257)
-    v296 = (1.0 if t166 else 0.0)
-    v314 = (1.0 if t180 else v311)
-    v315 = (0.0 if t180 else -v310)
-    v119, v120, v121, v150, v151, v152, v179, v180, v209, v210, v211, v233, v234, v263, v264, v265, v287, v316, v317, v318 = np.arctan2([v62, v55, t69, v128, v125, v149, v76, v69, v187, v184, v208, v89, -t69, v241, v238, v262, v96, v294, v291, v315], [v61, v54, t70, v127, v124, v148, v75, v68, v186, v183, v207, v88, t70, v240, v237, v261, v95, v293, v290, v314]).tolist()
-    v153 = (t86 + v150 if v150 > 0.0 else v150 + 3.141592653589793)
-    v154 = (t86 + v152 if v152 > 0.0 else v152 + 3.141592653589793)
-    v212 = (t86 + v209 if v209 > 0.0 else v209 + 3.141592653589793)
-    v213 = (t86 + v211 if v211 > 0.0 else v211 + 3.141592653589793)
-    v266 = (t86 + v263 if v263 > 0.0 else v263 + 3.141592653589793)
-    v267 = (t86 + v265 if v265 > 0.0 else v265 + 3.141592653589793)
-    v319 = (t86 + v316 if v316 > 0.0 else v316 + 3.141592653589793)
-    v320 = (t86 + v318 if v318 > 0.0 else v318 + 3.141592653589793)
-    return [
-        v119,
-        v120,
-        v121,
-        v150,
-        v151,
-        v152,
-        v119,
-        v120,
-        v121,
-        v153,
-        -v151,
-        v154,
-        v179,
-        v180,
-        v121,
-        v209,
-        v210,
-        v211,
-        v179,
-        v180,
-        v121,
-        v212,
-        -v210,
-        v213,
-        v119,
-        v233,
-        v234,
-        v263,
-        v264,
-        v265,
-        v119,
-        v233,
-        v234,
-        v266,
-        -v264,
-        v267,
-        v179,
-        v287,
-        v234,
-        v316,
-        v317,
-        v318,
-        v179,
-        v287,
-        v234,
-        v319,
-        -v317,
-        v320,
-        t182,
-        t182,
-        t183,
-        t183,
-        t184,
-        t184,
-        t185,
-        t185,
+    """inverse kinematics, dualquat formulation, family spherical_two_intersecting: every branch; one point as Python floats, its list as float64 bytes out (raises where NumPy gives NaN/inf)"""
+    r0 = qw*qw
+    r1 = qx*qx
+    r2 = qy*qy
+    r3 = qz*qz
+    r4 = r0 + r1 + r2 + r3
+    r5 = 1.0/(0.5 if 0.5 >= r4 else r4)
+    r1 = r1*r5
+    r2 = r2*r5
+    r6 = -r2
+    r0 = r0*r5
+    r3 = r3*r5
+    r7 = r0 - r3
+    r8 = r5 + r5
+    r9 = qw*r8
+    r10 = qz*r9
+    r11 = qx*r8
+    r12 = qy*r11
+    r13 = qy*r9
+    r14 = pz*r10
+    r15 = pz*r12
+    r16 = pz*r0
+    r17 = pz*r3
+    r11 = qz*r11
+    r18 = pz*r1 - pz*r2
+    r19 = -r1
+    r9 = qx*r9
+    r8 = qy*qz*r8
+    r20 = r9 + r8
+    r21 = r10 + r12
+    r22 = 2.0*qx*qz*r5 - r13
+    r23 = r19 + r2 + r7
+    r24 = r20*r21 - r22*r23
+    r7 = r1 + r6 + r7
+    r25 = 2.0*qx*qy*r5 - r10
+    r26 = r22*r25 - r20*r7
+    r27 = r7*r23 - r21*r25
+    r28 = r24*r24 + r26*r26 + r27*r27
+    r28 = 1.0/r28
+    r24 = r28*r24
+    r26 = r28*r26
+    r28 = r28*r27
+    r27 = px*r13 + r16 + r18 - px*r11 - r17
+    r29 = px*r10 + px*r12 + py*r2 + py*r3 - py*r1 - py*r0
+    r30 = r21*r29 - r22*r27
+    r18 = py*r9 + py*r8 + r17 + r18 - r16
+    r8 = r15 - px*r9 - px*r8 - r14
+    r12 = px*r2 + px*r0 + py*r10 - px*r1 - px*r3 - py*r12
+    r15 = 2.0*py*qx*qz*r5 - py*r13 - r14 - r15
+    r29 = r22*r15 - r7*r29
+    r15 = r7*r27 - r21*r15
+    r12 = r24*r18 + r24*r15*r23 + r26*r20*r30 + r26*r8 + r28*r12 + r28*r29*r25 - r24*r20*r29 - r26*r15*r25 - r28*r30*r23
+    r30 = r30 + r7*r12
+    r29 = r29 + r12*r21
+    r8 = r30*r30 + r29*r29
+    r12 = r15 + r12*r22
+    r12 = r12 - 0.375
+    r15 = r8 + r12*r12
+    r15 = 0.5*r15 - 0.0901
+    r18 = (-0.0899 if -0.0899 >= (_m0 := (0.0899 if 0.0899 <= r15 else r15)) else _m0)
+    r28 = 0.00808201 - r18*r18
+    r26 = math.sqrt((0.0 if 0.0 >= r28 else r28))
+    r24 = math.sqrt(5.561735261401557*abs(r18) + 0.5)
+    r25 = 5.561735261401557*r26/r24
+    r23 = r18 >= 0.0
+    r20 = (r25 if r23 else r24)
+    r27 = r20*r20
+    r14 = (r24 if r23 else r25)
+    r10 = r14*r14
+    r2 = 0.375*r27 + 0.375*r10 - 0.62*r14*r20
+    r2 = r2 - 0.375
+    r1 = r12*r2
+    r10 = 0.6*r10 - 0.02*r27
+    r27 = math.sqrt((0.0 if 0.0 >= r8 else r8))
+    r17 = r10*r27
+    r10 = r12*r10
+    r2 = r2*r27
+    r16 = r1 - r17
+    r31 = -r10 - r2
+    r32 = r16*r16 + r31*r31
+    r33 = r32 <= 2.506253906249996e-61
+    r30 = r30*r27
+    r29 = r29*r27
+    r34 = -r30
+    r35 = -r29
+    r36 = r34*r34 + r35*r35
+    r37 = r36 <= 2.506253906249996e-61
+    r17 = r1 + r17
+    r2 = r2 - r10
+    r10 = r17*r17 + r2*r2
+    r1 = r10 <= 2.506253906249996e-61
+    r38 = r30*r30 + r29*r29
+    r39 = r38 <= 2.506253906249996e-61
+    r25 = -r25
+    r40 = (r25 if r23 else r24)
+    r41 = r40*r40
+    r25 = (r24 if r23 else r25)
+    r23 = r25*r25
+    r24 = 0.375*r41 + 0.375*r23 - 0.62*r25*r40
+    r24 = r24 - 0.375
+    r42 = r12*r24
+    r23 = 0.6*r23 - 0.02*r41
+    r41 = r27*r23
+    r23 = r12*r23
+    r24 = r27*r24
+    r27 = r42 - r41
+    r12 = -r23 - r24
+    r43 = r27*r27 + r12*r12
+    r44 = r43 <= 2.506253906249996e-61
+    r41 = r42 + r41
+    r24 = r24 - r23
+    r23 = r41*r41 + r24*r24
+    r42 = r23 <= 2.506253906249996e-61
+    r45 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r36 else r36))
+    r34 = (1.0 if r37 else r34*r45)
+    r46 = r34 >= 0.0
+    r47 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r32 else r32))
+    r16 = (1.0 if r33 else r16*r47)
+    r48 = r16 >= 0.0
+    r49 = math.sqrt(0.5*abs(r16) + 0.5)
+    r47 = (0.0 if r33 else r31*r47)
+    r33 = 0.5*r47/r49
+    r31 = (r49 if r48 else r33)
+    r50 = math.sqrt(0.5*abs(r34) + 0.5)
+    r45 = (0.0 if r37 else r35*r45)
+    r37 = 0.5*r45/r50
+    r35 = (r50 if r46 else r37)
+    r51 = r31*r35
+    r33 = (r33 if r48 else r49)
+    r49 = r33*r35
+    r48 = r51*r14 - r49*r20
+    r52 = r48*r48
+    r37 = (r37 if r46 else r50)
+    r33 = -(r37*r33)
+    r31 = r37*r31
+    r50 = r33*r14 - r31*r20
+    r46 = r50*r50
+    r49 = r51*r20 + r49*r14
+    r51 = r49*r49
+    r31 = r33*r20 + r31*r14
+    r33 = r31*r31
+    r48 = r48 + r48
+    r53 = r48*r22
+    r54 = r48*r31
+    r55 = r50 + r50
+    r56 = r55*r49
+    r57 = r31*r22
+    r58 = r49 + r49
+    r59 = r48*r50
+    r48 = r48*r49
+    r60 = r55*r31
+    r31 = r58*r31
+    r26 = 11.123470522803114*r26
+    r18 = 11.123470522803114*r18
+    r58 = r52*r21 + r51*r21 + r53*r50 + r56*r7 + r57*r58 - r46*r21 - r33*r21 - r54*r7
+    r50 = r52*r22 + r33*r22 + r48*r7 + r60*r7 + r31*r21 - r46*r22 - r51*r22 - r59*r21
+    r61 = math.sqrt(r58*r58 + r50*r50)
+    r62 = r61 <= 1e-13
+    r63 = 1.0/(1e-13 if 1e-13 >= r61 else r61)
+    r50 = (1.0 if r62 else -(r50*r63))
+    r64 = r50 >= 0.0
+    r57 = r52*r7 + r46*r7 + r54*r21 + r55*r57 + r56*r21 - r51*r7 - r33*r7 - r53*r49
+    r55 = 1.0/math.sqrt(r57*r57 + r61*r61)
+    r57 = r57*r55
+    r53 = r57 >= 0.0
+    r49 = math.sqrt(0.5*abs(r50) + 0.5)
+    r63 = (0.0 if r62 else r58*r63)
+    r58 = 0.5*r63/r49
+    r65 = (r49 if r64 else r58)
+    r66 = math.sqrt(0.5*abs(r57) + 0.5)
+    r55 = r61*r55
+    r67 = 0.5*r55/r66
+    r68 = (r66 if r53 else r67)
+    r69 = r65*r68
+    r70 = r69*r69
+    r58 = (r58 if r64 else r49)
+    r68 = r58*r68
+    r49 = r68*r68
+    r67 = (r67 if r53 else r66)
+    r65 = r65*r67
+    r66 = r65*r65
+    r67 = r58*r67
+    r58 = r67*r67
+    r69 = r69 + r69
+    r11 = r13 + r11
+    r9 = 2.0*qy*qz*r5 - r9
+    r19 = r19 + r6 + r0 + r3
+    r3 = r52*r19 + r33*r19 + r48*r11 + r60*r11 + r31*r9 - r46*r19 - r51*r19 - r59*r9
+    r0 = r69*r3
+    r6 = r69*r67
+    r5 = r68 + r68
+    r13 = r5*r65
+    r53 = r3*r67
+    r64 = r65 + r65
+    r60 = r52*r11 + r46*r11 + r54*r9 + r56*r9 + r60*r19 - r51*r11 - r33*r11 - r48*r19
+    r31 = r52*r9 + r51*r9 + r56*r11 + r59*r19 + r31*r19 - r46*r9 - r33*r9 - r54*r11
+    r53 = r70*r31 + r66*r31 + r0*r68 + r13*r60 + r53*r64 - r49*r31 - r58*r31 - r6*r60
+    r31 = r70*r3 + r58*r3 + r69*r60*r65 + r5*r60*r67 + r64*r31*r67 - r49*r3 - r66*r3 - r69*r31*r68
+    r60 = r53*r53 + r31*r31
+    r60 = r60 <= 1e-60
+    r64 = -3.141592653589793
+    r5 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r38 else r38))
+    r30 = (1.0 if r39 else r30*r5)
+    r3 = r30 >= 0.0
+    r69 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r10 else r10))
+    r17 = (1.0 if r1 else r17*r69)
+    r58 = r17 >= 0.0
+    r67 = math.sqrt(0.5*abs(r30) + 0.5)
+    r5 = (0.0 if r39 else r29*r5)
+    r39 = 0.5*r5/r67
+    r29 = (r67 if r3 else r39)
+    r66 = math.sqrt(0.5*abs(r17) + 0.5)
+    r69 = (0.0 if r1 else r2*r69)
+    r1 = 0.5*r69/r66
+    r2 = (r66 if r58 else r1)
+    r65 = r29*r2
+    r1 = (r1 if r58 else r66)
+    r66 = r29*r1
+    r58 = r65*r14 - r66*r20
+    r49 = r58*r58
+    r39 = (r39 if r3 else r67)
+    r1 = -(r39*r1)
+    r2 = r39*r2
+    r67 = r1*r14 - r2*r20
+    r3 = r67*r67
+    r66 = r65*r20 + r66*r14
+    r65 = r66*r66
+    r2 = r1*r20 + r2*r14
+    r1 = r2*r2
+    r58 = r58 + r58
+    r14 = r58*r22
+    r20 = r58*r2
+    r68 = r67 + r67
+    r70 = r68*r66
+    r13 = r2*r22
+    r6 = r66 + r66
+    r0 = r58*r67
+    r58 = r58*r66
+    r59 = r68*r2
+    r2 = r6*r2
+    r6 = r49*r21 + r65*r21 + r14*r67 + r70*r7 + r13*r6 - r3*r21 - r1*r21 - r20*r7
+    r67 = r58*r7 + r59*r7 + r2*r21 + r49*r22 + r1*r22 - r0*r21 - r3*r22 - r65*r22
+    r56 = math.sqrt(r6*r6 + r67*r67)
+    r54 = r56 <= 1e-13
+    r33 = 1.0/(1e-13 if 1e-13 >= r56 else r56)
+    r67 = (1.0 if r54 else -(r67*r33))
+    r51 = r67 >= 0.0
+    r13 = r49*r7 + r3*r7 + r20*r21 + r68*r13 + r70*r21 - r65*r7 - r1*r7 - r14*r66
+    r68 = 1.0/math.sqrt(r13*r13 + r56*r56)
+    r13 = r13*r68
+    r14 = r13 >= 0.0
+    r66 = math.sqrt(0.5*abs(r67) + 0.5)
+    r33 = (0.0 if r54 else r6*r33)
+    r6 = 0.5*r33/r66
+    r46 = (r66 if r51 else r6)
+    r52 = math.sqrt(0.5*abs(r13) + 0.5)
+    r68 = r56*r68
+    r48 = 0.5*r68/r52
+    r71 = (r52 if r14 else r48)
+    r72 = r46*r71
+    r73 = r72*r72
+    r6 = (r6 if r51 else r66)
+    r71 = r6*r71
+    r66 = r71*r71
+    r48 = (r48 if r14 else r52)
+    r46 = r46*r48
+    r52 = r46*r46
+    r48 = r6*r48
+    r6 = r48*r48
+    r72 = r72 + r72
+    r14 = r58*r11 + r59*r11 + r2*r9 + r49*r19 + r1*r19 - r0*r9 - r3*r19 - r65*r19
+    r51 = r72*r14
+    r74 = r72*r48
+    r75 = r71 + r71
+    r76 = r75*r46
+    r77 = r14*r48
+    r78 = r46 + r46
+    r59 = r59*r19 + r49*r11 + r3*r11 + r20*r9 + r70*r9 - r58*r19 - r65*r11 - r1*r11
+    r2 = r0*r19 + r2*r19 + r49*r9 + r65*r9 + r70*r11 - r3*r9 - r1*r9 - r20*r11
+    r77 = r73*r2 + r52*r2 + r51*r71 + r76*r59 + r77*r78 - r66*r2 - r6*r2 - r74*r59
+    r2 = r73*r14 + r6*r14 + r72*r59*r46 + r75*r59*r48 + r78*r2*r48 - r66*r14 - r52*r14 - r72*r2*r71
+    r59 = r77*r77 + r2*r2
+    r59 = r59 <= 1e-60
+    r78 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r43 else r43))
+    r27 = (1.0 if r44 else r27*r78)
+    r75 = r27 >= 0.0
+    r14 = math.sqrt(0.5*abs(r27) + 0.5)
+    r78 = (0.0 if r44 else r12*r78)
+    r44 = 0.5*r78/r14
+    r12 = (r14 if r75 else r44)
+    r72 = r12*r35
+    r44 = (r44 if r75 else r14)
+    r35 = r44*r35
+    r14 = r72*r25 - r35*r40
+    r75 = r14*r14
+    r44 = -(r37*r44)
+    r12 = r37*r12
+    r37 = r44*r25 - r12*r40
+    r6 = r37*r37
+    r35 = r72*r40 + r35*r25
+    r72 = r35*r35
+    r12 = r44*r40 + r12*r25
+    r44 = r12*r12
+    r14 = r14 + r14
+    r48 = r14*r22
+    r52 = r14*r12
+    r46 = r37 + r37
+    r66 = r46*r35
+    r71 = r12*r22
+    r73 = r35 + r35
+    r76 = r14*r37
+    r14 = r14*r35
+    r74 = r46*r12
+    r12 = r73*r12
+    r73 = r75*r21 + r72*r21 + r48*r37 + r66*r7 + r71*r73 - r6*r21 - r44*r21 - r52*r7
+    r37 = r75*r22 + r44*r22 + r14*r7 + r74*r7 + r12*r21 - r6*r22 - r72*r22 - r76*r21
+    r51 = math.sqrt(r73*r73 + r37*r37)
+    r0 = r51 <= 1e-13
+    r70 = 1.0/(1e-13 if 1e-13 >= r51 else r51)
+    r37 = (1.0 if r0 else -(r37*r70))
+    r20 = r37 >= 0.0
+    r71 = r75*r7 + r6*r7 + r52*r21 + r46*r71 + r66*r21 - r72*r7 - r44*r7 - r48*r35
+    r46 = 1.0/math.sqrt(r71*r71 + r51*r51)
+    r71 = r71*r46
+    r48 = r71 >= 0.0
+    r35 = math.sqrt(0.5*abs(r37) + 0.5)
+    r70 = (0.0 if r0 else r73*r70)
+    r73 = 0.5*r70/r35
+    r1 = (r35 if r20 else r73)
+    r65 = math.sqrt(0.5*abs(r71) + 0.5)
+    r46 = r51*r46
+    r3 = 0.5*r46/r65
+    r49 = (r65 if r48 else r3)
+    r58 = r1*r49
+    r79 = r58*r58
+    r73 = (r73 if r20 else r35)
+    r49 = r73*r49
+    r35 = r49*r49
+    r3 = (r3 if r48 else r65)
+    r1 = r1*r3
+    r65 = r1*r1
+    r3 = r73*r3
+    r73 = r3*r3
+    r58 = r58 + r58
+    r48 = r75*r19 + r44*r19 + r14*r11 + r74*r11 + r12*r9 - r6*r19 - r72*r19 - r76*r9
+    r20 = r58*r48
+    r80 = r58*r3
+    r81 = r49 + r49
+    r82 = r81*r1
+    r83 = r48*r3
+    r84 = r1 + r1
+    r74 = r75*r11 + r6*r11 + r52*r9 + r66*r9 + r74*r19 - r72*r11 - r44*r11 - r14*r19
+    r12 = r75*r9 + r72*r9 + r66*r11 + r76*r19 + r12*r19 - r6*r9 - r44*r9 - r52*r11
+    r83 = r79*r12 + r65*r12 + r20*r49 + r82*r74 + r83*r84 - r35*r12 - r73*r12 - r80*r74
+    r12 = r79*r48 + r73*r48 + r58*r74*r1 + r81*r74*r3 + r84*r12*r3 - r35*r48 - r65*r48 - r58*r12*r49
+    r74 = r83*r83 + r12*r12
+    r74 = r74 <= 1e-60
+    r84 = 1.0/math.sqrt((2.506253906249996e-61 if 2.506253906249996e-61 >= r23 else r23))
+    r41 = (1.0 if r42 else r41*r84)
+    r81 = r41 >= 0.0
+    r48 = math.sqrt(0.5*abs(r41) + 0.5)
+    r84 = (0.0 if r42 else r24*r84)
+    r42 = 0.5*r84/r48
+    r24 = (r48 if r81 else r42)
+    r58 = r29*r24
+    r42 = (r42 if r81 else r48)
+    r29 = r29*r42
+    r48 = r58*r25 - r29*r40
+    r81 = r48*r48
+    r42 = -(r39*r42)
+    r24 = r39*r24
+    r39 = r42*r25 - r24*r40
+    r73 = r39*r39
+    r29 = r58*r40 + r29*r25
+    r58 = r29*r29
+    r24 = r42*r40 + r24*r25
+    r42 = r24*r24
+    r48 = r48 + r48
+    r25 = r48*r22
+    r40 = r48*r24
+    r3 = r39 + r39
+    r65 = r3*r29
+    r1 = r24*r22
+    r35 = r29 + r29
+    r49 = r48*r39
+    r48 = r48*r29
+    r79 = r3*r24
+    r24 = r35*r24
+    r35 = r81*r21 + r58*r21 + r25*r39 + r65*r7 + r1*r35 - r73*r21 - r42*r21 - r40*r7
+    r22 = r81*r22 + r42*r22 + r48*r7 + r79*r7 + r24*r21 - r73*r22 - r58*r22 - r49*r21
+    r39 = math.sqrt(r35*r35 + r22*r22)
+    r82 = r39 <= 1e-13
+    r80 = 1.0/(1e-13 if 1e-13 >= r39 else r39)
+    r22 = (1.0 if r82 else -(r22*r80))
+    r20 = r22 >= 0.0
+    r1 = r81*r7 + r73*r7 + r40*r21 + r3*r1 + r65*r21 - r58*r7 - r42*r7 - r25*r29
+    r3 = 1.0/math.sqrt(r1*r1 + r39*r39)
+    r1 = r1*r3
+    r25 = r1 >= 0.0
+    r29 = math.sqrt(0.5*abs(r22) + 0.5)
+    r80 = (0.0 if r82 else r35*r80)
+    r35 = 0.5*r80/r29
+    r7 = (r29 if r20 else r35)
+    r21 = math.sqrt(0.5*abs(r1) + 0.5)
+    r3 = r39*r3
+    r76 = 0.5*r3/r21
+    r66 = (r21 if r25 else r76)
+    r52 = r7*r66
+    r44 = r52*r52
+    r35 = (r35 if r20 else r29)
+    r66 = r35*r66
+    r29 = r66*r66
+    r76 = (r76 if r25 else r21)
+    r7 = r7*r76
+    r21 = r7*r7
+    r76 = r35*r76
+    r35 = r76*r76
+    r52 = r52 + r52
+    r25 = r81*r19 + r42*r19 + r48*r11 + r79*r11 + r24*r9 - r73*r19 - r58*r19 - r49*r9
+    r20 = r52*r25
+    r72 = r52*r76
+    r6 = r66 + r66
+    r75 = r6*r7
+    r14 = r25*r76
+    r85 = r7 + r7
+    r79 = r81*r11 + r73*r11 + r40*r9 + r65*r9 + r79*r19 - r58*r11 - r42*r11 - r48*r19
+    r24 = r81*r9 + r58*r9 + r65*r11 + r49*r19 + r24*r19 - r73*r9 - r42*r9 - r40*r11
+    r14 = r44*r24 + r21*r24 + r20*r66 + r75*r79 + r14*r85 - r29*r24 - r35*r24 - r72*r79
+    r24 = r44*r25 + r35*r25 + r52*r79*r7 + r6*r79*r76 + r85*r24*r76 - r29*r25 - r21*r25 - r52*r24*r66
+    r79 = r14*r14 + r24*r24
+    r79 = r79 <= 1e-60
+    r15 = (1.0 if abs(r15) > 0.08990000000899 else 0.0)
+    r85 = (1.0 if r8 < -5.0062499999999956e-11 else 0.0)
+    r85 = (_m1 if (_m1 := (0.0 if 0.0 >= r15 else r15)) >= r85 else r85 if r85 >= _m1 else math.nan)
+    r85 = r85 + 1.0
+    r61 = (1.0 if r61 <= 1e-09 else 0.0)
+    r15 = (1.0 if r28 <= 8.08201e-15 else 0.0)
+    r6 = (1.0 if r8 <= 5.006249999999995e-13 else 0.0)
+    r32 = (1.0 if r32 <= 2.506253906249996e-37 else 0.0)
+    r36 = (1.0 if r36 <= 2.506253906249996e-37 else 0.0)
+    r32 = (_m4 if (_m4 := (_m3 if (_m3 := (_m2 if (_m2 := (r61 if r61 >= r15 else r15 if r15 >= r61 else math.nan)) >= r6 else r6 if r6 >= _m2 else math.nan)) >= r32 else r32 if r32 >= _m3 else math.nan)) >= r36 else r36 if r36 >= _m4 else math.nan)
+    r32 = r85 + 4.0*r32
+    r56 = (1.0 if r56 <= 1e-09 else 0.0)
+    r10 = (1.0 if r10 <= 2.506253906249996e-37 else 0.0)
+    r38 = (1.0 if r38 <= 2.506253906249996e-37 else 0.0)
+    r10 = (_m7 if (_m7 := (_m6 if (_m6 := (_m5 if (_m5 := (r56 if r56 >= r15 else r15 if r15 >= r56 else math.nan)) >= r6 else r6 if r6 >= _m5 else math.nan)) >= r10 else r10 if r10 >= _m6 else math.nan)) >= r38 else r38 if r38 >= _m7 else math.nan)
+    r10 = r85 + 4.0*r10
+    r51 = (1.0 if r51 <= 1e-09 else 0.0)
+    r43 = (1.0 if r43 <= 2.506253906249996e-37 else 0.0)
+    r43 = (_m10 if (_m10 := (_m9 if (_m9 := (_m8 if (_m8 := (r51 if r51 >= r15 else r15 if r15 >= r51 else math.nan)) >= r6 else r6 if r6 >= _m8 else math.nan)) >= r36 else r36 if r36 >= _m9 else math.nan)) >= r43 else r43 if r43 >= _m10 else math.nan)
+    r43 = r85 + 4.0*r43
+    r39 = (1.0 if r39 <= 1e-09 else 0.0)
+    r23 = (1.0 if r23 <= 2.506253906249996e-37 else 0.0)
+    r23 = (_m13 if (_m13 := (_m12 if (_m12 := (_m11 if (_m11 := (r39 if r39 >= r15 else r15 if r15 >= r39 else math.nan)) >= r6 else r6 if r6 >= _m11 else math.nan)) >= r38 else r38 if r38 >= _m12 else math.nan)) >= r23 else r23 if r23 >= _m13 else math.nan)
+    r23 = r85 + 4.0*r23
+    r8 = (1.0 if r8 <= 5.006249999999996e-19 else 0.0)
+    r8 = 1.0 - r8
+    r28 = (1.0 if r28 <= 8.082010000000002e-21 else 0.0)
+    r28 = 1.0 - r28
+    r85 = r8*r28
+    r45 = math.atan2(r45, r34)
+    r47 = math.atan2(r47, r16)
+    r16 = math.atan2(r26, r18)
+    r62 = (1.0 if r62 else 0.0)
+    r31 = (1.0 if r60 else r31)
+    r60 = (0.0 if r60 else -r53)
+    r63 = math.atan2(r63, r50)
+    r55 = math.atan2(r55, r57)
+    r60 = math.atan2(r60, r31)
+    r31 = (r64 + r63 if r63 > 0.0 else r63 + 3.141592653589793)
+    r57 = (r64 + r60 if r60 > 0.0 else r60 + 3.141592653589793)
+    r5 = math.atan2(r5, r30)
+    r69 = math.atan2(r69, r17)
+    r54 = (1.0 if r54 else 0.0)
+    r2 = (1.0 if r59 else r2)
+    r59 = (0.0 if r59 else -r77)
+    r33 = math.atan2(r33, r67)
+    r68 = math.atan2(r68, r13)
+    r59 = math.atan2(r59, r2)
+    r2 = (r64 + r33 if r33 > 0.0 else r33 + 3.141592653589793)
+    r13 = (r64 + r59 if r59 > 0.0 else r59 + 3.141592653589793)
+    r78 = math.atan2(r78, r27)
+    r18 = math.atan2(-r26, r18)
+    r0 = (1.0 if r0 else 0.0)
+    r12 = (1.0 if r74 else r12)
+    r74 = (0.0 if r74 else -r83)
+    r70 = math.atan2(r70, r37)
+    r46 = math.atan2(r46, r71)
+    r74 = math.atan2(r74, r12)
+    r12 = (r64 + r70 if r70 > 0.0 else r70 + 3.141592653589793)
+    r71 = (r64 + r74 if r74 > 0.0 else r74 + 3.141592653589793)
+    r84 = math.atan2(r84, r41)
+    r82 = (1.0 if r82 else 0.0)
+    r24 = (1.0 if r79 else r24)
+    r79 = (0.0 if r79 else -r14)
+    r80 = math.atan2(r80, r22)
+    r3 = math.atan2(r3, r1)
+    r79 = math.atan2(r79, r24)
+    r24 = (r64 + r80 if r80 > 0.0 else r80 + 3.141592653589793)
+    r64 = (r64 + r79 if r79 > 0.0 else r79 + 3.141592653589793)
+    return _PACK_IK(
+        r45,
+        r47,
+        r16,
+        r63,
+        r55,
+        r60,
+        r45,
+        r47,
+        r16,
+        r31,
+        -r55,
+        r57,
+        r5,
+        r69,
+        r16,
+        r33,
+        r68,
+        r59,
+        r5,
+        r69,
+        r16,
+        r2,
+        -r68,
+        r13,
+        r45,
+        r78,
+        r18,
+        r70,
+        r46,
+        r74,
+        r45,
+        r78,
+        r18,
+        r12,
+        -r46,
+        r71,
+        r5,
+        r84,
+        r18,
+        r80,
+        r3,
+        r79,
+        r5,
+        r84,
+        r18,
+        r24,
+        -r3,
+        r64,
+        r32,
+        r32,
+        r10,
+        r10,
+        r43,
+        r43,
+        r23,
+        r23,
         1.0,
-        1.0 - v130,
-        t186,
-        t186*(1.0 - v189),
-        t187,
-        t187*(1.0 - v243),
-        t188,
-        t188*(1.0 - v296),
-        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 707548.5849042453) else 1.0),
-    ]
+        1.0 - r62,
+        r8,
+        r8*(1.0 - r54),
+        r28,
+        r28*(1.0 - r0),
+        r85,
+        r85*(1.0 - r82),
+        (0.0 if (abs(r4 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 707548.5849042453) else 1.0),
+    )
 
 
 # ops: mul=12 add=26 neg=4 div=8 sqrt=4 trig=0 cmp=5
@@ -4430,11 +4507,13 @@ _IK = {"dh": _ik_dh, "poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _
 _IK1 = {"dh": _ik_dh_1, "poe": _ik_poe_1, "quaternion": _ik_quaternion_1, "dualquat": _ik_dualquat_1}
 #: where the IK functions' outputs lie: q, flags, ok, rejected
 _Q = slice(0, 48)
-_Q_ROWS = [slice(k * N_JOINTS, (k + 1) * N_JOINTS) for k in range(MAX_SOLUTIONS)]
-_NAN_ROW = [math.nan] * N_JOINTS
 _FLAGS = slice(48, 56)
 _OK = slice(56, 64)
 _BAD = 64
+#: a one-point IK function's output list as float64 bytes (np.frombuffer of them
+#: takes a third of np.array's time on the list)
+_IK_STRUCT = struct.Struct(f"{_BAD + 1}d")
+_PACK_IK = _IK_STRUCT.pack
 
 
 #: q (..., MAX_SOLUTIONS, N_JOINTS), NaN where a branch does not exist;
@@ -4512,26 +4591,18 @@ def _limited_copies(q, valid):
     return v.reshape(q.shape[:-2] + (MAX_LIMITED_SOLUTIONS, N_JOINTS)), ok.reshape(q.shape[:-2] + (MAX_LIMITED_SOLUTIONS,))
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=1 (atan2=1)
-def _atan2(y, x):
-    """atan2 of two floats for the one-pose path, rounded as the array path's
-    np.arctan2 rounds (NumPy's vectorised arctan2 and math.atan2 can differ in
-    the last bit, which would reorder tied solutions between the two paths);
-    a one-point function whose atan2 calls do not depend on one another makes
-    them in one np.arctan2 of two lists instead."""
-    return float(np.arctan2(y, x))
-
-
-# ops: mul=1 add=2 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls np.max, np.floor, np.sum over the joints and np.lexsort)
+# ops: mul=2 add=3 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls np.max, np.floor, np.sum over the joints and np.lexsort)
 def _by_move(q, valid, seed):
     """Slot order (..., slots): the valid solutions first, by their largest
-    single-joint move max |q - seed| (to 1e-9 rad), then by the sum of the moves, then by slot."""
+    single-joint move max |q - seed|, then by the sum of the moves (both to
+    1e-9 rad), then by slot."""
     s = seed[..., None, :]
     d = np.abs(q - s)
     # moves equal to 1e-9 rad are a tie (a joint shared by two branches comes out of
-    # their two expressions a few ulp apart): the same key as the C's _ik_nearest
+    # their two expressions a few ulp apart; two copies of a solution 2 pi apart in
+    # two joints, in opposite directions, have the same sum): the C's _ik_nearest's key
     move = np.where(valid, np.floor(d.max(axis=-1) * 1e9 + 0.5), np.inf)
-    total = np.where(valid, d.sum(axis=-1), np.inf)
+    total = np.where(valid, np.floor(d.sum(axis=-1) * 1e9 + 0.5), np.inf)
     return np.lexsort((total, move), axis=-1)
 
 
@@ -4571,12 +4642,14 @@ def _limits_and_seed(res, within_limits, seed):
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=3 (builds the four rows of booleans)
-def _slot_pattern(v):
+def _slot_pattern(out):
     """What ik() makes of a one-point output's flags, valid indicators and
     rejected flag: ((4, MAX_SOLUTIONS) valid, exact, least_squares, singular
-    rows, read-only; the q rows of the slots that are not valid; rejected), kept
-    for reuse by v[_TAIL] (at most 512 patterns); None when a valid slot's flag
-    is not a number (the array path decides)."""
+    rows, read-only; a (MAX_SOLUTIONS,) mask of the slots that are not valid, or
+    None when all are; rejected), kept for reuse by out[_TAIL_BYTES] (at most
+    512 patterns); None when a valid slot's flag is not a number (the array path
+    decides)."""
+    v = _IK_STRUCT.unpack(out)
     rejected = v[_BAD] != 0.0
     valid = [o == 1.0 and not rejected for o in v[_OK]]
     try:
@@ -4585,16 +4658,16 @@ def _slot_pattern(v):
         return None
     b = np.array([valid] + [[f & k != 0 for f in flags] for k in (1, 2, 4)])
     b.flags.writeable = False
-    out = b, [r for r, g in zip(_Q_ROWS, valid) if not g], np.True_ if rejected else np.False_
+    pat = b, None if all(valid) else ~b[0], np.True_ if rejected else np.False_
     if len(_SLOT_PATTERNS) < 512:
-        _SLOT_PATTERNS[tuple(v[_TAIL])] = out
-    return out
+        _SLOT_PATTERNS[out[_TAIL_BYTES]] = pat
+    return pat
 
 
-#: _slot_pattern's results by the one-point output's v[_TAIL] (flags, valid
-#: indicators, rejected flag)
+#: _slot_pattern's results by the bytes of the one-point output's flags, valid
+#: indicators and rejected flag
 _SLOT_PATTERNS = {}
-_TAIL = slice(min(_FLAGS.start, _OK.start, _BAD), None)
+_TAIL_BYTES = slice(8 * min(_FLAGS.start, _OK.start, _BAD), None)
 _SHAPE = (MAX_SOLUTIONS, N_JOINTS)
 
 
@@ -4603,20 +4676,20 @@ def _ik_one(pose, form):
     """One pose (7,) through the one-point function, as ik() returns it; None
     when math raised (the pose then goes through the array function)."""
     try:
-        v = _IK1[form](*pose.tolist())
+        out = _IK1[form](*pose.tolist())
     except _MATH_ERRORS:
         return None
-    pat = _SLOT_PATTERNS.get(tuple(v[_TAIL]))
+    pat = _SLOT_PATTERNS.get(out[_TAIL_BYTES])
     if pat is None:
-        pat = _slot_pattern(v)
+        pat = _slot_pattern(out)
         if pat is None:
             return None
-    b, nan_rows, rejected = pat
-    q = v[_Q]
-    for r in nan_rows:
-        q[r] = _NAN_ROW
+    b, invalid, rejected = pat
+    q = np.frombuffer(bytearray(out))[_Q].reshape(_SHAPE)
+    if invalid is not None:
+        q[invalid] = math.nan
     b = b.copy()
-    return IKSolutions(np.array(q).reshape(_SHAPE), b[0], b[1], b[2], b[3], rejected)
+    return IKSolutions(q, b[0], b[1], b[2], b[3], rejected)
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, _ik_one or the formulation's _ik_*, _limits_and_seed)
@@ -4681,7 +4754,7 @@ def ik(pose, form=None, *, within_limits=False, seed=None):
     revolute angles are taken as their copy nearest the seed (within_limits: for
     the joints without limits) and the valid solutions are packed first, nearest
     first by their largest single-joint move max |q - seed| (to 1e-9 rad; ties: the smaller sum
-    of the moves, then the slot order); a seed with NaN/inf leaves no valid
+    of the moves to 1e-9 rad, then the slot order); a seed with NaN/inf leaves no valid
     solution for its pose (the C ik_nearest returns -1).  exact, least_squares,
     singular are those of the branch a solution comes from."""
     pose = np.asarray(pose, dtype=float)

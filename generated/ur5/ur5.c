@@ -4050,7 +4050,7 @@ int ur5_ik(const double pose[7], double q[][UR5_N_JOINTS], int flags[])
 }
 #ifndef DERIVE_IK_BRANCH_SLOTS
 
-// ops: mul=7 add=10 neg=0 div=0 sqrt=0 trig=0 cmp=18 (the body as written, each loop body and both arms of a branch counted once: per call the inner loop runs 6 times for each of the up to UR5_MAX_SOLUTIONS solutions; also 1 floor per revolute joint and solution, 1 floor per solution (its move to 1e-9 rad), and 1 ceil or floor more where that copy lies outside the limits; calls ur5_ik)
+// ops: mul=8 add=11 neg=0 div=0 sqrt=0 trig=0 cmp=18 (the body as written, each loop body and both arms of a branch counted once: per call the inner loop runs 6 times for each of the up to UR5_MAX_SOLUTIONS solutions; also 1 floor per revolute joint and solution, 2 floors per solution (its move and its sum of moves to 1e-9 rad), and 1 ceil or floor more where that copy lies outside the limits; calls ur5_ik)
 int ur5_ik_nearest(const double pose[7], const double seed[], double q[])
 {
     const double lim[UR5_N_JOINTS][2] = UR5_LIMITS;
@@ -4094,6 +4094,7 @@ int ur5_ik_nearest(const double pose[7], const double seed[], double q[])
             cand[j] = v;
         }
         move = floor(move * 1e9 + 0.5); /* to 1e-9 rad: a joint shared by two branches ties */
+        sum = floor(sum * 1e9 + 0.5);   /* so do two copies whose moves differ by 2 pi in two joints */
         if (inside && (best_flags < 0 || move < best_move || (move == best_move && sum < best_sum))) {
             for (int j = 0; j < UR5_N_JOINTS; j++) {
                 best[j] = cand[j];

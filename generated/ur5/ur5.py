@@ -5,6 +5,7 @@ each function is preceded by its exact operation counts (the operators in its bo
 """
 import collections
 import math
+import struct
 
 import numpy as np
 
@@ -3111,89 +3112,89 @@ def _minimum(a, b):
 # ops: mul=79 add=63 neg=22 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
 def _fk_dh_1(q1, q2, q3, q4, q5, q6):
     """forward kinematics, dh formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    c1 = math.cos(q1)
-    c2 = math.cos(q2)
-    t0 = c1*c2
-    s1 = math.sin(q1)
-    t1 = c2*s1
-    c3 = math.cos(q3)
-    t2 = c3*t0
-    s3 = math.sin(q3)
-    s2 = math.sin(q2)
-    u1 = -(c1*s2)
-    t3 = s3*u1
-    t4 = c3*t1
-    u4 = -(s1*s2)
-    t5 = s3*u4
-    t6 = c2*s3
-    t7 = c3*s2
-    c4 = math.cos(q4)
-    s4 = math.sin(q4)
-    c5 = math.cos(q5)
-    s5 = math.sin(q5)
-    c6 = math.cos(q6)
-    s6 = math.sin(q6)
-    u2 = 0.425*t0
-    u5 = 0.425*t1
-    u6 = 0.089159 - 0.425*s2
-    u7 = t2 + t3
-    u8 = c3*u1 - s3*t0
-    u9 = 0.39225*t2 + 0.39225*t3 + u2
-    u10 = t4 + t5
-    u11 = c3*u4 - s3*t1
-    u12 = 0.39225*t4 + 0.39225*t5 + u5
-    u13 = -t6 - t7
-    u14 = s2*s3 - c2*c3
-    u15 = u6 - 0.39225*t6 - 0.39225*t7
-    u16 = -(c4*u7) - s4*u8
-    u17 = c4*u8 - s4*u7
-    u18 = u9 - 0.10915*s1
-    u19 = -(c4*u10) - s4*u11
-    u20 = c4*u11 - s4*u10
-    u21 = 0.10915*c1 + u12
-    u22 = -(c4*u13) - s4*u14
-    u23 = c4*u14 - s4*u13
-    u24 = s1*s5 - c5*u16
-    u25 = -(c5*s1) - s5*u16
-    u26 = 0.09465*u17 + u18
-    u27 = -(c1*s5) - c5*u19
-    u28 = c1*c5 - s5*u19
-    u29 = 0.09465*u20 + u21
-    u30 = -(c5*u22)
-    u31 = -(s5*u22)
-    u32 = u15 + 0.09465*u23
-    u33 = c6*u24 + s6*u17
-    u34 = c6*u17 - s6*u24
-    u35 = c6*u27 + s6*u20
-    u36 = c6*u20 - s6*u27
-    u37 = c6*u30 + s6*u23
-    u38 = c6*u23 - s6*u30
-    u39 = 0.0823*u25 + u26
-    u40 = 0.0823*u28 + u29
-    u41 = 0.0823*u31 + u32
-    if u31 - u33 - u36 > 0.0:
-        w4 = 0.5/math.sqrt(u31 + 1.0 - u33 - u36)
+    r0 = math.cos(q1)
+    r1 = math.cos(q2)
+    r2 = r0*r1
+    r3 = math.sin(q1)
+    r4 = r1*r3
+    r5 = math.cos(q3)
+    r6 = r5*r2
+    r7 = math.sin(q3)
+    r8 = math.sin(q2)
+    r9 = -(r0*r8)
+    r10 = r7*r9
+    r11 = r5*r4
+    r12 = -(r3*r8)
+    r13 = r7*r12
+    r14 = r1*r7
+    r15 = r5*r8
+    r16 = math.cos(q4)
+    r17 = math.sin(q4)
+    r18 = math.cos(q5)
+    r19 = math.sin(q5)
+    r20 = math.cos(q6)
+    r21 = math.sin(q6)
+    r22 = 0.425*r2
+    r23 = 0.425*r4
+    r24 = 0.089159 - 0.425*r8
+    r25 = r6 + r10
+    r9 = r5*r9 - r7*r2
+    r22 = 0.39225*r6 + 0.39225*r10 + r22
+    r10 = r11 + r13
+    r12 = r5*r12 - r7*r4
+    r23 = 0.39225*r11 + 0.39225*r13 + r23
+    r13 = -r14 - r15
+    r8 = r8*r7 - r1*r5
+    r24 = r24 - 0.39225*r14 - 0.39225*r15
+    r15 = -(r16*r25) - r17*r9
+    r9 = r16*r9 - r17*r25
+    r22 = r22 - 0.10915*r3
+    r25 = -(r16*r10) - r17*r12
+    r12 = r16*r12 - r17*r10
+    r23 = 0.10915*r0 + r23
+    r10 = -(r16*r13) - r17*r8
+    r8 = r16*r8 - r17*r13
+    r13 = r3*r19 - r18*r15
+    r15 = -(r18*r3) - r19*r15
+    r22 = 0.09465*r9 + r22
+    r3 = -(r0*r19) - r18*r25
+    r25 = r0*r18 - r19*r25
+    r23 = 0.09465*r12 + r23
+    r18 = -(r18*r10)
+    r10 = -(r19*r10)
+    r24 = r24 + 0.09465*r8
+    r19 = r20*r13 + r21*r9
+    r13 = r20*r9 - r21*r13
+    r9 = r20*r3 + r21*r12
+    r3 = r20*r12 - r21*r3
+    r12 = r20*r18 + r21*r8
+    r18 = r20*r8 - r21*r18
+    r22 = 0.0823*r15 + r22
+    r23 = 0.0823*r25 + r23
+    r24 = 0.0823*r10 + r24
+    if r10 - r19 - r3 > 0.0:
+        w4 = 0.5/math.sqrt(r10 + 1.0 - r19 - r3)
         w0 = 0.25/w4
-        w1 = w4*(-u28 - u38)
-        w2 = w4*(u25 + u37)
-        w3 = w4*(u34 - u35)
-    elif (-u33 > u31) and (-u33 > -u36):
-        w5 = 0.5/math.sqrt(u36 + 1.0 - u31 - u33)
-        w0 = w5*(-u28 - u38)
+        w1 = w4*(-r25 - r18)
+        w2 = w4*(r15 + r12)
+        w3 = w4*(r13 - r9)
+    elif (-r19 > r10) and (-r19 > -r3):
+        w5 = 0.5/math.sqrt(r3 + 1.0 - r10 - r19)
+        w0 = w5*(-r25 - r18)
         w1 = 0.25/w5
-        w2 = w5*(-u34 - u35)
-        w3 = w5*(u25 - u37)
-    elif -u36 > u31:
-        w6 = 0.5/math.sqrt(u33 + 1.0 - u31 - u36)
-        w0 = w6*(u25 + u37)
-        w1 = w6*(-u34 - u35)
+        w2 = w5*(-r13 - r9)
+        w3 = w5*(r15 - r12)
+    elif -r3 > r10:
+        w6 = 0.5/math.sqrt(r19 + 1.0 - r10 - r3)
+        w0 = w6*(r15 + r12)
+        w1 = w6*(-r13 - r9)
         w2 = 0.25/w6
-        w3 = w6*(u28 - u38)
+        w3 = w6*(r25 - r18)
     else:
-        w7 = 0.5/math.sqrt(u31 + u33 + u36 + 1.0)
-        w0 = w7*(u34 - u35)
-        w1 = w7*(u25 - u37)
-        w2 = w7*(u28 - u38)
+        w7 = 0.5/math.sqrt(r10 + r19 + r3 + 1.0)
+        w0 = w7*(r13 - r9)
+        w1 = w7*(r15 - r12)
+        w2 = w7*(r25 - r18)
         w3 = 0.25/w7
     if w0 < 0.0:
         w8 = -w0
@@ -3206,9 +3207,9 @@ def _fk_dh_1(q1, q2, q3, q4, q5, q6):
         w10 = w2
         w11 = w3
     return [
-        u39,
-        u40,
-        u41,
+        r22,
+        r23,
+        r24,
         w8,
         w9,
         w10,
@@ -3219,79 +3220,79 @@ def _fk_dh_1(q1, q2, q3, q4, q5, q6):
 # ops: mul=76 add=60 neg=9 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
 def _fk_poe_1(q1, q2, q3, q4, q5, q6):
     """forward kinematics, poe formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    c1 = math.cos(q1)
-    s1 = math.sin(q1)
-    c2 = math.cos(q2)
-    s2 = math.sin(q2)
-    c3 = math.cos(q3)
-    s3 = math.sin(q3)
-    c4 = math.cos(q4)
-    s4 = math.sin(q4)
-    c5 = math.cos(q5)
-    s5 = math.sin(q5)
-    c6 = math.cos(q6)
-    s6 = math.sin(q6)
-    u0 = c1*c2
-    u1 = c1*s2
-    u2 = c2*s1
-    u3 = s1*s2
-    u4 = 0.089159 - 0.425*s2
-    u5 = c3*u0 - s3*u1
-    u6 = c3*u1 + s3*u0
-    u7 = c3*u2 - s3*u3
-    u8 = c3*u3 + s3*u2
-    u9 = -(c2*s3) - c3*s2
-    u10 = c2*c3 - s2*s3
-    u11 = 0.425*u0 + 0.39225*u5 - 0.10915*s1
-    u12 = 0.10915*c1 + 0.425*u2 + 0.39225*u7
-    u13 = u4 + 0.39225*u9
-    u14 = c4*u5 - s4*u6
-    u15 = c4*u6 + s4*u5
-    u16 = c4*u7 - s4*u8
-    u17 = c4*u8 + s4*u7
-    u18 = c4*u9 - s4*u10
-    u19 = c4*u10 + s4*u9
-    u20 = c5*u14 + s1*s5
-    u21 = s5*u14 - c5*s1
-    u22 = c5*u16 - c1*s5
-    u23 = c1*c5 + s5*u16
-    u24 = c5*u18
-    u25 = s5*u18
-    u26 = u11 - 0.09465*u15
-    u27 = u12 - 0.09465*u17
-    u28 = u13 - 0.09465*u19
-    u29 = c6*u20 - s6*u15
-    u30 = c6*u15 + s6*u20
-    u31 = c6*u22 - s6*u17
-    u32 = c6*u17 + s6*u22
-    u33 = c6*u24 - s6*u19
-    u34 = c6*u19 + s6*u24
-    u35 = 0.0823*u21 + u26
-    u36 = 0.0823*u23 + u27
-    u37 = 0.0823*u25 + u28
-    if u25 + u32 - u29 > 0.0:
-        w4 = 0.5/math.sqrt(u25 + u32 + 1.0 - u29)
+    r0 = math.cos(q1)
+    r1 = math.sin(q1)
+    r2 = math.cos(q2)
+    r3 = math.sin(q2)
+    r4 = math.cos(q3)
+    r5 = math.sin(q3)
+    r6 = math.cos(q4)
+    r7 = math.sin(q4)
+    r8 = math.cos(q5)
+    r9 = math.sin(q5)
+    r10 = math.cos(q6)
+    r11 = math.sin(q6)
+    r12 = r0*r2
+    r13 = r0*r3
+    r14 = r2*r1
+    r15 = r1*r3
+    r16 = 0.089159 - 0.425*r3
+    r17 = r4*r12 - r5*r13
+    r13 = r4*r13 + r5*r12
+    r18 = r4*r14 - r5*r15
+    r15 = r4*r15 + r5*r14
+    r19 = -(r2*r5) - r4*r3
+    r5 = r2*r4 - r3*r5
+    r12 = 0.425*r12 + 0.39225*r17 - 0.10915*r1
+    r14 = 0.10915*r0 + 0.425*r14 + 0.39225*r18
+    r16 = r16 + 0.39225*r19
+    r4 = r6*r17 - r7*r13
+    r13 = r6*r13 + r7*r17
+    r17 = r6*r18 - r7*r15
+    r15 = r6*r15 + r7*r18
+    r18 = r6*r19 - r7*r5
+    r5 = r6*r5 + r7*r19
+    r19 = r8*r4 + r1*r9
+    r4 = r9*r4 - r8*r1
+    r1 = r8*r17 - r0*r9
+    r17 = r0*r8 + r9*r17
+    r8 = r8*r18
+    r18 = r9*r18
+    r12 = r12 - 0.09465*r13
+    r14 = r14 - 0.09465*r15
+    r16 = r16 - 0.09465*r5
+    r9 = r10*r19 - r11*r13
+    r19 = r10*r13 + r11*r19
+    r13 = r10*r1 - r11*r15
+    r1 = r10*r15 + r11*r1
+    r15 = r10*r8 - r11*r5
+    r8 = r10*r5 + r11*r8
+    r12 = 0.0823*r4 + r12
+    r14 = 0.0823*r17 + r14
+    r16 = 0.0823*r18 + r16
+    if r18 + r1 - r9 > 0.0:
+        w4 = 0.5/math.sqrt(r18 + r1 + 1.0 - r9)
         w0 = 0.25/w4
-        w1 = w4*(u34 - u23)
-        w2 = w4*(u21 + u33)
-        w3 = w4*(-u30 - u31)
-    elif (-u29 > u25) and (-u29 > u32):
-        w5 = 0.5/math.sqrt(1.0 - u25 - u29 - u32)
-        w0 = w5*(u34 - u23)
+        w1 = w4*(r8 - r17)
+        w2 = w4*(r4 + r15)
+        w3 = w4*(-r19 - r13)
+    elif (-r9 > r18) and (-r9 > r1):
+        w5 = 0.5/math.sqrt(1.0 - r18 - r9 - r1)
+        w0 = w5*(r8 - r17)
         w1 = 0.25/w5
-        w2 = w5*(u30 - u31)
-        w3 = w5*(u21 - u33)
-    elif u32 > u25:
-        w6 = 0.5/math.sqrt(u29 + u32 + 1.0 - u25)
-        w0 = w6*(u21 + u33)
-        w1 = w6*(u30 - u31)
+        w2 = w5*(r19 - r13)
+        w3 = w5*(r4 - r15)
+    elif r1 > r18:
+        w6 = 0.5/math.sqrt(r9 + r1 + 1.0 - r18)
+        w0 = w6*(r4 + r15)
+        w1 = w6*(r19 - r13)
         w2 = 0.25/w6
-        w3 = w6*(u23 + u34)
+        w3 = w6*(r17 + r8)
     else:
-        w7 = 0.5/math.sqrt(u25 + u29 + 1.0 - u32)
-        w0 = w7*(-u30 - u31)
-        w1 = w7*(u21 - u33)
-        w2 = w7*(u23 + u34)
+        w7 = 0.5/math.sqrt(r18 + r9 + 1.0 - r1)
+        w0 = w7*(-r19 - r13)
+        w1 = w7*(r4 - r15)
+        w2 = w7*(r17 + r8)
         w3 = 0.25/w7
     if w0 < 0.0:
         w8 = -w0
@@ -3304,9 +3305,9 @@ def _fk_poe_1(q1, q2, q3, q4, q5, q6):
         w10 = w2
         w11 = w3
     return [
-        u35,
-        u36,
-        u37,
+        r12,
+        r14,
+        r16,
         w8,
         w9,
         w10,
@@ -3317,98 +3318,98 @@ def _fk_poe_1(q1, q2, q3, q4, q5, q6):
 # ops: mul=107 add=47 neg=6 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
 def _fk_quaternion_1(q1, q2, q3, q4, q5, q6):
     """forward kinematics, quaternion formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    t0 = 0.7071067811865476
-    hq6 = 0.5*q6
-    sh6 = math.sin(hq6)
-    t1 = sh6*t0
-    hq5 = 0.5*q5
-    sh5 = math.sin(hq5)
-    ch6 = math.cos(hq6)
-    u2 = ch6*t0
-    t2 = sh5*u2
-    ch5 = math.cos(hq5)
-    t3 = ch5*u2
-    t4 = ch5*ch5
-    t5 = sh5*sh5
-    hq4 = 0.5*q4
-    ch4 = math.cos(hq4)
-    t6 = ch4*ch4
-    sh4 = math.sin(hq4)
-    t7 = sh4*sh4
-    t8 = 2.0*ch4*sh4
-    hq3 = 0.5*q3
-    ch3 = math.cos(hq3)
-    t9 = ch3*ch3
-    sh3 = math.sin(hq3)
-    t10 = sh3*sh3
-    t11 = 2.0*ch3*sh3
-    hq2 = 0.5*q2
-    ch2 = math.cos(hq2)
-    t12 = ch2*ch2
-    sh2 = math.sin(hq2)
-    t13 = sh2*sh2
-    t14 = 2.0*ch2*sh2
-    hq1 = 0.5*q1
-    sh1 = math.sin(hq1)
-    t15 = sh1*sh1
-    ch1 = math.cos(hq1)
-    t16 = ch1*ch1
-    t17 = 2.0*ch1*sh1
-    u0 = -t1
-    u3 = 0.0823*ch6*ch6 + 0.0823*sh6*sh6
-    u4 = ch5*u0 + t2
-    u5 = ch5*t1 + t2
-    u6 = t3 - sh5*t1
-    u7 = t3 - sh5*u0
-    u8 = 2.0*ch5*sh5*u3
-    u9 = t4*u3 - t5*u3
-    u10 = -(0.09465*t4) - 0.09465*t5
-    u11 = ch4*u4 - sh4*u6
-    u12 = ch4*u5 + sh4*u7
-    u13 = ch4*u6 + sh4*u4
-    u14 = ch4*u7 - sh4*u5
-    u15 = t6*u8 + t8*u10 - t7*u8
-    u16 = t6*u9 + t7*u9
-    u17 = t6*u10 - t7*u10 - t8*u8
-    u18 = u15 + 0.39225
-    u19 = u16 + 0.10915
-    u20 = ch3*u11 - sh3*u13
-    u21 = ch3*u12 + sh3*u14
-    u22 = ch3*u13 + sh3*u11
-    u23 = ch3*u14 - sh3*u12
-    u24 = t11*u17 + t9*u18 - t10*u18
-    u25 = t10*u19 + t9*u19
-    u26 = t9*u17 - t10*u17 - t11*u18
-    u27 = u24 + 0.425
-    u28 = ch2*u20 - sh2*u22
-    u29 = ch2*u21 + sh2*u23
-    u30 = ch2*u22 + sh2*u20
-    u31 = ch2*u23 - sh2*u21
-    u32 = t12*u27 + t14*u26 - t13*u27
-    u33 = t12*u25 + t13*u25
-    u34 = t12*u26 - t13*u26 - t14*u27
-    u35 = ch1*u28 - sh1*u31
-    u36 = ch1*u29 - sh1*u30
-    u37 = ch1*u30 + sh1*u29
-    u38 = ch1*u31 + sh1*u28
-    u39 = t16*u32 - t15*u32 - t17*u33
-    u40 = t16*u33 + t17*u32 - t15*u33
-    u41 = t15*u34 + t16*u34
-    u42 = u41 + 0.089159
-    if u35 < 0.0:
-        w0 = -u35
-        w1 = -u36
-        w2 = -u37
-        w3 = -u38
+    r0 = 0.7071067811865476
+    r1 = 0.5*q6
+    r2 = math.sin(r1)
+    r3 = r2*r0
+    r4 = 0.5*q5
+    r5 = math.sin(r4)
+    r1 = math.cos(r1)
+    r0 = r1*r0
+    r6 = r5*r0
+    r4 = math.cos(r4)
+    r0 = r4*r0
+    r7 = r4*r4
+    r8 = r5*r5
+    r9 = 0.5*q4
+    r10 = math.cos(r9)
+    r11 = r10*r10
+    r9 = math.sin(r9)
+    r12 = r9*r9
+    r13 = 2.0*r10*r9
+    r14 = 0.5*q3
+    r15 = math.cos(r14)
+    r16 = r15*r15
+    r14 = math.sin(r14)
+    r17 = r14*r14
+    r18 = 2.0*r15*r14
+    r19 = 0.5*q2
+    r20 = math.cos(r19)
+    r21 = r20*r20
+    r19 = math.sin(r19)
+    r22 = r19*r19
+    r23 = 2.0*r20*r19
+    r24 = 0.5*q1
+    r25 = math.sin(r24)
+    r26 = r25*r25
+    r24 = math.cos(r24)
+    r27 = r24*r24
+    r28 = 2.0*r24*r25
+    r29 = -r3
+    r1 = 0.0823*r1*r1 + 0.0823*r2*r2
+    r2 = r4*r29 + r6
+    r6 = r4*r3 + r6
+    r3 = r0 - r5*r3
+    r29 = r0 - r5*r29
+    r4 = 2.0*r4*r5*r1
+    r1 = r7*r1 - r8*r1
+    r8 = -(0.09465*r7) - 0.09465*r8
+    r7 = r10*r2 - r9*r3
+    r5 = r10*r6 + r9*r29
+    r3 = r10*r3 + r9*r2
+    r29 = r10*r29 - r9*r6
+    r6 = r11*r4 + r13*r8 - r12*r4
+    r1 = r11*r1 + r12*r1
+    r8 = r11*r8 - r12*r8 - r13*r4
+    r6 = r6 + 0.39225
+    r1 = r1 + 0.10915
+    r4 = r15*r7 - r14*r3
+    r13 = r15*r5 + r14*r29
+    r3 = r15*r3 + r14*r7
+    r29 = r15*r29 - r14*r5
+    r5 = r18*r8 + r16*r6 - r17*r6
+    r1 = r17*r1 + r16*r1
+    r6 = r16*r8 - r17*r8 - r18*r6
+    r5 = r5 + 0.425
+    r8 = r20*r4 - r19*r3
+    r18 = r20*r13 + r19*r29
+    r3 = r20*r3 + r19*r4
+    r29 = r20*r29 - r19*r13
+    r13 = r21*r5 + r23*r6 - r22*r5
+    r1 = r21*r1 + r22*r1
+    r5 = r21*r6 - r22*r6 - r23*r5
+    r6 = r24*r8 - r25*r29
+    r23 = r24*r18 - r25*r3
+    r3 = r24*r3 + r25*r18
+    r29 = r24*r29 + r25*r8
+    r8 = r27*r13 - r26*r13 - r28*r1
+    r1 = r27*r1 + r28*r13 - r26*r1
+    r5 = r26*r5 + r27*r5
+    r5 = r5 + 0.089159
+    if r6 < 0.0:
+        w0 = -r6
+        w1 = -r23
+        w2 = -r3
+        w3 = -r29
     else:
-        w0 = u35
-        w1 = u36
-        w2 = u37
-        w3 = u38
+        w0 = r6
+        w1 = r23
+        w2 = r3
+        w3 = r29
     return [
-        u39,
-        u40,
-        u42,
+        r8,
+        r1,
+        r5,
         w0,
         w1,
         w2,
@@ -3419,88 +3420,88 @@ def _fk_quaternion_1(q1, q2, q3, q4, q5, q6):
 # ops: mul=66 add=43 neg=6 div=0 sqrt=0 trig=12 (sin=6 cos=6) cmp=1
 def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
     """forward kinematics, dualquat formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    t0 = 0.7071067811865476
-    hq6 = 0.5*q6
-    sh6 = math.sin(hq6)
-    t1 = sh6*t0
-    hq5 = 0.5*q5
-    sh5 = math.sin(hq5)
-    ch6 = math.cos(hq6)
-    u6 = ch6*t0
-    t2 = sh5*u6
-    ch5 = math.cos(hq5)
-    t3 = ch5*u6
-    cs5 = ch5*sh5
-    s5 = cs5 + cs5
-    t4 = 0.0823*s5
-    hq1 = 0.5*q1
-    ch1 = math.cos(hq1)
-    sh1 = math.sin(hq1)
-    hq2 = 0.5*q2
-    ch2 = math.cos(hq2)
-    sh2 = math.sin(hq2)
-    hq3 = 0.5*q3
-    ch3 = math.cos(hq3)
-    sh3 = math.sin(hq3)
-    hq4 = 0.5*q4
-    ch4 = math.cos(hq4)
-    sh4 = math.sin(hq4)
-    c5 = (ch5 + sh5)*(ch5 - sh5)
-    c4 = (ch4 + sh4)*(ch4 - sh4)
-    cs4 = ch4*sh4
-    s4 = cs4 + cs4
-    c3 = (ch3 + sh3)*(ch3 - sh3)
-    cs3 = ch3*sh3
-    s3 = cs3 + cs3
-    c2 = (ch2 + sh2)*(ch2 - sh2)
-    cs2 = ch2*sh2
-    s2 = cs2 + cs2
-    c1 = (ch1 + sh1)*(ch1 - sh1)
-    cs1 = ch1*sh1
-    s1 = cs1 + cs1
-    u0 = ch3*ch4 - sh3*sh4
-    u1 = ch3*sh4 + ch4*sh3
-    u2 = ch2*u0 - sh2*u1
-    u3 = ch2*u1 + sh2*u0
-    u4 = -t1
-    u7 = ch5*u4 + t2
-    u8 = ch5*t1 + t2
-    u9 = t3 - sh5*t1
-    u10 = t3 - sh5*u4
-    u11 = u2*u7 - u3*u9
-    u12 = u10*u3 + u2*u8
-    u13 = u2*u9 + u3*u7
-    u14 = u10*u2 - u3*u8
-    u15 = ch1*u11 - sh1*u14
-    u16 = ch1*u12 - sh1*u13
-    u17 = ch1*u13 + sh1*u12
-    u18 = ch1*u14 + sh1*u11
-    u19 = c4*t4 - 0.09465*s4
-    u20 = -(0.09465*c4) - s4*t4
-    u21 = u19 + 0.39225
-    u22 = 0.0823*c5 + 0.10915
-    u23 = c3*u21 + s3*u20
-    u24 = c3*u20 - s3*u21
-    u25 = u23 + 0.425
-    u26 = c2*u25 + s2*u24
-    u27 = c2*u24 - s2*u25
-    u28 = c1*u26 - s1*u22
-    u29 = c1*u22 + s1*u26
-    u30 = u27 + 0.089159
-    if u15 < 0.0:
-        w0 = -u15
-        w1 = -u16
-        w2 = -u17
-        w3 = -u18
+    r0 = 0.7071067811865476
+    r1 = 0.5*q6
+    r2 = math.sin(r1)
+    r2 = r2*r0
+    r3 = 0.5*q5
+    r4 = math.sin(r3)
+    r1 = math.cos(r1)
+    r1 = r1*r0
+    r0 = r4*r1
+    r3 = math.cos(r3)
+    r1 = r3*r1
+    r5 = r3*r4
+    r5 = r5 + r5
+    r5 = 0.0823*r5
+    r6 = 0.5*q1
+    r7 = math.cos(r6)
+    r6 = math.sin(r6)
+    r8 = 0.5*q2
+    r9 = math.cos(r8)
+    r8 = math.sin(r8)
+    r10 = 0.5*q3
+    r11 = math.cos(r10)
+    r10 = math.sin(r10)
+    r12 = 0.5*q4
+    r13 = math.cos(r12)
+    r12 = math.sin(r12)
+    r14 = (r3 + r4)*(r3 - r4)
+    r15 = (r13 + r12)*(r13 - r12)
+    r16 = r13*r12
+    r16 = r16 + r16
+    r17 = (r11 + r10)*(r11 - r10)
+    r18 = r11*r10
+    r18 = r18 + r18
+    r19 = (r9 + r8)*(r9 - r8)
+    r20 = r9*r8
+    r20 = r20 + r20
+    r21 = (r7 + r6)*(r7 - r6)
+    r22 = r7*r6
+    r22 = r22 + r22
+    r23 = r11*r13 - r10*r12
+    r12 = r11*r12 + r13*r10
+    r13 = r9*r23 - r8*r12
+    r12 = r9*r12 + r8*r23
+    r23 = -r2
+    r8 = r3*r23 + r0
+    r3 = r3*r2 + r0
+    r2 = r1 - r4*r2
+    r23 = r1 - r4*r23
+    r1 = r13*r8 - r12*r2
+    r4 = r23*r12 + r13*r3
+    r2 = r13*r2 + r12*r8
+    r23 = r23*r13 - r12*r3
+    r3 = r7*r1 - r6*r23
+    r12 = r7*r4 - r6*r2
+    r2 = r7*r2 + r6*r4
+    r23 = r7*r23 + r6*r1
+    r1 = r15*r5 - 0.09465*r16
+    r16 = -(0.09465*r15) - r16*r5
+    r1 = r1 + 0.39225
+    r14 = 0.0823*r14 + 0.10915
+    r15 = r17*r1 + r18*r16
+    r1 = r17*r16 - r18*r1
+    r15 = r15 + 0.425
+    r16 = r19*r15 + r20*r1
+    r15 = r19*r1 - r20*r15
+    r1 = r21*r16 - r22*r14
+    r16 = r21*r14 + r22*r16
+    r15 = r15 + 0.089159
+    if r3 < 0.0:
+        w0 = -r3
+        w1 = -r12
+        w2 = -r2
+        w3 = -r23
     else:
-        w0 = u15
-        w1 = u16
-        w2 = u17
-        w3 = u18
+        w0 = r3
+        w1 = r12
+        w2 = r2
+        w3 = r23
     return [
-        u28,
-        u29,
-        u30,
+        r1,
+        r16,
+        r15,
         w0,
         w1,
         w2,
@@ -3508,2385 +3509,2517 @@ def _fk_dualquat_1(q1, q2, q3, q4, q5, q6):
     ]
 
 
-# ops: mul=313 add=196 neg=34 div=16 sqrt=24 trig=1 (atan2=1) cmp=135 (one np.arctan2 of 34 angles)
+# ops: mul=313 add=196 neg=34 div=16 sqrt=24 trig=34 (atan2=34) cmp=178
 def _ik_dh_1(px, py, pz, qw, qx, qy, qz):
-    """inverse kinematics, dh formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    t0 = qx*qx
-    t1 = qy*qy
-    t2 = qz*qz
-    v0 = qw*qw + t0 + t1 + t2
-    v1 = 2.0/(0.5 if 0.5 >= v0 else v0)
-    t3 = qx*v1
-    t4 = qy*v1
-    v3 = t1*v1
-    t5 = v3 - 1.0
-    v4 = t2*v1
-    t6 = t5 + v4
-    v10 = qw*qz*v1
-    v5 = qy*t3
-    t7 = v10 + v5
-    v6 = qz*t3
-    v9 = qw*t4
-    t8 = v6 - v9
-    v11 = -(0.0823*v6) - 0.0823*v9
-    v14 = px + v11
-    v7 = qz*t4
-    v8 = qw*t3
-    v12 = 0.0823*v8 - 0.0823*v7
-    v15 = py + v12
-    v24 = v14*v14 + v15*v15
-    t9 = v24 <= 7.045808160810008e-31
-    v26 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v24 else v24)
-    v27 = math.sqrt(v26)
-    v28 = _maximum(-v27, (0.10915 if 0.10915 <= v27 else v27))
-    v29 = v26 - v28*v28
-    v30 = math.sqrt((0.0 if 0.0 >= v29 else v29))
-    v34 = 1.0/v26
-    t10 = v30*v34
-    t11 = t10*v14
-    t12 = v28*v34
-    t13 = t12*v14
-    t14 = t10*v15
-    v35 = (1.0 if t9 else t11 + t12*v15)
-    v36 = (0.0 if t9 else t14 - t13)
-    v39 = v14*v35 + v15*v36
-    t15 = v39*v39
-    v2 = t0*v1
-    v13 = 0.0823*v2 + 0.0823*v3 - 0.0823
-    v16 = pz + v13
-    v23 = v16 - 0.089159
-    v41 = v23 + 0.089159
-    t16 = v41*v41 + 0.007949327281 - 0.178318*v41
-    v45 = 0.00843889935 - 0.09465*v41
-    t17 = v45*v45
-    v47 = 0.0089586225*t15 + t17
-    t18 = v47 <= 7.045808160810008e-31
-    v49 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v47 else v47)
-    v57 = 1.0/v49
-    t19 = v45*v57
-    t20 = 0.09465*v39*v57
-    v42 = t15 + t16
-    v43 = math.sqrt(v42)
-    v44 = _minimum(v43 + 0.09465, (0.425 if 0.425 >= (_m0 := abs(v43 - 0.09465)) else _m0))
-    v46 = 0.5*v42 + 0.00447931125 - 0.5*v44*v44
-    v50 = math.sqrt(v49)
-    v51 = _maximum(-v50, _minimum(v46, v50))
-    v52 = v49 - v51*v51
-    v53 = math.sqrt((0.0 if 0.0 >= v52 else v52))
-    t21 = t20*v53
-    t22 = t19*v53
-    t23 = t20*v51
-    v19 = -t5 - v2
-    t24 = v19*v19
-    v17 = v6 + v9
-    v18 = v7 - v8
-    v70 = -(v17*v35) - v18*v36
-    v74 = math.sqrt(t24 + v70*v70)
-    t25 = v74 <= 1e-13
-    t26 = v74*v74
-    v75 = 1.0/(1e-13 if 1e-13 >= v74 else v74)
-    v77 = (0.0 if t25 else v19*v75)
-    v73 = v18*v35 - v17*v36
-    v78 = 1.0/math.sqrt(t26 + v73*v73)
-    v79 = -(v73*v78)
-    t27 = v77*v79
-    v76 = (1.0 if t25 else v70*v75)
-    t28 = v76*v79
-    v80 = v74*v78
-    v58 = (1.0 if t18 else t19*v51 + t21)
-    v59 = (0.0 if t18 else t22 - t23)
-    v66 = -t8
-    v64 = -t7
-    v68 = -(t6*v35) - v36*v64
-    v71 = v35*v64 - t6*v36
-    v81 = t27*v66 + t28*v68 + v71*v80
-    v84 = v68*v77 - v66*v76
-    v92 = t27*v84 + v76*v81
-    v93 = v77*v81 - t28*v84
-    t31 = v58*v92 + v59*v93
-    t32 = v74*v74*v74*v74 <= 1e-44
-    t33 = v59*v79*v92 - v58*v79*v93
-    t34 = -v79
-    v97 = (v59 if t32 else v77)
-    v102 = v39 + 0.09465*v97
-    v96 = (v58 if t32 else v76)
-    v103 = v41 + 0.09465*v96
-    v105 = v103 - 0.089159
-    v106 = v102*v102 + v105*v105
-    v107 = 0.5*v106 - 0.16724253125
-    v108 = (-0.16670625 if -0.16670625 >= (_m1 := (0.16670625 if 0.16670625 <= v107 else v107)) else _m1)
-    v109 = 0.0277909737890625 - v108*v108
-    v110 = math.sqrt((0.0 if 0.0 >= v109 else v109))
-    t35 = 2.3529411764705883*v110
-    v117 = 2.3529411764705883*v108 + 0.425
-    t36 = v102*v117
-    t37 = -(v105*v117)
-    v118 = 0.089159 - t35
-    v119 = v118 - 0.089159
-    v120 = t36 + v105*v119
-    v121 = t37 + v102*v119
-    v122 = v120*v120 + v121*v121
-    t38 = v122 <= 4.964341263893691e-61
-    t39 = 5.99857533835714*v108
-    t40 = 5.99857533835714*v110
-    v136 = t35 + 0.089159
-    v137 = v136 - 0.089159
-    v138 = t36 + v105*v137
-    v139 = t37 + v102*v137
-    v140 = v138*v138 + v139*v139
-    t41 = v140 <= 4.964341263893691e-61
-    v101 = (v59 if t32 else -v77)
-    v153 = 0.09465*v101 + v39
-    v100 = (v58 if t32 else -v76)
-    v154 = 0.09465*v100 + v41
-    v155 = v154 - 0.089159
-    v156 = v153*v153 + v155*v155
-    v157 = 0.5*v156 - 0.16724253125
-    v158 = (-0.16670625 if -0.16670625 >= (_m2 := (0.16670625 if 0.16670625 <= v157 else v157)) else _m2)
-    v159 = 0.0277909737890625 - v158*v158
-    v160 = math.sqrt((0.0 if 0.0 >= v159 else v159))
-    t42 = 2.3529411764705883*v160
-    v166 = 2.3529411764705883*v158 + 0.425
-    t43 = v153*v166
-    t44 = -(v155*v166)
-    v167 = 0.089159 - t42
-    v168 = v167 - 0.089159
-    v169 = t43 + v155*v168
-    v170 = t44 + v153*v168
-    v171 = v169*v169 + v170*v170
-    t45 = v171 <= 4.964341263893691e-61
-    t46 = 5.99857533835714*v158
-    t47 = 5.99857533835714*v160
-    v185 = t42 + 0.089159
-    v186 = v185 - 0.089159
-    v187 = t43 + v155*v186
-    v188 = t44 + v153*v186
-    v189 = v187*v187 + v188*v188
-    t48 = v189 <= 4.964341263893691e-61
-    v37 = (1.0 if t9 else v15*v28*v34 - t11)
-    v38 = (0.0 if t9 else -t13 - t14)
-    v202 = v14*v37 + v15*v38
-    t49 = v202*v202
-    v208 = t17 + 0.0089586225*t49
-    t50 = v208 <= 7.045808160810008e-31
-    v210 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v208 else v208)
-    v218 = 1.0/v210
-    t51 = v218*v45
-    t52 = 0.09465*v202*v218
-    v204 = t16 + t49
-    v205 = math.sqrt(v204)
-    v206 = _minimum(v205 + 0.09465, (0.425 if 0.425 >= (_m3 := abs(v205 - 0.09465)) else _m3))
-    v207 = 0.5*v204 + 0.00447931125 - 0.5*v206*v206
-    v211 = math.sqrt(v210)
-    v212 = _maximum(-v211, _minimum(v207, v211))
-    v213 = v210 - v212*v212
-    v214 = math.sqrt((0.0 if 0.0 >= v213 else v213))
-    t53 = t52*v214
-    t54 = t51*v214
-    t55 = t52*v212
-    v225 = -(v17*v37) - v18*v38
-    v229 = math.sqrt(t24 + v225*v225)
-    t56 = v229 <= 1e-13
-    t57 = v229*v229
-    v230 = 1.0/(1e-13 if 1e-13 >= v229 else v229)
-    v231 = (1.0 if t56 else v225*v230)
-    v228 = v18*v37 - v17*v38
-    v233 = 1.0/math.sqrt(t57 + v228*v228)
-    v234 = -(v228*v233)
-    t58 = v231*v234
-    v232 = (0.0 if t56 else v19*v230)
-    t59 = v232*v234
-    v235 = v229*v233
-    v219 = (1.0 if t50 else t51*v212 + t53)
-    v220 = (0.0 if t50 else t54 - t55)
-    v223 = -(t6*v37) - v38*v64
-    v226 = v37*v64 - t6*v38
-    v236 = t58*v223 + t59*v66 + v226*v235
-    v239 = v223*v232 - v231*v66
-    v247 = t59*v239 + v231*v236
-    v248 = v232*v236 - t58*v239
-    t62 = v219*v247 + v220*v248
-    t63 = v229*v229*v229*v229 <= 1e-44
-    t64 = v220*v234*v247 - v219*v234*v248
-    t65 = -v234
-    v252 = (v220 if t63 else v232)
-    v257 = v202 + 0.09465*v252
-    v251 = (v219 if t63 else v231)
-    v258 = 0.09465*v251 + v41
-    v260 = v258 - 0.089159
-    v261 = v257*v257 + v260*v260
-    v262 = 0.5*v261 - 0.16724253125
-    v263 = (-0.16670625 if -0.16670625 >= (_m4 := (0.16670625 if 0.16670625 <= v262 else v262)) else _m4)
-    v264 = 0.0277909737890625 - v263*v263
-    v265 = math.sqrt((0.0 if 0.0 >= v264 else v264))
-    t66 = 2.3529411764705883*v265
-    v272 = 2.3529411764705883*v263 + 0.425
-    t67 = v257*v272
-    t68 = -(v260*v272)
-    v273 = 0.089159 - t66
-    v274 = v273 - 0.089159
-    v275 = t67 + v260*v274
-    v276 = t68 + v257*v274
-    v277 = v275*v275 + v276*v276
-    t69 = v277 <= 4.964341263893691e-61
-    t70 = 5.99857533835714*v263
-    t71 = 5.99857533835714*v265
-    v291 = t66 + 0.089159
-    v292 = v291 - 0.089159
-    v293 = t67 + v260*v292
-    v294 = t68 + v257*v292
-    v295 = v293*v293 + v294*v294
-    t72 = v295 <= 4.964341263893691e-61
-    v256 = (v220 if t63 else -v232)
-    v308 = v202 + 0.09465*v256
-    v255 = (v219 if t63 else -v231)
-    v309 = 0.09465*v255 + v41
-    v310 = v309 - 0.089159
-    v311 = v308*v308 + v310*v310
-    v312 = 0.5*v311 - 0.16724253125
-    v313 = (-0.16670625 if -0.16670625 >= (_m5 := (0.16670625 if 0.16670625 <= v312 else v312)) else _m5)
-    v314 = 0.0277909737890625 - v313*v313
-    v315 = math.sqrt((0.0 if 0.0 >= v314 else v314))
-    t73 = 2.3529411764705883*v315
-    v321 = 2.3529411764705883*v313 + 0.425
-    t74 = v308*v321
-    t75 = -(v310*v321)
-    v322 = 0.089159 - t73
-    v323 = v322 - 0.089159
-    v324 = t74 + v310*v323
-    v325 = t75 + v308*v323
-    v326 = v324*v324 + v325*v325
-    t76 = v326 <= 4.964341263893691e-61
-    t77 = 5.99857533835714*v313
-    t78 = 5.99857533835714*v315
-    v340 = t73 + 0.089159
-    v341 = v340 - 0.089159
-    v342 = t74 + v310*v341
-    v343 = t75 + v308*v341
-    v344 = v342*v342 + v343*v343
-    t79 = v344 <= 4.964341263893691e-61
-    v111 = (1.0 if abs(v107) > 0.16670625001667064 else 0.0)
-    v31 = (1.0 if (v24 > 7.045808160810008e-31) and (1.0000000001*v27 < 0.10915) else 0.0)
-    v134 = _maximum((0.0 if 0.0 >= v111 else v111), v31)
-    t80 = v134 + 1.0
-    v161 = (1.0 if abs(v157) > 0.16670625001667064 else 0.0)
-    v183 = _maximum((0.0 if 0.0 >= v161 else v161), v31)
-    t81 = v183 + 1.0
-    v266 = (1.0 if abs(v262) > 0.16670625001667064 else 0.0)
-    v289 = _maximum((0.0 if 0.0 >= v266 else v266), v31)
-    t82 = v289 + 1.0
-    v316 = (1.0 if abs(v312) > 0.16670625001667064 else 0.0)
-    v338 = _maximum((0.0 if 0.0 >= v31 else v31), v316)
-    t83 = v338 + 1.0
-    v91 = (1.0 if t26 <= 9.999999999999999e-23 else 0.0)
-    t84 = 1.0 - v91
-    v33 = (1.0 if v29 <= 1e-18*v26 else 0.0)
-    t85 = 1.0 - v33
-    v246 = (1.0 if t57 <= 9.999999999999999e-23 else 0.0)
-    t86 = t85*(1.0 - v246)
-    v25 = (1.0 if v24 <= 7.045808160810008e-19 else 0.0)
-    v32 = (1.0 if v29 <= 1e-12*v26 else 0.0)
-    v90 = (1.0 if t26 <= 1e-12 else 0.0)
-    v94 = (t31 if t32 else v81)
-    v95 = (t33 if t32 else v84)
-    v98 = (t31 if t32 else -v81)
-    v99 = (t33 if t32 else -v84)
-    v112 = (1.0 if v109 <= 2.77909737890625e-14 else 0.0)
-    v113 = (1.0 if v109 <= 2.77909737890625e-20 else 0.0)
-    v123 = (1.0 if v122 <= 4.964341263893691e-37 else 0.0)
-    v124 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v122 else v122))
-    v125 = (1.0 if t38 else v120*v124)
-    v126 = (0.0 if t38 else v121*v124)
-    v127 = v125*v96 + v126*v97
-    v128 = v125*v97 - v126*v96
-    v129 = t39*v127 + t40*v128
-    v130 = t39*v128 - t40*v127
-    v135 = _maximum(_maximum(_maximum(_maximum(v112, v123), v25), v32), v90)
-    v141 = (1.0 if v140 <= 4.964341263893691e-37 else 0.0)
-    v142 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v140 else v140))
-    v143 = (1.0 if t41 else v138*v142)
-    v144 = (0.0 if t41 else v139*v142)
-    v145 = v143*v96 + v144*v97
-    v146 = v143*v97 - v144*v96
-    v147 = t39*v145 - t40*v146
-    v148 = t39*v146 + t40*v145
-    v152 = _maximum(_maximum(_maximum(_maximum(v112, v141), v25), v32), v90)
-    v162 = (1.0 if v159 <= 2.77909737890625e-14 else 0.0)
-    v163 = (1.0 if v159 <= 2.77909737890625e-20 else 0.0)
-    v172 = (1.0 if v171 <= 4.964341263893691e-37 else 0.0)
-    v173 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v171 else v171))
-    v174 = (1.0 if t45 else v169*v173)
-    v175 = (0.0 if t45 else v170*v173)
-    v176 = v100*v174 + v101*v175
-    v177 = v101*v174 - v100*v175
-    v178 = t46*v176 + t47*v177
-    v179 = t46*v177 - t47*v176
-    v184 = _maximum(_maximum(_maximum(_maximum(v162, v172), v25), v32), v90)
-    v190 = (1.0 if v189 <= 4.964341263893691e-37 else 0.0)
-    v191 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v189 else v189))
-    v192 = (1.0 if t48 else v187*v191)
-    v193 = (0.0 if t48 else v188*v191)
-    v194 = v100*v192 + v101*v193
-    v195 = v101*v192 - v100*v193
-    v196 = t46*v194 - t47*v195
-    v197 = t46*v195 + t47*v194
-    v201 = _maximum(_maximum(_maximum(_maximum(v162, v190), v25), v32), v90)
-    v245 = (1.0 if t57 <= 1e-12 else 0.0)
-    v249 = (t62 if t63 else v236)
-    v250 = (t64 if t63 else v239)
-    v253 = (t62 if t63 else -v236)
-    v254 = (t64 if t63 else -v239)
-    v267 = (1.0 if v264 <= 2.77909737890625e-14 else 0.0)
-    v268 = (1.0 if v264 <= 2.77909737890625e-20 else 0.0)
-    v278 = (1.0 if v277 <= 4.964341263893691e-37 else 0.0)
-    v279 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v277 else v277))
-    v280 = (1.0 if t69 else v275*v279)
-    v281 = (0.0 if t69 else v276*v279)
-    v282 = v251*v280 + v252*v281
-    v283 = v252*v280 - v251*v281
-    v284 = t70*v282 + t71*v283
-    v285 = t70*v283 - t71*v282
-    v290 = _maximum(_maximum(_maximum(_maximum(v245, v25), v267), v278), v32)
-    v296 = (1.0 if v295 <= 4.964341263893691e-37 else 0.0)
-    v297 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v295 else v295))
-    v298 = (1.0 if t72 else v293*v297)
-    v299 = (0.0 if t72 else v294*v297)
-    v300 = v251*v298 + v252*v299
-    v301 = v252*v298 - v251*v299
-    v302 = t70*v300 - t71*v301
-    v303 = t70*v301 + t71*v300
-    v307 = _maximum(_maximum(_maximum(_maximum(v245, v25), v267), v296), v32)
-    v317 = (1.0 if v314 <= 2.77909737890625e-14 else 0.0)
-    v318 = (1.0 if v314 <= 2.77909737890625e-20 else 0.0)
-    v327 = (1.0 if v326 <= 4.964341263893691e-37 else 0.0)
-    v328 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v326 else v326))
-    v329 = (1.0 if t76 else v324*v328)
-    v330 = (0.0 if t76 else v325*v328)
-    v331 = v255*v329 + v256*v330
-    v332 = v256*v329 - v255*v330
-    v333 = t77*v331 + t78*v332
-    v334 = t77*v332 - t78*v331
-    v339 = _maximum(_maximum(_maximum(_maximum(v245, v25), v317), v32), v327)
-    v345 = (1.0 if v344 <= 4.964341263893691e-37 else 0.0)
-    v346 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v344 else v344))
-    v347 = (1.0 if t79 else v342*v346)
-    v348 = (0.0 if t79 else v343*v346)
-    v349 = v255*v347 + v256*v348
-    v350 = v256*v347 - v255*v348
-    v351 = t77*v349 - t78*v350
-    v352 = t77*v350 + t78*v349
-    v356 = _maximum(_maximum(_maximum(_maximum(v245, v25), v317), v32), v345)
-    v114, v115, v116, v131, v132, v133, v149, v150, v151, v164, v165, v180, v181, v182, v198, v199, v200, v269, v270, v271, v286, v287, v288, v304, v305, v306, v319, v320, v335, v336, v337, v353, v354, v355 = np.arctan2([v36, -v80, v95, v126, t40, v130, v144, -t40, v148, v80, v99, v175, t47, v179, v193, -t47, v197, v38, -v235, v250, v281, t71, v285, v299, -t71, v303, v235, v254, v330, t78, v334, v348, -t78, v352], [v35, t34, v94, v125, t39, v129, v143, t39, v147, t34, v98, v174, t46, v178, v192, t46, v196, v37, t65, v249, v280, t70, v284, v298, t70, v302, t65, v253, v329, t77, v333, v347, t77, v351]).tolist()
-    return [
-        v114,
-        v131,
-        v132,
-        v133,
-        v115,
-        v116,
-        v114,
-        v149,
-        v150,
-        v151,
-        v115,
-        v116,
-        v114,
-        v180,
-        v181,
-        v182,
-        v164,
-        v165,
-        v114,
-        v198,
-        v199,
-        v200,
-        v164,
-        v165,
-        v269,
-        v286,
-        v287,
-        v288,
-        v270,
-        v271,
-        v269,
-        v304,
-        v305,
-        v306,
-        v270,
-        v271,
-        v269,
-        v335,
-        v336,
-        v337,
-        v319,
-        v320,
-        v269,
-        v353,
-        v354,
-        v355,
-        v319,
-        v320,
-        t80 + 4.0*v135,
-        t80 + 4.0*v152,
-        t81 + 4.0*v184,
-        t81 + 4.0*v201,
-        t82 + 4.0*v290,
-        t82 + 4.0*v307,
-        t83 + 4.0*v339,
-        t83 + 4.0*v356,
+    """inverse kinematics, dh formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, its list as float64 bytes out (raises where NumPy gives NaN/inf)"""
+    r0 = qx*qx
+    r1 = qy*qy
+    r2 = qz*qz
+    r3 = qw*qw + r0 + r1 + r2
+    r4 = 2.0/(0.5 if 0.5 >= r3 else r3)
+    r5 = qx*r4
+    r6 = qy*r4
+    r1 = r1*r4
+    r7 = r1 - 1.0
+    r2 = r2*r4
+    r2 = r7 + r2
+    r8 = qw*qz*r4
+    r9 = qy*r5
+    r9 = r8 + r9
+    r8 = qz*r5
+    r10 = qw*r6
+    r11 = r8 - r10
+    r12 = -(0.0823*r8) - 0.0823*r10
+    r12 = px + r12
+    r6 = qz*r6
+    r5 = qw*r5
+    r13 = 0.0823*r5 - 0.0823*r6
+    r13 = py + r13
+    r14 = r12*r12 + r13*r13
+    r15 = r14 <= 7.045808160810008e-31
+    r16 = (7.045808160810008e-31 if 7.045808160810008e-31 >= r14 else r14)
+    r17 = math.sqrt(r16)
+    r18 = (_m0 if (_m0 := -r17) >= (_m1 := (0.10915 if 0.10915 <= r17 else r17)) else _m1 if _m1 >= _m0 else math.nan)
+    r19 = r16 - r18*r18
+    r20 = math.sqrt((0.0 if 0.0 >= r19 else r19))
+    r21 = 1.0/r16
+    r20 = r20*r21
+    r22 = r20*r12
+    r23 = r18*r21
+    r24 = r23*r12
+    r20 = r20*r13
+    r23 = (1.0 if r15 else r22 + r23*r13)
+    r25 = (0.0 if r15 else r20 - r24)
+    r26 = r12*r23 + r13*r25
+    r27 = r26*r26
+    r4 = r0*r4
+    r1 = 0.0823*r4 + 0.0823*r1 - 0.0823
+    r1 = pz + r1
+    r1 = r1 - 0.089159
+    r1 = r1 + 0.089159
+    r0 = r1*r1 + 0.007949327281 - 0.178318*r1
+    r28 = 0.00843889935 - 0.09465*r1
+    r29 = r28*r28
+    r30 = 0.0089586225*r27 + r29
+    r31 = r30 <= 7.045808160810008e-31
+    r30 = (7.045808160810008e-31 if 7.045808160810008e-31 >= r30 else r30)
+    r32 = 1.0/r30
+    r33 = r28*r32
+    r32 = 0.09465*r26*r32
+    r27 = r27 + r0
+    r34 = math.sqrt(r27)
+    r34 = (_m3 if (_m3 := r34 + 0.09465) <= (_m4 := (0.425 if 0.425 >= (_m2 := abs(r34 - 0.09465)) else _m2)) else _m4 if _m4 <= _m3 else math.nan)
+    r34 = 0.5*r27 + 0.00447931125 - 0.5*r34*r34
+    r27 = math.sqrt(r30)
+    r27 = (_m5 if (_m5 := -r27) >= (_m6 := (r34 if r34 <= r27 else r27 if r27 <= r34 else math.nan)) else _m6 if _m6 >= _m5 else math.nan)
+    r30 = r30 - r27*r27
+    r30 = math.sqrt((0.0 if 0.0 >= r30 else r30))
+    r34 = r32*r30
+    r30 = r33*r30
+    r32 = r32*r27
+    r4 = -r7 - r4
+    r7 = r4*r4
+    r10 = r8 + r10
+    r5 = r6 - r5
+    r6 = -(r10*r23) - r5*r25
+    r8 = math.sqrt(r7 + r6*r6)
+    r35 = r8 <= 1e-13
+    r36 = r8*r8
+    r37 = 1.0/(1e-13 if 1e-13 >= r8 else r8)
+    r38 = (0.0 if r35 else r4*r37)
+    r39 = r5*r23 - r10*r25
+    r40 = 1.0/math.sqrt(r36 + r39*r39)
+    r39 = -(r39*r40)
+    r41 = r38*r39
+    r37 = (1.0 if r35 else r6*r37)
+    r35 = r37*r39
+    r40 = r8*r40
+    r34 = (1.0 if r31 else r33*r27 + r34)
+    r32 = (0.0 if r31 else r30 - r32)
+    r11 = -r11
+    r9 = -r9
+    r30 = -(r2*r23) - r25*r9
+    r31 = r23*r9 - r2*r25
+    r31 = r41*r11 + r35*r30 + r31*r40
+    r30 = r30*r38 - r11*r37
+    r41 = r41*r30 + r37*r31
+    r35 = r38*r31 - r35*r30
+    r27 = r34*r41 + r32*r35
+    r8 = r8*r8*r8*r8 <= 1e-44
+    r35 = r32*r39*r41 - r34*r39*r35
+    r39 = -r39
+    r41 = (r32 if r8 else r38)
+    r33 = r26 + 0.09465*r41
+    r6 = (r34 if r8 else r37)
+    r42 = r1 + 0.09465*r6
+    r42 = r42 - 0.089159
+    r43 = r33*r33 + r42*r42
+    r43 = 0.5*r43 - 0.16724253125
+    r44 = (-0.16670625 if -0.16670625 >= (_m7 := (0.16670625 if 0.16670625 <= r43 else r43)) else _m7)
+    r45 = 0.0277909737890625 - r44*r44
+    r46 = math.sqrt((0.0 if 0.0 >= r45 else r45))
+    r47 = 2.3529411764705883*r46
+    r48 = 2.3529411764705883*r44 + 0.425
+    r49 = r33*r48
+    r48 = -(r42*r48)
+    r50 = 0.089159 - r47
+    r50 = r50 - 0.089159
+    r51 = r49 + r42*r50
+    r50 = r48 + r33*r50
+    r52 = r51*r51 + r50*r50
+    r53 = r52 <= 4.964341263893691e-61
+    r44 = 5.99857533835714*r44
+    r46 = 5.99857533835714*r46
+    r47 = r47 + 0.089159
+    r47 = r47 - 0.089159
+    r49 = r49 + r42*r47
+    r47 = r48 + r33*r47
+    r48 = r49*r49 + r47*r47
+    r33 = r48 <= 4.964341263893691e-61
+    r32 = (r32 if r8 else -r38)
+    r26 = 0.09465*r32 + r26
+    r34 = (r34 if r8 else -r37)
+    r37 = 0.09465*r34 + r1
+    r37 = r37 - 0.089159
+    r38 = r26*r26 + r37*r37
+    r38 = 0.5*r38 - 0.16724253125
+    r42 = (-0.16670625 if -0.16670625 >= (_m8 := (0.16670625 if 0.16670625 <= r38 else r38)) else _m8)
+    r54 = 0.0277909737890625 - r42*r42
+    r55 = math.sqrt((0.0 if 0.0 >= r54 else r54))
+    r56 = 2.3529411764705883*r55
+    r57 = 2.3529411764705883*r42 + 0.425
+    r58 = r26*r57
+    r57 = -(r37*r57)
+    r59 = 0.089159 - r56
+    r59 = r59 - 0.089159
+    r60 = r58 + r37*r59
+    r59 = r57 + r26*r59
+    r61 = r60*r60 + r59*r59
+    r62 = r61 <= 4.964341263893691e-61
+    r42 = 5.99857533835714*r42
+    r55 = 5.99857533835714*r55
+    r56 = r56 + 0.089159
+    r56 = r56 - 0.089159
+    r58 = r58 + r37*r56
+    r56 = r57 + r26*r56
+    r57 = r58*r58 + r56*r56
+    r26 = r57 <= 4.964341263893691e-61
+    r22 = (1.0 if r15 else r13*r18*r21 - r22)
+    r20 = (0.0 if r15 else -r24 - r20)
+    r13 = r12*r22 + r13*r20
+    r12 = r13*r13
+    r29 = r29 + 0.0089586225*r12
+    r24 = r29 <= 7.045808160810008e-31
+    r29 = (7.045808160810008e-31 if 7.045808160810008e-31 >= r29 else r29)
+    r15 = 1.0/r29
+    r28 = r15*r28
+    r15 = 0.09465*r13*r15
+    r12 = r0 + r12
+    r0 = math.sqrt(r12)
+    r0 = (_m10 if (_m10 := r0 + 0.09465) <= (_m11 := (0.425 if 0.425 >= (_m9 := abs(r0 - 0.09465)) else _m9)) else _m11 if _m11 <= _m10 else math.nan)
+    r0 = 0.5*r12 + 0.00447931125 - 0.5*r0*r0
+    r12 = math.sqrt(r29)
+    r12 = (_m12 if (_m12 := -r12) >= (_m13 := (r0 if r0 <= r12 else r12 if r12 <= r0 else math.nan)) else _m13 if _m13 >= _m12 else math.nan)
+    r29 = r29 - r12*r12
+    r29 = math.sqrt((0.0 if 0.0 >= r29 else r29))
+    r0 = r15*r29
+    r29 = r28*r29
+    r15 = r15*r12
+    r21 = -(r10*r22) - r5*r20
+    r7 = math.sqrt(r7 + r21*r21)
+    r18 = r7 <= 1e-13
+    r37 = r7*r7
+    r63 = 1.0/(1e-13 if 1e-13 >= r7 else r7)
+    r21 = (1.0 if r18 else r21*r63)
+    r5 = r5*r22 - r10*r20
+    r10 = 1.0/math.sqrt(r37 + r5*r5)
+    r5 = -(r5*r10)
+    r64 = r21*r5
+    r63 = (0.0 if r18 else r4*r63)
+    r18 = r63*r5
+    r10 = r7*r10
+    r0 = (1.0 if r24 else r28*r12 + r0)
+    r15 = (0.0 if r24 else r29 - r15)
+    r29 = -(r2*r22) - r20*r9
+    r9 = r22*r9 - r2*r20
+    r9 = r64*r29 + r18*r11 + r9*r10
+    r29 = r29*r63 - r21*r11
+    r18 = r18*r29 + r21*r9
+    r64 = r63*r9 - r64*r29
+    r11 = r0*r18 + r15*r64
+    r7 = r7*r7*r7*r7 <= 1e-44
+    r64 = r15*r5*r18 - r0*r5*r64
+    r5 = -r5
+    r18 = (r15 if r7 else r63)
+    r2 = r13 + 0.09465*r18
+    r24 = (r0 if r7 else r21)
+    r12 = 0.09465*r24 + r1
+    r12 = r12 - 0.089159
+    r28 = r2*r2 + r12*r12
+    r28 = 0.5*r28 - 0.16724253125
+    r4 = (-0.16670625 if -0.16670625 >= (_m14 := (0.16670625 if 0.16670625 <= r28 else r28)) else _m14)
+    r65 = 0.0277909737890625 - r4*r4
+    r66 = math.sqrt((0.0 if 0.0 >= r65 else r65))
+    r67 = 2.3529411764705883*r66
+    r68 = 2.3529411764705883*r4 + 0.425
+    r69 = r2*r68
+    r68 = -(r12*r68)
+    r70 = 0.089159 - r67
+    r70 = r70 - 0.089159
+    r71 = r69 + r12*r70
+    r70 = r68 + r2*r70
+    r72 = r71*r71 + r70*r70
+    r73 = r72 <= 4.964341263893691e-61
+    r4 = 5.99857533835714*r4
+    r66 = 5.99857533835714*r66
+    r67 = r67 + 0.089159
+    r67 = r67 - 0.089159
+    r69 = r69 + r12*r67
+    r67 = r68 + r2*r67
+    r68 = r69*r69 + r67*r67
+    r2 = r68 <= 4.964341263893691e-61
+    r15 = (r15 if r7 else -r63)
+    r13 = r13 + 0.09465*r15
+    r0 = (r0 if r7 else -r21)
+    r1 = 0.09465*r0 + r1
+    r1 = r1 - 0.089159
+    r21 = r13*r13 + r1*r1
+    r21 = 0.5*r21 - 0.16724253125
+    r63 = (-0.16670625 if -0.16670625 >= (_m15 := (0.16670625 if 0.16670625 <= r21 else r21)) else _m15)
+    r12 = 0.0277909737890625 - r63*r63
+    r74 = math.sqrt((0.0 if 0.0 >= r12 else r12))
+    r75 = 2.3529411764705883*r74
+    r76 = 2.3529411764705883*r63 + 0.425
+    r77 = r13*r76
+    r76 = -(r1*r76)
+    r78 = 0.089159 - r75
+    r78 = r78 - 0.089159
+    r79 = r77 + r1*r78
+    r78 = r76 + r13*r78
+    r80 = r79*r79 + r78*r78
+    r81 = r80 <= 4.964341263893691e-61
+    r63 = 5.99857533835714*r63
+    r74 = 5.99857533835714*r74
+    r75 = r75 + 0.089159
+    r75 = r75 - 0.089159
+    r77 = r77 + r1*r75
+    r75 = r76 + r13*r75
+    r76 = r77*r77 + r75*r75
+    r13 = r76 <= 4.964341263893691e-61
+    r43 = (1.0 if abs(r43) > 0.16670625001667064 else 0.0)
+    r17 = (1.0 if (r14 > 7.045808160810008e-31) and (1.0000000001*r17 < 0.10915) else 0.0)
+    r43 = (_m16 if (_m16 := (0.0 if 0.0 >= r43 else r43)) >= r17 else r17 if r17 >= _m16 else math.nan)
+    r43 = r43 + 1.0
+    r38 = (1.0 if abs(r38) > 0.16670625001667064 else 0.0)
+    r38 = (_m17 if (_m17 := (0.0 if 0.0 >= r38 else r38)) >= r17 else r17 if r17 >= _m17 else math.nan)
+    r38 = r38 + 1.0
+    r28 = (1.0 if abs(r28) > 0.16670625001667064 else 0.0)
+    r28 = (_m18 if (_m18 := (0.0 if 0.0 >= r28 else r28)) >= r17 else r17 if r17 >= _m18 else math.nan)
+    r28 = r28 + 1.0
+    r21 = (1.0 if abs(r21) > 0.16670625001667064 else 0.0)
+    r21 = (_m19 if (_m19 := (0.0 if 0.0 >= r17 else r17)) >= r21 else r21 if r21 >= _m19 else math.nan)
+    r21 = r21 + 1.0
+    r17 = (1.0 if r36 <= 9.999999999999999e-23 else 0.0)
+    r17 = 1.0 - r17
+    r1 = (1.0 if r19 <= 1e-18*r16 else 0.0)
+    r1 = 1.0 - r1
+    r82 = (1.0 if r37 <= 9.999999999999999e-23 else 0.0)
+    r82 = r1*(1.0 - r82)
+    r14 = (1.0 if r14 <= 7.045808160810008e-19 else 0.0)
+    r19 = (1.0 if r19 <= 1e-12*r16 else 0.0)
+    r36 = (1.0 if r36 <= 1e-12 else 0.0)
+    r16 = (r27 if r8 else r31)
+    r83 = (r35 if r8 else r30)
+    r27 = (r27 if r8 else -r31)
+    r35 = (r35 if r8 else -r30)
+    r8 = (1.0 if r45 <= 2.77909737890625e-14 else 0.0)
+    r45 = (1.0 if r45 <= 2.77909737890625e-20 else 0.0)
+    r25 = math.atan2(r25, r23)
+    r23 = math.atan2(-r40, r39)
+    r83 = math.atan2(r83, r16)
+    r16 = (1.0 if r52 <= 4.964341263893691e-37 else 0.0)
+    r52 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r52 else r52))
+    r51 = (1.0 if r53 else r51*r52)
+    r52 = (0.0 if r53 else r50*r52)
+    r53 = r51*r6 + r52*r41
+    r50 = r51*r41 - r52*r6
+    r30 = r44*r53 + r46*r50
+    r50 = r44*r50 - r46*r53
+    r52 = math.atan2(r52, r51)
+    r51 = math.atan2(r46, r44)
+    r50 = math.atan2(r50, r30)
+    r16 = (_m22 if (_m22 := (_m21 if (_m21 := (_m20 if (_m20 := (r8 if r8 >= r16 else r16 if r16 >= r8 else math.nan)) >= r14 else r14 if r14 >= _m20 else math.nan)) >= r19 else r19 if r19 >= _m21 else math.nan)) >= r36 else r36 if r36 >= _m22 else math.nan)
+    r30 = (1.0 if r48 <= 4.964341263893691e-37 else 0.0)
+    r48 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r48 else r48))
+    r49 = (1.0 if r33 else r49*r48)
+    r48 = (0.0 if r33 else r47*r48)
+    r33 = r49*r6 + r48*r41
+    r6 = r49*r41 - r48*r6
+    r41 = r44*r33 - r46*r6
+    r6 = r44*r6 + r46*r33
+    r48 = math.atan2(r48, r49)
+    r46 = math.atan2(-r46, r44)
+    r6 = math.atan2(r6, r41)
+    r30 = (_m25 if (_m25 := (_m24 if (_m24 := (_m23 if (_m23 := (r8 if r8 >= r30 else r30 if r30 >= r8 else math.nan)) >= r14 else r14 if r14 >= _m23 else math.nan)) >= r19 else r19 if r19 >= _m24 else math.nan)) >= r36 else r36 if r36 >= _m25 else math.nan)
+    r8 = (1.0 if r54 <= 2.77909737890625e-14 else 0.0)
+    r54 = (1.0 if r54 <= 2.77909737890625e-20 else 0.0)
+    r39 = math.atan2(r40, r39)
+    r35 = math.atan2(r35, r27)
+    r27 = (1.0 if r61 <= 4.964341263893691e-37 else 0.0)
+    r61 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r61 else r61))
+    r60 = (1.0 if r62 else r60*r61)
+    r61 = (0.0 if r62 else r59*r61)
+    r62 = r34*r60 + r32*r61
+    r59 = r32*r60 - r34*r61
+    r40 = r42*r62 + r55*r59
+    r59 = r42*r59 - r55*r62
+    r61 = math.atan2(r61, r60)
+    r60 = math.atan2(r55, r42)
+    r59 = math.atan2(r59, r40)
+    r27 = (_m28 if (_m28 := (_m27 if (_m27 := (_m26 if (_m26 := (r8 if r8 >= r27 else r27 if r27 >= r8 else math.nan)) >= r14 else r14 if r14 >= _m26 else math.nan)) >= r19 else r19 if r19 >= _m27 else math.nan)) >= r36 else r36 if r36 >= _m28 else math.nan)
+    r40 = (1.0 if r57 <= 4.964341263893691e-37 else 0.0)
+    r57 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r57 else r57))
+    r58 = (1.0 if r26 else r58*r57)
+    r57 = (0.0 if r26 else r56*r57)
+    r26 = r34*r58 + r32*r57
+    r34 = r32*r58 - r34*r57
+    r32 = r42*r26 - r55*r34
+    r34 = r42*r34 + r55*r26
+    r57 = math.atan2(r57, r58)
+    r55 = math.atan2(-r55, r42)
+    r34 = math.atan2(r34, r32)
+    r40 = (_m31 if (_m31 := (_m30 if (_m30 := (_m29 if (_m29 := (r8 if r8 >= r40 else r40 if r40 >= r8 else math.nan)) >= r14 else r14 if r14 >= _m29 else math.nan)) >= r19 else r19 if r19 >= _m30 else math.nan)) >= r36 else r36 if r36 >= _m31 else math.nan)
+    r37 = (1.0 if r37 <= 1e-12 else 0.0)
+    r8 = (r11 if r7 else r9)
+    r36 = (r64 if r7 else r29)
+    r11 = (r11 if r7 else -r9)
+    r64 = (r64 if r7 else -r29)
+    r7 = (1.0 if r65 <= 2.77909737890625e-14 else 0.0)
+    r65 = (1.0 if r65 <= 2.77909737890625e-20 else 0.0)
+    r20 = math.atan2(r20, r22)
+    r22 = math.atan2(-r10, r5)
+    r36 = math.atan2(r36, r8)
+    r8 = (1.0 if r72 <= 4.964341263893691e-37 else 0.0)
+    r72 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r72 else r72))
+    r71 = (1.0 if r73 else r71*r72)
+    r72 = (0.0 if r73 else r70*r72)
+    r73 = r24*r71 + r18*r72
+    r70 = r18*r71 - r24*r72
+    r29 = r4*r73 + r66*r70
+    r70 = r4*r70 - r66*r73
+    r72 = math.atan2(r72, r71)
+    r71 = math.atan2(r66, r4)
+    r70 = math.atan2(r70, r29)
+    r8 = (_m34 if (_m34 := (_m33 if (_m33 := (_m32 if (_m32 := (r37 if r37 >= r14 else r14 if r14 >= r37 else math.nan)) >= r7 else r7 if r7 >= _m32 else math.nan)) >= r8 else r8 if r8 >= _m33 else math.nan)) >= r19 else r19 if r19 >= _m34 else math.nan)
+    r29 = (1.0 if r68 <= 4.964341263893691e-37 else 0.0)
+    r68 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r68 else r68))
+    r69 = (1.0 if r2 else r69*r68)
+    r68 = (0.0 if r2 else r67*r68)
+    r2 = r24*r69 + r18*r68
+    r24 = r18*r69 - r24*r68
+    r18 = r4*r2 - r66*r24
+    r24 = r4*r24 + r66*r2
+    r68 = math.atan2(r68, r69)
+    r66 = math.atan2(-r66, r4)
+    r24 = math.atan2(r24, r18)
+    r29 = (_m37 if (_m37 := (_m36 if (_m36 := (_m35 if (_m35 := (r37 if r37 >= r14 else r14 if r14 >= r37 else math.nan)) >= r7 else r7 if r7 >= _m35 else math.nan)) >= r29 else r29 if r29 >= _m36 else math.nan)) >= r19 else r19 if r19 >= _m37 else math.nan)
+    r7 = (1.0 if r12 <= 2.77909737890625e-14 else 0.0)
+    r12 = (1.0 if r12 <= 2.77909737890625e-20 else 0.0)
+    r5 = math.atan2(r10, r5)
+    r64 = math.atan2(r64, r11)
+    r11 = (1.0 if r80 <= 4.964341263893691e-37 else 0.0)
+    r80 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r80 else r80))
+    r79 = (1.0 if r81 else r79*r80)
+    r80 = (0.0 if r81 else r78*r80)
+    r81 = r0*r79 + r15*r80
+    r78 = r15*r79 - r0*r80
+    r10 = r63*r81 + r74*r78
+    r78 = r63*r78 - r74*r81
+    r80 = math.atan2(r80, r79)
+    r79 = math.atan2(r74, r63)
+    r78 = math.atan2(r78, r10)
+    r11 = (_m40 if (_m40 := (_m39 if (_m39 := (_m38 if (_m38 := (r37 if r37 >= r14 else r14 if r14 >= r37 else math.nan)) >= r7 else r7 if r7 >= _m38 else math.nan)) >= r19 else r19 if r19 >= _m39 else math.nan)) >= r11 else r11 if r11 >= _m40 else math.nan)
+    r10 = (1.0 if r76 <= 4.964341263893691e-37 else 0.0)
+    r76 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r76 else r76))
+    r77 = (1.0 if r13 else r77*r76)
+    r76 = (0.0 if r13 else r75*r76)
+    r13 = r0*r77 + r15*r76
+    r0 = r15*r77 - r0*r76
+    r15 = r63*r13 - r74*r0
+    r0 = r63*r0 + r74*r13
+    r76 = math.atan2(r76, r77)
+    r74 = math.atan2(-r74, r63)
+    r0 = math.atan2(r0, r15)
+    r10 = (_m43 if (_m43 := (_m42 if (_m42 := (_m41 if (_m41 := (r37 if r37 >= r14 else r14 if r14 >= r37 else math.nan)) >= r7 else r7 if r7 >= _m41 else math.nan)) >= r19 else r19 if r19 >= _m42 else math.nan)) >= r10 else r10 if r10 >= _m43 else math.nan)
+    return _PACK_IK(
+        r25,
+        r52,
+        r51,
+        r50,
+        r23,
+        r83,
+        r25,
+        r48,
+        r46,
+        r6,
+        r23,
+        r83,
+        r25,
+        r61,
+        r60,
+        r59,
+        r39,
+        r35,
+        r25,
+        r57,
+        r55,
+        r34,
+        r39,
+        r35,
+        r20,
+        r72,
+        r71,
+        r70,
+        r22,
+        r36,
+        r20,
+        r68,
+        r66,
+        r24,
+        r22,
+        r36,
+        r20,
+        r80,
+        r79,
+        r78,
+        r5,
+        r64,
+        r20,
+        r76,
+        r74,
+        r0,
+        r5,
+        r64,
+        r43 + 4.0*r16,
+        r43 + 4.0*r30,
+        r38 + 4.0*r27,
+        r38 + 4.0*r40,
+        r28 + 4.0*r8,
+        r28 + 4.0*r29,
+        r21 + 4.0*r11,
+        r21 + 4.0*r10,
         1.0,
-        1.0 - v113,
-        t84,
-        t84*(1.0 - v163),
-        t85,
-        t85*(1.0 - v268),
-        t86,
-        t86*(1.0 - v318),
-        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
-    ]
+        1.0 - r45,
+        r17,
+        r17*(1.0 - r54),
+        r1,
+        r1*(1.0 - r65),
+        r82,
+        r82*(1.0 - r12),
+        (0.0 if (abs(r3 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
+    )
 
 
-# ops: mul=432 add=256 neg=25 div=20 sqrt=30 trig=1 (atan2=1) cmp=175 (one np.arctan2 of 34 angles)
+# ops: mul=432 add=256 neg=25 div=20 sqrt=30 trig=34 (atan2=34) cmp=238
 def _ik_poe_1(px, py, pz, qw, qx, qy, qz):
-    """inverse kinematics, poe formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    t0 = qx*qx
-    t1 = qy*qy
-    t2 = qz*qz
-    v0 = qw*qw + t0 + t1 + t2
-    v1 = 2.0/(0.5 if 0.5 >= v0 else v0)
-    t3 = qx*v1
-    t4 = qy*v1
-    v3 = t1*v1
-    t5 = v3 - 1.0
-    v6 = qz*t3
-    v9 = qw*t4
-    v11 = -(0.0823*v6) - 0.0823*v9
-    v14 = px + v11
-    v7 = qz*t4
-    v8 = qw*t3
-    v12 = 0.0823*v8 - 0.0823*v7
-    v15 = py + v12
-    v24 = v14*v14 + v15*v15
-    t6 = v24 <= 7.045808160810008e-31
-    v26 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v24 else v24)
-    v27 = math.sqrt(v26)
-    v28 = _maximum(-v27, (0.10915 if 0.10915 <= v27 else v27))
-    v29 = v26 - v28*v28
-    v30 = math.sqrt((0.0 if 0.0 >= v29 else v29))
-    v34 = 1.0/v26
-    t7 = v30*v34
-    t8 = t7*v14
-    t9 = v28*v34
-    t10 = t9*v14
-    t11 = t7*v15
-    v35 = (1.0 if t6 else t8 + t9*v15)
-    v36 = (0.0 if t6 else t11 - t10)
-    v39 = v14*v35 + v15*v36
-    t12 = v39*v39
-    v2 = t0*v1
-    v13 = 0.0823*v2 + 0.0823*v3 - 0.0823
-    v16 = pz + v13
-    v23 = v16 - 0.089159
-    v41 = v23 + 0.089159
-    t13 = v41*v41 + 0.007949327281 - 0.178318*v41
-    v45 = 0.00843889935 - 0.09465*v41
-    t14 = v45*v45
-    v47 = 0.0089586225*t12 + t14
-    t15 = v47 <= 7.045808160810008e-31
-    v49 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v47 else v47)
-    v57 = 1.0/v49
-    t16 = v45*v57
-    t17 = 0.09465*v39*v57
-    v42 = t12 + t13
-    v43 = math.sqrt(v42)
-    v44 = _minimum(v43 + 0.09465, (0.425 if 0.425 >= (_m0 := abs(v43 - 0.09465)) else _m0))
-    v46 = 0.5*v42 + 0.00447931125 - 0.5*v44*v44
-    v50 = math.sqrt(v49)
-    v51 = _maximum(-v50, _minimum(v46, v50))
-    v52 = v49 - v51*v51
-    v53 = math.sqrt((0.0 if 0.0 >= v52 else v52))
-    t18 = t17*v53
-    t19 = t16*v53
-    t20 = t17*v51
-    v19 = -t5 - v2
-    v4 = t2*v1
-    v20 = -t5 - v4
-    v10 = qw*qz*v1
-    v5 = qy*t3
-    v21 = v10 + v5
-    v64 = v20*v35 + v21*v36
-    t21 = v19*v64
-    v22 = v6 - v9
-    v17 = v6 + v9
-    v18 = v7 - v8
-    v62 = v17*v35 + v18*v36
-    t22 = v22*v62
-    t23 = v19*v19
-    t24 = v62*v62
-    v63 = v18*v35 - v17*v36
-    v69 = 1.0/math.sqrt(t23 + t24 + v63*v63)
-    t25 = v69*v69
-    v72 = t23*t25 + t24*t25
-    v73 = math.sqrt((0.0 if 0.0 >= v72 else v72))
-    t26 = v73*v73
-    v65 = v21*v35 - v20*v36
-    v67 = t21 - t22
-    v78 = t26*v65*v65 + t26*v67*v67
-    t27 = v78 <= 1e-60
-    v80 = 1.0/math.sqrt((1e-60 if 1e-60 >= v78 else v78))
-    t28 = v73*v80
-    t29 = t28*v65
-    t30 = t28*v67
-    t31 = v22*v22
-    v82 = (0.0 if t27 else -t30)
-    t32 = v82*v82
-    v70 = v63*v69
-    v71 = (-1.0 if -1.0 >= (_m1 := (1.0 if 1.0 <= v70 else v70)) else _m1)
-    v81 = (1.0 if t27 else t29)
-    v83 = -(v71*v81)
-    t33 = v83*v83
-    t34 = v64*v64
-    t35 = v73 + v73
-    t36 = t35*v82
-    t37 = t35*v83
-    t38 = v19*v22
-    t39 = v62*v64
-    t40 = t23*t26 + t24*t26
-    v85 = t22*t36 + t31*t32 + t31*t33 + t32*t34 + t33*t34 + t37*t38 + t37*t39 + t40 - t21*t36
-    t41 = v85 <= 1e-60
-    v87 = 1.0/math.sqrt((1e-60 if 1e-60 >= v85 else v85))
-    t42 = v73*v87
-    t43 = v83*v87
-    t44 = v71*v82
-    t45 = v78 <= 1e-44
-    v59 = (0.0 if t15 else t19 - t20)
-    t46 = v59*v71
-    v97 = (0.0 if t27 else t30)
-    t47 = v97*v97
-    v96 = (1.0 if t27 else -t29)
-    v98 = -(v71*v96)
-    t48 = v98*v98
-    t49 = t35*v98
-    t50 = t35*v97
-    v100 = t21*t50 + t31*t47 + t31*t48 + t34*t47 + t34*t48 + t40 - t22*t50 - t38*t49 - t39*t49
-    t51 = v100 <= 1e-60
-    v102 = 1.0/math.sqrt((1e-60 if 1e-60 >= v100 else v100))
-    t52 = v102*v97
-    t53 = v102*v98
-    t54 = v102*v73
-    t55 = v71*v97
-    v89 = (0.0 if t41 else v64*v82*v87 - t42*v19 - t43*v22)
-    v95 = (v59 if t45 else v89)
-    v111 = v39 + 0.09465*v95
-    v58 = (1.0 if t15 else t16*v51 + t18)
-    v88 = (1.0 if t41 else t42*v62 + t43*v64 + v22*v82*v87)
-    v94 = (v58 if t45 else v88)
-    v112 = v41 + 0.09465*v94
-    v114 = v112 - 0.089159
-    v115 = v111*v111 + v114*v114
-    v116 = 0.5*v115 - 0.16724253125
-    v117 = (-0.16670625 if -0.16670625 >= (_m2 := (0.16670625 if 0.16670625 <= v116 else v116)) else _m2)
-    v118 = 0.0277909737890625 - v117*v117
-    v119 = math.sqrt((0.0 if 0.0 >= v118 else v118))
-    t56 = 2.3529411764705883*v119
-    v126 = 2.3529411764705883*v117 + 0.425
-    t57 = v111*v126
-    t58 = -(v114*v126)
-    v127 = 0.089159 - t56
-    v128 = v127 - 0.089159
-    v129 = t57 + v114*v128
-    v130 = t58 + v111*v128
-    v131 = v129*v129 + v130*v130
-    t59 = v131 <= 4.964341263893691e-61
-    t60 = 5.99857533835714*v117
-    t61 = 5.99857533835714*v119
-    v145 = t56 + 0.089159
-    v146 = v145 - 0.089159
-    v147 = t57 + v114*v146
-    v148 = t58 + v111*v146
-    v149 = v147*v147 + v148*v148
-    t62 = v149 <= 4.964341263893691e-61
-    v104 = (0.0 if t51 else t52*v64 + t54*v19 - t53*v22)
-    v110 = (v59 if t45 else v104)
-    v162 = 0.09465*v110 + v39
-    v103 = (1.0 if t51 else t52*v22 + t53*v64 - t54*v62)
-    v109 = (v58 if t45 else v103)
-    v163 = 0.09465*v109 + v41
-    v164 = v163 - 0.089159
-    v165 = v162*v162 + v164*v164
-    v166 = 0.5*v165 - 0.16724253125
-    v167 = (-0.16670625 if -0.16670625 >= (_m3 := (0.16670625 if 0.16670625 <= v166 else v166)) else _m3)
-    v168 = 0.0277909737890625 - v167*v167
-    v169 = math.sqrt((0.0 if 0.0 >= v168 else v168))
-    t63 = 2.3529411764705883*v169
-    v175 = 2.3529411764705883*v167 + 0.425
-    t64 = v162*v175
-    t65 = -(v164*v175)
-    v176 = 0.089159 - t63
-    v177 = v176 - 0.089159
-    v178 = t64 + v164*v177
-    v179 = t65 + v162*v177
-    v180 = v178*v178 + v179*v179
-    t66 = v180 <= 4.964341263893691e-61
-    t67 = 5.99857533835714*v167
-    t68 = 5.99857533835714*v169
-    v194 = t63 + 0.089159
-    v195 = v194 - 0.089159
-    v196 = t64 + v164*v195
-    v197 = t65 + v162*v195
-    v198 = v196*v196 + v197*v197
-    t69 = v198 <= 4.964341263893691e-61
-    v37 = (1.0 if t6 else v15*v28*v34 - t8)
-    v38 = (0.0 if t6 else -t10 - t11)
-    v211 = v14*v37 + v15*v38
-    t70 = v211*v211
-    v217 = t14 + 0.0089586225*t70
-    t71 = v217 <= 7.045808160810008e-31
-    v219 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v217 else v217)
-    v227 = 1.0/v219
-    t72 = v227*v45
-    t73 = 0.09465*v211*v227
-    v213 = t13 + t70
-    v214 = math.sqrt(v213)
-    v215 = _minimum(v214 + 0.09465, (0.425 if 0.425 >= (_m4 := abs(v214 - 0.09465)) else _m4))
-    v216 = 0.5*v213 + 0.00447931125 - 0.5*v215*v215
-    v220 = math.sqrt(v219)
-    v221 = _maximum(-v220, _minimum(v216, v220))
-    v222 = v219 - v221*v221
-    v223 = math.sqrt((0.0 if 0.0 >= v222 else v222))
-    t74 = t73*v223
-    t75 = t72*v223
-    t76 = t73*v221
-    v234 = v20*v37 + v21*v38
-    t77 = v19*v234
-    v232 = v17*v37 + v18*v38
-    t78 = v22*v232
-    t79 = v232*v232
-    v233 = v18*v37 - v17*v38
-    v239 = 1.0/math.sqrt(t23 + t79 + v233*v233)
-    t80 = v239*v239
-    v242 = t23*t80 + t79*t80
-    v243 = math.sqrt((0.0 if 0.0 >= v242 else v242))
-    t81 = v243*v243
-    v235 = v21*v37 - v20*v38
-    v237 = t77 - t78
-    v248 = t81*v235*v235 + t81*v237*v237
-    t82 = v248 <= 1e-60
-    v250 = 1.0/math.sqrt((1e-60 if 1e-60 >= v248 else v248))
-    t83 = v243*v250
-    t84 = t83*v235
-    t85 = t83*v237
-    v252 = (0.0 if t82 else -t85)
-    t86 = v252*v252
-    v240 = v233*v239
-    v241 = (-1.0 if -1.0 >= (_m5 := (1.0 if 1.0 <= v240 else v240)) else _m5)
-    v251 = (1.0 if t82 else t84)
-    v253 = -(v241*v251)
-    t87 = v253*v253
-    t88 = v234*v234
-    t89 = v243 + v243
-    t90 = t89*v252
-    t91 = t89*v253
-    t92 = v232*v234
-    t93 = t23*t81 + t79*t81
-    v255 = t31*t86 + t31*t87 + t38*t91 + t78*t90 + t86*t88 + t87*t88 + t91*t92 + t93 - t77*t90
-    t94 = v255 <= 1e-60
-    v257 = 1.0/math.sqrt((1e-60 if 1e-60 >= v255 else v255))
-    t95 = v243*v257
-    t96 = v253*v257
-    t97 = v241*v252
-    t98 = v248 <= 1e-44
-    v228 = (1.0 if t71 else t72*v221 + t74)
-    t99 = v228*v241
-    v229 = (0.0 if t71 else t75 - t76)
-    t100 = v229*v241
-    v267 = (0.0 if t82 else t85)
-    t101 = v267*v267
-    v266 = (1.0 if t82 else -t84)
-    v268 = -(v241*v266)
-    t102 = v268*v268
-    t103 = t89*v268
-    t104 = t89*v267
-    v270 = t101*t31 + t101*t88 + t102*t31 + t102*t88 + t104*t77 + t93 - t103*t38 - t103*t92 - t104*t78
-    t105 = v270 <= 1e-60
-    v272 = 1.0/math.sqrt((1e-60 if 1e-60 >= v270 else v270))
-    t106 = v267*v272
-    t107 = v268*v272
-    t108 = v243*v272
-    t109 = v241*v267
-    v259 = (0.0 if t94 else v234*v252*v257 - t95*v19 - t96*v22)
-    v265 = (v229 if t98 else v259)
-    v281 = v211 + 0.09465*v265
-    v258 = (1.0 if t94 else t95*v232 + t96*v234 + v22*v252*v257)
-    v264 = (v228 if t98 else v258)
-    v282 = 0.09465*v264 + v41
-    v284 = v282 - 0.089159
-    v285 = v281*v281 + v284*v284
-    v286 = 0.5*v285 - 0.16724253125
-    v287 = (-0.16670625 if -0.16670625 >= (_m6 := (0.16670625 if 0.16670625 <= v286 else v286)) else _m6)
-    v288 = 0.0277909737890625 - v287*v287
-    v289 = math.sqrt((0.0 if 0.0 >= v288 else v288))
-    t110 = 2.3529411764705883*v289
-    v296 = 2.3529411764705883*v287 + 0.425
-    t111 = v281*v296
-    t112 = -(v284*v296)
-    v297 = 0.089159 - t110
-    v298 = v297 - 0.089159
-    v299 = t111 + v284*v298
-    v300 = t112 + v281*v298
-    v301 = v299*v299 + v300*v300
-    t113 = v301 <= 4.964341263893691e-61
-    t114 = 5.99857533835714*v287
-    t115 = 5.99857533835714*v289
-    v315 = t110 + 0.089159
-    v316 = v315 - 0.089159
-    v317 = t111 + v284*v316
-    v318 = t112 + v281*v316
-    v319 = v317*v317 + v318*v318
-    t116 = v319 <= 4.964341263893691e-61
-    v274 = (0.0 if t105 else t106*v234 + t108*v19 - t107*v22)
-    v280 = (v229 if t98 else v274)
-    v332 = v211 + 0.09465*v280
-    v273 = (1.0 if t105 else t106*v22 + t107*v234 - t108*v232)
-    v279 = (v228 if t98 else v273)
-    v333 = 0.09465*v279 + v41
-    v334 = v333 - 0.089159
-    v335 = v332*v332 + v334*v334
-    v336 = 0.5*v335 - 0.16724253125
-    v337 = (-0.16670625 if -0.16670625 >= (_m7 := (0.16670625 if 0.16670625 <= v336 else v336)) else _m7)
-    v338 = 0.0277909737890625 - v337*v337
-    v339 = math.sqrt((0.0 if 0.0 >= v338 else v338))
-    t117 = 2.3529411764705883*v339
-    v345 = 2.3529411764705883*v337 + 0.425
-    t118 = v332*v345
-    t119 = -(v334*v345)
-    v346 = 0.089159 - t117
-    v347 = v346 - 0.089159
-    v348 = t118 + v334*v347
-    v349 = t119 + v332*v347
-    v350 = v348*v348 + v349*v349
-    t120 = v350 <= 4.964341263893691e-61
-    t121 = 5.99857533835714*v337
-    t122 = 5.99857533835714*v339
-    v364 = t117 + 0.089159
-    v365 = v364 - 0.089159
-    v366 = t118 + v334*v365
-    v367 = t119 + v332*v365
-    v368 = v366*v366 + v367*v367
-    t123 = v368 <= 4.964341263893691e-61
-    v120 = (1.0 if abs(v116) > 0.16670625001667064 else 0.0)
-    v31 = (1.0 if (v24 > 7.045808160810008e-31) and (1.0000000001*v27 < 0.10915) else 0.0)
-    v74 = (1.0 if abs(v70) > 1.0000000001 else 0.0)
-    v143 = _maximum(_maximum(v120, v31), v74)
-    t124 = v143 + 1.0
-    v170 = (1.0 if abs(v166) > 0.16670625001667064 else 0.0)
-    v192 = _maximum(_maximum(v170, v31), v74)
-    t125 = v192 + 1.0
-    v244 = (1.0 if abs(v240) > 1.0000000001 else 0.0)
-    v290 = (1.0 if abs(v286) > 0.16670625001667064 else 0.0)
-    v313 = _maximum(_maximum(v244, v290), v31)
-    t126 = v313 + 1.0
-    v340 = (1.0 if abs(v336) > 0.16670625001667064 else 0.0)
-    v362 = _maximum(_maximum(v244, v31), v340)
-    t127 = v362 + 1.0
-    v77 = (1.0 if v72 <= 9.999999999999999e-23 else 0.0)
-    t128 = 1.0 - v77
-    v33 = (1.0 if v29 <= 1e-18*v26 else 0.0)
-    t129 = 1.0 - v33
-    v247 = (1.0 if v242 <= 9.999999999999999e-23 else 0.0)
-    t130 = t129*(1.0 - v247)
-    v25 = (1.0 if v24 <= 7.045808160810008e-19 else 0.0)
-    v32 = (1.0 if v29 <= 1e-12*v26 else 0.0)
-    v75 = (1.0 if v72 <= 1e-12 else 0.0)
-    v79 = (1.0 if v78 <= 1e-36 else 0.0)
-    v86 = (1.0 if v85 <= 1e-36 else 0.0)
-    v90 = v81*v88 - t44*v89
-    v91 = t44*v88 + v81*v89
-    v92 = (v58*v90 + v59*v91 if t45 else v81)
-    v93 = (v58*v71*v91 - t46*v90 if t45 else v82)
-    v101 = (1.0 if v100 <= 1e-36 else 0.0)
-    v105 = v103*v96 - t55*v104
-    v106 = t55*v103 + v104*v96
-    v107 = (v105*v58 + v106*v59 if t45 else v96)
-    v108 = (v106*v58*v71 - t46*v105 if t45 else v97)
-    v121 = (1.0 if v118 <= 2.77909737890625e-14 else 0.0)
-    v122 = (1.0 if v118 <= 2.77909737890625e-20 else 0.0)
-    v132 = (1.0 if v131 <= 4.964341263893691e-37 else 0.0)
-    v133 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v131 else v131))
-    v134 = (1.0 if t59 else v129*v133)
-    v135 = (0.0 if t59 else v130*v133)
-    v136 = v134*v94 + v135*v95
-    v137 = v134*v95 - v135*v94
-    v138 = t60*v136 + t61*v137
-    v139 = t60*v137 - t61*v136
-    v144 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v121, v132), v25), v32), v75), v79), v86)
-    v150 = (1.0 if v149 <= 4.964341263893691e-37 else 0.0)
-    v151 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v149 else v149))
-    v152 = (1.0 if t62 else v147*v151)
-    v153 = (0.0 if t62 else v148*v151)
-    v154 = v152*v94 + v153*v95
-    v155 = v152*v95 - v153*v94
-    v156 = t60*v154 - t61*v155
-    v157 = t60*v155 + t61*v154
-    v161 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v121, v150), v25), v32), v75), v79), v86)
-    v171 = (1.0 if v168 <= 2.77909737890625e-14 else 0.0)
-    v172 = (1.0 if v168 <= 2.77909737890625e-20 else 0.0)
-    v181 = (1.0 if v180 <= 4.964341263893691e-37 else 0.0)
-    v182 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v180 else v180))
-    v183 = (1.0 if t66 else v178*v182)
-    v184 = (0.0 if t66 else v179*v182)
-    v185 = v109*v183 + v110*v184
-    v186 = v110*v183 - v109*v184
-    v187 = t67*v185 + t68*v186
-    v188 = t67*v186 - t68*v185
-    v193 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v101, v171), v181), v25), v32), v75), v79)
-    v199 = (1.0 if v198 <= 4.964341263893691e-37 else 0.0)
-    v200 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v198 else v198))
-    v201 = (1.0 if t69 else v196*v200)
-    v202 = (0.0 if t69 else v197*v200)
-    v203 = v109*v201 + v110*v202
-    v204 = v110*v201 - v109*v202
-    v205 = t67*v203 - t68*v204
-    v206 = t67*v204 + t68*v203
-    v210 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v101, v171), v199), v25), v32), v75), v79)
-    v245 = (1.0 if v242 <= 1e-12 else 0.0)
-    v249 = (1.0 if v248 <= 1e-36 else 0.0)
-    v256 = (1.0 if v255 <= 1e-36 else 0.0)
-    v260 = v251*v258 - t97*v259
-    v261 = t97*v258 + v251*v259
-    v262 = (v228*v260 + v229*v261 if t98 else v251)
-    v263 = (t99*v261 - t100*v260 if t98 else v252)
-    v271 = (1.0 if v270 <= 1e-36 else 0.0)
-    v275 = v266*v273 - t109*v274
-    v276 = t109*v273 + v266*v274
-    v277 = (v228*v275 + v229*v276 if t98 else v266)
-    v278 = (t99*v276 - t100*v275 if t98 else v267)
-    v291 = (1.0 if v288 <= 2.77909737890625e-14 else 0.0)
-    v292 = (1.0 if v288 <= 2.77909737890625e-20 else 0.0)
-    v302 = (1.0 if v301 <= 4.964341263893691e-37 else 0.0)
-    v303 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v301 else v301))
-    v304 = (1.0 if t113 else v299*v303)
-    v305 = (0.0 if t113 else v300*v303)
-    v306 = v264*v304 + v265*v305
-    v307 = v265*v304 - v264*v305
-    v308 = t114*v306 + t115*v307
-    v309 = t114*v307 - t115*v306
-    v314 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v245, v249), v25), v256), v291), v302), v32)
-    v320 = (1.0 if v319 <= 4.964341263893691e-37 else 0.0)
-    v321 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v319 else v319))
-    v322 = (1.0 if t116 else v317*v321)
-    v323 = (0.0 if t116 else v318*v321)
-    v324 = v264*v322 + v265*v323
-    v325 = v265*v322 - v264*v323
-    v326 = t114*v324 - t115*v325
-    v327 = t114*v325 + t115*v324
-    v331 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v245, v249), v25), v256), v291), v32), v320)
-    v341 = (1.0 if v338 <= 2.77909737890625e-14 else 0.0)
-    v342 = (1.0 if v338 <= 2.77909737890625e-20 else 0.0)
-    v351 = (1.0 if v350 <= 4.964341263893691e-37 else 0.0)
-    v352 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v350 else v350))
-    v353 = (1.0 if t120 else v348*v352)
-    v354 = (0.0 if t120 else v349*v352)
-    v355 = v279*v353 + v280*v354
-    v356 = v280*v353 - v279*v354
-    v357 = t121*v355 + t122*v356
-    v358 = t121*v356 - t122*v355
-    v363 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v245, v249), v25), v271), v32), v341), v351)
-    v369 = (1.0 if v368 <= 4.964341263893691e-37 else 0.0)
-    v370 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v368 else v368))
-    v371 = (1.0 if t123 else v366*v370)
-    v372 = (0.0 if t123 else v367*v370)
-    v373 = v279*v371 + v280*v372
-    v374 = v280*v371 - v279*v372
-    v375 = t121*v373 - t122*v374
-    v376 = t121*v374 + t122*v373
-    v380 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v245, v249), v25), v271), v32), v341), v369)
-    v123, v124, v125, v140, v141, v142, v158, v159, v160, v173, v174, v189, v190, v191, v207, v208, v209, v293, v294, v295, v310, v311, v312, v328, v329, v330, v343, v344, v359, v360, v361, v377, v378, v379 = np.arctan2([v36, v73, v93, v135, t61, v139, v153, -t61, v157, -v73, v108, v184, t68, v188, v202, -t68, v206, v38, v243, v263, v305, t115, v309, v323, -t115, v327, -v243, v278, v354, t122, v358, v372, -t122, v376], [v35, v71, v92, v134, t60, v138, v152, t60, v156, v71, v107, v183, t67, v187, v201, t67, v205, v37, v241, v262, v304, t114, v308, v322, t114, v326, v241, v277, v353, t121, v357, v371, t121, v375]).tolist()
-    return [
-        v123,
-        v140,
-        v141,
-        v142,
-        v124,
-        v125,
-        v123,
-        v158,
-        v159,
-        v160,
-        v124,
-        v125,
-        v123,
-        v189,
-        v190,
-        v191,
-        v173,
-        v174,
-        v123,
-        v207,
-        v208,
-        v209,
-        v173,
-        v174,
-        v293,
-        v310,
-        v311,
-        v312,
-        v294,
-        v295,
-        v293,
-        v328,
-        v329,
-        v330,
-        v294,
-        v295,
-        v293,
-        v359,
-        v360,
-        v361,
-        v343,
-        v344,
-        v293,
-        v377,
-        v378,
-        v379,
-        v343,
-        v344,
-        t124 + 4.0*v144,
-        t124 + 4.0*v161,
-        t125 + 4.0*v193,
-        t125 + 4.0*v210,
-        t126 + 4.0*v314,
-        t126 + 4.0*v331,
-        t127 + 4.0*v363,
-        t127 + 4.0*v380,
+    """inverse kinematics, poe formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, its list as float64 bytes out (raises where NumPy gives NaN/inf)"""
+    r0 = qx*qx
+    r1 = qy*qy
+    r2 = qz*qz
+    r3 = qw*qw + r0 + r1 + r2
+    r4 = 2.0/(0.5 if 0.5 >= r3 else r3)
+    r5 = qx*r4
+    r6 = qy*r4
+    r1 = r1*r4
+    r7 = r1 - 1.0
+    r8 = qz*r5
+    r9 = qw*r6
+    r10 = -(0.0823*r8) - 0.0823*r9
+    r10 = px + r10
+    r6 = qz*r6
+    r11 = qw*r5
+    r12 = 0.0823*r11 - 0.0823*r6
+    r12 = py + r12
+    r13 = r10*r10 + r12*r12
+    r14 = r13 <= 7.045808160810008e-31
+    r15 = (7.045808160810008e-31 if 7.045808160810008e-31 >= r13 else r13)
+    r16 = math.sqrt(r15)
+    r17 = (_m0 if (_m0 := -r16) >= (_m1 := (0.10915 if 0.10915 <= r16 else r16)) else _m1 if _m1 >= _m0 else math.nan)
+    r18 = r15 - r17*r17
+    r19 = math.sqrt((0.0 if 0.0 >= r18 else r18))
+    r20 = 1.0/r15
+    r19 = r19*r20
+    r21 = r19*r10
+    r22 = r17*r20
+    r23 = r22*r10
+    r19 = r19*r12
+    r22 = (1.0 if r14 else r21 + r22*r12)
+    r24 = (0.0 if r14 else r19 - r23)
+    r25 = r10*r22 + r12*r24
+    r26 = r25*r25
+    r0 = r0*r4
+    r1 = 0.0823*r0 + 0.0823*r1 - 0.0823
+    r1 = pz + r1
+    r1 = r1 - 0.089159
+    r1 = r1 + 0.089159
+    r27 = r1*r1 + 0.007949327281 - 0.178318*r1
+    r28 = 0.00843889935 - 0.09465*r1
+    r29 = r28*r28
+    r30 = 0.0089586225*r26 + r29
+    r31 = r30 <= 7.045808160810008e-31
+    r30 = (7.045808160810008e-31 if 7.045808160810008e-31 >= r30 else r30)
+    r32 = 1.0/r30
+    r33 = r28*r32
+    r32 = 0.09465*r25*r32
+    r26 = r26 + r27
+    r34 = math.sqrt(r26)
+    r34 = (_m3 if (_m3 := r34 + 0.09465) <= (_m4 := (0.425 if 0.425 >= (_m2 := abs(r34 - 0.09465)) else _m2)) else _m4 if _m4 <= _m3 else math.nan)
+    r34 = 0.5*r26 + 0.00447931125 - 0.5*r34*r34
+    r26 = math.sqrt(r30)
+    r26 = (_m5 if (_m5 := -r26) >= (_m6 := (r34 if r34 <= r26 else r26 if r26 <= r34 else math.nan)) else _m6 if _m6 >= _m5 else math.nan)
+    r30 = r30 - r26*r26
+    r30 = math.sqrt((0.0 if 0.0 >= r30 else r30))
+    r34 = r32*r30
+    r30 = r33*r30
+    r32 = r32*r26
+    r0 = -r7 - r0
+    r2 = r2*r4
+    r2 = -r7 - r2
+    r4 = qw*qz*r4
+    r5 = qy*r5
+    r5 = r4 + r5
+    r4 = r2*r22 + r5*r24
+    r7 = r0*r4
+    r35 = r8 - r9
+    r9 = r8 + r9
+    r11 = r6 - r11
+    r6 = r9*r22 + r11*r24
+    r8 = r35*r6
+    r36 = r0*r0
+    r37 = r6*r6
+    r38 = r11*r22 - r9*r24
+    r39 = 1.0/math.sqrt(r36 + r37 + r38*r38)
+    r40 = r39*r39
+    r40 = r36*r40 + r37*r40
+    r41 = math.sqrt((0.0 if 0.0 >= r40 else r40))
+    r42 = r41*r41
+    r43 = r5*r22 - r2*r24
+    r44 = r7 - r8
+    r45 = r42*r43*r43 + r42*r44*r44
+    r46 = r45 <= 1e-60
+    r47 = 1.0/math.sqrt((1e-60 if 1e-60 >= r45 else r45))
+    r47 = r41*r47
+    r43 = r47*r43
+    r47 = r47*r44
+    r44 = r35*r35
+    r48 = (0.0 if r46 else -r47)
+    r49 = r48*r48
+    r39 = r38*r39
+    r38 = (-1.0 if -1.0 >= (_m7 := (1.0 if 1.0 <= r39 else r39)) else _m7)
+    r50 = (1.0 if r46 else r43)
+    r51 = -(r38*r50)
+    r52 = r51*r51
+    r53 = r4*r4
+    r54 = r41 + r41
+    r55 = r54*r48
+    r56 = r54*r51
+    r57 = r0*r35
+    r58 = r6*r4
+    r42 = r36*r42 + r37*r42
+    r56 = r8*r55 + r44*r49 + r44*r52 + r49*r53 + r52*r53 + r56*r57 + r56*r58 + r42 - r7*r55
+    r55 = r56 <= 1e-60
+    r52 = 1.0/math.sqrt((1e-60 if 1e-60 >= r56 else r56))
+    r49 = r41*r52
+    r51 = r51*r52
+    r37 = r38*r48
+    r59 = r45 <= 1e-44
+    r32 = (0.0 if r31 else r30 - r32)
+    r30 = r32*r38
+    r47 = (0.0 if r46 else r47)
+    r60 = r47*r47
+    r43 = (1.0 if r46 else -r43)
+    r46 = -(r38*r43)
+    r61 = r46*r46
+    r62 = r54*r46
+    r54 = r54*r47
+    r54 = r7*r54 + r44*r60 + r44*r61 + r53*r60 + r53*r61 + r42 - r8*r54 - r57*r62 - r58*r62
+    r62 = r54 <= 1e-60
+    r61 = 1.0/math.sqrt((1e-60 if 1e-60 >= r54 else r54))
+    r60 = r61*r47
+    r46 = r61*r46
+    r61 = r61*r41
+    r42 = r38*r47
+    r58 = (0.0 if r55 else r4*r48*r52 - r49*r0 - r51*r35)
+    r53 = (r32 if r59 else r58)
+    r8 = r25 + 0.09465*r53
+    r34 = (1.0 if r31 else r33*r26 + r34)
+    r51 = (1.0 if r55 else r49*r6 + r51*r4 + r35*r48*r52)
+    r49 = (r34 if r59 else r51)
+    r52 = r1 + 0.09465*r49
+    r52 = r52 - 0.089159
+    r55 = r8*r8 + r52*r52
+    r55 = 0.5*r55 - 0.16724253125
+    r26 = (-0.16670625 if -0.16670625 >= (_m8 := (0.16670625 if 0.16670625 <= r55 else r55)) else _m8)
+    r33 = 0.0277909737890625 - r26*r26
+    r31 = math.sqrt((0.0 if 0.0 >= r33 else r33))
+    r7 = 2.3529411764705883*r31
+    r63 = 2.3529411764705883*r26 + 0.425
+    r64 = r8*r63
+    r63 = -(r52*r63)
+    r65 = 0.089159 - r7
+    r65 = r65 - 0.089159
+    r66 = r64 + r52*r65
+    r65 = r63 + r8*r65
+    r67 = r66*r66 + r65*r65
+    r68 = r67 <= 4.964341263893691e-61
+    r26 = 5.99857533835714*r26
+    r31 = 5.99857533835714*r31
+    r7 = r7 + 0.089159
+    r7 = r7 - 0.089159
+    r64 = r64 + r52*r7
+    r7 = r63 + r8*r7
+    r63 = r64*r64 + r7*r7
+    r8 = r63 <= 4.964341263893691e-61
+    r52 = (0.0 if r62 else r60*r4 + r61*r0 - r46*r35)
+    r69 = (r32 if r59 else r52)
+    r25 = 0.09465*r69 + r25
+    r61 = (1.0 if r62 else r60*r35 + r46*r4 - r61*r6)
+    r46 = (r34 if r59 else r61)
+    r60 = 0.09465*r46 + r1
+    r60 = r60 - 0.089159
+    r62 = r25*r25 + r60*r60
+    r62 = 0.5*r62 - 0.16724253125
+    r6 = (-0.16670625 if -0.16670625 >= (_m9 := (0.16670625 if 0.16670625 <= r62 else r62)) else _m9)
+    r4 = 0.0277909737890625 - r6*r6
+    r70 = math.sqrt((0.0 if 0.0 >= r4 else r4))
+    r71 = 2.3529411764705883*r70
+    r72 = 2.3529411764705883*r6 + 0.425
+    r73 = r25*r72
+    r72 = -(r60*r72)
+    r74 = 0.089159 - r71
+    r74 = r74 - 0.089159
+    r75 = r73 + r60*r74
+    r74 = r72 + r25*r74
+    r76 = r75*r75 + r74*r74
+    r77 = r76 <= 4.964341263893691e-61
+    r6 = 5.99857533835714*r6
+    r70 = 5.99857533835714*r70
+    r71 = r71 + 0.089159
+    r71 = r71 - 0.089159
+    r73 = r73 + r60*r71
+    r71 = r72 + r25*r71
+    r72 = r73*r73 + r71*r71
+    r25 = r72 <= 4.964341263893691e-61
+    r21 = (1.0 if r14 else r12*r17*r20 - r21)
+    r19 = (0.0 if r14 else -r23 - r19)
+    r12 = r10*r21 + r12*r19
+    r10 = r12*r12
+    r29 = r29 + 0.0089586225*r10
+    r23 = r29 <= 7.045808160810008e-31
+    r29 = (7.045808160810008e-31 if 7.045808160810008e-31 >= r29 else r29)
+    r14 = 1.0/r29
+    r28 = r14*r28
+    r14 = 0.09465*r12*r14
+    r10 = r27 + r10
+    r27 = math.sqrt(r10)
+    r27 = (_m11 if (_m11 := r27 + 0.09465) <= (_m12 := (0.425 if 0.425 >= (_m10 := abs(r27 - 0.09465)) else _m10)) else _m12 if _m12 <= _m11 else math.nan)
+    r27 = 0.5*r10 + 0.00447931125 - 0.5*r27*r27
+    r10 = math.sqrt(r29)
+    r10 = (_m13 if (_m13 := -r10) >= (_m14 := (r27 if r27 <= r10 else r10 if r10 <= r27 else math.nan)) else _m14 if _m14 >= _m13 else math.nan)
+    r29 = r29 - r10*r10
+    r29 = math.sqrt((0.0 if 0.0 >= r29 else r29))
+    r27 = r14*r29
+    r29 = r28*r29
+    r14 = r14*r10
+    r20 = r2*r21 + r5*r19
+    r17 = r0*r20
+    r60 = r9*r21 + r11*r19
+    r78 = r35*r60
+    r79 = r60*r60
+    r11 = r11*r21 - r9*r19
+    r9 = 1.0/math.sqrt(r36 + r79 + r11*r11)
+    r80 = r9*r9
+    r80 = r36*r80 + r79*r80
+    r81 = math.sqrt((0.0 if 0.0 >= r80 else r80))
+    r82 = r81*r81
+    r5 = r5*r21 - r2*r19
+    r2 = r17 - r78
+    r83 = r82*r5*r5 + r82*r2*r2
+    r84 = r83 <= 1e-60
+    r85 = 1.0/math.sqrt((1e-60 if 1e-60 >= r83 else r83))
+    r85 = r81*r85
+    r5 = r85*r5
+    r85 = r85*r2
+    r2 = (0.0 if r84 else -r85)
+    r86 = r2*r2
+    r9 = r11*r9
+    r11 = (-1.0 if -1.0 >= (_m15 := (1.0 if 1.0 <= r9 else r9)) else _m15)
+    r87 = (1.0 if r84 else r5)
+    r88 = -(r11*r87)
+    r89 = r88*r88
+    r90 = r20*r20
+    r91 = r81 + r81
+    r92 = r91*r2
+    r93 = r91*r88
+    r94 = r60*r20
+    r82 = r36*r82 + r79*r82
+    r93 = r44*r86 + r44*r89 + r57*r93 + r78*r92 + r86*r90 + r89*r90 + r93*r94 + r82 - r17*r92
+    r92 = r93 <= 1e-60
+    r89 = 1.0/math.sqrt((1e-60 if 1e-60 >= r93 else r93))
+    r86 = r81*r89
+    r88 = r88*r89
+    r79 = r11*r2
+    r36 = r83 <= 1e-44
+    r27 = (1.0 if r23 else r28*r10 + r27)
+    r10 = r27*r11
+    r14 = (0.0 if r23 else r29 - r14)
+    r29 = r14*r11
+    r85 = (0.0 if r84 else r85)
+    r23 = r85*r85
+    r5 = (1.0 if r84 else -r5)
+    r84 = -(r11*r5)
+    r28 = r84*r84
+    r95 = r91*r84
+    r91 = r91*r85
+    r91 = r23*r44 + r23*r90 + r28*r44 + r28*r90 + r91*r17 + r82 - r95*r57 - r95*r94 - r91*r78
+    r95 = r91 <= 1e-60
+    r28 = 1.0/math.sqrt((1e-60 if 1e-60 >= r91 else r91))
+    r23 = r85*r28
+    r84 = r84*r28
+    r28 = r81*r28
+    r82 = r11*r85
+    r94 = (0.0 if r92 else r20*r2*r89 - r86*r0 - r88*r35)
+    r90 = (r14 if r36 else r94)
+    r78 = r12 + 0.09465*r90
+    r88 = (1.0 if r92 else r86*r60 + r88*r20 + r35*r2*r89)
+    r86 = (r27 if r36 else r88)
+    r89 = 0.09465*r86 + r1
+    r89 = r89 - 0.089159
+    r92 = r78*r78 + r89*r89
+    r92 = 0.5*r92 - 0.16724253125
+    r17 = (-0.16670625 if -0.16670625 >= (_m16 := (0.16670625 if 0.16670625 <= r92 else r92)) else _m16)
+    r57 = 0.0277909737890625 - r17*r17
+    r44 = math.sqrt((0.0 if 0.0 >= r57 else r57))
+    r96 = 2.3529411764705883*r44
+    r97 = 2.3529411764705883*r17 + 0.425
+    r98 = r78*r97
+    r97 = -(r89*r97)
+    r99 = 0.089159 - r96
+    r99 = r99 - 0.089159
+    r100 = r98 + r89*r99
+    r99 = r97 + r78*r99
+    r101 = r100*r100 + r99*r99
+    r102 = r101 <= 4.964341263893691e-61
+    r17 = 5.99857533835714*r17
+    r44 = 5.99857533835714*r44
+    r96 = r96 + 0.089159
+    r96 = r96 - 0.089159
+    r98 = r98 + r89*r96
+    r96 = r97 + r78*r96
+    r97 = r98*r98 + r96*r96
+    r78 = r97 <= 4.964341263893691e-61
+    r0 = (0.0 if r95 else r23*r20 + r28*r0 - r84*r35)
+    r89 = (r14 if r36 else r0)
+    r12 = r12 + 0.09465*r89
+    r28 = (1.0 if r95 else r23*r35 + r84*r20 - r28*r60)
+    r84 = (r27 if r36 else r28)
+    r1 = 0.09465*r84 + r1
+    r1 = r1 - 0.089159
+    r23 = r12*r12 + r1*r1
+    r23 = 0.5*r23 - 0.16724253125
+    r95 = (-0.16670625 if -0.16670625 >= (_m17 := (0.16670625 if 0.16670625 <= r23 else r23)) else _m17)
+    r60 = 0.0277909737890625 - r95*r95
+    r20 = math.sqrt((0.0 if 0.0 >= r60 else r60))
+    r35 = 2.3529411764705883*r20
+    r103 = 2.3529411764705883*r95 + 0.425
+    r104 = r12*r103
+    r103 = -(r1*r103)
+    r105 = 0.089159 - r35
+    r105 = r105 - 0.089159
+    r106 = r104 + r1*r105
+    r105 = r103 + r12*r105
+    r107 = r106*r106 + r105*r105
+    r108 = r107 <= 4.964341263893691e-61
+    r95 = 5.99857533835714*r95
+    r20 = 5.99857533835714*r20
+    r35 = r35 + 0.089159
+    r35 = r35 - 0.089159
+    r104 = r104 + r1*r35
+    r35 = r103 + r12*r35
+    r103 = r104*r104 + r35*r35
+    r12 = r103 <= 4.964341263893691e-61
+    r55 = (1.0 if abs(r55) > 0.16670625001667064 else 0.0)
+    r16 = (1.0 if (r13 > 7.045808160810008e-31) and (1.0000000001*r16 < 0.10915) else 0.0)
+    r39 = (1.0 if abs(r39) > 1.0000000001 else 0.0)
+    r55 = (_m18 if (_m18 := (r55 if r55 >= r16 else r16 if r16 >= r55 else math.nan)) >= r39 else r39 if r39 >= _m18 else math.nan)
+    r55 = r55 + 1.0
+    r62 = (1.0 if abs(r62) > 0.16670625001667064 else 0.0)
+    r62 = (_m19 if (_m19 := (r62 if r62 >= r16 else r16 if r16 >= r62 else math.nan)) >= r39 else r39 if r39 >= _m19 else math.nan)
+    r62 = r62 + 1.0
+    r9 = (1.0 if abs(r9) > 1.0000000001 else 0.0)
+    r92 = (1.0 if abs(r92) > 0.16670625001667064 else 0.0)
+    r92 = (_m20 if (_m20 := (r9 if r9 >= r92 else r92 if r92 >= r9 else math.nan)) >= r16 else r16 if r16 >= _m20 else math.nan)
+    r92 = r92 + 1.0
+    r23 = (1.0 if abs(r23) > 0.16670625001667064 else 0.0)
+    r23 = (_m21 if (_m21 := (r9 if r9 >= r16 else r16 if r16 >= r9 else math.nan)) >= r23 else r23 if r23 >= _m21 else math.nan)
+    r23 = r23 + 1.0
+    r9 = (1.0 if r40 <= 9.999999999999999e-23 else 0.0)
+    r9 = 1.0 - r9
+    r16 = (1.0 if r18 <= 1e-18*r15 else 0.0)
+    r16 = 1.0 - r16
+    r39 = (1.0 if r80 <= 9.999999999999999e-23 else 0.0)
+    r39 = r16*(1.0 - r39)
+    r13 = (1.0 if r13 <= 7.045808160810008e-19 else 0.0)
+    r18 = (1.0 if r18 <= 1e-12*r15 else 0.0)
+    r40 = (1.0 if r40 <= 1e-12 else 0.0)
+    r45 = (1.0 if r45 <= 1e-36 else 0.0)
+    r56 = (1.0 if r56 <= 1e-36 else 0.0)
+    r15 = r50*r51 - r37*r58
+    r51 = r37*r51 + r50*r58
+    r50 = (r34*r15 + r32*r51 if r59 else r50)
+    r51 = (r34*r38*r51 - r30*r15 if r59 else r48)
+    r54 = (1.0 if r54 <= 1e-36 else 0.0)
+    r15 = r61*r43 - r42*r52
+    r61 = r42*r61 + r52*r43
+    r43 = (r15*r34 + r61*r32 if r59 else r43)
+    r61 = (r61*r34*r38 - r30*r15 if r59 else r47)
+    r15 = (1.0 if r33 <= 2.77909737890625e-14 else 0.0)
+    r33 = (1.0 if r33 <= 2.77909737890625e-20 else 0.0)
+    r24 = math.atan2(r24, r22)
+    r22 = math.atan2(r41, r38)
+    r51 = math.atan2(r51, r50)
+    r50 = (1.0 if r67 <= 4.964341263893691e-37 else 0.0)
+    r67 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r67 else r67))
+    r66 = (1.0 if r68 else r66*r67)
+    r67 = (0.0 if r68 else r65*r67)
+    r68 = r66*r49 + r67*r53
+    r65 = r66*r53 - r67*r49
+    r34 = r26*r68 + r31*r65
+    r65 = r26*r65 - r31*r68
+    r67 = math.atan2(r67, r66)
+    r66 = math.atan2(r31, r26)
+    r65 = math.atan2(r65, r34)
+    r50 = (_m26 if (_m26 := (_m25 if (_m25 := (_m24 if (_m24 := (_m23 if (_m23 := (_m22 if (_m22 := (r15 if r15 >= r50 else r50 if r50 >= r15 else math.nan)) >= r13 else r13 if r13 >= _m22 else math.nan)) >= r18 else r18 if r18 >= _m23 else math.nan)) >= r40 else r40 if r40 >= _m24 else math.nan)) >= r45 else r45 if r45 >= _m25 else math.nan)) >= r56 else r56 if r56 >= _m26 else math.nan)
+    r34 = (1.0 if r63 <= 4.964341263893691e-37 else 0.0)
+    r63 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r63 else r63))
+    r64 = (1.0 if r8 else r64*r63)
+    r63 = (0.0 if r8 else r7*r63)
+    r8 = r64*r49 + r63*r53
+    r49 = r64*r53 - r63*r49
+    r53 = r26*r8 - r31*r49
+    r49 = r26*r49 + r31*r8
+    r63 = math.atan2(r63, r64)
+    r31 = math.atan2(-r31, r26)
+    r49 = math.atan2(r49, r53)
+    r34 = (_m31 if (_m31 := (_m30 if (_m30 := (_m29 if (_m29 := (_m28 if (_m28 := (_m27 if (_m27 := (r15 if r15 >= r34 else r34 if r34 >= r15 else math.nan)) >= r13 else r13 if r13 >= _m27 else math.nan)) >= r18 else r18 if r18 >= _m28 else math.nan)) >= r40 else r40 if r40 >= _m29 else math.nan)) >= r45 else r45 if r45 >= _m30 else math.nan)) >= r56 else r56 if r56 >= _m31 else math.nan)
+    r15 = (1.0 if r4 <= 2.77909737890625e-14 else 0.0)
+    r4 = (1.0 if r4 <= 2.77909737890625e-20 else 0.0)
+    r38 = math.atan2(-r41, r38)
+    r61 = math.atan2(r61, r43)
+    r43 = (1.0 if r76 <= 4.964341263893691e-37 else 0.0)
+    r76 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r76 else r76))
+    r75 = (1.0 if r77 else r75*r76)
+    r76 = (0.0 if r77 else r74*r76)
+    r77 = r46*r75 + r69*r76
+    r74 = r69*r75 - r46*r76
+    r41 = r6*r77 + r70*r74
+    r74 = r6*r74 - r70*r77
+    r76 = math.atan2(r76, r75)
+    r75 = math.atan2(r70, r6)
+    r74 = math.atan2(r74, r41)
+    r43 = (_m36 if (_m36 := (_m35 if (_m35 := (_m34 if (_m34 := (_m33 if (_m33 := (_m32 if (_m32 := (r54 if r54 >= r15 else r15 if r15 >= r54 else math.nan)) >= r43 else r43 if r43 >= _m32 else math.nan)) >= r13 else r13 if r13 >= _m33 else math.nan)) >= r18 else r18 if r18 >= _m34 else math.nan)) >= r40 else r40 if r40 >= _m35 else math.nan)) >= r45 else r45 if r45 >= _m36 else math.nan)
+    r41 = (1.0 if r72 <= 4.964341263893691e-37 else 0.0)
+    r72 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r72 else r72))
+    r73 = (1.0 if r25 else r73*r72)
+    r72 = (0.0 if r25 else r71*r72)
+    r25 = r46*r73 + r69*r72
+    r46 = r69*r73 - r46*r72
+    r69 = r6*r25 - r70*r46
+    r46 = r6*r46 + r70*r25
+    r72 = math.atan2(r72, r73)
+    r70 = math.atan2(-r70, r6)
+    r46 = math.atan2(r46, r69)
+    r41 = (_m41 if (_m41 := (_m40 if (_m40 := (_m39 if (_m39 := (_m38 if (_m38 := (_m37 if (_m37 := (r54 if r54 >= r15 else r15 if r15 >= r54 else math.nan)) >= r41 else r41 if r41 >= _m37 else math.nan)) >= r13 else r13 if r13 >= _m38 else math.nan)) >= r18 else r18 if r18 >= _m39 else math.nan)) >= r40 else r40 if r40 >= _m40 else math.nan)) >= r45 else r45 if r45 >= _m41 else math.nan)
+    r80 = (1.0 if r80 <= 1e-12 else 0.0)
+    r83 = (1.0 if r83 <= 1e-36 else 0.0)
+    r93 = (1.0 if r93 <= 1e-36 else 0.0)
+    r15 = r87*r88 - r79*r94
+    r88 = r79*r88 + r87*r94
+    r87 = (r27*r15 + r14*r88 if r36 else r87)
+    r88 = (r10*r88 - r29*r15 if r36 else r2)
+    r91 = (1.0 if r91 <= 1e-36 else 0.0)
+    r15 = r5*r28 - r82*r0
+    r28 = r82*r28 + r5*r0
+    r5 = (r27*r15 + r14*r28 if r36 else r5)
+    r28 = (r10*r28 - r29*r15 if r36 else r85)
+    r15 = (1.0 if r57 <= 2.77909737890625e-14 else 0.0)
+    r57 = (1.0 if r57 <= 2.77909737890625e-20 else 0.0)
+    r19 = math.atan2(r19, r21)
+    r21 = math.atan2(r81, r11)
+    r88 = math.atan2(r88, r87)
+    r87 = (1.0 if r101 <= 4.964341263893691e-37 else 0.0)
+    r101 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r101 else r101))
+    r100 = (1.0 if r102 else r100*r101)
+    r101 = (0.0 if r102 else r99*r101)
+    r102 = r86*r100 + r90*r101
+    r99 = r90*r100 - r86*r101
+    r85 = r17*r102 + r44*r99
+    r99 = r17*r99 - r44*r102
+    r101 = math.atan2(r101, r100)
+    r100 = math.atan2(r44, r17)
+    r99 = math.atan2(r99, r85)
+    r87 = (_m46 if (_m46 := (_m45 if (_m45 := (_m44 if (_m44 := (_m43 if (_m43 := (_m42 if (_m42 := (r80 if r80 >= r83 else r83 if r83 >= r80 else math.nan)) >= r13 else r13 if r13 >= _m42 else math.nan)) >= r93 else r93 if r93 >= _m43 else math.nan)) >= r15 else r15 if r15 >= _m44 else math.nan)) >= r87 else r87 if r87 >= _m45 else math.nan)) >= r18 else r18 if r18 >= _m46 else math.nan)
+    r85 = (1.0 if r97 <= 4.964341263893691e-37 else 0.0)
+    r97 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r97 else r97))
+    r98 = (1.0 if r78 else r98*r97)
+    r97 = (0.0 if r78 else r96*r97)
+    r78 = r86*r98 + r90*r97
+    r86 = r90*r98 - r86*r97
+    r90 = r17*r78 - r44*r86
+    r86 = r17*r86 + r44*r78
+    r97 = math.atan2(r97, r98)
+    r44 = math.atan2(-r44, r17)
+    r86 = math.atan2(r86, r90)
+    r85 = (_m51 if (_m51 := (_m50 if (_m50 := (_m49 if (_m49 := (_m48 if (_m48 := (_m47 if (_m47 := (r80 if r80 >= r83 else r83 if r83 >= r80 else math.nan)) >= r13 else r13 if r13 >= _m47 else math.nan)) >= r93 else r93 if r93 >= _m48 else math.nan)) >= r15 else r15 if r15 >= _m49 else math.nan)) >= r18 else r18 if r18 >= _m50 else math.nan)) >= r85 else r85 if r85 >= _m51 else math.nan)
+    r15 = (1.0 if r60 <= 2.77909737890625e-14 else 0.0)
+    r60 = (1.0 if r60 <= 2.77909737890625e-20 else 0.0)
+    r11 = math.atan2(-r81, r11)
+    r28 = math.atan2(r28, r5)
+    r5 = (1.0 if r107 <= 4.964341263893691e-37 else 0.0)
+    r107 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r107 else r107))
+    r106 = (1.0 if r108 else r106*r107)
+    r107 = (0.0 if r108 else r105*r107)
+    r108 = r84*r106 + r89*r107
+    r105 = r89*r106 - r84*r107
+    r81 = r95*r108 + r20*r105
+    r105 = r95*r105 - r20*r108
+    r107 = math.atan2(r107, r106)
+    r106 = math.atan2(r20, r95)
+    r105 = math.atan2(r105, r81)
+    r5 = (_m56 if (_m56 := (_m55 if (_m55 := (_m54 if (_m54 := (_m53 if (_m53 := (_m52 if (_m52 := (r80 if r80 >= r83 else r83 if r83 >= r80 else math.nan)) >= r13 else r13 if r13 >= _m52 else math.nan)) >= r91 else r91 if r91 >= _m53 else math.nan)) >= r18 else r18 if r18 >= _m54 else math.nan)) >= r15 else r15 if r15 >= _m55 else math.nan)) >= r5 else r5 if r5 >= _m56 else math.nan)
+    r81 = (1.0 if r103 <= 4.964341263893691e-37 else 0.0)
+    r103 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r103 else r103))
+    r104 = (1.0 if r12 else r104*r103)
+    r103 = (0.0 if r12 else r35*r103)
+    r12 = r84*r104 + r89*r103
+    r84 = r89*r104 - r84*r103
+    r89 = r95*r12 - r20*r84
+    r84 = r95*r84 + r20*r12
+    r103 = math.atan2(r103, r104)
+    r20 = math.atan2(-r20, r95)
+    r84 = math.atan2(r84, r89)
+    r81 = (_m61 if (_m61 := (_m60 if (_m60 := (_m59 if (_m59 := (_m58 if (_m58 := (_m57 if (_m57 := (r80 if r80 >= r83 else r83 if r83 >= r80 else math.nan)) >= r13 else r13 if r13 >= _m57 else math.nan)) >= r91 else r91 if r91 >= _m58 else math.nan)) >= r18 else r18 if r18 >= _m59 else math.nan)) >= r15 else r15 if r15 >= _m60 else math.nan)) >= r81 else r81 if r81 >= _m61 else math.nan)
+    return _PACK_IK(
+        r24,
+        r67,
+        r66,
+        r65,
+        r22,
+        r51,
+        r24,
+        r63,
+        r31,
+        r49,
+        r22,
+        r51,
+        r24,
+        r76,
+        r75,
+        r74,
+        r38,
+        r61,
+        r24,
+        r72,
+        r70,
+        r46,
+        r38,
+        r61,
+        r19,
+        r101,
+        r100,
+        r99,
+        r21,
+        r88,
+        r19,
+        r97,
+        r44,
+        r86,
+        r21,
+        r88,
+        r19,
+        r107,
+        r106,
+        r105,
+        r11,
+        r28,
+        r19,
+        r103,
+        r20,
+        r84,
+        r11,
+        r28,
+        r55 + 4.0*r50,
+        r55 + 4.0*r34,
+        r62 + 4.0*r43,
+        r62 + 4.0*r41,
+        r92 + 4.0*r87,
+        r92 + 4.0*r85,
+        r23 + 4.0*r5,
+        r23 + 4.0*r81,
         1.0,
-        1.0 - v122,
-        t128,
-        t128*(1.0 - v172),
-        t129,
-        t129*(1.0 - v292),
-        t130,
-        t130*(1.0 - v342),
-        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
-    ]
+        1.0 - r33,
+        r9,
+        r9*(1.0 - r4),
+        r16,
+        r16*(1.0 - r57),
+        r39,
+        r39*(1.0 - r60),
+        (0.0 if (abs(r3 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
+    )
 
 
-# ops: mul=619 add=329 neg=33 div=34 sqrt=44 trig=1 (atan2=1) cmp=207 (one np.arctan2 of 34 angles)
+# ops: mul=619 add=329 neg=33 div=34 sqrt=44 trig=34 (atan2=34) cmp=270
 def _ik_quaternion_1(px, py, pz, qw, qx, qy, qz):
-    """inverse kinematics, quaternion formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    t0 = qw*qw
-    t1 = qx*qx
-    t2 = qy*qy
-    t3 = qz*qz
-    v0 = t0 + t1 + t2 + t3
-    v1 = 1.0/(0.5 if 0.5 >= v0 else v0)
-    t4 = 0.1646*v1
-    t5 = qy*t4
-    t6 = qx*t4
-    t7 = t0*v1
-    t8 = t3*v1
-    t9 = v1 + v1
-    t10 = qw*t9
-    t11 = qy*t10
-    t12 = t1*v1
-    t13 = t7 - t2*v1
-    v2 = -(qw*t5) - qz*t6
-    v5 = px + v2
-    v3 = qw*t6 - qz*t5
-    v6 = py + v3
-    v15 = v5*v5 + v6*v6
-    t14 = v15 <= 7.045808160810008e-31
-    v17 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v15 else v15)
-    v25 = 1.0/v17
-    t15 = v25*v6
-    v18 = math.sqrt(v17)
-    v19 = _maximum(-v18, (0.10915 if 0.10915 <= v18 else v18))
-    t16 = t15*v19
-    t17 = v25*v5
-    v20 = v17 - v19*v19
-    v21 = math.sqrt((0.0 if 0.0 >= v20 else v20))
-    t18 = t17*v21
-    t19 = t17*v19
-    t20 = t15*v21
-    v27 = (0.0 if t14 else t20 - t19)
-    v26 = (1.0 if t14 else t16 + t18)
-    v30 = math.sqrt(0.5*abs(v26) + 0.5)
-    t21 = 0.5*v27/v30
-    t22 = v26 >= 0.0
-    v31 = -t21
-    v33 = (v31 if t22 else v30)
-    t23 = v33*v33
-    v32 = (v30 if t22 else v31)
-    t24 = v32*v32
-    t25 = v6 + v6
-    t26 = v32*v33
-    v34 = t24*v5 - t23*v5 - t25*t26
-    t28 = v34*v34
-    v4 = 0.0823*t1*v1 + 0.0823*t2*v1 - 0.0823*t7 - 0.0823*t8
-    v7 = pz + v4
-    v36 = t23*v7 + t24*v7 - 0.089159*t23 - 0.089159*t24
-    v37 = v36 + 0.089159
-    v41 = 0.00843889935 - 0.09465*v37
-    v43 = 0.0089586225*t28 + v41*v41
-    t29 = v43 <= 7.045808160810008e-31
-    v45 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v43 else v43)
-    v53 = 1.0/v45
-    t30 = v41*v53
-    t31 = 0.09465*v34*v53
-    v38 = t28 + v37*v37 + 0.007949327281 - 0.178318*v37
-    v39 = math.sqrt(v38)
-    v40 = _minimum(v39 + 0.09465, (0.425 if 0.425 >= (_m0 := abs(v39 - 0.09465)) else _m0))
-    v42 = 0.5*v38 + 0.00447931125 - 0.5*v40*v40
-    v46 = math.sqrt(v45)
-    v47 = _maximum(-v46, _minimum(v42, v46))
-    v48 = v45 - v47*v47
-    v49 = math.sqrt((0.0 if 0.0 >= v48 else v48))
-    t32 = t31*v49
-    t33 = t30*v49
-    t34 = t31*v47
-    v59 = (v30 if t22 else t21)
-    t35 = v59*v59
-    v60 = (t21 if t22 else v30)
-    t36 = v60*v60
-    v9 = 2.0*qy*qz*v1 - qx*t10
-    t37 = v9 + v9
-    t38 = v59*v60
-    t39 = t38 + t38
-    v8 = qx*qz*t9 + t11
-    v61 = t35*v8 + t37*t38 - t36*v8
-    v13 = 2.0*qx*qz*v1 - t11
-    v66 = t35*v13 + t36*v13
-    t40 = v61*v66
-    t41 = v61*v61
-    v10 = t13 + t8 - t12
-    v63 = t35*v10 + t36*v10
-    t42 = v63*v63
-    v62 = t35*v9 - t36*v9 - t39*v8
-    v70 = 1.0/math.sqrt(t41 + t42 + v62*v62)
-    t43 = v70*v70
-    v73 = t41*t43 + t42*t43
-    v74 = math.sqrt((0.0 if 0.0 >= v73 else v73))
-    v71 = v62*v70
-    v72 = (-1.0 if -1.0 >= (_m1 := (1.0 if 1.0 <= v71 else v71)) else _m1)
-    v79 = math.sqrt(0.5*abs(v72) + 0.5)
-    t44 = 0.5*v74/v79
-    t45 = v72 >= 0.0
-    v81 = (v79 if t45 else t44)
-    t46 = v81*v81
-    v82 = (t44 if t45 else v79)
-    t47 = v82*v82
-    t48 = t46 - t47
-    v11 = t12 + t13 - t8
-    v12 = qx*qy*t9 + qz*t10
-    v65 = t35*v12 - t36*v12 - t39*v11
-    t49 = v65*v65
-    v84 = 2.0*v81*v82
-    t50 = v84*v84
-    v64 = t35*v11 + t39*v12 - t36*v11
-    v68 = v63*v64 - t40
-    t51 = v68*v68
-    v86 = t49*t50 + t50*t51
-    t52 = v86 <= 1e-60
-    v88 = 1.0/math.sqrt((1e-60 if 1e-60 >= v86 else v86))
-    t53 = v84*v88
-    t54 = v64*v64
-    v83 = -t48
-    v89 = (1.0 if t52 else t53*v65)
-    v92 = v83*v89
-    t55 = v92*v92
-    v85 = t46 + t47
-    v90 = (0.0 if t52 else -(t53*v68))
-    v94 = v85*v90
-    t56 = v94*v94
-    t57 = v66*v66
-    t58 = v63*v64
-    t59 = v84 + v84
-    t60 = t59*v94
-    t61 = t59*v92
-    t62 = v61*v64
-    t63 = v63*v66
-    v95 = t40*t60 + t41*t50 + t42*t50 + t54*t55 + t54*t56 + t55*t57 + t56*t57 + t61*t62 + t61*t63 - t58*t60
-    t64 = v95 <= 1e-60
-    v97 = 1.0/math.sqrt((1e-60 if 1e-60 >= v95 else v95))
-    t65 = v84*v97
-    t66 = v66*v97
-    t67 = t48*v90
-    t68 = v86 <= 1e-44
-    v106 = -t44
-    v107 = (v79 if t45 else v106)
-    t69 = v107*v107
-    v108 = (v106 if t45 else v79)
-    t70 = v108*v108
-    t71 = t69 - t70
-    v110 = 2.0*v107*v108
-    t72 = v110*v110
-    v112 = t49*t72 + t51*t72
-    t73 = v112 <= 1e-60
-    v114 = 1.0/math.sqrt((1e-60 if 1e-60 >= v112 else v112))
-    t74 = v110*v114
-    v109 = -t71
-    v115 = (1.0 if t73 else t74*v65)
-    v118 = v109*v115
-    t75 = v118*v118
-    v111 = t69 + t70
-    v116 = (0.0 if t73 else -(t74*v68))
-    v120 = v111*v116
-    t76 = v120*v120
-    t77 = v110 + v110
-    t78 = t77*v120
-    t79 = t77*v118
-    v121 = t40*t78 + t41*t72 + t42*t72 + t54*t75 + t54*t76 + t57*t75 + t57*t76 + t62*t79 + t63*t79 - t58*t78
-    t80 = v121 <= 1e-60
-    v123 = 1.0/math.sqrt((1e-60 if 1e-60 >= v121 else v121))
-    t81 = v110*v123
-    t82 = v123*v66
-    t83 = t71*v116
-    t84 = v112 <= 1e-44
-    v54 = (1.0 if t29 else t30*v47 + t32)
-    v98 = (1.0 if t64 else t65*v61 + t66*v94 + v64*v92*v97)
-    v104 = (v54 if t68 else v98)
-    t85 = v104 >= 0.0
-    t86 = -v34
-    t87 = -v37
-    v132 = math.sqrt(0.5*abs(v104) + 0.5)
-    v55 = (0.0 if t29 else t33 - t34)
-    v99 = (0.0 if t64 else v64*v94*v97 - t65*v63 - t66*v92)
-    v105 = (v55 if t68 else v99)
-    v133 = 0.5*v105/v132
-    v134 = (v132 if t85 else v133)
-    v135 = (v133 if t85 else v132)
-    v136 = -0.1893*v134*v135
-    v138 = -t86 - v136
-    v137 = 0.09465*v135*v135 - 0.09465*v134*v134
-    v139 = -t87 - v137
-    v141 = v139 - 0.089159
-    v142 = v138*v138 + v141*v141
-    v143 = 0.5*v142 - 0.16724253125
-    v144 = (-0.16670625 if -0.16670625 >= (_m2 := (0.16670625 if 0.16670625 <= v143 else v143)) else _m2)
-    v145 = 0.0277909737890625 - v144*v144
-    v146 = math.sqrt((0.0 if 0.0 >= v145 else v145))
-    v153 = math.sqrt(2.99928766917857*abs(v144) + 0.5)
-    t88 = 2.99928766917857*v146/v153
-    t89 = v144 >= 0.0
-    v156 = (t88 if t89 else v153)
-    t90 = v156*v156
-    v155 = (v153 if t89 else t88)
-    t91 = v155*v155
-    v157 = 0.39225*t91 - 0.39225*t90
-    v160 = v157 + 0.425
-    v159 = -0.7845*v155*v156
-    v162 = v159 + 0.089159
-    v164 = v162 - 0.089159
-    v165 = v138*v160 + v141*v164
-    v166 = v138*v164 - v141*v160
-    v167 = v165*v165 + v166*v166
-    t92 = v167 <= 4.964341263893691e-61
-    t93 = 5.99857533835714*v144
-    t94 = 5.99857533835714*v146
-    v181 = -t88
-    v183 = (v181 if t89 else v153)
-    t95 = v183*v183
-    v182 = (v153 if t89 else v181)
-    t96 = v182*v182
-    v184 = 0.39225*t96 - 0.39225*t95
-    v187 = v184 + 0.425
-    v186 = -0.7845*v182*v183
-    v189 = v186 + 0.089159
-    v191 = v189 - 0.089159
-    v192 = v138*v187 + v141*v191
-    v193 = v138*v191 - v141*v187
-    v194 = v192*v192 + v193*v193
-    t97 = v194 <= 4.964341263893691e-61
-    v124 = (1.0 if t80 else t81*v61 + t82*v120 + v118*v123*v64)
-    v130 = (v54 if t84 else v124)
-    t98 = v130 >= 0.0
-    v207 = math.sqrt(0.5*abs(v130) + 0.5)
-    v125 = (0.0 if t80 else v120*v123*v64 - t81*v63 - t82*v118)
-    v131 = (v55 if t84 else v125)
-    v208 = 0.5*v131/v207
-    v209 = (v207 if t98 else v208)
-    v210 = (v208 if t98 else v207)
-    v211 = -0.1893*v209*v210
-    v213 = -t86 - v211
-    v212 = 0.09465*v210*v210 - 0.09465*v209*v209
-    v214 = -t87 - v212
-    v215 = v214 - 0.089159
-    v216 = v213*v213 + v215*v215
-    v217 = 0.5*v216 - 0.16724253125
-    v218 = (-0.16670625 if -0.16670625 >= (_m3 := (0.16670625 if 0.16670625 <= v217 else v217)) else _m3)
-    v219 = 0.0277909737890625 - v218*v218
-    v220 = math.sqrt((0.0 if 0.0 >= v219 else v219))
-    v226 = math.sqrt(2.99928766917857*abs(v218) + 0.5)
-    t99 = 2.99928766917857*v220/v226
-    t100 = v218 >= 0.0
-    v229 = (t99 if t100 else v226)
-    t101 = v229*v229
-    v228 = (v226 if t100 else t99)
-    t102 = v228*v228
-    v230 = 0.39225*t102 - 0.39225*t101
-    v233 = v230 + 0.425
-    v232 = -0.7845*v228*v229
-    v235 = v232 + 0.089159
-    v237 = v235 - 0.089159
-    v238 = v213*v233 + v215*v237
-    v239 = v213*v237 - v215*v233
-    v240 = v238*v238 + v239*v239
-    t103 = v240 <= 4.964341263893691e-61
-    t104 = 5.99857533835714*v218
-    t105 = 5.99857533835714*v220
-    v254 = -t99
-    v256 = (v254 if t100 else v226)
-    t106 = v256*v256
-    v255 = (v226 if t100 else v254)
-    t107 = v255*v255
-    v257 = 0.39225*t107 - 0.39225*t106
-    v260 = v257 + 0.425
-    v259 = -0.7845*v255*v256
-    v262 = v259 + 0.089159
-    v264 = v262 - 0.089159
-    v265 = v213*v260 + v215*v264
-    v266 = v213*v264 - v215*v260
-    v267 = v265*v265 + v266*v266
-    t108 = v267 <= 4.964341263893691e-61
-    v28 = (1.0 if t14 else t16 - t18)
-    v280 = math.sqrt(0.5*abs(v28) + 0.5)
-    v29 = (0.0 if t14 else -t19 - t20)
-    t109 = 0.5*v29/v280
-    t110 = v28 >= 0.0
-    v281 = -t109
-    v283 = (v281 if t110 else v280)
-    t111 = v283*v283
-    v282 = (v280 if t110 else v281)
-    t112 = v282*v282
-    t113 = v282*v283
-    v284 = t112*v5 - t111*v5 - t113*t25
-    t114 = v284*v284
-    v286 = t111*v7 + t112*v7 - 0.089159*t111 - 0.089159*t112
-    v287 = v286 + 0.089159
-    v291 = 0.00843889935 - 0.09465*v287
-    v293 = 0.0089586225*t114 + v291*v291
-    t115 = v293 <= 7.045808160810008e-31
-    v295 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v293 else v293)
-    v303 = 1.0/v295
-    t116 = v291*v303
-    t117 = 0.09465*v284*v303
-    v288 = t114 + v287*v287 + 0.007949327281 - 0.178318*v287
-    v289 = math.sqrt(v288)
-    v290 = _minimum(v289 + 0.09465, (0.425 if 0.425 >= (_m4 := abs(v289 - 0.09465)) else _m4))
-    v292 = 0.5*v288 + 0.00447931125 - 0.5*v290*v290
-    v296 = math.sqrt(v295)
-    v297 = _maximum(-v296, _minimum(v292, v296))
-    v298 = v295 - v297*v297
-    v299 = math.sqrt((0.0 if 0.0 >= v298 else v298))
-    t118 = t117*v299
-    t119 = t116*v299
-    t120 = t117*v297
-    v309 = (v280 if t110 else t109)
-    t121 = v309*v309
-    v310 = (t109 if t110 else v280)
-    t122 = v310*v310
-    t123 = v309*v310
-    t124 = t123 + t123
-    v311 = t121*v8 + t123*t37 - t122*v8
-    v316 = t121*v13 + t122*v13
-    t125 = v311*v316
-    t126 = v311*v311
-    v313 = t121*v10 + t122*v10
-    t127 = v313*v313
-    v312 = t121*v9 - t122*v9 - t124*v8
-    v320 = 1.0/math.sqrt(t126 + t127 + v312*v312)
-    t128 = v320*v320
-    v323 = t126*t128 + t127*t128
-    v324 = math.sqrt((0.0 if 0.0 >= v323 else v323))
-    v321 = v312*v320
-    v322 = (-1.0 if -1.0 >= (_m5 := (1.0 if 1.0 <= v321 else v321)) else _m5)
-    v329 = math.sqrt(0.5*abs(v322) + 0.5)
-    t129 = 0.5*v324/v329
-    t130 = v322 >= 0.0
-    v331 = (v329 if t130 else t129)
-    t131 = v331*v331
-    v332 = (t129 if t130 else v329)
-    t132 = v332*v332
-    t133 = t131 - t132
-    v315 = t121*v12 - t122*v12 - t124*v11
-    t134 = v315*v315
-    v334 = 2.0*v331*v332
-    t135 = v334*v334
-    v314 = t121*v11 + t124*v12 - t122*v11
-    v318 = v313*v314 - t125
-    t136 = v318*v318
-    v336 = t134*t135 + t135*t136
-    t137 = v336 <= 1e-60
-    v338 = 1.0/math.sqrt((1e-60 if 1e-60 >= v336 else v336))
-    t138 = v334*v338
-    t139 = v314*v314
-    v333 = -t133
-    v339 = (1.0 if t137 else t138*v315)
-    v342 = v333*v339
-    t140 = v342*v342
-    v335 = t131 + t132
-    v340 = (0.0 if t137 else -(t138*v318))
-    v344 = v335*v340
-    t141 = v344*v344
-    t142 = v316*v316
-    t143 = v313*v314
-    t144 = v334 + v334
-    t145 = t144*v344
-    t146 = t144*v342
-    t147 = v311*v314
-    t148 = v313*v316
-    v345 = t125*t145 + t126*t135 + t127*t135 + t139*t140 + t139*t141 + t140*t142 + t141*t142 + t146*t147 + t146*t148 - t143*t145
-    t149 = v345 <= 1e-60
-    v347 = 1.0/math.sqrt((1e-60 if 1e-60 >= v345 else v345))
-    t150 = v334*v347
-    t151 = v316*v347
-    t152 = t133*v340
-    t153 = v336 <= 1e-44
-    v356 = -t129
-    v357 = (v329 if t130 else v356)
-    t154 = v357*v357
-    v358 = (v356 if t130 else v329)
-    t155 = v358*v358
-    t156 = t154 - t155
-    v360 = 2.0*v357*v358
-    t157 = v360*v360
-    v362 = t134*t157 + t136*t157
-    t158 = v362 <= 1e-60
-    v364 = 1.0/math.sqrt((1e-60 if 1e-60 >= v362 else v362))
-    t159 = v360*v364
-    v359 = -t156
-    v365 = (1.0 if t158 else t159*v315)
-    v368 = v359*v365
-    t160 = v368*v368
-    v361 = t154 + t155
-    v366 = (0.0 if t158 else -(t159*v318))
-    v370 = v361*v366
-    t161 = v370*v370
-    t162 = v360 + v360
-    t163 = t162*v370
-    t164 = t162*v368
-    v371 = t125*t163 + t126*t157 + t127*t157 + t139*t160 + t139*t161 + t142*t160 + t142*t161 + t147*t164 + t148*t164 - t143*t163
-    t165 = v371 <= 1e-60
-    v373 = 1.0/math.sqrt((1e-60 if 1e-60 >= v371 else v371))
-    t166 = v360*v373
-    t167 = v316*v373
-    t168 = t156*v366
-    t169 = v362 <= 1e-44
-    v304 = (1.0 if t115 else t116*v297 + t118)
-    v348 = (1.0 if t149 else t150*v311 + t151*v344 + v314*v342*v347)
-    v354 = (v304 if t153 else v348)
-    t170 = v354 >= 0.0
-    v382 = math.sqrt(0.5*abs(v354) + 0.5)
-    v305 = (0.0 if t115 else t119 - t120)
-    v349 = (0.0 if t149 else v314*v344*v347 - t150*v313 - t151*v342)
-    v355 = (v305 if t153 else v349)
-    v383 = 0.5*v355/v382
-    v384 = (v382 if t170 else v383)
-    v385 = (v383 if t170 else v382)
-    v386 = -0.1893*v384*v385
-    v388 = v284 - v386
-    v387 = 0.09465*v385*v385 - 0.09465*v384*v384
-    v389 = v287 - v387
-    v391 = v389 - 0.089159
-    v392 = v388*v388 + v391*v391
-    v393 = 0.5*v392 - 0.16724253125
-    v394 = (-0.16670625 if -0.16670625 >= (_m6 := (0.16670625 if 0.16670625 <= v393 else v393)) else _m6)
-    v395 = 0.0277909737890625 - v394*v394
-    v396 = math.sqrt((0.0 if 0.0 >= v395 else v395))
-    v403 = math.sqrt(2.99928766917857*abs(v394) + 0.5)
-    t171 = 2.99928766917857*v396/v403
-    t172 = v394 >= 0.0
-    v406 = (t171 if t172 else v403)
-    t173 = v406*v406
-    v405 = (v403 if t172 else t171)
-    t174 = v405*v405
-    v407 = 0.39225*t174 - 0.39225*t173
-    v410 = v407 + 0.425
-    v409 = -0.7845*v405*v406
-    v412 = v409 + 0.089159
-    v414 = v412 - 0.089159
-    v415 = v388*v410 + v391*v414
-    v416 = v388*v414 - v391*v410
-    v417 = v415*v415 + v416*v416
-    t175 = v417 <= 4.964341263893691e-61
-    t176 = 5.99857533835714*v394
-    t177 = 5.99857533835714*v396
-    v431 = -t171
-    v433 = (v431 if t172 else v403)
-    t178 = v433*v433
-    v432 = (v403 if t172 else v431)
-    t179 = v432*v432
-    v434 = 0.39225*t179 - 0.39225*t178
-    v437 = v434 + 0.425
-    v436 = -0.7845*v432*v433
-    v439 = v436 + 0.089159
-    v441 = v439 - 0.089159
-    v442 = v388*v437 + v391*v441
-    v443 = v388*v441 - v391*v437
-    v444 = v442*v442 + v443*v443
-    t180 = v444 <= 4.964341263893691e-61
-    v374 = (1.0 if t165 else t166*v311 + t167*v370 + v314*v368*v373)
-    v380 = (v304 if t169 else v374)
-    t181 = v380 >= 0.0
-    v457 = math.sqrt(0.5*abs(v380) + 0.5)
-    v375 = (0.0 if t165 else v314*v370*v373 - t166*v313 - t167*v368)
-    v381 = (v305 if t169 else v375)
-    v458 = 0.5*v381/v457
-    v459 = (v457 if t181 else v458)
-    v460 = (v458 if t181 else v457)
-    v461 = -0.1893*v459*v460
-    v463 = v284 - v461
-    v462 = 0.09465*v460*v460 - 0.09465*v459*v459
-    v464 = v287 - v462
-    v465 = v464 - 0.089159
-    v466 = v463*v463 + v465*v465
-    v467 = 0.5*v466 - 0.16724253125
-    v468 = (-0.16670625 if -0.16670625 >= (_m7 := (0.16670625 if 0.16670625 <= v467 else v467)) else _m7)
-    v469 = 0.0277909737890625 - v468*v468
-    v470 = math.sqrt((0.0 if 0.0 >= v469 else v469))
-    v476 = math.sqrt(2.99928766917857*abs(v468) + 0.5)
-    t182 = 2.99928766917857*v470/v476
-    t183 = v468 >= 0.0
-    v479 = (t182 if t183 else v476)
-    t184 = v479*v479
-    v478 = (v476 if t183 else t182)
-    t185 = v478*v478
-    v480 = 0.39225*t185 - 0.39225*t184
-    v483 = v480 + 0.425
-    v482 = -0.7845*v478*v479
-    v485 = v482 + 0.089159
-    v487 = v485 - 0.089159
-    v488 = v463*v483 + v465*v487
-    v489 = v463*v487 - v465*v483
-    v490 = v488*v488 + v489*v489
-    t186 = v490 <= 4.964341263893691e-61
-    t187 = 5.99857533835714*v468
-    t188 = 5.99857533835714*v470
-    v504 = -t182
-    v506 = (v504 if t183 else v476)
-    t189 = v506*v506
-    v505 = (v476 if t183 else v504)
-    t190 = v505*v505
-    v507 = 0.39225*t190 - 0.39225*t189
-    v510 = v507 + 0.425
-    v509 = -0.7845*v505*v506
-    v512 = v509 + 0.089159
-    v514 = v512 - 0.089159
-    v515 = v463*v510 + v465*v514
-    v516 = v463*v514 - v465*v510
-    v517 = v515*v515 + v516*v516
-    t191 = v517 <= 4.964341263893691e-61
-    v147 = (1.0 if abs(v143) > 0.16670625001667064 else 0.0)
-    v22 = (1.0 if (v15 > 7.045808160810008e-31) and (1.0000000001*v18 < 0.10915) else 0.0)
-    v75 = (1.0 if abs(v71) > 1.0000000001 else 0.0)
-    v179 = _maximum(_maximum(v147, v22), v75)
-    t192 = v179 + 1.0
-    v221 = (1.0 if abs(v217) > 0.16670625001667064 else 0.0)
-    v252 = _maximum(_maximum(v22, v221), v75)
-    t193 = v252 + 1.0
-    v325 = (1.0 if abs(v321) > 1.0000000001 else 0.0)
-    v397 = (1.0 if abs(v393) > 0.16670625001667064 else 0.0)
-    v429 = _maximum(_maximum(v22, v325), v397)
-    t194 = v429 + 1.0
-    v471 = (1.0 if abs(v467) > 0.16670625001667064 else 0.0)
-    v502 = _maximum(_maximum(v22, v325), v471)
-    t195 = v502 + 1.0
-    v78 = (1.0 if v73 <= 9.999999999999999e-23 else 0.0)
-    t196 = 1.0 - v78
-    v24 = (1.0 if v20 <= 1e-18*v17 else 0.0)
-    t197 = 1.0 - v24
-    v328 = (1.0 if v323 <= 9.999999999999999e-23 else 0.0)
-    t198 = t197*(1.0 - v328)
-    v16 = (1.0 if v15 <= 7.045808160810008e-19 else 0.0)
-    v23 = (1.0 if v20 <= 1e-12*v17 else 0.0)
-    v76 = (1.0 if v73 <= 1e-12 else 0.0)
-    v87 = (1.0 if v86 <= 1e-36 else 0.0)
-    v96 = (1.0 if v95 <= 1e-36 else 0.0)
-    v100 = v89*v98 - t67*v99
-    v101 = t67*v98 + v89*v99
-    v102 = (v100*v54 + v101*v55 if t68 else v89)
-    v103 = (t48*v101*v54 - t48*v100*v55 if t68 else v90)
-    v113 = (1.0 if v112 <= 1e-36 else 0.0)
-    v122 = (1.0 if v121 <= 1e-36 else 0.0)
-    v126 = v115*v124 - t83*v125
-    v127 = t83*v124 + v115*v125
-    v128 = (v126*v54 + v127*v55 if t84 else v115)
-    v129 = (t71*v127*v54 - t71*v126*v55 if t84 else v116)
-    v148 = (1.0 if v145 <= 2.77909737890625e-14 else 0.0)
-    v149 = (1.0 if v145 <= 2.77909737890625e-20 else 0.0)
-    v168 = (1.0 if v167 <= 4.964341263893691e-37 else 0.0)
-    v169 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v167 else v167))
-    v170 = (1.0 if t92 else v165*v169)
-    v171 = (0.0 if t92 else v166*v169)
-    v172 = v104*v170 + v105*v171
-    v173 = v105*v170 - v104*v171
-    v174 = t93*v172 + t94*v173
-    v175 = t93*v173 - t94*v172
-    v180 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v148, v16), v168), v23), v76), v87), v96)
-    v195 = (1.0 if v194 <= 4.964341263893691e-37 else 0.0)
-    v196 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v194 else v194))
-    v197 = (1.0 if t97 else v192*v196)
-    v198 = (0.0 if t97 else v193*v196)
-    v199 = v104*v197 + v105*v198
-    v200 = v105*v197 - v104*v198
-    v201 = t93*v199 - t94*v200
-    v202 = t93*v200 + t94*v199
-    v206 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v148, v16), v195), v23), v76), v87), v96)
-    v222 = (1.0 if v219 <= 2.77909737890625e-14 else 0.0)
-    v223 = (1.0 if v219 <= 2.77909737890625e-20 else 0.0)
-    v241 = (1.0 if v240 <= 4.964341263893691e-37 else 0.0)
-    v242 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v240 else v240))
-    v243 = (1.0 if t103 else v238*v242)
-    v244 = (0.0 if t103 else v239*v242)
-    v245 = v130*v243 + v131*v244
-    v246 = v131*v243 - v130*v244
-    v247 = t104*v245 + t105*v246
-    v248 = t104*v246 - t105*v245
-    v253 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v113, v122), v16), v222), v23), v241), v76)
-    v268 = (1.0 if v267 <= 4.964341263893691e-37 else 0.0)
-    v269 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v267 else v267))
-    v270 = (1.0 if t108 else v265*v269)
-    v271 = (0.0 if t108 else v266*v269)
-    v272 = v130*v270 + v131*v271
-    v273 = v131*v270 - v130*v271
-    v274 = t104*v272 - t105*v273
-    v275 = t104*v273 + t105*v272
-    v279 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v113, v122), v16), v222), v23), v268), v76)
-    v326 = (1.0 if v323 <= 1e-12 else 0.0)
-    v337 = (1.0 if v336 <= 1e-36 else 0.0)
-    v346 = (1.0 if v345 <= 1e-36 else 0.0)
-    v350 = v339*v348 - t152*v349
-    v351 = t152*v348 + v339*v349
-    v352 = (v304*v350 + v305*v351 if t153 else v339)
-    v353 = (t133*v304*v351 - t133*v305*v350 if t153 else v340)
-    v363 = (1.0 if v362 <= 1e-36 else 0.0)
-    v372 = (1.0 if v371 <= 1e-36 else 0.0)
-    v376 = v365*v374 - t168*v375
-    v377 = t168*v374 + v365*v375
-    v378 = (v304*v376 + v305*v377 if t169 else v365)
-    v379 = (t156*v304*v377 - t156*v305*v376 if t169 else v366)
-    v398 = (1.0 if v395 <= 2.77909737890625e-14 else 0.0)
-    v399 = (1.0 if v395 <= 2.77909737890625e-20 else 0.0)
-    v418 = (1.0 if v417 <= 4.964341263893691e-37 else 0.0)
-    v419 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v417 else v417))
-    v420 = (1.0 if t175 else v415*v419)
-    v421 = (0.0 if t175 else v416*v419)
-    v422 = v354*v420 + v355*v421
-    v423 = v355*v420 - v354*v421
-    v424 = t176*v422 + t177*v423
-    v425 = t176*v423 - t177*v422
-    v430 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v326), v337), v346), v398), v418)
-    v445 = (1.0 if v444 <= 4.964341263893691e-37 else 0.0)
-    v446 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v444 else v444))
-    v447 = (1.0 if t180 else v442*v446)
-    v448 = (0.0 if t180 else v443*v446)
-    v449 = v354*v447 + v355*v448
-    v450 = v355*v447 - v354*v448
-    v451 = t176*v449 - t177*v450
-    v452 = t176*v450 + t177*v449
-    v456 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v326), v337), v346), v398), v445)
-    v472 = (1.0 if v469 <= 2.77909737890625e-14 else 0.0)
-    v473 = (1.0 if v469 <= 2.77909737890625e-20 else 0.0)
-    v491 = (1.0 if v490 <= 4.964341263893691e-37 else 0.0)
-    v492 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v490 else v490))
-    v493 = (1.0 if t186 else v488*v492)
-    v494 = (0.0 if t186 else v489*v492)
-    v495 = v380*v493 + v381*v494
-    v496 = v381*v493 - v380*v494
-    v497 = t187*v495 + t188*v496
-    v498 = t187*v496 - t188*v495
-    v503 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v326), v363), v372), v472), v491)
-    v518 = (1.0 if v517 <= 4.964341263893691e-37 else 0.0)
-    v519 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v517 else v517))
-    v520 = (1.0 if t191 else v515*v519)
-    v521 = (0.0 if t191 else v516*v519)
-    v522 = v380*v520 + v381*v521
-    v523 = v381*v520 - v380*v521
-    v524 = t187*v522 - t188*v523
-    v525 = t187*v523 + t188*v522
-    v529 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v16, v23), v326), v363), v372), v472), v518)
-    v150, v151, v152, v176, v177, v178, v203, v204, v205, v224, v225, v249, v250, v251, v276, v277, v278, v400, v401, v402, v426, v427, v428, v453, v454, v455, v474, v475, v499, v500, v501, v526, v527, v528 = np.arctan2([v27, v74, v103, v171, t94, v175, v198, -t94, v202, -v74, v129, v244, t105, v248, v271, -t105, v275, v29, v324, v353, v421, t177, v425, v448, -t177, v452, -v324, v379, v494, t188, v498, v521, -t188, v525], [v26, v72, v102, v170, t93, v174, v197, t93, v201, v72, v128, v243, t104, v247, v270, t104, v274, v28, v322, v352, v420, t176, v424, v447, t176, v451, v322, v378, v493, t187, v497, v520, t187, v524]).tolist()
-    return [
-        v150,
-        v176,
-        v177,
-        v178,
-        v151,
-        v152,
-        v150,
-        v203,
-        v204,
-        v205,
-        v151,
-        v152,
-        v150,
-        v249,
-        v250,
-        v251,
-        v224,
-        v225,
-        v150,
-        v276,
-        v277,
-        v278,
-        v224,
-        v225,
-        v400,
-        v426,
-        v427,
-        v428,
-        v401,
-        v402,
-        v400,
-        v453,
-        v454,
-        v455,
-        v401,
-        v402,
-        v400,
-        v499,
-        v500,
-        v501,
-        v474,
-        v475,
-        v400,
-        v526,
-        v527,
-        v528,
-        v474,
-        v475,
-        t192 + 4.0*v180,
-        t192 + 4.0*v206,
-        t193 + 4.0*v253,
-        t193 + 4.0*v279,
-        t194 + 4.0*v430,
-        t194 + 4.0*v456,
-        t195 + 4.0*v503,
-        t195 + 4.0*v529,
+    """inverse kinematics, quaternion formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, its list as float64 bytes out (raises where NumPy gives NaN/inf)"""
+    r0 = qw*qw
+    r1 = qx*qx
+    r2 = qy*qy
+    r3 = qz*qz
+    r4 = r0 + r1 + r2 + r3
+    r5 = 1.0/(0.5 if 0.5 >= r4 else r4)
+    r6 = 0.1646*r5
+    r7 = qy*r6
+    r6 = qx*r6
+    r0 = r0*r5
+    r3 = r3*r5
+    r8 = r5 + r5
+    r9 = qw*r8
+    r10 = qy*r9
+    r11 = r1*r5
+    r12 = r0 - r2*r5
+    r13 = -(qw*r7) - qz*r6
+    r13 = px + r13
+    r6 = qw*r6 - qz*r7
+    r6 = py + r6
+    r7 = r13*r13 + r6*r6
+    r14 = r7 <= 7.045808160810008e-31
+    r15 = (7.045808160810008e-31 if 7.045808160810008e-31 >= r7 else r7)
+    r16 = 1.0/r15
+    r17 = r16*r6
+    r18 = math.sqrt(r15)
+    r19 = (_m0 if (_m0 := -r18) >= (_m1 := (0.10915 if 0.10915 <= r18 else r18)) else _m1 if _m1 >= _m0 else math.nan)
+    r20 = r17*r19
+    r16 = r16*r13
+    r21 = r15 - r19*r19
+    r22 = math.sqrt((0.0 if 0.0 >= r21 else r21))
+    r23 = r16*r22
+    r16 = r16*r19
+    r22 = r17*r22
+    r17 = (0.0 if r14 else r22 - r16)
+    r19 = (1.0 if r14 else r20 + r23)
+    r24 = math.sqrt(0.5*abs(r19) + 0.5)
+    r25 = 0.5*r17/r24
+    r26 = r19 >= 0.0
+    r27 = -r25
+    r28 = (r27 if r26 else r24)
+    r29 = r28*r28
+    r27 = (r24 if r26 else r27)
+    r30 = r27*r27
+    r6 = r6 + r6
+    r27 = r27*r28
+    r27 = r30*r13 - r29*r13 - r6*r27
+    r28 = r27*r27
+    r0 = 0.0823*r1*r5 + 0.0823*r2*r5 - 0.0823*r0 - 0.0823*r3
+    r0 = pz + r0
+    r30 = r29*r0 + r30*r0 - 0.089159*r29 - 0.089159*r30
+    r30 = r30 + 0.089159
+    r29 = 0.00843889935 - 0.09465*r30
+    r2 = 0.0089586225*r28 + r29*r29
+    r1 = r2 <= 7.045808160810008e-31
+    r2 = (7.045808160810008e-31 if 7.045808160810008e-31 >= r2 else r2)
+    r31 = 1.0/r2
+    r29 = r29*r31
+    r31 = 0.09465*r27*r31
+    r28 = r28 + r30*r30 + 0.007949327281 - 0.178318*r30
+    r32 = math.sqrt(r28)
+    r32 = (_m3 if (_m3 := r32 + 0.09465) <= (_m4 := (0.425 if 0.425 >= (_m2 := abs(r32 - 0.09465)) else _m2)) else _m4 if _m4 <= _m3 else math.nan)
+    r32 = 0.5*r28 + 0.00447931125 - 0.5*r32*r32
+    r28 = math.sqrt(r2)
+    r28 = (_m5 if (_m5 := -r28) >= (_m6 := (r32 if r32 <= r28 else r28 if r28 <= r32 else math.nan)) else _m6 if _m6 >= _m5 else math.nan)
+    r2 = r2 - r28*r28
+    r2 = math.sqrt((0.0 if 0.0 >= r2 else r2))
+    r32 = r31*r2
+    r2 = r29*r2
+    r31 = r31*r28
+    r33 = (r24 if r26 else r25)
+    r34 = r33*r33
+    r26 = (r25 if r26 else r24)
+    r25 = r26*r26
+    r24 = 2.0*qy*qz*r5 - qx*r9
+    r35 = r24 + r24
+    r26 = r33*r26
+    r33 = r26 + r26
+    r36 = qx*qz*r8 + r10
+    r26 = r34*r36 + r35*r26 - r25*r36
+    r10 = 2.0*qx*qz*r5 - r10
+    r5 = r34*r10 + r25*r10
+    r37 = r26*r5
+    r38 = r26*r26
+    r39 = r12 + r3 - r11
+    r40 = r34*r39 + r25*r39
+    r41 = r40*r40
+    r42 = r34*r24 - r25*r24 - r33*r36
+    r43 = 1.0/math.sqrt(r38 + r41 + r42*r42)
+    r44 = r43*r43
+    r44 = r38*r44 + r41*r44
+    r45 = math.sqrt((0.0 if 0.0 >= r44 else r44))
+    r43 = r42*r43
+    r42 = (-1.0 if -1.0 >= (_m7 := (1.0 if 1.0 <= r43 else r43)) else _m7)
+    r46 = math.sqrt(0.5*abs(r42) + 0.5)
+    r47 = 0.5*r45/r46
+    r48 = r42 >= 0.0
+    r49 = (r46 if r48 else r47)
+    r50 = r49*r49
+    r51 = (r47 if r48 else r46)
+    r52 = r51*r51
+    r53 = r50 - r52
+    r12 = r11 + r12 - r3
+    r9 = qx*qy*r8 + qz*r9
+    r8 = r34*r9 - r25*r9 - r33*r12
+    r11 = r8*r8
+    r51 = 2.0*r49*r51
+    r49 = r51*r51
+    r33 = r34*r12 + r33*r9 - r25*r12
+    r25 = r40*r33 - r37
+    r34 = r25*r25
+    r3 = r11*r49 + r49*r34
+    r54 = r3 <= 1e-60
+    r55 = 1.0/math.sqrt((1e-60 if 1e-60 >= r3 else r3))
+    r55 = r51*r55
+    r56 = r33*r33
+    r57 = -r53
+    r58 = (1.0 if r54 else r55*r8)
+    r57 = r57*r58
+    r59 = r57*r57
+    r52 = r50 + r52
+    r55 = (0.0 if r54 else -(r55*r25))
+    r52 = r52*r55
+    r54 = r52*r52
+    r50 = r5*r5
+    r60 = r40*r33
+    r61 = r51 + r51
+    r62 = r61*r52
+    r61 = r61*r57
+    r63 = r26*r33
+    r64 = r40*r5
+    r61 = r37*r62 + r38*r49 + r41*r49 + r56*r59 + r56*r54 + r59*r50 + r54*r50 + r61*r63 + r61*r64 - r60*r62
+    r62 = r61 <= 1e-60
+    r54 = 1.0/math.sqrt((1e-60 if 1e-60 >= r61 else r61))
+    r51 = r51*r54
+    r59 = r5*r54
+    r49 = r53*r55
+    r65 = r3 <= 1e-44
+    r47 = -r47
+    r66 = (r46 if r48 else r47)
+    r67 = r66*r66
+    r47 = (r47 if r48 else r46)
+    r48 = r47*r47
+    r46 = r67 - r48
+    r47 = 2.0*r66*r47
+    r66 = r47*r47
+    r34 = r11*r66 + r34*r66
+    r11 = r34 <= 1e-60
+    r68 = 1.0/math.sqrt((1e-60 if 1e-60 >= r34 else r34))
+    r68 = r47*r68
+    r69 = -r46
+    r8 = (1.0 if r11 else r68*r8)
+    r69 = r69*r8
+    r70 = r69*r69
+    r48 = r67 + r48
+    r68 = (0.0 if r11 else -(r68*r25))
+    r48 = r48*r68
+    r11 = r48*r48
+    r25 = r47 + r47
+    r67 = r25*r48
+    r25 = r25*r69
+    r25 = r37*r67 + r38*r66 + r41*r66 + r56*r70 + r56*r11 + r50*r70 + r50*r11 + r63*r25 + r64*r25 - r60*r67
+    r67 = r25 <= 1e-60
+    r11 = 1.0/math.sqrt((1e-60 if 1e-60 >= r25 else r25))
+    r47 = r47*r11
+    r5 = r11*r5
+    r70 = r46*r68
+    r66 = r34 <= 1e-44
+    r32 = (1.0 if r1 else r29*r28 + r32)
+    r28 = (1.0 if r62 else r51*r26 + r59*r52 + r33*r57*r54)
+    r29 = (r32 if r65 else r28)
+    r64 = r29 >= 0.0
+    r27 = -r27
+    r30 = -r30
+    r63 = math.sqrt(0.5*abs(r29) + 0.5)
+    r31 = (0.0 if r1 else r2 - r31)
+    r59 = (0.0 if r62 else r33*r52*r54 - r51*r40 - r59*r57)
+    r51 = (r31 if r65 else r59)
+    r54 = 0.5*r51/r63
+    r62 = (r63 if r64 else r54)
+    r54 = (r54 if r64 else r63)
+    r63 = -0.1893*r62*r54
+    r63 = -r27 - r63
+    r54 = 0.09465*r54*r54 - 0.09465*r62*r62
+    r54 = -r30 - r54
+    r54 = r54 - 0.089159
+    r62 = r63*r63 + r54*r54
+    r62 = 0.5*r62 - 0.16724253125
+    r64 = (-0.16670625 if -0.16670625 >= (_m8 := (0.16670625 if 0.16670625 <= r62 else r62)) else _m8)
+    r52 = 0.0277909737890625 - r64*r64
+    r57 = math.sqrt((0.0 if 0.0 >= r52 else r52))
+    r2 = math.sqrt(2.99928766917857*abs(r64) + 0.5)
+    r1 = 2.99928766917857*r57/r2
+    r60 = r64 >= 0.0
+    r50 = (r1 if r60 else r2)
+    r56 = r50*r50
+    r41 = (r2 if r60 else r1)
+    r38 = r41*r41
+    r38 = 0.39225*r38 - 0.39225*r56
+    r38 = r38 + 0.425
+    r41 = -0.7845*r41*r50
+    r41 = r41 + 0.089159
+    r41 = r41 - 0.089159
+    r50 = r63*r38 + r54*r41
+    r41 = r63*r41 - r54*r38
+    r38 = r50*r50 + r41*r41
+    r56 = r38 <= 4.964341263893691e-61
+    r64 = 5.99857533835714*r64
+    r57 = 5.99857533835714*r57
+    r1 = -r1
+    r37 = (r1 if r60 else r2)
+    r71 = r37*r37
+    r1 = (r2 if r60 else r1)
+    r60 = r1*r1
+    r60 = 0.39225*r60 - 0.39225*r71
+    r60 = r60 + 0.425
+    r1 = -0.7845*r1*r37
+    r1 = r1 + 0.089159
+    r1 = r1 - 0.089159
+    r37 = r63*r60 + r54*r1
+    r1 = r63*r1 - r54*r60
+    r60 = r37*r37 + r1*r1
+    r54 = r60 <= 4.964341263893691e-61
+    r26 = (1.0 if r67 else r47*r26 + r5*r48 + r69*r11*r33)
+    r63 = (r32 if r66 else r26)
+    r71 = r63 >= 0.0
+    r2 = math.sqrt(0.5*abs(r63) + 0.5)
+    r5 = (0.0 if r67 else r48*r11*r33 - r47*r40 - r5*r69)
+    r47 = (r31 if r66 else r5)
+    r11 = 0.5*r47/r2
+    r67 = (r2 if r71 else r11)
+    r11 = (r11 if r71 else r2)
+    r2 = -0.1893*r67*r11
+    r2 = -r27 - r2
+    r11 = 0.09465*r11*r11 - 0.09465*r67*r67
+    r11 = -r30 - r11
+    r11 = r11 - 0.089159
+    r30 = r2*r2 + r11*r11
+    r30 = 0.5*r30 - 0.16724253125
+    r67 = (-0.16670625 if -0.16670625 >= (_m9 := (0.16670625 if 0.16670625 <= r30 else r30)) else _m9)
+    r27 = 0.0277909737890625 - r67*r67
+    r71 = math.sqrt((0.0 if 0.0 >= r27 else r27))
+    r48 = math.sqrt(2.99928766917857*abs(r67) + 0.5)
+    r69 = 2.99928766917857*r71/r48
+    r33 = r67 >= 0.0
+    r40 = (r69 if r33 else r48)
+    r72 = r40*r40
+    r73 = (r48 if r33 else r69)
+    r74 = r73*r73
+    r74 = 0.39225*r74 - 0.39225*r72
+    r74 = r74 + 0.425
+    r73 = -0.7845*r73*r40
+    r73 = r73 + 0.089159
+    r73 = r73 - 0.089159
+    r40 = r2*r74 + r11*r73
+    r73 = r2*r73 - r11*r74
+    r74 = r40*r40 + r73*r73
+    r72 = r74 <= 4.964341263893691e-61
+    r67 = 5.99857533835714*r67
+    r71 = 5.99857533835714*r71
+    r69 = -r69
+    r75 = (r69 if r33 else r48)
+    r76 = r75*r75
+    r69 = (r48 if r33 else r69)
+    r33 = r69*r69
+    r33 = 0.39225*r33 - 0.39225*r76
+    r33 = r33 + 0.425
+    r69 = -0.7845*r69*r75
+    r69 = r69 + 0.089159
+    r69 = r69 - 0.089159
+    r75 = r2*r33 + r11*r69
+    r69 = r2*r69 - r11*r33
+    r33 = r75*r75 + r69*r69
+    r11 = r33 <= 4.964341263893691e-61
+    r23 = (1.0 if r14 else r20 - r23)
+    r20 = math.sqrt(0.5*abs(r23) + 0.5)
+    r22 = (0.0 if r14 else -r16 - r22)
+    r16 = 0.5*r22/r20
+    r14 = r23 >= 0.0
+    r2 = -r16
+    r76 = (r2 if r14 else r20)
+    r48 = r76*r76
+    r2 = (r20 if r14 else r2)
+    r77 = r2*r2
+    r2 = r2*r76
+    r2 = r77*r13 - r48*r13 - r2*r6
+    r6 = r2*r2
+    r77 = r48*r0 + r77*r0 - 0.089159*r48 - 0.089159*r77
+    r77 = r77 + 0.089159
+    r48 = 0.00843889935 - 0.09465*r77
+    r0 = 0.0089586225*r6 + r48*r48
+    r13 = r0 <= 7.045808160810008e-31
+    r0 = (7.045808160810008e-31 if 7.045808160810008e-31 >= r0 else r0)
+    r76 = 1.0/r0
+    r48 = r48*r76
+    r76 = 0.09465*r2*r76
+    r6 = r6 + r77*r77 + 0.007949327281 - 0.178318*r77
+    r78 = math.sqrt(r6)
+    r78 = (_m11 if (_m11 := r78 + 0.09465) <= (_m12 := (0.425 if 0.425 >= (_m10 := abs(r78 - 0.09465)) else _m10)) else _m12 if _m12 <= _m11 else math.nan)
+    r78 = 0.5*r6 + 0.00447931125 - 0.5*r78*r78
+    r6 = math.sqrt(r0)
+    r6 = (_m13 if (_m13 := -r6) >= (_m14 := (r78 if r78 <= r6 else r6 if r6 <= r78 else math.nan)) else _m14 if _m14 >= _m13 else math.nan)
+    r0 = r0 - r6*r6
+    r0 = math.sqrt((0.0 if 0.0 >= r0 else r0))
+    r78 = r76*r0
+    r0 = r48*r0
+    r76 = r76*r6
+    r79 = (r20 if r14 else r16)
+    r80 = r79*r79
+    r14 = (r16 if r14 else r20)
+    r16 = r14*r14
+    r14 = r79*r14
+    r79 = r14 + r14
+    r14 = r80*r36 + r14*r35 - r16*r36
+    r10 = r80*r10 + r16*r10
+    r35 = r14*r10
+    r20 = r14*r14
+    r39 = r80*r39 + r16*r39
+    r81 = r39*r39
+    r36 = r80*r24 - r16*r24 - r79*r36
+    r24 = 1.0/math.sqrt(r20 + r81 + r36*r36)
+    r82 = r24*r24
+    r82 = r20*r82 + r81*r82
+    r83 = math.sqrt((0.0 if 0.0 >= r82 else r82))
+    r24 = r36*r24
+    r36 = (-1.0 if -1.0 >= (_m15 := (1.0 if 1.0 <= r24 else r24)) else _m15)
+    r84 = math.sqrt(0.5*abs(r36) + 0.5)
+    r85 = 0.5*r83/r84
+    r86 = r36 >= 0.0
+    r87 = (r84 if r86 else r85)
+    r88 = r87*r87
+    r89 = (r85 if r86 else r84)
+    r90 = r89*r89
+    r91 = r88 - r90
+    r92 = r80*r9 - r16*r9 - r79*r12
+    r93 = r92*r92
+    r89 = 2.0*r87*r89
+    r87 = r89*r89
+    r79 = r80*r12 + r79*r9 - r16*r12
+    r16 = r39*r79 - r35
+    r80 = r16*r16
+    r9 = r93*r87 + r87*r80
+    r12 = r9 <= 1e-60
+    r94 = 1.0/math.sqrt((1e-60 if 1e-60 >= r9 else r9))
+    r94 = r89*r94
+    r95 = r79*r79
+    r96 = -r91
+    r97 = (1.0 if r12 else r94*r92)
+    r96 = r96*r97
+    r98 = r96*r96
+    r90 = r88 + r90
+    r94 = (0.0 if r12 else -(r94*r16))
+    r90 = r90*r94
+    r12 = r90*r90
+    r88 = r10*r10
+    r99 = r39*r79
+    r100 = r89 + r89
+    r101 = r100*r90
+    r100 = r100*r96
+    r102 = r14*r79
+    r103 = r39*r10
+    r100 = r35*r101 + r20*r87 + r81*r87 + r95*r98 + r95*r12 + r98*r88 + r12*r88 + r100*r102 + r100*r103 - r99*r101
+    r101 = r100 <= 1e-60
+    r12 = 1.0/math.sqrt((1e-60 if 1e-60 >= r100 else r100))
+    r89 = r89*r12
+    r98 = r10*r12
+    r87 = r91*r94
+    r104 = r9 <= 1e-44
+    r85 = -r85
+    r105 = (r84 if r86 else r85)
+    r106 = r105*r105
+    r85 = (r85 if r86 else r84)
+    r86 = r85*r85
+    r84 = r106 - r86
+    r85 = 2.0*r105*r85
+    r105 = r85*r85
+    r80 = r93*r105 + r80*r105
+    r93 = r80 <= 1e-60
+    r107 = 1.0/math.sqrt((1e-60 if 1e-60 >= r80 else r80))
+    r107 = r85*r107
+    r108 = -r84
+    r92 = (1.0 if r93 else r107*r92)
+    r108 = r108*r92
+    r109 = r108*r108
+    r86 = r106 + r86
+    r107 = (0.0 if r93 else -(r107*r16))
+    r86 = r86*r107
+    r93 = r86*r86
+    r16 = r85 + r85
+    r106 = r16*r86
+    r16 = r16*r108
+    r16 = r35*r106 + r20*r105 + r81*r105 + r95*r109 + r95*r93 + r88*r109 + r88*r93 + r102*r16 + r103*r16 - r99*r106
+    r106 = r16 <= 1e-60
+    r93 = 1.0/math.sqrt((1e-60 if 1e-60 >= r16 else r16))
+    r85 = r85*r93
+    r10 = r10*r93
+    r109 = r84*r107
+    r105 = r80 <= 1e-44
+    r78 = (1.0 if r13 else r48*r6 + r78)
+    r6 = (1.0 if r101 else r89*r14 + r98*r90 + r79*r96*r12)
+    r48 = (r78 if r104 else r6)
+    r103 = r48 >= 0.0
+    r102 = math.sqrt(0.5*abs(r48) + 0.5)
+    r76 = (0.0 if r13 else r0 - r76)
+    r98 = (0.0 if r101 else r79*r90*r12 - r89*r39 - r98*r96)
+    r89 = (r76 if r104 else r98)
+    r12 = 0.5*r89/r102
+    r101 = (r102 if r103 else r12)
+    r12 = (r12 if r103 else r102)
+    r102 = -0.1893*r101*r12
+    r102 = r2 - r102
+    r12 = 0.09465*r12*r12 - 0.09465*r101*r101
+    r12 = r77 - r12
+    r12 = r12 - 0.089159
+    r101 = r102*r102 + r12*r12
+    r101 = 0.5*r101 - 0.16724253125
+    r103 = (-0.16670625 if -0.16670625 >= (_m16 := (0.16670625 if 0.16670625 <= r101 else r101)) else _m16)
+    r90 = 0.0277909737890625 - r103*r103
+    r96 = math.sqrt((0.0 if 0.0 >= r90 else r90))
+    r0 = math.sqrt(2.99928766917857*abs(r103) + 0.5)
+    r13 = 2.99928766917857*r96/r0
+    r99 = r103 >= 0.0
+    r88 = (r13 if r99 else r0)
+    r95 = r88*r88
+    r81 = (r0 if r99 else r13)
+    r20 = r81*r81
+    r20 = 0.39225*r20 - 0.39225*r95
+    r20 = r20 + 0.425
+    r81 = -0.7845*r81*r88
+    r81 = r81 + 0.089159
+    r81 = r81 - 0.089159
+    r88 = r102*r20 + r12*r81
+    r81 = r102*r81 - r12*r20
+    r20 = r88*r88 + r81*r81
+    r95 = r20 <= 4.964341263893691e-61
+    r103 = 5.99857533835714*r103
+    r96 = 5.99857533835714*r96
+    r13 = -r13
+    r35 = (r13 if r99 else r0)
+    r110 = r35*r35
+    r13 = (r0 if r99 else r13)
+    r99 = r13*r13
+    r99 = 0.39225*r99 - 0.39225*r110
+    r99 = r99 + 0.425
+    r13 = -0.7845*r13*r35
+    r13 = r13 + 0.089159
+    r13 = r13 - 0.089159
+    r35 = r102*r99 + r12*r13
+    r13 = r102*r13 - r12*r99
+    r99 = r35*r35 + r13*r13
+    r12 = r99 <= 4.964341263893691e-61
+    r14 = (1.0 if r106 else r85*r14 + r10*r86 + r79*r108*r93)
+    r102 = (r78 if r105 else r14)
+    r110 = r102 >= 0.0
+    r0 = math.sqrt(0.5*abs(r102) + 0.5)
+    r10 = (0.0 if r106 else r79*r86*r93 - r85*r39 - r10*r108)
+    r85 = (r76 if r105 else r10)
+    r93 = 0.5*r85/r0
+    r106 = (r0 if r110 else r93)
+    r93 = (r93 if r110 else r0)
+    r0 = -0.1893*r106*r93
+    r0 = r2 - r0
+    r93 = 0.09465*r93*r93 - 0.09465*r106*r106
+    r93 = r77 - r93
+    r93 = r93 - 0.089159
+    r77 = r0*r0 + r93*r93
+    r77 = 0.5*r77 - 0.16724253125
+    r106 = (-0.16670625 if -0.16670625 >= (_m17 := (0.16670625 if 0.16670625 <= r77 else r77)) else _m17)
+    r2 = 0.0277909737890625 - r106*r106
+    r110 = math.sqrt((0.0 if 0.0 >= r2 else r2))
+    r86 = math.sqrt(2.99928766917857*abs(r106) + 0.5)
+    r108 = 2.99928766917857*r110/r86
+    r79 = r106 >= 0.0
+    r39 = (r108 if r79 else r86)
+    r111 = r39*r39
+    r112 = (r86 if r79 else r108)
+    r113 = r112*r112
+    r113 = 0.39225*r113 - 0.39225*r111
+    r113 = r113 + 0.425
+    r112 = -0.7845*r112*r39
+    r112 = r112 + 0.089159
+    r112 = r112 - 0.089159
+    r39 = r0*r113 + r93*r112
+    r112 = r0*r112 - r93*r113
+    r113 = r39*r39 + r112*r112
+    r111 = r113 <= 4.964341263893691e-61
+    r106 = 5.99857533835714*r106
+    r110 = 5.99857533835714*r110
+    r108 = -r108
+    r114 = (r108 if r79 else r86)
+    r115 = r114*r114
+    r108 = (r86 if r79 else r108)
+    r79 = r108*r108
+    r79 = 0.39225*r79 - 0.39225*r115
+    r79 = r79 + 0.425
+    r108 = -0.7845*r108*r114
+    r108 = r108 + 0.089159
+    r108 = r108 - 0.089159
+    r114 = r0*r79 + r93*r108
+    r108 = r0*r108 - r93*r79
+    r79 = r114*r114 + r108*r108
+    r93 = r79 <= 4.964341263893691e-61
+    r62 = (1.0 if abs(r62) > 0.16670625001667064 else 0.0)
+    r18 = (1.0 if (r7 > 7.045808160810008e-31) and (1.0000000001*r18 < 0.10915) else 0.0)
+    r43 = (1.0 if abs(r43) > 1.0000000001 else 0.0)
+    r62 = (_m18 if (_m18 := (r62 if r62 >= r18 else r18 if r18 >= r62 else math.nan)) >= r43 else r43 if r43 >= _m18 else math.nan)
+    r62 = r62 + 1.0
+    r30 = (1.0 if abs(r30) > 0.16670625001667064 else 0.0)
+    r30 = (_m19 if (_m19 := (r18 if r18 >= r30 else r30 if r30 >= r18 else math.nan)) >= r43 else r43 if r43 >= _m19 else math.nan)
+    r30 = r30 + 1.0
+    r24 = (1.0 if abs(r24) > 1.0000000001 else 0.0)
+    r101 = (1.0 if abs(r101) > 0.16670625001667064 else 0.0)
+    r101 = (_m20 if (_m20 := (r18 if r18 >= r24 else r24 if r24 >= r18 else math.nan)) >= r101 else r101 if r101 >= _m20 else math.nan)
+    r101 = r101 + 1.0
+    r77 = (1.0 if abs(r77) > 0.16670625001667064 else 0.0)
+    r77 = (_m21 if (_m21 := (r18 if r18 >= r24 else r24 if r24 >= r18 else math.nan)) >= r77 else r77 if r77 >= _m21 else math.nan)
+    r77 = r77 + 1.0
+    r24 = (1.0 if r44 <= 9.999999999999999e-23 else 0.0)
+    r24 = 1.0 - r24
+    r18 = (1.0 if r21 <= 1e-18*r15 else 0.0)
+    r18 = 1.0 - r18
+    r43 = (1.0 if r82 <= 9.999999999999999e-23 else 0.0)
+    r43 = r18*(1.0 - r43)
+    r7 = (1.0 if r7 <= 7.045808160810008e-19 else 0.0)
+    r21 = (1.0 if r21 <= 1e-12*r15 else 0.0)
+    r44 = (1.0 if r44 <= 1e-12 else 0.0)
+    r3 = (1.0 if r3 <= 1e-36 else 0.0)
+    r61 = (1.0 if r61 <= 1e-36 else 0.0)
+    r15 = r58*r28 - r49*r59
+    r59 = r49*r28 + r58*r59
+    r58 = (r15*r32 + r59*r31 if r65 else r58)
+    r59 = (r53*r59*r32 - r53*r15*r31 if r65 else r55)
+    r34 = (1.0 if r34 <= 1e-36 else 0.0)
+    r25 = (1.0 if r25 <= 1e-36 else 0.0)
+    r15 = r8*r26 - r70*r5
+    r5 = r70*r26 + r8*r5
+    r8 = (r15*r32 + r5*r31 if r66 else r8)
+    r5 = (r46*r5*r32 - r46*r15*r31 if r66 else r68)
+    r15 = (1.0 if r52 <= 2.77909737890625e-14 else 0.0)
+    r52 = (1.0 if r52 <= 2.77909737890625e-20 else 0.0)
+    r19 = math.atan2(r17, r19)
+    r17 = math.atan2(r45, r42)
+    r59 = math.atan2(r59, r58)
+    r58 = (1.0 if r38 <= 4.964341263893691e-37 else 0.0)
+    r38 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r38 else r38))
+    r50 = (1.0 if r56 else r50*r38)
+    r38 = (0.0 if r56 else r41*r38)
+    r56 = r29*r50 + r51*r38
+    r41 = r51*r50 - r29*r38
+    r31 = r64*r56 + r57*r41
+    r41 = r64*r41 - r57*r56
+    r38 = math.atan2(r38, r50)
+    r50 = math.atan2(r57, r64)
+    r41 = math.atan2(r41, r31)
+    r58 = (_m26 if (_m26 := (_m25 if (_m25 := (_m24 if (_m24 := (_m23 if (_m23 := (_m22 if (_m22 := (r15 if r15 >= r7 else r7 if r7 >= r15 else math.nan)) >= r58 else r58 if r58 >= _m22 else math.nan)) >= r21 else r21 if r21 >= _m23 else math.nan)) >= r44 else r44 if r44 >= _m24 else math.nan)) >= r3 else r3 if r3 >= _m25 else math.nan)) >= r61 else r61 if r61 >= _m26 else math.nan)
+    r31 = (1.0 if r60 <= 4.964341263893691e-37 else 0.0)
+    r60 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r60 else r60))
+    r37 = (1.0 if r54 else r37*r60)
+    r60 = (0.0 if r54 else r1*r60)
+    r54 = r29*r37 + r51*r60
+    r51 = r51*r37 - r29*r60
+    r29 = r64*r54 - r57*r51
+    r51 = r64*r51 + r57*r54
+    r60 = math.atan2(r60, r37)
+    r57 = math.atan2(-r57, r64)
+    r51 = math.atan2(r51, r29)
+    r31 = (_m31 if (_m31 := (_m30 if (_m30 := (_m29 if (_m29 := (_m28 if (_m28 := (_m27 if (_m27 := (r15 if r15 >= r7 else r7 if r7 >= r15 else math.nan)) >= r31 else r31 if r31 >= _m27 else math.nan)) >= r21 else r21 if r21 >= _m28 else math.nan)) >= r44 else r44 if r44 >= _m29 else math.nan)) >= r3 else r3 if r3 >= _m30 else math.nan)) >= r61 else r61 if r61 >= _m31 else math.nan)
+    r15 = (1.0 if r27 <= 2.77909737890625e-14 else 0.0)
+    r27 = (1.0 if r27 <= 2.77909737890625e-20 else 0.0)
+    r42 = math.atan2(-r45, r42)
+    r5 = math.atan2(r5, r8)
+    r8 = (1.0 if r74 <= 4.964341263893691e-37 else 0.0)
+    r74 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r74 else r74))
+    r40 = (1.0 if r72 else r40*r74)
+    r74 = (0.0 if r72 else r73*r74)
+    r72 = r63*r40 + r47*r74
+    r73 = r47*r40 - r63*r74
+    r45 = r67*r72 + r71*r73
+    r73 = r67*r73 - r71*r72
+    r74 = math.atan2(r74, r40)
+    r40 = math.atan2(r71, r67)
+    r73 = math.atan2(r73, r45)
+    r8 = (_m36 if (_m36 := (_m35 if (_m35 := (_m34 if (_m34 := (_m33 if (_m33 := (_m32 if (_m32 := (r34 if r34 >= r25 else r25 if r25 >= r34 else math.nan)) >= r7 else r7 if r7 >= _m32 else math.nan)) >= r15 else r15 if r15 >= _m33 else math.nan)) >= r21 else r21 if r21 >= _m34 else math.nan)) >= r8 else r8 if r8 >= _m35 else math.nan)) >= r44 else r44 if r44 >= _m36 else math.nan)
+    r45 = (1.0 if r33 <= 4.964341263893691e-37 else 0.0)
+    r33 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r33 else r33))
+    r75 = (1.0 if r11 else r75*r33)
+    r33 = (0.0 if r11 else r69*r33)
+    r11 = r63*r75 + r47*r33
+    r47 = r47*r75 - r63*r33
+    r63 = r67*r11 - r71*r47
+    r47 = r67*r47 + r71*r11
+    r33 = math.atan2(r33, r75)
+    r71 = math.atan2(-r71, r67)
+    r47 = math.atan2(r47, r63)
+    r45 = (_m41 if (_m41 := (_m40 if (_m40 := (_m39 if (_m39 := (_m38 if (_m38 := (_m37 if (_m37 := (r34 if r34 >= r25 else r25 if r25 >= r34 else math.nan)) >= r7 else r7 if r7 >= _m37 else math.nan)) >= r15 else r15 if r15 >= _m38 else math.nan)) >= r21 else r21 if r21 >= _m39 else math.nan)) >= r45 else r45 if r45 >= _m40 else math.nan)) >= r44 else r44 if r44 >= _m41 else math.nan)
+    r82 = (1.0 if r82 <= 1e-12 else 0.0)
+    r9 = (1.0 if r9 <= 1e-36 else 0.0)
+    r100 = (1.0 if r100 <= 1e-36 else 0.0)
+    r15 = r97*r6 - r87*r98
+    r98 = r87*r6 + r97*r98
+    r97 = (r78*r15 + r76*r98 if r104 else r97)
+    r98 = (r91*r78*r98 - r91*r76*r15 if r104 else r94)
+    r80 = (1.0 if r80 <= 1e-36 else 0.0)
+    r16 = (1.0 if r16 <= 1e-36 else 0.0)
+    r15 = r92*r14 - r109*r10
+    r10 = r109*r14 + r92*r10
+    r92 = (r78*r15 + r76*r10 if r105 else r92)
+    r10 = (r84*r78*r10 - r84*r76*r15 if r105 else r107)
+    r15 = (1.0 if r90 <= 2.77909737890625e-14 else 0.0)
+    r90 = (1.0 if r90 <= 2.77909737890625e-20 else 0.0)
+    r22 = math.atan2(r22, r23)
+    r23 = math.atan2(r83, r36)
+    r98 = math.atan2(r98, r97)
+    r97 = (1.0 if r20 <= 4.964341263893691e-37 else 0.0)
+    r20 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r20 else r20))
+    r88 = (1.0 if r95 else r88*r20)
+    r20 = (0.0 if r95 else r81*r20)
+    r95 = r48*r88 + r89*r20
+    r81 = r89*r88 - r48*r20
+    r76 = r103*r95 + r96*r81
+    r81 = r103*r81 - r96*r95
+    r20 = math.atan2(r20, r88)
+    r88 = math.atan2(r96, r103)
+    r81 = math.atan2(r81, r76)
+    r97 = (_m46 if (_m46 := (_m45 if (_m45 := (_m44 if (_m44 := (_m43 if (_m43 := (_m42 if (_m42 := (r7 if r7 >= r21 else r21 if r21 >= r7 else math.nan)) >= r82 else r82 if r82 >= _m42 else math.nan)) >= r9 else r9 if r9 >= _m43 else math.nan)) >= r100 else r100 if r100 >= _m44 else math.nan)) >= r15 else r15 if r15 >= _m45 else math.nan)) >= r97 else r97 if r97 >= _m46 else math.nan)
+    r76 = (1.0 if r99 <= 4.964341263893691e-37 else 0.0)
+    r99 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r99 else r99))
+    r35 = (1.0 if r12 else r35*r99)
+    r99 = (0.0 if r12 else r13*r99)
+    r12 = r48*r35 + r89*r99
+    r89 = r89*r35 - r48*r99
+    r48 = r103*r12 - r96*r89
+    r89 = r103*r89 + r96*r12
+    r99 = math.atan2(r99, r35)
+    r96 = math.atan2(-r96, r103)
+    r89 = math.atan2(r89, r48)
+    r76 = (_m51 if (_m51 := (_m50 if (_m50 := (_m49 if (_m49 := (_m48 if (_m48 := (_m47 if (_m47 := (r7 if r7 >= r21 else r21 if r21 >= r7 else math.nan)) >= r82 else r82 if r82 >= _m47 else math.nan)) >= r9 else r9 if r9 >= _m48 else math.nan)) >= r100 else r100 if r100 >= _m49 else math.nan)) >= r15 else r15 if r15 >= _m50 else math.nan)) >= r76 else r76 if r76 >= _m51 else math.nan)
+    r15 = (1.0 if r2 <= 2.77909737890625e-14 else 0.0)
+    r2 = (1.0 if r2 <= 2.77909737890625e-20 else 0.0)
+    r36 = math.atan2(-r83, r36)
+    r10 = math.atan2(r10, r92)
+    r92 = (1.0 if r113 <= 4.964341263893691e-37 else 0.0)
+    r113 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r113 else r113))
+    r39 = (1.0 if r111 else r39*r113)
+    r113 = (0.0 if r111 else r112*r113)
+    r111 = r102*r39 + r85*r113
+    r112 = r85*r39 - r102*r113
+    r83 = r106*r111 + r110*r112
+    r112 = r106*r112 - r110*r111
+    r113 = math.atan2(r113, r39)
+    r39 = math.atan2(r110, r106)
+    r112 = math.atan2(r112, r83)
+    r92 = (_m56 if (_m56 := (_m55 if (_m55 := (_m54 if (_m54 := (_m53 if (_m53 := (_m52 if (_m52 := (r7 if r7 >= r21 else r21 if r21 >= r7 else math.nan)) >= r82 else r82 if r82 >= _m52 else math.nan)) >= r80 else r80 if r80 >= _m53 else math.nan)) >= r16 else r16 if r16 >= _m54 else math.nan)) >= r15 else r15 if r15 >= _m55 else math.nan)) >= r92 else r92 if r92 >= _m56 else math.nan)
+    r83 = (1.0 if r79 <= 4.964341263893691e-37 else 0.0)
+    r79 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r79 else r79))
+    r114 = (1.0 if r93 else r114*r79)
+    r79 = (0.0 if r93 else r108*r79)
+    r93 = r102*r114 + r85*r79
+    r85 = r85*r114 - r102*r79
+    r102 = r106*r93 - r110*r85
+    r85 = r106*r85 + r110*r93
+    r79 = math.atan2(r79, r114)
+    r110 = math.atan2(-r110, r106)
+    r85 = math.atan2(r85, r102)
+    r83 = (_m61 if (_m61 := (_m60 if (_m60 := (_m59 if (_m59 := (_m58 if (_m58 := (_m57 if (_m57 := (r7 if r7 >= r21 else r21 if r21 >= r7 else math.nan)) >= r82 else r82 if r82 >= _m57 else math.nan)) >= r80 else r80 if r80 >= _m58 else math.nan)) >= r16 else r16 if r16 >= _m59 else math.nan)) >= r15 else r15 if r15 >= _m60 else math.nan)) >= r83 else r83 if r83 >= _m61 else math.nan)
+    return _PACK_IK(
+        r19,
+        r38,
+        r50,
+        r41,
+        r17,
+        r59,
+        r19,
+        r60,
+        r57,
+        r51,
+        r17,
+        r59,
+        r19,
+        r74,
+        r40,
+        r73,
+        r42,
+        r5,
+        r19,
+        r33,
+        r71,
+        r47,
+        r42,
+        r5,
+        r22,
+        r20,
+        r88,
+        r81,
+        r23,
+        r98,
+        r22,
+        r99,
+        r96,
+        r89,
+        r23,
+        r98,
+        r22,
+        r113,
+        r39,
+        r112,
+        r36,
+        r10,
+        r22,
+        r79,
+        r110,
+        r85,
+        r36,
+        r10,
+        r62 + 4.0*r58,
+        r62 + 4.0*r31,
+        r30 + 4.0*r8,
+        r30 + 4.0*r45,
+        r101 + 4.0*r97,
+        r101 + 4.0*r76,
+        r77 + 4.0*r92,
+        r77 + 4.0*r83,
         1.0,
-        1.0 - v149,
-        t196,
-        t196*(1.0 - v223),
-        t197,
-        t197*(1.0 - v399),
-        t198,
-        t198*(1.0 - v473),
-        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
-    ]
+        1.0 - r52,
+        r24,
+        r24*(1.0 - r27),
+        r18,
+        r18*(1.0 - r90),
+        r43,
+        r43*(1.0 - r2),
+        (0.0 if (abs(r4 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
+    )
 
 
-# ops: mul=706 add=372 neg=36 div=35 sqrt=44 trig=1 (atan2=1) cmp=207 (one np.arctan2 of 34 angles)
+# ops: mul=706 add=372 neg=36 div=35 sqrt=44 trig=34 (atan2=34) cmp=270
 def _ik_dualquat_1(px, py, pz, qw, qx, qy, qz):
-    """inverse kinematics, dualquat formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
-    t0 = qw*qw
-    t1 = qx*qx
-    t2 = qy*qy
-    t3 = qz*qz
-    v0 = t0 + t1 + t2 + t3
-    v1 = 1.0/(0.5 if 0.5 >= v0 else v0)
-    t4 = v1 + v1
-    t5 = qx*t4
-    t6 = qy*t5
-    t7 = qz*t4
-    t8 = qw*t7
-    t9 = t2*v1
-    t10 = t3*v1
-    t11 = -t10
-    t12 = t0*v1
-    t13 = t1*v1
-    t14 = t12 - t13
-    t15 = qw*t5
-    t16 = qy*t7
-    t17 = 0.1646*v1
-    t18 = qz*t17
-    t19 = px*t15
-    t20 = px*t12
-    t21 = px*t9 - px*t10
-    t22 = qw*qy*t4
-    t23 = qz*t5
-    t24 = -t9
-    v10 = t10 + t14 + t24
-    v3 = -t11 - t14 - t9
-    v4 = -t15 - t16
-    v9 = t16 - t15
-    v17 = v10*v3 - v4*v9
-    v2 = t8 - t6
-    v8 = t22 + t23
-    v18 = v4*v8 - v10*v2
-    v19 = v2*v9 - v3*v8
-    v20 = v17*v17 + v18*v18 + v19*v19
-    t25 = 1.0/v20
-    t26 = t25*v17
-    t27 = t25*v18
-    t28 = t25*v19
-    v6 = px*t16 + pz*t8 + t19 - pz*t6 - qw*t18 - qx*qy*t17
-    v7 = px*t1*v1 + 2.0*py*qx*qy*v1 + 0.1646*qw*qy*v1 - py*t8 - qx*t18 - t20 - t21
-    v14 = v3*v7 - v4*v6
-    v11 = py*t10 + py*t12 + pz*t15 - py*t13 - py*t9 - pz*t16
-    v12 = px*t13 + pz*t22 + pz*t23 + t21 - t20
-    v13 = 2.0*px*qy*qz*v1 - py*t22 - py*t23 - t19
-    v5 = pz*t0*v1 + pz*t2*v1 + 0.0823*t2*v1 + 0.0823*t3*v1 - py*t15 - py*t16 - pz*t10 - pz*t13 - 0.0823*t12 - 0.0823*t13
-    v15 = v4*v5 - v2*v7
-    v16 = v2*v6 - v3*v5
-    v21 = t26*v11 + t26*v16*v9 + t27*v10*v14 + t27*v12 + t28*v13 + t28*v15*v8 - t26*v10*v15 - t27*v16*v8 - t28*v14*v9
-    v22 = v14 + v2*v21
-    v23 = v15 + v21*v3
-    v29 = v22*v22 + v23*v23
-    t29 = v29 <= 7.045808160810008e-31
-    v31 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v29 else v29)
-    v32 = math.sqrt(v31)
-    v33 = _maximum(-v32, (0.10915 if 0.10915 <= v32 else v32))
-    v34 = v31 - v33*v33
-    v35 = math.sqrt((0.0 if 0.0 >= v34 else v34))
-    v39 = 1.0/v31
-    t30 = v35*v39
-    t31 = t30*v22
-    t32 = v33*v39
-    t33 = t32*v22
-    t34 = t30*v23
-    v41 = (0.0 if t29 else t34 - t33)
-    v40 = (1.0 if t29 else t31 + t32*v23)
-    v44 = math.sqrt(0.5*abs(v40) + 0.5)
-    t35 = 0.5*v41/v44
-    t36 = v40 >= 0.0
-    v45 = -t35
-    v47 = (v45 if t36 else v44)
-    t37 = v47*v47
-    v46 = (v44 if t36 else v45)
-    t38 = v46*v46
-    t39 = v23 + v23
-    t40 = v46*v47
-    v48 = t38*v22 - t37*v22 - t39*t40
-    t42 = v48*v48
-    v24 = v16 + v21*v4
-    v50 = t37*v24 + t38*v24
-    v54 = 0.00843889935 - 0.09465*v50
-    v56 = 0.0089586225*t42 + v54*v54
-    t43 = v56 <= 7.045808160810008e-31
-    v58 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v56 else v56)
-    v66 = 1.0/v58
-    t44 = v54*v66
-    t45 = 0.09465*v48*v66
-    v51 = t42 + v50*v50 + 0.007949327281 - 0.178318*v50
-    v52 = math.sqrt(v51)
-    v53 = _minimum(v52 + 0.09465, (0.425 if 0.425 >= (_m0 := abs(v52 - 0.09465)) else _m0))
-    v55 = 0.5*v51 + 0.00447931125 - 0.5*v53*v53
-    v59 = math.sqrt(v58)
-    v60 = _maximum(-v59, _minimum(v55, v59))
-    v61 = v58 - v60*v60
-    v62 = math.sqrt((0.0 if 0.0 >= v61 else v61))
-    t46 = t45*v62
-    t47 = t44*v62
-    t48 = t45*v60
-    v72 = (v44 if t36 else t35)
-    t49 = v72*v72
-    v73 = (t35 if t36 else v44)
-    t50 = v73*v73
-    t51 = v9 + v9
-    t52 = v72*v73
-    t53 = t52 + t52
-    v74 = t49*v8 + t51*t52 - t50*v8
-    v27 = 2.0*qx*qz*v1 - t22
-    v79 = t49*v27 + t50*v27
-    t54 = v74*v79
-    t55 = v74*v74
-    v76 = t49*v10 + t50*v10
-    t56 = v76*v76
-    v75 = t49*v9 - t50*v9 - t53*v8
-    v83 = 1.0/math.sqrt(t55 + t56 + v75*v75)
-    t57 = v83*v83
-    v86 = t55*t57 + t56*t57
-    v87 = math.sqrt((0.0 if 0.0 >= v86 else v86))
-    v84 = v75*v83
-    v85 = (-1.0 if -1.0 >= (_m1 := (1.0 if 1.0 <= v84 else v84)) else _m1)
-    v92 = math.sqrt(0.5*abs(v85) + 0.5)
-    t58 = 0.5*v87/v92
-    t59 = v85 >= 0.0
-    v94 = (v92 if t59 else t58)
-    t60 = v94*v94
-    v95 = (t58 if t59 else v92)
-    t61 = v95*v95
-    t62 = t60 - t61
-    v25 = t11 + t12 + t13 + t24
-    v26 = t6 + t8
-    v78 = t49*v26 - t50*v26 - t53*v25
-    t63 = v78*v78
-    v97 = 2.0*v94*v95
-    t64 = v97*v97
-    v77 = t49*v25 + t53*v26 - t50*v25
-    v81 = v76*v77 - t54
-    t65 = v81*v81
-    v99 = t63*t64 + t64*t65
-    t66 = v99 <= 1e-60
-    v101 = 1.0/math.sqrt((1e-60 if 1e-60 >= v99 else v99))
-    t67 = v101*v97
-    v102 = (1.0 if t66 else t67*v78)
-    v96 = -t62
-    v105 = v102*v96
-    t68 = v105*v105
-    t69 = v77*v77
-    t70 = v79*v79
-    v103 = (0.0 if t66 else -(t67*v81))
-    v98 = t60 + t61
-    v107 = v103*v98
-    t71 = v107*v107
-    t72 = v76*v77
-    t73 = v97 + v97
-    t74 = t73*v107
-    t75 = t73*v105
-    t76 = v74*v77
-    t77 = v76*v79
-    v108 = t54*t74 + t55*t64 + t56*t64 + t68*t69 + t68*t70 + t69*t71 + t70*t71 + t75*t76 + t75*t77 - t72*t74
-    t78 = v108 <= 1e-60
-    v110 = 1.0/math.sqrt((1e-60 if 1e-60 >= v108 else v108))
-    t79 = v110*v79
-    t80 = v110*v97
-    t81 = t62*v103
-    t82 = v99 <= 1e-44
-    v119 = -t58
-    v120 = (v92 if t59 else v119)
-    t83 = v120*v120
-    v121 = (v119 if t59 else v92)
-    t84 = v121*v121
-    t85 = t83 - t84
-    v123 = 2.0*v120*v121
-    t86 = v123*v123
-    v125 = t63*t86 + t65*t86
-    t87 = v125 <= 1e-60
-    v127 = 1.0/math.sqrt((1e-60 if 1e-60 >= v125 else v125))
-    t88 = v123*v127
-    v122 = -t85
-    v128 = (1.0 if t87 else t88*v78)
-    v131 = v122*v128
-    t89 = v131*v131
-    v124 = t83 + t84
-    v129 = (0.0 if t87 else -(t88*v81))
-    v133 = v124*v129
-    t90 = v133*v133
-    t91 = v123 + v123
-    t92 = t91*v133
-    t93 = t91*v131
-    v134 = t54*t92 + t55*t86 + t56*t86 + t69*t89 + t69*t90 + t70*t89 + t70*t90 + t76*t93 + t77*t93 - t72*t92
-    t94 = v134 <= 1e-60
-    v136 = 1.0/math.sqrt((1e-60 if 1e-60 >= v134 else v134))
-    t95 = v123*v136
-    t96 = v136*v79
-    t97 = t85*v129
-    t98 = v125 <= 1e-44
-    v111 = (1.0 if t78 else t79*v107 + t80*v74 + v105*v110*v77)
-    v67 = (1.0 if t43 else t44*v60 + t46)
-    v117 = (v67 if t82 else v111)
-    t99 = v117 >= 0.0
-    t100 = -v48
-    t101 = -v50
-    v145 = math.sqrt(0.5*abs(v117) + 0.5)
-    v112 = (0.0 if t78 else v107*v110*v77 - t79*v105 - t80*v76)
-    v68 = (0.0 if t43 else t47 - t48)
-    v118 = (v68 if t82 else v112)
-    v146 = 0.5*v118/v145
-    v147 = (v145 if t99 else v146)
-    v148 = (v146 if t99 else v145)
-    v149 = -0.1893*v147*v148
-    v151 = -t100 - v149
-    v150 = 0.09465*v148*v148 - 0.09465*v147*v147
-    v152 = -t101 - v150
-    v154 = v152 - 0.089159
-    v155 = v151*v151 + v154*v154
-    v156 = 0.5*v155 - 0.16724253125
-    v157 = (-0.16670625 if -0.16670625 >= (_m2 := (0.16670625 if 0.16670625 <= v156 else v156)) else _m2)
-    v158 = 0.0277909737890625 - v157*v157
-    v159 = math.sqrt((0.0 if 0.0 >= v158 else v158))
-    v166 = math.sqrt(2.99928766917857*abs(v157) + 0.5)
-    t102 = 2.99928766917857*v159/v166
-    t103 = v157 >= 0.0
-    v169 = (t102 if t103 else v166)
-    t104 = v169*v169
-    v168 = (v166 if t103 else t102)
-    t105 = v168*v168
-    v170 = 0.03275*t104 + 0.81725*t105
-    v172 = 0.089159*t104 + 0.089159*t105 - 0.7845*v168*v169
-    v174 = v172 - 0.089159
-    v175 = v151*v170 + v154*v174
-    v176 = v151*v174 - v154*v170
-    v177 = v175*v175 + v176*v176
-    t106 = v177 <= 4.964341263893691e-61
-    t107 = 5.99857533835714*v157
-    t108 = 5.99857533835714*v159
-    v191 = -t102
-    v193 = (v191 if t103 else v166)
-    t109 = v193*v193
-    v192 = (v166 if t103 else v191)
-    t110 = v192*v192
-    v194 = 0.03275*t109 + 0.81725*t110
-    v196 = 0.089159*t109 + 0.089159*t110 - 0.7845*v192*v193
-    v198 = v196 - 0.089159
-    v199 = v151*v194 + v154*v198
-    v200 = v151*v198 - v154*v194
-    v201 = v199*v199 + v200*v200
-    t111 = v201 <= 4.964341263893691e-61
-    v137 = (1.0 if t94 else t95*v74 + t96*v133 + v131*v136*v77)
-    v143 = (v67 if t98 else v137)
-    t112 = v143 >= 0.0
-    v214 = math.sqrt(0.5*abs(v143) + 0.5)
-    v138 = (0.0 if t94 else v133*v136*v77 - t95*v76 - t96*v131)
-    v144 = (v68 if t98 else v138)
-    v215 = 0.5*v144/v214
-    v216 = (v214 if t112 else v215)
-    v217 = (v215 if t112 else v214)
-    v218 = -0.1893*v216*v217
-    v220 = -t100 - v218
-    v219 = 0.09465*v217*v217 - 0.09465*v216*v216
-    v221 = -t101 - v219
-    v222 = v221 - 0.089159
-    v223 = v220*v220 + v222*v222
-    v224 = 0.5*v223 - 0.16724253125
-    v225 = (-0.16670625 if -0.16670625 >= (_m3 := (0.16670625 if 0.16670625 <= v224 else v224)) else _m3)
-    v226 = 0.0277909737890625 - v225*v225
-    v227 = math.sqrt((0.0 if 0.0 >= v226 else v226))
-    v233 = math.sqrt(2.99928766917857*abs(v225) + 0.5)
-    t113 = 2.99928766917857*v227/v233
-    t114 = v225 >= 0.0
-    v236 = (t113 if t114 else v233)
-    t115 = v236*v236
-    v235 = (v233 if t114 else t113)
-    t116 = v235*v235
-    v237 = 0.03275*t115 + 0.81725*t116
-    v239 = 0.089159*t115 + 0.089159*t116 - 0.7845*v235*v236
-    v241 = v239 - 0.089159
-    v242 = v220*v237 + v222*v241
-    v243 = v220*v241 - v222*v237
-    v244 = v242*v242 + v243*v243
-    t117 = v244 <= 4.964341263893691e-61
-    t118 = 5.99857533835714*v225
-    t119 = 5.99857533835714*v227
-    v258 = -t113
-    v260 = (v258 if t114 else v233)
-    t120 = v260*v260
-    v259 = (v233 if t114 else v258)
-    t121 = v259*v259
-    v261 = 0.03275*t120 + 0.81725*t121
-    v263 = 0.089159*t120 + 0.089159*t121 - 0.7845*v259*v260
-    v265 = v263 - 0.089159
-    v266 = v220*v261 + v222*v265
-    v267 = v220*v265 - v222*v261
-    v268 = v266*v266 + v267*v267
-    t122 = v268 <= 4.964341263893691e-61
-    v42 = (1.0 if t29 else v23*v33*v39 - t31)
-    v281 = math.sqrt(0.5*abs(v42) + 0.5)
-    v43 = (0.0 if t29 else -t33 - t34)
-    t123 = 0.5*v43/v281
-    t124 = v42 >= 0.0
-    v282 = -t123
-    v284 = (v282 if t124 else v281)
-    t125 = v284*v284
-    v283 = (v281 if t124 else v282)
-    t126 = v283*v283
-    t127 = v283*v284
-    v285 = t126*v22 - t125*v22 - t127*t39
-    t128 = v285*v285
-    v287 = t125*v24 + t126*v24
-    v291 = 0.00843889935 - 0.09465*v287
-    v293 = 0.0089586225*t128 + v291*v291
-    t129 = v293 <= 7.045808160810008e-31
-    v295 = (7.045808160810008e-31 if 7.045808160810008e-31 >= v293 else v293)
-    v303 = 1.0/v295
-    t130 = v291*v303
-    t131 = 0.09465*v285*v303
-    v288 = t128 + v287*v287 + 0.007949327281 - 0.178318*v287
-    v289 = math.sqrt(v288)
-    v290 = _minimum(v289 + 0.09465, (0.425 if 0.425 >= (_m4 := abs(v289 - 0.09465)) else _m4))
-    v292 = 0.5*v288 + 0.00447931125 - 0.5*v290*v290
-    v296 = math.sqrt(v295)
-    v297 = _maximum(-v296, _minimum(v292, v296))
-    v298 = v295 - v297*v297
-    v299 = math.sqrt((0.0 if 0.0 >= v298 else v298))
-    t132 = t131*v299
-    t133 = t130*v299
-    t134 = t131*v297
-    v309 = (v281 if t124 else t123)
-    t135 = v309*v309
-    v310 = (t123 if t124 else v281)
-    t136 = v310*v310
-    t137 = v309*v310
-    t138 = t137 + t137
-    v311 = t135*v8 + t137*t51 - t136*v8
-    v316 = t135*v27 + t136*v27
-    t139 = v311*v316
-    t140 = v311*v311
-    v313 = t135*v10 + t136*v10
-    t141 = v313*v313
-    v312 = t135*v9 - t136*v9 - t138*v8
-    v320 = 1.0/math.sqrt(t140 + t141 + v312*v312)
-    t142 = v320*v320
-    v323 = t140*t142 + t141*t142
-    v324 = math.sqrt((0.0 if 0.0 >= v323 else v323))
-    v321 = v312*v320
-    v322 = (-1.0 if -1.0 >= (_m5 := (1.0 if 1.0 <= v321 else v321)) else _m5)
-    v329 = math.sqrt(0.5*abs(v322) + 0.5)
-    t143 = 0.5*v324/v329
-    t144 = v322 >= 0.0
-    v331 = (v329 if t144 else t143)
-    t145 = v331*v331
-    v332 = (t143 if t144 else v329)
-    t146 = v332*v332
-    t147 = t145 - t146
-    v315 = t135*v26 - t136*v26 - t138*v25
-    t148 = v315*v315
-    v334 = 2.0*v331*v332
-    t149 = v334*v334
-    v314 = t135*v25 + t138*v26 - t136*v25
-    v318 = v313*v314 - t139
-    t150 = v318*v318
-    v336 = t148*t149 + t149*t150
-    t151 = v336 <= 1e-60
-    v338 = 1.0/math.sqrt((1e-60 if 1e-60 >= v336 else v336))
-    t152 = v334*v338
-    t153 = v314*v314
-    v333 = -t147
-    v339 = (1.0 if t151 else t152*v315)
-    v342 = v333*v339
-    t154 = v342*v342
-    v335 = t145 + t146
-    v340 = (0.0 if t151 else -(t152*v318))
-    v344 = v335*v340
-    t155 = v344*v344
-    t156 = v316*v316
-    t157 = v313*v314
-    t158 = v334 + v334
-    t159 = t158*v344
-    t160 = t158*v342
-    t161 = v311*v314
-    t162 = v313*v316
-    v345 = t139*t159 + t140*t149 + t141*t149 + t153*t154 + t153*t155 + t154*t156 + t155*t156 + t160*t161 + t160*t162 - t157*t159
-    t163 = v345 <= 1e-60
-    v347 = 1.0/math.sqrt((1e-60 if 1e-60 >= v345 else v345))
-    t164 = v334*v347
-    t165 = v316*v347
-    t166 = t147*v340
-    t167 = v336 <= 1e-44
-    v356 = -t143
-    v357 = (v329 if t144 else v356)
-    t168 = v357*v357
-    v358 = (v356 if t144 else v329)
-    t169 = v358*v358
-    t170 = t168 - t169
-    v360 = 2.0*v357*v358
-    t171 = v360*v360
-    v362 = t148*t171 + t150*t171
-    t172 = v362 <= 1e-60
-    v364 = 1.0/math.sqrt((1e-60 if 1e-60 >= v362 else v362))
-    t173 = v360*v364
-    v359 = -t170
-    v365 = (1.0 if t172 else t173*v315)
-    v368 = v359*v365
-    t174 = v368*v368
-    v361 = t168 + t169
-    v366 = (0.0 if t172 else -(t173*v318))
-    v370 = v361*v366
-    t175 = v370*v370
-    t176 = v360 + v360
-    t177 = t176*v370
-    t178 = t176*v368
-    v371 = t139*t177 + t140*t171 + t141*t171 + t153*t174 + t153*t175 + t156*t174 + t156*t175 + t161*t178 + t162*t178 - t157*t177
-    t179 = v371 <= 1e-60
-    v373 = 1.0/math.sqrt((1e-60 if 1e-60 >= v371 else v371))
-    t180 = v360*v373
-    t181 = v316*v373
-    t182 = t170*v366
-    t183 = v362 <= 1e-44
-    v304 = (1.0 if t129 else t130*v297 + t132)
-    v348 = (1.0 if t163 else t164*v311 + t165*v344 + v314*v342*v347)
-    v354 = (v304 if t167 else v348)
-    t184 = v354 >= 0.0
-    v382 = math.sqrt(0.5*abs(v354) + 0.5)
-    v305 = (0.0 if t129 else t133 - t134)
-    v349 = (0.0 if t163 else v314*v344*v347 - t164*v313 - t165*v342)
-    v355 = (v305 if t167 else v349)
-    v383 = 0.5*v355/v382
-    v384 = (v382 if t184 else v383)
-    v385 = (v383 if t184 else v382)
-    v386 = -0.1893*v384*v385
-    v388 = v285 - v386
-    v387 = 0.09465*v385*v385 - 0.09465*v384*v384
-    v389 = v287 - v387
-    v391 = v389 - 0.089159
-    v392 = v388*v388 + v391*v391
-    v393 = 0.5*v392 - 0.16724253125
-    v394 = (-0.16670625 if -0.16670625 >= (_m6 := (0.16670625 if 0.16670625 <= v393 else v393)) else _m6)
-    v395 = 0.0277909737890625 - v394*v394
-    v396 = math.sqrt((0.0 if 0.0 >= v395 else v395))
-    v403 = math.sqrt(2.99928766917857*abs(v394) + 0.5)
-    t185 = 2.99928766917857*v396/v403
-    t186 = v394 >= 0.0
-    v406 = (t185 if t186 else v403)
-    t187 = v406*v406
-    v405 = (v403 if t186 else t185)
-    t188 = v405*v405
-    v407 = 0.03275*t187 + 0.81725*t188
-    v409 = 0.089159*t187 + 0.089159*t188 - 0.7845*v405*v406
-    v411 = v409 - 0.089159
-    v412 = v388*v407 + v391*v411
-    v413 = v388*v411 - v391*v407
-    v414 = v412*v412 + v413*v413
-    t189 = v414 <= 4.964341263893691e-61
-    t190 = 5.99857533835714*v394
-    t191 = 5.99857533835714*v396
-    v428 = -t185
-    v430 = (v428 if t186 else v403)
-    t192 = v430*v430
-    v429 = (v403 if t186 else v428)
-    t193 = v429*v429
-    v431 = 0.03275*t192 + 0.81725*t193
-    v433 = 0.089159*t192 + 0.089159*t193 - 0.7845*v429*v430
-    v435 = v433 - 0.089159
-    v436 = v388*v431 + v391*v435
-    v437 = v388*v435 - v391*v431
-    v438 = v436*v436 + v437*v437
-    t194 = v438 <= 4.964341263893691e-61
-    v374 = (1.0 if t179 else t180*v311 + t181*v370 + v314*v368*v373)
-    v380 = (v304 if t183 else v374)
-    t195 = v380 >= 0.0
-    v451 = math.sqrt(0.5*abs(v380) + 0.5)
-    v375 = (0.0 if t179 else v314*v370*v373 - t180*v313 - t181*v368)
-    v381 = (v305 if t183 else v375)
-    v452 = 0.5*v381/v451
-    v453 = (v451 if t195 else v452)
-    v454 = (v452 if t195 else v451)
-    v455 = -0.1893*v453*v454
-    v457 = v285 - v455
-    v456 = 0.09465*v454*v454 - 0.09465*v453*v453
-    v458 = v287 - v456
-    v459 = v458 - 0.089159
-    v460 = v457*v457 + v459*v459
-    v461 = 0.5*v460 - 0.16724253125
-    v462 = (-0.16670625 if -0.16670625 >= (_m7 := (0.16670625 if 0.16670625 <= v461 else v461)) else _m7)
-    v463 = 0.0277909737890625 - v462*v462
-    v464 = math.sqrt((0.0 if 0.0 >= v463 else v463))
-    v470 = math.sqrt(2.99928766917857*abs(v462) + 0.5)
-    t196 = 2.99928766917857*v464/v470
-    t197 = v462 >= 0.0
-    v473 = (t196 if t197 else v470)
-    t198 = v473*v473
-    v472 = (v470 if t197 else t196)
-    t199 = v472*v472
-    v474 = 0.03275*t198 + 0.81725*t199
-    v476 = 0.089159*t198 + 0.089159*t199 - 0.7845*v472*v473
-    v478 = v476 - 0.089159
-    v479 = v457*v474 + v459*v478
-    v480 = v457*v478 - v459*v474
-    v481 = v479*v479 + v480*v480
-    t200 = v481 <= 4.964341263893691e-61
-    t201 = 5.99857533835714*v462
-    t202 = 5.99857533835714*v464
-    v495 = -t196
-    v497 = (v495 if t197 else v470)
-    t203 = v497*v497
-    v496 = (v470 if t197 else v495)
-    t204 = v496*v496
-    v498 = 0.03275*t203 + 0.81725*t204
-    v500 = 0.089159*t203 + 0.089159*t204 - 0.7845*v496*v497
-    v502 = v500 - 0.089159
-    v503 = v457*v498 + v459*v502
-    v504 = v457*v502 - v459*v498
-    v505 = v503*v503 + v504*v504
-    t205 = v505 <= 4.964341263893691e-61
-    v160 = (1.0 if abs(v156) > 0.16670625001667064 else 0.0)
-    v36 = (1.0 if (v29 > 7.045808160810008e-31) and (1.0000000001*v32 < 0.10915) else 0.0)
-    v88 = (1.0 if abs(v84) > 1.0000000001 else 0.0)
-    v189 = _maximum(_maximum(v160, v36), v88)
-    t206 = v189 + 1.0
-    v228 = (1.0 if abs(v224) > 0.16670625001667064 else 0.0)
-    v256 = _maximum(_maximum(v228, v36), v88)
-    t207 = v256 + 1.0
-    v325 = (1.0 if abs(v321) > 1.0000000001 else 0.0)
-    v397 = (1.0 if abs(v393) > 0.16670625001667064 else 0.0)
-    v426 = _maximum(_maximum(v325, v36), v397)
-    t208 = v426 + 1.0
-    v465 = (1.0 if abs(v461) > 0.16670625001667064 else 0.0)
-    v493 = _maximum(_maximum(v325, v36), v465)
-    t209 = v493 + 1.0
-    v91 = (1.0 if v86 <= 9.999999999999999e-23 else 0.0)
-    t210 = 1.0 - v91
-    v38 = (1.0 if v34 <= 1e-18*v31 else 0.0)
-    t211 = 1.0 - v38
-    v328 = (1.0 if v323 <= 9.999999999999999e-23 else 0.0)
-    t212 = t211*(1.0 - v328)
-    v30 = (1.0 if v29 <= 7.045808160810008e-19 else 0.0)
-    v37 = (1.0 if v34 <= 1e-12*v31 else 0.0)
-    v89 = (1.0 if v86 <= 1e-12 else 0.0)
-    v100 = (1.0 if v99 <= 1e-36 else 0.0)
-    v109 = (1.0 if v108 <= 1e-36 else 0.0)
-    v113 = v102*v111 - t81*v112
-    v114 = t81*v111 + v102*v112
-    v115 = (v113*v67 + v114*v68 if t82 else v102)
-    v116 = (t62*v114*v67 - t62*v113*v68 if t82 else v103)
-    v126 = (1.0 if v125 <= 1e-36 else 0.0)
-    v135 = (1.0 if v134 <= 1e-36 else 0.0)
-    v139 = v128*v137 - t97*v138
-    v140 = t97*v137 + v128*v138
-    v141 = (v139*v67 + v140*v68 if t98 else v128)
-    v142 = (t85*v140*v67 - t85*v139*v68 if t98 else v129)
-    v161 = (1.0 if v158 <= 2.77909737890625e-14 else 0.0)
-    v162 = (1.0 if v158 <= 2.77909737890625e-20 else 0.0)
-    v178 = (1.0 if v177 <= 4.964341263893691e-37 else 0.0)
-    v179 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v177 else v177))
-    v180 = (1.0 if t106 else v175*v179)
-    v181 = (0.0 if t106 else v176*v179)
-    v182 = v117*v180 + v118*v181
-    v183 = v118*v180 - v117*v181
-    v184 = t107*v182 + t108*v183
-    v185 = t107*v183 - t108*v182
-    v190 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v100, v109), v161), v178), v30), v37), v89)
-    v202 = (1.0 if v201 <= 4.964341263893691e-37 else 0.0)
-    v203 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v201 else v201))
-    v204 = (1.0 if t111 else v199*v203)
-    v205 = (0.0 if t111 else v200*v203)
-    v206 = v117*v204 + v118*v205
-    v207 = v118*v204 - v117*v205
-    v208 = t107*v206 - t108*v207
-    v209 = t107*v207 + t108*v206
-    v213 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v100, v109), v161), v202), v30), v37), v89)
-    v229 = (1.0 if v226 <= 2.77909737890625e-14 else 0.0)
-    v230 = (1.0 if v226 <= 2.77909737890625e-20 else 0.0)
-    v245 = (1.0 if v244 <= 4.964341263893691e-37 else 0.0)
-    v246 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v244 else v244))
-    v247 = (1.0 if t117 else v242*v246)
-    v248 = (0.0 if t117 else v243*v246)
-    v249 = v143*v247 + v144*v248
-    v250 = v144*v247 - v143*v248
-    v251 = t118*v249 + t119*v250
-    v252 = t118*v250 - t119*v249
-    v257 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v126, v135), v229), v245), v30), v37), v89)
-    v269 = (1.0 if v268 <= 4.964341263893691e-37 else 0.0)
-    v270 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v268 else v268))
-    v271 = (1.0 if t122 else v266*v270)
-    v272 = (0.0 if t122 else v267*v270)
-    v273 = v143*v271 + v144*v272
-    v274 = v144*v271 - v143*v272
-    v275 = t118*v273 - t119*v274
-    v276 = t118*v274 + t119*v273
-    v280 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v126, v135), v229), v269), v30), v37), v89)
-    v326 = (1.0 if v323 <= 1e-12 else 0.0)
-    v337 = (1.0 if v336 <= 1e-36 else 0.0)
-    v346 = (1.0 if v345 <= 1e-36 else 0.0)
-    v350 = v339*v348 - t166*v349
-    v351 = t166*v348 + v339*v349
-    v352 = (v304*v350 + v305*v351 if t167 else v339)
-    v353 = (t147*v304*v351 - t147*v305*v350 if t167 else v340)
-    v363 = (1.0 if v362 <= 1e-36 else 0.0)
-    v372 = (1.0 if v371 <= 1e-36 else 0.0)
-    v376 = v365*v374 - t182*v375
-    v377 = t182*v374 + v365*v375
-    v378 = (v304*v376 + v305*v377 if t183 else v365)
-    v379 = (t170*v304*v377 - t170*v305*v376 if t183 else v366)
-    v398 = (1.0 if v395 <= 2.77909737890625e-14 else 0.0)
-    v399 = (1.0 if v395 <= 2.77909737890625e-20 else 0.0)
-    v415 = (1.0 if v414 <= 4.964341263893691e-37 else 0.0)
-    v416 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v414 else v414))
-    v417 = (1.0 if t189 else v412*v416)
-    v418 = (0.0 if t189 else v413*v416)
-    v419 = v354*v417 + v355*v418
-    v420 = v355*v417 - v354*v418
-    v421 = t190*v419 + t191*v420
-    v422 = t190*v420 - t191*v419
-    v427 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v326), v337), v346), v37), v398), v415)
-    v439 = (1.0 if v438 <= 4.964341263893691e-37 else 0.0)
-    v440 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v438 else v438))
-    v441 = (1.0 if t194 else v436*v440)
-    v442 = (0.0 if t194 else v437*v440)
-    v443 = v354*v441 + v355*v442
-    v444 = v355*v441 - v354*v442
-    v445 = t190*v443 - t191*v444
-    v446 = t190*v444 + t191*v443
-    v450 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v326), v337), v346), v37), v398), v439)
-    v466 = (1.0 if v463 <= 2.77909737890625e-14 else 0.0)
-    v467 = (1.0 if v463 <= 2.77909737890625e-20 else 0.0)
-    v482 = (1.0 if v481 <= 4.964341263893691e-37 else 0.0)
-    v483 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v481 else v481))
-    v484 = (1.0 if t200 else v479*v483)
-    v485 = (0.0 if t200 else v480*v483)
-    v486 = v380*v484 + v381*v485
-    v487 = v381*v484 - v380*v485
-    v488 = t201*v486 + t202*v487
-    v489 = t201*v487 - t202*v486
-    v494 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v326), v363), v37), v372), v466), v482)
-    v506 = (1.0 if v505 <= 4.964341263893691e-37 else 0.0)
-    v507 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= v505 else v505))
-    v508 = (1.0 if t205 else v503*v507)
-    v509 = (0.0 if t205 else v504*v507)
-    v510 = v380*v508 + v381*v509
-    v511 = v381*v508 - v380*v509
-    v512 = t201*v510 - t202*v511
-    v513 = t201*v511 + t202*v510
-    v517 = _maximum(_maximum(_maximum(_maximum(_maximum(_maximum(v30, v326), v363), v37), v372), v466), v506)
-    v163, v164, v165, v186, v187, v188, v210, v211, v212, v231, v232, v253, v254, v255, v277, v278, v279, v400, v401, v402, v423, v424, v425, v447, v448, v449, v468, v469, v490, v491, v492, v514, v515, v516 = np.arctan2([v41, v87, v116, v181, t108, v185, v205, -t108, v209, -v87, v142, v248, t119, v252, v272, -t119, v276, v43, v324, v353, v418, t191, v422, v442, -t191, v446, -v324, v379, v485, t202, v489, v509, -t202, v513], [v40, v85, v115, v180, t107, v184, v204, t107, v208, v85, v141, v247, t118, v251, v271, t118, v275, v42, v322, v352, v417, t190, v421, v441, t190, v445, v322, v378, v484, t201, v488, v508, t201, v512]).tolist()
-    return [
-        v163,
-        v186,
-        v187,
-        v188,
-        v164,
-        v165,
-        v163,
-        v210,
-        v211,
-        v212,
-        v164,
-        v165,
-        v163,
-        v253,
-        v254,
-        v255,
-        v231,
-        v232,
-        v163,
-        v277,
-        v278,
-        v279,
-        v231,
-        v232,
-        v400,
-        v423,
-        v424,
-        v425,
-        v401,
-        v402,
-        v400,
-        v447,
-        v448,
-        v449,
-        v401,
-        v402,
-        v400,
-        v490,
-        v491,
-        v492,
-        v468,
-        v469,
-        v400,
-        v514,
-        v515,
-        v516,
-        v468,
-        v469,
-        t206 + 4.0*v190,
-        t206 + 4.0*v213,
-        t207 + 4.0*v257,
-        t207 + 4.0*v280,
-        t208 + 4.0*v427,
-        t208 + 4.0*v450,
-        t209 + 4.0*v494,
-        t209 + 4.0*v517,
+    """inverse kinematics, dualquat formulation, family three_parallel_two_intersecting: every branch; one point as Python floats, its list as float64 bytes out (raises where NumPy gives NaN/inf)"""
+    r0 = qw*qw
+    r1 = qx*qx
+    r2 = qy*qy
+    r3 = qz*qz
+    r4 = r0 + r1 + r2 + r3
+    r5 = 1.0/(0.5 if 0.5 >= r4 else r4)
+    r6 = r5 + r5
+    r7 = qx*r6
+    r8 = qy*r7
+    r9 = qz*r6
+    r10 = qw*r9
+    r11 = r2*r5
+    r12 = r3*r5
+    r13 = -r12
+    r14 = r0*r5
+    r15 = r1*r5
+    r16 = r14 - r15
+    r17 = qw*r7
+    r9 = qy*r9
+    r18 = 0.1646*r5
+    r19 = qz*r18
+    r20 = px*r17
+    r21 = px*r14
+    r22 = px*r11 - px*r12
+    r6 = qw*qy*r6
+    r7 = qz*r7
+    r23 = -r11
+    r24 = r12 + r16 + r23
+    r16 = -r13 - r16 - r11
+    r25 = -r17 - r9
+    r26 = r9 - r17
+    r27 = r24*r16 - r25*r26
+    r28 = r10 - r8
+    r29 = r6 + r7
+    r30 = r25*r29 - r24*r28
+    r31 = r28*r26 - r16*r29
+    r32 = r27*r27 + r30*r30 + r31*r31
+    r32 = 1.0/r32
+    r27 = r32*r27
+    r30 = r32*r30
+    r32 = r32*r31
+    r18 = px*r9 + pz*r10 + r20 - pz*r8 - qw*r19 - qx*qy*r18
+    r19 = px*r1*r5 + 2.0*py*qx*qy*r5 + 0.1646*qw*qy*r5 - py*r10 - qx*r19 - r21 - r22
+    r1 = r16*r19 - r25*r18
+    r11 = py*r12 + py*r14 + pz*r17 - py*r15 - py*r11 - pz*r9
+    r22 = px*r15 + pz*r6 + pz*r7 + r22 - r21
+    r7 = 2.0*px*qy*qz*r5 - py*r6 - py*r7 - r20
+    r9 = pz*r0*r5 + pz*r2*r5 + 0.0823*r2*r5 + 0.0823*r3*r5 - py*r17 - py*r9 - pz*r12 - pz*r15 - 0.0823*r14 - 0.0823*r15
+    r19 = r25*r9 - r28*r19
+    r9 = r28*r18 - r16*r9
+    r7 = r27*r11 + r27*r9*r26 + r30*r24*r1 + r30*r22 + r32*r7 + r32*r19*r29 - r27*r24*r19 - r30*r9*r29 - r32*r1*r26
+    r1 = r1 + r28*r7
+    r19 = r19 + r7*r16
+    r16 = r1*r1 + r19*r19
+    r28 = r16 <= 7.045808160810008e-31
+    r22 = (7.045808160810008e-31 if 7.045808160810008e-31 >= r16 else r16)
+    r11 = math.sqrt(r22)
+    r32 = (_m0 if (_m0 := -r11) >= (_m1 := (0.10915 if 0.10915 <= r11 else r11)) else _m1 if _m1 >= _m0 else math.nan)
+    r30 = r22 - r32*r32
+    r27 = math.sqrt((0.0 if 0.0 >= r30 else r30))
+    r18 = 1.0/r22
+    r27 = r27*r18
+    r17 = r27*r1
+    r12 = r32*r18
+    r3 = r12*r1
+    r27 = r27*r19
+    r2 = (0.0 if r28 else r27 - r3)
+    r12 = (1.0 if r28 else r17 + r12*r19)
+    r0 = math.sqrt(0.5*abs(r12) + 0.5)
+    r20 = 0.5*r2/r0
+    r21 = r12 >= 0.0
+    r31 = -r20
+    r33 = (r31 if r21 else r0)
+    r34 = r33*r33
+    r31 = (r0 if r21 else r31)
+    r35 = r31*r31
+    r36 = r19 + r19
+    r31 = r31*r33
+    r31 = r35*r1 - r34*r1 - r36*r31
+    r33 = r31*r31
+    r7 = r9 + r7*r25
+    r35 = r34*r7 + r35*r7
+    r34 = 0.00843889935 - 0.09465*r35
+    r9 = 0.0089586225*r33 + r34*r34
+    r25 = r9 <= 7.045808160810008e-31
+    r9 = (7.045808160810008e-31 if 7.045808160810008e-31 >= r9 else r9)
+    r37 = 1.0/r9
+    r34 = r34*r37
+    r37 = 0.09465*r31*r37
+    r33 = r33 + r35*r35 + 0.007949327281 - 0.178318*r35
+    r38 = math.sqrt(r33)
+    r38 = (_m3 if (_m3 := r38 + 0.09465) <= (_m4 := (0.425 if 0.425 >= (_m2 := abs(r38 - 0.09465)) else _m2)) else _m4 if _m4 <= _m3 else math.nan)
+    r38 = 0.5*r33 + 0.00447931125 - 0.5*r38*r38
+    r33 = math.sqrt(r9)
+    r33 = (_m5 if (_m5 := -r33) >= (_m6 := (r38 if r38 <= r33 else r33 if r33 <= r38 else math.nan)) else _m6 if _m6 >= _m5 else math.nan)
+    r9 = r9 - r33*r33
+    r9 = math.sqrt((0.0 if 0.0 >= r9 else r9))
+    r38 = r37*r9
+    r9 = r34*r9
+    r37 = r37*r33
+    r39 = (r0 if r21 else r20)
+    r40 = r39*r39
+    r21 = (r20 if r21 else r0)
+    r20 = r21*r21
+    r0 = r26 + r26
+    r21 = r39*r21
+    r39 = r21 + r21
+    r21 = r40*r29 + r0*r21 - r20*r29
+    r6 = 2.0*qx*qz*r5 - r6
+    r5 = r40*r6 + r20*r6
+    r41 = r21*r5
+    r42 = r21*r21
+    r43 = r40*r24 + r20*r24
+    r44 = r43*r43
+    r45 = r40*r26 - r20*r26 - r39*r29
+    r46 = 1.0/math.sqrt(r42 + r44 + r45*r45)
+    r47 = r46*r46
+    r47 = r42*r47 + r44*r47
+    r48 = math.sqrt((0.0 if 0.0 >= r47 else r47))
+    r46 = r45*r46
+    r45 = (-1.0 if -1.0 >= (_m7 := (1.0 if 1.0 <= r46 else r46)) else _m7)
+    r49 = math.sqrt(0.5*abs(r45) + 0.5)
+    r50 = 0.5*r48/r49
+    r51 = r45 >= 0.0
+    r52 = (r49 if r51 else r50)
+    r53 = r52*r52
+    r54 = (r50 if r51 else r49)
+    r55 = r54*r54
+    r56 = r53 - r55
+    r23 = r13 + r14 + r15 + r23
+    r10 = r8 + r10
+    r8 = r40*r10 - r20*r10 - r39*r23
+    r15 = r8*r8
+    r54 = 2.0*r52*r54
+    r52 = r54*r54
+    r39 = r40*r23 + r39*r10 - r20*r23
+    r20 = r43*r39 - r41
+    r40 = r20*r20
+    r14 = r15*r52 + r52*r40
+    r13 = r14 <= 1e-60
+    r57 = 1.0/math.sqrt((1e-60 if 1e-60 >= r14 else r14))
+    r57 = r57*r54
+    r58 = (1.0 if r13 else r57*r8)
+    r59 = -r56
+    r59 = r58*r59
+    r60 = r59*r59
+    r61 = r39*r39
+    r62 = r5*r5
+    r57 = (0.0 if r13 else -(r57*r20))
+    r55 = r53 + r55
+    r55 = r57*r55
+    r53 = r55*r55
+    r13 = r43*r39
+    r63 = r54 + r54
+    r64 = r63*r55
+    r63 = r63*r59
+    r65 = r21*r39
+    r66 = r43*r5
+    r63 = r41*r64 + r42*r52 + r44*r52 + r60*r61 + r60*r62 + r61*r53 + r62*r53 + r63*r65 + r63*r66 - r13*r64
+    r64 = r63 <= 1e-60
+    r53 = 1.0/math.sqrt((1e-60 if 1e-60 >= r63 else r63))
+    r60 = r53*r5
+    r54 = r53*r54
+    r52 = r56*r57
+    r67 = r14 <= 1e-44
+    r50 = -r50
+    r68 = (r49 if r51 else r50)
+    r69 = r68*r68
+    r50 = (r50 if r51 else r49)
+    r51 = r50*r50
+    r49 = r69 - r51
+    r50 = 2.0*r68*r50
+    r68 = r50*r50
+    r40 = r15*r68 + r40*r68
+    r15 = r40 <= 1e-60
+    r70 = 1.0/math.sqrt((1e-60 if 1e-60 >= r40 else r40))
+    r70 = r50*r70
+    r71 = -r49
+    r8 = (1.0 if r15 else r70*r8)
+    r71 = r71*r8
+    r72 = r71*r71
+    r51 = r69 + r51
+    r70 = (0.0 if r15 else -(r70*r20))
+    r51 = r51*r70
+    r15 = r51*r51
+    r20 = r50 + r50
+    r69 = r20*r51
+    r20 = r20*r71
+    r20 = r41*r69 + r42*r68 + r44*r68 + r61*r72 + r61*r15 + r62*r72 + r62*r15 + r65*r20 + r66*r20 - r13*r69
+    r69 = r20 <= 1e-60
+    r15 = 1.0/math.sqrt((1e-60 if 1e-60 >= r20 else r20))
+    r50 = r50*r15
+    r5 = r15*r5
+    r72 = r49*r70
+    r68 = r40 <= 1e-44
+    r66 = (1.0 if r64 else r60*r55 + r54*r21 + r59*r53*r39)
+    r38 = (1.0 if r25 else r34*r33 + r38)
+    r33 = (r38 if r67 else r66)
+    r34 = r33 >= 0.0
+    r31 = -r31
+    r35 = -r35
+    r65 = math.sqrt(0.5*abs(r33) + 0.5)
+    r54 = (0.0 if r64 else r55*r53*r39 - r60*r59 - r54*r43)
+    r37 = (0.0 if r25 else r9 - r37)
+    r9 = (r37 if r67 else r54)
+    r25 = 0.5*r9/r65
+    r60 = (r65 if r34 else r25)
+    r25 = (r25 if r34 else r65)
+    r65 = -0.1893*r60*r25
+    r65 = -r31 - r65
+    r25 = 0.09465*r25*r25 - 0.09465*r60*r60
+    r25 = -r35 - r25
+    r25 = r25 - 0.089159
+    r60 = r65*r65 + r25*r25
+    r60 = 0.5*r60 - 0.16724253125
+    r34 = (-0.16670625 if -0.16670625 >= (_m8 := (0.16670625 if 0.16670625 <= r60 else r60)) else _m8)
+    r53 = 0.0277909737890625 - r34*r34
+    r64 = math.sqrt((0.0 if 0.0 >= r53 else r53))
+    r55 = math.sqrt(2.99928766917857*abs(r34) + 0.5)
+    r59 = 2.99928766917857*r64/r55
+    r13 = r34 >= 0.0
+    r62 = (r59 if r13 else r55)
+    r61 = r62*r62
+    r44 = (r55 if r13 else r59)
+    r42 = r44*r44
+    r41 = 0.03275*r61 + 0.81725*r42
+    r42 = 0.089159*r61 + 0.089159*r42 - 0.7845*r44*r62
+    r42 = r42 - 0.089159
+    r44 = r65*r41 + r25*r42
+    r42 = r65*r42 - r25*r41
+    r41 = r44*r44 + r42*r42
+    r61 = r41 <= 4.964341263893691e-61
+    r34 = 5.99857533835714*r34
+    r64 = 5.99857533835714*r64
+    r59 = -r59
+    r62 = (r59 if r13 else r55)
+    r73 = r62*r62
+    r59 = (r55 if r13 else r59)
+    r13 = r59*r59
+    r55 = 0.03275*r73 + 0.81725*r13
+    r13 = 0.089159*r73 + 0.089159*r13 - 0.7845*r59*r62
+    r13 = r13 - 0.089159
+    r59 = r65*r55 + r25*r13
+    r13 = r65*r13 - r25*r55
+    r55 = r59*r59 + r13*r13
+    r25 = r55 <= 4.964341263893691e-61
+    r21 = (1.0 if r69 else r50*r21 + r5*r51 + r71*r15*r39)
+    r65 = (r38 if r68 else r21)
+    r73 = r65 >= 0.0
+    r62 = math.sqrt(0.5*abs(r65) + 0.5)
+    r5 = (0.0 if r69 else r51*r15*r39 - r50*r43 - r5*r71)
+    r50 = (r37 if r68 else r5)
+    r15 = 0.5*r50/r62
+    r69 = (r62 if r73 else r15)
+    r15 = (r15 if r73 else r62)
+    r62 = -0.1893*r69*r15
+    r62 = -r31 - r62
+    r15 = 0.09465*r15*r15 - 0.09465*r69*r69
+    r15 = -r35 - r15
+    r15 = r15 - 0.089159
+    r35 = r62*r62 + r15*r15
+    r35 = 0.5*r35 - 0.16724253125
+    r69 = (-0.16670625 if -0.16670625 >= (_m9 := (0.16670625 if 0.16670625 <= r35 else r35)) else _m9)
+    r31 = 0.0277909737890625 - r69*r69
+    r73 = math.sqrt((0.0 if 0.0 >= r31 else r31))
+    r51 = math.sqrt(2.99928766917857*abs(r69) + 0.5)
+    r71 = 2.99928766917857*r73/r51
+    r39 = r69 >= 0.0
+    r43 = (r71 if r39 else r51)
+    r74 = r43*r43
+    r75 = (r51 if r39 else r71)
+    r76 = r75*r75
+    r77 = 0.03275*r74 + 0.81725*r76
+    r76 = 0.089159*r74 + 0.089159*r76 - 0.7845*r75*r43
+    r76 = r76 - 0.089159
+    r75 = r62*r77 + r15*r76
+    r76 = r62*r76 - r15*r77
+    r77 = r75*r75 + r76*r76
+    r74 = r77 <= 4.964341263893691e-61
+    r69 = 5.99857533835714*r69
+    r73 = 5.99857533835714*r73
+    r71 = -r71
+    r43 = (r71 if r39 else r51)
+    r78 = r43*r43
+    r71 = (r51 if r39 else r71)
+    r39 = r71*r71
+    r51 = 0.03275*r78 + 0.81725*r39
+    r39 = 0.089159*r78 + 0.089159*r39 - 0.7845*r71*r43
+    r39 = r39 - 0.089159
+    r71 = r62*r51 + r15*r39
+    r39 = r62*r39 - r15*r51
+    r51 = r71*r71 + r39*r39
+    r15 = r51 <= 4.964341263893691e-61
+    r17 = (1.0 if r28 else r19*r32*r18 - r17)
+    r18 = math.sqrt(0.5*abs(r17) + 0.5)
+    r27 = (0.0 if r28 else -r3 - r27)
+    r3 = 0.5*r27/r18
+    r28 = r17 >= 0.0
+    r32 = -r3
+    r19 = (r32 if r28 else r18)
+    r62 = r19*r19
+    r32 = (r18 if r28 else r32)
+    r78 = r32*r32
+    r32 = r32*r19
+    r32 = r78*r1 - r62*r1 - r32*r36
+    r36 = r32*r32
+    r78 = r62*r7 + r78*r7
+    r62 = 0.00843889935 - 0.09465*r78
+    r7 = 0.0089586225*r36 + r62*r62
+    r1 = r7 <= 7.045808160810008e-31
+    r7 = (7.045808160810008e-31 if 7.045808160810008e-31 >= r7 else r7)
+    r19 = 1.0/r7
+    r62 = r62*r19
+    r19 = 0.09465*r32*r19
+    r36 = r36 + r78*r78 + 0.007949327281 - 0.178318*r78
+    r43 = math.sqrt(r36)
+    r43 = (_m11 if (_m11 := r43 + 0.09465) <= (_m12 := (0.425 if 0.425 >= (_m10 := abs(r43 - 0.09465)) else _m10)) else _m12 if _m12 <= _m11 else math.nan)
+    r43 = 0.5*r36 + 0.00447931125 - 0.5*r43*r43
+    r36 = math.sqrt(r7)
+    r36 = (_m13 if (_m13 := -r36) >= (_m14 := (r43 if r43 <= r36 else r36 if r36 <= r43 else math.nan)) else _m14 if _m14 >= _m13 else math.nan)
+    r7 = r7 - r36*r36
+    r7 = math.sqrt((0.0 if 0.0 >= r7 else r7))
+    r43 = r19*r7
+    r7 = r62*r7
+    r19 = r19*r36
+    r79 = (r18 if r28 else r3)
+    r80 = r79*r79
+    r28 = (r3 if r28 else r18)
+    r3 = r28*r28
+    r28 = r79*r28
+    r79 = r28 + r28
+    r28 = r80*r29 + r28*r0 - r3*r29
+    r6 = r80*r6 + r3*r6
+    r0 = r28*r6
+    r18 = r28*r28
+    r24 = r80*r24 + r3*r24
+    r81 = r24*r24
+    r29 = r80*r26 - r3*r26 - r79*r29
+    r26 = 1.0/math.sqrt(r18 + r81 + r29*r29)
+    r82 = r26*r26
+    r82 = r18*r82 + r81*r82
+    r83 = math.sqrt((0.0 if 0.0 >= r82 else r82))
+    r26 = r29*r26
+    r29 = (-1.0 if -1.0 >= (_m15 := (1.0 if 1.0 <= r26 else r26)) else _m15)
+    r84 = math.sqrt(0.5*abs(r29) + 0.5)
+    r85 = 0.5*r83/r84
+    r86 = r29 >= 0.0
+    r87 = (r84 if r86 else r85)
+    r88 = r87*r87
+    r89 = (r85 if r86 else r84)
+    r90 = r89*r89
+    r91 = r88 - r90
+    r92 = r80*r10 - r3*r10 - r79*r23
+    r93 = r92*r92
+    r89 = 2.0*r87*r89
+    r87 = r89*r89
+    r79 = r80*r23 + r79*r10 - r3*r23
+    r3 = r24*r79 - r0
+    r80 = r3*r3
+    r10 = r93*r87 + r87*r80
+    r23 = r10 <= 1e-60
+    r94 = 1.0/math.sqrt((1e-60 if 1e-60 >= r10 else r10))
+    r94 = r89*r94
+    r95 = r79*r79
+    r96 = -r91
+    r97 = (1.0 if r23 else r94*r92)
+    r96 = r96*r97
+    r98 = r96*r96
+    r90 = r88 + r90
+    r94 = (0.0 if r23 else -(r94*r3))
+    r90 = r90*r94
+    r23 = r90*r90
+    r88 = r6*r6
+    r99 = r24*r79
+    r100 = r89 + r89
+    r101 = r100*r90
+    r100 = r100*r96
+    r102 = r28*r79
+    r103 = r24*r6
+    r100 = r0*r101 + r18*r87 + r81*r87 + r95*r98 + r95*r23 + r98*r88 + r23*r88 + r100*r102 + r100*r103 - r99*r101
+    r101 = r100 <= 1e-60
+    r23 = 1.0/math.sqrt((1e-60 if 1e-60 >= r100 else r100))
+    r89 = r89*r23
+    r98 = r6*r23
+    r87 = r91*r94
+    r104 = r10 <= 1e-44
+    r85 = -r85
+    r105 = (r84 if r86 else r85)
+    r106 = r105*r105
+    r85 = (r85 if r86 else r84)
+    r86 = r85*r85
+    r84 = r106 - r86
+    r85 = 2.0*r105*r85
+    r105 = r85*r85
+    r80 = r93*r105 + r80*r105
+    r93 = r80 <= 1e-60
+    r107 = 1.0/math.sqrt((1e-60 if 1e-60 >= r80 else r80))
+    r107 = r85*r107
+    r108 = -r84
+    r92 = (1.0 if r93 else r107*r92)
+    r108 = r108*r92
+    r109 = r108*r108
+    r86 = r106 + r86
+    r107 = (0.0 if r93 else -(r107*r3))
+    r86 = r86*r107
+    r93 = r86*r86
+    r3 = r85 + r85
+    r106 = r3*r86
+    r3 = r3*r108
+    r3 = r0*r106 + r18*r105 + r81*r105 + r95*r109 + r95*r93 + r88*r109 + r88*r93 + r102*r3 + r103*r3 - r99*r106
+    r106 = r3 <= 1e-60
+    r93 = 1.0/math.sqrt((1e-60 if 1e-60 >= r3 else r3))
+    r85 = r85*r93
+    r6 = r6*r93
+    r109 = r84*r107
+    r105 = r80 <= 1e-44
+    r43 = (1.0 if r1 else r62*r36 + r43)
+    r36 = (1.0 if r101 else r89*r28 + r98*r90 + r79*r96*r23)
+    r62 = (r43 if r104 else r36)
+    r103 = r62 >= 0.0
+    r102 = math.sqrt(0.5*abs(r62) + 0.5)
+    r19 = (0.0 if r1 else r7 - r19)
+    r98 = (0.0 if r101 else r79*r90*r23 - r89*r24 - r98*r96)
+    r89 = (r19 if r104 else r98)
+    r23 = 0.5*r89/r102
+    r101 = (r102 if r103 else r23)
+    r23 = (r23 if r103 else r102)
+    r102 = -0.1893*r101*r23
+    r102 = r32 - r102
+    r23 = 0.09465*r23*r23 - 0.09465*r101*r101
+    r23 = r78 - r23
+    r23 = r23 - 0.089159
+    r101 = r102*r102 + r23*r23
+    r101 = 0.5*r101 - 0.16724253125
+    r103 = (-0.16670625 if -0.16670625 >= (_m16 := (0.16670625 if 0.16670625 <= r101 else r101)) else _m16)
+    r90 = 0.0277909737890625 - r103*r103
+    r96 = math.sqrt((0.0 if 0.0 >= r90 else r90))
+    r7 = math.sqrt(2.99928766917857*abs(r103) + 0.5)
+    r1 = 2.99928766917857*r96/r7
+    r99 = r103 >= 0.0
+    r88 = (r1 if r99 else r7)
+    r95 = r88*r88
+    r81 = (r7 if r99 else r1)
+    r18 = r81*r81
+    r0 = 0.03275*r95 + 0.81725*r18
+    r18 = 0.089159*r95 + 0.089159*r18 - 0.7845*r81*r88
+    r18 = r18 - 0.089159
+    r81 = r102*r0 + r23*r18
+    r18 = r102*r18 - r23*r0
+    r0 = r81*r81 + r18*r18
+    r95 = r0 <= 4.964341263893691e-61
+    r103 = 5.99857533835714*r103
+    r96 = 5.99857533835714*r96
+    r1 = -r1
+    r88 = (r1 if r99 else r7)
+    r110 = r88*r88
+    r1 = (r7 if r99 else r1)
+    r99 = r1*r1
+    r7 = 0.03275*r110 + 0.81725*r99
+    r99 = 0.089159*r110 + 0.089159*r99 - 0.7845*r1*r88
+    r99 = r99 - 0.089159
+    r1 = r102*r7 + r23*r99
+    r99 = r102*r99 - r23*r7
+    r7 = r1*r1 + r99*r99
+    r23 = r7 <= 4.964341263893691e-61
+    r28 = (1.0 if r106 else r85*r28 + r6*r86 + r79*r108*r93)
+    r102 = (r43 if r105 else r28)
+    r110 = r102 >= 0.0
+    r88 = math.sqrt(0.5*abs(r102) + 0.5)
+    r6 = (0.0 if r106 else r79*r86*r93 - r85*r24 - r6*r108)
+    r85 = (r19 if r105 else r6)
+    r93 = 0.5*r85/r88
+    r106 = (r88 if r110 else r93)
+    r93 = (r93 if r110 else r88)
+    r88 = -0.1893*r106*r93
+    r88 = r32 - r88
+    r93 = 0.09465*r93*r93 - 0.09465*r106*r106
+    r93 = r78 - r93
+    r93 = r93 - 0.089159
+    r78 = r88*r88 + r93*r93
+    r78 = 0.5*r78 - 0.16724253125
+    r106 = (-0.16670625 if -0.16670625 >= (_m17 := (0.16670625 if 0.16670625 <= r78 else r78)) else _m17)
+    r32 = 0.0277909737890625 - r106*r106
+    r110 = math.sqrt((0.0 if 0.0 >= r32 else r32))
+    r86 = math.sqrt(2.99928766917857*abs(r106) + 0.5)
+    r108 = 2.99928766917857*r110/r86
+    r79 = r106 >= 0.0
+    r24 = (r108 if r79 else r86)
+    r111 = r24*r24
+    r112 = (r86 if r79 else r108)
+    r113 = r112*r112
+    r114 = 0.03275*r111 + 0.81725*r113
+    r113 = 0.089159*r111 + 0.089159*r113 - 0.7845*r112*r24
+    r113 = r113 - 0.089159
+    r112 = r88*r114 + r93*r113
+    r113 = r88*r113 - r93*r114
+    r114 = r112*r112 + r113*r113
+    r111 = r114 <= 4.964341263893691e-61
+    r106 = 5.99857533835714*r106
+    r110 = 5.99857533835714*r110
+    r108 = -r108
+    r24 = (r108 if r79 else r86)
+    r115 = r24*r24
+    r108 = (r86 if r79 else r108)
+    r79 = r108*r108
+    r86 = 0.03275*r115 + 0.81725*r79
+    r79 = 0.089159*r115 + 0.089159*r79 - 0.7845*r108*r24
+    r79 = r79 - 0.089159
+    r108 = r88*r86 + r93*r79
+    r79 = r88*r79 - r93*r86
+    r86 = r108*r108 + r79*r79
+    r93 = r86 <= 4.964341263893691e-61
+    r60 = (1.0 if abs(r60) > 0.16670625001667064 else 0.0)
+    r11 = (1.0 if (r16 > 7.045808160810008e-31) and (1.0000000001*r11 < 0.10915) else 0.0)
+    r46 = (1.0 if abs(r46) > 1.0000000001 else 0.0)
+    r60 = (_m18 if (_m18 := (r60 if r60 >= r11 else r11 if r11 >= r60 else math.nan)) >= r46 else r46 if r46 >= _m18 else math.nan)
+    r60 = r60 + 1.0
+    r35 = (1.0 if abs(r35) > 0.16670625001667064 else 0.0)
+    r35 = (_m19 if (_m19 := (r35 if r35 >= r11 else r11 if r11 >= r35 else math.nan)) >= r46 else r46 if r46 >= _m19 else math.nan)
+    r35 = r35 + 1.0
+    r26 = (1.0 if abs(r26) > 1.0000000001 else 0.0)
+    r101 = (1.0 if abs(r101) > 0.16670625001667064 else 0.0)
+    r101 = (_m20 if (_m20 := (r26 if r26 >= r11 else r11 if r11 >= r26 else math.nan)) >= r101 else r101 if r101 >= _m20 else math.nan)
+    r101 = r101 + 1.0
+    r78 = (1.0 if abs(r78) > 0.16670625001667064 else 0.0)
+    r78 = (_m21 if (_m21 := (r26 if r26 >= r11 else r11 if r11 >= r26 else math.nan)) >= r78 else r78 if r78 >= _m21 else math.nan)
+    r78 = r78 + 1.0
+    r26 = (1.0 if r47 <= 9.999999999999999e-23 else 0.0)
+    r26 = 1.0 - r26
+    r11 = (1.0 if r30 <= 1e-18*r22 else 0.0)
+    r11 = 1.0 - r11
+    r46 = (1.0 if r82 <= 9.999999999999999e-23 else 0.0)
+    r46 = r11*(1.0 - r46)
+    r16 = (1.0 if r16 <= 7.045808160810008e-19 else 0.0)
+    r30 = (1.0 if r30 <= 1e-12*r22 else 0.0)
+    r47 = (1.0 if r47 <= 1e-12 else 0.0)
+    r14 = (1.0 if r14 <= 1e-36 else 0.0)
+    r63 = (1.0 if r63 <= 1e-36 else 0.0)
+    r22 = r58*r66 - r52*r54
+    r54 = r52*r66 + r58*r54
+    r58 = (r22*r38 + r54*r37 if r67 else r58)
+    r54 = (r56*r54*r38 - r56*r22*r37 if r67 else r57)
+    r40 = (1.0 if r40 <= 1e-36 else 0.0)
+    r20 = (1.0 if r20 <= 1e-36 else 0.0)
+    r22 = r8*r21 - r72*r5
+    r5 = r72*r21 + r8*r5
+    r8 = (r22*r38 + r5*r37 if r68 else r8)
+    r5 = (r49*r5*r38 - r49*r22*r37 if r68 else r70)
+    r22 = (1.0 if r53 <= 2.77909737890625e-14 else 0.0)
+    r53 = (1.0 if r53 <= 2.77909737890625e-20 else 0.0)
+    r12 = math.atan2(r2, r12)
+    r2 = math.atan2(r48, r45)
+    r54 = math.atan2(r54, r58)
+    r58 = (1.0 if r41 <= 4.964341263893691e-37 else 0.0)
+    r41 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r41 else r41))
+    r44 = (1.0 if r61 else r44*r41)
+    r41 = (0.0 if r61 else r42*r41)
+    r61 = r33*r44 + r9*r41
+    r42 = r9*r44 - r33*r41
+    r37 = r34*r61 + r64*r42
+    r42 = r34*r42 - r64*r61
+    r41 = math.atan2(r41, r44)
+    r44 = math.atan2(r64, r34)
+    r42 = math.atan2(r42, r37)
+    r58 = (_m26 if (_m26 := (_m25 if (_m25 := (_m24 if (_m24 := (_m23 if (_m23 := (_m22 if (_m22 := (r14 if r14 >= r63 else r63 if r63 >= r14 else math.nan)) >= r22 else r22 if r22 >= _m22 else math.nan)) >= r58 else r58 if r58 >= _m23 else math.nan)) >= r16 else r16 if r16 >= _m24 else math.nan)) >= r30 else r30 if r30 >= _m25 else math.nan)) >= r47 else r47 if r47 >= _m26 else math.nan)
+    r37 = (1.0 if r55 <= 4.964341263893691e-37 else 0.0)
+    r55 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r55 else r55))
+    r59 = (1.0 if r25 else r59*r55)
+    r55 = (0.0 if r25 else r13*r55)
+    r25 = r33*r59 + r9*r55
+    r9 = r9*r59 - r33*r55
+    r33 = r34*r25 - r64*r9
+    r9 = r34*r9 + r64*r25
+    r55 = math.atan2(r55, r59)
+    r64 = math.atan2(-r64, r34)
+    r9 = math.atan2(r9, r33)
+    r37 = (_m31 if (_m31 := (_m30 if (_m30 := (_m29 if (_m29 := (_m28 if (_m28 := (_m27 if (_m27 := (r14 if r14 >= r63 else r63 if r63 >= r14 else math.nan)) >= r22 else r22 if r22 >= _m27 else math.nan)) >= r37 else r37 if r37 >= _m28 else math.nan)) >= r16 else r16 if r16 >= _m29 else math.nan)) >= r30 else r30 if r30 >= _m30 else math.nan)) >= r47 else r47 if r47 >= _m31 else math.nan)
+    r22 = (1.0 if r31 <= 2.77909737890625e-14 else 0.0)
+    r31 = (1.0 if r31 <= 2.77909737890625e-20 else 0.0)
+    r45 = math.atan2(-r48, r45)
+    r5 = math.atan2(r5, r8)
+    r8 = (1.0 if r77 <= 4.964341263893691e-37 else 0.0)
+    r77 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r77 else r77))
+    r75 = (1.0 if r74 else r75*r77)
+    r77 = (0.0 if r74 else r76*r77)
+    r74 = r65*r75 + r50*r77
+    r76 = r50*r75 - r65*r77
+    r48 = r69*r74 + r73*r76
+    r76 = r69*r76 - r73*r74
+    r77 = math.atan2(r77, r75)
+    r75 = math.atan2(r73, r69)
+    r76 = math.atan2(r76, r48)
+    r8 = (_m36 if (_m36 := (_m35 if (_m35 := (_m34 if (_m34 := (_m33 if (_m33 := (_m32 if (_m32 := (r40 if r40 >= r20 else r20 if r20 >= r40 else math.nan)) >= r22 else r22 if r22 >= _m32 else math.nan)) >= r8 else r8 if r8 >= _m33 else math.nan)) >= r16 else r16 if r16 >= _m34 else math.nan)) >= r30 else r30 if r30 >= _m35 else math.nan)) >= r47 else r47 if r47 >= _m36 else math.nan)
+    r48 = (1.0 if r51 <= 4.964341263893691e-37 else 0.0)
+    r51 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r51 else r51))
+    r71 = (1.0 if r15 else r71*r51)
+    r51 = (0.0 if r15 else r39*r51)
+    r15 = r65*r71 + r50*r51
+    r50 = r50*r71 - r65*r51
+    r65 = r69*r15 - r73*r50
+    r50 = r69*r50 + r73*r15
+    r51 = math.atan2(r51, r71)
+    r73 = math.atan2(-r73, r69)
+    r50 = math.atan2(r50, r65)
+    r48 = (_m41 if (_m41 := (_m40 if (_m40 := (_m39 if (_m39 := (_m38 if (_m38 := (_m37 if (_m37 := (r40 if r40 >= r20 else r20 if r20 >= r40 else math.nan)) >= r22 else r22 if r22 >= _m37 else math.nan)) >= r48 else r48 if r48 >= _m38 else math.nan)) >= r16 else r16 if r16 >= _m39 else math.nan)) >= r30 else r30 if r30 >= _m40 else math.nan)) >= r47 else r47 if r47 >= _m41 else math.nan)
+    r82 = (1.0 if r82 <= 1e-12 else 0.0)
+    r10 = (1.0 if r10 <= 1e-36 else 0.0)
+    r100 = (1.0 if r100 <= 1e-36 else 0.0)
+    r22 = r97*r36 - r87*r98
+    r98 = r87*r36 + r97*r98
+    r97 = (r43*r22 + r19*r98 if r104 else r97)
+    r98 = (r91*r43*r98 - r91*r19*r22 if r104 else r94)
+    r80 = (1.0 if r80 <= 1e-36 else 0.0)
+    r3 = (1.0 if r3 <= 1e-36 else 0.0)
+    r22 = r92*r28 - r109*r6
+    r6 = r109*r28 + r92*r6
+    r92 = (r43*r22 + r19*r6 if r105 else r92)
+    r6 = (r84*r43*r6 - r84*r19*r22 if r105 else r107)
+    r22 = (1.0 if r90 <= 2.77909737890625e-14 else 0.0)
+    r90 = (1.0 if r90 <= 2.77909737890625e-20 else 0.0)
+    r27 = math.atan2(r27, r17)
+    r17 = math.atan2(r83, r29)
+    r98 = math.atan2(r98, r97)
+    r97 = (1.0 if r0 <= 4.964341263893691e-37 else 0.0)
+    r0 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r0 else r0))
+    r81 = (1.0 if r95 else r81*r0)
+    r0 = (0.0 if r95 else r18*r0)
+    r95 = r62*r81 + r89*r0
+    r18 = r89*r81 - r62*r0
+    r19 = r103*r95 + r96*r18
+    r18 = r103*r18 - r96*r95
+    r0 = math.atan2(r0, r81)
+    r81 = math.atan2(r96, r103)
+    r18 = math.atan2(r18, r19)
+    r97 = (_m46 if (_m46 := (_m45 if (_m45 := (_m44 if (_m44 := (_m43 if (_m43 := (_m42 if (_m42 := (r16 if r16 >= r82 else r82 if r82 >= r16 else math.nan)) >= r10 else r10 if r10 >= _m42 else math.nan)) >= r100 else r100 if r100 >= _m43 else math.nan)) >= r30 else r30 if r30 >= _m44 else math.nan)) >= r22 else r22 if r22 >= _m45 else math.nan)) >= r97 else r97 if r97 >= _m46 else math.nan)
+    r19 = (1.0 if r7 <= 4.964341263893691e-37 else 0.0)
+    r7 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r7 else r7))
+    r1 = (1.0 if r23 else r1*r7)
+    r7 = (0.0 if r23 else r99*r7)
+    r23 = r62*r1 + r89*r7
+    r89 = r89*r1 - r62*r7
+    r62 = r103*r23 - r96*r89
+    r89 = r103*r89 + r96*r23
+    r7 = math.atan2(r7, r1)
+    r96 = math.atan2(-r96, r103)
+    r89 = math.atan2(r89, r62)
+    r19 = (_m51 if (_m51 := (_m50 if (_m50 := (_m49 if (_m49 := (_m48 if (_m48 := (_m47 if (_m47 := (r16 if r16 >= r82 else r82 if r82 >= r16 else math.nan)) >= r10 else r10 if r10 >= _m47 else math.nan)) >= r100 else r100 if r100 >= _m48 else math.nan)) >= r30 else r30 if r30 >= _m49 else math.nan)) >= r22 else r22 if r22 >= _m50 else math.nan)) >= r19 else r19 if r19 >= _m51 else math.nan)
+    r22 = (1.0 if r32 <= 2.77909737890625e-14 else 0.0)
+    r32 = (1.0 if r32 <= 2.77909737890625e-20 else 0.0)
+    r29 = math.atan2(-r83, r29)
+    r6 = math.atan2(r6, r92)
+    r92 = (1.0 if r114 <= 4.964341263893691e-37 else 0.0)
+    r114 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r114 else r114))
+    r112 = (1.0 if r111 else r112*r114)
+    r114 = (0.0 if r111 else r113*r114)
+    r111 = r102*r112 + r85*r114
+    r113 = r85*r112 - r102*r114
+    r83 = r106*r111 + r110*r113
+    r113 = r106*r113 - r110*r111
+    r114 = math.atan2(r114, r112)
+    r112 = math.atan2(r110, r106)
+    r113 = math.atan2(r113, r83)
+    r92 = (_m56 if (_m56 := (_m55 if (_m55 := (_m54 if (_m54 := (_m53 if (_m53 := (_m52 if (_m52 := (r16 if r16 >= r82 else r82 if r82 >= r16 else math.nan)) >= r80 else r80 if r80 >= _m52 else math.nan)) >= r30 else r30 if r30 >= _m53 else math.nan)) >= r3 else r3 if r3 >= _m54 else math.nan)) >= r22 else r22 if r22 >= _m55 else math.nan)) >= r92 else r92 if r92 >= _m56 else math.nan)
+    r83 = (1.0 if r86 <= 4.964341263893691e-37 else 0.0)
+    r86 = 1.0/math.sqrt((4.964341263893691e-61 if 4.964341263893691e-61 >= r86 else r86))
+    r108 = (1.0 if r93 else r108*r86)
+    r86 = (0.0 if r93 else r79*r86)
+    r93 = r102*r108 + r85*r86
+    r85 = r85*r108 - r102*r86
+    r102 = r106*r93 - r110*r85
+    r85 = r106*r85 + r110*r93
+    r86 = math.atan2(r86, r108)
+    r110 = math.atan2(-r110, r106)
+    r85 = math.atan2(r85, r102)
+    r83 = (_m61 if (_m61 := (_m60 if (_m60 := (_m59 if (_m59 := (_m58 if (_m58 := (_m57 if (_m57 := (r16 if r16 >= r82 else r82 if r82 >= r16 else math.nan)) >= r80 else r80 if r80 >= _m57 else math.nan)) >= r30 else r30 if r30 >= _m58 else math.nan)) >= r3 else r3 if r3 >= _m59 else math.nan)) >= r22 else r22 if r22 >= _m60 else math.nan)) >= r83 else r83 if r83 >= _m61 else math.nan)
+    return _PACK_IK(
+        r12,
+        r41,
+        r44,
+        r42,
+        r2,
+        r54,
+        r12,
+        r55,
+        r64,
+        r9,
+        r2,
+        r54,
+        r12,
+        r77,
+        r75,
+        r76,
+        r45,
+        r5,
+        r12,
+        r51,
+        r73,
+        r50,
+        r45,
+        r5,
+        r27,
+        r0,
+        r81,
+        r18,
+        r17,
+        r98,
+        r27,
+        r7,
+        r96,
+        r89,
+        r17,
+        r98,
+        r27,
+        r114,
+        r112,
+        r113,
+        r29,
+        r6,
+        r27,
+        r86,
+        r110,
+        r85,
+        r29,
+        r6,
+        r60 + 4.0*r58,
+        r60 + 4.0*r37,
+        r35 + 4.0*r8,
+        r35 + 4.0*r48,
+        r101 + 4.0*r97,
+        r101 + 4.0*r19,
+        r78 + 4.0*r92,
+        r78 + 4.0*r83,
         1.0,
-        1.0 - v162,
-        t210,
-        t210*(1.0 - v230),
-        t211,
-        t211*(1.0 - v399),
-        t212,
-        t212*(1.0 - v467),
-        (0.0 if (abs(v0 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
-    ]
+        1.0 - r53,
+        r26,
+        r26*(1.0 - r31),
+        r11,
+        r11*(1.0 - r90),
+        r46,
+        r46*(1.0 - r32),
+        (0.0 if (abs(r4 - 1.0) <= 2e-06) and (abs(px) + abs(py) + abs(pz) < 839393.1236798406) else 1.0),
+    )
 
 
 # ops: mul=12 add=26 neg=4 div=8 sqrt=4 trig=0 cmp=5
@@ -5980,11 +6113,13 @@ _IK = {"dh": _ik_dh, "poe": _ik_poe, "quaternion": _ik_quaternion, "dualquat": _
 _IK1 = {"dh": _ik_dh_1, "poe": _ik_poe_1, "quaternion": _ik_quaternion_1, "dualquat": _ik_dualquat_1}
 #: where the IK functions' outputs lie: q, flags, ok, rejected
 _Q = slice(0, 48)
-_Q_ROWS = [slice(k * N_JOINTS, (k + 1) * N_JOINTS) for k in range(MAX_SOLUTIONS)]
-_NAN_ROW = [math.nan] * N_JOINTS
 _FLAGS = slice(48, 56)
 _OK = slice(56, 64)
 _BAD = 64
+#: a one-point IK function's output list as float64 bytes (np.frombuffer of them
+#: takes a third of np.array's time on the list)
+_IK_STRUCT = struct.Struct(f"{_BAD + 1}d")
+_PACK_IK = _IK_STRUCT.pack
 
 
 #: q (..., MAX_SOLUTIONS, N_JOINTS), NaN where a branch does not exist;
@@ -6062,26 +6197,18 @@ def _limited_copies(q, valid):
     return v.reshape(q.shape[:-2] + (MAX_LIMITED_SOLUTIONS, N_JOINTS)), ok.reshape(q.shape[:-2] + (MAX_LIMITED_SOLUTIONS,))
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=1 (atan2=1)
-def _atan2(y, x):
-    """atan2 of two floats for the one-pose path, rounded as the array path's
-    np.arctan2 rounds (NumPy's vectorised arctan2 and math.atan2 can differ in
-    the last bit, which would reorder tied solutions between the two paths);
-    a one-point function whose atan2 calls do not depend on one another makes
-    them in one np.arctan2 of two lists instead."""
-    return float(np.arctan2(y, x))
-
-
-# ops: mul=1 add=2 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls np.max, np.floor, np.sum over the joints and np.lexsort)
+# ops: mul=2 add=3 neg=0 div=0 sqrt=0 trig=0 cmp=1 (calls np.max, np.floor, np.sum over the joints and np.lexsort)
 def _by_move(q, valid, seed):
     """Slot order (..., slots): the valid solutions first, by their largest
-    single-joint move max |q - seed| (to 1e-9 rad), then by the sum of the moves, then by slot."""
+    single-joint move max |q - seed|, then by the sum of the moves (both to
+    1e-9 rad), then by slot."""
     s = seed[..., None, :]
     d = np.abs(q - s)
     # moves equal to 1e-9 rad are a tie (a joint shared by two branches comes out of
-    # their two expressions a few ulp apart): the same key as the C's _ik_nearest
+    # their two expressions a few ulp apart; two copies of a solution 2 pi apart in
+    # two joints, in opposite directions, have the same sum): the C's _ik_nearest's key
     move = np.where(valid, np.floor(d.max(axis=-1) * 1e9 + 0.5), np.inf)
-    total = np.where(valid, d.sum(axis=-1), np.inf)
+    total = np.where(valid, np.floor(d.sum(axis=-1) * 1e9 + 0.5), np.inf)
     return np.lexsort((total, move), axis=-1)
 
 
@@ -6121,12 +6248,14 @@ def _limits_and_seed(res, within_limits, seed):
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=3 (builds the four rows of booleans)
-def _slot_pattern(v):
+def _slot_pattern(out):
     """What ik() makes of a one-point output's flags, valid indicators and
     rejected flag: ((4, MAX_SOLUTIONS) valid, exact, least_squares, singular
-    rows, read-only; the q rows of the slots that are not valid; rejected), kept
-    for reuse by v[_TAIL] (at most 512 patterns); None when a valid slot's flag
-    is not a number (the array path decides)."""
+    rows, read-only; a (MAX_SOLUTIONS,) mask of the slots that are not valid, or
+    None when all are; rejected), kept for reuse by out[_TAIL_BYTES] (at most
+    512 patterns); None when a valid slot's flag is not a number (the array path
+    decides)."""
+    v = _IK_STRUCT.unpack(out)
     rejected = v[_BAD] != 0.0
     valid = [o == 1.0 and not rejected for o in v[_OK]]
     try:
@@ -6135,16 +6264,16 @@ def _slot_pattern(v):
         return None
     b = np.array([valid] + [[f & k != 0 for f in flags] for k in (1, 2, 4)])
     b.flags.writeable = False
-    out = b, [r for r, g in zip(_Q_ROWS, valid) if not g], np.True_ if rejected else np.False_
+    pat = b, None if all(valid) else ~b[0], np.True_ if rejected else np.False_
     if len(_SLOT_PATTERNS) < 512:
-        _SLOT_PATTERNS[tuple(v[_TAIL])] = out
-    return out
+        _SLOT_PATTERNS[out[_TAIL_BYTES]] = pat
+    return pat
 
 
-#: _slot_pattern's results by the one-point output's v[_TAIL] (flags, valid
-#: indicators, rejected flag)
+#: _slot_pattern's results by the bytes of the one-point output's flags, valid
+#: indicators and rejected flag
 _SLOT_PATTERNS = {}
-_TAIL = slice(min(_FLAGS.start, _OK.start, _BAD), None)
+_TAIL_BYTES = slice(8 * min(_FLAGS.start, _OK.start, _BAD), None)
 _SHAPE = (MAX_SOLUTIONS, N_JOINTS)
 
 
@@ -6153,20 +6282,20 @@ def _ik_one(pose, form):
     """One pose (7,) through the one-point function, as ik() returns it; None
     when math raised (the pose then goes through the array function)."""
     try:
-        v = _IK1[form](*pose.tolist())
+        out = _IK1[form](*pose.tolist())
     except _MATH_ERRORS:
         return None
-    pat = _SLOT_PATTERNS.get(tuple(v[_TAIL]))
+    pat = _SLOT_PATTERNS.get(out[_TAIL_BYTES])
     if pat is None:
-        pat = _slot_pattern(v)
+        pat = _slot_pattern(out)
         if pat is None:
             return None
-    b, nan_rows, rejected = pat
-    q = v[_Q]
-    for r in nan_rows:
-        q[r] = _NAN_ROW
+    b, invalid, rejected = pat
+    q = np.frombuffer(bytearray(out))[_Q].reshape(_SHAPE)
+    if invalid is not None:
+        q[invalid] = math.nan
     b = b.copy()
-    return IKSolutions(np.array(q).reshape(_SHAPE), b[0], b[1], b[2], b[3], rejected)
+    return IKSolutions(q, b[0], b[1], b[2], b[3], rejected)
 
 
 # ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 (calls _rigid_matrix_pose, _ik_one or the formulation's _ik_*, _limits_and_seed)
@@ -6231,7 +6360,7 @@ def ik(pose, form=None, *, within_limits=False, seed=None):
     revolute angles are taken as their copy nearest the seed (within_limits: for
     the joints without limits) and the valid solutions are packed first, nearest
     first by their largest single-joint move max |q - seed| (to 1e-9 rad; ties: the smaller sum
-    of the moves, then the slot order); a seed with NaN/inf leaves no valid
+    of the moves to 1e-9 rad, then the slot order); a seed with NaN/inf leaves no valid
     solution for its pose (the C ik_nearest returns -1).  exact, least_squares,
     singular are those of the branch a solution comes from."""
     pose = np.asarray(pose, dtype=float)
