@@ -65,7 +65,7 @@ def _check(m, old, P):
         batch = m.ik(P, form)
         same, dq = 0, 0.0
         for k, p in enumerate(P):
-            one, row = m.ik(p, form), [a[k] for a in batch]
+            one, row = m.ik(p, form), type(batch)(*[a[k] for a in batch])
             same += _bitwise(one, row)
             assert all(np.array_equal(x, y) for x, y in zip(one[1:], row[1:])), (form, k)
             assert np.array_equal(np.isnan(one.q), np.isnan(row.q)), (form, k)
