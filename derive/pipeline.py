@@ -281,10 +281,29 @@ def ik(robot: RobotLike, form: str = "poe", *, symbolic: bool = False) -> IKDeri
     return IKDerivation(r, form, symbolic, pl, derive_ik(r, form, symbolic=symbolic))
 
 
-def _explain_free(r: Robot, free: str, geometry: str) -> str:
-    """--explain with --free: the free joint, the family check, the chain's plan."""
-    from .ik.free import free_chain
-    fc = free_chain(r, free)
+def _explain_free(r: Robot, free: str, geometry: str, method: str = "auto") -> str:
+    """--explain with --free: the free joint, the family check, the chain's plan (or,
+    at an end joint without a closed form, the general method's plan of the chain)."""
+    from .ik.free import chain_at, free_chain, free_index, reduce_chain
+    try:
+        if method == "general":
+            raise RobotError(r.name, "--free", "--method general")
+        fc = free_chain(r, free)
+    except RobotError as e:
+        from .ik.families.general_6r import general_reason
+        from .ik.plan import plan_general
+        from .ik.structure import analyse
+        i = free_index(r, free)
+        chain = chain_at(reduce_chain(r, i), 0.0)
+        if i not in (0, r.n - 1) or general_reason(analyse(chain)) is not None:
+            raise
+        arm = ", ".join(str(k + 1) for k in range(r.n) if k != i)
+        why = "forced by --method general" if method == "general" else e.problem
+        return "\n".join([
+            f"free joint: {printable(free, 60)} (joint {i + 1}), a run-time input at an end of the chain: the "
+            f"other joints' axes do not move with it; their 6R chain (the arm's joints {arm}) is solved by "
+            f"the general 6R method for the target moved by it ({why})",
+            plan_general(chain).explain(), geometry])
     theta = 0.0 if fc.index in (0, r.n - 1) else fc.samples[1][0]
     from .ik.derive_ik import explain_generated
     from .ik.plan import plan
@@ -317,8 +336,17 @@ def _suggest_free(r: Robot) -> str:
         head = (f"no IK plan without a free joint (7 joints); suggested: --free {printable(best, 40)} "
                 f"({why})")
     else:
+        from .ik.families.general_6r import general_reason
+        from .ik.free import chain_at, reduce_chain
+        from .ik.structure import analyse
         head = ("no IK plan (7 joints): no joint, held free, leaves a 6R chain of one closed-form family "
                 "with a generated IK")
+        end = next((i for i in (r.n - 1, 0) if r.joints[i].revolute
+                    and general_reason(analyse(chain_at(reduce_chain(r, i), 0.0))) is None), None)
+        if end is not None:
+            head += (f"; suggested: --free {printable(r.joints[end].name, 40)} (a joint at an end of the chain: "
+                     "the general 6R method solves the other joints' chain, whose axes do not move with it, "
+                     "for the target moved by it)")
     return "\n".join([head] + lines)
 
 
@@ -337,7 +365,7 @@ def explain(robot: RobotLike, method: str = "auto", free: str = None) -> tuple:
     geometry = ("geometry as written (--exact-geometry): no round-off snapped"
                 if "--exact-geometry" in r.load_args else explain_geometry(r))
     if free is not None:
-        return _explain_free(r, free, geometry), True
+        return _explain_free(r, free, geometry, method), True
     if r.n == 7 and method == "auto":
         return analyse(r).describe() + "\n" + _suggest_free(r) + "\n" + geometry, False
     try:
@@ -386,9 +414,10 @@ def regenerate_command(r: Robot, *, forms=None, symbolic=False, angle_sums=False
 METHODS = ("auto", "general")
 
 
-def _general_or_note(r: Robot, why: RobotError, symbolic: bool, method: str, progress) -> tuple:
+def _general_or_note(r: Robot, why: RobotError, symbolic: bool, method: str, progress, free=None) -> tuple:
     """``((plan, fill program) or None, note)``: the general 6R IK of ``r`` when no closed-form
-    family applies (``why``) or ``method`` is ``"general"``, else why IK is not generated."""
+    family applies (``why``) or ``method`` is ``"general"``, else why IK is not generated.
+    ``free``: (7-joint arm, its free end joint) whose 6R chain ``r`` is (general_fill's)."""
     from .ik.families.general_6r import general_reason
     from .ik.plan import plan_general
     from .ik.programs.general_6r import general_fill
@@ -404,11 +433,28 @@ def _general_or_note(r: Robot, why: RobotError, symbolic: bool, method: str, pro
         pl = plan_general(r, progress)
     except RobotError as e:  # the elimination failed its generation-time checks: FK only
         return None, f"IK not generated: {closed}general 6R method: {e}"
-    fill = general_fill(pl)
+    fill = general_fill(pl, free=free)
     _stage(progress, f"IK general_6r: elimination derived ({pl.general.seconds:.2f} s), fill program, CSE", t)
     note = (f"IK: general_6r method ({closed}variable θ{pl.general.variable}, lift {pl.general.lift}): "
             f"ik() in the NumPy module {r.c_name}.py and {r.c_name}_ik() in the C {r.c_name}.c")
     return (pl, fill), note
+
+
+def _free_general(r: Robot, free: str, why: RobotError, method: str, progress) -> tuple:
+    """(index of the free joint, (plan, fill program)): the general 6R method for the chain of
+    the other joints of the 7-joint ``r`` with its end joint ``free`` free, the fill program
+    taking the free joint's angle (the target moved by it); ``why`` raised again when ``free``
+    is not at an end of the chain or the method does not apply."""
+    from .ik.free import chain_at, free_index, reduce_chain
+    i = free_index(r, free)
+    if i not in (0, r.n - 1):
+        raise why
+    chain = chain_at(reduce_chain(r, i), 0.0)
+    found, note = _general_or_note(chain, why, False, "general", progress, free=(r, i))
+    if found is None:
+        raise RobotError(why.source, why.where, f"{why.problem}; the general 6R method: "
+                         f"{note[len('IK not generated: '):]}")
+    return i, found
 
 
 def _stage(progress, text, t0):
@@ -494,21 +540,31 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
     _check_symbolic(r, symbolic)
     if method not in METHODS:
         raise RobotError("--method", "", f"unknown method {method!r} (expected {', '.join(METHODS)})")
-    ik_forms, ik_note, general, free_chain = (), "", None, None
+    ik_forms, ik_note, general, free_chain, free_at = (), "", None, None, None
     if free is not None:
         from .ik.free import free_chain as make_free_chain
         why = ("--no-ik" if not ik else "--symbolic" if symbolic else
-               f"--method {method}" if method != "auto" else
                "--emit latex (the document has no free-joint IK yet)" if {"latex", "listing"} & set(emit) else "")
         if why:
             raise RobotError(shown, "--free", f"not with {why}")
         t = time.perf_counter()
-        free_chain = make_free_chain(r, free)
-        _stage(progress, f"free joint {printable(free, 60)}: family {free_chain.family} at every sample", t)
-        from .ik.derive_ik import IK_FORMS as all_ik
-        ik_forms = tuple(f for f in all_ik if f != "dh" and f in use)
-        if not ik_forms:
-            raise RobotError(shown, "--free", f"none of the formulations {', '.join(use)} has IK for it")
+        try:
+            if method == "general":
+                raise RobotError(shown, "--free", "--method general")
+            free_chain = make_free_chain(r, free)
+        except RobotError as e:
+            # no closed form for every value: at an end of the chain the other joints' axes
+            # stay put and the general 6R method solves their chain for the moved target
+            free_at, general = _free_general(r, free, e, method, progress)
+            ik_note = (f"IK: general_6r method for the 6R chain of the joints other than the free "
+                       f"{printable(free, 60)} ({'--method general' if method == 'general' else e.problem})")
+        else:
+            free_at = free_chain.index
+            _stage(progress, f"free joint {printable(free, 60)}: family {free_chain.family} at every sample", t)
+            from .ik.derive_ik import IK_FORMS as all_ik
+            ik_forms = tuple(f for f in all_ik if f != "dh" and f in use)
+            if not ik_forms:
+                raise RobotError(shown, "--free", f"none of the formulations {', '.join(use)} has IK for it")
     if ik and free is None:
         from .ik.derive_ik import available_ik_forms as ik_available, has_program
         from .ik.plan import plan
@@ -552,11 +608,9 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
     paths = []
     if "code" in emit or "ikfast" in emit:  # the IKFast file includes <name>.c and .h
         paths += write_robot(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
-                             command=list(command), general=general,
-                             free=None if free_chain is None else free_chain.index)
+                             command=list(command), general=general, free=free_at)
     if "ikfast" in emit:
-        paths.append(write_ikfast(r, out, command=list(command),
-                                  free=None if free_chain is None else free_chain.index))
+        paths.append(write_ikfast(r, out, command=list(command), free=free_at))
     if "latex" in emit or "listing" in emit:
         paths.append(write_latex(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
                                  command=list(command), listing="listing" in emit,

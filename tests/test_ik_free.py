@@ -178,15 +178,18 @@ def test_explain_with_free_says_the_family_holds_at_sampled_values(arm):
     assert has_ik and f"free joint: {arm['free']}" in text and "at every sampled" in text
 
 
-def test_no_family_for_every_value_is_a_clear_error():
+def test_no_family_for_every_value_is_a_clear_error(tmp_path):
     import derive
-    # joint 1 held: axes 5, 6 of the other joints' chain never meet (no spherical wrist or shoulder)
-    with pytest.raises(RobotError, match=r"--free panda_joint1: no closed-form family .* every value"):
-        derive.generate("franka_panda", "/nonexistent-never-written", free="panda_joint1")
+    # joint 2 held: inside the chain the axes after it move with it, and at no sampled value do
+    # the other joints' axes form one closed-form family (an end joint would get the general
+    # method, tests/test_ik_free_general.py)
+    with pytest.raises(RobotError, match=r"--free panda_joint2: no closed-form family .* every value"):
+        derive.generate("franka_panda", tmp_path, free="panda_joint2")
     with pytest.raises(RobotError, match="no joint named"):
-        derive.generate("franka_panda", "/nonexistent-never-written", free="elbow")
+        derive.generate("franka_panda", tmp_path, free="elbow")
     with pytest.raises(RobotError, match="7-joint arm"):
-        derive.generate("ur5", "/nonexistent-never-written", free="elbow_joint")
+        derive.generate("ur5", tmp_path, free="elbow_joint")
+    assert not any(tmp_path.iterdir())
 
 
 #: test_ikfast.py's driver head (the plugin template's includes, namespace and enum), then a main

@@ -36,6 +36,7 @@ from ..fk import _meet
 from ..program import Builder, Names, Output, Program, cse
 from ..robot import Robot, RobotError
 from .algebras import ALGEBRAS, DHWrist
+from .free_target import free_target
 from .near import EXACT_TOL
 from .plan import FAMILY_FIRST_THREE_PARALLEL, FAMILY_SPHERICAL, FAMILY_THREE_PARALLEL, \
     FAMILY_THREE_PARALLEL_SKEW, PARALLEL_56_FAMILIES, plan as make_plan
@@ -229,13 +230,6 @@ def _derive_target(b, robot: Robot, pl, form: str, target, symbolic: bool):
     return _derive_body(b, robot, pl, form, list(target), symbolic)
 
 
-def _compose(a, b):
-    """Rigid transforms as (quaternion, translation): a · b (a's quaternion unit)."""
-    from ..algebra.quaternion import qmul, qrotate
-    (qa, ta), (qb, tb) = a, b
-    return qmul(qa, qb), tuple(x + y for x, y in zip(ta, qrotate(qa, tb)))
-
-
 def derive_free_ik(fc, form: str = "poe") -> Program:
     """The IK program of a 7-joint arm with joint ``fc.index`` free (free.py).
 
@@ -246,36 +240,12 @@ def derive_free_ik(fc, form: str = "poe") -> Program:
     Inside the chain the axes after it move with θ: the chain is derived with
     ĉ, ŝ as symbols (as link lengths with ``--symbolic``).  Outputs as
     :func:`derive_ik`'s, with 7 angles per solution."""
-    from ..algebra.quaternion import qconj, qrotate
-    from ..program import Assign
     robot, i = fc.robot, fc.index
-    theta = sp.Symbol(f"theta{i + 1}", real=True)
-    ch, sh = fc.symbols
     b = Builder()
-    b.stmts += [Assign(ch, sp.cos(theta / 2)), Assign(sh, sp.sin(theta / 2))]
     pose = [sp.Symbol(n, real=True) for n in ("px", "py", "pz", "qw", "qx", "qy", "qz")]
-    T = (tuple(pose[3:]), tuple(pose[:3]))
-    r = robot.numeric()
-    k, pf = tuple(r.joints[i].axis), tuple(r.joints[i].point)
-    q_minus = (ch, -sh * k[0], -sh * k[1], -sh * k[2])
-    e_minus = (q_minus, tuple(a - c for a, c in zip(pf, qrotate(q_minus, pf))))  # e^{−ξθ}
+    theta, target = free_target(b, robot, i, pose, fc.symbols)
     end = i in (0, robot.n - 1)
     chain = fc.at(0.0) if end else fc.chain
-    b.section(r"the free joint's half angle $\hat c, \hat s$ and the 6R chain's target")
-    if i == robot.n - 1:
-        qM, tM = tuple(r.home_orientation), tuple(r.home_position)
-        Minv = (qconj(qM), tuple(-x for x in qrotate(qconj(qM), tM)))
-        H = _compose(_compose(Minv, e_minus), (qM, tM))  # constant but for ĉ, ŝ
-        n2 = sum(x * x for x in T[0])
-        inv_n2 = b.s(1 / sp.Max(n2, sp.Rational(1, 2)))
-        qT = b.vec(sp.expand(x) for x in _compose((T[0], (0, 0, 0)), (H[0], (0, 0, 0)))[0])
-        tT = b.vec(sp.expand(a + inv_n2 * c) for a, c in zip(T[1], qrotate(T[0], H[1])))
-        target = list(tT) + list(qT)
-    elif i == 0:
-        qT, tT = _compose(e_minus, T)
-        target = list(b.vec(sp.expand(x) for x in tT)) + list(b.vec(sp.expand(x) for x in qT))
-    else:
-        target = pose
     pl = make_plan(fc.at(0.0) if end else fc.at(fc.samples[1][0]))
     qout, flags, valids, n2 = _derive_target(b, chain, pl, form, target, not end)
     rows = [qout[j:j + 6] for j in range(0, len(qout), 6)]

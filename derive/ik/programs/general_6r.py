@@ -14,15 +14,25 @@ def _f(x: float):
     return sp.Float(float(x), 17)
 
 
-def general_fill(pl) -> Program:
+def general_fill(pl, free=None) -> Program:
     """Program ``ik_general_fill``: pose (x, y, z, qw, qx, qy, qz) -> ``qv`` (14 × 9, row major:
     equation, X12 monomial) and ``T`` (the target's rotation, normalised by |q|², row major, and
-    position: 12)."""
+    position: 12).  ``free`` = (7-joint robot, index of its free joint at an end of the chain):
+    ``pl`` is the plan of the 6R chain of the other joints, the program's second input ``free``
+    (the free joint's angle) and its target the chain's (free_target.py)."""
     el = pl.general
     K, Pp, M = pl.arrays
     b = Builder()
     pose = [sp.Symbol(n, real=True) for n in ("px", "py", "pz", "qw", "qx", "qy", "qz")]
-    px, py, pz, w, x, y, z = pose
+    inputs = [("pose", pose)]
+    target = pose
+    if free is not None:
+        from ..free import FREE_SYMBOLS
+        from ..free_target import free_target
+        robot, i = free
+        theta, target = free_target(b, robot, i, pose, FREE_SYMBOLS)
+        inputs.append(("free", [theta]))
+    px, py, pz, w, x, y, z = target
     b.section(r"target rotation $R$ from the quaternion (divided by $|q|^2$), $g = T M^{-1}$")
     inv = b.s(1 / (w * w + x * x + y * y + z * z))
     R = [[w * w + x * x - y * y - z * z, 2 * (x * y - w * z), 2 * (x * z + w * y)],
@@ -52,7 +62,7 @@ def general_fill(pl) -> Program:
         for n in range(9):
             qv.append(b.s(sum(_f(c) * mono[tuple(e)] for c, e in zip(el.Q[r, n], el.exponents) if c != 0.0)))
     Tout = [R[i][j] for i in range(3) for j in range(3)] + list(t)
-    prog = Program(name="ik_general_fill", inputs=[("pose", pose)], statements=b.stmts,
+    prog = Program(name="ik_general_fill", inputs=inputs, statements=b.stmts,
                    outputs=[Output("qv", qv), Output("T", Tout)],
                    doc="general 6R IK: the pose's right side Qv (14 x 9) and the target (R, t)")
     steps = b.steps()
