@@ -419,6 +419,7 @@ def _general_or_note(r: Robot, why: RobotError, symbolic: bool, method: str, pro
     family applies (``why``) or ``method`` is ``"general"``, else why IK is not generated.
     ``free``: (7-joint arm, its free end joint) whose 6R chain ``r`` is (general_fill's)."""
     from .ik.families.general_6r import general_reason
+    from .ik.general_check import ROUND_TRIP_MIN, round_trip
     from .ik.plan import plan_general
     from .ik.programs.general_6r import general_fill
     from .ik.structure import analyse
@@ -433,6 +434,12 @@ def _general_or_note(r: Robot, why: RobotError, symbolic: bool, method: str, pro
         pl = plan_general(r, progress)
     except RobotError as e:  # the elimination failed its generation-time checks: FK only
         return None, f"IK not generated: {closed}general 6R method: {e}"
+    found, tried, missed = round_trip(pl, r)
+    if found < ROUND_TRIP_MIN * tried:
+        return None, (f"IK not generated: {closed}general 6R method: its generation-time round trip "
+                      f"returned the generating joint vector for {found} of {tried} random poses only "
+                      f"(e.g. not for q = {', '.join(f'{x:.4g}' for x in missed)}): the elimination "
+                      "loses solutions on this arm")
     fill = general_fill(pl, free=free)
     _stage(progress, f"IK general_6r: elimination derived ({pl.general.seconds:.2f} s), fill program, CSE", t)
     note = (f"IK: general_6r method ({closed}variable θ{pl.general.variable}, lift {pl.general.lift}): "
@@ -452,8 +459,7 @@ def _free_general(r: Robot, free: str, why: RobotError, method: str, progress) -
     chain = chain_at(reduce_chain(r, i), 0.0)
     found, note = _general_or_note(chain, why, False, "general", progress, free=(r, i))
     if found is None:
-        raise RobotError(why.source, why.where, f"{why.problem}; the general 6R method: "
-                         f"{note[len('IK not generated: '):]}")
+        raise RobotError(why.source, why.where, f"{why.problem}; {note[len('IK not generated: '):]}")
     return i, found
 
 
@@ -558,6 +564,8 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
             free_at, general = _free_general(r, free, e, method, progress)
             ik_note = (f"IK: general_6r method for the 6R chain of the joints other than the free "
                        f"{printable(free, 60)} ({'--method general' if method == 'general' else e.problem})")
+            if progress is not None:
+                progress(f"[derive] {ik_note}")
         else:
             free_at = free_chain.index
             _stage(progress, f"free joint {printable(free, 60)}: family {free_chain.family} at every sample", t)

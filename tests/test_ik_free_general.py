@@ -125,3 +125,15 @@ def test_explain_suggests_and_explains_the_general_free_joint(arm):
     assert not has_ik and "suggested: --free joint7" in text and "general 6R method" in text
     text, has_ik = derive.explain(arm["robot"], free="joint7")
     assert has_ik and "free joint: joint7" in text and "family: general_6r" in text
+
+
+def test_general_method_that_loses_solutions_is_refused(tmp_path):
+    """The panda's chain of joints 1-6 (axes 1, 3, 5 coincident at home): the elimination passes
+    its algebraic checks but the run time returns the generating q for about 60 % of poses; the
+    generation-time round trip (derive/ik/general_check.py) refuses it with a one-line error and
+    writes nothing."""
+    import derive
+    from derive.robot import RobotError
+    with pytest.raises(RobotError, match=r"round trip returned the generating joint vector for \d+ of 32"):
+        derive.generate("franka_panda", tmp_path, forms=["poe"], free="panda_joint7", method="general")
+    assert not any(tmp_path.iterdir())

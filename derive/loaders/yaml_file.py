@@ -40,7 +40,7 @@ union unsigned void volatile while _Bool _Complex _Imaginary bool true false NUL
 main errno""".split()
 _LIBM = """acos asin atan atan2 cos sin tan cosh sinh tanh exp log log10 pow sqrt ceil floor fabs
 fmod copysign fmax fmin hypot round trunc nan isnan isinf isfinite signbit cbrt""".split()
-_CODE_NAMES = """q p pose m out np math struct collections flags n bad ok fl qs form forms seed free
+_CODE_NAMES = """q p pose m out np math collections flags n bad ok fl qs form forms seed free
 within_limits valid exact least_squares singular px py pz qw qx qy qz derive abs float int
 object len range min max sum type print fk ik fk_matrix pose_to_matrix matrix_to_pose
 IKSolutions batch ndim shape R det finite i orth rejected row what wrong keepdims axis

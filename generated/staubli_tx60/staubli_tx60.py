@@ -5,7 +5,7 @@ each function is preceded by its exact operation counts (the operators in its bo
 """
 import collections
 import math
-import struct
+from struct import Struct as _Struct
 
 import numpy as np
 
@@ -4698,7 +4698,7 @@ _OK = slice(56, 64)
 _BAD = 64
 #: a one-point IK function's output list as float64 bytes (np.frombuffer of them
 #: takes a third of np.array's time on the list)
-_IK_STRUCT = struct.Struct(f"{_BAD + 1}d")
+_IK_STRUCT = _Struct(f"{_BAD + 1}d")
 _PACK_IK = _IK_STRUCT.pack
 
 
