@@ -12,12 +12,29 @@ by the reference FK (max entry of the 4x4 difference) and how many exceed
 1e-10, and the histogram of exact counts per pose.  A 6R arm with no
 closed-form family is the general 6R method's (family ``general_6r``).
 
+``--derive-args "ARGS"``: more arguments for ``python -m derive`` (e.g.
+``"--near-angle-tol 0.01"`` for the tilted UR5 of tests/test_ik_near.py,
+``"--method general"``), also used for the family column.
+
+``--misses``: after the rows, one line per pose whose generating q is not
+returned (default formulation), classified against the many-start solve of
+tests/ik6r_reference.py (600 starts): how many real solutions the arm has
+there (beyond MAX_SOLUTIONS: the slots cannot hold them all), whether two of
+the module's exact solutions are one (two branches converged to one
+solution, another left without a start), the distance from the generating q
+to the nearest other real solution (a pair within ~1e-3 rad: a fold, where
+Newton converges linearly), the smallest singular value of the arm's
+Jacobian at the generating q (translation rows / L; below 0.01, as for a
+tenth of the benchmark's random q of the calibrated UR5 and TX60 of
+tests/test_ik_near.py: next to a singularity, e.g. θ5 near 0 or π) and θ3,
+θ5 of the generating q; then the counts.
+
 ``--reference K``: also the first K poses of each 6R arm against the
 independent many-start numeric solve of tests/ik6r_reference.py: the poses
 where the module's valid, not least-squares solutions (default formulation)
 and the reference's are the same set (each within 1e-6 rad, mod 2π).
 
-    python benchmarks/family_roundtrip.py OUT ROBOT [ROBOT ...] [--n N] [--reference K]
+    python benchmarks/family_roundtrip.py OUT ROBOT [ROBOT ...] [--n N] [--reference K] [--misses] [--derive-args "ARGS"]
 """
 from __future__ import annotations
 
@@ -37,12 +54,13 @@ Q_TOL = 1e-6
 EXACT_TOL = 1e-10
 
 
-def module_of(robot: str, out: Path):
+def module_of(robot: str, out: Path, extra=()):
     from derive.loaders import load
     name = load(robot).c_name
     path = out / name / f"{name}.py"
     if not path.is_file():
-        subprocess.run([sys.executable, "-m", "derive", robot, "--out", str(out), "-q"], cwd=ROOT, check=True)
+        subprocess.run([sys.executable, "-m", "derive", robot, "--out", str(out), "-q", *extra], cwd=ROOT,
+                       check=True)
     spec = importlib.util.spec_from_file_location(f"_roundtrip_{name}", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
@@ -64,12 +82,56 @@ def same_sets(r, mod, T, k: int) -> int:
     return same
 
 
-def roundtrip(robot: str, out: Path, n: int, k: int = 0) -> list:
-    import reference as ref
+def family_of(robot: str, extra=()) -> str:
+    """The IK family (or ``general_6r``) that ``python -m derive ROBOT *extra`` plans."""
+    import argparse
+    from derive.commands.args import add_robot_arguments, load_robot
     from derive.ik.plan import plan_or_general
-    from derive.loaders import load
-    name, mod = module_of(robot, out)
-    family = plan_or_general(load(robot)).family
+    p = add_robot_arguments(argparse.ArgumentParser())
+    p.add_argument("--method", default="auto")
+    a = p.parse_known_args([robot, *extra])[0]
+    return "general_6r" if a.method == "general" else plan_or_general(load_robot(a)).family
+
+
+def _dist(a, b):
+    return np.abs(np.remainder(a - b + math.pi, 2 * math.pi) - math.pi).max(axis=-1)
+
+
+def misses(r, mod, q, T, found) -> list:
+    """The lines of ``--misses`` for the poses where ``found`` is False."""
+    import ik6r_reference as r6
+    axes = np.array([j.axis for j in r.joints])
+    points = np.array([j.point for j in r.joints])
+    idx = np.where(~found)[0]
+    s = mod.ik(__import__("reference").matrix_to_pose(T[idx]))
+    lines, kinds = [], {"more real solutions than MAX_SOLUTIONS": 0, "two exact solutions are one": 0,
+                        "another real solution within 1e-2 rad": 0,
+                        "sigma_min(J) < 0.01 at q (next to a singularity)": 0, "none of these": 0}
+    L = max(1e-3, float(np.max(np.linalg.norm(np.vstack([points, r.M[:3, 3]]), axis=1))))
+    J = r6._fk_and_jacobian(axes, points, r.M, q[idx])[1]
+    J[:, 3:, :] /= L
+    smin = np.linalg.svd(J, compute_uv=False)[:, -1]
+    for m, i in enumerate(idx):
+        sols = r6.solve_all(axes, points, r.M, T[i], starts=600, seed=int(i))
+        ex = s.q[m][s.valid[m] & s.exact[m]]
+        dup = sum(int(_dist(ex[a], ex[b]) < Q_TOL) for a in range(len(ex)) for b in range(a + 1, len(ex)))
+        others = [x for x in sols if _dist(x, q[i]) > Q_TOL]
+        near = min((_dist(x, q[i]) for x in others), default=math.inf)
+        k = ("more real solutions than MAX_SOLUTIONS" if len(sols) > mod.MAX_SOLUTIONS else
+             "two exact solutions are one" if dup else
+             "another real solution within 1e-2 rad" if near < 1e-2 else
+             "sigma_min(J) < 0.01 at q (next to a singularity)" if smin[m] < 0.01 else "none of these")
+        kinds[k] += 1
+        lines.append(f"  pose {i}: θ3 {q[i][2]:+.4f}, θ5 {q[i][4]:+.4f}; real solutions {len(sols)} "
+                     f"(q among them: {r6.contains(sols, q[i])}), exact returned {len(ex)}, duplicate pairs "
+                     f"{dup}, nearest other solution {near:.2g} rad, sigma_min(J) {smin[m]:.2g}: {k}")
+    return lines + [f"  {v} {k}" for k, v in kinds.items()]
+
+
+def roundtrip(robot: str, out: Path, n: int, k: int = 0, extra=(), show_misses=False) -> list:
+    import reference as ref
+    name, mod = module_of(robot, out, extra)
+    family = family_of(robot, extra)
     r = ref.load_robot(robot)
     q = r.sample(n, 1)
     T = r.fk_matrix(q)
@@ -85,6 +147,10 @@ def roundtrip(robot: str, out: Path, n: int, k: int = 0) -> list:
         hist = np.bincount(ex.sum(axis=-1), minlength=mod.MAX_SOLUTIONS + 1).tolist()
         rows.append(f"| {name} | {family} | {form} | {int((d <= Q_TOL).sum())}/{n} | {d.max():.1e} | "
                     f"{len(err)} | {err.max():.1e} | {int((err > EXACT_TOL).sum())} | {hist} |")
+        if show_misses and form == mod.DEFAULT_IK_FORM:
+            miss_lines = misses(r, mod, q, T, d <= Q_TOL)
+    if show_misses:
+        rows += miss_lines
     if k and len(r.joints) == 6:
         rows.append(f"| {name} | {family} | {mod.DEFAULT_IK_FORM} | solution sets equal to "
                     f"tests/ik6r_reference.py on {same_sets(r, mod, T, k)}/{k} poses | | | | | |")
@@ -103,6 +169,14 @@ def main(argv=None) -> int:
         i = args.index("--reference")
         k = int(args[i + 1])
         del args[i:i + 2]
+    show = "--misses" in args
+    if show:
+        args.remove("--misses")
+    extra = []
+    if "--derive-args" in args:
+        i = args.index("--derive-args")
+        extra = args[i + 1].split()
+        del args[i:i + 2]
     if len(args) < 2:
         print(__doc__)
         return 2
@@ -111,7 +185,7 @@ def main(argv=None) -> int:
           "worst exact residual | > 1e-10 | exact solutions per pose (0..MAX_SOLUTIONS) |")
     print("|---|---|---|---|---|---|---|---|---|")
     for robot in args[1:]:
-        for row in roundtrip(robot, out, n, k):
+        for row in roundtrip(robot, out, n, k, extra, show):
             print(row, flush=True)
     return 0
 
