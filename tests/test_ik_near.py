@@ -36,13 +36,16 @@ EXACT_DEF_TOL = 1e-10
 #: fraction of random joint vectors whose q must come back.  Not all: the ideal
 #: arm's closed form keeps both branches of a clamped subproblem (the pose 1-2
 #: mm beyond the ideal arm's shoulder-offset cylinder or reach, the true arm
-#: reaches it), its sibling started beyond the fold, but where the ideal
-#: solution is far from the true one (0.03-1.2 rad for the UR5's misses that
-#: are not at the wrist) or near the wrist singularity (θ4, θ6 off), the fixed
-#: number of Newton steps does not get there.  Measured on these N:
-#: ur5_cal 0.9938, tx60_cal 0.9970 (derive/ik/near.py NEWTON_STEPS = 8; with 6
-#: steps and the branch dropped, as before: 0.972, 0.982).
-MIN_FOUND = {"ur5_cal": 0.993, "tx60_cal": 0.996}
+#: reaches it), its sibling started beyond the fold, but (BENCHMARKS.md, the
+#: misses of benchmarks/family_roundtrip.py --misses) near the ideal arm's
+#: wrist singularity the true arm can have 10 real solutions, more than the 8
+#: slots; two branches can converge to one solution, leaving another without a
+#: start; two real solutions within ~1e-3 rad (a fold) leave Newton converging
+#: linearly; elsewhere the start is too far off for the fixed steps.  Measured
+#: on these N: ur5_cal 0.9949, tx60_cal 0.9977 (derive/ik/near.py NEWTON_STEPS
+#: = 10; with 8: 0.9938, 0.9970; with 6 steps and the branch dropped: 0.972,
+#: 0.982).
+MIN_FOUND = {"ur5_cal": 0.9945, "tx60_cal": 0.9975}
 #: the ideal arm of each calibrated one (its closed form is the shipped robot's family)
 IDEAL = {"ur5_cal": "ur5", "tx60_cal": "staubli_tx60"}
 
@@ -182,8 +185,9 @@ def test_one_pose_path_agrees(generated, roundtrip, name):
         # an exact solution has converged: the two paths agree to round-off; a
         # least-squares one (a branch that the true arm does not reach either)
         # is an iterate still moving, where round-off of the two paths grows
-        # (measured up to 4e-10 rad on these 40 poses)
-        assert (d[want.exact[i]] <= 1e-12).all() and (d <= 1e-8).all(), d
+        # (measured up to 9.5e-8 rad on these 40 poses with near.NEWTON_STEPS
+        # = 10, 4e-10 with 8)
+        assert (d[want.exact[i]] <= 1e-12).all() and (d <= 1e-6).all(), d
 
 
 @pytest.mark.parametrize("name", sorted(ARMS))

@@ -50,8 +50,16 @@ DISTANCE_TOL_REL = 1e-3
 #: Newton steps on the true geometry per solution (fixed: straight-line code).
 #: 8, not 6: the 2 more steps bring back the generating q of 40 of the 102
 #: random joint vectors of the UR5 of tests/test_ik_near.py that 6 missed
-#: (21 of 51 for its TX60), at 920 mul per solution.
-NEWTON_STEPS = 8
+#: (21 of 51 for its TX60), at 920 mul per solution.  10, not 8: 14 of the 60
+#: that 8 missed in benchmarks/family_roundtrip.py's 10⁴ (seed 1) for that
+#: UR5, 4 of 13 for the TX60, again at 920 mul per solution (12 steps: 2 more
+#: for the UR5, none for the TX60).  The misses left are not the steps'
+#: (BENCHMARKS.md): where the ideal arm is near its wrist singularity the true
+#: arm has up to 10 solutions (the ideal arm's 8 slots cannot hold them), two
+#: branches converge to one solution and leave another without a start, or two
+#: solutions of the true arm lie within ~1e-3 rad (a fold) and Newton
+#: converges linearly.
+NEWTON_STEPS = 10
 #: Damping of the Newton steps (dimensionless: J is scaled by 1/L in its
 #: translation rows): (JᵀJ + λ I) Δq = Jᵀ e never divides by zero.
 DAMPING = 1e-14
