@@ -687,7 +687,10 @@ static double dgr_det_measure(const struct dgr_arm *arm, const double *q)
 
 /* general_runtime.polish_batch for one q (in place, wrapped to [-pi, pi)):
  * up to DGR_NEWTON_STEPS steps dq = pinv(J) e, stopping once max |dq| <= 1e-13
- * or dq is not finite.  ops: not counted */
+ * or dq is not finite; a step that does not decrease |e|^2 (position part in
+ * units of the scale) is undone and ends the polish (a singular configuration:
+ * the step along J's near-null direction is round-off over a tiny singular
+ * value).  ops: not counted */
 static void dgr_polish(const struct dgr_arm *arm, double *q, const double *TR, const double *Tt)
 {
     double Rt[9], tt[3];
@@ -700,8 +703,12 @@ static void dgr_polish(const struct dgr_arm *arm, double *q, const double *TR, c
     for (int i = 0; i < 3; i++) {
         tt[i] = Tt[i] - (Rt[3 * i] * M[3] + Rt[3 * i + 1] * M[7] + Rt[3 * i + 2] * M[11]);
     }
-    for (int step = 0; step < DGR_NEWTON_STEPS; step++) {
-        double R[9], t[3], ws[18], ps[18], J[36], V[36], s[6], E[9], e[6], dq[6];
+    double prev_q[6], prev_e = HUGE_VAL;
+    for (int i = 0; i < 6; i++) {
+        prev_q[i] = q[i];
+    }
+    for (int step = 0; step <= DGR_NEWTON_STEPS; step++) {
+        double R[9], t[3], ws[18], ps[18], J[36], V[36], s[6], E[9], e[6], dq[6], e2 = 0.0;
         dgr_frames(arm, q, R, t, ws, ps);
         for (int i = 0; i < 3; i++) {
             for (int j = 0; j < 3; j++) {
@@ -713,6 +720,19 @@ static void dgr_polish(const struct dgr_arm *arm, double *q, const double *TR, c
         e[2] = 0.5 * (E[3] - E[1]);
         for (int i = 0; i < 3; i++) {
             e[3 + i] = tt[i] - t[i];
+        }
+        for (int i = 0; i < 6; i++) {
+            double v = i < 3 ? e[i] : e[i] / arm->scale;
+            e2 += v * v;
+        }
+        if (!(e2 < prev_e)) {  /* the last step did not help (or e is not finite): undo it */
+            for (int i = 0; i < 6; i++) {
+                q[i] = prev_q[i];
+            }
+            break;
+        }
+        if (step == DGR_NEWTON_STEPS) {
+            break;
         }
         dgr_jacobian(ws, ps, t, J);
         double LU[36], lo = HUGE_VAL, hi = 0.0, big = 0.0;
@@ -761,7 +781,9 @@ static void dgr_polish(const struct dgr_arm *arm, double *q, const double *TR, c
         if (!finite) {
             break;
         }
+        prev_e = e2;
         for (int i = 0; i < 6; i++) {
+            prev_q[i] = q[i];
             q[i] += dq[i];
         }
         if (!(big > 1e-13)) {

@@ -20,7 +20,8 @@ MONOS = ((1, 0, 1, 0), (1, 0, 0, 1), (0, 1, 1, 0), (0, 1, 0, 1), (1, 0, 0, 0), (
          (0, 0, 1, 0), (0, 0, 0, 1), (0, 0, 0, 0))
 #: eigenvalues with |Im x| <= REAL_TOL (1 + |x|) are taken as real
 REAL_TOL = 1e-5
-#: at most this many Newton steps on the true FK per candidate (fewer once a step is below 1e-13 rad)
+#: at most this many Newton steps on the true FK per candidate (fewer once a step is below 1e-13 rad
+#: or does not decrease the pose error: polish_batch)
 NEWTON_STEPS = 8
 
 
@@ -169,22 +170,39 @@ def det_measures(K, Pp, scale, q):
     return np.abs(np.linalg.det(J)) / scale ** 3
 
 
-def polish_batch(K, Pp, M, q, T, steps=NEWTON_STEPS):
-    """:func:`polish` for joint vectors q (m, 6) and targets T (m, 4, 4)."""
+def polish_batch(K, Pp, M, q, T, steps=NEWTON_STEPS, scale=1.0):
+    """Up to ``steps`` Newton steps dq = pinv(J) e on the true FK for joint vectors q (m, 6) and
+    targets T (m, 4, 4) (e: the rotation error and the position error, J: the space Jacobian
+    at the tool origin), wrapped to [-π, π).  A row stops once its step is below 1e-13 rad or
+    not finite, and a step that does not decrease |e|² (the position part in units of
+    ``scale``) is undone and ends the row: at a singular configuration (|det J| = 0, as the
+    Jaco-like arm at q = (0, π, 0, π, 0, 0)) the step along J's near-null direction is
+    round-off divided by a tiny singular value and would carry an exact candidate away."""
     Rt = T[:, :3, :3] @ M[:3, :3].T
     tt = T[:, :3, 3] - Rt @ M[:3, 3]
     q = np.array(q, float)
-    live = np.arange(len(q))  # the rows still moving by more than 1e-13 rad
-    for _ in range(steps):
+    live = np.arange(len(q))  # the rows still moving
+    prev_q, prev_e = q.copy(), np.full(len(q), np.inf)  # the q before the row's last step, |e|² there
+    for k in range(steps + 1):
         R, t, ws, ps = frames_batch(K, Pp, q[live])
         E = Rt[live] @ np.transpose(R, (0, 2, 1))
         er = 0.5 * np.stack([E[:, 2, 1] - E[:, 1, 2], E[:, 0, 2] - E[:, 2, 0], E[:, 1, 0] - E[:, 0, 1]], -1)
+        e = np.concatenate([er, tt[live] - t], 1)
+        e2 = np.sum(er * er, 1) + np.sum((e[:, 3:] / scale) ** 2, 1)
+        worse = ~(e2 < prev_e[live])  # the last step did not help (or |e| is not finite): undo it
+        q[live[worse]] = prev_q[live[worse]]
+        keep = ~worse
+        live, e, ws, ps, t, e2 = live[keep], e[keep], ws[keep], ps[keep], t[keep], e2[keep]
+        if k == steps or not len(live):
+            break
         J = np.concatenate([np.transpose(ws, (0, 2, 1)),
                             np.transpose(np.cross(ws, t[:, None, :] - ps), (0, 2, 1))], axis=1)
-        dq = (np.linalg.pinv(J) @ np.concatenate([er, tt[live] - t], 1)[..., None])[..., 0]
+        dq = (np.linalg.pinv(J) @ e[..., None])[..., 0]
         fin = np.all(np.isfinite(dq), axis=1)
-        q[live[fin]] += dq[fin]
-        live = live[fin & (np.max(np.abs(np.where(fin[:, None], dq, 0.0)), axis=1) > 1e-13)]
+        live, dq, e2 = live[fin], dq[fin], e2[fin]
+        prev_q[live], prev_e[live] = q[live], e2
+        q[live] += dq
+        live = live[np.max(np.abs(dq), axis=1) > 1e-13]
         if not len(live):
             break
     return np.remainder(q + math.pi, math.tau) - math.pi
@@ -262,7 +280,7 @@ def candidates_batch(C, Qv, T, pose_tol):
     live = np.flatnonzero(ok.ravel() & np.all(np.isfinite(q0), -1).ravel())  # only these are polished
     if len(live):
         Tc = T[live // c]
-        q[live] = polish_batch(K, Pp, M, q0.reshape(-1, 6)[live], Tc)
+        q[live] = polish_batch(K, Pp, M, q0.reshape(-1, 6)[live], Tc, scale=C["scale"])
         err[live] = _pose_errors(K, Pp, M, C["scale"], q[live], Tc)
     q, err = q.reshape(n, c, 6), np.where(np.isfinite(err), err, np.inf).reshape(n, c)
     reached = np.any(err <= pose_tol, axis=1)
