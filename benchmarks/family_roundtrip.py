@@ -13,9 +13,11 @@ by the reference FK (max entry of the 4x4 difference) and how many exceed
 closed-form family is the general 6R method's (family ``general_6r``).
 
 ``--reference K``: also the first K poses of each 6R arm against the
-independent many-start numeric solve of tests/ik6r_reference.py: the poses
-where the module's valid, not least-squares solutions (default formulation)
-and the reference's are the same set (each within 1e-6 rad, mod 2π).
+independent many-start numeric solve of tests/ik6r_reference.py (all K poses
+in one batch): the poses where the module's valid, not least-squares
+solutions (default formulation) and the reference's are the same set (each
+within 1e-6 rad, mod 2π), and the fewest of the reference's starts that
+reached one of its solutions (the smallest basin it sampled).
 
     python benchmarks/family_roundtrip.py OUT ROBOT [ROBOT ...] [--n N] [--reference K]
 """
@@ -49,19 +51,20 @@ def module_of(robot: str, out: Path):
     return name, mod
 
 
-def same_sets(r, mod, T, k: int) -> int:
-    """How many of the first k poses T have the module's valid, not
-    least-squares solutions equal to ik6r_reference.solve_all's set."""
+def same_sets(r, mod, T, k: int) -> tuple:
+    """(how many of the first k poses T have the module's valid, not least-squares
+    solutions equal to ik6r_reference.solve_many's set, the fewest starts that reached
+    one of the reference's solutions)."""
     import ik6r_reference as r6
     axes = np.array([j.axis for j in r.joints])
     points = np.array([j.point for j in r.joints])
     s = mod.ik(__import__("reference").matrix_to_pose(T[:k]))
-    same = 0
-    for i in range(k):
+    same, fewest = 0, r6.STARTS
+    for i, (want, hits) in enumerate(r6.solve_many(axes, points, r.M, T[:k], hits=True)):
         got = s.q[i][s.valid[i] & ~s.least_squares[i]]
-        want = r6.solve_all(axes, points, r.M, T[i], seed=i)
         same += (all(r6.contains(got, x) for x in want) and all(r6.contains(want, x) for x in got))
-    return same
+        fewest = min([fewest, *hits])
+    return same, fewest
 
 
 def roundtrip(robot: str, out: Path, n: int, k: int = 0) -> list:
@@ -86,8 +89,10 @@ def roundtrip(robot: str, out: Path, n: int, k: int = 0) -> list:
         rows.append(f"| {name} | {family} | {form} | {int((d <= Q_TOL).sum())}/{n} | {d.max():.1e} | "
                     f"{len(err)} | {err.max():.1e} | {int((err > EXACT_TOL).sum())} | {hist} |")
     if k and len(r.joints) == 6:
+        same, fewest = same_sets(r, mod, T, k)
         rows.append(f"| {name} | {family} | {mod.DEFAULT_IK_FORM} | solution sets equal to "
-                    f"tests/ik6r_reference.py on {same_sets(r, mod, T, k)}/{k} poses | | | | | |")
+                    f"tests/ik6r_reference.py on {same}/{k} poses (fewest starts reaching a solution: "
+                    f"{fewest} of {__import__('ik6r_reference').STARTS}) | | | | | |")
     return rows
 
 

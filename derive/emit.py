@@ -402,6 +402,7 @@ def _general_context(robot, pl, fill):
         pose_tol=repr(POSE_TOL), singular_tol=repr(SINGULAR_TOL), duplicate_tol=repr(DUPLICATE_TOL),
         P0=_numbers(C["P0"]), K=_numbers(C["K"]), points=_numbers(C["points"]), M=_numbers(C["M"]),
         scale=repr(float(C["scale"])), variable=int(C["variable"]), lift=C["lift"],
+        alternates=repr(tuple(int(v) for v in C["alternates"])),
         W=_numbers(C["W"]) if C["W"] is not None else "")
     return ctx
 
@@ -435,6 +436,7 @@ def _general_c_context(robot, pl, fill):
             points=_c_array(C["points"]), M=_c_array(C["M"]),
             W=_c_array(C["W"]) if C["W"] is not None else "", scale=repr(float(C["scale"])),
             variable=int(C["variable"]), macaulay=int(C["lift"] == "macaulay"),
+            alternates=[dict(variable=int(v), perm=_c_array(_arrange_index(v), str)) for v in C["alternates"]],
             fill=dict(name=fill.name, body=body, ops=counts.line() + note)))
 
 

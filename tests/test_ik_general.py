@@ -5,7 +5,10 @@ independent numeric reference tests/ik6r_reference.py (many-start
 Levenberg–Marquardt on tests/reference.py's FK) and the reference FK.
 
 Each arm's elimination is derived once per module (about 1–15 s each here);
-sample sizes are small (the issue's 10⁴ joint vectors per arm are not run).
+round-trip samples are small (the issue's 10⁴ joint vectors per arm are not run:
+benchmarks/family_roundtrip.py); the solution sets are compared with the
+reference on N_SETS = 100 poses per arm (the reference solves all of them in one
+batch), and the reference itself on TX60 and UR5 with their closed forms.
 The Jaco-like arm's 12 × 12 lift is singular for every variable; it is solved
 by the projected Macaulay lift (families/general_6r.py, LIFTS).  UR5 with the
 general method forced is compared with its closed form.
@@ -19,6 +22,7 @@ checks the C IK itself).
 """
 from __future__ import annotations
 
+import inspect
 import math
 from pathlib import Path
 
@@ -35,7 +39,9 @@ from derive.loaders import load
 from derive.robot import RobotError
 
 N_ROUNDTRIP = 40   # random joint vectors per arm
-N_COUNT = 6        # poses per arm compared with the reference's solution set
+N_COUNT = 6        # poses per arm compared between --method general and the closed form
+N_SETS = 100       # poses per general arm compared with the reference's solution set
+N_DENSITY = 25     # poses per closed-form arm on which the reference finds the closed form's set
 
 
 def _random_arm(seed):
@@ -112,19 +118,24 @@ def _check_roundtrip(pl, r, n, seed):
     assert not missing, f"generating q not recovered for {len(missing)}/{n}: {missing[:3]}"
 
 
+def _same_set(got, want) -> bool:
+    return all(r6.contains(got, x) for x in want) and all(r6.contains(want, x) for x in got)
+
+
 def _check_sets(pl, r, K, P, M, n, seed):
-    """The valid solutions equal the reference's on n random poses (each reference set holds the generating q)."""
-    counts = []
-    for i, q in enumerate(np.random.default_rng(seed).uniform(-math.pi, math.pi, (n, 6))):
-        T = r.fk_matrix(q)
-        got = _valid(solve(pl, T))
-        want = r6.solve_all(K, P, M, T, seed=i)
+    """The valid solutions equal the reference's on n random poses (each reference set holds
+    the generating q); the reference solves the n poses in one batch."""
+    Q = np.random.default_rng(seed).uniform(-math.pi, math.pi, (n, 6))
+    T = r.fk_matrix(Q)
+    wants = r6.solve_many(K, P, M, T, seed=seed)
+    counts, bad = [], []
+    for i, (q, want) in enumerate(zip(Q, wants)):
+        got = _valid(solve(pl, T[i]))
         assert len(want) >= 1 and r6.contains(want, q)
-        for x in want:
-            assert r6.contains(got, x), f"reference solution {x} missing (got {len(got)}, want {len(want)})"
-        for x in got:
-            assert r6.contains(want, x), f"solution {x} not found by the reference"
+        if not _same_set(got, want):
+            bad.append((i, len(got), len(want)))
         counts.append(len(got))
+    assert not bad, f"{len(bad)}/{n} poses differ from the reference (pose, got, want): {bad[:5]}"
     return counts
 
 
@@ -136,7 +147,7 @@ def test_roundtrip_and_exact_by_reference_fk(arm):
 
 def test_solution_set_equals_reference(arm):
     pl, r, (K, P, M) = arm
-    assert max(_check_sets(pl, r, K, P, M, N_COUNT, 5)) <= 16
+    assert max(_check_sets(pl, r, K, P, M, N_SETS, 5)) <= 16
 
 
 def test_jaco_like_uses_the_macaulay_lift(jaco):
@@ -153,7 +164,7 @@ def test_jaco_like_roundtrip(jaco):
 
 def test_jaco_like_solution_set_equals_reference(jaco):
     pl, r, (K, P, M) = jaco
-    assert max(_check_sets(pl, r, K, P, M, N_COUNT, 9)) <= 16
+    assert max(_check_sets(pl, r, K, P, M, N_SETS, 9)) <= 16
 
 
 def test_jaco_like_special_poses(jaco):
@@ -174,8 +185,51 @@ def test_jaco_like_special_poses(jaco):
                     F = r.fk_matrix(x)
                     assert max(np.max(np.abs(F[:3, :3] - T[:3, :3])), np.max(np.abs(F[:3, 3] - T[:3, 3]))) <= 1e-10
     T = r.fk_matrix(np.zeros(6))
-    got, want = _valid(solve(pl, T)), r6.solve_all(K, P, M, T)
+    # 60 LM iterations (the batch's 30 leave the starts near the double root up to ~1e-5 rad
+    # apart: LM converges linearly there, and they count as distinct at 1e-6)
+    got, want = _valid(solve(pl, T)), r6.solve_all(K, P, M, T, iters=60)
     assert len(got) == len(want) and all(r6.contains(got, x) for x in want)
+
+
+#: a singular configuration of the Jaco-like arm (|det J| = 0; the eigenvalue joint θ4 at π,
+#: a double eigenvalue): unpolished, the candidate is exact, and Newton steps along J's
+#: near-null direction carried it 3e-4 rad away (now a step that does not decrease the
+#: error is undone: general_runtime.polish_batch)
+PI_POSE = (0.0, math.pi, 0.0, math.pi, 0.0, 0.0)
+
+
+def pi_poses():
+    """PI_POSE; its neighbours (θ1, θ6 changed; steps of 1e-7, 1e-5, 1e-3 rad in random
+    directions); the 64 q with each joint at 0 or π (with θ3 = θ5 = π two solutions share
+    θ4, M(x) has a 2-dimensional null space there and the eigenvector mixes them: the
+    clustered eigenvalues make the run time solve with θ3 and θ5 as the variable too)."""
+    rng = np.random.default_rng(23)
+    q0 = np.array(PI_POSE)
+    Q = [q0, q0 + np.r_[0.7, 0, 0, 0, 0, -1.9]]
+    for h in (1e-7, 1e-5, 1e-3):
+        d = rng.normal(size=(2, 6))
+        Q += list(q0 + h * d / np.linalg.norm(d, axis=1, keepdims=True))
+    Q += [np.array(b) * math.pi for b in np.ndindex(*(2,) * 6)]
+    return np.array(Q)
+
+
+def test_jaco_like_pi_poses(jaco):
+    """pi_poses(): the generating q among the valid solutions, no NaN, every valid solution
+    confirmed by the reference FK (no set comparison: at these singular poses the reference's
+    starts converge to points up to ~1e-5 rad apart around a double root)."""
+    pl, r, _ = jaco
+    missed = []
+    for q in pi_poses():
+        T = r.fk_matrix(q)
+        sols = solve(pl, T)
+        if not r6.contains(_valid(sols), q):
+            missed.append(q)
+        for x, f in sols:
+            assert np.all(np.isfinite(x))
+            if f != "least_squares":
+                F = r.fk_matrix(x)
+                assert max(np.max(np.abs(F[:3, :3] - T[:3, :3])), np.max(np.abs(F[:3, 3] - T[:3, 3]))) <= 1e-10
+    assert not missed, f"generating q not recovered on {len(missed)}/{len(pi_poses())}: {np.array(missed[:3]) / math.pi} pi"
 
 
 def test_unreachable_pose_is_never_exact(arm):
@@ -202,6 +256,20 @@ def test_forced_general_equals_closed_form(closed_and_general):
         assert r6.contains(want, q) and r6.contains(got, q)
         assert len(got) == len(want)
         assert all(r6.contains(got, x) for x in want)
+
+
+def test_reference_finds_the_closed_form_sets(closed_and_general):
+    """The reference's density: on TX60 and UR5 (8 solutions per generic pose) its sets are
+    the closed form's on N_DENSITY poses (the reference can miss a solution, never invent
+    one: a miss would show here)."""
+    closed, _ = closed_and_general
+    r = ref.load_robot(closed.robot)
+    K, P = np.array([j.axis for j in r.joints]), np.array([j.point for j in r.joints])
+    Q = np.random.default_rng(8).uniform(-math.pi, math.pi, (N_DENSITY, 6))
+    T = r.fk_matrix(Q)
+    bad = [i for i, want in enumerate(r6.solve_many(K, P, r.M, T, seed=3))
+           if not _same_set(_valid(solve(closed, T[i])), want)]
+    assert not bad, f"{len(bad)}/{N_DENSITY} poses: the reference's set is not the closed form's, e.g. {Q[bad[0]]}"
 
 
 #: joint limits of the generated Jaco-like arm (the geometry of _jaco_like): joint 1 four
@@ -243,7 +311,7 @@ def test_general_ik_is_in_the_arm_module(jaco_generated):
     closed = shipped.module("ur5")
     assert mod.IKSolutions._fields == closed.IKSolutions._fields
     assert mod.MAX_SOLUTIONS == 16 and mod.IK_FORMS == ("general",) and mod.DEFAULT_IK_FORM == "general"
-    assert {n for n in dir(closed) if not n.startswith("_")} <= set(dir(mod))
+    assert {n for n in dir(closed) if not n.startswith("_") and not inspect.ismodule(getattr(closed, n))} <= set(dir(mod))
     want = np.array([lim if lim else (-np.inf, np.inf) for lim in JACO_LIMITS])
     np.testing.assert_array_equal(mod.LIMITS, want)
     assert files.counts["ik_general_fill"].mul > 0 and files.counts["ik_general_fill"].trig == 0

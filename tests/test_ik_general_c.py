@@ -260,6 +260,25 @@ def test_random_arm_c_matches_numpy(random_arm):
     _compare_with_numpy(random_arm, np.random.default_rng(6).uniform(-math.pi, math.pi, (N_POSES, 6)))
 
 
+def test_jaco_like_c_pi_poses(jaco):
+    """test_ik_general.pi_poses() in C: no NaN, every exact solution confirmed by the reference
+    FK; the generating q among the valid solutions at the singular q = (0, π, 0, π, 0, 0) and
+    its neighbours.  Not asserted on the 64 q with joints at 0 or π: the C misses 7 of them
+    (θ5 = π; the generating q shares the eigenvalue of every variable with another solution,
+    and the C's inverse-iteration eigenvectors mix them where NumPy's happen not to), and
+    not NumPy's sets: at these singular poses the two eigen solvers' round-off splits and
+    merges the double roots differently."""
+    Q = tg.pi_poses()
+    poses = ref.matrix_to_pose(jaco["ref"].fk_matrix(Q))
+    counts, q, flags = jaco["c"].solve_many(poses)
+    near = len(Q) - 64  # PI_POSE and its neighbours come first
+    missed = [Q[i] for i in range(near)
+              if not (counts[i] > 0 and _wrapped(q[i, :counts[i]][flags[i, :counts[i]] != 2], Q[i]).min() <= 1e-6)]
+    assert not missed, f"generating q not recovered on {len(missed)}/{near}, e.g. {missed[0] / math.pi} pi"
+    assert np.all(counts > 0)
+    _check_exact_by_reference(jaco, poses, q, flags, counts)
+
+
 def _special_poses(arm):
     """The home pose and one joint at 0 or π, the others random (test_ik_general's special
     poses; the Jaco-like home is near a singularity), a near-singular wrist, poses beyond the

@@ -27,6 +27,7 @@
 #define DGR_REAL_TOL 1e-5
 #define DGR_RANK_TOL 1e-6
 #define DGR_MERGE_TOL 1e-6
+#define DGR_CLUSTER_TOL 1e-6
 #define DGR_NEWTON_STEPS 8
 #define DGR_PI 3.141592653589793
 #define DGR_TWO_PI 6.283185307179586
@@ -43,6 +44,9 @@ struct dgr_arm {
     int var;             /* 3, 4 or 5 */
     int macaulay;        /* 0: lift "x" (12 x 12), 1: "macaulay" (24 x 16 projected) */
     double pose_tol, singular_tol, duplicate_tol;
+    int n_alt;                /* the alternate variables (0, 1 or 2), best first */
+    const int *alt_perm[2];   /* their arrangements (perm of each) */
+    int alt_var[2];
 };
 
 /* ops: not counted (hand-written numerics: loops, run-time dependent) */
@@ -887,9 +891,6 @@ static int dgr_solve(const struct dgr_arm *arm, const double *qv, const double *
             Q8[8 * r + k] = qv[9 * r + k];
         }
     }
-    for (int i = 0; i < 378; i++) {
-        A[i] = P[arm->perm[i]];
-    }
     /* H: X45 (1 + x4^2)(1 + x5^2) = H x (general_runtime._half_angle_matrix) */
     {
         static const double f[3][3] = {{1.0, 0.0, 1.0}, {1.0, 0.0, -1.0}, {0.0, 2.0, 0.0}}; /* 1, c, s */
@@ -915,245 +916,290 @@ static int dgr_solve(const struct dgr_arm *arm, const double *qv, const double *
             N[14 * c + i] = x[i];
         }
     }
-    /* Ab, Bb, Cb = N A_j H (6 x 9) */
-    for (int j = 0; j < 3; j++) {
-        double NA[54];
-        for (int r = 0; r < 6; r++) {
-            for (int m = 0; m < 9; m++) {
-                double v = 0.0;
-                for (int i = 0; i < 14; i++) {
-                    v += N[14 * r + i] * A[27 * i + 3 * m + j];
+    /* the candidates of the real eigenvalues: of the variable, and where two of its real
+     * eigenvalues coincide (within DGR_CLUSTER_TOL (1 + |x|)) of the alternates too */
+    double cq[3 * DGR_MAX_N][6], err[3 * DGR_MAX_N], okx[DGR_MAX_N];
+    int nc = 0, nok = 0, clustered = 0;
+    for (int pass = 0; pass <= arm->n_alt; pass++) {
+        const int *perm = pass ? arm->alt_perm[pass - 1] : arm->perm;
+        const int var = pass ? arm->alt_var[pass - 1] : arm->var;
+        if (pass == 1) {
+            for (int i = 0; i < nok && !clustered; i++) {
+                for (int j = 0; j < i && !clustered; j++) {
+                    clustered = fabs(okx[i] - okx[j]) <= DGR_CLUSTER_TOL * (1.0 + fabs(okx[i]));
                 }
-                NA[9 * r + m] = v;
             }
         }
-        for (int r = 0; r < 6; r++) {
-            for (int m = 0; m < 9; m++) {
-                double v = 0.0;
-                for (int k = 0; k < 9; k++) {
-                    v += NA[9 * r + k] * H[9 * k + m];
-                }
-                AB[j][9 * r + m] = v;
-            }
+        if (pass >= 1 && !clustered) {
+            break;
         }
-    }
-    /* the four pencils (delta 0, pi/2; reversed or not): the one with the best-conditioned
-     * lead; the lifts and the projection are linear: W lift(Ab), W lift(Bb), W lift(Cb) once */
-    double big[3][DGR_MAX_ROWS * DGR_MAX_COLS], pr[3][DGR_MAX_COLS * DGR_MAX_COLS];
-    double lead[DGR_MAX_COLS * DGR_MAX_COLS], tail[DGR_MAX_COLS * DGR_MAX_COLS], mid[DGR_MAX_COLS * DGR_MAX_COLS];
-    double best = HUGE_VAL, cs[2][2];
-    int pick = 0;
-    for (int j = 0; j < 3; j++) {
-        dgr_lift(arm->macaulay, AB[j], big[j]);
-        dgr_project(arm, big[j], pr[j]);
-    }
-    for (int d = 0; d < 2; d++) {
-        cs[d][0] = cos(d ? 0.5 * DGR_PI : 0.0);
-        cs[d][1] = sin(d ? 0.5 * DGR_PI : 0.0);
-    }
-    for (int o = 0; o < 4; o++) {
-        double cd = cs[o / 2][0], sd = cs[o / 2][1], sg = (o % 2) ? 1.0 : -1.0;
-        for (int i = 0; i < size * size; i++) {
-            lead[i] = pr[0][i] + sg * (pr[1][i] * cd + pr[2][i] * sd);
+        for (int i = 0; i < 378; i++) {
+            A[i] = P[perm[i]];
         }
-        double c = dgr_cond(size, size, lead);
-        if (c < best) {
-            best = c;
-            pick = o;
-        }
-    }
-    if (!(best < 1e15)) {
-        return 0;
-    }
-    int rev = pick % 2;
-    double delta = pick < 2 ? 0.0 : 0.5 * DGR_PI, cd = cs[pick / 2][0], sd = cs[pick / 2][1];
-    {  /* lead, mid, tail: lift(Ab -+ Bd), lift(2 Cd), lift(Ab +- Bd), projected and not */
-        double sg = rev ? 1.0 : -1.0;
-        double Mb[3][DGR_MAX_ROWS * DGR_MAX_COLS];
-        for (int i = 0; i < rows * size; i++) {
-            double Bd = big[1][i] * cd + big[2][i] * sd, Cd = big[2][i] * cd - big[1][i] * sd;
-            Mb[0][i] = big[0][i] + sg * Bd;
-            Mb[1][i] = 2.0 * Cd;
-            Mb[2][i] = big[0][i] - sg * Bd;
-        }
-        for (int i = 0; i < size * size; i++) {
-            double Bd = pr[1][i] * cd + pr[2][i] * sd, Cd = pr[2][i] * cd - pr[1][i] * sd;
-            lead[i] = pr[0][i] + sg * Bd;
-            mid[i] = 2.0 * Cd;
-            tail[i] = pr[0][i] - sg * Bd;
-        }
+        /* Ab, Bb, Cb = N A_j H (6 x 9) */
         for (int j = 0; j < 3; j++) {
-            for (int i = 0; i < rows * size; i++) {
-                big[j][i] = Mb[j][i];
+            double NA[54];
+            for (int r = 0; r < 6; r++) {
+                for (int m = 0; m < 9; m++) {
+                    double v = 0.0;
+                    for (int i = 0; i < 14; i++) {
+                        v += N[14 * r + i] * A[27 * i + 3 * m + j];
+                    }
+                    NA[9 * r + m] = v;
+                }
+            }
+            for (int r = 0; r < 6; r++) {
+                for (int m = 0; m < 9; m++) {
+                    double v = 0.0;
+                    for (int k = 0; k < 9; k++) {
+                        v += NA[9 * r + k] * H[9 * k + m];
+                    }
+                    AB[j][9 * r + m] = v;
+                }
             }
         }
-    }
-    /* companion [[0, I], [-lead^-1 tail, -lead^-1 mid]] */
-    double comp[DGR_MAX_N * DGR_MAX_N], Li[2][DGR_MAX_COLS * DGR_MAX_COLS], wr[DGR_MAX_N], wi[DGR_MAX_N];
-    int piv[DGR_MAX_N];
-    if (dgr_lu(size, lead, piv, 0.0) == 0) {
-        return 0;
-    }
-    for (int w = 0; w < 2; w++) {
-        const double *src = w == 0 ? tail : mid;
-        for (int j = 0; j < size; j++) {
-            double x[DGR_MAX_COLS];
-            for (int i = 0; i < size; i++) {
-                x[i] = src[size * i + j];
+        /* the four pencils (delta 0, pi/2; reversed or not): the one with the best-conditioned
+         * lead; the lifts and the projection are linear: W lift(Ab), W lift(Bb), W lift(Cb) once */
+        double big[3][DGR_MAX_ROWS * DGR_MAX_COLS], pr[3][DGR_MAX_COLS * DGR_MAX_COLS];
+        double lead[DGR_MAX_COLS * DGR_MAX_COLS], tail[DGR_MAX_COLS * DGR_MAX_COLS], mid[DGR_MAX_COLS * DGR_MAX_COLS];
+        double best = HUGE_VAL, cs[2][2];
+        int pick = 0;
+        for (int j = 0; j < 3; j++) {
+            dgr_lift(arm->macaulay, AB[j], big[j]);
+            dgr_project(arm, big[j], pr[j]);
+        }
+        for (int d = 0; d < 2; d++) {
+            cs[d][0] = cos(d ? 0.5 * DGR_PI : 0.0);
+            cs[d][1] = sin(d ? 0.5 * DGR_PI : 0.0);
+        }
+        for (int o = 0; o < 4; o++) {
+            double cd = cs[o / 2][0], sd = cs[o / 2][1], sg = (o % 2) ? 1.0 : -1.0;
+            for (int i = 0; i < size * size; i++) {
+                lead[i] = pr[0][i] + sg * (pr[1][i] * cd + pr[2][i] * sd);
             }
-            dgr_lu_solve(size, lead, piv, x);
-            for (int i = 0; i < size; i++) {
-                Li[w][size * i + j] = x[i];
+            double c = dgr_cond(size, size, lead);
+            if (c < best) {
+                best = c;
+                pick = o;
             }
         }
-    }
-    for (int i = 0; i < size; i++) {
-        for (int j = 0; j < size; j++) {
-            comp[n2 * i + j] = 0.0;
-            comp[n2 * i + size + j] = (i == j) ? 1.0 : 0.0;
-            comp[n2 * (size + i) + j] = -Li[0][size * i + j];
-            comp[n2 * (size + i) + size + j] = -Li[1][size * i + j];
-        }
-    }
-    if (dgr_eig(n2, comp, wr, wi) != 0) {
-        return 0;
-    }
-    /* the candidates of the real eigenvalues */
-    double cq[DGR_MAX_N][6], err[DGR_MAX_N];
-    int nc = 0;
-    for (int e = 0; e < n2; e++) {
-        double x = wr[e];
-        if (!(fabs(wi[e]) <= DGR_REAL_TOL * (1.0 + hypot(wr[e], wi[e])))) {
+        if (!(best < 1e15)) {
             continue;
         }
-        /* z: the null vector of x^2 I + x Li_mid + Li_tail, by inverse iteration */
-        double Qm[DGR_MAX_COLS * DGR_MAX_COLS], z[DGR_MAX_COLS], norm = 0.0;
-        for (int i = 0; i < size * size; i++) {
-            norm += fabs(Qm[i] = x * Li[1][i] + Li[0][i]);
-        }
-        for (int i = 0; i < size; i++) {
-            Qm[size * i + i] += x * x;
-            norm += x * x;
-        }
-        dgr_lu(size, Qm, piv, 1e-300 + 1e-17 * norm);
-        for (int i = 0; i < size; i++) {
-            z[i] = 1.0;
-        }
-        for (int it = 0; it < 2; it++) {
-            dgr_lu_solve(size, Qm, piv, z);
-            double mx = 0.0;
-            for (int i = 0; i < size; i++) {
-                mx = fabs(z[i]) > mx ? fabs(z[i]) : mx;
+        int rev = pick % 2;
+        double delta = pick < 2 ? 0.0 : 0.5 * DGR_PI, cd = cs[pick / 2][0], sd = cs[pick / 2][1];
+        {  /* lead, mid, tail: lift(Ab -+ Bd), lift(2 Cd), lift(Ab +- Bd), projected and not */
+            double sg = rev ? 1.0 : -1.0;
+            double Mb[3][DGR_MAX_ROWS * DGR_MAX_COLS];
+            for (int i = 0; i < rows * size; i++) {
+                double Bd = big[1][i] * cd + big[2][i] * sd, Cd = big[2][i] * cd - big[1][i] * sd;
+                Mb[0][i] = big[0][i] + sg * Bd;
+                Mb[1][i] = 2.0 * Cd;
+                Mb[2][i] = big[0][i] - sg * Bd;
             }
-            if (!(mx > 0.0 && mx < HUGE_VAL)) {
-                break;
+            for (int i = 0; i < size * size; i++) {
+                double Bd = pr[1][i] * cd + pr[2][i] * sd, Cd = pr[2][i] * cd - pr[1][i] * sd;
+                lead[i] = pr[0][i] + sg * Bd;
+                mid[i] = 2.0 * Cd;
+                tail[i] = pr[0][i] - sg * Bd;
             }
-            for (int i = 0; i < size; i++) {
-                z[i] /= mx;
-            }
-        }
-        if (arm->macaulay) {  /* eigenvalues of the projection only: the lift keeps full column rank there */
-            /* the lift M(x) (24 x 16) loses rank: |M(x) z| <= RANK_TOL |M(x)|_F |z| (|M z| / |z| bounds
-             * its smallest singular value from above, |M|_F its largest, within sqrt(16)) */
-            double r2 = 0.0, m2 = 0.0, z2 = 0.0;
-            for (int i = 0; i < rows; i++) {
-                double v = 0.0;
-                for (int j = 0; j < size; j++) {
-                    double mij = big[0][size * i + j] * x * x + big[1][size * i + j] * x + big[2][size * i + j];
-                    v += mij * z[j];
-                    m2 += mij * mij;
+            for (int j = 0; j < 3; j++) {
+                for (int i = 0; i < rows * size; i++) {
+                    big[j][i] = Mb[j][i];
                 }
-                r2 += v * v;
             }
+        }
+        /* companion [[0, I], [-lead^-1 tail, -lead^-1 mid]] */
+        double comp[DGR_MAX_N * DGR_MAX_N], Li[2][DGR_MAX_COLS * DGR_MAX_COLS], wr[DGR_MAX_N], wi[DGR_MAX_N];
+        int piv[DGR_MAX_N];
+        if (dgr_lu(size, lead, piv, 0.0) == 0) {
+            continue;
+        }
+        for (int w = 0; w < 2; w++) {
+            const double *src = w == 0 ? tail : mid;
             for (int j = 0; j < size; j++) {
-                z2 += z[j] * z[j];
+                double x[DGR_MAX_COLS];
+                for (int i = 0; i < size; i++) {
+                    x[i] = src[size * i + j];
+                }
+                dgr_lu_solve(size, lead, piv, x);
+                for (int i = 0; i < size; i++) {
+                    Li[w][size * i + j] = x[i];
+                }
             }
-            if (!(r2 <= DGR_RANK_TOL * DGR_RANK_TOL * m2 * z2)) {
+        }
+        for (int i = 0; i < size; i++) {
+            for (int j = 0; j < size; j++) {
+                comp[n2 * i + j] = 0.0;
+                comp[n2 * i + size + j] = (i == j) ? 1.0 : 0.0;
+                comp[n2 * (size + i) + j] = -Li[0][size * i + j];
+                comp[n2 * (size + i) + size + j] = -Li[1][size * i + j];
+            }
+        }
+        if (dgr_eig(n2, comp, wr, wi) != 0) {
+            continue;
+        }
+        for (int e = 0; e < n2; e++) {
+            double x = wr[e];
+            if (!(fabs(wi[e]) <= DGR_REAL_TOL * (1.0 + hypot(wr[e], wi[e])))) {
                 continue;
             }
-        }
-        double th = (rev ? 2.0 * atan2(1.0, x) : 2.0 * atan2(x, 1.0)) + delta;
-        double tha = dgr_ratio_angle(z, nz1, nz2, 1), thb = dgr_ratio_angle(z, nz1, nz2, 0);
-        double t3 = arm->var == 3 ? th : tha, t4 = arm->var == 3 ? tha : arm->var == 4 ? th : thb;
-        double t5 = arm->var == 5 ? th : thb;
-        /* theta1, theta2: least squares Q8 X12 = P(theta3) X45 */
-        double s4 = sin(t4), c4 = cos(t4), s5 = sin(t5), c5 = cos(t5), c3 = cos(t3), s3 = sin(t3);
-        double X45[9] = {s4 * s5, s4 * c5, c4 * s5, c4 * c5, s4, c4, s5, c5, 1.0}, b[14];
-        for (int r = 0; r < 14; r++) {
-            double v = 0.0;
-            for (int m = 0; m < 9; m++) {
-                const double *p = P + 27 * r + 3 * m;
-                v += (p[0] + p[1] * c3 + p[2] * s3) * X45[m];
+            /* z: the null vector of x^2 I + x Li_mid + Li_tail, by inverse iteration */
+            double Qm[DGR_MAX_COLS * DGR_MAX_COLS], z[DGR_MAX_COLS], norm = 0.0;
+            for (int i = 0; i < size * size; i++) {
+                norm += fabs(Qm[i] = x * Li[1][i] + Li[0][i]);
             }
-            b[r] = v;
-        }
-        for (int k = 0; k < 8; k++) {
-            dgr_reflect(14, 8, Q8, beta, k, b);
-        }
-        for (int i = 7; i >= 0; i--) {
-            double v = b[i];
-            for (int j = i + 1; j < 8; j++) {
-                v -= Q8[8 * i + j] * b[j];
+            for (int i = 0; i < size; i++) {
+                Qm[size * i + i] += x * x;
+                norm += x * x;
             }
-            b[i] = v / Q8[8 * i + i];
-        }
-        double qq[6] = {atan2(b[4], b[5]), atan2(b[6], b[7]), t3, t4, t5, 0.0};
-        /* theta6: R(k6, theta6) = (R1 ... R5)^T R(g) */
-        {
-            double R5[9] = {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0}, Ri[9], Rn[9], Rg[9], v[3], u[3];
-            const double *k6 = arm->K + 15, *M = arm->M;
-            for (int j = 0; j < 5; j++) {
-                dgr_rot(arm->K + 3 * j, qq[j], Ri);
-                dgr_mul3(R5, Ri, Rn);
-                for (int i = 0; i < 9; i++) {
-                    R5[i] = Rn[i];
+            dgr_lu(size, Qm, piv, 1e-300 + 1e-17 * norm);
+            for (int i = 0; i < size; i++) {
+                z[i] = 1.0;
+            }
+            for (int it = 0; it < 2; it++) {
+                dgr_lu_solve(size, Qm, piv, z);
+                double mx = 0.0;
+                for (int i = 0; i < size; i++) {
+                    mx = fabs(z[i]) > mx ? fabs(z[i]) : mx;
+                }
+                if (!(mx > 0.0 && mx < HUGE_VAL)) {
+                    break;
+                }
+                for (int i = 0; i < size; i++) {
+                    z[i] /= mx;
                 }
             }
-            for (int i = 0; i < 3; i++) {
-                for (int j = 0; j < 3; j++) {
-                    Rg[3 * i + j] = TR[3 * i] * M[4 * j] + TR[3 * i + 1] * M[4 * j + 1] + TR[3 * i + 2] * M[4 * j + 2];
+            if (arm->macaulay) {  /* eigenvalues of the projection only: the lift keeps full column rank there */
+                /* the lift M(x) (24 x 16) loses rank: |M(x) z| <= RANK_TOL |M(x)|_F |z| (|M z| / |z| bounds
+                 * its smallest singular value from above, |M|_F its largest, within sqrt(16)) */
+                double r2 = 0.0, m2 = 0.0, z2 = 0.0;
+                for (int i = 0; i < rows; i++) {
+                    double v = 0.0;
+                    for (int j = 0; j < size; j++) {
+                        double mij = big[0][size * i + j] * x * x + big[1][size * i + j] * x + big[2][size * i + j];
+                        v += mij * z[j];
+                        m2 += mij * mij;
+                    }
+                    r2 += v * v;
+                }
+                for (int j = 0; j < size; j++) {
+                    z2 += z[j] * z[j];
+                }
+                if (!(r2 <= DGR_RANK_TOL * DGR_RANK_TOL * m2 * z2)) {
+                    /* a multiple eigenvalue (another real one within DGR_CLUSTER_TOL (1 + |x|)):
+                     * inverse iteration's z need not be in M(x)'s null space; the rank test by
+                     * M(x)'s extreme singular values, as general_runtime.py's */
+                    int multiple = 0;
+                    for (int f = 0; f < n2 && !multiple; f++) {
+                        multiple = f != e && fabs(wi[f]) <= DGR_REAL_TOL * (1.0 + hypot(wr[f], wi[f]))
+                                   && fabs(wr[f] - x) <= DGR_CLUSTER_TOL * (1.0 + fabs(x));
+                    }
+                    if (!multiple) {
+                        continue;
+                    }
+                    double Mx[DGR_MAX_ROWS * DGR_MAX_COLS], sv[DGR_MAX_COLS], smin = HUGE_VAL, smax = 0.0;
+                    for (int i = 0; i < rows * size; i++) {
+                        Mx[i] = big[0][i] * x * x + big[1][i] * x + big[2][i];
+                    }
+                    if (dgr_svd(rows, size, Mx, sv, 0) != 0) {
+                        continue;
+                    }
+                    for (int j = 0; j < size; j++) {
+                        smin = sv[j] < smin ? sv[j] : smin;
+                        smax = sv[j] > smax ? sv[j] : smax;
+                    }
+                    if (!(smin <= DGR_RANK_TOL * smax)) {
+                        continue;
+                    }
                 }
             }
-            v[0] = 0.0;
-            v[1] = k6[2];
-            v[2] = -k6[1];
-            if (sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) < 0.5) {
-                v[0] = -k6[2];
-                v[1] = 0.0;
-                v[2] = k6[0];
+            if (pass == 0) {
+                okx[nok++] = x;
             }
-            double vn = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-            for (int i = 0; i < 3; i++) {
-                v[i] /= vn;
-            }
-            for (int i = 0; i < 3; i++) {  /* u = R6 v, R6 = R5^T Rg */
-                double w = 0.0;
-                for (int k = 0; k < 3; k++) {
-                    double r6 = R5[i] * Rg[k] + R5[3 + i] * Rg[3 + k] + R5[6 + i] * Rg[6 + k];
-                    w += r6 * v[k];
+            double th = (rev ? 2.0 * atan2(1.0, x) : 2.0 * atan2(x, 1.0)) + delta;
+            double tha = dgr_ratio_angle(z, nz1, nz2, 1), thb = dgr_ratio_angle(z, nz1, nz2, 0);
+            double t3 = var == 3 ? th : tha, t4 = var == 3 ? tha : var == 4 ? th : thb;
+            double t5 = var == 5 ? th : thb;
+            /* theta1, theta2: least squares Q8 X12 = P(theta3) X45 */
+            double s4 = sin(t4), c4 = cos(t4), s5 = sin(t5), c5 = cos(t5), c3 = cos(t3), s3 = sin(t3);
+            double X45[9] = {s4 * s5, s4 * c5, c4 * s5, c4 * c5, s4, c4, s5, c5, 1.0}, b[14];
+            for (int r = 0; r < 14; r++) {
+                double v = 0.0;
+                for (int m = 0; m < 9; m++) {
+                    const double *p = P + 27 * r + 3 * m;
+                    v += (p[0] + p[1] * c3 + p[2] * s3) * X45[m];
                 }
-                u[i] = w;
+                b[r] = v;
             }
-            double cx[3] = {v[1] * u[2] - v[2] * u[1], v[2] * u[0] - v[0] * u[2], v[0] * u[1] - v[1] * u[0]};
-            qq[5] = atan2(cx[0] * k6[0] + cx[1] * k6[1] + cx[2] * k6[2], u[0] * v[0] + u[1] * v[1] + u[2] * v[2]);
+            for (int k = 0; k < 8; k++) {
+                dgr_reflect(14, 8, Q8, beta, k, b);
+            }
+            for (int i = 7; i >= 0; i--) {
+                double v = b[i];
+                for (int j = i + 1; j < 8; j++) {
+                    v -= Q8[8 * i + j] * b[j];
+                }
+                b[i] = v / Q8[8 * i + i];
+            }
+            double qq[6] = {atan2(b[4], b[5]), atan2(b[6], b[7]), t3, t4, t5, 0.0};
+            /* theta6: R(k6, theta6) = (R1 ... R5)^T R(g) */
+            {
+                double R5[9] = {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0}, Ri[9], Rn[9], Rg[9], v[3], u[3];
+                const double *k6 = arm->K + 15, *M = arm->M;
+                for (int j = 0; j < 5; j++) {
+                    dgr_rot(arm->K + 3 * j, qq[j], Ri);
+                    dgr_mul3(R5, Ri, Rn);
+                    for (int i = 0; i < 9; i++) {
+                        R5[i] = Rn[i];
+                    }
+                }
+                for (int i = 0; i < 3; i++) {
+                    for (int j = 0; j < 3; j++) {
+                        Rg[3 * i + j] = TR[3 * i] * M[4 * j] + TR[3 * i + 1] * M[4 * j + 1] + TR[3 * i + 2] * M[4 * j + 2];
+                    }
+                }
+                v[0] = 0.0;
+                v[1] = k6[2];
+                v[2] = -k6[1];
+                if (sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) < 0.5) {
+                    v[0] = -k6[2];
+                    v[1] = 0.0;
+                    v[2] = k6[0];
+                }
+                double vn = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+                for (int i = 0; i < 3; i++) {
+                    v[i] /= vn;
+                }
+                for (int i = 0; i < 3; i++) {  /* u = R6 v, R6 = R5^T Rg */
+                    double w = 0.0;
+                    for (int k = 0; k < 3; k++) {
+                        double r6 = R5[i] * Rg[k] + R5[3 + i] * Rg[3 + k] + R5[6 + i] * Rg[6 + k];
+                        w += r6 * v[k];
+                    }
+                    u[i] = w;
+                }
+                double cx[3] = {v[1] * u[2] - v[2] * u[1], v[2] * u[0] - v[0] * u[2], v[0] * u[1] - v[1] * u[0]};
+                qq[5] = atan2(cx[0] * k6[0] + cx[1] * k6[1] + cx[2] * k6[2], u[0] * v[0] + u[1] * v[1] + u[2] * v[2]);
+            }
+            int finite = 1;
+            for (int j = 0; j < 6; j++) {
+                finite = finite && fabs(qq[j]) < HUGE_VAL;
+            }
+            if (!finite) {
+                continue;
+            }
+            dgr_polish(arm, qq, TR, Tt);
+            for (int j = 0; j < 6; j++) {
+                cq[nc][j] = qq[j];
+            }
+            err[nc] = dgr_pose_error(arm, qq, TR, Tt);
+            nc++;
         }
-        int finite = 1;
-        for (int j = 0; j < 6; j++) {
-            finite = finite && fabs(qq[j]) < HUGE_VAL;
-        }
-        if (!finite) {
-            continue;
-        }
-        dgr_polish(arm, qq, TR, Tt);
-        for (int j = 0; j < 6; j++) {
-            cq[nc][j] = qq[j];
-        }
-        err[nc] = dgr_pose_error(arm, qq, TR, Tt);
-        nc++;
     }
     /* kept: reproduce the pose, or, if none does, every finite one; a double root
      * polished twice: the copy with the smaller error stays */
-    int reached = 0, kept[DGR_MAX_N], order[DGR_MAX_N];
+    int reached = 0, kept[3 * DGR_MAX_N], order[3 * DGR_MAX_N];
     for (int i = 0; i < nc; i++) {
         reached = reached || err[i] <= arm->pose_tol;
     }

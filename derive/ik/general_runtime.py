@@ -6,8 +6,8 @@ templates/numpy/module.py.j2) carries this file's text verbatim with its
 straight-line fill program (emit.general_runtime_source), so both run the same
 code.  ``C`` below is the constants mapping of one arm:
 P0 (14 × 9 × 3, the pose-free left side), K, points (6 × 3), M (4 × 4),
-scale, variable (3, 4 or 5), lift ("x" or "macaulay"), W (the Macaulay
-projection or None); ``Qv`` (14 × 9) is the pose's right side, the fill
+scale, variable (3, 4 or 5), alternates (the other usable variables, best
+first), lift ("x" or "macaulay"), W (the Macaulay projection or None); ``Qv`` (14 × 9) is the pose's right side, the fill
 program's output.
 """
 import math
@@ -106,6 +106,9 @@ RANK_TOL = 1e-6
 #: candidates of one pose with every joint within MERGE_TOL rad (mod 2π) are one solution (a
 #: double root, or a near-singular one, that two eigenvalues polished to nearly the same point)
 MERGE_TOL = 1e-6
+#: two real eigenvalues within CLUSTER_TOL (1 + |x|) of each other: the pose is solved with the
+#: other eigenvalue variables too (candidates_batch)
+CLUSTER_TOL = 1e-6
 
 
 def pencils(A, Q8, lift):
@@ -208,17 +211,23 @@ def polish_batch(K, Pp, M, q, T, steps=NEWTON_STEPS, scale=1.0):
     return np.remainder(q + math.pi, math.tau) - math.pi
 
 
-def candidates_batch(C, Qv, T, pose_tol):
-    """:func:`candidates` for Qv (n, 14, 9) and targets T (n, 4, 4): (q (n, c, 6), errors (n, c),
-    kept (n, c) bool) over the c = 2 × (lift size) eigenvalues of each pose, kept where the
-    eigenvalue is real (and, for the Macaulay lift, the lift loses rank there) and the
-    polished q reproduces T, or where none of the pose's does and q is the best of them."""
-    K, Pp, M, var, lift, W = C["K"], C["points"], C["M"], C["variable"], C["lift"], C["W"]
-    n = Qv.shape[0]
+def _clustered(x, ok):
+    """(n,) bool: poses with two real eigenvalues (ok) within CLUSTER_TOL (1 + |x|) of each
+    other (a double root, or two solutions that share the variable's angle)."""
+    xs = np.where(ok, x, np.nan)
+    d = np.abs(xs[:, :, None] - xs[:, None, :])
+    d[:, np.arange(x.shape[1]), np.arange(x.shape[1])] = np.inf
+    with np.errstate(invalid="ignore"):
+        return np.any(d <= CLUSTER_TOL * (1 + np.abs(xs[:, :, None])), axis=(1, 2))
+
+
+def _eigen_candidates(C, P, Q8, T, var):
+    """The unpolished candidates of the poses with joint ``var`` as the eigenvalue variable:
+    (q0 (n, c, 6), ok (n, c) bool: the eigenvalue is real (and, for the Macaulay lift, the
+    lift loses rank there), x (n, c): the eigenvalue's real part)."""
+    K, M, lift, W = C["K"], C["M"], C["lift"], C["W"]
+    n = P.shape[0]
     _, size, shape = LIFTS[lift]
-    P = np.broadcast_to(C["P0"], (n, 14, 9, 3)).copy()
-    P[:, :, 8, 0] -= Qv[:, :, 8]
-    Q8 = Qv[:, :, :8]
     A = P.reshape(n, -1)[:, _arrange_index(var)].reshape(n, 14, 9, 3)
     opts = pencils(A, Q8, lift)
     proj = (lambda X: X) if W is None else (lambda X: W @ X)
@@ -273,15 +282,39 @@ def candidates_batch(C, Qv, T, pose_tol):
     v /= np.linalg.norm(v)
     R6v = R6 @ v
     th6 = np.arctan2(np.cross(v, R6v) @ K[5], R6v @ v)
-    q0 = np.stack([th1, th2, th3, th4, th5, th6], -1)
+    return np.stack([th1, th2, th3, th4, th5, th6], -1), ok, x
+
+
+def candidates_batch(C, Qv, T, pose_tol):
+    """:func:`candidates` for Qv (n, 14, 9) and targets T (n, 4, 4): (q (n, c, 6), errors (n, c),
+    kept (n, c) bool) over the 2 × (lift size) eigenvalues of each pose (and as many per
+    alternate variable where those run, the same c for every pose), kept where the
+    eigenvalue is real (and, for the Macaulay lift, the lift loses rank there) and the
+    polished q reproduces T, or where none of the pose's does and q is the best of them.
+    Where two real eigenvalues of a pose coincide (_clustered) the candidates of the
+    other variables (C["alternates"]) are added: where two solutions share the variable's
+    angle M(x) has a 2-dimensional null space and the eigenvector mixes them (the
+    Jaco-like arm with θ3 = θ5 = π and θ4 as the variable)."""
+    K, Pp, M, scale = C["K"], C["points"], C["M"], C["scale"]
+    n = Qv.shape[0]
+    P = np.broadcast_to(C["P0"], (n, 14, 9, 3)).copy()
+    P[:, :, 8, 0] -= Qv[:, :, 8]
+    Q8 = Qv[:, :, :8]
+    q0, ok, x = _eigen_candidates(C, P, Q8, T, C["variable"])
+    again = np.flatnonzero(_clustered(x, ok))
+    for var in C.get("alternates", ()) if len(again) else ():
+        qa, oka, _ = _eigen_candidates(C, P[again], Q8[again], T[again], var)
+        q0 = np.concatenate([q0, np.zeros((n,) + qa.shape[1:])], 1)
+        ok = np.concatenate([ok, np.zeros((n, qa.shape[1]), dtype=bool)], 1)
+        q0[again, -qa.shape[1]:], ok[again, -qa.shape[1]:] = qa, oka
     c = q0.shape[1]
     q = np.zeros((n * c, 6))
     err = np.full(n * c, np.inf)
     live = np.flatnonzero(ok.ravel() & np.all(np.isfinite(q0), -1).ravel())  # only these are polished
     if len(live):
         Tc = T[live // c]
-        q[live] = polish_batch(K, Pp, M, q0.reshape(-1, 6)[live], Tc, scale=C["scale"])
-        err[live] = _pose_errors(K, Pp, M, C["scale"], q[live], Tc)
+        q[live] = polish_batch(K, Pp, M, q0.reshape(-1, 6)[live], Tc, scale=scale)
+        err[live] = _pose_errors(K, Pp, M, scale, q[live], Tc)
     q, err = q.reshape(n, c, 6), np.where(np.isfinite(err), err, np.inf).reshape(n, c)
     reached = np.any(err <= pose_tol, axis=1)
     kept = np.where(reached[:, None], err <= pose_tol, np.isfinite(err))

@@ -46,7 +46,11 @@ The elimination (Raghavan–Roth 1993, in the matrix form of Manocha–Canny
 4. Each real eigenvalue gives the variable's joint; its eigenvector gives the other two
    (ratios of the monomials), the least-squares solution of ``Q X12 = P(θ3) X45`` gives
    (c1, s1, c2, s2), SP1 gives θ6 from ``R6 = (R1 … R5)ᵀ R(g)``, and
-   NEWTON_STEPS Newton steps on the true FK polish the result.
+   NEWTON_STEPS Newton steps on the true FK polish the result (a step that does
+   not decrease the pose error is undone: at a singular configuration it would
+   carry an exact candidate away).  Where two real eigenvalues coincide (two
+   solutions sharing the variable's angle mix in one eigenvector) the pose is
+   solved with the alternate variables too (``Elimination.alternates``).
 
 Flags (plan.solve): exact where FK reproduces T to POSE_TOL and
 ``|det J| / L³ > SINGULAR_TOL``; singular where FK reproduces T at a
@@ -122,6 +126,9 @@ class Elimination:
     W: np.ndarray = None
     #: normal-rank deficit of the "x" lift per variable (3, 4, 5) on the sample poses (largest)
     deficits: tuple = ()
+    #: the other variables the lift allows, best first: a pose whose real eigenvalues cluster is
+    #: solved with these too (general_runtime.candidates_batch)
+    alternates: tuple = ()
 
 
 def _rodrigues(k, c, s):
@@ -324,7 +331,8 @@ def constants(plan) -> dict:
     """The arm's constants of general_runtime (its module doc)."""
     el = plan.general
     K, Pp, M = plan.arrays
-    return dict(P0=el.P, K=K, points=Pp, M=M, scale=el.scale, variable=el.variable, lift=el.lift, W=el.W)
+    return dict(P0=el.P, K=K, points=Pp, M=M, scale=el.scale, variable=el.variable, alternates=el.alternates,
+                lift=el.lift, W=el.W)
 
 
 # ---------------------------------------------------------------------------
@@ -371,7 +379,9 @@ def choose_variable(el: Elimination, st: Structure) -> Elimination:
     number of its leading matrix if some variable's "x" lift is regular on every
     sample pose, else the projected "macaulay" lift, chosen the same way (the
     Jaco-like arm, axes 2 ∥ 3 and five pairs of intersecting axes: the 12 × 12
-    lift has rank 10 for every x and every variable)."""
+    lift has rank 10 for every x and every variable); the other variables that lift
+    allows are the alternates, a run-time change of variable at poses whose real
+    eigenvalues cluster."""
     K, Pp, M = (np.array(x) for x in (st.axes, st.points, st.home))
     rng = np.random.default_rng(0)
     samples = []
@@ -382,9 +392,9 @@ def choose_variable(el: Elimination, st: Structure) -> Elimination:
     lift, W = ("x", None) if min(deficit.values()) == 0 else ("macaulay", projection())
     med = {v: float(np.median([lead_condition(arrange(P, v), Q8, lift, W) for P, Q8 in samples]))
            for v in (3, 4, 5)}
-    ok = [v for v in med if lift != "x" or deficit[v] == 0]
-    return replace(el, variable=min(ok, key=med.get), conditions=tuple(med[v] for v in (3, 4, 5)),
-                   lift=lift, W=W, deficits=tuple(deficit[v] for v in (3, 4, 5)))
+    ok = sorted((v for v in med if lift != "x" or deficit[v] == 0), key=med.get)
+    return replace(el, variable=ok[0], conditions=tuple(med[v] for v in (3, 4, 5)),
+                   lift=lift, W=W, deficits=tuple(deficit[v] for v in (3, 4, 5)), alternates=tuple(ok[1:]))
 
 
 def candidates(plan, T):
