@@ -28,6 +28,7 @@
 #define DGR_RANK_TOL 1e-6
 #define DGR_MERGE_TOL 1e-6
 #define DGR_CLUSTER_TOL 1e-6
+#define DGR_ALTERNATE_TOL 1e-4
 #define DGR_NEWTON_STEPS 8
 #define DGR_PI 3.141592653589793
 #define DGR_TWO_PI 6.283185307179586
@@ -919,7 +920,7 @@ static int dgr_solve(const struct dgr_arm *arm, const double *qv, const double *
     /* the candidates of the real eigenvalues: of the variable, and where two of its real
      * eigenvalues coincide (within DGR_CLUSTER_TOL (1 + |x|)) of the alternates too */
     double cq[3 * DGR_MAX_N][6], err[3 * DGR_MAX_N], okx[DGR_MAX_N];
-    int nc = 0, nok = 0, clustered = 0;
+    int nc = 0, nok = 0, clustered = 0, main = 0;
     for (int pass = 0; pass <= arm->n_alt; pass++) {
         const int *perm = pass ? arm->alt_perm[pass - 1] : arm->perm;
         const int var = pass ? arm->alt_var[pass - 1] : arm->var;
@@ -932,6 +933,9 @@ static int dgr_solve(const struct dgr_arm *arm, const double *qv, const double *
         }
         if (pass >= 1 && !clustered) {
             break;
+        }
+        if (pass == 1) {
+            main = nc;  /* the variable's candidates; the alternates' follow */
         }
         for (int i = 0; i < 378; i++) {
             A[i] = P[perm[i]];
@@ -1227,12 +1231,14 @@ static int dgr_solve(const struct dgr_arm *arm, const double *qv, const double *
                 double v = fabs(dgr_wrap(cq[j][k] - cq[i][k]));
                 d = v > d ? v : d;
             }
-            if (d <= DGR_MERGE_TOL) {
+            /* the same solution from the variable and from an alternate: within DGR_ALTERNATE_TOL */
+            if (d <= (clustered && (i >= main) != (j >= main) ? DGR_ALTERNATE_TOL : DGR_MERGE_TOL)) {
                 kept[i] = 0;
                 break;
             }
         }
     }
+
     /* out: in candidate order, duplicates (duplicate_tol) dropped, up to slots */
     int m = 0;
     for (int i = 0; i < nc && m < slots; i++) {

@@ -109,6 +109,10 @@ MERGE_TOL = 1e-6
 #: two real eigenvalues within CLUSTER_TOL (1 + |x|) of each other: the pose is solved with the
 #: other eigenvalue variables too (candidates_batch)
 CLUSTER_TOL = 1e-6
+#: a candidate of an alternate variable and one of the variable within ALTERNATE_TOL rad
+#: (every joint, mod 2π) are one solution (at a double root the passes polish to points up to
+#: ~6e-5 rad apart); the one with the smaller error stays
+ALTERNATE_TOL = 1e-4
 
 
 def pencils(A, Q8, lift):
@@ -301,6 +305,7 @@ def candidates_batch(C, Qv, T, pose_tol):
     P[:, :, 8, 0] -= Qv[:, :, 8]
     Q8 = Qv[:, :, :8]
     q0, ok, x = _eigen_candidates(C, P, Q8, T, C["variable"])
+    main = q0.shape[1]  # the variable's candidates; the alternates' follow
     again = np.flatnonzero(_clustered(x, ok))
     for var in C.get("alternates", ()) if len(again) else ():
         qa, oka, _ = _eigen_candidates(C, P[again], Q8[again], T[again], var)
@@ -322,7 +327,9 @@ def candidates_batch(C, Qv, T, pose_tol):
         stay = []
         for j in (j for j in np.argsort(err[i]) if kept[i, j]):
             d = np.abs(np.remainder(q[i, stay] - q[i, j] + math.pi, math.tau) - math.pi)
-            if stay and np.any(np.max(d, axis=1) <= MERGE_TOL):
+            # the same solution from the variable and from an alternate: within ALTERNATE_TOL
+            tol = np.where((np.array(stay, dtype=int) >= main) != (j >= main), ALTERNATE_TOL, MERGE_TOL)
+            if stay and np.any(np.max(d, axis=1) <= tol):
                 kept[i, j] = False
             else:
                 stay.append(j)
