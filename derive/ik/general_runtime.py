@@ -6,8 +6,8 @@ templates/numpy/module.py.j2) carries this file's text verbatim with its
 straight-line fill program (emit.general_runtime_source), so both run the same
 code.  ``C`` below is the constants mapping of one arm:
 P0 (14 × 9 × 3, the pose-free left side), K, points (6 × 3), M (4 × 4),
-scale, variable (3, 4 or 5), lift ("x" or "macaulay"), W (the Macaulay
-projection or None); ``Qv`` (14 × 9) is the pose's right side, the fill
+scale, variable (3, 4 or 5), alternates (the other usable variables, best
+first), lift ("x" or "macaulay"), W (the Macaulay projection or None); ``Qv`` (14 × 9) is the pose's right side, the fill
 program's output.
 """
 import math
@@ -20,7 +20,8 @@ MONOS = ((1, 0, 1, 0), (1, 0, 0, 1), (0, 1, 1, 0), (0, 1, 0, 1), (1, 0, 0, 0), (
          (0, 0, 1, 0), (0, 0, 0, 1), (0, 0, 0, 0))
 #: eigenvalues with |Im x| <= REAL_TOL (1 + |x|) are taken as real
 REAL_TOL = 1e-5
-#: at most this many Newton steps on the true FK per candidate (fewer once a step is below 1e-13 rad)
+#: at most this many Newton steps on the true FK per candidate (fewer once a step is below 1e-13 rad
+#: or does not decrease the pose error: polish_batch)
 NEWTON_STEPS = 8
 
 
@@ -105,6 +106,13 @@ RANK_TOL = 1e-6
 #: candidates of one pose with every joint within MERGE_TOL rad (mod 2π) are one solution (a
 #: double root, or a near-singular one, that two eigenvalues polished to nearly the same point)
 MERGE_TOL = 1e-6
+#: two real eigenvalues within CLUSTER_TOL (1 + |x|) of each other: the pose is solved with the
+#: other eigenvalue variables too (candidates_batch)
+CLUSTER_TOL = 1e-6
+#: a candidate of an alternate variable and one of the variable within ALTERNATE_TOL rad
+#: (every joint, mod 2π) are one solution (at a double root the passes polish to points up to
+#: ~6e-5 rad apart); the one with the smaller error stays
+ALTERNATE_TOL = 1e-4
 
 
 def pencils(A, Q8, lift):
@@ -169,38 +177,61 @@ def det_measures(K, Pp, scale, q):
     return np.abs(np.linalg.det(J)) / scale ** 3
 
 
-def polish_batch(K, Pp, M, q, T, steps=NEWTON_STEPS):
-    """:func:`polish` for joint vectors q (m, 6) and targets T (m, 4, 4)."""
+def polish_batch(K, Pp, M, q, T, steps=NEWTON_STEPS, scale=1.0):
+    """Up to ``steps`` Newton steps dq = pinv(J) e on the true FK for joint vectors q (m, 6) and
+    targets T (m, 4, 4) (e: the rotation error and the position error, J: the space Jacobian
+    at the tool origin), wrapped to [-π, π).  A row stops once its step is below 1e-13 rad or
+    not finite, and a step that does not decrease |e|² (the position part in units of
+    ``scale``) is undone and ends the row: at a singular configuration (|det J| = 0, as the
+    Jaco-like arm at q = (0, π, 0, π, 0, 0)) the step along J's near-null direction is
+    round-off divided by a tiny singular value and would carry an exact candidate away."""
     Rt = T[:, :3, :3] @ M[:3, :3].T
     tt = T[:, :3, 3] - Rt @ M[:3, 3]
     q = np.array(q, float)
-    live = np.arange(len(q))  # the rows still moving by more than 1e-13 rad
-    for _ in range(steps):
+    live = np.arange(len(q))  # the rows still moving
+    prev_q, prev_e = q.copy(), np.full(len(q), np.inf)  # the q before the row's last step, |e|² there
+    for k in range(steps + 1):
         R, t, ws, ps = frames_batch(K, Pp, q[live])
         E = Rt[live] @ np.transpose(R, (0, 2, 1))
         er = 0.5 * np.stack([E[:, 2, 1] - E[:, 1, 2], E[:, 0, 2] - E[:, 2, 0], E[:, 1, 0] - E[:, 0, 1]], -1)
+        e = np.concatenate([er, tt[live] - t], 1)
+        e2 = np.sum(er * er, 1) + np.sum((e[:, 3:] / scale) ** 2, 1)
+        worse = ~(e2 < prev_e[live])  # the last step did not help (or |e| is not finite): undo it
+        q[live[worse]] = prev_q[live[worse]]
+        keep = ~worse
+        live, e, ws, ps, t, e2 = live[keep], e[keep], ws[keep], ps[keep], t[keep], e2[keep]
+        if k == steps or not len(live):
+            break
         J = np.concatenate([np.transpose(ws, (0, 2, 1)),
                             np.transpose(np.cross(ws, t[:, None, :] - ps), (0, 2, 1))], axis=1)
-        dq = (np.linalg.pinv(J) @ np.concatenate([er, tt[live] - t], 1)[..., None])[..., 0]
+        dq = (np.linalg.pinv(J) @ e[..., None])[..., 0]
         fin = np.all(np.isfinite(dq), axis=1)
-        q[live[fin]] += dq[fin]
-        live = live[fin & (np.max(np.abs(np.where(fin[:, None], dq, 0.0)), axis=1) > 1e-13)]
+        live, dq, e2 = live[fin], dq[fin], e2[fin]
+        prev_q[live], prev_e[live] = q[live], e2
+        q[live] += dq
+        live = live[np.max(np.abs(dq), axis=1) > 1e-13]
         if not len(live):
             break
     return np.remainder(q + math.pi, math.tau) - math.pi
 
 
-def candidates_batch(C, Qv, T, pose_tol):
-    """:func:`candidates` for Qv (n, 14, 9) and targets T (n, 4, 4): (q (n, c, 6), errors (n, c),
-    kept (n, c) bool) over the c = 2 × (lift size) eigenvalues of each pose, kept where the
-    eigenvalue is real (and, for the Macaulay lift, the lift loses rank there) and the
-    polished q reproduces T, or where none of the pose's does and q is the best of them."""
-    K, Pp, M, var, lift, W = C["K"], C["points"], C["M"], C["variable"], C["lift"], C["W"]
-    n = Qv.shape[0]
+def _clustered(x, ok):
+    """(n,) bool: poses with two real eigenvalues (ok) within CLUSTER_TOL (1 + |x|) of each
+    other (a double root, or two solutions that share the variable's angle)."""
+    xs = np.where(ok, x, np.nan)
+    d = np.abs(xs[:, :, None] - xs[:, None, :])
+    d[:, np.arange(x.shape[1]), np.arange(x.shape[1])] = np.inf
+    with np.errstate(invalid="ignore"):
+        return np.any(d <= CLUSTER_TOL * (1 + np.abs(xs[:, :, None])), axis=(1, 2))
+
+
+def _eigen_candidates(C, P, Q8, T, var):
+    """The unpolished candidates of the poses with joint ``var`` as the eigenvalue variable:
+    (q0 (n, c, 6), ok (n, c) bool: the eigenvalue is real (and, for the Macaulay lift, the
+    lift loses rank there), x (n, c): the eigenvalue's real part)."""
+    K, M, lift, W = C["K"], C["M"], C["lift"], C["W"]
+    n = P.shape[0]
     _, size, shape = LIFTS[lift]
-    P = np.broadcast_to(C["P0"], (n, 14, 9, 3)).copy()
-    P[:, :, 8, 0] -= Qv[:, :, 8]
-    Q8 = Qv[:, :, :8]
     A = P.reshape(n, -1)[:, _arrange_index(var)].reshape(n, 14, 9, 3)
     opts = pencils(A, Q8, lift)
     proj = (lambda X: X) if W is None else (lambda X: W @ X)
@@ -255,15 +286,40 @@ def candidates_batch(C, Qv, T, pose_tol):
     v /= np.linalg.norm(v)
     R6v = R6 @ v
     th6 = np.arctan2(np.cross(v, R6v) @ K[5], R6v @ v)
-    q0 = np.stack([th1, th2, th3, th4, th5, th6], -1)
+    return np.stack([th1, th2, th3, th4, th5, th6], -1), ok, x
+
+
+def candidates_batch(C, Qv, T, pose_tol):
+    """:func:`candidates` for Qv (n, 14, 9) and targets T (n, 4, 4): (q (n, c, 6), errors (n, c),
+    kept (n, c) bool) over the 2 × (lift size) eigenvalues of each pose (and as many per
+    alternate variable where those run, the same c for every pose), kept where the
+    eigenvalue is real (and, for the Macaulay lift, the lift loses rank there) and the
+    polished q reproduces T, or where none of the pose's does and q is the best of them.
+    Where two real eigenvalues of a pose coincide (_clustered) the candidates of the
+    other variables (C["alternates"]) are added: where two solutions share the variable's
+    angle M(x) has a 2-dimensional null space and the eigenvector mixes them (the
+    Jaco-like arm with θ3 = θ5 = π and θ4 as the variable)."""
+    K, Pp, M, scale = C["K"], C["points"], C["M"], C["scale"]
+    n = Qv.shape[0]
+    P = np.broadcast_to(C["P0"], (n, 14, 9, 3)).copy()
+    P[:, :, 8, 0] -= Qv[:, :, 8]
+    Q8 = Qv[:, :, :8]
+    q0, ok, x = _eigen_candidates(C, P, Q8, T, C["variable"])
+    main = q0.shape[1]  # the variable's candidates; the alternates' follow
+    again = np.flatnonzero(_clustered(x, ok))
+    for var in C.get("alternates", ()) if len(again) else ():
+        qa, oka, _ = _eigen_candidates(C, P[again], Q8[again], T[again], var)
+        q0 = np.concatenate([q0, np.zeros((n,) + qa.shape[1:])], 1)
+        ok = np.concatenate([ok, np.zeros((n, qa.shape[1]), dtype=bool)], 1)
+        q0[again, -qa.shape[1]:], ok[again, -qa.shape[1]:] = qa, oka
     c = q0.shape[1]
     q = np.zeros((n * c, 6))
     err = np.full(n * c, np.inf)
     live = np.flatnonzero(ok.ravel() & np.all(np.isfinite(q0), -1).ravel())  # only these are polished
     if len(live):
         Tc = T[live // c]
-        q[live] = polish_batch(K, Pp, M, q0.reshape(-1, 6)[live], Tc)
-        err[live] = _pose_errors(K, Pp, M, C["scale"], q[live], Tc)
+        q[live] = polish_batch(K, Pp, M, q0.reshape(-1, 6)[live], Tc, scale=scale)
+        err[live] = _pose_errors(K, Pp, M, scale, q[live], Tc)
     q, err = q.reshape(n, c, 6), np.where(np.isfinite(err), err, np.inf).reshape(n, c)
     reached = np.any(err <= pose_tol, axis=1)
     kept = np.where(reached[:, None], err <= pose_tol, np.isfinite(err))
@@ -271,7 +327,9 @@ def candidates_batch(C, Qv, T, pose_tol):
         stay = []
         for j in (j for j in np.argsort(err[i]) if kept[i, j]):
             d = np.abs(np.remainder(q[i, stay] - q[i, j] + math.pi, math.tau) - math.pi)
-            if stay and np.any(np.max(d, axis=1) <= MERGE_TOL):
+            # the same solution from the variable and from an alternate: within ALTERNATE_TOL
+            tol = np.where((np.array(stay, dtype=int) >= main) != (j >= main), ALTERNATE_TOL, MERGE_TOL)
+            if stay and np.any(np.max(d, axis=1) <= tol):
                 kept[i, j] = False
             else:
                 stay.append(j)
