@@ -459,7 +459,8 @@ def _free_general(r: Robot, free: str, why: RobotError, method: str, progress) -
     chain = chain_at(reduce_chain(r, i), 0.0)
     found, note = _general_or_note(chain, why, False, "general", progress, free=(r, i))
     if found is None:
-        raise RobotError(why.source, why.where, f"{why.problem}; {note[len('IK not generated: '):]}")
+        # the general method's reason first (the message is shortened at its end)
+        raise RobotError(why.source, why.where, f"{note[len('IK not generated: '):]}; and {why.problem}")
     return i, found
 
 

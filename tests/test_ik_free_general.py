@@ -127,13 +127,16 @@ def test_explain_suggests_and_explains_the_general_free_joint(arm):
     assert has_ik and "free joint: joint7" in text and "family: general_6r" in text
 
 
-def test_general_method_that_loses_solutions_is_refused(tmp_path):
-    """The panda's chain of joints 1-6 (axes 1, 3, 5 coincident at home): the elimination passes
-    its algebraic checks but the run time returns the generating q for about 60 % of poses; the
-    generation-time round trip (derive/ik/general_check.py) refuses it with a one-line error and
-    writes nothing."""
+def test_general_method_that_loses_solutions_is_refused(arm, tmp_path, monkeypatch):
+    """The generation-time round trip (derive/ik/general_check.py): a run time that loses
+    solutions (here plan.solve made to keep only the first solution of each pose, as an
+    elimination that loses them would) is refused with a one-line reason, nothing written;
+    the real one passes it (the fixture generated)."""
     import derive
+    from derive.ik import plan as plan_mod
     from derive.robot import RobotError
+    real = plan_mod.solve
+    monkeypatch.setattr(plan_mod, "solve", lambda pl, T: real(pl, T)[:1])
     with pytest.raises(RobotError, match=r"round trip returned the generating joint vector for \d+ of 32"):
-        derive.generate("franka_panda", tmp_path, forms=["poe"], free="panda_joint7", method="general")
+        derive.generate(arm["robot"], tmp_path, forms=["poe"], free="joint7")
     assert not any(tmp_path.iterdir())

@@ -1,15 +1,16 @@
 """The general 6R method's round trip at generation time.
 
-The elimination (families/general_6r.py) passes its own algebraic checks on
-arms where it still loses solutions at run time: on the Franka Panda's chain
-of joints 1-6 (axes 1, 3, 5 coincident at home, 1, 2, 3 meeting) it returned
-the generating joint vector for about 60 % of random poses.  So before the
+The elimination (families/general_6r.py) passes algebraic checks that do not
+prove the run time finds every solution: before the run time changed its
+variable where real eigenvalues cluster, the Franka Panda's chain of joints
+1-6 (axes 1, 3, 5 coincident at home, 1, 2, 3 meeting) passed them and got
+the generating joint vector back for 21 of 32 random poses.  So before the
 method is generated for an arm, :func:`round_trip` solves the FK poses of
 ROUND_TRIP_POSES seeded random joint vectors (within the limits) with the
 same run time the generated NumPy module carries (plan.solve) and counts the
 generating vectors found among the solutions that reproduce their pose (exact
-or singular); the pipeline generates
-the method only if at least ROUND_TRIP_MIN of them are."""
+or singular); the pipeline generates the method only if at least
+ROUND_TRIP_MIN of them are."""
 from __future__ import annotations
 
 import math
