@@ -24,15 +24,17 @@ import re
 from ..program import Assign
 from .base import ExprPrinter, _defines, _uses
 
+
 def registers(program) -> dict:
     """Symbol -> register name for the top-level assignments of a one-point
     program, each register reused once its value is dead (a linear scan over
     the statements in order: a value's last use is the last top-level statement
     that reads it, a branch reading what its cases read, or the end for the
     outputs).  CPython keeps every local alive to the function's end: with one
-    name per temporary a 6R IK holds some 300 floats and runs a quarter slower
-    than with the few dozen registers its live values need (freed floats are
-    reused while still in cache).  A register is free for a statement's target
+    name per temporary the TX60's poe IK held some 300 floats, against 85 locals
+    now, and a 600-statement test function took 1.4 times as long as with
+    reused names (likely because freed floats are reused while still in
+    cache).  A register is free for a statement's target
     once the statement's right-hand side has read it; symbols a branch assigns
     keep their names."""
     stmts = program.statements
