@@ -447,7 +447,7 @@ def _general_or_note(r: Robot, why: RobotError, symbolic: bool, method: str, pro
     return (pl, fill), note
 
 
-def _free_general(r: Robot, free: str, why: RobotError, method: str, progress) -> tuple:
+def _free_general(r: Robot, free: str, why: RobotError, progress) -> tuple:
     """(index of the free joint, (plan, fill program)): the general 6R method for the chain of
     the other joints of the 7-joint ``r`` with its end joint ``free`` free, the fill program
     taking the free joint's angle (the target moved by it); ``why`` raised again when ``free``
@@ -562,7 +562,7 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
         except RobotError as e:
             # no closed form for every value: at an end of the chain the other joints' axes
             # stay put and the general 6R method solves their chain for the moved target
-            free_at, general = _free_general(r, free, e, method, progress)
+            free_at, general = _free_general(r, free, e, progress)
             ik_note = (f"IK: general_6r method for the 6R chain of the joints other than the free "
                        f"{printable(free, 60)} ({'--method general' if method == 'general' else e.problem})")
             if progress is not None:
