@@ -182,9 +182,10 @@ def _slots(program: Program):
     return offs["qs"], offs["fl"], n, (offs["qs"][1] - offs["qs"][0]) // n
 
 
-def _scalar_function(program: Program, extra_args=()):
+def _scalar_function(program: Program, extra_args=(), packed: bool = False):
     """The one-pose twin of :func:`_numpy_function`: Python floats in, a list out
-    (the same layout as the array function's last axis)."""
+    (the same layout as the array function's last axis; ``packed``: as float64
+    bytes, the module's ``_PACK_IK``)."""
     pr = MathPrinter()
     args = [s.name for arr, syms in program.inputs if arr != "p" for s in syms] + list(extra_args)
     body = pr.lines(program)
@@ -203,7 +204,7 @@ def _scalar_function(program: Program, extra_args=()):
                 f"            r = _{PER_SOLUTION}_1({pose}, *out[qs])",
                 f"            out[qs] = r[:{nj}]",
                 f"            out[f] = r[{nj}]"]
-    return dict(name=program.name, args=", ".join(args), doc=program.doc, body=body, packed=False,
+    return dict(name=program.name, args=", ".join(args), doc=program.doc, body=body, packed=packed,
                 returns=values, post=post, head="out = " if post else "return ",
                 ops=_ops(program, f"_{PER_SOLUTION}_1", extra_cmp=2 if post else 0,  # the two tests in post
                          body=counts))
@@ -510,7 +511,7 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
     ctx["functions"] = py_funcs + extra_py
     pnames = [p["name"] for p in params]
     ctx["scalar_fk"] = [_scalar_function(programs[f], pnames) for f in forms]
-    ctx["scalar_ik"] = [dict(_scalar_function(p, pnames), packed=True) for p in (ik_programs or {}).values()]
+    ctx["scalar_ik"] = [_scalar_function(p, pnames, packed=True) for p in (ik_programs or {}).values()]
     if ik_programs:
         ctx["scalar_ik"].append(_scalar_function(matrix_pose_program()))
         if per is not None:

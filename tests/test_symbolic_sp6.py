@@ -18,21 +18,13 @@ from derive.program import Builder, Output, Program
 N = 150
 
 
-def _maximum(a, b):
-    return a if a >= b or a != a else b
-
-
-def _minimum(a, b):
-    return a if a <= b or a != a else b
-
-
 def _compile(prog: Program):
     pr = MathPrinter()
     args = [s.name for _, syms in prog.inputs for s in syms]
     body = pr.lines(prog)
     rets = [pr.expr(e) for o in prog.outputs for e in o.exprs]
     src = f"def f({', '.join(args)}):\n" + "\n".join(body) + f"\n    return [{', '.join(rets)}]\n"
-    ns = {"math": math, "_maximum": _maximum, "_minimum": _minimum}
+    ns = {"math": math}
     exec(compile(src, "<sp6>", "exec"), ns)  # noqa: S102  generated from our own program, in a test
     return ns["f"], src
 

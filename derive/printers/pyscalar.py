@@ -8,8 +8,8 @@ generated module catches that and evaluates the pose on the array path instead,
 so both paths give the same results.  Max/Min against a constant ``c`` are
 ``(c if c >= x else x)`` (NaN propagates as with ``np.maximum``; Python's
 ``max`` does not), ``x`` bound once with ``:=`` when it is an expression; other
-Max/Min of two are ``(a if a >= b else b if b >= a else math.nan)`` inline, the
-same NaN rule as the module's ``_maximum``/``_minimum`` without a call.
+Max/Min of two are ``(a if a >= b else b if b >= a else math.nan)`` inline (the
+same NaN rule; an operand that is an expression bound once with ``:=``).
 
 atan2 is ``math.atan2``: NumPy's vectorised arctan2 (SIMD, e.g. SVML on
 AVX-512) and libm's can differ in the last bit, so an angle of the one-pose path
@@ -74,7 +74,7 @@ _NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 class MathPrinter(ExprPrinter):
     func_names = {"sin": "math.sin", "cos": "math.cos", "tan": "math.tan", "atan2": "math.atan2",
                   "atan": "math.atan", "acos": "math.acos", "asin": "math.asin",
-                  "sqrt": "math.sqrt", "fmax": "_maximum", "fmin": "_minimum", "fabs": "abs",
+                  "sqrt": "math.sqrt", "fabs": "abs",
                   "copysign": "math.copysign"}
 
     def __init__(self, names=None):

@@ -2387,18 +2387,6 @@ def _ik_dualquat(pose):
     return out
 
 
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=2
-def _maximum(a, b):
-    """np.maximum of two floats: NaN when either is NaN (Python's max is not)."""
-    return a if a >= b else b if b >= a else math.nan
-
-
-# ops: mul=0 add=0 neg=0 div=0 sqrt=0 trig=0 cmp=2
-def _minimum(a, b):
-    """np.minimum of two floats: NaN when either is NaN."""
-    return a if a <= b else b if b <= a else math.nan
-
-
 # ops: mul=73 add=57 neg=12 div=8 sqrt=4 trig=12 (sin=6 cos=6) cmp=5
 def _fk_dh_1(q1, q2, q3, q4, q5, q6):
     """forward kinematics, dh formulation; one point as Python floats, a list out (raises where NumPy gives NaN/inf)"""
