@@ -366,7 +366,7 @@ def _free_context(robot, free, ctx):
         ctx.update(free=None, free_pass="", free_unpack="", free_chunk="", free_signature="")
         return
     j = robot.joints[free]
-    lo, hi = j.limits if j.limits is not None else (-math.pi, math.pi)
+    lo, hi = j.sample_range
     ctx.update(free=dict(index=free, number=free + 1, name=j.name, name_doc=tx.py_docstring(repr(j.name)),
                          name_c=tx.c_comment(repr(j.name)),
                          lower=repr(float(lo)), upper=repr(float(hi))),

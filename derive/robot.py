@@ -87,6 +87,12 @@ class Joint:
     def revolute(self) -> bool:
         return self.type == REVOLUTE
 
+    @property
+    def sample_range(self) -> tuple:
+        """(lower, upper) where values of the joint are sampled or swept: its
+        limits, or -pi, pi for a joint without them."""
+        return self.limits if self.limits is not None else (-math.pi, math.pi)
+
 
 @dataclass(frozen=True)
 class DHRow:

@@ -121,7 +121,7 @@ def chain_at(chain: Robot, theta: float) -> Robot:
 
 
 def sample_values(joint: Joint) -> tuple:
-    lo, hi = joint.limits if joint.limits is not None else (-math.pi, math.pi)
+    lo, hi = joint.sample_range
     return tuple(lo + t * (hi - lo) for t in FAMILY_SAMPLES)
 
 

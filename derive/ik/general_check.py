@@ -31,10 +31,7 @@ def round_trip(pl, robot) -> tuple:
     the 6R ``robot``."""
     from .plan import LEAST_SQUARES, forward, solve
     rng = np.random.default_rng(6)
-    lo = np.array([j.limits[0] if j.limits is not None and math.isfinite(j.limits[0]) else -math.pi
-                   for j in robot.joints])
-    hi = np.array([j.limits[1] if j.limits is not None and math.isfinite(j.limits[1]) else math.pi
-                   for j in robot.joints])
+    lo, hi = np.array([j.sample_range for j in robot.joints], dtype=float).T
     found, missed = 0, None
     for q in rng.uniform(lo, hi, size=(ROUND_TRIP_POSES, 6)):
         sols = solve(pl, forward(pl, q))
