@@ -339,20 +339,33 @@ def _ik_common(robot, forms, max_solutions):
                 max_limited=max_solutions * n_copies, two_pi=repr(TWO_PI), inv_two_pi=repr(1.0 / TWO_PI),
                 position_limit=repr(position_limit(robot)),
                 position_factor=POSITION_LIMIT_TEXT,
-                norm2_tol=repr(QUAT_NORM2_TOL), general=None, general_c=None)
+                norm2_tol=repr(QUAT_NORM2_TOL), general=None, general_c=None,
+                branches=max_solutions, fallback=None, fallback_c=None)
     return ctx
 
 
-def _ik_context(robot, ik_programs):
+def _ik_context(robot, ik_programs, fallback=None):
+    """The IK context of a closed-form arm; ``fallback``: (plan, fill Program) of the
+    general 6R method of a near-ideal arm's true geometry and the σ_min(J) threshold of
+    its test (near.py FALLBACK_SIGMA), solving the poses whose polished solutions are
+    untrusted (with the general method's MAX_SOLUTIONS slots)."""
     from .ik.derive_ik import MAX_SOLUTIONS
+    from .ik.families import general_6r
     first = next(iter(ik_programs.values()))
     sizes = [len(o.exprs) for o in first.outputs]
     offs = [sum(sizes[:i]) for i in range(len(sizes) + 1)]
     sl = lambda i: f"{offs[i]}:{offs[i + 1]}"
-    ctx = dict(_ik_common(robot, list(ik_programs), MAX_SOLUTIONS),
+    slots = MAX_SOLUTIONS if fallback is None else general_6r.MAX_SOLUTIONS
+    ctx = dict(_ik_common(robot, list(ik_programs), slots), branches=MAX_SOLUTIONS,
                 q_slice=sl(0), flag_slice=sl(1), ok_slice=sl(2),
                 bad_slice=sl(3), q_start=offs[0], bad_start=offs[3], functions=[_c_ik_function(p, robot) for p in ik_programs.values()],
-                polish=_c_per_solution(ik_programs, robot))
+                polish=_c_per_solution(ik_programs, robot), fallback=None, fallback_c=None)
+    if fallback is not None:
+        from .ik.near import FALLBACK_DUPLICATE_TOL, NEAR_SINGULAR
+        test = dict(duplicate_tol=repr(FALLBACK_DUPLICATE_TOL), near_bit=NEAR_SINGULAR,
+                    mask=NEAR_SINGULAR - 1, sigma=f"{fallback[2]:.3g}")
+        ctx["fallback"] = dict(_general_numpy(*fallback[:2]), **test)
+        ctx["fallback_c"] = dict(_general_c(*fallback[:2]), **test)
     default = ik_programs[ctx["default"]]
     # the lane kernel reads poses only: an IK with a free joint's value as a second input has none
     ctx["kernel"] = None if any(a == "free" for a, _ in default.inputs) else _c_ik_batch(default, robot)
@@ -393,19 +406,27 @@ def general_runtime_source() -> str:
 def _general_context(robot, pl, fill):
     """The NumPy module's IK context of a general 6R arm (plan ``pl``, fill Program
     ``fill``): the shared part, the arm's elimination constants and the run time."""
+    from .ik.families.general_6r import GENERAL_FORM, MAX_SOLUTIONS
+    ctx = _ik_common(robot, [GENERAL_FORM], MAX_SOLUTIONS)
+    ctx["general"] = _general_numpy(pl, fill)
+    return ctx
+
+
+def _general_numpy(pl, fill):
+    """The general 6R method's part of the NumPy module (plan ``pl``, fill Program
+    ``fill``): the elimination constants, the tolerances and the run time; a general
+    arm's IK, or a near-ideal arm's fallback."""
     from .ik.families.base import DUPLICATE_TOL, POSE_TOL, SINGULAR_TOL
-    from .ik.families.general_6r import GENERAL_FORM, MAX_SOLUTIONS, constants
+    from .ik.families.general_6r import constants
     C = constants(pl)
     el = pl.general
-    ctx = _ik_common(robot, [GENERAL_FORM], MAX_SOLUTIONS)
-    ctx["general"] = dict(
+    return dict(
         fill=fill.name, runtime=general_runtime_source(), method=f"eigenvalue variable θ{el.variable}, lift {el.lift}",
         pose_tol=repr(POSE_TOL), singular_tol=repr(SINGULAR_TOL), duplicate_tol=repr(DUPLICATE_TOL),
         P0=_numbers(C["P0"]), K=_numbers(C["K"]), points=_numbers(C["points"]), M=_numbers(C["M"]),
         scale=repr(float(C["scale"])), variable=int(C["variable"]), lift=C["lift"],
         alternates=repr(tuple(int(v) for v in C["alternates"])),
         W=_numbers(C["W"]) if C["W"] is not None else "")
-    return ctx
 
 
 #: The C run time of the general 6R IK, carried verbatim by the arm's C file.
@@ -422,30 +443,39 @@ def _general_c_context(robot, pl, fill):
     (op-counted), the arm's elimination constants and the run time (ik/general_runtime.c:
     QR, Jacobi SVD, LU, the Hessenberg/Francis QR eigen solver, back-substitution, Newton
     polish, flags) carried verbatim as static functions."""
+    from .ik.families.general_6r import GENERAL_FORM
+    return dict(functions=[dict(c_name=f"{robot.c_name}_ik_{GENERAL_FORM}")], polish=None, kernel=None,
+                general_c=_general_c(pl, fill))
+
+
+def _general_c(pl, fill):
+    """The general 6R method's part of the C (plan ``pl``, fill Program ``fill``): the
+    elimination constants, the tolerances, the fill program and the run time; a general
+    arm's IK, or a near-ideal arm's fallback."""
     from .ik.families.base import DUPLICATE_TOL, POSE_TOL, SINGULAR_TOL
-    from .ik.families.general_6r import GENERAL_FORM, constants
+    from .ik.families.general_6r import constants
     from .ik.general_runtime import _arrange_index
     C = constants(pl)
     body, counts, note = _c_body(fill)
-    name = robot.c_name
     return dict(
-        functions=[dict(c_name=f"{name}_ik_{GENERAL_FORM}")], polish=None, kernel=None,
-        general_c=dict(
-            runtime=RUNTIME_C.read_text(encoding="utf-8"), method=f"variable θ{C['variable']}, lift {C['lift']}",
-            pose_tol=repr(POSE_TOL), singular_tol=repr(SINGULAR_TOL), duplicate_tol=repr(DUPLICATE_TOL),
-            P0=_c_array(C["P0"]), perm=_c_array(_arrange_index(C["variable"]), str), K=_c_array(C["K"]),
-            points=_c_array(C["points"]), M=_c_array(C["M"]),
-            W=_c_array(C["W"]) if C["W"] is not None else "", scale=repr(float(C["scale"])),
-            variable=int(C["variable"]), macaulay=int(C["lift"] == "macaulay"),
-            alternates=[dict(variable=int(v), perm=_c_array(_arrange_index(v), str)) for v in C["alternates"]],
-            fill=dict(name=fill.name, body=body, ops=counts.line() + note)))
+        runtime=RUNTIME_C.read_text(encoding="utf-8"), method=f"variable θ{C['variable']}, lift {C['lift']}",
+        pose_tol=repr(POSE_TOL), singular_tol=repr(SINGULAR_TOL), duplicate_tol=repr(DUPLICATE_TOL),
+        P0=_c_array(C["P0"]), perm=_c_array(_arrange_index(C["variable"]), str), K=_c_array(C["K"]),
+        points=_c_array(C["points"]), M=_c_array(C["M"]),
+        W=_c_array(C["W"]) if C["W"] is not None else "", scale=repr(float(C["scale"])),
+        variable=int(C["variable"]), macaulay=int(C["lift"] == "macaulay"),
+        alternates=[dict(variable=int(v), perm=_c_array(_arrange_index(v), str)) for v in C["alternates"]],
+        fill=dict(name=fill.name, body=body, ops=counts.line() + note))
 
 
 def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_programs=None,
-                command=None, general=None, free=None):
+                command=None, general=None, free=None, fallback=None):
     """Write <out>/<name>/<name>.py, .h, .c for the FK programs {form: Program}
     and, when given, the IK programs {form: Program}, or ``general``: (plan,
     fill Program) of the general 6R method (its IK in the NumPy module and in the C).
+    ``fallback``: (plan, fill Program, σ threshold) of the general 6R method of a
+    near-ideal arm (the IK programs' true geometry) for the poses whose polished
+    solutions are untrusted.
     ``command``: the argument vector quoted in the banners as the way to
     regenerate them.  ``free``: the 0-based index of the free joint of a 7-joint
     arm whose IK programs take it as a second input (``free``)."""
@@ -473,7 +503,7 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
     py_funcs = [py_function(programs[f]) for f in forms]
     pm = _numpy_function(pose_matrix_program(), "pose")
     extra_py = [pm]
-    ik_ctx = (_ik_context(robot, ik_programs) if ik_programs else
+    ik_ctx = (_ik_context(robot, ik_programs, fallback) if ik_programs else
               _general_context(robot, *general) if general is not None else None)
     if ik_ctx:
         name_upper = robot.c_name.upper()
@@ -489,8 +519,9 @@ def write_robot(robot, programs: dict, out_dir, symbolic: bool = False, ik_progr
         _free_context(robot, free, ik_ctx)
     if ik_programs or general is not None:
         extra_py.append(_numpy_function(matrix_pose_program(), "m"))
-    if general is not None:
-        extra_py.append(_numpy_function(general[1], "pose"))
+    for g in (general, fallback):
+        if g is not None:  # the general method's fill program: a general arm's IK or the fallback's
+            extra_py.append(_numpy_function(g[1], "pose"))
     if ik_programs:
         per = next((p.per_solution for p in ik_programs.values() if p.per_solution is not None), None)
         if per is not None:

@@ -371,7 +371,9 @@ def explain(robot: RobotLike, method: str = "auto", free: str = None) -> tuple:
     try:
         if method == "general":
             raise RobotError(r.name, "", "--method general")
-        return plan(r).explain() + "\n" + geometry + "\n" + explain_forms(r) + "\n" + explain_generated(), True
+        pl = plan(r)
+        fallback = "" if pl.idealisation is None else near_fallback(r, pl)[1] + "\n"
+        return pl.explain() + "\n" + fallback + geometry + "\n" + explain_forms(r) + "\n" + explain_generated(), True
     except RobotError as e:
         from .ik.families.general_6r import GENERAL_FORM, general_reason
         from .ik.plan import plan_general
@@ -445,6 +447,28 @@ def _general_or_note(r: Robot, why: RobotError, symbolic: bool, method: str, pro
     note = (f"IK: general_6r method ({closed}variable θ{pl.general.variable}, lift {pl.general.lift}): "
             f"ik() in the NumPy module {r.c_name}.py and {r.c_name}_ik() in the C {r.c_name}.c")
     return (pl, fill), note
+
+
+def near_fallback(r: Robot, pl, progress=None) -> tuple:
+    """``((general plan, fill program, σ threshold) or None, note)``: the per-pose fallback
+    of the near-ideal plan ``pl`` of ``r`` (``pl.idealisation``): the general 6R method of
+    the true arm ``r``, for the poses whose polished closed-form solutions are untrusted
+    (near.py FALLBACK_SIGMA), gated by the general method's generation-time round trip;
+    the note says what was generated, or why there is no fallback."""
+    from .ik import near
+    why = RobotError(r.name, "IK", "near-ideal fallback")
+    found, note = _general_or_note(r, why, False, "general", progress)
+    sigma = pl.idealisation.fallback_sigma
+    if found is None:
+        return None, (f"no per-pose fallback to the general 6R method ({note[len('IK not generated: '):]}): "
+                      "every pose gets the polished closed form")
+    return found + (sigma,), (
+        f"per-pose fallback: a pose whose polished solutions are untrusted (two exact solutions within "
+        f"{near.FALLBACK_DUPLICATE_TOL:g} rad, an odd number of exact solutions or none, or one with "
+        f"σ_min(J) <= {sigma:.3g} = {near.FALLBACK_SIGMA:g} × the idealisation's size "
+        f"{pl.idealisation.size:.3g}) is solved by the general 6R method of the true arm (variable "
+        f"θ{found[0].general.variable}, lift {found[0].general.lift}; its generation-time round trip passed), "
+        f"up to {found[0].max_solutions} solutions")
 
 
 def _free_general(r: Robot, free: str, why: RobotError, progress) -> tuple:
@@ -547,7 +571,7 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
     _check_symbolic(r, symbolic)
     if method not in METHODS:
         raise RobotError("--method", "", f"unknown method {method!r} (expected {', '.join(METHODS)})")
-    ik_forms, ik_note, general, free_chain, free_at = (), "", None, None, None
+    ik_forms, ik_note, general, free_chain, free_at, fallback = (), "", None, None, None, None
     if free is not None:
         from .ik.free import free_chain as make_free_chain
         why = ("--no-ik" if not ik else "--symbolic" if symbolic else
@@ -590,6 +614,8 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
             if not ik_forms:
                 ik_note = (f"IK not generated: none of the formulations {', '.join(use)} has IK "
                            "for this arm")
+            elif pl.idealisation is not None:
+                fallback, ik_note = near_fallback(r, pl, progress)
         if ik_note and progress is not None:
             progress(f"[derive] {ik_note}")
     if "ikfast" in emit:
@@ -617,7 +643,7 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
     paths = []
     if "code" in emit or "ikfast" in emit:  # the IKFast file includes <name>.c and .h
         paths += write_robot(r, programs, out, symbolic=symbolic, ik_programs=ik_programs,
-                             command=list(command), general=general, free=free_at)
+                             command=list(command), general=general, free=free_at, fallback=fallback)
     if "ikfast" in emit:
         paths.append(write_ikfast(r, out, command=list(command), free=free_at))
     if "latex" in emit or "listing" in emit:
@@ -627,8 +653,9 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
     _stage(progress, f"wrote {', '.join(printable(p) for p in paths)}", t)
     counts = {f"fk_{f}": count_program(p) for f, p in programs.items()}
     counts.update({f"ik_{f}": count_program(p) for f, p in ik_programs.items()})
-    if general is not None:
-        counts[general[1].name] = count_program(general[1])
+    for g in (general, fallback):
+        if g is not None:
+            counts[g[1].name] = count_program(g[1])
     if general is not None:
         from .ik.families.general_6r import GENERAL_FORM
         ik_forms = (GENERAL_FORM,)  # the NumPy module's IK_FORMS

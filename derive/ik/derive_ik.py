@@ -194,7 +194,8 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False, keep_bran
         if symbolic:
             raise RobotError(robot.origin or robot.name, "axes", "a near-ideal arm has no symbolic IK")
         from .near import polish
-        return polish(derive_ik(pl.idealisation.robot, form, keep_branches=True), robot, form)
+        return polish(derive_ik(pl.idealisation.robot, form, keep_branches=True), robot, form,
+                      fallback_sigma=pl.idealisation.fallback_sigma)
     b = Builder()
     b.keep_branches = keep_branches
     pose = [sp.Symbol(n, real=True) for n in ("px", "py", "pz", "qw", "qx", "qy", "qz")]

@@ -70,6 +70,43 @@ static double dgr_wrap(double a)
     return dgr_remainder(a + DGR_PI, DGR_TWO_PI) - DGR_PI;
 }
 
+#ifdef DGR_FALLBACK
+/* Whether the n polished closed-form solutions q[][6] of a near-ideal arm, with
+ * their flags (bit 0 exact) and near (nonzero: one of them has sigma_min(J) at or
+ * below the fallback's threshold), cannot be trusted: general_runtime.untrusted
+ * for one pose (a near-singular solution, two exact solutions within tol rad in
+ * every joint mod 2 pi, an odd number of exact solutions or none); the pose is
+ * then solved by dgr_solve.
+ * ops: not counted (loops) */
+static int dgr_untrusted(int n, double q[][6], const int flags[], int near, double tol)
+{
+    int count = 0;
+    if (near) {
+        return 1;
+    }
+    for (int i = 0; i < n; i++) {
+        if (!(flags[i] & 1)) {
+            continue;
+        }
+        count++;
+        for (int j = 0; j < i; j++) {
+            double d = 0.0;
+            if (!(flags[j] & 1)) {
+                continue;
+            }
+            for (int k = 0; k < 6; k++) {
+                double e = fabs(dgr_wrap(q[i][k] - q[j][k]));
+                d = e > d ? e : d;
+            }
+            if (d <= tol) {
+                return 1;
+            }
+        }
+    }
+    return count % 2 == 1 || count == 0;
+}
+#endif
+
 /* Householder QR of A (m x n, row major, m >= n) in place: R in the upper
  * triangle, the reflectors v_k (v_k[k] = 1 implied) below it, beta[k].
  * ops: not counted */

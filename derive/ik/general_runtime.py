@@ -362,3 +362,21 @@ def solve_batch(C, Qv, T, pose_tol, singular_tol, duplicate_tol, slots):
                 flags["singular"][i, m] = det[i, j] <= singular_tol
             m += 1
     return out, flags["exact"], flags["least_squares"], flags["singular"]
+
+
+def untrusted(q, valid, exact, near, duplicate_tol):
+    """(n,) bool: the poses whose closed-form solutions (a near-ideal arm's, polished on
+    its true geometry: q (n, slots, 6), valid, exact, near (n, slots) bool, near: σ_min(J)
+    at or below the fallback's threshold) cannot be trusted, which the general method
+    solves instead (derive/ik/near.py FALLBACK_SIGMA): a near-singular solution, two exact
+    solutions within duplicate_tol rad (every joint, mod 2π), or an odd number of exact
+    solutions, or none."""
+    ex = valid & exact
+    count = ex.sum(-1)
+    out = np.any(valid & near, -1) | (count % 2 == 1) | (count == 0)
+    s = q.shape[-2]
+    for a in range(s):
+        for b in range(a + 1, s):
+            d = np.abs(np.remainder(q[:, a] - q[:, b] + math.pi, math.tau) - math.pi).max(-1)
+            out |= ex[:, a] & ex[:, b] & (d <= duplicate_tol)
+    return out

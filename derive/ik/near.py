@@ -74,16 +74,48 @@ EXACT_TOL = 1e-10
 #: at most this: an exact solution within about 1e-5 rad of a fold of the true
 #: arm, where Newton converges linearly (the pose is reproduced to 1e-10 there).
 SINGULAR_TOL = 1e-5
+#: The per-pose fallback to the general 6R method (pipeline: generated where the
+#: general method's generation-time round trip passes for the true arm): a pose
+#: whose polished solutions cannot be trusted gets the general method's solution
+#: set.  Untrusted (general_runtime.untrusted, NumPy and C): two exact solutions
+#: within FALLBACK_DUPLICATE_TOL rad (every joint, mod 2π: two branches polished
+#: onto one solution), an odd number of exact solutions or none (the true arm's
+#: real solutions come in pairs: one is missing), or a polished solution (exact
+#: or not) with σ_min(J) <= FALLBACK_SIGMA × the idealisation's size
+#: (Idealisation.size: the largest change, an angle in rad or a distance / L;
+#: the polish's flag bit 8, by the same inverse iteration as the singular flag).
+#: Measured on benchmarks/family_roundtrip.py's 10⁴ (seed 1): every pose whose
+#: generating q the polish missed is untrusted by these rules with a factor of
+#: 1 (the largest σ_min(J) at the polished solutions of a miss not caught by
+#: the first two rules: 0.91 × the size for the calibrated UR5 of
+#: tests/test_ik_near.py, 0.69 × for its TX60); 2 for a margin.
+FALLBACK_SIGMA = 2.0
+FALLBACK_DUPLICATE_TOL = 1e-6
+#: the bit of the polish's flags that says σ_min(J) <= the fallback's threshold
+#: (read by the fallback's test, never returned)
+NEAR_SINGULAR = 8
 
 
 @dataclass(frozen=True)
 class Idealisation:
     family: str
     robot: Robot        # the ideal arm
-    changes: tuple      # (text, size) per change
+    changes: tuple      # (text, size) per change: an angle in rad, or a distance / L
     angle_tol: float
     distance_tol: float  # m
     true: Robot = None  # the arm as given (the polish runs on it)
+
+    @property
+    def size(self) -> float:
+        """The largest change of the idealisation, dimensionless: an angle in rad,
+        a distance in units of the arm's length scale."""
+        return max((size for _, size in self.changes), default=0.0)
+
+    @property
+    def fallback_sigma(self) -> float:
+        """σ_min(J) at or below which a polished solution makes its pose untrusted
+        (FALLBACK_SIGMA × :attr:`size`)."""
+        return FALLBACK_SIGMA * self.size
 
     def explain(self) -> str:
         lines = [f"near-ideal arm: no family within the exact tolerances; family {self.family} within "
@@ -134,7 +166,7 @@ def _parallel(robot, first, others, axes, changes, atol):
     return out
 
 
-def _meet(idx, axes, points, changes, dtol):
+def _meet(idx, axes, points, changes, dtol, L):
     """Lines ``idx`` (0-based) moved through one common point: the point of
     the first line nearest the second, so that the first line stays, and so
     does the second where it meets the first (a wrist whose axes 4, 5 meet and
@@ -156,7 +188,7 @@ def _meet(idx, axes, points, changes, dtol):
         if d > 0:
             out[i] = tuple(c)
             changes.append((f"axis {i + 1} moved by {d:.3g} m to pass through "
-                            f"({', '.join(f'{x:.6g}' for x in c)})", d))
+                            f"({', '.join(f'{x:.6g}' for x in c)})", d / L))
     return out
 
 
@@ -164,17 +196,18 @@ def _candidates(robot, atol, dtol):
     """(family, ideal robot, changes) for each pattern that holds within the tolerances."""
     from .families.base import FAMILY_INTERSECTING, FAMILY_PARALLEL, FAMILY_THREE_PARALLEL
     axes, points, _ = robot.numeric_values()
+    L = robot.length_scale()
     for family in (FAMILY_INTERSECTING, FAMILY_PARALLEL, FAMILY_THREE_PARALLEL):
         changes = []
         new_axes, new_points = {}, {}
         if family == FAMILY_THREE_PARALLEL:
             a = _parallel(robot, 1, (2, 3), axes, changes, atol)
-            m = _meet((4, 5), axes, points, changes, dtol)
+            m = _meet((4, 5), axes, points, changes, dtol, L)
         else:
-            m = _meet((3, 4, 5), axes, points, changes, dtol)
+            m = _meet((3, 4, 5), axes, points, changes, dtol, L)
             if family == FAMILY_INTERSECTING:
                 a = {}
-                m2 = _meet((0, 1), axes, points, changes, dtol)
+                m2 = _meet((0, 1), axes, points, changes, dtol, L)
                 if m2 is None or m is None:
                     continue
                 m.update(m2)
@@ -322,7 +355,7 @@ def reproduces(b, robot: Robot, target, q):
 _PROGRAMS = {}
 
 
-def polish_program(robot: Robot):
+def polish_program(robot: Robot, fallback_sigma: float = None):
     """The per-solution polish of ``robot`` (the true arm) as a program:
     inputs ``pose`` (x, y, z, qw, qx, qy, qz) and ``q`` (6, a solution of the
     ideal arm); output ``out`` (7): the polished angles in (−π, π] and the
@@ -334,10 +367,14 @@ def polish_program(robot: Robot):
     least-squares pose near a singularity).  Exact when |Δp| <= EXACT_TOL m
     and |ΔR|_F <= √2 EXACT_TOL (the rotation angle to EXACT_TOL rad);
     singular when σ_min(J) of the last step, by two steps of inverse
-    iteration on its LDLᵀ, is at most SINGULAR_TOL."""
+    iteration on its LDLᵀ, is at most SINGULAR_TOL; + NEAR_SINGULAR (8) when
+    σ_min(J) by four steps of it (|x3| / |x4|: at most 2.2 times σ_min² + λ on
+    the 2 × 10⁴ polished solutions with σ_min < 0.02 of BENCHMARKS.md's two
+    calibrated arms; two steps: up to 11 times) is at most ``fallback_sigma``
+    (the fallback's test; none without it)."""
     from ..program import Builder, Names, Output, Program, cse
     k, p, MR, Mt, L = _true_geometry(robot)
-    key = (robot.name, tuple(k), tuple(p), tuple(map(tuple, MR)), tuple(Mt), NEWTON_STEPS)
+    key = (robot.name, tuple(k), tuple(p), tuple(map(tuple, MR)), tuple(Mt), NEWTON_STEPS, fallback_sigma)
     if key in _PROGRAMS:
         return _PROGRAMS[key]
     Linv = sp.Float(1 / L, 17)
@@ -370,6 +407,10 @@ def polish_program(robot: Robot):
     x1 = _ldl_solve(b, Lf, Dinv, [sp.Integer(1)] * 6)
     x2 = _ldl_solve(b, Lf, Dinv, x1)
     n1, n2 = b.s(sum(x * x for x in x1)), b.s(sum(x * x for x in x2))
+    if fallback_sigma is not None:
+        x3 = _ldl_solve(b, Lf, Dinv, x2)
+        x4 = _ldl_solve(b, Lf, Dinv, x3)
+        n3, n4 = b.s(sum(x * x for x in x3)), b.s(sum(x * x for x in x4))
     R, pos, _ = _fk(b, k, p, MR, Mt, q)
     _, dp2, dR2 = _residual(b, Rd, pd, R, pos, Linv)
     moved = sp.Max(*[sp.Abs(b.s(q[j] - q0[j])) for j in range(6)])
@@ -382,6 +423,9 @@ def polish_program(robot: Robot):
     exact = sp.Piecewise((1, _within(dp2, dR2)), (2, True))
     lam = sp.Float((SINGULAR_TOL ** 2 + DAMPING) ** 2, 17)
     singular = sp.Piecewise((4, sp.LessThan(n1, lam * n2)), (0, True))  # |x1|/|x2| <= σ² + λ
+    if fallback_sigma is not None:
+        lam_fb = sp.Float((fallback_sigma ** 2 + DAMPING) ** 2, 17)
+        singular = singular + sp.Piecewise((NEAR_SINGULAR, sp.LessThan(n3, lam_fb * n4)), (0, True))
     two_pi = 2 * sp.pi  # |q − q0| <= π with q0 in [−π, π]: one step of 2π wraps into (−π, π]
     q = [sp.Piecewise((qj - two_pi, qj > sp.pi), (qj + two_pi, qj <= -sp.pi), (qj, True)) for qj in q]
     prog = Program(name="polish", inputs=[("pose", pose), ("q", q0)], statements=b.stmts,
@@ -395,14 +439,14 @@ def polish_program(robot: Robot):
     return prog
 
 
-def polish(prog, robot: Robot, form: str, n_joints: int = 6):
+def polish(prog, robot: Robot, form: str, n_joints: int = 6, fallback_sigma: float = None):
     """``prog`` (the IK program of the ideal arm) with the per-solution polish
     of ``robot``'s true geometry attached (``Program.per_solution``): the
     printers emit it as one function that the IK calls once per valid
     solution; its flags replace the closed form's."""
     from dataclasses import replace as dc_replace
     from ..program import Output, prune
-    per = polish_program(robot)
+    per = polish_program(robot, fallback_sigma)
     # the closed form's flags are replaced by the polish's: not computed
     outputs = [Output(o.name, [sp.Integer(0)] * len(o.exprs)) if o.name == "fl" else o for o in prog.outputs]
     out = dc_replace(prune(dc_replace(prog, outputs=outputs)), per_solution=per,
