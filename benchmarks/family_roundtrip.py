@@ -9,8 +9,11 @@ every formulation.  Prints one markdown row per arm and form: the family, the
 poses whose generating q is among the valid solutions (to 1e-6 rad), the
 worst such distance, the exact solutions, the worst residual of an exact one
 by the reference FK (max entry of the 4x4 difference) and how many exceed
-1e-10, and the histogram of exact counts per pose.  A 6R arm with no
-closed-form family is the general 6R method's (family ``general_6r``).
+1e-10, and the histogram of exact counts per pose; for a near-ideal arm
+with the per-pose fallback to the general 6R method (derive/ik/near.py
+FALLBACK_SIGMA_ANGLE, _DISTANCE) one more column: the poses the fallback
+solved.  A 6R arm with no closed-form family is the general 6R method's
+(family ``general_6r``).
 
 ``--derive-args "ARGS"``: more arguments for ``python -m derive`` (e.g.
 ``"--near-angle-tol 0.01"`` for the tilted UR5 of tests/test_ik_near.py,
@@ -111,7 +114,7 @@ def misses(r, mod, q, T, found) -> list:
                         "another real solution within 1e-2 rad": 0,
                         "sigma_min(J) < 0.01 at q (next to a singularity)": 0, "none of these": 0}
     L = max(1e-3, float(np.max(np.linalg.norm(np.vstack([points, r.M[:3, 3]]), axis=1))))
-    J = r6._fk_and_jacobian(axes, points, r.M, q[idx])[1]
+    J = r6._fk_and_jacobian(axes, points, r.M, q[idx])[2]
     J[:, 3:, :] /= L
     smin = np.linalg.svd(J, compute_uv=False)[:, -1]
     for m, i in enumerate(idx):
@@ -140,7 +143,13 @@ def roundtrip(robot: str, out: Path, n: int, k: int = 0, extra=(), show_misses=F
     T = r.fk_matrix(q)
     P = ref.matrix_to_pose(T)
     rows = []
+    fallback = hasattr(mod, "_fallback")  # a near-ideal arm with the per-pose fallback
+    if fallback:  # count the poses the fallback's general method solves (its solve_batch rows)
+        solve, redone = mod.solve_batch, []
+        mod.solve_batch = lambda C, Qv, *a: (redone.append(len(Qv)), solve(C, Qv, *a))[1]
     for form in mod.IK_FORMS:
+        if fallback:
+            redone.clear()
         s = mod.ik(P, form)
         d = np.abs(np.remainder(s.q - q[:, None, :] + math.pi, 2 * math.pi) - math.pi).max(axis=-1)
         d = np.where(s.valid, d, np.inf).min(axis=-1)
@@ -149,7 +158,8 @@ def roundtrip(robot: str, out: Path, n: int, k: int = 0, extra=(), show_misses=F
         err = np.abs(r.fk_matrix(s.q[idx[:, 0], idx[:, 1]]) - T[idx[:, 0]]).max(axis=(1, 2))
         hist = np.bincount(ex.sum(axis=-1), minlength=mod.MAX_SOLUTIONS + 1).tolist()
         rows.append(f"| {name} | {family} | {form} | {int((d <= Q_TOL).sum())}/{n} | {d.max():.1e} | "
-                    f"{len(err)} | {err.max():.1e} | {int((err > EXACT_TOL).sum())} | {hist} |")
+                    f"{len(err)} | {err.max():.1e} | {int((err > EXACT_TOL).sum())} | {hist} |"
+                    + (f" {sum(redone)}/{n} |" if fallback else " |"))
         if show_misses and form == mod.DEFAULT_IK_FORM:
             miss_lines = misses(r, mod, q, T, d <= Q_TOL)
     if show_misses:
@@ -158,7 +168,7 @@ def roundtrip(robot: str, out: Path, n: int, k: int = 0, extra=(), show_misses=F
         same, fewest = same_sets(r, mod, T, k)
         rows.append(f"| {name} | {family} | {mod.DEFAULT_IK_FORM} | solution sets equal to "
                     f"tests/ik6r_reference.py on {same}/{k} poses (fewest starts reaching a solution: "
-                    f"{fewest} of {__import__('ik6r_reference').STARTS}) | | | | | |")
+                    f"{fewest} of {__import__('ik6r_reference').STARTS}) | | | | | | |")
     return rows
 
 
@@ -187,8 +197,8 @@ def main(argv=None) -> int:
         return 2
     out = Path(args[0]).resolve()
     print("| arm | family | form | generating q found | worst distance (rad) | exact solutions | "
-          "worst exact residual | > 1e-10 | exact solutions per pose (0..MAX_SOLUTIONS) |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "worst exact residual | > 1e-10 | exact solutions per pose (0..MAX_SOLUTIONS) | poses solved by the fallback |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for robot in args[1:]:
         for row in roundtrip(robot, out, n, k, extra, show):
             print(row, flush=True)

@@ -347,8 +347,8 @@ def _ik_common(robot, forms, max_solutions):
 def _ik_context(robot, ik_programs, fallback=None):
     """The IK context of a closed-form arm; ``fallback``: (plan, fill Program) of the
     general 6R method of a near-ideal arm's true geometry and the σ_min(J) threshold of
-    its test (near.py FALLBACK_SIGMA), solving the poses whose polished solutions are
-    untrusted (with the general method's MAX_SOLUTIONS slots)."""
+    its test (near.py FALLBACK_SIGMA_ANGLE, FALLBACK_SIGMA_DISTANCE), solving the poses
+    whose polished solutions are untrusted (with the general method's MAX_SOLUTIONS slots)."""
     from .ik.derive_ik import MAX_SOLUTIONS
     from .ik.families import general_6r
     first = next(iter(ik_programs.values()))

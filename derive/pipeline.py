@@ -453,8 +453,8 @@ def near_fallback(r: Robot, pl, progress=None) -> tuple:
     """``((general plan, fill program, σ threshold) or None, note)``: the per-pose fallback
     of the near-ideal plan ``pl`` of ``r`` (``pl.idealisation``): the general 6R method of
     the true arm ``r``, for the poses whose polished closed-form solutions are untrusted
-    (near.py FALLBACK_SIGMA), gated by the general method's generation-time round trip;
-    the note says what was generated, or why there is no fallback."""
+    (near.py FALLBACK_SIGMA_ANGLE, FALLBACK_SIGMA_DISTANCE), gated by the general method's
+    generation-time round trip; the note says what was generated, or why there is no fallback."""
     from .ik import near
     why = RobotError(r.name, "IK", "near-ideal fallback")
     found, note = _general_or_note(r, why, False, "general", progress)
@@ -462,13 +462,15 @@ def near_fallback(r: Robot, pl, progress=None) -> tuple:
     if found is None:
         return None, (f"no per-pose fallback to the general 6R method ({note[len('IK not generated: '):]}): "
                       "every pose gets the polished closed form")
+    idl = pl.idealisation
     return found + (sigma,), (
         f"per-pose fallback: a pose whose polished solutions are untrusted (two exact solutions within "
         f"{near.FALLBACK_DUPLICATE_TOL:g} rad, an odd number of exact solutions or none, or one with "
-        f"σ_min(J) <= {sigma:.3g} = {near.FALLBACK_SIGMA:g} × the idealisation's size "
-        f"{pl.idealisation.size:.3g}) is solved by the general 6R method of the true arm (variable "
-        f"θ{found[0].general.variable}, lift {found[0].general.lift}; its generation-time round trip passed), "
-        f"up to {found[0].max_solutions} solutions")
+        f"σ_min(J) <= {sigma:.3g}: the larger of {near.FALLBACK_SIGMA_ANGLE:g} × the largest angle "
+        f"{idl.size('angle'):.3g} rad and {near.FALLBACK_SIGMA_DISTANCE:g} × the largest distance / L "
+        f"{idl.size('distance'):.3g} of the idealisation) is solved by the general 6R method of the true "
+        f"arm (variable θ{found[0].general.variable}, lift {found[0].general.lift}; its generation-time "
+        f"round trip passed), up to {found[0].max_solutions} solutions")
 
 
 def _free_general(r: Robot, free: str, why: RobotError, progress) -> tuple:

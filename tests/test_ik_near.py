@@ -33,19 +33,22 @@ N = 10_000
 #: the generated code flags a polished solution exact when FK of the true arm
 #: reproduces the pose to 1e-10 m and 1e-10 rad (derive/ik/near.py EXACT_TOL)
 EXACT_DEF_TOL = 1e-10
-#: fraction of random joint vectors whose q must come back.  Not all: the ideal
-#: arm's closed form keeps both branches of a clamped subproblem (the pose 1-2
-#: mm beyond the ideal arm's shoulder-offset cylinder or reach, the true arm
-#: reaches it), its sibling started beyond the fold, but (BENCHMARKS.md, the
-#: misses of benchmarks/family_roundtrip.py --misses) near the ideal arm's
-#: wrist singularity the true arm can have 10 real solutions, more than the 8
-#: slots; two branches can converge to one solution, leaving another without a
-#: start; two real solutions within ~1e-3 rad (a fold) leave Newton converging
-#: linearly; elsewhere the start is too far off for the fixed steps.  Measured
-#: on these N: ur5_cal 0.9949, tx60_cal 0.9977 (derive/ik/near.py NEWTON_STEPS
-#: = 10; with 8: 0.9938, 0.9970; with 6 steps and the branch dropped: 0.972,
-#: 0.982).
-MIN_FOUND = {"ur5_cal": 0.9945, "tx60_cal": 0.9975}
+#: fraction of random joint vectors whose q must come back: all, since the
+#: per-pose fallback to the general 6R method (derive/ik/near.py FALLBACK_SIGMA_ANGLE, FALLBACK_SIGMA_DISTANCE)
+#: solves the poses whose polished solutions are untrusted.  Without it
+#: (BENCHMARKS.md, the misses of benchmarks/family_roundtrip.py --misses), near
+#: the ideal arm's wrist singularity the true arm can have 10 real solutions,
+#: more than the 8 slots; two branches can converge to one solution, leaving
+#: another without a start; elsewhere next to a singularity the start is too
+#: far off for the fixed steps: measured on these N, ur5_cal 0.9949, tx60_cal
+#: 0.9977 (NEWTON_STEPS = 10); with the fallback 1.0 and 1.0.
+MIN_FOUND = {"ur5_cal": 1.0, "tx60_cal": 1.0}
+#: poses of benchmarks/family_roundtrip.py's sample (the reference robot's
+#: sample(10⁴, seed 1)) whose generating q the polished closed form missed
+#: (BENCHMARKS.md, --misses), with the true arm's real solutions there (600-start
+#: reference): θ5 near 0 or π, 10 solutions, two branches polished onto one
+MISSED = {"ur5_cal": {1049: 8, 2564: 10, 3724: 10, 705: 8, 5026: 2},
+          "tx60_cal": {152: 8, 4056: 10, 5302: 10}}
 #: the ideal arm of each calibrated one (its closed form is the shipped robot's family)
 IDEAL = {"ur5_cal": "ur5", "tx60_cal": "staubli_tx60"}
 
@@ -125,6 +128,9 @@ def test_explain_reports_idealisation(generated, name):
     explain = generated[name][4]
     assert "near-ideal arm" in explain and "idealised:" in explain
     assert "called once per solution" in explain
+    # the per-pose fallback, its test and its gate
+    assert "per-pose fallback: a pose whose polished solutions are untrusted" in explain
+    assert "generation-time round trip passed" in explain and "up to 16 solutions" in explain
     if name == "ur5_cal":
         assert "axis 3 direction made parallel to axis 2 (turned by 0.006 rad" in explain
     else:
@@ -190,21 +196,60 @@ def test_one_pose_path_agrees(generated, roundtrip, name):
         assert (d[want.exact[i]] <= 1e-12).all() and (d <= 1e-6).all(), d
 
 
+def _same_as_numpy(c, want, P, i):
+    """Pose i: the C's solutions (packed; the fallback's in its eigenvalue order) are
+    NumPy's valid ones, each within 1e-9 rad with the same flags."""
+    n, qs, flags = c.solve(P[i])
+    v = want.valid[i]
+    wf = (want.exact[i] * 1 + want.least_squares[i] * 2 + want.singular[i] * 4)[v]
+    assert n == v.sum(), i
+    for x, f in zip(want.q[i][v], wf):
+        k = np.argmin(_dist(qs, x))
+        assert _dist(qs[k], x) <= 1e-9 and flags[k] == f, i
+
+
+@pytest.fixture(scope="module")
+def c_solver(generated, tmp_path_factory):
+    """{name: CIKSolver} of each arm's C (-O0: the strict warnings are the same, the
+    compile takes seconds)."""
+    out = {}
+    for name, (_, d, mod, _, _) in generated.items():
+        so = cbuild.compile_shared(d / f"{name}.c", tmp_path_factory.mktemp(name), opt="-O0")
+        out[name] = cbuild.CIKSolver(so, name, 6, mod.MAX_SOLUTIONS)
+    return out
+
+
 @pytest.mark.parametrize("name", sorted(ARMS))
-def test_c_agrees_with_numpy(generated, roundtrip, name, tmp_path):
-    _, d, mod, _, _ = generated[name]
-    # -O0: the strict warnings are the same, the compile takes seconds
-    so = cbuild.compile_shared(d / f"{name}.c", tmp_path, opt="-O0")
-    c = cbuild.CIKSolver(so, name, 6, mod.MAX_SOLUTIONS)
+def test_c_agrees_with_numpy(generated, roundtrip, c_solver, name):
+    mod = generated[name][2]
     P = roundtrip[name][2][:200]
     want = mod.ik(P)
     for i in range(len(P)):
-        n, qs, flags = c.solve(P[i])
-        v = want.valid[i]
-        assert n == v.sum()
-        assert np.allclose(qs, want.q[i][v], atol=1e-9)
-        assert np.array_equal(flags & 1, want.exact[i][v].astype(int))
-        assert np.array_equal((flags & 4) != 0, want.singular[i][v])
+        _same_as_numpy(c_solver[name], want, P, i)
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_fallback_recovers_missed_poses(generated, c_solver, name):
+    """The poses whose generating q the polished closed form missed (MISSED: next to
+    the true arm's wrist singularity, 10 real solutions, two branches on one) come
+    back through the fallback: in the NumPy batch, the one-pose path and the C; the
+    poses with 10 real solutions get all 10, exact by the reference FK."""
+    mod, r = generated[name][2], generated[name][3]
+    idx = sorted(MISSED[name])
+    Q = r.sample(10_000, 1)[idx]
+    T = r.fk_matrix(Q)
+    P = ref.matrix_to_pose(T)
+    sol = mod.ik(P)
+    assert mod.MAX_SOLUTIONS == 16
+    for m, i in enumerate(idx):
+        one = mod.ik(P[m])
+        for res in (one, type(one)(*[a[m] for a in sol])):
+            assert _dist(res.q[res.valid], Q[m]).min() < 1e-6, i
+            ex = res.q[res.valid & res.exact]
+            assert len(ex) == MISSED[name][i], (i, len(ex))
+            dp, ang = _pose_errors(r, ex, T[m])
+            assert dp.max() <= 1e-10 and ang.max() <= 1e-10
+        _same_as_numpy(c_solver[name], sol, P, m)
 
 
 @pytest.mark.parametrize("name", ["tx60_cal"])
@@ -236,17 +281,20 @@ def test_c_lane_kernel_polishes_as_ik(generated, roundtrip, name, tmp_path):
 
 
 @pytest.mark.parametrize("name", sorted(ARMS))
-def test_plan_solve_polishes(generated, roundtrip, name):
+def test_plan_solve_polishes(generated, roundtrip, name, monkeypatch):
     """plan.solve (the numeric plan, what the library and --explain use) polishes
-    like the generated code: the same exact solutions."""
+    like the generated code: the same exact solutions (the generated closed form
+    without its fallback, which plan.solve does not have)."""
     import derive
     from derive.ik.plan import plan, solve
-    f = generated[name][0]
+    f, _, mod, _, _ = generated[name]
     extra = ARMS[name][1]
     robot = derive.robot(str(f), near_angle_tol=float(extra[1]) if extra else None)
     pl = plan(robot)
     assert pl.idealisation is not None
-    _, T, _, sol = roundtrip[name]
+    T = roundtrip[name][1]
+    monkeypatch.setattr(mod, "_fallback", lambda pose, res, near: res)
+    sol = mod.ik(roundtrip[name][2][:30])
     for i in range(30):
         got = [q for q, flag in solve(pl, T[i]) if flag != "least_squares"]
         want = sol.q[i][sol.valid[i] & sol.exact[i]]

@@ -368,9 +368,9 @@ def untrusted(q, valid, exact, near, duplicate_tol):
     """(n,) bool: the poses whose closed-form solutions (a near-ideal arm's, polished on
     its true geometry: q (n, slots, 6), valid, exact, near (n, slots) bool, near: σ_min(J)
     at or below the fallback's threshold) cannot be trusted, which the general method
-    solves instead (derive/ik/near.py FALLBACK_SIGMA): a near-singular solution, two exact
-    solutions within duplicate_tol rad (every joint, mod 2π), or an odd number of exact
-    solutions, or none."""
+    solves instead (derive/ik/near.py FALLBACK_SIGMA_ANGLE, FALLBACK_SIGMA_DISTANCE): a
+    near-singular solution, two exact solutions within duplicate_tol rad (every joint, mod
+    2π), or an odd number of exact solutions, or none."""
     ex = valid & exact
     count = ex.sum(-1)
     out = np.any(valid & near, -1) | (count % 2 == 1) | (count == 0)

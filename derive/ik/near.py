@@ -76,20 +76,26 @@ EXACT_TOL = 1e-10
 SINGULAR_TOL = 1e-5
 #: The per-pose fallback to the general 6R method (pipeline: generated where the
 #: general method's generation-time round trip passes for the true arm): a pose
-#: whose polished solutions cannot be trusted gets the general method's solution
+#: whose polished solutions are untrusted gets the general method's solution
 #: set.  Untrusted (general_runtime.untrusted, NumPy and C): two exact solutions
 #: within FALLBACK_DUPLICATE_TOL rad (every joint, mod 2π: two branches polished
 #: onto one solution), an odd number of exact solutions or none (the true arm's
 #: real solutions come in pairs: one is missing), or a polished solution (exact
-#: or not) with σ_min(J) <= FALLBACK_SIGMA × the idealisation's size
-#: (Idealisation.size: the largest change, an angle in rad or a distance / L;
-#: the polish's flag bit 8, by the same inverse iteration as the singular flag).
-#: Measured on benchmarks/family_roundtrip.py's 10⁴ (seed 1): every pose whose
-#: generating q the polish missed is untrusted by these rules with a factor of
-#: 1 (the largest σ_min(J) at the polished solutions of a miss not caught by
-#: the first two rules: 0.91 × the size for the calibrated UR5 of
-#: tests/test_ik_near.py, 0.69 × for its TX60); 2 for a margin.
-FALLBACK_SIGMA = 2.0
+#: or not) with σ_min(J) (translation rows / L) at or below
+#: Idealisation.fallback_sigma: FALLBACK_SIGMA_ANGLE × the largest angle the
+#: idealisation turns an axis by (rad) or FALLBACK_SIGMA_DISTANCE × the largest
+#: distance it moves one by (/ L), the larger (the polish's flag bit 8, by four
+#: steps of inverse iteration).  Measured on 7 × 10⁴ random joint vectors per
+#: arm (benchmarks/family_roundtrip.py's sample and six of default_rng(10..15)),
+#: the polished closed form without the fallback: of the misses the first two
+#: rules do not catch, the polished solutions' smallest σ_min(J) is at most 0.85
+#: × the tilt for the calibrated UR5 of tests/test_ik_near.py (axis 3 tilted
+#: 0.006 rad, axis 6 moved 0.4 mm) and at most 5.8 × the offset / L for its
+#: TX60 (axis 6 moved 0.4 mm; at a θ5 ≈ π pose with 10 real solutions the two
+#: missing ones have σ_min 3e-4, the 8 found 1.7e-3 and more): about twice
+#: those, for a margin.
+FALLBACK_SIGMA_ANGLE = 2.0
+FALLBACK_SIGMA_DISTANCE = 12.0
 FALLBACK_DUPLICATE_TOL = 1e-6
 #: the bit of the polish's flags that says σ_min(J) <= the fallback's threshold
 #: (read by the fallback's test, never returned)
@@ -100,22 +106,21 @@ NEAR_SINGULAR = 8
 class Idealisation:
     family: str
     robot: Robot        # the ideal arm
-    changes: tuple      # (text, size) per change: an angle in rad, or a distance / L
+    changes: tuple      # (text, size, kind) per change: kind "angle" (size in rad) or "distance" (size / L)
     angle_tol: float
     distance_tol: float  # m
     true: Robot = None  # the arm as given (the polish runs on it)
 
-    @property
-    def size(self) -> float:
-        """The largest change of the idealisation, dimensionless: an angle in rad,
-        a distance in units of the arm's length scale."""
-        return max((size for _, size in self.changes), default=0.0)
+    def size(self, kind: str) -> float:
+        """The largest change of ``kind``: "angle" (rad) or "distance" (in units of
+        the arm's length scale); 0 without one."""
+        return max((size for _, size, k in self.changes if k == kind), default=0.0)
 
     @property
     def fallback_sigma(self) -> float:
         """σ_min(J) at or below which a polished solution makes its pose untrusted
-        (FALLBACK_SIGMA × :attr:`size`)."""
-        return FALLBACK_SIGMA * self.size
+        (FALLBACK_SIGMA_ANGLE, FALLBACK_SIGMA_DISTANCE)."""
+        return max(FALLBACK_SIGMA_ANGLE * self.size("angle"), FALLBACK_SIGMA_DISTANCE * self.size("distance"))
 
     def explain(self) -> str:
         lines = [f"near-ideal arm: no family within the exact tolerances; family {self.family} within "
@@ -126,7 +131,7 @@ class Idealisation:
                  f"flagged exact only when FK of the true arm reproduces the pose to {EXACT_TOL:g} m and "
                  f"{EXACT_TOL:g} rad, singular when σ_min of the Jacobian (translation / L, by inverse "
                  f"iteration) is <= {SINGULAR_TOL:g} (checked in the generated code)"]
-        lines += [f"  idealised: {text}" for text, _ in self.changes]
+        lines += [f"  idealised: {text}" for text, *_ in self.changes]
         return "\n".join(lines)
 
 
@@ -162,7 +167,7 @@ def _parallel(robot, first, others, axes, changes, atol):
         if ang > 0:
             out[i] = tuple(s * c for c in robot.joints[first].axis)
             changes.append((f"axis {i + 1} direction made parallel to axis {first + 1} (turned by "
-                            f"{ang:.3g} rad about its point)", ang))
+                            f"{ang:.3g} rad about its point)", ang, "angle"))
     return out
 
 
@@ -188,7 +193,7 @@ def _meet(idx, axes, points, changes, dtol, L):
         if d > 0:
             out[i] = tuple(c)
             changes.append((f"axis {i + 1} moved by {d:.3g} m to pass through "
-                            f"({', '.join(f'{x:.6g}' for x in c)})", d / L))
+                            f"({', '.join(f'{x:.6g}' for x in c)})", d / L, "distance"))
     return out
 
 

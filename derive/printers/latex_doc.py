@@ -352,7 +352,7 @@ def _near_note(pl):
         return ""
     from ..ik.near import EXACT_TOL, NEWTON_STEPS
     idl = pl.idealisation
-    changes = "; ".join(tx.latex_text(t) for t, _ in idl.changes)
+    changes = "; ".join(tx.latex_text(t) for t, *_ in idl.changes)
     return (rf"The arm is near-ideal: no family holds within the exact tolerances, family "
             rf"\texttt{{{idl.family.replace('_', chr(92) + '_')}}} holds within {idl.angle_tol:g}~rad and "
             rf"{idl.distance_tol:.3g}~m. The steps below solve the ideal arm ({changes}), no branch "
