@@ -251,7 +251,7 @@ IK_LANES = 8
 _IK_LANES_OPS = dict(mul=5, add=9, cmp=10)
 
 
-def _c_ik_batch(program: Program, robot):
+def _c_ik_batch(program: Program, robot, fallback: bool = False):
     """<name>_ik_lanes's context (the vector batch kernel, for the default
     formulation only): the program's lane loops (CPrinter.lane_lines; inputs
     pose[i][lane], outputs name[i][lane]), its local arrays, its ``ops:`` text."""
@@ -264,7 +264,8 @@ def _c_ik_batch(program: Program, robot):
     counts.cmp += pr.loop_cmp
     polish = f"{robot.c_name}_{PER_SOLUTION}" if program.per_solution is not None else None
     for k, v in _IK_LANES_OPS.items():
-        setattr(counts, k, getattr(counts, k) + v + (1 if polish else 0))
+        # with the fallback one more multiply-add (the pose's address for <name>_ik_store)
+        setattr(counts, k, getattr(counts, k) + v + (1 if polish else 0) + (1 if fallback and k != "cmp" else 0))
     local = ", ".join([f"pose[7][{IK_LANES}]"] + [f"{o.name}[{len(o.exprs)}][{IK_LANES}]" for o in program.outputs])
     note = (" (each loop body counted once: per call the lane loops run n rounded up to a multiple of "
             f"{IK_LANES} times, {f'the atan2 loop {pr.atan2_batched} times as often, ' if pr.atan2_batched else ''}"
@@ -361,14 +362,15 @@ def _ik_context(robot, ik_programs, fallback=None):
                 bad_slice=sl(3), q_start=offs[0], bad_start=offs[3], functions=[_c_ik_function(p, robot) for p in ik_programs.values()],
                 polish=_c_per_solution(ik_programs, robot), fallback=None, fallback_c=None)
     if fallback is not None:
-        from .ik.near import FALLBACK_DUPLICATE_TOL, NEAR_SINGULAR
+        from .ik.near import FALLBACK_DUPLICATE_TOL, NEAR_SINGULAR, SINGULAR_TOL
         test = dict(duplicate_tol=repr(FALLBACK_DUPLICATE_TOL), near_bit=NEAR_SINGULAR,
+                    singular_sigma=repr(SINGULAR_TOL),
                     mask=NEAR_SINGULAR - 1, sigma=f"{fallback[2]:.3g}")
         ctx["fallback"] = dict(_general_numpy(*fallback[:2]), **test)
         ctx["fallback_c"] = dict(_general_c(*fallback[:2]), **test)
     default = ik_programs[ctx["default"]]
     # the lane kernel reads poses only: an IK with a free joint's value as a second input has none
-    ctx["kernel"] = None if any(a == "free" for a, _ in default.inputs) else _c_ik_batch(default, robot)
+    ctx["kernel"] = None if any(a == "free" for a, _ in default.inputs) else _c_ik_batch(default, robot, fallback is not None)
     return ctx
 
 

@@ -905,6 +905,34 @@ static double dgr_ratio_angle(const double *z, int nr, int nc, int along_rows)
     return 2.0 * atan2(num, den);
 }
 
+#ifdef DGR_FALLBACK
+/* The smallest singular value of the 6 x 6 Jacobian at q, its translation rows (the
+ * tool origin's velocity) in units of the arm's length scale: the singular measure of
+ * a near-ideal arm's polish (near.py SINGULAR_TOL), for its fallback's flags;
+ * general_runtime.sigma_min for one joint vector.
+ * ops: not counted */
+static double dgr_sigma_min(const struct dgr_arm *arm, const double *q)
+{
+    double R[9], t[3], ws[18], ps[18], J[36], s[6], c[3];
+    dgr_frames(arm, q, R, t, ws, ps);
+    for (int i = 0; i < 3; i++) {
+        c[i] = R[3 * i] * arm->M[3] + R[3 * i + 1] * arm->M[7] + R[3 * i + 2] * arm->M[11] + t[i];
+    }
+    dgr_jacobian(ws, ps, c, J);
+    for (int i = 18; i < 36; i++) {
+        J[i] /= arm->scale;
+    }
+    if (dgr_svd(6, 6, J, s, 0) != 0) {
+        return 0.0;
+    }
+    double lo = s[0];
+    for (int i = 1; i < 6; i++) {
+        lo = s[i] < lo ? s[i] : lo;
+    }
+    return lo;
+}
+#endif
+
 /* The general 6R IK of one pose: qv (14 x 9, the fill program's right side), TR
  * (the target rotation, row major), Tt (its position) -> up to slots solutions
  * q[][6] and flags (bit 0 exact, bit 1 least-squares, bit 2 singular, set with

@@ -380,3 +380,14 @@ def untrusted(q, valid, exact, near, duplicate_tol):
             d = np.abs(np.remainder(q[:, a] - q[:, b] + math.pi, math.tau) - math.pi).max(-1)
             out |= ex[:, a] & ex[:, b] & (d <= duplicate_tol)
     return out
+
+
+def sigma_min(K, Pp, M, scale, q):
+    """The smallest singular value of the 6 × 6 Jacobian at joint vectors q (m, 6), its
+    translation rows (the tool origin's velocity) in units of scale: the singular measure
+    of a near-ideal arm's polish (derive/ik/near.py SINGULAR_TOL), for its fallback's flags."""
+    R, t, ws, ps = frames_batch(K, Pp, q)
+    c = R @ M[:3, 3] + t
+    J = np.concatenate([np.transpose(ws, (0, 2, 1)),
+                        np.transpose(np.cross(ws, c[:, None, :] - ps), (0, 2, 1)) / scale], axis=1)
+    return np.linalg.svd(J, compute_uv=False)[:, -1]
