@@ -14,6 +14,7 @@ generated/.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import io
 import math
 import re
@@ -252,6 +253,13 @@ def test_fallback_recovers_missed_poses(generated, c_solver, name):
             dp, ang = _pose_errors(r, ex, T[m])
             assert dp.max() <= 1e-10 and ang.max() <= 1e-10
         _same_as_numpy(c_solver[name], sol, P, m)
+        # the C's <name>_ik_nearest from a seed next to the generating q returns it
+        f = c_solver[name].lib[f"{name}_ik_nearest"]
+        D = ctypes.POINTER(ctypes.c_double)
+        f.argtypes, f.restype = [D, D, D], ctypes.c_int
+        seed, got = np.ascontiguousarray(Q[m] + 0.01), np.zeros(6)
+        fl = f(np.ascontiguousarray(P[m]).ctypes.data_as(D), seed.ctypes.data_as(D), got.ctypes.data_as(D))
+        assert fl & 1 and _dist(got, Q[m]) < 1e-6, (i, fl)
 
 
 @pytest.mark.parametrize("name", ["tx60_cal"])
@@ -259,7 +267,6 @@ def test_c_lane_kernel_polishes_as_ik(generated, roundtrip, name, tmp_path):
     """<name>_ik_batch built with -DDERIVE_VECTOR_BATCH (the lane kernel, which
     calls the polish per solution) against <name>_ik of the same build, bit for
     bit, on 203 poses (not a multiple of its 8 lanes; the last 3 unreachable)."""
-    import ctypes
     _, d, mod, _, _ = generated[name]
     so = cbuild.compile_shared(d / f"{name}.c", tmp_path, opt="-O0", extra=("-DDERIVE_VECTOR_BATCH",))
     lib = ctypes.CDLL(str(so))
