@@ -439,9 +439,10 @@ def _general_or_note(r: Robot, why: RobotError, symbolic: bool, method: str, pro
     found, tried, missed = round_trip(pl, r)
     if found < ROUND_TRIP_MIN * tried:
         return None, (f"IK not generated: {closed}general 6R method: its generation-time round trip "
-                      f"returned the generating joint vector for {found} of {tried} random poses only "
-                      f"(e.g. not for q = {', '.join(f'{x:.4g}' for x in missed)}): the elimination "
-                      "loses solutions on this arm")
+                      f"returned the generating joint vector for {found} of {tried} random poses only"
+                      + (f" (e.g. not for q = {', '.join(f'{x:.4g}' for x in missed)})" if missed is not None
+                         else f" (fewer than {ROUND_TRIP_MIN:.0%} of them)")
+                      + ": the elimination loses solutions on this arm")
     fill = general_fill(pl, free=free)
     _stage(progress, f"IK general_6r: elimination derived ({pl.general.seconds:.2f} s), fill program, CSE", t)
     note = (f"IK: general_6r method ({closed}variable θ{pl.general.variable}, lift {pl.general.lift}): "

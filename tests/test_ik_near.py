@@ -393,3 +393,23 @@ def test_ops_lines(generated, name):
         base = ideal[f"{IDEAL[name]}_ik_{form}"].counted
         assert ik.counted["mul"] <= 1.1 * base["mul"], (form, ik.counted["mul"], base["mul"])
         assert ik.counted["add"] <= 1.1 * base["add"], (form, ik.counted["add"], base["add"])
+
+
+def test_fallback_gated_by_round_trip(tmp_path, monkeypatch):
+    """Where the general method's generation-time round trip fails (here made to
+    demand more than every pose), there is no fallback, and the note (--explain's
+    and the progress line) says why."""
+    import derive
+    from derive.ik import general_check
+    from derive.ik.plan import plan
+    from derive.pipeline import near_fallback
+    f = tmp_path / "tx60_cal.yaml"
+    f.write_text(tx60_calibrated())
+    robot = derive.robot(str(f))
+    pl = plan(robot)
+    monkeypatch.setattr(general_check, "ROUND_TRIP_MIN", 1.01)
+    found, note = near_fallback(robot, pl)
+    assert found is None
+    assert note.startswith("no per-pose fallback to the general 6R method")
+    assert "round trip returned the generating joint vector for" in note
+    assert "every pose gets the polished closed form" in note
