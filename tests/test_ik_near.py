@@ -1,7 +1,9 @@
 """Near-ideal arms (derive/ik/near.py): calibrated geometry solved in closed
 form for the nearest ideal arm, each solution polished by Newton steps on the
 true geometry in one generated function per solution (<name>_polish in C,
-_polish / _polish_1 in NumPy), the exact flag set by FK of the true arm.
+_polish / _polish_1 in NumPy), the exact flag set by FK of the true arm; a
+pose whose polished solutions are untrusted solved by the per-pose fallback to
+the general 6R method of the true arm (up to 16 solutions).
 
 Arms written here: the shipped UR5 with axis 3 tilted by 0.006 rad and axis 6
 moved by 0.4 mm (so axes 2, 3 are not parallel and 5, 6 do not meet; the
