@@ -7,7 +7,7 @@ from __future__ import annotations
 import sympy as sp
 
 from ..program import Builder
-from ..robot import Robot, RobotError
+from ..robot import REVOLUTE, Robot, RobotError
 from .symbolic_subproblems import _angle, _matvec, _quat_to_matrix, _wrap_pi, add, cross, dot, ind, scale, sub
 from .tolerances import WRIST_FREE_TOL, WRIST_SING_TOL
 
@@ -128,13 +128,13 @@ class DualQuaternionAlgebra(QuaternionAlgebra):
         return self.b.vec(add(self.qa.qrotate(sigma[0], v), t))
 
 
-class DHWrist:
-    """``dh``: the classic D-H solution of a spherical wrist (Siciliano &
-    Sciavicco): R36 = (R_base R01 R12 R23)ᵀ R R_toolᵀ from the link matrices,
-    then Euler angles read off its entries.  Needs a standard D-H table with
-    |α4| = |α5| = π/2 and a4 = a5 = d5 = 0 (a spherical wrist in D-H form)."""
+class DHRotations:
+    """The rotations of a standard D-H table, for the ``dh`` IK formulations:
+    the link rotation Rz(θ) Rx(α) of each row, the base and tool rotations, and
+    the D-H angle θ = sign q + offset of a joint from its PoE angle q and back.
+    The joint axes are k_i = sign_i z_{i-1} (loaders/dh.py)."""
 
-    def __init__(self, robot: Robot, three_parallel: bool = False):
+    def __init__(self, robot: Robot):
         from ..algebra.se3 import dh_matrix, numeric_cos_sin
         src = robot.origin or robot.name
         tab = robot.numeric().dh
@@ -142,40 +142,12 @@ class DHWrist:
             raise RobotError(src, "dh", "the dh IK formulation needs a robot given by a D-H table")
         if tab.convention != "standard":
             raise RobotError(src, "dh.convention", "the dh IK formulation is written for the standard convention")
-        rows = tab.rows
-        for i in (3, 4):
-            if sp.Abs(sp.sin(rows[i].alpha)) != 1 or rows[i].a != 0:
-                raise RobotError(src, f"dh joint {i + 1}", "the dh IK formulation needs a spherical wrist "
-                                 "(|alpha4| = |alpha5| = pi/2, a4 = a5 = 0)")
-        if three_parallel:  # joints 2, 3, 4 parallel in D-H form: the rotation is Rz(θ2 + θ3 + θ4)
-            for i in (1, 2):
-                if rows[i].alpha != 0:
-                    raise RobotError(src, f"dh joint {i + 1}", "the dh IK formulation of the three-parallel "
-                                     "family needs alpha2 = alpha3 = 0")
-        elif rows[4].d != 0:
-            raise RobotError(src, "dh joint 5", "the dh IK formulation needs d5 = 0")
-        self.rows = rows
+        self.src = src
+        self.rows = tab.rows
         self.dh_matrix, self.numeric_cos_sin = dh_matrix, numeric_cos_sin
         self.base = sp.eye(3) if tab.base is None else sp.Matrix(tab.base)[:3, :3]
         self.tool = sp.eye(3) if tab.tool is None else sp.Matrix(tab.tool)[:3, :3]
-        # W' = Rz(θ4) Rx(α4) Rz(θ5) Rx(α5) Rz(θ6): the entry pattern and its signs
-        c = sp.symbols("c4 s4 c5 s5 c6 s6", real=True)
-        W = sp.eye(3)
-        for i, (ci, si) in zip((3, 4, 5), ((c[0], c[1]), (c[2], c[3]), (c[4], c[5]))):
-            A = dh_matrix("standard", 0, 0, 0, rows[i].alpha if i < 5 else 0, ci, si)[:3, :3]
-            W = W * A
-        W = W.applyfunc(sp.expand)
-        want = {(0, 2): c[0] * c[3], (1, 2): c[1] * c[3], (2, 0): c[3] * c[4], (2, 1): c[3] * c[5],
-                (2, 2): c[2]}
-        self.kappa = {}
-        for (i, j), mono in want.items():
-            ratio = sp.simplify(W[i, j] / mono)
-            if ratio not in (1, -1):
-                raise RobotError(src, "dh joints 4-6", "wrist entries do not have the Euler pattern")
-            self.kappa[(i, j)] = int(ratio)
-        self.W = W
-        self.c = c
-        self.alpha6 = rows[5].alpha
+        self.alpha6 = self.rows[5].alpha
 
     def joint_cs(self, i, c, s):
         """(cos θ, sin θ) of the D-H angle θ = sign q + offset from those of q."""
@@ -187,6 +159,82 @@ class DHWrist:
     def q_from_theta(self, i, theta):
         row = self.rows[i]
         return row.sign * (theta - row.offset)
+
+    def rz_rx(self, alpha, c, s):
+        """Rz(θ) Rx(α) from (cos θ, sin θ)."""
+        return self.dh_matrix("standard", 0, 0, 0, alpha, c, s)[:3, :3]
+
+    def tail(self, b, R):
+        """R R_toolᵀ Rx(α6)ᵀ for the target rotation R (3x3 nested): the D-H
+        rotation of the table's rows 1-6 up to Rz(θ6), with R_base in front."""
+        ca6, sa6 = self.numeric_cos_sin(self.alpha6)
+        Rx6t = sp.Matrix([[1, 0, 0], [0, ca6, sa6], [0, -sa6, ca6]])
+        return (sp.Matrix(3, 3, lambda i, j: R[i][j]) * self.tool.T * Rx6t).applyfunc(b.s)
+
+
+class DHWrist(DHRotations):
+    """``dh``: the classic D-H solution of a spherical wrist (Siciliano &
+    Sciavicco): R36 = (R_base R01 R12 R23)ᵀ R R_toolᵀ from the link matrices,
+    then Euler angles read off its entries.  Needs a standard D-H table with
+    |α4| = |α5| = π/2 and a4 = a5 = 0 (a spherical wrist in D-H form)."""
+
+    def __init__(self, robot: Robot, three_parallel: bool = False):
+        super().__init__(robot)
+        src, rows = self.src, self.rows
+        for i in (3, 4):
+            if sp.Abs(sp.sin(rows[i].alpha)) != 1 or rows[i].a != 0:
+                raise RobotError(src, f"dh joint {i + 1}", "the dh IK formulation needs a spherical wrist "
+                                 "(|alpha4| = |alpha5| = pi/2, a4 = a5 = 0)")
+        if three_parallel:  # joints 2, 3, 4 parallel in D-H form: the rotation is Rz(θ2 + θ3 + θ4)
+            for i in (1, 2):
+                if rows[i].alpha != 0:
+                    raise RobotError(src, f"dh joint {i + 1}", "the dh IK formulation of the three-parallel "
+                                     "family needs alpha2 = alpha3 = 0")
+        elif rows[4].d != 0:
+            raise RobotError(src, "dh joint 5", "the dh IK formulation needs d5 = 0")
+        # W' = Rz(θ4) Rx(α4) Rz(θ5) Rx(α5) Rz(θ6): the entry pattern and its signs
+        c = sp.symbols("c4 s4 c5 s5 c6 s6", real=True)
+        W = sp.eye(3)
+        for i, (ci, si) in zip((3, 4, 5), ((c[0], c[1]), (c[2], c[3]), (c[4], c[5]))):
+            W = W * self.rz_rx(rows[i].alpha if i < 5 else 0, ci, si)
+        W = W.applyfunc(sp.expand)
+        want = {(0, 2): c[0] * c[3], (1, 2): c[1] * c[3], (2, 0): c[3] * c[4], (2, 1): c[3] * c[5],
+                (2, 2): c[2]}
+        self.kappa = {}
+        for (i, j), mono in want.items():
+            ratio = sp.simplify(W[i, j] / mono)
+            if ratio not in (1, -1):
+                raise RobotError(src, "dh joints 4-6", "wrist entries do not have the Euler pattern")
+            self.kappa[(i, j)] = int(ratio)
+        self.W = W
+        self.c = c
+
+
+class DHParallel(DHRotations):
+    """``dh`` for the families with three consecutive parallel axes j, j+1, j+2
+    (``first`` = j − 1: 0 for axes 1, 2, 3, 1 for axes 2, 3, 4): their rows have
+    α = 0 or π, so Rz(θj) Rx(αj) Rz(θj+1) Rx(αj+1) Rz(θj+2) = Rz(φ_DH) Rx(αj + αj+1)
+    with φ_DH = θj + εj θj+1 + εj εj+1 θj+2, ε = cos α (Rx(π) Rz(θ) = Rz(−θ) Rx(π)),
+    and φ_DH = sign_j φ + (oj + εj oj+1 + εj εj+1 oj+2) for the PoE angle sum
+    φ = qj + σ qj+1 + σ' qj+2 about k_j (σ = k_j·k_j+1, σ' = k_j·k_j+2).  No
+    other condition on the table: the rotation does not depend on a and d."""
+
+    def __init__(self, robot: Robot, first: int):
+        super().__init__(robot)
+        rows = self.rows
+        for i, row in enumerate(rows):
+            if row.type != REVOLUTE:
+                raise RobotError(self.src, f"dh joint {i + 1}", "the dh IK formulation needs revolute joints")
+        for i in (first, first + 1):
+            if sp.sin(rows[i].alpha) != 0:
+                raise RobotError(self.src, f"dh joint {i + 1}", f"the dh IK formulation needs alpha{i + 1} = 0 "
+                                 f"or pi (axes {first + 1}, {first + 2}, {first + 3} parallel in D-H form)")
+        self.first = first
+        self.eps = [int(sp.cos(rows[i].alpha)) for i in (first, first + 1)]
+        e1, e2 = self.eps
+        #: α of the folded rotation Rz(φ_DH) Rx(α_fold) of the three parallel rows
+        self.alpha_fold = rows[first].alpha + rows[first + 1].alpha + rows[first + 2].alpha
+        self.phi_offset = rows[first].offset + e1 * rows[first + 1].offset + e1 * e2 * rows[first + 2].offset
 
 
 def _dh_wrist(b, wr: DHWrist, R, arm_cs):

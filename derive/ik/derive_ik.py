@@ -35,7 +35,7 @@ import sympy as sp
 from ..fk import _meet
 from ..program import Builder, Names, Output, Program, cse
 from ..robot import Robot, RobotError
-from .algebras import ALGEBRAS, DHWrist
+from .algebras import ALGEBRAS, DHParallel, DHWrist
 from .free_target import free_target
 from .near import EXACT_TOL
 from .plan import FAMILY_FIRST_THREE_PARALLEL, FAMILY_SPHERICAL, FAMILY_THREE_PARALLEL, \
@@ -87,17 +87,31 @@ def dh_reason(robot: Robot, symbolic: bool = False):
     if pl.reversed:  # the reversed chain's D-H table, derived from its axes
         from .reverse import with_reversed_dh
         arm, pl = with_reversed_dh(arm), pl.inner
-    if pl.family in NO_DH_FAMILIES:
-        return f"no dh formulation of family {pl.family} is written yet"
     if arm.dh is None:
         return "the arm has no D-H table"
     if symbolic and arm.dh.derived:
         return "the D-H table is derived from the axes (numeric), not with --symbolic"
     try:
-        DHWrist(arm, three_parallel=pl.family == FAMILY_THREE_PARALLEL)
+        dh_model(arm, pl.family)
     except RobotError as e:
+        if pl.family in DH_PARALLEL_FIRST:
+            return f"the D-H table does not have the parallel axes in D-H form ({e.where}: {e.problem})"
         return f"the D-H wrist is not in Euler form ({e.where}: {e.problem})"
     return None
+
+
+#: the families whose dh form folds three parallel rows (algebras.DHParallel): the
+#: index of the first of those rows
+DH_PARALLEL_FIRST = {FAMILY_FIRST_THREE_PARALLEL: 0, FAMILY_THREE_PARALLEL_SKEW: 1}
+
+
+def dh_model(robot: Robot, family: str):
+    """The D-H rotations the ``dh`` form of ``family`` reads (algebras.py): the
+    Euler wrist (spherical and UR families) or the folded parallel rows
+    (DH_PARALLEL_FIRST); RobotError where the table does not fit."""
+    if family in DH_PARALLEL_FIRST:
+        return DHParallel(robot, DH_PARALLEL_FIRST[family])
+    return DHWrist(robot, three_parallel=family == FAMILY_THREE_PARALLEL)
 
 
 def explain_forms(robot: Robot) -> str:
@@ -113,8 +127,6 @@ def explain_forms(robot: Robot) -> str:
 #: the numeric reference (plan.solve) only
 PROGRAM_FAMILIES = ("spherical_two_intersecting", "spherical_two_parallel", FAMILY_THREE_PARALLEL,
                     FAMILY_FIRST_THREE_PARALLEL, FAMILY_THREE_PARALLEL_SKEW, FAMILY_SPHERICAL)
-#: families without a dh form (yet)
-NO_DH_FAMILIES = (FAMILY_FIRST_THREE_PARALLEL, FAMILY_THREE_PARALLEL_SKEW)
 
 
 def has_program(pl) -> bool:
@@ -156,11 +168,16 @@ def explain_generated() -> str:
             "spherical wrist; first-three-parallel family: θ6 free where ρ² of its SP4 "
             "(|R_gᵀ k1 × k6|² |k6 × k5|²) <= "
             f"{WRIST3_FREE_TOL ** 0.5:g} (φ from the position as in the UR family; the branch is "
-            f"least squares if its θ6 equation is off by more than {FREE3_RESIDUAL_TOL:g}); "
+            f"least squares if its θ6 equation is off by more than {FREE3_RESIDUAL_TOL:g}); its dh: the rows "
+            "of axes 1, 2, 3 (α = 0 or π) folded into Rz(φ_DH) Rx(α1 + α2 + α3), θ6 by SP4 on the third rows "
+            "of the D-H rotation once θ4 is known, θ5 by an SP1 pair, φ by the poe form's two SP1 pairs (axis 6 "
+            "and k6 × k5) in D-H coordinates (so the least-squares angles are the poe form's too); "
             "three_parallel (axes 5, 6 skew): SP6 for (θ1, θ5) as a quartic in tan((θ1 − φ0)/2) (φ0 = 0 or π/2, "
             "the larger leading coefficient), Ferrari's method straight-line (cbrt or the trigonometric "
             "form for the resolvent), 2 Newton steps per root, a slot whose factor's discriminant is below "
-            "-1e-9 (relative) is no root; none real: the first slot clamped, least squares; then as the UR family; "
+            "-1e-9 (relative) is no root; none real: the first slot clamped, least squares; then as the UR family "
+            "(its dh: the rows of axes 2, 3, 4 folded likewise, θ6 by an SP1 pair of the third rows of the D-H "
+            "rotation, φ as in the first-three-parallel dh); "
             f"each solution checked by FK of the arm: least squares unless it reproduces the pose to {EXACT_TOL:g} "
             "m and rad (near θ5 = 0 or π SP6's roots can miss it); "
             "spherical (axes 1, 2, 3 general): SP5 as SP6 in (θ1, θ3) on the height along k2 and the norm of "
@@ -274,22 +291,17 @@ def _derive_body(b, robot: Robot, pl, form: str, pose, symbolic: bool):
     Mt = tuple(r.home_position)
     MRt = MR.T
     rot = ALGEBRAS[form](b, pose)
-    dhw = (DHWrist(robot, three_parallel=pl.family == FAMILY_THREE_PARALLEL)
-           if form == "dh" and pl.family not in NO_DH_FAMILIES else None)
+    dhw = dh_model(robot, pl.family) if form == "dh" else None
     b.section(r"target: rotation of the pose and the wrist centre $w = T M^{-1} p_w$")
     n2 = rot.n2
     if pl.family == FAMILY_THREE_PARALLEL:
         qout, flags, valids = three_parallel(b, rot, dhw, robot, r, k, p, MRt, Mt, L4)
         return qout, flags, valids, n2
     if pl.family == FAMILY_THREE_PARALLEL_SKEW:
-        if form == "dh":
-            raise RobotError(robot.origin or robot.name, "dh", f"no dh IK formulation for family {pl.family}")
-        qout, flags, valids = three_parallel_skew(b, rot, robot, r, k, p, MRt, Mt, L4, pose)
+        qout, flags, valids = three_parallel_skew(b, rot, dhw, robot, r, k, p, MRt, Mt, L4, pose)
         return qout, flags, valids, n2
     if pl.family == FAMILY_FIRST_THREE_PARALLEL:
-        if form == "dh":
-            raise RobotError(robot.origin or robot.name, "dh", f"no dh IK formulation for family {pl.family}")
-        qout, flags, valids = first_three_parallel(b, rot, robot, r, k, p, MRt, Mt, L4)
+        qout, flags, valids = first_three_parallel(b, rot, dhw, robot, r, k, p, MRt, Mt, L4)
         return qout, flags, valids, n2
     qout, flags, valids = spherical(b, rot, dhw, robot, r, form, pl.family, k, p, pw, MRt, Mt, L2, L4)
     return qout, flags, valids, n2

@@ -272,3 +272,19 @@ def _dh_to_q(b, wr, i, c, s, offset=None):
     row = wr.rows[i]
     co, so = wr.numeric_cos_sin(row.offset if offset is None else offset)
     return b.s(c * co + s * so), b.s(row.sign * (s * co - c * so))
+
+
+def dh_phi_pair(b, wr, B, W):
+    """``dh`` of the parallel families (algebras.DHParallel): (cos φ_DH, sin φ_DH,
+    singular indicator) from W = Rz(φ_DH) B (B the D-H rotation of the other
+    rows, through Rz(θ6)) by the poe form's two SP1 pairs about z: axis 6 and
+    v6 ∝ k6 × k5 of the last link, in D-H frame 5 e3 and (−cos o6, sin o6, 0)
+    (o6 the offset of row 6), each mapped by B and by W (theta6_phi's pairs in
+    D-H coordinates: the same least-squares angle where the pose is unreachable)."""
+    co6, so6 = wr.numeric_cos_sin(wr.rows[5].offset)
+    cp, spp = 0, 0
+    for xl in (sp.Matrix([0, 0, 1]), sp.Matrix([-co6, so6, 0])):
+        x, z = B * xl, W * xl
+        cp += x[0] * z[0] + x[1] * z[1]
+        spp += x[0] * z[1] - x[1] * z[0]
+    return _pair(b, cp, spp, 1)

@@ -8,7 +8,9 @@ import sympy as sp
 from ...robot import RobotError
 from ..near import reproduces, target_frame
 from ..symbolic_subproblems import _angle, _sp6, _unit_exact, add, cross, dot, ind, scale, sub
-from .three_parallel import phi_star, plane_angles, plane_constants, plane_roots, theta6_phi
+from ..symbolic_subproblems import _pair
+from ..tolerances import WRIST3_FREE_TOL
+from .three_parallel import _dh_to_q, _tp_override, dh_phi_pair, phi_star, plane_angles, plane_constants, plane_roots, theta6_phi
 
 #: θ3's discriminant below NEAR3_TOL ρ3² (the two roots within ~2e-5 rad) flags singular
 NEAR3_TOL = 1e-10
@@ -30,9 +32,10 @@ def _trig_row(h, k, y):
     return (dot(sub(h, scale(kh, k)), y), dot(cross(h, k), y)), kh * dot(k, y)
 
 
-def three_parallel_skew(b, rot, robot, r, k, p, MRt, Mt, L4, pose):
+def three_parallel_skew(b, rot, dhw, robot, r, k, p, MRt, Mt, L4, pose):
     """Family three_parallel: every branch, (θ1, θ5) (4, SP6) × θ3 (2).
-    Returns (q expressions, flags, valid indicators).  Each solution is
+    ``dhw`` (algebras.DHParallel, the ``dh`` form): θ6 and φ read off the D-H
+    rotation (:func:`_dh_theta6_phi`) instead of the two SP1 pairs.  Returns (q expressions, flags, valid indicators).  Each solution is
     checked by FK of the arm against ``pose`` (near θ5 = 0 or π, where axis 6
     is nearly ∥ 2, 3, 4, SP6's roots can miss the pose by ~1e-5): flagged
     least squares when it does not reproduce it."""
@@ -84,6 +87,7 @@ def three_parallel_skew(b, rot, robot, r, k, p, MRt, Mt, L4, pose):
     dmid = sp.Max(sp.sqrt(sp.nsimplify(dot(u, u))), sp.sqrt(sp.nsimplify(dot(a, a))))
     L2 = sp.nsimplify(robot.length_scale()) ** 2
     target = target_frame(b, pose)
+    tail = None if dhw is None else dhw.tail(b, rot.R)
     qout, flags, valids = [], [], []
     for i, (c1, s1, c5, s5, real, near, dup) in enumerate(slots):
         b.section(rf"root {i + 1} of SP6: $\theta_6$, $\varphi = \theta_2 + \theta_3 + \theta_4$, "
@@ -96,7 +100,10 @@ def three_parallel_skew(b, rot, robot, r, k, p, MRt, Mt, L4, pose):
         off = b.vec(add(rot.rotate(k5, c5, s5, v), p5m4))  # R5 (p6 − p5) + p5 − p4
         roff = b.s(sp.sqrt(dot(off, off)))
         cpf, spf = phi_star(b, k2, P(sub(apt, p2)), off, roff, dmid, L2, f"f_{i}")
-        c6, s6, cph, sph, sing6, singph = theta6_phi(b, rot, k, c5, s5, v6, u6, xv, xu, z6, zv, cpf, spf)
+        if dhw is None:
+            c6, s6, cph, sph, sing6, singph = theta6_phi(b, rot, k, c5, s5, v6, u6, xv, xu, z6, zv, cpf, spf)
+        else:
+            c6, s6, cph, sph, sing6, singph = _dh_theta6_phi(b, rot, dhw, tail, k, c1, s1, c5, s5, cpf, spf)
         w1, roots3, ls3, near3, dup3, E3 = plane_roots(b, rot, k2, p2, plane, apt, off, cph, sph, f"3_{i}")
         # the SP6 roots carry ~1e-12 relative error, which splits a double root of θ3
         # (stretched or folded elbow) by up to ~1e-6 rad: flagged singular within NEAR3_TOL
@@ -114,3 +121,29 @@ def three_parallel_skew(b, rot, robot, r, k, p, MRt, Mt, L4, pose):
             valids.append(ok * (1 - dup) * (1 - b.s(sp.Max(dup3, ls3)) if i3 else ok * (1 - dup)))
     return qout, flags, valids
 
+
+
+def _dh_theta6_phi(b, rot, wr, tail, k, c1, s1, c5, s5, cpf, spf):
+    """``dh``, one SP6 root (θ1, θ5): with α2, α3 = 0 or π the D-H rotation
+    W = (R_base Rz(θ1) Rx(α1))ᵀ R R_toolᵀ Rx(α6)ᵀ is Rz(φ_DH) A Rz(θ6), A =
+    Rx(α2 + α3 + α4) Rz(θ5) Rx(α5) known.  The third rows give Rz(θ6)ᵀ a = w
+    (a, w those of A and W: axis 2 seen from link 6, the vectors the poe form's
+    θ6 pair compares), an SP1 pair; then φ_DH by the poe form's two SP1 pairs
+    (three_parallel.dh_phi_pair), both in PoE angles; where axis 6 ∥ 2, 3, 4 (the
+    θ6 pair below WRIST3_FREE_TOL) φ = φ* as in the poe form.  Returns (c6, s6,
+    cφ, sφ, singular indicators of θ6 and φ) as three_parallel.theta6_phi."""
+    ct, st = wr.joint_cs(0, c1, s1)
+    R01 = (wr.base * wr.rz_rx(wr.rows[0].alpha, ct, st)).applyfunc(b.s)
+    W = (R01.T * tail).applyfunc(b.s)
+    c5d, s5d = wr.joint_cs(4, c5, s5)
+    A = (wr.rz_rx(wr.alpha_fold, 1, 0) * wr.rz_rx(wr.rows[4].alpha, c5d, s5d)).applyfunc(b.s)
+    c6p = b.s(A[2, 0] * W[2, 0] + A[2, 1] * W[2, 1])
+    s6p = b.s(A[2, 1] * W[2, 0] - A[2, 0] * W[2, 1])
+    c6d, s6d, sing6 = _pair(b, c6p, s6p, 1)
+    free6 = sp.LessThan(b.s(c6p * c6p + s6p * s6p), WRIST3_FREE_TOL)
+    B = (A * wr.rz_rx(0, c6d, s6d)).applyfunc(b.s)
+    cphd, sphd, singph = dh_phi_pair(b, wr, B, W)
+    c6, s6 = _dh_to_q(b, wr, 5, c6d, s6d)
+    cph, sph = _dh_to_q(b, wr, 1, cphd, sphd, offset=wr.phi_offset)
+    c6, s6, cph, sph = _tp_override(b, rot, k, c5, s5, c6, s6, cph, sph, free6, cpf, spf)
+    return c6, s6, cph, sph, sing6, singph
