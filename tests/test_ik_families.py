@@ -23,6 +23,7 @@ file near a minute here: N_ROUNDTRIP per arm for NumPy and C in every form.
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -32,6 +33,7 @@ import test_ik as tk
 from test_ik_ur import _peer_exact_count, _rand_rot, build_arms
 from derive.ik.plan import REVERSED_PREFIX, FAMILY_FIRST_THREE_PARALLEL, FAMILY_INTERSECTING, \
     FAMILY_PARALLEL, FAMILY_THREE_PARALLEL, forward, plan, solve
+from derive.ik.derive_ik import available_ik_forms, explain_forms
 from derive.loaders import load
 
 N_ROUNDTRIP = 600    # random joint vectors per arm, NumPy and C, every form
@@ -149,7 +151,9 @@ FAMILY = {"shoulder_intersecting_601": REVERSED_PREFIX + FAMILY_INTERSECTING,
           "first3_604": FAMILY_FIRST_THREE_PARALLEL,
           "last3_605": REVERSED_PREFIX + FAMILY_FIRST_THREE_PARALLEL}
 KEYS = tuple(ARMS)
-#: arms whose IK has no dh form: generated without the dh formulation (FK too), to save time
+#: arms generated here without the dh formulation (FK too), to save time: ur_reversed_603's
+#: IK has no dh form (its derived D-H table has alpha2 = pi, a4 != 0), first3_604's and last3_605's dh is
+#: generated alone by the gen_dh fixture and compared slot by slot with this fixture's poe
 NO_DH = ("ur_reversed_603", "first3_604", "last3_605")
 
 
@@ -455,6 +459,93 @@ def test_unreachable(gen, key, impl):
     assert far.sum() >= 50, f"{key}: only {far.sum()} poses beyond the reach bound {bound:.3f} m"
     for form in (None,) + arm.forms():
         tk._check_all_ls(tk.solve(arm, impl, P[far][:100], form), "beyond reach")
+
+
+# ---------------------------------------------------------------------------
+# the dh formulation: generated alone, compared slot by slot with poe
+
+#: one arm per family (first_three_parallel and its reversed chain, whose D-H table is
+#: derived from the reversed chain's axes), generated with the dh formulation only
+DH_KEYS = ("first3_604", "last3_605")
+N_DH = 200          # random poses per arm
+N_DH_SING = 10      # poses at the singular configuration (SINGULAR_JOINTS at 0 and at π each)
+
+
+def _derive_dh(key, robot: str, out: str):
+    return _derive_worker(robot, out, "dh")
+
+
+def generate_dh(tmp, texts: dict, prefix: str):
+    """{key: tk.Arm} generated with ``--forms dh`` (NumPy and C) from robot file texts;
+    reports the wall time of the generation."""
+    (tmp / "robots").mkdir()
+    jobs = {}
+    for key, text in texts.items():
+        path = tmp / "robots" / f"{key}.yaml"
+        path.write_text(text)
+        jobs[key] = (str(path), ref.load_robot(path))
+    t0 = time.perf_counter()
+    arms = build_arms(tmp, jobs, _derive_dh, prefix)
+    tk.report(f"dh only, {', '.join(texts)}: generated, imported and compiled in {time.perf_counter() - t0:.1f} s")
+    return arms
+
+
+@pytest.fixture(scope="module")
+def gen_dh(tmp_path_factory):
+    return generate_dh(tmp_path_factory.mktemp("ik_families_dh"), {k: ARMS[k] for k in DH_KEYS}, "_test_ik_fam_dh")
+
+
+def check_dh_matches_poe(dh_arm, poe_arm, q, n_generic):
+    """dh (``dh_arm``, generated with the dh form only) against poe (``poe_arm``) on
+    the poses of ``q`` (the first ``n_generic`` random, the rest singular), NumPy
+    and C: the same valid slots in the same order, the same flags, exact
+    solutions to 1e-10 rad at generic poses (|det J| / L³ > 1e-3; FORM_TOL
+    elsewhere, as the other formulations), least-squares ones to LS_FORM_TOL;
+    every exact dh solution reproduces its pose by the reference FK (1e-10 at
+    the random poses, 1e-9 at the singular ones), the generating q is among the
+    valid solutions of the random poses, and NumPy and C agree."""
+    r = dh_arm.r
+    robot = load(dh_arm.robot_arg)
+    assert "dh" in available_ik_forms(robot) and "formulations: dh, poe" in explain_forms(robot)
+    assert dh_arm.forms() == ("dh",)
+    T = r.fk_matrix(q)
+    P = ref.matrix_to_pose(T)
+    generic = np.zeros(len(q), bool)
+    generic[:n_generic] = np.abs(tk.spatial_jacobian_det(r, q[:n_generic])) / tk.arm_length(r) ** 3 > 1e-3
+    out = {}
+    for impl in tk.IMPLS:
+        d, p = tk.solve(dh_arm, impl, P, "dh"), tk.solve(poe_arm, impl, P, "poe")
+        tk.check_no_nan(d)
+        assert (d.present == p.present).all(), f"{d.label}: valid slots differ from poe at " \
+            f"{int((d.present != p.present).any(axis=1).sum())} poses"
+        assert (d.flags == p.flags).all(), f"{d.label}: flags differ from poe at " \
+            f"{int((d.flags != p.flags).any(axis=1).sum())} poses"
+        diff = np.where(d.present, tk.angdiff(d.q, p.q).max(axis=-1), 0.0)
+        for what, mask, tol in (("exact, generic pose", d.exact & generic[:, None], 1e-10),
+                                ("exact", d.exact, tk.FORM_TOL), ("least squares", d.ls, LS_FORM_TOL)):
+            worst = float(np.max(diff, where=mask, initial=0.0))
+            assert worst <= tol, f"{d.label} vs poe: {what} solutions differ by {worst:.2e} rad (> {tol:g})"
+        tk.check_generating_q(tk.Sols(d.q[:n_generic], d.present[:n_generic], d.flags[:n_generic], d.label),
+                              q[:n_generic])
+        de = tk.check_exact_reproduces(r, tk.Sols(d.q[:n_generic], d.present[:n_generic], d.flags[:n_generic],
+                                                  d.label), T[:n_generic], tk.EXACT_TOL)
+        tk.check_exact_reproduces(r, tk.Sols(d.q[n_generic:], d.present[n_generic:], d.flags[n_generic:],
+                                             d.label), T[n_generic:], tk.EXACT_DEF_TOL)
+        out[impl] = d
+        tk.report(f"{d.label}: {len(q)} poses ({len(q) - n_generic} singular), slots and flags as poe, "
+                  f"worst angle difference {float(diff.max()):.2e} ({float(np.max(diff, where=d.exact & generic[:, None], initial=0.0)):.2e} "
+                  f"exact at generic poses), worst exact residual {de:.2e}")
+    tk.check_same_sets(out["c"], out["numpy"], tk.IMPL_TOL, P)
+
+
+@pytest.mark.parametrize("key", DH_KEYS)
+def test_dh_matches_poe(gen, gen_dh, key):
+    arm = gen_dh[key].require()
+    zero, _ = SINGULAR_JOINTS[key]
+    q = arm.r.sample(N_DH + 2 * N_DH_SING, tk.seed_of(key) + 13)
+    q[N_DH:N_DH + N_DH_SING, list(zero)] = 0.0
+    q[N_DH + N_DH_SING:, list(zero)] = math.pi
+    check_dh_matches_poe(arm, gen[key], q, N_DH)
 
 
 # ---------------------------------------------------------------------------

@@ -7,8 +7,9 @@ and their reversed chains.  These families have a numeric plan
 (tests/reference.py), against EAIK and IK-Geo's solvers of the same
 families, and on example-robot-data's chains against pinocchio's FK;
 three_parallel also has generated NumPy and C code (poe, quaternion,
-dualquat; no dh form), checked against the same reference FK, the numeric
-plan and across implementations and formulations.
+dualquat, checked against the same reference FK, the numeric plan and across
+implementations and formulations; dh, generated alone and compared slot by
+slot with poe).
 
 The random arms are written as robot files from their defining geometry
 (test_ik_families._place: axis-aligned directions, millimetre lengths, a
@@ -23,7 +24,8 @@ import pytest
 
 import reference as ref
 import test_ik as tk
-from test_ik_families import _derive_worker, _erd_robots, _exact_only, _mm, _place, LS_FORM_TOL
+from test_ik_families import _derive_worker, _erd_robots, _exact_only, _mm, _place, LS_FORM_TOL, \
+    check_dh_matches_poe, generate_dh
 from test_ik_ur import _peer_exact_count, build_arms
 from derive.ik.plan import FAMILY_SPHERICAL, FAMILY_THREE_PARALLEL_SKEW, REVERSED_PREFIX, forward, plan, solve
 from derive.ik.derive_ik import available_ik_forms
@@ -305,15 +307,16 @@ def test_example_robot_data(urdf, base, tip, family):
 # generated code (three_parallel, spherical)
 
 GEN_KEYS = ("three_parallel_703", "spherical_701", "spherical23_702")
-#: the formulations with generated IK (three_parallel has no dh form; the spherical
-#: arms' D-H tables are derived from their axes)
-FORMS = {"three_parallel_703": ("poe", "quaternion", "dualquat"),
+#: the formulations with generated IK (the arms' D-H tables are derived from their axes)
+FORMS = {"three_parallel_703": ("dh", "poe", "quaternion", "dualquat"),
          "spherical_701": ("dh", "poe", "quaternion", "dualquat"),
          "spherical23_702": ("dh", "poe", "quaternion", "dualquat")}
 #: the formulations generated here: all for the SP5 arm; for the arm with axes 2, 3
 #: meeting (its own arm steps, the wrist shared) poe and dualquat (its Plücker-line
-#: wrist centre), to keep the module's generation time down
-GEN_FORMS = dict(FORMS, spherical23_702=("poe", "dualquat"))
+#: wrist centre); for three_parallel all but dh (generated alone by gen_dh and compared
+#: slot by slot with poe), to keep the module's generation time down
+GEN_FORMS = dict(FORMS, spherical23_702=("poe", "dualquat"),
+                 three_parallel_703=("poe", "quaternion", "dualquat"))
 N_ROUNDTRIP = 300    # random joint vectors, NumPy and C, every form
 N_BATCH = 10_000     # random joint vectors through the NumPy batch, every form
 
@@ -532,3 +535,25 @@ def test_generated_sp6_near_theta5_degenerate(gen):
             assert s.exact[1].sum() >= 4, f"{s.label}: pose 1: {int(s.exact[1].sum())} exact solutions"
             assert (s.present & ~s.exact).any(axis=1).all(), f"{s.label}: the SP6 solutions off the pose dropped"
         tk.check_same_sets(sols["c"], sols["numpy"], tk.IMPL_TOL, P)
+
+
+#: three_parallel's dh form: random poses, and poses at θ5 = 0 or π (axis 6 ∥ 2, 3, 4)
+N_DH = 200
+N_DH_SING = 10
+
+
+@pytest.fixture(scope="module")
+def gen_dh(tmp_path_factory):
+    return generate_dh(tmp_path_factory.mktemp("ik_sp56_dh"), {"three_parallel_703": ARMS["three_parallel_703"]},
+                       "_test_ik_sp56_dh")
+
+
+def test_generated_dh_matches_poe(gen, gen_dh):
+    """three_parallel_703 with the dh form alone: slot by slot as the poe form
+    (test_ik_families.check_dh_matches_poe), on random poses and at θ5 = 0, π."""
+    key = "three_parallel_703"
+    arm = gen_dh[key].require()
+    q = arm.r.sample(N_DH + 2 * N_DH_SING, tk.seed_of(key) + 13)
+    q[N_DH:N_DH + N_DH_SING, 4] = 0.0
+    q[N_DH + N_DH_SING:, 4] = math.pi
+    check_dh_matches_poe(arm, gen[key], q, N_DH)
