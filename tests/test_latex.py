@@ -264,6 +264,15 @@ def test_library_fragments_per_formulation():
     assert latex_doc.ik_document(loaders.load("franka_panda"), "poe") == ""  # 7 joints: no IK plan
 
 
+def test_dh_note_follows_the_family():
+    """The dh note says what the family's dh code reads off the D-H rotation: Euler
+    angles of the spherical wrist (TX60), (φ, θ5, θ6) of the UR family (UR5)."""
+    tx60 = latex_doc.ik_document(loaders.load("staubli_tx60"), "dh")
+    ur5 = latex_doc.ik_document(loaders.load("ur5"), "dh")
+    assert "R_{36}" in tx60 and "R_{36}" not in ur5
+    assert r"R_z(\varphi) R_x(\alpha_4) R_z(\theta_5)" in ur5
+
+
 def test_seed_tables_match_derive_tables(thesis_out):
     """The document's tables 6.2 and 6.3 print the rows of ``derive tables --format latex``."""
     from derive.commands.tables import render, rows

@@ -257,11 +257,6 @@ IK_FORM_NOTES = {
     "poe": (r"Rotations are $3 \times 3$ matrices: $R(k, \theta)\,v = (k^T v)\,k + c\,(v - (k^T v)\,k) "
             r"+ s\,(k \times v)$ from the pair $(c, s) = (\cos\theta, \sin\theta)$ a subproblem returns; "
             r"$R(g_1)$ is formed once from the pose quaternion."),
-    "dh": (r"As \texttt{poe} for the arm; the wrist is read off the D-H rotation "
-           r"$R_{36} = (R_{01} R_{12} R_{23})^T R\, R_E^T$ like Euler angles: "
-           r"$\sin\theta_5 = \sqrt{r_{13}^2 + r_{23}^2}$, $\cos\theta_5 = \pm r_{33}$, "
-           r"$(\cos\theta_4, \sin\theta_4) = \pm(r_{13}, r_{23})/\sin\theta_5$, $\theta_6$ from "
-           r"what $\theta_4, \theta_5$ leave, and the flip $(\theta_4 + \pi, -\theta_5, \theta_6 + \pi)$."),
     "quaternion": (r"Rotations are unit quaternions: $R(k, \theta)\,v = q \otimes v \otimes q^*$ with "
                    r"$q = (\cos\tfrac{\theta}{2}, \sin\tfrac{\theta}{2}\, k)$, the half angle from the "
                    r"subproblem's pair by $\cos\tfrac{\theta}{2} = \sqrt{(1 + \cos\theta)/2}$ (or "
@@ -273,6 +268,38 @@ IK_FORM_NOTES = {
                  r"$\hat q_i \odot (1 + \varepsilon\, p) \odot \bar{\hat q}_i$ with the joint's screw "
                  r"(moment $m_i = p_i \times k_i$); rotations of directions as for quaternions."),
 }
+
+#: the ``dh`` note by the family whose code reads the D-H rotation (the reversed
+#: chain's family for a reversed plan): what is read off it
+DH_NOTES = {
+    "three_parallel_two_intersecting": (
+        r"As \texttt{poe} for $\theta_1$, the position and the plane; the wrist rotation is read off the "
+        r"D-H rotation $R_z(\varphi) R_x(\alpha_4) R_z(\theta_5) R_x(\alpha_5) R_z(\theta_6)$ like a spherical "
+        r"wrist, $\varphi = \theta_2 + \theta_3 + \theta_4$ in D-H angles."),
+    "first_three_parallel_two_intersecting": (
+        r"As \texttt{poe} for $\theta_4$; the rows of axes 1, 2, 3 ($\alpha = 0$ or $\pi$) are folded into "
+        r"$R_z(\varphi_{DH}) R_x(\alpha_1 + \alpha_2 + \alpha_3)$; $\theta_6$ by SP4 on the third rows of the "
+        r"D-H rotation, $\theta_5$ by an SP1 pair, $\varphi$ by the \texttt{poe} form's two SP1 pairs in D-H "
+        r"coordinates."),
+    "three_parallel": (
+        r"As \texttt{poe} for SP6 ($\theta_1$, $\theta_5$); the rows of axes 2, 3, 4 are folded into "
+        r"$R_z(\varphi_{DH}) R_x(\alpha_2 + \alpha_3 + \alpha_4)$; $\theta_6$ by an SP1 pair on the third rows "
+        r"of the D-H rotation, $\varphi$ by the \texttt{poe} form's two SP1 pairs in D-H coordinates."),
+}
+#: the ``dh`` note of the spherical-wrist families
+DH_WRIST_NOTE = (r"As \texttt{poe} for the arm; the wrist is read off the D-H rotation "
+                 r"$R_{36} = (R_{01} R_{12} R_{23})^T R\, R_E^T$ like Euler angles: "
+                 r"$\sin\theta_5 = \sqrt{r_{13}^2 + r_{23}^2}$, $\cos\theta_5 = \pm r_{33}$, "
+                 r"$(\cos\theta_4, \sin\theta_4) = \pm(r_{13}, r_{23})/\sin\theta_5$, $\theta_6$ from "
+                 r"what $\theta_4, \theta_5$ leave, and the flip $(\theta_4 + \pi, -\theta_5, \theta_6 + \pi)$.")
+
+
+def ik_form_note(form: str, family: str) -> str:
+    """The IK section's note on formulation ``form`` for the plan's (inner) ``family``."""
+    if form == "dh":
+        return DH_NOTES.get(family, DH_WRIST_NOTE)
+    return IK_FORM_NOTES.get(form, "")
+
 
 
 def ik_context(robot, symbolic, family=None):
@@ -337,7 +364,7 @@ def ik_context(robot, symbolic, family=None):
         heads = [re.sub(r"\\theta_\{(\d)\}", r"\\theta_{\1'}", h) for h in heads]
     return dict(family=pl.family.replace("_", r"\_\allowbreak{}"), steps=steps, max_solutions=pl.max_solutions,
                 branch_heads=heads, branch_rows=rows,
-                family_note=li.FAMILY_NOTES.get(doc_plan.family, ""),
+                family_note=li.FAMILY_NOTES.get(doc_plan.family, ""), doc_family=doc_plan.family,
                 reversed=pl.inner is not None, near=_near_note(pl), symbolic=symbolic)
 
 
@@ -443,7 +470,7 @@ def ik_document(robot, form, symbolic=False, program=None, family=None) -> str:
         return ""
     ops = _counts(program) if program is not None else None
     return _env().get_template("latex/ik.tex.j2").render(ik=ctx, forms=[dict(
-        form=form, note=IK_FORM_NOTES.get(form, ""), ops=ops)])
+        form=form, note=ik_form_note(form, ctx["doc_family"]), ops=ops)])
 
 
 # ---------------------------------------------------------------------------
@@ -536,7 +563,7 @@ def document(robot, programs: dict, ik_programs=None, symbolic=False, listing_ap
         ik = latex_general.general_context(general)
     else:
         ik = None
-    ik_forms = [dict(form=f, note=IK_FORM_NOTES.get(f, ""), ops=_counts(p) if p is not None else None)
+    ik_forms = [dict(form=f, note=ik_form_note(f, ik["doc_family"]), ops=_counts(p) if p is not None else None)
                 for f, p in ik_programs.items()] if ik_programs else []
     ik_section = (_env().get_template("latex/ik.tex.j2").render(ik=ik, forms=ik_forms)
                   if ik is not None else "")
