@@ -151,9 +151,9 @@ FAMILY = {"shoulder_intersecting_601": REVERSED_PREFIX + FAMILY_INTERSECTING,
           "first3_604": FAMILY_FIRST_THREE_PARALLEL,
           "last3_605": REVERSED_PREFIX + FAMILY_FIRST_THREE_PARALLEL}
 KEYS = tuple(ARMS)
-#: arms generated here without the dh formulation (FK too), to save time: ur_reversed_603's
-#: IK has no dh form (its derived D-H table has alpha2 = pi, a4 != 0), first3_604's and last3_605's dh is
+#: arms generated here without the dh formulation (FK too), to save time: their dh is
 #: generated alone by the gen_dh fixture and compared slot by slot with this fixture's poe
+#: (ur_reversed_603: the reversed chain's derived D-H table has alpha2 = pi and a4 != 0)
 NO_DH = ("ur_reversed_603", "first3_604", "last3_605")
 
 
@@ -466,7 +466,7 @@ def test_unreachable(gen, key, impl):
 
 #: one arm per family (first_three_parallel and its reversed chain, whose D-H table is
 #: derived from the reversed chain's axes), generated with the dh formulation only
-DH_KEYS = ("first3_604", "last3_605")
+DH_KEYS = ("ur_reversed_603", "first3_604", "last3_605")
 N_DH = 200          # random poses per arm
 N_DH_SING = 10      # poses at the singular configuration (SINGULAR_JOINTS at 0 and at π each)
 
@@ -541,7 +541,7 @@ def check_dh_matches_poe(dh_arm, poe_arm, q, n_generic):
 @pytest.mark.parametrize("key", DH_KEYS)
 def test_dh_matches_poe(gen, gen_dh, key):
     arm = gen_dh[key].require()
-    zero, _ = SINGULAR_JOINTS[key]
+    zero, _ = SINGULAR_JOINTS.get(key, ((1,), (0, 2)))
     q = arm.r.sample(N_DH + 2 * N_DH_SING, tk.seed_of(key) + 13)
     q[N_DH:N_DH + N_DH_SING, list(zero)] = 0.0
     q[N_DH + N_DH_SING:, list(zero)] = math.pi

@@ -176,27 +176,38 @@ class DHWrist(DHRotations):
     """``dh``: the classic D-H solution of a spherical wrist (Siciliano &
     Sciavicco): R36 = (R_base R01 R12 R23)ᵀ R R_toolᵀ from the link matrices,
     then Euler angles read off its entries.  Needs a standard D-H table with
-    |α4| = |α5| = π/2 and a4 = a5 = 0 (a spherical wrist in D-H form)."""
+    |α4| = |α5| = π/2 and a4 = a5 = 0 (a spherical wrist in D-H form); for the
+    three-parallel family (``three_parallel``: φ_DH in place of θ4) α2, α3 = 0
+    or π, a4 and a5 any."""
 
     def __init__(self, robot: Robot, three_parallel: bool = False):
         super().__init__(robot)
         src, rows = self.src, self.rows
-        for i in (3, 4):
-            if sp.Abs(sp.sin(rows[i].alpha)) != 1 or rows[i].a != 0:
+        for i in (3, 4):  # (the three-parallel family reads only the rotation: any a4, a5)
+            if sp.Abs(sp.sin(rows[i].alpha)) != 1 or (rows[i].a != 0 and not three_parallel):
                 raise RobotError(src, f"dh joint {i + 1}", "the dh IK formulation needs a spherical wrist "
                                  "(|alpha4| = |alpha5| = pi/2, a4 = a5 = 0)")
-        if three_parallel:  # joints 2, 3, 4 parallel in D-H form: the rotation is Rz(θ2 + θ3 + θ4)
+        #: α of the first wrist factor Rz(θ4) Rx(α4) (three-parallel: Rz(φ_DH) Rx(α2 + α3 + α4))
+        alpha4 = rows[3].alpha
+        if three_parallel:
+            # joints 2, 3, 4 parallel in D-H form (α2, α3 = 0 or π): Rz(θ2) Rx(α2) Rz(θ3) Rx(α3) Rz(θ4)
+            # = Rz(φ_DH) Rx(α2 + α3), φ_DH = θ2 + ε2 θ3 + ε2 ε3 θ4, ε = cos α (Rx(π) Rz(θ) = Rz(−θ) Rx(π))
             for i in (1, 2):
-                if rows[i].alpha != 0:
+                if sp.sin(rows[i].alpha) != 0:
                     raise RobotError(src, f"dh joint {i + 1}", "the dh IK formulation of the three-parallel "
-                                     "family needs alpha2 = alpha3 = 0")
+                                     "family needs alpha2, alpha3 = 0 or pi")
+            e2, e3 = (int(sp.cos(rows[i].alpha)) for i in (1, 2))
+            alpha4 = rows[1].alpha + rows[2].alpha + alpha4 if (e2, e3) != (1, 1) else alpha4
+            #: φ_DH − the D-H angle sum's offsets: φ_DH = sign2 φ + phi_offset
+            self.phi_offset = sum((rows[1].offset, e2 * rows[2].offset, e2 * e3 * rows[3].offset),
+                                  sp.Integer(0))
         elif rows[4].d != 0:
             raise RobotError(src, "dh joint 5", "the dh IK formulation needs d5 = 0")
         # W' = Rz(θ4) Rx(α4) Rz(θ5) Rx(α5) Rz(θ6): the entry pattern and its signs
         c = sp.symbols("c4 s4 c5 s5 c6 s6", real=True)
         W = sp.eye(3)
         for i, (ci, si) in zip((3, 4, 5), ((c[0], c[1]), (c[2], c[3]), (c[4], c[5]))):
-            W = W * self.rz_rx(rows[i].alpha if i < 5 else 0, ci, si)
+            W = W * self.rz_rx(alpha4 if i == 3 else rows[i].alpha if i < 5 else 0, ci, si)
         W = W.applyfunc(sp.expand)
         want = {(0, 2): c[0] * c[3], (1, 2): c[1] * c[3], (2, 0): c[3] * c[4], (2, 1): c[3] * c[5],
                 (2, 2): c[2]}

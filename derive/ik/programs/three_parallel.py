@@ -221,10 +221,10 @@ def theta6_phi(b, rot, k, c5, s5, v6, u6, xv, xu, z6, zv, cpf, spf):
 
 
 def _tp_wrist_dh(b, rot, wr, k, c1, s1, cpf, spf):
-    """``dh`` for the three-parallel family: with α2 = α3 = 0 the D-H rotation
-    W = (R_base R01)ᵀ R R_toolᵀ Rx(α6)ᵀ is Rz(φ_DH) Rx(α4) Rz(θ5) Rx(α5) Rz(θ6),
+    """``dh`` for the three-parallel family: with α2, α3 = 0 or π the D-H rotation
+    W = (R_base R01)ᵀ R R_toolᵀ Rx(α6)ᵀ is Rz(φ_DH) Rx(α2 + α3 + α4) Rz(θ5) Rx(α5) Rz(θ6),
     the Euler pattern of a spherical wrist with θ4 replaced by the angle sum
-    φ_DH = θ2 + θ3 + θ4: read off as there (θ5 >= 0 and its flip), then in PoE
+    φ_DH = θ2 + ε2 θ3 + ε2 ε3 θ4 (ε = cos α; algebras.DHWrist): read off as there (θ5 >= 0 and its flip), then in PoE
     angles; wrist-singular branches (sin θ5 below ~1e-11) as in the poe form."""
     row = wr.rows[0]
     ct, st = wr.joint_cs(0, c1, s1)
@@ -252,7 +252,7 @@ def _tp_wrist_dh(b, rot, wr, k, c1, s1, cpf, spf):
     sing = b.s(ind(sp.LessThan(s5r * s5r, NEAR_TOL)))
     dup = b.s(ind(sp.LessThan(s5r * s5r, WRIST3_FREE_TOL ** 0.5)))
     free6 = sp.LessThan(s5r ** 4, WRIST3_FREE_TOL)
-    phi_off = sum((wr.rows[i].offset for i in (1, 2, 3)), sp.Integer(0))
+    phi_off = wr.phi_offset
     out = []
     for flip in (0, 1):
         f4 = (-c4, -s4) if flip else (c4, s4)  # (φ_DH + π, −θ5, θ6 + π)
