@@ -1,7 +1,9 @@
 """Near-ideal arms (derive/ik/near.py): calibrated geometry solved in closed
 form for the nearest ideal arm, each solution polished by Newton steps on the
 true geometry in one generated function per solution (<name>_polish in C,
-_polish / _polish_1 in NumPy), the exact flag set by FK of the true arm.
+_polish / _polish_1 in NumPy), the exact flag set by FK of the true arm; a
+pose whose polished solutions are untrusted solved by the per-pose fallback to
+the general 6R method of the true arm (up to 16 solutions).
 
 Arms written here: the shipped UR5 with axis 3 tilted by 0.006 rad and axis 6
 moved by 0.4 mm (so axes 2, 3 are not parallel and 5, 6 do not meet; the
@@ -14,6 +16,7 @@ generated/.
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import io
 import math
 import re
@@ -33,19 +36,22 @@ N = 10_000
 #: the generated code flags a polished solution exact when FK of the true arm
 #: reproduces the pose to 1e-10 m and 1e-10 rad (derive/ik/near.py EXACT_TOL)
 EXACT_DEF_TOL = 1e-10
-#: fraction of random joint vectors whose q must come back.  Not all: the ideal
-#: arm's closed form keeps both branches of a clamped subproblem (the pose 1-2
-#: mm beyond the ideal arm's shoulder-offset cylinder or reach, the true arm
-#: reaches it), its sibling started beyond the fold, but (BENCHMARKS.md, the
-#: misses of benchmarks/family_roundtrip.py --misses) near the ideal arm's
-#: wrist singularity the true arm can have 10 real solutions, more than the 8
-#: slots; two branches can converge to one solution, leaving another without a
-#: start; two real solutions within ~1e-3 rad (a fold) leave Newton converging
-#: linearly; elsewhere the start is too far off for the fixed steps.  Measured
-#: on these N: ur5_cal 0.9949, tx60_cal 0.9977 (derive/ik/near.py NEWTON_STEPS
-#: = 10; with 8: 0.9938, 0.9970; with 6 steps and the branch dropped: 0.972,
-#: 0.982).
-MIN_FOUND = {"ur5_cal": 0.9945, "tx60_cal": 0.9975}
+#: fraction of random joint vectors whose q must come back: all, since the
+#: per-pose fallback to the general 6R method (derive/ik/near.py FALLBACK_SIGMA_ANGLE, FALLBACK_SIGMA_DISTANCE)
+#: solves the poses whose polished solutions are untrusted.  Without it
+#: (BENCHMARKS.md, the misses of benchmarks/family_roundtrip.py --misses), near
+#: the ideal arm's wrist singularity the true arm can have 10 real solutions,
+#: more than the 8 slots; two branches can converge to one solution, leaving
+#: another without a start; elsewhere next to a singularity the start is too
+#: far off for the fixed steps: measured on these N, ur5_cal 0.9949, tx60_cal
+#: 0.9977 (NEWTON_STEPS = 10); with the fallback 1.0 and 1.0.
+MIN_FOUND = {"ur5_cal": 1.0, "tx60_cal": 1.0}
+#: poses of benchmarks/family_roundtrip.py's sample (the reference robot's
+#: sample(10⁴, seed 1)) whose generating q the polished closed form missed
+#: (BENCHMARKS.md, --misses), with the true arm's real solutions there (600-start
+#: reference): θ5 near 0 or π, 10 solutions, two branches polished onto one
+MISSED = {"ur5_cal": {1049: 8, 2564: 10, 3724: 10, 705: 8, 5026: 2},
+          "tx60_cal": {152: 8, 4056: 10, 5302: 10}}
 #: the ideal arm of each calibrated one (its closed form is the shipped robot's family)
 IDEAL = {"ur5_cal": "ur5", "tx60_cal": "staubli_tx60"}
 
@@ -125,6 +131,9 @@ def test_explain_reports_idealisation(generated, name):
     explain = generated[name][4]
     assert "near-ideal arm" in explain and "idealised:" in explain
     assert "called once per solution" in explain
+    # the per-pose fallback, its test and its gate
+    assert "per-pose fallback: a pose whose polished solutions are untrusted" in explain
+    assert "generation-time round trip passed" in explain and "up to 16 solutions" in explain
     if name == "ur5_cal":
         assert "axis 3 direction made parallel to axis 2 (turned by 0.006 rad" in explain
     else:
@@ -190,21 +199,69 @@ def test_one_pose_path_agrees(generated, roundtrip, name):
         assert (d[want.exact[i]] <= 1e-12).all() and (d <= 1e-6).all(), d
 
 
+def _same_as_numpy(c, want, P, i):
+    """Pose i: the C's solutions (packed; the fallback's in its eigenvalue order) are
+    NumPy's valid ones, each within 1e-6 rad with the same flags (the fallback's
+    general method differs in its numerics: tests/test_ik_general_c.py; measured up
+    to 3.4e-9 rad on the first 200 poses of the UR5's round trip)."""
+    n, qs, flags = c.solve(P[i])
+    v = want.valid[i]
+    wf = (want.exact[i] * 1 + want.least_squares[i] * 2 + want.singular[i] * 4)[v]
+    assert n == v.sum(), i
+    for x, f in zip(want.q[i][v], wf):
+        k = np.argmin(_dist(qs, x))
+        assert _dist(qs[k], x) <= 1e-6 and flags[k] == f, i
+
+
+@pytest.fixture(scope="module")
+def c_solver(generated, tmp_path_factory):
+    """{name: CIKSolver} of each arm's C (-O0: the strict warnings are the same, the
+    compile takes seconds)."""
+    out = {}
+    for name, (_, d, mod, _, _) in generated.items():
+        so = cbuild.compile_shared(d / f"{name}.c", tmp_path_factory.mktemp(name), opt="-O0")
+        out[name] = cbuild.CIKSolver(so, name, 6, mod.MAX_SOLUTIONS)
+    return out
+
+
 @pytest.mark.parametrize("name", sorted(ARMS))
-def test_c_agrees_with_numpy(generated, roundtrip, name, tmp_path):
-    _, d, mod, _, _ = generated[name]
-    # -O0: the strict warnings are the same, the compile takes seconds
-    so = cbuild.compile_shared(d / f"{name}.c", tmp_path, opt="-O0")
-    c = cbuild.CIKSolver(so, name, 6, mod.MAX_SOLUTIONS)
+def test_c_agrees_with_numpy(generated, roundtrip, c_solver, name):
+    mod = generated[name][2]
     P = roundtrip[name][2][:200]
     want = mod.ik(P)
     for i in range(len(P)):
-        n, qs, flags = c.solve(P[i])
-        v = want.valid[i]
-        assert n == v.sum()
-        assert np.allclose(qs, want.q[i][v], atol=1e-9)
-        assert np.array_equal(flags & 1, want.exact[i][v].astype(int))
-        assert np.array_equal((flags & 4) != 0, want.singular[i][v])
+        _same_as_numpy(c_solver[name], want, P, i)
+
+
+@pytest.mark.parametrize("name", sorted(ARMS))
+def test_fallback_recovers_missed_poses(generated, c_solver, name):
+    """The poses whose generating q the polished closed form missed (MISSED: next to
+    the true arm's wrist singularity, 10 real solutions, two branches on one) come
+    back through the fallback: in the NumPy batch, the one-pose path and the C; the
+    poses with 10 real solutions get all 10, exact by the reference FK."""
+    mod, r = generated[name][2], generated[name][3]
+    idx = sorted(MISSED[name])
+    Q = r.sample(10_000, 1)[idx]
+    T = r.fk_matrix(Q)
+    P = ref.matrix_to_pose(T)
+    sol = mod.ik(P)
+    assert mod.MAX_SOLUTIONS == 16
+    for m, i in enumerate(idx):
+        one = mod.ik(P[m])
+        for res in (one, type(one)(*[a[m] for a in sol])):
+            assert _dist(res.q[res.valid], Q[m]).min() < 1e-6, i
+            ex = res.q[res.valid & res.exact]
+            assert len(ex) == MISSED[name][i], (i, len(ex))
+            dp, ang = _pose_errors(r, ex, T[m])
+            assert dp.max() <= 1e-10 and ang.max() <= 1e-10
+        _same_as_numpy(c_solver[name], sol, P, m)
+        # the C's <name>_ik_nearest from a seed next to the generating q returns it
+        f = c_solver[name].lib[f"{name}_ik_nearest"]
+        D = ctypes.POINTER(ctypes.c_double)
+        f.argtypes, f.restype = [D, D, D], ctypes.c_int
+        seed, got = np.ascontiguousarray(Q[m] + 0.01), np.zeros(6)
+        fl = f(np.ascontiguousarray(P[m]).ctypes.data_as(D), seed.ctypes.data_as(D), got.ctypes.data_as(D))
+        assert fl & 1 and _dist(got, Q[m]) < 1e-6, (i, fl)
 
 
 @pytest.mark.parametrize("name", ["tx60_cal"])
@@ -212,7 +269,6 @@ def test_c_lane_kernel_polishes_as_ik(generated, roundtrip, name, tmp_path):
     """<name>_ik_batch built with -DDERIVE_VECTOR_BATCH (the lane kernel, which
     calls the polish per solution) against <name>_ik of the same build, bit for
     bit, on 203 poses (not a multiple of its 8 lanes; the last 3 unreachable)."""
-    import ctypes
     _, d, mod, _, _ = generated[name]
     so = cbuild.compile_shared(d / f"{name}.c", tmp_path, opt="-O0", extra=("-DDERIVE_VECTOR_BATCH",))
     lib = ctypes.CDLL(str(so))
@@ -236,17 +292,20 @@ def test_c_lane_kernel_polishes_as_ik(generated, roundtrip, name, tmp_path):
 
 
 @pytest.mark.parametrize("name", sorted(ARMS))
-def test_plan_solve_polishes(generated, roundtrip, name):
+def test_plan_solve_polishes(generated, roundtrip, name, monkeypatch):
     """plan.solve (the numeric plan, what the library and --explain use) polishes
-    like the generated code: the same exact solutions."""
+    like the generated code: the same exact solutions (the generated closed form
+    without its fallback, which plan.solve does not have)."""
     import derive
     from derive.ik.plan import plan, solve
-    f = generated[name][0]
+    f, _, mod, _, _ = generated[name]
     extra = ARMS[name][1]
     robot = derive.robot(str(f), near_angle_tol=float(extra[1]) if extra else None)
     pl = plan(robot)
     assert pl.idealisation is not None
-    _, T, _, sol = roundtrip[name]
+    T = roundtrip[name][1]
+    monkeypatch.setattr(mod, "_fallback", lambda pose, res, near: res)
+    sol = mod.ik(roundtrip[name][2][:30])
     for i in range(30):
         got = [q for q, flag in solve(pl, T[i]) if flag != "least_squares"]
         want = sol.q[i][sol.valid[i] & sol.exact[i]]
@@ -318,7 +377,10 @@ def test_ops_lines(generated, name):
     closed form is within 10 % of the ideal arm's (the shipped robot's)."""
     _, d, _, _, _ = generated[name]
     funcs = {f.name: f for f in cbuild.c_functions((d / f"{name}.c").read_text())}
-    problems, msg = test_fk._ops_report(f"{name}.c", list(funcs.values()))
+    # the fallback's general 6R run time (hand-written loops) says "not counted"
+    counted = [f for f in funcs.values() if "not counted" not in f.comment]
+    assert len(counted) < len(funcs) and f"{name}_ik_general_fill" in {f.name for f in counted}
+    problems, msg = test_fk._ops_report(f"{name}.c", counted)
     assert not problems, msg
     problems, msg = test_fk._ops_report(f"{name}.py", test_fk.python_functions((d / f"{name}.py").read_text()))
     assert not problems, msg
@@ -333,3 +395,23 @@ def test_ops_lines(generated, name):
         base = ideal[f"{IDEAL[name]}_ik_{form}"].counted
         assert ik.counted["mul"] <= 1.1 * base["mul"], (form, ik.counted["mul"], base["mul"])
         assert ik.counted["add"] <= 1.1 * base["add"], (form, ik.counted["add"], base["add"])
+
+
+def test_fallback_gated_by_round_trip(tmp_path, monkeypatch):
+    """Where the general method's generation-time round trip fails (here made to
+    demand more than every pose), there is no fallback, and the note (--explain's
+    and the progress line) says why."""
+    import derive
+    from derive.ik import general_check
+    from derive.ik.plan import plan
+    from derive.pipeline import near_fallback
+    f = tmp_path / "tx60_cal.yaml"
+    f.write_text(tx60_calibrated())
+    robot = derive.robot(str(f))
+    pl = plan(robot)
+    monkeypatch.setattr(general_check, "ROUND_TRIP_MIN", 1.01)
+    found, note = near_fallback(robot, pl)
+    assert found is None
+    assert note.startswith("no per-pose fallback to the general 6R method")
+    assert "round trip returned the generating joint vector for" in note
+    assert "every pose gets the polished closed form" in note

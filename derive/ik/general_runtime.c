@@ -70,6 +70,43 @@ static double dgr_wrap(double a)
     return dgr_remainder(a + DGR_PI, DGR_TWO_PI) - DGR_PI;
 }
 
+#ifdef DGR_FALLBACK
+/* Whether the n polished closed-form solutions q[][6] of a near-ideal arm, with
+ * their flags (bit 0 exact) and near (nonzero: one of them has sigma_min(J) at or
+ * below the fallback's threshold), cannot be trusted: general_runtime.untrusted
+ * for one pose (a near-singular solution, two exact solutions within tol rad in
+ * every joint mod 2 pi, an odd number of exact solutions or none); the pose is
+ * then solved by dgr_solve.
+ * ops: not counted (loops) */
+static int dgr_untrusted(int n, double q[][6], const int flags[], int near, double tol)
+{
+    int count = 0;
+    if (near) {
+        return 1;
+    }
+    for (int i = 0; i < n; i++) {
+        if (!(flags[i] & 1)) {
+            continue;
+        }
+        count++;
+        for (int j = 0; j < i; j++) {
+            double d = 0.0;
+            if (!(flags[j] & 1)) {
+                continue;
+            }
+            for (int k = 0; k < 6; k++) {
+                double e = fabs(dgr_wrap(q[i][k] - q[j][k]));
+                d = e > d ? e : d;
+            }
+            if (d <= tol) {
+                return 1;
+            }
+        }
+    }
+    return count % 2 == 1 || count == 0;
+}
+#endif
+
 /* Householder QR of A (m x n, row major, m >= n) in place: R in the upper
  * triangle, the reflectors v_k (v_k[k] = 1 implied) below it, beta[k].
  * ops: not counted */
@@ -867,6 +904,34 @@ static double dgr_ratio_angle(const double *z, int nr, int nc, int along_rows)
     }
     return 2.0 * atan2(num, den);
 }
+
+#ifdef DGR_FALLBACK
+/* The smallest singular value of the 6 x 6 Jacobian at q, its translation rows (the
+ * tool origin's velocity) in units of the arm's length scale: the singular measure of
+ * a near-ideal arm's polish (near.py SINGULAR_TOL), for its fallback's flags;
+ * general_runtime.sigma_min for one joint vector.
+ * ops: not counted */
+static double dgr_sigma_min(const struct dgr_arm *arm, const double *q)
+{
+    double R[9], t[3], ws[18], ps[18], J[36], s[6], c[3];
+    dgr_frames(arm, q, R, t, ws, ps);
+    for (int i = 0; i < 3; i++) {
+        c[i] = R[3 * i] * arm->M[3] + R[3 * i + 1] * arm->M[7] + R[3 * i + 2] * arm->M[11] + t[i];
+    }
+    dgr_jacobian(ws, ps, c, J);
+    for (int i = 18; i < 36; i++) {
+        J[i] /= arm->scale;
+    }
+    if (dgr_svd(6, 6, J, s, 0) != 0) {
+        return 0.0;
+    }
+    double lo = s[0];
+    for (int i = 1; i < 6; i++) {
+        lo = s[i] < lo ? s[i] : lo;
+    }
+    return lo;
+}
+#endif
 
 /* The general 6R IK of one pose: qv (14 x 9, the fill program's right side), TR
  * (the target rotation, row major), Tt (its position) -> up to slots solutions
