@@ -624,7 +624,7 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
     if "ikfast" in emit:
         why = ("--no-ik" if not ik else "--symbolic (IKFast's interface takes no link lengths)"
                if symbolic else "the general 6R method has no IKFast wrapper" if general is not None
-               else ik_note[len("IK not generated: "):] if ik_note else "")
+               else ik_note[len("IK not generated: "):] if ik_note.startswith("IK not generated: ") else "")
         if why:
             raise RobotError(shown, "--emit ikfast", f"needs the arm's IK; not written: {why}")
     stages = [("FK", f) for f in use] + [("IK", f) for f in ik_forms]

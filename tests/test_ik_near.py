@@ -20,6 +20,7 @@ import ctypes
 import io
 import math
 import re
+import subprocess
 
 import numpy as np
 import pytest
@@ -95,7 +96,7 @@ def generated(tmp_path_factory):
     for name, (text, extra) in ARMS.items():
         f = d / f"{name}.yaml"
         f.write_text(text())
-        _run([str(f), "--out", str(d), "-q", *extra])
+        _run([str(f), "--out", str(d), "-q", "--emit", "code,ikfast", *extra])
         explain = _run([str(f), "--explain", "-q", *extra])
         out[name] = (f, d / name, import_module(d / name / f"{name}.py"), ref.load_robot(f), explain)
     return out
@@ -415,3 +416,31 @@ def test_fallback_gated_by_round_trip(tmp_path, monkeypatch):
     assert note.startswith("no per-pose fallback to the general 6R method")
     assert "round trip returned the generating joint vector for" in note
     assert "every pose gets the polished closed form" in note
+
+
+def test_ikfast_wrapper_with_the_fallback(generated, tmp_path):
+    """``--emit ikfast`` of a near-ideal arm (its IK includes the per-pose fallback,
+    up to 16 solutions): compiled with g++ against MoveIt's ikfast.h by
+    test_ikfast's driver; FK is the reference's and IK returns the generating q
+    of every pose, θ5 near 0 included, each solution reproducing its pose."""
+    import shutil
+    import test_ikfast as tif
+    inc = tif._ikfast_dir()
+    if inc is None or shutil.which(tif.CXX) is None:
+        pytest.skip("shared/third_party/ikfast/ikfast.h or g++ not found")
+    _, out_dir, _, r, _ = generated["ur5_cal"]
+    drv = out_dir / "driver.cpp"
+    drv.write_text(tif.DRIVER.replace("@SOLVER@", "ur5_cal_ikfast_solver.cpp"))
+    exe = tmp_path / "driver"
+    cmd = [tif.CXX, *tif.CXXFLAGS, f"-I{out_dir}", f"-I{inc}", "-o", str(exe), str(drv)]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode == 0 and not (proc.stdout + proc.stderr).strip(), proc.stdout + proc.stderr
+    d = tif.Driver(exe)
+    rng = np.random.default_rng(11)
+    Q = rng.uniform(-math.pi, math.pi, (200, 6))
+    Q[:40, 4] = rng.normal(0.0, 0.01, 40)  # θ5 near 0: where the fallback solves the pose
+    T = d.fk(Q)
+    assert np.abs(T - r.fk_matrix(Q)).max() < 1e-12
+    for (ok, qs), q, Ti in zip(d.ik(T), Q, T):
+        assert ok and len(qs) and _dist(qs, q).min() < 1e-7, f"generating q {q} not returned"
+        assert np.abs(r.fk_matrix(qs) - Ti).max() < 1e-9
