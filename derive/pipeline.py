@@ -372,7 +372,7 @@ def explain(robot: RobotLike, method: str = "auto", free: str = None) -> tuple:
         if method == "general":
             raise RobotError(r.name, "", "--method general")
         pl = plan(r)
-        fallback = "" if pl.idealisation is None else near_fallback(r, pl)[1] + "\n"
+        fallback = near_fallback(r, pl)[1] + "\n" if has_fallback(pl) else ""
         return pl.explain() + "\n" + fallback + geometry + "\n" + explain_forms(r) + "\n" + explain_generated(), True
     except RobotError as e:
         from .ik.families.general_6r import GENERAL_FORM, general_reason
@@ -450,20 +450,40 @@ def _general_or_note(r: Robot, why: RobotError, symbolic: bool, method: str, pro
     return (pl, fill), note
 
 
+def has_fallback(pl, symbolic: bool = False) -> bool:
+    """Whether plan ``pl``'s generated IK gets the per-pose fallback to the general 6R
+    method (:func:`near_fallback`): a near-ideal arm's, or an exact-geometry
+    ``three_parallel`` arm's (its SP6 program, or that of the reversed chain), not symbolic."""
+    from .ik.plan import FAMILY_THREE_PARALLEL_SKEW, REVERSED_PREFIX
+    return not symbolic and (pl.idealisation is not None or
+                             pl.family in (FAMILY_THREE_PARALLEL_SKEW, REVERSED_PREFIX + FAMILY_THREE_PARALLEL_SKEW))
+
+
 def near_fallback(r: Robot, pl, progress=None) -> tuple:
-    """``((general plan, fill program, σ threshold) or None, note)``: the per-pose fallback
-    of the near-ideal plan ``pl`` of ``r`` (``pl.idealisation``): the general 6R method of
-    the true arm ``r``, for the poses whose polished closed-form solutions are untrusted
-    (near.py FALLBACK_SIGMA_ANGLE, FALLBACK_SIGMA_DISTANCE), gated by the general method's
-    generation-time round trip; the note says what was generated, or why there is no fallback."""
+    """``((general plan, fill program, σ threshold or None) or None, note)``: the per-pose
+    fallback of plan ``pl`` of ``r`` (:func:`has_fallback`): the general 6R method of the true
+    arm ``r``, gated by its generation-time round trip, for the poses whose closed-form
+    solutions are untrusted (general_runtime.untrusted): for a near-ideal plan
+    (``pl.idealisation``) the polished ones (near.py FALLBACK_SIGMA_ANGLE,
+    FALLBACK_SIGMA_DISTANCE; the σ threshold), for an exact-geometry three_parallel plan
+    (σ None) the SP6 program's (a real SP6 root with SP3 reachable that fails the FK check,
+    an odd number of exact solutions, or two exact ones within FALLBACK_DUPLICATE_TOL; not a
+    pose without exact solutions); the note says what was generated, or why there is no fallback."""
     from .ik import near
-    why = RobotError(r.name, "IK", "near-ideal fallback")
+    idl = pl.idealisation
+    why = RobotError(r.name, "IK", "near-ideal fallback" if idl is not None else "SP6 fallback")
     found, note = _general_or_note(r, why, False, "general", progress)
-    sigma = pl.idealisation.fallback_sigma
     if found is None:
         return None, (f"no per-pose fallback to the general 6R method ({note[len('IK not generated: '):]}): "
-                      "every pose gets the polished closed form")
-    idl = pl.idealisation
+                      f"every pose gets the {'polished ' if idl is not None else ''}closed form")
+    if idl is None:
+        return found + (None,), (
+            f"per-pose fallback: a pose whose SP6 solutions are untrusted (a real SP6 root, SP3 reachable, "
+            f"that fails the FK check, an odd number of exact solutions, or two within "
+            f"{near.FALLBACK_DUPLICATE_TOL:g} rad) is solved by the general 6R method of the arm (variable "
+            f"θ{found[0].general.variable}, lift {found[0].general.lift}; its generation-time round trip "
+            f"passed), up to {found[0].max_solutions} solutions")
+    sigma = idl.fallback_sigma
     return found + (sigma,), (
         f"per-pose fallback: a pose whose polished solutions are untrusted (two exact solutions within "
         f"{near.FALLBACK_DUPLICATE_TOL:g} rad, an odd number of exact solutions or none, or one with "
@@ -617,7 +637,7 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
             if not ik_forms:
                 ik_note = (f"IK not generated: none of the formulations {', '.join(use)} has IK "
                            "for this arm")
-            elif pl.idealisation is not None:
+            elif has_fallback(pl, symbolic):
                 fallback, ik_note = near_fallback(r, pl, progress)
         if ik_note and progress is not None:
             progress(f"[derive] {ik_note}")
@@ -637,7 +657,8 @@ def generate(robot: RobotLike, out: Union[str, Path] = "generated", *,
             programs[form] = derive_fk(r, form, symbolic=symbolic, angle_sums=angle_sums)
             _stage(progress, f"FK {form}: derived, simplified, CSE", t)
         else:
-            ik_programs[form] = derive_ik(r, form, symbolic=symbolic, free=free_chain)
+            ik_programs[form] = derive_ik(r, form, symbolic=symbolic, free=free_chain,
+                                          fallback=fallback is not None and pl.idealisation is None)
             _stage(progress, f"IK {form}: derived, CSE", t)
     t = time.perf_counter()
     if command is None:

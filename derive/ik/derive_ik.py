@@ -188,7 +188,7 @@ def explain_generated() -> str:
 
 
 def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False, keep_branches: bool = False,
-              free=None) -> Program:
+              free=None, fallback: bool = False) -> Program:
     """The IK program: input pose (x, y, z, qw, qx, qy, qz); outputs q (8 x 6,
     row major), flags (8), valid (8), bad (1: the pose was rejected).  A
     ``reversed_<family>`` plan is derived for the reversed chain (reverse.py)
@@ -200,7 +200,12 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False, keep_bran
     ``free`` (a :class:`~derive.ik.free.FreeChain` of a 7-joint ``robot``):
     the IK of the 6R chain that remains with that joint free, with a second
     input ``free`` (its angle θ) and 7 angles per solution (θ in the free
-    joint's column); see :func:`derive_free_ik`."""
+    joint's column); see :func:`derive_free_ik`.
+
+    ``fallback`` (an exact-geometry ``three_parallel`` arm with the per-pose
+    fallback to the general 6R method): flag bit 8 on a solution whose SP6 root
+    is real and whose SP3 is reachable but which fails the FK check (the
+    fallback's test, never returned)."""
     if free is not None:
         return derive_free_ik(free, form)
     pl = make_plan(robot)
@@ -215,6 +220,7 @@ def derive_ik(robot: Robot, form: str = "poe", symbolic: bool = False, keep_bran
                       fallback_sigma=pl.idealisation.fallback_sigma)
     b = Builder()
     b.keep_branches = keep_branches
+    b.fallback = fallback
     pose = [sp.Symbol(n, real=True) for n in ("px", "py", "pz", "qw", "qx", "qy", "qz")]
     qout, flags, valids, n2 = _derive_target(b, robot, pl, form, pose, symbolic)
     bad = _rejected(robot, pose, n2)

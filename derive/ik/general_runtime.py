@@ -364,16 +364,18 @@ def solve_batch(C, Qv, T, pose_tol, singular_tol, duplicate_tol, slots):
     return out, flags["exact"], flags["least_squares"], flags["singular"]
 
 
-def untrusted(q, valid, exact, near, duplicate_tol):
+def untrusted(q, valid, exact, near, duplicate_tol, none=True):
     """(n,) bool: the poses whose closed-form solutions (a near-ideal arm's, polished on
     its true geometry: q (n, slots, 6), valid, exact, near (n, slots) bool, near: σ_min(J)
     at or below the fallback's threshold) cannot be trusted, which the general method
     solves instead (derive/ik/near.py FALLBACK_SIGMA_ANGLE, FALLBACK_SIGMA_DISTANCE): a
     near-singular solution, two exact solutions within duplicate_tol rad (every joint, mod
-    2π), or an odd number of exact solutions, or none."""
+    2π), or an odd number of exact solutions, or none (``none``; an exact-geometry
+    three_parallel arm's SP6 program: near is its bit for a real root off the pose, and a
+    pose without exact solutions, e.g. an unreachable one, is not untrusted by that)."""
     ex = valid & exact
     count = ex.sum(-1)
-    out = np.any(valid & near, -1) | (count % 2 == 1) | (count == 0)
+    out = np.any(valid & near, -1) | (count % 2 == 1) | ((count == 0) & none)
     s = q.shape[-2]
     for a in range(s):
         for b in range(a + 1, s):

@@ -6,7 +6,7 @@ from __future__ import annotations
 import sympy as sp
 
 from ...robot import RobotError
-from ..near import reproduces, target_frame
+from ..near import NEAR_SINGULAR, reproduces, target_frame
 from ..symbolic_subproblems import _angle, _sp6, _unit_exact, add, cross, dot, ind, scale, sub
 from ..symbolic_subproblems import _pair
 from ..tolerances import WRIST3_FREE_TOL
@@ -117,7 +117,10 @@ def three_parallel_skew(b, rot, dhw, robot, r, k, p, MRt, Mt, L4, pose):
             t2, t3, t4, sing2 = plane_angles(b, rot, k2, k3, p2, p3, p4, w1, c3, s3, cph, sph, sig3, sig4, L4)
             qout += [t1, t2, t3, t4, t5, t6]
             fits = reproduces(b, robot, target, (t1, t2, t3, t4, t5, t6))
-            flags.append(1 + b.s(sp.Max(ls, 1 - fits)) + 4 * b.s(sp.Max(near, sing6, singph, near3, sing2)))
+            flag = 1 + b.s(sp.Max(ls, 1 - fits)) + 4 * b.s(sp.Max(near, sing6, singph, near3, sing2))
+            if getattr(b, "fallback", False):  # the fallback's bit: a real root off the pose
+                flag = flag + NEAR_SINGULAR * b.s((1 - ls) * (1 - fits))
+            flags.append(flag)
             valids.append(ok * (1 - dup) * (1 - b.s(sp.Max(dup3, ls3)) if i3 else ok * (1 - dup)))
     return qout, flags, valids
 
