@@ -365,15 +365,14 @@ def _ik_context(robot, ik_programs, fallback=None):
         from .ik.near import FALLBACK_DUPLICATE_TOL, NEAR_SINGULAR, SINGULAR_TOL
         near = fallback[2] is not None  # a near-ideal arm's (σ threshold), else an SP6 program's
         test = dict(duplicate_tol=repr(FALLBACK_DUPLICATE_TOL), near_bit=NEAR_SINGULAR,
-                    singular_sigma=repr(SINGULAR_TOL), none=int(near), mask=NEAR_SINGULAR - 1,
+                    singular_sigma=repr(SINGULAR_TOL), pairs=int(near), mask=NEAR_SINGULAR - 1,
                     bit=(f"the polish's flag bit for sigma_min(J) <= {fallback[2]:.3g}" if near else
                          "the SP6 program's flag bit for a real root, SP3 reachable, off the pose"),
                     what=("near-ideal arm: the closed form of the ideal arm polished on the true geometry"
                           if near else "three_parallel arm: the SP6 program (each solution checked by FK)"),
                     why=("two exact ones that are one, an odd number of exact ones or none, one with "
                          f"sigma_min(J) <= {fallback[2]:.3g}" if near else
-                         "two exact ones that are one, an odd number of exact ones, a real SP6 root "
-                         "(SP3 reachable) off the pose"))
+                         "a real SP6 root, SP3 reachable, off the pose by FK"))
         ctx["fallback"] = dict(_general_numpy(*fallback[:2]), **test)
         ctx["fallback_c"] = dict(_general_c(*fallback[:2]), **test)
     default = ik_programs[ctx["default"]]

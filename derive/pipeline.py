@@ -466,9 +466,8 @@ def near_fallback(r: Robot, pl, progress=None) -> tuple:
     solutions are untrusted (general_runtime.untrusted): for a near-ideal plan
     (``pl.idealisation``) the polished ones (near.py FALLBACK_SIGMA_ANGLE,
     FALLBACK_SIGMA_DISTANCE; the σ threshold), for an exact-geometry three_parallel plan
-    (σ None) the SP6 program's (a real SP6 root with SP3 reachable that fails the FK check,
-    an odd number of exact solutions, or two exact ones within FALLBACK_DUPLICATE_TOL; not a
-    pose without exact solutions); the note says what was generated, or why there is no fallback."""
+    (σ None) the SP6 program's (a real SP6 root with SP3 reachable that fails the FK check;
+    not the count rules: odd counts are a singular pose's, none an unreachable one's); the note says what was generated, or why there is no fallback."""
     from .ik import near
     idl = pl.idealisation
     why = RobotError(r.name, "IK", "near-ideal fallback" if idl is not None else "SP6 fallback")
@@ -479,8 +478,7 @@ def near_fallback(r: Robot, pl, progress=None) -> tuple:
     if idl is None:
         return found + (None,), (
             f"per-pose fallback: a pose whose SP6 solutions are untrusted (a real SP6 root, SP3 reachable, "
-            f"that fails the FK check, an odd number of exact solutions, or two within "
-            f"{near.FALLBACK_DUPLICATE_TOL:g} rad) is solved by the general 6R method of the arm (variable "
+            f"that fails the FK check) is solved by the general 6R method of the arm (variable "
             f"θ{found[0].general.variable}, lift {found[0].general.lift}; its generation-time round trip "
             f"passed), up to {found[0].max_solutions} solutions")
     sigma = idl.fallback_sigma

@@ -511,7 +511,9 @@ def test_generated_unreachable(gen, key, impl):
 #: two poses of the 10⁴-sample round trip (benchmarks/family_roundtrip.py, seed 1,
 #: samples 958 and 2231) within 1e-4 rad of θ5 = 0 or π: SP6's roots there miss
 #: the pose by 9.7e-6 and 6.5e-6 m/rad (each giving 2 solutions), which the
-#: program flagged exact before its per-solution residual check
+#: program flags least squares by its per-solution FK check; the per-pose fallback
+#: to the general 6R method (pipeline.near_fallback, general_runtime.untrusted:
+#: a real SP6 root, SP3 reachable, off the pose) solves them instead
 SP6_NEAR_THETA5 = np.array([
     [-2.9990693597623244, 2.8510836385343632, -0.29333575390656552, -1.4712548427920535,
      -1.4235464095513350e-05, 2.8023057158851117],
@@ -520,9 +522,10 @@ SP6_NEAR_THETA5 = np.array([
 
 
 def test_generated_sp6_near_theta5_degenerate(gen):
-    """θ5 within 1e-4 rad of 0 or π: every solution flagged exact reproduces the
-    pose by the reference FK to 1e-10 (the others are flagged least squares),
-    the second pose keeps exact solutions, NumPy and C agree (count, angles, flags)."""
+    """θ5 within 1e-4 rad of 0 or π, where SP6's roots miss the pose: the generating
+    q comes back flagged exact (the general 6R method's fallback), every solution
+    flagged exact reproduces the pose by the reference FK to 1e-10, NumPy and C
+    agree (count, angles, flags)."""
     arm = gen["three_parallel_703"]
     q = SP6_NEAR_THETA5
     T = arm.r.fk_matrix(q)
@@ -532,8 +535,8 @@ def test_generated_sp6_near_theta5_degenerate(gen):
         for s in sols.values():
             tk.check_no_nan(s)
             tk.check_exact_reproduces(arm.r, s, T, tk.EXACT_TOL, q)
-            assert s.exact[1].sum() >= 4, f"{s.label}: pose 1: {int(s.exact[1].sum())} exact solutions"
-            assert (s.present & ~s.exact).any(axis=1).all(), f"{s.label}: the SP6 solutions off the pose dropped"
+            d = tk.angdiff(s.q, q[:, None, :]).max(axis=-1)
+            assert (s.exact & (d < tk.Q_TOL)).any(axis=1).all(), f"{s.label}: the generating q not exact"
         tk.check_same_sets(sols["c"], sols["numpy"], tk.IMPL_TOL, P)
 
 

@@ -75,14 +75,14 @@ static double dgr_wrap(double a)
  * their flags (bit 0 exact) and near (nonzero: one of them has sigma_min(J) at or
  * below the fallback's threshold), cannot be trusted: general_runtime.untrusted
  * for one pose (a near-singular solution, two exact solutions within tol rad in
- * every joint mod 2 pi, an odd number of exact solutions or, with none, none); the pose is
- * then solved by dgr_solve.
+ * every joint mod 2 pi, an odd number of exact solutions or none; without pairs, an
+ * SP6 program's, near only); the pose is then solved by dgr_solve.
  * ops: not counted (loops) */
-static int dgr_untrusted(int n, double q[][6], const int flags[], int near, double tol, int none)
+static int dgr_untrusted(int n, double q[][6], const int flags[], int near, double tol, int pairs)
 {
     int count = 0;
-    if (near) {
-        return 1;
+    if (near || !pairs) {
+        return near != 0;
     }
     for (int i = 0; i < n; i++) {
         if (!(flags[i] & 1)) {
@@ -103,7 +103,7 @@ static int dgr_untrusted(int n, double q[][6], const int flags[], int near, doub
             }
         }
     }
-    return count % 2 == 1 || (count == 0 && none);
+    return count % 2 == 1 || count == 0;
 }
 #endif
 

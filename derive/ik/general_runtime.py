@@ -364,18 +364,22 @@ def solve_batch(C, Qv, T, pose_tol, singular_tol, duplicate_tol, slots):
     return out, flags["exact"], flags["least_squares"], flags["singular"]
 
 
-def untrusted(q, valid, exact, near, duplicate_tol, none=True):
+def untrusted(q, valid, exact, near, duplicate_tol, pairs=True):
     """(n,) bool: the poses whose closed-form solutions (a near-ideal arm's, polished on
     its true geometry: q (n, slots, 6), valid, exact, near (n, slots) bool, near: σ_min(J)
     at or below the fallback's threshold) cannot be trusted, which the general method
     solves instead (derive/ik/near.py FALLBACK_SIGMA_ANGLE, FALLBACK_SIGMA_DISTANCE): a
     near-singular solution, two exact solutions within duplicate_tol rad (every joint, mod
-    2π), or an odd number of exact solutions, or none (``none``; an exact-geometry
-    three_parallel arm's SP6 program: near is its bit for a real root off the pose, and a
-    pose without exact solutions, e.g. an unreachable one, is not untrusted by that)."""
+    2π), or an odd number of exact solutions, or none.  Without ``pairs`` (an exact-geometry
+    three_parallel arm's SP6 program, near its bit for a real SP6 root with SP3 reachable
+    that fails the FK check) only near: there odd counts and merged roots are the singular
+    poses' (a stretched elbow's double root), no exact solution an unreachable pose's."""
+    out = np.any(valid & near, -1)
+    if not pairs:
+        return out
     ex = valid & exact
     count = ex.sum(-1)
-    out = np.any(valid & near, -1) | (count % 2 == 1) | ((count == 0) & none)
+    out |= (count % 2 == 1) | (count == 0)
     s = q.shape[-2]
     for a in range(s):
         for b in range(a + 1, s):
