@@ -16,6 +16,8 @@ from typing import List, Optional, Tuple
 
 import sympy as sp
 
+from . import optcse
+
 
 @dataclass
 class Assign:
@@ -194,7 +196,8 @@ def _cse(exprs, names):
     node it visits, and a Max or Min rebuilt with evaluation compares its
     arguments pairwise (assumption queries on whole sums: a fifth of a large
     arm's generation time); so they go through as plain functions and come back
-    unevaluated (ordered and deduplicated as sympy stores them)."""
+    unevaluated (ordered and deduplicated as sympy stores them).  The CSE is
+    ``sp.cse(..., order="none")``'s, with :mod:`derive.optcse`'s sign tests."""
     def hide(e):
         for lattice, stand_in in _LATTICE:
             if e.has(lattice):
@@ -209,7 +212,7 @@ def _cse(exprs, names):
                               lambda x, lattice=lattice: lattice(*x.args, evaluate=False))
         return e
 
-    repl, reduced = sp.cse([hide(e) for e in exprs], symbols=names, order="none")
+    repl, reduced = optcse.cse([hide(e) for e in exprs], names)
     return [(s, back(e)) for s, e in repl], [back(e) for e in reduced]
 
 
