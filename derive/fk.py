@@ -40,7 +40,7 @@ from .algebra import dualquat as dq
 from .algebra import quaternion as qa
 from .algebra.se3 import dh_matrix, numeric_cos_sin, rodrigues
 from .loaders.dh import dh_variable_values
-from .program import Assign, Builder, Names, Output, Program, branch, cse
+from .program import Assign, Builder, Names, Output, Program, branch, cse, expand
 from .robot import Robot
 
 FORMS = ("dh", "poe", "quaternion", "dualquat")
@@ -131,7 +131,7 @@ class Trig:
         """c_i c_j - s_i s_j -> cos(a_i + a_j) and the like, wherever the pattern
         appears in the expanded expression (only with ``angle_sums``: each new
         angle costs a sin and a cos call to save multiplications)."""
-        e = sp.expand(e)
+        e = expand(e)
         if not self.angle_sums:
             return e
         changed = True
@@ -465,7 +465,7 @@ def _matrix_factor(f, trig):
 def _matrix_combine(b):
     def combine(x, y):
         P = x * y
-        return P.applyfunc(lambda e: b.value(sp.expand(e)))
+        return P.applyfunc(lambda e: b.value(expand(e)))
     return combine
 
 

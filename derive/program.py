@@ -108,13 +108,68 @@ class Names:
             yield self()
 
 
+#: the expansion methods sp.expand applies (its default hints), each defined
+#: by a few node classes (Mul, Pow, exp, log, Sum/Product)
+_HINTS = tuple(f"_eval_expand_{h}" for h in ("basic", "log", "multinomial", "mul", "power_base", "power_exp"))
+
+
+def _expanded(e) -> bool:
+    """Whether ``sp.expand(e)`` leaves ``e`` as it is, decided from its tree: a
+    node changes only where one of :data:`_HINTS` rewrites it.  A product
+    (``_eval_expand_mul``) is rebuilt from its numerator and denominator, the
+    same factors: kept when no factor is a sum or a sum to a negative integer
+    power and the factors are as sympy's product stores them; a power (multinomial, power_base, power_exp) when its
+    exponent is rational, its base no product and not E, and a sum as base
+    has an exponent of magnitude below 1, or -1; a node of any other class
+    with one of the hints, or a non-rational exponent: not decided here
+    (False)."""
+    if e.is_Atom:
+        return True
+    args = e.args
+    if e.is_Mul:
+        # rebuilt from the same factors: kept when they are in the form sympy builds,
+        # a number first, then distinct bases (no number raised to a power: 2**(1/3)*2**(1/5)
+        # stays apart until rebuilt)
+        bases = set()
+        for i, f in enumerate(args):
+            if f.is_Number:
+                if i:
+                    return False
+                continue
+            if f.is_Add or f.is_Mul or f.is_number or (f.is_Pow and f.base.is_Add and f.exp.is_Integer and f.exp < 0):
+                return False
+            base = f.base if f.is_Pow else f
+            if base in bases:
+                return False
+            bases.add(base)
+    elif e.is_Pow:
+        b, x = args
+        if not x.is_Rational or b.is_Mul or b is sp.S.Exp1:
+            return False
+        if b.is_Add and not (abs(x.p) < x.q or x is sp.S.NegativeOne):
+            return False
+    elif any(hasattr(e, h) for h in _HINTS):
+        return False
+    return all(_expanded(a) for a in args)
+
+
+def expand(e):
+    """``sp.expand(e)``, without its passes over an expression they leave as
+    it is (:func:`_expanded`; most of a derivation's values are sums of
+    products already)."""
+    if isinstance(e, sp.Basic) and _expanded(e):
+        return e
+    return sp.expand(e)
+
+
 class Builder:
     """Collects single assignments while a derivation builds its values, with
     value numbering: an expression built twice (say in two branches) becomes one
-    statement.  ``rewrite`` normalises each value first (default: expand);
+    statement.  ``rewrite`` normalises each value first (default:
+    :func:`expand`, sp.expand's result);
     values that are atoms, or a constant times an atom, stay inline."""
 
-    def __init__(self, prefix="v", rewrite=sp.expand):
+    def __init__(self, prefix="v", rewrite=expand):
         self.stmts: List[Assign] = []
         self.names = Names(prefix)
         self.rewrite = rewrite
