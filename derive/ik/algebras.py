@@ -10,6 +10,7 @@ from ..program import Builder
 from ..robot import Robot, RobotError
 from .symbolic_subproblems import _angle, _matvec, _quat_to_matrix, _wrap_pi, add, cross, dot, ind, scale, sub
 from .tolerances import WRIST_FREE_TOL, WRIST_SING_TOL
+from .lattice import Max
 
 
 class MatrixAlgebra:
@@ -68,7 +69,7 @@ class QuaternionAlgebra(MatrixAlgebra):
         px, py, pz, qw, qx, qy, qz = pose
         self.p = (px, py, pz)
         self.n2 = b.s(qw * qw + qx * qx + qy * qy + qz * qz)
-        self.inv_n2 = b.s(1 / sp.Max(self.n2, sp.Rational(1, 2)))
+        self.inv_n2 = b.s(1 / Max(self.n2, sp.Rational(1, 2)))
         self.q = (qw, qx, qy, qz)
 
     def target_rotate(self, v):
@@ -206,7 +207,7 @@ def _dh_wrist(b, wr: DHWrist, R, arm_cs):
     sing = b.s(ind(sp.LessThan(s5, WRIST_SING_TOL)))
     # (cos, sin) of θ4 (the pair normalised by s5) and θ5; θ4 = 0 where s5 vanishes
     free = sp.LessThan(s5, WRIST_FREE_TOL)
-    inv = b.s(1 / sp.Max(s5, WRIST_FREE_TOL))
+    inv = b.s(1 / Max(s5, WRIST_FREE_TOL))
     c4 = b.s(sp.Piecewise((1, free), (k[(0, 2)] * W[0, 2] * inv, True)))
     s4 = b.s(sp.Piecewise((0, free), (k[(1, 2)] * W[1, 2] * inv, True)))
     n5 = b.s(1 / sp.sqrt(c5 * c5 + s5 * s5))

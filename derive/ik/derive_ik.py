@@ -46,6 +46,7 @@ from .programs.three_parallel import three_parallel
 from .programs.three_parallel_general import three_parallel_skew
 from .tolerances import (CLAMP_TOL, DUP_TOL, FREE3_RESIDUAL_TOL, FREE_TOL, NEAR_TOL, SING_TOL,
                          WRIST3_FREE_TOL, WRIST_FREE_TOL, WRIST_SING_TOL)
+from .lattice import Max
 
 #: C and NumPy reject poses whose quaternion norm² is off 1 by more than this.
 QUAT_NORM2_TOL = 2e-6
@@ -222,7 +223,7 @@ def _derive_target(b, robot: Robot, pl, form: str, target, symbolic: bool):
         inner = with_reversed_dh(robot) if form == "dh" else reversed_robot(robot)
         b.section(r"the reversed chain's target $T^{-1} = (-R^T p, q^*)$ (joint $i'$ is joint $7 - i$)")
         conj = (qw, -qx, -qy, -qz)
-        inv_n2 = b.s(1 / sp.Max(qw * qw + qx * qx + qy * qy + qz * qz, sp.Rational(1, 2)))
+        inv_n2 = b.s(1 / Max(qw * qw + qx * qx + qy * qy + qz * qz, sp.Rational(1, 2)))
         pr = b.vec(tuple(-inv_n2 * x for x in qrotate(conj, (px, py, pz))))
         qout, flags, valids, n2 = _derive_body(b, inner, pl.inner, form, list(pr) + list(conj), symbolic)
         qout = [x for i in range(0, len(qout), 6) for x in reversed(qout[i:i + 6])]

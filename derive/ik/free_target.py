@@ -10,6 +10,7 @@ import sympy as sp
 from ..algebra.quaternion import qconj, qmul, qrotate
 from ..program import Assign
 from ..robot import Robot
+from .lattice import Max
 
 
 def _compose(a, b):
@@ -38,7 +39,7 @@ def free_target(b, robot: Robot, i: int, pose, symbols):
         Minv = (qconj(qM), tuple(-x for x in qrotate(qconj(qM), tM)))
         H = _compose(_compose(Minv, e_minus), (qM, tM))  # constant but for ĉ, ŝ
         n2 = sum(x * x for x in T[0])
-        inv_n2 = b.s(1 / sp.Max(n2, sp.Rational(1, 2)))
+        inv_n2 = b.s(1 / Max(n2, sp.Rational(1, 2)))
         qT = b.vec(sp.expand(x) for x in _compose((T[0], (0, 0, 0)), (H[0], (0, 0, 0)))[0])
         tT = b.vec(sp.expand(a + inv_n2 * c) for a, c in zip(T[1], qrotate(T[0], H[1])))
         return theta, list(tT) + list(qT)

@@ -42,6 +42,7 @@ import numpy as np
 import sympy as sp
 
 from ..robot import Robot, RobotError, exact_number
+from .lattice import Max
 
 #: Default looser tolerances: directions within this angle (rad) are parallel ...
 ANGLE_TOL = 1e-3
@@ -372,7 +373,7 @@ def polish_program(robot: Robot):
     n1, n2 = b.s(sum(x * x for x in x1)), b.s(sum(x * x for x in x2))
     R, pos, _ = _fk(b, k, p, MR, Mt, q)
     _, dp2, dR2 = _residual(b, Rd, pd, R, pos, Linv)
-    moved = sp.Max(*[sp.Abs(b.s(q[j] - q0[j])) for j in range(6)])
+    moved = Max(*[sp.Abs(b.s(q[j] - q0[j])) for j in range(6)])
     better = b.s(sp.Piecewise((1, sp.And(sp.LessThan(dp2 * L2inv + dR2 / 2, start[0] * L2inv + start[1] / 2),
                                          sp.LessThan(moved, sp.pi))), (0, True)))
     keep = sp.Eq(better, 1)

@@ -7,6 +7,7 @@ from __future__ import annotations
 import sympy as sp
 
 from .tolerances import CLAMP_TOL, DUP_TOL, FREE_TOL, NEAR_TOL, SING_TOL, WRIST_FREE_TOL, WRIST_SING_TOL
+from .lattice import Max, Min
 
 
 def dot(a, b):
@@ -50,7 +51,7 @@ def _branch_root(b, E, rho, disc_raw):
     starts are θ0 ± δ with cos δ = ρ / |E| (the mirror of the reachable side's
     cos δ = |E| / ρ), and |(Ec, root)| = max(ρ, |E|) normalises the pair."""
     root = b.s(sp.sqrt(sp.Abs(disc_raw)))
-    return root, b.s(1 / (rho * sp.Max(rho, sp.Abs(E))))
+    return root, b.s(1 / (rho * Max(rho, sp.Abs(E))))
 
 
 def _sp4_const(b, A, B, E, rho2, tag, disc=None):
@@ -58,14 +59,14 @@ def _sp4_const(b, A, B, E, rho2, tag, disc=None):
     as (c, s) pairs, least-squares and double-root indicators.  ``disc``, if
     given, is ρ² − E² computed by the caller without cancellation."""
     rho = sp.sqrt(rho2)
-    Ec = b.s(sp.Max(sp.Min(E, rho), -rho))
+    Ec = b.s(Max(Min(E, rho), -rho))
     if keeps_branches(b):
         root, inv = (_branch_root(b, E, rho, rho2 - E * E) if disc is None
-                     else (b.s(sp.sqrt(sp.Max(disc, 0))), 1 / rho2))
+                     else (b.s(sp.sqrt(Max(disc, 0))), 1 / rho2))
         roots = [(b.s((A * Ec - sg * B * root) * inv), b.s((B * Ec + sg * A * root) * inv)) for sg in (1, -1)]
         return roots, 0, 0, 0
     disc = b.s(rho2 - Ec * Ec) if disc is None else b.s(disc)
-    root = b.s(sp.sqrt(sp.Max(disc, 0)))
+    root = b.s(sp.sqrt(Max(disc, 0)))
     ls = b.s(ind(sp.StrictGreaterThan(sp.Abs(E), rho * (1 + CLAMP_TOL))))
     near = b.s(ind(sp.LessThan(disc, NEAR_TOL * rho2)))
     dup = b.s(ind(sp.LessThan(disc, DUP_TOL * rho2)))
@@ -84,16 +85,16 @@ def _sp4_var(b, A, B, E, tag, L2):
     rho2 = b.s(A * A + B * B)
     free_cond = sp.LessThan(rho2, FREE_TOL ** 0.5 * L2)
     free = b.s(ind(sp.LessThan(rho2, SING_TOL ** 0.5 * L2)))  # the singular flag
-    rho2g = b.s(sp.Max(rho2, FREE_TOL ** 0.5 * L2))
+    rho2g = b.s(Max(rho2, FREE_TOL ** 0.5 * L2))
     rho = b.s(sp.sqrt(rho2g))
-    Ec = b.s(sp.Max(sp.Min(E, rho), -rho))
+    Ec = b.s(Max(Min(E, rho), -rho))
     if keeps_branches(b):
         root, inv = _branch_root(b, E, rho, rho2g - E * E)
         roots = [(b.s(sp.Piecewise((1, free_cond), ((A * Ec - sg * B * root) * inv, True))),
                   b.s(sp.Piecewise((0, free_cond), ((B * Ec + sg * A * root) * inv, True)))) for sg in (1, -1)]
         return roots, 0, 0, 0, free
     disc = b.s(rho2g - Ec * Ec)
-    root = b.s(sp.sqrt(sp.Max(disc, 0)))
+    root = b.s(sp.sqrt(Max(disc, 0)))
     ls = b.s(ind(sp.And(sp.StrictGreaterThan(sp.Abs(E), rho * (1 + CLAMP_TOL)),
                         sp.StrictGreaterThan(rho2, FREE_TOL ** 0.5 * L2))))
     near = b.s(ind(sp.LessThan(disc, NEAR_TOL * rho2g)))
@@ -127,7 +128,7 @@ def _pair(b, cp, spp, L4, normalise=True):
     sing = b.s(ind(sp.LessThan(n2, SING_TOL * L4)))
     if not normalise:
         return (b.s(sp.Piecewise((1, cond), (cp, True))), b.s(sp.Piecewise((0, cond), (spp, True))), sing)
-    inv = b.s(1 / sp.sqrt(sp.Max(n2, FREE_TOL * L4)))  # finite either way: no branch
+    inv = b.s(1 / sp.sqrt(Max(n2, FREE_TOL * L4)))  # finite either way: no branch
     c = b.s(sp.Piecewise((1, cond), (cp * inv, True)))
     s = b.s(sp.Piecewise((0, cond), (spp * inv, True)))
     return c, s, sing
@@ -158,7 +159,7 @@ def _sp2(b, k1, k2, x, y, xx, tol_scale, xx_is_yy=False):
         gam = b.s(sp.sqrt(sp.Abs(g2)))
         zs = [b.vec(add(add(scale(alpha, k1), scale(beta, k2)), scale(sg * gam, n))) for sg in (1, -1)]
         return zs, 0, 0, 0
-    gam = b.s(sp.sqrt(sp.Max(g2, 0)))
+    gam = b.s(sp.sqrt(Max(g2, 0)))
     ls = b.s(ind(sp.StrictLessThan(g2, -CLAMP_TOL * tol_scale)))
     near = b.s(ind(sp.LessThan(g2, NEAR_TOL * tol_scale)))
     dup = b.s(ind(sp.LessThan(g2, DUP_TOL * tol_scale)))
@@ -197,7 +198,7 @@ def _euler_wrist(b, rot, k, y6, yv, v6):
     n5 = b.s(1 / sp.sqrt(c5r * c5r + s5r * s5r))
     c5, s5 = b.s(c5r * n5), b.s(s5r * n5)
     free = sp.LessThan(s5r, WRIST_FREE_TOL)
-    inv = b.s(1 / sp.Max(s5r, WRIST_FREE_TOL))
+    inv = b.s(1 / Max(s5r, WRIST_FREE_TOL))
     c4 = b.s(sp.Piecewise((1, free), (a * inv, True)))
     s4 = b.s(sp.Piecewise((0, free), (bb * inv, True)))
     sing = b.s(ind(sp.LessThan(s5r, WRIST_SING_TOL)))
@@ -215,7 +216,7 @@ def _wrap_pi(b, theta):
 
 def _quat_to_matrix(b, w, x, y, z):
     n2 = b.s(w * w + x * x + y * y + z * z)
-    s = b.s(2 / sp.Max(n2, sp.Rational(1, 2)))  # |q|² is near 1 for every accepted pose
+    s = b.s(2 / Max(n2, sp.Rational(1, 2)))  # |q|² is near 1 for every accepted pose
     xx, yy, zz = b.s(s * x * x), b.s(s * y * y), b.s(s * z * z)
     xy, xz, yz = b.s(s * x * y), b.s(s * x * z), b.s(s * y * z)
     wx, wy, wz = b.s(s * w * x), b.s(s * w * y), b.s(s * w * z)
@@ -287,17 +288,17 @@ def _quartic(b, c):
     P = b.s(b2 - p * p / 3)
     Q = b.s(2 * p ** 3 / 27 - p * b2 / 3 + c3)
     disc = b.s(Q * Q / 4 + P ** 3 / 27)
-    sq = b.s(sp.sqrt(sp.Max(disc, 0)))
+    sq = b.s(sp.sqrt(Max(disc, 0)))
     u = b.s(Cbrt(-Q / 2 - CopySign(sq, Q)))
     ug = b.s(sp.Piecewise((u, sp.StrictGreaterThan(sp.Abs(u), 1e-300)), (1e-300, True)))
     y1 = b.s(u - P / (3 * ug))
-    rr = b.s(sp.sqrt(sp.Max(-P / 3, 0)))
+    rr = b.s(sp.sqrt(Max(-P / 3, 0)))
     den = b.s(sp.Piecewise((P * rr, sp.StrictGreaterThan(sp.Abs(P * rr), 1e-300)), (-1e-300, True)))
-    arg = b.s(sp.Max(sp.Min(3 * Q / (2 * den), 1), -1))
+    arg = b.s(Max(Min(3 * Q / (2 * den), 1), -1))
     y3 = b.s(2 * rr * sp.cos(sp.acos(arg) / 3))
     m = b.s(sp.Piecewise((y1, sp.StrictGreaterThan(disc, 0)), (y3, True)) - p / 3)
     m = _newton(b, (1, p, b2, c3), (3, 2 * p, b2), m, QUARTIC_POLISH)
-    m = b.s(sp.Max(m, 1e-300))
+    m = b.s(Max(m, 1e-300))
     w = b.s(sp.sqrt(2 * m))
     h = b.s(q / (2 * w))
     quart, dquart = (1, B, C, D, E), (4, 3 * B, 2 * C, D)
@@ -306,7 +307,7 @@ def _quartic(b, c):
         Bq, Cq = sg * w, b.s(p / 2 + m - sg * h)  # y² + Bq y + Cq = 0
         Dq = b.s(Bq * Bq - 4 * Cq)
         real = b.s(ind(sp.GreaterThan(Dq, -QUARTIC_REAL_TOL * (Bq * Bq + sp.Abs(Cq)))))
-        sqd = b.s(sp.sqrt(sp.Max(Dq, 0)))
+        sqd = b.s(sp.sqrt(Max(Dq, 0)))
         ya = b.s(-(Bq + CopySign(sqd, Bq)) / 2)
         yb = b.s(sp.Piecewise((Cq / ya, sp.StrictGreaterThan(sp.Abs(ya), 1e-300)), (-Bq - ya, True)))
         for y in (ya, yb):
@@ -320,7 +321,7 @@ def _quartic(b, c):
             t = b.s(sp.Piecewise((td, sp.GreaterThan(near, 1)), (t, True)))
             dup = 0
             for t0, real0, _, _ in out:
-                dup = sp.Max(dup, real0 * ind(sp.LessThan(sp.Abs(t - t0), QUARTIC_DUP_TOL * (1 + sp.Abs(t)))))
+                dup = Max(dup, real0 * ind(sp.LessThan(sp.Abs(t - t0), QUARTIC_DUP_TOL * (1 + sp.Abs(t)))))
             out.append((t, real, near, b.s(dup)))
     return out
 
@@ -404,7 +405,7 @@ def _sp6(b, A, e, Binv, Bm, free=None):
             near, dup = b.s(sp.Piecewise((0, free), (near, True))), b.s(sp.Piecewise((0, free), (dup, True)))
         y0 = b.s(g[0] - F[0][0] * cc - F[0][1] * ss)
         y1 = b.s(g[1] - F[1][0] * cc - F[1][1] * ss)
-        ny = b.s(1 / sp.sqrt(sp.Max(y0 * y0 + y1 * y1, 1e-300)))
+        ny = b.s(1 / sp.sqrt(Max(y0 * y0 + y1 * y1, 1e-300)))
         out.append(_sp6_polish(b, A, Bm, e, cc, ss, b.s(y0 * ny), b.s(y1 * ny)) + (real, near, dup))
     return out
 
@@ -462,5 +463,5 @@ def _sp5(b, p0, p1, p2, p3, k1, k2, k3, L, L4):
         x = b.vec(add(add(c1v, scale(c1, a1)), scale(s1, b1)))
         y = tuple(c3v[i] + a3[i] * c3 + b3[i] * s3 for i in range(3))
         c2, s2, sing2 = _sp1(b, k2, y, x, L4)
-        out.append(((c1, s1), (c2, s2), (c3, s3), real, near, dup, b.s(sp.Max(sing1, sing2))))
+        out.append(((c1, s1), (c2, s2), (c3, s3), real, near, dup, b.s(Max(sing1, sing2))))
     return out

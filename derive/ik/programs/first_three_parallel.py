@@ -9,6 +9,7 @@ from ..symbolic_subproblems import _angle, _pair, _sp1, _sp4_const, _sp4_var, ad
     sub
 from ..tolerances import FREE3_RESIDUAL_TOL, WRIST3_FREE_TOL
 from .three_parallel import target_56
+from ..lattice import Max, Min
 
 
 def first_three_parallel(b, rot, robot, r, k, p, MRt, Mt, L4):
@@ -46,7 +47,7 @@ def first_three_parallel(b, rot, robot, r, k, p, MRt, Mt, L4):
     rho2 = sp.nsimplify(A2 * A2 + B2 * B2)
     if rho2 == 0:
         raise RobotError(src, "axes 1, 2", "θ2 does not change the distance of axis 3 from axis 1")
-    dmid = sp.Max(sp.sqrt(sp.nsimplify(dot(u, u))), sp.sqrt(sp.nsimplify(dot(a, a))))
+    dmid = Max(sp.sqrt(sp.nsimplify(dot(u, u))), sp.sqrt(sp.nsimplify(dot(a, a))))
     # θ6: hᵀ R(−k6, θ6) k5 = k1ᵀ R4 k5 = A6 cos θ6 + B6 sin θ6 + C6
     m6 = scale(-1, k6)
     k5p = sub(k5, scale(dot(m6, k5), m6))
@@ -61,7 +62,7 @@ def first_three_parallel(b, rot, robot, r, k, p, MRt, Mt, L4):
         # θ6 free (axis 6 ∥ 1, 2, 3 in the target, to ~1e-11 as in the UR family): then the
         # equation must hold for every θ6 (E6 = 0), else this θ4 branch is least squares
         free6 = sp.LessThan(b.s(A6 * A6 + B6 * B6), WRIST3_FREE_TOL ** 0.5)
-        ls6 = b.s(sp.Max(ls6, ind(sp.And(free6, sp.StrictGreaterThan(sp.Abs(E6), FREE3_RESIDUAL_TOL)))))
+        ls6 = b.s(Max(ls6, ind(sp.And(free6, sp.StrictGreaterThan(sp.Abs(E6), FREE3_RESIDUAL_TOL)))))
         a1 = rot.rotate(k4, c4, -s4, k1)  # R4ᵀ k1
         off = b.vec(add(rot.rotate(k4, c4, s4, v4), sub(p4, p3)))  # R4 (p_56 − p4) + p4 − p3
         # φ* for the free θ6 (axis 6 ∥ 1, 2, 3 in the target): e1 e2 p3 = w − R(k1, φ*) off at
@@ -70,7 +71,7 @@ def first_three_parallel(b, rot, robot, r, k, p, MRt, Mt, L4):
         po = P(off)
         nh2, r2 = b.s(dot(hh, hh)), b.s(dot(po, po))
         nh, roff = b.s(sp.sqrt(nh2)), b.s(sp.sqrt(r2))
-        dstar = b.s(sp.Min(sp.Max(dmid, sp.Abs(nh - roff)), nh + roff))
+        dstar = b.s(Min(Max(dmid, sp.Abs(nh - roff)), nh + roff))
         rootsf, _, _, _, _ = _sp4_var(b, b.s(dot(hh, po)), b.s(dot(hh, cross(k1, po))),
                                       b.s((nh2 + r2 - dstar * dstar) / 2), f"f_{i4}", L4 ** sp.Rational(1, 2))
         cpf, spf = rootsf[0]
@@ -109,11 +110,11 @@ def first_three_parallel(b, rot, robot, r, k, p, MRt, Mt, L4):
                 s3 = b.s(sig3 * (sa * c2 - sig2 * ca * s2))
                 t1, t2, t3 = _angle(b, c1, s1), _angle(b, c2, s2), _angle(b, c3, s3)
                 qout += [t1, t2, t3, t4, t5, t6]
-                flags.append(1 + b.s(sp.Max(ls4, ls6, ls2)) + 4 * b.s(sp.Max(near4, near6, free6i, sing5,
+                flags.append(1 + b.s(Max(ls4, ls6, ls2)) + 4 * b.s(Max(near4, near6, free6i, sing5,
                                                                              singph, near2, sing1)))
                 # a clamped (least-squares) double root is one solution too, whatever the
                 # round-off of ρ² − E² (which differs between the formulations)
-                d4, d6 = b.s(sp.Max(dup4, ls4)), b.s(sp.Max(dup6, ls6, ind(free6)))
-                d2 = b.s(sp.Max(dup2, ls2))
+                d4, d6 = b.s(Max(dup4, ls4)), b.s(Max(dup6, ls6, ind(free6)))
+                d2 = b.s(Max(dup2, ls2))
                 valids.append((1 - d4 if i4 else 1) * (1 - d6 if i6 else 1) * (1 - d2 if i2 else 1))
     return qout, flags, valids

@@ -12,6 +12,7 @@ from ..algebras import _dh_wrist
 from ..families.base import FAMILY_INTERSECTING, FAMILY_SPHERICAL
 from ..symbolic_subproblems import _angle, _euler_wrist, _sp1, _sp2, _sp4_const, _sp4_var, _sp5, _unit_exact, \
     _wrap_pi, cross, dot, scale, sub
+from ..lattice import Max
 
 
 def spherical(b, rot, dhw, robot, r, form, family, k, p, pw, MRt, Mt, L2, L4):
@@ -150,10 +151,10 @@ def _general_arm(b, rot, robot, r, k, p, pw, wt, L4):
         slots = _sp5(b, cst(sub(p[0], p[1])), y1, cst(sub(p[2], p[1])), cst(sub(pw, p[2])), mk1, k2, k3, L, L4)
     except ValueError as e:
         raise RobotError(src, "axes 1, 2, 3", str(e)) from None
-    any_real = b.s(sp.Max(*[sl[3] for sl in slots]))
+    any_real = b.s(Max(*[sl[3] for sl in slots]))
     for i, ((c1, s1), (c2, s2), (c3, s3), real, near, dup, sing) in enumerate(slots):
         # no real root at all (unreachable): the first slot, clamped, is the least-squares one
-        ok = b.s(sp.Max(real, 1 - any_real)) if i == 0 else real
+        ok = b.s(Max(real, 1 - any_real)) if i == 0 else real
         arms.append(((c1, s1), (c2, s2), (c3, s3), [b.s(1 - real)], [near, sing], b.s(ok * (1 - dup))))
     return arms
 
@@ -195,8 +196,8 @@ def _wrist(b, rot, dhw, form, k, arms, g6, gv, v6):
             (t4, t5, t6), sw, _ = wrist[0]
             wrist.append(((_wrap_pi(b, t4), b.s(-t5), _wrap_pi(b, t6)), sw, 1))
         for (t4, t5, t6), sw, i45 in wrist:
-            ls = b.s(sp.Max(*ls_arm, ls45))
-            sing = b.s(sp.Max(*sing_arm, *sw, near45))
+            ls = b.s(Max(*ls_arm, ls45))
+            sing = b.s(Max(*sing_arm, *sw, near45))
             qout += [th[0], th[1], th[2], t4, t5, t6]
             flags.append(1 + ls + 4 * sing)
             # the flip of the wrist-singular representative repeats it: dup45 drops it

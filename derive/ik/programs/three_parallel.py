@@ -9,6 +9,7 @@ from ...robot import RobotError
 from ..symbolic_subproblems import _angle, _pair, _sp1, _sp4_const, _sp4_var, _unit_exact, add, cross, dot, ind, scale, \
     sub
 from ..tolerances import NEAR_TOL, WRIST3_FREE_TOL, WRIST_FREE_TOL
+from ..lattice import Max, Min
 
 
 def target_56(b, rot, robot, r, k, p, MRt, Mt):
@@ -67,7 +68,7 @@ def three_parallel(b, rot, dhw, robot, r, k, p, MRt, Mt, L4):
     u, a = plane[:2]
     off = sub(p56, p4)
     roff = sp.sqrt(sp.nsimplify(dot(off, off)))
-    dmid = sp.Max(sp.sqrt(sp.nsimplify(dot(u, u))), sp.sqrt(sp.nsimplify(dot(a, a))))
+    dmid = Max(sp.sqrt(sp.nsimplify(dot(u, u))), sp.sqrt(sp.nsimplify(dot(a, a))))
     qout, flags, valids = [], [], []
     for i1, (c1, s1) in enumerate(roots1):
         b.section(rf"wrist for root {i1 + 1} of $\theta_1$: $\theta_5$, $\theta_6$ and "
@@ -90,8 +91,8 @@ def three_parallel(b, rot, dhw, robot, r, k, p, MRt, Mt, L4):
             for i3, (c3, s3) in enumerate(roots3):
                 t2, t3, t4, sing2 = plane_angles(b, rot, k2, k3, p2, p3, p4, w1, c3, s3, cph, sph, sig3, sig4, L4)
                 qout += [t1, t2, t3, t4, t5, t6]
-                ls = b.s(sp.Max(ls1, ls5, ls3))
-                sing = b.s(sp.Max(near1, free1, *sing5, near3, sing2))
+                ls = b.s(Max(ls1, ls5, ls3))
+                sing = b.s(Max(near1, free1, *sing5, near3, sing2))
                 flags.append(1 + ls + 4 * sing)
                 valids.append((1 - dup1 if i1 else 1) * (1 - dup5) * (1 - dup3 if i3 else 1))
     return qout, flags, valids
@@ -118,7 +119,7 @@ def phi_star(b, k2, hh, off, roff, dmid, L2, tag):
     axis 2 nearest the middle of the reachable annulus (SP4; ``hh`` = P(e1⁻¹w − p2))."""
     nh2 = b.s(dot(hh, hh))
     nh = b.s(sp.sqrt(nh2))
-    dstar = b.s(sp.Min(sp.Max(dmid, sp.Abs(nh - roff)), nh + roff))
+    dstar = b.s(Min(Max(dmid, sp.Abs(nh - roff)), nh + roff))
     rootsf, _, _, _, _ = _sp4_var(b, b.s(dot(hh, off)), b.s(dot(hh, cross(k2, off))),
                                   b.s((nh2 + roff * roff - dstar * dstar) / 2), tag, L2)
     return rootsf[0]
@@ -238,7 +239,7 @@ def _tp_wrist_dh(b, rot, wr, k, c1, s1, cpf, spf):
     s5r = b.s(sp.sqrt(W[0, 2] ** 2 + W[1, 2] ** 2))
     c5r = b.s(kk[(2, 2)] * W[2, 2])
     free = sp.LessThan(s5r, WRIST_FREE_TOL)
-    inv = b.s(1 / sp.Max(s5r, WRIST_FREE_TOL))
+    inv = b.s(1 / Max(s5r, WRIST_FREE_TOL))
     c4 = b.s(sp.Piecewise((1, free), (kk[(0, 2)] * W[0, 2] * inv, True)))
     s4 = b.s(sp.Piecewise((0, free), (kk[(1, 2)] * W[1, 2] * inv, True)))
     n5 = b.s(1 / sp.sqrt(c5r * c5r + s5r * s5r))

@@ -9,6 +9,7 @@ from ...robot import RobotError
 from ..near import reproduces, target_frame
 from ..symbolic_subproblems import _angle, _sp6, _unit_exact, add, cross, dot, ind, scale, sub
 from .three_parallel import phi_star, plane_angles, plane_constants, plane_roots, theta6_phi
+from ..lattice import Max
 
 #: θ3's discriminant below NEAR3_TOL ρ3² (the two roots within ~2e-5 rad) flags singular
 NEAR3_TOL = 1e-10
@@ -76,12 +77,12 @@ def three_parallel_skew(b, rot, robot, r, k, p, MRt, Mt, L4, pose):
     e = [b.s(d1 - c01 - sp.nsimplify(cb1)), b.s(-c02 - sp.nsimplify(cb2))]
     slots = _sp6(b, A, e, [[Binv[0, 0], Binv[0, 1]], [Binv[1, 0], Binv[1, 1]]],
                  [[Bm[0, 0], Bm[0, 1]], [Bm[1, 0], Bm[1, 1]]])
-    any_real = b.s(sp.Max(*[sl[4] for sl in slots]))
+    any_real = b.s(Max(*[sl[4] for sl in slots]))
     plane = plane_constants(src, k2, k3, p2, p3, p4)
     u, a = plane[:2]
     p5m4 = sub(p5, p4)
     P = lambda vv: sub(vv, scale(dot(k2, vv), k2))  # noqa: E731
-    dmid = sp.Max(sp.sqrt(sp.nsimplify(dot(u, u))), sp.sqrt(sp.nsimplify(dot(a, a))))
+    dmid = Max(sp.sqrt(sp.nsimplify(dot(u, u))), sp.sqrt(sp.nsimplify(dot(a, a))))
     L2 = sp.nsimplify(robot.length_scale()) ** 2
     target = target_frame(b, pose)
     qout, flags, valids = [], [], []
@@ -101,16 +102,16 @@ def three_parallel_skew(b, rot, robot, r, k, p, MRt, Mt, L4, pose):
         # the SP6 roots carry ~1e-12 relative error, which splits a double root of θ3
         # (stretched or folded elbow) by up to ~1e-6 rad: flagged singular within NEAR3_TOL
         rho3 = plane[5]
-        near3 = b.s(sp.Max(near3, ind(sp.LessThan(rho3 - E3 * E3 / rho3, NEAR3_TOL * rho3))))
+        near3 = b.s(Max(near3, ind(sp.LessThan(rho3 - E3 * E3 / rho3, NEAR3_TOL * rho3))))
         t1, t5, t6 = _angle(b, c1, s1), _angle(b, c5, s5), _angle(b, c6, s6)
         # no real root at all (unreachable): the first slot, clamped, is the least-squares one
-        ok = b.s(sp.Max(real, 1 - any_real)) if i == 0 else real
-        ls = b.s(sp.Max(1 - real, ls3))
+        ok = b.s(Max(real, 1 - any_real)) if i == 0 else real
+        ls = b.s(Max(1 - real, ls3))
         for i3, (c3, s3) in enumerate(roots3):
             t2, t3, t4, sing2 = plane_angles(b, rot, k2, k3, p2, p3, p4, w1, c3, s3, cph, sph, sig3, sig4, L4)
             qout += [t1, t2, t3, t4, t5, t6]
             fits = reproduces(b, robot, target, (t1, t2, t3, t4, t5, t6))
-            flags.append(1 + b.s(sp.Max(ls, 1 - fits)) + 4 * b.s(sp.Max(near, sing6, singph, near3, sing2)))
-            valids.append(ok * (1 - dup) * (1 - b.s(sp.Max(dup3, ls3)) if i3 else ok * (1 - dup)))
+            flags.append(1 + b.s(Max(ls, 1 - fits)) + 4 * b.s(Max(near, sing6, singph, near3, sing2)))
+            valids.append(ok * (1 - dup) * (1 - b.s(Max(dup3, ls3)) if i3 else ok * (1 - dup)))
     return qout, flags, valids
 
