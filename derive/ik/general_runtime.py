@@ -170,10 +170,17 @@ def _pose_errors(K, Pp, M, scale, q, T):
     return np.maximum(eR, et)
 
 
+def _jacobian(ws, ps, c):
+    """The 6 × 6 space Jacobians (m, 6, 6) at the points c (m, 3) from the joint axes ws
+    and points ps (m, 6, 3) of frames_batch: rows ω, then the velocity of c (ω × (c − p))."""
+    return np.concatenate([np.transpose(ws, (0, 2, 1)),
+                           np.transpose(np.cross(ws, c[:, None, :] - ps), (0, 2, 1))], axis=1)
+
+
 def det_measures(K, Pp, scale, q):
     """|det J| / scale³ of the 6 × 6 space Jacobian for joint vectors q (m, 6)."""
     _, _, ws, ps = frames_batch(K, Pp, q)
-    J = np.concatenate([np.transpose(ws, (0, 2, 1)), np.transpose(-np.cross(ws, ps), (0, 2, 1))], axis=1)
+    J = _jacobian(ws, ps, np.zeros((len(ws), 3)))
     return np.abs(np.linalg.det(J)) / scale ** 3
 
 
@@ -202,8 +209,7 @@ def polish_batch(K, Pp, M, q, T, steps=NEWTON_STEPS, scale=1.0):
         live, e, ws, ps, t, e2 = live[keep], e[keep], ws[keep], ps[keep], t[keep], e2[keep]
         if k == steps or not len(live):
             break
-        J = np.concatenate([np.transpose(ws, (0, 2, 1)),
-                            np.transpose(np.cross(ws, t[:, None, :] - ps), (0, 2, 1))], axis=1)
+        J = _jacobian(ws, ps, t)
         dq = (np.linalg.pinv(J) @ e[..., None])[..., 0]
         fin = np.all(np.isfinite(dq), axis=1)
         live, dq, e2 = live[fin], dq[fin], e2[fin]
@@ -394,6 +400,6 @@ def sigma_min(K, Pp, M, scale, q):
     of a near-ideal arm's polish (derive/ik/near.py SINGULAR_TOL), for its fallback's flags."""
     R, t, ws, ps = frames_batch(K, Pp, q)
     c = R @ M[:3, 3] + t
-    J = np.concatenate([np.transpose(ws, (0, 2, 1)),
-                        np.transpose(np.cross(ws, c[:, None, :] - ps), (0, 2, 1)) / scale], axis=1)
+    J = _jacobian(ws, ps, c)
+    J[:, 3:] /= scale
     return np.linalg.svd(J, compute_uv=False)[:, -1]
